@@ -8,7 +8,7 @@
 use std::process::Command;
 
 use arcgen::robots::{BUILT, BuiltRobot};
-use arcgen_controller::executor::{Calibration, Config, Executor, Pin, Wait};
+use arcgen_controller::executor::{Calibration, Config, Executor, Pin, Wait, false_sharing};
 use arcgen_controller::law::{LawInput, LawOutput};
 use arcgen_controller::sample::{Rng, control_stream, law_input, rng};
 use arcgen_controller::schedule::{Budget, CommModel, Schedule, Slot, cp_misf, df_ihs, from_lists};
@@ -128,6 +128,29 @@ fn link_splits_hand_over_only_the_two_chains() {
             // One when the helper's downward step feeds nothing below (a tip link whose τ
             // alone is left after its local force).
             assert!((1..=2).contains(&ex.handoffs()), "{} split after link {j}: {}", built.name, ex.handoffs());
+        }
+    }
+}
+
+/// Each worker of a whole-link split has its inputs, outputs, estimates and hand-overs in
+/// 128-byte blocks of its own: no block is written by two threads in a cycle, or pulled by
+/// one for values the other did not change; with and without resident estimates. (The check
+/// itself is tested on a table laid out in law order, where it finds both kinds.)
+#[test]
+fn whole_link_splits_share_no_cache_line() {
+    for built in BUILT {
+        let graph = built.graphs.iter().find(|g| g.preset == "links").expect("every robot has the links cut");
+        let tg = graph.task_graph();
+        let one = from_lists(&tg, &[(0..graph.tasks.len()).collect()], &CommModel::none()).unwrap();
+        let splits = graph
+            .link_splits()
+            .into_iter()
+            .map(|j| from_lists(&tg, &graph.link_lists(&[j]).unwrap(), &CommModel::none()).unwrap());
+        for (i, s) in std::iter::once(one).chain(splits).enumerate() {
+            for resident in [false, true] {
+                let shared = false_sharing(graph, &s, resident).unwrap();
+                assert_eq!(shared, [], "{} split {i} (resident: {resident})", built.name);
+            }
         }
     }
 }

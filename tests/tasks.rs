@@ -85,6 +85,7 @@ fn every_arena_slot_has_at_most_one_writer() {
     for built in BUILT {
         for graph in built.graphs {
             let n_in = graph.layout().input_len();
+            let inputs: Vec<usize> = graph.io_runs(0..n_in).iter().flat_map(|r| r.slots()).collect();
             let mut writer: Vec<Option<usize>> = vec![None; graph.arena_len];
             for (t, task) in graph.tasks.iter().enumerate() {
                 let arena = graph.new_arena();
@@ -92,12 +93,12 @@ fn every_arena_slot_has_at_most_one_writer() {
                 for slot in arena.iter() {
                     arcgen_controller::taskgraph::store(slot, poison);
                 }
-                for slot in &arena[..n_in] {
-                    arcgen_controller::taskgraph::store(slot, 0.5);
+                for &s in &inputs {
+                    arcgen_controller::taskgraph::store(&arena[s], 0.5);
                 }
                 task.call(&arena);
-                for (i, slot) in arena.iter().enumerate().skip(n_in) {
-                    if arcgen_controller::taskgraph::load(slot).to_bits() != poison.to_bits() {
+                for (i, slot) in arena.iter().enumerate() {
+                    if arcgen_controller::taskgraph::load(slot).to_bits() != poison.to_bits() && !inputs.contains(&i) {
                         assert!(
                             writer[i].is_none(),
                             "{} {}: slot {i} written by tasks {:?} and {t}",

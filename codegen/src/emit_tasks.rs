@@ -1,11 +1,20 @@
 //! Emission of a [`Partition`]: one Rust function per task over a shared slot arena, the
 //! static task graph, and the same graph as JSON and Graphviz.
 //!
-//! Arena layout: slots `0..INPUT_LEN` hold the inputs, the next `OUTPUT_LEN` the outputs, then
-//! one slot per value a task hands to another. A task loads what it reads from other tasks,
-//! computes its nodes exactly as the fused kernel does (same DAG, same evaluation order, the
-//! same multiply-adds over the same lane type, so the same bits as `step`), and stores what
-//! others read. Every slot has exactly one writer.
+//! Arena layout, in blocks that each start on 128 bytes ([`ARENA_ALIGN_SLOTS`]) so that no
+//! two threads write into one pair of cache lines:
+//!
+//! - the law's inputs and outputs, by who writes them and how often, then by segment of the
+//!   chain (see [`links::segments`]): the state and desired motion (the caller, every cycle),
+//!   the gains `Λ`, `K_d`, `P` (the caller, when they change), the estimates `â` (the caller,
+//!   or their owner when resident), the outputs `τ`, `ȧ` (the tasks). A whole-link split falls
+//!   between segments, so each worker's inputs and outputs fill blocks of their own. The map
+//!   is the graph's `io`.
+//! - then the values a task hands to another, grouped by the task that writes them.
+//!
+//! A task loads what it reads from other tasks, computes its nodes exactly as the fused kernel
+//! does (same DAG, same evaluation order, the same multiply-adds over the same lane type, so
+//! the same bits as `step`), and stores what others read. Every slot has exactly one writer.
 
 use std::collections::{BTreeMap, BTreeSet, HashMap, HashSet};
 use std::fmt::Write as _;
@@ -14,26 +23,71 @@ use proc_macro2::{Literal, TokenStream};
 use quote::quote;
 
 use arcgen_controller::inertia::PARAMS_PER_LINK;
-use arcgen_controller::law::InputBlock;
+use arcgen_controller::law::{InputBlock, Layout};
+use arcgen_controller::taskgraph::{ARENA_ALIGN_SLOTS, IoRun};
 
 use crate::emit::{RustExpr, float, format_file, header, ident};
 use crate::expr::{Node, NodeId};
 use crate::kernel::SymbolicLaw;
-use crate::partition::{Partition, law_dag};
+use crate::partition::{Partition, law_dag, links};
 
 /// Where every value lives in the arena.
 struct Slots {
     of: HashMap<NodeId, usize>,
+    /// The law's entries (inputs ‖ outputs) in runs, ascending by entry.
+    io: Vec<IoRun>,
     len: usize,
 }
 
+impl Slots {
+    /// The slot of the law's entry `law` (inputs ‖ outputs).
+    fn io(&self, law: usize) -> usize {
+        let r = self.io.iter().find(|r| r.law_range().contains(&law)).expect("the runs cover the law");
+        r.slot as usize + law - r.law as usize
+    }
+}
+
+/// The law's inputs and outputs in blocks (see the module documentation): the runs, ascending
+/// by entry, and the slots they take with padding.
+fn io_runs(layout: Layout) -> (Vec<IoRun>, usize) {
+    let (n, nin, gains) = (layout.n, layout.input_len(), layout.gains());
+    // Each group: (first entry, entries per link) of its blocks.
+    let mut groups: [Vec<(usize, usize)>; 4] = Default::default();
+    for b in InputBlock::ALL {
+        let start = layout.block(b).start;
+        let group = if start < gains.start {
+            0
+        } else if start < gains.end {
+            1
+        } else {
+            2
+        };
+        groups[group].push((start, if b.per_param() { PARAMS_PER_LINK } else { 1 }));
+    }
+    groups[3] = vec![(nin, 1), (nin + n, PARAMS_PER_LINK)];
+    let mut runs = Vec::new();
+    let mut slot = 0;
+    for group in &groups {
+        for (a, b) in links::segments(n) {
+            for &(start, per_link) in group {
+                let law = start + per_link * a;
+                let len = per_link * (b - a);
+                runs.push(IoRun { law: law as u32, slot: slot as u32, len: len as u32 });
+                slot += len;
+            }
+            slot = slot.next_multiple_of(ARENA_ALIGN_SLOTS);
+        }
+    }
+    runs.sort_unstable_by_key(|r| r.law);
+    (runs, slot)
+}
+
 fn slots(law: &SymbolicLaw, part: &Partition) -> Slots {
-    let layout = law.layout();
-    let (nin, nout) = (layout.input_len(), layout.output_len());
-    let mut of = HashMap::new();
+    let (io, io_len) = io_runs(law.layout());
+    let mut slots = Slots { of: HashMap::new(), io, len: io_len };
     for id in 0..law.graph.len() as NodeId {
         if let Node::Input(i) = law.graph.node(id) {
-            of.insert(id, i as usize);
+            slots.of.insert(id, slots.io(i as usize));
         }
     }
     // Handed-over values grouped by the task that writes them, each group starting on a
@@ -46,19 +100,14 @@ fn slots(law: &SymbolicLaw, part: &Partition) -> Slots {
             by_writer.entry(t).or_default().push(id);
         }
     }
-    let mut len = (nin + nout).next_multiple_of(ALIGN_SLOTS);
     for ids in by_writer.values() {
         for (j, &id) in ids.iter().enumerate() {
-            of.insert(id, len + j);
+            slots.of.insert(id, slots.len + j);
         }
-        len = (len + ids.len()).next_multiple_of(ALIGN_SLOTS);
+        slots.len = (slots.len + ids.len()).next_multiple_of(ARENA_ALIGN_SLOTS);
     }
-    Slots { of, len }
+    slots
 }
-
-/// Slots per 128 bytes (two cache lines, for the adjacent-line prefetcher): the executor's
-/// arena starts on such a boundary.
-const ALIGN_SLOTS: usize = 16;
 
 /// For every task, the links whose estimate updates it hosts (see `TaskSpec::updates`),
 /// ascending: a link's host is the one task that computes every `ȧ_k` that is not a
@@ -140,8 +189,13 @@ pub fn tasks_file(law: &SymbolicLaw, part: &Partition, source: &str) -> String {
         // As in the fused kernel: each value read from the arena is loaded right before its
         // first use, and each value handed over or output is stored as soon as it is computed,
         // so that neither stays live (spilled) across the task.
-        let output_slot: HashMap<NodeId, usize> =
-            law.outputs.iter().enumerate().filter(|(_, o)| own.contains(o)).map(|(i, &o)| (o, nin + i)).collect();
+        let output_slot: HashMap<NodeId, usize> = law
+            .outputs
+            .iter()
+            .enumerate()
+            .filter(|(_, o)| own.contains(o))
+            .map(|(i, &o)| (o, slots.io(nin + i)))
+            .collect();
         let mut body = TokenStream::new();
         let mut loaded = HashSet::new();
         let mut paired = HashSet::new();
@@ -156,7 +210,6 @@ pub fn tasks_file(law: &SymbolicLaw, part: &Partition, source: &str) -> String {
         // Each hosted link's `ȧ_k` goes to the update as computed (constants as literals),
         // not back through the arena.
         let hook = (!host.is_empty()).then(|| {
-            let n = Literal::usize_unsuffixed(layout.n);
             let calls = host.iter().map(|&k| {
                 let rates = law.outputs[layout.link_a_dot(k)].iter().map(|&o| match law.graph.constant_value(o) {
                     Some(c) => float(c),
@@ -165,8 +218,9 @@ pub fn tasks_file(law: &SymbolicLaw, part: &Partition, source: &str) -> String {
                         quote!(#v.store())
                     }
                 });
+                let first = Literal::usize_unsuffixed(slots.io(layout.link_estimates(k).start));
                 let k = Literal::usize_unsuffixed(k);
-                quote!(u.update(a, #n, #k, [#(#rates),*]);)
+                quote!(u.update(a, #first, #k, [#(#rates),*]);)
             });
             quote!(if let Some(u) = update { #(#calls)* })
         });
@@ -254,21 +308,26 @@ pub fn tasks_file(law: &SymbolicLaw, part: &Partition, source: &str) -> String {
     }
     let constants = law.outputs.iter().enumerate().filter_map(|(i, &o)| {
         law.graph.constant_value(o).map(|c| {
-            let (s, c) = (Literal::u32_unsuffixed((nin + i) as u32), float(c));
+            let (s, c) = (Literal::usize_unsuffixed(slots.io(nin + i)), float(c));
             quote!((#s, #c))
         })
     });
     let (robot, preset, grain) = (&law.robot.name, part.grain.name, Literal::usize_unsuffixed(part.tasks_asked()));
     let op_cp = Literal::u64_unsuffixed(law_dag(law).0.critical_path());
     let (arena_len, dof) = (Literal::usize_unsuffixed(slots.len), Literal::usize_unsuffixed(layout.n));
+    let io = slots.io.iter().map(|r| {
+        let [law, slot, len] = [r.law, r.slot, r.len].map(Literal::u32_unsuffixed);
+        quote!(IoRun::new(#law, #slot, #len))
+    });
     let update_import = if hosts.iter().any(|h| !h.is_empty()) { quote!(Update,) } else { TokenStream::new() };
     let tokens = quote! {
         use std::sync::atomic::AtomicU64;
 
         use arcgen_controller::lane::Lane;
-        use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, #update_import load, store};
+        use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, #update_import load, store};
 
-        /// Slots of the arena: inputs, outputs, then values handed between tasks.
+        /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
+        /// handed between tasks.
         pub const ARENA_LEN: usize = #arena_len;
 
         #functions
@@ -282,6 +341,7 @@ pub fn tasks_file(law: &SymbolicLaw, part: &Partition, source: &str) -> String {
             op_critical_path: #op_cp,
             dof: #dof,
             arena_len: ARENA_LEN,
+            io: &[#(#io),*],
             tasks: &[#specs],
             constant_outputs: &[#(#constants),*],
         };

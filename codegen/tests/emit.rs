@@ -166,6 +166,19 @@ fn a_host_task_updates_its_links_between_storing_their_rates_and_loading_their_e
         for grain in PRESETS {
             let part = Partition::new(&law, grain);
             let text = tasks_file(&law, &part, "robots/test.toml");
+            // The graph's map of the law's entries to slots: `IoRun::new(law, slot, len)`.
+            let io: Vec<[usize; 3]> = text
+                .split("IoRun::new(")
+                .skip(1)
+                .map(|r| {
+                    let mut nums = r[..r.find(')').unwrap()].split(',').map(|f| f.trim().parse().unwrap());
+                    std::array::from_fn(|_| nums.next().unwrap())
+                })
+                .collect();
+            assert_eq!(io.iter().map(|r| r[2]).sum::<usize>(), nin + 11 * n, "{name}: the map covers the law");
+            let slot_of =
+                |law: usize| io.iter().find(|r| (r[0]..r[0] + r[2]).contains(&law)).map(|r| r[1] + law - r[0]);
+            let ten = |law: usize| slot_of(law).unwrap()..slot_of(law).unwrap() + 10;
             let mut hosted = Vec::new();
             for t in 0..part.tasks.len() {
                 // (prettyplease breaks a long call over lines, with trailing commas.)
@@ -174,23 +187,27 @@ fn a_host_task_updates_its_links_between_storing_their_rates_and_loading_their_e
                 };
                 let body: Vec<String> =
                     statements(&text, &format!("fn task_{t}_body<")).into_iter().map(tidy).collect();
-                // The hook: `if let Some(u) = update { u.update(a, n, k, [ȧ_k]); .. }`, its
+                // The hook: `if let Some(u) = update { u.update(a, â_k's slot, k, [ȧ_k]); .. }`, its
                 // calls in consecutive statements. (A host may read no estimate itself: then its
                 // descendants do.)
                 let hook: Vec<usize> = (0..body.len()).filter(|&i| body[i].contains("u.update(a,")).collect();
                 let (Some(&at), Some(&end)) = (hook.first(), hook.last()) else { continue };
                 assert_eq!(hook.len(), end - at + 1, "{name} task {t}: the updates are not one block");
                 assert!(body[at].starts_with("if let Some(u) = update {"), "{name} task {t}: {}", body[at]);
-                let prefix = format!("u.update(a, {n}, ");
+                let prefix = "u.update(a, ";
                 // (link, the ten `ȧ` arguments)
                 let calls: Vec<(usize, Vec<String>)> = body[at..=end]
                     .iter()
                     .map(|s| {
                         let call =
-                            &s[s.find(&prefix).unwrap_or_else(|| panic!("{name} task {t}: {s}")) + prefix.len()..];
+                            &s[s.find(prefix).unwrap_or_else(|| panic!("{name} task {t}: {s}")) + prefix.len()..];
                         let args = &call[call.find('[').unwrap() + 1..call.find(']').unwrap()];
                         let args = args.split(',').map(|a| a.trim().to_string()).filter(|a| !a.is_empty()).collect();
-                        (call[..call.find(',').unwrap()].parse().unwrap(), args)
+                        let head: Vec<usize> =
+                            call[..call.find('[').unwrap()].split(',').filter_map(|w| w.trim().parse().ok()).collect();
+                        let [estimates, k] = head[..] else { panic!("{name} task {t}: {s}") };
+                        assert_eq!(Some(estimates), slot_of(17 * n + 10 * k), "{name} task {t}: link {k}'s â slot");
+                        (k, args)
                     })
                     .collect();
                 let links: Vec<usize> = calls.iter().map(|c| c.0).collect();
@@ -203,7 +220,7 @@ fn a_host_task_updates_its_links_between_storing_their_rates_and_loading_their_e
                 for (k, args) in &calls {
                     assert_eq!(args.len(), 10, "{name} task {t}: link {k}'s rates {args:?}");
                     for (i, arg) in args.iter().enumerate() {
-                        let stored = format!("store(&a[{}], ", nin + n + 10 * k + i);
+                        let stored = format!("store(&a[{}], ", slot_of(nin + n + 10 * k + i).unwrap());
                         match body.iter().find(|s| s.starts_with(&stored)) {
                             Some(s) => assert_eq!(format!("{stored}{arg})"), *s, "{name} task {t}: ȧ argument {i}"),
                             None => assert!(arg.parse::<f64>().is_ok(), "{name} task {t}: `{arg}` is stored nowhere"),
@@ -211,8 +228,7 @@ fn a_host_task_updates_its_links_between_storing_their_rates_and_loading_their_e
                     }
                 }
                 for &k in &links {
-                    let rates = nin + n + 10 * k..nin + n + 10 * (k + 1);
-                    let estimates = 17 * n + 10 * k..17 * n + 10 * (k + 1);
+                    let (rates, estimates) = (ten(nin + n + 10 * k), ten(17 * n + 10 * k));
                     for (i, s) in body.iter().enumerate() {
                         if slot(s, "store(&a[").is_some_and(|x| rates.contains(&x)) {
                             assert!(i < at, "{name} {} task {t}: `{s}` after the update", grain.name);

@@ -6,6 +6,9 @@
 //! task reads slots written by its predecessors and writes its own, each slot by exactly one
 //! task. Relaxed loads and stores compile to plain moves; the executor orders them across
 //! threads with Release/Acquire on per-task completion flags. No `unsafe` is needed.
+//!
+//! The generator decides where each of the law's inputs and outputs sits in the arena
+//! ([`GeneratedGraph::io`]); the caller's copies in and out follow that map.
 
 use std::ops::Range;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -37,6 +40,11 @@ fn store_if_changed(slot: &AtomicU64, value: f64) {
     }
 }
 
+/// Slots per 128 bytes (two cache lines: the adjacent-line prefetcher moves them in pairs).
+/// The executor's arena starts on such a boundary, and the generator starts every block that
+/// one thread writes on one, so no two threads write into the same pair of lines.
+pub const ARENA_ALIGN_SLOTS: usize = 16;
+
 /// What a task that hosts a link's estimate update (see [`TaskSpec::updates`]) gets: `None`,
 /// use the estimates in the arena as they are; or the [`Updater`] to run once the task has
 /// stored the link's `ȧ_k` and before it reads `â_k`.
@@ -59,13 +67,13 @@ impl<'a> Updater<'a> {
         Updater { rule, tick, rates }
     }
 
-    /// Link `k`'s update on an arena laid out for `n` joints, with this cycle's `ȧ_k`: reads
-    /// `â_k` (its input slots), applies the rule, writes `â_k` back. A host task passes its
-    /// `ȧ_k` as it computed them (in registers), not through the arena.
+    /// Link `k`'s update with this cycle's `ȧ_k`: reads `â_k` (its ten input slots, from
+    /// `slot` on), applies the rule, writes `â_k` back. A host task passes its `ȧ_k` as it
+    /// computed them (in registers), not through the arena.
     #[inline(always)]
-    pub fn update(&mut self, arena: &[AtomicU64], n: usize, k: usize, a_dot: [f64; PARAMS_PER_LINK]) {
+    pub fn update(&mut self, arena: &[AtomicU64], slot: usize, k: usize, a_dot: [f64; PARAMS_PER_LINK]) {
         let first = PARAMS_PER_LINK * k;
-        let a_slots = &arena[Layout { n }.link_estimates(k)];
+        let a_slots = &arena[slot..slot + PARAMS_PER_LINK];
         let mut a = [0.0; PARAMS_PER_LINK];
         for (a, slot) in a.iter_mut().zip(a_slots) {
             *a = load(slot);
@@ -76,17 +84,66 @@ impl<'a> Updater<'a> {
         }
     }
 
-    /// As [`Updater::update`], with `ȧ_k` read from its output slots (for a link no task
-    /// hosts, after the cycle).
-    pub fn update_from_outputs(&mut self, arena: &[AtomicU64], n: usize, k: usize) {
-        let layout = Layout { n };
-        let (nin, Range { start, end }) = (layout.input_len(), layout.link_a_dot(k));
-        let rates = &arena[nin + start..nin + end];
+    /// As [`Updater::update`] on `graph`'s arena, with `ȧ_k` read from its output slots (for
+    /// a link no task hosts, after the cycle).
+    pub fn update_from_outputs(&mut self, graph: &GeneratedGraph, arena: &[AtomicU64], k: usize) {
         let mut a_dot = [0.0; PARAMS_PER_LINK];
-        for (r, slot) in a_dot.iter_mut().zip(rates) {
+        for (r, slot) in a_dot.iter_mut().zip(&arena[graph.link_a_dot_slots(k)]) {
             *r = load(slot);
         }
-        self.update(arena, n, k, a_dot);
+        self.update(arena, graph.link_estimate_slots(k).start, k, a_dot);
+    }
+}
+
+/// A run of the law's scalars that sits contiguously in the arena: entries `law..law + len` of
+/// the law's inputs followed by its outputs (the [`Layout::input_len`] inputs, then the
+/// outputs) at slots `slot..slot + len`. A run lies inside one block of the law: an
+/// [`InputBlock`](crate::law::InputBlock), `τ` or `ȧ`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct IoRun {
+    /// First entry of the law's inputs ‖ outputs.
+    pub law: u32,
+    /// Its slot.
+    pub slot: u32,
+    /// Entries in the run.
+    pub len: u32,
+}
+
+impl IoRun {
+    /// Entries `law..law + len` at slots `slot..slot + len`.
+    pub const fn new(law: u32, slot: u32, len: u32) -> IoRun {
+        IoRun { law, slot, len }
+    }
+
+    /// The entries of the law it holds.
+    pub fn law_range(&self) -> Range<usize> {
+        self.law as usize..(self.law + self.len) as usize
+    }
+
+    /// The slots it takes.
+    pub fn slots(&self) -> Range<usize> {
+        self.slot as usize..(self.slot + self.len) as usize
+    }
+}
+
+/// Writes the input entries of `runs` into their slots with `put`.
+#[inline(always)]
+fn copy_in(runs: &[IoRun], input: &[f64], arena: &[AtomicU64], put: fn(&AtomicU64, f64)) {
+    for r in runs {
+        for (slot, &v) in arena[r.slots()].iter().zip(&input[r.law_range()]) {
+            put(slot, v);
+        }
+    }
+}
+
+/// Reads the output entries of `runs` (law entries from `nin` on) out of their slots.
+#[inline(always)]
+fn copy_out(runs: &[IoRun], nin: usize, arena: &[AtomicU64], out: &mut [f64]) {
+    for r in runs {
+        let Range { start, end } = r.law_range();
+        for (o, slot) in out[start - nin..end - nin].iter_mut().zip(&arena[r.slots()]) {
+            *o = load(slot);
+        }
     }
 }
 
@@ -133,6 +190,9 @@ pub struct GeneratedGraph {
     pub dof: usize,
     /// Slots of the arena: inputs, outputs, hand-over values.
     pub arena_len: usize,
+    /// Where the law's inputs and outputs sit in the arena: runs in ascending `law` order that
+    /// cover every input and output once (checked when an executor is built).
+    pub io: &'static [IoRun],
     /// Tasks in a topological order.
     pub tasks: &'static [TaskSpec],
     /// Outputs that are constants (arena slot, value), written by [`GeneratedGraph::scatter`].
@@ -150,12 +210,43 @@ impl GeneratedGraph {
         (0..self.arena_len).map(|_| AtomicU64::new(0)).collect()
     }
 
+    /// The runs that hold the law's entries `law` (inputs ‖ outputs), which must start and
+    /// end at run boundaries (a block of the law does).
+    pub fn io_runs(&self, law: Range<usize>) -> &'static [IoRun] {
+        let lo = self.io.partition_point(|r| (r.law as usize) < law.start);
+        let hi = self.io.partition_point(|r| (r.law as usize) < law.end);
+        &self.io[lo..hi]
+    }
+
+    /// The slot of the law's entry `law` (inputs ‖ outputs); `None` past the outputs.
+    pub fn io_slot(&self, law: usize) -> Option<usize> {
+        let r = self.io[..self.io.partition_point(|r| r.law as usize <= law)].last()?;
+        r.law_range().contains(&law).then(|| r.slot as usize + law - r.law as usize)
+    }
+
+    /// The slots of link `k`'s estimates `â_k` (one run holds them).
+    pub fn link_estimate_slots(&self, k: usize) -> Range<usize> {
+        self.io_block(self.layout().link_estimates(k))
+    }
+
+    /// The slots of link `k`'s `ȧ_k` outputs (one run holds them).
+    pub fn link_a_dot_slots(&self, k: usize) -> Range<usize> {
+        let (layout, nin) = (self.layout(), self.layout().input_len());
+        let Range { start, end } = layout.link_a_dot(k);
+        self.io_block(nin + start..nin + end)
+    }
+
+    /// The slots of the law's entries `law`, which one run holds.
+    fn io_block(&self, law: Range<usize>) -> Range<usize> {
+        let first = self.io_slot(law.start).expect("the io runs cover the law");
+        first..first + law.len()
+    }
+
     /// Copies the input into the arena (and the constant outputs), writing only the slots that
     /// change.
     pub fn scatter(&self, input: &LawInput, arena: &[AtomicU64]) {
-        for (slot, &v) in arena.iter().zip(input.as_slice()) {
-            store_if_changed(slot, v);
-        }
+        let input = input.as_slice();
+        copy_in(self.io_runs(0..input.len()), input, arena, store_if_changed);
         self.write_constants(arena);
     }
 
@@ -177,37 +268,27 @@ impl GeneratedGraph {
         let layout = self.layout();
         let input = input.as_slice();
         let Range { start: state, end: estimates } = layout.gains();
-        for (slot, &v) in arena[..state].iter().zip(&input[..state]) {
-            store(slot, v);
-        }
+        copy_in(self.io_runs(0..state), input, arena, store);
         let given: &[u64] = bytemuck::cast_slice(&input[state..estimates]);
         if given != &*gains {
-            for (slot, &v) in arena[state..estimates].iter().zip(given) {
-                store_if_changed(slot, f64::from_bits(v));
-            }
+            copy_in(self.io_runs(state..estimates), input, arena, store_if_changed);
             gains.copy_from_slice(given);
         }
         if !resident {
-            for (slot, &v) in arena[estimates..layout.input_len()].iter().zip(&input[estimates..]) {
-                store(slot, v);
-            }
+            copy_in(self.io_runs(estimates..layout.input_len()), input, arena, store);
         }
     }
 
     /// Copies the outputs out of the arena.
     pub fn gather(&self, arena: &[AtomicU64], out: &mut LawOutput) {
-        let start = self.layout().input_len();
-        for (o, slot) in out.as_mut_slice().iter_mut().zip(&arena[start..]) {
-            *o = load(slot);
-        }
+        let nin = self.layout().input_len();
+        copy_out(self.io_runs(nin..nin + self.layout().output_len()), nin, arena, out.as_mut_slice());
     }
 
     /// Copies only `τ` out of the arena (the rest of `out` is left as it was).
     pub fn gather_tau(&self, arena: &[AtomicU64], out: &mut LawOutput) {
-        let start = self.layout().input_len();
-        for (o, slot) in out.as_mut_slice()[..self.dof].iter_mut().zip(&arena[start..]) {
-            *o = load(slot);
-        }
+        let nin = self.layout().input_len();
+        copy_out(self.io_runs(nin..nin + self.dof), nin, arena, out.as_mut_slice());
     }
 
     /// Runs every task in table order on one thread: one control cycle.

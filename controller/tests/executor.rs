@@ -8,12 +8,12 @@ use std::sync::atomic::AtomicU64;
 use std::time::Duration;
 
 use arcgen_controller::executor::{
-    CALIBRATION_FORMAT, Calibration, CalibrationError, Config, DeadlineMonitor, Executor, ExecutorError, LatencyStats,
-    Pin, TaskIo, Wait, predicted_cycle, task_io,
+    CALIBRATION_FORMAT, Calibration, CalibrationError, Config, DeadlineMonitor, Executor, ExecutorError, FalseSharing,
+    LatencyStats, Pin, TaskIo, Wait, false_sharing, predicted_cycle, task_io,
 };
 use arcgen_controller::law::{InputBlock, LawInput, LawOutput};
 use arcgen_controller::schedule::{CommModel, Edge, Schedule, Slot, Task, TaskGraph};
-use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, Update, load, store};
+use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, Update, load, store};
 
 // A one-joint law: inputs are slots 0..27 (q at 0, q̇ at 1), outputs 27..38 (τ, then ȧ),
 // hand-over slots from 38.
@@ -43,16 +43,42 @@ fn tau_twice(a: &[AtomicU64], _: Update<'_, '_>) {
 fn tau_from_boom(a: &[AtomicU64], _: Update<'_, '_>) {
     store(&a[27], load(&a[38]) + load(&a[39]));
 }
+fn double_lambda(a: &[AtomicU64], _: Update<'_, '_>) {
+    store(&a[39], 2.0 * load(&a[5]));
+}
 fn writes_q(a: &[AtomicU64], _: Update<'_, '_>) {
     store(&a[0], 1.0);
     store(&a[27], 1.0);
 }
+
+/// The one-joint law's inputs and outputs in law order, one run per block.
+const IO: &[IoRun] = &[
+    IoRun::new(0, 0, 1),
+    IoRun::new(1, 1, 1),
+    IoRun::new(2, 2, 1),
+    IoRun::new(3, 3, 1),
+    IoRun::new(4, 4, 1),
+    IoRun::new(5, 5, 1),
+    IoRun::new(6, 6, 1),
+    IoRun::new(7, 7, 10),
+    IoRun::new(17, 17, 10),
+    IoRun::new(27, 27, 1),
+    IoRun::new(28, 28, 10),
+];
 
 const fn spec(name: &'static str, preds: &'static [(u32, u32)], run: fn(&[AtomicU64], Update<'_, '_>)) -> TaskSpec {
     TaskSpec { name, cost: 10, preds, run, updates: &[] }
 }
 
 const fn toy(tasks: &'static [TaskSpec], constant_outputs: &'static [(u32, f64)]) -> GeneratedGraph {
+    toy_io(tasks, constant_outputs, IO)
+}
+
+const fn toy_io(
+    tasks: &'static [TaskSpec],
+    constant_outputs: &'static [(u32, f64)],
+    io: &'static [IoRun],
+) -> GeneratedGraph {
     GeneratedGraph {
         robot: "toy",
         preset: "test",
@@ -60,6 +86,7 @@ const fn toy(tasks: &'static [TaskSpec], constant_outputs: &'static [(u32, f64)]
         op_critical_path: 0,
         dof: 1,
         arena_len: 40,
+        io,
         tasks,
         constant_outputs,
     }
@@ -241,6 +268,87 @@ fn racy_graphs_are_rejected_at_construction() {
 }
 
 #[test]
+fn bad_io_maps_are_rejected_at_construction() {
+    const TASKS: &[TaskSpec] =
+        &[spec("double_q", &[], double_q), spec("tau", &[(0, 1)], tau), spec("adot", &[(0, 1)], adot)];
+    const fn with(io: &'static [IoRun]) -> GeneratedGraph {
+        toy_io(TASKS, &[], io)
+    }
+    static CROSSES: GeneratedGraph = with(&[IoRun::new(0, 0, 7), IoRun::new(7, 7, 20), IoRun::new(27, 27, 11)]);
+    let e = build_err(&CROSSES, &[&[0, 1, 2]]);
+    assert!(
+        e.contains("the arena's input/output map is wrong: run 0 (entries 0..7) crosses the block boundary at entry 1"),
+        "{e}"
+    );
+    static GAP: GeneratedGraph = with(&[IoRun::new(0, 0, 1), IoRun::new(2, 2, 1)]);
+    let e = build_err(&GAP, &[&[0, 1, 2]]);
+    assert!(e.contains("run 1 covers entries 2..3, but the next entry to place is 1"), "{e}");
+    static SHORT: GeneratedGraph = with(IO.split_at(10).0);
+    let e = build_err(&SHORT, &[&[0, 1, 2]]);
+    assert!(e.contains("the runs place entries 0..28, but the 1-joint law has 38"), "{e}");
+    static OVERLAP: GeneratedGraph = with(&[IoRun::new(0, 0, 1), IoRun::new(1, 0, 1)]);
+    let e = build_err(&OVERLAP, &[&[0, 1, 2]]);
+    assert!(e.contains("run 1 takes slot 0, which an earlier run takes"), "{e}");
+    static PAST: GeneratedGraph = with(&[IoRun::new(0, 39, 1), IoRun::new(1, 40, 1)]);
+    let e = build_err(&PAST, &[&[0, 1, 2]]);
+    assert!(e.contains("run 1 takes slots 40..41, past the arena's 40 slots"), "{e}");
+    // A link's estimates in two runs: the estimate update reads them as ten consecutive slots.
+    static SPLIT_ESTIMATES: GeneratedGraph = with(&[
+        IoRun::new(0, 0, 1),
+        IoRun::new(1, 1, 1),
+        IoRun::new(2, 2, 1),
+        IoRun::new(3, 3, 1),
+        IoRun::new(4, 4, 1),
+        IoRun::new(5, 5, 1),
+        IoRun::new(6, 6, 1),
+        IoRun::new(7, 7, 10),
+        IoRun::new(17, 17, 5),
+        IoRun::new(22, 23, 5),
+        IoRun::new(27, 39, 1),
+        IoRun::new(28, 28, 10),
+    ]);
+    let e = build_err(&SPLIT_ESTIMATES, &[&[0, 1, 2]]);
+    assert!(e.contains("link 1's â (entries 17..27) is not in one run"), "{e}");
+    assert_eq!(IoRun::new(3, 4, 5).law_range(), 3..8);
+    assert_eq!(IoRun::new(3, 4, 5).slots(), 4..9);
+}
+
+/// The check finds both kinds of false sharing in a table laid out in law order (inputs, then
+/// outputs, then hand-overs), and none when one thread runs everything.
+#[test]
+fn false_sharing_finds_blocks_two_threads_write_or_one_pulls_for_nothing() {
+    static HELD: GeneratedGraph = toy(
+        &[
+            spec("double_q", &[], double_q),
+            spec("tau", &[(0, 1)], tau),
+            spec("adot", &[(0, 1)], adot),
+            spec("double_lambda", &[], double_lambda),
+        ],
+        &[],
+    );
+    let share = |lists: &[&[usize]], resident| false_sharing(&HELD, &schedule(lists), resident).unwrap();
+    assert_eq!(share(&[&[0, 1, 2, 3]], false), []);
+    // τ (slot 27, block 1) and ȧ (28..38, blocks 1 and 2) are written by different threads.
+    let split = [
+        FalseSharing { block: 1, writer: 0, other: 1, both_write: true },
+        FalseSharing { block: 2, writer: 0, other: 1, both_write: true },
+    ];
+    assert_eq!(share(&[&[0, 1], &[2, 3]], false), split);
+    // The helper reads only `Λ` (slot 5), a held value in the block where the caller writes
+    // the state every cycle; its own store (slot 39) lands in block 2, beside ȧ and the
+    // hand-over of `double_q`.
+    let held = [
+        FalseSharing { block: 0, writer: 0, other: 1, both_write: false },
+        FalseSharing { block: 2, writer: 0, other: 1, both_write: true },
+    ];
+    assert_eq!(share(&[&[0, 1, 2], &[3]], false), held);
+    // Resident: the caller no longer writes `â` (block 1) and gathers only τ.
+    assert_eq!(share(&[&[0, 1, 2], &[3]], true), held);
+    let e = false_sharing(&HELD, &schedule(&[&[0, 1, 2]]), false).unwrap_err().to_string();
+    assert!(e.contains("the schedule places 3 tasks but the graph `toy`/`test` has 4"), "{e}");
+}
+
+#[test]
 fn bad_schedules_are_rejected_at_construction() {
     let e = build_err(&GOOD, &[&[0, 1, 2]]);
     assert!(e.contains("the schedule places 3 tasks but the graph `toy`/`test` has 4"), "{e}");
@@ -387,6 +495,7 @@ fn calibrations_round_trip_and_are_checked_against_the_graph() {
         op_critical_path: 0,
         dof: 1,
         arena_len: 40,
+        io: IO,
         tasks: &[],
         constant_outputs: &[],
     };

@@ -3,9 +3,10 @@
 
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::lane::Lane;
-use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, Update, load, store};
-/// Slots of the arena: inputs, outputs, then values handed between tasks.
-pub const ARENA_LEN: usize = 1664;
+use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, Update, load, store};
+/// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
+/// handed between tasks.
+pub const ARENA_LEN: usize = 1872;
 /// Task 0 `qdr_1..4+X_2..5+v_2..4+w_2..5+…`: 118 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_0(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
@@ -25,138 +26,138 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let qd_d1 = L::load(cpu, load(&a[36]));
-    let q_d1 = L::load(cpu, load(&a[24]));
+    let qd_d1 = L::load(cpu, load(&a[6]));
+    let q_d1 = L::load(cpu, load(&a[4]));
     let q1 = L::load(cpu, load(&a[0]));
-    let lambda1 = L::load(cpu, load(&a[60]));
+    let lambda1 = L::load(cpu, load(&a[96]));
     let qdr1 = (-lambda1).madd(q1 - q_d1, qd_d1);
-    let qdd_d1 = L::load(cpu, load(&a[48]));
-    let qd1 = L::load(cpu, load(&a[12]));
+    let qdd_d1 = L::load(cpu, load(&a[8]));
+    let qd1 = L::load(cpu, load(&a[2]));
     let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
-    store(&a[464], qddr1.store());
+    store(&a[672], qddr1.store());
     let s1 = qd1 - qdr1;
-    store(&a[465], s1.store());
-    let lambda2 = L::load(cpu, load(&a[61]));
-    let q_d2 = L::load(cpu, load(&a[25]));
+    store(&a[673], s1.store());
+    let lambda2 = L::load(cpu, load(&a[97]));
+    let q_d2 = L::load(cpu, load(&a[5]));
     let q2 = L::load(cpu, load(&a[1]));
     let qdr2_t1 = lambda2 * (q2 - q_d2);
-    store(&a[466], qdr2_t1.store());
-    let qd_d2 = L::load(cpu, load(&a[37]));
+    store(&a[674], qdr2_t1.store());
+    let qd_d2 = L::load(cpu, load(&a[7]));
     let qdr2 = qd_d2 - qdr2_t1;
-    store(&a[467], qdr2.store());
-    let qd_d3 = L::load(cpu, load(&a[38]));
-    let q_d3 = L::load(cpu, load(&a[26]));
-    let q3 = L::load(cpu, load(&a[2]));
-    let lambda3 = L::load(cpu, load(&a[62]));
+    store(&a[675], qdr2.store());
+    let qd_d3 = L::load(cpu, load(&a[22]));
+    let q_d3 = L::load(cpu, load(&a[20]));
+    let q3 = L::load(cpu, load(&a[16]));
+    let lambda3 = L::load(cpu, load(&a[128]));
     let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
-    store(&a[468], qdr3.store());
-    let qd_d4 = L::load(cpu, load(&a[39]));
-    let q_d4 = L::load(cpu, load(&a[27]));
-    let q4 = L::load(cpu, load(&a[3]));
-    let lambda4 = L::load(cpu, load(&a[63]));
+    store(&a[676], qdr3.store());
+    let qd_d4 = L::load(cpu, load(&a[23]));
+    let q_d4 = L::load(cpu, load(&a[21]));
+    let q4 = L::load(cpu, load(&a[17]));
+    let lambda4 = L::load(cpu, load(&a[129]));
     let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
-    store(&a[469], qdr4.store());
-    let p1_2 = L::load(cpu, load(&a[85]));
+    store(&a[677], qdr4.store());
+    let p1_2 = L::load(cpu, load(&a[101]));
     let adot1_2 = -(p1_2 * (qddr1 * s1));
-    store(&a[337], adot1_2.store());
+    store(&a[483], adot1_2.store());
     let sincos_q2 = q2.sin_cos();
     let X2_01 = sincos_q2.0;
-    store(&a[470], X2_01.store());
+    store(&a[678], X2_01.store());
     let X2_00 = sincos_q2.1;
-    store(&a[471], X2_00.store());
+    store(&a[679], X2_00.store());
     let v2_0 = qd1 * X2_01;
-    store(&a[472], v2_0.store());
+    store(&a[680], v2_0.store());
     let v2_1 = qd1 * X2_00;
-    store(&a[473], v2_1.store());
+    store(&a[681], v2_1.store());
     let w2_0 = qdr1 * X2_01;
-    store(&a[474], w2_0.store());
+    store(&a[682], w2_0.store());
     let w2_1 = qdr1 * X2_00;
-    store(&a[475], w2_1.store());
+    store(&a[683], w2_1.store());
     let sincos_q3 = q3.sin_cos();
     let X3_01 = sincos_q3.0;
-    store(&a[476], X3_01.store());
+    store(&a[684], X3_01.store());
     let X3_00 = sincos_q3.1;
-    store(&a[477], X3_00.store());
-    let qd2 = L::load(cpu, load(&a[13]));
-    let qd3 = L::load(cpu, load(&a[14]));
+    store(&a[685], X3_00.store());
+    let qd2 = L::load(cpu, load(&a[3]));
+    let qd3 = L::load(cpu, load(&a[18]));
     let v3_t1 = qd2 + qd3;
-    store(&a[478], v3_t1.store());
+    store(&a[686], v3_t1.store());
     let v3_t2 = v2_0 * X3_00;
-    store(&a[479], v3_t2.store());
+    store(&a[687], v3_t2.store());
     let v3_t3 = v2_1 * X3_01;
-    store(&a[480], v3_t3.store());
+    store(&a[688], v3_t3.store());
     let v3_0 = v3_t2 + v3_t3;
-    store(&a[481], v3_0.store());
+    store(&a[689], v3_0.store());
     let v3_t4 = v2_0 * X3_01;
-    store(&a[482], v3_t4.store());
+    store(&a[690], v3_t4.store());
     let v3_t5 = v2_1 * X3_00;
-    store(&a[483], v3_t5.store());
+    store(&a[691], v3_t5.store());
     let v3_2 = v3_t5 - v3_t4;
-    store(&a[484], v3_2.store());
+    store(&a[692], v3_2.store());
     let w3_t1 = qdr2 + qdr3;
-    store(&a[485], w3_t1.store());
+    store(&a[693], w3_t1.store());
     let w3_t2 = w2_0 * X3_00;
-    store(&a[486], w3_t2.store());
+    store(&a[694], w3_t2.store());
     let w3_t3 = w2_1 * X3_01;
-    store(&a[487], w3_t3.store());
+    store(&a[695], w3_t3.store());
     let w3_0 = w3_t2 + w3_t3;
-    store(&a[488], w3_0.store());
+    store(&a[696], w3_0.store());
     let w3_t4 = w2_0 * X3_01;
-    store(&a[489], w3_t4.store());
+    store(&a[697], w3_t4.store());
     let w3_t5 = w2_1 * X3_00;
-    store(&a[490], w3_t5.store());
+    store(&a[698], w3_t5.store());
     let w3_2 = w3_t5 - w3_t4;
-    store(&a[491], w3_2.store());
+    store(&a[699], w3_2.store());
     let sincos_q4 = q4.sin_cos();
     let X4_01 = sincos_q4.0;
-    store(&a[492], X4_01.store());
+    store(&a[700], X4_01.store());
     let X4_00 = sincos_q4.1;
-    store(&a[493], X4_00.store());
-    let qd4 = L::load(cpu, load(&a[15]));
+    store(&a[701], X4_00.store());
+    let qd4 = L::load(cpu, load(&a[19]));
     let v4_1 = qd4 + v3_2;
-    store(&a[494], v4_1.store());
+    store(&a[702], v4_1.store());
     let v4_t1 = v3_0 * X4_00;
-    store(&a[495], v4_t1.store());
+    store(&a[703], v4_t1.store());
     let v4_t2 = v3_t1 * X4_01;
-    store(&a[496], v4_t2.store());
+    store(&a[704], v4_t2.store());
     let v4_0 = v4_t1 - v4_t2;
-    store(&a[497], v4_0.store());
+    store(&a[705], v4_0.store());
     let v4_t3 = v3_0 * X4_01;
-    store(&a[498], v4_t3.store());
+    store(&a[706], v4_t3.store());
     let v4_t4 = v3_t1 * X4_00;
-    store(&a[499], v4_t4.store());
+    store(&a[707], v4_t4.store());
     let w4_1 = qdr4 + w3_2;
-    store(&a[500], w4_1.store());
+    store(&a[708], w4_1.store());
     let w4_t1 = w3_0 * X4_00;
-    store(&a[501], w4_t1.store());
+    store(&a[709], w4_t1.store());
     let w4_t2 = w3_t1 * X4_01;
-    store(&a[502], w4_t2.store());
+    store(&a[710], w4_t2.store());
     let w4_0 = w4_t1 - w4_t2;
-    store(&a[503], w4_0.store());
+    store(&a[711], w4_0.store());
     let w4_t3 = w3_0 * X4_01;
-    store(&a[504], w4_t3.store());
+    store(&a[712], w4_t3.store());
     let w4_t4 = w3_t1 * X4_00;
-    store(&a[505], w4_t4.store());
-    let q5 = L::load(cpu, load(&a[4]));
+    store(&a[713], w4_t4.store());
+    let q5 = L::load(cpu, load(&a[32]));
     let sincos_q5 = q5.sin_cos();
     let X5_01 = sincos_q5.0;
-    store(&a[506], X5_01.store());
+    store(&a[714], X5_01.store());
     let X5_00 = sincos_q5.1;
-    store(&a[507], X5_00.store());
+    store(&a[715], X5_00.store());
     let w5_t2 = w4_0 * X5_00;
-    store(&a[508], w5_t2.store());
+    store(&a[716], w5_t2.store());
     let w5_t3 = w4_1 * X5_01;
-    store(&a[509], w5_t3.store());
+    store(&a[717], w5_t3.store());
     let w5_0 = w5_t2 + w5_t3;
-    store(&a[510], w5_0.store());
+    store(&a[718], w5_0.store());
     let w5_t4 = w4_0 * X5_01;
-    store(&a[511], w5_t4.store());
+    store(&a[719], w5_t4.store());
     let w5_t5 = w4_1 * X5_00;
-    store(&a[512], w5_t5.store());
+    store(&a[720], w5_t5.store());
     if let Some(u) = update {
         u.update(
             a,
-            12,
+            288,
             0,
             [0.0, adot1_2.store(), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
         );
@@ -177,21 +178,21 @@ fn task_1_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d5 = L::load(cpu, load(&a[40]));
-    let q_d5 = L::load(cpu, load(&a[28]));
-    let q5 = L::load(cpu, load(&a[4]));
-    let lambda5 = L::load(cpu, load(&a[64]));
+    let qd_d5 = L::load(cpu, load(&a[38]));
+    let q_d5 = L::load(cpu, load(&a[36]));
+    let q5 = L::load(cpu, load(&a[32]));
+    let lambda5 = L::load(cpu, load(&a[160]));
     let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
-    store(&a[528], qdr5.store());
-    let qd5 = L::load(cpu, load(&a[16]));
+    store(&a[736], qdr5.store());
+    let qd5 = L::load(cpu, load(&a[34]));
     let s5 = qd5 - qdr5;
-    store(&a[529], s5.store());
-    let q6 = L::load(cpu, load(&a[5]));
+    store(&a[737], s5.store());
+    let q6 = L::load(cpu, load(&a[33]));
     let sincos_q6 = q6.sin_cos();
     let X6_01 = sincos_q6.0;
-    store(&a[530], X6_01.store());
+    store(&a[738], X6_01.store());
     let X6_00 = sincos_q6.1;
-    store(&a[531], X6_00.store());
+    store(&a[739], X6_00.store());
 }
 /// Task 2 `wd_2..5+v_3..5+w_3..4+…`: 120 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
@@ -208,68 +209,68 @@ fn task_2_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d2 = L::load(cpu, load(&a[49]));
-    let qd_d2 = L::load(cpu, load(&a[37]));
-    let qd2 = L::load(cpu, load(&a[13]));
-    let lambda2 = L::load(cpu, load(&a[61]));
+    let qdd_d2 = L::load(cpu, load(&a[9]));
+    let qd_d2 = L::load(cpu, load(&a[7]));
+    let qd2 = L::load(cpu, load(&a[3]));
+    let lambda2 = L::load(cpu, load(&a[97]));
     let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
-    store(&a[544], qddr2.store());
-    let qdd_d3 = L::load(cpu, load(&a[50]));
-    let qd_d3 = L::load(cpu, load(&a[38]));
-    let qd3 = L::load(cpu, load(&a[14]));
-    let lambda3 = L::load(cpu, load(&a[62]));
+    store(&a[752], qddr2.store());
+    let qdd_d3 = L::load(cpu, load(&a[24]));
+    let qd_d3 = L::load(cpu, load(&a[22]));
+    let qd3 = L::load(cpu, load(&a[18]));
+    let lambda3 = L::load(cpu, load(&a[128]));
     let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
-    let qdd_d4 = L::load(cpu, load(&a[51]));
-    let qd_d4 = L::load(cpu, load(&a[39]));
-    let qd4 = L::load(cpu, load(&a[15]));
-    let lambda4 = L::load(cpu, load(&a[63]));
+    let qdd_d4 = L::load(cpu, load(&a[25]));
+    let qd_d4 = L::load(cpu, load(&a[23]));
+    let qd4 = L::load(cpu, load(&a[19]));
+    let lambda4 = L::load(cpu, load(&a[129]));
     let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
-    let qd1 = L::load(cpu, load(&a[12]));
-    let qdr2 = L::load(cpu, load(&a[467]));
+    let qd1 = L::load(cpu, load(&a[2]));
+    let qdr2 = L::load(cpu, load(&a[675]));
     let wd2_t1 = qd1 * qdr2;
-    let X2_00 = L::load(cpu, load(&a[471]));
-    let X2_01 = L::load(cpu, load(&a[470]));
-    let qddr1 = L::load(cpu, load(&a[464]));
+    let X2_00 = L::load(cpu, load(&a[679]));
+    let X2_01 = L::load(cpu, load(&a[678]));
+    let qddr1 = L::load(cpu, load(&a[672]));
     let wd2_0 = qddr1.madd(X2_01, X2_00 * wd2_t1);
-    store(&a[545], wd2_0.store());
+    store(&a[753], wd2_0.store());
     let wd2_t2 = X2_01 * wd2_t1;
-    store(&a[546], wd2_t2.store());
+    store(&a[754], wd2_t2.store());
     let wd2_t3 = qddr1 * X2_00;
-    store(&a[547], wd2_t3.store());
+    store(&a[755], wd2_t3.store());
     let wd2_1 = wd2_t3 - wd2_t2;
-    store(&a[548], wd2_1.store());
+    store(&a[756], wd2_1.store());
     let wd2_t4 = L::c(cpu, 0.4318) * wd2_t2;
-    store(&a[549], wd2_t4.store());
+    store(&a[757], wd2_t4.store());
     let wd2_t5 = L::c(cpu, 0.4318) * wd2_t3;
-    store(&a[550], wd2_t5.store());
-    let w2_1 = L::load(cpu, load(&a[475]));
+    store(&a[758], wd2_t5.store());
+    let w2_1 = L::load(cpu, load(&a[683]));
     let e2_t1 = L::c(cpu, 0.4318) * w2_1;
-    store(&a[551], e2_t1.store());
-    let v2_1 = L::load(cpu, load(&a[473]));
+    store(&a[759], e2_t1.store());
+    let v2_1 = L::load(cpu, load(&a[681]));
     let e2_t2 = L::c(cpu, 0.4318) * v2_1;
-    store(&a[552], e2_t2.store());
-    let v2_0 = L::load(cpu, load(&a[472]));
+    store(&a[760], e2_t2.store());
+    let v2_0 = L::load(cpu, load(&a[680]));
     let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
-    store(&a[553], f2_1_t1.store());
+    store(&a[761], f2_1_t1.store());
     let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
-    store(&a[554], f2_1_t2.store());
+    store(&a[762], f2_1_t2.store());
     let f2_7_t3 = wd2_t5 - wd2_t4;
-    store(&a[555], f2_7_t3.store());
-    let v3_t4 = L::load(cpu, load(&a[482]));
-    let v3_t5 = L::load(cpu, load(&a[483]));
-    let X3_01 = L::load(cpu, load(&a[476]));
+    store(&a[763], f2_7_t3.store());
+    let v3_t4 = L::load(cpu, load(&a[690]));
+    let v3_t5 = L::load(cpu, load(&a[691]));
+    let X3_01 = L::load(cpu, load(&a[684]));
     let v3_3 = L::c(cpu, 0.4318)
         .madd(
             qd2 * X3_01,
             (-L::c(cpu, 0.15005)).madd(v3_t4, L::c(cpu, 0.15005) * v3_t5),
         );
-    store(&a[556], v3_3.store());
+    store(&a[764], v3_3.store());
     let v3_4 = e2_t2 + ((-L::c(cpu, 0.0203)).madd(v3_t4, L::c(cpu, 0.0203) * v3_t5));
-    store(&a[557], v3_4.store());
-    let v3_t1 = L::load(cpu, load(&a[478]));
-    let v3_t3 = L::load(cpu, load(&a[480]));
-    let v3_t2 = L::load(cpu, load(&a[479]));
-    let X3_00 = L::load(cpu, load(&a[477]));
+    store(&a[765], v3_4.store());
+    let v3_t1 = L::load(cpu, load(&a[686]));
+    let v3_t3 = L::load(cpu, load(&a[688]));
+    let v3_t2 = L::load(cpu, load(&a[687]));
+    let X3_00 = L::load(cpu, load(&a[685]));
     let v3_5 = L::c(cpu, 0.4318)
         .madd(
             qd2 * X3_00,
@@ -279,20 +280,20 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.15005)).madd(v3_t3, L::c(cpu, -0.15005) * v3_t2),
                 ),
         );
-    store(&a[558], v3_5.store());
-    let w3_t4 = L::load(cpu, load(&a[489]));
-    let w3_t5 = L::load(cpu, load(&a[490]));
+    store(&a[766], v3_5.store());
+    let w3_t4 = L::load(cpu, load(&a[697]));
+    let w3_t5 = L::load(cpu, load(&a[698]));
     let w3_3 = L::c(cpu, 0.4318)
         .madd(
             qdr2 * X3_01,
             (-L::c(cpu, 0.15005)).madd(w3_t4, L::c(cpu, 0.15005) * w3_t5),
         );
-    store(&a[559], w3_3.store());
+    store(&a[767], w3_3.store());
     let w3_4 = e2_t1 + ((-L::c(cpu, 0.0203)).madd(w3_t4, L::c(cpu, 0.0203) * w3_t5));
-    store(&a[560], w3_4.store());
-    let w3_t1 = L::load(cpu, load(&a[485]));
-    let w3_t3 = L::load(cpu, load(&a[487]));
-    let w3_t2 = L::load(cpu, load(&a[486]));
+    store(&a[768], w3_4.store());
+    let w3_t1 = L::load(cpu, load(&a[693]));
+    let w3_t3 = L::load(cpu, load(&a[695]));
+    let w3_t2 = L::load(cpu, load(&a[694]));
     let w3_5 = L::c(cpu, 0.4318)
         .madd(
             qdr2 * X3_00,
@@ -302,36 +303,36 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.15005)).madd(w3_t3, L::c(cpu, -0.15005) * w3_t2),
                 ),
         );
-    store(&a[561], w3_5.store());
+    store(&a[769], w3_5.store());
     let wd3_t1 = qddr2 + qddr3;
-    store(&a[562], wd3_t1.store());
-    let qdr3 = L::load(cpu, load(&a[468]));
+    store(&a[770], wd3_t1.store());
+    let qdr3 = L::load(cpu, load(&a[676]));
     let wd3_t2 = qdr3.madd(v2_1, wd2_0);
     let wd3_t3 = (-qdr3).madd(v2_0, wd2_1);
     let wd3_t5 = X3_00 * wd3_t2;
-    store(&a[563], wd3_t5.store());
+    store(&a[771], wd3_t5.store());
     let wd3_t6 = X3_01 * wd3_t3;
-    store(&a[564], wd3_t6.store());
+    store(&a[772], wd3_t6.store());
     let wd3_0 = wd3_t5 + wd3_t6;
-    store(&a[565], wd3_0.store());
+    store(&a[773], wd3_0.store());
     let wd3_t7 = X3_01 * wd3_t2;
-    store(&a[566], wd3_t7.store());
+    store(&a[774], wd3_t7.store());
     let wd3_t8 = X3_00 * wd3_t3;
     let wd3_2 = wd3_t8 - wd3_t7;
-    store(&a[567], wd3_2.store());
+    store(&a[775], wd3_2.store());
     let n868 = L::c(cpu, 0.15005) * wd3_t8;
-    store(&a[568], n868.store());
+    store(&a[776], n868.store());
     let wd3_4 = f2_7_t3
         + ((-L::c(cpu, 0.0203)).madd(wd3_t7, L::c(cpu, 0.0203) * wd3_t8));
-    store(&a[569], wd3_4.store());
+    store(&a[777], wd3_4.store());
     let e3_5 = v3_5 - w3_5;
-    store(&a[570], e3_5.store());
+    store(&a[778], e3_5.store());
     let n1144 = wd3_t7 - wd3_t8;
-    store(&a[571], n1144.store());
-    let X4_00 = L::load(cpu, load(&a[493]));
-    let v4_t4 = L::load(cpu, load(&a[499]));
-    let v4_t3 = L::load(cpu, load(&a[498]));
-    let X4_01 = L::load(cpu, load(&a[492]));
+    store(&a[779], n1144.store());
+    let X4_00 = L::load(cpu, load(&a[701]));
+    let v4_t4 = L::load(cpu, load(&a[707]));
+    let v4_t3 = L::load(cpu, load(&a[706]));
+    let X4_01 = L::load(cpu, load(&a[700]));
     let v4_3 = v3_4
         .madd(
             X4_01,
@@ -341,16 +342,16 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.4318)).madd(v4_t4, L::c(cpu, -0.4318) * v4_t3),
                 ),
         );
-    store(&a[572], v4_3.store());
-    let v4_t2 = L::load(cpu, load(&a[496]));
-    let v4_t1 = L::load(cpu, load(&a[495]));
+    store(&a[780], v4_3.store());
+    let v4_t2 = L::load(cpu, load(&a[704]));
+    let v4_t1 = L::load(cpu, load(&a[703]));
     let v4_t5 = v3_3
         .madd(X4_01, (-L::c(cpu, 0.4318)).madd(v4_t2, L::c(cpu, 0.4318) * v4_t1));
-    store(&a[573], v4_t5.store());
+    store(&a[781], v4_t5.store());
     let v4_t6 = v3_4 * X4_00;
-    store(&a[574], v4_t6.store());
-    let w4_t4 = L::load(cpu, load(&a[505]));
-    let w4_t3 = L::load(cpu, load(&a[504]));
+    store(&a[782], v4_t6.store());
+    let w4_t4 = L::load(cpu, load(&a[713]));
+    let w4_t3 = L::load(cpu, load(&a[712]));
     let w4_3 = w3_4
         .madd(
             X4_01,
@@ -360,48 +361,48 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.4318)).madd(w4_t4, L::c(cpu, -0.4318) * w4_t3),
                 ),
         );
-    store(&a[575], w4_3.store());
+    store(&a[783], w4_3.store());
     let wd4_1 = qddr4 + wd3_2;
-    store(&a[576], wd4_1.store());
-    let qdr4 = L::load(cpu, load(&a[469]));
+    store(&a[784], wd4_1.store());
+    let qdr4 = L::load(cpu, load(&a[677]));
     let wd4_t1 = (-qdr4).madd(v3_t1, wd3_0);
-    store(&a[577], wd4_t1.store());
-    let v3_0 = L::load(cpu, load(&a[481]));
+    store(&a[785], wd4_t1.store());
+    let v3_0 = L::load(cpu, load(&a[689]));
     let wd4_t2 = qdr4.madd(v3_0, wd3_t1);
-    store(&a[578], wd4_t2.store());
+    store(&a[786], wd4_t2.store());
     let wd4_t4 = (-qdr4).madd(v3_3, wd3_4);
-    store(&a[579], wd4_t4.store());
+    store(&a[787], wd4_t4.store());
     let wd4_t5 = X4_00 * wd4_t1;
-    store(&a[580], wd4_t5.store());
+    store(&a[788], wd4_t5.store());
     let wd4_t6 = X4_01 * wd4_t2;
-    store(&a[581], wd4_t6.store());
+    store(&a[789], wd4_t6.store());
     let wd4_0 = wd4_t5 - wd4_t6;
-    store(&a[582], wd4_0.store());
-    let v4_0 = L::load(cpu, load(&a[497]));
-    let w4_0 = L::load(cpu, load(&a[503]));
+    store(&a[790], wd4_0.store());
+    let v4_0 = L::load(cpu, load(&a[705]));
+    let w4_0 = L::load(cpu, load(&a[711]));
     let e4_0 = v4_0 - w4_0;
-    store(&a[583], e4_0.store());
+    store(&a[791], e4_0.store());
     let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
-    store(&a[584], f4_1_t1.store());
-    let v4_1 = L::load(cpu, load(&a[494]));
+    store(&a[792], f4_1_t1.store());
+    let v4_1 = L::load(cpu, load(&a[702]));
     let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
-    store(&a[585], f4_1_t2.store());
+    store(&a[793], f4_1_t2.store());
     let f4_1_t12 = w4_0 * f4_1_t2;
-    store(&a[586], f4_1_t12.store());
+    store(&a[794], f4_1_t12.store());
     let n1653 = wd4_t6 - wd4_t5;
-    store(&a[587], n1653.store());
+    store(&a[795], n1653.store());
     let v5_4 = v4_t6 - v4_t5;
-    store(&a[588], v5_4.store());
-    let qdr5 = L::load(cpu, load(&a[528]));
+    store(&a[796], v5_4.store());
+    let qdr5 = L::load(cpu, load(&a[736]));
     let wd5_t2 = qdr5.madd(v4_1, wd4_0);
-    store(&a[589], wd5_t2.store());
+    store(&a[797], wd5_t2.store());
     let wd5_t3 = qdr5.madd(v4_t2 - v4_t1, wd4_1);
-    store(&a[590], wd5_t3.store());
-    let X5_00 = L::load(cpu, load(&a[507]));
+    store(&a[798], wd5_t3.store());
+    let X5_00 = L::load(cpu, load(&a[715]));
     let wd5_t9 = X5_00 * wd5_t3;
-    store(&a[591], wd5_t9.store());
+    store(&a[799], wd5_t9.store());
     let n1797 = L::c(cpu, 0.1) * wd5_t9;
-    store(&a[592], n1797.store());
+    store(&a[800], n1797.store());
 }
 /// Task 3 `v_4..9+w_4..9+X_7..9+…`: 120 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
@@ -418,176 +419,176 @@ fn task_3_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d6 = L::load(cpu, load(&a[41]));
-    let q_d6 = L::load(cpu, load(&a[29]));
-    let q6 = L::load(cpu, load(&a[5]));
-    let lambda6 = L::load(cpu, load(&a[65]));
+    let qd_d6 = L::load(cpu, load(&a[39]));
+    let q_d6 = L::load(cpu, load(&a[37]));
+    let q6 = L::load(cpu, load(&a[33]));
+    let lambda6 = L::load(cpu, load(&a[161]));
     let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
-    store(&a[608], qdr6.store());
-    let qd6 = L::load(cpu, load(&a[17]));
+    store(&a[816], qdr6.store());
+    let qd6 = L::load(cpu, load(&a[35]));
     let s6 = qd6 - qdr6;
-    store(&a[609], s6.store());
-    let qd_d7 = L::load(cpu, load(&a[42]));
-    let q_d7 = L::load(cpu, load(&a[30]));
-    let q7 = L::load(cpu, load(&a[6]));
-    let lambda7 = L::load(cpu, load(&a[66]));
+    store(&a[817], s6.store());
+    let qd_d7 = L::load(cpu, load(&a[54]));
+    let q_d7 = L::load(cpu, load(&a[52]));
+    let q7 = L::load(cpu, load(&a[48]));
+    let lambda7 = L::load(cpu, load(&a[192]));
     let qdr7 = (-lambda7).madd(q7 - q_d7, qd_d7);
-    store(&a[610], qdr7.store());
-    let qd7 = L::load(cpu, load(&a[18]));
+    store(&a[818], qdr7.store());
+    let qd7 = L::load(cpu, load(&a[50]));
     let s7 = qd7 - qdr7;
-    store(&a[611], s7.store());
-    let qd_d8 = L::load(cpu, load(&a[43]));
-    let q_d8 = L::load(cpu, load(&a[31]));
-    let q8 = L::load(cpu, load(&a[7]));
-    let lambda8 = L::load(cpu, load(&a[67]));
+    store(&a[819], s7.store());
+    let qd_d8 = L::load(cpu, load(&a[55]));
+    let q_d8 = L::load(cpu, load(&a[53]));
+    let q8 = L::load(cpu, load(&a[49]));
+    let lambda8 = L::load(cpu, load(&a[193]));
     let qdr8 = (-lambda8).madd(q8 - q_d8, qd_d8);
-    store(&a[612], qdr8.store());
-    let qd8 = L::load(cpu, load(&a[19]));
+    store(&a[820], qdr8.store());
+    let qd8 = L::load(cpu, load(&a[51]));
     let s8 = qd8 - qdr8;
-    store(&a[613], s8.store());
-    let v4_t3 = L::load(cpu, load(&a[498]));
-    let v4_t4 = L::load(cpu, load(&a[499]));
+    store(&a[821], s8.store());
+    let v4_t3 = L::load(cpu, load(&a[706]));
+    let v4_t4 = L::load(cpu, load(&a[707]));
     let v4_2 = v4_t3 + v4_t4;
-    store(&a[614], v4_2.store());
-    let w4_t3 = L::load(cpu, load(&a[504]));
-    let w4_t4 = L::load(cpu, load(&a[505]));
+    store(&a[822], v4_2.store());
+    let w4_t3 = L::load(cpu, load(&a[712]));
+    let w4_t4 = L::load(cpu, load(&a[713]));
     let w4_2 = w4_t3 + w4_t4;
-    store(&a[615], w4_2.store());
-    let qd5 = L::load(cpu, load(&a[16]));
+    store(&a[823], w4_2.store());
+    let qd5 = L::load(cpu, load(&a[34]));
     let v5_t1 = qd5 + v4_2;
-    store(&a[616], v5_t1.store());
-    let v4_0 = L::load(cpu, load(&a[497]));
-    let X5_00 = L::load(cpu, load(&a[507]));
+    store(&a[824], v5_t1.store());
+    let v4_0 = L::load(cpu, load(&a[705]));
+    let X5_00 = L::load(cpu, load(&a[715]));
     let v5_t2 = v4_0 * X5_00;
-    store(&a[617], v5_t2.store());
-    let v4_1 = L::load(cpu, load(&a[494]));
-    let X5_01 = L::load(cpu, load(&a[506]));
+    store(&a[825], v5_t2.store());
+    let v4_1 = L::load(cpu, load(&a[702]));
+    let X5_01 = L::load(cpu, load(&a[714]));
     let v5_t3 = v4_1 * X5_01;
-    store(&a[618], v5_t3.store());
+    store(&a[826], v5_t3.store());
     let v5_0 = v5_t2 + v5_t3;
-    store(&a[619], v5_0.store());
+    store(&a[827], v5_0.store());
     let v5_t4 = v4_0 * X5_01;
-    store(&a[620], v5_t4.store());
+    store(&a[828], v5_t4.store());
     let v5_t5 = v4_1 * X5_00;
-    store(&a[621], v5_t5.store());
+    store(&a[829], v5_t5.store());
     let v5_2 = v5_t5 - v5_t4;
-    store(&a[622], v5_2.store());
-    let qdr5 = L::load(cpu, load(&a[528]));
+    store(&a[830], v5_2.store());
+    let qdr5 = L::load(cpu, load(&a[736]));
     let w5_t1 = qdr5 + w4_2;
-    store(&a[623], w5_t1.store());
-    let w5_t5 = L::load(cpu, load(&a[512]));
-    let w5_t4 = L::load(cpu, load(&a[511]));
+    store(&a[831], w5_t1.store());
+    let w5_t5 = L::load(cpu, load(&a[720]));
+    let w5_t4 = L::load(cpu, load(&a[719]));
     let w5_2 = w5_t5 - w5_t4;
-    store(&a[624], w5_2.store());
+    store(&a[832], w5_2.store());
     let v6_1 = qd6 + v5_2;
-    store(&a[625], v6_1.store());
-    let X6_00 = L::load(cpu, load(&a[531]));
+    store(&a[833], v6_1.store());
+    let X6_00 = L::load(cpu, load(&a[739]));
     let v6_t1 = v5_0 * X6_00;
-    store(&a[626], v6_t1.store());
-    let X6_01 = L::load(cpu, load(&a[530]));
+    store(&a[834], v6_t1.store());
+    let X6_01 = L::load(cpu, load(&a[738]));
     let v6_t2 = v5_t1 * X6_01;
-    store(&a[627], v6_t2.store());
+    store(&a[835], v6_t2.store());
     let v6_0 = v6_t1 - v6_t2;
-    store(&a[628], v6_0.store());
+    store(&a[836], v6_0.store());
     let v6_t3 = v5_0 * X6_01;
-    store(&a[629], v6_t3.store());
+    store(&a[837], v6_t3.store());
     let v6_t4 = v5_t1 * X6_00;
-    store(&a[630], v6_t4.store());
+    store(&a[838], v6_t4.store());
     let v6_2 = v6_t3 + v6_t4;
-    store(&a[631], v6_2.store());
+    store(&a[839], v6_2.store());
     let w6_1 = qdr6 + w5_2;
-    store(&a[632], w6_1.store());
-    let w5_0 = L::load(cpu, load(&a[510]));
+    store(&a[840], w6_1.store());
+    let w5_0 = L::load(cpu, load(&a[718]));
     let w6_t1 = w5_0 * X6_00;
-    store(&a[633], w6_t1.store());
+    store(&a[841], w6_t1.store());
     let w6_t2 = w5_t1 * X6_01;
-    store(&a[634], w6_t2.store());
+    store(&a[842], w6_t2.store());
     let w6_0 = w6_t1 - w6_t2;
-    store(&a[635], w6_0.store());
+    store(&a[843], w6_0.store());
     let w6_t3 = w5_0 * X6_01;
-    store(&a[636], w6_t3.store());
+    store(&a[844], w6_t3.store());
     let w6_t4 = w5_t1 * X6_00;
-    store(&a[637], w6_t4.store());
+    store(&a[845], w6_t4.store());
     let w6_2 = w6_t3 + w6_t4;
-    store(&a[638], w6_2.store());
+    store(&a[846], w6_2.store());
     let sincos_q7 = q7.sin_cos();
     let X7_01 = sincos_q7.0;
-    store(&a[639], X7_01.store());
+    store(&a[847], X7_01.store());
     let X7_00 = sincos_q7.1;
-    store(&a[640], X7_00.store());
+    store(&a[848], X7_00.store());
     let v7_1 = qd7 + v6_2;
-    store(&a[641], v7_1.store());
+    store(&a[849], v7_1.store());
     let v7_t1 = v6_0 * X7_00;
-    store(&a[642], v7_t1.store());
+    store(&a[850], v7_t1.store());
     let v7_t2 = v6_1 * X7_01;
-    store(&a[643], v7_t2.store());
+    store(&a[851], v7_t2.store());
     let v7_0 = v7_t1 + v7_t2;
-    store(&a[644], v7_0.store());
+    store(&a[852], v7_0.store());
     let v7_t3 = v6_0 * X7_01;
-    store(&a[645], v7_t3.store());
+    store(&a[853], v7_t3.store());
     let v7_t4 = v6_1 * X7_00;
-    store(&a[646], v7_t4.store());
+    store(&a[854], v7_t4.store());
     let v7_2 = v7_t3 - v7_t4;
-    store(&a[647], v7_2.store());
+    store(&a[855], v7_2.store());
     let w7_1 = qdr7 + w6_2;
-    store(&a[648], w7_1.store());
+    store(&a[856], w7_1.store());
     let w7_t1 = w6_0 * X7_00;
-    store(&a[649], w7_t1.store());
+    store(&a[857], w7_t1.store());
     let w7_t2 = w6_1 * X7_01;
-    store(&a[650], w7_t2.store());
+    store(&a[858], w7_t2.store());
     let w7_0 = w7_t1 + w7_t2;
-    store(&a[651], w7_0.store());
+    store(&a[859], w7_0.store());
     let w7_t3 = w6_0 * X7_01;
-    store(&a[652], w7_t3.store());
+    store(&a[860], w7_t3.store());
     let w7_t4 = w6_1 * X7_00;
-    store(&a[653], w7_t4.store());
+    store(&a[861], w7_t4.store());
     let w7_2 = w7_t3 - w7_t4;
-    store(&a[654], w7_2.store());
+    store(&a[862], w7_2.store());
     let sincos_q8 = q8.sin_cos();
     let X8_01 = sincos_q8.0;
-    store(&a[655], X8_01.store());
+    store(&a[863], X8_01.store());
     let X8_00 = sincos_q8.1;
-    store(&a[656], X8_00.store());
+    store(&a[864], X8_00.store());
     let v8_2 = qd8 + v7_2;
-    store(&a[657], v8_2.store());
+    store(&a[865], v8_2.store());
     let v8_0 = v7_1.madd(X8_01, v7_0 * X8_00);
-    store(&a[658], v8_0.store());
+    store(&a[866], v8_0.store());
     let v8_t1 = v7_0 * X8_01;
-    store(&a[659], v8_t1.store());
+    store(&a[867], v8_t1.store());
     let v8_t2 = v7_1 * X8_00;
-    store(&a[660], v8_t2.store());
+    store(&a[868], v8_t2.store());
     let v8_1 = v8_t2 - v8_t1;
-    store(&a[661], v8_1.store());
+    store(&a[869], v8_1.store());
     let w8_2 = qdr8 + w7_2;
-    store(&a[662], w8_2.store());
+    store(&a[870], w8_2.store());
     let w8_0 = w7_1.madd(X8_01, w7_0 * X8_00);
-    store(&a[663], w8_0.store());
+    store(&a[871], w8_0.store());
     let w8_t1 = w7_0 * X8_01;
-    store(&a[664], w8_t1.store());
+    store(&a[872], w8_t1.store());
     let w8_t2 = w7_1 * X8_00;
-    store(&a[665], w8_t2.store());
+    store(&a[873], w8_t2.store());
     let w8_1 = w8_t2 - w8_t1;
-    store(&a[666], w8_1.store());
-    let q9 = L::load(cpu, load(&a[8]));
+    store(&a[874], w8_1.store());
+    let q9 = L::load(cpu, load(&a[64]));
     let sincos_q9 = q9.sin_cos();
     let X9_01 = sincos_q9.0;
-    store(&a[667], X9_01.store());
+    store(&a[875], X9_01.store());
     let X9_00 = sincos_q9.1;
-    store(&a[668], X9_00.store());
+    store(&a[876], X9_00.store());
     let v9_t4 = v8_0 * X9_01;
-    store(&a[669], v9_t4.store());
+    store(&a[877], v9_t4.store());
     let v9_t5 = v8_1 * X9_00;
-    store(&a[670], v9_t5.store());
+    store(&a[878], v9_t5.store());
     let v9_2 = v9_t5 - v9_t4;
-    store(&a[671], v9_2.store());
+    store(&a[879], v9_2.store());
     let w9_t4 = w8_0 * X9_01;
-    store(&a[672], w9_t4.store());
+    store(&a[880], w9_t4.store());
     let w9_t5 = w8_1 * X9_00;
-    store(&a[673], w9_t5.store());
+    store(&a[881], w9_t5.store());
     let w9_2 = w9_t5 - w9_t4;
-    store(&a[674], w9_2.store());
+    store(&a[882], w9_2.store());
     let n3651 = L::c(cpu, 0.0203) * w9_t5;
-    store(&a[675], n3651.store());
+    store(&a[883], n3651.store());
 }
 /// Task 4 `wd_2..8+f_3^1,7..8,10,4^5,5^8,6^1..3,9,7^1..2,4..6,8,8^7+…`: 146 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
@@ -604,46 +605,46 @@ fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d5 = L::load(cpu, load(&a[52]));
-    let qd_d5 = L::load(cpu, load(&a[40]));
-    let qd5 = L::load(cpu, load(&a[16]));
-    let lambda5 = L::load(cpu, load(&a[64]));
+    let qdd_d5 = L::load(cpu, load(&a[40]));
+    let qd_d5 = L::load(cpu, load(&a[38]));
+    let qd5 = L::load(cpu, load(&a[34]));
+    let lambda5 = L::load(cpu, load(&a[160]));
     let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
-    let qdd_d6 = L::load(cpu, load(&a[53]));
-    let qd_d6 = L::load(cpu, load(&a[41]));
-    let qd6 = L::load(cpu, load(&a[17]));
-    let lambda6 = L::load(cpu, load(&a[65]));
+    let qdd_d6 = L::load(cpu, load(&a[41]));
+    let qd_d6 = L::load(cpu, load(&a[39]));
+    let qd6 = L::load(cpu, load(&a[35]));
+    let lambda6 = L::load(cpu, load(&a[161]));
     let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
-    let qdd_d7 = L::load(cpu, load(&a[54]));
-    let qd_d7 = L::load(cpu, load(&a[42]));
-    let qd7 = L::load(cpu, load(&a[18]));
-    let lambda7 = L::load(cpu, load(&a[66]));
+    let qdd_d7 = L::load(cpu, load(&a[56]));
+    let qd_d7 = L::load(cpu, load(&a[54]));
+    let qd7 = L::load(cpu, load(&a[50]));
+    let lambda7 = L::load(cpu, load(&a[192]));
     let qddr7 = (-lambda7).madd(qd7 - qd_d7, qdd_d7);
-    let qdd_d8 = L::load(cpu, load(&a[55]));
-    let qd_d8 = L::load(cpu, load(&a[43]));
-    let qd8 = L::load(cpu, load(&a[19]));
-    let lambda8 = L::load(cpu, load(&a[67]));
+    let qdd_d8 = L::load(cpu, load(&a[57]));
+    let qd_d8 = L::load(cpu, load(&a[55]));
+    let qd8 = L::load(cpu, load(&a[51]));
+    let lambda8 = L::load(cpu, load(&a[193]));
     let qddr8 = (-lambda8).madd(qd8 - qd_d8, qdd_d8);
-    let X2_01 = L::load(cpu, load(&a[470]));
+    let X2_01 = L::load(cpu, load(&a[678]));
     let wd2_3 = L::c(cpu, 9.81) * X2_01;
-    store(&a[688], wd2_3.store());
-    let qddr2 = L::load(cpu, load(&a[544]));
-    let X2_00 = L::load(cpu, load(&a[471]));
+    store(&a[896], wd2_3.store());
+    let qddr2 = L::load(cpu, load(&a[752]));
+    let X2_00 = L::load(cpu, load(&a[679]));
     let wd2_4 = L::c(cpu, 9.81).madd(X2_00, L::c(cpu, 0.4318) * qddr2);
-    store(&a[689], wd2_4.store());
-    let qdr3 = L::load(cpu, load(&a[468]));
-    let qd2 = L::load(cpu, load(&a[13]));
+    store(&a[897], wd2_4.store());
+    let qdr3 = L::load(cpu, load(&a[676]));
+    let qd2 = L::load(cpu, load(&a[3]));
     let wd3_t4 = L::c(cpu, 0.4318).madd(qd2 * qdr3, wd2_3);
-    let X3_00 = L::load(cpu, load(&a[477]));
-    let wd3_t7 = L::load(cpu, load(&a[566]));
-    let n868 = L::load(cpu, load(&a[568]));
-    let X3_01 = L::load(cpu, load(&a[476]));
+    let X3_00 = L::load(cpu, load(&a[685]));
+    let wd3_t7 = L::load(cpu, load(&a[774]));
+    let n868 = L::load(cpu, load(&a[776]));
+    let X3_01 = L::load(cpu, load(&a[684]));
     let wd3_3 = wd2_4
         .madd(X3_01, X3_00.madd(wd3_t4, (-L::c(cpu, 0.15005)).madd(wd3_t7, n868)));
-    store(&a[690], wd3_3.store());
-    let wd3_t1 = L::load(cpu, load(&a[562]));
-    let wd3_t6 = L::load(cpu, load(&a[564]));
-    let wd3_t5 = L::load(cpu, load(&a[563]));
+    store(&a[898], wd3_3.store());
+    let wd3_t1 = L::load(cpu, load(&a[770]));
+    let wd3_t6 = L::load(cpu, load(&a[772]));
+    let wd3_t5 = L::load(cpu, load(&a[771]));
     let wd3_5 = wd2_4
         .madd(
             X3_00,
@@ -658,50 +659,50 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[691], wd3_5.store());
-    let v3_3 = L::load(cpu, load(&a[556]));
-    let w3_3 = L::load(cpu, load(&a[559]));
+    store(&a[899], wd3_5.store());
+    let v3_3 = L::load(cpu, load(&a[764]));
+    let w3_3 = L::load(cpu, load(&a[767]));
     let e3_3 = v3_3 - w3_3;
-    store(&a[692], e3_3.store());
-    let v3_4 = L::load(cpu, load(&a[557]));
+    store(&a[900], e3_3.store());
+    let v3_4 = L::load(cpu, load(&a[765]));
     let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
-    store(&a[693], f3_1_t5.store());
-    let v3_5 = L::load(cpu, load(&a[558]));
+    store(&a[901], f3_1_t5.store());
+    let v3_5 = L::load(cpu, load(&a[766]));
     let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
-    store(&a[694], f3_1_t6.store());
-    let w3_t4 = L::load(cpu, load(&a[489]));
-    let w3_t5 = L::load(cpu, load(&a[490]));
+    store(&a[902], f3_1_t6.store());
+    let w3_t4 = L::load(cpu, load(&a[697]));
+    let w3_t5 = L::load(cpu, load(&a[698]));
     let f3_1_t7 = w3_t4 - w3_t5;
-    store(&a[695], f3_1_t7.store());
+    store(&a[903], f3_1_t7.store());
     let f3_1_t14 = f3_1_t5 * f3_1_t7;
-    store(&a[696], f3_1_t14.store());
-    let w3_0 = L::load(cpu, load(&a[488]));
+    store(&a[904], f3_1_t14.store());
+    let w3_0 = L::load(cpu, load(&a[696]));
     let n940 = w3_0 * f3_1_t6;
-    store(&a[697], n940.store());
+    store(&a[905], n940.store());
     let f3_7_t1 = L::c(cpu, 2.0) * (w3_0 * f3_1_t5);
-    store(&a[698], f3_7_t1.store());
+    store(&a[906], f3_7_t1.store());
     let f3_8_t1 = L::c(cpu, 2.0) * f3_1_t14;
-    let w3_t1 = L::load(cpu, load(&a[485]));
+    let w3_t1 = L::load(cpu, load(&a[693]));
     let f3_8_t2 = L::c(cpu, 2.0) * (w3_t1 * f3_1_t6);
-    store(&a[699], f3_8_t2.store());
+    store(&a[907], f3_8_t2.store());
     let n1140 = f3_8_t2 - f3_8_t1;
-    store(&a[700], n1140.store());
+    store(&a[908], n1140.store());
     let f3_10_3 = wd3_3 + (f3_8_t1 - f3_8_t2);
-    store(&a[701], f3_10_3.store());
+    store(&a[909], f3_10_3.store());
     let n1237 = e3_3 * f3_10_3;
-    store(&a[702], n1237.store());
-    let qdr4 = L::load(cpu, load(&a[469]));
+    store(&a[910], n1237.store());
+    let qdr4 = L::load(cpu, load(&a[677]));
     let wd4_t3 = qdr4.madd(v3_4, wd3_3);
-    store(&a[703], wd4_t3.store());
-    let X4_01 = L::load(cpu, load(&a[492]));
-    let wd4_t1 = L::load(cpu, load(&a[577]));
+    store(&a[911], wd4_t3.store());
+    let X4_01 = L::load(cpu, load(&a[700]));
+    let wd4_t1 = L::load(cpu, load(&a[785]));
     let wd4_t7 = X4_01 * wd4_t1;
-    let X4_00 = L::load(cpu, load(&a[493]));
-    let wd4_t2 = L::load(cpu, load(&a[578]));
+    let X4_00 = L::load(cpu, load(&a[701]));
+    let wd4_t2 = L::load(cpu, load(&a[786]));
     let wd4_t8 = X4_00 * wd4_t2;
     let wd4_2 = wd4_t7 + wd4_t8;
-    store(&a[704], wd4_2.store());
-    let wd4_t4 = L::load(cpu, load(&a[579]));
+    store(&a[912], wd4_2.store());
+    let wd4_t4 = L::load(cpu, load(&a[787]));
     let wd4_3 = X4_01
         .madd(
             wd4_t4,
@@ -711,154 +712,154 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.4318)).madd(wd4_t8, L::c(cpu, -0.4318) * wd4_t7),
                 ),
         );
-    store(&a[705], wd4_3.store());
-    let f4_1_t12 = L::load(cpu, load(&a[586]));
+    store(&a[913], wd4_3.store());
+    let f4_1_t12 = L::load(cpu, load(&a[794]));
     let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_2);
-    store(&a[706], f4_5_0.store());
+    store(&a[914], f4_5_0.store());
     let wd5_t1 = qddr5 + wd4_2;
-    store(&a[707], wd5_t1.store());
-    let qdr5 = L::load(cpu, load(&a[528]));
+    store(&a[915], wd5_t1.store());
+    let qdr5 = L::load(cpu, load(&a[736]));
     let wd5_t4 = qdr5.madd(v3_5, wd4_3);
-    store(&a[708], wd5_t4.store());
-    let v4_3 = L::load(cpu, load(&a[572]));
+    store(&a[916], wd5_t4.store());
+    let v4_3 = L::load(cpu, load(&a[780]));
     let wd5_t5 = (-qdr5).madd(v4_3, wd3_5);
-    store(&a[709], wd5_t5.store());
-    let X5_00 = L::load(cpu, load(&a[507]));
-    let wd5_t2 = L::load(cpu, load(&a[589]));
+    store(&a[917], wd5_t5.store());
+    let X5_00 = L::load(cpu, load(&a[715]));
+    let wd5_t2 = L::load(cpu, load(&a[797]));
     let wd5_t6 = X5_00 * wd5_t2;
-    let X5_01 = L::load(cpu, load(&a[506]));
-    let wd5_t3 = L::load(cpu, load(&a[590]));
+    let X5_01 = L::load(cpu, load(&a[714]));
+    let wd5_t3 = L::load(cpu, load(&a[798]));
     let wd5_t7 = X5_01 * wd5_t3;
     let wd5_0 = wd5_t6 + wd5_t7;
-    store(&a[710], wd5_0.store());
+    store(&a[918], wd5_0.store());
     let wd5_t8 = X5_01 * wd5_t2;
-    store(&a[711], wd5_t8.store());
-    let wd5_t9 = L::load(cpu, load(&a[591]));
+    store(&a[919], wd5_t8.store());
+    let wd5_t9 = L::load(cpu, load(&a[799]));
     let wd5_2 = wd5_t9 - wd5_t8;
-    store(&a[712], wd5_2.store());
+    store(&a[920], wd5_2.store());
     let n1807 = (-L::c(cpu, 0.1)).madd(wd5_t7, L::c(cpu, -0.1) * wd5_t6);
-    store(&a[713], n1807.store());
+    store(&a[921], n1807.store());
     let n2078 = wd5_t8 - wd5_t9;
-    store(&a[714], n2078.store());
+    store(&a[922], n2078.store());
     let wd6_1 = qddr6 + wd5_2;
-    store(&a[715], wd6_1.store());
-    let v5_t1 = L::load(cpu, load(&a[616]));
-    let qdr6 = L::load(cpu, load(&a[608]));
+    store(&a[923], wd6_1.store());
+    let v5_t1 = L::load(cpu, load(&a[824]));
+    let qdr6 = L::load(cpu, load(&a[816]));
     let wd6_t1 = (-qdr6).madd(v5_t1, wd5_0);
-    let v5_0 = L::load(cpu, load(&a[619]));
+    let v5_0 = L::load(cpu, load(&a[827]));
     let wd6_t2 = qdr6.madd(v5_0, wd5_t1);
-    let X6_00 = L::load(cpu, load(&a[531]));
+    let X6_00 = L::load(cpu, load(&a[739]));
     let wd6_t5 = X6_00 * wd6_t1;
-    store(&a[716], wd6_t5.store());
-    let X6_01 = L::load(cpu, load(&a[530]));
+    store(&a[924], wd6_t5.store());
+    let X6_01 = L::load(cpu, load(&a[738]));
     let wd6_t6 = X6_01 * wd6_t2;
-    store(&a[717], wd6_t6.store());
+    store(&a[925], wd6_t6.store());
     let wd6_0 = wd6_t5 - wd6_t6;
-    store(&a[718], wd6_0.store());
+    store(&a[926], wd6_0.store());
     let wd6_t7 = X6_01 * wd6_t1;
-    store(&a[719], wd6_t7.store());
+    store(&a[927], wd6_t7.store());
     let wd6_t8 = X6_00 * wd6_t2;
-    store(&a[720], wd6_t8.store());
+    store(&a[928], wd6_t8.store());
     let wd6_2 = wd6_t7 + wd6_t8;
-    store(&a[721], wd6_2.store());
-    let v6_0 = L::load(cpu, load(&a[628]));
+    store(&a[929], wd6_2.store());
+    let v6_0 = L::load(cpu, load(&a[836]));
     let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
-    store(&a[722], f6_1_t1.store());
-    let v6_2 = L::load(cpu, load(&a[631]));
+    store(&a[930], f6_1_t1.store());
+    let v6_2 = L::load(cpu, load(&a[839]));
     let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
-    store(&a[723], f6_1_t3.store());
-    let w6_t2 = L::load(cpu, load(&a[634]));
-    let w6_t1 = L::load(cpu, load(&a[633]));
+    store(&a[931], f6_1_t3.store());
+    let w6_t2 = L::load(cpu, load(&a[842]));
+    let w6_t1 = L::load(cpu, load(&a[841]));
     let f6_1_t6 = w6_t2 - w6_t1;
-    store(&a[724], f6_1_t6.store());
-    let w6_2 = L::load(cpu, load(&a[638]));
+    store(&a[932], f6_1_t6.store());
+    let w6_2 = L::load(cpu, load(&a[846]));
     let f6_1_t10 = w6_2 * f6_1_t1;
-    store(&a[725], f6_1_t10.store());
+    store(&a[933], f6_1_t10.store());
     let f6_1_t11 = f6_1_t3 * f6_1_t6;
-    store(&a[726], f6_1_t11.store());
+    store(&a[934], f6_1_t11.store());
     let f6_2_1 = wd6_1 + (f6_1_t10 + f6_1_t11);
-    store(&a[727], f6_2_1.store());
+    store(&a[935], f6_2_1.store());
     let f6_3_1 = f6_1_t11 - f6_1_t10;
-    store(&a[728], f6_3_1.store());
+    store(&a[936], f6_3_1.store());
     let n2590 = wd6_t6 - wd6_t5;
-    store(&a[729], n2590.store());
+    store(&a[937], n2590.store());
     let wd7_1 = qddr7 + wd6_2;
-    store(&a[730], wd7_1.store());
-    let v6_1 = L::load(cpu, load(&a[625]));
-    let qdr7 = L::load(cpu, load(&a[610]));
+    store(&a[938], wd7_1.store());
+    let v6_1 = L::load(cpu, load(&a[833]));
+    let qdr7 = L::load(cpu, load(&a[818]));
     let wd7_t1 = qdr7.madd(v6_1, wd6_0);
-    let v6_t1 = L::load(cpu, load(&a[626]));
-    let v6_t2 = L::load(cpu, load(&a[627]));
+    let v6_t1 = L::load(cpu, load(&a[834]));
+    let v6_t2 = L::load(cpu, load(&a[835]));
     let wd7_t2 = qdr7.madd(v6_t2 - v6_t1, wd6_1);
-    let X7_00 = L::load(cpu, load(&a[640]));
+    let X7_00 = L::load(cpu, load(&a[848]));
     let wd7_t5 = X7_00 * wd7_t1;
-    let X7_01 = L::load(cpu, load(&a[639]));
+    let X7_01 = L::load(cpu, load(&a[847]));
     let wd7_t6 = X7_01 * wd7_t2;
     let wd7_0 = wd7_t5 + wd7_t6;
-    store(&a[731], wd7_0.store());
+    store(&a[939], wd7_0.store());
     let wd7_t7 = X7_01 * wd7_t1;
     let wd7_t8 = X7_00 * wd7_t2;
     let wd7_2 = wd7_t7 - wd7_t8;
-    store(&a[732], wd7_2.store());
+    store(&a[940], wd7_2.store());
     let n2730 = (-L::c(cpu, 0.2)).madd(wd7_t7, L::c(cpu, 0.2) * wd7_t8);
-    store(&a[733], n2730.store());
+    store(&a[941], n2730.store());
     let n2737 = L::c(cpu, 0.2).madd(wd7_t6, L::c(cpu, 0.2) * wd7_t5);
-    store(&a[734], n2737.store());
-    let v7_0 = L::load(cpu, load(&a[644]));
-    let w7_0 = L::load(cpu, load(&a[651]));
+    store(&a[942], n2737.store());
+    let v7_0 = L::load(cpu, load(&a[852]));
+    let w7_0 = L::load(cpu, load(&a[859]));
     let e7_0 = v7_0 - w7_0;
-    store(&a[735], e7_0.store());
-    let v7_2 = L::load(cpu, load(&a[647]));
-    let w7_2 = L::load(cpu, load(&a[654]));
+    store(&a[943], e7_0.store());
+    let v7_2 = L::load(cpu, load(&a[855]));
+    let w7_2 = L::load(cpu, load(&a[862]));
     let e7_2 = v7_2 - w7_2;
-    store(&a[736], e7_2.store());
+    store(&a[944], e7_2.store());
     let f7_1_t1 = L::c(cpu, 0.5) * v7_0;
-    store(&a[737], f7_1_t1.store());
+    store(&a[945], f7_1_t1.store());
     let f7_1_t3 = L::c(cpu, 0.5) * v7_2;
-    store(&a[738], f7_1_t3.store());
-    let w7_1 = L::load(cpu, load(&a[648]));
+    store(&a[946], f7_1_t3.store());
+    let w7_1 = L::load(cpu, load(&a[856]));
     let f7_1_t9 = w7_1 * f7_1_t3;
-    store(&a[739], f7_1_t9.store());
+    store(&a[947], f7_1_t9.store());
     let f7_1_t10 = w7_2 * f7_1_t1;
-    store(&a[740], f7_1_t10.store());
+    store(&a[948], f7_1_t10.store());
     let f7_1_t11 = w7_0 * f7_1_t3;
-    store(&a[741], f7_1_t11.store());
+    store(&a[949], f7_1_t11.store());
     let f7_1_t12 = w7_1 * f7_1_t1;
-    store(&a[742], f7_1_t12.store());
+    store(&a[950], f7_1_t12.store());
     let f7_2_1 = wd7_1 + (f7_1_t10 - f7_1_t11);
-    store(&a[743], f7_2_1.store());
+    store(&a[951], f7_2_1.store());
     let f7_4_t2 = w7_0 * f7_1_t1;
-    store(&a[744], f7_4_t2.store());
+    store(&a[952], f7_4_t2.store());
     let f7_4_t8 = L::c(cpu, 2.0) * f7_1_t9;
-    store(&a[745], f7_4_t8.store());
+    store(&a[953], f7_4_t8.store());
     let f7_5_t1 = w7_2 * f7_1_t3;
-    store(&a[746], f7_5_t1.store());
+    store(&a[954], f7_5_t1.store());
     let f7_6_t2 = L::c(cpu, 2.0) * f7_1_t12;
     let f7_6_1 = wd7_2 - f7_6_t2;
-    store(&a[747], f7_6_1.store());
+    store(&a[955], f7_6_1.store());
     let f7_8_3 = f7_6_t2 + (wd7_t8 - wd7_t7);
-    store(&a[748], f7_8_3.store());
+    store(&a[956], f7_8_3.store());
     let f7_8_5 = wd7_0 + f7_4_t8;
-    store(&a[749], f7_8_5.store());
+    store(&a[957], f7_8_5.store());
     let wd8_2 = qddr8 + wd7_2;
-    store(&a[750], wd8_2.store());
-    let v7_1 = L::load(cpu, load(&a[641]));
-    let qdr8 = L::load(cpu, load(&a[612]));
+    store(&a[958], wd8_2.store());
+    let v7_1 = L::load(cpu, load(&a[849]));
+    let qdr8 = L::load(cpu, load(&a[820]));
     let wd8_t1 = qdr8.madd(v7_1, wd7_0);
     let wd8_t2 = (-qdr8).madd(v7_0, wd7_1);
-    let X8_00 = L::load(cpu, load(&a[656]));
-    let X8_01 = L::load(cpu, load(&a[655]));
+    let X8_00 = L::load(cpu, load(&a[864]));
+    let X8_01 = L::load(cpu, load(&a[863]));
     let wd8_0 = X8_01.madd(wd8_t2, X8_00 * wd8_t1);
-    store(&a[751], wd8_0.store());
+    store(&a[959], wd8_0.store());
     let wd8_t5 = X8_01 * wd8_t1;
     let wd8_t6 = X8_00 * wd8_t2;
-    store(&a[752], wd8_t6.store());
+    store(&a[960], wd8_t6.store());
     let wd8_1 = wd8_t6 - wd8_t5;
-    store(&a[753], wd8_1.store());
+    store(&a[961], wd8_1.store());
     let n3222 = L::c(cpu, 0.4318) * wd8_t5;
-    store(&a[754], n3222.store());
+    store(&a[962], n3222.store());
     let n3426 = wd8_t5 - wd8_t6;
-    store(&a[755], n3426.store());
+    store(&a[963], n3426.store());
 }
 /// Task 5 `f_2^1..9+adot_2^1..10+F_2+…`: 227 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 2's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_5(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
@@ -879,36 +880,36 @@ fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let qd2 = L::load(cpu, load(&a[13]));
-    let qdr2 = L::load(cpu, load(&a[467]));
+    let qd2 = L::load(cpu, load(&a[3]));
+    let qdr2 = L::load(cpu, load(&a[675]));
     let s2 = qd2 - qdr2;
-    store(&a[768], s2.store());
+    store(&a[976], s2.store());
     let v2_4 = L::c(cpu, 0.4318) * qd2;
-    let v2_1 = L::load(cpu, load(&a[473]));
+    let v2_1 = L::load(cpu, load(&a[681]));
     let v2_5 = L::c(cpu, -0.4318) * v2_1;
     let w2_4 = L::c(cpu, 0.4318) * qdr2;
-    let wd2_t4 = L::load(cpu, load(&a[549]));
-    let wd2_t5 = L::load(cpu, load(&a[550]));
+    let wd2_t4 = L::load(cpu, load(&a[757]));
+    let wd2_t5 = L::load(cpu, load(&a[758]));
     let wd2_5 = wd2_t4 - wd2_t5;
-    let v2_0 = L::load(cpu, load(&a[472]));
-    let w2_0 = L::load(cpu, load(&a[474]));
+    let v2_0 = L::load(cpu, load(&a[680]));
+    let w2_0 = L::load(cpu, load(&a[682]));
     let e2_0 = v2_0 - w2_0;
-    let w2_1 = L::load(cpu, load(&a[475]));
+    let w2_1 = L::load(cpu, load(&a[683]));
     let e2_1 = v2_1 - w2_1;
     let e2_4 = v2_4 - w2_4;
-    let e2_t1 = L::load(cpu, load(&a[551]));
-    let e2_t2 = L::load(cpu, load(&a[552]));
+    let e2_t1 = L::load(cpu, load(&a[759]));
+    let e2_t2 = L::load(cpu, load(&a[760]));
     let e2_5 = e2_t1 - e2_t2;
     let f2_1_t3 = L::c(cpu, 0.5) * qd2;
     let f2_1_t4 = L::c(cpu, 0.5) * v2_4;
     let f2_1_t5 = L::c(cpu, 0.5) * v2_5;
-    let qdr2_t1 = L::load(cpu, load(&a[466]));
-    let qd_d2 = L::load(cpu, load(&a[37]));
+    let qdr2_t1 = L::load(cpu, load(&a[674]));
+    let qd_d2 = L::load(cpu, load(&a[7]));
     let f2_1_t6 = qdr2_t1 - qd_d2;
-    let f2_1_t2 = L::load(cpu, load(&a[554]));
+    let f2_1_t2 = L::load(cpu, load(&a[762]));
     let f2_1_t7 = f2_1_t2 * f2_1_t6;
     let f2_1_t8 = w2_1 * f2_1_t3;
-    let f2_1_t1 = L::load(cpu, load(&a[553]));
+    let f2_1_t1 = L::load(cpu, load(&a[761]));
     let f2_1_t9 = qdr2 * f2_1_t1;
     let f2_1_t10 = w2_0 * f2_1_t3;
     let f2_1_t11 = w2_1 * f2_1_t1;
@@ -918,26 +919,26 @@ fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f2_1_t15 = f2_1_t4 * f2_1_t6;
     let f2_1_1 = f2_1_t9 + f2_1_t10;
     let f2_2_2 = f2_1_t11 + f2_1_t12;
-    let wd2_0 = L::load(cpu, load(&a[545]));
+    let wd2_0 = L::load(cpu, load(&a[753]));
     let f2_1_0 = wd2_0 + (f2_1_t7 + f2_1_t8);
     let adot2_1_t1 = e2_1 * f2_1_1;
     let adot2_1_t2 = s2 * f2_2_2;
-    let p2_1 = L::load(cpu, load(&a[94]));
+    let p2_1 = L::load(cpu, load(&a[110]));
     let adot2_1 = -(p2_1 * (e2_0.madd(f2_1_0, adot2_1_t1) - adot2_1_t2));
-    store(&a[346], adot2_1.store());
+    store(&a[492], adot2_1.store());
     let f2_2_0 = f2_1_t7 - f2_1_t8;
-    let wd2_1 = L::load(cpu, load(&a[548]));
+    let wd2_1 = L::load(cpu, load(&a[756]));
     let f2_2_1 = wd2_1 + (f2_1_t9 - f2_1_t10);
-    let p2_2 = L::load(cpu, load(&a[95]));
+    let p2_2 = L::load(cpu, load(&a[111]));
     let adot2_2 = -(p2_2 * (adot2_1_t2 + (e2_1.madd(f2_2_1, e2_0 * f2_2_0))));
-    store(&a[347], adot2_2.store());
+    store(&a[493], adot2_2.store());
     let f2_3_t1 = qdr2 * f2_1_t2;
     let f2_3_0 = f2_1_t8 + f2_3_t1;
-    let qddr2 = L::load(cpu, load(&a[544]));
+    let qddr2 = L::load(cpu, load(&a[752]));
     let f2_3_2 = qddr2 + (f2_1_t12 - f2_1_t11);
-    let p2_3 = L::load(cpu, load(&a[96]));
+    let p2_3 = L::load(cpu, load(&a[112]));
     let adot2_3 = -(p2_3 * (s2.madd(f2_3_2, e2_0.madd(f2_3_0, -adot2_1_t1))));
-    store(&a[348], adot2_3.store());
+    store(&a[494], adot2_3.store());
     let f2_4_t1 = L::c(cpu, 2.0) * f2_1_t13;
     let f2_4_t2 = L::c(cpu, 2.0) * (w2_0 * f2_1_t1);
     let f2_4_2 = f2_4_t2 - f2_4_t1;
@@ -945,69 +946,69 @@ fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f2_4_t4 = L::c(cpu, 2.0) * f2_1_t8;
     let f2_4_0 = wd2_1 + (f2_1_t1.madd(f2_1_t6, f2_1_t9 - f2_4_t3));
     let f2_4_1 = wd2_0 + (f2_3_t1 + (f2_1_t7 + f2_4_t4));
-    let p2_4 = L::load(cpu, load(&a[97]));
+    let p2_4 = L::load(cpu, load(&a[113]));
     let adot2_4 = -(p2_4 * (s2.madd(f2_4_2, e2_1.madd(f2_4_1, e2_0 * f2_4_0))));
-    store(&a[349], adot2_4.store());
+    store(&a[495], adot2_4.store());
     let f2_5_1 = L::c(cpu, 2.0).madd(f2_1_t14, -f2_4_t2);
     let f2_5_0 = L::c(cpu, 2.0).madd(f2_1_t12, qddr2);
     let f2_5_2 = wd2_0 + (f2_1_t7 - f2_3_t1);
-    let p2_5 = L::load(cpu, load(&a[98]));
+    let p2_5 = L::load(cpu, load(&a[114]));
     let adot2_5 = -(p2_5 * (s2.madd(f2_5_2, e2_1.madd(f2_5_1, e2_0 * f2_5_0))));
-    store(&a[350], adot2_5.store());
+    store(&a[496], adot2_5.store());
     let f2_6_t1 = f2_1_t3 * f2_1_t6;
     let f2_6_0 = f2_6_t1 + (f2_4_t1 - f2_1_t14);
     let f2_6_1 = (-L::c(cpu, 2.0)).madd(f2_1_t11, qddr2);
     let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t9, wd2_1);
-    let p2_6 = L::load(cpu, load(&a[99]));
+    let p2_6 = L::load(cpu, load(&a[115]));
     let adot2_6 = -(p2_6 * (s2.madd(f2_6_2, e2_1.madd(f2_6_1, e2_0 * f2_6_0))));
-    store(&a[351], adot2_6.store());
+    store(&a[497], adot2_6.store());
     let f2_8_1 = f2_1_t5.madd(f2_1_t6, qdr2 * f2_1_t5);
     let f2_7_t1 = L::c(cpu, 2.0) * (w2_0 * f2_1_t4);
     let f2_7_t2 = L::c(cpu, 2.0) * (w2_0 * f2_1_t5);
-    let f2_7_t3 = L::load(cpu, load(&a[555]));
+    let f2_7_t3 = L::load(cpu, load(&a[763]));
     let f2_7_1 = f2_7_t3 - f2_7_t1;
-    let wd2_4 = L::load(cpu, load(&a[689]));
+    let wd2_4 = L::load(cpu, load(&a[897]));
     let f2_7_2 = wd2_4 - f2_7_t2;
-    let wd2_t3 = L::load(cpu, load(&a[547]));
-    let wd2_t2 = L::load(cpu, load(&a[546]));
+    let wd2_t3 = L::load(cpu, load(&a[755]));
+    let wd2_t2 = L::load(cpu, load(&a[754]));
     let f2_7_5 = f2_4_t3 + (wd2_t2 - wd2_t3);
-    let p2_7 = L::load(cpu, load(&a[100]));
+    let p2_7 = L::load(cpu, load(&a[116]));
     let adot2_7 = -(p2_7
         * (e2_5
             .madd(
                 f2_7_5,
                 e2_4.madd(f2_5_0, s2.madd(f2_7_2, (-e2_0).madd(f2_8_1, e2_1 * f2_7_1))),
             )));
-    store(&a[352], adot2_7.store());
+    store(&a[498], adot2_7.store());
     let f2_8_4 = f2_6_t1 - (f2_1_t14 + f2_4_t2);
     let f2_8_t1 = L::c(cpu, 2.0) * (w2_1 * f2_1_t5);
     let f2_8_0 = wd2_5 + f2_7_t1;
-    let wd2_3 = L::load(cpu, load(&a[688]));
+    let wd2_3 = L::load(cpu, load(&a[896]));
     let f2_8_2 = L::c(cpu, -2.0).madd(f2_1_t15, -f2_8_t1) - wd2_3;
     let f2_8_5 = wd2_0 + f2_4_t4;
-    let p2_8 = L::load(cpu, load(&a[101]));
+    let p2_8 = L::load(cpu, load(&a[117]));
     let adot2_8 = -(p2_8
         * (e2_5
             .madd(
                 f2_8_5,
                 e2_4.madd(f2_8_4, s2.madd(f2_8_2, e2_1.madd(f2_8_1, e2_0 * f2_8_0))),
             )));
-    store(&a[353], adot2_8.store());
+    store(&a[499], adot2_8.store());
     let f2_9_5 = L::c(cpu, -2.0).madd(f2_1_t13, -f2_4_t2);
     let f2_9_0 = f2_7_t2 - wd2_4;
     let f2_9_1 = wd2_3 + ((-qdr2).madd(f2_1_t4, f2_1_t15 + f2_8_t1));
     let f2_9_4 = f2_3_t1 - f2_1_t7 - wd2_0;
-    let p2_9 = L::load(cpu, load(&a[102]));
+    let p2_9 = L::load(cpu, load(&a[118]));
     let adot2_9 = -(p2_9
         * (e2_5.madd(f2_9_5, e2_4.madd(f2_9_4, e2_1.madd(f2_9_1, e2_0 * f2_9_0)))));
-    store(&a[354], adot2_9.store());
-    let p2_10 = L::load(cpu, load(&a[103]));
+    store(&a[500], adot2_9.store());
+    let p2_10 = L::load(cpu, load(&a[119]));
     let adot2_10 = -(p2_10 * (e2_5.madd(f2_8_0, e2_4 * f2_7_2)));
-    store(&a[355], adot2_10.store());
+    store(&a[501], adot2_10.store());
     if let Some(u) = update {
         u.update(
             a,
-            12,
+            298,
             1,
             [
                 adot2_1.store(),
@@ -1023,14 +1024,14 @@ fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a2_7 = L::load(cpu, load(&a[220]));
-    let a2_6 = L::load(cpu, load(&a[219]));
-    let a2_5 = L::load(cpu, load(&a[218]));
-    let a2_4 = L::load(cpu, load(&a[217]));
-    let a2_3 = L::load(cpu, load(&a[216]));
-    let a2_1 = L::load(cpu, load(&a[214]));
-    let a2_2 = L::load(cpu, load(&a[215]));
-    let a2_8 = L::load(cpu, load(&a[221]));
+    let a2_7 = L::load(cpu, load(&a[304]));
+    let a2_6 = L::load(cpu, load(&a[303]));
+    let a2_5 = L::load(cpu, load(&a[302]));
+    let a2_4 = L::load(cpu, load(&a[301]));
+    let a2_3 = L::load(cpu, load(&a[300]));
+    let a2_1 = L::load(cpu, load(&a[298]));
+    let a2_2 = L::load(cpu, load(&a[299]));
+    let a2_8 = L::load(cpu, load(&a[305]));
     let n6597 = a2_8
         .madd(
             f2_8_2,
@@ -1052,8 +1053,8 @@ fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[769], n6597.store());
-    let a2_9 = L::load(cpu, load(&a[222]));
+    store(&a[977], n6597.store());
+    let a2_9 = L::load(cpu, load(&a[306]));
     let n6606 = a2_9
         .madd(
             f2_9_0,
@@ -1079,7 +1080,7 @@ fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[770], n6606.store());
+    store(&a[978], n6606.store());
     let n6607 = a2_9
         .madd(
             f2_9_1,
@@ -1105,12 +1106,12 @@ fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[771], n6607.store());
-    let a2_10 = L::load(cpu, load(&a[223]));
+    store(&a[979], n6607.store());
+    let a2_10 = L::load(cpu, load(&a[307]));
     let n6615 = a2_10.madd(f2_7_2, a2_9.madd(f2_9_4, a2_8.madd(f2_8_4, a2_7 * f2_5_0)));
-    store(&a[772], n6615.store());
+    store(&a[980], n6615.store());
     let n6616 = a2_10.madd(f2_8_0, a2_9.madd(f2_9_5, a2_8.madd(f2_8_5, a2_7 * f2_7_5)));
-    store(&a[773], n6616.store());
+    store(&a[981], n6616.store());
 }
 /// Task 6 `v_9..12+w_9..12+X_10..12+…`: 146 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
@@ -1127,170 +1128,170 @@ fn task_6_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d9 = L::load(cpu, load(&a[44]));
-    let q_d9 = L::load(cpu, load(&a[32]));
-    let q9 = L::load(cpu, load(&a[8]));
-    let lambda9 = L::load(cpu, load(&a[68]));
+    let qd_d9 = L::load(cpu, load(&a[70]));
+    let q_d9 = L::load(cpu, load(&a[68]));
+    let q9 = L::load(cpu, load(&a[64]));
+    let lambda9 = L::load(cpu, load(&a[224]));
     let qdr9 = (-lambda9).madd(q9 - q_d9, qd_d9);
-    store(&a[784], qdr9.store());
-    let qd9 = L::load(cpu, load(&a[20]));
+    store(&a[992], qdr9.store());
+    let qd9 = L::load(cpu, load(&a[66]));
     let s9 = qd9 - qdr9;
-    store(&a[785], s9.store());
-    let qd_d10 = L::load(cpu, load(&a[45]));
-    let q_d10 = L::load(cpu, load(&a[33]));
-    let q10 = L::load(cpu, load(&a[9]));
-    let lambda10 = L::load(cpu, load(&a[69]));
+    store(&a[993], s9.store());
+    let qd_d10 = L::load(cpu, load(&a[71]));
+    let q_d10 = L::load(cpu, load(&a[69]));
+    let q10 = L::load(cpu, load(&a[65]));
+    let lambda10 = L::load(cpu, load(&a[225]));
     let qdr10 = (-lambda10).madd(q10 - q_d10, qd_d10);
-    store(&a[786], qdr10.store());
-    let qd10 = L::load(cpu, load(&a[21]));
+    store(&a[994], qdr10.store());
+    let qd10 = L::load(cpu, load(&a[67]));
     let s10 = qd10 - qdr10;
-    store(&a[787], s10.store());
-    let qd_d12 = L::load(cpu, load(&a[47]));
-    let q_d12 = L::load(cpu, load(&a[35]));
-    let q12 = L::load(cpu, load(&a[11]));
-    let lambda12 = L::load(cpu, load(&a[71]));
+    store(&a[995], s10.store());
+    let qd_d12 = L::load(cpu, load(&a[87]));
+    let q_d12 = L::load(cpu, load(&a[85]));
+    let q12 = L::load(cpu, load(&a[81]));
+    let lambda12 = L::load(cpu, load(&a[257]));
     let qdr12 = (-lambda12).madd(q12 - q_d12, qd_d12);
-    store(&a[788], qdr12.store());
-    let qd12 = L::load(cpu, load(&a[23]));
+    store(&a[996], qdr12.store());
+    let qd12 = L::load(cpu, load(&a[83]));
     let s12 = qd12 - qdr12;
-    store(&a[789], s12.store());
-    let v8_2 = L::load(cpu, load(&a[657]));
+    store(&a[997], s12.store());
+    let v8_2 = L::load(cpu, load(&a[865]));
     let v9_t1 = qd9 + v8_2;
-    store(&a[790], v9_t1.store());
-    let v8_0 = L::load(cpu, load(&a[658]));
-    let X9_00 = L::load(cpu, load(&a[668]));
+    store(&a[998], v9_t1.store());
+    let v8_0 = L::load(cpu, load(&a[866]));
+    let X9_00 = L::load(cpu, load(&a[876]));
     let v9_t2 = v8_0 * X9_00;
-    store(&a[791], v9_t2.store());
-    let v8_1 = L::load(cpu, load(&a[661]));
-    let X9_01 = L::load(cpu, load(&a[667]));
+    store(&a[999], v9_t2.store());
+    let v8_1 = L::load(cpu, load(&a[869]));
+    let X9_01 = L::load(cpu, load(&a[875]));
     let v9_t3 = v8_1 * X9_01;
-    store(&a[792], v9_t3.store());
+    store(&a[1000], v9_t3.store());
     let v9_0 = v9_t2 + v9_t3;
-    store(&a[793], v9_0.store());
-    let w8_2 = L::load(cpu, load(&a[662]));
+    store(&a[1001], v9_0.store());
+    let w8_2 = L::load(cpu, load(&a[870]));
     let w9_t1 = qdr9 + w8_2;
-    store(&a[794], w9_t1.store());
-    let w8_0 = L::load(cpu, load(&a[663]));
+    store(&a[1002], w9_t1.store());
+    let w8_0 = L::load(cpu, load(&a[871]));
     let w9_t2 = w8_0 * X9_00;
-    let w8_1 = L::load(cpu, load(&a[666]));
+    let w8_1 = L::load(cpu, load(&a[874]));
     let w9_t3 = w8_1 * X9_01;
     let w9_0 = w9_t2 + w9_t3;
-    store(&a[795], w9_0.store());
+    store(&a[1003], w9_0.store());
     let n3658 = (-L::c(cpu, 0.15005)).madd(w9_t3, L::c(cpu, -0.15005) * w9_t2);
-    store(&a[796], n3658.store());
+    store(&a[1004], n3658.store());
     let e9_0 = v9_0 - w9_0;
-    store(&a[797], e9_0.store());
+    store(&a[1005], e9_0.store());
     let e9_1 = w9_t1 - v9_t1;
-    store(&a[798], e9_1.store());
+    store(&a[1006], e9_1.store());
     let f9_1_t1 = L::c(cpu, 0.5) * v9_0;
-    store(&a[799], f9_1_t1.store());
-    let v9_2 = L::load(cpu, load(&a[671]));
+    store(&a[1007], f9_1_t1.store());
+    let v9_2 = L::load(cpu, load(&a[879]));
     let f9_1_t3 = L::c(cpu, 0.5) * v9_2;
-    store(&a[800], f9_1_t3.store());
-    let w9_2 = L::load(cpu, load(&a[674]));
+    store(&a[1008], f9_1_t3.store());
+    let w9_2 = L::load(cpu, load(&a[882]));
     let f9_1_t11 = w9_2 * f9_1_t1;
-    store(&a[801], f9_1_t11.store());
+    store(&a[1009], f9_1_t11.store());
     let f9_1_t12 = w9_0 * f9_1_t3;
-    store(&a[802], f9_1_t12.store());
+    store(&a[1010], f9_1_t12.store());
     let f9_4_t2 = w9_0 * f9_1_t1;
-    store(&a[803], f9_4_t2.store());
+    store(&a[1011], f9_4_t2.store());
     let f9_4_t6 = L::c(cpu, 2.0) * f9_1_t12;
-    store(&a[804], f9_4_t6.store());
+    store(&a[1012], f9_4_t6.store());
     let n3816 = f9_1_t11 - f9_4_t6;
-    store(&a[805], n3816.store());
+    store(&a[1013], n3816.store());
     let sincos_q10 = q10.sin_cos();
     let X10_01 = sincos_q10.0;
-    store(&a[806], X10_01.store());
+    store(&a[1014], X10_01.store());
     let X10_00 = sincos_q10.1;
-    store(&a[807], X10_00.store());
+    store(&a[1015], X10_00.store());
     let v10_1 = qd10 + v9_2;
-    store(&a[808], v10_1.store());
+    store(&a[1016], v10_1.store());
     let v10_t1 = v9_0 * X10_00;
     let v10_t2 = v9_t1 * X10_01;
     let v10_0 = v10_t1 - v10_t2;
-    store(&a[809], v10_0.store());
+    store(&a[1017], v10_0.store());
     let v10_t3 = v9_0 * X10_01;
     let v10_t4 = v9_t1 * X10_00;
     let v10_2 = v10_t3 + v10_t4;
-    store(&a[810], v10_2.store());
+    store(&a[1018], v10_2.store());
     let n4104 = (-L::c(cpu, 0.4318)).madd(v10_t4, L::c(cpu, -0.4318) * v10_t3);
-    store(&a[811], n4104.store());
+    store(&a[1019], n4104.store());
     let n4112 = (-L::c(cpu, 0.4318)).madd(v10_t2, L::c(cpu, 0.4318) * v10_t1);
-    store(&a[812], n4112.store());
+    store(&a[1020], n4112.store());
     let w10_1 = qdr10 + w9_2;
-    store(&a[813], w10_1.store());
+    store(&a[1021], w10_1.store());
     let w10_t1 = w9_0 * X10_00;
     let w10_t2 = w9_t1 * X10_01;
     let w10_0 = w10_t1 - w10_t2;
-    store(&a[814], w10_0.store());
+    store(&a[1022], w10_0.store());
     let w10_t3 = w9_0 * X10_01;
     let w10_t4 = w9_t1 * X10_00;
     let w10_2 = w10_t3 + w10_t4;
-    store(&a[815], w10_2.store());
+    store(&a[1023], w10_2.store());
     let n4129 = (-L::c(cpu, 0.4318)).madd(w10_t4, L::c(cpu, -0.4318) * w10_t3);
-    store(&a[816], n4129.store());
+    store(&a[1024], n4129.store());
     let n4137 = (-L::c(cpu, 0.4318)).madd(w10_t2, L::c(cpu, 0.4318) * w10_t1);
-    store(&a[817], n4137.store());
+    store(&a[1025], n4137.store());
     let f10_1_t6 = w10_t2 - w10_t1;
-    store(&a[818], f10_1_t6.store());
-    let q11 = L::load(cpu, load(&a[10]));
+    store(&a[1026], f10_1_t6.store());
+    let q11 = L::load(cpu, load(&a[80]));
     let sincos_q11 = q11.sin_cos();
     let X11_01 = sincos_q11.0;
-    store(&a[819], X11_01.store());
+    store(&a[1027], X11_01.store());
     let X11_00 = sincos_q11.1;
-    store(&a[820], X11_00.store());
-    let qd11 = L::load(cpu, load(&a[22]));
+    store(&a[1028], X11_00.store());
+    let qd11 = L::load(cpu, load(&a[82]));
     let v11_t1 = qd11 + v10_2;
-    store(&a[821], v11_t1.store());
+    store(&a[1029], v11_t1.store());
     let v11_t2 = v10_0 * X11_00;
     let v11_t3 = v10_1 * X11_01;
     let v11_0 = v11_t2 + v11_t3;
-    store(&a[822], v11_0.store());
+    store(&a[1030], v11_0.store());
     let v11_1 = -v11_t1;
-    store(&a[823], v11_1.store());
+    store(&a[1031], v11_1.store());
     let v11_t4 = v10_0 * X11_01;
     let v11_t5 = v10_1 * X11_00;
     let v11_2 = v11_t5 - v11_t4;
-    store(&a[824], v11_2.store());
+    store(&a[1032], v11_2.store());
     let n4572 = (-L::c(cpu, 0.1)).madd(v11_t4, L::c(cpu, 0.1) * v11_t5);
-    store(&a[825], n4572.store());
+    store(&a[1033], n4572.store());
     let n4581 = (-L::c(cpu, 0.1)).madd(v11_t3, L::c(cpu, -0.1) * v11_t2);
-    store(&a[826], n4581.store());
+    store(&a[1034], n4581.store());
     let w11_t2 = w10_0 * X11_00;
     let w11_t3 = w10_1 * X11_01;
     let w11_0 = w11_t2 + w11_t3;
-    store(&a[827], w11_0.store());
+    store(&a[1035], w11_0.store());
     let w11_t4 = w10_0 * X11_01;
     let w11_t5 = w10_1 * X11_00;
     let w11_2 = w11_t5 - w11_t4;
-    store(&a[828], w11_2.store());
+    store(&a[1036], w11_2.store());
     let n4599 = (-L::c(cpu, 0.1)).madd(w11_t4, L::c(cpu, 0.1) * w11_t5);
-    store(&a[829], n4599.store());
+    store(&a[1037], n4599.store());
     let n4607 = (-L::c(cpu, 0.1)).madd(w11_t3, L::c(cpu, -0.1) * w11_t2);
-    store(&a[830], n4607.store());
+    store(&a[1038], n4607.store());
     let n4614 = v10_t2 - v10_t1;
-    store(&a[831], n4614.store());
+    store(&a[1039], n4614.store());
     let e11_0 = v11_0 - w11_0;
-    store(&a[832], e11_0.store());
+    store(&a[1040], e11_0.store());
     let e11_2 = v11_2 - w11_2;
-    store(&a[833], e11_2.store());
+    store(&a[1041], e11_2.store());
     let f11_1_t7 = w11_t4 - w11_t5;
-    store(&a[834], f11_1_t7.store());
+    store(&a[1042], f11_1_t7.store());
     let sincos_q12 = q12.sin_cos();
     let X12_01 = sincos_q12.0;
-    store(&a[835], X12_01.store());
+    store(&a[1043], X12_01.store());
     let X12_00 = sincos_q12.1;
-    store(&a[836], X12_00.store());
+    store(&a[1044], X12_00.store());
     let v12_2 = qd12 + v11_2;
-    store(&a[837], v12_2.store());
+    store(&a[1045], v12_2.store());
     let v12_0 = (-v11_t1).madd(X12_01, v11_0 * X12_00);
-    store(&a[838], v12_0.store());
+    store(&a[1046], v12_0.store());
     let v12_t1 = v11_t1.madd(X12_00, v11_0 * X12_01);
-    store(&a[839], v12_t1.store());
+    store(&a[1047], v12_t1.store());
     let w12_2 = qdr12 + w11_2;
-    store(&a[840], w12_2.store());
+    store(&a[1048], w12_2.store());
     let e12_2 = v12_2 - w12_2;
-    store(&a[841], e12_2.store());
+    store(&a[1049], e12_2.store());
 }
 /// Task 7 `w_4..9+v_5..9+…`: 146 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
@@ -1307,164 +1308,164 @@ fn task_7_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_t2 = L::load(cpu, load(&a[502]));
-    let w4_t1 = L::load(cpu, load(&a[501]));
-    let X4_01 = L::load(cpu, load(&a[492]));
-    let w3_3 = L::load(cpu, load(&a[559]));
+    let w4_t2 = L::load(cpu, load(&a[710]));
+    let w4_t1 = L::load(cpu, load(&a[709]));
+    let X4_01 = L::load(cpu, load(&a[700]));
+    let w3_3 = L::load(cpu, load(&a[767]));
     let w4_t5 = w3_3
         .madd(X4_01, (-L::c(cpu, 0.4318)).madd(w4_t2, L::c(cpu, 0.4318) * w4_t1));
-    store(&a[848], w4_t5.store());
-    let w3_4 = L::load(cpu, load(&a[560]));
-    let X4_00 = L::load(cpu, load(&a[493]));
+    store(&a[1056], w4_t5.store());
+    let w3_4 = L::load(cpu, load(&a[768]));
+    let X4_00 = L::load(cpu, load(&a[701]));
     let w4_t6 = w3_4 * X4_00;
-    store(&a[849], w4_t6.store());
+    store(&a[1057], w4_t6.store());
     let w5_4 = w4_t6 - w4_t5;
-    store(&a[850], w5_4.store());
-    let X5_00 = L::load(cpu, load(&a[507]));
-    let v4_3 = L::load(cpu, load(&a[572]));
-    let v5_t4 = L::load(cpu, load(&a[620]));
-    let v5_t5 = L::load(cpu, load(&a[621]));
-    let X5_01 = L::load(cpu, load(&a[506]));
-    let v3_5 = L::load(cpu, load(&a[558]));
+    store(&a[1058], w5_4.store());
+    let X5_00 = L::load(cpu, load(&a[715]));
+    let v4_3 = L::load(cpu, load(&a[780]));
+    let v5_t4 = L::load(cpu, load(&a[828]));
+    let v5_t5 = L::load(cpu, load(&a[829]));
+    let X5_01 = L::load(cpu, load(&a[714]));
+    let v3_5 = L::load(cpu, load(&a[766]));
     let v5_3 = v3_5
         .madd(
             X5_01,
             v4_3.madd(X5_00, (-L::c(cpu, 0.1)).madd(v5_t4, L::c(cpu, 0.1) * v5_t5)),
         );
-    store(&a[851], v5_3.store());
-    let v5_t3 = L::load(cpu, load(&a[618]));
-    let v5_t2 = L::load(cpu, load(&a[617]));
+    store(&a[1059], v5_3.store());
+    let v5_t3 = L::load(cpu, load(&a[826]));
+    let v5_t2 = L::load(cpu, load(&a[825]));
     let v5_5 = v3_5
         .madd(
             X5_00,
             (-v4_3).madd(X5_01, (-L::c(cpu, 0.1)).madd(v5_t3, L::c(cpu, -0.1) * v5_t2)),
         );
-    store(&a[852], v5_5.store());
-    let w4_3 = L::load(cpu, load(&a[575]));
-    let w5_t4 = L::load(cpu, load(&a[511]));
-    let w5_t5 = L::load(cpu, load(&a[512]));
-    let w3_5 = L::load(cpu, load(&a[561]));
+    store(&a[1060], v5_5.store());
+    let w4_3 = L::load(cpu, load(&a[783]));
+    let w5_t4 = L::load(cpu, load(&a[719]));
+    let w5_t5 = L::load(cpu, load(&a[720]));
+    let w3_5 = L::load(cpu, load(&a[769]));
     let w5_3 = w3_5
         .madd(
             X5_01,
             w4_3.madd(X5_00, (-L::c(cpu, 0.1)).madd(w5_t4, L::c(cpu, 0.1) * w5_t5)),
         );
-    let w5_t3 = L::load(cpu, load(&a[509]));
-    let w5_t2 = L::load(cpu, load(&a[508]));
+    let w5_t3 = L::load(cpu, load(&a[717]));
+    let w5_t2 = L::load(cpu, load(&a[716]));
     let w5_5 = w3_5
         .madd(
             X5_00,
             (-w4_3).madd(X5_01, (-L::c(cpu, 0.1)).madd(w5_t3, L::c(cpu, -0.1) * w5_t2)),
         );
     let e5_3 = v5_3 - w5_3;
-    store(&a[853], e5_3.store());
+    store(&a[1061], e5_3.store());
     let e5_5 = v5_5 - w5_5;
-    store(&a[854], e5_5.store());
-    let v5_0 = L::load(cpu, load(&a[619]));
+    store(&a[1062], e5_5.store());
+    let v5_0 = L::load(cpu, load(&a[827]));
     let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
-    store(&a[855], f5_1_t1.store());
+    store(&a[1063], f5_1_t1.store());
     let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
-    store(&a[856], f5_1_t6.store());
+    store(&a[1064], f5_1_t6.store());
     let f5_1_t7 = w5_t4 - w5_t5;
-    store(&a[857], f5_1_t7.store());
+    store(&a[1065], f5_1_t7.store());
     let f5_4_t3 = f5_1_t1 * f5_1_t7;
-    store(&a[858], f5_4_t3.store());
-    let X6_00 = L::load(cpu, load(&a[531]));
-    let v6_t4 = L::load(cpu, load(&a[630]));
-    let v6_t3 = L::load(cpu, load(&a[629]));
-    let X6_01 = L::load(cpu, load(&a[530]));
-    let v5_4 = L::load(cpu, load(&a[588]));
+    store(&a[1066], f5_4_t3.store());
+    let X6_00 = L::load(cpu, load(&a[739]));
+    let v6_t4 = L::load(cpu, load(&a[838]));
+    let v6_t3 = L::load(cpu, load(&a[837]));
+    let X6_01 = L::load(cpu, load(&a[738]));
+    let v5_4 = L::load(cpu, load(&a[796]));
     let v6_3 = v5_4
         .madd(
             X6_01,
             v5_3.madd(X6_00, (-L::c(cpu, 0.1)).madd(v6_t4, L::c(cpu, -0.1) * v6_t3)),
         );
-    store(&a[859], v6_3.store());
-    let v6_t2 = L::load(cpu, load(&a[627]));
-    let v6_t1 = L::load(cpu, load(&a[626]));
+    store(&a[1067], v6_3.store());
+    let v6_t2 = L::load(cpu, load(&a[835]));
+    let v6_t1 = L::load(cpu, load(&a[834]));
     let v6_5 = (-v5_4)
         .madd(
             X6_00,
             v5_3.madd(X6_01, (-L::c(cpu, 0.1)).madd(v6_t2, L::c(cpu, 0.1) * v6_t1)),
         );
-    store(&a[860], v6_5.store());
-    let w6_t4 = L::load(cpu, load(&a[637]));
-    let w6_t3 = L::load(cpu, load(&a[636]));
+    store(&a[1068], v6_5.store());
+    let w6_t4 = L::load(cpu, load(&a[845]));
+    let w6_t3 = L::load(cpu, load(&a[844]));
     let w6_3 = w5_4
         .madd(
             X6_01,
             w5_3.madd(X6_00, (-L::c(cpu, 0.1)).madd(w6_t4, L::c(cpu, -0.1) * w6_t3)),
         );
-    let w6_t2 = L::load(cpu, load(&a[634]));
-    let w6_t1 = L::load(cpu, load(&a[633]));
+    let w6_t2 = L::load(cpu, load(&a[842]));
+    let w6_t1 = L::load(cpu, load(&a[841]));
     let w6_t5 = w5_3.madd(X6_01, (-L::c(cpu, 0.1)).madd(w6_t2, L::c(cpu, 0.1) * w6_t1));
     let w6_t6 = w5_4 * X6_00;
     let w6_5 = w6_t5 - w6_t6;
-    store(&a[861], w6_5.store());
+    store(&a[1069], w6_5.store());
     let e6_3 = v6_3 - w6_3;
-    store(&a[862], e6_3.store());
+    store(&a[1070], e6_3.store());
     let f6_1_t7 = w6_t6 - w6_t5;
-    store(&a[863], f6_1_t7.store());
+    store(&a[1071], f6_1_t7.store());
     let f6_10_0 = f5_1_t6.madd(f6_1_t7, f5_1_t6 * w6_5);
-    store(&a[864], f6_10_0.store());
-    let X7_00 = L::load(cpu, load(&a[640]));
-    let v7_t3 = L::load(cpu, load(&a[645]));
-    let v7_t4 = L::load(cpu, load(&a[646]));
-    let X7_01 = L::load(cpu, load(&a[639]));
+    store(&a[1072], f6_10_0.store());
+    let X7_00 = L::load(cpu, load(&a[848]));
+    let v7_t3 = L::load(cpu, load(&a[853]));
+    let v7_t4 = L::load(cpu, load(&a[854]));
+    let X7_01 = L::load(cpu, load(&a[847]));
     let v7_3 = v5_5
         .madd(
             X7_01,
             v6_3.madd(X7_00, (-L::c(cpu, 0.2)).madd(v7_t3, L::c(cpu, 0.2) * v7_t4)),
         );
-    store(&a[865], v7_3.store());
-    let v7_t2 = L::load(cpu, load(&a[643]));
-    let v7_t1 = L::load(cpu, load(&a[642]));
+    store(&a[1073], v7_3.store());
+    let v7_t2 = L::load(cpu, load(&a[851]));
+    let v7_t1 = L::load(cpu, load(&a[850]));
     let v7_5 = (-v5_5)
         .madd(
             X7_00,
             v6_3.madd(X7_01, L::c(cpu, 0.2).madd(v7_t2, L::c(cpu, 0.2) * v7_t1)),
         );
-    store(&a[866], v7_5.store());
-    let w7_t3 = L::load(cpu, load(&a[652]));
-    let w7_t4 = L::load(cpu, load(&a[653]));
+    store(&a[1074], v7_5.store());
+    let w7_t3 = L::load(cpu, load(&a[860]));
+    let w7_t4 = L::load(cpu, load(&a[861]));
     let w7_3 = w5_5
         .madd(
             X7_01,
             w6_3.madd(X7_00, (-L::c(cpu, 0.2)).madd(w7_t3, L::c(cpu, 0.2) * w7_t4)),
         );
-    store(&a[867], w7_3.store());
-    let w7_t2 = L::load(cpu, load(&a[650]));
-    let w7_t1 = L::load(cpu, load(&a[649]));
+    store(&a[1075], w7_3.store());
+    let w7_t2 = L::load(cpu, load(&a[858]));
+    let w7_t1 = L::load(cpu, load(&a[857]));
     let w7_t5 = w6_3.madd(X7_01, L::c(cpu, 0.2).madd(w7_t2, L::c(cpu, 0.2) * w7_t1));
-    store(&a[868], w7_t5.store());
+    store(&a[1076], w7_t5.store());
     let w7_t6 = w5_5 * X7_00;
-    store(&a[869], w7_t6.store());
+    store(&a[1077], w7_t6.store());
     let w7_5 = w7_t5 - w7_t6;
-    store(&a[870], w7_5.store());
-    let X8_00 = L::load(cpu, load(&a[656]));
-    let X8_01 = L::load(cpu, load(&a[655]));
+    store(&a[1078], w7_5.store());
+    let X8_00 = L::load(cpu, load(&a[864]));
+    let X8_01 = L::load(cpu, load(&a[863]));
     let v8_3 = v6_5.madd(X8_01, v7_3 * X8_00);
-    store(&a[871], v8_3.store());
-    let v8_2 = L::load(cpu, load(&a[657]));
+    store(&a[1079], v8_3.store());
+    let v8_2 = L::load(cpu, load(&a[865]));
     let v8_4 = v6_5.madd(X8_00, (-v7_3).madd(X8_01, L::c(cpu, 0.4318) * v8_2));
-    store(&a[872], v8_4.store());
-    let v8_t2 = L::load(cpu, load(&a[660]));
-    let v8_t1 = L::load(cpu, load(&a[659]));
+    store(&a[1080], v8_4.store());
+    let v8_t2 = L::load(cpu, load(&a[868]));
+    let v8_t1 = L::load(cpu, load(&a[867]));
     let v8_5 = v7_5 + ((-L::c(cpu, 0.4318)).madd(v8_t2, L::c(cpu, 0.4318) * v8_t1));
-    store(&a[873], v8_5.store());
+    store(&a[1081], v8_5.store());
     let w8_3 = w6_5.madd(X8_01, w7_3 * X8_00);
-    store(&a[874], w8_3.store());
-    let w8_2 = L::load(cpu, load(&a[662]));
+    store(&a[1082], w8_3.store());
+    let w8_2 = L::load(cpu, load(&a[870]));
     let w8_4 = w6_5.madd(X8_00, (-w7_3).madd(X8_01, L::c(cpu, 0.4318) * w8_2));
-    store(&a[875], w8_4.store());
-    let w8_t2 = L::load(cpu, load(&a[665]));
-    let w8_t1 = L::load(cpu, load(&a[664]));
+    store(&a[1083], w8_4.store());
+    let w8_t2 = L::load(cpu, load(&a[873]));
+    let w8_t1 = L::load(cpu, load(&a[872]));
     let w8_5 = w7_5 + ((-L::c(cpu, 0.4318)).madd(w8_t2, L::c(cpu, 0.4318) * w8_t1));
-    store(&a[876], w8_5.store());
-    let X9_00 = L::load(cpu, load(&a[668]));
-    let v9_t4 = L::load(cpu, load(&a[669]));
-    let v9_t5 = L::load(cpu, load(&a[670]));
-    let X9_01 = L::load(cpu, load(&a[667]));
+    store(&a[1084], w8_5.store());
+    let X9_00 = L::load(cpu, load(&a[876]));
+    let v9_t4 = L::load(cpu, load(&a[877]));
+    let v9_t5 = L::load(cpu, load(&a[878]));
+    let X9_01 = L::load(cpu, load(&a[875]));
     let v9_3 = v8_4
         .madd(
             X9_01,
@@ -1474,11 +1475,11 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.15005)).madd(v9_t4, L::c(cpu, 0.15005) * v9_t5),
                 ),
         );
-    store(&a[877], v9_3.store());
+    store(&a[1085], v9_3.store());
     let v9_4 = (-L::c(cpu, 0.0203)).madd(v9_t4, L::c(cpu, 0.0203) * v9_t5) - v8_5;
-    store(&a[878], v9_4.store());
-    let w9_t4 = L::load(cpu, load(&a[672]));
-    let w9_t5 = L::load(cpu, load(&a[673]));
+    store(&a[1086], v9_4.store());
+    let w9_t4 = L::load(cpu, load(&a[880]));
+    let w9_t5 = L::load(cpu, load(&a[881]));
     let w9_3 = w8_4
         .madd(
             X9_01,
@@ -1488,10 +1489,10 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.15005)).madd(w9_t4, L::c(cpu, 0.15005) * w9_t5),
                 ),
         );
-    store(&a[879], w9_3.store());
-    let n3651 = L::load(cpu, load(&a[675]));
+    store(&a[1087], w9_3.store());
+    let n3651 = L::load(cpu, load(&a[883]));
     let w9_t6 = (-L::c(cpu, 0.0203)).madd(w9_t4, n3651);
-    store(&a[880], w9_t6.store());
+    store(&a[1088], w9_t6.store());
 }
 /// Task 8 `qdr_11+w_9..10+v_10..11`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
@@ -1508,34 +1509,34 @@ fn task_8_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d11 = L::load(cpu, load(&a[46]));
-    let q_d11 = L::load(cpu, load(&a[34]));
-    let q11 = L::load(cpu, load(&a[10]));
-    let lambda11 = L::load(cpu, load(&a[70]));
+    let qd_d11 = L::load(cpu, load(&a[86]));
+    let q_d11 = L::load(cpu, load(&a[84]));
+    let q11 = L::load(cpu, load(&a[80]));
+    let lambda11 = L::load(cpu, load(&a[256]));
     let qdr11 = (-lambda11).madd(q11 - q_d11, qd_d11);
-    store(&a[896], qdr11.store());
-    let w9_t6 = L::load(cpu, load(&a[880]));
-    let w8_5 = L::load(cpu, load(&a[876]));
+    store(&a[1104], qdr11.store());
+    let w9_t6 = L::load(cpu, load(&a[1088]));
+    let w8_5 = L::load(cpu, load(&a[1084]));
     let w9_4 = w9_t6 - w8_5;
-    store(&a[897], w9_4.store());
-    let X10_00 = L::load(cpu, load(&a[807]));
-    let v9_3 = L::load(cpu, load(&a[877]));
-    let n4104 = L::load(cpu, load(&a[811]));
-    let X10_01 = L::load(cpu, load(&a[806]));
-    let v9_4 = L::load(cpu, load(&a[878]));
+    store(&a[1105], w9_4.store());
+    let X10_00 = L::load(cpu, load(&a[1015]));
+    let v9_3 = L::load(cpu, load(&a[1085]));
+    let n4104 = L::load(cpu, load(&a[1019]));
+    let X10_01 = L::load(cpu, load(&a[1014]));
+    let v9_4 = L::load(cpu, load(&a[1086]));
     let v10_3 = v9_4.madd(X10_01, v9_3.madd(X10_00, n4104));
-    store(&a[898], v10_3.store());
-    let n4112 = L::load(cpu, load(&a[812]));
+    store(&a[1106], v10_3.store());
+    let n4112 = L::load(cpu, load(&a[1020]));
     let v10_t5 = v9_3.madd(X10_01, n4112);
-    store(&a[899], v10_t5.store());
+    store(&a[1107], v10_t5.store());
     let v10_t6 = v9_4 * X10_00;
-    store(&a[900], v10_t6.store());
-    let w9_3 = L::load(cpu, load(&a[879]));
-    let n4129 = L::load(cpu, load(&a[816]));
+    store(&a[1108], v10_t6.store());
+    let w9_3 = L::load(cpu, load(&a[1087]));
+    let n4129 = L::load(cpu, load(&a[1024]));
     let w10_3 = w9_4.madd(X10_01, w9_3.madd(X10_00, n4129));
-    store(&a[901], w10_3.store());
+    store(&a[1109], w10_3.store());
     let v11_4 = v10_t6 - v10_t5;
-    store(&a[902], v11_4.store());
+    store(&a[1110], v11_4.store());
 }
 /// Task 9 `qddr_9..11+wd_9..11+…`: 59 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
@@ -1552,93 +1553,93 @@ fn task_9_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d9 = L::load(cpu, load(&a[56]));
-    let qd_d9 = L::load(cpu, load(&a[44]));
-    let qd9 = L::load(cpu, load(&a[20]));
-    let lambda9 = L::load(cpu, load(&a[68]));
+    let qdd_d9 = L::load(cpu, load(&a[72]));
+    let qd_d9 = L::load(cpu, load(&a[70]));
+    let qd9 = L::load(cpu, load(&a[66]));
+    let lambda9 = L::load(cpu, load(&a[224]));
     let qddr9 = (-lambda9).madd(qd9 - qd_d9, qdd_d9);
-    let qdd_d10 = L::load(cpu, load(&a[57]));
-    let qd_d10 = L::load(cpu, load(&a[45]));
-    let qd10 = L::load(cpu, load(&a[21]));
-    let lambda10 = L::load(cpu, load(&a[69]));
+    let qdd_d10 = L::load(cpu, load(&a[73]));
+    let qd_d10 = L::load(cpu, load(&a[71]));
+    let qd10 = L::load(cpu, load(&a[67]));
+    let lambda10 = L::load(cpu, load(&a[225]));
     let qddr10 = (-lambda10).madd(qd10 - qd_d10, qdd_d10);
-    let qdd_d11 = L::load(cpu, load(&a[58]));
-    let qd_d11 = L::load(cpu, load(&a[46]));
-    let qd11 = L::load(cpu, load(&a[22]));
-    let lambda11 = L::load(cpu, load(&a[70]));
+    let qdd_d11 = L::load(cpu, load(&a[88]));
+    let qd_d11 = L::load(cpu, load(&a[86]));
+    let qd11 = L::load(cpu, load(&a[82]));
+    let lambda11 = L::load(cpu, load(&a[256]));
     let qddr11 = (-lambda11).madd(qd11 - qd_d11, qdd_d11);
-    let wd8_2 = L::load(cpu, load(&a[750]));
+    let wd8_2 = L::load(cpu, load(&a[958]));
     let wd9_t1 = qddr9 + wd8_2;
-    store(&a[912], wd9_t1.store());
-    let wd8_0 = L::load(cpu, load(&a[751]));
-    let v8_1 = L::load(cpu, load(&a[661]));
-    let qdr9 = L::load(cpu, load(&a[784]));
+    store(&a[1120], wd9_t1.store());
+    let wd8_0 = L::load(cpu, load(&a[959]));
+    let v8_1 = L::load(cpu, load(&a[869]));
+    let qdr9 = L::load(cpu, load(&a[992]));
     let wd9_t2 = qdr9.madd(v8_1, wd8_0);
-    let wd8_1 = L::load(cpu, load(&a[753]));
-    let v8_0 = L::load(cpu, load(&a[658]));
+    let wd8_1 = L::load(cpu, load(&a[961]));
+    let v8_0 = L::load(cpu, load(&a[866]));
     let wd9_t3 = (-qdr9).madd(v8_0, wd8_1);
-    let X9_00 = L::load(cpu, load(&a[668]));
+    let X9_00 = L::load(cpu, load(&a[876]));
     let wd9_t6 = X9_00 * wd9_t2;
-    let X9_01 = L::load(cpu, load(&a[667]));
+    let X9_01 = L::load(cpu, load(&a[875]));
     let wd9_t7 = X9_01 * wd9_t3;
     let wd9_0 = wd9_t6 + wd9_t7;
-    store(&a[913], wd9_0.store());
+    store(&a[1121], wd9_0.store());
     let wd9_t8 = X9_01 * wd9_t2;
-    store(&a[914], wd9_t8.store());
+    store(&a[1122], wd9_t8.store());
     let wd9_t9 = X9_00 * wd9_t3;
-    store(&a[915], wd9_t9.store());
+    store(&a[1123], wd9_t9.store());
     let wd9_2 = wd9_t9 - wd9_t8;
-    store(&a[916], wd9_2.store());
+    store(&a[1124], wd9_2.store());
     let n3706 = (-L::c(cpu, 0.15005)).madd(wd9_t7, L::c(cpu, -0.15005) * wd9_t6);
-    store(&a[917], n3706.store());
+    store(&a[1125], n3706.store());
     let n3980 = wd9_t8 - wd9_t9;
-    store(&a[918], n3980.store());
+    store(&a[1126], n3980.store());
     let wd10_1 = qddr10 + wd9_2;
-    store(&a[919], wd10_1.store());
-    let v9_t1 = L::load(cpu, load(&a[790]));
-    let qdr10 = L::load(cpu, load(&a[786]));
+    store(&a[1127], wd10_1.store());
+    let v9_t1 = L::load(cpu, load(&a[998]));
+    let qdr10 = L::load(cpu, load(&a[994]));
     let wd10_t1 = (-qdr10).madd(v9_t1, wd9_0);
-    let v9_0 = L::load(cpu, load(&a[793]));
+    let v9_0 = L::load(cpu, load(&a[1001]));
     let wd10_t2 = qdr10.madd(v9_0, wd9_t1);
-    let X10_00 = L::load(cpu, load(&a[807]));
+    let X10_00 = L::load(cpu, load(&a[1015]));
     let wd10_t5 = X10_00 * wd10_t1;
-    let X10_01 = L::load(cpu, load(&a[806]));
+    let X10_01 = L::load(cpu, load(&a[1014]));
     let wd10_t6 = X10_01 * wd10_t2;
     let wd10_0 = wd10_t5 - wd10_t6;
-    store(&a[920], wd10_0.store());
+    store(&a[1128], wd10_0.store());
     let wd10_t7 = X10_01 * wd10_t1;
     let wd10_t8 = X10_00 * wd10_t2;
     let wd10_2 = wd10_t7 + wd10_t8;
-    store(&a[921], wd10_2.store());
+    store(&a[1129], wd10_2.store());
     let n4171 = (-L::c(cpu, 0.4318)).madd(wd10_t8, L::c(cpu, -0.4318) * wd10_t7);
-    store(&a[922], n4171.store());
+    store(&a[1130], n4171.store());
     let n4179 = (-L::c(cpu, 0.4318)).madd(wd10_t6, L::c(cpu, 0.4318) * wd10_t5);
-    store(&a[923], n4179.store());
+    store(&a[1131], n4179.store());
     let n4494 = wd10_t6 - wd10_t5;
-    store(&a[924], n4494.store());
+    store(&a[1132], n4494.store());
     let wd11_t1 = qddr11 + wd10_2;
-    store(&a[925], wd11_t1.store());
-    let v10_1 = L::load(cpu, load(&a[808]));
-    let qdr11 = L::load(cpu, load(&a[896]));
+    store(&a[1133], wd11_t1.store());
+    let v10_1 = L::load(cpu, load(&a[1016]));
+    let qdr11 = L::load(cpu, load(&a[1104]));
     let wd11_t2 = qdr11.madd(v10_1, wd10_0);
-    let n4614 = L::load(cpu, load(&a[831]));
+    let n4614 = L::load(cpu, load(&a[1039]));
     let wd11_t3 = qdr11.madd(n4614, wd10_1);
-    let X11_00 = L::load(cpu, load(&a[820]));
+    let X11_00 = L::load(cpu, load(&a[1028]));
     let wd11_t6 = X11_00 * wd11_t2;
-    let X11_01 = L::load(cpu, load(&a[819]));
+    let X11_01 = L::load(cpu, load(&a[1027]));
     let wd11_t7 = X11_01 * wd11_t3;
     let wd11_0 = wd11_t6 + wd11_t7;
-    store(&a[926], wd11_0.store());
+    store(&a[1134], wd11_0.store());
     let wd11_t8 = X11_01 * wd11_t2;
-    store(&a[927], wd11_t8.store());
+    store(&a[1135], wd11_t8.store());
     let wd11_t9 = X11_00 * wd11_t3;
-    store(&a[928], wd11_t9.store());
+    store(&a[1136], wd11_t9.store());
     let wd11_2 = wd11_t9 - wd11_t8;
-    store(&a[929], wd11_2.store());
+    store(&a[1137], wd11_2.store());
     let n4638 = (-L::c(cpu, 0.1)).madd(wd11_t8, L::c(cpu, 0.1) * wd11_t9);
-    store(&a[930], n4638.store());
+    store(&a[1138], n4638.store());
     let n4646 = (-L::c(cpu, 0.1)).madd(wd11_t7, L::c(cpu, -0.1) * wd11_t6);
-    store(&a[931], n4646.store());
+    store(&a[1139], n4646.store());
 }
 /// Task 10 `f_3^7,9,4^1..10,5^1,3..10+…`: 162 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
@@ -1655,174 +1656,174 @@ fn task_10_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f3_1_t6 = L::load(cpu, load(&a[694]));
-    let w3_2 = L::load(cpu, load(&a[491]));
-    let f3_1_t7 = L::load(cpu, load(&a[695]));
+    let f3_1_t6 = L::load(cpu, load(&a[902]));
+    let w3_2 = L::load(cpu, load(&a[699]));
+    let f3_1_t7 = L::load(cpu, load(&a[903]));
     let f3_8_1 = f3_1_t6.madd(f3_1_t7, w3_2 * f3_1_t6);
-    store(&a[944], f3_8_1.store());
-    let f3_8_t2 = L::load(cpu, load(&a[699]));
-    let f3_1_t14 = L::load(cpu, load(&a[696]));
-    let f3_1_t5 = L::load(cpu, load(&a[693]));
+    store(&a[1152], f3_8_1.store());
+    let f3_8_t2 = L::load(cpu, load(&a[907]));
+    let f3_1_t14 = L::load(cpu, load(&a[904]));
+    let f3_1_t5 = L::load(cpu, load(&a[901]));
     let n1188 = (-w3_2).madd(f3_1_t5, f3_1_t14 - f3_8_t2);
-    store(&a[945], n1188.store());
-    let v4_t5 = L::load(cpu, load(&a[573]));
-    let v4_t6 = L::load(cpu, load(&a[574]));
+    store(&a[1153], n1188.store());
+    let v4_t5 = L::load(cpu, load(&a[781]));
+    let v4_t6 = L::load(cpu, load(&a[782]));
     let v4_5 = v4_t5 - v4_t6;
-    let w4_t5 = L::load(cpu, load(&a[848]));
-    let w4_t6 = L::load(cpu, load(&a[849]));
+    let w4_t5 = L::load(cpu, load(&a[1056]));
+    let w4_t6 = L::load(cpu, load(&a[1057]));
     let w4_5 = w4_t5 - w4_t6;
     let e4_5 = v4_5 - w4_5;
-    store(&a[946], e4_5.store());
-    let v4_2 = L::load(cpu, load(&a[614]));
+    store(&a[1154], e4_5.store());
+    let v4_2 = L::load(cpu, load(&a[822]));
     let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
-    let v4_3 = L::load(cpu, load(&a[572]));
+    let v4_3 = L::load(cpu, load(&a[780]));
     let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
     let f4_1_t5 = L::c(cpu, 0.5) * v4_5;
-    let w4_t2 = L::load(cpu, load(&a[502]));
-    let w4_t1 = L::load(cpu, load(&a[501]));
+    let w4_t2 = L::load(cpu, load(&a[710]));
+    let w4_t1 = L::load(cpu, load(&a[709]));
     let f4_1_t6 = w4_t2 - w4_t1;
-    let w4_2 = L::load(cpu, load(&a[615]));
-    let f4_1_t2 = L::load(cpu, load(&a[585]));
+    let w4_2 = L::load(cpu, load(&a[823]));
+    let f4_1_t2 = L::load(cpu, load(&a[793]));
     let f4_1_t7 = w4_2 * f4_1_t2;
-    let w4_1 = L::load(cpu, load(&a[500]));
+    let w4_1 = L::load(cpu, load(&a[708]));
     let f4_1_t8 = w4_1 * f4_1_t3;
-    let f4_1_t1 = L::load(cpu, load(&a[584]));
+    let f4_1_t1 = L::load(cpu, load(&a[792]));
     let f4_1_t9 = w4_2 * f4_1_t1;
     let f4_1_t10 = f4_1_t3 * f4_1_t6;
-    let w5_4 = L::load(cpu, load(&a[850]));
+    let w5_4 = L::load(cpu, load(&a[1058]));
     let f4_1_t13 = f4_1_t2 * w5_4;
-    store(&a[947], f4_1_t13.store());
+    store(&a[1155], f4_1_t13.store());
     let f4_1_t14 = f4_1_t5 * f4_1_t6;
-    let w4_0 = L::load(cpu, load(&a[503]));
+    let w4_0 = L::load(cpu, load(&a[711]));
     let f4_1_t15 = f3_1_t6 * w4_0;
     let f4_1_t16 = w4_0 * f4_1_t3;
     let f4_1_1 = f4_1_t9 + f4_1_t16;
-    store(&a[948], f4_1_1.store());
-    let wd4_0 = L::load(cpu, load(&a[582]));
+    store(&a[1156], f4_1_1.store());
+    let wd4_0 = L::load(cpu, load(&a[790]));
     let f4_1_0 = wd4_0 + (f4_1_t8 - f4_1_t7);
-    store(&a[949], f4_1_0.store());
+    store(&a[1157], f4_1_0.store());
     let f4_3_0 = f4_1_t7 + f4_1_t8;
-    store(&a[950], f4_3_0.store());
-    let wd4_1 = L::load(cpu, load(&a[576]));
+    store(&a[1158], f4_3_0.store());
+    let wd4_1 = L::load(cpu, load(&a[784]));
     let f4_2_1 = wd4_1 + (f4_1_t9 + f4_1_t10);
-    store(&a[951], f4_2_1.store());
+    store(&a[1159], f4_2_1.store());
     let f4_3_1 = f4_1_t10 - f4_1_t9;
-    store(&a[952], f4_3_1.store());
+    store(&a[1160], f4_3_1.store());
     let f4_4_t1 = w4_1 * f4_1_t2;
     let f4_4_t3 = L::c(cpu, 2.0) * f4_4_t1;
-    store(&a[953], f4_4_t3.store());
+    store(&a[1161], f4_4_t3.store());
     let f4_4_t4 = L::c(cpu, -2.0) * f4_4_t1;
-    store(&a[954], f4_4_t4.store());
+    store(&a[1162], f4_4_t4.store());
     let f4_4_0 = wd4_1 + (f4_1_t10 - f4_1_t16);
-    store(&a[955], f4_4_0.store());
+    store(&a[1163], f4_4_0.store());
     let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t8, wd4_0);
-    store(&a[956], f4_4_1.store());
+    store(&a[1164], f4_4_1.store());
     let f4_5_t1 = f4_1_t1 * f4_1_t6;
-    store(&a[957], f4_5_t1.store());
+    store(&a[1165], f4_5_t1.store());
     let f4_5_t2 = L::c(cpu, 2.0) * (w4_2 * f4_1_t3);
-    store(&a[958], f4_5_t2.store());
+    store(&a[1166], f4_5_t2.store());
     let f4_5_t3 = L::c(cpu, 2.0) * f4_1_t7;
     let f4_5_2 = wd4_0 - f4_5_t3;
-    store(&a[959], f4_5_2.store());
+    store(&a[1167], f4_5_2.store());
     let f4_6_t1 = f4_1_t2 * f4_1_t6;
-    store(&a[960], f4_6_t1.store());
+    store(&a[1168], f4_6_t1.store());
     let f4_6_0 = f4_4_t3 - f4_5_t2;
-    store(&a[961], f4_6_0.store());
+    store(&a[1169], f4_6_0.store());
     let f4_6_t3 = L::c(cpu, 2.0) * f4_1_t9;
     let n1486 = f4_1_t16 + (f4_1_t10 + f4_6_t3);
-    store(&a[962], n1486.store());
+    store(&a[1170], n1486.store());
     let f4_7_t1 = f4_1_t1 * w5_4;
     let f4_7_t2 = L::c(cpu, 2.0) * (w4_1 * f4_1_t4);
     let n1529 = f3_1_t6.madd(f4_1_t6, f4_7_t2 - f4_1_t15);
-    store(&a[963], n1529.store());
+    store(&a[1171], n1529.store());
     let f4_7_t3 = L::c(cpu, 2.0) * (w4_2 * f4_1_t4);
     let f4_7_t4 = w4_5.madd(f4_1_t1, f4_7_t3);
     let n1537 = f4_1_t16 - f4_1_t10;
-    store(&a[964], n1537.store());
-    let wd3_5 = L::load(cpu, load(&a[691]));
+    store(&a[1172], n1537.store());
+    let wd3_5 = L::load(cpu, load(&a[899]));
     let f4_7_2 = wd3_5 + ((-w4_0).madd(f4_1_t5, f4_7_t1 + (f4_1_t14 + f4_7_t4)));
-    store(&a[965], f4_7_2.store());
+    store(&a[1173], f4_7_2.store());
     let f4_8_t1 = w4_5 * f4_1_t2;
-    store(&a[966], f4_8_t1.store());
+    store(&a[1174], f4_8_t1.store());
     let f4_9_2 = f4_1_t4.madd(f4_1_t6, w4_0 * f4_1_t4);
-    store(&a[967], f4_9_2.store());
+    store(&a[1175], f4_9_2.store());
     let n1591 = L::c(cpu, 2.0).madd(f4_1_t15, -f4_7_t2);
-    store(&a[968], n1591.store());
+    store(&a[1176], n1591.store());
     let f4_8_t3 = L::c(cpu, 2.0) * (w4_1 * f4_1_t5);
-    store(&a[969], f4_8_t3.store());
+    store(&a[1177], f4_8_t3.store());
     let f4_9_t1 = L::c(cpu, 2.0) * f4_1_t14;
     let f4_9_t2 = wd3_5 + (f4_7_t1 + (f4_7_t4 + f4_9_t1));
-    store(&a[970], f4_9_t2.store());
+    store(&a[1178], f4_9_t2.store());
     let f4_9_3 = wd4_1 + f4_6_t3;
-    store(&a[971], f4_9_3.store());
-    let n1653 = L::load(cpu, load(&a[587]));
+    store(&a[1179], f4_9_3.store());
+    let n1653 = L::load(cpu, load(&a[795]));
     let f4_9_4 = f4_5_t3 + n1653;
-    store(&a[972], f4_9_4.store());
+    store(&a[1180], f4_9_4.store());
     let f4_10_0 = f3_1_t6.madd(w5_4, f3_1_t6 * w4_5);
-    store(&a[973], f4_10_0.store());
+    store(&a[1181], f4_10_0.store());
     let f4_10_4 = wd3_5 + (f4_7_t3 + f4_9_t1);
-    store(&a[974], f4_10_4.store());
-    let e4_0 = L::load(cpu, load(&a[583]));
+    store(&a[1182], f4_10_4.store());
+    let e4_0 = L::load(cpu, load(&a[791]));
     let n1703 = e4_0 * f4_10_0;
-    store(&a[975], n1703.store());
-    let v5_t1 = L::load(cpu, load(&a[616]));
+    store(&a[1183], n1703.store());
+    let v5_t1 = L::load(cpu, load(&a[824]));
     let v5_1 = -v5_t1;
-    let w5_t1 = L::load(cpu, load(&a[623]));
+    let w5_t1 = L::load(cpu, load(&a[831]));
     let e5_1 = w5_t1 - v5_t1;
-    store(&a[976], e5_1.store());
-    let v5_2 = L::load(cpu, load(&a[622]));
-    let w5_2 = L::load(cpu, load(&a[624]));
+    store(&a[1184], e5_1.store());
+    let v5_2 = L::load(cpu, load(&a[830]));
+    let w5_2 = L::load(cpu, load(&a[832]));
     let e5_2 = v5_2 - w5_2;
-    store(&a[977], e5_2.store());
-    let v5_4 = L::load(cpu, load(&a[588]));
+    store(&a[1185], e5_2.store());
+    let v5_4 = L::load(cpu, load(&a[796]));
     let e5_4 = v5_4 - w5_4;
-    store(&a[978], e5_4.store());
+    store(&a[1186], e5_4.store());
     let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
     let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
-    let v5_3 = L::load(cpu, load(&a[851]));
+    let v5_3 = L::load(cpu, load(&a[1059]));
     let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
     let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
-    let f5_1_t7 = L::load(cpu, load(&a[857]));
+    let f5_1_t7 = L::load(cpu, load(&a[1065]));
     let f5_1_t8 = f5_1_t2 * f5_1_t7;
-    store(&a[979], f5_1_t8.store());
+    store(&a[1187], f5_1_t8.store());
     let f5_1_t9 = w5_t1 * f5_1_t3;
-    store(&a[980], f5_1_t9.store());
+    store(&a[1188], f5_1_t9.store());
     let n1838 = f5_1_t8 - f5_1_t9;
-    store(&a[981], n1838.store());
-    let f5_1_t1 = L::load(cpu, load(&a[855]));
+    store(&a[1189], n1838.store());
+    let f5_1_t1 = L::load(cpu, load(&a[1063]));
     let f5_1_t10 = w5_2 * f5_1_t1;
-    store(&a[982], f5_1_t10.store());
-    let w5_0 = L::load(cpu, load(&a[510]));
+    store(&a[1190], f5_1_t10.store());
+    let w5_0 = L::load(cpu, load(&a[718]));
     let f5_1_t11 = w5_0 * f5_1_t3;
-    store(&a[983], f5_1_t11.store());
+    store(&a[1191], f5_1_t11.store());
     let n1842 = f5_1_t10 - f5_1_t11;
-    store(&a[984], n1842.store());
+    store(&a[1192], n1842.store());
     let f5_1_t12 = w5_t1 * f5_1_t1;
-    store(&a[985], f5_1_t12.store());
+    store(&a[1193], f5_1_t12.store());
     let f5_1_t13 = w5_0 * f5_1_t2;
-    store(&a[986], f5_1_t13.store());
+    store(&a[1194], f5_1_t13.store());
     let f5_1_t14 = w5_4 * f5_1_t3;
     let f5_1_t15 = f5_1_t5 * f5_1_t7;
     let f5_1_t16 = w5_2 * f5_1_t4;
     let f5_3_t1 = w5_2 * f5_1_t2;
-    store(&a[987], f5_3_t1.store());
+    store(&a[1195], f5_3_t1.store());
     let f5_3_0 = f5_3_t1 - f5_1_t9;
-    store(&a[988], f5_3_0.store());
+    store(&a[1196], f5_3_0.store());
     let f5_4_t1 = w5_t1 * f5_1_t2;
     let f5_4_t2 = w5_0 * f5_1_t1;
-    store(&a[989], f5_4_t2.store());
+    store(&a[1197], f5_4_t2.store());
     let f5_4_t4 = L::c(cpu, 2.0) * f5_4_t1;
-    store(&a[990], f5_4_t4.store());
+    store(&a[1198], f5_4_t4.store());
     let f5_5_t1 = w5_2 * f5_1_t3;
-    store(&a[991], f5_5_t1.store());
+    store(&a[1199], f5_5_t1.store());
     let f5_6_t1 = f5_1_t3 * f5_1_t7;
     let f5_6_0 = f5_6_t1 + (L::c(cpu, -2.0).madd(f5_4_t1, -f5_5_t1));
-    store(&a[992], f5_6_0.store());
-    let f5_1_t6 = L::load(cpu, load(&a[856]));
+    store(&a[1200], f5_6_0.store());
+    let f5_1_t6 = L::load(cpu, load(&a[1064]));
     let f5_8_1 = f5_1_t6.madd(f5_1_t7, w5_2 * f5_1_t6);
-    store(&a[993], f5_8_1.store());
+    store(&a[1201], f5_8_1.store());
     let f5_7_3 = f5_6_t1 + (f5_4_t4 - f5_5_t1);
-    store(&a[994], f5_7_3.store());
+    store(&a[1202], f5_7_3.store());
     let n2013 = w5_4
         .madd(
             f5_1_t1,
@@ -1832,35 +1833,35 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     L::c(cpu, 2.0).madd(w5_t1 * f5_1_t4, w4_5 * f5_1_t1),
                 ),
         );
-    store(&a[995], n2013.store());
+    store(&a[1203], n2013.store());
     let f5_7_t1 = L::c(cpu, 2.0) * (w5_0 * f5_1_t6);
     let n2017 = L::c(cpu, 2.0).madd(f5_1_t16, -f5_7_t1);
-    store(&a[996], n2017.store());
+    store(&a[1204], n2017.store());
     let f5_8_t1 = w4_5 * f5_1_t3;
     let f5_8_4 = f5_6_t1 + (L::c(cpu, -2.0).madd(f5_4_t2, -f5_5_t1));
-    store(&a[997], f5_8_4.store());
+    store(&a[1205], f5_8_4.store());
     let f5_8_t2 = L::c(cpu, 2.0) * f5_1_t15;
     let f5_8_t3 = L::c(cpu, 2.0) * (w5_t1 * f5_1_t6);
     let n2074 = f5_8_t3 - (f5_1_t14 + f5_8_t2) - f5_8_t1;
-    store(&a[998], n2074.store());
+    store(&a[1206], n2074.store());
     let n2120 = f5_1_t4.madd(f5_1_t7, f5_7_t1 - f5_1_t16);
-    store(&a[999], n2120.store());
+    store(&a[1207], n2120.store());
     let n2124 = (-w5_2).madd(f5_1_t5, f5_8_t1 + (f5_1_t14 + f5_1_t15 - f5_8_t3));
-    store(&a[1000], n2124.store());
+    store(&a[1208], n2124.store());
     let f5_10_2 = w4_5.madd(f5_1_t4, w5_4 * f5_1_t4);
-    store(&a[1001], f5_10_2.store());
+    store(&a[1209], f5_10_2.store());
     let n2171 = f5_8_t2 - f5_8_t3;
-    store(&a[1002], n2171.store());
-    let a5_7 = L::load(cpu, load(&a[250]));
+    store(&a[1210], n2171.store());
+    let a5_7 = L::load(cpu, load(&a[358]));
     let n6249 = a5_7 * f5_7_3;
-    store(&a[1003], n6249.store());
-    let f4_5_0 = L::load(cpu, load(&a[706]));
-    let a4_5 = L::load(cpu, load(&a[238]));
-    let a4_4 = L::load(cpu, load(&a[237]));
-    let a4_3 = L::load(cpu, load(&a[236]));
-    let a4_2 = L::load(cpu, load(&a[235]));
-    let a4_1 = L::load(cpu, load(&a[234]));
-    let a4_6 = L::load(cpu, load(&a[239]));
+    store(&a[1211], n6249.store());
+    let f4_5_0 = L::load(cpu, load(&a[914]));
+    let a4_5 = L::load(cpu, load(&a[334]));
+    let a4_4 = L::load(cpu, load(&a[333]));
+    let a4_3 = L::load(cpu, load(&a[332]));
+    let a4_2 = L::load(cpu, load(&a[331]));
+    let a4_1 = L::load(cpu, load(&a[330]));
+    let a4_6 = L::load(cpu, load(&a[335]));
     let n6353 = a4_6
         .madd(
             f4_6_0,
@@ -1874,7 +1875,7 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1004], n6353.store());
+    store(&a[1212], n6353.store());
 }
 /// Task 11 `f_3^1..9+adot_3^1..10+F_3+…`: 227 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 3's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_11(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
@@ -1895,25 +1896,25 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let v3_t1 = L::load(cpu, load(&a[478]));
+    let v3_t1 = L::load(cpu, load(&a[686]));
     let v3_1 = -v3_t1;
-    let v3_0 = L::load(cpu, load(&a[481]));
-    let w3_0 = L::load(cpu, load(&a[488]));
+    let v3_0 = L::load(cpu, load(&a[689]));
+    let w3_0 = L::load(cpu, load(&a[696]));
     let e3_0 = v3_0 - w3_0;
-    let w3_t1 = L::load(cpu, load(&a[485]));
+    let w3_t1 = L::load(cpu, load(&a[693]));
     let e3_1 = w3_t1 - v3_t1;
-    let v3_2 = L::load(cpu, load(&a[484]));
-    let w3_2 = L::load(cpu, load(&a[491]));
+    let v3_2 = L::load(cpu, load(&a[692]));
+    let w3_2 = L::load(cpu, load(&a[699]));
     let e3_2 = v3_2 - w3_2;
-    let v3_4 = L::load(cpu, load(&a[557]));
-    let w3_4 = L::load(cpu, load(&a[560]));
+    let v3_4 = L::load(cpu, load(&a[765]));
+    let w3_4 = L::load(cpu, load(&a[768]));
     let e3_4 = v3_4 - w3_4;
     let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
     let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
     let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
-    let v3_3 = L::load(cpu, load(&a[556]));
+    let v3_3 = L::load(cpu, load(&a[764]));
     let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
-    let f3_1_t7 = L::load(cpu, load(&a[695]));
+    let f3_1_t7 = L::load(cpu, load(&a[903]));
     let f3_1_t8 = f3_1_t2 * f3_1_t7;
     let f3_1_t9 = w3_t1 * f3_1_t3;
     let f3_1_t10 = w3_2 * f3_1_t1;
@@ -1924,26 +1925,26 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f3_1_t16 = w3_t1 * f3_1_t4;
     let f3_1_1 = f3_1_t10 + f3_1_t11;
     let f3_1_2 = f3_1_t12 - f3_1_t13;
-    let wd3_0 = L::load(cpu, load(&a[565]));
+    let wd3_0 = L::load(cpu, load(&a[773]));
     let f3_1_0 = wd3_0 + (f3_1_t8 - f3_1_t9);
     let adot3_1_t1 = e3_1 * f3_1_1;
-    let p3_1 = L::load(cpu, load(&a[104]));
+    let p3_1 = L::load(cpu, load(&a[132]));
     let adot3_1 = -(p3_1 * (e3_2.madd(f3_1_2, e3_0.madd(f3_1_0, adot3_1_t1))));
-    store(&a[356], adot3_1.store());
+    store(&a[514], adot3_1.store());
     let f3_2_0 = f3_1_t8 + f3_1_t9;
     let f3_2_2 = f3_1_t13 - f3_1_t12;
-    let wd3_t1 = L::load(cpu, load(&a[562]));
+    let wd3_t1 = L::load(cpu, load(&a[770]));
     let f3_2_1 = f3_1_t10 - f3_1_t11 - wd3_t1;
-    let p3_2 = L::load(cpu, load(&a[105]));
+    let p3_2 = L::load(cpu, load(&a[133]));
     let adot3_2 = -(p3_2 * (e3_2.madd(f3_2_2, e3_1.madd(f3_2_1, e3_0 * f3_2_0))));
-    store(&a[357], adot3_2.store());
+    store(&a[515], adot3_2.store());
     let f3_3_t1 = w3_2 * f3_1_t2;
     let f3_3_0 = f3_3_t1 - f3_1_t9;
-    let wd3_2 = L::load(cpu, load(&a[567]));
+    let wd3_2 = L::load(cpu, load(&a[775]));
     let f3_3_2 = wd3_2 + (f3_1_t12 + f3_1_t13);
-    let p3_3 = L::load(cpu, load(&a[106]));
+    let p3_3 = L::load(cpu, load(&a[134]));
     let adot3_3 = -(p3_3 * (e3_2.madd(f3_3_2, e3_0.madd(f3_3_0, -adot3_1_t1))));
-    store(&a[358], adot3_3.store());
+    store(&a[516], adot3_3.store());
     let f3_4_t1 = w3_t1 * f3_1_t2;
     let f3_4_t2 = w3_0 * f3_1_t1;
     let f3_4_t3 = f3_1_t1 * f3_1_t7;
@@ -1954,38 +1955,38 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f3_4_t7 = L::c(cpu, 2.0) * f3_1_t9;
     let f3_4_0 = f3_4_t3 + (f3_1_t10 - f3_4_t6) - wd3_t1;
     let f3_4_1 = wd3_0 + (f3_3_t1 + (f3_1_t8 - f3_4_t7));
-    let p3_4 = L::load(cpu, load(&a[107]));
+    let p3_4 = L::load(cpu, load(&a[135]));
     let adot3_4 = -(p3_4 * (e3_2.madd(f3_4_2, e3_1.madd(f3_4_1, e3_0 * f3_4_0))));
-    store(&a[359], adot3_4.store());
+    store(&a[517], adot3_4.store());
     let f3_5_t1 = w3_2 * f3_1_t3;
     let f3_5_1 = L::c(cpu, 2.0).madd(f3_5_t1, -f3_4_t5);
     let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t13, wd3_2);
     let f3_5_2 = wd3_0 + (f3_1_t8 - f3_3_t1);
-    let p3_5 = L::load(cpu, load(&a[108]));
+    let p3_5 = L::load(cpu, load(&a[136]));
     let adot3_5 = -(p3_5 * (e3_2.madd(f3_5_2, e3_1.madd(f3_5_1, e3_0 * f3_5_0))));
-    store(&a[360], adot3_5.store());
+    store(&a[518], adot3_5.store());
     let f3_6_t1 = f3_1_t3 * f3_1_t7;
     let f3_6_0 = f3_6_t1 + (L::c(cpu, -2.0).madd(f3_4_t1, -f3_5_t1));
     let f3_6_t2 = L::c(cpu, 2.0) * f3_1_t12;
     let f3_6_1 = wd3_2 + f3_6_t2;
     let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t10, -wd3_t1);
-    let p3_6 = L::load(cpu, load(&a[109]));
+    let p3_6 = L::load(cpu, load(&a[137]));
     let adot3_6 = -(p3_6 * (e3_2.madd(f3_6_2, e3_1.madd(f3_6_1, e3_0 * f3_6_0))));
-    store(&a[361], adot3_6.store());
+    store(&a[519], adot3_6.store());
     let f3_7_3 = f3_6_t1 + (f3_4_t4 - f3_5_t1);
-    let n940 = L::load(cpu, load(&a[697]));
+    let n940 = L::load(cpu, load(&a[905]));
     let f3_7_t2 = L::c(cpu, 2.0) * n940;
-    let f3_7_t1 = L::load(cpu, load(&a[698]));
-    let wd3_5 = L::load(cpu, load(&a[691]));
+    let f3_7_t1 = L::load(cpu, load(&a[906]));
+    let wd3_5 = L::load(cpu, load(&a[899]));
     let f3_7_1 = L::c(cpu, -2.0).madd(f3_1_t16, -f3_7_t1) - wd3_5;
-    let wd3_4 = L::load(cpu, load(&a[569]));
+    let wd3_4 = L::load(cpu, load(&a[777]));
     let f3_7_2 = wd3_4 + (L::c(cpu, 2.0).madd(f3_1_t15, -f3_7_t2));
-    store(&a[1008], f3_7_2.store());
+    store(&a[1216], f3_7_2.store());
     let f3_7_5 = wd3_t1 + f3_4_t6;
-    let e3_5 = L::load(cpu, load(&a[570]));
-    let e3_3 = L::load(cpu, load(&a[692]));
-    let f3_8_1 = L::load(cpu, load(&a[944]));
-    let p3_7 = L::load(cpu, load(&a[110]));
+    let e3_5 = L::load(cpu, load(&a[778]));
+    let e3_3 = L::load(cpu, load(&a[900]));
+    let f3_8_1 = L::load(cpu, load(&a[1152]));
+    let p3_7 = L::load(cpu, load(&a[138]));
     let adot3_7 = -(p3_7
         * (e3_5
             .madd(
@@ -2000,19 +2001,19 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[362], adot3_7.store());
+    store(&a[520], adot3_7.store());
     let f3_8_4 = f3_6_t1 + (L::c(cpu, -2.0).madd(f3_4_t2, -f3_5_t1));
     let f3_8_0 = wd3_5 + (L::c(cpu, 2.0).madd(f3_1_t16, f3_7_t1));
-    store(&a[1009], f3_8_0.store());
-    let n1140 = L::load(cpu, load(&a[700]));
-    let wd3_3 = L::load(cpu, load(&a[690]));
+    store(&a[1217], f3_8_0.store());
+    let n1140 = L::load(cpu, load(&a[908]));
+    let wd3_3 = L::load(cpu, load(&a[898]));
     let f3_8_2 = n1140 - wd3_3;
-    store(&a[1010], f3_8_2.store());
-    let n1144 = L::load(cpu, load(&a[571]));
+    store(&a[1218], f3_8_2.store());
+    let n1144 = L::load(cpu, load(&a[779]));
     let f3_8_3 = n1144 - f3_6_t2;
     let f3_8_5 = wd3_0 - f3_4_t7;
-    store(&a[1011], f3_8_5.store());
-    let p3_8 = L::load(cpu, load(&a[111]));
+    store(&a[1219], f3_8_5.store());
+    let p3_8 = L::load(cpu, load(&a[139]));
     let adot3_8 = -(p3_8
         * (e3_5
             .madd(
@@ -2027,31 +2028,31 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[363], adot3_8.store());
+    store(&a[521], adot3_8.store());
     let f3_9_5 = f3_4_t4 - f3_4_t5;
-    store(&a[1012], f3_9_5.store());
+    store(&a[1220], f3_9_5.store());
     let f3_9_0 = f3_1_t4.madd(f3_1_t7, f3_7_t2 - f3_1_t15) - wd3_4;
-    let n1188 = L::load(cpu, load(&a[945]));
+    let n1188 = L::load(cpu, load(&a[1153]));
     let f3_9_1 = wd3_3 + n1188;
-    store(&a[1013], f3_9_1.store());
+    store(&a[1221], f3_9_1.store());
     let f3_9_3 = f3_1_t10 - f3_4_t3 - wd3_t1;
     let f3_9_4 = f3_3_t1 - f3_1_t8 - wd3_0;
-    let p3_9 = L::load(cpu, load(&a[112]));
+    let p3_9 = L::load(cpu, load(&a[140]));
     let adot3_9 = -(p3_9
         * (e3_5
             .madd(
                 f3_9_5,
                 e3_4.madd(f3_9_4, e3_3.madd(f3_9_3, e3_1.madd(f3_9_1, e3_0 * f3_9_0))),
             )));
-    store(&a[364], adot3_9.store());
-    let n1237 = L::load(cpu, load(&a[702]));
-    let p3_10 = L::load(cpu, load(&a[113]));
+    store(&a[522], adot3_9.store());
+    let n1237 = L::load(cpu, load(&a[910]));
+    let p3_10 = L::load(cpu, load(&a[141]));
     let adot3_10 = -(p3_10 * (e3_5.madd(f3_8_0, e3_4.madd(f3_7_2, n1237))));
-    store(&a[365], adot3_10.store());
+    store(&a[523], adot3_10.store());
     if let Some(u) = update {
         u.update(
             a,
-            12,
+            320,
             2,
             [
                 adot3_1.store(),
@@ -2067,15 +2068,15 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a3_7 = L::load(cpu, load(&a[230]));
+    let a3_7 = L::load(cpu, load(&a[326]));
     let n6468 = a3_7 * f3_7_5;
-    store(&a[1014], n6468.store());
-    let a3_6 = L::load(cpu, load(&a[229]));
-    let a3_5 = L::load(cpu, load(&a[228]));
-    let a3_4 = L::load(cpu, load(&a[227]));
-    let a3_3 = L::load(cpu, load(&a[226]));
-    let a3_2 = L::load(cpu, load(&a[225]));
-    let a3_1 = L::load(cpu, load(&a[224]));
+    store(&a[1222], n6468.store());
+    let a3_6 = L::load(cpu, load(&a[325]));
+    let a3_5 = L::load(cpu, load(&a[324]));
+    let a3_4 = L::load(cpu, load(&a[323]));
+    let a3_3 = L::load(cpu, load(&a[322]));
+    let a3_2 = L::load(cpu, load(&a[321]));
+    let a3_1 = L::load(cpu, load(&a[320]));
     let n6470 = a3_7
         .madd(
             f3_7_1,
@@ -2093,7 +2094,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1015], n6470.store());
+    store(&a[1223], n6470.store());
     let n6471 = a3_7
         .madd(
             f3_7_2,
@@ -2111,9 +2112,9 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1016], n6471.store());
-    let a3_8 = L::load(cpu, load(&a[231]));
-    let a3_9 = L::load(cpu, load(&a[232]));
+    store(&a[1224], n6471.store());
+    let a3_8 = L::load(cpu, load(&a[327]));
+    let a3_9 = L::load(cpu, load(&a[328]));
     let n6489 = a3_9
         .madd(
             f3_9_0,
@@ -2139,13 +2140,13 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1017], n6489.store());
+    store(&a[1225], n6489.store());
     let n6492 = a3_9.madd(f3_9_4, a3_8.madd(f3_8_4, a3_7 * f3_5_0));
-    store(&a[1018], n6492.store());
-    let f3_10_3 = L::load(cpu, load(&a[701]));
-    let a3_10 = L::load(cpu, load(&a[233]));
+    store(&a[1226], n6492.store());
+    let f3_10_3 = L::load(cpu, load(&a[909]));
+    let a3_10 = L::load(cpu, load(&a[329]));
     let n6497 = a3_10.madd(f3_10_3, a3_9.madd(f3_9_3, a3_8.madd(f3_8_3, a3_7 * f3_7_3)));
-    store(&a[1019], n6497.store());
+    store(&a[1227], n6497.store());
 }
 /// Task 12 `wd_4..7+f_4^7,6^1,7,7^1,3,8+…`: 70 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
@@ -2162,120 +2163,120 @@ fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd4_t6 = L::load(cpu, load(&a[581]));
-    let wd4_t5 = L::load(cpu, load(&a[580]));
-    let wd4_t3 = L::load(cpu, load(&a[703]));
-    let X4_01 = L::load(cpu, load(&a[492]));
+    let wd4_t6 = L::load(cpu, load(&a[789]));
+    let wd4_t5 = L::load(cpu, load(&a[788]));
+    let wd4_t3 = L::load(cpu, load(&a[911]));
+    let X4_01 = L::load(cpu, load(&a[700]));
     let wd4_t9 = X4_01
         .madd(wd4_t3, (-L::c(cpu, 0.4318)).madd(wd4_t6, L::c(cpu, 0.4318) * wd4_t5));
-    let X4_00 = L::load(cpu, load(&a[493]));
-    let wd4_t4 = L::load(cpu, load(&a[579]));
+    let X4_00 = L::load(cpu, load(&a[701]));
+    let wd4_t4 = L::load(cpu, load(&a[787]));
     let wd4_t10 = X4_00 * wd4_t4;
     let wd4_5 = wd4_t9 - wd4_t10;
-    store(&a[1024], wd4_5.store());
+    store(&a[1232], wd4_5.store());
     let wd5_4 = wd4_t10 - wd4_t9;
-    store(&a[1025], wd5_4.store());
-    let wd5_t4 = L::load(cpu, load(&a[708]));
-    let X5_00 = L::load(cpu, load(&a[507]));
-    let wd5_t8 = L::load(cpu, load(&a[711]));
-    let n1797 = L::load(cpu, load(&a[592]));
-    let wd5_t5 = L::load(cpu, load(&a[709]));
-    let X5_01 = L::load(cpu, load(&a[506]));
+    store(&a[1233], wd5_4.store());
+    let wd5_t4 = L::load(cpu, load(&a[916]));
+    let X5_00 = L::load(cpu, load(&a[715]));
+    let wd5_t8 = L::load(cpu, load(&a[919]));
+    let n1797 = L::load(cpu, load(&a[800]));
+    let wd5_t5 = L::load(cpu, load(&a[917]));
+    let X5_01 = L::load(cpu, load(&a[714]));
     let wd5_3 = X5_01
         .madd(wd5_t5, X5_00.madd(wd5_t4, (-L::c(cpu, 0.1)).madd(wd5_t8, n1797)));
-    store(&a[1026], wd5_3.store());
-    let n1807 = L::load(cpu, load(&a[713]));
+    store(&a[1234], wd5_3.store());
+    let n1807 = L::load(cpu, load(&a[921]));
     let wd5_5 = X5_00.madd(wd5_t5, (-X5_01).madd(wd5_t4, n1807));
-    store(&a[1027], wd5_5.store());
-    let v5_4 = L::load(cpu, load(&a[588]));
-    let qdr6 = L::load(cpu, load(&a[608]));
+    store(&a[1235], wd5_5.store());
+    let v5_4 = L::load(cpu, load(&a[796]));
+    let qdr6 = L::load(cpu, load(&a[816]));
     let wd6_t3 = qdr6.madd(v5_4, wd5_3);
-    let v5_3 = L::load(cpu, load(&a[851]));
+    let v5_3 = L::load(cpu, load(&a[1059]));
     let wd6_t4 = (-qdr6).madd(v5_3, wd5_4);
-    let X6_00 = L::load(cpu, load(&a[531]));
-    let wd6_t8 = L::load(cpu, load(&a[720]));
-    let wd6_t7 = L::load(cpu, load(&a[719]));
-    let X6_01 = L::load(cpu, load(&a[530]));
+    let X6_00 = L::load(cpu, load(&a[739]));
+    let wd6_t8 = L::load(cpu, load(&a[928]));
+    let wd6_t7 = L::load(cpu, load(&a[927]));
+    let X6_01 = L::load(cpu, load(&a[738]));
     let wd6_3 = X6_01
         .madd(
             wd6_t4,
             X6_00.madd(wd6_t3, (-L::c(cpu, 0.1)).madd(wd6_t8, L::c(cpu, -0.1) * wd6_t7)),
         );
-    store(&a[1028], wd6_3.store());
-    let wd6_t6 = L::load(cpu, load(&a[717]));
-    let wd6_t5 = L::load(cpu, load(&a[716]));
+    store(&a[1236], wd6_3.store());
+    let wd6_t6 = L::load(cpu, load(&a[925]));
+    let wd6_t5 = L::load(cpu, load(&a[924]));
     let wd6_t9 = X6_01
         .madd(wd6_t3, (-L::c(cpu, 0.1)).madd(wd6_t6, L::c(cpu, 0.1) * wd6_t5));
     let wd6_t10 = X6_00 * wd6_t4;
     let wd6_5 = wd6_t9 - wd6_t10;
-    store(&a[1029], wd6_5.store());
-    let v6_5 = L::load(cpu, load(&a[860]));
+    store(&a[1237], wd6_5.store());
+    let v6_5 = L::load(cpu, load(&a[1068]));
     let f6_1_t5 = L::c(cpu, 0.5) * v6_5;
-    store(&a[1030], f6_1_t5.store());
+    store(&a[1238], f6_1_t5.store());
     let f6_7_t5 = wd6_t10 - wd6_t9;
-    store(&a[1031], f6_7_t5.store());
-    let v5_5 = L::load(cpu, load(&a[852]));
-    let qdr7 = L::load(cpu, load(&a[610]));
+    store(&a[1239], f6_7_t5.store());
+    let v5_5 = L::load(cpu, load(&a[1060]));
+    let qdr7 = L::load(cpu, load(&a[818]));
     let wd7_t3 = qdr7.madd(v5_5, wd6_3);
-    let v6_3 = L::load(cpu, load(&a[859]));
+    let v6_3 = L::load(cpu, load(&a[1067]));
     let wd7_t4 = (-qdr7).madd(v6_3, wd5_5);
-    let X7_00 = L::load(cpu, load(&a[640]));
-    let n2730 = L::load(cpu, load(&a[733]));
-    let X7_01 = L::load(cpu, load(&a[639]));
+    let X7_00 = L::load(cpu, load(&a[848]));
+    let n2730 = L::load(cpu, load(&a[941]));
+    let X7_01 = L::load(cpu, load(&a[847]));
     let wd7_3 = X7_01.madd(wd7_t4, X7_00.madd(wd7_t3, n2730));
-    store(&a[1032], wd7_3.store());
-    let n2737 = L::load(cpu, load(&a[734]));
+    store(&a[1240], wd7_3.store());
+    let n2737 = L::load(cpu, load(&a[942]));
     let wd7_t9 = X7_01.madd(wd7_t3, n2737);
-    store(&a[1033], wd7_t9.store());
+    store(&a[1241], wd7_t9.store());
     let wd7_t10 = X7_00 * wd7_t4;
-    store(&a[1034], wd7_t10.store());
+    store(&a[1242], wd7_t10.store());
     let wd7_5 = wd7_t9 - wd7_t10;
-    store(&a[1035], wd7_5.store());
-    let v7_3 = L::load(cpu, load(&a[865]));
-    let w7_3 = L::load(cpu, load(&a[867]));
+    store(&a[1243], wd7_5.store());
+    let v7_3 = L::load(cpu, load(&a[1073]));
+    let w7_3 = L::load(cpu, load(&a[1075]));
     let e7_3 = v7_3 - w7_3;
-    store(&a[1036], e7_3.store());
-    let v7_5 = L::load(cpu, load(&a[866]));
-    let w7_5 = L::load(cpu, load(&a[870]));
+    store(&a[1244], e7_3.store());
+    let v7_5 = L::load(cpu, load(&a[1074]));
+    let w7_5 = L::load(cpu, load(&a[1078]));
     let e7_5 = v7_5 - w7_5;
-    store(&a[1037], e7_5.store());
-    let v7_1 = L::load(cpu, load(&a[641]));
+    store(&a[1245], e7_5.store());
+    let v7_1 = L::load(cpu, load(&a[849]));
     let f7_1_t2 = L::c(cpu, 0.5) * v7_1;
-    store(&a[1038], f7_1_t2.store());
+    store(&a[1246], f7_1_t2.store());
     let f7_1_t4 = L::c(cpu, 0.5) * v7_3;
-    store(&a[1039], f7_1_t4.store());
+    store(&a[1247], f7_1_t4.store());
     let f7_1_t5 = L::c(cpu, 0.5) * v7_5;
-    store(&a[1040], f7_1_t5.store());
-    let w7_t4 = L::load(cpu, load(&a[653]));
-    let w7_t3 = L::load(cpu, load(&a[652]));
+    store(&a[1248], f7_1_t5.store());
+    let w7_t4 = L::load(cpu, load(&a[861]));
+    let w7_t3 = L::load(cpu, load(&a[860]));
     let f7_1_t6 = w7_t4 - w7_t3;
-    store(&a[1041], f7_1_t6.store());
-    let w7_t6 = L::load(cpu, load(&a[869]));
-    let w7_t5 = L::load(cpu, load(&a[868]));
+    store(&a[1249], f7_1_t6.store());
+    let w7_t6 = L::load(cpu, load(&a[1077]));
+    let w7_t5 = L::load(cpu, load(&a[1076]));
     let f7_1_t7 = w7_t6 - w7_t5;
-    store(&a[1042], f7_1_t7.store());
+    store(&a[1250], f7_1_t7.store());
     let f7_1_t8 = f7_1_t2 * f7_1_t6;
-    store(&a[1043], f7_1_t8.store());
+    store(&a[1251], f7_1_t8.store());
     let f7_1_t14 = f7_1_t2 * f7_1_t7;
-    store(&a[1044], f7_1_t14.store());
-    let f7_1_t3 = L::load(cpu, load(&a[738]));
-    let w6_5 = L::load(cpu, load(&a[861]));
+    store(&a[1252], f7_1_t14.store());
+    let f7_1_t3 = L::load(cpu, load(&a[946]));
+    let w6_5 = L::load(cpu, load(&a[1069]));
     let f7_1_t15 = w6_5.madd(f7_1_t3, f7_1_t14);
-    store(&a[1045], f7_1_t15.store());
+    store(&a[1253], f7_1_t15.store());
     let f7_1_t16 = f6_1_t5 * f7_1_t6;
-    store(&a[1046], f7_1_t16.store());
-    let w7_2 = L::load(cpu, load(&a[654]));
+    store(&a[1254], f7_1_t16.store());
+    let w7_2 = L::load(cpu, load(&a[862]));
     let f7_3_t1 = w7_2 * f7_1_t2;
-    store(&a[1047], f7_3_t1.store());
+    store(&a[1255], f7_3_t1.store());
     let f7_8_t1 = w7_5 * f7_1_t2;
-    store(&a[1048], f7_8_t1.store());
+    store(&a[1256], f7_8_t1.store());
     let f7_8_t3 = L::c(cpu, 2.0) * f7_1_t16;
-    store(&a[1049], f7_8_t3.store());
-    let w7_1 = L::load(cpu, load(&a[648]));
+    store(&a[1257], f7_8_t3.store());
+    let w7_1 = L::load(cpu, load(&a[856]));
     let f7_8_t4 = L::c(cpu, 2.0) * (w7_1 * f7_1_t5);
-    store(&a[1050], f7_8_t4.store());
+    store(&a[1258], f7_8_t4.store());
     let n3007 = f7_8_t1 + (f7_1_t15 + f7_8_t3 + f7_8_t4);
-    store(&a[1051], n3007.store());
+    store(&a[1259], n3007.store());
 }
 /// Task 13 `f_6^1..9+adot_6^1..6+F_6+…`: 146 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
@@ -2292,141 +2293,141 @@ fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v6_0 = L::load(cpu, load(&a[628]));
-    let w6_0 = L::load(cpu, load(&a[635]));
+    let v6_0 = L::load(cpu, load(&a[836]));
+    let w6_0 = L::load(cpu, load(&a[843]));
     let e6_0 = v6_0 - w6_0;
-    store(&a[1056], e6_0.store());
-    let v6_1 = L::load(cpu, load(&a[625]));
-    let w6_1 = L::load(cpu, load(&a[632]));
+    store(&a[1264], e6_0.store());
+    let v6_1 = L::load(cpu, load(&a[833]));
+    let w6_1 = L::load(cpu, load(&a[840]));
     let e6_1 = v6_1 - w6_1;
-    store(&a[1057], e6_1.store());
-    let v6_2 = L::load(cpu, load(&a[631]));
-    let w6_2 = L::load(cpu, load(&a[638]));
+    store(&a[1265], e6_1.store());
+    let v6_2 = L::load(cpu, load(&a[839]));
+    let w6_2 = L::load(cpu, load(&a[846]));
     let e6_2 = v6_2 - w6_2;
-    store(&a[1058], e6_2.store());
+    store(&a[1266], e6_2.store());
     let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
-    let v6_3 = L::load(cpu, load(&a[859]));
+    let v6_3 = L::load(cpu, load(&a[1067]));
     let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
     let f6_1_t8 = w6_2 * f6_1_t2;
-    let f6_1_t3 = L::load(cpu, load(&a[723]));
+    let f6_1_t3 = L::load(cpu, load(&a[931]));
     let f6_1_t9 = w6_1 * f6_1_t3;
-    let f6_1_t1 = L::load(cpu, load(&a[722]));
+    let f6_1_t1 = L::load(cpu, load(&a[930]));
     let f6_1_t12 = w6_1 * f6_1_t1;
     let f6_1_t13 = w6_0 * f6_1_t2;
-    let f6_1_t7 = L::load(cpu, load(&a[863]));
+    let f6_1_t7 = L::load(cpu, load(&a[1071]));
     let f6_1_t14 = f6_1_t2 * f6_1_t7;
-    let f6_1_t5 = L::load(cpu, load(&a[1030]));
-    let f6_1_t6 = L::load(cpu, load(&a[724]));
+    let f6_1_t5 = L::load(cpu, load(&a[1238]));
+    let f6_1_t6 = L::load(cpu, load(&a[932]));
     let f6_1_t15 = f6_1_t5 * f6_1_t6;
-    store(&a[1059], f6_1_t15.store());
-    let f5_1_t6 = L::load(cpu, load(&a[856]));
+    store(&a[1267], f6_1_t15.store());
+    let f5_1_t6 = L::load(cpu, load(&a[1064]));
     let f6_1_t16 = f5_1_t6 * w6_0;
     let f6_1_t17 = w6_0 * f6_1_t3;
-    let f6_1_t10 = L::load(cpu, load(&a[725]));
+    let f6_1_t10 = L::load(cpu, load(&a[933]));
     let f6_1_1 = f6_1_t10 + f6_1_t17;
-    store(&a[1060], f6_1_1.store());
+    store(&a[1268], f6_1_1.store());
     let f6_2_2 = f6_1_t12 + f6_1_t13;
-    let wd6_0 = L::load(cpu, load(&a[718]));
+    let wd6_0 = L::load(cpu, load(&a[926]));
     let f6_1_0 = wd6_0 + (f6_1_t9 - f6_1_t8);
     let adot6_1_t1 = e6_2 * f6_2_2;
-    let p6_1 = L::load(cpu, load(&a[134]));
+    let p6_1 = L::load(cpu, load(&a[174]));
     let adot6_1 = -(p6_1 * (e6_1.madd(f6_1_1, e6_0 * f6_1_0) - adot6_1_t1));
-    store(&a[386], adot6_1.store());
+    store(&a[556], adot6_1.store());
     let f6_3_0 = f6_1_t8 + f6_1_t9;
     let adot6_2_t1 = e6_0 * f6_3_0;
-    let f6_2_1 = L::load(cpu, load(&a[727]));
-    let p6_2 = L::load(cpu, load(&a[135]));
+    let f6_2_1 = L::load(cpu, load(&a[935]));
+    let p6_2 = L::load(cpu, load(&a[175]));
     let adot6_2 = -(p6_2 * (adot6_1_t1 + (e6_1.madd(f6_2_1, -adot6_2_t1))));
-    store(&a[387], adot6_2.store());
-    let wd6_2 = L::load(cpu, load(&a[721]));
+    store(&a[557], adot6_2.store());
+    let wd6_2 = L::load(cpu, load(&a[929]));
     let f6_3_2 = wd6_2 + (f6_1_t13 - f6_1_t12);
-    let f6_3_1 = L::load(cpu, load(&a[728]));
-    let p6_3 = L::load(cpu, load(&a[136]));
+    let f6_3_1 = L::load(cpu, load(&a[936]));
+    let p6_3 = L::load(cpu, load(&a[176]));
     let adot6_3 = -(p6_3 * (e6_2.madd(f6_3_2, e6_1.madd(f6_3_1, adot6_2_t1))));
-    store(&a[388], adot6_3.store());
+    store(&a[558], adot6_3.store());
     let f6_4_t1 = w6_1 * f6_1_t2;
-    store(&a[1061], f6_4_t1.store());
+    store(&a[1269], f6_4_t1.store());
     let f6_4_t2 = w6_0 * f6_1_t1;
-    store(&a[1062], f6_4_t2.store());
+    store(&a[1270], f6_4_t2.store());
     let f6_4_t3 = L::c(cpu, 2.0) * f6_4_t1;
     let f6_4_2 = L::c(cpu, 2.0).madd(f6_4_t2, -f6_4_t3);
-    let wd6_1 = L::load(cpu, load(&a[715]));
-    let f6_1_t11 = L::load(cpu, load(&a[726]));
+    let wd6_1 = L::load(cpu, load(&a[923]));
+    let f6_1_t11 = L::load(cpu, load(&a[934]));
     let f6_4_0 = wd6_1 + (f6_1_t11 - f6_1_t17);
     let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t9, wd6_0);
-    store(&a[1063], f6_4_1.store());
-    let p6_4 = L::load(cpu, load(&a[137]));
+    store(&a[1271], f6_4_1.store());
+    let p6_4 = L::load(cpu, load(&a[177]));
     let adot6_4 = -(p6_4 * (e6_2.madd(f6_4_2, e6_1.madd(f6_4_1, e6_0 * f6_4_0))));
-    store(&a[389], adot6_4.store());
+    store(&a[559], adot6_4.store());
     let f6_5_t1 = f6_1_t1 * f6_1_t6;
-    store(&a[1064], f6_5_t1.store());
+    store(&a[1272], f6_5_t1.store());
     let f6_5_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t3);
-    store(&a[1065], f6_5_t2.store());
+    store(&a[1273], f6_5_t2.store());
     let f6_5_1 = f6_5_t1 + (f6_5_t2 - f6_4_t2);
-    store(&a[1066], f6_5_1.store());
+    store(&a[1274], f6_5_1.store());
     let f6_5_t3 = L::c(cpu, 2.0) * f6_1_t8;
-    store(&a[1067], f6_5_t3.store());
+    store(&a[1275], f6_5_t3.store());
     let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t13, wd6_2);
     let f6_5_2 = wd6_0 - f6_5_t3;
-    let p6_5 = L::load(cpu, load(&a[138]));
+    let p6_5 = L::load(cpu, load(&a[178]));
     let adot6_5 = -(p6_5 * (e6_2.madd(f6_5_2, e6_1.madd(f6_5_1, e6_0 * f6_5_0))));
-    store(&a[390], adot6_5.store());
+    store(&a[560], adot6_5.store());
     let f6_6_t1 = f6_1_t2 * f6_1_t6;
     let f6_6_0 = f6_4_t3 - f6_5_t2;
     let f6_6_t2 = L::c(cpu, 2.0) * f6_1_t12;
-    store(&a[1068], f6_6_t2.store());
+    store(&a[1276], f6_6_t2.store());
     let f6_6_t3 = L::c(cpu, 2.0) * f6_1_t10;
     let f6_6_1 = wd6_2 + (f6_6_t1 + (f6_1_t13 - f6_6_t2));
-    store(&a[1069], f6_6_1.store());
+    store(&a[1277], f6_6_1.store());
     let f6_6_2 = wd6_1 + (f6_1_t17 + (f6_1_t11 + f6_6_t3));
-    store(&a[1070], f6_6_2.store());
-    let p6_6 = L::load(cpu, load(&a[139]));
+    store(&a[1278], f6_6_2.store());
+    let p6_6 = L::load(cpu, load(&a[179]));
     let adot6_6 = -(p6_6 * (e6_2.madd(f6_6_2, e6_1.madd(f6_6_1, e6_0 * f6_6_0))));
-    store(&a[391], adot6_6.store());
+    store(&a[561], adot6_6.store());
     let f6_7_t1 = f6_1_t1 * f6_1_t7;
-    store(&a[1071], f6_7_t1.store());
+    store(&a[1279], f6_7_t1.store());
     let f6_7_t2 = L::c(cpu, 2.0) * (w6_1 * f6_1_t4);
     let f6_7_t3 = L::c(cpu, 2.0) * (w6_2 * f6_1_t4);
-    store(&a[1072], f6_7_t3.store());
-    let w6_5 = L::load(cpu, load(&a[861]));
+    store(&a[1280], f6_7_t3.store());
+    let w6_5 = L::load(cpu, load(&a[1069]));
     let f6_7_t4 = w6_5.madd(f6_1_t1, f6_7_t3);
-    store(&a[1073], f6_7_t4.store());
+    store(&a[1281], f6_7_t4.store());
     let n2471 = (-w6_0).madd(f6_1_t5, f6_7_t1 + (f6_1_t15 + f6_7_t4));
-    store(&a[1074], n2471.store());
+    store(&a[1282], n2471.store());
     let n2472 = f6_1_t13 - f6_6_t1;
-    store(&a[1075], n2472.store());
-    let f6_7_t5 = L::load(cpu, load(&a[1031]));
+    store(&a[1283], n2472.store());
+    let f6_7_t5 = L::load(cpu, load(&a[1239]));
     let f6_7_1 = f5_1_t6.madd(f6_1_t6, f6_7_t2 - f6_1_t16) + f6_7_t5;
-    store(&a[1076], f6_7_1.store());
+    store(&a[1284], f6_7_1.store());
     let f6_7_5 = f6_1_t17 - f6_1_t11 - wd6_1;
-    store(&a[1077], f6_7_5.store());
+    store(&a[1285], f6_7_5.store());
     let f6_8_t1 = w6_5 * f6_1_t2;
     let f6_9_2 = f6_1_t4.madd(f6_1_t6, w6_0 * f6_1_t4);
-    store(&a[1078], f6_9_2.store());
+    store(&a[1286], f6_9_2.store());
     let f6_8_t2 = L::c(cpu, 2.0) * (f5_1_t6 * w6_2);
     let f6_8_t3 = L::c(cpu, 2.0) * (w6_1 * f6_1_t5);
     let n2534 = f6_8_t2 - f6_1_t14 - f6_8_t3 - f6_8_t1;
-    store(&a[1079], n2534.store());
-    let wd6_5 = L::load(cpu, load(&a[1029]));
+    store(&a[1287], n2534.store());
+    let wd6_5 = L::load(cpu, load(&a[1237]));
     let f6_8_0 = wd6_5 + (L::c(cpu, 2.0).madd(f6_1_t16, -f6_7_t2));
-    store(&a[1080], f6_8_0.store());
+    store(&a[1288], f6_8_0.store());
     let n2589 = f6_8_t1 + (f6_8_t3 + (f6_1_t14 - f6_8_t2));
-    store(&a[1081], n2589.store());
+    store(&a[1289], n2589.store());
     let f6_9_3 = wd6_1 + f6_6_t3;
-    store(&a[1082], f6_9_3.store());
-    let a6_4 = L::load(cpu, load(&a[257]));
-    let a6_3 = L::load(cpu, load(&a[256]));
-    let a6_1 = L::load(cpu, load(&a[254]));
-    let a6_2 = L::load(cpu, load(&a[255]));
-    let a6_5 = L::load(cpu, load(&a[258]));
+    store(&a[1290], f6_9_3.store());
+    let a6_4 = L::load(cpu, load(&a[365]));
+    let a6_3 = L::load(cpu, load(&a[364]));
+    let a6_1 = L::load(cpu, load(&a[362]));
+    let a6_2 = L::load(cpu, load(&a[363]));
+    let a6_5 = L::load(cpu, load(&a[366]));
     let n6131 = a6_5
         .madd(
             f6_5_2,
             a6_4.madd(f6_4_2, a6_3.madd(f6_3_2, (-a6_1).madd(f6_2_2, a6_2 * f6_2_2))),
         );
-    store(&a[1083], n6131.store());
-    let a6_6 = L::load(cpu, load(&a[259]));
-    let a6_8 = L::load(cpu, load(&a[261]));
+    store(&a[1291], n6131.store());
+    let a6_6 = L::load(cpu, load(&a[367]));
+    let a6_8 = L::load(cpu, load(&a[369]));
     let n6152 = a6_8
         .madd(
             f6_8_0,
@@ -2444,7 +2445,7 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1084], n6152.store());
+    store(&a[1292], n6152.store());
 }
 /// Task 14 `f_4^8,5^1..2,4..10,6^9..10+adot_5^1,7..10+F_4..5+…`: 108 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
@@ -2461,73 +2462,73 @@ fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd4_5 = L::load(cpu, load(&a[1024]));
-    let n1591 = L::load(cpu, load(&a[968]));
+    let wd4_5 = L::load(cpu, load(&a[1232]));
+    let n1591 = L::load(cpu, load(&a[1176]));
     let f4_8_0 = wd4_5 + n1591;
-    store(&a[1088], f4_8_0.store());
-    let v5_0 = L::load(cpu, load(&a[619]));
-    let w5_0 = L::load(cpu, load(&a[510]));
+    store(&a[1296], f4_8_0.store());
+    let v5_0 = L::load(cpu, load(&a[827]));
+    let w5_0 = L::load(cpu, load(&a[718]));
     let e5_0 = v5_0 - w5_0;
-    store(&a[1089], e5_0.store());
-    let f5_1_t12 = L::load(cpu, load(&a[985]));
-    let f5_1_t13 = L::load(cpu, load(&a[986]));
+    store(&a[1297], e5_0.store());
+    let f5_1_t12 = L::load(cpu, load(&a[1193]));
+    let f5_1_t13 = L::load(cpu, load(&a[1194]));
     let n1845 = f5_1_t12 + f5_1_t13;
-    store(&a[1090], n1845.store());
-    let f5_1_t10 = L::load(cpu, load(&a[982]));
-    let f5_1_t11 = L::load(cpu, load(&a[983]));
+    store(&a[1298], n1845.store());
+    let f5_1_t10 = L::load(cpu, load(&a[1190]));
+    let f5_1_t11 = L::load(cpu, load(&a[1191]));
     let f5_1_1 = f5_1_t10 + f5_1_t11;
-    store(&a[1091], f5_1_1.store());
+    store(&a[1299], f5_1_1.store());
     let f5_1_2 = f5_1_t12 - f5_1_t13;
-    store(&a[1092], f5_1_2.store());
-    let wd5_0 = L::load(cpu, load(&a[710]));
-    let n1838 = L::load(cpu, load(&a[981]));
+    store(&a[1300], f5_1_2.store());
+    let wd5_0 = L::load(cpu, load(&a[918]));
+    let n1838 = L::load(cpu, load(&a[1189]));
     let f5_1_0 = wd5_0 + n1838;
-    store(&a[1093], f5_1_0.store());
-    let e5_1 = L::load(cpu, load(&a[976]));
+    store(&a[1301], f5_1_0.store());
+    let e5_1 = L::load(cpu, load(&a[1184]));
     let adot5_1_t1 = e5_1 * f5_1_1;
-    store(&a[1094], adot5_1_t1.store());
-    let e5_2 = L::load(cpu, load(&a[977]));
-    let p5_1 = L::load(cpu, load(&a[124]));
+    store(&a[1302], adot5_1_t1.store());
+    let e5_2 = L::load(cpu, load(&a[1185]));
+    let p5_1 = L::load(cpu, load(&a[164]));
     let adot5_1 = -(p5_1 * (e5_2.madd(f5_1_2, e5_0.madd(f5_1_0, adot5_1_t1))));
-    store(&a[376], adot5_1.store());
-    let f5_1_t8 = L::load(cpu, load(&a[979]));
-    let f5_1_t9 = L::load(cpu, load(&a[980]));
+    store(&a[546], adot5_1.store());
+    let f5_1_t8 = L::load(cpu, load(&a[1187]));
+    let f5_1_t9 = L::load(cpu, load(&a[1188]));
     let f5_2_0 = f5_1_t8 + f5_1_t9;
-    store(&a[1095], f5_2_0.store());
+    store(&a[1303], f5_2_0.store());
     let f5_2_2 = f5_1_t13 - f5_1_t12;
-    store(&a[1096], f5_2_2.store());
+    store(&a[1304], f5_2_2.store());
     let f5_4_t6 = L::c(cpu, 2.0) * f5_1_t11;
     let f5_4_t7 = L::c(cpu, 2.0) * f5_1_t9;
-    let f5_4_t3 = L::load(cpu, load(&a[858]));
-    let wd5_t1 = L::load(cpu, load(&a[707]));
+    let f5_4_t3 = L::load(cpu, load(&a[1066]));
+    let wd5_t1 = L::load(cpu, load(&a[915]));
     let f5_4_0 = f5_4_t3 + (f5_1_t10 - f5_4_t6) - wd5_t1;
-    store(&a[1097], f5_4_0.store());
-    let f5_3_t1 = L::load(cpu, load(&a[987]));
+    store(&a[1305], f5_4_0.store());
+    let f5_3_t1 = L::load(cpu, load(&a[1195]));
     let f5_4_1 = wd5_0 + (f5_3_t1 + (f5_1_t8 - f5_4_t7));
-    store(&a[1098], f5_4_1.store());
-    let wd5_2 = L::load(cpu, load(&a[712]));
+    store(&a[1306], f5_4_1.store());
+    let wd5_2 = L::load(cpu, load(&a[920]));
     let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t13, wd5_2);
-    store(&a[1099], f5_5_0.store());
+    store(&a[1307], f5_5_0.store());
     let f5_5_2 = wd5_0 + (f5_1_t8 - f5_3_t1);
-    store(&a[1100], f5_5_2.store());
+    store(&a[1308], f5_5_2.store());
     let f5_6_t2 = L::c(cpu, 2.0) * f5_1_t12;
-    store(&a[1101], f5_6_t2.store());
-    let wd5_5 = L::load(cpu, load(&a[1027]));
-    let n2013 = L::load(cpu, load(&a[995]));
+    store(&a[1309], f5_6_t2.store());
+    let wd5_5 = L::load(cpu, load(&a[1235]));
+    let n2013 = L::load(cpu, load(&a[1203]));
     let f5_8_0 = wd5_5 + n2013;
-    store(&a[1102], f5_8_0.store());
-    let wd5_4 = L::load(cpu, load(&a[1025]));
-    let n2017 = L::load(cpu, load(&a[996]));
+    store(&a[1310], f5_8_0.store());
+    let wd5_4 = L::load(cpu, load(&a[1233]));
+    let n2017 = L::load(cpu, load(&a[1204]));
     let f5_7_2 = wd5_4 + n2017;
-    store(&a[1103], f5_7_2.store());
+    store(&a[1311], f5_7_2.store());
     let f5_7_5 = wd5_t1 + f5_4_t6;
-    store(&a[1104], f5_7_5.store());
-    let e5_5 = L::load(cpu, load(&a[854]));
-    let e5_4 = L::load(cpu, load(&a[978]));
-    let f5_7_3 = L::load(cpu, load(&a[994]));
-    let e5_3 = L::load(cpu, load(&a[853]));
-    let f5_8_1 = L::load(cpu, load(&a[993]));
-    let p5_7 = L::load(cpu, load(&a[130]));
+    store(&a[1312], f5_7_5.store());
+    let e5_5 = L::load(cpu, load(&a[1062]));
+    let e5_4 = L::load(cpu, load(&a[1186]));
+    let f5_7_3 = L::load(cpu, load(&a[1202]));
+    let e5_3 = L::load(cpu, load(&a[1061]));
+    let f5_8_1 = L::load(cpu, load(&a[1201]));
+    let p5_7 = L::load(cpu, load(&a[170]));
     let adot5_7 = -(p5_7
         * (e5_5
             .madd(
@@ -2542,17 +2543,17 @@ fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             )));
-    store(&a[382], adot5_7.store());
-    let n2074 = L::load(cpu, load(&a[998]));
-    let wd5_3 = L::load(cpu, load(&a[1026]));
+    store(&a[552], adot5_7.store());
+    let n2074 = L::load(cpu, load(&a[1206]));
+    let wd5_3 = L::load(cpu, load(&a[1234]));
     let f5_8_2 = n2074 - wd5_3;
-    store(&a[1105], f5_8_2.store());
-    let n2078 = L::load(cpu, load(&a[714]));
+    store(&a[1313], f5_8_2.store());
+    let n2078 = L::load(cpu, load(&a[922]));
     let f5_8_3 = n2078 - f5_6_t2;
     let f5_8_5 = wd5_0 - f5_4_t7;
-    store(&a[1106], f5_8_5.store());
-    let f5_8_4 = L::load(cpu, load(&a[997]));
-    let p5_8 = L::load(cpu, load(&a[131]));
+    store(&a[1314], f5_8_5.store());
+    let f5_8_4 = L::load(cpu, load(&a[1205]));
+    let p5_8 = L::load(cpu, load(&a[171]));
     let adot5_8 = -(p5_8
         * (e5_5
             .madd(
@@ -2567,50 +2568,50 @@ fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             )));
-    store(&a[383], adot5_8.store());
-    let n2120 = L::load(cpu, load(&a[999]));
+    store(&a[553], adot5_8.store());
+    let n2120 = L::load(cpu, load(&a[1207]));
     let f5_9_0 = wd4_5 + n2120;
-    store(&a[1107], f5_9_0.store());
-    let n2124 = L::load(cpu, load(&a[1000]));
+    store(&a[1315], f5_9_0.store());
+    let n2124 = L::load(cpu, load(&a[1208]));
     let f5_9_1 = wd5_3 + n2124;
-    store(&a[1108], f5_9_1.store());
+    store(&a[1316], f5_9_1.store());
     let f5_9_3 = f5_1_t10 - f5_4_t3 - wd5_t1;
     let f5_9_4 = f5_3_t1 - f5_1_t8 - wd5_0;
     let n2138 = e5_4.madd(f5_9_4, e5_3.madd(f5_9_3, e5_1.madd(f5_9_1, e5_0 * f5_9_0)));
-    store(&a[1109], n2138.store());
-    let n2171 = L::load(cpu, load(&a[1002]));
+    store(&a[1317], n2138.store());
+    let n2171 = L::load(cpu, load(&a[1210]));
     let f5_10_3 = wd5_3 + n2171;
-    let f5_10_2 = L::load(cpu, load(&a[1001]));
-    let p5_10 = L::load(cpu, load(&a[133]));
+    let f5_10_2 = L::load(cpu, load(&a[1209]));
+    let p5_10 = L::load(cpu, load(&a[173]));
     let adot5_10 = -(p5_10
         * (e5_5.madd(f5_8_0, e5_4.madd(f5_7_2, e5_3.madd(f5_10_3, e5_2 * f5_10_2)))));
-    store(&a[385], adot5_10.store());
-    let f6_1_t15 = L::load(cpu, load(&a[1059]));
+    store(&a[555], adot5_10.store());
+    let f6_1_t15 = L::load(cpu, load(&a[1267]));
     let f6_9_t1 = L::c(cpu, 2.0) * f6_1_t15;
-    let f6_7_t4 = L::load(cpu, load(&a[1073]));
-    let f6_7_t1 = L::load(cpu, load(&a[1071]));
+    let f6_7_t4 = L::load(cpu, load(&a[1281]));
+    let f6_7_t1 = L::load(cpu, load(&a[1279]));
     let f6_9_t2 = wd5_5 + (f6_7_t1 + (f6_7_t4 + f6_9_t1));
-    store(&a[1110], f6_9_t2.store());
-    let f6_7_t3 = L::load(cpu, load(&a[1072]));
+    store(&a[1318], f6_9_t2.store());
+    let f6_7_t3 = L::load(cpu, load(&a[1280]));
     let f6_10_4 = wd5_5 + (f6_7_t3 + f6_9_t1);
-    store(&a[1111], f6_10_4.store());
-    let a5_9 = L::load(cpu, load(&a[252]));
-    let a5_8 = L::load(cpu, load(&a[251]));
-    let n6249 = L::load(cpu, load(&a[1003]));
-    let a5_10 = L::load(cpu, load(&a[253]));
+    store(&a[1319], f6_10_4.store());
+    let a5_9 = L::load(cpu, load(&a[360]));
+    let a5_8 = L::load(cpu, load(&a[359]));
+    let n6249 = L::load(cpu, load(&a[1211]));
+    let a5_10 = L::load(cpu, load(&a[361]));
     let n6282 = a5_10.madd(f5_10_3, a5_9.madd(f5_9_3, a5_8.madd(f5_8_3, n6249)));
-    store(&a[1112], n6282.store());
-    let a5_7 = L::load(cpu, load(&a[250]));
+    store(&a[1320], n6282.store());
+    let a5_7 = L::load(cpu, load(&a[358]));
     let n6283 = a5_10.madd(f5_7_2, a5_9.madd(f5_9_4, a5_8.madd(f5_8_4, a5_7 * f5_5_0)));
-    store(&a[1113], n6283.store());
-    let f4_9_t2 = L::load(cpu, load(&a[970]));
-    let a4_9 = L::load(cpu, load(&a[242]));
-    let a4_8 = L::load(cpu, load(&a[241]));
-    let n6353 = L::load(cpu, load(&a[1004]));
-    let f4_10_0 = L::load(cpu, load(&a[973]));
-    let a4_10 = L::load(cpu, load(&a[243]));
+    store(&a[1321], n6283.store());
+    let f4_9_t2 = L::load(cpu, load(&a[1178]));
+    let a4_9 = L::load(cpu, load(&a[338]));
+    let a4_8 = L::load(cpu, load(&a[337]));
+    let n6353 = L::load(cpu, load(&a[1212]));
+    let f4_10_0 = L::load(cpu, load(&a[1181]));
+    let a4_10 = L::load(cpu, load(&a[339]));
     let n6393 = a4_10.madd(f4_10_0, (-a4_9).madd(f4_9_t2, a4_8.madd(f4_8_0, n6353)));
-    store(&a[1114], n6393.store());
+    store(&a[1322], n6393.store());
 }
 /// Task 15 `f_4^1,3..9+adot_4^1..10+F_4+…`: 177 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
@@ -2627,96 +2628,96 @@ fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_1 = L::load(cpu, load(&a[494]));
-    let w4_1 = L::load(cpu, load(&a[500]));
+    let v4_1 = L::load(cpu, load(&a[702]));
+    let w4_1 = L::load(cpu, load(&a[708]));
     let e4_1 = v4_1 - w4_1;
-    let v4_2 = L::load(cpu, load(&a[614]));
-    let w4_2 = L::load(cpu, load(&a[615]));
+    let v4_2 = L::load(cpu, load(&a[822]));
+    let w4_2 = L::load(cpu, load(&a[823]));
     let e4_2 = v4_2 - w4_2;
-    let v4_3 = L::load(cpu, load(&a[572]));
-    let w4_3 = L::load(cpu, load(&a[575]));
+    let v4_3 = L::load(cpu, load(&a[780]));
+    let w4_3 = L::load(cpu, load(&a[783]));
     let e4_3 = v4_3 - w4_3;
-    let f4_1_t1 = L::load(cpu, load(&a[584]));
+    let f4_1_t1 = L::load(cpu, load(&a[792]));
     let f4_1_t11 = w4_1 * f4_1_t1;
-    let f4_1_t12 = L::load(cpu, load(&a[586]));
+    let f4_1_t12 = L::load(cpu, load(&a[794]));
     let f4_2_2 = f4_1_t11 + f4_1_t12;
     let adot4_1_t1 = e4_2 * f4_2_2;
-    let f4_1_1 = L::load(cpu, load(&a[948]));
-    let f4_1_0 = L::load(cpu, load(&a[949]));
-    let e4_0 = L::load(cpu, load(&a[583]));
-    let p4_1 = L::load(cpu, load(&a[114]));
+    let f4_1_1 = L::load(cpu, load(&a[1156]));
+    let f4_1_0 = L::load(cpu, load(&a[1157]));
+    let e4_0 = L::load(cpu, load(&a[791]));
+    let p4_1 = L::load(cpu, load(&a[142]));
     let adot4_1 = -(p4_1 * (e4_1.madd(f4_1_1, e4_0 * f4_1_0) - adot4_1_t1));
-    store(&a[366], adot4_1.store());
-    let f4_3_0 = L::load(cpu, load(&a[950]));
+    store(&a[524], adot4_1.store());
+    let f4_3_0 = L::load(cpu, load(&a[1158]));
     let adot4_2_t1 = e4_0 * f4_3_0;
-    let f4_2_1 = L::load(cpu, load(&a[951]));
-    let p4_2 = L::load(cpu, load(&a[115]));
+    let f4_2_1 = L::load(cpu, load(&a[1159]));
+    let p4_2 = L::load(cpu, load(&a[143]));
     let adot4_2 = -(p4_2 * (adot4_1_t1 + (e4_1.madd(f4_2_1, -adot4_2_t1))));
-    store(&a[367], adot4_2.store());
-    let wd4_2 = L::load(cpu, load(&a[704]));
+    store(&a[525], adot4_2.store());
+    let wd4_2 = L::load(cpu, load(&a[912]));
     let f4_3_2 = wd4_2 + (f4_1_t12 - f4_1_t11);
-    let f4_3_1 = L::load(cpu, load(&a[952]));
-    let p4_3 = L::load(cpu, load(&a[116]));
+    let f4_3_1 = L::load(cpu, load(&a[1160]));
+    let p4_3 = L::load(cpu, load(&a[144]));
     let adot4_3 = -(p4_3 * (e4_2.madd(f4_3_2, e4_1.madd(f4_3_1, adot4_2_t1))));
-    store(&a[368], adot4_3.store());
-    let w4_0 = L::load(cpu, load(&a[503]));
+    store(&a[526], adot4_3.store());
+    let w4_0 = L::load(cpu, load(&a[711]));
     let f4_4_t2 = w4_0 * f4_1_t1;
-    let f4_4_t3 = L::load(cpu, load(&a[953]));
+    let f4_4_t3 = L::load(cpu, load(&a[1161]));
     let f4_4_2 = L::c(cpu, 2.0).madd(f4_4_t2, -f4_4_t3);
-    let f4_4_1 = L::load(cpu, load(&a[956]));
-    let f4_4_0 = L::load(cpu, load(&a[955]));
-    let p4_4 = L::load(cpu, load(&a[117]));
+    let f4_4_1 = L::load(cpu, load(&a[1164]));
+    let f4_4_0 = L::load(cpu, load(&a[1163]));
+    let p4_4 = L::load(cpu, load(&a[145]));
     let adot4_4 = -(p4_4 * (e4_2.madd(f4_4_2, e4_1.madd(f4_4_1, e4_0 * f4_4_0))));
-    store(&a[369], adot4_4.store());
-    let f4_5_t1 = L::load(cpu, load(&a[957]));
-    let f4_5_t2 = L::load(cpu, load(&a[958]));
+    store(&a[527], adot4_4.store());
+    let f4_5_t1 = L::load(cpu, load(&a[1165]));
+    let f4_5_t2 = L::load(cpu, load(&a[1166]));
     let f4_5_1 = f4_5_t1 + (f4_5_t2 - f4_4_t2);
-    let f4_5_2 = L::load(cpu, load(&a[959]));
-    let f4_5_0 = L::load(cpu, load(&a[706]));
-    let p4_5 = L::load(cpu, load(&a[118]));
+    let f4_5_2 = L::load(cpu, load(&a[1167]));
+    let f4_5_0 = L::load(cpu, load(&a[914]));
+    let p4_5 = L::load(cpu, load(&a[146]));
     let adot4_5 = -(p4_5 * (e4_2.madd(f4_5_2, e4_1.madd(f4_5_1, e4_0 * f4_5_0))));
-    store(&a[370], adot4_5.store());
+    store(&a[528], adot4_5.store());
     let f4_6_t2 = L::c(cpu, 2.0) * f4_1_t11;
-    let f4_6_t1 = L::load(cpu, load(&a[960]));
+    let f4_6_t1 = L::load(cpu, load(&a[1168]));
     let f4_6_1 = wd4_2 + (f4_6_t1 + (f4_1_t12 - f4_6_t2));
-    let wd4_1 = L::load(cpu, load(&a[576]));
-    let n1486 = L::load(cpu, load(&a[962]));
+    let wd4_1 = L::load(cpu, load(&a[784]));
+    let n1486 = L::load(cpu, load(&a[1170]));
     let f4_6_2 = wd4_1 + n1486;
-    let f4_6_0 = L::load(cpu, load(&a[961]));
-    let p4_6 = L::load(cpu, load(&a[119]));
+    let f4_6_0 = L::load(cpu, load(&a[1169]));
+    let p4_6 = L::load(cpu, load(&a[147]));
     let adot4_6 = -(p4_6 * (e4_2.madd(f4_6_2, e4_1.madd(f4_6_1, e4_0 * f4_6_0))));
-    store(&a[371], adot4_6.store());
-    let f4_4_t4 = L::load(cpu, load(&a[954]));
+    store(&a[529], adot4_6.store());
+    let f4_4_t4 = L::load(cpu, load(&a[1162]));
     let f4_7_3 = f4_4_t4 - f4_5_t2;
-    let n1529 = L::load(cpu, load(&a[963]));
-    let wd5_4 = L::load(cpu, load(&a[1025]));
+    let n1529 = L::load(cpu, load(&a[1171]));
+    let wd5_4 = L::load(cpu, load(&a[1233]));
     let f4_7_1 = n1529 + wd5_4;
     let f4_7_4 = wd4_2 + (f4_1_t12 - f4_6_t1);
-    let n1537 = L::load(cpu, load(&a[964]));
+    let n1537 = L::load(cpu, load(&a[1172]));
     let f4_7_5 = n1537 - wd4_1;
-    let e4_5 = L::load(cpu, load(&a[946]));
-    let e3_5 = L::load(cpu, load(&a[570]));
-    let f4_7_2 = L::load(cpu, load(&a[965]));
-    let p4_7 = L::load(cpu, load(&a[120]));
+    let e4_5 = L::load(cpu, load(&a[1154]));
+    let e3_5 = L::load(cpu, load(&a[778]));
+    let f4_7_2 = L::load(cpu, load(&a[1173]));
+    let p4_7 = L::load(cpu, load(&a[148]));
     let adot4_7 = -(p4_7
         * (e4_5
             .madd(
                 f4_7_5,
                 e3_5.madd(f4_7_4, e4_3.madd(f4_7_3, e4_2.madd(f4_7_2, e4_1 * f4_7_1))),
             )));
-    store(&a[372], adot4_7.store());
+    store(&a[530], adot4_7.store());
     let f4_8_4 = f4_5_t1 - (f4_4_t2 + f4_5_t2);
-    let f3_1_t6 = L::load(cpu, load(&a[694]));
+    let f3_1_t6 = L::load(cpu, load(&a[902]));
     let f4_8_t2 = L::c(cpu, 2.0) * (f3_1_t6 * w4_2);
-    let f4_8_t1 = L::load(cpu, load(&a[966]));
-    let f4_8_t3 = L::load(cpu, load(&a[969]));
-    let f4_1_t13 = L::load(cpu, load(&a[947]));
-    let wd4_3 = L::load(cpu, load(&a[705]));
+    let f4_8_t1 = L::load(cpu, load(&a[1174]));
+    let f4_8_t3 = L::load(cpu, load(&a[1177]));
+    let f4_1_t13 = L::load(cpu, load(&a[1155]));
+    let wd4_3 = L::load(cpu, load(&a[913]));
     let f4_8_2 = f4_8_t2 - f4_1_t13 - f4_8_t3 - f4_8_t1 - wd4_3;
     let f4_8_3 = f4_6_t2 - wd4_2;
-    let f4_9_2 = L::load(cpu, load(&a[967]));
-    let f4_8_0 = L::load(cpu, load(&a[1088]));
-    let p4_8 = L::load(cpu, load(&a[121]));
+    let f4_9_2 = L::load(cpu, load(&a[1175]));
+    let f4_8_0 = L::load(cpu, load(&a[1296]));
+    let p4_8 = L::load(cpu, load(&a[149]));
     let adot4_8 = -(p4_8
         * (e4_5
             .madd(
@@ -2731,13 +2732,13 @@ fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             )));
-    store(&a[373], adot4_8.store());
+    store(&a[531], adot4_8.store());
     let f4_9_5 = f4_5_t1 + (f4_4_t4 - f4_4_t2);
     let f4_9_1 = wd4_3 + (f4_8_t1 + (f4_8_t3 + (f4_1_t13 - f4_8_t2)));
-    let f4_9_4 = L::load(cpu, load(&a[972]));
-    let f4_9_3 = L::load(cpu, load(&a[971]));
-    let f4_9_t2 = L::load(cpu, load(&a[970]));
-    let p4_9 = L::load(cpu, load(&a[122]));
+    let f4_9_4 = L::load(cpu, load(&a[1180]));
+    let f4_9_3 = L::load(cpu, load(&a[1179]));
+    let f4_9_t2 = L::load(cpu, load(&a[1178]));
+    let p4_9 = L::load(cpu, load(&a[150]));
     let adot4_9 = -(p4_9
         * (e4_5
             .madd(
@@ -2752,22 +2753,22 @@ fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             )));
-    store(&a[374], adot4_9.store());
-    let f4_10_4 = L::load(cpu, load(&a[974]));
-    let n1703 = L::load(cpu, load(&a[975]));
-    let p4_10 = L::load(cpu, load(&a[123]));
+    store(&a[532], adot4_9.store());
+    let f4_10_4 = L::load(cpu, load(&a[1182]));
+    let n1703 = L::load(cpu, load(&a[1183]));
+    let p4_10 = L::load(cpu, load(&a[151]));
     let adot4_10 = -(p4_10
         * (e4_5.madd(f4_8_0, e3_5.madd(f4_10_4, e4_3.madd(f4_9_1, n1703)))));
-    store(&a[375], adot4_10.store());
-    let a4_8 = L::load(cpu, load(&a[241]));
-    let a4_7 = L::load(cpu, load(&a[240]));
-    let a4_6 = L::load(cpu, load(&a[239]));
-    let a4_5 = L::load(cpu, load(&a[238]));
-    let a4_4 = L::load(cpu, load(&a[237]));
-    let a4_3 = L::load(cpu, load(&a[236]));
-    let a4_2 = L::load(cpu, load(&a[235]));
-    let a4_1 = L::load(cpu, load(&a[234]));
-    let a4_9 = L::load(cpu, load(&a[242]));
+    store(&a[533], adot4_10.store());
+    let a4_8 = L::load(cpu, load(&a[337]));
+    let a4_7 = L::load(cpu, load(&a[336]));
+    let a4_6 = L::load(cpu, load(&a[335]));
+    let a4_5 = L::load(cpu, load(&a[334]));
+    let a4_4 = L::load(cpu, load(&a[333]));
+    let a4_3 = L::load(cpu, load(&a[332]));
+    let a4_2 = L::load(cpu, load(&a[331]));
+    let a4_1 = L::load(cpu, load(&a[330]));
+    let a4_9 = L::load(cpu, load(&a[338]));
     let n6384 = a4_9
         .madd(
             f4_9_1,
@@ -2793,7 +2794,7 @@ fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1120], n6384.store());
+    store(&a[1328], n6384.store());
     let n6385 = a4_9
         .madd(
             f4_9_2,
@@ -2819,14 +2820,14 @@ fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1121], n6385.store());
-    let a4_10 = L::load(cpu, load(&a[243]));
+    store(&a[1329], n6385.store());
+    let a4_10 = L::load(cpu, load(&a[339]));
     let n6394 = a4_10.madd(f4_9_1, a4_9.madd(f4_9_3, a4_8.madd(f4_8_3, a4_7 * f4_7_3)));
-    store(&a[1122], n6394.store());
+    store(&a[1330], n6394.store());
     let n6395 = a4_10.madd(f4_10_4, a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, a4_7 * f4_7_4)));
-    store(&a[1123], n6395.store());
+    store(&a[1331], n6395.store());
     let n6396 = a4_10.madd(f4_8_0, a4_9.madd(f4_9_5, a4_8.madd(f4_4_1, a4_7 * f4_7_5)));
-    store(&a[1124], n6396.store());
+    store(&a[1332], n6396.store());
 }
 /// Task 16 `adot_5^2..6,9+F_5+…`: 106 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
@@ -2843,68 +2844,68 @@ fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n1842 = L::load(cpu, load(&a[984]));
-    let wd5_t1 = L::load(cpu, load(&a[707]));
+    let n1842 = L::load(cpu, load(&a[1192]));
+    let wd5_t1 = L::load(cpu, load(&a[915]));
     let f5_2_1 = n1842 - wd5_t1;
-    let f5_2_2 = L::load(cpu, load(&a[1096]));
-    let e5_2 = L::load(cpu, load(&a[977]));
-    let e5_1 = L::load(cpu, load(&a[976]));
-    let f5_2_0 = L::load(cpu, load(&a[1095]));
-    let e5_0 = L::load(cpu, load(&a[1089]));
-    let p5_2 = L::load(cpu, load(&a[125]));
+    let f5_2_2 = L::load(cpu, load(&a[1304]));
+    let e5_2 = L::load(cpu, load(&a[1185]));
+    let e5_1 = L::load(cpu, load(&a[1184]));
+    let f5_2_0 = L::load(cpu, load(&a[1303]));
+    let e5_0 = L::load(cpu, load(&a[1297]));
+    let p5_2 = L::load(cpu, load(&a[165]));
     let adot5_2 = -(p5_2 * (e5_2.madd(f5_2_2, e5_1.madd(f5_2_1, e5_0 * f5_2_0))));
-    store(&a[377], adot5_2.store());
-    let wd5_2 = L::load(cpu, load(&a[712]));
-    let n1845 = L::load(cpu, load(&a[1090]));
+    store(&a[547], adot5_2.store());
+    let wd5_2 = L::load(cpu, load(&a[920]));
+    let n1845 = L::load(cpu, load(&a[1298]));
     let f5_3_2 = wd5_2 + n1845;
-    let adot5_1_t1 = L::load(cpu, load(&a[1094]));
-    let f5_3_0 = L::load(cpu, load(&a[988]));
-    let p5_3 = L::load(cpu, load(&a[126]));
+    let adot5_1_t1 = L::load(cpu, load(&a[1302]));
+    let f5_3_0 = L::load(cpu, load(&a[1196]));
+    let p5_3 = L::load(cpu, load(&a[166]));
     let adot5_3 = -(p5_3 * (e5_2.madd(f5_3_2, e5_0.madd(f5_3_0, -adot5_1_t1))));
-    store(&a[378], adot5_3.store());
-    let f5_4_t2 = L::load(cpu, load(&a[989]));
+    store(&a[548], adot5_3.store());
+    let f5_4_t2 = L::load(cpu, load(&a[1197]));
     let f5_4_t5 = L::c(cpu, 2.0) * f5_4_t2;
-    let f5_4_t4 = L::load(cpu, load(&a[990]));
+    let f5_4_t4 = L::load(cpu, load(&a[1198]));
     let f5_4_2 = f5_4_t4 + f5_4_t5;
-    let f5_4_1 = L::load(cpu, load(&a[1098]));
-    let f5_4_0 = L::load(cpu, load(&a[1097]));
-    let p5_4 = L::load(cpu, load(&a[127]));
+    let f5_4_1 = L::load(cpu, load(&a[1306]));
+    let f5_4_0 = L::load(cpu, load(&a[1305]));
+    let p5_4 = L::load(cpu, load(&a[167]));
     let adot5_4 = -(p5_4 * (e5_2.madd(f5_4_2, e5_1.madd(f5_4_1, e5_0 * f5_4_0))));
-    store(&a[379], adot5_4.store());
-    let f5_5_t1 = L::load(cpu, load(&a[991]));
+    store(&a[549], adot5_4.store());
+    let f5_5_t1 = L::load(cpu, load(&a[1199]));
     let f5_5_1 = L::c(cpu, 2.0).madd(f5_5_t1, -f5_4_t5);
-    let f5_5_2 = L::load(cpu, load(&a[1100]));
-    let f5_5_0 = L::load(cpu, load(&a[1099]));
-    let p5_5 = L::load(cpu, load(&a[128]));
+    let f5_5_2 = L::load(cpu, load(&a[1308]));
+    let f5_5_0 = L::load(cpu, load(&a[1307]));
+    let p5_5 = L::load(cpu, load(&a[168]));
     let adot5_5 = -(p5_5 * (e5_2.madd(f5_5_2, e5_1.madd(f5_5_1, e5_0 * f5_5_0))));
-    store(&a[380], adot5_5.store());
-    let f5_6_t2 = L::load(cpu, load(&a[1101]));
+    store(&a[550], adot5_5.store());
+    let f5_6_t2 = L::load(cpu, load(&a[1309]));
     let f5_6_1 = wd5_2 + f5_6_t2;
-    let f5_1_t10 = L::load(cpu, load(&a[982]));
+    let f5_1_t10 = L::load(cpu, load(&a[1190]));
     let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t10, -wd5_t1);
-    let f5_6_0 = L::load(cpu, load(&a[992]));
-    let p5_6 = L::load(cpu, load(&a[129]));
+    let f5_6_0 = L::load(cpu, load(&a[1200]));
+    let p5_6 = L::load(cpu, load(&a[169]));
     let adot5_6 = -(p5_6 * (e5_2.madd(f5_6_2, e5_1.madd(f5_6_1, e5_0 * f5_6_0))));
-    store(&a[381], adot5_6.store());
+    store(&a[551], adot5_6.store());
     let f5_9_5 = f5_4_t4 - f5_4_t5;
-    let e5_5 = L::load(cpu, load(&a[854]));
-    let n2138 = L::load(cpu, load(&a[1109]));
-    let p5_9 = L::load(cpu, load(&a[132]));
+    let e5_5 = L::load(cpu, load(&a[1062]));
+    let n2138 = L::load(cpu, load(&a[1317]));
+    let p5_9 = L::load(cpu, load(&a[172]));
     let adot5_9 = -(p5_9 * (e5_5.madd(f5_9_5, n2138)));
-    store(&a[384], adot5_9.store());
-    let f5_8_0 = L::load(cpu, load(&a[1102]));
-    let a5_8 = L::load(cpu, load(&a[251]));
-    let f5_8_1 = L::load(cpu, load(&a[993]));
-    let a5_7 = L::load(cpu, load(&a[250]));
-    let a5_6 = L::load(cpu, load(&a[249]));
-    let a5_5 = L::load(cpu, load(&a[248]));
-    let a5_4 = L::load(cpu, load(&a[247]));
-    let a5_3 = L::load(cpu, load(&a[246]));
-    let a5_2 = L::load(cpu, load(&a[245]));
-    let f5_1_0 = L::load(cpu, load(&a[1093]));
-    let a5_1 = L::load(cpu, load(&a[244]));
-    let f5_9_0 = L::load(cpu, load(&a[1107]));
-    let a5_9 = L::load(cpu, load(&a[252]));
+    store(&a[554], adot5_9.store());
+    let f5_8_0 = L::load(cpu, load(&a[1310]));
+    let a5_8 = L::load(cpu, load(&a[359]));
+    let f5_8_1 = L::load(cpu, load(&a[1201]));
+    let a5_7 = L::load(cpu, load(&a[358]));
+    let a5_6 = L::load(cpu, load(&a[357]));
+    let a5_5 = L::load(cpu, load(&a[356]));
+    let a5_4 = L::load(cpu, load(&a[355]));
+    let a5_3 = L::load(cpu, load(&a[354]));
+    let a5_2 = L::load(cpu, load(&a[353]));
+    let f5_1_0 = L::load(cpu, load(&a[1301]));
+    let a5_1 = L::load(cpu, load(&a[352]));
+    let f5_9_0 = L::load(cpu, load(&a[1315]));
+    let a5_9 = L::load(cpu, load(&a[360]));
     let n6272 = a5_9
         .madd(
             f5_9_0,
@@ -2930,9 +2931,9 @@ fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1136], n6272.store());
-    let f5_1_1 = L::load(cpu, load(&a[1091]));
-    let f5_9_1 = L::load(cpu, load(&a[1108]));
+    store(&a[1344], n6272.store());
+    let f5_1_1 = L::load(cpu, load(&a[1299]));
+    let f5_9_1 = L::load(cpu, load(&a[1316]));
     let n6273 = a5_9
         .madd(
             f5_9_1,
@@ -2958,12 +2959,12 @@ fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1137], n6273.store());
-    let f5_8_2 = L::load(cpu, load(&a[1105]));
-    let f5_7_2 = L::load(cpu, load(&a[1103]));
-    let f5_1_2 = L::load(cpu, load(&a[1092]));
-    let f5_10_2 = L::load(cpu, load(&a[1001]));
-    let a5_10 = L::load(cpu, load(&a[253]));
+    store(&a[1345], n6273.store());
+    let f5_8_2 = L::load(cpu, load(&a[1313]));
+    let f5_7_2 = L::load(cpu, load(&a[1311]));
+    let f5_1_2 = L::load(cpu, load(&a[1300]));
+    let f5_10_2 = L::load(cpu, load(&a[1209]));
+    let a5_10 = L::load(cpu, load(&a[361]));
     let n6281 = a5_10
         .madd(
             f5_10_2,
@@ -2989,11 +2990,11 @@ fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1138], n6281.store());
-    let f5_8_5 = L::load(cpu, load(&a[1106]));
-    let f5_7_5 = L::load(cpu, load(&a[1104]));
+    store(&a[1346], n6281.store());
+    let f5_8_5 = L::load(cpu, load(&a[1314]));
+    let f5_7_5 = L::load(cpu, load(&a[1312]));
     let n6284 = a5_10.madd(f5_8_0, a5_9.madd(f5_9_5, a5_8.madd(f5_8_5, a5_7 * f5_7_5)));
-    store(&a[1139], n6284.store());
+    store(&a[1347], n6284.store());
 }
 /// Task 17 `f_7^1..10+adot_7^1..10+F_7+…`: 227 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
@@ -3010,104 +3011,104 @@ fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v6_5 = L::load(cpu, load(&a[860]));
-    let w6_5 = L::load(cpu, load(&a[861]));
+    let v6_5 = L::load(cpu, load(&a[1068]));
+    let w6_5 = L::load(cpu, load(&a[1069]));
     let e6_5 = v6_5 - w6_5;
-    store(&a[1152], e6_5.store());
-    let v7_1 = L::load(cpu, load(&a[641]));
-    let w7_1 = L::load(cpu, load(&a[648]));
+    store(&a[1360], e6_5.store());
+    let v7_1 = L::load(cpu, load(&a[849]));
+    let w7_1 = L::load(cpu, load(&a[856]));
     let e7_1 = v7_1 - w7_1;
-    let w7_0 = L::load(cpu, load(&a[651]));
-    let f7_1_t2 = L::load(cpu, load(&a[1038]));
+    let w7_0 = L::load(cpu, load(&a[859]));
+    let f7_1_t2 = L::load(cpu, load(&a[1246]));
     let f7_1_t13 = w7_0 * f7_1_t2;
-    let w7_5 = L::load(cpu, load(&a[870]));
-    let f7_1_t1 = L::load(cpu, load(&a[737]));
+    let w7_5 = L::load(cpu, load(&a[1078]));
+    let f7_1_t1 = L::load(cpu, load(&a[945]));
     let f7_1_t17 = w7_5 * f7_1_t1;
-    let w7_2 = L::load(cpu, load(&a[654]));
-    let f7_1_t4 = L::load(cpu, load(&a[1039]));
+    let w7_2 = L::load(cpu, load(&a[862]));
+    let f7_1_t4 = L::load(cpu, load(&a[1247]));
     let f7_1_t18 = w7_2 * f7_1_t4;
-    let f6_1_t7 = L::load(cpu, load(&a[863]));
+    let f6_1_t7 = L::load(cpu, load(&a[1071]));
     let f7_1_t19 = f6_1_t7 * f7_1_t1;
-    let f7_1_t10 = L::load(cpu, load(&a[740]));
-    let f7_1_t11 = L::load(cpu, load(&a[741]));
+    let f7_1_t10 = L::load(cpu, load(&a[948]));
+    let f7_1_t11 = L::load(cpu, load(&a[949]));
     let f7_1_1 = f7_1_t10 + f7_1_t11;
-    let f7_1_t12 = L::load(cpu, load(&a[742]));
+    let f7_1_t12 = L::load(cpu, load(&a[950]));
     let f7_2_2 = f7_1_t12 + f7_1_t13;
-    let wd7_0 = L::load(cpu, load(&a[731]));
-    let f7_1_t9 = L::load(cpu, load(&a[739]));
-    let f7_1_t8 = L::load(cpu, load(&a[1043]));
+    let wd7_0 = L::load(cpu, load(&a[939]));
+    let f7_1_t9 = L::load(cpu, load(&a[947]));
+    let f7_1_t8 = L::load(cpu, load(&a[1251]));
     let f7_1_0 = wd7_0 + (f7_1_t8 + f7_1_t9);
     let adot7_1_t1 = e7_1 * f7_1_1;
-    let e7_2 = L::load(cpu, load(&a[736]));
+    let e7_2 = L::load(cpu, load(&a[944]));
     let adot7_1_t2 = e7_2 * f7_2_2;
-    let e7_0 = L::load(cpu, load(&a[735]));
-    let p7_1 = L::load(cpu, load(&a[144]));
+    let e7_0 = L::load(cpu, load(&a[943]));
+    let p7_1 = L::load(cpu, load(&a[196]));
     let adot7_1 = -(p7_1 * (e7_0.madd(f7_1_0, adot7_1_t1) - adot7_1_t2));
-    store(&a[396], adot7_1.store());
+    store(&a[578], adot7_1.store());
     let f7_2_0 = f7_1_t8 - f7_1_t9;
-    let f7_2_1 = L::load(cpu, load(&a[743]));
-    let p7_2 = L::load(cpu, load(&a[145]));
+    let f7_2_1 = L::load(cpu, load(&a[951]));
+    let p7_2 = L::load(cpu, load(&a[197]));
     let adot7_2 = -(p7_2 * (adot7_1_t2 + (e7_1.madd(f7_2_1, e7_0 * f7_2_0))));
-    store(&a[397], adot7_2.store());
-    let f7_3_t1 = L::load(cpu, load(&a[1047]));
+    store(&a[579], adot7_2.store());
+    let f7_3_t1 = L::load(cpu, load(&a[1255]));
     let f7_3_0 = f7_1_t9 + f7_3_t1;
-    let wd7_2 = L::load(cpu, load(&a[732]));
+    let wd7_2 = L::load(cpu, load(&a[940]));
     let f7_3_2 = wd7_2 + (f7_1_t13 - f7_1_t12);
-    let p7_3 = L::load(cpu, load(&a[146]));
+    let p7_3 = L::load(cpu, load(&a[198]));
     let adot7_3 = -(p7_3 * (e7_2.madd(f7_3_2, e7_0.madd(f7_3_0, -adot7_1_t1))));
-    store(&a[398], adot7_3.store());
+    store(&a[580], adot7_3.store());
     let f7_4_t1 = w7_1 * f7_1_t2;
-    let f7_1_t6 = L::load(cpu, load(&a[1041]));
+    let f7_1_t6 = L::load(cpu, load(&a[1249]));
     let f7_4_t3 = f7_1_t1 * f7_1_t6;
     let f7_4_t4 = L::c(cpu, 2.0) * f7_4_t1;
     let f7_4_t5 = L::c(cpu, -2.0) * f7_4_t1;
-    let f7_4_t2 = L::load(cpu, load(&a[744]));
+    let f7_4_t2 = L::load(cpu, load(&a[952]));
     let f7_4_t6 = L::c(cpu, 2.0) * f7_4_t2;
     let f7_4_2 = f7_4_t6 - f7_4_t4;
     let f7_4_t7 = L::c(cpu, 2.0) * f7_1_t11;
-    let wd7_1 = L::load(cpu, load(&a[730]));
+    let wd7_1 = L::load(cpu, load(&a[938]));
     let f7_4_0 = wd7_1 + (f7_4_t3 + (f7_1_t10 - f7_4_t7));
-    let f7_4_t8 = L::load(cpu, load(&a[745]));
+    let f7_4_t8 = L::load(cpu, load(&a[953]));
     let f7_4_1 = wd7_0 + (f7_3_t1 + (f7_1_t8 + f7_4_t8));
-    let p7_4 = L::load(cpu, load(&a[147]));
+    let p7_4 = L::load(cpu, load(&a[199]));
     let adot7_4 = -(p7_4 * (e7_2.madd(f7_4_2, e7_1.madd(f7_4_1, e7_0 * f7_4_0))));
-    store(&a[399], adot7_4.store());
-    let f7_5_t1 = L::load(cpu, load(&a[746]));
+    store(&a[581], adot7_4.store());
+    let f7_5_t1 = L::load(cpu, load(&a[954]));
     let f7_5_1 = L::c(cpu, 2.0).madd(f7_5_t1, -f7_4_t6);
     let f7_5_0 = L::c(cpu, 2.0).madd(f7_1_t13, wd7_2);
     let f7_5_2 = wd7_0 + (f7_1_t8 - f7_3_t1);
-    let p7_5 = L::load(cpu, load(&a[148]));
+    let p7_5 = L::load(cpu, load(&a[200]));
     let adot7_5 = -(p7_5 * (e7_2.madd(f7_5_2, e7_1.madd(f7_5_1, e7_0 * f7_5_0))));
-    store(&a[400], adot7_5.store());
-    let f7_1_t3 = L::load(cpu, load(&a[738]));
+    store(&a[582], adot7_5.store());
+    let f7_1_t3 = L::load(cpu, load(&a[946]));
     let f7_6_t1 = f7_1_t3 * f7_1_t6;
     let f7_6_0 = f7_6_t1 + (f7_4_t4 - f7_5_t1);
     let f7_6_2 = L::c(cpu, 2.0).madd(f7_1_t10, wd7_1);
-    let f7_6_1 = L::load(cpu, load(&a[747]));
-    let p7_6 = L::load(cpu, load(&a[149]));
+    let f7_6_1 = L::load(cpu, load(&a[955]));
+    let p7_6 = L::load(cpu, load(&a[201]));
     let adot7_6 = -(p7_6 * (e7_2.madd(f7_6_2, e7_1.madd(f7_6_1, e7_0 * f7_6_0))));
-    store(&a[401], adot7_6.store());
+    store(&a[583], adot7_6.store());
     let f7_7_t1 = w6_5 * f7_1_t1;
-    let f7_1_t7 = L::load(cpu, load(&a[1042]));
+    let f7_1_t7 = L::load(cpu, load(&a[1250]));
     let f7_7_t2 = f7_1_t1 * f7_1_t7;
-    let f7_1_t5 = L::load(cpu, load(&a[1040]));
+    let f7_1_t5 = L::load(cpu, load(&a[1248]));
     let f7_8_1 = f7_1_t5.madd(f7_1_t6, w7_2 * f7_1_t5);
     let f7_7_3 = f7_6_t1 + (f7_4_t5 - f7_5_t1);
     let f7_7_t3 = L::c(cpu, 2.0) * (w7_1 * f7_1_t4);
-    let f6_1_t5 = L::load(cpu, load(&a[1030]));
+    let f6_1_t5 = L::load(cpu, load(&a[1238]));
     let f7_7_t4 = L::c(cpu, 2.0) * (f6_1_t5 * w7_0);
     let f7_7_t5 = L::c(cpu, 2.0) * f7_1_t18;
     let f7_7_t6 = L::c(cpu, 2.0) * (w7_0 * f7_1_t5);
-    let wd7_t9 = L::load(cpu, load(&a[1033]));
-    let wd7_t10 = L::load(cpu, load(&a[1034]));
+    let wd7_t9 = L::load(cpu, load(&a[1241]));
+    let wd7_t10 = L::load(cpu, load(&a[1242]));
     let f7_7_1 = f7_7_t3 - f7_1_t19 - f7_7_t4 - f7_7_t1 + (wd7_t10 - wd7_t9);
-    let wd6_5 = L::load(cpu, load(&a[1029]));
+    let wd6_5 = L::load(cpu, load(&a[1237]));
     let f7_7_2 = wd6_5 + (f7_7_t2 + (f7_1_t17 + f7_7_t5 - f7_7_t6));
     let f7_7_5 = f7_4_t7 - wd7_1;
-    store(&a[1153], f7_7_5.store());
-    let e7_5 = L::load(cpu, load(&a[1037]));
-    let e7_3 = L::load(cpu, load(&a[1036]));
-    let p7_7 = L::load(cpu, load(&a[150]));
+    store(&a[1361], f7_7_5.store());
+    let e7_5 = L::load(cpu, load(&a[1245]));
+    let e7_3 = L::load(cpu, load(&a[1244]));
+    let p7_7 = L::load(cpu, load(&a[202]));
     let adot7_7 = -(p7_7
         * (e7_5
             .madd(
@@ -3122,19 +3123,19 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             )));
-    store(&a[402], adot7_7.store());
+    store(&a[584], adot7_7.store());
     let f7_8_t2 = f6_1_t7 * f7_1_t3;
     let f7_8_4 = f7_6_t1 + (L::c(cpu, -2.0).madd(f7_4_t2, -f7_5_t1));
-    store(&a[1154], f7_8_4.store());
-    let wd7_5 = L::load(cpu, load(&a[1035]));
+    store(&a[1362], f7_8_4.store());
+    let wd7_5 = L::load(cpu, load(&a[1243]));
     let f7_8_0 = wd7_5 + (f7_7_t1 + (f7_7_t4 + (f7_1_t19 - f7_7_t3)));
-    store(&a[1155], f7_8_0.store());
-    let wd7_3 = L::load(cpu, load(&a[1032]));
-    let n3007 = L::load(cpu, load(&a[1051]));
+    store(&a[1363], f7_8_0.store());
+    let wd7_3 = L::load(cpu, load(&a[1240]));
+    let n3007 = L::load(cpu, load(&a[1259]));
     let f7_8_t5 = wd7_3 + (f7_8_t2 + n3007);
-    let f7_8_5 = L::load(cpu, load(&a[749]));
-    let f7_8_3 = L::load(cpu, load(&a[748]));
-    let p7_8 = L::load(cpu, load(&a[151]));
+    let f7_8_5 = L::load(cpu, load(&a[957]));
+    let f7_8_3 = L::load(cpu, load(&a[956]));
+    let p7_8 = L::load(cpu, load(&a[203]));
     let adot7_8 = -(p7_8
         * (e7_5
             .madd(
@@ -3149,38 +3150,38 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             )));
-    store(&a[403], adot7_8.store());
+    store(&a[585], adot7_8.store());
     let f7_9_5 = f7_4_t5 - f7_4_t6;
-    store(&a[1156], f7_9_5.store());
-    let f6_7_t5 = L::load(cpu, load(&a[1031]));
+    store(&a[1364], f7_9_5.store());
+    let f6_7_t5 = L::load(cpu, load(&a[1239]));
     let f7_9_0 = f6_7_t5
         + (f7_1_t4.madd(f7_1_t6, f7_7_t6 - (f7_1_t17 + f7_1_t18) - f7_7_t2));
-    let f7_8_t4 = L::load(cpu, load(&a[1050]));
-    let f7_1_t16 = L::load(cpu, load(&a[1046]));
-    let f7_1_t15 = L::load(cpu, load(&a[1045]));
-    let f7_8_t1 = L::load(cpu, load(&a[1048]));
+    let f7_8_t4 = L::load(cpu, load(&a[1258]));
+    let f7_1_t16 = L::load(cpu, load(&a[1254]));
+    let f7_1_t15 = L::load(cpu, load(&a[1253]));
+    let f7_8_t1 = L::load(cpu, load(&a[1256]));
     let f7_9_1 = wd7_3
         + ((-f6_1_t5).madd(w7_2, f7_8_t2 + (f7_8_t1 + (f7_1_t15 + f7_1_t16 + f7_8_t4))));
-    store(&a[1157], f7_9_1.store());
+    store(&a[1365], f7_9_1.store());
     let f7_9_3 = wd7_1 + (f7_1_t10 - f7_4_t3);
     let n3077 = e7_3.madd(f7_9_3, e7_1.madd(f7_9_1, e7_0 * f7_9_0));
-    store(&a[1158], n3077.store());
+    store(&a[1366], n3077.store());
     let f7_10_0 = f6_1_t5.madd(f7_1_t7, f6_1_t5 * w7_5);
     let f7_10_2 = f6_1_t7.madd(f7_1_t4, w6_5 * f7_1_t4);
     let f7_10_4 = wd6_5 + (f7_7_t5 - f7_7_t6);
-    store(&a[1159], f7_10_4.store());
+    store(&a[1367], f7_10_4.store());
     let n3122 = e7_2.madd(f7_10_2, e7_0 * f7_10_0);
-    store(&a[1160], n3122.store());
-    let a7_7 = L::load(cpu, load(&a[270]));
+    store(&a[1368], n3122.store());
+    let a7_7 = L::load(cpu, load(&a[390]));
     let n6034 = a7_7 * f7_5_0;
-    store(&a[1161], n6034.store());
-    let a7_6 = L::load(cpu, load(&a[269]));
-    let a7_5 = L::load(cpu, load(&a[268]));
-    let a7_4 = L::load(cpu, load(&a[267]));
-    let a7_3 = L::load(cpu, load(&a[266]));
-    let a7_2 = L::load(cpu, load(&a[265]));
-    let a7_1 = L::load(cpu, load(&a[264]));
-    let a7_8 = L::load(cpu, load(&a[271]));
+    store(&a[1369], n6034.store());
+    let a7_6 = L::load(cpu, load(&a[389]));
+    let a7_5 = L::load(cpu, load(&a[388]));
+    let a7_4 = L::load(cpu, load(&a[387]));
+    let a7_3 = L::load(cpu, load(&a[386]));
+    let a7_2 = L::load(cpu, load(&a[385]));
+    let a7_1 = L::load(cpu, load(&a[384]));
+    let a7_8 = L::load(cpu, load(&a[391]));
     let n6047 = a7_8
         .madd(
             f7_8_1,
@@ -3202,11 +3203,11 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1162], n6047.store());
-    let a7_9 = L::load(cpu, load(&a[272]));
+    store(&a[1370], n6047.store());
+    let a7_9 = L::load(cpu, load(&a[392]));
     let n6059 = a7_9.madd(f7_9_3, a7_8.madd(f7_8_3, a7_7 * f7_7_3));
-    store(&a[1163], n6059.store());
-    let a7_10 = L::load(cpu, load(&a[273]));
+    store(&a[1371], n6059.store());
+    let a7_10 = L::load(cpu, load(&a[393]));
     let n6067 = a7_10
         .madd(
             f7_10_0,
@@ -3236,7 +3237,7 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1164], n6067.store());
+    store(&a[1372], n6067.store());
     let n6068 = a7_10
         .madd(
             f7_10_2,
@@ -3262,7 +3263,7 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1165], n6068.store());
+    store(&a[1373], n6068.store());
 }
 /// Task 18 `f_6^4,7..9,7^9..10+adot_6^7..10,7^9..10+F_6..7`: 136 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
@@ -3279,44 +3280,44 @@ fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_4_t1 = L::load(cpu, load(&a[1061]));
+    let f6_4_t1 = L::load(cpu, load(&a[1269]));
     let f6_4_t4 = L::c(cpu, -2.0) * f6_4_t1;
-    let f6_5_t2 = L::load(cpu, load(&a[1065]));
+    let f6_5_t2 = L::load(cpu, load(&a[1273]));
     let f6_7_3 = f6_4_t4 - f6_5_t2;
-    let wd5_5 = L::load(cpu, load(&a[1027]));
-    let n2471 = L::load(cpu, load(&a[1074]));
+    let wd5_5 = L::load(cpu, load(&a[1235]));
+    let n2471 = L::load(cpu, load(&a[1282]));
     let f6_7_2 = wd5_5 + n2471;
-    let wd6_2 = L::load(cpu, load(&a[721]));
-    let n2472 = L::load(cpu, load(&a[1075]));
+    let wd6_2 = L::load(cpu, load(&a[929]));
+    let n2472 = L::load(cpu, load(&a[1283]));
     let f6_7_4 = wd6_2 + n2472;
-    let f6_7_5 = L::load(cpu, load(&a[1077]));
-    let e6_5 = L::load(cpu, load(&a[1152]));
-    let e5_5 = L::load(cpu, load(&a[854]));
-    let e6_3 = L::load(cpu, load(&a[862]));
-    let e6_2 = L::load(cpu, load(&a[1058]));
-    let f6_7_1 = L::load(cpu, load(&a[1076]));
-    let e6_1 = L::load(cpu, load(&a[1057]));
-    let p6_7 = L::load(cpu, load(&a[140]));
+    let f6_7_5 = L::load(cpu, load(&a[1285]));
+    let e6_5 = L::load(cpu, load(&a[1360]));
+    let e5_5 = L::load(cpu, load(&a[1062]));
+    let e6_3 = L::load(cpu, load(&a[1070]));
+    let e6_2 = L::load(cpu, load(&a[1266]));
+    let f6_7_1 = L::load(cpu, load(&a[1284]));
+    let e6_1 = L::load(cpu, load(&a[1265]));
+    let p6_7 = L::load(cpu, load(&a[180]));
     let adot6_7 = -(p6_7
         * (e6_5
             .madd(
                 f6_7_5,
                 e5_5.madd(f6_7_4, e6_3.madd(f6_7_3, e6_2.madd(f6_7_2, e6_1 * f6_7_1))),
             )));
-    store(&a[392], adot6_7.store());
-    let f6_5_t1 = L::load(cpu, load(&a[1064]));
-    let f6_4_t2 = L::load(cpu, load(&a[1062]));
+    store(&a[562], adot6_7.store());
+    let f6_5_t1 = L::load(cpu, load(&a[1272]));
+    let f6_4_t2 = L::load(cpu, load(&a[1270]));
     let f6_8_4 = f6_5_t1 - (f6_4_t2 + f6_5_t2);
-    let n2534 = L::load(cpu, load(&a[1079]));
-    let wd6_3 = L::load(cpu, load(&a[1028]));
+    let n2534 = L::load(cpu, load(&a[1287]));
+    let wd6_3 = L::load(cpu, load(&a[1236]));
     let f6_8_2 = n2534 - wd6_3;
-    let f6_6_t2 = L::load(cpu, load(&a[1068]));
+    let f6_6_t2 = L::load(cpu, load(&a[1276]));
     let f6_8_3 = f6_6_t2 - wd6_2;
-    let f6_4_1 = L::load(cpu, load(&a[1063]));
-    let f6_9_2 = L::load(cpu, load(&a[1078]));
-    let f6_8_0 = L::load(cpu, load(&a[1080]));
-    let e6_0 = L::load(cpu, load(&a[1056]));
-    let p6_8 = L::load(cpu, load(&a[141]));
+    let f6_4_1 = L::load(cpu, load(&a[1271]));
+    let f6_9_2 = L::load(cpu, load(&a[1286]));
+    let f6_8_0 = L::load(cpu, load(&a[1288]));
+    let e6_0 = L::load(cpu, load(&a[1264]));
+    let p6_8 = L::load(cpu, load(&a[181]));
     let adot6_8 = -(p6_8
         * (e6_5
             .madd(
@@ -3331,16 +3332,16 @@ fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             )));
-    store(&a[393], adot6_8.store());
+    store(&a[563], adot6_8.store());
     let f6_9_5 = f6_5_t1 + (f6_4_t4 - f6_4_t2);
-    let n2589 = L::load(cpu, load(&a[1081]));
+    let n2589 = L::load(cpu, load(&a[1289]));
     let f6_9_1 = wd6_3 + n2589;
-    let f6_5_t3 = L::load(cpu, load(&a[1067]));
-    let n2590 = L::load(cpu, load(&a[729]));
+    let f6_5_t3 = L::load(cpu, load(&a[1275]));
+    let n2590 = L::load(cpu, load(&a[937]));
     let f6_9_4 = f6_5_t3 + n2590;
-    let f6_9_3 = L::load(cpu, load(&a[1082]));
-    let f6_9_t2 = L::load(cpu, load(&a[1110]));
-    let p6_9 = L::load(cpu, load(&a[142]));
+    let f6_9_3 = L::load(cpu, load(&a[1290]));
+    let f6_9_t2 = L::load(cpu, load(&a[1318]));
+    let p6_9 = L::load(cpu, load(&a[182]));
     let adot6_9 = -(p6_9
         * (e6_5
             .madd(
@@ -3355,61 +3356,61 @@ fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             )));
-    store(&a[394], adot6_9.store());
-    let f6_10_4 = L::load(cpu, load(&a[1111]));
-    let f6_10_0 = L::load(cpu, load(&a[864]));
-    let p6_10 = L::load(cpu, load(&a[143]));
+    store(&a[564], adot6_9.store());
+    let f6_10_4 = L::load(cpu, load(&a[1319]));
+    let f6_10_0 = L::load(cpu, load(&a[1072]));
+    let p6_10 = L::load(cpu, load(&a[183]));
     let adot6_10 = -(p6_10
         * (e6_5.madd(f6_8_0, e5_5.madd(f6_10_4, e6_3.madd(f6_9_1, e6_0 * f6_10_0)))));
-    store(&a[395], adot6_10.store());
-    let f7_1_t8 = L::load(cpu, load(&a[1043]));
-    let f7_3_t1 = L::load(cpu, load(&a[1047]));
-    let wd7_0 = L::load(cpu, load(&a[731]));
+    store(&a[565], adot6_10.store());
+    let f7_1_t8 = L::load(cpu, load(&a[1251]));
+    let f7_3_t1 = L::load(cpu, load(&a[1255]));
+    let wd7_0 = L::load(cpu, load(&a[939]));
     let f7_9_4 = f7_3_t1 - f7_1_t8 - wd7_0;
-    let f7_9_5 = L::load(cpu, load(&a[1156]));
-    let e7_5 = L::load(cpu, load(&a[1037]));
-    let n3077 = L::load(cpu, load(&a[1158]));
-    let p7_9 = L::load(cpu, load(&a[152]));
+    let f7_9_5 = L::load(cpu, load(&a[1364]));
+    let e7_5 = L::load(cpu, load(&a[1245]));
+    let n3077 = L::load(cpu, load(&a[1366]));
+    let p7_9 = L::load(cpu, load(&a[204]));
     let adot7_9 = -(p7_9 * (e7_5.madd(f7_9_5, e6_5.madd(f7_9_4, n3077))));
-    store(&a[404], adot7_9.store());
-    let wd7_3 = L::load(cpu, load(&a[1032]));
-    let f7_8_t3 = L::load(cpu, load(&a[1049]));
-    let f7_1_t14 = L::load(cpu, load(&a[1044]));
-    let f7_8_t4 = L::load(cpu, load(&a[1050]));
-    let f7_8_t1 = L::load(cpu, load(&a[1048]));
+    store(&a[586], adot7_9.store());
+    let wd7_3 = L::load(cpu, load(&a[1240]));
+    let f7_8_t3 = L::load(cpu, load(&a[1257]));
+    let f7_1_t14 = L::load(cpu, load(&a[1252]));
+    let f7_8_t4 = L::load(cpu, load(&a[1258]));
+    let f7_8_t1 = L::load(cpu, load(&a[1256]));
     let f7_10_3 = wd7_3 + (f7_8_t1 + (f7_8_t4 + (f7_1_t14 + f7_8_t3)));
-    let f7_8_0 = L::load(cpu, load(&a[1155]));
-    let f7_10_4 = L::load(cpu, load(&a[1159]));
-    let e7_3 = L::load(cpu, load(&a[1036]));
-    let n3122 = L::load(cpu, load(&a[1160]));
-    let p7_10 = L::load(cpu, load(&a[153]));
+    let f7_8_0 = L::load(cpu, load(&a[1363]));
+    let f7_10_4 = L::load(cpu, load(&a[1367]));
+    let e7_3 = L::load(cpu, load(&a[1244]));
+    let n3122 = L::load(cpu, load(&a[1368]));
+    let p7_10 = L::load(cpu, load(&a[205]));
     let adot7_10 = -(p7_10
         * (e7_5.madd(f7_8_0, e6_5.madd(f7_10_4, e7_3.madd(f7_10_3, n3122)))));
-    store(&a[405], adot7_10.store());
-    let n6059 = L::load(cpu, load(&a[1163]));
-    let a7_10 = L::load(cpu, load(&a[273]));
+    store(&a[587], adot7_10.store());
+    let n6059 = L::load(cpu, load(&a[1371]));
+    let a7_10 = L::load(cpu, load(&a[393]));
     let n6069 = a7_10.madd(f7_10_3, n6059);
-    store(&a[1168], n6069.store());
-    let a7_9 = L::load(cpu, load(&a[272]));
-    let f7_8_4 = L::load(cpu, load(&a[1154]));
-    let a7_8 = L::load(cpu, load(&a[271]));
-    let n6034 = L::load(cpu, load(&a[1161]));
+    store(&a[1376], n6069.store());
+    let a7_9 = L::load(cpu, load(&a[392]));
+    let f7_8_4 = L::load(cpu, load(&a[1362]));
+    let a7_8 = L::load(cpu, load(&a[391]));
+    let n6034 = L::load(cpu, load(&a[1369]));
     let n6070 = a7_10.madd(f7_10_4, a7_9.madd(f7_9_4, a7_8.madd(f7_8_4, n6034)));
-    store(&a[1169], n6070.store());
-    let a6_8 = L::load(cpu, load(&a[261]));
-    let a6_7 = L::load(cpu, load(&a[260]));
-    let f6_6_1 = L::load(cpu, load(&a[1069]));
-    let a6_6 = L::load(cpu, load(&a[259]));
-    let f6_5_1 = L::load(cpu, load(&a[1066]));
-    let a6_5 = L::load(cpu, load(&a[258]));
-    let a6_4 = L::load(cpu, load(&a[257]));
-    let f6_3_1 = L::load(cpu, load(&a[728]));
-    let a6_3 = L::load(cpu, load(&a[256]));
-    let f6_2_1 = L::load(cpu, load(&a[727]));
-    let a6_2 = L::load(cpu, load(&a[255]));
-    let f6_1_1 = L::load(cpu, load(&a[1060]));
-    let a6_1 = L::load(cpu, load(&a[254]));
-    let a6_9 = L::load(cpu, load(&a[262]));
+    store(&a[1377], n6070.store());
+    let a6_8 = L::load(cpu, load(&a[369]));
+    let a6_7 = L::load(cpu, load(&a[368]));
+    let f6_6_1 = L::load(cpu, load(&a[1277]));
+    let a6_6 = L::load(cpu, load(&a[367]));
+    let f6_5_1 = L::load(cpu, load(&a[1274]));
+    let a6_5 = L::load(cpu, load(&a[366]));
+    let a6_4 = L::load(cpu, load(&a[365]));
+    let f6_3_1 = L::load(cpu, load(&a[936]));
+    let a6_3 = L::load(cpu, load(&a[364]));
+    let f6_2_1 = L::load(cpu, load(&a[935]));
+    let a6_2 = L::load(cpu, load(&a[363]));
+    let f6_1_1 = L::load(cpu, load(&a[1268]));
+    let a6_1 = L::load(cpu, load(&a[362]));
+    let a6_9 = L::load(cpu, load(&a[370]));
     let n6166 = a6_9
         .madd(
             f6_9_1,
@@ -3435,22 +3436,22 @@ fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1170], n6166.store());
-    let f6_6_2 = L::load(cpu, load(&a[1070]));
-    let n6131 = L::load(cpu, load(&a[1083]));
+    store(&a[1378], n6166.store());
+    let f6_6_2 = L::load(cpu, load(&a[1278]));
+    let n6131 = L::load(cpu, load(&a[1291]));
     let n6167 = a6_9
         .madd(f6_9_2, a6_8.madd(f6_8_2, a6_7.madd(f6_7_2, a6_6.madd(f6_6_2, n6131))));
-    store(&a[1171], n6167.store());
-    let n6152 = L::load(cpu, load(&a[1084]));
-    let a6_10 = L::load(cpu, load(&a[263]));
+    store(&a[1379], n6167.store());
+    let n6152 = L::load(cpu, load(&a[1292]));
+    let a6_10 = L::load(cpu, load(&a[371]));
     let n6175 = a6_10.madd(f6_10_0, (-a6_9).madd(f6_9_t2, n6152));
-    store(&a[1172], n6175.store());
+    store(&a[1380], n6175.store());
     let n6176 = a6_10.madd(f6_9_1, a6_9.madd(f6_9_3, a6_8.madd(f6_8_3, a6_7 * f6_7_3)));
-    store(&a[1173], n6176.store());
+    store(&a[1381], n6176.store());
     let n6177 = a6_10.madd(f6_10_4, a6_9.madd(f6_9_4, a6_8.madd(f6_8_4, a6_7 * f6_7_4)));
-    store(&a[1174], n6177.store());
+    store(&a[1382], n6177.store());
     let n6178 = a6_10.madd(f6_8_0, a6_9.madd(f6_9_5, a6_8.madd(f6_4_1, a6_7 * f6_7_5)));
-    store(&a[1175], n6178.store());
+    store(&a[1383], n6178.store());
 }
 /// Task 19 `f_8^1..2,4..10+F_8+…`: 75 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
@@ -3467,107 +3468,107 @@ fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v8_0 = L::load(cpu, load(&a[658]));
-    let w8_0 = L::load(cpu, load(&a[663]));
+    let v8_0 = L::load(cpu, load(&a[866]));
+    let w8_0 = L::load(cpu, load(&a[871]));
     let e8_0 = v8_0 - w8_0;
-    store(&a[1184], e8_0.store());
-    let v8_1 = L::load(cpu, load(&a[661]));
-    let w8_1 = L::load(cpu, load(&a[666]));
+    store(&a[1392], e8_0.store());
+    let v8_1 = L::load(cpu, load(&a[869]));
+    let w8_1 = L::load(cpu, load(&a[874]));
     let e8_1 = v8_1 - w8_1;
-    store(&a[1185], e8_1.store());
-    let v8_3 = L::load(cpu, load(&a[871]));
-    let w8_3 = L::load(cpu, load(&a[874]));
+    store(&a[1393], e8_1.store());
+    let v8_3 = L::load(cpu, load(&a[1079]));
+    let w8_3 = L::load(cpu, load(&a[1082]));
     let e8_3 = v8_3 - w8_3;
-    store(&a[1186], e8_3.store());
-    let v8_4 = L::load(cpu, load(&a[872]));
-    let w8_4 = L::load(cpu, load(&a[875]));
+    store(&a[1394], e8_3.store());
+    let v8_4 = L::load(cpu, load(&a[1080]));
+    let w8_4 = L::load(cpu, load(&a[1083]));
     let e8_4 = v8_4 - w8_4;
-    store(&a[1187], e8_4.store());
+    store(&a[1395], e8_4.store());
     let f8_1_t1 = L::c(cpu, 0.5) * v8_0;
-    store(&a[1188], f8_1_t1.store());
+    store(&a[1396], f8_1_t1.store());
     let f8_1_t2 = L::c(cpu, 0.5) * v8_1;
-    let v8_2 = L::load(cpu, load(&a[657]));
+    let v8_2 = L::load(cpu, load(&a[865]));
     let f8_1_t3 = L::c(cpu, 0.5) * v8_2;
     let f8_1_t4 = L::c(cpu, 0.5) * v8_3;
-    store(&a[1189], f8_1_t4.store());
+    store(&a[1397], f8_1_t4.store());
     let f8_1_t5 = L::c(cpu, 0.5) * v8_4;
-    store(&a[1190], f8_1_t5.store());
-    let w8_t1 = L::load(cpu, load(&a[664]));
-    let w8_t2 = L::load(cpu, load(&a[665]));
+    store(&a[1398], f8_1_t5.store());
+    let w8_t1 = L::load(cpu, load(&a[872]));
+    let w8_t2 = L::load(cpu, load(&a[873]));
     let f8_1_t7 = w8_t1 - w8_t2;
-    store(&a[1191], f8_1_t7.store());
-    let w8_2 = L::load(cpu, load(&a[662]));
+    store(&a[1399], f8_1_t7.store());
+    let w8_2 = L::load(cpu, load(&a[870]));
     let f8_1_t8 = w8_2 * f8_1_t2;
     let f8_1_t9 = w8_1 * f8_1_t3;
-    store(&a[1192], f8_1_t9.store());
+    store(&a[1400], f8_1_t9.store());
     let f8_1_t10 = w8_2 * f8_1_t1;
     let f8_1_t11 = w8_0 * f8_1_t3;
     let f8_1_t13 = w8_0 * f8_1_t2;
-    store(&a[1193], f8_1_t13.store());
+    store(&a[1401], f8_1_t13.store());
     let f8_1_t15 = f8_1_t4 * f8_1_t7;
     let f8_1_1 = f8_1_t10 + f8_1_t11;
-    let wd8_0 = L::load(cpu, load(&a[751]));
+    let wd8_0 = L::load(cpu, load(&a[959]));
     let f8_1_0 = wd8_0 + (f8_1_t9 - f8_1_t8);
     let adot8_1_t1 = e8_1 * f8_1_1;
     let n3294 = e8_0.madd(f8_1_0, adot8_1_t1);
-    store(&a[1194], n3294.store());
+    store(&a[1402], n3294.store());
     let f8_3_0 = f8_1_t8 + f8_1_t9;
-    let wd8_1 = L::load(cpu, load(&a[753]));
+    let wd8_1 = L::load(cpu, load(&a[961]));
     let f8_2_1 = wd8_1 + (f8_1_t10 - f8_1_t11);
     let adot8_2_t1 = e8_0 * f8_3_0;
     let n3308 = e8_1.madd(f8_2_1, -adot8_2_t1);
-    store(&a[1195], n3308.store());
+    store(&a[1403], n3308.store());
     let n3317 = adot8_2_t1 - adot8_1_t1;
-    store(&a[1196], n3317.store());
+    store(&a[1404], n3317.store());
     let f8_4_t1 = w8_1 * f8_1_t2;
     let f8_4_t2 = w8_0 * f8_1_t1;
     let f8_4_t3 = f8_1_t2 * f8_1_t7;
     let f8_4_t4 = L::c(cpu, 2.0) * f8_4_t2;
     let f8_4_2 = f8_4_t3 + (f8_4_t4 - f8_4_t1);
-    store(&a[1197], f8_4_2.store());
+    store(&a[1405], f8_4_2.store());
     let f8_4_t5 = L::c(cpu, 2.0) * f8_1_t11;
     let f8_4_0 = wd8_1 - f8_4_t5;
-    store(&a[1198], f8_4_0.store());
+    store(&a[1406], f8_4_0.store());
     let f8_5_t1 = f8_1_t3 * f8_1_t7;
     let f8_5_t2 = L::c(cpu, 2.0) * (w8_2 * f8_1_t3);
     let f8_5_1 = f8_5_t2 - f8_4_t4;
-    store(&a[1199], f8_5_1.store());
+    store(&a[1407], f8_5_1.store());
     let f8_5_t4 = L::c(cpu, 2.0) * f8_1_t8;
-    store(&a[1200], f8_5_t4.store());
+    store(&a[1408], f8_5_t4.store());
     let f8_5_2 = wd8_0 + (f8_5_t1 + (f8_1_t9 - f8_5_t4));
-    store(&a[1201], f8_5_2.store());
+    store(&a[1409], f8_5_2.store());
     let f8_6_0 = L::c(cpu, 2.0).madd(f8_4_t1, -f8_5_t2);
-    store(&a[1202], f8_6_0.store());
+    store(&a[1410], f8_6_0.store());
     let f8_6_2 = L::c(cpu, 2.0).madd(f8_1_t10, wd8_1);
-    store(&a[1203], f8_6_2.store());
+    store(&a[1411], f8_6_2.store());
     let f8_7_3 = f8_4_t3 - f8_4_t1 - f8_5_t2;
-    store(&a[1204], f8_7_3.store());
+    store(&a[1412], f8_7_3.store());
     let f8_7_t1 = L::c(cpu, 2.0) * (w8_0 * f8_1_t5);
     let n3421 = L::c(cpu, -2.0).madd(f8_1_t15, -f8_7_t1);
-    store(&a[1205], n3421.store());
-    let n3426 = L::load(cpu, load(&a[755]));
+    store(&a[1413], n3421.store());
+    let n3426 = L::load(cpu, load(&a[963]));
     let f8_7_5 = f8_4_t5 + n3426;
-    store(&a[1206], f8_7_5.store());
+    store(&a[1414], f8_7_5.store());
     let f8_8_4 = L::c(cpu, -2.0).madd(f8_4_t2, -f8_5_t2);
-    store(&a[1207], f8_8_4.store());
+    store(&a[1415], f8_8_4.store());
     let n3471 = f8_1_t15 + f8_7_t1;
-    store(&a[1208], n3471.store());
+    store(&a[1416], n3471.store());
     let n3477 = f8_1_t9 - f8_5_t1;
-    store(&a[1209], n3477.store());
+    store(&a[1417], n3477.store());
     let f8_9_5 = f8_4_t3 - (f8_4_t1 + f8_4_t4);
-    store(&a[1210], f8_9_5.store());
+    store(&a[1418], f8_9_5.store());
     let n3571 = L::c(cpu, 2.0).madd(f8_1_t15, f8_7_t1);
-    store(&a[1211], n3571.store());
-    let a8_2 = L::load(cpu, load(&a[275]));
-    let a8_1 = L::load(cpu, load(&a[274]));
-    let a8_3 = L::load(cpu, load(&a[276]));
+    store(&a[1419], n3571.store());
+    let a8_2 = L::load(cpu, load(&a[395]));
+    let a8_1 = L::load(cpu, load(&a[394]));
+    let a8_3 = L::load(cpu, load(&a[396]));
     let n5904 = a8_3.madd(f8_3_0, (-a8_2).madd(f8_3_0, a8_1 * f8_1_0));
-    store(&a[1212], n5904.store());
+    store(&a[1420], n5904.store());
     let n5905 = (-a8_3).madd(f8_1_1, a8_2.madd(f8_2_1, a8_1 * f8_1_1));
-    store(&a[1213], n5905.store());
-    let a8_7 = L::load(cpu, load(&a[280]));
+    store(&a[1421], n5905.store());
+    let a8_7 = L::load(cpu, load(&a[400]));
     let n5930 = a8_7 * f8_7_5;
-    store(&a[1214], n5930.store());
+    store(&a[1422], n5930.store());
 }
 /// Task 20 `v_9+w_9+…`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
@@ -3584,13 +3585,13 @@ fn task_20_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X9_01 = L::load(cpu, load(&a[667]));
-    let v8_3 = L::load(cpu, load(&a[871]));
-    let v9_t1 = L::load(cpu, load(&a[790]));
-    let v9_t3 = L::load(cpu, load(&a[792]));
-    let v9_t2 = L::load(cpu, load(&a[791]));
-    let X9_00 = L::load(cpu, load(&a[668]));
-    let v8_4 = L::load(cpu, load(&a[872]));
+    let X9_01 = L::load(cpu, load(&a[875]));
+    let v8_3 = L::load(cpu, load(&a[1079]));
+    let v9_t1 = L::load(cpu, load(&a[998]));
+    let v9_t3 = L::load(cpu, load(&a[1000]));
+    let v9_t2 = L::load(cpu, load(&a[999]));
+    let X9_00 = L::load(cpu, load(&a[876]));
+    let v8_4 = L::load(cpu, load(&a[1080]));
     let v9_5 = v8_4
         .madd(
             X9_00,
@@ -3605,16 +3606,16 @@ fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1216], v9_5.store());
-    let w8_3 = L::load(cpu, load(&a[874]));
-    let w9_t1 = L::load(cpu, load(&a[794]));
-    let n3658 = L::load(cpu, load(&a[796]));
-    let w8_4 = L::load(cpu, load(&a[875]));
+    store(&a[1424], v9_5.store());
+    let w8_3 = L::load(cpu, load(&a[1082]));
+    let w9_t1 = L::load(cpu, load(&a[1002]));
+    let n3658 = L::load(cpu, load(&a[1004]));
+    let w8_4 = L::load(cpu, load(&a[1083]));
     let w9_5 = w8_4
         .madd(X9_00, (-w8_3).madd(X9_01, L::c(cpu, 0.0203).madd(w9_t1, n3658)));
-    store(&a[1217], w9_5.store());
+    store(&a[1425], w9_5.store());
     let e9_5 = v9_5 - w9_5;
-    store(&a[1218], e9_5.store());
+    store(&a[1426], e9_5.store());
 }
 /// Task 21 `f_9^1,3..5,7,9,10^1,4..5,8,10+…`: 59 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
@@ -3631,114 +3632,114 @@ fn task_21_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v9_t1 = L::load(cpu, load(&a[790]));
+    let v9_t1 = L::load(cpu, load(&a[998]));
     let v9_1 = -v9_t1;
     let f9_1_t2 = L::c(cpu, 0.5) * v9_1;
-    store(&a[1232], f9_1_t2.store());
-    let v9_3 = L::load(cpu, load(&a[877]));
+    store(&a[1440], f9_1_t2.store());
+    let v9_3 = L::load(cpu, load(&a[1085]));
     let f9_1_t4 = L::c(cpu, 0.5) * v9_3;
-    store(&a[1233], f9_1_t4.store());
-    let v9_5 = L::load(cpu, load(&a[1216]));
+    store(&a[1441], f9_1_t4.store());
+    let v9_5 = L::load(cpu, load(&a[1424]));
     let f9_1_t6 = L::c(cpu, 0.5) * v9_5;
-    store(&a[1234], f9_1_t6.store());
-    let w9_t4 = L::load(cpu, load(&a[672]));
-    let w9_t5 = L::load(cpu, load(&a[673]));
+    store(&a[1442], f9_1_t6.store());
+    let w9_t4 = L::load(cpu, load(&a[880]));
+    let w9_t5 = L::load(cpu, load(&a[881]));
     let f9_1_t7 = w9_t4 - w9_t5;
-    store(&a[1235], f9_1_t7.store());
-    let w8_5 = L::load(cpu, load(&a[876]));
-    let w9_t6 = L::load(cpu, load(&a[880]));
+    store(&a[1443], f9_1_t7.store());
+    let w8_5 = L::load(cpu, load(&a[1084]));
+    let w9_t6 = L::load(cpu, load(&a[1088]));
     let f9_1_t8 = w8_5 - w9_t6;
-    store(&a[1236], f9_1_t8.store());
-    let w9_t1 = L::load(cpu, load(&a[794]));
-    let f9_1_t3 = L::load(cpu, load(&a[800]));
+    store(&a[1444], f9_1_t8.store());
+    let w9_t1 = L::load(cpu, load(&a[1002]));
+    let f9_1_t3 = L::load(cpu, load(&a[1008]));
     let f9_1_t10 = w9_t1 * f9_1_t3;
-    store(&a[1237], f9_1_t10.store());
-    let f9_1_t11 = L::load(cpu, load(&a[801]));
-    let f9_1_t12 = L::load(cpu, load(&a[802]));
+    store(&a[1445], f9_1_t10.store());
+    let f9_1_t11 = L::load(cpu, load(&a[1009]));
+    let f9_1_t12 = L::load(cpu, load(&a[1010]));
     let n3744 = f9_1_t11 - f9_1_t12;
-    store(&a[1238], n3744.store());
-    let f9_1_t1 = L::load(cpu, load(&a[799]));
+    store(&a[1446], n3744.store());
+    let f9_1_t1 = L::load(cpu, load(&a[1007]));
     let f9_1_t13 = w9_t1 * f9_1_t1;
-    store(&a[1239], f9_1_t13.store());
-    let w9_0 = L::load(cpu, load(&a[795]));
+    store(&a[1447], f9_1_t13.store());
+    let w9_0 = L::load(cpu, load(&a[1003]));
     let f9_1_t14 = w9_0 * f9_1_t2;
-    store(&a[1240], f9_1_t14.store());
-    let w9_4 = L::load(cpu, load(&a[897]));
+    store(&a[1448], f9_1_t14.store());
+    let w9_4 = L::load(cpu, load(&a[1105]));
     let f9_1_t15 = w9_4 * f9_1_t3;
-    store(&a[1241], f9_1_t15.store());
+    store(&a[1449], f9_1_t15.store());
     let n3754 = w9_t1 * f9_1_t6;
-    store(&a[1242], n3754.store());
-    let w9_2 = L::load(cpu, load(&a[674]));
+    store(&a[1450], n3754.store());
+    let w9_2 = L::load(cpu, load(&a[882]));
     let f9_1_t17 = w9_2 * f9_1_t4;
     let f9_1_1 = f9_1_t11 + f9_1_t12;
-    store(&a[1243], f9_1_1.store());
+    store(&a[1451], f9_1_1.store());
     let f9_3_t1 = w9_2 * f9_1_t2;
-    store(&a[1244], f9_3_t1.store());
+    store(&a[1452], f9_3_t1.store());
     let f9_3_0 = f9_3_t1 - f9_1_t10;
-    store(&a[1245], f9_3_0.store());
+    store(&a[1453], f9_3_0.store());
     let f9_4_t3 = f9_1_t1 * f9_1_t7;
-    store(&a[1246], f9_4_t3.store());
+    store(&a[1454], f9_4_t3.store());
     let f9_5_t1 = w9_2 * f9_1_t3;
-    store(&a[1247], f9_5_t1.store());
+    store(&a[1455], f9_5_t1.store());
     let f9_8_1 = f9_1_t6.madd(f9_1_t7, w9_2 * f9_1_t6);
-    store(&a[1248], f9_8_1.store());
+    store(&a[1456], f9_8_1.store());
     let n3910 = L::c(cpu, 2.0).madd(w9_t1 * f9_1_t4, f9_1_t1 * f9_1_t8);
-    store(&a[1249], n3910.store());
+    store(&a[1457], n3910.store());
     let f9_7_t1 = L::c(cpu, 2.0) * (w9_0 * f9_1_t6);
     let n3919 = L::c(cpu, 2.0).madd(f9_1_t17, -f9_7_t1);
-    store(&a[1250], n3919.store());
+    store(&a[1458], n3919.store());
     let n4022 = f9_1_t4.madd(f9_1_t7, f9_7_t1 - f9_1_t17);
-    store(&a[1251], n4022.store());
-    let n4137 = L::load(cpu, load(&a[817]));
-    let X10_01 = L::load(cpu, load(&a[806]));
-    let w9_3 = L::load(cpu, load(&a[879]));
+    store(&a[1459], n4022.store());
+    let n4137 = L::load(cpu, load(&a[1025]));
+    let X10_01 = L::load(cpu, load(&a[1014]));
+    let w9_3 = L::load(cpu, load(&a[1087]));
     let w10_t5 = w9_3.madd(X10_01, n4137);
-    let X10_00 = L::load(cpu, load(&a[807]));
+    let X10_00 = L::load(cpu, load(&a[1015]));
     let w10_t6 = w9_4 * X10_00;
     let w10_5 = w10_t5 - w10_t6;
-    store(&a[1252], w10_5.store());
-    let v10_0 = L::load(cpu, load(&a[809]));
-    let w10_0 = L::load(cpu, load(&a[814]));
+    store(&a[1460], w10_5.store());
+    let v10_0 = L::load(cpu, load(&a[1017]));
+    let w10_0 = L::load(cpu, load(&a[1022]));
     let e10_0 = v10_0 - w10_0;
-    store(&a[1253], e10_0.store());
+    store(&a[1461], e10_0.store());
     let f10_1_t1 = L::c(cpu, 0.5) * v10_0;
-    store(&a[1254], f10_1_t1.store());
-    let v10_2 = L::load(cpu, load(&a[810]));
+    store(&a[1462], f10_1_t1.store());
+    let v10_2 = L::load(cpu, load(&a[1018]));
     let f10_1_t3 = L::c(cpu, 0.5) * v10_2;
-    store(&a[1255], f10_1_t3.store());
-    let v10_3 = L::load(cpu, load(&a[898]));
+    store(&a[1463], f10_1_t3.store());
+    let v10_3 = L::load(cpu, load(&a[1106]));
     let f10_1_t4 = L::c(cpu, 0.5) * v10_3;
-    store(&a[1256], f10_1_t4.store());
+    store(&a[1464], f10_1_t4.store());
     let w11_4 = w10_t6 - w10_t5;
-    store(&a[1257], w11_4.store());
-    let w10_1 = L::load(cpu, load(&a[813]));
+    store(&a[1465], w11_4.store());
+    let w10_1 = L::load(cpu, load(&a[1021]));
     let f10_1_t8 = w10_1 * f10_1_t3;
-    store(&a[1258], f10_1_t8.store());
-    let w10_2 = L::load(cpu, load(&a[815]));
+    store(&a[1466], f10_1_t8.store());
+    let w10_2 = L::load(cpu, load(&a[1023]));
     let f10_1_t9 = w10_2 * f10_1_t1;
-    store(&a[1259], f10_1_t9.store());
-    let f10_1_t6 = L::load(cpu, load(&a[818]));
+    store(&a[1467], f10_1_t9.store());
+    let f10_1_t6 = L::load(cpu, load(&a[1026]));
     let f10_1_t10 = f10_1_t3 * f10_1_t6;
-    store(&a[1260], f10_1_t10.store());
+    store(&a[1468], f10_1_t10.store());
     let f10_1_t11 = w10_1 * f10_1_t1;
-    store(&a[1261], f10_1_t11.store());
+    store(&a[1469], f10_1_t11.store());
     let n4228 = w10_2 * f10_1_t4;
-    store(&a[1262], n4228.store());
+    store(&a[1470], n4228.store());
     let f10_4_t2 = w10_0 * f10_1_t1;
-    store(&a[1263], f10_4_t2.store());
+    store(&a[1471], f10_4_t2.store());
     let f10_5_t2 = L::c(cpu, 2.0) * (w10_2 * f10_1_t3);
-    store(&a[1264], f10_5_t2.store());
+    store(&a[1472], f10_5_t2.store());
     let f10_8_t2 = L::c(cpu, 2.0) * (f9_1_t6 * w10_2);
-    store(&a[1265], f10_8_t2.store());
+    store(&a[1473], f10_8_t2.store());
     let f10_10_0 = f9_1_t6.madd(w11_4, f9_1_t6 * w10_5);
-    store(&a[1266], f10_10_0.store());
+    store(&a[1474], f10_10_0.store());
     let n4544 = e10_0 * f10_10_0;
-    store(&a[1267], n4544.store());
-    let X11_00 = L::load(cpu, load(&a[820]));
-    let n4572 = L::load(cpu, load(&a[825]));
-    let X11_01 = L::load(cpu, load(&a[819]));
+    store(&a[1475], n4544.store());
+    let X11_00 = L::load(cpu, load(&a[1028]));
+    let n4572 = L::load(cpu, load(&a[1033]));
+    let X11_01 = L::load(cpu, load(&a[1027]));
     let v11_3 = v9_5.madd(X11_01, v10_3.madd(X11_00, n4572));
-    store(&a[1268], v11_3.store());
+    store(&a[1476], v11_3.store());
 }
 /// Task 22 `wd_8..12+…`: 70 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
@@ -3755,34 +3756,34 @@ fn task_22_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd7_3 = L::load(cpu, load(&a[1032]));
-    let v6_5 = L::load(cpu, load(&a[860]));
-    let qdr8 = L::load(cpu, load(&a[612]));
+    let wd7_3 = L::load(cpu, load(&a[1240]));
+    let v6_5 = L::load(cpu, load(&a[1068]));
+    let qdr8 = L::load(cpu, load(&a[820]));
     let wd8_t3 = qdr8.madd(v6_5, wd7_3);
-    let wd6_5 = L::load(cpu, load(&a[1029]));
-    let v7_3 = L::load(cpu, load(&a[865]));
+    let wd6_5 = L::load(cpu, load(&a[1237]));
+    let v7_3 = L::load(cpu, load(&a[1073]));
     let wd8_t4 = (-qdr8).madd(v7_3, wd6_5);
-    let X8_00 = L::load(cpu, load(&a[656]));
-    let X8_01 = L::load(cpu, load(&a[655]));
+    let X8_00 = L::load(cpu, load(&a[864]));
+    let X8_01 = L::load(cpu, load(&a[863]));
     let wd8_3 = X8_01.madd(wd8_t4, X8_00 * wd8_t3);
-    store(&a[1280], wd8_3.store());
-    let wd8_2 = L::load(cpu, load(&a[750]));
+    store(&a[1488], wd8_3.store());
+    let wd8_2 = L::load(cpu, load(&a[958]));
     let wd8_4 = X8_00.madd(wd8_t4, (-X8_01).madd(wd8_t3, L::c(cpu, 0.4318) * wd8_2));
-    store(&a[1281], wd8_4.store());
-    let wd7_5 = L::load(cpu, load(&a[1035]));
-    let wd8_t6 = L::load(cpu, load(&a[752]));
-    let n3222 = L::load(cpu, load(&a[754]));
+    store(&a[1489], wd8_4.store());
+    let wd7_5 = L::load(cpu, load(&a[1243]));
+    let wd8_t6 = L::load(cpu, load(&a[960]));
+    let n3222 = L::load(cpu, load(&a[962]));
     let wd8_5 = wd7_5 + ((-L::c(cpu, 0.4318)).madd(wd8_t6, n3222));
-    store(&a[1282], wd8_5.store());
-    let v8_4 = L::load(cpu, load(&a[872]));
-    let qdr9 = L::load(cpu, load(&a[784]));
+    store(&a[1490], wd8_5.store());
+    let v8_4 = L::load(cpu, load(&a[1080]));
+    let qdr9 = L::load(cpu, load(&a[992]));
     let wd9_t4 = qdr9.madd(v8_4, wd8_3);
-    let v8_3 = L::load(cpu, load(&a[871]));
+    let v8_3 = L::load(cpu, load(&a[1079]));
     let wd9_t5 = (-qdr9).madd(v8_3, wd8_4);
-    let X9_00 = L::load(cpu, load(&a[668]));
-    let wd9_t8 = L::load(cpu, load(&a[914]));
-    let wd9_t9 = L::load(cpu, load(&a[915]));
-    let X9_01 = L::load(cpu, load(&a[667]));
+    let X9_00 = L::load(cpu, load(&a[876]));
+    let wd9_t8 = L::load(cpu, load(&a[1122]));
+    let wd9_t9 = L::load(cpu, load(&a[1123]));
+    let X9_01 = L::load(cpu, load(&a[875]));
     let wd9_3 = X9_01
         .madd(
             wd9_t5,
@@ -3792,64 +3793,64 @@ fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-L::c(cpu, 0.15005)).madd(wd9_t8, L::c(cpu, 0.15005) * wd9_t9),
                 ),
         );
-    store(&a[1283], wd9_3.store());
+    store(&a[1491], wd9_3.store());
     let wd9_t10 = (-L::c(cpu, 0.0203)).madd(wd9_t8, L::c(cpu, 0.0203) * wd9_t9);
     let wd9_4 = wd9_t10 - wd8_5;
-    let wd9_t1 = L::load(cpu, load(&a[912]));
-    let n3706 = L::load(cpu, load(&a[917]));
+    let wd9_t1 = L::load(cpu, load(&a[1120]));
+    let n3706 = L::load(cpu, load(&a[1125]));
     let wd9_5 = X9_00
         .madd(wd9_t5, (-X9_01).madd(wd9_t4, L::c(cpu, 0.0203).madd(wd9_t1, n3706)));
-    store(&a[1284], wd9_5.store());
-    let n3919 = L::load(cpu, load(&a[1250]));
+    store(&a[1492], wd9_5.store());
+    let n3919 = L::load(cpu, load(&a[1458]));
     let f9_7_2 = wd9_4 + n3919;
-    store(&a[1285], f9_7_2.store());
-    let n4022 = L::load(cpu, load(&a[1251]));
+    store(&a[1493], f9_7_2.store());
+    let n4022 = L::load(cpu, load(&a[1459]));
     let f9_9_0 = n4022 + (wd8_5 - wd9_t10);
-    store(&a[1286], f9_9_0.store());
-    let v9_4 = L::load(cpu, load(&a[878]));
-    let qdr10 = L::load(cpu, load(&a[786]));
+    store(&a[1494], f9_9_0.store());
+    let v9_4 = L::load(cpu, load(&a[1086]));
+    let qdr10 = L::load(cpu, load(&a[994]));
     let wd10_t3 = qdr10.madd(v9_4, wd9_3);
-    let v9_3 = L::load(cpu, load(&a[877]));
+    let v9_3 = L::load(cpu, load(&a[1085]));
     let wd10_t4 = (-qdr10).madd(v9_3, wd9_4);
-    let X10_00 = L::load(cpu, load(&a[807]));
-    let n4171 = L::load(cpu, load(&a[922]));
-    let X10_01 = L::load(cpu, load(&a[806]));
+    let X10_00 = L::load(cpu, load(&a[1015]));
+    let n4171 = L::load(cpu, load(&a[1130]));
+    let X10_01 = L::load(cpu, load(&a[1014]));
     let wd10_3 = X10_01.madd(wd10_t4, X10_00.madd(wd10_t3, n4171));
-    store(&a[1287], wd10_3.store());
-    let n4179 = L::load(cpu, load(&a[923]));
+    store(&a[1495], wd10_3.store());
+    let n4179 = L::load(cpu, load(&a[1131]));
     let wd10_t9 = X10_01.madd(wd10_t3, n4179);
-    store(&a[1288], wd10_t9.store());
+    store(&a[1496], wd10_t9.store());
     let wd10_t10 = X10_00 * wd10_t4;
-    store(&a[1289], wd10_t10.store());
+    store(&a[1497], wd10_t10.store());
     let wd11_4 = wd10_t10 - wd10_t9;
-    store(&a[1290], wd11_4.store());
-    let v9_5 = L::load(cpu, load(&a[1216]));
-    let qdr11 = L::load(cpu, load(&a[896]));
+    store(&a[1498], wd11_4.store());
+    let v9_5 = L::load(cpu, load(&a[1424]));
+    let qdr11 = L::load(cpu, load(&a[1104]));
     let wd11_t4 = qdr11.madd(v9_5, wd10_3);
-    store(&a[1291], wd11_t4.store());
-    let v10_3 = L::load(cpu, load(&a[898]));
+    store(&a[1499], wd11_t4.store());
+    let v10_3 = L::load(cpu, load(&a[1106]));
     let wd11_t5 = (-qdr11).madd(v10_3, wd9_5);
-    store(&a[1292], wd11_t5.store());
-    let X11_00 = L::load(cpu, load(&a[820]));
-    let n4638 = L::load(cpu, load(&a[930]));
-    let X11_01 = L::load(cpu, load(&a[819]));
+    store(&a[1500], wd11_t5.store());
+    let X11_00 = L::load(cpu, load(&a[1028]));
+    let n4638 = L::load(cpu, load(&a[1138]));
+    let X11_01 = L::load(cpu, load(&a[1027]));
     let wd11_3 = X11_01.madd(wd11_t5, X11_00.madd(wd11_t4, n4638));
-    store(&a[1293], wd11_3.store());
-    let v11_4 = L::load(cpu, load(&a[902]));
-    let qdr12 = L::load(cpu, load(&a[788]));
+    store(&a[1501], wd11_3.store());
+    let v11_4 = L::load(cpu, load(&a[1110]));
+    let qdr12 = L::load(cpu, load(&a[996]));
     let wd12_t3 = qdr12.madd(v11_4, wd11_3);
-    let v11_3 = L::load(cpu, load(&a[1268]));
+    let v11_3 = L::load(cpu, load(&a[1476]));
     let wd12_t4 = (-qdr12).madd(v11_3, wd11_4);
-    let X12_00 = L::load(cpu, load(&a[836]));
-    let X12_01 = L::load(cpu, load(&a[835]));
+    let X12_00 = L::load(cpu, load(&a[1044]));
+    let X12_01 = L::load(cpu, load(&a[1043]));
     let wd12_3 = X12_01.madd(wd12_t4, X12_00 * wd12_t3);
-    store(&a[1294], wd12_3.store());
+    store(&a[1502], wd12_3.store());
     let wd12_t8 = X12_01 * wd12_t3;
     let wd12_t9 = X12_00 * wd12_t4;
     let wd12_4 = wd12_t9 - wd12_t8;
-    store(&a[1295], wd12_4.store());
+    store(&a[1503], wd12_4.store());
     let n5401 = wd12_t8 - wd12_t9;
-    store(&a[1296], n5401.store());
+    store(&a[1504], n5401.store());
 }
 /// Task 23 `f_8^1..10+adot_8^1..10+F_8+…`: 184 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
@@ -3866,76 +3867,76 @@ fn task_23_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v8_2 = L::load(cpu, load(&a[657]));
-    let w8_2 = L::load(cpu, load(&a[662]));
+    let v8_2 = L::load(cpu, load(&a[865]));
+    let w8_2 = L::load(cpu, load(&a[870]));
     let e8_2 = v8_2 - w8_2;
-    let v8_5 = L::load(cpu, load(&a[873]));
-    let w8_5 = L::load(cpu, load(&a[876]));
+    let v8_5 = L::load(cpu, load(&a[1081]));
+    let w8_5 = L::load(cpu, load(&a[1084]));
     let e8_5 = v8_5 - w8_5;
     let f8_1_t6 = L::c(cpu, 0.5) * v8_5;
-    let f8_1_t1 = L::load(cpu, load(&a[1188]));
-    let f8_1_t7 = L::load(cpu, load(&a[1191]));
+    let f8_1_t1 = L::load(cpu, load(&a[1396]));
+    let f8_1_t7 = L::load(cpu, load(&a[1399]));
     let f8_1_t12 = f8_1_t1 * f8_1_t7;
-    let w8_1 = L::load(cpu, load(&a[666]));
+    let w8_1 = L::load(cpu, load(&a[874]));
     let f8_1_t14 = w8_1 * f8_1_t6;
-    let f8_1_t13 = L::load(cpu, load(&a[1193]));
+    let f8_1_t13 = L::load(cpu, load(&a[1401]));
     let f8_1_2 = f8_1_t12 - f8_1_t13;
-    let n3294 = L::load(cpu, load(&a[1194]));
-    let p8_1 = L::load(cpu, load(&a[154]));
+    let n3294 = L::load(cpu, load(&a[1402]));
+    let p8_1 = L::load(cpu, load(&a[206]));
     let adot8_1 = -(p8_1 * (e8_2.madd(f8_1_2, n3294)));
-    store(&a[406], adot8_1.store());
+    store(&a[588], adot8_1.store());
     let f8_2_t1 = w8_1 * f8_1_t1;
     let f8_2_2 = f8_1_t13 + f8_2_t1;
-    let n3308 = L::load(cpu, load(&a[1195]));
-    let p8_2 = L::load(cpu, load(&a[155]));
+    let n3308 = L::load(cpu, load(&a[1403]));
+    let p8_2 = L::load(cpu, load(&a[207]));
     let adot8_2 = -(p8_2 * (e8_2.madd(f8_2_2, n3308)));
-    store(&a[407], adot8_2.store());
-    let wd8_2 = L::load(cpu, load(&a[750]));
+    store(&a[589], adot8_2.store());
+    let wd8_2 = L::load(cpu, load(&a[958]));
     let f8_3_2 = wd8_2 + (f8_1_t12 + f8_1_t13);
-    let n3317 = L::load(cpu, load(&a[1196]));
-    let p8_3 = L::load(cpu, load(&a[156]));
+    let n3317 = L::load(cpu, load(&a[1404]));
+    let p8_3 = L::load(cpu, load(&a[208]));
     let adot8_3 = -(p8_3 * (e8_2.madd(f8_3_2, n3317)));
-    store(&a[408], adot8_3.store());
-    let wd8_0 = L::load(cpu, load(&a[751]));
-    let f8_1_t9 = L::load(cpu, load(&a[1192]));
+    store(&a[590], adot8_3.store());
+    let wd8_0 = L::load(cpu, load(&a[959]));
+    let f8_1_t9 = L::load(cpu, load(&a[1400]));
     let f8_4_1 = L::c(cpu, 2.0).madd(f8_1_t9, wd8_0);
-    let f8_4_2 = L::load(cpu, load(&a[1197]));
-    let e8_1 = L::load(cpu, load(&a[1185]));
-    let f8_4_0 = L::load(cpu, load(&a[1198]));
-    let e8_0 = L::load(cpu, load(&a[1184]));
-    let p8_4 = L::load(cpu, load(&a[157]));
+    let f8_4_2 = L::load(cpu, load(&a[1405]));
+    let e8_1 = L::load(cpu, load(&a[1393]));
+    let f8_4_0 = L::load(cpu, load(&a[1406]));
+    let e8_0 = L::load(cpu, load(&a[1392]));
+    let p8_4 = L::load(cpu, load(&a[209]));
     let adot8_4 = -(p8_4 * (e8_2.madd(f8_4_2, e8_1.madd(f8_4_1, e8_0 * f8_4_0))));
-    store(&a[409], adot8_4.store());
+    store(&a[591], adot8_4.store());
     let f8_5_t3 = L::c(cpu, 2.0) * f8_1_t13;
     let f8_5_0 = wd8_2 + (f8_2_t1 + (f8_1_t12 + f8_5_t3));
-    let f8_5_2 = L::load(cpu, load(&a[1201]));
-    let f8_5_1 = L::load(cpu, load(&a[1199]));
-    let p8_5 = L::load(cpu, load(&a[158]));
+    let f8_5_2 = L::load(cpu, load(&a[1409]));
+    let f8_5_1 = L::load(cpu, load(&a[1407]));
+    let p8_5 = L::load(cpu, load(&a[210]));
     let adot8_5 = -(p8_5 * (e8_2.madd(f8_5_2, e8_1.madd(f8_5_1, e8_0 * f8_5_0))));
-    store(&a[410], adot8_5.store());
+    store(&a[592], adot8_5.store());
     let f8_6_1 = wd8_2 + (f8_1_t12 - f8_2_t1);
-    let f8_6_2 = L::load(cpu, load(&a[1203]));
-    let f8_6_0 = L::load(cpu, load(&a[1202]));
-    let p8_6 = L::load(cpu, load(&a[159]));
+    let f8_6_2 = L::load(cpu, load(&a[1411]));
+    let f8_6_0 = L::load(cpu, load(&a[1410]));
+    let p8_6 = L::load(cpu, load(&a[211]));
     let adot8_6 = -(p8_6 * (e8_2.madd(f8_6_2, e8_1.madd(f8_6_1, e8_0 * f8_6_0))));
-    store(&a[411], adot8_6.store());
-    let f8_1_t5 = L::load(cpu, load(&a[1190]));
+    store(&a[593], adot8_6.store());
+    let f8_1_t5 = L::load(cpu, load(&a[1398]));
     let f8_7_0 = w8_1.madd(f8_1_t5, f8_1_t5 * f8_1_t7);
-    let f8_1_t4 = L::load(cpu, load(&a[1189]));
+    let f8_1_t4 = L::load(cpu, load(&a[1397]));
     let f8_7_t2 = L::c(cpu, 2.0) * (w8_2 * f8_1_t4);
-    let w8_0 = L::load(cpu, load(&a[663]));
+    let w8_0 = L::load(cpu, load(&a[871]));
     let f8_7_t3 = L::c(cpu, 2.0) * (w8_0 * f8_1_t6);
-    let n3421 = L::load(cpu, load(&a[1205]));
-    let wd8_5 = L::load(cpu, load(&a[1282]));
+    let n3421 = L::load(cpu, load(&a[1413]));
+    let wd8_5 = L::load(cpu, load(&a[1490]));
     let f8_7_1 = n3421 - wd8_5;
-    let wd8_4 = L::load(cpu, load(&a[1281]));
+    let wd8_4 = L::load(cpu, load(&a[1489]));
     let f8_7_2 = wd8_4 + (f8_7_t2 - f8_7_t3);
     let f8_7_4 = wd8_2 + f8_5_t3;
-    let f8_7_5 = L::load(cpu, load(&a[1206]));
-    let e8_4 = L::load(cpu, load(&a[1187]));
-    let f8_7_3 = L::load(cpu, load(&a[1204]));
-    let e8_3 = L::load(cpu, load(&a[1186]));
-    let p8_7 = L::load(cpu, load(&a[160]));
+    let f8_7_5 = L::load(cpu, load(&a[1414]));
+    let e8_4 = L::load(cpu, load(&a[1395]));
+    let f8_7_3 = L::load(cpu, load(&a[1412]));
+    let e8_3 = L::load(cpu, load(&a[1394]));
+    let p8_7 = L::load(cpu, load(&a[212]));
     let adot8_7 = -(p8_7
         * (e8_5
             .madd(
@@ -3950,30 +3951,30 @@ fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             )));
-    store(&a[412], adot8_7.store());
+    store(&a[594], adot8_7.store());
     let f8_8_t1 = L::c(cpu, 2.0) * (w8_2 * f8_1_t5);
-    let n3471 = L::load(cpu, load(&a[1208]));
+    let n3471 = L::load(cpu, load(&a[1416]));
     let f8_8_0 = wd8_5 + ((-w8_1).madd(f8_1_t4, n3471));
-    let wd8_3 = L::load(cpu, load(&a[1280]));
+    let wd8_3 = L::load(cpu, load(&a[1488]));
     let f8_8_2 = f8_1_t6.madd(f8_1_t7, f8_8_t1 - f8_1_t14) - wd8_3;
     let f8_8_3 = f8_2_t1 - f8_1_t12 - wd8_2;
-    let n3477 = L::load(cpu, load(&a[1209]));
+    let n3477 = L::load(cpu, load(&a[1417]));
     let f8_8_5 = wd8_0 + n3477;
-    let f8_8_4 = L::load(cpu, load(&a[1207]));
-    let p8_8 = L::load(cpu, load(&a[161]));
+    let f8_8_4 = L::load(cpu, load(&a[1415]));
+    let p8_8 = L::load(cpu, load(&a[213]));
     let adot8_8 = -(p8_8
         * (e8_5
             .madd(
                 f8_8_5,
                 e8_4.madd(f8_8_4, e8_3.madd(f8_8_3, e8_2.madd(f8_8_2, e8_0 * f8_8_0))),
             )));
-    store(&a[413], adot8_8.store());
+    store(&a[595], adot8_8.store());
     let f8_9_0 = f8_7_t3 - f8_7_t2 - wd8_4;
     let f8_9_1 = wd8_3 + (L::c(cpu, 2.0).madd(f8_1_t14, -f8_8_t1));
-    let f8_5_t4 = L::load(cpu, load(&a[1200]));
+    let f8_5_t4 = L::load(cpu, load(&a[1408]));
     let f8_9_4 = f8_5_t4 - wd8_0;
-    let f8_9_5 = L::load(cpu, load(&a[1210]));
-    let p8_9 = L::load(cpu, load(&a[162]));
+    let f8_9_5 = L::load(cpu, load(&a[1418]));
+    let p8_9 = L::load(cpu, load(&a[214]));
     let adot8_9 = -(p8_9
         * (e8_5
             .madd(
@@ -3988,19 +3989,19 @@ fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             )));
-    store(&a[414], adot8_9.store());
-    let n3571 = L::load(cpu, load(&a[1211]));
+    store(&a[596], adot8_9.store());
+    let n3571 = L::load(cpu, load(&a[1419]));
     let f8_10_5 = wd8_5 + n3571;
-    let p8_10 = L::load(cpu, load(&a[163]));
+    let p8_10 = L::load(cpu, load(&a[215]));
     let adot8_10 = -(p8_10 * (e8_5.madd(f8_10_5, e8_4.madd(f8_7_2, e8_3 * f8_9_1))));
-    store(&a[415], adot8_10.store());
-    let a8_8 = L::load(cpu, load(&a[281]));
-    let a8_7 = L::load(cpu, load(&a[280]));
-    let a8_6 = L::load(cpu, load(&a[279]));
-    let a8_5 = L::load(cpu, load(&a[278]));
-    let a8_4 = L::load(cpu, load(&a[277]));
-    let n5904 = L::load(cpu, load(&a[1212]));
-    let a8_9 = L::load(cpu, load(&a[282]));
+    store(&a[597], adot8_10.store());
+    let a8_8 = L::load(cpu, load(&a[401]));
+    let a8_7 = L::load(cpu, load(&a[400]));
+    let a8_6 = L::load(cpu, load(&a[399]));
+    let a8_5 = L::load(cpu, load(&a[398]));
+    let a8_4 = L::load(cpu, load(&a[397]));
+    let n5904 = L::load(cpu, load(&a[1420]));
+    let a8_9 = L::load(cpu, load(&a[402]));
     let n5951 = a8_9
         .madd(
             f8_9_0,
@@ -4015,8 +4016,8 @@ fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1312], n5951.store());
-    let n5905 = L::load(cpu, load(&a[1213]));
+    store(&a[1520], n5951.store());
+    let n5905 = L::load(cpu, load(&a[1421]));
     let n5952 = a8_9
         .madd(
             f8_9_1,
@@ -4026,10 +4027,10 @@ fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     a8_6.madd(f8_6_1, a8_5.madd(f8_5_1, a8_4.madd(f8_4_1, n5905))),
                 ),
         );
-    store(&a[1313], n5952.store());
-    let a8_3 = L::load(cpu, load(&a[276]));
-    let a8_2 = L::load(cpu, load(&a[275]));
-    let a8_1 = L::load(cpu, load(&a[274]));
+    store(&a[1521], n5952.store());
+    let a8_3 = L::load(cpu, load(&a[396]));
+    let a8_2 = L::load(cpu, load(&a[395]));
+    let a8_1 = L::load(cpu, load(&a[394]));
     let n5953 = (-a8_9)
         .madd(
             f8_7_0,
@@ -4055,15 +4056,15 @@ fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1314], n5953.store());
-    let a8_10 = L::load(cpu, load(&a[283]));
+    store(&a[1522], n5953.store());
+    let a8_10 = L::load(cpu, load(&a[403]));
     let n5960 = a8_10.madd(f8_9_1, a8_9.madd(f8_6_2, a8_8.madd(f8_8_3, a8_7 * f8_7_3)));
-    store(&a[1315], n5960.store());
+    store(&a[1523], n5960.store());
     let n5961 = a8_10.madd(f8_7_2, a8_9.madd(f8_9_4, a8_8.madd(f8_8_4, a8_7 * f8_7_4)));
-    store(&a[1316], n5961.store());
-    let n5930 = L::load(cpu, load(&a[1214]));
+    store(&a[1524], n5961.store());
+    let n5930 = L::load(cpu, load(&a[1422]));
     let n5962 = a8_10.madd(f8_10_5, a8_9.madd(f8_9_5, a8_8.madd(f8_8_5, n5930)));
-    store(&a[1317], n5962.store());
+    store(&a[1525], n5962.store());
 }
 /// Task 24 `f_10^1..10,11^1+…`: 71 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
@@ -4080,113 +4081,113 @@ fn task_24_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v10_t5 = L::load(cpu, load(&a[899]));
-    let v10_t6 = L::load(cpu, load(&a[900]));
+    let v10_t5 = L::load(cpu, load(&a[1107]));
+    let v10_t6 = L::load(cpu, load(&a[1108]));
     let v10_5 = v10_t5 - v10_t6;
-    store(&a[1328], v10_5.store());
-    let v10_1 = L::load(cpu, load(&a[808]));
+    store(&a[1536], v10_5.store());
+    let v10_1 = L::load(cpu, load(&a[1016]));
     let f10_1_t2 = L::c(cpu, 0.5) * v10_1;
-    store(&a[1329], f10_1_t2.store());
+    store(&a[1537], f10_1_t2.store());
     let f10_1_t5 = L::c(cpu, 0.5) * v10_5;
-    store(&a[1330], f10_1_t5.store());
-    let w10_2 = L::load(cpu, load(&a[815]));
+    store(&a[1538], f10_1_t5.store());
+    let w10_2 = L::load(cpu, load(&a[1023]));
     let f10_1_t7 = w10_2 * f10_1_t2;
-    let w10_0 = L::load(cpu, load(&a[814]));
+    let w10_0 = L::load(cpu, load(&a[1022]));
     let f10_1_t12 = w10_0 * f10_1_t2;
-    store(&a[1331], f10_1_t12.store());
-    let f10_1_t6 = L::load(cpu, load(&a[818]));
+    store(&a[1539], f10_1_t12.store());
+    let f10_1_t6 = L::load(cpu, load(&a[1026]));
     let f10_1_t14 = f10_1_t5 * f10_1_t6;
-    store(&a[1332], f10_1_t14.store());
-    let f9_1_t6 = L::load(cpu, load(&a[1234]));
+    store(&a[1540], f10_1_t14.store());
+    let f9_1_t6 = L::load(cpu, load(&a[1442]));
     let f10_1_t15 = f9_1_t6 * w10_0;
-    let f10_1_t3 = L::load(cpu, load(&a[1255]));
+    let f10_1_t3 = L::load(cpu, load(&a[1463]));
     let f10_1_t16 = w10_0 * f10_1_t3;
-    store(&a[1333], f10_1_t16.store());
-    let wd10_0 = L::load(cpu, load(&a[920]));
-    let f10_1_t8 = L::load(cpu, load(&a[1258]));
+    store(&a[1541], f10_1_t16.store());
+    let wd10_0 = L::load(cpu, load(&a[1128]));
+    let f10_1_t8 = L::load(cpu, load(&a[1466]));
     let f10_1_0 = wd10_0 + (f10_1_t8 - f10_1_t7);
-    store(&a[1334], f10_1_0.store());
+    store(&a[1542], f10_1_0.store());
     let f10_3_0 = f10_1_t7 + f10_1_t8;
-    store(&a[1335], f10_3_0.store());
-    let wd10_1 = L::load(cpu, load(&a[919]));
-    let f10_1_t10 = L::load(cpu, load(&a[1260]));
-    let f10_1_t9 = L::load(cpu, load(&a[1259]));
+    store(&a[1543], f10_3_0.store());
+    let wd10_1 = L::load(cpu, load(&a[1127]));
+    let f10_1_t10 = L::load(cpu, load(&a[1468]));
+    let f10_1_t9 = L::load(cpu, load(&a[1467]));
     let f10_2_1 = wd10_1 + (f10_1_t9 + f10_1_t10);
-    store(&a[1336], f10_2_1.store());
+    store(&a[1544], f10_2_1.store());
     let f10_3_1 = f10_1_t10 - f10_1_t9;
-    store(&a[1337], f10_3_1.store());
-    let wd10_2 = L::load(cpu, load(&a[921]));
-    let f10_1_t11 = L::load(cpu, load(&a[1261]));
+    store(&a[1545], f10_3_1.store());
+    let wd10_2 = L::load(cpu, load(&a[1129]));
+    let f10_1_t11 = L::load(cpu, load(&a[1469]));
     let f10_3_2 = wd10_2 + (f10_1_t12 - f10_1_t11);
-    store(&a[1338], f10_3_2.store());
-    let w10_1 = L::load(cpu, load(&a[813]));
+    store(&a[1546], f10_3_2.store());
+    let w10_1 = L::load(cpu, load(&a[1021]));
     let f10_4_t1 = w10_1 * f10_1_t2;
     let f10_4_t3 = L::c(cpu, 2.0) * f10_4_t1;
     let f10_4_t4 = L::c(cpu, -2.0) * f10_4_t1;
-    let f10_4_t2 = L::load(cpu, load(&a[1263]));
+    let f10_4_t2 = L::load(cpu, load(&a[1471]));
     let f10_4_2 = L::c(cpu, 2.0).madd(f10_4_t2, -f10_4_t3);
-    store(&a[1339], f10_4_2.store());
+    store(&a[1547], f10_4_2.store());
     let f10_4_0 = wd10_1 + (f10_1_t10 - f10_1_t16);
-    store(&a[1340], f10_4_0.store());
-    let f10_1_t1 = L::load(cpu, load(&a[1254]));
+    store(&a[1548], f10_4_0.store());
+    let f10_1_t1 = L::load(cpu, load(&a[1462]));
     let f10_5_t1 = f10_1_t1 * f10_1_t6;
-    let f10_5_t2 = L::load(cpu, load(&a[1264]));
+    let f10_5_t2 = L::load(cpu, load(&a[1472]));
     let f10_5_1 = f10_5_t1 + (f10_5_t2 - f10_4_t2);
-    store(&a[1341], f10_5_1.store());
+    store(&a[1549], f10_5_1.store());
     let f10_5_t3 = L::c(cpu, 2.0) * f10_1_t7;
     let f10_5_0 = L::c(cpu, 2.0).madd(f10_1_t12, wd10_2);
-    store(&a[1342], f10_5_0.store());
+    store(&a[1550], f10_5_0.store());
     let f10_5_2 = wd10_0 - f10_5_t3;
-    store(&a[1343], f10_5_2.store());
+    store(&a[1551], f10_5_2.store());
     let f10_6_t1 = f10_1_t2 * f10_1_t6;
     let f10_6_0 = f10_4_t3 - f10_5_t2;
-    store(&a[1344], f10_6_0.store());
+    store(&a[1552], f10_6_0.store());
     let f10_6_t2 = L::c(cpu, 2.0) * f10_1_t11;
     let f10_6_t3 = L::c(cpu, 2.0) * f10_1_t9;
     let f10_6_1 = wd10_2 + (f10_6_t1 + (f10_1_t12 - f10_6_t2));
-    store(&a[1345], f10_6_1.store());
+    store(&a[1553], f10_6_1.store());
     let f10_6_2 = wd10_1 + (f10_1_t16 + (f10_1_t10 + f10_6_t3));
-    store(&a[1346], f10_6_2.store());
+    store(&a[1554], f10_6_2.store());
     let f10_7_3 = f10_4_t4 - f10_5_t2;
-    store(&a[1347], f10_7_3.store());
-    let f10_1_t4 = L::load(cpu, load(&a[1256]));
+    store(&a[1555], f10_7_3.store());
+    let f10_1_t4 = L::load(cpu, load(&a[1464]));
     let f10_7_t2 = L::c(cpu, 2.0) * (w10_1 * f10_1_t4);
     let n4370 = f9_1_t6.madd(f10_1_t6, f10_7_t2 - f10_1_t15);
-    store(&a[1348], n4370.store());
-    let n4228 = L::load(cpu, load(&a[1262]));
+    store(&a[1556], n4370.store());
+    let n4228 = L::load(cpu, load(&a[1470]));
     let f10_7_t3 = L::c(cpu, 2.0) * n4228;
-    store(&a[1349], f10_7_t3.store());
+    store(&a[1557], f10_7_t3.store());
     let f10_7_4 = wd10_2 + (f10_1_t12 - f10_6_t1);
-    store(&a[1350], f10_7_4.store());
+    store(&a[1558], f10_7_4.store());
     let f10_7_5 = f10_1_t16 - f10_1_t10 - wd10_1;
-    store(&a[1351], f10_7_5.store());
+    store(&a[1559], f10_7_5.store());
     let f10_9_2 = f10_1_t4.madd(f10_1_t6, w10_0 * f10_1_t4);
-    store(&a[1352], f10_9_2.store());
+    store(&a[1560], f10_9_2.store());
     let f10_8_4 = f10_5_t1 - (f10_4_t2 + f10_5_t2);
-    store(&a[1353], f10_8_4.store());
+    store(&a[1561], f10_8_4.store());
     let n4432 = L::c(cpu, 2.0).madd(f10_1_t15, -f10_7_t2);
-    store(&a[1354], n4432.store());
+    store(&a[1562], n4432.store());
     let f10_8_3 = f10_6_t2 - wd10_2;
-    store(&a[1355], f10_8_3.store());
+    store(&a[1563], f10_8_3.store());
     let f10_9_5 = f10_5_t1 + (f10_4_t4 - f10_4_t2);
-    store(&a[1356], f10_9_5.store());
+    store(&a[1564], f10_9_5.store());
     let f10_9_t1 = L::c(cpu, 2.0) * f10_1_t14;
-    store(&a[1357], f10_9_t1.store());
+    store(&a[1565], f10_9_t1.store());
     let f10_9_3 = wd10_1 + f10_6_t3;
-    store(&a[1358], f10_9_3.store());
-    let n4494 = L::load(cpu, load(&a[924]));
+    store(&a[1566], f10_9_3.store());
+    let n4494 = L::load(cpu, load(&a[1132]));
     let f10_9_4 = f10_5_t3 + n4494;
-    store(&a[1359], f10_9_4.store());
+    store(&a[1567], f10_9_4.store());
     let n4542 = f10_7_t3 + f10_9_t1;
-    store(&a[1360], n4542.store());
-    let v11_4 = L::load(cpu, load(&a[902]));
+    store(&a[1568], n4542.store());
+    let v11_4 = L::load(cpu, load(&a[1110]));
     let f11_1_t5 = L::c(cpu, 0.5) * v11_4;
-    store(&a[1361], f11_1_t5.store());
-    let a10_8 = L::load(cpu, load(&a[301]));
-    let a10_7 = L::load(cpu, load(&a[300]));
-    let a10_9 = L::load(cpu, load(&a[302]));
+    store(&a[1569], f11_1_t5.store());
+    let a10_8 = L::load(cpu, load(&a[433]));
+    let a10_7 = L::load(cpu, load(&a[432]));
+    let a10_9 = L::load(cpu, load(&a[434]));
     let n5730 = a10_9.madd(f10_9_4, a10_8.madd(f10_8_4, a10_7 * f10_7_4));
-    store(&a[1362], n5730.store());
+    store(&a[1570], n5730.store());
 }
 /// Task 25 `f_9^1..10,10^10+adot_9^1..7+F_9..10+…`: 204 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
@@ -4203,96 +4204,96 @@ fn task_25_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v9_2 = L::load(cpu, load(&a[671]));
-    let w9_2 = L::load(cpu, load(&a[674]));
+    let v9_2 = L::load(cpu, load(&a[879]));
+    let w9_2 = L::load(cpu, load(&a[882]));
     let e9_2 = v9_2 - w9_2;
-    store(&a[1376], e9_2.store());
-    let v9_3 = L::load(cpu, load(&a[877]));
-    let w9_3 = L::load(cpu, load(&a[879]));
+    store(&a[1584], e9_2.store());
+    let v9_3 = L::load(cpu, load(&a[1085]));
+    let w9_3 = L::load(cpu, load(&a[1087]));
     let e9_3 = v9_3 - w9_3;
-    store(&a[1377], e9_3.store());
-    let v9_4 = L::load(cpu, load(&a[878]));
-    let w9_4 = L::load(cpu, load(&a[897]));
+    store(&a[1585], e9_3.store());
+    let v9_4 = L::load(cpu, load(&a[1086]));
+    let w9_4 = L::load(cpu, load(&a[1105]));
     let e9_4 = v9_4 - w9_4;
-    store(&a[1378], e9_4.store());
+    store(&a[1586], e9_4.store());
     let f9_1_t5 = L::c(cpu, 0.5) * v9_4;
-    let f9_1_t2 = L::load(cpu, load(&a[1232]));
-    let f9_1_t7 = L::load(cpu, load(&a[1235]));
+    let f9_1_t2 = L::load(cpu, load(&a[1440]));
+    let f9_1_t7 = L::load(cpu, load(&a[1443]));
     let f9_1_t9 = f9_1_t2 * f9_1_t7;
     let f9_1_t16 = f9_1_t5 * f9_1_t7;
-    let f9_1_t13 = L::load(cpu, load(&a[1239]));
-    let f9_1_t14 = L::load(cpu, load(&a[1240]));
+    let f9_1_t13 = L::load(cpu, load(&a[1447]));
+    let f9_1_t14 = L::load(cpu, load(&a[1448]));
     let f9_1_2 = f9_1_t13 - f9_1_t14;
-    let wd9_0 = L::load(cpu, load(&a[913]));
-    let f9_1_t10 = L::load(cpu, load(&a[1237]));
+    let wd9_0 = L::load(cpu, load(&a[1121]));
+    let f9_1_t10 = L::load(cpu, load(&a[1445]));
     let f9_1_0 = wd9_0 + (f9_1_t9 - f9_1_t10);
-    let e9_1 = L::load(cpu, load(&a[798]));
-    let f9_1_1 = L::load(cpu, load(&a[1243]));
+    let e9_1 = L::load(cpu, load(&a[1006]));
+    let f9_1_1 = L::load(cpu, load(&a[1451]));
     let adot9_1_t1 = e9_1 * f9_1_1;
-    let e9_0 = L::load(cpu, load(&a[797]));
-    let p9_1 = L::load(cpu, load(&a[164]));
+    let e9_0 = L::load(cpu, load(&a[1005]));
+    let p9_1 = L::load(cpu, load(&a[228]));
     let adot9_1 = -(p9_1 * (e9_2.madd(f9_1_2, e9_0.madd(f9_1_0, adot9_1_t1))));
-    store(&a[416], adot9_1.store());
+    store(&a[610], adot9_1.store());
     let f9_2_0 = f9_1_t9 + f9_1_t10;
     let f9_2_2 = f9_1_t14 - f9_1_t13;
-    let n3744 = L::load(cpu, load(&a[1238]));
-    let wd9_t1 = L::load(cpu, load(&a[912]));
+    let n3744 = L::load(cpu, load(&a[1446]));
+    let wd9_t1 = L::load(cpu, load(&a[1120]));
     let f9_2_1 = n3744 - wd9_t1;
-    let p9_2 = L::load(cpu, load(&a[165]));
+    let p9_2 = L::load(cpu, load(&a[229]));
     let adot9_2 = -(p9_2 * (e9_2.madd(f9_2_2, e9_1.madd(f9_2_1, e9_0 * f9_2_0))));
-    store(&a[417], adot9_2.store());
-    let wd9_2 = L::load(cpu, load(&a[916]));
+    store(&a[611], adot9_2.store());
+    let wd9_2 = L::load(cpu, load(&a[1124]));
     let f9_3_2 = wd9_2 + (f9_1_t13 + f9_1_t14);
-    let f9_3_0 = L::load(cpu, load(&a[1245]));
-    let p9_3 = L::load(cpu, load(&a[166]));
+    let f9_3_0 = L::load(cpu, load(&a[1453]));
+    let p9_3 = L::load(cpu, load(&a[230]));
     let adot9_3 = -(p9_3 * (e9_2.madd(f9_3_2, e9_0.madd(f9_3_0, -adot9_1_t1))));
-    store(&a[418], adot9_3.store());
-    let w9_t1 = L::load(cpu, load(&a[794]));
+    store(&a[612], adot9_3.store());
+    let w9_t1 = L::load(cpu, load(&a[1002]));
     let f9_4_t1 = w9_t1 * f9_1_t2;
     let f9_4_t4 = L::c(cpu, 2.0) * f9_4_t1;
-    let f9_4_t2 = L::load(cpu, load(&a[803]));
+    let f9_4_t2 = L::load(cpu, load(&a[1011]));
     let f9_4_t5 = L::c(cpu, 2.0) * f9_4_t2;
     let f9_4_2 = f9_4_t4 + f9_4_t5;
     let f9_4_t7 = L::c(cpu, 2.0) * f9_1_t10;
-    let n3816 = L::load(cpu, load(&a[805]));
-    let f9_4_t3 = L::load(cpu, load(&a[1246]));
+    let n3816 = L::load(cpu, load(&a[1013]));
+    let f9_4_t3 = L::load(cpu, load(&a[1454]));
     let f9_4_0 = f9_4_t3 + n3816 - wd9_t1;
-    let f9_3_t1 = L::load(cpu, load(&a[1244]));
+    let f9_3_t1 = L::load(cpu, load(&a[1452]));
     let f9_4_1 = wd9_0 + (f9_3_t1 + (f9_1_t9 - f9_4_t7));
-    let p9_4 = L::load(cpu, load(&a[167]));
+    let p9_4 = L::load(cpu, load(&a[231]));
     let adot9_4 = -(p9_4 * (e9_2.madd(f9_4_2, e9_1.madd(f9_4_1, e9_0 * f9_4_0))));
-    store(&a[419], adot9_4.store());
-    let f9_5_t1 = L::load(cpu, load(&a[1247]));
+    store(&a[613], adot9_4.store());
+    let f9_5_t1 = L::load(cpu, load(&a[1455]));
     let f9_5_1 = L::c(cpu, 2.0).madd(f9_5_t1, -f9_4_t5);
     let f9_5_0 = L::c(cpu, 2.0).madd(f9_1_t14, wd9_2);
     let f9_5_2 = wd9_0 + (f9_1_t9 - f9_3_t1);
-    let p9_5 = L::load(cpu, load(&a[168]));
+    let p9_5 = L::load(cpu, load(&a[232]));
     let adot9_5 = -(p9_5 * (e9_2.madd(f9_5_2, e9_1.madd(f9_5_1, e9_0 * f9_5_0))));
-    store(&a[420], adot9_5.store());
-    let f9_1_t3 = L::load(cpu, load(&a[800]));
+    store(&a[614], adot9_5.store());
+    let f9_1_t3 = L::load(cpu, load(&a[1008]));
     let f9_6_t1 = f9_1_t3 * f9_1_t7;
     let f9_6_0 = f9_6_t1 + (L::c(cpu, -2.0).madd(f9_4_t1, -f9_5_t1));
     let f9_6_t2 = L::c(cpu, 2.0) * f9_1_t13;
     let f9_6_1 = wd9_2 + f9_6_t2;
-    let f9_1_t11 = L::load(cpu, load(&a[801]));
+    let f9_1_t11 = L::load(cpu, load(&a[1009]));
     let f9_6_2 = L::c(cpu, 2.0).madd(f9_1_t11, -wd9_t1);
-    let p9_6 = L::load(cpu, load(&a[169]));
+    let p9_6 = L::load(cpu, load(&a[233]));
     let adot9_6 = -(p9_6 * (e9_2.madd(f9_6_2, e9_1.madd(f9_6_1, e9_0 * f9_6_0))));
-    store(&a[421], adot9_6.store());
+    store(&a[615], adot9_6.store());
     let f9_7_3 = f9_6_t1 + (f9_4_t4 - f9_5_t1);
-    let wd9_5 = L::load(cpu, load(&a[1284]));
-    let w9_0 = L::load(cpu, load(&a[795]));
-    let n3910 = L::load(cpu, load(&a[1249]));
-    let f9_1_t1 = L::load(cpu, load(&a[799]));
+    let wd9_5 = L::load(cpu, load(&a[1492]));
+    let w9_0 = L::load(cpu, load(&a[1003]));
+    let n3910 = L::load(cpu, load(&a[1457]));
+    let f9_1_t1 = L::load(cpu, load(&a[1007]));
     let f9_8_0 = wd9_5
         + (w9_4.madd(f9_1_t1, L::c(cpu, 2.0).madd(w9_0 * f9_1_t5, n3910)));
-    store(&a[1379], f9_8_0.store());
-    let f9_4_t6 = L::load(cpu, load(&a[804]));
+    store(&a[1587], f9_8_0.store());
+    let f9_4_t6 = L::load(cpu, load(&a[1012]));
     let f9_7_5 = wd9_t1 + f9_4_t6;
-    let e9_5 = L::load(cpu, load(&a[1218]));
-    let f9_8_1 = L::load(cpu, load(&a[1248]));
-    let f9_7_2 = L::load(cpu, load(&a[1285]));
-    let p9_7 = L::load(cpu, load(&a[170]));
+    let e9_5 = L::load(cpu, load(&a[1426]));
+    let f9_8_1 = L::load(cpu, load(&a[1456]));
+    let f9_7_2 = L::load(cpu, load(&a[1493]));
+    let p9_7 = L::load(cpu, load(&a[234]));
     let adot9_7 = -(p9_7
         * (e9_5
             .madd(
@@ -4307,54 +4308,54 @@ fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             )));
-    store(&a[422], adot9_7.store());
-    let f9_1_t8 = L::load(cpu, load(&a[1236]));
+    store(&a[616], adot9_7.store());
+    let f9_1_t8 = L::load(cpu, load(&a[1444]));
     let f9_8_t1 = f9_1_t3 * f9_1_t8;
     let f9_8_4 = f9_6_t1 + (L::c(cpu, -2.0).madd(f9_4_t2, -f9_5_t1));
-    store(&a[1380], f9_8_4.store());
+    store(&a[1588], f9_8_4.store());
     let f9_8_t2 = L::c(cpu, 2.0) * f9_1_t16;
-    let n3754 = L::load(cpu, load(&a[1242]));
+    let n3754 = L::load(cpu, load(&a[1450]));
     let f9_8_t3 = L::c(cpu, 2.0) * n3754;
-    let f9_1_t15 = L::load(cpu, load(&a[1241]));
-    let wd9_3 = L::load(cpu, load(&a[1283]));
+    let f9_1_t15 = L::load(cpu, load(&a[1449]));
+    let wd9_3 = L::load(cpu, load(&a[1491]));
     let f9_8_2 = f9_8_t3 - (f9_1_t15 + f9_8_t2) - f9_8_t1 - wd9_3;
-    store(&a[1381], f9_8_2.store());
-    let n3980 = L::load(cpu, load(&a[918]));
+    store(&a[1589], f9_8_2.store());
+    let n3980 = L::load(cpu, load(&a[1126]));
     let f9_8_3 = n3980 - f9_6_t2;
-    store(&a[1382], f9_8_3.store());
+    store(&a[1590], f9_8_3.store());
     let f9_8_5 = wd9_0 - f9_4_t7;
-    store(&a[1383], f9_8_5.store());
+    store(&a[1591], f9_8_5.store());
     let f9_9_5 = f9_4_t4 - f9_4_t5;
-    store(&a[1384], f9_9_5.store());
+    store(&a[1592], f9_9_5.store());
     let f9_9_1 = wd9_3
         + ((-w9_2).madd(f9_1_t5, f9_8_t1 + (f9_1_t15 + f9_1_t16 - f9_8_t3)));
-    store(&a[1385], f9_9_1.store());
+    store(&a[1593], f9_9_1.store());
     let f9_9_3 = f9_1_t11 - f9_4_t3 - wd9_t1;
-    store(&a[1386], f9_9_3.store());
+    store(&a[1594], f9_9_3.store());
     let f9_9_4 = f9_3_t1 - f9_1_t9 - wd9_0;
-    store(&a[1387], f9_9_4.store());
-    let f9_1_t4 = L::load(cpu, load(&a[1233]));
+    store(&a[1595], f9_9_4.store());
+    let f9_1_t4 = L::load(cpu, load(&a[1441]));
     let f9_10_2 = f9_1_t4.madd(f9_1_t8, w9_4 * f9_1_t4);
-    store(&a[1388], f9_10_2.store());
+    store(&a[1596], f9_10_2.store());
     let f9_10_3 = wd9_3 + (f9_8_t2 - f9_8_t3);
-    store(&a[1389], f9_10_3.store());
-    let n4542 = L::load(cpu, load(&a[1360]));
+    store(&a[1597], f9_10_3.store());
+    let n4542 = L::load(cpu, load(&a[1568]));
     let f10_10_4 = wd9_5 + n4542;
-    store(&a[1390], f10_10_4.store());
-    let n5730 = L::load(cpu, load(&a[1362]));
-    let a10_10 = L::load(cpu, load(&a[303]));
+    store(&a[1598], f10_10_4.store());
+    let n5730 = L::load(cpu, load(&a[1570]));
+    let a10_10 = L::load(cpu, load(&a[435]));
     let n5738 = a10_10.madd(f10_10_4, n5730);
-    store(&a[1391], n5738.store());
-    let a9_8 = L::load(cpu, load(&a[291]));
-    let a9_7 = L::load(cpu, load(&a[290]));
-    let a9_6 = L::load(cpu, load(&a[289]));
-    let a9_5 = L::load(cpu, load(&a[288]));
-    let a9_4 = L::load(cpu, load(&a[287]));
-    let a9_3 = L::load(cpu, load(&a[286]));
-    let a9_2 = L::load(cpu, load(&a[285]));
-    let a9_1 = L::load(cpu, load(&a[284]));
-    let f9_9_0 = L::load(cpu, load(&a[1286]));
-    let a9_9 = L::load(cpu, load(&a[292]));
+    store(&a[1599], n5738.store());
+    let a9_8 = L::load(cpu, load(&a[423]));
+    let a9_7 = L::load(cpu, load(&a[422]));
+    let a9_6 = L::load(cpu, load(&a[421]));
+    let a9_5 = L::load(cpu, load(&a[420]));
+    let a9_4 = L::load(cpu, load(&a[419]));
+    let a9_3 = L::load(cpu, load(&a[418]));
+    let a9_2 = L::load(cpu, load(&a[417]));
+    let a9_1 = L::load(cpu, load(&a[416]));
+    let f9_9_0 = L::load(cpu, load(&a[1494]));
+    let a9_9 = L::load(cpu, load(&a[424]));
     let n5833 = a9_9
         .madd(
             f9_9_0,
@@ -4380,7 +4381,7 @@ fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1392], n5833.store());
+    store(&a[1600], n5833.store());
     let n5834 = a9_9
         .madd(
             f9_9_1,
@@ -4406,8 +4407,8 @@ fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1393], n5834.store());
-    let a9_10 = L::load(cpu, load(&a[293]));
+    store(&a[1601], n5834.store());
+    let a9_10 = L::load(cpu, load(&a[425]));
     let n5842 = a9_10
         .madd(
             f9_10_2,
@@ -4433,13 +4434,13 @@ fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1394], n5842.store());
+    store(&a[1602], n5842.store());
     let n5843 = a9_10.madd(f9_10_3, a9_9.madd(f9_9_3, a9_8.madd(f9_8_3, a9_7 * f9_7_3)));
-    store(&a[1395], n5843.store());
+    store(&a[1603], n5843.store());
     let n5844 = a9_10.madd(f9_7_2, a9_9.madd(f9_9_4, a9_8.madd(f9_8_4, a9_7 * f9_5_0)));
-    store(&a[1396], n5844.store());
+    store(&a[1604], n5844.store());
     let n5845 = a9_10.madd(f9_8_0, a9_9.madd(f9_9_5, a9_8.madd(f9_8_5, a9_7 * f9_7_5)));
-    store(&a[1397], n5845.store());
+    store(&a[1605], n5845.store());
 }
 /// Task 26 `w_11..12+f_11^1..4,6,9,12^1,3,7+…`: 59 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
@@ -4456,120 +4457,120 @@ fn task_26_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X11_01 = L::load(cpu, load(&a[819]));
-    let v10_3 = L::load(cpu, load(&a[898]));
-    let n4581 = L::load(cpu, load(&a[826]));
-    let X11_00 = L::load(cpu, load(&a[820]));
-    let v9_5 = L::load(cpu, load(&a[1216]));
+    let X11_01 = L::load(cpu, load(&a[1027]));
+    let v10_3 = L::load(cpu, load(&a[1106]));
+    let n4581 = L::load(cpu, load(&a[1034]));
+    let X11_00 = L::load(cpu, load(&a[1028]));
+    let v9_5 = L::load(cpu, load(&a[1424]));
     let v11_5 = v9_5.madd(X11_00, (-v10_3).madd(X11_01, n4581));
-    let qdr11 = L::load(cpu, load(&a[896]));
-    let w10_2 = L::load(cpu, load(&a[815]));
+    let qdr11 = L::load(cpu, load(&a[1104]));
+    let w10_2 = L::load(cpu, load(&a[1023]));
     let w11_t1 = qdr11 + w10_2;
-    store(&a[1408], w11_t1.store());
-    let w10_3 = L::load(cpu, load(&a[901]));
-    let n4607 = L::load(cpu, load(&a[830]));
-    let w9_5 = L::load(cpu, load(&a[1217]));
+    store(&a[1616], w11_t1.store());
+    let w10_3 = L::load(cpu, load(&a[1109]));
+    let n4607 = L::load(cpu, load(&a[1038]));
+    let w9_5 = L::load(cpu, load(&a[1425]));
     let w11_5 = w9_5.madd(X11_00, (-w10_3).madd(X11_01, n4607));
     let e11_5 = v11_5 - w11_5;
-    store(&a[1409], e11_5.store());
-    let v11_0 = L::load(cpu, load(&a[822]));
+    store(&a[1617], e11_5.store());
+    let v11_0 = L::load(cpu, load(&a[1030]));
     let f11_1_t1 = L::c(cpu, 0.5) * v11_0;
-    store(&a[1410], f11_1_t1.store());
-    let v11_1 = L::load(cpu, load(&a[823]));
+    store(&a[1618], f11_1_t1.store());
+    let v11_1 = L::load(cpu, load(&a[1031]));
     let f11_1_t2 = L::c(cpu, 0.5) * v11_1;
-    store(&a[1411], f11_1_t2.store());
-    let v11_2 = L::load(cpu, load(&a[824]));
+    store(&a[1619], f11_1_t2.store());
+    let v11_2 = L::load(cpu, load(&a[1032]));
     let f11_1_t3 = L::c(cpu, 0.5) * v11_2;
-    store(&a[1412], f11_1_t3.store());
+    store(&a[1620], f11_1_t3.store());
     let f11_1_t6 = L::c(cpu, 0.5) * v11_5;
-    store(&a[1413], f11_1_t6.store());
-    let f11_1_t7 = L::load(cpu, load(&a[834]));
+    store(&a[1621], f11_1_t6.store());
+    let f11_1_t7 = L::load(cpu, load(&a[1042]));
     let f11_1_t8 = f11_1_t2 * f11_1_t7;
-    store(&a[1414], f11_1_t8.store());
+    store(&a[1622], f11_1_t8.store());
     let f11_1_t9 = w11_t1 * f11_1_t3;
-    store(&a[1415], f11_1_t9.store());
-    let w11_2 = L::load(cpu, load(&a[828]));
+    store(&a[1623], f11_1_t9.store());
+    let w11_2 = L::load(cpu, load(&a[1036]));
     let f11_1_t10 = w11_2 * f11_1_t1;
-    store(&a[1416], f11_1_t10.store());
-    let w11_0 = L::load(cpu, load(&a[827]));
+    store(&a[1624], f11_1_t10.store());
+    let w11_0 = L::load(cpu, load(&a[1035]));
     let f11_1_t11 = w11_0 * f11_1_t3;
-    store(&a[1417], f11_1_t11.store());
+    store(&a[1625], f11_1_t11.store());
     let f11_1_t12 = w11_t1 * f11_1_t1;
     let f11_1_t13 = w11_0 * f11_1_t2;
-    store(&a[1418], f11_1_t13.store());
+    store(&a[1626], f11_1_t13.store());
     let n4684 = f11_1_t12 + f11_1_t13;
-    store(&a[1419], n4684.store());
+    store(&a[1627], n4684.store());
     let f11_1_2 = f11_1_t12 - f11_1_t13;
-    store(&a[1420], f11_1_2.store());
+    store(&a[1628], f11_1_2.store());
     let f11_2_0 = f11_1_t8 + f11_1_t9;
-    store(&a[1421], f11_2_0.store());
+    store(&a[1629], f11_2_0.store());
     let f11_2_2 = f11_1_t13 - f11_1_t12;
-    store(&a[1422], f11_2_2.store());
+    store(&a[1630], f11_2_2.store());
     let f11_3_t1 = w11_2 * f11_1_t2;
-    store(&a[1423], f11_3_t1.store());
+    store(&a[1631], f11_3_t1.store());
     let f11_4_t2 = w11_0 * f11_1_t1;
-    store(&a[1424], f11_4_t2.store());
+    store(&a[1632], f11_4_t2.store());
     let f11_4_t3 = f11_1_t1 * f11_1_t7;
     let f11_4_t6 = L::c(cpu, 2.0) * f11_1_t11;
-    store(&a[1425], f11_4_t6.store());
+    store(&a[1633], f11_4_t6.store());
     let n4754 = f11_4_t3 + (f11_1_t10 - f11_4_t6);
-    store(&a[1426], n4754.store());
+    store(&a[1634], n4754.store());
     let f11_6_t2 = L::c(cpu, 2.0) * f11_1_t12;
-    store(&a[1427], f11_6_t2.store());
+    store(&a[1635], f11_6_t2.store());
     let n4964 = f11_1_t10 - f11_4_t3;
-    store(&a[1428], n4964.store());
-    let v12_t1 = L::load(cpu, load(&a[839]));
+    store(&a[1636], n4964.store());
+    let v12_t1 = L::load(cpu, load(&a[1047]));
     let v12_1 = -v12_t1;
-    let X12_00 = L::load(cpu, load(&a[836]));
+    let X12_00 = L::load(cpu, load(&a[1044]));
     let w12_t1 = w11_0 * X12_00;
-    let X12_01 = L::load(cpu, load(&a[835]));
+    let X12_01 = L::load(cpu, load(&a[1043]));
     let w12_t2 = w11_t1 * X12_01;
     let w12_0 = w12_t1 - w12_t2;
-    store(&a[1429], w12_0.store());
+    store(&a[1637], w12_0.store());
     let w12_t3 = w11_t1.madd(X12_00, w11_0 * X12_01);
-    store(&a[1430], w12_t3.store());
-    let v12_0 = L::load(cpu, load(&a[838]));
+    store(&a[1638], w12_t3.store());
+    let v12_0 = L::load(cpu, load(&a[1046]));
     let e12_0 = v12_0 - w12_0;
-    store(&a[1431], e12_0.store());
+    store(&a[1639], e12_0.store());
     let e12_1 = w12_t3 - v12_t1;
-    store(&a[1432], e12_1.store());
+    store(&a[1640], e12_1.store());
     let f12_1_t1 = L::c(cpu, 0.5) * v12_0;
-    store(&a[1433], f12_1_t1.store());
+    store(&a[1641], f12_1_t1.store());
     let f12_1_t2 = L::c(cpu, 0.5) * v12_1;
-    store(&a[1434], f12_1_t2.store());
-    let v12_2 = L::load(cpu, load(&a[837]));
+    store(&a[1642], f12_1_t2.store());
+    let v12_2 = L::load(cpu, load(&a[1045]));
     let f12_1_t3 = L::c(cpu, 0.5) * v12_2;
-    store(&a[1435], f12_1_t3.store());
+    store(&a[1643], f12_1_t3.store());
     let f12_1_t6 = w12_t2 - w12_t1;
-    store(&a[1436], f12_1_t6.store());
-    let w12_2 = L::load(cpu, load(&a[840]));
+    store(&a[1644], f12_1_t6.store());
+    let w12_2 = L::load(cpu, load(&a[1048]));
     let f12_1_t8 = w12_2 * f12_1_t2;
-    store(&a[1437], f12_1_t8.store());
+    store(&a[1645], f12_1_t8.store());
     let f12_1_t9 = w12_t3 * f12_1_t3;
-    store(&a[1438], f12_1_t9.store());
+    store(&a[1646], f12_1_t9.store());
     let f12_1_t10 = w12_2 * f12_1_t1;
-    store(&a[1439], f12_1_t10.store());
+    store(&a[1647], f12_1_t10.store());
     let f12_1_t11 = f12_1_t3 * f12_1_t6;
-    store(&a[1440], f12_1_t11.store());
+    store(&a[1648], f12_1_t11.store());
     let f12_1_t12 = w12_t3 * f12_1_t1;
-    store(&a[1441], f12_1_t12.store());
+    store(&a[1649], f12_1_t12.store());
     let f12_1_t13 = w12_0 * f12_1_t2;
-    store(&a[1442], f12_1_t13.store());
+    store(&a[1650], f12_1_t13.store());
     let f12_1_t19 = w12_0 * f12_1_t3;
-    store(&a[1443], f12_1_t19.store());
+    store(&a[1651], f12_1_t19.store());
     let f12_1_1 = f12_1_t10 + f12_1_t19;
-    store(&a[1444], f12_1_1.store());
+    store(&a[1652], f12_1_1.store());
     let f12_3_1 = f12_1_t11 - f12_1_t10;
-    store(&a[1445], f12_3_1.store());
+    store(&a[1653], f12_3_1.store());
     let n5295 = f12_1_t19 - f12_1_t11;
-    store(&a[1446], n5295.store());
-    let a12_1 = L::load(cpu, load(&a[314]));
+    store(&a[1654], n5295.store());
+    let a12_1 = L::load(cpu, load(&a[458]));
     let n5464 = a12_1 * f12_1_1;
-    store(&a[1447], n5464.store());
-    let a11_1 = L::load(cpu, load(&a[304]));
-    let a11_2 = L::load(cpu, load(&a[305]));
+    store(&a[1655], n5464.store());
+    let a11_1 = L::load(cpu, load(&a[448]));
+    let a11_2 = L::load(cpu, load(&a[449]));
     let n5561 = a11_2.madd(f11_2_2, a11_1 * f11_1_2);
-    store(&a[1448], n5561.store());
+    store(&a[1656], n5561.store());
 }
 /// Task 27 `f_11^1,3,5,10,12^1,4..10+…`: 72 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
@@ -4586,101 +4587,101 @@ fn task_27_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X11_00 = L::load(cpu, load(&a[820]));
-    let w10_3 = L::load(cpu, load(&a[901]));
-    let n4599 = L::load(cpu, load(&a[829]));
-    let X11_01 = L::load(cpu, load(&a[819]));
-    let w9_5 = L::load(cpu, load(&a[1217]));
+    let X11_00 = L::load(cpu, load(&a[1028]));
+    let w10_3 = L::load(cpu, load(&a[1109]));
+    let n4599 = L::load(cpu, load(&a[1037]));
+    let X11_01 = L::load(cpu, load(&a[1027]));
+    let w9_5 = L::load(cpu, load(&a[1425]));
     let w11_3 = w9_5.madd(X11_01, w10_3.madd(X11_00, n4599));
-    store(&a[1456], w11_3.store());
-    let v11_3 = L::load(cpu, load(&a[1268]));
+    store(&a[1664], w11_3.store());
+    let v11_3 = L::load(cpu, load(&a[1476]));
     let f11_1_t4 = L::c(cpu, 0.5) * v11_3;
-    store(&a[1457], f11_1_t4.store());
-    let wd11_0 = L::load(cpu, load(&a[926]));
-    let f11_1_t9 = L::load(cpu, load(&a[1415]));
-    let f11_1_t8 = L::load(cpu, load(&a[1414]));
+    store(&a[1665], f11_1_t4.store());
+    let wd11_0 = L::load(cpu, load(&a[1134]));
+    let f11_1_t9 = L::load(cpu, load(&a[1623]));
+    let f11_1_t8 = L::load(cpu, load(&a[1622]));
     let f11_1_0 = wd11_0 + (f11_1_t8 - f11_1_t9);
-    store(&a[1458], f11_1_0.store());
-    let f11_3_t1 = L::load(cpu, load(&a[1423]));
+    store(&a[1666], f11_1_0.store());
+    let f11_3_t1 = L::load(cpu, load(&a[1631]));
     let f11_3_0 = f11_3_t1 - f11_1_t9;
-    store(&a[1459], f11_3_0.store());
+    store(&a[1667], f11_3_0.store());
     let f11_5_2 = wd11_0 + (f11_1_t8 - f11_3_t1);
-    store(&a[1460], f11_5_2.store());
-    let w11_4 = L::load(cpu, load(&a[1257]));
-    let w10_5 = L::load(cpu, load(&a[1252]));
+    store(&a[1668], f11_5_2.store());
+    let w11_4 = L::load(cpu, load(&a[1465]));
+    let w10_5 = L::load(cpu, load(&a[1460]));
     let f11_10_2 = w10_5.madd(f11_1_t4, w11_4 * f11_1_t4);
-    store(&a[1461], f11_10_2.store());
-    let X12_00 = L::load(cpu, load(&a[836]));
-    let X12_01 = L::load(cpu, load(&a[835]));
-    let v11_4 = L::load(cpu, load(&a[902]));
+    store(&a[1669], f11_10_2.store());
+    let X12_00 = L::load(cpu, load(&a[1044]));
+    let X12_01 = L::load(cpu, load(&a[1043]));
+    let v11_4 = L::load(cpu, load(&a[1110]));
     let v12_3 = v11_4.madd(X12_01, v11_3 * X12_00);
-    store(&a[1462], v12_3.store());
+    store(&a[1670], v12_3.store());
     let v12_4 = (-v11_3).madd(X12_01, v11_4 * X12_00);
-    store(&a[1463], v12_4.store());
+    store(&a[1671], v12_4.store());
     let w12_t4 = w11_3 * X12_01;
     let w12_t5 = w11_4 * X12_00;
     let w12_4 = w12_t5 - w12_t4;
-    store(&a[1464], w12_4.store());
+    store(&a[1672], w12_4.store());
     let f12_1_t4 = L::c(cpu, 0.5) * v12_3;
     let f12_1_t5 = L::c(cpu, 0.5) * v12_4;
     let f12_1_t7 = w12_t4 - w12_t5;
-    let f12_1_t3 = L::load(cpu, load(&a[1435]));
+    let f12_1_t3 = L::load(cpu, load(&a[1643]));
     let f12_1_t14 = w12_4 * f12_1_t3;
-    let w12_2 = L::load(cpu, load(&a[840]));
+    let w12_2 = L::load(cpu, load(&a[1048]));
     let f12_1_t15 = w12_2 * f12_1_t5;
-    store(&a[1465], f12_1_t15.store());
+    store(&a[1673], f12_1_t15.store());
     let f12_1_t16 = w12_2 * f12_1_t4;
-    store(&a[1466], f12_1_t16.store());
-    let w12_0 = L::load(cpu, load(&a[1429]));
+    store(&a[1674], f12_1_t16.store());
+    let w12_0 = L::load(cpu, load(&a[1637]));
     let f12_1_t18 = w12_0 * f12_1_t5;
-    let w12_t3 = L::load(cpu, load(&a[1430]));
-    let f12_1_t2 = L::load(cpu, load(&a[1434]));
+    let w12_t3 = L::load(cpu, load(&a[1638]));
+    let f12_1_t2 = L::load(cpu, load(&a[1642]));
     let f12_4_t1 = w12_t3 * f12_1_t2;
-    let f12_1_t1 = L::load(cpu, load(&a[1433]));
+    let f12_1_t1 = L::load(cpu, load(&a[1641]));
     let f12_4_t2 = w12_0 * f12_1_t1;
-    store(&a[1467], f12_4_t2.store());
+    store(&a[1675], f12_4_t2.store());
     let f12_4_t3 = L::c(cpu, 2.0) * f12_4_t1;
-    store(&a[1468], f12_4_t3.store());
+    store(&a[1676], f12_4_t3.store());
     let f12_4_2 = L::c(cpu, 2.0).madd(f12_4_t2, f12_4_t3);
-    store(&a[1469], f12_4_2.store());
-    let f12_1_t6 = L::load(cpu, load(&a[1436]));
+    store(&a[1677], f12_4_2.store());
+    let f12_1_t6 = L::load(cpu, load(&a[1644]));
     let f12_5_t1 = f12_1_t1 * f12_1_t6;
-    store(&a[1470], f12_5_t1.store());
+    store(&a[1678], f12_5_t1.store());
     let f12_5_t2 = L::c(cpu, 2.0) * (w12_2 * f12_1_t3);
     let f12_5_1 = f12_5_t1 + (f12_5_t2 - f12_4_t2);
-    store(&a[1471], f12_5_1.store());
+    store(&a[1679], f12_5_1.store());
     let f12_6_0 = L::c(cpu, -2.0).madd(f12_4_t1, -f12_5_t2);
-    store(&a[1472], f12_6_0.store());
+    store(&a[1680], f12_6_0.store());
     let f12_7_t1 = w12_4 * f12_1_t1;
     let f12_7_3 = f12_4_t3 - f12_5_t2;
-    store(&a[1473], f12_7_3.store());
+    store(&a[1681], f12_7_3.store());
     let f12_7_t2 = L::c(cpu, 2.0).madd(w12_t3 * f12_1_t4, f12_1_t1 * f12_1_t7);
     let n5289 = f12_1_t5.madd(f12_1_t6, -(f12_7_t1 + (f12_1_t18 + f12_7_t2)));
-    store(&a[1474], n5289.store());
+    store(&a[1682], n5289.store());
     let f12_8_t1 = f12_1_t3 * f12_1_t7;
-    store(&a[1475], f12_8_t1.store());
+    store(&a[1683], f12_8_t1.store());
     let f12_9_2 = f12_1_t4.madd(f12_1_t6, w12_0 * f12_1_t4);
-    store(&a[1476], f12_9_2.store());
+    store(&a[1684], f12_9_2.store());
     let f12_8_4 = f12_5_t1 - (f12_4_t2 + f12_5_t2);
-    store(&a[1477], f12_8_4.store());
+    store(&a[1685], f12_8_4.store());
     let n5343 = f12_7_t1 + (L::c(cpu, 2.0).madd(f12_1_t18, f12_7_t2));
-    store(&a[1478], n5343.store());
+    store(&a[1686], n5343.store());
     let f12_8_t2 = L::c(cpu, 2.0) * f12_1_t15;
     let n5346 = f12_8_t2 - f12_1_t14;
-    store(&a[1479], n5346.store());
+    store(&a[1687], n5346.store());
     let n5398 = f12_1_t14 - f12_8_t2;
-    store(&a[1480], n5398.store());
+    store(&a[1688], n5398.store());
     let f12_10_2 = f12_1_t4.madd(f12_1_t7, w12_4 * f12_1_t4);
-    store(&a[1481], f12_10_2.store());
-    let a12_7 = L::load(cpu, load(&a[320]));
+    store(&a[1689], f12_10_2.store());
+    let a12_7 = L::load(cpu, load(&a[464]));
     let n5498 = a12_7 * f12_7_3;
-    store(&a[1482], n5498.store());
-    let f11_2_0 = L::load(cpu, load(&a[1421]));
-    let a11_2 = L::load(cpu, load(&a[305]));
-    let a11_1 = L::load(cpu, load(&a[304]));
-    let a11_3 = L::load(cpu, load(&a[306]));
+    store(&a[1690], n5498.store());
+    let f11_2_0 = L::load(cpu, load(&a[1629]));
+    let a11_2 = L::load(cpu, load(&a[449]));
+    let a11_1 = L::load(cpu, load(&a[448]));
+    let a11_3 = L::load(cpu, load(&a[450]));
     let n5566 = a11_3.madd(f11_3_0, a11_2.madd(f11_2_0, a11_1 * f11_1_0));
-    store(&a[1483], n5566.store());
+    store(&a[1691], n5566.store());
 }
 /// Task 28 `f_11^3,5..6,12^1..10+wd_12+F_11..12+…`: 108 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
@@ -4697,142 +4698,142 @@ fn task_28_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d12 = L::load(cpu, load(&a[59]));
-    let qd_d12 = L::load(cpu, load(&a[47]));
-    let qd12 = L::load(cpu, load(&a[23]));
-    let lambda12 = L::load(cpu, load(&a[71]));
+    let qdd_d12 = L::load(cpu, load(&a[89]));
+    let qd_d12 = L::load(cpu, load(&a[87]));
+    let qd12 = L::load(cpu, load(&a[83]));
+    let lambda12 = L::load(cpu, load(&a[257]));
     let qddr12 = (-lambda12).madd(qd12 - qd_d12, qdd_d12);
-    let wd11_2 = L::load(cpu, load(&a[929]));
-    let n4684 = L::load(cpu, load(&a[1419]));
+    let wd11_2 = L::load(cpu, load(&a[1137]));
+    let n4684 = L::load(cpu, load(&a[1627]));
     let f11_3_2 = wd11_2 + n4684;
-    store(&a[1488], f11_3_2.store());
-    let f11_1_t13 = L::load(cpu, load(&a[1418]));
+    store(&a[1696], f11_3_2.store());
+    let f11_1_t13 = L::load(cpu, load(&a[1626]));
     let f11_5_0 = L::c(cpu, 2.0).madd(f11_1_t13, wd11_2);
-    store(&a[1489], f11_5_0.store());
-    let f11_6_t2 = L::load(cpu, load(&a[1427]));
+    store(&a[1697], f11_5_0.store());
+    let f11_6_t2 = L::load(cpu, load(&a[1635]));
     let f11_6_1 = wd11_2 + f11_6_t2;
-    store(&a[1490], f11_6_1.store());
+    store(&a[1698], f11_6_1.store());
     let wd12_2 = qddr12 + wd11_2;
-    let wd11_0 = L::load(cpu, load(&a[926]));
-    let v11_t1 = L::load(cpu, load(&a[821]));
-    let qdr12 = L::load(cpu, load(&a[788]));
+    let wd11_0 = L::load(cpu, load(&a[1134]));
+    let v11_t1 = L::load(cpu, load(&a[1029]));
+    let qdr12 = L::load(cpu, load(&a[996]));
     let wd12_t1 = (-qdr12).madd(v11_t1, wd11_0);
-    let wd11_t1 = L::load(cpu, load(&a[925]));
-    let v11_0 = L::load(cpu, load(&a[822]));
+    let wd11_t1 = L::load(cpu, load(&a[1133]));
+    let v11_0 = L::load(cpu, load(&a[1030]));
     let wd12_t2 = qdr12.madd(v11_0, wd11_t1);
-    let X12_00 = L::load(cpu, load(&a[836]));
+    let X12_00 = L::load(cpu, load(&a[1044]));
     let wd12_t5 = X12_00 * wd12_t1;
-    let X12_01 = L::load(cpu, load(&a[835]));
+    let X12_01 = L::load(cpu, load(&a[1043]));
     let wd12_t6 = X12_01 * wd12_t2;
     let wd12_0 = wd12_t5 - wd12_t6;
     let wd12_t7 = X12_00.madd(wd12_t2, X12_01 * wd12_t1);
-    store(&a[1491], wd12_t7.store());
-    let f11_1_t6 = L::load(cpu, load(&a[1413]));
-    let f12_1_t6 = L::load(cpu, load(&a[1436]));
+    store(&a[1699], wd12_t7.store());
+    let f11_1_t6 = L::load(cpu, load(&a[1621]));
+    let f12_1_t6 = L::load(cpu, load(&a[1644]));
     let f12_1_t17 = f11_1_t6 * f12_1_t6;
-    let f12_1_t12 = L::load(cpu, load(&a[1441]));
-    let f12_1_t13 = L::load(cpu, load(&a[1442]));
+    let f12_1_t12 = L::load(cpu, load(&a[1649]));
+    let f12_1_t13 = L::load(cpu, load(&a[1650]));
     let f12_1_2 = f12_1_t12 - f12_1_t13;
-    store(&a[1492], f12_1_2.store());
-    let f12_1_t9 = L::load(cpu, load(&a[1438]));
-    let f12_1_t8 = L::load(cpu, load(&a[1437]));
+    store(&a[1700], f12_1_2.store());
+    let f12_1_t9 = L::load(cpu, load(&a[1646]));
+    let f12_1_t8 = L::load(cpu, load(&a[1645]));
     let f12_1_0 = wd12_0 - (f12_1_t8 + f12_1_t9);
-    store(&a[1493], f12_1_0.store());
+    store(&a[1701], f12_1_0.store());
     let f12_2_0 = f12_1_t9 - f12_1_t8;
-    store(&a[1494], f12_2_0.store());
+    store(&a[1702], f12_2_0.store());
     let f12_2_2 = f12_1_t13 - f12_1_t12;
-    store(&a[1495], f12_2_2.store());
-    let f12_1_t11 = L::load(cpu, load(&a[1440]));
-    let f12_1_t10 = L::load(cpu, load(&a[1439]));
+    store(&a[1703], f12_2_2.store());
+    let f12_1_t11 = L::load(cpu, load(&a[1648]));
+    let f12_1_t10 = L::load(cpu, load(&a[1647]));
     let f12_2_1 = f12_1_t10 + f12_1_t11 - wd12_t7;
-    store(&a[1496], f12_2_1.store());
+    store(&a[1704], f12_2_1.store());
     let f12_3_0 = f12_1_t8 - f12_1_t9;
-    store(&a[1497], f12_3_0.store());
+    store(&a[1705], f12_3_0.store());
     let f12_3_2 = wd12_2 + (f12_1_t12 + f12_1_t13);
-    store(&a[1498], f12_3_2.store());
-    let f12_1_t19 = L::load(cpu, load(&a[1443]));
+    store(&a[1706], f12_3_2.store());
+    let f12_1_t19 = L::load(cpu, load(&a[1651]));
     let f12_4_0 = f12_1_t11 - f12_1_t19 - wd12_t7;
-    store(&a[1499], f12_4_0.store());
+    store(&a[1707], f12_4_0.store());
     let f12_4_1 = (-L::c(cpu, 2.0)).madd(f12_1_t9, wd12_0);
-    store(&a[1500], f12_4_1.store());
+    store(&a[1708], f12_4_1.store());
     let f12_5_t3 = L::c(cpu, 2.0) * f12_1_t8;
     let f12_5_0 = L::c(cpu, 2.0).madd(f12_1_t13, wd12_2);
-    store(&a[1501], f12_5_0.store());
+    store(&a[1709], f12_5_0.store());
     let f12_5_2 = wd12_0 - f12_5_t3;
-    store(&a[1502], f12_5_2.store());
-    let f12_1_t2 = L::load(cpu, load(&a[1434]));
+    store(&a[1710], f12_5_2.store());
+    let f12_1_t2 = L::load(cpu, load(&a[1642]));
     let f12_6_t1 = f12_1_t2 * f12_1_t6;
     let f12_6_t2 = L::c(cpu, 2.0) * f12_1_t12;
     let f12_6_t3 = L::c(cpu, 2.0) * f12_1_t10;
     let f12_6_1 = wd12_2 + (f12_6_t1 + (f12_1_t13 + f12_6_t2));
-    store(&a[1503], f12_6_1.store());
+    store(&a[1711], f12_6_1.store());
     let f12_6_2 = f12_1_t19 + (f12_1_t11 + f12_6_t3) - wd12_t7;
-    store(&a[1504], f12_6_2.store());
-    let f12_1_t16 = L::load(cpu, load(&a[1466]));
+    store(&a[1712], f12_6_2.store());
+    let f12_1_t16 = L::load(cpu, load(&a[1674]));
     let f12_7_t3 = L::c(cpu, 2.0) * f12_1_t16;
-    let wd12_4 = L::load(cpu, load(&a[1295]));
-    let w12_0 = L::load(cpu, load(&a[1429]));
+    let wd12_4 = L::load(cpu, load(&a[1503]));
+    let w12_0 = L::load(cpu, load(&a[1637]));
     let f12_7_2 = wd12_4 + ((-f11_1_t6).madd(w12_0, f12_1_t17 + f12_7_t3));
-    store(&a[1505], f12_7_2.store());
+    store(&a[1713], f12_7_2.store());
     let f12_7_4 = wd12_2 + (f12_1_t13 - f12_6_t1);
-    store(&a[1506], f12_7_4.store());
-    let w12_t3 = L::load(cpu, load(&a[1430]));
+    store(&a[1714], f12_7_4.store());
+    let w12_t3 = L::load(cpu, load(&a[1638]));
     let f12_8_t3 = L::c(cpu, 2.0) * (f11_1_t6 * w12_t3);
-    let f12_8_t1 = L::load(cpu, load(&a[1475]));
-    let n5346 = L::load(cpu, load(&a[1479]));
-    let wd12_3 = L::load(cpu, load(&a[1294]));
+    let f12_8_t1 = L::load(cpu, load(&a[1683]));
+    let n5346 = L::load(cpu, load(&a[1687]));
+    let wd12_3 = L::load(cpu, load(&a[1502]));
     let f12_8_2 = n5346 + f12_8_t3 - f12_8_t1 - wd12_3;
-    store(&a[1507], f12_8_2.store());
+    store(&a[1715], f12_8_2.store());
     let f12_8_t4 = wd12_2 + f12_6_t2;
-    store(&a[1508], f12_8_t4.store());
+    store(&a[1716], f12_8_t4.store());
     let f12_9_t1 = L::c(cpu, 2.0) * f12_1_t17;
-    let n5401 = L::load(cpu, load(&a[1296]));
+    let n5401 = L::load(cpu, load(&a[1504]));
     let f12_9_0 = L::c(cpu, -2.0).madd(f12_1_t16, -f12_9_t1) + n5401;
-    store(&a[1509], f12_9_0.store());
-    let n5398 = L::load(cpu, load(&a[1480]));
+    store(&a[1717], f12_9_0.store());
+    let n5398 = L::load(cpu, load(&a[1688]));
     let f12_9_1 = wd12_3 + (f12_8_t1 + (n5398 - f12_8_t3));
-    store(&a[1510], f12_9_1.store());
+    store(&a[1718], f12_9_1.store());
     let f12_9_3 = f12_6_t3 - wd12_t7;
-    store(&a[1511], f12_9_3.store());
+    store(&a[1719], f12_9_3.store());
     let f12_9_4 = f12_5_t3 + (wd12_t6 - wd12_t5);
-    store(&a[1512], f12_9_4.store());
-    let f12_1_t15 = L::load(cpu, load(&a[1465]));
+    store(&a[1720], f12_9_4.store());
+    let f12_1_t15 = L::load(cpu, load(&a[1673]));
     let f12_10_3 = wd12_3 + (L::c(cpu, -2.0).madd(f12_1_t15, -f12_8_t3));
-    store(&a[1513], f12_10_3.store());
+    store(&a[1721], f12_10_3.store());
     let f12_10_4 = wd12_4 + (f12_7_t3 + f12_9_t1);
-    store(&a[1514], f12_10_4.store());
-    let a12_2 = L::load(cpu, load(&a[315]));
-    let a12_1 = L::load(cpu, load(&a[314]));
-    let a12_3 = L::load(cpu, load(&a[316]));
+    store(&a[1722], f12_10_4.store());
+    let a12_2 = L::load(cpu, load(&a[459]));
+    let a12_1 = L::load(cpu, load(&a[458]));
+    let a12_3 = L::load(cpu, load(&a[460]));
     let n5477 = a12_3.madd(f12_3_2, a12_2.madd(f12_2_2, a12_1 * f12_1_2));
-    store(&a[1515], n5477.store());
-    let a12_4 = L::load(cpu, load(&a[317]));
+    store(&a[1723], n5477.store());
+    let a12_4 = L::load(cpu, load(&a[461]));
     let n5481 = a12_4
         .madd(f12_4_0, a12_3.madd(f12_3_0, a12_2.madd(f12_2_0, a12_1 * f12_1_0)));
-    store(&a[1516], n5481.store());
-    let f12_3_1 = L::load(cpu, load(&a[1445]));
-    let n5464 = L::load(cpu, load(&a[1447]));
+    store(&a[1724], n5481.store());
+    let f12_3_1 = L::load(cpu, load(&a[1653]));
+    let n5464 = L::load(cpu, load(&a[1655]));
     let n5482 = a12_4.madd(f12_4_1, a12_3.madd(f12_3_1, a12_2.madd(f12_2_1, n5464)));
-    store(&a[1517], n5482.store());
-    let a12_9 = L::load(cpu, load(&a[322]));
-    let a12_8 = L::load(cpu, load(&a[321]));
-    let n5498 = L::load(cpu, load(&a[1482]));
-    let a12_10 = L::load(cpu, load(&a[323]));
+    store(&a[1725], n5482.store());
+    let a12_9 = L::load(cpu, load(&a[466]));
+    let a12_8 = L::load(cpu, load(&a[465]));
+    let n5498 = L::load(cpu, load(&a[1690]));
+    let a12_10 = L::load(cpu, load(&a[467]));
     let F12_3 = a12_10
         .madd(f12_10_3, a12_9.madd(f12_9_3, (-a12_8).madd(f12_8_t4, n5498)));
-    store(&a[1518], F12_3.store());
-    let f12_8_4 = L::load(cpu, load(&a[1477]));
-    let a12_7 = L::load(cpu, load(&a[320]));
+    store(&a[1726], F12_3.store());
+    let f12_8_4 = L::load(cpu, load(&a[1685]));
+    let a12_7 = L::load(cpu, load(&a[464]));
     let F12_4 = a12_10
         .madd(f12_10_4, a12_9.madd(f12_9_4, a12_8.madd(f12_8_4, a12_7 * f12_7_4)));
-    store(&a[1519], F12_4.store());
-    let n5561 = L::load(cpu, load(&a[1448]));
-    let a11_3 = L::load(cpu, load(&a[306]));
+    store(&a[1727], F12_4.store());
+    let n5561 = L::load(cpu, load(&a[1656]));
+    let a11_3 = L::load(cpu, load(&a[450]));
     let n5568 = a11_3.madd(f11_3_2, n5561);
-    store(&a[1520], n5568.store());
-    let a11_7 = L::load(cpu, load(&a[310]));
+    store(&a[1728], n5568.store());
+    let a11_7 = L::load(cpu, load(&a[454]));
     let n5593 = a11_7 * f11_5_0;
-    store(&a[1521], n5593.store());
+    store(&a[1729], n5593.store());
 }
 /// Task 29 `f_10^1,7..9,11^1,4..10+F_10..11+…`: 107 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
@@ -4849,110 +4850,110 @@ fn task_29_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd10_t9 = L::load(cpu, load(&a[1288]));
-    let wd10_t10 = L::load(cpu, load(&a[1289]));
+    let wd10_t9 = L::load(cpu, load(&a[1496]));
+    let wd10_t10 = L::load(cpu, load(&a[1497]));
     let wd10_5 = wd10_t9 - wd10_t10;
-    let f10_1_t2 = L::load(cpu, load(&a[1329]));
-    let w11_4 = L::load(cpu, load(&a[1257]));
+    let f10_1_t2 = L::load(cpu, load(&a[1537]));
+    let w11_4 = L::load(cpu, load(&a[1465]));
     let f10_1_t13 = f10_1_t2 * w11_4;
-    let f10_1_t11 = L::load(cpu, load(&a[1261]));
-    let f10_1_t12 = L::load(cpu, load(&a[1331]));
+    let f10_1_t11 = L::load(cpu, load(&a[1469]));
+    let f10_1_t12 = L::load(cpu, load(&a[1539]));
     let f10_2_2 = f10_1_t11 + f10_1_t12;
-    store(&a[1536], f10_2_2.store());
-    let f10_1_t1 = L::load(cpu, load(&a[1254]));
+    store(&a[1744], f10_2_2.store());
+    let f10_1_t1 = L::load(cpu, load(&a[1462]));
     let f10_7_t1 = f10_1_t1 * w11_4;
-    let w10_5 = L::load(cpu, load(&a[1252]));
-    let f10_7_t3 = L::load(cpu, load(&a[1349]));
+    let w10_5 = L::load(cpu, load(&a[1460]));
+    let f10_7_t3 = L::load(cpu, load(&a[1557]));
     let f10_7_t4 = w10_5.madd(f10_1_t1, f10_7_t3);
-    let n4370 = L::load(cpu, load(&a[1348]));
-    let wd11_4 = L::load(cpu, load(&a[1290]));
+    let n4370 = L::load(cpu, load(&a[1556]));
+    let wd11_4 = L::load(cpu, load(&a[1498]));
     let f10_7_1 = n4370 + wd11_4;
-    store(&a[1537], f10_7_1.store());
-    let wd9_5 = L::load(cpu, load(&a[1284]));
-    let f10_1_t5 = L::load(cpu, load(&a[1330]));
-    let w10_0 = L::load(cpu, load(&a[814]));
-    let f10_1_t14 = L::load(cpu, load(&a[1332]));
+    store(&a[1745], f10_7_1.store());
+    let wd9_5 = L::load(cpu, load(&a[1492]));
+    let f10_1_t5 = L::load(cpu, load(&a[1538]));
+    let w10_0 = L::load(cpu, load(&a[1022]));
+    let f10_1_t14 = L::load(cpu, load(&a[1540]));
     let f10_7_2 = wd9_5 + ((-w10_0).madd(f10_1_t5, f10_7_t1 + (f10_1_t14 + f10_7_t4)));
-    store(&a[1538], f10_7_2.store());
+    store(&a[1746], f10_7_2.store());
     let f10_8_t1 = w10_5 * f10_1_t2;
-    let w10_1 = L::load(cpu, load(&a[813]));
+    let w10_1 = L::load(cpu, load(&a[1021]));
     let f10_8_t3 = L::c(cpu, 2.0) * (w10_1 * f10_1_t5);
-    let n4432 = L::load(cpu, load(&a[1354]));
+    let n4432 = L::load(cpu, load(&a[1562]));
     let f10_8_0 = wd10_5 + n4432;
-    store(&a[1539], f10_8_0.store());
-    let f10_8_t2 = L::load(cpu, load(&a[1265]));
-    let wd10_3 = L::load(cpu, load(&a[1287]));
+    store(&a[1747], f10_8_0.store());
+    let f10_8_t2 = L::load(cpu, load(&a[1473]));
+    let wd10_3 = L::load(cpu, load(&a[1495]));
     let f10_8_2 = f10_8_t2 - f10_1_t13 - f10_8_t3 - f10_8_t1 - wd10_3;
-    store(&a[1540], f10_8_2.store());
-    let f10_9_t1 = L::load(cpu, load(&a[1357]));
+    store(&a[1748], f10_8_2.store());
+    let f10_9_t1 = L::load(cpu, load(&a[1565]));
     let f10_9_t2 = wd9_5 + (f10_7_t1 + (f10_7_t4 + f10_9_t1));
-    store(&a[1541], f10_9_t2.store());
+    store(&a[1749], f10_9_t2.store());
     let f10_9_1 = wd10_3 + (f10_8_t1 + (f10_8_t3 + (f10_1_t13 - f10_8_t2)));
-    store(&a[1542], f10_9_1.store());
-    let f11_1_t3 = L::load(cpu, load(&a[1412]));
+    store(&a[1750], f10_9_1.store());
+    let f11_1_t3 = L::load(cpu, load(&a[1620]));
     let f11_1_t14 = w11_4 * f11_1_t3;
-    let f11_1_t5 = L::load(cpu, load(&a[1361]));
-    let f11_1_t7 = L::load(cpu, load(&a[834]));
+    let f11_1_t5 = L::load(cpu, load(&a[1569]));
+    let f11_1_t7 = L::load(cpu, load(&a[1042]));
     let f11_1_t15 = f11_1_t5 * f11_1_t7;
-    let w11_2 = L::load(cpu, load(&a[828]));
-    let f11_1_t4 = L::load(cpu, load(&a[1457]));
+    let w11_2 = L::load(cpu, load(&a[1036]));
+    let f11_1_t4 = L::load(cpu, load(&a[1665]));
     let f11_1_t16 = w11_2 * f11_1_t4;
-    let w11_t1 = L::load(cpu, load(&a[1408]));
-    let f11_1_t2 = L::load(cpu, load(&a[1411]));
+    let w11_t1 = L::load(cpu, load(&a[1616]));
+    let f11_1_t2 = L::load(cpu, load(&a[1619]));
     let f11_4_t1 = w11_t1 * f11_1_t2;
     let f11_4_t4 = L::c(cpu, 2.0) * f11_4_t1;
-    store(&a[1543], f11_4_t4.store());
-    let f11_4_t2 = L::load(cpu, load(&a[1424]));
+    store(&a[1751], f11_4_t4.store());
+    let f11_4_t2 = L::load(cpu, load(&a[1632]));
     let f11_4_t5 = L::c(cpu, 2.0) * f11_4_t2;
-    store(&a[1544], f11_4_t5.store());
+    store(&a[1752], f11_4_t5.store());
     let f11_5_t1 = w11_2 * f11_1_t3;
-    store(&a[1545], f11_5_t1.store());
+    store(&a[1753], f11_5_t1.store());
     let f11_6_t1 = f11_1_t3 * f11_1_t7;
     let f11_6_0 = f11_6_t1 + (L::c(cpu, -2.0).madd(f11_4_t1, -f11_5_t1));
-    store(&a[1546], f11_6_0.store());
-    let f11_1_t6 = L::load(cpu, load(&a[1413]));
+    store(&a[1754], f11_6_0.store());
+    let f11_1_t6 = L::load(cpu, load(&a[1621]));
     let f11_8_1 = f11_1_t6.madd(f11_1_t7, w11_2 * f11_1_t6);
-    store(&a[1547], f11_8_1.store());
+    store(&a[1755], f11_8_1.store());
     let f11_7_3 = f11_6_t1 + (f11_4_t4 - f11_5_t1);
-    store(&a[1548], f11_7_3.store());
-    let w11_0 = L::load(cpu, load(&a[827]));
+    store(&a[1756], f11_7_3.store());
+    let w11_0 = L::load(cpu, load(&a[1035]));
     let f11_7_t1 = L::c(cpu, 2.0) * (w11_0 * f11_1_t6);
     let f11_7_2 = wd11_4 + (L::c(cpu, 2.0).madd(f11_1_t16, -f11_7_t1));
-    store(&a[1549], f11_7_2.store());
+    store(&a[1757], f11_7_2.store());
     let f11_8_t1 = w10_5 * f11_1_t3;
     let f11_8_4 = f11_6_t1 + (L::c(cpu, -2.0).madd(f11_4_t2, -f11_5_t1));
-    store(&a[1550], f11_8_4.store());
+    store(&a[1758], f11_8_4.store());
     let f11_8_t2 = L::c(cpu, 2.0) * f11_1_t15;
     let f11_8_t3 = L::c(cpu, 2.0) * (w11_t1 * f11_1_t6);
-    let wd11_3 = L::load(cpu, load(&a[1293]));
+    let wd11_3 = L::load(cpu, load(&a[1501]));
     let f11_8_2 = f11_8_t3 - (f11_1_t14 + f11_8_t2) - f11_8_t1 - wd11_3;
-    store(&a[1551], f11_8_2.store());
+    store(&a[1759], f11_8_2.store());
     let f11_9_5 = f11_4_t4 - f11_4_t5;
-    store(&a[1552], f11_9_5.store());
+    store(&a[1760], f11_9_5.store());
     let f11_9_0 = wd10_5 + (f11_1_t4.madd(f11_1_t7, f11_7_t1 - f11_1_t16));
-    store(&a[1553], f11_9_0.store());
+    store(&a[1761], f11_9_0.store());
     let f11_9_1 = wd11_3
         + ((-w11_2).madd(f11_1_t5, f11_8_t1 + (f11_1_t14 + f11_1_t15 - f11_8_t3)));
-    store(&a[1554], f11_9_1.store());
+    store(&a[1762], f11_9_1.store());
     let f11_10_3 = wd11_3 + (f11_8_t2 - f11_8_t3);
-    store(&a[1555], f11_10_3.store());
-    let a11_7 = L::load(cpu, load(&a[310]));
+    store(&a[1763], f11_10_3.store());
+    let a11_7 = L::load(cpu, load(&a[454]));
     let n5592 = a11_7 * f11_7_3;
-    store(&a[1556], n5592.store());
-    let a10_8 = L::load(cpu, load(&a[301]));
-    let a10_7 = L::load(cpu, load(&a[300]));
-    let f10_6_2 = L::load(cpu, load(&a[1346]));
-    let a10_6 = L::load(cpu, load(&a[299]));
-    let f10_5_2 = L::load(cpu, load(&a[1343]));
-    let a10_5 = L::load(cpu, load(&a[298]));
-    let f10_4_2 = L::load(cpu, load(&a[1339]));
-    let a10_4 = L::load(cpu, load(&a[297]));
-    let f10_3_2 = L::load(cpu, load(&a[1338]));
-    let a10_3 = L::load(cpu, load(&a[296]));
-    let a10_1 = L::load(cpu, load(&a[294]));
-    let a10_2 = L::load(cpu, load(&a[295]));
-    let f10_9_2 = L::load(cpu, load(&a[1352]));
-    let a10_9 = L::load(cpu, load(&a[302]));
+    store(&a[1764], n5592.store());
+    let a10_8 = L::load(cpu, load(&a[433]));
+    let a10_7 = L::load(cpu, load(&a[432]));
+    let f10_6_2 = L::load(cpu, load(&a[1554]));
+    let a10_6 = L::load(cpu, load(&a[431]));
+    let f10_5_2 = L::load(cpu, load(&a[1551]));
+    let a10_5 = L::load(cpu, load(&a[430]));
+    let f10_4_2 = L::load(cpu, load(&a[1547]));
+    let a10_4 = L::load(cpu, load(&a[429]));
+    let f10_3_2 = L::load(cpu, load(&a[1546]));
+    let a10_3 = L::load(cpu, load(&a[428]));
+    let a10_1 = L::load(cpu, load(&a[426]));
+    let a10_2 = L::load(cpu, load(&a[427]));
+    let f10_9_2 = L::load(cpu, load(&a[1560]));
+    let a10_9 = L::load(cpu, load(&a[434]));
     let n5728 = a10_9
         .madd(
             f10_9_2,
@@ -4978,14 +4979,14 @@ fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1557], n5728.store());
-    let f10_6_0 = L::load(cpu, load(&a[1344]));
-    let f10_5_0 = L::load(cpu, load(&a[1342]));
-    let f10_4_0 = L::load(cpu, load(&a[1340]));
-    let f10_3_0 = L::load(cpu, load(&a[1335]));
-    let f10_1_0 = L::load(cpu, load(&a[1334]));
-    let f10_10_0 = L::load(cpu, load(&a[1266]));
-    let a10_10 = L::load(cpu, load(&a[303]));
+    store(&a[1765], n5728.store());
+    let f10_6_0 = L::load(cpu, load(&a[1552]));
+    let f10_5_0 = L::load(cpu, load(&a[1550]));
+    let f10_4_0 = L::load(cpu, load(&a[1548]));
+    let f10_3_0 = L::load(cpu, load(&a[1543]));
+    let f10_1_0 = L::load(cpu, load(&a[1542]));
+    let f10_10_0 = L::load(cpu, load(&a[1474]));
+    let a10_10 = L::load(cpu, load(&a[435]));
     let n5736 = a10_10
         .madd(
             f10_10_0,
@@ -5011,7 +5012,7 @@ fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1558], n5736.store());
+    store(&a[1766], n5736.store());
 }
 /// Task 30 `wd_11+f_11^1..2,4,6..7,12^7..8+F_11`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
@@ -5028,36 +5029,36 @@ fn task_30_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd11_t4 = L::load(cpu, load(&a[1291]));
-    let X11_01 = L::load(cpu, load(&a[819]));
-    let n4646 = L::load(cpu, load(&a[931]));
-    let wd11_t5 = L::load(cpu, load(&a[1292]));
-    let X11_00 = L::load(cpu, load(&a[820]));
+    let wd11_t4 = L::load(cpu, load(&a[1499]));
+    let X11_01 = L::load(cpu, load(&a[1027]));
+    let n4646 = L::load(cpu, load(&a[1139]));
+    let wd11_t5 = L::load(cpu, load(&a[1500]));
+    let X11_00 = L::load(cpu, load(&a[1028]));
     let wd11_5 = X11_00.madd(wd11_t5, (-X11_01).madd(wd11_t4, n4646));
-    let f11_1_t10 = L::load(cpu, load(&a[1416]));
-    let f11_1_t11 = L::load(cpu, load(&a[1417]));
+    let f11_1_t10 = L::load(cpu, load(&a[1624]));
+    let f11_1_t11 = L::load(cpu, load(&a[1625]));
     let f11_1_1 = f11_1_t10 + f11_1_t11;
-    store(&a[1568], f11_1_1.store());
-    let wd11_t1 = L::load(cpu, load(&a[925]));
+    store(&a[1776], f11_1_1.store());
+    let wd11_t1 = L::load(cpu, load(&a[1133]));
     let f11_2_1 = f11_1_t10 - f11_1_t11 - wd11_t1;
-    store(&a[1569], f11_2_1.store());
-    let f11_1_t9 = L::load(cpu, load(&a[1415]));
+    store(&a[1777], f11_2_1.store());
+    let f11_1_t9 = L::load(cpu, load(&a[1623]));
     let f11_4_t7 = L::c(cpu, 2.0) * f11_1_t9;
-    store(&a[1570], f11_4_t7.store());
-    let wd11_0 = L::load(cpu, load(&a[926]));
-    let f11_1_t8 = L::load(cpu, load(&a[1414]));
-    let f11_3_t1 = L::load(cpu, load(&a[1423]));
+    store(&a[1778], f11_4_t7.store());
+    let wd11_0 = L::load(cpu, load(&a[1134]));
+    let f11_1_t8 = L::load(cpu, load(&a[1622]));
+    let f11_3_t1 = L::load(cpu, load(&a[1631]));
     let f11_4_1 = wd11_0 + (f11_3_t1 + (f11_1_t8 - f11_4_t7));
-    store(&a[1571], f11_4_1.store());
+    store(&a[1779], f11_4_1.store());
     let f11_6_2 = L::c(cpu, 2.0).madd(f11_1_t10, -wd11_t1);
-    store(&a[1572], f11_6_2.store());
-    let f11_1_t5 = L::load(cpu, load(&a[1361]));
-    let w11_0 = L::load(cpu, load(&a[827]));
-    let f11_1_t4 = L::load(cpu, load(&a[1457]));
-    let w11_t1 = L::load(cpu, load(&a[1408]));
-    let f11_1_t1 = L::load(cpu, load(&a[1410]));
-    let w10_5 = L::load(cpu, load(&a[1252]));
-    let w11_4 = L::load(cpu, load(&a[1257]));
+    store(&a[1780], f11_6_2.store());
+    let f11_1_t5 = L::load(cpu, load(&a[1569]));
+    let w11_0 = L::load(cpu, load(&a[1035]));
+    let f11_1_t4 = L::load(cpu, load(&a[1665]));
+    let w11_t1 = L::load(cpu, load(&a[1616]));
+    let f11_1_t1 = L::load(cpu, load(&a[1618]));
+    let w10_5 = L::load(cpu, load(&a[1460]));
+    let w11_4 = L::load(cpu, load(&a[1465]));
     let f11_8_0 = wd11_5
         + (w11_4
             .madd(
@@ -5068,20 +5069,20 @@ fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         L::c(cpu, 2.0).madd(w11_t1 * f11_1_t4, w10_5 * f11_1_t1),
                     ),
             ));
-    store(&a[1573], f11_8_0.store());
-    let n5289 = L::load(cpu, load(&a[1474]));
+    store(&a[1781], f11_8_0.store());
+    let n5289 = L::load(cpu, load(&a[1682]));
     let f12_7_1 = n5289 - wd11_5;
-    store(&a[1574], f12_7_1.store());
-    let n5343 = L::load(cpu, load(&a[1478]));
+    store(&a[1782], f12_7_1.store());
+    let n5343 = L::load(cpu, load(&a[1686]));
     let f12_8_0 = wd11_5 + n5343;
-    store(&a[1575], f12_8_0.store());
-    let a11_3 = L::load(cpu, load(&a[306]));
-    let a11_2 = L::load(cpu, load(&a[305]));
-    let a11_1 = L::load(cpu, load(&a[304]));
-    let a11_4 = L::load(cpu, load(&a[307]));
+    store(&a[1783], f12_8_0.store());
+    let a11_3 = L::load(cpu, load(&a[450]));
+    let a11_2 = L::load(cpu, load(&a[449]));
+    let a11_1 = L::load(cpu, load(&a[448]));
+    let a11_4 = L::load(cpu, load(&a[451]));
     let n5573 = a11_4
         .madd(f11_4_1, (-a11_3).madd(f11_1_1, a11_2.madd(f11_2_1, a11_1 * f11_1_1)));
-    store(&a[1576], n5573.store());
+    store(&a[1784], n5573.store());
 }
 /// Task 31 `F_10..12+tau_11..12+…`: 92 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
@@ -5098,41 +5099,41 @@ fn task_31_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd11 = L::load(cpu, load(&a[22]));
-    let qdr11 = L::load(cpu, load(&a[896]));
+    let qd11 = L::load(cpu, load(&a[82]));
+    let qdr11 = L::load(cpu, load(&a[1104]));
     let s11 = qd11 - qdr11;
-    let f11_4_t4 = L::load(cpu, load(&a[1543]));
-    let f11_4_t5 = L::load(cpu, load(&a[1544]));
+    let f11_4_t4 = L::load(cpu, load(&a[1751]));
+    let f11_4_t5 = L::load(cpu, load(&a[1752]));
     let f11_4_2 = f11_4_t4 + f11_4_t5;
-    store(&a[1584], f11_4_2.store());
-    let n4754 = L::load(cpu, load(&a[1426]));
-    let wd11_t1 = L::load(cpu, load(&a[925]));
+    store(&a[1792], f11_4_2.store());
+    let n4754 = L::load(cpu, load(&a[1634]));
+    let wd11_t1 = L::load(cpu, load(&a[1133]));
     let f11_4_0 = n4754 - wd11_t1;
-    store(&a[1585], f11_4_0.store());
-    let f11_5_t1 = L::load(cpu, load(&a[1545]));
+    store(&a[1793], f11_4_0.store());
+    let f11_5_t1 = L::load(cpu, load(&a[1753]));
     let f11_5_1 = L::c(cpu, 2.0).madd(f11_5_t1, -f11_4_t5);
-    store(&a[1586], f11_5_1.store());
-    let f12_8_0 = L::load(cpu, load(&a[1575]));
-    let a12_8 = L::load(cpu, load(&a[321]));
-    let f12_6_0 = L::load(cpu, load(&a[1472]));
-    let a12_6 = L::load(cpu, load(&a[319]));
-    let f12_5_0 = L::load(cpu, load(&a[1501]));
-    let a12_5 = L::load(cpu, load(&a[318]));
-    let n5481 = L::load(cpu, load(&a[1516]));
-    let f12_9_0 = L::load(cpu, load(&a[1509]));
-    let a12_9 = L::load(cpu, load(&a[322]));
+    store(&a[1794], f11_5_1.store());
+    let f12_8_0 = L::load(cpu, load(&a[1783]));
+    let a12_8 = L::load(cpu, load(&a[465]));
+    let f12_6_0 = L::load(cpu, load(&a[1680]));
+    let a12_6 = L::load(cpu, load(&a[463]));
+    let f12_5_0 = L::load(cpu, load(&a[1709]));
+    let a12_5 = L::load(cpu, load(&a[462]));
+    let n5481 = L::load(cpu, load(&a[1724]));
+    let f12_9_0 = L::load(cpu, load(&a[1717]));
+    let a12_9 = L::load(cpu, load(&a[466]));
     let F12_0 = a12_9
         .madd(
             f12_9_0,
             a12_8.madd(f12_8_0, a12_6.madd(f12_6_0, a12_5.madd(f12_5_0, n5481))),
         );
-    let f12_9_2 = L::load(cpu, load(&a[1476]));
-    let f12_7_1 = L::load(cpu, load(&a[1574]));
-    let a12_7 = L::load(cpu, load(&a[320]));
-    let f12_6_1 = L::load(cpu, load(&a[1503]));
-    let f12_5_1 = L::load(cpu, load(&a[1471]));
-    let n5482 = L::load(cpu, load(&a[1517]));
-    let f12_9_1 = L::load(cpu, load(&a[1510]));
+    let f12_9_2 = L::load(cpu, load(&a[1684]));
+    let f12_7_1 = L::load(cpu, load(&a[1782]));
+    let a12_7 = L::load(cpu, load(&a[464]));
+    let f12_6_1 = L::load(cpu, load(&a[1711]));
+    let f12_5_1 = L::load(cpu, load(&a[1679]));
+    let n5482 = L::load(cpu, load(&a[1725]));
+    let f12_9_1 = L::load(cpu, load(&a[1718]));
     let F12_1 = a12_9
         .madd(
             f12_9_1,
@@ -5142,15 +5143,15 @@ fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     a12_7.madd(f12_7_1, a12_6.madd(f12_6_1, a12_5.madd(f12_5_1, n5482))),
                 ),
         );
-    let f12_8_2 = L::load(cpu, load(&a[1507]));
-    let f12_7_2 = L::load(cpu, load(&a[1505]));
-    let f12_6_2 = L::load(cpu, load(&a[1504]));
-    let f12_5_2 = L::load(cpu, load(&a[1502]));
-    let f12_4_2 = L::load(cpu, load(&a[1469]));
-    let a12_4 = L::load(cpu, load(&a[317]));
-    let n5477 = L::load(cpu, load(&a[1515]));
-    let f12_10_2 = L::load(cpu, load(&a[1481]));
-    let a12_10 = L::load(cpu, load(&a[323]));
+    let f12_8_2 = L::load(cpu, load(&a[1715]));
+    let f12_7_2 = L::load(cpu, load(&a[1713]));
+    let f12_6_2 = L::load(cpu, load(&a[1712]));
+    let f12_5_2 = L::load(cpu, load(&a[1710]));
+    let f12_4_2 = L::load(cpu, load(&a[1677]));
+    let a12_4 = L::load(cpu, load(&a[461]));
+    let n5477 = L::load(cpu, load(&a[1723]));
+    let f12_10_2 = L::load(cpu, load(&a[1689]));
+    let a12_10 = L::load(cpu, load(&a[467]));
     let F12_2 = a12_10
         .madd(
             f12_10_2,
@@ -5172,24 +5173,24 @@ fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    let s12 = L::load(cpu, load(&a[789]));
-    let kd12 = L::load(cpu, load(&a[83]));
+    let s12 = L::load(cpu, load(&a[997]));
+    let kd12 = L::load(cpu, load(&a[259]));
     let tau12 = (-kd12).madd(s12, F12_2);
-    store(&a[335], tau12.store());
-    let X12_01 = L::load(cpu, load(&a[835]));
-    let X12_00 = L::load(cpu, load(&a[836]));
-    let f11_9_0 = L::load(cpu, load(&a[1553]));
-    let a11_9 = L::load(cpu, load(&a[312]));
-    let f11_8_0 = L::load(cpu, load(&a[1573]));
-    let a11_8 = L::load(cpu, load(&a[311]));
-    let f11_8_1 = L::load(cpu, load(&a[1547]));
-    let a11_7 = L::load(cpu, load(&a[310]));
-    let f11_6_0 = L::load(cpu, load(&a[1546]));
-    let a11_6 = L::load(cpu, load(&a[309]));
-    let f11_5_0 = L::load(cpu, load(&a[1489]));
-    let a11_5 = L::load(cpu, load(&a[308]));
-    let a11_4 = L::load(cpu, load(&a[307]));
-    let n5566 = L::load(cpu, load(&a[1483]));
+    store(&a[641], tau12.store());
+    let X12_01 = L::load(cpu, load(&a[1043]));
+    let X12_00 = L::load(cpu, load(&a[1044]));
+    let f11_9_0 = L::load(cpu, load(&a[1761]));
+    let a11_9 = L::load(cpu, load(&a[456]));
+    let f11_8_0 = L::load(cpu, load(&a[1781]));
+    let a11_8 = L::load(cpu, load(&a[455]));
+    let f11_8_1 = L::load(cpu, load(&a[1755]));
+    let a11_7 = L::load(cpu, load(&a[454]));
+    let f11_6_0 = L::load(cpu, load(&a[1754]));
+    let a11_6 = L::load(cpu, load(&a[453]));
+    let f11_5_0 = L::load(cpu, load(&a[1697]));
+    let a11_5 = L::load(cpu, load(&a[452]));
+    let a11_4 = L::load(cpu, load(&a[451]));
+    let n5566 = L::load(cpu, load(&a[1691]));
     let F11_0 = (-X12_01).madd(F12_1, X12_00 * F12_0)
         + (a11_9
             .madd(
@@ -5208,9 +5209,9 @@ fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    let f11_9_1 = L::load(cpu, load(&a[1554]));
-    let f11_6_1 = L::load(cpu, load(&a[1490]));
-    let n5573 = L::load(cpu, load(&a[1576]));
+    let f11_9_1 = L::load(cpu, load(&a[1762]));
+    let f11_6_1 = L::load(cpu, load(&a[1698]));
+    let n5573 = L::load(cpu, load(&a[1784]));
     let F11_1 = X12_00.madd(F12_1, X12_01 * F12_0)
         + (a11_9
             .madd(
@@ -5225,13 +5226,13 @@ fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    let f11_10_2 = L::load(cpu, load(&a[1461]));
-    let a11_10 = L::load(cpu, load(&a[313]));
-    let f11_8_2 = L::load(cpu, load(&a[1551]));
-    let f11_7_2 = L::load(cpu, load(&a[1549]));
-    let f11_6_2 = L::load(cpu, load(&a[1572]));
-    let f11_5_2 = L::load(cpu, load(&a[1460]));
-    let n5568 = L::load(cpu, load(&a[1520]));
+    let f11_10_2 = L::load(cpu, load(&a[1669]));
+    let a11_10 = L::load(cpu, load(&a[457]));
+    let f11_8_2 = L::load(cpu, load(&a[1759]));
+    let f11_7_2 = L::load(cpu, load(&a[1757]));
+    let f11_6_2 = L::load(cpu, load(&a[1780]));
+    let f11_5_2 = L::load(cpu, load(&a[1668]));
+    let n5568 = L::load(cpu, load(&a[1728]));
     let F11_2 = F12_2
         + (a11_10
             .madd(
@@ -5250,18 +5251,18 @@ fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    let X11_00 = L::load(cpu, load(&a[820]));
-    let X11_01 = L::load(cpu, load(&a[819]));
+    let X11_00 = L::load(cpu, load(&a[1028]));
+    let X11_01 = L::load(cpu, load(&a[1027]));
     let n5637 = (-X11_01).madd(F11_2, X11_00 * F11_0);
-    store(&a[1587], n5637.store());
+    store(&a[1795], n5637.store());
     let n5648 = X11_00.madd(F11_2, X11_01 * F11_0);
-    store(&a[1588], n5648.store());
-    let kd11 = L::load(cpu, load(&a[82]));
+    store(&a[1796], n5648.store());
+    let kd11 = L::load(cpu, load(&a[258]));
     let tau11 = -(kd11.madd(s11, F11_1));
-    store(&a[334], tau11.store());
-    let n5728 = L::load(cpu, load(&a[1557]));
+    store(&a[640], tau11.store());
+    let n5728 = L::load(cpu, load(&a[1765]));
     let F10_2 = n5728 - F11_1;
-    store(&a[1589], F10_2.store());
+    store(&a[1797], F10_2.store());
 }
 /// Task 32 `f_10^1,4,11^7..9,12^7,9+F_10..12+tau_10..12`: 93 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
@@ -5278,101 +5279,101 @@ fn task_32_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f10_1_t9 = L::load(cpu, load(&a[1259]));
-    let f10_1_t16 = L::load(cpu, load(&a[1333]));
+    let f10_1_t9 = L::load(cpu, load(&a[1467]));
+    let f10_1_t16 = L::load(cpu, load(&a[1541]));
     let f10_1_1 = f10_1_t9 + f10_1_t16;
-    store(&a[1600], f10_1_1.store());
-    let wd10_0 = L::load(cpu, load(&a[920]));
-    let f10_1_t8 = L::load(cpu, load(&a[1258]));
+    store(&a[1808], f10_1_1.store());
+    let wd10_0 = L::load(cpu, load(&a[1128]));
+    let f10_1_t8 = L::load(cpu, load(&a[1466]));
     let f10_4_1 = L::c(cpu, 2.0).madd(f10_1_t8, wd10_0);
-    store(&a[1601], f10_4_1.store());
-    let wd11_t1 = L::load(cpu, load(&a[925]));
-    let f11_4_t6 = L::load(cpu, load(&a[1425]));
+    store(&a[1809], f10_4_1.store());
+    let wd11_t1 = L::load(cpu, load(&a[1133]));
+    let f11_4_t6 = L::load(cpu, load(&a[1633]));
     let f11_7_5 = wd11_t1 + f11_4_t6;
-    store(&a[1602], f11_7_5.store());
-    let wd11_t9 = L::load(cpu, load(&a[928]));
-    let wd11_t8 = L::load(cpu, load(&a[927]));
-    let f11_6_t2 = L::load(cpu, load(&a[1427]));
+    store(&a[1810], f11_7_5.store());
+    let wd11_t9 = L::load(cpu, load(&a[1136]));
+    let wd11_t8 = L::load(cpu, load(&a[1135]));
+    let f11_6_t2 = L::load(cpu, load(&a[1635]));
     let f11_8_3 = wd11_t8 - wd11_t9 - f11_6_t2;
-    store(&a[1603], f11_8_3.store());
-    let wd11_0 = L::load(cpu, load(&a[926]));
-    let f11_4_t7 = L::load(cpu, load(&a[1570]));
+    store(&a[1811], f11_8_3.store());
+    let wd11_0 = L::load(cpu, load(&a[1134]));
+    let f11_4_t7 = L::load(cpu, load(&a[1778]));
     let f11_8_5 = wd11_0 - f11_4_t7;
-    store(&a[1604], f11_8_5.store());
-    let n4964 = L::load(cpu, load(&a[1428]));
+    store(&a[1812], f11_8_5.store());
+    let n4964 = L::load(cpu, load(&a[1636]));
     let f11_9_3 = n4964 - wd11_t1;
-    store(&a[1605], f11_9_3.store());
-    let f11_1_t8 = L::load(cpu, load(&a[1414]));
-    let f11_3_t1 = L::load(cpu, load(&a[1423]));
+    store(&a[1813], f11_9_3.store());
+    let f11_1_t8 = L::load(cpu, load(&a[1622]));
+    let f11_3_t1 = L::load(cpu, load(&a[1631]));
     let f11_9_4 = f11_3_t1 - f11_1_t8 - wd11_0;
-    store(&a[1606], f11_9_4.store());
-    let wd12_t7 = L::load(cpu, load(&a[1491]));
-    let n5295 = L::load(cpu, load(&a[1446]));
+    store(&a[1814], f11_9_4.store());
+    let wd12_t7 = L::load(cpu, load(&a[1699]));
+    let n5295 = L::load(cpu, load(&a[1654]));
     let f12_7_5 = wd12_t7 + n5295;
-    store(&a[1607], f12_7_5.store());
-    let f12_5_t1 = L::load(cpu, load(&a[1470]));
-    let f12_4_t2 = L::load(cpu, load(&a[1467]));
-    let f12_4_t3 = L::load(cpu, load(&a[1468]));
+    store(&a[1815], f12_7_5.store());
+    let f12_5_t1 = L::load(cpu, load(&a[1678]));
+    let f12_4_t2 = L::load(cpu, load(&a[1675]));
+    let f12_4_t3 = L::load(cpu, load(&a[1676]));
     let f12_9_5 = f12_5_t1 + (f12_4_t3 - f12_4_t2);
-    store(&a[1608], f12_9_5.store());
-    let a12_9 = L::load(cpu, load(&a[322]));
-    let f12_4_1 = L::load(cpu, load(&a[1500]));
-    let a12_8 = L::load(cpu, load(&a[321]));
-    let a12_7 = L::load(cpu, load(&a[320]));
-    let f12_8_0 = L::load(cpu, load(&a[1575]));
-    let a12_10 = L::load(cpu, load(&a[323]));
+    store(&a[1816], f12_9_5.store());
+    let a12_9 = L::load(cpu, load(&a[466]));
+    let f12_4_1 = L::load(cpu, load(&a[1708]));
+    let a12_8 = L::load(cpu, load(&a[465]));
+    let a12_7 = L::load(cpu, load(&a[464]));
+    let f12_8_0 = L::load(cpu, load(&a[1783]));
+    let a12_10 = L::load(cpu, load(&a[467]));
     let F12_5 = a12_10
         .madd(f12_8_0, a12_9.madd(f12_9_5, a12_8.madd(f12_4_1, a12_7 * f12_7_5)));
-    let F12_4 = L::load(cpu, load(&a[1519]));
-    let X12_01 = L::load(cpu, load(&a[835]));
-    let F12_3 = L::load(cpu, load(&a[1518]));
-    let X12_00 = L::load(cpu, load(&a[836]));
-    let f11_10_3 = L::load(cpu, load(&a[1555]));
-    let a11_10 = L::load(cpu, load(&a[313]));
-    let a11_9 = L::load(cpu, load(&a[312]));
-    let a11_8 = L::load(cpu, load(&a[311]));
-    let n5592 = L::load(cpu, load(&a[1556]));
+    let F12_4 = L::load(cpu, load(&a[1727]));
+    let X12_01 = L::load(cpu, load(&a[1043]));
+    let F12_3 = L::load(cpu, load(&a[1726]));
+    let X12_00 = L::load(cpu, load(&a[1044]));
+    let f11_10_3 = L::load(cpu, load(&a[1763]));
+    let a11_10 = L::load(cpu, load(&a[457]));
+    let a11_9 = L::load(cpu, load(&a[456]));
+    let a11_8 = L::load(cpu, load(&a[455]));
+    let n5592 = L::load(cpu, load(&a[1764]));
     let F11_3 = (-X12_01).madd(F12_4, X12_00 * F12_3)
         + (a11_10.madd(f11_10_3, a11_9.madd(f11_9_3, a11_8.madd(f11_8_3, n5592))));
-    let f11_7_2 = L::load(cpu, load(&a[1549]));
-    let f11_8_4 = L::load(cpu, load(&a[1550]));
-    let n5593 = L::load(cpu, load(&a[1521]));
+    let f11_7_2 = L::load(cpu, load(&a[1757]));
+    let f11_8_4 = L::load(cpu, load(&a[1758]));
+    let n5593 = L::load(cpu, load(&a[1729]));
     let F11_4 = X12_00.madd(F12_4, X12_01 * F12_3)
         + (a11_10.madd(f11_7_2, a11_9.madd(f11_9_4, a11_8.madd(f11_8_4, n5593))));
-    let f11_8_0 = L::load(cpu, load(&a[1573]));
-    let f11_9_5 = L::load(cpu, load(&a[1552]));
-    let a11_7 = L::load(cpu, load(&a[310]));
+    let f11_8_0 = L::load(cpu, load(&a[1781]));
+    let f11_9_5 = L::load(cpu, load(&a[1760]));
+    let a11_7 = L::load(cpu, load(&a[454]));
     let F11_5 = F12_5
         + (a11_10
             .madd(f11_8_0, a11_9.madd(f11_9_5, a11_8.madd(f11_8_5, a11_7 * f11_7_5))));
-    let X11_01 = L::load(cpu, load(&a[819]));
+    let X11_01 = L::load(cpu, load(&a[1027]));
     let tau11_t1 = X11_01 * F11_3;
-    store(&a[1609], tau11_t1.store());
-    let X11_00 = L::load(cpu, load(&a[820]));
+    store(&a[1817], tau11_t1.store());
+    let X11_00 = L::load(cpu, load(&a[1028]));
     let tau11_t2 = X11_00 * F11_5;
-    store(&a[1610], tau11_t2.store());
+    store(&a[1818], tau11_t2.store());
     let tau11_t3 = X11_00 * F11_3;
-    store(&a[1611], tau11_t3.store());
+    store(&a[1819], tau11_t3.store());
     let tau11_t4 = X11_01 * F11_5;
-    store(&a[1612], tau11_t4.store());
+    store(&a[1820], tau11_t4.store());
     let n5659 = tau11_t1 + tau11_t2;
-    store(&a[1613], n5659.store());
-    let f10_9_2 = L::load(cpu, load(&a[1352]));
-    let a10_8 = L::load(cpu, load(&a[301]));
-    let f10_7_1 = L::load(cpu, load(&a[1537]));
-    let a10_7 = L::load(cpu, load(&a[300]));
-    let f10_6_1 = L::load(cpu, load(&a[1345]));
-    let a10_6 = L::load(cpu, load(&a[299]));
-    let f10_5_1 = L::load(cpu, load(&a[1341]));
-    let a10_5 = L::load(cpu, load(&a[298]));
-    let a10_4 = L::load(cpu, load(&a[297]));
-    let f10_3_1 = L::load(cpu, load(&a[1337]));
-    let a10_3 = L::load(cpu, load(&a[296]));
-    let f10_2_1 = L::load(cpu, load(&a[1336]));
-    let a10_2 = L::load(cpu, load(&a[295]));
-    let a10_1 = L::load(cpu, load(&a[294]));
-    let f10_9_1 = L::load(cpu, load(&a[1542]));
-    let a10_9 = L::load(cpu, load(&a[302]));
+    store(&a[1821], n5659.store());
+    let f10_9_2 = L::load(cpu, load(&a[1560]));
+    let a10_8 = L::load(cpu, load(&a[433]));
+    let f10_7_1 = L::load(cpu, load(&a[1745]));
+    let a10_7 = L::load(cpu, load(&a[432]));
+    let f10_6_1 = L::load(cpu, load(&a[1553]));
+    let a10_6 = L::load(cpu, load(&a[431]));
+    let f10_5_1 = L::load(cpu, load(&a[1549]));
+    let a10_5 = L::load(cpu, load(&a[430]));
+    let a10_4 = L::load(cpu, load(&a[429]));
+    let f10_3_1 = L::load(cpu, load(&a[1545]));
+    let a10_3 = L::load(cpu, load(&a[428]));
+    let f10_2_1 = L::load(cpu, load(&a[1544]));
+    let a10_2 = L::load(cpu, load(&a[427]));
+    let a10_1 = L::load(cpu, load(&a[426]));
+    let f10_9_1 = L::load(cpu, load(&a[1750]));
+    let a10_9 = L::load(cpu, load(&a[434]));
     let n5727 = a10_9
         .madd(
             f10_9_1,
@@ -5398,34 +5399,34 @@ fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1614], n5727.store());
-    let a10_10 = L::load(cpu, load(&a[303]));
-    let f10_9_3 = L::load(cpu, load(&a[1358]));
-    let f10_8_3 = L::load(cpu, load(&a[1355]));
-    let f10_7_3 = L::load(cpu, load(&a[1347]));
+    store(&a[1822], n5727.store());
+    let a10_10 = L::load(cpu, load(&a[435]));
+    let f10_9_3 = L::load(cpu, load(&a[1566]));
+    let f10_8_3 = L::load(cpu, load(&a[1563]));
+    let f10_7_3 = L::load(cpu, load(&a[1555]));
     let F10_3 = tau11_t3 - tau11_t4
         + (a10_10
             .madd(f10_9_1, a10_9.madd(f10_9_3, a10_8.madd(f10_8_3, a10_7 * f10_7_3))));
-    let f10_8_0 = L::load(cpu, load(&a[1539]));
-    let f10_9_5 = L::load(cpu, load(&a[1356]));
-    let f10_7_5 = L::load(cpu, load(&a[1351]));
+    let f10_8_0 = L::load(cpu, load(&a[1747]));
+    let f10_9_5 = L::load(cpu, load(&a[1564]));
+    let f10_7_5 = L::load(cpu, load(&a[1559]));
     let F10_5 = a10_10
         .madd(f10_8_0, a10_9.madd(f10_9_5, a10_8.madd(f10_4_1, a10_7 * f10_7_5)))
         - F11_4;
-    let X10_01 = L::load(cpu, load(&a[806]));
+    let X10_01 = L::load(cpu, load(&a[1014]));
     let tau10_t1 = X10_01 * F10_3;
-    store(&a[1615], tau10_t1.store());
-    let X10_00 = L::load(cpu, load(&a[807]));
+    store(&a[1823], tau10_t1.store());
+    let X10_00 = L::load(cpu, load(&a[1015]));
     let tau10_t2 = X10_00 * F10_5;
-    store(&a[1616], tau10_t2.store());
+    store(&a[1824], tau10_t2.store());
     let tau10_t3 = X10_00 * F10_3;
-    store(&a[1617], tau10_t3.store());
+    store(&a[1825], tau10_t3.store());
     let tau10_t4 = X10_01 * F10_5;
-    store(&a[1618], tau10_t4.store());
+    store(&a[1826], tau10_t4.store());
     let n5766 = tau10_t3 + tau10_t4;
-    store(&a[1619], n5766.store());
+    store(&a[1827], n5766.store());
     let n5768 = tau10_t1 - tau10_t2;
-    store(&a[1620], n5768.store());
+    store(&a[1828], n5768.store());
 }
 /// Task 33 `adot_9^8..10,10^1..10+…`: 122 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
@@ -5442,19 +5443,19 @@ fn task_33_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f9_8_5 = L::load(cpu, load(&a[1383]));
-    let e9_5 = L::load(cpu, load(&a[1218]));
-    let f9_8_4 = L::load(cpu, load(&a[1380]));
-    let e9_4 = L::load(cpu, load(&a[1378]));
-    let f9_8_3 = L::load(cpu, load(&a[1382]));
-    let e9_3 = L::load(cpu, load(&a[1377]));
-    let f9_8_2 = L::load(cpu, load(&a[1381]));
-    let e9_2 = L::load(cpu, load(&a[1376]));
-    let f9_8_1 = L::load(cpu, load(&a[1248]));
-    let e9_1 = L::load(cpu, load(&a[798]));
-    let f9_8_0 = L::load(cpu, load(&a[1379]));
-    let e9_0 = L::load(cpu, load(&a[797]));
-    let p9_8 = L::load(cpu, load(&a[171]));
+    let f9_8_5 = L::load(cpu, load(&a[1591]));
+    let e9_5 = L::load(cpu, load(&a[1426]));
+    let f9_8_4 = L::load(cpu, load(&a[1588]));
+    let e9_4 = L::load(cpu, load(&a[1586]));
+    let f9_8_3 = L::load(cpu, load(&a[1590]));
+    let e9_3 = L::load(cpu, load(&a[1585]));
+    let f9_8_2 = L::load(cpu, load(&a[1589]));
+    let e9_2 = L::load(cpu, load(&a[1584]));
+    let f9_8_1 = L::load(cpu, load(&a[1456]));
+    let e9_1 = L::load(cpu, load(&a[1006]));
+    let f9_8_0 = L::load(cpu, load(&a[1587]));
+    let e9_0 = L::load(cpu, load(&a[1005]));
+    let p9_8 = L::load(cpu, load(&a[235]));
     let adot9_8 = -(p9_8
         * (e9_5
             .madd(
@@ -5469,85 +5470,85 @@ fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             )));
-    store(&a[423], adot9_8.store());
-    let f9_9_5 = L::load(cpu, load(&a[1384]));
-    let f9_9_4 = L::load(cpu, load(&a[1387]));
-    let f9_9_3 = L::load(cpu, load(&a[1386]));
-    let f9_9_1 = L::load(cpu, load(&a[1385]));
-    let f9_9_0 = L::load(cpu, load(&a[1286]));
-    let p9_9 = L::load(cpu, load(&a[172]));
+    store(&a[617], adot9_8.store());
+    let f9_9_5 = L::load(cpu, load(&a[1592]));
+    let f9_9_4 = L::load(cpu, load(&a[1595]));
+    let f9_9_3 = L::load(cpu, load(&a[1594]));
+    let f9_9_1 = L::load(cpu, load(&a[1593]));
+    let f9_9_0 = L::load(cpu, load(&a[1494]));
+    let p9_9 = L::load(cpu, load(&a[236]));
     let adot9_9 = -(p9_9
         * (e9_5
             .madd(
                 f9_9_5,
                 e9_4.madd(f9_9_4, e9_3.madd(f9_9_3, e9_1.madd(f9_9_1, e9_0 * f9_9_0))),
             )));
-    store(&a[424], adot9_9.store());
-    let f9_7_2 = L::load(cpu, load(&a[1285]));
-    let f9_10_3 = L::load(cpu, load(&a[1389]));
-    let f9_10_2 = L::load(cpu, load(&a[1388]));
-    let p9_10 = L::load(cpu, load(&a[173]));
+    store(&a[618], adot9_9.store());
+    let f9_7_2 = L::load(cpu, load(&a[1493]));
+    let f9_10_3 = L::load(cpu, load(&a[1597]));
+    let f9_10_2 = L::load(cpu, load(&a[1596]));
+    let p9_10 = L::load(cpu, load(&a[237]));
     let adot9_10 = -(p9_10
         * (e9_5.madd(f9_8_0, e9_4.madd(f9_7_2, e9_3.madd(f9_10_3, e9_2 * f9_10_2)))));
-    store(&a[425], adot9_10.store());
-    let v10_1 = L::load(cpu, load(&a[808]));
-    let w10_1 = L::load(cpu, load(&a[813]));
+    store(&a[619], adot9_10.store());
+    let v10_1 = L::load(cpu, load(&a[1016]));
+    let w10_1 = L::load(cpu, load(&a[1021]));
     let e10_1 = v10_1 - w10_1;
-    let v10_2 = L::load(cpu, load(&a[810]));
-    let w10_2 = L::load(cpu, load(&a[815]));
+    let v10_2 = L::load(cpu, load(&a[1018]));
+    let w10_2 = L::load(cpu, load(&a[1023]));
     let e10_2 = v10_2 - w10_2;
-    let v10_3 = L::load(cpu, load(&a[898]));
-    let w10_3 = L::load(cpu, load(&a[901]));
+    let v10_3 = L::load(cpu, load(&a[1106]));
+    let w10_3 = L::load(cpu, load(&a[1109]));
     let e10_3 = v10_3 - w10_3;
-    let v10_5 = L::load(cpu, load(&a[1328]));
-    let w10_5 = L::load(cpu, load(&a[1252]));
+    let v10_5 = L::load(cpu, load(&a[1536]));
+    let w10_5 = L::load(cpu, load(&a[1460]));
     let e10_5 = v10_5 - w10_5;
-    let f10_2_2 = L::load(cpu, load(&a[1536]));
+    let f10_2_2 = L::load(cpu, load(&a[1744]));
     let adot10_1_t1 = e10_2 * f10_2_2;
-    let f10_1_1 = L::load(cpu, load(&a[1600]));
-    let f10_1_0 = L::load(cpu, load(&a[1334]));
-    let e10_0 = L::load(cpu, load(&a[1253]));
-    let p10_1 = L::load(cpu, load(&a[174]));
+    let f10_1_1 = L::load(cpu, load(&a[1808]));
+    let f10_1_0 = L::load(cpu, load(&a[1542]));
+    let e10_0 = L::load(cpu, load(&a[1461]));
+    let p10_1 = L::load(cpu, load(&a[238]));
     let adot10_1 = -(p10_1 * (e10_1.madd(f10_1_1, e10_0 * f10_1_0) - adot10_1_t1));
-    store(&a[426], adot10_1.store());
-    let f10_3_0 = L::load(cpu, load(&a[1335]));
+    store(&a[620], adot10_1.store());
+    let f10_3_0 = L::load(cpu, load(&a[1543]));
     let adot10_2_t1 = e10_0 * f10_3_0;
-    let f10_2_1 = L::load(cpu, load(&a[1336]));
-    let p10_2 = L::load(cpu, load(&a[175]));
+    let f10_2_1 = L::load(cpu, load(&a[1544]));
+    let p10_2 = L::load(cpu, load(&a[239]));
     let adot10_2 = -(p10_2 * (adot10_1_t1 + (e10_1.madd(f10_2_1, -adot10_2_t1))));
-    store(&a[427], adot10_2.store());
-    let f10_3_2 = L::load(cpu, load(&a[1338]));
-    let f10_3_1 = L::load(cpu, load(&a[1337]));
-    let p10_3 = L::load(cpu, load(&a[176]));
+    store(&a[621], adot10_2.store());
+    let f10_3_2 = L::load(cpu, load(&a[1546]));
+    let f10_3_1 = L::load(cpu, load(&a[1545]));
+    let p10_3 = L::load(cpu, load(&a[240]));
     let adot10_3 = -(p10_3 * (e10_2.madd(f10_3_2, e10_1.madd(f10_3_1, adot10_2_t1))));
-    store(&a[428], adot10_3.store());
-    let f10_4_2 = L::load(cpu, load(&a[1339]));
-    let f10_4_1 = L::load(cpu, load(&a[1601]));
-    let f10_4_0 = L::load(cpu, load(&a[1340]));
-    let p10_4 = L::load(cpu, load(&a[177]));
+    store(&a[622], adot10_3.store());
+    let f10_4_2 = L::load(cpu, load(&a[1547]));
+    let f10_4_1 = L::load(cpu, load(&a[1809]));
+    let f10_4_0 = L::load(cpu, load(&a[1548]));
+    let p10_4 = L::load(cpu, load(&a[241]));
     let adot10_4 = -(p10_4
         * (e10_2.madd(f10_4_2, e10_1.madd(f10_4_1, e10_0 * f10_4_0))));
-    store(&a[429], adot10_4.store());
-    let f10_5_2 = L::load(cpu, load(&a[1343]));
-    let f10_5_1 = L::load(cpu, load(&a[1341]));
-    let f10_5_0 = L::load(cpu, load(&a[1342]));
-    let p10_5 = L::load(cpu, load(&a[178]));
+    store(&a[623], adot10_4.store());
+    let f10_5_2 = L::load(cpu, load(&a[1551]));
+    let f10_5_1 = L::load(cpu, load(&a[1549]));
+    let f10_5_0 = L::load(cpu, load(&a[1550]));
+    let p10_5 = L::load(cpu, load(&a[242]));
     let adot10_5 = -(p10_5
         * (e10_2.madd(f10_5_2, e10_1.madd(f10_5_1, e10_0 * f10_5_0))));
-    store(&a[430], adot10_5.store());
-    let f10_6_2 = L::load(cpu, load(&a[1346]));
-    let f10_6_1 = L::load(cpu, load(&a[1345]));
-    let f10_6_0 = L::load(cpu, load(&a[1344]));
-    let p10_6 = L::load(cpu, load(&a[179]));
+    store(&a[624], adot10_5.store());
+    let f10_6_2 = L::load(cpu, load(&a[1554]));
+    let f10_6_1 = L::load(cpu, load(&a[1553]));
+    let f10_6_0 = L::load(cpu, load(&a[1552]));
+    let p10_6 = L::load(cpu, load(&a[243]));
     let adot10_6 = -(p10_6
         * (e10_2.madd(f10_6_2, e10_1.madd(f10_6_1, e10_0 * f10_6_0))));
-    store(&a[431], adot10_6.store());
-    let f10_7_5 = L::load(cpu, load(&a[1351]));
-    let f10_7_4 = L::load(cpu, load(&a[1350]));
-    let f10_7_3 = L::load(cpu, load(&a[1347]));
-    let f10_7_2 = L::load(cpu, load(&a[1538]));
-    let f10_7_1 = L::load(cpu, load(&a[1537]));
-    let p10_7 = L::load(cpu, load(&a[180]));
+    store(&a[625], adot10_6.store());
+    let f10_7_5 = L::load(cpu, load(&a[1559]));
+    let f10_7_4 = L::load(cpu, load(&a[1558]));
+    let f10_7_3 = L::load(cpu, load(&a[1555]));
+    let f10_7_2 = L::load(cpu, load(&a[1746]));
+    let f10_7_1 = L::load(cpu, load(&a[1745]));
+    let p10_7 = L::load(cpu, load(&a[244]));
     let adot10_7 = -(p10_7
         * (e10_5
             .madd(
@@ -5558,13 +5559,13 @@ fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         e10_3.madd(f10_7_3, e10_2.madd(f10_7_2, e10_1 * f10_7_1)),
                     ),
             )));
-    store(&a[432], adot10_7.store());
-    let f10_8_4 = L::load(cpu, load(&a[1353]));
-    let f10_8_3 = L::load(cpu, load(&a[1355]));
-    let f10_8_2 = L::load(cpu, load(&a[1540]));
-    let f10_9_2 = L::load(cpu, load(&a[1352]));
-    let f10_8_0 = L::load(cpu, load(&a[1539]));
-    let p10_8 = L::load(cpu, load(&a[181]));
+    store(&a[626], adot10_7.store());
+    let f10_8_4 = L::load(cpu, load(&a[1561]));
+    let f10_8_3 = L::load(cpu, load(&a[1563]));
+    let f10_8_2 = L::load(cpu, load(&a[1748]));
+    let f10_9_2 = L::load(cpu, load(&a[1560]));
+    let f10_8_0 = L::load(cpu, load(&a[1747]));
+    let p10_8 = L::load(cpu, load(&a[245]));
     let adot10_8 = -(p10_8
         * (e10_5
             .madd(
@@ -5579,13 +5580,13 @@ fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             )));
-    store(&a[433], adot10_8.store());
-    let f10_9_5 = L::load(cpu, load(&a[1356]));
-    let f10_9_4 = L::load(cpu, load(&a[1359]));
-    let f10_9_3 = L::load(cpu, load(&a[1358]));
-    let f10_9_t2 = L::load(cpu, load(&a[1541]));
-    let f10_9_1 = L::load(cpu, load(&a[1542]));
-    let p10_9 = L::load(cpu, load(&a[182]));
+    store(&a[627], adot10_8.store());
+    let f10_9_5 = L::load(cpu, load(&a[1564]));
+    let f10_9_4 = L::load(cpu, load(&a[1567]));
+    let f10_9_3 = L::load(cpu, load(&a[1566]));
+    let f10_9_t2 = L::load(cpu, load(&a[1749]));
+    let f10_9_1 = L::load(cpu, load(&a[1750]));
+    let p10_9 = L::load(cpu, load(&a[246]));
     let adot10_9 = -(p10_9
         * (e10_5
             .madd(
@@ -5601,13 +5602,13 @@ fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             )));
-    store(&a[434], adot10_9.store());
-    let f10_10_4 = L::load(cpu, load(&a[1390]));
-    let n4544 = L::load(cpu, load(&a[1267]));
-    let p10_10 = L::load(cpu, load(&a[183]));
+    store(&a[628], adot10_9.store());
+    let f10_10_4 = L::load(cpu, load(&a[1598]));
+    let n4544 = L::load(cpu, load(&a[1475]));
+    let p10_10 = L::load(cpu, load(&a[247]));
     let adot10_10 = -(p10_10
         * (e10_5.madd(f10_8_0, e9_5.madd(f10_10_4, e10_3.madd(f10_9_1, n4544)))));
-    store(&a[435], adot10_10.store());
+    store(&a[629], adot10_10.store());
 }
 /// Task 34 `adot_11^1..10,12^1..10+…`: 183 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
@@ -5624,64 +5625,64 @@ fn task_34_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w11_t1 = L::load(cpu, load(&a[1408]));
-    let v11_t1 = L::load(cpu, load(&a[821]));
+    let w11_t1 = L::load(cpu, load(&a[1616]));
+    let v11_t1 = L::load(cpu, load(&a[1029]));
     let e11_1 = w11_t1 - v11_t1;
-    let v11_3 = L::load(cpu, load(&a[1268]));
-    let w11_3 = L::load(cpu, load(&a[1456]));
+    let v11_3 = L::load(cpu, load(&a[1476]));
+    let w11_3 = L::load(cpu, load(&a[1664]));
     let e11_3 = v11_3 - w11_3;
-    let v11_4 = L::load(cpu, load(&a[902]));
-    let w11_4 = L::load(cpu, load(&a[1257]));
+    let v11_4 = L::load(cpu, load(&a[1110]));
+    let w11_4 = L::load(cpu, load(&a[1465]));
     let e11_4 = v11_4 - w11_4;
-    let f11_1_1 = L::load(cpu, load(&a[1568]));
+    let f11_1_1 = L::load(cpu, load(&a[1776]));
     let adot11_1_t1 = e11_1 * f11_1_1;
-    let f11_1_2 = L::load(cpu, load(&a[1420]));
-    let e11_2 = L::load(cpu, load(&a[833]));
-    let f11_1_0 = L::load(cpu, load(&a[1458]));
-    let e11_0 = L::load(cpu, load(&a[832]));
-    let p11_1 = L::load(cpu, load(&a[184]));
+    let f11_1_2 = L::load(cpu, load(&a[1628]));
+    let e11_2 = L::load(cpu, load(&a[1041]));
+    let f11_1_0 = L::load(cpu, load(&a[1666]));
+    let e11_0 = L::load(cpu, load(&a[1040]));
+    let p11_1 = L::load(cpu, load(&a[260]));
     let adot11_1 = -(p11_1 * (e11_2.madd(f11_1_2, e11_0.madd(f11_1_0, adot11_1_t1))));
-    store(&a[436], adot11_1.store());
-    let f11_2_2 = L::load(cpu, load(&a[1422]));
-    let f11_2_1 = L::load(cpu, load(&a[1569]));
-    let f11_2_0 = L::load(cpu, load(&a[1421]));
-    let p11_2 = L::load(cpu, load(&a[185]));
+    store(&a[642], adot11_1.store());
+    let f11_2_2 = L::load(cpu, load(&a[1630]));
+    let f11_2_1 = L::load(cpu, load(&a[1777]));
+    let f11_2_0 = L::load(cpu, load(&a[1629]));
+    let p11_2 = L::load(cpu, load(&a[261]));
     let adot11_2 = -(p11_2
         * (e11_2.madd(f11_2_2, e11_1.madd(f11_2_1, e11_0 * f11_2_0))));
-    store(&a[437], adot11_2.store());
-    let f11_3_2 = L::load(cpu, load(&a[1488]));
-    let f11_3_0 = L::load(cpu, load(&a[1459]));
-    let p11_3 = L::load(cpu, load(&a[186]));
+    store(&a[643], adot11_2.store());
+    let f11_3_2 = L::load(cpu, load(&a[1696]));
+    let f11_3_0 = L::load(cpu, load(&a[1667]));
+    let p11_3 = L::load(cpu, load(&a[262]));
     let adot11_3 = -(p11_3 * (e11_2.madd(f11_3_2, e11_0.madd(f11_3_0, -adot11_1_t1))));
-    store(&a[438], adot11_3.store());
-    let f11_4_2 = L::load(cpu, load(&a[1584]));
-    let f11_4_1 = L::load(cpu, load(&a[1571]));
-    let f11_4_0 = L::load(cpu, load(&a[1585]));
-    let p11_4 = L::load(cpu, load(&a[187]));
+    store(&a[644], adot11_3.store());
+    let f11_4_2 = L::load(cpu, load(&a[1792]));
+    let f11_4_1 = L::load(cpu, load(&a[1779]));
+    let f11_4_0 = L::load(cpu, load(&a[1793]));
+    let p11_4 = L::load(cpu, load(&a[263]));
     let adot11_4 = -(p11_4
         * (e11_2.madd(f11_4_2, e11_1.madd(f11_4_1, e11_0 * f11_4_0))));
-    store(&a[439], adot11_4.store());
-    let f11_5_2 = L::load(cpu, load(&a[1460]));
-    let f11_5_1 = L::load(cpu, load(&a[1586]));
-    let f11_5_0 = L::load(cpu, load(&a[1489]));
-    let p11_5 = L::load(cpu, load(&a[188]));
+    store(&a[645], adot11_4.store());
+    let f11_5_2 = L::load(cpu, load(&a[1668]));
+    let f11_5_1 = L::load(cpu, load(&a[1794]));
+    let f11_5_0 = L::load(cpu, load(&a[1697]));
+    let p11_5 = L::load(cpu, load(&a[264]));
     let adot11_5 = -(p11_5
         * (e11_2.madd(f11_5_2, e11_1.madd(f11_5_1, e11_0 * f11_5_0))));
-    store(&a[440], adot11_5.store());
-    let f11_6_2 = L::load(cpu, load(&a[1572]));
-    let f11_6_1 = L::load(cpu, load(&a[1490]));
-    let f11_6_0 = L::load(cpu, load(&a[1546]));
-    let p11_6 = L::load(cpu, load(&a[189]));
+    store(&a[646], adot11_5.store());
+    let f11_6_2 = L::load(cpu, load(&a[1780]));
+    let f11_6_1 = L::load(cpu, load(&a[1698]));
+    let f11_6_0 = L::load(cpu, load(&a[1754]));
+    let p11_6 = L::load(cpu, load(&a[265]));
     let adot11_6 = -(p11_6
         * (e11_2.madd(f11_6_2, e11_1.madd(f11_6_1, e11_0 * f11_6_0))));
-    store(&a[441], adot11_6.store());
-    let f11_7_5 = L::load(cpu, load(&a[1602]));
-    let e11_5 = L::load(cpu, load(&a[1409]));
-    let f11_7_3 = L::load(cpu, load(&a[1548]));
-    let f11_8_0 = L::load(cpu, load(&a[1573]));
-    let f11_8_1 = L::load(cpu, load(&a[1547]));
-    let f11_7_2 = L::load(cpu, load(&a[1549]));
-    let p11_7 = L::load(cpu, load(&a[190]));
+    store(&a[647], adot11_6.store());
+    let f11_7_5 = L::load(cpu, load(&a[1810]));
+    let e11_5 = L::load(cpu, load(&a[1617]));
+    let f11_7_3 = L::load(cpu, load(&a[1756]));
+    let f11_8_0 = L::load(cpu, load(&a[1781]));
+    let f11_8_1 = L::load(cpu, load(&a[1755]));
+    let f11_7_2 = L::load(cpu, load(&a[1757]));
+    let p11_7 = L::load(cpu, load(&a[266]));
     let adot11_7 = -(p11_7
         * (e11_5
             .madd(
@@ -5696,12 +5697,12 @@ fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             )));
-    store(&a[442], adot11_7.store());
-    let f11_8_5 = L::load(cpu, load(&a[1604]));
-    let f11_8_4 = L::load(cpu, load(&a[1550]));
-    let f11_8_3 = L::load(cpu, load(&a[1603]));
-    let f11_8_2 = L::load(cpu, load(&a[1551]));
-    let p11_8 = L::load(cpu, load(&a[191]));
+    store(&a[648], adot11_7.store());
+    let f11_8_5 = L::load(cpu, load(&a[1812]));
+    let f11_8_4 = L::load(cpu, load(&a[1758]));
+    let f11_8_3 = L::load(cpu, load(&a[1811]));
+    let f11_8_2 = L::load(cpu, load(&a[1759]));
+    let p11_8 = L::load(cpu, load(&a[267]));
     let adot11_8 = -(p11_8
         * (e11_5
             .madd(
@@ -5716,13 +5717,13 @@ fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             )));
-    store(&a[443], adot11_8.store());
-    let f11_9_5 = L::load(cpu, load(&a[1552]));
-    let f11_9_4 = L::load(cpu, load(&a[1606]));
-    let f11_9_3 = L::load(cpu, load(&a[1605]));
-    let f11_9_1 = L::load(cpu, load(&a[1554]));
-    let f11_9_0 = L::load(cpu, load(&a[1553]));
-    let p11_9 = L::load(cpu, load(&a[192]));
+    store(&a[649], adot11_8.store());
+    let f11_9_5 = L::load(cpu, load(&a[1760]));
+    let f11_9_4 = L::load(cpu, load(&a[1814]));
+    let f11_9_3 = L::load(cpu, load(&a[1813]));
+    let f11_9_1 = L::load(cpu, load(&a[1762]));
+    let f11_9_0 = L::load(cpu, load(&a[1761]));
+    let p11_9 = L::load(cpu, load(&a[268]));
     let adot11_9 = -(p11_9
         * (e11_5
             .madd(
@@ -5733,76 +5734,76 @@ fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         e11_3.madd(f11_9_3, e11_1.madd(f11_9_1, e11_0 * f11_9_0)),
                     ),
             )));
-    store(&a[444], adot11_9.store());
-    let f11_10_3 = L::load(cpu, load(&a[1555]));
-    let f11_10_2 = L::load(cpu, load(&a[1461]));
-    let p11_10 = L::load(cpu, load(&a[193]));
+    store(&a[650], adot11_9.store());
+    let f11_10_3 = L::load(cpu, load(&a[1763]));
+    let f11_10_2 = L::load(cpu, load(&a[1669]));
+    let p11_10 = L::load(cpu, load(&a[269]));
     let adot11_10 = -(p11_10
         * (e11_5
             .madd(
                 f11_8_0,
                 e11_4.madd(f11_7_2, e11_3.madd(f11_10_3, e11_2 * f11_10_2)),
             )));
-    store(&a[445], adot11_10.store());
-    let X12_00 = L::load(cpu, load(&a[836]));
-    let X12_01 = L::load(cpu, load(&a[835]));
+    store(&a[651], adot11_10.store());
+    let X12_00 = L::load(cpu, load(&a[1044]));
+    let X12_01 = L::load(cpu, load(&a[1043]));
     let w12_3 = w11_4.madd(X12_01, w11_3 * X12_00);
-    let v12_3 = L::load(cpu, load(&a[1462]));
+    let v12_3 = L::load(cpu, load(&a[1670]));
     let e12_3 = v12_3 - w12_3;
-    let v12_4 = L::load(cpu, load(&a[1463]));
-    let w12_4 = L::load(cpu, load(&a[1464]));
+    let v12_4 = L::load(cpu, load(&a[1671]));
+    let w12_4 = L::load(cpu, load(&a[1672]));
     let e12_4 = v12_4 - w12_4;
-    let f12_1_2 = L::load(cpu, load(&a[1492]));
-    let e12_2 = L::load(cpu, load(&a[841]));
-    let f12_1_1 = L::load(cpu, load(&a[1444]));
-    let e12_1 = L::load(cpu, load(&a[1432]));
-    let f12_1_0 = L::load(cpu, load(&a[1493]));
-    let e12_0 = L::load(cpu, load(&a[1431]));
-    let p12_1 = L::load(cpu, load(&a[194]));
+    let f12_1_2 = L::load(cpu, load(&a[1700]));
+    let e12_2 = L::load(cpu, load(&a[1049]));
+    let f12_1_1 = L::load(cpu, load(&a[1652]));
+    let e12_1 = L::load(cpu, load(&a[1640]));
+    let f12_1_0 = L::load(cpu, load(&a[1701]));
+    let e12_0 = L::load(cpu, load(&a[1639]));
+    let p12_1 = L::load(cpu, load(&a[270]));
     let adot12_1 = -(p12_1
         * (e12_2.madd(f12_1_2, e12_1.madd(f12_1_1, e12_0 * f12_1_0))));
-    store(&a[446], adot12_1.store());
-    let f12_2_2 = L::load(cpu, load(&a[1495]));
-    let f12_2_1 = L::load(cpu, load(&a[1496]));
-    let f12_2_0 = L::load(cpu, load(&a[1494]));
-    let p12_2 = L::load(cpu, load(&a[195]));
+    store(&a[652], adot12_1.store());
+    let f12_2_2 = L::load(cpu, load(&a[1703]));
+    let f12_2_1 = L::load(cpu, load(&a[1704]));
+    let f12_2_0 = L::load(cpu, load(&a[1702]));
+    let p12_2 = L::load(cpu, load(&a[271]));
     let adot12_2 = -(p12_2
         * (e12_2.madd(f12_2_2, e12_1.madd(f12_2_1, e12_0 * f12_2_0))));
-    store(&a[447], adot12_2.store());
-    let f12_3_2 = L::load(cpu, load(&a[1498]));
-    let f12_3_1 = L::load(cpu, load(&a[1445]));
-    let f12_3_0 = L::load(cpu, load(&a[1497]));
-    let p12_3 = L::load(cpu, load(&a[196]));
+    store(&a[653], adot12_2.store());
+    let f12_3_2 = L::load(cpu, load(&a[1706]));
+    let f12_3_1 = L::load(cpu, load(&a[1653]));
+    let f12_3_0 = L::load(cpu, load(&a[1705]));
+    let p12_3 = L::load(cpu, load(&a[272]));
     let adot12_3 = -(p12_3
         * (e12_2.madd(f12_3_2, e12_1.madd(f12_3_1, e12_0 * f12_3_0))));
-    store(&a[448], adot12_3.store());
-    let f12_4_2 = L::load(cpu, load(&a[1469]));
-    let f12_4_1 = L::load(cpu, load(&a[1500]));
-    let f12_4_0 = L::load(cpu, load(&a[1499]));
-    let p12_4 = L::load(cpu, load(&a[197]));
+    store(&a[654], adot12_3.store());
+    let f12_4_2 = L::load(cpu, load(&a[1677]));
+    let f12_4_1 = L::load(cpu, load(&a[1708]));
+    let f12_4_0 = L::load(cpu, load(&a[1707]));
+    let p12_4 = L::load(cpu, load(&a[273]));
     let adot12_4 = -(p12_4
         * (e12_2.madd(f12_4_2, e12_1.madd(f12_4_1, e12_0 * f12_4_0))));
-    store(&a[449], adot12_4.store());
-    let f12_5_2 = L::load(cpu, load(&a[1502]));
-    let f12_5_1 = L::load(cpu, load(&a[1471]));
-    let f12_5_0 = L::load(cpu, load(&a[1501]));
-    let p12_5 = L::load(cpu, load(&a[198]));
+    store(&a[655], adot12_4.store());
+    let f12_5_2 = L::load(cpu, load(&a[1710]));
+    let f12_5_1 = L::load(cpu, load(&a[1679]));
+    let f12_5_0 = L::load(cpu, load(&a[1709]));
+    let p12_5 = L::load(cpu, load(&a[274]));
     let adot12_5 = -(p12_5
         * (e12_2.madd(f12_5_2, e12_1.madd(f12_5_1, e12_0 * f12_5_0))));
-    store(&a[450], adot12_5.store());
-    let f12_6_2 = L::load(cpu, load(&a[1504]));
-    let f12_6_1 = L::load(cpu, load(&a[1503]));
-    let f12_6_0 = L::load(cpu, load(&a[1472]));
-    let p12_6 = L::load(cpu, load(&a[199]));
+    store(&a[656], adot12_5.store());
+    let f12_6_2 = L::load(cpu, load(&a[1712]));
+    let f12_6_1 = L::load(cpu, load(&a[1711]));
+    let f12_6_0 = L::load(cpu, load(&a[1680]));
+    let p12_6 = L::load(cpu, load(&a[275]));
     let adot12_6 = -(p12_6
         * (e12_2.madd(f12_6_2, e12_1.madd(f12_6_1, e12_0 * f12_6_0))));
-    store(&a[451], adot12_6.store());
-    let f12_7_5 = L::load(cpu, load(&a[1607]));
-    let f12_7_4 = L::load(cpu, load(&a[1506]));
-    let f12_7_3 = L::load(cpu, load(&a[1473]));
-    let f12_7_2 = L::load(cpu, load(&a[1505]));
-    let f12_7_1 = L::load(cpu, load(&a[1574]));
-    let p12_7 = L::load(cpu, load(&a[200]));
+    store(&a[657], adot12_6.store());
+    let f12_7_5 = L::load(cpu, load(&a[1815]));
+    let f12_7_4 = L::load(cpu, load(&a[1714]));
+    let f12_7_3 = L::load(cpu, load(&a[1681]));
+    let f12_7_2 = L::load(cpu, load(&a[1713]));
+    let f12_7_1 = L::load(cpu, load(&a[1782]));
+    let p12_7 = L::load(cpu, load(&a[276]));
     let adot12_7 = -(p12_7
         * (e11_5
             .madd(
@@ -5813,13 +5814,13 @@ fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         e12_3.madd(f12_7_3, e12_2.madd(f12_7_2, e12_1 * f12_7_1)),
                     ),
             )));
-    store(&a[452], adot12_7.store());
-    let f12_8_4 = L::load(cpu, load(&a[1477]));
-    let f12_8_t4 = L::load(cpu, load(&a[1508]));
-    let f12_8_2 = L::load(cpu, load(&a[1507]));
-    let f12_9_2 = L::load(cpu, load(&a[1476]));
-    let f12_8_0 = L::load(cpu, load(&a[1575]));
-    let p12_8 = L::load(cpu, load(&a[201]));
+    store(&a[658], adot12_7.store());
+    let f12_8_4 = L::load(cpu, load(&a[1685]));
+    let f12_8_t4 = L::load(cpu, load(&a[1716]));
+    let f12_8_2 = L::load(cpu, load(&a[1715]));
+    let f12_9_2 = L::load(cpu, load(&a[1684]));
+    let f12_8_0 = L::load(cpu, load(&a[1783]));
+    let p12_8 = L::load(cpu, load(&a[277]));
     let adot12_8 = -(p12_8
         * (e11_5
             .madd(
@@ -5834,13 +5835,13 @@ fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             )));
-    store(&a[453], adot12_8.store());
-    let f12_9_5 = L::load(cpu, load(&a[1608]));
-    let f12_9_4 = L::load(cpu, load(&a[1512]));
-    let f12_9_3 = L::load(cpu, load(&a[1511]));
-    let f12_9_1 = L::load(cpu, load(&a[1510]));
-    let f12_9_0 = L::load(cpu, load(&a[1509]));
-    let p12_9 = L::load(cpu, load(&a[202]));
+    store(&a[659], adot12_8.store());
+    let f12_9_5 = L::load(cpu, load(&a[1816]));
+    let f12_9_4 = L::load(cpu, load(&a[1720]));
+    let f12_9_3 = L::load(cpu, load(&a[1719]));
+    let f12_9_1 = L::load(cpu, load(&a[1718]));
+    let f12_9_0 = L::load(cpu, load(&a[1717]));
+    let p12_9 = L::load(cpu, load(&a[278]));
     let adot12_9 = -(p12_9
         * (e11_5
             .madd(
@@ -5855,18 +5856,18 @@ fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             )));
-    store(&a[454], adot12_9.store());
-    let f12_10_4 = L::load(cpu, load(&a[1514]));
-    let f12_10_3 = L::load(cpu, load(&a[1513]));
-    let f12_10_2 = L::load(cpu, load(&a[1481]));
-    let p12_10 = L::load(cpu, load(&a[203]));
+    store(&a[660], adot12_9.store());
+    let f12_10_4 = L::load(cpu, load(&a[1722]));
+    let f12_10_3 = L::load(cpu, load(&a[1721]));
+    let f12_10_2 = L::load(cpu, load(&a[1689]));
+    let p12_10 = L::load(cpu, load(&a[279]));
     let adot12_10 = -(p12_10
         * (e11_5
             .madd(
                 f12_8_0,
                 e12_4.madd(f12_10_4, e12_3.madd(f12_10_3, e12_2 * f12_10_2)),
             )));
-    store(&a[455], adot12_10.store());
+    store(&a[661], adot12_10.store());
 }
 /// Task 35 `tau_7..11+F_7..10`: 114 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
@@ -5883,66 +5884,66 @@ fn task_35_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let tau11_t2 = L::load(cpu, load(&a[1610]));
-    let tau11_t1 = L::load(cpu, load(&a[1609]));
-    let n5637 = L::load(cpu, load(&a[1587]));
-    let n5736 = L::load(cpu, load(&a[1558]));
+    let tau11_t2 = L::load(cpu, load(&a[1818]));
+    let tau11_t1 = L::load(cpu, load(&a[1817]));
+    let n5637 = L::load(cpu, load(&a[1795]));
+    let n5736 = L::load(cpu, load(&a[1766]));
     let F10_0 = (-L::c(cpu, 0.1)).madd(tau11_t2, (-L::c(cpu, 0.1)).madd(tau11_t1, n5637))
         + n5736;
-    let tau11_t4 = L::load(cpu, load(&a[1612]));
-    let tau11_t3 = L::load(cpu, load(&a[1611]));
-    let n5648 = L::load(cpu, load(&a[1588]));
-    let n5727 = L::load(cpu, load(&a[1614]));
+    let tau11_t4 = L::load(cpu, load(&a[1820]));
+    let tau11_t3 = L::load(cpu, load(&a[1819]));
+    let n5648 = L::load(cpu, load(&a[1796]));
+    let n5727 = L::load(cpu, load(&a[1822]));
     let F10_1 = (-L::c(cpu, 0.1)).madd(tau11_t4, L::c(cpu, 0.1).madd(tau11_t3, n5648))
         + n5727;
-    let n5659 = L::load(cpu, load(&a[1613]));
-    let n5738 = L::load(cpu, load(&a[1391]));
+    let n5659 = L::load(cpu, load(&a[1821]));
+    let n5738 = L::load(cpu, load(&a[1599]));
     let F10_4 = n5659 + n5738;
-    let s10 = L::load(cpu, load(&a[787]));
-    let kd10 = L::load(cpu, load(&a[81]));
+    let s10 = L::load(cpu, load(&a[995]));
+    let kd10 = L::load(cpu, load(&a[227]));
     let tau10 = (-kd10).madd(s10, F10_1);
-    store(&a[333], tau10.store());
-    let tau10_t2 = L::load(cpu, load(&a[1616]));
-    let tau10_t1 = L::load(cpu, load(&a[1615]));
-    let F10_2 = L::load(cpu, load(&a[1589]));
-    let X10_01 = L::load(cpu, load(&a[806]));
-    let X10_00 = L::load(cpu, load(&a[807]));
-    let n5833 = L::load(cpu, load(&a[1392]));
+    store(&a[609], tau10.store());
+    let tau10_t2 = L::load(cpu, load(&a[1824]));
+    let tau10_t1 = L::load(cpu, load(&a[1823]));
+    let F10_2 = L::load(cpu, load(&a[1797]));
+    let X10_01 = L::load(cpu, load(&a[1014]));
+    let X10_00 = L::load(cpu, load(&a[1015]));
+    let n5833 = L::load(cpu, load(&a[1600]));
     let F9_0 = L::c(cpu, 0.4318)
         .madd(
             tau10_t2,
             (-L::c(cpu, 0.4318)).madd(tau10_t1, X10_01.madd(F10_2, X10_00 * F10_0)),
         ) + n5833;
-    let tau10_t4 = L::load(cpu, load(&a[1618]));
-    let tau10_t3 = L::load(cpu, load(&a[1617]));
-    let n5834 = L::load(cpu, load(&a[1393]));
+    let tau10_t4 = L::load(cpu, load(&a[1826]));
+    let tau10_t3 = L::load(cpu, load(&a[1825]));
+    let n5834 = L::load(cpu, load(&a[1601]));
     let F9_1 = L::c(cpu, 0.4318)
         .madd(
             tau10_t4,
             L::c(cpu, 0.4318).madd(tau10_t3, (-X10_00).madd(F10_2, X10_01 * F10_0)),
         ) + n5834;
-    let n5842 = L::load(cpu, load(&a[1394]));
+    let n5842 = L::load(cpu, load(&a[1602]));
     let F9_2 = F10_1 + n5842;
-    let n5766 = L::load(cpu, load(&a[1619]));
-    let n5843 = L::load(cpu, load(&a[1395]));
+    let n5766 = L::load(cpu, load(&a[1827]));
+    let n5843 = L::load(cpu, load(&a[1603]));
     let F9_3 = n5766 + n5843;
-    let n5768 = L::load(cpu, load(&a[1620]));
-    let n5844 = L::load(cpu, load(&a[1396]));
+    let n5768 = L::load(cpu, load(&a[1828]));
+    let n5844 = L::load(cpu, load(&a[1604]));
     let F9_4 = n5768 + n5844;
-    let n5845 = L::load(cpu, load(&a[1397]));
+    let n5845 = L::load(cpu, load(&a[1605]));
     let F9_5 = F10_4 + n5845;
-    let X9_01 = L::load(cpu, load(&a[667]));
+    let X9_01 = L::load(cpu, load(&a[875]));
     let tau9_t1 = X9_01 * F9_3;
-    let X9_00 = L::load(cpu, load(&a[668]));
+    let X9_00 = L::load(cpu, load(&a[876]));
     let tau9_t2 = X9_00 * F9_5;
     let tau9_t3 = X9_00 * F9_3;
     let tau9_t4 = X9_01 * F9_5;
     let tau9_t5 = L::c(cpu, 0.0203).madd(F9_5, -F9_1);
-    let s9 = L::load(cpu, load(&a[785]));
-    let kd9 = L::load(cpu, load(&a[80]));
+    let s9 = L::load(cpu, load(&a[993]));
+    let kd9 = L::load(cpu, load(&a[226]));
     let tau9 = (-kd9).madd(s9, tau9_t5);
-    store(&a[332], tau9.store());
-    let n5951 = L::load(cpu, load(&a[1312]));
+    store(&a[608], tau9.store());
+    let n5951 = L::load(cpu, load(&a[1520]));
     let F8_0 = (-L::c(cpu, 0.15005))
         .madd(
             tau9_t2,
@@ -5953,7 +5954,7 @@ fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(tau9_t1, (-X9_01).madd(F9_2, X9_00 * F9_0)),
                 ),
         ) + n5951;
-    let n5952 = L::load(cpu, load(&a[1313]));
+    let n5952 = L::load(cpu, load(&a[1521]));
     let F8_1 = (-L::c(cpu, 0.15005))
         .madd(
             tau9_t4,
@@ -5963,59 +5964,59 @@ fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     L::c(cpu, 0.15005).madd(tau9_t3, X9_00.madd(F9_2, X9_01 * F9_0)),
                 ),
         ) + n5952;
-    let n5953 = L::load(cpu, load(&a[1314]));
+    let n5953 = L::load(cpu, load(&a[1522]));
     let F8_2 = tau9_t5 + n5953;
-    let n5960 = L::load(cpu, load(&a[1315]));
+    let n5960 = L::load(cpu, load(&a[1523]));
     let F8_3 = tau9_t3 - tau9_t4 + n5960;
-    let n5961 = L::load(cpu, load(&a[1316]));
+    let n5961 = L::load(cpu, load(&a[1524]));
     let F8_4 = tau9_t1 + tau9_t2 + n5961;
-    let n5962 = L::load(cpu, load(&a[1317]));
+    let n5962 = L::load(cpu, load(&a[1525]));
     let F8_5 = n5962 - F9_4;
     let tau8_t1 = L::c(cpu, 0.4318).madd(F8_4, F8_2);
-    let X8_00 = L::load(cpu, load(&a[656]));
-    let X8_01 = L::load(cpu, load(&a[655]));
+    let X8_00 = L::load(cpu, load(&a[864]));
+    let X8_01 = L::load(cpu, load(&a[863]));
     let n5988 = (-X8_01).madd(F8_4, X8_00 * F8_3);
-    store(&a[1632], n5988.store());
+    store(&a[1840], n5988.store());
     let n5991 = X8_00.madd(F8_4, X8_01 * F8_3);
-    store(&a[1633], n5991.store());
-    let s8 = L::load(cpu, load(&a[613]));
-    let kd8 = L::load(cpu, load(&a[79]));
+    store(&a[1841], n5991.store());
+    let s8 = L::load(cpu, load(&a[821]));
+    let kd8 = L::load(cpu, load(&a[195]));
     let tau8 = (-kd8).madd(s8, tau8_t1);
-    store(&a[331], tau8.store());
-    let n6067 = L::load(cpu, load(&a[1164]));
+    store(&a[577], tau8.store());
+    let n6067 = L::load(cpu, load(&a[1372]));
     let F7_0 = L::c(cpu, 0.4318).madd(X8_01 * F8_5, (-X8_01).madd(F8_1, X8_00 * F8_0))
         + n6067;
-    let f7_9_1 = L::load(cpu, load(&a[1157]));
-    let a7_9 = L::load(cpu, load(&a[272]));
-    let n6047 = L::load(cpu, load(&a[1162]));
+    let f7_9_1 = L::load(cpu, load(&a[1365]));
+    let a7_9 = L::load(cpu, load(&a[392]));
+    let n6047 = L::load(cpu, load(&a[1370]));
     let F7_1 = (-L::c(cpu, 0.4318)).madd(X8_00 * F8_5, X8_00.madd(F8_1, X8_01 * F8_0))
         + (a7_9.madd(f7_9_1, n6047));
-    store(&a[1634], F7_1.store());
-    let n6068 = L::load(cpu, load(&a[1165]));
+    store(&a[1842], F7_1.store());
+    let n6068 = L::load(cpu, load(&a[1373]));
     let F7_2 = tau8_t1 + n6068;
-    let f7_8_0 = L::load(cpu, load(&a[1155]));
-    let a7_10 = L::load(cpu, load(&a[273]));
-    let f7_9_5 = L::load(cpu, load(&a[1156]));
-    let f7_8_5 = L::load(cpu, load(&a[749]));
-    let a7_8 = L::load(cpu, load(&a[271]));
-    let f7_7_5 = L::load(cpu, load(&a[1153]));
-    let a7_7 = L::load(cpu, load(&a[270]));
+    let f7_8_0 = L::load(cpu, load(&a[1363]));
+    let a7_10 = L::load(cpu, load(&a[393]));
+    let f7_9_5 = L::load(cpu, load(&a[1364]));
+    let f7_8_5 = L::load(cpu, load(&a[957]));
+    let a7_8 = L::load(cpu, load(&a[391]));
+    let f7_7_5 = L::load(cpu, load(&a[1361]));
+    let a7_7 = L::load(cpu, load(&a[390]));
     let F7_5 = F8_5
         + (a7_10.madd(f7_8_0, a7_9.madd(f7_9_5, a7_8.madd(f7_8_5, a7_7 * f7_7_5))));
-    let X7_00 = L::load(cpu, load(&a[640]));
-    let X7_01 = L::load(cpu, load(&a[639]));
+    let X7_00 = L::load(cpu, load(&a[848]));
+    let X7_01 = L::load(cpu, load(&a[847]));
     let n6080 = X7_01.madd(F7_2, X7_00 * F7_0);
-    store(&a[1635], n6080.store());
+    store(&a[1843], n6080.store());
     let tau7_t2 = X7_00 * F7_5;
-    store(&a[1636], tau7_t2.store());
+    store(&a[1844], tau7_t2.store());
     let n6091 = (-X7_00).madd(F7_2, X7_01 * F7_0);
-    store(&a[1637], n6091.store());
+    store(&a[1845], n6091.store());
     let tau7_t4 = X7_01 * F7_5;
-    store(&a[1638], tau7_t4.store());
-    let s7 = L::load(cpu, load(&a[611]));
-    let kd7 = L::load(cpu, load(&a[78]));
+    store(&a[1846], tau7_t4.store());
+    let s7 = L::load(cpu, load(&a[819]));
+    let kd7 = L::load(cpu, load(&a[194]));
     let tau7 = (-kd7).madd(s7, F7_1);
-    store(&a[330], tau7.store());
+    store(&a[576], tau7.store());
 }
 /// Task 36 `F_5..7+tau_5..7`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
@@ -6032,73 +6033,73 @@ fn task_36_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n5988 = L::load(cpu, load(&a[1632]));
-    let n6069 = L::load(cpu, load(&a[1168]));
+    let n5988 = L::load(cpu, load(&a[1840]));
+    let n6069 = L::load(cpu, load(&a[1376]));
     let F7_3 = n5988 + n6069;
-    let n5991 = L::load(cpu, load(&a[1633]));
-    let n6070 = L::load(cpu, load(&a[1169]));
+    let n5991 = L::load(cpu, load(&a[1841]));
+    let n6070 = L::load(cpu, load(&a[1377]));
     let F7_4 = n5991 + n6070;
-    let X7_01 = L::load(cpu, load(&a[639]));
+    let X7_01 = L::load(cpu, load(&a[847]));
     let tau7_t1 = X7_01 * F7_3;
-    let X7_00 = L::load(cpu, load(&a[640]));
+    let X7_00 = L::load(cpu, load(&a[848]));
     let tau7_t3 = X7_00 * F7_3;
-    let tau7_t2 = L::load(cpu, load(&a[1636]));
-    let n6080 = L::load(cpu, load(&a[1635]));
-    let n6175 = L::load(cpu, load(&a[1172]));
+    let tau7_t2 = L::load(cpu, load(&a[1844]));
+    let n6080 = L::load(cpu, load(&a[1843]));
+    let n6175 = L::load(cpu, load(&a[1380]));
     let F6_0 = L::c(cpu, 0.2).madd(tau7_t2, (-L::c(cpu, 0.2)).madd(tau7_t1, n6080))
         + n6175;
-    let tau7_t4 = L::load(cpu, load(&a[1638]));
-    let n6091 = L::load(cpu, load(&a[1637]));
-    let n6166 = L::load(cpu, load(&a[1170]));
+    let tau7_t4 = L::load(cpu, load(&a[1846]));
+    let n6091 = L::load(cpu, load(&a[1845]));
+    let n6166 = L::load(cpu, load(&a[1378]));
     let F6_1 = L::c(cpu, 0.2).madd(tau7_t4, L::c(cpu, 0.2).madd(tau7_t3, n6091)) + n6166;
-    let n6176 = L::load(cpu, load(&a[1173]));
+    let n6176 = L::load(cpu, load(&a[1381]));
     let F6_3 = tau7_t3 + tau7_t4 + n6176;
-    let n6177 = L::load(cpu, load(&a[1174]));
+    let n6177 = L::load(cpu, load(&a[1382]));
     let F6_4 = tau7_t1 - tau7_t2 + n6177;
-    let n6178 = L::load(cpu, load(&a[1175]));
+    let n6178 = L::load(cpu, load(&a[1383]));
     let F6_5 = F7_4 + n6178;
-    let X6_00 = L::load(cpu, load(&a[531]));
+    let X6_00 = L::load(cpu, load(&a[739]));
     let n6185 = X6_00 * F6_0;
-    store(&a[1648], n6185.store());
-    let X6_01 = L::load(cpu, load(&a[530]));
+    store(&a[1856], n6185.store());
+    let X6_01 = L::load(cpu, load(&a[738]));
     let tau6_t1 = X6_01 * F6_3;
-    store(&a[1649], tau6_t1.store());
+    store(&a[1857], tau6_t1.store());
     let tau6_t2 = X6_00 * F6_5;
-    store(&a[1650], tau6_t2.store());
+    store(&a[1858], tau6_t2.store());
     let n6195 = X6_01 * F6_0;
-    store(&a[1651], n6195.store());
+    store(&a[1859], n6195.store());
     let tau6_t3 = X6_00 * F6_3;
-    store(&a[1652], tau6_t3.store());
+    store(&a[1860], tau6_t3.store());
     let tau6_t4 = X6_01 * F6_5;
-    store(&a[1653], tau6_t4.store());
-    let s6 = L::load(cpu, load(&a[609]));
-    let kd6 = L::load(cpu, load(&a[77]));
+    store(&a[1861], tau6_t4.store());
+    let s6 = L::load(cpu, load(&a[817]));
+    let kd6 = L::load(cpu, load(&a[163]));
     let tau6 = (-kd6).madd(s6, F6_1);
-    store(&a[329], tau6.store());
-    let n6281 = L::load(cpu, load(&a[1138]));
+    store(&a[545], tau6.store());
+    let n6281 = L::load(cpu, load(&a[1346]));
     let F5_2 = F6_1 + n6281;
-    store(&a[1654], F5_2.store());
-    let n6282 = L::load(cpu, load(&a[1112]));
+    store(&a[1862], F5_2.store());
+    let n6282 = L::load(cpu, load(&a[1320]));
     let F5_3 = tau6_t3 + tau6_t4 + n6282;
-    let n6283 = L::load(cpu, load(&a[1113]));
+    let n6283 = L::load(cpu, load(&a[1321]));
     let F5_4 = tau6_t1 - tau6_t2 + n6283;
-    store(&a[1655], F5_4.store());
-    let n6284 = L::load(cpu, load(&a[1139]));
+    store(&a[1863], F5_4.store());
+    let n6284 = L::load(cpu, load(&a[1347]));
     let F5_5 = F6_4 + n6284;
-    let X5_01 = L::load(cpu, load(&a[506]));
+    let X5_01 = L::load(cpu, load(&a[714]));
     let tau5_t1 = X5_01 * F5_3;
-    store(&a[1656], tau5_t1.store());
-    let X5_00 = L::load(cpu, load(&a[507]));
+    store(&a[1864], tau5_t1.store());
+    let X5_00 = L::load(cpu, load(&a[715]));
     let tau5_t2 = X5_00 * F5_5;
-    store(&a[1657], tau5_t2.store());
+    store(&a[1865], tau5_t2.store());
     let tau5_t3 = X5_00 * F5_3;
-    store(&a[1658], tau5_t3.store());
+    store(&a[1866], tau5_t3.store());
     let tau5_t4 = X5_01 * F5_5;
-    store(&a[1659], tau5_t4.store());
+    store(&a[1867], tau5_t4.store());
     let n6315 = tau5_t3 - tau5_t4;
-    store(&a[1660], n6315.store());
+    store(&a[1868], n6315.store());
     let n6316 = tau5_t1 + tau5_t2;
-    store(&a[1661], n6316.store());
+    store(&a[1869], n6316.store());
 }
 /// Task 37 `F_1..6+tau_1..6+…`: 130 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
@@ -6115,109 +6116,109 @@ fn task_37_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd3 = L::load(cpu, load(&a[14]));
-    let qdr3 = L::load(cpu, load(&a[468]));
+    let qd3 = L::load(cpu, load(&a[18]));
+    let qdr3 = L::load(cpu, load(&a[676]));
     let s3 = qd3 - qdr3;
-    let qd4 = L::load(cpu, load(&a[15]));
-    let qdr4 = L::load(cpu, load(&a[469]));
+    let qd4 = L::load(cpu, load(&a[19]));
+    let qdr4 = L::load(cpu, load(&a[677]));
     let s4 = qd4 - qdr4;
-    let F7_1 = L::load(cpu, load(&a[1634]));
-    let n6167 = L::load(cpu, load(&a[1171]));
+    let F7_1 = L::load(cpu, load(&a[1842]));
+    let n6167 = L::load(cpu, load(&a[1379]));
     let F6_2 = F7_1 + n6167;
-    let tau6_t2 = L::load(cpu, load(&a[1650]));
-    let tau6_t1 = L::load(cpu, load(&a[1649]));
-    let X6_01 = L::load(cpu, load(&a[530]));
-    let n6185 = L::load(cpu, load(&a[1648]));
-    let n6272 = L::load(cpu, load(&a[1136]));
+    let tau6_t2 = L::load(cpu, load(&a[1858]));
+    let tau6_t1 = L::load(cpu, load(&a[1857]));
+    let X6_01 = L::load(cpu, load(&a[738]));
+    let n6185 = L::load(cpu, load(&a[1856]));
+    let n6272 = L::load(cpu, load(&a[1344]));
     let F5_0 = L::c(cpu, 0.1)
         .madd(tau6_t2, (-L::c(cpu, 0.1)).madd(tau6_t1, X6_01.madd(F6_2, n6185))) + n6272;
-    let tau6_t4 = L::load(cpu, load(&a[1653]));
-    let tau6_t3 = L::load(cpu, load(&a[1652]));
-    let X6_00 = L::load(cpu, load(&a[531]));
-    let n6195 = L::load(cpu, load(&a[1651]));
-    let n6273 = L::load(cpu, load(&a[1137]));
+    let tau6_t4 = L::load(cpu, load(&a[1861]));
+    let tau6_t3 = L::load(cpu, load(&a[1860]));
+    let X6_00 = L::load(cpu, load(&a[739]));
+    let n6195 = L::load(cpu, load(&a[1859]));
+    let n6273 = L::load(cpu, load(&a[1345]));
     let F5_1 = L::c(cpu, 0.1)
         .madd(tau6_t4, L::c(cpu, 0.1).madd(tau6_t3, (-X6_00).madd(F6_2, n6195))) + n6273;
-    let s5 = L::load(cpu, load(&a[529]));
-    let kd5 = L::load(cpu, load(&a[76]));
+    let s5 = L::load(cpu, load(&a[737]));
+    let kd5 = L::load(cpu, load(&a[162]));
     let tau5 = -(kd5.madd(s5, F5_1));
-    store(&a[328], tau5.store());
-    let tau5_t2 = L::load(cpu, load(&a[1657]));
-    let tau5_t1 = L::load(cpu, load(&a[1656]));
-    let F5_2 = L::load(cpu, load(&a[1654]));
-    let X5_01 = L::load(cpu, load(&a[506]));
-    let X5_00 = L::load(cpu, load(&a[507]));
-    let n6393 = L::load(cpu, load(&a[1114]));
+    store(&a[544], tau5.store());
+    let tau5_t2 = L::load(cpu, load(&a[1865]));
+    let tau5_t1 = L::load(cpu, load(&a[1864]));
+    let F5_2 = L::load(cpu, load(&a[1862]));
+    let X5_01 = L::load(cpu, load(&a[714]));
+    let X5_00 = L::load(cpu, load(&a[715]));
+    let n6393 = L::load(cpu, load(&a[1322]));
     let F4_0 = (-L::c(cpu, 0.1))
         .madd(
             tau5_t2,
             (-L::c(cpu, 0.1)).madd(tau5_t1, (-X5_01).madd(F5_2, X5_00 * F5_0)),
         ) + n6393;
-    let tau5_t4 = L::load(cpu, load(&a[1659]));
-    let tau5_t3 = L::load(cpu, load(&a[1658]));
-    let n6384 = L::load(cpu, load(&a[1120]));
+    let tau5_t4 = L::load(cpu, load(&a[1867]));
+    let tau5_t3 = L::load(cpu, load(&a[1866]));
+    let n6384 = L::load(cpu, load(&a[1328]));
     let F4_1 = (-L::c(cpu, 0.1))
         .madd(tau5_t4, L::c(cpu, 0.1).madd(tau5_t3, X5_00.madd(F5_2, X5_01 * F5_0)))
         + n6384;
-    let n6385 = L::load(cpu, load(&a[1121]));
+    let n6385 = L::load(cpu, load(&a[1329]));
     let F4_2 = n6385 - F5_1;
-    let n6315 = L::load(cpu, load(&a[1660]));
-    let n6394 = L::load(cpu, load(&a[1122]));
+    let n6315 = L::load(cpu, load(&a[1868]));
+    let n6394 = L::load(cpu, load(&a[1330]));
     let F4_3 = n6315 + n6394;
-    let n6316 = L::load(cpu, load(&a[1661]));
-    let n6395 = L::load(cpu, load(&a[1123]));
+    let n6316 = L::load(cpu, load(&a[1869]));
+    let n6395 = L::load(cpu, load(&a[1331]));
     let F4_4 = n6316 + n6395;
-    let n6396 = L::load(cpu, load(&a[1124]));
-    let F5_4 = L::load(cpu, load(&a[1655]));
+    let n6396 = L::load(cpu, load(&a[1332]));
+    let F5_4 = L::load(cpu, load(&a[1863]));
     let F4_5 = n6396 - F5_4;
-    let X4_01 = L::load(cpu, load(&a[492]));
+    let X4_01 = L::load(cpu, load(&a[700]));
     let tau4_t1 = X4_01 * F4_3;
-    let X4_00 = L::load(cpu, load(&a[493]));
+    let X4_00 = L::load(cpu, load(&a[701]));
     let tau4_t2 = X4_00 * F4_5;
     let tau4_t3 = X4_00 * F4_3;
     let tau4_t4 = X4_01 * F4_5;
-    let kd4 = L::load(cpu, load(&a[75]));
+    let kd4 = L::load(cpu, load(&a[131]));
     let tau4 = (-kd4).madd(s4, F4_1);
-    store(&a[327], tau4.store());
-    let n6489 = L::load(cpu, load(&a[1017]));
+    store(&a[513], tau4.store());
+    let n6489 = L::load(cpu, load(&a[1225]));
     let F3_0 = L::c(cpu, 0.4318)
         .madd(
             tau4_t2,
             (-L::c(cpu, 0.4318)).madd(tau4_t1, X4_01.madd(F4_2, X4_00 * F4_0)),
         ) + n6489;
-    let f3_9_1 = L::load(cpu, load(&a[1013]));
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let f3_8_1 = L::load(cpu, load(&a[944]));
-    let a3_8 = L::load(cpu, load(&a[231]));
-    let n6470 = L::load(cpu, load(&a[1015]));
+    let f3_9_1 = L::load(cpu, load(&a[1221]));
+    let a3_9 = L::load(cpu, load(&a[328]));
+    let f3_8_1 = L::load(cpu, load(&a[1152]));
+    let a3_8 = L::load(cpu, load(&a[327]));
+    let n6470 = L::load(cpu, load(&a[1223]));
     let F3_1 = L::c(cpu, 0.4318)
         .madd(
             tau4_t4,
             L::c(cpu, 0.4318).madd(tau4_t3, (-X4_00).madd(F4_2, X4_01 * F4_0)),
         ) + (a3_9.madd(f3_9_1, a3_8.madd(f3_8_1, n6470)));
-    let f3_8_2 = L::load(cpu, load(&a[1010]));
-    let n6471 = L::load(cpu, load(&a[1016]));
+    let f3_8_2 = L::load(cpu, load(&a[1218]));
+    let n6471 = L::load(cpu, load(&a[1224]));
     let F3_2 = F4_1 + (a3_8.madd(f3_8_2, n6471));
-    let n6497 = L::load(cpu, load(&a[1019]));
+    let n6497 = L::load(cpu, load(&a[1227]));
     let F3_3 = tau4_t3 + tau4_t4 + n6497;
-    let f3_7_2 = L::load(cpu, load(&a[1008]));
-    let a3_10 = L::load(cpu, load(&a[233]));
-    let n6492 = L::load(cpu, load(&a[1018]));
+    let f3_7_2 = L::load(cpu, load(&a[1216]));
+    let a3_10 = L::load(cpu, load(&a[329]));
+    let n6492 = L::load(cpu, load(&a[1226]));
     let F3_4 = tau4_t1 - tau4_t2 + (a3_10.madd(f3_7_2, n6492));
-    let f3_8_0 = L::load(cpu, load(&a[1009]));
-    let f3_9_5 = L::load(cpu, load(&a[1012]));
-    let f3_8_5 = L::load(cpu, load(&a[1011]));
-    let n6468 = L::load(cpu, load(&a[1014]));
+    let f3_8_0 = L::load(cpu, load(&a[1217]));
+    let f3_9_5 = L::load(cpu, load(&a[1220]));
+    let f3_8_5 = L::load(cpu, load(&a[1219]));
+    let n6468 = L::load(cpu, load(&a[1222]));
     let F3_5 = F4_4 + (a3_10.madd(f3_8_0, a3_9.madd(f3_9_5, a3_8.madd(f3_8_5, n6468))));
-    let X3_01 = L::load(cpu, load(&a[476]));
+    let X3_01 = L::load(cpu, load(&a[684]));
     let tau3_t1 = X3_01 * F3_3;
-    let X3_00 = L::load(cpu, load(&a[477]));
+    let X3_00 = L::load(cpu, load(&a[685]));
     let tau3_t2 = X3_00 * F3_5;
     let tau3_t3 = L::c(cpu, 0.0203).madd(F3_5, -F3_1);
-    let kd3 = L::load(cpu, load(&a[74]));
+    let kd3 = L::load(cpu, load(&a[130]));
     let tau3 = (-kd3).madd(s3, tau3_t3);
-    store(&a[326], tau3.store());
-    let n6606 = L::load(cpu, load(&a[770]));
+    store(&a[512], tau3.store());
+    let n6606 = L::load(cpu, load(&a[978]));
     let F2_0 = (-L::c(cpu, 0.15005))
         .madd(
             tau3_t2,
@@ -6228,7 +6229,7 @@ fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(tau3_t1, (-X3_01).madd(F3_2, X3_00 * F3_0)),
                 ),
         ) + n6606;
-    let n6607 = L::load(cpu, load(&a[771]));
+    let n6607 = L::load(cpu, load(&a[979]));
     let F2_1 = (-L::c(cpu, 0.15005))
         .madd(
             X3_01 * F3_5,
@@ -6238,29 +6239,29 @@ fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     L::c(cpu, 0.15005).madd(X3_00 * F3_3, X3_00.madd(F3_2, X3_01 * F3_0)),
                 ),
         ) + n6607;
-    let n6597 = L::load(cpu, load(&a[769]));
+    let n6597 = L::load(cpu, load(&a[977]));
     let F2_2 = tau3_t3 + n6597;
-    let n6615 = L::load(cpu, load(&a[772]));
+    let n6615 = L::load(cpu, load(&a[980]));
     let F2_4 = tau3_t1 + tau3_t2 + n6615;
-    let n6616 = L::load(cpu, load(&a[773]));
+    let n6616 = L::load(cpu, load(&a[981]));
     let F2_5 = n6616 - F3_4;
-    let s2 = L::load(cpu, load(&a[768]));
-    let kd2 = L::load(cpu, load(&a[73]));
+    let s2 = L::load(cpu, load(&a[976]));
+    let kd2 = L::load(cpu, load(&a[99]));
     let tau2 = (-kd2).madd(s2, L::c(cpu, 0.4318).madd(F2_4, F2_2));
-    store(&a[325], tau2.store());
-    let X2_00 = L::load(cpu, load(&a[471]));
-    let X2_01 = L::load(cpu, load(&a[470]));
-    let qddr1 = L::load(cpu, load(&a[464]));
-    let a1_2 = L::load(cpu, load(&a[205]));
+    store(&a[481], tau2.store());
+    let X2_00 = L::load(cpu, load(&a[679]));
+    let X2_01 = L::load(cpu, load(&a[678]));
+    let qddr1 = L::load(cpu, load(&a[672]));
+    let a1_2 = L::load(cpu, load(&a[289]));
     let F1_1 = a1_2
         .madd(
             qddr1,
             (-L::c(cpu, 0.4318)).madd(X2_00 * F2_5, X2_00.madd(F2_1, X2_01 * F2_0)),
         );
-    let s1 = L::load(cpu, load(&a[465]));
-    let kd1 = L::load(cpu, load(&a[72]));
+    let s1 = L::load(cpu, load(&a[673]));
+    let kd1 = L::load(cpu, load(&a[98]));
     let tau1 = (-kd1).madd(s1, F1_1);
-    store(&a[324], tau1.store());
+    store(&a[480], tau1.store());
 }
 /// The task graph: tasks in a topological order with cost estimates and the scalars
 /// each edge carries.
@@ -6271,6 +6272,74 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     op_critical_path: 171,
     dof: 12,
     arena_len: ARENA_LEN,
+    io: &[
+        IoRun::new(0, 0, 2),
+        IoRun::new(2, 16, 2),
+        IoRun::new(4, 32, 2),
+        IoRun::new(6, 48, 2),
+        IoRun::new(8, 64, 2),
+        IoRun::new(10, 80, 2),
+        IoRun::new(12, 2, 2),
+        IoRun::new(14, 18, 2),
+        IoRun::new(16, 34, 2),
+        IoRun::new(18, 50, 2),
+        IoRun::new(20, 66, 2),
+        IoRun::new(22, 82, 2),
+        IoRun::new(24, 4, 2),
+        IoRun::new(26, 20, 2),
+        IoRun::new(28, 36, 2),
+        IoRun::new(30, 52, 2),
+        IoRun::new(32, 68, 2),
+        IoRun::new(34, 84, 2),
+        IoRun::new(36, 6, 2),
+        IoRun::new(38, 22, 2),
+        IoRun::new(40, 38, 2),
+        IoRun::new(42, 54, 2),
+        IoRun::new(44, 70, 2),
+        IoRun::new(46, 86, 2),
+        IoRun::new(48, 8, 2),
+        IoRun::new(50, 24, 2),
+        IoRun::new(52, 40, 2),
+        IoRun::new(54, 56, 2),
+        IoRun::new(56, 72, 2),
+        IoRun::new(58, 88, 2),
+        IoRun::new(60, 96, 2),
+        IoRun::new(62, 128, 2),
+        IoRun::new(64, 160, 2),
+        IoRun::new(66, 192, 2),
+        IoRun::new(68, 224, 2),
+        IoRun::new(70, 256, 2),
+        IoRun::new(72, 98, 2),
+        IoRun::new(74, 130, 2),
+        IoRun::new(76, 162, 2),
+        IoRun::new(78, 194, 2),
+        IoRun::new(80, 226, 2),
+        IoRun::new(82, 258, 2),
+        IoRun::new(84, 100, 20),
+        IoRun::new(104, 132, 20),
+        IoRun::new(124, 164, 20),
+        IoRun::new(144, 196, 20),
+        IoRun::new(164, 228, 20),
+        IoRun::new(184, 260, 20),
+        IoRun::new(204, 288, 20),
+        IoRun::new(224, 320, 20),
+        IoRun::new(244, 352, 20),
+        IoRun::new(264, 384, 20),
+        IoRun::new(284, 416, 20),
+        IoRun::new(304, 448, 20),
+        IoRun::new(324, 480, 2),
+        IoRun::new(326, 512, 2),
+        IoRun::new(328, 544, 2),
+        IoRun::new(330, 576, 2),
+        IoRun::new(332, 608, 2),
+        IoRun::new(334, 640, 2),
+        IoRun::new(336, 482, 20),
+        IoRun::new(356, 514, 20),
+        IoRun::new(376, 546, 20),
+        IoRun::new(396, 578, 20),
+        IoRun::new(416, 610, 20),
+        IoRun::new(436, 642, 20),
+    ],
     tasks: &[
         TaskSpec {
             name: "qdr_1..4+X_2..5+v_2..4+w_2..5+…",
@@ -6625,14 +6694,14 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
     ],
     constant_outputs: &[
-        (336, 0.0),
-        (338, 0.0),
-        (339, 0.0),
-        (340, 0.0),
-        (341, 0.0),
-        (342, 0.0),
-        (343, 0.0),
-        (344, 0.0),
-        (345, 0.0),
+        (482, 0.0),
+        (484, 0.0),
+        (485, 0.0),
+        (486, 0.0),
+        (487, 0.0),
+        (488, 0.0),
+        (489, 0.0),
+        (490, 0.0),
+        (491, 0.0),
     ],
 };

@@ -3,9 +3,10 @@
 
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::lane::Lane;
-use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, Update, load, store};
-/// Slots of the arena: inputs, outputs, then values handed between tasks.
-pub const ARENA_LEN: usize = 1008;
+use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, Update, load, store};
+/// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
+/// handed between tasks.
+pub const ARENA_LEN: usize = 1216;
 /// Task 0 `up_1-2`: 74 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
@@ -21,86 +22,86 @@ fn task_0_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d1 = L::load(cpu, load(&a[36]));
-    let q_d1 = L::load(cpu, load(&a[24]));
+    let qd_d1 = L::load(cpu, load(&a[6]));
+    let q_d1 = L::load(cpu, load(&a[4]));
     let q1 = L::load(cpu, load(&a[0]));
-    let lambda1 = L::load(cpu, load(&a[60]));
+    let lambda1 = L::load(cpu, load(&a[96]));
     let qdr1 = (-lambda1).madd(q1 - q_d1, qd_d1);
-    let qdd_d1 = L::load(cpu, load(&a[48]));
-    let qd1 = L::load(cpu, load(&a[12]));
+    let qdd_d1 = L::load(cpu, load(&a[8]));
+    let qd1 = L::load(cpu, load(&a[2]));
     let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
-    store(&a[464], qddr1.store());
+    store(&a[672], qddr1.store());
     let s1 = qd1 - qdr1;
-    store(&a[465], s1.store());
-    let lambda2 = L::load(cpu, load(&a[61]));
-    let q_d2 = L::load(cpu, load(&a[25]));
+    store(&a[673], s1.store());
+    let lambda2 = L::load(cpu, load(&a[97]));
+    let q_d2 = L::load(cpu, load(&a[5]));
     let q2 = L::load(cpu, load(&a[1]));
     let qdr2_t1 = lambda2 * (q2 - q_d2);
-    store(&a[466], qdr2_t1.store());
-    let qd_d2 = L::load(cpu, load(&a[37]));
+    store(&a[674], qdr2_t1.store());
+    let qd_d2 = L::load(cpu, load(&a[7]));
     let qdr2 = qd_d2 - qdr2_t1;
-    store(&a[467], qdr2.store());
-    let qdd_d2 = L::load(cpu, load(&a[49]));
-    let qd2 = L::load(cpu, load(&a[13]));
+    store(&a[675], qdr2.store());
+    let qdd_d2 = L::load(cpu, load(&a[9]));
+    let qd2 = L::load(cpu, load(&a[3]));
     let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
-    store(&a[468], qddr2.store());
+    store(&a[676], qddr2.store());
     let s2 = qd2 - qdr2;
-    store(&a[469], s2.store());
+    store(&a[677], s2.store());
     let sincos_q2 = q2.sin_cos();
     let X2_01 = sincos_q2.0;
-    store(&a[470], X2_01.store());
+    store(&a[678], X2_01.store());
     let X2_00 = sincos_q2.1;
-    store(&a[471], X2_00.store());
+    store(&a[679], X2_00.store());
     let v2_0 = qd1 * X2_01;
-    store(&a[472], v2_0.store());
+    store(&a[680], v2_0.store());
     let v2_1 = qd1 * X2_00;
-    store(&a[473], v2_1.store());
+    store(&a[681], v2_1.store());
     let v2_4 = L::c(cpu, 0.4318) * qd2;
-    store(&a[474], v2_4.store());
+    store(&a[682], v2_4.store());
     let v2_5 = L::c(cpu, -0.4318) * v2_1;
-    store(&a[475], v2_5.store());
+    store(&a[683], v2_5.store());
     let w2_0 = qdr1 * X2_01;
-    store(&a[476], w2_0.store());
+    store(&a[684], w2_0.store());
     let w2_1 = qdr1 * X2_00;
-    store(&a[477], w2_1.store());
+    store(&a[685], w2_1.store());
     let w2_4 = L::c(cpu, 0.4318) * qdr2;
     let wd2_t1 = qd1 * qdr2;
     let wd2_0 = qddr1.madd(X2_01, X2_00 * wd2_t1);
-    store(&a[478], wd2_0.store());
+    store(&a[686], wd2_0.store());
     let wd2_t2 = X2_01 * wd2_t1;
-    store(&a[479], wd2_t2.store());
+    store(&a[687], wd2_t2.store());
     let wd2_t3 = qddr1 * X2_00;
-    store(&a[480], wd2_t3.store());
+    store(&a[688], wd2_t3.store());
     let wd2_1 = wd2_t3 - wd2_t2;
-    store(&a[481], wd2_1.store());
+    store(&a[689], wd2_1.store());
     let wd2_3 = L::c(cpu, 9.81) * X2_01;
-    store(&a[482], wd2_3.store());
+    store(&a[690], wd2_3.store());
     let wd2_4 = L::c(cpu, 9.81).madd(X2_00, L::c(cpu, 0.4318) * qddr2);
-    store(&a[483], wd2_4.store());
+    store(&a[691], wd2_4.store());
     let wd2_t4 = L::c(cpu, 0.4318) * wd2_t2;
     let wd2_t5 = L::c(cpu, 0.4318) * wd2_t3;
     let wd2_5 = wd2_t4 - wd2_t5;
-    store(&a[484], wd2_5.store());
+    store(&a[692], wd2_5.store());
     let e2_0 = v2_0 - w2_0;
-    store(&a[485], e2_0.store());
+    store(&a[693], e2_0.store());
     let e2_1 = v2_1 - w2_1;
-    store(&a[486], e2_1.store());
+    store(&a[694], e2_1.store());
     let e2_4 = v2_4 - w2_4;
-    store(&a[487], e2_4.store());
+    store(&a[695], e2_4.store());
     let e2_t1 = L::c(cpu, 0.4318) * w2_1;
-    store(&a[488], e2_t1.store());
+    store(&a[696], e2_t1.store());
     let e2_t2 = L::c(cpu, 0.4318) * v2_1;
-    store(&a[489], e2_t2.store());
+    store(&a[697], e2_t2.store());
     let e2_5 = e2_t1 - e2_t2;
-    store(&a[490], e2_5.store());
+    store(&a[698], e2_5.store());
     let f2_7_t3 = wd2_t5 - wd2_t4;
-    store(&a[491], f2_7_t3.store());
-    let q3 = L::load(cpu, load(&a[2]));
+    store(&a[699], f2_7_t3.store());
+    let q3 = L::load(cpu, load(&a[16]));
     let sincos_q3 = q3.sin_cos();
     let X3_01 = sincos_q3.0;
-    store(&a[492], X3_01.store());
+    store(&a[700], X3_01.store());
     let X3_00 = sincos_q3.1;
-    store(&a[493], X3_00.store());
+    store(&a[701], X3_00.store());
 }
 /// Task 1 `up_3-4`: 216 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
@@ -117,51 +118,51 @@ fn task_1_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d3 = L::load(cpu, load(&a[38]));
-    let q_d3 = L::load(cpu, load(&a[26]));
-    let q3 = L::load(cpu, load(&a[2]));
-    let lambda3 = L::load(cpu, load(&a[62]));
+    let qd_d3 = L::load(cpu, load(&a[22]));
+    let q_d3 = L::load(cpu, load(&a[20]));
+    let q3 = L::load(cpu, load(&a[16]));
+    let lambda3 = L::load(cpu, load(&a[128]));
     let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
-    let qdd_d3 = L::load(cpu, load(&a[50]));
-    let qd3 = L::load(cpu, load(&a[14]));
+    let qdd_d3 = L::load(cpu, load(&a[24]));
+    let qd3 = L::load(cpu, load(&a[18]));
     let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
     let s3 = qd3 - qdr3;
-    store(&a[496], s3.store());
-    let qd_d4 = L::load(cpu, load(&a[39]));
-    let q_d4 = L::load(cpu, load(&a[27]));
-    let q4 = L::load(cpu, load(&a[3]));
-    let lambda4 = L::load(cpu, load(&a[63]));
+    store(&a[704], s3.store());
+    let qd_d4 = L::load(cpu, load(&a[23]));
+    let q_d4 = L::load(cpu, load(&a[21]));
+    let q4 = L::load(cpu, load(&a[17]));
+    let lambda4 = L::load(cpu, load(&a[129]));
     let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
-    let qdd_d4 = L::load(cpu, load(&a[51]));
-    let qd4 = L::load(cpu, load(&a[15]));
+    let qdd_d4 = L::load(cpu, load(&a[25]));
+    let qd4 = L::load(cpu, load(&a[19]));
     let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
     let s4 = qd4 - qdr4;
-    store(&a[497], s4.store());
-    let qd2 = L::load(cpu, load(&a[13]));
+    store(&a[705], s4.store());
+    let qd2 = L::load(cpu, load(&a[3]));
     let v3_t1 = qd2 + qd3;
-    let v2_0 = L::load(cpu, load(&a[472]));
-    let X3_00 = L::load(cpu, load(&a[493]));
+    let v2_0 = L::load(cpu, load(&a[680]));
+    let X3_00 = L::load(cpu, load(&a[701]));
     let v3_t2 = v2_0 * X3_00;
-    let v2_1 = L::load(cpu, load(&a[473]));
-    let X3_01 = L::load(cpu, load(&a[492]));
+    let v2_1 = L::load(cpu, load(&a[681]));
+    let X3_01 = L::load(cpu, load(&a[700]));
     let v3_t3 = v2_1 * X3_01;
     let v3_0 = v3_t2 + v3_t3;
-    store(&a[498], v3_0.store());
+    store(&a[706], v3_0.store());
     let v3_1 = -v3_t1;
-    store(&a[499], v3_1.store());
+    store(&a[707], v3_1.store());
     let v3_t4 = v2_0 * X3_01;
     let v3_t5 = v2_1 * X3_00;
     let v3_2 = v3_t5 - v3_t4;
-    store(&a[500], v3_2.store());
+    store(&a[708], v3_2.store());
     let v3_3 = L::c(cpu, 0.4318)
         .madd(
             qd2 * X3_01,
             (-L::c(cpu, 0.15005)).madd(v3_t4, L::c(cpu, 0.15005) * v3_t5),
         );
-    store(&a[501], v3_3.store());
-    let e2_t2 = L::load(cpu, load(&a[489]));
+    store(&a[709], v3_3.store());
+    let e2_t2 = L::load(cpu, load(&a[697]));
     let v3_4 = e2_t2 + ((-L::c(cpu, 0.0203)).madd(v3_t4, L::c(cpu, 0.0203) * v3_t5));
-    store(&a[502], v3_4.store());
+    store(&a[710], v3_4.store());
     let v3_5 = L::c(cpu, 0.4318)
         .madd(
             qd2 * X3_00,
@@ -171,28 +172,28 @@ fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.15005)).madd(v3_t3, L::c(cpu, -0.15005) * v3_t2),
                 ),
         );
-    store(&a[503], v3_5.store());
-    let qdr2 = L::load(cpu, load(&a[467]));
+    store(&a[711], v3_5.store());
+    let qdr2 = L::load(cpu, load(&a[675]));
     let w3_t1 = qdr2 + qdr3;
-    store(&a[504], w3_t1.store());
-    let w2_0 = L::load(cpu, load(&a[476]));
+    store(&a[712], w3_t1.store());
+    let w2_0 = L::load(cpu, load(&a[684]));
     let w3_t2 = w2_0 * X3_00;
-    let w2_1 = L::load(cpu, load(&a[477]));
+    let w2_1 = L::load(cpu, load(&a[685]));
     let w3_t3 = w2_1 * X3_01;
     let w3_0 = w3_t2 + w3_t3;
-    store(&a[505], w3_0.store());
+    store(&a[713], w3_0.store());
     let w3_t4 = w2_0 * X3_01;
-    store(&a[506], w3_t4.store());
+    store(&a[714], w3_t4.store());
     let w3_t5 = w2_1 * X3_00;
-    store(&a[507], w3_t5.store());
+    store(&a[715], w3_t5.store());
     let w3_2 = w3_t5 - w3_t4;
-    store(&a[508], w3_2.store());
+    store(&a[716], w3_2.store());
     let w3_3 = L::c(cpu, 0.4318)
         .madd(
             qdr2 * X3_01,
             (-L::c(cpu, 0.15005)).madd(w3_t4, L::c(cpu, 0.15005) * w3_t5),
         );
-    let e2_t1 = L::load(cpu, load(&a[488]));
+    let e2_t1 = L::load(cpu, load(&a[696]));
     let w3_4 = e2_t1 + ((-L::c(cpu, 0.0203)).madd(w3_t4, L::c(cpu, 0.0203) * w3_t5));
     let w3_5 = L::c(cpu, 0.4318)
         .madd(
@@ -203,27 +204,27 @@ fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.15005)).madd(w3_t3, L::c(cpu, -0.15005) * w3_t2),
                 ),
         );
-    store(&a[509], w3_5.store());
-    let qddr2 = L::load(cpu, load(&a[468]));
+    store(&a[717], w3_5.store());
+    let qddr2 = L::load(cpu, load(&a[676]));
     let wd3_t1 = qddr2 + qddr3;
-    store(&a[510], wd3_t1.store());
-    let wd2_0 = L::load(cpu, load(&a[478]));
+    store(&a[718], wd3_t1.store());
+    let wd2_0 = L::load(cpu, load(&a[686]));
     let wd3_t2 = qdr3.madd(v2_1, wd2_0);
-    let wd2_1 = L::load(cpu, load(&a[481]));
+    let wd2_1 = L::load(cpu, load(&a[689]));
     let wd3_t3 = (-qdr3).madd(v2_0, wd2_1);
-    let wd2_3 = L::load(cpu, load(&a[482]));
+    let wd2_3 = L::load(cpu, load(&a[690]));
     let wd3_t4 = L::c(cpu, 0.4318).madd(qd2 * qdr3, wd2_3);
     let wd3_t5 = X3_00 * wd3_t2;
     let wd3_t6 = X3_01 * wd3_t3;
     let wd3_0 = wd3_t5 + wd3_t6;
-    store(&a[511], wd3_0.store());
+    store(&a[719], wd3_0.store());
     let wd3_t7 = X3_01 * wd3_t2;
-    store(&a[512], wd3_t7.store());
+    store(&a[720], wd3_t7.store());
     let wd3_t8 = X3_00 * wd3_t3;
-    store(&a[513], wd3_t8.store());
+    store(&a[721], wd3_t8.store());
     let wd3_2 = wd3_t8 - wd3_t7;
-    store(&a[514], wd3_2.store());
-    let wd2_4 = L::load(cpu, load(&a[483]));
+    store(&a[722], wd3_2.store());
+    let wd2_4 = L::load(cpu, load(&a[691]));
     let wd3_3 = wd2_4
         .madd(
             X3_01,
@@ -233,11 +234,11 @@ fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.15005)).madd(wd3_t7, L::c(cpu, 0.15005) * wd3_t8),
                 ),
         );
-    store(&a[515], wd3_3.store());
-    let f2_7_t3 = L::load(cpu, load(&a[491]));
+    store(&a[723], wd3_3.store());
+    let f2_7_t3 = L::load(cpu, load(&a[699]));
     let wd3_4 = f2_7_t3
         + ((-L::c(cpu, 0.0203)).madd(wd3_t7, L::c(cpu, 0.0203) * wd3_t8));
-    store(&a[516], wd3_4.store());
+    store(&a[724], wd3_4.store());
     let wd3_5 = wd2_4
         .madd(
             X3_00,
@@ -252,38 +253,38 @@ fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[517], wd3_5.store());
+    store(&a[725], wd3_5.store());
     let e3_0 = v3_0 - w3_0;
-    store(&a[518], e3_0.store());
+    store(&a[726], e3_0.store());
     let e3_1 = w3_t1 - v3_t1;
-    store(&a[519], e3_1.store());
+    store(&a[727], e3_1.store());
     let e3_2 = v3_2 - w3_2;
-    store(&a[520], e3_2.store());
+    store(&a[728], e3_2.store());
     let e3_3 = v3_3 - w3_3;
-    store(&a[521], e3_3.store());
+    store(&a[729], e3_3.store());
     let e3_4 = v3_4 - w3_4;
-    store(&a[522], e3_4.store());
+    store(&a[730], e3_4.store());
     let e3_5 = v3_5 - w3_5;
-    store(&a[523], e3_5.store());
+    store(&a[731], e3_5.store());
     let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
-    store(&a[524], f3_1_t6.store());
+    store(&a[732], f3_1_t6.store());
     let sincos_q4 = q4.sin_cos();
     let X4_01 = sincos_q4.0;
-    store(&a[525], X4_01.store());
+    store(&a[733], X4_01.store());
     let X4_00 = sincos_q4.1;
-    store(&a[526], X4_00.store());
+    store(&a[734], X4_00.store());
     let v4_1 = qd4 + v3_2;
-    store(&a[527], v4_1.store());
+    store(&a[735], v4_1.store());
     let v4_t1 = v3_0 * X4_00;
-    store(&a[528], v4_t1.store());
+    store(&a[736], v4_t1.store());
     let v4_t2 = v3_t1 * X4_01;
-    store(&a[529], v4_t2.store());
+    store(&a[737], v4_t2.store());
     let v4_0 = v4_t1 - v4_t2;
-    store(&a[530], v4_0.store());
+    store(&a[738], v4_0.store());
     let v4_t3 = v3_0 * X4_01;
     let v4_t4 = v3_t1 * X4_00;
     let v4_2 = v4_t3 + v4_t4;
-    store(&a[531], v4_2.store());
+    store(&a[739], v4_2.store());
     let v4_3 = v3_4
         .madd(
             X4_01,
@@ -293,26 +294,26 @@ fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.4318)).madd(v4_t4, L::c(cpu, -0.4318) * v4_t3),
                 ),
         );
-    store(&a[532], v4_3.store());
+    store(&a[740], v4_3.store());
     let v4_t5 = v3_3
         .madd(X4_01, (-L::c(cpu, 0.4318)).madd(v4_t2, L::c(cpu, 0.4318) * v4_t1));
-    store(&a[533], v4_t5.store());
+    store(&a[741], v4_t5.store());
     let v4_t6 = v3_4 * X4_00;
-    store(&a[534], v4_t6.store());
+    store(&a[742], v4_t6.store());
     let v4_5 = v4_t5 - v4_t6;
-    store(&a[535], v4_5.store());
+    store(&a[743], v4_5.store());
     let w4_1 = qdr4 + w3_2;
-    store(&a[536], w4_1.store());
+    store(&a[744], w4_1.store());
     let w4_t1 = w3_0 * X4_00;
-    store(&a[537], w4_t1.store());
+    store(&a[745], w4_t1.store());
     let w4_t2 = w3_t1 * X4_01;
-    store(&a[538], w4_t2.store());
+    store(&a[746], w4_t2.store());
     let w4_0 = w4_t1 - w4_t2;
-    store(&a[539], w4_0.store());
+    store(&a[747], w4_0.store());
     let w4_t3 = w3_0 * X4_01;
     let w4_t4 = w3_t1 * X4_00;
     let w4_2 = w4_t3 + w4_t4;
-    store(&a[540], w4_2.store());
+    store(&a[748], w4_2.store());
     let w4_3 = w3_4
         .madd(
             X4_01,
@@ -322,28 +323,28 @@ fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.4318)).madd(w4_t4, L::c(cpu, -0.4318) * w4_t3),
                 ),
         );
-    store(&a[541], w4_3.store());
+    store(&a[749], w4_3.store());
     let w4_t5 = w3_3
         .madd(X4_01, (-L::c(cpu, 0.4318)).madd(w4_t2, L::c(cpu, 0.4318) * w4_t1));
     let w4_t6 = w3_4 * X4_00;
     let w4_5 = w4_t5 - w4_t6;
-    store(&a[542], w4_5.store());
+    store(&a[750], w4_5.store());
     let wd4_1 = qddr4 + wd3_2;
-    store(&a[543], wd4_1.store());
+    store(&a[751], wd4_1.store());
     let wd4_t1 = (-qdr4).madd(v3_t1, wd3_0);
     let wd4_t2 = qdr4.madd(v3_0, wd3_t1);
     let wd4_t3 = qdr4.madd(v3_4, wd3_3);
     let wd4_t4 = (-qdr4).madd(v3_3, wd3_4);
     let wd4_t5 = X4_00 * wd4_t1;
-    store(&a[544], wd4_t5.store());
+    store(&a[752], wd4_t5.store());
     let wd4_t6 = X4_01 * wd4_t2;
-    store(&a[545], wd4_t6.store());
+    store(&a[753], wd4_t6.store());
     let wd4_0 = wd4_t5 - wd4_t6;
-    store(&a[546], wd4_0.store());
+    store(&a[754], wd4_0.store());
     let wd4_t7 = X4_01 * wd4_t1;
     let wd4_t8 = X4_00 * wd4_t2;
     let wd4_2 = wd4_t7 + wd4_t8;
-    store(&a[547], wd4_2.store());
+    store(&a[755], wd4_2.store());
     let wd4_3 = X4_01
         .madd(
             wd4_t4,
@@ -353,32 +354,32 @@ fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.4318)).madd(wd4_t8, L::c(cpu, -0.4318) * wd4_t7),
                 ),
         );
-    store(&a[548], wd4_3.store());
+    store(&a[756], wd4_3.store());
     let wd4_t9 = X4_01
         .madd(wd4_t3, (-L::c(cpu, 0.4318)).madd(wd4_t6, L::c(cpu, 0.4318) * wd4_t5));
     let wd4_t10 = X4_00 * wd4_t4;
     let wd4_5 = wd4_t9 - wd4_t10;
-    store(&a[549], wd4_5.store());
+    store(&a[757], wd4_5.store());
     let e4_0 = v4_0 - w4_0;
-    store(&a[550], e4_0.store());
+    store(&a[758], e4_0.store());
     let e4_1 = v4_1 - w4_1;
-    store(&a[551], e4_1.store());
+    store(&a[759], e4_1.store());
     let e4_2 = v4_2 - w4_2;
-    store(&a[552], e4_2.store());
+    store(&a[760], e4_2.store());
     let e4_3 = v4_3 - w4_3;
-    store(&a[553], e4_3.store());
+    store(&a[761], e4_3.store());
     let e4_5 = v4_5 - w4_5;
-    store(&a[554], e4_5.store());
+    store(&a[762], e4_5.store());
     let w5_4 = w4_t6 - w4_t5;
-    store(&a[555], w5_4.store());
+    store(&a[763], w5_4.store());
     let wd5_4 = wd4_t10 - wd4_t9;
-    store(&a[556], wd5_4.store());
-    let q5 = L::load(cpu, load(&a[4]));
+    store(&a[764], wd5_4.store());
+    let q5 = L::load(cpu, load(&a[32]));
     let sincos_q5 = q5.sin_cos();
     let X5_01 = sincos_q5.0;
-    store(&a[557], X5_01.store());
+    store(&a[765], X5_01.store());
     let X5_00 = sincos_q5.1;
-    store(&a[558], X5_00.store());
+    store(&a[766], X5_00.store());
 }
 /// Task 2 `up_5-6`: 206 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
@@ -395,77 +396,77 @@ fn task_2_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d5 = L::load(cpu, load(&a[40]));
-    let q_d5 = L::load(cpu, load(&a[28]));
-    let q5 = L::load(cpu, load(&a[4]));
-    let lambda5 = L::load(cpu, load(&a[64]));
+    let qd_d5 = L::load(cpu, load(&a[38]));
+    let q_d5 = L::load(cpu, load(&a[36]));
+    let q5 = L::load(cpu, load(&a[32]));
+    let lambda5 = L::load(cpu, load(&a[160]));
     let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
-    let qdd_d5 = L::load(cpu, load(&a[52]));
-    let qd5 = L::load(cpu, load(&a[16]));
+    let qdd_d5 = L::load(cpu, load(&a[40]));
+    let qd5 = L::load(cpu, load(&a[34]));
     let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
     let s5 = qd5 - qdr5;
-    store(&a[560], s5.store());
-    let qd_d6 = L::load(cpu, load(&a[41]));
-    let q_d6 = L::load(cpu, load(&a[29]));
-    let q6 = L::load(cpu, load(&a[5]));
-    let lambda6 = L::load(cpu, load(&a[65]));
+    store(&a[768], s5.store());
+    let qd_d6 = L::load(cpu, load(&a[39]));
+    let q_d6 = L::load(cpu, load(&a[37]));
+    let q6 = L::load(cpu, load(&a[33]));
+    let lambda6 = L::load(cpu, load(&a[161]));
     let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
-    let qdd_d6 = L::load(cpu, load(&a[53]));
-    let qd6 = L::load(cpu, load(&a[17]));
+    let qdd_d6 = L::load(cpu, load(&a[41]));
+    let qd6 = L::load(cpu, load(&a[35]));
     let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
     let s6 = qd6 - qdr6;
-    store(&a[561], s6.store());
-    let v4_2 = L::load(cpu, load(&a[531]));
+    store(&a[769], s6.store());
+    let v4_2 = L::load(cpu, load(&a[739]));
     let v5_t1 = qd5 + v4_2;
-    let v4_0 = L::load(cpu, load(&a[530]));
-    let X5_00 = L::load(cpu, load(&a[558]));
+    let v4_0 = L::load(cpu, load(&a[738]));
+    let X5_00 = L::load(cpu, load(&a[766]));
     let v5_t2 = v4_0 * X5_00;
-    let v4_1 = L::load(cpu, load(&a[527]));
-    let X5_01 = L::load(cpu, load(&a[557]));
+    let v4_1 = L::load(cpu, load(&a[735]));
+    let X5_01 = L::load(cpu, load(&a[765]));
     let v5_t3 = v4_1 * X5_01;
     let v5_0 = v5_t2 + v5_t3;
-    store(&a[562], v5_0.store());
+    store(&a[770], v5_0.store());
     let v5_1 = -v5_t1;
-    store(&a[563], v5_1.store());
+    store(&a[771], v5_1.store());
     let v5_t4 = v4_0 * X5_01;
     let v5_t5 = v4_1 * X5_00;
     let v5_2 = v5_t5 - v5_t4;
-    store(&a[564], v5_2.store());
-    let v4_3 = L::load(cpu, load(&a[532]));
-    let v3_5 = L::load(cpu, load(&a[503]));
+    store(&a[772], v5_2.store());
+    let v4_3 = L::load(cpu, load(&a[740]));
+    let v3_5 = L::load(cpu, load(&a[711]));
     let v5_3 = v3_5
         .madd(
             X5_01,
             v4_3.madd(X5_00, (-L::c(cpu, 0.1)).madd(v5_t4, L::c(cpu, 0.1) * v5_t5)),
         );
-    store(&a[565], v5_3.store());
-    let v4_t6 = L::load(cpu, load(&a[534]));
-    let v4_t5 = L::load(cpu, load(&a[533]));
+    store(&a[773], v5_3.store());
+    let v4_t6 = L::load(cpu, load(&a[742]));
+    let v4_t5 = L::load(cpu, load(&a[741]));
     let v5_4 = v4_t6 - v4_t5;
-    store(&a[566], v5_4.store());
+    store(&a[774], v5_4.store());
     let v5_5 = v3_5
         .madd(
             X5_00,
             (-v4_3).madd(X5_01, (-L::c(cpu, 0.1)).madd(v5_t3, L::c(cpu, -0.1) * v5_t2)),
         );
-    store(&a[567], v5_5.store());
-    let w4_2 = L::load(cpu, load(&a[540]));
+    store(&a[775], v5_5.store());
+    let w4_2 = L::load(cpu, load(&a[748]));
     let w5_t1 = qdr5 + w4_2;
-    store(&a[568], w5_t1.store());
-    let w4_0 = L::load(cpu, load(&a[539]));
+    store(&a[776], w5_t1.store());
+    let w4_0 = L::load(cpu, load(&a[747]));
     let w5_t2 = w4_0 * X5_00;
-    let w4_1 = L::load(cpu, load(&a[536]));
+    let w4_1 = L::load(cpu, load(&a[744]));
     let w5_t3 = w4_1 * X5_01;
     let w5_0 = w5_t2 + w5_t3;
-    store(&a[569], w5_0.store());
+    store(&a[777], w5_0.store());
     let w5_t4 = w4_0 * X5_01;
-    store(&a[570], w5_t4.store());
+    store(&a[778], w5_t4.store());
     let w5_t5 = w4_1 * X5_00;
-    store(&a[571], w5_t5.store());
+    store(&a[779], w5_t5.store());
     let w5_2 = w5_t5 - w5_t4;
-    store(&a[572], w5_2.store());
-    let w4_3 = L::load(cpu, load(&a[541]));
-    let w3_5 = L::load(cpu, load(&a[509]));
+    store(&a[780], w5_2.store());
+    let w4_3 = L::load(cpu, load(&a[749]));
+    let w3_5 = L::load(cpu, load(&a[717]));
     let w5_3 = w3_5
         .madd(
             X5_01,
@@ -476,159 +477,159 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
             X5_00,
             (-w4_3).madd(X5_01, (-L::c(cpu, 0.1)).madd(w5_t3, L::c(cpu, -0.1) * w5_t2)),
         );
-    store(&a[573], w5_5.store());
-    let wd4_2 = L::load(cpu, load(&a[547]));
+    store(&a[781], w5_5.store());
+    let wd4_2 = L::load(cpu, load(&a[755]));
     let wd5_t1 = qddr5 + wd4_2;
-    store(&a[574], wd5_t1.store());
-    let wd4_0 = L::load(cpu, load(&a[546]));
+    store(&a[782], wd5_t1.store());
+    let wd4_0 = L::load(cpu, load(&a[754]));
     let wd5_t2 = qdr5.madd(v4_1, wd4_0);
-    let wd4_1 = L::load(cpu, load(&a[543]));
-    let v4_t1 = L::load(cpu, load(&a[528]));
-    let v4_t2 = L::load(cpu, load(&a[529]));
+    let wd4_1 = L::load(cpu, load(&a[751]));
+    let v4_t1 = L::load(cpu, load(&a[736]));
+    let v4_t2 = L::load(cpu, load(&a[737]));
     let wd5_t3 = qdr5.madd(v4_t2 - v4_t1, wd4_1);
-    let wd4_3 = L::load(cpu, load(&a[548]));
+    let wd4_3 = L::load(cpu, load(&a[756]));
     let wd5_t4 = qdr5.madd(v3_5, wd4_3);
-    let wd3_5 = L::load(cpu, load(&a[517]));
+    let wd3_5 = L::load(cpu, load(&a[725]));
     let wd5_t5 = (-qdr5).madd(v4_3, wd3_5);
     let wd5_t6 = X5_00 * wd5_t2;
     let wd5_t7 = X5_01 * wd5_t3;
     let wd5_0 = wd5_t6 + wd5_t7;
-    store(&a[575], wd5_0.store());
+    store(&a[783], wd5_0.store());
     let wd5_t8 = X5_01 * wd5_t2;
-    store(&a[576], wd5_t8.store());
+    store(&a[784], wd5_t8.store());
     let wd5_t9 = X5_00 * wd5_t3;
-    store(&a[577], wd5_t9.store());
+    store(&a[785], wd5_t9.store());
     let wd5_2 = wd5_t9 - wd5_t8;
-    store(&a[578], wd5_2.store());
+    store(&a[786], wd5_2.store());
     let wd5_3 = X5_01
         .madd(
             wd5_t5,
             X5_00.madd(wd5_t4, (-L::c(cpu, 0.1)).madd(wd5_t8, L::c(cpu, 0.1) * wd5_t9)),
         );
-    store(&a[579], wd5_3.store());
+    store(&a[787], wd5_3.store());
     let wd5_5 = X5_00
         .madd(
             wd5_t5,
             (-X5_01)
                 .madd(wd5_t4, (-L::c(cpu, 0.1)).madd(wd5_t7, L::c(cpu, -0.1) * wd5_t6)),
         );
-    store(&a[580], wd5_5.store());
+    store(&a[788], wd5_5.store());
     let e5_0 = v5_0 - w5_0;
-    store(&a[581], e5_0.store());
+    store(&a[789], e5_0.store());
     let e5_1 = w5_t1 - v5_t1;
-    store(&a[582], e5_1.store());
+    store(&a[790], e5_1.store());
     let e5_2 = v5_2 - w5_2;
-    store(&a[583], e5_2.store());
+    store(&a[791], e5_2.store());
     let e5_3 = v5_3 - w5_3;
-    store(&a[584], e5_3.store());
-    let w5_4 = L::load(cpu, load(&a[555]));
+    store(&a[792], e5_3.store());
+    let w5_4 = L::load(cpu, load(&a[763]));
     let e5_4 = v5_4 - w5_4;
-    store(&a[585], e5_4.store());
+    store(&a[793], e5_4.store());
     let e5_5 = v5_5 - w5_5;
-    store(&a[586], e5_5.store());
+    store(&a[794], e5_5.store());
     let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
-    store(&a[587], f5_1_t6.store());
+    store(&a[795], f5_1_t6.store());
     let sincos_q6 = q6.sin_cos();
     let X6_01 = sincos_q6.0;
-    store(&a[588], X6_01.store());
+    store(&a[796], X6_01.store());
     let X6_00 = sincos_q6.1;
-    store(&a[589], X6_00.store());
+    store(&a[797], X6_00.store());
     let v6_1 = qd6 + v5_2;
-    store(&a[590], v6_1.store());
+    store(&a[798], v6_1.store());
     let v6_t1 = v5_0 * X6_00;
-    store(&a[591], v6_t1.store());
+    store(&a[799], v6_t1.store());
     let v6_t2 = v5_t1 * X6_01;
-    store(&a[592], v6_t2.store());
+    store(&a[800], v6_t2.store());
     let v6_0 = v6_t1 - v6_t2;
-    store(&a[593], v6_0.store());
+    store(&a[801], v6_0.store());
     let v6_t3 = v5_0 * X6_01;
     let v6_t4 = v5_t1 * X6_00;
     let v6_2 = v6_t3 + v6_t4;
-    store(&a[594], v6_2.store());
+    store(&a[802], v6_2.store());
     let v6_3 = v5_4
         .madd(
             X6_01,
             v5_3.madd(X6_00, (-L::c(cpu, 0.1)).madd(v6_t4, L::c(cpu, -0.1) * v6_t3)),
         );
-    store(&a[595], v6_3.store());
+    store(&a[803], v6_3.store());
     let v6_5 = (-v5_4)
         .madd(
             X6_00,
             v5_3.madd(X6_01, (-L::c(cpu, 0.1)).madd(v6_t2, L::c(cpu, 0.1) * v6_t1)),
         );
-    store(&a[596], v6_5.store());
+    store(&a[804], v6_5.store());
     let w6_1 = qdr6 + w5_2;
-    store(&a[597], w6_1.store());
+    store(&a[805], w6_1.store());
     let w6_t1 = w5_0 * X6_00;
-    store(&a[598], w6_t1.store());
+    store(&a[806], w6_t1.store());
     let w6_t2 = w5_t1 * X6_01;
-    store(&a[599], w6_t2.store());
+    store(&a[807], w6_t2.store());
     let w6_0 = w6_t1 - w6_t2;
-    store(&a[600], w6_0.store());
+    store(&a[808], w6_0.store());
     let w6_t3 = w5_0 * X6_01;
     let w6_t4 = w5_t1 * X6_00;
     let w6_2 = w6_t3 + w6_t4;
-    store(&a[601], w6_2.store());
+    store(&a[809], w6_2.store());
     let w6_3 = w5_4
         .madd(
             X6_01,
             w5_3.madd(X6_00, (-L::c(cpu, 0.1)).madd(w6_t4, L::c(cpu, -0.1) * w6_t3)),
         );
-    store(&a[602], w6_3.store());
+    store(&a[810], w6_3.store());
     let w6_t5 = w5_3.madd(X6_01, (-L::c(cpu, 0.1)).madd(w6_t2, L::c(cpu, 0.1) * w6_t1));
     let w6_t6 = w5_4 * X6_00;
     let w6_5 = w6_t5 - w6_t6;
-    store(&a[603], w6_5.store());
+    store(&a[811], w6_5.store());
     let wd6_1 = qddr6 + wd5_2;
-    store(&a[604], wd6_1.store());
+    store(&a[812], wd6_1.store());
     let wd6_t1 = (-qdr6).madd(v5_t1, wd5_0);
     let wd6_t2 = qdr6.madd(v5_0, wd5_t1);
     let wd6_t3 = qdr6.madd(v5_4, wd5_3);
-    let wd5_4 = L::load(cpu, load(&a[556]));
+    let wd5_4 = L::load(cpu, load(&a[764]));
     let wd6_t4 = (-qdr6).madd(v5_3, wd5_4);
     let wd6_t5 = X6_00 * wd6_t1;
-    store(&a[605], wd6_t5.store());
+    store(&a[813], wd6_t5.store());
     let wd6_t6 = X6_01 * wd6_t2;
-    store(&a[606], wd6_t6.store());
+    store(&a[814], wd6_t6.store());
     let wd6_0 = wd6_t5 - wd6_t6;
-    store(&a[607], wd6_0.store());
+    store(&a[815], wd6_0.store());
     let wd6_t7 = X6_01 * wd6_t1;
     let wd6_t8 = X6_00 * wd6_t2;
     let wd6_2 = wd6_t7 + wd6_t8;
-    store(&a[608], wd6_2.store());
+    store(&a[816], wd6_2.store());
     let wd6_3 = X6_01
         .madd(
             wd6_t4,
             X6_00.madd(wd6_t3, (-L::c(cpu, 0.1)).madd(wd6_t8, L::c(cpu, -0.1) * wd6_t7)),
         );
-    store(&a[609], wd6_3.store());
+    store(&a[817], wd6_3.store());
     let wd6_t9 = X6_01
         .madd(wd6_t3, (-L::c(cpu, 0.1)).madd(wd6_t6, L::c(cpu, 0.1) * wd6_t5));
     let wd6_t10 = X6_00 * wd6_t4;
     let wd6_5 = wd6_t9 - wd6_t10;
-    store(&a[610], wd6_5.store());
+    store(&a[818], wd6_5.store());
     let e6_0 = v6_0 - w6_0;
-    store(&a[611], e6_0.store());
+    store(&a[819], e6_0.store());
     let e6_1 = v6_1 - w6_1;
-    store(&a[612], e6_1.store());
+    store(&a[820], e6_1.store());
     let e6_2 = v6_2 - w6_2;
-    store(&a[613], e6_2.store());
+    store(&a[821], e6_2.store());
     let e6_3 = v6_3 - w6_3;
-    store(&a[614], e6_3.store());
+    store(&a[822], e6_3.store());
     let e6_5 = v6_5 - w6_5;
-    store(&a[615], e6_5.store());
+    store(&a[823], e6_5.store());
     let f6_1_t5 = L::c(cpu, 0.5) * v6_5;
-    store(&a[616], f6_1_t5.store());
+    store(&a[824], f6_1_t5.store());
     let f6_1_t7 = w6_t6 - w6_t5;
-    store(&a[617], f6_1_t7.store());
+    store(&a[825], f6_1_t7.store());
     let f6_7_t5 = wd6_t10 - wd6_t9;
-    store(&a[618], f6_7_t5.store());
-    let q7 = L::load(cpu, load(&a[6]));
+    store(&a[826], f6_7_t5.store());
+    let q7 = L::load(cpu, load(&a[48]));
     let sincos_q7 = q7.sin_cos();
     let X7_01 = sincos_q7.0;
-    store(&a[619], X7_01.store());
+    store(&a[827], X7_01.store());
     let X7_00 = sincos_q7.1;
-    store(&a[620], X7_00.store());
+    store(&a[828], X7_00.store());
 }
 /// Task 3 `up_7-8`: 194 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
@@ -645,205 +646,205 @@ fn task_3_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d7 = L::load(cpu, load(&a[42]));
-    let q_d7 = L::load(cpu, load(&a[30]));
-    let q7 = L::load(cpu, load(&a[6]));
-    let lambda7 = L::load(cpu, load(&a[66]));
+    let qd_d7 = L::load(cpu, load(&a[54]));
+    let q_d7 = L::load(cpu, load(&a[52]));
+    let q7 = L::load(cpu, load(&a[48]));
+    let lambda7 = L::load(cpu, load(&a[192]));
     let qdr7 = (-lambda7).madd(q7 - q_d7, qd_d7);
-    let qdd_d7 = L::load(cpu, load(&a[54]));
-    let qd7 = L::load(cpu, load(&a[18]));
+    let qdd_d7 = L::load(cpu, load(&a[56]));
+    let qd7 = L::load(cpu, load(&a[50]));
     let qddr7 = (-lambda7).madd(qd7 - qd_d7, qdd_d7);
     let s7 = qd7 - qdr7;
-    store(&a[624], s7.store());
-    let qd_d8 = L::load(cpu, load(&a[43]));
-    let q_d8 = L::load(cpu, load(&a[31]));
-    let q8 = L::load(cpu, load(&a[7]));
-    let lambda8 = L::load(cpu, load(&a[67]));
+    store(&a[832], s7.store());
+    let qd_d8 = L::load(cpu, load(&a[55]));
+    let q_d8 = L::load(cpu, load(&a[53]));
+    let q8 = L::load(cpu, load(&a[49]));
+    let lambda8 = L::load(cpu, load(&a[193]));
     let qdr8 = (-lambda8).madd(q8 - q_d8, qd_d8);
-    let qdd_d8 = L::load(cpu, load(&a[55]));
-    let qd8 = L::load(cpu, load(&a[19]));
+    let qdd_d8 = L::load(cpu, load(&a[57]));
+    let qd8 = L::load(cpu, load(&a[51]));
     let qddr8 = (-lambda8).madd(qd8 - qd_d8, qdd_d8);
     let s8 = qd8 - qdr8;
-    store(&a[625], s8.store());
-    let v6_2 = L::load(cpu, load(&a[594]));
+    store(&a[833], s8.store());
+    let v6_2 = L::load(cpu, load(&a[802]));
     let v7_1 = qd7 + v6_2;
-    store(&a[626], v7_1.store());
-    let v6_0 = L::load(cpu, load(&a[593]));
-    let X7_00 = L::load(cpu, load(&a[620]));
+    store(&a[834], v7_1.store());
+    let v6_0 = L::load(cpu, load(&a[801]));
+    let X7_00 = L::load(cpu, load(&a[828]));
     let v7_t1 = v6_0 * X7_00;
-    let v6_1 = L::load(cpu, load(&a[590]));
-    let X7_01 = L::load(cpu, load(&a[619]));
+    let v6_1 = L::load(cpu, load(&a[798]));
+    let X7_01 = L::load(cpu, load(&a[827]));
     let v7_t2 = v6_1 * X7_01;
     let v7_0 = v7_t1 + v7_t2;
-    store(&a[627], v7_0.store());
+    store(&a[835], v7_0.store());
     let v7_t3 = v6_0 * X7_01;
     let v7_t4 = v6_1 * X7_00;
     let v7_2 = v7_t3 - v7_t4;
-    store(&a[628], v7_2.store());
-    let v6_3 = L::load(cpu, load(&a[595]));
-    let v5_5 = L::load(cpu, load(&a[567]));
+    store(&a[836], v7_2.store());
+    let v6_3 = L::load(cpu, load(&a[803]));
+    let v5_5 = L::load(cpu, load(&a[775]));
     let v7_3 = v5_5
         .madd(
             X7_01,
             v6_3.madd(X7_00, (-L::c(cpu, 0.2)).madd(v7_t3, L::c(cpu, 0.2) * v7_t4)),
         );
-    store(&a[629], v7_3.store());
+    store(&a[837], v7_3.store());
     let v7_5 = (-v5_5)
         .madd(
             X7_00,
             v6_3.madd(X7_01, L::c(cpu, 0.2).madd(v7_t2, L::c(cpu, 0.2) * v7_t1)),
         );
-    store(&a[630], v7_5.store());
-    let w6_2 = L::load(cpu, load(&a[601]));
+    store(&a[838], v7_5.store());
+    let w6_2 = L::load(cpu, load(&a[809]));
     let w7_1 = qdr7 + w6_2;
-    store(&a[631], w7_1.store());
-    let w6_0 = L::load(cpu, load(&a[600]));
+    store(&a[839], w7_1.store());
+    let w6_0 = L::load(cpu, load(&a[808]));
     let w7_t1 = w6_0 * X7_00;
-    let w6_1 = L::load(cpu, load(&a[597]));
+    let w6_1 = L::load(cpu, load(&a[805]));
     let w7_t2 = w6_1 * X7_01;
     let w7_0 = w7_t1 + w7_t2;
-    store(&a[632], w7_0.store());
+    store(&a[840], w7_0.store());
     let w7_t3 = w6_0 * X7_01;
-    store(&a[633], w7_t3.store());
+    store(&a[841], w7_t3.store());
     let w7_t4 = w6_1 * X7_00;
-    store(&a[634], w7_t4.store());
+    store(&a[842], w7_t4.store());
     let w7_2 = w7_t3 - w7_t4;
-    store(&a[635], w7_2.store());
-    let w6_3 = L::load(cpu, load(&a[602]));
-    let w5_5 = L::load(cpu, load(&a[573]));
+    store(&a[843], w7_2.store());
+    let w6_3 = L::load(cpu, load(&a[810]));
+    let w5_5 = L::load(cpu, load(&a[781]));
     let w7_3 = w5_5
         .madd(
             X7_01,
             w6_3.madd(X7_00, (-L::c(cpu, 0.2)).madd(w7_t3, L::c(cpu, 0.2) * w7_t4)),
         );
     let w7_t5 = w6_3.madd(X7_01, L::c(cpu, 0.2).madd(w7_t2, L::c(cpu, 0.2) * w7_t1));
-    store(&a[636], w7_t5.store());
+    store(&a[844], w7_t5.store());
     let w7_t6 = w5_5 * X7_00;
-    store(&a[637], w7_t6.store());
+    store(&a[845], w7_t6.store());
     let w7_5 = w7_t5 - w7_t6;
-    store(&a[638], w7_5.store());
-    let wd6_2 = L::load(cpu, load(&a[608]));
+    store(&a[846], w7_5.store());
+    let wd6_2 = L::load(cpu, load(&a[816]));
     let wd7_1 = qddr7 + wd6_2;
-    store(&a[639], wd7_1.store());
-    let wd6_0 = L::load(cpu, load(&a[607]));
+    store(&a[847], wd7_1.store());
+    let wd6_0 = L::load(cpu, load(&a[815]));
     let wd7_t1 = qdr7.madd(v6_1, wd6_0);
-    let wd6_1 = L::load(cpu, load(&a[604]));
-    let v6_t1 = L::load(cpu, load(&a[591]));
-    let v6_t2 = L::load(cpu, load(&a[592]));
+    let wd6_1 = L::load(cpu, load(&a[812]));
+    let v6_t1 = L::load(cpu, load(&a[799]));
+    let v6_t2 = L::load(cpu, load(&a[800]));
     let wd7_t2 = qdr7.madd(v6_t2 - v6_t1, wd6_1);
-    let wd6_3 = L::load(cpu, load(&a[609]));
+    let wd6_3 = L::load(cpu, load(&a[817]));
     let wd7_t3 = qdr7.madd(v5_5, wd6_3);
-    let wd5_5 = L::load(cpu, load(&a[580]));
+    let wd5_5 = L::load(cpu, load(&a[788]));
     let wd7_t4 = (-qdr7).madd(v6_3, wd5_5);
     let wd7_t5 = X7_00 * wd7_t1;
     let wd7_t6 = X7_01 * wd7_t2;
     let wd7_0 = wd7_t5 + wd7_t6;
-    store(&a[640], wd7_0.store());
+    store(&a[848], wd7_0.store());
     let wd7_t7 = X7_01 * wd7_t1;
-    store(&a[641], wd7_t7.store());
+    store(&a[849], wd7_t7.store());
     let wd7_t8 = X7_00 * wd7_t2;
-    store(&a[642], wd7_t8.store());
+    store(&a[850], wd7_t8.store());
     let wd7_2 = wd7_t7 - wd7_t8;
-    store(&a[643], wd7_2.store());
+    store(&a[851], wd7_2.store());
     let wd7_3 = X7_01
         .madd(
             wd7_t4,
             X7_00.madd(wd7_t3, (-L::c(cpu, 0.2)).madd(wd7_t7, L::c(cpu, 0.2) * wd7_t8)),
         );
-    store(&a[644], wd7_3.store());
+    store(&a[852], wd7_3.store());
     let wd7_t9 = X7_01
         .madd(wd7_t3, L::c(cpu, 0.2).madd(wd7_t6, L::c(cpu, 0.2) * wd7_t5));
-    store(&a[645], wd7_t9.store());
+    store(&a[853], wd7_t9.store());
     let wd7_t10 = X7_00 * wd7_t4;
-    store(&a[646], wd7_t10.store());
+    store(&a[854], wd7_t10.store());
     let wd7_5 = wd7_t9 - wd7_t10;
-    store(&a[647], wd7_5.store());
+    store(&a[855], wd7_5.store());
     let e7_0 = v7_0 - w7_0;
-    store(&a[648], e7_0.store());
+    store(&a[856], e7_0.store());
     let e7_1 = v7_1 - w7_1;
-    store(&a[649], e7_1.store());
+    store(&a[857], e7_1.store());
     let e7_2 = v7_2 - w7_2;
-    store(&a[650], e7_2.store());
+    store(&a[858], e7_2.store());
     let e7_3 = v7_3 - w7_3;
-    store(&a[651], e7_3.store());
+    store(&a[859], e7_3.store());
     let e7_5 = v7_5 - w7_5;
-    store(&a[652], e7_5.store());
+    store(&a[860], e7_5.store());
     let sincos_q8 = q8.sin_cos();
     let X8_01 = sincos_q8.0;
-    store(&a[653], X8_01.store());
+    store(&a[861], X8_01.store());
     let X8_00 = sincos_q8.1;
-    store(&a[654], X8_00.store());
+    store(&a[862], X8_00.store());
     let v8_2 = qd8 + v7_2;
-    store(&a[655], v8_2.store());
+    store(&a[863], v8_2.store());
     let v8_0 = v7_1.madd(X8_01, v7_0 * X8_00);
-    store(&a[656], v8_0.store());
+    store(&a[864], v8_0.store());
     let v8_t1 = v7_0 * X8_01;
     let v8_t2 = v7_1 * X8_00;
     let v8_1 = v8_t2 - v8_t1;
-    store(&a[657], v8_1.store());
-    let v6_5 = L::load(cpu, load(&a[596]));
+    store(&a[865], v8_1.store());
+    let v6_5 = L::load(cpu, load(&a[804]));
     let v8_3 = v6_5.madd(X8_01, v7_3 * X8_00);
-    store(&a[658], v8_3.store());
+    store(&a[866], v8_3.store());
     let v8_4 = v6_5.madd(X8_00, (-v7_3).madd(X8_01, L::c(cpu, 0.4318) * v8_2));
-    store(&a[659], v8_4.store());
+    store(&a[867], v8_4.store());
     let v8_5 = v7_5 + ((-L::c(cpu, 0.4318)).madd(v8_t2, L::c(cpu, 0.4318) * v8_t1));
-    store(&a[660], v8_5.store());
+    store(&a[868], v8_5.store());
     let w8_2 = qdr8 + w7_2;
-    store(&a[661], w8_2.store());
+    store(&a[869], w8_2.store());
     let w8_0 = w7_1.madd(X8_01, w7_0 * X8_00);
-    store(&a[662], w8_0.store());
+    store(&a[870], w8_0.store());
     let w8_t1 = w7_0 * X8_01;
-    store(&a[663], w8_t1.store());
+    store(&a[871], w8_t1.store());
     let w8_t2 = w7_1 * X8_00;
-    store(&a[664], w8_t2.store());
+    store(&a[872], w8_t2.store());
     let w8_1 = w8_t2 - w8_t1;
-    store(&a[665], w8_1.store());
-    let w6_5 = L::load(cpu, load(&a[603]));
+    store(&a[873], w8_1.store());
+    let w6_5 = L::load(cpu, load(&a[811]));
     let w8_3 = w6_5.madd(X8_01, w7_3 * X8_00);
-    store(&a[666], w8_3.store());
+    store(&a[874], w8_3.store());
     let w8_4 = w6_5.madd(X8_00, (-w7_3).madd(X8_01, L::c(cpu, 0.4318) * w8_2));
-    store(&a[667], w8_4.store());
+    store(&a[875], w8_4.store());
     let w8_5 = w7_5 + ((-L::c(cpu, 0.4318)).madd(w8_t2, L::c(cpu, 0.4318) * w8_t1));
-    store(&a[668], w8_5.store());
+    store(&a[876], w8_5.store());
     let wd8_2 = qddr8 + wd7_2;
-    store(&a[669], wd8_2.store());
+    store(&a[877], wd8_2.store());
     let wd8_t1 = qdr8.madd(v7_1, wd7_0);
     let wd8_t2 = (-qdr8).madd(v7_0, wd7_1);
     let wd8_t3 = qdr8.madd(v6_5, wd7_3);
-    let wd6_5 = L::load(cpu, load(&a[610]));
+    let wd6_5 = L::load(cpu, load(&a[818]));
     let wd8_t4 = (-qdr8).madd(v7_3, wd6_5);
     let wd8_0 = X8_01.madd(wd8_t2, X8_00 * wd8_t1);
-    store(&a[670], wd8_0.store());
+    store(&a[878], wd8_0.store());
     let wd8_t5 = X8_01 * wd8_t1;
-    store(&a[671], wd8_t5.store());
+    store(&a[879], wd8_t5.store());
     let wd8_t6 = X8_00 * wd8_t2;
-    store(&a[672], wd8_t6.store());
+    store(&a[880], wd8_t6.store());
     let wd8_1 = wd8_t6 - wd8_t5;
-    store(&a[673], wd8_1.store());
+    store(&a[881], wd8_1.store());
     let wd8_3 = X8_01.madd(wd8_t4, X8_00 * wd8_t3);
-    store(&a[674], wd8_3.store());
+    store(&a[882], wd8_3.store());
     let wd8_4 = X8_00.madd(wd8_t4, (-X8_01).madd(wd8_t3, L::c(cpu, 0.4318) * wd8_2));
-    store(&a[675], wd8_4.store());
+    store(&a[883], wd8_4.store());
     let wd8_5 = wd7_5 + ((-L::c(cpu, 0.4318)).madd(wd8_t6, L::c(cpu, 0.4318) * wd8_t5));
-    store(&a[676], wd8_5.store());
+    store(&a[884], wd8_5.store());
     let e8_0 = v8_0 - w8_0;
-    store(&a[677], e8_0.store());
+    store(&a[885], e8_0.store());
     let e8_1 = v8_1 - w8_1;
-    store(&a[678], e8_1.store());
+    store(&a[886], e8_1.store());
     let e8_2 = v8_2 - w8_2;
-    store(&a[679], e8_2.store());
+    store(&a[887], e8_2.store());
     let e8_3 = v8_3 - w8_3;
-    store(&a[680], e8_3.store());
+    store(&a[888], e8_3.store());
     let e8_4 = v8_4 - w8_4;
-    store(&a[681], e8_4.store());
+    store(&a[889], e8_4.store());
     let e8_5 = v8_5 - w8_5;
-    store(&a[682], e8_5.store());
-    let q9 = L::load(cpu, load(&a[8]));
+    store(&a[890], e8_5.store());
+    let q9 = L::load(cpu, load(&a[64]));
     let sincos_q9 = q9.sin_cos();
     let X9_01 = sincos_q9.0;
-    store(&a[683], X9_01.store());
+    store(&a[891], X9_01.store());
     let X9_00 = sincos_q9.1;
-    store(&a[684], X9_00.store());
+    store(&a[892], X9_00.store());
 }
 /// Task 4 `up_9-10`: 221 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
@@ -860,44 +861,44 @@ fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d9 = L::load(cpu, load(&a[44]));
-    let q_d9 = L::load(cpu, load(&a[32]));
-    let q9 = L::load(cpu, load(&a[8]));
-    let lambda9 = L::load(cpu, load(&a[68]));
+    let qd_d9 = L::load(cpu, load(&a[70]));
+    let q_d9 = L::load(cpu, load(&a[68]));
+    let q9 = L::load(cpu, load(&a[64]));
+    let lambda9 = L::load(cpu, load(&a[224]));
     let qdr9 = (-lambda9).madd(q9 - q_d9, qd_d9);
-    let qdd_d9 = L::load(cpu, load(&a[56]));
-    let qd9 = L::load(cpu, load(&a[20]));
+    let qdd_d9 = L::load(cpu, load(&a[72]));
+    let qd9 = L::load(cpu, load(&a[66]));
     let qddr9 = (-lambda9).madd(qd9 - qd_d9, qdd_d9);
     let s9 = qd9 - qdr9;
-    store(&a[688], s9.store());
-    let qd_d10 = L::load(cpu, load(&a[45]));
-    let q_d10 = L::load(cpu, load(&a[33]));
-    let q10 = L::load(cpu, load(&a[9]));
-    let lambda10 = L::load(cpu, load(&a[69]));
+    store(&a[896], s9.store());
+    let qd_d10 = L::load(cpu, load(&a[71]));
+    let q_d10 = L::load(cpu, load(&a[69]));
+    let q10 = L::load(cpu, load(&a[65]));
+    let lambda10 = L::load(cpu, load(&a[225]));
     let qdr10 = (-lambda10).madd(q10 - q_d10, qd_d10);
-    let qdd_d10 = L::load(cpu, load(&a[57]));
-    let qd10 = L::load(cpu, load(&a[21]));
+    let qdd_d10 = L::load(cpu, load(&a[73]));
+    let qd10 = L::load(cpu, load(&a[67]));
     let qddr10 = (-lambda10).madd(qd10 - qd_d10, qdd_d10);
     let s10 = qd10 - qdr10;
-    store(&a[689], s10.store());
-    let v8_2 = L::load(cpu, load(&a[655]));
+    store(&a[897], s10.store());
+    let v8_2 = L::load(cpu, load(&a[863]));
     let v9_t1 = qd9 + v8_2;
-    let v8_0 = L::load(cpu, load(&a[656]));
-    let X9_00 = L::load(cpu, load(&a[684]));
+    let v8_0 = L::load(cpu, load(&a[864]));
+    let X9_00 = L::load(cpu, load(&a[892]));
     let v9_t2 = v8_0 * X9_00;
-    let v8_1 = L::load(cpu, load(&a[657]));
-    let X9_01 = L::load(cpu, load(&a[683]));
+    let v8_1 = L::load(cpu, load(&a[865]));
+    let X9_01 = L::load(cpu, load(&a[891]));
     let v9_t3 = v8_1 * X9_01;
     let v9_0 = v9_t2 + v9_t3;
-    store(&a[690], v9_0.store());
+    store(&a[898], v9_0.store());
     let v9_1 = -v9_t1;
-    store(&a[691], v9_1.store());
+    store(&a[899], v9_1.store());
     let v9_t4 = v8_0 * X9_01;
     let v9_t5 = v8_1 * X9_00;
     let v9_2 = v9_t5 - v9_t4;
-    store(&a[692], v9_2.store());
-    let v8_3 = L::load(cpu, load(&a[658]));
-    let v8_4 = L::load(cpu, load(&a[659]));
+    store(&a[900], v9_2.store());
+    let v8_3 = L::load(cpu, load(&a[866]));
+    let v8_4 = L::load(cpu, load(&a[867]));
     let v9_3 = v8_4
         .madd(
             X9_01,
@@ -907,10 +908,10 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.15005)).madd(v9_t4, L::c(cpu, 0.15005) * v9_t5),
                 ),
         );
-    store(&a[693], v9_3.store());
-    let v8_5 = L::load(cpu, load(&a[660]));
+    store(&a[901], v9_3.store());
+    let v8_5 = L::load(cpu, load(&a[868]));
     let v9_4 = (-L::c(cpu, 0.0203)).madd(v9_t4, L::c(cpu, 0.0203) * v9_t5) - v8_5;
-    store(&a[694], v9_4.store());
+    store(&a[902], v9_4.store());
     let v9_5 = v8_4
         .madd(
             X9_00,
@@ -925,24 +926,24 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[695], v9_5.store());
-    let w8_2 = L::load(cpu, load(&a[661]));
+    store(&a[903], v9_5.store());
+    let w8_2 = L::load(cpu, load(&a[869]));
     let w9_t1 = qdr9 + w8_2;
-    store(&a[696], w9_t1.store());
-    let w8_0 = L::load(cpu, load(&a[662]));
+    store(&a[904], w9_t1.store());
+    let w8_0 = L::load(cpu, load(&a[870]));
     let w9_t2 = w8_0 * X9_00;
-    let w8_1 = L::load(cpu, load(&a[665]));
+    let w8_1 = L::load(cpu, load(&a[873]));
     let w9_t3 = w8_1 * X9_01;
     let w9_0 = w9_t2 + w9_t3;
-    store(&a[697], w9_0.store());
+    store(&a[905], w9_0.store());
     let w9_t4 = w8_0 * X9_01;
-    store(&a[698], w9_t4.store());
+    store(&a[906], w9_t4.store());
     let w9_t5 = w8_1 * X9_00;
-    store(&a[699], w9_t5.store());
+    store(&a[907], w9_t5.store());
     let w9_2 = w9_t5 - w9_t4;
-    store(&a[700], w9_2.store());
-    let w8_3 = L::load(cpu, load(&a[666]));
-    let w8_4 = L::load(cpu, load(&a[667]));
+    store(&a[908], w9_2.store());
+    let w8_3 = L::load(cpu, load(&a[874]));
+    let w8_4 = L::load(cpu, load(&a[875]));
     let w9_3 = w8_4
         .madd(
             X9_01,
@@ -953,10 +954,10 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                 ),
         );
     let w9_t6 = (-L::c(cpu, 0.0203)).madd(w9_t4, L::c(cpu, 0.0203) * w9_t5);
-    store(&a[701], w9_t6.store());
-    let w8_5 = L::load(cpu, load(&a[668]));
+    store(&a[909], w9_t6.store());
+    let w8_5 = L::load(cpu, load(&a[876]));
     let w9_4 = w9_t6 - w8_5;
-    store(&a[702], w9_4.store());
+    store(&a[910], w9_4.store());
     let w9_5 = w8_4
         .madd(
             X9_00,
@@ -971,28 +972,28 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[703], w9_5.store());
-    let wd8_2 = L::load(cpu, load(&a[669]));
+    store(&a[911], w9_5.store());
+    let wd8_2 = L::load(cpu, load(&a[877]));
     let wd9_t1 = qddr9 + wd8_2;
-    store(&a[704], wd9_t1.store());
-    let wd8_0 = L::load(cpu, load(&a[670]));
+    store(&a[912], wd9_t1.store());
+    let wd8_0 = L::load(cpu, load(&a[878]));
     let wd9_t2 = qdr9.madd(v8_1, wd8_0);
-    let wd8_1 = L::load(cpu, load(&a[673]));
+    let wd8_1 = L::load(cpu, load(&a[881]));
     let wd9_t3 = (-qdr9).madd(v8_0, wd8_1);
-    let wd8_3 = L::load(cpu, load(&a[674]));
+    let wd8_3 = L::load(cpu, load(&a[882]));
     let wd9_t4 = qdr9.madd(v8_4, wd8_3);
-    let wd8_4 = L::load(cpu, load(&a[675]));
+    let wd8_4 = L::load(cpu, load(&a[883]));
     let wd9_t5 = (-qdr9).madd(v8_3, wd8_4);
     let wd9_t6 = X9_00 * wd9_t2;
     let wd9_t7 = X9_01 * wd9_t3;
     let wd9_0 = wd9_t6 + wd9_t7;
-    store(&a[705], wd9_0.store());
+    store(&a[913], wd9_0.store());
     let wd9_t8 = X9_01 * wd9_t2;
-    store(&a[706], wd9_t8.store());
+    store(&a[914], wd9_t8.store());
     let wd9_t9 = X9_00 * wd9_t3;
-    store(&a[707], wd9_t9.store());
+    store(&a[915], wd9_t9.store());
     let wd9_2 = wd9_t9 - wd9_t8;
-    store(&a[708], wd9_2.store());
+    store(&a[916], wd9_2.store());
     let wd9_3 = X9_01
         .madd(
             wd9_t5,
@@ -1002,12 +1003,12 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.15005)).madd(wd9_t8, L::c(cpu, 0.15005) * wd9_t9),
                 ),
         );
-    store(&a[709], wd9_3.store());
+    store(&a[917], wd9_3.store());
     let wd9_t10 = (-L::c(cpu, 0.0203)).madd(wd9_t8, L::c(cpu, 0.0203) * wd9_t9);
-    store(&a[710], wd9_t10.store());
-    let wd8_5 = L::load(cpu, load(&a[676]));
+    store(&a[918], wd9_t10.store());
+    let wd8_5 = L::load(cpu, load(&a[884]));
     let wd9_4 = wd9_t10 - wd8_5;
-    store(&a[711], wd9_4.store());
+    store(&a[919], wd9_4.store());
     let wd9_5 = X9_00
         .madd(
             wd9_t5,
@@ -1022,38 +1023,38 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[712], wd9_5.store());
+    store(&a[920], wd9_5.store());
     let e9_0 = v9_0 - w9_0;
-    store(&a[713], e9_0.store());
+    store(&a[921], e9_0.store());
     let e9_1 = w9_t1 - v9_t1;
-    store(&a[714], e9_1.store());
+    store(&a[922], e9_1.store());
     let e9_2 = v9_2 - w9_2;
-    store(&a[715], e9_2.store());
+    store(&a[923], e9_2.store());
     let e9_3 = v9_3 - w9_3;
-    store(&a[716], e9_3.store());
+    store(&a[924], e9_3.store());
     let e9_4 = v9_4 - w9_4;
-    store(&a[717], e9_4.store());
+    store(&a[925], e9_4.store());
     let e9_5 = v9_5 - w9_5;
-    store(&a[718], e9_5.store());
+    store(&a[926], e9_5.store());
     let f9_1_t6 = L::c(cpu, 0.5) * v9_5;
-    store(&a[719], f9_1_t6.store());
+    store(&a[927], f9_1_t6.store());
     let sincos_q10 = q10.sin_cos();
     let X10_01 = sincos_q10.0;
-    store(&a[720], X10_01.store());
+    store(&a[928], X10_01.store());
     let X10_00 = sincos_q10.1;
-    store(&a[721], X10_00.store());
+    store(&a[929], X10_00.store());
     let v10_1 = qd10 + v9_2;
-    store(&a[722], v10_1.store());
+    store(&a[930], v10_1.store());
     let v10_t1 = v9_0 * X10_00;
-    store(&a[723], v10_t1.store());
+    store(&a[931], v10_t1.store());
     let v10_t2 = v9_t1 * X10_01;
-    store(&a[724], v10_t2.store());
+    store(&a[932], v10_t2.store());
     let v10_0 = v10_t1 - v10_t2;
-    store(&a[725], v10_0.store());
+    store(&a[933], v10_0.store());
     let v10_t3 = v9_0 * X10_01;
     let v10_t4 = v9_t1 * X10_00;
     let v10_2 = v10_t3 + v10_t4;
-    store(&a[726], v10_2.store());
+    store(&a[934], v10_2.store());
     let v10_3 = v9_4
         .madd(
             X10_01,
@@ -1063,26 +1064,26 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.4318)).madd(v10_t4, L::c(cpu, -0.4318) * v10_t3),
                 ),
         );
-    store(&a[727], v10_3.store());
+    store(&a[935], v10_3.store());
     let v10_t5 = v9_3
         .madd(X10_01, (-L::c(cpu, 0.4318)).madd(v10_t2, L::c(cpu, 0.4318) * v10_t1));
-    store(&a[728], v10_t5.store());
+    store(&a[936], v10_t5.store());
     let v10_t6 = v9_4 * X10_00;
-    store(&a[729], v10_t6.store());
+    store(&a[937], v10_t6.store());
     let v10_5 = v10_t5 - v10_t6;
-    store(&a[730], v10_5.store());
+    store(&a[938], v10_5.store());
     let w10_1 = qdr10 + w9_2;
-    store(&a[731], w10_1.store());
+    store(&a[939], w10_1.store());
     let w10_t1 = w9_0 * X10_00;
-    store(&a[732], w10_t1.store());
+    store(&a[940], w10_t1.store());
     let w10_t2 = w9_t1 * X10_01;
-    store(&a[733], w10_t2.store());
+    store(&a[941], w10_t2.store());
     let w10_0 = w10_t1 - w10_t2;
-    store(&a[734], w10_0.store());
+    store(&a[942], w10_0.store());
     let w10_t3 = w9_0 * X10_01;
     let w10_t4 = w9_t1 * X10_00;
     let w10_2 = w10_t3 + w10_t4;
-    store(&a[735], w10_2.store());
+    store(&a[943], w10_2.store());
     let w10_3 = w9_4
         .madd(
             X10_01,
@@ -1092,28 +1093,28 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.4318)).madd(w10_t4, L::c(cpu, -0.4318) * w10_t3),
                 ),
         );
-    store(&a[736], w10_3.store());
+    store(&a[944], w10_3.store());
     let w10_t5 = w9_3
         .madd(X10_01, (-L::c(cpu, 0.4318)).madd(w10_t2, L::c(cpu, 0.4318) * w10_t1));
     let w10_t6 = w9_4 * X10_00;
     let w10_5 = w10_t5 - w10_t6;
-    store(&a[737], w10_5.store());
+    store(&a[945], w10_5.store());
     let wd10_1 = qddr10 + wd9_2;
-    store(&a[738], wd10_1.store());
+    store(&a[946], wd10_1.store());
     let wd10_t1 = (-qdr10).madd(v9_t1, wd9_0);
     let wd10_t2 = qdr10.madd(v9_0, wd9_t1);
     let wd10_t3 = qdr10.madd(v9_4, wd9_3);
     let wd10_t4 = (-qdr10).madd(v9_3, wd9_4);
     let wd10_t5 = X10_00 * wd10_t1;
-    store(&a[739], wd10_t5.store());
+    store(&a[947], wd10_t5.store());
     let wd10_t6 = X10_01 * wd10_t2;
-    store(&a[740], wd10_t6.store());
+    store(&a[948], wd10_t6.store());
     let wd10_0 = wd10_t5 - wd10_t6;
-    store(&a[741], wd10_0.store());
+    store(&a[949], wd10_0.store());
     let wd10_t7 = X10_01 * wd10_t1;
     let wd10_t8 = X10_00 * wd10_t2;
     let wd10_2 = wd10_t7 + wd10_t8;
-    store(&a[742], wd10_2.store());
+    store(&a[950], wd10_2.store());
     let wd10_3 = X10_01
         .madd(
             wd10_t4,
@@ -1123,32 +1124,32 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.4318)).madd(wd10_t8, L::c(cpu, -0.4318) * wd10_t7),
                 ),
         );
-    store(&a[743], wd10_3.store());
+    store(&a[951], wd10_3.store());
     let wd10_t9 = X10_01
         .madd(wd10_t3, (-L::c(cpu, 0.4318)).madd(wd10_t6, L::c(cpu, 0.4318) * wd10_t5));
     let wd10_t10 = X10_00 * wd10_t4;
     let wd10_5 = wd10_t9 - wd10_t10;
-    store(&a[744], wd10_5.store());
+    store(&a[952], wd10_5.store());
     let e10_0 = v10_0 - w10_0;
-    store(&a[745], e10_0.store());
+    store(&a[953], e10_0.store());
     let e10_1 = v10_1 - w10_1;
-    store(&a[746], e10_1.store());
+    store(&a[954], e10_1.store());
     let e10_2 = v10_2 - w10_2;
-    store(&a[747], e10_2.store());
+    store(&a[955], e10_2.store());
     let e10_3 = v10_3 - w10_3;
-    store(&a[748], e10_3.store());
+    store(&a[956], e10_3.store());
     let e10_5 = v10_5 - w10_5;
-    store(&a[749], e10_5.store());
+    store(&a[957], e10_5.store());
     let w11_4 = w10_t6 - w10_t5;
-    store(&a[750], w11_4.store());
+    store(&a[958], w11_4.store());
     let wd11_4 = wd10_t10 - wd10_t9;
-    store(&a[751], wd11_4.store());
-    let q11 = L::load(cpu, load(&a[10]));
+    store(&a[959], wd11_4.store());
+    let q11 = L::load(cpu, load(&a[80]));
     let sincos_q11 = q11.sin_cos();
     let X11_01 = sincos_q11.0;
-    store(&a[752], X11_01.store());
+    store(&a[960], X11_01.store());
     let X11_00 = sincos_q11.1;
-    store(&a[753], X11_00.store());
+    store(&a[961], X11_00.store());
 }
 /// Task 5 `up_11-12`: 161 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
@@ -1165,77 +1166,77 @@ fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d11 = L::load(cpu, load(&a[46]));
-    let q_d11 = L::load(cpu, load(&a[34]));
-    let q11 = L::load(cpu, load(&a[10]));
-    let lambda11 = L::load(cpu, load(&a[70]));
+    let qd_d11 = L::load(cpu, load(&a[86]));
+    let q_d11 = L::load(cpu, load(&a[84]));
+    let q11 = L::load(cpu, load(&a[80]));
+    let lambda11 = L::load(cpu, load(&a[256]));
     let qdr11 = (-lambda11).madd(q11 - q_d11, qd_d11);
-    let qdd_d11 = L::load(cpu, load(&a[58]));
-    let qd11 = L::load(cpu, load(&a[22]));
+    let qdd_d11 = L::load(cpu, load(&a[88]));
+    let qd11 = L::load(cpu, load(&a[82]));
     let qddr11 = (-lambda11).madd(qd11 - qd_d11, qdd_d11);
     let s11 = qd11 - qdr11;
-    store(&a[768], s11.store());
-    let qd_d12 = L::load(cpu, load(&a[47]));
-    let q_d12 = L::load(cpu, load(&a[35]));
-    let q12 = L::load(cpu, load(&a[11]));
-    let lambda12 = L::load(cpu, load(&a[71]));
+    store(&a[976], s11.store());
+    let qd_d12 = L::load(cpu, load(&a[87]));
+    let q_d12 = L::load(cpu, load(&a[85]));
+    let q12 = L::load(cpu, load(&a[81]));
+    let lambda12 = L::load(cpu, load(&a[257]));
     let qdr12 = (-lambda12).madd(q12 - q_d12, qd_d12);
-    let qdd_d12 = L::load(cpu, load(&a[59]));
-    let qd12 = L::load(cpu, load(&a[23]));
+    let qdd_d12 = L::load(cpu, load(&a[89]));
+    let qd12 = L::load(cpu, load(&a[83]));
     let qddr12 = (-lambda12).madd(qd12 - qd_d12, qdd_d12);
     let s12 = qd12 - qdr12;
-    store(&a[769], s12.store());
-    let v10_2 = L::load(cpu, load(&a[726]));
+    store(&a[977], s12.store());
+    let v10_2 = L::load(cpu, load(&a[934]));
     let v11_t1 = qd11 + v10_2;
-    let v10_0 = L::load(cpu, load(&a[725]));
-    let X11_00 = L::load(cpu, load(&a[753]));
+    let v10_0 = L::load(cpu, load(&a[933]));
+    let X11_00 = L::load(cpu, load(&a[961]));
     let v11_t2 = v10_0 * X11_00;
-    let v10_1 = L::load(cpu, load(&a[722]));
-    let X11_01 = L::load(cpu, load(&a[752]));
+    let v10_1 = L::load(cpu, load(&a[930]));
+    let X11_01 = L::load(cpu, load(&a[960]));
     let v11_t3 = v10_1 * X11_01;
     let v11_0 = v11_t2 + v11_t3;
-    store(&a[770], v11_0.store());
+    store(&a[978], v11_0.store());
     let v11_1 = -v11_t1;
-    store(&a[771], v11_1.store());
+    store(&a[979], v11_1.store());
     let v11_t4 = v10_0 * X11_01;
     let v11_t5 = v10_1 * X11_00;
     let v11_2 = v11_t5 - v11_t4;
-    store(&a[772], v11_2.store());
-    let v10_3 = L::load(cpu, load(&a[727]));
-    let v9_5 = L::load(cpu, load(&a[695]));
+    store(&a[980], v11_2.store());
+    let v10_3 = L::load(cpu, load(&a[935]));
+    let v9_5 = L::load(cpu, load(&a[903]));
     let v11_3 = v9_5
         .madd(
             X11_01,
             v10_3.madd(X11_00, (-L::c(cpu, 0.1)).madd(v11_t4, L::c(cpu, 0.1) * v11_t5)),
         );
-    store(&a[773], v11_3.store());
-    let v10_t6 = L::load(cpu, load(&a[729]));
-    let v10_t5 = L::load(cpu, load(&a[728]));
+    store(&a[981], v11_3.store());
+    let v10_t6 = L::load(cpu, load(&a[937]));
+    let v10_t5 = L::load(cpu, load(&a[936]));
     let v11_4 = v10_t6 - v10_t5;
-    store(&a[774], v11_4.store());
+    store(&a[982], v11_4.store());
     let v11_5 = v9_5
         .madd(
             X11_00,
             (-v10_3)
                 .madd(X11_01, (-L::c(cpu, 0.1)).madd(v11_t3, L::c(cpu, -0.1) * v11_t2)),
         );
-    let w10_2 = L::load(cpu, load(&a[735]));
+    let w10_2 = L::load(cpu, load(&a[943]));
     let w11_t1 = qdr11 + w10_2;
-    store(&a[775], w11_t1.store());
-    let w10_0 = L::load(cpu, load(&a[734]));
+    store(&a[983], w11_t1.store());
+    let w10_0 = L::load(cpu, load(&a[942]));
     let w11_t2 = w10_0 * X11_00;
-    let w10_1 = L::load(cpu, load(&a[731]));
+    let w10_1 = L::load(cpu, load(&a[939]));
     let w11_t3 = w10_1 * X11_01;
     let w11_0 = w11_t2 + w11_t3;
-    store(&a[776], w11_0.store());
+    store(&a[984], w11_0.store());
     let w11_t4 = w10_0 * X11_01;
-    store(&a[777], w11_t4.store());
+    store(&a[985], w11_t4.store());
     let w11_t5 = w10_1 * X11_00;
-    store(&a[778], w11_t5.store());
+    store(&a[986], w11_t5.store());
     let w11_2 = w11_t5 - w11_t4;
-    store(&a[779], w11_2.store());
-    let w10_3 = L::load(cpu, load(&a[736]));
-    let w9_5 = L::load(cpu, load(&a[703]));
+    store(&a[987], w11_2.store());
+    let w10_3 = L::load(cpu, load(&a[944]));
+    let w9_5 = L::load(cpu, load(&a[911]));
     let w11_3 = w9_5
         .madd(
             X11_01,
@@ -1247,36 +1248,36 @@ fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
             (-w10_3)
                 .madd(X11_01, (-L::c(cpu, 0.1)).madd(w11_t3, L::c(cpu, -0.1) * w11_t2)),
         );
-    let wd10_2 = L::load(cpu, load(&a[742]));
+    let wd10_2 = L::load(cpu, load(&a[950]));
     let wd11_t1 = qddr11 + wd10_2;
-    store(&a[780], wd11_t1.store());
-    let wd10_0 = L::load(cpu, load(&a[741]));
+    store(&a[988], wd11_t1.store());
+    let wd10_0 = L::load(cpu, load(&a[949]));
     let wd11_t2 = qdr11.madd(v10_1, wd10_0);
-    let wd10_1 = L::load(cpu, load(&a[738]));
-    let v10_t1 = L::load(cpu, load(&a[723]));
-    let v10_t2 = L::load(cpu, load(&a[724]));
+    let wd10_1 = L::load(cpu, load(&a[946]));
+    let v10_t1 = L::load(cpu, load(&a[931]));
+    let v10_t2 = L::load(cpu, load(&a[932]));
     let wd11_t3 = qdr11.madd(v10_t2 - v10_t1, wd10_1);
-    let wd10_3 = L::load(cpu, load(&a[743]));
+    let wd10_3 = L::load(cpu, load(&a[951]));
     let wd11_t4 = qdr11.madd(v9_5, wd10_3);
-    let wd9_5 = L::load(cpu, load(&a[712]));
+    let wd9_5 = L::load(cpu, load(&a[920]));
     let wd11_t5 = (-qdr11).madd(v10_3, wd9_5);
     let wd11_t6 = X11_00 * wd11_t2;
     let wd11_t7 = X11_01 * wd11_t3;
     let wd11_0 = wd11_t6 + wd11_t7;
-    store(&a[781], wd11_0.store());
+    store(&a[989], wd11_0.store());
     let wd11_t8 = X11_01 * wd11_t2;
-    store(&a[782], wd11_t8.store());
+    store(&a[990], wd11_t8.store());
     let wd11_t9 = X11_00 * wd11_t3;
-    store(&a[783], wd11_t9.store());
+    store(&a[991], wd11_t9.store());
     let wd11_2 = wd11_t9 - wd11_t8;
-    store(&a[784], wd11_2.store());
+    store(&a[992], wd11_2.store());
     let wd11_3 = X11_01
         .madd(
             wd11_t5,
             X11_00
                 .madd(wd11_t4, (-L::c(cpu, 0.1)).madd(wd11_t8, L::c(cpu, 0.1) * wd11_t9)),
         );
-    store(&a[785], wd11_3.store());
+    store(&a[993], wd11_3.store());
     let wd11_5 = X11_00
         .madd(
             wd11_t5,
@@ -1286,88 +1287,88 @@ fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.1)).madd(wd11_t7, L::c(cpu, -0.1) * wd11_t6),
                 ),
         );
-    store(&a[786], wd11_5.store());
+    store(&a[994], wd11_5.store());
     let e11_0 = v11_0 - w11_0;
-    store(&a[787], e11_0.store());
+    store(&a[995], e11_0.store());
     let e11_1 = w11_t1 - v11_t1;
-    store(&a[788], e11_1.store());
+    store(&a[996], e11_1.store());
     let e11_2 = v11_2 - w11_2;
-    store(&a[789], e11_2.store());
+    store(&a[997], e11_2.store());
     let e11_3 = v11_3 - w11_3;
-    store(&a[790], e11_3.store());
-    let w11_4 = L::load(cpu, load(&a[750]));
+    store(&a[998], e11_3.store());
+    let w11_4 = L::load(cpu, load(&a[958]));
     let e11_4 = v11_4 - w11_4;
-    store(&a[791], e11_4.store());
+    store(&a[999], e11_4.store());
     let e11_5 = v11_5 - w11_5;
-    store(&a[792], e11_5.store());
+    store(&a[1000], e11_5.store());
     let f11_1_t6 = L::c(cpu, 0.5) * v11_5;
-    store(&a[793], f11_1_t6.store());
+    store(&a[1001], f11_1_t6.store());
     let sincos_q12 = q12.sin_cos();
     let X12_01 = sincos_q12.0;
-    store(&a[794], X12_01.store());
+    store(&a[1002], X12_01.store());
     let X12_00 = sincos_q12.1;
-    store(&a[795], X12_00.store());
+    store(&a[1003], X12_00.store());
     let v12_2 = qd12 + v11_2;
-    store(&a[796], v12_2.store());
+    store(&a[1004], v12_2.store());
     let v12_0 = (-v11_t1).madd(X12_01, v11_0 * X12_00);
-    store(&a[797], v12_0.store());
+    store(&a[1005], v12_0.store());
     let v12_t1 = v11_t1.madd(X12_00, v11_0 * X12_01);
     let v12_1 = -v12_t1;
-    store(&a[798], v12_1.store());
+    store(&a[1006], v12_1.store());
     let v12_3 = v11_4.madd(X12_01, v11_3 * X12_00);
-    store(&a[799], v12_3.store());
+    store(&a[1007], v12_3.store());
     let v12_4 = (-v11_3).madd(X12_01, v11_4 * X12_00);
-    store(&a[800], v12_4.store());
+    store(&a[1008], v12_4.store());
     let w12_2 = qdr12 + w11_2;
-    store(&a[801], w12_2.store());
+    store(&a[1009], w12_2.store());
     let w12_t1 = w11_0 * X12_00;
-    store(&a[802], w12_t1.store());
+    store(&a[1010], w12_t1.store());
     let w12_t2 = w11_t1 * X12_01;
-    store(&a[803], w12_t2.store());
+    store(&a[1011], w12_t2.store());
     let w12_0 = w12_t1 - w12_t2;
-    store(&a[804], w12_0.store());
+    store(&a[1012], w12_0.store());
     let w12_t3 = w11_t1.madd(X12_00, w11_0 * X12_01);
-    store(&a[805], w12_t3.store());
+    store(&a[1013], w12_t3.store());
     let w12_3 = w11_4.madd(X12_01, w11_3 * X12_00);
     let w12_t4 = w11_3 * X12_01;
-    store(&a[806], w12_t4.store());
+    store(&a[1014], w12_t4.store());
     let w12_t5 = w11_4 * X12_00;
-    store(&a[807], w12_t5.store());
+    store(&a[1015], w12_t5.store());
     let w12_4 = w12_t5 - w12_t4;
-    store(&a[808], w12_4.store());
+    store(&a[1016], w12_4.store());
     let wd12_2 = qddr12 + wd11_2;
-    store(&a[809], wd12_2.store());
+    store(&a[1017], wd12_2.store());
     let wd12_t1 = (-qdr12).madd(v11_t1, wd11_0);
-    store(&a[810], wd12_t1.store());
+    store(&a[1018], wd12_t1.store());
     let wd12_t2 = qdr12.madd(v11_0, wd11_t1);
-    store(&a[811], wd12_t2.store());
+    store(&a[1019], wd12_t2.store());
     let wd12_t3 = qdr12.madd(v11_4, wd11_3);
-    let wd11_4 = L::load(cpu, load(&a[751]));
+    let wd11_4 = L::load(cpu, load(&a[959]));
     let wd12_t4 = (-qdr12).madd(v11_3, wd11_4);
     let wd12_t5 = X12_00 * wd12_t1;
-    store(&a[812], wd12_t5.store());
+    store(&a[1020], wd12_t5.store());
     let wd12_t6 = X12_01 * wd12_t2;
-    store(&a[813], wd12_t6.store());
+    store(&a[1021], wd12_t6.store());
     let wd12_0 = wd12_t5 - wd12_t6;
-    store(&a[814], wd12_0.store());
+    store(&a[1022], wd12_0.store());
     let wd12_3 = X12_01.madd(wd12_t4, X12_00 * wd12_t3);
-    store(&a[815], wd12_3.store());
+    store(&a[1023], wd12_3.store());
     let wd12_t8 = X12_01 * wd12_t3;
-    store(&a[816], wd12_t8.store());
+    store(&a[1024], wd12_t8.store());
     let wd12_t9 = X12_00 * wd12_t4;
-    store(&a[817], wd12_t9.store());
+    store(&a[1025], wd12_t9.store());
     let wd12_4 = wd12_t9 - wd12_t8;
-    store(&a[818], wd12_4.store());
+    store(&a[1026], wd12_4.store());
     let e12_0 = v12_0 - w12_0;
-    store(&a[819], e12_0.store());
+    store(&a[1027], e12_0.store());
     let e12_1 = w12_t3 - v12_t1;
-    store(&a[820], e12_1.store());
+    store(&a[1028], e12_1.store());
     let e12_2 = v12_2 - w12_2;
-    store(&a[821], e12_2.store());
+    store(&a[1029], e12_2.store());
     let e12_3 = v12_3 - w12_3;
-    store(&a[822], e12_3.store());
+    store(&a[1030], e12_3.store());
     let e12_4 = v12_4 - w12_4;
-    store(&a[823], e12_4.store());
+    store(&a[1031], e12_4.store());
 }
 /// Task 6 `cols_1-2`: 223 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 1 to 2: runs `update` once their `ȧ` are stored.
 pub fn task_6(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
@@ -1388,30 +1389,30 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let s1 = L::load(cpu, load(&a[465]));
-    let qddr1 = L::load(cpu, load(&a[464]));
-    let p1_2 = L::load(cpu, load(&a[85]));
+    let s1 = L::load(cpu, load(&a[673]));
+    let qddr1 = L::load(cpu, load(&a[672]));
+    let p1_2 = L::load(cpu, load(&a[101]));
     let adot1_2 = -(p1_2 * (qddr1 * s1));
-    store(&a[337], adot1_2.store());
-    let v2_0 = L::load(cpu, load(&a[472]));
+    store(&a[483], adot1_2.store());
+    let v2_0 = L::load(cpu, load(&a[680]));
     let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
-    let v2_1 = L::load(cpu, load(&a[473]));
+    let v2_1 = L::load(cpu, load(&a[681]));
     let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
-    let qd2 = L::load(cpu, load(&a[13]));
+    let qd2 = L::load(cpu, load(&a[3]));
     let f2_1_t3 = L::c(cpu, 0.5) * qd2;
-    let v2_4 = L::load(cpu, load(&a[474]));
+    let v2_4 = L::load(cpu, load(&a[682]));
     let f2_1_t4 = L::c(cpu, 0.5) * v2_4;
-    let v2_5 = L::load(cpu, load(&a[475]));
+    let v2_5 = L::load(cpu, load(&a[683]));
     let f2_1_t5 = L::c(cpu, 0.5) * v2_5;
-    let qdr2_t1 = L::load(cpu, load(&a[466]));
-    let qd_d2 = L::load(cpu, load(&a[37]));
+    let qdr2_t1 = L::load(cpu, load(&a[674]));
+    let qd_d2 = L::load(cpu, load(&a[7]));
     let f2_1_t6 = qdr2_t1 - qd_d2;
     let f2_1_t7 = f2_1_t2 * f2_1_t6;
-    let w2_1 = L::load(cpu, load(&a[477]));
+    let w2_1 = L::load(cpu, load(&a[685]));
     let f2_1_t8 = w2_1 * f2_1_t3;
-    let qdr2 = L::load(cpu, load(&a[467]));
+    let qdr2 = L::load(cpu, load(&a[675]));
     let f2_1_t9 = qdr2 * f2_1_t1;
-    let w2_0 = L::load(cpu, load(&a[476]));
+    let w2_0 = L::load(cpu, load(&a[684]));
     let f2_1_t10 = w2_0 * f2_1_t3;
     let f2_1_t11 = w2_1 * f2_1_t1;
     let f2_1_t12 = w2_0 * f2_1_t2;
@@ -1420,29 +1421,29 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f2_1_t15 = f2_1_t4 * f2_1_t6;
     let f2_1_1 = f2_1_t9 + f2_1_t10;
     let f2_2_2 = f2_1_t11 + f2_1_t12;
-    let wd2_0 = L::load(cpu, load(&a[478]));
+    let wd2_0 = L::load(cpu, load(&a[686]));
     let f2_1_0 = wd2_0 + (f2_1_t7 + f2_1_t8);
-    let e2_1 = L::load(cpu, load(&a[486]));
+    let e2_1 = L::load(cpu, load(&a[694]));
     let adot2_1_t1 = e2_1 * f2_1_1;
-    let s2 = L::load(cpu, load(&a[469]));
+    let s2 = L::load(cpu, load(&a[677]));
     let adot2_1_t2 = s2 * f2_2_2;
-    let e2_0 = L::load(cpu, load(&a[485]));
-    let p2_1 = L::load(cpu, load(&a[94]));
+    let e2_0 = L::load(cpu, load(&a[693]));
+    let p2_1 = L::load(cpu, load(&a[110]));
     let adot2_1 = -(p2_1 * (e2_0.madd(f2_1_0, adot2_1_t1) - adot2_1_t2));
-    store(&a[346], adot2_1.store());
+    store(&a[492], adot2_1.store());
     let f2_2_0 = f2_1_t7 - f2_1_t8;
-    let wd2_1 = L::load(cpu, load(&a[481]));
+    let wd2_1 = L::load(cpu, load(&a[689]));
     let f2_2_1 = wd2_1 + (f2_1_t9 - f2_1_t10);
-    let p2_2 = L::load(cpu, load(&a[95]));
+    let p2_2 = L::load(cpu, load(&a[111]));
     let adot2_2 = -(p2_2 * (adot2_1_t2 + (e2_1.madd(f2_2_1, e2_0 * f2_2_0))));
-    store(&a[347], adot2_2.store());
+    store(&a[493], adot2_2.store());
     let f2_3_t1 = qdr2 * f2_1_t2;
     let f2_3_0 = f2_1_t8 + f2_3_t1;
-    let qddr2 = L::load(cpu, load(&a[468]));
+    let qddr2 = L::load(cpu, load(&a[676]));
     let f2_3_2 = qddr2 + (f2_1_t12 - f2_1_t11);
-    let p2_3 = L::load(cpu, load(&a[96]));
+    let p2_3 = L::load(cpu, load(&a[112]));
     let adot2_3 = -(p2_3 * (s2.madd(f2_3_2, e2_0.madd(f2_3_0, -adot2_1_t1))));
-    store(&a[348], adot2_3.store());
+    store(&a[494], adot2_3.store());
     let f2_4_t1 = L::c(cpu, 2.0) * f2_1_t13;
     let f2_4_t2 = L::c(cpu, 2.0) * (w2_0 * f2_1_t1);
     let f2_4_2 = f2_4_t2 - f2_4_t1;
@@ -1450,78 +1451,78 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f2_4_t4 = L::c(cpu, 2.0) * f2_1_t8;
     let f2_4_0 = wd2_1 + (f2_1_t1.madd(f2_1_t6, f2_1_t9 - f2_4_t3));
     let f2_4_1 = wd2_0 + (f2_3_t1 + (f2_1_t7 + f2_4_t4));
-    let p2_4 = L::load(cpu, load(&a[97]));
+    let p2_4 = L::load(cpu, load(&a[113]));
     let adot2_4 = -(p2_4 * (s2.madd(f2_4_2, e2_1.madd(f2_4_1, e2_0 * f2_4_0))));
-    store(&a[349], adot2_4.store());
+    store(&a[495], adot2_4.store());
     let f2_5_1 = L::c(cpu, 2.0).madd(f2_1_t14, -f2_4_t2);
     let f2_5_0 = L::c(cpu, 2.0).madd(f2_1_t12, qddr2);
     let f2_5_2 = wd2_0 + (f2_1_t7 - f2_3_t1);
-    let p2_5 = L::load(cpu, load(&a[98]));
+    let p2_5 = L::load(cpu, load(&a[114]));
     let adot2_5 = -(p2_5 * (s2.madd(f2_5_2, e2_1.madd(f2_5_1, e2_0 * f2_5_0))));
-    store(&a[350], adot2_5.store());
+    store(&a[496], adot2_5.store());
     let f2_6_t1 = f2_1_t3 * f2_1_t6;
     let f2_6_0 = f2_6_t1 + (f2_4_t1 - f2_1_t14);
     let f2_6_1 = (-L::c(cpu, 2.0)).madd(f2_1_t11, qddr2);
     let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t9, wd2_1);
-    let p2_6 = L::load(cpu, load(&a[99]));
+    let p2_6 = L::load(cpu, load(&a[115]));
     let adot2_6 = -(p2_6 * (s2.madd(f2_6_2, e2_1.madd(f2_6_1, e2_0 * f2_6_0))));
-    store(&a[351], adot2_6.store());
+    store(&a[497], adot2_6.store());
     let f2_8_1 = f2_1_t5.madd(f2_1_t6, qdr2 * f2_1_t5);
     let f2_7_t1 = L::c(cpu, 2.0) * (w2_0 * f2_1_t4);
     let f2_7_t2 = L::c(cpu, 2.0) * (w2_0 * f2_1_t5);
-    let f2_7_t3 = L::load(cpu, load(&a[491]));
+    let f2_7_t3 = L::load(cpu, load(&a[699]));
     let f2_7_1 = f2_7_t3 - f2_7_t1;
-    let wd2_4 = L::load(cpu, load(&a[483]));
+    let wd2_4 = L::load(cpu, load(&a[691]));
     let f2_7_2 = wd2_4 - f2_7_t2;
-    let wd2_t3 = L::load(cpu, load(&a[480]));
-    let wd2_t2 = L::load(cpu, load(&a[479]));
+    let wd2_t3 = L::load(cpu, load(&a[688]));
+    let wd2_t2 = L::load(cpu, load(&a[687]));
     let f2_7_5 = f2_4_t3 + (wd2_t2 - wd2_t3);
-    let e2_5 = L::load(cpu, load(&a[490]));
-    let e2_4 = L::load(cpu, load(&a[487]));
-    let p2_7 = L::load(cpu, load(&a[100]));
+    let e2_5 = L::load(cpu, load(&a[698]));
+    let e2_4 = L::load(cpu, load(&a[695]));
+    let p2_7 = L::load(cpu, load(&a[116]));
     let adot2_7 = -(p2_7
         * (e2_5
             .madd(
                 f2_7_5,
                 e2_4.madd(f2_5_0, s2.madd(f2_7_2, (-e2_0).madd(f2_8_1, e2_1 * f2_7_1))),
             )));
-    store(&a[352], adot2_7.store());
+    store(&a[498], adot2_7.store());
     let f2_8_4 = f2_6_t1 - (f2_1_t14 + f2_4_t2);
     let f2_8_t1 = L::c(cpu, 2.0) * (w2_1 * f2_1_t5);
-    let wd2_5 = L::load(cpu, load(&a[484]));
+    let wd2_5 = L::load(cpu, load(&a[692]));
     let f2_8_0 = wd2_5 + f2_7_t1;
-    let wd2_3 = L::load(cpu, load(&a[482]));
+    let wd2_3 = L::load(cpu, load(&a[690]));
     let f2_8_2 = L::c(cpu, -2.0).madd(f2_1_t15, -f2_8_t1) - wd2_3;
     let f2_8_5 = wd2_0 + f2_4_t4;
-    let p2_8 = L::load(cpu, load(&a[101]));
+    let p2_8 = L::load(cpu, load(&a[117]));
     let adot2_8 = -(p2_8
         * (e2_5
             .madd(
                 f2_8_5,
                 e2_4.madd(f2_8_4, s2.madd(f2_8_2, e2_1.madd(f2_8_1, e2_0 * f2_8_0))),
             )));
-    store(&a[353], adot2_8.store());
+    store(&a[499], adot2_8.store());
     let f2_9_5 = L::c(cpu, -2.0).madd(f2_1_t13, -f2_4_t2);
     let f2_9_0 = f2_7_t2 - wd2_4;
     let f2_9_1 = wd2_3 + ((-qdr2).madd(f2_1_t4, f2_1_t15 + f2_8_t1));
     let f2_9_4 = f2_3_t1 - f2_1_t7 - wd2_0;
-    let p2_9 = L::load(cpu, load(&a[102]));
+    let p2_9 = L::load(cpu, load(&a[118]));
     let adot2_9 = -(p2_9
         * (e2_5.madd(f2_9_5, e2_4.madd(f2_9_4, e2_1.madd(f2_9_1, e2_0 * f2_9_0)))));
-    store(&a[354], adot2_9.store());
-    let p2_10 = L::load(cpu, load(&a[103]));
+    store(&a[500], adot2_9.store());
+    let p2_10 = L::load(cpu, load(&a[119]));
     let adot2_10 = -(p2_10 * (e2_5.madd(f2_8_0, e2_4 * f2_7_2)));
-    store(&a[355], adot2_10.store());
+    store(&a[501], adot2_10.store());
     if let Some(u) = update {
         u.update(
             a,
-            12,
+            288,
             0,
             [0.0, adot1_2.store(), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
         );
         u.update(
             a,
-            12,
+            298,
             1,
             [
                 adot2_1.store(),
@@ -1537,14 +1538,14 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a2_7 = L::load(cpu, load(&a[220]));
-    let a2_6 = L::load(cpu, load(&a[219]));
-    let a2_5 = L::load(cpu, load(&a[218]));
-    let a2_4 = L::load(cpu, load(&a[217]));
-    let a2_3 = L::load(cpu, load(&a[216]));
-    let a2_1 = L::load(cpu, load(&a[214]));
-    let a2_2 = L::load(cpu, load(&a[215]));
-    let a2_8 = L::load(cpu, load(&a[221]));
+    let a2_7 = L::load(cpu, load(&a[304]));
+    let a2_6 = L::load(cpu, load(&a[303]));
+    let a2_5 = L::load(cpu, load(&a[302]));
+    let a2_4 = L::load(cpu, load(&a[301]));
+    let a2_3 = L::load(cpu, load(&a[300]));
+    let a2_1 = L::load(cpu, load(&a[298]));
+    let a2_2 = L::load(cpu, load(&a[299]));
+    let a2_8 = L::load(cpu, load(&a[305]));
     let n6597 = a2_8
         .madd(
             f2_8_2,
@@ -1566,8 +1567,8 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[832], n6597.store());
-    let a2_9 = L::load(cpu, load(&a[222]));
+    store(&a[1040], n6597.store());
+    let a2_9 = L::load(cpu, load(&a[306]));
     let n6606 = a2_9
         .madd(
             f2_9_0,
@@ -1593,7 +1594,7 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[833], n6606.store());
+    store(&a[1041], n6606.store());
     let n6607 = a2_9
         .madd(
             f2_9_1,
@@ -1619,12 +1620,12 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[834], n6607.store());
-    let a2_10 = L::load(cpu, load(&a[223]));
+    store(&a[1042], n6607.store());
+    let a2_10 = L::load(cpu, load(&a[307]));
     let n6615 = a2_10.madd(f2_7_2, a2_9.madd(f2_9_4, a2_8.madd(f2_8_4, a2_7 * f2_5_0)));
-    store(&a[835], n6615.store());
+    store(&a[1043], n6615.store());
     let n6616 = a2_10.madd(f2_8_0, a2_9.madd(f2_9_5, a2_8.madd(f2_8_5, a2_7 * f2_7_5)));
-    store(&a[836], n6616.store());
+    store(&a[1044], n6616.store());
 }
 /// Task 7 `cols_3-4`: 526 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 3 to 4: runs `update` once their `ȧ` are stored.
 pub fn task_7(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
@@ -1645,25 +1646,25 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let v3_0 = L::load(cpu, load(&a[498]));
+    let v3_0 = L::load(cpu, load(&a[706]));
     let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
-    let v3_1 = L::load(cpu, load(&a[499]));
+    let v3_1 = L::load(cpu, load(&a[707]));
     let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
-    let v3_2 = L::load(cpu, load(&a[500]));
+    let v3_2 = L::load(cpu, load(&a[708]));
     let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
-    let v3_3 = L::load(cpu, load(&a[501]));
+    let v3_3 = L::load(cpu, load(&a[709]));
     let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
-    let v3_4 = L::load(cpu, load(&a[502]));
+    let v3_4 = L::load(cpu, load(&a[710]));
     let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
-    let w3_t4 = L::load(cpu, load(&a[506]));
-    let w3_t5 = L::load(cpu, load(&a[507]));
+    let w3_t4 = L::load(cpu, load(&a[714]));
+    let w3_t5 = L::load(cpu, load(&a[715]));
     let f3_1_t7 = w3_t4 - w3_t5;
     let f3_1_t8 = f3_1_t2 * f3_1_t7;
-    let w3_t1 = L::load(cpu, load(&a[504]));
+    let w3_t1 = L::load(cpu, load(&a[712]));
     let f3_1_t9 = w3_t1 * f3_1_t3;
-    let w3_2 = L::load(cpu, load(&a[508]));
+    let w3_2 = L::load(cpu, load(&a[716]));
     let f3_1_t10 = w3_2 * f3_1_t1;
-    let w3_0 = L::load(cpu, load(&a[505]));
+    let w3_0 = L::load(cpu, load(&a[713]));
     let f3_1_t11 = w3_0 * f3_1_t3;
     let f3_1_t12 = w3_t1 * f3_1_t1;
     let f3_1_t13 = w3_0 * f3_1_t2;
@@ -1672,29 +1673,29 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f3_1_t16 = w3_t1 * f3_1_t4;
     let f3_1_1 = f3_1_t10 + f3_1_t11;
     let f3_1_2 = f3_1_t12 - f3_1_t13;
-    let wd3_0 = L::load(cpu, load(&a[511]));
+    let wd3_0 = L::load(cpu, load(&a[719]));
     let f3_1_0 = wd3_0 + (f3_1_t8 - f3_1_t9);
-    let e3_1 = L::load(cpu, load(&a[519]));
+    let e3_1 = L::load(cpu, load(&a[727]));
     let adot3_1_t1 = e3_1 * f3_1_1;
-    let e3_2 = L::load(cpu, load(&a[520]));
-    let e3_0 = L::load(cpu, load(&a[518]));
-    let p3_1 = L::load(cpu, load(&a[104]));
+    let e3_2 = L::load(cpu, load(&a[728]));
+    let e3_0 = L::load(cpu, load(&a[726]));
+    let p3_1 = L::load(cpu, load(&a[132]));
     let adot3_1 = -(p3_1 * (e3_2.madd(f3_1_2, e3_0.madd(f3_1_0, adot3_1_t1))));
-    store(&a[356], adot3_1.store());
+    store(&a[514], adot3_1.store());
     let f3_2_0 = f3_1_t8 + f3_1_t9;
     let f3_2_2 = f3_1_t13 - f3_1_t12;
-    let wd3_t1 = L::load(cpu, load(&a[510]));
+    let wd3_t1 = L::load(cpu, load(&a[718]));
     let f3_2_1 = f3_1_t10 - f3_1_t11 - wd3_t1;
-    let p3_2 = L::load(cpu, load(&a[105]));
+    let p3_2 = L::load(cpu, load(&a[133]));
     let adot3_2 = -(p3_2 * (e3_2.madd(f3_2_2, e3_1.madd(f3_2_1, e3_0 * f3_2_0))));
-    store(&a[357], adot3_2.store());
+    store(&a[515], adot3_2.store());
     let f3_3_t1 = w3_2 * f3_1_t2;
     let f3_3_0 = f3_3_t1 - f3_1_t9;
-    let wd3_2 = L::load(cpu, load(&a[514]));
+    let wd3_2 = L::load(cpu, load(&a[722]));
     let f3_3_2 = wd3_2 + (f3_1_t12 + f3_1_t13);
-    let p3_3 = L::load(cpu, load(&a[106]));
+    let p3_3 = L::load(cpu, load(&a[134]));
     let adot3_3 = -(p3_3 * (e3_2.madd(f3_3_2, e3_0.madd(f3_3_0, -adot3_1_t1))));
-    store(&a[358], adot3_3.store());
+    store(&a[516], adot3_3.store());
     let f3_4_t1 = w3_t1 * f3_1_t2;
     let f3_4_t2 = w3_0 * f3_1_t1;
     let f3_4_t3 = f3_1_t1 * f3_1_t7;
@@ -1705,38 +1706,38 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f3_4_t7 = L::c(cpu, 2.0) * f3_1_t9;
     let f3_4_0 = f3_4_t3 + (f3_1_t10 - f3_4_t6) - wd3_t1;
     let f3_4_1 = wd3_0 + (f3_3_t1 + (f3_1_t8 - f3_4_t7));
-    let p3_4 = L::load(cpu, load(&a[107]));
+    let p3_4 = L::load(cpu, load(&a[135]));
     let adot3_4 = -(p3_4 * (e3_2.madd(f3_4_2, e3_1.madd(f3_4_1, e3_0 * f3_4_0))));
-    store(&a[359], adot3_4.store());
+    store(&a[517], adot3_4.store());
     let f3_5_t1 = w3_2 * f3_1_t3;
     let f3_5_1 = L::c(cpu, 2.0).madd(f3_5_t1, -f3_4_t5);
     let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t13, wd3_2);
     let f3_5_2 = wd3_0 + (f3_1_t8 - f3_3_t1);
-    let p3_5 = L::load(cpu, load(&a[108]));
+    let p3_5 = L::load(cpu, load(&a[136]));
     let adot3_5 = -(p3_5 * (e3_2.madd(f3_5_2, e3_1.madd(f3_5_1, e3_0 * f3_5_0))));
-    store(&a[360], adot3_5.store());
+    store(&a[518], adot3_5.store());
     let f3_6_t1 = f3_1_t3 * f3_1_t7;
     let f3_6_0 = f3_6_t1 + (L::c(cpu, -2.0).madd(f3_4_t1, -f3_5_t1));
     let f3_6_t2 = L::c(cpu, 2.0) * f3_1_t12;
     let f3_6_1 = wd3_2 + f3_6_t2;
     let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t10, -wd3_t1);
-    let p3_6 = L::load(cpu, load(&a[109]));
+    let p3_6 = L::load(cpu, load(&a[137]));
     let adot3_6 = -(p3_6 * (e3_2.madd(f3_6_2, e3_1.madd(f3_6_1, e3_0 * f3_6_0))));
-    store(&a[361], adot3_6.store());
-    let f3_1_t6 = L::load(cpu, load(&a[524]));
+    store(&a[519], adot3_6.store());
+    let f3_1_t6 = L::load(cpu, load(&a[732]));
     let f3_8_1 = f3_1_t6.madd(f3_1_t7, w3_2 * f3_1_t6);
     let f3_7_3 = f3_6_t1 + (f3_4_t4 - f3_5_t1);
     let f3_7_t1 = L::c(cpu, 2.0) * (w3_0 * f3_1_t5);
     let f3_7_t2 = L::c(cpu, 2.0) * (w3_0 * f3_1_t6);
-    let wd3_5 = L::load(cpu, load(&a[517]));
+    let wd3_5 = L::load(cpu, load(&a[725]));
     let f3_7_1 = L::c(cpu, -2.0).madd(f3_1_t16, -f3_7_t1) - wd3_5;
-    let wd3_4 = L::load(cpu, load(&a[516]));
+    let wd3_4 = L::load(cpu, load(&a[724]));
     let f3_7_2 = wd3_4 + (L::c(cpu, 2.0).madd(f3_1_t15, -f3_7_t2));
     let f3_7_5 = wd3_t1 + f3_4_t6;
-    let e3_5 = L::load(cpu, load(&a[523]));
-    let e3_4 = L::load(cpu, load(&a[522]));
-    let e3_3 = L::load(cpu, load(&a[521]));
-    let p3_7 = L::load(cpu, load(&a[110]));
+    let e3_5 = L::load(cpu, load(&a[731]));
+    let e3_4 = L::load(cpu, load(&a[730]));
+    let e3_3 = L::load(cpu, load(&a[729]));
+    let p3_7 = L::load(cpu, load(&a[138]));
     let adot3_7 = -(p3_7
         * (e3_5
             .madd(
@@ -1751,18 +1752,18 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[362], adot3_7.store());
+    store(&a[520], adot3_7.store());
     let f3_8_4 = f3_6_t1 + (L::c(cpu, -2.0).madd(f3_4_t2, -f3_5_t1));
     let f3_8_t1 = L::c(cpu, 2.0) * f3_1_t14;
     let f3_8_t2 = L::c(cpu, 2.0) * (w3_t1 * f3_1_t6);
     let f3_8_0 = wd3_5 + (L::c(cpu, 2.0).madd(f3_1_t16, f3_7_t1));
-    let wd3_3 = L::load(cpu, load(&a[515]));
+    let wd3_3 = L::load(cpu, load(&a[723]));
     let f3_8_2 = f3_8_t2 - f3_8_t1 - wd3_3;
-    let wd3_t8 = L::load(cpu, load(&a[513]));
-    let wd3_t7 = L::load(cpu, load(&a[512]));
+    let wd3_t8 = L::load(cpu, load(&a[721]));
+    let wd3_t7 = L::load(cpu, load(&a[720]));
     let f3_8_3 = wd3_t7 - wd3_t8 - f3_6_t2;
     let f3_8_5 = wd3_0 - f3_4_t7;
-    let p3_8 = L::load(cpu, load(&a[111]));
+    let p3_8 = L::load(cpu, load(&a[139]));
     let adot3_8 = -(p3_8
         * (e3_5
             .madd(
@@ -1777,75 +1778,75 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[363], adot3_8.store());
+    store(&a[521], adot3_8.store());
     let f3_9_5 = f3_4_t4 - f3_4_t5;
     let f3_9_0 = f3_1_t4.madd(f3_1_t7, f3_7_t2 - f3_1_t15) - wd3_4;
     let f3_9_1 = wd3_3 + ((-w3_2).madd(f3_1_t5, f3_1_t14 - f3_8_t2));
     let f3_9_3 = f3_1_t10 - f3_4_t3 - wd3_t1;
     let f3_9_4 = f3_3_t1 - f3_1_t8 - wd3_0;
-    let p3_9 = L::load(cpu, load(&a[112]));
+    let p3_9 = L::load(cpu, load(&a[140]));
     let adot3_9 = -(p3_9
         * (e3_5
             .madd(
                 f3_9_5,
                 e3_4.madd(f3_9_4, e3_3.madd(f3_9_3, e3_1.madd(f3_9_1, e3_0 * f3_9_0))),
             )));
-    store(&a[364], adot3_9.store());
+    store(&a[522], adot3_9.store());
     let f3_10_3 = wd3_3 + (f3_8_t1 - f3_8_t2);
-    let p3_10 = L::load(cpu, load(&a[113]));
+    let p3_10 = L::load(cpu, load(&a[141]));
     let adot3_10 = -(p3_10 * (e3_5.madd(f3_8_0, e3_4.madd(f3_7_2, e3_3 * f3_10_3))));
-    store(&a[365], adot3_10.store());
-    let v4_0 = L::load(cpu, load(&a[530]));
+    store(&a[523], adot3_10.store());
+    let v4_0 = L::load(cpu, load(&a[738]));
     let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
-    let v4_1 = L::load(cpu, load(&a[527]));
+    let v4_1 = L::load(cpu, load(&a[735]));
     let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
-    let v4_2 = L::load(cpu, load(&a[531]));
+    let v4_2 = L::load(cpu, load(&a[739]));
     let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
-    let v4_3 = L::load(cpu, load(&a[532]));
+    let v4_3 = L::load(cpu, load(&a[740]));
     let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
-    let v4_5 = L::load(cpu, load(&a[535]));
+    let v4_5 = L::load(cpu, load(&a[743]));
     let f4_1_t5 = L::c(cpu, 0.5) * v4_5;
-    let w4_t2 = L::load(cpu, load(&a[538]));
-    let w4_t1 = L::load(cpu, load(&a[537]));
+    let w4_t2 = L::load(cpu, load(&a[746]));
+    let w4_t1 = L::load(cpu, load(&a[745]));
     let f4_1_t6 = w4_t2 - w4_t1;
-    let w4_2 = L::load(cpu, load(&a[540]));
+    let w4_2 = L::load(cpu, load(&a[748]));
     let f4_1_t7 = w4_2 * f4_1_t2;
-    let w4_1 = L::load(cpu, load(&a[536]));
+    let w4_1 = L::load(cpu, load(&a[744]));
     let f4_1_t8 = w4_1 * f4_1_t3;
     let f4_1_t9 = w4_2 * f4_1_t1;
     let f4_1_t10 = f4_1_t3 * f4_1_t6;
     let f4_1_t11 = w4_1 * f4_1_t1;
-    let w4_0 = L::load(cpu, load(&a[539]));
+    let w4_0 = L::load(cpu, load(&a[747]));
     let f4_1_t12 = w4_0 * f4_1_t2;
-    let w5_4 = L::load(cpu, load(&a[555]));
+    let w5_4 = L::load(cpu, load(&a[763]));
     let f4_1_t13 = f4_1_t2 * w5_4;
     let f4_1_t14 = f4_1_t5 * f4_1_t6;
     let f4_1_t15 = f3_1_t6 * w4_0;
     let f4_1_t16 = w4_0 * f4_1_t3;
     let f4_1_1 = f4_1_t9 + f4_1_t16;
     let f4_2_2 = f4_1_t11 + f4_1_t12;
-    let wd4_0 = L::load(cpu, load(&a[546]));
+    let wd4_0 = L::load(cpu, load(&a[754]));
     let f4_1_0 = wd4_0 + (f4_1_t8 - f4_1_t7);
-    let e4_2 = L::load(cpu, load(&a[552]));
+    let e4_2 = L::load(cpu, load(&a[760]));
     let adot4_1_t1 = e4_2 * f4_2_2;
-    let e4_1 = L::load(cpu, load(&a[551]));
-    let e4_0 = L::load(cpu, load(&a[550]));
-    let p4_1 = L::load(cpu, load(&a[114]));
+    let e4_1 = L::load(cpu, load(&a[759]));
+    let e4_0 = L::load(cpu, load(&a[758]));
+    let p4_1 = L::load(cpu, load(&a[142]));
     let adot4_1 = -(p4_1 * (e4_1.madd(f4_1_1, e4_0 * f4_1_0) - adot4_1_t1));
-    store(&a[366], adot4_1.store());
+    store(&a[524], adot4_1.store());
     let f4_3_0 = f4_1_t7 + f4_1_t8;
-    let wd4_1 = L::load(cpu, load(&a[543]));
+    let wd4_1 = L::load(cpu, load(&a[751]));
     let f4_2_1 = wd4_1 + (f4_1_t9 + f4_1_t10);
     let adot4_2_t1 = e4_0 * f4_3_0;
-    let p4_2 = L::load(cpu, load(&a[115]));
+    let p4_2 = L::load(cpu, load(&a[143]));
     let adot4_2 = -(p4_2 * (adot4_1_t1 + (e4_1.madd(f4_2_1, -adot4_2_t1))));
-    store(&a[367], adot4_2.store());
+    store(&a[525], adot4_2.store());
     let f4_3_1 = f4_1_t10 - f4_1_t9;
-    let wd4_2 = L::load(cpu, load(&a[547]));
+    let wd4_2 = L::load(cpu, load(&a[755]));
     let f4_3_2 = wd4_2 + (f4_1_t12 - f4_1_t11);
-    let p4_3 = L::load(cpu, load(&a[116]));
+    let p4_3 = L::load(cpu, load(&a[144]));
     let adot4_3 = -(p4_3 * (e4_2.madd(f4_3_2, e4_1.madd(f4_3_1, adot4_2_t1))));
-    store(&a[368], adot4_3.store());
+    store(&a[526], adot4_3.store());
     let f4_4_t1 = w4_1 * f4_1_t2;
     let f4_4_t2 = w4_0 * f4_1_t1;
     let f4_4_t3 = L::c(cpu, 2.0) * f4_4_t1;
@@ -1853,59 +1854,59 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f4_4_2 = L::c(cpu, 2.0).madd(f4_4_t2, -f4_4_t3);
     let f4_4_0 = wd4_1 + (f4_1_t10 - f4_1_t16);
     let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t8, wd4_0);
-    let p4_4 = L::load(cpu, load(&a[117]));
+    let p4_4 = L::load(cpu, load(&a[145]));
     let adot4_4 = -(p4_4 * (e4_2.madd(f4_4_2, e4_1.madd(f4_4_1, e4_0 * f4_4_0))));
-    store(&a[369], adot4_4.store());
+    store(&a[527], adot4_4.store());
     let f4_5_t1 = f4_1_t1 * f4_1_t6;
     let f4_5_t2 = L::c(cpu, 2.0) * (w4_2 * f4_1_t3);
     let f4_5_1 = f4_5_t1 + (f4_5_t2 - f4_4_t2);
     let f4_5_t3 = L::c(cpu, 2.0) * f4_1_t7;
     let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_2);
     let f4_5_2 = wd4_0 - f4_5_t3;
-    let p4_5 = L::load(cpu, load(&a[118]));
+    let p4_5 = L::load(cpu, load(&a[146]));
     let adot4_5 = -(p4_5 * (e4_2.madd(f4_5_2, e4_1.madd(f4_5_1, e4_0 * f4_5_0))));
-    store(&a[370], adot4_5.store());
+    store(&a[528], adot4_5.store());
     let f4_6_t1 = f4_1_t2 * f4_1_t6;
     let f4_6_0 = f4_4_t3 - f4_5_t2;
     let f4_6_t2 = L::c(cpu, 2.0) * f4_1_t11;
     let f4_6_t3 = L::c(cpu, 2.0) * f4_1_t9;
     let f4_6_1 = wd4_2 + (f4_6_t1 + (f4_1_t12 - f4_6_t2));
     let f4_6_2 = wd4_1 + (f4_1_t16 + (f4_1_t10 + f4_6_t3));
-    let p4_6 = L::load(cpu, load(&a[119]));
+    let p4_6 = L::load(cpu, load(&a[147]));
     let adot4_6 = -(p4_6 * (e4_2.madd(f4_6_2, e4_1.madd(f4_6_1, e4_0 * f4_6_0))));
-    store(&a[371], adot4_6.store());
+    store(&a[529], adot4_6.store());
     let f4_7_t1 = f4_1_t1 * w5_4;
     let f4_7_3 = f4_4_t4 - f4_5_t2;
     let f4_7_t2 = L::c(cpu, 2.0) * (w4_1 * f4_1_t4);
     let f4_7_t3 = L::c(cpu, 2.0) * (w4_2 * f4_1_t4);
-    let w4_5 = L::load(cpu, load(&a[542]));
+    let w4_5 = L::load(cpu, load(&a[750]));
     let f4_7_t4 = w4_5.madd(f4_1_t1, f4_7_t3);
-    let wd5_4 = L::load(cpu, load(&a[556]));
+    let wd5_4 = L::load(cpu, load(&a[764]));
     let f4_7_1 = f3_1_t6.madd(f4_1_t6, f4_7_t2 - f4_1_t15) + wd5_4;
     let f4_7_2 = wd3_5 + ((-w4_0).madd(f4_1_t5, f4_7_t1 + (f4_1_t14 + f4_7_t4)));
     let f4_7_4 = wd4_2 + (f4_1_t12 - f4_6_t1);
     let f4_7_5 = f4_1_t16 - f4_1_t10 - wd4_1;
-    let e4_5 = L::load(cpu, load(&a[554]));
-    let e4_3 = L::load(cpu, load(&a[553]));
-    let p4_7 = L::load(cpu, load(&a[120]));
+    let e4_5 = L::load(cpu, load(&a[762]));
+    let e4_3 = L::load(cpu, load(&a[761]));
+    let p4_7 = L::load(cpu, load(&a[148]));
     let adot4_7 = -(p4_7
         * (e4_5
             .madd(
                 f4_7_5,
                 e3_5.madd(f4_7_4, e4_3.madd(f4_7_3, e4_2.madd(f4_7_2, e4_1 * f4_7_1))),
             )));
-    store(&a[372], adot4_7.store());
+    store(&a[530], adot4_7.store());
     let f4_8_t1 = w4_5 * f4_1_t2;
     let f4_9_2 = f4_1_t4.madd(f4_1_t6, w4_0 * f4_1_t4);
     let f4_8_4 = f4_5_t1 - (f4_4_t2 + f4_5_t2);
     let f4_8_t2 = L::c(cpu, 2.0) * (f3_1_t6 * w4_2);
     let f4_8_t3 = L::c(cpu, 2.0) * (w4_1 * f4_1_t5);
-    let wd4_5 = L::load(cpu, load(&a[549]));
+    let wd4_5 = L::load(cpu, load(&a[757]));
     let f4_8_0 = wd4_5 + (L::c(cpu, 2.0).madd(f4_1_t15, -f4_7_t2));
-    let wd4_3 = L::load(cpu, load(&a[548]));
+    let wd4_3 = L::load(cpu, load(&a[756]));
     let f4_8_2 = f4_8_t2 - f4_1_t13 - f4_8_t3 - f4_8_t1 - wd4_3;
     let f4_8_3 = f4_6_t2 - wd4_2;
-    let p4_8 = L::load(cpu, load(&a[121]));
+    let p4_8 = L::load(cpu, load(&a[149]));
     let adot4_8 = -(p4_8
         * (e4_5
             .madd(
@@ -1920,16 +1921,16 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[373], adot4_8.store());
+    store(&a[531], adot4_8.store());
     let f4_9_5 = f4_5_t1 + (f4_4_t4 - f4_4_t2);
     let f4_9_t1 = L::c(cpu, 2.0) * f4_1_t14;
     let f4_9_t2 = wd3_5 + (f4_7_t1 + (f4_7_t4 + f4_9_t1));
     let f4_9_1 = wd4_3 + (f4_8_t1 + (f4_8_t3 + (f4_1_t13 - f4_8_t2)));
     let f4_9_3 = wd4_1 + f4_6_t3;
-    let wd4_t5 = L::load(cpu, load(&a[544]));
-    let wd4_t6 = L::load(cpu, load(&a[545]));
+    let wd4_t5 = L::load(cpu, load(&a[752]));
+    let wd4_t6 = L::load(cpu, load(&a[753]));
     let f4_9_4 = f4_5_t3 + (wd4_t6 - wd4_t5);
-    let p4_9 = L::load(cpu, load(&a[122]));
+    let p4_9 = L::load(cpu, load(&a[150]));
     let adot4_9 = -(p4_9
         * (e4_5
             .madd(
@@ -1944,17 +1945,17 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[374], adot4_9.store());
+    store(&a[532], adot4_9.store());
     let f4_10_0 = f3_1_t6.madd(w5_4, f3_1_t6 * w4_5);
     let f4_10_4 = wd3_5 + (f4_7_t3 + f4_9_t1);
-    let p4_10 = L::load(cpu, load(&a[123]));
+    let p4_10 = L::load(cpu, load(&a[151]));
     let adot4_10 = -(p4_10
         * (e4_5.madd(f4_8_0, e3_5.madd(f4_10_4, e4_3.madd(f4_9_1, e4_0 * f4_10_0)))));
-    store(&a[375], adot4_10.store());
+    store(&a[533], adot4_10.store());
     if let Some(u) = update {
         u.update(
             a,
-            12,
+            320,
             2,
             [
                 adot3_1.store(),
@@ -1971,7 +1972,7 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
         );
         u.update(
             a,
-            12,
+            330,
             3,
             [
                 adot4_1.store(),
@@ -1987,15 +1988,15 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a4_8 = L::load(cpu, load(&a[241]));
-    let a4_7 = L::load(cpu, load(&a[240]));
-    let a4_6 = L::load(cpu, load(&a[239]));
-    let a4_5 = L::load(cpu, load(&a[238]));
-    let a4_4 = L::load(cpu, load(&a[237]));
-    let a4_3 = L::load(cpu, load(&a[236]));
-    let a4_2 = L::load(cpu, load(&a[235]));
-    let a4_1 = L::load(cpu, load(&a[234]));
-    let a4_9 = L::load(cpu, load(&a[242]));
+    let a4_8 = L::load(cpu, load(&a[337]));
+    let a4_7 = L::load(cpu, load(&a[336]));
+    let a4_6 = L::load(cpu, load(&a[335]));
+    let a4_5 = L::load(cpu, load(&a[334]));
+    let a4_4 = L::load(cpu, load(&a[333]));
+    let a4_3 = L::load(cpu, load(&a[332]));
+    let a4_2 = L::load(cpu, load(&a[331]));
+    let a4_1 = L::load(cpu, load(&a[330]));
+    let a4_9 = L::load(cpu, load(&a[338]));
     let n6384 = a4_9
         .madd(
             f4_9_1,
@@ -2021,7 +2022,7 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[848], n6384.store());
+    store(&a[1056], n6384.store());
     let n6385 = a4_9
         .madd(
             f4_9_2,
@@ -2047,8 +2048,8 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[849], n6385.store());
-    let a4_10 = L::load(cpu, load(&a[243]));
+    store(&a[1057], n6385.store());
+    let a4_10 = L::load(cpu, load(&a[339]));
     let n6393 = a4_10
         .madd(
             f4_10_0,
@@ -2074,21 +2075,21 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[850], n6393.store());
+    store(&a[1058], n6393.store());
     let n6394 = a4_10.madd(f4_9_1, a4_9.madd(f4_9_3, a4_8.madd(f4_8_3, a4_7 * f4_7_3)));
-    store(&a[851], n6394.store());
+    store(&a[1059], n6394.store());
     let n6395 = a4_10.madd(f4_10_4, a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, a4_7 * f4_7_4)));
-    store(&a[852], n6395.store());
+    store(&a[1060], n6395.store());
     let n6396 = a4_10.madd(f4_8_0, a4_9.madd(f4_9_5, a4_8.madd(f4_4_1, a4_7 * f4_7_5)));
-    store(&a[853], n6396.store());
-    let a3_7 = L::load(cpu, load(&a[230]));
-    let a3_6 = L::load(cpu, load(&a[229]));
-    let a3_5 = L::load(cpu, load(&a[228]));
-    let a3_4 = L::load(cpu, load(&a[227]));
-    let a3_3 = L::load(cpu, load(&a[226]));
-    let a3_2 = L::load(cpu, load(&a[225]));
-    let a3_1 = L::load(cpu, load(&a[224]));
-    let a3_8 = L::load(cpu, load(&a[231]));
+    store(&a[1061], n6396.store());
+    let a3_7 = L::load(cpu, load(&a[326]));
+    let a3_6 = L::load(cpu, load(&a[325]));
+    let a3_5 = L::load(cpu, load(&a[324]));
+    let a3_4 = L::load(cpu, load(&a[323]));
+    let a3_3 = L::load(cpu, load(&a[322]));
+    let a3_2 = L::load(cpu, load(&a[321]));
+    let a3_1 = L::load(cpu, load(&a[320]));
+    let a3_8 = L::load(cpu, load(&a[327]));
     let n6480 = a3_8
         .madd(
             f3_8_2,
@@ -2110,8 +2111,8 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[854], n6480.store());
-    let a3_9 = L::load(cpu, load(&a[232]));
+    store(&a[1062], n6480.store());
+    let a3_9 = L::load(cpu, load(&a[328]));
     let n6489 = a3_9
         .madd(
             f3_9_0,
@@ -2137,7 +2138,7 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[855], n6489.store());
+    store(&a[1063], n6489.store());
     let n6490 = a3_9
         .madd(
             f3_9_1,
@@ -2163,14 +2164,14 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[856], n6490.store());
-    let a3_10 = L::load(cpu, load(&a[233]));
+    store(&a[1064], n6490.store());
+    let a3_10 = L::load(cpu, load(&a[329]));
     let n6497 = a3_10.madd(f3_10_3, a3_9.madd(f3_9_3, a3_8.madd(f3_8_3, a3_7 * f3_7_3)));
-    store(&a[857], n6497.store());
+    store(&a[1065], n6497.store());
     let n6498 = a3_10.madd(f3_7_2, a3_9.madd(f3_9_4, a3_8.madd(f3_8_4, a3_7 * f3_5_0)));
-    store(&a[858], n6498.store());
+    store(&a[1066], n6498.store());
     let n6499 = a3_10.madd(f3_8_0, a3_9.madd(f3_9_5, a3_8.madd(f3_8_5, a3_7 * f3_7_5)));
-    store(&a[859], n6499.store());
+    store(&a[1067], n6499.store());
 }
 /// Task 8 `cols_5-6`: 539 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 5 to 6: runs `update` once their `ȧ` are stored.
 pub fn task_8(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
@@ -2191,57 +2192,57 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let v5_0 = L::load(cpu, load(&a[562]));
+    let v5_0 = L::load(cpu, load(&a[770]));
     let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
-    let v5_1 = L::load(cpu, load(&a[563]));
+    let v5_1 = L::load(cpu, load(&a[771]));
     let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
-    let v5_2 = L::load(cpu, load(&a[564]));
+    let v5_2 = L::load(cpu, load(&a[772]));
     let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
-    let v5_3 = L::load(cpu, load(&a[565]));
+    let v5_3 = L::load(cpu, load(&a[773]));
     let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
-    let v5_4 = L::load(cpu, load(&a[566]));
+    let v5_4 = L::load(cpu, load(&a[774]));
     let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
-    let w5_t4 = L::load(cpu, load(&a[570]));
-    let w5_t5 = L::load(cpu, load(&a[571]));
+    let w5_t4 = L::load(cpu, load(&a[778]));
+    let w5_t5 = L::load(cpu, load(&a[779]));
     let f5_1_t7 = w5_t4 - w5_t5;
     let f5_1_t8 = f5_1_t2 * f5_1_t7;
-    let w5_t1 = L::load(cpu, load(&a[568]));
+    let w5_t1 = L::load(cpu, load(&a[776]));
     let f5_1_t9 = w5_t1 * f5_1_t3;
-    let w5_2 = L::load(cpu, load(&a[572]));
+    let w5_2 = L::load(cpu, load(&a[780]));
     let f5_1_t10 = w5_2 * f5_1_t1;
-    let w5_0 = L::load(cpu, load(&a[569]));
+    let w5_0 = L::load(cpu, load(&a[777]));
     let f5_1_t11 = w5_0 * f5_1_t3;
     let f5_1_t12 = w5_t1 * f5_1_t1;
     let f5_1_t13 = w5_0 * f5_1_t2;
-    let w5_4 = L::load(cpu, load(&a[555]));
+    let w5_4 = L::load(cpu, load(&a[763]));
     let f5_1_t14 = w5_4 * f5_1_t3;
     let f5_1_t15 = f5_1_t5 * f5_1_t7;
     let f5_1_t16 = w5_2 * f5_1_t4;
     let f5_1_1 = f5_1_t10 + f5_1_t11;
     let f5_1_2 = f5_1_t12 - f5_1_t13;
-    let wd5_0 = L::load(cpu, load(&a[575]));
+    let wd5_0 = L::load(cpu, load(&a[783]));
     let f5_1_0 = wd5_0 + (f5_1_t8 - f5_1_t9);
-    let e5_1 = L::load(cpu, load(&a[582]));
+    let e5_1 = L::load(cpu, load(&a[790]));
     let adot5_1_t1 = e5_1 * f5_1_1;
-    let e5_2 = L::load(cpu, load(&a[583]));
-    let e5_0 = L::load(cpu, load(&a[581]));
-    let p5_1 = L::load(cpu, load(&a[124]));
+    let e5_2 = L::load(cpu, load(&a[791]));
+    let e5_0 = L::load(cpu, load(&a[789]));
+    let p5_1 = L::load(cpu, load(&a[164]));
     let adot5_1 = -(p5_1 * (e5_2.madd(f5_1_2, e5_0.madd(f5_1_0, adot5_1_t1))));
-    store(&a[376], adot5_1.store());
+    store(&a[546], adot5_1.store());
     let f5_2_0 = f5_1_t8 + f5_1_t9;
     let f5_2_2 = f5_1_t13 - f5_1_t12;
-    let wd5_t1 = L::load(cpu, load(&a[574]));
+    let wd5_t1 = L::load(cpu, load(&a[782]));
     let f5_2_1 = f5_1_t10 - f5_1_t11 - wd5_t1;
-    let p5_2 = L::load(cpu, load(&a[125]));
+    let p5_2 = L::load(cpu, load(&a[165]));
     let adot5_2 = -(p5_2 * (e5_2.madd(f5_2_2, e5_1.madd(f5_2_1, e5_0 * f5_2_0))));
-    store(&a[377], adot5_2.store());
+    store(&a[547], adot5_2.store());
     let f5_3_t1 = w5_2 * f5_1_t2;
     let f5_3_0 = f5_3_t1 - f5_1_t9;
-    let wd5_2 = L::load(cpu, load(&a[578]));
+    let wd5_2 = L::load(cpu, load(&a[786]));
     let f5_3_2 = wd5_2 + (f5_1_t12 + f5_1_t13);
-    let p5_3 = L::load(cpu, load(&a[126]));
+    let p5_3 = L::load(cpu, load(&a[166]));
     let adot5_3 = -(p5_3 * (e5_2.madd(f5_3_2, e5_0.madd(f5_3_0, -adot5_1_t1))));
-    store(&a[378], adot5_3.store());
+    store(&a[548], adot5_3.store());
     let f5_4_t1 = w5_t1 * f5_1_t2;
     let f5_4_t2 = w5_0 * f5_1_t1;
     let f5_4_t3 = f5_1_t1 * f5_1_t7;
@@ -2252,30 +2253,30 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f5_4_t7 = L::c(cpu, 2.0) * f5_1_t9;
     let f5_4_0 = f5_4_t3 + (f5_1_t10 - f5_4_t6) - wd5_t1;
     let f5_4_1 = wd5_0 + (f5_3_t1 + (f5_1_t8 - f5_4_t7));
-    let p5_4 = L::load(cpu, load(&a[127]));
+    let p5_4 = L::load(cpu, load(&a[167]));
     let adot5_4 = -(p5_4 * (e5_2.madd(f5_4_2, e5_1.madd(f5_4_1, e5_0 * f5_4_0))));
-    store(&a[379], adot5_4.store());
+    store(&a[549], adot5_4.store());
     let f5_5_t1 = w5_2 * f5_1_t3;
     let f5_5_1 = L::c(cpu, 2.0).madd(f5_5_t1, -f5_4_t5);
     let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t13, wd5_2);
     let f5_5_2 = wd5_0 + (f5_1_t8 - f5_3_t1);
-    let p5_5 = L::load(cpu, load(&a[128]));
+    let p5_5 = L::load(cpu, load(&a[168]));
     let adot5_5 = -(p5_5 * (e5_2.madd(f5_5_2, e5_1.madd(f5_5_1, e5_0 * f5_5_0))));
-    store(&a[380], adot5_5.store());
+    store(&a[550], adot5_5.store());
     let f5_6_t1 = f5_1_t3 * f5_1_t7;
     let f5_6_0 = f5_6_t1 + (L::c(cpu, -2.0).madd(f5_4_t1, -f5_5_t1));
     let f5_6_t2 = L::c(cpu, 2.0) * f5_1_t12;
     let f5_6_1 = wd5_2 + f5_6_t2;
     let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t10, -wd5_t1);
-    let p5_6 = L::load(cpu, load(&a[129]));
+    let p5_6 = L::load(cpu, load(&a[169]));
     let adot5_6 = -(p5_6 * (e5_2.madd(f5_6_2, e5_1.madd(f5_6_1, e5_0 * f5_6_0))));
-    store(&a[381], adot5_6.store());
-    let f5_1_t6 = L::load(cpu, load(&a[587]));
+    store(&a[551], adot5_6.store());
+    let f5_1_t6 = L::load(cpu, load(&a[795]));
     let f5_8_1 = f5_1_t6.madd(f5_1_t7, w5_2 * f5_1_t6);
     let f5_7_3 = f5_6_t1 + (f5_4_t4 - f5_5_t1);
     let f5_7_t1 = L::c(cpu, 2.0) * (w5_0 * f5_1_t6);
-    let wd5_5 = L::load(cpu, load(&a[580]));
-    let w4_5 = L::load(cpu, load(&a[542]));
+    let wd5_5 = L::load(cpu, load(&a[788]));
+    let w4_5 = L::load(cpu, load(&a[750]));
     let f5_8_0 = wd5_5
         + (w5_4
             .madd(
@@ -2286,13 +2287,13 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         L::c(cpu, 2.0).madd(w5_t1 * f5_1_t4, w4_5 * f5_1_t1),
                     ),
             ));
-    let wd5_4 = L::load(cpu, load(&a[556]));
+    let wd5_4 = L::load(cpu, load(&a[764]));
     let f5_7_2 = wd5_4 + (L::c(cpu, 2.0).madd(f5_1_t16, -f5_7_t1));
     let f5_7_5 = wd5_t1 + f5_4_t6;
-    let e5_5 = L::load(cpu, load(&a[586]));
-    let e5_4 = L::load(cpu, load(&a[585]));
-    let e5_3 = L::load(cpu, load(&a[584]));
-    let p5_7 = L::load(cpu, load(&a[130]));
+    let e5_5 = L::load(cpu, load(&a[794]));
+    let e5_4 = L::load(cpu, load(&a[793]));
+    let e5_3 = L::load(cpu, load(&a[792]));
+    let p5_7 = L::load(cpu, load(&a[170]));
     let adot5_7 = -(p5_7
         * (e5_5
             .madd(
@@ -2307,18 +2308,18 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[382], adot5_7.store());
+    store(&a[552], adot5_7.store());
     let f5_8_t1 = w4_5 * f5_1_t3;
     let f5_8_4 = f5_6_t1 + (L::c(cpu, -2.0).madd(f5_4_t2, -f5_5_t1));
     let f5_8_t2 = L::c(cpu, 2.0) * f5_1_t15;
     let f5_8_t3 = L::c(cpu, 2.0) * (w5_t1 * f5_1_t6);
-    let wd5_3 = L::load(cpu, load(&a[579]));
+    let wd5_3 = L::load(cpu, load(&a[787]));
     let f5_8_2 = f5_8_t3 - (f5_1_t14 + f5_8_t2) - f5_8_t1 - wd5_3;
-    let wd5_t9 = L::load(cpu, load(&a[577]));
-    let wd5_t8 = L::load(cpu, load(&a[576]));
+    let wd5_t9 = L::load(cpu, load(&a[785]));
+    let wd5_t8 = L::load(cpu, load(&a[784]));
     let f5_8_3 = wd5_t8 - wd5_t9 - f5_6_t2;
     let f5_8_5 = wd5_0 - f5_4_t7;
-    let p5_8 = L::load(cpu, load(&a[131]));
+    let p5_8 = L::load(cpu, load(&a[171]));
     let adot5_8 = -(p5_8
         * (e5_5
             .madd(
@@ -2333,78 +2334,78 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[383], adot5_8.store());
+    store(&a[553], adot5_8.store());
     let f5_9_5 = f5_4_t4 - f5_4_t5;
-    let wd4_5 = L::load(cpu, load(&a[549]));
+    let wd4_5 = L::load(cpu, load(&a[757]));
     let f5_9_0 = wd4_5 + (f5_1_t4.madd(f5_1_t7, f5_7_t1 - f5_1_t16));
     let f5_9_1 = wd5_3
         + ((-w5_2).madd(f5_1_t5, f5_8_t1 + (f5_1_t14 + f5_1_t15 - f5_8_t3)));
     let f5_9_3 = f5_1_t10 - f5_4_t3 - wd5_t1;
     let f5_9_4 = f5_3_t1 - f5_1_t8 - wd5_0;
-    let p5_9 = L::load(cpu, load(&a[132]));
+    let p5_9 = L::load(cpu, load(&a[172]));
     let adot5_9 = -(p5_9
         * (e5_5
             .madd(
                 f5_9_5,
                 e5_4.madd(f5_9_4, e5_3.madd(f5_9_3, e5_1.madd(f5_9_1, e5_0 * f5_9_0))),
             )));
-    store(&a[384], adot5_9.store());
+    store(&a[554], adot5_9.store());
     let f5_10_2 = w4_5.madd(f5_1_t4, w5_4 * f5_1_t4);
     let f5_10_3 = wd5_3 + (f5_8_t2 - f5_8_t3);
-    let p5_10 = L::load(cpu, load(&a[133]));
+    let p5_10 = L::load(cpu, load(&a[173]));
     let adot5_10 = -(p5_10
         * (e5_5.madd(f5_8_0, e5_4.madd(f5_7_2, e5_3.madd(f5_10_3, e5_2 * f5_10_2)))));
-    store(&a[385], adot5_10.store());
-    let v6_0 = L::load(cpu, load(&a[593]));
+    store(&a[555], adot5_10.store());
+    let v6_0 = L::load(cpu, load(&a[801]));
     let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
-    let v6_1 = L::load(cpu, load(&a[590]));
+    let v6_1 = L::load(cpu, load(&a[798]));
     let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
-    let v6_2 = L::load(cpu, load(&a[594]));
+    let v6_2 = L::load(cpu, load(&a[802]));
     let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
-    let v6_3 = L::load(cpu, load(&a[595]));
+    let v6_3 = L::load(cpu, load(&a[803]));
     let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
-    let w6_t2 = L::load(cpu, load(&a[599]));
-    let w6_t1 = L::load(cpu, load(&a[598]));
+    let w6_t2 = L::load(cpu, load(&a[807]));
+    let w6_t1 = L::load(cpu, load(&a[806]));
     let f6_1_t6 = w6_t2 - w6_t1;
-    let w6_2 = L::load(cpu, load(&a[601]));
+    let w6_2 = L::load(cpu, load(&a[809]));
     let f6_1_t8 = w6_2 * f6_1_t2;
-    let w6_1 = L::load(cpu, load(&a[597]));
+    let w6_1 = L::load(cpu, load(&a[805]));
     let f6_1_t9 = w6_1 * f6_1_t3;
     let f6_1_t10 = w6_2 * f6_1_t1;
     let f6_1_t11 = f6_1_t3 * f6_1_t6;
     let f6_1_t12 = w6_1 * f6_1_t1;
-    let w6_0 = L::load(cpu, load(&a[600]));
+    let w6_0 = L::load(cpu, load(&a[808]));
     let f6_1_t13 = w6_0 * f6_1_t2;
-    let f6_1_t7 = L::load(cpu, load(&a[617]));
+    let f6_1_t7 = L::load(cpu, load(&a[825]));
     let f6_1_t14 = f6_1_t2 * f6_1_t7;
-    let f6_1_t5 = L::load(cpu, load(&a[616]));
+    let f6_1_t5 = L::load(cpu, load(&a[824]));
     let f6_1_t15 = f6_1_t5 * f6_1_t6;
     let f6_1_t16 = f5_1_t6 * w6_0;
     let f6_1_t17 = w6_0 * f6_1_t3;
     let f6_1_1 = f6_1_t10 + f6_1_t17;
     let f6_2_2 = f6_1_t12 + f6_1_t13;
-    let wd6_0 = L::load(cpu, load(&a[607]));
+    let wd6_0 = L::load(cpu, load(&a[815]));
     let f6_1_0 = wd6_0 + (f6_1_t9 - f6_1_t8);
-    let e6_2 = L::load(cpu, load(&a[613]));
+    let e6_2 = L::load(cpu, load(&a[821]));
     let adot6_1_t1 = e6_2 * f6_2_2;
-    let e6_1 = L::load(cpu, load(&a[612]));
-    let e6_0 = L::load(cpu, load(&a[611]));
-    let p6_1 = L::load(cpu, load(&a[134]));
+    let e6_1 = L::load(cpu, load(&a[820]));
+    let e6_0 = L::load(cpu, load(&a[819]));
+    let p6_1 = L::load(cpu, load(&a[174]));
     let adot6_1 = -(p6_1 * (e6_1.madd(f6_1_1, e6_0 * f6_1_0) - adot6_1_t1));
-    store(&a[386], adot6_1.store());
+    store(&a[556], adot6_1.store());
     let f6_3_0 = f6_1_t8 + f6_1_t9;
-    let wd6_1 = L::load(cpu, load(&a[604]));
+    let wd6_1 = L::load(cpu, load(&a[812]));
     let f6_2_1 = wd6_1 + (f6_1_t10 + f6_1_t11);
     let adot6_2_t1 = e6_0 * f6_3_0;
-    let p6_2 = L::load(cpu, load(&a[135]));
+    let p6_2 = L::load(cpu, load(&a[175]));
     let adot6_2 = -(p6_2 * (adot6_1_t1 + (e6_1.madd(f6_2_1, -adot6_2_t1))));
-    store(&a[387], adot6_2.store());
+    store(&a[557], adot6_2.store());
     let f6_3_1 = f6_1_t11 - f6_1_t10;
-    let wd6_2 = L::load(cpu, load(&a[608]));
+    let wd6_2 = L::load(cpu, load(&a[816]));
     let f6_3_2 = wd6_2 + (f6_1_t13 - f6_1_t12);
-    let p6_3 = L::load(cpu, load(&a[136]));
+    let p6_3 = L::load(cpu, load(&a[176]));
     let adot6_3 = -(p6_3 * (e6_2.madd(f6_3_2, e6_1.madd(f6_3_1, adot6_2_t1))));
-    store(&a[388], adot6_3.store());
+    store(&a[558], adot6_3.store());
     let f6_4_t1 = w6_1 * f6_1_t2;
     let f6_4_t2 = w6_0 * f6_1_t1;
     let f6_4_t3 = L::c(cpu, 2.0) * f6_4_t1;
@@ -2412,59 +2413,59 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f6_4_2 = L::c(cpu, 2.0).madd(f6_4_t2, -f6_4_t3);
     let f6_4_0 = wd6_1 + (f6_1_t11 - f6_1_t17);
     let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t9, wd6_0);
-    let p6_4 = L::load(cpu, load(&a[137]));
+    let p6_4 = L::load(cpu, load(&a[177]));
     let adot6_4 = -(p6_4 * (e6_2.madd(f6_4_2, e6_1.madd(f6_4_1, e6_0 * f6_4_0))));
-    store(&a[389], adot6_4.store());
+    store(&a[559], adot6_4.store());
     let f6_5_t1 = f6_1_t1 * f6_1_t6;
     let f6_5_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t3);
     let f6_5_1 = f6_5_t1 + (f6_5_t2 - f6_4_t2);
     let f6_5_t3 = L::c(cpu, 2.0) * f6_1_t8;
     let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t13, wd6_2);
     let f6_5_2 = wd6_0 - f6_5_t3;
-    let p6_5 = L::load(cpu, load(&a[138]));
+    let p6_5 = L::load(cpu, load(&a[178]));
     let adot6_5 = -(p6_5 * (e6_2.madd(f6_5_2, e6_1.madd(f6_5_1, e6_0 * f6_5_0))));
-    store(&a[390], adot6_5.store());
+    store(&a[560], adot6_5.store());
     let f6_6_t1 = f6_1_t2 * f6_1_t6;
     let f6_6_0 = f6_4_t3 - f6_5_t2;
     let f6_6_t2 = L::c(cpu, 2.0) * f6_1_t12;
     let f6_6_t3 = L::c(cpu, 2.0) * f6_1_t10;
     let f6_6_1 = wd6_2 + (f6_6_t1 + (f6_1_t13 - f6_6_t2));
     let f6_6_2 = wd6_1 + (f6_1_t17 + (f6_1_t11 + f6_6_t3));
-    let p6_6 = L::load(cpu, load(&a[139]));
+    let p6_6 = L::load(cpu, load(&a[179]));
     let adot6_6 = -(p6_6 * (e6_2.madd(f6_6_2, e6_1.madd(f6_6_1, e6_0 * f6_6_0))));
-    store(&a[391], adot6_6.store());
+    store(&a[561], adot6_6.store());
     let f6_7_t1 = f6_1_t1 * f6_1_t7;
     let f6_7_3 = f6_4_t4 - f6_5_t2;
     let f6_7_t2 = L::c(cpu, 2.0) * (w6_1 * f6_1_t4);
     let f6_7_t3 = L::c(cpu, 2.0) * (w6_2 * f6_1_t4);
-    let w6_5 = L::load(cpu, load(&a[603]));
+    let w6_5 = L::load(cpu, load(&a[811]));
     let f6_7_t4 = w6_5.madd(f6_1_t1, f6_7_t3);
-    let f6_7_t5 = L::load(cpu, load(&a[618]));
+    let f6_7_t5 = L::load(cpu, load(&a[826]));
     let f6_7_1 = f5_1_t6.madd(f6_1_t6, f6_7_t2 - f6_1_t16) + f6_7_t5;
     let f6_7_2 = wd5_5 + ((-w6_0).madd(f6_1_t5, f6_7_t1 + (f6_1_t15 + f6_7_t4)));
     let f6_7_4 = wd6_2 + (f6_1_t13 - f6_6_t1);
     let f6_7_5 = f6_1_t17 - f6_1_t11 - wd6_1;
-    let e6_5 = L::load(cpu, load(&a[615]));
-    let e6_3 = L::load(cpu, load(&a[614]));
-    let p6_7 = L::load(cpu, load(&a[140]));
+    let e6_5 = L::load(cpu, load(&a[823]));
+    let e6_3 = L::load(cpu, load(&a[822]));
+    let p6_7 = L::load(cpu, load(&a[180]));
     let adot6_7 = -(p6_7
         * (e6_5
             .madd(
                 f6_7_5,
                 e5_5.madd(f6_7_4, e6_3.madd(f6_7_3, e6_2.madd(f6_7_2, e6_1 * f6_7_1))),
             )));
-    store(&a[392], adot6_7.store());
+    store(&a[562], adot6_7.store());
     let f6_8_t1 = w6_5 * f6_1_t2;
     let f6_9_2 = f6_1_t4.madd(f6_1_t6, w6_0 * f6_1_t4);
     let f6_8_4 = f6_5_t1 - (f6_4_t2 + f6_5_t2);
     let f6_8_t2 = L::c(cpu, 2.0) * (f5_1_t6 * w6_2);
     let f6_8_t3 = L::c(cpu, 2.0) * (w6_1 * f6_1_t5);
-    let wd6_5 = L::load(cpu, load(&a[610]));
+    let wd6_5 = L::load(cpu, load(&a[818]));
     let f6_8_0 = wd6_5 + (L::c(cpu, 2.0).madd(f6_1_t16, -f6_7_t2));
-    let wd6_3 = L::load(cpu, load(&a[609]));
+    let wd6_3 = L::load(cpu, load(&a[817]));
     let f6_8_2 = f6_8_t2 - f6_1_t14 - f6_8_t3 - f6_8_t1 - wd6_3;
     let f6_8_3 = f6_6_t2 - wd6_2;
-    let p6_8 = L::load(cpu, load(&a[141]));
+    let p6_8 = L::load(cpu, load(&a[181]));
     let adot6_8 = -(p6_8
         * (e6_5
             .madd(
@@ -2479,16 +2480,16 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[393], adot6_8.store());
+    store(&a[563], adot6_8.store());
     let f6_9_5 = f6_5_t1 + (f6_4_t4 - f6_4_t2);
     let f6_9_t1 = L::c(cpu, 2.0) * f6_1_t15;
     let f6_9_t2 = wd5_5 + (f6_7_t1 + (f6_7_t4 + f6_9_t1));
     let f6_9_1 = wd6_3 + (f6_8_t1 + (f6_8_t3 + (f6_1_t14 - f6_8_t2)));
     let f6_9_3 = wd6_1 + f6_6_t3;
-    let wd6_t5 = L::load(cpu, load(&a[605]));
-    let wd6_t6 = L::load(cpu, load(&a[606]));
+    let wd6_t5 = L::load(cpu, load(&a[813]));
+    let wd6_t6 = L::load(cpu, load(&a[814]));
     let f6_9_4 = f6_5_t3 + (wd6_t6 - wd6_t5);
-    let p6_9 = L::load(cpu, load(&a[142]));
+    let p6_9 = L::load(cpu, load(&a[182]));
     let adot6_9 = -(p6_9
         * (e6_5
             .madd(
@@ -2503,17 +2504,17 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[394], adot6_9.store());
+    store(&a[564], adot6_9.store());
     let f6_10_0 = f5_1_t6.madd(f6_1_t7, f5_1_t6 * w6_5);
     let f6_10_4 = wd5_5 + (f6_7_t3 + f6_9_t1);
-    let p6_10 = L::load(cpu, load(&a[143]));
+    let p6_10 = L::load(cpu, load(&a[183]));
     let adot6_10 = -(p6_10
         * (e6_5.madd(f6_8_0, e5_5.madd(f6_10_4, e6_3.madd(f6_9_1, e6_0 * f6_10_0)))));
-    store(&a[395], adot6_10.store());
+    store(&a[565], adot6_10.store());
     if let Some(u) = update {
         u.update(
             a,
-            12,
+            352,
             4,
             [
                 adot5_1.store(),
@@ -2530,7 +2531,7 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
         );
         u.update(
             a,
-            12,
+            362,
             5,
             [
                 adot6_1.store(),
@@ -2546,15 +2547,15 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a6_8 = L::load(cpu, load(&a[261]));
-    let a6_7 = L::load(cpu, load(&a[260]));
-    let a6_6 = L::load(cpu, load(&a[259]));
-    let a6_5 = L::load(cpu, load(&a[258]));
-    let a6_4 = L::load(cpu, load(&a[257]));
-    let a6_3 = L::load(cpu, load(&a[256]));
-    let a6_2 = L::load(cpu, load(&a[255]));
-    let a6_1 = L::load(cpu, load(&a[254]));
-    let a6_9 = L::load(cpu, load(&a[262]));
+    let a6_8 = L::load(cpu, load(&a[369]));
+    let a6_7 = L::load(cpu, load(&a[368]));
+    let a6_6 = L::load(cpu, load(&a[367]));
+    let a6_5 = L::load(cpu, load(&a[366]));
+    let a6_4 = L::load(cpu, load(&a[365]));
+    let a6_3 = L::load(cpu, load(&a[364]));
+    let a6_2 = L::load(cpu, load(&a[363]));
+    let a6_1 = L::load(cpu, load(&a[362]));
+    let a6_9 = L::load(cpu, load(&a[370]));
     let n6166 = a6_9
         .madd(
             f6_9_1,
@@ -2580,7 +2581,7 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[864], n6166.store());
+    store(&a[1072], n6166.store());
     let n6167 = a6_9
         .madd(
             f6_9_2,
@@ -2606,8 +2607,8 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[865], n6167.store());
-    let a6_10 = L::load(cpu, load(&a[263]));
+    store(&a[1073], n6167.store());
+    let a6_10 = L::load(cpu, load(&a[371]));
     let n6175 = a6_10
         .madd(
             f6_10_0,
@@ -2633,22 +2634,22 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[866], n6175.store());
+    store(&a[1074], n6175.store());
     let n6176 = a6_10.madd(f6_9_1, a6_9.madd(f6_9_3, a6_8.madd(f6_8_3, a6_7 * f6_7_3)));
-    store(&a[867], n6176.store());
+    store(&a[1075], n6176.store());
     let n6177 = a6_10.madd(f6_10_4, a6_9.madd(f6_9_4, a6_8.madd(f6_8_4, a6_7 * f6_7_4)));
-    store(&a[868], n6177.store());
+    store(&a[1076], n6177.store());
     let n6178 = a6_10.madd(f6_8_0, a6_9.madd(f6_9_5, a6_8.madd(f6_4_1, a6_7 * f6_7_5)));
-    store(&a[869], n6178.store());
-    let a5_8 = L::load(cpu, load(&a[251]));
-    let a5_7 = L::load(cpu, load(&a[250]));
-    let a5_6 = L::load(cpu, load(&a[249]));
-    let a5_5 = L::load(cpu, load(&a[248]));
-    let a5_4 = L::load(cpu, load(&a[247]));
-    let a5_3 = L::load(cpu, load(&a[246]));
-    let a5_2 = L::load(cpu, load(&a[245]));
-    let a5_1 = L::load(cpu, load(&a[244]));
-    let a5_9 = L::load(cpu, load(&a[252]));
+    store(&a[1077], n6178.store());
+    let a5_8 = L::load(cpu, load(&a[359]));
+    let a5_7 = L::load(cpu, load(&a[358]));
+    let a5_6 = L::load(cpu, load(&a[357]));
+    let a5_5 = L::load(cpu, load(&a[356]));
+    let a5_4 = L::load(cpu, load(&a[355]));
+    let a5_3 = L::load(cpu, load(&a[354]));
+    let a5_2 = L::load(cpu, load(&a[353]));
+    let a5_1 = L::load(cpu, load(&a[352]));
+    let a5_9 = L::load(cpu, load(&a[360]));
     let n6272 = a5_9
         .madd(
             f5_9_0,
@@ -2674,7 +2675,7 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[870], n6272.store());
+    store(&a[1078], n6272.store());
     let n6273 = a5_9
         .madd(
             f5_9_1,
@@ -2700,8 +2701,8 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[871], n6273.store());
-    let a5_10 = L::load(cpu, load(&a[253]));
+    store(&a[1079], n6273.store());
+    let a5_10 = L::load(cpu, load(&a[361]));
     let n6281 = a5_10
         .madd(
             f5_10_2,
@@ -2727,13 +2728,13 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[872], n6281.store());
+    store(&a[1080], n6281.store());
     let n6282 = a5_10.madd(f5_10_3, a5_9.madd(f5_9_3, a5_8.madd(f5_8_3, a5_7 * f5_7_3)));
-    store(&a[873], n6282.store());
+    store(&a[1081], n6282.store());
     let n6283 = a5_10.madd(f5_7_2, a5_9.madd(f5_9_4, a5_8.madd(f5_8_4, a5_7 * f5_5_0)));
-    store(&a[874], n6283.store());
+    store(&a[1082], n6283.store());
     let n6284 = a5_10.madd(f5_8_0, a5_9.madd(f5_9_5, a5_8.madd(f5_8_5, a5_7 * f5_7_5)));
-    store(&a[875], n6284.store());
+    store(&a[1083], n6284.store());
 }
 /// Task 9 `cols_7-8`: 550 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 7 to 8: runs `update` once their `ȧ` are stored.
 pub fn task_9(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
@@ -2754,66 +2755,66 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let v7_0 = L::load(cpu, load(&a[627]));
+    let v7_0 = L::load(cpu, load(&a[835]));
     let f7_1_t1 = L::c(cpu, 0.5) * v7_0;
-    let v7_1 = L::load(cpu, load(&a[626]));
+    let v7_1 = L::load(cpu, load(&a[834]));
     let f7_1_t2 = L::c(cpu, 0.5) * v7_1;
-    let v7_2 = L::load(cpu, load(&a[628]));
+    let v7_2 = L::load(cpu, load(&a[836]));
     let f7_1_t3 = L::c(cpu, 0.5) * v7_2;
-    let v7_3 = L::load(cpu, load(&a[629]));
+    let v7_3 = L::load(cpu, load(&a[837]));
     let f7_1_t4 = L::c(cpu, 0.5) * v7_3;
-    let v7_5 = L::load(cpu, load(&a[630]));
+    let v7_5 = L::load(cpu, load(&a[838]));
     let f7_1_t5 = L::c(cpu, 0.5) * v7_5;
-    let w7_t4 = L::load(cpu, load(&a[634]));
-    let w7_t3 = L::load(cpu, load(&a[633]));
+    let w7_t4 = L::load(cpu, load(&a[842]));
+    let w7_t3 = L::load(cpu, load(&a[841]));
     let f7_1_t6 = w7_t4 - w7_t3;
-    let w7_t6 = L::load(cpu, load(&a[637]));
-    let w7_t5 = L::load(cpu, load(&a[636]));
+    let w7_t6 = L::load(cpu, load(&a[845]));
+    let w7_t5 = L::load(cpu, load(&a[844]));
     let f7_1_t7 = w7_t6 - w7_t5;
     let f7_1_t8 = f7_1_t2 * f7_1_t6;
-    let w7_1 = L::load(cpu, load(&a[631]));
+    let w7_1 = L::load(cpu, load(&a[839]));
     let f7_1_t9 = w7_1 * f7_1_t3;
-    let w7_2 = L::load(cpu, load(&a[635]));
+    let w7_2 = L::load(cpu, load(&a[843]));
     let f7_1_t10 = w7_2 * f7_1_t1;
-    let w7_0 = L::load(cpu, load(&a[632]));
+    let w7_0 = L::load(cpu, load(&a[840]));
     let f7_1_t11 = w7_0 * f7_1_t3;
     let f7_1_t12 = w7_1 * f7_1_t1;
     let f7_1_t13 = w7_0 * f7_1_t2;
     let f7_1_t14 = f7_1_t2 * f7_1_t7;
-    let w6_5 = L::load(cpu, load(&a[603]));
+    let w6_5 = L::load(cpu, load(&a[811]));
     let f7_1_t15 = w6_5.madd(f7_1_t3, f7_1_t14);
-    let f6_1_t5 = L::load(cpu, load(&a[616]));
+    let f6_1_t5 = L::load(cpu, load(&a[824]));
     let f7_1_t16 = f6_1_t5 * f7_1_t6;
-    let w7_5 = L::load(cpu, load(&a[638]));
+    let w7_5 = L::load(cpu, load(&a[846]));
     let f7_1_t17 = w7_5 * f7_1_t1;
     let f7_1_t18 = w7_2 * f7_1_t4;
-    let f6_1_t7 = L::load(cpu, load(&a[617]));
+    let f6_1_t7 = L::load(cpu, load(&a[825]));
     let f7_1_t19 = f6_1_t7 * f7_1_t1;
     let f7_1_1 = f7_1_t10 + f7_1_t11;
     let f7_2_2 = f7_1_t12 + f7_1_t13;
-    let wd7_0 = L::load(cpu, load(&a[640]));
+    let wd7_0 = L::load(cpu, load(&a[848]));
     let f7_1_0 = wd7_0 + (f7_1_t8 + f7_1_t9);
-    let e7_1 = L::load(cpu, load(&a[649]));
+    let e7_1 = L::load(cpu, load(&a[857]));
     let adot7_1_t1 = e7_1 * f7_1_1;
-    let e7_2 = L::load(cpu, load(&a[650]));
+    let e7_2 = L::load(cpu, load(&a[858]));
     let adot7_1_t2 = e7_2 * f7_2_2;
-    let e7_0 = L::load(cpu, load(&a[648]));
-    let p7_1 = L::load(cpu, load(&a[144]));
+    let e7_0 = L::load(cpu, load(&a[856]));
+    let p7_1 = L::load(cpu, load(&a[196]));
     let adot7_1 = -(p7_1 * (e7_0.madd(f7_1_0, adot7_1_t1) - adot7_1_t2));
-    store(&a[396], adot7_1.store());
+    store(&a[578], adot7_1.store());
     let f7_2_0 = f7_1_t8 - f7_1_t9;
-    let wd7_1 = L::load(cpu, load(&a[639]));
+    let wd7_1 = L::load(cpu, load(&a[847]));
     let f7_2_1 = wd7_1 + (f7_1_t10 - f7_1_t11);
-    let p7_2 = L::load(cpu, load(&a[145]));
+    let p7_2 = L::load(cpu, load(&a[197]));
     let adot7_2 = -(p7_2 * (adot7_1_t2 + (e7_1.madd(f7_2_1, e7_0 * f7_2_0))));
-    store(&a[397], adot7_2.store());
+    store(&a[579], adot7_2.store());
     let f7_3_t1 = w7_2 * f7_1_t2;
     let f7_3_0 = f7_1_t9 + f7_3_t1;
-    let wd7_2 = L::load(cpu, load(&a[643]));
+    let wd7_2 = L::load(cpu, load(&a[851]));
     let f7_3_2 = wd7_2 + (f7_1_t13 - f7_1_t12);
-    let p7_3 = L::load(cpu, load(&a[146]));
+    let p7_3 = L::load(cpu, load(&a[198]));
     let adot7_3 = -(p7_3 * (e7_2.madd(f7_3_2, e7_0.madd(f7_3_0, -adot7_1_t1))));
-    store(&a[398], adot7_3.store());
+    store(&a[580], adot7_3.store());
     let f7_4_t1 = w7_1 * f7_1_t2;
     let f7_4_t2 = w7_0 * f7_1_t1;
     let f7_4_t3 = f7_1_t1 * f7_1_t6;
@@ -2825,24 +2826,24 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f7_4_t8 = L::c(cpu, 2.0) * f7_1_t9;
     let f7_4_0 = wd7_1 + (f7_4_t3 + (f7_1_t10 - f7_4_t7));
     let f7_4_1 = wd7_0 + (f7_3_t1 + (f7_1_t8 + f7_4_t8));
-    let p7_4 = L::load(cpu, load(&a[147]));
+    let p7_4 = L::load(cpu, load(&a[199]));
     let adot7_4 = -(p7_4 * (e7_2.madd(f7_4_2, e7_1.madd(f7_4_1, e7_0 * f7_4_0))));
-    store(&a[399], adot7_4.store());
+    store(&a[581], adot7_4.store());
     let f7_5_t1 = w7_2 * f7_1_t3;
     let f7_5_1 = L::c(cpu, 2.0).madd(f7_5_t1, -f7_4_t6);
     let f7_5_0 = L::c(cpu, 2.0).madd(f7_1_t13, wd7_2);
     let f7_5_2 = wd7_0 + (f7_1_t8 - f7_3_t1);
-    let p7_5 = L::load(cpu, load(&a[148]));
+    let p7_5 = L::load(cpu, load(&a[200]));
     let adot7_5 = -(p7_5 * (e7_2.madd(f7_5_2, e7_1.madd(f7_5_1, e7_0 * f7_5_0))));
-    store(&a[400], adot7_5.store());
+    store(&a[582], adot7_5.store());
     let f7_6_t1 = f7_1_t3 * f7_1_t6;
     let f7_6_0 = f7_6_t1 + (f7_4_t4 - f7_5_t1);
     let f7_6_t2 = L::c(cpu, 2.0) * f7_1_t12;
     let f7_6_1 = wd7_2 - f7_6_t2;
     let f7_6_2 = L::c(cpu, 2.0).madd(f7_1_t10, wd7_1);
-    let p7_6 = L::load(cpu, load(&a[149]));
+    let p7_6 = L::load(cpu, load(&a[201]));
     let adot7_6 = -(p7_6 * (e7_2.madd(f7_6_2, e7_1.madd(f7_6_1, e7_0 * f7_6_0))));
-    store(&a[401], adot7_6.store());
+    store(&a[583], adot7_6.store());
     let f7_7_t1 = w6_5 * f7_1_t1;
     let f7_7_t2 = f7_1_t1 * f7_1_t7;
     let f7_8_1 = f7_1_t5.madd(f7_1_t6, w7_2 * f7_1_t5);
@@ -2851,16 +2852,16 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f7_7_t4 = L::c(cpu, 2.0) * (f6_1_t5 * w7_0);
     let f7_7_t5 = L::c(cpu, 2.0) * f7_1_t18;
     let f7_7_t6 = L::c(cpu, 2.0) * (w7_0 * f7_1_t5);
-    let wd7_t9 = L::load(cpu, load(&a[645]));
-    let wd7_t10 = L::load(cpu, load(&a[646]));
+    let wd7_t9 = L::load(cpu, load(&a[853]));
+    let wd7_t10 = L::load(cpu, load(&a[854]));
     let f7_7_1 = f7_7_t3 - f7_1_t19 - f7_7_t4 - f7_7_t1 + (wd7_t10 - wd7_t9);
-    let wd6_5 = L::load(cpu, load(&a[610]));
+    let wd6_5 = L::load(cpu, load(&a[818]));
     let f7_7_2 = wd6_5 + (f7_7_t2 + (f7_1_t17 + f7_7_t5 - f7_7_t6));
     let f7_7_5 = f7_4_t7 - wd7_1;
-    let e7_5 = L::load(cpu, load(&a[652]));
-    let e6_5 = L::load(cpu, load(&a[615]));
-    let e7_3 = L::load(cpu, load(&a[651]));
-    let p7_7 = L::load(cpu, load(&a[150]));
+    let e7_5 = L::load(cpu, load(&a[860]));
+    let e6_5 = L::load(cpu, load(&a[823]));
+    let e7_3 = L::load(cpu, load(&a[859]));
+    let p7_7 = L::load(cpu, load(&a[202]));
     let adot7_7 = -(p7_7
         * (e7_5
             .madd(
@@ -2875,21 +2876,21 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[402], adot7_7.store());
+    store(&a[584], adot7_7.store());
     let f7_8_t1 = w7_5 * f7_1_t2;
     let f7_8_t2 = f6_1_t7 * f7_1_t3;
     let f7_8_4 = f7_6_t1 + (L::c(cpu, -2.0).madd(f7_4_t2, -f7_5_t1));
     let f7_8_t3 = L::c(cpu, 2.0) * f7_1_t16;
     let f7_8_t4 = L::c(cpu, 2.0) * (w7_1 * f7_1_t5);
-    let wd7_5 = L::load(cpu, load(&a[647]));
+    let wd7_5 = L::load(cpu, load(&a[855]));
     let f7_8_0 = wd7_5 + (f7_7_t1 + (f7_7_t4 + (f7_1_t19 - f7_7_t3)));
-    let wd7_3 = L::load(cpu, load(&a[644]));
+    let wd7_3 = L::load(cpu, load(&a[852]));
     let f7_8_t5 = wd7_3 + (f7_8_t2 + (f7_8_t1 + (f7_1_t15 + f7_8_t3 + f7_8_t4)));
-    let wd7_t7 = L::load(cpu, load(&a[641]));
-    let wd7_t8 = L::load(cpu, load(&a[642]));
+    let wd7_t7 = L::load(cpu, load(&a[849]));
+    let wd7_t8 = L::load(cpu, load(&a[850]));
     let f7_8_3 = f7_6_t2 + (wd7_t8 - wd7_t7);
     let f7_8_5 = wd7_0 + f7_4_t8;
-    let p7_8 = L::load(cpu, load(&a[151]));
+    let p7_8 = L::load(cpu, load(&a[203]));
     let adot7_8 = -(p7_8
         * (e7_5
             .madd(
@@ -2904,28 +2905,28 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[403], adot7_8.store());
+    store(&a[585], adot7_8.store());
     let f7_9_5 = f7_4_t5 - f7_4_t6;
-    let f6_7_t5 = L::load(cpu, load(&a[618]));
+    let f6_7_t5 = L::load(cpu, load(&a[826]));
     let f7_9_0 = f6_7_t5
         + (f7_1_t4.madd(f7_1_t6, f7_7_t6 - (f7_1_t17 + f7_1_t18) - f7_7_t2));
     let f7_9_1 = wd7_3
         + ((-f6_1_t5).madd(w7_2, f7_8_t2 + (f7_8_t1 + (f7_1_t15 + f7_1_t16 + f7_8_t4))));
     let f7_9_3 = wd7_1 + (f7_1_t10 - f7_4_t3);
     let f7_9_4 = f7_3_t1 - f7_1_t8 - wd7_0;
-    let p7_9 = L::load(cpu, load(&a[152]));
+    let p7_9 = L::load(cpu, load(&a[204]));
     let adot7_9 = -(p7_9
         * (e7_5
             .madd(
                 f7_9_5,
                 e6_5.madd(f7_9_4, e7_3.madd(f7_9_3, e7_1.madd(f7_9_1, e7_0 * f7_9_0))),
             )));
-    store(&a[404], adot7_9.store());
+    store(&a[586], adot7_9.store());
     let f7_10_0 = f6_1_t5.madd(f7_1_t7, f6_1_t5 * w7_5);
     let f7_10_2 = f6_1_t7.madd(f7_1_t4, w6_5 * f7_1_t4);
     let f7_10_3 = wd7_3 + (f7_8_t1 + (f7_8_t4 + (f7_1_t14 + f7_8_t3)));
     let f7_10_4 = wd6_5 + (f7_7_t5 - f7_7_t6);
-    let p7_10 = L::load(cpu, load(&a[153]));
+    let p7_10 = L::load(cpu, load(&a[205]));
     let adot7_10 = -(p7_10
         * (e7_5
             .madd(
@@ -2936,28 +2937,28 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         e7_3.madd(f7_10_3, e7_2.madd(f7_10_2, e7_0 * f7_10_0)),
                     ),
             )));
-    store(&a[405], adot7_10.store());
-    let v8_0 = L::load(cpu, load(&a[656]));
+    store(&a[587], adot7_10.store());
+    let v8_0 = L::load(cpu, load(&a[864]));
     let f8_1_t1 = L::c(cpu, 0.5) * v8_0;
-    let v8_1 = L::load(cpu, load(&a[657]));
+    let v8_1 = L::load(cpu, load(&a[865]));
     let f8_1_t2 = L::c(cpu, 0.5) * v8_1;
-    let v8_2 = L::load(cpu, load(&a[655]));
+    let v8_2 = L::load(cpu, load(&a[863]));
     let f8_1_t3 = L::c(cpu, 0.5) * v8_2;
-    let v8_3 = L::load(cpu, load(&a[658]));
+    let v8_3 = L::load(cpu, load(&a[866]));
     let f8_1_t4 = L::c(cpu, 0.5) * v8_3;
-    let v8_4 = L::load(cpu, load(&a[659]));
+    let v8_4 = L::load(cpu, load(&a[867]));
     let f8_1_t5 = L::c(cpu, 0.5) * v8_4;
-    let v8_5 = L::load(cpu, load(&a[660]));
+    let v8_5 = L::load(cpu, load(&a[868]));
     let f8_1_t6 = L::c(cpu, 0.5) * v8_5;
-    let w8_t1 = L::load(cpu, load(&a[663]));
-    let w8_t2 = L::load(cpu, load(&a[664]));
+    let w8_t1 = L::load(cpu, load(&a[871]));
+    let w8_t2 = L::load(cpu, load(&a[872]));
     let f8_1_t7 = w8_t1 - w8_t2;
-    let w8_2 = L::load(cpu, load(&a[661]));
+    let w8_2 = L::load(cpu, load(&a[869]));
     let f8_1_t8 = w8_2 * f8_1_t2;
-    let w8_1 = L::load(cpu, load(&a[665]));
+    let w8_1 = L::load(cpu, load(&a[873]));
     let f8_1_t9 = w8_1 * f8_1_t3;
     let f8_1_t10 = w8_2 * f8_1_t1;
-    let w8_0 = L::load(cpu, load(&a[662]));
+    let w8_0 = L::load(cpu, load(&a[870]));
     let f8_1_t11 = w8_0 * f8_1_t3;
     let f8_1_t12 = f8_1_t1 * f8_1_t7;
     let f8_1_t13 = w8_0 * f8_1_t2;
@@ -2965,29 +2966,29 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f8_1_t15 = f8_1_t4 * f8_1_t7;
     let f8_1_1 = f8_1_t10 + f8_1_t11;
     let f8_1_2 = f8_1_t12 - f8_1_t13;
-    let wd8_0 = L::load(cpu, load(&a[670]));
+    let wd8_0 = L::load(cpu, load(&a[878]));
     let f8_1_0 = wd8_0 + (f8_1_t9 - f8_1_t8);
-    let e8_1 = L::load(cpu, load(&a[678]));
+    let e8_1 = L::load(cpu, load(&a[886]));
     let adot8_1_t1 = e8_1 * f8_1_1;
-    let e8_2 = L::load(cpu, load(&a[679]));
-    let e8_0 = L::load(cpu, load(&a[677]));
-    let p8_1 = L::load(cpu, load(&a[154]));
+    let e8_2 = L::load(cpu, load(&a[887]));
+    let e8_0 = L::load(cpu, load(&a[885]));
+    let p8_1 = L::load(cpu, load(&a[206]));
     let adot8_1 = -(p8_1 * (e8_2.madd(f8_1_2, e8_0.madd(f8_1_0, adot8_1_t1))));
-    store(&a[406], adot8_1.store());
+    store(&a[588], adot8_1.store());
     let f8_2_t1 = w8_1 * f8_1_t1;
     let f8_3_0 = f8_1_t8 + f8_1_t9;
     let f8_2_2 = f8_1_t13 + f8_2_t1;
-    let wd8_1 = L::load(cpu, load(&a[673]));
+    let wd8_1 = L::load(cpu, load(&a[881]));
     let f8_2_1 = wd8_1 + (f8_1_t10 - f8_1_t11);
     let adot8_2_t1 = e8_0 * f8_3_0;
-    let p8_2 = L::load(cpu, load(&a[155]));
+    let p8_2 = L::load(cpu, load(&a[207]));
     let adot8_2 = -(p8_2 * (e8_2.madd(f8_2_2, e8_1.madd(f8_2_1, -adot8_2_t1))));
-    store(&a[407], adot8_2.store());
-    let wd8_2 = L::load(cpu, load(&a[669]));
+    store(&a[589], adot8_2.store());
+    let wd8_2 = L::load(cpu, load(&a[877]));
     let f8_3_2 = wd8_2 + (f8_1_t12 + f8_1_t13);
-    let p8_3 = L::load(cpu, load(&a[156]));
+    let p8_3 = L::load(cpu, load(&a[208]));
     let adot8_3 = -(p8_3 * (e8_2.madd(f8_3_2, adot8_2_t1 - adot8_1_t1)));
-    store(&a[408], adot8_3.store());
+    store(&a[590], adot8_3.store());
     let f8_4_t1 = w8_1 * f8_1_t2;
     let f8_4_t2 = w8_0 * f8_1_t1;
     let f8_4_t3 = f8_1_t2 * f8_1_t7;
@@ -2996,9 +2997,9 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f8_4_t5 = L::c(cpu, 2.0) * f8_1_t11;
     let f8_4_0 = wd8_1 - f8_4_t5;
     let f8_4_1 = L::c(cpu, 2.0).madd(f8_1_t9, wd8_0);
-    let p8_4 = L::load(cpu, load(&a[157]));
+    let p8_4 = L::load(cpu, load(&a[209]));
     let adot8_4 = -(p8_4 * (e8_2.madd(f8_4_2, e8_1.madd(f8_4_1, e8_0 * f8_4_0))));
-    store(&a[409], adot8_4.store());
+    store(&a[591], adot8_4.store());
     let f8_5_t1 = f8_1_t3 * f8_1_t7;
     let f8_5_t2 = L::c(cpu, 2.0) * (w8_2 * f8_1_t3);
     let f8_5_1 = f8_5_t2 - f8_4_t4;
@@ -3006,32 +3007,32 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f8_5_t4 = L::c(cpu, 2.0) * f8_1_t8;
     let f8_5_0 = wd8_2 + (f8_2_t1 + (f8_1_t12 + f8_5_t3));
     let f8_5_2 = wd8_0 + (f8_5_t1 + (f8_1_t9 - f8_5_t4));
-    let p8_5 = L::load(cpu, load(&a[158]));
+    let p8_5 = L::load(cpu, load(&a[210]));
     let adot8_5 = -(p8_5 * (e8_2.madd(f8_5_2, e8_1.madd(f8_5_1, e8_0 * f8_5_0))));
-    store(&a[410], adot8_5.store());
+    store(&a[592], adot8_5.store());
     let f8_6_0 = L::c(cpu, 2.0).madd(f8_4_t1, -f8_5_t2);
     let f8_6_1 = wd8_2 + (f8_1_t12 - f8_2_t1);
     let f8_6_2 = L::c(cpu, 2.0).madd(f8_1_t10, wd8_1);
-    let p8_6 = L::load(cpu, load(&a[159]));
+    let p8_6 = L::load(cpu, load(&a[211]));
     let adot8_6 = -(p8_6 * (e8_2.madd(f8_6_2, e8_1.madd(f8_6_1, e8_0 * f8_6_0))));
-    store(&a[411], adot8_6.store());
+    store(&a[593], adot8_6.store());
     let f8_7_0 = w8_1.madd(f8_1_t5, f8_1_t5 * f8_1_t7);
     let f8_7_3 = f8_4_t3 - f8_4_t1 - f8_5_t2;
     let f8_7_t1 = L::c(cpu, 2.0) * (w8_0 * f8_1_t5);
     let f8_7_t2 = L::c(cpu, 2.0) * (w8_2 * f8_1_t4);
     let f8_7_t3 = L::c(cpu, 2.0) * (w8_0 * f8_1_t6);
-    let wd8_5 = L::load(cpu, load(&a[676]));
+    let wd8_5 = L::load(cpu, load(&a[884]));
     let f8_7_1 = L::c(cpu, -2.0).madd(f8_1_t15, -f8_7_t1) - wd8_5;
-    let wd8_4 = L::load(cpu, load(&a[675]));
+    let wd8_4 = L::load(cpu, load(&a[883]));
     let f8_7_2 = wd8_4 + (f8_7_t2 - f8_7_t3);
     let f8_7_4 = wd8_2 + f8_5_t3;
-    let wd8_t6 = L::load(cpu, load(&a[672]));
-    let wd8_t5 = L::load(cpu, load(&a[671]));
+    let wd8_t6 = L::load(cpu, load(&a[880]));
+    let wd8_t5 = L::load(cpu, load(&a[879]));
     let f8_7_5 = f8_4_t5 + (wd8_t5 - wd8_t6);
-    let e8_5 = L::load(cpu, load(&a[682]));
-    let e8_4 = L::load(cpu, load(&a[681]));
-    let e8_3 = L::load(cpu, load(&a[680]));
-    let p8_7 = L::load(cpu, load(&a[160]));
+    let e8_5 = L::load(cpu, load(&a[890]));
+    let e8_4 = L::load(cpu, load(&a[889]));
+    let e8_3 = L::load(cpu, load(&a[888]));
+    let p8_7 = L::load(cpu, load(&a[212]));
     let adot8_7 = -(p8_7
         * (e8_5
             .madd(
@@ -3046,27 +3047,27 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[412], adot8_7.store());
+    store(&a[594], adot8_7.store());
     let f8_8_4 = L::c(cpu, -2.0).madd(f8_4_t2, -f8_5_t2);
     let f8_8_t1 = L::c(cpu, 2.0) * (w8_2 * f8_1_t5);
     let f8_8_0 = wd8_5 + ((-w8_1).madd(f8_1_t4, f8_1_t15 + f8_7_t1));
-    let wd8_3 = L::load(cpu, load(&a[674]));
+    let wd8_3 = L::load(cpu, load(&a[882]));
     let f8_8_2 = f8_1_t6.madd(f8_1_t7, f8_8_t1 - f8_1_t14) - wd8_3;
     let f8_8_3 = f8_2_t1 - f8_1_t12 - wd8_2;
     let f8_8_5 = wd8_0 + (f8_1_t9 - f8_5_t1);
-    let p8_8 = L::load(cpu, load(&a[161]));
+    let p8_8 = L::load(cpu, load(&a[213]));
     let adot8_8 = -(p8_8
         * (e8_5
             .madd(
                 f8_8_5,
                 e8_4.madd(f8_8_4, e8_3.madd(f8_8_3, e8_2.madd(f8_8_2, e8_0 * f8_8_0))),
             )));
-    store(&a[413], adot8_8.store());
+    store(&a[595], adot8_8.store());
     let f8_9_5 = f8_4_t3 - (f8_4_t1 + f8_4_t4);
     let f8_9_0 = f8_7_t3 - f8_7_t2 - wd8_4;
     let f8_9_1 = wd8_3 + (L::c(cpu, 2.0).madd(f8_1_t14, -f8_8_t1));
     let f8_9_4 = f8_5_t4 - wd8_0;
-    let p8_9 = L::load(cpu, load(&a[162]));
+    let p8_9 = L::load(cpu, load(&a[214]));
     let adot8_9 = -(p8_9
         * (e8_5
             .madd(
@@ -3081,15 +3082,15 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[414], adot8_9.store());
+    store(&a[596], adot8_9.store());
     let f8_10_5 = wd8_5 + (L::c(cpu, 2.0).madd(f8_1_t15, f8_7_t1));
-    let p8_10 = L::load(cpu, load(&a[163]));
+    let p8_10 = L::load(cpu, load(&a[215]));
     let adot8_10 = -(p8_10 * (e8_5.madd(f8_10_5, e8_4.madd(f8_7_2, e8_3 * f8_9_1))));
-    store(&a[415], adot8_10.store());
+    store(&a[597], adot8_10.store());
     if let Some(u) = update {
         u.update(
             a,
-            12,
+            384,
             6,
             [
                 adot7_1.store(),
@@ -3106,7 +3107,7 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
         );
         u.update(
             a,
-            12,
+            394,
             7,
             [
                 adot8_1.store(),
@@ -3122,15 +3123,15 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a8_8 = L::load(cpu, load(&a[281]));
-    let a8_7 = L::load(cpu, load(&a[280]));
-    let a8_6 = L::load(cpu, load(&a[279]));
-    let a8_5 = L::load(cpu, load(&a[278]));
-    let a8_4 = L::load(cpu, load(&a[277]));
-    let a8_3 = L::load(cpu, load(&a[276]));
-    let a8_2 = L::load(cpu, load(&a[275]));
-    let a8_1 = L::load(cpu, load(&a[274]));
-    let a8_9 = L::load(cpu, load(&a[282]));
+    let a8_8 = L::load(cpu, load(&a[401]));
+    let a8_7 = L::load(cpu, load(&a[400]));
+    let a8_6 = L::load(cpu, load(&a[399]));
+    let a8_5 = L::load(cpu, load(&a[398]));
+    let a8_4 = L::load(cpu, load(&a[397]));
+    let a8_3 = L::load(cpu, load(&a[396]));
+    let a8_2 = L::load(cpu, load(&a[395]));
+    let a8_1 = L::load(cpu, load(&a[394]));
+    let a8_9 = L::load(cpu, load(&a[402]));
     let n5951 = a8_9
         .madd(
             f8_9_0,
@@ -3156,7 +3157,7 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[880], n5951.store());
+    store(&a[1088], n5951.store());
     let n5952 = a8_9
         .madd(
             f8_9_1,
@@ -3178,7 +3179,7 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[881], n5952.store());
+    store(&a[1089], n5952.store());
     let n5953 = (-a8_9)
         .madd(
             f8_7_0,
@@ -3204,23 +3205,23 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[882], n5953.store());
-    let a8_10 = L::load(cpu, load(&a[283]));
+    store(&a[1090], n5953.store());
+    let a8_10 = L::load(cpu, load(&a[403]));
     let n5960 = a8_10.madd(f8_9_1, a8_9.madd(f8_6_2, a8_8.madd(f8_8_3, a8_7 * f8_7_3)));
-    store(&a[883], n5960.store());
+    store(&a[1091], n5960.store());
     let n5961 = a8_10.madd(f8_7_2, a8_9.madd(f8_9_4, a8_8.madd(f8_8_4, a8_7 * f8_7_4)));
-    store(&a[884], n5961.store());
+    store(&a[1092], n5961.store());
     let n5962 = a8_10.madd(f8_10_5, a8_9.madd(f8_9_5, a8_8.madd(f8_8_5, a8_7 * f8_7_5)));
-    store(&a[885], n5962.store());
-    let a7_8 = L::load(cpu, load(&a[271]));
-    let a7_7 = L::load(cpu, load(&a[270]));
-    let a7_6 = L::load(cpu, load(&a[269]));
-    let a7_5 = L::load(cpu, load(&a[268]));
-    let a7_4 = L::load(cpu, load(&a[267]));
-    let a7_3 = L::load(cpu, load(&a[266]));
-    let a7_2 = L::load(cpu, load(&a[265]));
-    let a7_1 = L::load(cpu, load(&a[264]));
-    let a7_9 = L::load(cpu, load(&a[272]));
+    store(&a[1093], n5962.store());
+    let a7_8 = L::load(cpu, load(&a[391]));
+    let a7_7 = L::load(cpu, load(&a[390]));
+    let a7_6 = L::load(cpu, load(&a[389]));
+    let a7_5 = L::load(cpu, load(&a[388]));
+    let a7_4 = L::load(cpu, load(&a[387]));
+    let a7_3 = L::load(cpu, load(&a[386]));
+    let a7_2 = L::load(cpu, load(&a[385]));
+    let a7_1 = L::load(cpu, load(&a[384]));
+    let a7_9 = L::load(cpu, load(&a[392]));
     let n6058 = a7_9
         .madd(
             f7_9_1,
@@ -3246,8 +3247,8 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[886], n6058.store());
-    let a7_10 = L::load(cpu, load(&a[273]));
+    store(&a[1094], n6058.store());
+    let a7_10 = L::load(cpu, load(&a[393]));
     let n6067 = a7_10
         .madd(
             f7_10_0,
@@ -3277,7 +3278,7 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[887], n6067.store());
+    store(&a[1095], n6067.store());
     let n6068 = a7_10
         .madd(
             f7_10_2,
@@ -3303,13 +3304,13 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[888], n6068.store());
+    store(&a[1096], n6068.store());
     let n6069 = a7_10.madd(f7_10_3, a7_9.madd(f7_9_3, a7_8.madd(f7_8_3, a7_7 * f7_7_3)));
-    store(&a[889], n6069.store());
+    store(&a[1097], n6069.store());
     let n6070 = a7_10.madd(f7_10_4, a7_9.madd(f7_9_4, a7_8.madd(f7_8_4, a7_7 * f7_5_0)));
-    store(&a[890], n6070.store());
+    store(&a[1098], n6070.store());
     let n6071 = a7_10.madd(f7_8_0, a7_9.madd(f7_9_5, a7_8.madd(f7_8_5, a7_7 * f7_7_5)));
-    store(&a[891], n6071.store());
+    store(&a[1099], n6071.store());
 }
 /// Task 10 `cols_9-10`: 542 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 9 to 10: runs `update` once their `ȧ` are stored.
 pub fn task_10(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
@@ -3330,60 +3331,60 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let v9_0 = L::load(cpu, load(&a[690]));
+    let v9_0 = L::load(cpu, load(&a[898]));
     let f9_1_t1 = L::c(cpu, 0.5) * v9_0;
-    let v9_1 = L::load(cpu, load(&a[691]));
+    let v9_1 = L::load(cpu, load(&a[899]));
     let f9_1_t2 = L::c(cpu, 0.5) * v9_1;
-    let v9_2 = L::load(cpu, load(&a[692]));
+    let v9_2 = L::load(cpu, load(&a[900]));
     let f9_1_t3 = L::c(cpu, 0.5) * v9_2;
-    let v9_3 = L::load(cpu, load(&a[693]));
+    let v9_3 = L::load(cpu, load(&a[901]));
     let f9_1_t4 = L::c(cpu, 0.5) * v9_3;
-    let v9_4 = L::load(cpu, load(&a[694]));
+    let v9_4 = L::load(cpu, load(&a[902]));
     let f9_1_t5 = L::c(cpu, 0.5) * v9_4;
-    let w9_t4 = L::load(cpu, load(&a[698]));
-    let w9_t5 = L::load(cpu, load(&a[699]));
+    let w9_t4 = L::load(cpu, load(&a[906]));
+    let w9_t5 = L::load(cpu, load(&a[907]));
     let f9_1_t7 = w9_t4 - w9_t5;
-    let w8_5 = L::load(cpu, load(&a[668]));
-    let w9_t6 = L::load(cpu, load(&a[701]));
+    let w8_5 = L::load(cpu, load(&a[876]));
+    let w9_t6 = L::load(cpu, load(&a[909]));
     let f9_1_t8 = w8_5 - w9_t6;
     let f9_1_t9 = f9_1_t2 * f9_1_t7;
-    let w9_t1 = L::load(cpu, load(&a[696]));
+    let w9_t1 = L::load(cpu, load(&a[904]));
     let f9_1_t10 = w9_t1 * f9_1_t3;
-    let w9_2 = L::load(cpu, load(&a[700]));
+    let w9_2 = L::load(cpu, load(&a[908]));
     let f9_1_t11 = w9_2 * f9_1_t1;
-    let w9_0 = L::load(cpu, load(&a[697]));
+    let w9_0 = L::load(cpu, load(&a[905]));
     let f9_1_t12 = w9_0 * f9_1_t3;
     let f9_1_t13 = w9_t1 * f9_1_t1;
     let f9_1_t14 = w9_0 * f9_1_t2;
-    let w9_4 = L::load(cpu, load(&a[702]));
+    let w9_4 = L::load(cpu, load(&a[910]));
     let f9_1_t15 = w9_4 * f9_1_t3;
     let f9_1_t16 = f9_1_t5 * f9_1_t7;
     let f9_1_t17 = w9_2 * f9_1_t4;
     let f9_1_1 = f9_1_t11 + f9_1_t12;
     let f9_1_2 = f9_1_t13 - f9_1_t14;
-    let wd9_0 = L::load(cpu, load(&a[705]));
+    let wd9_0 = L::load(cpu, load(&a[913]));
     let f9_1_0 = wd9_0 + (f9_1_t9 - f9_1_t10);
-    let e9_1 = L::load(cpu, load(&a[714]));
+    let e9_1 = L::load(cpu, load(&a[922]));
     let adot9_1_t1 = e9_1 * f9_1_1;
-    let e9_2 = L::load(cpu, load(&a[715]));
-    let e9_0 = L::load(cpu, load(&a[713]));
-    let p9_1 = L::load(cpu, load(&a[164]));
+    let e9_2 = L::load(cpu, load(&a[923]));
+    let e9_0 = L::load(cpu, load(&a[921]));
+    let p9_1 = L::load(cpu, load(&a[228]));
     let adot9_1 = -(p9_1 * (e9_2.madd(f9_1_2, e9_0.madd(f9_1_0, adot9_1_t1))));
-    store(&a[416], adot9_1.store());
+    store(&a[610], adot9_1.store());
     let f9_2_0 = f9_1_t9 + f9_1_t10;
     let f9_2_2 = f9_1_t14 - f9_1_t13;
-    let wd9_t1 = L::load(cpu, load(&a[704]));
+    let wd9_t1 = L::load(cpu, load(&a[912]));
     let f9_2_1 = f9_1_t11 - f9_1_t12 - wd9_t1;
-    let p9_2 = L::load(cpu, load(&a[165]));
+    let p9_2 = L::load(cpu, load(&a[229]));
     let adot9_2 = -(p9_2 * (e9_2.madd(f9_2_2, e9_1.madd(f9_2_1, e9_0 * f9_2_0))));
-    store(&a[417], adot9_2.store());
+    store(&a[611], adot9_2.store());
     let f9_3_t1 = w9_2 * f9_1_t2;
     let f9_3_0 = f9_3_t1 - f9_1_t10;
-    let wd9_2 = L::load(cpu, load(&a[708]));
+    let wd9_2 = L::load(cpu, load(&a[916]));
     let f9_3_2 = wd9_2 + (f9_1_t13 + f9_1_t14);
-    let p9_3 = L::load(cpu, load(&a[166]));
+    let p9_3 = L::load(cpu, load(&a[230]));
     let adot9_3 = -(p9_3 * (e9_2.madd(f9_3_2, e9_0.madd(f9_3_0, -adot9_1_t1))));
-    store(&a[418], adot9_3.store());
+    store(&a[612], adot9_3.store());
     let f9_4_t1 = w9_t1 * f9_1_t2;
     let f9_4_t2 = w9_0 * f9_1_t1;
     let f9_4_t3 = f9_1_t1 * f9_1_t7;
@@ -3394,29 +3395,29 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f9_4_t7 = L::c(cpu, 2.0) * f9_1_t10;
     let f9_4_0 = f9_4_t3 + (f9_1_t11 - f9_4_t6) - wd9_t1;
     let f9_4_1 = wd9_0 + (f9_3_t1 + (f9_1_t9 - f9_4_t7));
-    let p9_4 = L::load(cpu, load(&a[167]));
+    let p9_4 = L::load(cpu, load(&a[231]));
     let adot9_4 = -(p9_4 * (e9_2.madd(f9_4_2, e9_1.madd(f9_4_1, e9_0 * f9_4_0))));
-    store(&a[419], adot9_4.store());
+    store(&a[613], adot9_4.store());
     let f9_5_t1 = w9_2 * f9_1_t3;
     let f9_5_1 = L::c(cpu, 2.0).madd(f9_5_t1, -f9_4_t5);
     let f9_5_0 = L::c(cpu, 2.0).madd(f9_1_t14, wd9_2);
     let f9_5_2 = wd9_0 + (f9_1_t9 - f9_3_t1);
-    let p9_5 = L::load(cpu, load(&a[168]));
+    let p9_5 = L::load(cpu, load(&a[232]));
     let adot9_5 = -(p9_5 * (e9_2.madd(f9_5_2, e9_1.madd(f9_5_1, e9_0 * f9_5_0))));
-    store(&a[420], adot9_5.store());
+    store(&a[614], adot9_5.store());
     let f9_6_t1 = f9_1_t3 * f9_1_t7;
     let f9_6_0 = f9_6_t1 + (L::c(cpu, -2.0).madd(f9_4_t1, -f9_5_t1));
     let f9_6_t2 = L::c(cpu, 2.0) * f9_1_t13;
     let f9_6_1 = wd9_2 + f9_6_t2;
     let f9_6_2 = L::c(cpu, 2.0).madd(f9_1_t11, -wd9_t1);
-    let p9_6 = L::load(cpu, load(&a[169]));
+    let p9_6 = L::load(cpu, load(&a[233]));
     let adot9_6 = -(p9_6 * (e9_2.madd(f9_6_2, e9_1.madd(f9_6_1, e9_0 * f9_6_0))));
-    store(&a[421], adot9_6.store());
-    let f9_1_t6 = L::load(cpu, load(&a[719]));
+    store(&a[615], adot9_6.store());
+    let f9_1_t6 = L::load(cpu, load(&a[927]));
     let f9_8_1 = f9_1_t6.madd(f9_1_t7, w9_2 * f9_1_t6);
     let f9_7_3 = f9_6_t1 + (f9_4_t4 - f9_5_t1);
     let f9_7_t1 = L::c(cpu, 2.0) * (w9_0 * f9_1_t6);
-    let wd9_5 = L::load(cpu, load(&a[712]));
+    let wd9_5 = L::load(cpu, load(&a[920]));
     let f9_8_0 = wd9_5
         + (w9_4
             .madd(
@@ -3427,13 +3428,13 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         L::c(cpu, 2.0).madd(w9_t1 * f9_1_t4, f9_1_t1 * f9_1_t8),
                     ),
             ));
-    let wd9_4 = L::load(cpu, load(&a[711]));
+    let wd9_4 = L::load(cpu, load(&a[919]));
     let f9_7_2 = wd9_4 + (L::c(cpu, 2.0).madd(f9_1_t17, -f9_7_t1));
     let f9_7_5 = wd9_t1 + f9_4_t6;
-    let e9_5 = L::load(cpu, load(&a[718]));
-    let e9_4 = L::load(cpu, load(&a[717]));
-    let e9_3 = L::load(cpu, load(&a[716]));
-    let p9_7 = L::load(cpu, load(&a[170]));
+    let e9_5 = L::load(cpu, load(&a[926]));
+    let e9_4 = L::load(cpu, load(&a[925]));
+    let e9_3 = L::load(cpu, load(&a[924]));
+    let p9_7 = L::load(cpu, load(&a[234]));
     let adot9_7 = -(p9_7
         * (e9_5
             .madd(
@@ -3448,18 +3449,18 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[422], adot9_7.store());
+    store(&a[616], adot9_7.store());
     let f9_8_t1 = f9_1_t3 * f9_1_t8;
     let f9_8_4 = f9_6_t1 + (L::c(cpu, -2.0).madd(f9_4_t2, -f9_5_t1));
     let f9_8_t2 = L::c(cpu, 2.0) * f9_1_t16;
     let f9_8_t3 = L::c(cpu, 2.0) * (w9_t1 * f9_1_t6);
-    let wd9_3 = L::load(cpu, load(&a[709]));
+    let wd9_3 = L::load(cpu, load(&a[917]));
     let f9_8_2 = f9_8_t3 - (f9_1_t15 + f9_8_t2) - f9_8_t1 - wd9_3;
-    let wd9_t9 = L::load(cpu, load(&a[707]));
-    let wd9_t8 = L::load(cpu, load(&a[706]));
+    let wd9_t9 = L::load(cpu, load(&a[915]));
+    let wd9_t8 = L::load(cpu, load(&a[914]));
     let f9_8_3 = wd9_t8 - wd9_t9 - f9_6_t2;
     let f9_8_5 = wd9_0 - f9_4_t7;
-    let p9_8 = L::load(cpu, load(&a[171]));
+    let p9_8 = L::load(cpu, load(&a[235]));
     let adot9_8 = -(p9_8
         * (e9_5
             .madd(
@@ -3474,80 +3475,80 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[423], adot9_8.store());
+    store(&a[617], adot9_8.store());
     let f9_9_5 = f9_4_t4 - f9_4_t5;
-    let wd9_t10 = L::load(cpu, load(&a[710]));
-    let wd8_5 = L::load(cpu, load(&a[676]));
+    let wd9_t10 = L::load(cpu, load(&a[918]));
+    let wd8_5 = L::load(cpu, load(&a[884]));
     let f9_9_0 = f9_1_t4.madd(f9_1_t7, f9_7_t1 - f9_1_t17) + (wd8_5 - wd9_t10);
     let f9_9_1 = wd9_3
         + ((-w9_2).madd(f9_1_t5, f9_8_t1 + (f9_1_t15 + f9_1_t16 - f9_8_t3)));
     let f9_9_3 = f9_1_t11 - f9_4_t3 - wd9_t1;
     let f9_9_4 = f9_3_t1 - f9_1_t9 - wd9_0;
-    let p9_9 = L::load(cpu, load(&a[172]));
+    let p9_9 = L::load(cpu, load(&a[236]));
     let adot9_9 = -(p9_9
         * (e9_5
             .madd(
                 f9_9_5,
                 e9_4.madd(f9_9_4, e9_3.madd(f9_9_3, e9_1.madd(f9_9_1, e9_0 * f9_9_0))),
             )));
-    store(&a[424], adot9_9.store());
+    store(&a[618], adot9_9.store());
     let f9_10_2 = f9_1_t4.madd(f9_1_t8, w9_4 * f9_1_t4);
     let f9_10_3 = wd9_3 + (f9_8_t2 - f9_8_t3);
-    let p9_10 = L::load(cpu, load(&a[173]));
+    let p9_10 = L::load(cpu, load(&a[237]));
     let adot9_10 = -(p9_10
         * (e9_5.madd(f9_8_0, e9_4.madd(f9_7_2, e9_3.madd(f9_10_3, e9_2 * f9_10_2)))));
-    store(&a[425], adot9_10.store());
-    let v10_0 = L::load(cpu, load(&a[725]));
+    store(&a[619], adot9_10.store());
+    let v10_0 = L::load(cpu, load(&a[933]));
     let f10_1_t1 = L::c(cpu, 0.5) * v10_0;
-    let v10_1 = L::load(cpu, load(&a[722]));
+    let v10_1 = L::load(cpu, load(&a[930]));
     let f10_1_t2 = L::c(cpu, 0.5) * v10_1;
-    let v10_2 = L::load(cpu, load(&a[726]));
+    let v10_2 = L::load(cpu, load(&a[934]));
     let f10_1_t3 = L::c(cpu, 0.5) * v10_2;
-    let v10_3 = L::load(cpu, load(&a[727]));
+    let v10_3 = L::load(cpu, load(&a[935]));
     let f10_1_t4 = L::c(cpu, 0.5) * v10_3;
-    let v10_5 = L::load(cpu, load(&a[730]));
+    let v10_5 = L::load(cpu, load(&a[938]));
     let f10_1_t5 = L::c(cpu, 0.5) * v10_5;
-    let w10_t2 = L::load(cpu, load(&a[733]));
-    let w10_t1 = L::load(cpu, load(&a[732]));
+    let w10_t2 = L::load(cpu, load(&a[941]));
+    let w10_t1 = L::load(cpu, load(&a[940]));
     let f10_1_t6 = w10_t2 - w10_t1;
-    let w10_2 = L::load(cpu, load(&a[735]));
+    let w10_2 = L::load(cpu, load(&a[943]));
     let f10_1_t7 = w10_2 * f10_1_t2;
-    let w10_1 = L::load(cpu, load(&a[731]));
+    let w10_1 = L::load(cpu, load(&a[939]));
     let f10_1_t8 = w10_1 * f10_1_t3;
     let f10_1_t9 = w10_2 * f10_1_t1;
     let f10_1_t10 = f10_1_t3 * f10_1_t6;
     let f10_1_t11 = w10_1 * f10_1_t1;
-    let w10_0 = L::load(cpu, load(&a[734]));
+    let w10_0 = L::load(cpu, load(&a[942]));
     let f10_1_t12 = w10_0 * f10_1_t2;
-    let w11_4 = L::load(cpu, load(&a[750]));
+    let w11_4 = L::load(cpu, load(&a[958]));
     let f10_1_t13 = f10_1_t2 * w11_4;
     let f10_1_t14 = f10_1_t5 * f10_1_t6;
     let f10_1_t15 = f9_1_t6 * w10_0;
     let f10_1_t16 = w10_0 * f10_1_t3;
     let f10_1_1 = f10_1_t9 + f10_1_t16;
     let f10_2_2 = f10_1_t11 + f10_1_t12;
-    let wd10_0 = L::load(cpu, load(&a[741]));
+    let wd10_0 = L::load(cpu, load(&a[949]));
     let f10_1_0 = wd10_0 + (f10_1_t8 - f10_1_t7);
-    let e10_2 = L::load(cpu, load(&a[747]));
+    let e10_2 = L::load(cpu, load(&a[955]));
     let adot10_1_t1 = e10_2 * f10_2_2;
-    let e10_1 = L::load(cpu, load(&a[746]));
-    let e10_0 = L::load(cpu, load(&a[745]));
-    let p10_1 = L::load(cpu, load(&a[174]));
+    let e10_1 = L::load(cpu, load(&a[954]));
+    let e10_0 = L::load(cpu, load(&a[953]));
+    let p10_1 = L::load(cpu, load(&a[238]));
     let adot10_1 = -(p10_1 * (e10_1.madd(f10_1_1, e10_0 * f10_1_0) - adot10_1_t1));
-    store(&a[426], adot10_1.store());
+    store(&a[620], adot10_1.store());
     let f10_3_0 = f10_1_t7 + f10_1_t8;
-    let wd10_1 = L::load(cpu, load(&a[738]));
+    let wd10_1 = L::load(cpu, load(&a[946]));
     let f10_2_1 = wd10_1 + (f10_1_t9 + f10_1_t10);
     let adot10_2_t1 = e10_0 * f10_3_0;
-    let p10_2 = L::load(cpu, load(&a[175]));
+    let p10_2 = L::load(cpu, load(&a[239]));
     let adot10_2 = -(p10_2 * (adot10_1_t1 + (e10_1.madd(f10_2_1, -adot10_2_t1))));
-    store(&a[427], adot10_2.store());
+    store(&a[621], adot10_2.store());
     let f10_3_1 = f10_1_t10 - f10_1_t9;
-    let wd10_2 = L::load(cpu, load(&a[742]));
+    let wd10_2 = L::load(cpu, load(&a[950]));
     let f10_3_2 = wd10_2 + (f10_1_t12 - f10_1_t11);
-    let p10_3 = L::load(cpu, load(&a[176]));
+    let p10_3 = L::load(cpu, load(&a[240]));
     let adot10_3 = -(p10_3 * (e10_2.madd(f10_3_2, e10_1.madd(f10_3_1, adot10_2_t1))));
-    store(&a[428], adot10_3.store());
+    store(&a[622], adot10_3.store());
     let f10_4_t1 = w10_1 * f10_1_t2;
     let f10_4_t2 = w10_0 * f10_1_t1;
     let f10_4_t3 = L::c(cpu, 2.0) * f10_4_t1;
@@ -3555,44 +3556,44 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f10_4_2 = L::c(cpu, 2.0).madd(f10_4_t2, -f10_4_t3);
     let f10_4_0 = wd10_1 + (f10_1_t10 - f10_1_t16);
     let f10_4_1 = L::c(cpu, 2.0).madd(f10_1_t8, wd10_0);
-    let p10_4 = L::load(cpu, load(&a[177]));
+    let p10_4 = L::load(cpu, load(&a[241]));
     let adot10_4 = -(p10_4
         * (e10_2.madd(f10_4_2, e10_1.madd(f10_4_1, e10_0 * f10_4_0))));
-    store(&a[429], adot10_4.store());
+    store(&a[623], adot10_4.store());
     let f10_5_t1 = f10_1_t1 * f10_1_t6;
     let f10_5_t2 = L::c(cpu, 2.0) * (w10_2 * f10_1_t3);
     let f10_5_1 = f10_5_t1 + (f10_5_t2 - f10_4_t2);
     let f10_5_t3 = L::c(cpu, 2.0) * f10_1_t7;
     let f10_5_0 = L::c(cpu, 2.0).madd(f10_1_t12, wd10_2);
     let f10_5_2 = wd10_0 - f10_5_t3;
-    let p10_5 = L::load(cpu, load(&a[178]));
+    let p10_5 = L::load(cpu, load(&a[242]));
     let adot10_5 = -(p10_5
         * (e10_2.madd(f10_5_2, e10_1.madd(f10_5_1, e10_0 * f10_5_0))));
-    store(&a[430], adot10_5.store());
+    store(&a[624], adot10_5.store());
     let f10_6_t1 = f10_1_t2 * f10_1_t6;
     let f10_6_0 = f10_4_t3 - f10_5_t2;
     let f10_6_t2 = L::c(cpu, 2.0) * f10_1_t11;
     let f10_6_t3 = L::c(cpu, 2.0) * f10_1_t9;
     let f10_6_1 = wd10_2 + (f10_6_t1 + (f10_1_t12 - f10_6_t2));
     let f10_6_2 = wd10_1 + (f10_1_t16 + (f10_1_t10 + f10_6_t3));
-    let p10_6 = L::load(cpu, load(&a[179]));
+    let p10_6 = L::load(cpu, load(&a[243]));
     let adot10_6 = -(p10_6
         * (e10_2.madd(f10_6_2, e10_1.madd(f10_6_1, e10_0 * f10_6_0))));
-    store(&a[431], adot10_6.store());
+    store(&a[625], adot10_6.store());
     let f10_7_t1 = f10_1_t1 * w11_4;
     let f10_7_3 = f10_4_t4 - f10_5_t2;
     let f10_7_t2 = L::c(cpu, 2.0) * (w10_1 * f10_1_t4);
     let f10_7_t3 = L::c(cpu, 2.0) * (w10_2 * f10_1_t4);
-    let w10_5 = L::load(cpu, load(&a[737]));
+    let w10_5 = L::load(cpu, load(&a[945]));
     let f10_7_t4 = w10_5.madd(f10_1_t1, f10_7_t3);
-    let wd11_4 = L::load(cpu, load(&a[751]));
+    let wd11_4 = L::load(cpu, load(&a[959]));
     let f10_7_1 = f9_1_t6.madd(f10_1_t6, f10_7_t2 - f10_1_t15) + wd11_4;
     let f10_7_2 = wd9_5 + ((-w10_0).madd(f10_1_t5, f10_7_t1 + (f10_1_t14 + f10_7_t4)));
     let f10_7_4 = wd10_2 + (f10_1_t12 - f10_6_t1);
     let f10_7_5 = f10_1_t16 - f10_1_t10 - wd10_1;
-    let e10_5 = L::load(cpu, load(&a[749]));
-    let e10_3 = L::load(cpu, load(&a[748]));
-    let p10_7 = L::load(cpu, load(&a[180]));
+    let e10_5 = L::load(cpu, load(&a[957]));
+    let e10_3 = L::load(cpu, load(&a[956]));
+    let p10_7 = L::load(cpu, load(&a[244]));
     let adot10_7 = -(p10_7
         * (e10_5
             .madd(
@@ -3603,18 +3604,18 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         e10_3.madd(f10_7_3, e10_2.madd(f10_7_2, e10_1 * f10_7_1)),
                     ),
             )));
-    store(&a[432], adot10_7.store());
+    store(&a[626], adot10_7.store());
     let f10_8_t1 = w10_5 * f10_1_t2;
     let f10_9_2 = f10_1_t4.madd(f10_1_t6, w10_0 * f10_1_t4);
     let f10_8_4 = f10_5_t1 - (f10_4_t2 + f10_5_t2);
     let f10_8_t2 = L::c(cpu, 2.0) * (f9_1_t6 * w10_2);
     let f10_8_t3 = L::c(cpu, 2.0) * (w10_1 * f10_1_t5);
-    let wd10_5 = L::load(cpu, load(&a[744]));
+    let wd10_5 = L::load(cpu, load(&a[952]));
     let f10_8_0 = wd10_5 + (L::c(cpu, 2.0).madd(f10_1_t15, -f10_7_t2));
-    let wd10_3 = L::load(cpu, load(&a[743]));
+    let wd10_3 = L::load(cpu, load(&a[951]));
     let f10_8_2 = f10_8_t2 - f10_1_t13 - f10_8_t3 - f10_8_t1 - wd10_3;
     let f10_8_3 = f10_6_t2 - wd10_2;
-    let p10_8 = L::load(cpu, load(&a[181]));
+    let p10_8 = L::load(cpu, load(&a[245]));
     let adot10_8 = -(p10_8
         * (e10_5
             .madd(
@@ -3629,16 +3630,16 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[433], adot10_8.store());
+    store(&a[627], adot10_8.store());
     let f10_9_5 = f10_5_t1 + (f10_4_t4 - f10_4_t2);
     let f10_9_t1 = L::c(cpu, 2.0) * f10_1_t14;
     let f10_9_t2 = wd9_5 + (f10_7_t1 + (f10_7_t4 + f10_9_t1));
     let f10_9_1 = wd10_3 + (f10_8_t1 + (f10_8_t3 + (f10_1_t13 - f10_8_t2)));
     let f10_9_3 = wd10_1 + f10_6_t3;
-    let wd10_t5 = L::load(cpu, load(&a[739]));
-    let wd10_t6 = L::load(cpu, load(&a[740]));
+    let wd10_t5 = L::load(cpu, load(&a[947]));
+    let wd10_t6 = L::load(cpu, load(&a[948]));
     let f10_9_4 = f10_5_t3 + (wd10_t6 - wd10_t5);
-    let p10_9 = L::load(cpu, load(&a[182]));
+    let p10_9 = L::load(cpu, load(&a[246]));
     let adot10_9 = -(p10_9
         * (e10_5
             .madd(
@@ -3654,18 +3655,18 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[434], adot10_9.store());
+    store(&a[628], adot10_9.store());
     let f10_10_0 = f9_1_t6.madd(w11_4, f9_1_t6 * w10_5);
     let f10_10_4 = wd9_5 + (f10_7_t3 + f10_9_t1);
-    let p10_10 = L::load(cpu, load(&a[183]));
+    let p10_10 = L::load(cpu, load(&a[247]));
     let adot10_10 = -(p10_10
         * (e10_5
             .madd(f10_8_0, e9_5.madd(f10_10_4, e10_3.madd(f10_9_1, e10_0 * f10_10_0)))));
-    store(&a[435], adot10_10.store());
+    store(&a[629], adot10_10.store());
     if let Some(u) = update {
         u.update(
             a,
-            12,
+            416,
             8,
             [
                 adot9_1.store(),
@@ -3682,7 +3683,7 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
         );
         u.update(
             a,
-            12,
+            426,
             9,
             [
                 adot10_1.store(),
@@ -3698,15 +3699,15 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a10_8 = L::load(cpu, load(&a[301]));
-    let a10_7 = L::load(cpu, load(&a[300]));
-    let a10_6 = L::load(cpu, load(&a[299]));
-    let a10_5 = L::load(cpu, load(&a[298]));
-    let a10_4 = L::load(cpu, load(&a[297]));
-    let a10_3 = L::load(cpu, load(&a[296]));
-    let a10_2 = L::load(cpu, load(&a[295]));
-    let a10_1 = L::load(cpu, load(&a[294]));
-    let a10_9 = L::load(cpu, load(&a[302]));
+    let a10_8 = L::load(cpu, load(&a[433]));
+    let a10_7 = L::load(cpu, load(&a[432]));
+    let a10_6 = L::load(cpu, load(&a[431]));
+    let a10_5 = L::load(cpu, load(&a[430]));
+    let a10_4 = L::load(cpu, load(&a[429]));
+    let a10_3 = L::load(cpu, load(&a[428]));
+    let a10_2 = L::load(cpu, load(&a[427]));
+    let a10_1 = L::load(cpu, load(&a[426]));
+    let a10_9 = L::load(cpu, load(&a[434]));
     let n5727 = a10_9
         .madd(
             f10_9_1,
@@ -3732,7 +3733,7 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[896], n5727.store());
+    store(&a[1104], n5727.store());
     let n5728 = a10_9
         .madd(
             f10_9_2,
@@ -3758,8 +3759,8 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[897], n5728.store());
-    let a10_10 = L::load(cpu, load(&a[303]));
+    store(&a[1105], n5728.store());
+    let a10_10 = L::load(cpu, load(&a[435]));
     let n5736 = a10_10
         .madd(
             f10_10_0,
@@ -3785,25 +3786,25 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[898], n5736.store());
+    store(&a[1106], n5736.store());
     let n5737 = a10_10
         .madd(f10_9_1, a10_9.madd(f10_9_3, a10_8.madd(f10_8_3, a10_7 * f10_7_3)));
-    store(&a[899], n5737.store());
+    store(&a[1107], n5737.store());
     let n5738 = a10_10
         .madd(f10_10_4, a10_9.madd(f10_9_4, a10_8.madd(f10_8_4, a10_7 * f10_7_4)));
-    store(&a[900], n5738.store());
+    store(&a[1108], n5738.store());
     let n5739 = a10_10
         .madd(f10_8_0, a10_9.madd(f10_9_5, a10_8.madd(f10_4_1, a10_7 * f10_7_5)));
-    store(&a[901], n5739.store());
-    let a9_8 = L::load(cpu, load(&a[291]));
-    let a9_7 = L::load(cpu, load(&a[290]));
-    let a9_6 = L::load(cpu, load(&a[289]));
-    let a9_5 = L::load(cpu, load(&a[288]));
-    let a9_4 = L::load(cpu, load(&a[287]));
-    let a9_3 = L::load(cpu, load(&a[286]));
-    let a9_2 = L::load(cpu, load(&a[285]));
-    let a9_1 = L::load(cpu, load(&a[284]));
-    let a9_9 = L::load(cpu, load(&a[292]));
+    store(&a[1109], n5739.store());
+    let a9_8 = L::load(cpu, load(&a[423]));
+    let a9_7 = L::load(cpu, load(&a[422]));
+    let a9_6 = L::load(cpu, load(&a[421]));
+    let a9_5 = L::load(cpu, load(&a[420]));
+    let a9_4 = L::load(cpu, load(&a[419]));
+    let a9_3 = L::load(cpu, load(&a[418]));
+    let a9_2 = L::load(cpu, load(&a[417]));
+    let a9_1 = L::load(cpu, load(&a[416]));
+    let a9_9 = L::load(cpu, load(&a[424]));
     let n5833 = a9_9
         .madd(
             f9_9_0,
@@ -3829,7 +3830,7 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[902], n5833.store());
+    store(&a[1110], n5833.store());
     let n5834 = a9_9
         .madd(
             f9_9_1,
@@ -3855,8 +3856,8 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[903], n5834.store());
-    let a9_10 = L::load(cpu, load(&a[293]));
+    store(&a[1111], n5834.store());
+    let a9_10 = L::load(cpu, load(&a[425]));
     let n5842 = a9_10
         .madd(
             f9_10_2,
@@ -3882,13 +3883,13 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[904], n5842.store());
+    store(&a[1112], n5842.store());
     let n5843 = a9_10.madd(f9_10_3, a9_9.madd(f9_9_3, a9_8.madd(f9_8_3, a9_7 * f9_7_3)));
-    store(&a[905], n5843.store());
+    store(&a[1113], n5843.store());
     let n5844 = a9_10.madd(f9_7_2, a9_9.madd(f9_9_4, a9_8.madd(f9_8_4, a9_7 * f9_5_0)));
-    store(&a[906], n5844.store());
+    store(&a[1114], n5844.store());
     let n5845 = a9_10.madd(f9_8_0, a9_9.madd(f9_9_5, a9_8.madd(f9_8_5, a9_7 * f9_7_5)));
-    store(&a[907], n5845.store());
+    store(&a[1115], n5845.store());
 }
 /// Task 11 `cols_11-12`: 553 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 11 to 12: runs `update` once their `ȧ` are stored.
 pub fn task_11(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
@@ -3909,58 +3910,58 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let v11_0 = L::load(cpu, load(&a[770]));
+    let v11_0 = L::load(cpu, load(&a[978]));
     let f11_1_t1 = L::c(cpu, 0.5) * v11_0;
-    let v11_1 = L::load(cpu, load(&a[771]));
+    let v11_1 = L::load(cpu, load(&a[979]));
     let f11_1_t2 = L::c(cpu, 0.5) * v11_1;
-    let v11_2 = L::load(cpu, load(&a[772]));
+    let v11_2 = L::load(cpu, load(&a[980]));
     let f11_1_t3 = L::c(cpu, 0.5) * v11_2;
-    let v11_3 = L::load(cpu, load(&a[773]));
+    let v11_3 = L::load(cpu, load(&a[981]));
     let f11_1_t4 = L::c(cpu, 0.5) * v11_3;
-    let v11_4 = L::load(cpu, load(&a[774]));
+    let v11_4 = L::load(cpu, load(&a[982]));
     let f11_1_t5 = L::c(cpu, 0.5) * v11_4;
-    let w11_t4 = L::load(cpu, load(&a[777]));
-    let w11_t5 = L::load(cpu, load(&a[778]));
+    let w11_t4 = L::load(cpu, load(&a[985]));
+    let w11_t5 = L::load(cpu, load(&a[986]));
     let f11_1_t7 = w11_t4 - w11_t5;
     let f11_1_t8 = f11_1_t2 * f11_1_t7;
-    let w11_t1 = L::load(cpu, load(&a[775]));
+    let w11_t1 = L::load(cpu, load(&a[983]));
     let f11_1_t9 = w11_t1 * f11_1_t3;
-    let w11_2 = L::load(cpu, load(&a[779]));
+    let w11_2 = L::load(cpu, load(&a[987]));
     let f11_1_t10 = w11_2 * f11_1_t1;
-    let w11_0 = L::load(cpu, load(&a[776]));
+    let w11_0 = L::load(cpu, load(&a[984]));
     let f11_1_t11 = w11_0 * f11_1_t3;
     let f11_1_t12 = w11_t1 * f11_1_t1;
     let f11_1_t13 = w11_0 * f11_1_t2;
-    let w11_4 = L::load(cpu, load(&a[750]));
+    let w11_4 = L::load(cpu, load(&a[958]));
     let f11_1_t14 = w11_4 * f11_1_t3;
     let f11_1_t15 = f11_1_t5 * f11_1_t7;
     let f11_1_t16 = w11_2 * f11_1_t4;
     let f11_1_1 = f11_1_t10 + f11_1_t11;
     let f11_1_2 = f11_1_t12 - f11_1_t13;
-    let wd11_0 = L::load(cpu, load(&a[781]));
+    let wd11_0 = L::load(cpu, load(&a[989]));
     let f11_1_0 = wd11_0 + (f11_1_t8 - f11_1_t9);
-    let e11_1 = L::load(cpu, load(&a[788]));
+    let e11_1 = L::load(cpu, load(&a[996]));
     let adot11_1_t1 = e11_1 * f11_1_1;
-    let e11_2 = L::load(cpu, load(&a[789]));
-    let e11_0 = L::load(cpu, load(&a[787]));
-    let p11_1 = L::load(cpu, load(&a[184]));
+    let e11_2 = L::load(cpu, load(&a[997]));
+    let e11_0 = L::load(cpu, load(&a[995]));
+    let p11_1 = L::load(cpu, load(&a[260]));
     let adot11_1 = -(p11_1 * (e11_2.madd(f11_1_2, e11_0.madd(f11_1_0, adot11_1_t1))));
-    store(&a[436], adot11_1.store());
+    store(&a[642], adot11_1.store());
     let f11_2_0 = f11_1_t8 + f11_1_t9;
     let f11_2_2 = f11_1_t13 - f11_1_t12;
-    let wd11_t1 = L::load(cpu, load(&a[780]));
+    let wd11_t1 = L::load(cpu, load(&a[988]));
     let f11_2_1 = f11_1_t10 - f11_1_t11 - wd11_t1;
-    let p11_2 = L::load(cpu, load(&a[185]));
+    let p11_2 = L::load(cpu, load(&a[261]));
     let adot11_2 = -(p11_2
         * (e11_2.madd(f11_2_2, e11_1.madd(f11_2_1, e11_0 * f11_2_0))));
-    store(&a[437], adot11_2.store());
+    store(&a[643], adot11_2.store());
     let f11_3_t1 = w11_2 * f11_1_t2;
     let f11_3_0 = f11_3_t1 - f11_1_t9;
-    let wd11_2 = L::load(cpu, load(&a[784]));
+    let wd11_2 = L::load(cpu, load(&a[992]));
     let f11_3_2 = wd11_2 + (f11_1_t12 + f11_1_t13);
-    let p11_3 = L::load(cpu, load(&a[186]));
+    let p11_3 = L::load(cpu, load(&a[262]));
     let adot11_3 = -(p11_3 * (e11_2.madd(f11_3_2, e11_0.madd(f11_3_0, -adot11_1_t1))));
-    store(&a[438], adot11_3.store());
+    store(&a[644], adot11_3.store());
     let f11_4_t1 = w11_t1 * f11_1_t2;
     let f11_4_t2 = w11_0 * f11_1_t1;
     let f11_4_t3 = f11_1_t1 * f11_1_t7;
@@ -3971,33 +3972,33 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f11_4_t7 = L::c(cpu, 2.0) * f11_1_t9;
     let f11_4_0 = f11_4_t3 + (f11_1_t10 - f11_4_t6) - wd11_t1;
     let f11_4_1 = wd11_0 + (f11_3_t1 + (f11_1_t8 - f11_4_t7));
-    let p11_4 = L::load(cpu, load(&a[187]));
+    let p11_4 = L::load(cpu, load(&a[263]));
     let adot11_4 = -(p11_4
         * (e11_2.madd(f11_4_2, e11_1.madd(f11_4_1, e11_0 * f11_4_0))));
-    store(&a[439], adot11_4.store());
+    store(&a[645], adot11_4.store());
     let f11_5_t1 = w11_2 * f11_1_t3;
     let f11_5_1 = L::c(cpu, 2.0).madd(f11_5_t1, -f11_4_t5);
     let f11_5_0 = L::c(cpu, 2.0).madd(f11_1_t13, wd11_2);
     let f11_5_2 = wd11_0 + (f11_1_t8 - f11_3_t1);
-    let p11_5 = L::load(cpu, load(&a[188]));
+    let p11_5 = L::load(cpu, load(&a[264]));
     let adot11_5 = -(p11_5
         * (e11_2.madd(f11_5_2, e11_1.madd(f11_5_1, e11_0 * f11_5_0))));
-    store(&a[440], adot11_5.store());
+    store(&a[646], adot11_5.store());
     let f11_6_t1 = f11_1_t3 * f11_1_t7;
     let f11_6_0 = f11_6_t1 + (L::c(cpu, -2.0).madd(f11_4_t1, -f11_5_t1));
     let f11_6_t2 = L::c(cpu, 2.0) * f11_1_t12;
     let f11_6_1 = wd11_2 + f11_6_t2;
     let f11_6_2 = L::c(cpu, 2.0).madd(f11_1_t10, -wd11_t1);
-    let p11_6 = L::load(cpu, load(&a[189]));
+    let p11_6 = L::load(cpu, load(&a[265]));
     let adot11_6 = -(p11_6
         * (e11_2.madd(f11_6_2, e11_1.madd(f11_6_1, e11_0 * f11_6_0))));
-    store(&a[441], adot11_6.store());
-    let f11_1_t6 = L::load(cpu, load(&a[793]));
+    store(&a[647], adot11_6.store());
+    let f11_1_t6 = L::load(cpu, load(&a[1001]));
     let f11_8_1 = f11_1_t6.madd(f11_1_t7, w11_2 * f11_1_t6);
     let f11_7_3 = f11_6_t1 + (f11_4_t4 - f11_5_t1);
     let f11_7_t1 = L::c(cpu, 2.0) * (w11_0 * f11_1_t6);
-    let wd11_5 = L::load(cpu, load(&a[786]));
-    let w10_5 = L::load(cpu, load(&a[737]));
+    let wd11_5 = L::load(cpu, load(&a[994]));
+    let w10_5 = L::load(cpu, load(&a[945]));
     let f11_8_0 = wd11_5
         + (w11_4
             .madd(
@@ -4008,13 +4009,13 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         L::c(cpu, 2.0).madd(w11_t1 * f11_1_t4, w10_5 * f11_1_t1),
                     ),
             ));
-    let wd11_4 = L::load(cpu, load(&a[751]));
+    let wd11_4 = L::load(cpu, load(&a[959]));
     let f11_7_2 = wd11_4 + (L::c(cpu, 2.0).madd(f11_1_t16, -f11_7_t1));
     let f11_7_5 = wd11_t1 + f11_4_t6;
-    let e11_5 = L::load(cpu, load(&a[792]));
-    let e11_4 = L::load(cpu, load(&a[791]));
-    let e11_3 = L::load(cpu, load(&a[790]));
-    let p11_7 = L::load(cpu, load(&a[190]));
+    let e11_5 = L::load(cpu, load(&a[1000]));
+    let e11_4 = L::load(cpu, load(&a[999]));
+    let e11_3 = L::load(cpu, load(&a[998]));
+    let p11_7 = L::load(cpu, load(&a[266]));
     let adot11_7 = -(p11_7
         * (e11_5
             .madd(
@@ -4029,18 +4030,18 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[442], adot11_7.store());
+    store(&a[648], adot11_7.store());
     let f11_8_t1 = w10_5 * f11_1_t3;
     let f11_8_4 = f11_6_t1 + (L::c(cpu, -2.0).madd(f11_4_t2, -f11_5_t1));
     let f11_8_t2 = L::c(cpu, 2.0) * f11_1_t15;
     let f11_8_t3 = L::c(cpu, 2.0) * (w11_t1 * f11_1_t6);
-    let wd11_3 = L::load(cpu, load(&a[785]));
+    let wd11_3 = L::load(cpu, load(&a[993]));
     let f11_8_2 = f11_8_t3 - (f11_1_t14 + f11_8_t2) - f11_8_t1 - wd11_3;
-    let wd11_t9 = L::load(cpu, load(&a[783]));
-    let wd11_t8 = L::load(cpu, load(&a[782]));
+    let wd11_t9 = L::load(cpu, load(&a[991]));
+    let wd11_t8 = L::load(cpu, load(&a[990]));
     let f11_8_3 = wd11_t8 - wd11_t9 - f11_6_t2;
     let f11_8_5 = wd11_0 - f11_4_t7;
-    let p11_8 = L::load(cpu, load(&a[191]));
+    let p11_8 = L::load(cpu, load(&a[267]));
     let adot11_8 = -(p11_8
         * (e11_5
             .madd(
@@ -4055,15 +4056,15 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[443], adot11_8.store());
+    store(&a[649], adot11_8.store());
     let f11_9_5 = f11_4_t4 - f11_4_t5;
-    let wd10_5 = L::load(cpu, load(&a[744]));
+    let wd10_5 = L::load(cpu, load(&a[952]));
     let f11_9_0 = wd10_5 + (f11_1_t4.madd(f11_1_t7, f11_7_t1 - f11_1_t16));
     let f11_9_1 = wd11_3
         + ((-w11_2).madd(f11_1_t5, f11_8_t1 + (f11_1_t14 + f11_1_t15 - f11_8_t3)));
     let f11_9_3 = f11_1_t10 - f11_4_t3 - wd11_t1;
     let f11_9_4 = f11_3_t1 - f11_1_t8 - wd11_0;
-    let p11_9 = L::load(cpu, load(&a[192]));
+    let p11_9 = L::load(cpu, load(&a[268]));
     let adot11_9 = -(p11_9
         * (e11_5
             .madd(
@@ -4074,48 +4075,48 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         e11_3.madd(f11_9_3, e11_1.madd(f11_9_1, e11_0 * f11_9_0)),
                     ),
             )));
-    store(&a[444], adot11_9.store());
+    store(&a[650], adot11_9.store());
     let f11_10_2 = w10_5.madd(f11_1_t4, w11_4 * f11_1_t4);
     let f11_10_3 = wd11_3 + (f11_8_t2 - f11_8_t3);
-    let p11_10 = L::load(cpu, load(&a[193]));
+    let p11_10 = L::load(cpu, load(&a[269]));
     let adot11_10 = -(p11_10
         * (e11_5
             .madd(
                 f11_8_0,
                 e11_4.madd(f11_7_2, e11_3.madd(f11_10_3, e11_2 * f11_10_2)),
             )));
-    store(&a[445], adot11_10.store());
-    let wd12_t1 = L::load(cpu, load(&a[810]));
-    let X12_01 = L::load(cpu, load(&a[794]));
-    let wd12_t2 = L::load(cpu, load(&a[811]));
-    let X12_00 = L::load(cpu, load(&a[795]));
+    store(&a[651], adot11_10.store());
+    let wd12_t1 = L::load(cpu, load(&a[1018]));
+    let X12_01 = L::load(cpu, load(&a[1002]));
+    let wd12_t2 = L::load(cpu, load(&a[1019]));
+    let X12_00 = L::load(cpu, load(&a[1003]));
     let wd12_t7 = X12_00.madd(wd12_t2, X12_01 * wd12_t1);
-    let v12_0 = L::load(cpu, load(&a[797]));
+    let v12_0 = L::load(cpu, load(&a[1005]));
     let f12_1_t1 = L::c(cpu, 0.5) * v12_0;
-    let v12_1 = L::load(cpu, load(&a[798]));
+    let v12_1 = L::load(cpu, load(&a[1006]));
     let f12_1_t2 = L::c(cpu, 0.5) * v12_1;
-    let v12_2 = L::load(cpu, load(&a[796]));
+    let v12_2 = L::load(cpu, load(&a[1004]));
     let f12_1_t3 = L::c(cpu, 0.5) * v12_2;
-    let v12_3 = L::load(cpu, load(&a[799]));
+    let v12_3 = L::load(cpu, load(&a[1007]));
     let f12_1_t4 = L::c(cpu, 0.5) * v12_3;
-    let v12_4 = L::load(cpu, load(&a[800]));
+    let v12_4 = L::load(cpu, load(&a[1008]));
     let f12_1_t5 = L::c(cpu, 0.5) * v12_4;
-    let w12_t2 = L::load(cpu, load(&a[803]));
-    let w12_t1 = L::load(cpu, load(&a[802]));
+    let w12_t2 = L::load(cpu, load(&a[1011]));
+    let w12_t1 = L::load(cpu, load(&a[1010]));
     let f12_1_t6 = w12_t2 - w12_t1;
-    let w12_t4 = L::load(cpu, load(&a[806]));
-    let w12_t5 = L::load(cpu, load(&a[807]));
+    let w12_t4 = L::load(cpu, load(&a[1014]));
+    let w12_t5 = L::load(cpu, load(&a[1015]));
     let f12_1_t7 = w12_t4 - w12_t5;
-    let w12_2 = L::load(cpu, load(&a[801]));
+    let w12_2 = L::load(cpu, load(&a[1009]));
     let f12_1_t8 = w12_2 * f12_1_t2;
-    let w12_t3 = L::load(cpu, load(&a[805]));
+    let w12_t3 = L::load(cpu, load(&a[1013]));
     let f12_1_t9 = w12_t3 * f12_1_t3;
     let f12_1_t10 = w12_2 * f12_1_t1;
     let f12_1_t11 = f12_1_t3 * f12_1_t6;
     let f12_1_t12 = w12_t3 * f12_1_t1;
-    let w12_0 = L::load(cpu, load(&a[804]));
+    let w12_0 = L::load(cpu, load(&a[1012]));
     let f12_1_t13 = w12_0 * f12_1_t2;
-    let w12_4 = L::load(cpu, load(&a[808]));
+    let w12_4 = L::load(cpu, load(&a[1016]));
     let f12_1_t14 = w12_4 * f12_1_t3;
     let f12_1_t15 = w12_2 * f12_1_t5;
     let f12_1_t16 = w12_2 * f12_1_t4;
@@ -4124,72 +4125,72 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f12_1_t19 = w12_0 * f12_1_t3;
     let f12_1_1 = f12_1_t10 + f12_1_t19;
     let f12_1_2 = f12_1_t12 - f12_1_t13;
-    let wd12_0 = L::load(cpu, load(&a[814]));
+    let wd12_0 = L::load(cpu, load(&a[1022]));
     let f12_1_0 = wd12_0 - (f12_1_t8 + f12_1_t9);
-    let e12_2 = L::load(cpu, load(&a[821]));
-    let e12_1 = L::load(cpu, load(&a[820]));
-    let e12_0 = L::load(cpu, load(&a[819]));
-    let p12_1 = L::load(cpu, load(&a[194]));
+    let e12_2 = L::load(cpu, load(&a[1029]));
+    let e12_1 = L::load(cpu, load(&a[1028]));
+    let e12_0 = L::load(cpu, load(&a[1027]));
+    let p12_1 = L::load(cpu, load(&a[270]));
     let adot12_1 = -(p12_1
         * (e12_2.madd(f12_1_2, e12_1.madd(f12_1_1, e12_0 * f12_1_0))));
-    store(&a[446], adot12_1.store());
+    store(&a[652], adot12_1.store());
     let f12_2_0 = f12_1_t9 - f12_1_t8;
     let f12_2_2 = f12_1_t13 - f12_1_t12;
     let f12_2_1 = f12_1_t10 + f12_1_t11 - wd12_t7;
-    let p12_2 = L::load(cpu, load(&a[195]));
+    let p12_2 = L::load(cpu, load(&a[271]));
     let adot12_2 = -(p12_2
         * (e12_2.madd(f12_2_2, e12_1.madd(f12_2_1, e12_0 * f12_2_0))));
-    store(&a[447], adot12_2.store());
+    store(&a[653], adot12_2.store());
     let f12_3_0 = f12_1_t8 - f12_1_t9;
     let f12_3_1 = f12_1_t11 - f12_1_t10;
-    let wd12_2 = L::load(cpu, load(&a[809]));
+    let wd12_2 = L::load(cpu, load(&a[1017]));
     let f12_3_2 = wd12_2 + (f12_1_t12 + f12_1_t13);
-    let p12_3 = L::load(cpu, load(&a[196]));
+    let p12_3 = L::load(cpu, load(&a[272]));
     let adot12_3 = -(p12_3
         * (e12_2.madd(f12_3_2, e12_1.madd(f12_3_1, e12_0 * f12_3_0))));
-    store(&a[448], adot12_3.store());
+    store(&a[654], adot12_3.store());
     let f12_4_t1 = w12_t3 * f12_1_t2;
     let f12_4_t2 = w12_0 * f12_1_t1;
     let f12_4_t3 = L::c(cpu, 2.0) * f12_4_t1;
     let f12_4_2 = L::c(cpu, 2.0).madd(f12_4_t2, f12_4_t3);
     let f12_4_0 = f12_1_t11 - f12_1_t19 - wd12_t7;
     let f12_4_1 = (-L::c(cpu, 2.0)).madd(f12_1_t9, wd12_0);
-    let p12_4 = L::load(cpu, load(&a[197]));
+    let p12_4 = L::load(cpu, load(&a[273]));
     let adot12_4 = -(p12_4
         * (e12_2.madd(f12_4_2, e12_1.madd(f12_4_1, e12_0 * f12_4_0))));
-    store(&a[449], adot12_4.store());
+    store(&a[655], adot12_4.store());
     let f12_5_t1 = f12_1_t1 * f12_1_t6;
     let f12_5_t2 = L::c(cpu, 2.0) * (w12_2 * f12_1_t3);
     let f12_5_1 = f12_5_t1 + (f12_5_t2 - f12_4_t2);
     let f12_5_t3 = L::c(cpu, 2.0) * f12_1_t8;
     let f12_5_0 = L::c(cpu, 2.0).madd(f12_1_t13, wd12_2);
     let f12_5_2 = wd12_0 - f12_5_t3;
-    let p12_5 = L::load(cpu, load(&a[198]));
+    let p12_5 = L::load(cpu, load(&a[274]));
     let adot12_5 = -(p12_5
         * (e12_2.madd(f12_5_2, e12_1.madd(f12_5_1, e12_0 * f12_5_0))));
-    store(&a[450], adot12_5.store());
+    store(&a[656], adot12_5.store());
     let f12_6_t1 = f12_1_t2 * f12_1_t6;
     let f12_6_0 = L::c(cpu, -2.0).madd(f12_4_t1, -f12_5_t2);
     let f12_6_t2 = L::c(cpu, 2.0) * f12_1_t12;
     let f12_6_t3 = L::c(cpu, 2.0) * f12_1_t10;
     let f12_6_1 = wd12_2 + (f12_6_t1 + (f12_1_t13 + f12_6_t2));
     let f12_6_2 = f12_1_t19 + (f12_1_t11 + f12_6_t3) - wd12_t7;
-    let p12_6 = L::load(cpu, load(&a[199]));
+    let p12_6 = L::load(cpu, load(&a[275]));
     let adot12_6 = -(p12_6
         * (e12_2.madd(f12_6_2, e12_1.madd(f12_6_1, e12_0 * f12_6_0))));
-    store(&a[451], adot12_6.store());
+    store(&a[657], adot12_6.store());
     let f12_7_t1 = w12_4 * f12_1_t1;
     let f12_7_3 = f12_4_t3 - f12_5_t2;
     let f12_7_t2 = L::c(cpu, 2.0).madd(w12_t3 * f12_1_t4, f12_1_t1 * f12_1_t7);
     let f12_7_t3 = L::c(cpu, 2.0) * f12_1_t16;
     let f12_7_1 = f12_1_t5.madd(f12_1_t6, -(f12_7_t1 + (f12_1_t18 + f12_7_t2))) - wd11_5;
-    let wd12_4 = L::load(cpu, load(&a[818]));
+    let wd12_4 = L::load(cpu, load(&a[1026]));
     let f12_7_2 = wd12_4 + ((-f11_1_t6).madd(w12_0, f12_1_t17 + f12_7_t3));
     let f12_7_4 = wd12_2 + (f12_1_t13 - f12_6_t1);
     let f12_7_5 = wd12_t7 + (f12_1_t19 - f12_1_t11);
-    let e12_4 = L::load(cpu, load(&a[823]));
-    let e12_3 = L::load(cpu, load(&a[822]));
-    let p12_7 = L::load(cpu, load(&a[200]));
+    let e12_4 = L::load(cpu, load(&a[1031]));
+    let e12_3 = L::load(cpu, load(&a[1030]));
+    let p12_7 = L::load(cpu, load(&a[276]));
     let adot12_7 = -(p12_7
         * (e11_5
             .madd(
@@ -4200,17 +4201,17 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         e12_3.madd(f12_7_3, e12_2.madd(f12_7_2, e12_1 * f12_7_1)),
                     ),
             )));
-    store(&a[452], adot12_7.store());
+    store(&a[658], adot12_7.store());
     let f12_8_t1 = f12_1_t3 * f12_1_t7;
     let f12_9_2 = f12_1_t4.madd(f12_1_t6, w12_0 * f12_1_t4);
     let f12_8_4 = f12_5_t1 - (f12_4_t2 + f12_5_t2);
     let f12_8_t2 = L::c(cpu, 2.0) * f12_1_t15;
     let f12_8_t3 = L::c(cpu, 2.0) * (f11_1_t6 * w12_t3);
     let f12_8_0 = wd11_5 + (f12_7_t1 + (L::c(cpu, 2.0).madd(f12_1_t18, f12_7_t2)));
-    let wd12_3 = L::load(cpu, load(&a[815]));
+    let wd12_3 = L::load(cpu, load(&a[1023]));
     let f12_8_2 = f12_8_t2 - f12_1_t14 + f12_8_t3 - f12_8_t1 - wd12_3;
     let f12_8_t4 = wd12_2 + f12_6_t2;
-    let p12_8 = L::load(cpu, load(&a[201]));
+    let p12_8 = L::load(cpu, load(&a[277]));
     let adot12_8 = -(p12_8
         * (e11_5
             .madd(
@@ -4225,18 +4226,18 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[453], adot12_8.store());
+    store(&a[659], adot12_8.store());
     let f12_9_5 = f12_5_t1 + (f12_4_t3 - f12_4_t2);
     let f12_9_t1 = L::c(cpu, 2.0) * f12_1_t17;
-    let wd12_t9 = L::load(cpu, load(&a[817]));
-    let wd12_t8 = L::load(cpu, load(&a[816]));
+    let wd12_t9 = L::load(cpu, load(&a[1025]));
+    let wd12_t8 = L::load(cpu, load(&a[1024]));
     let f12_9_0 = L::c(cpu, -2.0).madd(f12_1_t16, -f12_9_t1) + (wd12_t8 - wd12_t9);
     let f12_9_1 = wd12_3 + (f12_8_t1 + (f12_1_t14 - f12_8_t2 - f12_8_t3));
     let f12_9_3 = f12_6_t3 - wd12_t7;
-    let wd12_t5 = L::load(cpu, load(&a[812]));
-    let wd12_t6 = L::load(cpu, load(&a[813]));
+    let wd12_t5 = L::load(cpu, load(&a[1020]));
+    let wd12_t6 = L::load(cpu, load(&a[1021]));
     let f12_9_4 = f12_5_t3 + (wd12_t6 - wd12_t5);
-    let p12_9 = L::load(cpu, load(&a[202]));
+    let p12_9 = L::load(cpu, load(&a[278]));
     let adot12_9 = -(p12_9
         * (e11_5
             .madd(
@@ -4251,22 +4252,22 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[454], adot12_9.store());
+    store(&a[660], adot12_9.store());
     let f12_10_2 = f12_1_t4.madd(f12_1_t7, w12_4 * f12_1_t4);
     let f12_10_3 = wd12_3 + (L::c(cpu, -2.0).madd(f12_1_t15, -f12_8_t3));
     let f12_10_4 = wd12_4 + (f12_7_t3 + f12_9_t1);
-    let p12_10 = L::load(cpu, load(&a[203]));
+    let p12_10 = L::load(cpu, load(&a[279]));
     let adot12_10 = -(p12_10
         * (e11_5
             .madd(
                 f12_8_0,
                 e12_4.madd(f12_10_4, e12_3.madd(f12_10_3, e12_2 * f12_10_2)),
             )));
-    store(&a[455], adot12_10.store());
+    store(&a[661], adot12_10.store());
     if let Some(u) = update {
         u.update(
             a,
-            12,
+            448,
             10,
             [
                 adot11_1.store(),
@@ -4283,7 +4284,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
         );
         u.update(
             a,
-            12,
+            458,
             11,
             [
                 adot12_1.store(),
@@ -4299,14 +4300,14 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a12_8 = L::load(cpu, load(&a[321]));
-    let a12_6 = L::load(cpu, load(&a[319]));
-    let a12_5 = L::load(cpu, load(&a[318]));
-    let a12_4 = L::load(cpu, load(&a[317]));
-    let a12_3 = L::load(cpu, load(&a[316]));
-    let a12_2 = L::load(cpu, load(&a[315]));
-    let a12_1 = L::load(cpu, load(&a[314]));
-    let a12_9 = L::load(cpu, load(&a[322]));
+    let a12_8 = L::load(cpu, load(&a[465]));
+    let a12_6 = L::load(cpu, load(&a[463]));
+    let a12_5 = L::load(cpu, load(&a[462]));
+    let a12_4 = L::load(cpu, load(&a[461]));
+    let a12_3 = L::load(cpu, load(&a[460]));
+    let a12_2 = L::load(cpu, load(&a[459]));
+    let a12_1 = L::load(cpu, load(&a[458]));
+    let a12_9 = L::load(cpu, load(&a[466]));
     let F12_0 = a12_9
         .madd(
             f12_9_0,
@@ -4328,8 +4329,8 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[912], F12_0.store());
-    let a12_7 = L::load(cpu, load(&a[320]));
+    store(&a[1120], F12_0.store());
+    let a12_7 = L::load(cpu, load(&a[464]));
     let F12_1 = a12_9
         .madd(
             f12_9_1,
@@ -4355,8 +4356,8 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[913], F12_1.store());
-    let a12_10 = L::load(cpu, load(&a[323]));
+    store(&a[1121], F12_1.store());
+    let a12_10 = L::load(cpu, load(&a[467]));
     let F12_2 = a12_10
         .madd(
             f12_10_2,
@@ -4386,25 +4387,25 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[914], F12_2.store());
+    store(&a[1122], F12_2.store());
     let F12_3 = a12_10
         .madd(f12_10_3, a12_9.madd(f12_9_3, (-a12_8).madd(f12_8_t4, a12_7 * f12_7_3)));
-    store(&a[915], F12_3.store());
+    store(&a[1123], F12_3.store());
     let F12_4 = a12_10
         .madd(f12_10_4, a12_9.madd(f12_9_4, a12_8.madd(f12_8_4, a12_7 * f12_7_4)));
-    store(&a[916], F12_4.store());
+    store(&a[1124], F12_4.store());
     let F12_5 = a12_10
         .madd(f12_8_0, a12_9.madd(f12_9_5, a12_8.madd(f12_4_1, a12_7 * f12_7_5)));
-    store(&a[917], F12_5.store());
-    let a11_8 = L::load(cpu, load(&a[311]));
-    let a11_7 = L::load(cpu, load(&a[310]));
-    let a11_6 = L::load(cpu, load(&a[309]));
-    let a11_5 = L::load(cpu, load(&a[308]));
-    let a11_4 = L::load(cpu, load(&a[307]));
-    let a11_3 = L::load(cpu, load(&a[306]));
-    let a11_2 = L::load(cpu, load(&a[305]));
-    let a11_1 = L::load(cpu, load(&a[304]));
-    let a11_9 = L::load(cpu, load(&a[312]));
+    store(&a[1125], F12_5.store());
+    let a11_8 = L::load(cpu, load(&a[455]));
+    let a11_7 = L::load(cpu, load(&a[454]));
+    let a11_6 = L::load(cpu, load(&a[453]));
+    let a11_5 = L::load(cpu, load(&a[452]));
+    let a11_4 = L::load(cpu, load(&a[451]));
+    let a11_3 = L::load(cpu, load(&a[450]));
+    let a11_2 = L::load(cpu, load(&a[449]));
+    let a11_1 = L::load(cpu, load(&a[448]));
+    let a11_9 = L::load(cpu, load(&a[456]));
     let n5615 = a11_9
         .madd(
             f11_9_0,
@@ -4430,7 +4431,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[918], n5615.store());
+    store(&a[1126], n5615.store());
     let n5616 = a11_9
         .madd(
             f11_9_1,
@@ -4456,8 +4457,8 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[919], n5616.store());
-    let a11_10 = L::load(cpu, load(&a[313]));
+    store(&a[1127], n5616.store());
+    let a11_10 = L::load(cpu, load(&a[457]));
     let n5624 = a11_10
         .madd(
             f11_10_2,
@@ -4483,16 +4484,16 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[920], n5624.store());
+    store(&a[1128], n5624.store());
     let n5625 = a11_10
         .madd(f11_10_3, a11_9.madd(f11_9_3, a11_8.madd(f11_8_3, a11_7 * f11_7_3)));
-    store(&a[921], n5625.store());
+    store(&a[1129], n5625.store());
     let n5626 = a11_10
         .madd(f11_7_2, a11_9.madd(f11_9_4, a11_8.madd(f11_8_4, a11_7 * f11_5_0)));
-    store(&a[922], n5626.store());
+    store(&a[1130], n5626.store());
     let n5627 = a11_10
         .madd(f11_8_0, a11_9.madd(f11_9_5, a11_8.madd(f11_8_5, a11_7 * f11_7_5)));
-    store(&a[923], n5627.store());
+    store(&a[1131], n5627.store());
 }
 /// Task 12 `down_11-12`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
@@ -4509,40 +4510,40 @@ fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F12_2 = L::load(cpu, load(&a[914]));
-    let s12 = L::load(cpu, load(&a[769]));
-    let kd12 = L::load(cpu, load(&a[83]));
+    let F12_2 = L::load(cpu, load(&a[1122]));
+    let s12 = L::load(cpu, load(&a[977]));
+    let kd12 = L::load(cpu, load(&a[259]));
     let tau12 = (-kd12).madd(s12, F12_2);
-    store(&a[335], tau12.store());
-    let F12_1 = L::load(cpu, load(&a[913]));
-    let X12_01 = L::load(cpu, load(&a[794]));
-    let F12_0 = L::load(cpu, load(&a[912]));
-    let X12_00 = L::load(cpu, load(&a[795]));
-    let n5615 = L::load(cpu, load(&a[918]));
+    store(&a[641], tau12.store());
+    let F12_1 = L::load(cpu, load(&a[1121]));
+    let X12_01 = L::load(cpu, load(&a[1002]));
+    let F12_0 = L::load(cpu, load(&a[1120]));
+    let X12_00 = L::load(cpu, load(&a[1003]));
+    let n5615 = L::load(cpu, load(&a[1126]));
     let F11_0 = (-X12_01).madd(F12_1, X12_00 * F12_0) + n5615;
-    store(&a[928], F11_0.store());
-    let n5616 = L::load(cpu, load(&a[919]));
+    store(&a[1136], F11_0.store());
+    let n5616 = L::load(cpu, load(&a[1127]));
     let F11_1 = X12_00.madd(F12_1, X12_01 * F12_0) + n5616;
-    store(&a[929], F11_1.store());
-    let n5624 = L::load(cpu, load(&a[920]));
+    store(&a[1137], F11_1.store());
+    let n5624 = L::load(cpu, load(&a[1128]));
     let F11_2 = F12_2 + n5624;
-    store(&a[930], F11_2.store());
-    let F12_4 = L::load(cpu, load(&a[916]));
-    let F12_3 = L::load(cpu, load(&a[915]));
-    let n5625 = L::load(cpu, load(&a[921]));
+    store(&a[1138], F11_2.store());
+    let F12_4 = L::load(cpu, load(&a[1124]));
+    let F12_3 = L::load(cpu, load(&a[1123]));
+    let n5625 = L::load(cpu, load(&a[1129]));
     let F11_3 = (-X12_01).madd(F12_4, X12_00 * F12_3) + n5625;
-    store(&a[931], F11_3.store());
-    let n5626 = L::load(cpu, load(&a[922]));
+    store(&a[1139], F11_3.store());
+    let n5626 = L::load(cpu, load(&a[1130]));
     let F11_4 = X12_00.madd(F12_4, X12_01 * F12_3) + n5626;
-    store(&a[932], F11_4.store());
-    let F12_5 = L::load(cpu, load(&a[917]));
-    let n5627 = L::load(cpu, load(&a[923]));
+    store(&a[1140], F11_4.store());
+    let F12_5 = L::load(cpu, load(&a[1125]));
+    let n5627 = L::load(cpu, load(&a[1131]));
     let F11_5 = F12_5 + n5627;
-    store(&a[933], F11_5.store());
-    let s11 = L::load(cpu, load(&a[768]));
-    let kd11 = L::load(cpu, load(&a[82]));
+    store(&a[1141], F11_5.store());
+    let s11 = L::load(cpu, load(&a[976]));
+    let kd11 = L::load(cpu, load(&a[258]));
     let tau11 = -(kd11.madd(s11, F11_1));
-    store(&a[334], tau11.store());
+    store(&a[640], tau11.store());
 }
 /// Task 13 `down_9-10`: 58 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
@@ -4559,79 +4560,79 @@ fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X11_01 = L::load(cpu, load(&a[752]));
-    let F11_3 = L::load(cpu, load(&a[931]));
+    let X11_01 = L::load(cpu, load(&a[960]));
+    let F11_3 = L::load(cpu, load(&a[1139]));
     let tau11_t1 = X11_01 * F11_3;
-    let X11_00 = L::load(cpu, load(&a[753]));
-    let F11_5 = L::load(cpu, load(&a[933]));
+    let X11_00 = L::load(cpu, load(&a[961]));
+    let F11_5 = L::load(cpu, load(&a[1141]));
     let tau11_t2 = X11_00 * F11_5;
     let tau11_t3 = X11_00 * F11_3;
     let tau11_t4 = X11_01 * F11_5;
-    let F11_2 = L::load(cpu, load(&a[930]));
-    let F11_0 = L::load(cpu, load(&a[928]));
-    let n5736 = L::load(cpu, load(&a[898]));
+    let F11_2 = L::load(cpu, load(&a[1138]));
+    let F11_0 = L::load(cpu, load(&a[1136]));
+    let n5736 = L::load(cpu, load(&a[1106]));
     let F10_0 = (-L::c(cpu, 0.1))
         .madd(
             tau11_t2,
             (-L::c(cpu, 0.1)).madd(tau11_t1, (-X11_01).madd(F11_2, X11_00 * F11_0)),
         ) + n5736;
-    let n5727 = L::load(cpu, load(&a[896]));
+    let n5727 = L::load(cpu, load(&a[1104]));
     let F10_1 = (-L::c(cpu, 0.1))
         .madd(
             tau11_t4,
             L::c(cpu, 0.1).madd(tau11_t3, X11_00.madd(F11_2, X11_01 * F11_0)),
         ) + n5727;
-    let n5728 = L::load(cpu, load(&a[897]));
-    let F11_1 = L::load(cpu, load(&a[929]));
+    let n5728 = L::load(cpu, load(&a[1105]));
+    let F11_1 = L::load(cpu, load(&a[1137]));
     let F10_2 = n5728 - F11_1;
-    let n5737 = L::load(cpu, load(&a[899]));
+    let n5737 = L::load(cpu, load(&a[1107]));
     let F10_3 = tau11_t3 - tau11_t4 + n5737;
-    let n5738 = L::load(cpu, load(&a[900]));
+    let n5738 = L::load(cpu, load(&a[1108]));
     let F10_4 = tau11_t1 + tau11_t2 + n5738;
-    let n5739 = L::load(cpu, load(&a[901]));
-    let F11_4 = L::load(cpu, load(&a[932]));
+    let n5739 = L::load(cpu, load(&a[1109]));
+    let F11_4 = L::load(cpu, load(&a[1140]));
     let F10_5 = n5739 - F11_4;
-    let X10_01 = L::load(cpu, load(&a[720]));
+    let X10_01 = L::load(cpu, load(&a[928]));
     let tau10_t1 = X10_01 * F10_3;
-    let X10_00 = L::load(cpu, load(&a[721]));
+    let X10_00 = L::load(cpu, load(&a[929]));
     let tau10_t2 = X10_00 * F10_5;
     let tau10_t3 = X10_00 * F10_3;
     let tau10_t4 = X10_01 * F10_5;
-    let s10 = L::load(cpu, load(&a[689]));
-    let kd10 = L::load(cpu, load(&a[81]));
+    let s10 = L::load(cpu, load(&a[897]));
+    let kd10 = L::load(cpu, load(&a[227]));
     let tau10 = (-kd10).madd(s10, F10_1);
-    store(&a[333], tau10.store());
-    let n5833 = L::load(cpu, load(&a[902]));
+    store(&a[609], tau10.store());
+    let n5833 = L::load(cpu, load(&a[1110]));
     let F9_0 = L::c(cpu, 0.4318)
         .madd(
             tau10_t2,
             (-L::c(cpu, 0.4318)).madd(tau10_t1, X10_01.madd(F10_2, X10_00 * F10_0)),
         ) + n5833;
-    store(&a[944], F9_0.store());
-    let n5834 = L::load(cpu, load(&a[903]));
+    store(&a[1152], F9_0.store());
+    let n5834 = L::load(cpu, load(&a[1111]));
     let F9_1 = L::c(cpu, 0.4318)
         .madd(
             tau10_t4,
             L::c(cpu, 0.4318).madd(tau10_t3, (-X10_00).madd(F10_2, X10_01 * F10_0)),
         ) + n5834;
-    let n5842 = L::load(cpu, load(&a[904]));
+    let n5842 = L::load(cpu, load(&a[1112]));
     let F9_2 = F10_1 + n5842;
-    store(&a[945], F9_2.store());
-    let n5843 = L::load(cpu, load(&a[905]));
+    store(&a[1153], F9_2.store());
+    let n5843 = L::load(cpu, load(&a[1113]));
     let F9_3 = tau10_t3 + tau10_t4 + n5843;
-    store(&a[946], F9_3.store());
-    let n5844 = L::load(cpu, load(&a[906]));
+    store(&a[1154], F9_3.store());
+    let n5844 = L::load(cpu, load(&a[1114]));
     let F9_4 = tau10_t1 - tau10_t2 + n5844;
-    store(&a[947], F9_4.store());
-    let n5845 = L::load(cpu, load(&a[907]));
+    store(&a[1155], F9_4.store());
+    let n5845 = L::load(cpu, load(&a[1115]));
     let F9_5 = F10_4 + n5845;
-    store(&a[948], F9_5.store());
+    store(&a[1156], F9_5.store());
     let tau9_t5 = L::c(cpu, 0.0203).madd(F9_5, -F9_1);
-    store(&a[949], tau9_t5.store());
-    let s9 = L::load(cpu, load(&a[688]));
-    let kd9 = L::load(cpu, load(&a[80]));
+    store(&a[1157], tau9_t5.store());
+    let s9 = L::load(cpu, load(&a[896]));
+    let kd9 = L::load(cpu, load(&a[226]));
     let tau9 = (-kd9).madd(s9, tau9_t5);
-    store(&a[332], tau9.store());
+    store(&a[608], tau9.store());
 }
 /// Task 14 `down_7-8`: 62 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
@@ -4648,18 +4649,18 @@ fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X9_01 = L::load(cpu, load(&a[683]));
-    let F9_3 = L::load(cpu, load(&a[946]));
+    let X9_01 = L::load(cpu, load(&a[891]));
+    let F9_3 = L::load(cpu, load(&a[1154]));
     let tau9_t1 = X9_01 * F9_3;
-    let X9_00 = L::load(cpu, load(&a[684]));
-    let F9_5 = L::load(cpu, load(&a[948]));
+    let X9_00 = L::load(cpu, load(&a[892]));
+    let F9_5 = L::load(cpu, load(&a[1156]));
     let tau9_t2 = X9_00 * F9_5;
     let tau9_t3 = X9_00 * F9_3;
     let tau9_t4 = X9_01 * F9_5;
-    let F9_4 = L::load(cpu, load(&a[947]));
-    let F9_2 = L::load(cpu, load(&a[945]));
-    let F9_0 = L::load(cpu, load(&a[944]));
-    let n5951 = L::load(cpu, load(&a[880]));
+    let F9_4 = L::load(cpu, load(&a[1155]));
+    let F9_2 = L::load(cpu, load(&a[1153]));
+    let F9_0 = L::load(cpu, load(&a[1152]));
+    let n5951 = L::load(cpu, load(&a[1088]));
     let F8_0 = (-L::c(cpu, 0.15005))
         .madd(
             tau9_t2,
@@ -4670,7 +4671,7 @@ fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(tau9_t1, (-X9_01).madd(F9_2, X9_00 * F9_0)),
                 ),
         ) + n5951;
-    let n5952 = L::load(cpu, load(&a[881]));
+    let n5952 = L::load(cpu, load(&a[1089]));
     let F8_1 = (-L::c(cpu, 0.15005))
         .madd(
             tau9_t4,
@@ -4680,46 +4681,46 @@ fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     L::c(cpu, 0.15005).madd(tau9_t3, X9_00.madd(F9_2, X9_01 * F9_0)),
                 ),
         ) + n5952;
-    let tau9_t5 = L::load(cpu, load(&a[949]));
-    let n5953 = L::load(cpu, load(&a[882]));
+    let tau9_t5 = L::load(cpu, load(&a[1157]));
+    let n5953 = L::load(cpu, load(&a[1090]));
     let F8_2 = tau9_t5 + n5953;
-    let n5960 = L::load(cpu, load(&a[883]));
+    let n5960 = L::load(cpu, load(&a[1091]));
     let F8_3 = tau9_t3 - tau9_t4 + n5960;
-    let n5961 = L::load(cpu, load(&a[884]));
+    let n5961 = L::load(cpu, load(&a[1092]));
     let F8_4 = tau9_t1 + tau9_t2 + n5961;
-    let n5962 = L::load(cpu, load(&a[885]));
+    let n5962 = L::load(cpu, load(&a[1093]));
     let F8_5 = n5962 - F9_4;
     let tau8_t1 = L::c(cpu, 0.4318).madd(F8_4, F8_2);
-    let s8 = L::load(cpu, load(&a[625]));
-    let kd8 = L::load(cpu, load(&a[79]));
+    let s8 = L::load(cpu, load(&a[833]));
+    let kd8 = L::load(cpu, load(&a[195]));
     let tau8 = (-kd8).madd(s8, tau8_t1);
-    store(&a[331], tau8.store());
-    let X8_01 = L::load(cpu, load(&a[653]));
-    let X8_00 = L::load(cpu, load(&a[654]));
-    let n6067 = L::load(cpu, load(&a[887]));
+    store(&a[577], tau8.store());
+    let X8_01 = L::load(cpu, load(&a[861]));
+    let X8_00 = L::load(cpu, load(&a[862]));
+    let n6067 = L::load(cpu, load(&a[1095]));
     let F7_0 = L::c(cpu, 0.4318).madd(X8_01 * F8_5, (-X8_01).madd(F8_1, X8_00 * F8_0))
         + n6067;
-    store(&a[960], F7_0.store());
-    let n6058 = L::load(cpu, load(&a[886]));
+    store(&a[1168], F7_0.store());
+    let n6058 = L::load(cpu, load(&a[1094]));
     let F7_1 = (-L::c(cpu, 0.4318)).madd(X8_00 * F8_5, X8_00.madd(F8_1, X8_01 * F8_0))
         + n6058;
-    store(&a[961], F7_1.store());
-    let n6068 = L::load(cpu, load(&a[888]));
+    store(&a[1169], F7_1.store());
+    let n6068 = L::load(cpu, load(&a[1096]));
     let F7_2 = tau8_t1 + n6068;
-    store(&a[962], F7_2.store());
-    let n6069 = L::load(cpu, load(&a[889]));
+    store(&a[1170], F7_2.store());
+    let n6069 = L::load(cpu, load(&a[1097]));
     let F7_3 = (-X8_01).madd(F8_4, X8_00 * F8_3) + n6069;
-    store(&a[963], F7_3.store());
-    let n6070 = L::load(cpu, load(&a[890]));
+    store(&a[1171], F7_3.store());
+    let n6070 = L::load(cpu, load(&a[1098]));
     let F7_4 = X8_00.madd(F8_4, X8_01 * F8_3) + n6070;
-    store(&a[964], F7_4.store());
-    let n6071 = L::load(cpu, load(&a[891]));
+    store(&a[1172], F7_4.store());
+    let n6071 = L::load(cpu, load(&a[1099]));
     let F7_5 = F8_5 + n6071;
-    store(&a[965], F7_5.store());
-    let s7 = L::load(cpu, load(&a[624]));
-    let kd7 = L::load(cpu, load(&a[78]));
+    store(&a[1173], F7_5.store());
+    let s7 = L::load(cpu, load(&a[832]));
+    let kd7 = L::load(cpu, load(&a[194]));
     let tau7 = (-kd7).madd(s7, F7_1);
-    store(&a[330], tau7.store());
+    store(&a[576], tau7.store());
 }
 /// Task 15 `down_5-6`: 57 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
@@ -4736,70 +4737,70 @@ fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X7_01 = L::load(cpu, load(&a[619]));
-    let F7_3 = L::load(cpu, load(&a[963]));
+    let X7_01 = L::load(cpu, load(&a[827]));
+    let F7_3 = L::load(cpu, load(&a[1171]));
     let tau7_t1 = X7_01 * F7_3;
-    let X7_00 = L::load(cpu, load(&a[620]));
-    let F7_5 = L::load(cpu, load(&a[965]));
+    let X7_00 = L::load(cpu, load(&a[828]));
+    let F7_5 = L::load(cpu, load(&a[1173]));
     let tau7_t2 = X7_00 * F7_5;
     let tau7_t3 = X7_00 * F7_3;
     let tau7_t4 = X7_01 * F7_5;
-    let F7_2 = L::load(cpu, load(&a[962]));
-    let F7_0 = L::load(cpu, load(&a[960]));
-    let n6175 = L::load(cpu, load(&a[866]));
+    let F7_2 = L::load(cpu, load(&a[1170]));
+    let F7_0 = L::load(cpu, load(&a[1168]));
+    let n6175 = L::load(cpu, load(&a[1074]));
     let F6_0 = L::c(cpu, 0.2)
         .madd(tau7_t2, (-L::c(cpu, 0.2)).madd(tau7_t1, X7_01.madd(F7_2, X7_00 * F7_0)))
         + n6175;
-    let n6166 = L::load(cpu, load(&a[864]));
+    let n6166 = L::load(cpu, load(&a[1072]));
     let F6_1 = L::c(cpu, 0.2)
         .madd(tau7_t4, L::c(cpu, 0.2).madd(tau7_t3, (-X7_00).madd(F7_2, X7_01 * F7_0)))
         + n6166;
-    let F7_1 = L::load(cpu, load(&a[961]));
-    let n6167 = L::load(cpu, load(&a[865]));
+    let F7_1 = L::load(cpu, load(&a[1169]));
+    let n6167 = L::load(cpu, load(&a[1073]));
     let F6_2 = F7_1 + n6167;
-    let n6176 = L::load(cpu, load(&a[867]));
+    let n6176 = L::load(cpu, load(&a[1075]));
     let F6_3 = tau7_t3 + tau7_t4 + n6176;
-    let n6177 = L::load(cpu, load(&a[868]));
+    let n6177 = L::load(cpu, load(&a[1076]));
     let F6_4 = tau7_t1 - tau7_t2 + n6177;
-    let F7_4 = L::load(cpu, load(&a[964]));
-    let n6178 = L::load(cpu, load(&a[869]));
+    let F7_4 = L::load(cpu, load(&a[1172]));
+    let n6178 = L::load(cpu, load(&a[1077]));
     let F6_5 = F7_4 + n6178;
-    let X6_01 = L::load(cpu, load(&a[588]));
+    let X6_01 = L::load(cpu, load(&a[796]));
     let tau6_t1 = X6_01 * F6_3;
-    let X6_00 = L::load(cpu, load(&a[589]));
+    let X6_00 = L::load(cpu, load(&a[797]));
     let tau6_t2 = X6_00 * F6_5;
     let tau6_t3 = X6_00 * F6_3;
     let tau6_t4 = X6_01 * F6_5;
-    let s6 = L::load(cpu, load(&a[561]));
-    let kd6 = L::load(cpu, load(&a[77]));
+    let s6 = L::load(cpu, load(&a[769]));
+    let kd6 = L::load(cpu, load(&a[163]));
     let tau6 = (-kd6).madd(s6, F6_1);
-    store(&a[329], tau6.store());
-    let n6272 = L::load(cpu, load(&a[870]));
+    store(&a[545], tau6.store());
+    let n6272 = L::load(cpu, load(&a[1078]));
     let F5_0 = L::c(cpu, 0.1)
         .madd(tau6_t2, (-L::c(cpu, 0.1)).madd(tau6_t1, X6_01.madd(F6_2, X6_00 * F6_0)))
         + n6272;
-    store(&a[976], F5_0.store());
-    let n6273 = L::load(cpu, load(&a[871]));
+    store(&a[1184], F5_0.store());
+    let n6273 = L::load(cpu, load(&a[1079]));
     let F5_1 = L::c(cpu, 0.1)
         .madd(tau6_t4, L::c(cpu, 0.1).madd(tau6_t3, (-X6_00).madd(F6_2, X6_01 * F6_0)))
         + n6273;
-    store(&a[977], F5_1.store());
-    let n6281 = L::load(cpu, load(&a[872]));
+    store(&a[1185], F5_1.store());
+    let n6281 = L::load(cpu, load(&a[1080]));
     let F5_2 = F6_1 + n6281;
-    store(&a[978], F5_2.store());
-    let n6282 = L::load(cpu, load(&a[873]));
+    store(&a[1186], F5_2.store());
+    let n6282 = L::load(cpu, load(&a[1081]));
     let F5_3 = tau6_t3 + tau6_t4 + n6282;
-    store(&a[979], F5_3.store());
-    let n6283 = L::load(cpu, load(&a[874]));
+    store(&a[1187], F5_3.store());
+    let n6283 = L::load(cpu, load(&a[1082]));
     let F5_4 = tau6_t1 - tau6_t2 + n6283;
-    store(&a[980], F5_4.store());
-    let n6284 = L::load(cpu, load(&a[875]));
+    store(&a[1188], F5_4.store());
+    let n6284 = L::load(cpu, load(&a[1083]));
     let F5_5 = F6_4 + n6284;
-    store(&a[981], F5_5.store());
-    let s5 = L::load(cpu, load(&a[560]));
-    let kd5 = L::load(cpu, load(&a[76]));
+    store(&a[1189], F5_5.store());
+    let s5 = L::load(cpu, load(&a[768]));
+    let kd5 = L::load(cpu, load(&a[162]));
     let tau5 = -(kd5.madd(s5, F5_1));
-    store(&a[328], tau5.store());
+    store(&a[544], tau5.store());
 }
 /// Task 16 `down_3-4`: 58 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
@@ -4816,77 +4817,77 @@ fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X5_01 = L::load(cpu, load(&a[557]));
-    let F5_3 = L::load(cpu, load(&a[979]));
+    let X5_01 = L::load(cpu, load(&a[765]));
+    let F5_3 = L::load(cpu, load(&a[1187]));
     let tau5_t1 = X5_01 * F5_3;
-    let X5_00 = L::load(cpu, load(&a[558]));
-    let F5_5 = L::load(cpu, load(&a[981]));
+    let X5_00 = L::load(cpu, load(&a[766]));
+    let F5_5 = L::load(cpu, load(&a[1189]));
     let tau5_t2 = X5_00 * F5_5;
     let tau5_t3 = X5_00 * F5_3;
     let tau5_t4 = X5_01 * F5_5;
-    let F5_2 = L::load(cpu, load(&a[978]));
-    let F5_0 = L::load(cpu, load(&a[976]));
-    let n6393 = L::load(cpu, load(&a[850]));
+    let F5_2 = L::load(cpu, load(&a[1186]));
+    let F5_0 = L::load(cpu, load(&a[1184]));
+    let n6393 = L::load(cpu, load(&a[1058]));
     let F4_0 = (-L::c(cpu, 0.1))
         .madd(
             tau5_t2,
             (-L::c(cpu, 0.1)).madd(tau5_t1, (-X5_01).madd(F5_2, X5_00 * F5_0)),
         ) + n6393;
-    let n6384 = L::load(cpu, load(&a[848]));
+    let n6384 = L::load(cpu, load(&a[1056]));
     let F4_1 = (-L::c(cpu, 0.1))
         .madd(tau5_t4, L::c(cpu, 0.1).madd(tau5_t3, X5_00.madd(F5_2, X5_01 * F5_0)))
         + n6384;
-    let n6385 = L::load(cpu, load(&a[849]));
-    let F5_1 = L::load(cpu, load(&a[977]));
+    let n6385 = L::load(cpu, load(&a[1057]));
+    let F5_1 = L::load(cpu, load(&a[1185]));
     let F4_2 = n6385 - F5_1;
-    let n6394 = L::load(cpu, load(&a[851]));
+    let n6394 = L::load(cpu, load(&a[1059]));
     let F4_3 = tau5_t3 - tau5_t4 + n6394;
-    let n6395 = L::load(cpu, load(&a[852]));
+    let n6395 = L::load(cpu, load(&a[1060]));
     let F4_4 = tau5_t1 + tau5_t2 + n6395;
-    let n6396 = L::load(cpu, load(&a[853]));
-    let F5_4 = L::load(cpu, load(&a[980]));
+    let n6396 = L::load(cpu, load(&a[1061]));
+    let F5_4 = L::load(cpu, load(&a[1188]));
     let F4_5 = n6396 - F5_4;
-    let X4_01 = L::load(cpu, load(&a[525]));
+    let X4_01 = L::load(cpu, load(&a[733]));
     let tau4_t1 = X4_01 * F4_3;
-    let X4_00 = L::load(cpu, load(&a[526]));
+    let X4_00 = L::load(cpu, load(&a[734]));
     let tau4_t2 = X4_00 * F4_5;
     let tau4_t3 = X4_00 * F4_3;
     let tau4_t4 = X4_01 * F4_5;
-    let s4 = L::load(cpu, load(&a[497]));
-    let kd4 = L::load(cpu, load(&a[75]));
+    let s4 = L::load(cpu, load(&a[705]));
+    let kd4 = L::load(cpu, load(&a[131]));
     let tau4 = (-kd4).madd(s4, F4_1);
-    store(&a[327], tau4.store());
-    let n6489 = L::load(cpu, load(&a[855]));
+    store(&a[513], tau4.store());
+    let n6489 = L::load(cpu, load(&a[1063]));
     let F3_0 = L::c(cpu, 0.4318)
         .madd(
             tau4_t2,
             (-L::c(cpu, 0.4318)).madd(tau4_t1, X4_01.madd(F4_2, X4_00 * F4_0)),
         ) + n6489;
-    store(&a[992], F3_0.store());
-    let n6490 = L::load(cpu, load(&a[856]));
+    store(&a[1200], F3_0.store());
+    let n6490 = L::load(cpu, load(&a[1064]));
     let F3_1 = L::c(cpu, 0.4318)
         .madd(
             tau4_t4,
             L::c(cpu, 0.4318).madd(tau4_t3, (-X4_00).madd(F4_2, X4_01 * F4_0)),
         ) + n6490;
-    let n6480 = L::load(cpu, load(&a[854]));
+    let n6480 = L::load(cpu, load(&a[1062]));
     let F3_2 = F4_1 + n6480;
-    store(&a[993], F3_2.store());
-    let n6497 = L::load(cpu, load(&a[857]));
+    store(&a[1201], F3_2.store());
+    let n6497 = L::load(cpu, load(&a[1065]));
     let F3_3 = tau4_t3 + tau4_t4 + n6497;
-    store(&a[994], F3_3.store());
-    let n6498 = L::load(cpu, load(&a[858]));
+    store(&a[1202], F3_3.store());
+    let n6498 = L::load(cpu, load(&a[1066]));
     let F3_4 = tau4_t1 - tau4_t2 + n6498;
-    store(&a[995], F3_4.store());
-    let n6499 = L::load(cpu, load(&a[859]));
+    store(&a[1203], F3_4.store());
+    let n6499 = L::load(cpu, load(&a[1067]));
     let F3_5 = F4_4 + n6499;
-    store(&a[996], F3_5.store());
+    store(&a[1204], F3_5.store());
     let tau3_t3 = L::c(cpu, 0.0203).madd(F3_5, -F3_1);
-    store(&a[997], tau3_t3.store());
-    let s3 = L::load(cpu, load(&a[496]));
-    let kd3 = L::load(cpu, load(&a[74]));
+    store(&a[1205], tau3_t3.store());
+    let s3 = L::load(cpu, load(&a[704]));
+    let kd3 = L::load(cpu, load(&a[130]));
     let tau3 = (-kd3).madd(s3, tau3_t3);
-    store(&a[326], tau3.store());
+    store(&a[512], tau3.store());
 }
 /// Task 17 `down_1-2`: 44 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
@@ -4903,16 +4904,16 @@ fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X3_01 = L::load(cpu, load(&a[492]));
-    let F3_3 = L::load(cpu, load(&a[994]));
+    let X3_01 = L::load(cpu, load(&a[700]));
+    let F3_3 = L::load(cpu, load(&a[1202]));
     let tau3_t1 = X3_01 * F3_3;
-    let X3_00 = L::load(cpu, load(&a[493]));
-    let F3_5 = L::load(cpu, load(&a[996]));
+    let X3_00 = L::load(cpu, load(&a[701]));
+    let F3_5 = L::load(cpu, load(&a[1204]));
     let tau3_t2 = X3_00 * F3_5;
-    let F3_4 = L::load(cpu, load(&a[995]));
-    let F3_2 = L::load(cpu, load(&a[993]));
-    let F3_0 = L::load(cpu, load(&a[992]));
-    let n6606 = L::load(cpu, load(&a[833]));
+    let F3_4 = L::load(cpu, load(&a[1203]));
+    let F3_2 = L::load(cpu, load(&a[1201]));
+    let F3_0 = L::load(cpu, load(&a[1200]));
+    let n6606 = L::load(cpu, load(&a[1041]));
     let F2_0 = (-L::c(cpu, 0.15005))
         .madd(
             tau3_t2,
@@ -4923,7 +4924,7 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(tau3_t1, (-X3_01).madd(F3_2, X3_00 * F3_0)),
                 ),
         ) + n6606;
-    let n6607 = L::load(cpu, load(&a[834]));
+    let n6607 = L::load(cpu, load(&a[1042]));
     let F2_1 = (-L::c(cpu, 0.15005))
         .madd(
             X3_01 * F3_5,
@@ -4933,30 +4934,30 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     L::c(cpu, 0.15005).madd(X3_00 * F3_3, X3_00.madd(F3_2, X3_01 * F3_0)),
                 ),
         ) + n6607;
-    let tau3_t3 = L::load(cpu, load(&a[997]));
-    let n6597 = L::load(cpu, load(&a[832]));
+    let tau3_t3 = L::load(cpu, load(&a[1205]));
+    let n6597 = L::load(cpu, load(&a[1040]));
     let F2_2 = tau3_t3 + n6597;
-    let n6615 = L::load(cpu, load(&a[835]));
+    let n6615 = L::load(cpu, load(&a[1043]));
     let F2_4 = tau3_t1 + tau3_t2 + n6615;
-    let n6616 = L::load(cpu, load(&a[836]));
+    let n6616 = L::load(cpu, load(&a[1044]));
     let F2_5 = n6616 - F3_4;
-    let s2 = L::load(cpu, load(&a[469]));
-    let kd2 = L::load(cpu, load(&a[73]));
+    let s2 = L::load(cpu, load(&a[677]));
+    let kd2 = L::load(cpu, load(&a[99]));
     let tau2 = (-kd2).madd(s2, L::c(cpu, 0.4318).madd(F2_4, F2_2));
-    store(&a[325], tau2.store());
-    let X2_00 = L::load(cpu, load(&a[471]));
-    let X2_01 = L::load(cpu, load(&a[470]));
-    let qddr1 = L::load(cpu, load(&a[464]));
-    let a1_2 = L::load(cpu, load(&a[205]));
+    store(&a[481], tau2.store());
+    let X2_00 = L::load(cpu, load(&a[679]));
+    let X2_01 = L::load(cpu, load(&a[678]));
+    let qddr1 = L::load(cpu, load(&a[672]));
+    let a1_2 = L::load(cpu, load(&a[289]));
     let F1_1 = a1_2
         .madd(
             qddr1,
             (-L::c(cpu, 0.4318)).madd(X2_00 * F2_5, X2_00.madd(F2_1, X2_01 * F2_0)),
         );
-    let s1 = L::load(cpu, load(&a[465]));
-    let kd1 = L::load(cpu, load(&a[72]));
+    let s1 = L::load(cpu, load(&a[673]));
+    let kd1 = L::load(cpu, load(&a[98]));
     let tau1 = (-kd1).madd(s1, F1_1);
-    store(&a[324], tau1.store());
+    store(&a[480], tau1.store());
 }
 /// The task graph: tasks in a topological order with cost estimates and the scalars
 /// each edge carries.
@@ -4967,6 +4968,74 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     op_critical_path: 171,
     dof: 12,
     arena_len: ARENA_LEN,
+    io: &[
+        IoRun::new(0, 0, 2),
+        IoRun::new(2, 16, 2),
+        IoRun::new(4, 32, 2),
+        IoRun::new(6, 48, 2),
+        IoRun::new(8, 64, 2),
+        IoRun::new(10, 80, 2),
+        IoRun::new(12, 2, 2),
+        IoRun::new(14, 18, 2),
+        IoRun::new(16, 34, 2),
+        IoRun::new(18, 50, 2),
+        IoRun::new(20, 66, 2),
+        IoRun::new(22, 82, 2),
+        IoRun::new(24, 4, 2),
+        IoRun::new(26, 20, 2),
+        IoRun::new(28, 36, 2),
+        IoRun::new(30, 52, 2),
+        IoRun::new(32, 68, 2),
+        IoRun::new(34, 84, 2),
+        IoRun::new(36, 6, 2),
+        IoRun::new(38, 22, 2),
+        IoRun::new(40, 38, 2),
+        IoRun::new(42, 54, 2),
+        IoRun::new(44, 70, 2),
+        IoRun::new(46, 86, 2),
+        IoRun::new(48, 8, 2),
+        IoRun::new(50, 24, 2),
+        IoRun::new(52, 40, 2),
+        IoRun::new(54, 56, 2),
+        IoRun::new(56, 72, 2),
+        IoRun::new(58, 88, 2),
+        IoRun::new(60, 96, 2),
+        IoRun::new(62, 128, 2),
+        IoRun::new(64, 160, 2),
+        IoRun::new(66, 192, 2),
+        IoRun::new(68, 224, 2),
+        IoRun::new(70, 256, 2),
+        IoRun::new(72, 98, 2),
+        IoRun::new(74, 130, 2),
+        IoRun::new(76, 162, 2),
+        IoRun::new(78, 194, 2),
+        IoRun::new(80, 226, 2),
+        IoRun::new(82, 258, 2),
+        IoRun::new(84, 100, 20),
+        IoRun::new(104, 132, 20),
+        IoRun::new(124, 164, 20),
+        IoRun::new(144, 196, 20),
+        IoRun::new(164, 228, 20),
+        IoRun::new(184, 260, 20),
+        IoRun::new(204, 288, 20),
+        IoRun::new(224, 320, 20),
+        IoRun::new(244, 352, 20),
+        IoRun::new(264, 384, 20),
+        IoRun::new(284, 416, 20),
+        IoRun::new(304, 448, 20),
+        IoRun::new(324, 480, 2),
+        IoRun::new(326, 512, 2),
+        IoRun::new(328, 544, 2),
+        IoRun::new(330, 576, 2),
+        IoRun::new(332, 608, 2),
+        IoRun::new(334, 640, 2),
+        IoRun::new(336, 482, 20),
+        IoRun::new(356, 514, 20),
+        IoRun::new(376, 546, 20),
+        IoRun::new(396, 578, 20),
+        IoRun::new(416, 610, 20),
+        IoRun::new(436, 642, 20),
+    ],
     tasks: &[
         TaskSpec {
             name: "up_1-2",
@@ -5102,14 +5171,14 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
     ],
     constant_outputs: &[
-        (336, 0.0),
-        (338, 0.0),
-        (339, 0.0),
-        (340, 0.0),
-        (341, 0.0),
-        (342, 0.0),
-        (343, 0.0),
-        (344, 0.0),
-        (345, 0.0),
+        (482, 0.0),
+        (484, 0.0),
+        (485, 0.0),
+        (486, 0.0),
+        (487, 0.0),
+        (488, 0.0),
+        (489, 0.0),
+        (490, 0.0),
+        (491, 0.0),
     ],
 };

@@ -3,9 +3,10 @@
 
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::lane::Lane;
-use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, Update, load, store};
-/// Slots of the arena: inputs, outputs, then values handed between tasks.
-pub const ARENA_LEN: usize = 1120;
+use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, Update, load, store};
+/// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
+/// handed between tasks.
+pub const ARENA_LEN: usize = 1296;
 /// Task 0 `X_2+v_2..3`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
@@ -21,20 +22,20 @@ fn task_0_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q2 = L::load(cpu, load(&a[1]));
+    let q2 = L::load(cpu, load(&a[16]));
     let sincos_q2 = q2.sin_cos();
     let sin_q2 = sincos_q2.0;
-    store(&a[272], sin_q2.store());
+    store(&a[448], sin_q2.store());
     let X2_00 = sincos_q2.1;
-    store(&a[273], X2_00.store());
-    let qd1 = L::load(cpu, load(&a[7]));
+    store(&a[449], X2_00.store());
+    let qd1 = L::load(cpu, load(&a[1]));
     let v2_t1 = qd1 * sin_q2;
-    store(&a[274], v2_t1.store());
+    store(&a[450], v2_t1.store());
     let v2_t2 = qd1 * X2_00;
-    store(&a[275], v2_t2.store());
-    let qd3 = L::load(cpu, load(&a[9]));
+    store(&a[451], v2_t2.store());
+    let qd3 = L::load(cpu, load(&a[33]));
     let v3_2 = qd3 + v2_t2;
-    store(&a[276], v3_2.store());
+    store(&a[452], v3_2.store());
 }
 /// Task 1 `X_3+v_3`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
@@ -51,19 +52,19 @@ fn task_1_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q3 = L::load(cpu, load(&a[2]));
+    let q3 = L::load(cpu, load(&a[32]));
     let sincos_q3 = q3.sin_cos();
     let X3_02 = sincos_q3.0;
-    store(&a[288], X3_02.store());
+    store(&a[464], X3_02.store());
     let X3_00 = sincos_q3.1;
-    store(&a[289], X3_00.store());
-    let qd2 = L::load(cpu, load(&a[8]));
+    store(&a[465], X3_00.store());
+    let qd2 = L::load(cpu, load(&a[17]));
     let v3_t2 = qd2 * X3_02;
-    store(&a[290], v3_t2.store());
+    store(&a[466], v3_t2.store());
     let v3_t4 = qd2 * X3_00;
-    store(&a[291], v3_t4.store());
+    store(&a[467], v3_t4.store());
     let v3_t6 = L::c(cpu, 0.316) * v3_t2;
-    store(&a[292], v3_t6.store());
+    store(&a[468], v3_t6.store());
 }
 /// Task 2 `X_4`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
@@ -80,12 +81,12 @@ fn task_2_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q4 = L::load(cpu, load(&a[3]));
+    let q4 = L::load(cpu, load(&a[48]));
     let sincos_q4 = q4.sin_cos();
     let X4_02 = sincos_q4.0;
-    store(&a[304], X4_02.store());
+    store(&a[480], X4_02.store());
     let X4_00 = sincos_q4.1;
-    store(&a[305], X4_00.store());
+    store(&a[481], X4_00.store());
 }
 /// Task 3 `qdr_1..3+w_2..3+v_3..5+X_5+…`: 47 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_3(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
@@ -106,81 +107,81 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let qd_d1 = L::load(cpu, load(&a[21]));
-    let q_d1 = L::load(cpu, load(&a[14]));
+    let qd_d1 = L::load(cpu, load(&a[3]));
+    let q_d1 = L::load(cpu, load(&a[2]));
     let q1 = L::load(cpu, load(&a[0]));
-    let lambda1 = L::load(cpu, load(&a[35]));
+    let lambda1 = L::load(cpu, load(&a[112]));
     let qdr1 = (-lambda1).madd(q1 - q_d1, qd_d1);
-    let qdd_d1 = L::load(cpu, load(&a[28]));
-    let qd1 = L::load(cpu, load(&a[7]));
+    let qdd_d1 = L::load(cpu, load(&a[4]));
+    let qd1 = L::load(cpu, load(&a[1]));
     let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
-    store(&a[320], qddr1.store());
+    store(&a[496], qddr1.store());
     let s1 = qd1 - qdr1;
-    store(&a[321], s1.store());
-    let lambda2 = L::load(cpu, load(&a[36]));
-    let q_d2 = L::load(cpu, load(&a[15]));
-    let q2 = L::load(cpu, load(&a[1]));
+    store(&a[497], s1.store());
+    let lambda2 = L::load(cpu, load(&a[128]));
+    let q_d2 = L::load(cpu, load(&a[18]));
+    let q2 = L::load(cpu, load(&a[16]));
     let qdr2_t1 = lambda2 * (q2 - q_d2);
-    store(&a[322], qdr2_t1.store());
-    let qd_d2 = L::load(cpu, load(&a[22]));
+    store(&a[498], qdr2_t1.store());
+    let qd_d2 = L::load(cpu, load(&a[19]));
     let qdr2 = qd_d2 - qdr2_t1;
-    store(&a[323], qdr2.store());
-    let qd_d3 = L::load(cpu, load(&a[23]));
-    let q_d3 = L::load(cpu, load(&a[16]));
-    let q3 = L::load(cpu, load(&a[2]));
-    let lambda3 = L::load(cpu, load(&a[37]));
+    store(&a[499], qdr2.store());
+    let qd_d3 = L::load(cpu, load(&a[35]));
+    let q_d3 = L::load(cpu, load(&a[34]));
+    let q3 = L::load(cpu, load(&a[32]));
+    let lambda3 = L::load(cpu, load(&a[144]));
     let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
-    store(&a[324], qdr3.store());
-    let p1_3 = L::load(cpu, load(&a[51]));
+    store(&a[500], qdr3.store());
+    let p1_3 = L::load(cpu, load(&a[116]));
     let adot1_3 = -(p1_3 * (qddr1 * s1));
-    store(&a[198], adot1_3.store());
-    let sin_q2 = L::load(cpu, load(&a[272]));
+    store(&a[339], adot1_3.store());
+    let sin_q2 = L::load(cpu, load(&a[448]));
     let w2_t1 = qdr1 * sin_q2;
-    store(&a[325], w2_t1.store());
-    let X2_00 = L::load(cpu, load(&a[273]));
+    store(&a[501], w2_t1.store());
+    let X2_00 = L::load(cpu, load(&a[449]));
     let w2_t2 = qdr1 * X2_00;
-    store(&a[326], w2_t2.store());
-    let v2_t1 = L::load(cpu, load(&a[274]));
-    let X3_00 = L::load(cpu, load(&a[289]));
+    store(&a[502], w2_t2.store());
+    let v2_t1 = L::load(cpu, load(&a[450]));
+    let X3_00 = L::load(cpu, load(&a[465]));
     let v3_t1 = v2_t1 * X3_00;
-    store(&a[327], v3_t1.store());
-    let v3_t2 = L::load(cpu, load(&a[290]));
+    store(&a[503], v3_t1.store());
+    let v3_t2 = L::load(cpu, load(&a[466]));
     let v3_0 = v3_t2 - v3_t1;
-    store(&a[328], v3_0.store());
-    let X3_02 = L::load(cpu, load(&a[288]));
+    store(&a[504], v3_0.store());
+    let X3_02 = L::load(cpu, load(&a[464]));
     let v3_t3 = v2_t1 * X3_02;
-    store(&a[329], v3_t3.store());
-    let v3_t4 = L::load(cpu, load(&a[291]));
+    store(&a[505], v3_t3.store());
+    let v3_t4 = L::load(cpu, load(&a[467]));
     let v3_1 = v3_t3 + v3_t4;
-    store(&a[330], v3_1.store());
+    store(&a[506], v3_1.store());
     let w3_t1 = w2_t1 * X3_00;
-    store(&a[331], w3_t1.store());
+    store(&a[507], w3_t1.store());
     let w3_t2 = qdr2 * X3_02;
-    store(&a[332], w3_t2.store());
+    store(&a[508], w3_t2.store());
     let w3_2 = qdr3 + w2_t2;
-    store(&a[333], w3_2.store());
-    let X4_00 = L::load(cpu, load(&a[305]));
-    let X4_02 = L::load(cpu, load(&a[304]));
-    let v3_2 = L::load(cpu, load(&a[276]));
+    store(&a[509], w3_2.store());
+    let X4_00 = L::load(cpu, load(&a[481]));
+    let X4_02 = L::load(cpu, load(&a[480]));
+    let v3_2 = L::load(cpu, load(&a[452]));
     let v4_0 = v3_2.madd(X4_02, v3_0 * X4_00);
-    store(&a[334], v4_0.store());
-    let qd4 = L::load(cpu, load(&a[10]));
+    store(&a[510], v4_0.store());
+    let qd4 = L::load(cpu, load(&a[49]));
     let v4_2 = qd4 - v3_1;
-    store(&a[335], v4_2.store());
-    let q5 = L::load(cpu, load(&a[4]));
+    store(&a[511], v4_2.store());
+    let q5 = L::load(cpu, load(&a[64]));
     let sincos_q5 = q5.sin_cos();
     let sin_q5 = sincos_q5.0;
-    store(&a[336], sin_q5.store());
+    store(&a[512], sin_q5.store());
     let X5_00 = sincos_q5.1;
-    store(&a[337], X5_00.store());
+    store(&a[513], X5_00.store());
     let v5_t3 = v4_0 * sin_q5;
-    store(&a[338], v5_t3.store());
+    store(&a[514], v5_t3.store());
     let v5_t4 = v4_2 * X5_00;
-    store(&a[339], v5_t4.store());
+    store(&a[515], v5_t4.store());
     if let Some(u) = update {
         u.update(
             a,
-            7,
+            224,
             0,
             [0.0, 0.0, adot1_3.store(), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
         );
@@ -201,96 +202,96 @@ fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d2 = L::load(cpu, load(&a[29]));
-    let qd_d2 = L::load(cpu, load(&a[22]));
-    let qd2 = L::load(cpu, load(&a[8]));
-    let lambda2 = L::load(cpu, load(&a[36]));
+    let qdd_d2 = L::load(cpu, load(&a[20]));
+    let qd_d2 = L::load(cpu, load(&a[19]));
+    let qd2 = L::load(cpu, load(&a[17]));
+    let lambda2 = L::load(cpu, load(&a[128]));
     let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
-    store(&a[352], qddr2.store());
-    let qdd_d3 = L::load(cpu, load(&a[30]));
-    let qd_d3 = L::load(cpu, load(&a[23]));
-    let qd3 = L::load(cpu, load(&a[9]));
-    let lambda3 = L::load(cpu, load(&a[37]));
+    store(&a[528], qddr2.store());
+    let qdd_d3 = L::load(cpu, load(&a[36]));
+    let qd_d3 = L::load(cpu, load(&a[35]));
+    let qd3 = L::load(cpu, load(&a[33]));
+    let lambda3 = L::load(cpu, load(&a[144]));
     let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
-    let qdd_d4 = L::load(cpu, load(&a[31]));
-    let qd_d4 = L::load(cpu, load(&a[24]));
-    let qd4 = L::load(cpu, load(&a[10]));
-    let lambda4 = L::load(cpu, load(&a[38]));
+    let qdd_d4 = L::load(cpu, load(&a[52]));
+    let qd_d4 = L::load(cpu, load(&a[51]));
+    let qd4 = L::load(cpu, load(&a[49]));
+    let lambda4 = L::load(cpu, load(&a[160]));
     let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
-    let v2_t1 = L::load(cpu, load(&a[274]));
+    let v2_t1 = L::load(cpu, load(&a[450]));
     let v2_0 = -v2_t1;
-    let qdr2 = L::load(cpu, load(&a[323]));
+    let qdr2 = L::load(cpu, load(&a[499]));
     let wd2_t1 = qdr2 * v2_t1;
-    let qddr1 = L::load(cpu, load(&a[320]));
-    let X2_00 = L::load(cpu, load(&a[273]));
+    let qddr1 = L::load(cpu, load(&a[496]));
+    let X2_00 = L::load(cpu, load(&a[449]));
     let wd2_t2 = qddr1 * X2_00;
     let f2_9_0 = L::c(cpu, 9.81) * X2_00;
-    store(&a[353], f2_9_0.store());
-    let v2_t2 = L::load(cpu, load(&a[275]));
-    let sin_q2 = L::load(cpu, load(&a[272]));
+    store(&a[529], f2_9_0.store());
+    let v2_t2 = L::load(cpu, load(&a[451]));
+    let sin_q2 = L::load(cpu, load(&a[448]));
     let wd2_t3 = qddr1.madd(sin_q2, qdr2 * v2_t2);
-    store(&a[354], wd2_t3.store());
+    store(&a[530], wd2_t3.store());
     let wd2_1 = wd2_t1 - wd2_t2;
-    store(&a[355], wd2_1.store());
+    store(&a[531], wd2_1.store());
     let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
-    store(&a[356], f2_1_t1.store());
-    let X3_00 = L::load(cpu, load(&a[289]));
+    store(&a[532], f2_1_t1.store());
+    let X3_00 = L::load(cpu, load(&a[465]));
     let wd3_t2 = wd2_t3 * X3_00;
-    let X3_02 = L::load(cpu, load(&a[288]));
+    let X3_02 = L::load(cpu, load(&a[464]));
     let wd3_t3 = qddr2 * X3_02;
     let wd3_t4 = wd2_t3 * X3_02;
     let wd3_t5 = qddr2 * X3_00;
     let n526 = (-L::c(cpu, 9.81))
         .madd(sin_q2 * X3_00, L::c(cpu, 0.316).madd(wd3_t5, L::c(cpu, 0.316) * wd3_t4));
-    store(&a[357], n526.store());
+    store(&a[533], n526.store());
     let wd3_t6 = L::c(cpu, 9.81)
         .madd(
             sin_q2 * X3_02,
             (-L::c(cpu, 0.316)).madd(wd3_t3, L::c(cpu, 0.316) * wd3_t2),
         );
-    store(&a[358], wd3_t6.store());
+    store(&a[534], wd3_t6.store());
     let wd3_2 = qddr3 + (wd2_t2 - wd2_t1);
-    store(&a[359], wd3_2.store());
-    let v3_1 = L::load(cpu, load(&a[330]));
-    let qdr3 = L::load(cpu, load(&a[324]));
+    store(&a[535], wd3_2.store());
+    let v3_1 = L::load(cpu, load(&a[506]));
+    let qdr3 = L::load(cpu, load(&a[500]));
     let wd3_0 = qdr3.madd(v3_1, wd3_t3 - wd3_t2);
-    store(&a[360], wd3_0.store());
-    let v3_t2 = L::load(cpu, load(&a[290]));
-    let v3_t1 = L::load(cpu, load(&a[327]));
+    store(&a[536], wd3_0.store());
+    let v3_t2 = L::load(cpu, load(&a[466]));
+    let v3_t1 = L::load(cpu, load(&a[503]));
     let wd3_1 = qdr3.madd(v3_t1 - v3_t2, wd3_t4 + wd3_t5);
-    store(&a[361], wd3_1.store());
-    let X4_00 = L::load(cpu, load(&a[305]));
-    let X4_02 = L::load(cpu, load(&a[304]));
+    store(&a[537], wd3_1.store());
+    let X4_00 = L::load(cpu, load(&a[481]));
+    let X4_02 = L::load(cpu, load(&a[480]));
     let n907 = wd3_2.madd(X4_02, wd3_0 * X4_00);
-    store(&a[362], n907.store());
+    store(&a[538], n907.store());
     let wd4_t3 = (-wd3_0).madd(X4_02, wd3_2 * X4_00);
-    store(&a[363], wd4_t3.store());
+    store(&a[539], wd4_t3.store());
     let n912 = wd3_1 * X4_02;
-    store(&a[364], n912.store());
+    store(&a[540], n912.store());
     let n920 = wd3_1 * X4_00;
-    store(&a[365], n920.store());
+    store(&a[541], n920.store());
     let wd4_t5 = L::c(cpu, 0.0825) * wd3_2;
-    store(&a[366], wd4_t5.store());
+    store(&a[542], wd4_t5.store());
     let wd4_2 = qddr4 - wd3_1;
-    store(&a[367], wd4_2.store());
+    store(&a[543], wd4_2.store());
     let n1226 = wd3_1 - qddr4;
-    store(&a[368], n1226.store());
-    let sin_q5 = L::load(cpu, load(&a[336]));
+    store(&a[544], n1226.store());
+    let sin_q5 = L::load(cpu, load(&a[512]));
     let wd5_t4 = wd4_2 * sin_q5;
-    store(&a[369], wd5_t4.store());
-    let X5_00 = L::load(cpu, load(&a[337]));
+    store(&a[545], wd5_t4.store());
+    let X5_00 = L::load(cpu, load(&a[513]));
     let wd5_t7 = wd4_2 * X5_00;
-    store(&a[370], wd5_t7.store());
+    store(&a[546], wd5_t7.store());
     let wd5_t9 = L::c(cpu, 0.0825) * wd4_2;
-    store(&a[371], wd5_t9.store());
-    let a2_8 = L::load(cpu, load(&a[136]));
+    store(&a[547], wd5_t9.store());
+    let a2_8 = L::load(cpu, load(&a[247]));
     let n3435 = a2_8 * sin_q2;
-    store(&a[372], n3435.store());
-    let a2_9 = L::load(cpu, load(&a[137]));
+    store(&a[548], n3435.store());
+    let a2_9 = L::load(cpu, load(&a[248]));
     let n3445 = a2_9 * X2_00;
-    store(&a[373], n3445.store());
+    store(&a[549], n3445.store());
     let n3447 = a2_9 * sin_q2;
-    store(&a[374], n3447.store());
+    store(&a[550], n3447.store());
 }
 /// Task 5 `f_2^1..6+adot_2^1..6,9+F_2+…`: 121 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
@@ -307,86 +308,86 @@ fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = L::load(cpu, load(&a[8]));
-    let qdr2 = L::load(cpu, load(&a[323]));
+    let qd2 = L::load(cpu, load(&a[17]));
+    let qdr2 = L::load(cpu, load(&a[499]));
     let s2 = qd2 - qdr2;
-    store(&a[384], s2.store());
-    let v2_t2 = L::load(cpu, load(&a[275]));
+    store(&a[560], s2.store());
+    let v2_t2 = L::load(cpu, load(&a[451]));
     let v2_1 = -v2_t2;
-    let w2_t1 = L::load(cpu, load(&a[325]));
-    let v2_t1 = L::load(cpu, load(&a[274]));
+    let w2_t1 = L::load(cpu, load(&a[501]));
+    let v2_t1 = L::load(cpu, load(&a[450]));
     let e2_0 = w2_t1 - v2_t1;
-    let w2_t2 = L::load(cpu, load(&a[326]));
+    let w2_t2 = L::load(cpu, load(&a[502]));
     let e2_1 = w2_t2 - v2_t2;
-    store(&a[385], e2_1.store());
+    store(&a[561], e2_1.store());
     let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
     let f2_1_t3 = L::c(cpu, 0.5) * qd2;
-    let qdr2_t1 = L::load(cpu, load(&a[322]));
-    let qd_d2 = L::load(cpu, load(&a[22]));
+    let qdr2_t1 = L::load(cpu, load(&a[498]));
+    let qd_d2 = L::load(cpu, load(&a[19]));
     let f2_1_t4 = qdr2_t1 - qd_d2;
     let f2_1_t5 = f2_1_t2 * f2_1_t4;
     let f2_1_t6 = w2_t2 * f2_1_t3;
-    let f2_1_t1 = L::load(cpu, load(&a[356]));
+    let f2_1_t1 = L::load(cpu, load(&a[532]));
     let f2_1_t7 = qdr2 * f2_1_t1;
     let f2_1_t8 = w2_t1 * f2_1_t3;
     let f2_1_t9 = w2_t2 * f2_1_t1;
     let f2_1_t10 = w2_t1 * f2_1_t2;
     let f2_1_1 = f2_1_t7 - f2_1_t8;
     let f2_1_2 = f2_1_t9 + f2_1_t10;
-    store(&a[386], f2_1_2.store());
-    let wd2_t3 = L::load(cpu, load(&a[354]));
+    store(&a[562], f2_1_2.store());
+    let wd2_t3 = L::load(cpu, load(&a[530]));
     let f2_1_0 = f2_1_t5 - f2_1_t6 - wd2_t3;
     let n320 = e2_1.madd(f2_1_1, e2_0 * f2_1_0);
-    store(&a[387], n320.store());
+    store(&a[563], n320.store());
     let f2_2_0 = f2_1_t5 + f2_1_t6;
-    let wd2_1 = L::load(cpu, load(&a[355]));
+    let wd2_1 = L::load(cpu, load(&a[531]));
     let f2_2_1 = wd2_1 + (f2_1_t7 + f2_1_t8);
-    store(&a[388], f2_2_1.store());
+    store(&a[564], f2_2_1.store());
     let n329 = e2_0 * f2_2_0;
-    store(&a[389], n329.store());
+    store(&a[565], n329.store());
     let f2_3_t1 = qdr2 * f2_1_t2;
     let f2_3_0 = f2_3_t1 - f2_1_t6;
     let f2_3_1 = f2_1_t8 - f2_1_t7;
-    let qddr2 = L::load(cpu, load(&a[352]));
+    let qddr2 = L::load(cpu, load(&a[528]));
     let f2_3_2 = qddr2 + (f2_1_t9 - f2_1_t10);
-    let p2_3 = L::load(cpu, load(&a[61]));
+    let p2_3 = L::load(cpu, load(&a[132]));
     let adot2_3 = -(p2_3 * (s2.madd(f2_3_2, e2_1.madd(f2_3_1, e2_0 * f2_3_0))));
-    store(&a[208], adot2_3.store());
+    store(&a[355], adot2_3.store());
     let f2_4_t1 = w2_t2 * f2_1_t2;
     let f2_4_t2 = L::c(cpu, 2.0) * (w2_t1 * f2_1_t1);
     let f2_4_2 = L::c(cpu, 2.0).madd(f2_4_t1, -f2_4_t2);
-    store(&a[390], f2_4_2.store());
+    store(&a[566], f2_4_2.store());
     let f2_4_0 = wd2_1 + (f2_1_t1.madd(f2_1_t4, L::c(cpu, 2.0).madd(f2_1_t8, f2_1_t7)));
     let f2_4_1 = f2_3_t1 + ((-L::c(cpu, 2.0)).madd(f2_1_t6, f2_1_t5)) - wd2_t3;
-    store(&a[391], f2_4_1.store());
+    store(&a[567], f2_4_1.store());
     let n365 = e2_0 * f2_4_0;
-    store(&a[392], n365.store());
+    store(&a[568], n365.store());
     let f2_5_t1 = qdr2 * f2_1_t3;
     let f2_5_1 = L::c(cpu, 2.0).madd(f2_5_t1, f2_4_t2);
-    store(&a[393], f2_5_1.store());
+    store(&a[569], f2_5_1.store());
     let f2_5_0 = (-L::c(cpu, 2.0)).madd(f2_1_t10, qddr2);
     let f2_5_2 = f2_1_t5 - f2_3_t1 - wd2_t3;
-    store(&a[394], f2_5_2.store());
+    store(&a[570], f2_5_2.store());
     let n384 = e2_0 * f2_5_0;
-    store(&a[395], n384.store());
+    store(&a[571], n384.store());
     let f2_6_0 = f2_1_t3.madd(f2_1_t4, L::c(cpu, -2.0).madd(f2_4_t1, -f2_5_t1));
     let f2_6_1 = L::c(cpu, 2.0).madd(f2_1_t9, qddr2);
     let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t7, wd2_1);
-    let p2_6 = L::load(cpu, load(&a[64]));
+    let p2_6 = L::load(cpu, load(&a[135]));
     let adot2_6 = -(p2_6 * (s2.madd(f2_6_2, e2_1.madd(f2_6_1, e2_0 * f2_6_0))));
-    store(&a[211], adot2_6.store());
-    let sin_q2 = L::load(cpu, load(&a[272]));
-    let X2_00 = L::load(cpu, load(&a[273]));
-    let p2_9 = L::load(cpu, load(&a[67]));
+    store(&a[358], adot2_6.store());
+    let sin_q2 = L::load(cpu, load(&a[448]));
+    let X2_00 = L::load(cpu, load(&a[449]));
+    let p2_9 = L::load(cpu, load(&a[138]));
     let adot2_9 = -(p2_9
         * ((-L::c(cpu, 9.81)).madd(sin_q2 * e2_1, L::c(cpu, 9.81) * (X2_00 * e2_0))));
-    store(&a[214], adot2_9.store());
-    let a2_5 = L::load(cpu, load(&a[133]));
-    let a2_4 = L::load(cpu, load(&a[132]));
-    let a2_3 = L::load(cpu, load(&a[131]));
-    let a2_2 = L::load(cpu, load(&a[130]));
-    let a2_1 = L::load(cpu, load(&a[129]));
-    let a2_6 = L::load(cpu, load(&a[134]));
+    store(&a[361], adot2_9.store());
+    let a2_5 = L::load(cpu, load(&a[244]));
+    let a2_4 = L::load(cpu, load(&a[243]));
+    let a2_3 = L::load(cpu, load(&a[242]));
+    let a2_2 = L::load(cpu, load(&a[241]));
+    let a2_1 = L::load(cpu, load(&a[240]));
+    let a2_6 = L::load(cpu, load(&a[245]));
     let n3426 = a2_6
         .madd(
             f2_6_1,
@@ -400,9 +401,9 @@ fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[396], n3426.store());
-    let a2_7 = L::load(cpu, load(&a[135]));
-    let n3435 = L::load(cpu, load(&a[372]));
+    store(&a[572], n3426.store());
+    let a2_7 = L::load(cpu, load(&a[246]));
+    let n3435 = L::load(cpu, load(&a[548]));
     let n3441 = L::c(cpu, 9.81)
         .madd(
             n3435,
@@ -424,8 +425,8 @@ fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[397], n3441.store());
-    let n3445 = L::load(cpu, load(&a[373]));
+    store(&a[573], n3441.store());
+    let n3445 = L::load(cpu, load(&a[549]));
     let n3452 = L::c(cpu, 9.81)
         .madd(
             n3445,
@@ -443,7 +444,7 @@ fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[398], n3452.store());
+    store(&a[574], n3452.store());
 }
 /// Task 6 `qdr_4..6+w_3..6+X_7+…`: 62 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
@@ -460,103 +461,103 @@ fn task_6_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d4 = L::load(cpu, load(&a[24]));
-    let q_d4 = L::load(cpu, load(&a[17]));
-    let q4 = L::load(cpu, load(&a[3]));
-    let lambda4 = L::load(cpu, load(&a[38]));
+    let qd_d4 = L::load(cpu, load(&a[51]));
+    let q_d4 = L::load(cpu, load(&a[50]));
+    let q4 = L::load(cpu, load(&a[48]));
+    let lambda4 = L::load(cpu, load(&a[160]));
     let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
-    store(&a[400], qdr4.store());
-    let qd4 = L::load(cpu, load(&a[10]));
+    store(&a[576], qdr4.store());
+    let qd4 = L::load(cpu, load(&a[49]));
     let s4 = qd4 - qdr4;
-    store(&a[401], s4.store());
-    let qd_d5 = L::load(cpu, load(&a[25]));
-    let q_d5 = L::load(cpu, load(&a[18]));
-    let q5 = L::load(cpu, load(&a[4]));
-    let lambda5 = L::load(cpu, load(&a[39]));
+    store(&a[577], s4.store());
+    let qd_d5 = L::load(cpu, load(&a[67]));
+    let q_d5 = L::load(cpu, load(&a[66]));
+    let q5 = L::load(cpu, load(&a[64]));
+    let lambda5 = L::load(cpu, load(&a[176]));
     let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
-    store(&a[402], qdr5.store());
-    let qd_d6 = L::load(cpu, load(&a[26]));
-    let q_d6 = L::load(cpu, load(&a[19]));
-    let q6 = L::load(cpu, load(&a[5]));
-    let lambda6 = L::load(cpu, load(&a[40]));
+    store(&a[578], qdr5.store());
+    let qd_d6 = L::load(cpu, load(&a[83]));
+    let q_d6 = L::load(cpu, load(&a[82]));
+    let q6 = L::load(cpu, load(&a[80]));
+    let lambda6 = L::load(cpu, load(&a[192]));
     let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
-    store(&a[403], qdr6.store());
-    let w3_t2 = L::load(cpu, load(&a[332]));
-    let w3_t1 = L::load(cpu, load(&a[331]));
+    store(&a[579], qdr6.store());
+    let w3_t2 = L::load(cpu, load(&a[508]));
+    let w3_t1 = L::load(cpu, load(&a[507]));
     let w3_0 = w3_t2 - w3_t1;
-    store(&a[404], w3_0.store());
-    let w2_t1 = L::load(cpu, load(&a[325]));
-    let X3_02 = L::load(cpu, load(&a[288]));
+    store(&a[580], w3_0.store());
+    let w2_t1 = L::load(cpu, load(&a[501]));
+    let X3_02 = L::load(cpu, load(&a[464]));
     let w3_t3 = w2_t1 * X3_02;
-    let qdr2 = L::load(cpu, load(&a[323]));
-    let X3_00 = L::load(cpu, load(&a[289]));
+    let qdr2 = L::load(cpu, load(&a[499]));
+    let X3_00 = L::load(cpu, load(&a[465]));
     let w3_t4 = qdr2 * X3_00;
     let w3_1 = w3_t3 + w3_t4;
-    store(&a[405], w3_1.store());
+    store(&a[581], w3_1.store());
     let w3_3 = L::c(cpu, 0.316).madd(w3_t4, L::c(cpu, 0.316) * w3_t3);
-    store(&a[406], w3_3.store());
-    let X4_00 = L::load(cpu, load(&a[305]));
-    let X4_02 = L::load(cpu, load(&a[304]));
-    let w3_2 = L::load(cpu, load(&a[333]));
+    store(&a[582], w3_3.store());
+    let X4_00 = L::load(cpu, load(&a[481]));
+    let X4_02 = L::load(cpu, load(&a[480]));
+    let w3_2 = L::load(cpu, load(&a[509]));
     let w4_0 = w3_2.madd(X4_02, w3_0 * X4_00);
-    store(&a[407], w4_0.store());
+    store(&a[583], w4_0.store());
     let w4_t1 = w3_0 * X4_02;
     let w4_t2 = w3_2 * X4_00;
     let w4_1 = w4_t2 - w4_t1;
-    store(&a[408], w4_1.store());
+    store(&a[584], w4_1.store());
     let w4_t3 = w3_3 * X4_00;
     let w4_t4 = L::c(cpu, 0.0825) * (w3_1 * X4_02);
     let w4_3 = w4_t3 - w4_t4;
-    store(&a[409], w4_3.store());
+    store(&a[585], w4_3.store());
     let w4_2 = qdr4 - w3_1;
-    store(&a[410], w4_2.store());
-    let v4_0 = L::load(cpu, load(&a[334]));
+    store(&a[586], w4_2.store());
+    let v4_0 = L::load(cpu, load(&a[510]));
     let wd4_t1 = qdr4 * v4_0;
-    store(&a[411], wd4_t1.store());
+    store(&a[587], wd4_t1.store());
     let f4_1_t7 = w3_1 - qdr4;
-    store(&a[412], f4_1_t7.store());
+    store(&a[588], f4_1_t7.store());
     let f4_1_t8 = w4_t1 - w4_t2;
-    store(&a[413], f4_1_t8.store());
+    store(&a[589], f4_1_t8.store());
     let f4_1_t10 = w4_t4 - w4_t3;
-    store(&a[414], f4_1_t10.store());
-    let X5_00 = L::load(cpu, load(&a[337]));
+    store(&a[590], f4_1_t10.store());
+    let X5_00 = L::load(cpu, load(&a[513]));
     let v5_t1 = v4_0 * X5_00;
-    store(&a[415], v5_t1.store());
-    let v4_2 = L::load(cpu, load(&a[335]));
-    let sin_q5 = L::load(cpu, load(&a[336]));
+    store(&a[591], v5_t1.store());
+    let v4_2 = L::load(cpu, load(&a[511]));
+    let sin_q5 = L::load(cpu, load(&a[512]));
     let v5_t2 = v4_2 * sin_q5;
-    store(&a[416], v5_t2.store());
-    let v5_t3 = L::load(cpu, load(&a[338]));
-    let v5_t4 = L::load(cpu, load(&a[339]));
+    store(&a[592], v5_t2.store());
+    let v5_t3 = L::load(cpu, load(&a[514]));
+    let v5_t4 = L::load(cpu, load(&a[515]));
     let v5_t5 = v5_t3 + v5_t4;
-    store(&a[417], v5_t5.store());
+    store(&a[593], v5_t5.store());
     let w5_t1 = w4_0 * X5_00;
-    store(&a[418], w5_t1.store());
+    store(&a[594], w5_t1.store());
     let w5_t2 = w4_2 * sin_q5;
-    store(&a[419], w5_t2.store());
+    store(&a[595], w5_t2.store());
     let w5_t3 = w4_0 * sin_q5;
-    store(&a[420], w5_t3.store());
+    store(&a[596], w5_t3.store());
     let w5_t4 = w4_2 * X5_00;
-    store(&a[421], w5_t4.store());
+    store(&a[597], w5_t4.store());
     let w5_t5 = w5_t3 + w5_t4;
-    store(&a[422], w5_t5.store());
+    store(&a[598], w5_t5.store());
     let n1439 = w4_1 * X5_00;
-    store(&a[423], n1439.store());
+    store(&a[599], n1439.store());
     let wd5_t2 = qdr5 * (v5_t2 - v5_t1);
-    store(&a[424], wd5_t2.store());
+    store(&a[600], wd5_t2.store());
     let e5_1 = w5_t5 - v5_t5;
-    store(&a[425], e5_1.store());
-    let qd6 = L::load(cpu, load(&a[12]));
+    store(&a[601], e5_1.store());
+    let qd6 = L::load(cpu, load(&a[81]));
     let v6_2 = qd6 + v5_t5;
-    store(&a[426], v6_2.store());
+    store(&a[602], v6_2.store());
     let w6_2 = qdr6 + w5_t5;
-    store(&a[427], w6_2.store());
-    let q7 = L::load(cpu, load(&a[6]));
+    store(&a[603], w6_2.store());
+    let q7 = L::load(cpu, load(&a[96]));
     let sincos_q7 = q7.sin_cos();
     let X7_02 = sincos_q7.0;
-    store(&a[428], X7_02.store());
+    store(&a[604], X7_02.store());
     let X7_00 = sincos_q7.1;
-    store(&a[429], X7_00.store());
+    store(&a[605], X7_00.store());
 }
 /// Task 7 `adot_2^1..2,4..5,7..8`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
@@ -573,39 +574,39 @@ fn task_7_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let s2 = L::load(cpu, load(&a[384]));
-    let f2_1_2 = L::load(cpu, load(&a[386]));
+    let s2 = L::load(cpu, load(&a[560]));
+    let f2_1_2 = L::load(cpu, load(&a[562]));
     let adot2_1_t1 = s2 * f2_1_2;
-    let n320 = L::load(cpu, load(&a[387]));
-    let p2_1 = L::load(cpu, load(&a[59]));
+    let n320 = L::load(cpu, load(&a[563]));
+    let p2_1 = L::load(cpu, load(&a[130]));
     let adot2_1 = -(p2_1 * (n320 + adot2_1_t1));
-    store(&a[206], adot2_1.store());
-    let f2_2_1 = L::load(cpu, load(&a[388]));
-    let e2_1 = L::load(cpu, load(&a[385]));
-    let n329 = L::load(cpu, load(&a[389]));
-    let p2_2 = L::load(cpu, load(&a[60]));
+    store(&a[353], adot2_1.store());
+    let f2_2_1 = L::load(cpu, load(&a[564]));
+    let e2_1 = L::load(cpu, load(&a[561]));
+    let n329 = L::load(cpu, load(&a[565]));
+    let p2_2 = L::load(cpu, load(&a[131]));
     let adot2_2 = -(p2_2 * (e2_1.madd(f2_2_1, n329) - adot2_1_t1));
-    store(&a[207], adot2_2.store());
-    let f2_4_2 = L::load(cpu, load(&a[390]));
-    let f2_4_1 = L::load(cpu, load(&a[391]));
-    let n365 = L::load(cpu, load(&a[392]));
-    let p2_4 = L::load(cpu, load(&a[62]));
+    store(&a[354], adot2_2.store());
+    let f2_4_2 = L::load(cpu, load(&a[566]));
+    let f2_4_1 = L::load(cpu, load(&a[567]));
+    let n365 = L::load(cpu, load(&a[568]));
+    let p2_4 = L::load(cpu, load(&a[133]));
     let adot2_4 = -(p2_4 * (s2.madd(f2_4_2, e2_1.madd(f2_4_1, n365))));
-    store(&a[209], adot2_4.store());
-    let f2_5_2 = L::load(cpu, load(&a[394]));
-    let f2_5_1 = L::load(cpu, load(&a[393]));
-    let n384 = L::load(cpu, load(&a[395]));
-    let p2_5 = L::load(cpu, load(&a[63]));
+    store(&a[356], adot2_4.store());
+    let f2_5_2 = L::load(cpu, load(&a[570]));
+    let f2_5_1 = L::load(cpu, load(&a[569]));
+    let n384 = L::load(cpu, load(&a[571]));
+    let p2_5 = L::load(cpu, load(&a[134]));
     let adot2_5 = -(p2_5 * (s2.madd(f2_5_2, e2_1.madd(f2_5_1, n384))));
-    store(&a[210], adot2_5.store());
-    let X2_00 = L::load(cpu, load(&a[273]));
-    let p2_7 = L::load(cpu, load(&a[65]));
+    store(&a[357], adot2_5.store());
+    let X2_00 = L::load(cpu, load(&a[449]));
+    let p2_7 = L::load(cpu, load(&a[136]));
     let adot2_7 = L::c(cpu, 9.81) * (p2_7 * (s2 * X2_00));
-    store(&a[212], adot2_7.store());
-    let sin_q2 = L::load(cpu, load(&a[272]));
-    let p2_8 = L::load(cpu, load(&a[66]));
+    store(&a[359], adot2_7.store());
+    let sin_q2 = L::load(cpu, load(&a[448]));
+    let p2_8 = L::load(cpu, load(&a[137]));
     let adot2_8 = L::c(cpu, -9.81) * (p2_8 * (s2 * sin_q2));
-    store(&a[213], adot2_8.store());
+    store(&a[360], adot2_8.store());
 }
 /// Task 8 `v_3..5+w_3..5+f_3^1,10,4^1,10+X_6+…`: 62 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
@@ -622,60 +623,60 @@ fn task_8_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v3_t3 = L::load(cpu, load(&a[329]));
-    let v3_t4 = L::load(cpu, load(&a[291]));
+    let v3_t3 = L::load(cpu, load(&a[505]));
+    let v3_t4 = L::load(cpu, load(&a[467]));
     let v3_3 = L::c(cpu, 0.316).madd(v3_t4, L::c(cpu, 0.316) * v3_t3);
-    store(&a[432], v3_3.store());
-    let v3_t1 = L::load(cpu, load(&a[327]));
+    store(&a[608], v3_3.store());
+    let v3_t1 = L::load(cpu, load(&a[503]));
     let v3_t5 = L::c(cpu, 0.316) * v3_t1;
-    let v3_t6 = L::load(cpu, load(&a[292]));
+    let v3_t6 = L::load(cpu, load(&a[468]));
     let v3_4 = v3_t5 - v3_t6;
-    store(&a[433], v3_4.store());
-    let w3_t1 = L::load(cpu, load(&a[331]));
+    store(&a[609], v3_4.store());
+    let w3_t1 = L::load(cpu, load(&a[507]));
     let w3_t5 = L::c(cpu, 0.316) * w3_t1;
-    let w3_t2 = L::load(cpu, load(&a[332]));
+    let w3_t2 = L::load(cpu, load(&a[508]));
     let w3_t6 = L::c(cpu, 0.316) * w3_t2;
     let w3_4 = w3_t5 - w3_t6;
-    store(&a[434], w3_4.store());
+    store(&a[610], w3_4.store());
     let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
-    store(&a[435], f3_1_t4.store());
+    store(&a[611], f3_1_t4.store());
     let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
-    store(&a[436], f3_1_t5.store());
+    store(&a[612], f3_1_t5.store());
     let f3_1_t7 = w3_t6 - w3_t5;
-    store(&a[437], f3_1_t7.store());
+    store(&a[613], f3_1_t7.store());
     let f3_10_2 = f3_1_t4.madd(f3_1_t7, w3_4 * f3_1_t4);
-    store(&a[438], f3_10_2.store());
-    let X4_00 = L::load(cpu, load(&a[305]));
-    let v3_2 = L::load(cpu, load(&a[276]));
-    let X4_02 = L::load(cpu, load(&a[304]));
-    let v3_0 = L::load(cpu, load(&a[328]));
+    store(&a[614], f3_10_2.store());
+    let X4_00 = L::load(cpu, load(&a[481]));
+    let v3_2 = L::load(cpu, load(&a[452]));
+    let X4_02 = L::load(cpu, load(&a[480]));
+    let v3_0 = L::load(cpu, load(&a[504]));
     let v4_1 = (-v3_0).madd(X4_02, v3_2 * X4_00);
-    store(&a[439], v4_1.store());
+    store(&a[615], v4_1.store());
     let v4_t1 = v3_3 * X4_00;
-    store(&a[440], v4_t1.store());
-    let v3_1 = L::load(cpu, load(&a[330]));
+    store(&a[616], v4_t1.store());
+    let v3_1 = L::load(cpu, load(&a[506]));
     let v4_t2 = L::c(cpu, 0.0825) * (v3_1 * X4_02);
-    store(&a[441], v4_t2.store());
+    store(&a[617], v4_t2.store());
     let v4_3 = v4_t1 - v4_t2;
-    store(&a[442], v4_3.store());
+    store(&a[618], v4_3.store());
     let v4_t3 = L::c(cpu, 0.0825).madd(v3_1 * X4_00, v3_3 * X4_02);
-    store(&a[443], v4_t3.store());
+    store(&a[619], v4_t3.store());
     let v4_4 = -v4_t3;
     let v4_5 = (-L::c(cpu, 0.0825)).madd(v3_2, v3_t6 - v3_t5);
-    store(&a[444], v4_5.store());
-    let w3_2 = L::load(cpu, load(&a[333]));
+    store(&a[620], v4_5.store());
+    let w3_2 = L::load(cpu, load(&a[509]));
     let w4_t6 = L::c(cpu, 0.0825) * w3_2;
-    store(&a[445], w4_t6.store());
+    store(&a[621], w4_t6.store());
     let w4_5 = f3_1_t7 - w4_t6;
-    store(&a[446], w4_5.store());
+    store(&a[622], w4_5.store());
     let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
-    store(&a[447], f4_1_t5.store());
+    store(&a[623], f4_1_t5.store());
     let n1312 = w4_5 * f4_1_t5;
-    store(&a[448], n1312.store());
-    let v5_t4 = L::load(cpu, load(&a[339]));
-    let sin_q5 = L::load(cpu, load(&a[336]));
-    let v5_t3 = L::load(cpu, load(&a[338]));
-    let X5_00 = L::load(cpu, load(&a[337]));
+    store(&a[624], n1312.store());
+    let v5_t4 = L::load(cpu, load(&a[515]));
+    let sin_q5 = L::load(cpu, load(&a[512]));
+    let v5_t3 = L::load(cpu, load(&a[514]));
+    let X5_00 = L::load(cpu, load(&a[513]));
     let v5_t6 = v4_3
         .madd(
             X5_00,
@@ -687,19 +688,19 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
         );
     let v5_t7 = v4_5 * sin_q5;
     let v5_3 = v5_t6 - v5_t7;
-    store(&a[449], v5_3.store());
+    store(&a[625], v5_3.store());
     let w5_t7 = w4_5 * sin_q5;
-    store(&a[450], w5_t7.store());
+    store(&a[626], w5_t7.store());
     let w5_t9 = w4_5 * X5_00;
-    store(&a[451], w5_t9.store());
+    store(&a[627], w5_t9.store());
     let n1458 = v5_t7 - v5_t6;
-    store(&a[452], n1458.store());
-    let q6 = L::load(cpu, load(&a[5]));
+    store(&a[628], n1458.store());
+    let q6 = L::load(cpu, load(&a[80]));
     let sincos_q6 = q6.sin_cos();
     let X6_02 = sincos_q6.0;
-    store(&a[453], X6_02.store());
+    store(&a[629], X6_02.store());
     let X6_00 = sincos_q6.1;
-    store(&a[454], X6_00.store());
+    store(&a[630], X6_00.store());
 }
 /// Task 9 `qddr_5..6+wd_3..6+v_5+w_5+…`: 58 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
@@ -716,51 +717,51 @@ fn task_9_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d5 = L::load(cpu, load(&a[32]));
-    let qd_d5 = L::load(cpu, load(&a[25]));
-    let qd5 = L::load(cpu, load(&a[11]));
-    let lambda5 = L::load(cpu, load(&a[39]));
+    let qdd_d5 = L::load(cpu, load(&a[68]));
+    let qd_d5 = L::load(cpu, load(&a[67]));
+    let qd5 = L::load(cpu, load(&a[65]));
+    let lambda5 = L::load(cpu, load(&a[176]));
     let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
-    let qdd_d6 = L::load(cpu, load(&a[33]));
-    let qd_d6 = L::load(cpu, load(&a[26]));
-    let qd6 = L::load(cpu, load(&a[12]));
-    let lambda6 = L::load(cpu, load(&a[40]));
+    let qdd_d6 = L::load(cpu, load(&a[84]));
+    let qd_d6 = L::load(cpu, load(&a[83]));
+    let qd6 = L::load(cpu, load(&a[81]));
+    let lambda6 = L::load(cpu, load(&a[192]));
     let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
-    let qdr3 = L::load(cpu, load(&a[324]));
-    let v3_3 = L::load(cpu, load(&a[432]));
+    let qdr3 = L::load(cpu, load(&a[500]));
+    let v3_3 = L::load(cpu, load(&a[608]));
     let wd3_t1 = qdr3 * v3_3;
-    store(&a[464], wd3_t1.store());
-    let v3_4 = L::load(cpu, load(&a[433]));
-    let n526 = L::load(cpu, load(&a[357]));
+    store(&a[640], wd3_t1.store());
+    let v3_4 = L::load(cpu, load(&a[609]));
+    let n526 = L::load(cpu, load(&a[533]));
     let wd3_3 = qdr3.madd(v3_4, n526);
-    store(&a[465], wd3_3.store());
-    let v4_1 = L::load(cpu, load(&a[439]));
-    let qdr4 = L::load(cpu, load(&a[400]));
-    let n907 = L::load(cpu, load(&a[362]));
+    store(&a[641], wd3_3.store());
+    let v4_1 = L::load(cpu, load(&a[615]));
+    let qdr4 = L::load(cpu, load(&a[576]));
+    let n907 = L::load(cpu, load(&a[538]));
     let wd4_0 = qdr4.madd(v4_1, n907);
-    store(&a[466], wd4_0.store());
-    let wd4_t3 = L::load(cpu, load(&a[363]));
-    let wd4_t1 = L::load(cpu, load(&a[411]));
+    store(&a[642], wd4_0.store());
+    let wd4_t3 = L::load(cpu, load(&a[539]));
+    let wd4_t1 = L::load(cpu, load(&a[587]));
     let wd4_1 = wd4_t3 - wd4_t1;
-    store(&a[467], wd4_1.store());
-    let v4_t1 = L::load(cpu, load(&a[440]));
-    let v4_t2 = L::load(cpu, load(&a[441]));
-    let n920 = L::load(cpu, load(&a[365]));
-    let X4_02 = L::load(cpu, load(&a[304]));
-    let X4_00 = L::load(cpu, load(&a[305]));
-    let X2_00 = L::load(cpu, load(&a[273]));
+    store(&a[643], wd4_1.store());
+    let v4_t1 = L::load(cpu, load(&a[616]));
+    let v4_t2 = L::load(cpu, load(&a[617]));
+    let n920 = L::load(cpu, load(&a[541]));
+    let X4_02 = L::load(cpu, load(&a[480]));
+    let X4_00 = L::load(cpu, load(&a[481]));
+    let X2_00 = L::load(cpu, load(&a[449]));
     let wd4_4 = qdr4
         .madd(
             v4_t2 - v4_t1,
             L::c(cpu, 9.81)
                 .madd(X2_00 * X4_00, -(L::c(cpu, 0.0825).madd(n920, wd3_3 * X4_02))),
         );
-    store(&a[468], wd4_4.store());
-    let v5_t2 = L::load(cpu, load(&a[416]));
-    let X5_00 = L::load(cpu, load(&a[337]));
-    let v5_t1 = L::load(cpu, load(&a[415]));
-    let sin_q5 = L::load(cpu, load(&a[336]));
-    let v4_3 = L::load(cpu, load(&a[442]));
+    store(&a[644], wd4_4.store());
+    let v5_t2 = L::load(cpu, load(&a[592]));
+    let X5_00 = L::load(cpu, load(&a[513]));
+    let v5_t1 = L::load(cpu, load(&a[591]));
+    let sin_q5 = L::load(cpu, load(&a[512]));
+    let v4_3 = L::load(cpu, load(&a[618]));
     let v5_t8 = (-v4_3)
         .madd(
             sin_q5,
@@ -770,55 +771,55 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.0825)).madd(v4_1 * X5_00, L::c(cpu, -0.384) * v5_t1),
                 ),
         );
-    store(&a[469], v5_t8.store());
-    let v4_5 = L::load(cpu, load(&a[444]));
+    store(&a[645], v5_t8.store());
+    let v4_5 = L::load(cpu, load(&a[620]));
     let v5_t9 = v4_5 * X5_00;
-    store(&a[470], v5_t9.store());
+    store(&a[646], v5_t9.store());
     let v5_4 = v5_t8 - v5_t9;
-    store(&a[471], v5_4.store());
-    let w5_t2 = L::load(cpu, load(&a[419]));
-    let n1439 = L::load(cpu, load(&a[423]));
-    let w5_t1 = L::load(cpu, load(&a[418]));
-    let w4_3 = L::load(cpu, load(&a[409]));
+    store(&a[647], v5_4.store());
+    let w5_t2 = L::load(cpu, load(&a[595]));
+    let n1439 = L::load(cpu, load(&a[599]));
+    let w5_t1 = L::load(cpu, load(&a[594]));
+    let w4_3 = L::load(cpu, load(&a[585]));
     let w5_t8 = (-w4_3)
         .madd(
             sin_q5,
             L::c(cpu, 0.384)
                 .madd(w5_t2, (-L::c(cpu, 0.0825)).madd(n1439, L::c(cpu, -0.384) * w5_t1)),
         );
-    let w5_t9 = L::load(cpu, load(&a[451]));
+    let w5_t9 = L::load(cpu, load(&a[627]));
     let w5_4 = w5_t8 - w5_t9;
-    store(&a[472], w5_4.store());
+    store(&a[648], w5_4.store());
     let wd5_t3 = wd4_0 * X5_00;
-    store(&a[473], wd5_t3.store());
+    store(&a[649], wd5_t3.store());
     let wd5_t6 = wd4_0 * sin_q5;
-    let wd5_t7 = L::load(cpu, load(&a[370]));
+    let wd5_t7 = L::load(cpu, load(&a[546]));
     let wd5_t8 = wd5_t6 + wd5_t7;
-    store(&a[474], wd5_t8.store());
+    store(&a[650], wd5_t8.store());
     let n1479 = (-L::c(cpu, 0.0825)).madd(wd4_1 * sin_q5, L::c(cpu, -0.384) * wd5_t6);
-    store(&a[475], n1479.store());
-    let wd5_t4 = L::load(cpu, load(&a[369]));
+    store(&a[651], n1479.store());
+    let wd5_t4 = L::load(cpu, load(&a[545]));
     let n1494 = L::c(cpu, 0.384)
         .madd(
             wd5_t4,
             (-L::c(cpu, 0.0825)).madd(wd4_1 * X5_00, L::c(cpu, -0.384) * wd5_t3),
         );
-    store(&a[476], n1494.store());
-    let wd5_t9 = L::load(cpu, load(&a[371]));
+    store(&a[652], n1494.store());
+    let wd5_t9 = L::load(cpu, load(&a[547]));
     let wd5_5 = wd4_4 - wd5_t9;
-    store(&a[477], wd5_5.store());
+    store(&a[653], wd5_5.store());
     let wd5_2 = qddr5 + wd4_1;
-    store(&a[478], wd5_2.store());
+    store(&a[654], wd5_2.store());
     let w6_5 = w5_t9 - w5_t8;
-    store(&a[479], w6_5.store());
-    let wd5_t2 = L::load(cpu, load(&a[424]));
+    store(&a[655], w6_5.store());
+    let wd5_t2 = L::load(cpu, load(&a[600]));
     let f5_7_t7 = wd5_t8 - wd5_t2;
-    store(&a[480], f5_7_t7.store());
-    let X6_00 = L::load(cpu, load(&a[454]));
+    store(&a[656], f5_7_t7.store());
+    let X6_00 = L::load(cpu, load(&a[630]));
     let n1970 = wd5_5 * X6_00;
-    store(&a[481], n1970.store());
+    store(&a[657], n1970.store());
     let wd6_2 = qddr6 + f5_7_t7;
-    store(&a[482], wd6_2.store());
+    store(&a[658], wd6_2.store());
 }
 /// Task 10 `v_5..7+w_5..7+e_5..7+f_5^1,6^1,7^1,4..5+…`: 58 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
@@ -835,105 +836,105 @@ fn task_10_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd5 = L::load(cpu, load(&a[11]));
-    let qdr5 = L::load(cpu, load(&a[402]));
+    let qd5 = L::load(cpu, load(&a[65]));
+    let qdr5 = L::load(cpu, load(&a[578]));
     let s5 = qd5 - qdr5;
-    store(&a[496], s5.store());
-    let qd_d7 = L::load(cpu, load(&a[27]));
-    let q_d7 = L::load(cpu, load(&a[20]));
-    let q7 = L::load(cpu, load(&a[6]));
-    let lambda7 = L::load(cpu, load(&a[41]));
+    store(&a[672], s5.store());
+    let qd_d7 = L::load(cpu, load(&a[99]));
+    let q_d7 = L::load(cpu, load(&a[98]));
+    let q7 = L::load(cpu, load(&a[96]));
+    let lambda7 = L::load(cpu, load(&a[208]));
     let qdr7 = (-lambda7).madd(q7 - q_d7, qd_d7);
-    store(&a[497], qdr7.store());
-    let v5_t1 = L::load(cpu, load(&a[415]));
-    let v5_t2 = L::load(cpu, load(&a[416]));
+    store(&a[673], qdr7.store());
+    let v5_t1 = L::load(cpu, load(&a[591]));
+    let v5_t2 = L::load(cpu, load(&a[592]));
     let v5_0 = v5_t1 - v5_t2;
-    store(&a[498], v5_0.store());
-    let v4_1 = L::load(cpu, load(&a[439]));
+    store(&a[674], v5_0.store());
+    let v4_1 = L::load(cpu, load(&a[615]));
     let v5_2 = qd5 + v4_1;
-    let w5_t1 = L::load(cpu, load(&a[418]));
-    let w5_t2 = L::load(cpu, load(&a[419]));
+    let w5_t1 = L::load(cpu, load(&a[594]));
+    let w5_t2 = L::load(cpu, load(&a[595]));
     let w5_0 = w5_t1 - w5_t2;
-    store(&a[499], w5_0.store());
-    let w4_1 = L::load(cpu, load(&a[408]));
+    store(&a[675], w5_0.store());
+    let w4_1 = L::load(cpu, load(&a[584]));
     let w5_2 = qdr5 + w4_1;
-    store(&a[500], w5_2.store());
+    store(&a[676], w5_2.store());
     let e5_0 = v5_0 - w5_0;
-    store(&a[501], e5_0.store());
+    store(&a[677], e5_0.store());
     let e5_2 = v5_2 - w5_2;
-    store(&a[502], e5_2.store());
+    store(&a[678], e5_2.store());
     let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
-    store(&a[503], f5_1_t3.store());
-    let X6_00 = L::load(cpu, load(&a[454]));
-    let X6_02 = L::load(cpu, load(&a[453]));
+    store(&a[679], f5_1_t3.store());
+    let X6_00 = L::load(cpu, load(&a[630]));
+    let X6_02 = L::load(cpu, load(&a[629]));
     let v6_0 = v5_2.madd(X6_02, v5_0 * X6_00);
-    store(&a[504], v6_0.store());
+    store(&a[680], v6_0.store());
     let v6_t1 = v5_0 * X6_02;
     let v6_t2 = v5_2 * X6_00;
     let v6_1 = v6_t2 - v6_t1;
-    store(&a[505], v6_1.store());
+    store(&a[681], v6_1.store());
     let w6_0 = w5_2.madd(X6_02, w5_0 * X6_00);
-    store(&a[506], w6_0.store());
+    store(&a[682], w6_0.store());
     let w6_t1 = w5_0 * X6_02;
     let w6_t2 = w5_2 * X6_00;
     let w6_1 = w6_t2 - w6_t1;
-    store(&a[507], w6_1.store());
+    store(&a[683], w6_1.store());
     let e6_0 = v6_0 - w6_0;
-    store(&a[508], e6_0.store());
+    store(&a[684], e6_0.store());
     let e6_1 = v6_1 - w6_1;
-    store(&a[509], e6_1.store());
+    store(&a[685], e6_1.store());
     let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
-    store(&a[510], f6_1_t1.store());
+    store(&a[686], f6_1_t1.store());
     let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
-    store(&a[511], f6_1_t2.store());
+    store(&a[687], f6_1_t2.store());
     let f6_1_t7 = w6_t1 - w6_t2;
-    store(&a[512], f6_1_t7.store());
-    let w6_2 = L::load(cpu, load(&a[427]));
+    store(&a[688], f6_1_t7.store());
+    let w6_2 = L::load(cpu, load(&a[603]));
     let f6_1_t11 = w6_2 * f6_1_t1;
-    store(&a[513], f6_1_t11.store());
-    let X7_00 = L::load(cpu, load(&a[429]));
-    let X7_02 = L::load(cpu, load(&a[428]));
-    let v6_2 = L::load(cpu, load(&a[426]));
+    store(&a[689], f6_1_t11.store());
+    let X7_00 = L::load(cpu, load(&a[605]));
+    let X7_02 = L::load(cpu, load(&a[604]));
+    let v6_2 = L::load(cpu, load(&a[602]));
     let v7_0 = v6_2.madd(X7_02, v6_0 * X7_00);
-    store(&a[514], v7_0.store());
+    store(&a[690], v7_0.store());
     let v7_1 = (-v6_0).madd(X7_02, v6_2 * X7_00);
-    store(&a[515], v7_1.store());
+    store(&a[691], v7_1.store());
     let n2381 = v6_1 * X7_02;
-    store(&a[516], n2381.store());
-    let qd7 = L::load(cpu, load(&a[13]));
+    store(&a[692], n2381.store());
+    let qd7 = L::load(cpu, load(&a[97]));
     let v7_2 = qd7 + (v6_t1 - v6_t2);
     let w7_0 = w6_2.madd(X7_02, w6_0 * X7_00);
-    store(&a[517], w7_0.store());
+    store(&a[693], w7_0.store());
     let w7_t1 = w6_0 * X7_02;
     let w7_t2 = w6_2 * X7_00;
     let w7_1 = w7_t2 - w7_t1;
-    store(&a[518], w7_1.store());
+    store(&a[694], w7_1.store());
     let n2415 = w6_1 * X7_00;
-    store(&a[519], n2415.store());
+    store(&a[695], n2415.store());
     let w7_2 = qdr7 + f6_1_t7;
-    store(&a[520], w7_2.store());
+    store(&a[696], w7_2.store());
     let e7_1 = v7_1 - w7_1;
-    store(&a[521], e7_1.store());
+    store(&a[697], e7_1.store());
     let e7_2 = v7_2 - w7_2;
-    store(&a[522], e7_2.store());
+    store(&a[698], e7_2.store());
     let f7_1_t1 = L::c(cpu, 0.5) * v7_0;
-    store(&a[523], f7_1_t1.store());
+    store(&a[699], f7_1_t1.store());
     let f7_1_t2 = L::c(cpu, 0.5) * v7_1;
-    store(&a[524], f7_1_t2.store());
+    store(&a[700], f7_1_t2.store());
     let f7_1_t3 = L::c(cpu, 0.5) * v7_2;
-    store(&a[525], f7_1_t3.store());
+    store(&a[701], f7_1_t3.store());
     let f7_1_t7 = w7_t1 - w7_t2;
-    store(&a[526], f7_1_t7.store());
+    store(&a[702], f7_1_t7.store());
     let f7_1_t10 = w7_2 * f7_1_t2;
-    store(&a[527], f7_1_t10.store());
+    store(&a[703], f7_1_t10.store());
     let f7_1_t11 = w7_1 * f7_1_t3;
-    store(&a[528], f7_1_t11.store());
+    store(&a[704], f7_1_t11.store());
     let f7_1_t12 = w7_2 * f7_1_t1;
-    store(&a[529], f7_1_t12.store());
+    store(&a[705], f7_1_t12.store());
     let f7_4_t2 = w7_0 * f7_1_t1;
-    store(&a[530], f7_4_t2.store());
+    store(&a[706], f7_4_t2.store());
     let f7_5_t2 = L::c(cpu, 2.0) * (w7_2 * f7_1_t3);
-    store(&a[531], f7_5_t2.store());
+    store(&a[707], f7_5_t2.store());
 }
 /// Task 11 `f_3^1..9+adot_3^1,5..6+F_3+…`: 89 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
@@ -950,106 +951,106 @@ fn task_11_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v3_0 = L::load(cpu, load(&a[328]));
-    let w3_0 = L::load(cpu, load(&a[404]));
+    let v3_0 = L::load(cpu, load(&a[504]));
+    let w3_0 = L::load(cpu, load(&a[580]));
     let e3_0 = v3_0 - w3_0;
-    store(&a[544], e3_0.store());
-    let v3_1 = L::load(cpu, load(&a[330]));
-    let w3_1 = L::load(cpu, load(&a[405]));
+    store(&a[720], e3_0.store());
+    let v3_1 = L::load(cpu, load(&a[506]));
+    let w3_1 = L::load(cpu, load(&a[581]));
     let e3_1 = v3_1 - w3_1;
-    store(&a[545], e3_1.store());
-    let v3_2 = L::load(cpu, load(&a[276]));
-    let w3_2 = L::load(cpu, load(&a[333]));
+    store(&a[721], e3_1.store());
+    let v3_2 = L::load(cpu, load(&a[452]));
+    let w3_2 = L::load(cpu, load(&a[509]));
     let e3_2 = v3_2 - w3_2;
-    store(&a[546], e3_2.store());
+    store(&a[722], e3_2.store());
     let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
     let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
     let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
-    store(&a[547], f3_1_t3.store());
-    let w3_t1 = L::load(cpu, load(&a[331]));
-    let w3_t2 = L::load(cpu, load(&a[332]));
+    store(&a[723], f3_1_t3.store());
+    let w3_t1 = L::load(cpu, load(&a[507]));
+    let w3_t2 = L::load(cpu, load(&a[508]));
     let f3_1_t6 = w3_t1 - w3_t2;
-    store(&a[548], f3_1_t6.store());
+    store(&a[724], f3_1_t6.store());
     let f3_1_t8 = w3_2 * f3_1_t2;
     let f3_1_t9 = w3_1 * f3_1_t3;
     let f3_1_t10 = w3_2 * f3_1_t1;
-    store(&a[549], f3_1_t10.store());
+    store(&a[725], f3_1_t10.store());
     let f3_1_t12 = w3_1 * f3_1_t1;
     let f3_1_t13 = w3_0 * f3_1_t2;
-    let f3_1_t7 = L::load(cpu, load(&a[437]));
+    let f3_1_t7 = L::load(cpu, load(&a[613]));
     let f3_1_t15 = f3_1_t1 * f3_1_t7;
-    let f3_1_t5 = L::load(cpu, load(&a[436]));
+    let f3_1_t5 = L::load(cpu, load(&a[612]));
     let f3_1_t16 = w3_0 * f3_1_t5;
     let f3_2_2 = f3_1_t12 + f3_1_t13;
-    store(&a[550], f3_2_2.store());
-    let wd3_0 = L::load(cpu, load(&a[360]));
+    store(&a[726], f3_2_2.store());
+    let wd3_0 = L::load(cpu, load(&a[536]));
     let f3_1_0 = wd3_0 + (f3_1_t9 - f3_1_t8);
     let n594 = e3_0 * f3_1_0;
-    store(&a[551], n594.store());
+    store(&a[727], n594.store());
     let f3_3_0 = f3_1_t8 + f3_1_t9;
-    store(&a[552], f3_3_0.store());
-    let wd3_2 = L::load(cpu, load(&a[359]));
+    store(&a[728], f3_3_0.store());
+    let wd3_2 = L::load(cpu, load(&a[535]));
     let f3_3_2 = wd3_2 + (f3_1_t13 - f3_1_t12);
-    store(&a[553], f3_3_2.store());
+    store(&a[729], f3_3_2.store());
     let f3_4_t1 = w3_1 * f3_1_t2;
     let f3_4_t2 = w3_0 * f3_1_t1;
     let f3_4_t3 = L::c(cpu, 2.0) * f3_4_t1;
     let f3_4_2 = L::c(cpu, 2.0).madd(f3_4_t2, -f3_4_t3);
-    store(&a[554], f3_4_2.store());
+    store(&a[730], f3_4_2.store());
     let f3_4_1 = L::c(cpu, 2.0).madd(f3_1_t9, wd3_0);
-    store(&a[555], f3_4_1.store());
+    store(&a[731], f3_4_1.store());
     let f3_5_t1 = f3_1_t1 * f3_1_t6;
     let f3_5_t2 = L::c(cpu, 2.0) * (w3_2 * f3_1_t3);
     let f3_5_1 = f3_5_t1 + (f3_5_t2 - f3_4_t2);
-    store(&a[556], f3_5_1.store());
+    store(&a[732], f3_5_1.store());
     let f3_5_t3 = L::c(cpu, 2.0) * f3_1_t8;
     let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t13, wd3_2);
-    store(&a[557], f3_5_0.store());
+    store(&a[733], f3_5_0.store());
     let f3_5_2 = wd3_0 - f3_5_t3;
-    let p3_5 = L::load(cpu, load(&a[73]));
+    let p3_5 = L::load(cpu, load(&a[150]));
     let adot3_5 = -(p3_5 * (e3_2.madd(f3_5_2, e3_1.madd(f3_5_1, e3_0 * f3_5_0))));
-    store(&a[220], adot3_5.store());
+    store(&a[373], adot3_5.store());
     let f3_6_t1 = f3_1_t2 * f3_1_t6;
     let f3_6_0 = f3_4_t3 - f3_5_t2;
-    store(&a[558], f3_6_0.store());
+    store(&a[734], f3_6_0.store());
     let f3_6_t2 = L::c(cpu, 2.0) * f3_1_t12;
     let f3_6_1 = wd3_2 + (f3_6_t1 + (f3_1_t13 - f3_6_t2));
-    store(&a[559], f3_6_1.store());
+    store(&a[735], f3_6_1.store());
     let n679 = e3_1.madd(f3_6_1, e3_0 * f3_6_0);
-    store(&a[560], n679.store());
-    let w3_4 = L::load(cpu, load(&a[434]));
+    store(&a[736], n679.store());
+    let w3_4 = L::load(cpu, load(&a[610]));
     let f3_7_t1 = w3_4 * f3_1_t1;
     let f3_7_3 = L::c(cpu, -2.0).madd(f3_4_t1, -f3_5_t2);
-    store(&a[561], f3_7_3.store());
-    let f3_1_t4 = L::load(cpu, load(&a[435]));
+    store(&a[737], f3_7_3.store());
+    let f3_1_t4 = L::load(cpu, load(&a[611]));
     let f3_7_t2 = L::c(cpu, 2.0) * (w3_1 * f3_1_t4);
-    let f2_9_0 = L::load(cpu, load(&a[353]));
+    let f2_9_0 = L::load(cpu, load(&a[529]));
     let f3_7_1 = f3_1_t5.madd(f3_1_t6, f3_7_t2 - f3_1_t15 - f3_1_t16 - f3_7_t1) - f2_9_0;
-    store(&a[562], f3_7_1.store());
+    store(&a[738], f3_7_1.store());
     let f3_7_4 = wd3_2 + (f3_1_t13 - f3_6_t1);
-    store(&a[563], f3_7_4.store());
+    store(&a[739], f3_7_4.store());
     let f3_8_4 = f3_5_t1 - (f3_4_t2 + f3_5_t2);
-    store(&a[564], f3_8_4.store());
+    store(&a[740], f3_8_4.store());
     let f3_8_0 = f2_9_0
         + (f3_7_t1 + (L::c(cpu, 2.0).madd(f3_1_t16, f3_1_t15 - f3_7_t2)));
-    store(&a[565], f3_8_0.store());
+    store(&a[741], f3_8_0.store());
     let f3_8_3 = f3_6_t2 - wd3_2;
-    store(&a[566], f3_8_3.store());
+    store(&a[742], f3_8_3.store());
     let f3_9_4 = f3_5_t3 - wd3_0;
-    store(&a[567], f3_9_4.store());
-    let a3_2 = L::load(cpu, load(&a[140]));
-    let a3_1 = L::load(cpu, load(&a[139]));
-    let a3_3 = L::load(cpu, load(&a[141]));
+    store(&a[743], f3_9_4.store());
+    let a3_2 = L::load(cpu, load(&a[257]));
+    let a3_1 = L::load(cpu, load(&a[256]));
+    let a3_3 = L::load(cpu, load(&a[258]));
     let n3298 = a3_3.madd(f3_3_0, (-a3_2).madd(f3_3_0, a3_1 * f3_1_0));
-    store(&a[568], n3298.store());
-    let a3_4 = L::load(cpu, load(&a[142]));
-    let a3_5 = L::load(cpu, load(&a[143]));
+    store(&a[744], n3298.store());
+    let a3_4 = L::load(cpu, load(&a[259]));
+    let a3_5 = L::load(cpu, load(&a[260]));
     let n3312 = a3_5
         .madd(
             f3_5_2,
             a3_4.madd(f3_4_2, a3_3.madd(f3_3_2, (-a3_1).madd(f3_2_2, a3_2 * f3_2_2))),
         );
-    store(&a[569], n3312.store());
+    store(&a[745], n3312.store());
 }
 /// Task 12 `w_4..7+v_5..7+f_5^1,6^1,7..8,7^1+…`: 58 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
@@ -1066,26 +1067,26 @@ fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X4_02 = L::load(cpu, load(&a[304]));
-    let w3_3 = L::load(cpu, load(&a[406]));
-    let X4_00 = L::load(cpu, load(&a[305]));
-    let w3_1 = L::load(cpu, load(&a[405]));
+    let X4_02 = L::load(cpu, load(&a[480]));
+    let w3_3 = L::load(cpu, load(&a[582]));
+    let X4_00 = L::load(cpu, load(&a[481]));
+    let w3_1 = L::load(cpu, load(&a[581]));
     let w4_t5 = L::c(cpu, 0.0825).madd(w3_1 * X4_00, w3_3 * X4_02);
-    let qdr4 = L::load(cpu, load(&a[400]));
-    let v4_t3 = L::load(cpu, load(&a[443]));
+    let qdr4 = L::load(cpu, load(&a[576]));
+    let v4_t3 = L::load(cpu, load(&a[619]));
     let wd4_t2 = qdr4 * v4_t3;
-    store(&a[576], wd4_t2.store());
+    store(&a[752], wd4_t2.store());
     let e4_4 = w4_t5 - v4_t3;
-    store(&a[577], e4_4.store());
-    let v4_2 = L::load(cpu, load(&a[335]));
+    store(&a[753], e4_4.store());
+    let v4_2 = L::load(cpu, load(&a[511]));
     let v5_t10 = L::c(cpu, 0.0825).madd(v4_2, v4_t3);
     let v5_5 = -v5_t10;
-    let w5_t4 = L::load(cpu, load(&a[421]));
-    let sin_q5 = L::load(cpu, load(&a[336]));
-    let w4_1 = L::load(cpu, load(&a[408]));
-    let w5_t3 = L::load(cpu, load(&a[420]));
-    let X5_00 = L::load(cpu, load(&a[337]));
-    let w4_3 = L::load(cpu, load(&a[409]));
+    let w5_t4 = L::load(cpu, load(&a[597]));
+    let sin_q5 = L::load(cpu, load(&a[512]));
+    let w4_1 = L::load(cpu, load(&a[584]));
+    let w5_t3 = L::load(cpu, load(&a[596]));
+    let X5_00 = L::load(cpu, load(&a[513]));
+    let w4_3 = L::load(cpu, load(&a[585]));
     let w5_t6 = w4_3
         .madd(
             X5_00,
@@ -1095,77 +1096,77 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-L::c(cpu, 0.0825)).madd(w4_1 * sin_q5, L::c(cpu, -0.384) * w5_t3),
                 ),
         );
-    let w5_t7 = L::load(cpu, load(&a[450]));
+    let w5_t7 = L::load(cpu, load(&a[626]));
     let w5_3 = w5_t6 - w5_t7;
-    store(&a[578], w5_3.store());
-    let w4_2 = L::load(cpu, load(&a[410]));
+    store(&a[754], w5_3.store());
+    let w4_2 = L::load(cpu, load(&a[586]));
     let w5_t10 = L::c(cpu, 0.0825).madd(w4_2, w4_t5);
-    let v5_3 = L::load(cpu, load(&a[449]));
+    let v5_3 = L::load(cpu, load(&a[625]));
     let e5_3 = v5_3 - w5_3;
-    store(&a[579], e5_3.store());
+    store(&a[755], e5_3.store());
     let e5_5 = w5_t10 - v5_t10;
-    store(&a[580], e5_5.store());
+    store(&a[756], e5_5.store());
     let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
-    store(&a[581], f5_1_t4.store());
+    store(&a[757], f5_1_t4.store());
     let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
-    store(&a[582], f5_1_t6.store());
+    store(&a[758], f5_1_t6.store());
     let f5_1_t8 = w5_t7 - w5_t6;
-    store(&a[583], f5_1_t8.store());
-    let w5_t5 = L::load(cpu, load(&a[422]));
+    store(&a[759], f5_1_t8.store());
+    let w5_t5 = L::load(cpu, load(&a[598]));
     let n1549 = w5_t5 * f5_1_t6;
-    store(&a[584], n1549.store());
-    let X6_00 = L::load(cpu, load(&a[454]));
+    store(&a[760], n1549.store());
+    let X6_00 = L::load(cpu, load(&a[630]));
     let v6_t3 = v5_3 * X6_00;
-    let X6_02 = L::load(cpu, load(&a[453]));
+    let X6_02 = L::load(cpu, load(&a[629]));
     let v6_t4 = v5_t10 * X6_02;
     let v6_3 = v6_t3 - v6_t4;
     let v6_t5 = v5_t10.madd(X6_00, v5_3 * X6_02);
-    store(&a[585], v6_t5.store());
+    store(&a[761], v6_t5.store());
     let v6_4 = -v6_t5;
     let w6_t3 = w5_3 * X6_00;
-    store(&a[586], w6_t3.store());
+    store(&a[762], w6_t3.store());
     let w6_t4 = w5_t10 * X6_02;
-    store(&a[587], w6_t4.store());
+    store(&a[763], w6_t4.store());
     let w6_3 = w6_t3 - w6_t4;
-    store(&a[588], w6_3.store());
+    store(&a[764], w6_3.store());
     let w6_t5 = w5_t10.madd(X6_00, w5_3 * X6_02);
-    store(&a[589], w6_t5.store());
+    store(&a[765], w6_t5.store());
     let n1951 = v6_t4 - v6_t3;
-    store(&a[590], n1951.store());
-    let qdr6 = L::load(cpu, load(&a[403]));
+    store(&a[766], n1951.store());
+    let qdr6 = L::load(cpu, load(&a[579]));
     let wd6_t2 = qdr6 * v6_t5;
-    store(&a[591], wd6_t2.store());
+    store(&a[767], wd6_t2.store());
     let e6_3 = v6_3 - w6_3;
-    store(&a[592], e6_3.store());
+    store(&a[768], e6_3.store());
     let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
-    store(&a[593], f6_1_t4.store());
+    store(&a[769], f6_1_t4.store());
     let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
-    store(&a[594], f6_1_t5.store());
-    let w6_2 = L::load(cpu, load(&a[427]));
+    store(&a[770], f6_1_t5.store());
+    let w6_2 = L::load(cpu, load(&a[603]));
     let f6_7_t6 = L::c(cpu, 2.0) * (w6_2 * f6_1_t4);
-    store(&a[595], f6_7_t6.store());
+    store(&a[771], f6_7_t6.store());
     let f6_8_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t5);
-    store(&a[596], f6_8_t2.store());
-    let X7_00 = L::load(cpu, load(&a[429]));
+    store(&a[772], f6_8_t2.store());
+    let X7_00 = L::load(cpu, load(&a[605]));
     let n2383 = v6_3 * X7_00;
-    store(&a[597], n2383.store());
-    let X7_02 = L::load(cpu, load(&a[428]));
+    store(&a[773], n2383.store());
+    let X7_02 = L::load(cpu, load(&a[604]));
     let n2390 = v6_3 * X7_02;
-    store(&a[598], n2390.store());
-    let v6_2 = L::load(cpu, load(&a[426]));
+    store(&a[774], n2390.store());
+    let v6_2 = L::load(cpu, load(&a[602]));
     let v7_5 = (-L::c(cpu, 0.088)).madd(v6_2, v6_t5);
-    store(&a[599], v7_5.store());
+    store(&a[775], v7_5.store());
     let n2410 = w6_3 * X7_00;
-    store(&a[600], n2410.store());
+    store(&a[776], n2410.store());
     let n2417 = w6_3 * X7_02;
-    store(&a[601], n2417.store());
+    store(&a[777], n2417.store());
     let w7_t5 = L::c(cpu, 0.088) * w6_2;
     let w7_5 = w6_t5 - w7_t5;
-    store(&a[602], w7_5.store());
+    store(&a[778], w7_5.store());
     let f7_1_t6 = L::c(cpu, 0.5) * v7_5;
-    store(&a[603], f7_1_t6.store());
+    store(&a[779], f7_1_t6.store());
     let f7_1_t8 = w7_t5 - w6_t5;
-    store(&a[604], f7_1_t8.store());
+    store(&a[780], f7_1_t8.store());
 }
 /// Task 13 `f_4^1..10+…`: 96 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
@@ -1182,141 +1183,141 @@ fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_0 = L::load(cpu, load(&a[334]));
-    let w4_0 = L::load(cpu, load(&a[407]));
+    let v4_0 = L::load(cpu, load(&a[510]));
+    let w4_0 = L::load(cpu, load(&a[583]));
     let e4_0 = v4_0 - w4_0;
-    store(&a[608], e4_0.store());
-    let v4_2 = L::load(cpu, load(&a[335]));
-    let w4_2 = L::load(cpu, load(&a[410]));
+    store(&a[784], e4_0.store());
+    let v4_2 = L::load(cpu, load(&a[511]));
+    let w4_2 = L::load(cpu, load(&a[586]));
     let e4_2 = v4_2 - w4_2;
-    store(&a[609], e4_2.store());
-    let v4_3 = L::load(cpu, load(&a[442]));
-    let w4_3 = L::load(cpu, load(&a[409]));
+    store(&a[785], e4_2.store());
+    let v4_3 = L::load(cpu, load(&a[618]));
+    let w4_3 = L::load(cpu, load(&a[585]));
     let e4_3 = v4_3 - w4_3;
-    store(&a[610], e4_3.store());
+    store(&a[786], e4_3.store());
     let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
-    store(&a[611], f4_1_t1.store());
-    let v4_1 = L::load(cpu, load(&a[439]));
+    store(&a[787], f4_1_t1.store());
+    let v4_1 = L::load(cpu, load(&a[615]));
     let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
-    store(&a[612], f4_1_t2.store());
+    store(&a[788], f4_1_t2.store());
     let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
-    store(&a[613], f4_1_t3.store());
+    store(&a[789], f4_1_t3.store());
     let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
-    store(&a[614], f4_1_t4.store());
-    let v4_5 = L::load(cpu, load(&a[444]));
+    store(&a[790], f4_1_t4.store());
+    let v4_5 = L::load(cpu, load(&a[620]));
     let f4_1_t6 = L::c(cpu, 0.5) * v4_5;
-    store(&a[615], f4_1_t6.store());
-    let w4_t6 = L::load(cpu, load(&a[445]));
-    let f3_1_t7 = L::load(cpu, load(&a[437]));
+    store(&a[791], f4_1_t6.store());
+    let w4_t6 = L::load(cpu, load(&a[621]));
+    let f3_1_t7 = L::load(cpu, load(&a[613]));
     let f4_1_t9 = w4_t6 - f3_1_t7;
-    store(&a[616], f4_1_t9.store());
-    let f4_1_t7 = L::load(cpu, load(&a[412]));
+    store(&a[792], f4_1_t9.store());
+    let f4_1_t7 = L::load(cpu, load(&a[588]));
     let f4_1_t11 = f4_1_t2 * f4_1_t7;
-    let w4_1 = L::load(cpu, load(&a[408]));
+    let w4_1 = L::load(cpu, load(&a[584]));
     let f4_1_t12 = w4_1 * f4_1_t3;
     let f4_1_t13 = f4_1_t11 + f4_1_t12;
     let f4_1_t14 = w4_2 * f4_1_t1;
-    store(&a[617], f4_1_t14.store());
+    store(&a[793], f4_1_t14.store());
     let f4_1_t15 = w4_0 * f4_1_t3;
-    store(&a[618], f4_1_t15.store());
-    let f4_1_t8 = L::load(cpu, load(&a[413]));
+    store(&a[794], f4_1_t15.store());
+    let f4_1_t8 = L::load(cpu, load(&a[589]));
     let f4_1_t16 = f4_1_t1 * f4_1_t8;
-    store(&a[619], f4_1_t16.store());
+    store(&a[795], f4_1_t16.store());
     let f4_1_t17 = w4_0 * f4_1_t2;
-    store(&a[620], f4_1_t17.store());
+    store(&a[796], f4_1_t17.store());
     let n970 = f4_1_t16 + f4_1_t17;
-    store(&a[621], n970.store());
+    store(&a[797], n970.store());
     let f4_1_t18 = f4_1_t2 * f4_1_t9;
-    store(&a[622], f4_1_t18.store());
-    let f4_1_t5 = L::load(cpu, load(&a[447]));
+    store(&a[798], f4_1_t18.store());
+    let f4_1_t5 = L::load(cpu, load(&a[623]));
     let f4_1_t19 = f4_1_t5 * f4_1_t7;
-    store(&a[623], f4_1_t19.store());
+    store(&a[799], f4_1_t19.store());
     let f4_1_t20 = w4_1 * f4_1_t6;
-    store(&a[624], f4_1_t20.store());
-    let f4_1_t10 = L::load(cpu, load(&a[414]));
+    store(&a[800], f4_1_t20.store());
+    let f4_1_t10 = L::load(cpu, load(&a[590]));
     let f4_1_t21 = f4_1_t3 * f4_1_t10;
-    let w4_5 = L::load(cpu, load(&a[446]));
+    let w4_5 = L::load(cpu, load(&a[622]));
     let f4_1_t22 = w4_5.madd(f4_1_t1, f4_1_t21);
     let f4_1_t23 = w4_2 * f4_1_t4;
     let f4_1_t24 = w4_3 * f4_1_t2;
-    store(&a[625], f4_1_t24.store());
+    store(&a[801], f4_1_t24.store());
     let f4_1_t25 = f4_1_t4 * f4_1_t8;
-    store(&a[626], f4_1_t25.store());
+    store(&a[802], f4_1_t25.store());
     let n992 = w4_0 * f4_1_t5;
-    store(&a[627], n992.store());
+    store(&a[803], n992.store());
     let f4_1_1 = f4_1_t14 + f4_1_t15;
-    store(&a[628], f4_1_1.store());
+    store(&a[804], f4_1_1.store());
     let f4_1_2 = f4_1_t16 - f4_1_t17;
-    store(&a[629], f4_1_2.store());
-    let wd4_0 = L::load(cpu, load(&a[466]));
+    store(&a[805], f4_1_2.store());
+    let wd4_0 = L::load(cpu, load(&a[642]));
     let f4_1_0 = wd4_0 + f4_1_t13;
-    store(&a[630], f4_1_0.store());
+    store(&a[806], f4_1_0.store());
     let f4_2_t1 = w4_1 * f4_1_t1;
-    store(&a[631], f4_2_t1.store());
+    store(&a[807], f4_2_t1.store());
     let f4_2_0 = f4_1_t11 - f4_1_t12;
-    store(&a[632], f4_2_0.store());
+    store(&a[808], f4_2_0.store());
     let f4_2_2 = f4_1_t17 + f4_2_t1;
-    store(&a[633], f4_2_2.store());
-    let wd4_1 = L::load(cpu, load(&a[467]));
+    store(&a[809], f4_2_2.store());
+    let wd4_1 = L::load(cpu, load(&a[643]));
     let f4_2_1 = wd4_1 + (f4_1_t14 - f4_1_t15);
-    store(&a[634], f4_2_1.store());
+    store(&a[810], f4_2_1.store());
     let f4_3_t1 = w4_2 * f4_1_t2;
     let f4_3_0 = f4_1_t12 + f4_3_t1;
-    store(&a[635], f4_3_0.store());
+    store(&a[811], f4_3_0.store());
     let f4_4_t1 = w4_1 * f4_1_t2;
     let f4_4_t2 = w4_0 * f4_1_t1;
     let f4_4_t4 = f4_1_t2 * f4_1_t8;
     let f4_4_t5 = L::c(cpu, 2.0) * f4_4_t2;
     let f4_4_2 = f4_4_t4 + (f4_4_t5 - f4_4_t1);
-    store(&a[636], f4_4_2.store());
+    store(&a[812], f4_4_2.store());
     let f4_4_1 = wd4_0 + (f4_3_t1 + (L::c(cpu, 2.0).madd(f4_1_t12, f4_1_t11)));
-    store(&a[637], f4_4_1.store());
+    store(&a[813], f4_4_1.store());
     let f4_5_t1 = w4_2 * f4_1_t3;
     let f4_5_t2 = f4_1_t3 * f4_1_t8;
     let f4_5_1 = L::c(cpu, 2.0).madd(f4_5_t1, -f4_4_t5);
-    store(&a[638], f4_5_1.store());
+    store(&a[814], f4_5_1.store());
     let f4_5_2 = wd4_0 + (f4_1_t13 + (f4_5_t2 - f4_3_t1));
-    store(&a[639], f4_5_2.store());
+    store(&a[815], f4_5_2.store());
     let f4_6_t1 = f4_1_t3 * f4_1_t7;
     let f4_6_0 = f4_6_t1 + (L::c(cpu, 2.0).madd(f4_4_t1, -f4_5_t1));
-    store(&a[640], f4_6_0.store());
+    store(&a[816], f4_6_0.store());
     let f4_7_t1 = w4_2 * f4_1_t6;
     let f4_7_t2 = f4_1_t5 * f4_1_t8;
     let f4_7_t3 = f4_1_t1 * f4_1_t9;
     let f4_7_t4 = f4_1_t6 * f4_1_t7;
     let f4_7_t5 = w4_1 * f4_1_t5;
     let f4_7_0 = f4_7_t5 + (f4_7_t2 - f4_7_t1 - f4_7_t4);
-    store(&a[641], f4_7_0.store());
+    store(&a[817], f4_7_0.store());
     let f4_7_3 = f4_4_t4 - f4_5_t1 + (f4_6_t1 - f4_4_t1);
-    store(&a[642], f4_7_3.store());
+    store(&a[818], f4_7_3.store());
     let f4_7_t10 = L::c(cpu, 2.0) * f4_1_t23;
     let f4_7_t11 = L::c(cpu, 2.0) * (w4_0 * f4_1_t6);
     let n1151 = f4_7_t3 + (f4_1_t22 + f4_7_t10 - f4_7_t11);
-    store(&a[643], n1151.store());
+    store(&a[819], n1151.store());
     let n1159 = e4_0 * f4_7_0;
-    store(&a[644], n1159.store());
+    store(&a[820], n1159.store());
     let f4_8_t1 = w4_5 * f4_1_t2;
-    store(&a[645], f4_8_t1.store());
+    store(&a[821], f4_8_t1.store());
     let f4_8_1 = f4_7_t1 + f4_7_t4;
-    store(&a[646], f4_8_1.store());
+    store(&a[822], f4_8_1.store());
     let f4_8_4 = f4_6_t1 + (L::c(cpu, -2.0).madd(f4_4_t2, -f4_5_t1));
-    store(&a[647], f4_8_4.store());
+    store(&a[823], f4_8_4.store());
     let f4_8_5 = wd4_0 + (f4_1_t12 - f4_5_t2);
-    store(&a[648], f4_8_5.store());
+    store(&a[824], f4_8_5.store());
     let f4_9_t1 = f4_7_t2 + f4_7_t5;
-    store(&a[649], f4_9_t1.store());
+    store(&a[825], f4_9_t1.store());
     let f4_9_5 = f4_4_t4 - (f4_4_t1 + f4_4_t5);
-    store(&a[650], f4_9_5.store());
+    store(&a[826], f4_9_5.store());
     let n1281 = f4_7_t11 - (f4_1_t22 + f4_1_t23) - f4_7_t3;
-    store(&a[651], n1281.store());
+    store(&a[827], n1281.store());
     let f4_9_4 = f4_3_t1 - f4_1_t11 - wd4_0;
-    store(&a[652], f4_9_4.store());
+    store(&a[828], f4_9_4.store());
     let n1343 = f4_1_t21 + f4_7_t10 - f4_7_t11;
-    store(&a[653], n1343.store());
-    let a4_1 = L::load(cpu, load(&a[149]));
-    let a4_2 = L::load(cpu, load(&a[150]));
+    store(&a[829], n1343.store());
+    let a4_1 = L::load(cpu, load(&a[272]));
+    let a4_2 = L::load(cpu, load(&a[273]));
     let n3165 = a4_2.madd(f4_2_2, a4_1 * f4_1_2);
-    store(&a[654], n3165.store());
+    store(&a[830], n3165.store());
 }
 /// Task 14 `f_5^1..10,6^10+F_5+…`: 119 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
@@ -1333,137 +1334,137 @@ fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v5_t5 = L::load(cpu, load(&a[417]));
+    let v5_t5 = L::load(cpu, load(&a[593]));
     let v5_1 = -v5_t5;
-    let v5_0 = L::load(cpu, load(&a[498]));
+    let v5_0 = L::load(cpu, load(&a[674]));
     let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
     let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
-    let v5_4 = L::load(cpu, load(&a[471]));
+    let v5_4 = L::load(cpu, load(&a[647]));
     let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
-    let w5_t2 = L::load(cpu, load(&a[419]));
-    let w5_t1 = L::load(cpu, load(&a[418]));
+    let w5_t2 = L::load(cpu, load(&a[595]));
+    let w5_t1 = L::load(cpu, load(&a[594]));
     let f5_1_t7 = w5_t2 - w5_t1;
-    let w5_2 = L::load(cpu, load(&a[500]));
+    let w5_2 = L::load(cpu, load(&a[676]));
     let f5_1_t9 = w5_2 * f5_1_t2;
-    store(&a[656], f5_1_t9.store());
-    let w5_t5 = L::load(cpu, load(&a[422]));
-    let f5_1_t3 = L::load(cpu, load(&a[503]));
+    store(&a[832], f5_1_t9.store());
+    let w5_t5 = L::load(cpu, load(&a[598]));
+    let f5_1_t3 = L::load(cpu, load(&a[679]));
     let f5_1_t10 = w5_t5 * f5_1_t3;
-    store(&a[657], f5_1_t10.store());
+    store(&a[833], f5_1_t10.store());
     let f5_1_t11 = w5_2 * f5_1_t1;
-    store(&a[658], f5_1_t11.store());
+    store(&a[834], f5_1_t11.store());
     let f5_1_t12 = f5_1_t3 * f5_1_t7;
-    store(&a[659], f5_1_t12.store());
+    store(&a[835], f5_1_t12.store());
     let f5_1_t13 = w5_t5 * f5_1_t1;
-    let w5_0 = L::load(cpu, load(&a[499]));
+    let w5_0 = L::load(cpu, load(&a[675]));
     let f5_1_t14 = w5_0 * f5_1_t2;
-    let w5_4 = L::load(cpu, load(&a[472]));
+    let w5_4 = L::load(cpu, load(&a[648]));
     let f5_1_t15 = w5_4 * f5_1_t3;
     let f5_1_t16 = w5_2 * f5_1_t5;
-    let f5_1_t6 = L::load(cpu, load(&a[582]));
+    let f5_1_t6 = L::load(cpu, load(&a[758]));
     let f5_1_t17 = f5_1_t6 * f5_1_t7;
-    let w6_5 = L::load(cpu, load(&a[479]));
+    let w6_5 = L::load(cpu, load(&a[655]));
     let f5_1_t18 = f5_1_t1 * w6_5;
     let f5_1_t19 = w5_0 * f5_1_t5;
     let f5_1_t20 = w5_0 * f5_1_t3;
-    store(&a[660], f5_1_t20.store());
+    store(&a[836], f5_1_t20.store());
     let f5_1_1 = f5_1_t11 + f5_1_t20;
-    store(&a[661], f5_1_1.store());
+    store(&a[837], f5_1_1.store());
     let f5_1_2 = f5_1_t13 - f5_1_t14;
-    store(&a[662], f5_1_2.store());
+    store(&a[838], f5_1_2.store());
     let f5_2_2 = f5_1_t14 - f5_1_t13;
-    store(&a[663], f5_2_2.store());
-    let wd5_2 = L::load(cpu, load(&a[478]));
+    store(&a[839], f5_2_2.store());
+    let wd5_2 = L::load(cpu, load(&a[654]));
     let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
-    store(&a[664], f5_3_2.store());
+    store(&a[840], f5_3_2.store());
     let f5_4_t1 = w5_t5 * f5_1_t2;
     let f5_4_t2 = w5_0 * f5_1_t1;
     let f5_4_t3 = L::c(cpu, 2.0) * f5_4_t1;
     let f5_4_2 = L::c(cpu, 2.0).madd(f5_4_t2, f5_4_t3);
-    store(&a[665], f5_4_2.store());
+    store(&a[841], f5_4_2.store());
     let f5_5_t1 = f5_1_t1 * f5_1_t7;
     let f5_5_t2 = L::c(cpu, 2.0) * (w5_2 * f5_1_t3);
     let f5_5_1 = f5_5_t1 + (f5_5_t2 - f5_4_t2);
-    store(&a[666], f5_5_1.store());
+    store(&a[842], f5_5_1.store());
     let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t14, wd5_2);
-    store(&a[667], f5_5_0.store());
-    let e5_0 = L::load(cpu, load(&a[501]));
-    let e5_1 = L::load(cpu, load(&a[425]));
+    store(&a[843], f5_5_0.store());
+    let e5_0 = L::load(cpu, load(&a[677]));
+    let e5_1 = L::load(cpu, load(&a[601]));
     let n1636 = e5_1.madd(f5_5_1, e5_0 * f5_5_0);
-    store(&a[668], n1636.store());
+    store(&a[844], n1636.store());
     let f5_6_t1 = f5_1_t2 * f5_1_t7;
     let f5_6_0 = L::c(cpu, -2.0).madd(f5_4_t1, -f5_5_t2);
-    store(&a[669], f5_6_0.store());
+    store(&a[845], f5_6_0.store());
     let f5_6_t2 = L::c(cpu, 2.0) * f5_1_t13;
     let f5_6_1 = wd5_2 + (f5_6_t1 + (f5_1_t14 + f5_6_t2));
-    store(&a[670], f5_6_1.store());
+    store(&a[846], f5_6_1.store());
     let n1659 = e5_1.madd(f5_6_1, e5_0 * f5_6_0);
-    store(&a[671], n1659.store());
+    store(&a[847], n1659.store());
     let f5_7_t1 = w5_4 * f5_1_t1;
-    let f5_1_t8 = L::load(cpu, load(&a[583]));
+    let f5_1_t8 = L::load(cpu, load(&a[759]));
     let f5_7_t2 = f5_1_t2 * f5_1_t8;
     let f5_7_3 = f5_4_t3 - f5_5_t2;
-    store(&a[672], f5_7_3.store());
-    let f5_1_t4 = L::load(cpu, load(&a[581]));
+    store(&a[848], f5_7_3.store());
+    let f5_1_t4 = L::load(cpu, load(&a[757]));
     let f5_7_t4 = L::c(cpu, 2.0) * (w5_t5 * f5_1_t4);
-    let w5_3 = L::load(cpu, load(&a[578]));
+    let w5_3 = L::load(cpu, load(&a[754]));
     let f5_7_t5 = w5_3.madd(f5_1_t2, f5_1_t18) + f5_7_t4;
     let f5_7_t6 = L::c(cpu, 2.0).madd(w5_2 * f5_1_t4, f5_1_t3 * f5_1_t8);
     let n1714 = (-w5_0).madd(f5_1_t6, f5_1_t17 + f5_7_t6);
-    store(&a[673], n1714.store());
-    let wd4_4 = L::load(cpu, load(&a[468]));
-    let wd5_t9 = L::load(cpu, load(&a[371]));
+    store(&a[849], n1714.store());
+    let wd4_4 = L::load(cpu, load(&a[644]));
+    let wd5_t9 = L::load(cpu, load(&a[547]));
     let f5_7_1 = f5_1_t5.madd(f5_1_t7, -(f5_7_t1 + (f5_1_t19 + f5_7_t5))) - f5_7_t2
         + (wd5_t9 - wd4_4);
-    store(&a[674], f5_7_1.store());
+    store(&a[850], f5_7_1.store());
     let f5_7_4 = wd5_2 + (f5_1_t14 - f5_6_t1);
-    store(&a[675], f5_7_4.store());
+    store(&a[851], f5_7_4.store());
     let n1725 = e5_1 * f5_7_1;
-    store(&a[676], n1725.store());
+    store(&a[852], n1725.store());
     let f5_9_2 = f5_1_t4.madd(f5_1_t7, w5_0 * f5_1_t4);
-    store(&a[677], f5_9_2.store());
+    store(&a[853], f5_9_2.store());
     let f5_8_4 = f5_5_t1 - (f5_4_t2 + f5_5_t2);
-    store(&a[678], f5_8_4.store());
+    store(&a[854], f5_8_4.store());
     let f5_8_t2 = L::c(cpu, 2.0) * f5_1_t19;
     let f5_8_t3 = L::c(cpu, 2.0) * f5_1_t16;
-    let n1549 = L::load(cpu, load(&a[584]));
+    let n1549 = L::load(cpu, load(&a[760]));
     let f5_8_t4 = L::c(cpu, 2.0) * n1549;
     let n1776 = f5_8_t3 - f5_1_t15 + f5_8_t4;
-    store(&a[679], n1776.store());
-    let wd5_5 = L::load(cpu, load(&a[477]));
+    store(&a[855], n1776.store());
+    let wd5_5 = L::load(cpu, load(&a[653]));
     let f5_8_0 = wd5_5 + (f5_7_t2 + (f5_7_t1 + (f5_7_t5 + f5_8_t2)));
-    store(&a[680], f5_8_0.store());
+    store(&a[856], f5_8_0.store());
     let f5_8_t5 = wd5_2 + f5_6_t2;
-    store(&a[681], f5_8_t5.store());
+    store(&a[857], f5_8_t5.store());
     let f5_9_5 = f5_5_t1 + (f5_4_t3 - f5_4_t2);
-    store(&a[682], f5_9_5.store());
+    store(&a[858], f5_9_5.store());
     let n1831 = L::c(cpu, 2.0).madd(f5_1_t17, f5_7_t6);
-    store(&a[683], n1831.store());
+    store(&a[859], n1831.store());
     let n1836 = f5_1_t15 - f5_8_t3 - f5_8_t4;
-    store(&a[684], n1836.store());
+    store(&a[860], n1836.store());
     let f5_10_1 = f5_1_t6.madd(f5_1_t8, w5_3 * f5_1_t6);
-    store(&a[685], f5_10_1.store());
+    store(&a[861], f5_10_1.store());
     let n1892 = L::c(cpu, -2.0).madd(f5_1_t16, -f5_8_t4);
-    store(&a[686], n1892.store());
+    store(&a[862], n1892.store());
     let f5_10_5 = wd5_5 + (f5_7_t1 + (f5_8_t2 + (f5_1_t18 + f5_7_t4)));
-    store(&a[687], f5_10_5.store());
-    let f6_1_t5 = L::load(cpu, load(&a[594]));
+    store(&a[863], f5_10_5.store());
+    let f6_1_t5 = L::load(cpu, load(&a[770]));
     let f6_10_0 = w5_4.madd(f6_1_t5, w6_5 * f6_1_t5);
-    store(&a[688], f6_10_0.store());
-    let a5_1 = L::load(cpu, load(&a[159]));
+    store(&a[864], f6_10_0.store());
+    let a5_1 = L::load(cpu, load(&a[288]));
     let n3057 = a5_1 * f5_1_1;
-    store(&a[689], n3057.store());
-    let a5_3 = L::load(cpu, load(&a[161]));
-    let a5_2 = L::load(cpu, load(&a[160]));
-    let a5_4 = L::load(cpu, load(&a[162]));
+    store(&a[865], n3057.store());
+    let a5_3 = L::load(cpu, load(&a[290]));
+    let a5_2 = L::load(cpu, load(&a[289]));
+    let a5_4 = L::load(cpu, load(&a[291]));
     let n3076 = a5_4.madd(f5_4_2, a5_3.madd(f5_3_2, a5_2.madd(f5_2_2, a5_1 * f5_1_2)));
-    store(&a[690], n3076.store());
-    let a5_7 = L::load(cpu, load(&a[165]));
-    let a5_8 = L::load(cpu, load(&a[166]));
+    store(&a[866], n3076.store());
+    let a5_7 = L::load(cpu, load(&a[294]));
+    let a5_8 = L::load(cpu, load(&a[295]));
     let n3107 = (-a5_8).madd(f5_8_t5, a5_7 * f5_7_3);
-    store(&a[691], n3107.store());
+    store(&a[867], n3107.store());
     let n3108 = a5_8.madd(f5_8_4, a5_7 * f5_7_4);
-    store(&a[692], n3108.store());
+    store(&a[868], n3108.store());
 }
 /// Task 15 `wd_5..7+v_7+w_7+…`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
@@ -1480,42 +1481,42 @@ fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v5_t9 = L::load(cpu, load(&a[470]));
-    let v5_t8 = L::load(cpu, load(&a[469]));
+    let v5_t9 = L::load(cpu, load(&a[646]));
+    let v5_t8 = L::load(cpu, load(&a[645]));
     let v6_5 = v5_t9 - v5_t8;
-    store(&a[704], v6_5.store());
-    let qdr5 = L::load(cpu, load(&a[402]));
-    let v5_t5 = L::load(cpu, load(&a[417]));
+    store(&a[880], v6_5.store());
+    let qdr5 = L::load(cpu, load(&a[578]));
+    let v5_t5 = L::load(cpu, load(&a[593]));
     let wd5_t1 = qdr5 * v5_t5;
-    store(&a[705], wd5_t1.store());
-    let wd5_t3 = L::load(cpu, load(&a[473]));
-    let wd5_t4 = L::load(cpu, load(&a[369]));
+    store(&a[881], wd5_t1.store());
+    let wd5_t3 = L::load(cpu, load(&a[649]));
+    let wd5_t4 = L::load(cpu, load(&a[545]));
     let wd5_t5 = wd5_t3 - wd5_t4;
-    store(&a[706], wd5_t5.store());
+    store(&a[882], wd5_t5.store());
     let wd5_0 = wd5_t5 - wd5_t1;
-    store(&a[707], wd5_0.store());
-    let v6_1 = L::load(cpu, load(&a[505]));
-    let qdr6 = L::load(cpu, load(&a[403]));
-    let X6_02 = L::load(cpu, load(&a[453]));
-    let wd5_2 = L::load(cpu, load(&a[478]));
-    let X6_00 = L::load(cpu, load(&a[454]));
+    store(&a[883], wd5_0.store());
+    let v6_1 = L::load(cpu, load(&a[681]));
+    let qdr6 = L::load(cpu, load(&a[579]));
+    let X6_02 = L::load(cpu, load(&a[629]));
+    let wd5_2 = L::load(cpu, load(&a[654]));
+    let X6_00 = L::load(cpu, load(&a[630]));
     let wd6_0 = qdr6.madd(v6_1, wd5_2.madd(X6_02, wd5_0 * X6_00));
-    store(&a[708], wd6_0.store());
-    let X7_00 = L::load(cpu, load(&a[429]));
-    let n2390 = L::load(cpu, load(&a[598]));
+    store(&a[884], wd6_0.store());
+    let X7_00 = L::load(cpu, load(&a[605]));
+    let n2390 = L::load(cpu, load(&a[774]));
     let v7_4 = v6_5.madd(X7_00, -(L::c(cpu, 0.088).madd(v6_1 * X7_00, n2390)));
-    store(&a[709], v7_4.store());
-    let n2417 = L::load(cpu, load(&a[601]));
-    let n2415 = L::load(cpu, load(&a[519]));
+    store(&a[885], v7_4.store());
+    let n2417 = L::load(cpu, load(&a[777]));
+    let n2415 = L::load(cpu, load(&a[695]));
     let w7_t3 = L::c(cpu, 0.088).madd(n2415, n2417);
-    store(&a[710], w7_t3.store());
-    let w6_5 = L::load(cpu, load(&a[479]));
+    store(&a[886], w7_t3.store());
+    let w6_5 = L::load(cpu, load(&a[655]));
     let w7_t4 = w6_5 * X7_00;
-    store(&a[711], w7_t4.store());
+    store(&a[887], w7_t4.store());
     let n2440 = wd6_0 * X7_00;
-    store(&a[712], n2440.store());
+    store(&a[888], n2440.store());
     let f7_1_t5 = L::c(cpu, 0.5) * v7_4;
-    store(&a[713], f7_1_t5.store());
+    store(&a[889], f7_1_t5.store());
 }
 /// Task 16 `wd_6..7+f_6^6..7,7^1..8,10+…`: 43 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
@@ -1532,89 +1533,89 @@ fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d7 = L::load(cpu, load(&a[34]));
-    let qd_d7 = L::load(cpu, load(&a[27]));
-    let qd7 = L::load(cpu, load(&a[13]));
-    let lambda7 = L::load(cpu, load(&a[41]));
+    let qdd_d7 = L::load(cpu, load(&a[100]));
+    let qd_d7 = L::load(cpu, load(&a[99]));
+    let qd7 = L::load(cpu, load(&a[97]));
+    let lambda7 = L::load(cpu, load(&a[208]));
     let qddr7 = (-lambda7).madd(qd7 - qd_d7, qdd_d7);
-    let qdr6 = L::load(cpu, load(&a[403]));
-    let v6_0 = L::load(cpu, load(&a[504]));
+    let qdr6 = L::load(cpu, load(&a[579]));
+    let v6_0 = L::load(cpu, load(&a[680]));
     let wd6_t1 = qdr6 * v6_0;
-    let X6_00 = L::load(cpu, load(&a[454]));
-    let wd5_2 = L::load(cpu, load(&a[478]));
-    let X6_02 = L::load(cpu, load(&a[453]));
-    let wd5_0 = L::load(cpu, load(&a[707]));
+    let X6_00 = L::load(cpu, load(&a[630]));
+    let wd5_2 = L::load(cpu, load(&a[654]));
+    let X6_02 = L::load(cpu, load(&a[629]));
+    let wd5_0 = L::load(cpu, load(&a[883]));
     let wd6_t3 = (-wd5_0).madd(X6_02, wd5_2 * X6_00);
     let wd6_1 = wd6_t3 - wd6_t1;
-    store(&a[720], wd6_1.store());
-    let f6_1_t11 = L::load(cpu, load(&a[513]));
+    store(&a[896], wd6_1.store());
+    let f6_1_t11 = L::load(cpu, load(&a[689]));
     let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t11, wd6_1);
-    store(&a[721], f6_6_2.store());
+    store(&a[897], f6_6_2.store());
     let f6_7_t9 = wd6_t1 - wd6_t3;
-    store(&a[722], f6_7_t9.store());
-    let qdr7 = L::load(cpu, load(&a[497]));
-    let v7_0 = L::load(cpu, load(&a[514]));
+    store(&a[898], f6_7_t9.store());
+    let qdr7 = L::load(cpu, load(&a[673]));
+    let v7_0 = L::load(cpu, load(&a[690]));
     let wd7_t1 = qdr7 * v7_0;
-    let X7_00 = L::load(cpu, load(&a[429]));
-    let wd6_2 = L::load(cpu, load(&a[482]));
-    let X7_02 = L::load(cpu, load(&a[428]));
-    let wd6_0 = L::load(cpu, load(&a[708]));
+    let X7_00 = L::load(cpu, load(&a[605]));
+    let wd6_2 = L::load(cpu, load(&a[658]));
+    let X7_02 = L::load(cpu, load(&a[604]));
+    let wd6_0 = L::load(cpu, load(&a[884]));
     let wd7_t2 = (-wd6_0).madd(X7_02, wd6_2 * X7_00);
     let n2447 = wd6_1 * X7_02;
-    store(&a[723], n2447.store());
+    store(&a[899], n2447.store());
     let n2455 = wd6_1 * X7_00;
-    store(&a[724], n2455.store());
+    store(&a[900], n2455.store());
     let wd7_2 = qddr7 + f6_7_t9;
-    store(&a[725], wd7_2.store());
+    store(&a[901], wd7_2.store());
     let wd7_1 = wd7_t2 - wd7_t1;
-    store(&a[726], wd7_1.store());
-    let w7_0 = L::load(cpu, load(&a[517]));
+    store(&a[902], wd7_1.store());
+    let w7_0 = L::load(cpu, load(&a[693]));
     let e7_0 = v7_0 - w7_0;
-    store(&a[727], e7_0.store());
-    let f7_1_t3 = L::load(cpu, load(&a[525]));
+    store(&a[903], e7_0.store());
+    let f7_1_t3 = L::load(cpu, load(&a[701]));
     let f7_1_t13 = w7_0 * f7_1_t3;
-    store(&a[728], f7_1_t13.store());
-    let f7_1_t12 = L::load(cpu, load(&a[529]));
+    store(&a[904], f7_1_t13.store());
+    let f7_1_t12 = L::load(cpu, load(&a[705]));
     let n2507 = f7_1_t12 - f7_1_t13;
-    store(&a[729], n2507.store());
-    let f7_1_t1 = L::load(cpu, load(&a[523]));
-    let f7_1_t7 = L::load(cpu, load(&a[526]));
+    store(&a[905], n2507.store());
+    let f7_1_t1 = L::load(cpu, load(&a[699]));
+    let f7_1_t7 = L::load(cpu, load(&a[702]));
     let f7_1_t14 = f7_1_t1 * f7_1_t7;
-    let f7_1_t2 = L::load(cpu, load(&a[524]));
+    let f7_1_t2 = L::load(cpu, load(&a[700]));
     let f7_1_t15 = w7_0 * f7_1_t2;
-    store(&a[730], f7_1_t15.store());
+    store(&a[906], f7_1_t15.store());
     let f7_1_2 = f7_1_t14 - f7_1_t15;
-    store(&a[731], f7_1_2.store());
-    let w7_1 = L::load(cpu, load(&a[518]));
+    store(&a[907], f7_1_2.store());
+    let w7_1 = L::load(cpu, load(&a[694]));
     let f7_2_t1 = w7_1 * f7_1_t1;
-    store(&a[732], f7_2_t1.store());
+    store(&a[908], f7_2_t1.store());
     let f7_3_2 = wd7_2 + (f7_1_t14 + f7_1_t15);
-    store(&a[733], f7_3_2.store());
+    store(&a[909], f7_3_2.store());
     let f7_4_t5 = L::c(cpu, 2.0) * f7_1_t13;
-    store(&a[734], f7_4_t5.store());
+    store(&a[910], f7_4_t5.store());
     let f7_5_t3 = L::c(cpu, 2.0) * f7_1_t15;
-    store(&a[735], f7_5_t3.store());
+    store(&a[911], f7_5_t3.store());
     let n2599 = f7_1_t14 + f7_5_t3;
-    store(&a[736], n2599.store());
+    store(&a[912], n2599.store());
     let n2620 = f7_1_t14 - f7_2_t1;
-    store(&a[737], n2620.store());
-    let f7_1_t5 = L::load(cpu, load(&a[713]));
+    store(&a[913], n2620.store());
+    let f7_1_t5 = L::load(cpu, load(&a[889]));
     let f7_7_0 = w7_1.madd(f7_1_t5, f7_1_t5 * f7_1_t7);
-    store(&a[738], f7_7_0.store());
+    store(&a[914], f7_7_0.store());
     let f7_7_5 = f7_4_t5 + (wd7_t1 - wd7_t2);
-    store(&a[739], f7_7_5.store());
+    store(&a[915], f7_7_5.store());
     let n2744 = f7_2_t1 - f7_1_t14;
-    store(&a[740], n2744.store());
-    let w7_5 = L::load(cpu, load(&a[602]));
-    let f7_1_t8 = L::load(cpu, load(&a[604]));
+    store(&a[916], n2744.store());
+    let w7_5 = L::load(cpu, load(&a[778]));
+    let f7_1_t8 = L::load(cpu, load(&a[780]));
     let f7_10_0 = f7_1_t5.madd(f7_1_t8, w7_5 * f7_1_t5);
-    store(&a[741], f7_10_0.store());
-    let a7_1 = L::load(cpu, load(&a[179]));
+    store(&a[917], f7_10_0.store());
+    let a7_1 = L::load(cpu, load(&a[320]));
     let n2867 = a7_1 * f7_1_2;
-    store(&a[742], n2867.store());
-    let a7_7 = L::load(cpu, load(&a[185]));
+    store(&a[918], n2867.store());
+    let a7_7 = L::load(cpu, load(&a[326]));
     let n2905 = a7_7 * f7_7_5;
-    store(&a[743], n2905.store());
+    store(&a[919], n2905.store());
 }
 /// Task 17 `f_6^1,5,7,7^4..9`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
@@ -1631,41 +1632,41 @@ fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v6_2 = L::load(cpu, load(&a[426]));
+    let v6_2 = L::load(cpu, load(&a[602]));
     let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
-    store(&a[752], f6_1_t3.store());
-    let w6_2 = L::load(cpu, load(&a[427]));
+    store(&a[928], f6_1_t3.store());
+    let w6_2 = L::load(cpu, load(&a[603]));
     let n2089 = w6_2 * f6_1_t3;
-    store(&a[753], n2089.store());
-    let w6_3 = L::load(cpu, load(&a[588]));
+    store(&a[929], n2089.store());
+    let w6_3 = L::load(cpu, load(&a[764]));
     let f6_7_t3 = w6_3 * f6_1_t3;
-    store(&a[754], f6_7_t3.store());
-    let w7_1 = L::load(cpu, load(&a[518]));
-    let f7_1_t2 = L::load(cpu, load(&a[524]));
+    store(&a[930], f6_7_t3.store());
+    let w7_1 = L::load(cpu, load(&a[694]));
+    let f7_1_t2 = L::load(cpu, load(&a[700]));
     let f7_4_t1 = w7_1 * f7_1_t2;
-    let f7_1_t7 = L::load(cpu, load(&a[526]));
+    let f7_1_t7 = L::load(cpu, load(&a[702]));
     let f7_4_t3 = f7_1_t2 * f7_1_t7;
-    let f7_4_t2 = L::load(cpu, load(&a[530]));
+    let f7_4_t2 = L::load(cpu, load(&a[706]));
     let f7_4_t4 = L::c(cpu, 2.0) * f7_4_t2;
     let f7_4_2 = f7_4_t3 + (f7_4_t4 - f7_4_t1);
-    store(&a[755], f7_4_2.store());
-    let f7_1_t3 = L::load(cpu, load(&a[525]));
+    store(&a[931], f7_4_2.store());
+    let f7_1_t3 = L::load(cpu, load(&a[701]));
     let f7_5_t1 = f7_1_t3 * f7_1_t7;
-    store(&a[756], f7_5_t1.store());
-    let f7_5_t2 = L::load(cpu, load(&a[531]));
+    store(&a[932], f7_5_t1.store());
+    let f7_5_t2 = L::load(cpu, load(&a[707]));
     let f7_5_1 = f7_5_t2 - f7_4_t4;
-    store(&a[757], f7_5_1.store());
+    store(&a[933], f7_5_1.store());
     let f7_6_0 = L::c(cpu, 2.0).madd(f7_4_t1, -f7_5_t2);
-    store(&a[758], f7_6_0.store());
+    store(&a[934], f7_6_0.store());
     let f7_7_3 = f7_4_t3 - f7_4_t1 - f7_5_t2;
-    store(&a[759], f7_7_3.store());
+    store(&a[935], f7_7_3.store());
     let f7_8_4 = L::c(cpu, -2.0).madd(f7_4_t2, -f7_5_t2);
-    store(&a[760], f7_8_4.store());
-    let f7_1_t11 = L::load(cpu, load(&a[528]));
+    store(&a[936], f7_8_4.store());
+    let f7_1_t11 = L::load(cpu, load(&a[704]));
     let n2745 = f7_1_t11 - f7_5_t1;
-    store(&a[761], n2745.store());
+    store(&a[937], n2745.store());
     let f7_9_5 = f7_4_t3 - (f7_4_t1 + f7_4_t4);
-    store(&a[762], f7_9_5.store());
+    store(&a[938], f7_9_5.store());
 }
 /// Task 18 `f_6^1..2,4..5,7..10+F_6+…`: 43 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
@@ -1682,77 +1683,77 @@ fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v6_5 = L::load(cpu, load(&a[704]));
-    let w6_5 = L::load(cpu, load(&a[479]));
+    let v6_5 = L::load(cpu, load(&a[880]));
+    let w6_5 = L::load(cpu, load(&a[655]));
     let e6_5 = v6_5 - w6_5;
-    store(&a[768], e6_5.store());
+    store(&a[944], e6_5.store());
     let f6_1_t6 = L::c(cpu, 0.5) * v6_5;
-    store(&a[769], f6_1_t6.store());
-    let w6_t4 = L::load(cpu, load(&a[587]));
-    let w6_t3 = L::load(cpu, load(&a[586]));
+    store(&a[945], f6_1_t6.store());
+    let w6_t4 = L::load(cpu, load(&a[763]));
+    let w6_t3 = L::load(cpu, load(&a[762]));
     let f6_1_t8 = w6_t4 - w6_t3;
-    store(&a[770], f6_1_t8.store());
-    let w6_2 = L::load(cpu, load(&a[427]));
-    let f6_1_t2 = L::load(cpu, load(&a[511]));
+    store(&a[946], f6_1_t8.store());
+    let w6_2 = L::load(cpu, load(&a[603]));
+    let f6_1_t2 = L::load(cpu, load(&a[687]));
     let f6_1_t9 = w6_2 * f6_1_t2;
-    let w6_1 = L::load(cpu, load(&a[507]));
-    let f6_1_t3 = L::load(cpu, load(&a[752]));
+    let w6_1 = L::load(cpu, load(&a[683]));
+    let f6_1_t3 = L::load(cpu, load(&a[928]));
     let f6_1_t10 = w6_1 * f6_1_t3;
-    let w6_0 = L::load(cpu, load(&a[506]));
+    let w6_0 = L::load(cpu, load(&a[682]));
     let f6_1_t12 = w6_0 * f6_1_t3;
-    let f6_1_t11 = L::load(cpu, load(&a[513]));
+    let f6_1_t11 = L::load(cpu, load(&a[689]));
     let n2006 = f6_1_t11 - f6_1_t12;
-    store(&a[771], n2006.store());
-    let w5_4 = L::load(cpu, load(&a[472]));
+    store(&a[947], n2006.store());
+    let w5_4 = L::load(cpu, load(&a[648]));
     let f6_1_t15 = w5_4 * f6_1_t2;
-    store(&a[772], f6_1_t15.store());
+    store(&a[948], f6_1_t15.store());
     let f6_1_t16 = w6_1 * f6_1_t6;
-    store(&a[773], f6_1_t16.store());
+    store(&a[949], f6_1_t16.store());
     let f6_1_t17 = f6_1_t3 * f6_1_t8;
-    let w6_3 = L::load(cpu, load(&a[588]));
+    let w6_3 = L::load(cpu, load(&a[764]));
     let f6_1_t18 = w6_3 * f6_1_t2;
-    store(&a[774], f6_1_t18.store());
+    store(&a[950], f6_1_t18.store());
     let f6_1_1 = f6_1_t11 + f6_1_t12;
-    store(&a[775], f6_1_1.store());
-    let wd6_0 = L::load(cpu, load(&a[708]));
+    store(&a[951], f6_1_1.store());
+    let wd6_0 = L::load(cpu, load(&a[884]));
     let f6_1_0 = wd6_0 + (f6_1_t10 - f6_1_t9);
-    store(&a[776], f6_1_0.store());
-    let e6_1 = L::load(cpu, load(&a[509]));
+    store(&a[952], f6_1_0.store());
+    let e6_1 = L::load(cpu, load(&a[685]));
     let adot6_1_t1 = e6_1 * f6_1_1;
-    store(&a[777], adot6_1_t1.store());
+    store(&a[953], adot6_1_t1.store());
     let f6_3_0 = f6_1_t9 + f6_1_t10;
-    store(&a[778], f6_3_0.store());
+    store(&a[954], f6_3_0.store());
     let f6_4_t5 = L::c(cpu, 2.0) * f6_1_t12;
-    store(&a[779], f6_4_t5.store());
+    store(&a[955], f6_4_t5.store());
     let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t10, wd6_0);
-    store(&a[780], f6_4_1.store());
-    let f6_1_t7 = L::load(cpu, load(&a[512]));
+    store(&a[956], f6_4_1.store());
+    let f6_1_t7 = L::load(cpu, load(&a[688]));
     let f6_5_t1 = f6_1_t3 * f6_1_t7;
     let f6_5_t4 = L::c(cpu, 2.0) * f6_1_t9;
     let f6_5_2 = wd6_0 + (f6_5_t1 + (f6_1_t10 - f6_5_t4));
-    store(&a[781], f6_5_2.store());
+    store(&a[957], f6_5_2.store());
     let f6_7_t2 = f6_1_t2 * f6_1_t8;
-    store(&a[782], f6_7_t2.store());
-    let f6_1_t1 = L::load(cpu, load(&a[510]));
-    let f6_7_t6 = L::load(cpu, load(&a[595]));
+    store(&a[958], f6_7_t2.store());
+    let f6_1_t1 = L::load(cpu, load(&a[686]));
+    let f6_7_t6 = L::load(cpu, load(&a[771]));
     let f6_7_t7 = w6_5.madd(f6_1_t1, f6_1_t17) + f6_7_t6;
     let f6_7_t8 = L::c(cpu, 2.0) * (w6_0 * f6_1_t6);
     let n2181 = f6_7_t7 - f6_7_t8;
-    store(&a[783], n2181.store());
+    store(&a[959], n2181.store());
     let f6_8_5 = wd6_0 + (f6_1_t10 - f6_5_t1);
-    store(&a[784], f6_8_5.store());
+    store(&a[960], f6_8_5.store());
     let n2293 = f6_7_t8 - f6_7_t7;
-    store(&a[785], n2293.store());
+    store(&a[961], n2293.store());
     let f6_9_4 = f6_5_t4 - wd6_0;
-    store(&a[786], f6_9_4.store());
-    let f6_7_t3 = L::load(cpu, load(&a[754]));
+    store(&a[962], f6_9_4.store());
+    let f6_7_t3 = L::load(cpu, load(&a[930]));
     let n2350 = f6_7_t3 + (f6_1_t17 + f6_7_t6 - f6_7_t8);
-    store(&a[787], n2350.store());
-    let a6_2 = L::load(cpu, load(&a[170]));
-    let a6_1 = L::load(cpu, load(&a[169]));
-    let a6_3 = L::load(cpu, load(&a[171]));
+    store(&a[963], n2350.store());
+    let a6_2 = L::load(cpu, load(&a[305]));
+    let a6_1 = L::load(cpu, load(&a[304]));
+    let a6_3 = L::load(cpu, load(&a[306]));
     let n2958 = a6_3.madd(f6_3_0, (-a6_2).madd(f6_3_0, a6_1 * f6_1_0));
-    store(&a[788], n2958.store());
+    store(&a[964], n2958.store());
 }
 /// Task 19 `f_3^9,6^2,4,7,9..10+wd_4..6`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
@@ -1769,65 +1770,65 @@ fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd3_t1 = L::load(cpu, load(&a[464]));
-    let wd3_t6 = L::load(cpu, load(&a[358]));
+    let wd3_t1 = L::load(cpu, load(&a[640]));
+    let wd3_t6 = L::load(cpu, load(&a[534]));
     let f3_9_t1 = wd3_t1 - wd3_t6;
-    store(&a[800], f3_9_t1.store());
-    let n912 = L::load(cpu, load(&a[364]));
-    let X4_00 = L::load(cpu, load(&a[305]));
-    let wd3_3 = L::load(cpu, load(&a[465]));
-    let X4_02 = L::load(cpu, load(&a[304]));
-    let X2_00 = L::load(cpu, load(&a[273]));
+    store(&a[976], f3_9_t1.store());
+    let n912 = L::load(cpu, load(&a[540]));
+    let X4_00 = L::load(cpu, load(&a[481]));
+    let wd3_3 = L::load(cpu, load(&a[641]));
+    let X4_02 = L::load(cpu, load(&a[480]));
+    let X2_00 = L::load(cpu, load(&a[449]));
     let wd4_t4 = L::c(cpu, 9.81)
         .madd(X2_00 * X4_02, (-L::c(cpu, 0.0825)).madd(n912, wd3_3 * X4_00));
-    store(&a[801], wd4_t4.store());
-    let wd4_t5 = L::load(cpu, load(&a[366]));
+    store(&a[977], wd4_t4.store());
+    let wd4_t5 = L::load(cpu, load(&a[542]));
     let wd4_5 = f3_9_t1 - wd4_t5;
-    store(&a[802], wd4_5.store());
-    let wd4_t2 = L::load(cpu, load(&a[576]));
+    store(&a[978], wd4_5.store());
+    let wd4_t2 = L::load(cpu, load(&a[752]));
     let wd4_3 = wd4_t4 - wd4_t2;
-    store(&a[803], wd4_3.store());
-    let v5_4 = L::load(cpu, load(&a[471]));
-    let qdr5 = L::load(cpu, load(&a[402]));
-    let sin_q5 = L::load(cpu, load(&a[336]));
-    let X5_00 = L::load(cpu, load(&a[337]));
-    let wd5_t7 = L::load(cpu, load(&a[370]));
-    let n1479 = L::load(cpu, load(&a[475]));
+    store(&a[979], wd4_3.store());
+    let v5_4 = L::load(cpu, load(&a[647]));
+    let qdr5 = L::load(cpu, load(&a[578]));
+    let sin_q5 = L::load(cpu, load(&a[512]));
+    let X5_00 = L::load(cpu, load(&a[513]));
+    let wd5_t7 = L::load(cpu, load(&a[546]));
+    let n1479 = L::load(cpu, load(&a[651]));
     let wd5_3 = qdr5
         .madd(
             v5_4,
             (-wd4_5)
                 .madd(sin_q5, wd4_3.madd(X5_00, (-L::c(cpu, 0.384)).madd(wd5_t7, n1479))),
         );
-    store(&a[804], wd5_3.store());
-    let n1458 = L::load(cpu, load(&a[452]));
-    let n1494 = L::load(cpu, load(&a[476]));
+    store(&a[980], wd5_3.store());
+    let n1458 = L::load(cpu, load(&a[628]));
+    let n1494 = L::load(cpu, load(&a[652]));
     let wd5_4 = qdr5.madd(n1458, (-wd4_5).madd(X5_00, (-wd4_3).madd(sin_q5, n1494)));
-    store(&a[805], wd5_4.store());
-    let n1951 = L::load(cpu, load(&a[590]));
-    let qdr6 = L::load(cpu, load(&a[403]));
-    let X6_02 = L::load(cpu, load(&a[453]));
-    let n1970 = L::load(cpu, load(&a[481]));
+    store(&a[981], wd5_4.store());
+    let n1951 = L::load(cpu, load(&a[766]));
+    let qdr6 = L::load(cpu, load(&a[579]));
+    let X6_02 = L::load(cpu, load(&a[629]));
+    let n1970 = L::load(cpu, load(&a[657]));
     let wd6_4 = qdr6.madd(n1951, (-wd5_3).madd(X6_02, n1970));
-    store(&a[806], wd6_4.store());
-    let wd6_1 = L::load(cpu, load(&a[720]));
-    let n2006 = L::load(cpu, load(&a[771]));
+    store(&a[982], wd6_4.store());
+    let wd6_1 = L::load(cpu, load(&a[896]));
+    let n2006 = L::load(cpu, load(&a[947]));
     let f6_2_1 = wd6_1 + n2006;
-    store(&a[807], f6_2_1.store());
-    let f6_4_t5 = L::load(cpu, load(&a[779]));
+    store(&a[983], f6_2_1.store());
+    let f6_4_t5 = L::load(cpu, load(&a[955]));
     let f6_4_0 = wd6_1 - f6_4_t5;
-    store(&a[808], f6_4_0.store());
-    let w5_4 = L::load(cpu, load(&a[472]));
-    let f6_1_t1 = L::load(cpu, load(&a[510]));
+    store(&a[984], f6_4_0.store());
+    let w5_4 = L::load(cpu, load(&a[648]));
+    let f6_1_t1 = L::load(cpu, load(&a[686]));
     let f6_7_t1 = w5_4 * f6_1_t1;
-    store(&a[809], f6_7_t1.store());
-    let f6_7_t3 = L::load(cpu, load(&a[754]));
-    let n2293 = L::load(cpu, load(&a[785]));
+    store(&a[985], f6_7_t1.store());
+    let f6_7_t3 = L::load(cpu, load(&a[930]));
+    let n2293 = L::load(cpu, load(&a[961]));
     let f6_9_0 = n2293 - f6_7_t1 - f6_7_t3 - wd6_4;
-    store(&a[810], f6_9_0.store());
-    let n2350 = L::load(cpu, load(&a[787]));
+    store(&a[986], f6_9_0.store());
+    let n2350 = L::load(cpu, load(&a[963]));
     let f6_10_4 = wd6_4 + n2350;
-    store(&a[811], f6_10_4.store());
+    store(&a[987], f6_10_4.store());
 }
 /// Task 20 `f_3^1..4,6..10+adot_3^7..9+F_3+…`: 116 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
@@ -1844,92 +1845,92 @@ fn task_20_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd3_t6 = L::load(cpu, load(&a[358]));
-    let wd3_t1 = L::load(cpu, load(&a[464]));
+    let wd3_t6 = L::load(cpu, load(&a[534]));
+    let wd3_t1 = L::load(cpu, load(&a[640]));
     let wd3_4 = wd3_t6 - wd3_t1;
-    let v3_3 = L::load(cpu, load(&a[432]));
-    let w3_3 = L::load(cpu, load(&a[406]));
+    let v3_3 = L::load(cpu, load(&a[608]));
+    let w3_3 = L::load(cpu, load(&a[582]));
     let e3_3 = v3_3 - w3_3;
-    store(&a[816], e3_3.store());
-    let v3_4 = L::load(cpu, load(&a[433]));
-    let w3_4 = L::load(cpu, load(&a[434]));
+    store(&a[992], e3_3.store());
+    let v3_4 = L::load(cpu, load(&a[609]));
+    let w3_4 = L::load(cpu, load(&a[610]));
     let e3_4 = v3_4 - w3_4;
-    store(&a[817], e3_4.store());
-    let f3_1_t3 = L::load(cpu, load(&a[547]));
-    let f3_1_t6 = L::load(cpu, load(&a[548]));
+    store(&a[993], e3_4.store());
+    let f3_1_t3 = L::load(cpu, load(&a[723]));
+    let f3_1_t6 = L::load(cpu, load(&a[724]));
     let f3_1_t11 = f3_1_t3 * f3_1_t6;
     let f3_1_t14 = w3_4 * f3_1_t3;
-    let w3_0 = L::load(cpu, load(&a[404]));
+    let w3_0 = L::load(cpu, load(&a[580]));
     let f3_1_t17 = w3_0 * f3_1_t3;
-    let f3_1_t10 = L::load(cpu, load(&a[549]));
+    let f3_1_t10 = L::load(cpu, load(&a[725]));
     let f3_1_1 = f3_1_t10 + f3_1_t17;
-    store(&a[818], f3_1_1.store());
-    let wd3_1 = L::load(cpu, load(&a[361]));
+    store(&a[994], f3_1_1.store());
+    let wd3_1 = L::load(cpu, load(&a[537]));
     let f3_2_1 = wd3_1 + (f3_1_t10 + f3_1_t11);
-    store(&a[819], f3_2_1.store());
+    store(&a[995], f3_2_1.store());
     let f3_3_1 = f3_1_t11 - f3_1_t10;
-    store(&a[820], f3_3_1.store());
+    store(&a[996], f3_3_1.store());
     let f3_4_0 = wd3_1 + (f3_1_t11 - f3_1_t17);
-    store(&a[821], f3_4_0.store());
+    store(&a[997], f3_4_0.store());
     let f3_6_t3 = L::c(cpu, 2.0) * f3_1_t10;
     let f3_6_2 = wd3_1 + (f3_1_t17 + (f3_1_t11 + f3_6_t3));
-    store(&a[822], f3_6_2.store());
-    let f3_1_t4 = L::load(cpu, load(&a[435]));
-    let w3_2 = L::load(cpu, load(&a[333]));
+    store(&a[998], f3_6_2.store());
+    let f3_1_t4 = L::load(cpu, load(&a[611]));
+    let w3_2 = L::load(cpu, load(&a[509]));
     let f3_7_t3 = L::c(cpu, 2.0) * (w3_2 * f3_1_t4);
     let f3_7_2 = wd3_4 + f3_7_t3;
-    store(&a[823], f3_7_2.store());
-    let f3_7_4 = L::load(cpu, load(&a[563]));
-    let f3_7_3 = L::load(cpu, load(&a[561]));
-    let e3_2 = L::load(cpu, load(&a[546]));
-    let f3_7_1 = L::load(cpu, load(&a[562]));
-    let e3_1 = L::load(cpu, load(&a[545]));
-    let p3_7 = L::load(cpu, load(&a[75]));
+    store(&a[999], f3_7_2.store());
+    let f3_7_4 = L::load(cpu, load(&a[739]));
+    let f3_7_3 = L::load(cpu, load(&a[737]));
+    let e3_2 = L::load(cpu, load(&a[722]));
+    let f3_7_1 = L::load(cpu, load(&a[738]));
+    let e3_1 = L::load(cpu, load(&a[721]));
+    let p3_7 = L::load(cpu, load(&a[152]));
     let adot3_7 = -(p3_7
         * (e3_4.madd(f3_7_4, e3_3.madd(f3_7_3, e3_2.madd(f3_7_2, e3_1 * f3_7_1)))));
-    store(&a[222], adot3_7.store());
-    let f3_1_t7 = L::load(cpu, load(&a[437]));
+    store(&a[375], adot3_7.store());
+    let f3_1_t7 = L::load(cpu, load(&a[613]));
     let f3_8_t1 = f3_1_t3 * f3_1_t7;
     let f3_9_2 = f3_1_t4.madd(f3_1_t6, w3_0 * f3_1_t4);
-    let f3_1_t5 = L::load(cpu, load(&a[436]));
+    let f3_1_t5 = L::load(cpu, load(&a[612]));
     let f3_8_t2 = L::c(cpu, 2.0) * (w3_2 * f3_1_t5);
-    let wd3_3 = L::load(cpu, load(&a[465]));
+    let wd3_3 = L::load(cpu, load(&a[641]));
     let f3_8_2 = f3_8_t2 - f3_1_t14 - f3_8_t1 - wd3_3;
-    let f3_8_4 = L::load(cpu, load(&a[564]));
-    let f3_8_3 = L::load(cpu, load(&a[566]));
-    let f3_8_0 = L::load(cpu, load(&a[565]));
-    let e3_0 = L::load(cpu, load(&a[544]));
-    let p3_8 = L::load(cpu, load(&a[76]));
+    let f3_8_4 = L::load(cpu, load(&a[740]));
+    let f3_8_3 = L::load(cpu, load(&a[742]));
+    let f3_8_0 = L::load(cpu, load(&a[741]));
+    let e3_0 = L::load(cpu, load(&a[720]));
+    let p3_8 = L::load(cpu, load(&a[153]));
     let adot3_8 = -(p3_8
         * (e3_4
             .madd(
                 f3_8_4,
                 e3_3.madd(f3_8_3, e3_2.madd(f3_8_2, (-e3_1).madd(f3_9_2, e3_0 * f3_8_0))),
             )));
-    store(&a[223], adot3_8.store());
-    let f3_9_t1 = L::load(cpu, load(&a[800]));
+    store(&a[376], adot3_8.store());
+    let f3_9_t1 = L::load(cpu, load(&a[976]));
     let f3_9_0 = f3_9_t1 - f3_7_t3;
     let f3_9_1 = wd3_3 + (f3_8_t1 + (f3_1_t14 - f3_8_t2));
     let f3_9_3 = wd3_1 + f3_6_t3;
-    let f3_9_4 = L::load(cpu, load(&a[567]));
-    let p3_9 = L::load(cpu, load(&a[77]));
+    let f3_9_4 = L::load(cpu, load(&a[743]));
+    let p3_9 = L::load(cpu, load(&a[154]));
     let adot3_9 = -(p3_9
         * (e3_4
             .madd(
                 f3_9_4,
                 e3_3.madd(f3_9_3, e3_2.madd(f3_9_2, e3_1.madd(f3_9_1, e3_0 * f3_9_0))),
             )));
-    store(&a[224], adot3_9.store());
+    store(&a[377], adot3_9.store());
     let f3_10_3 = wd3_3 - f3_8_t2;
-    store(&a[824], f3_10_3.store());
-    let a3_8 = L::load(cpu, load(&a[146]));
-    let f3_6_0 = L::load(cpu, load(&a[558]));
-    let a3_6 = L::load(cpu, load(&a[144]));
-    let f3_5_0 = L::load(cpu, load(&a[557]));
-    let a3_5 = L::load(cpu, load(&a[143]));
-    let a3_4 = L::load(cpu, load(&a[142]));
-    let n3298 = L::load(cpu, load(&a[568]));
-    let a3_9 = L::load(cpu, load(&a[147]));
+    store(&a[1000], f3_10_3.store());
+    let a3_8 = L::load(cpu, load(&a[263]));
+    let f3_6_0 = L::load(cpu, load(&a[734]));
+    let a3_6 = L::load(cpu, load(&a[261]));
+    let f3_5_0 = L::load(cpu, load(&a[733]));
+    let a3_5 = L::load(cpu, load(&a[260]));
+    let a3_4 = L::load(cpu, load(&a[259]));
+    let n3298 = L::load(cpu, load(&a[744]));
+    let a3_9 = L::load(cpu, load(&a[264]));
     let n3345 = a3_9
         .madd(
             f3_9_0,
@@ -1939,14 +1940,14 @@ fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     a3_6.madd(f3_6_0, a3_5.madd(f3_5_0, a3_4.madd(f3_4_0, n3298))),
                 ),
         );
-    store(&a[825], n3345.store());
-    let a3_7 = L::load(cpu, load(&a[145]));
-    let f3_6_1 = L::load(cpu, load(&a[559]));
-    let f3_5_1 = L::load(cpu, load(&a[556]));
-    let f3_4_1 = L::load(cpu, load(&a[555]));
-    let a3_3 = L::load(cpu, load(&a[141]));
-    let a3_2 = L::load(cpu, load(&a[140]));
-    let a3_1 = L::load(cpu, load(&a[139]));
+    store(&a[1001], n3345.store());
+    let a3_7 = L::load(cpu, load(&a[262]));
+    let f3_6_1 = L::load(cpu, load(&a[735]));
+    let f3_5_1 = L::load(cpu, load(&a[732]));
+    let f3_4_1 = L::load(cpu, load(&a[731]));
+    let a3_3 = L::load(cpu, load(&a[258]));
+    let a3_2 = L::load(cpu, load(&a[257]));
+    let a3_1 = L::load(cpu, load(&a[256]));
     let n3346 = a3_9
         .madd(
             f3_9_1,
@@ -1972,10 +1973,10 @@ fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[826], n3346.store());
-    let n3312 = L::load(cpu, load(&a[569]));
-    let f3_10_2 = L::load(cpu, load(&a[438]));
-    let a3_10 = L::load(cpu, load(&a[148]));
+    store(&a[1002], n3346.store());
+    let n3312 = L::load(cpu, load(&a[745]));
+    let f3_10_2 = L::load(cpu, load(&a[614]));
+    let a3_10 = L::load(cpu, load(&a[265]));
     let n3355 = a3_10
         .madd(
             f3_10_2,
@@ -1985,11 +1986,11 @@ fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     a3_8.madd(f3_8_2, a3_7.madd(f3_7_2, a3_6.madd(f3_6_2, n3312))),
                 ),
         );
-    store(&a[827], n3355.store());
+    store(&a[1003], n3355.store());
     let n3356 = a3_10.madd(f3_10_3, a3_9.madd(f3_9_3, a3_8.madd(f3_8_3, a3_7 * f3_7_3)));
-    store(&a[828], n3356.store());
+    store(&a[1004], n3356.store());
     let n3357 = a3_10.madd(f3_7_2, a3_9.madd(f3_9_4, a3_8.madd(f3_8_4, a3_7 * f3_7_4)));
-    store(&a[829], n3357.store());
+    store(&a[1005], n3357.store());
 }
 /// Task 21 `adot_3^1..4,6,10`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
@@ -2006,46 +2007,46 @@ fn task_21_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let e3_2 = L::load(cpu, load(&a[546]));
-    let f3_2_2 = L::load(cpu, load(&a[550]));
+    let e3_2 = L::load(cpu, load(&a[722]));
+    let f3_2_2 = L::load(cpu, load(&a[726]));
     let adot3_1_t1 = e3_2 * f3_2_2;
-    let f3_1_1 = L::load(cpu, load(&a[818]));
-    let e3_1 = L::load(cpu, load(&a[545]));
-    let n594 = L::load(cpu, load(&a[551]));
-    let p3_1 = L::load(cpu, load(&a[69]));
+    let f3_1_1 = L::load(cpu, load(&a[994]));
+    let e3_1 = L::load(cpu, load(&a[721]));
+    let n594 = L::load(cpu, load(&a[727]));
+    let p3_1 = L::load(cpu, load(&a[146]));
     let adot3_1 = -(p3_1 * (e3_1.madd(f3_1_1, n594) - adot3_1_t1));
-    store(&a[216], adot3_1.store());
-    let e3_0 = L::load(cpu, load(&a[544]));
-    let f3_3_0 = L::load(cpu, load(&a[552]));
+    store(&a[369], adot3_1.store());
+    let e3_0 = L::load(cpu, load(&a[720]));
+    let f3_3_0 = L::load(cpu, load(&a[728]));
     let adot3_2_t1 = e3_0 * f3_3_0;
-    let f3_2_1 = L::load(cpu, load(&a[819]));
-    let p3_2 = L::load(cpu, load(&a[70]));
+    let f3_2_1 = L::load(cpu, load(&a[995]));
+    let p3_2 = L::load(cpu, load(&a[147]));
     let adot3_2 = -(p3_2 * (adot3_1_t1 + (e3_1.madd(f3_2_1, -adot3_2_t1))));
-    store(&a[217], adot3_2.store());
-    let f3_3_2 = L::load(cpu, load(&a[553]));
-    let f3_3_1 = L::load(cpu, load(&a[820]));
-    let p3_3 = L::load(cpu, load(&a[71]));
+    store(&a[370], adot3_2.store());
+    let f3_3_2 = L::load(cpu, load(&a[729]));
+    let f3_3_1 = L::load(cpu, load(&a[996]));
+    let p3_3 = L::load(cpu, load(&a[148]));
     let adot3_3 = -(p3_3 * (e3_2.madd(f3_3_2, e3_1.madd(f3_3_1, adot3_2_t1))));
-    store(&a[218], adot3_3.store());
-    let f3_4_2 = L::load(cpu, load(&a[554]));
-    let f3_4_1 = L::load(cpu, load(&a[555]));
-    let f3_4_0 = L::load(cpu, load(&a[821]));
-    let p3_4 = L::load(cpu, load(&a[72]));
+    store(&a[371], adot3_3.store());
+    let f3_4_2 = L::load(cpu, load(&a[730]));
+    let f3_4_1 = L::load(cpu, load(&a[731]));
+    let f3_4_0 = L::load(cpu, load(&a[997]));
+    let p3_4 = L::load(cpu, load(&a[149]));
     let adot3_4 = -(p3_4 * (e3_2.madd(f3_4_2, e3_1.madd(f3_4_1, e3_0 * f3_4_0))));
-    store(&a[219], adot3_4.store());
-    let f3_6_2 = L::load(cpu, load(&a[822]));
-    let n679 = L::load(cpu, load(&a[560]));
-    let p3_6 = L::load(cpu, load(&a[74]));
+    store(&a[372], adot3_4.store());
+    let f3_6_2 = L::load(cpu, load(&a[998]));
+    let n679 = L::load(cpu, load(&a[736]));
+    let p3_6 = L::load(cpu, load(&a[151]));
     let adot3_6 = -(p3_6 * (e3_2.madd(f3_6_2, n679)));
-    store(&a[221], adot3_6.store());
-    let f3_7_2 = L::load(cpu, load(&a[823]));
-    let e3_4 = L::load(cpu, load(&a[817]));
-    let f3_10_3 = L::load(cpu, load(&a[824]));
-    let e3_3 = L::load(cpu, load(&a[816]));
-    let f3_10_2 = L::load(cpu, load(&a[438]));
-    let p3_10 = L::load(cpu, load(&a[78]));
+    store(&a[374], adot3_6.store());
+    let f3_7_2 = L::load(cpu, load(&a[999]));
+    let e3_4 = L::load(cpu, load(&a[993]));
+    let f3_10_3 = L::load(cpu, load(&a[1000]));
+    let e3_3 = L::load(cpu, load(&a[992]));
+    let f3_10_2 = L::load(cpu, load(&a[614]));
+    let p3_10 = L::load(cpu, load(&a[155]));
     let adot3_10 = -(p3_10 * (e3_4.madd(f3_7_2, e3_3.madd(f3_10_3, e3_2 * f3_10_2))));
-    store(&a[225], adot3_10.store());
+    store(&a[378], adot3_10.store());
 }
 /// Task 22 `f_4^3..10+…`: 73 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
@@ -2062,109 +2063,109 @@ fn task_22_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_1 = L::load(cpu, load(&a[439]));
-    let w4_1 = L::load(cpu, load(&a[408]));
+    let v4_1 = L::load(cpu, load(&a[615]));
+    let w4_1 = L::load(cpu, load(&a[584]));
     let e4_1 = v4_1 - w4_1;
-    store(&a[832], e4_1.store());
-    let wd4_2 = L::load(cpu, load(&a[367]));
-    let n970 = L::load(cpu, load(&a[621]));
+    store(&a[1008], e4_1.store());
+    let wd4_2 = L::load(cpu, load(&a[543]));
+    let n970 = L::load(cpu, load(&a[797]));
     let f4_3_2 = wd4_2 + n970;
-    store(&a[833], f4_3_2.store());
-    let f4_1_t1 = L::load(cpu, load(&a[611]));
-    let f4_1_t7 = L::load(cpu, load(&a[412]));
+    store(&a[1009], f4_3_2.store());
+    let f4_1_t1 = L::load(cpu, load(&a[787]));
+    let f4_1_t7 = L::load(cpu, load(&a[588]));
     let f4_4_t3 = f4_1_t1 * f4_1_t7;
-    let f4_1_t15 = L::load(cpu, load(&a[618]));
+    let f4_1_t15 = L::load(cpu, load(&a[794]));
     let f4_4_t6 = L::c(cpu, 2.0) * f4_1_t15;
-    store(&a[834], f4_4_t6.store());
-    let wd4_1 = L::load(cpu, load(&a[467]));
-    let f4_1_t14 = L::load(cpu, load(&a[617]));
+    store(&a[1010], f4_4_t6.store());
+    let wd4_1 = L::load(cpu, load(&a[643]));
+    let f4_1_t14 = L::load(cpu, load(&a[793]));
     let f4_4_0 = wd4_1 + (f4_4_t3 + (f4_1_t14 - f4_4_t6));
-    store(&a[835], f4_4_0.store());
-    let f4_1_t17 = L::load(cpu, load(&a[620]));
+    store(&a[1011], f4_4_0.store());
+    let f4_1_t17 = L::load(cpu, load(&a[796]));
     let f4_5_t3 = L::c(cpu, 2.0) * f4_1_t17;
-    let f4_1_t16 = L::load(cpu, load(&a[619]));
-    let f4_2_t1 = L::load(cpu, load(&a[631]));
+    let f4_1_t16 = L::load(cpu, load(&a[795]));
+    let f4_2_t1 = L::load(cpu, load(&a[807]));
     let f4_5_0 = wd4_2 + (f4_2_t1 + (f4_1_t16 + f4_5_t3));
-    store(&a[836], f4_5_0.store());
+    store(&a[1012], f4_5_0.store());
     let f4_6_1 = wd4_2 + (f4_1_t16 - f4_2_t1);
-    store(&a[837], f4_6_1.store());
+    store(&a[1013], f4_6_1.store());
     let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t14, wd4_1);
-    store(&a[838], f4_6_2.store());
-    let f4_1_t2 = L::load(cpu, load(&a[612]));
-    let f4_1_t10 = L::load(cpu, load(&a[414]));
+    store(&a[1014], f4_6_2.store());
+    let f4_1_t2 = L::load(cpu, load(&a[788]));
+    let f4_1_t10 = L::load(cpu, load(&a[590]));
     let f4_7_t6 = f4_1_t2 * f4_1_t10;
-    let w4_3 = L::load(cpu, load(&a[409]));
-    let f4_1_t3 = L::load(cpu, load(&a[613]));
+    let w4_3 = L::load(cpu, load(&a[585]));
+    let f4_1_t3 = L::load(cpu, load(&a[789]));
     let f4_7_t7 = w4_3 * f4_1_t3;
-    store(&a[839], f4_7_t7.store());
-    let f4_1_t25 = L::load(cpu, load(&a[626]));
+    store(&a[1015], f4_7_t7.store());
+    let f4_1_t25 = L::load(cpu, load(&a[802]));
     let f4_7_t8 = L::c(cpu, 2.0) * f4_1_t25;
-    store(&a[840], f4_7_t8.store());
-    let n992 = L::load(cpu, load(&a[627]));
+    store(&a[1016], f4_7_t8.store());
+    let n992 = L::load(cpu, load(&a[803]));
     let f4_7_t9 = L::c(cpu, 2.0) * n992;
-    store(&a[841], f4_7_t9.store());
-    let f3_9_t1 = L::load(cpu, load(&a[800]));
-    let wd4_t5 = L::load(cpu, load(&a[366]));
-    let f4_1_t24 = L::load(cpu, load(&a[625]));
+    store(&a[1017], f4_7_t9.store());
+    let f3_9_t1 = L::load(cpu, load(&a[976]));
+    let wd4_t5 = L::load(cpu, load(&a[542]));
+    let f4_1_t24 = L::load(cpu, load(&a[801]));
     let f4_7_1 = wd4_t5 - f3_9_t1 - (f4_7_t6 + (f4_1_t24 + f4_7_t8 + f4_7_t9));
-    store(&a[842], f4_7_1.store());
+    store(&a[1018], f4_7_1.store());
     let f4_7_4 = wd4_2 + f4_5_t3;
-    store(&a[843], f4_7_4.store());
-    let f4_1_t18 = L::load(cpu, load(&a[622]));
-    let f4_1_t19 = L::load(cpu, load(&a[623]));
+    store(&a[1019], f4_7_4.store());
+    let f4_1_t18 = L::load(cpu, load(&a[798]));
+    let f4_1_t19 = L::load(cpu, load(&a[799]));
     let f4_8_t2 = L::c(cpu, 2.0).madd(f4_1_t19, f4_1_t18);
-    let f4_8_t1 = L::load(cpu, load(&a[645]));
-    let f4_1_t20 = L::load(cpu, load(&a[624]));
+    let f4_8_t1 = L::load(cpu, load(&a[821]));
+    let f4_1_t20 = L::load(cpu, load(&a[800]));
     let n1220 = f4_8_t1 + (f4_1_t20 + f4_8_t2);
-    store(&a[844], n1220.store());
+    store(&a[1020], n1220.store());
     let n1223 = f4_2_t1 - f4_1_t16;
-    store(&a[845], n1223.store());
-    let wd4_5 = L::load(cpu, load(&a[802]));
-    let f4_1_t4 = L::load(cpu, load(&a[614]));
+    store(&a[1021], n1223.store());
+    let wd4_5 = L::load(cpu, load(&a[978]));
+    let f4_1_t4 = L::load(cpu, load(&a[790]));
     let f4_8_0 = wd4_5
         + ((-w4_1).madd(f4_1_t4, f4_7_t6 + (f4_7_t9 + (f4_1_t24 + f4_1_t25))));
-    store(&a[846], f4_8_0.store());
-    let e4_0 = L::load(cpu, load(&a[608]));
-    let f4_8_1 = L::load(cpu, load(&a[646]));
+    store(&a[1022], f4_8_0.store());
+    let e4_0 = L::load(cpu, load(&a[784]));
+    let f4_8_1 = L::load(cpu, load(&a[822]));
     let n1233 = e4_1.madd(f4_8_1, e4_0 * f4_8_0);
-    store(&a[847], n1233.store());
+    store(&a[1023], n1233.store());
     let f4_9_t2 = L::c(cpu, 2.0) * f4_1_t20;
-    let n1281 = L::load(cpu, load(&a[651]));
-    let wd4_4 = L::load(cpu, load(&a[468]));
+    let n1281 = L::load(cpu, load(&a[827]));
+    let wd4_4 = L::load(cpu, load(&a[644]));
     let f4_9_0 = f4_1_t4.madd(f4_1_t7, n1281 - f4_7_t7) - wd4_4;
-    store(&a[848], f4_9_0.store());
-    let wd4_3 = L::load(cpu, load(&a[803]));
-    let f4_1_t5 = L::load(cpu, load(&a[447]));
-    let w4_2 = L::load(cpu, load(&a[410]));
+    store(&a[1024], f4_9_0.store());
+    let wd4_3 = L::load(cpu, load(&a[979]));
+    let f4_1_t5 = L::load(cpu, load(&a[623]));
+    let w4_2 = L::load(cpu, load(&a[586]));
     let f4_9_1 = wd4_3
         + ((-w4_2).madd(f4_1_t5, f4_8_t1 + (f4_1_t18 + f4_1_t19 + f4_9_t2)));
-    store(&a[849], f4_9_1.store());
+    store(&a[1025], f4_9_1.store());
     let f4_9_3 = wd4_1 + (f4_1_t14 - f4_4_t3);
-    store(&a[850], f4_9_3.store());
+    store(&a[1026], f4_9_3.store());
     let n1297 = e4_0 * f4_9_0;
-    store(&a[851], n1297.store());
-    let n1312 = L::load(cpu, load(&a[448]));
-    let f4_1_t9 = L::load(cpu, load(&a[616]));
+    store(&a[1027], n1297.store());
+    let n1312 = L::load(cpu, load(&a[624]));
+    let f4_1_t9 = L::load(cpu, load(&a[792]));
     let f4_10_0 = f4_1_t5.madd(f4_1_t9, n1312);
-    store(&a[852], f4_10_0.store());
-    let f4_1_t6 = L::load(cpu, load(&a[615]));
+    store(&a[1028], f4_10_0.store());
+    let f4_1_t6 = L::load(cpu, load(&a[791]));
     let f4_10_1 = f4_1_t6.madd(f4_1_t10, w4_3 * f4_1_t6);
-    store(&a[853], f4_10_1.store());
+    store(&a[1029], f4_10_1.store());
     let f4_10_3 = wd4_3 + (f4_8_t1 + (f4_8_t2 + f4_9_t2));
-    store(&a[854], f4_10_3.store());
-    let n1343 = L::load(cpu, load(&a[653]));
+    store(&a[1030], f4_10_3.store());
+    let n1343 = L::load(cpu, load(&a[829]));
     let f4_10_4 = wd4_4 + (f4_7_t7 + n1343);
-    store(&a[855], f4_10_4.store());
+    store(&a[1031], f4_10_4.store());
     let n1351 = e4_1.madd(f4_10_1, e4_0 * f4_10_0);
-    store(&a[856], n1351.store());
-    let f4_9_4 = L::load(cpu, load(&a[652]));
-    let a4_9 = L::load(cpu, load(&a[157]));
-    let f4_8_4 = L::load(cpu, load(&a[647]));
-    let a4_8 = L::load(cpu, load(&a[156]));
-    let a4_7 = L::load(cpu, load(&a[155]));
-    let a4_10 = L::load(cpu, load(&a[158]));
+    store(&a[1032], n1351.store());
+    let f4_9_4 = L::load(cpu, load(&a[828]));
+    let a4_9 = L::load(cpu, load(&a[280]));
+    let f4_8_4 = L::load(cpu, load(&a[823]));
+    let a4_8 = L::load(cpu, load(&a[279]));
+    let a4_7 = L::load(cpu, load(&a[278]));
+    let a4_10 = L::load(cpu, load(&a[281]));
     let n3233 = a4_10.madd(f4_10_4, a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, a4_7 * f4_7_4)));
-    store(&a[857], n3233.store());
+    store(&a[1033], n3233.store());
 }
 /// Task 23 `f_4^7..8,10+adot_4^7..10+F_4+…`: 82 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
@@ -2181,26 +2182,26 @@ fn task_23_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_5 = L::load(cpu, load(&a[444]));
-    let w4_5 = L::load(cpu, load(&a[446]));
+    let v4_5 = L::load(cpu, load(&a[620]));
+    let w4_5 = L::load(cpu, load(&a[622]));
     let e4_5 = v4_5 - w4_5;
-    let wd4_4 = L::load(cpu, load(&a[468]));
-    let n1151 = L::load(cpu, load(&a[643]));
-    let f4_7_t7 = L::load(cpu, load(&a[839]));
+    let wd4_4 = L::load(cpu, load(&a[644]));
+    let n1151 = L::load(cpu, load(&a[819]));
+    let f4_7_t7 = L::load(cpu, load(&a[1015]));
     let f4_7_2 = wd4_4 + (f4_7_t7 + n1151);
-    let f4_4_t6 = L::load(cpu, load(&a[834]));
-    let wd4_t3 = L::load(cpu, load(&a[363]));
-    let wd4_t1 = L::load(cpu, load(&a[411]));
+    let f4_4_t6 = L::load(cpu, load(&a[1010]));
+    let wd4_t3 = L::load(cpu, load(&a[539]));
+    let wd4_t1 = L::load(cpu, load(&a[587]));
     let f4_7_5 = f4_4_t6 + (wd4_t1 - wd4_t3);
-    let f4_7_4 = L::load(cpu, load(&a[843]));
-    let e4_4 = L::load(cpu, load(&a[577]));
-    let f4_7_3 = L::load(cpu, load(&a[642]));
-    let e4_3 = L::load(cpu, load(&a[610]));
-    let e4_2 = L::load(cpu, load(&a[609]));
-    let f4_7_1 = L::load(cpu, load(&a[842]));
-    let e4_1 = L::load(cpu, load(&a[832]));
-    let n1159 = L::load(cpu, load(&a[644]));
-    let p4_7 = L::load(cpu, load(&a[85]));
+    let f4_7_4 = L::load(cpu, load(&a[1019]));
+    let e4_4 = L::load(cpu, load(&a[753]));
+    let f4_7_3 = L::load(cpu, load(&a[818]));
+    let e4_3 = L::load(cpu, load(&a[786]));
+    let e4_2 = L::load(cpu, load(&a[785]));
+    let f4_7_1 = L::load(cpu, load(&a[1018]));
+    let e4_1 = L::load(cpu, load(&a[1008]));
+    let n1159 = L::load(cpu, load(&a[820]));
+    let p4_7 = L::load(cpu, load(&a[168]));
     let adot4_7 = -(p4_7
         * (e4_5
             .madd(
@@ -2211,34 +2212,34 @@ fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         e4_3.madd(f4_7_3, e4_2.madd(f4_7_2, e4_1.madd(f4_7_1, n1159))),
                     ),
             )));
-    store(&a[232], adot4_7.store());
-    let n1220 = L::load(cpu, load(&a[844]));
-    let f4_1_t8 = L::load(cpu, load(&a[413]));
-    let f4_1_t6 = L::load(cpu, load(&a[615]));
-    let wd4_t4 = L::load(cpu, load(&a[801]));
-    let wd4_t2 = L::load(cpu, load(&a[576]));
+    store(&a[391], adot4_7.store());
+    let n1220 = L::load(cpu, load(&a[1020]));
+    let f4_1_t8 = L::load(cpu, load(&a[589]));
+    let f4_1_t6 = L::load(cpu, load(&a[791]));
+    let wd4_t4 = L::load(cpu, load(&a[977]));
+    let wd4_t2 = L::load(cpu, load(&a[752]));
     let f4_8_2 = f4_1_t6.madd(f4_1_t8, -n1220) + (wd4_t2 - wd4_t4);
-    let n1223 = L::load(cpu, load(&a[845]));
-    let n1226 = L::load(cpu, load(&a[368]));
+    let n1223 = L::load(cpu, load(&a[1021]));
+    let n1226 = L::load(cpu, load(&a[544]));
     let f4_8_3 = n1223 + n1226;
-    let f4_8_5 = L::load(cpu, load(&a[648]));
-    let f4_8_4 = L::load(cpu, load(&a[647]));
-    let n1233 = L::load(cpu, load(&a[847]));
-    let p4_8 = L::load(cpu, load(&a[86]));
+    let f4_8_5 = L::load(cpu, load(&a[824]));
+    let f4_8_4 = L::load(cpu, load(&a[823]));
+    let n1233 = L::load(cpu, load(&a[1023]));
+    let p4_8 = L::load(cpu, load(&a[169]));
     let adot4_8 = -(p4_8
         * (e4_5
             .madd(
                 f4_8_5,
                 e4_4.madd(f4_8_4, e4_3.madd(f4_8_3, e4_2.madd(f4_8_2, n1233))),
             )));
-    store(&a[233], adot4_8.store());
-    let f4_9_5 = L::load(cpu, load(&a[650]));
-    let f4_9_4 = L::load(cpu, load(&a[652]));
-    let f4_9_3 = L::load(cpu, load(&a[850]));
-    let f4_9_t1 = L::load(cpu, load(&a[649]));
-    let f4_9_1 = L::load(cpu, load(&a[849]));
-    let n1297 = L::load(cpu, load(&a[851]));
-    let p4_9 = L::load(cpu, load(&a[87]));
+    store(&a[392], adot4_8.store());
+    let f4_9_5 = L::load(cpu, load(&a[826]));
+    let f4_9_4 = L::load(cpu, load(&a[828]));
+    let f4_9_3 = L::load(cpu, load(&a[1026]));
+    let f4_9_t1 = L::load(cpu, load(&a[825]));
+    let f4_9_1 = L::load(cpu, load(&a[1025]));
+    let n1297 = L::load(cpu, load(&a[1027]));
+    let p4_9 = L::load(cpu, load(&a[170]));
     let adot4_9 = -(p4_9
         * (e4_5
             .madd(
@@ -2253,30 +2254,30 @@ fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             )));
-    store(&a[234], adot4_9.store());
-    let wd4_5 = L::load(cpu, load(&a[802]));
-    let f4_7_t9 = L::load(cpu, load(&a[841]));
-    let f4_7_t8 = L::load(cpu, load(&a[840]));
+    store(&a[393], adot4_9.store());
+    let wd4_5 = L::load(cpu, load(&a[978]));
+    let f4_7_t9 = L::load(cpu, load(&a[1017]));
+    let f4_7_t8 = L::load(cpu, load(&a[1016]));
     let f4_10_5 = wd4_5 + (f4_7_t8 + f4_7_t9);
-    let f4_10_4 = L::load(cpu, load(&a[855]));
-    let f4_10_3 = L::load(cpu, load(&a[854]));
-    let n1351 = L::load(cpu, load(&a[856]));
-    let p4_10 = L::load(cpu, load(&a[88]));
+    let f4_10_4 = L::load(cpu, load(&a[1031]));
+    let f4_10_3 = L::load(cpu, load(&a[1030]));
+    let n1351 = L::load(cpu, load(&a[1032]));
+    let p4_10 = L::load(cpu, load(&a[171]));
     let adot4_10 = -(p4_10
         * (e4_5.madd(f4_10_5, e4_4.madd(f4_10_4, e4_3.madd(f4_10_3, n1351)))));
-    store(&a[235], adot4_10.store());
-    let a4_8 = L::load(cpu, load(&a[156]));
-    let a4_7 = L::load(cpu, load(&a[155]));
-    let f4_6_2 = L::load(cpu, load(&a[838]));
-    let a4_6 = L::load(cpu, load(&a[154]));
-    let f4_5_2 = L::load(cpu, load(&a[639]));
-    let a4_5 = L::load(cpu, load(&a[153]));
-    let f4_4_2 = L::load(cpu, load(&a[636]));
-    let a4_4 = L::load(cpu, load(&a[152]));
-    let f4_3_2 = L::load(cpu, load(&a[833]));
-    let a4_3 = L::load(cpu, load(&a[151]));
-    let n3165 = L::load(cpu, load(&a[654]));
-    let a4_9 = L::load(cpu, load(&a[157]));
+    store(&a[394], adot4_10.store());
+    let a4_8 = L::load(cpu, load(&a[279]));
+    let a4_7 = L::load(cpu, load(&a[278]));
+    let f4_6_2 = L::load(cpu, load(&a[1014]));
+    let a4_6 = L::load(cpu, load(&a[277]));
+    let f4_5_2 = L::load(cpu, load(&a[815]));
+    let a4_5 = L::load(cpu, load(&a[276]));
+    let f4_4_2 = L::load(cpu, load(&a[812]));
+    let a4_4 = L::load(cpu, load(&a[275]));
+    let f4_3_2 = L::load(cpu, load(&a[1009]));
+    let a4_3 = L::load(cpu, load(&a[274]));
+    let n3165 = L::load(cpu, load(&a[830]));
+    let a4_9 = L::load(cpu, load(&a[280]));
     let n3221 = (-a4_9)
         .madd(
             f4_9_t1,
@@ -2295,12 +2296,12 @@ fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[864], n3221.store());
-    let a4_10 = L::load(cpu, load(&a[158]));
+    store(&a[1040], n3221.store());
+    let a4_10 = L::load(cpu, load(&a[281]));
     let n3232 = a4_10.madd(f4_10_3, a4_9.madd(f4_9_3, a4_8.madd(f4_8_3, a4_7 * f4_7_3)));
-    store(&a[865], n3232.store());
+    store(&a[1041], n3232.store());
     let F4_t1 = a4_10.madd(f4_10_5, a4_9.madd(f4_9_5, a4_8.madd(f4_8_5, a4_7 * f4_7_5)));
-    store(&a[866], F4_t1.store());
+    store(&a[1042], F4_t1.store());
 }
 /// Task 24 `adot_4^1..6+F_4`: 79 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
@@ -2317,59 +2318,59 @@ fn task_24_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let e4_1 = L::load(cpu, load(&a[832]));
-    let f4_1_1 = L::load(cpu, load(&a[628]));
+    let e4_1 = L::load(cpu, load(&a[1008]));
+    let f4_1_1 = L::load(cpu, load(&a[804]));
     let adot4_1_t1 = e4_1 * f4_1_1;
-    let f4_1_2 = L::load(cpu, load(&a[629]));
-    let e4_2 = L::load(cpu, load(&a[609]));
-    let f4_1_0 = L::load(cpu, load(&a[630]));
-    let e4_0 = L::load(cpu, load(&a[608]));
-    let p4_1 = L::load(cpu, load(&a[79]));
+    let f4_1_2 = L::load(cpu, load(&a[805]));
+    let e4_2 = L::load(cpu, load(&a[785]));
+    let f4_1_0 = L::load(cpu, load(&a[806]));
+    let e4_0 = L::load(cpu, load(&a[784]));
+    let p4_1 = L::load(cpu, load(&a[162]));
     let adot4_1 = -(p4_1 * (e4_2.madd(f4_1_2, e4_0.madd(f4_1_0, adot4_1_t1))));
-    store(&a[226], adot4_1.store());
-    let f4_2_2 = L::load(cpu, load(&a[633]));
-    let f4_2_1 = L::load(cpu, load(&a[634]));
-    let f4_2_0 = L::load(cpu, load(&a[632]));
-    let p4_2 = L::load(cpu, load(&a[80]));
+    store(&a[385], adot4_1.store());
+    let f4_2_2 = L::load(cpu, load(&a[809]));
+    let f4_2_1 = L::load(cpu, load(&a[810]));
+    let f4_2_0 = L::load(cpu, load(&a[808]));
+    let p4_2 = L::load(cpu, load(&a[163]));
     let adot4_2 = -(p4_2 * (e4_2.madd(f4_2_2, e4_1.madd(f4_2_1, e4_0 * f4_2_0))));
-    store(&a[227], adot4_2.store());
-    let f4_3_2 = L::load(cpu, load(&a[833]));
-    let f4_3_0 = L::load(cpu, load(&a[635]));
-    let p4_3 = L::load(cpu, load(&a[81]));
+    store(&a[386], adot4_2.store());
+    let f4_3_2 = L::load(cpu, load(&a[1009]));
+    let f4_3_0 = L::load(cpu, load(&a[811]));
+    let p4_3 = L::load(cpu, load(&a[164]));
     let adot4_3 = -(p4_3 * (e4_2.madd(f4_3_2, e4_0.madd(f4_3_0, -adot4_1_t1))));
-    store(&a[228], adot4_3.store());
-    let f4_4_2 = L::load(cpu, load(&a[636]));
-    let f4_4_1 = L::load(cpu, load(&a[637]));
-    let f4_4_0 = L::load(cpu, load(&a[835]));
-    let p4_4 = L::load(cpu, load(&a[82]));
+    store(&a[387], adot4_3.store());
+    let f4_4_2 = L::load(cpu, load(&a[812]));
+    let f4_4_1 = L::load(cpu, load(&a[813]));
+    let f4_4_0 = L::load(cpu, load(&a[1011]));
+    let p4_4 = L::load(cpu, load(&a[165]));
     let adot4_4 = -(p4_4 * (e4_2.madd(f4_4_2, e4_1.madd(f4_4_1, e4_0 * f4_4_0))));
-    store(&a[229], adot4_4.store());
-    let f4_5_2 = L::load(cpu, load(&a[639]));
-    let f4_5_1 = L::load(cpu, load(&a[638]));
-    let f4_5_0 = L::load(cpu, load(&a[836]));
-    let p4_5 = L::load(cpu, load(&a[83]));
+    store(&a[388], adot4_4.store());
+    let f4_5_2 = L::load(cpu, load(&a[815]));
+    let f4_5_1 = L::load(cpu, load(&a[814]));
+    let f4_5_0 = L::load(cpu, load(&a[1012]));
+    let p4_5 = L::load(cpu, load(&a[166]));
     let adot4_5 = -(p4_5 * (e4_2.madd(f4_5_2, e4_1.madd(f4_5_1, e4_0 * f4_5_0))));
-    store(&a[230], adot4_5.store());
-    let f4_6_2 = L::load(cpu, load(&a[838]));
-    let f4_6_1 = L::load(cpu, load(&a[837]));
-    let f4_6_0 = L::load(cpu, load(&a[640]));
-    let p4_6 = L::load(cpu, load(&a[84]));
+    store(&a[389], adot4_5.store());
+    let f4_6_2 = L::load(cpu, load(&a[1014]));
+    let f4_6_1 = L::load(cpu, load(&a[1013]));
+    let f4_6_0 = L::load(cpu, load(&a[816]));
+    let p4_6 = L::load(cpu, load(&a[167]));
     let adot4_6 = -(p4_6 * (e4_2.madd(f4_6_2, e4_1.madd(f4_6_1, e4_0 * f4_6_0))));
-    store(&a[231], adot4_6.store());
-    let f4_9_0 = L::load(cpu, load(&a[848]));
-    let a4_9 = L::load(cpu, load(&a[157]));
-    let f4_8_0 = L::load(cpu, load(&a[846]));
-    let a4_8 = L::load(cpu, load(&a[156]));
-    let f4_7_0 = L::load(cpu, load(&a[641]));
-    let a4_7 = L::load(cpu, load(&a[155]));
-    let a4_6 = L::load(cpu, load(&a[154]));
-    let a4_5 = L::load(cpu, load(&a[153]));
-    let a4_4 = L::load(cpu, load(&a[152]));
-    let a4_3 = L::load(cpu, load(&a[151]));
-    let a4_2 = L::load(cpu, load(&a[150]));
-    let a4_1 = L::load(cpu, load(&a[149]));
-    let f4_10_0 = L::load(cpu, load(&a[852]));
-    let a4_10 = L::load(cpu, load(&a[158]));
+    store(&a[390], adot4_6.store());
+    let f4_9_0 = L::load(cpu, load(&a[1024]));
+    let a4_9 = L::load(cpu, load(&a[280]));
+    let f4_8_0 = L::load(cpu, load(&a[1022]));
+    let a4_8 = L::load(cpu, load(&a[279]));
+    let f4_7_0 = L::load(cpu, load(&a[817]));
+    let a4_7 = L::load(cpu, load(&a[278]));
+    let a4_6 = L::load(cpu, load(&a[277]));
+    let a4_5 = L::load(cpu, load(&a[276]));
+    let a4_4 = L::load(cpu, load(&a[275]));
+    let a4_3 = L::load(cpu, load(&a[274]));
+    let a4_2 = L::load(cpu, load(&a[273]));
+    let a4_1 = L::load(cpu, load(&a[272]));
+    let f4_10_0 = L::load(cpu, load(&a[1028]));
+    let a4_10 = L::load(cpu, load(&a[281]));
     let n3230 = a4_10
         .madd(
             f4_10_0,
@@ -2399,11 +2400,11 @@ fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[880], n3230.store());
-    let f4_9_1 = L::load(cpu, load(&a[849]));
-    let f4_8_1 = L::load(cpu, load(&a[646]));
-    let f4_7_1 = L::load(cpu, load(&a[842]));
-    let f4_10_1 = L::load(cpu, load(&a[853]));
+    store(&a[1056], n3230.store());
+    let f4_9_1 = L::load(cpu, load(&a[1025]));
+    let f4_8_1 = L::load(cpu, load(&a[822]));
+    let f4_7_1 = L::load(cpu, load(&a[1018]));
+    let f4_10_1 = L::load(cpu, load(&a[1029]));
     let n3231 = a4_10
         .madd(
             f4_10_1,
@@ -2433,7 +2434,7 @@ fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[881], n3231.store());
+    store(&a[1057], n3231.store());
 }
 /// Task 25 `f_5^1..10+F_5+…`: 97 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
@@ -2450,81 +2451,81 @@ fn task_25_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd5_t2 = L::load(cpu, load(&a[424]));
-    let wd5_t8 = L::load(cpu, load(&a[474]));
+    let wd5_t2 = L::load(cpu, load(&a[600]));
+    let wd5_t8 = L::load(cpu, load(&a[650]));
     let wd5_1 = wd5_t2 - wd5_t8;
-    let wd5_0 = L::load(cpu, load(&a[707]));
-    let f5_1_t10 = L::load(cpu, load(&a[657]));
-    let f5_1_t9 = L::load(cpu, load(&a[656]));
+    let wd5_0 = L::load(cpu, load(&a[883]));
+    let f5_1_t10 = L::load(cpu, load(&a[833]));
+    let f5_1_t9 = L::load(cpu, load(&a[832]));
     let f5_1_0 = wd5_0 - (f5_1_t9 + f5_1_t10);
-    store(&a[896], f5_1_0.store());
+    store(&a[1072], f5_1_0.store());
     let f5_2_0 = f5_1_t10 - f5_1_t9;
-    store(&a[897], f5_2_0.store());
-    let f5_1_t12 = L::load(cpu, load(&a[659]));
-    let f5_1_t11 = L::load(cpu, load(&a[658]));
+    store(&a[1073], f5_2_0.store());
+    let f5_1_t12 = L::load(cpu, load(&a[835]));
+    let f5_1_t11 = L::load(cpu, load(&a[834]));
     let f5_2_1 = wd5_1 + (f5_1_t11 + f5_1_t12);
-    store(&a[898], f5_2_1.store());
+    store(&a[1074], f5_2_1.store());
     let f5_3_0 = f5_1_t9 - f5_1_t10;
-    store(&a[899], f5_3_0.store());
+    store(&a[1075], f5_3_0.store());
     let f5_3_1 = f5_1_t12 - f5_1_t11;
-    store(&a[900], f5_3_1.store());
-    let f5_1_t20 = L::load(cpu, load(&a[660]));
+    store(&a[1076], f5_3_1.store());
+    let f5_1_t20 = L::load(cpu, load(&a[836]));
     let f5_4_0 = wd5_1 + (f5_1_t12 - f5_1_t20);
-    store(&a[901], f5_4_0.store());
+    store(&a[1077], f5_4_0.store());
     let f5_4_1 = (-L::c(cpu, 2.0)).madd(f5_1_t10, wd5_0);
-    store(&a[902], f5_4_1.store());
+    store(&a[1078], f5_4_1.store());
     let f5_5_t3 = L::c(cpu, 2.0) * f5_1_t9;
     let f5_5_2 = wd5_0 - f5_5_t3;
-    store(&a[903], f5_5_2.store());
+    store(&a[1079], f5_5_2.store());
     let f5_6_t3 = L::c(cpu, 2.0) * f5_1_t11;
     let f5_6_2 = wd5_1 + (f5_1_t20 + (f5_1_t12 + f5_6_t3));
-    store(&a[904], f5_6_2.store());
-    let w5_3 = L::load(cpu, load(&a[578]));
-    let f5_1_t3 = L::load(cpu, load(&a[503]));
+    store(&a[1080], f5_6_2.store());
+    let w5_3 = L::load(cpu, load(&a[754]));
+    let f5_1_t3 = L::load(cpu, load(&a[679]));
     let f5_7_t3 = w5_3 * f5_1_t3;
-    let wd5_4 = L::load(cpu, load(&a[805]));
-    let n1714 = L::load(cpu, load(&a[673]));
+    let wd5_4 = L::load(cpu, load(&a[981]));
+    let n1714 = L::load(cpu, load(&a[849]));
     let f5_7_2 = wd5_4 + (f5_7_t3 + n1714);
-    store(&a[905], f5_7_2.store());
-    let f5_7_t7 = L::load(cpu, load(&a[480]));
+    store(&a[1081], f5_7_2.store());
+    let f5_7_t7 = L::load(cpu, load(&a[656]));
     let f5_7_5 = f5_1_t20 - f5_1_t12 + f5_7_t7;
-    store(&a[906], f5_7_5.store());
-    let w6_5 = L::load(cpu, load(&a[479]));
+    store(&a[1082], f5_7_5.store());
+    let w6_5 = L::load(cpu, load(&a[655]));
     let f5_8_t1 = f5_1_t3 * w6_5;
-    let n1776 = L::load(cpu, load(&a[679]));
-    let wd5_3 = L::load(cpu, load(&a[804]));
+    let n1776 = L::load(cpu, load(&a[855]));
+    let wd5_3 = L::load(cpu, load(&a[980]));
     let f5_8_2 = n1776 - f5_8_t1 - wd5_3;
-    store(&a[907], f5_8_2.store());
-    let n1831 = L::load(cpu, load(&a[683]));
+    store(&a[1083], f5_8_2.store());
+    let n1831 = L::load(cpu, load(&a[859]));
     let f5_10_4 = wd5_4 + (f5_7_t3 + n1831);
-    store(&a[908], f5_10_4.store());
-    let n1836 = L::load(cpu, load(&a[684]));
+    store(&a[1084], f5_10_4.store());
+    let n1836 = L::load(cpu, load(&a[860]));
     let f5_9_1 = wd5_3 + (f5_8_t1 + n1836);
-    store(&a[909], f5_9_1.store());
+    store(&a[1085], f5_9_1.store());
     let f5_9_3 = wd5_1 + f5_6_t3;
-    store(&a[910], f5_9_3.store());
-    let wd5_t5 = L::load(cpu, load(&a[706]));
-    let wd5_t1 = L::load(cpu, load(&a[705]));
+    store(&a[1086], f5_9_3.store());
+    let wd5_t5 = L::load(cpu, load(&a[882]));
+    let wd5_t1 = L::load(cpu, load(&a[881]));
     let f5_9_4 = f5_5_t3 + (wd5_t1 - wd5_t5);
-    store(&a[911], f5_9_4.store());
-    let f5_1_t4 = L::load(cpu, load(&a[581]));
-    let w5_4 = L::load(cpu, load(&a[472]));
+    store(&a[1087], f5_9_4.store());
+    let f5_1_t4 = L::load(cpu, load(&a[757]));
+    let w5_4 = L::load(cpu, load(&a[648]));
     let f5_10_2 = f5_1_t4.madd(w6_5, w5_4 * f5_1_t4);
-    store(&a[912], f5_10_2.store());
-    let n1892 = L::load(cpu, load(&a[686]));
+    store(&a[1088], f5_10_2.store());
+    let n1892 = L::load(cpu, load(&a[862]));
     let f5_10_3 = wd5_3 + n1892;
-    store(&a[913], f5_10_3.store());
-    let f5_8_0 = L::load(cpu, load(&a[680]));
-    let a5_8 = L::load(cpu, load(&a[166]));
-    let f5_6_0 = L::load(cpu, load(&a[669]));
-    let a5_6 = L::load(cpu, load(&a[164]));
-    let f5_5_0 = L::load(cpu, load(&a[667]));
-    let a5_5 = L::load(cpu, load(&a[163]));
-    let a5_4 = L::load(cpu, load(&a[162]));
-    let a5_3 = L::load(cpu, load(&a[161]));
-    let a5_2 = L::load(cpu, load(&a[160]));
-    let a5_1 = L::load(cpu, load(&a[159]));
-    let a5_9 = L::load(cpu, load(&a[167]));
+    store(&a[1089], f5_10_3.store());
+    let f5_8_0 = L::load(cpu, load(&a[856]));
+    let a5_8 = L::load(cpu, load(&a[295]));
+    let f5_6_0 = L::load(cpu, load(&a[845]));
+    let a5_6 = L::load(cpu, load(&a[293]));
+    let f5_5_0 = L::load(cpu, load(&a[843]));
+    let a5_5 = L::load(cpu, load(&a[292]));
+    let a5_4 = L::load(cpu, load(&a[291]));
+    let a5_3 = L::load(cpu, load(&a[290]));
+    let a5_2 = L::load(cpu, load(&a[289]));
+    let a5_1 = L::load(cpu, load(&a[288]));
+    let a5_9 = L::load(cpu, load(&a[296]));
     let n3117 = (-a5_9)
         .madd(
             f5_10_4,
@@ -2546,15 +2547,15 @@ fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[914], n3117.store());
-    let f5_9_2 = L::load(cpu, load(&a[677]));
-    let f5_7_1 = L::load(cpu, load(&a[674]));
-    let a5_7 = L::load(cpu, load(&a[165]));
-    let f5_6_1 = L::load(cpu, load(&a[670]));
-    let f5_5_1 = L::load(cpu, load(&a[666]));
-    let n3057 = L::load(cpu, load(&a[689]));
-    let f5_10_1 = L::load(cpu, load(&a[685]));
-    let a5_10 = L::load(cpu, load(&a[168]));
+    store(&a[1090], n3117.store());
+    let f5_9_2 = L::load(cpu, load(&a[853]));
+    let f5_7_1 = L::load(cpu, load(&a[850]));
+    let a5_7 = L::load(cpu, load(&a[294]));
+    let f5_6_1 = L::load(cpu, load(&a[846]));
+    let f5_5_1 = L::load(cpu, load(&a[842]));
+    let n3057 = L::load(cpu, load(&a[865]));
+    let f5_10_1 = L::load(cpu, load(&a[861]));
+    let a5_10 = L::load(cpu, load(&a[297]));
     let n3128 = a5_10
         .madd(
             f5_10_1,
@@ -2581,8 +2582,8 @@ fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[915], n3128.store());
-    let n3076 = L::load(cpu, load(&a[690]));
+    store(&a[1091], n3128.store());
+    let n3076 = L::load(cpu, load(&a[866]));
     let n3129 = a5_10
         .madd(
             f5_10_2,
@@ -2597,17 +2598,17 @@ fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[916], n3129.store());
-    let n3107 = L::load(cpu, load(&a[691]));
+    store(&a[1092], n3129.store());
+    let n3107 = L::load(cpu, load(&a[867]));
     let n3130 = a5_10.madd(f5_10_3, a5_9.madd(f5_9_3, n3107));
-    store(&a[917], n3130.store());
-    let n3108 = L::load(cpu, load(&a[692]));
+    store(&a[1093], n3130.store());
+    let n3108 = L::load(cpu, load(&a[868]));
     let n3131 = a5_10.madd(f5_10_4, a5_9.madd(f5_9_4, n3108));
-    store(&a[918], n3131.store());
-    let f5_9_5 = L::load(cpu, load(&a[682]));
-    let f5_10_5 = L::load(cpu, load(&a[687]));
+    store(&a[1094], n3131.store());
+    let f5_9_5 = L::load(cpu, load(&a[858]));
+    let f5_10_5 = L::load(cpu, load(&a[863]));
     let n3132 = a5_10.madd(f5_10_5, a5_9.madd(f5_9_5, a5_8.madd(f5_4_1, a5_7 * f5_7_5)));
-    store(&a[919], n3132.store());
+    store(&a[1095], n3132.store());
 }
 /// Task 26 `adot_5^1..10+…`: 84 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
@@ -2624,67 +2625,67 @@ fn task_26_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v5_4 = L::load(cpu, load(&a[471]));
-    let w5_4 = L::load(cpu, load(&a[472]));
+    let v5_4 = L::load(cpu, load(&a[647]));
+    let w5_4 = L::load(cpu, load(&a[648]));
     let e5_4 = v5_4 - w5_4;
-    let f5_1_2 = L::load(cpu, load(&a[662]));
-    let e5_2 = L::load(cpu, load(&a[502]));
-    let f5_1_1 = L::load(cpu, load(&a[661]));
-    let e5_1 = L::load(cpu, load(&a[425]));
-    let f5_1_0 = L::load(cpu, load(&a[896]));
-    let e5_0 = L::load(cpu, load(&a[501]));
-    let p5_1 = L::load(cpu, load(&a[89]));
+    let f5_1_2 = L::load(cpu, load(&a[838]));
+    let e5_2 = L::load(cpu, load(&a[678]));
+    let f5_1_1 = L::load(cpu, load(&a[837]));
+    let e5_1 = L::load(cpu, load(&a[601]));
+    let f5_1_0 = L::load(cpu, load(&a[1072]));
+    let e5_0 = L::load(cpu, load(&a[677]));
+    let p5_1 = L::load(cpu, load(&a[178]));
     let adot5_1 = -(p5_1 * (e5_2.madd(f5_1_2, e5_1.madd(f5_1_1, e5_0 * f5_1_0))));
-    store(&a[236], adot5_1.store());
-    let f5_2_2 = L::load(cpu, load(&a[663]));
-    let f5_2_1 = L::load(cpu, load(&a[898]));
-    let f5_2_0 = L::load(cpu, load(&a[897]));
-    let p5_2 = L::load(cpu, load(&a[90]));
+    store(&a[401], adot5_1.store());
+    let f5_2_2 = L::load(cpu, load(&a[839]));
+    let f5_2_1 = L::load(cpu, load(&a[1074]));
+    let f5_2_0 = L::load(cpu, load(&a[1073]));
+    let p5_2 = L::load(cpu, load(&a[179]));
     let adot5_2 = -(p5_2 * (e5_2.madd(f5_2_2, e5_1.madd(f5_2_1, e5_0 * f5_2_0))));
-    store(&a[237], adot5_2.store());
-    let f5_3_2 = L::load(cpu, load(&a[664]));
-    let f5_3_1 = L::load(cpu, load(&a[900]));
-    let f5_3_0 = L::load(cpu, load(&a[899]));
-    let p5_3 = L::load(cpu, load(&a[91]));
+    store(&a[402], adot5_2.store());
+    let f5_3_2 = L::load(cpu, load(&a[840]));
+    let f5_3_1 = L::load(cpu, load(&a[1076]));
+    let f5_3_0 = L::load(cpu, load(&a[1075]));
+    let p5_3 = L::load(cpu, load(&a[180]));
     let adot5_3 = -(p5_3 * (e5_2.madd(f5_3_2, e5_1.madd(f5_3_1, e5_0 * f5_3_0))));
-    store(&a[238], adot5_3.store());
-    let f5_4_2 = L::load(cpu, load(&a[665]));
-    let f5_4_1 = L::load(cpu, load(&a[902]));
-    let f5_4_0 = L::load(cpu, load(&a[901]));
-    let p5_4 = L::load(cpu, load(&a[92]));
+    store(&a[403], adot5_3.store());
+    let f5_4_2 = L::load(cpu, load(&a[841]));
+    let f5_4_1 = L::load(cpu, load(&a[1078]));
+    let f5_4_0 = L::load(cpu, load(&a[1077]));
+    let p5_4 = L::load(cpu, load(&a[181]));
     let adot5_4 = -(p5_4 * (e5_2.madd(f5_4_2, e5_1.madd(f5_4_1, e5_0 * f5_4_0))));
-    store(&a[239], adot5_4.store());
-    let f5_5_2 = L::load(cpu, load(&a[903]));
-    let n1636 = L::load(cpu, load(&a[668]));
-    let p5_5 = L::load(cpu, load(&a[93]));
+    store(&a[404], adot5_4.store());
+    let f5_5_2 = L::load(cpu, load(&a[1079]));
+    let n1636 = L::load(cpu, load(&a[844]));
+    let p5_5 = L::load(cpu, load(&a[182]));
     let adot5_5 = -(p5_5 * (e5_2.madd(f5_5_2, n1636)));
-    store(&a[240], adot5_5.store());
-    let f5_6_2 = L::load(cpu, load(&a[904]));
-    let n1659 = L::load(cpu, load(&a[671]));
-    let p5_6 = L::load(cpu, load(&a[94]));
+    store(&a[405], adot5_5.store());
+    let f5_6_2 = L::load(cpu, load(&a[1080]));
+    let n1659 = L::load(cpu, load(&a[847]));
+    let p5_6 = L::load(cpu, load(&a[183]));
     let adot5_6 = -(p5_6 * (e5_2.madd(f5_6_2, n1659)));
-    store(&a[241], adot5_6.store());
-    let f5_7_5 = L::load(cpu, load(&a[906]));
-    let e5_5 = L::load(cpu, load(&a[580]));
-    let f5_7_4 = L::load(cpu, load(&a[675]));
-    let f5_7_3 = L::load(cpu, load(&a[672]));
-    let e5_3 = L::load(cpu, load(&a[579]));
-    let f5_7_2 = L::load(cpu, load(&a[905]));
-    let n1725 = L::load(cpu, load(&a[676]));
-    let p5_7 = L::load(cpu, load(&a[95]));
+    store(&a[406], adot5_6.store());
+    let f5_7_5 = L::load(cpu, load(&a[1082]));
+    let e5_5 = L::load(cpu, load(&a[756]));
+    let f5_7_4 = L::load(cpu, load(&a[851]));
+    let f5_7_3 = L::load(cpu, load(&a[848]));
+    let e5_3 = L::load(cpu, load(&a[755]));
+    let f5_7_2 = L::load(cpu, load(&a[1081]));
+    let n1725 = L::load(cpu, load(&a[852]));
+    let p5_7 = L::load(cpu, load(&a[184]));
     let adot5_7 = -(p5_7
         * (e5_5
             .madd(
                 f5_7_5,
                 e5_4.madd(f5_7_4, e5_3.madd(f5_7_3, e5_2.madd(f5_7_2, n1725))),
             )));
-    store(&a[242], adot5_7.store());
-    let f5_8_4 = L::load(cpu, load(&a[678]));
-    let f5_8_t5 = L::load(cpu, load(&a[681]));
-    let f5_8_2 = L::load(cpu, load(&a[907]));
-    let f5_9_2 = L::load(cpu, load(&a[677]));
-    let f5_8_0 = L::load(cpu, load(&a[680]));
-    let p5_8 = L::load(cpu, load(&a[96]));
+    store(&a[407], adot5_7.store());
+    let f5_8_4 = L::load(cpu, load(&a[854]));
+    let f5_8_t5 = L::load(cpu, load(&a[857]));
+    let f5_8_2 = L::load(cpu, load(&a[1083]));
+    let f5_9_2 = L::load(cpu, load(&a[853]));
+    let f5_8_0 = L::load(cpu, load(&a[856]));
+    let p5_8 = L::load(cpu, load(&a[185]));
     let adot5_8 = -(p5_8
         * (e5_5
             .madd(
@@ -2699,13 +2700,13 @@ fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             )));
-    store(&a[243], adot5_8.store());
-    let f5_9_5 = L::load(cpu, load(&a[682]));
-    let f5_9_4 = L::load(cpu, load(&a[911]));
-    let f5_9_3 = L::load(cpu, load(&a[910]));
-    let f5_10_4 = L::load(cpu, load(&a[908]));
-    let f5_9_1 = L::load(cpu, load(&a[909]));
-    let p5_9 = L::load(cpu, load(&a[97]));
+    store(&a[408], adot5_8.store());
+    let f5_9_5 = L::load(cpu, load(&a[858]));
+    let f5_9_4 = L::load(cpu, load(&a[1087]));
+    let f5_9_3 = L::load(cpu, load(&a[1086]));
+    let f5_10_4 = L::load(cpu, load(&a[1084]));
+    let f5_9_1 = L::load(cpu, load(&a[1085]));
+    let p5_9 = L::load(cpu, load(&a[186]));
     let adot5_9 = -(p5_9
         * (e5_5
             .madd(
@@ -2720,12 +2721,12 @@ fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             )));
-    store(&a[244], adot5_9.store());
-    let f5_10_5 = L::load(cpu, load(&a[687]));
-    let f5_10_3 = L::load(cpu, load(&a[913]));
-    let f5_10_2 = L::load(cpu, load(&a[912]));
-    let f5_10_1 = L::load(cpu, load(&a[685]));
-    let p5_10 = L::load(cpu, load(&a[98]));
+    store(&a[409], adot5_9.store());
+    let f5_10_5 = L::load(cpu, load(&a[863]));
+    let f5_10_3 = L::load(cpu, load(&a[1089]));
+    let f5_10_2 = L::load(cpu, load(&a[1088]));
+    let f5_10_1 = L::load(cpu, load(&a[861]));
+    let p5_10 = L::load(cpu, load(&a[187]));
     let adot5_10 = -(p5_10
         * (e5_5
             .madd(
@@ -2736,7 +2737,7 @@ fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         e5_3.madd(f5_10_3, e5_2.madd(f5_10_2, e5_1 * f5_10_1)),
                     ),
             )));
-    store(&a[245], adot5_10.store());
+    store(&a[410], adot5_10.store());
 }
 /// Task 27 `wd_6+f_6^8..10`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
@@ -2753,32 +2754,32 @@ fn task_27_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X6_00 = L::load(cpu, load(&a[454]));
-    let wd5_3 = L::load(cpu, load(&a[804]));
-    let X6_02 = L::load(cpu, load(&a[453]));
-    let wd5_5 = L::load(cpu, load(&a[477]));
+    let X6_00 = L::load(cpu, load(&a[630]));
+    let wd5_3 = L::load(cpu, load(&a[980]));
+    let X6_02 = L::load(cpu, load(&a[629]));
+    let wd5_5 = L::load(cpu, load(&a[653]));
     let wd6_t4 = wd5_5.madd(X6_02, wd5_3 * X6_00);
-    let wd6_t2 = L::load(cpu, load(&a[591]));
+    let wd6_t2 = L::load(cpu, load(&a[767]));
     let wd6_3 = wd6_t4 - wd6_t2;
-    store(&a[928], wd6_3.store());
-    let w6_5 = L::load(cpu, load(&a[479]));
-    let f6_1_t2 = L::load(cpu, load(&a[511]));
+    store(&a[1104], wd6_3.store());
+    let w6_5 = L::load(cpu, load(&a[655]));
+    let f6_1_t2 = L::load(cpu, load(&a[687]));
     let f6_8_t1 = w6_5 * f6_1_t2;
-    let f6_1_t7 = L::load(cpu, load(&a[512]));
-    let f6_1_t6 = L::load(cpu, load(&a[769]));
-    let f6_1_t16 = L::load(cpu, load(&a[773]));
-    let f6_1_t15 = L::load(cpu, load(&a[772]));
-    let f6_8_t2 = L::load(cpu, load(&a[596]));
+    let f6_1_t7 = L::load(cpu, load(&a[688]));
+    let f6_1_t6 = L::load(cpu, load(&a[945]));
+    let f6_1_t16 = L::load(cpu, load(&a[949]));
+    let f6_1_t15 = L::load(cpu, load(&a[948]));
+    let f6_8_t2 = L::load(cpu, load(&a[772]));
     let n2242 = f6_1_t6.madd(f6_1_t7, f6_8_t2 - f6_1_t15 - f6_1_t16 - f6_8_t1);
-    store(&a[929], n2242.store());
+    store(&a[1105], n2242.store());
     let n2245 = wd6_t2 - wd6_t4;
-    store(&a[930], n2245.store());
+    store(&a[1106], n2245.store());
     let f6_9_1 = wd6_3 + (f6_8_t1 + (L::c(cpu, 2.0).madd(f6_1_t16, f6_1_t15 - f6_8_t2)));
-    store(&a[931], f6_9_1.store());
-    let w6_3 = L::load(cpu, load(&a[588]));
-    let f6_1_t8 = L::load(cpu, load(&a[770]));
+    store(&a[1107], f6_9_1.store());
+    let w6_3 = L::load(cpu, load(&a[764]));
+    let f6_1_t8 = L::load(cpu, load(&a[946]));
     let f6_10_1 = f6_1_t6.madd(f6_1_t8, w6_3 * f6_1_t6);
-    store(&a[932], f6_10_1.store());
+    store(&a[1108], f6_10_1.store());
 }
 /// Task 28 `f_6^1..9,7^1,7..8,10+…`: 76 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
@@ -2795,113 +2796,113 @@ fn task_28_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_1_t1 = L::load(cpu, load(&a[510]));
-    let f6_1_t7 = L::load(cpu, load(&a[512]));
+    let f6_1_t1 = L::load(cpu, load(&a[686]));
+    let f6_1_t7 = L::load(cpu, load(&a[688]));
     let f6_1_t13 = f6_1_t1 * f6_1_t7;
-    let w6_0 = L::load(cpu, load(&a[506]));
-    let f6_1_t2 = L::load(cpu, load(&a[511]));
+    let w6_0 = L::load(cpu, load(&a[682]));
+    let f6_1_t2 = L::load(cpu, load(&a[687]));
     let f6_1_t14 = w6_0 * f6_1_t2;
     let f6_1_2 = f6_1_t13 - f6_1_t14;
-    store(&a[944], f6_1_2.store());
-    let w6_1 = L::load(cpu, load(&a[507]));
+    store(&a[1120], f6_1_2.store());
+    let w6_1 = L::load(cpu, load(&a[683]));
     let f6_2_t1 = w6_1 * f6_1_t1;
     let f6_2_2 = f6_1_t14 + f6_2_t1;
-    store(&a[945], f6_2_2.store());
-    let wd6_2 = L::load(cpu, load(&a[482]));
+    store(&a[1121], f6_2_2.store());
+    let wd6_2 = L::load(cpu, load(&a[658]));
     let f6_3_2 = wd6_2 + (f6_1_t13 + f6_1_t14);
-    store(&a[946], f6_3_2.store());
+    store(&a[1122], f6_3_2.store());
     let f6_4_t1 = w6_1 * f6_1_t2;
     let f6_4_t2 = w6_0 * f6_1_t1;
     let f6_4_t3 = f6_1_t2 * f6_1_t7;
-    store(&a[947], f6_4_t3.store());
+    store(&a[1123], f6_4_t3.store());
     let f6_4_t4 = L::c(cpu, 2.0) * f6_4_t2;
     let f6_4_2 = f6_4_t3 + (f6_4_t4 - f6_4_t1);
-    store(&a[948], f6_4_2.store());
-    let n2089 = L::load(cpu, load(&a[753]));
+    store(&a[1124], f6_4_2.store());
+    let n2089 = L::load(cpu, load(&a[929]));
     let f6_5_t2 = L::c(cpu, 2.0) * n2089;
     let f6_5_1 = f6_5_t2 - f6_4_t4;
-    store(&a[949], f6_5_1.store());
+    store(&a[1125], f6_5_1.store());
     let f6_5_t3 = L::c(cpu, 2.0) * f6_1_t14;
     let f6_5_0 = wd6_2 + (f6_2_t1 + (f6_1_t13 + f6_5_t3));
-    store(&a[950], f6_5_0.store());
-    let e6_0 = L::load(cpu, load(&a[508]));
-    let e6_1 = L::load(cpu, load(&a[509]));
+    store(&a[1126], f6_5_0.store());
+    let e6_0 = L::load(cpu, load(&a[684]));
+    let e6_1 = L::load(cpu, load(&a[685]));
     let n2108 = e6_1.madd(f6_5_1, e6_0 * f6_5_0);
-    store(&a[951], n2108.store());
+    store(&a[1127], n2108.store());
     let f6_6_0 = L::c(cpu, 2.0).madd(f6_4_t1, -f6_5_t2);
-    store(&a[952], f6_6_0.store());
+    store(&a[1128], f6_6_0.store());
     let f6_6_1 = wd6_2 + (f6_1_t13 - f6_2_t1);
-    store(&a[953], f6_6_1.store());
+    store(&a[1129], f6_6_1.store());
     let n2125 = e6_1.madd(f6_6_1, e6_0 * f6_6_0);
-    store(&a[954], n2125.store());
-    let f6_1_t5 = L::load(cpu, load(&a[594]));
+    store(&a[1130], n2125.store());
+    let f6_1_t5 = L::load(cpu, load(&a[770]));
     let f6_7_0 = w6_1.madd(f6_1_t5, f6_1_t5 * f6_1_t7);
-    store(&a[955], f6_7_0.store());
+    store(&a[1131], f6_7_0.store());
     let f6_7_3 = f6_4_t3 - f6_4_t1 - f6_5_t2;
-    store(&a[956], f6_7_3.store());
+    store(&a[1132], f6_7_3.store());
     let f6_7_4 = wd6_2 + f6_5_t3;
-    store(&a[957], f6_7_4.store());
+    store(&a[1133], f6_7_4.store());
     let f6_8_4 = L::c(cpu, -2.0).madd(f6_4_t2, -f6_5_t2);
-    store(&a[958], f6_8_4.store());
+    store(&a[1134], f6_8_4.store());
     let f6_8_3 = f6_2_t1 - f6_1_t13 - wd6_2;
-    store(&a[959], f6_8_3.store());
+    store(&a[1135], f6_8_3.store());
     let n2285 = f6_4_t1 + f6_4_t4;
-    store(&a[960], n2285.store());
-    let n2381 = L::load(cpu, load(&a[516]));
-    let n2383 = L::load(cpu, load(&a[597]));
-    let X7_02 = L::load(cpu, load(&a[428]));
-    let v6_5 = L::load(cpu, load(&a[704]));
+    store(&a[1136], n2285.store());
+    let n2381 = L::load(cpu, load(&a[692]));
+    let n2383 = L::load(cpu, load(&a[773]));
+    let X7_02 = L::load(cpu, load(&a[604]));
+    let v6_5 = L::load(cpu, load(&a[880]));
     let v7_3 = v6_5.madd(X7_02, (-L::c(cpu, 0.088)).madd(n2381, n2383));
-    store(&a[961], v7_3.store());
-    let w7_t4 = L::load(cpu, load(&a[711]));
-    let w7_t3 = L::load(cpu, load(&a[710]));
+    store(&a[1137], v7_3.store());
+    let w7_t4 = L::load(cpu, load(&a[887]));
+    let w7_t3 = L::load(cpu, load(&a[886]));
     let w7_4 = w7_t4 - w7_t3;
-    store(&a[962], w7_4.store());
-    let v7_1 = L::load(cpu, load(&a[515]));
-    let qdr7 = L::load(cpu, load(&a[497]));
-    let n2440 = L::load(cpu, load(&a[712]));
+    store(&a[1138], w7_4.store());
+    let v7_1 = L::load(cpu, load(&a[691]));
+    let qdr7 = L::load(cpu, load(&a[673]));
+    let n2440 = L::load(cpu, load(&a[888]));
     let wd7_0 = qdr7.madd(v7_1, wd6_2.madd(X7_02, n2440));
-    store(&a[963], wd7_0.store());
+    store(&a[1139], wd7_0.store());
     let f7_1_t4 = L::c(cpu, 0.5) * v7_3;
-    store(&a[964], f7_1_t4.store());
+    store(&a[1140], f7_1_t4.store());
     let f7_1_t9 = w7_t3 - w7_t4;
-    store(&a[965], f7_1_t9.store());
-    let w7_1 = L::load(cpu, load(&a[518]));
-    let f7_1_t6 = L::load(cpu, load(&a[603]));
+    store(&a[1141], f7_1_t9.store());
+    let w7_1 = L::load(cpu, load(&a[694]));
+    let f7_1_t6 = L::load(cpu, load(&a[779]));
     let f7_1_t18 = w7_1 * f7_1_t6;
-    store(&a[966], f7_1_t18.store());
-    let f7_1_t1 = L::load(cpu, load(&a[523]));
+    store(&a[1142], f7_1_t18.store());
+    let f7_1_t1 = L::load(cpu, load(&a[699]));
     let f7_1_t19 = f7_1_t1 * f7_1_t9;
-    store(&a[967], f7_1_t19.store());
-    let f7_1_t7 = L::load(cpu, load(&a[526]));
+    store(&a[1143], f7_1_t19.store());
+    let f7_1_t7 = L::load(cpu, load(&a[702]));
     let f7_1_t20 = f7_1_t4 * f7_1_t7;
-    store(&a[968], f7_1_t20.store());
+    store(&a[1144], f7_1_t20.store());
     let f7_7_t1 = w7_4 * f7_1_t1;
-    store(&a[969], f7_7_t1.store());
-    let f7_1_t5 = L::load(cpu, load(&a[713]));
-    let w7_0 = L::load(cpu, load(&a[517]));
+    store(&a[1145], f7_7_t1.store());
+    let f7_1_t5 = L::load(cpu, load(&a[889]));
+    let w7_0 = L::load(cpu, load(&a[693]));
     let f7_7_t3 = L::c(cpu, 2.0) * (w7_0 * f7_1_t5);
-    store(&a[970], f7_7_t3.store());
+    store(&a[1146], f7_7_t3.store());
     let f7_7_t4 = f7_7_t1 + (L::c(cpu, 2.0).madd(f7_1_t20, f7_1_t19) + f7_7_t3);
-    store(&a[971], f7_7_t4.store());
-    let w7_2 = L::load(cpu, load(&a[520]));
+    store(&a[1147], f7_7_t4.store());
+    let w7_2 = L::load(cpu, load(&a[696]));
     let f7_7_t5 = L::c(cpu, 2.0) * (w7_2 * f7_1_t4);
-    let w7_5 = L::load(cpu, load(&a[602]));
+    let w7_5 = L::load(cpu, load(&a[778]));
     let f7_7_t6 = w7_5.madd(f7_1_t1, f7_7_t5);
-    store(&a[972], f7_7_t6.store());
+    store(&a[1148], f7_7_t6.store());
     let f7_7_t7 = L::c(cpu, 2.0) * (w7_0 * f7_1_t6);
-    store(&a[973], f7_7_t7.store());
-    let n2745 = L::load(cpu, load(&a[761]));
+    store(&a[1149], f7_7_t7.store());
+    let n2745 = L::load(cpu, load(&a[937]));
     let f7_8_5 = wd7_0 + n2745;
-    store(&a[974], f7_8_5.store());
+    store(&a[1150], f7_8_5.store());
     let n2850 = f7_7_t5 - f7_7_t7;
-    store(&a[975], n2850.store());
-    let a6_3 = L::load(cpu, load(&a[171]));
-    let a6_2 = L::load(cpu, load(&a[170]));
-    let a6_1 = L::load(cpu, load(&a[169]));
-    let a6_4 = L::load(cpu, load(&a[172]));
+    store(&a[1151], n2850.store());
+    let a6_3 = L::load(cpu, load(&a[306]));
+    let a6_2 = L::load(cpu, load(&a[305]));
+    let a6_1 = L::load(cpu, load(&a[304]));
+    let a6_4 = L::load(cpu, load(&a[307]));
     let n2966 = a6_4.madd(f6_4_2, a6_3.madd(f6_3_2, a6_2.madd(f6_2_2, a6_1 * f6_1_2)));
-    store(&a[976], n2966.store());
+    store(&a[1152], n2966.store());
 }
 /// Task 29 `f_6^1,7..10+F_6`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
@@ -2918,39 +2919,39 @@ fn task_29_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_1_t4 = L::load(cpu, load(&a[593]));
-    let f6_1_t7 = L::load(cpu, load(&a[512]));
+    let f6_1_t4 = L::load(cpu, load(&a[769]));
+    let f6_1_t7 = L::load(cpu, load(&a[688]));
     let f6_1_t19 = f6_1_t4 * f6_1_t7;
     let f6_7_t4 = L::c(cpu, 2.0) * f6_1_t19;
-    let f6_1_t5 = L::load(cpu, load(&a[594]));
-    let w6_0 = L::load(cpu, load(&a[506]));
+    let f6_1_t5 = L::load(cpu, load(&a[770]));
+    let w6_0 = L::load(cpu, load(&a[682]));
     let f6_7_t5 = L::c(cpu, 2.0) * (w6_0 * f6_1_t5);
-    let wd5_4 = L::load(cpu, load(&a[805]));
-    let f6_1_t18 = L::load(cpu, load(&a[774]));
-    let f6_7_t2 = L::load(cpu, load(&a[782]));
+    let wd5_4 = L::load(cpu, load(&a[981]));
+    let f6_1_t18 = L::load(cpu, load(&a[950]));
+    let f6_7_t2 = L::load(cpu, load(&a[958]));
     let f6_7_1 = wd5_4 - (f6_7_t2 + (f6_1_t18 + f6_7_t4 + f6_7_t5));
-    store(&a[992], f6_7_1.store());
-    let f6_4_t5 = L::load(cpu, load(&a[779]));
-    let f6_7_t9 = L::load(cpu, load(&a[722]));
+    store(&a[1168], f6_7_1.store());
+    let f6_4_t5 = L::load(cpu, load(&a[955]));
+    let f6_7_t9 = L::load(cpu, load(&a[898]));
     let f6_7_5 = f6_4_t5 + f6_7_t9;
-    store(&a[993], f6_7_5.store());
-    let w6_1 = L::load(cpu, load(&a[507]));
+    store(&a[1169], f6_7_5.store());
+    let w6_1 = L::load(cpu, load(&a[683]));
     let f6_8_0 = (-w6_1).madd(f6_1_t4, f6_7_t2 + (f6_7_t5 + (f6_1_t18 + f6_1_t19)))
         - wd5_4;
-    store(&a[994], f6_8_0.store());
-    let f6_4_t3 = L::load(cpu, load(&a[947]));
-    let n2285 = L::load(cpu, load(&a[960]));
+    store(&a[1170], f6_8_0.store());
+    let f6_4_t3 = L::load(cpu, load(&a[1123]));
+    let n2285 = L::load(cpu, load(&a[1136]));
     let f6_9_5 = f6_4_t3 - n2285;
-    store(&a[995], f6_9_5.store());
+    store(&a[1171], f6_9_5.store());
     let f6_10_5 = f6_7_t4 + f6_7_t5 - wd5_4;
-    store(&a[996], f6_10_5.store());
-    let a6_9 = L::load(cpu, load(&a[177]));
-    let f6_8_5 = L::load(cpu, load(&a[784]));
-    let a6_8 = L::load(cpu, load(&a[176]));
-    let a6_7 = L::load(cpu, load(&a[175]));
-    let a6_10 = L::load(cpu, load(&a[178]));
+    store(&a[1172], f6_10_5.store());
+    let a6_9 = L::load(cpu, load(&a[312]));
+    let f6_8_5 = L::load(cpu, load(&a[960]));
+    let a6_8 = L::load(cpu, load(&a[311]));
+    let a6_7 = L::load(cpu, load(&a[310]));
+    let a6_10 = L::load(cpu, load(&a[313]));
     let n3020 = a6_10.madd(f6_10_5, a6_9.madd(f6_9_5, a6_8.madd(f6_8_5, a6_7 * f6_7_5)));
-    store(&a[997], n3020.store());
+    store(&a[1173], n3020.store());
 }
 /// Task 30 `adot_6^1..10+F_6+…`: 97 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
@@ -2967,60 +2968,60 @@ fn task_30_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v6_2 = L::load(cpu, load(&a[426]));
-    let w6_2 = L::load(cpu, load(&a[427]));
+    let v6_2 = L::load(cpu, load(&a[602]));
+    let w6_2 = L::load(cpu, load(&a[603]));
     let e6_2 = v6_2 - w6_2;
-    let w6_t5 = L::load(cpu, load(&a[589]));
-    let v6_t5 = L::load(cpu, load(&a[585]));
+    let w6_t5 = L::load(cpu, load(&a[765]));
+    let v6_t5 = L::load(cpu, load(&a[761]));
     let e6_4 = w6_t5 - v6_t5;
-    let f6_1_2 = L::load(cpu, load(&a[944]));
-    let adot6_1_t1 = L::load(cpu, load(&a[777]));
-    let f6_1_0 = L::load(cpu, load(&a[776]));
-    let e6_0 = L::load(cpu, load(&a[508]));
-    let p6_1 = L::load(cpu, load(&a[99]));
+    let f6_1_2 = L::load(cpu, load(&a[1120]));
+    let adot6_1_t1 = L::load(cpu, load(&a[953]));
+    let f6_1_0 = L::load(cpu, load(&a[952]));
+    let e6_0 = L::load(cpu, load(&a[684]));
+    let p6_1 = L::load(cpu, load(&a[194]));
     let adot6_1 = -(p6_1 * (e6_2.madd(f6_1_2, e6_0.madd(f6_1_0, adot6_1_t1))));
-    store(&a[246], adot6_1.store());
-    let f6_3_0 = L::load(cpu, load(&a[778]));
+    store(&a[417], adot6_1.store());
+    let f6_3_0 = L::load(cpu, load(&a[954]));
     let adot6_2_t1 = e6_0 * f6_3_0;
-    let f6_2_2 = L::load(cpu, load(&a[945]));
-    let f6_2_1 = L::load(cpu, load(&a[807]));
-    let e6_1 = L::load(cpu, load(&a[509]));
-    let p6_2 = L::load(cpu, load(&a[100]));
+    let f6_2_2 = L::load(cpu, load(&a[1121]));
+    let f6_2_1 = L::load(cpu, load(&a[983]));
+    let e6_1 = L::load(cpu, load(&a[685]));
+    let p6_2 = L::load(cpu, load(&a[195]));
     let adot6_2 = -(p6_2 * (e6_2.madd(f6_2_2, e6_1.madd(f6_2_1, -adot6_2_t1))));
-    store(&a[247], adot6_2.store());
-    let f6_3_2 = L::load(cpu, load(&a[946]));
-    let p6_3 = L::load(cpu, load(&a[101]));
+    store(&a[418], adot6_2.store());
+    let f6_3_2 = L::load(cpu, load(&a[1122]));
+    let p6_3 = L::load(cpu, load(&a[196]));
     let adot6_3 = -(p6_3 * (e6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1)));
-    store(&a[248], adot6_3.store());
-    let f6_4_2 = L::load(cpu, load(&a[948]));
-    let f6_4_1 = L::load(cpu, load(&a[780]));
-    let f6_4_0 = L::load(cpu, load(&a[808]));
-    let p6_4 = L::load(cpu, load(&a[102]));
+    store(&a[419], adot6_3.store());
+    let f6_4_2 = L::load(cpu, load(&a[1124]));
+    let f6_4_1 = L::load(cpu, load(&a[956]));
+    let f6_4_0 = L::load(cpu, load(&a[984]));
+    let p6_4 = L::load(cpu, load(&a[197]));
     let adot6_4 = -(p6_4 * (e6_2.madd(f6_4_2, e6_1.madd(f6_4_1, e6_0 * f6_4_0))));
-    store(&a[249], adot6_4.store());
-    let f6_5_2 = L::load(cpu, load(&a[781]));
-    let n2108 = L::load(cpu, load(&a[951]));
-    let p6_5 = L::load(cpu, load(&a[103]));
+    store(&a[420], adot6_4.store());
+    let f6_5_2 = L::load(cpu, load(&a[957]));
+    let n2108 = L::load(cpu, load(&a[1127]));
+    let p6_5 = L::load(cpu, load(&a[198]));
     let adot6_5 = -(p6_5 * (e6_2.madd(f6_5_2, n2108)));
-    store(&a[250], adot6_5.store());
-    let f6_6_2 = L::load(cpu, load(&a[721]));
-    let n2125 = L::load(cpu, load(&a[954]));
-    let p6_6 = L::load(cpu, load(&a[104]));
+    store(&a[421], adot6_5.store());
+    let f6_6_2 = L::load(cpu, load(&a[897]));
+    let n2125 = L::load(cpu, load(&a[1130]));
+    let p6_6 = L::load(cpu, load(&a[199]));
     let adot6_6 = -(p6_6 * (e6_2.madd(f6_6_2, n2125)));
-    store(&a[251], adot6_6.store());
-    let wd6_4 = L::load(cpu, load(&a[806]));
-    let n2181 = L::load(cpu, load(&a[783]));
-    let f6_7_t1 = L::load(cpu, load(&a[809]));
-    let f6_7_t3 = L::load(cpu, load(&a[754]));
+    store(&a[422], adot6_6.store());
+    let wd6_4 = L::load(cpu, load(&a[982]));
+    let n2181 = L::load(cpu, load(&a[959]));
+    let f6_7_t1 = L::load(cpu, load(&a[985]));
+    let f6_7_t3 = L::load(cpu, load(&a[930]));
     let f6_7_2 = wd6_4 + (f6_7_t3 + (f6_7_t1 + n2181));
-    let f6_7_5 = L::load(cpu, load(&a[993]));
-    let e6_5 = L::load(cpu, load(&a[768]));
-    let f6_7_4 = L::load(cpu, load(&a[957]));
-    let f6_7_3 = L::load(cpu, load(&a[956]));
-    let e6_3 = L::load(cpu, load(&a[592]));
-    let f6_7_1 = L::load(cpu, load(&a[992]));
-    let f6_7_0 = L::load(cpu, load(&a[955]));
-    let p6_7 = L::load(cpu, load(&a[105]));
+    let f6_7_5 = L::load(cpu, load(&a[1169]));
+    let e6_5 = L::load(cpu, load(&a[944]));
+    let f6_7_4 = L::load(cpu, load(&a[1133]));
+    let f6_7_3 = L::load(cpu, load(&a[1132]));
+    let e6_3 = L::load(cpu, load(&a[768]));
+    let f6_7_1 = L::load(cpu, load(&a[1168]));
+    let f6_7_0 = L::load(cpu, load(&a[1131]));
+    let p6_7 = L::load(cpu, load(&a[200]));
     let adot6_7 = -(p6_7
         * (e6_5
             .madd(
@@ -3035,27 +3036,27 @@ fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             )));
-    store(&a[252], adot6_7.store());
-    let n2242 = L::load(cpu, load(&a[929]));
-    let n2245 = L::load(cpu, load(&a[930]));
+    store(&a[423], adot6_7.store());
+    let n2242 = L::load(cpu, load(&a[1105]));
+    let n2245 = L::load(cpu, load(&a[1106]));
     let f6_8_2 = n2242 + n2245;
-    let f6_8_5 = L::load(cpu, load(&a[784]));
-    let f6_8_4 = L::load(cpu, load(&a[958]));
-    let f6_8_3 = L::load(cpu, load(&a[959]));
-    let f6_8_0 = L::load(cpu, load(&a[994]));
-    let p6_8 = L::load(cpu, load(&a[106]));
+    let f6_8_5 = L::load(cpu, load(&a[960]));
+    let f6_8_4 = L::load(cpu, load(&a[1134]));
+    let f6_8_3 = L::load(cpu, load(&a[1135]));
+    let f6_8_0 = L::load(cpu, load(&a[1170]));
+    let p6_8 = L::load(cpu, load(&a[201]));
     let adot6_8 = -(p6_8
         * (e6_5
             .madd(
                 f6_8_5,
                 e6_4.madd(f6_8_4, e6_3.madd(f6_8_3, e6_2.madd(f6_8_2, e6_0 * f6_8_0))),
             )));
-    store(&a[253], adot6_8.store());
-    let f6_9_5 = L::load(cpu, load(&a[995]));
-    let f6_9_4 = L::load(cpu, load(&a[786]));
-    let f6_9_1 = L::load(cpu, load(&a[931]));
-    let f6_9_0 = L::load(cpu, load(&a[810]));
-    let p6_9 = L::load(cpu, load(&a[107]));
+    store(&a[424], adot6_8.store());
+    let f6_9_5 = L::load(cpu, load(&a[1171]));
+    let f6_9_4 = L::load(cpu, load(&a[962]));
+    let f6_9_1 = L::load(cpu, load(&a[1107]));
+    let f6_9_0 = L::load(cpu, load(&a[986]));
+    let p6_9 = L::load(cpu, load(&a[202]));
     let adot6_9 = -(p6_9
         * (e6_5
             .madd(
@@ -3070,25 +3071,25 @@ fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             )));
-    store(&a[254], adot6_9.store());
-    let f6_10_5 = L::load(cpu, load(&a[996]));
-    let f6_10_4 = L::load(cpu, load(&a[811]));
-    let f6_10_1 = L::load(cpu, load(&a[932]));
-    let f6_10_0 = L::load(cpu, load(&a[688]));
-    let p6_10 = L::load(cpu, load(&a[108]));
+    store(&a[425], adot6_9.store());
+    let f6_10_5 = L::load(cpu, load(&a[1172]));
+    let f6_10_4 = L::load(cpu, load(&a[987]));
+    let f6_10_1 = L::load(cpu, load(&a[1108]));
+    let f6_10_0 = L::load(cpu, load(&a[864]));
+    let p6_10 = L::load(cpu, load(&a[203]));
     let adot6_10 = -(p6_10
         * (e6_5
             .madd(
                 f6_10_5,
                 e6_4.madd(f6_10_4, e6_3.madd(f6_9_1, e6_1.madd(f6_10_1, e6_0 * f6_10_0))),
             )));
-    store(&a[255], adot6_10.store());
-    let a6_8 = L::load(cpu, load(&a[176]));
-    let a6_7 = L::load(cpu, load(&a[175]));
-    let a6_6 = L::load(cpu, load(&a[174]));
-    let a6_5 = L::load(cpu, load(&a[173]));
-    let n2966 = L::load(cpu, load(&a[976]));
-    let a6_9 = L::load(cpu, load(&a[177]));
+    store(&a[426], adot6_10.store());
+    let a6_8 = L::load(cpu, load(&a[311]));
+    let a6_7 = L::load(cpu, load(&a[310]));
+    let a6_6 = L::load(cpu, load(&a[309]));
+    let a6_5 = L::load(cpu, load(&a[308]));
+    let n2966 = L::load(cpu, load(&a[1152]));
+    let a6_9 = L::load(cpu, load(&a[312]));
     let n3007 = (-a6_9)
         .madd(
             f6_7_0,
@@ -3098,7 +3099,7 @@ fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     a6_7.madd(f6_7_2, a6_6.madd(f6_6_2, a6_5.madd(f6_5_2, n2966))),
                 ),
         );
-    store(&a[1008], n3007.store());
+    store(&a[1184], n3007.store());
 }
 /// Task 31 `wd_7+f_7^1,7..10`: 40 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
@@ -3115,58 +3116,58 @@ fn task_31_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v7_4 = L::load(cpu, load(&a[709]));
-    let qdr7 = L::load(cpu, load(&a[497]));
-    let X7_02 = L::load(cpu, load(&a[428]));
-    let wd5_4 = L::load(cpu, load(&a[805]));
-    let n2447 = L::load(cpu, load(&a[723]));
-    let X7_00 = L::load(cpu, load(&a[429]));
-    let wd6_3 = L::load(cpu, load(&a[928]));
+    let v7_4 = L::load(cpu, load(&a[885]));
+    let qdr7 = L::load(cpu, load(&a[673]));
+    let X7_02 = L::load(cpu, load(&a[604]));
+    let wd5_4 = L::load(cpu, load(&a[981]));
+    let n2447 = L::load(cpu, load(&a[899]));
+    let X7_00 = L::load(cpu, load(&a[605]));
+    let wd6_3 = L::load(cpu, load(&a[1104]));
     let wd7_3 = qdr7
         .madd(
             v7_4,
             (-wd5_4).madd(X7_02, (-L::c(cpu, 0.088)).madd(n2447, wd6_3 * X7_00)),
         );
-    store(&a[1024], wd7_3.store());
-    let v7_3 = L::load(cpu, load(&a[961]));
-    let n2455 = L::load(cpu, load(&a[724]));
+    store(&a[1200], wd7_3.store());
+    let v7_3 = L::load(cpu, load(&a[1137]));
+    let n2455 = L::load(cpu, load(&a[900]));
     let wd7_t4 = qdr7
         .madd(v7_3, wd5_4.madd(X7_00, L::c(cpu, 0.088).madd(n2455, wd6_3 * X7_02)));
-    store(&a[1025], wd7_t4.store());
-    let f7_1_t2 = L::load(cpu, load(&a[524]));
-    let f7_1_t8 = L::load(cpu, load(&a[604]));
+    store(&a[1201], wd7_t4.store());
+    let f7_1_t2 = L::load(cpu, load(&a[700]));
+    let f7_1_t8 = L::load(cpu, load(&a[780]));
     let f7_1_t16 = f7_1_t2 * f7_1_t8;
-    let f7_1_t3 = L::load(cpu, load(&a[525]));
-    let w7_4 = L::load(cpu, load(&a[962]));
+    let f7_1_t3 = L::load(cpu, load(&a[701]));
+    let w7_4 = L::load(cpu, load(&a[1138]));
     let f7_1_t17 = w7_4.madd(f7_1_t3, f7_1_t16);
-    let f7_1_t1 = L::load(cpu, load(&a[523]));
+    let f7_1_t1 = L::load(cpu, load(&a[699]));
     let f7_7_t2 = f7_1_t1 * f7_1_t8;
-    store(&a[1026], f7_7_t2.store());
-    let w7_5 = L::load(cpu, load(&a[602]));
+    store(&a[1202], f7_7_t2.store());
+    let w7_5 = L::load(cpu, load(&a[778]));
     let f7_8_t1 = w7_5 * f7_1_t2;
-    let f7_1_t9 = L::load(cpu, load(&a[965]));
+    let f7_1_t9 = L::load(cpu, load(&a[1141]));
     let f7_8_t2 = f7_1_t3 * f7_1_t9;
-    store(&a[1027], f7_8_t2.store());
-    let f7_1_t5 = L::load(cpu, load(&a[713]));
-    let w7_2 = L::load(cpu, load(&a[520]));
+    store(&a[1203], f7_8_t2.store());
+    let f7_1_t5 = L::load(cpu, load(&a[889]));
+    let w7_2 = L::load(cpu, load(&a[696]));
     let f7_8_t3 = L::c(cpu, 2.0) * (w7_2 * f7_1_t5);
-    let f7_1_t7 = L::load(cpu, load(&a[526]));
-    let f7_1_t6 = L::load(cpu, load(&a[603]));
-    let f7_1_t18 = L::load(cpu, load(&a[966]));
+    let f7_1_t7 = L::load(cpu, load(&a[702]));
+    let f7_1_t6 = L::load(cpu, load(&a[779]));
+    let f7_1_t18 = L::load(cpu, load(&a[1142]));
     let n2742 = f7_1_t6.madd(f7_1_t7, f7_8_t3 - f7_1_t17 - f7_1_t18 - f7_8_t1);
-    store(&a[1028], n2742.store());
+    store(&a[1204], n2742.store());
     let f7_9_t1 = L::c(cpu, 2.0) * f7_1_t18;
-    let f7_7_t6 = L::load(cpu, load(&a[972]));
-    let f7_7_t7 = L::load(cpu, load(&a[973]));
+    let f7_7_t6 = L::load(cpu, load(&a[1148]));
+    let f7_7_t7 = L::load(cpu, load(&a[1149]));
     let f7_9_0 = wd7_t4 + (f7_7_t7 - f7_7_t6 - f7_7_t2);
-    store(&a[1029], f7_9_0.store());
+    store(&a[1205], f7_9_0.store());
     let f7_9_1 = wd7_3 + (f7_8_t2 + (f7_8_t1 + (f7_1_t17 - f7_8_t3 + f7_9_t1)));
-    store(&a[1030], f7_9_1.store());
+    store(&a[1206], f7_9_1.store());
     let n2849 = f7_8_t1 + (f7_9_t1 + (f7_1_t16 - f7_8_t3));
-    store(&a[1031], n2849.store());
-    let n2850 = L::load(cpu, load(&a[975]));
+    store(&a[1207], n2849.store());
+    let n2850 = L::load(cpu, load(&a[1151]));
     let f7_10_4 = n2850 - wd7_t4;
-    store(&a[1032], f7_10_4.store());
+    store(&a[1208], f7_10_4.store());
 }
 /// Task 32 `f_7^1..2,4..9+F_7`: 61 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
@@ -3183,64 +3184,64 @@ fn task_32_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f7_1_t12 = L::load(cpu, load(&a[529]));
-    let f7_1_t13 = L::load(cpu, load(&a[728]));
+    let f7_1_t12 = L::load(cpu, load(&a[705]));
+    let f7_1_t13 = L::load(cpu, load(&a[904]));
     let f7_1_1 = f7_1_t12 + f7_1_t13;
-    store(&a[1040], f7_1_1.store());
-    let wd7_0 = L::load(cpu, load(&a[963]));
-    let f7_1_t10 = L::load(cpu, load(&a[527]));
-    let f7_1_t11 = L::load(cpu, load(&a[528]));
+    store(&a[1216], f7_1_1.store());
+    let wd7_0 = L::load(cpu, load(&a[1139]));
+    let f7_1_t10 = L::load(cpu, load(&a[703]));
+    let f7_1_t11 = L::load(cpu, load(&a[704]));
     let f7_1_0 = wd7_0 + (f7_1_t11 - f7_1_t10);
-    store(&a[1041], f7_1_0.store());
+    store(&a[1217], f7_1_0.store());
     let f7_3_0 = f7_1_t10 + f7_1_t11;
-    store(&a[1042], f7_3_0.store());
-    let f7_1_t15 = L::load(cpu, load(&a[730]));
-    let f7_2_t1 = L::load(cpu, load(&a[732]));
+    store(&a[1218], f7_3_0.store());
+    let f7_1_t15 = L::load(cpu, load(&a[906]));
+    let f7_2_t1 = L::load(cpu, load(&a[908]));
     let f7_2_2 = f7_1_t15 + f7_2_t1;
-    store(&a[1043], f7_2_2.store());
-    let wd7_1 = L::load(cpu, load(&a[726]));
-    let n2507 = L::load(cpu, load(&a[729]));
+    store(&a[1219], f7_2_2.store());
+    let wd7_1 = L::load(cpu, load(&a[902]));
+    let n2507 = L::load(cpu, load(&a[905]));
     let f7_2_1 = wd7_1 + n2507;
-    store(&a[1044], f7_2_1.store());
-    let f7_4_t5 = L::load(cpu, load(&a[734]));
+    store(&a[1220], f7_2_1.store());
+    let f7_4_t5 = L::load(cpu, load(&a[910]));
     let f7_4_0 = wd7_1 - f7_4_t5;
-    store(&a[1045], f7_4_0.store());
+    store(&a[1221], f7_4_0.store());
     let f7_4_1 = L::c(cpu, 2.0).madd(f7_1_t11, wd7_0);
-    store(&a[1046], f7_4_1.store());
+    store(&a[1222], f7_4_1.store());
     let f7_5_t4 = L::c(cpu, 2.0) * f7_1_t10;
-    let wd7_2 = L::load(cpu, load(&a[725]));
-    let n2599 = L::load(cpu, load(&a[736]));
+    let wd7_2 = L::load(cpu, load(&a[901]));
+    let n2599 = L::load(cpu, load(&a[912]));
     let f7_5_0 = wd7_2 + (f7_2_t1 + n2599);
-    store(&a[1047], f7_5_0.store());
-    let f7_5_t1 = L::load(cpu, load(&a[756]));
+    store(&a[1223], f7_5_0.store());
+    let f7_5_t1 = L::load(cpu, load(&a[932]));
     let f7_5_2 = wd7_0 + (f7_5_t1 + (f7_1_t11 - f7_5_t4));
-    store(&a[1048], f7_5_2.store());
-    let n2620 = L::load(cpu, load(&a[737]));
+    store(&a[1224], f7_5_2.store());
+    let n2620 = L::load(cpu, load(&a[913]));
     let f7_6_1 = wd7_2 + n2620;
-    store(&a[1049], f7_6_1.store());
+    store(&a[1225], f7_6_1.store());
     let f7_6_2 = L::c(cpu, 2.0).madd(f7_1_t12, wd7_1);
-    store(&a[1050], f7_6_2.store());
-    let f7_5_t3 = L::load(cpu, load(&a[735]));
+    store(&a[1226], f7_6_2.store());
+    let f7_5_t3 = L::load(cpu, load(&a[911]));
     let f7_7_4 = wd7_2 + f7_5_t3;
-    store(&a[1051], f7_7_4.store());
-    let n2744 = L::load(cpu, load(&a[740]));
+    store(&a[1227], f7_7_4.store());
+    let n2744 = L::load(cpu, load(&a[916]));
     let f7_8_3 = n2744 - wd7_2;
-    store(&a[1052], f7_8_3.store());
+    store(&a[1228], f7_8_3.store());
     let f7_9_4 = f7_5_t4 - wd7_0;
-    store(&a[1053], f7_9_4.store());
-    let a7_4 = L::load(cpu, load(&a[182]));
-    let a7_3 = L::load(cpu, load(&a[181]));
-    let a7_2 = L::load(cpu, load(&a[180]));
-    let a7_1 = L::load(cpu, load(&a[179]));
-    let a7_5 = L::load(cpu, load(&a[183]));
+    store(&a[1229], f7_9_4.store());
+    let a7_4 = L::load(cpu, load(&a[323]));
+    let a7_3 = L::load(cpu, load(&a[322]));
+    let a7_2 = L::load(cpu, load(&a[321]));
+    let a7_1 = L::load(cpu, load(&a[320]));
+    let a7_5 = L::load(cpu, load(&a[324]));
     let n2891 = a7_5
         .madd(
             f7_5_0,
             a7_4.madd(f7_4_0, a7_3.madd(f7_3_0, (-a7_2).madd(f7_3_0, a7_1 * f7_1_0))),
         );
-    store(&a[1054], n2891.store());
-    let f7_5_1 = L::load(cpu, load(&a[757]));
-    let a7_6 = L::load(cpu, load(&a[184]));
+    store(&a[1230], n2891.store());
+    let f7_5_1 = L::load(cpu, load(&a[933]));
+    let a7_6 = L::load(cpu, load(&a[325]));
     let n2898 = a7_6
         .madd(
             f7_6_1,
@@ -3254,10 +3255,10 @@ fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1055], n2898.store());
-    let f7_4_2 = L::load(cpu, load(&a[755]));
-    let f7_3_2 = L::load(cpu, load(&a[733]));
-    let n2867 = L::load(cpu, load(&a[742]));
+    store(&a[1231], n2898.store());
+    let f7_4_2 = L::load(cpu, load(&a[931]));
+    let f7_3_2 = L::load(cpu, load(&a[909]));
+    let n2867 = L::load(cpu, load(&a[918]));
     let n2899 = a7_6
         .madd(
             f7_6_2,
@@ -3267,16 +3268,16 @@ fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     a7_4.madd(f7_4_2, a7_3.madd(f7_3_2, a7_2.madd(f7_2_2, n2867))),
                 ),
         );
-    store(&a[1056], n2899.store());
-    let a7_8 = L::load(cpu, load(&a[186]));
-    let f7_7_3 = L::load(cpu, load(&a[759]));
-    let a7_7 = L::load(cpu, load(&a[185]));
-    let a7_9 = L::load(cpu, load(&a[187]));
+    store(&a[1232], n2899.store());
+    let a7_8 = L::load(cpu, load(&a[327]));
+    let f7_7_3 = L::load(cpu, load(&a[935]));
+    let a7_7 = L::load(cpu, load(&a[326]));
+    let a7_9 = L::load(cpu, load(&a[328]));
     let n2929 = a7_9.madd(f7_6_2, a7_8.madd(f7_8_3, a7_7 * f7_7_3));
-    store(&a[1057], n2929.store());
-    let f7_8_4 = L::load(cpu, load(&a[760]));
+    store(&a[1233], n2929.store());
+    let f7_8_4 = L::load(cpu, load(&a[936]));
     let n2930 = a7_9.madd(f7_9_4, a7_8.madd(f7_8_4, a7_7 * f7_7_4));
-    store(&a[1058], n2930.store());
+    store(&a[1234], n2930.store());
 }
 /// Task 33 `f_7^7..8,10+F_5..7+….1`: 63 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
@@ -3293,68 +3294,68 @@ fn task_33_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd7 = L::load(cpu, load(&a[13]));
-    let qdr7 = L::load(cpu, load(&a[497]));
+    let qd7 = L::load(cpu, load(&a[97]));
+    let qdr7 = L::load(cpu, load(&a[673]));
     let s7 = qd7 - qdr7;
-    let f7_7_t7 = L::load(cpu, load(&a[973]));
-    let f7_7_t6 = L::load(cpu, load(&a[972]));
-    let f7_7_t2 = L::load(cpu, load(&a[1026]));
-    let wd7_t4 = L::load(cpu, load(&a[1025]));
+    let f7_7_t7 = L::load(cpu, load(&a[1149]));
+    let f7_7_t6 = L::load(cpu, load(&a[1148]));
+    let f7_7_t2 = L::load(cpu, load(&a[1202]));
+    let wd7_t4 = L::load(cpu, load(&a[1201]));
     let f7_7_2 = f7_7_t2 + (f7_7_t6 - f7_7_t7) - wd7_t4;
-    store(&a[1072], f7_7_2.store());
-    let f7_8_t2 = L::load(cpu, load(&a[1027]));
-    let n2742 = L::load(cpu, load(&a[1028]));
-    let wd7_3 = L::load(cpu, load(&a[1024]));
+    store(&a[1248], f7_7_2.store());
+    let f7_8_t2 = L::load(cpu, load(&a[1203]));
+    let n2742 = L::load(cpu, load(&a[1204]));
+    let wd7_3 = L::load(cpu, load(&a[1200]));
     let f7_8_2 = n2742 - f7_8_t2 - wd7_3;
-    store(&a[1073], f7_8_2.store());
-    let f7_1_t4 = L::load(cpu, load(&a[964]));
-    let w7_4 = L::load(cpu, load(&a[962]));
-    let f7_1_t9 = L::load(cpu, load(&a[965]));
+    store(&a[1249], f7_8_2.store());
+    let f7_1_t4 = L::load(cpu, load(&a[1140]));
+    let w7_4 = L::load(cpu, load(&a[1138]));
+    let f7_1_t9 = L::load(cpu, load(&a[1141]));
     let f7_10_2 = f7_1_t4.madd(f7_1_t9, w7_4 * f7_1_t4);
-    store(&a[1074], f7_10_2.store());
-    let n2849 = L::load(cpu, load(&a[1031]));
+    store(&a[1250], f7_10_2.store());
+    let n2849 = L::load(cpu, load(&a[1207]));
     let f7_10_3 = wd7_3 + n2849;
-    store(&a[1075], f7_10_3.store());
-    let f7_7_0 = L::load(cpu, load(&a[738]));
-    let a7_9 = L::load(cpu, load(&a[187]));
-    let a7_8 = L::load(cpu, load(&a[186]));
-    let a7_7 = L::load(cpu, load(&a[185]));
-    let n2899 = L::load(cpu, load(&a[1056]));
-    let a7_10 = L::load(cpu, load(&a[188]));
+    store(&a[1251], f7_10_3.store());
+    let f7_7_0 = L::load(cpu, load(&a[914]));
+    let a7_9 = L::load(cpu, load(&a[328]));
+    let a7_8 = L::load(cpu, load(&a[327]));
+    let a7_7 = L::load(cpu, load(&a[326]));
+    let n2899 = L::load(cpu, load(&a[1232]));
+    let a7_10 = L::load(cpu, load(&a[329]));
     let F7_2 = a7_10
         .madd(
             f7_10_2,
             (-a7_9).madd(f7_7_0, a7_8.madd(f7_8_2, a7_7.madd(f7_7_2, n2899))),
         );
-    let n2929 = L::load(cpu, load(&a[1057]));
+    let n2929 = L::load(cpu, load(&a[1233]));
     let F7_3 = a7_10.madd(f7_10_3, n2929);
-    let n2930 = L::load(cpu, load(&a[1058]));
-    let f7_10_4 = L::load(cpu, load(&a[1032]));
+    let n2930 = L::load(cpu, load(&a[1234]));
+    let f7_10_4 = L::load(cpu, load(&a[1208]));
     let F7_4 = a7_10.madd(f7_10_4, n2930);
-    let kd7 = L::load(cpu, load(&a[48]));
+    let kd7 = L::load(cpu, load(&a[209]));
     let tau7 = (-kd7).madd(s7, F7_2);
-    store(&a[195], tau7.store());
-    let X7_02 = L::load(cpu, load(&a[428]));
+    store(&a[432], tau7.store());
+    let X7_02 = L::load(cpu, load(&a[604]));
     let F6_t1 = X7_02 * F7_3;
-    let X7_00 = L::load(cpu, load(&a[429]));
+    let X7_00 = L::load(cpu, load(&a[605]));
     let F6_t2 = X7_00 * F7_4;
-    let f6_10_1 = L::load(cpu, load(&a[932]));
-    let a6_10 = L::load(cpu, load(&a[178]));
-    let f6_9_1 = L::load(cpu, load(&a[931]));
-    let a6_9 = L::load(cpu, load(&a[177]));
-    let f6_7_1 = L::load(cpu, load(&a[992]));
-    let a6_7 = L::load(cpu, load(&a[175]));
-    let f6_6_1 = L::load(cpu, load(&a[953]));
-    let a6_6 = L::load(cpu, load(&a[174]));
-    let f6_5_1 = L::load(cpu, load(&a[949]));
-    let a6_5 = L::load(cpu, load(&a[173]));
-    let f6_4_1 = L::load(cpu, load(&a[780]));
-    let a6_4 = L::load(cpu, load(&a[172]));
-    let f6_1_1 = L::load(cpu, load(&a[775]));
-    let a6_3 = L::load(cpu, load(&a[171]));
-    let f6_2_1 = L::load(cpu, load(&a[807]));
-    let a6_2 = L::load(cpu, load(&a[170]));
-    let a6_1 = L::load(cpu, load(&a[169]));
+    let f6_10_1 = L::load(cpu, load(&a[1108]));
+    let a6_10 = L::load(cpu, load(&a[313]));
+    let f6_9_1 = L::load(cpu, load(&a[1107]));
+    let a6_9 = L::load(cpu, load(&a[312]));
+    let f6_7_1 = L::load(cpu, load(&a[1168]));
+    let a6_7 = L::load(cpu, load(&a[310]));
+    let f6_6_1 = L::load(cpu, load(&a[1129]));
+    let a6_6 = L::load(cpu, load(&a[309]));
+    let f6_5_1 = L::load(cpu, load(&a[1125]));
+    let a6_5 = L::load(cpu, load(&a[308]));
+    let f6_4_1 = L::load(cpu, load(&a[956]));
+    let a6_4 = L::load(cpu, load(&a[307]));
+    let f6_1_1 = L::load(cpu, load(&a[951]));
+    let a6_3 = L::load(cpu, load(&a[306]));
+    let f6_2_1 = L::load(cpu, load(&a[983]));
+    let a6_2 = L::load(cpu, load(&a[305]));
+    let a6_1 = L::load(cpu, load(&a[304]));
     let F6_1 = a6_10
         .madd(
             f6_10_1,
@@ -3380,22 +3381,22 @@ fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         ) - (L::c(cpu, 0.088).madd(F6_t2, L::c(cpu, 0.088).madd(F6_t1, F7_2)));
-    store(&a[1076], F6_1.store());
-    let f6_6_2 = L::load(cpu, load(&a[721]));
-    let f6_8_3 = L::load(cpu, load(&a[959]));
-    let a6_8 = L::load(cpu, load(&a[176]));
-    let f6_7_3 = L::load(cpu, load(&a[956]));
+    store(&a[1252], F6_1.store());
+    let f6_6_2 = L::load(cpu, load(&a[897]));
+    let f6_8_3 = L::load(cpu, load(&a[1135]));
+    let a6_8 = L::load(cpu, load(&a[311]));
+    let f6_7_3 = L::load(cpu, load(&a[1132]));
     let F6_3 = a6_10.madd(f6_9_1, a6_9.madd(f6_6_2, a6_8.madd(f6_8_3, a6_7 * f6_7_3)))
         + ((-X7_02).madd(F7_4, X7_00 * F7_3));
-    let n3020 = L::load(cpu, load(&a[997]));
+    let n3020 = L::load(cpu, load(&a[1173]));
     let F6_5 = n3020 + (F6_t1 + F6_t2);
-    store(&a[1077], F6_5.store());
-    let X6_00 = L::load(cpu, load(&a[454]));
+    store(&a[1253], F6_5.store());
+    let X6_00 = L::load(cpu, load(&a[630]));
     let n3141 = X6_00 * F6_3;
-    store(&a[1078], n3141.store());
-    let X6_02 = L::load(cpu, load(&a[453]));
+    store(&a[1254], n3141.store());
+    let X6_02 = L::load(cpu, load(&a[629]));
     let n3146 = X6_02 * F6_3;
-    store(&a[1079], n3146.store());
+    store(&a[1255], n3146.store());
 }
 /// Task 34 `f_7^7..8,10+F_5..7+….2`: 63 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
@@ -3412,36 +3413,36 @@ fn task_34_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd6_4 = L::load(cpu, load(&a[806]));
-    let wd6_2 = L::load(cpu, load(&a[482]));
+    let wd6_4 = L::load(cpu, load(&a[982]));
+    let wd6_2 = L::load(cpu, load(&a[658]));
     let wd7_t3 = L::c(cpu, 0.088).madd(wd6_2, wd6_4);
-    let f7_7_t4 = L::load(cpu, load(&a[971]));
+    let f7_7_t4 = L::load(cpu, load(&a[1147]));
     let f7_7_1 = wd7_t3 - f7_7_t4;
-    store(&a[1088], f7_7_1.store());
-    let f7_1_t4 = L::load(cpu, load(&a[964]));
-    let w7_1 = L::load(cpu, load(&a[518]));
-    let f7_1_t20 = L::load(cpu, load(&a[968]));
-    let f7_1_t19 = L::load(cpu, load(&a[967]));
-    let f7_7_t3 = L::load(cpu, load(&a[970]));
-    let f7_7_t1 = L::load(cpu, load(&a[969]));
+    store(&a[1264], f7_7_1.store());
+    let f7_1_t4 = L::load(cpu, load(&a[1140]));
+    let w7_1 = L::load(cpu, load(&a[694]));
+    let f7_1_t20 = L::load(cpu, load(&a[1144]));
+    let f7_1_t19 = L::load(cpu, load(&a[1143]));
+    let f7_7_t3 = L::load(cpu, load(&a[1146]));
+    let f7_7_t1 = L::load(cpu, load(&a[1145]));
     let f7_8_0 = (-w7_1).madd(f7_1_t4, f7_7_t1 + (f7_7_t3 + (f7_1_t19 + f7_1_t20)))
         - wd7_t3;
-    store(&a[1089], f7_8_0.store());
+    store(&a[1265], f7_8_0.store());
     let f7_10_5 = f7_7_t4 - wd7_t3;
-    store(&a[1090], f7_10_5.store());
-    let a7_7 = L::load(cpu, load(&a[185]));
-    let n2898 = L::load(cpu, load(&a[1055]));
-    let f7_9_1 = L::load(cpu, load(&a[1030]));
-    let a7_9 = L::load(cpu, load(&a[187]));
+    store(&a[1266], f7_10_5.store());
+    let a7_7 = L::load(cpu, load(&a[326]));
+    let n2898 = L::load(cpu, load(&a[1231]));
+    let f7_9_1 = L::load(cpu, load(&a[1206]));
+    let a7_9 = L::load(cpu, load(&a[328]));
     let F7_1 = a7_9.madd(f7_9_1, a7_7.madd(f7_7_1, n2898));
-    let f7_9_0 = L::load(cpu, load(&a[1029]));
-    let a7_8 = L::load(cpu, load(&a[186]));
-    let f7_7_0 = L::load(cpu, load(&a[738]));
-    let f7_6_0 = L::load(cpu, load(&a[758]));
-    let a7_6 = L::load(cpu, load(&a[184]));
-    let n2891 = L::load(cpu, load(&a[1054]));
-    let f7_10_0 = L::load(cpu, load(&a[741]));
-    let a7_10 = L::load(cpu, load(&a[188]));
+    let f7_9_0 = L::load(cpu, load(&a[1205]));
+    let a7_8 = L::load(cpu, load(&a[327]));
+    let f7_7_0 = L::load(cpu, load(&a[914]));
+    let f7_6_0 = L::load(cpu, load(&a[934]));
+    let a7_6 = L::load(cpu, load(&a[325]));
+    let n2891 = L::load(cpu, load(&a[1230]));
+    let f7_10_0 = L::load(cpu, load(&a[917]));
+    let a7_10 = L::load(cpu, load(&a[329]));
     let F7_0 = a7_10
         .madd(
             f7_10_0,
@@ -3451,29 +3452,29 @@ fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     a7_8.madd(f7_8_0, a7_7.madd(f7_7_0, a7_6.madd(f7_6_0, n2891))),
                 ),
         );
-    let f7_9_5 = L::load(cpu, load(&a[762]));
-    let f7_8_5 = L::load(cpu, load(&a[974]));
-    let n2905 = L::load(cpu, load(&a[743]));
+    let f7_9_5 = L::load(cpu, load(&a[938]));
+    let f7_8_5 = L::load(cpu, load(&a[1150]));
+    let n2905 = L::load(cpu, load(&a[919]));
     let F7_5 = a7_10.madd(f7_10_5, a7_9.madd(f7_9_5, a7_8.madd(f7_8_5, n2905)));
-    let X7_00 = L::load(cpu, load(&a[429]));
-    let X7_02 = L::load(cpu, load(&a[428]));
+    let X7_00 = L::load(cpu, load(&a[605]));
+    let X7_02 = L::load(cpu, load(&a[604]));
     let n3041 = (-L::c(cpu, 0.088)).madd(F7_5, X7_00.madd(F7_1, X7_02 * F7_0));
-    store(&a[1091], n3041.store());
-    let f6_10_0 = L::load(cpu, load(&a[688]));
-    let a6_10 = L::load(cpu, load(&a[178]));
-    let f6_9_0 = L::load(cpu, load(&a[810]));
-    let a6_9 = L::load(cpu, load(&a[177]));
-    let f6_8_0 = L::load(cpu, load(&a[994]));
-    let a6_8 = L::load(cpu, load(&a[176]));
-    let f6_7_0 = L::load(cpu, load(&a[955]));
-    let a6_7 = L::load(cpu, load(&a[175]));
-    let f6_6_0 = L::load(cpu, load(&a[952]));
-    let a6_6 = L::load(cpu, load(&a[174]));
-    let f6_5_0 = L::load(cpu, load(&a[950]));
-    let a6_5 = L::load(cpu, load(&a[173]));
-    let f6_4_0 = L::load(cpu, load(&a[808]));
-    let a6_4 = L::load(cpu, load(&a[172]));
-    let n2958 = L::load(cpu, load(&a[788]));
+    store(&a[1267], n3041.store());
+    let f6_10_0 = L::load(cpu, load(&a[864]));
+    let a6_10 = L::load(cpu, load(&a[313]));
+    let f6_9_0 = L::load(cpu, load(&a[986]));
+    let a6_9 = L::load(cpu, load(&a[312]));
+    let f6_8_0 = L::load(cpu, load(&a[1170]));
+    let a6_8 = L::load(cpu, load(&a[311]));
+    let f6_7_0 = L::load(cpu, load(&a[1131]));
+    let a6_7 = L::load(cpu, load(&a[310]));
+    let f6_6_0 = L::load(cpu, load(&a[1128]));
+    let a6_6 = L::load(cpu, load(&a[309]));
+    let f6_5_0 = L::load(cpu, load(&a[1126]));
+    let a6_5 = L::load(cpu, load(&a[308]));
+    let f6_4_0 = L::load(cpu, load(&a[984]));
+    let a6_4 = L::load(cpu, load(&a[307]));
+    let n2958 = L::load(cpu, load(&a[964]));
     let F6_0 = a6_10
         .madd(
             f6_10_0,
@@ -3492,19 +3493,19 @@ fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         ) + ((-X7_02).madd(F7_1, X7_00 * F7_0));
-    let f6_10_4 = L::load(cpu, load(&a[811]));
-    let f6_9_4 = L::load(cpu, load(&a[786]));
-    let f6_8_4 = L::load(cpu, load(&a[958]));
-    let f6_7_4 = L::load(cpu, load(&a[957]));
+    let f6_10_4 = L::load(cpu, load(&a[987]));
+    let f6_9_4 = L::load(cpu, load(&a[962]));
+    let f6_8_4 = L::load(cpu, load(&a[1134]));
+    let f6_7_4 = L::load(cpu, load(&a[1133]));
     let F6_4 = a6_10.madd(f6_10_4, a6_9.madd(f6_9_4, a6_8.madd(f6_8_4, a6_7 * f6_7_4)))
         - F7_5;
-    store(&a[1092], F6_4.store());
-    let X6_00 = L::load(cpu, load(&a[454]));
+    store(&a[1268], F6_4.store());
+    let X6_00 = L::load(cpu, load(&a[630]));
     let n3133 = X6_00 * F6_0;
-    store(&a[1093], n3133.store());
-    let X6_02 = L::load(cpu, load(&a[453]));
+    store(&a[1269], n3133.store());
+    let X6_02 = L::load(cpu, load(&a[629]));
     let n3138 = X6_02 * F6_0;
-    store(&a[1094], n3138.store());
+    store(&a[1270], n3138.store());
 }
 /// Task 35 `F_3..6+…`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
@@ -3521,45 +3522,45 @@ fn task_35_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd6 = L::load(cpu, load(&a[12]));
-    let qdr6 = L::load(cpu, load(&a[403]));
+    let qd6 = L::load(cpu, load(&a[81]));
+    let qdr6 = L::load(cpu, load(&a[579]));
     let s6 = qd6 - qdr6;
-    let n3007 = L::load(cpu, load(&a[1008]));
-    let n3041 = L::load(cpu, load(&a[1091]));
+    let n3007 = L::load(cpu, load(&a[1184]));
+    let n3041 = L::load(cpu, load(&a[1267]));
     let F6_2 = n3007 + n3041;
-    let kd6 = L::load(cpu, load(&a[47]));
+    let kd6 = L::load(cpu, load(&a[193]));
     let tau6 = (-kd6).madd(s6, F6_2);
-    store(&a[194], tau6.store());
-    let n3117 = L::load(cpu, load(&a[914]));
-    let F6_1 = L::load(cpu, load(&a[1076]));
-    let X6_02 = L::load(cpu, load(&a[453]));
-    let n3133 = L::load(cpu, load(&a[1093]));
+    store(&a[416], tau6.store());
+    let n3117 = L::load(cpu, load(&a[1090]));
+    let F6_1 = L::load(cpu, load(&a[1252]));
+    let X6_02 = L::load(cpu, load(&a[629]));
+    let n3133 = L::load(cpu, load(&a[1269]));
     let F5_0 = n3117 + ((-X6_02).madd(F6_1, n3133));
-    let n3128 = L::load(cpu, load(&a[915]));
+    let n3128 = L::load(cpu, load(&a[1091]));
     let F5_1 = n3128 - F6_2;
-    let n3130 = L::load(cpu, load(&a[917]));
-    let F6_4 = L::load(cpu, load(&a[1092]));
-    let n3141 = L::load(cpu, load(&a[1078]));
+    let n3130 = L::load(cpu, load(&a[1093]));
+    let F6_4 = L::load(cpu, load(&a[1268]));
+    let n3141 = L::load(cpu, load(&a[1254]));
     let F5_3 = n3130 + ((-X6_02).madd(F6_4, n3141));
-    let n3131 = L::load(cpu, load(&a[918]));
-    let F6_5 = L::load(cpu, load(&a[1077]));
+    let n3131 = L::load(cpu, load(&a[1094]));
+    let F6_5 = L::load(cpu, load(&a[1253]));
     let F5_4 = n3131 - F6_5;
-    let n3132 = L::load(cpu, load(&a[919]));
-    let X6_00 = L::load(cpu, load(&a[454]));
-    let n3146 = L::load(cpu, load(&a[1079]));
+    let n3132 = L::load(cpu, load(&a[1095]));
+    let X6_00 = L::load(cpu, load(&a[630]));
+    let n3146 = L::load(cpu, load(&a[1255]));
     let F5_5 = n3132 + (X6_00.madd(F6_4, n3146));
-    let sin_q5 = L::load(cpu, load(&a[336]));
+    let sin_q5 = L::load(cpu, load(&a[512]));
     let F4_t2 = sin_q5 * F5_3;
-    store(&a[1104], F4_t2.store());
-    let X5_00 = L::load(cpu, load(&a[337]));
+    store(&a[1280], F4_t2.store());
+    let X5_00 = L::load(cpu, load(&a[513]));
     let F4_t3 = X5_00 * F5_4;
-    store(&a[1105], F4_t3.store());
+    store(&a[1281], F4_t3.store());
     let n3246 = (-L::c(cpu, 0.384))
         .madd(
             F4_t3,
             (-L::c(cpu, 0.384)).madd(F4_t2, (-sin_q5).madd(F5_1, X5_00 * F5_0)),
         );
-    store(&a[1106], n3246.store());
+    store(&a[1282], n3246.store());
     let F4_t4 = X5_00 * F5_3;
     let F4_t5 = sin_q5 * F5_4;
     let n3269 = (-L::c(cpu, 0.0825))
@@ -3571,17 +3572,17 @@ fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     -(L::c(cpu, 0.384).madd(F4_t4, X5_00.madd(F5_1, sin_q5 * F5_0))),
                 ),
         );
-    store(&a[1107], n3269.store());
+    store(&a[1283], n3269.store());
     let n3271 = F4_t4 - F4_t5;
-    store(&a[1108], n3271.store());
+    store(&a[1284], n3271.store());
     let F4_t6 = F4_t2 + F4_t3;
-    store(&a[1109], F4_t6.store());
-    let n3233 = L::load(cpu, load(&a[857]));
+    store(&a[1285], F4_t6.store());
+    let n3233 = L::load(cpu, load(&a[1033]));
     let F4_4 = F5_5 + n3233;
-    store(&a[1110], F4_4.store());
-    let X4_00 = L::load(cpu, load(&a[305]));
+    store(&a[1286], F4_4.store());
+    let X4_00 = L::load(cpu, load(&a[481]));
     let n3369 = X4_00 * F4_4;
-    store(&a[1111], n3369.store());
+    store(&a[1287], n3369.store());
 }
 /// Task 36 `F_1..5+tau_1..5+…`: 73 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
@@ -3598,89 +3599,89 @@ fn task_36_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd3 = L::load(cpu, load(&a[9]));
-    let qdr3 = L::load(cpu, load(&a[324]));
+    let qd3 = L::load(cpu, load(&a[33]));
+    let qdr3 = L::load(cpu, load(&a[500]));
     let s3 = qd3 - qdr3;
-    let n3129 = L::load(cpu, load(&a[916]));
-    let F6_1 = L::load(cpu, load(&a[1076]));
-    let X6_00 = L::load(cpu, load(&a[454]));
-    let n3138 = L::load(cpu, load(&a[1094]));
+    let n3129 = L::load(cpu, load(&a[1092]));
+    let F6_1 = L::load(cpu, load(&a[1252]));
+    let X6_00 = L::load(cpu, load(&a[630]));
+    let n3138 = L::load(cpu, load(&a[1270]));
     let F5_2 = n3129 + (X6_00.madd(F6_1, n3138));
-    let s5 = L::load(cpu, load(&a[496]));
-    let kd5 = L::load(cpu, load(&a[46]));
+    let s5 = L::load(cpu, load(&a[672]));
+    let kd5 = L::load(cpu, load(&a[177]));
     let tau5 = (-kd5).madd(s5, F5_2);
-    store(&a[193], tau5.store());
-    let n3230 = L::load(cpu, load(&a[880]));
-    let n3246 = L::load(cpu, load(&a[1106]));
+    store(&a[400], tau5.store());
+    let n3230 = L::load(cpu, load(&a[1056]));
+    let n3246 = L::load(cpu, load(&a[1282]));
     let F4_0 = n3230 + n3246;
-    let n3231 = L::load(cpu, load(&a[881]));
-    let F4_t3 = L::load(cpu, load(&a[1105]));
-    let F4_t2 = L::load(cpu, load(&a[1104]));
+    let n3231 = L::load(cpu, load(&a[1057]));
+    let F4_t3 = L::load(cpu, load(&a[1281]));
+    let F4_t2 = L::load(cpu, load(&a[1280]));
     let F4_1 = n3231
         + ((-L::c(cpu, 0.0825)).madd(F4_t3, (-L::c(cpu, 0.0825)).madd(F4_t2, F5_2)));
-    let n3221 = L::load(cpu, load(&a[864]));
-    let n3269 = L::load(cpu, load(&a[1107]));
+    let n3221 = L::load(cpu, load(&a[1040]));
+    let n3269 = L::load(cpu, load(&a[1283]));
     let F4_2 = n3221 + n3269;
-    let n3232 = L::load(cpu, load(&a[865]));
-    let n3271 = L::load(cpu, load(&a[1108]));
+    let n3232 = L::load(cpu, load(&a[1041]));
+    let n3271 = L::load(cpu, load(&a[1284]));
     let F4_3 = n3232 + n3271;
-    let F4_t1 = L::load(cpu, load(&a[866]));
-    let F4_t6 = L::load(cpu, load(&a[1109]));
+    let F4_t1 = L::load(cpu, load(&a[1042]));
+    let F4_t6 = L::load(cpu, load(&a[1285]));
     let F4_5 = F4_t1 - F4_t6;
-    let s4 = L::load(cpu, load(&a[401]));
-    let kd4 = L::load(cpu, load(&a[45]));
+    let s4 = L::load(cpu, load(&a[577]));
+    let kd4 = L::load(cpu, load(&a[161]));
     let tau4 = (-kd4).madd(s4, F4_2);
-    store(&a[192], tau4.store());
-    let n3345 = L::load(cpu, load(&a[825]));
-    let X4_02 = L::load(cpu, load(&a[304]));
-    let X4_00 = L::load(cpu, load(&a[305]));
+    store(&a[384], tau4.store());
+    let n3345 = L::load(cpu, load(&a[1001]));
+    let X4_02 = L::load(cpu, load(&a[480]));
+    let X4_00 = L::load(cpu, load(&a[481]));
     let F3_0 = n3345 + ((-X4_02).madd(F4_1, X4_00 * F4_0));
-    let n3346 = L::load(cpu, load(&a[826]));
-    let n3369 = L::load(cpu, load(&a[1111]));
+    let n3346 = L::load(cpu, load(&a[1002]));
+    let n3369 = L::load(cpu, load(&a[1287]));
     let F3_1 = n3346
         - (L::c(cpu, 0.0825).madd(n3369, L::c(cpu, 0.0825).madd(X4_02 * F4_3, F4_2)));
-    let n3355 = L::load(cpu, load(&a[827]));
+    let n3355 = L::load(cpu, load(&a[1003]));
     let F3_2 = n3355 + ((-L::c(cpu, 0.0825)).madd(F4_5, X4_00.madd(F4_1, X4_02 * F4_0)));
-    let n3356 = L::load(cpu, load(&a[828]));
-    let F4_4 = L::load(cpu, load(&a[1110]));
+    let n3356 = L::load(cpu, load(&a[1004]));
+    let F4_4 = L::load(cpu, load(&a[1286]));
     let F3_3 = n3356 + ((-X4_02).madd(F4_4, X4_00 * F4_3));
-    let n3357 = L::load(cpu, load(&a[829]));
+    let n3357 = L::load(cpu, load(&a[1005]));
     let F3_4 = n3357 + (F4_t6 - F4_t1);
-    let kd3 = L::load(cpu, load(&a[44]));
+    let kd3 = L::load(cpu, load(&a[145]));
     let tau3 = (-kd3).madd(s3, F3_2);
-    store(&a[191], tau3.store());
-    let n3452 = L::load(cpu, load(&a[398]));
-    let X3_00 = L::load(cpu, load(&a[289]));
-    let X3_02 = L::load(cpu, load(&a[288]));
+    store(&a[368], tau3.store());
+    let n3452 = L::load(cpu, load(&a[574]));
+    let X3_00 = L::load(cpu, load(&a[465]));
+    let X3_02 = L::load(cpu, load(&a[464]));
     let F2_0 = n3452
         + ((-L::c(cpu, 0.316))
             .madd(
                 X3_00 * F3_4,
                 (-L::c(cpu, 0.316)).madd(X3_02 * F3_3, (-X3_02).madd(F3_1, X3_00 * F3_0)),
             ));
-    let n3447 = L::load(cpu, load(&a[374]));
-    let n3426 = L::load(cpu, load(&a[396]));
+    let n3447 = L::load(cpu, load(&a[550]));
+    let n3426 = L::load(cpu, load(&a[572]));
     let F2_1 = (-L::c(cpu, 9.81)).madd(n3447, n3426) - F3_2;
-    let n3441 = L::load(cpu, load(&a[397]));
+    let n3441 = L::load(cpu, load(&a[573]));
     let F2_2 = n3441
         + ((-L::c(cpu, 0.316))
             .madd(
                 X3_02 * F3_4,
                 L::c(cpu, 0.316).madd(X3_00 * F3_3, X3_00.madd(F3_1, X3_02 * F3_0)),
             ));
-    let s2 = L::load(cpu, load(&a[384]));
-    let kd2 = L::load(cpu, load(&a[43]));
+    let s2 = L::load(cpu, load(&a[560]));
+    let kd2 = L::load(cpu, load(&a[129]));
     let tau2 = (-kd2).madd(s2, F2_2);
-    store(&a[190], tau2.store());
-    let qddr1 = L::load(cpu, load(&a[320]));
-    let a1_3 = L::load(cpu, load(&a[121]));
-    let X2_00 = L::load(cpu, load(&a[273]));
-    let sin_q2 = L::load(cpu, load(&a[272]));
+    store(&a[352], tau2.store());
+    let qddr1 = L::load(cpu, load(&a[496]));
+    let a1_3 = L::load(cpu, load(&a[226]));
+    let X2_00 = L::load(cpu, load(&a[449]));
+    let sin_q2 = L::load(cpu, load(&a[448]));
     let F1_2 = a1_3.madd(qddr1, -(X2_00.madd(F2_1, sin_q2 * F2_0)));
-    let s1 = L::load(cpu, load(&a[321]));
-    let kd1 = L::load(cpu, load(&a[42]));
+    let s1 = L::load(cpu, load(&a[497]));
+    let kd1 = L::load(cpu, load(&a[113]));
     let tau1 = (-kd1).madd(s1, F1_2);
-    store(&a[189], tau1.store());
+    store(&a[336], tau1.store());
 }
 /// Task 37 `adot_7^1..10+…`: 96 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
@@ -3697,65 +3698,65 @@ fn task_37_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X7_02 = L::load(cpu, load(&a[428]));
-    let w6_1 = L::load(cpu, load(&a[507]));
-    let n2410 = L::load(cpu, load(&a[600]));
-    let w6_5 = L::load(cpu, load(&a[479]));
+    let X7_02 = L::load(cpu, load(&a[604]));
+    let w6_1 = L::load(cpu, load(&a[683]));
+    let n2410 = L::load(cpu, load(&a[776]));
+    let w6_5 = L::load(cpu, load(&a[655]));
     let w7_3 = w6_5.madd(X7_02, (-L::c(cpu, 0.088)).madd(w6_1 * X7_02, n2410));
-    let v7_3 = L::load(cpu, load(&a[961]));
+    let v7_3 = L::load(cpu, load(&a[1137]));
     let e7_3 = v7_3 - w7_3;
-    let v7_4 = L::load(cpu, load(&a[709]));
-    let w7_4 = L::load(cpu, load(&a[962]));
+    let v7_4 = L::load(cpu, load(&a[885]));
+    let w7_4 = L::load(cpu, load(&a[1138]));
     let e7_4 = v7_4 - w7_4;
-    let v7_5 = L::load(cpu, load(&a[599]));
-    let w7_5 = L::load(cpu, load(&a[602]));
+    let v7_5 = L::load(cpu, load(&a[775]));
+    let w7_5 = L::load(cpu, load(&a[778]));
     let e7_5 = v7_5 - w7_5;
-    let e7_1 = L::load(cpu, load(&a[521]));
-    let f7_1_1 = L::load(cpu, load(&a[1040]));
+    let e7_1 = L::load(cpu, load(&a[697]));
+    let f7_1_1 = L::load(cpu, load(&a[1216]));
     let adot7_1_t1 = e7_1 * f7_1_1;
-    let f7_1_2 = L::load(cpu, load(&a[731]));
-    let e7_2 = L::load(cpu, load(&a[522]));
-    let f7_1_0 = L::load(cpu, load(&a[1041]));
-    let e7_0 = L::load(cpu, load(&a[727]));
-    let p7_1 = L::load(cpu, load(&a[109]));
+    let f7_1_2 = L::load(cpu, load(&a[907]));
+    let e7_2 = L::load(cpu, load(&a[698]));
+    let f7_1_0 = L::load(cpu, load(&a[1217]));
+    let e7_0 = L::load(cpu, load(&a[903]));
+    let p7_1 = L::load(cpu, load(&a[210]));
     let adot7_1 = -(p7_1 * (e7_2.madd(f7_1_2, e7_0.madd(f7_1_0, adot7_1_t1))));
-    store(&a[256], adot7_1.store());
-    let f7_3_0 = L::load(cpu, load(&a[1042]));
+    store(&a[433], adot7_1.store());
+    let f7_3_0 = L::load(cpu, load(&a[1218]));
     let adot7_2_t1 = e7_0 * f7_3_0;
-    let f7_2_2 = L::load(cpu, load(&a[1043]));
-    let f7_2_1 = L::load(cpu, load(&a[1044]));
-    let p7_2 = L::load(cpu, load(&a[110]));
+    let f7_2_2 = L::load(cpu, load(&a[1219]));
+    let f7_2_1 = L::load(cpu, load(&a[1220]));
+    let p7_2 = L::load(cpu, load(&a[211]));
     let adot7_2 = -(p7_2 * (e7_2.madd(f7_2_2, e7_1.madd(f7_2_1, -adot7_2_t1))));
-    store(&a[257], adot7_2.store());
-    let f7_3_2 = L::load(cpu, load(&a[733]));
-    let p7_3 = L::load(cpu, load(&a[111]));
+    store(&a[434], adot7_2.store());
+    let f7_3_2 = L::load(cpu, load(&a[909]));
+    let p7_3 = L::load(cpu, load(&a[212]));
     let adot7_3 = -(p7_3 * (e7_2.madd(f7_3_2, adot7_2_t1 - adot7_1_t1)));
-    store(&a[258], adot7_3.store());
-    let f7_4_2 = L::load(cpu, load(&a[755]));
-    let f7_4_1 = L::load(cpu, load(&a[1046]));
-    let f7_4_0 = L::load(cpu, load(&a[1045]));
-    let p7_4 = L::load(cpu, load(&a[112]));
+    store(&a[435], adot7_3.store());
+    let f7_4_2 = L::load(cpu, load(&a[931]));
+    let f7_4_1 = L::load(cpu, load(&a[1222]));
+    let f7_4_0 = L::load(cpu, load(&a[1221]));
+    let p7_4 = L::load(cpu, load(&a[213]));
     let adot7_4 = -(p7_4 * (e7_2.madd(f7_4_2, e7_1.madd(f7_4_1, e7_0 * f7_4_0))));
-    store(&a[259], adot7_4.store());
-    let f7_5_2 = L::load(cpu, load(&a[1048]));
-    let f7_5_1 = L::load(cpu, load(&a[757]));
-    let f7_5_0 = L::load(cpu, load(&a[1047]));
-    let p7_5 = L::load(cpu, load(&a[113]));
+    store(&a[436], adot7_4.store());
+    let f7_5_2 = L::load(cpu, load(&a[1224]));
+    let f7_5_1 = L::load(cpu, load(&a[933]));
+    let f7_5_0 = L::load(cpu, load(&a[1223]));
+    let p7_5 = L::load(cpu, load(&a[214]));
     let adot7_5 = -(p7_5 * (e7_2.madd(f7_5_2, e7_1.madd(f7_5_1, e7_0 * f7_5_0))));
-    store(&a[260], adot7_5.store());
-    let f7_6_2 = L::load(cpu, load(&a[1050]));
-    let f7_6_1 = L::load(cpu, load(&a[1049]));
-    let f7_6_0 = L::load(cpu, load(&a[758]));
-    let p7_6 = L::load(cpu, load(&a[114]));
+    store(&a[437], adot7_5.store());
+    let f7_6_2 = L::load(cpu, load(&a[1226]));
+    let f7_6_1 = L::load(cpu, load(&a[1225]));
+    let f7_6_0 = L::load(cpu, load(&a[934]));
+    let p7_6 = L::load(cpu, load(&a[215]));
     let adot7_6 = -(p7_6 * (e7_2.madd(f7_6_2, e7_1.madd(f7_6_1, e7_0 * f7_6_0))));
-    store(&a[261], adot7_6.store());
-    let f7_7_5 = L::load(cpu, load(&a[739]));
-    let f7_7_4 = L::load(cpu, load(&a[1051]));
-    let f7_7_3 = L::load(cpu, load(&a[759]));
-    let f7_7_2 = L::load(cpu, load(&a[1072]));
-    let f7_7_1 = L::load(cpu, load(&a[1088]));
-    let f7_7_0 = L::load(cpu, load(&a[738]));
-    let p7_7 = L::load(cpu, load(&a[115]));
+    store(&a[438], adot7_6.store());
+    let f7_7_5 = L::load(cpu, load(&a[915]));
+    let f7_7_4 = L::load(cpu, load(&a[1227]));
+    let f7_7_3 = L::load(cpu, load(&a[935]));
+    let f7_7_2 = L::load(cpu, load(&a[1248]));
+    let f7_7_1 = L::load(cpu, load(&a[1264]));
+    let f7_7_0 = L::load(cpu, load(&a[914]));
+    let p7_7 = L::load(cpu, load(&a[216]));
     let adot7_7 = -(p7_7
         * (e7_5
             .madd(
@@ -3770,25 +3771,25 @@ fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             )));
-    store(&a[262], adot7_7.store());
-    let f7_8_5 = L::load(cpu, load(&a[974]));
-    let f7_8_4 = L::load(cpu, load(&a[760]));
-    let f7_8_3 = L::load(cpu, load(&a[1052]));
-    let f7_8_2 = L::load(cpu, load(&a[1073]));
-    let f7_8_0 = L::load(cpu, load(&a[1089]));
-    let p7_8 = L::load(cpu, load(&a[116]));
+    store(&a[439], adot7_7.store());
+    let f7_8_5 = L::load(cpu, load(&a[1150]));
+    let f7_8_4 = L::load(cpu, load(&a[936]));
+    let f7_8_3 = L::load(cpu, load(&a[1228]));
+    let f7_8_2 = L::load(cpu, load(&a[1249]));
+    let f7_8_0 = L::load(cpu, load(&a[1265]));
+    let p7_8 = L::load(cpu, load(&a[217]));
     let adot7_8 = -(p7_8
         * (e7_5
             .madd(
                 f7_8_5,
                 e7_4.madd(f7_8_4, e7_3.madd(f7_8_3, e7_2.madd(f7_8_2, e7_0 * f7_8_0))),
             )));
-    store(&a[263], adot7_8.store());
-    let f7_9_5 = L::load(cpu, load(&a[762]));
-    let f7_9_4 = L::load(cpu, load(&a[1053]));
-    let f7_9_1 = L::load(cpu, load(&a[1030]));
-    let f7_9_0 = L::load(cpu, load(&a[1029]));
-    let p7_9 = L::load(cpu, load(&a[117]));
+    store(&a[440], adot7_8.store());
+    let f7_9_5 = L::load(cpu, load(&a[938]));
+    let f7_9_4 = L::load(cpu, load(&a[1229]));
+    let f7_9_1 = L::load(cpu, load(&a[1206]));
+    let f7_9_0 = L::load(cpu, load(&a[1205]));
+    let p7_9 = L::load(cpu, load(&a[218]));
     let adot7_9 = -(p7_9
         * (e7_5
             .madd(
@@ -3803,13 +3804,13 @@ fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             )));
-    store(&a[264], adot7_9.store());
-    let f7_10_5 = L::load(cpu, load(&a[1090]));
-    let f7_10_4 = L::load(cpu, load(&a[1032]));
-    let f7_10_3 = L::load(cpu, load(&a[1075]));
-    let f7_10_2 = L::load(cpu, load(&a[1074]));
-    let f7_10_0 = L::load(cpu, load(&a[741]));
-    let p7_10 = L::load(cpu, load(&a[118]));
+    store(&a[441], adot7_9.store());
+    let f7_10_5 = L::load(cpu, load(&a[1266]));
+    let f7_10_4 = L::load(cpu, load(&a[1208]));
+    let f7_10_3 = L::load(cpu, load(&a[1251]));
+    let f7_10_2 = L::load(cpu, load(&a[1250]));
+    let f7_10_0 = L::load(cpu, load(&a[917]));
+    let p7_10 = L::load(cpu, load(&a[219]));
     let adot7_10 = -(p7_10
         * (e7_5
             .madd(
@@ -3820,7 +3821,7 @@ fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         e7_3.madd(f7_10_3, e7_2.madd(f7_10_2, e7_0 * f7_10_0)),
                     ),
             )));
-    store(&a[265], adot7_10.store());
+    store(&a[442], adot7_10.store());
 }
 /// The task graph: tasks in a topological order with cost estimates and the scalars
 /// each edge carries.
@@ -3831,6 +3832,85 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     op_critical_path: 99,
     dof: 7,
     arena_len: ARENA_LEN,
+    io: &[
+        IoRun::new(0, 0, 1),
+        IoRun::new(1, 16, 1),
+        IoRun::new(2, 32, 1),
+        IoRun::new(3, 48, 1),
+        IoRun::new(4, 64, 1),
+        IoRun::new(5, 80, 1),
+        IoRun::new(6, 96, 1),
+        IoRun::new(7, 1, 1),
+        IoRun::new(8, 17, 1),
+        IoRun::new(9, 33, 1),
+        IoRun::new(10, 49, 1),
+        IoRun::new(11, 65, 1),
+        IoRun::new(12, 81, 1),
+        IoRun::new(13, 97, 1),
+        IoRun::new(14, 2, 1),
+        IoRun::new(15, 18, 1),
+        IoRun::new(16, 34, 1),
+        IoRun::new(17, 50, 1),
+        IoRun::new(18, 66, 1),
+        IoRun::new(19, 82, 1),
+        IoRun::new(20, 98, 1),
+        IoRun::new(21, 3, 1),
+        IoRun::new(22, 19, 1),
+        IoRun::new(23, 35, 1),
+        IoRun::new(24, 51, 1),
+        IoRun::new(25, 67, 1),
+        IoRun::new(26, 83, 1),
+        IoRun::new(27, 99, 1),
+        IoRun::new(28, 4, 1),
+        IoRun::new(29, 20, 1),
+        IoRun::new(30, 36, 1),
+        IoRun::new(31, 52, 1),
+        IoRun::new(32, 68, 1),
+        IoRun::new(33, 84, 1),
+        IoRun::new(34, 100, 1),
+        IoRun::new(35, 112, 1),
+        IoRun::new(36, 128, 1),
+        IoRun::new(37, 144, 1),
+        IoRun::new(38, 160, 1),
+        IoRun::new(39, 176, 1),
+        IoRun::new(40, 192, 1),
+        IoRun::new(41, 208, 1),
+        IoRun::new(42, 113, 1),
+        IoRun::new(43, 129, 1),
+        IoRun::new(44, 145, 1),
+        IoRun::new(45, 161, 1),
+        IoRun::new(46, 177, 1),
+        IoRun::new(47, 193, 1),
+        IoRun::new(48, 209, 1),
+        IoRun::new(49, 114, 10),
+        IoRun::new(59, 130, 10),
+        IoRun::new(69, 146, 10),
+        IoRun::new(79, 162, 10),
+        IoRun::new(89, 178, 10),
+        IoRun::new(99, 194, 10),
+        IoRun::new(109, 210, 10),
+        IoRun::new(119, 224, 10),
+        IoRun::new(129, 240, 10),
+        IoRun::new(139, 256, 10),
+        IoRun::new(149, 272, 10),
+        IoRun::new(159, 288, 10),
+        IoRun::new(169, 304, 10),
+        IoRun::new(179, 320, 10),
+        IoRun::new(189, 336, 1),
+        IoRun::new(190, 352, 1),
+        IoRun::new(191, 368, 1),
+        IoRun::new(192, 384, 1),
+        IoRun::new(193, 400, 1),
+        IoRun::new(194, 416, 1),
+        IoRun::new(195, 432, 1),
+        IoRun::new(196, 337, 10),
+        IoRun::new(206, 353, 10),
+        IoRun::new(216, 369, 10),
+        IoRun::new(226, 385, 10),
+        IoRun::new(236, 401, 10),
+        IoRun::new(246, 417, 10),
+        IoRun::new(256, 433, 10),
+    ],
     tasks: &[
         TaskSpec {
             name: "X_2+v_2..3",
@@ -4209,15 +4289,15 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
     ],
     constant_outputs: &[
-        (196, 0.0),
-        (197, 0.0),
-        (199, 0.0),
-        (200, 0.0),
-        (201, 0.0),
-        (202, 0.0),
-        (203, 0.0),
-        (204, 0.0),
-        (205, 0.0),
-        (215, 0.0),
+        (337, 0.0),
+        (338, 0.0),
+        (340, 0.0),
+        (341, 0.0),
+        (342, 0.0),
+        (343, 0.0),
+        (344, 0.0),
+        (345, 0.0),
+        (346, 0.0),
+        (362, 0.0),
     ],
 };

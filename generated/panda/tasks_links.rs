@@ -3,9 +3,10 @@
 
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::lane::Lane;
-use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, Update, load, store};
-/// Slots of the arena: inputs, outputs, then values handed between tasks.
-pub const ARENA_LEN: usize = 704;
+use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, Update, load, store};
+/// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
+/// handed between tasks.
+pub const ARENA_LEN: usize = 880;
 /// Task 0 `up_1`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
@@ -21,24 +22,24 @@ fn task_0_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d1 = L::load(cpu, load(&a[21]));
-    let q_d1 = L::load(cpu, load(&a[14]));
+    let qd_d1 = L::load(cpu, load(&a[3]));
+    let q_d1 = L::load(cpu, load(&a[2]));
     let q1 = L::load(cpu, load(&a[0]));
-    let lambda1 = L::load(cpu, load(&a[35]));
+    let lambda1 = L::load(cpu, load(&a[112]));
     let qdr1 = (-lambda1).madd(q1 - q_d1, qd_d1);
-    store(&a[272], qdr1.store());
-    let qdd_d1 = L::load(cpu, load(&a[28]));
-    let qd1 = L::load(cpu, load(&a[7]));
+    store(&a[448], qdr1.store());
+    let qdd_d1 = L::load(cpu, load(&a[4]));
+    let qd1 = L::load(cpu, load(&a[1]));
     let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
-    store(&a[273], qddr1.store());
+    store(&a[449], qddr1.store());
     let s1 = qd1 - qdr1;
-    store(&a[274], s1.store());
-    let q2 = L::load(cpu, load(&a[1]));
+    store(&a[450], s1.store());
+    let q2 = L::load(cpu, load(&a[16]));
     let sincos_q2 = q2.sin_cos();
     let sin_q2 = sincos_q2.0;
-    store(&a[275], sin_q2.store());
+    store(&a[451], sin_q2.store());
     let X2_00 = sincos_q2.1;
-    store(&a[276], X2_00.store());
+    store(&a[452], X2_00.store());
 }
 /// Task 1 `up_2`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
@@ -55,57 +56,57 @@ fn task_1_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let lambda2 = L::load(cpu, load(&a[36]));
-    let q_d2 = L::load(cpu, load(&a[15]));
-    let q2 = L::load(cpu, load(&a[1]));
+    let lambda2 = L::load(cpu, load(&a[128]));
+    let q_d2 = L::load(cpu, load(&a[18]));
+    let q2 = L::load(cpu, load(&a[16]));
     let qdr2_t1 = lambda2 * (q2 - q_d2);
-    store(&a[288], qdr2_t1.store());
-    let qd_d2 = L::load(cpu, load(&a[22]));
+    store(&a[464], qdr2_t1.store());
+    let qd_d2 = L::load(cpu, load(&a[19]));
     let qdr2 = qd_d2 - qdr2_t1;
-    store(&a[289], qdr2.store());
-    let qdd_d2 = L::load(cpu, load(&a[29]));
-    let qd2 = L::load(cpu, load(&a[8]));
+    store(&a[465], qdr2.store());
+    let qdd_d2 = L::load(cpu, load(&a[20]));
+    let qd2 = L::load(cpu, load(&a[17]));
     let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
-    store(&a[290], qddr2.store());
+    store(&a[466], qddr2.store());
     let s2 = qd2 - qdr2;
-    store(&a[291], s2.store());
-    let qd1 = L::load(cpu, load(&a[7]));
-    let sin_q2 = L::load(cpu, load(&a[275]));
+    store(&a[467], s2.store());
+    let qd1 = L::load(cpu, load(&a[1]));
+    let sin_q2 = L::load(cpu, load(&a[451]));
     let v2_t1 = qd1 * sin_q2;
-    store(&a[292], v2_t1.store());
+    store(&a[468], v2_t1.store());
     let v2_0 = -v2_t1;
-    store(&a[293], v2_0.store());
-    let X2_00 = L::load(cpu, load(&a[276]));
+    store(&a[469], v2_0.store());
+    let X2_00 = L::load(cpu, load(&a[452]));
     let v2_t2 = qd1 * X2_00;
-    store(&a[294], v2_t2.store());
+    store(&a[470], v2_t2.store());
     let v2_1 = -v2_t2;
-    store(&a[295], v2_1.store());
-    let qdr1 = L::load(cpu, load(&a[272]));
+    store(&a[471], v2_1.store());
+    let qdr1 = L::load(cpu, load(&a[448]));
     let w2_t1 = qdr1 * sin_q2;
-    store(&a[296], w2_t1.store());
+    store(&a[472], w2_t1.store());
     let w2_t2 = qdr1 * X2_00;
-    store(&a[297], w2_t2.store());
+    store(&a[473], w2_t2.store());
     let wd2_t1 = qdr2 * v2_t1;
-    store(&a[298], wd2_t1.store());
-    let qddr1 = L::load(cpu, load(&a[273]));
+    store(&a[474], wd2_t1.store());
+    let qddr1 = L::load(cpu, load(&a[449]));
     let wd2_t2 = qddr1 * X2_00;
-    store(&a[299], wd2_t2.store());
+    store(&a[475], wd2_t2.store());
     let f2_9_0 = L::c(cpu, 9.81) * X2_00;
-    store(&a[300], f2_9_0.store());
+    store(&a[476], f2_9_0.store());
     let wd2_t3 = qddr1.madd(sin_q2, qdr2 * v2_t2);
-    store(&a[301], wd2_t3.store());
+    store(&a[477], wd2_t3.store());
     let wd2_1 = wd2_t1 - wd2_t2;
-    store(&a[302], wd2_1.store());
+    store(&a[478], wd2_1.store());
     let e2_0 = w2_t1 - v2_t1;
-    store(&a[303], e2_0.store());
+    store(&a[479], e2_0.store());
     let e2_1 = w2_t2 - v2_t2;
-    store(&a[304], e2_1.store());
-    let q3 = L::load(cpu, load(&a[2]));
+    store(&a[480], e2_1.store());
+    let q3 = L::load(cpu, load(&a[32]));
     let sincos_q3 = q3.sin_cos();
     let X3_02 = sincos_q3.0;
-    store(&a[305], X3_02.store());
+    store(&a[481], X3_02.store());
     let X3_00 = sincos_q3.1;
-    store(&a[306], X3_00.store());
+    store(&a[482], X3_00.store());
 }
 /// Task 2 `up_3`: 85 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
@@ -122,81 +123,81 @@ fn task_2_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d3 = L::load(cpu, load(&a[23]));
-    let q_d3 = L::load(cpu, load(&a[16]));
-    let q3 = L::load(cpu, load(&a[2]));
-    let lambda3 = L::load(cpu, load(&a[37]));
+    let qd_d3 = L::load(cpu, load(&a[35]));
+    let q_d3 = L::load(cpu, load(&a[34]));
+    let q3 = L::load(cpu, load(&a[32]));
+    let lambda3 = L::load(cpu, load(&a[144]));
     let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
-    let qdd_d3 = L::load(cpu, load(&a[30]));
-    let qd3 = L::load(cpu, load(&a[9]));
+    let qdd_d3 = L::load(cpu, load(&a[36]));
+    let qd3 = L::load(cpu, load(&a[33]));
     let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
     let s3 = qd3 - qdr3;
-    store(&a[320], s3.store());
-    let v2_t1 = L::load(cpu, load(&a[292]));
-    let X3_00 = L::load(cpu, load(&a[306]));
+    store(&a[496], s3.store());
+    let v2_t1 = L::load(cpu, load(&a[468]));
+    let X3_00 = L::load(cpu, load(&a[482]));
     let v3_t1 = v2_t1 * X3_00;
-    let qd2 = L::load(cpu, load(&a[8]));
-    let X3_02 = L::load(cpu, load(&a[305]));
+    let qd2 = L::load(cpu, load(&a[17]));
+    let X3_02 = L::load(cpu, load(&a[481]));
     let v3_t2 = qd2 * X3_02;
     let v3_0 = v3_t2 - v3_t1;
-    store(&a[321], v3_0.store());
+    store(&a[497], v3_0.store());
     let v3_t3 = v2_t1 * X3_02;
     let v3_t4 = qd2 * X3_00;
     let v3_1 = v3_t3 + v3_t4;
-    store(&a[322], v3_1.store());
+    store(&a[498], v3_1.store());
     let v3_3 = L::c(cpu, 0.316).madd(v3_t4, L::c(cpu, 0.316) * v3_t3);
-    store(&a[323], v3_3.store());
+    store(&a[499], v3_3.store());
     let v3_t5 = L::c(cpu, 0.316) * v3_t1;
-    store(&a[324], v3_t5.store());
+    store(&a[500], v3_t5.store());
     let v3_t6 = L::c(cpu, 0.316) * v3_t2;
-    store(&a[325], v3_t6.store());
+    store(&a[501], v3_t6.store());
     let v3_4 = v3_t5 - v3_t6;
-    store(&a[326], v3_4.store());
-    let v2_t2 = L::load(cpu, load(&a[294]));
+    store(&a[502], v3_4.store());
+    let v2_t2 = L::load(cpu, load(&a[470]));
     let v3_2 = qd3 + v2_t2;
-    store(&a[327], v3_2.store());
-    let w2_t1 = L::load(cpu, load(&a[296]));
+    store(&a[503], v3_2.store());
+    let w2_t1 = L::load(cpu, load(&a[472]));
     let w3_t1 = w2_t1 * X3_00;
-    store(&a[328], w3_t1.store());
-    let qdr2 = L::load(cpu, load(&a[289]));
+    store(&a[504], w3_t1.store());
+    let qdr2 = L::load(cpu, load(&a[465]));
     let w3_t2 = qdr2 * X3_02;
-    store(&a[329], w3_t2.store());
+    store(&a[505], w3_t2.store());
     let w3_0 = w3_t2 - w3_t1;
-    store(&a[330], w3_0.store());
+    store(&a[506], w3_0.store());
     let w3_t3 = w2_t1 * X3_02;
     let w3_t4 = qdr2 * X3_00;
     let w3_1 = w3_t3 + w3_t4;
-    store(&a[331], w3_1.store());
+    store(&a[507], w3_1.store());
     let w3_3 = L::c(cpu, 0.316).madd(w3_t4, L::c(cpu, 0.316) * w3_t3);
-    store(&a[332], w3_3.store());
+    store(&a[508], w3_3.store());
     let w3_t5 = L::c(cpu, 0.316) * w3_t1;
     let w3_t6 = L::c(cpu, 0.316) * w3_t2;
     let w3_4 = w3_t5 - w3_t6;
-    store(&a[333], w3_4.store());
-    let w2_t2 = L::load(cpu, load(&a[297]));
+    store(&a[509], w3_4.store());
+    let w2_t2 = L::load(cpu, load(&a[473]));
     let w3_2 = qdr3 + w2_t2;
-    store(&a[334], w3_2.store());
+    store(&a[510], w3_2.store());
     let wd3_t1 = qdr3 * v3_3;
-    let wd2_t3 = L::load(cpu, load(&a[301]));
+    let wd2_t3 = L::load(cpu, load(&a[477]));
     let wd3_t2 = wd2_t3 * X3_00;
-    let qddr2 = L::load(cpu, load(&a[290]));
+    let qddr2 = L::load(cpu, load(&a[466]));
     let wd3_t3 = qddr2 * X3_02;
     let wd3_t4 = wd2_t3 * X3_02;
     let wd3_t5 = qddr2 * X3_00;
-    let sin_q2 = L::load(cpu, load(&a[275]));
+    let sin_q2 = L::load(cpu, load(&a[451]));
     let wd3_t6 = L::c(cpu, 9.81)
         .madd(
             sin_q2 * X3_02,
             (-L::c(cpu, 0.316)).madd(wd3_t3, L::c(cpu, 0.316) * wd3_t2),
         );
-    let wd2_t1 = L::load(cpu, load(&a[298]));
-    let wd2_t2 = L::load(cpu, load(&a[299]));
+    let wd2_t1 = L::load(cpu, load(&a[474]));
+    let wd2_t2 = L::load(cpu, load(&a[475]));
     let wd3_2 = qddr3 + (wd2_t2 - wd2_t1);
-    store(&a[335], wd3_2.store());
+    store(&a[511], wd3_2.store());
     let wd3_0 = qdr3.madd(v3_1, wd3_t3 - wd3_t2);
-    store(&a[336], wd3_0.store());
+    store(&a[512], wd3_0.store());
     let wd3_1 = qdr3.madd(v3_t1 - v3_t2, wd3_t4 + wd3_t5);
-    store(&a[337], wd3_1.store());
+    store(&a[513], wd3_1.store());
     let wd3_3 = qdr3
         .madd(
             v3_4,
@@ -206,29 +207,29 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     L::c(cpu, 0.316).madd(wd3_t5, L::c(cpu, 0.316) * wd3_t4),
                 ),
         );
-    store(&a[338], wd3_3.store());
+    store(&a[514], wd3_3.store());
     let wd3_4 = wd3_t6 - wd3_t1;
-    store(&a[339], wd3_4.store());
+    store(&a[515], wd3_4.store());
     let e3_0 = v3_0 - w3_0;
-    store(&a[340], e3_0.store());
+    store(&a[516], e3_0.store());
     let e3_1 = v3_1 - w3_1;
-    store(&a[341], e3_1.store());
+    store(&a[517], e3_1.store());
     let e3_2 = v3_2 - w3_2;
-    store(&a[342], e3_2.store());
+    store(&a[518], e3_2.store());
     let e3_3 = v3_3 - w3_3;
-    store(&a[343], e3_3.store());
+    store(&a[519], e3_3.store());
     let e3_4 = v3_4 - w3_4;
-    store(&a[344], e3_4.store());
+    store(&a[520], e3_4.store());
     let f3_1_t7 = w3_t6 - w3_t5;
-    store(&a[345], f3_1_t7.store());
+    store(&a[521], f3_1_t7.store());
     let f3_9_t1 = wd3_t1 - wd3_t6;
-    store(&a[346], f3_9_t1.store());
-    let q4 = L::load(cpu, load(&a[3]));
+    store(&a[522], f3_9_t1.store());
+    let q4 = L::load(cpu, load(&a[48]));
     let sincos_q4 = q4.sin_cos();
     let X4_02 = sincos_q4.0;
-    store(&a[347], X4_02.store());
+    store(&a[523], X4_02.store());
     let X4_00 = sincos_q4.1;
-    store(&a[348], X4_00.store());
+    store(&a[524], X4_00.store());
 }
 /// Task 3 `up_4`: 97 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
@@ -245,96 +246,96 @@ fn task_3_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d4 = L::load(cpu, load(&a[24]));
-    let q_d4 = L::load(cpu, load(&a[17]));
-    let q4 = L::load(cpu, load(&a[3]));
-    let lambda4 = L::load(cpu, load(&a[38]));
+    let qd_d4 = L::load(cpu, load(&a[51]));
+    let q_d4 = L::load(cpu, load(&a[50]));
+    let q4 = L::load(cpu, load(&a[48]));
+    let lambda4 = L::load(cpu, load(&a[160]));
     let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
-    store(&a[352], qdr4.store());
-    let qdd_d4 = L::load(cpu, load(&a[31]));
-    let qd4 = L::load(cpu, load(&a[10]));
+    store(&a[528], qdr4.store());
+    let qdd_d4 = L::load(cpu, load(&a[52]));
+    let qd4 = L::load(cpu, load(&a[49]));
     let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
-    store(&a[353], qddr4.store());
+    store(&a[529], qddr4.store());
     let s4 = qd4 - qdr4;
-    store(&a[354], s4.store());
-    let X4_00 = L::load(cpu, load(&a[348]));
-    let v3_0 = L::load(cpu, load(&a[321]));
-    let X4_02 = L::load(cpu, load(&a[347]));
-    let v3_2 = L::load(cpu, load(&a[327]));
+    store(&a[530], s4.store());
+    let X4_00 = L::load(cpu, load(&a[524]));
+    let v3_0 = L::load(cpu, load(&a[497]));
+    let X4_02 = L::load(cpu, load(&a[523]));
+    let v3_2 = L::load(cpu, load(&a[503]));
     let v4_0 = v3_2.madd(X4_02, v3_0 * X4_00);
-    store(&a[355], v4_0.store());
+    store(&a[531], v4_0.store());
     let v4_1 = (-v3_0).madd(X4_02, v3_2 * X4_00);
-    store(&a[356], v4_1.store());
-    let v3_3 = L::load(cpu, load(&a[323]));
+    store(&a[532], v4_1.store());
+    let v3_3 = L::load(cpu, load(&a[499]));
     let v4_t1 = v3_3 * X4_00;
-    let v3_1 = L::load(cpu, load(&a[322]));
+    let v3_1 = L::load(cpu, load(&a[498]));
     let v4_t2 = L::c(cpu, 0.0825) * (v3_1 * X4_02);
     let v4_3 = v4_t1 - v4_t2;
-    store(&a[357], v4_3.store());
+    store(&a[533], v4_3.store());
     let v4_t3 = L::c(cpu, 0.0825).madd(v3_1 * X4_00, v3_3 * X4_02);
-    store(&a[358], v4_t3.store());
+    store(&a[534], v4_t3.store());
     let v4_4 = -v4_t3;
-    store(&a[359], v4_4.store());
-    let v3_t5 = L::load(cpu, load(&a[324]));
-    let v3_t6 = L::load(cpu, load(&a[325]));
+    store(&a[535], v4_4.store());
+    let v3_t5 = L::load(cpu, load(&a[500]));
+    let v3_t6 = L::load(cpu, load(&a[501]));
     let v4_5 = (-L::c(cpu, 0.0825)).madd(v3_2, v3_t6 - v3_t5);
-    store(&a[360], v4_5.store());
+    store(&a[536], v4_5.store());
     let v4_2 = qd4 - v3_1;
-    store(&a[361], v4_2.store());
-    let w3_0 = L::load(cpu, load(&a[330]));
-    let w3_2 = L::load(cpu, load(&a[334]));
+    store(&a[537], v4_2.store());
+    let w3_0 = L::load(cpu, load(&a[506]));
+    let w3_2 = L::load(cpu, load(&a[510]));
     let w4_0 = w3_2.madd(X4_02, w3_0 * X4_00);
-    store(&a[362], w4_0.store());
+    store(&a[538], w4_0.store());
     let w4_t1 = w3_0 * X4_02;
-    store(&a[363], w4_t1.store());
+    store(&a[539], w4_t1.store());
     let w4_t2 = w3_2 * X4_00;
-    store(&a[364], w4_t2.store());
+    store(&a[540], w4_t2.store());
     let w4_1 = w4_t2 - w4_t1;
-    store(&a[365], w4_1.store());
-    let w3_3 = L::load(cpu, load(&a[332]));
+    store(&a[541], w4_1.store());
+    let w3_3 = L::load(cpu, load(&a[508]));
     let w4_t3 = w3_3 * X4_00;
-    store(&a[366], w4_t3.store());
-    let w3_1 = L::load(cpu, load(&a[331]));
+    store(&a[542], w4_t3.store());
+    let w3_1 = L::load(cpu, load(&a[507]));
     let w4_t4 = L::c(cpu, 0.0825) * (w3_1 * X4_02);
-    store(&a[367], w4_t4.store());
+    store(&a[543], w4_t4.store());
     let w4_3 = w4_t3 - w4_t4;
-    store(&a[368], w4_3.store());
+    store(&a[544], w4_3.store());
     let w4_t5 = L::c(cpu, 0.0825).madd(w3_1 * X4_00, w3_3 * X4_02);
-    store(&a[369], w4_t5.store());
+    store(&a[545], w4_t5.store());
     let w4_t6 = L::c(cpu, 0.0825) * w3_2;
-    store(&a[370], w4_t6.store());
-    let f3_1_t7 = L::load(cpu, load(&a[345]));
+    store(&a[546], w4_t6.store());
+    let f3_1_t7 = L::load(cpu, load(&a[521]));
     let w4_5 = f3_1_t7 - w4_t6;
-    store(&a[371], w4_5.store());
+    store(&a[547], w4_5.store());
     let w4_2 = qdr4 - w3_1;
-    store(&a[372], w4_2.store());
+    store(&a[548], w4_2.store());
     let wd4_t1 = qdr4 * v4_0;
-    store(&a[373], wd4_t1.store());
+    store(&a[549], wd4_t1.store());
     let wd4_t2 = qdr4 * v4_t3;
-    store(&a[374], wd4_t2.store());
-    let wd3_2 = L::load(cpu, load(&a[335]));
-    let wd3_0 = L::load(cpu, load(&a[336]));
+    store(&a[550], wd4_t2.store());
+    let wd3_2 = L::load(cpu, load(&a[511]));
+    let wd3_0 = L::load(cpu, load(&a[512]));
     let wd4_t3 = (-wd3_0).madd(X4_02, wd3_2 * X4_00);
-    store(&a[375], wd4_t3.store());
-    let wd3_1 = L::load(cpu, load(&a[337]));
-    let wd3_3 = L::load(cpu, load(&a[338]));
-    let X2_00 = L::load(cpu, load(&a[276]));
+    store(&a[551], wd4_t3.store());
+    let wd3_1 = L::load(cpu, load(&a[513]));
+    let wd3_3 = L::load(cpu, load(&a[514]));
+    let X2_00 = L::load(cpu, load(&a[452]));
     let wd4_t4 = L::c(cpu, 9.81)
         .madd(X2_00 * X4_02, (-L::c(cpu, 0.0825)).madd(wd3_1 * X4_02, wd3_3 * X4_00));
-    store(&a[376], wd4_t4.store());
+    store(&a[552], wd4_t4.store());
     let wd4_t5 = L::c(cpu, 0.0825) * wd3_2;
-    store(&a[377], wd4_t5.store());
-    let f3_9_t1 = L::load(cpu, load(&a[346]));
+    store(&a[553], wd4_t5.store());
+    let f3_9_t1 = L::load(cpu, load(&a[522]));
     let wd4_5 = f3_9_t1 - wd4_t5;
-    store(&a[378], wd4_5.store());
+    store(&a[554], wd4_5.store());
     let wd4_2 = qddr4 - wd3_1;
-    store(&a[379], wd4_2.store());
+    store(&a[555], wd4_2.store());
     let wd4_0 = qdr4.madd(v4_1, wd3_2.madd(X4_02, wd3_0 * X4_00));
-    store(&a[380], wd4_0.store());
+    store(&a[556], wd4_0.store());
     let wd4_1 = wd4_t3 - wd4_t1;
-    store(&a[381], wd4_1.store());
+    store(&a[557], wd4_1.store());
     let wd4_3 = wd4_t4 - wd4_t2;
-    store(&a[382], wd4_3.store());
+    store(&a[558], wd4_3.store());
     let wd4_4 = qdr4
         .madd(
             v4_t2 - v4_t1,
@@ -344,25 +345,25 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     -(L::c(cpu, 0.0825).madd(wd3_1 * X4_00, wd3_3 * X4_02)),
                 ),
         );
-    store(&a[383], wd4_4.store());
+    store(&a[559], wd4_4.store());
     let e4_0 = v4_0 - w4_0;
-    store(&a[384], e4_0.store());
+    store(&a[560], e4_0.store());
     let e4_1 = v4_1 - w4_1;
-    store(&a[385], e4_1.store());
+    store(&a[561], e4_1.store());
     let e4_2 = v4_2 - w4_2;
-    store(&a[386], e4_2.store());
+    store(&a[562], e4_2.store());
     let e4_3 = v4_3 - w4_3;
-    store(&a[387], e4_3.store());
+    store(&a[563], e4_3.store());
     let e4_4 = w4_t5 - v4_t3;
-    store(&a[388], e4_4.store());
+    store(&a[564], e4_4.store());
     let e4_5 = v4_5 - w4_5;
-    store(&a[389], e4_5.store());
-    let q5 = L::load(cpu, load(&a[4]));
+    store(&a[565], e4_5.store());
+    let q5 = L::load(cpu, load(&a[64]));
     let sincos_q5 = q5.sin_cos();
     let sin_q5 = sincos_q5.0;
-    store(&a[390], sin_q5.store());
+    store(&a[566], sin_q5.store());
     let X5_00 = sincos_q5.1;
-    store(&a[391], X5_00.store());
+    store(&a[567], X5_00.store());
 }
 /// Task 4 `up_5`: 130 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
@@ -379,32 +380,32 @@ fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d5 = L::load(cpu, load(&a[25]));
-    let q_d5 = L::load(cpu, load(&a[18]));
-    let q5 = L::load(cpu, load(&a[4]));
-    let lambda5 = L::load(cpu, load(&a[39]));
+    let qd_d5 = L::load(cpu, load(&a[67]));
+    let q_d5 = L::load(cpu, load(&a[66]));
+    let q5 = L::load(cpu, load(&a[64]));
+    let lambda5 = L::load(cpu, load(&a[176]));
     let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
-    let qdd_d5 = L::load(cpu, load(&a[32]));
-    let qd5 = L::load(cpu, load(&a[11]));
+    let qdd_d5 = L::load(cpu, load(&a[68]));
+    let qd5 = L::load(cpu, load(&a[65]));
     let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
     let s5 = qd5 - qdr5;
-    store(&a[400], s5.store());
-    let v4_0 = L::load(cpu, load(&a[355]));
-    let X5_00 = L::load(cpu, load(&a[391]));
+    store(&a[576], s5.store());
+    let v4_0 = L::load(cpu, load(&a[531]));
+    let X5_00 = L::load(cpu, load(&a[567]));
     let v5_t1 = v4_0 * X5_00;
-    let v4_2 = L::load(cpu, load(&a[361]));
-    let sin_q5 = L::load(cpu, load(&a[390]));
+    let v4_2 = L::load(cpu, load(&a[537]));
+    let sin_q5 = L::load(cpu, load(&a[566]));
     let v5_t2 = v4_2 * sin_q5;
     let v5_0 = v5_t1 - v5_t2;
-    store(&a[401], v5_0.store());
+    store(&a[577], v5_0.store());
     let v5_t3 = v4_0 * sin_q5;
     let v5_t4 = v4_2 * X5_00;
     let v5_t5 = v5_t3 + v5_t4;
-    store(&a[402], v5_t5.store());
+    store(&a[578], v5_t5.store());
     let v5_1 = -v5_t5;
-    store(&a[403], v5_1.store());
-    let v4_1 = L::load(cpu, load(&a[356]));
-    let v4_3 = L::load(cpu, load(&a[357]));
+    store(&a[579], v5_1.store());
+    let v4_1 = L::load(cpu, load(&a[532]));
+    let v4_3 = L::load(cpu, load(&a[533]));
     let v5_t6 = v4_3
         .madd(
             X5_00,
@@ -414,10 +415,10 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.0825)).madd(v4_1 * sin_q5, L::c(cpu, -0.384) * v5_t3),
                 ),
         );
-    let v4_5 = L::load(cpu, load(&a[360]));
+    let v4_5 = L::load(cpu, load(&a[536]));
     let v5_t7 = v4_5 * sin_q5;
     let v5_3 = v5_t6 - v5_t7;
-    store(&a[404], v5_3.store());
+    store(&a[580], v5_3.store());
     let v5_t8 = (-v4_3)
         .madd(
             sin_q5,
@@ -427,32 +428,32 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.0825)).madd(v4_1 * X5_00, L::c(cpu, -0.384) * v5_t1),
                 ),
         );
-    store(&a[405], v5_t8.store());
+    store(&a[581], v5_t8.store());
     let v5_t9 = v4_5 * X5_00;
-    store(&a[406], v5_t9.store());
+    store(&a[582], v5_t9.store());
     let v5_4 = v5_t8 - v5_t9;
-    store(&a[407], v5_4.store());
-    let v4_t3 = L::load(cpu, load(&a[358]));
+    store(&a[583], v5_4.store());
+    let v4_t3 = L::load(cpu, load(&a[534]));
     let v5_t10 = L::c(cpu, 0.0825).madd(v4_2, v4_t3);
-    store(&a[408], v5_t10.store());
+    store(&a[584], v5_t10.store());
     let v5_5 = -v5_t10;
-    store(&a[409], v5_5.store());
+    store(&a[585], v5_5.store());
     let v5_2 = qd5 + v4_1;
-    store(&a[410], v5_2.store());
-    let w4_0 = L::load(cpu, load(&a[362]));
+    store(&a[586], v5_2.store());
+    let w4_0 = L::load(cpu, load(&a[538]));
     let w5_t1 = w4_0 * X5_00;
-    store(&a[411], w5_t1.store());
-    let w4_2 = L::load(cpu, load(&a[372]));
+    store(&a[587], w5_t1.store());
+    let w4_2 = L::load(cpu, load(&a[548]));
     let w5_t2 = w4_2 * sin_q5;
-    store(&a[412], w5_t2.store());
+    store(&a[588], w5_t2.store());
     let w5_0 = w5_t1 - w5_t2;
-    store(&a[413], w5_0.store());
+    store(&a[589], w5_0.store());
     let w5_t3 = w4_0 * sin_q5;
     let w5_t4 = w4_2 * X5_00;
     let w5_t5 = w5_t3 + w5_t4;
-    store(&a[414], w5_t5.store());
-    let w4_1 = L::load(cpu, load(&a[365]));
-    let w4_3 = L::load(cpu, load(&a[368]));
+    store(&a[590], w5_t5.store());
+    let w4_1 = L::load(cpu, load(&a[541]));
+    let w4_3 = L::load(cpu, load(&a[544]));
     let w5_t6 = w4_3
         .madd(
             X5_00,
@@ -462,12 +463,12 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.0825)).madd(w4_1 * sin_q5, L::c(cpu, -0.384) * w5_t3),
                 ),
         );
-    store(&a[415], w5_t6.store());
-    let w4_5 = L::load(cpu, load(&a[371]));
+    store(&a[591], w5_t6.store());
+    let w4_5 = L::load(cpu, load(&a[547]));
     let w5_t7 = w4_5 * sin_q5;
-    store(&a[416], w5_t7.store());
+    store(&a[592], w5_t7.store());
     let w5_3 = w5_t6 - w5_t7;
-    store(&a[417], w5_3.store());
+    store(&a[593], w5_3.store());
     let w5_t8 = (-w4_3)
         .madd(
             sin_q5,
@@ -479,38 +480,38 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
         );
     let w5_t9 = w4_5 * X5_00;
     let w5_4 = w5_t8 - w5_t9;
-    store(&a[418], w5_4.store());
-    let w4_t5 = L::load(cpu, load(&a[369]));
+    store(&a[594], w5_4.store());
+    let w4_t5 = L::load(cpu, load(&a[545]));
     let w5_t10 = L::c(cpu, 0.0825).madd(w4_2, w4_t5);
-    store(&a[419], w5_t10.store());
+    store(&a[595], w5_t10.store());
     let w5_2 = qdr5 + w4_1;
-    store(&a[420], w5_2.store());
+    store(&a[596], w5_2.store());
     let wd5_t1 = qdr5 * v5_t5;
-    store(&a[421], wd5_t1.store());
+    store(&a[597], wd5_t1.store());
     let wd5_t2 = qdr5 * (v5_t2 - v5_t1);
-    let wd4_0 = L::load(cpu, load(&a[380]));
+    let wd4_0 = L::load(cpu, load(&a[556]));
     let wd5_t3 = wd4_0 * X5_00;
-    let wd4_2 = L::load(cpu, load(&a[379]));
+    let wd4_2 = L::load(cpu, load(&a[555]));
     let wd5_t4 = wd4_2 * sin_q5;
     let wd5_t5 = wd5_t3 - wd5_t4;
-    store(&a[422], wd5_t5.store());
+    store(&a[598], wd5_t5.store());
     let wd5_t6 = wd4_0 * sin_q5;
     let wd5_t7 = wd4_2 * X5_00;
     let wd5_t8 = wd5_t6 + wd5_t7;
     let wd5_t9 = L::c(cpu, 0.0825) * wd4_2;
-    store(&a[423], wd5_t9.store());
-    let wd4_4 = L::load(cpu, load(&a[383]));
+    store(&a[599], wd5_t9.store());
+    let wd4_4 = L::load(cpu, load(&a[559]));
     let wd5_5 = wd4_4 - wd5_t9;
-    store(&a[424], wd5_5.store());
-    let wd4_1 = L::load(cpu, load(&a[381]));
+    store(&a[600], wd5_5.store());
+    let wd4_1 = L::load(cpu, load(&a[557]));
     let wd5_2 = qddr5 + wd4_1;
-    store(&a[425], wd5_2.store());
+    store(&a[601], wd5_2.store());
     let wd5_0 = wd5_t5 - wd5_t1;
-    store(&a[426], wd5_0.store());
+    store(&a[602], wd5_0.store());
     let wd5_1 = wd5_t2 - wd5_t8;
-    store(&a[427], wd5_1.store());
-    let wd4_5 = L::load(cpu, load(&a[378]));
-    let wd4_3 = L::load(cpu, load(&a[382]));
+    store(&a[603], wd5_1.store());
+    let wd4_5 = L::load(cpu, load(&a[554]));
+    let wd4_3 = L::load(cpu, load(&a[558]));
     let wd5_3 = qdr5
         .madd(
             v5_4,
@@ -529,7 +530,7 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[428], wd5_3.store());
+    store(&a[604], wd5_3.store());
     let wd5_4 = qdr5
         .madd(
             v5_t7 - v5_t6,
@@ -548,29 +549,29 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[429], wd5_4.store());
+    store(&a[605], wd5_4.store());
     let e5_0 = v5_0 - w5_0;
-    store(&a[430], e5_0.store());
+    store(&a[606], e5_0.store());
     let e5_1 = w5_t5 - v5_t5;
-    store(&a[431], e5_1.store());
+    store(&a[607], e5_1.store());
     let e5_2 = v5_2 - w5_2;
-    store(&a[432], e5_2.store());
+    store(&a[608], e5_2.store());
     let e5_3 = v5_3 - w5_3;
-    store(&a[433], e5_3.store());
+    store(&a[609], e5_3.store());
     let e5_4 = v5_4 - w5_4;
-    store(&a[434], e5_4.store());
+    store(&a[610], e5_4.store());
     let e5_5 = w5_t10 - v5_t10;
-    store(&a[435], e5_5.store());
+    store(&a[611], e5_5.store());
     let w6_5 = w5_t9 - w5_t8;
-    store(&a[436], w6_5.store());
+    store(&a[612], w6_5.store());
     let f5_7_t7 = wd5_t8 - wd5_t2;
-    store(&a[437], f5_7_t7.store());
-    let q6 = L::load(cpu, load(&a[5]));
+    store(&a[613], f5_7_t7.store());
+    let q6 = L::load(cpu, load(&a[80]));
     let sincos_q6 = q6.sin_cos();
     let X6_02 = sincos_q6.0;
-    store(&a[438], X6_02.store());
+    store(&a[614], X6_02.store());
     let X6_00 = sincos_q6.1;
-    store(&a[439], X6_00.store());
+    store(&a[615], X6_00.store());
 }
 /// Task 5 `up_6`: 81 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
@@ -587,110 +588,110 @@ fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d6 = L::load(cpu, load(&a[26]));
-    let q_d6 = L::load(cpu, load(&a[19]));
-    let q6 = L::load(cpu, load(&a[5]));
-    let lambda6 = L::load(cpu, load(&a[40]));
+    let qd_d6 = L::load(cpu, load(&a[83]));
+    let q_d6 = L::load(cpu, load(&a[82]));
+    let q6 = L::load(cpu, load(&a[80]));
+    let lambda6 = L::load(cpu, load(&a[192]));
     let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
-    let qdd_d6 = L::load(cpu, load(&a[33]));
-    let qd6 = L::load(cpu, load(&a[12]));
+    let qdd_d6 = L::load(cpu, load(&a[84]));
+    let qd6 = L::load(cpu, load(&a[81]));
     let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
     let s6 = qd6 - qdr6;
-    store(&a[448], s6.store());
-    let v5_t9 = L::load(cpu, load(&a[406]));
-    let v5_t8 = L::load(cpu, load(&a[405]));
+    store(&a[624], s6.store());
+    let v5_t9 = L::load(cpu, load(&a[582]));
+    let v5_t8 = L::load(cpu, load(&a[581]));
     let v6_5 = v5_t9 - v5_t8;
-    store(&a[449], v6_5.store());
-    let X6_00 = L::load(cpu, load(&a[439]));
-    let v5_0 = L::load(cpu, load(&a[401]));
-    let X6_02 = L::load(cpu, load(&a[438]));
-    let v5_2 = L::load(cpu, load(&a[410]));
+    store(&a[625], v6_5.store());
+    let X6_00 = L::load(cpu, load(&a[615]));
+    let v5_0 = L::load(cpu, load(&a[577]));
+    let X6_02 = L::load(cpu, load(&a[614]));
+    let v5_2 = L::load(cpu, load(&a[586]));
     let v6_0 = v5_2.madd(X6_02, v5_0 * X6_00);
-    store(&a[450], v6_0.store());
+    store(&a[626], v6_0.store());
     let v6_t1 = v5_0 * X6_02;
-    store(&a[451], v6_t1.store());
+    store(&a[627], v6_t1.store());
     let v6_t2 = v5_2 * X6_00;
-    store(&a[452], v6_t2.store());
+    store(&a[628], v6_t2.store());
     let v6_1 = v6_t2 - v6_t1;
-    store(&a[453], v6_1.store());
-    let v5_3 = L::load(cpu, load(&a[404]));
+    store(&a[629], v6_1.store());
+    let v5_3 = L::load(cpu, load(&a[580]));
     let v6_t3 = v5_3 * X6_00;
-    let v5_t10 = L::load(cpu, load(&a[408]));
+    let v5_t10 = L::load(cpu, load(&a[584]));
     let v6_t4 = v5_t10 * X6_02;
     let v6_3 = v6_t3 - v6_t4;
-    store(&a[454], v6_3.store());
+    store(&a[630], v6_3.store());
     let v6_t5 = v5_t10.madd(X6_00, v5_3 * X6_02);
-    store(&a[455], v6_t5.store());
+    store(&a[631], v6_t5.store());
     let v6_4 = -v6_t5;
-    store(&a[456], v6_4.store());
-    let v5_t5 = L::load(cpu, load(&a[402]));
+    store(&a[632], v6_4.store());
+    let v5_t5 = L::load(cpu, load(&a[578]));
     let v6_2 = qd6 + v5_t5;
-    store(&a[457], v6_2.store());
-    let w5_0 = L::load(cpu, load(&a[413]));
-    let w5_2 = L::load(cpu, load(&a[420]));
+    store(&a[633], v6_2.store());
+    let w5_0 = L::load(cpu, load(&a[589]));
+    let w5_2 = L::load(cpu, load(&a[596]));
     let w6_0 = w5_2.madd(X6_02, w5_0 * X6_00);
-    store(&a[458], w6_0.store());
+    store(&a[634], w6_0.store());
     let w6_t1 = w5_0 * X6_02;
     let w6_t2 = w5_2 * X6_00;
     let w6_1 = w6_t2 - w6_t1;
-    store(&a[459], w6_1.store());
-    let w5_3 = L::load(cpu, load(&a[417]));
+    store(&a[635], w6_1.store());
+    let w5_3 = L::load(cpu, load(&a[593]));
     let w6_t3 = w5_3 * X6_00;
-    store(&a[460], w6_t3.store());
-    let w5_t10 = L::load(cpu, load(&a[419]));
+    store(&a[636], w6_t3.store());
+    let w5_t10 = L::load(cpu, load(&a[595]));
     let w6_t4 = w5_t10 * X6_02;
-    store(&a[461], w6_t4.store());
+    store(&a[637], w6_t4.store());
     let w6_3 = w6_t3 - w6_t4;
-    store(&a[462], w6_3.store());
+    store(&a[638], w6_3.store());
     let w6_t5 = w5_t10.madd(X6_00, w5_3 * X6_02);
-    store(&a[463], w6_t5.store());
-    let w5_t5 = L::load(cpu, load(&a[414]));
+    store(&a[639], w6_t5.store());
+    let w5_t5 = L::load(cpu, load(&a[590]));
     let w6_2 = qdr6 + w5_t5;
-    store(&a[464], w6_2.store());
+    store(&a[640], w6_2.store());
     let wd6_t1 = qdr6 * v6_0;
     let wd6_t2 = qdr6 * v6_t5;
-    store(&a[465], wd6_t2.store());
-    let wd5_2 = L::load(cpu, load(&a[425]));
-    let wd5_0 = L::load(cpu, load(&a[426]));
+    store(&a[641], wd6_t2.store());
+    let wd5_2 = L::load(cpu, load(&a[601]));
+    let wd5_0 = L::load(cpu, load(&a[602]));
     let wd6_t3 = (-wd5_0).madd(X6_02, wd5_2 * X6_00);
-    let wd5_3 = L::load(cpu, load(&a[428]));
-    let wd5_5 = L::load(cpu, load(&a[424]));
+    let wd5_3 = L::load(cpu, load(&a[604]));
+    let wd5_5 = L::load(cpu, load(&a[600]));
     let wd6_t4 = wd5_5.madd(X6_02, wd5_3 * X6_00);
-    store(&a[466], wd6_t4.store());
-    let f5_7_t7 = L::load(cpu, load(&a[437]));
+    store(&a[642], wd6_t4.store());
+    let f5_7_t7 = L::load(cpu, load(&a[613]));
     let wd6_2 = qddr6 + f5_7_t7;
-    store(&a[467], wd6_2.store());
+    store(&a[643], wd6_2.store());
     let wd6_0 = qdr6.madd(v6_1, wd5_2.madd(X6_02, wd5_0 * X6_00));
-    store(&a[468], wd6_0.store());
+    store(&a[644], wd6_0.store());
     let wd6_1 = wd6_t3 - wd6_t1;
-    store(&a[469], wd6_1.store());
+    store(&a[645], wd6_1.store());
     let wd6_3 = wd6_t4 - wd6_t2;
-    store(&a[470], wd6_3.store());
+    store(&a[646], wd6_3.store());
     let wd6_4 = qdr6.madd(v6_t4 - v6_t3, (-wd5_3).madd(X6_02, wd5_5 * X6_00));
-    store(&a[471], wd6_4.store());
+    store(&a[647], wd6_4.store());
     let e6_0 = v6_0 - w6_0;
-    store(&a[472], e6_0.store());
+    store(&a[648], e6_0.store());
     let e6_1 = v6_1 - w6_1;
-    store(&a[473], e6_1.store());
+    store(&a[649], e6_1.store());
     let e6_2 = v6_2 - w6_2;
-    store(&a[474], e6_2.store());
+    store(&a[650], e6_2.store());
     let e6_3 = v6_3 - w6_3;
-    store(&a[475], e6_3.store());
+    store(&a[651], e6_3.store());
     let e6_4 = w6_t5 - v6_t5;
-    store(&a[476], e6_4.store());
-    let w6_5 = L::load(cpu, load(&a[436]));
+    store(&a[652], e6_4.store());
+    let w6_5 = L::load(cpu, load(&a[612]));
     let e6_5 = v6_5 - w6_5;
-    store(&a[477], e6_5.store());
+    store(&a[653], e6_5.store());
     let f6_1_t7 = w6_t1 - w6_t2;
-    store(&a[478], f6_1_t7.store());
+    store(&a[654], f6_1_t7.store());
     let f6_7_t9 = wd6_t1 - wd6_t3;
-    store(&a[479], f6_7_t9.store());
-    let q7 = L::load(cpu, load(&a[6]));
+    store(&a[655], f6_7_t9.store());
+    let q7 = L::load(cpu, load(&a[96]));
     let sincos_q7 = q7.sin_cos();
     let X7_02 = sincos_q7.0;
-    store(&a[480], X7_02.store());
+    store(&a[656], X7_02.store());
     let X7_00 = sincos_q7.1;
-    store(&a[481], X7_00.store());
+    store(&a[657], X7_00.store());
 }
 /// Task 6 `up_7`: 75 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
@@ -707,101 +708,101 @@ fn task_6_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d7 = L::load(cpu, load(&a[27]));
-    let q_d7 = L::load(cpu, load(&a[20]));
-    let q7 = L::load(cpu, load(&a[6]));
-    let lambda7 = L::load(cpu, load(&a[41]));
+    let qd_d7 = L::load(cpu, load(&a[99]));
+    let q_d7 = L::load(cpu, load(&a[98]));
+    let q7 = L::load(cpu, load(&a[96]));
+    let lambda7 = L::load(cpu, load(&a[208]));
     let qdr7 = (-lambda7).madd(q7 - q_d7, qd_d7);
-    store(&a[496], qdr7.store());
-    let qdd_d7 = L::load(cpu, load(&a[34]));
-    let qd7 = L::load(cpu, load(&a[13]));
+    store(&a[672], qdr7.store());
+    let qdd_d7 = L::load(cpu, load(&a[100]));
+    let qd7 = L::load(cpu, load(&a[97]));
     let qddr7 = (-lambda7).madd(qd7 - qd_d7, qdd_d7);
     let s7 = qd7 - qdr7;
-    store(&a[497], s7.store());
-    let X7_00 = L::load(cpu, load(&a[481]));
-    let v6_0 = L::load(cpu, load(&a[450]));
-    let X7_02 = L::load(cpu, load(&a[480]));
-    let v6_2 = L::load(cpu, load(&a[457]));
+    store(&a[673], s7.store());
+    let X7_00 = L::load(cpu, load(&a[657]));
+    let v6_0 = L::load(cpu, load(&a[626]));
+    let X7_02 = L::load(cpu, load(&a[656]));
+    let v6_2 = L::load(cpu, load(&a[633]));
     let v7_0 = v6_2.madd(X7_02, v6_0 * X7_00);
-    store(&a[498], v7_0.store());
+    store(&a[674], v7_0.store());
     let v7_1 = (-v6_0).madd(X7_02, v6_2 * X7_00);
-    store(&a[499], v7_1.store());
-    let v6_1 = L::load(cpu, load(&a[453]));
-    let v6_3 = L::load(cpu, load(&a[454]));
-    let v6_5 = L::load(cpu, load(&a[449]));
+    store(&a[675], v7_1.store());
+    let v6_1 = L::load(cpu, load(&a[629]));
+    let v6_3 = L::load(cpu, load(&a[630]));
+    let v6_5 = L::load(cpu, load(&a[625]));
     let v7_3 = v6_5.madd(X7_02, (-L::c(cpu, 0.088)).madd(v6_1 * X7_02, v6_3 * X7_00));
-    store(&a[500], v7_3.store());
+    store(&a[676], v7_3.store());
     let v7_4 = v6_5.madd(X7_00, -(L::c(cpu, 0.088).madd(v6_1 * X7_00, v6_3 * X7_02)));
-    store(&a[501], v7_4.store());
-    let v6_t5 = L::load(cpu, load(&a[455]));
+    store(&a[677], v7_4.store());
+    let v6_t5 = L::load(cpu, load(&a[631]));
     let v7_5 = (-L::c(cpu, 0.088)).madd(v6_2, v6_t5);
-    store(&a[502], v7_5.store());
-    let v6_t2 = L::load(cpu, load(&a[452]));
-    let v6_t1 = L::load(cpu, load(&a[451]));
+    store(&a[678], v7_5.store());
+    let v6_t2 = L::load(cpu, load(&a[628]));
+    let v6_t1 = L::load(cpu, load(&a[627]));
     let v7_2 = qd7 + (v6_t1 - v6_t2);
-    store(&a[503], v7_2.store());
-    let w6_0 = L::load(cpu, load(&a[458]));
-    let w6_2 = L::load(cpu, load(&a[464]));
+    store(&a[679], v7_2.store());
+    let w6_0 = L::load(cpu, load(&a[634]));
+    let w6_2 = L::load(cpu, load(&a[640]));
     let w7_0 = w6_2.madd(X7_02, w6_0 * X7_00);
-    store(&a[504], w7_0.store());
+    store(&a[680], w7_0.store());
     let w7_t1 = w6_0 * X7_02;
-    store(&a[505], w7_t1.store());
+    store(&a[681], w7_t1.store());
     let w7_t2 = w6_2 * X7_00;
-    store(&a[506], w7_t2.store());
+    store(&a[682], w7_t2.store());
     let w7_1 = w7_t2 - w7_t1;
-    store(&a[507], w7_1.store());
-    let w6_1 = L::load(cpu, load(&a[459]));
-    let w6_3 = L::load(cpu, load(&a[462]));
-    let w6_5 = L::load(cpu, load(&a[436]));
+    store(&a[683], w7_1.store());
+    let w6_1 = L::load(cpu, load(&a[635]));
+    let w6_3 = L::load(cpu, load(&a[638]));
+    let w6_5 = L::load(cpu, load(&a[612]));
     let w7_3 = w6_5.madd(X7_02, (-L::c(cpu, 0.088)).madd(w6_1 * X7_02, w6_3 * X7_00));
     let w7_t3 = L::c(cpu, 0.088).madd(w6_1 * X7_00, w6_3 * X7_02);
-    store(&a[508], w7_t3.store());
+    store(&a[684], w7_t3.store());
     let w7_t4 = w6_5 * X7_00;
-    store(&a[509], w7_t4.store());
+    store(&a[685], w7_t4.store());
     let w7_4 = w7_t4 - w7_t3;
-    store(&a[510], w7_4.store());
+    store(&a[686], w7_4.store());
     let w7_t5 = L::c(cpu, 0.088) * w6_2;
-    store(&a[511], w7_t5.store());
-    let w6_t5 = L::load(cpu, load(&a[463]));
+    store(&a[687], w7_t5.store());
+    let w6_t5 = L::load(cpu, load(&a[639]));
     let w7_5 = w6_t5 - w7_t5;
-    store(&a[512], w7_5.store());
-    let f6_1_t7 = L::load(cpu, load(&a[478]));
+    store(&a[688], w7_5.store());
+    let f6_1_t7 = L::load(cpu, load(&a[654]));
     let w7_2 = qdr7 + f6_1_t7;
-    store(&a[513], w7_2.store());
+    store(&a[689], w7_2.store());
     let wd7_t1 = qdr7 * v7_0;
-    store(&a[514], wd7_t1.store());
-    let wd6_2 = L::load(cpu, load(&a[467]));
-    let wd6_0 = L::load(cpu, load(&a[468]));
+    store(&a[690], wd7_t1.store());
+    let wd6_2 = L::load(cpu, load(&a[643]));
+    let wd6_0 = L::load(cpu, load(&a[644]));
     let wd7_t2 = (-wd6_0).madd(X7_02, wd6_2 * X7_00);
-    store(&a[515], wd7_t2.store());
-    let f6_7_t9 = L::load(cpu, load(&a[479]));
+    store(&a[691], wd7_t2.store());
+    let f6_7_t9 = L::load(cpu, load(&a[655]));
     let wd7_2 = qddr7 + f6_7_t9;
-    store(&a[516], wd7_2.store());
+    store(&a[692], wd7_2.store());
     let wd7_0 = qdr7.madd(v7_1, wd6_2.madd(X7_02, wd6_0 * X7_00));
-    store(&a[517], wd7_0.store());
+    store(&a[693], wd7_0.store());
     let wd7_1 = wd7_t2 - wd7_t1;
-    store(&a[518], wd7_1.store());
-    let wd5_4 = L::load(cpu, load(&a[429]));
-    let wd6_1 = L::load(cpu, load(&a[469]));
-    let wd6_3 = L::load(cpu, load(&a[470]));
+    store(&a[694], wd7_1.store());
+    let wd5_4 = L::load(cpu, load(&a[605]));
+    let wd6_1 = L::load(cpu, load(&a[645]));
+    let wd6_3 = L::load(cpu, load(&a[646]));
     let wd7_3 = qdr7
         .madd(
             v7_4,
             (-wd5_4).madd(X7_02, (-L::c(cpu, 0.088)).madd(wd6_1 * X7_02, wd6_3 * X7_00)),
         );
-    store(&a[519], wd7_3.store());
+    store(&a[695], wd7_3.store());
     let e7_0 = v7_0 - w7_0;
-    store(&a[520], e7_0.store());
+    store(&a[696], e7_0.store());
     let e7_1 = v7_1 - w7_1;
-    store(&a[521], e7_1.store());
+    store(&a[697], e7_1.store());
     let e7_2 = v7_2 - w7_2;
-    store(&a[522], e7_2.store());
+    store(&a[698], e7_2.store());
     let e7_3 = v7_3 - w7_3;
-    store(&a[523], e7_3.store());
+    store(&a[699], e7_3.store());
     let e7_4 = v7_4 - w7_4;
-    store(&a[524], e7_4.store());
+    store(&a[700], e7_4.store());
     let e7_5 = v7_5 - w7_5;
-    store(&a[525], e7_5.store());
+    store(&a[701], e7_5.store());
 }
 /// Task 7 `cols_1`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_7(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
@@ -822,15 +823,15 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let s1 = L::load(cpu, load(&a[274]));
-    let qddr1 = L::load(cpu, load(&a[273]));
-    let p1_3 = L::load(cpu, load(&a[51]));
+    let s1 = L::load(cpu, load(&a[450]));
+    let qddr1 = L::load(cpu, load(&a[449]));
+    let p1_3 = L::load(cpu, load(&a[116]));
     let adot1_3 = -(p1_3 * (qddr1 * s1));
-    store(&a[198], adot1_3.store());
+    store(&a[339], adot1_3.store());
     if let Some(u) = update {
         u.update(
             a,
-            7,
+            224,
             0,
             [0.0, 0.0, adot1_3.store(), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
         );
@@ -855,86 +856,86 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let v2_0 = L::load(cpu, load(&a[293]));
+    let v2_0 = L::load(cpu, load(&a[469]));
     let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
-    let v2_1 = L::load(cpu, load(&a[295]));
+    let v2_1 = L::load(cpu, load(&a[471]));
     let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
-    let qd2 = L::load(cpu, load(&a[8]));
+    let qd2 = L::load(cpu, load(&a[17]));
     let f2_1_t3 = L::c(cpu, 0.5) * qd2;
-    let qdr2_t1 = L::load(cpu, load(&a[288]));
-    let qd_d2 = L::load(cpu, load(&a[22]));
+    let qdr2_t1 = L::load(cpu, load(&a[464]));
+    let qd_d2 = L::load(cpu, load(&a[19]));
     let f2_1_t4 = qdr2_t1 - qd_d2;
     let f2_1_t5 = f2_1_t2 * f2_1_t4;
-    let w2_t2 = L::load(cpu, load(&a[297]));
+    let w2_t2 = L::load(cpu, load(&a[473]));
     let f2_1_t6 = w2_t2 * f2_1_t3;
-    let qdr2 = L::load(cpu, load(&a[289]));
+    let qdr2 = L::load(cpu, load(&a[465]));
     let f2_1_t7 = qdr2 * f2_1_t1;
-    let w2_t1 = L::load(cpu, load(&a[296]));
+    let w2_t1 = L::load(cpu, load(&a[472]));
     let f2_1_t8 = w2_t1 * f2_1_t3;
     let f2_1_t9 = w2_t2 * f2_1_t1;
     let f2_1_t10 = w2_t1 * f2_1_t2;
     let f2_1_1 = f2_1_t7 - f2_1_t8;
     let f2_1_2 = f2_1_t9 + f2_1_t10;
-    let wd2_t3 = L::load(cpu, load(&a[301]));
+    let wd2_t3 = L::load(cpu, load(&a[477]));
     let f2_1_0 = f2_1_t5 - f2_1_t6 - wd2_t3;
-    let s2 = L::load(cpu, load(&a[291]));
+    let s2 = L::load(cpu, load(&a[467]));
     let adot2_1_t1 = s2 * f2_1_2;
-    let e2_1 = L::load(cpu, load(&a[304]));
-    let e2_0 = L::load(cpu, load(&a[303]));
-    let p2_1 = L::load(cpu, load(&a[59]));
+    let e2_1 = L::load(cpu, load(&a[480]));
+    let e2_0 = L::load(cpu, load(&a[479]));
+    let p2_1 = L::load(cpu, load(&a[130]));
     let adot2_1 = -(p2_1 * (e2_1.madd(f2_1_1, e2_0 * f2_1_0) + adot2_1_t1));
-    store(&a[206], adot2_1.store());
+    store(&a[353], adot2_1.store());
     let f2_2_0 = f2_1_t5 + f2_1_t6;
-    let wd2_1 = L::load(cpu, load(&a[302]));
+    let wd2_1 = L::load(cpu, load(&a[478]));
     let f2_2_1 = wd2_1 + (f2_1_t7 + f2_1_t8);
-    let p2_2 = L::load(cpu, load(&a[60]));
+    let p2_2 = L::load(cpu, load(&a[131]));
     let adot2_2 = -(p2_2 * (e2_1.madd(f2_2_1, e2_0 * f2_2_0) - adot2_1_t1));
-    store(&a[207], adot2_2.store());
+    store(&a[354], adot2_2.store());
     let f2_3_t1 = qdr2 * f2_1_t2;
     let f2_3_0 = f2_3_t1 - f2_1_t6;
     let f2_3_1 = f2_1_t8 - f2_1_t7;
-    let qddr2 = L::load(cpu, load(&a[290]));
+    let qddr2 = L::load(cpu, load(&a[466]));
     let f2_3_2 = qddr2 + (f2_1_t9 - f2_1_t10);
-    let p2_3 = L::load(cpu, load(&a[61]));
+    let p2_3 = L::load(cpu, load(&a[132]));
     let adot2_3 = -(p2_3 * (s2.madd(f2_3_2, e2_1.madd(f2_3_1, e2_0 * f2_3_0))));
-    store(&a[208], adot2_3.store());
+    store(&a[355], adot2_3.store());
     let f2_4_t1 = w2_t2 * f2_1_t2;
     let f2_4_t2 = L::c(cpu, 2.0) * (w2_t1 * f2_1_t1);
     let f2_4_2 = L::c(cpu, 2.0).madd(f2_4_t1, -f2_4_t2);
     let f2_4_0 = wd2_1 + (f2_1_t1.madd(f2_1_t4, L::c(cpu, 2.0).madd(f2_1_t8, f2_1_t7)));
     let f2_4_1 = f2_3_t1 + ((-L::c(cpu, 2.0)).madd(f2_1_t6, f2_1_t5)) - wd2_t3;
-    let p2_4 = L::load(cpu, load(&a[62]));
+    let p2_4 = L::load(cpu, load(&a[133]));
     let adot2_4 = -(p2_4 * (s2.madd(f2_4_2, e2_1.madd(f2_4_1, e2_0 * f2_4_0))));
-    store(&a[209], adot2_4.store());
+    store(&a[356], adot2_4.store());
     let f2_5_t1 = qdr2 * f2_1_t3;
     let f2_5_1 = L::c(cpu, 2.0).madd(f2_5_t1, f2_4_t2);
     let f2_5_0 = (-L::c(cpu, 2.0)).madd(f2_1_t10, qddr2);
     let f2_5_2 = f2_1_t5 - f2_3_t1 - wd2_t3;
-    let p2_5 = L::load(cpu, load(&a[63]));
+    let p2_5 = L::load(cpu, load(&a[134]));
     let adot2_5 = -(p2_5 * (s2.madd(f2_5_2, e2_1.madd(f2_5_1, e2_0 * f2_5_0))));
-    store(&a[210], adot2_5.store());
+    store(&a[357], adot2_5.store());
     let f2_6_0 = f2_1_t3.madd(f2_1_t4, L::c(cpu, -2.0).madd(f2_4_t1, -f2_5_t1));
     let f2_6_1 = L::c(cpu, 2.0).madd(f2_1_t9, qddr2);
     let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t7, wd2_1);
-    let p2_6 = L::load(cpu, load(&a[64]));
+    let p2_6 = L::load(cpu, load(&a[135]));
     let adot2_6 = -(p2_6 * (s2.madd(f2_6_2, e2_1.madd(f2_6_1, e2_0 * f2_6_0))));
-    store(&a[211], adot2_6.store());
-    let X2_00 = L::load(cpu, load(&a[276]));
-    let p2_7 = L::load(cpu, load(&a[65]));
+    store(&a[358], adot2_6.store());
+    let X2_00 = L::load(cpu, load(&a[452]));
+    let p2_7 = L::load(cpu, load(&a[136]));
     let adot2_7 = L::c(cpu, 9.81) * (p2_7 * (s2 * X2_00));
-    store(&a[212], adot2_7.store());
-    let sin_q2 = L::load(cpu, load(&a[275]));
-    let p2_8 = L::load(cpu, load(&a[66]));
+    store(&a[359], adot2_7.store());
+    let sin_q2 = L::load(cpu, load(&a[451]));
+    let p2_8 = L::load(cpu, load(&a[137]));
     let adot2_8 = L::c(cpu, -9.81) * (p2_8 * (s2 * sin_q2));
-    store(&a[213], adot2_8.store());
-    let p2_9 = L::load(cpu, load(&a[67]));
+    store(&a[360], adot2_8.store());
+    let p2_9 = L::load(cpu, load(&a[138]));
     let adot2_9 = -(p2_9
         * ((-L::c(cpu, 9.81)).madd(sin_q2 * e2_1, L::c(cpu, 9.81) * (X2_00 * e2_0))));
-    store(&a[214], adot2_9.store());
+    store(&a[361], adot2_9.store());
     if let Some(u) = update {
         u.update(
             a,
-            7,
+            240,
             1,
             [
                 adot2_1.store(),
@@ -950,14 +951,14 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a2_7 = L::load(cpu, load(&a[135]));
-    let a2_6 = L::load(cpu, load(&a[134]));
-    let a2_5 = L::load(cpu, load(&a[133]));
-    let a2_4 = L::load(cpu, load(&a[132]));
-    let a2_3 = L::load(cpu, load(&a[131]));
-    let a2_2 = L::load(cpu, load(&a[130]));
-    let a2_1 = L::load(cpu, load(&a[129]));
-    let a2_8 = L::load(cpu, load(&a[136]));
+    let a2_7 = L::load(cpu, load(&a[246]));
+    let a2_6 = L::load(cpu, load(&a[245]));
+    let a2_5 = L::load(cpu, load(&a[244]));
+    let a2_4 = L::load(cpu, load(&a[243]));
+    let a2_3 = L::load(cpu, load(&a[242]));
+    let a2_2 = L::load(cpu, load(&a[241]));
+    let a2_1 = L::load(cpu, load(&a[240]));
+    let a2_8 = L::load(cpu, load(&a[247]));
     let n3441 = L::c(cpu, 9.81)
         .madd(
             a2_8 * sin_q2,
@@ -979,8 +980,8 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[528], n3441.store());
-    let a2_9 = L::load(cpu, load(&a[137]));
+    store(&a[704], n3441.store());
+    let a2_9 = L::load(cpu, load(&a[248]));
     let n3452 = L::c(cpu, 9.81)
         .madd(
             a2_9 * X2_00,
@@ -998,7 +999,7 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[529], n3452.store());
+    store(&a[705], n3452.store());
     let n3454 = (-L::c(cpu, 9.81))
         .madd(
             a2_9 * sin_q2,
@@ -1016,7 +1017,7 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[530], n3454.store());
+    store(&a[706], n3454.store());
 }
 /// Task 9 `cols_3`: 240 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 3's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_9(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
@@ -1037,139 +1038,139 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let v3_0 = L::load(cpu, load(&a[321]));
+    let v3_0 = L::load(cpu, load(&a[497]));
     let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
-    let v3_1 = L::load(cpu, load(&a[322]));
+    let v3_1 = L::load(cpu, load(&a[498]));
     let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
-    let v3_2 = L::load(cpu, load(&a[327]));
+    let v3_2 = L::load(cpu, load(&a[503]));
     let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
-    let v3_3 = L::load(cpu, load(&a[323]));
+    let v3_3 = L::load(cpu, load(&a[499]));
     let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
-    let v3_4 = L::load(cpu, load(&a[326]));
+    let v3_4 = L::load(cpu, load(&a[502]));
     let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
-    let w3_t1 = L::load(cpu, load(&a[328]));
-    let w3_t2 = L::load(cpu, load(&a[329]));
+    let w3_t1 = L::load(cpu, load(&a[504]));
+    let w3_t2 = L::load(cpu, load(&a[505]));
     let f3_1_t6 = w3_t1 - w3_t2;
-    let w3_2 = L::load(cpu, load(&a[334]));
+    let w3_2 = L::load(cpu, load(&a[510]));
     let f3_1_t8 = w3_2 * f3_1_t2;
-    let w3_1 = L::load(cpu, load(&a[331]));
+    let w3_1 = L::load(cpu, load(&a[507]));
     let f3_1_t9 = w3_1 * f3_1_t3;
     let f3_1_t10 = w3_2 * f3_1_t1;
     let f3_1_t11 = f3_1_t3 * f3_1_t6;
     let f3_1_t12 = w3_1 * f3_1_t1;
-    let w3_0 = L::load(cpu, load(&a[330]));
+    let w3_0 = L::load(cpu, load(&a[506]));
     let f3_1_t13 = w3_0 * f3_1_t2;
-    let w3_4 = L::load(cpu, load(&a[333]));
+    let w3_4 = L::load(cpu, load(&a[509]));
     let f3_1_t14 = w3_4 * f3_1_t3;
-    let f3_1_t7 = L::load(cpu, load(&a[345]));
+    let f3_1_t7 = L::load(cpu, load(&a[521]));
     let f3_1_t15 = f3_1_t1 * f3_1_t7;
     let f3_1_t16 = w3_0 * f3_1_t5;
     let f3_1_t17 = w3_0 * f3_1_t3;
     let f3_1_1 = f3_1_t10 + f3_1_t17;
     let f3_2_2 = f3_1_t12 + f3_1_t13;
-    let wd3_0 = L::load(cpu, load(&a[336]));
+    let wd3_0 = L::load(cpu, load(&a[512]));
     let f3_1_0 = wd3_0 + (f3_1_t9 - f3_1_t8);
-    let e3_2 = L::load(cpu, load(&a[342]));
+    let e3_2 = L::load(cpu, load(&a[518]));
     let adot3_1_t1 = e3_2 * f3_2_2;
-    let e3_1 = L::load(cpu, load(&a[341]));
-    let e3_0 = L::load(cpu, load(&a[340]));
-    let p3_1 = L::load(cpu, load(&a[69]));
+    let e3_1 = L::load(cpu, load(&a[517]));
+    let e3_0 = L::load(cpu, load(&a[516]));
+    let p3_1 = L::load(cpu, load(&a[146]));
     let adot3_1 = -(p3_1 * (e3_1.madd(f3_1_1, e3_0 * f3_1_0) - adot3_1_t1));
-    store(&a[216], adot3_1.store());
+    store(&a[369], adot3_1.store());
     let f3_3_0 = f3_1_t8 + f3_1_t9;
-    let wd3_1 = L::load(cpu, load(&a[337]));
+    let wd3_1 = L::load(cpu, load(&a[513]));
     let f3_2_1 = wd3_1 + (f3_1_t10 + f3_1_t11);
     let adot3_2_t1 = e3_0 * f3_3_0;
-    let p3_2 = L::load(cpu, load(&a[70]));
+    let p3_2 = L::load(cpu, load(&a[147]));
     let adot3_2 = -(p3_2 * (adot3_1_t1 + (e3_1.madd(f3_2_1, -adot3_2_t1))));
-    store(&a[217], adot3_2.store());
+    store(&a[370], adot3_2.store());
     let f3_3_1 = f3_1_t11 - f3_1_t10;
-    let wd3_2 = L::load(cpu, load(&a[335]));
+    let wd3_2 = L::load(cpu, load(&a[511]));
     let f3_3_2 = wd3_2 + (f3_1_t13 - f3_1_t12);
-    let p3_3 = L::load(cpu, load(&a[71]));
+    let p3_3 = L::load(cpu, load(&a[148]));
     let adot3_3 = -(p3_3 * (e3_2.madd(f3_3_2, e3_1.madd(f3_3_1, adot3_2_t1))));
-    store(&a[218], adot3_3.store());
+    store(&a[371], adot3_3.store());
     let f3_4_t1 = w3_1 * f3_1_t2;
     let f3_4_t2 = w3_0 * f3_1_t1;
     let f3_4_t3 = L::c(cpu, 2.0) * f3_4_t1;
     let f3_4_2 = L::c(cpu, 2.0).madd(f3_4_t2, -f3_4_t3);
     let f3_4_0 = wd3_1 + (f3_1_t11 - f3_1_t17);
     let f3_4_1 = L::c(cpu, 2.0).madd(f3_1_t9, wd3_0);
-    let p3_4 = L::load(cpu, load(&a[72]));
+    let p3_4 = L::load(cpu, load(&a[149]));
     let adot3_4 = -(p3_4 * (e3_2.madd(f3_4_2, e3_1.madd(f3_4_1, e3_0 * f3_4_0))));
-    store(&a[219], adot3_4.store());
+    store(&a[372], adot3_4.store());
     let f3_5_t1 = f3_1_t1 * f3_1_t6;
     let f3_5_t2 = L::c(cpu, 2.0) * (w3_2 * f3_1_t3);
     let f3_5_1 = f3_5_t1 + (f3_5_t2 - f3_4_t2);
     let f3_5_t3 = L::c(cpu, 2.0) * f3_1_t8;
     let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t13, wd3_2);
     let f3_5_2 = wd3_0 - f3_5_t3;
-    let p3_5 = L::load(cpu, load(&a[73]));
+    let p3_5 = L::load(cpu, load(&a[150]));
     let adot3_5 = -(p3_5 * (e3_2.madd(f3_5_2, e3_1.madd(f3_5_1, e3_0 * f3_5_0))));
-    store(&a[220], adot3_5.store());
+    store(&a[373], adot3_5.store());
     let f3_6_t1 = f3_1_t2 * f3_1_t6;
     let f3_6_0 = f3_4_t3 - f3_5_t2;
     let f3_6_t2 = L::c(cpu, 2.0) * f3_1_t12;
     let f3_6_t3 = L::c(cpu, 2.0) * f3_1_t10;
     let f3_6_1 = wd3_2 + (f3_6_t1 + (f3_1_t13 - f3_6_t2));
     let f3_6_2 = wd3_1 + (f3_1_t17 + (f3_1_t11 + f3_6_t3));
-    let p3_6 = L::load(cpu, load(&a[74]));
+    let p3_6 = L::load(cpu, load(&a[151]));
     let adot3_6 = -(p3_6 * (e3_2.madd(f3_6_2, e3_1.madd(f3_6_1, e3_0 * f3_6_0))));
-    store(&a[221], adot3_6.store());
+    store(&a[374], adot3_6.store());
     let f3_7_t1 = w3_4 * f3_1_t1;
     let f3_7_3 = L::c(cpu, -2.0).madd(f3_4_t1, -f3_5_t2);
     let f3_7_t2 = L::c(cpu, 2.0) * (w3_1 * f3_1_t4);
     let f3_7_t3 = L::c(cpu, 2.0) * (w3_2 * f3_1_t4);
-    let f2_9_0 = L::load(cpu, load(&a[300]));
+    let f2_9_0 = L::load(cpu, load(&a[476]));
     let f3_7_1 = f3_1_t5.madd(f3_1_t6, f3_7_t2 - f3_1_t15 - f3_1_t16 - f3_7_t1) - f2_9_0;
-    let wd3_4 = L::load(cpu, load(&a[339]));
+    let wd3_4 = L::load(cpu, load(&a[515]));
     let f3_7_2 = wd3_4 + f3_7_t3;
     let f3_7_4 = wd3_2 + (f3_1_t13 - f3_6_t1);
-    let e3_4 = L::load(cpu, load(&a[344]));
-    let e3_3 = L::load(cpu, load(&a[343]));
-    let p3_7 = L::load(cpu, load(&a[75]));
+    let e3_4 = L::load(cpu, load(&a[520]));
+    let e3_3 = L::load(cpu, load(&a[519]));
+    let p3_7 = L::load(cpu, load(&a[152]));
     let adot3_7 = -(p3_7
         * (e3_4.madd(f3_7_4, e3_3.madd(f3_7_3, e3_2.madd(f3_7_2, e3_1 * f3_7_1)))));
-    store(&a[222], adot3_7.store());
+    store(&a[375], adot3_7.store());
     let f3_8_t1 = f3_1_t3 * f3_1_t7;
     let f3_9_2 = f3_1_t4.madd(f3_1_t6, w3_0 * f3_1_t4);
     let f3_8_4 = f3_5_t1 - (f3_4_t2 + f3_5_t2);
     let f3_8_t2 = L::c(cpu, 2.0) * (w3_2 * f3_1_t5);
     let f3_8_0 = f2_9_0
         + (f3_7_t1 + (L::c(cpu, 2.0).madd(f3_1_t16, f3_1_t15 - f3_7_t2)));
-    let wd3_3 = L::load(cpu, load(&a[338]));
+    let wd3_3 = L::load(cpu, load(&a[514]));
     let f3_8_2 = f3_8_t2 - f3_1_t14 - f3_8_t1 - wd3_3;
     let f3_8_3 = f3_6_t2 - wd3_2;
-    let p3_8 = L::load(cpu, load(&a[76]));
+    let p3_8 = L::load(cpu, load(&a[153]));
     let adot3_8 = -(p3_8
         * (e3_4
             .madd(
                 f3_8_4,
                 e3_3.madd(f3_8_3, e3_2.madd(f3_8_2, (-e3_1).madd(f3_9_2, e3_0 * f3_8_0))),
             )));
-    store(&a[223], adot3_8.store());
-    let f3_9_t1 = L::load(cpu, load(&a[346]));
+    store(&a[376], adot3_8.store());
+    let f3_9_t1 = L::load(cpu, load(&a[522]));
     let f3_9_0 = f3_9_t1 - f3_7_t3;
     let f3_9_1 = wd3_3 + (f3_8_t1 + (f3_1_t14 - f3_8_t2));
     let f3_9_3 = wd3_1 + f3_6_t3;
     let f3_9_4 = f3_5_t3 - wd3_0;
-    let p3_9 = L::load(cpu, load(&a[77]));
+    let p3_9 = L::load(cpu, load(&a[154]));
     let adot3_9 = -(p3_9
         * (e3_4
             .madd(
                 f3_9_4,
                 e3_3.madd(f3_9_3, e3_2.madd(f3_9_2, e3_1.madd(f3_9_1, e3_0 * f3_9_0))),
             )));
-    store(&a[224], adot3_9.store());
+    store(&a[377], adot3_9.store());
     let f3_10_2 = f3_1_t4.madd(f3_1_t7, w3_4 * f3_1_t4);
     let f3_10_3 = wd3_3 - f3_8_t2;
-    let p3_10 = L::load(cpu, load(&a[78]));
+    let p3_10 = L::load(cpu, load(&a[155]));
     let adot3_10 = -(p3_10 * (e3_4.madd(f3_7_2, e3_3.madd(f3_10_3, e3_2 * f3_10_2))));
-    store(&a[225], adot3_10.store());
+    store(&a[378], adot3_10.store());
     if let Some(u) = update {
         u.update(
             a,
-            7,
+            256,
             2,
             [
                 adot3_1.store(),
@@ -1185,14 +1186,14 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a3_8 = L::load(cpu, load(&a[146]));
-    let a3_6 = L::load(cpu, load(&a[144]));
-    let a3_5 = L::load(cpu, load(&a[143]));
-    let a3_4 = L::load(cpu, load(&a[142]));
-    let a3_3 = L::load(cpu, load(&a[141]));
-    let a3_2 = L::load(cpu, load(&a[140]));
-    let a3_1 = L::load(cpu, load(&a[139]));
-    let a3_9 = L::load(cpu, load(&a[147]));
+    let a3_8 = L::load(cpu, load(&a[263]));
+    let a3_6 = L::load(cpu, load(&a[261]));
+    let a3_5 = L::load(cpu, load(&a[260]));
+    let a3_4 = L::load(cpu, load(&a[259]));
+    let a3_3 = L::load(cpu, load(&a[258]));
+    let a3_2 = L::load(cpu, load(&a[257]));
+    let a3_1 = L::load(cpu, load(&a[256]));
+    let a3_9 = L::load(cpu, load(&a[264]));
     let n3345 = a3_9
         .madd(
             f3_9_0,
@@ -1214,8 +1215,8 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[544], n3345.store());
-    let a3_7 = L::load(cpu, load(&a[145]));
+    store(&a[720], n3345.store());
+    let a3_7 = L::load(cpu, load(&a[262]));
     let n3346 = a3_9
         .madd(
             f3_9_1,
@@ -1241,8 +1242,8 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[545], n3346.store());
-    let a3_10 = L::load(cpu, load(&a[148]));
+    store(&a[721], n3346.store());
+    let a3_10 = L::load(cpu, load(&a[265]));
     let n3355 = a3_10
         .madd(
             f3_10_2,
@@ -1272,11 +1273,11 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[546], n3355.store());
+    store(&a[722], n3355.store());
     let n3356 = a3_10.madd(f3_10_3, a3_9.madd(f3_9_3, a3_8.madd(f3_8_3, a3_7 * f3_7_3)));
-    store(&a[547], n3356.store());
+    store(&a[723], n3356.store());
     let n3357 = a3_10.madd(f3_7_2, a3_9.madd(f3_9_4, a3_8.madd(f3_8_4, a3_7 * f3_7_4)));
-    store(&a[548], n3357.store());
+    store(&a[724], n3357.store());
 }
 /// Task 10 `cols_4`: 331 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 4's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_10(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
@@ -1297,37 +1298,37 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let v4_0 = L::load(cpu, load(&a[355]));
+    let v4_0 = L::load(cpu, load(&a[531]));
     let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
-    let v4_1 = L::load(cpu, load(&a[356]));
+    let v4_1 = L::load(cpu, load(&a[532]));
     let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
-    let v4_2 = L::load(cpu, load(&a[361]));
+    let v4_2 = L::load(cpu, load(&a[537]));
     let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
-    let v4_3 = L::load(cpu, load(&a[357]));
+    let v4_3 = L::load(cpu, load(&a[533]));
     let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
-    let v4_4 = L::load(cpu, load(&a[359]));
+    let v4_4 = L::load(cpu, load(&a[535]));
     let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
-    let v4_5 = L::load(cpu, load(&a[360]));
+    let v4_5 = L::load(cpu, load(&a[536]));
     let f4_1_t6 = L::c(cpu, 0.5) * v4_5;
-    let w3_1 = L::load(cpu, load(&a[331]));
-    let qdr4 = L::load(cpu, load(&a[352]));
+    let w3_1 = L::load(cpu, load(&a[507]));
+    let qdr4 = L::load(cpu, load(&a[528]));
     let f4_1_t7 = w3_1 - qdr4;
-    let w4_t1 = L::load(cpu, load(&a[363]));
-    let w4_t2 = L::load(cpu, load(&a[364]));
+    let w4_t1 = L::load(cpu, load(&a[539]));
+    let w4_t2 = L::load(cpu, load(&a[540]));
     let f4_1_t8 = w4_t1 - w4_t2;
-    let w4_t6 = L::load(cpu, load(&a[370]));
-    let f3_1_t7 = L::load(cpu, load(&a[345]));
+    let w4_t6 = L::load(cpu, load(&a[546]));
+    let f3_1_t7 = L::load(cpu, load(&a[521]));
     let f4_1_t9 = w4_t6 - f3_1_t7;
-    let w4_t4 = L::load(cpu, load(&a[367]));
-    let w4_t3 = L::load(cpu, load(&a[366]));
+    let w4_t4 = L::load(cpu, load(&a[543]));
+    let w4_t3 = L::load(cpu, load(&a[542]));
     let f4_1_t10 = w4_t4 - w4_t3;
     let f4_1_t11 = f4_1_t2 * f4_1_t7;
-    let w4_1 = L::load(cpu, load(&a[365]));
+    let w4_1 = L::load(cpu, load(&a[541]));
     let f4_1_t12 = w4_1 * f4_1_t3;
     let f4_1_t13 = f4_1_t11 + f4_1_t12;
-    let w4_2 = L::load(cpu, load(&a[372]));
+    let w4_2 = L::load(cpu, load(&a[548]));
     let f4_1_t14 = w4_2 * f4_1_t1;
-    let w4_0 = L::load(cpu, load(&a[362]));
+    let w4_0 = L::load(cpu, load(&a[538]));
     let f4_1_t15 = w4_0 * f4_1_t3;
     let f4_1_t16 = f4_1_t1 * f4_1_t8;
     let f4_1_t17 = w4_0 * f4_1_t2;
@@ -1335,38 +1336,38 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f4_1_t19 = f4_1_t5 * f4_1_t7;
     let f4_1_t20 = w4_1 * f4_1_t6;
     let f4_1_t21 = f4_1_t3 * f4_1_t10;
-    let w4_5 = L::load(cpu, load(&a[371]));
+    let w4_5 = L::load(cpu, load(&a[547]));
     let f4_1_t22 = w4_5.madd(f4_1_t1, f4_1_t21);
     let f4_1_t23 = w4_2 * f4_1_t4;
-    let w4_3 = L::load(cpu, load(&a[368]));
+    let w4_3 = L::load(cpu, load(&a[544]));
     let f4_1_t24 = w4_3 * f4_1_t2;
     let f4_1_t25 = f4_1_t4 * f4_1_t8;
     let f4_1_1 = f4_1_t14 + f4_1_t15;
     let f4_1_2 = f4_1_t16 - f4_1_t17;
-    let wd4_0 = L::load(cpu, load(&a[380]));
+    let wd4_0 = L::load(cpu, load(&a[556]));
     let f4_1_0 = wd4_0 + f4_1_t13;
-    let e4_1 = L::load(cpu, load(&a[385]));
+    let e4_1 = L::load(cpu, load(&a[561]));
     let adot4_1_t1 = e4_1 * f4_1_1;
-    let e4_2 = L::load(cpu, load(&a[386]));
-    let e4_0 = L::load(cpu, load(&a[384]));
-    let p4_1 = L::load(cpu, load(&a[79]));
+    let e4_2 = L::load(cpu, load(&a[562]));
+    let e4_0 = L::load(cpu, load(&a[560]));
+    let p4_1 = L::load(cpu, load(&a[162]));
     let adot4_1 = -(p4_1 * (e4_2.madd(f4_1_2, e4_0.madd(f4_1_0, adot4_1_t1))));
-    store(&a[226], adot4_1.store());
+    store(&a[385], adot4_1.store());
     let f4_2_t1 = w4_1 * f4_1_t1;
     let f4_2_0 = f4_1_t11 - f4_1_t12;
     let f4_2_2 = f4_1_t17 + f4_2_t1;
-    let wd4_1 = L::load(cpu, load(&a[381]));
+    let wd4_1 = L::load(cpu, load(&a[557]));
     let f4_2_1 = wd4_1 + (f4_1_t14 - f4_1_t15);
-    let p4_2 = L::load(cpu, load(&a[80]));
+    let p4_2 = L::load(cpu, load(&a[163]));
     let adot4_2 = -(p4_2 * (e4_2.madd(f4_2_2, e4_1.madd(f4_2_1, e4_0 * f4_2_0))));
-    store(&a[227], adot4_2.store());
+    store(&a[386], adot4_2.store());
     let f4_3_t1 = w4_2 * f4_1_t2;
     let f4_3_0 = f4_1_t12 + f4_3_t1;
-    let wd4_2 = L::load(cpu, load(&a[379]));
+    let wd4_2 = L::load(cpu, load(&a[555]));
     let f4_3_2 = wd4_2 + (f4_1_t16 + f4_1_t17);
-    let p4_3 = L::load(cpu, load(&a[81]));
+    let p4_3 = L::load(cpu, load(&a[164]));
     let adot4_3 = -(p4_3 * (e4_2.madd(f4_3_2, e4_0.madd(f4_3_0, -adot4_1_t1))));
-    store(&a[228], adot4_3.store());
+    store(&a[387], adot4_3.store());
     let f4_4_t1 = w4_1 * f4_1_t2;
     let f4_4_t2 = w4_0 * f4_1_t1;
     let f4_4_t3 = f4_1_t1 * f4_1_t7;
@@ -1376,25 +1377,25 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f4_4_t6 = L::c(cpu, 2.0) * f4_1_t15;
     let f4_4_0 = wd4_1 + (f4_4_t3 + (f4_1_t14 - f4_4_t6));
     let f4_4_1 = wd4_0 + (f4_3_t1 + (L::c(cpu, 2.0).madd(f4_1_t12, f4_1_t11)));
-    let p4_4 = L::load(cpu, load(&a[82]));
+    let p4_4 = L::load(cpu, load(&a[165]));
     let adot4_4 = -(p4_4 * (e4_2.madd(f4_4_2, e4_1.madd(f4_4_1, e4_0 * f4_4_0))));
-    store(&a[229], adot4_4.store());
+    store(&a[388], adot4_4.store());
     let f4_5_t1 = w4_2 * f4_1_t3;
     let f4_5_t2 = f4_1_t3 * f4_1_t8;
     let f4_5_1 = L::c(cpu, 2.0).madd(f4_5_t1, -f4_4_t5);
     let f4_5_t3 = L::c(cpu, 2.0) * f4_1_t17;
     let f4_5_0 = wd4_2 + (f4_2_t1 + (f4_1_t16 + f4_5_t3));
     let f4_5_2 = wd4_0 + (f4_1_t13 + (f4_5_t2 - f4_3_t1));
-    let p4_5 = L::load(cpu, load(&a[83]));
+    let p4_5 = L::load(cpu, load(&a[166]));
     let adot4_5 = -(p4_5 * (e4_2.madd(f4_5_2, e4_1.madd(f4_5_1, e4_0 * f4_5_0))));
-    store(&a[230], adot4_5.store());
+    store(&a[389], adot4_5.store());
     let f4_6_t1 = f4_1_t3 * f4_1_t7;
     let f4_6_0 = f4_6_t1 + (L::c(cpu, 2.0).madd(f4_4_t1, -f4_5_t1));
     let f4_6_1 = wd4_2 + (f4_1_t16 - f4_2_t1);
     let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t14, wd4_1);
-    let p4_6 = L::load(cpu, load(&a[84]));
+    let p4_6 = L::load(cpu, load(&a[167]));
     let adot4_6 = -(p4_6 * (e4_2.madd(f4_6_2, e4_1.madd(f4_6_1, e4_0 * f4_6_0))));
-    store(&a[231], adot4_6.store());
+    store(&a[390], adot4_6.store());
     let f4_7_t1 = w4_2 * f4_1_t6;
     let f4_7_t2 = f4_1_t5 * f4_1_t8;
     let f4_7_t3 = f4_1_t1 * f4_1_t9;
@@ -1408,19 +1409,19 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f4_7_t9 = L::c(cpu, 2.0) * (w4_0 * f4_1_t5);
     let f4_7_t10 = L::c(cpu, 2.0) * f4_1_t23;
     let f4_7_t11 = L::c(cpu, 2.0) * (w4_0 * f4_1_t6);
-    let f3_9_t1 = L::load(cpu, load(&a[346]));
-    let wd4_t5 = L::load(cpu, load(&a[377]));
+    let f3_9_t1 = L::load(cpu, load(&a[522]));
+    let wd4_t5 = L::load(cpu, load(&a[553]));
     let f4_7_1 = wd4_t5 - f3_9_t1 - (f4_7_t6 + (f4_1_t24 + f4_7_t8 + f4_7_t9));
-    let wd4_4 = L::load(cpu, load(&a[383]));
+    let wd4_4 = L::load(cpu, load(&a[559]));
     let f4_7_2 = wd4_4 + (f4_7_t7 + (f4_7_t3 + (f4_1_t22 + f4_7_t10 - f4_7_t11)));
     let f4_7_4 = wd4_2 + f4_5_t3;
-    let wd4_t3 = L::load(cpu, load(&a[375]));
-    let wd4_t1 = L::load(cpu, load(&a[373]));
+    let wd4_t3 = L::load(cpu, load(&a[551]));
+    let wd4_t1 = L::load(cpu, load(&a[549]));
     let f4_7_5 = f4_4_t6 + (wd4_t1 - wd4_t3);
-    let e4_5 = L::load(cpu, load(&a[389]));
-    let e4_4 = L::load(cpu, load(&a[388]));
-    let e4_3 = L::load(cpu, load(&a[387]));
-    let p4_7 = L::load(cpu, load(&a[85]));
+    let e4_5 = L::load(cpu, load(&a[565]));
+    let e4_4 = L::load(cpu, load(&a[564]));
+    let e4_3 = L::load(cpu, load(&a[563]));
+    let p4_7 = L::load(cpu, load(&a[168]));
     let adot4_7 = -(p4_7
         * (e4_5
             .madd(
@@ -1435,23 +1436,23 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[232], adot4_7.store());
+    store(&a[391], adot4_7.store());
     let f4_8_t1 = w4_5 * f4_1_t2;
     let f4_8_1 = f4_7_t1 + f4_7_t4;
     let f4_8_4 = f4_6_t1 + (L::c(cpu, -2.0).madd(f4_4_t2, -f4_5_t1));
     let f4_8_t2 = L::c(cpu, 2.0).madd(f4_1_t19, f4_1_t18);
-    let wd4_5 = L::load(cpu, load(&a[378]));
+    let wd4_5 = L::load(cpu, load(&a[554]));
     let f4_8_0 = wd4_5
         + ((-w4_1).madd(f4_1_t4, f4_7_t6 + (f4_7_t9 + (f4_1_t24 + f4_1_t25))));
-    let wd4_t4 = L::load(cpu, load(&a[376]));
-    let wd4_t2 = L::load(cpu, load(&a[374]));
+    let wd4_t4 = L::load(cpu, load(&a[552]));
+    let wd4_t2 = L::load(cpu, load(&a[550]));
     let f4_8_2 = f4_1_t6.madd(f4_1_t8, -(f4_8_t1 + (f4_1_t20 + f4_8_t2)))
         + (wd4_t2 - wd4_t4);
-    let qddr4 = L::load(cpu, load(&a[353]));
-    let wd3_1 = L::load(cpu, load(&a[337]));
+    let qddr4 = L::load(cpu, load(&a[529]));
+    let wd3_1 = L::load(cpu, load(&a[513]));
     let f4_8_3 = f4_2_t1 - f4_1_t16 + (wd3_1 - qddr4);
     let f4_8_5 = wd4_0 + (f4_1_t12 - f4_5_t2);
-    let p4_8 = L::load(cpu, load(&a[86]));
+    let p4_8 = L::load(cpu, load(&a[169]));
     let adot4_8 = -(p4_8
         * (e4_5
             .madd(
@@ -1466,18 +1467,18 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[233], adot4_8.store());
+    store(&a[392], adot4_8.store());
     let f4_9_t1 = f4_7_t2 + f4_7_t5;
     let f4_9_5 = f4_4_t4 - (f4_4_t1 + f4_4_t5);
     let f4_9_t2 = L::c(cpu, 2.0) * f4_1_t20;
     let f4_9_0 = f4_1_t4
         .madd(f4_1_t7, f4_7_t11 - (f4_1_t22 + f4_1_t23) - f4_7_t3 - f4_7_t7) - wd4_4;
-    let wd4_3 = L::load(cpu, load(&a[382]));
+    let wd4_3 = L::load(cpu, load(&a[558]));
     let f4_9_1 = wd4_3
         + ((-w4_2).madd(f4_1_t5, f4_8_t1 + (f4_1_t18 + f4_1_t19 + f4_9_t2)));
     let f4_9_3 = wd4_1 + (f4_1_t14 - f4_4_t3);
     let f4_9_4 = f4_3_t1 - f4_1_t11 - wd4_0;
-    let p4_9 = L::load(cpu, load(&a[87]));
+    let p4_9 = L::load(cpu, load(&a[170]));
     let adot4_9 = -(p4_9
         * (e4_5
             .madd(
@@ -1492,13 +1493,13 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[234], adot4_9.store());
+    store(&a[393], adot4_9.store());
     let f4_10_0 = f4_1_t5.madd(f4_1_t9, w4_5 * f4_1_t5);
     let f4_10_1 = f4_1_t6.madd(f4_1_t10, w4_3 * f4_1_t6);
     let f4_10_3 = wd4_3 + (f4_8_t1 + (f4_8_t2 + f4_9_t2));
     let f4_10_4 = wd4_4 + (f4_7_t7 + (f4_1_t21 + f4_7_t10 - f4_7_t11));
     let f4_10_5 = wd4_5 + (f4_7_t8 + f4_7_t9);
-    let p4_10 = L::load(cpu, load(&a[88]));
+    let p4_10 = L::load(cpu, load(&a[171]));
     let adot4_10 = -(p4_10
         * (e4_5
             .madd(
@@ -1509,11 +1510,11 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         e4_3.madd(f4_10_3, e4_1.madd(f4_10_1, e4_0 * f4_10_0)),
                     ),
             )));
-    store(&a[235], adot4_10.store());
+    store(&a[394], adot4_10.store());
     if let Some(u) = update {
         u.update(
             a,
-            7,
+            272,
             3,
             [
                 adot4_1.store(),
@@ -1529,15 +1530,15 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a4_8 = L::load(cpu, load(&a[156]));
-    let a4_7 = L::load(cpu, load(&a[155]));
-    let a4_6 = L::load(cpu, load(&a[154]));
-    let a4_5 = L::load(cpu, load(&a[153]));
-    let a4_4 = L::load(cpu, load(&a[152]));
-    let a4_3 = L::load(cpu, load(&a[151]));
-    let a4_2 = L::load(cpu, load(&a[150]));
-    let a4_1 = L::load(cpu, load(&a[149]));
-    let a4_9 = L::load(cpu, load(&a[157]));
+    let a4_8 = L::load(cpu, load(&a[279]));
+    let a4_7 = L::load(cpu, load(&a[278]));
+    let a4_6 = L::load(cpu, load(&a[277]));
+    let a4_5 = L::load(cpu, load(&a[276]));
+    let a4_4 = L::load(cpu, load(&a[275]));
+    let a4_3 = L::load(cpu, load(&a[274]));
+    let a4_2 = L::load(cpu, load(&a[273]));
+    let a4_1 = L::load(cpu, load(&a[272]));
+    let a4_9 = L::load(cpu, load(&a[280]));
     let n3221 = (-a4_9)
         .madd(
             f4_9_t1,
@@ -1563,8 +1564,8 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[560], n3221.store());
-    let a4_10 = L::load(cpu, load(&a[158]));
+    store(&a[736], n3221.store());
+    let a4_10 = L::load(cpu, load(&a[281]));
     let n3230 = a4_10
         .madd(
             f4_10_0,
@@ -1594,7 +1595,7 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[561], n3230.store());
+    store(&a[737], n3230.store());
     let n3231 = a4_10
         .madd(
             f4_10_1,
@@ -1624,13 +1625,13 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[562], n3231.store());
+    store(&a[738], n3231.store());
     let n3232 = a4_10.madd(f4_10_3, a4_9.madd(f4_9_3, a4_8.madd(f4_8_3, a4_7 * f4_7_3)));
-    store(&a[563], n3232.store());
+    store(&a[739], n3232.store());
     let n3233 = a4_10.madd(f4_10_4, a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, a4_7 * f4_7_4)));
-    store(&a[564], n3233.store());
+    store(&a[740], n3233.store());
     let F4_t1 = a4_10.madd(f4_10_5, a4_9.madd(f4_9_5, a4_8.madd(f4_8_5, a4_7 * f4_7_5)));
-    store(&a[565], F4_t1.store());
+    store(&a[741], F4_t1.store());
 }
 /// Task 11 `cols_5`: 299 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 5's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_11(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
@@ -1651,132 +1652,132 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let v5_0 = L::load(cpu, load(&a[401]));
+    let v5_0 = L::load(cpu, load(&a[577]));
     let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
-    let v5_1 = L::load(cpu, load(&a[403]));
+    let v5_1 = L::load(cpu, load(&a[579]));
     let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
-    let v5_2 = L::load(cpu, load(&a[410]));
+    let v5_2 = L::load(cpu, load(&a[586]));
     let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
-    let v5_3 = L::load(cpu, load(&a[404]));
+    let v5_3 = L::load(cpu, load(&a[580]));
     let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
-    let v5_4 = L::load(cpu, load(&a[407]));
+    let v5_4 = L::load(cpu, load(&a[583]));
     let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
-    let v5_5 = L::load(cpu, load(&a[409]));
+    let v5_5 = L::load(cpu, load(&a[585]));
     let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
-    let w5_t2 = L::load(cpu, load(&a[412]));
-    let w5_t1 = L::load(cpu, load(&a[411]));
+    let w5_t2 = L::load(cpu, load(&a[588]));
+    let w5_t1 = L::load(cpu, load(&a[587]));
     let f5_1_t7 = w5_t2 - w5_t1;
-    let w5_t7 = L::load(cpu, load(&a[416]));
-    let w5_t6 = L::load(cpu, load(&a[415]));
+    let w5_t7 = L::load(cpu, load(&a[592]));
+    let w5_t6 = L::load(cpu, load(&a[591]));
     let f5_1_t8 = w5_t7 - w5_t6;
-    let w5_2 = L::load(cpu, load(&a[420]));
+    let w5_2 = L::load(cpu, load(&a[596]));
     let f5_1_t9 = w5_2 * f5_1_t2;
-    let w5_t5 = L::load(cpu, load(&a[414]));
+    let w5_t5 = L::load(cpu, load(&a[590]));
     let f5_1_t10 = w5_t5 * f5_1_t3;
     let f5_1_t11 = w5_2 * f5_1_t1;
     let f5_1_t12 = f5_1_t3 * f5_1_t7;
     let f5_1_t13 = w5_t5 * f5_1_t1;
-    let w5_0 = L::load(cpu, load(&a[413]));
+    let w5_0 = L::load(cpu, load(&a[589]));
     let f5_1_t14 = w5_0 * f5_1_t2;
-    let w5_4 = L::load(cpu, load(&a[418]));
+    let w5_4 = L::load(cpu, load(&a[594]));
     let f5_1_t15 = w5_4 * f5_1_t3;
     let f5_1_t16 = w5_2 * f5_1_t5;
     let f5_1_t17 = f5_1_t6 * f5_1_t7;
-    let w6_5 = L::load(cpu, load(&a[436]));
+    let w6_5 = L::load(cpu, load(&a[612]));
     let f5_1_t18 = f5_1_t1 * w6_5;
     let f5_1_t19 = w5_0 * f5_1_t5;
     let f5_1_t20 = w5_0 * f5_1_t3;
     let f5_1_1 = f5_1_t11 + f5_1_t20;
     let f5_1_2 = f5_1_t13 - f5_1_t14;
-    let wd5_0 = L::load(cpu, load(&a[426]));
+    let wd5_0 = L::load(cpu, load(&a[602]));
     let f5_1_0 = wd5_0 - (f5_1_t9 + f5_1_t10);
-    let e5_2 = L::load(cpu, load(&a[432]));
-    let e5_1 = L::load(cpu, load(&a[431]));
-    let e5_0 = L::load(cpu, load(&a[430]));
-    let p5_1 = L::load(cpu, load(&a[89]));
+    let e5_2 = L::load(cpu, load(&a[608]));
+    let e5_1 = L::load(cpu, load(&a[607]));
+    let e5_0 = L::load(cpu, load(&a[606]));
+    let p5_1 = L::load(cpu, load(&a[178]));
     let adot5_1 = -(p5_1 * (e5_2.madd(f5_1_2, e5_1.madd(f5_1_1, e5_0 * f5_1_0))));
-    store(&a[236], adot5_1.store());
+    store(&a[401], adot5_1.store());
     let f5_2_0 = f5_1_t10 - f5_1_t9;
     let f5_2_2 = f5_1_t14 - f5_1_t13;
-    let wd5_1 = L::load(cpu, load(&a[427]));
+    let wd5_1 = L::load(cpu, load(&a[603]));
     let f5_2_1 = wd5_1 + (f5_1_t11 + f5_1_t12);
-    let p5_2 = L::load(cpu, load(&a[90]));
+    let p5_2 = L::load(cpu, load(&a[179]));
     let adot5_2 = -(p5_2 * (e5_2.madd(f5_2_2, e5_1.madd(f5_2_1, e5_0 * f5_2_0))));
-    store(&a[237], adot5_2.store());
+    store(&a[402], adot5_2.store());
     let f5_3_0 = f5_1_t9 - f5_1_t10;
     let f5_3_1 = f5_1_t12 - f5_1_t11;
-    let wd5_2 = L::load(cpu, load(&a[425]));
+    let wd5_2 = L::load(cpu, load(&a[601]));
     let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
-    let p5_3 = L::load(cpu, load(&a[91]));
+    let p5_3 = L::load(cpu, load(&a[180]));
     let adot5_3 = -(p5_3 * (e5_2.madd(f5_3_2, e5_1.madd(f5_3_1, e5_0 * f5_3_0))));
-    store(&a[238], adot5_3.store());
+    store(&a[403], adot5_3.store());
     let f5_4_t1 = w5_t5 * f5_1_t2;
     let f5_4_t2 = w5_0 * f5_1_t1;
     let f5_4_t3 = L::c(cpu, 2.0) * f5_4_t1;
     let f5_4_2 = L::c(cpu, 2.0).madd(f5_4_t2, f5_4_t3);
     let f5_4_0 = wd5_1 + (f5_1_t12 - f5_1_t20);
     let f5_4_1 = (-L::c(cpu, 2.0)).madd(f5_1_t10, wd5_0);
-    let p5_4 = L::load(cpu, load(&a[92]));
+    let p5_4 = L::load(cpu, load(&a[181]));
     let adot5_4 = -(p5_4 * (e5_2.madd(f5_4_2, e5_1.madd(f5_4_1, e5_0 * f5_4_0))));
-    store(&a[239], adot5_4.store());
+    store(&a[404], adot5_4.store());
     let f5_5_t1 = f5_1_t1 * f5_1_t7;
     let f5_5_t2 = L::c(cpu, 2.0) * (w5_2 * f5_1_t3);
     let f5_5_1 = f5_5_t1 + (f5_5_t2 - f5_4_t2);
     let f5_5_t3 = L::c(cpu, 2.0) * f5_1_t9;
     let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t14, wd5_2);
     let f5_5_2 = wd5_0 - f5_5_t3;
-    let p5_5 = L::load(cpu, load(&a[93]));
+    let p5_5 = L::load(cpu, load(&a[182]));
     let adot5_5 = -(p5_5 * (e5_2.madd(f5_5_2, e5_1.madd(f5_5_1, e5_0 * f5_5_0))));
-    store(&a[240], adot5_5.store());
+    store(&a[405], adot5_5.store());
     let f5_6_t1 = f5_1_t2 * f5_1_t7;
     let f5_6_0 = L::c(cpu, -2.0).madd(f5_4_t1, -f5_5_t2);
     let f5_6_t2 = L::c(cpu, 2.0) * f5_1_t13;
     let f5_6_t3 = L::c(cpu, 2.0) * f5_1_t11;
     let f5_6_1 = wd5_2 + (f5_6_t1 + (f5_1_t14 + f5_6_t2));
     let f5_6_2 = wd5_1 + (f5_1_t20 + (f5_1_t12 + f5_6_t3));
-    let p5_6 = L::load(cpu, load(&a[94]));
+    let p5_6 = L::load(cpu, load(&a[183]));
     let adot5_6 = -(p5_6 * (e5_2.madd(f5_6_2, e5_1.madd(f5_6_1, e5_0 * f5_6_0))));
-    store(&a[241], adot5_6.store());
+    store(&a[406], adot5_6.store());
     let f5_7_t1 = w5_4 * f5_1_t1;
     let f5_7_t2 = f5_1_t2 * f5_1_t8;
-    let w5_3 = L::load(cpu, load(&a[417]));
+    let w5_3 = L::load(cpu, load(&a[593]));
     let f5_7_t3 = w5_3 * f5_1_t3;
     let f5_7_3 = f5_4_t3 - f5_5_t2;
     let f5_7_t4 = L::c(cpu, 2.0) * (w5_t5 * f5_1_t4);
     let f5_7_t5 = w5_3.madd(f5_1_t2, f5_1_t18) + f5_7_t4;
     let f5_7_t6 = L::c(cpu, 2.0).madd(w5_2 * f5_1_t4, f5_1_t3 * f5_1_t8);
-    let wd4_4 = L::load(cpu, load(&a[383]));
-    let wd5_t9 = L::load(cpu, load(&a[423]));
+    let wd4_4 = L::load(cpu, load(&a[559]));
+    let wd5_t9 = L::load(cpu, load(&a[599]));
     let f5_7_1 = f5_1_t5.madd(f5_1_t7, -(f5_7_t1 + (f5_1_t19 + f5_7_t5))) - f5_7_t2
         + (wd5_t9 - wd4_4);
-    let wd5_4 = L::load(cpu, load(&a[429]));
+    let wd5_4 = L::load(cpu, load(&a[605]));
     let f5_7_2 = wd5_4 + (f5_7_t3 + ((-w5_0).madd(f5_1_t6, f5_1_t17 + f5_7_t6)));
     let f5_7_4 = wd5_2 + (f5_1_t14 - f5_6_t1);
-    let f5_7_t7 = L::load(cpu, load(&a[437]));
+    let f5_7_t7 = L::load(cpu, load(&a[613]));
     let f5_7_5 = f5_1_t20 - f5_1_t12 + f5_7_t7;
-    let e5_5 = L::load(cpu, load(&a[435]));
-    let e5_4 = L::load(cpu, load(&a[434]));
-    let e5_3 = L::load(cpu, load(&a[433]));
-    let p5_7 = L::load(cpu, load(&a[95]));
+    let e5_5 = L::load(cpu, load(&a[611]));
+    let e5_4 = L::load(cpu, load(&a[610]));
+    let e5_3 = L::load(cpu, load(&a[609]));
+    let p5_7 = L::load(cpu, load(&a[184]));
     let adot5_7 = -(p5_7
         * (e5_5
             .madd(
                 f5_7_5,
                 e5_4.madd(f5_7_4, e5_3.madd(f5_7_3, e5_2.madd(f5_7_2, e5_1 * f5_7_1))),
             )));
-    store(&a[242], adot5_7.store());
+    store(&a[407], adot5_7.store());
     let f5_8_t1 = f5_1_t3 * w6_5;
     let f5_9_2 = f5_1_t4.madd(f5_1_t7, w5_0 * f5_1_t4);
     let f5_8_4 = f5_5_t1 - (f5_4_t2 + f5_5_t2);
     let f5_8_t2 = L::c(cpu, 2.0) * f5_1_t19;
     let f5_8_t3 = L::c(cpu, 2.0) * f5_1_t16;
     let f5_8_t4 = L::c(cpu, 2.0) * (w5_t5 * f5_1_t6);
-    let wd5_5 = L::load(cpu, load(&a[424]));
+    let wd5_5 = L::load(cpu, load(&a[600]));
     let f5_8_0 = wd5_5 + (f5_7_t2 + (f5_7_t1 + (f5_7_t5 + f5_8_t2)));
-    let wd5_3 = L::load(cpu, load(&a[428]));
+    let wd5_3 = L::load(cpu, load(&a[604]));
     let f5_8_2 = f5_8_t3 - f5_1_t15 + f5_8_t4 - f5_8_t1 - wd5_3;
     let f5_8_t5 = wd5_2 + f5_6_t2;
-    let p5_8 = L::load(cpu, load(&a[96]));
+    let p5_8 = L::load(cpu, load(&a[185]));
     let adot5_8 = -(p5_8
         * (e5_5
             .madd(
@@ -1791,15 +1792,15 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[243], adot5_8.store());
+    store(&a[408], adot5_8.store());
     let f5_9_5 = f5_5_t1 + (f5_4_t3 - f5_4_t2);
     let f5_10_4 = wd5_4 + (f5_7_t3 + (L::c(cpu, 2.0).madd(f5_1_t17, f5_7_t6)));
     let f5_9_1 = wd5_3 + (f5_8_t1 + (f5_1_t15 - f5_8_t3 - f5_8_t4));
     let f5_9_3 = wd5_1 + f5_6_t3;
-    let wd5_t5 = L::load(cpu, load(&a[422]));
-    let wd5_t1 = L::load(cpu, load(&a[421]));
+    let wd5_t5 = L::load(cpu, load(&a[598]));
+    let wd5_t1 = L::load(cpu, load(&a[597]));
     let f5_9_4 = f5_5_t3 + (wd5_t1 - wd5_t5);
-    let p5_9 = L::load(cpu, load(&a[97]));
+    let p5_9 = L::load(cpu, load(&a[186]));
     let adot5_9 = -(p5_9
         * (e5_5
             .madd(
@@ -1814,12 +1815,12 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[244], adot5_9.store());
+    store(&a[409], adot5_9.store());
     let f5_10_1 = f5_1_t6.madd(f5_1_t8, w5_3 * f5_1_t6);
     let f5_10_2 = f5_1_t4.madd(w6_5, w5_4 * f5_1_t4);
     let f5_10_3 = wd5_3 + (L::c(cpu, -2.0).madd(f5_1_t16, -f5_8_t4));
     let f5_10_5 = wd5_5 + (f5_7_t1 + (f5_8_t2 + (f5_1_t18 + f5_7_t4)));
-    let p5_10 = L::load(cpu, load(&a[98]));
+    let p5_10 = L::load(cpu, load(&a[187]));
     let adot5_10 = -(p5_10
         * (e5_5
             .madd(
@@ -1830,11 +1831,11 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         e5_3.madd(f5_10_3, e5_2.madd(f5_10_2, e5_1 * f5_10_1)),
                     ),
             )));
-    store(&a[245], adot5_10.store());
+    store(&a[410], adot5_10.store());
     if let Some(u) = update {
         u.update(
             a,
-            7,
+            288,
             4,
             [
                 adot5_1.store(),
@@ -1850,14 +1851,14 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a5_8 = L::load(cpu, load(&a[166]));
-    let a5_6 = L::load(cpu, load(&a[164]));
-    let a5_5 = L::load(cpu, load(&a[163]));
-    let a5_4 = L::load(cpu, load(&a[162]));
-    let a5_3 = L::load(cpu, load(&a[161]));
-    let a5_2 = L::load(cpu, load(&a[160]));
-    let a5_1 = L::load(cpu, load(&a[159]));
-    let a5_9 = L::load(cpu, load(&a[167]));
+    let a5_8 = L::load(cpu, load(&a[295]));
+    let a5_6 = L::load(cpu, load(&a[293]));
+    let a5_5 = L::load(cpu, load(&a[292]));
+    let a5_4 = L::load(cpu, load(&a[291]));
+    let a5_3 = L::load(cpu, load(&a[290]));
+    let a5_2 = L::load(cpu, load(&a[289]));
+    let a5_1 = L::load(cpu, load(&a[288]));
+    let a5_9 = L::load(cpu, load(&a[296]));
     let n3117 = (-a5_9)
         .madd(
             f5_10_4,
@@ -1879,9 +1880,9 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[576], n3117.store());
-    let a5_7 = L::load(cpu, load(&a[165]));
-    let a5_10 = L::load(cpu, load(&a[168]));
+    store(&a[752], n3117.store());
+    let a5_7 = L::load(cpu, load(&a[294]));
+    let a5_10 = L::load(cpu, load(&a[297]));
     let n3128 = a5_10
         .madd(
             f5_10_1,
@@ -1911,7 +1912,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[577], n3128.store());
+    store(&a[753], n3128.store());
     let n3129 = a5_10
         .madd(
             f5_10_2,
@@ -1941,14 +1942,14 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[578], n3129.store());
+    store(&a[754], n3129.store());
     let n3130 = a5_10
         .madd(f5_10_3, a5_9.madd(f5_9_3, (-a5_8).madd(f5_8_t5, a5_7 * f5_7_3)));
-    store(&a[579], n3130.store());
+    store(&a[755], n3130.store());
     let n3131 = a5_10.madd(f5_10_4, a5_9.madd(f5_9_4, a5_8.madd(f5_8_4, a5_7 * f5_7_4)));
-    store(&a[580], n3131.store());
+    store(&a[756], n3131.store());
     let n3132 = a5_10.madd(f5_10_5, a5_9.madd(f5_9_5, a5_8.madd(f5_4_1, a5_7 * f5_7_5)));
-    store(&a[581], n3132.store());
+    store(&a[757], n3132.store());
 }
 /// Task 12 `cols_6`: 293 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 6's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_12(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
@@ -1969,63 +1970,63 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let v6_0 = L::load(cpu, load(&a[450]));
+    let v6_0 = L::load(cpu, load(&a[626]));
     let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
-    let v6_1 = L::load(cpu, load(&a[453]));
+    let v6_1 = L::load(cpu, load(&a[629]));
     let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
-    let v6_2 = L::load(cpu, load(&a[457]));
+    let v6_2 = L::load(cpu, load(&a[633]));
     let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
-    let v6_3 = L::load(cpu, load(&a[454]));
+    let v6_3 = L::load(cpu, load(&a[630]));
     let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
-    let v6_4 = L::load(cpu, load(&a[456]));
+    let v6_4 = L::load(cpu, load(&a[632]));
     let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
-    let v6_5 = L::load(cpu, load(&a[449]));
+    let v6_5 = L::load(cpu, load(&a[625]));
     let f6_1_t6 = L::c(cpu, 0.5) * v6_5;
-    let w6_t4 = L::load(cpu, load(&a[461]));
-    let w6_t3 = L::load(cpu, load(&a[460]));
+    let w6_t4 = L::load(cpu, load(&a[637]));
+    let w6_t3 = L::load(cpu, load(&a[636]));
     let f6_1_t8 = w6_t4 - w6_t3;
-    let w6_2 = L::load(cpu, load(&a[464]));
+    let w6_2 = L::load(cpu, load(&a[640]));
     let f6_1_t9 = w6_2 * f6_1_t2;
-    let w6_1 = L::load(cpu, load(&a[459]));
+    let w6_1 = L::load(cpu, load(&a[635]));
     let f6_1_t10 = w6_1 * f6_1_t3;
     let f6_1_t11 = w6_2 * f6_1_t1;
-    let w6_0 = L::load(cpu, load(&a[458]));
+    let w6_0 = L::load(cpu, load(&a[634]));
     let f6_1_t12 = w6_0 * f6_1_t3;
-    let f6_1_t7 = L::load(cpu, load(&a[478]));
+    let f6_1_t7 = L::load(cpu, load(&a[654]));
     let f6_1_t13 = f6_1_t1 * f6_1_t7;
     let f6_1_t14 = w6_0 * f6_1_t2;
-    let w5_4 = L::load(cpu, load(&a[418]));
+    let w5_4 = L::load(cpu, load(&a[594]));
     let f6_1_t15 = w5_4 * f6_1_t2;
     let f6_1_t16 = w6_1 * f6_1_t6;
     let f6_1_t17 = f6_1_t3 * f6_1_t8;
-    let w6_3 = L::load(cpu, load(&a[462]));
+    let w6_3 = L::load(cpu, load(&a[638]));
     let f6_1_t18 = w6_3 * f6_1_t2;
     let f6_1_t19 = f6_1_t4 * f6_1_t7;
     let f6_1_1 = f6_1_t11 + f6_1_t12;
     let f6_1_2 = f6_1_t13 - f6_1_t14;
-    let wd6_0 = L::load(cpu, load(&a[468]));
+    let wd6_0 = L::load(cpu, load(&a[644]));
     let f6_1_0 = wd6_0 + (f6_1_t10 - f6_1_t9);
-    let e6_1 = L::load(cpu, load(&a[473]));
+    let e6_1 = L::load(cpu, load(&a[649]));
     let adot6_1_t1 = e6_1 * f6_1_1;
-    let e6_2 = L::load(cpu, load(&a[474]));
-    let e6_0 = L::load(cpu, load(&a[472]));
-    let p6_1 = L::load(cpu, load(&a[99]));
+    let e6_2 = L::load(cpu, load(&a[650]));
+    let e6_0 = L::load(cpu, load(&a[648]));
+    let p6_1 = L::load(cpu, load(&a[194]));
     let adot6_1 = -(p6_1 * (e6_2.madd(f6_1_2, e6_0.madd(f6_1_0, adot6_1_t1))));
-    store(&a[246], adot6_1.store());
+    store(&a[417], adot6_1.store());
     let f6_2_t1 = w6_1 * f6_1_t1;
     let f6_3_0 = f6_1_t9 + f6_1_t10;
     let f6_2_2 = f6_1_t14 + f6_2_t1;
-    let wd6_1 = L::load(cpu, load(&a[469]));
+    let wd6_1 = L::load(cpu, load(&a[645]));
     let f6_2_1 = wd6_1 + (f6_1_t11 - f6_1_t12);
     let adot6_2_t1 = e6_0 * f6_3_0;
-    let p6_2 = L::load(cpu, load(&a[100]));
+    let p6_2 = L::load(cpu, load(&a[195]));
     let adot6_2 = -(p6_2 * (e6_2.madd(f6_2_2, e6_1.madd(f6_2_1, -adot6_2_t1))));
-    store(&a[247], adot6_2.store());
-    let wd6_2 = L::load(cpu, load(&a[467]));
+    store(&a[418], adot6_2.store());
+    let wd6_2 = L::load(cpu, load(&a[643]));
     let f6_3_2 = wd6_2 + (f6_1_t13 + f6_1_t14);
-    let p6_3 = L::load(cpu, load(&a[101]));
+    let p6_3 = L::load(cpu, load(&a[196]));
     let adot6_3 = -(p6_3 * (e6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1)));
-    store(&a[248], adot6_3.store());
+    store(&a[419], adot6_3.store());
     let f6_4_t1 = w6_1 * f6_1_t2;
     let f6_4_t2 = w6_0 * f6_1_t1;
     let f6_4_t3 = f6_1_t2 * f6_1_t7;
@@ -2034,9 +2035,9 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f6_4_t5 = L::c(cpu, 2.0) * f6_1_t12;
     let f6_4_0 = wd6_1 - f6_4_t5;
     let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t10, wd6_0);
-    let p6_4 = L::load(cpu, load(&a[102]));
+    let p6_4 = L::load(cpu, load(&a[197]));
     let adot6_4 = -(p6_4 * (e6_2.madd(f6_4_2, e6_1.madd(f6_4_1, e6_0 * f6_4_0))));
-    store(&a[249], adot6_4.store());
+    store(&a[420], adot6_4.store());
     let f6_5_t1 = f6_1_t3 * f6_1_t7;
     let f6_5_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t3);
     let f6_5_1 = f6_5_t2 - f6_4_t4;
@@ -2044,15 +2045,15 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f6_5_t4 = L::c(cpu, 2.0) * f6_1_t9;
     let f6_5_0 = wd6_2 + (f6_2_t1 + (f6_1_t13 + f6_5_t3));
     let f6_5_2 = wd6_0 + (f6_5_t1 + (f6_1_t10 - f6_5_t4));
-    let p6_5 = L::load(cpu, load(&a[103]));
+    let p6_5 = L::load(cpu, load(&a[198]));
     let adot6_5 = -(p6_5 * (e6_2.madd(f6_5_2, e6_1.madd(f6_5_1, e6_0 * f6_5_0))));
-    store(&a[250], adot6_5.store());
+    store(&a[421], adot6_5.store());
     let f6_6_0 = L::c(cpu, 2.0).madd(f6_4_t1, -f6_5_t2);
     let f6_6_1 = wd6_2 + (f6_1_t13 - f6_2_t1);
     let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t11, wd6_1);
-    let p6_6 = L::load(cpu, load(&a[104]));
+    let p6_6 = L::load(cpu, load(&a[199]));
     let adot6_6 = -(p6_6 * (e6_2.madd(f6_6_2, e6_1.madd(f6_6_1, e6_0 * f6_6_0))));
-    store(&a[251], adot6_6.store());
+    store(&a[422], adot6_6.store());
     let f6_7_t1 = w5_4 * f6_1_t1;
     let f6_7_t2 = f6_1_t2 * f6_1_t8;
     let f6_7_t3 = w6_3 * f6_1_t3;
@@ -2061,20 +2062,20 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f6_7_t4 = L::c(cpu, 2.0) * f6_1_t19;
     let f6_7_t5 = L::c(cpu, 2.0) * (w6_0 * f6_1_t5);
     let f6_7_t6 = L::c(cpu, 2.0) * (w6_2 * f6_1_t4);
-    let w6_5 = L::load(cpu, load(&a[436]));
+    let w6_5 = L::load(cpu, load(&a[612]));
     let f6_7_t7 = w6_5.madd(f6_1_t1, f6_1_t17) + f6_7_t6;
     let f6_7_t8 = L::c(cpu, 2.0) * (w6_0 * f6_1_t6);
-    let wd5_4 = L::load(cpu, load(&a[429]));
+    let wd5_4 = L::load(cpu, load(&a[605]));
     let f6_7_1 = wd5_4 - (f6_7_t2 + (f6_1_t18 + f6_7_t4 + f6_7_t5));
-    let wd6_4 = L::load(cpu, load(&a[471]));
+    let wd6_4 = L::load(cpu, load(&a[647]));
     let f6_7_2 = wd6_4 + (f6_7_t3 + (f6_7_t1 + (f6_7_t7 - f6_7_t8)));
     let f6_7_4 = wd6_2 + f6_5_t3;
-    let f6_7_t9 = L::load(cpu, load(&a[479]));
+    let f6_7_t9 = L::load(cpu, load(&a[655]));
     let f6_7_5 = f6_4_t5 + f6_7_t9;
-    let e6_5 = L::load(cpu, load(&a[477]));
-    let e6_4 = L::load(cpu, load(&a[476]));
-    let e6_3 = L::load(cpu, load(&a[475]));
-    let p6_7 = L::load(cpu, load(&a[105]));
+    let e6_5 = L::load(cpu, load(&a[653]));
+    let e6_4 = L::load(cpu, load(&a[652]));
+    let e6_3 = L::load(cpu, load(&a[651]));
+    let p6_7 = L::load(cpu, load(&a[200]));
     let adot6_7 = -(p6_7
         * (e6_5
             .madd(
@@ -2089,32 +2090,32 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[252], adot6_7.store());
+    store(&a[423], adot6_7.store());
     let f6_8_t1 = w6_5 * f6_1_t2;
     let f6_8_4 = L::c(cpu, -2.0).madd(f6_4_t2, -f6_5_t2);
     let f6_8_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t5);
     let f6_8_0 = (-w6_1).madd(f6_1_t4, f6_7_t2 + (f6_7_t5 + (f6_1_t18 + f6_1_t19)))
         - wd5_4;
-    let wd6_t4 = L::load(cpu, load(&a[466]));
-    let wd6_t2 = L::load(cpu, load(&a[465]));
+    let wd6_t4 = L::load(cpu, load(&a[642]));
+    let wd6_t2 = L::load(cpu, load(&a[641]));
     let f6_8_2 = f6_1_t6.madd(f6_1_t7, f6_8_t2 - f6_1_t15 - f6_1_t16 - f6_8_t1)
         + (wd6_t2 - wd6_t4);
     let f6_8_3 = f6_2_t1 - f6_1_t13 - wd6_2;
     let f6_8_5 = wd6_0 + (f6_1_t10 - f6_5_t1);
-    let p6_8 = L::load(cpu, load(&a[106]));
+    let p6_8 = L::load(cpu, load(&a[201]));
     let adot6_8 = -(p6_8
         * (e6_5
             .madd(
                 f6_8_5,
                 e6_4.madd(f6_8_4, e6_3.madd(f6_8_3, e6_2.madd(f6_8_2, e6_0 * f6_8_0))),
             )));
-    store(&a[253], adot6_8.store());
+    store(&a[424], adot6_8.store());
     let f6_9_5 = f6_4_t3 - (f6_4_t1 + f6_4_t4);
     let f6_9_0 = f6_7_t8 - f6_7_t7 - f6_7_t1 - f6_7_t3 - wd6_4;
-    let wd6_3 = L::load(cpu, load(&a[470]));
+    let wd6_3 = L::load(cpu, load(&a[646]));
     let f6_9_1 = wd6_3 + (f6_8_t1 + (L::c(cpu, 2.0).madd(f6_1_t16, f6_1_t15 - f6_8_t2)));
     let f6_9_4 = f6_5_t4 - wd6_0;
-    let p6_9 = L::load(cpu, load(&a[107]));
+    let p6_9 = L::load(cpu, load(&a[202]));
     let adot6_9 = -(p6_9
         * (e6_5
             .madd(
@@ -2129,23 +2130,23 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[254], adot6_9.store());
+    store(&a[425], adot6_9.store());
     let f6_10_0 = w5_4.madd(f6_1_t5, w6_5 * f6_1_t5);
     let f6_10_1 = f6_1_t6.madd(f6_1_t8, w6_3 * f6_1_t6);
     let f6_10_4 = wd6_4 + (f6_7_t3 + (f6_1_t17 + f6_7_t6 - f6_7_t8));
     let f6_10_5 = f6_7_t4 + f6_7_t5 - wd5_4;
-    let p6_10 = L::load(cpu, load(&a[108]));
+    let p6_10 = L::load(cpu, load(&a[203]));
     let adot6_10 = -(p6_10
         * (e6_5
             .madd(
                 f6_10_5,
                 e6_4.madd(f6_10_4, e6_3.madd(f6_9_1, e6_1.madd(f6_10_1, e6_0 * f6_10_0))),
             )));
-    store(&a[255], adot6_10.store());
+    store(&a[426], adot6_10.store());
     if let Some(u) = update {
         u.update(
             a,
-            7,
+            304,
             5,
             [
                 adot6_1.store(),
@@ -2161,15 +2162,15 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a6_8 = L::load(cpu, load(&a[176]));
-    let a6_7 = L::load(cpu, load(&a[175]));
-    let a6_6 = L::load(cpu, load(&a[174]));
-    let a6_5 = L::load(cpu, load(&a[173]));
-    let a6_4 = L::load(cpu, load(&a[172]));
-    let a6_3 = L::load(cpu, load(&a[171]));
-    let a6_2 = L::load(cpu, load(&a[170]));
-    let a6_1 = L::load(cpu, load(&a[169]));
-    let a6_9 = L::load(cpu, load(&a[177]));
+    let a6_8 = L::load(cpu, load(&a[311]));
+    let a6_7 = L::load(cpu, load(&a[310]));
+    let a6_6 = L::load(cpu, load(&a[309]));
+    let a6_5 = L::load(cpu, load(&a[308]));
+    let a6_4 = L::load(cpu, load(&a[307]));
+    let a6_3 = L::load(cpu, load(&a[306]));
+    let a6_2 = L::load(cpu, load(&a[305]));
+    let a6_1 = L::load(cpu, load(&a[304]));
+    let a6_9 = L::load(cpu, load(&a[312]));
     let n3007 = (-a6_9)
         .madd(
             f6_7_0,
@@ -2195,8 +2196,8 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[592], n3007.store());
-    let a6_10 = L::load(cpu, load(&a[178]));
+    store(&a[768], n3007.store());
+    let a6_10 = L::load(cpu, load(&a[313]));
     let n3016 = a6_10
         .madd(
             f6_10_0,
@@ -2226,7 +2227,7 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[593], n3016.store());
+    store(&a[769], n3016.store());
     let n3017 = a6_10
         .madd(
             f6_10_1,
@@ -2252,13 +2253,13 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[594], n3017.store());
+    store(&a[770], n3017.store());
     let n3018 = a6_10.madd(f6_9_1, a6_9.madd(f6_6_2, a6_8.madd(f6_8_3, a6_7 * f6_7_3)));
-    store(&a[595], n3018.store());
+    store(&a[771], n3018.store());
     let n3019 = a6_10.madd(f6_10_4, a6_9.madd(f6_9_4, a6_8.madd(f6_8_4, a6_7 * f6_7_4)));
-    store(&a[596], n3019.store());
+    store(&a[772], n3019.store());
     let n3020 = a6_10.madd(f6_10_5, a6_9.madd(f6_9_5, a6_8.madd(f6_8_5, a6_7 * f6_7_5)));
-    store(&a[597], n3020.store());
+    store(&a[773], n3020.store());
 }
 /// Task 13 `cols_7`: 306 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 7's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_13(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
@@ -2279,81 +2280,81 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let wd6_4 = L::load(cpu, load(&a[471]));
-    let wd6_2 = L::load(cpu, load(&a[467]));
+    let wd6_4 = L::load(cpu, load(&a[647]));
+    let wd6_2 = L::load(cpu, load(&a[643]));
     let wd7_t3 = L::c(cpu, 0.088).madd(wd6_2, wd6_4);
-    let v7_3 = L::load(cpu, load(&a[500]));
-    let qdr7 = L::load(cpu, load(&a[496]));
-    let X7_00 = L::load(cpu, load(&a[481]));
-    let wd5_4 = L::load(cpu, load(&a[429]));
-    let wd6_1 = L::load(cpu, load(&a[469]));
-    let X7_02 = L::load(cpu, load(&a[480]));
-    let wd6_3 = L::load(cpu, load(&a[470]));
+    let v7_3 = L::load(cpu, load(&a[676]));
+    let qdr7 = L::load(cpu, load(&a[672]));
+    let X7_00 = L::load(cpu, load(&a[657]));
+    let wd5_4 = L::load(cpu, load(&a[605]));
+    let wd6_1 = L::load(cpu, load(&a[645]));
+    let X7_02 = L::load(cpu, load(&a[656]));
+    let wd6_3 = L::load(cpu, load(&a[646]));
     let wd7_t4 = qdr7
         .madd(
             v7_3,
             wd5_4.madd(X7_00, L::c(cpu, 0.088).madd(wd6_1 * X7_00, wd6_3 * X7_02)),
         );
-    let v7_0 = L::load(cpu, load(&a[498]));
+    let v7_0 = L::load(cpu, load(&a[674]));
     let f7_1_t1 = L::c(cpu, 0.5) * v7_0;
-    let v7_1 = L::load(cpu, load(&a[499]));
+    let v7_1 = L::load(cpu, load(&a[675]));
     let f7_1_t2 = L::c(cpu, 0.5) * v7_1;
-    let v7_2 = L::load(cpu, load(&a[503]));
+    let v7_2 = L::load(cpu, load(&a[679]));
     let f7_1_t3 = L::c(cpu, 0.5) * v7_2;
     let f7_1_t4 = L::c(cpu, 0.5) * v7_3;
-    let v7_4 = L::load(cpu, load(&a[501]));
+    let v7_4 = L::load(cpu, load(&a[677]));
     let f7_1_t5 = L::c(cpu, 0.5) * v7_4;
-    let v7_5 = L::load(cpu, load(&a[502]));
+    let v7_5 = L::load(cpu, load(&a[678]));
     let f7_1_t6 = L::c(cpu, 0.5) * v7_5;
-    let w7_t1 = L::load(cpu, load(&a[505]));
-    let w7_t2 = L::load(cpu, load(&a[506]));
+    let w7_t1 = L::load(cpu, load(&a[681]));
+    let w7_t2 = L::load(cpu, load(&a[682]));
     let f7_1_t7 = w7_t1 - w7_t2;
-    let w7_t5 = L::load(cpu, load(&a[511]));
-    let w6_t5 = L::load(cpu, load(&a[463]));
+    let w7_t5 = L::load(cpu, load(&a[687]));
+    let w6_t5 = L::load(cpu, load(&a[639]));
     let f7_1_t8 = w7_t5 - w6_t5;
-    let w7_t3 = L::load(cpu, load(&a[508]));
-    let w7_t4 = L::load(cpu, load(&a[509]));
+    let w7_t3 = L::load(cpu, load(&a[684]));
+    let w7_t4 = L::load(cpu, load(&a[685]));
     let f7_1_t9 = w7_t3 - w7_t4;
-    let w7_2 = L::load(cpu, load(&a[513]));
+    let w7_2 = L::load(cpu, load(&a[689]));
     let f7_1_t10 = w7_2 * f7_1_t2;
-    let w7_1 = L::load(cpu, load(&a[507]));
+    let w7_1 = L::load(cpu, load(&a[683]));
     let f7_1_t11 = w7_1 * f7_1_t3;
     let f7_1_t12 = w7_2 * f7_1_t1;
-    let w7_0 = L::load(cpu, load(&a[504]));
+    let w7_0 = L::load(cpu, load(&a[680]));
     let f7_1_t13 = w7_0 * f7_1_t3;
     let f7_1_t14 = f7_1_t1 * f7_1_t7;
     let f7_1_t15 = w7_0 * f7_1_t2;
     let f7_1_t16 = f7_1_t2 * f7_1_t8;
-    let w7_4 = L::load(cpu, load(&a[510]));
+    let w7_4 = L::load(cpu, load(&a[686]));
     let f7_1_t17 = w7_4.madd(f7_1_t3, f7_1_t16);
     let f7_1_t18 = w7_1 * f7_1_t6;
     let f7_1_t19 = f7_1_t1 * f7_1_t9;
     let f7_1_t20 = f7_1_t4 * f7_1_t7;
     let f7_1_1 = f7_1_t12 + f7_1_t13;
     let f7_1_2 = f7_1_t14 - f7_1_t15;
-    let wd7_0 = L::load(cpu, load(&a[517]));
+    let wd7_0 = L::load(cpu, load(&a[693]));
     let f7_1_0 = wd7_0 + (f7_1_t11 - f7_1_t10);
-    let e7_1 = L::load(cpu, load(&a[521]));
+    let e7_1 = L::load(cpu, load(&a[697]));
     let adot7_1_t1 = e7_1 * f7_1_1;
-    let e7_2 = L::load(cpu, load(&a[522]));
-    let e7_0 = L::load(cpu, load(&a[520]));
-    let p7_1 = L::load(cpu, load(&a[109]));
+    let e7_2 = L::load(cpu, load(&a[698]));
+    let e7_0 = L::load(cpu, load(&a[696]));
+    let p7_1 = L::load(cpu, load(&a[210]));
     let adot7_1 = -(p7_1 * (e7_2.madd(f7_1_2, e7_0.madd(f7_1_0, adot7_1_t1))));
-    store(&a[256], adot7_1.store());
+    store(&a[433], adot7_1.store());
     let f7_2_t1 = w7_1 * f7_1_t1;
     let f7_3_0 = f7_1_t10 + f7_1_t11;
     let f7_2_2 = f7_1_t15 + f7_2_t1;
-    let wd7_1 = L::load(cpu, load(&a[518]));
+    let wd7_1 = L::load(cpu, load(&a[694]));
     let f7_2_1 = wd7_1 + (f7_1_t12 - f7_1_t13);
     let adot7_2_t1 = e7_0 * f7_3_0;
-    let p7_2 = L::load(cpu, load(&a[110]));
+    let p7_2 = L::load(cpu, load(&a[211]));
     let adot7_2 = -(p7_2 * (e7_2.madd(f7_2_2, e7_1.madd(f7_2_1, -adot7_2_t1))));
-    store(&a[257], adot7_2.store());
-    let wd7_2 = L::load(cpu, load(&a[516]));
+    store(&a[434], adot7_2.store());
+    let wd7_2 = L::load(cpu, load(&a[692]));
     let f7_3_2 = wd7_2 + (f7_1_t14 + f7_1_t15);
-    let p7_3 = L::load(cpu, load(&a[111]));
+    let p7_3 = L::load(cpu, load(&a[212]));
     let adot7_3 = -(p7_3 * (e7_2.madd(f7_3_2, adot7_2_t1 - adot7_1_t1)));
-    store(&a[258], adot7_3.store());
+    store(&a[435], adot7_3.store());
     let f7_4_t1 = w7_1 * f7_1_t2;
     let f7_4_t2 = w7_0 * f7_1_t1;
     let f7_4_t3 = f7_1_t2 * f7_1_t7;
@@ -2362,9 +2363,9 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f7_4_t5 = L::c(cpu, 2.0) * f7_1_t13;
     let f7_4_0 = wd7_1 - f7_4_t5;
     let f7_4_1 = L::c(cpu, 2.0).madd(f7_1_t11, wd7_0);
-    let p7_4 = L::load(cpu, load(&a[112]));
+    let p7_4 = L::load(cpu, load(&a[213]));
     let adot7_4 = -(p7_4 * (e7_2.madd(f7_4_2, e7_1.madd(f7_4_1, e7_0 * f7_4_0))));
-    store(&a[259], adot7_4.store());
+    store(&a[436], adot7_4.store());
     let f7_5_t1 = f7_1_t3 * f7_1_t7;
     let f7_5_t2 = L::c(cpu, 2.0) * (w7_2 * f7_1_t3);
     let f7_5_1 = f7_5_t2 - f7_4_t4;
@@ -2372,15 +2373,15 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f7_5_t4 = L::c(cpu, 2.0) * f7_1_t10;
     let f7_5_0 = wd7_2 + (f7_2_t1 + (f7_1_t14 + f7_5_t3));
     let f7_5_2 = wd7_0 + (f7_5_t1 + (f7_1_t11 - f7_5_t4));
-    let p7_5 = L::load(cpu, load(&a[113]));
+    let p7_5 = L::load(cpu, load(&a[214]));
     let adot7_5 = -(p7_5 * (e7_2.madd(f7_5_2, e7_1.madd(f7_5_1, e7_0 * f7_5_0))));
-    store(&a[260], adot7_5.store());
+    store(&a[437], adot7_5.store());
     let f7_6_0 = L::c(cpu, 2.0).madd(f7_4_t1, -f7_5_t2);
     let f7_6_1 = wd7_2 + (f7_1_t14 - f7_2_t1);
     let f7_6_2 = L::c(cpu, 2.0).madd(f7_1_t12, wd7_1);
-    let p7_6 = L::load(cpu, load(&a[114]));
+    let p7_6 = L::load(cpu, load(&a[215]));
     let adot7_6 = -(p7_6 * (e7_2.madd(f7_6_2, e7_1.madd(f7_6_1, e7_0 * f7_6_0))));
-    store(&a[261], adot7_6.store());
+    store(&a[438], adot7_6.store());
     let f7_7_t1 = w7_4 * f7_1_t1;
     let f7_7_t2 = f7_1_t1 * f7_1_t8;
     let f7_7_0 = w7_1.madd(f7_1_t5, f7_1_t5 * f7_1_t7);
@@ -2388,19 +2389,19 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f7_7_t3 = L::c(cpu, 2.0) * (w7_0 * f7_1_t5);
     let f7_7_t4 = f7_7_t1 + (L::c(cpu, 2.0).madd(f7_1_t20, f7_1_t19) + f7_7_t3);
     let f7_7_t5 = L::c(cpu, 2.0) * (w7_2 * f7_1_t4);
-    let w7_5 = L::load(cpu, load(&a[512]));
+    let w7_5 = L::load(cpu, load(&a[688]));
     let f7_7_t6 = w7_5.madd(f7_1_t1, f7_7_t5);
     let f7_7_t7 = L::c(cpu, 2.0) * (w7_0 * f7_1_t6);
     let f7_7_1 = wd7_t3 - f7_7_t4;
     let f7_7_2 = f7_7_t2 + (f7_7_t6 - f7_7_t7) - wd7_t4;
     let f7_7_4 = wd7_2 + f7_5_t3;
-    let wd7_t2 = L::load(cpu, load(&a[515]));
-    let wd7_t1 = L::load(cpu, load(&a[514]));
+    let wd7_t2 = L::load(cpu, load(&a[691]));
+    let wd7_t1 = L::load(cpu, load(&a[690]));
     let f7_7_5 = f7_4_t5 + (wd7_t1 - wd7_t2);
-    let e7_5 = L::load(cpu, load(&a[525]));
-    let e7_4 = L::load(cpu, load(&a[524]));
-    let e7_3 = L::load(cpu, load(&a[523]));
-    let p7_7 = L::load(cpu, load(&a[115]));
+    let e7_5 = L::load(cpu, load(&a[701]));
+    let e7_4 = L::load(cpu, load(&a[700]));
+    let e7_3 = L::load(cpu, load(&a[699]));
+    let p7_7 = L::load(cpu, load(&a[216]));
     let adot7_7 = -(p7_7
         * (e7_5
             .madd(
@@ -2415,32 +2416,32 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[262], adot7_7.store());
+    store(&a[439], adot7_7.store());
     let f7_8_t1 = w7_5 * f7_1_t2;
     let f7_8_t2 = f7_1_t3 * f7_1_t9;
     let f7_8_4 = L::c(cpu, -2.0).madd(f7_4_t2, -f7_5_t2);
     let f7_8_t3 = L::c(cpu, 2.0) * (w7_2 * f7_1_t5);
     let f7_8_0 = (-w7_1).madd(f7_1_t4, f7_7_t1 + (f7_7_t3 + (f7_1_t19 + f7_1_t20)))
         - wd7_t3;
-    let wd7_3 = L::load(cpu, load(&a[519]));
+    let wd7_3 = L::load(cpu, load(&a[695]));
     let f7_8_2 = f7_1_t6.madd(f7_1_t7, f7_8_t3 - f7_1_t17 - f7_1_t18 - f7_8_t1) - f7_8_t2
         - wd7_3;
     let f7_8_3 = f7_2_t1 - f7_1_t14 - wd7_2;
     let f7_8_5 = wd7_0 + (f7_1_t11 - f7_5_t1);
-    let p7_8 = L::load(cpu, load(&a[116]));
+    let p7_8 = L::load(cpu, load(&a[217]));
     let adot7_8 = -(p7_8
         * (e7_5
             .madd(
                 f7_8_5,
                 e7_4.madd(f7_8_4, e7_3.madd(f7_8_3, e7_2.madd(f7_8_2, e7_0 * f7_8_0))),
             )));
-    store(&a[263], adot7_8.store());
+    store(&a[440], adot7_8.store());
     let f7_9_5 = f7_4_t3 - (f7_4_t1 + f7_4_t4);
     let f7_9_t1 = L::c(cpu, 2.0) * f7_1_t18;
     let f7_9_0 = wd7_t4 + (f7_7_t7 - f7_7_t6 - f7_7_t2);
     let f7_9_1 = wd7_3 + (f7_8_t2 + (f7_8_t1 + (f7_1_t17 - f7_8_t3 + f7_9_t1)));
     let f7_9_4 = f7_5_t4 - wd7_0;
-    let p7_9 = L::load(cpu, load(&a[117]));
+    let p7_9 = L::load(cpu, load(&a[218]));
     let adot7_9 = -(p7_9
         * (e7_5
             .madd(
@@ -2455,13 +2456,13 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[264], adot7_9.store());
+    store(&a[441], adot7_9.store());
     let f7_10_0 = f7_1_t5.madd(f7_1_t8, w7_5 * f7_1_t5);
     let f7_10_2 = f7_1_t4.madd(f7_1_t9, w7_4 * f7_1_t4);
     let f7_10_3 = wd7_3 + (f7_8_t1 + (f7_9_t1 + (f7_1_t16 - f7_8_t3)));
     let f7_10_4 = f7_7_t5 - f7_7_t7 - wd7_t4;
     let f7_10_5 = f7_7_t4 - wd7_t3;
-    let p7_10 = L::load(cpu, load(&a[118]));
+    let p7_10 = L::load(cpu, load(&a[219]));
     let adot7_10 = -(p7_10
         * (e7_5
             .madd(
@@ -2472,11 +2473,11 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
                         e7_3.madd(f7_10_3, e7_2.madd(f7_10_2, e7_0 * f7_10_0)),
                     ),
             )));
-    store(&a[265], adot7_10.store());
+    store(&a[442], adot7_10.store());
     if let Some(u) = update {
         u.update(
             a,
-            7,
+            320,
             6,
             [
                 adot7_1.store(),
@@ -2492,14 +2493,14 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a7_7 = L::load(cpu, load(&a[185]));
-    let a7_6 = L::load(cpu, load(&a[184]));
-    let a7_5 = L::load(cpu, load(&a[183]));
-    let a7_4 = L::load(cpu, load(&a[182]));
-    let a7_3 = L::load(cpu, load(&a[181]));
-    let a7_2 = L::load(cpu, load(&a[180]));
-    let a7_1 = L::load(cpu, load(&a[179]));
-    let a7_9 = L::load(cpu, load(&a[187]));
+    let a7_7 = L::load(cpu, load(&a[326]));
+    let a7_6 = L::load(cpu, load(&a[325]));
+    let a7_5 = L::load(cpu, load(&a[324]));
+    let a7_4 = L::load(cpu, load(&a[323]));
+    let a7_3 = L::load(cpu, load(&a[322]));
+    let a7_2 = L::load(cpu, load(&a[321]));
+    let a7_1 = L::load(cpu, load(&a[320]));
+    let a7_9 = L::load(cpu, load(&a[328]));
     let F7_1 = a7_9
         .madd(
             f7_9_1,
@@ -2521,9 +2522,9 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[608], F7_1.store());
-    let a7_8 = L::load(cpu, load(&a[186]));
-    let a7_10 = L::load(cpu, load(&a[188]));
+    store(&a[784], F7_1.store());
+    let a7_8 = L::load(cpu, load(&a[327]));
+    let a7_10 = L::load(cpu, load(&a[329]));
     let F7_0 = a7_10
         .madd(
             f7_10_0,
@@ -2553,7 +2554,7 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[609], F7_0.store());
+    store(&a[785], F7_0.store());
     let F7_2 = a7_10
         .madd(
             f7_10_2,
@@ -2583,13 +2584,13 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[610], F7_2.store());
+    store(&a[786], F7_2.store());
     let F7_3 = a7_10.madd(f7_10_3, a7_9.madd(f7_6_2, a7_8.madd(f7_8_3, a7_7 * f7_7_3)));
-    store(&a[611], F7_3.store());
+    store(&a[787], F7_3.store());
     let F7_4 = a7_10.madd(f7_10_4, a7_9.madd(f7_9_4, a7_8.madd(f7_8_4, a7_7 * f7_7_4)));
-    store(&a[612], F7_4.store());
+    store(&a[788], F7_4.store());
     let F7_5 = a7_10.madd(f7_10_5, a7_9.madd(f7_9_5, a7_8.madd(f7_8_5, a7_7 * f7_7_5)));
-    store(&a[613], F7_5.store());
+    store(&a[789], F7_5.store());
 }
 /// Task 14 `down_7`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
@@ -2606,11 +2607,11 @@ fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F7_2 = L::load(cpu, load(&a[610]));
-    let s7 = L::load(cpu, load(&a[497]));
-    let kd7 = L::load(cpu, load(&a[48]));
+    let F7_2 = L::load(cpu, load(&a[786]));
+    let s7 = L::load(cpu, load(&a[673]));
+    let kd7 = L::load(cpu, load(&a[209]));
     let tau7 = (-kd7).madd(s7, F7_2);
-    store(&a[195], tau7.store());
+    store(&a[432], tau7.store());
 }
 /// Task 15 `down_6`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
@@ -2627,39 +2628,39 @@ fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X7_02 = L::load(cpu, load(&a[480]));
-    let F7_3 = L::load(cpu, load(&a[611]));
+    let X7_02 = L::load(cpu, load(&a[656]));
+    let F7_3 = L::load(cpu, load(&a[787]));
     let F6_t1 = X7_02 * F7_3;
-    let X7_00 = L::load(cpu, load(&a[481]));
-    let F7_4 = L::load(cpu, load(&a[612]));
+    let X7_00 = L::load(cpu, load(&a[657]));
+    let F7_4 = L::load(cpu, load(&a[788]));
     let F6_t2 = X7_00 * F7_4;
-    let n3016 = L::load(cpu, load(&a[593]));
-    let F7_1 = L::load(cpu, load(&a[608]));
-    let F7_0 = L::load(cpu, load(&a[609]));
+    let n3016 = L::load(cpu, load(&a[769]));
+    let F7_1 = L::load(cpu, load(&a[784]));
+    let F7_0 = L::load(cpu, load(&a[785]));
     let F6_0 = n3016 + ((-X7_02).madd(F7_1, X7_00 * F7_0));
-    store(&a[624], F6_0.store());
-    let n3017 = L::load(cpu, load(&a[594]));
-    let F7_2 = L::load(cpu, load(&a[610]));
+    store(&a[800], F6_0.store());
+    let n3017 = L::load(cpu, load(&a[770]));
+    let F7_2 = L::load(cpu, load(&a[786]));
     let F6_1 = n3017
         - (L::c(cpu, 0.088).madd(F6_t2, L::c(cpu, 0.088).madd(F6_t1, F7_2)));
-    store(&a[625], F6_1.store());
-    let n3007 = L::load(cpu, load(&a[592]));
-    let F7_5 = L::load(cpu, load(&a[613]));
+    store(&a[801], F6_1.store());
+    let n3007 = L::load(cpu, load(&a[768]));
+    let F7_5 = L::load(cpu, load(&a[789]));
     let F6_2 = n3007 + ((-L::c(cpu, 0.088)).madd(F7_5, X7_00.madd(F7_1, X7_02 * F7_0)));
-    store(&a[626], F6_2.store());
-    let n3018 = L::load(cpu, load(&a[595]));
+    store(&a[802], F6_2.store());
+    let n3018 = L::load(cpu, load(&a[771]));
     let F6_3 = n3018 + ((-X7_02).madd(F7_4, X7_00 * F7_3));
-    store(&a[627], F6_3.store());
-    let n3019 = L::load(cpu, load(&a[596]));
+    store(&a[803], F6_3.store());
+    let n3019 = L::load(cpu, load(&a[772]));
     let F6_4 = n3019 - F7_5;
-    store(&a[628], F6_4.store());
-    let n3020 = L::load(cpu, load(&a[597]));
+    store(&a[804], F6_4.store());
+    let n3020 = L::load(cpu, load(&a[773]));
     let F6_5 = n3020 + (F6_t1 + F6_t2);
-    store(&a[629], F6_5.store());
-    let s6 = L::load(cpu, load(&a[448]));
-    let kd6 = L::load(cpu, load(&a[47]));
+    store(&a[805], F6_5.store());
+    let s6 = L::load(cpu, load(&a[624]));
+    let kd6 = L::load(cpu, load(&a[193]));
     let tau6 = (-kd6).madd(s6, F6_2);
-    store(&a[194], tau6.store());
+    store(&a[416], tau6.store());
 }
 /// Task 16 `down_5`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
@@ -2676,36 +2677,36 @@ fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n3117 = L::load(cpu, load(&a[576]));
-    let F6_1 = L::load(cpu, load(&a[625]));
-    let X6_02 = L::load(cpu, load(&a[438]));
-    let F6_0 = L::load(cpu, load(&a[624]));
-    let X6_00 = L::load(cpu, load(&a[439]));
+    let n3117 = L::load(cpu, load(&a[752]));
+    let F6_1 = L::load(cpu, load(&a[801]));
+    let X6_02 = L::load(cpu, load(&a[614]));
+    let F6_0 = L::load(cpu, load(&a[800]));
+    let X6_00 = L::load(cpu, load(&a[615]));
     let F5_0 = n3117 + ((-X6_02).madd(F6_1, X6_00 * F6_0));
-    store(&a[640], F5_0.store());
-    let n3128 = L::load(cpu, load(&a[577]));
-    let F6_2 = L::load(cpu, load(&a[626]));
+    store(&a[816], F5_0.store());
+    let n3128 = L::load(cpu, load(&a[753]));
+    let F6_2 = L::load(cpu, load(&a[802]));
     let F5_1 = n3128 - F6_2;
-    store(&a[641], F5_1.store());
-    let n3129 = L::load(cpu, load(&a[578]));
+    store(&a[817], F5_1.store());
+    let n3129 = L::load(cpu, load(&a[754]));
     let F5_2 = n3129 + (X6_00.madd(F6_1, X6_02 * F6_0));
-    store(&a[642], F5_2.store());
-    let n3130 = L::load(cpu, load(&a[579]));
-    let F6_4 = L::load(cpu, load(&a[628]));
-    let F6_3 = L::load(cpu, load(&a[627]));
+    store(&a[818], F5_2.store());
+    let n3130 = L::load(cpu, load(&a[755]));
+    let F6_4 = L::load(cpu, load(&a[804]));
+    let F6_3 = L::load(cpu, load(&a[803]));
     let F5_3 = n3130 + ((-X6_02).madd(F6_4, X6_00 * F6_3));
-    store(&a[643], F5_3.store());
-    let n3131 = L::load(cpu, load(&a[580]));
-    let F6_5 = L::load(cpu, load(&a[629]));
+    store(&a[819], F5_3.store());
+    let n3131 = L::load(cpu, load(&a[756]));
+    let F6_5 = L::load(cpu, load(&a[805]));
     let F5_4 = n3131 - F6_5;
-    store(&a[644], F5_4.store());
-    let n3132 = L::load(cpu, load(&a[581]));
+    store(&a[820], F5_4.store());
+    let n3132 = L::load(cpu, load(&a[757]));
     let F5_5 = n3132 + (X6_00.madd(F6_4, X6_02 * F6_3));
-    store(&a[645], F5_5.store());
-    let s5 = L::load(cpu, load(&a[400]));
-    let kd5 = L::load(cpu, load(&a[46]));
+    store(&a[821], F5_5.store());
+    let s5 = L::load(cpu, load(&a[576]));
+    let kd5 = L::load(cpu, load(&a[177]));
     let tau5 = (-kd5).madd(s5, F5_2);
-    store(&a[193], tau5.store());
+    store(&a[400], tau5.store());
 }
 /// Task 17 `down_4`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
@@ -2722,33 +2723,33 @@ fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let sin_q5 = L::load(cpu, load(&a[390]));
-    let F5_3 = L::load(cpu, load(&a[643]));
+    let sin_q5 = L::load(cpu, load(&a[566]));
+    let F5_3 = L::load(cpu, load(&a[819]));
     let F4_t2 = sin_q5 * F5_3;
-    let X5_00 = L::load(cpu, load(&a[391]));
-    let F5_4 = L::load(cpu, load(&a[644]));
+    let X5_00 = L::load(cpu, load(&a[567]));
+    let F5_4 = L::load(cpu, load(&a[820]));
     let F4_t3 = X5_00 * F5_4;
     let F4_t4 = X5_00 * F5_3;
     let F4_t5 = sin_q5 * F5_4;
     let F4_t6 = F4_t2 + F4_t3;
-    store(&a[656], F4_t6.store());
-    let n3230 = L::load(cpu, load(&a[561]));
-    let F5_1 = L::load(cpu, load(&a[641]));
-    let F5_0 = L::load(cpu, load(&a[640]));
+    store(&a[832], F4_t6.store());
+    let n3230 = L::load(cpu, load(&a[737]));
+    let F5_1 = L::load(cpu, load(&a[817]));
+    let F5_0 = L::load(cpu, load(&a[816]));
     let F4_0 = n3230
         + ((-L::c(cpu, 0.384))
             .madd(
                 F4_t3,
                 (-L::c(cpu, 0.384)).madd(F4_t2, (-sin_q5).madd(F5_1, X5_00 * F5_0)),
             ));
-    store(&a[657], F4_0.store());
-    let n3231 = L::load(cpu, load(&a[562]));
-    let F5_2 = L::load(cpu, load(&a[642]));
+    store(&a[833], F4_0.store());
+    let n3231 = L::load(cpu, load(&a[738]));
+    let F5_2 = L::load(cpu, load(&a[818]));
     let F4_1 = n3231
         + ((-L::c(cpu, 0.0825)).madd(F4_t3, (-L::c(cpu, 0.0825)).madd(F4_t2, F5_2)));
-    store(&a[658], F4_1.store());
-    let n3221 = L::load(cpu, load(&a[560]));
-    let F5_5 = L::load(cpu, load(&a[645]));
+    store(&a[834], F4_1.store());
+    let n3221 = L::load(cpu, load(&a[736]));
+    let F5_5 = L::load(cpu, load(&a[821]));
     let F4_2 = n3221
         + ((-L::c(cpu, 0.0825))
             .madd(
@@ -2759,20 +2760,20 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         -(L::c(cpu, 0.384).madd(F4_t4, X5_00.madd(F5_1, sin_q5 * F5_0))),
                     ),
             ));
-    store(&a[659], F4_2.store());
-    let n3232 = L::load(cpu, load(&a[563]));
+    store(&a[835], F4_2.store());
+    let n3232 = L::load(cpu, load(&a[739]));
     let F4_3 = n3232 + (F4_t4 - F4_t5);
-    store(&a[660], F4_3.store());
-    let n3233 = L::load(cpu, load(&a[564]));
+    store(&a[836], F4_3.store());
+    let n3233 = L::load(cpu, load(&a[740]));
     let F4_4 = F5_5 + n3233;
-    store(&a[661], F4_4.store());
-    let F4_t1 = L::load(cpu, load(&a[565]));
+    store(&a[837], F4_4.store());
+    let F4_t1 = L::load(cpu, load(&a[741]));
     let F4_5 = F4_t1 - F4_t6;
-    store(&a[662], F4_5.store());
-    let s4 = L::load(cpu, load(&a[354]));
-    let kd4 = L::load(cpu, load(&a[45]));
+    store(&a[838], F4_5.store());
+    let s4 = L::load(cpu, load(&a[530]));
+    let kd4 = L::load(cpu, load(&a[161]));
     let tau4 = (-kd4).madd(s4, F4_2);
-    store(&a[192], tau4.store());
+    store(&a[384], tau4.store());
 }
 /// Task 18 `down_3`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
@@ -2789,37 +2790,37 @@ fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n3345 = L::load(cpu, load(&a[544]));
-    let F4_1 = L::load(cpu, load(&a[658]));
-    let X4_02 = L::load(cpu, load(&a[347]));
-    let F4_0 = L::load(cpu, load(&a[657]));
-    let X4_00 = L::load(cpu, load(&a[348]));
+    let n3345 = L::load(cpu, load(&a[720]));
+    let F4_1 = L::load(cpu, load(&a[834]));
+    let X4_02 = L::load(cpu, load(&a[523]));
+    let F4_0 = L::load(cpu, load(&a[833]));
+    let X4_00 = L::load(cpu, load(&a[524]));
     let F3_0 = n3345 + ((-X4_02).madd(F4_1, X4_00 * F4_0));
-    store(&a[672], F3_0.store());
-    let n3346 = L::load(cpu, load(&a[545]));
-    let F4_4 = L::load(cpu, load(&a[661]));
-    let F4_3 = L::load(cpu, load(&a[660]));
-    let F4_2 = L::load(cpu, load(&a[659]));
+    store(&a[848], F3_0.store());
+    let n3346 = L::load(cpu, load(&a[721]));
+    let F4_4 = L::load(cpu, load(&a[837]));
+    let F4_3 = L::load(cpu, load(&a[836]));
+    let F4_2 = L::load(cpu, load(&a[835]));
     let F3_1 = n3346
         - (L::c(cpu, 0.0825)
             .madd(X4_00 * F4_4, L::c(cpu, 0.0825).madd(X4_02 * F4_3, F4_2)));
-    store(&a[673], F3_1.store());
-    let n3355 = L::load(cpu, load(&a[546]));
-    let F4_5 = L::load(cpu, load(&a[662]));
+    store(&a[849], F3_1.store());
+    let n3355 = L::load(cpu, load(&a[722]));
+    let F4_5 = L::load(cpu, load(&a[838]));
     let F3_2 = n3355 + ((-L::c(cpu, 0.0825)).madd(F4_5, X4_00.madd(F4_1, X4_02 * F4_0)));
-    store(&a[674], F3_2.store());
-    let n3356 = L::load(cpu, load(&a[547]));
+    store(&a[850], F3_2.store());
+    let n3356 = L::load(cpu, load(&a[723]));
     let F3_3 = n3356 + ((-X4_02).madd(F4_4, X4_00 * F4_3));
-    store(&a[675], F3_3.store());
-    let n3357 = L::load(cpu, load(&a[548]));
-    let F4_t1 = L::load(cpu, load(&a[565]));
-    let F4_t6 = L::load(cpu, load(&a[656]));
+    store(&a[851], F3_3.store());
+    let n3357 = L::load(cpu, load(&a[724]));
+    let F4_t1 = L::load(cpu, load(&a[741]));
+    let F4_t6 = L::load(cpu, load(&a[832]));
     let F3_4 = n3357 + (F4_t6 - F4_t1);
-    store(&a[676], F3_4.store());
-    let s3 = L::load(cpu, load(&a[320]));
-    let kd3 = L::load(cpu, load(&a[44]));
+    store(&a[852], F3_4.store());
+    let s3 = L::load(cpu, load(&a[496]));
+    let kd3 = L::load(cpu, load(&a[145]));
     let tau3 = (-kd3).madd(s3, F3_2);
-    store(&a[191], tau3.store());
+    store(&a[368], tau3.store());
 }
 /// Task 19 `down_2`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
@@ -2836,35 +2837,35 @@ fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n3452 = L::load(cpu, load(&a[529]));
-    let F3_4 = L::load(cpu, load(&a[676]));
-    let X3_00 = L::load(cpu, load(&a[306]));
-    let F3_3 = L::load(cpu, load(&a[675]));
-    let X3_02 = L::load(cpu, load(&a[305]));
-    let F3_1 = L::load(cpu, load(&a[673]));
-    let F3_0 = L::load(cpu, load(&a[672]));
+    let n3452 = L::load(cpu, load(&a[705]));
+    let F3_4 = L::load(cpu, load(&a[852]));
+    let X3_00 = L::load(cpu, load(&a[482]));
+    let F3_3 = L::load(cpu, load(&a[851]));
+    let X3_02 = L::load(cpu, load(&a[481]));
+    let F3_1 = L::load(cpu, load(&a[849]));
+    let F3_0 = L::load(cpu, load(&a[848]));
     let F2_0 = n3452
         + ((-L::c(cpu, 0.316))
             .madd(
                 X3_00 * F3_4,
                 (-L::c(cpu, 0.316)).madd(X3_02 * F3_3, (-X3_02).madd(F3_1, X3_00 * F3_0)),
             ));
-    store(&a[688], F2_0.store());
-    let n3454 = L::load(cpu, load(&a[530]));
-    let F3_2 = L::load(cpu, load(&a[674]));
+    store(&a[864], F2_0.store());
+    let n3454 = L::load(cpu, load(&a[706]));
+    let F3_2 = L::load(cpu, load(&a[850]));
     let F2_1 = n3454 - F3_2;
-    store(&a[689], F2_1.store());
-    let n3441 = L::load(cpu, load(&a[528]));
+    store(&a[865], F2_1.store());
+    let n3441 = L::load(cpu, load(&a[704]));
     let F2_2 = n3441
         + ((-L::c(cpu, 0.316))
             .madd(
                 X3_02 * F3_4,
                 L::c(cpu, 0.316).madd(X3_00 * F3_3, X3_00.madd(F3_1, X3_02 * F3_0)),
             ));
-    let s2 = L::load(cpu, load(&a[291]));
-    let kd2 = L::load(cpu, load(&a[43]));
+    let s2 = L::load(cpu, load(&a[467]));
+    let kd2 = L::load(cpu, load(&a[129]));
     let tau2 = (-kd2).madd(s2, F2_2);
-    store(&a[190], tau2.store());
+    store(&a[352], tau2.store());
 }
 /// Task 20 `down_1`: 7 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
@@ -2881,17 +2882,17 @@ fn task_20_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qddr1 = L::load(cpu, load(&a[273]));
-    let a1_3 = L::load(cpu, load(&a[121]));
-    let F2_1 = L::load(cpu, load(&a[689]));
-    let X2_00 = L::load(cpu, load(&a[276]));
-    let F2_0 = L::load(cpu, load(&a[688]));
-    let sin_q2 = L::load(cpu, load(&a[275]));
+    let qddr1 = L::load(cpu, load(&a[449]));
+    let a1_3 = L::load(cpu, load(&a[226]));
+    let F2_1 = L::load(cpu, load(&a[865]));
+    let X2_00 = L::load(cpu, load(&a[452]));
+    let F2_0 = L::load(cpu, load(&a[864]));
+    let sin_q2 = L::load(cpu, load(&a[451]));
     let F1_2 = a1_3.madd(qddr1, -(X2_00.madd(F2_1, sin_q2 * F2_0)));
-    let s1 = L::load(cpu, load(&a[274]));
-    let kd1 = L::load(cpu, load(&a[42]));
+    let s1 = L::load(cpu, load(&a[450]));
+    let kd1 = L::load(cpu, load(&a[113]));
     let tau1 = (-kd1).madd(s1, F1_2);
-    store(&a[189], tau1.store());
+    store(&a[336], tau1.store());
 }
 /// The task graph: tasks in a topological order with cost estimates and the scalars
 /// each edge carries.
@@ -2902,6 +2903,85 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     op_critical_path: 99,
     dof: 7,
     arena_len: ARENA_LEN,
+    io: &[
+        IoRun::new(0, 0, 1),
+        IoRun::new(1, 16, 1),
+        IoRun::new(2, 32, 1),
+        IoRun::new(3, 48, 1),
+        IoRun::new(4, 64, 1),
+        IoRun::new(5, 80, 1),
+        IoRun::new(6, 96, 1),
+        IoRun::new(7, 1, 1),
+        IoRun::new(8, 17, 1),
+        IoRun::new(9, 33, 1),
+        IoRun::new(10, 49, 1),
+        IoRun::new(11, 65, 1),
+        IoRun::new(12, 81, 1),
+        IoRun::new(13, 97, 1),
+        IoRun::new(14, 2, 1),
+        IoRun::new(15, 18, 1),
+        IoRun::new(16, 34, 1),
+        IoRun::new(17, 50, 1),
+        IoRun::new(18, 66, 1),
+        IoRun::new(19, 82, 1),
+        IoRun::new(20, 98, 1),
+        IoRun::new(21, 3, 1),
+        IoRun::new(22, 19, 1),
+        IoRun::new(23, 35, 1),
+        IoRun::new(24, 51, 1),
+        IoRun::new(25, 67, 1),
+        IoRun::new(26, 83, 1),
+        IoRun::new(27, 99, 1),
+        IoRun::new(28, 4, 1),
+        IoRun::new(29, 20, 1),
+        IoRun::new(30, 36, 1),
+        IoRun::new(31, 52, 1),
+        IoRun::new(32, 68, 1),
+        IoRun::new(33, 84, 1),
+        IoRun::new(34, 100, 1),
+        IoRun::new(35, 112, 1),
+        IoRun::new(36, 128, 1),
+        IoRun::new(37, 144, 1),
+        IoRun::new(38, 160, 1),
+        IoRun::new(39, 176, 1),
+        IoRun::new(40, 192, 1),
+        IoRun::new(41, 208, 1),
+        IoRun::new(42, 113, 1),
+        IoRun::new(43, 129, 1),
+        IoRun::new(44, 145, 1),
+        IoRun::new(45, 161, 1),
+        IoRun::new(46, 177, 1),
+        IoRun::new(47, 193, 1),
+        IoRun::new(48, 209, 1),
+        IoRun::new(49, 114, 10),
+        IoRun::new(59, 130, 10),
+        IoRun::new(69, 146, 10),
+        IoRun::new(79, 162, 10),
+        IoRun::new(89, 178, 10),
+        IoRun::new(99, 194, 10),
+        IoRun::new(109, 210, 10),
+        IoRun::new(119, 224, 10),
+        IoRun::new(129, 240, 10),
+        IoRun::new(139, 256, 10),
+        IoRun::new(149, 272, 10),
+        IoRun::new(159, 288, 10),
+        IoRun::new(169, 304, 10),
+        IoRun::new(179, 320, 10),
+        IoRun::new(189, 336, 1),
+        IoRun::new(190, 352, 1),
+        IoRun::new(191, 368, 1),
+        IoRun::new(192, 384, 1),
+        IoRun::new(193, 400, 1),
+        IoRun::new(194, 416, 1),
+        IoRun::new(195, 432, 1),
+        IoRun::new(196, 337, 10),
+        IoRun::new(206, 353, 10),
+        IoRun::new(216, 369, 10),
+        IoRun::new(226, 385, 10),
+        IoRun::new(236, 401, 10),
+        IoRun::new(246, 417, 10),
+        IoRun::new(256, 433, 10),
+    ],
     tasks: &[
         TaskSpec {
             name: "up_1",
@@ -3064,15 +3144,15 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
     ],
     constant_outputs: &[
-        (196, 0.0),
-        (197, 0.0),
-        (199, 0.0),
-        (200, 0.0),
-        (201, 0.0),
-        (202, 0.0),
-        (203, 0.0),
-        (204, 0.0),
-        (205, 0.0),
-        (215, 0.0),
+        (337, 0.0),
+        (338, 0.0),
+        (340, 0.0),
+        (341, 0.0),
+        (342, 0.0),
+        (343, 0.0),
+        (344, 0.0),
+        (345, 0.0),
+        (346, 0.0),
+        (362, 0.0),
     ],
 };

@@ -3,9 +3,10 @@
 
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::lane::Lane;
-use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
-/// Slots of the arena: inputs, outputs, then values handed between tasks.
-pub const ARENA_LEN: usize = 576;
+use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, load, store};
+/// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
+/// handed between tasks.
+pub const ARENA_LEN: usize = 624;
 /// Task 0 `qdr_1+s_1`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
@@ -21,17 +22,17 @@ fn task_0_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let lambda1 = L::load(cpu, load(&a[10]));
-    let q_d1 = L::load(cpu, load(&a[4]));
+    let lambda1 = L::load(cpu, load(&a[32]));
+    let q_d1 = L::load(cpu, load(&a[2]));
     let q1 = L::load(cpu, load(&a[0]));
     let qdr1_t1 = lambda1 * (q1 - q_d1);
-    store(&a[80], qdr1_t1.store());
-    let qd_d1 = L::load(cpu, load(&a[6]));
+    store(&a[128], qdr1_t1.store());
+    let qd_d1 = L::load(cpu, load(&a[3]));
     let qdr1 = qd_d1 - qdr1_t1;
-    store(&a[81], qdr1.store());
-    let qd1 = L::load(cpu, load(&a[2]));
+    store(&a[129], qdr1.store());
+    let qd1 = L::load(cpu, load(&a[1]));
     let s1 = qd1 - qdr1;
-    store(&a[82], s1.store());
+    store(&a[130], s1.store());
 }
 /// Task 1 `qdr_2`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
@@ -48,12 +49,12 @@ fn task_1_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d2 = L::load(cpu, load(&a[7]));
-    let q_d2 = L::load(cpu, load(&a[5]));
-    let q2 = L::load(cpu, load(&a[1]));
-    let lambda2 = L::load(cpu, load(&a[11]));
+    let qd_d2 = L::load(cpu, load(&a[19]));
+    let q_d2 = L::load(cpu, load(&a[18]));
+    let q2 = L::load(cpu, load(&a[16]));
+    let lambda2 = L::load(cpu, load(&a[48]));
     let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
-    store(&a[96], qdr2.store());
+    store(&a[144], qdr2.store());
 }
 /// Task 2 `qddr_2`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
@@ -70,12 +71,12 @@ fn task_2_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d2 = L::load(cpu, load(&a[9]));
-    let qd_d2 = L::load(cpu, load(&a[7]));
-    let qd2 = L::load(cpu, load(&a[3]));
-    let lambda2 = L::load(cpu, load(&a[11]));
+    let qdd_d2 = L::load(cpu, load(&a[20]));
+    let qd_d2 = L::load(cpu, load(&a[19]));
+    let qd2 = L::load(cpu, load(&a[17]));
+    let lambda2 = L::load(cpu, load(&a[48]));
     let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
-    store(&a[112], qddr2.store());
+    store(&a[160], qddr2.store());
 }
 /// Task 3 `qddr_1+wd_2+F_2`: 6 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
@@ -92,20 +93,20 @@ fn task_3_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d1 = L::load(cpu, load(&a[8]));
-    let qd_d1 = L::load(cpu, load(&a[6]));
-    let qd1 = L::load(cpu, load(&a[2]));
-    let lambda1 = L::load(cpu, load(&a[10]));
+    let qdd_d1 = L::load(cpu, load(&a[4]));
+    let qd_d1 = L::load(cpu, load(&a[3]));
+    let qd1 = L::load(cpu, load(&a[1]));
+    let lambda1 = L::load(cpu, load(&a[32]));
     let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
-    store(&a[128], qddr1.store());
-    let qddr2 = L::load(cpu, load(&a[112]));
+    store(&a[176], qddr1.store());
+    let qddr2 = L::load(cpu, load(&a[160]));
     let wd2_2 = qddr1 + qddr2;
-    store(&a[129], wd2_2.store());
+    store(&a[177], wd2_2.store());
     let n161 = L::c(cpu, 0.8) * wd2_2;
-    store(&a[130], n161.store());
-    let a2_8 = L::load(cpu, load(&a[51]));
+    store(&a[178], n161.store());
+    let a2_8 = L::load(cpu, load(&a[87]));
     let n259 = a2_8 * wd2_2;
-    store(&a[131], n259.store());
+    store(&a[179], n259.store());
 }
 /// Task 4 `s_2+f_1^1+w_2`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
@@ -122,18 +123,18 @@ fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = L::load(cpu, load(&a[3]));
-    let qdr2 = L::load(cpu, load(&a[96]));
+    let qd2 = L::load(cpu, load(&a[17]));
+    let qdr2 = L::load(cpu, load(&a[144]));
     let s2 = qd2 - qdr2;
-    store(&a[144], s2.store());
-    let qd1 = L::load(cpu, load(&a[2]));
+    store(&a[192], s2.store());
+    let qd1 = L::load(cpu, load(&a[1]));
     let f1_1_t1 = L::c(cpu, 0.5) * qd1;
-    store(&a[145], f1_1_t1.store());
-    let qdr1 = L::load(cpu, load(&a[81]));
+    store(&a[193], f1_1_t1.store());
+    let qdr1 = L::load(cpu, load(&a[129]));
     let f1_1_t2 = qdr1 * f1_1_t1;
-    store(&a[146], f1_1_t2.store());
+    store(&a[194], f1_1_t2.store());
     let w2_2 = qdr1 + qdr2;
-    store(&a[147], w2_2.store());
+    store(&a[195], w2_2.store());
 }
 /// Task 5 `X_1`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
@@ -153,9 +154,9 @@ fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let q1 = L::load(cpu, load(&a[0]));
     let sincos_q1 = q1.sin_cos();
     let X1_01 = sincos_q1.0;
-    store(&a[160], X1_01.store());
+    store(&a[208], X1_01.store());
     let X1_00 = sincos_q1.1;
-    store(&a[161], X1_00.store());
+    store(&a[209], X1_00.store());
 }
 /// Task 6 `wd_1..2`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
@@ -172,13 +173,13 @@ fn task_6_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X1_01 = L::load(cpu, load(&a[160]));
+    let X1_01 = L::load(cpu, load(&a[208]));
     let wd1_3 = L::c(cpu, 9.81) * X1_01;
-    store(&a[176], wd1_3.store());
-    let qdr2 = L::load(cpu, load(&a[96]));
-    let qd1 = L::load(cpu, load(&a[2]));
+    store(&a[224], wd1_3.store());
+    let qdr2 = L::load(cpu, load(&a[144]));
+    let qd1 = L::load(cpu, load(&a[1]));
     let wd2_t1 = qd1.madd(qdr2, wd1_3);
-    store(&a[177], wd2_t1.store());
+    store(&a[225], wd2_t1.store());
 }
 /// Task 7 `wd_1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
@@ -195,10 +196,10 @@ fn task_7_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qddr1 = L::load(cpu, load(&a[128]));
-    let X1_00 = L::load(cpu, load(&a[161]));
+    let qddr1 = L::load(cpu, load(&a[176]));
+    let X1_00 = L::load(cpu, load(&a[209]));
     let wd1_4 = L::c(cpu, 9.81).madd(X1_00, qddr1);
-    store(&a[192], wd1_4.store());
+    store(&a[240], wd1_4.store());
 }
 /// Task 8 `f_1^1,6,8`: 5 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
@@ -215,15 +216,15 @@ fn task_8_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f1_1_t1 = L::load(cpu, load(&a[145]));
-    let qd_d1 = L::load(cpu, load(&a[6]));
-    let qdr1_t1 = L::load(cpu, load(&a[80]));
+    let f1_1_t1 = L::load(cpu, load(&a[193]));
+    let qd_d1 = L::load(cpu, load(&a[3]));
+    let qdr1_t1 = L::load(cpu, load(&a[128]));
     let f1_1_t3 = f1_1_t1 * (qdr1_t1 - qd_d1);
-    let f1_1_t2 = L::load(cpu, load(&a[146]));
+    let f1_1_t2 = L::load(cpu, load(&a[194]));
     let f1_6_0 = f1_1_t3 - f1_1_t2;
-    store(&a[208], f1_6_0.store());
+    store(&a[256], f1_6_0.store());
     let n110 = L::c(cpu, 3.0).madd(f1_1_t3, f1_1_t2);
-    store(&a[209], n110.store());
+    store(&a[257], n110.store());
 }
 /// Task 9 `adot_1^3,7`: 7 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
@@ -240,18 +241,18 @@ fn task_9_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qddr1 = L::load(cpu, load(&a[128]));
-    let s1 = L::load(cpu, load(&a[82]));
+    let qddr1 = L::load(cpu, load(&a[176]));
+    let s1 = L::load(cpu, load(&a[130]));
     let adot1_3_t1 = qddr1 * s1;
-    let p1_3 = L::load(cpu, load(&a[16]));
+    let p1_3 = L::load(cpu, load(&a[36]));
     let adot1_3 = -(p1_3 * adot1_3_t1);
-    store(&a[58], adot1_3.store());
-    let wd1_4 = L::load(cpu, load(&a[192]));
+    store(&a[99], adot1_3.store());
+    let wd1_4 = L::load(cpu, load(&a[240]));
     let adot1_7_t1 = s1 * wd1_4;
-    store(&a[224], adot1_7_t1.store());
-    let p1_7 = L::load(cpu, load(&a[20]));
+    store(&a[272], adot1_7_t1.store());
+    let p1_7 = L::load(cpu, load(&a[40]));
     let adot1_7 = -(p1_7 * (adot1_3_t1 + adot1_7_t1));
-    store(&a[62], adot1_7.store());
+    store(&a[103], adot1_7.store());
 }
 /// Task 10 `f_1^8+adot_1^8`: 6 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
@@ -268,15 +269,15 @@ fn task_10_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd1_3 = L::load(cpu, load(&a[176]));
-    let n110 = L::load(cpu, load(&a[209]));
+    let wd1_3 = L::load(cpu, load(&a[224]));
+    let n110 = L::load(cpu, load(&a[257]));
     let f1_8_t1 = wd1_3 + n110;
-    store(&a[240], f1_8_t1.store());
-    let s1 = L::load(cpu, load(&a[82]));
-    let f1_6_0 = L::load(cpu, load(&a[208]));
-    let p1_8 = L::load(cpu, load(&a[21]));
+    store(&a[288], f1_8_t1.store());
+    let s1 = L::load(cpu, load(&a[130]));
+    let f1_6_0 = L::load(cpu, load(&a[256]));
+    let p1_8 = L::load(cpu, load(&a[41]));
     let adot1_8 = -(p1_8 * ((-s1).madd(f1_8_t1, s1 * f1_6_0)));
-    store(&a[63], adot1_8.store());
+    store(&a[104], adot1_8.store());
 }
 /// Task 11 `adot_1^10`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
@@ -293,10 +294,10 @@ fn task_11_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let adot1_7_t1 = L::load(cpu, load(&a[224]));
-    let p1_10 = L::load(cpu, load(&a[23]));
+    let adot1_7_t1 = L::load(cpu, load(&a[272]));
+    let p1_10 = L::load(cpu, load(&a[43]));
     let adot1_10 = -(p1_10 * adot1_7_t1);
-    store(&a[65], adot1_10.store());
+    store(&a[106], adot1_10.store());
 }
 /// Task 12 `X_2`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
@@ -313,12 +314,12 @@ fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q2 = L::load(cpu, load(&a[1]));
+    let q2 = L::load(cpu, load(&a[16]));
     let sincos_q2 = q2.sin_cos();
     let X2_01 = sincos_q2.0;
-    store(&a[256], X2_01.store());
+    store(&a[304], X2_01.store());
     let X2_00 = sincos_q2.1;
-    store(&a[257], X2_00.store());
+    store(&a[305], X2_00.store());
 }
 /// Task 13 `v_2+w_2+e_2+f_2^1,5`: 6 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
@@ -335,18 +336,18 @@ fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd1 = L::load(cpu, load(&a[2]));
-    let qd2 = L::load(cpu, load(&a[3]));
+    let qd1 = L::load(cpu, load(&a[1]));
+    let qd2 = L::load(cpu, load(&a[17]));
     let v2_2 = qd1 + qd2;
     let n146 = L::c(cpu, 0.8) * v2_2;
-    store(&a[272], n146.store());
-    let w2_2 = L::load(cpu, load(&a[147]));
+    store(&a[320], n146.store());
+    let w2_2 = L::load(cpu, load(&a[195]));
     let n151 = L::c(cpu, 0.8) * w2_2;
-    store(&a[273], n151.store());
+    store(&a[321], n151.store());
     let e2_2 = v2_2 - w2_2;
-    store(&a[274], e2_2.store());
+    store(&a[322], e2_2.store());
     let f2_5_t1 = w2_2 * L::c(cpu, 0.5) * v2_2;
-    store(&a[275], f2_5_t1.store());
+    store(&a[323], f2_5_t1.store());
 }
 /// Task 14 `v_2+f_2^1`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
@@ -363,13 +364,13 @@ fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd1 = L::load(cpu, load(&a[2]));
-    let X2_01 = L::load(cpu, load(&a[256]));
+    let qd1 = L::load(cpu, load(&a[1]));
+    let X2_01 = L::load(cpu, load(&a[304]));
     let v2_3 = qd1 * X2_01;
-    store(&a[288], v2_3.store());
-    let w2_2 = L::load(cpu, load(&a[147]));
+    store(&a[336], v2_3.store());
+    let w2_2 = L::load(cpu, load(&a[195]));
     let n185 = w2_2 * L::c(cpu, 0.5) * v2_3;
-    store(&a[289], n185.store());
+    store(&a[337], n185.store());
 }
 /// Task 15 `v_2+f_2^1,8`: 5 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
@@ -386,14 +387,14 @@ fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n146 = L::load(cpu, load(&a[272]));
-    let X2_00 = L::load(cpu, load(&a[257]));
-    let qd1 = L::load(cpu, load(&a[2]));
+    let n146 = L::load(cpu, load(&a[320]));
+    let X2_00 = L::load(cpu, load(&a[305]));
+    let qd1 = L::load(cpu, load(&a[1]));
     let v2_4 = qd1.madd(X2_00, n146);
-    store(&a[304], v2_4.store());
-    let w2_2 = L::load(cpu, load(&a[147]));
+    store(&a[352], v2_4.store());
+    let w2_2 = L::load(cpu, load(&a[195]));
     let f2_8_t1 = L::c(cpu, 2.0) * (w2_2 * L::c(cpu, 0.5) * v2_4);
-    store(&a[305], f2_8_t1.store());
+    store(&a[353], f2_8_t1.store());
 }
 /// Task 16 `w_2+e_2+adot_2^7`: 5 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
@@ -410,19 +411,19 @@ fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdr1 = L::load(cpu, load(&a[81]));
-    let X2_01 = L::load(cpu, load(&a[256]));
+    let qdr1 = L::load(cpu, load(&a[129]));
+    let X2_01 = L::load(cpu, load(&a[304]));
     let w2_3 = qdr1 * X2_01;
-    let n151 = L::load(cpu, load(&a[273]));
-    let X2_00 = L::load(cpu, load(&a[257]));
+    let n151 = L::load(cpu, load(&a[321]));
+    let X2_00 = L::load(cpu, load(&a[305]));
     let w2_4 = qdr1.madd(X2_00, n151);
-    store(&a[320], w2_4.store());
-    let v2_3 = L::load(cpu, load(&a[288]));
+    store(&a[368], w2_4.store());
+    let v2_3 = L::load(cpu, load(&a[336]));
     let e2_3 = v2_3 - w2_3;
-    store(&a[321], e2_3.store());
-    let f2_5_t1 = L::load(cpu, load(&a[275]));
+    store(&a[369], e2_3.store());
+    let f2_5_t1 = L::load(cpu, load(&a[323]));
     let n198 = e2_3 * f2_5_t1;
-    store(&a[322], n198.store());
+    store(&a[370], n198.store());
 }
 /// Task 17 `wd_2.1`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
@@ -439,12 +440,12 @@ fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd2_t1 = L::load(cpu, load(&a[177]));
-    let X2_00 = L::load(cpu, load(&a[257]));
-    let X2_01 = L::load(cpu, load(&a[256]));
-    let wd1_4 = L::load(cpu, load(&a[192]));
+    let wd2_t1 = L::load(cpu, load(&a[225]));
+    let X2_00 = L::load(cpu, load(&a[305]));
+    let X2_01 = L::load(cpu, load(&a[304]));
+    let wd1_4 = L::load(cpu, load(&a[240]));
     let wd2_3 = wd1_4.madd(X2_01, X2_00 * wd2_t1);
-    store(&a[336], wd2_3.store());
+    store(&a[384], wd2_3.store());
 }
 /// Task 18 `wd_2.2`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
@@ -461,13 +462,13 @@ fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd2_t1 = L::load(cpu, load(&a[177]));
-    let X2_01 = L::load(cpu, load(&a[256]));
-    let n161 = L::load(cpu, load(&a[130]));
-    let X2_00 = L::load(cpu, load(&a[257]));
-    let wd1_4 = L::load(cpu, load(&a[192]));
+    let wd2_t1 = L::load(cpu, load(&a[225]));
+    let X2_01 = L::load(cpu, load(&a[304]));
+    let n161 = L::load(cpu, load(&a[178]));
+    let X2_00 = L::load(cpu, load(&a[305]));
+    let wd1_4 = L::load(cpu, load(&a[240]));
     let wd2_4 = wd1_4.madd(X2_00, (-X2_01).madd(wd2_t1, n161));
-    store(&a[352], wd2_4.store());
+    store(&a[400], wd2_4.store());
 }
 /// Task 19 `e_2`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
@@ -484,10 +485,10 @@ fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_4 = L::load(cpu, load(&a[304]));
-    let w2_4 = L::load(cpu, load(&a[320]));
+    let v2_4 = L::load(cpu, load(&a[352]));
+    let w2_4 = L::load(cpu, load(&a[368]));
     let e2_4 = v2_4 - w2_4;
-    store(&a[368], e2_4.store());
+    store(&a[416], e2_4.store());
 }
 /// Task 20 `adot_2^3`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
@@ -504,11 +505,11 @@ fn task_20_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let e2_2 = L::load(cpu, load(&a[274]));
-    let wd2_2 = L::load(cpu, load(&a[129]));
-    let p2_3 = L::load(cpu, load(&a[26]));
+    let e2_2 = L::load(cpu, load(&a[322]));
+    let wd2_2 = L::load(cpu, load(&a[177]));
+    let p2_3 = L::load(cpu, load(&a[52]));
     let adot2_3 = -(p2_3 * (wd2_2 * e2_2));
-    store(&a[68], adot2_3.store());
+    store(&a[115], adot2_3.store());
 }
 /// Task 21 `f_2^7`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
@@ -525,10 +526,10 @@ fn task_21_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd2_4 = L::load(cpu, load(&a[352]));
-    let n185 = L::load(cpu, load(&a[289]));
+    let wd2_4 = L::load(cpu, load(&a[400]));
+    let n185 = L::load(cpu, load(&a[337]));
     let f2_7_2 = L::c(cpu, 2.0).madd(n185, wd2_4);
-    store(&a[384], f2_7_2.store());
+    store(&a[432], f2_7_2.store());
 }
 /// Task 22 `adot_2^7`: 7 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
@@ -545,15 +546,15 @@ fn task_22_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let e2_4 = L::load(cpu, load(&a[368]));
-    let wd2_2 = L::load(cpu, load(&a[129]));
-    let n198 = L::load(cpu, load(&a[322]));
-    let f2_7_2 = L::load(cpu, load(&a[384]));
-    let e2_2 = L::load(cpu, load(&a[274]));
-    let p2_7 = L::load(cpu, load(&a[30]));
+    let e2_4 = L::load(cpu, load(&a[416]));
+    let wd2_2 = L::load(cpu, load(&a[177]));
+    let n198 = L::load(cpu, load(&a[370]));
+    let f2_7_2 = L::load(cpu, load(&a[432]));
+    let e2_2 = L::load(cpu, load(&a[322]));
+    let p2_7 = L::load(cpu, load(&a[56]));
     let adot2_7 = -(p2_7
         * (wd2_2.madd(e2_4, (-L::c(cpu, 2.0)).madd(n198, e2_2 * f2_7_2))));
-    store(&a[72], adot2_7.store());
+    store(&a[119], adot2_7.store());
 }
 /// Task 23 `f_2^8`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
@@ -570,10 +571,10 @@ fn task_23_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f2_8_t1 = L::load(cpu, load(&a[305]));
-    let wd2_3 = L::load(cpu, load(&a[336]));
+    let f2_8_t1 = L::load(cpu, load(&a[353]));
+    let wd2_3 = L::load(cpu, load(&a[384]));
     let f2_8_2 = f2_8_t1 - wd2_3;
-    store(&a[400], f2_8_2.store());
+    store(&a[448], f2_8_2.store());
 }
 /// Task 24 `adot_2^8.1`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
@@ -590,10 +591,10 @@ fn task_24_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let e2_2 = L::load(cpu, load(&a[274]));
-    let f2_8_2 = L::load(cpu, load(&a[400]));
+    let e2_2 = L::load(cpu, load(&a[322]));
+    let f2_8_2 = L::load(cpu, load(&a[448]));
     let n212 = e2_2 * f2_8_2;
-    store(&a[416], n212.store());
+    store(&a[464], n212.store());
 }
 /// Task 25 `adot_2^8.2`: 7 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
@@ -610,15 +611,15 @@ fn task_25_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f2_5_t1 = L::load(cpu, load(&a[275]));
-    let e2_4 = L::load(cpu, load(&a[368]));
-    let e2_3 = L::load(cpu, load(&a[321]));
-    let wd2_2 = L::load(cpu, load(&a[129]));
-    let n212 = L::load(cpu, load(&a[416]));
-    let p2_8 = L::load(cpu, load(&a[31]));
+    let f2_5_t1 = L::load(cpu, load(&a[323]));
+    let e2_4 = L::load(cpu, load(&a[416]));
+    let e2_3 = L::load(cpu, load(&a[369]));
+    let wd2_2 = L::load(cpu, load(&a[177]));
+    let n212 = L::load(cpu, load(&a[464]));
+    let p2_8 = L::load(cpu, load(&a[57]));
     let adot2_8 = -(p2_8
         * ((-L::c(cpu, 2.0)).madd(e2_4 * f2_5_t1, (-wd2_2).madd(e2_3, n212))));
-    store(&a[73], adot2_8.store());
+    store(&a[120], adot2_8.store());
 }
 /// Task 26 `F_2.2`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
@@ -635,14 +636,14 @@ fn task_26_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let a2_8 = L::load(cpu, load(&a[51]));
-    let f2_5_t1 = L::load(cpu, load(&a[275]));
+    let a2_8 = L::load(cpu, load(&a[87]));
+    let f2_5_t1 = L::load(cpu, load(&a[323]));
     let n261 = a2_8 * f2_5_t1;
-    store(&a[432], n261.store());
-    let n259 = L::load(cpu, load(&a[131]));
-    let a2_7 = L::load(cpu, load(&a[50]));
+    store(&a[480], n261.store());
+    let n259 = L::load(cpu, load(&a[179]));
+    let a2_7 = L::load(cpu, load(&a[86]));
     let n265 = L::c(cpu, 2.0).madd(a2_7 * f2_5_t1, n259);
-    store(&a[433], n265.store());
+    store(&a[481], n265.store());
 }
 /// Task 27 `f_2^9+F_2+tau_2`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
@@ -659,16 +660,16 @@ fn task_27_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd2_3 = L::load(cpu, load(&a[336]));
-    let f2_8_t1 = L::load(cpu, load(&a[305]));
+    let wd2_3 = L::load(cpu, load(&a[384]));
+    let f2_8_t1 = L::load(cpu, load(&a[353]));
     let f2_9_1 = wd2_3 - f2_8_t1;
-    store(&a[448], f2_9_1.store());
-    let a2_10 = L::load(cpu, load(&a[53]));
-    let n265 = L::load(cpu, load(&a[433]));
+    store(&a[496], f2_9_1.store());
+    let a2_10 = L::load(cpu, load(&a[89]));
+    let n265 = L::load(cpu, load(&a[481]));
     let F2_3 = a2_10.madd(f2_9_1, -n265);
-    let X2_01 = L::load(cpu, load(&a[256]));
+    let X2_01 = L::load(cpu, load(&a[304]));
     let n291 = X2_01 * F2_3;
-    store(&a[449], n291.store());
+    store(&a[497], n291.store());
 }
 /// Task 28 `adot_2^10`: 5 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
@@ -685,13 +686,13 @@ fn task_28_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f2_7_2 = L::load(cpu, load(&a[384]));
-    let e2_4 = L::load(cpu, load(&a[368]));
-    let f2_9_1 = L::load(cpu, load(&a[448]));
-    let e2_3 = L::load(cpu, load(&a[321]));
-    let p2_10 = L::load(cpu, load(&a[33]));
+    let f2_7_2 = L::load(cpu, load(&a[432]));
+    let e2_4 = L::load(cpu, load(&a[416]));
+    let f2_9_1 = L::load(cpu, load(&a[496]));
+    let e2_3 = L::load(cpu, load(&a[369]));
+    let p2_10 = L::load(cpu, load(&a[59]));
     let adot2_10 = -(p2_10 * (e2_4.madd(f2_7_2, e2_3 * f2_9_1)));
-    store(&a[75], adot2_10.store());
+    store(&a[122], adot2_10.store());
 }
 /// Task 29 `F_2.1`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
@@ -708,14 +709,14 @@ fn task_29_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let a2_3 = L::load(cpu, load(&a[46]));
-    let wd2_2 = L::load(cpu, load(&a[129]));
+    let a2_3 = L::load(cpu, load(&a[82]));
+    let wd2_2 = L::load(cpu, load(&a[177]));
     let n243 = a2_3 * wd2_2;
-    store(&a[464], n243.store());
-    let a2_7 = L::load(cpu, load(&a[50]));
-    let n261 = L::load(cpu, load(&a[432]));
+    store(&a[512], n243.store());
+    let a2_7 = L::load(cpu, load(&a[86]));
+    let n261 = L::load(cpu, load(&a[480]));
     let n268 = (-L::c(cpu, 2.0)).madd(n261, a2_7 * wd2_2);
-    store(&a[465], n268.store());
+    store(&a[513], n268.store());
 }
 /// Task 30 `F_2.3`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
@@ -732,11 +733,11 @@ fn task_30_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n243 = L::load(cpu, load(&a[464]));
-    let f2_7_2 = L::load(cpu, load(&a[384]));
-    let a2_7 = L::load(cpu, load(&a[50]));
+    let n243 = L::load(cpu, load(&a[512]));
+    let f2_7_2 = L::load(cpu, load(&a[432]));
+    let a2_7 = L::load(cpu, load(&a[86]));
     let n257 = a2_7.madd(f2_7_2, n243);
-    store(&a[480], n257.store());
+    store(&a[528], n257.store());
 }
 /// Task 31 `F_2.4`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
@@ -753,11 +754,11 @@ fn task_31_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n268 = L::load(cpu, load(&a[465]));
-    let f2_7_2 = L::load(cpu, load(&a[384]));
-    let a2_10 = L::load(cpu, load(&a[53]));
+    let n268 = L::load(cpu, load(&a[513]));
+    let f2_7_2 = L::load(cpu, load(&a[432]));
+    let a2_10 = L::load(cpu, load(&a[89]));
     let F2_4 = a2_10.madd(f2_7_2, n268);
-    store(&a[496], F2_4.store());
+    store(&a[544], F2_4.store());
 }
 /// Task 32 `F_2+tau_2`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
@@ -774,13 +775,13 @@ fn task_32_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n257 = L::load(cpu, load(&a[480]));
-    let f2_8_2 = L::load(cpu, load(&a[400]));
-    let a2_8 = L::load(cpu, load(&a[51]));
+    let n257 = L::load(cpu, load(&a[528]));
+    let f2_8_2 = L::load(cpu, load(&a[448]));
+    let a2_8 = L::load(cpu, load(&a[87]));
     let F2_2 = a2_8.madd(f2_8_2, n257);
-    let F2_4 = L::load(cpu, load(&a[496]));
+    let F2_4 = L::load(cpu, load(&a[544]));
     let tau2_t1 = L::c(cpu, 0.8).madd(F2_4, F2_2);
-    store(&a[512], tau2_t1.store());
+    store(&a[560], tau2_t1.store());
 }
 /// Task 33 `tau_2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
@@ -797,11 +798,11 @@ fn task_33_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let tau2_t1 = L::load(cpu, load(&a[512]));
-    let s2 = L::load(cpu, load(&a[144]));
-    let kd2 = L::load(cpu, load(&a[13]));
+    let tau2_t1 = L::load(cpu, load(&a[560]));
+    let s2 = L::load(cpu, load(&a[192]));
+    let kd2 = L::load(cpu, load(&a[49]));
     let tau2 = (-kd2).madd(s2, tau2_t1);
-    store(&a[55], tau2.store());
+    store(&a[112], tau2.store());
 }
 /// Task 34 `F_1.1`: 8 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
@@ -818,17 +819,17 @@ fn task_34_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qddr1 = L::load(cpu, load(&a[128]));
-    let a1_3 = L::load(cpu, load(&a[36]));
-    let wd1_4 = L::load(cpu, load(&a[192]));
-    let a1_7 = L::load(cpu, load(&a[40]));
+    let qddr1 = L::load(cpu, load(&a[176]));
+    let a1_3 = L::load(cpu, load(&a[66]));
+    let wd1_4 = L::load(cpu, load(&a[240]));
+    let a1_7 = L::load(cpu, load(&a[70]));
     let n307 = a1_7.madd(wd1_4, a1_3 * qddr1);
-    store(&a[528], n307.store());
-    let f1_6_0 = L::load(cpu, load(&a[208]));
-    let a1_8 = L::load(cpu, load(&a[41]));
-    let a1_10 = L::load(cpu, load(&a[43]));
+    store(&a[576], n307.store());
+    let f1_6_0 = L::load(cpu, load(&a[256]));
+    let a1_8 = L::load(cpu, load(&a[71]));
+    let a1_10 = L::load(cpu, load(&a[73]));
     let n323 = a1_10.madd(wd1_4, a1_8.madd(f1_6_0, a1_7 * qddr1));
-    store(&a[529], n323.store());
+    store(&a[577], n323.store());
 }
 /// Task 35 `tau_2+F_1`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
@@ -845,12 +846,12 @@ fn task_35_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F2_4 = L::load(cpu, load(&a[496]));
-    let X2_00 = L::load(cpu, load(&a[257]));
-    let n291 = L::load(cpu, load(&a[449]));
-    let n323 = L::load(cpu, load(&a[529]));
+    let F2_4 = L::load(cpu, load(&a[544]));
+    let X2_00 = L::load(cpu, load(&a[305]));
+    let n291 = L::load(cpu, load(&a[497]));
+    let n323 = L::load(cpu, load(&a[577]));
     let F1_4 = X2_00.madd(F2_4, n291) + n323;
-    store(&a[544], F1_4.store());
+    store(&a[592], F1_4.store());
 }
 /// Task 36 `F_1.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
@@ -867,11 +868,11 @@ fn task_36_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n307 = L::load(cpu, load(&a[528]));
-    let f1_8_t1 = L::load(cpu, load(&a[240]));
-    let a1_8 = L::load(cpu, load(&a[41]));
+    let n307 = L::load(cpu, load(&a[576]));
+    let f1_8_t1 = L::load(cpu, load(&a[288]));
+    let a1_8 = L::load(cpu, load(&a[71]));
     let n312 = (-a1_8).madd(f1_8_t1, n307);
-    store(&a[560], n312.store());
+    store(&a[608], n312.store());
 }
 /// Task 37 `F_1+tau_1`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
@@ -888,14 +889,14 @@ fn task_37_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let tau2_t1 = L::load(cpu, load(&a[512]));
-    let n312 = L::load(cpu, load(&a[560]));
+    let tau2_t1 = L::load(cpu, load(&a[560]));
+    let n312 = L::load(cpu, load(&a[608]));
     let F1_2 = tau2_t1 + n312;
-    let F1_4 = L::load(cpu, load(&a[544]));
-    let s1 = L::load(cpu, load(&a[82]));
-    let kd1 = L::load(cpu, load(&a[12]));
+    let F1_4 = L::load(cpu, load(&a[592]));
+    let s1 = L::load(cpu, load(&a[130]));
+    let kd1 = L::load(cpu, load(&a[33]));
     let tau1 = (-kd1).madd(s1, F1_2 + F1_4);
-    store(&a[54], tau1.store());
+    store(&a[96], tau1.store());
 }
 /// The task graph: tasks in a topological order with cost estimates and the scalars
 /// each edge carries.
@@ -906,6 +907,30 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     op_critical_path: 35,
     dof: 2,
     arena_len: ARENA_LEN,
+    io: &[
+        IoRun::new(0, 0, 1),
+        IoRun::new(1, 16, 1),
+        IoRun::new(2, 1, 1),
+        IoRun::new(3, 17, 1),
+        IoRun::new(4, 2, 1),
+        IoRun::new(5, 18, 1),
+        IoRun::new(6, 3, 1),
+        IoRun::new(7, 19, 1),
+        IoRun::new(8, 4, 1),
+        IoRun::new(9, 20, 1),
+        IoRun::new(10, 32, 1),
+        IoRun::new(11, 48, 1),
+        IoRun::new(12, 33, 1),
+        IoRun::new(13, 49, 1),
+        IoRun::new(14, 34, 10),
+        IoRun::new(24, 50, 10),
+        IoRun::new(34, 64, 10),
+        IoRun::new(44, 80, 10),
+        IoRun::new(54, 96, 1),
+        IoRun::new(55, 112, 1),
+        IoRun::new(56, 97, 10),
+        IoRun::new(66, 113, 10),
+    ],
     tasks: &[
         TaskSpec {
             name: "qdr_1+s_1",
@@ -1175,17 +1200,17 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
     ],
     constant_outputs: &[
-        (56, 0.0),
-        (57, 0.0),
-        (59, 0.0),
-        (60, 0.0),
-        (61, 0.0),
-        (64, 0.0),
-        (66, 0.0),
-        (67, 0.0),
-        (69, 0.0),
-        (70, 0.0),
-        (71, 0.0),
-        (74, 0.0),
+        (97, 0.0),
+        (98, 0.0),
+        (100, 0.0),
+        (101, 0.0),
+        (102, 0.0),
+        (105, 0.0),
+        (113, 0.0),
+        (114, 0.0),
+        (116, 0.0),
+        (117, 0.0),
+        (118, 0.0),
+        (121, 0.0),
     ],
 };

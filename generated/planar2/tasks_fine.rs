@@ -3,9 +3,10 @@
 
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::lane::Lane;
-use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
-/// Slots of the arena: inputs, outputs, then values handed between tasks.
-pub const ARENA_LEN: usize = 960;
+use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, load, store};
+/// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
+/// handed between tasks.
+pub const ARENA_LEN: usize = 1008;
 /// Task 0 `qdr_1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
@@ -21,11 +22,11 @@ fn task_0_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let lambda1 = L::load(cpu, load(&a[10]));
-    let q_d1 = L::load(cpu, load(&a[4]));
+    let lambda1 = L::load(cpu, load(&a[32]));
+    let q_d1 = L::load(cpu, load(&a[2]));
     let q1 = L::load(cpu, load(&a[0]));
     let qdr1_t1 = lambda1 * (q1 - q_d1);
-    store(&a[80], qdr1_t1.store());
+    store(&a[128], qdr1_t1.store());
 }
 /// Task 1 `qdr_1+s_1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
@@ -42,13 +43,13 @@ fn task_1_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d1 = L::load(cpu, load(&a[6]));
-    let qdr1_t1 = L::load(cpu, load(&a[80]));
+    let qd_d1 = L::load(cpu, load(&a[3]));
+    let qdr1_t1 = L::load(cpu, load(&a[128]));
     let qdr1 = qd_d1 - qdr1_t1;
-    store(&a[96], qdr1.store());
-    let qd1 = L::load(cpu, load(&a[2]));
+    store(&a[144], qdr1.store());
+    let qd1 = L::load(cpu, load(&a[1]));
     let s1 = qd1 - qdr1;
-    store(&a[97], s1.store());
+    store(&a[145], s1.store());
 }
 /// Task 2 `qddr_1`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
@@ -65,12 +66,12 @@ fn task_2_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d1 = L::load(cpu, load(&a[8]));
-    let qd_d1 = L::load(cpu, load(&a[6]));
-    let qd1 = L::load(cpu, load(&a[2]));
-    let lambda1 = L::load(cpu, load(&a[10]));
+    let qdd_d1 = L::load(cpu, load(&a[4]));
+    let qd_d1 = L::load(cpu, load(&a[3]));
+    let qd1 = L::load(cpu, load(&a[1]));
+    let lambda1 = L::load(cpu, load(&a[32]));
     let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
-    store(&a[112], qddr1.store());
+    store(&a[160], qddr1.store());
 }
 /// Task 3 `qdr_2`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
@@ -87,12 +88,12 @@ fn task_3_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d2 = L::load(cpu, load(&a[7]));
-    let q_d2 = L::load(cpu, load(&a[5]));
-    let q2 = L::load(cpu, load(&a[1]));
-    let lambda2 = L::load(cpu, load(&a[11]));
+    let qd_d2 = L::load(cpu, load(&a[19]));
+    let q_d2 = L::load(cpu, load(&a[18]));
+    let q2 = L::load(cpu, load(&a[16]));
+    let lambda2 = L::load(cpu, load(&a[48]));
     let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
-    store(&a[128], qdr2.store());
+    store(&a[176], qdr2.store());
 }
 /// Task 4 `qddr_2`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
@@ -109,12 +110,12 @@ fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d2 = L::load(cpu, load(&a[9]));
-    let qd_d2 = L::load(cpu, load(&a[7]));
-    let qd2 = L::load(cpu, load(&a[3]));
-    let lambda2 = L::load(cpu, load(&a[11]));
+    let qdd_d2 = L::load(cpu, load(&a[20]));
+    let qd_d2 = L::load(cpu, load(&a[19]));
+    let qd2 = L::load(cpu, load(&a[17]));
+    let lambda2 = L::load(cpu, load(&a[48]));
     let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
-    store(&a[144], qddr2.store());
+    store(&a[192], qddr2.store());
 }
 /// Task 5 `s_2+w_2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
@@ -131,13 +132,13 @@ fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = L::load(cpu, load(&a[3]));
-    let qdr2 = L::load(cpu, load(&a[128]));
+    let qd2 = L::load(cpu, load(&a[17]));
+    let qdr2 = L::load(cpu, load(&a[176]));
     let s2 = qd2 - qdr2;
-    store(&a[160], s2.store());
-    let qdr1 = L::load(cpu, load(&a[96]));
+    store(&a[208], s2.store());
+    let qdr1 = L::load(cpu, load(&a[144]));
     let w2_2 = qdr1 + qdr2;
-    store(&a[161], w2_2.store());
+    store(&a[209], w2_2.store());
 }
 /// Task 6 `X_1`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
@@ -157,9 +158,9 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let q1 = L::load(cpu, load(&a[0]));
     let sincos_q1 = q1.sin_cos();
     let X1_01 = sincos_q1.0;
-    store(&a[176], X1_01.store());
+    store(&a[224], X1_01.store());
     let X1_00 = sincos_q1.1;
-    store(&a[177], X1_00.store());
+    store(&a[225], X1_00.store());
 }
 /// Task 7 `wd_1..2`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
@@ -176,13 +177,13 @@ fn task_7_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X1_01 = L::load(cpu, load(&a[176]));
+    let X1_01 = L::load(cpu, load(&a[224]));
     let wd1_3 = L::c(cpu, 9.81) * X1_01;
-    store(&a[192], wd1_3.store());
-    let qdr2 = L::load(cpu, load(&a[128]));
-    let qd1 = L::load(cpu, load(&a[2]));
+    store(&a[240], wd1_3.store());
+    let qdr2 = L::load(cpu, load(&a[176]));
+    let qd1 = L::load(cpu, load(&a[1]));
     let wd2_t1 = qd1.madd(qdr2, wd1_3);
-    store(&a[193], wd2_t1.store());
+    store(&a[241], wd2_t1.store());
 }
 /// Task 8 `wd_1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
@@ -199,10 +200,10 @@ fn task_8_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qddr1 = L::load(cpu, load(&a[112]));
-    let X1_00 = L::load(cpu, load(&a[177]));
+    let qddr1 = L::load(cpu, load(&a[160]));
+    let X1_00 = L::load(cpu, load(&a[225]));
     let wd1_4 = L::c(cpu, 9.81).madd(X1_00, qddr1);
-    store(&a[208], wd1_4.store());
+    store(&a[256], wd1_4.store());
 }
 /// Task 9 `f_1^1.1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
@@ -219,12 +220,12 @@ fn task_9_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd1 = L::load(cpu, load(&a[2]));
+    let qd1 = L::load(cpu, load(&a[1]));
     let f1_1_t1 = L::c(cpu, 0.5) * qd1;
-    store(&a[224], f1_1_t1.store());
-    let qdr1 = L::load(cpu, load(&a[96]));
+    store(&a[272], f1_1_t1.store());
+    let qdr1 = L::load(cpu, load(&a[144]));
     let f1_1_t2 = qdr1 * f1_1_t1;
-    store(&a[225], f1_1_t2.store());
+    store(&a[273], f1_1_t2.store());
 }
 /// Task 10 `f_1^1.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
@@ -241,11 +242,11 @@ fn task_10_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f1_1_t1 = L::load(cpu, load(&a[224]));
-    let qd_d1 = L::load(cpu, load(&a[6]));
-    let qdr1_t1 = L::load(cpu, load(&a[80]));
+    let f1_1_t1 = L::load(cpu, load(&a[272]));
+    let qd_d1 = L::load(cpu, load(&a[3]));
+    let qdr1_t1 = L::load(cpu, load(&a[128]));
     let f1_1_t3 = f1_1_t1 * (qdr1_t1 - qd_d1);
-    store(&a[240], f1_1_t3.store());
+    store(&a[288], f1_1_t3.store());
 }
 /// Task 11 `adot_1^3,7`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
@@ -262,17 +263,17 @@ fn task_11_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qddr1 = L::load(cpu, load(&a[112]));
-    let s1 = L::load(cpu, load(&a[97]));
+    let qddr1 = L::load(cpu, load(&a[160]));
+    let s1 = L::load(cpu, load(&a[145]));
     let adot1_3_t1 = qddr1 * s1;
-    let p1_3 = L::load(cpu, load(&a[16]));
+    let p1_3 = L::load(cpu, load(&a[36]));
     let n93 = p1_3 * adot1_3_t1;
-    store(&a[256], n93.store());
-    let wd1_4 = L::load(cpu, load(&a[208]));
+    store(&a[304], n93.store());
+    let wd1_4 = L::load(cpu, load(&a[256]));
     let adot1_7_t1 = s1 * wd1_4;
-    store(&a[257], adot1_7_t1.store());
+    store(&a[305], adot1_7_t1.store());
     let n100 = adot1_3_t1 + adot1_7_t1;
-    store(&a[258], n100.store());
+    store(&a[306], n100.store());
 }
 /// Task 12 `adot_1^3`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
@@ -289,9 +290,9 @@ fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n93 = L::load(cpu, load(&a[256]));
+    let n93 = L::load(cpu, load(&a[304]));
     let adot1_3 = -n93;
-    store(&a[58], adot1_3.store());
+    store(&a[99], adot1_3.store());
 }
 /// Task 13 `f_1^6,8`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
@@ -308,12 +309,12 @@ fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f1_1_t3 = L::load(cpu, load(&a[240]));
-    let f1_1_t2 = L::load(cpu, load(&a[225]));
+    let f1_1_t3 = L::load(cpu, load(&a[288]));
+    let f1_1_t2 = L::load(cpu, load(&a[273]));
     let f1_6_0 = f1_1_t3 - f1_1_t2;
-    store(&a[272], f1_6_0.store());
+    store(&a[320], f1_6_0.store());
     let n110 = L::c(cpu, 3.0).madd(f1_1_t3, f1_1_t2);
-    store(&a[273], n110.store());
+    store(&a[321], n110.store());
 }
 /// Task 14 `adot_1^7`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
@@ -330,10 +331,10 @@ fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n100 = L::load(cpu, load(&a[258]));
-    let p1_7 = L::load(cpu, load(&a[20]));
+    let n100 = L::load(cpu, load(&a[306]));
+    let p1_7 = L::load(cpu, load(&a[40]));
     let adot1_7 = -(p1_7 * n100);
-    store(&a[62], adot1_7.store());
+    store(&a[103], adot1_7.store());
 }
 /// Task 15 `f_1^8`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
@@ -350,10 +351,10 @@ fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd1_3 = L::load(cpu, load(&a[192]));
-    let n110 = L::load(cpu, load(&a[273]));
+    let wd1_3 = L::load(cpu, load(&a[240]));
+    let n110 = L::load(cpu, load(&a[321]));
     let f1_8_t1 = wd1_3 + n110;
-    store(&a[288], f1_8_t1.store());
+    store(&a[336], f1_8_t1.store());
 }
 /// Task 16 `adot_1^8.1`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
@@ -370,11 +371,11 @@ fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f1_6_0 = L::load(cpu, load(&a[272]));
-    let s1 = L::load(cpu, load(&a[97]));
-    let f1_8_t1 = L::load(cpu, load(&a[288]));
+    let f1_6_0 = L::load(cpu, load(&a[320]));
+    let s1 = L::load(cpu, load(&a[145]));
+    let f1_8_t1 = L::load(cpu, load(&a[336]));
     let n120 = (-s1).madd(f1_8_t1, s1 * f1_6_0);
-    store(&a[304], n120.store());
+    store(&a[352], n120.store());
 }
 /// Task 17 `adot_1^8.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
@@ -391,10 +392,10 @@ fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n120 = L::load(cpu, load(&a[304]));
-    let p1_8 = L::load(cpu, load(&a[21]));
+    let n120 = L::load(cpu, load(&a[352]));
+    let p1_8 = L::load(cpu, load(&a[41]));
     let adot1_8 = -(p1_8 * n120);
-    store(&a[63], adot1_8.store());
+    store(&a[104], adot1_8.store());
 }
 /// Task 18 `adot_1^10`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
@@ -411,10 +412,10 @@ fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let adot1_7_t1 = L::load(cpu, load(&a[257]));
-    let p1_10 = L::load(cpu, load(&a[23]));
+    let adot1_7_t1 = L::load(cpu, load(&a[305]));
+    let p1_10 = L::load(cpu, load(&a[43]));
     let adot1_10 = -(p1_10 * adot1_7_t1);
-    store(&a[65], adot1_10.store());
+    store(&a[106], adot1_10.store());
 }
 /// Task 19 `X_2`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
@@ -431,12 +432,12 @@ fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q2 = L::load(cpu, load(&a[1]));
+    let q2 = L::load(cpu, load(&a[16]));
     let sincos_q2 = q2.sin_cos();
     let X2_01 = sincos_q2.0;
-    store(&a[320], X2_01.store());
+    store(&a[368], X2_01.store());
     let X2_00 = sincos_q2.1;
-    store(&a[321], X2_00.store());
+    store(&a[369], X2_00.store());
 }
 /// Task 20 `v_2.1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
@@ -453,12 +454,12 @@ fn task_20_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd1 = L::load(cpu, load(&a[2]));
-    let qd2 = L::load(cpu, load(&a[3]));
+    let qd1 = L::load(cpu, load(&a[1]));
+    let qd2 = L::load(cpu, load(&a[17]));
     let v2_2 = qd1 + qd2;
-    store(&a[336], v2_2.store());
+    store(&a[384], v2_2.store());
     let n146 = L::c(cpu, 0.8) * v2_2;
-    store(&a[337], n146.store());
+    store(&a[385], n146.store());
 }
 /// Task 21 `v_2+f_2^1`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
@@ -475,13 +476,13 @@ fn task_21_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd1 = L::load(cpu, load(&a[2]));
-    let X2_01 = L::load(cpu, load(&a[320]));
+    let qd1 = L::load(cpu, load(&a[1]));
+    let X2_01 = L::load(cpu, load(&a[368]));
     let v2_3 = qd1 * X2_01;
-    store(&a[352], v2_3.store());
-    let w2_2 = L::load(cpu, load(&a[161]));
+    store(&a[400], v2_3.store());
+    let w2_2 = L::load(cpu, load(&a[209]));
     let n185 = w2_2 * L::c(cpu, 0.5) * v2_3;
-    store(&a[353], n185.store());
+    store(&a[401], n185.store());
 }
 /// Task 22 `v_2.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
@@ -498,11 +499,11 @@ fn task_22_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n146 = L::load(cpu, load(&a[337]));
-    let X2_00 = L::load(cpu, load(&a[321]));
-    let qd1 = L::load(cpu, load(&a[2]));
+    let n146 = L::load(cpu, load(&a[385]));
+    let X2_00 = L::load(cpu, load(&a[369]));
+    let qd1 = L::load(cpu, load(&a[1]));
     let v2_4 = qd1.madd(X2_00, n146);
-    store(&a[368], v2_4.store());
+    store(&a[416], v2_4.store());
 }
 /// Task 23 `w_2+e_2+f_2^1,5`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
@@ -519,14 +520,14 @@ fn task_23_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w2_2 = L::load(cpu, load(&a[161]));
+    let w2_2 = L::load(cpu, load(&a[209]));
     let n151 = L::c(cpu, 0.8) * w2_2;
-    store(&a[384], n151.store());
-    let v2_2 = L::load(cpu, load(&a[336]));
+    store(&a[432], n151.store());
+    let v2_2 = L::load(cpu, load(&a[384]));
     let e2_2 = v2_2 - w2_2;
-    store(&a[385], e2_2.store());
+    store(&a[433], e2_2.store());
     let f2_5_t1 = w2_2 * L::c(cpu, 0.5) * v2_2;
-    store(&a[386], f2_5_t1.store());
+    store(&a[434], f2_5_t1.store());
 }
 /// Task 24 `w_2+e_2`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
@@ -543,16 +544,16 @@ fn task_24_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdr1 = L::load(cpu, load(&a[96]));
-    let X2_01 = L::load(cpu, load(&a[320]));
+    let qdr1 = L::load(cpu, load(&a[144]));
+    let X2_01 = L::load(cpu, load(&a[368]));
     let w2_3 = qdr1 * X2_01;
-    let n151 = L::load(cpu, load(&a[384]));
-    let X2_00 = L::load(cpu, load(&a[321]));
+    let n151 = L::load(cpu, load(&a[432]));
+    let X2_00 = L::load(cpu, load(&a[369]));
     let w2_4 = qdr1.madd(X2_00, n151);
-    store(&a[400], w2_4.store());
-    let v2_3 = L::load(cpu, load(&a[352]));
+    store(&a[448], w2_4.store());
+    let v2_3 = L::load(cpu, load(&a[400]));
     let e2_3 = v2_3 - w2_3;
-    store(&a[401], e2_3.store());
+    store(&a[449], e2_3.store());
 }
 /// Task 25 `wd_2.1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
@@ -569,12 +570,12 @@ fn task_25_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qddr1 = L::load(cpu, load(&a[112]));
-    let qddr2 = L::load(cpu, load(&a[144]));
+    let qddr1 = L::load(cpu, load(&a[160]));
+    let qddr2 = L::load(cpu, load(&a[192]));
     let wd2_2 = qddr1 + qddr2;
-    store(&a[416], wd2_2.store());
+    store(&a[464], wd2_2.store());
     let n161 = L::c(cpu, 0.8) * wd2_2;
-    store(&a[417], n161.store());
+    store(&a[465], n161.store());
 }
 /// Task 26 `wd_2.2`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
@@ -591,12 +592,12 @@ fn task_26_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd2_t1 = L::load(cpu, load(&a[193]));
-    let X2_00 = L::load(cpu, load(&a[321]));
-    let X2_01 = L::load(cpu, load(&a[320]));
-    let wd1_4 = L::load(cpu, load(&a[208]));
+    let wd2_t1 = L::load(cpu, load(&a[241]));
+    let X2_00 = L::load(cpu, load(&a[369]));
+    let X2_01 = L::load(cpu, load(&a[368]));
+    let wd1_4 = L::load(cpu, load(&a[256]));
     let wd2_3 = wd1_4.madd(X2_01, X2_00 * wd2_t1);
-    store(&a[432], wd2_3.store());
+    store(&a[480], wd2_3.store());
 }
 /// Task 27 `wd_2.3`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
@@ -613,13 +614,13 @@ fn task_27_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd2_t1 = L::load(cpu, load(&a[193]));
-    let X2_01 = L::load(cpu, load(&a[320]));
-    let n161 = L::load(cpu, load(&a[417]));
-    let X2_00 = L::load(cpu, load(&a[321]));
-    let wd1_4 = L::load(cpu, load(&a[208]));
+    let wd2_t1 = L::load(cpu, load(&a[241]));
+    let X2_01 = L::load(cpu, load(&a[368]));
+    let n161 = L::load(cpu, load(&a[465]));
+    let X2_00 = L::load(cpu, load(&a[369]));
+    let wd1_4 = L::load(cpu, load(&a[256]));
     let wd2_4 = wd1_4.madd(X2_00, (-X2_01).madd(wd2_t1, n161));
-    store(&a[448], wd2_4.store());
+    store(&a[496], wd2_4.store());
 }
 /// Task 28 `e_2+adot_2^8`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
@@ -636,13 +637,13 @@ fn task_28_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_4 = L::load(cpu, load(&a[368]));
-    let w2_4 = L::load(cpu, load(&a[400]));
+    let v2_4 = L::load(cpu, load(&a[416]));
+    let w2_4 = L::load(cpu, load(&a[448]));
     let e2_4 = v2_4 - w2_4;
-    store(&a[464], e2_4.store());
-    let f2_5_t1 = L::load(cpu, load(&a[386]));
+    store(&a[512], e2_4.store());
+    let f2_5_t1 = L::load(cpu, load(&a[434]));
     let n216 = e2_4 * f2_5_t1;
-    store(&a[465], n216.store());
+    store(&a[513], n216.store());
 }
 /// Task 29 `f_2^1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
@@ -659,10 +660,10 @@ fn task_29_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w2_2 = L::load(cpu, load(&a[161]));
-    let v2_4 = L::load(cpu, load(&a[368]));
+    let w2_2 = L::load(cpu, load(&a[209]));
+    let v2_4 = L::load(cpu, load(&a[416]));
     let n180 = w2_2 * L::c(cpu, 0.5) * v2_4;
-    store(&a[480], n180.store());
+    store(&a[528], n180.store());
 }
 /// Task 30 `adot_2^3.1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
@@ -679,11 +680,11 @@ fn task_30_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p2_3 = L::load(cpu, load(&a[26]));
-    let e2_2 = L::load(cpu, load(&a[385]));
-    let wd2_2 = L::load(cpu, load(&a[416]));
+    let p2_3 = L::load(cpu, load(&a[52]));
+    let e2_2 = L::load(cpu, load(&a[433]));
+    let wd2_2 = L::load(cpu, load(&a[464]));
     let n188 = p2_3 * (wd2_2 * e2_2);
-    store(&a[496], n188.store());
+    store(&a[544], n188.store());
 }
 /// Task 31 `adot_2^3.2`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
@@ -700,9 +701,9 @@ fn task_31_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n188 = L::load(cpu, load(&a[496]));
+    let n188 = L::load(cpu, load(&a[544]));
     let adot2_3 = -n188;
-    store(&a[68], adot2_3.store());
+    store(&a[115], adot2_3.store());
 }
 /// Task 32 `f_2^7`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
@@ -719,10 +720,10 @@ fn task_32_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd2_4 = L::load(cpu, load(&a[448]));
-    let n185 = L::load(cpu, load(&a[353]));
+    let wd2_4 = L::load(cpu, load(&a[496]));
+    let n185 = L::load(cpu, load(&a[401]));
     let f2_7_2 = L::c(cpu, 2.0).madd(n185, wd2_4);
-    store(&a[512], f2_7_2.store());
+    store(&a[560], f2_7_2.store());
 }
 /// Task 33 `f_2^8..9`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
@@ -739,12 +740,12 @@ fn task_33_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n180 = L::load(cpu, load(&a[480]));
+    let n180 = L::load(cpu, load(&a[528]));
     let f2_8_t1 = L::c(cpu, 2.0) * n180;
-    store(&a[528], f2_8_t1.store());
-    let wd2_3 = L::load(cpu, load(&a[432]));
+    store(&a[576], f2_8_t1.store());
+    let wd2_3 = L::load(cpu, load(&a[480]));
     let f2_9_1 = wd2_3 - f2_8_t1;
-    store(&a[529], f2_9_1.store());
+    store(&a[577], f2_9_1.store());
 }
 /// Task 34 `adot_2^7,10`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
@@ -761,13 +762,13 @@ fn task_34_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let e2_3 = L::load(cpu, load(&a[401]));
-    let f2_5_t1 = L::load(cpu, load(&a[386]));
+    let e2_3 = L::load(cpu, load(&a[449]));
+    let f2_5_t1 = L::load(cpu, load(&a[434]));
     let n198 = e2_3 * f2_5_t1;
-    store(&a[544], n198.store());
-    let f2_9_1 = L::load(cpu, load(&a[529]));
+    store(&a[592], n198.store());
+    let f2_9_1 = L::load(cpu, load(&a[577]));
     let n238 = e2_3 * f2_9_1;
-    store(&a[545], n238.store());
+    store(&a[593], n238.store());
 }
 /// Task 35 `f_2^8`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
@@ -784,10 +785,10 @@ fn task_35_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f2_8_t1 = L::load(cpu, load(&a[528]));
-    let wd2_3 = L::load(cpu, load(&a[432]));
+    let f2_8_t1 = L::load(cpu, load(&a[576]));
+    let wd2_3 = L::load(cpu, load(&a[480]));
     let f2_8_2 = f2_8_t1 - wd2_3;
-    store(&a[560], f2_8_2.store());
+    store(&a[608], f2_8_2.store());
 }
 /// Task 36 `adot_2^7..8`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
@@ -804,13 +805,13 @@ fn task_36_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let e2_2 = L::load(cpu, load(&a[385]));
-    let f2_7_2 = L::load(cpu, load(&a[512]));
+    let e2_2 = L::load(cpu, load(&a[433]));
+    let f2_7_2 = L::load(cpu, load(&a[560]));
     let n197 = e2_2 * f2_7_2;
-    store(&a[576], n197.store());
-    let f2_8_2 = L::load(cpu, load(&a[560]));
+    store(&a[624], n197.store());
+    let f2_8_2 = L::load(cpu, load(&a[608]));
     let n212 = e2_2 * f2_8_2;
-    store(&a[577], n212.store());
+    store(&a[625], n212.store());
 }
 /// Task 37 `adot_2^7.1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
@@ -827,10 +828,10 @@ fn task_37_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n197 = L::load(cpu, load(&a[576]));
-    let n198 = L::load(cpu, load(&a[544]));
+    let n197 = L::load(cpu, load(&a[624]));
+    let n198 = L::load(cpu, load(&a[592]));
     let n201 = (-L::c(cpu, 2.0)).madd(n198, n197);
-    store(&a[592], n201.store());
+    store(&a[640], n201.store());
 }
 /// Task 38 `adot_2^7.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
@@ -847,11 +848,11 @@ fn task_38_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_38_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n201 = L::load(cpu, load(&a[592]));
-    let e2_4 = L::load(cpu, load(&a[464]));
-    let wd2_2 = L::load(cpu, load(&a[416]));
+    let n201 = L::load(cpu, load(&a[640]));
+    let e2_4 = L::load(cpu, load(&a[512]));
+    let wd2_2 = L::load(cpu, load(&a[464]));
     let n203 = wd2_2.madd(e2_4, n201);
-    store(&a[608], n203.store());
+    store(&a[656], n203.store());
 }
 /// Task 39 `adot_2^7.3`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
@@ -868,10 +869,10 @@ fn task_39_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_39_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n203 = L::load(cpu, load(&a[608]));
-    let p2_7 = L::load(cpu, load(&a[30]));
+    let n203 = L::load(cpu, load(&a[656]));
+    let p2_7 = L::load(cpu, load(&a[56]));
     let adot2_7 = -(p2_7 * n203);
-    store(&a[72], adot2_7.store());
+    store(&a[119], adot2_7.store());
 }
 /// Task 40 `adot_2^8.1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
@@ -888,11 +889,11 @@ fn task_40_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_40_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n212 = L::load(cpu, load(&a[577]));
-    let e2_3 = L::load(cpu, load(&a[401]));
-    let wd2_2 = L::load(cpu, load(&a[416]));
+    let n212 = L::load(cpu, load(&a[625]));
+    let e2_3 = L::load(cpu, load(&a[449]));
+    let wd2_2 = L::load(cpu, load(&a[464]));
     let n215 = (-wd2_2).madd(e2_3, n212);
-    store(&a[624], n215.store());
+    store(&a[672], n215.store());
 }
 /// Task 41 `adot_2^8.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
@@ -909,10 +910,10 @@ fn task_41_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_41_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n215 = L::load(cpu, load(&a[624]));
-    let n216 = L::load(cpu, load(&a[465]));
+    let n215 = L::load(cpu, load(&a[672]));
+    let n216 = L::load(cpu, load(&a[513]));
     let n219 = (-L::c(cpu, 2.0)).madd(n216, n215);
-    store(&a[640], n219.store());
+    store(&a[688], n219.store());
 }
 /// Task 42 `adot_2^8.3`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
@@ -929,10 +930,10 @@ fn task_42_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_42_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n219 = L::load(cpu, load(&a[640]));
-    let p2_8 = L::load(cpu, load(&a[31]));
+    let n219 = L::load(cpu, load(&a[688]));
+    let p2_8 = L::load(cpu, load(&a[57]));
     let adot2_8 = -(p2_8 * n219);
-    store(&a[73], adot2_8.store());
+    store(&a[120], adot2_8.store());
 }
 /// Task 43 `adot_2^10.1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
@@ -949,11 +950,11 @@ fn task_43_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_43_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n238 = L::load(cpu, load(&a[545]));
-    let f2_7_2 = L::load(cpu, load(&a[512]));
-    let e2_4 = L::load(cpu, load(&a[464]));
+    let n238 = L::load(cpu, load(&a[593]));
+    let f2_7_2 = L::load(cpu, load(&a[560]));
+    let e2_4 = L::load(cpu, load(&a[512]));
     let n240 = e2_4.madd(f2_7_2, n238);
-    store(&a[656], n240.store());
+    store(&a[704], n240.store());
 }
 /// Task 44 `adot_2^10.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
@@ -970,10 +971,10 @@ fn task_44_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_44_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n240 = L::load(cpu, load(&a[656]));
-    let p2_10 = L::load(cpu, load(&a[33]));
+    let n240 = L::load(cpu, load(&a[704]));
+    let p2_10 = L::load(cpu, load(&a[59]));
     let adot2_10 = -(p2_10 * n240);
-    store(&a[75], adot2_10.store());
+    store(&a[122], adot2_10.store());
 }
 /// Task 45 `F_2.1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
@@ -990,13 +991,13 @@ fn task_45_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_45_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let a2_3 = L::load(cpu, load(&a[46]));
-    let wd2_2 = L::load(cpu, load(&a[416]));
+    let a2_3 = L::load(cpu, load(&a[82]));
+    let wd2_2 = L::load(cpu, load(&a[464]));
     let n243 = a2_3 * wd2_2;
-    store(&a[672], n243.store());
-    let a2_7 = L::load(cpu, load(&a[50]));
+    store(&a[720], n243.store());
+    let a2_7 = L::load(cpu, load(&a[86]));
     let n256 = a2_7 * wd2_2;
-    store(&a[673], n256.store());
+    store(&a[721], n256.store());
 }
 /// Task 46 `F_2.3`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
@@ -1013,11 +1014,11 @@ fn task_46_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_46_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n243 = L::load(cpu, load(&a[672]));
-    let f2_7_2 = L::load(cpu, load(&a[512]));
-    let a2_7 = L::load(cpu, load(&a[50]));
+    let n243 = L::load(cpu, load(&a[720]));
+    let f2_7_2 = L::load(cpu, load(&a[560]));
+    let a2_7 = L::load(cpu, load(&a[86]));
     let n257 = a2_7.madd(f2_7_2, n243);
-    store(&a[688], n257.store());
+    store(&a[736], n257.store());
 }
 /// Task 47 `F_2.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
@@ -1034,13 +1035,13 @@ fn task_47_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_47_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let a2_7 = L::load(cpu, load(&a[50]));
-    let f2_5_t1 = L::load(cpu, load(&a[386]));
+    let a2_7 = L::load(cpu, load(&a[86]));
+    let f2_5_t1 = L::load(cpu, load(&a[434]));
     let n254 = a2_7 * f2_5_t1;
-    store(&a[704], n254.store());
-    let a2_8 = L::load(cpu, load(&a[51]));
+    store(&a[752], n254.store());
+    let a2_8 = L::load(cpu, load(&a[87]));
     let n261 = a2_8 * f2_5_t1;
-    store(&a[705], n261.store());
+    store(&a[753], n261.store());
 }
 /// Task 48 `F_2.5`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
@@ -1057,11 +1058,11 @@ fn task_48_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_48_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n257 = L::load(cpu, load(&a[688]));
-    let f2_8_2 = L::load(cpu, load(&a[560]));
-    let a2_8 = L::load(cpu, load(&a[51]));
+    let n257 = L::load(cpu, load(&a[736]));
+    let f2_8_2 = L::load(cpu, load(&a[608]));
+    let a2_8 = L::load(cpu, load(&a[87]));
     let F2_2 = a2_8.madd(f2_8_2, n257);
-    store(&a[720], F2_2.store());
+    store(&a[768], F2_2.store());
 }
 /// Task 49 `F_2.4`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
@@ -1078,10 +1079,10 @@ fn task_49_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_49_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let a2_8 = L::load(cpu, load(&a[51]));
-    let wd2_2 = L::load(cpu, load(&a[416]));
+    let a2_8 = L::load(cpu, load(&a[87]));
+    let wd2_2 = L::load(cpu, load(&a[464]));
     let n259 = a2_8 * wd2_2;
-    store(&a[736], n259.store());
+    store(&a[784], n259.store());
 }
 /// Task 50 `F_2.6`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
@@ -1098,10 +1099,10 @@ fn task_50_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_50_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n259 = L::load(cpu, load(&a[736]));
-    let n254 = L::load(cpu, load(&a[704]));
+    let n259 = L::load(cpu, load(&a[784]));
+    let n254 = L::load(cpu, load(&a[752]));
     let n265 = L::c(cpu, 2.0).madd(n254, n259);
-    store(&a[752], n265.store());
+    store(&a[800], n265.store());
 }
 /// Task 51 `F_2.7`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
@@ -1118,10 +1119,10 @@ fn task_51_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_51_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n256 = L::load(cpu, load(&a[673]));
-    let n261 = L::load(cpu, load(&a[705]));
+    let n256 = L::load(cpu, load(&a[721]));
+    let n261 = L::load(cpu, load(&a[753]));
     let n268 = (-L::c(cpu, 2.0)).madd(n261, n256);
-    store(&a[768], n268.store());
+    store(&a[816], n268.store());
 }
 /// Task 52 `F_2+tau_2`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
@@ -1138,13 +1139,13 @@ fn task_52_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_52_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f2_9_1 = L::load(cpu, load(&a[529]));
-    let a2_10 = L::load(cpu, load(&a[53]));
-    let n265 = L::load(cpu, load(&a[752]));
+    let f2_9_1 = L::load(cpu, load(&a[577]));
+    let a2_10 = L::load(cpu, load(&a[89]));
+    let n265 = L::load(cpu, load(&a[800]));
     let F2_3 = a2_10.madd(f2_9_1, -n265);
-    let X2_01 = L::load(cpu, load(&a[320]));
+    let X2_01 = L::load(cpu, load(&a[368]));
     let n291 = X2_01 * F2_3;
-    store(&a[784], n291.store());
+    store(&a[832], n291.store());
 }
 /// Task 53 `F_2.8`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
@@ -1161,11 +1162,11 @@ fn task_53_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_53_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n268 = L::load(cpu, load(&a[768]));
-    let f2_7_2 = L::load(cpu, load(&a[512]));
-    let a2_10 = L::load(cpu, load(&a[53]));
+    let n268 = L::load(cpu, load(&a[816]));
+    let f2_7_2 = L::load(cpu, load(&a[560]));
+    let a2_10 = L::load(cpu, load(&a[89]));
     let F2_4 = a2_10.madd(f2_7_2, n268);
-    store(&a[800], F2_4.store());
+    store(&a[848], F2_4.store());
 }
 /// Task 54 `tau_2.1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
@@ -1182,11 +1183,11 @@ fn task_54_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_54_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n291 = L::load(cpu, load(&a[784]));
-    let F2_4 = L::load(cpu, load(&a[800]));
-    let X2_00 = L::load(cpu, load(&a[321]));
+    let n291 = L::load(cpu, load(&a[832]));
+    let F2_4 = L::load(cpu, load(&a[848]));
+    let X2_00 = L::load(cpu, load(&a[369]));
     let n293 = X2_00.madd(F2_4, n291);
-    store(&a[816], n293.store());
+    store(&a[864], n293.store());
 }
 /// Task 55 `F_1.1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
@@ -1203,13 +1204,13 @@ fn task_55_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_55_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let a1_3 = L::load(cpu, load(&a[36]));
-    let qddr1 = L::load(cpu, load(&a[112]));
+    let a1_3 = L::load(cpu, load(&a[66]));
+    let qddr1 = L::load(cpu, load(&a[160]));
     let n296 = a1_3 * qddr1;
-    store(&a[832], n296.store());
-    let a1_7 = L::load(cpu, load(&a[40]));
+    store(&a[880], n296.store());
+    let a1_7 = L::load(cpu, load(&a[70]));
     let n306 = a1_7 * qddr1;
-    store(&a[833], n306.store());
+    store(&a[881], n306.store());
 }
 /// Task 56 `F_1.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
@@ -1226,11 +1227,11 @@ fn task_56_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_56_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n296 = L::load(cpu, load(&a[832]));
-    let wd1_4 = L::load(cpu, load(&a[208]));
-    let a1_7 = L::load(cpu, load(&a[40]));
+    let n296 = L::load(cpu, load(&a[880]));
+    let wd1_4 = L::load(cpu, load(&a[256]));
+    let a1_7 = L::load(cpu, load(&a[70]));
     let n307 = a1_7.madd(wd1_4, n296);
-    store(&a[848], n307.store());
+    store(&a[896], n307.store());
 }
 /// Task 57 `F_1.3`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
@@ -1247,11 +1248,11 @@ fn task_57_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_57_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n307 = L::load(cpu, load(&a[848]));
-    let f1_8_t1 = L::load(cpu, load(&a[288]));
-    let a1_8 = L::load(cpu, load(&a[41]));
+    let n307 = L::load(cpu, load(&a[896]));
+    let f1_8_t1 = L::load(cpu, load(&a[336]));
+    let a1_8 = L::load(cpu, load(&a[71]));
     let n312 = (-a1_8).madd(f1_8_t1, n307);
-    store(&a[864], n312.store());
+    store(&a[912], n312.store());
 }
 /// Task 58 `tau_2+F_1`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
@@ -1268,13 +1269,13 @@ fn task_58_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_58_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F2_2 = L::load(cpu, load(&a[720]));
-    let F2_4 = L::load(cpu, load(&a[800]));
+    let F2_2 = L::load(cpu, load(&a[768]));
+    let F2_4 = L::load(cpu, load(&a[848]));
     let tau2_t1 = L::c(cpu, 0.8).madd(F2_4, F2_2);
-    store(&a[880], tau2_t1.store());
-    let n312 = L::load(cpu, load(&a[864]));
+    store(&a[928], tau2_t1.store());
+    let n312 = L::load(cpu, load(&a[912]));
     let F1_2 = tau2_t1 + n312;
-    store(&a[881], F1_2.store());
+    store(&a[929], F1_2.store());
 }
 /// Task 59 `tau_2.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
@@ -1291,11 +1292,11 @@ fn task_59_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_59_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let tau2_t1 = L::load(cpu, load(&a[880]));
-    let s2 = L::load(cpu, load(&a[160]));
-    let kd2 = L::load(cpu, load(&a[13]));
+    let tau2_t1 = L::load(cpu, load(&a[928]));
+    let s2 = L::load(cpu, load(&a[208]));
+    let kd2 = L::load(cpu, load(&a[49]));
     let tau2 = (-kd2).madd(s2, tau2_t1);
-    store(&a[55], tau2.store());
+    store(&a[112], tau2.store());
 }
 /// Task 60 `F_1.4`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
@@ -1312,11 +1313,11 @@ fn task_60_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_60_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n306 = L::load(cpu, load(&a[833]));
-    let f1_6_0 = L::load(cpu, load(&a[272]));
-    let a1_8 = L::load(cpu, load(&a[41]));
+    let n306 = L::load(cpu, load(&a[881]));
+    let f1_6_0 = L::load(cpu, load(&a[320]));
+    let a1_8 = L::load(cpu, load(&a[71]));
     let n314 = a1_8.madd(f1_6_0, n306);
-    store(&a[896], n314.store());
+    store(&a[944], n314.store());
 }
 /// Task 61 `F_1.5`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
@@ -1333,11 +1334,11 @@ fn task_61_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_61_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n314 = L::load(cpu, load(&a[896]));
-    let wd1_4 = L::load(cpu, load(&a[208]));
-    let a1_10 = L::load(cpu, load(&a[43]));
+    let n314 = L::load(cpu, load(&a[944]));
+    let wd1_4 = L::load(cpu, load(&a[256]));
+    let a1_10 = L::load(cpu, load(&a[73]));
     let n323 = a1_10.madd(wd1_4, n314);
-    store(&a[912], n323.store());
+    store(&a[960], n323.store());
 }
 /// Task 62 `F_1.6`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
@@ -1354,10 +1355,10 @@ fn task_62_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_62_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n293 = L::load(cpu, load(&a[816]));
-    let n323 = L::load(cpu, load(&a[912]));
+    let n293 = L::load(cpu, load(&a[864]));
+    let n323 = L::load(cpu, load(&a[960]));
     let F1_4 = n293 + n323;
-    store(&a[928], F1_4.store());
+    store(&a[976], F1_4.store());
 }
 /// Task 63 `tau_1.1`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
@@ -1374,10 +1375,10 @@ fn task_63_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_63_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F1_2 = L::load(cpu, load(&a[881]));
-    let F1_4 = L::load(cpu, load(&a[928]));
+    let F1_2 = L::load(cpu, load(&a[929]));
+    let F1_4 = L::load(cpu, load(&a[976]));
     let n336 = F1_2 + F1_4;
-    store(&a[944], n336.store());
+    store(&a[992], n336.store());
 }
 /// Task 64 `tau_1.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
@@ -1394,11 +1395,11 @@ fn task_64_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_64_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n336 = L::load(cpu, load(&a[944]));
-    let s1 = L::load(cpu, load(&a[97]));
-    let kd1 = L::load(cpu, load(&a[12]));
+    let n336 = L::load(cpu, load(&a[992]));
+    let s1 = L::load(cpu, load(&a[145]));
+    let kd1 = L::load(cpu, load(&a[33]));
     let tau1 = (-kd1).madd(s1, n336);
-    store(&a[54], tau1.store());
+    store(&a[96], tau1.store());
 }
 /// The task graph: tasks in a topological order with cost estimates and the scalars
 /// each edge carries.
@@ -1409,6 +1410,30 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     op_critical_path: 35,
     dof: 2,
     arena_len: ARENA_LEN,
+    io: &[
+        IoRun::new(0, 0, 1),
+        IoRun::new(1, 16, 1),
+        IoRun::new(2, 1, 1),
+        IoRun::new(3, 17, 1),
+        IoRun::new(4, 2, 1),
+        IoRun::new(5, 18, 1),
+        IoRun::new(6, 3, 1),
+        IoRun::new(7, 19, 1),
+        IoRun::new(8, 4, 1),
+        IoRun::new(9, 20, 1),
+        IoRun::new(10, 32, 1),
+        IoRun::new(11, 48, 1),
+        IoRun::new(12, 33, 1),
+        IoRun::new(13, 49, 1),
+        IoRun::new(14, 34, 10),
+        IoRun::new(24, 50, 10),
+        IoRun::new(34, 64, 10),
+        IoRun::new(44, 80, 10),
+        IoRun::new(54, 96, 1),
+        IoRun::new(55, 112, 1),
+        IoRun::new(56, 97, 10),
+        IoRun::new(66, 113, 10),
+    ],
     tasks: &[
         TaskSpec {
             name: "qdr_1",
@@ -1867,17 +1892,17 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
     ],
     constant_outputs: &[
-        (56, 0.0),
-        (57, 0.0),
-        (59, 0.0),
-        (60, 0.0),
-        (61, 0.0),
-        (64, 0.0),
-        (66, 0.0),
-        (67, 0.0),
-        (69, 0.0),
-        (70, 0.0),
-        (71, 0.0),
-        (74, 0.0),
+        (97, 0.0),
+        (98, 0.0),
+        (100, 0.0),
+        (101, 0.0),
+        (102, 0.0),
+        (105, 0.0),
+        (113, 0.0),
+        (114, 0.0),
+        (116, 0.0),
+        (117, 0.0),
+        (118, 0.0),
+        (121, 0.0),
     ],
 };

@@ -3,9 +3,10 @@
 
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::lane::Lane;
-use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, Update, load, store};
-/// Slots of the arena: inputs, outputs, then values handed between tasks.
-pub const ARENA_LEN: usize = 160;
+use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, Update, load, store};
+/// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
+/// handed between tasks.
+pub const ARENA_LEN: usize = 208;
 /// Task 0 `up_1`: 42 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
@@ -21,33 +22,33 @@ fn task_0_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let lambda1 = L::load(cpu, load(&a[10]));
-    let q_d1 = L::load(cpu, load(&a[4]));
+    let lambda1 = L::load(cpu, load(&a[32]));
+    let q_d1 = L::load(cpu, load(&a[2]));
     let q1 = L::load(cpu, load(&a[0]));
     let qdr1_t1 = lambda1 * (q1 - q_d1);
-    store(&a[80], qdr1_t1.store());
-    let qd_d1 = L::load(cpu, load(&a[6]));
+    store(&a[128], qdr1_t1.store());
+    let qd_d1 = L::load(cpu, load(&a[3]));
     let qdr1 = qd_d1 - qdr1_t1;
-    store(&a[81], qdr1.store());
-    let qdd_d1 = L::load(cpu, load(&a[8]));
-    let qd1 = L::load(cpu, load(&a[2]));
+    store(&a[129], qdr1.store());
+    let qdd_d1 = L::load(cpu, load(&a[4]));
+    let qd1 = L::load(cpu, load(&a[1]));
     let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
-    store(&a[82], qddr1.store());
+    store(&a[130], qddr1.store());
     let s1 = qd1 - qdr1;
-    store(&a[83], s1.store());
+    store(&a[131], s1.store());
     let sincos_q1 = q1.sin_cos();
     let X1_01 = sincos_q1.0;
     let X1_00 = sincos_q1.1;
     let wd1_3 = L::c(cpu, 9.81) * X1_01;
-    store(&a[84], wd1_3.store());
+    store(&a[132], wd1_3.store());
     let wd1_4 = L::c(cpu, 9.81).madd(X1_00, qddr1);
-    store(&a[85], wd1_4.store());
-    let q2 = L::load(cpu, load(&a[1]));
+    store(&a[133], wd1_4.store());
+    let q2 = L::load(cpu, load(&a[16]));
     let sincos_q2 = q2.sin_cos();
     let X2_01 = sincos_q2.0;
-    store(&a[86], X2_01.store());
+    store(&a[134], X2_01.store());
     let X2_00 = sincos_q2.1;
-    store(&a[87], X2_00.store());
+    store(&a[135], X2_00.store());
 }
 /// Task 1 `up_2`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
@@ -64,46 +65,46 @@ fn task_1_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d2 = L::load(cpu, load(&a[7]));
-    let q_d2 = L::load(cpu, load(&a[5]));
-    let q2 = L::load(cpu, load(&a[1]));
-    let lambda2 = L::load(cpu, load(&a[11]));
+    let qd_d2 = L::load(cpu, load(&a[19]));
+    let q_d2 = L::load(cpu, load(&a[18]));
+    let q2 = L::load(cpu, load(&a[16]));
+    let lambda2 = L::load(cpu, load(&a[48]));
     let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
-    let qdd_d2 = L::load(cpu, load(&a[9]));
-    let qd2 = L::load(cpu, load(&a[3]));
+    let qdd_d2 = L::load(cpu, load(&a[20]));
+    let qd2 = L::load(cpu, load(&a[17]));
     let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
     let s2 = qd2 - qdr2;
-    store(&a[96], s2.store());
-    let qd1 = L::load(cpu, load(&a[2]));
+    store(&a[144], s2.store());
+    let qd1 = L::load(cpu, load(&a[1]));
     let v2_2 = qd1 + qd2;
-    store(&a[97], v2_2.store());
-    let X2_01 = L::load(cpu, load(&a[86]));
+    store(&a[145], v2_2.store());
+    let X2_01 = L::load(cpu, load(&a[134]));
     let v2_3 = qd1 * X2_01;
-    store(&a[98], v2_3.store());
-    let X2_00 = L::load(cpu, load(&a[87]));
+    store(&a[146], v2_3.store());
+    let X2_00 = L::load(cpu, load(&a[135]));
     let v2_4 = qd1.madd(X2_00, L::c(cpu, 0.8) * v2_2);
-    store(&a[99], v2_4.store());
-    let qdr1 = L::load(cpu, load(&a[81]));
+    store(&a[147], v2_4.store());
+    let qdr1 = L::load(cpu, load(&a[129]));
     let w2_2 = qdr1 + qdr2;
-    store(&a[100], w2_2.store());
+    store(&a[148], w2_2.store());
     let w2_3 = qdr1 * X2_01;
     let w2_4 = qdr1.madd(X2_00, L::c(cpu, 0.8) * w2_2);
-    let qddr1 = L::load(cpu, load(&a[82]));
+    let qddr1 = L::load(cpu, load(&a[130]));
     let wd2_2 = qddr1 + qddr2;
-    store(&a[101], wd2_2.store());
-    let wd1_3 = L::load(cpu, load(&a[84]));
+    store(&a[149], wd2_2.store());
+    let wd1_3 = L::load(cpu, load(&a[132]));
     let wd2_t1 = qd1.madd(qdr2, wd1_3);
-    let wd1_4 = L::load(cpu, load(&a[85]));
+    let wd1_4 = L::load(cpu, load(&a[133]));
     let wd2_3 = wd1_4.madd(X2_01, X2_00 * wd2_t1);
-    store(&a[102], wd2_3.store());
+    store(&a[150], wd2_3.store());
     let wd2_4 = wd1_4.madd(X2_00, (-X2_01).madd(wd2_t1, L::c(cpu, 0.8) * wd2_2));
-    store(&a[103], wd2_4.store());
+    store(&a[151], wd2_4.store());
     let e2_2 = v2_2 - w2_2;
-    store(&a[104], e2_2.store());
+    store(&a[152], e2_2.store());
     let e2_3 = v2_3 - w2_3;
-    store(&a[105], e2_3.store());
+    store(&a[153], e2_3.store());
     let e2_4 = v2_4 - w2_4;
-    store(&a[106], e2_4.store());
+    store(&a[154], e2_4.store());
 }
 /// Task 2 `cols_1`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_2(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
@@ -124,37 +125,37 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let qd1 = L::load(cpu, load(&a[2]));
+    let qd1 = L::load(cpu, load(&a[1]));
     let f1_1_t1 = L::c(cpu, 0.5) * qd1;
-    let qdr1 = L::load(cpu, load(&a[81]));
+    let qdr1 = L::load(cpu, load(&a[129]));
     let f1_1_t2 = qdr1 * f1_1_t1;
-    let qd_d1 = L::load(cpu, load(&a[6]));
-    let qdr1_t1 = L::load(cpu, load(&a[80]));
+    let qd_d1 = L::load(cpu, load(&a[3]));
+    let qdr1_t1 = L::load(cpu, load(&a[128]));
     let f1_1_t3 = f1_1_t1 * (qdr1_t1 - qd_d1);
-    let qddr1 = L::load(cpu, load(&a[82]));
-    let s1 = L::load(cpu, load(&a[83]));
+    let qddr1 = L::load(cpu, load(&a[130]));
+    let s1 = L::load(cpu, load(&a[131]));
     let adot1_3_t1 = qddr1 * s1;
-    let p1_3 = L::load(cpu, load(&a[16]));
+    let p1_3 = L::load(cpu, load(&a[36]));
     let adot1_3 = -(p1_3 * adot1_3_t1);
-    store(&a[58], adot1_3.store());
+    store(&a[99], adot1_3.store());
     let f1_6_0 = f1_1_t3 - f1_1_t2;
-    let wd1_4 = L::load(cpu, load(&a[85]));
+    let wd1_4 = L::load(cpu, load(&a[133]));
     let adot1_7_t1 = s1 * wd1_4;
-    let p1_7 = L::load(cpu, load(&a[20]));
+    let p1_7 = L::load(cpu, load(&a[40]));
     let adot1_7 = -(p1_7 * (adot1_3_t1 + adot1_7_t1));
-    store(&a[62], adot1_7.store());
-    let wd1_3 = L::load(cpu, load(&a[84]));
+    store(&a[103], adot1_7.store());
+    let wd1_3 = L::load(cpu, load(&a[132]));
     let f1_8_t1 = wd1_3 + (L::c(cpu, 3.0).madd(f1_1_t3, f1_1_t2));
-    let p1_8 = L::load(cpu, load(&a[21]));
+    let p1_8 = L::load(cpu, load(&a[41]));
     let adot1_8 = -(p1_8 * ((-s1).madd(f1_8_t1, s1 * f1_6_0)));
-    store(&a[63], adot1_8.store());
-    let p1_10 = L::load(cpu, load(&a[23]));
+    store(&a[104], adot1_8.store());
+    let p1_10 = L::load(cpu, load(&a[43]));
     let adot1_10 = -(p1_10 * adot1_7_t1);
-    store(&a[65], adot1_10.store());
+    store(&a[106], adot1_10.store());
     if let Some(u) = update {
         u.update(
             a,
-            2,
+            64,
             0,
             [
                 0.0,
@@ -170,14 +171,14 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a1_7 = L::load(cpu, load(&a[40]));
-    let a1_3 = L::load(cpu, load(&a[36]));
-    let a1_8 = L::load(cpu, load(&a[41]));
+    let a1_7 = L::load(cpu, load(&a[70]));
+    let a1_3 = L::load(cpu, load(&a[66]));
+    let a1_8 = L::load(cpu, load(&a[71]));
     let n312 = (-a1_8).madd(f1_8_t1, a1_7.madd(wd1_4, a1_3 * qddr1));
-    store(&a[112], n312.store());
-    let a1_10 = L::load(cpu, load(&a[43]));
+    store(&a[160], n312.store());
+    let a1_10 = L::load(cpu, load(&a[73]));
     let n323 = a1_10.madd(wd1_4, a1_8.madd(f1_6_0, a1_7 * qddr1));
-    store(&a[113], n323.store());
+    store(&a[161], n323.store());
 }
 /// Task 3 `cols_2`: 52 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 2's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_3(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
@@ -198,39 +199,39 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let e2_2 = L::load(cpu, load(&a[104]));
-    let wd2_2 = L::load(cpu, load(&a[101]));
-    let p2_3 = L::load(cpu, load(&a[26]));
+    let e2_2 = L::load(cpu, load(&a[152]));
+    let wd2_2 = L::load(cpu, load(&a[149]));
+    let p2_3 = L::load(cpu, load(&a[52]));
     let adot2_3 = -(p2_3 * (wd2_2 * e2_2));
-    store(&a[68], adot2_3.store());
-    let w2_2 = L::load(cpu, load(&a[100]));
-    let v2_2 = L::load(cpu, load(&a[97]));
+    store(&a[115], adot2_3.store());
+    let w2_2 = L::load(cpu, load(&a[148]));
+    let v2_2 = L::load(cpu, load(&a[145]));
     let f2_5_t1 = w2_2 * L::c(cpu, 0.5) * v2_2;
-    let wd2_4 = L::load(cpu, load(&a[103]));
-    let v2_3 = L::load(cpu, load(&a[98]));
+    let wd2_4 = L::load(cpu, load(&a[151]));
+    let v2_3 = L::load(cpu, load(&a[146]));
     let f2_7_2 = L::c(cpu, 2.0).madd(w2_2 * L::c(cpu, 0.5) * v2_3, wd2_4);
-    let e2_4 = L::load(cpu, load(&a[106]));
-    let e2_3 = L::load(cpu, load(&a[105]));
-    let p2_7 = L::load(cpu, load(&a[30]));
+    let e2_4 = L::load(cpu, load(&a[154]));
+    let e2_3 = L::load(cpu, load(&a[153]));
+    let p2_7 = L::load(cpu, load(&a[56]));
     let adot2_7 = -(p2_7
         * (wd2_2.madd(e2_4, (-L::c(cpu, 2.0)).madd(e2_3 * f2_5_t1, e2_2 * f2_7_2))));
-    store(&a[72], adot2_7.store());
-    let v2_4 = L::load(cpu, load(&a[99]));
+    store(&a[119], adot2_7.store());
+    let v2_4 = L::load(cpu, load(&a[147]));
     let f2_8_t1 = L::c(cpu, 2.0) * (w2_2 * L::c(cpu, 0.5) * v2_4);
-    let wd2_3 = L::load(cpu, load(&a[102]));
+    let wd2_3 = L::load(cpu, load(&a[150]));
     let f2_8_2 = f2_8_t1 - wd2_3;
-    let p2_8 = L::load(cpu, load(&a[31]));
+    let p2_8 = L::load(cpu, load(&a[57]));
     let adot2_8 = -(p2_8
         * ((-L::c(cpu, 2.0)).madd(e2_4 * f2_5_t1, (-wd2_2).madd(e2_3, e2_2 * f2_8_2))));
-    store(&a[73], adot2_8.store());
+    store(&a[120], adot2_8.store());
     let f2_9_1 = wd2_3 - f2_8_t1;
-    let p2_10 = L::load(cpu, load(&a[33]));
+    let p2_10 = L::load(cpu, load(&a[59]));
     let adot2_10 = -(p2_10 * (e2_4.madd(f2_7_2, e2_3 * f2_9_1)));
-    store(&a[75], adot2_10.store());
+    store(&a[122], adot2_10.store());
     if let Some(u) = update {
         u.update(
             a,
-            2,
+            80,
             1,
             [
                 0.0,
@@ -246,16 +247,16 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a2_7 = L::load(cpu, load(&a[50]));
-    let a2_3 = L::load(cpu, load(&a[46]));
-    let a2_8 = L::load(cpu, load(&a[51]));
+    let a2_7 = L::load(cpu, load(&a[86]));
+    let a2_3 = L::load(cpu, load(&a[82]));
+    let a2_8 = L::load(cpu, load(&a[87]));
     let F2_2 = a2_8.madd(f2_8_2, a2_7.madd(f2_7_2, a2_3 * wd2_2));
-    store(&a[128], F2_2.store());
-    let a2_10 = L::load(cpu, load(&a[53]));
+    store(&a[176], F2_2.store());
+    let a2_10 = L::load(cpu, load(&a[89]));
     let F2_3 = a2_10.madd(f2_9_1, -(L::c(cpu, 2.0).madd(a2_7 * f2_5_t1, a2_8 * wd2_2)));
-    store(&a[129], F2_3.store());
+    store(&a[177], F2_3.store());
     let F2_4 = a2_10.madd(f2_7_2, (-L::c(cpu, 2.0)).madd(a2_8 * f2_5_t1, a2_7 * wd2_2));
-    store(&a[130], F2_4.store());
+    store(&a[178], F2_4.store());
 }
 /// Task 4 `down_2`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
@@ -272,14 +273,14 @@ fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F2_2 = L::load(cpu, load(&a[128]));
-    let F2_4 = L::load(cpu, load(&a[130]));
+    let F2_2 = L::load(cpu, load(&a[176]));
+    let F2_4 = L::load(cpu, load(&a[178]));
     let tau2_t1 = L::c(cpu, 0.8).madd(F2_4, F2_2);
-    store(&a[144], tau2_t1.store());
-    let s2 = L::load(cpu, load(&a[96]));
-    let kd2 = L::load(cpu, load(&a[13]));
+    store(&a[192], tau2_t1.store());
+    let s2 = L::load(cpu, load(&a[144]));
+    let kd2 = L::load(cpu, load(&a[49]));
     let tau2 = (-kd2).madd(s2, tau2_t1);
-    store(&a[55], tau2.store());
+    store(&a[112], tau2.store());
 }
 /// Task 5 `down_1`: 8 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
@@ -296,19 +297,19 @@ fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let tau2_t1 = L::load(cpu, load(&a[144]));
-    let n312 = L::load(cpu, load(&a[112]));
+    let tau2_t1 = L::load(cpu, load(&a[192]));
+    let n312 = L::load(cpu, load(&a[160]));
     let F1_2 = tau2_t1 + n312;
-    let F2_4 = L::load(cpu, load(&a[130]));
-    let X2_00 = L::load(cpu, load(&a[87]));
-    let F2_3 = L::load(cpu, load(&a[129]));
-    let X2_01 = L::load(cpu, load(&a[86]));
-    let n323 = L::load(cpu, load(&a[113]));
+    let F2_4 = L::load(cpu, load(&a[178]));
+    let X2_00 = L::load(cpu, load(&a[135]));
+    let F2_3 = L::load(cpu, load(&a[177]));
+    let X2_01 = L::load(cpu, load(&a[134]));
+    let n323 = L::load(cpu, load(&a[161]));
     let F1_4 = X2_00.madd(F2_4, X2_01 * F2_3) + n323;
-    let s1 = L::load(cpu, load(&a[83]));
-    let kd1 = L::load(cpu, load(&a[12]));
+    let s1 = L::load(cpu, load(&a[131]));
+    let kd1 = L::load(cpu, load(&a[33]));
     let tau1 = (-kd1).madd(s1, F1_2 + F1_4);
-    store(&a[54], tau1.store());
+    store(&a[96], tau1.store());
 }
 /// The task graph: tasks in a topological order with cost estimates and the scalars
 /// each edge carries.
@@ -319,6 +320,30 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     op_critical_path: 35,
     dof: 2,
     arena_len: ARENA_LEN,
+    io: &[
+        IoRun::new(0, 0, 1),
+        IoRun::new(1, 16, 1),
+        IoRun::new(2, 1, 1),
+        IoRun::new(3, 17, 1),
+        IoRun::new(4, 2, 1),
+        IoRun::new(5, 18, 1),
+        IoRun::new(6, 3, 1),
+        IoRun::new(7, 19, 1),
+        IoRun::new(8, 4, 1),
+        IoRun::new(9, 20, 1),
+        IoRun::new(10, 32, 1),
+        IoRun::new(11, 48, 1),
+        IoRun::new(12, 33, 1),
+        IoRun::new(13, 49, 1),
+        IoRun::new(14, 34, 10),
+        IoRun::new(24, 50, 10),
+        IoRun::new(34, 64, 10),
+        IoRun::new(44, 80, 10),
+        IoRun::new(54, 96, 1),
+        IoRun::new(55, 112, 1),
+        IoRun::new(56, 97, 10),
+        IoRun::new(66, 113, 10),
+    ],
     tasks: &[
         TaskSpec {
             name: "up_1",
@@ -364,17 +389,17 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
     ],
     constant_outputs: &[
-        (56, 0.0),
-        (57, 0.0),
-        (59, 0.0),
-        (60, 0.0),
-        (61, 0.0),
-        (64, 0.0),
-        (66, 0.0),
-        (67, 0.0),
-        (69, 0.0),
-        (70, 0.0),
-        (71, 0.0),
-        (74, 0.0),
+        (97, 0.0),
+        (98, 0.0),
+        (100, 0.0),
+        (101, 0.0),
+        (102, 0.0),
+        (105, 0.0),
+        (113, 0.0),
+        (114, 0.0),
+        (116, 0.0),
+        (117, 0.0),
+        (118, 0.0),
+        (121, 0.0),
     ],
 };

@@ -3,9 +3,10 @@
 
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::lane::Lane;
-use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, Update, load, store};
-/// Slots of the arena: inputs, outputs, then values handed between tasks.
-pub const ARENA_LEN: usize = 976;
+use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, Update, load, store};
+/// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
+/// handed between tasks.
+pub const ARENA_LEN: usize = 1120;
 /// Task 0 `qdr_1..3+X_2..3+v_2..3+w_2..3+…`: 69 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_0(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
@@ -25,91 +26,91 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let qd_d1 = L::load(cpu, load(&a[18]));
-    let q_d1 = L::load(cpu, load(&a[12]));
+    let qd_d1 = L::load(cpu, load(&a[3]));
+    let q_d1 = L::load(cpu, load(&a[2]));
     let q1 = L::load(cpu, load(&a[0]));
-    let lambda1 = L::load(cpu, load(&a[30]));
+    let lambda1 = L::load(cpu, load(&a[96]));
     let qdr1 = (-lambda1).madd(q1 - q_d1, qd_d1);
-    let qdd_d1 = L::load(cpu, load(&a[24]));
-    let qd1 = L::load(cpu, load(&a[6]));
+    let qdd_d1 = L::load(cpu, load(&a[4]));
+    let qd1 = L::load(cpu, load(&a[1]));
     let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
-    store(&a[240], qddr1.store());
+    store(&a[384], qddr1.store());
     let s1 = qd1 - qdr1;
-    store(&a[241], s1.store());
-    let lambda2 = L::load(cpu, load(&a[31]));
-    let q_d2 = L::load(cpu, load(&a[13]));
-    let q2 = L::load(cpu, load(&a[1]));
+    store(&a[385], s1.store());
+    let lambda2 = L::load(cpu, load(&a[112]));
+    let q_d2 = L::load(cpu, load(&a[18]));
+    let q2 = L::load(cpu, load(&a[16]));
     let qdr2_t1 = lambda2 * (q2 - q_d2);
-    store(&a[242], qdr2_t1.store());
+    store(&a[386], qdr2_t1.store());
     let qd_d2 = L::load(cpu, load(&a[19]));
     let qdr2 = qd_d2 - qdr2_t1;
-    store(&a[243], qdr2.store());
-    let qd_d3 = L::load(cpu, load(&a[20]));
-    let q_d3 = L::load(cpu, load(&a[14]));
-    let q3 = L::load(cpu, load(&a[2]));
-    let lambda3 = L::load(cpu, load(&a[32]));
+    store(&a[387], qdr2.store());
+    let qd_d3 = L::load(cpu, load(&a[35]));
+    let q_d3 = L::load(cpu, load(&a[34]));
+    let q3 = L::load(cpu, load(&a[32]));
+    let lambda3 = L::load(cpu, load(&a[128]));
     let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
-    store(&a[244], qdr3.store());
-    let p1_2 = L::load(cpu, load(&a[43]));
+    store(&a[388], qdr3.store());
+    let p1_2 = L::load(cpu, load(&a[99]));
     let adot1_2 = -(p1_2 * (qddr1 * s1));
-    store(&a[169], adot1_2.store());
+    store(&a[290], adot1_2.store());
     let sincos_q2 = q2.sin_cos();
     let X2_01 = sincos_q2.0;
-    store(&a[245], X2_01.store());
+    store(&a[389], X2_01.store());
     let X2_00 = sincos_q2.1;
-    store(&a[246], X2_00.store());
+    store(&a[390], X2_00.store());
     let v2_0 = qd1 * X2_01;
-    store(&a[247], v2_0.store());
+    store(&a[391], v2_0.store());
     let v2_1 = qd1 * X2_00;
-    store(&a[248], v2_1.store());
+    store(&a[392], v2_1.store());
     let w2_0 = qdr1 * X2_01;
-    store(&a[249], w2_0.store());
+    store(&a[393], w2_0.store());
     let w2_1 = qdr1 * X2_00;
-    store(&a[250], w2_1.store());
+    store(&a[394], w2_1.store());
     let e2_t1 = L::c(cpu, 0.4318) * w2_1;
-    store(&a[251], e2_t1.store());
+    store(&a[395], e2_t1.store());
     let e2_t2 = L::c(cpu, 0.4318) * v2_1;
-    store(&a[252], e2_t2.store());
+    store(&a[396], e2_t2.store());
     let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
-    store(&a[253], f2_1_t1.store());
+    store(&a[397], f2_1_t1.store());
     let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
-    store(&a[254], f2_1_t2.store());
+    store(&a[398], f2_1_t2.store());
     let f2_1_t11 = w2_1 * f2_1_t1;
-    store(&a[255], f2_1_t11.store());
+    store(&a[399], f2_1_t11.store());
     let sincos_q3 = q3.sin_cos();
     let X3_01 = sincos_q3.0;
-    store(&a[256], X3_01.store());
+    store(&a[400], X3_01.store());
     let X3_00 = sincos_q3.1;
-    store(&a[257], X3_00.store());
+    store(&a[401], X3_00.store());
     let v3_t3 = v2_1 * X3_01;
-    store(&a[258], v3_t3.store());
+    store(&a[402], v3_t3.store());
     let v3_t4 = v2_0 * X3_01;
-    store(&a[259], v3_t4.store());
+    store(&a[403], v3_t4.store());
     let v3_t5 = v2_1 * X3_00;
-    store(&a[260], v3_t5.store());
-    let qd2 = L::load(cpu, load(&a[7]));
+    store(&a[404], v3_t5.store());
+    let qd2 = L::load(cpu, load(&a[17]));
     let n595 = qd2 * X3_01;
-    store(&a[261], n595.store());
+    store(&a[405], n595.store());
     let n609 = qd2 * X3_00;
-    store(&a[262], n609.store());
+    store(&a[406], n609.store());
     let w3_t1 = qdr2 + qdr3;
-    store(&a[263], w3_t1.store());
+    store(&a[407], w3_t1.store());
     let w3_t2 = w2_0 * X3_00;
-    store(&a[264], w3_t2.store());
+    store(&a[408], w3_t2.store());
     let w3_t3 = w2_1 * X3_01;
-    store(&a[265], w3_t3.store());
+    store(&a[409], w3_t3.store());
     let w3_t4 = w2_0 * X3_01;
-    store(&a[266], w3_t4.store());
+    store(&a[410], w3_t4.store());
     let w3_t5 = w2_1 * X3_00;
-    store(&a[267], w3_t5.store());
+    store(&a[411], w3_t5.store());
     let n625 = qdr2 * X3_01;
-    store(&a[268], n625.store());
+    store(&a[412], n625.store());
     let n639 = qdr2 * X3_00;
-    store(&a[269], n639.store());
+    store(&a[413], n639.store());
     if let Some(u) = update {
         u.update(
             a,
-            6,
+            192,
             0,
             [0.0, adot1_2.store(), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
         );
@@ -130,15 +131,15 @@ fn task_1_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d4 = L::load(cpu, load(&a[21]));
-    let q_d4 = L::load(cpu, load(&a[15]));
-    let q4 = L::load(cpu, load(&a[3]));
-    let lambda4 = L::load(cpu, load(&a[33]));
+    let qd_d4 = L::load(cpu, load(&a[51]));
+    let q_d4 = L::load(cpu, load(&a[50]));
+    let q4 = L::load(cpu, load(&a[48]));
+    let lambda4 = L::load(cpu, load(&a[144]));
     let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
-    store(&a[272], qdr4.store());
-    let qd4 = L::load(cpu, load(&a[9]));
+    store(&a[416], qdr4.store());
+    let qd4 = L::load(cpu, load(&a[49]));
     let s4 = qd4 - qdr4;
-    store(&a[273], s4.store());
+    store(&a[417], s4.store());
 }
 /// Task 2 `v_3..4+X_4`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
@@ -155,22 +156,22 @@ fn task_2_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = L::load(cpu, load(&a[7]));
-    let qd3 = L::load(cpu, load(&a[8]));
+    let qd2 = L::load(cpu, load(&a[17]));
+    let qd3 = L::load(cpu, load(&a[33]));
     let v3_t1 = qd2 + qd3;
-    store(&a[288], v3_t1.store());
+    store(&a[432], v3_t1.store());
     let v3_1 = -v3_t1;
-    store(&a[289], v3_1.store());
-    let q4 = L::load(cpu, load(&a[3]));
+    store(&a[433], v3_1.store());
+    let q4 = L::load(cpu, load(&a[48]));
     let sincos_q4 = q4.sin_cos();
     let X4_01 = sincos_q4.0;
-    store(&a[290], X4_01.store());
+    store(&a[434], X4_01.store());
     let X4_00 = sincos_q4.1;
-    store(&a[291], X4_00.store());
+    store(&a[435], X4_00.store());
     let v4_t2 = v3_t1 * X4_01;
-    store(&a[292], v4_t2.store());
+    store(&a[436], v4_t2.store());
     let v4_t4 = v3_t1 * X4_00;
-    store(&a[293], v4_t4.store());
+    store(&a[437], v4_t4.store());
 }
 /// Task 3 `wd_2..5+v_3..4+…`: 65 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
@@ -187,54 +188,54 @@ fn task_3_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d2 = L::load(cpu, load(&a[25]));
+    let qdd_d2 = L::load(cpu, load(&a[20]));
     let qd_d2 = L::load(cpu, load(&a[19]));
-    let qd2 = L::load(cpu, load(&a[7]));
-    let lambda2 = L::load(cpu, load(&a[31]));
+    let qd2 = L::load(cpu, load(&a[17]));
+    let lambda2 = L::load(cpu, load(&a[112]));
     let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
-    store(&a[304], qddr2.store());
-    let qdd_d3 = L::load(cpu, load(&a[26]));
-    let qd_d3 = L::load(cpu, load(&a[20]));
-    let qd3 = L::load(cpu, load(&a[8]));
-    let lambda3 = L::load(cpu, load(&a[32]));
+    store(&a[448], qddr2.store());
+    let qdd_d3 = L::load(cpu, load(&a[36]));
+    let qd_d3 = L::load(cpu, load(&a[35]));
+    let qd3 = L::load(cpu, load(&a[33]));
+    let lambda3 = L::load(cpu, load(&a[128]));
     let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
-    let qd1 = L::load(cpu, load(&a[6]));
-    let qdr2 = L::load(cpu, load(&a[243]));
+    let qd1 = L::load(cpu, load(&a[1]));
+    let qdr2 = L::load(cpu, load(&a[387]));
     let wd2_t1 = qd1 * qdr2;
-    let X2_00 = L::load(cpu, load(&a[246]));
-    let X2_01 = L::load(cpu, load(&a[245]));
-    let qddr1 = L::load(cpu, load(&a[240]));
+    let X2_00 = L::load(cpu, load(&a[390]));
+    let X2_01 = L::load(cpu, load(&a[389]));
+    let qddr1 = L::load(cpu, load(&a[384]));
     let wd2_0 = qddr1.madd(X2_01, X2_00 * wd2_t1);
-    store(&a[305], wd2_0.store());
+    store(&a[449], wd2_0.store());
     let wd2_t2 = X2_01 * wd2_t1;
-    store(&a[306], wd2_t2.store());
+    store(&a[450], wd2_t2.store());
     let wd2_t3 = qddr1 * X2_00;
-    store(&a[307], wd2_t3.store());
+    store(&a[451], wd2_t3.store());
     let wd2_1 = wd2_t3 - wd2_t2;
-    store(&a[308], wd2_1.store());
+    store(&a[452], wd2_1.store());
     let wd2_3 = L::c(cpu, 9.81) * X2_01;
-    store(&a[309], wd2_3.store());
+    store(&a[453], wd2_3.store());
     let wd2_4 = L::c(cpu, 9.81).madd(X2_00, L::c(cpu, 0.4318) * qddr2);
-    store(&a[310], wd2_4.store());
-    let w2_0 = L::load(cpu, load(&a[249]));
-    let f2_1_t2 = L::load(cpu, load(&a[254]));
+    store(&a[454], wd2_4.store());
+    let w2_0 = L::load(cpu, load(&a[393]));
+    let f2_1_t2 = L::load(cpu, load(&a[398]));
     let f2_1_t12 = w2_0 * f2_1_t2;
-    store(&a[311], f2_1_t12.store());
-    let f2_1_t11 = L::load(cpu, load(&a[255]));
+    store(&a[455], f2_1_t12.store());
+    let f2_1_t11 = L::load(cpu, load(&a[399]));
     let f2_2_2 = f2_1_t11 + f2_1_t12;
-    store(&a[312], f2_2_2.store());
+    store(&a[456], f2_2_2.store());
     let f2_3_2 = qddr2 + (f2_1_t12 - f2_1_t11);
-    store(&a[313], f2_3_2.store());
+    store(&a[457], f2_3_2.store());
     let n453 = wd2_t2 - wd2_t3;
-    store(&a[314], n453.store());
-    let v2_0 = L::load(cpu, load(&a[247]));
-    let X3_00 = L::load(cpu, load(&a[257]));
+    store(&a[458], n453.store());
+    let v2_0 = L::load(cpu, load(&a[391]));
+    let X3_00 = L::load(cpu, load(&a[401]));
     let v3_t2 = v2_0 * X3_00;
-    let v3_t3 = L::load(cpu, load(&a[258]));
+    let v3_t3 = L::load(cpu, load(&a[402]));
     let v3_0 = v3_t2 + v3_t3;
-    store(&a[315], v3_0.store());
-    let v3_t1 = L::load(cpu, load(&a[288]));
-    let n609 = L::load(cpu, load(&a[262]));
+    store(&a[459], v3_0.store());
+    let v3_t1 = L::load(cpu, load(&a[432]));
+    let n609 = L::load(cpu, load(&a[406]));
     let v3_5 = L::c(cpu, 0.4318)
         .madd(
             n609,
@@ -244,57 +245,57 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.15005)).madd(v3_t3, L::c(cpu, -0.15005) * v3_t2),
                 ),
         );
-    store(&a[316], v3_5.store());
+    store(&a[460], v3_5.store());
     let wd3_t1 = qddr2 + qddr3;
-    store(&a[317], wd3_t1.store());
-    let v2_1 = L::load(cpu, load(&a[248]));
-    let qdr3 = L::load(cpu, load(&a[244]));
+    store(&a[461], wd3_t1.store());
+    let v2_1 = L::load(cpu, load(&a[392]));
+    let qdr3 = L::load(cpu, load(&a[388]));
     let wd3_t2 = qdr3.madd(v2_1, wd2_0);
     let wd3_t3 = (-qdr3).madd(v2_0, wd2_1);
     let wd3_t4 = L::c(cpu, 0.4318).madd(qd2 * qdr3, wd2_3);
-    store(&a[318], wd3_t4.store());
+    store(&a[462], wd3_t4.store());
     let wd3_t5 = X3_00 * wd3_t2;
-    store(&a[319], wd3_t5.store());
-    let X3_01 = L::load(cpu, load(&a[256]));
+    store(&a[463], wd3_t5.store());
+    let X3_01 = L::load(cpu, load(&a[400]));
     let wd3_t6 = X3_01 * wd3_t3;
-    store(&a[320], wd3_t6.store());
+    store(&a[464], wd3_t6.store());
     let wd3_0 = wd3_t5 + wd3_t6;
-    store(&a[321], wd3_0.store());
+    store(&a[465], wd3_0.store());
     let wd3_t7 = X3_01 * wd3_t2;
-    store(&a[322], wd3_t7.store());
+    store(&a[466], wd3_t7.store());
     let wd3_t8 = X3_00 * wd3_t3;
     let wd3_2 = wd3_t8 - wd3_t7;
-    store(&a[323], wd3_2.store());
+    store(&a[467], wd3_2.store());
     let n664 = L::c(cpu, 0.15005) * wd3_t8;
-    store(&a[324], n664.store());
+    store(&a[468], n664.store());
     let n672 = L::c(cpu, 0.0203) * wd3_t8;
-    store(&a[325], n672.store());
+    store(&a[469], n672.store());
     let n940 = wd3_t7 - wd3_t8;
-    store(&a[326], n940.store());
-    let X4_00 = L::load(cpu, load(&a[291]));
+    store(&a[470], n940.store());
+    let X4_00 = L::load(cpu, load(&a[435]));
     let v4_t1 = v3_0 * X4_00;
-    let v4_t2 = L::load(cpu, load(&a[292]));
+    let v4_t2 = L::load(cpu, load(&a[436]));
     let v4_0 = v4_t1 - v4_t2;
-    store(&a[327], v4_0.store());
-    let X4_01 = L::load(cpu, load(&a[290]));
+    store(&a[471], v4_0.store());
+    let X4_01 = L::load(cpu, load(&a[434]));
     let v4_t3 = v3_0 * X4_01;
-    let v4_t4 = L::load(cpu, load(&a[293]));
+    let v4_t4 = L::load(cpu, load(&a[437]));
     let v4_2 = v4_t3 + v4_t4;
-    store(&a[328], v4_2.store());
+    store(&a[472], v4_2.store());
     let n1059 = (-L::c(cpu, 0.4318)).madd(v4_t4, L::c(cpu, -0.4318) * v4_t3);
-    store(&a[329], n1059.store());
+    store(&a[473], n1059.store());
     let n1067 = (-L::c(cpu, 0.4318)).madd(v4_t2, L::c(cpu, 0.4318) * v4_t1);
-    store(&a[330], n1067.store());
-    let qdr4 = L::load(cpu, load(&a[272]));
+    store(&a[474], n1067.store());
+    let qdr4 = L::load(cpu, load(&a[416]));
     let wd4_t1 = (-qdr4).madd(v3_t1, wd3_0);
-    store(&a[331], wd4_t1.store());
+    store(&a[475], wd4_t1.store());
     let wd4_t2 = qdr4.madd(v3_0, wd3_t1);
     let wd4_t6 = X4_01 * wd4_t2;
-    store(&a[332], wd4_t6.store());
+    store(&a[476], wd4_t6.store());
     let wd4_t8 = X4_00 * wd4_t2;
-    store(&a[333], wd4_t8.store());
+    store(&a[477], wd4_t8.store());
     let n1545 = v4_t2 - v4_t1;
-    store(&a[334], n1545.store());
+    store(&a[478], n1545.store());
 }
 /// Task 4 `v_3..4+w_3..5+X_5+…`: 65 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
@@ -311,43 +312,43 @@ fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d6 = L::load(cpu, load(&a[23]));
-    let q_d6 = L::load(cpu, load(&a[17]));
-    let q6 = L::load(cpu, load(&a[5]));
-    let lambda6 = L::load(cpu, load(&a[35]));
+    let qd_d6 = L::load(cpu, load(&a[83]));
+    let q_d6 = L::load(cpu, load(&a[82]));
+    let q6 = L::load(cpu, load(&a[80]));
+    let lambda6 = L::load(cpu, load(&a[176]));
     let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
-    store(&a[336], qdr6.store());
-    let qd6 = L::load(cpu, load(&a[11]));
+    store(&a[480], qdr6.store());
+    let qd6 = L::load(cpu, load(&a[81]));
     let s6 = qd6 - qdr6;
-    store(&a[337], s6.store());
-    let v3_t5 = L::load(cpu, load(&a[260]));
-    let v3_t4 = L::load(cpu, load(&a[259]));
+    store(&a[481], s6.store());
+    let v3_t5 = L::load(cpu, load(&a[404]));
+    let v3_t4 = L::load(cpu, load(&a[403]));
     let v3_2 = v3_t5 - v3_t4;
-    store(&a[338], v3_2.store());
-    let n595 = L::load(cpu, load(&a[261]));
+    store(&a[482], v3_2.store());
+    let n595 = L::load(cpu, load(&a[405]));
     let v3_3 = L::c(cpu, 0.4318)
         .madd(n595, (-L::c(cpu, 0.15005)).madd(v3_t4, L::c(cpu, 0.15005) * v3_t5));
-    store(&a[339], v3_3.store());
-    let e2_t2 = L::load(cpu, load(&a[252]));
+    store(&a[483], v3_3.store());
+    let e2_t2 = L::load(cpu, load(&a[396]));
     let v3_4 = e2_t2 + ((-L::c(cpu, 0.0203)).madd(v3_t4, L::c(cpu, 0.0203) * v3_t5));
-    store(&a[340], v3_4.store());
-    let w3_t2 = L::load(cpu, load(&a[264]));
-    let w3_t3 = L::load(cpu, load(&a[265]));
+    store(&a[484], v3_4.store());
+    let w3_t2 = L::load(cpu, load(&a[408]));
+    let w3_t3 = L::load(cpu, load(&a[409]));
     let w3_0 = w3_t2 + w3_t3;
-    store(&a[341], w3_0.store());
-    let w3_t5 = L::load(cpu, load(&a[267]));
-    let w3_t4 = L::load(cpu, load(&a[266]));
+    store(&a[485], w3_0.store());
+    let w3_t5 = L::load(cpu, load(&a[411]));
+    let w3_t4 = L::load(cpu, load(&a[410]));
     let w3_2 = w3_t5 - w3_t4;
-    store(&a[342], w3_2.store());
-    let n625 = L::load(cpu, load(&a[268]));
+    store(&a[486], w3_2.store());
+    let n625 = L::load(cpu, load(&a[412]));
     let w3_3 = L::c(cpu, 0.4318)
         .madd(n625, (-L::c(cpu, 0.15005)).madd(w3_t4, L::c(cpu, 0.15005) * w3_t5));
-    store(&a[343], w3_3.store());
-    let e2_t1 = L::load(cpu, load(&a[251]));
+    store(&a[487], w3_3.store());
+    let e2_t1 = L::load(cpu, load(&a[395]));
     let w3_4 = e2_t1 + ((-L::c(cpu, 0.0203)).madd(w3_t4, L::c(cpu, 0.0203) * w3_t5));
-    store(&a[344], w3_4.store());
-    let w3_t1 = L::load(cpu, load(&a[263]));
-    let n639 = L::load(cpu, load(&a[269]));
+    store(&a[488], w3_4.store());
+    let w3_t1 = L::load(cpu, load(&a[407]));
+    let n639 = L::load(cpu, load(&a[413]));
     let w3_5 = L::c(cpu, 0.4318)
         .madd(
             n639,
@@ -357,50 +358,50 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.15005)).madd(w3_t3, L::c(cpu, -0.15005) * w3_t2),
                 ),
         );
-    store(&a[345], w3_5.store());
-    let v3_1 = L::load(cpu, load(&a[289]));
+    store(&a[489], w3_5.store());
+    let v3_1 = L::load(cpu, load(&a[433]));
     let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
-    store(&a[346], f3_1_t2.store());
+    store(&a[490], f3_1_t2.store());
     let f3_1_t7 = w3_t4 - w3_t5;
-    store(&a[347], f3_1_t7.store());
+    store(&a[491], f3_1_t7.store());
     let f3_1_t8 = f3_1_t2 * f3_1_t7;
-    store(&a[348], f3_1_t8.store());
-    let qd4 = L::load(cpu, load(&a[9]));
+    store(&a[492], f3_1_t8.store());
+    let qd4 = L::load(cpu, load(&a[49]));
     let v4_1 = qd4 + v3_2;
-    store(&a[349], v4_1.store());
-    let qdr4 = L::load(cpu, load(&a[272]));
+    store(&a[493], v4_1.store());
+    let qdr4 = L::load(cpu, load(&a[416]));
     let w4_1 = qdr4 + w3_2;
-    store(&a[350], w4_1.store());
-    let X4_00 = L::load(cpu, load(&a[291]));
+    store(&a[494], w4_1.store());
+    let X4_00 = L::load(cpu, load(&a[435]));
     let w4_t1 = w3_0 * X4_00;
-    store(&a[351], w4_t1.store());
-    let X4_01 = L::load(cpu, load(&a[290]));
+    store(&a[495], w4_t1.store());
+    let X4_01 = L::load(cpu, load(&a[434]));
     let w4_t2 = w3_t1 * X4_01;
-    store(&a[352], w4_t2.store());
+    store(&a[496], w4_t2.store());
     let w4_0 = w4_t1 - w4_t2;
-    store(&a[353], w4_0.store());
+    store(&a[497], w4_0.store());
     let w4_t3 = w3_0 * X4_01;
-    store(&a[354], w4_t3.store());
+    store(&a[498], w4_t3.store());
     let w4_t4 = w3_t1 * X4_00;
-    store(&a[355], w4_t4.store());
+    store(&a[499], w4_t4.store());
     let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
-    store(&a[356], f4_1_t2.store());
+    store(&a[500], f4_1_t2.store());
     let f4_1_t6 = w4_t2 - w4_t1;
-    store(&a[357], f4_1_t6.store());
-    let q5 = L::load(cpu, load(&a[4]));
+    store(&a[501], f4_1_t6.store());
+    let q5 = L::load(cpu, load(&a[64]));
     let sincos_q5 = q5.sin_cos();
     let X5_01 = sincos_q5.0;
-    store(&a[358], X5_01.store());
+    store(&a[502], X5_01.store());
     let X5_00 = sincos_q5.1;
-    store(&a[359], X5_00.store());
+    store(&a[503], X5_00.store());
     let n1529 = w4_0 * X5_00;
-    store(&a[360], n1529.store());
+    store(&a[504], n1529.store());
     let w5_t2 = w4_0 * X5_01;
     let w5_t3 = w4_1 * X5_00;
     let w5_2 = w5_t3 - w5_t2;
-    store(&a[361], w5_2.store());
+    store(&a[505], w5_2.store());
     let f5_1_t7 = w5_t2 - w5_t3;
-    store(&a[362], f5_1_t7.store());
+    store(&a[506], f5_1_t7.store());
 }
 /// Task 5 `qddr_4..5+qdr_5+w_4..5+wd_4..5+…`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
@@ -417,32 +418,32 @@ fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d4 = L::load(cpu, load(&a[27]));
-    let qd_d4 = L::load(cpu, load(&a[21]));
-    let qd4 = L::load(cpu, load(&a[9]));
-    let lambda4 = L::load(cpu, load(&a[33]));
+    let qdd_d4 = L::load(cpu, load(&a[52]));
+    let qd_d4 = L::load(cpu, load(&a[51]));
+    let qd4 = L::load(cpu, load(&a[49]));
+    let lambda4 = L::load(cpu, load(&a[144]));
     let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
-    let qd_d5 = L::load(cpu, load(&a[22]));
-    let q_d5 = L::load(cpu, load(&a[16]));
-    let q5 = L::load(cpu, load(&a[4]));
-    let lambda5 = L::load(cpu, load(&a[34]));
+    let qd_d5 = L::load(cpu, load(&a[67]));
+    let q_d5 = L::load(cpu, load(&a[66]));
+    let q5 = L::load(cpu, load(&a[64]));
+    let lambda5 = L::load(cpu, load(&a[160]));
     let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
-    store(&a[368], qdr5.store());
-    let qdd_d5 = L::load(cpu, load(&a[28]));
-    let qd5 = L::load(cpu, load(&a[10]));
+    store(&a[512], qdr5.store());
+    let qdd_d5 = L::load(cpu, load(&a[68]));
+    let qd5 = L::load(cpu, load(&a[65]));
     let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
-    let n1067 = L::load(cpu, load(&a[330]));
-    let X4_01 = L::load(cpu, load(&a[290]));
-    let v3_3 = L::load(cpu, load(&a[339]));
+    let n1067 = L::load(cpu, load(&a[474]));
+    let X4_01 = L::load(cpu, load(&a[434]));
+    let v3_3 = L::load(cpu, load(&a[483]));
     let v4_t5 = v3_3.madd(X4_01, n1067);
-    store(&a[369], v4_t5.store());
-    let w4_t3 = L::load(cpu, load(&a[354]));
-    let w4_t4 = L::load(cpu, load(&a[355]));
+    store(&a[513], v4_t5.store());
+    let w4_t3 = L::load(cpu, load(&a[498]));
+    let w4_t4 = L::load(cpu, load(&a[499]));
     let w4_2 = w4_t3 + w4_t4;
-    store(&a[370], w4_2.store());
-    let X4_00 = L::load(cpu, load(&a[291]));
-    let w3_3 = L::load(cpu, load(&a[343]));
-    let w3_4 = L::load(cpu, load(&a[344]));
+    store(&a[514], w4_2.store());
+    let X4_00 = L::load(cpu, load(&a[435]));
+    let w3_3 = L::load(cpu, load(&a[487]));
+    let w3_4 = L::load(cpu, load(&a[488]));
     let w4_3 = w3_4
         .madd(
             X4_01,
@@ -452,31 +453,31 @@ fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.4318)).madd(w4_t4, L::c(cpu, -0.4318) * w4_t3),
                 ),
         );
-    store(&a[371], w4_3.store());
-    let wd3_2 = L::load(cpu, load(&a[323]));
+    store(&a[515], w4_3.store());
+    let wd3_2 = L::load(cpu, load(&a[467]));
     let wd4_1 = qddr4 + wd3_2;
-    store(&a[372], wd4_1.store());
-    let wd4_t1 = L::load(cpu, load(&a[331]));
+    store(&a[516], wd4_1.store());
+    let wd4_t1 = L::load(cpu, load(&a[475]));
     let wd4_t5 = X4_00 * wd4_t1;
-    store(&a[373], wd4_t5.store());
-    let wd4_t6 = L::load(cpu, load(&a[332]));
+    store(&a[517], wd4_t5.store());
+    let wd4_t6 = L::load(cpu, load(&a[476]));
     let wd4_0 = wd4_t5 - wd4_t6;
-    store(&a[374], wd4_0.store());
+    store(&a[518], wd4_0.store());
     let wd4_t7 = X4_01 * wd4_t1;
-    store(&a[375], wd4_t7.store());
-    let wd4_t8 = L::load(cpu, load(&a[333]));
+    store(&a[519], wd4_t7.store());
+    let wd4_t8 = L::load(cpu, load(&a[477]));
     let wd4_2 = wd4_t7 + wd4_t8;
-    store(&a[376], wd4_2.store());
-    let v4_2 = L::load(cpu, load(&a[328]));
+    store(&a[520], wd4_2.store());
+    let v4_2 = L::load(cpu, load(&a[472]));
     let v5_t1 = qd5 + v4_2;
-    store(&a[377], v5_t1.store());
+    store(&a[521], v5_t1.store());
     let w5_t1 = qdr5 + w4_2;
-    store(&a[378], w5_t1.store());
+    store(&a[522], w5_t1.store());
     let wd5_t1 = qddr5 + wd4_2;
-    store(&a[379], wd5_t1.store());
-    let n1545 = L::load(cpu, load(&a[334]));
+    store(&a[523], wd5_t1.store());
+    let n1545 = L::load(cpu, load(&a[478]));
     let wd5_t3 = qdr5.madd(n1545, wd4_1);
-    store(&a[380], wd5_t3.store());
+    store(&a[524], wd5_t3.store());
 }
 /// Task 6 `f_2^1..9+F_2+…`: 79 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
@@ -493,102 +494,102 @@ fn task_6_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = L::load(cpu, load(&a[7]));
+    let qd2 = L::load(cpu, load(&a[17]));
     let v2_4 = L::c(cpu, 0.4318) * qd2;
-    let v2_1 = L::load(cpu, load(&a[248]));
+    let v2_1 = L::load(cpu, load(&a[392]));
     let v2_5 = L::c(cpu, -0.4318) * v2_1;
-    let qdr2 = L::load(cpu, load(&a[243]));
+    let qdr2 = L::load(cpu, load(&a[387]));
     let w2_4 = L::c(cpu, 0.4318) * qdr2;
-    let w2_1 = L::load(cpu, load(&a[250]));
+    let w2_1 = L::load(cpu, load(&a[394]));
     let e2_1 = v2_1 - w2_1;
-    store(&a[384], e2_1.store());
+    store(&a[528], e2_1.store());
     let e2_4 = v2_4 - w2_4;
-    store(&a[385], e2_4.store());
+    store(&a[529], e2_4.store());
     let f2_1_t3 = L::c(cpu, 0.5) * qd2;
     let f2_1_t4 = L::c(cpu, 0.5) * v2_4;
-    store(&a[386], f2_1_t4.store());
+    store(&a[530], f2_1_t4.store());
     let f2_1_t5 = L::c(cpu, 0.5) * v2_5;
-    let qdr2_t1 = L::load(cpu, load(&a[242]));
+    let qdr2_t1 = L::load(cpu, load(&a[386]));
     let qd_d2 = L::load(cpu, load(&a[19]));
     let f2_1_t6 = qdr2_t1 - qd_d2;
-    let f2_1_t2 = L::load(cpu, load(&a[254]));
+    let f2_1_t2 = L::load(cpu, load(&a[398]));
     let f2_1_t7 = f2_1_t2 * f2_1_t6;
     let f2_1_t8 = w2_1 * f2_1_t3;
-    let f2_1_t1 = L::load(cpu, load(&a[253]));
+    let f2_1_t1 = L::load(cpu, load(&a[397]));
     let f2_1_t9 = qdr2 * f2_1_t1;
-    let w2_0 = L::load(cpu, load(&a[249]));
+    let w2_0 = L::load(cpu, load(&a[393]));
     let f2_1_t10 = w2_0 * f2_1_t3;
     let f2_1_t13 = w2_1 * f2_1_t2;
     let f2_1_t14 = qdr2 * f2_1_t3;
-    store(&a[387], f2_1_t14.store());
+    store(&a[531], f2_1_t14.store());
     let f2_1_t15 = f2_1_t4 * f2_1_t6;
-    store(&a[388], f2_1_t15.store());
+    store(&a[532], f2_1_t15.store());
     let n313 = w2_1 * f2_1_t5;
-    store(&a[389], n313.store());
+    store(&a[533], n313.store());
     let n322 = w2_0 * f2_1_t4;
-    store(&a[390], n322.store());
+    store(&a[534], n322.store());
     let f2_1_1 = f2_1_t9 + f2_1_t10;
-    let wd2_0 = L::load(cpu, load(&a[305]));
+    let wd2_0 = L::load(cpu, load(&a[449]));
     let f2_1_0 = wd2_0 + (f2_1_t7 + f2_1_t8);
-    store(&a[391], f2_1_0.store());
+    store(&a[535], f2_1_0.store());
     let adot2_1_t1 = e2_1 * f2_1_1;
-    store(&a[392], adot2_1_t1.store());
+    store(&a[536], adot2_1_t1.store());
     let f2_2_0 = f2_1_t7 - f2_1_t8;
-    store(&a[393], f2_2_0.store());
-    let wd2_1 = L::load(cpu, load(&a[308]));
+    store(&a[537], f2_2_0.store());
+    let wd2_1 = L::load(cpu, load(&a[452]));
     let f2_2_1 = wd2_1 + (f2_1_t9 - f2_1_t10);
-    store(&a[394], f2_2_1.store());
+    store(&a[538], f2_2_1.store());
     let f2_3_t1 = qdr2 * f2_1_t2;
     let f2_3_0 = f2_1_t8 + f2_3_t1;
-    store(&a[395], f2_3_0.store());
+    store(&a[539], f2_3_0.store());
     let f2_4_t1 = L::c(cpu, 2.0) * f2_1_t13;
     let f2_4_t2 = L::c(cpu, 2.0) * (w2_0 * f2_1_t1);
-    store(&a[396], f2_4_t2.store());
+    store(&a[540], f2_4_t2.store());
     let f2_4_2 = f2_4_t2 - f2_4_t1;
-    store(&a[397], f2_4_2.store());
+    store(&a[541], f2_4_2.store());
     let f2_4_t3 = L::c(cpu, 2.0) * f2_1_t10;
-    store(&a[398], f2_4_t3.store());
+    store(&a[542], f2_4_t3.store());
     let f2_4_t4 = L::c(cpu, 2.0) * f2_1_t8;
     let f2_4_0 = wd2_1 + (f2_1_t1.madd(f2_1_t6, f2_1_t9 - f2_4_t3));
-    store(&a[399], f2_4_0.store());
+    store(&a[543], f2_4_0.store());
     let f2_4_1 = wd2_0 + (f2_3_t1 + (f2_1_t7 + f2_4_t4));
-    store(&a[400], f2_4_1.store());
-    let qddr2 = L::load(cpu, load(&a[304]));
-    let f2_1_t12 = L::load(cpu, load(&a[311]));
+    store(&a[544], f2_4_1.store());
+    let qddr2 = L::load(cpu, load(&a[448]));
+    let f2_1_t12 = L::load(cpu, load(&a[455]));
     let f2_5_0 = L::c(cpu, 2.0).madd(f2_1_t12, qddr2);
-    store(&a[401], f2_5_0.store());
+    store(&a[545], f2_5_0.store());
     let f2_5_2 = wd2_0 + (f2_1_t7 - f2_3_t1);
-    store(&a[402], f2_5_2.store());
+    store(&a[546], f2_5_2.store());
     let f2_6_t1 = f2_1_t3 * f2_1_t6;
-    store(&a[403], f2_6_t1.store());
+    store(&a[547], f2_6_t1.store());
     let f2_6_0 = f2_6_t1 + (f2_4_t1 - f2_1_t14);
-    store(&a[404], f2_6_0.store());
+    store(&a[548], f2_6_0.store());
     let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t9, wd2_1);
-    store(&a[405], f2_6_2.store());
+    store(&a[549], f2_6_2.store());
     let f2_8_1 = f2_1_t5.madd(f2_1_t6, qdr2 * f2_1_t5);
-    store(&a[406], f2_8_1.store());
+    store(&a[550], f2_8_1.store());
     let f2_7_t2 = L::c(cpu, 2.0) * (w2_0 * f2_1_t5);
-    let wd2_4 = L::load(cpu, load(&a[310]));
+    let wd2_4 = L::load(cpu, load(&a[454]));
     let f2_7_2 = wd2_4 - f2_7_t2;
-    store(&a[407], f2_7_2.store());
+    store(&a[551], f2_7_2.store());
     let f2_8_5 = wd2_0 + f2_4_t4;
-    store(&a[408], f2_8_5.store());
+    store(&a[552], f2_8_5.store());
     let f2_9_5 = L::c(cpu, -2.0).madd(f2_1_t13, -f2_4_t2);
-    store(&a[409], f2_9_5.store());
+    store(&a[553], f2_9_5.store());
     let f2_9_0 = f2_7_t2 - wd2_4;
-    store(&a[410], f2_9_0.store());
+    store(&a[554], f2_9_0.store());
     let f2_9_4 = f2_3_t1 - f2_1_t7 - wd2_0;
-    store(&a[411], f2_9_4.store());
+    store(&a[555], f2_9_4.store());
     let n554 = e2_4 * f2_7_2;
-    store(&a[412], n554.store());
-    let a2_2 = L::load(cpu, load(&a[113]));
-    let a2_1 = L::load(cpu, load(&a[112]));
-    let a2_3 = L::load(cpu, load(&a[114]));
+    store(&a[556], n554.store());
+    let a2_2 = L::load(cpu, load(&a[209]));
+    let a2_1 = L::load(cpu, load(&a[208]));
+    let a2_3 = L::load(cpu, load(&a[210]));
     let n2849 = (-a2_3).madd(f2_1_1, a2_2.madd(f2_2_1, a2_1 * f2_1_1));
-    store(&a[413], n2849.store());
-    let a2_5 = L::load(cpu, load(&a[116]));
-    let a2_4 = L::load(cpu, load(&a[115]));
-    let a2_6 = L::load(cpu, load(&a[117]));
+    store(&a[557], n2849.store());
+    let a2_5 = L::load(cpu, load(&a[212]));
+    let a2_4 = L::load(cpu, load(&a[211]));
+    let a2_6 = L::load(cpu, load(&a[213]));
     let n2866 = a2_6
         .madd(
             f2_6_0,
@@ -602,10 +603,10 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[414], n2866.store());
-    let a2_7 = L::load(cpu, load(&a[118]));
+    store(&a[558], n2866.store());
+    let a2_7 = L::load(cpu, load(&a[214]));
     let n2874 = a2_7 * f2_5_0;
-    store(&a[415], n2874.store());
+    store(&a[559], n2874.store());
 }
 /// Task 7 `wd_2..4+f_2^7,3^1..6,9,4^7+…`: 57 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
@@ -622,85 +623,85 @@ fn task_7_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd2_t2 = L::load(cpu, load(&a[306]));
+    let wd2_t2 = L::load(cpu, load(&a[450]));
     let wd2_t4 = L::c(cpu, 0.4318) * wd2_t2;
-    store(&a[416], wd2_t4.store());
-    let wd2_t3 = L::load(cpu, load(&a[307]));
+    store(&a[560], wd2_t4.store());
+    let wd2_t3 = L::load(cpu, load(&a[451]));
     let wd2_t5 = L::c(cpu, 0.4318) * wd2_t3;
-    store(&a[417], wd2_t5.store());
+    store(&a[561], wd2_t5.store());
     let f2_7_t3 = wd2_t5 - wd2_t4;
-    store(&a[418], f2_7_t3.store());
-    let wd3_t4 = L::load(cpu, load(&a[318]));
-    let X3_00 = L::load(cpu, load(&a[257]));
-    let wd3_t7 = L::load(cpu, load(&a[322]));
-    let n664 = L::load(cpu, load(&a[324]));
-    let X3_01 = L::load(cpu, load(&a[256]));
-    let wd2_4 = L::load(cpu, load(&a[310]));
+    store(&a[562], f2_7_t3.store());
+    let wd3_t4 = L::load(cpu, load(&a[462]));
+    let X3_00 = L::load(cpu, load(&a[401]));
+    let wd3_t7 = L::load(cpu, load(&a[466]));
+    let n664 = L::load(cpu, load(&a[468]));
+    let X3_01 = L::load(cpu, load(&a[400]));
+    let wd2_4 = L::load(cpu, load(&a[454]));
     let wd3_3 = wd2_4
         .madd(X3_01, X3_00.madd(wd3_t4, (-L::c(cpu, 0.15005)).madd(wd3_t7, n664)));
-    store(&a[419], wd3_3.store());
-    let n672 = L::load(cpu, load(&a[325]));
+    store(&a[563], wd3_3.store());
+    let n672 = L::load(cpu, load(&a[469]));
     let wd3_4 = f2_7_t3 + ((-L::c(cpu, 0.0203)).madd(wd3_t7, n672));
-    store(&a[420], wd3_4.store());
-    let v3_0 = L::load(cpu, load(&a[315]));
-    let w3_0 = L::load(cpu, load(&a[341]));
+    store(&a[564], wd3_4.store());
+    let v3_0 = L::load(cpu, load(&a[459]));
+    let w3_0 = L::load(cpu, load(&a[485]));
     let e3_0 = v3_0 - w3_0;
-    store(&a[421], e3_0.store());
-    let v3_2 = L::load(cpu, load(&a[338]));
-    let w3_2 = L::load(cpu, load(&a[342]));
+    store(&a[565], e3_0.store());
+    let v3_2 = L::load(cpu, load(&a[482]));
+    let w3_2 = L::load(cpu, load(&a[486]));
     let e3_2 = v3_2 - w3_2;
-    store(&a[422], e3_2.store());
+    store(&a[566], e3_2.store());
     let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
-    store(&a[423], f3_1_t1.store());
+    store(&a[567], f3_1_t1.store());
     let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
-    let v3_4 = L::load(cpu, load(&a[340]));
+    let v3_4 = L::load(cpu, load(&a[484]));
     let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
-    store(&a[424], f3_1_t5.store());
-    let w3_t1 = L::load(cpu, load(&a[263]));
+    store(&a[568], f3_1_t5.store());
+    let w3_t1 = L::load(cpu, load(&a[407]));
     let f3_1_t9 = w3_t1 * f3_1_t3;
-    let f3_1_t8 = L::load(cpu, load(&a[348]));
+    let f3_1_t8 = L::load(cpu, load(&a[492]));
     let n713 = f3_1_t8 - f3_1_t9;
-    store(&a[425], n713.store());
+    store(&a[569], n713.store());
     let f3_1_t11 = w3_0 * f3_1_t3;
-    store(&a[426], f3_1_t11.store());
-    let f3_1_t2 = L::load(cpu, load(&a[346]));
+    store(&a[570], f3_1_t11.store());
+    let f3_1_t2 = L::load(cpu, load(&a[490]));
     let f3_1_t13 = w3_0 * f3_1_t2;
-    store(&a[427], f3_1_t13.store());
+    store(&a[571], f3_1_t13.store());
     let n745 = w3_0 * f3_1_t5;
-    store(&a[428], n745.store());
+    store(&a[572], n745.store());
     let f3_2_0 = f3_1_t8 + f3_1_t9;
-    store(&a[429], f3_2_0.store());
+    store(&a[573], f3_2_0.store());
     let f3_3_t1 = w3_2 * f3_1_t2;
-    store(&a[430], f3_3_t1.store());
+    store(&a[574], f3_3_t1.store());
     let f3_3_0 = f3_3_t1 - f3_1_t9;
-    store(&a[431], f3_3_0.store());
+    store(&a[575], f3_3_0.store());
     let f3_4_t1 = w3_t1 * f3_1_t2;
     let f3_4_t2 = w3_0 * f3_1_t1;
-    store(&a[432], f3_4_t2.store());
+    store(&a[576], f3_4_t2.store());
     let f3_4_t4 = L::c(cpu, 2.0) * f3_4_t1;
-    store(&a[433], f3_4_t4.store());
+    store(&a[577], f3_4_t4.store());
     let f3_4_t7 = L::c(cpu, 2.0) * f3_1_t9;
-    store(&a[434], f3_4_t7.store());
-    let wd3_0 = L::load(cpu, load(&a[321]));
+    store(&a[578], f3_4_t7.store());
+    let wd3_0 = L::load(cpu, load(&a[465]));
     let f3_4_1 = wd3_0 + (f3_3_t1 + (f3_1_t8 - f3_4_t7));
-    store(&a[435], f3_4_1.store());
+    store(&a[579], f3_4_1.store());
     let f3_5_t1 = w3_2 * f3_1_t3;
-    store(&a[436], f3_5_t1.store());
-    let f3_1_t7 = L::load(cpu, load(&a[347]));
+    store(&a[580], f3_5_t1.store());
+    let f3_1_t7 = L::load(cpu, load(&a[491]));
     let f3_6_t1 = f3_1_t3 * f3_1_t7;
-    store(&a[437], f3_6_t1.store());
+    store(&a[581], f3_6_t1.store());
     let f3_6_0 = f3_6_t1 + (L::c(cpu, -2.0).madd(f3_4_t1, -f3_5_t1));
-    store(&a[438], f3_6_0.store());
+    store(&a[582], f3_6_0.store());
     let n986 = f3_3_t1 - f3_1_t8;
-    store(&a[439], n986.store());
-    let qdr4 = L::load(cpu, load(&a[272]));
+    store(&a[583], n986.store());
+    let qdr4 = L::load(cpu, load(&a[416]));
     let wd4_t3 = qdr4.madd(v3_4, wd3_3);
-    let v3_3 = L::load(cpu, load(&a[339]));
+    let v3_3 = L::load(cpu, load(&a[483]));
     let wd4_t4 = (-qdr4).madd(v3_3, wd3_4);
-    let X4_00 = L::load(cpu, load(&a[291]));
-    let wd4_t8 = L::load(cpu, load(&a[333]));
-    let wd4_t7 = L::load(cpu, load(&a[375]));
-    let X4_01 = L::load(cpu, load(&a[290]));
+    let X4_00 = L::load(cpu, load(&a[435]));
+    let wd4_t8 = L::load(cpu, load(&a[477]));
+    let wd4_t7 = L::load(cpu, load(&a[519]));
+    let X4_01 = L::load(cpu, load(&a[434]));
     let wd4_3 = X4_01
         .madd(
             wd4_t4,
@@ -710,16 +711,16 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.4318)).madd(wd4_t8, L::c(cpu, -0.4318) * wd4_t7),
                 ),
         );
-    store(&a[440], wd4_3.store());
-    let wd4_t6 = L::load(cpu, load(&a[332]));
-    let wd4_t5 = L::load(cpu, load(&a[373]));
+    store(&a[584], wd4_3.store());
+    let wd4_t6 = L::load(cpu, load(&a[476]));
+    let wd4_t5 = L::load(cpu, load(&a[517]));
     let wd4_t9 = X4_01
         .madd(wd4_t3, (-L::c(cpu, 0.4318)).madd(wd4_t6, L::c(cpu, 0.4318) * wd4_t5));
     let wd4_t10 = X4_00 * wd4_t4;
     let wd4_5 = wd4_t9 - wd4_t10;
-    store(&a[441], wd4_5.store());
+    store(&a[585], wd4_5.store());
     let wd5_4 = wd4_t10 - wd4_t9;
-    store(&a[442], wd5_4.store());
+    store(&a[586], wd5_4.store());
 }
 /// Task 8 `f_2^5,7..9+adot_2^8,10+F_2+…`: 40 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
@@ -736,67 +737,67 @@ fn task_8_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = L::load(cpu, load(&a[7]));
-    let qdr2 = L::load(cpu, load(&a[243]));
+    let qd2 = L::load(cpu, load(&a[17]));
+    let qdr2 = L::load(cpu, load(&a[387]));
     let s2 = qd2 - qdr2;
-    store(&a[448], s2.store());
-    let wd2_t4 = L::load(cpu, load(&a[416]));
-    let wd2_t5 = L::load(cpu, load(&a[417]));
+    store(&a[592], s2.store());
+    let wd2_t4 = L::load(cpu, load(&a[560]));
+    let wd2_t5 = L::load(cpu, load(&a[561]));
     let wd2_5 = wd2_t4 - wd2_t5;
-    let v2_0 = L::load(cpu, load(&a[247]));
-    let w2_0 = L::load(cpu, load(&a[249]));
+    let v2_0 = L::load(cpu, load(&a[391]));
+    let w2_0 = L::load(cpu, load(&a[393]));
     let e2_0 = v2_0 - w2_0;
-    store(&a[449], e2_0.store());
-    let e2_t1 = L::load(cpu, load(&a[251]));
-    let e2_t2 = L::load(cpu, load(&a[252]));
+    store(&a[593], e2_0.store());
+    let e2_t1 = L::load(cpu, load(&a[395]));
+    let e2_t2 = L::load(cpu, load(&a[396]));
     let e2_5 = e2_t1 - e2_t2;
-    store(&a[450], e2_5.store());
-    let f2_1_t14 = L::load(cpu, load(&a[387]));
-    let f2_4_t2 = L::load(cpu, load(&a[396]));
+    store(&a[594], e2_5.store());
+    let f2_1_t14 = L::load(cpu, load(&a[531]));
+    let f2_4_t2 = L::load(cpu, load(&a[540]));
     let f2_5_1 = L::c(cpu, 2.0).madd(f2_1_t14, -f2_4_t2);
-    store(&a[451], f2_5_1.store());
-    let n322 = L::load(cpu, load(&a[390]));
+    store(&a[595], f2_5_1.store());
+    let n322 = L::load(cpu, load(&a[534]));
     let f2_7_t1 = L::c(cpu, 2.0) * n322;
-    let f2_7_t3 = L::load(cpu, load(&a[418]));
+    let f2_7_t3 = L::load(cpu, load(&a[562]));
     let f2_7_1 = f2_7_t3 - f2_7_t1;
-    store(&a[452], f2_7_1.store());
-    let f2_6_t1 = L::load(cpu, load(&a[403]));
+    store(&a[596], f2_7_1.store());
+    let f2_6_t1 = L::load(cpu, load(&a[547]));
     let f2_8_4 = f2_6_t1 - (f2_1_t14 + f2_4_t2);
-    let n313 = L::load(cpu, load(&a[389]));
+    let n313 = L::load(cpu, load(&a[533]));
     let f2_8_t1 = L::c(cpu, 2.0) * n313;
     let f2_8_0 = wd2_5 + f2_7_t1;
-    store(&a[453], f2_8_0.store());
-    let f2_1_t15 = L::load(cpu, load(&a[388]));
-    let wd2_3 = L::load(cpu, load(&a[309]));
+    store(&a[597], f2_8_0.store());
+    let f2_1_t15 = L::load(cpu, load(&a[532]));
+    let wd2_3 = L::load(cpu, load(&a[453]));
     let f2_8_2 = L::c(cpu, -2.0).madd(f2_1_t15, -f2_8_t1) - wd2_3;
-    store(&a[454], f2_8_2.store());
-    let f2_8_5 = L::load(cpu, load(&a[408]));
-    let e2_4 = L::load(cpu, load(&a[385]));
-    let f2_8_1 = L::load(cpu, load(&a[406]));
-    let e2_1 = L::load(cpu, load(&a[384]));
-    let p2_8 = L::load(cpu, load(&a[59]));
+    store(&a[598], f2_8_2.store());
+    let f2_8_5 = L::load(cpu, load(&a[552]));
+    let e2_4 = L::load(cpu, load(&a[529]));
+    let f2_8_1 = L::load(cpu, load(&a[550]));
+    let e2_1 = L::load(cpu, load(&a[528]));
+    let p2_8 = L::load(cpu, load(&a[121]));
     let adot2_8 = -(p2_8
         * (e2_5
             .madd(
                 f2_8_5,
                 e2_4.madd(f2_8_4, s2.madd(f2_8_2, e2_1.madd(f2_8_1, e2_0 * f2_8_0))),
             )));
-    store(&a[185], adot2_8.store());
-    let f2_1_t4 = L::load(cpu, load(&a[386]));
+    store(&a[312], adot2_8.store());
+    let f2_1_t4 = L::load(cpu, load(&a[530]));
     let f2_9_1 = wd2_3 + ((-qdr2).madd(f2_1_t4, f2_1_t15 + f2_8_t1));
-    store(&a[455], f2_9_1.store());
-    let n554 = L::load(cpu, load(&a[412]));
-    let p2_10 = L::load(cpu, load(&a[61]));
+    store(&a[599], f2_9_1.store());
+    let n554 = L::load(cpu, load(&a[556]));
+    let p2_10 = L::load(cpu, load(&a[123]));
     let adot2_10 = -(p2_10 * (e2_5.madd(f2_8_0, n554)));
-    store(&a[187], adot2_10.store());
-    let f2_9_4 = L::load(cpu, load(&a[411]));
-    let a2_9 = L::load(cpu, load(&a[120]));
-    let a2_8 = L::load(cpu, load(&a[119]));
-    let n2874 = L::load(cpu, load(&a[415]));
-    let f2_7_2 = L::load(cpu, load(&a[407]));
-    let a2_10 = L::load(cpu, load(&a[121]));
+    store(&a[314], adot2_10.store());
+    let f2_9_4 = L::load(cpu, load(&a[555]));
+    let a2_9 = L::load(cpu, load(&a[216]));
+    let a2_8 = L::load(cpu, load(&a[215]));
+    let n2874 = L::load(cpu, load(&a[559]));
+    let f2_7_2 = L::load(cpu, load(&a[551]));
+    let a2_10 = L::load(cpu, load(&a[217]));
     let n2905 = a2_10.madd(f2_7_2, a2_9.madd(f2_9_4, a2_8.madd(f2_8_4, n2874)));
-    store(&a[456], n2905.store());
+    store(&a[600], n2905.store());
 }
 /// Task 9 `adot_2^1..7,9+F_2+…`: 100 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
@@ -813,79 +814,79 @@ fn task_9_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let s2 = L::load(cpu, load(&a[448]));
-    let f2_2_2 = L::load(cpu, load(&a[312]));
+    let s2 = L::load(cpu, load(&a[592]));
+    let f2_2_2 = L::load(cpu, load(&a[456]));
     let adot2_1_t2 = s2 * f2_2_2;
-    let adot2_1_t1 = L::load(cpu, load(&a[392]));
-    let f2_1_0 = L::load(cpu, load(&a[391]));
-    let e2_0 = L::load(cpu, load(&a[449]));
-    let p2_1 = L::load(cpu, load(&a[52]));
+    let adot2_1_t1 = L::load(cpu, load(&a[536]));
+    let f2_1_0 = L::load(cpu, load(&a[535]));
+    let e2_0 = L::load(cpu, load(&a[593]));
+    let p2_1 = L::load(cpu, load(&a[114]));
     let adot2_1 = -(p2_1 * (e2_0.madd(f2_1_0, adot2_1_t1) - adot2_1_t2));
-    store(&a[178], adot2_1.store());
-    let f2_2_1 = L::load(cpu, load(&a[394]));
-    let e2_1 = L::load(cpu, load(&a[384]));
-    let f2_2_0 = L::load(cpu, load(&a[393]));
-    let p2_2 = L::load(cpu, load(&a[53]));
+    store(&a[305], adot2_1.store());
+    let f2_2_1 = L::load(cpu, load(&a[538]));
+    let e2_1 = L::load(cpu, load(&a[528]));
+    let f2_2_0 = L::load(cpu, load(&a[537]));
+    let p2_2 = L::load(cpu, load(&a[115]));
     let adot2_2 = -(p2_2 * (adot2_1_t2 + (e2_1.madd(f2_2_1, e2_0 * f2_2_0))));
-    store(&a[179], adot2_2.store());
-    let f2_3_2 = L::load(cpu, load(&a[313]));
-    let f2_3_0 = L::load(cpu, load(&a[395]));
-    let p2_3 = L::load(cpu, load(&a[54]));
+    store(&a[306], adot2_2.store());
+    let f2_3_2 = L::load(cpu, load(&a[457]));
+    let f2_3_0 = L::load(cpu, load(&a[539]));
+    let p2_3 = L::load(cpu, load(&a[116]));
     let adot2_3 = -(p2_3 * (s2.madd(f2_3_2, e2_0.madd(f2_3_0, -adot2_1_t1))));
-    store(&a[180], adot2_3.store());
-    let f2_4_2 = L::load(cpu, load(&a[397]));
-    let f2_4_1 = L::load(cpu, load(&a[400]));
-    let f2_4_0 = L::load(cpu, load(&a[399]));
-    let p2_4 = L::load(cpu, load(&a[55]));
+    store(&a[307], adot2_3.store());
+    let f2_4_2 = L::load(cpu, load(&a[541]));
+    let f2_4_1 = L::load(cpu, load(&a[544]));
+    let f2_4_0 = L::load(cpu, load(&a[543]));
+    let p2_4 = L::load(cpu, load(&a[117]));
     let adot2_4 = -(p2_4 * (s2.madd(f2_4_2, e2_1.madd(f2_4_1, e2_0 * f2_4_0))));
-    store(&a[181], adot2_4.store());
-    let f2_5_2 = L::load(cpu, load(&a[402]));
-    let f2_5_1 = L::load(cpu, load(&a[451]));
-    let f2_5_0 = L::load(cpu, load(&a[401]));
-    let p2_5 = L::load(cpu, load(&a[56]));
+    store(&a[308], adot2_4.store());
+    let f2_5_2 = L::load(cpu, load(&a[546]));
+    let f2_5_1 = L::load(cpu, load(&a[595]));
+    let f2_5_0 = L::load(cpu, load(&a[545]));
+    let p2_5 = L::load(cpu, load(&a[118]));
     let adot2_5 = -(p2_5 * (s2.madd(f2_5_2, e2_1.madd(f2_5_1, e2_0 * f2_5_0))));
-    store(&a[182], adot2_5.store());
-    let qddr2 = L::load(cpu, load(&a[304]));
-    let f2_1_t11 = L::load(cpu, load(&a[255]));
+    store(&a[309], adot2_5.store());
+    let qddr2 = L::load(cpu, load(&a[448]));
+    let f2_1_t11 = L::load(cpu, load(&a[399]));
     let f2_6_1 = (-L::c(cpu, 2.0)).madd(f2_1_t11, qddr2);
-    let f2_6_2 = L::load(cpu, load(&a[405]));
-    let f2_6_0 = L::load(cpu, load(&a[404]));
-    let p2_6 = L::load(cpu, load(&a[57]));
+    let f2_6_2 = L::load(cpu, load(&a[549]));
+    let f2_6_0 = L::load(cpu, load(&a[548]));
+    let p2_6 = L::load(cpu, load(&a[119]));
     let adot2_6 = -(p2_6 * (s2.madd(f2_6_2, e2_1.madd(f2_6_1, e2_0 * f2_6_0))));
-    store(&a[183], adot2_6.store());
-    let f2_4_t3 = L::load(cpu, load(&a[398]));
-    let n453 = L::load(cpu, load(&a[314]));
+    store(&a[310], adot2_6.store());
+    let f2_4_t3 = L::load(cpu, load(&a[542]));
+    let n453 = L::load(cpu, load(&a[458]));
     let f2_7_5 = f2_4_t3 + n453;
-    let e2_5 = L::load(cpu, load(&a[450]));
-    let e2_4 = L::load(cpu, load(&a[385]));
-    let f2_7_2 = L::load(cpu, load(&a[407]));
-    let f2_8_1 = L::load(cpu, load(&a[406]));
-    let f2_7_1 = L::load(cpu, load(&a[452]));
-    let p2_7 = L::load(cpu, load(&a[58]));
+    let e2_5 = L::load(cpu, load(&a[594]));
+    let e2_4 = L::load(cpu, load(&a[529]));
+    let f2_7_2 = L::load(cpu, load(&a[551]));
+    let f2_8_1 = L::load(cpu, load(&a[550]));
+    let f2_7_1 = L::load(cpu, load(&a[596]));
+    let p2_7 = L::load(cpu, load(&a[120]));
     let adot2_7 = -(p2_7
         * (e2_5
             .madd(
                 f2_7_5,
                 e2_4.madd(f2_5_0, s2.madd(f2_7_2, (-e2_0).madd(f2_8_1, e2_1 * f2_7_1))),
             )));
-    store(&a[184], adot2_7.store());
-    let f2_9_5 = L::load(cpu, load(&a[409]));
-    let f2_9_4 = L::load(cpu, load(&a[411]));
-    let f2_9_1 = L::load(cpu, load(&a[455]));
-    let f2_9_0 = L::load(cpu, load(&a[410]));
-    let p2_9 = L::load(cpu, load(&a[60]));
+    store(&a[311], adot2_7.store());
+    let f2_9_5 = L::load(cpu, load(&a[553]));
+    let f2_9_4 = L::load(cpu, load(&a[555]));
+    let f2_9_1 = L::load(cpu, load(&a[599]));
+    let f2_9_0 = L::load(cpu, load(&a[554]));
+    let p2_9 = L::load(cpu, load(&a[122]));
     let adot2_9 = -(p2_9
         * (e2_5.madd(f2_9_5, e2_4.madd(f2_9_4, e2_1.madd(f2_9_1, e2_0 * f2_9_0)))));
-    store(&a[186], adot2_9.store());
-    let a2_7 = L::load(cpu, load(&a[118]));
-    let a2_6 = L::load(cpu, load(&a[117]));
-    let a2_5 = L::load(cpu, load(&a[116]));
-    let a2_4 = L::load(cpu, load(&a[115]));
-    let a2_3 = L::load(cpu, load(&a[114]));
-    let a2_1 = L::load(cpu, load(&a[112]));
-    let a2_2 = L::load(cpu, load(&a[113]));
-    let f2_8_2 = L::load(cpu, load(&a[454]));
-    let a2_8 = L::load(cpu, load(&a[119]));
+    store(&a[313], adot2_9.store());
+    let a2_7 = L::load(cpu, load(&a[214]));
+    let a2_6 = L::load(cpu, load(&a[213]));
+    let a2_5 = L::load(cpu, load(&a[212]));
+    let a2_4 = L::load(cpu, load(&a[211]));
+    let a2_3 = L::load(cpu, load(&a[210]));
+    let a2_1 = L::load(cpu, load(&a[208]));
+    let a2_2 = L::load(cpu, load(&a[209]));
+    let f2_8_2 = L::load(cpu, load(&a[598]));
+    let a2_8 = L::load(cpu, load(&a[215]));
     let n2887 = a2_8
         .madd(
             f2_8_2,
@@ -907,13 +908,13 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[464], n2887.store());
-    let f2_8_0 = L::load(cpu, load(&a[453]));
-    let n2866 = L::load(cpu, load(&a[414]));
-    let a2_9 = L::load(cpu, load(&a[120]));
+    store(&a[608], n2887.store());
+    let f2_8_0 = L::load(cpu, load(&a[597]));
+    let n2866 = L::load(cpu, load(&a[558]));
+    let a2_9 = L::load(cpu, load(&a[216]));
     let n2896 = a2_9.madd(f2_9_0, a2_8.madd(f2_8_0, (-a2_7).madd(f2_8_1, n2866)));
-    store(&a[465], n2896.store());
-    let n2849 = L::load(cpu, load(&a[413]));
+    store(&a[609], n2896.store());
+    let n2849 = L::load(cpu, load(&a[557]));
     let n2897 = a2_9
         .madd(
             f2_9_1,
@@ -928,10 +929,10 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[466], n2897.store());
-    let f2_8_5 = L::load(cpu, load(&a[408]));
+    store(&a[610], n2897.store());
+    let f2_8_5 = L::load(cpu, load(&a[552]));
     let n2900 = a2_9.madd(f2_9_5, a2_8.madd(f2_8_5, a2_7 * f2_7_5));
-    store(&a[467], n2900.store());
+    store(&a[611], n2900.store());
 }
 /// Task 10 `v_4..6+X_6+…`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
@@ -948,34 +949,34 @@ fn task_10_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X4_00 = L::load(cpu, load(&a[291]));
-    let v3_3 = L::load(cpu, load(&a[339]));
-    let n1059 = L::load(cpu, load(&a[329]));
-    let X4_01 = L::load(cpu, load(&a[290]));
-    let v3_4 = L::load(cpu, load(&a[340]));
+    let X4_00 = L::load(cpu, load(&a[435]));
+    let v3_3 = L::load(cpu, load(&a[483]));
+    let n1059 = L::load(cpu, load(&a[473]));
+    let X4_01 = L::load(cpu, load(&a[434]));
+    let v3_4 = L::load(cpu, load(&a[484]));
     let v4_3 = v3_4.madd(X4_01, v3_3.madd(X4_00, n1059));
-    store(&a[480], v4_3.store());
-    let X5_00 = L::load(cpu, load(&a[359]));
-    let v4_0 = L::load(cpu, load(&a[327]));
-    let X5_01 = L::load(cpu, load(&a[358]));
-    let v4_1 = L::load(cpu, load(&a[349]));
+    store(&a[624], v4_3.store());
+    let X5_00 = L::load(cpu, load(&a[503]));
+    let v4_0 = L::load(cpu, load(&a[471]));
+    let X5_01 = L::load(cpu, load(&a[502]));
+    let v4_1 = L::load(cpu, load(&a[493]));
     let v5_0 = v4_1.madd(X5_01, v4_0 * X5_00);
-    store(&a[481], v5_0.store());
+    store(&a[625], v5_0.store());
     let v5_2 = (-v4_0).madd(X5_01, v4_1 * X5_00);
-    store(&a[482], v5_2.store());
-    let n1529 = L::load(cpu, load(&a[360]));
-    let w4_1 = L::load(cpu, load(&a[350]));
+    store(&a[626], v5_2.store());
+    let n1529 = L::load(cpu, load(&a[504]));
+    let w4_1 = L::load(cpu, load(&a[494]));
     let w5_0 = w4_1.madd(X5_01, n1529);
-    store(&a[483], w5_0.store());
-    let q6 = L::load(cpu, load(&a[5]));
+    store(&a[627], w5_0.store());
+    let q6 = L::load(cpu, load(&a[80]));
     let sincos_q6 = q6.sin_cos();
     let X6_01 = sincos_q6.0;
-    store(&a[484], X6_01.store());
+    store(&a[628], X6_01.store());
     let X6_00 = sincos_q6.1;
-    store(&a[485], X6_00.store());
-    let qd6 = L::load(cpu, load(&a[11]));
+    store(&a[629], X6_00.store());
+    let qd6 = L::load(cpu, load(&a[81]));
     let v6_2 = qd6 + v5_2;
-    store(&a[486], v6_2.store());
+    store(&a[630], v6_2.store());
 }
 /// Task 11 `wd_3+f_3^1,7..8,4^1..2,4..9+…`: 57 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
@@ -992,13 +993,13 @@ fn task_11_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd3_t4 = L::load(cpu, load(&a[318]));
-    let X3_01 = L::load(cpu, load(&a[256]));
-    let wd3_t1 = L::load(cpu, load(&a[317]));
-    let wd3_t6 = L::load(cpu, load(&a[320]));
-    let wd3_t5 = L::load(cpu, load(&a[319]));
-    let X3_00 = L::load(cpu, load(&a[257]));
-    let wd2_4 = L::load(cpu, load(&a[310]));
+    let wd3_t4 = L::load(cpu, load(&a[462]));
+    let X3_01 = L::load(cpu, load(&a[400]));
+    let wd3_t1 = L::load(cpu, load(&a[461]));
+    let wd3_t6 = L::load(cpu, load(&a[464]));
+    let wd3_t5 = L::load(cpu, load(&a[463]));
+    let X3_00 = L::load(cpu, load(&a[401]));
+    let wd2_4 = L::load(cpu, load(&a[454]));
     let wd3_5 = wd2_4
         .madd(
             X3_00,
@@ -1013,81 +1014,81 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[496], wd3_5.store());
-    let v3_5 = L::load(cpu, load(&a[316]));
+    store(&a[640], wd3_5.store());
+    let v3_5 = L::load(cpu, load(&a[460]));
     let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
-    store(&a[497], f3_1_t6.store());
-    let w3_2 = L::load(cpu, load(&a[342]));
-    let f3_1_t7 = L::load(cpu, load(&a[347]));
+    store(&a[641], f3_1_t6.store());
+    let w3_2 = L::load(cpu, load(&a[486]));
+    let f3_1_t7 = L::load(cpu, load(&a[491]));
     let f3_8_1 = f3_1_t6.madd(f3_1_t7, w3_2 * f3_1_t6);
-    store(&a[498], f3_8_1.store());
-    let w3_0 = L::load(cpu, load(&a[341]));
+    store(&a[642], f3_8_1.store());
+    let w3_0 = L::load(cpu, load(&a[485]));
     let f3_7_t2 = L::c(cpu, 2.0) * (w3_0 * f3_1_t6);
-    store(&a[499], f3_7_t2.store());
-    let w3_t1 = L::load(cpu, load(&a[263]));
+    store(&a[643], f3_7_t2.store());
+    let w3_t1 = L::load(cpu, load(&a[407]));
     let f3_8_t2 = L::c(cpu, 2.0) * (w3_t1 * f3_1_t6);
-    store(&a[500], f3_8_t2.store());
-    let v4_0 = L::load(cpu, load(&a[327]));
+    store(&a[644], f3_8_t2.store());
+    let v4_0 = L::load(cpu, load(&a[471]));
     let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
-    store(&a[501], f4_1_t1.store());
-    let v4_2 = L::load(cpu, load(&a[328]));
+    store(&a[645], f4_1_t1.store());
+    let v4_2 = L::load(cpu, load(&a[472]));
     let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
-    let v4_3 = L::load(cpu, load(&a[480]));
+    let v4_3 = L::load(cpu, load(&a[624]));
     let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
-    let w4_1 = L::load(cpu, load(&a[350]));
+    let w4_1 = L::load(cpu, load(&a[494]));
     let f4_1_t8 = w4_1 * f4_1_t3;
-    store(&a[502], f4_1_t8.store());
-    let w4_2 = L::load(cpu, load(&a[370]));
+    store(&a[646], f4_1_t8.store());
+    let w4_2 = L::load(cpu, load(&a[514]));
     let f4_1_t9 = w4_2 * f4_1_t1;
-    store(&a[503], f4_1_t9.store());
-    let f4_1_t6 = L::load(cpu, load(&a[357]));
+    store(&a[647], f4_1_t9.store());
+    let f4_1_t6 = L::load(cpu, load(&a[501]));
     let f4_1_t10 = f4_1_t3 * f4_1_t6;
-    store(&a[504], f4_1_t10.store());
+    store(&a[648], f4_1_t10.store());
     let f4_1_t11 = w4_1 * f4_1_t1;
-    store(&a[505], f4_1_t11.store());
-    let w4_0 = L::load(cpu, load(&a[353]));
+    store(&a[649], f4_1_t11.store());
+    let w4_0 = L::load(cpu, load(&a[497]));
     let f4_1_t15 = f3_1_t6 * w4_0;
-    store(&a[506], f4_1_t15.store());
+    store(&a[650], f4_1_t15.store());
     let f4_1_t16 = w4_0 * f4_1_t3;
-    store(&a[507], f4_1_t16.store());
+    store(&a[651], f4_1_t16.store());
     let f4_1_1 = f4_1_t9 + f4_1_t16;
-    store(&a[508], f4_1_1.store());
-    let wd4_1 = L::load(cpu, load(&a[372]));
+    store(&a[652], f4_1_1.store());
+    let wd4_1 = L::load(cpu, load(&a[516]));
     let f4_2_1 = wd4_1 + (f4_1_t9 + f4_1_t10);
-    store(&a[509], f4_2_1.store());
-    let f4_1_t2 = L::load(cpu, load(&a[356]));
+    store(&a[653], f4_2_1.store());
+    let f4_1_t2 = L::load(cpu, load(&a[500]));
     let f4_4_t1 = w4_1 * f4_1_t2;
     let f4_4_t2 = w4_0 * f4_1_t1;
     let f4_4_t3 = L::c(cpu, 2.0) * f4_4_t1;
     let f4_4_t4 = L::c(cpu, -2.0) * f4_4_t1;
     let f4_4_2 = L::c(cpu, 2.0).madd(f4_4_t2, -f4_4_t3);
-    store(&a[510], f4_4_2.store());
+    store(&a[654], f4_4_2.store());
     let f4_5_t1 = f4_1_t1 * f4_1_t6;
     let f4_5_t2 = L::c(cpu, 2.0) * (w4_2 * f4_1_t3);
     let f4_5_1 = f4_5_t1 + (f4_5_t2 - f4_4_t2);
-    store(&a[511], f4_5_1.store());
+    store(&a[655], f4_5_1.store());
     let f4_6_0 = f4_4_t3 - f4_5_t2;
-    store(&a[512], f4_6_0.store());
+    store(&a[656], f4_6_0.store());
     let f4_7_3 = f4_4_t4 - f4_5_t2;
-    store(&a[513], f4_7_3.store());
+    store(&a[657], f4_7_3.store());
     let f4_7_t2 = L::c(cpu, 2.0) * (w4_1 * f4_1_t4);
-    store(&a[514], f4_7_t2.store());
+    store(&a[658], f4_7_t2.store());
     let f4_7_t3 = L::c(cpu, 2.0) * (w4_2 * f4_1_t4);
-    store(&a[515], f4_7_t3.store());
+    store(&a[659], f4_7_t3.store());
     let f4_9_2 = f4_1_t4.madd(f4_1_t6, w4_0 * f4_1_t4);
-    store(&a[516], f4_9_2.store());
+    store(&a[660], f4_9_2.store());
     let f4_8_4 = f4_5_t1 - (f4_4_t2 + f4_5_t2);
-    store(&a[517], f4_8_4.store());
+    store(&a[661], f4_8_4.store());
     let f4_8_t2 = L::c(cpu, 2.0) * (f3_1_t6 * w4_2);
-    store(&a[518], f4_8_t2.store());
+    store(&a[662], f4_8_t2.store());
     let f4_9_5 = f4_5_t1 + (f4_4_t4 - f4_4_t2);
-    store(&a[519], f4_9_5.store());
-    let a4_1 = L::load(cpu, load(&a[132]));
+    store(&a[663], f4_9_5.store());
+    let a4_1 = L::load(cpu, load(&a[240]));
     let n2612 = a4_1 * f4_1_1;
-    store(&a[520], n2612.store());
-    let a4_7 = L::load(cpu, load(&a[138]));
+    store(&a[664], n2612.store());
+    let a4_7 = L::load(cpu, load(&a[246]));
     let n2648 = a4_7 * f4_7_3;
-    store(&a[521], n2648.store());
+    store(&a[665], n2648.store());
 }
 /// Task 12 `f_3^1..2,4..10+adot_3^1..2,4,7..9+F_3+…`: 100 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
@@ -1104,115 +1105,115 @@ fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w3_t1 = L::load(cpu, load(&a[263]));
-    let v3_t1 = L::load(cpu, load(&a[288]));
+    let w3_t1 = L::load(cpu, load(&a[407]));
+    let v3_t1 = L::load(cpu, load(&a[432]));
     let e3_1 = w3_t1 - v3_t1;
-    store(&a[528], e3_1.store());
-    let v3_3 = L::load(cpu, load(&a[339]));
+    store(&a[672], e3_1.store());
+    let v3_3 = L::load(cpu, load(&a[483]));
     let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
-    let w3_2 = L::load(cpu, load(&a[342]));
-    let f3_1_t1 = L::load(cpu, load(&a[423]));
+    let w3_2 = L::load(cpu, load(&a[486]));
+    let f3_1_t1 = L::load(cpu, load(&a[567]));
     let f3_1_t10 = w3_2 * f3_1_t1;
     let f3_1_t12 = w3_t1 * f3_1_t1;
-    store(&a[529], f3_1_t12.store());
-    let f3_1_t13 = L::load(cpu, load(&a[427]));
+    store(&a[673], f3_1_t12.store());
+    let f3_1_t13 = L::load(cpu, load(&a[571]));
     let n720 = f3_1_t12 + f3_1_t13;
-    store(&a[530], n720.store());
-    let f3_1_t5 = L::load(cpu, load(&a[424]));
-    let f3_1_t7 = L::load(cpu, load(&a[347]));
+    store(&a[674], n720.store());
+    let f3_1_t5 = L::load(cpu, load(&a[568]));
+    let f3_1_t7 = L::load(cpu, load(&a[491]));
     let f3_1_t14 = f3_1_t5 * f3_1_t7;
     let f3_1_t15 = w3_2 * f3_1_t4;
     let f3_1_t16 = w3_t1 * f3_1_t4;
-    let f3_1_t11 = L::load(cpu, load(&a[426]));
+    let f3_1_t11 = L::load(cpu, load(&a[570]));
     let f3_1_1 = f3_1_t10 + f3_1_t11;
     let f3_1_2 = f3_1_t12 - f3_1_t13;
-    store(&a[531], f3_1_2.store());
-    let wd3_0 = L::load(cpu, load(&a[321]));
-    let n713 = L::load(cpu, load(&a[425]));
+    store(&a[675], f3_1_2.store());
+    let wd3_0 = L::load(cpu, load(&a[465]));
+    let n713 = L::load(cpu, load(&a[569]));
     let f3_1_0 = wd3_0 + n713;
-    store(&a[532], f3_1_0.store());
+    store(&a[676], f3_1_0.store());
     let adot3_1_t1 = e3_1 * f3_1_1;
-    store(&a[533], adot3_1_t1.store());
+    store(&a[677], adot3_1_t1.store());
     let f3_2_2 = f3_1_t13 - f3_1_t12;
-    store(&a[534], f3_2_2.store());
-    let wd3_t1 = L::load(cpu, load(&a[317]));
+    store(&a[678], f3_2_2.store());
+    let wd3_t1 = L::load(cpu, load(&a[461]));
     let f3_2_1 = f3_1_t10 - f3_1_t11 - wd3_t1;
-    let f3_2_0 = L::load(cpu, load(&a[429]));
-    let e3_0 = L::load(cpu, load(&a[421]));
+    let f3_2_0 = L::load(cpu, load(&a[573]));
+    let e3_0 = L::load(cpu, load(&a[565]));
     let n764 = e3_1.madd(f3_2_1, e3_0 * f3_2_0);
-    store(&a[535], n764.store());
+    store(&a[679], n764.store());
     let f3_4_t3 = f3_1_t1 * f3_1_t7;
-    let f3_4_t2 = L::load(cpu, load(&a[432]));
+    let f3_4_t2 = L::load(cpu, load(&a[576]));
     let f3_4_t5 = L::c(cpu, 2.0) * f3_4_t2;
-    store(&a[536], f3_4_t5.store());
-    let f3_4_t4 = L::load(cpu, load(&a[433]));
+    store(&a[680], f3_4_t5.store());
+    let f3_4_t4 = L::load(cpu, load(&a[577]));
     let f3_4_2 = f3_4_t4 + f3_4_t5;
-    store(&a[537], f3_4_2.store());
+    store(&a[681], f3_4_2.store());
     let f3_4_t6 = L::c(cpu, 2.0) * f3_1_t11;
     let f3_4_0 = f3_4_t3 + (f3_1_t10 - f3_4_t6) - wd3_t1;
     let n797 = e3_0 * f3_4_0;
-    store(&a[538], n797.store());
-    let wd3_2 = L::load(cpu, load(&a[323]));
+    store(&a[682], n797.store());
+    let wd3_2 = L::load(cpu, load(&a[467]));
     let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t13, wd3_2);
-    store(&a[539], f3_5_0.store());
+    store(&a[683], f3_5_0.store());
     let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t10, -wd3_t1);
-    store(&a[540], f3_6_2.store());
-    let n745 = L::load(cpu, load(&a[428]));
+    store(&a[684], f3_6_2.store());
+    let n745 = L::load(cpu, load(&a[572]));
     let f3_7_t1 = L::c(cpu, 2.0) * n745;
-    let wd3_5 = L::load(cpu, load(&a[496]));
+    let wd3_5 = L::load(cpu, load(&a[640]));
     let f3_7_1 = L::c(cpu, -2.0).madd(f3_1_t16, -f3_7_t1) - wd3_5;
-    store(&a[541], f3_7_1.store());
-    let wd3_4 = L::load(cpu, load(&a[420]));
-    let f3_7_t2 = L::load(cpu, load(&a[499]));
+    store(&a[685], f3_7_1.store());
+    let wd3_4 = L::load(cpu, load(&a[564]));
+    let f3_7_t2 = L::load(cpu, load(&a[643]));
     let f3_7_2 = wd3_4 + (L::c(cpu, 2.0).madd(f3_1_t15, -f3_7_t2));
-    store(&a[542], f3_7_2.store());
+    store(&a[686], f3_7_2.store());
     let f3_7_5 = wd3_t1 + f3_4_t6;
-    store(&a[543], f3_7_5.store());
-    let f3_8_1 = L::load(cpu, load(&a[498]));
-    let e3_2 = L::load(cpu, load(&a[422]));
+    store(&a[687], f3_7_5.store());
+    let f3_8_1 = L::load(cpu, load(&a[642]));
+    let e3_2 = L::load(cpu, load(&a[566]));
     let n896 = e3_2.madd(f3_7_2, (-e3_0).madd(f3_8_1, e3_1 * f3_7_1));
-    store(&a[544], n896.store());
-    let f3_6_t1 = L::load(cpu, load(&a[437]));
-    let f3_5_t1 = L::load(cpu, load(&a[436]));
+    store(&a[688], n896.store());
+    let f3_6_t1 = L::load(cpu, load(&a[581]));
+    let f3_5_t1 = L::load(cpu, load(&a[580]));
     let f3_8_4 = f3_6_t1 + (L::c(cpu, -2.0).madd(f3_4_t2, -f3_5_t1));
-    store(&a[545], f3_8_4.store());
+    store(&a[689], f3_8_4.store());
     let f3_8_t1 = L::c(cpu, 2.0) * f3_1_t14;
     let f3_8_0 = wd3_5 + (L::c(cpu, 2.0).madd(f3_1_t16, f3_7_t1));
-    store(&a[546], f3_8_0.store());
-    let f3_8_t2 = L::load(cpu, load(&a[500]));
-    let wd3_3 = L::load(cpu, load(&a[419]));
+    store(&a[690], f3_8_0.store());
+    let f3_8_t2 = L::load(cpu, load(&a[644]));
+    let wd3_3 = L::load(cpu, load(&a[563]));
     let f3_8_2 = f3_8_t2 - f3_8_t1 - wd3_3;
-    store(&a[547], f3_8_2.store());
-    let f3_4_t7 = L::load(cpu, load(&a[434]));
+    store(&a[691], f3_8_2.store());
+    let f3_4_t7 = L::load(cpu, load(&a[578]));
     let f3_8_5 = wd3_0 - f3_4_t7;
-    store(&a[548], f3_8_5.store());
+    store(&a[692], f3_8_5.store());
     let n949 = e3_2.madd(f3_8_2, e3_1.madd(f3_8_1, e3_0 * f3_8_0));
-    store(&a[549], n949.store());
+    store(&a[693], n949.store());
     let f3_9_5 = f3_4_t4 - f3_4_t5;
-    store(&a[550], f3_9_5.store());
+    store(&a[694], f3_9_5.store());
     let f3_9_0 = f3_1_t4.madd(f3_1_t7, f3_7_t2 - f3_1_t15) - wd3_4;
-    store(&a[551], f3_9_0.store());
+    store(&a[695], f3_9_0.store());
     let f3_9_1 = wd3_3 + ((-w3_2).madd(f3_1_t5, f3_1_t14 - f3_8_t2));
-    store(&a[552], f3_9_1.store());
+    store(&a[696], f3_9_1.store());
     let f3_9_3 = f3_1_t10 - f3_4_t3 - wd3_t1;
-    store(&a[553], f3_9_3.store());
-    let n986 = L::load(cpu, load(&a[439]));
+    store(&a[697], f3_9_3.store());
+    let n986 = L::load(cpu, load(&a[583]));
     let f3_9_4 = n986 - wd3_0;
-    store(&a[554], f3_9_4.store());
+    store(&a[698], f3_9_4.store());
     let n993 = e3_0 * f3_9_0;
-    store(&a[555], n993.store());
+    store(&a[699], n993.store());
     let n1031 = f3_8_t1 - f3_8_t2;
-    store(&a[556], n1031.store());
-    let a3_2 = L::load(cpu, load(&a[123]));
-    let a3_1 = L::load(cpu, load(&a[122]));
-    let a3_3 = L::load(cpu, load(&a[124]));
+    store(&a[700], n1031.store());
+    let a3_2 = L::load(cpu, load(&a[225]));
+    let a3_1 = L::load(cpu, load(&a[224]));
+    let a3_3 = L::load(cpu, load(&a[226]));
     let n2732 = (-a3_3).madd(f3_1_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1));
-    store(&a[557], n2732.store());
-    let a3_5 = L::load(cpu, load(&a[126]));
-    let a3_4 = L::load(cpu, load(&a[125]));
-    let f3_3_0 = L::load(cpu, load(&a[431]));
-    let f3_6_0 = L::load(cpu, load(&a[438]));
-    let a3_6 = L::load(cpu, load(&a[127]));
+    store(&a[701], n2732.store());
+    let a3_5 = L::load(cpu, load(&a[228]));
+    let a3_4 = L::load(cpu, load(&a[227]));
+    let f3_3_0 = L::load(cpu, load(&a[575]));
+    let f3_6_0 = L::load(cpu, load(&a[582]));
+    let a3_6 = L::load(cpu, load(&a[229]));
     let n2749 = a3_6
         .madd(
             f3_6_0,
@@ -1226,15 +1227,15 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[558], n2749.store());
-    let a3_8 = L::load(cpu, load(&a[129]));
-    let a3_7 = L::load(cpu, load(&a[128]));
-    let a3_9 = L::load(cpu, load(&a[130]));
+    store(&a[702], n2749.store());
+    let a3_8 = L::load(cpu, load(&a[231]));
+    let a3_7 = L::load(cpu, load(&a[230]));
+    let a3_9 = L::load(cpu, load(&a[232]));
     let n2782 = a3_9.madd(f3_9_4, a3_8.madd(f3_8_4, a3_7 * f3_5_0));
-    store(&a[559], n2782.store());
-    let a3_10 = L::load(cpu, load(&a[131]));
+    store(&a[703], n2782.store());
+    let a3_10 = L::load(cpu, load(&a[233]));
     let n2789 = a3_10.madd(f3_8_0, a3_9.madd(f3_9_5, a3_8.madd(f3_8_5, a3_7 * f3_7_5)));
-    store(&a[560], n2789.store());
+    store(&a[704], n2789.store());
 }
 /// Task 13 `adot_3^1,3,6..7,10+f_3^3,5..8,10+F_3+…`: 59 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
@@ -1251,72 +1252,72 @@ fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v3_3 = L::load(cpu, load(&a[339]));
-    let w3_3 = L::load(cpu, load(&a[343]));
+    let v3_3 = L::load(cpu, load(&a[483]));
+    let w3_3 = L::load(cpu, load(&a[487]));
     let e3_3 = v3_3 - w3_3;
-    store(&a[576], e3_3.store());
-    let v3_4 = L::load(cpu, load(&a[340]));
-    let w3_4 = L::load(cpu, load(&a[344]));
+    store(&a[720], e3_3.store());
+    let v3_4 = L::load(cpu, load(&a[484]));
+    let w3_4 = L::load(cpu, load(&a[488]));
     let e3_4 = v3_4 - w3_4;
-    store(&a[577], e3_4.store());
-    let f3_1_2 = L::load(cpu, load(&a[531]));
-    let e3_2 = L::load(cpu, load(&a[422]));
-    let adot3_1_t1 = L::load(cpu, load(&a[533]));
-    let f3_1_0 = L::load(cpu, load(&a[532]));
-    let e3_0 = L::load(cpu, load(&a[421]));
-    let p3_1 = L::load(cpu, load(&a[62]));
+    store(&a[721], e3_4.store());
+    let f3_1_2 = L::load(cpu, load(&a[675]));
+    let e3_2 = L::load(cpu, load(&a[566]));
+    let adot3_1_t1 = L::load(cpu, load(&a[677]));
+    let f3_1_0 = L::load(cpu, load(&a[676]));
+    let e3_0 = L::load(cpu, load(&a[565]));
+    let p3_1 = L::load(cpu, load(&a[130]));
     let adot3_1 = -(p3_1 * (e3_2.madd(f3_1_2, e3_0.madd(f3_1_0, adot3_1_t1))));
-    store(&a[188], adot3_1.store());
-    let wd3_2 = L::load(cpu, load(&a[323]));
-    let n720 = L::load(cpu, load(&a[530]));
+    store(&a[321], adot3_1.store());
+    let wd3_2 = L::load(cpu, load(&a[467]));
+    let n720 = L::load(cpu, load(&a[674]));
     let f3_3_2 = wd3_2 + n720;
-    let f3_3_0 = L::load(cpu, load(&a[431]));
-    let p3_3 = L::load(cpu, load(&a[64]));
+    let f3_3_0 = L::load(cpu, load(&a[575]));
+    let p3_3 = L::load(cpu, load(&a[132]));
     let adot3_3 = -(p3_3 * (e3_2.madd(f3_3_2, e3_0.madd(f3_3_0, -adot3_1_t1))));
-    store(&a[190], adot3_3.store());
-    let wd3_0 = L::load(cpu, load(&a[321]));
-    let f3_3_t1 = L::load(cpu, load(&a[430]));
-    let f3_1_t8 = L::load(cpu, load(&a[348]));
+    store(&a[323], adot3_3.store());
+    let wd3_0 = L::load(cpu, load(&a[465]));
+    let f3_3_t1 = L::load(cpu, load(&a[574]));
+    let f3_1_t8 = L::load(cpu, load(&a[492]));
     let f3_5_2 = wd3_0 + (f3_1_t8 - f3_3_t1);
-    store(&a[578], f3_5_2.store());
-    let f3_1_t12 = L::load(cpu, load(&a[529]));
+    store(&a[722], f3_5_2.store());
+    let f3_1_t12 = L::load(cpu, load(&a[673]));
     let f3_6_t2 = L::c(cpu, 2.0) * f3_1_t12;
     let f3_6_1 = wd3_2 + f3_6_t2;
-    store(&a[579], f3_6_1.store());
-    let f3_6_2 = L::load(cpu, load(&a[540]));
-    let e3_1 = L::load(cpu, load(&a[528]));
-    let f3_6_0 = L::load(cpu, load(&a[438]));
-    let p3_6 = L::load(cpu, load(&a[67]));
+    store(&a[723], f3_6_1.store());
+    let f3_6_2 = L::load(cpu, load(&a[684]));
+    let e3_1 = L::load(cpu, load(&a[672]));
+    let f3_6_0 = L::load(cpu, load(&a[582]));
+    let p3_6 = L::load(cpu, load(&a[135]));
     let adot3_6 = -(p3_6 * (e3_2.madd(f3_6_2, e3_1.madd(f3_6_1, e3_0 * f3_6_0))));
-    store(&a[193], adot3_6.store());
-    let f3_6_t1 = L::load(cpu, load(&a[437]));
-    let f3_5_t1 = L::load(cpu, load(&a[436]));
-    let f3_4_t4 = L::load(cpu, load(&a[433]));
+    store(&a[326], adot3_6.store());
+    let f3_6_t1 = L::load(cpu, load(&a[581]));
+    let f3_5_t1 = L::load(cpu, load(&a[580]));
+    let f3_4_t4 = L::load(cpu, load(&a[577]));
     let f3_7_3 = f3_6_t1 + (f3_4_t4 - f3_5_t1);
-    let n896 = L::load(cpu, load(&a[544]));
-    let f3_5_0 = L::load(cpu, load(&a[539]));
+    let n896 = L::load(cpu, load(&a[688]));
+    let f3_5_0 = L::load(cpu, load(&a[683]));
     let n900 = e3_4.madd(f3_5_0, e3_3.madd(f3_7_3, n896));
-    store(&a[580], n900.store());
-    let n940 = L::load(cpu, load(&a[326]));
+    store(&a[724], n900.store());
+    let n940 = L::load(cpu, load(&a[470]));
     let f3_8_3 = n940 - f3_6_t2;
-    store(&a[581], f3_8_3.store());
-    let wd3_3 = L::load(cpu, load(&a[419]));
-    let n1031 = L::load(cpu, load(&a[556]));
+    store(&a[725], f3_8_3.store());
+    let wd3_3 = L::load(cpu, load(&a[563]));
+    let n1031 = L::load(cpu, load(&a[700]));
     let f3_10_3 = wd3_3 + n1031;
-    let f3_7_2 = L::load(cpu, load(&a[542]));
+    let f3_7_2 = L::load(cpu, load(&a[686]));
     let n1035 = e3_4.madd(f3_7_2, e3_3 * f3_10_3);
-    store(&a[582], n1035.store());
-    let a3_7 = L::load(cpu, load(&a[128]));
-    let a3_6 = L::load(cpu, load(&a[127]));
-    let a3_5 = L::load(cpu, load(&a[126]));
-    let f3_4_2 = L::load(cpu, load(&a[537]));
-    let a3_4 = L::load(cpu, load(&a[125]));
-    let a3_3 = L::load(cpu, load(&a[124]));
-    let f3_2_2 = L::load(cpu, load(&a[534]));
-    let a3_2 = L::load(cpu, load(&a[123]));
-    let a3_1 = L::load(cpu, load(&a[122]));
-    let f3_8_2 = L::load(cpu, load(&a[547]));
-    let a3_8 = L::load(cpu, load(&a[129]));
+    store(&a[726], n1035.store());
+    let a3_7 = L::load(cpu, load(&a[230]));
+    let a3_6 = L::load(cpu, load(&a[229]));
+    let a3_5 = L::load(cpu, load(&a[228]));
+    let f3_4_2 = L::load(cpu, load(&a[681]));
+    let a3_4 = L::load(cpu, load(&a[227]));
+    let a3_3 = L::load(cpu, load(&a[226]));
+    let f3_2_2 = L::load(cpu, load(&a[678]));
+    let a3_2 = L::load(cpu, load(&a[225]));
+    let a3_1 = L::load(cpu, load(&a[224]));
+    let f3_8_2 = L::load(cpu, load(&a[691]));
+    let a3_8 = L::load(cpu, load(&a[231]));
     let n2770 = a3_8
         .madd(
             f3_8_2,
@@ -1338,12 +1339,12 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[583], n2770.store());
-    let f3_9_3 = L::load(cpu, load(&a[553]));
-    let a3_9 = L::load(cpu, load(&a[130]));
-    let a3_10 = L::load(cpu, load(&a[131]));
+    store(&a[727], n2770.store());
+    let f3_9_3 = L::load(cpu, load(&a[697]));
+    let a3_9 = L::load(cpu, load(&a[232]));
+    let a3_10 = L::load(cpu, load(&a[233]));
     let n2787 = a3_10.madd(f3_10_3, a3_9.madd(f3_9_3, a3_8.madd(f3_8_3, a3_7 * f3_7_3)));
-    store(&a[584], n2787.store());
+    store(&a[728], n2787.store());
 }
 /// Task 14 `v_4..6+w_4,6+f_4^1,6^1+…`: 35 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
@@ -1360,64 +1361,64 @@ fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v3_4 = L::load(cpu, load(&a[340]));
-    let X4_00 = L::load(cpu, load(&a[291]));
+    let v3_4 = L::load(cpu, load(&a[484]));
+    let X4_00 = L::load(cpu, load(&a[435]));
     let v4_t6 = v3_4 * X4_00;
-    let v4_t5 = L::load(cpu, load(&a[369]));
+    let v4_t5 = L::load(cpu, load(&a[513]));
     let v4_5 = v4_t5 - v4_t6;
-    let w4_t2 = L::load(cpu, load(&a[352]));
-    let w4_t1 = L::load(cpu, load(&a[351]));
-    let X4_01 = L::load(cpu, load(&a[290]));
-    let w3_3 = L::load(cpu, load(&a[343]));
+    let w4_t2 = L::load(cpu, load(&a[496]));
+    let w4_t1 = L::load(cpu, load(&a[495]));
+    let X4_01 = L::load(cpu, load(&a[434]));
+    let w3_3 = L::load(cpu, load(&a[487]));
     let w4_t5 = w3_3
         .madd(X4_01, (-L::c(cpu, 0.4318)).madd(w4_t2, L::c(cpu, 0.4318) * w4_t1));
-    let w3_4 = L::load(cpu, load(&a[344]));
+    let w3_4 = L::load(cpu, load(&a[488]));
     let w4_t6 = w3_4 * X4_00;
     let w4_5 = w4_t5 - w4_t6;
-    store(&a[592], w4_5.store());
+    store(&a[736], w4_5.store());
     let e4_5 = v4_5 - w4_5;
-    store(&a[593], e4_5.store());
+    store(&a[737], e4_5.store());
     let f4_1_t5 = L::c(cpu, 0.5) * v4_5;
-    store(&a[594], f4_1_t5.store());
+    store(&a[738], f4_1_t5.store());
     let w5_4 = w4_t6 - w4_t5;
-    store(&a[595], w5_4.store());
-    let X5_00 = L::load(cpu, load(&a[359]));
-    let v4_3 = L::load(cpu, load(&a[480]));
-    let X5_01 = L::load(cpu, load(&a[358]));
-    let v3_5 = L::load(cpu, load(&a[316]));
+    store(&a[739], w5_4.store());
+    let X5_00 = L::load(cpu, load(&a[503]));
+    let v4_3 = L::load(cpu, load(&a[624]));
+    let X5_01 = L::load(cpu, load(&a[502]));
+    let v3_5 = L::load(cpu, load(&a[460]));
     let v5_3 = v3_5.madd(X5_01, v4_3 * X5_00);
-    store(&a[596], v5_3.store());
+    store(&a[740], v5_3.store());
     let v5_4 = v4_t6 - v4_t5;
-    store(&a[597], v5_4.store());
-    let X6_00 = L::load(cpu, load(&a[485]));
-    let v5_0 = L::load(cpu, load(&a[481]));
-    let X6_01 = L::load(cpu, load(&a[484]));
-    let v5_t1 = L::load(cpu, load(&a[377]));
+    store(&a[741], v5_4.store());
+    let X6_00 = L::load(cpu, load(&a[629]));
+    let v5_0 = L::load(cpu, load(&a[625]));
+    let X6_01 = L::load(cpu, load(&a[628]));
+    let v5_t1 = L::load(cpu, load(&a[521]));
     let v6_0 = (-v5_t1).madd(X6_01, v5_0 * X6_00);
-    store(&a[598], v6_0.store());
+    store(&a[742], v6_0.store());
     let v6_t1 = v5_t1.madd(X6_00, v5_0 * X6_01);
-    store(&a[599], v6_t1.store());
+    store(&a[743], v6_t1.store());
     let v6_1 = -v6_t1;
     let v6_3 = v5_4.madd(X6_01, v5_3 * X6_00);
-    store(&a[600], v6_3.store());
-    let w5_0 = L::load(cpu, load(&a[483]));
+    store(&a[744], v6_3.store());
+    let w5_0 = L::load(cpu, load(&a[627]));
     let w6_t1 = w5_0 * X6_00;
-    let w5_t1 = L::load(cpu, load(&a[378]));
+    let w5_t1 = L::load(cpu, load(&a[522]));
     let w6_t2 = w5_t1 * X6_01;
     let w6_0 = w6_t1 - w6_t2;
-    store(&a[601], w6_0.store());
-    let wd5_t1 = L::load(cpu, load(&a[379]));
-    let qdr6 = L::load(cpu, load(&a[336]));
+    store(&a[745], w6_0.store());
+    let wd5_t1 = L::load(cpu, load(&a[523]));
+    let qdr6 = L::load(cpu, load(&a[480]));
     let wd6_t2 = qdr6.madd(v5_0, wd5_t1);
-    store(&a[602], wd6_t2.store());
+    store(&a[746], wd6_t2.store());
     let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
-    store(&a[603], f6_1_t1.store());
+    store(&a[747], f6_1_t1.store());
     let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
-    store(&a[604], f6_1_t2.store());
+    store(&a[748], f6_1_t2.store());
     let f6_1_t6 = w6_t2 - w6_t1;
-    store(&a[605], f6_1_t6.store());
+    store(&a[749], f6_1_t6.store());
     let f6_1_t13 = w6_0 * f6_1_t2;
-    store(&a[606], f6_1_t13.store());
+    store(&a[750], f6_1_t13.store());
 }
 /// Task 15 `f_4^1..10+F_4+…`: 99 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
@@ -1434,107 +1435,107 @@ fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_0 = L::load(cpu, load(&a[327]));
-    let w4_0 = L::load(cpu, load(&a[353]));
+    let v4_0 = L::load(cpu, load(&a[471]));
+    let w4_0 = L::load(cpu, load(&a[497]));
     let e4_0 = v4_0 - w4_0;
-    store(&a[608], e4_0.store());
-    let v4_1 = L::load(cpu, load(&a[349]));
-    let w4_1 = L::load(cpu, load(&a[350]));
+    store(&a[752], e4_0.store());
+    let v4_1 = L::load(cpu, load(&a[493]));
+    let w4_1 = L::load(cpu, load(&a[494]));
     let e4_1 = v4_1 - w4_1;
-    store(&a[609], e4_1.store());
-    let v4_2 = L::load(cpu, load(&a[328]));
-    let w4_2 = L::load(cpu, load(&a[370]));
+    store(&a[753], e4_1.store());
+    let v4_2 = L::load(cpu, load(&a[472]));
+    let w4_2 = L::load(cpu, load(&a[514]));
     let e4_2 = v4_2 - w4_2;
-    store(&a[610], e4_2.store());
-    let f4_1_t2 = L::load(cpu, load(&a[356]));
+    store(&a[754], e4_2.store());
+    let f4_1_t2 = L::load(cpu, load(&a[500]));
     let f4_1_t7 = w4_2 * f4_1_t2;
     let f4_1_t12 = w4_0 * f4_1_t2;
-    let w5_4 = L::load(cpu, load(&a[595]));
+    let w5_4 = L::load(cpu, load(&a[739]));
     let f4_1_t13 = f4_1_t2 * w5_4;
-    let f4_1_t11 = L::load(cpu, load(&a[505]));
+    let f4_1_t11 = L::load(cpu, load(&a[649]));
     let f4_2_2 = f4_1_t11 + f4_1_t12;
-    store(&a[611], f4_2_2.store());
-    let wd4_0 = L::load(cpu, load(&a[374]));
-    let f4_1_t8 = L::load(cpu, load(&a[502]));
+    store(&a[755], f4_2_2.store());
+    let wd4_0 = L::load(cpu, load(&a[518]));
+    let f4_1_t8 = L::load(cpu, load(&a[646]));
     let f4_1_0 = wd4_0 + (f4_1_t8 - f4_1_t7);
-    store(&a[612], f4_1_0.store());
+    store(&a[756], f4_1_0.store());
     let f4_3_0 = f4_1_t7 + f4_1_t8;
-    store(&a[613], f4_3_0.store());
-    let f4_1_t10 = L::load(cpu, load(&a[504]));
-    let f4_1_t9 = L::load(cpu, load(&a[503]));
+    store(&a[757], f4_3_0.store());
+    let f4_1_t10 = L::load(cpu, load(&a[648]));
+    let f4_1_t9 = L::load(cpu, load(&a[647]));
     let f4_3_1 = f4_1_t10 - f4_1_t9;
-    store(&a[614], f4_3_1.store());
-    let wd4_2 = L::load(cpu, load(&a[376]));
+    store(&a[758], f4_3_1.store());
+    let wd4_2 = L::load(cpu, load(&a[520]));
     let f4_3_2 = wd4_2 + (f4_1_t12 - f4_1_t11);
-    store(&a[615], f4_3_2.store());
-    let wd4_1 = L::load(cpu, load(&a[372]));
-    let f4_1_t16 = L::load(cpu, load(&a[507]));
+    store(&a[759], f4_3_2.store());
+    let wd4_1 = L::load(cpu, load(&a[516]));
+    let f4_1_t16 = L::load(cpu, load(&a[651]));
     let f4_4_0 = wd4_1 + (f4_1_t10 - f4_1_t16);
-    store(&a[616], f4_4_0.store());
+    store(&a[760], f4_4_0.store());
     let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t8, wd4_0);
-    store(&a[617], f4_4_1.store());
+    store(&a[761], f4_4_1.store());
     let f4_5_t3 = L::c(cpu, 2.0) * f4_1_t7;
     let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_2);
-    store(&a[618], f4_5_0.store());
+    store(&a[762], f4_5_0.store());
     let f4_5_2 = wd4_0 - f4_5_t3;
-    store(&a[619], f4_5_2.store());
-    let f4_1_t6 = L::load(cpu, load(&a[357]));
+    store(&a[763], f4_5_2.store());
+    let f4_1_t6 = L::load(cpu, load(&a[501]));
     let f4_6_t1 = f4_1_t2 * f4_1_t6;
     let f4_6_t2 = L::c(cpu, 2.0) * f4_1_t11;
     let f4_6_t3 = L::c(cpu, 2.0) * f4_1_t9;
     let f4_6_1 = wd4_2 + (f4_6_t1 + (f4_1_t12 - f4_6_t2));
-    store(&a[620], f4_6_1.store());
+    store(&a[764], f4_6_1.store());
     let f4_6_2 = wd4_1 + (f4_1_t16 + (f4_1_t10 + f4_6_t3));
-    store(&a[621], f4_6_2.store());
-    let f4_1_t15 = L::load(cpu, load(&a[506]));
-    let f4_7_t2 = L::load(cpu, load(&a[514]));
-    let f3_1_t6 = L::load(cpu, load(&a[497]));
-    let wd5_4 = L::load(cpu, load(&a[442]));
+    store(&a[765], f4_6_2.store());
+    let f4_1_t15 = L::load(cpu, load(&a[650]));
+    let f4_7_t2 = L::load(cpu, load(&a[658]));
+    let f3_1_t6 = L::load(cpu, load(&a[641]));
+    let wd5_4 = L::load(cpu, load(&a[586]));
     let f4_7_1 = f3_1_t6.madd(f4_1_t6, f4_7_t2 - f4_1_t15) + wd5_4;
-    store(&a[622], f4_7_1.store());
+    store(&a[766], f4_7_1.store());
     let f4_7_4 = wd4_2 + (f4_1_t12 - f4_6_t1);
-    store(&a[623], f4_7_4.store());
+    store(&a[767], f4_7_4.store());
     let f4_7_5 = f4_1_t16 - f4_1_t10 - wd4_1;
-    store(&a[624], f4_7_5.store());
-    let w4_5 = L::load(cpu, load(&a[592]));
+    store(&a[768], f4_7_5.store());
+    let w4_5 = L::load(cpu, load(&a[736]));
     let f4_8_t1 = w4_5 * f4_1_t2;
-    let f4_1_t5 = L::load(cpu, load(&a[594]));
+    let f4_1_t5 = L::load(cpu, load(&a[738]));
     let f4_8_t3 = L::c(cpu, 2.0) * (w4_1 * f4_1_t5);
-    let wd4_5 = L::load(cpu, load(&a[441]));
+    let wd4_5 = L::load(cpu, load(&a[585]));
     let f4_8_0 = wd4_5 + (L::c(cpu, 2.0).madd(f4_1_t15, -f4_7_t2));
-    store(&a[625], f4_8_0.store());
-    let f4_8_t2 = L::load(cpu, load(&a[518]));
-    let wd4_3 = L::load(cpu, load(&a[440]));
+    store(&a[769], f4_8_0.store());
+    let f4_8_t2 = L::load(cpu, load(&a[662]));
+    let wd4_3 = L::load(cpu, load(&a[584]));
     let f4_8_2 = f4_8_t2 - f4_1_t13 - f4_8_t3 - f4_8_t1 - wd4_3;
-    store(&a[626], f4_8_2.store());
+    store(&a[770], f4_8_2.store());
     let f4_8_3 = f4_6_t2 - wd4_2;
-    store(&a[627], f4_8_3.store());
-    let f4_9_2 = L::load(cpu, load(&a[516]));
+    store(&a[771], f4_8_3.store());
+    let f4_9_2 = L::load(cpu, load(&a[660]));
     let n1404 = e4_2.madd(f4_8_2, (-e4_1).madd(f4_9_2, e4_0 * f4_8_0));
-    store(&a[628], n1404.store());
+    store(&a[772], n1404.store());
     let f4_9_1 = wd4_3 + (f4_8_t1 + (f4_8_t3 + (f4_1_t13 - f4_8_t2)));
-    store(&a[629], f4_9_1.store());
+    store(&a[773], f4_9_1.store());
     let f4_9_3 = wd4_1 + f4_6_t3;
-    store(&a[630], f4_9_3.store());
-    let wd4_t5 = L::load(cpu, load(&a[373]));
-    let wd4_t6 = L::load(cpu, load(&a[332]));
+    store(&a[774], f4_9_3.store());
+    let wd4_t5 = L::load(cpu, load(&a[517]));
+    let wd4_t6 = L::load(cpu, load(&a[476]));
     let f4_9_4 = f4_5_t3 + (wd4_t6 - wd4_t5);
-    store(&a[631], f4_9_4.store());
+    store(&a[775], f4_9_4.store());
     let f4_10_0 = f3_1_t6.madd(w5_4, f3_1_t6 * w4_5);
-    store(&a[632], f4_10_0.store());
+    store(&a[776], f4_10_0.store());
     let n1499 = e4_0 * f4_10_0;
-    store(&a[633], n1499.store());
-    let a4_2 = L::load(cpu, load(&a[133]));
-    let a4_1 = L::load(cpu, load(&a[132]));
-    let a4_3 = L::load(cpu, load(&a[134]));
+    store(&a[777], n1499.store());
+    let a4_2 = L::load(cpu, load(&a[241]));
+    let a4_1 = L::load(cpu, load(&a[240]));
+    let a4_3 = L::load(cpu, load(&a[242]));
     let n2625 = a4_3.madd(f4_3_0, (-a4_2).madd(f4_3_0, a4_1 * f4_1_0));
-    store(&a[634], n2625.store());
-    let f4_5_1 = L::load(cpu, load(&a[511]));
-    let a4_5 = L::load(cpu, load(&a[136]));
-    let a4_4 = L::load(cpu, load(&a[135]));
-    let f4_2_1 = L::load(cpu, load(&a[509]));
-    let n2612 = L::load(cpu, load(&a[520]));
-    let a4_6 = L::load(cpu, load(&a[137]));
+    store(&a[778], n2625.store());
+    let f4_5_1 = L::load(cpu, load(&a[655]));
+    let a4_5 = L::load(cpu, load(&a[244]));
+    let a4_4 = L::load(cpu, load(&a[243]));
+    let f4_2_1 = L::load(cpu, load(&a[653]));
+    let n2612 = L::load(cpu, load(&a[664]));
+    let a4_6 = L::load(cpu, load(&a[245]));
     let n2644 = a4_6
         .madd(
             f4_6_1,
@@ -1544,8 +1545,8 @@ fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     a4_4.madd(f4_4_1, a4_3.madd(f4_3_1, a4_2.madd(f4_2_1, n2612))),
                 ),
         );
-    store(&a[635], n2644.store());
-    let f4_4_2 = L::load(cpu, load(&a[510]));
+    store(&a[779], n2644.store());
+    let f4_4_2 = L::load(cpu, load(&a[654]));
     let n2645 = a4_6
         .madd(
             f4_6_2,
@@ -1559,16 +1560,16 @@ fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[636], n2645.store());
-    let a4_7 = L::load(cpu, load(&a[138]));
+    store(&a[780], n2645.store());
+    let a4_7 = L::load(cpu, load(&a[246]));
     let n2649 = a4_7 * f4_7_4;
-    store(&a[637], n2649.store());
-    let f4_9_5 = L::load(cpu, load(&a[519]));
-    let a4_9 = L::load(cpu, load(&a[140]));
-    let a4_8 = L::load(cpu, load(&a[139]));
-    let a4_10 = L::load(cpu, load(&a[141]));
+    store(&a[781], n2649.store());
+    let f4_9_5 = L::load(cpu, load(&a[663]));
+    let a4_9 = L::load(cpu, load(&a[248]));
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let a4_10 = L::load(cpu, load(&a[249]));
     let n2686 = a4_10.madd(f4_8_0, a4_9.madd(f4_9_5, a4_8.madd(f4_4_1, a4_7 * f4_7_5)));
-    store(&a[638], n2686.store());
+    store(&a[782], n2686.store());
 }
 /// Task 16 `w_5..6+wd_5..6+f_5^1,4..5,8,6^1,5+…`: 35 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
@@ -1585,76 +1586,76 @@ fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v5_t1 = L::load(cpu, load(&a[377]));
+    let v5_t1 = L::load(cpu, load(&a[521]));
     let v5_1 = -v5_t1;
-    let w4_3 = L::load(cpu, load(&a[371]));
-    let X5_01 = L::load(cpu, load(&a[358]));
+    let w4_3 = L::load(cpu, load(&a[515]));
+    let X5_01 = L::load(cpu, load(&a[502]));
     let w5_t4 = w4_3 * X5_01;
-    let w3_5 = L::load(cpu, load(&a[345]));
-    let X5_00 = L::load(cpu, load(&a[359]));
+    let w3_5 = L::load(cpu, load(&a[489]));
+    let X5_00 = L::load(cpu, load(&a[503]));
     let w5_t5 = w3_5 * X5_00;
     let w5_5 = w5_t5 - w5_t4;
-    store(&a[640], w5_5.store());
-    let wd4_0 = L::load(cpu, load(&a[374]));
-    let v4_1 = L::load(cpu, load(&a[349]));
-    let qdr5 = L::load(cpu, load(&a[368]));
+    store(&a[784], w5_5.store());
+    let wd4_0 = L::load(cpu, load(&a[518]));
+    let v4_1 = L::load(cpu, load(&a[493]));
+    let qdr5 = L::load(cpu, load(&a[512]));
     let wd5_t2 = qdr5.madd(v4_1, wd4_0);
-    let wd5_t3 = L::load(cpu, load(&a[380]));
+    let wd5_t3 = L::load(cpu, load(&a[524]));
     let wd5_0 = X5_01.madd(wd5_t3, X5_00 * wd5_t2);
-    store(&a[641], wd5_0.store());
+    store(&a[785], wd5_0.store());
     let wd5_t6 = X5_01 * wd5_t2;
-    store(&a[642], wd5_t6.store());
+    store(&a[786], wd5_t6.store());
     let wd5_t7 = X5_00 * wd5_t3;
-    store(&a[643], wd5_t7.store());
-    let v5_2 = L::load(cpu, load(&a[482]));
-    let w5_2 = L::load(cpu, load(&a[361]));
+    store(&a[787], wd5_t7.store());
+    let v5_2 = L::load(cpu, load(&a[626]));
+    let w5_2 = L::load(cpu, load(&a[505]));
     let e5_2 = v5_2 - w5_2;
-    store(&a[644], e5_2.store());
-    let v5_0 = L::load(cpu, load(&a[481]));
+    store(&a[788], e5_2.store());
+    let v5_0 = L::load(cpu, load(&a[625]));
     let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
-    store(&a[645], f5_1_t1.store());
+    store(&a[789], f5_1_t1.store());
     let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
-    store(&a[646], f5_1_t2.store());
+    store(&a[790], f5_1_t2.store());
     let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
-    store(&a[647], f5_1_t3.store());
+    store(&a[791], f5_1_t3.store());
     let f5_1_t8 = w5_t4 - w5_t5;
-    store(&a[648], f5_1_t8.store());
-    let w5_t1 = L::load(cpu, load(&a[378]));
+    store(&a[792], f5_1_t8.store());
+    let w5_t1 = L::load(cpu, load(&a[522]));
     let f5_1_t10 = w5_t1 * f5_1_t3;
-    store(&a[649], f5_1_t10.store());
+    store(&a[793], f5_1_t10.store());
     let f5_1_t11 = w5_2 * f5_1_t1;
-    store(&a[650], f5_1_t11.store());
-    let w5_0 = L::load(cpu, load(&a[483]));
+    store(&a[794], f5_1_t11.store());
+    let w5_0 = L::load(cpu, load(&a[627]));
     let f5_1_t12 = w5_0 * f5_1_t3;
-    store(&a[651], f5_1_t12.store());
+    store(&a[795], f5_1_t12.store());
     let f5_1_t13 = w5_t1 * f5_1_t1;
-    store(&a[652], f5_1_t13.store());
+    store(&a[796], f5_1_t13.store());
     let f5_1_t14 = w5_0 * f5_1_t2;
-    store(&a[653], f5_1_t14.store());
+    store(&a[797], f5_1_t14.store());
     let f5_1_2 = f5_1_t13 - f5_1_t14;
-    store(&a[654], f5_1_2.store());
+    store(&a[798], f5_1_2.store());
     let f5_4_t2 = w5_0 * f5_1_t1;
-    store(&a[655], f5_4_t2.store());
+    store(&a[799], f5_4_t2.store());
     let f5_5_t1 = w5_2 * f5_1_t3;
-    store(&a[656], f5_5_t1.store());
+    store(&a[800], f5_5_t1.store());
     let n1840 = wd5_t6 - wd5_t7;
-    store(&a[657], n1840.store());
-    let qdr6 = L::load(cpu, load(&a[336]));
+    store(&a[801], n1840.store());
+    let qdr6 = L::load(cpu, load(&a[480]));
     let w6_2 = qdr6 + w5_2;
-    store(&a[658], w6_2.store());
-    let X6_01 = L::load(cpu, load(&a[484]));
-    let X6_00 = L::load(cpu, load(&a[485]));
+    store(&a[802], w6_2.store());
+    let X6_01 = L::load(cpu, load(&a[628]));
+    let X6_00 = L::load(cpu, load(&a[629]));
     let w6_t3 = w5_t1.madd(X6_00, w5_0 * X6_01);
-    store(&a[659], w6_t3.store());
+    store(&a[803], w6_t3.store());
     let wd6_t1 = (-qdr6).madd(v5_t1, wd5_0);
-    store(&a[660], wd6_t1.store());
+    store(&a[804], wd6_t1.store());
     let wd6_t5 = X6_00 * wd6_t1;
-    store(&a[661], wd6_t5.store());
-    let v6_2 = L::load(cpu, load(&a[486]));
+    store(&a[805], wd6_t5.store());
+    let v6_2 = L::load(cpu, load(&a[630]));
     let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
-    store(&a[662], f6_1_t3.store());
+    store(&a[806], f6_1_t3.store());
     let f6_5_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t3);
-    store(&a[663], f6_5_t2.store());
+    store(&a[807], f6_5_t2.store());
 }
 /// Task 17 `f_5^1..9,6^1..3,5..8+adot_5^6+F_5..6+…`: 66 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
@@ -1671,105 +1672,105 @@ fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d6 = L::load(cpu, load(&a[29]));
-    let qd_d6 = L::load(cpu, load(&a[23]));
-    let qd6 = L::load(cpu, load(&a[11]));
-    let lambda6 = L::load(cpu, load(&a[35]));
+    let qdd_d6 = L::load(cpu, load(&a[84]));
+    let qd_d6 = L::load(cpu, load(&a[83]));
+    let qd6 = L::load(cpu, load(&a[81]));
+    let lambda6 = L::load(cpu, load(&a[176]));
     let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
-    let wd5_t7 = L::load(cpu, load(&a[643]));
-    let wd5_t6 = L::load(cpu, load(&a[642]));
+    let wd5_t7 = L::load(cpu, load(&a[787]));
+    let wd5_t6 = L::load(cpu, load(&a[786]));
     let wd5_2 = wd5_t7 - wd5_t6;
-    let v5_0 = L::load(cpu, load(&a[481]));
-    let w5_0 = L::load(cpu, load(&a[483]));
+    let v5_0 = L::load(cpu, load(&a[625]));
+    let w5_0 = L::load(cpu, load(&a[627]));
     let e5_0 = v5_0 - w5_0;
-    store(&a[672], e5_0.store());
-    let w5_t1 = L::load(cpu, load(&a[378]));
-    let v5_t1 = L::load(cpu, load(&a[377]));
+    store(&a[816], e5_0.store());
+    let w5_t1 = L::load(cpu, load(&a[522]));
+    let v5_t1 = L::load(cpu, load(&a[521]));
     let e5_1 = w5_t1 - v5_t1;
-    store(&a[673], e5_1.store());
-    let f5_1_t14 = L::load(cpu, load(&a[653]));
-    let f5_1_t13 = L::load(cpu, load(&a[652]));
+    store(&a[817], e5_1.store());
+    let f5_1_t14 = L::load(cpu, load(&a[797]));
+    let f5_1_t13 = L::load(cpu, load(&a[796]));
     let f5_2_2 = f5_1_t14 - f5_1_t13;
-    store(&a[674], f5_2_2.store());
+    store(&a[818], f5_2_2.store());
     let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
-    store(&a[675], f5_3_2.store());
-    let f5_1_t2 = L::load(cpu, load(&a[646]));
+    store(&a[819], f5_3_2.store());
+    let f5_1_t2 = L::load(cpu, load(&a[790]));
     let f5_4_t1 = w5_t1 * f5_1_t2;
     let f5_4_t4 = L::c(cpu, 2.0) * f5_4_t1;
-    let f5_4_t2 = L::load(cpu, load(&a[655]));
+    let f5_4_t2 = L::load(cpu, load(&a[799]));
     let f5_4_t5 = L::c(cpu, 2.0) * f5_4_t2;
-    store(&a[676], f5_4_t5.store());
+    store(&a[820], f5_4_t5.store());
     let f5_4_2 = f5_4_t4 + f5_4_t5;
-    store(&a[677], f5_4_2.store());
+    store(&a[821], f5_4_2.store());
     let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t14, wd5_2);
-    store(&a[678], f5_5_0.store());
-    let f5_1_t3 = L::load(cpu, load(&a[647]));
-    let f5_1_t7 = L::load(cpu, load(&a[362]));
+    store(&a[822], f5_5_0.store());
+    let f5_1_t3 = L::load(cpu, load(&a[791]));
+    let f5_1_t7 = L::load(cpu, load(&a[506]));
     let f5_6_t1 = f5_1_t3 * f5_1_t7;
-    let f5_5_t1 = L::load(cpu, load(&a[656]));
+    let f5_5_t1 = L::load(cpu, load(&a[800]));
     let f5_6_0 = f5_6_t1 + (L::c(cpu, -2.0).madd(f5_4_t1, -f5_5_t1));
-    store(&a[679], f5_6_0.store());
+    store(&a[823], f5_6_0.store());
     let f5_6_t2 = L::c(cpu, 2.0) * f5_1_t13;
     let f5_6_1 = wd5_2 + f5_6_t2;
-    store(&a[680], f5_6_1.store());
-    let f5_1_t11 = L::load(cpu, load(&a[650]));
-    let wd5_t1 = L::load(cpu, load(&a[379]));
+    store(&a[824], f5_6_1.store());
+    let f5_1_t11 = L::load(cpu, load(&a[794]));
+    let wd5_t1 = L::load(cpu, load(&a[523]));
     let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t11, -wd5_t1);
-    store(&a[681], f5_6_2.store());
-    let e5_2 = L::load(cpu, load(&a[644]));
-    let p5_6 = L::load(cpu, load(&a[87]));
+    store(&a[825], f5_6_2.store());
+    let e5_2 = L::load(cpu, load(&a[788]));
+    let p5_6 = L::load(cpu, load(&a[167]));
     let adot5_6 = -(p5_6 * (e5_2.madd(f5_6_2, e5_1.madd(f5_6_1, e5_0 * f5_6_0))));
-    store(&a[213], adot5_6.store());
+    store(&a[358], adot5_6.store());
     let f5_7_3 = f5_6_t1 + (f5_4_t4 - f5_5_t1);
-    store(&a[682], f5_7_3.store());
+    store(&a[826], f5_7_3.store());
     let f5_8_4 = f5_6_t1 + (L::c(cpu, -2.0).madd(f5_4_t2, -f5_5_t1));
-    store(&a[683], f5_8_4.store());
-    let n1840 = L::load(cpu, load(&a[657]));
+    store(&a[827], f5_8_4.store());
+    let n1840 = L::load(cpu, load(&a[801]));
     let f5_8_3 = n1840 - f5_6_t2;
-    store(&a[684], f5_8_3.store());
+    store(&a[828], f5_8_3.store());
     let f5_9_5 = f5_4_t4 - f5_4_t5;
-    store(&a[685], f5_9_5.store());
+    store(&a[829], f5_9_5.store());
     let wd6_2 = qddr6 + wd5_2;
-    let w6_t3 = L::load(cpu, load(&a[659]));
-    let f6_1_t1 = L::load(cpu, load(&a[603]));
+    let w6_t3 = L::load(cpu, load(&a[803]));
+    let f6_1_t1 = L::load(cpu, load(&a[747]));
     let f6_1_t12 = w6_t3 * f6_1_t1;
-    let f6_1_t13 = L::load(cpu, load(&a[606]));
+    let f6_1_t13 = L::load(cpu, load(&a[750]));
     let f6_1_2 = f6_1_t12 - f6_1_t13;
-    store(&a[686], f6_1_2.store());
+    store(&a[830], f6_1_2.store());
     let f6_2_2 = f6_1_t13 - f6_1_t12;
-    store(&a[687], f6_2_2.store());
+    store(&a[831], f6_2_2.store());
     let f6_3_2 = wd6_2 + (f6_1_t12 + f6_1_t13);
-    store(&a[688], f6_3_2.store());
+    store(&a[832], f6_3_2.store());
     let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t13, wd6_2);
-    store(&a[689], f6_5_0.store());
-    let f6_1_t2 = L::load(cpu, load(&a[604]));
-    let f6_1_t6 = L::load(cpu, load(&a[605]));
+    store(&a[833], f6_5_0.store());
+    let f6_1_t2 = L::load(cpu, load(&a[748]));
+    let f6_1_t6 = L::load(cpu, load(&a[749]));
     let f6_6_t1 = f6_1_t2 * f6_1_t6;
     let f6_6_t2 = L::c(cpu, 2.0) * f6_1_t12;
     let f6_6_1 = wd6_2 + (f6_6_t1 + (f6_1_t13 + f6_6_t2));
-    store(&a[690], f6_6_1.store());
+    store(&a[834], f6_6_1.store());
     let f6_7_4 = wd6_2 + (f6_1_t13 - f6_6_t1);
-    store(&a[691], f6_7_4.store());
+    store(&a[835], f6_7_4.store());
     let f6_8_t5 = wd6_2 + f6_6_t2;
-    store(&a[692], f6_8_t5.store());
-    let a6_2 = L::load(cpu, load(&a[153]));
-    let a6_1 = L::load(cpu, load(&a[152]));
-    let a6_3 = L::load(cpu, load(&a[154]));
+    store(&a[836], f6_8_t5.store());
+    let a6_2 = L::load(cpu, load(&a[273]));
+    let a6_1 = L::load(cpu, load(&a[272]));
+    let a6_3 = L::load(cpu, load(&a[274]));
     let n2432 = a6_3.madd(f6_3_2, a6_2.madd(f6_2_2, a6_1 * f6_1_2));
-    store(&a[693], n2432.store());
-    let a6_7 = L::load(cpu, load(&a[158]));
+    store(&a[837], n2432.store());
+    let a6_7 = L::load(cpu, load(&a[278]));
     let n2454 = a6_7 * f6_7_4;
-    store(&a[694], n2454.store());
-    let a5_1 = L::load(cpu, load(&a[142]));
-    let f5_1_2 = L::load(cpu, load(&a[654]));
+    store(&a[838], n2454.store());
+    let a5_1 = L::load(cpu, load(&a[256]));
+    let f5_1_2 = L::load(cpu, load(&a[798]));
     let n2512 = a5_1 * f5_1_2;
-    store(&a[695], n2512.store());
-    let a5_7 = L::load(cpu, load(&a[148]));
-    let a5_8 = L::load(cpu, load(&a[149]));
+    store(&a[839], n2512.store());
+    let a5_7 = L::load(cpu, load(&a[262]));
+    let a5_8 = L::load(cpu, load(&a[263]));
     let n2563 = a5_8.madd(f5_8_3, a5_7 * f5_7_3);
-    store(&a[696], n2563.store());
+    store(&a[840], n2563.store());
     let n2564 = a5_8.madd(f5_8_4, a5_7 * f5_5_0);
-    store(&a[697], n2564.store());
+    store(&a[841], n2564.store());
 }
 /// Task 18 `f_5^1..5,7..10,6^1,4..5,7..8+F_5..6+…`: 45 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
@@ -1786,84 +1787,84 @@ fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X5_00 = L::load(cpu, load(&a[359]));
-    let v3_5 = L::load(cpu, load(&a[316]));
-    let X5_01 = L::load(cpu, load(&a[358]));
-    let v4_3 = L::load(cpu, load(&a[480]));
+    let X5_00 = L::load(cpu, load(&a[503]));
+    let v3_5 = L::load(cpu, load(&a[460]));
+    let X5_01 = L::load(cpu, load(&a[502]));
+    let v4_3 = L::load(cpu, load(&a[624]));
     let v5_5 = (-v4_3).madd(X5_01, v3_5 * X5_00);
-    let w5_5 = L::load(cpu, load(&a[640]));
+    let w5_5 = L::load(cpu, load(&a[784]));
     let e5_5 = v5_5 - w5_5;
-    store(&a[704], e5_5.store());
-    let v5_3 = L::load(cpu, load(&a[596]));
+    store(&a[848], e5_5.store());
+    let v5_3 = L::load(cpu, load(&a[740]));
     let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
-    store(&a[705], f5_1_t4.store());
-    let v5_4 = L::load(cpu, load(&a[597]));
+    store(&a[849], f5_1_t4.store());
+    let v5_4 = L::load(cpu, load(&a[741]));
     let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
-    store(&a[706], f5_1_t5.store());
+    store(&a[850], f5_1_t5.store());
     let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
-    store(&a[707], f5_1_t6.store());
-    let f5_1_t2 = L::load(cpu, load(&a[646]));
-    let f5_1_t7 = L::load(cpu, load(&a[362]));
+    store(&a[851], f5_1_t6.store());
+    let f5_1_t2 = L::load(cpu, load(&a[790]));
+    let f5_1_t7 = L::load(cpu, load(&a[506]));
     let f5_1_t9 = f5_1_t2 * f5_1_t7;
-    let wd5_0 = L::load(cpu, load(&a[641]));
-    let f5_1_t10 = L::load(cpu, load(&a[649]));
+    let wd5_0 = L::load(cpu, load(&a[785]));
+    let f5_1_t10 = L::load(cpu, load(&a[793]));
     let f5_1_0 = wd5_0 + (f5_1_t9 - f5_1_t10);
-    store(&a[708], f5_1_0.store());
+    store(&a[852], f5_1_0.store());
     let f5_2_0 = f5_1_t9 + f5_1_t10;
-    store(&a[709], f5_2_0.store());
-    let w5_2 = L::load(cpu, load(&a[361]));
+    store(&a[853], f5_2_0.store());
+    let w5_2 = L::load(cpu, load(&a[505]));
     let f5_3_t1 = w5_2 * f5_1_t2;
     let f5_3_0 = f5_3_t1 - f5_1_t10;
-    store(&a[710], f5_3_0.store());
+    store(&a[854], f5_3_0.store());
     let f5_4_t7 = L::c(cpu, 2.0) * f5_1_t10;
     let f5_4_1 = wd5_0 + (f5_3_t1 + (f5_1_t9 - f5_4_t7));
-    store(&a[711], f5_4_1.store());
+    store(&a[855], f5_4_1.store());
     let n1696 = f5_1_t9 - f5_3_t1;
-    store(&a[712], n1696.store());
+    store(&a[856], n1696.store());
     let f5_8_1 = f5_1_t6.madd(f5_1_t7, w5_2 * f5_1_t6);
-    store(&a[713], f5_8_1.store());
+    store(&a[857], f5_8_1.store());
     let f5_8_5 = wd5_0 - f5_4_t7;
-    store(&a[714], f5_8_5.store());
+    store(&a[858], f5_8_5.store());
     let f5_9_4 = f5_3_t1 - f5_1_t9 - wd5_0;
-    store(&a[715], f5_9_4.store());
-    let w5_4 = L::load(cpu, load(&a[595]));
-    let w4_5 = L::load(cpu, load(&a[592]));
+    store(&a[859], f5_9_4.store());
+    let w5_4 = L::load(cpu, load(&a[739]));
+    let w4_5 = L::load(cpu, load(&a[736]));
     let f5_10_2 = w4_5.madd(f5_1_t4, w5_4 * f5_1_t4);
-    store(&a[716], f5_10_2.store());
-    let w6_2 = L::load(cpu, load(&a[658]));
-    let f6_1_t1 = L::load(cpu, load(&a[603]));
+    store(&a[860], f5_10_2.store());
+    let w6_2 = L::load(cpu, load(&a[802]));
+    let f6_1_t1 = L::load(cpu, load(&a[747]));
     let f6_1_t10 = w6_2 * f6_1_t1;
-    store(&a[717], f6_1_t10.store());
-    let f6_1_t3 = L::load(cpu, load(&a[662]));
-    let f6_1_t6 = L::load(cpu, load(&a[605]));
+    store(&a[861], f6_1_t10.store());
+    let f6_1_t3 = L::load(cpu, load(&a[806]));
+    let f6_1_t6 = L::load(cpu, load(&a[749]));
     let f6_1_t11 = f6_1_t3 * f6_1_t6;
-    store(&a[718], f6_1_t11.store());
+    store(&a[862], f6_1_t11.store());
     let n2057 = f6_1_t10 + f6_1_t11;
-    store(&a[719], n2057.store());
-    let w6_0 = L::load(cpu, load(&a[601]));
+    store(&a[863], n2057.store());
+    let w6_0 = L::load(cpu, load(&a[745]));
     let f6_1_t18 = w6_0 * f6_1_t3;
-    store(&a[720], f6_1_t18.store());
+    store(&a[864], f6_1_t18.store());
     let f6_1_1 = f6_1_t10 + f6_1_t18;
-    store(&a[721], f6_1_1.store());
+    store(&a[865], f6_1_1.store());
     let f6_4_t2 = w6_0 * f6_1_t1;
-    store(&a[722], f6_4_t2.store());
+    store(&a[866], f6_4_t2.store());
     let f6_5_t1 = f6_1_t1 * f6_1_t6;
-    store(&a[723], f6_5_t1.store());
-    let f6_5_t2 = L::load(cpu, load(&a[663]));
+    store(&a[867], f6_5_t1.store());
+    let f6_5_t2 = L::load(cpu, load(&a[807]));
     let f6_5_1 = f6_5_t1 + (f6_5_t2 - f6_4_t2);
-    store(&a[724], f6_5_1.store());
+    store(&a[868], f6_5_1.store());
     let n2232 = f6_1_t18 - f6_1_t11;
-    store(&a[725], n2232.store());
+    store(&a[869], n2232.store());
     let f6_8_4 = f6_5_t1 - (f6_4_t2 + f6_5_t2);
-    store(&a[726], f6_8_4.store());
-    let a6_1 = L::load(cpu, load(&a[152]));
+    store(&a[870], f6_8_4.store());
+    let a6_1 = L::load(cpu, load(&a[272]));
     let n2419 = a6_1 * f6_1_1;
-    store(&a[727], n2419.store());
-    let a5_2 = L::load(cpu, load(&a[143]));
-    let a5_1 = L::load(cpu, load(&a[142]));
-    let a5_3 = L::load(cpu, load(&a[144]));
+    store(&a[871], n2419.store());
+    let a5_2 = L::load(cpu, load(&a[257]));
+    let a5_1 = L::load(cpu, load(&a[256]));
+    let a5_3 = L::load(cpu, load(&a[258]));
     let n2523 = a5_3.madd(f5_3_0, a5_2.madd(f5_2_0, a5_1 * f5_1_0));
-    store(&a[728], n2523.store());
+    store(&a[872], n2523.store());
 }
 /// Task 19 `w_5..6+wd_6+f_6^1,4..5,7..10+…`: 45 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
@@ -1880,83 +1881,83 @@ fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X5_00 = L::load(cpu, load(&a[359]));
-    let w4_3 = L::load(cpu, load(&a[371]));
-    let X5_01 = L::load(cpu, load(&a[358]));
-    let w3_5 = L::load(cpu, load(&a[345]));
+    let X5_00 = L::load(cpu, load(&a[503]));
+    let w4_3 = L::load(cpu, load(&a[515]));
+    let X5_01 = L::load(cpu, load(&a[502]));
+    let w3_5 = L::load(cpu, load(&a[489]));
     let w5_3 = w3_5.madd(X5_01, w4_3 * X5_00);
-    store(&a[736], w5_3.store());
-    let X6_00 = L::load(cpu, load(&a[485]));
-    let v5_4 = L::load(cpu, load(&a[597]));
-    let X6_01 = L::load(cpu, load(&a[484]));
-    let v5_3 = L::load(cpu, load(&a[596]));
+    store(&a[880], w5_3.store());
+    let X6_00 = L::load(cpu, load(&a[629]));
+    let v5_4 = L::load(cpu, load(&a[741]));
+    let X6_01 = L::load(cpu, load(&a[628]));
+    let v5_3 = L::load(cpu, load(&a[740]));
     let v6_4 = (-v5_3).madd(X6_01, v5_4 * X6_00);
-    store(&a[737], v6_4.store());
+    store(&a[881], v6_4.store());
     let w6_t4 = w5_3 * X6_01;
-    let w5_4 = L::load(cpu, load(&a[595]));
+    let w5_4 = L::load(cpu, load(&a[739]));
     let w6_t5 = w5_4 * X6_00;
     let w6_4 = w6_t5 - w6_t4;
-    store(&a[738], w6_4.store());
-    let wd6_t2 = L::load(cpu, load(&a[602]));
+    store(&a[882], w6_4.store());
+    let wd6_t2 = L::load(cpu, load(&a[746]));
     let wd6_t6 = X6_01 * wd6_t2;
-    let wd6_t5 = L::load(cpu, load(&a[661]));
+    let wd6_t5 = L::load(cpu, load(&a[805]));
     let wd6_0 = wd6_t5 - wd6_t6;
-    store(&a[739], wd6_0.store());
-    let wd6_t1 = L::load(cpu, load(&a[660]));
+    store(&a[883], wd6_0.store());
+    let wd6_t1 = L::load(cpu, load(&a[804]));
     let wd6_t7 = X6_00.madd(wd6_t2, X6_01 * wd6_t1);
-    store(&a[740], wd6_t7.store());
-    let v6_3 = L::load(cpu, load(&a[600]));
+    store(&a[884], wd6_t7.store());
+    let v6_3 = L::load(cpu, load(&a[744]));
     let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
     let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
-    store(&a[741], f6_1_t5.store());
+    store(&a[885], f6_1_t5.store());
     let f6_1_t7 = w6_t4 - w6_t5;
-    store(&a[742], f6_1_t7.store());
-    let w6_2 = L::load(cpu, load(&a[658]));
-    let f6_1_t2 = L::load(cpu, load(&a[604]));
+    store(&a[886], f6_1_t7.store());
+    let w6_2 = L::load(cpu, load(&a[802]));
+    let f6_1_t2 = L::load(cpu, load(&a[748]));
     let f6_1_t8 = w6_2 * f6_1_t2;
-    store(&a[743], f6_1_t8.store());
-    let f5_1_t8 = L::load(cpu, load(&a[648]));
+    store(&a[887], f6_1_t8.store());
+    let f5_1_t8 = L::load(cpu, load(&a[792]));
     let f6_1_t14 = f5_1_t8 * f6_1_t2;
-    let f6_1_t3 = L::load(cpu, load(&a[662]));
+    let f6_1_t3 = L::load(cpu, load(&a[806]));
     let f6_1_t15 = w6_4.madd(f6_1_t3, f6_1_t14);
-    let w6_t3 = L::load(cpu, load(&a[659]));
+    let w6_t3 = L::load(cpu, load(&a[803]));
     let n2081 = w6_t3 * f6_1_t4;
-    store(&a[744], n2081.store());
+    store(&a[888], n2081.store());
     let f6_4_t1 = w6_t3 * f6_1_t2;
-    store(&a[745], f6_4_t1.store());
+    store(&a[889], f6_4_t1.store());
     let f6_4_t3 = L::c(cpu, 2.0) * f6_4_t1;
-    store(&a[746], f6_4_t3.store());
+    store(&a[890], f6_4_t3.store());
     let f6_5_t3 = L::c(cpu, 2.0) * f6_1_t8;
     let f6_5_2 = wd6_0 - f6_5_t3;
-    store(&a[747], f6_5_2.store());
-    let f6_1_t1 = L::load(cpu, load(&a[603]));
+    store(&a[891], f6_5_2.store());
+    let f6_1_t1 = L::load(cpu, load(&a[747]));
     let f6_7_t2 = f5_1_t8 * f6_1_t1;
-    store(&a[748], f6_7_t2.store());
-    let f6_5_t2 = L::load(cpu, load(&a[663]));
+    store(&a[892], f6_7_t2.store());
+    let f6_5_t2 = L::load(cpu, load(&a[807]));
     let f6_7_3 = f6_4_t3 - f6_5_t2;
-    store(&a[749], f6_7_3.store());
+    store(&a[893], f6_7_3.store());
     let f6_7_t4 = L::c(cpu, 2.0) * (w6_2 * f6_1_t4);
-    store(&a[750], f6_7_t4.store());
+    store(&a[894], f6_7_t4.store());
     let f6_8_t2 = f6_1_t3 * f6_1_t7;
-    store(&a[751], f6_8_t2.store());
-    let w6_0 = L::load(cpu, load(&a[601]));
-    let f6_1_t6 = L::load(cpu, load(&a[605]));
+    store(&a[895], f6_8_t2.store());
+    let w6_0 = L::load(cpu, load(&a[745]));
+    let f6_1_t6 = L::load(cpu, load(&a[749]));
     let f6_9_2 = f6_1_t4.madd(f6_1_t6, w6_0 * f6_1_t4);
-    store(&a[752], f6_9_2.store());
+    store(&a[896], f6_9_2.store());
     let f6_8_t3 = L::c(cpu, 2.0) * (w6_2 * f6_1_t5);
     let n2288 = f6_8_t3 - f6_1_t15;
-    store(&a[753], n2288.store());
+    store(&a[897], n2288.store());
     let n2347 = f6_1_t15 - f6_8_t3;
-    store(&a[754], n2347.store());
+    store(&a[898], n2347.store());
     let f6_9_4 = f6_5_t3 + (wd6_t6 - wd6_t5);
-    store(&a[755], f6_9_4.store());
+    store(&a[899], f6_9_4.store());
     let f6_10_2 = f6_1_t4.madd(f6_1_t7, w6_4 * f6_1_t4);
-    store(&a[756], f6_10_2.store());
+    store(&a[900], f6_10_2.store());
     let n2401 = f6_1_t14 - f6_8_t3;
-    store(&a[757], n2401.store());
-    let a6_7 = L::load(cpu, load(&a[158]));
+    store(&a[901], n2401.store());
+    let a6_7 = L::load(cpu, load(&a[278]));
     let n2453 = a6_7 * f6_7_3;
-    store(&a[758], n2453.store());
+    store(&a[902], n2453.store());
 }
 /// Task 20 `wd_5..6+…`: 15 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
@@ -1973,32 +1974,32 @@ fn task_20_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd4_3 = L::load(cpu, load(&a[440]));
-    let v3_5 = L::load(cpu, load(&a[316]));
-    let qdr5 = L::load(cpu, load(&a[368]));
+    let wd4_3 = L::load(cpu, load(&a[584]));
+    let v3_5 = L::load(cpu, load(&a[460]));
+    let qdr5 = L::load(cpu, load(&a[512]));
     let wd5_t4 = qdr5.madd(v3_5, wd4_3);
-    let wd3_5 = L::load(cpu, load(&a[496]));
-    let v4_3 = L::load(cpu, load(&a[480]));
+    let wd3_5 = L::load(cpu, load(&a[640]));
+    let v4_3 = L::load(cpu, load(&a[624]));
     let wd5_t5 = (-qdr5).madd(v4_3, wd3_5);
-    let X5_00 = L::load(cpu, load(&a[359]));
-    let X5_01 = L::load(cpu, load(&a[358]));
+    let X5_00 = L::load(cpu, load(&a[503]));
+    let X5_01 = L::load(cpu, load(&a[502]));
     let wd5_3 = X5_01.madd(wd5_t5, X5_00 * wd5_t4);
-    store(&a[768], wd5_3.store());
+    store(&a[912], wd5_3.store());
     let wd5_t8 = X5_01 * wd5_t4;
     let wd5_t9 = X5_00 * wd5_t5;
     let wd5_5 = wd5_t9 - wd5_t8;
-    store(&a[769], wd5_5.store());
+    store(&a[913], wd5_5.store());
     let f5_7_t5 = wd5_t8 - wd5_t9;
-    store(&a[770], f5_7_t5.store());
-    let v5_4 = L::load(cpu, load(&a[597]));
-    let qdr6 = L::load(cpu, load(&a[336]));
+    store(&a[914], f5_7_t5.store());
+    let v5_4 = L::load(cpu, load(&a[741]));
+    let qdr6 = L::load(cpu, load(&a[480]));
     let wd6_t3 = qdr6.madd(v5_4, wd5_3);
-    let X6_00 = L::load(cpu, load(&a[485]));
+    let X6_00 = L::load(cpu, load(&a[629]));
     let n2023 = X6_00 * wd6_t3;
-    store(&a[771], n2023.store());
-    let X6_01 = L::load(cpu, load(&a[484]));
+    store(&a[915], n2023.store());
+    let X6_01 = L::load(cpu, load(&a[628]));
     let wd6_t8 = X6_01 * wd6_t3;
-    store(&a[772], wd6_t8.store());
+    store(&a[916], wd6_t8.store());
 }
 /// Task 21 `f_4^1,7,9..10,6^1,7..10+wd_6`: 49 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
@@ -2015,67 +2016,67 @@ fn task_21_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f4_1_t5 = L::load(cpu, load(&a[594]));
-    let f4_1_t6 = L::load(cpu, load(&a[357]));
+    let f4_1_t5 = L::load(cpu, load(&a[738]));
+    let f4_1_t6 = L::load(cpu, load(&a[501]));
     let f4_1_t14 = f4_1_t5 * f4_1_t6;
-    let f4_1_t1 = L::load(cpu, load(&a[501]));
-    let w5_4 = L::load(cpu, load(&a[595]));
+    let f4_1_t1 = L::load(cpu, load(&a[645]));
+    let w5_4 = L::load(cpu, load(&a[739]));
     let f4_7_t1 = f4_1_t1 * w5_4;
-    let w4_5 = L::load(cpu, load(&a[592]));
-    let f4_7_t3 = L::load(cpu, load(&a[515]));
+    let w4_5 = L::load(cpu, load(&a[736]));
+    let f4_7_t3 = L::load(cpu, load(&a[659]));
     let f4_7_t4 = w4_5.madd(f4_1_t1, f4_7_t3);
-    let wd3_5 = L::load(cpu, load(&a[496]));
-    let w4_0 = L::load(cpu, load(&a[353]));
+    let wd3_5 = L::load(cpu, load(&a[640]));
+    let w4_0 = L::load(cpu, load(&a[497]));
     let f4_7_2 = wd3_5 + ((-w4_0).madd(f4_1_t5, f4_7_t1 + (f4_1_t14 + f4_7_t4)));
-    store(&a[784], f4_7_2.store());
+    store(&a[928], f4_7_2.store());
     let f4_9_t1 = L::c(cpu, 2.0) * f4_1_t14;
     let f4_9_t2 = wd3_5 + (f4_7_t1 + (f4_7_t4 + f4_9_t1));
-    store(&a[785], f4_9_t2.store());
+    store(&a[929], f4_9_t2.store());
     let f4_10_4 = wd3_5 + (f4_7_t3 + f4_9_t1);
-    store(&a[786], f4_10_4.store());
-    let wd5_4 = L::load(cpu, load(&a[442]));
-    let v5_3 = L::load(cpu, load(&a[596]));
-    let qdr6 = L::load(cpu, load(&a[336]));
+    store(&a[930], f4_10_4.store());
+    let wd5_4 = L::load(cpu, load(&a[586]));
+    let v5_3 = L::load(cpu, load(&a[740]));
+    let qdr6 = L::load(cpu, load(&a[480]));
     let wd6_t4 = (-qdr6).madd(v5_3, wd5_4);
-    let n2023 = L::load(cpu, load(&a[771]));
-    let X6_01 = L::load(cpu, load(&a[484]));
+    let n2023 = L::load(cpu, load(&a[915]));
+    let X6_01 = L::load(cpu, load(&a[628]));
     let wd6_3 = X6_01.madd(wd6_t4, n2023);
-    let X6_00 = L::load(cpu, load(&a[485]));
+    let X6_00 = L::load(cpu, load(&a[629]));
     let wd6_t9 = X6_00 * wd6_t4;
-    let wd6_t8 = L::load(cpu, load(&a[772]));
+    let wd6_t8 = L::load(cpu, load(&a[916]));
     let wd6_4 = wd6_t9 - wd6_t8;
-    let f5_1_t6 = L::load(cpu, load(&a[707]));
-    let f6_1_t6 = L::load(cpu, load(&a[605]));
+    let f5_1_t6 = L::load(cpu, load(&a[851]));
+    let f6_1_t6 = L::load(cpu, load(&a[749]));
     let f6_1_t16 = f5_1_t6 * f6_1_t6;
-    let f6_1_t1 = L::load(cpu, load(&a[603]));
-    let w5_5 = L::load(cpu, load(&a[640]));
-    let f6_7_t4 = L::load(cpu, load(&a[750]));
+    let f6_1_t1 = L::load(cpu, load(&a[747]));
+    let w5_5 = L::load(cpu, load(&a[784]));
+    let f6_7_t4 = L::load(cpu, load(&a[894]));
     let f6_7_t5 = w5_5.madd(f6_1_t1, f6_7_t4);
-    let w6_0 = L::load(cpu, load(&a[601]));
-    let f6_7_t2 = L::load(cpu, load(&a[748]));
+    let w6_0 = L::load(cpu, load(&a[745]));
+    let f6_7_t2 = L::load(cpu, load(&a[892]));
     let f6_7_2 = wd6_4 + ((-f5_1_t6).madd(w6_0, f6_7_t2 + (f6_1_t16 + f6_7_t5)));
-    store(&a[787], f6_7_2.store());
-    let f6_1_t2 = L::load(cpu, load(&a[604]));
+    store(&a[931], f6_7_2.store());
+    let f6_1_t2 = L::load(cpu, load(&a[748]));
     let f6_8_t1 = w5_5 * f6_1_t2;
-    let w6_t3 = L::load(cpu, load(&a[659]));
+    let w6_t3 = L::load(cpu, load(&a[803]));
     let f6_8_t4 = L::c(cpu, 2.0) * (f5_1_t6 * w6_t3);
-    let f6_8_t2 = L::load(cpu, load(&a[751]));
-    let n2288 = L::load(cpu, load(&a[753]));
+    let f6_8_t2 = L::load(cpu, load(&a[895]));
+    let n2288 = L::load(cpu, load(&a[897]));
     let f6_8_2 = n2288 + f6_8_t4 - f6_8_t1 - f6_8_t2 - wd6_3;
-    store(&a[788], f6_8_2.store());
+    store(&a[932], f6_8_2.store());
     let f6_9_t1 = L::c(cpu, 2.0) * f6_1_t16;
     let n2345 = f6_7_t2 + (f6_7_t5 + f6_9_t1);
-    store(&a[789], n2345.store());
+    store(&a[933], n2345.store());
     let n2351 = wd6_t8 - wd6_t9;
-    store(&a[790], n2351.store());
-    let n2347 = L::load(cpu, load(&a[754]));
+    store(&a[934], n2351.store());
+    let n2347 = L::load(cpu, load(&a[898]));
     let f6_9_1 = wd6_3 + (f6_8_t2 + (f6_8_t1 + (n2347 - f6_8_t4)));
-    store(&a[791], f6_9_1.store());
-    let n2401 = L::load(cpu, load(&a[757]));
+    store(&a[935], f6_9_1.store());
+    let n2401 = L::load(cpu, load(&a[901]));
     let f6_10_3 = wd6_3 + (f6_8_t1 + (n2401 - f6_8_t4));
-    store(&a[792], f6_10_3.store());
+    store(&a[936], f6_10_3.store());
     let f6_10_4 = wd6_4 + (f6_7_t4 + f6_9_t1);
-    store(&a[793], f6_10_4.store());
+    store(&a[937], f6_10_4.store());
 }
 /// Task 22 `f_5^1..2,4,7..10+F_5`: 49 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
@@ -2092,31 +2093,31 @@ fn task_22_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w5_5 = L::load(cpu, load(&a[640]));
-    let f5_1_t1 = L::load(cpu, load(&a[645]));
+    let w5_5 = L::load(cpu, load(&a[784]));
+    let f5_1_t1 = L::load(cpu, load(&a[789]));
     let f5_1_t18 = w5_5 * f5_1_t1;
-    let w5_2 = L::load(cpu, load(&a[361]));
-    let f5_1_t4 = L::load(cpu, load(&a[705]));
+    let w5_2 = L::load(cpu, load(&a[505]));
+    let f5_1_t4 = L::load(cpu, load(&a[849]));
     let f5_1_t19 = w5_2 * f5_1_t4;
-    let f5_1_t11 = L::load(cpu, load(&a[650]));
-    let f5_1_t12 = L::load(cpu, load(&a[651]));
+    let f5_1_t11 = L::load(cpu, load(&a[794]));
+    let f5_1_t12 = L::load(cpu, load(&a[795]));
     let f5_1_1 = f5_1_t11 + f5_1_t12;
-    store(&a[800], f5_1_1.store());
-    let wd5_t1 = L::load(cpu, load(&a[379]));
+    store(&a[944], f5_1_1.store());
+    let wd5_t1 = L::load(cpu, load(&a[523]));
     let f5_2_1 = f5_1_t11 - f5_1_t12 - wd5_t1;
-    store(&a[801], f5_2_1.store());
-    let f5_1_t7 = L::load(cpu, load(&a[362]));
+    store(&a[945], f5_2_1.store());
+    let f5_1_t7 = L::load(cpu, load(&a[506]));
     let f5_4_t3 = f5_1_t1 * f5_1_t7;
     let f5_4_t6 = L::c(cpu, 2.0) * f5_1_t12;
     let f5_4_0 = f5_4_t3 + (f5_1_t11 - f5_4_t6) - wd5_t1;
-    store(&a[802], f5_4_0.store());
-    let f5_1_t8 = L::load(cpu, load(&a[648]));
+    store(&a[946], f5_4_0.store());
+    let f5_1_t8 = L::load(cpu, load(&a[792]));
     let f5_7_t1 = f5_1_t1 * f5_1_t8;
-    let w5_4 = L::load(cpu, load(&a[595]));
-    let f5_1_t5 = L::load(cpu, load(&a[706]));
-    let w5_0 = L::load(cpu, load(&a[483]));
-    let w5_t1 = L::load(cpu, load(&a[378]));
-    let w4_5 = L::load(cpu, load(&a[592]));
+    let w5_4 = L::load(cpu, load(&a[739]));
+    let f5_1_t5 = L::load(cpu, load(&a[850]));
+    let w5_0 = L::load(cpu, load(&a[627]));
+    let w5_t1 = L::load(cpu, load(&a[522]));
+    let w4_5 = L::load(cpu, load(&a[736]));
     let f5_7_t2 = w5_4
         .madd(
             f5_1_t1,
@@ -2127,38 +2128,38 @@ fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                 ),
         );
     let f5_7_t3 = L::c(cpu, 2.0) * f5_1_t19;
-    let f5_1_t6 = L::load(cpu, load(&a[707]));
+    let f5_1_t6 = L::load(cpu, load(&a[851]));
     let f5_7_t4 = L::c(cpu, 2.0) * (w5_0 * f5_1_t6);
-    let f5_7_t5 = L::load(cpu, load(&a[770]));
+    let f5_7_t5 = L::load(cpu, load(&a[914]));
     let f5_7_1 = f5_7_t5 - f5_7_t2;
-    store(&a[803], f5_7_1.store());
-    let wd5_4 = L::load(cpu, load(&a[442]));
+    store(&a[947], f5_7_1.store());
+    let wd5_4 = L::load(cpu, load(&a[586]));
     let f5_7_2 = wd5_4 + (f5_7_t1 + (f5_1_t18 + f5_7_t3 - f5_7_t4));
-    store(&a[804], f5_7_2.store());
+    store(&a[948], f5_7_2.store());
     let f5_7_5 = wd5_t1 + f5_4_t6;
-    store(&a[805], f5_7_5.store());
-    let wd5_5 = L::load(cpu, load(&a[769]));
+    store(&a[949], f5_7_5.store());
+    let wd5_5 = L::load(cpu, load(&a[913]));
     let f5_8_0 = wd5_5 + f5_7_t2;
-    store(&a[806], f5_8_0.store());
-    let wd4_5 = L::load(cpu, load(&a[441]));
+    store(&a[950], f5_8_0.store());
+    let wd4_5 = L::load(cpu, load(&a[585]));
     let f5_9_0 = wd4_5
         + (f5_1_t4.madd(f5_1_t7, f5_7_t4 - (f5_1_t18 + f5_1_t19) - f5_7_t1));
-    store(&a[807], f5_9_0.store());
+    store(&a[951], f5_9_0.store());
     let f5_9_3 = f5_1_t11 - f5_4_t3 - wd5_t1;
-    store(&a[808], f5_9_3.store());
+    store(&a[952], f5_9_3.store());
     let f5_10_4 = wd5_4 + (f5_7_t3 - f5_7_t4);
-    store(&a[809], f5_10_4.store());
-    let n2523 = L::load(cpu, load(&a[728]));
-    let a5_4 = L::load(cpu, load(&a[145]));
+    store(&a[953], f5_10_4.store());
+    let n2523 = L::load(cpu, load(&a[872]));
+    let a5_4 = L::load(cpu, load(&a[259]));
     let n2529 = a5_4.madd(f5_4_0, n2523);
-    store(&a[810], n2529.store());
-    let a5_3 = L::load(cpu, load(&a[144]));
-    let a5_2 = L::load(cpu, load(&a[143]));
-    let a5_1 = L::load(cpu, load(&a[142]));
-    let f5_4_1 = L::load(cpu, load(&a[711]));
+    store(&a[954], n2529.store());
+    let a5_3 = L::load(cpu, load(&a[258]));
+    let a5_2 = L::load(cpu, load(&a[257]));
+    let a5_1 = L::load(cpu, load(&a[256]));
+    let f5_4_1 = L::load(cpu, load(&a[855]));
     let n2530 = a5_4
         .madd(f5_4_1, (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1)));
-    store(&a[811], n2530.store());
+    store(&a[955], n2530.store());
 }
 /// Task 23 `f_5^1,8..10,6^1,7..8,10`: 45 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
@@ -2175,52 +2176,52 @@ fn task_23_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_1_t2 = L::load(cpu, load(&a[646]));
-    let f5_1_t8 = L::load(cpu, load(&a[648]));
+    let f5_1_t2 = L::load(cpu, load(&a[790]));
+    let f5_1_t8 = L::load(cpu, load(&a[792]));
     let f5_1_t15 = f5_1_t2 * f5_1_t8;
-    let f5_1_t3 = L::load(cpu, load(&a[647]));
-    let w5_4 = L::load(cpu, load(&a[595]));
+    let f5_1_t3 = L::load(cpu, load(&a[791]));
+    let w5_4 = L::load(cpu, load(&a[739]));
     let f5_1_t16 = w5_4.madd(f5_1_t3, f5_1_t15);
-    let f5_1_t5 = L::load(cpu, load(&a[706]));
-    let f5_1_t7 = L::load(cpu, load(&a[362]));
+    let f5_1_t5 = L::load(cpu, load(&a[850]));
+    let f5_1_t7 = L::load(cpu, load(&a[506]));
     let f5_1_t17 = f5_1_t5 * f5_1_t7;
-    let w5_5 = L::load(cpu, load(&a[640]));
+    let w5_5 = L::load(cpu, load(&a[784]));
     let f5_8_t1 = w5_5 * f5_1_t2;
-    let w4_5 = L::load(cpu, load(&a[592]));
+    let w4_5 = L::load(cpu, load(&a[736]));
     let f5_8_t2 = w4_5 * f5_1_t3;
     let f5_8_t3 = L::c(cpu, 2.0) * f5_1_t17;
-    let f5_1_t6 = L::load(cpu, load(&a[707]));
-    let w5_t1 = L::load(cpu, load(&a[378]));
+    let f5_1_t6 = L::load(cpu, load(&a[851]));
+    let w5_t1 = L::load(cpu, load(&a[522]));
     let f5_8_t4 = L::c(cpu, 2.0) * (w5_t1 * f5_1_t6);
-    let wd5_3 = L::load(cpu, load(&a[768]));
+    let wd5_3 = L::load(cpu, load(&a[912]));
     let f5_8_2 = f5_8_t4 - (f5_1_t16 + f5_8_t3) - f5_8_t1 - f5_8_t2 - wd5_3;
-    store(&a[816], f5_8_2.store());
-    let w5_2 = L::load(cpu, load(&a[361]));
+    store(&a[960], f5_8_2.store());
+    let w5_2 = L::load(cpu, load(&a[505]));
     let f5_9_1 = wd5_3
         + ((-w5_2).madd(f5_1_t5, f5_8_t2 + (f5_8_t1 + (f5_1_t16 + f5_1_t17 - f5_8_t4))));
-    store(&a[817], f5_9_1.store());
+    store(&a[961], f5_9_1.store());
     let f5_10_0 = f5_1_t5.madd(f5_1_t8, w5_5 * f5_1_t5);
-    store(&a[818], f5_10_0.store());
+    store(&a[962], f5_10_0.store());
     let f5_10_3 = wd5_3 + (f5_8_t1 + (f5_1_t15 + f5_8_t3 - f5_8_t4));
-    store(&a[819], f5_10_3.store());
-    let w6_0 = L::load(cpu, load(&a[601]));
-    let f6_1_t5 = L::load(cpu, load(&a[741]));
+    store(&a[963], f5_10_3.store());
+    let w6_0 = L::load(cpu, load(&a[745]));
+    let f6_1_t5 = L::load(cpu, load(&a[885]));
     let f6_1_t17 = w6_0 * f6_1_t5;
-    let w6_4 = L::load(cpu, load(&a[738]));
-    let f6_1_t1 = L::load(cpu, load(&a[603]));
+    let w6_4 = L::load(cpu, load(&a[882]));
+    let f6_1_t1 = L::load(cpu, load(&a[747]));
     let f6_7_t1 = w6_4 * f6_1_t1;
-    let f6_1_t7 = L::load(cpu, load(&a[742]));
-    let n2081 = L::load(cpu, load(&a[744]));
+    let f6_1_t7 = L::load(cpu, load(&a[886]));
+    let n2081 = L::load(cpu, load(&a[888]));
     let f6_7_t3 = L::c(cpu, 2.0).madd(n2081, f6_1_t1 * f6_1_t7);
-    let f5_7_t5 = L::load(cpu, load(&a[770]));
-    let f6_1_t6 = L::load(cpu, load(&a[605]));
+    let f5_7_t5 = L::load(cpu, load(&a[914]));
+    let f6_1_t6 = L::load(cpu, load(&a[749]));
     let f6_7_1 = f5_7_t5 + (f6_1_t5.madd(f6_1_t6, -(f6_7_t1 + (f6_1_t17 + f6_7_t3))));
-    store(&a[820], f6_7_1.store());
-    let wd5_5 = L::load(cpu, load(&a[769]));
+    store(&a[964], f6_7_1.store());
+    let wd5_5 = L::load(cpu, load(&a[913]));
     let f6_8_0 = wd5_5 + (f6_7_t1 + (L::c(cpu, 2.0).madd(f6_1_t17, f6_7_t3)));
-    store(&a[821], f6_8_0.store());
+    store(&a[965], f6_8_0.store());
     let f6_10_0 = f5_1_t8.madd(f6_1_t5, w5_5 * f6_1_t5);
-    store(&a[822], f6_10_0.store());
+    store(&a[966], f6_10_0.store());
 }
 /// Task 24 `F_5+…`: 41 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
@@ -2237,24 +2238,24 @@ fn task_24_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_5_t1 = L::load(cpu, load(&a[656]));
-    let f5_4_t5 = L::load(cpu, load(&a[676]));
+    let f5_5_t1 = L::load(cpu, load(&a[800]));
+    let f5_4_t5 = L::load(cpu, load(&a[820]));
     let f5_5_1 = L::c(cpu, 2.0).madd(f5_5_t1, -f5_4_t5);
-    store(&a[832], f5_5_1.store());
-    let wd5_0 = L::load(cpu, load(&a[641]));
-    let n1696 = L::load(cpu, load(&a[712]));
+    store(&a[976], f5_5_1.store());
+    let wd5_0 = L::load(cpu, load(&a[785]));
+    let n1696 = L::load(cpu, load(&a[856]));
     let f5_5_2 = wd5_0 + n1696;
-    store(&a[833], f5_5_2.store());
-    let f5_8_1 = L::load(cpu, load(&a[713]));
-    let a5_8 = L::load(cpu, load(&a[149]));
-    let f5_7_1 = L::load(cpu, load(&a[803]));
-    let a5_7 = L::load(cpu, load(&a[148]));
-    let f5_6_1 = L::load(cpu, load(&a[680]));
-    let a5_6 = L::load(cpu, load(&a[147]));
-    let a5_5 = L::load(cpu, load(&a[146]));
-    let n2530 = L::load(cpu, load(&a[811]));
-    let f5_9_1 = L::load(cpu, load(&a[817]));
-    let a5_9 = L::load(cpu, load(&a[150]));
+    store(&a[977], f5_5_2.store());
+    let f5_8_1 = L::load(cpu, load(&a[857]));
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let f5_7_1 = L::load(cpu, load(&a[947]));
+    let a5_7 = L::load(cpu, load(&a[262]));
+    let f5_6_1 = L::load(cpu, load(&a[824]));
+    let a5_6 = L::load(cpu, load(&a[261]));
+    let a5_5 = L::load(cpu, load(&a[260]));
+    let n2530 = L::load(cpu, load(&a[955]));
+    let f5_9_1 = L::load(cpu, load(&a[961]));
+    let a5_9 = L::load(cpu, load(&a[264]));
     let n2572 = a5_9
         .madd(
             f5_9_1,
@@ -2264,14 +2265,14 @@ fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     a5_7.madd(f5_7_1, a5_6.madd(f5_6_1, a5_5.madd(f5_5_1, n2530))),
                 ),
         );
-    store(&a[834], n2572.store());
-    let f5_9_0 = L::load(cpu, load(&a[807]));
-    let f5_8_0 = L::load(cpu, load(&a[806]));
-    let f5_6_0 = L::load(cpu, load(&a[679]));
-    let f5_5_0 = L::load(cpu, load(&a[678]));
-    let n2529 = L::load(cpu, load(&a[810]));
-    let f5_10_0 = L::load(cpu, load(&a[818]));
-    let a5_10 = L::load(cpu, load(&a[151]));
+    store(&a[978], n2572.store());
+    let f5_9_0 = L::load(cpu, load(&a[951]));
+    let f5_8_0 = L::load(cpu, load(&a[950]));
+    let f5_6_0 = L::load(cpu, load(&a[823]));
+    let f5_5_0 = L::load(cpu, load(&a[822]));
+    let n2529 = L::load(cpu, load(&a[954]));
+    let f5_10_0 = L::load(cpu, load(&a[962]));
+    let a5_10 = L::load(cpu, load(&a[265]));
     let n2581 = a5_10
         .madd(
             f5_10_0,
@@ -2286,18 +2287,18 @@ fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[835], n2581.store());
-    let f5_8_2 = L::load(cpu, load(&a[816]));
-    let f5_7_2 = L::load(cpu, load(&a[804]));
-    let f5_6_2 = L::load(cpu, load(&a[681]));
-    let f5_4_2 = L::load(cpu, load(&a[677]));
-    let a5_4 = L::load(cpu, load(&a[145]));
-    let f5_3_2 = L::load(cpu, load(&a[675]));
-    let a5_3 = L::load(cpu, load(&a[144]));
-    let f5_2_2 = L::load(cpu, load(&a[674]));
-    let a5_2 = L::load(cpu, load(&a[143]));
-    let n2512 = L::load(cpu, load(&a[695]));
-    let f5_10_2 = L::load(cpu, load(&a[716]));
+    store(&a[979], n2581.store());
+    let f5_8_2 = L::load(cpu, load(&a[960]));
+    let f5_7_2 = L::load(cpu, load(&a[948]));
+    let f5_6_2 = L::load(cpu, load(&a[825]));
+    let f5_4_2 = L::load(cpu, load(&a[821]));
+    let a5_4 = L::load(cpu, load(&a[259]));
+    let f5_3_2 = L::load(cpu, load(&a[819]));
+    let a5_3 = L::load(cpu, load(&a[258]));
+    let f5_2_2 = L::load(cpu, load(&a[818]));
+    let a5_2 = L::load(cpu, load(&a[257]));
+    let n2512 = L::load(cpu, load(&a[839]));
+    let f5_10_2 = L::load(cpu, load(&a[860]));
     let n2582 = a5_10
         .madd(
             f5_10_2,
@@ -2320,7 +2321,7 @@ fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[836], n2582.store());
+    store(&a[980], n2582.store());
 }
 /// Task 25 `adot_5^1..5,7..10+…`: 84 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
@@ -2337,52 +2338,52 @@ fn task_25_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v5_3 = L::load(cpu, load(&a[596]));
-    let w5_3 = L::load(cpu, load(&a[736]));
+    let v5_3 = L::load(cpu, load(&a[740]));
+    let w5_3 = L::load(cpu, load(&a[880]));
     let e5_3 = v5_3 - w5_3;
-    let v5_4 = L::load(cpu, load(&a[597]));
-    let w5_4 = L::load(cpu, load(&a[595]));
+    let v5_4 = L::load(cpu, load(&a[741]));
+    let w5_4 = L::load(cpu, load(&a[739]));
     let e5_4 = v5_4 - w5_4;
-    let e5_1 = L::load(cpu, load(&a[673]));
-    let f5_1_1 = L::load(cpu, load(&a[800]));
+    let e5_1 = L::load(cpu, load(&a[817]));
+    let f5_1_1 = L::load(cpu, load(&a[944]));
     let adot5_1_t1 = e5_1 * f5_1_1;
-    let f5_1_2 = L::load(cpu, load(&a[654]));
-    let e5_2 = L::load(cpu, load(&a[644]));
-    let f5_1_0 = L::load(cpu, load(&a[708]));
-    let e5_0 = L::load(cpu, load(&a[672]));
-    let p5_1 = L::load(cpu, load(&a[82]));
+    let f5_1_2 = L::load(cpu, load(&a[798]));
+    let e5_2 = L::load(cpu, load(&a[788]));
+    let f5_1_0 = L::load(cpu, load(&a[852]));
+    let e5_0 = L::load(cpu, load(&a[816]));
+    let p5_1 = L::load(cpu, load(&a[162]));
     let adot5_1 = -(p5_1 * (e5_2.madd(f5_1_2, e5_0.madd(f5_1_0, adot5_1_t1))));
-    store(&a[208], adot5_1.store());
-    let f5_2_2 = L::load(cpu, load(&a[674]));
-    let f5_2_1 = L::load(cpu, load(&a[801]));
-    let f5_2_0 = L::load(cpu, load(&a[709]));
-    let p5_2 = L::load(cpu, load(&a[83]));
+    store(&a[353], adot5_1.store());
+    let f5_2_2 = L::load(cpu, load(&a[818]));
+    let f5_2_1 = L::load(cpu, load(&a[945]));
+    let f5_2_0 = L::load(cpu, load(&a[853]));
+    let p5_2 = L::load(cpu, load(&a[163]));
     let adot5_2 = -(p5_2 * (e5_2.madd(f5_2_2, e5_1.madd(f5_2_1, e5_0 * f5_2_0))));
-    store(&a[209], adot5_2.store());
-    let f5_3_2 = L::load(cpu, load(&a[675]));
-    let f5_3_0 = L::load(cpu, load(&a[710]));
-    let p5_3 = L::load(cpu, load(&a[84]));
+    store(&a[354], adot5_2.store());
+    let f5_3_2 = L::load(cpu, load(&a[819]));
+    let f5_3_0 = L::load(cpu, load(&a[854]));
+    let p5_3 = L::load(cpu, load(&a[164]));
     let adot5_3 = -(p5_3 * (e5_2.madd(f5_3_2, e5_0.madd(f5_3_0, -adot5_1_t1))));
-    store(&a[210], adot5_3.store());
-    let f5_4_2 = L::load(cpu, load(&a[677]));
-    let f5_4_1 = L::load(cpu, load(&a[711]));
-    let f5_4_0 = L::load(cpu, load(&a[802]));
-    let p5_4 = L::load(cpu, load(&a[85]));
+    store(&a[355], adot5_3.store());
+    let f5_4_2 = L::load(cpu, load(&a[821]));
+    let f5_4_1 = L::load(cpu, load(&a[855]));
+    let f5_4_0 = L::load(cpu, load(&a[946]));
+    let p5_4 = L::load(cpu, load(&a[165]));
     let adot5_4 = -(p5_4 * (e5_2.madd(f5_4_2, e5_1.madd(f5_4_1, e5_0 * f5_4_0))));
-    store(&a[211], adot5_4.store());
-    let f5_5_2 = L::load(cpu, load(&a[833]));
-    let f5_5_1 = L::load(cpu, load(&a[832]));
-    let f5_5_0 = L::load(cpu, load(&a[678]));
-    let p5_5 = L::load(cpu, load(&a[86]));
+    store(&a[356], adot5_4.store());
+    let f5_5_2 = L::load(cpu, load(&a[977]));
+    let f5_5_1 = L::load(cpu, load(&a[976]));
+    let f5_5_0 = L::load(cpu, load(&a[822]));
+    let p5_5 = L::load(cpu, load(&a[166]));
     let adot5_5 = -(p5_5 * (e5_2.madd(f5_5_2, e5_1.madd(f5_5_1, e5_0 * f5_5_0))));
-    store(&a[212], adot5_5.store());
-    let f5_7_5 = L::load(cpu, load(&a[805]));
-    let e5_5 = L::load(cpu, load(&a[704]));
-    let f5_7_3 = L::load(cpu, load(&a[682]));
-    let f5_7_2 = L::load(cpu, load(&a[804]));
-    let f5_8_1 = L::load(cpu, load(&a[713]));
-    let f5_7_1 = L::load(cpu, load(&a[803]));
-    let p5_7 = L::load(cpu, load(&a[88]));
+    store(&a[357], adot5_5.store());
+    let f5_7_5 = L::load(cpu, load(&a[949]));
+    let e5_5 = L::load(cpu, load(&a[848]));
+    let f5_7_3 = L::load(cpu, load(&a[826]));
+    let f5_7_2 = L::load(cpu, load(&a[948]));
+    let f5_8_1 = L::load(cpu, load(&a[857]));
+    let f5_7_1 = L::load(cpu, load(&a[947]));
+    let p5_7 = L::load(cpu, load(&a[168]));
     let adot5_7 = -(p5_7
         * (e5_5
             .madd(
@@ -2397,13 +2398,13 @@ fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             )));
-    store(&a[214], adot5_7.store());
-    let f5_8_5 = L::load(cpu, load(&a[714]));
-    let f5_8_4 = L::load(cpu, load(&a[683]));
-    let f5_8_3 = L::load(cpu, load(&a[684]));
-    let f5_8_2 = L::load(cpu, load(&a[816]));
-    let f5_8_0 = L::load(cpu, load(&a[806]));
-    let p5_8 = L::load(cpu, load(&a[89]));
+    store(&a[359], adot5_7.store());
+    let f5_8_5 = L::load(cpu, load(&a[858]));
+    let f5_8_4 = L::load(cpu, load(&a[827]));
+    let f5_8_3 = L::load(cpu, load(&a[828]));
+    let f5_8_2 = L::load(cpu, load(&a[960]));
+    let f5_8_0 = L::load(cpu, load(&a[950]));
+    let p5_8 = L::load(cpu, load(&a[169]));
     let adot5_8 = -(p5_8
         * (e5_5
             .madd(
@@ -2418,25 +2419,25 @@ fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             )));
-    store(&a[215], adot5_8.store());
-    let f5_9_5 = L::load(cpu, load(&a[685]));
-    let f5_9_4 = L::load(cpu, load(&a[715]));
-    let f5_9_3 = L::load(cpu, load(&a[808]));
-    let f5_9_1 = L::load(cpu, load(&a[817]));
-    let f5_9_0 = L::load(cpu, load(&a[807]));
-    let p5_9 = L::load(cpu, load(&a[90]));
+    store(&a[360], adot5_8.store());
+    let f5_9_5 = L::load(cpu, load(&a[829]));
+    let f5_9_4 = L::load(cpu, load(&a[859]));
+    let f5_9_3 = L::load(cpu, load(&a[952]));
+    let f5_9_1 = L::load(cpu, load(&a[961]));
+    let f5_9_0 = L::load(cpu, load(&a[951]));
+    let p5_9 = L::load(cpu, load(&a[170]));
     let adot5_9 = -(p5_9
         * (e5_5
             .madd(
                 f5_9_5,
                 e5_4.madd(f5_9_4, e5_3.madd(f5_9_3, e5_1.madd(f5_9_1, e5_0 * f5_9_0))),
             )));
-    store(&a[216], adot5_9.store());
-    let f5_10_4 = L::load(cpu, load(&a[809]));
-    let f5_10_3 = L::load(cpu, load(&a[819]));
-    let f5_10_2 = L::load(cpu, load(&a[716]));
-    let f5_10_0 = L::load(cpu, load(&a[818]));
-    let p5_10 = L::load(cpu, load(&a[91]));
+    store(&a[361], adot5_9.store());
+    let f5_10_4 = L::load(cpu, load(&a[953]));
+    let f5_10_3 = L::load(cpu, load(&a[963]));
+    let f5_10_2 = L::load(cpu, load(&a[860]));
+    let f5_10_0 = L::load(cpu, load(&a[962]));
+    let p5_10 = L::load(cpu, load(&a[171]));
     let adot5_10 = -(p5_10
         * (e5_5
             .madd(
@@ -2447,7 +2448,7 @@ fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         e5_3.madd(f5_10_3, e5_2.madd(f5_10_2, e5_0 * f5_10_0)),
                     ),
             )));
-    store(&a[217], adot5_10.store());
+    store(&a[362], adot5_10.store());
 }
 /// Task 26 `f_6^1..4,6..7,9+F_6`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
@@ -2464,38 +2465,38 @@ fn task_26_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w6_t3 = L::load(cpu, load(&a[659]));
-    let f6_1_t3 = L::load(cpu, load(&a[662]));
+    let w6_t3 = L::load(cpu, load(&a[803]));
+    let f6_1_t3 = L::load(cpu, load(&a[806]));
     let f6_1_t9 = w6_t3 * f6_1_t3;
-    store(&a[848], f6_1_t9.store());
-    let n2057 = L::load(cpu, load(&a[719]));
-    let wd6_t7 = L::load(cpu, load(&a[740]));
+    store(&a[992], f6_1_t9.store());
+    let n2057 = L::load(cpu, load(&a[863]));
+    let wd6_t7 = L::load(cpu, load(&a[884]));
     let f6_2_1 = n2057 - wd6_t7;
-    store(&a[849], f6_2_1.store());
-    let f6_1_t11 = L::load(cpu, load(&a[718]));
-    let f6_1_t10 = L::load(cpu, load(&a[717]));
+    store(&a[993], f6_2_1.store());
+    let f6_1_t11 = L::load(cpu, load(&a[862]));
+    let f6_1_t10 = L::load(cpu, load(&a[861]));
     let f6_3_1 = f6_1_t11 - f6_1_t10;
-    store(&a[850], f6_3_1.store());
-    let wd6_0 = L::load(cpu, load(&a[739]));
+    store(&a[994], f6_3_1.store());
+    let wd6_0 = L::load(cpu, load(&a[883]));
     let f6_4_1 = (-L::c(cpu, 2.0)).madd(f6_1_t9, wd6_0);
-    store(&a[851], f6_4_1.store());
+    store(&a[995], f6_4_1.store());
     let f6_6_t3 = L::c(cpu, 2.0) * f6_1_t10;
-    let f6_1_t18 = L::load(cpu, load(&a[720]));
+    let f6_1_t18 = L::load(cpu, load(&a[864]));
     let f6_6_2 = f6_1_t18 + (f6_1_t11 + f6_6_t3) - wd6_t7;
-    store(&a[852], f6_6_2.store());
-    let n2232 = L::load(cpu, load(&a[725]));
+    store(&a[996], f6_6_2.store());
+    let n2232 = L::load(cpu, load(&a[869]));
     let f6_7_5 = wd6_t7 + n2232;
-    store(&a[853], f6_7_5.store());
+    store(&a[997], f6_7_5.store());
     let f6_9_3 = f6_6_t3 - wd6_t7;
-    store(&a[854], f6_9_3.store());
-    let f6_5_1 = L::load(cpu, load(&a[724]));
-    let a6_5 = L::load(cpu, load(&a[156]));
-    let a6_4 = L::load(cpu, load(&a[155]));
-    let a6_3 = L::load(cpu, load(&a[154]));
-    let a6_2 = L::load(cpu, load(&a[153]));
-    let n2419 = L::load(cpu, load(&a[727]));
-    let f6_6_1 = L::load(cpu, load(&a[690]));
-    let a6_6 = L::load(cpu, load(&a[157]));
+    store(&a[998], f6_9_3.store());
+    let f6_5_1 = L::load(cpu, load(&a[868]));
+    let a6_5 = L::load(cpu, load(&a[276]));
+    let a6_4 = L::load(cpu, load(&a[275]));
+    let a6_3 = L::load(cpu, load(&a[274]));
+    let a6_2 = L::load(cpu, load(&a[273]));
+    let n2419 = L::load(cpu, load(&a[871]));
+    let f6_6_1 = L::load(cpu, load(&a[834]));
+    let a6_6 = L::load(cpu, load(&a[277]));
     let n2449 = a6_6
         .madd(
             f6_6_1,
@@ -2505,16 +2506,16 @@ fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     a6_4.madd(f6_4_1, a6_3.madd(f6_3_1, a6_2.madd(f6_2_1, n2419))),
                 ),
         );
-    store(&a[855], n2449.store());
-    let a6_7 = L::load(cpu, load(&a[158]));
-    let a6_8 = L::load(cpu, load(&a[159]));
+    store(&a[999], n2449.store());
+    let a6_7 = L::load(cpu, load(&a[278]));
+    let a6_8 = L::load(cpu, load(&a[279]));
     let n2471 = a6_8.madd(f6_4_1, a6_7 * f6_7_5);
-    store(&a[856], n2471.store());
-    let f6_8_t5 = L::load(cpu, load(&a[692]));
-    let n2453 = L::load(cpu, load(&a[758]));
-    let a6_9 = L::load(cpu, load(&a[160]));
+    store(&a[1000], n2471.store());
+    let f6_8_t5 = L::load(cpu, load(&a[836]));
+    let n2453 = L::load(cpu, load(&a[902]));
+    let a6_9 = L::load(cpu, load(&a[280]));
     let n2481 = a6_9.madd(f6_9_3, (-a6_8).madd(f6_8_t5, n2453));
-    store(&a[857], n2481.store());
+    store(&a[1001], n2481.store());
 }
 /// Task 27 `f_6^1..4,6,9+adot_6^5..6,10+F_6+…`: 37 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
@@ -2531,55 +2532,55 @@ fn task_27_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v6_0 = L::load(cpu, load(&a[598]));
-    let w6_0 = L::load(cpu, load(&a[601]));
+    let v6_0 = L::load(cpu, load(&a[742]));
+    let w6_0 = L::load(cpu, load(&a[745]));
     let e6_0 = v6_0 - w6_0;
-    store(&a[864], e6_0.store());
-    let w6_t3 = L::load(cpu, load(&a[659]));
-    let v6_t1 = L::load(cpu, load(&a[599]));
+    store(&a[1008], e6_0.store());
+    let w6_t3 = L::load(cpu, load(&a[803]));
+    let v6_t1 = L::load(cpu, load(&a[743]));
     let e6_1 = w6_t3 - v6_t1;
-    store(&a[865], e6_1.store());
-    let wd6_0 = L::load(cpu, load(&a[739]));
-    let f6_1_t9 = L::load(cpu, load(&a[848]));
-    let f6_1_t8 = L::load(cpu, load(&a[743]));
+    store(&a[1009], e6_1.store());
+    let wd6_0 = L::load(cpu, load(&a[883]));
+    let f6_1_t9 = L::load(cpu, load(&a[992]));
+    let f6_1_t8 = L::load(cpu, load(&a[887]));
     let f6_1_0 = wd6_0 - (f6_1_t8 + f6_1_t9);
-    store(&a[866], f6_1_0.store());
+    store(&a[1010], f6_1_0.store());
     let f6_2_0 = f6_1_t9 - f6_1_t8;
-    store(&a[867], f6_2_0.store());
+    store(&a[1011], f6_2_0.store());
     let f6_3_0 = f6_1_t8 - f6_1_t9;
-    store(&a[868], f6_3_0.store());
-    let f6_1_t18 = L::load(cpu, load(&a[720]));
-    let f6_1_t11 = L::load(cpu, load(&a[718]));
-    let wd6_t7 = L::load(cpu, load(&a[740]));
+    store(&a[1012], f6_3_0.store());
+    let f6_1_t18 = L::load(cpu, load(&a[864]));
+    let f6_1_t11 = L::load(cpu, load(&a[862]));
+    let wd6_t7 = L::load(cpu, load(&a[884]));
     let f6_4_0 = f6_1_t11 - f6_1_t18 - wd6_t7;
-    store(&a[869], f6_4_0.store());
-    let f6_5_0 = L::load(cpu, load(&a[689]));
-    let f6_5_1 = L::load(cpu, load(&a[724]));
+    store(&a[1013], f6_4_0.store());
+    let f6_5_0 = L::load(cpu, load(&a[833]));
+    let f6_5_1 = L::load(cpu, load(&a[868]));
     let n2154 = e6_1.madd(f6_5_1, e6_0 * f6_5_0);
-    store(&a[870], n2154.store());
-    let f6_4_t1 = L::load(cpu, load(&a[745]));
-    let f6_5_t2 = L::load(cpu, load(&a[663]));
+    store(&a[1014], n2154.store());
+    let f6_4_t1 = L::load(cpu, load(&a[889]));
+    let f6_5_t2 = L::load(cpu, load(&a[807]));
     let f6_6_0 = L::c(cpu, -2.0).madd(f6_4_t1, -f6_5_t2);
-    let f6_6_1 = L::load(cpu, load(&a[690]));
+    let f6_6_1 = L::load(cpu, load(&a[834]));
     let n2177 = e6_1.madd(f6_6_1, e6_0 * f6_6_0);
-    store(&a[871], n2177.store());
-    let n2351 = L::load(cpu, load(&a[790]));
-    let n2345 = L::load(cpu, load(&a[789]));
+    store(&a[1015], n2177.store());
+    let n2351 = L::load(cpu, load(&a[934]));
+    let n2345 = L::load(cpu, load(&a[933]));
     let f6_9_0 = n2351 - n2345;
-    store(&a[872], f6_9_0.store());
-    let f6_10_0 = L::load(cpu, load(&a[822]));
+    store(&a[1016], f6_9_0.store());
+    let f6_10_0 = L::load(cpu, load(&a[966]));
     let n2407 = e6_0 * f6_10_0;
-    store(&a[873], n2407.store());
-    let a6_9 = L::load(cpu, load(&a[160]));
-    let f6_8_0 = L::load(cpu, load(&a[821]));
-    let a6_8 = L::load(cpu, load(&a[159]));
-    let a6_6 = L::load(cpu, load(&a[157]));
-    let a6_5 = L::load(cpu, load(&a[156]));
-    let a6_4 = L::load(cpu, load(&a[155]));
-    let a6_3 = L::load(cpu, load(&a[154]));
-    let a6_2 = L::load(cpu, load(&a[153]));
-    let a6_1 = L::load(cpu, load(&a[152]));
-    let a6_10 = L::load(cpu, load(&a[161]));
+    store(&a[1017], n2407.store());
+    let a6_9 = L::load(cpu, load(&a[280]));
+    let f6_8_0 = L::load(cpu, load(&a[965]));
+    let a6_8 = L::load(cpu, load(&a[279]));
+    let a6_6 = L::load(cpu, load(&a[277]));
+    let a6_5 = L::load(cpu, load(&a[276]));
+    let a6_4 = L::load(cpu, load(&a[275]));
+    let a6_3 = L::load(cpu, load(&a[274]));
+    let a6_2 = L::load(cpu, load(&a[273]));
+    let a6_1 = L::load(cpu, load(&a[272]));
+    let a6_10 = L::load(cpu, load(&a[281]));
     let F6_0 = a6_10
         .madd(
             f6_10_0,
@@ -2605,12 +2606,12 @@ fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    let X6_00 = L::load(cpu, load(&a[485]));
+    let X6_00 = L::load(cpu, load(&a[629]));
     let n2494 = X6_00 * F6_0;
-    store(&a[874], n2494.store());
-    let X6_01 = L::load(cpu, load(&a[484]));
+    store(&a[1018], n2494.store());
+    let X6_01 = L::load(cpu, load(&a[628]));
     let n2498 = X6_01 * F6_0;
-    store(&a[875], n2498.store());
+    store(&a[1019], n2498.store());
 }
 /// Task 28 `f_6^4,9+F_5..6`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
@@ -2627,23 +2628,23 @@ fn task_28_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_4_t3 = L::load(cpu, load(&a[746]));
-    let f6_4_t2 = L::load(cpu, load(&a[722]));
+    let f6_4_t3 = L::load(cpu, load(&a[890]));
+    let f6_4_t2 = L::load(cpu, load(&a[866]));
     let f6_4_2 = L::c(cpu, 2.0).madd(f6_4_t2, f6_4_t3);
-    store(&a[880], f6_4_2.store());
-    let f6_5_t1 = L::load(cpu, load(&a[723]));
+    store(&a[1024], f6_4_2.store());
+    let f6_5_t1 = L::load(cpu, load(&a[867]));
     let f6_9_5 = f6_5_t1 + (f6_4_t3 - f6_4_t2);
-    store(&a[881], f6_9_5.store());
-    let f6_7_2 = L::load(cpu, load(&a[787]));
-    let a6_7 = L::load(cpu, load(&a[158]));
-    let f6_6_2 = L::load(cpu, load(&a[852]));
-    let a6_6 = L::load(cpu, load(&a[157]));
-    let f6_5_2 = L::load(cpu, load(&a[747]));
-    let a6_5 = L::load(cpu, load(&a[156]));
-    let a6_4 = L::load(cpu, load(&a[155]));
-    let n2432 = L::load(cpu, load(&a[693]));
-    let f6_8_2 = L::load(cpu, load(&a[788]));
-    let a6_8 = L::load(cpu, load(&a[159]));
+    store(&a[1025], f6_9_5.store());
+    let f6_7_2 = L::load(cpu, load(&a[931]));
+    let a6_7 = L::load(cpu, load(&a[278]));
+    let f6_6_2 = L::load(cpu, load(&a[996]));
+    let a6_6 = L::load(cpu, load(&a[277]));
+    let f6_5_2 = L::load(cpu, load(&a[891]));
+    let a6_5 = L::load(cpu, load(&a[276]));
+    let a6_4 = L::load(cpu, load(&a[275]));
+    let n2432 = L::load(cpu, load(&a[837]));
+    let f6_8_2 = L::load(cpu, load(&a[932]));
+    let a6_8 = L::load(cpu, load(&a[279]));
     let n2468 = a6_8
         .madd(
             f6_8_2,
@@ -2653,28 +2654,28 @@ fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     a6_6.madd(f6_6_2, a6_5.madd(f6_5_2, a6_4.madd(f6_4_2, n2432))),
                 ),
         );
-    store(&a[882], n2468.store());
-    let a6_9 = L::load(cpu, load(&a[160]));
-    let n2471 = L::load(cpu, load(&a[856]));
-    let f6_8_0 = L::load(cpu, load(&a[821]));
-    let a6_10 = L::load(cpu, load(&a[161]));
+    store(&a[1026], n2468.store());
+    let a6_9 = L::load(cpu, load(&a[280]));
+    let n2471 = L::load(cpu, load(&a[1000]));
+    let f6_8_0 = L::load(cpu, load(&a[965]));
+    let a6_10 = L::load(cpu, load(&a[281]));
     let F6_5 = a6_10.madd(f6_8_0, a6_9.madd(f6_9_5, n2471));
-    let f5_9_3 = L::load(cpu, load(&a[808]));
-    let a5_9 = L::load(cpu, load(&a[150]));
-    let n2563 = L::load(cpu, load(&a[696]));
-    let f5_10_3 = L::load(cpu, load(&a[819]));
-    let a5_10 = L::load(cpu, load(&a[151]));
+    let f5_9_3 = L::load(cpu, load(&a[952]));
+    let a5_9 = L::load(cpu, load(&a[264]));
+    let n2563 = L::load(cpu, load(&a[840]));
+    let f5_10_3 = L::load(cpu, load(&a[963]));
+    let a5_10 = L::load(cpu, load(&a[265]));
     let n2583 = a5_10.madd(f5_10_3, a5_9.madd(f5_9_3, n2563));
-    store(&a[883], n2583.store());
-    let f5_8_0 = L::load(cpu, load(&a[806]));
-    let f5_9_5 = L::load(cpu, load(&a[685]));
-    let f5_8_5 = L::load(cpu, load(&a[714]));
-    let a5_8 = L::load(cpu, load(&a[149]));
-    let f5_7_5 = L::load(cpu, load(&a[805]));
-    let a5_7 = L::load(cpu, load(&a[148]));
+    store(&a[1027], n2583.store());
+    let f5_8_0 = L::load(cpu, load(&a[950]));
+    let f5_9_5 = L::load(cpu, load(&a[829]));
+    let f5_8_5 = L::load(cpu, load(&a[858]));
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let f5_7_5 = L::load(cpu, load(&a[949]));
+    let a5_7 = L::load(cpu, load(&a[262]));
     let F5_5 = F6_5
         + (a5_10.madd(f5_8_0, a5_9.madd(f5_9_5, a5_8.madd(f5_8_5, a5_7 * f5_7_5))));
-    store(&a[884], F5_5.store());
+    store(&a[1028], F5_5.store());
 }
 /// Task 29 `adot_4^8,10+F_4..6+tau_4..6+…`: 59 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
@@ -2691,80 +2692,80 @@ fn task_29_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v3_5 = L::load(cpu, load(&a[316]));
-    let w3_5 = L::load(cpu, load(&a[345]));
+    let v3_5 = L::load(cpu, load(&a[460]));
+    let w3_5 = L::load(cpu, load(&a[489]));
     let e3_5 = v3_5 - w3_5;
-    store(&a[896], e3_5.store());
-    let v4_3 = L::load(cpu, load(&a[480]));
-    let w4_3 = L::load(cpu, load(&a[371]));
+    store(&a[1040], e3_5.store());
+    let v4_3 = L::load(cpu, load(&a[624]));
+    let w4_3 = L::load(cpu, load(&a[515]));
     let e4_3 = v4_3 - w4_3;
-    store(&a[897], e4_3.store());
-    let f4_4_1 = L::load(cpu, load(&a[617]));
-    let e4_5 = L::load(cpu, load(&a[593]));
-    let f4_8_4 = L::load(cpu, load(&a[517]));
-    let f4_8_3 = L::load(cpu, load(&a[627]));
-    let n1404 = L::load(cpu, load(&a[628]));
-    let p4_8 = L::load(cpu, load(&a[79]));
+    store(&a[1041], e4_3.store());
+    let f4_4_1 = L::load(cpu, load(&a[761]));
+    let e4_5 = L::load(cpu, load(&a[737]));
+    let f4_8_4 = L::load(cpu, load(&a[661]));
+    let f4_8_3 = L::load(cpu, load(&a[771]));
+    let n1404 = L::load(cpu, load(&a[772]));
+    let p4_8 = L::load(cpu, load(&a[153]));
     let adot4_8 = -(p4_8
         * (e4_5.madd(f4_4_1, e3_5.madd(f4_8_4, e4_3.madd(f4_8_3, n1404)))));
-    store(&a[205], adot4_8.store());
-    let f4_8_0 = L::load(cpu, load(&a[625]));
-    let f4_10_4 = L::load(cpu, load(&a[786]));
-    let f4_9_1 = L::load(cpu, load(&a[629]));
-    let n1499 = L::load(cpu, load(&a[633]));
-    let p4_10 = L::load(cpu, load(&a[81]));
+    store(&a[344], adot4_8.store());
+    let f4_8_0 = L::load(cpu, load(&a[769]));
+    let f4_10_4 = L::load(cpu, load(&a[930]));
+    let f4_9_1 = L::load(cpu, load(&a[773]));
+    let n1499 = L::load(cpu, load(&a[777]));
+    let p4_10 = L::load(cpu, load(&a[155]));
     let adot4_10 = -(p4_10
         * (e4_5.madd(f4_8_0, e3_5.madd(f4_10_4, e4_3.madd(f4_9_1, n1499)))));
-    store(&a[207], adot4_10.store());
-    let n2481 = L::load(cpu, load(&a[857]));
-    let f6_10_3 = L::load(cpu, load(&a[792]));
-    let a6_10 = L::load(cpu, load(&a[161]));
+    store(&a[346], adot4_10.store());
+    let n2481 = L::load(cpu, load(&a[1001]));
+    let f6_10_3 = L::load(cpu, load(&a[936]));
+    let a6_10 = L::load(cpu, load(&a[281]));
     let F6_3 = a6_10.madd(f6_10_3, n2481);
-    let f6_9_4 = L::load(cpu, load(&a[755]));
-    let a6_9 = L::load(cpu, load(&a[160]));
-    let f6_8_4 = L::load(cpu, load(&a[726]));
-    let a6_8 = L::load(cpu, load(&a[159]));
-    let n2454 = L::load(cpu, load(&a[694]));
-    let f6_10_4 = L::load(cpu, load(&a[793]));
+    let f6_9_4 = L::load(cpu, load(&a[899]));
+    let a6_9 = L::load(cpu, load(&a[280]));
+    let f6_8_4 = L::load(cpu, load(&a[870]));
+    let a6_8 = L::load(cpu, load(&a[279]));
+    let n2454 = L::load(cpu, load(&a[838]));
+    let f6_10_4 = L::load(cpu, load(&a[937]));
     let F6_4 = a6_10.madd(f6_10_4, a6_9.madd(f6_9_4, a6_8.madd(f6_8_4, n2454)));
-    let X6_01 = L::load(cpu, load(&a[484]));
-    let X6_00 = L::load(cpu, load(&a[485]));
-    let n2583 = L::load(cpu, load(&a[883]));
+    let X6_01 = L::load(cpu, load(&a[628]));
+    let X6_00 = L::load(cpu, load(&a[629]));
+    let n2583 = L::load(cpu, load(&a[1027]));
     let F5_3 = (-X6_01).madd(F6_4, X6_00 * F6_3) + n2583;
-    let f5_10_4 = L::load(cpu, load(&a[809]));
-    let a5_10 = L::load(cpu, load(&a[151]));
-    let f5_9_4 = L::load(cpu, load(&a[715]));
-    let a5_9 = L::load(cpu, load(&a[150]));
-    let n2564 = L::load(cpu, load(&a[697]));
+    let f5_10_4 = L::load(cpu, load(&a[953]));
+    let a5_10 = L::load(cpu, load(&a[265]));
+    let f5_9_4 = L::load(cpu, load(&a[859]));
+    let a5_9 = L::load(cpu, load(&a[264]));
+    let n2564 = L::load(cpu, load(&a[841]));
     let F5_4 = X6_00.madd(F6_4, X6_01 * F6_3)
         + (a5_10.madd(f5_10_4, a5_9.madd(f5_9_4, n2564)));
-    let X5_01 = L::load(cpu, load(&a[358]));
-    let F5_5 = L::load(cpu, load(&a[884]));
-    let X5_00 = L::load(cpu, load(&a[359]));
+    let X5_01 = L::load(cpu, load(&a[502]));
+    let F5_5 = L::load(cpu, load(&a[1028]));
+    let X5_00 = L::load(cpu, load(&a[503]));
     let n2606 = X5_00.madd(F5_5, X5_01 * F5_3);
-    store(&a[898], n2606.store());
-    let a4_8 = L::load(cpu, load(&a[139]));
-    let n2649 = L::load(cpu, load(&a[637]));
-    let f4_9_4 = L::load(cpu, load(&a[631]));
-    let a4_9 = L::load(cpu, load(&a[140]));
+    store(&a[1042], n2606.store());
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let n2649 = L::load(cpu, load(&a[781]));
+    let f4_9_4 = L::load(cpu, load(&a[775]));
+    let a4_9 = L::load(cpu, load(&a[248]));
     let n2677 = a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, n2649));
-    store(&a[899], n2677.store());
-    let a4_10 = L::load(cpu, load(&a[141]));
-    let f4_9_3 = L::load(cpu, load(&a[630]));
-    let n2648 = L::load(cpu, load(&a[521]));
+    store(&a[1043], n2677.store());
+    let a4_10 = L::load(cpu, load(&a[249]));
+    let f4_9_3 = L::load(cpu, load(&a[774]));
+    let n2648 = L::load(cpu, load(&a[665]));
     let F4_3 = (-X5_01).madd(F5_5, X5_00 * F5_3)
         + (a4_10.madd(f4_9_1, a4_9.madd(f4_9_3, a4_8.madd(f4_8_3, n2648))));
-    let n2686 = L::load(cpu, load(&a[638]));
+    let n2686 = L::load(cpu, load(&a[782]));
     let F4_5 = n2686 - F5_4;
-    store(&a[900], F4_5.store());
-    let X4_01 = L::load(cpu, load(&a[290]));
+    store(&a[1044], F4_5.store());
+    let X4_01 = L::load(cpu, load(&a[434]));
     let tau4_t1 = X4_01 * F4_3;
-    store(&a[901], tau4_t1.store());
-    let X4_00 = L::load(cpu, load(&a[291]));
+    store(&a[1045], tau4_t1.store());
+    let X4_00 = L::load(cpu, load(&a[435]));
     let tau4_t2 = X4_00 * F4_5;
-    store(&a[902], tau4_t2.store());
+    store(&a[1046], tau4_t2.store());
     let tau4_t3 = X4_00 * F4_3;
-    store(&a[903], tau4_t3.store());
+    store(&a[1047], tau4_t3.store());
 }
 /// Task 30 `adot_3^2,4..5,7..9+F_3+…`: 53 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
@@ -2781,67 +2782,67 @@ fn task_30_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f3_2_2 = L::load(cpu, load(&a[534]));
-    let e3_2 = L::load(cpu, load(&a[422]));
-    let n764 = L::load(cpu, load(&a[535]));
-    let p3_2 = L::load(cpu, load(&a[63]));
+    let f3_2_2 = L::load(cpu, load(&a[678]));
+    let e3_2 = L::load(cpu, load(&a[566]));
+    let n764 = L::load(cpu, load(&a[679]));
+    let p3_2 = L::load(cpu, load(&a[131]));
     let adot3_2 = -(p3_2 * (e3_2.madd(f3_2_2, n764)));
-    store(&a[189], adot3_2.store());
-    let f3_4_2 = L::load(cpu, load(&a[537]));
-    let f3_4_1 = L::load(cpu, load(&a[435]));
-    let e3_1 = L::load(cpu, load(&a[528]));
-    let n797 = L::load(cpu, load(&a[538]));
-    let p3_4 = L::load(cpu, load(&a[65]));
+    store(&a[322], adot3_2.store());
+    let f3_4_2 = L::load(cpu, load(&a[681]));
+    let f3_4_1 = L::load(cpu, load(&a[579]));
+    let e3_1 = L::load(cpu, load(&a[672]));
+    let n797 = L::load(cpu, load(&a[682]));
+    let p3_4 = L::load(cpu, load(&a[133]));
     let adot3_4 = -(p3_4 * (e3_2.madd(f3_4_2, e3_1.madd(f3_4_1, n797))));
-    store(&a[191], adot3_4.store());
-    let f3_5_t1 = L::load(cpu, load(&a[436]));
-    let f3_4_t5 = L::load(cpu, load(&a[536]));
+    store(&a[324], adot3_4.store());
+    let f3_5_t1 = L::load(cpu, load(&a[580]));
+    let f3_4_t5 = L::load(cpu, load(&a[680]));
     let f3_5_1 = L::c(cpu, 2.0).madd(f3_5_t1, -f3_4_t5);
-    let f3_5_2 = L::load(cpu, load(&a[578]));
-    let f3_5_0 = L::load(cpu, load(&a[539]));
-    let e3_0 = L::load(cpu, load(&a[421]));
-    let p3_5 = L::load(cpu, load(&a[66]));
+    let f3_5_2 = L::load(cpu, load(&a[722]));
+    let f3_5_0 = L::load(cpu, load(&a[683]));
+    let e3_0 = L::load(cpu, load(&a[565]));
+    let p3_5 = L::load(cpu, load(&a[134]));
     let adot3_5 = -(p3_5 * (e3_2.madd(f3_5_2, e3_1.madd(f3_5_1, e3_0 * f3_5_0))));
-    store(&a[192], adot3_5.store());
-    let f3_7_5 = L::load(cpu, load(&a[543]));
-    let e3_5 = L::load(cpu, load(&a[896]));
-    let n900 = L::load(cpu, load(&a[580]));
-    let p3_7 = L::load(cpu, load(&a[68]));
+    store(&a[325], adot3_5.store());
+    let f3_7_5 = L::load(cpu, load(&a[687]));
+    let e3_5 = L::load(cpu, load(&a[1040]));
+    let n900 = L::load(cpu, load(&a[724]));
+    let p3_7 = L::load(cpu, load(&a[136]));
     let adot3_7 = -(p3_7 * (e3_5.madd(f3_7_5, n900)));
-    store(&a[194], adot3_7.store());
-    let f3_8_5 = L::load(cpu, load(&a[548]));
-    let f3_8_4 = L::load(cpu, load(&a[545]));
-    let e3_4 = L::load(cpu, load(&a[577]));
-    let f3_8_3 = L::load(cpu, load(&a[581]));
-    let e3_3 = L::load(cpu, load(&a[576]));
-    let n949 = L::load(cpu, load(&a[549]));
-    let p3_8 = L::load(cpu, load(&a[69]));
+    store(&a[327], adot3_7.store());
+    let f3_8_5 = L::load(cpu, load(&a[692]));
+    let f3_8_4 = L::load(cpu, load(&a[689]));
+    let e3_4 = L::load(cpu, load(&a[721]));
+    let f3_8_3 = L::load(cpu, load(&a[725]));
+    let e3_3 = L::load(cpu, load(&a[720]));
+    let n949 = L::load(cpu, load(&a[693]));
+    let p3_8 = L::load(cpu, load(&a[137]));
     let adot3_8 = -(p3_8
         * (e3_5.madd(f3_8_5, e3_4.madd(f3_8_4, e3_3.madd(f3_8_3, n949)))));
-    store(&a[195], adot3_8.store());
-    let f3_9_5 = L::load(cpu, load(&a[550]));
-    let f3_9_4 = L::load(cpu, load(&a[554]));
-    let f3_9_3 = L::load(cpu, load(&a[553]));
-    let f3_9_1 = L::load(cpu, load(&a[552]));
-    let n993 = L::load(cpu, load(&a[555]));
-    let p3_9 = L::load(cpu, load(&a[70]));
+    store(&a[328], adot3_8.store());
+    let f3_9_5 = L::load(cpu, load(&a[694]));
+    let f3_9_4 = L::load(cpu, load(&a[698]));
+    let f3_9_3 = L::load(cpu, load(&a[697]));
+    let f3_9_1 = L::load(cpu, load(&a[696]));
+    let n993 = L::load(cpu, load(&a[699]));
+    let p3_9 = L::load(cpu, load(&a[138]));
     let adot3_9 = -(p3_9
         * (e3_5
             .madd(
                 f3_9_5,
                 e3_4.madd(f3_9_4, e3_3.madd(f3_9_3, e3_1.madd(f3_9_1, n993))),
             )));
-    store(&a[196], adot3_9.store());
-    let f3_8_1 = L::load(cpu, load(&a[498]));
-    let a3_8 = L::load(cpu, load(&a[129]));
-    let f3_7_1 = L::load(cpu, load(&a[541]));
-    let a3_7 = L::load(cpu, load(&a[128]));
-    let f3_6_1 = L::load(cpu, load(&a[579]));
-    let a3_6 = L::load(cpu, load(&a[127]));
-    let a3_5 = L::load(cpu, load(&a[126]));
-    let a3_4 = L::load(cpu, load(&a[125]));
-    let n2732 = L::load(cpu, load(&a[557]));
-    let a3_9 = L::load(cpu, load(&a[130]));
+    store(&a[329], adot3_9.store());
+    let f3_8_1 = L::load(cpu, load(&a[642]));
+    let a3_8 = L::load(cpu, load(&a[231]));
+    let f3_7_1 = L::load(cpu, load(&a[685]));
+    let a3_7 = L::load(cpu, load(&a[230]));
+    let f3_6_1 = L::load(cpu, load(&a[723]));
+    let a3_6 = L::load(cpu, load(&a[229]));
+    let a3_5 = L::load(cpu, load(&a[228]));
+    let a3_4 = L::load(cpu, load(&a[227]));
+    let n2732 = L::load(cpu, load(&a[701]));
+    let a3_9 = L::load(cpu, load(&a[232]));
     let n2780 = a3_9
         .madd(
             f3_9_1,
@@ -2856,7 +2857,7 @@ fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[912], n2780.store());
+    store(&a[1056], n2780.store());
 }
 /// Task 31 `adot_3^10,4^1..7,9`: 68 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
@@ -2873,73 +2874,73 @@ fn task_31_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f3_8_0 = L::load(cpu, load(&a[546]));
-    let e3_5 = L::load(cpu, load(&a[896]));
-    let n1035 = L::load(cpu, load(&a[582]));
-    let p3_10 = L::load(cpu, load(&a[71]));
+    let f3_8_0 = L::load(cpu, load(&a[690]));
+    let e3_5 = L::load(cpu, load(&a[1040]));
+    let n1035 = L::load(cpu, load(&a[726]));
+    let p3_10 = L::load(cpu, load(&a[139]));
     let adot3_10 = -(p3_10 * (e3_5.madd(f3_8_0, n1035)));
-    store(&a[197], adot3_10.store());
-    let e4_2 = L::load(cpu, load(&a[610]));
-    let f4_2_2 = L::load(cpu, load(&a[611]));
+    store(&a[330], adot3_10.store());
+    let e4_2 = L::load(cpu, load(&a[754]));
+    let f4_2_2 = L::load(cpu, load(&a[755]));
     let adot4_1_t1 = e4_2 * f4_2_2;
-    let f4_1_1 = L::load(cpu, load(&a[508]));
-    let e4_1 = L::load(cpu, load(&a[609]));
-    let f4_1_0 = L::load(cpu, load(&a[612]));
-    let e4_0 = L::load(cpu, load(&a[608]));
-    let p4_1 = L::load(cpu, load(&a[72]));
+    let f4_1_1 = L::load(cpu, load(&a[652]));
+    let e4_1 = L::load(cpu, load(&a[753]));
+    let f4_1_0 = L::load(cpu, load(&a[756]));
+    let e4_0 = L::load(cpu, load(&a[752]));
+    let p4_1 = L::load(cpu, load(&a[146]));
     let adot4_1 = -(p4_1 * (e4_1.madd(f4_1_1, e4_0 * f4_1_0) - adot4_1_t1));
-    store(&a[198], adot4_1.store());
-    let f4_3_0 = L::load(cpu, load(&a[613]));
+    store(&a[337], adot4_1.store());
+    let f4_3_0 = L::load(cpu, load(&a[757]));
     let adot4_2_t1 = e4_0 * f4_3_0;
-    let f4_2_1 = L::load(cpu, load(&a[509]));
-    let p4_2 = L::load(cpu, load(&a[73]));
+    let f4_2_1 = L::load(cpu, load(&a[653]));
+    let p4_2 = L::load(cpu, load(&a[147]));
     let adot4_2 = -(p4_2 * (adot4_1_t1 + (e4_1.madd(f4_2_1, -adot4_2_t1))));
-    store(&a[199], adot4_2.store());
-    let f4_3_2 = L::load(cpu, load(&a[615]));
-    let f4_3_1 = L::load(cpu, load(&a[614]));
-    let p4_3 = L::load(cpu, load(&a[74]));
+    store(&a[338], adot4_2.store());
+    let f4_3_2 = L::load(cpu, load(&a[759]));
+    let f4_3_1 = L::load(cpu, load(&a[758]));
+    let p4_3 = L::load(cpu, load(&a[148]));
     let adot4_3 = -(p4_3 * (e4_2.madd(f4_3_2, e4_1.madd(f4_3_1, adot4_2_t1))));
-    store(&a[200], adot4_3.store());
-    let f4_4_2 = L::load(cpu, load(&a[510]));
-    let f4_4_1 = L::load(cpu, load(&a[617]));
-    let f4_4_0 = L::load(cpu, load(&a[616]));
-    let p4_4 = L::load(cpu, load(&a[75]));
+    store(&a[339], adot4_3.store());
+    let f4_4_2 = L::load(cpu, load(&a[654]));
+    let f4_4_1 = L::load(cpu, load(&a[761]));
+    let f4_4_0 = L::load(cpu, load(&a[760]));
+    let p4_4 = L::load(cpu, load(&a[149]));
     let adot4_4 = -(p4_4 * (e4_2.madd(f4_4_2, e4_1.madd(f4_4_1, e4_0 * f4_4_0))));
-    store(&a[201], adot4_4.store());
-    let f4_5_2 = L::load(cpu, load(&a[619]));
-    let f4_5_1 = L::load(cpu, load(&a[511]));
-    let f4_5_0 = L::load(cpu, load(&a[618]));
-    let p4_5 = L::load(cpu, load(&a[76]));
+    store(&a[340], adot4_4.store());
+    let f4_5_2 = L::load(cpu, load(&a[763]));
+    let f4_5_1 = L::load(cpu, load(&a[655]));
+    let f4_5_0 = L::load(cpu, load(&a[762]));
+    let p4_5 = L::load(cpu, load(&a[150]));
     let adot4_5 = -(p4_5 * (e4_2.madd(f4_5_2, e4_1.madd(f4_5_1, e4_0 * f4_5_0))));
-    store(&a[202], adot4_5.store());
-    let f4_6_2 = L::load(cpu, load(&a[621]));
-    let f4_6_1 = L::load(cpu, load(&a[620]));
-    let f4_6_0 = L::load(cpu, load(&a[512]));
-    let p4_6 = L::load(cpu, load(&a[77]));
+    store(&a[341], adot4_5.store());
+    let f4_6_2 = L::load(cpu, load(&a[765]));
+    let f4_6_1 = L::load(cpu, load(&a[764]));
+    let f4_6_0 = L::load(cpu, load(&a[656]));
+    let p4_6 = L::load(cpu, load(&a[151]));
     let adot4_6 = -(p4_6 * (e4_2.madd(f4_6_2, e4_1.madd(f4_6_1, e4_0 * f4_6_0))));
-    store(&a[203], adot4_6.store());
-    let f4_7_5 = L::load(cpu, load(&a[624]));
-    let e4_5 = L::load(cpu, load(&a[593]));
-    let f4_7_4 = L::load(cpu, load(&a[623]));
-    let f4_7_3 = L::load(cpu, load(&a[513]));
-    let e4_3 = L::load(cpu, load(&a[897]));
-    let f4_7_2 = L::load(cpu, load(&a[784]));
-    let f4_7_1 = L::load(cpu, load(&a[622]));
-    let p4_7 = L::load(cpu, load(&a[78]));
+    store(&a[342], adot4_6.store());
+    let f4_7_5 = L::load(cpu, load(&a[768]));
+    let e4_5 = L::load(cpu, load(&a[737]));
+    let f4_7_4 = L::load(cpu, load(&a[767]));
+    let f4_7_3 = L::load(cpu, load(&a[657]));
+    let e4_3 = L::load(cpu, load(&a[1041]));
+    let f4_7_2 = L::load(cpu, load(&a[928]));
+    let f4_7_1 = L::load(cpu, load(&a[766]));
+    let p4_7 = L::load(cpu, load(&a[152]));
     let adot4_7 = -(p4_7
         * (e4_5
             .madd(
                 f4_7_5,
                 e3_5.madd(f4_7_4, e4_3.madd(f4_7_3, e4_2.madd(f4_7_2, e4_1 * f4_7_1))),
             )));
-    store(&a[204], adot4_7.store());
-    let f4_9_5 = L::load(cpu, load(&a[519]));
-    let f4_9_4 = L::load(cpu, load(&a[631]));
-    let f4_9_3 = L::load(cpu, load(&a[630]));
-    let f4_9_2 = L::load(cpu, load(&a[516]));
-    let f4_9_t2 = L::load(cpu, load(&a[785]));
-    let f4_9_1 = L::load(cpu, load(&a[629]));
-    let p4_9 = L::load(cpu, load(&a[80]));
+    store(&a[343], adot4_7.store());
+    let f4_9_5 = L::load(cpu, load(&a[663]));
+    let f4_9_4 = L::load(cpu, load(&a[775]));
+    let f4_9_3 = L::load(cpu, load(&a[774]));
+    let f4_9_2 = L::load(cpu, load(&a[660]));
+    let f4_9_t2 = L::load(cpu, load(&a[929]));
+    let f4_9_1 = L::load(cpu, load(&a[773]));
+    let p4_9 = L::load(cpu, load(&a[154]));
     let adot4_9 = -(p4_9
         * (e4_5
             .madd(
@@ -2954,7 +2955,7 @@ fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             )));
-    store(&a[206], adot4_9.store());
+    store(&a[345], adot4_9.store());
 }
 /// Task 32 `adot_6^1..10+…`: 89 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
@@ -2971,75 +2972,75 @@ fn task_32_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X6_00 = L::load(cpu, load(&a[485]));
-    let w5_3 = L::load(cpu, load(&a[736]));
-    let X6_01 = L::load(cpu, load(&a[484]));
-    let w5_4 = L::load(cpu, load(&a[595]));
+    let X6_00 = L::load(cpu, load(&a[629]));
+    let w5_3 = L::load(cpu, load(&a[880]));
+    let X6_01 = L::load(cpu, load(&a[628]));
+    let w5_4 = L::load(cpu, load(&a[739]));
     let w6_3 = w5_4.madd(X6_01, w5_3 * X6_00);
-    let v6_2 = L::load(cpu, load(&a[486]));
-    let w6_2 = L::load(cpu, load(&a[658]));
+    let v6_2 = L::load(cpu, load(&a[630]));
+    let w6_2 = L::load(cpu, load(&a[802]));
     let e6_2 = v6_2 - w6_2;
-    let v6_3 = L::load(cpu, load(&a[600]));
+    let v6_3 = L::load(cpu, load(&a[744]));
     let e6_3 = v6_3 - w6_3;
-    let v6_4 = L::load(cpu, load(&a[737]));
-    let w6_4 = L::load(cpu, load(&a[738]));
+    let v6_4 = L::load(cpu, load(&a[881]));
+    let w6_4 = L::load(cpu, load(&a[882]));
     let e6_4 = v6_4 - w6_4;
-    let f6_1_2 = L::load(cpu, load(&a[686]));
-    let f6_1_1 = L::load(cpu, load(&a[721]));
-    let e6_1 = L::load(cpu, load(&a[865]));
-    let f6_1_0 = L::load(cpu, load(&a[866]));
-    let e6_0 = L::load(cpu, load(&a[864]));
-    let p6_1 = L::load(cpu, load(&a[92]));
+    let f6_1_2 = L::load(cpu, load(&a[830]));
+    let f6_1_1 = L::load(cpu, load(&a[865]));
+    let e6_1 = L::load(cpu, load(&a[1009]));
+    let f6_1_0 = L::load(cpu, load(&a[1010]));
+    let e6_0 = L::load(cpu, load(&a[1008]));
+    let p6_1 = L::load(cpu, load(&a[178]));
     let adot6_1 = -(p6_1 * (e6_2.madd(f6_1_2, e6_1.madd(f6_1_1, e6_0 * f6_1_0))));
-    store(&a[218], adot6_1.store());
-    let f6_2_2 = L::load(cpu, load(&a[687]));
-    let f6_2_1 = L::load(cpu, load(&a[849]));
-    let f6_2_0 = L::load(cpu, load(&a[867]));
-    let p6_2 = L::load(cpu, load(&a[93]));
+    store(&a[369], adot6_1.store());
+    let f6_2_2 = L::load(cpu, load(&a[831]));
+    let f6_2_1 = L::load(cpu, load(&a[993]));
+    let f6_2_0 = L::load(cpu, load(&a[1011]));
+    let p6_2 = L::load(cpu, load(&a[179]));
     let adot6_2 = -(p6_2 * (e6_2.madd(f6_2_2, e6_1.madd(f6_2_1, e6_0 * f6_2_0))));
-    store(&a[219], adot6_2.store());
-    let f6_3_2 = L::load(cpu, load(&a[688]));
-    let f6_3_1 = L::load(cpu, load(&a[850]));
-    let f6_3_0 = L::load(cpu, load(&a[868]));
-    let p6_3 = L::load(cpu, load(&a[94]));
+    store(&a[370], adot6_2.store());
+    let f6_3_2 = L::load(cpu, load(&a[832]));
+    let f6_3_1 = L::load(cpu, load(&a[994]));
+    let f6_3_0 = L::load(cpu, load(&a[1012]));
+    let p6_3 = L::load(cpu, load(&a[180]));
     let adot6_3 = -(p6_3 * (e6_2.madd(f6_3_2, e6_1.madd(f6_3_1, e6_0 * f6_3_0))));
-    store(&a[220], adot6_3.store());
-    let f6_4_2 = L::load(cpu, load(&a[880]));
-    let f6_4_1 = L::load(cpu, load(&a[851]));
-    let f6_4_0 = L::load(cpu, load(&a[869]));
-    let p6_4 = L::load(cpu, load(&a[95]));
+    store(&a[371], adot6_3.store());
+    let f6_4_2 = L::load(cpu, load(&a[1024]));
+    let f6_4_1 = L::load(cpu, load(&a[995]));
+    let f6_4_0 = L::load(cpu, load(&a[1013]));
+    let p6_4 = L::load(cpu, load(&a[181]));
     let adot6_4 = -(p6_4 * (e6_2.madd(f6_4_2, e6_1.madd(f6_4_1, e6_0 * f6_4_0))));
-    store(&a[221], adot6_4.store());
-    let f6_5_2 = L::load(cpu, load(&a[747]));
-    let n2154 = L::load(cpu, load(&a[870]));
-    let p6_5 = L::load(cpu, load(&a[96]));
+    store(&a[372], adot6_4.store());
+    let f6_5_2 = L::load(cpu, load(&a[891]));
+    let n2154 = L::load(cpu, load(&a[1014]));
+    let p6_5 = L::load(cpu, load(&a[182]));
     let adot6_5 = -(p6_5 * (e6_2.madd(f6_5_2, n2154)));
-    store(&a[222], adot6_5.store());
-    let f6_6_2 = L::load(cpu, load(&a[852]));
-    let n2177 = L::load(cpu, load(&a[871]));
-    let p6_6 = L::load(cpu, load(&a[97]));
+    store(&a[373], adot6_5.store());
+    let f6_6_2 = L::load(cpu, load(&a[996]));
+    let n2177 = L::load(cpu, load(&a[1015]));
+    let p6_6 = L::load(cpu, load(&a[183]));
     let adot6_6 = -(p6_6 * (e6_2.madd(f6_6_2, n2177)));
-    store(&a[223], adot6_6.store());
-    let f6_7_5 = L::load(cpu, load(&a[853]));
-    let e5_5 = L::load(cpu, load(&a[704]));
-    let f6_7_4 = L::load(cpu, load(&a[691]));
-    let f6_7_3 = L::load(cpu, load(&a[749]));
-    let f6_7_2 = L::load(cpu, load(&a[787]));
-    let f6_7_1 = L::load(cpu, load(&a[820]));
-    let p6_7 = L::load(cpu, load(&a[98]));
+    store(&a[374], adot6_6.store());
+    let f6_7_5 = L::load(cpu, load(&a[997]));
+    let e5_5 = L::load(cpu, load(&a[848]));
+    let f6_7_4 = L::load(cpu, load(&a[835]));
+    let f6_7_3 = L::load(cpu, load(&a[893]));
+    let f6_7_2 = L::load(cpu, load(&a[931]));
+    let f6_7_1 = L::load(cpu, load(&a[964]));
+    let p6_7 = L::load(cpu, load(&a[184]));
     let adot6_7 = -(p6_7
         * (e5_5
             .madd(
                 f6_7_5,
                 e6_4.madd(f6_7_4, e6_3.madd(f6_7_3, e6_2.madd(f6_7_2, e6_1 * f6_7_1))),
             )));
-    store(&a[224], adot6_7.store());
-    let f6_8_4 = L::load(cpu, load(&a[726]));
-    let f6_8_t5 = L::load(cpu, load(&a[692]));
-    let f6_8_2 = L::load(cpu, load(&a[788]));
-    let f6_9_2 = L::load(cpu, load(&a[752]));
-    let f6_8_0 = L::load(cpu, load(&a[821]));
-    let p6_8 = L::load(cpu, load(&a[99]));
+    store(&a[375], adot6_7.store());
+    let f6_8_4 = L::load(cpu, load(&a[870]));
+    let f6_8_t5 = L::load(cpu, load(&a[836]));
+    let f6_8_2 = L::load(cpu, load(&a[932]));
+    let f6_9_2 = L::load(cpu, load(&a[896]));
+    let f6_8_0 = L::load(cpu, load(&a[965]));
+    let p6_8 = L::load(cpu, load(&a[185]));
     let adot6_8 = -(p6_8
         * (e5_5
             .madd(
@@ -3054,13 +3055,13 @@ fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             )));
-    store(&a[225], adot6_8.store());
-    let f6_9_5 = L::load(cpu, load(&a[881]));
-    let f6_9_4 = L::load(cpu, load(&a[755]));
-    let f6_9_3 = L::load(cpu, load(&a[854]));
-    let f6_9_1 = L::load(cpu, load(&a[791]));
-    let f6_9_0 = L::load(cpu, load(&a[872]));
-    let p6_9 = L::load(cpu, load(&a[100]));
+    store(&a[376], adot6_8.store());
+    let f6_9_5 = L::load(cpu, load(&a[1025]));
+    let f6_9_4 = L::load(cpu, load(&a[899]));
+    let f6_9_3 = L::load(cpu, load(&a[998]));
+    let f6_9_1 = L::load(cpu, load(&a[935]));
+    let f6_9_0 = L::load(cpu, load(&a[1016]));
+    let p6_9 = L::load(cpu, load(&a[186]));
     let adot6_9 = -(p6_9
         * (e5_5
             .madd(
@@ -3075,19 +3076,19 @@ fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             )));
-    store(&a[226], adot6_9.store());
-    let f6_10_4 = L::load(cpu, load(&a[793]));
-    let f6_10_3 = L::load(cpu, load(&a[792]));
-    let f6_10_2 = L::load(cpu, load(&a[756]));
-    let n2407 = L::load(cpu, load(&a[873]));
-    let p6_10 = L::load(cpu, load(&a[101]));
+    store(&a[377], adot6_9.store());
+    let f6_10_4 = L::load(cpu, load(&a[937]));
+    let f6_10_3 = L::load(cpu, load(&a[936]));
+    let f6_10_2 = L::load(cpu, load(&a[900]));
+    let n2407 = L::load(cpu, load(&a[1017]));
+    let p6_10 = L::load(cpu, load(&a[187]));
     let adot6_10 = -(p6_10
         * (e5_5
             .madd(
                 f6_8_0,
                 e6_4.madd(f6_10_4, e6_3.madd(f6_10_3, e6_2.madd(f6_10_2, n2407))),
             )));
-    store(&a[227], adot6_10.store());
+    store(&a[378], adot6_10.store());
 }
 /// Task 33 `F_4`: 12 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
@@ -3104,19 +3105,19 @@ fn task_33_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f4_9_t2 = L::load(cpu, load(&a[785]));
-    let a4_9 = L::load(cpu, load(&a[140]));
-    let f4_8_0 = L::load(cpu, load(&a[625]));
-    let a4_8 = L::load(cpu, load(&a[139]));
-    let f4_6_0 = L::load(cpu, load(&a[512]));
-    let a4_6 = L::load(cpu, load(&a[137]));
-    let f4_5_0 = L::load(cpu, load(&a[618]));
-    let a4_5 = L::load(cpu, load(&a[136]));
-    let f4_4_0 = L::load(cpu, load(&a[616]));
-    let a4_4 = L::load(cpu, load(&a[135]));
-    let n2625 = L::load(cpu, load(&a[634]));
-    let f4_10_0 = L::load(cpu, load(&a[632]));
-    let a4_10 = L::load(cpu, load(&a[141]));
+    let f4_9_t2 = L::load(cpu, load(&a[929]));
+    let a4_9 = L::load(cpu, load(&a[248]));
+    let f4_8_0 = L::load(cpu, load(&a[769]));
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let f4_6_0 = L::load(cpu, load(&a[656]));
+    let a4_6 = L::load(cpu, load(&a[245]));
+    let f4_5_0 = L::load(cpu, load(&a[762]));
+    let a4_5 = L::load(cpu, load(&a[244]));
+    let f4_4_0 = L::load(cpu, load(&a[760]));
+    let a4_4 = L::load(cpu, load(&a[243]));
+    let n2625 = L::load(cpu, load(&a[778]));
+    let f4_10_0 = L::load(cpu, load(&a[776]));
+    let a4_10 = L::load(cpu, load(&a[249]));
     let n2683 = a4_10
         .madd(
             f4_10_0,
@@ -3131,7 +3132,7 @@ fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[928], n2683.store());
+    store(&a[1072], n2683.store());
 }
 /// Task 34 `F_4..6+tau_4..6+…`: 50 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
@@ -3148,62 +3149,62 @@ fn task_34_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd5 = L::load(cpu, load(&a[10]));
-    let qdr5 = L::load(cpu, load(&a[368]));
+    let qd5 = L::load(cpu, load(&a[65]));
+    let qdr5 = L::load(cpu, load(&a[512]));
     let s5 = qd5 - qdr5;
-    let f6_9_2 = L::load(cpu, load(&a[752]));
-    let a6_8 = L::load(cpu, load(&a[159]));
-    let f6_7_1 = L::load(cpu, load(&a[820]));
-    let a6_7 = L::load(cpu, load(&a[158]));
-    let n2449 = L::load(cpu, load(&a[855]));
-    let f6_9_1 = L::load(cpu, load(&a[791]));
-    let a6_9 = L::load(cpu, load(&a[160]));
+    let f6_9_2 = L::load(cpu, load(&a[896]));
+    let a6_8 = L::load(cpu, load(&a[279]));
+    let f6_7_1 = L::load(cpu, load(&a[964]));
+    let a6_7 = L::load(cpu, load(&a[278]));
+    let n2449 = L::load(cpu, load(&a[999]));
+    let f6_9_1 = L::load(cpu, load(&a[935]));
+    let a6_9 = L::load(cpu, load(&a[280]));
     let F6_1 = a6_9.madd(f6_9_1, (-a6_8).madd(f6_9_2, a6_7.madd(f6_7_1, n2449)));
-    let n2468 = L::load(cpu, load(&a[882]));
-    let f6_10_2 = L::load(cpu, load(&a[756]));
-    let a6_10 = L::load(cpu, load(&a[161]));
+    let n2468 = L::load(cpu, load(&a[1026]));
+    let f6_10_2 = L::load(cpu, load(&a[900]));
+    let a6_10 = L::load(cpu, load(&a[281]));
     let F6_2 = a6_10.madd(f6_10_2, a6_9.madd(f6_9_2, n2468));
-    let s6 = L::load(cpu, load(&a[337]));
-    let kd6 = L::load(cpu, load(&a[41]));
+    let s6 = L::load(cpu, load(&a[481]));
+    let kd6 = L::load(cpu, load(&a[177]));
     let tau6 = (-kd6).madd(s6, F6_2);
-    store(&a[167], tau6.store());
-    let X6_01 = L::load(cpu, load(&a[484]));
-    let n2494 = L::load(cpu, load(&a[874]));
-    let n2581 = L::load(cpu, load(&a[835]));
+    store(&a[368], tau6.store());
+    let X6_01 = L::load(cpu, load(&a[628]));
+    let n2494 = L::load(cpu, load(&a[1018]));
+    let n2581 = L::load(cpu, load(&a[979]));
     let F5_0 = (-X6_01).madd(F6_1, n2494) + n2581;
-    let X6_00 = L::load(cpu, load(&a[485]));
-    let n2498 = L::load(cpu, load(&a[875]));
-    let n2572 = L::load(cpu, load(&a[834]));
+    let X6_00 = L::load(cpu, load(&a[629]));
+    let n2498 = L::load(cpu, load(&a[1019]));
+    let n2572 = L::load(cpu, load(&a[978]));
     let F5_1 = X6_00.madd(F6_1, n2498) + n2572;
-    let n2582 = L::load(cpu, load(&a[836]));
+    let n2582 = L::load(cpu, load(&a[980]));
     let F5_2 = F6_2 + n2582;
-    let kd5 = L::load(cpu, load(&a[40]));
+    let kd5 = L::load(cpu, load(&a[161]));
     let tau5 = -(kd5.madd(s5, F5_1));
-    store(&a[166], tau5.store());
-    let X5_01 = L::load(cpu, load(&a[358]));
-    let X5_00 = L::load(cpu, load(&a[359]));
-    let n2683 = L::load(cpu, load(&a[928]));
+    store(&a[352], tau5.store());
+    let X5_01 = L::load(cpu, load(&a[502]));
+    let X5_00 = L::load(cpu, load(&a[503]));
+    let n2683 = L::load(cpu, load(&a[1072]));
     let F4_0 = (-X5_01).madd(F5_2, X5_00 * F5_0) + n2683;
-    let f4_9_1 = L::load(cpu, load(&a[629]));
-    let a4_9 = L::load(cpu, load(&a[140]));
-    let f4_9_2 = L::load(cpu, load(&a[516]));
-    let a4_8 = L::load(cpu, load(&a[139]));
-    let f4_7_1 = L::load(cpu, load(&a[622]));
-    let a4_7 = L::load(cpu, load(&a[138]));
-    let n2644 = L::load(cpu, load(&a[635]));
+    let f4_9_1 = L::load(cpu, load(&a[773]));
+    let a4_9 = L::load(cpu, load(&a[248]));
+    let f4_9_2 = L::load(cpu, load(&a[660]));
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let f4_7_1 = L::load(cpu, load(&a[766]));
+    let a4_7 = L::load(cpu, load(&a[246]));
+    let n2644 = L::load(cpu, load(&a[779]));
     let F4_1 = X5_00.madd(F5_2, X5_01 * F5_0)
         + (a4_9.madd(f4_9_1, (-a4_8).madd(f4_9_2, a4_7.madd(f4_7_1, n2644))));
-    store(&a[944], F4_1.store());
-    let f4_8_2 = L::load(cpu, load(&a[626]));
-    let f4_7_2 = L::load(cpu, load(&a[784]));
-    let n2645 = L::load(cpu, load(&a[636]));
+    store(&a[1088], F4_1.store());
+    let f4_8_2 = L::load(cpu, load(&a[770]));
+    let f4_7_2 = L::load(cpu, load(&a[928]));
+    let n2645 = L::load(cpu, load(&a[780]));
     let F4_2 = a4_9.madd(f4_9_2, a4_8.madd(f4_8_2, a4_7.madd(f4_7_2, n2645))) - F5_1;
-    let X4_00 = L::load(cpu, load(&a[291]));
-    let X4_01 = L::load(cpu, load(&a[290]));
+    let X4_00 = L::load(cpu, load(&a[435]));
+    let X4_01 = L::load(cpu, load(&a[434]));
     let n2695 = X4_01.madd(F4_2, X4_00 * F4_0);
-    store(&a[945], n2695.store());
+    store(&a[1089], n2695.store());
     let n2706 = (-X4_00).madd(F4_2, X4_01 * F4_0);
-    store(&a[946], n2706.store());
+    store(&a[1090], n2706.store());
 }
 /// Task 35 `F_2..4+tau_3..4`: 51 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
@@ -3220,48 +3221,48 @@ fn task_35_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2606 = L::load(cpu, load(&a[898]));
-    let f4_10_4 = L::load(cpu, load(&a[786]));
-    let a4_10 = L::load(cpu, load(&a[141]));
-    let n2677 = L::load(cpu, load(&a[899]));
+    let n2606 = L::load(cpu, load(&a[1042]));
+    let f4_10_4 = L::load(cpu, load(&a[930]));
+    let a4_10 = L::load(cpu, load(&a[249]));
+    let n2677 = L::load(cpu, load(&a[1043]));
     let F4_4 = n2606 + (a4_10.madd(f4_10_4, n2677));
-    let X4_01 = L::load(cpu, load(&a[290]));
-    let F4_5 = L::load(cpu, load(&a[900]));
+    let X4_01 = L::load(cpu, load(&a[434]));
+    let F4_5 = L::load(cpu, load(&a[1044]));
     let tau4_t4 = X4_01 * F4_5;
-    store(&a[960], tau4_t4.store());
-    let F4_1 = L::load(cpu, load(&a[944]));
-    let s4 = L::load(cpu, load(&a[273]));
-    let kd4 = L::load(cpu, load(&a[39]));
+    store(&a[1104], tau4_t4.store());
+    let F4_1 = L::load(cpu, load(&a[1088]));
+    let s4 = L::load(cpu, load(&a[417]));
+    let kd4 = L::load(cpu, load(&a[145]));
     let tau4 = (-kd4).madd(s4, F4_1);
-    store(&a[165], tau4.store());
-    let tau4_t2 = L::load(cpu, load(&a[902]));
-    let tau4_t1 = L::load(cpu, load(&a[901]));
-    let n2695 = L::load(cpu, load(&a[945]));
-    let f3_9_0 = L::load(cpu, load(&a[551]));
-    let a3_9 = L::load(cpu, load(&a[130]));
-    let f3_8_0 = L::load(cpu, load(&a[546]));
-    let a3_8 = L::load(cpu, load(&a[129]));
-    let f3_8_1 = L::load(cpu, load(&a[498]));
-    let a3_7 = L::load(cpu, load(&a[128]));
-    let n2749 = L::load(cpu, load(&a[558]));
+    store(&a[336], tau4.store());
+    let tau4_t2 = L::load(cpu, load(&a[1046]));
+    let tau4_t1 = L::load(cpu, load(&a[1045]));
+    let n2695 = L::load(cpu, load(&a[1089]));
+    let f3_9_0 = L::load(cpu, load(&a[695]));
+    let a3_9 = L::load(cpu, load(&a[232]));
+    let f3_8_0 = L::load(cpu, load(&a[690]));
+    let a3_8 = L::load(cpu, load(&a[231]));
+    let f3_8_1 = L::load(cpu, load(&a[642]));
+    let a3_7 = L::load(cpu, load(&a[230]));
+    let n2749 = L::load(cpu, load(&a[702]));
     let F3_0 = L::c(cpu, 0.4318).madd(tau4_t2, (-L::c(cpu, 0.4318)).madd(tau4_t1, n2695))
         + (a3_9.madd(f3_9_0, a3_8.madd(f3_8_0, (-a3_7).madd(f3_8_1, n2749))));
-    let n2770 = L::load(cpu, load(&a[583]));
+    let n2770 = L::load(cpu, load(&a[727]));
     let F3_2 = F4_1 + n2770;
-    let tau4_t3 = L::load(cpu, load(&a[903]));
-    let n2787 = L::load(cpu, load(&a[584]));
+    let tau4_t3 = L::load(cpu, load(&a[1047]));
+    let n2787 = L::load(cpu, load(&a[728]));
     let F3_3 = tau4_t3 + tau4_t4 + n2787;
-    let f3_7_2 = L::load(cpu, load(&a[542]));
-    let a3_10 = L::load(cpu, load(&a[131]));
-    let n2782 = L::load(cpu, load(&a[559]));
+    let f3_7_2 = L::load(cpu, load(&a[686]));
+    let a3_10 = L::load(cpu, load(&a[233]));
+    let n2782 = L::load(cpu, load(&a[703]));
     let F3_4 = tau4_t1 - tau4_t2 + (a3_10.madd(f3_7_2, n2782));
-    store(&a[961], F3_4.store());
-    let n2789 = L::load(cpu, load(&a[560]));
+    store(&a[1105], F3_4.store());
+    let n2789 = L::load(cpu, load(&a[704]));
     let F3_5 = F4_4 + n2789;
-    store(&a[962], F3_5.store());
-    let X3_01 = L::load(cpu, load(&a[256]));
+    store(&a[1106], F3_5.store());
+    let X3_01 = L::load(cpu, load(&a[400]));
     let tau3_t1 = X3_01 * F3_3;
-    let X3_00 = L::load(cpu, load(&a[257]));
+    let X3_00 = L::load(cpu, load(&a[401]));
     let tau3_t2 = X3_00 * F3_5;
     let n2811 = (-L::c(cpu, 0.15005))
         .madd(
@@ -3273,7 +3274,7 @@ fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(tau3_t1, (-X3_01).madd(F3_2, X3_00 * F3_0)),
                 ),
         );
-    store(&a[963], n2811.store());
+    store(&a[1107], n2811.store());
     let n2824 = (-L::c(cpu, 0.15005))
         .madd(
             X3_01 * F3_5,
@@ -3283,10 +3284,10 @@ fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     L::c(cpu, 0.15005).madd(X3_00 * F3_3, X3_00.madd(F3_2, X3_01 * F3_0)),
                 ),
         );
-    store(&a[964], n2824.store());
-    let n2905 = L::load(cpu, load(&a[456]));
+    store(&a[1108], n2824.store());
+    let n2905 = L::load(cpu, load(&a[600]));
     let F2_4 = tau3_t1 + tau3_t2 + n2905;
-    store(&a[965], F2_4.store());
+    store(&a[1109], F2_4.store());
 }
 /// Task 36 `tau_2..4+F_2..3+…`: 15 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
@@ -3303,27 +3304,27 @@ fn task_36_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd3 = L::load(cpu, load(&a[8]));
-    let qdr3 = L::load(cpu, load(&a[244]));
+    let qd3 = L::load(cpu, load(&a[33]));
+    let qdr3 = L::load(cpu, load(&a[388]));
     let s3 = qd3 - qdr3;
-    let tau4_t4 = L::load(cpu, load(&a[960]));
-    let tau4_t3 = L::load(cpu, load(&a[903]));
-    let n2706 = L::load(cpu, load(&a[946]));
-    let n2780 = L::load(cpu, load(&a[912]));
+    let tau4_t4 = L::load(cpu, load(&a[1104]));
+    let tau4_t3 = L::load(cpu, load(&a[1047]));
+    let n2706 = L::load(cpu, load(&a[1090]));
+    let n2780 = L::load(cpu, load(&a[1056]));
     let F3_1 = L::c(cpu, 0.4318).madd(tau4_t4, L::c(cpu, 0.4318).madd(tau4_t3, n2706))
         + n2780;
-    let F3_5 = L::load(cpu, load(&a[962]));
+    let F3_5 = L::load(cpu, load(&a[1106]));
     let tau3_t3 = L::c(cpu, 0.0203).madd(F3_5, -F3_1);
-    let kd3 = L::load(cpu, load(&a[38]));
+    let kd3 = L::load(cpu, load(&a[129]));
     let tau3 = (-kd3).madd(s3, tau3_t3);
-    store(&a[164], tau3.store());
-    let n2887 = L::load(cpu, load(&a[464]));
+    store(&a[320], tau3.store());
+    let n2887 = L::load(cpu, load(&a[608]));
     let F2_2 = tau3_t3 + n2887;
-    let F2_4 = L::load(cpu, load(&a[965]));
-    let s2 = L::load(cpu, load(&a[448]));
-    let kd2 = L::load(cpu, load(&a[37]));
+    let F2_4 = L::load(cpu, load(&a[1109]));
+    let s2 = L::load(cpu, load(&a[592]));
+    let kd2 = L::load(cpu, load(&a[113]));
     let tau2 = (-kd2).madd(s2, L::c(cpu, 0.4318).madd(F2_4, F2_2));
-    store(&a[163], tau2.store());
+    store(&a[304], tau2.store());
 }
 /// Task 37 `F_1..2+tau_1..2`: 15 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
@@ -3340,30 +3341,30 @@ fn task_37_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2811 = L::load(cpu, load(&a[963]));
-    let n2896 = L::load(cpu, load(&a[465]));
+    let n2811 = L::load(cpu, load(&a[1107]));
+    let n2896 = L::load(cpu, load(&a[609]));
     let F2_0 = n2811 + n2896;
-    let n2824 = L::load(cpu, load(&a[964]));
-    let n2897 = L::load(cpu, load(&a[466]));
+    let n2824 = L::load(cpu, load(&a[1108]));
+    let n2897 = L::load(cpu, load(&a[610]));
     let F2_1 = n2824 + n2897;
-    let f2_8_0 = L::load(cpu, load(&a[453]));
-    let a2_10 = L::load(cpu, load(&a[121]));
-    let n2900 = L::load(cpu, load(&a[467]));
-    let F3_4 = L::load(cpu, load(&a[961]));
+    let f2_8_0 = L::load(cpu, load(&a[597]));
+    let a2_10 = L::load(cpu, load(&a[217]));
+    let n2900 = L::load(cpu, load(&a[611]));
+    let F3_4 = L::load(cpu, load(&a[1105]));
     let F2_5 = a2_10.madd(f2_8_0, n2900) - F3_4;
-    let X2_00 = L::load(cpu, load(&a[246]));
-    let X2_01 = L::load(cpu, load(&a[245]));
-    let qddr1 = L::load(cpu, load(&a[240]));
-    let a1_2 = L::load(cpu, load(&a[103]));
+    let X2_00 = L::load(cpu, load(&a[390]));
+    let X2_01 = L::load(cpu, load(&a[389]));
+    let qddr1 = L::load(cpu, load(&a[384]));
+    let a1_2 = L::load(cpu, load(&a[193]));
     let F1_1 = a1_2
         .madd(
             qddr1,
             (-L::c(cpu, 0.4318)).madd(X2_00 * F2_5, X2_00.madd(F2_1, X2_01 * F2_0)),
         );
-    let s1 = L::load(cpu, load(&a[241]));
-    let kd1 = L::load(cpu, load(&a[36]));
+    let s1 = L::load(cpu, load(&a[385]));
+    let kd1 = L::load(cpu, load(&a[97]));
     let tau1 = (-kd1).madd(s1, F1_1);
-    store(&a[162], tau1.store());
+    store(&a[288], tau1.store());
 }
 /// The task graph: tasks in a topological order with cost estimates and the scalars
 /// each edge carries.
@@ -3374,6 +3375,74 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     op_critical_path: 89,
     dof: 6,
     arena_len: ARENA_LEN,
+    io: &[
+        IoRun::new(0, 0, 1),
+        IoRun::new(1, 16, 1),
+        IoRun::new(2, 32, 1),
+        IoRun::new(3, 48, 1),
+        IoRun::new(4, 64, 1),
+        IoRun::new(5, 80, 1),
+        IoRun::new(6, 1, 1),
+        IoRun::new(7, 17, 1),
+        IoRun::new(8, 33, 1),
+        IoRun::new(9, 49, 1),
+        IoRun::new(10, 65, 1),
+        IoRun::new(11, 81, 1),
+        IoRun::new(12, 2, 1),
+        IoRun::new(13, 18, 1),
+        IoRun::new(14, 34, 1),
+        IoRun::new(15, 50, 1),
+        IoRun::new(16, 66, 1),
+        IoRun::new(17, 82, 1),
+        IoRun::new(18, 3, 1),
+        IoRun::new(19, 19, 1),
+        IoRun::new(20, 35, 1),
+        IoRun::new(21, 51, 1),
+        IoRun::new(22, 67, 1),
+        IoRun::new(23, 83, 1),
+        IoRun::new(24, 4, 1),
+        IoRun::new(25, 20, 1),
+        IoRun::new(26, 36, 1),
+        IoRun::new(27, 52, 1),
+        IoRun::new(28, 68, 1),
+        IoRun::new(29, 84, 1),
+        IoRun::new(30, 96, 1),
+        IoRun::new(31, 112, 1),
+        IoRun::new(32, 128, 1),
+        IoRun::new(33, 144, 1),
+        IoRun::new(34, 160, 1),
+        IoRun::new(35, 176, 1),
+        IoRun::new(36, 97, 1),
+        IoRun::new(37, 113, 1),
+        IoRun::new(38, 129, 1),
+        IoRun::new(39, 145, 1),
+        IoRun::new(40, 161, 1),
+        IoRun::new(41, 177, 1),
+        IoRun::new(42, 98, 10),
+        IoRun::new(52, 114, 10),
+        IoRun::new(62, 130, 10),
+        IoRun::new(72, 146, 10),
+        IoRun::new(82, 162, 10),
+        IoRun::new(92, 178, 10),
+        IoRun::new(102, 192, 10),
+        IoRun::new(112, 208, 10),
+        IoRun::new(122, 224, 10),
+        IoRun::new(132, 240, 10),
+        IoRun::new(142, 256, 10),
+        IoRun::new(152, 272, 10),
+        IoRun::new(162, 288, 1),
+        IoRun::new(163, 304, 1),
+        IoRun::new(164, 320, 1),
+        IoRun::new(165, 336, 1),
+        IoRun::new(166, 352, 1),
+        IoRun::new(167, 368, 1),
+        IoRun::new(168, 289, 10),
+        IoRun::new(178, 305, 10),
+        IoRun::new(188, 321, 10),
+        IoRun::new(198, 337, 10),
+        IoRun::new(208, 353, 10),
+        IoRun::new(218, 369, 10),
+    ],
     tasks: &[
         TaskSpec {
             name: "qdr_1..3+X_2..3+v_2..3+w_2..3+…",
@@ -3735,14 +3804,14 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
     ],
     constant_outputs: &[
-        (168, 0.0),
-        (170, 0.0),
-        (171, 0.0),
-        (172, 0.0),
-        (173, 0.0),
-        (174, 0.0),
-        (175, 0.0),
-        (176, 0.0),
-        (177, 0.0),
+        (289, 0.0),
+        (291, 0.0),
+        (292, 0.0),
+        (293, 0.0),
+        (294, 0.0),
+        (295, 0.0),
+        (296, 0.0),
+        (297, 0.0),
+        (298, 0.0),
     ],
 };

@@ -3,9 +3,10 @@
 
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::lane::Lane;
-use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, Update, load, store};
-/// Slots of the arena: inputs, outputs, then values handed between tasks.
-pub const ARENA_LEN: usize = 592;
+use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, Update, load, store};
+/// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
+/// handed between tasks.
+pub const ARENA_LEN: usize = 736;
 /// Task 0 `up_1`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
@@ -21,24 +22,24 @@ fn task_0_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d1 = L::load(cpu, load(&a[18]));
-    let q_d1 = L::load(cpu, load(&a[12]));
+    let qd_d1 = L::load(cpu, load(&a[3]));
+    let q_d1 = L::load(cpu, load(&a[2]));
     let q1 = L::load(cpu, load(&a[0]));
-    let lambda1 = L::load(cpu, load(&a[30]));
+    let lambda1 = L::load(cpu, load(&a[96]));
     let qdr1 = (-lambda1).madd(q1 - q_d1, qd_d1);
-    store(&a[240], qdr1.store());
-    let qdd_d1 = L::load(cpu, load(&a[24]));
-    let qd1 = L::load(cpu, load(&a[6]));
+    store(&a[384], qdr1.store());
+    let qdd_d1 = L::load(cpu, load(&a[4]));
+    let qd1 = L::load(cpu, load(&a[1]));
     let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
-    store(&a[241], qddr1.store());
+    store(&a[385], qddr1.store());
     let s1 = qd1 - qdr1;
-    store(&a[242], s1.store());
-    let q2 = L::load(cpu, load(&a[1]));
+    store(&a[386], s1.store());
+    let q2 = L::load(cpu, load(&a[16]));
     let sincos_q2 = q2.sin_cos();
     let X2_01 = sincos_q2.0;
-    store(&a[243], X2_01.store());
+    store(&a[387], X2_01.store());
     let X2_00 = sincos_q2.1;
-    store(&a[244], X2_00.store());
+    store(&a[388], X2_00.store());
 }
 /// Task 1 `up_2`: 51 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
@@ -55,75 +56,75 @@ fn task_1_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let lambda2 = L::load(cpu, load(&a[31]));
-    let q_d2 = L::load(cpu, load(&a[13]));
-    let q2 = L::load(cpu, load(&a[1]));
+    let lambda2 = L::load(cpu, load(&a[112]));
+    let q_d2 = L::load(cpu, load(&a[18]));
+    let q2 = L::load(cpu, load(&a[16]));
     let qdr2_t1 = lambda2 * (q2 - q_d2);
-    store(&a[256], qdr2_t1.store());
+    store(&a[400], qdr2_t1.store());
     let qd_d2 = L::load(cpu, load(&a[19]));
     let qdr2 = qd_d2 - qdr2_t1;
-    store(&a[257], qdr2.store());
-    let qdd_d2 = L::load(cpu, load(&a[25]));
-    let qd2 = L::load(cpu, load(&a[7]));
+    store(&a[401], qdr2.store());
+    let qdd_d2 = L::load(cpu, load(&a[20]));
+    let qd2 = L::load(cpu, load(&a[17]));
     let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
-    store(&a[258], qddr2.store());
+    store(&a[402], qddr2.store());
     let s2 = qd2 - qdr2;
-    store(&a[259], s2.store());
-    let qd1 = L::load(cpu, load(&a[6]));
-    let X2_01 = L::load(cpu, load(&a[243]));
+    store(&a[403], s2.store());
+    let qd1 = L::load(cpu, load(&a[1]));
+    let X2_01 = L::load(cpu, load(&a[387]));
     let v2_0 = qd1 * X2_01;
-    store(&a[260], v2_0.store());
-    let X2_00 = L::load(cpu, load(&a[244]));
+    store(&a[404], v2_0.store());
+    let X2_00 = L::load(cpu, load(&a[388]));
     let v2_1 = qd1 * X2_00;
-    store(&a[261], v2_1.store());
+    store(&a[405], v2_1.store());
     let v2_4 = L::c(cpu, 0.4318) * qd2;
-    store(&a[262], v2_4.store());
+    store(&a[406], v2_4.store());
     let v2_5 = L::c(cpu, -0.4318) * v2_1;
-    store(&a[263], v2_5.store());
-    let qdr1 = L::load(cpu, load(&a[240]));
+    store(&a[407], v2_5.store());
+    let qdr1 = L::load(cpu, load(&a[384]));
     let w2_0 = qdr1 * X2_01;
-    store(&a[264], w2_0.store());
+    store(&a[408], w2_0.store());
     let w2_1 = qdr1 * X2_00;
-    store(&a[265], w2_1.store());
+    store(&a[409], w2_1.store());
     let w2_4 = L::c(cpu, 0.4318) * qdr2;
     let wd2_t1 = qd1 * qdr2;
-    let qddr1 = L::load(cpu, load(&a[241]));
+    let qddr1 = L::load(cpu, load(&a[385]));
     let wd2_0 = qddr1.madd(X2_01, X2_00 * wd2_t1);
-    store(&a[266], wd2_0.store());
+    store(&a[410], wd2_0.store());
     let wd2_t2 = X2_01 * wd2_t1;
-    store(&a[267], wd2_t2.store());
+    store(&a[411], wd2_t2.store());
     let wd2_t3 = qddr1 * X2_00;
-    store(&a[268], wd2_t3.store());
+    store(&a[412], wd2_t3.store());
     let wd2_1 = wd2_t3 - wd2_t2;
-    store(&a[269], wd2_1.store());
+    store(&a[413], wd2_1.store());
     let wd2_3 = L::c(cpu, 9.81) * X2_01;
-    store(&a[270], wd2_3.store());
+    store(&a[414], wd2_3.store());
     let wd2_4 = L::c(cpu, 9.81).madd(X2_00, L::c(cpu, 0.4318) * qddr2);
-    store(&a[271], wd2_4.store());
+    store(&a[415], wd2_4.store());
     let wd2_t4 = L::c(cpu, 0.4318) * wd2_t2;
     let wd2_t5 = L::c(cpu, 0.4318) * wd2_t3;
     let wd2_5 = wd2_t4 - wd2_t5;
-    store(&a[272], wd2_5.store());
+    store(&a[416], wd2_5.store());
     let e2_0 = v2_0 - w2_0;
-    store(&a[273], e2_0.store());
+    store(&a[417], e2_0.store());
     let e2_1 = v2_1 - w2_1;
-    store(&a[274], e2_1.store());
+    store(&a[418], e2_1.store());
     let e2_4 = v2_4 - w2_4;
-    store(&a[275], e2_4.store());
+    store(&a[419], e2_4.store());
     let e2_t1 = L::c(cpu, 0.4318) * w2_1;
-    store(&a[276], e2_t1.store());
+    store(&a[420], e2_t1.store());
     let e2_t2 = L::c(cpu, 0.4318) * v2_1;
-    store(&a[277], e2_t2.store());
+    store(&a[421], e2_t2.store());
     let e2_5 = e2_t1 - e2_t2;
-    store(&a[278], e2_5.store());
+    store(&a[422], e2_5.store());
     let f2_7_t3 = wd2_t5 - wd2_t4;
-    store(&a[279], f2_7_t3.store());
-    let q3 = L::load(cpu, load(&a[2]));
+    store(&a[423], f2_7_t3.store());
+    let q3 = L::load(cpu, load(&a[32]));
     let sincos_q3 = q3.sin_cos();
     let X3_01 = sincos_q3.0;
-    store(&a[280], X3_01.store());
+    store(&a[424], X3_01.store());
     let X3_00 = sincos_q3.1;
-    store(&a[281], X3_00.store());
+    store(&a[425], X3_00.store());
 }
 /// Task 2 `up_3`: 115 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
@@ -140,42 +141,42 @@ fn task_2_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d3 = L::load(cpu, load(&a[20]));
-    let q_d3 = L::load(cpu, load(&a[14]));
-    let q3 = L::load(cpu, load(&a[2]));
-    let lambda3 = L::load(cpu, load(&a[32]));
+    let qd_d3 = L::load(cpu, load(&a[35]));
+    let q_d3 = L::load(cpu, load(&a[34]));
+    let q3 = L::load(cpu, load(&a[32]));
+    let lambda3 = L::load(cpu, load(&a[128]));
     let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
-    let qdd_d3 = L::load(cpu, load(&a[26]));
-    let qd3 = L::load(cpu, load(&a[8]));
+    let qdd_d3 = L::load(cpu, load(&a[36]));
+    let qd3 = L::load(cpu, load(&a[33]));
     let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
     let s3 = qd3 - qdr3;
-    store(&a[288], s3.store());
-    let qd2 = L::load(cpu, load(&a[7]));
+    store(&a[432], s3.store());
+    let qd2 = L::load(cpu, load(&a[17]));
     let v3_t1 = qd2 + qd3;
-    store(&a[289], v3_t1.store());
-    let v2_0 = L::load(cpu, load(&a[260]));
-    let X3_00 = L::load(cpu, load(&a[281]));
+    store(&a[433], v3_t1.store());
+    let v2_0 = L::load(cpu, load(&a[404]));
+    let X3_00 = L::load(cpu, load(&a[425]));
     let v3_t2 = v2_0 * X3_00;
-    let v2_1 = L::load(cpu, load(&a[261]));
-    let X3_01 = L::load(cpu, load(&a[280]));
+    let v2_1 = L::load(cpu, load(&a[405]));
+    let X3_01 = L::load(cpu, load(&a[424]));
     let v3_t3 = v2_1 * X3_01;
     let v3_0 = v3_t2 + v3_t3;
-    store(&a[290], v3_0.store());
+    store(&a[434], v3_0.store());
     let v3_1 = -v3_t1;
-    store(&a[291], v3_1.store());
+    store(&a[435], v3_1.store());
     let v3_t4 = v2_0 * X3_01;
     let v3_t5 = v2_1 * X3_00;
     let v3_2 = v3_t5 - v3_t4;
-    store(&a[292], v3_2.store());
+    store(&a[436], v3_2.store());
     let v3_3 = L::c(cpu, 0.4318)
         .madd(
             qd2 * X3_01,
             (-L::c(cpu, 0.15005)).madd(v3_t4, L::c(cpu, 0.15005) * v3_t5),
         );
-    store(&a[293], v3_3.store());
-    let e2_t2 = L::load(cpu, load(&a[277]));
+    store(&a[437], v3_3.store());
+    let e2_t2 = L::load(cpu, load(&a[421]));
     let v3_4 = e2_t2 + ((-L::c(cpu, 0.0203)).madd(v3_t4, L::c(cpu, 0.0203) * v3_t5));
-    store(&a[294], v3_4.store());
+    store(&a[438], v3_4.store());
     let v3_5 = L::c(cpu, 0.4318)
         .madd(
             qd2 * X3_00,
@@ -185,31 +186,31 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.15005)).madd(v3_t3, L::c(cpu, -0.15005) * v3_t2),
                 ),
         );
-    store(&a[295], v3_5.store());
-    let qdr2 = L::load(cpu, load(&a[257]));
+    store(&a[439], v3_5.store());
+    let qdr2 = L::load(cpu, load(&a[401]));
     let w3_t1 = qdr2 + qdr3;
-    store(&a[296], w3_t1.store());
-    let w2_0 = L::load(cpu, load(&a[264]));
+    store(&a[440], w3_t1.store());
+    let w2_0 = L::load(cpu, load(&a[408]));
     let w3_t2 = w2_0 * X3_00;
-    let w2_1 = L::load(cpu, load(&a[265]));
+    let w2_1 = L::load(cpu, load(&a[409]));
     let w3_t3 = w2_1 * X3_01;
     let w3_0 = w3_t2 + w3_t3;
-    store(&a[297], w3_0.store());
+    store(&a[441], w3_0.store());
     let w3_t4 = w2_0 * X3_01;
-    store(&a[298], w3_t4.store());
+    store(&a[442], w3_t4.store());
     let w3_t5 = w2_1 * X3_00;
-    store(&a[299], w3_t5.store());
+    store(&a[443], w3_t5.store());
     let w3_2 = w3_t5 - w3_t4;
-    store(&a[300], w3_2.store());
+    store(&a[444], w3_2.store());
     let w3_3 = L::c(cpu, 0.4318)
         .madd(
             qdr2 * X3_01,
             (-L::c(cpu, 0.15005)).madd(w3_t4, L::c(cpu, 0.15005) * w3_t5),
         );
-    store(&a[301], w3_3.store());
-    let e2_t1 = L::load(cpu, load(&a[276]));
+    store(&a[445], w3_3.store());
+    let e2_t1 = L::load(cpu, load(&a[420]));
     let w3_4 = e2_t1 + ((-L::c(cpu, 0.0203)).madd(w3_t4, L::c(cpu, 0.0203) * w3_t5));
-    store(&a[302], w3_4.store());
+    store(&a[446], w3_4.store());
     let w3_5 = L::c(cpu, 0.4318)
         .madd(
             qdr2 * X3_00,
@@ -219,27 +220,27 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.15005)).madd(w3_t3, L::c(cpu, -0.15005) * w3_t2),
                 ),
         );
-    store(&a[303], w3_5.store());
-    let qddr2 = L::load(cpu, load(&a[258]));
+    store(&a[447], w3_5.store());
+    let qddr2 = L::load(cpu, load(&a[402]));
     let wd3_t1 = qddr2 + qddr3;
-    store(&a[304], wd3_t1.store());
-    let wd2_0 = L::load(cpu, load(&a[266]));
+    store(&a[448], wd3_t1.store());
+    let wd2_0 = L::load(cpu, load(&a[410]));
     let wd3_t2 = qdr3.madd(v2_1, wd2_0);
-    let wd2_1 = L::load(cpu, load(&a[269]));
+    let wd2_1 = L::load(cpu, load(&a[413]));
     let wd3_t3 = (-qdr3).madd(v2_0, wd2_1);
-    let wd2_3 = L::load(cpu, load(&a[270]));
+    let wd2_3 = L::load(cpu, load(&a[414]));
     let wd3_t4 = L::c(cpu, 0.4318).madd(qd2 * qdr3, wd2_3);
     let wd3_t5 = X3_00 * wd3_t2;
     let wd3_t6 = X3_01 * wd3_t3;
     let wd3_0 = wd3_t5 + wd3_t6;
-    store(&a[305], wd3_0.store());
+    store(&a[449], wd3_0.store());
     let wd3_t7 = X3_01 * wd3_t2;
-    store(&a[306], wd3_t7.store());
+    store(&a[450], wd3_t7.store());
     let wd3_t8 = X3_00 * wd3_t3;
-    store(&a[307], wd3_t8.store());
+    store(&a[451], wd3_t8.store());
     let wd3_2 = wd3_t8 - wd3_t7;
-    store(&a[308], wd3_2.store());
-    let wd2_4 = L::load(cpu, load(&a[271]));
+    store(&a[452], wd3_2.store());
+    let wd2_4 = L::load(cpu, load(&a[415]));
     let wd3_3 = wd2_4
         .madd(
             X3_01,
@@ -249,11 +250,11 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.15005)).madd(wd3_t7, L::c(cpu, 0.15005) * wd3_t8),
                 ),
         );
-    store(&a[309], wd3_3.store());
-    let f2_7_t3 = L::load(cpu, load(&a[279]));
+    store(&a[453], wd3_3.store());
+    let f2_7_t3 = L::load(cpu, load(&a[423]));
     let wd3_4 = f2_7_t3
         + ((-L::c(cpu, 0.0203)).madd(wd3_t7, L::c(cpu, 0.0203) * wd3_t8));
-    store(&a[310], wd3_4.store());
+    store(&a[454], wd3_4.store());
     let wd3_5 = wd2_4
         .madd(
             X3_00,
@@ -268,27 +269,27 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[311], wd3_5.store());
+    store(&a[455], wd3_5.store());
     let e3_0 = v3_0 - w3_0;
-    store(&a[312], e3_0.store());
+    store(&a[456], e3_0.store());
     let e3_1 = w3_t1 - v3_t1;
-    store(&a[313], e3_1.store());
+    store(&a[457], e3_1.store());
     let e3_2 = v3_2 - w3_2;
-    store(&a[314], e3_2.store());
+    store(&a[458], e3_2.store());
     let e3_3 = v3_3 - w3_3;
-    store(&a[315], e3_3.store());
+    store(&a[459], e3_3.store());
     let e3_4 = v3_4 - w3_4;
-    store(&a[316], e3_4.store());
+    store(&a[460], e3_4.store());
     let e3_5 = v3_5 - w3_5;
-    store(&a[317], e3_5.store());
+    store(&a[461], e3_5.store());
     let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
-    store(&a[318], f3_1_t6.store());
-    let q4 = L::load(cpu, load(&a[3]));
+    store(&a[462], f3_1_t6.store());
+    let q4 = L::load(cpu, load(&a[48]));
     let sincos_q4 = q4.sin_cos();
     let X4_01 = sincos_q4.0;
-    store(&a[319], X4_01.store());
+    store(&a[463], X4_01.store());
     let X4_00 = sincos_q4.1;
-    store(&a[320], X4_00.store());
+    store(&a[464], X4_00.store());
 }
 /// Task 3 `up_4`: 101 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
@@ -305,35 +306,35 @@ fn task_3_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d4 = L::load(cpu, load(&a[21]));
-    let q_d4 = L::load(cpu, load(&a[15]));
-    let q4 = L::load(cpu, load(&a[3]));
-    let lambda4 = L::load(cpu, load(&a[33]));
+    let qd_d4 = L::load(cpu, load(&a[51]));
+    let q_d4 = L::load(cpu, load(&a[50]));
+    let q4 = L::load(cpu, load(&a[48]));
+    let lambda4 = L::load(cpu, load(&a[144]));
     let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
-    let qdd_d4 = L::load(cpu, load(&a[27]));
-    let qd4 = L::load(cpu, load(&a[9]));
+    let qdd_d4 = L::load(cpu, load(&a[52]));
+    let qd4 = L::load(cpu, load(&a[49]));
     let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
     let s4 = qd4 - qdr4;
-    store(&a[336], s4.store());
-    let v3_2 = L::load(cpu, load(&a[292]));
+    store(&a[480], s4.store());
+    let v3_2 = L::load(cpu, load(&a[436]));
     let v4_1 = qd4 + v3_2;
-    store(&a[337], v4_1.store());
-    let v3_0 = L::load(cpu, load(&a[290]));
-    let X4_00 = L::load(cpu, load(&a[320]));
+    store(&a[481], v4_1.store());
+    let v3_0 = L::load(cpu, load(&a[434]));
+    let X4_00 = L::load(cpu, load(&a[464]));
     let v4_t1 = v3_0 * X4_00;
-    store(&a[338], v4_t1.store());
-    let v3_t1 = L::load(cpu, load(&a[289]));
-    let X4_01 = L::load(cpu, load(&a[319]));
+    store(&a[482], v4_t1.store());
+    let v3_t1 = L::load(cpu, load(&a[433]));
+    let X4_01 = L::load(cpu, load(&a[463]));
     let v4_t2 = v3_t1 * X4_01;
-    store(&a[339], v4_t2.store());
+    store(&a[483], v4_t2.store());
     let v4_0 = v4_t1 - v4_t2;
-    store(&a[340], v4_0.store());
+    store(&a[484], v4_0.store());
     let v4_t3 = v3_0 * X4_01;
     let v4_t4 = v3_t1 * X4_00;
     let v4_2 = v4_t3 + v4_t4;
-    store(&a[341], v4_2.store());
-    let v3_3 = L::load(cpu, load(&a[293]));
-    let v3_4 = L::load(cpu, load(&a[294]));
+    store(&a[485], v4_2.store());
+    let v3_3 = L::load(cpu, load(&a[437]));
+    let v3_4 = L::load(cpu, load(&a[438]));
     let v4_3 = v3_4
         .madd(
             X4_01,
@@ -343,31 +344,31 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.4318)).madd(v4_t4, L::c(cpu, -0.4318) * v4_t3),
                 ),
         );
-    store(&a[342], v4_3.store());
+    store(&a[486], v4_3.store());
     let v4_t5 = v3_3
         .madd(X4_01, (-L::c(cpu, 0.4318)).madd(v4_t2, L::c(cpu, 0.4318) * v4_t1));
-    store(&a[343], v4_t5.store());
+    store(&a[487], v4_t5.store());
     let v4_t6 = v3_4 * X4_00;
-    store(&a[344], v4_t6.store());
+    store(&a[488], v4_t6.store());
     let v4_5 = v4_t5 - v4_t6;
-    store(&a[345], v4_5.store());
-    let w3_2 = L::load(cpu, load(&a[300]));
+    store(&a[489], v4_5.store());
+    let w3_2 = L::load(cpu, load(&a[444]));
     let w4_1 = qdr4 + w3_2;
-    store(&a[346], w4_1.store());
-    let w3_0 = L::load(cpu, load(&a[297]));
+    store(&a[490], w4_1.store());
+    let w3_0 = L::load(cpu, load(&a[441]));
     let w4_t1 = w3_0 * X4_00;
-    store(&a[347], w4_t1.store());
-    let w3_t1 = L::load(cpu, load(&a[296]));
+    store(&a[491], w4_t1.store());
+    let w3_t1 = L::load(cpu, load(&a[440]));
     let w4_t2 = w3_t1 * X4_01;
-    store(&a[348], w4_t2.store());
+    store(&a[492], w4_t2.store());
     let w4_0 = w4_t1 - w4_t2;
-    store(&a[349], w4_0.store());
+    store(&a[493], w4_0.store());
     let w4_t3 = w3_0 * X4_01;
     let w4_t4 = w3_t1 * X4_00;
     let w4_2 = w4_t3 + w4_t4;
-    store(&a[350], w4_2.store());
-    let w3_3 = L::load(cpu, load(&a[301]));
-    let w3_4 = L::load(cpu, load(&a[302]));
+    store(&a[494], w4_2.store());
+    let w3_3 = L::load(cpu, load(&a[445]));
+    let w3_4 = L::load(cpu, load(&a[446]));
     let w4_3 = w3_4
         .madd(
             X4_01,
@@ -377,33 +378,33 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.4318)).madd(w4_t4, L::c(cpu, -0.4318) * w4_t3),
                 ),
         );
-    store(&a[351], w4_3.store());
+    store(&a[495], w4_3.store());
     let w4_t5 = w3_3
         .madd(X4_01, (-L::c(cpu, 0.4318)).madd(w4_t2, L::c(cpu, 0.4318) * w4_t1));
     let w4_t6 = w3_4 * X4_00;
     let w4_5 = w4_t5 - w4_t6;
-    store(&a[352], w4_5.store());
-    let wd3_2 = L::load(cpu, load(&a[308]));
+    store(&a[496], w4_5.store());
+    let wd3_2 = L::load(cpu, load(&a[452]));
     let wd4_1 = qddr4 + wd3_2;
-    store(&a[353], wd4_1.store());
-    let wd3_0 = L::load(cpu, load(&a[305]));
+    store(&a[497], wd4_1.store());
+    let wd3_0 = L::load(cpu, load(&a[449]));
     let wd4_t1 = (-qdr4).madd(v3_t1, wd3_0);
-    let wd3_t1 = L::load(cpu, load(&a[304]));
+    let wd3_t1 = L::load(cpu, load(&a[448]));
     let wd4_t2 = qdr4.madd(v3_0, wd3_t1);
-    let wd3_3 = L::load(cpu, load(&a[309]));
+    let wd3_3 = L::load(cpu, load(&a[453]));
     let wd4_t3 = qdr4.madd(v3_4, wd3_3);
-    let wd3_4 = L::load(cpu, load(&a[310]));
+    let wd3_4 = L::load(cpu, load(&a[454]));
     let wd4_t4 = (-qdr4).madd(v3_3, wd3_4);
     let wd4_t5 = X4_00 * wd4_t1;
-    store(&a[354], wd4_t5.store());
+    store(&a[498], wd4_t5.store());
     let wd4_t6 = X4_01 * wd4_t2;
-    store(&a[355], wd4_t6.store());
+    store(&a[499], wd4_t6.store());
     let wd4_0 = wd4_t5 - wd4_t6;
-    store(&a[356], wd4_0.store());
+    store(&a[500], wd4_0.store());
     let wd4_t7 = X4_01 * wd4_t1;
     let wd4_t8 = X4_00 * wd4_t2;
     let wd4_2 = wd4_t7 + wd4_t8;
-    store(&a[357], wd4_2.store());
+    store(&a[501], wd4_2.store());
     let wd4_3 = X4_01
         .madd(
             wd4_t4,
@@ -413,32 +414,32 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.4318)).madd(wd4_t8, L::c(cpu, -0.4318) * wd4_t7),
                 ),
         );
-    store(&a[358], wd4_3.store());
+    store(&a[502], wd4_3.store());
     let wd4_t9 = X4_01
         .madd(wd4_t3, (-L::c(cpu, 0.4318)).madd(wd4_t6, L::c(cpu, 0.4318) * wd4_t5));
     let wd4_t10 = X4_00 * wd4_t4;
     let wd4_5 = wd4_t9 - wd4_t10;
-    store(&a[359], wd4_5.store());
+    store(&a[503], wd4_5.store());
     let e4_0 = v4_0 - w4_0;
-    store(&a[360], e4_0.store());
+    store(&a[504], e4_0.store());
     let e4_1 = v4_1 - w4_1;
-    store(&a[361], e4_1.store());
+    store(&a[505], e4_1.store());
     let e4_2 = v4_2 - w4_2;
-    store(&a[362], e4_2.store());
+    store(&a[506], e4_2.store());
     let e4_3 = v4_3 - w4_3;
-    store(&a[363], e4_3.store());
+    store(&a[507], e4_3.store());
     let e4_5 = v4_5 - w4_5;
-    store(&a[364], e4_5.store());
+    store(&a[508], e4_5.store());
     let w5_4 = w4_t6 - w4_t5;
-    store(&a[365], w5_4.store());
+    store(&a[509], w5_4.store());
     let wd5_4 = wd4_t10 - wd4_t9;
-    store(&a[366], wd5_4.store());
-    let q5 = L::load(cpu, load(&a[4]));
+    store(&a[510], wd5_4.store());
+    let q5 = L::load(cpu, load(&a[64]));
     let sincos_q5 = q5.sin_cos();
     let X5_01 = sincos_q5.0;
-    store(&a[367], X5_01.store());
+    store(&a[511], X5_01.store());
     let X5_00 = sincos_q5.1;
-    store(&a[368], X5_00.store());
+    store(&a[512], X5_00.store());
 }
 /// Task 4 `up_5`: 82 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
@@ -455,111 +456,111 @@ fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d5 = L::load(cpu, load(&a[22]));
-    let q_d5 = L::load(cpu, load(&a[16]));
-    let q5 = L::load(cpu, load(&a[4]));
-    let lambda5 = L::load(cpu, load(&a[34]));
+    let qd_d5 = L::load(cpu, load(&a[67]));
+    let q_d5 = L::load(cpu, load(&a[66]));
+    let q5 = L::load(cpu, load(&a[64]));
+    let lambda5 = L::load(cpu, load(&a[160]));
     let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
-    let qdd_d5 = L::load(cpu, load(&a[28]));
-    let qd5 = L::load(cpu, load(&a[10]));
+    let qdd_d5 = L::load(cpu, load(&a[68]));
+    let qd5 = L::load(cpu, load(&a[65]));
     let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
     let s5 = qd5 - qdr5;
-    store(&a[384], s5.store());
-    let v4_2 = L::load(cpu, load(&a[341]));
+    store(&a[528], s5.store());
+    let v4_2 = L::load(cpu, load(&a[485]));
     let v5_t1 = qd5 + v4_2;
-    store(&a[385], v5_t1.store());
-    let X5_00 = L::load(cpu, load(&a[368]));
-    let v4_0 = L::load(cpu, load(&a[340]));
-    let X5_01 = L::load(cpu, load(&a[367]));
-    let v4_1 = L::load(cpu, load(&a[337]));
+    store(&a[529], v5_t1.store());
+    let X5_00 = L::load(cpu, load(&a[512]));
+    let v4_0 = L::load(cpu, load(&a[484]));
+    let X5_01 = L::load(cpu, load(&a[511]));
+    let v4_1 = L::load(cpu, load(&a[481]));
     let v5_0 = v4_1.madd(X5_01, v4_0 * X5_00);
-    store(&a[386], v5_0.store());
+    store(&a[530], v5_0.store());
     let v5_1 = -v5_t1;
-    store(&a[387], v5_1.store());
+    store(&a[531], v5_1.store());
     let v5_2 = (-v4_0).madd(X5_01, v4_1 * X5_00);
-    store(&a[388], v5_2.store());
-    let v4_3 = L::load(cpu, load(&a[342]));
-    let v3_5 = L::load(cpu, load(&a[295]));
+    store(&a[532], v5_2.store());
+    let v4_3 = L::load(cpu, load(&a[486]));
+    let v3_5 = L::load(cpu, load(&a[439]));
     let v5_3 = v3_5.madd(X5_01, v4_3 * X5_00);
-    store(&a[389], v5_3.store());
-    let v4_t6 = L::load(cpu, load(&a[344]));
-    let v4_t5 = L::load(cpu, load(&a[343]));
+    store(&a[533], v5_3.store());
+    let v4_t6 = L::load(cpu, load(&a[488]));
+    let v4_t5 = L::load(cpu, load(&a[487]));
     let v5_4 = v4_t6 - v4_t5;
-    store(&a[390], v5_4.store());
+    store(&a[534], v5_4.store());
     let v5_5 = (-v4_3).madd(X5_01, v3_5 * X5_00);
-    let w4_2 = L::load(cpu, load(&a[350]));
+    let w4_2 = L::load(cpu, load(&a[494]));
     let w5_t1 = qdr5 + w4_2;
-    store(&a[391], w5_t1.store());
-    let w4_0 = L::load(cpu, load(&a[349]));
-    let w4_1 = L::load(cpu, load(&a[346]));
+    store(&a[535], w5_t1.store());
+    let w4_0 = L::load(cpu, load(&a[493]));
+    let w4_1 = L::load(cpu, load(&a[490]));
     let w5_0 = w4_1.madd(X5_01, w4_0 * X5_00);
-    store(&a[392], w5_0.store());
+    store(&a[536], w5_0.store());
     let w5_t2 = w4_0 * X5_01;
-    store(&a[393], w5_t2.store());
+    store(&a[537], w5_t2.store());
     let w5_t3 = w4_1 * X5_00;
-    store(&a[394], w5_t3.store());
+    store(&a[538], w5_t3.store());
     let w5_2 = w5_t3 - w5_t2;
-    store(&a[395], w5_2.store());
-    let w4_3 = L::load(cpu, load(&a[351]));
-    let w3_5 = L::load(cpu, load(&a[303]));
+    store(&a[539], w5_2.store());
+    let w4_3 = L::load(cpu, load(&a[495]));
+    let w3_5 = L::load(cpu, load(&a[447]));
     let w5_3 = w3_5.madd(X5_01, w4_3 * X5_00);
-    store(&a[396], w5_3.store());
+    store(&a[540], w5_3.store());
     let w5_t4 = w4_3 * X5_01;
     let w5_t5 = w3_5 * X5_00;
     let w5_5 = w5_t5 - w5_t4;
-    store(&a[397], w5_5.store());
-    let wd4_2 = L::load(cpu, load(&a[357]));
+    store(&a[541], w5_5.store());
+    let wd4_2 = L::load(cpu, load(&a[501]));
     let wd5_t1 = qddr5 + wd4_2;
-    store(&a[398], wd5_t1.store());
-    let wd4_0 = L::load(cpu, load(&a[356]));
+    store(&a[542], wd5_t1.store());
+    let wd4_0 = L::load(cpu, load(&a[500]));
     let wd5_t2 = qdr5.madd(v4_1, wd4_0);
-    let wd4_1 = L::load(cpu, load(&a[353]));
-    let v4_t1 = L::load(cpu, load(&a[338]));
-    let v4_t2 = L::load(cpu, load(&a[339]));
+    let wd4_1 = L::load(cpu, load(&a[497]));
+    let v4_t1 = L::load(cpu, load(&a[482]));
+    let v4_t2 = L::load(cpu, load(&a[483]));
     let wd5_t3 = qdr5.madd(v4_t2 - v4_t1, wd4_1);
-    let wd4_3 = L::load(cpu, load(&a[358]));
+    let wd4_3 = L::load(cpu, load(&a[502]));
     let wd5_t4 = qdr5.madd(v3_5, wd4_3);
-    let wd3_5 = L::load(cpu, load(&a[311]));
+    let wd3_5 = L::load(cpu, load(&a[455]));
     let wd5_t5 = (-qdr5).madd(v4_3, wd3_5);
     let wd5_0 = X5_01.madd(wd5_t3, X5_00 * wd5_t2);
-    store(&a[399], wd5_0.store());
+    store(&a[543], wd5_0.store());
     let wd5_t6 = X5_01 * wd5_t2;
-    store(&a[400], wd5_t6.store());
+    store(&a[544], wd5_t6.store());
     let wd5_t7 = X5_00 * wd5_t3;
-    store(&a[401], wd5_t7.store());
+    store(&a[545], wd5_t7.store());
     let wd5_2 = wd5_t7 - wd5_t6;
-    store(&a[402], wd5_2.store());
+    store(&a[546], wd5_2.store());
     let wd5_3 = X5_01.madd(wd5_t5, X5_00 * wd5_t4);
-    store(&a[403], wd5_3.store());
+    store(&a[547], wd5_3.store());
     let wd5_t8 = X5_01 * wd5_t4;
     let wd5_t9 = X5_00 * wd5_t5;
     let wd5_5 = wd5_t9 - wd5_t8;
-    store(&a[404], wd5_5.store());
+    store(&a[548], wd5_5.store());
     let e5_0 = v5_0 - w5_0;
-    store(&a[405], e5_0.store());
+    store(&a[549], e5_0.store());
     let e5_1 = w5_t1 - v5_t1;
-    store(&a[406], e5_1.store());
+    store(&a[550], e5_1.store());
     let e5_2 = v5_2 - w5_2;
-    store(&a[407], e5_2.store());
+    store(&a[551], e5_2.store());
     let e5_3 = v5_3 - w5_3;
-    store(&a[408], e5_3.store());
-    let w5_4 = L::load(cpu, load(&a[365]));
+    store(&a[552], e5_3.store());
+    let w5_4 = L::load(cpu, load(&a[509]));
     let e5_4 = v5_4 - w5_4;
-    store(&a[409], e5_4.store());
+    store(&a[553], e5_4.store());
     let e5_5 = v5_5 - w5_5;
-    store(&a[410], e5_5.store());
+    store(&a[554], e5_5.store());
     let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
-    store(&a[411], f5_1_t6.store());
+    store(&a[555], f5_1_t6.store());
     let f5_1_t8 = w5_t4 - w5_t5;
-    store(&a[412], f5_1_t8.store());
+    store(&a[556], f5_1_t8.store());
     let f5_7_t5 = wd5_t8 - wd5_t9;
-    store(&a[413], f5_7_t5.store());
-    let q6 = L::load(cpu, load(&a[5]));
+    store(&a[557], f5_7_t5.store());
+    let q6 = L::load(cpu, load(&a[80]));
     let sincos_q6 = q6.sin_cos();
     let X6_01 = sincos_q6.0;
-    store(&a[414], X6_01.store());
+    store(&a[558], X6_01.store());
     let X6_00 = sincos_q6.1;
-    store(&a[415], X6_00.store());
+    store(&a[559], X6_00.store());
 }
 /// Task 5 `up_6`: 57 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
@@ -576,93 +577,93 @@ fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d6 = L::load(cpu, load(&a[23]));
-    let q_d6 = L::load(cpu, load(&a[17]));
-    let q6 = L::load(cpu, load(&a[5]));
-    let lambda6 = L::load(cpu, load(&a[35]));
+    let qd_d6 = L::load(cpu, load(&a[83]));
+    let q_d6 = L::load(cpu, load(&a[82]));
+    let q6 = L::load(cpu, load(&a[80]));
+    let lambda6 = L::load(cpu, load(&a[176]));
     let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
-    let qdd_d6 = L::load(cpu, load(&a[29]));
-    let qd6 = L::load(cpu, load(&a[11]));
+    let qdd_d6 = L::load(cpu, load(&a[84]));
+    let qd6 = L::load(cpu, load(&a[81]));
     let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
     let s6 = qd6 - qdr6;
-    store(&a[416], s6.store());
-    let v5_2 = L::load(cpu, load(&a[388]));
+    store(&a[560], s6.store());
+    let v5_2 = L::load(cpu, load(&a[532]));
     let v6_2 = qd6 + v5_2;
-    store(&a[417], v6_2.store());
-    let X6_00 = L::load(cpu, load(&a[415]));
-    let v5_0 = L::load(cpu, load(&a[386]));
-    let X6_01 = L::load(cpu, load(&a[414]));
-    let v5_t1 = L::load(cpu, load(&a[385]));
+    store(&a[561], v6_2.store());
+    let X6_00 = L::load(cpu, load(&a[559]));
+    let v5_0 = L::load(cpu, load(&a[530]));
+    let X6_01 = L::load(cpu, load(&a[558]));
+    let v5_t1 = L::load(cpu, load(&a[529]));
     let v6_0 = (-v5_t1).madd(X6_01, v5_0 * X6_00);
-    store(&a[418], v6_0.store());
+    store(&a[562], v6_0.store());
     let v6_t1 = v5_t1.madd(X6_00, v5_0 * X6_01);
     let v6_1 = -v6_t1;
-    store(&a[419], v6_1.store());
-    let v5_3 = L::load(cpu, load(&a[389]));
-    let v5_4 = L::load(cpu, load(&a[390]));
+    store(&a[563], v6_1.store());
+    let v5_3 = L::load(cpu, load(&a[533]));
+    let v5_4 = L::load(cpu, load(&a[534]));
     let v6_3 = v5_4.madd(X6_01, v5_3 * X6_00);
-    store(&a[420], v6_3.store());
+    store(&a[564], v6_3.store());
     let v6_4 = (-v5_3).madd(X6_01, v5_4 * X6_00);
-    store(&a[421], v6_4.store());
-    let w5_2 = L::load(cpu, load(&a[395]));
+    store(&a[565], v6_4.store());
+    let w5_2 = L::load(cpu, load(&a[539]));
     let w6_2 = qdr6 + w5_2;
-    store(&a[422], w6_2.store());
-    let w5_0 = L::load(cpu, load(&a[392]));
+    store(&a[566], w6_2.store());
+    let w5_0 = L::load(cpu, load(&a[536]));
     let w6_t1 = w5_0 * X6_00;
-    store(&a[423], w6_t1.store());
-    let w5_t1 = L::load(cpu, load(&a[391]));
+    store(&a[567], w6_t1.store());
+    let w5_t1 = L::load(cpu, load(&a[535]));
     let w6_t2 = w5_t1 * X6_01;
-    store(&a[424], w6_t2.store());
+    store(&a[568], w6_t2.store());
     let w6_0 = w6_t1 - w6_t2;
-    store(&a[425], w6_0.store());
+    store(&a[569], w6_0.store());
     let w6_t3 = w5_t1.madd(X6_00, w5_0 * X6_01);
-    store(&a[426], w6_t3.store());
-    let w5_3 = L::load(cpu, load(&a[396]));
-    let w5_4 = L::load(cpu, load(&a[365]));
+    store(&a[570], w6_t3.store());
+    let w5_3 = L::load(cpu, load(&a[540]));
+    let w5_4 = L::load(cpu, load(&a[509]));
     let w6_3 = w5_4.madd(X6_01, w5_3 * X6_00);
     let w6_t4 = w5_3 * X6_01;
-    store(&a[427], w6_t4.store());
+    store(&a[571], w6_t4.store());
     let w6_t5 = w5_4 * X6_00;
-    store(&a[428], w6_t5.store());
+    store(&a[572], w6_t5.store());
     let w6_4 = w6_t5 - w6_t4;
-    store(&a[429], w6_4.store());
-    let wd5_2 = L::load(cpu, load(&a[402]));
+    store(&a[573], w6_4.store());
+    let wd5_2 = L::load(cpu, load(&a[546]));
     let wd6_2 = qddr6 + wd5_2;
-    store(&a[430], wd6_2.store());
-    let wd5_0 = L::load(cpu, load(&a[399]));
+    store(&a[574], wd6_2.store());
+    let wd5_0 = L::load(cpu, load(&a[543]));
     let wd6_t1 = (-qdr6).madd(v5_t1, wd5_0);
-    store(&a[431], wd6_t1.store());
-    let wd5_t1 = L::load(cpu, load(&a[398]));
+    store(&a[575], wd6_t1.store());
+    let wd5_t1 = L::load(cpu, load(&a[542]));
     let wd6_t2 = qdr6.madd(v5_0, wd5_t1);
-    store(&a[432], wd6_t2.store());
-    let wd5_3 = L::load(cpu, load(&a[403]));
+    store(&a[576], wd6_t2.store());
+    let wd5_3 = L::load(cpu, load(&a[547]));
     let wd6_t3 = qdr6.madd(v5_4, wd5_3);
-    let wd5_4 = L::load(cpu, load(&a[366]));
+    let wd5_4 = L::load(cpu, load(&a[510]));
     let wd6_t4 = (-qdr6).madd(v5_3, wd5_4);
     let wd6_t5 = X6_00 * wd6_t1;
-    store(&a[433], wd6_t5.store());
+    store(&a[577], wd6_t5.store());
     let wd6_t6 = X6_01 * wd6_t2;
-    store(&a[434], wd6_t6.store());
+    store(&a[578], wd6_t6.store());
     let wd6_0 = wd6_t5 - wd6_t6;
-    store(&a[435], wd6_0.store());
+    store(&a[579], wd6_0.store());
     let wd6_3 = X6_01.madd(wd6_t4, X6_00 * wd6_t3);
-    store(&a[436], wd6_3.store());
+    store(&a[580], wd6_3.store());
     let wd6_t8 = X6_01 * wd6_t3;
-    store(&a[437], wd6_t8.store());
+    store(&a[581], wd6_t8.store());
     let wd6_t9 = X6_00 * wd6_t4;
-    store(&a[438], wd6_t9.store());
+    store(&a[582], wd6_t9.store());
     let wd6_4 = wd6_t9 - wd6_t8;
-    store(&a[439], wd6_4.store());
+    store(&a[583], wd6_4.store());
     let e6_0 = v6_0 - w6_0;
-    store(&a[440], e6_0.store());
+    store(&a[584], e6_0.store());
     let e6_1 = w6_t3 - v6_t1;
-    store(&a[441], e6_1.store());
+    store(&a[585], e6_1.store());
     let e6_2 = v6_2 - w6_2;
-    store(&a[442], e6_2.store());
+    store(&a[586], e6_2.store());
     let e6_3 = v6_3 - w6_3;
-    store(&a[443], e6_3.store());
+    store(&a[587], e6_3.store());
     let e6_4 = v6_4 - w6_4;
-    store(&a[444], e6_4.store());
+    store(&a[588], e6_4.store());
 }
 /// Task 6 `cols_1`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_6(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
@@ -683,15 +684,15 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let s1 = L::load(cpu, load(&a[242]));
-    let qddr1 = L::load(cpu, load(&a[241]));
-    let p1_2 = L::load(cpu, load(&a[43]));
+    let s1 = L::load(cpu, load(&a[386]));
+    let qddr1 = L::load(cpu, load(&a[385]));
+    let p1_2 = L::load(cpu, load(&a[99]));
     let adot1_2 = -(p1_2 * (qddr1 * s1));
-    store(&a[169], adot1_2.store());
+    store(&a[290], adot1_2.store());
     if let Some(u) = update {
         u.update(
             a,
-            6,
+            192,
             0,
             [0.0, adot1_2.store(), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
         );
@@ -716,25 +717,25 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let v2_0 = L::load(cpu, load(&a[260]));
+    let v2_0 = L::load(cpu, load(&a[404]));
     let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
-    let v2_1 = L::load(cpu, load(&a[261]));
+    let v2_1 = L::load(cpu, load(&a[405]));
     let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
-    let qd2 = L::load(cpu, load(&a[7]));
+    let qd2 = L::load(cpu, load(&a[17]));
     let f2_1_t3 = L::c(cpu, 0.5) * qd2;
-    let v2_4 = L::load(cpu, load(&a[262]));
+    let v2_4 = L::load(cpu, load(&a[406]));
     let f2_1_t4 = L::c(cpu, 0.5) * v2_4;
-    let v2_5 = L::load(cpu, load(&a[263]));
+    let v2_5 = L::load(cpu, load(&a[407]));
     let f2_1_t5 = L::c(cpu, 0.5) * v2_5;
-    let qdr2_t1 = L::load(cpu, load(&a[256]));
+    let qdr2_t1 = L::load(cpu, load(&a[400]));
     let qd_d2 = L::load(cpu, load(&a[19]));
     let f2_1_t6 = qdr2_t1 - qd_d2;
     let f2_1_t7 = f2_1_t2 * f2_1_t6;
-    let w2_1 = L::load(cpu, load(&a[265]));
+    let w2_1 = L::load(cpu, load(&a[409]));
     let f2_1_t8 = w2_1 * f2_1_t3;
-    let qdr2 = L::load(cpu, load(&a[257]));
+    let qdr2 = L::load(cpu, load(&a[401]));
     let f2_1_t9 = qdr2 * f2_1_t1;
-    let w2_0 = L::load(cpu, load(&a[264]));
+    let w2_0 = L::load(cpu, load(&a[408]));
     let f2_1_t10 = w2_0 * f2_1_t3;
     let f2_1_t11 = w2_1 * f2_1_t1;
     let f2_1_t12 = w2_0 * f2_1_t2;
@@ -743,29 +744,29 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f2_1_t15 = f2_1_t4 * f2_1_t6;
     let f2_1_1 = f2_1_t9 + f2_1_t10;
     let f2_2_2 = f2_1_t11 + f2_1_t12;
-    let wd2_0 = L::load(cpu, load(&a[266]));
+    let wd2_0 = L::load(cpu, load(&a[410]));
     let f2_1_0 = wd2_0 + (f2_1_t7 + f2_1_t8);
-    let e2_1 = L::load(cpu, load(&a[274]));
+    let e2_1 = L::load(cpu, load(&a[418]));
     let adot2_1_t1 = e2_1 * f2_1_1;
-    let s2 = L::load(cpu, load(&a[259]));
+    let s2 = L::load(cpu, load(&a[403]));
     let adot2_1_t2 = s2 * f2_2_2;
-    let e2_0 = L::load(cpu, load(&a[273]));
-    let p2_1 = L::load(cpu, load(&a[52]));
+    let e2_0 = L::load(cpu, load(&a[417]));
+    let p2_1 = L::load(cpu, load(&a[114]));
     let adot2_1 = -(p2_1 * (e2_0.madd(f2_1_0, adot2_1_t1) - adot2_1_t2));
-    store(&a[178], adot2_1.store());
+    store(&a[305], adot2_1.store());
     let f2_2_0 = f2_1_t7 - f2_1_t8;
-    let wd2_1 = L::load(cpu, load(&a[269]));
+    let wd2_1 = L::load(cpu, load(&a[413]));
     let f2_2_1 = wd2_1 + (f2_1_t9 - f2_1_t10);
-    let p2_2 = L::load(cpu, load(&a[53]));
+    let p2_2 = L::load(cpu, load(&a[115]));
     let adot2_2 = -(p2_2 * (adot2_1_t2 + (e2_1.madd(f2_2_1, e2_0 * f2_2_0))));
-    store(&a[179], adot2_2.store());
+    store(&a[306], adot2_2.store());
     let f2_3_t1 = qdr2 * f2_1_t2;
     let f2_3_0 = f2_1_t8 + f2_3_t1;
-    let qddr2 = L::load(cpu, load(&a[258]));
+    let qddr2 = L::load(cpu, load(&a[402]));
     let f2_3_2 = qddr2 + (f2_1_t12 - f2_1_t11);
-    let p2_3 = L::load(cpu, load(&a[54]));
+    let p2_3 = L::load(cpu, load(&a[116]));
     let adot2_3 = -(p2_3 * (s2.madd(f2_3_2, e2_0.madd(f2_3_0, -adot2_1_t1))));
-    store(&a[180], adot2_3.store());
+    store(&a[307], adot2_3.store());
     let f2_4_t1 = L::c(cpu, 2.0) * f2_1_t13;
     let f2_4_t2 = L::c(cpu, 2.0) * (w2_0 * f2_1_t1);
     let f2_4_2 = f2_4_t2 - f2_4_t1;
@@ -773,72 +774,72 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f2_4_t4 = L::c(cpu, 2.0) * f2_1_t8;
     let f2_4_0 = wd2_1 + (f2_1_t1.madd(f2_1_t6, f2_1_t9 - f2_4_t3));
     let f2_4_1 = wd2_0 + (f2_3_t1 + (f2_1_t7 + f2_4_t4));
-    let p2_4 = L::load(cpu, load(&a[55]));
+    let p2_4 = L::load(cpu, load(&a[117]));
     let adot2_4 = -(p2_4 * (s2.madd(f2_4_2, e2_1.madd(f2_4_1, e2_0 * f2_4_0))));
-    store(&a[181], adot2_4.store());
+    store(&a[308], adot2_4.store());
     let f2_5_1 = L::c(cpu, 2.0).madd(f2_1_t14, -f2_4_t2);
     let f2_5_0 = L::c(cpu, 2.0).madd(f2_1_t12, qddr2);
     let f2_5_2 = wd2_0 + (f2_1_t7 - f2_3_t1);
-    let p2_5 = L::load(cpu, load(&a[56]));
+    let p2_5 = L::load(cpu, load(&a[118]));
     let adot2_5 = -(p2_5 * (s2.madd(f2_5_2, e2_1.madd(f2_5_1, e2_0 * f2_5_0))));
-    store(&a[182], adot2_5.store());
+    store(&a[309], adot2_5.store());
     let f2_6_t1 = f2_1_t3 * f2_1_t6;
     let f2_6_0 = f2_6_t1 + (f2_4_t1 - f2_1_t14);
     let f2_6_1 = (-L::c(cpu, 2.0)).madd(f2_1_t11, qddr2);
     let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t9, wd2_1);
-    let p2_6 = L::load(cpu, load(&a[57]));
+    let p2_6 = L::load(cpu, load(&a[119]));
     let adot2_6 = -(p2_6 * (s2.madd(f2_6_2, e2_1.madd(f2_6_1, e2_0 * f2_6_0))));
-    store(&a[183], adot2_6.store());
+    store(&a[310], adot2_6.store());
     let f2_8_1 = f2_1_t5.madd(f2_1_t6, qdr2 * f2_1_t5);
     let f2_7_t1 = L::c(cpu, 2.0) * (w2_0 * f2_1_t4);
     let f2_7_t2 = L::c(cpu, 2.0) * (w2_0 * f2_1_t5);
-    let f2_7_t3 = L::load(cpu, load(&a[279]));
+    let f2_7_t3 = L::load(cpu, load(&a[423]));
     let f2_7_1 = f2_7_t3 - f2_7_t1;
-    let wd2_4 = L::load(cpu, load(&a[271]));
+    let wd2_4 = L::load(cpu, load(&a[415]));
     let f2_7_2 = wd2_4 - f2_7_t2;
-    let wd2_t3 = L::load(cpu, load(&a[268]));
-    let wd2_t2 = L::load(cpu, load(&a[267]));
+    let wd2_t3 = L::load(cpu, load(&a[412]));
+    let wd2_t2 = L::load(cpu, load(&a[411]));
     let f2_7_5 = f2_4_t3 + (wd2_t2 - wd2_t3);
-    let e2_5 = L::load(cpu, load(&a[278]));
-    let e2_4 = L::load(cpu, load(&a[275]));
-    let p2_7 = L::load(cpu, load(&a[58]));
+    let e2_5 = L::load(cpu, load(&a[422]));
+    let e2_4 = L::load(cpu, load(&a[419]));
+    let p2_7 = L::load(cpu, load(&a[120]));
     let adot2_7 = -(p2_7
         * (e2_5
             .madd(
                 f2_7_5,
                 e2_4.madd(f2_5_0, s2.madd(f2_7_2, (-e2_0).madd(f2_8_1, e2_1 * f2_7_1))),
             )));
-    store(&a[184], adot2_7.store());
+    store(&a[311], adot2_7.store());
     let f2_8_4 = f2_6_t1 - (f2_1_t14 + f2_4_t2);
     let f2_8_t1 = L::c(cpu, 2.0) * (w2_1 * f2_1_t5);
-    let wd2_5 = L::load(cpu, load(&a[272]));
+    let wd2_5 = L::load(cpu, load(&a[416]));
     let f2_8_0 = wd2_5 + f2_7_t1;
-    let wd2_3 = L::load(cpu, load(&a[270]));
+    let wd2_3 = L::load(cpu, load(&a[414]));
     let f2_8_2 = L::c(cpu, -2.0).madd(f2_1_t15, -f2_8_t1) - wd2_3;
     let f2_8_5 = wd2_0 + f2_4_t4;
-    let p2_8 = L::load(cpu, load(&a[59]));
+    let p2_8 = L::load(cpu, load(&a[121]));
     let adot2_8 = -(p2_8
         * (e2_5
             .madd(
                 f2_8_5,
                 e2_4.madd(f2_8_4, s2.madd(f2_8_2, e2_1.madd(f2_8_1, e2_0 * f2_8_0))),
             )));
-    store(&a[185], adot2_8.store());
+    store(&a[312], adot2_8.store());
     let f2_9_5 = L::c(cpu, -2.0).madd(f2_1_t13, -f2_4_t2);
     let f2_9_0 = f2_7_t2 - wd2_4;
     let f2_9_1 = wd2_3 + ((-qdr2).madd(f2_1_t4, f2_1_t15 + f2_8_t1));
     let f2_9_4 = f2_3_t1 - f2_1_t7 - wd2_0;
-    let p2_9 = L::load(cpu, load(&a[60]));
+    let p2_9 = L::load(cpu, load(&a[122]));
     let adot2_9 = -(p2_9
         * (e2_5.madd(f2_9_5, e2_4.madd(f2_9_4, e2_1.madd(f2_9_1, e2_0 * f2_9_0)))));
-    store(&a[186], adot2_9.store());
-    let p2_10 = L::load(cpu, load(&a[61]));
+    store(&a[313], adot2_9.store());
+    let p2_10 = L::load(cpu, load(&a[123]));
     let adot2_10 = -(p2_10 * (e2_5.madd(f2_8_0, e2_4 * f2_7_2)));
-    store(&a[187], adot2_10.store());
+    store(&a[314], adot2_10.store());
     if let Some(u) = update {
         u.update(
             a,
-            6,
+            208,
             1,
             [
                 adot2_1.store(),
@@ -854,14 +855,14 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a2_7 = L::load(cpu, load(&a[118]));
-    let a2_6 = L::load(cpu, load(&a[117]));
-    let a2_5 = L::load(cpu, load(&a[116]));
-    let a2_4 = L::load(cpu, load(&a[115]));
-    let a2_3 = L::load(cpu, load(&a[114]));
-    let a2_1 = L::load(cpu, load(&a[112]));
-    let a2_2 = L::load(cpu, load(&a[113]));
-    let a2_8 = L::load(cpu, load(&a[119]));
+    let a2_7 = L::load(cpu, load(&a[214]));
+    let a2_6 = L::load(cpu, load(&a[213]));
+    let a2_5 = L::load(cpu, load(&a[212]));
+    let a2_4 = L::load(cpu, load(&a[211]));
+    let a2_3 = L::load(cpu, load(&a[210]));
+    let a2_1 = L::load(cpu, load(&a[208]));
+    let a2_2 = L::load(cpu, load(&a[209]));
+    let a2_8 = L::load(cpu, load(&a[215]));
     let n2887 = a2_8
         .madd(
             f2_8_2,
@@ -883,8 +884,8 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[448], n2887.store());
-    let a2_9 = L::load(cpu, load(&a[120]));
+    store(&a[592], n2887.store());
+    let a2_9 = L::load(cpu, load(&a[216]));
     let n2896 = a2_9
         .madd(
             f2_9_0,
@@ -910,7 +911,7 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[449], n2896.store());
+    store(&a[593], n2896.store());
     let n2897 = a2_9
         .madd(
             f2_9_1,
@@ -936,12 +937,12 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[450], n2897.store());
-    let a2_10 = L::load(cpu, load(&a[121]));
+    store(&a[594], n2897.store());
+    let a2_10 = L::load(cpu, load(&a[217]));
     let n2905 = a2_10.madd(f2_7_2, a2_9.madd(f2_9_4, a2_8.madd(f2_8_4, a2_7 * f2_5_0)));
-    store(&a[451], n2905.store());
+    store(&a[595], n2905.store());
     let n2906 = a2_10.madd(f2_8_0, a2_9.madd(f2_9_5, a2_8.madd(f2_8_5, a2_7 * f2_7_5)));
-    store(&a[452], n2906.store());
+    store(&a[596], n2906.store());
 }
 /// Task 8 `cols_3`: 256 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 3's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_8(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
@@ -962,25 +963,25 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let v3_0 = L::load(cpu, load(&a[290]));
+    let v3_0 = L::load(cpu, load(&a[434]));
     let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
-    let v3_1 = L::load(cpu, load(&a[291]));
+    let v3_1 = L::load(cpu, load(&a[435]));
     let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
-    let v3_2 = L::load(cpu, load(&a[292]));
+    let v3_2 = L::load(cpu, load(&a[436]));
     let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
-    let v3_3 = L::load(cpu, load(&a[293]));
+    let v3_3 = L::load(cpu, load(&a[437]));
     let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
-    let v3_4 = L::load(cpu, load(&a[294]));
+    let v3_4 = L::load(cpu, load(&a[438]));
     let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
-    let w3_t4 = L::load(cpu, load(&a[298]));
-    let w3_t5 = L::load(cpu, load(&a[299]));
+    let w3_t4 = L::load(cpu, load(&a[442]));
+    let w3_t5 = L::load(cpu, load(&a[443]));
     let f3_1_t7 = w3_t4 - w3_t5;
     let f3_1_t8 = f3_1_t2 * f3_1_t7;
-    let w3_t1 = L::load(cpu, load(&a[296]));
+    let w3_t1 = L::load(cpu, load(&a[440]));
     let f3_1_t9 = w3_t1 * f3_1_t3;
-    let w3_2 = L::load(cpu, load(&a[300]));
+    let w3_2 = L::load(cpu, load(&a[444]));
     let f3_1_t10 = w3_2 * f3_1_t1;
-    let w3_0 = L::load(cpu, load(&a[297]));
+    let w3_0 = L::load(cpu, load(&a[441]));
     let f3_1_t11 = w3_0 * f3_1_t3;
     let f3_1_t12 = w3_t1 * f3_1_t1;
     let f3_1_t13 = w3_0 * f3_1_t2;
@@ -989,29 +990,29 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f3_1_t16 = w3_t1 * f3_1_t4;
     let f3_1_1 = f3_1_t10 + f3_1_t11;
     let f3_1_2 = f3_1_t12 - f3_1_t13;
-    let wd3_0 = L::load(cpu, load(&a[305]));
+    let wd3_0 = L::load(cpu, load(&a[449]));
     let f3_1_0 = wd3_0 + (f3_1_t8 - f3_1_t9);
-    let e3_1 = L::load(cpu, load(&a[313]));
+    let e3_1 = L::load(cpu, load(&a[457]));
     let adot3_1_t1 = e3_1 * f3_1_1;
-    let e3_2 = L::load(cpu, load(&a[314]));
-    let e3_0 = L::load(cpu, load(&a[312]));
-    let p3_1 = L::load(cpu, load(&a[62]));
+    let e3_2 = L::load(cpu, load(&a[458]));
+    let e3_0 = L::load(cpu, load(&a[456]));
+    let p3_1 = L::load(cpu, load(&a[130]));
     let adot3_1 = -(p3_1 * (e3_2.madd(f3_1_2, e3_0.madd(f3_1_0, adot3_1_t1))));
-    store(&a[188], adot3_1.store());
+    store(&a[321], adot3_1.store());
     let f3_2_0 = f3_1_t8 + f3_1_t9;
     let f3_2_2 = f3_1_t13 - f3_1_t12;
-    let wd3_t1 = L::load(cpu, load(&a[304]));
+    let wd3_t1 = L::load(cpu, load(&a[448]));
     let f3_2_1 = f3_1_t10 - f3_1_t11 - wd3_t1;
-    let p3_2 = L::load(cpu, load(&a[63]));
+    let p3_2 = L::load(cpu, load(&a[131]));
     let adot3_2 = -(p3_2 * (e3_2.madd(f3_2_2, e3_1.madd(f3_2_1, e3_0 * f3_2_0))));
-    store(&a[189], adot3_2.store());
+    store(&a[322], adot3_2.store());
     let f3_3_t1 = w3_2 * f3_1_t2;
     let f3_3_0 = f3_3_t1 - f3_1_t9;
-    let wd3_2 = L::load(cpu, load(&a[308]));
+    let wd3_2 = L::load(cpu, load(&a[452]));
     let f3_3_2 = wd3_2 + (f3_1_t12 + f3_1_t13);
-    let p3_3 = L::load(cpu, load(&a[64]));
+    let p3_3 = L::load(cpu, load(&a[132]));
     let adot3_3 = -(p3_3 * (e3_2.madd(f3_3_2, e3_0.madd(f3_3_0, -adot3_1_t1))));
-    store(&a[190], adot3_3.store());
+    store(&a[323], adot3_3.store());
     let f3_4_t1 = w3_t1 * f3_1_t2;
     let f3_4_t2 = w3_0 * f3_1_t1;
     let f3_4_t3 = f3_1_t1 * f3_1_t7;
@@ -1022,38 +1023,38 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f3_4_t7 = L::c(cpu, 2.0) * f3_1_t9;
     let f3_4_0 = f3_4_t3 + (f3_1_t10 - f3_4_t6) - wd3_t1;
     let f3_4_1 = wd3_0 + (f3_3_t1 + (f3_1_t8 - f3_4_t7));
-    let p3_4 = L::load(cpu, load(&a[65]));
+    let p3_4 = L::load(cpu, load(&a[133]));
     let adot3_4 = -(p3_4 * (e3_2.madd(f3_4_2, e3_1.madd(f3_4_1, e3_0 * f3_4_0))));
-    store(&a[191], adot3_4.store());
+    store(&a[324], adot3_4.store());
     let f3_5_t1 = w3_2 * f3_1_t3;
     let f3_5_1 = L::c(cpu, 2.0).madd(f3_5_t1, -f3_4_t5);
     let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t13, wd3_2);
     let f3_5_2 = wd3_0 + (f3_1_t8 - f3_3_t1);
-    let p3_5 = L::load(cpu, load(&a[66]));
+    let p3_5 = L::load(cpu, load(&a[134]));
     let adot3_5 = -(p3_5 * (e3_2.madd(f3_5_2, e3_1.madd(f3_5_1, e3_0 * f3_5_0))));
-    store(&a[192], adot3_5.store());
+    store(&a[325], adot3_5.store());
     let f3_6_t1 = f3_1_t3 * f3_1_t7;
     let f3_6_0 = f3_6_t1 + (L::c(cpu, -2.0).madd(f3_4_t1, -f3_5_t1));
     let f3_6_t2 = L::c(cpu, 2.0) * f3_1_t12;
     let f3_6_1 = wd3_2 + f3_6_t2;
     let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t10, -wd3_t1);
-    let p3_6 = L::load(cpu, load(&a[67]));
+    let p3_6 = L::load(cpu, load(&a[135]));
     let adot3_6 = -(p3_6 * (e3_2.madd(f3_6_2, e3_1.madd(f3_6_1, e3_0 * f3_6_0))));
-    store(&a[193], adot3_6.store());
-    let f3_1_t6 = L::load(cpu, load(&a[318]));
+    store(&a[326], adot3_6.store());
+    let f3_1_t6 = L::load(cpu, load(&a[462]));
     let f3_8_1 = f3_1_t6.madd(f3_1_t7, w3_2 * f3_1_t6);
     let f3_7_3 = f3_6_t1 + (f3_4_t4 - f3_5_t1);
     let f3_7_t1 = L::c(cpu, 2.0) * (w3_0 * f3_1_t5);
     let f3_7_t2 = L::c(cpu, 2.0) * (w3_0 * f3_1_t6);
-    let wd3_5 = L::load(cpu, load(&a[311]));
+    let wd3_5 = L::load(cpu, load(&a[455]));
     let f3_7_1 = L::c(cpu, -2.0).madd(f3_1_t16, -f3_7_t1) - wd3_5;
-    let wd3_4 = L::load(cpu, load(&a[310]));
+    let wd3_4 = L::load(cpu, load(&a[454]));
     let f3_7_2 = wd3_4 + (L::c(cpu, 2.0).madd(f3_1_t15, -f3_7_t2));
     let f3_7_5 = wd3_t1 + f3_4_t6;
-    let e3_5 = L::load(cpu, load(&a[317]));
-    let e3_4 = L::load(cpu, load(&a[316]));
-    let e3_3 = L::load(cpu, load(&a[315]));
-    let p3_7 = L::load(cpu, load(&a[68]));
+    let e3_5 = L::load(cpu, load(&a[461]));
+    let e3_4 = L::load(cpu, load(&a[460]));
+    let e3_3 = L::load(cpu, load(&a[459]));
+    let p3_7 = L::load(cpu, load(&a[136]));
     let adot3_7 = -(p3_7
         * (e3_5
             .madd(
@@ -1068,18 +1069,18 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[194], adot3_7.store());
+    store(&a[327], adot3_7.store());
     let f3_8_4 = f3_6_t1 + (L::c(cpu, -2.0).madd(f3_4_t2, -f3_5_t1));
     let f3_8_t1 = L::c(cpu, 2.0) * f3_1_t14;
     let f3_8_t2 = L::c(cpu, 2.0) * (w3_t1 * f3_1_t6);
     let f3_8_0 = wd3_5 + (L::c(cpu, 2.0).madd(f3_1_t16, f3_7_t1));
-    let wd3_3 = L::load(cpu, load(&a[309]));
+    let wd3_3 = L::load(cpu, load(&a[453]));
     let f3_8_2 = f3_8_t2 - f3_8_t1 - wd3_3;
-    let wd3_t8 = L::load(cpu, load(&a[307]));
-    let wd3_t7 = L::load(cpu, load(&a[306]));
+    let wd3_t8 = L::load(cpu, load(&a[451]));
+    let wd3_t7 = L::load(cpu, load(&a[450]));
     let f3_8_3 = wd3_t7 - wd3_t8 - f3_6_t2;
     let f3_8_5 = wd3_0 - f3_4_t7;
-    let p3_8 = L::load(cpu, load(&a[69]));
+    let p3_8 = L::load(cpu, load(&a[137]));
     let adot3_8 = -(p3_8
         * (e3_5
             .madd(
@@ -1094,28 +1095,28 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[195], adot3_8.store());
+    store(&a[328], adot3_8.store());
     let f3_9_5 = f3_4_t4 - f3_4_t5;
     let f3_9_0 = f3_1_t4.madd(f3_1_t7, f3_7_t2 - f3_1_t15) - wd3_4;
     let f3_9_1 = wd3_3 + ((-w3_2).madd(f3_1_t5, f3_1_t14 - f3_8_t2));
     let f3_9_3 = f3_1_t10 - f3_4_t3 - wd3_t1;
     let f3_9_4 = f3_3_t1 - f3_1_t8 - wd3_0;
-    let p3_9 = L::load(cpu, load(&a[70]));
+    let p3_9 = L::load(cpu, load(&a[138]));
     let adot3_9 = -(p3_9
         * (e3_5
             .madd(
                 f3_9_5,
                 e3_4.madd(f3_9_4, e3_3.madd(f3_9_3, e3_1.madd(f3_9_1, e3_0 * f3_9_0))),
             )));
-    store(&a[196], adot3_9.store());
+    store(&a[329], adot3_9.store());
     let f3_10_3 = wd3_3 + (f3_8_t1 - f3_8_t2);
-    let p3_10 = L::load(cpu, load(&a[71]));
+    let p3_10 = L::load(cpu, load(&a[139]));
     let adot3_10 = -(p3_10 * (e3_5.madd(f3_8_0, e3_4.madd(f3_7_2, e3_3 * f3_10_3))));
-    store(&a[197], adot3_10.store());
+    store(&a[330], adot3_10.store());
     if let Some(u) = update {
         u.update(
             a,
-            6,
+            224,
             2,
             [
                 adot3_1.store(),
@@ -1131,14 +1132,14 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a3_7 = L::load(cpu, load(&a[128]));
-    let a3_6 = L::load(cpu, load(&a[127]));
-    let a3_5 = L::load(cpu, load(&a[126]));
-    let a3_4 = L::load(cpu, load(&a[125]));
-    let a3_3 = L::load(cpu, load(&a[124]));
-    let a3_2 = L::load(cpu, load(&a[123]));
-    let a3_1 = L::load(cpu, load(&a[122]));
-    let a3_8 = L::load(cpu, load(&a[129]));
+    let a3_7 = L::load(cpu, load(&a[230]));
+    let a3_6 = L::load(cpu, load(&a[229]));
+    let a3_5 = L::load(cpu, load(&a[228]));
+    let a3_4 = L::load(cpu, load(&a[227]));
+    let a3_3 = L::load(cpu, load(&a[226]));
+    let a3_2 = L::load(cpu, load(&a[225]));
+    let a3_1 = L::load(cpu, load(&a[224]));
+    let a3_8 = L::load(cpu, load(&a[231]));
     let n2770 = a3_8
         .madd(
             f3_8_2,
@@ -1160,8 +1161,8 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[464], n2770.store());
-    let a3_9 = L::load(cpu, load(&a[130]));
+    store(&a[608], n2770.store());
+    let a3_9 = L::load(cpu, load(&a[232]));
     let n2779 = a3_9
         .madd(
             f3_9_0,
@@ -1187,7 +1188,7 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[465], n2779.store());
+    store(&a[609], n2779.store());
     let n2780 = a3_9
         .madd(
             f3_9_1,
@@ -1213,14 +1214,14 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[466], n2780.store());
-    let a3_10 = L::load(cpu, load(&a[131]));
+    store(&a[610], n2780.store());
+    let a3_10 = L::load(cpu, load(&a[233]));
     let n2787 = a3_10.madd(f3_10_3, a3_9.madd(f3_9_3, a3_8.madd(f3_8_3, a3_7 * f3_7_3)));
-    store(&a[467], n2787.store());
+    store(&a[611], n2787.store());
     let n2788 = a3_10.madd(f3_7_2, a3_9.madd(f3_9_4, a3_8.madd(f3_8_4, a3_7 * f3_5_0)));
-    store(&a[468], n2788.store());
+    store(&a[612], n2788.store());
     let n2789 = a3_10.madd(f3_8_0, a3_9.madd(f3_9_5, a3_8.madd(f3_8_5, a3_7 * f3_7_5)));
-    store(&a[469], n2789.store());
+    store(&a[613], n2789.store());
 }
 /// Task 9 `cols_4`: 270 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 4's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_9(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
@@ -1241,58 +1242,58 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let v4_0 = L::load(cpu, load(&a[340]));
+    let v4_0 = L::load(cpu, load(&a[484]));
     let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
-    let v4_1 = L::load(cpu, load(&a[337]));
+    let v4_1 = L::load(cpu, load(&a[481]));
     let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
-    let v4_2 = L::load(cpu, load(&a[341]));
+    let v4_2 = L::load(cpu, load(&a[485]));
     let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
-    let v4_3 = L::load(cpu, load(&a[342]));
+    let v4_3 = L::load(cpu, load(&a[486]));
     let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
-    let v4_5 = L::load(cpu, load(&a[345]));
+    let v4_5 = L::load(cpu, load(&a[489]));
     let f4_1_t5 = L::c(cpu, 0.5) * v4_5;
-    let w4_t2 = L::load(cpu, load(&a[348]));
-    let w4_t1 = L::load(cpu, load(&a[347]));
+    let w4_t2 = L::load(cpu, load(&a[492]));
+    let w4_t1 = L::load(cpu, load(&a[491]));
     let f4_1_t6 = w4_t2 - w4_t1;
-    let w4_2 = L::load(cpu, load(&a[350]));
+    let w4_2 = L::load(cpu, load(&a[494]));
     let f4_1_t7 = w4_2 * f4_1_t2;
-    let w4_1 = L::load(cpu, load(&a[346]));
+    let w4_1 = L::load(cpu, load(&a[490]));
     let f4_1_t8 = w4_1 * f4_1_t3;
     let f4_1_t9 = w4_2 * f4_1_t1;
     let f4_1_t10 = f4_1_t3 * f4_1_t6;
     let f4_1_t11 = w4_1 * f4_1_t1;
-    let w4_0 = L::load(cpu, load(&a[349]));
+    let w4_0 = L::load(cpu, load(&a[493]));
     let f4_1_t12 = w4_0 * f4_1_t2;
-    let w5_4 = L::load(cpu, load(&a[365]));
+    let w5_4 = L::load(cpu, load(&a[509]));
     let f4_1_t13 = f4_1_t2 * w5_4;
     let f4_1_t14 = f4_1_t5 * f4_1_t6;
-    let f3_1_t6 = L::load(cpu, load(&a[318]));
+    let f3_1_t6 = L::load(cpu, load(&a[462]));
     let f4_1_t15 = f3_1_t6 * w4_0;
     let f4_1_t16 = w4_0 * f4_1_t3;
     let f4_1_1 = f4_1_t9 + f4_1_t16;
     let f4_2_2 = f4_1_t11 + f4_1_t12;
-    let wd4_0 = L::load(cpu, load(&a[356]));
+    let wd4_0 = L::load(cpu, load(&a[500]));
     let f4_1_0 = wd4_0 + (f4_1_t8 - f4_1_t7);
-    let e4_2 = L::load(cpu, load(&a[362]));
+    let e4_2 = L::load(cpu, load(&a[506]));
     let adot4_1_t1 = e4_2 * f4_2_2;
-    let e4_1 = L::load(cpu, load(&a[361]));
-    let e4_0 = L::load(cpu, load(&a[360]));
-    let p4_1 = L::load(cpu, load(&a[72]));
+    let e4_1 = L::load(cpu, load(&a[505]));
+    let e4_0 = L::load(cpu, load(&a[504]));
+    let p4_1 = L::load(cpu, load(&a[146]));
     let adot4_1 = -(p4_1 * (e4_1.madd(f4_1_1, e4_0 * f4_1_0) - adot4_1_t1));
-    store(&a[198], adot4_1.store());
+    store(&a[337], adot4_1.store());
     let f4_3_0 = f4_1_t7 + f4_1_t8;
-    let wd4_1 = L::load(cpu, load(&a[353]));
+    let wd4_1 = L::load(cpu, load(&a[497]));
     let f4_2_1 = wd4_1 + (f4_1_t9 + f4_1_t10);
     let adot4_2_t1 = e4_0 * f4_3_0;
-    let p4_2 = L::load(cpu, load(&a[73]));
+    let p4_2 = L::load(cpu, load(&a[147]));
     let adot4_2 = -(p4_2 * (adot4_1_t1 + (e4_1.madd(f4_2_1, -adot4_2_t1))));
-    store(&a[199], adot4_2.store());
+    store(&a[338], adot4_2.store());
     let f4_3_1 = f4_1_t10 - f4_1_t9;
-    let wd4_2 = L::load(cpu, load(&a[357]));
+    let wd4_2 = L::load(cpu, load(&a[501]));
     let f4_3_2 = wd4_2 + (f4_1_t12 - f4_1_t11);
-    let p4_3 = L::load(cpu, load(&a[74]));
+    let p4_3 = L::load(cpu, load(&a[148]));
     let adot4_3 = -(p4_3 * (e4_2.madd(f4_3_2, e4_1.madd(f4_3_1, adot4_2_t1))));
-    store(&a[200], adot4_3.store());
+    store(&a[339], adot4_3.store());
     let f4_4_t1 = w4_1 * f4_1_t2;
     let f4_4_t2 = w4_0 * f4_1_t1;
     let f4_4_t3 = L::c(cpu, 2.0) * f4_4_t1;
@@ -1300,61 +1301,61 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f4_4_2 = L::c(cpu, 2.0).madd(f4_4_t2, -f4_4_t3);
     let f4_4_0 = wd4_1 + (f4_1_t10 - f4_1_t16);
     let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t8, wd4_0);
-    let p4_4 = L::load(cpu, load(&a[75]));
+    let p4_4 = L::load(cpu, load(&a[149]));
     let adot4_4 = -(p4_4 * (e4_2.madd(f4_4_2, e4_1.madd(f4_4_1, e4_0 * f4_4_0))));
-    store(&a[201], adot4_4.store());
+    store(&a[340], adot4_4.store());
     let f4_5_t1 = f4_1_t1 * f4_1_t6;
     let f4_5_t2 = L::c(cpu, 2.0) * (w4_2 * f4_1_t3);
     let f4_5_1 = f4_5_t1 + (f4_5_t2 - f4_4_t2);
     let f4_5_t3 = L::c(cpu, 2.0) * f4_1_t7;
     let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_2);
     let f4_5_2 = wd4_0 - f4_5_t3;
-    let p4_5 = L::load(cpu, load(&a[76]));
+    let p4_5 = L::load(cpu, load(&a[150]));
     let adot4_5 = -(p4_5 * (e4_2.madd(f4_5_2, e4_1.madd(f4_5_1, e4_0 * f4_5_0))));
-    store(&a[202], adot4_5.store());
+    store(&a[341], adot4_5.store());
     let f4_6_t1 = f4_1_t2 * f4_1_t6;
     let f4_6_0 = f4_4_t3 - f4_5_t2;
     let f4_6_t2 = L::c(cpu, 2.0) * f4_1_t11;
     let f4_6_t3 = L::c(cpu, 2.0) * f4_1_t9;
     let f4_6_1 = wd4_2 + (f4_6_t1 + (f4_1_t12 - f4_6_t2));
     let f4_6_2 = wd4_1 + (f4_1_t16 + (f4_1_t10 + f4_6_t3));
-    let p4_6 = L::load(cpu, load(&a[77]));
+    let p4_6 = L::load(cpu, load(&a[151]));
     let adot4_6 = -(p4_6 * (e4_2.madd(f4_6_2, e4_1.madd(f4_6_1, e4_0 * f4_6_0))));
-    store(&a[203], adot4_6.store());
+    store(&a[342], adot4_6.store());
     let f4_7_t1 = f4_1_t1 * w5_4;
     let f4_7_3 = f4_4_t4 - f4_5_t2;
     let f4_7_t2 = L::c(cpu, 2.0) * (w4_1 * f4_1_t4);
     let f4_7_t3 = L::c(cpu, 2.0) * (w4_2 * f4_1_t4);
-    let w4_5 = L::load(cpu, load(&a[352]));
+    let w4_5 = L::load(cpu, load(&a[496]));
     let f4_7_t4 = w4_5.madd(f4_1_t1, f4_7_t3);
-    let wd5_4 = L::load(cpu, load(&a[366]));
+    let wd5_4 = L::load(cpu, load(&a[510]));
     let f4_7_1 = f3_1_t6.madd(f4_1_t6, f4_7_t2 - f4_1_t15) + wd5_4;
-    let wd3_5 = L::load(cpu, load(&a[311]));
+    let wd3_5 = L::load(cpu, load(&a[455]));
     let f4_7_2 = wd3_5 + ((-w4_0).madd(f4_1_t5, f4_7_t1 + (f4_1_t14 + f4_7_t4)));
     let f4_7_4 = wd4_2 + (f4_1_t12 - f4_6_t1);
     let f4_7_5 = f4_1_t16 - f4_1_t10 - wd4_1;
-    let e4_5 = L::load(cpu, load(&a[364]));
-    let e3_5 = L::load(cpu, load(&a[317]));
-    let e4_3 = L::load(cpu, load(&a[363]));
-    let p4_7 = L::load(cpu, load(&a[78]));
+    let e4_5 = L::load(cpu, load(&a[508]));
+    let e3_5 = L::load(cpu, load(&a[461]));
+    let e4_3 = L::load(cpu, load(&a[507]));
+    let p4_7 = L::load(cpu, load(&a[152]));
     let adot4_7 = -(p4_7
         * (e4_5
             .madd(
                 f4_7_5,
                 e3_5.madd(f4_7_4, e4_3.madd(f4_7_3, e4_2.madd(f4_7_2, e4_1 * f4_7_1))),
             )));
-    store(&a[204], adot4_7.store());
+    store(&a[343], adot4_7.store());
     let f4_8_t1 = w4_5 * f4_1_t2;
     let f4_9_2 = f4_1_t4.madd(f4_1_t6, w4_0 * f4_1_t4);
     let f4_8_4 = f4_5_t1 - (f4_4_t2 + f4_5_t2);
     let f4_8_t2 = L::c(cpu, 2.0) * (f3_1_t6 * w4_2);
     let f4_8_t3 = L::c(cpu, 2.0) * (w4_1 * f4_1_t5);
-    let wd4_5 = L::load(cpu, load(&a[359]));
+    let wd4_5 = L::load(cpu, load(&a[503]));
     let f4_8_0 = wd4_5 + (L::c(cpu, 2.0).madd(f4_1_t15, -f4_7_t2));
-    let wd4_3 = L::load(cpu, load(&a[358]));
+    let wd4_3 = L::load(cpu, load(&a[502]));
     let f4_8_2 = f4_8_t2 - f4_1_t13 - f4_8_t3 - f4_8_t1 - wd4_3;
     let f4_8_3 = f4_6_t2 - wd4_2;
-    let p4_8 = L::load(cpu, load(&a[79]));
+    let p4_8 = L::load(cpu, load(&a[153]));
     let adot4_8 = -(p4_8
         * (e4_5
             .madd(
@@ -1369,16 +1370,16 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[205], adot4_8.store());
+    store(&a[344], adot4_8.store());
     let f4_9_5 = f4_5_t1 + (f4_4_t4 - f4_4_t2);
     let f4_9_t1 = L::c(cpu, 2.0) * f4_1_t14;
     let f4_9_t2 = wd3_5 + (f4_7_t1 + (f4_7_t4 + f4_9_t1));
     let f4_9_1 = wd4_3 + (f4_8_t1 + (f4_8_t3 + (f4_1_t13 - f4_8_t2)));
     let f4_9_3 = wd4_1 + f4_6_t3;
-    let wd4_t5 = L::load(cpu, load(&a[354]));
-    let wd4_t6 = L::load(cpu, load(&a[355]));
+    let wd4_t5 = L::load(cpu, load(&a[498]));
+    let wd4_t6 = L::load(cpu, load(&a[499]));
     let f4_9_4 = f4_5_t3 + (wd4_t6 - wd4_t5);
-    let p4_9 = L::load(cpu, load(&a[80]));
+    let p4_9 = L::load(cpu, load(&a[154]));
     let adot4_9 = -(p4_9
         * (e4_5
             .madd(
@@ -1393,17 +1394,17 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[206], adot4_9.store());
+    store(&a[345], adot4_9.store());
     let f4_10_0 = f3_1_t6.madd(w5_4, f3_1_t6 * w4_5);
     let f4_10_4 = wd3_5 + (f4_7_t3 + f4_9_t1);
-    let p4_10 = L::load(cpu, load(&a[81]));
+    let p4_10 = L::load(cpu, load(&a[155]));
     let adot4_10 = -(p4_10
         * (e4_5.madd(f4_8_0, e3_5.madd(f4_10_4, e4_3.madd(f4_9_1, e4_0 * f4_10_0)))));
-    store(&a[207], adot4_10.store());
+    store(&a[346], adot4_10.store());
     if let Some(u) = update {
         u.update(
             a,
-            6,
+            240,
             3,
             [
                 adot4_1.store(),
@@ -1419,15 +1420,15 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a4_8 = L::load(cpu, load(&a[139]));
-    let a4_7 = L::load(cpu, load(&a[138]));
-    let a4_6 = L::load(cpu, load(&a[137]));
-    let a4_5 = L::load(cpu, load(&a[136]));
-    let a4_4 = L::load(cpu, load(&a[135]));
-    let a4_3 = L::load(cpu, load(&a[134]));
-    let a4_2 = L::load(cpu, load(&a[133]));
-    let a4_1 = L::load(cpu, load(&a[132]));
-    let a4_9 = L::load(cpu, load(&a[140]));
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let a4_7 = L::load(cpu, load(&a[246]));
+    let a4_6 = L::load(cpu, load(&a[245]));
+    let a4_5 = L::load(cpu, load(&a[244]));
+    let a4_4 = L::load(cpu, load(&a[243]));
+    let a4_3 = L::load(cpu, load(&a[242]));
+    let a4_2 = L::load(cpu, load(&a[241]));
+    let a4_1 = L::load(cpu, load(&a[240]));
+    let a4_9 = L::load(cpu, load(&a[248]));
     let n2674 = a4_9
         .madd(
             f4_9_1,
@@ -1453,7 +1454,7 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[480], n2674.store());
+    store(&a[624], n2674.store());
     let n2675 = a4_9
         .madd(
             f4_9_2,
@@ -1479,8 +1480,8 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[481], n2675.store());
-    let a4_10 = L::load(cpu, load(&a[141]));
+    store(&a[625], n2675.store());
+    let a4_10 = L::load(cpu, load(&a[249]));
     let n2683 = a4_10
         .madd(
             f4_10_0,
@@ -1506,13 +1507,13 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[482], n2683.store());
+    store(&a[626], n2683.store());
     let n2684 = a4_10.madd(f4_9_1, a4_9.madd(f4_9_3, a4_8.madd(f4_8_3, a4_7 * f4_7_3)));
-    store(&a[483], n2684.store());
+    store(&a[627], n2684.store());
     let n2685 = a4_10.madd(f4_10_4, a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, a4_7 * f4_7_4)));
-    store(&a[484], n2685.store());
+    store(&a[628], n2685.store());
     let n2686 = a4_10.madd(f4_8_0, a4_9.madd(f4_9_5, a4_8.madd(f4_4_1, a4_7 * f4_7_5)));
-    store(&a[485], n2686.store());
+    store(&a[629], n2686.store());
 }
 /// Task 10 `cols_5`: 293 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 5's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_10(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
@@ -1533,61 +1534,61 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let v5_0 = L::load(cpu, load(&a[386]));
+    let v5_0 = L::load(cpu, load(&a[530]));
     let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
-    let v5_1 = L::load(cpu, load(&a[387]));
+    let v5_1 = L::load(cpu, load(&a[531]));
     let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
-    let v5_2 = L::load(cpu, load(&a[388]));
+    let v5_2 = L::load(cpu, load(&a[532]));
     let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
-    let v5_3 = L::load(cpu, load(&a[389]));
+    let v5_3 = L::load(cpu, load(&a[533]));
     let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
-    let v5_4 = L::load(cpu, load(&a[390]));
+    let v5_4 = L::load(cpu, load(&a[534]));
     let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
-    let w5_t2 = L::load(cpu, load(&a[393]));
-    let w5_t3 = L::load(cpu, load(&a[394]));
+    let w5_t2 = L::load(cpu, load(&a[537]));
+    let w5_t3 = L::load(cpu, load(&a[538]));
     let f5_1_t7 = w5_t2 - w5_t3;
     let f5_1_t9 = f5_1_t2 * f5_1_t7;
-    let w5_t1 = L::load(cpu, load(&a[391]));
+    let w5_t1 = L::load(cpu, load(&a[535]));
     let f5_1_t10 = w5_t1 * f5_1_t3;
-    let w5_2 = L::load(cpu, load(&a[395]));
+    let w5_2 = L::load(cpu, load(&a[539]));
     let f5_1_t11 = w5_2 * f5_1_t1;
-    let w5_0 = L::load(cpu, load(&a[392]));
+    let w5_0 = L::load(cpu, load(&a[536]));
     let f5_1_t12 = w5_0 * f5_1_t3;
     let f5_1_t13 = w5_t1 * f5_1_t1;
     let f5_1_t14 = w5_0 * f5_1_t2;
-    let f5_1_t8 = L::load(cpu, load(&a[412]));
+    let f5_1_t8 = L::load(cpu, load(&a[556]));
     let f5_1_t15 = f5_1_t2 * f5_1_t8;
-    let w5_4 = L::load(cpu, load(&a[365]));
+    let w5_4 = L::load(cpu, load(&a[509]));
     let f5_1_t16 = w5_4.madd(f5_1_t3, f5_1_t15);
     let f5_1_t17 = f5_1_t5 * f5_1_t7;
-    let w5_5 = L::load(cpu, load(&a[397]));
+    let w5_5 = L::load(cpu, load(&a[541]));
     let f5_1_t18 = w5_5 * f5_1_t1;
     let f5_1_t19 = w5_2 * f5_1_t4;
     let f5_1_1 = f5_1_t11 + f5_1_t12;
     let f5_1_2 = f5_1_t13 - f5_1_t14;
-    let wd5_0 = L::load(cpu, load(&a[399]));
+    let wd5_0 = L::load(cpu, load(&a[543]));
     let f5_1_0 = wd5_0 + (f5_1_t9 - f5_1_t10);
-    let e5_1 = L::load(cpu, load(&a[406]));
+    let e5_1 = L::load(cpu, load(&a[550]));
     let adot5_1_t1 = e5_1 * f5_1_1;
-    let e5_2 = L::load(cpu, load(&a[407]));
-    let e5_0 = L::load(cpu, load(&a[405]));
-    let p5_1 = L::load(cpu, load(&a[82]));
+    let e5_2 = L::load(cpu, load(&a[551]));
+    let e5_0 = L::load(cpu, load(&a[549]));
+    let p5_1 = L::load(cpu, load(&a[162]));
     let adot5_1 = -(p5_1 * (e5_2.madd(f5_1_2, e5_0.madd(f5_1_0, adot5_1_t1))));
-    store(&a[208], adot5_1.store());
+    store(&a[353], adot5_1.store());
     let f5_2_0 = f5_1_t9 + f5_1_t10;
     let f5_2_2 = f5_1_t14 - f5_1_t13;
-    let wd5_t1 = L::load(cpu, load(&a[398]));
+    let wd5_t1 = L::load(cpu, load(&a[542]));
     let f5_2_1 = f5_1_t11 - f5_1_t12 - wd5_t1;
-    let p5_2 = L::load(cpu, load(&a[83]));
+    let p5_2 = L::load(cpu, load(&a[163]));
     let adot5_2 = -(p5_2 * (e5_2.madd(f5_2_2, e5_1.madd(f5_2_1, e5_0 * f5_2_0))));
-    store(&a[209], adot5_2.store());
+    store(&a[354], adot5_2.store());
     let f5_3_t1 = w5_2 * f5_1_t2;
     let f5_3_0 = f5_3_t1 - f5_1_t10;
-    let wd5_2 = L::load(cpu, load(&a[402]));
+    let wd5_2 = L::load(cpu, load(&a[546]));
     let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
-    let p5_3 = L::load(cpu, load(&a[84]));
+    let p5_3 = L::load(cpu, load(&a[164]));
     let adot5_3 = -(p5_3 * (e5_2.madd(f5_3_2, e5_0.madd(f5_3_0, -adot5_1_t1))));
-    store(&a[210], adot5_3.store());
+    store(&a[355], adot5_3.store());
     let f5_4_t1 = w5_t1 * f5_1_t2;
     let f5_4_t2 = w5_0 * f5_1_t1;
     let f5_4_t3 = f5_1_t1 * f5_1_t7;
@@ -1598,29 +1599,29 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f5_4_t7 = L::c(cpu, 2.0) * f5_1_t10;
     let f5_4_0 = f5_4_t3 + (f5_1_t11 - f5_4_t6) - wd5_t1;
     let f5_4_1 = wd5_0 + (f5_3_t1 + (f5_1_t9 - f5_4_t7));
-    let p5_4 = L::load(cpu, load(&a[85]));
+    let p5_4 = L::load(cpu, load(&a[165]));
     let adot5_4 = -(p5_4 * (e5_2.madd(f5_4_2, e5_1.madd(f5_4_1, e5_0 * f5_4_0))));
-    store(&a[211], adot5_4.store());
+    store(&a[356], adot5_4.store());
     let f5_5_t1 = w5_2 * f5_1_t3;
     let f5_5_1 = L::c(cpu, 2.0).madd(f5_5_t1, -f5_4_t5);
     let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t14, wd5_2);
     let f5_5_2 = wd5_0 + (f5_1_t9 - f5_3_t1);
-    let p5_5 = L::load(cpu, load(&a[86]));
+    let p5_5 = L::load(cpu, load(&a[166]));
     let adot5_5 = -(p5_5 * (e5_2.madd(f5_5_2, e5_1.madd(f5_5_1, e5_0 * f5_5_0))));
-    store(&a[212], adot5_5.store());
+    store(&a[357], adot5_5.store());
     let f5_6_t1 = f5_1_t3 * f5_1_t7;
     let f5_6_0 = f5_6_t1 + (L::c(cpu, -2.0).madd(f5_4_t1, -f5_5_t1));
     let f5_6_t2 = L::c(cpu, 2.0) * f5_1_t13;
     let f5_6_1 = wd5_2 + f5_6_t2;
     let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t11, -wd5_t1);
-    let p5_6 = L::load(cpu, load(&a[87]));
+    let p5_6 = L::load(cpu, load(&a[167]));
     let adot5_6 = -(p5_6 * (e5_2.madd(f5_6_2, e5_1.madd(f5_6_1, e5_0 * f5_6_0))));
-    store(&a[213], adot5_6.store());
+    store(&a[358], adot5_6.store());
     let f5_7_t1 = f5_1_t1 * f5_1_t8;
-    let f5_1_t6 = L::load(cpu, load(&a[411]));
+    let f5_1_t6 = L::load(cpu, load(&a[555]));
     let f5_8_1 = f5_1_t6.madd(f5_1_t7, w5_2 * f5_1_t6);
     let f5_7_3 = f5_6_t1 + (f5_4_t4 - f5_5_t1);
-    let w4_5 = L::load(cpu, load(&a[352]));
+    let w4_5 = L::load(cpu, load(&a[496]));
     let f5_7_t2 = w5_4
         .madd(
             f5_1_t1,
@@ -1632,15 +1633,15 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
         );
     let f5_7_t3 = L::c(cpu, 2.0) * f5_1_t19;
     let f5_7_t4 = L::c(cpu, 2.0) * (w5_0 * f5_1_t6);
-    let f5_7_t5 = L::load(cpu, load(&a[413]));
+    let f5_7_t5 = L::load(cpu, load(&a[557]));
     let f5_7_1 = f5_7_t5 - f5_7_t2;
-    let wd5_4 = L::load(cpu, load(&a[366]));
+    let wd5_4 = L::load(cpu, load(&a[510]));
     let f5_7_2 = wd5_4 + (f5_7_t1 + (f5_1_t18 + f5_7_t3 - f5_7_t4));
     let f5_7_5 = wd5_t1 + f5_4_t6;
-    let e5_5 = L::load(cpu, load(&a[410]));
-    let e5_4 = L::load(cpu, load(&a[409]));
-    let e5_3 = L::load(cpu, load(&a[408]));
-    let p5_7 = L::load(cpu, load(&a[88]));
+    let e5_5 = L::load(cpu, load(&a[554]));
+    let e5_4 = L::load(cpu, load(&a[553]));
+    let e5_3 = L::load(cpu, load(&a[552]));
+    let p5_7 = L::load(cpu, load(&a[168]));
     let adot5_7 = -(p5_7
         * (e5_5
             .madd(
@@ -1655,21 +1656,21 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[214], adot5_7.store());
+    store(&a[359], adot5_7.store());
     let f5_8_t1 = w5_5 * f5_1_t2;
     let f5_8_t2 = w4_5 * f5_1_t3;
     let f5_8_4 = f5_6_t1 + (L::c(cpu, -2.0).madd(f5_4_t2, -f5_5_t1));
     let f5_8_t3 = L::c(cpu, 2.0) * f5_1_t17;
     let f5_8_t4 = L::c(cpu, 2.0) * (w5_t1 * f5_1_t6);
-    let wd5_5 = L::load(cpu, load(&a[404]));
+    let wd5_5 = L::load(cpu, load(&a[548]));
     let f5_8_0 = wd5_5 + f5_7_t2;
-    let wd5_3 = L::load(cpu, load(&a[403]));
+    let wd5_3 = L::load(cpu, load(&a[547]));
     let f5_8_2 = f5_8_t4 - (f5_1_t16 + f5_8_t3) - f5_8_t1 - f5_8_t2 - wd5_3;
-    let wd5_t7 = L::load(cpu, load(&a[401]));
-    let wd5_t6 = L::load(cpu, load(&a[400]));
+    let wd5_t7 = L::load(cpu, load(&a[545]));
+    let wd5_t6 = L::load(cpu, load(&a[544]));
     let f5_8_3 = wd5_t6 - wd5_t7 - f5_6_t2;
     let f5_8_5 = wd5_0 - f5_4_t7;
-    let p5_8 = L::load(cpu, load(&a[89]));
+    let p5_8 = L::load(cpu, load(&a[169]));
     let adot5_8 = -(p5_8
         * (e5_5
             .madd(
@@ -1684,28 +1685,28 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[215], adot5_8.store());
+    store(&a[360], adot5_8.store());
     let f5_9_5 = f5_4_t4 - f5_4_t5;
-    let wd4_5 = L::load(cpu, load(&a[359]));
+    let wd4_5 = L::load(cpu, load(&a[503]));
     let f5_9_0 = wd4_5
         + (f5_1_t4.madd(f5_1_t7, f5_7_t4 - (f5_1_t18 + f5_1_t19) - f5_7_t1));
     let f5_9_1 = wd5_3
         + ((-w5_2).madd(f5_1_t5, f5_8_t2 + (f5_8_t1 + (f5_1_t16 + f5_1_t17 - f5_8_t4))));
     let f5_9_3 = f5_1_t11 - f5_4_t3 - wd5_t1;
     let f5_9_4 = f5_3_t1 - f5_1_t9 - wd5_0;
-    let p5_9 = L::load(cpu, load(&a[90]));
+    let p5_9 = L::load(cpu, load(&a[170]));
     let adot5_9 = -(p5_9
         * (e5_5
             .madd(
                 f5_9_5,
                 e5_4.madd(f5_9_4, e5_3.madd(f5_9_3, e5_1.madd(f5_9_1, e5_0 * f5_9_0))),
             )));
-    store(&a[216], adot5_9.store());
+    store(&a[361], adot5_9.store());
     let f5_10_0 = f5_1_t5.madd(f5_1_t8, w5_5 * f5_1_t5);
     let f5_10_2 = w4_5.madd(f5_1_t4, w5_4 * f5_1_t4);
     let f5_10_3 = wd5_3 + (f5_8_t1 + (f5_1_t15 + f5_8_t3 - f5_8_t4));
     let f5_10_4 = wd5_4 + (f5_7_t3 - f5_7_t4);
-    let p5_10 = L::load(cpu, load(&a[91]));
+    let p5_10 = L::load(cpu, load(&a[171]));
     let adot5_10 = -(p5_10
         * (e5_5
             .madd(
@@ -1716,11 +1717,11 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         e5_3.madd(f5_10_3, e5_2.madd(f5_10_2, e5_0 * f5_10_0)),
                     ),
             )));
-    store(&a[217], adot5_10.store());
+    store(&a[362], adot5_10.store());
     if let Some(u) = update {
         u.update(
             a,
-            6,
+            256,
             4,
             [
                 adot5_1.store(),
@@ -1736,15 +1737,15 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a5_8 = L::load(cpu, load(&a[149]));
-    let a5_7 = L::load(cpu, load(&a[148]));
-    let a5_6 = L::load(cpu, load(&a[147]));
-    let a5_5 = L::load(cpu, load(&a[146]));
-    let a5_4 = L::load(cpu, load(&a[145]));
-    let a5_3 = L::load(cpu, load(&a[144]));
-    let a5_2 = L::load(cpu, load(&a[143]));
-    let a5_1 = L::load(cpu, load(&a[142]));
-    let a5_9 = L::load(cpu, load(&a[150]));
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let a5_7 = L::load(cpu, load(&a[262]));
+    let a5_6 = L::load(cpu, load(&a[261]));
+    let a5_5 = L::load(cpu, load(&a[260]));
+    let a5_4 = L::load(cpu, load(&a[259]));
+    let a5_3 = L::load(cpu, load(&a[258]));
+    let a5_2 = L::load(cpu, load(&a[257]));
+    let a5_1 = L::load(cpu, load(&a[256]));
+    let a5_9 = L::load(cpu, load(&a[264]));
     let n2572 = a5_9
         .madd(
             f5_9_1,
@@ -1770,8 +1771,8 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[496], n2572.store());
-    let a5_10 = L::load(cpu, load(&a[151]));
+    store(&a[640], n2572.store());
+    let a5_10 = L::load(cpu, load(&a[265]));
     let n2581 = a5_10
         .madd(
             f5_10_0,
@@ -1801,7 +1802,7 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[497], n2581.store());
+    store(&a[641], n2581.store());
     let n2582 = a5_10
         .madd(
             f5_10_2,
@@ -1827,13 +1828,13 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[498], n2582.store());
+    store(&a[642], n2582.store());
     let n2583 = a5_10.madd(f5_10_3, a5_9.madd(f5_9_3, a5_8.madd(f5_8_3, a5_7 * f5_7_3)));
-    store(&a[499], n2583.store());
+    store(&a[643], n2583.store());
     let n2584 = a5_10.madd(f5_10_4, a5_9.madd(f5_9_4, a5_8.madd(f5_8_4, a5_7 * f5_5_0)));
-    store(&a[500], n2584.store());
+    store(&a[644], n2584.store());
     let n2585 = a5_10.madd(f5_8_0, a5_9.madd(f5_9_5, a5_8.madd(f5_8_5, a5_7 * f5_7_5)));
-    store(&a[501], n2585.store());
+    store(&a[645], n2585.store());
 }
 /// Task 11 `cols_6`: 300 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 6's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_11(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
@@ -1854,130 +1855,130 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let wd6_t1 = L::load(cpu, load(&a[431]));
-    let X6_01 = L::load(cpu, load(&a[414]));
-    let wd6_t2 = L::load(cpu, load(&a[432]));
-    let X6_00 = L::load(cpu, load(&a[415]));
+    let wd6_t1 = L::load(cpu, load(&a[575]));
+    let X6_01 = L::load(cpu, load(&a[558]));
+    let wd6_t2 = L::load(cpu, load(&a[576]));
+    let X6_00 = L::load(cpu, load(&a[559]));
     let wd6_t7 = X6_00.madd(wd6_t2, X6_01 * wd6_t1);
-    let v6_0 = L::load(cpu, load(&a[418]));
+    let v6_0 = L::load(cpu, load(&a[562]));
     let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
-    let v6_1 = L::load(cpu, load(&a[419]));
+    let v6_1 = L::load(cpu, load(&a[563]));
     let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
-    let v6_2 = L::load(cpu, load(&a[417]));
+    let v6_2 = L::load(cpu, load(&a[561]));
     let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
-    let v6_3 = L::load(cpu, load(&a[420]));
+    let v6_3 = L::load(cpu, load(&a[564]));
     let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
-    let v6_4 = L::load(cpu, load(&a[421]));
+    let v6_4 = L::load(cpu, load(&a[565]));
     let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
-    let w6_t2 = L::load(cpu, load(&a[424]));
-    let w6_t1 = L::load(cpu, load(&a[423]));
+    let w6_t2 = L::load(cpu, load(&a[568]));
+    let w6_t1 = L::load(cpu, load(&a[567]));
     let f6_1_t6 = w6_t2 - w6_t1;
-    let w6_t4 = L::load(cpu, load(&a[427]));
-    let w6_t5 = L::load(cpu, load(&a[428]));
+    let w6_t4 = L::load(cpu, load(&a[571]));
+    let w6_t5 = L::load(cpu, load(&a[572]));
     let f6_1_t7 = w6_t4 - w6_t5;
-    let w6_2 = L::load(cpu, load(&a[422]));
+    let w6_2 = L::load(cpu, load(&a[566]));
     let f6_1_t8 = w6_2 * f6_1_t2;
-    let w6_t3 = L::load(cpu, load(&a[426]));
+    let w6_t3 = L::load(cpu, load(&a[570]));
     let f6_1_t9 = w6_t3 * f6_1_t3;
     let f6_1_t10 = w6_2 * f6_1_t1;
     let f6_1_t11 = f6_1_t3 * f6_1_t6;
     let f6_1_t12 = w6_t3 * f6_1_t1;
-    let w6_0 = L::load(cpu, load(&a[425]));
+    let w6_0 = L::load(cpu, load(&a[569]));
     let f6_1_t13 = w6_0 * f6_1_t2;
-    let f5_1_t8 = L::load(cpu, load(&a[412]));
+    let f5_1_t8 = L::load(cpu, load(&a[556]));
     let f6_1_t14 = f5_1_t8 * f6_1_t2;
-    let w6_4 = L::load(cpu, load(&a[429]));
+    let w6_4 = L::load(cpu, load(&a[573]));
     let f6_1_t15 = w6_4.madd(f6_1_t3, f6_1_t14);
-    let f5_1_t6 = L::load(cpu, load(&a[411]));
+    let f5_1_t6 = L::load(cpu, load(&a[555]));
     let f6_1_t16 = f5_1_t6 * f6_1_t6;
     let f6_1_t17 = w6_0 * f6_1_t5;
     let f6_1_t18 = w6_0 * f6_1_t3;
     let f6_1_1 = f6_1_t10 + f6_1_t18;
     let f6_1_2 = f6_1_t12 - f6_1_t13;
-    let wd6_0 = L::load(cpu, load(&a[435]));
+    let wd6_0 = L::load(cpu, load(&a[579]));
     let f6_1_0 = wd6_0 - (f6_1_t8 + f6_1_t9);
-    let e6_2 = L::load(cpu, load(&a[442]));
-    let e6_1 = L::load(cpu, load(&a[441]));
-    let e6_0 = L::load(cpu, load(&a[440]));
-    let p6_1 = L::load(cpu, load(&a[92]));
+    let e6_2 = L::load(cpu, load(&a[586]));
+    let e6_1 = L::load(cpu, load(&a[585]));
+    let e6_0 = L::load(cpu, load(&a[584]));
+    let p6_1 = L::load(cpu, load(&a[178]));
     let adot6_1 = -(p6_1 * (e6_2.madd(f6_1_2, e6_1.madd(f6_1_1, e6_0 * f6_1_0))));
-    store(&a[218], adot6_1.store());
+    store(&a[369], adot6_1.store());
     let f6_2_0 = f6_1_t9 - f6_1_t8;
     let f6_2_2 = f6_1_t13 - f6_1_t12;
     let f6_2_1 = f6_1_t10 + f6_1_t11 - wd6_t7;
-    let p6_2 = L::load(cpu, load(&a[93]));
+    let p6_2 = L::load(cpu, load(&a[179]));
     let adot6_2 = -(p6_2 * (e6_2.madd(f6_2_2, e6_1.madd(f6_2_1, e6_0 * f6_2_0))));
-    store(&a[219], adot6_2.store());
+    store(&a[370], adot6_2.store());
     let f6_3_0 = f6_1_t8 - f6_1_t9;
     let f6_3_1 = f6_1_t11 - f6_1_t10;
-    let wd6_2 = L::load(cpu, load(&a[430]));
+    let wd6_2 = L::load(cpu, load(&a[574]));
     let f6_3_2 = wd6_2 + (f6_1_t12 + f6_1_t13);
-    let p6_3 = L::load(cpu, load(&a[94]));
+    let p6_3 = L::load(cpu, load(&a[180]));
     let adot6_3 = -(p6_3 * (e6_2.madd(f6_3_2, e6_1.madd(f6_3_1, e6_0 * f6_3_0))));
-    store(&a[220], adot6_3.store());
+    store(&a[371], adot6_3.store());
     let f6_4_t1 = w6_t3 * f6_1_t2;
     let f6_4_t2 = w6_0 * f6_1_t1;
     let f6_4_t3 = L::c(cpu, 2.0) * f6_4_t1;
     let f6_4_2 = L::c(cpu, 2.0).madd(f6_4_t2, f6_4_t3);
     let f6_4_0 = f6_1_t11 - f6_1_t18 - wd6_t7;
     let f6_4_1 = (-L::c(cpu, 2.0)).madd(f6_1_t9, wd6_0);
-    let p6_4 = L::load(cpu, load(&a[95]));
+    let p6_4 = L::load(cpu, load(&a[181]));
     let adot6_4 = -(p6_4 * (e6_2.madd(f6_4_2, e6_1.madd(f6_4_1, e6_0 * f6_4_0))));
-    store(&a[221], adot6_4.store());
+    store(&a[372], adot6_4.store());
     let f6_5_t1 = f6_1_t1 * f6_1_t6;
     let f6_5_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t3);
     let f6_5_1 = f6_5_t1 + (f6_5_t2 - f6_4_t2);
     let f6_5_t3 = L::c(cpu, 2.0) * f6_1_t8;
     let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t13, wd6_2);
     let f6_5_2 = wd6_0 - f6_5_t3;
-    let p6_5 = L::load(cpu, load(&a[96]));
+    let p6_5 = L::load(cpu, load(&a[182]));
     let adot6_5 = -(p6_5 * (e6_2.madd(f6_5_2, e6_1.madd(f6_5_1, e6_0 * f6_5_0))));
-    store(&a[222], adot6_5.store());
+    store(&a[373], adot6_5.store());
     let f6_6_t1 = f6_1_t2 * f6_1_t6;
     let f6_6_0 = L::c(cpu, -2.0).madd(f6_4_t1, -f6_5_t2);
     let f6_6_t2 = L::c(cpu, 2.0) * f6_1_t12;
     let f6_6_t3 = L::c(cpu, 2.0) * f6_1_t10;
     let f6_6_1 = wd6_2 + (f6_6_t1 + (f6_1_t13 + f6_6_t2));
     let f6_6_2 = f6_1_t18 + (f6_1_t11 + f6_6_t3) - wd6_t7;
-    let p6_6 = L::load(cpu, load(&a[97]));
+    let p6_6 = L::load(cpu, load(&a[183]));
     let adot6_6 = -(p6_6 * (e6_2.madd(f6_6_2, e6_1.madd(f6_6_1, e6_0 * f6_6_0))));
-    store(&a[223], adot6_6.store());
+    store(&a[374], adot6_6.store());
     let f6_7_t1 = w6_4 * f6_1_t1;
     let f6_7_t2 = f5_1_t8 * f6_1_t1;
     let f6_7_3 = f6_4_t3 - f6_5_t2;
     let f6_7_t3 = L::c(cpu, 2.0).madd(w6_t3 * f6_1_t4, f6_1_t1 * f6_1_t7);
     let f6_7_t4 = L::c(cpu, 2.0) * (w6_2 * f6_1_t4);
-    let w5_5 = L::load(cpu, load(&a[397]));
+    let w5_5 = L::load(cpu, load(&a[541]));
     let f6_7_t5 = w5_5.madd(f6_1_t1, f6_7_t4);
-    let f5_7_t5 = L::load(cpu, load(&a[413]));
+    let f5_7_t5 = L::load(cpu, load(&a[557]));
     let f6_7_1 = f5_7_t5 + (f6_1_t5.madd(f6_1_t6, -(f6_7_t1 + (f6_1_t17 + f6_7_t3))));
-    let wd6_4 = L::load(cpu, load(&a[439]));
+    let wd6_4 = L::load(cpu, load(&a[583]));
     let f6_7_2 = wd6_4 + ((-f5_1_t6).madd(w6_0, f6_7_t2 + (f6_1_t16 + f6_7_t5)));
     let f6_7_4 = wd6_2 + (f6_1_t13 - f6_6_t1);
     let f6_7_5 = wd6_t7 + (f6_1_t18 - f6_1_t11);
-    let e5_5 = L::load(cpu, load(&a[410]));
-    let e6_4 = L::load(cpu, load(&a[444]));
-    let e6_3 = L::load(cpu, load(&a[443]));
-    let p6_7 = L::load(cpu, load(&a[98]));
+    let e5_5 = L::load(cpu, load(&a[554]));
+    let e6_4 = L::load(cpu, load(&a[588]));
+    let e6_3 = L::load(cpu, load(&a[587]));
+    let p6_7 = L::load(cpu, load(&a[184]));
     let adot6_7 = -(p6_7
         * (e5_5
             .madd(
                 f6_7_5,
                 e6_4.madd(f6_7_4, e6_3.madd(f6_7_3, e6_2.madd(f6_7_2, e6_1 * f6_7_1))),
             )));
-    store(&a[224], adot6_7.store());
+    store(&a[375], adot6_7.store());
     let f6_8_t1 = w5_5 * f6_1_t2;
     let f6_8_t2 = f6_1_t3 * f6_1_t7;
     let f6_9_2 = f6_1_t4.madd(f6_1_t6, w6_0 * f6_1_t4);
     let f6_8_4 = f6_5_t1 - (f6_4_t2 + f6_5_t2);
     let f6_8_t3 = L::c(cpu, 2.0) * (w6_2 * f6_1_t5);
     let f6_8_t4 = L::c(cpu, 2.0) * (f5_1_t6 * w6_t3);
-    let wd5_5 = L::load(cpu, load(&a[404]));
+    let wd5_5 = L::load(cpu, load(&a[548]));
     let f6_8_0 = wd5_5 + (f6_7_t1 + (L::c(cpu, 2.0).madd(f6_1_t17, f6_7_t3)));
-    let wd6_3 = L::load(cpu, load(&a[436]));
+    let wd6_3 = L::load(cpu, load(&a[580]));
     let f6_8_2 = f6_8_t3 - f6_1_t15 + f6_8_t4 - f6_8_t1 - f6_8_t2 - wd6_3;
     let f6_8_t5 = wd6_2 + f6_6_t2;
-    let p6_8 = L::load(cpu, load(&a[99]));
+    let p6_8 = L::load(cpu, load(&a[185]));
     let adot6_8 = -(p6_8
         * (e5_5
             .madd(
@@ -1992,18 +1993,18 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[225], adot6_8.store());
+    store(&a[376], adot6_8.store());
     let f6_9_5 = f6_5_t1 + (f6_4_t3 - f6_4_t2);
     let f6_9_t1 = L::c(cpu, 2.0) * f6_1_t16;
-    let wd6_t9 = L::load(cpu, load(&a[438]));
-    let wd6_t8 = L::load(cpu, load(&a[437]));
+    let wd6_t9 = L::load(cpu, load(&a[582]));
+    let wd6_t8 = L::load(cpu, load(&a[581]));
     let f6_9_0 = wd6_t8 - wd6_t9 - (f6_7_t2 + (f6_7_t5 + f6_9_t1));
     let f6_9_1 = wd6_3 + (f6_8_t2 + (f6_8_t1 + (f6_1_t15 - f6_8_t3 - f6_8_t4)));
     let f6_9_3 = f6_6_t3 - wd6_t7;
-    let wd6_t5 = L::load(cpu, load(&a[433]));
-    let wd6_t6 = L::load(cpu, load(&a[434]));
+    let wd6_t5 = L::load(cpu, load(&a[577]));
+    let wd6_t6 = L::load(cpu, load(&a[578]));
     let f6_9_4 = f6_5_t3 + (wd6_t6 - wd6_t5);
-    let p6_9 = L::load(cpu, load(&a[100]));
+    let p6_9 = L::load(cpu, load(&a[186]));
     let adot6_9 = -(p6_9
         * (e5_5
             .madd(
@@ -2018,12 +2019,12 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[226], adot6_9.store());
+    store(&a[377], adot6_9.store());
     let f6_10_0 = f5_1_t8.madd(f6_1_t5, w5_5 * f6_1_t5);
     let f6_10_2 = f6_1_t4.madd(f6_1_t7, w6_4 * f6_1_t4);
     let f6_10_3 = wd6_3 + (f6_8_t1 + (f6_1_t14 - f6_8_t3 - f6_8_t4));
     let f6_10_4 = wd6_4 + (f6_7_t4 + f6_9_t1);
-    let p6_10 = L::load(cpu, load(&a[101]));
+    let p6_10 = L::load(cpu, load(&a[187]));
     let adot6_10 = -(p6_10
         * (e5_5
             .madd(
@@ -2034,11 +2035,11 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         e6_3.madd(f6_10_3, e6_2.madd(f6_10_2, e6_0 * f6_10_0)),
                     ),
             )));
-    store(&a[227], adot6_10.store());
+    store(&a[378], adot6_10.store());
     if let Some(u) = update {
         u.update(
             a,
-            6,
+            272,
             5,
             [
                 adot6_1.store(),
@@ -2054,15 +2055,15 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a6_8 = L::load(cpu, load(&a[159]));
-    let a6_7 = L::load(cpu, load(&a[158]));
-    let a6_6 = L::load(cpu, load(&a[157]));
-    let a6_5 = L::load(cpu, load(&a[156]));
-    let a6_4 = L::load(cpu, load(&a[155]));
-    let a6_3 = L::load(cpu, load(&a[154]));
-    let a6_2 = L::load(cpu, load(&a[153]));
-    let a6_1 = L::load(cpu, load(&a[152]));
-    let a6_9 = L::load(cpu, load(&a[160]));
+    let a6_8 = L::load(cpu, load(&a[279]));
+    let a6_7 = L::load(cpu, load(&a[278]));
+    let a6_6 = L::load(cpu, load(&a[277]));
+    let a6_5 = L::load(cpu, load(&a[276]));
+    let a6_4 = L::load(cpu, load(&a[275]));
+    let a6_3 = L::load(cpu, load(&a[274]));
+    let a6_2 = L::load(cpu, load(&a[273]));
+    let a6_1 = L::load(cpu, load(&a[272]));
+    let a6_9 = L::load(cpu, load(&a[280]));
     let F6_1 = a6_9
         .madd(
             f6_9_1,
@@ -2088,8 +2089,8 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[512], F6_1.store());
-    let a6_10 = L::load(cpu, load(&a[161]));
+    store(&a[656], F6_1.store());
+    let a6_10 = L::load(cpu, load(&a[281]));
     let F6_0 = a6_10
         .madd(
             f6_10_0,
@@ -2115,7 +2116,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[513], F6_0.store());
+    store(&a[657], F6_0.store());
     let F6_2 = a6_10
         .madd(
             f6_10_2,
@@ -2145,14 +2146,14 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[514], F6_2.store());
+    store(&a[658], F6_2.store());
     let F6_3 = a6_10
         .madd(f6_10_3, a6_9.madd(f6_9_3, (-a6_8).madd(f6_8_t5, a6_7 * f6_7_3)));
-    store(&a[515], F6_3.store());
+    store(&a[659], F6_3.store());
     let F6_4 = a6_10.madd(f6_10_4, a6_9.madd(f6_9_4, a6_8.madd(f6_8_4, a6_7 * f6_7_4)));
-    store(&a[516], F6_4.store());
+    store(&a[660], F6_4.store());
     let F6_5 = a6_10.madd(f6_8_0, a6_9.madd(f6_9_5, a6_8.madd(f6_4_1, a6_7 * f6_7_5)));
-    store(&a[517], F6_5.store());
+    store(&a[661], F6_5.store());
 }
 /// Task 12 `down_5`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
@@ -2169,36 +2170,36 @@ fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F6_1 = L::load(cpu, load(&a[512]));
-    let X6_01 = L::load(cpu, load(&a[414]));
-    let F6_0 = L::load(cpu, load(&a[513]));
-    let X6_00 = L::load(cpu, load(&a[415]));
-    let n2581 = L::load(cpu, load(&a[497]));
+    let F6_1 = L::load(cpu, load(&a[656]));
+    let X6_01 = L::load(cpu, load(&a[558]));
+    let F6_0 = L::load(cpu, load(&a[657]));
+    let X6_00 = L::load(cpu, load(&a[559]));
+    let n2581 = L::load(cpu, load(&a[641]));
     let F5_0 = (-X6_01).madd(F6_1, X6_00 * F6_0) + n2581;
-    store(&a[528], F5_0.store());
-    let n2572 = L::load(cpu, load(&a[496]));
+    store(&a[672], F5_0.store());
+    let n2572 = L::load(cpu, load(&a[640]));
     let F5_1 = X6_00.madd(F6_1, X6_01 * F6_0) + n2572;
-    store(&a[529], F5_1.store());
-    let F6_2 = L::load(cpu, load(&a[514]));
-    let n2582 = L::load(cpu, load(&a[498]));
+    store(&a[673], F5_1.store());
+    let F6_2 = L::load(cpu, load(&a[658]));
+    let n2582 = L::load(cpu, load(&a[642]));
     let F5_2 = F6_2 + n2582;
-    store(&a[530], F5_2.store());
-    let F6_4 = L::load(cpu, load(&a[516]));
-    let F6_3 = L::load(cpu, load(&a[515]));
-    let n2583 = L::load(cpu, load(&a[499]));
+    store(&a[674], F5_2.store());
+    let F6_4 = L::load(cpu, load(&a[660]));
+    let F6_3 = L::load(cpu, load(&a[659]));
+    let n2583 = L::load(cpu, load(&a[643]));
     let F5_3 = (-X6_01).madd(F6_4, X6_00 * F6_3) + n2583;
-    store(&a[531], F5_3.store());
-    let n2584 = L::load(cpu, load(&a[500]));
+    store(&a[675], F5_3.store());
+    let n2584 = L::load(cpu, load(&a[644]));
     let F5_4 = X6_00.madd(F6_4, X6_01 * F6_3) + n2584;
-    store(&a[532], F5_4.store());
-    let F6_5 = L::load(cpu, load(&a[517]));
-    let n2585 = L::load(cpu, load(&a[501]));
+    store(&a[676], F5_4.store());
+    let F6_5 = L::load(cpu, load(&a[661]));
+    let n2585 = L::load(cpu, load(&a[645]));
     let F5_5 = F6_5 + n2585;
-    store(&a[533], F5_5.store());
-    let s5 = L::load(cpu, load(&a[384]));
-    let kd5 = L::load(cpu, load(&a[40]));
+    store(&a[677], F5_5.store());
+    let s5 = L::load(cpu, load(&a[528]));
+    let kd5 = L::load(cpu, load(&a[161]));
     let tau5 = -(kd5.madd(s5, F5_1));
-    store(&a[166], tau5.store());
+    store(&a[352], tau5.store());
 }
 /// Task 13 `down_6`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
@@ -2215,11 +2216,11 @@ fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F6_2 = L::load(cpu, load(&a[514]));
-    let s6 = L::load(cpu, load(&a[416]));
-    let kd6 = L::load(cpu, load(&a[41]));
+    let F6_2 = L::load(cpu, load(&a[658]));
+    let s6 = L::load(cpu, load(&a[560]));
+    let kd6 = L::load(cpu, load(&a[177]));
     let tau6 = (-kd6).madd(s6, F6_2);
-    store(&a[167], tau6.store());
+    store(&a[368], tau6.store());
 }
 /// Task 14 `down_4`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
@@ -2236,36 +2237,36 @@ fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F5_2 = L::load(cpu, load(&a[530]));
-    let X5_01 = L::load(cpu, load(&a[367]));
-    let F5_0 = L::load(cpu, load(&a[528]));
-    let X5_00 = L::load(cpu, load(&a[368]));
-    let n2683 = L::load(cpu, load(&a[482]));
+    let F5_2 = L::load(cpu, load(&a[674]));
+    let X5_01 = L::load(cpu, load(&a[511]));
+    let F5_0 = L::load(cpu, load(&a[672]));
+    let X5_00 = L::load(cpu, load(&a[512]));
+    let n2683 = L::load(cpu, load(&a[626]));
     let F4_0 = (-X5_01).madd(F5_2, X5_00 * F5_0) + n2683;
-    store(&a[544], F4_0.store());
-    let n2674 = L::load(cpu, load(&a[480]));
+    store(&a[688], F4_0.store());
+    let n2674 = L::load(cpu, load(&a[624]));
     let F4_1 = X5_00.madd(F5_2, X5_01 * F5_0) + n2674;
-    store(&a[545], F4_1.store());
-    let n2675 = L::load(cpu, load(&a[481]));
-    let F5_1 = L::load(cpu, load(&a[529]));
+    store(&a[689], F4_1.store());
+    let n2675 = L::load(cpu, load(&a[625]));
+    let F5_1 = L::load(cpu, load(&a[673]));
     let F4_2 = n2675 - F5_1;
-    store(&a[546], F4_2.store());
-    let F5_5 = L::load(cpu, load(&a[533]));
-    let F5_3 = L::load(cpu, load(&a[531]));
-    let n2684 = L::load(cpu, load(&a[483]));
+    store(&a[690], F4_2.store());
+    let F5_5 = L::load(cpu, load(&a[677]));
+    let F5_3 = L::load(cpu, load(&a[675]));
+    let n2684 = L::load(cpu, load(&a[627]));
     let F4_3 = (-X5_01).madd(F5_5, X5_00 * F5_3) + n2684;
-    store(&a[547], F4_3.store());
-    let n2685 = L::load(cpu, load(&a[484]));
+    store(&a[691], F4_3.store());
+    let n2685 = L::load(cpu, load(&a[628]));
     let F4_4 = X5_00.madd(F5_5, X5_01 * F5_3) + n2685;
-    store(&a[548], F4_4.store());
-    let n2686 = L::load(cpu, load(&a[485]));
-    let F5_4 = L::load(cpu, load(&a[532]));
+    store(&a[692], F4_4.store());
+    let n2686 = L::load(cpu, load(&a[629]));
+    let F5_4 = L::load(cpu, load(&a[676]));
     let F4_5 = n2686 - F5_4;
-    store(&a[549], F4_5.store());
-    let s4 = L::load(cpu, load(&a[336]));
-    let kd4 = L::load(cpu, load(&a[39]));
+    store(&a[693], F4_5.store());
+    let s4 = L::load(cpu, load(&a[480]));
+    let kd4 = L::load(cpu, load(&a[145]));
     let tau4 = (-kd4).madd(s4, F4_1);
-    store(&a[165], tau4.store());
+    store(&a[336], tau4.store());
 }
 /// Task 15 `down_3`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
@@ -2282,49 +2283,49 @@ fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X4_01 = L::load(cpu, load(&a[319]));
-    let F4_3 = L::load(cpu, load(&a[547]));
+    let X4_01 = L::load(cpu, load(&a[463]));
+    let F4_3 = L::load(cpu, load(&a[691]));
     let tau4_t1 = X4_01 * F4_3;
-    let X4_00 = L::load(cpu, load(&a[320]));
-    let F4_5 = L::load(cpu, load(&a[549]));
+    let X4_00 = L::load(cpu, load(&a[464]));
+    let F4_5 = L::load(cpu, load(&a[693]));
     let tau4_t2 = X4_00 * F4_5;
     let tau4_t3 = X4_00 * F4_3;
     let tau4_t4 = X4_01 * F4_5;
-    let F4_2 = L::load(cpu, load(&a[546]));
-    let F4_0 = L::load(cpu, load(&a[544]));
-    let n2779 = L::load(cpu, load(&a[465]));
+    let F4_2 = L::load(cpu, load(&a[690]));
+    let F4_0 = L::load(cpu, load(&a[688]));
+    let n2779 = L::load(cpu, load(&a[609]));
     let F3_0 = L::c(cpu, 0.4318)
         .madd(
             tau4_t2,
             (-L::c(cpu, 0.4318)).madd(tau4_t1, X4_01.madd(F4_2, X4_00 * F4_0)),
         ) + n2779;
-    store(&a[560], F3_0.store());
-    let n2780 = L::load(cpu, load(&a[466]));
+    store(&a[704], F3_0.store());
+    let n2780 = L::load(cpu, load(&a[610]));
     let F3_1 = L::c(cpu, 0.4318)
         .madd(
             tau4_t4,
             L::c(cpu, 0.4318).madd(tau4_t3, (-X4_00).madd(F4_2, X4_01 * F4_0)),
         ) + n2780;
-    let F4_1 = L::load(cpu, load(&a[545]));
-    let n2770 = L::load(cpu, load(&a[464]));
+    let F4_1 = L::load(cpu, load(&a[689]));
+    let n2770 = L::load(cpu, load(&a[608]));
     let F3_2 = F4_1 + n2770;
-    store(&a[561], F3_2.store());
-    let n2787 = L::load(cpu, load(&a[467]));
+    store(&a[705], F3_2.store());
+    let n2787 = L::load(cpu, load(&a[611]));
     let F3_3 = tau4_t3 + tau4_t4 + n2787;
-    store(&a[562], F3_3.store());
-    let n2788 = L::load(cpu, load(&a[468]));
+    store(&a[706], F3_3.store());
+    let n2788 = L::load(cpu, load(&a[612]));
     let F3_4 = tau4_t1 - tau4_t2 + n2788;
-    store(&a[563], F3_4.store());
-    let F4_4 = L::load(cpu, load(&a[548]));
-    let n2789 = L::load(cpu, load(&a[469]));
+    store(&a[707], F3_4.store());
+    let F4_4 = L::load(cpu, load(&a[692]));
+    let n2789 = L::load(cpu, load(&a[613]));
     let F3_5 = F4_4 + n2789;
-    store(&a[564], F3_5.store());
+    store(&a[708], F3_5.store());
     let tau3_t3 = L::c(cpu, 0.0203).madd(F3_5, -F3_1);
-    store(&a[565], tau3_t3.store());
-    let s3 = L::load(cpu, load(&a[288]));
-    let kd3 = L::load(cpu, load(&a[38]));
+    store(&a[709], tau3_t3.store());
+    let s3 = L::load(cpu, load(&a[432]));
+    let kd3 = L::load(cpu, load(&a[129]));
     let tau3 = (-kd3).madd(s3, tau3_t3);
-    store(&a[164], tau3.store());
+    store(&a[320], tau3.store());
 }
 /// Task 16 `down_2`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
@@ -2341,16 +2342,16 @@ fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X3_01 = L::load(cpu, load(&a[280]));
-    let F3_3 = L::load(cpu, load(&a[562]));
+    let X3_01 = L::load(cpu, load(&a[424]));
+    let F3_3 = L::load(cpu, load(&a[706]));
     let tau3_t1 = X3_01 * F3_3;
-    let X3_00 = L::load(cpu, load(&a[281]));
-    let F3_5 = L::load(cpu, load(&a[564]));
+    let X3_00 = L::load(cpu, load(&a[425]));
+    let F3_5 = L::load(cpu, load(&a[708]));
     let tau3_t2 = X3_00 * F3_5;
-    let F3_4 = L::load(cpu, load(&a[563]));
-    let F3_2 = L::load(cpu, load(&a[561]));
-    let F3_0 = L::load(cpu, load(&a[560]));
-    let n2896 = L::load(cpu, load(&a[449]));
+    let F3_4 = L::load(cpu, load(&a[707]));
+    let F3_2 = L::load(cpu, load(&a[705]));
+    let F3_0 = L::load(cpu, load(&a[704]));
+    let n2896 = L::load(cpu, load(&a[593]));
     let F2_0 = (-L::c(cpu, 0.15005))
         .madd(
             tau3_t2,
@@ -2361,8 +2362,8 @@ fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(tau3_t1, (-X3_01).madd(F3_2, X3_00 * F3_0)),
                 ),
         ) + n2896;
-    store(&a[576], F2_0.store());
-    let n2897 = L::load(cpu, load(&a[450]));
+    store(&a[720], F2_0.store());
+    let n2897 = L::load(cpu, load(&a[594]));
     let F2_1 = (-L::c(cpu, 0.15005))
         .madd(
             X3_01 * F3_5,
@@ -2372,19 +2373,19 @@ fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     L::c(cpu, 0.15005).madd(X3_00 * F3_3, X3_00.madd(F3_2, X3_01 * F3_0)),
                 ),
         ) + n2897;
-    store(&a[577], F2_1.store());
-    let tau3_t3 = L::load(cpu, load(&a[565]));
-    let n2887 = L::load(cpu, load(&a[448]));
+    store(&a[721], F2_1.store());
+    let tau3_t3 = L::load(cpu, load(&a[709]));
+    let n2887 = L::load(cpu, load(&a[592]));
     let F2_2 = tau3_t3 + n2887;
-    let n2905 = L::load(cpu, load(&a[451]));
+    let n2905 = L::load(cpu, load(&a[595]));
     let F2_4 = tau3_t1 + tau3_t2 + n2905;
-    let n2906 = L::load(cpu, load(&a[452]));
+    let n2906 = L::load(cpu, load(&a[596]));
     let F2_5 = n2906 - F3_4;
-    store(&a[578], F2_5.store());
-    let s2 = L::load(cpu, load(&a[259]));
-    let kd2 = L::load(cpu, load(&a[37]));
+    store(&a[722], F2_5.store());
+    let s2 = L::load(cpu, load(&a[403]));
+    let kd2 = L::load(cpu, load(&a[113]));
     let tau2 = (-kd2).madd(s2, L::c(cpu, 0.4318).madd(F2_4, F2_2));
-    store(&a[163], tau2.store());
+    store(&a[304], tau2.store());
 }
 /// Task 17 `down_1`: 10 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
@@ -2401,22 +2402,22 @@ fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F2_5 = L::load(cpu, load(&a[578]));
-    let X2_00 = L::load(cpu, load(&a[244]));
-    let F2_1 = L::load(cpu, load(&a[577]));
-    let F2_0 = L::load(cpu, load(&a[576]));
-    let X2_01 = L::load(cpu, load(&a[243]));
-    let qddr1 = L::load(cpu, load(&a[241]));
-    let a1_2 = L::load(cpu, load(&a[103]));
+    let F2_5 = L::load(cpu, load(&a[722]));
+    let X2_00 = L::load(cpu, load(&a[388]));
+    let F2_1 = L::load(cpu, load(&a[721]));
+    let F2_0 = L::load(cpu, load(&a[720]));
+    let X2_01 = L::load(cpu, load(&a[387]));
+    let qddr1 = L::load(cpu, load(&a[385]));
+    let a1_2 = L::load(cpu, load(&a[193]));
     let F1_1 = a1_2
         .madd(
             qddr1,
             (-L::c(cpu, 0.4318)).madd(X2_00 * F2_5, X2_00.madd(F2_1, X2_01 * F2_0)),
         );
-    let s1 = L::load(cpu, load(&a[242]));
-    let kd1 = L::load(cpu, load(&a[36]));
+    let s1 = L::load(cpu, load(&a[386]));
+    let kd1 = L::load(cpu, load(&a[97]));
     let tau1 = (-kd1).madd(s1, F1_1);
-    store(&a[162], tau1.store());
+    store(&a[288], tau1.store());
 }
 /// The task graph: tasks in a topological order with cost estimates and the scalars
 /// each edge carries.
@@ -2427,6 +2428,74 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     op_critical_path: 89,
     dof: 6,
     arena_len: ARENA_LEN,
+    io: &[
+        IoRun::new(0, 0, 1),
+        IoRun::new(1, 16, 1),
+        IoRun::new(2, 32, 1),
+        IoRun::new(3, 48, 1),
+        IoRun::new(4, 64, 1),
+        IoRun::new(5, 80, 1),
+        IoRun::new(6, 1, 1),
+        IoRun::new(7, 17, 1),
+        IoRun::new(8, 33, 1),
+        IoRun::new(9, 49, 1),
+        IoRun::new(10, 65, 1),
+        IoRun::new(11, 81, 1),
+        IoRun::new(12, 2, 1),
+        IoRun::new(13, 18, 1),
+        IoRun::new(14, 34, 1),
+        IoRun::new(15, 50, 1),
+        IoRun::new(16, 66, 1),
+        IoRun::new(17, 82, 1),
+        IoRun::new(18, 3, 1),
+        IoRun::new(19, 19, 1),
+        IoRun::new(20, 35, 1),
+        IoRun::new(21, 51, 1),
+        IoRun::new(22, 67, 1),
+        IoRun::new(23, 83, 1),
+        IoRun::new(24, 4, 1),
+        IoRun::new(25, 20, 1),
+        IoRun::new(26, 36, 1),
+        IoRun::new(27, 52, 1),
+        IoRun::new(28, 68, 1),
+        IoRun::new(29, 84, 1),
+        IoRun::new(30, 96, 1),
+        IoRun::new(31, 112, 1),
+        IoRun::new(32, 128, 1),
+        IoRun::new(33, 144, 1),
+        IoRun::new(34, 160, 1),
+        IoRun::new(35, 176, 1),
+        IoRun::new(36, 97, 1),
+        IoRun::new(37, 113, 1),
+        IoRun::new(38, 129, 1),
+        IoRun::new(39, 145, 1),
+        IoRun::new(40, 161, 1),
+        IoRun::new(41, 177, 1),
+        IoRun::new(42, 98, 10),
+        IoRun::new(52, 114, 10),
+        IoRun::new(62, 130, 10),
+        IoRun::new(72, 146, 10),
+        IoRun::new(82, 162, 10),
+        IoRun::new(92, 178, 10),
+        IoRun::new(102, 192, 10),
+        IoRun::new(112, 208, 10),
+        IoRun::new(122, 224, 10),
+        IoRun::new(132, 240, 10),
+        IoRun::new(142, 256, 10),
+        IoRun::new(152, 272, 10),
+        IoRun::new(162, 288, 1),
+        IoRun::new(163, 304, 1),
+        IoRun::new(164, 320, 1),
+        IoRun::new(165, 336, 1),
+        IoRun::new(166, 352, 1),
+        IoRun::new(167, 368, 1),
+        IoRun::new(168, 289, 10),
+        IoRun::new(178, 305, 10),
+        IoRun::new(188, 321, 10),
+        IoRun::new(198, 337, 10),
+        IoRun::new(208, 353, 10),
+        IoRun::new(218, 369, 10),
+    ],
     tasks: &[
         TaskSpec {
             name: "up_1",
@@ -2562,14 +2631,14 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
     ],
     constant_outputs: &[
-        (168, 0.0),
-        (170, 0.0),
-        (171, 0.0),
-        (172, 0.0),
-        (173, 0.0),
-        (174, 0.0),
-        (175, 0.0),
-        (176, 0.0),
-        (177, 0.0),
+        (289, 0.0),
+        (291, 0.0),
+        (292, 0.0),
+        (293, 0.0),
+        (294, 0.0),
+        (295, 0.0),
+        (296, 0.0),
+        (297, 0.0),
+        (298, 0.0),
     ],
 };

@@ -3,9 +3,10 @@
 
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::lane::Lane;
-use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, Update, load, store};
-/// Slots of the arena: inputs, outputs, then values handed between tasks.
-pub const ARENA_LEN: usize = 1248;
+use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, Update, load, store};
+/// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
+/// handed between tasks.
+pub const ARENA_LEN: usize = 1392;
 /// Task 0 `qdr_1+qddr_1+adot_1^2+…`: 11 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_0(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
@@ -25,27 +26,27 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let lambda1 = L::load(cpu, load(&a[30]));
-    let q_d1 = L::load(cpu, load(&a[12]));
+    let lambda1 = L::load(cpu, load(&a[96]));
+    let q_d1 = L::load(cpu, load(&a[2]));
     let q1 = L::load(cpu, load(&a[0]));
     let qdr1_t1 = lambda1 * (q1 - q_d1);
-    let qd_d1 = L::load(cpu, load(&a[18]));
+    let qd_d1 = L::load(cpu, load(&a[3]));
     let qdr1 = qd_d1 - qdr1_t1;
-    let qd1 = L::load(cpu, load(&a[6]));
+    let qd1 = L::load(cpu, load(&a[1]));
     let s1 = qd1 - qdr1;
-    store(&a[240], s1.store());
+    store(&a[384], s1.store());
     let w1_1 = qdr1_t1 - qd_d1;
-    store(&a[241], w1_1.store());
-    let qdd_d1 = L::load(cpu, load(&a[24]));
+    store(&a[385], w1_1.store());
+    let qdd_d1 = L::load(cpu, load(&a[4]));
     let wd1_1 = lambda1.madd(qd1 - qd_d1, -qdd_d1);
-    store(&a[242], wd1_1.store());
-    let p1_2 = L::load(cpu, load(&a[43]));
+    store(&a[386], wd1_1.store());
+    let p1_2 = L::load(cpu, load(&a[99]));
     let adot1_2 = p1_2 * (wd1_1 * (qd1 + w1_1));
-    store(&a[169], adot1_2.store());
+    store(&a[290], adot1_2.store());
     if let Some(u) = update {
         u.update(
             a,
-            6,
+            192,
             0,
             [0.0, adot1_2.store(), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
         );
@@ -66,39 +67,39 @@ fn task_1_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let lambda2 = L::load(cpu, load(&a[31]));
-    let q_d2 = L::load(cpu, load(&a[13]));
-    let q2 = L::load(cpu, load(&a[1]));
+    let lambda2 = L::load(cpu, load(&a[112]));
+    let q_d2 = L::load(cpu, load(&a[18]));
+    let q2 = L::load(cpu, load(&a[16]));
     let qdr2_t1 = lambda2 * (q2 - q_d2);
     let qd_d2 = L::load(cpu, load(&a[19]));
     let qdr2 = qd_d2 - qdr2_t1;
-    store(&a[256], qdr2.store());
-    let qd2 = L::load(cpu, load(&a[7]));
+    store(&a[400], qdr2.store());
+    let qd2 = L::load(cpu, load(&a[17]));
     let s2 = qd2 - qdr2;
-    store(&a[257], s2.store());
-    let qd1 = L::load(cpu, load(&a[6]));
+    store(&a[401], s2.store());
+    let qd1 = L::load(cpu, load(&a[1]));
     let wd2_t1 = qd1 * qdr2;
-    store(&a[258], wd2_t1.store());
+    store(&a[402], wd2_t1.store());
     let f2_1_t2 = L::c(cpu, 0.5) * qd2;
-    store(&a[259], f2_1_t2.store());
+    store(&a[403], f2_1_t2.store());
     let w3_0 = qdr2_t1 - qd_d2;
-    store(&a[260], w3_0.store());
+    store(&a[404], w3_0.store());
     let f2_4_t1 = qdr2 * f2_1_t2;
-    store(&a[261], f2_4_t1.store());
+    store(&a[405], f2_4_t1.store());
     let f2_4_t2 = f2_1_t2 * w3_0;
-    store(&a[262], f2_4_t2.store());
+    store(&a[406], f2_4_t2.store());
     let v3_0 = -qd2;
-    let q3 = L::load(cpu, load(&a[2]));
+    let q3 = L::load(cpu, load(&a[32]));
     let n586 = q3 * qdr2;
-    store(&a[263], n586.store());
+    store(&a[407], n586.store());
     let e3_t1 = qd2 + w3_0;
-    store(&a[264], e3_t1.store());
+    store(&a[408], e3_t1.store());
     let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
-    store(&a[265], f3_1_t1.store());
+    store(&a[409], f3_1_t1.store());
     let f3_4_t1 = w3_0 * f3_1_t1;
-    store(&a[266], f3_4_t1.store());
+    store(&a[410], f3_4_t1.store());
     let f3_5_t1 = qdr2 * f3_1_t1;
-    store(&a[267], f3_5_t1.store());
+    store(&a[411], f3_5_t1.store());
 }
 /// Task 2 `qdr_5+s_5`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
@@ -115,15 +116,15 @@ fn task_2_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d5 = L::load(cpu, load(&a[22]));
-    let q_d5 = L::load(cpu, load(&a[16]));
-    let q5 = L::load(cpu, load(&a[4]));
-    let lambda5 = L::load(cpu, load(&a[34]));
+    let qd_d5 = L::load(cpu, load(&a[67]));
+    let q_d5 = L::load(cpu, load(&a[66]));
+    let q5 = L::load(cpu, load(&a[64]));
+    let lambda5 = L::load(cpu, load(&a[160]));
     let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
-    store(&a[272], qdr5.store());
-    let qd5 = L::load(cpu, load(&a[10]));
+    store(&a[416], qdr5.store());
+    let qd5 = L::load(cpu, load(&a[65]));
     let s5 = qd5 - qdr5;
-    store(&a[273], s5.store());
+    store(&a[417], s5.store());
 }
 /// Task 3 `X_2+v_2..3`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
@@ -140,20 +141,20 @@ fn task_3_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q2 = L::load(cpu, load(&a[1]));
+    let q2 = L::load(cpu, load(&a[16]));
     let sincos_q2 = q2.sin_cos();
     let X2_01 = sincos_q2.0;
-    store(&a[288], X2_01.store());
+    store(&a[432], X2_01.store());
     let X2_00 = sincos_q2.1;
-    store(&a[289], X2_00.store());
-    let qd1 = L::load(cpu, load(&a[6]));
+    store(&a[433], X2_00.store());
+    let qd1 = L::load(cpu, load(&a[1]));
     let v2_t1 = qd1 * X2_01;
-    store(&a[290], v2_t1.store());
+    store(&a[434], v2_t1.store());
     let v2_2 = qd1 * X2_00;
-    store(&a[291], v2_2.store());
-    let q3 = L::load(cpu, load(&a[2]));
+    store(&a[435], v2_2.store());
+    let q3 = L::load(cpu, load(&a[32]));
     let v3_t1 = q3 * v2_t1;
-    store(&a[292], v3_t1.store());
+    store(&a[436], v3_t1.store());
 }
 /// Task 4 `qdr_3+wd_2..3+v_3..4+…`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
@@ -170,48 +171,48 @@ fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d3 = L::load(cpu, load(&a[20]));
-    let q_d3 = L::load(cpu, load(&a[14]));
-    let q3 = L::load(cpu, load(&a[2]));
-    let lambda3 = L::load(cpu, load(&a[32]));
+    let qd_d3 = L::load(cpu, load(&a[35]));
+    let q_d3 = L::load(cpu, load(&a[34]));
+    let q3 = L::load(cpu, load(&a[32]));
+    let lambda3 = L::load(cpu, load(&a[128]));
     let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
-    store(&a[304], qdr3.store());
-    let wd1_1 = L::load(cpu, load(&a[242]));
-    let X2_01 = L::load(cpu, load(&a[288]));
+    store(&a[448], qdr3.store());
+    let wd1_1 = L::load(cpu, load(&a[386]));
+    let X2_01 = L::load(cpu, load(&a[432]));
     let wd2_t3 = wd1_1 * X2_01;
-    store(&a[305], wd2_t3.store());
-    let wd2_t1 = L::load(cpu, load(&a[258]));
+    store(&a[449], wd2_t3.store());
+    let wd2_t1 = L::load(cpu, load(&a[402]));
     let wd2_t4 = X2_01 * wd2_t1;
-    store(&a[306], wd2_t4.store());
-    let X2_00 = L::load(cpu, load(&a[289]));
+    store(&a[450], wd2_t4.store());
+    let X2_00 = L::load(cpu, load(&a[433]));
     let wd2_t5 = wd1_1 * X2_00;
-    store(&a[307], wd2_t5.store());
+    store(&a[451], wd2_t5.store());
     let wd2_t8 = L::c(cpu, 9.81) * X2_01;
-    store(&a[308], wd2_t8.store());
+    store(&a[452], wd2_t8.store());
     let wd2_t9 = L::c(cpu, 9.81) * X2_00;
-    store(&a[309], wd2_t9.store());
-    let v2_2 = L::load(cpu, load(&a[291]));
+    store(&a[453], wd2_t9.store());
+    let v2_2 = L::load(cpu, load(&a[435]));
     let f2_1_t3 = L::c(cpu, 0.5) * v2_2;
-    store(&a[310], f2_1_t3.store());
-    let qdr2 = L::load(cpu, load(&a[256]));
+    store(&a[454], f2_1_t3.store());
+    let qdr2 = L::load(cpu, load(&a[400]));
     let f2_1_t7 = qdr2 * f2_1_t3;
-    store(&a[311], f2_1_t7.store());
-    let qd2 = L::load(cpu, load(&a[7]));
+    store(&a[455], f2_1_t7.store());
+    let qd2 = L::load(cpu, load(&a[17]));
     let v3_4 = (-L::c(cpu, 0.13369999999999999)).madd(v2_2, q3 * qd2);
-    store(&a[312], v3_4.store());
-    let v2_t1 = L::load(cpu, load(&a[290]));
+    store(&a[456], v3_4.store());
+    let v2_t1 = L::load(cpu, load(&a[434]));
     let wd3_t1 = qdr3 * v2_t1;
-    store(&a[313], wd3_t1.store());
+    store(&a[457], wd3_t1.store());
     let n611 = qd2
         .madd(
             qdr3,
             L::c(cpu, 0.13369999999999999)
                 .madd(wd2_t5, L::c(cpu, 0.13369999999999999).madd(wd2_t4, -wd2_t8)),
         );
-    store(&a[314], n611.store());
-    let qd4 = L::load(cpu, load(&a[9]));
+    store(&a[458], n611.store());
+    let qd4 = L::load(cpu, load(&a[49]));
     let v4_t1 = qd4 + v2_2;
-    store(&a[315], v4_t1.store());
+    store(&a[459], v4_t1.store());
 }
 /// Task 5 `X_4+v_4`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
@@ -228,17 +229,17 @@ fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q4 = L::load(cpu, load(&a[3]));
+    let q4 = L::load(cpu, load(&a[48]));
     let sincos_q4 = q4.sin_cos();
     let X4_01 = sincos_q4.0;
-    store(&a[320], X4_01.store());
+    store(&a[464], X4_01.store());
     let X4_00 = sincos_q4.1;
-    store(&a[321], X4_00.store());
-    let qd2 = L::load(cpu, load(&a[7]));
+    store(&a[465], X4_00.store());
+    let qd2 = L::load(cpu, load(&a[17]));
     let n960 = qd2 * X4_00;
-    store(&a[322], n960.store());
+    store(&a[466], n960.store());
     let n967 = qd2 * X4_01;
-    store(&a[323], n967.store());
+    store(&a[467], n967.store());
 }
 /// Task 6 `qdr_4+w_2,4..5+v_4..5+…`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
@@ -255,53 +256,53 @@ fn task_6_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d4 = L::load(cpu, load(&a[21]));
-    let q_d4 = L::load(cpu, load(&a[15]));
-    let q4 = L::load(cpu, load(&a[3]));
-    let lambda4 = L::load(cpu, load(&a[33]));
+    let qd_d4 = L::load(cpu, load(&a[51]));
+    let q_d4 = L::load(cpu, load(&a[50]));
+    let q4 = L::load(cpu, load(&a[48]));
+    let lambda4 = L::load(cpu, load(&a[144]));
     let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
-    store(&a[336], qdr4.store());
-    let w1_1 = L::load(cpu, load(&a[241]));
-    let X2_01 = L::load(cpu, load(&a[288]));
+    store(&a[480], qdr4.store());
+    let w1_1 = L::load(cpu, load(&a[385]));
+    let X2_01 = L::load(cpu, load(&a[432]));
     let w2_0 = w1_1 * X2_01;
-    store(&a[337], w2_0.store());
-    let X2_00 = L::load(cpu, load(&a[289]));
+    store(&a[481], w2_0.store());
+    let X2_00 = L::load(cpu, load(&a[433]));
     let w2_t1 = w1_1 * X2_00;
-    store(&a[338], w2_t1.store());
-    let wd2_t1 = L::load(cpu, load(&a[258]));
+    store(&a[482], w2_t1.store());
+    let wd2_t1 = L::load(cpu, load(&a[402]));
     let wd2_t2 = X2_00 * wd2_t1;
-    store(&a[339], wd2_t2.store());
-    let f3_1_t1 = L::load(cpu, load(&a[265]));
+    store(&a[483], wd2_t2.store());
+    let f3_1_t1 = L::load(cpu, load(&a[409]));
     let f3_1_t5 = w2_t1 * f3_1_t1;
-    store(&a[340], f3_1_t5.store());
-    let n960 = L::load(cpu, load(&a[322]));
-    let X4_01 = L::load(cpu, load(&a[320]));
-    let v2_t1 = L::load(cpu, load(&a[290]));
+    store(&a[484], f3_1_t5.store());
+    let n960 = L::load(cpu, load(&a[466]));
+    let X4_01 = L::load(cpu, load(&a[464]));
+    let v2_t1 = L::load(cpu, load(&a[434]));
     let v4_t2 = v2_t1.madd(X4_01, n960);
-    store(&a[341], v4_t2.store());
-    let n967 = L::load(cpu, load(&a[323]));
-    let X4_00 = L::load(cpu, load(&a[321]));
+    store(&a[485], v4_t2.store());
+    let n967 = L::load(cpu, load(&a[467]));
+    let X4_00 = L::load(cpu, load(&a[465]));
     let v4_2 = (-v2_t1).madd(X4_00, n967);
-    store(&a[342], v4_2.store());
-    let w3_0 = L::load(cpu, load(&a[260]));
+    store(&a[486], v4_2.store());
+    let w3_0 = L::load(cpu, load(&a[404]));
     let w4_0 = w2_0.madd(X4_01, w3_0 * X4_00);
-    store(&a[343], w4_0.store());
+    store(&a[487], w4_0.store());
     let w4_1 = w2_t1 - qdr4;
-    store(&a[344], w4_1.store());
+    store(&a[488], w4_1.store());
     let w4_t2 = w3_0 * X4_01;
-    store(&a[345], w4_t2.store());
+    store(&a[489], w4_t2.store());
     let w4_t3 = w2_0 * X4_00;
-    store(&a[346], w4_t3.store());
+    store(&a[490], w4_t3.store());
     let w4_2 = w4_t3 - w4_t2;
-    store(&a[347], w4_2.store());
-    let qd5 = L::load(cpu, load(&a[10]));
+    store(&a[491], w4_2.store());
+    let qd5 = L::load(cpu, load(&a[65]));
     let v5_1 = qd5 + v4_2;
-    store(&a[348], v5_1.store());
-    let qdr5 = L::load(cpu, load(&a[272]));
+    store(&a[492], v5_1.store());
+    let qdr5 = L::load(cpu, load(&a[416]));
     let w5_1 = qdr5 + w4_2;
-    store(&a[349], w5_1.store());
+    store(&a[493], w5_1.store());
     let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
-    store(&a[350], f5_1_t2.store());
+    store(&a[494], f5_1_t2.store());
 }
 /// Task 7 `wd_2..5+…`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
@@ -318,59 +319,59 @@ fn task_7_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let lambda2 = L::load(cpu, load(&a[31]));
+    let lambda2 = L::load(cpu, load(&a[112]));
     let qd_d2 = L::load(cpu, load(&a[19]));
-    let qd2 = L::load(cpu, load(&a[7]));
+    let qd2 = L::load(cpu, load(&a[17]));
     let qddr2_t1 = lambda2 * (qd2 - qd_d2);
-    let qdd_d2 = L::load(cpu, load(&a[25]));
+    let qdd_d2 = L::load(cpu, load(&a[20]));
     let qddr2 = qdd_d2 - qddr2_t1;
-    store(&a[352], qddr2.store());
-    let wd2_t3 = L::load(cpu, load(&a[305]));
-    let wd2_t2 = L::load(cpu, load(&a[339]));
+    store(&a[496], qddr2.store());
+    let wd2_t3 = L::load(cpu, load(&a[449]));
+    let wd2_t2 = L::load(cpu, load(&a[483]));
     let wd2_0 = wd2_t3 - wd2_t2;
-    store(&a[353], wd2_0.store());
+    store(&a[497], wd2_0.store());
     let wd3_0 = qddr2_t1 - qdd_d2;
-    store(&a[354], wd3_0.store());
-    let q3 = L::load(cpu, load(&a[2]));
+    store(&a[498], wd3_0.store());
+    let q3 = L::load(cpu, load(&a[32]));
     let wd3_t2 = q3 * wd2_0;
-    store(&a[355], wd3_t2.store());
-    let wd3_t1 = L::load(cpu, load(&a[313]));
+    store(&a[499], wd3_t2.store());
+    let wd3_t1 = L::load(cpu, load(&a[457]));
     let wd3_3 = wd3_t2 - wd3_t1;
-    store(&a[356], wd3_3.store());
-    let n611 = L::load(cpu, load(&a[314]));
+    store(&a[500], wd3_3.store());
+    let n611 = L::load(cpu, load(&a[458]));
     let wd3_4 = q3.madd(qddr2, n611);
-    store(&a[357], wd3_4.store());
-    let f3_1_t5 = L::load(cpu, load(&a[340]));
+    store(&a[501], wd3_4.store());
+    let f3_1_t5 = L::load(cpu, load(&a[484]));
     let f3_6_t2 = L::c(cpu, 2.0) * f3_1_t5;
-    store(&a[358], f3_6_t2.store());
-    let v2_t1 = L::load(cpu, load(&a[290]));
-    let qdr4 = L::load(cpu, load(&a[336]));
+    store(&a[502], f3_6_t2.store());
+    let v2_t1 = L::load(cpu, load(&a[434]));
+    let qdr4 = L::load(cpu, load(&a[480]));
     let wd4_t1 = (-qdr4).madd(v2_t1, wd3_0);
     let wd4_t2 = qd2.madd(qdr4, wd2_0);
-    let v3_4 = L::load(cpu, load(&a[312]));
+    let v3_4 = L::load(cpu, load(&a[456]));
     let wd4_t3 = qdr4.madd(v3_4, wd3_3);
-    let v3_t1 = L::load(cpu, load(&a[292]));
+    let v3_t1 = L::load(cpu, load(&a[436]));
     let wd4_t4 = qdr4.madd(v3_t1, wd3_4);
-    let X4_00 = L::load(cpu, load(&a[321]));
-    let X4_01 = L::load(cpu, load(&a[320]));
+    let X4_00 = L::load(cpu, load(&a[465]));
+    let X4_01 = L::load(cpu, load(&a[464]));
     let wd4_0 = X4_01.madd(wd4_t2, X4_00 * wd4_t1);
-    store(&a[359], wd4_0.store());
+    store(&a[503], wd4_0.store());
     let wd4_t5 = X4_01 * wd4_t1;
     let wd4_t6 = X4_00 * wd4_t2;
     let wd4_2 = wd4_t6 - wd4_t5;
-    store(&a[360], wd4_2.store());
+    store(&a[504], wd4_2.store());
     let wd4_3 = X4_01.madd(wd4_t4, X4_00 * wd4_t3);
-    store(&a[361], wd4_3.store());
+    store(&a[505], wd4_3.store());
     let wd4_t7 = X4_01 * wd4_t3;
-    store(&a[362], wd4_t7.store());
+    store(&a[506], wd4_t7.store());
     let wd4_t8 = X4_00 * wd4_t4;
-    store(&a[363], wd4_t8.store());
+    store(&a[507], wd4_t8.store());
     let n1318 = wd4_t5 - wd4_t6;
-    store(&a[364], n1318.store());
-    let v4_t1 = L::load(cpu, load(&a[315]));
-    let qdr5 = L::load(cpu, load(&a[272]));
+    store(&a[508], n1318.store());
+    let v4_t1 = L::load(cpu, load(&a[459]));
+    let qdr5 = L::load(cpu, load(&a[416]));
     let wd5_t1 = (-qdr5).madd(v4_t1, wd4_0);
-    store(&a[365], wd5_t1.store());
+    store(&a[509], wd5_t1.store());
 }
 /// Task 8 `f_2^1..3,5,3^5,8+…`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
@@ -387,62 +388,62 @@ fn task_8_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_t1 = L::load(cpu, load(&a[290]));
+    let v2_t1 = L::load(cpu, load(&a[434]));
     let v2_0 = -v2_t1;
-    let v2_2 = L::load(cpu, load(&a[291]));
+    let v2_2 = L::load(cpu, load(&a[435]));
     let v2_3 = L::c(cpu, -0.154) * v2_2;
-    let w2_t1 = L::load(cpu, load(&a[338]));
+    let w2_t1 = L::load(cpu, load(&a[482]));
     let w2_3 = L::c(cpu, 0.154) * w2_t1;
     let e2_2 = v2_2 + w2_t1;
-    store(&a[368], e2_2.store());
+    store(&a[512], e2_2.store());
     let e2_3 = v2_3 - w2_3;
-    store(&a[369], e2_3.store());
+    store(&a[513], e2_3.store());
     let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
     let f2_1_t4 = L::c(cpu, 0.5) * v2_3;
-    store(&a[370], f2_1_t4.store());
-    let f2_1_t2 = L::load(cpu, load(&a[259]));
+    store(&a[514], f2_1_t4.store());
+    let f2_1_t2 = L::load(cpu, load(&a[403]));
     let f2_1_t6 = w2_t1 * f2_1_t2;
-    let f2_1_t7 = L::load(cpu, load(&a[311]));
+    let f2_1_t7 = L::load(cpu, load(&a[455]));
     let n305 = f2_1_t6 + f2_1_t7;
-    store(&a[371], n305.store());
+    store(&a[515], n305.store());
     let f2_1_t8 = w2_t1 * f2_1_t1;
-    store(&a[372], f2_1_t8.store());
-    let w3_0 = L::load(cpu, load(&a[260]));
+    store(&a[516], f2_1_t8.store());
+    let w3_0 = L::load(cpu, load(&a[404]));
     let f2_1_t11 = f2_1_t1 * w3_0;
-    store(&a[373], f2_1_t11.store());
-    let w2_0 = L::load(cpu, load(&a[337]));
+    store(&a[517], f2_1_t11.store());
+    let w2_0 = L::load(cpu, load(&a[481]));
     let f2_1_t12 = w2_0 * f2_1_t2;
     let n314 = f2_1_t11 + f2_1_t12;
-    store(&a[374], n314.store());
+    store(&a[518], n314.store());
     let f2_1_t14 = w2_0 * f2_1_t1;
-    store(&a[375], f2_1_t14.store());
-    let f2_1_t3 = L::load(cpu, load(&a[310]));
+    store(&a[519], f2_1_t14.store());
+    let f2_1_t3 = L::load(cpu, load(&a[454]));
     let f2_1_t15 = w2_t1 * f2_1_t3;
     let f2_1_t16 = w2_t1 * f2_1_t4;
-    store(&a[376], f2_1_t16.store());
+    store(&a[520], f2_1_t16.store());
     let f2_1_2 = f2_1_t11 - f2_1_t12;
-    store(&a[377], f2_1_2.store());
-    let qdr2 = L::load(cpu, load(&a[256]));
+    store(&a[521], f2_1_2.store());
+    let qdr2 = L::load(cpu, load(&a[400]));
     let f2_2_t1 = qdr2 * f2_1_t1;
-    store(&a[378], f2_2_t1.store());
+    store(&a[522], f2_2_t1.store());
     let f2_2_0 = f2_1_t6 - f2_1_t7;
-    store(&a[379], f2_2_0.store());
+    store(&a[523], f2_2_0.store());
     let f2_2_2 = f2_1_t12 + f2_2_t1;
-    store(&a[380], f2_2_2.store());
+    store(&a[524], f2_2_2.store());
     let f2_3_0 = f2_1_t7 - f2_1_t6;
-    store(&a[381], f2_3_0.store());
+    store(&a[525], f2_3_0.store());
     let f2_5_t3 = L::c(cpu, 2.0) * f2_1_t15;
-    store(&a[382], f2_5_t3.store());
+    store(&a[526], f2_5_t3.store());
     let n404 = f2_2_t1 + (L::c(cpu, 2.0).madd(f2_1_t12, f2_1_t11));
-    store(&a[383], n404.store());
+    store(&a[527], n404.store());
     let n406 = L::c(cpu, 2.0).madd(f2_1_t6, f2_1_t7);
-    store(&a[384], n406.store());
-    let f3_5_t1 = L::load(cpu, load(&a[267]));
-    let f3_4_t1 = L::load(cpu, load(&a[266]));
+    store(&a[528], n406.store());
+    let f3_5_t1 = L::load(cpu, load(&a[411]));
+    let f3_4_t1 = L::load(cpu, load(&a[410]));
     let f3_5_1 = f3_5_t1 + (L::c(cpu, -2.0).madd(f2_1_t15, -f3_4_t1));
-    store(&a[385], f3_5_1.store());
+    store(&a[529], f3_5_1.store());
     let f3_8_4 = f3_5_t1 + (f2_5_t3 - f3_4_t1);
-    store(&a[386], f3_8_4.store());
+    store(&a[530], f3_8_4.store());
 }
 /// Task 9 `f_2^1..9,3^1,4..6,9+F_2..3+…`: 42 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
@@ -459,74 +460,74 @@ fn task_9_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w2_0 = L::load(cpu, load(&a[337]));
-    let f2_1_t3 = L::load(cpu, load(&a[310]));
+    let w2_0 = L::load(cpu, load(&a[481]));
+    let f2_1_t3 = L::load(cpu, load(&a[454]));
     let f2_1_t9 = w2_0 * f2_1_t3;
-    let f2_1_t8 = L::load(cpu, load(&a[372]));
+    let f2_1_t8 = L::load(cpu, load(&a[516]));
     let f2_1_t10 = f2_1_t8 + f2_1_t9;
     let f2_1_1 = f2_1_t9 - f2_1_t8;
-    store(&a[400], f2_1_1.store());
-    let s2 = L::load(cpu, load(&a[257]));
+    store(&a[544], f2_1_1.store());
+    let s2 = L::load(cpu, load(&a[401]));
     let n340 = s2 * f2_1_1;
-    store(&a[401], n340.store());
-    let qddr2 = L::load(cpu, load(&a[352]));
+    store(&a[545], n340.store());
+    let qddr2 = L::load(cpu, load(&a[496]));
     let f2_2_1 = qddr2 - f2_1_t10;
     let n353 = s2 * f2_2_1;
-    store(&a[402], n353.store());
+    store(&a[546], n353.store());
     let f2_3_1 = f2_1_t8 - f2_1_t9;
-    store(&a[403], f2_3_1.store());
-    let f2_1_t14 = L::load(cpu, load(&a[375]));
+    store(&a[547], f2_3_1.store());
+    let f2_1_t14 = L::load(cpu, load(&a[519]));
     let f2_4_t3 = L::c(cpu, 2.0) * f2_1_t14;
-    let f2_4_t2 = L::load(cpu, load(&a[262]));
-    let f2_4_t1 = L::load(cpu, load(&a[261]));
+    let f2_4_t2 = L::load(cpu, load(&a[406]));
+    let f2_4_t1 = L::load(cpu, load(&a[405]));
     let f2_4_2 = f2_4_t2 + (f2_4_t3 - f2_4_t1);
-    store(&a[404], f2_4_2.store());
+    store(&a[548], f2_4_2.store());
     let f2_4_t4 = L::c(cpu, 2.0) * f2_1_t9;
     let f2_4_0 = qddr2 - f2_4_t4;
-    store(&a[405], f2_4_0.store());
+    store(&a[549], f2_4_0.store());
     let f2_5_t2 = L::c(cpu, -2.0) * f2_1_t14;
-    let f2_5_t3 = L::load(cpu, load(&a[382]));
+    let f2_5_t3 = L::load(cpu, load(&a[526]));
     let f2_5_1 = f2_5_t2 - f2_5_t3;
-    store(&a[406], f2_5_1.store());
+    store(&a[550], f2_5_1.store());
     let f2_6_0 = L::c(cpu, 2.0).madd(f2_4_t1, f2_5_t3);
-    store(&a[407], f2_6_0.store());
+    store(&a[551], f2_6_0.store());
     let f2_6_t1 = L::c(cpu, 2.0) * f2_1_t8;
     let f2_6_2 = qddr2 - f2_6_t1;
-    store(&a[408], f2_6_2.store());
+    store(&a[552], f2_6_2.store());
     let f2_7_3 = f2_4_t2 + (f2_5_t3 - f2_4_t1);
-    store(&a[409], f2_7_3.store());
-    let wd3_0 = L::load(cpu, load(&a[354]));
+    store(&a[553], f2_7_3.store());
+    let wd3_0 = L::load(cpu, load(&a[498]));
     let f2_7_5 = f2_4_t4 + wd3_0;
-    store(&a[410], f2_7_5.store());
+    store(&a[554], f2_7_5.store());
     let f2_8_4 = f2_5_t3 - f2_4_t3;
-    store(&a[411], f2_8_4.store());
+    store(&a[555], f2_8_4.store());
     let f2_9_5 = f2_4_t2 + (f2_5_t2 - f2_4_t1);
-    store(&a[412], f2_9_5.store());
+    store(&a[556], f2_9_5.store());
     let f3_1_0 = f2_1_t10 + wd3_0;
-    store(&a[413], f3_1_0.store());
-    let f3_4_t1 = L::load(cpu, load(&a[266]));
+    store(&a[557], f3_1_0.store());
+    let f3_4_t1 = L::load(cpu, load(&a[410]));
     let f3_4_2 = L::c(cpu, 2.0).madd(f3_4_t1, -f2_4_t3);
-    store(&a[414], f3_4_2.store());
+    store(&a[558], f3_4_2.store());
     let f3_5_2 = f2_6_t1 + wd3_0;
-    store(&a[415], f3_5_2.store());
+    store(&a[559], f3_5_2.store());
     let f3_6_0 = f2_4_t3 + f2_5_t3;
-    store(&a[416], f3_6_0.store());
-    let f3_5_t1 = L::load(cpu, load(&a[267]));
+    store(&a[560], f3_6_0.store());
+    let f3_5_t1 = L::load(cpu, load(&a[411]));
     let f3_9_5 = f3_5_t1 + (f2_5_t2 - f3_4_t1);
-    store(&a[417], f3_9_5.store());
-    let a3_2 = L::load(cpu, load(&a[123]));
-    let a3_1 = L::load(cpu, load(&a[122]));
-    let a3_3 = L::load(cpu, load(&a[124]));
+    store(&a[561], f3_9_5.store());
+    let a3_2 = L::load(cpu, load(&a[225]));
+    let a3_1 = L::load(cpu, load(&a[224]));
+    let a3_3 = L::load(cpu, load(&a[226]));
     let n2645 = a3_3.madd(f2_1_1, a3_2.madd(f2_3_1, a3_1 * f3_1_0));
-    store(&a[418], n2645.store());
-    let a3_7 = L::load(cpu, load(&a[128]));
+    store(&a[562], n2645.store());
+    let a3_7 = L::load(cpu, load(&a[230]));
     let n2668 = a3_7 * f2_8_4;
-    store(&a[419], n2668.store());
-    let a2_2 = L::load(cpu, load(&a[113]));
-    let a2_1 = L::load(cpu, load(&a[112]));
-    let a2_3 = L::load(cpu, load(&a[114]));
+    store(&a[563], n2668.store());
+    let a2_2 = L::load(cpu, load(&a[209]));
+    let a2_1 = L::load(cpu, load(&a[208]));
+    let a2_3 = L::load(cpu, load(&a[210]));
     let n2736 = a2_3.madd(f2_3_1, a2_2.madd(f2_2_1, a2_1 * f2_1_1));
-    store(&a[420], n2736.store());
+    store(&a[564], n2736.store());
 }
 /// Task 10 `v_3..4+w_3+e_4`: 5 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
@@ -543,18 +544,18 @@ fn task_10_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_t1 = L::load(cpu, load(&a[290]));
+    let v2_t1 = L::load(cpu, load(&a[434]));
     let v3_t2 = L::c(cpu, 0.13369999999999999) * v2_t1;
-    store(&a[432], v3_t2.store());
-    let qdr3 = L::load(cpu, load(&a[304]));
-    let w2_0 = L::load(cpu, load(&a[337]));
+    store(&a[576], v3_t2.store());
+    let qdr3 = L::load(cpu, load(&a[448]));
+    let w2_0 = L::load(cpu, load(&a[481]));
     let w3_5 = L::c(cpu, 0.13369999999999999).madd(w2_0, qdr3);
-    store(&a[433], w3_5.store());
-    let qd3 = L::load(cpu, load(&a[8]));
+    store(&a[577], w3_5.store());
+    let qd3 = L::load(cpu, load(&a[33]));
     let v4_4 = v3_t2 - qd3;
-    store(&a[434], v4_4.store());
+    store(&a[578], v4_4.store());
     let e4_4 = w3_5 + v4_4;
-    store(&a[435], e4_4.store());
+    store(&a[579], e4_4.store());
 }
 /// Task 11 `f_4^1`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
@@ -571,9 +572,9 @@ fn task_11_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_4 = L::load(cpu, load(&a[434]));
+    let v4_4 = L::load(cpu, load(&a[578]));
     let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
-    store(&a[448], f4_1_t5.store());
+    store(&a[592], f4_1_t5.store());
 }
 /// Task 12 `f_4^1,4..9+…`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
@@ -590,67 +591,67 @@ fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_t2 = L::load(cpu, load(&a[341]));
+    let v4_t2 = L::load(cpu, load(&a[485]));
     let v4_0 = -v4_t2;
-    let v4_t1 = L::load(cpu, load(&a[315]));
+    let v4_t1 = L::load(cpu, load(&a[459]));
     let v4_1 = -v4_t1;
-    let qdr4 = L::load(cpu, load(&a[336]));
-    let w2_t1 = L::load(cpu, load(&a[338]));
+    let qdr4 = L::load(cpu, load(&a[480]));
+    let w2_t1 = L::load(cpu, load(&a[482]));
     let w4_t1 = qdr4 - w2_t1;
-    store(&a[464], w4_t1.store());
-    let w4_0 = L::load(cpu, load(&a[343]));
+    store(&a[608], w4_t1.store());
+    let w4_0 = L::load(cpu, load(&a[487]));
     let e4_t1 = v4_t2 + w4_0;
-    store(&a[465], e4_t1.store());
-    let v4_2 = L::load(cpu, load(&a[342]));
-    let w4_2 = L::load(cpu, load(&a[347]));
+    store(&a[609], e4_t1.store());
+    let v4_2 = L::load(cpu, load(&a[486]));
+    let w4_2 = L::load(cpu, load(&a[491]));
     let e4_2 = v4_2 - w4_2;
-    store(&a[466], e4_2.store());
+    store(&a[610], e4_2.store());
     let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
-    store(&a[467], f4_1_t1.store());
+    store(&a[611], f4_1_t1.store());
     let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
-    store(&a[468], f4_1_t2.store());
+    store(&a[612], f4_1_t2.store());
     let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
-    store(&a[469], f4_1_t3.store());
-    let w4_t2 = L::load(cpu, load(&a[345]));
-    let w4_t3 = L::load(cpu, load(&a[346]));
+    store(&a[613], f4_1_t3.store());
+    let w4_t2 = L::load(cpu, load(&a[489]));
+    let w4_t3 = L::load(cpu, load(&a[490]));
     let f4_1_t7 = w4_t2 - w4_t3;
-    store(&a[470], f4_1_t7.store());
+    store(&a[614], f4_1_t7.store());
     let f4_1_t13 = w4_0 * f4_1_t3;
-    store(&a[471], f4_1_t13.store());
+    store(&a[615], f4_1_t13.store());
     let f4_1_t14 = w4_t1 * f4_1_t1;
-    store(&a[472], f4_1_t14.store());
+    store(&a[616], f4_1_t14.store());
     let f4_1_t15 = w4_0 * f4_1_t2;
-    store(&a[473], f4_1_t15.store());
-    let f4_1_t5 = L::load(cpu, load(&a[448]));
+    store(&a[617], f4_1_t15.store());
+    let f4_1_t5 = L::load(cpu, load(&a[592]));
     let n1077 = w4_0 * f4_1_t5;
-    store(&a[474], n1077.store());
-    let w4_1 = L::load(cpu, load(&a[344]));
+    store(&a[618], n1077.store());
+    let w4_1 = L::load(cpu, load(&a[488]));
     let f4_4_t1 = w4_1 * f4_1_t2;
     let f4_4_t2 = w4_0 * f4_1_t1;
     let f4_4_t4 = w4_t1 * f4_1_t2;
     let f4_4_t5 = L::c(cpu, 2.0) * f4_4_t2;
     let f4_4_2 = f4_4_t4 + (f4_4_t5 - f4_4_t1);
-    store(&a[475], f4_4_2.store());
+    store(&a[619], f4_4_2.store());
     let f4_5_t1 = w4_2 * f4_1_t3;
     let f4_5_1 = L::c(cpu, 2.0).madd(f4_5_t1, -f4_4_t5);
-    store(&a[476], f4_5_1.store());
+    store(&a[620], f4_5_1.store());
     let f4_6_t1 = f4_1_t3 * f4_1_t7;
     let f4_6_0 = f4_6_t1 + (L::c(cpu, 2.0).madd(f4_4_t1, -f4_5_t1));
-    store(&a[477], f4_6_0.store());
+    store(&a[621], f4_6_0.store());
     let f4_7_t2 = w4_t1 * f4_1_t5;
-    store(&a[478], f4_7_t2.store());
+    store(&a[622], f4_7_t2.store());
     let n1213 = f4_4_t4 - f4_5_t1;
-    store(&a[479], n1213.store());
+    store(&a[623], n1213.store());
     let f4_7_t5 = w4_1 * f4_1_t5;
-    store(&a[480], f4_7_t5.store());
+    store(&a[624], f4_7_t5.store());
     let n1224 = f4_6_t1 - f4_4_t1;
-    store(&a[481], n1224.store());
+    store(&a[625], n1224.store());
     let f4_8_4 = f4_6_t1 + (L::c(cpu, -2.0).madd(f4_4_t2, -f4_5_t1));
-    store(&a[482], f4_8_4.store());
+    store(&a[626], f4_8_4.store());
     let f4_9_t1 = f4_7_t2 + f4_7_t5;
-    store(&a[483], f4_9_t1.store());
+    store(&a[627], f4_9_t1.store());
     let f4_9_5 = f4_4_t4 - (f4_4_t1 + f4_4_t5);
-    store(&a[484], f4_9_5.store());
+    store(&a[628], f4_9_5.store());
 }
 /// Task 13 `X_5`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
@@ -667,12 +668,12 @@ fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q5 = L::load(cpu, load(&a[4]));
+    let q5 = L::load(cpu, load(&a[64]));
     let sincos_q5 = q5.sin_cos();
     let X5_01 = sincos_q5.0;
-    store(&a[496], X5_01.store());
+    store(&a[640], X5_01.store());
     let X5_00 = sincos_q5.1;
-    store(&a[497], X5_00.store());
+    store(&a[641], X5_00.store());
 }
 /// Task 14 `X_6`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
@@ -689,12 +690,12 @@ fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q6 = L::load(cpu, load(&a[5]));
+    let q6 = L::load(cpu, load(&a[80]));
     let sincos_q6 = q6.sin_cos();
     let X6_01 = sincos_q6.0;
-    store(&a[512], X6_01.store());
+    store(&a[656], X6_01.store());
     let X6_00 = sincos_q6.1;
-    store(&a[513], X6_00.store());
+    store(&a[657], X6_00.store());
 }
 /// Task 15 `qddr_3+wd_3,5+v_4..6+…`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
@@ -711,45 +712,45 @@ fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d3 = L::load(cpu, load(&a[26]));
-    let qd_d3 = L::load(cpu, load(&a[20]));
-    let qd3 = L::load(cpu, load(&a[8]));
-    let lambda3 = L::load(cpu, load(&a[32]));
+    let qdd_d3 = L::load(cpu, load(&a[36]));
+    let qd_d3 = L::load(cpu, load(&a[35]));
+    let qd3 = L::load(cpu, load(&a[33]));
+    let lambda3 = L::load(cpu, load(&a[128]));
     let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
-    let wd2_t2 = L::load(cpu, load(&a[339]));
-    let wd2_t9 = L::load(cpu, load(&a[309]));
-    let wd2_t3 = L::load(cpu, load(&a[305]));
+    let wd2_t2 = L::load(cpu, load(&a[483]));
+    let wd2_t9 = L::load(cpu, load(&a[453]));
+    let wd2_t3 = L::load(cpu, load(&a[449]));
     let wd3_5 = L::c(cpu, 0.13369999999999999)
         .madd(wd2_t3, (-L::c(cpu, 0.13369999999999999)).madd(wd2_t2, qddr3 + wd2_t9));
-    store(&a[528], wd3_5.store());
-    let v3_t1 = L::load(cpu, load(&a[292]));
-    let X4_00 = L::load(cpu, load(&a[321]));
+    store(&a[672], wd3_5.store());
+    let v3_t1 = L::load(cpu, load(&a[436]));
+    let X4_00 = L::load(cpu, load(&a[465]));
     let v4_t3 = v3_t1 * X4_00;
-    let v3_4 = L::load(cpu, load(&a[312]));
-    let X4_01 = L::load(cpu, load(&a[320]));
+    let v3_4 = L::load(cpu, load(&a[456]));
+    let X4_01 = L::load(cpu, load(&a[464]));
     let v4_t4 = v3_4 * X4_01;
     let v4_3 = v4_t4 - v4_t3;
-    store(&a[529], v4_3.store());
+    store(&a[673], v4_3.store());
     let v4_5 = v3_4.madd(X4_00, v3_t1 * X4_01);
-    store(&a[530], v4_5.store());
-    let X5_00 = L::load(cpu, load(&a[497]));
-    let X5_01 = L::load(cpu, load(&a[496]));
-    let v4_4 = L::load(cpu, load(&a[434]));
+    store(&a[674], v4_5.store());
+    let X5_00 = L::load(cpu, load(&a[641]));
+    let X5_01 = L::load(cpu, load(&a[640]));
+    let v4_4 = L::load(cpu, load(&a[578]));
     let v5_3 = v4_4.madd(X5_01, v4_3 * X5_00);
-    store(&a[531], v5_3.store());
+    store(&a[675], v5_3.store());
     let v5_5 = (-v4_4).madd(X5_00, v4_3 * X5_01);
-    store(&a[532], v5_5.store());
-    let qdr5 = L::load(cpu, load(&a[272]));
+    store(&a[676], v5_5.store());
+    let qdr5 = L::load(cpu, load(&a[416]));
     let wd5_t4 = qdr5.madd(v4_t3 - v4_t4, -wd3_5);
-    store(&a[533], wd5_t4.store());
+    store(&a[677], wd5_t4.store());
     let f5_1_t5 = L::c(cpu, 0.5) * v5_5;
-    store(&a[534], f5_1_t5.store());
-    let X6_00 = L::load(cpu, load(&a[513]));
-    let X6_01 = L::load(cpu, load(&a[512]));
+    store(&a[678], f5_1_t5.store());
+    let X6_00 = L::load(cpu, load(&a[657]));
+    let X6_01 = L::load(cpu, load(&a[656]));
     let v6_3 = v4_5.madd(X6_01, v5_3 * X6_00);
-    store(&a[535], v6_3.store());
+    store(&a[679], v6_3.store());
     let n1927 = v4_5 * X6_00;
-    store(&a[536], n1927.store());
+    store(&a[680], n1927.store());
 }
 /// Task 16 `qddr_4+wd_2,4..5+v_5..6+f_5^1,6^1`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
@@ -766,47 +767,47 @@ fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d4 = L::load(cpu, load(&a[27]));
-    let qd_d4 = L::load(cpu, load(&a[21]));
-    let qd4 = L::load(cpu, load(&a[9]));
-    let lambda4 = L::load(cpu, load(&a[33]));
+    let qdd_d4 = L::load(cpu, load(&a[52]));
+    let qd_d4 = L::load(cpu, load(&a[51]));
+    let qd4 = L::load(cpu, load(&a[49]));
+    let lambda4 = L::load(cpu, load(&a[144]));
     let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
-    let wd2_t4 = L::load(cpu, load(&a[306]));
-    let wd2_t5 = L::load(cpu, load(&a[307]));
+    let wd2_t4 = L::load(cpu, load(&a[450]));
+    let wd2_t5 = L::load(cpu, load(&a[451]));
     let wd2_t6 = wd2_t4 + wd2_t5;
-    store(&a[544], wd2_t6.store());
+    store(&a[688], wd2_t6.store());
     let wd2_t7 = L::c(cpu, 0.154).madd(wd2_t5, L::c(cpu, 0.154) * wd2_t4);
-    store(&a[545], wd2_t7.store());
+    store(&a[689], wd2_t7.store());
     let n1001 = qddr4 - wd2_t6;
-    store(&a[546], n1001.store());
+    store(&a[690], n1001.store());
     let wd4_1 = wd2_t6 - qddr4;
-    store(&a[547], wd4_1.store());
-    let X5_00 = L::load(cpu, load(&a[497]));
-    let v4_t2 = L::load(cpu, load(&a[341]));
-    let X5_01 = L::load(cpu, load(&a[496]));
-    let v4_t1 = L::load(cpu, load(&a[315]));
+    store(&a[691], wd4_1.store());
+    let X5_00 = L::load(cpu, load(&a[641]));
+    let v4_t2 = L::load(cpu, load(&a[485]));
+    let X5_01 = L::load(cpu, load(&a[640]));
+    let v4_t1 = L::load(cpu, load(&a[459]));
     let v5_t1 = v4_t1.madd(X5_01, v4_t2 * X5_00);
-    store(&a[548], v5_t1.store());
+    store(&a[692], v5_t1.store());
     let v5_0 = -v5_t1;
-    let qdr5 = L::load(cpu, load(&a[272]));
+    let qdr5 = L::load(cpu, load(&a[416]));
     let wd5_t2 = qdr5.madd(v4_t2, wd4_1);
-    store(&a[549], wd5_t2.store());
+    store(&a[693], wd5_t2.store());
     let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
-    store(&a[550], f5_1_t1.store());
-    let w5_1 = L::load(cpu, load(&a[349]));
+    store(&a[694], f5_1_t1.store());
+    let w5_1 = L::load(cpu, load(&a[493]));
     let f5_1_t12 = w5_1 * f5_1_t1;
-    store(&a[551], f5_1_t12.store());
-    let X6_01 = L::load(cpu, load(&a[512]));
-    let v5_1 = L::load(cpu, load(&a[348]));
-    let X6_00 = L::load(cpu, load(&a[513]));
+    store(&a[695], f5_1_t12.store());
+    let X6_01 = L::load(cpu, load(&a[656]));
+    let v5_1 = L::load(cpu, load(&a[492]));
+    let X6_00 = L::load(cpu, load(&a[657]));
     let v6_0 = (-v5_t1).madd(X6_00, v5_1 * X6_01);
-    store(&a[552], v6_0.store());
+    store(&a[696], v6_0.store());
     let v6_1 = v5_1.madd(X6_00, v5_t1 * X6_01);
-    store(&a[553], v6_1.store());
+    store(&a[697], v6_1.store());
     let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
-    store(&a[554], f6_1_t1.store());
+    store(&a[698], f6_1_t1.store());
     let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
-    store(&a[555], f6_1_t2.store());
+    store(&a[699], f6_1_t2.store());
 }
 /// Task 17 `f_2^3,5..6,8,3^1,3,5..6,8+F_3`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
@@ -823,38 +824,38 @@ fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n314 = L::load(cpu, load(&a[374]));
-    let wd2_t6 = L::load(cpu, load(&a[544]));
+    let n314 = L::load(cpu, load(&a[518]));
+    let wd2_t6 = L::load(cpu, load(&a[688]));
     let f2_3_2 = n314 - wd2_t6;
-    store(&a[560], f2_3_2.store());
-    let n404 = L::load(cpu, load(&a[383]));
+    store(&a[704], f2_3_2.store());
+    let n404 = L::load(cpu, load(&a[527]));
     let f2_5_0 = n404 - wd2_t6;
-    store(&a[561], f2_5_0.store());
-    let f2_2_t1 = L::load(cpu, load(&a[378]));
-    let f2_1_t11 = L::load(cpu, load(&a[373]));
+    store(&a[705], f2_5_0.store());
+    let f2_2_t1 = L::load(cpu, load(&a[522]));
+    let f2_1_t11 = L::load(cpu, load(&a[517]));
     let f2_6_1 = f2_1_t11 - f2_2_t1 - wd2_t6;
-    store(&a[562], f2_6_1.store());
+    store(&a[706], f2_6_1.store());
     let f2_8_3 = wd2_t6 + (f2_2_t1 - f2_1_t11);
-    store(&a[563], f2_8_3.store());
-    let w2_0 = L::load(cpu, load(&a[337]));
-    let f3_1_t1 = L::load(cpu, load(&a[265]));
+    store(&a[707], f2_8_3.store());
+    let w2_0 = L::load(cpu, load(&a[481]));
+    let f3_1_t1 = L::load(cpu, load(&a[409]));
     let f3_1_t6 = w2_0 * f3_1_t1;
     let f3_2_2 = f2_1_t11 + f3_1_t6;
-    store(&a[564], f3_2_2.store());
+    store(&a[708], f3_2_2.store());
     let f3_3_2 = f2_1_t11 - f3_1_t6 - wd2_t6;
-    store(&a[565], f3_3_2.store());
+    store(&a[709], f3_3_2.store());
     let f3_5_0 = L::c(cpu, 2.0).madd(f2_1_t11, -wd2_t6);
-    store(&a[566], f3_5_0.store());
+    store(&a[710], f3_5_0.store());
     let f3_6_t1 = L::c(cpu, 2.0) * f3_1_t6;
     let f3_6_1 = f2_1_t11 + f2_2_t1 - f3_6_t1 - wd2_t6;
-    store(&a[567], f3_6_1.store());
+    store(&a[711], f3_6_1.store());
     let f3_8_3 = wd2_t6 + f3_6_t1;
-    store(&a[568], f3_8_3.store());
-    let a3_1 = L::load(cpu, load(&a[122]));
-    let a3_2 = L::load(cpu, load(&a[123]));
-    let a3_3 = L::load(cpu, load(&a[124]));
+    store(&a[712], f3_8_3.store());
+    let a3_1 = L::load(cpu, load(&a[224]));
+    let a3_2 = L::load(cpu, load(&a[225]));
+    let a3_3 = L::load(cpu, load(&a[226]));
     let n2647 = a3_3.madd(f3_3_2, (-a3_1).madd(f3_2_2, a3_2 * f3_2_2));
-    store(&a[569], n2647.store());
+    store(&a[713], n2647.store());
 }
 /// Task 18 `w_3..6+f_3^1,7,4^1,10,5^1,7+…`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
@@ -871,51 +872,51 @@ fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v3_t1 = L::load(cpu, load(&a[292]));
+    let v3_t1 = L::load(cpu, load(&a[436]));
     let v3_3 = -v3_t1;
-    let q3 = L::load(cpu, load(&a[2]));
-    let w2_0 = L::load(cpu, load(&a[337]));
+    let q3 = L::load(cpu, load(&a[32]));
+    let w2_0 = L::load(cpu, load(&a[481]));
     let w3_3 = q3 * w2_0;
-    let n586 = L::load(cpu, load(&a[263]));
-    let w2_t1 = L::load(cpu, load(&a[338]));
+    let n586 = L::load(cpu, load(&a[407]));
+    let w2_t1 = L::load(cpu, load(&a[482]));
     let w3_4 = L::c(cpu, 0.13369999999999999).madd(w2_t1, n586);
-    store(&a[576], w3_4.store());
+    store(&a[720], w3_4.store());
     let e3_t2 = v3_t1 + w3_3;
-    store(&a[577], e3_t2.store());
+    store(&a[721], e3_t2.store());
     let f3_1_t2 = L::c(cpu, 0.5) * v3_3;
-    store(&a[578], f3_1_t2.store());
+    store(&a[722], f3_1_t2.store());
     let f3_7_t1 = L::c(cpu, 2.0) * (w2_0 * f3_1_t2);
-    store(&a[579], f3_7_t1.store());
-    let X4_00 = L::load(cpu, load(&a[321]));
-    let X4_01 = L::load(cpu, load(&a[320]));
+    store(&a[723], f3_7_t1.store());
+    let X4_00 = L::load(cpu, load(&a[465]));
+    let X4_01 = L::load(cpu, load(&a[464]));
     let w4_3 = w3_4.madd(X4_01, w3_3 * X4_00);
-    store(&a[580], w4_3.store());
+    store(&a[724], w4_3.store());
     let w4_t4 = w3_3 * X4_01;
     let w4_t5 = w3_4 * X4_00;
     let w4_5 = w4_t5 - w4_t4;
-    store(&a[581], w4_5.store());
+    store(&a[725], w4_5.store());
     let f4_1_t8 = w4_t4 - w4_t5;
-    store(&a[582], f4_1_t8.store());
-    let f4_1_t5 = L::load(cpu, load(&a[448]));
+    store(&a[726], f4_1_t8.store());
+    let f4_1_t5 = L::load(cpu, load(&a[592]));
     let f4_10_0 = f4_1_t5.madd(f4_1_t8, w4_5 * f4_1_t5);
-    store(&a[583], f4_10_0.store());
-    let X5_00 = L::load(cpu, load(&a[497]));
+    store(&a[727], f4_10_0.store());
+    let X5_00 = L::load(cpu, load(&a[641]));
     let w5_t3 = w4_3 * X5_00;
-    let w3_5 = L::load(cpu, load(&a[433]));
-    let X5_01 = L::load(cpu, load(&a[496]));
+    let w3_5 = L::load(cpu, load(&a[577]));
+    let X5_01 = L::load(cpu, load(&a[640]));
     let w5_t4 = w3_5 * X5_01;
     let w5_3 = w5_t3 - w5_t4;
-    store(&a[584], w5_3.store());
+    store(&a[728], w5_3.store());
     let w5_5 = w3_5.madd(X5_00, w4_3 * X5_01);
-    store(&a[585], w5_5.store());
+    store(&a[729], w5_5.store());
     let f5_1_t7 = w5_t4 - w5_t3;
-    store(&a[586], f5_1_t7.store());
-    let f5_1_t2 = L::load(cpu, load(&a[350]));
+    store(&a[730], f5_1_t7.store());
+    let f5_1_t2 = L::load(cpu, load(&a[494]));
     let f5_7_t2 = f5_1_t2 * f5_1_t7;
-    store(&a[587], f5_7_t2.store());
-    let X6_01 = L::load(cpu, load(&a[512]));
+    store(&a[731], f5_7_t2.store());
+    let X6_01 = L::load(cpu, load(&a[656]));
     let w6_t3 = w5_3 * X6_01;
-    store(&a[588], w6_t3.store());
+    store(&a[732], w6_t3.store());
 }
 /// Task 19 `wd_2+f_2^1,7..9,3^8+adot_2^7..9+…`: 41 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
@@ -932,52 +933,52 @@ fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_t1 = L::load(cpu, load(&a[290]));
+    let v2_t1 = L::load(cpu, load(&a[434]));
     let v2_5 = L::c(cpu, -0.154) * v2_t1;
-    let w2_0 = L::load(cpu, load(&a[337]));
+    let w2_0 = L::load(cpu, load(&a[481]));
     let w2_5 = L::c(cpu, 0.154) * w2_0;
-    let wd2_t7 = L::load(cpu, load(&a[545]));
-    let wd2_t8 = L::load(cpu, load(&a[308]));
+    let wd2_t7 = L::load(cpu, load(&a[689]));
+    let wd2_t8 = L::load(cpu, load(&a[452]));
     let wd2_3 = wd2_t7 - wd2_t8;
-    let wd2_t2 = L::load(cpu, load(&a[339]));
-    let wd2_t3 = L::load(cpu, load(&a[305]));
-    let wd2_t9 = L::load(cpu, load(&a[309]));
+    let wd2_t2 = L::load(cpu, load(&a[483]));
+    let wd2_t3 = L::load(cpu, load(&a[449]));
+    let wd2_t9 = L::load(cpu, load(&a[453]));
     let wd2_5 = (-L::c(cpu, 0.154)).madd(wd2_t2, L::c(cpu, 0.154) * wd2_t3) + wd2_t9;
     let e2_t1 = v2_t1 + w2_0;
-    store(&a[592], e2_t1.store());
+    store(&a[736], e2_t1.store());
     let e2_5 = v2_5 - w2_5;
-    store(&a[593], e2_5.store());
+    store(&a[737], e2_5.store());
     let f2_1_t5 = L::c(cpu, 0.5) * v2_5;
-    let qdr2 = L::load(cpu, load(&a[256]));
+    let qdr2 = L::load(cpu, load(&a[400]));
     let f2_1_t13 = qdr2 * f2_1_t5;
-    let f2_1_t4 = L::load(cpu, load(&a[370]));
-    let w3_0 = L::load(cpu, load(&a[260]));
+    let f2_1_t4 = L::load(cpu, load(&a[514]));
+    let w3_0 = L::load(cpu, load(&a[404]));
     let f2_1_t17 = f2_1_t4 * w3_0;
     let f2_7_t1 = L::c(cpu, 2.0) * (w2_0 * f2_1_t5);
-    let f2_1_t16 = L::load(cpu, load(&a[376]));
+    let f2_1_t16 = L::load(cpu, load(&a[520]));
     let f2_7_2 = L::c(cpu, -2.0).madd(f2_1_t16, -f2_7_t1);
-    store(&a[594], f2_7_2.store());
+    store(&a[738], f2_7_2.store());
     let f2_10_5 = L::c(cpu, 2.0).madd(f2_1_t17, wd2_5);
-    store(&a[595], f2_10_5.store());
-    let e2_2 = L::load(cpu, load(&a[368]));
-    let s2 = L::load(cpu, load(&a[257]));
+    store(&a[739], f2_10_5.store());
+    let e2_2 = L::load(cpu, load(&a[512]));
+    let s2 = L::load(cpu, load(&a[401]));
     let n472 = (-s2).madd(f2_10_5, e2_2 * f2_7_2);
-    store(&a[596], n472.store());
+    store(&a[740], n472.store());
     let f2_8_0 = wd2_5 + ((-qdr2).madd(f2_1_t4, f2_1_t17));
-    store(&a[597], f2_8_0.store());
+    store(&a[741], f2_8_0.store());
     let f2_8_2 = f2_1_t5.madd(w3_0, -f2_1_t13) + (wd2_t8 - wd2_t7);
-    store(&a[598], f2_8_2.store());
+    store(&a[742], f2_8_2.store());
     let n514 = (-e2_t1).madd(f2_8_0, e2_2 * f2_8_2);
-    store(&a[599], n514.store());
+    store(&a[743], n514.store());
     let f2_9_0 = L::c(cpu, 2.0).madd(f2_1_t16, f2_7_t1);
-    store(&a[600], f2_9_0.store());
+    store(&a[744], f2_9_0.store());
     let f2_9_1 = L::c(cpu, 2.0).madd(f2_1_t13, wd2_3);
-    store(&a[601], f2_9_1.store());
+    store(&a[745], f2_9_1.store());
     let n542 = (-e2_t1).madd(f2_9_0, s2 * f2_9_1);
-    store(&a[602], n542.store());
-    let f3_1_t2 = L::load(cpu, load(&a[578]));
+    store(&a[746], n542.store());
+    let f3_1_t2 = L::load(cpu, load(&a[722]));
     let f3_9_2 = qdr2.madd(f3_1_t2, w3_0 * f3_1_t2);
-    store(&a[603], f3_9_2.store());
+    store(&a[747], f3_9_2.store());
 }
 /// Task 20 `f_2^1,4..5,8,3^1..3,6..10+…`: 41 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
@@ -994,69 +995,69 @@ fn task_20_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd2_0 = L::load(cpu, load(&a[353]));
-    let n305 = L::load(cpu, load(&a[371]));
+    let wd2_0 = L::load(cpu, load(&a[497]));
+    let n305 = L::load(cpu, load(&a[515]));
     let f2_1_0 = wd2_0 + n305;
-    store(&a[608], f2_1_0.store());
-    let f2_1_t7 = L::load(cpu, load(&a[311]));
+    store(&a[752], f2_1_0.store());
+    let f2_1_t7 = L::load(cpu, load(&a[455]));
     let f2_4_1 = L::c(cpu, 2.0).madd(f2_1_t7, wd2_0);
-    store(&a[609], f2_4_1.store());
-    let f2_1_t3 = L::load(cpu, load(&a[310]));
-    let w3_0 = L::load(cpu, load(&a[260]));
+    store(&a[753], f2_4_1.store());
+    let f2_1_t3 = L::load(cpu, load(&a[454]));
+    let w3_0 = L::load(cpu, load(&a[404]));
     let f2_5_t1 = f2_1_t3 * w3_0;
-    let n406 = L::load(cpu, load(&a[384]));
+    let n406 = L::load(cpu, load(&a[528]));
     let f2_5_2 = wd2_0 + (f2_5_t1 + n406);
-    store(&a[610], f2_5_2.store());
+    store(&a[754], f2_5_2.store());
     let f2_8_5 = wd2_0 + (f2_1_t7 - f2_5_t1);
-    store(&a[611], f2_8_5.store());
-    let qd3 = L::load(cpu, load(&a[8]));
-    let v3_t2 = L::load(cpu, load(&a[432]));
+    store(&a[755], f2_8_5.store());
+    let qd3 = L::load(cpu, load(&a[33]));
+    let v3_t2 = L::load(cpu, load(&a[576]));
     let v3_5 = qd3 - v3_t2;
-    let v3_4 = L::load(cpu, load(&a[312]));
-    let w3_4 = L::load(cpu, load(&a[576]));
+    let v3_4 = L::load(cpu, load(&a[456]));
+    let w3_4 = L::load(cpu, load(&a[720]));
     let e3_4 = v3_4 - w3_4;
-    store(&a[612], e3_4.store());
-    let w3_5 = L::load(cpu, load(&a[433]));
+    store(&a[756], e3_4.store());
+    let w3_5 = L::load(cpu, load(&a[577]));
     let e3_5 = v3_5 - w3_5;
-    store(&a[613], e3_5.store());
+    store(&a[757], e3_5.store());
     let f3_1_t3 = L::c(cpu, 0.5) * v3_4;
     let f3_1_t4 = L::c(cpu, 0.5) * v3_5;
-    let w2_t1 = L::load(cpu, load(&a[338]));
+    let w2_t1 = L::load(cpu, load(&a[482]));
     let f3_1_t7 = w2_t1 * f3_1_t3;
-    store(&a[614], f3_1_t7.store());
-    let qdr2 = L::load(cpu, load(&a[256]));
+    store(&a[758], f3_1_t7.store());
+    let qdr2 = L::load(cpu, load(&a[400]));
     let f3_1_t8 = qdr2 * f3_1_t4;
     let f3_1_t9 = w3_0 * f3_1_t3;
-    let f3_1_t5 = L::load(cpu, load(&a[340]));
+    let f3_1_t5 = L::load(cpu, load(&a[484]));
     let f3_1_1 = f2_5_t1 - f3_1_t5;
-    store(&a[615], f3_1_1.store());
+    store(&a[759], f3_1_1.store());
     let f3_2_1 = wd2_0 + (f2_1_t7 - f3_1_t5);
-    store(&a[616], f3_2_1.store());
+    store(&a[760], f3_2_1.store());
     let f3_3_1 = f2_1_t7 + f3_1_t5;
-    store(&a[617], f3_3_1.store());
-    let f3_6_t2 = L::load(cpu, load(&a[358]));
+    store(&a[761], f3_3_1.store());
+    let f3_6_t2 = L::load(cpu, load(&a[502]));
     let f3_6_2 = wd2_0 + (f2_1_t7 + f2_5_t1 - f3_6_t2);
-    store(&a[618], f3_6_2.store());
-    let f3_1_t2 = L::load(cpu, load(&a[578]));
+    store(&a[762], f3_6_2.store());
+    let f3_1_t2 = L::load(cpu, load(&a[722]));
     let f3_7_t2 = L::c(cpu, 2.0) * (w2_t1 * f3_1_t2);
     let n796 = (-w3_0).madd(f3_1_t4, f3_1_t8 - f3_7_t2);
-    store(&a[619], n796.store());
+    store(&a[763], n796.store());
     let n797 = f2_5_t1 - f2_1_t7;
-    store(&a[620], n797.store());
-    let f3_7_t1 = L::load(cpu, load(&a[579]));
-    let wd3_5 = L::load(cpu, load(&a[528]));
+    store(&a[764], n797.store());
+    let f3_7_t1 = L::load(cpu, load(&a[723]));
+    let wd3_5 = L::load(cpu, load(&a[672]));
     let f3_7_1 = qdr2.madd(f3_1_t3, f3_7_t1 - f3_1_t9) - wd3_5;
-    store(&a[621], f3_7_1.store());
-    let w2_0 = L::load(cpu, load(&a[337]));
+    store(&a[765], f3_7_1.store());
+    let w2_0 = L::load(cpu, load(&a[481]));
     let f3_8_t1 = L::c(cpu, 2.0) * (w2_0 * f3_1_t4);
-    store(&a[622], f3_8_t1.store());
+    store(&a[766], f3_8_t1.store());
     let f3_8_0 = wd3_5 + (L::c(cpu, 2.0).madd(f3_1_t9, -f3_7_t1));
-    store(&a[623], f3_8_0.store());
+    store(&a[767], f3_8_0.store());
     let f3_9_t1 = L::c(cpu, 2.0) * f3_1_t8;
     let n895 = f3_7_t2 - f3_9_t1;
-    store(&a[624], n895.store());
+    store(&a[768], n895.store());
     let n946 = f3_9_t1 - f3_7_t2;
-    store(&a[625], n946.store());
+    store(&a[769], n946.store());
 }
 /// Task 21 `adot_2^1,3^8..10+f_3^8..10`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
@@ -1073,43 +1074,43 @@ fn task_21_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f2_1_2 = L::load(cpu, load(&a[377]));
-    let e2_2 = L::load(cpu, load(&a[368]));
-    let f2_1_0 = L::load(cpu, load(&a[608]));
-    let e2_t1 = L::load(cpu, load(&a[592]));
-    let n340 = L::load(cpu, load(&a[401]));
-    let p2_1 = L::load(cpu, load(&a[52]));
+    let f2_1_2 = L::load(cpu, load(&a[521]));
+    let e2_2 = L::load(cpu, load(&a[512]));
+    let f2_1_0 = L::load(cpu, load(&a[752]));
+    let e2_t1 = L::load(cpu, load(&a[736]));
+    let n340 = L::load(cpu, load(&a[545]));
+    let p2_1 = L::load(cpu, load(&a[114]));
     let adot2_1 = -(p2_1 * (e2_2.madd(f2_1_2, (-e2_t1).madd(f2_1_0, n340))));
-    store(&a[178], adot2_1.store());
-    let f3_8_t1 = L::load(cpu, load(&a[622]));
-    let f3_1_t7 = L::load(cpu, load(&a[614]));
-    let wd3_t2 = L::load(cpu, load(&a[355]));
-    let wd3_t1 = L::load(cpu, load(&a[313]));
+    store(&a[305], adot2_1.store());
+    let f3_8_t1 = L::load(cpu, load(&a[766]));
+    let f3_1_t7 = L::load(cpu, load(&a[758]));
+    let wd3_t2 = L::load(cpu, load(&a[499]));
+    let wd3_t1 = L::load(cpu, load(&a[457]));
     let f3_8_2 = L::c(cpu, -2.0).madd(f3_1_t7, -f3_8_t1) + (wd3_t1 - wd3_t2);
-    store(&a[640], f3_8_2.store());
-    let f3_8_0 = L::load(cpu, load(&a[623]));
-    let e3_t1 = L::load(cpu, load(&a[264]));
-    let f3_9_2 = L::load(cpu, load(&a[603]));
+    store(&a[784], f3_8_2.store());
+    let f3_8_0 = L::load(cpu, load(&a[767]));
+    let e3_t1 = L::load(cpu, load(&a[408]));
+    let f3_9_2 = L::load(cpu, load(&a[747]));
     let n864 = e2_2.madd(f3_8_2, (-e3_t1).madd(f3_8_0, e2_t1 * f3_9_2));
-    store(&a[641], n864.store());
-    let n895 = L::load(cpu, load(&a[624]));
-    let wd3_4 = L::load(cpu, load(&a[357]));
+    store(&a[785], n864.store());
+    let n895 = L::load(cpu, load(&a[768]));
+    let wd3_4 = L::load(cpu, load(&a[501]));
     let f3_9_0 = n895 - wd3_4;
-    store(&a[642], f3_9_0.store());
-    let wd3_3 = L::load(cpu, load(&a[356]));
+    store(&a[786], f3_9_0.store());
+    let wd3_3 = L::load(cpu, load(&a[500]));
     let f3_9_1 = wd3_3 + (L::c(cpu, 2.0).madd(f3_1_t7, f3_8_t1));
-    store(&a[643], f3_9_1.store());
+    store(&a[787], f3_9_1.store());
     let n906 = e2_t1.madd(f3_9_1, e3_t1 * f3_9_0);
-    store(&a[644], n906.store());
-    let n946 = L::load(cpu, load(&a[625]));
+    store(&a[788], n906.store());
+    let n946 = L::load(cpu, load(&a[769]));
     let f3_10_4 = wd3_4 + n946;
-    store(&a[645], f3_10_4.store());
-    let e3_5 = L::load(cpu, load(&a[613]));
-    let e3_t2 = L::load(cpu, load(&a[577]));
-    let e3_4 = L::load(cpu, load(&a[612]));
-    let p3_10 = L::load(cpu, load(&a[71]));
+    store(&a[789], f3_10_4.store());
+    let e3_5 = L::load(cpu, load(&a[757]));
+    let e3_t2 = L::load(cpu, load(&a[721]));
+    let e3_4 = L::load(cpu, load(&a[756]));
+    let p3_10 = L::load(cpu, load(&a[139]));
     let adot3_10 = -(p3_10 * (e3_5.madd(f3_8_0, (-e3_t2).madd(f3_9_1, e3_4 * f3_10_4))));
-    store(&a[197], adot3_10.store());
+    store(&a[330], adot3_10.store());
 }
 /// Task 22 `adot_2^2,3^8..9+F_3+…`: 48 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
@@ -1126,56 +1127,56 @@ fn task_22_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f2_2_2 = L::load(cpu, load(&a[380]));
-    let e2_2 = L::load(cpu, load(&a[368]));
-    let f2_2_0 = L::load(cpu, load(&a[379]));
-    let e2_t1 = L::load(cpu, load(&a[592]));
-    let n353 = L::load(cpu, load(&a[402]));
-    let p2_2 = L::load(cpu, load(&a[53]));
+    let f2_2_2 = L::load(cpu, load(&a[524]));
+    let e2_2 = L::load(cpu, load(&a[512]));
+    let f2_2_0 = L::load(cpu, load(&a[523]));
+    let e2_t1 = L::load(cpu, load(&a[736]));
+    let n353 = L::load(cpu, load(&a[546]));
+    let p2_2 = L::load(cpu, load(&a[115]));
     let adot2_2 = -(p2_2 * (e2_2.madd(f2_2_2, (-e2_t1).madd(f2_2_0, n353))));
-    store(&a[179], adot2_2.store());
-    let e3_5 = L::load(cpu, load(&a[613]));
-    let f2_7_5 = L::load(cpu, load(&a[410]));
-    let f3_8_4 = L::load(cpu, load(&a[386]));
-    let e3_4 = L::load(cpu, load(&a[612]));
-    let f3_8_3 = L::load(cpu, load(&a[568]));
-    let e3_t2 = L::load(cpu, load(&a[577]));
-    let n864 = L::load(cpu, load(&a[641]));
-    let p3_8 = L::load(cpu, load(&a[69]));
+    store(&a[306], adot2_2.store());
+    let e3_5 = L::load(cpu, load(&a[757]));
+    let f2_7_5 = L::load(cpu, load(&a[554]));
+    let f3_8_4 = L::load(cpu, load(&a[530]));
+    let e3_4 = L::load(cpu, load(&a[756]));
+    let f3_8_3 = L::load(cpu, load(&a[712]));
+    let e3_t2 = L::load(cpu, load(&a[721]));
+    let n864 = L::load(cpu, load(&a[785]));
+    let p3_8 = L::load(cpu, load(&a[137]));
     let adot3_8 = -(p3_8
         * (f2_7_5.madd(e3_5, e3_4.madd(f3_8_4, (-e3_t2).madd(f3_8_3, n864)))));
-    store(&a[195], adot3_8.store());
-    let wd2_0 = L::load(cpu, load(&a[353]));
-    let f3_6_t2 = L::load(cpu, load(&a[358]));
+    store(&a[328], adot3_8.store());
+    let wd2_0 = L::load(cpu, load(&a[497]));
+    let f3_6_t2 = L::load(cpu, load(&a[502]));
     let f3_9_3 = wd2_0 - f3_6_t2;
-    let f3_9_5 = L::load(cpu, load(&a[417]));
-    let f2_6_2 = L::load(cpu, load(&a[408]));
-    let n906 = L::load(cpu, load(&a[644]));
-    let f3_9_2 = L::load(cpu, load(&a[603]));
-    let p3_9 = L::load(cpu, load(&a[70]));
+    let f3_9_5 = L::load(cpu, load(&a[561]));
+    let f2_6_2 = L::load(cpu, load(&a[552]));
+    let n906 = L::load(cpu, load(&a[788]));
+    let f3_9_2 = L::load(cpu, load(&a[747]));
+    let p3_9 = L::load(cpu, load(&a[138]));
     let adot3_9 = -(p3_9
         * (e3_5
             .madd(
                 f3_9_5,
                 f2_6_2.madd(e3_4, (-e3_t2).madd(f3_9_3, e2_2.madd(f3_9_2, -n906))),
             )));
-    store(&a[196], adot3_9.store());
-    let a3_8 = L::load(cpu, load(&a[129]));
-    let f3_7_1 = L::load(cpu, load(&a[621]));
-    let a3_7 = L::load(cpu, load(&a[128]));
-    let f3_6_1 = L::load(cpu, load(&a[567]));
-    let a3_6 = L::load(cpu, load(&a[127]));
-    let f3_5_1 = L::load(cpu, load(&a[385]));
-    let a3_5 = L::load(cpu, load(&a[126]));
-    let a3_4 = L::load(cpu, load(&a[125]));
-    let f3_3_1 = L::load(cpu, load(&a[617]));
-    let a3_3 = L::load(cpu, load(&a[124]));
-    let f3_2_1 = L::load(cpu, load(&a[616]));
-    let a3_2 = L::load(cpu, load(&a[123]));
-    let f3_1_1 = L::load(cpu, load(&a[615]));
-    let a3_1 = L::load(cpu, load(&a[122]));
-    let f3_9_1 = L::load(cpu, load(&a[643]));
-    let a3_9 = L::load(cpu, load(&a[130]));
+    store(&a[329], adot3_9.store());
+    let a3_8 = L::load(cpu, load(&a[231]));
+    let f3_7_1 = L::load(cpu, load(&a[765]));
+    let a3_7 = L::load(cpu, load(&a[230]));
+    let f3_6_1 = L::load(cpu, load(&a[711]));
+    let a3_6 = L::load(cpu, load(&a[229]));
+    let f3_5_1 = L::load(cpu, load(&a[529]));
+    let a3_5 = L::load(cpu, load(&a[228]));
+    let a3_4 = L::load(cpu, load(&a[227]));
+    let f3_3_1 = L::load(cpu, load(&a[761]));
+    let a3_3 = L::load(cpu, load(&a[226]));
+    let f3_2_1 = L::load(cpu, load(&a[760]));
+    let a3_2 = L::load(cpu, load(&a[225]));
+    let f3_1_1 = L::load(cpu, load(&a[759]));
+    let a3_1 = L::load(cpu, load(&a[224]));
+    let f3_9_1 = L::load(cpu, load(&a[787]));
+    let a3_9 = L::load(cpu, load(&a[232]));
     let n2693 = a3_9
         .madd(
             f3_9_1,
@@ -1201,11 +1202,11 @@ fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[656], n2693.store());
-    let n2668 = L::load(cpu, load(&a[419]));
-    let a3_10 = L::load(cpu, load(&a[131]));
+    store(&a[800], n2693.store());
+    let n2668 = L::load(cpu, load(&a[563]));
+    let a3_10 = L::load(cpu, load(&a[233]));
     let n2701 = a3_10.madd(f3_9_1, a3_9.madd(f3_9_3, a3_8.madd(f3_8_3, n2668)));
-    store(&a[657], n2701.store());
+    store(&a[801], n2701.store());
 }
 /// Task 23 `adot_2^3..4,3^1..6`: 54 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
@@ -1222,57 +1223,57 @@ fn task_23_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f2_3_2 = L::load(cpu, load(&a[560]));
-    let e2_2 = L::load(cpu, load(&a[368]));
-    let f2_3_0 = L::load(cpu, load(&a[381]));
-    let e2_t1 = L::load(cpu, load(&a[592]));
-    let f2_3_1 = L::load(cpu, load(&a[403]));
-    let s2 = L::load(cpu, load(&a[257]));
-    let p2_3 = L::load(cpu, load(&a[54]));
+    let f2_3_2 = L::load(cpu, load(&a[704]));
+    let e2_2 = L::load(cpu, load(&a[512]));
+    let f2_3_0 = L::load(cpu, load(&a[525]));
+    let e2_t1 = L::load(cpu, load(&a[736]));
+    let f2_3_1 = L::load(cpu, load(&a[547]));
+    let s2 = L::load(cpu, load(&a[401]));
+    let p2_3 = L::load(cpu, load(&a[116]));
     let adot2_3 = -(p2_3 * (e2_2.madd(f2_3_2, (-e2_t1).madd(f2_3_0, s2 * f2_3_1))));
-    store(&a[180], adot2_3.store());
-    let f2_4_2 = L::load(cpu, load(&a[404]));
-    let f2_4_0 = L::load(cpu, load(&a[405]));
-    let f2_4_1 = L::load(cpu, load(&a[609]));
-    let p2_4 = L::load(cpu, load(&a[55]));
+    store(&a[307], adot2_3.store());
+    let f2_4_2 = L::load(cpu, load(&a[548]));
+    let f2_4_0 = L::load(cpu, load(&a[549]));
+    let f2_4_1 = L::load(cpu, load(&a[753]));
+    let p2_4 = L::load(cpu, load(&a[117]));
     let adot2_4 = -(p2_4 * (e2_2.madd(f2_4_2, (-e2_t1).madd(f2_4_0, s2 * f2_4_1))));
-    store(&a[181], adot2_4.store());
-    let f3_2_2 = L::load(cpu, load(&a[564]));
+    store(&a[308], adot2_4.store());
+    let f3_2_2 = L::load(cpu, load(&a[708]));
     let adot3_1_t1 = e2_2 * f3_2_2;
-    let p3_1 = L::load(cpu, load(&a[62]));
-    let f3_1_1 = L::load(cpu, load(&a[615]));
-    let f3_1_0 = L::load(cpu, load(&a[413]));
-    let e3_t1 = L::load(cpu, load(&a[264]));
+    let p3_1 = L::load(cpu, load(&a[130]));
+    let f3_1_1 = L::load(cpu, load(&a[759]));
+    let f3_1_0 = L::load(cpu, load(&a[557]));
+    let e3_t1 = L::load(cpu, load(&a[408]));
     let adot3_1 = p3_1 * (e2_t1.madd(f3_1_1, e3_t1 * f3_1_0) + adot3_1_t1);
-    store(&a[188], adot3_1.store());
-    let f3_2_1 = L::load(cpu, load(&a[616]));
-    let p3_2 = L::load(cpu, load(&a[63]));
+    store(&a[321], adot3_1.store());
+    let f3_2_1 = L::load(cpu, load(&a[760]));
+    let p3_2 = L::load(cpu, load(&a[131]));
     let adot3_2 = -(p3_2 * (adot3_1_t1 - (e2_t1.madd(f3_2_1, f2_3_1 * e3_t1))));
-    store(&a[189], adot3_2.store());
-    let f3_3_1 = L::load(cpu, load(&a[617]));
-    let f2_1_1 = L::load(cpu, load(&a[400]));
-    let f3_3_2 = L::load(cpu, load(&a[565]));
-    let p3_3 = L::load(cpu, load(&a[64]));
+    store(&a[322], adot3_2.store());
+    let f3_3_1 = L::load(cpu, load(&a[761]));
+    let f2_1_1 = L::load(cpu, load(&a[544]));
+    let f3_3_2 = L::load(cpu, load(&a[709]));
+    let p3_3 = L::load(cpu, load(&a[132]));
     let adot3_3 = -(p3_3 * (e2_2.madd(f3_3_2, -(e2_t1.madd(f3_3_1, f2_1_1 * e3_t1)))));
-    store(&a[190], adot3_3.store());
-    let f2_7_5 = L::load(cpu, load(&a[410]));
-    let f2_8_5 = L::load(cpu, load(&a[611]));
-    let f3_4_2 = L::load(cpu, load(&a[414]));
-    let p3_4 = L::load(cpu, load(&a[65]));
+    store(&a[323], adot3_3.store());
+    let f2_7_5 = L::load(cpu, load(&a[554]));
+    let f2_8_5 = L::load(cpu, load(&a[755]));
+    let f3_4_2 = L::load(cpu, load(&a[558]));
+    let p3_4 = L::load(cpu, load(&a[133]));
     let adot3_4 = -(p3_4 * (e2_2.madd(f3_4_2, -(e2_t1.madd(f2_7_5, f2_8_5 * e3_t1)))));
-    store(&a[191], adot3_4.store());
-    let f3_5_1 = L::load(cpu, load(&a[385]));
-    let f3_5_0 = L::load(cpu, load(&a[566]));
-    let f3_5_2 = L::load(cpu, load(&a[415]));
-    let p3_5 = L::load(cpu, load(&a[66]));
+    store(&a[324], adot3_4.store());
+    let f3_5_1 = L::load(cpu, load(&a[529]));
+    let f3_5_0 = L::load(cpu, load(&a[710]));
+    let f3_5_2 = L::load(cpu, load(&a[559]));
+    let p3_5 = L::load(cpu, load(&a[134]));
     let adot3_5 = -(p3_5 * (e2_2.madd(f3_5_2, -(e2_t1.madd(f3_5_1, e3_t1 * f3_5_0)))));
-    store(&a[192], adot3_5.store());
-    let f3_6_1 = L::load(cpu, load(&a[567]));
-    let f3_6_0 = L::load(cpu, load(&a[416]));
-    let f3_6_2 = L::load(cpu, load(&a[618]));
-    let p3_6 = L::load(cpu, load(&a[67]));
+    store(&a[325], adot3_5.store());
+    let f3_6_1 = L::load(cpu, load(&a[711]));
+    let f3_6_0 = L::load(cpu, load(&a[560]));
+    let f3_6_2 = L::load(cpu, load(&a[762]));
+    let p3_6 = L::load(cpu, load(&a[135]));
     let adot3_6 = -(p3_6 * (e2_2.madd(f3_6_2, -(e2_t1.madd(f3_6_1, e3_t1 * f3_6_0)))));
-    store(&a[193], adot3_6.store());
+    store(&a[326], adot3_6.store());
 }
 /// Task 24 `adot_2^5..6,3^7+F_2..3+…`: 52 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
@@ -1289,34 +1290,34 @@ fn task_24_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f2_5_2 = L::load(cpu, load(&a[610]));
-    let e2_2 = L::load(cpu, load(&a[368]));
-    let f2_5_0 = L::load(cpu, load(&a[561]));
-    let e2_t1 = L::load(cpu, load(&a[592]));
-    let f2_5_1 = L::load(cpu, load(&a[406]));
-    let s2 = L::load(cpu, load(&a[257]));
-    let p2_5 = L::load(cpu, load(&a[56]));
+    let f2_5_2 = L::load(cpu, load(&a[754]));
+    let e2_2 = L::load(cpu, load(&a[512]));
+    let f2_5_0 = L::load(cpu, load(&a[705]));
+    let e2_t1 = L::load(cpu, load(&a[736]));
+    let f2_5_1 = L::load(cpu, load(&a[550]));
+    let s2 = L::load(cpu, load(&a[401]));
+    let p2_5 = L::load(cpu, load(&a[118]));
     let adot2_5 = -(p2_5 * (e2_2.madd(f2_5_2, (-e2_t1).madd(f2_5_0, s2 * f2_5_1))));
-    store(&a[182], adot2_5.store());
-    let f2_6_2 = L::load(cpu, load(&a[408]));
-    let f2_6_0 = L::load(cpu, load(&a[407]));
-    let f2_6_1 = L::load(cpu, load(&a[562]));
-    let p2_6 = L::load(cpu, load(&a[57]));
+    store(&a[309], adot2_5.store());
+    let f2_6_2 = L::load(cpu, load(&a[552]));
+    let f2_6_0 = L::load(cpu, load(&a[551]));
+    let f2_6_1 = L::load(cpu, load(&a[706]));
+    let p2_6 = L::load(cpu, load(&a[119]));
     let adot2_6 = -(p2_6 * (e2_2.madd(f2_6_2, (-e2_t1).madd(f2_6_0, s2 * f2_6_1))));
-    store(&a[183], adot2_6.store());
-    let wd3_4 = L::load(cpu, load(&a[357]));
-    let n796 = L::load(cpu, load(&a[619]));
+    store(&a[310], adot2_6.store());
+    let wd3_4 = L::load(cpu, load(&a[501]));
+    let n796 = L::load(cpu, load(&a[763]));
     let f3_7_2 = wd3_4 + n796;
-    let wd2_t3 = L::load(cpu, load(&a[305]));
-    let wd2_t2 = L::load(cpu, load(&a[339]));
-    let n797 = L::load(cpu, load(&a[620]));
+    let wd2_t3 = L::load(cpu, load(&a[449]));
+    let wd2_t2 = L::load(cpu, load(&a[483]));
+    let n797 = L::load(cpu, load(&a[764]));
     let f3_7_5 = wd2_t2 - wd2_t3 + n797;
-    let e3_5 = L::load(cpu, load(&a[613]));
-    let e3_4 = L::load(cpu, load(&a[612]));
-    let e3_t2 = L::load(cpu, load(&a[577]));
-    let f2_8_4 = L::load(cpu, load(&a[411]));
-    let f3_7_1 = L::load(cpu, load(&a[621]));
-    let p3_7 = L::load(cpu, load(&a[68]));
+    let e3_5 = L::load(cpu, load(&a[757]));
+    let e3_4 = L::load(cpu, load(&a[756]));
+    let e3_t2 = L::load(cpu, load(&a[721]));
+    let f2_8_4 = L::load(cpu, load(&a[555]));
+    let f3_7_1 = L::load(cpu, load(&a[765]));
+    let p3_7 = L::load(cpu, load(&a[136]));
     let adot3_7 = -(p3_7
         * (e3_5
             .madd(
@@ -1327,34 +1328,34 @@ fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         (-f2_8_4).madd(e3_t2, (-e2_t1).madd(f3_7_1, e2_2 * f3_7_2)),
                     ),
             )));
-    store(&a[194], adot3_7.store());
-    let f3_6_2 = L::load(cpu, load(&a[618]));
-    let a3_6 = L::load(cpu, load(&a[127]));
-    let f3_5_2 = L::load(cpu, load(&a[415]));
-    let a3_5 = L::load(cpu, load(&a[126]));
-    let f3_4_2 = L::load(cpu, load(&a[414]));
-    let a3_4 = L::load(cpu, load(&a[125]));
-    let n2647 = L::load(cpu, load(&a[569]));
-    let a3_7 = L::load(cpu, load(&a[128]));
+    store(&a[327], adot3_7.store());
+    let f3_6_2 = L::load(cpu, load(&a[762]));
+    let a3_6 = L::load(cpu, load(&a[229]));
+    let f3_5_2 = L::load(cpu, load(&a[559]));
+    let a3_5 = L::load(cpu, load(&a[228]));
+    let f3_4_2 = L::load(cpu, load(&a[558]));
+    let a3_4 = L::load(cpu, load(&a[227]));
+    let n2647 = L::load(cpu, load(&a[713]));
+    let a3_7 = L::load(cpu, load(&a[230]));
     let n2672 = a3_7
         .madd(f3_7_2, a3_6.madd(f3_6_2, a3_5.madd(f3_5_2, a3_4.madd(f3_4_2, n2647))));
-    store(&a[672], n2672.store());
-    let f3_8_4 = L::load(cpu, load(&a[386]));
-    let a3_8 = L::load(cpu, load(&a[129]));
-    let a3_9 = L::load(cpu, load(&a[130]));
+    store(&a[816], n2672.store());
+    let f3_8_4 = L::load(cpu, load(&a[530]));
+    let a3_8 = L::load(cpu, load(&a[231]));
+    let a3_9 = L::load(cpu, load(&a[232]));
     let n2696 = a3_9.madd(f2_6_2, a3_8.madd(f3_8_4, a3_7 * f2_6_1));
-    store(&a[673], n2696.store());
-    let f2_7_5 = L::load(cpu, load(&a[410]));
-    let f3_9_5 = L::load(cpu, load(&a[417]));
+    store(&a[817], n2696.store());
+    let f2_7_5 = L::load(cpu, load(&a[554]));
+    let f3_9_5 = L::load(cpu, load(&a[561]));
     let n2697 = a3_9.madd(f3_9_5, a3_8.madd(f2_7_5, a3_7 * f3_7_5));
-    store(&a[674], n2697.store());
-    let a2_5 = L::load(cpu, load(&a[116]));
-    let f2_4_1 = L::load(cpu, load(&a[609]));
-    let a2_4 = L::load(cpu, load(&a[115]));
-    let n2736 = L::load(cpu, load(&a[420]));
-    let a2_6 = L::load(cpu, load(&a[117]));
+    store(&a[818], n2697.store());
+    let a2_5 = L::load(cpu, load(&a[212]));
+    let f2_4_1 = L::load(cpu, load(&a[753]));
+    let a2_4 = L::load(cpu, load(&a[211]));
+    let n2736 = L::load(cpu, load(&a[564]));
+    let a2_6 = L::load(cpu, load(&a[213]));
     let n2754 = a2_6.madd(f2_6_1, a2_5.madd(f2_5_1, a2_4.madd(f2_4_1, n2736)));
-    store(&a[675], n2754.store());
+    store(&a[819], n2754.store());
 }
 /// Task 25 `adot_2^7..10+F_2`: 52 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
@@ -1371,46 +1372,46 @@ fn task_25_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f2_7_5 = L::load(cpu, load(&a[410]));
-    let e2_5 = L::load(cpu, load(&a[593]));
-    let f2_7_3 = L::load(cpu, load(&a[409]));
-    let e2_3 = L::load(cpu, load(&a[369]));
-    let n472 = L::load(cpu, load(&a[596]));
-    let p2_7 = L::load(cpu, load(&a[58]));
+    let f2_7_5 = L::load(cpu, load(&a[554]));
+    let e2_5 = L::load(cpu, load(&a[737]));
+    let f2_7_3 = L::load(cpu, load(&a[553]));
+    let e2_3 = L::load(cpu, load(&a[513]));
+    let n472 = L::load(cpu, load(&a[740]));
+    let p2_7 = L::load(cpu, load(&a[120]));
     let adot2_7 = -(p2_7 * (e2_5.madd(f2_7_5, e2_3.madd(f2_7_3, n472))));
-    store(&a[184], adot2_7.store());
-    let f2_8_5 = L::load(cpu, load(&a[611]));
-    let f2_8_3 = L::load(cpu, load(&a[563]));
-    let n514 = L::load(cpu, load(&a[599]));
-    let p2_8 = L::load(cpu, load(&a[59]));
+    store(&a[311], adot2_7.store());
+    let f2_8_5 = L::load(cpu, load(&a[755]));
+    let f2_8_3 = L::load(cpu, load(&a[707]));
+    let n514 = L::load(cpu, load(&a[743]));
+    let p2_8 = L::load(cpu, load(&a[121]));
     let adot2_8 = -(p2_8 * (e2_5.madd(f2_8_5, e2_3.madd(f2_8_3, n514))));
-    store(&a[185], adot2_8.store());
-    let f2_9_5 = L::load(cpu, load(&a[412]));
-    let f2_6_2 = L::load(cpu, load(&a[408]));
-    let n542 = L::load(cpu, load(&a[602]));
-    let p2_9 = L::load(cpu, load(&a[60]));
+    store(&a[312], adot2_8.store());
+    let f2_9_5 = L::load(cpu, load(&a[556]));
+    let f2_6_2 = L::load(cpu, load(&a[552]));
+    let n542 = L::load(cpu, load(&a[746]));
+    let p2_9 = L::load(cpu, load(&a[122]));
     let adot2_9 = -(p2_9 * (e2_5.madd(f2_9_5, e2_3.madd(f2_6_2, n542))));
-    store(&a[186], adot2_9.store());
-    let f2_10_5 = L::load(cpu, load(&a[595]));
-    let f2_9_1 = L::load(cpu, load(&a[601]));
-    let p2_10 = L::load(cpu, load(&a[61]));
+    store(&a[313], adot2_9.store());
+    let f2_10_5 = L::load(cpu, load(&a[739]));
+    let f2_9_1 = L::load(cpu, load(&a[745]));
+    let p2_10 = L::load(cpu, load(&a[123]));
     let adot2_10 = -(p2_10 * (e2_5.madd(f2_10_5, e2_3 * f2_9_1)));
-    store(&a[187], adot2_10.store());
-    let f2_7_2 = L::load(cpu, load(&a[594]));
-    let a2_7 = L::load(cpu, load(&a[118]));
-    let a2_6 = L::load(cpu, load(&a[117]));
-    let f2_5_2 = L::load(cpu, load(&a[610]));
-    let a2_5 = L::load(cpu, load(&a[116]));
-    let f2_4_2 = L::load(cpu, load(&a[404]));
-    let a2_4 = L::load(cpu, load(&a[115]));
-    let f2_3_2 = L::load(cpu, load(&a[560]));
-    let a2_3 = L::load(cpu, load(&a[114]));
-    let f2_2_2 = L::load(cpu, load(&a[380]));
-    let a2_2 = L::load(cpu, load(&a[113]));
-    let f2_1_2 = L::load(cpu, load(&a[377]));
-    let a2_1 = L::load(cpu, load(&a[112]));
-    let f2_8_2 = L::load(cpu, load(&a[598]));
-    let a2_8 = L::load(cpu, load(&a[119]));
+    store(&a[314], adot2_10.store());
+    let f2_7_2 = L::load(cpu, load(&a[738]));
+    let a2_7 = L::load(cpu, load(&a[214]));
+    let a2_6 = L::load(cpu, load(&a[213]));
+    let f2_5_2 = L::load(cpu, load(&a[754]));
+    let a2_5 = L::load(cpu, load(&a[212]));
+    let f2_4_2 = L::load(cpu, load(&a[548]));
+    let a2_4 = L::load(cpu, load(&a[211]));
+    let f2_3_2 = L::load(cpu, load(&a[704]));
+    let a2_3 = L::load(cpu, load(&a[210]));
+    let f2_2_2 = L::load(cpu, load(&a[524]));
+    let a2_2 = L::load(cpu, load(&a[209]));
+    let f2_1_2 = L::load(cpu, load(&a[521]));
+    let a2_1 = L::load(cpu, load(&a[208]));
+    let f2_8_2 = L::load(cpu, load(&a[742]));
+    let a2_8 = L::load(cpu, load(&a[215]));
     let n2770 = a2_8
         .madd(
             f2_8_2,
@@ -1432,13 +1433,13 @@ fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[688], n2770.store());
-    let a2_9 = L::load(cpu, load(&a[120]));
-    let a2_10 = L::load(cpu, load(&a[121]));
+    store(&a[832], n2770.store());
+    let a2_9 = L::load(cpu, load(&a[216]));
+    let a2_10 = L::load(cpu, load(&a[217]));
     let n2787 = a2_10.madd(f2_9_1, a2_9.madd(f2_6_2, a2_8.madd(f2_8_3, a2_7 * f2_7_3)));
-    store(&a[689], n2787.store());
+    store(&a[833], n2787.store());
     let n2789 = a2_10.madd(f2_10_5, a2_9.madd(f2_9_5, a2_8.madd(f2_8_5, a2_7 * f2_7_5)));
-    store(&a[690], n2789.store());
+    store(&a[834], n2789.store());
 }
 /// Task 26 `f_4^1..9+F_4+…`: 49 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
@@ -1455,72 +1456,72 @@ fn task_26_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_t1 = L::load(cpu, load(&a[315]));
-    let w4_1 = L::load(cpu, load(&a[344]));
+    let v4_t1 = L::load(cpu, load(&a[459]));
+    let w4_1 = L::load(cpu, load(&a[488]));
     let e4_t2 = v4_t1 + w4_1;
-    store(&a[704], e4_t2.store());
-    let f4_1_t2 = L::load(cpu, load(&a[468]));
-    let f4_1_t7 = L::load(cpu, load(&a[470]));
+    store(&a[848], e4_t2.store());
+    let f4_1_t2 = L::load(cpu, load(&a[612]));
+    let f4_1_t7 = L::load(cpu, load(&a[614]));
     let f4_1_t9 = f4_1_t2 * f4_1_t7;
-    let f4_1_t3 = L::load(cpu, load(&a[469]));
+    let f4_1_t3 = L::load(cpu, load(&a[613]));
     let f4_1_t10 = w4_1 * f4_1_t3;
     let f4_1_t11 = f4_1_t9 + f4_1_t10;
-    let w4_2 = L::load(cpu, load(&a[347]));
-    let f4_1_t1 = L::load(cpu, load(&a[467]));
+    let w4_2 = L::load(cpu, load(&a[491]));
+    let f4_1_t1 = L::load(cpu, load(&a[611]));
     let f4_1_t12 = w4_2 * f4_1_t1;
-    let f4_1_t8 = L::load(cpu, load(&a[582]));
+    let f4_1_t8 = L::load(cpu, load(&a[726]));
     let f4_1_t16 = f4_1_t2 * f4_1_t8;
-    let f4_1_t5 = L::load(cpu, load(&a[448]));
+    let f4_1_t5 = L::load(cpu, load(&a[592]));
     let f4_1_t17 = f4_1_t5 * f4_1_t7;
-    let f4_1_t13 = L::load(cpu, load(&a[471]));
+    let f4_1_t13 = L::load(cpu, load(&a[615]));
     let f4_1_1 = f4_1_t12 + f4_1_t13;
-    store(&a[705], f4_1_1.store());
-    let wd4_0 = L::load(cpu, load(&a[359]));
+    store(&a[849], f4_1_1.store());
+    let wd4_0 = L::load(cpu, load(&a[503]));
     let f4_1_0 = wd4_0 + f4_1_t11;
-    store(&a[706], f4_1_0.store());
+    store(&a[850], f4_1_0.store());
     let f4_2_0 = f4_1_t9 - f4_1_t10;
-    store(&a[707], f4_2_0.store());
-    let wd4_1 = L::load(cpu, load(&a[547]));
+    store(&a[851], f4_2_0.store());
+    let wd4_1 = L::load(cpu, load(&a[691]));
     let f4_2_1 = wd4_1 + (f4_1_t12 - f4_1_t13);
-    store(&a[708], f4_2_1.store());
+    store(&a[852], f4_2_1.store());
     let f4_3_t1 = w4_2 * f4_1_t2;
     let f4_3_0 = f4_1_t10 + f4_3_t1;
-    store(&a[709], f4_3_0.store());
+    store(&a[853], f4_3_0.store());
     let f4_4_t3 = f4_1_t1 * f4_1_t7;
     let f4_4_t6 = L::c(cpu, 2.0) * f4_1_t13;
     let f4_4_0 = wd4_1 + (f4_4_t3 + (f4_1_t12 - f4_4_t6));
-    store(&a[710], f4_4_0.store());
+    store(&a[854], f4_4_0.store());
     let f4_4_1 = wd4_0 + (f4_3_t1 + (L::c(cpu, 2.0).madd(f4_1_t10, f4_1_t9)));
-    store(&a[711], f4_4_1.store());
-    let w4_t1 = L::load(cpu, load(&a[464]));
+    store(&a[855], f4_4_1.store());
+    let w4_t1 = L::load(cpu, load(&a[608]));
     let f4_5_t2 = w4_t1 * f4_1_t3;
     let f4_5_2 = wd4_0 + (f4_1_t11 + (f4_5_t2 - f4_3_t1));
-    store(&a[712], f4_5_2.store());
+    store(&a[856], f4_5_2.store());
     let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_1);
-    store(&a[713], f4_6_2.store());
-    let n1001 = L::load(cpu, load(&a[546]));
+    store(&a[857], f4_6_2.store());
+    let n1001 = L::load(cpu, load(&a[690]));
     let f4_7_5 = n1001 + f4_4_t6;
-    store(&a[714], f4_7_5.store());
+    store(&a[858], f4_7_5.store());
     let f4_8_t2 = L::c(cpu, 2.0).madd(f4_1_t17, f4_1_t16);
-    store(&a[715], f4_8_t2.store());
+    store(&a[859], f4_8_t2.store());
     let f4_8_5 = wd4_0 + (f4_1_t10 - f4_5_t2);
-    store(&a[716], f4_8_5.store());
+    store(&a[860], f4_8_5.store());
     let n1375 = f4_1_t16 + f4_1_t17;
-    store(&a[717], n1375.store());
+    store(&a[861], n1375.store());
     let f4_9_3 = wd4_1 + (f4_1_t12 - f4_4_t3);
-    store(&a[718], f4_9_3.store());
+    store(&a[862], f4_9_3.store());
     let f4_9_4 = f4_3_t1 - f4_1_t9 - wd4_0;
-    store(&a[719], f4_9_4.store());
-    let a4_3 = L::load(cpu, load(&a[134]));
-    let a4_2 = L::load(cpu, load(&a[133]));
-    let a4_1 = L::load(cpu, load(&a[132]));
-    let a4_4 = L::load(cpu, load(&a[135]));
+    store(&a[863], f4_9_4.store());
+    let a4_3 = L::load(cpu, load(&a[242]));
+    let a4_2 = L::load(cpu, load(&a[241]));
+    let a4_1 = L::load(cpu, load(&a[240]));
+    let a4_4 = L::load(cpu, load(&a[243]));
     let n2550 = a4_4.madd(f4_4_0, a4_3.madd(f4_3_0, a4_2.madd(f4_2_0, a4_1 * f4_1_0)));
-    store(&a[720], n2550.store());
-    let a4_7 = L::load(cpu, load(&a[138]));
-    let a4_8 = L::load(cpu, load(&a[139]));
+    store(&a[864], n2550.store());
+    let a4_7 = L::load(cpu, load(&a[246]));
+    let a4_8 = L::load(cpu, load(&a[247]));
     let n2585 = a4_8.madd(f4_8_5, a4_7 * f4_7_5);
-    store(&a[721], n2585.store());
+    store(&a[865], n2585.store());
 }
 /// Task 27 `v_5..6+w_5..6+f_5^1,6^1,5,8+…`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
@@ -1537,49 +1538,49 @@ fn task_27_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X5_00 = L::load(cpu, load(&a[497]));
-    let v4_t1 = L::load(cpu, load(&a[315]));
-    let X5_01 = L::load(cpu, load(&a[496]));
-    let v4_t2 = L::load(cpu, load(&a[341]));
+    let X5_00 = L::load(cpu, load(&a[641]));
+    let v4_t1 = L::load(cpu, load(&a[459]));
+    let X5_01 = L::load(cpu, load(&a[640]));
+    let v4_t2 = L::load(cpu, load(&a[485]));
     let v5_2 = (-v4_t2).madd(X5_01, v4_t1 * X5_00);
-    let w4_0 = L::load(cpu, load(&a[343]));
-    let w4_1 = L::load(cpu, load(&a[344]));
+    let w4_0 = L::load(cpu, load(&a[487]));
+    let w4_1 = L::load(cpu, load(&a[488]));
     let w5_0 = w4_1.madd(X5_01, w4_0 * X5_00);
-    store(&a[736], w5_0.store());
+    store(&a[880], w5_0.store());
     let w5_t1 = w4_0 * X5_01;
     let w5_t2 = w4_1 * X5_00;
     let w5_2 = w5_t1 - w5_t2;
-    store(&a[737], w5_2.store());
+    store(&a[881], w5_2.store());
     let e5_2 = v5_2 - w5_2;
-    store(&a[738], e5_2.store());
+    store(&a[882], e5_2.store());
     let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
-    store(&a[739], f5_1_t3.store());
+    store(&a[883], f5_1_t3.store());
     let f5_1_t6 = w5_t2 - w5_t1;
-    store(&a[740], f5_1_t6.store());
-    let qd6 = L::load(cpu, load(&a[11]));
+    store(&a[884], f5_1_t6.store());
+    let qd6 = L::load(cpu, load(&a[81]));
     let v6_2 = qd6 + v5_2;
-    store(&a[741], v6_2.store());
-    let X6_00 = L::load(cpu, load(&a[513]));
-    let X6_01 = L::load(cpu, load(&a[512]));
-    let w5_1 = L::load(cpu, load(&a[349]));
+    store(&a[885], v6_2.store());
+    let X6_00 = L::load(cpu, load(&a[657]));
+    let X6_01 = L::load(cpu, load(&a[656]));
+    let w5_1 = L::load(cpu, load(&a[493]));
     let w6_0 = w5_1.madd(X6_01, w5_0 * X6_00);
-    store(&a[742], w6_0.store());
+    store(&a[886], w6_0.store());
     let w6_t1 = w5_0 * X6_01;
     let w6_t2 = w5_1 * X6_00;
     let w6_1 = w6_t2 - w6_t1;
-    store(&a[743], w6_1.store());
+    store(&a[887], w6_1.store());
     let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
-    store(&a[744], f6_1_t3.store());
+    store(&a[888], f6_1_t3.store());
     let f6_1_t6 = w6_t1 - w6_t2;
-    store(&a[745], f6_1_t6.store());
+    store(&a[889], f6_1_t6.store());
     let f6_1_t9 = w6_1 * f6_1_t3;
-    store(&a[746], f6_1_t9.store());
+    store(&a[890], f6_1_t9.store());
     let f6_1_t11 = w6_0 * f6_1_t3;
-    store(&a[747], f6_1_t11.store());
+    store(&a[891], f6_1_t11.store());
     let f6_5_t1 = f6_1_t3 * f6_1_t6;
-    store(&a[748], f6_5_t1.store());
+    store(&a[892], f6_5_t1.store());
     let n2230 = f6_1_t9 - f6_5_t1;
-    store(&a[749], n2230.store());
+    store(&a[893], n2230.store());
 }
 /// Task 28 `qdr_6+s_6+w_6+f_6^1,4..5`: 8 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
@@ -1596,28 +1597,28 @@ fn task_28_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d6 = L::load(cpu, load(&a[23]));
-    let q_d6 = L::load(cpu, load(&a[17]));
-    let q6 = L::load(cpu, load(&a[5]));
-    let lambda6 = L::load(cpu, load(&a[35]));
+    let qd_d6 = L::load(cpu, load(&a[83]));
+    let q_d6 = L::load(cpu, load(&a[82]));
+    let q6 = L::load(cpu, load(&a[80]));
+    let lambda6 = L::load(cpu, load(&a[176]));
     let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
-    store(&a[752], qdr6.store());
-    let qd6 = L::load(cpu, load(&a[11]));
+    store(&a[896], qdr6.store());
+    let qd6 = L::load(cpu, load(&a[81]));
     let s6 = qd6 - qdr6;
-    store(&a[753], s6.store());
-    let w5_2 = L::load(cpu, load(&a[737]));
+    store(&a[897], s6.store());
+    let w5_2 = L::load(cpu, load(&a[881]));
     let w6_2 = qdr6 + w5_2;
-    store(&a[754], w6_2.store());
-    let w6_0 = L::load(cpu, load(&a[742]));
-    let f6_1_t2 = L::load(cpu, load(&a[555]));
+    store(&a[898], w6_2.store());
+    let w6_0 = L::load(cpu, load(&a[886]));
+    let f6_1_t2 = L::load(cpu, load(&a[699]));
     let f6_1_t13 = w6_0 * f6_1_t2;
-    store(&a[755], f6_1_t13.store());
-    let f6_1_t6 = L::load(cpu, load(&a[745]));
+    store(&a[899], f6_1_t13.store());
+    let f6_1_t6 = L::load(cpu, load(&a[889]));
     let f6_4_t3 = f6_1_t2 * f6_1_t6;
-    store(&a[756], f6_4_t3.store());
-    let f6_1_t3 = L::load(cpu, load(&a[744]));
+    store(&a[900], f6_4_t3.store());
+    let f6_1_t3 = L::load(cpu, load(&a[888]));
     let n2083 = w6_2 * f6_1_t3;
-    store(&a[757], n2083.store());
+    store(&a[901], n2083.store());
 }
 /// Task 29 `qddr_5+wd_5..6+f_6^1,5+…`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
@@ -1634,48 +1635,48 @@ fn task_29_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d5 = L::load(cpu, load(&a[28]));
-    let qd_d5 = L::load(cpu, load(&a[22]));
-    let qd5 = L::load(cpu, load(&a[10]));
-    let lambda5 = L::load(cpu, load(&a[34]));
+    let qdd_d5 = L::load(cpu, load(&a[68]));
+    let qd_d5 = L::load(cpu, load(&a[67]));
+    let qd5 = L::load(cpu, load(&a[65]));
+    let lambda5 = L::load(cpu, load(&a[160]));
     let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
-    let wd4_2 = L::load(cpu, load(&a[360]));
+    let wd4_2 = L::load(cpu, load(&a[504]));
     let wd5_1 = qddr5 + wd4_2;
-    store(&a[768], wd5_1.store());
-    let wd5_t1 = L::load(cpu, load(&a[365]));
-    let X5_00 = L::load(cpu, load(&a[497]));
-    let wd5_t2 = L::load(cpu, load(&a[549]));
-    let X5_01 = L::load(cpu, load(&a[496]));
+    store(&a[912], wd5_1.store());
+    let wd5_t1 = L::load(cpu, load(&a[509]));
+    let X5_00 = L::load(cpu, load(&a[641]));
+    let wd5_t2 = L::load(cpu, load(&a[693]));
+    let X5_01 = L::load(cpu, load(&a[640]));
     let wd5_0 = X5_01.madd(wd5_t2, X5_00 * wd5_t1);
-    store(&a[769], wd5_0.store());
-    let v5_t1 = L::load(cpu, load(&a[548]));
-    let w5_0 = L::load(cpu, load(&a[736]));
+    store(&a[913], wd5_0.store());
+    let v5_t1 = L::load(cpu, load(&a[692]));
+    let w5_0 = L::load(cpu, load(&a[880]));
     let e5_t1 = v5_t1 + w5_0;
-    store(&a[770], e5_t1.store());
-    let v5_1 = L::load(cpu, load(&a[348]));
-    let qdr6 = L::load(cpu, load(&a[752]));
+    store(&a[914], e5_t1.store());
+    let v5_1 = L::load(cpu, load(&a[492]));
+    let qdr6 = L::load(cpu, load(&a[896]));
     let wd6_t1 = qdr6.madd(v5_1, wd5_0);
     let wd6_t2 = qdr6.madd(v5_t1, wd5_1);
-    let X6_00 = L::load(cpu, load(&a[513]));
-    let X6_01 = L::load(cpu, load(&a[512]));
+    let X6_00 = L::load(cpu, load(&a[657]));
+    let X6_01 = L::load(cpu, load(&a[656]));
     let wd6_0 = X6_01.madd(wd6_t2, X6_00 * wd6_t1);
-    store(&a[771], wd6_0.store());
+    store(&a[915], wd6_0.store());
     let wd6_t5 = X6_01 * wd6_t1;
-    store(&a[772], wd6_t5.store());
+    store(&a[916], wd6_t5.store());
     let wd6_t6 = X6_00 * wd6_t2;
-    store(&a[773], wd6_t6.store());
+    store(&a[917], wd6_t6.store());
     let wd6_1 = wd6_t6 - wd6_t5;
-    store(&a[774], wd6_1.store());
-    let w6_2 = L::load(cpu, load(&a[754]));
-    let f6_1_t2 = L::load(cpu, load(&a[555]));
+    store(&a[918], wd6_1.store());
+    let w6_2 = L::load(cpu, load(&a[898]));
+    let f6_1_t2 = L::load(cpu, load(&a[699]));
     let f6_1_t8 = w6_2 * f6_1_t2;
-    store(&a[775], f6_1_t8.store());
+    store(&a[919], f6_1_t8.store());
     let f6_5_t4 = L::c(cpu, 2.0) * f6_1_t8;
-    store(&a[776], f6_5_t4.store());
-    let f6_1_t9 = L::load(cpu, load(&a[746]));
-    let f6_5_t1 = L::load(cpu, load(&a[748]));
+    store(&a[920], f6_5_t4.store());
+    let f6_1_t9 = L::load(cpu, load(&a[890]));
+    let f6_5_t1 = L::load(cpu, load(&a[892]));
     let f6_5_2 = wd6_0 + (f6_5_t1 + (f6_1_t9 - f6_5_t4));
-    store(&a[777], f6_5_2.store());
+    store(&a[921], f6_5_2.store());
 }
 /// Task 30 `wd_4..6+f_4^7,5^1,5,7`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
@@ -1692,51 +1693,51 @@ fn task_30_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd4_t8 = L::load(cpu, load(&a[363]));
-    let wd4_t7 = L::load(cpu, load(&a[362]));
+    let wd4_t8 = L::load(cpu, load(&a[507]));
+    let wd4_t7 = L::load(cpu, load(&a[506]));
     let wd4_5 = wd4_t8 - wd4_t7;
-    store(&a[784], wd4_5.store());
+    store(&a[928], wd4_5.store());
     let f4_7_t9 = wd4_t7 - wd4_t8;
-    store(&a[785], f4_7_t9.store());
-    let wd4_3 = L::load(cpu, load(&a[361]));
-    let v4_4 = L::load(cpu, load(&a[434]));
-    let qdr5 = L::load(cpu, load(&a[272]));
+    store(&a[929], f4_7_t9.store());
+    let wd4_3 = L::load(cpu, load(&a[505]));
+    let v4_4 = L::load(cpu, load(&a[578]));
+    let qdr5 = L::load(cpu, load(&a[416]));
     let wd5_t3 = qdr5.madd(v4_4, wd4_3);
-    let X5_01 = L::load(cpu, load(&a[496]));
-    let wd5_t1 = L::load(cpu, load(&a[365]));
+    let X5_01 = L::load(cpu, load(&a[640]));
+    let wd5_t1 = L::load(cpu, load(&a[509]));
     let wd5_t5 = X5_01 * wd5_t1;
-    store(&a[786], wd5_t5.store());
-    let X5_00 = L::load(cpu, load(&a[497]));
-    let wd5_t2 = L::load(cpu, load(&a[549]));
+    store(&a[930], wd5_t5.store());
+    let X5_00 = L::load(cpu, load(&a[641]));
+    let wd5_t2 = L::load(cpu, load(&a[693]));
     let wd5_t6 = X5_00 * wd5_t2;
-    store(&a[787], wd5_t6.store());
+    store(&a[931], wd5_t6.store());
     let wd5_2 = wd5_t5 - wd5_t6;
-    store(&a[788], wd5_2.store());
-    let wd5_t4 = L::load(cpu, load(&a[533]));
+    store(&a[932], wd5_2.store());
+    let wd5_t4 = L::load(cpu, load(&a[677]));
     let wd5_3 = X5_01.madd(wd5_t4, X5_00 * wd5_t3);
-    store(&a[789], wd5_3.store());
+    store(&a[933], wd5_3.store());
     let wd5_t7 = X5_01 * wd5_t3;
     let wd5_t8 = X5_00 * wd5_t4;
     let wd5_5 = wd5_t7 - wd5_t8;
-    store(&a[790], wd5_5.store());
-    let f5_1_t2 = L::load(cpu, load(&a[350]));
-    let f5_1_t6 = L::load(cpu, load(&a[740]));
+    store(&a[934], wd5_5.store());
+    let f5_1_t2 = L::load(cpu, load(&a[494]));
+    let f5_1_t6 = L::load(cpu, load(&a[884]));
     let f5_1_t8 = f5_1_t2 * f5_1_t6;
-    store(&a[791], f5_1_t8.store());
-    let w5_0 = L::load(cpu, load(&a[736]));
+    store(&a[935], f5_1_t8.store());
+    let w5_0 = L::load(cpu, load(&a[880]));
     let f5_1_t13 = w5_0 * f5_1_t2;
-    store(&a[792], f5_1_t13.store());
+    store(&a[936], f5_1_t13.store());
     let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t13, wd5_2);
-    store(&a[793], f5_5_0.store());
+    store(&a[937], f5_5_0.store());
     let f5_7_t7 = wd5_t8 - wd5_t7;
-    store(&a[794], f5_7_t7.store());
-    let v4_5 = L::load(cpu, load(&a[530]));
-    let qdr6 = L::load(cpu, load(&a[752]));
+    store(&a[938], f5_7_t7.store());
+    let v4_5 = L::load(cpu, load(&a[674]));
+    let qdr6 = L::load(cpu, load(&a[896]));
     let wd6_t3 = qdr6.madd(v4_5, wd5_3);
-    store(&a[795], wd6_t3.store());
-    let v5_3 = L::load(cpu, load(&a[531]));
+    store(&a[939], wd6_t3.store());
+    let v5_3 = L::load(cpu, load(&a[675]));
     let wd6_t4 = (-qdr6).madd(v5_3, wd4_5);
-    store(&a[796], wd6_t4.store());
+    store(&a[940], wd6_t4.store());
 }
 /// Task 31 `e_4..6+f_4^1,5^1,7,10+w_6`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
@@ -1753,50 +1754,50 @@ fn task_31_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_5 = L::load(cpu, load(&a[530]));
-    let w4_5 = L::load(cpu, load(&a[581]));
+    let v4_5 = L::load(cpu, load(&a[674]));
+    let w4_5 = L::load(cpu, load(&a[725]));
     let e4_5 = v4_5 - w4_5;
-    store(&a[800], e4_5.store());
+    store(&a[944], e4_5.store());
     let f4_1_t6 = L::c(cpu, 0.5) * v4_5;
-    store(&a[801], f4_1_t6.store());
-    let v5_3 = L::load(cpu, load(&a[531]));
-    let w5_3 = L::load(cpu, load(&a[584]));
+    store(&a[945], f4_1_t6.store());
+    let v5_3 = L::load(cpu, load(&a[675]));
+    let w5_3 = L::load(cpu, load(&a[728]));
     let e5_3 = v5_3 - w5_3;
-    store(&a[802], e5_3.store());
-    let v5_5 = L::load(cpu, load(&a[532]));
-    let w5_5 = L::load(cpu, load(&a[585]));
+    store(&a[946], e5_3.store());
+    let v5_5 = L::load(cpu, load(&a[676]));
+    let w5_5 = L::load(cpu, load(&a[729]));
     let e5_5 = v5_5 - w5_5;
-    store(&a[803], e5_5.store());
+    store(&a[947], e5_5.store());
     let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
-    store(&a[804], f5_1_t4.store());
-    let w5_2 = L::load(cpu, load(&a[737]));
+    store(&a[948], f5_1_t4.store());
+    let w5_2 = L::load(cpu, load(&a[881]));
     let f5_1_t17 = w5_2 * f5_1_t4;
-    store(&a[805], f5_1_t17.store());
-    let w5_0 = L::load(cpu, load(&a[736]));
-    let f5_1_t5 = L::load(cpu, load(&a[534]));
+    store(&a[949], f5_1_t17.store());
+    let w5_0 = L::load(cpu, load(&a[880]));
+    let f5_1_t5 = L::load(cpu, load(&a[678]));
     let n1559 = w5_0 * f5_1_t5;
-    store(&a[806], n1559.store());
+    store(&a[950], n1559.store());
     let n1568 = f4_1_t6 * w5_0;
-    store(&a[807], n1568.store());
-    let f5_1_t6 = L::load(cpu, load(&a[740]));
+    store(&a[951], n1568.store());
+    let f5_1_t6 = L::load(cpu, load(&a[884]));
     let f5_8_1 = f5_1_t5.madd(f5_1_t6, w5_2 * f5_1_t5);
-    store(&a[808], f5_8_1.store());
-    let f5_1_t7 = L::load(cpu, load(&a[586]));
+    store(&a[952], f5_8_1.store());
+    let f5_1_t7 = L::load(cpu, load(&a[730]));
     let f5_10_1 = f5_1_t5.madd(f5_1_t7, w5_3 * f5_1_t5);
-    store(&a[809], f5_10_1.store());
-    let f4_1_t8 = L::load(cpu, load(&a[582]));
+    store(&a[953], f5_10_1.store());
+    let f4_1_t8 = L::load(cpu, load(&a[726]));
     let f5_10_2 = f4_1_t8.madd(f5_1_t4, w4_5 * f5_1_t4);
-    store(&a[810], f5_10_2.store());
-    let X6_00 = L::load(cpu, load(&a[513]));
-    let X6_01 = L::load(cpu, load(&a[512]));
+    store(&a[954], f5_10_2.store());
+    let X6_00 = L::load(cpu, load(&a[657]));
+    let X6_01 = L::load(cpu, load(&a[656]));
     let w6_3 = w4_5.madd(X6_01, w5_3 * X6_00);
-    let v6_1 = L::load(cpu, load(&a[553]));
-    let w6_1 = L::load(cpu, load(&a[743]));
+    let v6_1 = L::load(cpu, load(&a[697]));
+    let w6_1 = L::load(cpu, load(&a[887]));
     let e6_1 = v6_1 - w6_1;
-    store(&a[811], e6_1.store());
-    let v6_3 = L::load(cpu, load(&a[535]));
+    store(&a[955], e6_1.store());
+    let v6_3 = L::load(cpu, load(&a[679]));
     let e6_3 = v6_3 - w6_3;
-    store(&a[812], e6_3.store());
+    store(&a[956], e6_3.store());
 }
 /// Task 32 `f_4^1..3,5..10+F_4+…`: 45 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
@@ -1813,72 +1814,72 @@ fn task_32_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_3 = L::load(cpu, load(&a[529]));
-    let w4_3 = L::load(cpu, load(&a[580]));
+    let v4_3 = L::load(cpu, load(&a[673]));
+    let w4_3 = L::load(cpu, load(&a[724]));
     let e4_3 = v4_3 - w4_3;
-    store(&a[816], e4_3.store());
+    store(&a[960], e4_3.store());
     let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
-    store(&a[817], f4_1_t4.store());
-    let w4_1 = L::load(cpu, load(&a[344]));
-    let f4_1_t6 = L::load(cpu, load(&a[801]));
+    store(&a[961], f4_1_t4.store());
+    let w4_1 = L::load(cpu, load(&a[488]));
+    let f4_1_t6 = L::load(cpu, load(&a[945]));
     let f4_1_t18 = w4_1 * f4_1_t6;
-    store(&a[818], f4_1_t18.store());
-    let w4_5 = L::load(cpu, load(&a[581]));
-    let f4_1_t1 = L::load(cpu, load(&a[467]));
+    store(&a[962], f4_1_t18.store());
+    let w4_5 = L::load(cpu, load(&a[725]));
+    let f4_1_t1 = L::load(cpu, load(&a[611]));
     let f4_1_t19 = w4_5 * f4_1_t1;
-    let w4_2 = L::load(cpu, load(&a[347]));
+    let w4_2 = L::load(cpu, load(&a[491]));
     let f4_1_t20 = w4_2 * f4_1_t4;
-    let w4_t1 = L::load(cpu, load(&a[464]));
+    let w4_t1 = L::load(cpu, load(&a[608]));
     let f4_1_t21 = w4_t1 * f4_1_t4;
-    let f4_1_t14 = L::load(cpu, load(&a[472]));
-    let f4_1_t15 = L::load(cpu, load(&a[473]));
+    let f4_1_t14 = L::load(cpu, load(&a[616]));
+    let f4_1_t15 = L::load(cpu, load(&a[617]));
     let f4_1_2 = f4_1_t14 - f4_1_t15;
-    store(&a[819], f4_1_2.store());
+    store(&a[963], f4_1_2.store());
     let f4_2_t1 = w4_1 * f4_1_t1;
     let f4_2_2 = f4_1_t15 + f4_2_t1;
-    store(&a[820], f4_2_2.store());
-    let wd4_2 = L::load(cpu, load(&a[360]));
+    store(&a[964], f4_2_2.store());
+    let wd4_2 = L::load(cpu, load(&a[504]));
     let f4_3_2 = wd4_2 + (f4_1_t14 + f4_1_t15);
-    store(&a[821], f4_3_2.store());
+    store(&a[965], f4_3_2.store());
     let f4_5_t3 = L::c(cpu, 2.0) * f4_1_t15;
     let f4_5_0 = wd4_2 + (f4_2_t1 + (f4_1_t14 + f4_5_t3));
-    store(&a[822], f4_5_0.store());
+    store(&a[966], f4_5_0.store());
     let f4_6_1 = wd4_2 + (f4_1_t14 - f4_2_t1);
-    store(&a[823], f4_6_1.store());
-    let n1077 = L::load(cpu, load(&a[474]));
+    store(&a[967], f4_6_1.store());
+    let n1077 = L::load(cpu, load(&a[618]));
     let f4_7_t6 = L::c(cpu, 2.0) * n1077;
     let f4_7_t7 = L::c(cpu, 2.0) * f4_1_t20;
-    store(&a[824], f4_7_t7.store());
-    let w4_0 = L::load(cpu, load(&a[343]));
+    store(&a[968], f4_7_t7.store());
+    let w4_0 = L::load(cpu, load(&a[487]));
     let f4_7_t8 = L::c(cpu, 2.0) * (w4_0 * f4_1_t6);
-    store(&a[825], f4_7_t8.store());
+    store(&a[969], f4_7_t8.store());
     let n1241 = f4_1_t19 + f4_7_t7 - f4_7_t8;
-    store(&a[826], n1241.store());
-    let f4_7_t9 = L::load(cpu, load(&a[785]));
+    store(&a[970], n1241.store());
+    let f4_7_t9 = L::load(cpu, load(&a[929]));
     let f4_7_1 = L::c(cpu, -2.0).madd(f4_1_t21, -f4_7_t6) + f4_7_t9;
-    store(&a[827], f4_7_1.store());
+    store(&a[971], f4_7_1.store());
     let f4_7_4 = wd4_2 + f4_5_t3;
-    store(&a[828], f4_7_4.store());
-    let wd4_5 = L::load(cpu, load(&a[784]));
+    store(&a[972], f4_7_4.store());
+    let wd4_5 = L::load(cpu, load(&a[928]));
     let f4_8_0 = wd4_5 + ((-w4_1).madd(f4_1_t4, f4_1_t21 + f4_7_t6));
-    store(&a[829], f4_8_0.store());
-    let n1318 = L::load(cpu, load(&a[364]));
+    store(&a[973], f4_8_0.store());
+    let n1318 = L::load(cpu, load(&a[508]));
     let f4_8_3 = f4_2_t1 - f4_1_t14 + n1318;
-    store(&a[830], f4_8_3.store());
+    store(&a[974], f4_8_3.store());
     let n1370 = f4_1_t19 + f4_1_t20;
-    store(&a[831], n1370.store());
+    store(&a[975], n1370.store());
     let f4_10_5 = wd4_5 + (L::c(cpu, 2.0).madd(f4_1_t21, f4_7_t6));
-    store(&a[832], f4_10_5.store());
-    let a4_3 = L::load(cpu, load(&a[134]));
-    let a4_2 = L::load(cpu, load(&a[133]));
-    let a4_1 = L::load(cpu, load(&a[132]));
-    let f4_4_2 = L::load(cpu, load(&a[475]));
-    let a4_4 = L::load(cpu, load(&a[135]));
+    store(&a[976], f4_10_5.store());
+    let a4_3 = L::load(cpu, load(&a[242]));
+    let a4_2 = L::load(cpu, load(&a[241]));
+    let a4_1 = L::load(cpu, load(&a[240]));
+    let f4_4_2 = L::load(cpu, load(&a[619]));
+    let a4_4 = L::load(cpu, load(&a[243]));
     let n2552 = a4_4.madd(f4_4_2, a4_3.madd(f4_3_2, a4_2.madd(f4_2_2, a4_1 * f4_1_2)));
-    store(&a[833], n2552.store());
-    let a4_7 = L::load(cpu, load(&a[138]));
+    store(&a[977], n2552.store());
+    let a4_7 = L::load(cpu, load(&a[246]));
     let n2569 = a4_7 * f4_7_4;
-    store(&a[834], n2569.store());
+    store(&a[978], n2569.store());
 }
 /// Task 33 `adot_4^1,3+F_4`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
@@ -1895,33 +1896,33 @@ fn task_33_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let e4_t2 = L::load(cpu, load(&a[704]));
-    let f4_1_1 = L::load(cpu, load(&a[705]));
+    let e4_t2 = L::load(cpu, load(&a[848]));
+    let f4_1_1 = L::load(cpu, load(&a[849]));
     let adot4_1_t1 = e4_t2 * f4_1_1;
-    let f4_1_0 = L::load(cpu, load(&a[706]));
-    let e4_t1 = L::load(cpu, load(&a[465]));
-    let f4_1_2 = L::load(cpu, load(&a[819]));
-    let e4_2 = L::load(cpu, load(&a[466]));
-    let p4_1 = L::load(cpu, load(&a[72]));
+    let f4_1_0 = L::load(cpu, load(&a[850]));
+    let e4_t1 = L::load(cpu, load(&a[609]));
+    let f4_1_2 = L::load(cpu, load(&a[963]));
+    let e4_2 = L::load(cpu, load(&a[610]));
+    let p4_1 = L::load(cpu, load(&a[146]));
     let adot4_1 = -(p4_1 * (e4_2.madd(f4_1_2, -(e4_t1.madd(f4_1_0, adot4_1_t1)))));
-    store(&a[198], adot4_1.store());
-    let f4_3_2 = L::load(cpu, load(&a[821]));
-    let f4_3_0 = L::load(cpu, load(&a[709]));
-    let p4_3 = L::load(cpu, load(&a[74]));
+    store(&a[337], adot4_1.store());
+    let f4_3_2 = L::load(cpu, load(&a[965]));
+    let f4_3_0 = L::load(cpu, load(&a[853]));
+    let p4_3 = L::load(cpu, load(&a[148]));
     let adot4_3 = -(p4_3 * (e4_2.madd(f4_3_2, (-e4_t1).madd(f4_3_0, adot4_1_t1))));
-    store(&a[200], adot4_3.store());
-    let f4_6_1 = L::load(cpu, load(&a[823]));
-    let a4_6 = L::load(cpu, load(&a[137]));
-    let f4_5_1 = L::load(cpu, load(&a[476]));
-    let a4_5 = L::load(cpu, load(&a[136]));
-    let f4_4_1 = L::load(cpu, load(&a[711]));
-    let a4_4 = L::load(cpu, load(&a[135]));
-    let a4_3 = L::load(cpu, load(&a[134]));
-    let f4_2_1 = L::load(cpu, load(&a[708]));
-    let a4_2 = L::load(cpu, load(&a[133]));
-    let a4_1 = L::load(cpu, load(&a[132]));
-    let f4_7_1 = L::load(cpu, load(&a[827]));
-    let a4_7 = L::load(cpu, load(&a[138]));
+    store(&a[339], adot4_3.store());
+    let f4_6_1 = L::load(cpu, load(&a[967]));
+    let a4_6 = L::load(cpu, load(&a[245]));
+    let f4_5_1 = L::load(cpu, load(&a[620]));
+    let a4_5 = L::load(cpu, load(&a[244]));
+    let f4_4_1 = L::load(cpu, load(&a[855]));
+    let a4_4 = L::load(cpu, load(&a[243]));
+    let a4_3 = L::load(cpu, load(&a[242]));
+    let f4_2_1 = L::load(cpu, load(&a[852]));
+    let a4_2 = L::load(cpu, load(&a[241]));
+    let a4_1 = L::load(cpu, load(&a[240]));
+    let f4_7_1 = L::load(cpu, load(&a[971]));
+    let a4_7 = L::load(cpu, load(&a[246]));
     let n2572 = a4_7
         .madd(
             f4_7_1,
@@ -1939,7 +1940,7 @@ fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[848], n2572.store());
+    store(&a[992], n2572.store());
 }
 /// Task 34 `f_4^7..10+F_4+…`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
@@ -1956,47 +1957,47 @@ fn task_34_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_2 = L::load(cpu, load(&a[347]));
-    let f4_1_t6 = L::load(cpu, load(&a[801]));
+    let w4_2 = L::load(cpu, load(&a[491]));
+    let f4_1_t6 = L::load(cpu, load(&a[945]));
     let f4_7_t1 = w4_2 * f4_1_t6;
-    let f4_1_t1 = L::load(cpu, load(&a[467]));
-    let f4_1_t8 = L::load(cpu, load(&a[582]));
+    let f4_1_t1 = L::load(cpu, load(&a[611]));
+    let f4_1_t8 = L::load(cpu, load(&a[726]));
     let f4_7_t3 = f4_1_t1 * f4_1_t8;
-    let f4_1_t7 = L::load(cpu, load(&a[470]));
+    let f4_1_t7 = L::load(cpu, load(&a[614]));
     let f4_7_t4 = f4_1_t6 * f4_1_t7;
-    let f4_7_t5 = L::load(cpu, load(&a[480]));
-    let f4_7_t2 = L::load(cpu, load(&a[478]));
+    let f4_7_t5 = L::load(cpu, load(&a[624]));
+    let f4_7_t2 = L::load(cpu, load(&a[622]));
     let f4_7_0 = f4_7_t5 + (f4_7_t2 - f4_7_t1 - f4_7_t4);
-    let n1241 = L::load(cpu, load(&a[826]));
-    let wd3_5 = L::load(cpu, load(&a[528]));
+    let n1241 = L::load(cpu, load(&a[970]));
+    let wd3_5 = L::load(cpu, load(&a[672]));
     let f4_7_2 = f4_7_t3 + n1241 - wd3_5;
-    store(&a[864], f4_7_2.store());
-    let e4_t1 = L::load(cpu, load(&a[465]));
+    store(&a[1008], f4_7_2.store());
+    let e4_t1 = L::load(cpu, load(&a[609]));
     let n1248 = e4_t1 * f4_7_0;
-    store(&a[865], n1248.store());
+    store(&a[1009], n1248.store());
     let f4_8_1 = f4_7_t1 + f4_7_t4;
-    store(&a[866], f4_8_1.store());
-    let f4_8_0 = L::load(cpu, load(&a[829]));
+    store(&a[1010], f4_8_1.store());
+    let f4_8_0 = L::load(cpu, load(&a[973]));
     let n1323 = e4_t1 * f4_8_0;
-    store(&a[867], n1323.store());
-    let n1370 = L::load(cpu, load(&a[831]));
-    let f4_7_t8 = L::load(cpu, load(&a[825]));
-    let f4_1_t4 = L::load(cpu, load(&a[817]));
+    store(&a[1011], n1323.store());
+    let n1370 = L::load(cpu, load(&a[975]));
+    let f4_7_t8 = L::load(cpu, load(&a[969]));
+    let f4_1_t4 = L::load(cpu, load(&a[961]));
     let f4_9_0 = wd3_5 + (f4_1_t4.madd(f4_1_t7, f4_7_t8 - n1370 - f4_7_t3));
-    store(&a[868], f4_9_0.store());
-    let f4_7_t7 = L::load(cpu, load(&a[824]));
+    store(&a[1012], f4_9_0.store());
+    let f4_7_t7 = L::load(cpu, load(&a[968]));
     let f4_10_4 = f4_7_t7 - f4_7_t8 - wd3_5;
-    store(&a[869], f4_10_4.store());
-    let a4_9 = L::load(cpu, load(&a[140]));
-    let a4_8 = L::load(cpu, load(&a[139]));
-    let a4_7 = L::load(cpu, load(&a[138]));
-    let f4_6_0 = L::load(cpu, load(&a[477]));
-    let a4_6 = L::load(cpu, load(&a[137]));
-    let f4_5_0 = L::load(cpu, load(&a[822]));
-    let a4_5 = L::load(cpu, load(&a[136]));
-    let n2550 = L::load(cpu, load(&a[720]));
-    let f4_10_0 = L::load(cpu, load(&a[583]));
-    let a4_10 = L::load(cpu, load(&a[141]));
+    store(&a[1013], f4_10_4.store());
+    let a4_9 = L::load(cpu, load(&a[248]));
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let a4_7 = L::load(cpu, load(&a[246]));
+    let f4_6_0 = L::load(cpu, load(&a[621]));
+    let a4_6 = L::load(cpu, load(&a[245]));
+    let f4_5_0 = L::load(cpu, load(&a[966]));
+    let a4_5 = L::load(cpu, load(&a[244]));
+    let n2550 = L::load(cpu, load(&a[864]));
+    let f4_10_0 = L::load(cpu, load(&a[727]));
+    let a4_10 = L::load(cpu, load(&a[249]));
     let n2603 = a4_10
         .madd(
             f4_10_0,
@@ -2011,7 +2012,7 @@ fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[870], n2603.store());
+    store(&a[1014], n2603.store());
 }
 /// Task 35 `f_4^7..10+F_4`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
@@ -2028,36 +2029,36 @@ fn task_35_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n1213 = L::load(cpu, load(&a[479]));
-    let n1224 = L::load(cpu, load(&a[481]));
+    let n1213 = L::load(cpu, load(&a[623]));
+    let n1224 = L::load(cpu, load(&a[625]));
     let f4_7_3 = n1213 + n1224;
-    store(&a[880], f4_7_3.store());
-    let w4_5 = L::load(cpu, load(&a[581]));
-    let f4_1_t2 = L::load(cpu, load(&a[468]));
+    store(&a[1024], f4_7_3.store());
+    let w4_5 = L::load(cpu, load(&a[725]));
+    let f4_1_t2 = L::load(cpu, load(&a[612]));
     let f4_8_t1 = w4_5 * f4_1_t2;
-    let f4_8_t2 = L::load(cpu, load(&a[715]));
-    let f4_1_t18 = L::load(cpu, load(&a[818]));
-    let f4_1_t6 = L::load(cpu, load(&a[801]));
-    let w4_t1 = L::load(cpu, load(&a[464]));
-    let wd4_3 = L::load(cpu, load(&a[361]));
+    let f4_8_t2 = L::load(cpu, load(&a[859]));
+    let f4_1_t18 = L::load(cpu, load(&a[962]));
+    let f4_1_t6 = L::load(cpu, load(&a[945]));
+    let w4_t1 = L::load(cpu, load(&a[608]));
+    let wd4_3 = L::load(cpu, load(&a[505]));
     let f4_8_2 = w4_t1.madd(f4_1_t6, -(f4_8_t1 + (f4_1_t18 + f4_8_t2))) - wd4_3;
-    store(&a[881], f4_8_2.store());
+    store(&a[1025], f4_8_2.store());
     let f4_9_t2 = L::c(cpu, 2.0) * f4_1_t18;
-    let f4_1_t5 = L::load(cpu, load(&a[448]));
-    let w4_2 = L::load(cpu, load(&a[347]));
-    let n1375 = L::load(cpu, load(&a[717]));
+    let f4_1_t5 = L::load(cpu, load(&a[592]));
+    let w4_2 = L::load(cpu, load(&a[491]));
+    let n1375 = L::load(cpu, load(&a[861]));
     let f4_9_1 = wd4_3 + ((-w4_2).madd(f4_1_t5, f4_8_t1 + (n1375 + f4_9_t2)));
-    store(&a[882], f4_9_1.store());
+    store(&a[1026], f4_9_1.store());
     let f4_10_3 = wd4_3 + (f4_8_t1 + (f4_8_t2 + f4_9_t2));
-    store(&a[883], f4_10_3.store());
-    let f4_9_3 = L::load(cpu, load(&a[718]));
-    let a4_9 = L::load(cpu, load(&a[140]));
-    let f4_8_3 = L::load(cpu, load(&a[830]));
-    let a4_8 = L::load(cpu, load(&a[139]));
-    let a4_7 = L::load(cpu, load(&a[138]));
-    let a4_10 = L::load(cpu, load(&a[141]));
+    store(&a[1027], f4_10_3.store());
+    let f4_9_3 = L::load(cpu, load(&a[862]));
+    let a4_9 = L::load(cpu, load(&a[248]));
+    let f4_8_3 = L::load(cpu, load(&a[974]));
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let a4_7 = L::load(cpu, load(&a[246]));
+    let a4_10 = L::load(cpu, load(&a[249]));
     let n2604 = a4_10.madd(f4_10_3, a4_9.madd(f4_9_3, a4_8.madd(f4_8_3, a4_7 * f4_7_3)));
-    store(&a[884], n2604.store());
+    store(&a[1028], n2604.store());
 }
 /// Task 36 `adot_4^2,4..6,9`: 41 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
@@ -2074,43 +2075,43 @@ fn task_36_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f4_2_1 = L::load(cpu, load(&a[708]));
-    let e4_t2 = L::load(cpu, load(&a[704]));
-    let f4_2_0 = L::load(cpu, load(&a[707]));
-    let e4_t1 = L::load(cpu, load(&a[465]));
-    let f4_2_2 = L::load(cpu, load(&a[820]));
-    let e4_2 = L::load(cpu, load(&a[466]));
-    let p4_2 = L::load(cpu, load(&a[73]));
+    let f4_2_1 = L::load(cpu, load(&a[852]));
+    let e4_t2 = L::load(cpu, load(&a[848]));
+    let f4_2_0 = L::load(cpu, load(&a[851]));
+    let e4_t1 = L::load(cpu, load(&a[609]));
+    let f4_2_2 = L::load(cpu, load(&a[964]));
+    let e4_2 = L::load(cpu, load(&a[610]));
+    let p4_2 = L::load(cpu, load(&a[147]));
     let adot4_2 = -(p4_2 * (e4_2.madd(f4_2_2, -(e4_t2.madd(f4_2_1, e4_t1 * f4_2_0)))));
-    store(&a[199], adot4_2.store());
-    let f4_4_1 = L::load(cpu, load(&a[711]));
-    let f4_4_0 = L::load(cpu, load(&a[710]));
-    let f4_4_2 = L::load(cpu, load(&a[475]));
-    let p4_4 = L::load(cpu, load(&a[75]));
+    store(&a[338], adot4_2.store());
+    let f4_4_1 = L::load(cpu, load(&a[855]));
+    let f4_4_0 = L::load(cpu, load(&a[854]));
+    let f4_4_2 = L::load(cpu, load(&a[619]));
+    let p4_4 = L::load(cpu, load(&a[149]));
     let adot4_4 = -(p4_4 * (e4_2.madd(f4_4_2, -(e4_t2.madd(f4_4_1, e4_t1 * f4_4_0)))));
-    store(&a[201], adot4_4.store());
-    let f4_5_1 = L::load(cpu, load(&a[476]));
-    let f4_5_0 = L::load(cpu, load(&a[822]));
-    let f4_5_2 = L::load(cpu, load(&a[712]));
-    let p4_5 = L::load(cpu, load(&a[76]));
+    store(&a[340], adot4_4.store());
+    let f4_5_1 = L::load(cpu, load(&a[620]));
+    let f4_5_0 = L::load(cpu, load(&a[966]));
+    let f4_5_2 = L::load(cpu, load(&a[856]));
+    let p4_5 = L::load(cpu, load(&a[150]));
     let adot4_5 = -(p4_5 * (e4_2.madd(f4_5_2, -(e4_t2.madd(f4_5_1, e4_t1 * f4_5_0)))));
-    store(&a[202], adot4_5.store());
-    let f4_6_1 = L::load(cpu, load(&a[823]));
-    let f4_6_0 = L::load(cpu, load(&a[477]));
-    let f4_6_2 = L::load(cpu, load(&a[713]));
-    let p4_6 = L::load(cpu, load(&a[77]));
+    store(&a[341], adot4_5.store());
+    let f4_6_1 = L::load(cpu, load(&a[967]));
+    let f4_6_0 = L::load(cpu, load(&a[621]));
+    let f4_6_2 = L::load(cpu, load(&a[857]));
+    let p4_6 = L::load(cpu, load(&a[151]));
     let adot4_6 = -(p4_6 * (e4_2.madd(f4_6_2, -(e4_t2.madd(f4_6_1, e4_t1 * f4_6_0)))));
-    store(&a[203], adot4_6.store());
-    let f4_9_5 = L::load(cpu, load(&a[484]));
-    let e4_5 = L::load(cpu, load(&a[800]));
-    let f4_9_4 = L::load(cpu, load(&a[719]));
-    let e4_4 = L::load(cpu, load(&a[435]));
-    let f4_9_t1 = L::load(cpu, load(&a[483]));
-    let f4_9_1 = L::load(cpu, load(&a[882]));
-    let f4_9_0 = L::load(cpu, load(&a[868]));
-    let f4_9_3 = L::load(cpu, load(&a[718]));
-    let e4_3 = L::load(cpu, load(&a[816]));
-    let p4_9 = L::load(cpu, load(&a[80]));
+    store(&a[342], adot4_6.store());
+    let f4_9_5 = L::load(cpu, load(&a[628]));
+    let e4_5 = L::load(cpu, load(&a[944]));
+    let f4_9_4 = L::load(cpu, load(&a[863]));
+    let e4_4 = L::load(cpu, load(&a[579]));
+    let f4_9_t1 = L::load(cpu, load(&a[627]));
+    let f4_9_1 = L::load(cpu, load(&a[1026]));
+    let f4_9_0 = L::load(cpu, load(&a[1012]));
+    let f4_9_3 = L::load(cpu, load(&a[862]));
+    let e4_3 = L::load(cpu, load(&a[960]));
+    let p4_9 = L::load(cpu, load(&a[154]));
     let adot4_9 = -(p4_9
         * (e4_5
             .madd(
@@ -2125,7 +2126,7 @@ fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             )));
-    store(&a[206], adot4_9.store());
+    store(&a[345], adot4_9.store());
 }
 /// Task 37 `adot_4^7..8,10`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
@@ -2142,18 +2143,18 @@ fn task_37_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f4_7_5 = L::load(cpu, load(&a[714]));
-    let e4_5 = L::load(cpu, load(&a[800]));
-    let f4_7_4 = L::load(cpu, load(&a[828]));
-    let e4_4 = L::load(cpu, load(&a[435]));
-    let f4_7_3 = L::load(cpu, load(&a[880]));
-    let e4_3 = L::load(cpu, load(&a[816]));
-    let f4_7_1 = L::load(cpu, load(&a[827]));
-    let e4_t2 = L::load(cpu, load(&a[704]));
-    let n1248 = L::load(cpu, load(&a[865]));
-    let f4_7_2 = L::load(cpu, load(&a[864]));
-    let e4_2 = L::load(cpu, load(&a[466]));
-    let p4_7 = L::load(cpu, load(&a[78]));
+    let f4_7_5 = L::load(cpu, load(&a[858]));
+    let e4_5 = L::load(cpu, load(&a[944]));
+    let f4_7_4 = L::load(cpu, load(&a[972]));
+    let e4_4 = L::load(cpu, load(&a[579]));
+    let f4_7_3 = L::load(cpu, load(&a[1024]));
+    let e4_3 = L::load(cpu, load(&a[960]));
+    let f4_7_1 = L::load(cpu, load(&a[971]));
+    let e4_t2 = L::load(cpu, load(&a[848]));
+    let n1248 = L::load(cpu, load(&a[1009]));
+    let f4_7_2 = L::load(cpu, load(&a[1008]));
+    let e4_2 = L::load(cpu, load(&a[610]));
+    let p4_7 = L::load(cpu, load(&a[152]));
     let adot4_7 = -(p4_7
         * (e4_5
             .madd(
@@ -2168,14 +2169,14 @@ fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             )));
-    store(&a[204], adot4_7.store());
-    let f4_8_5 = L::load(cpu, load(&a[716]));
-    let f4_8_4 = L::load(cpu, load(&a[482]));
-    let f4_8_3 = L::load(cpu, load(&a[830]));
-    let f4_8_1 = L::load(cpu, load(&a[866]));
-    let n1323 = L::load(cpu, load(&a[867]));
-    let f4_8_2 = L::load(cpu, load(&a[881]));
-    let p4_8 = L::load(cpu, load(&a[79]));
+    store(&a[343], adot4_7.store());
+    let f4_8_5 = L::load(cpu, load(&a[860]));
+    let f4_8_4 = L::load(cpu, load(&a[626]));
+    let f4_8_3 = L::load(cpu, load(&a[974]));
+    let f4_8_1 = L::load(cpu, load(&a[1010]));
+    let n1323 = L::load(cpu, load(&a[1011]));
+    let f4_8_2 = L::load(cpu, load(&a[1025]));
+    let p4_8 = L::load(cpu, load(&a[153]));
     let adot4_8 = -(p4_8
         * (e4_5
             .madd(
@@ -2190,17 +2191,17 @@ fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             )));
-    store(&a[205], adot4_8.store());
-    let f4_10_5 = L::load(cpu, load(&a[832]));
-    let f4_10_4 = L::load(cpu, load(&a[869]));
-    let f4_10_0 = L::load(cpu, load(&a[583]));
-    let e4_t1 = L::load(cpu, load(&a[465]));
-    let f4_10_3 = L::load(cpu, load(&a[883]));
-    let p4_10 = L::load(cpu, load(&a[81]));
+    store(&a[344], adot4_8.store());
+    let f4_10_5 = L::load(cpu, load(&a[976]));
+    let f4_10_4 = L::load(cpu, load(&a[1013]));
+    let f4_10_0 = L::load(cpu, load(&a[727]));
+    let e4_t1 = L::load(cpu, load(&a[609]));
+    let f4_10_3 = L::load(cpu, load(&a[1027]));
+    let p4_10 = L::load(cpu, load(&a[155]));
     let adot4_10 = -(p4_10
         * (e4_5
             .madd(f4_10_5, e4_4.madd(f4_10_4, (-e4_t1).madd(f4_10_0, e4_3 * f4_10_3)))));
-    store(&a[207], adot4_10.store());
+    store(&a[346], adot4_10.store());
 }
 /// Task 38 `f_5^1..5,7..10+…`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
@@ -2217,55 +2218,55 @@ fn task_38_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_38_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v5_1 = L::load(cpu, load(&a[348]));
-    let w5_1 = L::load(cpu, load(&a[349]));
+    let v5_1 = L::load(cpu, load(&a[492]));
+    let w5_1 = L::load(cpu, load(&a[493]));
     let e5_1 = v5_1 - w5_1;
-    store(&a[896], e5_1.store());
-    let f5_1_t3 = L::load(cpu, load(&a[739]));
+    store(&a[1040], e5_1.store());
+    let f5_1_t3 = L::load(cpu, load(&a[883]));
     let f5_1_t9 = w5_1 * f5_1_t3;
-    let f4_1_t8 = L::load(cpu, load(&a[582]));
-    let f5_1_t1 = L::load(cpu, load(&a[550]));
+    let f4_1_t8 = L::load(cpu, load(&a[726]));
+    let f5_1_t1 = L::load(cpu, load(&a[694]));
     let f5_1_t18 = f4_1_t8 * f5_1_t1;
-    let f5_1_t2 = L::load(cpu, load(&a[350]));
-    let w5_3 = L::load(cpu, load(&a[584]));
+    let f5_1_t2 = L::load(cpu, load(&a[494]));
+    let w5_3 = L::load(cpu, load(&a[728]));
     let f5_1_t19 = w5_3.madd(f5_1_t2, f5_1_t18);
-    let wd5_0 = L::load(cpu, load(&a[769]));
-    let f5_1_t8 = L::load(cpu, load(&a[791]));
+    let wd5_0 = L::load(cpu, load(&a[913]));
+    let f5_1_t8 = L::load(cpu, load(&a[935]));
     let f5_1_0 = wd5_0 + (f5_1_t8 + f5_1_t9);
-    store(&a[897], f5_1_0.store());
+    store(&a[1041], f5_1_0.store());
     let f5_2_0 = f5_1_t8 - f5_1_t9;
-    store(&a[898], f5_2_0.store());
-    let w5_2 = L::load(cpu, load(&a[737]));
+    store(&a[1042], f5_2_0.store());
+    let w5_2 = L::load(cpu, load(&a[881]));
     let f5_3_t1 = w5_2 * f5_1_t2;
     let f5_3_0 = f5_1_t9 + f5_3_t1;
-    store(&a[899], f5_3_0.store());
+    store(&a[1043], f5_3_0.store());
     let f5_4_t8 = L::c(cpu, 2.0) * f5_1_t9;
     let f5_4_1 = wd5_0 + (f5_3_t1 + (f5_1_t8 + f5_4_t8));
-    store(&a[900], f5_4_1.store());
+    store(&a[1044], f5_4_1.store());
     let f5_5_2 = wd5_0 + (f5_1_t8 - f5_3_t1);
-    store(&a[901], f5_5_2.store());
-    let w4_5 = L::load(cpu, load(&a[581]));
+    store(&a[1045], f5_5_2.store());
+    let w4_5 = L::load(cpu, load(&a[725]));
     let f5_7_t1 = w4_5 * f5_1_t1;
-    let f5_1_t4 = L::load(cpu, load(&a[804]));
+    let f5_1_t4 = L::load(cpu, load(&a[948]));
     let f5_7_t4 = L::c(cpu, 2.0) * (w5_1 * f5_1_t4);
-    let n1568 = L::load(cpu, load(&a[807]));
+    let n1568 = L::load(cpu, load(&a[951]));
     let f5_7_t5 = L::c(cpu, 2.0) * n1568;
-    let f5_7_t2 = L::load(cpu, load(&a[587]));
-    let f5_7_t7 = L::load(cpu, load(&a[794]));
+    let f5_7_t2 = L::load(cpu, load(&a[731]));
+    let f5_7_t7 = L::load(cpu, load(&a[938]));
     let f5_7_1 = f5_7_t4 - f5_1_t19 - f5_7_t5 - f5_7_t1 - f5_7_t2 + f5_7_t7;
-    store(&a[902], f5_7_1.store());
-    let wd5_5 = L::load(cpu, load(&a[790]));
+    store(&a[1046], f5_7_1.store());
+    let wd5_5 = L::load(cpu, load(&a[934]));
     let f5_8_0 = wd5_5 + (f5_7_t2 + (f5_7_t1 + (f5_7_t5 + (f5_1_t19 - f5_7_t4))));
-    store(&a[903], f5_8_0.store());
+    store(&a[1047], f5_8_0.store());
     let f5_8_5 = wd5_0 + f5_4_t8;
-    store(&a[904], f5_8_5.store());
+    store(&a[1048], f5_8_5.store());
     let f5_9_4 = f5_3_t1 - f5_1_t8 - wd5_0;
-    store(&a[905], f5_9_4.store());
+    store(&a[1049], f5_9_4.store());
     let f5_10_5 = wd5_5 + (f5_7_t1 + (f5_7_t5 + (f5_1_t18 - f5_7_t4)));
-    store(&a[906], f5_10_5.store());
-    let a5_1 = L::load(cpu, load(&a[142]));
+    store(&a[1050], f5_10_5.store());
+    let a5_1 = L::load(cpu, load(&a[256]));
     let n2431 = a5_1 * f5_1_0;
-    store(&a[907], n2431.store());
+    store(&a[1051], n2431.store());
 }
 /// Task 39 `f_5^1..2,4,6..7,9+F_5`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
@@ -2282,33 +2283,33 @@ fn task_39_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_39_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w5_2 = L::load(cpu, load(&a[737]));
-    let f5_1_t1 = L::load(cpu, load(&a[550]));
+    let w5_2 = L::load(cpu, load(&a[881]));
+    let f5_1_t1 = L::load(cpu, load(&a[694]));
     let f5_1_t10 = w5_2 * f5_1_t1;
-    let w5_0 = L::load(cpu, load(&a[736]));
-    let f5_1_t3 = L::load(cpu, load(&a[739]));
+    let w5_0 = L::load(cpu, load(&a[880]));
+    let f5_1_t3 = L::load(cpu, load(&a[883]));
     let f5_1_t11 = w5_0 * f5_1_t3;
     let f5_1_1 = f5_1_t10 + f5_1_t11;
-    store(&a[912], f5_1_1.store());
-    let wd5_1 = L::load(cpu, load(&a[768]));
+    store(&a[1056], f5_1_1.store());
+    let wd5_1 = L::load(cpu, load(&a[912]));
     let f5_2_1 = wd5_1 + (f5_1_t10 - f5_1_t11);
-    store(&a[913], f5_2_1.store());
-    let f5_1_t6 = L::load(cpu, load(&a[740]));
+    store(&a[1057], f5_2_1.store());
+    let f5_1_t6 = L::load(cpu, load(&a[884]));
     let f5_4_t3 = f5_1_t1 * f5_1_t6;
     let f5_4_t7 = L::c(cpu, 2.0) * f5_1_t11;
     let f5_4_0 = wd5_1 + (f5_4_t3 + (f5_1_t10 - f5_4_t7));
-    store(&a[914], f5_4_0.store());
+    store(&a[1058], f5_4_0.store());
     let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_1);
-    store(&a[915], f5_6_2.store());
+    store(&a[1059], f5_6_2.store());
     let f5_7_5 = f5_4_t7 - wd5_1;
-    store(&a[916], f5_7_5.store());
+    store(&a[1060], f5_7_5.store());
     let f5_9_3 = wd5_1 + (f5_1_t10 - f5_4_t3);
-    store(&a[917], f5_9_3.store());
-    let a5_2 = L::load(cpu, load(&a[143]));
-    let a5_1 = L::load(cpu, load(&a[142]));
-    let a5_3 = L::load(cpu, load(&a[144]));
+    store(&a[1061], f5_9_3.store());
+    let a5_2 = L::load(cpu, load(&a[257]));
+    let a5_1 = L::load(cpu, load(&a[256]));
+    let a5_3 = L::load(cpu, load(&a[258]));
     let n2446 = (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1));
-    store(&a[918], n2446.store());
+    store(&a[1062], n2446.store());
 }
 /// Task 40 `f_5^1,4..10+…`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
@@ -2325,54 +2326,54 @@ fn task_40_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_40_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_5 = L::load(cpu, load(&a[581]));
-    let f5_1_t3 = L::load(cpu, load(&a[739]));
+    let w4_5 = L::load(cpu, load(&a[725]));
+    let f5_1_t3 = L::load(cpu, load(&a[883]));
     let f5_1_t14 = w4_5 * f5_1_t3;
-    let f4_1_t6 = L::load(cpu, load(&a[801]));
-    let f5_1_t6 = L::load(cpu, load(&a[740]));
+    let f4_1_t6 = L::load(cpu, load(&a[945]));
+    let f5_1_t6 = L::load(cpu, load(&a[884]));
     let f5_1_t15 = f4_1_t6 * f5_1_t6;
-    let w5_1 = L::load(cpu, load(&a[349]));
-    let f5_1_t2 = L::load(cpu, load(&a[350]));
+    let w5_1 = L::load(cpu, load(&a[493]));
+    let f5_1_t2 = L::load(cpu, load(&a[494]));
     let f5_4_t1 = w5_1 * f5_1_t2;
-    let w5_0 = L::load(cpu, load(&a[736]));
-    let f5_1_t1 = L::load(cpu, load(&a[550]));
+    let w5_0 = L::load(cpu, load(&a[880]));
+    let f5_1_t1 = L::load(cpu, load(&a[694]));
     let f5_4_t2 = w5_0 * f5_1_t1;
     let f5_4_t4 = L::c(cpu, 2.0) * f5_4_t1;
     let f5_4_t5 = L::c(cpu, -2.0) * f5_4_t1;
     let f5_4_t6 = L::c(cpu, 2.0) * f5_4_t2;
     let f5_4_2 = f5_4_t6 - f5_4_t4;
-    store(&a[928], f5_4_2.store());
-    let w5_2 = L::load(cpu, load(&a[737]));
+    store(&a[1072], f5_4_2.store());
+    let w5_2 = L::load(cpu, load(&a[881]));
     let f5_5_t1 = w5_2 * f5_1_t3;
     let f5_5_1 = L::c(cpu, 2.0).madd(f5_5_t1, -f5_4_t6);
-    store(&a[929], f5_5_1.store());
+    store(&a[1073], f5_5_1.store());
     let f5_6_t1 = f5_1_t3 * f5_1_t6;
     let f5_6_0 = f5_6_t1 + (f5_4_t4 - f5_5_t1);
-    store(&a[930], f5_6_0.store());
+    store(&a[1074], f5_6_0.store());
     let f5_7_3 = f5_6_t1 + (f5_4_t5 - f5_5_t1);
-    store(&a[931], f5_7_3.store());
-    let f4_1_t8 = L::load(cpu, load(&a[582]));
+    store(&a[1075], f5_7_3.store());
+    let f4_1_t8 = L::load(cpu, load(&a[726]));
     let f5_8_t1 = f4_1_t8 * f5_1_t3;
     let f5_8_4 = f5_6_t1 + (L::c(cpu, -2.0).madd(f5_4_t2, -f5_5_t1));
-    store(&a[932], f5_8_4.store());
+    store(&a[1076], f5_8_4.store());
     let f5_8_t2 = L::c(cpu, 2.0) * f5_1_t15;
-    let f5_1_t5 = L::load(cpu, load(&a[534]));
+    let f5_1_t5 = L::load(cpu, load(&a[678]));
     let f5_8_t3 = L::c(cpu, 2.0) * (w5_1 * f5_1_t5);
-    let wd5_3 = L::load(cpu, load(&a[789]));
+    let wd5_3 = L::load(cpu, load(&a[933]));
     let f5_8_t4 = wd5_3 + (f5_8_t1 + (f5_1_t14 + f5_8_t2 + f5_8_t3));
-    store(&a[933], f5_8_t4.store());
+    store(&a[1077], f5_8_t4.store());
     let f5_9_5 = f5_4_t5 - f5_4_t6;
-    store(&a[934], f5_9_5.store());
+    store(&a[1078], f5_9_5.store());
     let f5_9_1 = wd5_3
         + ((-f4_1_t6).madd(w5_2, f5_8_t1 + (f5_8_t3 + (f5_1_t14 + f5_1_t15))));
-    store(&a[935], f5_9_1.store());
+    store(&a[1079], f5_9_1.store());
     let f5_10_3 = wd5_3 + (f5_8_t2 + f5_8_t3);
-    store(&a[936], f5_10_3.store());
-    let f5_5_0 = L::load(cpu, load(&a[793]));
-    let a5_7 = L::load(cpu, load(&a[148]));
-    let a5_8 = L::load(cpu, load(&a[149]));
+    store(&a[1080], f5_10_3.store());
+    let f5_5_0 = L::load(cpu, load(&a[937]));
+    let a5_7 = L::load(cpu, load(&a[262]));
+    let a5_8 = L::load(cpu, load(&a[263]));
     let n2487 = a5_8.madd(f5_8_4, a5_7 * f5_5_0);
-    store(&a[937], n2487.store());
+    store(&a[1081], n2487.store());
 }
 /// Task 41 `f_5^1,3,6,8+F_5`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
@@ -2389,29 +2390,29 @@ fn task_41_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_41_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_1_t12 = L::load(cpu, load(&a[551]));
-    let f5_1_t13 = L::load(cpu, load(&a[792]));
+    let f5_1_t12 = L::load(cpu, load(&a[695]));
+    let f5_1_t13 = L::load(cpu, load(&a[936]));
     let f5_2_2 = f5_1_t12 + f5_1_t13;
-    store(&a[944], f5_2_2.store());
-    let wd5_2 = L::load(cpu, load(&a[788]));
+    store(&a[1088], f5_2_2.store());
+    let wd5_2 = L::load(cpu, load(&a[932]));
     let f5_3_2 = wd5_2 + (f5_1_t13 - f5_1_t12);
-    store(&a[945], f5_3_2.store());
+    store(&a[1089], f5_3_2.store());
     let f5_6_t2 = L::c(cpu, 2.0) * f5_1_t12;
     let f5_6_1 = wd5_2 - f5_6_t2;
-    store(&a[946], f5_6_1.store());
-    let wd5_t5 = L::load(cpu, load(&a[786]));
-    let wd5_t6 = L::load(cpu, load(&a[787]));
+    store(&a[1090], f5_6_1.store());
+    let wd5_t5 = L::load(cpu, load(&a[930]));
+    let wd5_t6 = L::load(cpu, load(&a[931]));
     let f5_8_3 = f5_6_t2 + (wd5_t6 - wd5_t5);
-    store(&a[947], f5_8_3.store());
-    let f5_5_2 = L::load(cpu, load(&a[901]));
-    let a5_5 = L::load(cpu, load(&a[146]));
-    let f5_4_2 = L::load(cpu, load(&a[928]));
-    let a5_4 = L::load(cpu, load(&a[145]));
-    let a5_3 = L::load(cpu, load(&a[144]));
-    let a5_1 = L::load(cpu, load(&a[142]));
-    let a5_2 = L::load(cpu, load(&a[143]));
-    let f5_6_2 = L::load(cpu, load(&a[915]));
-    let a5_6 = L::load(cpu, load(&a[147]));
+    store(&a[1091], f5_8_3.store());
+    let f5_5_2 = L::load(cpu, load(&a[1045]));
+    let a5_5 = L::load(cpu, load(&a[260]));
+    let f5_4_2 = L::load(cpu, load(&a[1072]));
+    let a5_4 = L::load(cpu, load(&a[259]));
+    let a5_3 = L::load(cpu, load(&a[258]));
+    let a5_1 = L::load(cpu, load(&a[256]));
+    let a5_2 = L::load(cpu, load(&a[257]));
+    let f5_6_2 = L::load(cpu, load(&a[1059]));
+    let a5_6 = L::load(cpu, load(&a[261]));
     let n2465 = a5_6
         .madd(
             f5_6_2,
@@ -2425,21 +2426,21 @@ fn task_41_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[948], n2465.store());
-    let f5_8_5 = L::load(cpu, load(&a[904]));
-    let a5_8 = L::load(cpu, load(&a[149]));
-    let f5_7_5 = L::load(cpu, load(&a[916]));
-    let a5_7 = L::load(cpu, load(&a[148]));
-    let f5_9_5 = L::load(cpu, load(&a[934]));
-    let a5_9 = L::load(cpu, load(&a[150]));
+    store(&a[1092], n2465.store());
+    let f5_8_5 = L::load(cpu, load(&a[1048]));
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let f5_7_5 = L::load(cpu, load(&a[1060]));
+    let a5_7 = L::load(cpu, load(&a[262]));
+    let f5_9_5 = L::load(cpu, load(&a[1078]));
+    let a5_9 = L::load(cpu, load(&a[264]));
     let n2498 = a5_9.madd(f5_9_5, a5_8.madd(f5_8_5, a5_7 * f5_7_5));
-    store(&a[949], n2498.store());
-    let f5_9_3 = L::load(cpu, load(&a[917]));
-    let f5_7_3 = L::load(cpu, load(&a[931]));
-    let f5_10_3 = L::load(cpu, load(&a[936]));
-    let a5_10 = L::load(cpu, load(&a[151]));
+    store(&a[1093], n2498.store());
+    let f5_9_3 = L::load(cpu, load(&a[1061]));
+    let f5_7_3 = L::load(cpu, load(&a[1075]));
+    let f5_10_3 = L::load(cpu, load(&a[1080]));
+    let a5_10 = L::load(cpu, load(&a[265]));
     let n2506 = a5_10.madd(f5_10_3, a5_9.madd(f5_9_3, a5_8.madd(f5_8_3, a5_7 * f5_7_3)));
-    store(&a[950], n2506.store());
+    store(&a[1094], n2506.store());
 }
 /// Task 42 `f_5^1,7,9+F_5`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
@@ -2456,39 +2457,39 @@ fn task_42_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_42_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_1_t3 = L::load(cpu, load(&a[739]));
-    let f5_1_t7 = L::load(cpu, load(&a[586]));
+    let f5_1_t3 = L::load(cpu, load(&a[883]));
+    let f5_1_t7 = L::load(cpu, load(&a[730]));
     let f5_1_t16 = f5_1_t3 * f5_1_t7;
-    let w5_3 = L::load(cpu, load(&a[584]));
+    let w5_3 = L::load(cpu, load(&a[728]));
     let f5_7_t3 = w5_3 * f5_1_t3;
-    let n1559 = L::load(cpu, load(&a[806]));
+    let n1559 = L::load(cpu, load(&a[950]));
     let f5_7_t6 = L::c(cpu, 2.0) * n1559;
-    let wd4_5 = L::load(cpu, load(&a[784]));
-    let f5_1_t17 = L::load(cpu, load(&a[805]));
+    let wd4_5 = L::load(cpu, load(&a[928]));
+    let f5_1_t17 = L::load(cpu, load(&a[949]));
     let f5_7_2 = wd4_5 + (f5_7_t3 + (L::c(cpu, 2.0).madd(f5_1_t17, f5_1_t16) - f5_7_t6));
-    store(&a[960], f5_7_2.store());
-    let f4_7_t9 = L::load(cpu, load(&a[785]));
-    let f5_1_t6 = L::load(cpu, load(&a[740]));
-    let f5_1_t4 = L::load(cpu, load(&a[804]));
+    store(&a[1104], f5_7_2.store());
+    let f4_7_t9 = L::load(cpu, load(&a[929]));
+    let f5_1_t6 = L::load(cpu, load(&a[884]));
+    let f5_1_t4 = L::load(cpu, load(&a[948]));
     let f5_9_0 = f4_7_t9
         + (f5_1_t4.madd(f5_1_t6, f5_7_t6 - (f5_1_t16 + f5_1_t17) - f5_7_t3));
-    store(&a[961], f5_9_0.store());
-    let f5_8_0 = L::load(cpu, load(&a[903]));
-    let a5_8 = L::load(cpu, load(&a[149]));
-    let f5_8_1 = L::load(cpu, load(&a[808]));
-    let a5_7 = L::load(cpu, load(&a[148]));
-    let f5_6_0 = L::load(cpu, load(&a[930]));
-    let a5_6 = L::load(cpu, load(&a[147]));
-    let f5_5_0 = L::load(cpu, load(&a[793]));
-    let a5_5 = L::load(cpu, load(&a[146]));
-    let f5_4_0 = L::load(cpu, load(&a[914]));
-    let a5_4 = L::load(cpu, load(&a[145]));
-    let f5_3_0 = L::load(cpu, load(&a[899]));
-    let a5_3 = L::load(cpu, load(&a[144]));
-    let f5_2_0 = L::load(cpu, load(&a[898]));
-    let a5_2 = L::load(cpu, load(&a[143]));
-    let n2431 = L::load(cpu, load(&a[907]));
-    let a5_9 = L::load(cpu, load(&a[150]));
+    store(&a[1105], f5_9_0.store());
+    let f5_8_0 = L::load(cpu, load(&a[1047]));
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let f5_8_1 = L::load(cpu, load(&a[952]));
+    let a5_7 = L::load(cpu, load(&a[262]));
+    let f5_6_0 = L::load(cpu, load(&a[1074]));
+    let a5_6 = L::load(cpu, load(&a[261]));
+    let f5_5_0 = L::load(cpu, load(&a[937]));
+    let a5_5 = L::load(cpu, load(&a[260]));
+    let f5_4_0 = L::load(cpu, load(&a[1058]));
+    let a5_4 = L::load(cpu, load(&a[259]));
+    let f5_3_0 = L::load(cpu, load(&a[1043]));
+    let a5_3 = L::load(cpu, load(&a[258]));
+    let f5_2_0 = L::load(cpu, load(&a[1042]));
+    let a5_2 = L::load(cpu, load(&a[257]));
+    let n2431 = L::load(cpu, load(&a[1051]));
+    let a5_9 = L::load(cpu, load(&a[264]));
     let n2494 = a5_9
         .madd(
             f5_9_0,
@@ -2511,7 +2512,7 @@ fn task_42_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[962], n2494.store());
+    store(&a[1106], n2494.store());
 }
 /// Task 43 `adot_5^1..3,7..8`: 45 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
@@ -2528,37 +2529,37 @@ fn task_43_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_43_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let e5_1 = L::load(cpu, load(&a[896]));
-    let f5_1_1 = L::load(cpu, load(&a[912]));
+    let e5_1 = L::load(cpu, load(&a[1040]));
+    let f5_1_1 = L::load(cpu, load(&a[1056]));
     let adot5_1_t1 = e5_1 * f5_1_1;
-    let e5_2 = L::load(cpu, load(&a[738]));
-    let f5_2_2 = L::load(cpu, load(&a[944]));
+    let e5_2 = L::load(cpu, load(&a[882]));
+    let f5_2_2 = L::load(cpu, load(&a[1088]));
     let adot5_1_t2 = e5_2 * f5_2_2;
-    let f5_1_0 = L::load(cpu, load(&a[897]));
-    let e5_t1 = L::load(cpu, load(&a[770]));
-    let p5_1 = L::load(cpu, load(&a[82]));
+    let f5_1_0 = L::load(cpu, load(&a[1041]));
+    let e5_t1 = L::load(cpu, load(&a[914]));
+    let p5_1 = L::load(cpu, load(&a[162]));
     let adot5_1 = -(p5_1 * ((-e5_t1).madd(f5_1_0, adot5_1_t1) - adot5_1_t2));
-    store(&a[208], adot5_1.store());
-    let f5_2_0 = L::load(cpu, load(&a[898]));
-    let f5_2_1 = L::load(cpu, load(&a[913]));
-    let p5_2 = L::load(cpu, load(&a[83]));
+    store(&a[353], adot5_1.store());
+    let f5_2_0 = L::load(cpu, load(&a[1042]));
+    let f5_2_1 = L::load(cpu, load(&a[1057]));
+    let p5_2 = L::load(cpu, load(&a[163]));
     let adot5_2 = -(p5_2 * (adot5_1_t2 + ((-e5_t1).madd(f5_2_0, e5_1 * f5_2_1))));
-    store(&a[209], adot5_2.store());
-    let f5_3_0 = L::load(cpu, load(&a[899]));
-    let f5_3_2 = L::load(cpu, load(&a[945]));
-    let p5_3 = L::load(cpu, load(&a[84]));
+    store(&a[354], adot5_2.store());
+    let f5_3_0 = L::load(cpu, load(&a[1043]));
+    let f5_3_2 = L::load(cpu, load(&a[1089]));
+    let p5_3 = L::load(cpu, load(&a[164]));
     let adot5_3 = -(p5_3 * (e5_2.madd(f5_3_2, -(e5_t1.madd(f5_3_0, adot5_1_t1)))));
-    store(&a[210], adot5_3.store());
-    let f5_7_5 = L::load(cpu, load(&a[916]));
-    let e5_5 = L::load(cpu, load(&a[803]));
-    let f5_5_0 = L::load(cpu, load(&a[793]));
-    let e4_5 = L::load(cpu, load(&a[800]));
-    let f5_7_3 = L::load(cpu, load(&a[931]));
-    let e5_3 = L::load(cpu, load(&a[802]));
-    let f5_7_2 = L::load(cpu, load(&a[960]));
-    let f5_7_1 = L::load(cpu, load(&a[902]));
-    let f5_8_1 = L::load(cpu, load(&a[808]));
-    let p5_7 = L::load(cpu, load(&a[88]));
+    store(&a[355], adot5_3.store());
+    let f5_7_5 = L::load(cpu, load(&a[1060]));
+    let e5_5 = L::load(cpu, load(&a[947]));
+    let f5_5_0 = L::load(cpu, load(&a[937]));
+    let e4_5 = L::load(cpu, load(&a[944]));
+    let f5_7_3 = L::load(cpu, load(&a[1075]));
+    let e5_3 = L::load(cpu, load(&a[946]));
+    let f5_7_2 = L::load(cpu, load(&a[1104]));
+    let f5_7_1 = L::load(cpu, load(&a[1046]));
+    let f5_8_1 = L::load(cpu, load(&a[952]));
+    let p5_7 = L::load(cpu, load(&a[168]));
     let adot5_7 = -(p5_7
         * (e5_5
             .madd(
@@ -2573,13 +2574,13 @@ fn task_43_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             )));
-    store(&a[214], adot5_7.store());
-    let f5_8_5 = L::load(cpu, load(&a[904]));
-    let f5_8_4 = L::load(cpu, load(&a[932]));
-    let f5_8_3 = L::load(cpu, load(&a[947]));
-    let f5_8_t4 = L::load(cpu, load(&a[933]));
-    let f5_8_0 = L::load(cpu, load(&a[903]));
-    let p5_8 = L::load(cpu, load(&a[89]));
+    store(&a[359], adot5_7.store());
+    let f5_8_5 = L::load(cpu, load(&a[1048]));
+    let f5_8_4 = L::load(cpu, load(&a[1076]));
+    let f5_8_3 = L::load(cpu, load(&a[1091]));
+    let f5_8_t4 = L::load(cpu, load(&a[1077]));
+    let f5_8_0 = L::load(cpu, load(&a[1047]));
+    let p5_8 = L::load(cpu, load(&a[169]));
     let adot5_8 = -(p5_8
         * (e5_5
             .madd(
@@ -2594,7 +2595,7 @@ fn task_43_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             )));
-    store(&a[215], adot5_8.store());
+    store(&a[360], adot5_8.store());
 }
 /// Task 44 `adot_5^4..6,9..10`: 43 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
@@ -2611,36 +2612,36 @@ fn task_44_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_44_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_4_2 = L::load(cpu, load(&a[928]));
-    let e5_2 = L::load(cpu, load(&a[738]));
-    let f5_4_0 = L::load(cpu, load(&a[914]));
-    let e5_t1 = L::load(cpu, load(&a[770]));
-    let f5_4_1 = L::load(cpu, load(&a[900]));
-    let e5_1 = L::load(cpu, load(&a[896]));
-    let p5_4 = L::load(cpu, load(&a[85]));
+    let f5_4_2 = L::load(cpu, load(&a[1072]));
+    let e5_2 = L::load(cpu, load(&a[882]));
+    let f5_4_0 = L::load(cpu, load(&a[1058]));
+    let e5_t1 = L::load(cpu, load(&a[914]));
+    let f5_4_1 = L::load(cpu, load(&a[1044]));
+    let e5_1 = L::load(cpu, load(&a[1040]));
+    let p5_4 = L::load(cpu, load(&a[165]));
     let adot5_4 = -(p5_4 * (e5_2.madd(f5_4_2, (-e5_t1).madd(f5_4_0, e5_1 * f5_4_1))));
-    store(&a[211], adot5_4.store());
-    let f5_5_2 = L::load(cpu, load(&a[901]));
-    let f5_5_0 = L::load(cpu, load(&a[793]));
-    let f5_5_1 = L::load(cpu, load(&a[929]));
-    let p5_5 = L::load(cpu, load(&a[86]));
+    store(&a[356], adot5_4.store());
+    let f5_5_2 = L::load(cpu, load(&a[1045]));
+    let f5_5_0 = L::load(cpu, load(&a[937]));
+    let f5_5_1 = L::load(cpu, load(&a[1073]));
+    let p5_5 = L::load(cpu, load(&a[166]));
     let adot5_5 = -(p5_5 * (e5_2.madd(f5_5_2, (-e5_t1).madd(f5_5_0, e5_1 * f5_5_1))));
-    store(&a[212], adot5_5.store());
-    let f5_6_2 = L::load(cpu, load(&a[915]));
-    let f5_6_0 = L::load(cpu, load(&a[930]));
-    let f5_6_1 = L::load(cpu, load(&a[946]));
-    let p5_6 = L::load(cpu, load(&a[87]));
+    store(&a[357], adot5_5.store());
+    let f5_6_2 = L::load(cpu, load(&a[1059]));
+    let f5_6_0 = L::load(cpu, load(&a[1074]));
+    let f5_6_1 = L::load(cpu, load(&a[1090]));
+    let p5_6 = L::load(cpu, load(&a[167]));
     let adot5_6 = -(p5_6 * (e5_2.madd(f5_6_2, (-e5_t1).madd(f5_6_0, e5_1 * f5_6_1))));
-    store(&a[213], adot5_6.store());
-    let f5_9_5 = L::load(cpu, load(&a[934]));
-    let e5_5 = L::load(cpu, load(&a[803]));
-    let f5_9_4 = L::load(cpu, load(&a[905]));
-    let e4_5 = L::load(cpu, load(&a[800]));
-    let f5_9_3 = L::load(cpu, load(&a[917]));
-    let e5_3 = L::load(cpu, load(&a[802]));
-    let f5_9_0 = L::load(cpu, load(&a[961]));
-    let f5_9_1 = L::load(cpu, load(&a[935]));
-    let p5_9 = L::load(cpu, load(&a[90]));
+    store(&a[358], adot5_6.store());
+    let f5_9_5 = L::load(cpu, load(&a[1078]));
+    let e5_5 = L::load(cpu, load(&a[947]));
+    let f5_9_4 = L::load(cpu, load(&a[1049]));
+    let e4_5 = L::load(cpu, load(&a[944]));
+    let f5_9_3 = L::load(cpu, load(&a[1061]));
+    let e5_3 = L::load(cpu, load(&a[946]));
+    let f5_9_0 = L::load(cpu, load(&a[1105]));
+    let f5_9_1 = L::load(cpu, load(&a[1079]));
+    let p5_9 = L::load(cpu, load(&a[170]));
     let adot5_9 = -(p5_9
         * (e5_5
             .madd(
@@ -2651,20 +2652,20 @@ fn task_44_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         e5_3.madd(f5_9_3, (-e5_t1).madd(f5_9_0, e5_1 * f5_9_1)),
                     ),
             )));
-    store(&a[216], adot5_9.store());
-    let f5_10_5 = L::load(cpu, load(&a[906]));
-    let f5_7_2 = L::load(cpu, load(&a[960]));
-    let f5_10_3 = L::load(cpu, load(&a[936]));
-    let f5_10_2 = L::load(cpu, load(&a[810]));
-    let f5_10_1 = L::load(cpu, load(&a[809]));
-    let p5_10 = L::load(cpu, load(&a[91]));
+    store(&a[361], adot5_9.store());
+    let f5_10_5 = L::load(cpu, load(&a[1050]));
+    let f5_7_2 = L::load(cpu, load(&a[1104]));
+    let f5_10_3 = L::load(cpu, load(&a[1080]));
+    let f5_10_2 = L::load(cpu, load(&a[954]));
+    let f5_10_1 = L::load(cpu, load(&a[953]));
+    let p5_10 = L::load(cpu, load(&a[171]));
     let adot5_10 = -(p5_10
         * (e5_5
             .madd(
                 f5_10_5,
                 e4_5.madd(f5_7_2, e5_3.madd(f5_10_3, e5_2.madd(f5_10_2, e5_1 * f5_10_1))),
             )));
-    store(&a[217], adot5_10.store());
+    store(&a[362], adot5_10.store());
 }
 /// Task 45 `f_6^1,4..9+…`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
@@ -2681,52 +2682,52 @@ fn task_45_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_45_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n1927 = L::load(cpu, load(&a[536]));
-    let X6_01 = L::load(cpu, load(&a[512]));
-    let v5_3 = L::load(cpu, load(&a[531]));
+    let n1927 = L::load(cpu, load(&a[680]));
+    let X6_01 = L::load(cpu, load(&a[656]));
+    let v5_3 = L::load(cpu, load(&a[675]));
     let v6_4 = (-v5_3).madd(X6_01, n1927);
-    store(&a[976], v6_4.store());
-    let v6_3 = L::load(cpu, load(&a[535]));
+    store(&a[1120], v6_4.store());
+    let v6_3 = L::load(cpu, load(&a[679]));
     let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
-    store(&a[977], f6_1_t4.store());
+    store(&a[1121], f6_1_t4.store());
     let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
-    store(&a[978], f6_1_t5.store());
-    let w6_2 = L::load(cpu, load(&a[754]));
-    let f6_1_t1 = L::load(cpu, load(&a[554]));
+    store(&a[1122], f6_1_t5.store());
+    let w6_2 = L::load(cpu, load(&a[898]));
+    let f6_1_t1 = L::load(cpu, load(&a[698]));
     let f6_1_t10 = w6_2 * f6_1_t1;
-    store(&a[979], f6_1_t10.store());
-    let f6_1_t11 = L::load(cpu, load(&a[747]));
+    store(&a[1123], f6_1_t10.store());
+    let f6_1_t11 = L::load(cpu, load(&a[891]));
     let n1999 = f6_1_t10 - f6_1_t11;
-    store(&a[980], n1999.store());
+    store(&a[1124], n1999.store());
     let f6_1_1 = f6_1_t10 + f6_1_t11;
-    store(&a[981], f6_1_1.store());
-    let w6_1 = L::load(cpu, load(&a[743]));
-    let f6_1_t2 = L::load(cpu, load(&a[555]));
+    store(&a[1125], f6_1_1.store());
+    let w6_1 = L::load(cpu, load(&a[887]));
+    let f6_1_t2 = L::load(cpu, load(&a[699]));
     let f6_4_t1 = w6_1 * f6_1_t2;
-    store(&a[982], f6_4_t1.store());
-    let w6_0 = L::load(cpu, load(&a[742]));
+    store(&a[1126], f6_4_t1.store());
+    let w6_0 = L::load(cpu, load(&a[886]));
     let f6_4_t2 = w6_0 * f6_1_t1;
-    store(&a[983], f6_4_t2.store());
+    store(&a[1127], f6_4_t2.store());
     let f6_4_t4 = L::c(cpu, 2.0) * f6_4_t2;
-    let f6_4_t3 = L::load(cpu, load(&a[756]));
+    let f6_4_t3 = L::load(cpu, load(&a[900]));
     let f6_4_2 = f6_4_t3 + (f6_4_t4 - f6_4_t1);
-    store(&a[984], f6_4_2.store());
-    let n2083 = L::load(cpu, load(&a[757]));
+    store(&a[1128], f6_4_2.store());
+    let n2083 = L::load(cpu, load(&a[901]));
     let f6_5_t2 = L::c(cpu, 2.0) * n2083;
-    store(&a[985], f6_5_t2.store());
+    store(&a[1129], f6_5_t2.store());
     let f6_5_1 = f6_5_t2 - f6_4_t4;
-    store(&a[986], f6_5_1.store());
+    store(&a[1130], f6_5_1.store());
     let f6_6_0 = L::c(cpu, 2.0).madd(f6_4_t1, -f6_5_t2);
-    store(&a[987], f6_6_0.store());
-    let f6_1_t6 = L::load(cpu, load(&a[745]));
+    store(&a[1131], f6_6_0.store());
+    let f6_1_t6 = L::load(cpu, load(&a[889]));
     let n2130 = f6_1_t5 * f6_1_t6;
-    store(&a[988], n2130.store());
+    store(&a[1132], n2130.store());
     let f6_7_t2 = L::c(cpu, 2.0) * (w6_0 * f6_1_t5);
-    store(&a[989], f6_7_t2.store());
+    store(&a[1133], f6_7_t2.store());
     let f6_8_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t5);
-    store(&a[990], f6_8_t2.store());
+    store(&a[1134], f6_8_t2.store());
     let f6_9_5 = f6_4_t3 - (f6_4_t1 + f6_4_t4);
-    store(&a[991], f6_9_5.store());
+    store(&a[1135], f6_9_5.store());
 }
 /// Task 46 `f_6^1..7+F_6+…`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
@@ -2743,54 +2744,54 @@ fn task_46_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_46_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d6 = L::load(cpu, load(&a[29]));
-    let qd_d6 = L::load(cpu, load(&a[23]));
-    let qd6 = L::load(cpu, load(&a[11]));
-    let lambda6 = L::load(cpu, load(&a[35]));
+    let qdd_d6 = L::load(cpu, load(&a[84]));
+    let qd_d6 = L::load(cpu, load(&a[83]));
+    let qd6 = L::load(cpu, load(&a[81]));
+    let lambda6 = L::load(cpu, load(&a[176]));
     let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
-    let wd5_2 = L::load(cpu, load(&a[788]));
+    let wd5_2 = L::load(cpu, load(&a[932]));
     let wd6_2 = qddr6 + wd5_2;
-    store(&a[992], wd6_2.store());
-    let f6_1_t1 = L::load(cpu, load(&a[554]));
-    let f6_1_t6 = L::load(cpu, load(&a[745]));
+    store(&a[1136], wd6_2.store());
+    let f6_1_t1 = L::load(cpu, load(&a[698]));
+    let f6_1_t6 = L::load(cpu, load(&a[889]));
     let f6_1_t12 = f6_1_t1 * f6_1_t6;
-    store(&a[993], f6_1_t12.store());
-    let f6_1_t13 = L::load(cpu, load(&a[755]));
+    store(&a[1137], f6_1_t12.store());
+    let f6_1_t13 = L::load(cpu, load(&a[899]));
     let f6_1_2 = f6_1_t12 - f6_1_t13;
-    store(&a[994], f6_1_2.store());
-    let w6_1 = L::load(cpu, load(&a[743]));
+    store(&a[1138], f6_1_2.store());
+    let w6_1 = L::load(cpu, load(&a[887]));
     let f6_2_t1 = w6_1 * f6_1_t1;
-    store(&a[995], f6_2_t1.store());
+    store(&a[1139], f6_2_t1.store());
     let f6_2_2 = f6_1_t13 + f6_2_t1;
-    store(&a[996], f6_2_2.store());
-    let wd6_1 = L::load(cpu, load(&a[774]));
-    let n1999 = L::load(cpu, load(&a[980]));
+    store(&a[1140], f6_2_2.store());
+    let wd6_1 = L::load(cpu, load(&a[918]));
+    let n1999 = L::load(cpu, load(&a[1124]));
     let f6_2_1 = wd6_1 + n1999;
-    store(&a[997], f6_2_1.store());
+    store(&a[1141], f6_2_1.store());
     let f6_3_2 = wd6_2 + (f6_1_t12 + f6_1_t13);
-    store(&a[998], f6_3_2.store());
-    let wd6_0 = L::load(cpu, load(&a[771]));
-    let f6_1_t9 = L::load(cpu, load(&a[746]));
+    store(&a[1142], f6_3_2.store());
+    let wd6_0 = L::load(cpu, load(&a[915]));
+    let f6_1_t9 = L::load(cpu, load(&a[890]));
     let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t9, wd6_0);
-    store(&a[999], f6_4_1.store());
+    store(&a[1143], f6_4_1.store());
     let f6_5_t3 = L::c(cpu, 2.0) * f6_1_t13;
     let f6_5_0 = wd6_2 + (f6_2_t1 + (f6_1_t12 + f6_5_t3));
-    store(&a[1000], f6_5_0.store());
+    store(&a[1144], f6_5_0.store());
     let f6_6_1 = wd6_2 + (f6_1_t12 - f6_2_t1);
-    store(&a[1001], f6_6_1.store());
+    store(&a[1145], f6_6_1.store());
     let f6_7_4 = wd6_2 + f6_5_t3;
-    store(&a[1002], f6_7_4.store());
-    let a6_3 = L::load(cpu, load(&a[154]));
-    let a6_2 = L::load(cpu, load(&a[153]));
-    let a6_1 = L::load(cpu, load(&a[152]));
-    let f6_4_2 = L::load(cpu, load(&a[984]));
-    let a6_4 = L::load(cpu, load(&a[155]));
+    store(&a[1146], f6_7_4.store());
+    let a6_3 = L::load(cpu, load(&a[274]));
+    let a6_2 = L::load(cpu, load(&a[273]));
+    let a6_1 = L::load(cpu, load(&a[272]));
+    let f6_4_2 = L::load(cpu, load(&a[1128]));
+    let a6_4 = L::load(cpu, load(&a[275]));
     let n2362 = a6_4.madd(f6_4_2, a6_3.madd(f6_3_2, a6_2.madd(f6_2_2, a6_1 * f6_1_2)));
-    store(&a[1003], n2362.store());
-    let f6_5_1 = L::load(cpu, load(&a[986]));
-    let a6_5 = L::load(cpu, load(&a[156]));
-    let f6_1_1 = L::load(cpu, load(&a[981]));
-    let a6_6 = L::load(cpu, load(&a[157]));
+    store(&a[1147], n2362.store());
+    let f6_5_1 = L::load(cpu, load(&a[1130]));
+    let a6_5 = L::load(cpu, load(&a[276]));
+    let f6_1_1 = L::load(cpu, load(&a[1125]));
+    let a6_6 = L::load(cpu, load(&a[277]));
     let n2373 = a6_6
         .madd(
             f6_6_1,
@@ -2804,7 +2805,7 @@ fn task_46_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1004], n2373.store());
+    store(&a[1148], n2373.store());
 }
 /// Task 47 `f_6^1,7..10+…`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
@@ -2821,51 +2822,51 @@ fn task_47_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_47_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_5 = L::load(cpu, load(&a[581]));
-    let X6_00 = L::load(cpu, load(&a[513]));
+    let w4_5 = L::load(cpu, load(&a[725]));
+    let X6_00 = L::load(cpu, load(&a[657]));
     let w6_t4 = w4_5 * X6_00;
-    let w6_t3 = L::load(cpu, load(&a[588]));
+    let w6_t3 = L::load(cpu, load(&a[732]));
     let w6_4 = w6_t4 - w6_t3;
-    let wd6_t3 = L::load(cpu, load(&a[795]));
-    let wd6_t4 = L::load(cpu, load(&a[796]));
-    let X6_01 = L::load(cpu, load(&a[512]));
+    let wd6_t3 = L::load(cpu, load(&a[939]));
+    let wd6_t4 = L::load(cpu, load(&a[940]));
+    let X6_01 = L::load(cpu, load(&a[656]));
     let wd6_3 = X6_01.madd(wd6_t4, X6_00 * wd6_t3);
-    store(&a[1008], wd6_3.store());
-    let v6_4 = L::load(cpu, load(&a[976]));
+    store(&a[1152], wd6_3.store());
+    let v6_4 = L::load(cpu, load(&a[1120]));
     let e6_4 = v6_4 - w6_4;
-    store(&a[1009], e6_4.store());
+    store(&a[1153], e6_4.store());
     let f6_1_t7 = w6_t3 - w6_t4;
-    let f6_1_t3 = L::load(cpu, load(&a[744]));
+    let f6_1_t3 = L::load(cpu, load(&a[888]));
     let f6_1_t14 = w6_4 * f6_1_t3;
-    let f5_1_t5 = L::load(cpu, load(&a[534]));
-    let w6_1 = L::load(cpu, load(&a[743]));
+    let f5_1_t5 = L::load(cpu, load(&a[678]));
+    let w6_1 = L::load(cpu, load(&a[887]));
     let f6_1_t15 = f5_1_t5 * w6_1;
-    let f6_1_t1 = L::load(cpu, load(&a[554]));
+    let f6_1_t1 = L::load(cpu, load(&a[698]));
     let f6_1_t16 = f6_1_t1 * f6_1_t7;
-    let f6_1_t4 = L::load(cpu, load(&a[977]));
-    let f6_1_t6 = L::load(cpu, load(&a[745]));
+    let f6_1_t4 = L::load(cpu, load(&a[1121]));
+    let f6_1_t6 = L::load(cpu, load(&a[889]));
     let f6_1_t17 = f6_1_t4 * f6_1_t6;
     let f6_7_t1 = w6_4 * f6_1_t1;
-    let f6_7_t2 = L::load(cpu, load(&a[989]));
+    let f6_7_t2 = L::load(cpu, load(&a[1133]));
     let f6_7_t3 = f6_7_t1 + (L::c(cpu, 2.0).madd(f6_1_t17, f6_1_t16) + f6_7_t2);
-    store(&a[1010], f6_7_t3.store());
-    let f5_7_t7 = L::load(cpu, load(&a[794]));
+    store(&a[1154], f6_7_t3.store());
+    let f5_7_t7 = L::load(cpu, load(&a[938]));
     let f6_7_1 = f5_7_t7 - f6_7_t3;
-    store(&a[1011], f6_7_1.store());
+    store(&a[1155], f6_7_1.store());
     let f6_8_t1 = f6_1_t3 * f6_1_t7;
-    let wd5_5 = L::load(cpu, load(&a[790]));
+    let wd5_5 = L::load(cpu, load(&a[934]));
     let f6_8_0 = wd5_5
         + ((-w6_1).madd(f6_1_t4, f6_7_t1 + (f6_7_t2 + (f6_1_t16 + f6_1_t17))));
-    store(&a[1012], f6_8_0.store());
-    let f6_8_t2 = L::load(cpu, load(&a[990]));
+    store(&a[1156], f6_8_0.store());
+    let f6_8_t2 = L::load(cpu, load(&a[1134]));
     let f6_8_2 = f5_1_t5.madd(f6_1_t6, f6_8_t2 - f6_1_t14 - f6_1_t15) - f6_8_t1 - wd6_3;
-    store(&a[1013], f6_8_2.store());
+    store(&a[1157], f6_8_2.store());
     let f6_9_t1 = L::c(cpu, 2.0) * f6_1_t15;
-    store(&a[1014], f6_9_t1.store());
+    store(&a[1158], f6_9_t1.store());
     let f6_9_1 = wd6_3 + (f6_8_t1 + (f6_1_t14 - f6_8_t2 + f6_9_t1));
-    store(&a[1015], f6_9_1.store());
+    store(&a[1159], f6_9_1.store());
     let f6_10_2 = f6_1_t4.madd(f6_1_t7, w6_4 * f6_1_t4);
-    store(&a[1016], f6_10_2.store());
+    store(&a[1160], f6_10_2.store());
 }
 /// Task 48 `f_6^1..2,4,6..9+F_6+…`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
@@ -2882,65 +2883,65 @@ fn task_48_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_48_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X6_01 = L::load(cpu, load(&a[512]));
-    let wd6_t3 = L::load(cpu, load(&a[795]));
+    let X6_01 = L::load(cpu, load(&a[656]));
+    let wd6_t3 = L::load(cpu, load(&a[939]));
     let wd6_t7 = X6_01 * wd6_t3;
-    let X6_00 = L::load(cpu, load(&a[513]));
-    let wd6_t4 = L::load(cpu, load(&a[796]));
+    let X6_00 = L::load(cpu, load(&a[657]));
+    let wd6_t4 = L::load(cpu, load(&a[940]));
     let wd6_t8 = X6_00 * wd6_t4;
     let wd6_4 = wd6_t8 - wd6_t7;
-    let v6_0 = L::load(cpu, load(&a[552]));
-    let w6_0 = L::load(cpu, load(&a[742]));
+    let v6_0 = L::load(cpu, load(&a[696]));
+    let w6_0 = L::load(cpu, load(&a[886]));
     let e6_0 = v6_0 - w6_0;
-    store(&a[1024], e6_0.store());
-    let wd6_0 = L::load(cpu, load(&a[771]));
-    let f6_1_t8 = L::load(cpu, load(&a[775]));
-    let f6_1_t9 = L::load(cpu, load(&a[746]));
+    store(&a[1168], e6_0.store());
+    let wd6_0 = L::load(cpu, load(&a[915]));
+    let f6_1_t8 = L::load(cpu, load(&a[919]));
+    let f6_1_t9 = L::load(cpu, load(&a[890]));
     let f6_1_0 = wd6_0 + (f6_1_t9 - f6_1_t8);
-    store(&a[1025], f6_1_0.store());
+    store(&a[1169], f6_1_0.store());
     let f6_3_0 = f6_1_t8 + f6_1_t9;
     let adot6_2_t1 = e6_0 * f6_3_0;
-    store(&a[1026], adot6_2_t1.store());
-    let f6_1_t11 = L::load(cpu, load(&a[747]));
+    store(&a[1170], adot6_2_t1.store());
+    let f6_1_t11 = L::load(cpu, load(&a[891]));
     let f6_4_t5 = L::c(cpu, 2.0) * f6_1_t11;
-    let wd6_1 = L::load(cpu, load(&a[774]));
+    let wd6_1 = L::load(cpu, load(&a[918]));
     let f6_4_0 = wd6_1 - f6_4_t5;
     let n2076 = e6_0 * f6_4_0;
-    store(&a[1027], n2076.store());
-    let f6_1_t10 = L::load(cpu, load(&a[979]));
+    store(&a[1171], n2076.store());
+    let f6_1_t10 = L::load(cpu, load(&a[1123]));
     let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t10, wd6_1);
-    store(&a[1028], f6_6_2.store());
-    let f6_1_t4 = L::load(cpu, load(&a[977]));
-    let w6_2 = L::load(cpu, load(&a[754]));
+    store(&a[1172], f6_6_2.store());
+    let f6_1_t4 = L::load(cpu, load(&a[1121]));
+    let w6_2 = L::load(cpu, load(&a[898]));
     let f6_7_t4 = L::c(cpu, 2.0) * (w6_2 * f6_1_t4);
-    let f5_1_t5 = L::load(cpu, load(&a[534]));
+    let f5_1_t5 = L::load(cpu, load(&a[678]));
     let f6_7_t5 = L::c(cpu, 2.0) * (f5_1_t5 * w6_0);
     let f6_7_2 = wd6_4 + (f6_7_t4 - f6_7_t5);
-    store(&a[1029], f6_7_2.store());
-    let wd6_t6 = L::load(cpu, load(&a[773]));
-    let wd6_t5 = L::load(cpu, load(&a[772]));
+    store(&a[1173], f6_7_2.store());
+    let wd6_t6 = L::load(cpu, load(&a[917]));
+    let wd6_t5 = L::load(cpu, load(&a[916]));
     let f6_7_5 = f6_4_t5 + (wd6_t5 - wd6_t6);
-    store(&a[1030], f6_7_5.store());
-    let n2230 = L::load(cpu, load(&a[749]));
+    store(&a[1174], f6_7_5.store());
+    let n2230 = L::load(cpu, load(&a[893]));
     let f6_8_5 = wd6_0 + n2230;
-    store(&a[1031], f6_8_5.store());
+    store(&a[1175], f6_8_5.store());
     let f6_9_0 = f6_7_t5 - f6_7_t4 + (wd6_t7 - wd6_t8);
-    store(&a[1032], f6_9_0.store());
+    store(&a[1176], f6_9_0.store());
     let n2285 = e6_0 * f6_9_0;
-    store(&a[1033], n2285.store());
-    let a6_3 = L::load(cpu, load(&a[154]));
-    let a6_2 = L::load(cpu, load(&a[153]));
-    let a6_1 = L::load(cpu, load(&a[152]));
-    let a6_4 = L::load(cpu, load(&a[155]));
+    store(&a[1177], n2285.store());
+    let a6_3 = L::load(cpu, load(&a[274]));
+    let a6_2 = L::load(cpu, load(&a[273]));
+    let a6_1 = L::load(cpu, load(&a[272]));
+    let a6_4 = L::load(cpu, load(&a[275]));
     let n2360 = a6_4
         .madd(f6_4_0, a6_3.madd(f6_3_0, (-a6_2).madd(f6_3_0, a6_1 * f6_1_0)));
-    store(&a[1034], n2360.store());
-    let a6_8 = L::load(cpu, load(&a[159]));
-    let a6_7 = L::load(cpu, load(&a[158]));
-    let f6_9_5 = L::load(cpu, load(&a[991]));
-    let a6_9 = L::load(cpu, load(&a[160]));
+    store(&a[1178], n2360.store());
+    let a6_8 = L::load(cpu, load(&a[279]));
+    let a6_7 = L::load(cpu, load(&a[278]));
+    let f6_9_5 = L::load(cpu, load(&a[1135]));
+    let a6_9 = L::load(cpu, load(&a[280]));
     let n2406 = a6_9.madd(f6_9_5, a6_8.madd(f6_8_5, a6_7 * f6_7_5));
-    store(&a[1035], n2406.store());
+    store(&a[1179], n2406.store());
 }
 /// Task 49 `adot_6^1..6,8+…`: 42 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
@@ -2957,51 +2958,51 @@ fn task_49_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_49_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v6_2 = L::load(cpu, load(&a[741]));
-    let w6_2 = L::load(cpu, load(&a[754]));
+    let v6_2 = L::load(cpu, load(&a[885]));
+    let w6_2 = L::load(cpu, load(&a[898]));
     let e6_2 = v6_2 - w6_2;
-    store(&a[1040], e6_2.store());
-    let e6_1 = L::load(cpu, load(&a[811]));
-    let f6_1_1 = L::load(cpu, load(&a[981]));
+    store(&a[1184], e6_2.store());
+    let e6_1 = L::load(cpu, load(&a[955]));
+    let f6_1_1 = L::load(cpu, load(&a[1125]));
     let adot6_1_t1 = e6_1 * f6_1_1;
-    let f6_1_2 = L::load(cpu, load(&a[994]));
-    let f6_1_0 = L::load(cpu, load(&a[1025]));
-    let e6_0 = L::load(cpu, load(&a[1024]));
-    let p6_1 = L::load(cpu, load(&a[92]));
+    let f6_1_2 = L::load(cpu, load(&a[1138]));
+    let f6_1_0 = L::load(cpu, load(&a[1169]));
+    let e6_0 = L::load(cpu, load(&a[1168]));
+    let p6_1 = L::load(cpu, load(&a[178]));
     let adot6_1 = -(p6_1 * (e6_2.madd(f6_1_2, e6_0.madd(f6_1_0, adot6_1_t1))));
-    store(&a[218], adot6_1.store());
-    let f6_2_2 = L::load(cpu, load(&a[996]));
-    let adot6_2_t1 = L::load(cpu, load(&a[1026]));
-    let f6_2_1 = L::load(cpu, load(&a[997]));
-    let p6_2 = L::load(cpu, load(&a[93]));
+    store(&a[369], adot6_1.store());
+    let f6_2_2 = L::load(cpu, load(&a[1140]));
+    let adot6_2_t1 = L::load(cpu, load(&a[1170]));
+    let f6_2_1 = L::load(cpu, load(&a[1141]));
+    let p6_2 = L::load(cpu, load(&a[179]));
     let adot6_2 = -(p6_2 * (e6_2.madd(f6_2_2, e6_1.madd(f6_2_1, -adot6_2_t1))));
-    store(&a[219], adot6_2.store());
-    let f6_3_2 = L::load(cpu, load(&a[998]));
-    let p6_3 = L::load(cpu, load(&a[94]));
+    store(&a[370], adot6_2.store());
+    let f6_3_2 = L::load(cpu, load(&a[1142]));
+    let p6_3 = L::load(cpu, load(&a[180]));
     let adot6_3 = -(p6_3 * (e6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1)));
-    store(&a[220], adot6_3.store());
-    let f6_4_2 = L::load(cpu, load(&a[984]));
-    let f6_4_1 = L::load(cpu, load(&a[999]));
-    let n2076 = L::load(cpu, load(&a[1027]));
-    let p6_4 = L::load(cpu, load(&a[95]));
+    store(&a[371], adot6_3.store());
+    let f6_4_2 = L::load(cpu, load(&a[1128]));
+    let f6_4_1 = L::load(cpu, load(&a[1143]));
+    let n2076 = L::load(cpu, load(&a[1171]));
+    let p6_4 = L::load(cpu, load(&a[181]));
     let adot6_4 = -(p6_4 * (e6_2.madd(f6_4_2, e6_1.madd(f6_4_1, n2076))));
-    store(&a[221], adot6_4.store());
-    let f6_5_2 = L::load(cpu, load(&a[777]));
-    let f6_5_1 = L::load(cpu, load(&a[986]));
-    let f6_5_0 = L::load(cpu, load(&a[1000]));
-    let p6_5 = L::load(cpu, load(&a[96]));
+    store(&a[372], adot6_4.store());
+    let f6_5_2 = L::load(cpu, load(&a[921]));
+    let f6_5_1 = L::load(cpu, load(&a[1130]));
+    let f6_5_0 = L::load(cpu, load(&a[1144]));
+    let p6_5 = L::load(cpu, load(&a[182]));
     let adot6_5 = -(p6_5 * (e6_2.madd(f6_5_2, e6_1.madd(f6_5_1, e6_0 * f6_5_0))));
-    store(&a[222], adot6_5.store());
-    let f6_6_2 = L::load(cpu, load(&a[1028]));
-    let f6_6_1 = L::load(cpu, load(&a[1001]));
-    let f6_6_0 = L::load(cpu, load(&a[987]));
-    let p6_6 = L::load(cpu, load(&a[97]));
+    store(&a[373], adot6_5.store());
+    let f6_6_2 = L::load(cpu, load(&a[1172]));
+    let f6_6_1 = L::load(cpu, load(&a[1145]));
+    let f6_6_0 = L::load(cpu, load(&a[1131]));
+    let p6_6 = L::load(cpu, load(&a[183]));
     let adot6_6 = -(p6_6 * (e6_2.madd(f6_6_2, e6_1.madd(f6_6_1, e6_0 * f6_6_0))));
-    store(&a[223], adot6_6.store());
-    let f6_8_0 = L::load(cpu, load(&a[1012]));
-    let f6_8_2 = L::load(cpu, load(&a[1013]));
+    store(&a[374], adot6_6.store());
+    let f6_8_0 = L::load(cpu, load(&a[1156]));
+    let f6_8_2 = L::load(cpu, load(&a[1157]));
     let n2239 = e6_2.madd(f6_8_2, e6_0 * f6_8_0);
-    store(&a[1041], n2239.store());
+    store(&a[1185], n2239.store());
 }
 /// Task 50 `f_6^5,7..10+F_6+tau_6`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
@@ -3018,43 +3019,43 @@ fn task_50_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_50_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_4_t1 = L::load(cpu, load(&a[982]));
-    let f6_4_t3 = L::load(cpu, load(&a[756]));
-    let f6_5_t2 = L::load(cpu, load(&a[985]));
+    let f6_4_t1 = L::load(cpu, load(&a[1126]));
+    let f6_4_t3 = L::load(cpu, load(&a[900]));
+    let f6_5_t2 = L::load(cpu, load(&a[1129]));
     let f6_7_3 = f6_4_t3 - f6_4_t1 - f6_5_t2;
-    store(&a[1056], f6_7_3.store());
-    let f6_4_t2 = L::load(cpu, load(&a[983]));
+    store(&a[1200], f6_7_3.store());
+    let f6_4_t2 = L::load(cpu, load(&a[1127]));
     let f6_8_4 = L::c(cpu, -2.0).madd(f6_4_t2, -f6_5_t2);
-    store(&a[1057], f6_8_4.store());
-    let f6_1_t12 = L::load(cpu, load(&a[993]));
-    let f6_2_t1 = L::load(cpu, load(&a[995]));
-    let wd6_2 = L::load(cpu, load(&a[992]));
+    store(&a[1201], f6_8_4.store());
+    let f6_1_t12 = L::load(cpu, load(&a[1137]));
+    let f6_2_t1 = L::load(cpu, load(&a[1139]));
+    let wd6_2 = L::load(cpu, load(&a[1136]));
     let f6_8_3 = f6_2_t1 - f6_1_t12 - wd6_2;
-    store(&a[1058], f6_8_3.store());
-    let f6_5_t4 = L::load(cpu, load(&a[776]));
-    let wd6_0 = L::load(cpu, load(&a[771]));
+    store(&a[1202], f6_8_3.store());
+    let f6_5_t4 = L::load(cpu, load(&a[920]));
+    let wd6_0 = L::load(cpu, load(&a[915]));
     let f6_9_4 = f6_5_t4 - wd6_0;
-    store(&a[1059], f6_9_4.store());
-    let wd6_3 = L::load(cpu, load(&a[1008]));
-    let f6_8_t2 = L::load(cpu, load(&a[990]));
-    let f6_9_t1 = L::load(cpu, load(&a[1014]));
+    store(&a[1203], f6_9_4.store());
+    let wd6_3 = L::load(cpu, load(&a[1152]));
+    let f6_8_t2 = L::load(cpu, load(&a[1134]));
+    let f6_9_t1 = L::load(cpu, load(&a[1158]));
     let f6_10_3 = wd6_3 + (f6_9_t1 - f6_8_t2);
-    store(&a[1060], f6_10_3.store());
-    let f6_6_2 = L::load(cpu, load(&a[1028]));
-    let a6_9 = L::load(cpu, load(&a[160]));
-    let a6_8 = L::load(cpu, load(&a[159]));
-    let a6_7 = L::load(cpu, load(&a[158]));
-    let a6_10 = L::load(cpu, load(&a[161]));
+    store(&a[1204], f6_10_3.store());
+    let f6_6_2 = L::load(cpu, load(&a[1172]));
+    let a6_9 = L::load(cpu, load(&a[280]));
+    let a6_8 = L::load(cpu, load(&a[279]));
+    let a6_7 = L::load(cpu, load(&a[278]));
+    let a6_10 = L::load(cpu, load(&a[281]));
     let F6_3 = a6_10.madd(f6_10_3, a6_9.madd(f6_6_2, a6_8.madd(f6_8_3, a6_7 * f6_7_3)));
-    let f6_7_4 = L::load(cpu, load(&a[1002]));
-    let f6_7_2 = L::load(cpu, load(&a[1029]));
+    let f6_7_4 = L::load(cpu, load(&a[1146]));
+    let f6_7_2 = L::load(cpu, load(&a[1173]));
     let F6_4 = a6_10.madd(f6_7_2, a6_9.madd(f6_9_4, a6_8.madd(f6_8_4, a6_7 * f6_7_4)));
-    let X6_00 = L::load(cpu, load(&a[513]));
-    let X6_01 = L::load(cpu, load(&a[512]));
+    let X6_00 = L::load(cpu, load(&a[657]));
+    let X6_01 = L::load(cpu, load(&a[656]));
     let n2425 = (-X6_01).madd(F6_4, X6_00 * F6_3);
-    store(&a[1061], n2425.store());
+    store(&a[1205], n2425.store());
     let n2428 = X6_00.madd(F6_4, X6_01 * F6_3);
-    store(&a[1062], n2428.store());
+    store(&a[1206], n2428.store());
 }
 /// Task 51 `F_6+tau_6+…`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
@@ -3071,21 +3072,21 @@ fn task_51_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_51_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2130 = L::load(cpu, load(&a[988]));
-    let f6_1_t5 = L::load(cpu, load(&a[978]));
-    let w6_1 = L::load(cpu, load(&a[743]));
+    let n2130 = L::load(cpu, load(&a[1132]));
+    let f6_1_t5 = L::load(cpu, load(&a[1122]));
+    let w6_1 = L::load(cpu, load(&a[887]));
     let f6_7_0 = w6_1.madd(f6_1_t5, n2130);
-    store(&a[1072], f6_7_0.store());
-    let f6_8_0 = L::load(cpu, load(&a[1012]));
-    let a6_8 = L::load(cpu, load(&a[159]));
-    let a6_7 = L::load(cpu, load(&a[158]));
-    let f6_6_0 = L::load(cpu, load(&a[987]));
-    let a6_6 = L::load(cpu, load(&a[157]));
-    let f6_5_0 = L::load(cpu, load(&a[1000]));
-    let a6_5 = L::load(cpu, load(&a[156]));
-    let n2360 = L::load(cpu, load(&a[1034]));
-    let f6_9_0 = L::load(cpu, load(&a[1032]));
-    let a6_9 = L::load(cpu, load(&a[160]));
+    store(&a[1216], f6_7_0.store());
+    let f6_8_0 = L::load(cpu, load(&a[1156]));
+    let a6_8 = L::load(cpu, load(&a[279]));
+    let a6_7 = L::load(cpu, load(&a[278]));
+    let f6_6_0 = L::load(cpu, load(&a[1131]));
+    let a6_6 = L::load(cpu, load(&a[277]));
+    let f6_5_0 = L::load(cpu, load(&a[1144]));
+    let a6_5 = L::load(cpu, load(&a[276]));
+    let n2360 = L::load(cpu, load(&a[1178]));
+    let f6_9_0 = L::load(cpu, load(&a[1176]));
+    let a6_9 = L::load(cpu, load(&a[280]));
     let F6_0 = a6_9
         .madd(
             f6_9_0,
@@ -3095,15 +3096,15 @@ fn task_51_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     a6_7.madd(f6_7_0, a6_6.madd(f6_6_0, a6_5.madd(f6_5_0, n2360))),
                 ),
         );
-    let f6_7_1 = L::load(cpu, load(&a[1011]));
-    let n2373 = L::load(cpu, load(&a[1004]));
-    let f6_9_1 = L::load(cpu, load(&a[1015]));
+    let f6_7_1 = L::load(cpu, load(&a[1155]));
+    let n2373 = L::load(cpu, load(&a[1148]));
+    let f6_9_1 = L::load(cpu, load(&a[1159]));
     let F6_1 = a6_9.madd(f6_9_1, a6_7.madd(f6_7_1, n2373));
-    let f6_8_2 = L::load(cpu, load(&a[1013]));
-    let f6_7_2 = L::load(cpu, load(&a[1029]));
-    let f6_6_2 = L::load(cpu, load(&a[1028]));
-    let f6_5_2 = L::load(cpu, load(&a[777]));
-    let n2362 = L::load(cpu, load(&a[1003]));
+    let f6_8_2 = L::load(cpu, load(&a[1157]));
+    let f6_7_2 = L::load(cpu, load(&a[1173]));
+    let f6_6_2 = L::load(cpu, load(&a[1172]));
+    let f6_5_2 = L::load(cpu, load(&a[921]));
+    let n2362 = L::load(cpu, load(&a[1147]));
     let n2403 = (-a6_9)
         .madd(
             f6_7_0,
@@ -3113,13 +3114,13 @@ fn task_51_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     a6_7.madd(f6_7_2, a6_6.madd(f6_6_2, a6_5.madd(f6_5_2, n2362))),
                 ),
         );
-    store(&a[1073], n2403.store());
-    let X6_00 = L::load(cpu, load(&a[513]));
-    let X6_01 = L::load(cpu, load(&a[512]));
+    store(&a[1217], n2403.store());
+    let X6_00 = L::load(cpu, load(&a[657]));
+    let X6_01 = L::load(cpu, load(&a[656]));
     let n2418 = (-X6_01).madd(F6_1, X6_00 * F6_0);
-    store(&a[1074], n2418.store());
+    store(&a[1218], n2418.store());
     let n2421 = X6_00.madd(F6_1, X6_01 * F6_0);
-    store(&a[1075], n2421.store());
+    store(&a[1219], n2421.store());
 }
 /// Task 52 `f_6^10+F_5..6+tau_5`: 10 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
@@ -3136,26 +3137,26 @@ fn task_52_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_52_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd5_5 = L::load(cpu, load(&a[790]));
-    let f6_7_t3 = L::load(cpu, load(&a[1010]));
+    let wd5_5 = L::load(cpu, load(&a[934]));
+    let f6_7_t3 = L::load(cpu, load(&a[1154]));
     let f6_10_5 = wd5_5 + f6_7_t3;
-    store(&a[1088], f6_10_5.store());
-    let n2406 = L::load(cpu, load(&a[1035]));
-    let a6_10 = L::load(cpu, load(&a[161]));
+    store(&a[1232], f6_10_5.store());
+    let n2406 = L::load(cpu, load(&a[1179]));
+    let a6_10 = L::load(cpu, load(&a[281]));
     let F6_5 = a6_10.madd(f6_10_5, n2406);
-    let n2425 = L::load(cpu, load(&a[1061]));
-    let n2506 = L::load(cpu, load(&a[950]));
+    let n2425 = L::load(cpu, load(&a[1205]));
+    let n2506 = L::load(cpu, load(&a[1094]));
     let F5_3 = n2425 + n2506;
-    store(&a[1089], F5_3.store());
-    let f5_10_5 = L::load(cpu, load(&a[906]));
-    let a5_10 = L::load(cpu, load(&a[151]));
-    let n2498 = L::load(cpu, load(&a[949]));
+    store(&a[1233], F5_3.store());
+    let f5_10_5 = L::load(cpu, load(&a[1050]));
+    let a5_10 = L::load(cpu, load(&a[265]));
+    let n2498 = L::load(cpu, load(&a[1093]));
     let F5_5 = F6_5 + (a5_10.madd(f5_10_5, n2498));
-    store(&a[1090], F5_5.store());
-    let X5_00 = L::load(cpu, load(&a[497]));
-    let X5_01 = L::load(cpu, load(&a[496]));
+    store(&a[1234], F5_5.store());
+    let X5_00 = L::load(cpu, load(&a[641]));
+    let X5_01 = L::load(cpu, load(&a[640]));
     let n2524 = X5_01.madd(F5_5, X5_00 * F5_3);
-    store(&a[1091], n2524.store());
+    store(&a[1235], n2524.store());
 }
 /// Task 53 `tau_2..3,5+F_2..4+…`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
@@ -3172,35 +3173,35 @@ fn task_53_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_53_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd3 = L::load(cpu, load(&a[8]));
-    let qdr3 = L::load(cpu, load(&a[304]));
+    let qd3 = L::load(cpu, load(&a[33]));
+    let qdr3 = L::load(cpu, load(&a[448]));
     let s3 = qd3 - qdr3;
-    let F5_5 = L::load(cpu, load(&a[1090]));
-    let X5_00 = L::load(cpu, load(&a[497]));
-    let F5_3 = L::load(cpu, load(&a[1089]));
-    let X5_01 = L::load(cpu, load(&a[496]));
-    let f4_10_4 = L::load(cpu, load(&a[869]));
-    let a4_10 = L::load(cpu, load(&a[141]));
-    let f4_9_4 = L::load(cpu, load(&a[719]));
-    let a4_9 = L::load(cpu, load(&a[140]));
-    let f4_8_4 = L::load(cpu, load(&a[482]));
-    let a4_8 = L::load(cpu, load(&a[139]));
-    let n2569 = L::load(cpu, load(&a[834]));
+    let F5_5 = L::load(cpu, load(&a[1234]));
+    let X5_00 = L::load(cpu, load(&a[641]));
+    let F5_3 = L::load(cpu, load(&a[1233]));
+    let X5_01 = L::load(cpu, load(&a[640]));
+    let f4_10_4 = L::load(cpu, load(&a[1013]));
+    let a4_10 = L::load(cpu, load(&a[249]));
+    let f4_9_4 = L::load(cpu, load(&a[863]));
+    let a4_9 = L::load(cpu, load(&a[248]));
+    let f4_8_4 = L::load(cpu, load(&a[626]));
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let n2569 = L::load(cpu, load(&a[978]));
     let F4_4 = (-X5_00).madd(F5_5, X5_01 * F5_3)
         + (a4_10.madd(f4_10_4, a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, n2569))));
-    let f3_8_0 = L::load(cpu, load(&a[623]));
-    let a3_10 = L::load(cpu, load(&a[131]));
-    let n2697 = L::load(cpu, load(&a[674]));
+    let f3_8_0 = L::load(cpu, load(&a[767]));
+    let a3_10 = L::load(cpu, load(&a[233]));
+    let n2697 = L::load(cpu, load(&a[818]));
     let F3_5 = a3_10.madd(f3_8_0, n2697) - F4_4;
-    store(&a[1104], F3_5.store());
-    let kd3 = L::load(cpu, load(&a[38]));
+    store(&a[1248], F3_5.store());
+    let kd3 = L::load(cpu, load(&a[129]));
     let tau3 = (-kd3).madd(s3, F3_5);
-    store(&a[164], tau3.store());
-    let n2789 = L::load(cpu, load(&a[690]));
+    store(&a[320], tau3.store());
+    let n2789 = L::load(cpu, load(&a[834]));
     let F2_5 = F3_5 + n2789;
-    let X2_01 = L::load(cpu, load(&a[288]));
+    let X2_01 = L::load(cpu, load(&a[432]));
     let n2813 = X2_01 * F2_5;
-    store(&a[1105], n2813.store());
+    store(&a[1249], n2813.store());
 }
 /// Task 54 `adot_6^7..10`: 42 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
@@ -3217,19 +3218,19 @@ fn task_54_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_54_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_7_5 = L::load(cpu, load(&a[1030]));
-    let e5_5 = L::load(cpu, load(&a[803]));
-    let f6_7_4 = L::load(cpu, load(&a[1002]));
-    let e6_4 = L::load(cpu, load(&a[1009]));
-    let f6_7_3 = L::load(cpu, load(&a[1056]));
-    let e6_3 = L::load(cpu, load(&a[812]));
-    let f6_7_2 = L::load(cpu, load(&a[1029]));
-    let e6_2 = L::load(cpu, load(&a[1040]));
-    let f6_7_1 = L::load(cpu, load(&a[1011]));
-    let e6_1 = L::load(cpu, load(&a[811]));
-    let f6_7_0 = L::load(cpu, load(&a[1072]));
-    let e6_0 = L::load(cpu, load(&a[1024]));
-    let p6_7 = L::load(cpu, load(&a[98]));
+    let f6_7_5 = L::load(cpu, load(&a[1174]));
+    let e5_5 = L::load(cpu, load(&a[947]));
+    let f6_7_4 = L::load(cpu, load(&a[1146]));
+    let e6_4 = L::load(cpu, load(&a[1153]));
+    let f6_7_3 = L::load(cpu, load(&a[1200]));
+    let e6_3 = L::load(cpu, load(&a[956]));
+    let f6_7_2 = L::load(cpu, load(&a[1173]));
+    let e6_2 = L::load(cpu, load(&a[1184]));
+    let f6_7_1 = L::load(cpu, load(&a[1155]));
+    let e6_1 = L::load(cpu, load(&a[955]));
+    let f6_7_0 = L::load(cpu, load(&a[1216]));
+    let e6_0 = L::load(cpu, load(&a[1168]));
+    let p6_7 = L::load(cpu, load(&a[184]));
     let adot6_7 = -(p6_7
         * (e5_5
             .madd(
@@ -3244,21 +3245,21 @@ fn task_54_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             )));
-    store(&a[224], adot6_7.store());
-    let f6_8_5 = L::load(cpu, load(&a[1031]));
-    let f6_8_4 = L::load(cpu, load(&a[1057]));
-    let f6_8_3 = L::load(cpu, load(&a[1058]));
-    let n2239 = L::load(cpu, load(&a[1041]));
-    let p6_8 = L::load(cpu, load(&a[99]));
+    store(&a[375], adot6_7.store());
+    let f6_8_5 = L::load(cpu, load(&a[1175]));
+    let f6_8_4 = L::load(cpu, load(&a[1201]));
+    let f6_8_3 = L::load(cpu, load(&a[1202]));
+    let n2239 = L::load(cpu, load(&a[1185]));
+    let p6_8 = L::load(cpu, load(&a[185]));
     let adot6_8 = -(p6_8
         * (e5_5.madd(f6_8_5, e6_4.madd(f6_8_4, e6_3.madd(f6_8_3, n2239)))));
-    store(&a[225], adot6_8.store());
-    let f6_9_5 = L::load(cpu, load(&a[991]));
-    let f6_9_4 = L::load(cpu, load(&a[1059]));
-    let f6_6_2 = L::load(cpu, load(&a[1028]));
-    let f6_9_1 = L::load(cpu, load(&a[1015]));
-    let n2285 = L::load(cpu, load(&a[1033]));
-    let p6_9 = L::load(cpu, load(&a[100]));
+    store(&a[376], adot6_8.store());
+    let f6_9_5 = L::load(cpu, load(&a[1135]));
+    let f6_9_4 = L::load(cpu, load(&a[1203]));
+    let f6_6_2 = L::load(cpu, load(&a[1172]));
+    let f6_9_1 = L::load(cpu, load(&a[1159]));
+    let n2285 = L::load(cpu, load(&a[1177]));
+    let p6_9 = L::load(cpu, load(&a[186]));
     let adot6_9 = -(p6_9
         * (e5_5
             .madd(
@@ -3269,14 +3270,14 @@ fn task_54_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         e6_3.madd(f6_6_2, (-e6_2).madd(f6_7_0, e6_1.madd(f6_9_1, n2285))),
                     ),
             )));
-    store(&a[226], adot6_9.store());
-    let f6_10_5 = L::load(cpu, load(&a[1088]));
-    let f6_10_3 = L::load(cpu, load(&a[1060]));
-    let f6_10_2 = L::load(cpu, load(&a[1016]));
-    let p6_10 = L::load(cpu, load(&a[101]));
+    store(&a[377], adot6_9.store());
+    let f6_10_5 = L::load(cpu, load(&a[1232]));
+    let f6_10_3 = L::load(cpu, load(&a[1204]));
+    let f6_10_2 = L::load(cpu, load(&a[1160]));
+    let p6_10 = L::load(cpu, load(&a[187]));
     let adot6_10 = -(p6_10
         * (e5_5.madd(f6_10_5, e6_4.madd(f6_7_2, e6_3.madd(f6_10_3, e6_2 * f6_10_2)))));
-    store(&a[227], adot6_10.store());
+    store(&a[378], adot6_10.store());
 }
 /// Task 55 `F_5+tau_5`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
@@ -3293,22 +3294,22 @@ fn task_55_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_55_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2421 = L::load(cpu, load(&a[1075]));
-    let f5_10_1 = L::load(cpu, load(&a[809]));
-    let a5_10 = L::load(cpu, load(&a[151]));
-    let f5_9_1 = L::load(cpu, load(&a[935]));
-    let a5_9 = L::load(cpu, load(&a[150]));
-    let f5_8_1 = L::load(cpu, load(&a[808]));
-    let a5_8 = L::load(cpu, load(&a[149]));
-    let f5_7_1 = L::load(cpu, load(&a[902]));
-    let a5_7 = L::load(cpu, load(&a[148]));
-    let f5_6_1 = L::load(cpu, load(&a[946]));
-    let a5_6 = L::load(cpu, load(&a[147]));
-    let f5_5_1 = L::load(cpu, load(&a[929]));
-    let a5_5 = L::load(cpu, load(&a[146]));
-    let f5_4_1 = L::load(cpu, load(&a[900]));
-    let a5_4 = L::load(cpu, load(&a[145]));
-    let n2446 = L::load(cpu, load(&a[918]));
+    let n2421 = L::load(cpu, load(&a[1219]));
+    let f5_10_1 = L::load(cpu, load(&a[953]));
+    let a5_10 = L::load(cpu, load(&a[265]));
+    let f5_9_1 = L::load(cpu, load(&a[1079]));
+    let a5_9 = L::load(cpu, load(&a[264]));
+    let f5_8_1 = L::load(cpu, load(&a[952]));
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let f5_7_1 = L::load(cpu, load(&a[1046]));
+    let a5_7 = L::load(cpu, load(&a[262]));
+    let f5_6_1 = L::load(cpu, load(&a[1090]));
+    let a5_6 = L::load(cpu, load(&a[261]));
+    let f5_5_1 = L::load(cpu, load(&a[1073]));
+    let a5_5 = L::load(cpu, load(&a[260]));
+    let f5_4_1 = L::load(cpu, load(&a[1044]));
+    let a5_4 = L::load(cpu, load(&a[259]));
+    let n2446 = L::load(cpu, load(&a[1062]));
     let F5_1 = n2421
         + (a5_10
             .madd(
@@ -3328,11 +3329,11 @@ fn task_55_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[1120], F5_1.store());
-    let s5 = L::load(cpu, load(&a[273]));
-    let kd5 = L::load(cpu, load(&a[40]));
+    store(&a[1264], F5_1.store());
+    let s5 = L::load(cpu, load(&a[417]));
+    let kd5 = L::load(cpu, load(&a[161]));
     let tau5 = (-kd5).madd(s5, F5_1);
-    store(&a[166], tau5.store());
+    store(&a[352], tau5.store());
 }
 /// Task 56 `F_5`: 10 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
@@ -3349,20 +3350,20 @@ fn task_56_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_56_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_8_t4 = L::load(cpu, load(&a[933]));
-    let a5_8 = L::load(cpu, load(&a[149]));
-    let f5_7_2 = L::load(cpu, load(&a[960]));
-    let a5_7 = L::load(cpu, load(&a[148]));
-    let n2465 = L::load(cpu, load(&a[948]));
-    let f5_10_2 = L::load(cpu, load(&a[810]));
-    let a5_10 = L::load(cpu, load(&a[151]));
+    let f5_8_t4 = L::load(cpu, load(&a[1077]));
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let f5_7_2 = L::load(cpu, load(&a[1104]));
+    let a5_7 = L::load(cpu, load(&a[262]));
+    let n2465 = L::load(cpu, load(&a[1092]));
+    let f5_10_2 = L::load(cpu, load(&a[954]));
+    let a5_10 = L::load(cpu, load(&a[265]));
     let n2505 = a5_10.madd(f5_10_2, (-a5_8).madd(f5_8_t4, a5_7.madd(f5_7_2, n2465)));
-    store(&a[1136], n2505.store());
-    let f5_9_4 = L::load(cpu, load(&a[905]));
-    let a5_9 = L::load(cpu, load(&a[150]));
-    let n2487 = L::load(cpu, load(&a[937]));
+    store(&a[1280], n2505.store());
+    let f5_9_4 = L::load(cpu, load(&a[1049]));
+    let a5_9 = L::load(cpu, load(&a[264]));
+    let n2487 = L::load(cpu, load(&a[1081]));
     let n2507 = a5_10.madd(f5_7_2, a5_9.madd(f5_9_4, n2487));
-    store(&a[1137], n2507.store());
+    store(&a[1281], n2507.store());
 }
 /// Task 57 `F_4..6+tau_4..6`: 14 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
@@ -3379,29 +3380,29 @@ fn task_57_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_57_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2403 = L::load(cpu, load(&a[1073]));
-    let f6_10_2 = L::load(cpu, load(&a[1016]));
-    let a6_10 = L::load(cpu, load(&a[161]));
+    let n2403 = L::load(cpu, load(&a[1217]));
+    let f6_10_2 = L::load(cpu, load(&a[1160]));
+    let a6_10 = L::load(cpu, load(&a[281]));
     let F6_2 = a6_10.madd(f6_10_2, n2403);
-    let s6 = L::load(cpu, load(&a[753]));
-    let kd6 = L::load(cpu, load(&a[41]));
+    let s6 = L::load(cpu, load(&a[897]));
+    let kd6 = L::load(cpu, load(&a[177]));
     let tau6 = (-kd6).madd(s6, F6_2);
-    store(&a[167], tau6.store());
-    let n2418 = L::load(cpu, load(&a[1074]));
-    let n2494 = L::load(cpu, load(&a[962]));
+    store(&a[368], tau6.store());
+    let n2418 = L::load(cpu, load(&a[1218]));
+    let n2494 = L::load(cpu, load(&a[1106]));
     let F5_0 = n2418 + n2494;
-    let n2505 = L::load(cpu, load(&a[1136]));
+    let n2505 = L::load(cpu, load(&a[1280]));
     let F5_2 = F6_2 + n2505;
-    let X5_01 = L::load(cpu, load(&a[496]));
-    let X5_00 = L::load(cpu, load(&a[497]));
+    let X5_01 = L::load(cpu, load(&a[640]));
+    let X5_00 = L::load(cpu, load(&a[641]));
     let n2521 = (-X5_00).madd(F5_2, X5_01 * F5_0);
-    store(&a[1152], n2521.store());
-    let n2603 = L::load(cpu, load(&a[870]));
+    store(&a[1296], n2521.store());
+    let n2603 = L::load(cpu, load(&a[1014]));
     let F4_0 = X5_01.madd(F5_2, X5_00 * F5_0) + n2603;
-    store(&a[1153], F4_0.store());
-    let X4_01 = L::load(cpu, load(&a[320]));
+    store(&a[1297], F4_0.store());
+    let X4_01 = L::load(cpu, load(&a[464]));
     let n2617 = X4_01 * F4_0;
-    store(&a[1154], n2617.store());
+    store(&a[1298], n2617.store());
 }
 /// Task 58 `F_3..4+tau_4+…`: 14 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
@@ -3418,26 +3419,26 @@ fn task_58_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_58_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd4 = L::load(cpu, load(&a[9]));
-    let qdr4 = L::load(cpu, load(&a[336]));
+    let qd4 = L::load(cpu, load(&a[49]));
+    let qdr4 = L::load(cpu, load(&a[480]));
     let s4 = qd4 - qdr4;
-    let n2521 = L::load(cpu, load(&a[1152]));
-    let f4_9_1 = L::load(cpu, load(&a[882]));
-    let a4_9 = L::load(cpu, load(&a[140]));
-    let f4_8_1 = L::load(cpu, load(&a[866]));
-    let a4_8 = L::load(cpu, load(&a[139]));
-    let n2572 = L::load(cpu, load(&a[848]));
+    let n2521 = L::load(cpu, load(&a[1296]));
+    let f4_9_1 = L::load(cpu, load(&a[1026]));
+    let a4_9 = L::load(cpu, load(&a[248]));
+    let f4_8_1 = L::load(cpu, load(&a[1010]));
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let n2572 = L::load(cpu, load(&a[992]));
     let F4_1 = n2521 + (a4_9.madd(f4_9_1, a4_8.madd(f4_8_1, n2572)));
-    let kd4 = L::load(cpu, load(&a[39]));
+    let kd4 = L::load(cpu, load(&a[145]));
     let tau4 = -(kd4.madd(s4, F4_1));
-    store(&a[165], tau4.store());
-    let f3_9_2 = L::load(cpu, load(&a[603]));
-    let a3_9 = L::load(cpu, load(&a[130]));
-    let f3_8_2 = L::load(cpu, load(&a[640]));
-    let a3_8 = L::load(cpu, load(&a[129]));
-    let n2672 = L::load(cpu, load(&a[672]));
+    store(&a[336], tau4.store());
+    let f3_9_2 = L::load(cpu, load(&a[747]));
+    let a3_9 = L::load(cpu, load(&a[232]));
+    let f3_8_2 = L::load(cpu, load(&a[784]));
+    let a3_8 = L::load(cpu, load(&a[231]));
+    let n2672 = L::load(cpu, load(&a[816]));
     let F3_2 = a3_9.madd(f3_9_2, a3_8.madd(f3_8_2, n2672)) - F4_1;
-    store(&a[1168], F3_2.store());
+    store(&a[1312], F3_2.store());
 }
 /// Task 59 `F_2..5+tau_2,4`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
@@ -3454,32 +3455,32 @@ fn task_59_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_59_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2428 = L::load(cpu, load(&a[1062]));
-    let n2507 = L::load(cpu, load(&a[1137]));
+    let n2428 = L::load(cpu, load(&a[1206]));
+    let n2507 = L::load(cpu, load(&a[1281]));
     let F5_4 = n2428 + n2507;
-    let n2524 = L::load(cpu, load(&a[1091]));
-    let n2604 = L::load(cpu, load(&a[884]));
+    let n2524 = L::load(cpu, load(&a[1235]));
+    let n2604 = L::load(cpu, load(&a[1028]));
     let F4_3 = n2524 + n2604;
-    let f4_10_5 = L::load(cpu, load(&a[832]));
-    let a4_10 = L::load(cpu, load(&a[141]));
-    let f4_9_5 = L::load(cpu, load(&a[484]));
-    let a4_9 = L::load(cpu, load(&a[140]));
-    let n2585 = L::load(cpu, load(&a[721]));
+    let f4_10_5 = L::load(cpu, load(&a[976]));
+    let a4_10 = L::load(cpu, load(&a[249]));
+    let f4_9_5 = L::load(cpu, load(&a[628]));
+    let a4_9 = L::load(cpu, load(&a[248]));
+    let n2585 = L::load(cpu, load(&a[865]));
     let F4_5 = F5_4 + (a4_10.madd(f4_10_5, a4_9.madd(f4_9_5, n2585)));
-    let X4_00 = L::load(cpu, load(&a[321]));
-    let X4_01 = L::load(cpu, load(&a[320]));
+    let X4_00 = L::load(cpu, load(&a[465]));
+    let X4_01 = L::load(cpu, load(&a[464]));
     let n2624 = (-X4_01).madd(F4_5, X4_00 * F4_3);
-    store(&a[1184], n2624.store());
-    let f3_10_4 = L::load(cpu, load(&a[645]));
-    let a3_10 = L::load(cpu, load(&a[131]));
-    let n2696 = L::load(cpu, load(&a[673]));
+    store(&a[1328], n2624.store());
+    let f3_10_4 = L::load(cpu, load(&a[789]));
+    let a3_10 = L::load(cpu, load(&a[233]));
+    let n2696 = L::load(cpu, load(&a[817]));
     let F3_4 = X4_00.madd(F4_5, X4_01 * F4_3) + (a3_10.madd(f3_10_4, n2696));
-    store(&a[1185], F3_4.store());
-    let n2787 = L::load(cpu, load(&a[689]));
+    store(&a[1329], F3_4.store());
+    let n2787 = L::load(cpu, load(&a[833]));
     let F2_3 = F3_4 + n2787;
-    let X2_00 = L::load(cpu, load(&a[289]));
+    let X2_00 = L::load(cpu, load(&a[433]));
     let n2810 = X2_00 * F2_3;
-    store(&a[1186], n2810.store());
+    store(&a[1330], n2810.store());
 }
 /// Task 60 `F_4`: 11 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
@@ -3496,18 +3497,18 @@ fn task_60_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_60_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F5_1 = L::load(cpu, load(&a[1120]));
-    let f4_9_t1 = L::load(cpu, load(&a[483]));
-    let a4_9 = L::load(cpu, load(&a[140]));
-    let f4_8_2 = L::load(cpu, load(&a[881]));
-    let a4_8 = L::load(cpu, load(&a[139]));
-    let f4_7_2 = L::load(cpu, load(&a[864]));
-    let a4_7 = L::load(cpu, load(&a[138]));
-    let f4_6_2 = L::load(cpu, load(&a[713]));
-    let a4_6 = L::load(cpu, load(&a[137]));
-    let f4_5_2 = L::load(cpu, load(&a[712]));
-    let a4_5 = L::load(cpu, load(&a[136]));
-    let n2552 = L::load(cpu, load(&a[833]));
+    let F5_1 = L::load(cpu, load(&a[1264]));
+    let f4_9_t1 = L::load(cpu, load(&a[627]));
+    let a4_9 = L::load(cpu, load(&a[248]));
+    let f4_8_2 = L::load(cpu, load(&a[1025]));
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let f4_7_2 = L::load(cpu, load(&a[1008]));
+    let a4_7 = L::load(cpu, load(&a[246]));
+    let f4_6_2 = L::load(cpu, load(&a[857]));
+    let a4_6 = L::load(cpu, load(&a[245]));
+    let f4_5_2 = L::load(cpu, load(&a[856]));
+    let a4_5 = L::load(cpu, load(&a[244]));
+    let n2552 = L::load(cpu, load(&a[977]));
     let F4_2 = F5_1
         + ((-a4_9)
             .madd(
@@ -3518,7 +3519,7 @@ fn task_60_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         a4_7.madd(f4_7_2, a4_6.madd(f4_6_2, a4_5.madd(f4_5_2, n2552))),
                     ),
             ));
-    store(&a[1200], F4_2.store());
+    store(&a[1344], F4_2.store());
 }
 /// Task 61 `tau_2..4+F_2..3.1`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
@@ -3535,21 +3536,21 @@ fn task_61_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_61_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F4_2 = L::load(cpu, load(&a[1200]));
-    let X4_01 = L::load(cpu, load(&a[320]));
-    let F4_0 = L::load(cpu, load(&a[1153]));
-    let X4_00 = L::load(cpu, load(&a[321]));
-    let f3_9_0 = L::load(cpu, load(&a[642]));
-    let a3_9 = L::load(cpu, load(&a[130]));
-    let f3_8_0 = L::load(cpu, load(&a[623]));
-    let a3_8 = L::load(cpu, load(&a[129]));
-    let f3_6_0 = L::load(cpu, load(&a[416]));
-    let a3_6 = L::load(cpu, load(&a[127]));
-    let f3_5_0 = L::load(cpu, load(&a[566]));
-    let a3_5 = L::load(cpu, load(&a[126]));
-    let f2_8_5 = L::load(cpu, load(&a[611]));
-    let a3_4 = L::load(cpu, load(&a[125]));
-    let n2645 = L::load(cpu, load(&a[418]));
+    let F4_2 = L::load(cpu, load(&a[1344]));
+    let X4_01 = L::load(cpu, load(&a[464]));
+    let F4_0 = L::load(cpu, load(&a[1297]));
+    let X4_00 = L::load(cpu, load(&a[465]));
+    let f3_9_0 = L::load(cpu, load(&a[786]));
+    let a3_9 = L::load(cpu, load(&a[232]));
+    let f3_8_0 = L::load(cpu, load(&a[767]));
+    let a3_8 = L::load(cpu, load(&a[231]));
+    let f3_6_0 = L::load(cpu, load(&a[560]));
+    let a3_6 = L::load(cpu, load(&a[229]));
+    let f3_5_0 = L::load(cpu, load(&a[710]));
+    let a3_5 = L::load(cpu, load(&a[228]));
+    let f2_8_5 = L::load(cpu, load(&a[755]));
+    let a3_4 = L::load(cpu, load(&a[227]));
+    let n2645 = L::load(cpu, load(&a[562]));
     let F3_0 = (-X4_01).madd(F4_2, X4_00 * F4_0)
         + (a3_9
             .madd(
@@ -3560,18 +3561,18 @@ fn task_61_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         a3_6.madd(f3_6_0, a3_5.madd(f3_5_0, a3_4.madd(f2_8_5, n2645))),
                     ),
             ));
-    let F3_4 = L::load(cpu, load(&a[1185]));
-    let q3 = L::load(cpu, load(&a[2]));
-    let f2_9_1 = L::load(cpu, load(&a[601]));
-    let a2_9 = L::load(cpu, load(&a[120]));
-    let f2_10_5 = L::load(cpu, load(&a[595]));
-    let a2_7 = L::load(cpu, load(&a[118]));
-    let n2754 = L::load(cpu, load(&a[675]));
+    let F3_4 = L::load(cpu, load(&a[1329]));
+    let q3 = L::load(cpu, load(&a[32]));
+    let f2_9_1 = L::load(cpu, load(&a[745]));
+    let a2_9 = L::load(cpu, load(&a[216]));
+    let f2_10_5 = L::load(cpu, load(&a[739]));
+    let a2_7 = L::load(cpu, load(&a[214]));
+    let n2754 = L::load(cpu, load(&a[819]));
     let F2_1 = q3.madd(F3_4, -F3_0) + (a2_9.madd(f2_9_1, (-a2_7).madd(f2_10_5, n2754)));
-    let s2 = L::load(cpu, load(&a[257]));
-    let kd2 = L::load(cpu, load(&a[37]));
+    let s2 = L::load(cpu, load(&a[401]));
+    let kd2 = L::load(cpu, load(&a[113]));
     let tau2 = (-kd2).madd(s2, F2_1);
-    store(&a[163], tau2.store());
+    store(&a[304], tau2.store());
 }
 /// Task 62 `F_2`: 15 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
@@ -3588,22 +3589,22 @@ fn task_62_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_62_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f2_8_0 = L::load(cpu, load(&a[597]));
-    let a2_8 = L::load(cpu, load(&a[119]));
-    let f2_6_0 = L::load(cpu, load(&a[407]));
-    let a2_6 = L::load(cpu, load(&a[117]));
-    let f2_5_0 = L::load(cpu, load(&a[561]));
-    let a2_5 = L::load(cpu, load(&a[116]));
-    let f2_4_0 = L::load(cpu, load(&a[405]));
-    let a2_4 = L::load(cpu, load(&a[115]));
-    let f2_3_0 = L::load(cpu, load(&a[381]));
-    let a2_3 = L::load(cpu, load(&a[114]));
-    let f2_2_0 = L::load(cpu, load(&a[379]));
-    let a2_2 = L::load(cpu, load(&a[113]));
-    let f2_1_0 = L::load(cpu, load(&a[608]));
-    let a2_1 = L::load(cpu, load(&a[112]));
-    let f2_9_0 = L::load(cpu, load(&a[600]));
-    let a2_9 = L::load(cpu, load(&a[120]));
+    let f2_8_0 = L::load(cpu, load(&a[741]));
+    let a2_8 = L::load(cpu, load(&a[215]));
+    let f2_6_0 = L::load(cpu, load(&a[551]));
+    let a2_6 = L::load(cpu, load(&a[213]));
+    let f2_5_0 = L::load(cpu, load(&a[705]));
+    let a2_5 = L::load(cpu, load(&a[212]));
+    let f2_4_0 = L::load(cpu, load(&a[549]));
+    let a2_4 = L::load(cpu, load(&a[211]));
+    let f2_3_0 = L::load(cpu, load(&a[525]));
+    let a2_3 = L::load(cpu, load(&a[210]));
+    let f2_2_0 = L::load(cpu, load(&a[523]));
+    let a2_2 = L::load(cpu, load(&a[209]));
+    let f2_1_0 = L::load(cpu, load(&a[752]));
+    let a2_1 = L::load(cpu, load(&a[208]));
+    let f2_9_0 = L::load(cpu, load(&a[744]));
+    let a2_9 = L::load(cpu, load(&a[216]));
     let n2779 = a2_9
         .madd(
             f2_9_0,
@@ -3625,7 +3626,7 @@ fn task_62_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1216], n2779.store());
+    store(&a[1360], n2779.store());
 }
 /// Task 63 `tau_2..4+F_2..3.2`: 10 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
@@ -3642,21 +3643,21 @@ fn task_63_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_63_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F4_2 = L::load(cpu, load(&a[1200]));
-    let X4_00 = L::load(cpu, load(&a[321]));
-    let n2617 = L::load(cpu, load(&a[1154]));
-    let n2693 = L::load(cpu, load(&a[656]));
+    let F4_2 = L::load(cpu, load(&a[1344]));
+    let X4_00 = L::load(cpu, load(&a[465]));
+    let n2617 = L::load(cpu, load(&a[1298]));
+    let n2693 = L::load(cpu, load(&a[800]));
     let F3_1 = X4_00.madd(F4_2, n2617) + n2693;
-    let n2624 = L::load(cpu, load(&a[1184]));
-    let n2701 = L::load(cpu, load(&a[657]));
+    let n2624 = L::load(cpu, load(&a[1328]));
+    let n2701 = L::load(cpu, load(&a[801]));
     let F3_3 = n2624 + n2701;
-    let F3_5 = L::load(cpu, load(&a[1104]));
-    let q3 = L::load(cpu, load(&a[2]));
-    let n2779 = L::load(cpu, load(&a[1216]));
+    let F3_5 = L::load(cpu, load(&a[1248]));
+    let q3 = L::load(cpu, load(&a[32]));
+    let n2779 = L::load(cpu, load(&a[1360]));
     let F2_0 = (-L::c(cpu, 0.0203)).madd(F3_5, q3.madd(F3_3, F3_1)) + n2779;
-    let X2_01 = L::load(cpu, load(&a[288]));
+    let X2_01 = L::load(cpu, load(&a[432]));
     let n2806 = X2_01 * F2_0;
-    store(&a[1232], n2806.store());
+    store(&a[1376], n2806.store());
 }
 /// Task 64 `tau_1..3+F_1..2`: 14 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
@@ -3673,26 +3674,26 @@ fn task_64_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_64_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F3_4 = L::load(cpu, load(&a[1185]));
-    let F3_2 = L::load(cpu, load(&a[1168]));
-    let n2770 = L::load(cpu, load(&a[688]));
+    let F3_4 = L::load(cpu, load(&a[1329]));
+    let F3_2 = L::load(cpu, load(&a[1312]));
+    let n2770 = L::load(cpu, load(&a[832]));
     let F2_2 = L::c(cpu, 0.0203).madd(F3_4, F3_2) + n2770;
-    let n2813 = L::load(cpu, load(&a[1105]));
-    let n2810 = L::load(cpu, load(&a[1186]));
-    let X2_00 = L::load(cpu, load(&a[289]));
-    let n2806 = L::load(cpu, load(&a[1232]));
-    let wd1_1 = L::load(cpu, load(&a[242]));
-    let a1_2 = L::load(cpu, load(&a[103]));
+    let n2813 = L::load(cpu, load(&a[1249]));
+    let n2810 = L::load(cpu, load(&a[1330]));
+    let X2_00 = L::load(cpu, load(&a[433]));
+    let n2806 = L::load(cpu, load(&a[1376]));
+    let wd1_1 = L::load(cpu, load(&a[386]));
+    let a1_2 = L::load(cpu, load(&a[193]));
     let F1_1 = a1_2
         .madd(
             wd1_1,
             L::c(cpu, 0.154)
                 .madd(n2813, L::c(cpu, 0.154).madd(n2810, (-X2_00).madd(F2_2, n2806))),
         );
-    let s1 = L::load(cpu, load(&a[240]));
-    let kd1 = L::load(cpu, load(&a[36]));
+    let s1 = L::load(cpu, load(&a[384]));
+    let kd1 = L::load(cpu, load(&a[97]));
     let tau1 = -(kd1.madd(s1, F1_1));
-    store(&a[162], tau1.store());
+    store(&a[288], tau1.store());
 }
 /// The task graph: tasks in a topological order with cost estimates and the scalars
 /// each edge carries.
@@ -3703,6 +3704,74 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     op_critical_path: 79,
     dof: 6,
     arena_len: ARENA_LEN,
+    io: &[
+        IoRun::new(0, 0, 1),
+        IoRun::new(1, 16, 1),
+        IoRun::new(2, 32, 1),
+        IoRun::new(3, 48, 1),
+        IoRun::new(4, 64, 1),
+        IoRun::new(5, 80, 1),
+        IoRun::new(6, 1, 1),
+        IoRun::new(7, 17, 1),
+        IoRun::new(8, 33, 1),
+        IoRun::new(9, 49, 1),
+        IoRun::new(10, 65, 1),
+        IoRun::new(11, 81, 1),
+        IoRun::new(12, 2, 1),
+        IoRun::new(13, 18, 1),
+        IoRun::new(14, 34, 1),
+        IoRun::new(15, 50, 1),
+        IoRun::new(16, 66, 1),
+        IoRun::new(17, 82, 1),
+        IoRun::new(18, 3, 1),
+        IoRun::new(19, 19, 1),
+        IoRun::new(20, 35, 1),
+        IoRun::new(21, 51, 1),
+        IoRun::new(22, 67, 1),
+        IoRun::new(23, 83, 1),
+        IoRun::new(24, 4, 1),
+        IoRun::new(25, 20, 1),
+        IoRun::new(26, 36, 1),
+        IoRun::new(27, 52, 1),
+        IoRun::new(28, 68, 1),
+        IoRun::new(29, 84, 1),
+        IoRun::new(30, 96, 1),
+        IoRun::new(31, 112, 1),
+        IoRun::new(32, 128, 1),
+        IoRun::new(33, 144, 1),
+        IoRun::new(34, 160, 1),
+        IoRun::new(35, 176, 1),
+        IoRun::new(36, 97, 1),
+        IoRun::new(37, 113, 1),
+        IoRun::new(38, 129, 1),
+        IoRun::new(39, 145, 1),
+        IoRun::new(40, 161, 1),
+        IoRun::new(41, 177, 1),
+        IoRun::new(42, 98, 10),
+        IoRun::new(52, 114, 10),
+        IoRun::new(62, 130, 10),
+        IoRun::new(72, 146, 10),
+        IoRun::new(82, 162, 10),
+        IoRun::new(92, 178, 10),
+        IoRun::new(102, 192, 10),
+        IoRun::new(112, 208, 10),
+        IoRun::new(122, 224, 10),
+        IoRun::new(132, 240, 10),
+        IoRun::new(142, 256, 10),
+        IoRun::new(152, 272, 10),
+        IoRun::new(162, 288, 1),
+        IoRun::new(163, 304, 1),
+        IoRun::new(164, 320, 1),
+        IoRun::new(165, 336, 1),
+        IoRun::new(166, 352, 1),
+        IoRun::new(167, 368, 1),
+        IoRun::new(168, 289, 10),
+        IoRun::new(178, 305, 10),
+        IoRun::new(188, 321, 10),
+        IoRun::new(198, 337, 10),
+        IoRun::new(208, 353, 10),
+        IoRun::new(218, 369, 10),
+    ],
     tasks: &[
         TaskSpec {
             name: "qdr_1+qddr_1+adot_1^2+…",
@@ -4321,14 +4390,14 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
     ],
     constant_outputs: &[
-        (168, 0.0),
-        (170, 0.0),
-        (171, 0.0),
-        (172, 0.0),
-        (173, 0.0),
-        (174, 0.0),
-        (175, 0.0),
-        (176, 0.0),
-        (177, 0.0),
+        (289, 0.0),
+        (291, 0.0),
+        (292, 0.0),
+        (293, 0.0),
+        (294, 0.0),
+        (295, 0.0),
+        (296, 0.0),
+        (297, 0.0),
+        (298, 0.0),
     ],
 };

@@ -3,9 +3,10 @@
 
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::lane::Lane;
-use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, Update, load, store};
-/// Slots of the arena: inputs, outputs, then values handed between tasks.
-pub const ARENA_LEN: usize = 592;
+use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, Update, load, store};
+/// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
+/// handed between tasks.
+pub const ARENA_LEN: usize = 736;
 /// Task 0 `up_1`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
@@ -21,26 +22,26 @@ fn task_0_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let lambda1 = L::load(cpu, load(&a[30]));
-    let q_d1 = L::load(cpu, load(&a[12]));
+    let lambda1 = L::load(cpu, load(&a[96]));
+    let q_d1 = L::load(cpu, load(&a[2]));
     let q1 = L::load(cpu, load(&a[0]));
     let qdr1_t1 = lambda1 * (q1 - q_d1);
-    let qd_d1 = L::load(cpu, load(&a[18]));
+    let qd_d1 = L::load(cpu, load(&a[3]));
     let qdr1 = qd_d1 - qdr1_t1;
-    let qd1 = L::load(cpu, load(&a[6]));
+    let qd1 = L::load(cpu, load(&a[1]));
     let s1 = qd1 - qdr1;
-    store(&a[240], s1.store());
+    store(&a[384], s1.store());
     let w1_1 = qdr1_t1 - qd_d1;
-    store(&a[241], w1_1.store());
-    let qdd_d1 = L::load(cpu, load(&a[24]));
+    store(&a[385], w1_1.store());
+    let qdd_d1 = L::load(cpu, load(&a[4]));
     let wd1_1 = lambda1.madd(qd1 - qd_d1, -qdd_d1);
-    store(&a[242], wd1_1.store());
-    let q2 = L::load(cpu, load(&a[1]));
+    store(&a[386], wd1_1.store());
+    let q2 = L::load(cpu, load(&a[16]));
     let sincos_q2 = q2.sin_cos();
     let X2_01 = sincos_q2.0;
-    store(&a[243], X2_01.store());
+    store(&a[387], X2_01.store());
     let X2_00 = sincos_q2.1;
-    store(&a[244], X2_00.store());
+    store(&a[388], X2_00.store());
 }
 /// Task 1 `up_2`: 64 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
@@ -57,116 +58,116 @@ fn task_1_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let lambda2 = L::load(cpu, load(&a[31]));
-    let q_d2 = L::load(cpu, load(&a[13]));
-    let q2 = L::load(cpu, load(&a[1]));
+    let lambda2 = L::load(cpu, load(&a[112]));
+    let q_d2 = L::load(cpu, load(&a[18]));
+    let q2 = L::load(cpu, load(&a[16]));
     let qdr2_t1 = lambda2 * (q2 - q_d2);
     let qd_d2 = L::load(cpu, load(&a[19]));
     let qdr2 = qd_d2 - qdr2_t1;
-    store(&a[256], qdr2.store());
-    let qd2 = L::load(cpu, load(&a[7]));
+    store(&a[400], qdr2.store());
+    let qd2 = L::load(cpu, load(&a[17]));
     let qddr2_t1 = lambda2 * (qd2 - qd_d2);
-    let qdd_d2 = L::load(cpu, load(&a[25]));
+    let qdd_d2 = L::load(cpu, load(&a[20]));
     let qddr2 = qdd_d2 - qddr2_t1;
-    store(&a[257], qddr2.store());
+    store(&a[401], qddr2.store());
     let s2 = qd2 - qdr2;
-    store(&a[258], s2.store());
-    let qd1 = L::load(cpu, load(&a[6]));
-    let X2_01 = L::load(cpu, load(&a[243]));
+    store(&a[402], s2.store());
+    let qd1 = L::load(cpu, load(&a[1]));
+    let X2_01 = L::load(cpu, load(&a[387]));
     let v2_t1 = qd1 * X2_01;
-    store(&a[259], v2_t1.store());
+    store(&a[403], v2_t1.store());
     let v2_0 = -v2_t1;
-    let X2_00 = L::load(cpu, load(&a[244]));
+    let X2_00 = L::load(cpu, load(&a[388]));
     let v2_2 = qd1 * X2_00;
-    store(&a[260], v2_2.store());
+    store(&a[404], v2_2.store());
     let v2_3 = L::c(cpu, -0.154) * v2_2;
-    store(&a[261], v2_3.store());
+    store(&a[405], v2_3.store());
     let v2_5 = L::c(cpu, -0.154) * v2_t1;
-    store(&a[262], v2_5.store());
-    let w1_1 = L::load(cpu, load(&a[241]));
+    store(&a[406], v2_5.store());
+    let w1_1 = L::load(cpu, load(&a[385]));
     let w2_0 = w1_1 * X2_01;
-    store(&a[263], w2_0.store());
+    store(&a[407], w2_0.store());
     let w2_t1 = w1_1 * X2_00;
-    store(&a[264], w2_t1.store());
+    store(&a[408], w2_t1.store());
     let w2_3 = L::c(cpu, 0.154) * w2_t1;
     let w2_5 = L::c(cpu, 0.154) * w2_0;
     let wd2_t1 = qd1 * qdr2;
     let wd2_t2 = X2_00 * wd2_t1;
-    store(&a[265], wd2_t2.store());
-    let wd1_1 = L::load(cpu, load(&a[242]));
+    store(&a[409], wd2_t2.store());
+    let wd1_1 = L::load(cpu, load(&a[386]));
     let wd2_t3 = wd1_1 * X2_01;
-    store(&a[266], wd2_t3.store());
+    store(&a[410], wd2_t3.store());
     let wd2_0 = wd2_t3 - wd2_t2;
-    store(&a[267], wd2_0.store());
+    store(&a[411], wd2_0.store());
     let wd2_t4 = X2_01 * wd2_t1;
-    store(&a[268], wd2_t4.store());
+    store(&a[412], wd2_t4.store());
     let wd2_t5 = wd1_1 * X2_00;
-    store(&a[269], wd2_t5.store());
+    store(&a[413], wd2_t5.store());
     let wd2_t6 = wd2_t4 + wd2_t5;
-    store(&a[270], wd2_t6.store());
+    store(&a[414], wd2_t6.store());
     let wd2_t7 = L::c(cpu, 0.154).madd(wd2_t5, L::c(cpu, 0.154) * wd2_t4);
-    store(&a[271], wd2_t7.store());
+    store(&a[415], wd2_t7.store());
     let wd2_t8 = L::c(cpu, 9.81) * X2_01;
-    store(&a[272], wd2_t8.store());
+    store(&a[416], wd2_t8.store());
     let wd2_3 = wd2_t7 - wd2_t8;
-    store(&a[273], wd2_3.store());
+    store(&a[417], wd2_3.store());
     let wd2_t9 = L::c(cpu, 9.81) * X2_00;
-    store(&a[274], wd2_t9.store());
+    store(&a[418], wd2_t9.store());
     let wd2_5 = (-L::c(cpu, 0.154)).madd(wd2_t2, L::c(cpu, 0.154) * wd2_t3) + wd2_t9;
-    store(&a[275], wd2_5.store());
+    store(&a[419], wd2_5.store());
     let e2_t1 = v2_t1 + w2_0;
-    store(&a[276], e2_t1.store());
+    store(&a[420], e2_t1.store());
     let e2_2 = v2_2 + w2_t1;
-    store(&a[277], e2_2.store());
+    store(&a[421], e2_2.store());
     let e2_3 = v2_3 - w2_3;
-    store(&a[278], e2_3.store());
+    store(&a[422], e2_3.store());
     let e2_5 = v2_5 - w2_5;
-    store(&a[279], e2_5.store());
+    store(&a[423], e2_5.store());
     let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
     let f2_1_t3 = L::c(cpu, 0.5) * v2_2;
     let w3_0 = qdr2_t1 - qd_d2;
-    store(&a[280], w3_0.store());
+    store(&a[424], w3_0.store());
     let f2_1_t7 = qdr2 * f2_1_t3;
-    store(&a[281], f2_1_t7.store());
+    store(&a[425], f2_1_t7.store());
     let f2_1_t8 = w2_t1 * f2_1_t1;
     let f2_1_t9 = w2_0 * f2_1_t3;
     let f2_1_t10 = f2_1_t8 + f2_1_t9;
-    store(&a[282], f2_1_t10.store());
+    store(&a[426], f2_1_t10.store());
     let f2_1_t11 = f2_1_t1 * w3_0;
-    store(&a[283], f2_1_t11.store());
+    store(&a[427], f2_1_t11.store());
     let f2_1_t14 = w2_0 * f2_1_t1;
     let f2_1_t15 = w2_t1 * f2_1_t3;
-    store(&a[284], f2_1_t15.store());
+    store(&a[428], f2_1_t15.store());
     let f2_1_1 = f2_1_t9 - f2_1_t8;
-    store(&a[285], f2_1_1.store());
+    store(&a[429], f2_1_1.store());
     let f2_2_t1 = qdr2 * f2_1_t1;
-    store(&a[286], f2_2_t1.store());
+    store(&a[430], f2_2_t1.store());
     let f2_3_1 = f2_1_t8 - f2_1_t9;
-    store(&a[287], f2_3_1.store());
+    store(&a[431], f2_3_1.store());
     let f2_4_t3 = L::c(cpu, 2.0) * f2_1_t14;
-    store(&a[288], f2_4_t3.store());
+    store(&a[432], f2_4_t3.store());
     let f2_4_t4 = L::c(cpu, 2.0) * f2_1_t9;
-    store(&a[289], f2_4_t4.store());
+    store(&a[433], f2_4_t4.store());
     let f2_5_t1 = f2_1_t3 * w3_0;
-    store(&a[290], f2_5_t1.store());
+    store(&a[434], f2_5_t1.store());
     let f2_5_t2 = L::c(cpu, -2.0) * f2_1_t14;
-    store(&a[291], f2_5_t2.store());
+    store(&a[435], f2_5_t2.store());
     let f2_5_t3 = L::c(cpu, 2.0) * f2_1_t15;
-    store(&a[292], f2_5_t3.store());
+    store(&a[436], f2_5_t3.store());
     let f2_6_t1 = L::c(cpu, 2.0) * f2_1_t8;
-    store(&a[293], f2_6_t1.store());
+    store(&a[437], f2_6_t1.store());
     let f2_6_1 = f2_1_t11 - f2_2_t1 - wd2_t6;
-    store(&a[294], f2_6_1.store());
+    store(&a[438], f2_6_1.store());
     let f2_6_2 = qddr2 - f2_6_t1;
-    store(&a[295], f2_6_2.store());
+    store(&a[439], f2_6_2.store());
     let wd3_0 = qddr2_t1 - qdd_d2;
-    store(&a[296], wd3_0.store());
+    store(&a[440], wd3_0.store());
     let f2_7_5 = f2_4_t4 + wd3_0;
-    store(&a[297], f2_7_5.store());
+    store(&a[441], f2_7_5.store());
     let f2_8_4 = f2_5_t3 - f2_4_t3;
-    store(&a[298], f2_8_4.store());
+    store(&a[442], f2_8_4.store());
     let f2_8_5 = wd2_0 + (f2_1_t7 - f2_5_t1);
-    store(&a[299], f2_8_5.store());
+    store(&a[443], f2_8_5.store());
 }
 /// Task 2 `up_3`: 55 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
@@ -183,51 +184,51 @@ fn task_2_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d3 = L::load(cpu, load(&a[20]));
-    let q_d3 = L::load(cpu, load(&a[14]));
-    let q3 = L::load(cpu, load(&a[2]));
-    let lambda3 = L::load(cpu, load(&a[32]));
+    let qd_d3 = L::load(cpu, load(&a[35]));
+    let q_d3 = L::load(cpu, load(&a[34]));
+    let q3 = L::load(cpu, load(&a[32]));
+    let lambda3 = L::load(cpu, load(&a[128]));
     let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
-    let qdd_d3 = L::load(cpu, load(&a[26]));
-    let qd3 = L::load(cpu, load(&a[8]));
+    let qdd_d3 = L::load(cpu, load(&a[36]));
+    let qd3 = L::load(cpu, load(&a[33]));
     let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
     let s3 = qd3 - qdr3;
-    store(&a[304], s3.store());
-    let qd2 = L::load(cpu, load(&a[7]));
+    store(&a[448], s3.store());
+    let qd2 = L::load(cpu, load(&a[17]));
     let v3_0 = -qd2;
-    store(&a[305], v3_0.store());
-    let v2_t1 = L::load(cpu, load(&a[259]));
+    store(&a[449], v3_0.store());
+    let v2_t1 = L::load(cpu, load(&a[403]));
     let v3_t1 = q3 * v2_t1;
-    store(&a[306], v3_t1.store());
+    store(&a[450], v3_t1.store());
     let v3_3 = -v3_t1;
-    store(&a[307], v3_3.store());
-    let v2_2 = L::load(cpu, load(&a[260]));
+    store(&a[451], v3_3.store());
+    let v2_2 = L::load(cpu, load(&a[404]));
     let v3_4 = (-L::c(cpu, 0.13369999999999999)).madd(v2_2, q3 * qd2);
-    store(&a[308], v3_4.store());
+    store(&a[452], v3_4.store());
     let v3_t2 = L::c(cpu, 0.13369999999999999) * v2_t1;
-    store(&a[309], v3_t2.store());
+    store(&a[453], v3_t2.store());
     let v3_5 = qd3 - v3_t2;
-    store(&a[310], v3_5.store());
-    let w2_0 = L::load(cpu, load(&a[263]));
+    store(&a[454], v3_5.store());
+    let w2_0 = L::load(cpu, load(&a[407]));
     let w3_3 = q3 * w2_0;
-    store(&a[311], w3_3.store());
-    let qdr2 = L::load(cpu, load(&a[256]));
-    let w2_t1 = L::load(cpu, load(&a[264]));
+    store(&a[455], w3_3.store());
+    let qdr2 = L::load(cpu, load(&a[400]));
+    let w2_t1 = L::load(cpu, load(&a[408]));
     let w3_4 = L::c(cpu, 0.13369999999999999).madd(w2_t1, q3 * qdr2);
-    store(&a[312], w3_4.store());
+    store(&a[456], w3_4.store());
     let w3_5 = L::c(cpu, 0.13369999999999999).madd(w2_0, qdr3);
-    store(&a[313], w3_5.store());
+    store(&a[457], w3_5.store());
     let wd3_t1 = qdr3 * v2_t1;
-    store(&a[314], wd3_t1.store());
-    let wd2_0 = L::load(cpu, load(&a[267]));
+    store(&a[458], wd3_t1.store());
+    let wd2_0 = L::load(cpu, load(&a[411]));
     let wd3_t2 = q3 * wd2_0;
-    store(&a[315], wd3_t2.store());
+    store(&a[459], wd3_t2.store());
     let wd3_3 = wd3_t2 - wd3_t1;
-    store(&a[316], wd3_3.store());
-    let qddr2 = L::load(cpu, load(&a[257]));
-    let wd2_t5 = L::load(cpu, load(&a[269]));
-    let wd2_t8 = L::load(cpu, load(&a[272]));
-    let wd2_t4 = L::load(cpu, load(&a[268]));
+    store(&a[460], wd3_3.store());
+    let qddr2 = L::load(cpu, load(&a[401]));
+    let wd2_t5 = L::load(cpu, load(&a[413]));
+    let wd2_t8 = L::load(cpu, load(&a[416]));
+    let wd2_t4 = L::load(cpu, load(&a[412]));
     let wd3_4 = q3
         .madd(
             qddr2,
@@ -241,23 +242,23 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[317], wd3_4.store());
-    let wd2_t2 = L::load(cpu, load(&a[265]));
-    let wd2_t9 = L::load(cpu, load(&a[274]));
-    let wd2_t3 = L::load(cpu, load(&a[266]));
+    store(&a[461], wd3_4.store());
+    let wd2_t2 = L::load(cpu, load(&a[409]));
+    let wd2_t9 = L::load(cpu, load(&a[418]));
+    let wd2_t3 = L::load(cpu, load(&a[410]));
     let wd3_5 = L::c(cpu, 0.13369999999999999)
         .madd(wd2_t3, (-L::c(cpu, 0.13369999999999999)).madd(wd2_t2, qddr3 + wd2_t9));
-    store(&a[318], wd3_5.store());
+    store(&a[462], wd3_5.store());
     let e3_4 = v3_4 - w3_4;
-    store(&a[319], e3_4.store());
+    store(&a[463], e3_4.store());
     let e3_5 = v3_5 - w3_5;
-    store(&a[320], e3_5.store());
-    let q4 = L::load(cpu, load(&a[3]));
+    store(&a[464], e3_5.store());
+    let q4 = L::load(cpu, load(&a[48]));
     let sincos_q4 = q4.sin_cos();
     let X4_01 = sincos_q4.0;
-    store(&a[321], X4_01.store());
+    store(&a[465], X4_01.store());
     let X4_00 = sincos_q4.1;
-    store(&a[322], X4_00.store());
+    store(&a[466], X4_00.store());
 }
 /// Task 3 `up_4`: 80 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
@@ -274,114 +275,114 @@ fn task_3_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d4 = L::load(cpu, load(&a[21]));
-    let q_d4 = L::load(cpu, load(&a[15]));
-    let q4 = L::load(cpu, load(&a[3]));
-    let lambda4 = L::load(cpu, load(&a[33]));
+    let qd_d4 = L::load(cpu, load(&a[51]));
+    let q_d4 = L::load(cpu, load(&a[50]));
+    let q4 = L::load(cpu, load(&a[48]));
+    let lambda4 = L::load(cpu, load(&a[144]));
     let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
-    store(&a[336], qdr4.store());
-    let qdd_d4 = L::load(cpu, load(&a[27]));
-    let qd4 = L::load(cpu, load(&a[9]));
+    store(&a[480], qdr4.store());
+    let qdd_d4 = L::load(cpu, load(&a[52]));
+    let qd4 = L::load(cpu, load(&a[49]));
     let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
-    store(&a[337], qddr4.store());
+    store(&a[481], qddr4.store());
     let s4 = qd4 - qdr4;
-    store(&a[338], s4.store());
-    let v2_2 = L::load(cpu, load(&a[260]));
+    store(&a[482], s4.store());
+    let v2_2 = L::load(cpu, load(&a[404]));
     let v4_t1 = qd4 + v2_2;
-    store(&a[339], v4_t1.store());
-    let X4_00 = L::load(cpu, load(&a[322]));
-    let qd2 = L::load(cpu, load(&a[7]));
-    let X4_01 = L::load(cpu, load(&a[321]));
-    let v2_t1 = L::load(cpu, load(&a[259]));
+    store(&a[483], v4_t1.store());
+    let X4_00 = L::load(cpu, load(&a[466]));
+    let qd2 = L::load(cpu, load(&a[17]));
+    let X4_01 = L::load(cpu, load(&a[465]));
+    let v2_t1 = L::load(cpu, load(&a[403]));
     let v4_t2 = v2_t1.madd(X4_01, qd2 * X4_00);
-    store(&a[340], v4_t2.store());
+    store(&a[484], v4_t2.store());
     let v4_0 = -v4_t2;
-    store(&a[341], v4_0.store());
+    store(&a[485], v4_0.store());
     let v4_1 = -v4_t1;
-    store(&a[342], v4_1.store());
+    store(&a[486], v4_1.store());
     let v4_2 = (-v2_t1).madd(X4_00, qd2 * X4_01);
-    store(&a[343], v4_2.store());
-    let v3_t1 = L::load(cpu, load(&a[306]));
+    store(&a[487], v4_2.store());
+    let v3_t1 = L::load(cpu, load(&a[450]));
     let v4_t3 = v3_t1 * X4_00;
-    store(&a[344], v4_t3.store());
-    let v3_4 = L::load(cpu, load(&a[308]));
+    store(&a[488], v4_t3.store());
+    let v3_4 = L::load(cpu, load(&a[452]));
     let v4_t4 = v3_4 * X4_01;
-    store(&a[345], v4_t4.store());
+    store(&a[489], v4_t4.store());
     let v4_3 = v4_t4 - v4_t3;
-    store(&a[346], v4_3.store());
-    let v3_t2 = L::load(cpu, load(&a[309]));
-    let qd3 = L::load(cpu, load(&a[8]));
+    store(&a[490], v4_3.store());
+    let v3_t2 = L::load(cpu, load(&a[453]));
+    let qd3 = L::load(cpu, load(&a[33]));
     let v4_4 = v3_t2 - qd3;
-    store(&a[347], v4_4.store());
+    store(&a[491], v4_4.store());
     let v4_5 = v3_4.madd(X4_00, v3_t1 * X4_01);
-    store(&a[348], v4_5.store());
-    let w3_0 = L::load(cpu, load(&a[280]));
-    let w2_0 = L::load(cpu, load(&a[263]));
+    store(&a[492], v4_5.store());
+    let w3_0 = L::load(cpu, load(&a[424]));
+    let w2_0 = L::load(cpu, load(&a[407]));
     let w4_0 = w2_0.madd(X4_01, w3_0 * X4_00);
-    store(&a[349], w4_0.store());
-    let w2_t1 = L::load(cpu, load(&a[264]));
+    store(&a[493], w4_0.store());
+    let w2_t1 = L::load(cpu, load(&a[408]));
     let w4_1 = w2_t1 - qdr4;
-    store(&a[350], w4_1.store());
+    store(&a[494], w4_1.store());
     let w4_t2 = w3_0 * X4_01;
-    store(&a[351], w4_t2.store());
+    store(&a[495], w4_t2.store());
     let w4_t3 = w2_0 * X4_00;
-    store(&a[352], w4_t3.store());
+    store(&a[496], w4_t3.store());
     let w4_2 = w4_t3 - w4_t2;
-    store(&a[353], w4_2.store());
-    let w3_3 = L::load(cpu, load(&a[311]));
-    let w3_4 = L::load(cpu, load(&a[312]));
+    store(&a[497], w4_2.store());
+    let w3_3 = L::load(cpu, load(&a[455]));
+    let w3_4 = L::load(cpu, load(&a[456]));
     let w4_3 = w3_4.madd(X4_01, w3_3 * X4_00);
-    store(&a[354], w4_3.store());
+    store(&a[498], w4_3.store());
     let w4_t4 = w3_3 * X4_01;
     let w4_t5 = w3_4 * X4_00;
     let w4_5 = w4_t5 - w4_t4;
-    store(&a[355], w4_5.store());
-    let wd3_0 = L::load(cpu, load(&a[296]));
+    store(&a[499], w4_5.store());
+    let wd3_0 = L::load(cpu, load(&a[440]));
     let wd4_t1 = (-qdr4).madd(v2_t1, wd3_0);
-    let wd2_0 = L::load(cpu, load(&a[267]));
+    let wd2_0 = L::load(cpu, load(&a[411]));
     let wd4_t2 = qd2.madd(qdr4, wd2_0);
-    let wd3_3 = L::load(cpu, load(&a[316]));
+    let wd3_3 = L::load(cpu, load(&a[460]));
     let wd4_t3 = qdr4.madd(v3_4, wd3_3);
-    let wd3_4 = L::load(cpu, load(&a[317]));
+    let wd3_4 = L::load(cpu, load(&a[461]));
     let wd4_t4 = qdr4.madd(v3_t1, wd3_4);
     let wd4_0 = X4_01.madd(wd4_t2, X4_00 * wd4_t1);
-    store(&a[356], wd4_0.store());
-    let wd2_t6 = L::load(cpu, load(&a[270]));
+    store(&a[500], wd4_0.store());
+    let wd2_t6 = L::load(cpu, load(&a[414]));
     let wd4_1 = wd2_t6 - qddr4;
-    store(&a[357], wd4_1.store());
+    store(&a[501], wd4_1.store());
     let wd4_t5 = X4_01 * wd4_t1;
-    store(&a[358], wd4_t5.store());
+    store(&a[502], wd4_t5.store());
     let wd4_t6 = X4_00 * wd4_t2;
-    store(&a[359], wd4_t6.store());
+    store(&a[503], wd4_t6.store());
     let wd4_2 = wd4_t6 - wd4_t5;
-    store(&a[360], wd4_2.store());
+    store(&a[504], wd4_2.store());
     let wd4_3 = X4_01.madd(wd4_t4, X4_00 * wd4_t3);
-    store(&a[361], wd4_3.store());
+    store(&a[505], wd4_3.store());
     let wd4_t7 = X4_01 * wd4_t3;
     let wd4_t8 = X4_00 * wd4_t4;
     let wd4_5 = wd4_t8 - wd4_t7;
-    store(&a[362], wd4_5.store());
+    store(&a[506], wd4_5.store());
     let e4_2 = v4_2 - w4_2;
-    store(&a[363], e4_2.store());
+    store(&a[507], e4_2.store());
     let e4_3 = v4_3 - w4_3;
-    store(&a[364], e4_3.store());
-    let w3_5 = L::load(cpu, load(&a[313]));
+    store(&a[508], e4_3.store());
+    let w3_5 = L::load(cpu, load(&a[457]));
     let e4_4 = w3_5 + v4_4;
-    store(&a[365], e4_4.store());
+    store(&a[509], e4_4.store());
     let e4_5 = v4_5 - w4_5;
-    store(&a[366], e4_5.store());
+    store(&a[510], e4_5.store());
     let f4_1_t6 = L::c(cpu, 0.5) * v4_5;
-    store(&a[367], f4_1_t6.store());
+    store(&a[511], f4_1_t6.store());
     let f4_1_t8 = w4_t4 - w4_t5;
-    store(&a[368], f4_1_t8.store());
+    store(&a[512], f4_1_t8.store());
     let f4_7_t9 = wd4_t7 - wd4_t8;
-    store(&a[369], f4_7_t9.store());
-    let q5 = L::load(cpu, load(&a[4]));
+    store(&a[513], f4_7_t9.store());
+    let q5 = L::load(cpu, load(&a[64]));
     let sincos_q5 = q5.sin_cos();
     let X5_01 = sincos_q5.0;
-    store(&a[370], X5_01.store());
+    store(&a[514], X5_01.store());
     let X5_00 = sincos_q5.1;
-    store(&a[371], X5_00.store());
+    store(&a[515], X5_00.store());
 }
 /// Task 4 `up_5`: 78 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
@@ -398,101 +399,101 @@ fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d5 = L::load(cpu, load(&a[22]));
-    let q_d5 = L::load(cpu, load(&a[16]));
-    let q5 = L::load(cpu, load(&a[4]));
-    let lambda5 = L::load(cpu, load(&a[34]));
+    let qd_d5 = L::load(cpu, load(&a[67]));
+    let q_d5 = L::load(cpu, load(&a[66]));
+    let q5 = L::load(cpu, load(&a[64]));
+    let lambda5 = L::load(cpu, load(&a[160]));
     let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
-    let qdd_d5 = L::load(cpu, load(&a[28]));
-    let qd5 = L::load(cpu, load(&a[10]));
+    let qdd_d5 = L::load(cpu, load(&a[68]));
+    let qd5 = L::load(cpu, load(&a[65]));
     let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
     let s5 = qd5 - qdr5;
-    store(&a[384], s5.store());
-    let v4_2 = L::load(cpu, load(&a[343]));
+    store(&a[528], s5.store());
+    let v4_2 = L::load(cpu, load(&a[487]));
     let v5_1 = qd5 + v4_2;
-    store(&a[385], v5_1.store());
-    let X5_00 = L::load(cpu, load(&a[371]));
-    let v4_t2 = L::load(cpu, load(&a[340]));
-    let X5_01 = L::load(cpu, load(&a[370]));
-    let v4_t1 = L::load(cpu, load(&a[339]));
+    store(&a[529], v5_1.store());
+    let X5_00 = L::load(cpu, load(&a[515]));
+    let v4_t2 = L::load(cpu, load(&a[484]));
+    let X5_01 = L::load(cpu, load(&a[514]));
+    let v4_t1 = L::load(cpu, load(&a[483]));
     let v5_t1 = v4_t1.madd(X5_01, v4_t2 * X5_00);
-    store(&a[386], v5_t1.store());
+    store(&a[530], v5_t1.store());
     let v5_0 = -v5_t1;
-    store(&a[387], v5_0.store());
+    store(&a[531], v5_0.store());
     let v5_2 = (-v4_t2).madd(X5_01, v4_t1 * X5_00);
-    store(&a[388], v5_2.store());
-    let v4_3 = L::load(cpu, load(&a[346]));
-    let v4_4 = L::load(cpu, load(&a[347]));
+    store(&a[532], v5_2.store());
+    let v4_3 = L::load(cpu, load(&a[490]));
+    let v4_4 = L::load(cpu, load(&a[491]));
     let v5_3 = v4_4.madd(X5_01, v4_3 * X5_00);
-    store(&a[389], v5_3.store());
+    store(&a[533], v5_3.store());
     let v5_5 = (-v4_4).madd(X5_00, v4_3 * X5_01);
-    let w4_2 = L::load(cpu, load(&a[353]));
+    let w4_2 = L::load(cpu, load(&a[497]));
     let w5_1 = qdr5 + w4_2;
-    store(&a[390], w5_1.store());
-    let w4_0 = L::load(cpu, load(&a[349]));
-    let w4_1 = L::load(cpu, load(&a[350]));
+    store(&a[534], w5_1.store());
+    let w4_0 = L::load(cpu, load(&a[493]));
+    let w4_1 = L::load(cpu, load(&a[494]));
     let w5_0 = w4_1.madd(X5_01, w4_0 * X5_00);
-    store(&a[391], w5_0.store());
+    store(&a[535], w5_0.store());
     let w5_t1 = w4_0 * X5_01;
-    store(&a[392], w5_t1.store());
+    store(&a[536], w5_t1.store());
     let w5_t2 = w4_1 * X5_00;
-    store(&a[393], w5_t2.store());
+    store(&a[537], w5_t2.store());
     let w5_2 = w5_t1 - w5_t2;
-    store(&a[394], w5_2.store());
-    let w4_3 = L::load(cpu, load(&a[354]));
+    store(&a[538], w5_2.store());
+    let w4_3 = L::load(cpu, load(&a[498]));
     let w5_t3 = w4_3 * X5_00;
-    store(&a[395], w5_t3.store());
-    let w3_5 = L::load(cpu, load(&a[313]));
+    store(&a[539], w5_t3.store());
+    let w3_5 = L::load(cpu, load(&a[457]));
     let w5_t4 = w3_5 * X5_01;
-    store(&a[396], w5_t4.store());
+    store(&a[540], w5_t4.store());
     let w5_3 = w5_t3 - w5_t4;
-    store(&a[397], w5_3.store());
+    store(&a[541], w5_3.store());
     let w5_5 = w3_5.madd(X5_00, w4_3 * X5_01);
-    let wd4_2 = L::load(cpu, load(&a[360]));
+    let wd4_2 = L::load(cpu, load(&a[504]));
     let wd5_1 = qddr5 + wd4_2;
-    store(&a[398], wd5_1.store());
-    let wd4_0 = L::load(cpu, load(&a[356]));
+    store(&a[542], wd5_1.store());
+    let wd4_0 = L::load(cpu, load(&a[500]));
     let wd5_t1 = (-qdr5).madd(v4_t1, wd4_0);
-    let wd4_1 = L::load(cpu, load(&a[357]));
+    let wd4_1 = L::load(cpu, load(&a[501]));
     let wd5_t2 = qdr5.madd(v4_t2, wd4_1);
-    let wd4_3 = L::load(cpu, load(&a[361]));
+    let wd4_3 = L::load(cpu, load(&a[505]));
     let wd5_t3 = qdr5.madd(v4_4, wd4_3);
-    let v4_t4 = L::load(cpu, load(&a[345]));
-    let v4_t3 = L::load(cpu, load(&a[344]));
-    let wd3_5 = L::load(cpu, load(&a[318]));
+    let v4_t4 = L::load(cpu, load(&a[489]));
+    let v4_t3 = L::load(cpu, load(&a[488]));
+    let wd3_5 = L::load(cpu, load(&a[462]));
     let wd5_t4 = qdr5.madd(v4_t3 - v4_t4, -wd3_5);
     let wd5_0 = X5_01.madd(wd5_t2, X5_00 * wd5_t1);
-    store(&a[399], wd5_0.store());
+    store(&a[543], wd5_0.store());
     let wd5_t5 = X5_01 * wd5_t1;
-    store(&a[400], wd5_t5.store());
+    store(&a[544], wd5_t5.store());
     let wd5_t6 = X5_00 * wd5_t2;
-    store(&a[401], wd5_t6.store());
+    store(&a[545], wd5_t6.store());
     let wd5_2 = wd5_t5 - wd5_t6;
-    store(&a[402], wd5_2.store());
+    store(&a[546], wd5_2.store());
     let wd5_3 = X5_01.madd(wd5_t4, X5_00 * wd5_t3);
-    store(&a[403], wd5_3.store());
+    store(&a[547], wd5_3.store());
     let wd5_t7 = X5_01 * wd5_t3;
     let wd5_t8 = X5_00 * wd5_t4;
     let wd5_5 = wd5_t7 - wd5_t8;
-    store(&a[404], wd5_5.store());
+    store(&a[548], wd5_5.store());
     let e5_1 = v5_1 - w5_1;
-    store(&a[405], e5_1.store());
+    store(&a[549], e5_1.store());
     let e5_2 = v5_2 - w5_2;
-    store(&a[406], e5_2.store());
+    store(&a[550], e5_2.store());
     let e5_3 = v5_3 - w5_3;
-    store(&a[407], e5_3.store());
+    store(&a[551], e5_3.store());
     let e5_5 = v5_5 - w5_5;
-    store(&a[408], e5_5.store());
+    store(&a[552], e5_5.store());
     let f5_1_t5 = L::c(cpu, 0.5) * v5_5;
-    store(&a[409], f5_1_t5.store());
+    store(&a[553], f5_1_t5.store());
     let f5_7_t7 = wd5_t8 - wd5_t7;
-    store(&a[410], f5_7_t7.store());
-    let q6 = L::load(cpu, load(&a[5]));
+    store(&a[554], f5_7_t7.store());
+    let q6 = L::load(cpu, load(&a[80]));
     let sincos_q6 = q6.sin_cos();
     let X6_01 = sincos_q6.0;
-    store(&a[411], X6_01.store());
+    store(&a[555], X6_01.store());
     let X6_00 = sincos_q6.1;
-    store(&a[412], X6_00.store());
+    store(&a[556], X6_00.store());
 }
 /// Task 5 `up_6`: 59 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
@@ -509,92 +510,92 @@ fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d6 = L::load(cpu, load(&a[23]));
-    let q_d6 = L::load(cpu, load(&a[17]));
-    let q6 = L::load(cpu, load(&a[5]));
-    let lambda6 = L::load(cpu, load(&a[35]));
+    let qd_d6 = L::load(cpu, load(&a[83]));
+    let q_d6 = L::load(cpu, load(&a[82]));
+    let q6 = L::load(cpu, load(&a[80]));
+    let lambda6 = L::load(cpu, load(&a[176]));
     let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
-    let qdd_d6 = L::load(cpu, load(&a[29]));
-    let qd6 = L::load(cpu, load(&a[11]));
+    let qdd_d6 = L::load(cpu, load(&a[84]));
+    let qd6 = L::load(cpu, load(&a[81]));
     let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
     let s6 = qd6 - qdr6;
-    store(&a[416], s6.store());
-    let v5_2 = L::load(cpu, load(&a[388]));
+    store(&a[560], s6.store());
+    let v5_2 = L::load(cpu, load(&a[532]));
     let v6_2 = qd6 + v5_2;
-    store(&a[417], v6_2.store());
-    let X6_01 = L::load(cpu, load(&a[411]));
-    let v5_1 = L::load(cpu, load(&a[385]));
-    let X6_00 = L::load(cpu, load(&a[412]));
-    let v5_t1 = L::load(cpu, load(&a[386]));
+    store(&a[561], v6_2.store());
+    let X6_01 = L::load(cpu, load(&a[555]));
+    let v5_1 = L::load(cpu, load(&a[529]));
+    let X6_00 = L::load(cpu, load(&a[556]));
+    let v5_t1 = L::load(cpu, load(&a[530]));
     let v6_0 = (-v5_t1).madd(X6_00, v5_1 * X6_01);
-    store(&a[418], v6_0.store());
+    store(&a[562], v6_0.store());
     let v6_1 = v5_1.madd(X6_00, v5_t1 * X6_01);
-    store(&a[419], v6_1.store());
-    let v5_3 = L::load(cpu, load(&a[389]));
-    let v4_5 = L::load(cpu, load(&a[348]));
+    store(&a[563], v6_1.store());
+    let v5_3 = L::load(cpu, load(&a[533]));
+    let v4_5 = L::load(cpu, load(&a[492]));
     let v6_3 = v4_5.madd(X6_01, v5_3 * X6_00);
-    store(&a[420], v6_3.store());
+    store(&a[564], v6_3.store());
     let v6_4 = (-v5_3).madd(X6_01, v4_5 * X6_00);
-    store(&a[421], v6_4.store());
-    let w5_2 = L::load(cpu, load(&a[394]));
+    store(&a[565], v6_4.store());
+    let w5_2 = L::load(cpu, load(&a[538]));
     let w6_2 = qdr6 + w5_2;
-    store(&a[422], w6_2.store());
-    let w5_0 = L::load(cpu, load(&a[391]));
-    let w5_1 = L::load(cpu, load(&a[390]));
+    store(&a[566], w6_2.store());
+    let w5_0 = L::load(cpu, load(&a[535]));
+    let w5_1 = L::load(cpu, load(&a[534]));
     let w6_0 = w5_1.madd(X6_01, w5_0 * X6_00);
-    store(&a[423], w6_0.store());
+    store(&a[567], w6_0.store());
     let w6_t1 = w5_0 * X6_01;
-    store(&a[424], w6_t1.store());
+    store(&a[568], w6_t1.store());
     let w6_t2 = w5_1 * X6_00;
-    store(&a[425], w6_t2.store());
+    store(&a[569], w6_t2.store());
     let w6_1 = w6_t2 - w6_t1;
-    store(&a[426], w6_1.store());
-    let w5_3 = L::load(cpu, load(&a[397]));
-    let w4_5 = L::load(cpu, load(&a[355]));
+    store(&a[570], w6_1.store());
+    let w5_3 = L::load(cpu, load(&a[541]));
+    let w4_5 = L::load(cpu, load(&a[499]));
     let w6_3 = w4_5.madd(X6_01, w5_3 * X6_00);
     let w6_t3 = w5_3 * X6_01;
-    store(&a[427], w6_t3.store());
+    store(&a[571], w6_t3.store());
     let w6_t4 = w4_5 * X6_00;
-    store(&a[428], w6_t4.store());
+    store(&a[572], w6_t4.store());
     let w6_4 = w6_t4 - w6_t3;
-    store(&a[429], w6_4.store());
-    let wd5_2 = L::load(cpu, load(&a[402]));
+    store(&a[573], w6_4.store());
+    let wd5_2 = L::load(cpu, load(&a[546]));
     let wd6_2 = qddr6 + wd5_2;
-    store(&a[430], wd6_2.store());
-    let wd5_0 = L::load(cpu, load(&a[399]));
+    store(&a[574], wd6_2.store());
+    let wd5_0 = L::load(cpu, load(&a[543]));
     let wd6_t1 = qdr6.madd(v5_1, wd5_0);
-    let wd5_1 = L::load(cpu, load(&a[398]));
+    let wd5_1 = L::load(cpu, load(&a[542]));
     let wd6_t2 = qdr6.madd(v5_t1, wd5_1);
-    let wd5_3 = L::load(cpu, load(&a[403]));
+    let wd5_3 = L::load(cpu, load(&a[547]));
     let wd6_t3 = qdr6.madd(v4_5, wd5_3);
-    let wd4_5 = L::load(cpu, load(&a[362]));
+    let wd4_5 = L::load(cpu, load(&a[506]));
     let wd6_t4 = (-qdr6).madd(v5_3, wd4_5);
     let wd6_0 = X6_01.madd(wd6_t2, X6_00 * wd6_t1);
-    store(&a[431], wd6_0.store());
+    store(&a[575], wd6_0.store());
     let wd6_t5 = X6_01 * wd6_t1;
-    store(&a[432], wd6_t5.store());
+    store(&a[576], wd6_t5.store());
     let wd6_t6 = X6_00 * wd6_t2;
-    store(&a[433], wd6_t6.store());
+    store(&a[577], wd6_t6.store());
     let wd6_1 = wd6_t6 - wd6_t5;
-    store(&a[434], wd6_1.store());
+    store(&a[578], wd6_1.store());
     let wd6_3 = X6_01.madd(wd6_t4, X6_00 * wd6_t3);
-    store(&a[435], wd6_3.store());
+    store(&a[579], wd6_3.store());
     let wd6_t7 = X6_01 * wd6_t3;
-    store(&a[436], wd6_t7.store());
+    store(&a[580], wd6_t7.store());
     let wd6_t8 = X6_00 * wd6_t4;
-    store(&a[437], wd6_t8.store());
+    store(&a[581], wd6_t8.store());
     let wd6_4 = wd6_t8 - wd6_t7;
-    store(&a[438], wd6_4.store());
+    store(&a[582], wd6_4.store());
     let e6_0 = v6_0 - w6_0;
-    store(&a[439], e6_0.store());
+    store(&a[583], e6_0.store());
     let e6_1 = v6_1 - w6_1;
-    store(&a[440], e6_1.store());
+    store(&a[584], e6_1.store());
     let e6_2 = v6_2 - w6_2;
-    store(&a[441], e6_2.store());
+    store(&a[585], e6_2.store());
     let e6_3 = v6_3 - w6_3;
-    store(&a[442], e6_3.store());
+    store(&a[586], e6_3.store());
     let e6_4 = v6_4 - w6_4;
-    store(&a[443], e6_4.store());
+    store(&a[587], e6_4.store());
 }
 /// Task 6 `cols_1`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_6(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
@@ -615,16 +616,16 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let p1_2 = L::load(cpu, load(&a[43]));
-    let w1_1 = L::load(cpu, load(&a[241]));
-    let qd1 = L::load(cpu, load(&a[6]));
-    let wd1_1 = L::load(cpu, load(&a[242]));
+    let p1_2 = L::load(cpu, load(&a[99]));
+    let w1_1 = L::load(cpu, load(&a[385]));
+    let qd1 = L::load(cpu, load(&a[1]));
+    let wd1_1 = L::load(cpu, load(&a[386]));
     let adot1_2 = p1_2 * (wd1_1 * (qd1 + w1_1));
-    store(&a[169], adot1_2.store());
+    store(&a[290], adot1_2.store());
     if let Some(u) = update {
         u.update(
             a,
-            6,
+            192,
             0,
             [0.0, adot1_2.store(), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
         );
@@ -649,111 +650,111 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let qd2 = L::load(cpu, load(&a[7]));
+    let qd2 = L::load(cpu, load(&a[17]));
     let f2_1_t2 = L::c(cpu, 0.5) * qd2;
-    let v2_3 = L::load(cpu, load(&a[261]));
+    let v2_3 = L::load(cpu, load(&a[405]));
     let f2_1_t4 = L::c(cpu, 0.5) * v2_3;
-    let v2_5 = L::load(cpu, load(&a[262]));
+    let v2_5 = L::load(cpu, load(&a[406]));
     let f2_1_t5 = L::c(cpu, 0.5) * v2_5;
-    let w2_t1 = L::load(cpu, load(&a[264]));
+    let w2_t1 = L::load(cpu, load(&a[408]));
     let f2_1_t6 = w2_t1 * f2_1_t2;
-    let w2_0 = L::load(cpu, load(&a[263]));
+    let w2_0 = L::load(cpu, load(&a[407]));
     let f2_1_t12 = w2_0 * f2_1_t2;
-    let qdr2 = L::load(cpu, load(&a[256]));
+    let qdr2 = L::load(cpu, load(&a[400]));
     let f2_1_t13 = qdr2 * f2_1_t5;
     let f2_1_t16 = w2_t1 * f2_1_t4;
-    let w3_0 = L::load(cpu, load(&a[280]));
+    let w3_0 = L::load(cpu, load(&a[424]));
     let f2_1_t17 = f2_1_t4 * w3_0;
-    let f2_1_t11 = L::load(cpu, load(&a[283]));
+    let f2_1_t11 = L::load(cpu, load(&a[427]));
     let f2_1_2 = f2_1_t11 - f2_1_t12;
-    let wd2_0 = L::load(cpu, load(&a[267]));
-    let f2_1_t7 = L::load(cpu, load(&a[281]));
+    let wd2_0 = L::load(cpu, load(&a[411]));
+    let f2_1_t7 = L::load(cpu, load(&a[425]));
     let f2_1_0 = wd2_0 + (f2_1_t6 + f2_1_t7);
-    let e2_2 = L::load(cpu, load(&a[277]));
-    let e2_t1 = L::load(cpu, load(&a[276]));
-    let f2_1_1 = L::load(cpu, load(&a[285]));
-    let s2 = L::load(cpu, load(&a[258]));
-    let p2_1 = L::load(cpu, load(&a[52]));
+    let e2_2 = L::load(cpu, load(&a[421]));
+    let e2_t1 = L::load(cpu, load(&a[420]));
+    let f2_1_1 = L::load(cpu, load(&a[429]));
+    let s2 = L::load(cpu, load(&a[402]));
+    let p2_1 = L::load(cpu, load(&a[114]));
     let adot2_1 = -(p2_1 * (e2_2.madd(f2_1_2, (-e2_t1).madd(f2_1_0, s2 * f2_1_1))));
-    store(&a[178], adot2_1.store());
+    store(&a[305], adot2_1.store());
     let f2_2_0 = f2_1_t6 - f2_1_t7;
-    let f2_2_t1 = L::load(cpu, load(&a[286]));
+    let f2_2_t1 = L::load(cpu, load(&a[430]));
     let f2_2_2 = f2_1_t12 + f2_2_t1;
-    let qddr2 = L::load(cpu, load(&a[257]));
-    let f2_1_t10 = L::load(cpu, load(&a[282]));
+    let qddr2 = L::load(cpu, load(&a[401]));
+    let f2_1_t10 = L::load(cpu, load(&a[426]));
     let f2_2_1 = qddr2 - f2_1_t10;
-    let p2_2 = L::load(cpu, load(&a[53]));
+    let p2_2 = L::load(cpu, load(&a[115]));
     let adot2_2 = -(p2_2 * (e2_2.madd(f2_2_2, (-e2_t1).madd(f2_2_0, s2 * f2_2_1))));
-    store(&a[179], adot2_2.store());
+    store(&a[306], adot2_2.store());
     let f2_3_0 = f2_1_t7 - f2_1_t6;
-    let wd2_t6 = L::load(cpu, load(&a[270]));
+    let wd2_t6 = L::load(cpu, load(&a[414]));
     let f2_3_2 = f2_1_t11 + f2_1_t12 - wd2_t6;
-    let f2_3_1 = L::load(cpu, load(&a[287]));
-    let p2_3 = L::load(cpu, load(&a[54]));
+    let f2_3_1 = L::load(cpu, load(&a[431]));
+    let p2_3 = L::load(cpu, load(&a[116]));
     let adot2_3 = -(p2_3 * (e2_2.madd(f2_3_2, (-e2_t1).madd(f2_3_0, s2 * f2_3_1))));
-    store(&a[180], adot2_3.store());
+    store(&a[307], adot2_3.store());
     let f2_4_t1 = qdr2 * f2_1_t2;
     let f2_4_t2 = f2_1_t2 * w3_0;
-    let f2_4_t3 = L::load(cpu, load(&a[288]));
+    let f2_4_t3 = L::load(cpu, load(&a[432]));
     let f2_4_2 = f2_4_t2 + (f2_4_t3 - f2_4_t1);
-    let f2_4_t4 = L::load(cpu, load(&a[289]));
+    let f2_4_t4 = L::load(cpu, load(&a[433]));
     let f2_4_0 = qddr2 - f2_4_t4;
     let f2_4_1 = L::c(cpu, 2.0).madd(f2_1_t7, wd2_0);
-    let p2_4 = L::load(cpu, load(&a[55]));
+    let p2_4 = L::load(cpu, load(&a[117]));
     let adot2_4 = -(p2_4 * (e2_2.madd(f2_4_2, (-e2_t1).madd(f2_4_0, s2 * f2_4_1))));
-    store(&a[181], adot2_4.store());
-    let f2_5_t2 = L::load(cpu, load(&a[291]));
-    let f2_5_t3 = L::load(cpu, load(&a[292]));
+    store(&a[308], adot2_4.store());
+    let f2_5_t2 = L::load(cpu, load(&a[435]));
+    let f2_5_t3 = L::load(cpu, load(&a[436]));
     let f2_5_1 = f2_5_t2 - f2_5_t3;
     let f2_5_0 = f2_2_t1 + (L::c(cpu, 2.0).madd(f2_1_t12, f2_1_t11)) - wd2_t6;
-    let f2_5_t1 = L::load(cpu, load(&a[290]));
+    let f2_5_t1 = L::load(cpu, load(&a[434]));
     let f2_5_2 = wd2_0 + (f2_5_t1 + (L::c(cpu, 2.0).madd(f2_1_t6, f2_1_t7)));
-    let p2_5 = L::load(cpu, load(&a[56]));
+    let p2_5 = L::load(cpu, load(&a[118]));
     let adot2_5 = -(p2_5 * (e2_2.madd(f2_5_2, (-e2_t1).madd(f2_5_0, s2 * f2_5_1))));
-    store(&a[182], adot2_5.store());
+    store(&a[309], adot2_5.store());
     let f2_6_0 = L::c(cpu, 2.0).madd(f2_4_t1, f2_5_t3);
-    let f2_6_2 = L::load(cpu, load(&a[295]));
-    let f2_6_1 = L::load(cpu, load(&a[294]));
-    let p2_6 = L::load(cpu, load(&a[57]));
+    let f2_6_2 = L::load(cpu, load(&a[439]));
+    let f2_6_1 = L::load(cpu, load(&a[438]));
+    let p2_6 = L::load(cpu, load(&a[119]));
     let adot2_6 = -(p2_6 * (e2_2.madd(f2_6_2, (-e2_t1).madd(f2_6_0, s2 * f2_6_1))));
-    store(&a[183], adot2_6.store());
+    store(&a[310], adot2_6.store());
     let f2_7_3 = f2_4_t2 + (f2_5_t3 - f2_4_t1);
     let f2_7_t1 = L::c(cpu, 2.0) * (w2_0 * f2_1_t5);
     let f2_7_2 = L::c(cpu, -2.0).madd(f2_1_t16, -f2_7_t1);
-    let wd2_5 = L::load(cpu, load(&a[275]));
+    let wd2_5 = L::load(cpu, load(&a[419]));
     let f2_10_5 = L::c(cpu, 2.0).madd(f2_1_t17, wd2_5);
-    let f2_7_5 = L::load(cpu, load(&a[297]));
-    let e2_5 = L::load(cpu, load(&a[279]));
-    let e2_3 = L::load(cpu, load(&a[278]));
-    let p2_7 = L::load(cpu, load(&a[58]));
+    let f2_7_5 = L::load(cpu, load(&a[441]));
+    let e2_5 = L::load(cpu, load(&a[423]));
+    let e2_3 = L::load(cpu, load(&a[422]));
+    let p2_7 = L::load(cpu, load(&a[120]));
     let adot2_7 = -(p2_7
         * (e2_5.madd(f2_7_5, e2_3.madd(f2_7_3, (-s2).madd(f2_10_5, e2_2 * f2_7_2)))));
-    store(&a[184], adot2_7.store());
+    store(&a[311], adot2_7.store());
     let f2_8_0 = wd2_5 + ((-qdr2).madd(f2_1_t4, f2_1_t17));
-    let wd2_t7 = L::load(cpu, load(&a[271]));
-    let wd2_t8 = L::load(cpu, load(&a[272]));
+    let wd2_t7 = L::load(cpu, load(&a[415]));
+    let wd2_t8 = L::load(cpu, load(&a[416]));
     let f2_8_2 = f2_1_t5.madd(w3_0, -f2_1_t13) + (wd2_t8 - wd2_t7);
     let f2_8_3 = wd2_t6 + (f2_2_t1 - f2_1_t11);
-    let f2_8_5 = L::load(cpu, load(&a[299]));
-    let p2_8 = L::load(cpu, load(&a[59]));
+    let f2_8_5 = L::load(cpu, load(&a[443]));
+    let p2_8 = L::load(cpu, load(&a[121]));
     let adot2_8 = -(p2_8
         * (e2_5.madd(f2_8_5, e2_3.madd(f2_8_3, (-e2_t1).madd(f2_8_0, e2_2 * f2_8_2)))));
-    store(&a[185], adot2_8.store());
+    store(&a[312], adot2_8.store());
     let f2_9_5 = f2_4_t2 + (f2_5_t2 - f2_4_t1);
     let f2_9_0 = L::c(cpu, 2.0).madd(f2_1_t16, f2_7_t1);
-    let wd2_3 = L::load(cpu, load(&a[273]));
+    let wd2_3 = L::load(cpu, load(&a[417]));
     let f2_9_1 = L::c(cpu, 2.0).madd(f2_1_t13, wd2_3);
-    let p2_9 = L::load(cpu, load(&a[60]));
+    let p2_9 = L::load(cpu, load(&a[122]));
     let adot2_9 = -(p2_9
         * (e2_5.madd(f2_9_5, e2_3.madd(f2_6_2, (-e2_t1).madd(f2_9_0, s2 * f2_9_1)))));
-    store(&a[186], adot2_9.store());
-    let p2_10 = L::load(cpu, load(&a[61]));
+    store(&a[313], adot2_9.store());
+    let p2_10 = L::load(cpu, load(&a[123]));
     let adot2_10 = -(p2_10 * (e2_5.madd(f2_10_5, e2_3 * f2_9_1)));
-    store(&a[187], adot2_10.store());
+    store(&a[314], adot2_10.store());
     if let Some(u) = update {
         u.update(
             a,
-            6,
+            208,
             1,
             [
                 adot2_1.store(),
@@ -769,14 +770,14 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a2_7 = L::load(cpu, load(&a[118]));
-    let a2_6 = L::load(cpu, load(&a[117]));
-    let a2_5 = L::load(cpu, load(&a[116]));
-    let a2_4 = L::load(cpu, load(&a[115]));
-    let a2_3 = L::load(cpu, load(&a[114]));
-    let a2_2 = L::load(cpu, load(&a[113]));
-    let a2_1 = L::load(cpu, load(&a[112]));
-    let a2_8 = L::load(cpu, load(&a[119]));
+    let a2_7 = L::load(cpu, load(&a[214]));
+    let a2_6 = L::load(cpu, load(&a[213]));
+    let a2_5 = L::load(cpu, load(&a[212]));
+    let a2_4 = L::load(cpu, load(&a[211]));
+    let a2_3 = L::load(cpu, load(&a[210]));
+    let a2_2 = L::load(cpu, load(&a[209]));
+    let a2_1 = L::load(cpu, load(&a[208]));
+    let a2_8 = L::load(cpu, load(&a[215]));
     let n2770 = a2_8
         .madd(
             f2_8_2,
@@ -798,8 +799,8 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[448], n2770.store());
-    let a2_9 = L::load(cpu, load(&a[120]));
+    store(&a[592], n2770.store());
+    let a2_9 = L::load(cpu, load(&a[216]));
     let n2779 = a2_9
         .madd(
             f2_9_0,
@@ -821,7 +822,7 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[449], n2779.store());
+    store(&a[593], n2779.store());
     let n2780 = a2_9
         .madd(
             f2_9_1,
@@ -843,12 +844,12 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[450], n2780.store());
-    let a2_10 = L::load(cpu, load(&a[121]));
+    store(&a[594], n2780.store());
+    let a2_10 = L::load(cpu, load(&a[217]));
     let n2787 = a2_10.madd(f2_9_1, a2_9.madd(f2_6_2, a2_8.madd(f2_8_3, a2_7 * f2_7_3)));
-    store(&a[451], n2787.store());
+    store(&a[595], n2787.store());
     let n2789 = a2_10.madd(f2_10_5, a2_9.madd(f2_9_5, a2_8.madd(f2_8_5, a2_7 * f2_7_5)));
-    store(&a[452], n2789.store());
+    store(&a[596], n2789.store());
 }
 /// Task 8 `cols_3`: 233 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 3's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_8(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
@@ -869,96 +870,96 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let qd2 = L::load(cpu, load(&a[7]));
-    let w3_0 = L::load(cpu, load(&a[280]));
+    let qd2 = L::load(cpu, load(&a[17]));
+    let w3_0 = L::load(cpu, load(&a[424]));
     let e3_t1 = qd2 + w3_0;
-    let v3_t1 = L::load(cpu, load(&a[306]));
-    let w3_3 = L::load(cpu, load(&a[311]));
+    let v3_t1 = L::load(cpu, load(&a[450]));
+    let w3_3 = L::load(cpu, load(&a[455]));
     let e3_t2 = v3_t1 + w3_3;
-    let v3_0 = L::load(cpu, load(&a[305]));
+    let v3_0 = L::load(cpu, load(&a[449]));
     let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
-    let v3_3 = L::load(cpu, load(&a[307]));
+    let v3_3 = L::load(cpu, load(&a[451]));
     let f3_1_t2 = L::c(cpu, 0.5) * v3_3;
-    let v3_4 = L::load(cpu, load(&a[308]));
+    let v3_4 = L::load(cpu, load(&a[452]));
     let f3_1_t3 = L::c(cpu, 0.5) * v3_4;
-    let v3_5 = L::load(cpu, load(&a[310]));
+    let v3_5 = L::load(cpu, load(&a[454]));
     let f3_1_t4 = L::c(cpu, 0.5) * v3_5;
-    let w2_t1 = L::load(cpu, load(&a[264]));
+    let w2_t1 = L::load(cpu, load(&a[408]));
     let f3_1_t5 = w2_t1 * f3_1_t1;
-    let w2_0 = L::load(cpu, load(&a[263]));
+    let w2_0 = L::load(cpu, load(&a[407]));
     let f3_1_t6 = w2_0 * f3_1_t1;
     let f3_1_t7 = w2_t1 * f3_1_t3;
-    let qdr2 = L::load(cpu, load(&a[256]));
+    let qdr2 = L::load(cpu, load(&a[400]));
     let f3_1_t8 = qdr2 * f3_1_t4;
     let f3_1_t9 = w3_0 * f3_1_t3;
-    let f2_5_t1 = L::load(cpu, load(&a[290]));
+    let f2_5_t1 = L::load(cpu, load(&a[434]));
     let f3_1_1 = f2_5_t1 - f3_1_t5;
-    let f2_1_t11 = L::load(cpu, load(&a[283]));
+    let f2_1_t11 = L::load(cpu, load(&a[427]));
     let f3_2_2 = f2_1_t11 + f3_1_t6;
-    let f2_1_t10 = L::load(cpu, load(&a[282]));
-    let wd3_0 = L::load(cpu, load(&a[296]));
+    let f2_1_t10 = L::load(cpu, load(&a[426]));
+    let wd3_0 = L::load(cpu, load(&a[440]));
     let f3_1_0 = f2_1_t10 + wd3_0;
-    let e2_2 = L::load(cpu, load(&a[277]));
+    let e2_2 = L::load(cpu, load(&a[421]));
     let adot3_1_t1 = e2_2 * f3_2_2;
-    let p3_1 = L::load(cpu, load(&a[62]));
-    let e2_t1 = L::load(cpu, load(&a[276]));
+    let p3_1 = L::load(cpu, load(&a[130]));
+    let e2_t1 = L::load(cpu, load(&a[420]));
     let adot3_1 = p3_1 * (e2_t1.madd(f3_1_1, e3_t1 * f3_1_0) + adot3_1_t1);
-    store(&a[188], adot3_1.store());
-    let wd2_0 = L::load(cpu, load(&a[267]));
-    let f2_1_t7 = L::load(cpu, load(&a[281]));
+    store(&a[321], adot3_1.store());
+    let wd2_0 = L::load(cpu, load(&a[411]));
+    let f2_1_t7 = L::load(cpu, load(&a[425]));
     let f3_2_1 = wd2_0 + (f2_1_t7 - f3_1_t5);
-    let f2_3_1 = L::load(cpu, load(&a[287]));
-    let p3_2 = L::load(cpu, load(&a[63]));
+    let f2_3_1 = L::load(cpu, load(&a[431]));
+    let p3_2 = L::load(cpu, load(&a[131]));
     let adot3_2 = -(p3_2 * (adot3_1_t1 - (e2_t1.madd(f3_2_1, f2_3_1 * e3_t1))));
-    store(&a[189], adot3_2.store());
+    store(&a[322], adot3_2.store());
     let f3_3_1 = f2_1_t7 + f3_1_t5;
-    let wd2_t6 = L::load(cpu, load(&a[270]));
+    let wd2_t6 = L::load(cpu, load(&a[414]));
     let f3_3_2 = f2_1_t11 - f3_1_t6 - wd2_t6;
-    let f2_1_1 = L::load(cpu, load(&a[285]));
-    let p3_3 = L::load(cpu, load(&a[64]));
+    let f2_1_1 = L::load(cpu, load(&a[429]));
+    let p3_3 = L::load(cpu, load(&a[132]));
     let adot3_3 = -(p3_3 * (e2_2.madd(f3_3_2, -(e2_t1.madd(f3_3_1, f2_1_1 * e3_t1)))));
-    store(&a[190], adot3_3.store());
+    store(&a[323], adot3_3.store());
     let f3_4_t1 = w3_0 * f3_1_t1;
-    let f2_4_t3 = L::load(cpu, load(&a[288]));
+    let f2_4_t3 = L::load(cpu, load(&a[432]));
     let f3_4_2 = L::c(cpu, 2.0).madd(f3_4_t1, -f2_4_t3);
-    let f2_7_5 = L::load(cpu, load(&a[297]));
-    let f2_8_5 = L::load(cpu, load(&a[299]));
-    let p3_4 = L::load(cpu, load(&a[65]));
+    let f2_7_5 = L::load(cpu, load(&a[441]));
+    let f2_8_5 = L::load(cpu, load(&a[443]));
+    let p3_4 = L::load(cpu, load(&a[133]));
     let adot3_4 = -(p3_4 * (e2_2.madd(f3_4_2, -(e2_t1.madd(f2_7_5, f2_8_5 * e3_t1)))));
-    store(&a[191], adot3_4.store());
+    store(&a[324], adot3_4.store());
     let f3_5_t1 = qdr2 * f3_1_t1;
-    let f2_1_t15 = L::load(cpu, load(&a[284]));
+    let f2_1_t15 = L::load(cpu, load(&a[428]));
     let f3_5_1 = f3_5_t1 + (L::c(cpu, -2.0).madd(f2_1_t15, -f3_4_t1));
     let f3_5_0 = L::c(cpu, 2.0).madd(f2_1_t11, -wd2_t6);
-    let f2_6_t1 = L::load(cpu, load(&a[293]));
+    let f2_6_t1 = L::load(cpu, load(&a[437]));
     let f3_5_2 = f2_6_t1 + wd3_0;
-    let p3_5 = L::load(cpu, load(&a[66]));
+    let p3_5 = L::load(cpu, load(&a[134]));
     let adot3_5 = -(p3_5 * (e2_2.madd(f3_5_2, -(e2_t1.madd(f3_5_1, e3_t1 * f3_5_0)))));
-    store(&a[192], adot3_5.store());
-    let f2_5_t3 = L::load(cpu, load(&a[292]));
+    store(&a[325], adot3_5.store());
+    let f2_5_t3 = L::load(cpu, load(&a[436]));
     let f3_6_0 = f2_4_t3 + f2_5_t3;
     let f3_6_t1 = L::c(cpu, 2.0) * f3_1_t6;
     let f3_6_t2 = L::c(cpu, 2.0) * f3_1_t5;
-    let f2_2_t1 = L::load(cpu, load(&a[286]));
+    let f2_2_t1 = L::load(cpu, load(&a[430]));
     let f3_6_1 = f2_1_t11 + f2_2_t1 - f3_6_t1 - wd2_t6;
     let f3_6_2 = wd2_0 + (f2_1_t7 + f2_5_t1 - f3_6_t2);
-    let p3_6 = L::load(cpu, load(&a[67]));
+    let p3_6 = L::load(cpu, load(&a[135]));
     let adot3_6 = -(p3_6 * (e2_2.madd(f3_6_2, -(e2_t1.madd(f3_6_1, e3_t1 * f3_6_0)))));
-    store(&a[193], adot3_6.store());
+    store(&a[326], adot3_6.store());
     let f3_7_t1 = L::c(cpu, 2.0) * (w2_0 * f3_1_t2);
     let f3_7_t2 = L::c(cpu, 2.0) * (w2_t1 * f3_1_t2);
-    let wd3_5 = L::load(cpu, load(&a[318]));
+    let wd3_5 = L::load(cpu, load(&a[462]));
     let f3_7_1 = qdr2.madd(f3_1_t3, f3_7_t1 - f3_1_t9) - wd3_5;
-    let wd3_4 = L::load(cpu, load(&a[317]));
+    let wd3_4 = L::load(cpu, load(&a[461]));
     let f3_7_2 = wd3_4 + ((-w3_0).madd(f3_1_t4, f3_1_t8 - f3_7_t2));
-    let wd2_t3 = L::load(cpu, load(&a[266]));
-    let wd2_t2 = L::load(cpu, load(&a[265]));
+    let wd2_t3 = L::load(cpu, load(&a[410]));
+    let wd2_t2 = L::load(cpu, load(&a[409]));
     let f3_7_5 = wd2_t2 - wd2_t3 + (f2_5_t1 - f2_1_t7);
-    let e3_5 = L::load(cpu, load(&a[320]));
-    let e3_4 = L::load(cpu, load(&a[319]));
-    let f2_6_1 = L::load(cpu, load(&a[294]));
-    let f2_8_4 = L::load(cpu, load(&a[298]));
-    let p3_7 = L::load(cpu, load(&a[68]));
+    let e3_5 = L::load(cpu, load(&a[464]));
+    let e3_4 = L::load(cpu, load(&a[463]));
+    let f2_6_1 = L::load(cpu, load(&a[438]));
+    let f2_8_4 = L::load(cpu, load(&a[442]));
+    let p3_7 = L::load(cpu, load(&a[136]));
     let adot3_7 = -(p3_7
         * (e3_5
             .madd(
@@ -969,16 +970,16 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         (-f2_8_4).madd(e3_t2, (-e2_t1).madd(f3_7_1, e2_2 * f3_7_2)),
                     ),
             )));
-    store(&a[194], adot3_7.store());
+    store(&a[327], adot3_7.store());
     let f3_9_2 = qdr2.madd(f3_1_t2, w3_0 * f3_1_t2);
     let f3_8_4 = f3_5_t1 + (f2_5_t3 - f3_4_t1);
     let f3_8_t1 = L::c(cpu, 2.0) * (w2_0 * f3_1_t4);
     let f3_8_0 = wd3_5 + (L::c(cpu, 2.0).madd(f3_1_t9, -f3_7_t1));
-    let wd3_t2 = L::load(cpu, load(&a[315]));
-    let wd3_t1 = L::load(cpu, load(&a[314]));
+    let wd3_t2 = L::load(cpu, load(&a[459]));
+    let wd3_t1 = L::load(cpu, load(&a[458]));
     let f3_8_2 = L::c(cpu, -2.0).madd(f3_1_t7, -f3_8_t1) + (wd3_t1 - wd3_t2);
     let f3_8_3 = wd2_t6 + f3_6_t1;
-    let p3_8 = L::load(cpu, load(&a[69]));
+    let p3_8 = L::load(cpu, load(&a[137]));
     let adot3_8 = -(p3_8
         * (f2_7_5
             .madd(
@@ -993,16 +994,16 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[195], adot3_8.store());
-    let f2_5_t2 = L::load(cpu, load(&a[291]));
+    store(&a[328], adot3_8.store());
+    let f2_5_t2 = L::load(cpu, load(&a[435]));
     let f3_9_5 = f3_5_t1 + (f2_5_t2 - f3_4_t1);
     let f3_9_t1 = L::c(cpu, 2.0) * f3_1_t8;
     let f3_9_0 = f3_7_t2 - f3_9_t1 - wd3_4;
-    let wd3_3 = L::load(cpu, load(&a[316]));
+    let wd3_3 = L::load(cpu, load(&a[460]));
     let f3_9_1 = wd3_3 + (L::c(cpu, 2.0).madd(f3_1_t7, f3_8_t1));
     let f3_9_3 = wd2_0 - f3_6_t2;
-    let f2_6_2 = L::load(cpu, load(&a[295]));
-    let p3_9 = L::load(cpu, load(&a[70]));
+    let f2_6_2 = L::load(cpu, load(&a[439]));
+    let p3_9 = L::load(cpu, load(&a[138]));
     let adot3_9 = -(p3_9
         * (e3_5
             .madd(
@@ -1017,15 +1018,15 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[196], adot3_9.store());
+    store(&a[329], adot3_9.store());
     let f3_10_4 = wd3_4 + (f3_9_t1 - f3_7_t2);
-    let p3_10 = L::load(cpu, load(&a[71]));
+    let p3_10 = L::load(cpu, load(&a[139]));
     let adot3_10 = -(p3_10 * (e3_5.madd(f3_8_0, (-e3_t2).madd(f3_9_1, e3_4 * f3_10_4))));
-    store(&a[197], adot3_10.store());
+    store(&a[330], adot3_10.store());
     if let Some(u) = update {
         u.update(
             a,
-            6,
+            224,
             2,
             [
                 adot3_1.store(),
@@ -1041,14 +1042,14 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a3_8 = L::load(cpu, load(&a[129]));
-    let a3_6 = L::load(cpu, load(&a[127]));
-    let a3_5 = L::load(cpu, load(&a[126]));
-    let a3_4 = L::load(cpu, load(&a[125]));
-    let a3_3 = L::load(cpu, load(&a[124]));
-    let a3_2 = L::load(cpu, load(&a[123]));
-    let a3_1 = L::load(cpu, load(&a[122]));
-    let a3_9 = L::load(cpu, load(&a[130]));
+    let a3_8 = L::load(cpu, load(&a[231]));
+    let a3_6 = L::load(cpu, load(&a[229]));
+    let a3_5 = L::load(cpu, load(&a[228]));
+    let a3_4 = L::load(cpu, load(&a[227]));
+    let a3_3 = L::load(cpu, load(&a[226]));
+    let a3_2 = L::load(cpu, load(&a[225]));
+    let a3_1 = L::load(cpu, load(&a[224]));
+    let a3_9 = L::load(cpu, load(&a[232]));
     let n2692 = a3_9
         .madd(
             f3_9_0,
@@ -1070,8 +1071,8 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[464], n2692.store());
-    let a3_7 = L::load(cpu, load(&a[128]));
+    store(&a[608], n2692.store());
+    let a3_7 = L::load(cpu, load(&a[230]));
     let n2693 = a3_9
         .madd(
             f3_9_1,
@@ -1097,7 +1098,7 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[465], n2693.store());
+    store(&a[609], n2693.store());
     let n2694 = a3_9
         .madd(
             f3_9_2,
@@ -1123,14 +1124,14 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[466], n2694.store());
-    let a3_10 = L::load(cpu, load(&a[131]));
+    store(&a[610], n2694.store());
+    let a3_10 = L::load(cpu, load(&a[233]));
     let n2701 = a3_10.madd(f3_9_1, a3_9.madd(f3_9_3, a3_8.madd(f3_8_3, a3_7 * f2_8_4)));
-    store(&a[467], n2701.store());
+    store(&a[611], n2701.store());
     let n2702 = a3_10.madd(f3_10_4, a3_9.madd(f2_6_2, a3_8.madd(f3_8_4, a3_7 * f2_6_1)));
-    store(&a[468], n2702.store());
+    store(&a[612], n2702.store());
     let n2703 = a3_10.madd(f3_8_0, a3_9.madd(f3_9_5, a3_8.madd(f2_7_5, a3_7 * f3_7_5)));
-    store(&a[469], n2703.store());
+    store(&a[613], n2703.store());
 }
 /// Task 9 `cols_4`: 309 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 4's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_9(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
@@ -1151,69 +1152,69 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let qdr4 = L::load(cpu, load(&a[336]));
-    let w2_t1 = L::load(cpu, load(&a[264]));
+    let qdr4 = L::load(cpu, load(&a[480]));
+    let w2_t1 = L::load(cpu, load(&a[408]));
     let w4_t1 = qdr4 - w2_t1;
-    let v4_t2 = L::load(cpu, load(&a[340]));
-    let w4_0 = L::load(cpu, load(&a[349]));
+    let v4_t2 = L::load(cpu, load(&a[484]));
+    let w4_0 = L::load(cpu, load(&a[493]));
     let e4_t1 = v4_t2 + w4_0;
-    let v4_t1 = L::load(cpu, load(&a[339]));
-    let w4_1 = L::load(cpu, load(&a[350]));
+    let v4_t1 = L::load(cpu, load(&a[483]));
+    let w4_1 = L::load(cpu, load(&a[494]));
     let e4_t2 = v4_t1 + w4_1;
-    let v4_0 = L::load(cpu, load(&a[341]));
+    let v4_0 = L::load(cpu, load(&a[485]));
     let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
-    let v4_1 = L::load(cpu, load(&a[342]));
+    let v4_1 = L::load(cpu, load(&a[486]));
     let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
-    let v4_2 = L::load(cpu, load(&a[343]));
+    let v4_2 = L::load(cpu, load(&a[487]));
     let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
-    let v4_3 = L::load(cpu, load(&a[346]));
+    let v4_3 = L::load(cpu, load(&a[490]));
     let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
-    let v4_4 = L::load(cpu, load(&a[347]));
+    let v4_4 = L::load(cpu, load(&a[491]));
     let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
-    let w4_t2 = L::load(cpu, load(&a[351]));
-    let w4_t3 = L::load(cpu, load(&a[352]));
+    let w4_t2 = L::load(cpu, load(&a[495]));
+    let w4_t3 = L::load(cpu, load(&a[496]));
     let f4_1_t7 = w4_t2 - w4_t3;
     let f4_1_t9 = f4_1_t2 * f4_1_t7;
     let f4_1_t10 = w4_1 * f4_1_t3;
     let f4_1_t11 = f4_1_t9 + f4_1_t10;
-    let w4_2 = L::load(cpu, load(&a[353]));
+    let w4_2 = L::load(cpu, load(&a[497]));
     let f4_1_t12 = w4_2 * f4_1_t1;
     let f4_1_t13 = w4_0 * f4_1_t3;
     let f4_1_t14 = w4_t1 * f4_1_t1;
     let f4_1_t15 = w4_0 * f4_1_t2;
-    let f4_1_t8 = L::load(cpu, load(&a[368]));
+    let f4_1_t8 = L::load(cpu, load(&a[512]));
     let f4_1_t16 = f4_1_t2 * f4_1_t8;
     let f4_1_t17 = f4_1_t5 * f4_1_t7;
-    let f4_1_t6 = L::load(cpu, load(&a[367]));
+    let f4_1_t6 = L::load(cpu, load(&a[511]));
     let f4_1_t18 = w4_1 * f4_1_t6;
-    let w4_5 = L::load(cpu, load(&a[355]));
+    let w4_5 = L::load(cpu, load(&a[499]));
     let f4_1_t19 = w4_5 * f4_1_t1;
     let f4_1_t20 = w4_2 * f4_1_t4;
     let f4_1_t21 = w4_t1 * f4_1_t4;
     let f4_1_1 = f4_1_t12 + f4_1_t13;
     let f4_1_2 = f4_1_t14 - f4_1_t15;
-    let wd4_0 = L::load(cpu, load(&a[356]));
+    let wd4_0 = L::load(cpu, load(&a[500]));
     let f4_1_0 = wd4_0 + f4_1_t11;
     let adot4_1_t1 = e4_t2 * f4_1_1;
-    let e4_2 = L::load(cpu, load(&a[363]));
-    let p4_1 = L::load(cpu, load(&a[72]));
+    let e4_2 = L::load(cpu, load(&a[507]));
+    let p4_1 = L::load(cpu, load(&a[146]));
     let adot4_1 = -(p4_1 * (e4_2.madd(f4_1_2, -(e4_t1.madd(f4_1_0, adot4_1_t1)))));
-    store(&a[198], adot4_1.store());
+    store(&a[337], adot4_1.store());
     let f4_2_t1 = w4_1 * f4_1_t1;
     let f4_2_0 = f4_1_t9 - f4_1_t10;
     let f4_2_2 = f4_1_t15 + f4_2_t1;
-    let wd4_1 = L::load(cpu, load(&a[357]));
+    let wd4_1 = L::load(cpu, load(&a[501]));
     let f4_2_1 = wd4_1 + (f4_1_t12 - f4_1_t13);
-    let p4_2 = L::load(cpu, load(&a[73]));
+    let p4_2 = L::load(cpu, load(&a[147]));
     let adot4_2 = -(p4_2 * (e4_2.madd(f4_2_2, -(e4_t2.madd(f4_2_1, e4_t1 * f4_2_0)))));
-    store(&a[199], adot4_2.store());
+    store(&a[338], adot4_2.store());
     let f4_3_t1 = w4_2 * f4_1_t2;
     let f4_3_0 = f4_1_t10 + f4_3_t1;
-    let wd4_2 = L::load(cpu, load(&a[360]));
+    let wd4_2 = L::load(cpu, load(&a[504]));
     let f4_3_2 = wd4_2 + (f4_1_t14 + f4_1_t15);
-    let p4_3 = L::load(cpu, load(&a[74]));
+    let p4_3 = L::load(cpu, load(&a[148]));
     let adot4_3 = -(p4_3 * (e4_2.madd(f4_3_2, (-e4_t1).madd(f4_3_0, adot4_1_t1))));
-    store(&a[200], adot4_3.store());
+    store(&a[339], adot4_3.store());
     let f4_4_t1 = w4_1 * f4_1_t2;
     let f4_4_t2 = w4_0 * f4_1_t1;
     let f4_4_t3 = f4_1_t1 * f4_1_t7;
@@ -1223,25 +1224,25 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f4_4_t6 = L::c(cpu, 2.0) * f4_1_t13;
     let f4_4_0 = wd4_1 + (f4_4_t3 + (f4_1_t12 - f4_4_t6));
     let f4_4_1 = wd4_0 + (f4_3_t1 + (L::c(cpu, 2.0).madd(f4_1_t10, f4_1_t9)));
-    let p4_4 = L::load(cpu, load(&a[75]));
+    let p4_4 = L::load(cpu, load(&a[149]));
     let adot4_4 = -(p4_4 * (e4_2.madd(f4_4_2, -(e4_t2.madd(f4_4_1, e4_t1 * f4_4_0)))));
-    store(&a[201], adot4_4.store());
+    store(&a[340], adot4_4.store());
     let f4_5_t1 = w4_2 * f4_1_t3;
     let f4_5_t2 = w4_t1 * f4_1_t3;
     let f4_5_1 = L::c(cpu, 2.0).madd(f4_5_t1, -f4_4_t5);
     let f4_5_t3 = L::c(cpu, 2.0) * f4_1_t15;
     let f4_5_0 = wd4_2 + (f4_2_t1 + (f4_1_t14 + f4_5_t3));
     let f4_5_2 = wd4_0 + (f4_1_t11 + (f4_5_t2 - f4_3_t1));
-    let p4_5 = L::load(cpu, load(&a[76]));
+    let p4_5 = L::load(cpu, load(&a[150]));
     let adot4_5 = -(p4_5 * (e4_2.madd(f4_5_2, -(e4_t2.madd(f4_5_1, e4_t1 * f4_5_0)))));
-    store(&a[202], adot4_5.store());
+    store(&a[341], adot4_5.store());
     let f4_6_t1 = f4_1_t3 * f4_1_t7;
     let f4_6_0 = f4_6_t1 + (L::c(cpu, 2.0).madd(f4_4_t1, -f4_5_t1));
     let f4_6_1 = wd4_2 + (f4_1_t14 - f4_2_t1);
     let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_1);
-    let p4_6 = L::load(cpu, load(&a[77]));
+    let p4_6 = L::load(cpu, load(&a[151]));
     let adot4_6 = -(p4_6 * (e4_2.madd(f4_6_2, -(e4_t2.madd(f4_6_1, e4_t1 * f4_6_0)))));
-    store(&a[203], adot4_6.store());
+    store(&a[342], adot4_6.store());
     let f4_7_t1 = w4_2 * f4_1_t6;
     let f4_7_t2 = w4_t1 * f4_1_t5;
     let f4_7_t3 = f4_1_t1 * f4_1_t8;
@@ -1252,18 +1253,18 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f4_7_t6 = L::c(cpu, 2.0) * (w4_0 * f4_1_t5);
     let f4_7_t7 = L::c(cpu, 2.0) * f4_1_t20;
     let f4_7_t8 = L::c(cpu, 2.0) * (w4_0 * f4_1_t6);
-    let f4_7_t9 = L::load(cpu, load(&a[369]));
+    let f4_7_t9 = L::load(cpu, load(&a[513]));
     let f4_7_1 = L::c(cpu, -2.0).madd(f4_1_t21, -f4_7_t6) + f4_7_t9;
-    let wd3_5 = L::load(cpu, load(&a[318]));
+    let wd3_5 = L::load(cpu, load(&a[462]));
     let f4_7_2 = f4_7_t3 + (f4_1_t19 + f4_7_t7 - f4_7_t8) - wd3_5;
     let f4_7_4 = wd4_2 + f4_5_t3;
-    let wd2_t6 = L::load(cpu, load(&a[270]));
-    let qddr4 = L::load(cpu, load(&a[337]));
+    let wd2_t6 = L::load(cpu, load(&a[414]));
+    let qddr4 = L::load(cpu, load(&a[481]));
     let f4_7_5 = qddr4 - wd2_t6 + f4_4_t6;
-    let e4_5 = L::load(cpu, load(&a[366]));
-    let e4_4 = L::load(cpu, load(&a[365]));
-    let e4_3 = L::load(cpu, load(&a[364]));
-    let p4_7 = L::load(cpu, load(&a[78]));
+    let e4_5 = L::load(cpu, load(&a[510]));
+    let e4_4 = L::load(cpu, load(&a[509]));
+    let e4_3 = L::load(cpu, load(&a[508]));
+    let p4_7 = L::load(cpu, load(&a[152]));
     let adot4_7 = -(p4_7
         * (e4_5
             .madd(
@@ -1278,20 +1279,20 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[204], adot4_7.store());
+    store(&a[343], adot4_7.store());
     let f4_8_t1 = w4_5 * f4_1_t2;
     let f4_8_1 = f4_7_t1 + f4_7_t4;
     let f4_8_4 = f4_6_t1 + (L::c(cpu, -2.0).madd(f4_4_t2, -f4_5_t1));
     let f4_8_t2 = L::c(cpu, 2.0).madd(f4_1_t17, f4_1_t16);
-    let wd4_5 = L::load(cpu, load(&a[362]));
+    let wd4_5 = L::load(cpu, load(&a[506]));
     let f4_8_0 = wd4_5 + ((-w4_1).madd(f4_1_t4, f4_1_t21 + f4_7_t6));
-    let wd4_3 = L::load(cpu, load(&a[361]));
+    let wd4_3 = L::load(cpu, load(&a[505]));
     let f4_8_2 = w4_t1.madd(f4_1_t6, -(f4_8_t1 + (f4_1_t18 + f4_8_t2))) - wd4_3;
-    let wd4_t6 = L::load(cpu, load(&a[359]));
-    let wd4_t5 = L::load(cpu, load(&a[358]));
+    let wd4_t6 = L::load(cpu, load(&a[503]));
+    let wd4_t5 = L::load(cpu, load(&a[502]));
     let f4_8_3 = f4_2_t1 - f4_1_t14 + (wd4_t5 - wd4_t6);
     let f4_8_5 = wd4_0 + (f4_1_t10 - f4_5_t2);
-    let p4_8 = L::load(cpu, load(&a[79]));
+    let p4_8 = L::load(cpu, load(&a[153]));
     let adot4_8 = -(p4_8
         * (e4_5
             .madd(
@@ -1306,7 +1307,7 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[205], adot4_8.store());
+    store(&a[344], adot4_8.store());
     let f4_9_t1 = f4_7_t2 + f4_7_t5;
     let f4_9_5 = f4_4_t4 - (f4_4_t1 + f4_4_t5);
     let f4_9_t2 = L::c(cpu, 2.0) * f4_1_t18;
@@ -1316,7 +1317,7 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
         + ((-w4_2).madd(f4_1_t5, f4_8_t1 + (f4_1_t16 + f4_1_t17 + f4_9_t2)));
     let f4_9_3 = wd4_1 + (f4_1_t12 - f4_4_t3);
     let f4_9_4 = f4_3_t1 - f4_1_t9 - wd4_0;
-    let p4_9 = L::load(cpu, load(&a[80]));
+    let p4_9 = L::load(cpu, load(&a[154]));
     let adot4_9 = -(p4_9
         * (e4_5
             .madd(
@@ -1331,20 +1332,20 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[206], adot4_9.store());
+    store(&a[345], adot4_9.store());
     let f4_10_0 = f4_1_t5.madd(f4_1_t8, w4_5 * f4_1_t5);
     let f4_10_3 = wd4_3 + (f4_8_t1 + (f4_8_t2 + f4_9_t2));
     let f4_10_4 = f4_7_t7 - f4_7_t8 - wd3_5;
     let f4_10_5 = wd4_5 + (L::c(cpu, 2.0).madd(f4_1_t21, f4_7_t6));
-    let p4_10 = L::load(cpu, load(&a[81]));
+    let p4_10 = L::load(cpu, load(&a[155]));
     let adot4_10 = -(p4_10
         * (e4_5
             .madd(f4_10_5, e4_4.madd(f4_10_4, (-e4_t1).madd(f4_10_0, e4_3 * f4_10_3)))));
-    store(&a[207], adot4_10.store());
+    store(&a[346], adot4_10.store());
     if let Some(u) = update {
         u.update(
             a,
-            6,
+            240,
             3,
             [
                 adot4_1.store(),
@@ -1360,15 +1361,15 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a4_8 = L::load(cpu, load(&a[139]));
-    let a4_7 = L::load(cpu, load(&a[138]));
-    let a4_6 = L::load(cpu, load(&a[137]));
-    let a4_5 = L::load(cpu, load(&a[136]));
-    let a4_4 = L::load(cpu, load(&a[135]));
-    let a4_3 = L::load(cpu, load(&a[134]));
-    let a4_2 = L::load(cpu, load(&a[133]));
-    let a4_1 = L::load(cpu, load(&a[132]));
-    let a4_9 = L::load(cpu, load(&a[140]));
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let a4_7 = L::load(cpu, load(&a[246]));
+    let a4_6 = L::load(cpu, load(&a[245]));
+    let a4_5 = L::load(cpu, load(&a[244]));
+    let a4_4 = L::load(cpu, load(&a[243]));
+    let a4_3 = L::load(cpu, load(&a[242]));
+    let a4_2 = L::load(cpu, load(&a[241]));
+    let a4_1 = L::load(cpu, load(&a[240]));
+    let a4_9 = L::load(cpu, load(&a[248]));
     let n2594 = a4_9
         .madd(
             f4_9_1,
@@ -1394,7 +1395,7 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[480], n2594.store());
+    store(&a[624], n2594.store());
     let n2595 = (-a4_9)
         .madd(
             f4_9_t1,
@@ -1420,8 +1421,8 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[481], n2595.store());
-    let a4_10 = L::load(cpu, load(&a[141]));
+    store(&a[625], n2595.store());
+    let a4_10 = L::load(cpu, load(&a[249]));
     let n2603 = a4_10
         .madd(
             f4_10_0,
@@ -1451,13 +1452,13 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[482], n2603.store());
+    store(&a[626], n2603.store());
     let n2604 = a4_10.madd(f4_10_3, a4_9.madd(f4_9_3, a4_8.madd(f4_8_3, a4_7 * f4_7_3)));
-    store(&a[483], n2604.store());
+    store(&a[627], n2604.store());
     let n2605 = a4_10.madd(f4_10_4, a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, a4_7 * f4_7_4)));
-    store(&a[484], n2605.store());
+    store(&a[628], n2605.store());
     let n2606 = a4_10.madd(f4_10_5, a4_9.madd(f4_9_5, a4_8.madd(f4_8_5, a4_7 * f4_7_5)));
-    store(&a[485], n2606.store());
+    store(&a[629], n2606.store());
 }
 /// Task 10 `cols_5`: 295 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 5's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_10(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
@@ -1478,65 +1479,65 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let v5_t1 = L::load(cpu, load(&a[386]));
-    let w5_0 = L::load(cpu, load(&a[391]));
+    let v5_t1 = L::load(cpu, load(&a[530]));
+    let w5_0 = L::load(cpu, load(&a[535]));
     let e5_t1 = v5_t1 + w5_0;
-    let v5_0 = L::load(cpu, load(&a[387]));
+    let v5_0 = L::load(cpu, load(&a[531]));
     let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
-    let v5_1 = L::load(cpu, load(&a[385]));
+    let v5_1 = L::load(cpu, load(&a[529]));
     let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
-    let v5_2 = L::load(cpu, load(&a[388]));
+    let v5_2 = L::load(cpu, load(&a[532]));
     let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
-    let v5_3 = L::load(cpu, load(&a[389]));
+    let v5_3 = L::load(cpu, load(&a[533]));
     let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
-    let w5_t2 = L::load(cpu, load(&a[393]));
-    let w5_t1 = L::load(cpu, load(&a[392]));
+    let w5_t2 = L::load(cpu, load(&a[537]));
+    let w5_t1 = L::load(cpu, load(&a[536]));
     let f5_1_t6 = w5_t2 - w5_t1;
-    let w5_t4 = L::load(cpu, load(&a[396]));
-    let w5_t3 = L::load(cpu, load(&a[395]));
+    let w5_t4 = L::load(cpu, load(&a[540]));
+    let w5_t3 = L::load(cpu, load(&a[539]));
     let f5_1_t7 = w5_t4 - w5_t3;
     let f5_1_t8 = f5_1_t2 * f5_1_t6;
-    let w5_1 = L::load(cpu, load(&a[390]));
+    let w5_1 = L::load(cpu, load(&a[534]));
     let f5_1_t9 = w5_1 * f5_1_t3;
-    let w5_2 = L::load(cpu, load(&a[394]));
+    let w5_2 = L::load(cpu, load(&a[538]));
     let f5_1_t10 = w5_2 * f5_1_t1;
     let f5_1_t11 = w5_0 * f5_1_t3;
     let f5_1_t12 = w5_1 * f5_1_t1;
     let f5_1_t13 = w5_0 * f5_1_t2;
-    let w4_5 = L::load(cpu, load(&a[355]));
+    let w4_5 = L::load(cpu, load(&a[499]));
     let f5_1_t14 = w4_5 * f5_1_t3;
-    let f4_1_t6 = L::load(cpu, load(&a[367]));
+    let f4_1_t6 = L::load(cpu, load(&a[511]));
     let f5_1_t15 = f4_1_t6 * f5_1_t6;
     let f5_1_t16 = f5_1_t3 * f5_1_t7;
     let f5_1_t17 = w5_2 * f5_1_t4;
-    let f4_1_t8 = L::load(cpu, load(&a[368]));
+    let f4_1_t8 = L::load(cpu, load(&a[512]));
     let f5_1_t18 = f4_1_t8 * f5_1_t1;
-    let w5_3 = L::load(cpu, load(&a[397]));
+    let w5_3 = L::load(cpu, load(&a[541]));
     let f5_1_t19 = w5_3.madd(f5_1_t2, f5_1_t18);
     let f5_1_1 = f5_1_t10 + f5_1_t11;
     let f5_2_2 = f5_1_t12 + f5_1_t13;
-    let wd5_0 = L::load(cpu, load(&a[399]));
+    let wd5_0 = L::load(cpu, load(&a[543]));
     let f5_1_0 = wd5_0 + (f5_1_t8 + f5_1_t9);
-    let e5_1 = L::load(cpu, load(&a[405]));
+    let e5_1 = L::load(cpu, load(&a[549]));
     let adot5_1_t1 = e5_1 * f5_1_1;
-    let e5_2 = L::load(cpu, load(&a[406]));
+    let e5_2 = L::load(cpu, load(&a[550]));
     let adot5_1_t2 = e5_2 * f5_2_2;
-    let p5_1 = L::load(cpu, load(&a[82]));
+    let p5_1 = L::load(cpu, load(&a[162]));
     let adot5_1 = -(p5_1 * ((-e5_t1).madd(f5_1_0, adot5_1_t1) - adot5_1_t2));
-    store(&a[208], adot5_1.store());
+    store(&a[353], adot5_1.store());
     let f5_2_0 = f5_1_t8 - f5_1_t9;
-    let wd5_1 = L::load(cpu, load(&a[398]));
+    let wd5_1 = L::load(cpu, load(&a[542]));
     let f5_2_1 = wd5_1 + (f5_1_t10 - f5_1_t11);
-    let p5_2 = L::load(cpu, load(&a[83]));
+    let p5_2 = L::load(cpu, load(&a[163]));
     let adot5_2 = -(p5_2 * (adot5_1_t2 + ((-e5_t1).madd(f5_2_0, e5_1 * f5_2_1))));
-    store(&a[209], adot5_2.store());
+    store(&a[354], adot5_2.store());
     let f5_3_t1 = w5_2 * f5_1_t2;
     let f5_3_0 = f5_1_t9 + f5_3_t1;
-    let wd5_2 = L::load(cpu, load(&a[402]));
+    let wd5_2 = L::load(cpu, load(&a[546]));
     let f5_3_2 = wd5_2 + (f5_1_t13 - f5_1_t12);
-    let p5_3 = L::load(cpu, load(&a[84]));
+    let p5_3 = L::load(cpu, load(&a[164]));
     let adot5_3 = -(p5_3 * (e5_2.madd(f5_3_2, -(e5_t1.madd(f5_3_0, adot5_1_t1)))));
-    store(&a[210], adot5_3.store());
+    store(&a[355], adot5_3.store());
     let f5_4_t1 = w5_1 * f5_1_t2;
     let f5_4_t2 = w5_0 * f5_1_t1;
     let f5_4_t3 = f5_1_t1 * f5_1_t6;
@@ -1548,42 +1549,42 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f5_4_t8 = L::c(cpu, 2.0) * f5_1_t9;
     let f5_4_0 = wd5_1 + (f5_4_t3 + (f5_1_t10 - f5_4_t7));
     let f5_4_1 = wd5_0 + (f5_3_t1 + (f5_1_t8 + f5_4_t8));
-    let p5_4 = L::load(cpu, load(&a[85]));
+    let p5_4 = L::load(cpu, load(&a[165]));
     let adot5_4 = -(p5_4 * (e5_2.madd(f5_4_2, (-e5_t1).madd(f5_4_0, e5_1 * f5_4_1))));
-    store(&a[211], adot5_4.store());
+    store(&a[356], adot5_4.store());
     let f5_5_t1 = w5_2 * f5_1_t3;
     let f5_5_1 = L::c(cpu, 2.0).madd(f5_5_t1, -f5_4_t6);
     let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t13, wd5_2);
     let f5_5_2 = wd5_0 + (f5_1_t8 - f5_3_t1);
-    let p5_5 = L::load(cpu, load(&a[86]));
+    let p5_5 = L::load(cpu, load(&a[166]));
     let adot5_5 = -(p5_5 * (e5_2.madd(f5_5_2, (-e5_t1).madd(f5_5_0, e5_1 * f5_5_1))));
-    store(&a[212], adot5_5.store());
+    store(&a[357], adot5_5.store());
     let f5_6_t1 = f5_1_t3 * f5_1_t6;
     let f5_6_0 = f5_6_t1 + (f5_4_t4 - f5_5_t1);
     let f5_6_t2 = L::c(cpu, 2.0) * f5_1_t12;
     let f5_6_1 = wd5_2 - f5_6_t2;
     let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_1);
-    let p5_6 = L::load(cpu, load(&a[87]));
+    let p5_6 = L::load(cpu, load(&a[167]));
     let adot5_6 = -(p5_6 * (e5_2.madd(f5_6_2, (-e5_t1).madd(f5_6_0, e5_1 * f5_6_1))));
-    store(&a[213], adot5_6.store());
+    store(&a[358], adot5_6.store());
     let f5_7_t1 = w4_5 * f5_1_t1;
     let f5_7_t2 = f5_1_t2 * f5_1_t7;
     let f5_7_t3 = w5_3 * f5_1_t3;
-    let f5_1_t5 = L::load(cpu, load(&a[409]));
+    let f5_1_t5 = L::load(cpu, load(&a[553]));
     let f5_8_1 = f5_1_t5.madd(f5_1_t6, w5_2 * f5_1_t5);
     let f5_7_3 = f5_6_t1 + (f5_4_t5 - f5_5_t1);
     let f5_7_t4 = L::c(cpu, 2.0) * (w5_1 * f5_1_t4);
     let f5_7_t5 = L::c(cpu, 2.0) * (f4_1_t6 * w5_0);
     let f5_7_t6 = L::c(cpu, 2.0) * (w5_0 * f5_1_t5);
-    let f5_7_t7 = L::load(cpu, load(&a[410]));
+    let f5_7_t7 = L::load(cpu, load(&a[554]));
     let f5_7_1 = f5_7_t4 - f5_1_t19 - f5_7_t5 - f5_7_t1 - f5_7_t2 + f5_7_t7;
-    let wd4_5 = L::load(cpu, load(&a[362]));
+    let wd4_5 = L::load(cpu, load(&a[506]));
     let f5_7_2 = wd4_5 + (f5_7_t3 + (L::c(cpu, 2.0).madd(f5_1_t17, f5_1_t16) - f5_7_t6));
     let f5_7_5 = f5_4_t7 - wd5_1;
-    let e5_5 = L::load(cpu, load(&a[408]));
-    let e4_5 = L::load(cpu, load(&a[366]));
-    let e5_3 = L::load(cpu, load(&a[407]));
-    let p5_7 = L::load(cpu, load(&a[88]));
+    let e5_5 = L::load(cpu, load(&a[552]));
+    let e4_5 = L::load(cpu, load(&a[510]));
+    let e5_3 = L::load(cpu, load(&a[551]));
+    let p5_7 = L::load(cpu, load(&a[168]));
     let adot5_7 = -(p5_7
         * (e5_5
             .madd(
@@ -1598,20 +1599,20 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[214], adot5_7.store());
+    store(&a[359], adot5_7.store());
     let f5_8_t1 = f4_1_t8 * f5_1_t3;
     let f5_8_4 = f5_6_t1 + (L::c(cpu, -2.0).madd(f5_4_t2, -f5_5_t1));
     let f5_8_t2 = L::c(cpu, 2.0) * f5_1_t15;
     let f5_8_t3 = L::c(cpu, 2.0) * (w5_1 * f5_1_t5);
-    let wd5_5 = L::load(cpu, load(&a[404]));
+    let wd5_5 = L::load(cpu, load(&a[548]));
     let f5_8_0 = wd5_5 + (f5_7_t2 + (f5_7_t1 + (f5_7_t5 + (f5_1_t19 - f5_7_t4))));
-    let wd5_3 = L::load(cpu, load(&a[403]));
+    let wd5_3 = L::load(cpu, load(&a[547]));
     let f5_8_t4 = wd5_3 + (f5_8_t1 + (f5_1_t14 + f5_8_t2 + f5_8_t3));
-    let wd5_t5 = L::load(cpu, load(&a[400]));
-    let wd5_t6 = L::load(cpu, load(&a[401]));
+    let wd5_t5 = L::load(cpu, load(&a[544]));
+    let wd5_t6 = L::load(cpu, load(&a[545]));
     let f5_8_3 = f5_6_t2 + (wd5_t6 - wd5_t5);
     let f5_8_5 = wd5_0 + f5_4_t8;
-    let p5_8 = L::load(cpu, load(&a[89]));
+    let p5_8 = L::load(cpu, load(&a[169]));
     let adot5_8 = -(p5_8
         * (e5_5
             .madd(
@@ -1626,16 +1627,16 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[215], adot5_8.store());
+    store(&a[360], adot5_8.store());
     let f5_9_5 = f5_4_t5 - f5_4_t6;
-    let f4_7_t9 = L::load(cpu, load(&a[369]));
+    let f4_7_t9 = L::load(cpu, load(&a[513]));
     let f5_9_0 = f4_7_t9
         + (f5_1_t4.madd(f5_1_t6, f5_7_t6 - (f5_1_t16 + f5_1_t17) - f5_7_t3));
     let f5_9_1 = wd5_3
         + ((-f4_1_t6).madd(w5_2, f5_8_t1 + (f5_8_t3 + (f5_1_t14 + f5_1_t15))));
     let f5_9_3 = wd5_1 + (f5_1_t10 - f5_4_t3);
     let f5_9_4 = f5_3_t1 - f5_1_t8 - wd5_0;
-    let p5_9 = L::load(cpu, load(&a[90]));
+    let p5_9 = L::load(cpu, load(&a[170]));
     let adot5_9 = -(p5_9
         * (e5_5
             .madd(
@@ -1646,23 +1647,23 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         e5_3.madd(f5_9_3, (-e5_t1).madd(f5_9_0, e5_1 * f5_9_1)),
                     ),
             )));
-    store(&a[216], adot5_9.store());
+    store(&a[361], adot5_9.store());
     let f5_10_1 = f5_1_t5.madd(f5_1_t7, w5_3 * f5_1_t5);
     let f5_10_2 = f4_1_t8.madd(f5_1_t4, w4_5 * f5_1_t4);
     let f5_10_3 = wd5_3 + (f5_8_t2 + f5_8_t3);
     let f5_10_5 = wd5_5 + (f5_7_t1 + (f5_7_t5 + (f5_1_t18 - f5_7_t4)));
-    let p5_10 = L::load(cpu, load(&a[91]));
+    let p5_10 = L::load(cpu, load(&a[171]));
     let adot5_10 = -(p5_10
         * (e5_5
             .madd(
                 f5_10_5,
                 e4_5.madd(f5_7_2, e5_3.madd(f5_10_3, e5_2.madd(f5_10_2, e5_1 * f5_10_1))),
             )));
-    store(&a[217], adot5_10.store());
+    store(&a[362], adot5_10.store());
     if let Some(u) = update {
         u.update(
             a,
-            6,
+            256,
             4,
             [
                 adot5_1.store(),
@@ -1678,15 +1679,15 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a5_8 = L::load(cpu, load(&a[149]));
-    let a5_7 = L::load(cpu, load(&a[148]));
-    let a5_6 = L::load(cpu, load(&a[147]));
-    let a5_5 = L::load(cpu, load(&a[146]));
-    let a5_4 = L::load(cpu, load(&a[145]));
-    let a5_3 = L::load(cpu, load(&a[144]));
-    let a5_2 = L::load(cpu, load(&a[143]));
-    let a5_1 = L::load(cpu, load(&a[142]));
-    let a5_9 = L::load(cpu, load(&a[150]));
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let a5_7 = L::load(cpu, load(&a[262]));
+    let a5_6 = L::load(cpu, load(&a[261]));
+    let a5_5 = L::load(cpu, load(&a[260]));
+    let a5_4 = L::load(cpu, load(&a[259]));
+    let a5_3 = L::load(cpu, load(&a[258]));
+    let a5_2 = L::load(cpu, load(&a[257]));
+    let a5_1 = L::load(cpu, load(&a[256]));
+    let a5_9 = L::load(cpu, load(&a[264]));
     let n2494 = a5_9
         .madd(
             f5_9_0,
@@ -1712,8 +1713,8 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[496], n2494.store());
-    let a5_10 = L::load(cpu, load(&a[151]));
+    store(&a[640], n2494.store());
+    let a5_10 = L::load(cpu, load(&a[265]));
     let n2504 = a5_10
         .madd(
             f5_10_1,
@@ -1743,7 +1744,7 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[497], n2504.store());
+    store(&a[641], n2504.store());
     let n2505 = a5_10
         .madd(
             f5_10_2,
@@ -1769,13 +1770,13 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[498], n2505.store());
+    store(&a[642], n2505.store());
     let n2506 = a5_10.madd(f5_10_3, a5_9.madd(f5_9_3, a5_8.madd(f5_8_3, a5_7 * f5_7_3)));
-    store(&a[499], n2506.store());
+    store(&a[643], n2506.store());
     let n2507 = a5_10.madd(f5_7_2, a5_9.madd(f5_9_4, a5_8.madd(f5_8_4, a5_7 * f5_5_0)));
-    store(&a[500], n2507.store());
+    store(&a[644], n2507.store());
     let n2508 = a5_10.madd(f5_10_5, a5_9.madd(f5_9_5, a5_8.madd(f5_8_5, a5_7 * f5_7_5)));
-    store(&a[501], n2508.store());
+    store(&a[645], n2508.store());
 }
 /// Task 11 `cols_6`: 274 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 6's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_11(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
@@ -1796,62 +1797,62 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let v6_0 = L::load(cpu, load(&a[418]));
+    let v6_0 = L::load(cpu, load(&a[562]));
     let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
-    let v6_1 = L::load(cpu, load(&a[419]));
+    let v6_1 = L::load(cpu, load(&a[563]));
     let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
-    let v6_2 = L::load(cpu, load(&a[417]));
+    let v6_2 = L::load(cpu, load(&a[561]));
     let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
-    let v6_3 = L::load(cpu, load(&a[420]));
+    let v6_3 = L::load(cpu, load(&a[564]));
     let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
-    let v6_4 = L::load(cpu, load(&a[421]));
+    let v6_4 = L::load(cpu, load(&a[565]));
     let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
-    let w6_t1 = L::load(cpu, load(&a[424]));
-    let w6_t2 = L::load(cpu, load(&a[425]));
+    let w6_t1 = L::load(cpu, load(&a[568]));
+    let w6_t2 = L::load(cpu, load(&a[569]));
     let f6_1_t6 = w6_t1 - w6_t2;
-    let w6_t3 = L::load(cpu, load(&a[427]));
-    let w6_t4 = L::load(cpu, load(&a[428]));
+    let w6_t3 = L::load(cpu, load(&a[571]));
+    let w6_t4 = L::load(cpu, load(&a[572]));
     let f6_1_t7 = w6_t3 - w6_t4;
-    let w6_2 = L::load(cpu, load(&a[422]));
+    let w6_2 = L::load(cpu, load(&a[566]));
     let f6_1_t8 = w6_2 * f6_1_t2;
-    let w6_1 = L::load(cpu, load(&a[426]));
+    let w6_1 = L::load(cpu, load(&a[570]));
     let f6_1_t9 = w6_1 * f6_1_t3;
     let f6_1_t10 = w6_2 * f6_1_t1;
-    let w6_0 = L::load(cpu, load(&a[423]));
+    let w6_0 = L::load(cpu, load(&a[567]));
     let f6_1_t11 = w6_0 * f6_1_t3;
     let f6_1_t12 = f6_1_t1 * f6_1_t6;
     let f6_1_t13 = w6_0 * f6_1_t2;
-    let w6_4 = L::load(cpu, load(&a[429]));
+    let w6_4 = L::load(cpu, load(&a[573]));
     let f6_1_t14 = w6_4 * f6_1_t3;
-    let f5_1_t5 = L::load(cpu, load(&a[409]));
+    let f5_1_t5 = L::load(cpu, load(&a[553]));
     let f6_1_t15 = f5_1_t5 * w6_1;
     let f6_1_t16 = f6_1_t1 * f6_1_t7;
     let f6_1_t17 = f6_1_t4 * f6_1_t6;
     let f6_1_1 = f6_1_t10 + f6_1_t11;
     let f6_1_2 = f6_1_t12 - f6_1_t13;
-    let wd6_0 = L::load(cpu, load(&a[431]));
+    let wd6_0 = L::load(cpu, load(&a[575]));
     let f6_1_0 = wd6_0 + (f6_1_t9 - f6_1_t8);
-    let e6_1 = L::load(cpu, load(&a[440]));
+    let e6_1 = L::load(cpu, load(&a[584]));
     let adot6_1_t1 = e6_1 * f6_1_1;
-    let e6_2 = L::load(cpu, load(&a[441]));
-    let e6_0 = L::load(cpu, load(&a[439]));
-    let p6_1 = L::load(cpu, load(&a[92]));
+    let e6_2 = L::load(cpu, load(&a[585]));
+    let e6_0 = L::load(cpu, load(&a[583]));
+    let p6_1 = L::load(cpu, load(&a[178]));
     let adot6_1 = -(p6_1 * (e6_2.madd(f6_1_2, e6_0.madd(f6_1_0, adot6_1_t1))));
-    store(&a[218], adot6_1.store());
+    store(&a[369], adot6_1.store());
     let f6_2_t1 = w6_1 * f6_1_t1;
     let f6_3_0 = f6_1_t8 + f6_1_t9;
     let f6_2_2 = f6_1_t13 + f6_2_t1;
-    let wd6_1 = L::load(cpu, load(&a[434]));
+    let wd6_1 = L::load(cpu, load(&a[578]));
     let f6_2_1 = wd6_1 + (f6_1_t10 - f6_1_t11);
     let adot6_2_t1 = e6_0 * f6_3_0;
-    let p6_2 = L::load(cpu, load(&a[93]));
+    let p6_2 = L::load(cpu, load(&a[179]));
     let adot6_2 = -(p6_2 * (e6_2.madd(f6_2_2, e6_1.madd(f6_2_1, -adot6_2_t1))));
-    store(&a[219], adot6_2.store());
-    let wd6_2 = L::load(cpu, load(&a[430]));
+    store(&a[370], adot6_2.store());
+    let wd6_2 = L::load(cpu, load(&a[574]));
     let f6_3_2 = wd6_2 + (f6_1_t12 + f6_1_t13);
-    let p6_3 = L::load(cpu, load(&a[94]));
+    let p6_3 = L::load(cpu, load(&a[180]));
     let adot6_3 = -(p6_3 * (e6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1)));
-    store(&a[220], adot6_3.store());
+    store(&a[371], adot6_3.store());
     let f6_4_t1 = w6_1 * f6_1_t2;
     let f6_4_t2 = w6_0 * f6_1_t1;
     let f6_4_t3 = f6_1_t2 * f6_1_t6;
@@ -1860,9 +1861,9 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f6_4_t5 = L::c(cpu, 2.0) * f6_1_t11;
     let f6_4_0 = wd6_1 - f6_4_t5;
     let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t9, wd6_0);
-    let p6_4 = L::load(cpu, load(&a[95]));
+    let p6_4 = L::load(cpu, load(&a[181]));
     let adot6_4 = -(p6_4 * (e6_2.madd(f6_4_2, e6_1.madd(f6_4_1, e6_0 * f6_4_0))));
-    store(&a[221], adot6_4.store());
+    store(&a[372], adot6_4.store());
     let f6_5_t1 = f6_1_t3 * f6_1_t6;
     let f6_5_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t3);
     let f6_5_1 = f6_5_t2 - f6_4_t4;
@@ -1870,15 +1871,15 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f6_5_t4 = L::c(cpu, 2.0) * f6_1_t8;
     let f6_5_0 = wd6_2 + (f6_2_t1 + (f6_1_t12 + f6_5_t3));
     let f6_5_2 = wd6_0 + (f6_5_t1 + (f6_1_t9 - f6_5_t4));
-    let p6_5 = L::load(cpu, load(&a[96]));
+    let p6_5 = L::load(cpu, load(&a[182]));
     let adot6_5 = -(p6_5 * (e6_2.madd(f6_5_2, e6_1.madd(f6_5_1, e6_0 * f6_5_0))));
-    store(&a[222], adot6_5.store());
+    store(&a[373], adot6_5.store());
     let f6_6_0 = L::c(cpu, 2.0).madd(f6_4_t1, -f6_5_t2);
     let f6_6_1 = wd6_2 + (f6_1_t12 - f6_2_t1);
     let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t10, wd6_1);
-    let p6_6 = L::load(cpu, load(&a[97]));
+    let p6_6 = L::load(cpu, load(&a[183]));
     let adot6_6 = -(p6_6 * (e6_2.madd(f6_6_2, e6_1.madd(f6_6_1, e6_0 * f6_6_0))));
-    store(&a[223], adot6_6.store());
+    store(&a[374], adot6_6.store());
     let f6_7_t1 = w6_4 * f6_1_t1;
     let f6_7_0 = w6_1.madd(f6_1_t5, f6_1_t5 * f6_1_t6);
     let f6_7_3 = f6_4_t3 - f6_4_t1 - f6_5_t2;
@@ -1886,18 +1887,18 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f6_7_t3 = f6_7_t1 + (L::c(cpu, 2.0).madd(f6_1_t17, f6_1_t16) + f6_7_t2);
     let f6_7_t4 = L::c(cpu, 2.0) * (w6_2 * f6_1_t4);
     let f6_7_t5 = L::c(cpu, 2.0) * (f5_1_t5 * w6_0);
-    let f5_7_t7 = L::load(cpu, load(&a[410]));
+    let f5_7_t7 = L::load(cpu, load(&a[554]));
     let f6_7_1 = f5_7_t7 - f6_7_t3;
-    let wd6_4 = L::load(cpu, load(&a[438]));
+    let wd6_4 = L::load(cpu, load(&a[582]));
     let f6_7_2 = wd6_4 + (f6_7_t4 - f6_7_t5);
     let f6_7_4 = wd6_2 + f6_5_t3;
-    let wd6_t6 = L::load(cpu, load(&a[433]));
-    let wd6_t5 = L::load(cpu, load(&a[432]));
+    let wd6_t6 = L::load(cpu, load(&a[577]));
+    let wd6_t5 = L::load(cpu, load(&a[576]));
     let f6_7_5 = f6_4_t5 + (wd6_t5 - wd6_t6);
-    let e5_5 = L::load(cpu, load(&a[408]));
-    let e6_4 = L::load(cpu, load(&a[443]));
-    let e6_3 = L::load(cpu, load(&a[442]));
-    let p6_7 = L::load(cpu, load(&a[98]));
+    let e5_5 = L::load(cpu, load(&a[552]));
+    let e6_4 = L::load(cpu, load(&a[587]));
+    let e6_3 = L::load(cpu, load(&a[586]));
+    let p6_7 = L::load(cpu, load(&a[184]));
     let adot6_7 = -(p6_7
         * (e5_5
             .madd(
@@ -1912,33 +1913,33 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[224], adot6_7.store());
+    store(&a[375], adot6_7.store());
     let f6_8_t1 = f6_1_t3 * f6_1_t7;
     let f6_8_4 = L::c(cpu, -2.0).madd(f6_4_t2, -f6_5_t2);
     let f6_8_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t5);
-    let wd5_5 = L::load(cpu, load(&a[404]));
+    let wd5_5 = L::load(cpu, load(&a[548]));
     let f6_8_0 = wd5_5
         + ((-w6_1).madd(f6_1_t4, f6_7_t1 + (f6_7_t2 + (f6_1_t16 + f6_1_t17))));
-    let wd6_3 = L::load(cpu, load(&a[435]));
+    let wd6_3 = L::load(cpu, load(&a[579]));
     let f6_8_2 = f5_1_t5.madd(f6_1_t6, f6_8_t2 - f6_1_t14 - f6_1_t15) - f6_8_t1 - wd6_3;
     let f6_8_3 = f6_2_t1 - f6_1_t12 - wd6_2;
     let f6_8_5 = wd6_0 + (f6_1_t9 - f6_5_t1);
-    let p6_8 = L::load(cpu, load(&a[99]));
+    let p6_8 = L::load(cpu, load(&a[185]));
     let adot6_8 = -(p6_8
         * (e5_5
             .madd(
                 f6_8_5,
                 e6_4.madd(f6_8_4, e6_3.madd(f6_8_3, e6_2.madd(f6_8_2, e6_0 * f6_8_0))),
             )));
-    store(&a[225], adot6_8.store());
+    store(&a[376], adot6_8.store());
     let f6_9_5 = f6_4_t3 - (f6_4_t1 + f6_4_t4);
     let f6_9_t1 = L::c(cpu, 2.0) * f6_1_t15;
-    let wd6_t8 = L::load(cpu, load(&a[437]));
-    let wd6_t7 = L::load(cpu, load(&a[436]));
+    let wd6_t8 = L::load(cpu, load(&a[581]));
+    let wd6_t7 = L::load(cpu, load(&a[580]));
     let f6_9_0 = f6_7_t5 - f6_7_t4 + (wd6_t7 - wd6_t8);
     let f6_9_1 = wd6_3 + (f6_8_t1 + (f6_1_t14 - f6_8_t2 + f6_9_t1));
     let f6_9_4 = f6_5_t4 - wd6_0;
-    let p6_9 = L::load(cpu, load(&a[100]));
+    let p6_9 = L::load(cpu, load(&a[186]));
     let adot6_9 = -(p6_9
         * (e5_5
             .madd(
@@ -1953,18 +1954,18 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[226], adot6_9.store());
+    store(&a[377], adot6_9.store());
     let f6_10_2 = f6_1_t4.madd(f6_1_t7, w6_4 * f6_1_t4);
     let f6_10_3 = wd6_3 + (f6_9_t1 - f6_8_t2);
     let f6_10_5 = wd5_5 + f6_7_t3;
-    let p6_10 = L::load(cpu, load(&a[101]));
+    let p6_10 = L::load(cpu, load(&a[187]));
     let adot6_10 = -(p6_10
         * (e5_5.madd(f6_10_5, e6_4.madd(f6_7_2, e6_3.madd(f6_10_3, e6_2 * f6_10_2)))));
-    store(&a[227], adot6_10.store());
+    store(&a[378], adot6_10.store());
     if let Some(u) = update {
         u.update(
             a,
-            6,
+            272,
             5,
             [
                 adot6_1.store(),
@@ -1980,15 +1981,15 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a6_8 = L::load(cpu, load(&a[159]));
-    let a6_7 = L::load(cpu, load(&a[158]));
-    let a6_6 = L::load(cpu, load(&a[157]));
-    let a6_5 = L::load(cpu, load(&a[156]));
-    let a6_4 = L::load(cpu, load(&a[155]));
-    let a6_3 = L::load(cpu, load(&a[154]));
-    let a6_2 = L::load(cpu, load(&a[153]));
-    let a6_1 = L::load(cpu, load(&a[152]));
-    let a6_9 = L::load(cpu, load(&a[160]));
+    let a6_8 = L::load(cpu, load(&a[279]));
+    let a6_7 = L::load(cpu, load(&a[278]));
+    let a6_6 = L::load(cpu, load(&a[277]));
+    let a6_5 = L::load(cpu, load(&a[276]));
+    let a6_4 = L::load(cpu, load(&a[275]));
+    let a6_3 = L::load(cpu, load(&a[274]));
+    let a6_2 = L::load(cpu, load(&a[273]));
+    let a6_1 = L::load(cpu, load(&a[272]));
+    let a6_9 = L::load(cpu, load(&a[280]));
     let F6_0 = a6_9
         .madd(
             f6_9_0,
@@ -2014,7 +2015,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[512], F6_0.store());
+    store(&a[656], F6_0.store());
     let F6_1 = a6_9
         .madd(
             f6_9_1,
@@ -2036,8 +2037,8 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[513], F6_1.store());
-    let a6_10 = L::load(cpu, load(&a[161]));
+    store(&a[657], F6_1.store());
+    let a6_10 = L::load(cpu, load(&a[281]));
     let F6_2 = a6_10
         .madd(
             f6_10_2,
@@ -2067,13 +2068,13 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[514], F6_2.store());
+    store(&a[658], F6_2.store());
     let F6_3 = a6_10.madd(f6_10_3, a6_9.madd(f6_6_2, a6_8.madd(f6_8_3, a6_7 * f6_7_3)));
-    store(&a[515], F6_3.store());
+    store(&a[659], F6_3.store());
     let F6_4 = a6_10.madd(f6_7_2, a6_9.madd(f6_9_4, a6_8.madd(f6_8_4, a6_7 * f6_7_4)));
-    store(&a[516], F6_4.store());
+    store(&a[660], F6_4.store());
     let F6_5 = a6_10.madd(f6_10_5, a6_9.madd(f6_9_5, a6_8.madd(f6_8_5, a6_7 * f6_7_5)));
-    store(&a[517], F6_5.store());
+    store(&a[661], F6_5.store());
 }
 /// Task 12 `down_5`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
@@ -2090,36 +2091,36 @@ fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F6_1 = L::load(cpu, load(&a[513]));
-    let X6_01 = L::load(cpu, load(&a[411]));
-    let F6_0 = L::load(cpu, load(&a[512]));
-    let X6_00 = L::load(cpu, load(&a[412]));
-    let n2494 = L::load(cpu, load(&a[496]));
+    let F6_1 = L::load(cpu, load(&a[657]));
+    let X6_01 = L::load(cpu, load(&a[555]));
+    let F6_0 = L::load(cpu, load(&a[656]));
+    let X6_00 = L::load(cpu, load(&a[556]));
+    let n2494 = L::load(cpu, load(&a[640]));
     let F5_0 = (-X6_01).madd(F6_1, X6_00 * F6_0) + n2494;
-    store(&a[528], F5_0.store());
-    let n2504 = L::load(cpu, load(&a[497]));
+    store(&a[672], F5_0.store());
+    let n2504 = L::load(cpu, load(&a[641]));
     let F5_1 = X6_00.madd(F6_1, X6_01 * F6_0) + n2504;
-    store(&a[529], F5_1.store());
-    let F6_2 = L::load(cpu, load(&a[514]));
-    let n2505 = L::load(cpu, load(&a[498]));
+    store(&a[673], F5_1.store());
+    let F6_2 = L::load(cpu, load(&a[658]));
+    let n2505 = L::load(cpu, load(&a[642]));
     let F5_2 = F6_2 + n2505;
-    store(&a[530], F5_2.store());
-    let F6_4 = L::load(cpu, load(&a[516]));
-    let F6_3 = L::load(cpu, load(&a[515]));
-    let n2506 = L::load(cpu, load(&a[499]));
+    store(&a[674], F5_2.store());
+    let F6_4 = L::load(cpu, load(&a[660]));
+    let F6_3 = L::load(cpu, load(&a[659]));
+    let n2506 = L::load(cpu, load(&a[643]));
     let F5_3 = (-X6_01).madd(F6_4, X6_00 * F6_3) + n2506;
-    store(&a[531], F5_3.store());
-    let n2507 = L::load(cpu, load(&a[500]));
+    store(&a[675], F5_3.store());
+    let n2507 = L::load(cpu, load(&a[644]));
     let F5_4 = X6_00.madd(F6_4, X6_01 * F6_3) + n2507;
-    store(&a[532], F5_4.store());
-    let F6_5 = L::load(cpu, load(&a[517]));
-    let n2508 = L::load(cpu, load(&a[501]));
+    store(&a[676], F5_4.store());
+    let F6_5 = L::load(cpu, load(&a[661]));
+    let n2508 = L::load(cpu, load(&a[645]));
     let F5_5 = F6_5 + n2508;
-    store(&a[533], F5_5.store());
-    let s5 = L::load(cpu, load(&a[384]));
-    let kd5 = L::load(cpu, load(&a[40]));
+    store(&a[677], F5_5.store());
+    let s5 = L::load(cpu, load(&a[528]));
+    let kd5 = L::load(cpu, load(&a[161]));
     let tau5 = (-kd5).madd(s5, F5_1);
-    store(&a[166], tau5.store());
+    store(&a[352], tau5.store());
 }
 /// Task 13 `down_6`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
@@ -2136,11 +2137,11 @@ fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F6_2 = L::load(cpu, load(&a[514]));
-    let s6 = L::load(cpu, load(&a[416]));
-    let kd6 = L::load(cpu, load(&a[41]));
+    let F6_2 = L::load(cpu, load(&a[658]));
+    let s6 = L::load(cpu, load(&a[560]));
+    let kd6 = L::load(cpu, load(&a[177]));
     let tau6 = (-kd6).madd(s6, F6_2);
-    store(&a[167], tau6.store());
+    store(&a[368], tau6.store());
 }
 /// Task 14 `down_4`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
@@ -2157,36 +2158,36 @@ fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F5_2 = L::load(cpu, load(&a[530]));
-    let X5_01 = L::load(cpu, load(&a[370]));
-    let F5_0 = L::load(cpu, load(&a[528]));
-    let X5_00 = L::load(cpu, load(&a[371]));
-    let n2603 = L::load(cpu, load(&a[482]));
+    let F5_2 = L::load(cpu, load(&a[674]));
+    let X5_01 = L::load(cpu, load(&a[514]));
+    let F5_0 = L::load(cpu, load(&a[672]));
+    let X5_00 = L::load(cpu, load(&a[515]));
+    let n2603 = L::load(cpu, load(&a[626]));
     let F4_0 = X5_01.madd(F5_2, X5_00 * F5_0) + n2603;
-    store(&a[544], F4_0.store());
-    let n2594 = L::load(cpu, load(&a[480]));
+    store(&a[688], F4_0.store());
+    let n2594 = L::load(cpu, load(&a[624]));
     let F4_1 = (-X5_00).madd(F5_2, X5_01 * F5_0) + n2594;
-    store(&a[545], F4_1.store());
-    let F5_1 = L::load(cpu, load(&a[529]));
-    let n2595 = L::load(cpu, load(&a[481]));
+    store(&a[689], F4_1.store());
+    let F5_1 = L::load(cpu, load(&a[673]));
+    let n2595 = L::load(cpu, load(&a[625]));
     let F4_2 = F5_1 + n2595;
-    store(&a[546], F4_2.store());
-    let F5_5 = L::load(cpu, load(&a[533]));
-    let F5_3 = L::load(cpu, load(&a[531]));
-    let n2604 = L::load(cpu, load(&a[483]));
+    store(&a[690], F4_2.store());
+    let F5_5 = L::load(cpu, load(&a[677]));
+    let F5_3 = L::load(cpu, load(&a[675]));
+    let n2604 = L::load(cpu, load(&a[627]));
     let F4_3 = X5_01.madd(F5_5, X5_00 * F5_3) + n2604;
-    store(&a[547], F4_3.store());
-    let n2605 = L::load(cpu, load(&a[484]));
+    store(&a[691], F4_3.store());
+    let n2605 = L::load(cpu, load(&a[628]));
     let F4_4 = (-X5_00).madd(F5_5, X5_01 * F5_3) + n2605;
-    store(&a[548], F4_4.store());
-    let F5_4 = L::load(cpu, load(&a[532]));
-    let n2606 = L::load(cpu, load(&a[485]));
+    store(&a[692], F4_4.store());
+    let F5_4 = L::load(cpu, load(&a[676]));
+    let n2606 = L::load(cpu, load(&a[629]));
     let F4_5 = F5_4 + n2606;
-    store(&a[549], F4_5.store());
-    let s4 = L::load(cpu, load(&a[338]));
-    let kd4 = L::load(cpu, load(&a[39]));
+    store(&a[693], F4_5.store());
+    let s4 = L::load(cpu, load(&a[482]));
+    let kd4 = L::load(cpu, load(&a[145]));
     let tau4 = -(kd4.madd(s4, F4_1));
-    store(&a[165], tau4.store());
+    store(&a[336], tau4.store());
 }
 /// Task 15 `down_3`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
@@ -2203,36 +2204,36 @@ fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F4_2 = L::load(cpu, load(&a[546]));
-    let X4_01 = L::load(cpu, load(&a[321]));
-    let F4_0 = L::load(cpu, load(&a[544]));
-    let X4_00 = L::load(cpu, load(&a[322]));
-    let n2692 = L::load(cpu, load(&a[464]));
+    let F4_2 = L::load(cpu, load(&a[690]));
+    let X4_01 = L::load(cpu, load(&a[465]));
+    let F4_0 = L::load(cpu, load(&a[688]));
+    let X4_00 = L::load(cpu, load(&a[466]));
+    let n2692 = L::load(cpu, load(&a[608]));
     let F3_0 = (-X4_01).madd(F4_2, X4_00 * F4_0) + n2692;
-    store(&a[560], F3_0.store());
-    let n2693 = L::load(cpu, load(&a[465]));
+    store(&a[704], F3_0.store());
+    let n2693 = L::load(cpu, load(&a[609]));
     let F3_1 = X4_00.madd(F4_2, X4_01 * F4_0) + n2693;
-    store(&a[561], F3_1.store());
-    let n2694 = L::load(cpu, load(&a[466]));
-    let F4_1 = L::load(cpu, load(&a[545]));
+    store(&a[705], F3_1.store());
+    let n2694 = L::load(cpu, load(&a[610]));
+    let F4_1 = L::load(cpu, load(&a[689]));
     let F3_2 = n2694 - F4_1;
-    store(&a[562], F3_2.store());
-    let F4_5 = L::load(cpu, load(&a[549]));
-    let F4_3 = L::load(cpu, load(&a[547]));
-    let n2701 = L::load(cpu, load(&a[467]));
+    store(&a[706], F3_2.store());
+    let F4_5 = L::load(cpu, load(&a[693]));
+    let F4_3 = L::load(cpu, load(&a[691]));
+    let n2701 = L::load(cpu, load(&a[611]));
     let F3_3 = (-X4_01).madd(F4_5, X4_00 * F4_3) + n2701;
-    store(&a[563], F3_3.store());
-    let n2702 = L::load(cpu, load(&a[468]));
+    store(&a[707], F3_3.store());
+    let n2702 = L::load(cpu, load(&a[612]));
     let F3_4 = X4_00.madd(F4_5, X4_01 * F4_3) + n2702;
-    store(&a[564], F3_4.store());
-    let n2703 = L::load(cpu, load(&a[469]));
-    let F4_4 = L::load(cpu, load(&a[548]));
+    store(&a[708], F3_4.store());
+    let n2703 = L::load(cpu, load(&a[613]));
+    let F4_4 = L::load(cpu, load(&a[692]));
     let F3_5 = n2703 - F4_4;
-    store(&a[565], F3_5.store());
-    let s3 = L::load(cpu, load(&a[304]));
-    let kd3 = L::load(cpu, load(&a[38]));
+    store(&a[709], F3_5.store());
+    let s3 = L::load(cpu, load(&a[448]));
+    let kd3 = L::load(cpu, load(&a[129]));
     let tau3 = (-kd3).madd(s3, F3_5);
-    store(&a[164], tau3.store());
+    store(&a[320], tau3.store());
 }
 /// Task 16 `down_2`: 15 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
@@ -2249,31 +2250,31 @@ fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F3_5 = L::load(cpu, load(&a[565]));
-    let F3_3 = L::load(cpu, load(&a[563]));
-    let q3 = L::load(cpu, load(&a[2]));
-    let F3_1 = L::load(cpu, load(&a[561]));
-    let n2779 = L::load(cpu, load(&a[449]));
+    let F3_5 = L::load(cpu, load(&a[709]));
+    let F3_3 = L::load(cpu, load(&a[707]));
+    let q3 = L::load(cpu, load(&a[32]));
+    let F3_1 = L::load(cpu, load(&a[705]));
+    let n2779 = L::load(cpu, load(&a[593]));
     let F2_0 = (-L::c(cpu, 0.0203)).madd(F3_5, q3.madd(F3_3, F3_1)) + n2779;
-    store(&a[576], F2_0.store());
-    let F3_0 = L::load(cpu, load(&a[560]));
-    let F3_4 = L::load(cpu, load(&a[564]));
-    let n2780 = L::load(cpu, load(&a[450]));
+    store(&a[720], F2_0.store());
+    let F3_0 = L::load(cpu, load(&a[704]));
+    let F3_4 = L::load(cpu, load(&a[708]));
+    let n2780 = L::load(cpu, load(&a[594]));
     let F2_1 = q3.madd(F3_4, -F3_0) + n2780;
-    let F3_2 = L::load(cpu, load(&a[562]));
-    let n2770 = L::load(cpu, load(&a[448]));
+    let F3_2 = L::load(cpu, load(&a[706]));
+    let n2770 = L::load(cpu, load(&a[592]));
     let F2_2 = L::c(cpu, 0.0203).madd(F3_4, F3_2) + n2770;
-    store(&a[577], F2_2.store());
-    let n2787 = L::load(cpu, load(&a[451]));
+    store(&a[721], F2_2.store());
+    let n2787 = L::load(cpu, load(&a[595]));
     let F2_3 = F3_4 + n2787;
-    store(&a[578], F2_3.store());
-    let n2789 = L::load(cpu, load(&a[452]));
+    store(&a[722], F2_3.store());
+    let n2789 = L::load(cpu, load(&a[596]));
     let F2_5 = F3_5 + n2789;
-    store(&a[579], F2_5.store());
-    let s2 = L::load(cpu, load(&a[258]));
-    let kd2 = L::load(cpu, load(&a[37]));
+    store(&a[723], F2_5.store());
+    let s2 = L::load(cpu, load(&a[402]));
+    let kd2 = L::load(cpu, load(&a[113]));
     let tau2 = (-kd2).madd(s2, F2_1);
-    store(&a[163], tau2.store());
+    store(&a[304], tau2.store());
 }
 /// Task 17 `down_1`: 14 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
@@ -2290,14 +2291,14 @@ fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F2_5 = L::load(cpu, load(&a[579]));
-    let X2_01 = L::load(cpu, load(&a[243]));
-    let F2_3 = L::load(cpu, load(&a[578]));
-    let X2_00 = L::load(cpu, load(&a[244]));
-    let F2_2 = L::load(cpu, load(&a[577]));
-    let F2_0 = L::load(cpu, load(&a[576]));
-    let wd1_1 = L::load(cpu, load(&a[242]));
-    let a1_2 = L::load(cpu, load(&a[103]));
+    let F2_5 = L::load(cpu, load(&a[723]));
+    let X2_01 = L::load(cpu, load(&a[387]));
+    let F2_3 = L::load(cpu, load(&a[722]));
+    let X2_00 = L::load(cpu, load(&a[388]));
+    let F2_2 = L::load(cpu, load(&a[721]));
+    let F2_0 = L::load(cpu, load(&a[720]));
+    let wd1_1 = L::load(cpu, load(&a[386]));
+    let a1_2 = L::load(cpu, load(&a[193]));
     let F1_1 = a1_2
         .madd(
             wd1_1,
@@ -2308,10 +2309,10 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(X2_00 * F2_3, (-X2_00).madd(F2_2, X2_01 * F2_0)),
                 ),
         );
-    let s1 = L::load(cpu, load(&a[240]));
-    let kd1 = L::load(cpu, load(&a[36]));
+    let s1 = L::load(cpu, load(&a[384]));
+    let kd1 = L::load(cpu, load(&a[97]));
     let tau1 = -(kd1.madd(s1, F1_1));
-    store(&a[162], tau1.store());
+    store(&a[288], tau1.store());
 }
 /// The task graph: tasks in a topological order with cost estimates and the scalars
 /// each edge carries.
@@ -2322,6 +2323,74 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     op_critical_path: 79,
     dof: 6,
     arena_len: ARENA_LEN,
+    io: &[
+        IoRun::new(0, 0, 1),
+        IoRun::new(1, 16, 1),
+        IoRun::new(2, 32, 1),
+        IoRun::new(3, 48, 1),
+        IoRun::new(4, 64, 1),
+        IoRun::new(5, 80, 1),
+        IoRun::new(6, 1, 1),
+        IoRun::new(7, 17, 1),
+        IoRun::new(8, 33, 1),
+        IoRun::new(9, 49, 1),
+        IoRun::new(10, 65, 1),
+        IoRun::new(11, 81, 1),
+        IoRun::new(12, 2, 1),
+        IoRun::new(13, 18, 1),
+        IoRun::new(14, 34, 1),
+        IoRun::new(15, 50, 1),
+        IoRun::new(16, 66, 1),
+        IoRun::new(17, 82, 1),
+        IoRun::new(18, 3, 1),
+        IoRun::new(19, 19, 1),
+        IoRun::new(20, 35, 1),
+        IoRun::new(21, 51, 1),
+        IoRun::new(22, 67, 1),
+        IoRun::new(23, 83, 1),
+        IoRun::new(24, 4, 1),
+        IoRun::new(25, 20, 1),
+        IoRun::new(26, 36, 1),
+        IoRun::new(27, 52, 1),
+        IoRun::new(28, 68, 1),
+        IoRun::new(29, 84, 1),
+        IoRun::new(30, 96, 1),
+        IoRun::new(31, 112, 1),
+        IoRun::new(32, 128, 1),
+        IoRun::new(33, 144, 1),
+        IoRun::new(34, 160, 1),
+        IoRun::new(35, 176, 1),
+        IoRun::new(36, 97, 1),
+        IoRun::new(37, 113, 1),
+        IoRun::new(38, 129, 1),
+        IoRun::new(39, 145, 1),
+        IoRun::new(40, 161, 1),
+        IoRun::new(41, 177, 1),
+        IoRun::new(42, 98, 10),
+        IoRun::new(52, 114, 10),
+        IoRun::new(62, 130, 10),
+        IoRun::new(72, 146, 10),
+        IoRun::new(82, 162, 10),
+        IoRun::new(92, 178, 10),
+        IoRun::new(102, 192, 10),
+        IoRun::new(112, 208, 10),
+        IoRun::new(122, 224, 10),
+        IoRun::new(132, 240, 10),
+        IoRun::new(142, 256, 10),
+        IoRun::new(152, 272, 10),
+        IoRun::new(162, 288, 1),
+        IoRun::new(163, 304, 1),
+        IoRun::new(164, 320, 1),
+        IoRun::new(165, 336, 1),
+        IoRun::new(166, 352, 1),
+        IoRun::new(167, 368, 1),
+        IoRun::new(168, 289, 10),
+        IoRun::new(178, 305, 10),
+        IoRun::new(188, 321, 10),
+        IoRun::new(198, 337, 10),
+        IoRun::new(208, 353, 10),
+        IoRun::new(218, 369, 10),
+    ],
     tasks: &[
         TaskSpec {
             name: "up_1",
@@ -2457,14 +2526,14 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
     ],
     constant_outputs: &[
-        (168, 0.0),
-        (170, 0.0),
-        (171, 0.0),
-        (172, 0.0),
-        (173, 0.0),
-        (174, 0.0),
-        (175, 0.0),
-        (176, 0.0),
-        (177, 0.0),
+        (289, 0.0),
+        (291, 0.0),
+        (292, 0.0),
+        (293, 0.0),
+        (294, 0.0),
+        (295, 0.0),
+        (296, 0.0),
+        (297, 0.0),
+        (298, 0.0),
     ],
 };

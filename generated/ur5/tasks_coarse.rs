@@ -3,9 +3,10 @@
 
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::lane::Lane;
-use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, Update, load, store};
-/// Slots of the arena: inputs, outputs, then values handed between tasks.
-pub const ARENA_LEN: usize = 1040;
+use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, Update, load, store};
+/// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
+/// handed between tasks.
+pub const ARENA_LEN: usize = 1184;
 /// Task 0 `qdr_1..3+X_2..3+w_2..3+…`: 62 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_0(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
@@ -25,76 +26,76 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let qd_d1 = L::load(cpu, load(&a[18]));
-    let q_d1 = L::load(cpu, load(&a[12]));
+    let qd_d1 = L::load(cpu, load(&a[3]));
+    let q_d1 = L::load(cpu, load(&a[2]));
     let q1 = L::load(cpu, load(&a[0]));
-    let lambda1 = L::load(cpu, load(&a[30]));
+    let lambda1 = L::load(cpu, load(&a[96]));
     let qdr1 = (-lambda1).madd(q1 - q_d1, qd_d1);
-    let qdd_d1 = L::load(cpu, load(&a[24]));
-    let qd1 = L::load(cpu, load(&a[6]));
+    let qdd_d1 = L::load(cpu, load(&a[4]));
+    let qd1 = L::load(cpu, load(&a[1]));
     let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
-    store(&a[240], qddr1.store());
+    store(&a[384], qddr1.store());
     let s1 = qd1 - qdr1;
-    store(&a[241], s1.store());
-    let lambda2 = L::load(cpu, load(&a[31]));
-    let q_d2 = L::load(cpu, load(&a[13]));
-    let q2 = L::load(cpu, load(&a[1]));
+    store(&a[385], s1.store());
+    let lambda2 = L::load(cpu, load(&a[112]));
+    let q_d2 = L::load(cpu, load(&a[18]));
+    let q2 = L::load(cpu, load(&a[16]));
     let qdr2_t1 = lambda2 * (q2 - q_d2);
-    store(&a[242], qdr2_t1.store());
+    store(&a[386], qdr2_t1.store());
     let qd_d2 = L::load(cpu, load(&a[19]));
     let qdr2 = qd_d2 - qdr2_t1;
-    store(&a[243], qdr2.store());
-    let qd_d3 = L::load(cpu, load(&a[20]));
-    let q_d3 = L::load(cpu, load(&a[14]));
-    let q3 = L::load(cpu, load(&a[2]));
-    let lambda3 = L::load(cpu, load(&a[32]));
+    store(&a[387], qdr2.store());
+    let qd_d3 = L::load(cpu, load(&a[35]));
+    let q_d3 = L::load(cpu, load(&a[34]));
+    let q3 = L::load(cpu, load(&a[32]));
+    let lambda3 = L::load(cpu, load(&a[128]));
     let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
-    store(&a[244], qdr3.store());
-    let p1_3 = L::load(cpu, load(&a[44]));
+    store(&a[388], qdr3.store());
+    let p1_3 = L::load(cpu, load(&a[100]));
     let adot1_3 = -(p1_3 * (qddr1 * s1));
-    store(&a[170], adot1_3.store());
+    store(&a[291], adot1_3.store());
     let sincos_q2 = q2.sin_cos();
     let sin_q2 = sincos_q2.0;
-    store(&a[245], sin_q2.store());
+    store(&a[389], sin_q2.store());
     let X2_20 = sincos_q2.1;
-    store(&a[246], X2_20.store());
+    store(&a[390], X2_20.store());
     let v2_t1 = qd1 * X2_20;
-    store(&a[247], v2_t1.store());
+    store(&a[391], v2_t1.store());
     let v2_t2 = qd1 * sin_q2;
-    store(&a[248], v2_t2.store());
+    store(&a[392], v2_t2.store());
     let w2_t1 = qdr1 * X2_20;
-    store(&a[249], w2_t1.store());
+    store(&a[393], w2_t1.store());
     let w2_t2 = qdr1 * sin_q2;
-    store(&a[250], w2_t2.store());
+    store(&a[394], w2_t2.store());
     let sincos_q3 = q3.sin_cos();
     let X3_20 = sincos_q3.0;
-    store(&a[251], X3_20.store());
+    store(&a[395], X3_20.store());
     let X3_00 = sincos_q3.1;
-    store(&a[252], X3_00.store());
+    store(&a[396], X3_00.store());
     let v3_t1 = v2_t1 * X3_00;
-    store(&a[253], v3_t1.store());
+    store(&a[397], v3_t1.store());
     let v3_t2 = v2_t2 * X3_20;
-    store(&a[254], v3_t2.store());
+    store(&a[398], v3_t2.store());
     let v3_0 = v3_t2 - v3_t1;
-    store(&a[255], v3_0.store());
+    store(&a[399], v3_0.store());
     let w3_t1 = w2_t1 * X3_00;
-    store(&a[256], w3_t1.store());
+    store(&a[400], w3_t1.store());
     let w3_t2 = w2_t2 * X3_20;
-    store(&a[257], w3_t2.store());
+    store(&a[401], w3_t2.store());
     let w3_0 = w3_t2 - w3_t1;
-    store(&a[258], w3_0.store());
+    store(&a[402], w3_0.store());
     let w3_t3 = w2_t1 * X3_20;
-    store(&a[259], w3_t3.store());
+    store(&a[403], w3_t3.store());
     let w3_t4 = w2_t2 * X3_00;
-    store(&a[260], w3_t4.store());
+    store(&a[404], w3_t4.store());
     let w3_t5 = w3_t3 + w3_t4;
-    store(&a[261], w3_t5.store());
+    store(&a[405], w3_t5.store());
     let w3_1 = qdr2 + qdr3;
-    store(&a[262], w3_1.store());
+    store(&a[406], w3_1.store());
     if let Some(u) = update {
         u.update(
             a,
-            6,
+            192,
             0,
             [0.0, 0.0, adot1_3.store(), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
         );
@@ -115,12 +116,12 @@ fn task_1_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q4 = L::load(cpu, load(&a[3]));
+    let q4 = L::load(cpu, load(&a[48]));
     let sincos_q4 = q4.sin_cos();
     let sin_q4 = sincos_q4.0;
-    store(&a[272], sin_q4.store());
+    store(&a[416], sin_q4.store());
     let X4_20 = sincos_q4.1;
-    store(&a[273], X4_20.store());
+    store(&a[417], X4_20.store());
 }
 /// Task 2 `qddr_2..3+wd_2..4+f_2^1,6..7+…`: 56 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
@@ -137,64 +138,64 @@ fn task_2_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let lambda2 = L::load(cpu, load(&a[31]));
+    let lambda2 = L::load(cpu, load(&a[112]));
     let qd_d2 = L::load(cpu, load(&a[19]));
-    let qd2 = L::load(cpu, load(&a[7]));
+    let qd2 = L::load(cpu, load(&a[17]));
     let qddr2_t1 = lambda2 * (qd2 - qd_d2);
-    let qdd_d2 = L::load(cpu, load(&a[25]));
+    let qdd_d2 = L::load(cpu, load(&a[20]));
     let qddr2 = qdd_d2 - qddr2_t1;
-    store(&a[288], qddr2.store());
-    let qdd_d3 = L::load(cpu, load(&a[26]));
-    let qd_d3 = L::load(cpu, load(&a[20]));
-    let qd3 = L::load(cpu, load(&a[8]));
-    let lambda3 = L::load(cpu, load(&a[32]));
+    store(&a[432], qddr2.store());
+    let qdd_d3 = L::load(cpu, load(&a[36]));
+    let qd_d3 = L::load(cpu, load(&a[35]));
+    let qd3 = L::load(cpu, load(&a[33]));
+    let lambda3 = L::load(cpu, load(&a[128]));
     let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
-    let v2_t1 = L::load(cpu, load(&a[247]));
+    let v2_t1 = L::load(cpu, load(&a[391]));
     let v2_0 = -v2_t1;
-    let qdr2 = L::load(cpu, load(&a[243]));
-    let v2_t2 = L::load(cpu, load(&a[248]));
+    let qdr2 = L::load(cpu, load(&a[387]));
+    let v2_t2 = L::load(cpu, load(&a[392]));
     let wd2_t1 = qdr2 * v2_t2;
     let wd2_t2 = qdr2 * v2_t1;
-    let qddr1 = L::load(cpu, load(&a[240]));
-    let X2_20 = L::load(cpu, load(&a[246]));
+    let qddr1 = L::load(cpu, load(&a[384]));
+    let X2_20 = L::load(cpu, load(&a[390]));
     let wd2_t3 = qddr1 * X2_20;
-    let sin_q2 = L::load(cpu, load(&a[245]));
+    let sin_q2 = L::load(cpu, load(&a[389]));
     let wd2_t4 = qddr1 * sin_q2;
     let wd2_0 = wd2_t1 - wd2_t3;
-    store(&a[289], wd2_0.store());
+    store(&a[433], wd2_0.store());
     let wd2_t5 = wd2_t2 + wd2_t4;
-    store(&a[290], wd2_t5.store());
+    store(&a[434], wd2_t5.store());
     let wd2_3 = L::c(cpu, 0.13585)
         .madd(wd2_t2, (-L::c(cpu, 9.81)).madd(X2_20, L::c(cpu, 0.13585) * wd2_t4));
-    store(&a[291], wd2_3.store());
+    store(&a[435], wd2_3.store());
     let wd2_5 = L::c(cpu, 0.13585)
         .madd(wd2_t1, (-L::c(cpu, 9.81)).madd(sin_q2, L::c(cpu, -0.13585) * wd2_t3));
-    store(&a[292], wd2_5.store());
+    store(&a[436], wd2_5.store());
     let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
-    store(&a[293], f2_1_t1.store());
-    let qdr2_t1 = L::load(cpu, load(&a[242]));
+    store(&a[437], f2_1_t1.store());
+    let qdr2_t1 = L::load(cpu, load(&a[386]));
     let f2_1_t6 = qdr2_t1 - qd_d2;
-    store(&a[294], f2_1_t6.store());
-    let w2_t2 = L::load(cpu, load(&a[250]));
+    store(&a[438], f2_1_t6.store());
+    let w2_t2 = L::load(cpu, load(&a[394]));
     let f2_1_t9 = w2_t2 * f2_1_t1;
-    store(&a[295], f2_1_t9.store());
-    let w2_t1 = L::load(cpu, load(&a[249]));
+    store(&a[439], f2_1_t9.store());
+    let w2_t1 = L::load(cpu, load(&a[393]));
     let f2_1_t14 = w2_t1 * f2_1_t1;
-    store(&a[296], f2_1_t14.store());
+    store(&a[440], f2_1_t14.store());
     let f2_6_2 = (-L::c(cpu, 2.0)).madd(f2_1_t9, qddr2);
-    store(&a[297], f2_6_2.store());
+    store(&a[441], f2_6_2.store());
     let n450 = qddr2_t1 - qdd_d2;
-    store(&a[298], n450.store());
-    let X3_00 = L::load(cpu, load(&a[252]));
+    store(&a[442], n450.store());
+    let X3_00 = L::load(cpu, load(&a[396]));
     let wd3_t2 = wd2_0 * X3_00;
-    store(&a[299], wd3_t2.store());
-    let X3_20 = L::load(cpu, load(&a[251]));
+    store(&a[443], wd3_t2.store());
+    let X3_20 = L::load(cpu, load(&a[395]));
     let wd3_t3 = wd2_t5 * X3_20;
-    store(&a[300], wd3_t3.store());
+    store(&a[444], wd3_t3.store());
     let wd3_t4 = wd2_0 * X3_20;
-    store(&a[301], wd3_t4.store());
+    store(&a[445], wd3_t4.store());
     let wd3_t5 = wd2_t5 * X3_00;
-    store(&a[302], wd3_t5.store());
+    store(&a[446], wd3_t5.store());
     let wd3_t6 = (-wd2_5)
         .madd(
             X3_20,
@@ -209,7 +210,7 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[303], wd3_t6.store());
+    store(&a[447], wd3_t6.store());
     let n703 = wd2_5
         .madd(
             X3_00,
@@ -224,12 +225,12 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[304], n703.store());
+    store(&a[448], n703.store());
     let wd3_1 = qddr2 + qddr3;
-    store(&a[305], wd3_1.store());
-    let X4_20 = L::load(cpu, load(&a[273]));
+    store(&a[449], wd3_1.store());
+    let X4_20 = L::load(cpu, load(&a[417]));
     let n1171 = wd3_1 * X4_20;
-    store(&a[306], n1171.store());
+    store(&a[450], n1171.store());
 }
 /// Task 3 `v_3..4+wd_3`: 8 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
@@ -246,23 +247,23 @@ fn task_3_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X3_20 = L::load(cpu, load(&a[251]));
-    let qd2 = L::load(cpu, load(&a[7]));
-    let v3_t1 = L::load(cpu, load(&a[253]));
-    let v3_t2 = L::load(cpu, load(&a[254]));
+    let X3_20 = L::load(cpu, load(&a[395]));
+    let qd2 = L::load(cpu, load(&a[17]));
+    let v3_t1 = L::load(cpu, load(&a[397]));
+    let v3_t2 = L::load(cpu, load(&a[398]));
     let v3_5 = L::c(cpu, 0.425)
         .madd(
             qd2 * X3_20,
             (-L::c(cpu, 0.016149999999999998))
                 .madd(v3_t1, L::c(cpu, 0.016149999999999998) * v3_t2),
         );
-    store(&a[320], v3_5.store());
-    let qdr3 = L::load(cpu, load(&a[244]));
+    store(&a[464], v3_5.store());
+    let qdr3 = L::load(cpu, load(&a[388]));
     let wd3_t1 = qdr3 * v3_5;
-    store(&a[321], wd3_t1.store());
-    let sin_q4 = L::load(cpu, load(&a[272]));
+    store(&a[465], wd3_t1.store());
+    let sin_q4 = L::load(cpu, load(&a[416]));
     let v4_t3 = v3_5 * sin_q4;
-    store(&a[322], v4_t3.store());
+    store(&a[466], v4_t3.store());
 }
 /// Task 4 `X_5`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
@@ -279,12 +280,12 @@ fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q5 = L::load(cpu, load(&a[4]));
+    let q5 = L::load(cpu, load(&a[64]));
     let sincos_q5 = q5.sin_cos();
     let X5_01 = sincos_q5.0;
-    store(&a[336], X5_01.store());
+    store(&a[480], X5_01.store());
     let X5_00 = sincos_q5.1;
-    store(&a[337], X5_00.store());
+    store(&a[481], X5_00.store());
 }
 /// Task 5 `X_6`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
@@ -301,12 +302,12 @@ fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q6 = L::load(cpu, load(&a[5]));
+    let q6 = L::load(cpu, load(&a[80]));
     let sincos_q6 = q6.sin_cos();
     let X6_20 = sincos_q6.0;
-    store(&a[352], X6_20.store());
+    store(&a[496], X6_20.store());
     let X6_00 = sincos_q6.1;
-    store(&a[353], X6_00.store());
+    store(&a[497], X6_00.store());
 }
 /// Task 6 `qdr_4,6+v_2..5+w_2..6+f_2^1..3,3^1,4^1,5^1+…`: 53 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
@@ -323,112 +324,112 @@ fn task_6_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d4 = L::load(cpu, load(&a[21]));
-    let q_d4 = L::load(cpu, load(&a[15]));
-    let q4 = L::load(cpu, load(&a[3]));
-    let lambda4 = L::load(cpu, load(&a[33]));
+    let qd_d4 = L::load(cpu, load(&a[51]));
+    let q_d4 = L::load(cpu, load(&a[50]));
+    let q4 = L::load(cpu, load(&a[48]));
+    let lambda4 = L::load(cpu, load(&a[144]));
     let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
-    store(&a[368], qdr4.store());
-    let qd4 = L::load(cpu, load(&a[9]));
+    store(&a[512], qdr4.store());
+    let qd4 = L::load(cpu, load(&a[49]));
     let s4 = qd4 - qdr4;
-    store(&a[369], s4.store());
-    let qd_d6 = L::load(cpu, load(&a[23]));
-    let q_d6 = L::load(cpu, load(&a[17]));
-    let q6 = L::load(cpu, load(&a[5]));
-    let lambda6 = L::load(cpu, load(&a[35]));
+    store(&a[513], s4.store());
+    let qd_d6 = L::load(cpu, load(&a[83]));
+    let q_d6 = L::load(cpu, load(&a[82]));
+    let q6 = L::load(cpu, load(&a[80]));
+    let lambda6 = L::load(cpu, load(&a[176]));
     let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
-    store(&a[370], qdr6.store());
-    let qd6 = L::load(cpu, load(&a[11]));
+    store(&a[514], qdr6.store());
+    let qd6 = L::load(cpu, load(&a[81]));
     let s6 = qd6 - qdr6;
-    store(&a[371], s6.store());
-    let v2_t2 = L::load(cpu, load(&a[248]));
+    store(&a[515], s6.store());
+    let v2_t2 = L::load(cpu, load(&a[392]));
     let v2_2 = -v2_t2;
     let v2_3 = L::c(cpu, 0.13585) * v2_t2;
-    let w2_t2 = L::load(cpu, load(&a[250]));
+    let w2_t2 = L::load(cpu, load(&a[394]));
     let w2_3 = L::c(cpu, 0.13585) * w2_t2;
     let e2_3 = v2_3 - w2_3;
-    store(&a[372], e2_3.store());
-    let qd2 = L::load(cpu, load(&a[7]));
+    store(&a[516], e2_3.store());
+    let qd2 = L::load(cpu, load(&a[17]));
     let f2_1_t2 = L::c(cpu, 0.5) * qd2;
-    store(&a[373], f2_1_t2.store());
+    store(&a[517], f2_1_t2.store());
     let f2_1_t3 = L::c(cpu, 0.5) * v2_2;
-    store(&a[374], f2_1_t3.store());
+    store(&a[518], f2_1_t3.store());
     let f2_1_t4 = L::c(cpu, 0.5) * v2_3;
-    store(&a[375], f2_1_t4.store());
+    store(&a[519], f2_1_t4.store());
     let f2_1_t7 = w2_t2 * f2_1_t2;
-    store(&a[376], f2_1_t7.store());
-    let qdr2 = L::load(cpu, load(&a[243]));
+    store(&a[520], f2_1_t7.store());
+    let qdr2 = L::load(cpu, load(&a[387]));
     let f2_1_t8 = qdr2 * f2_1_t3;
-    store(&a[377], f2_1_t8.store());
+    store(&a[521], f2_1_t8.store());
     let n299 = f2_1_t7 + f2_1_t8;
-    store(&a[378], n299.store());
-    let w2_t1 = L::load(cpu, load(&a[249]));
+    store(&a[522], n299.store());
+    let w2_t1 = L::load(cpu, load(&a[393]));
     let f2_1_t10 = w2_t1 * f2_1_t3;
-    store(&a[379], f2_1_t10.store());
+    store(&a[523], f2_1_t10.store());
     let f2_1_t12 = w2_t1 * f2_1_t2;
-    store(&a[380], f2_1_t12.store());
+    store(&a[524], f2_1_t12.store());
     let f2_2_0 = f2_1_t7 - f2_1_t8;
-    store(&a[381], f2_2_0.store());
+    store(&a[525], f2_2_0.store());
     let f2_3_0 = f2_1_t8 - f2_1_t7;
-    store(&a[382], f2_3_0.store());
-    let v2_t1 = L::load(cpu, load(&a[247]));
+    store(&a[526], f2_3_0.store());
+    let v2_t1 = L::load(cpu, load(&a[391]));
     let v3_4 = L::c(cpu, 0.425) * v2_t1;
     let w3_4 = L::c(cpu, 0.425) * w2_t1;
     let e3_4 = v3_4 - w3_4;
-    store(&a[383], e3_4.store());
+    store(&a[527], e3_4.store());
     let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
-    store(&a[384], f3_1_t5.store());
-    let v3_0 = L::load(cpu, load(&a[255]));
+    store(&a[528], f3_1_t5.store());
+    let v3_0 = L::load(cpu, load(&a[399]));
     let v4_4 = (-L::c(cpu, 0.39225)).madd(v3_0, v3_4);
-    store(&a[385], v4_4.store());
-    let w3_0 = L::load(cpu, load(&a[258]));
-    let sin_q4 = L::load(cpu, load(&a[272]));
+    store(&a[529], v4_4.store());
+    let w3_0 = L::load(cpu, load(&a[402]));
+    let sin_q4 = L::load(cpu, load(&a[416]));
     let w4_t1 = w3_0 * sin_q4;
-    let w3_t5 = L::load(cpu, load(&a[261]));
-    let X4_20 = L::load(cpu, load(&a[273]));
+    let w3_t5 = L::load(cpu, load(&a[405]));
+    let X4_20 = L::load(cpu, load(&a[417]));
     let w4_t2 = w3_t5 * X4_20;
     let w4_0 = w4_t2 - w4_t1;
-    store(&a[386], w4_0.store());
+    store(&a[530], w4_0.store());
     let w4_t4 = L::c(cpu, 0.39225) * w3_0;
     let w4_4 = w3_4 - w4_t4;
-    store(&a[387], w4_4.store());
-    let w3_1 = L::load(cpu, load(&a[262]));
+    store(&a[531], w4_4.store());
+    let w3_1 = L::load(cpu, load(&a[406]));
     let w4_1 = qdr4 + w3_1;
-    store(&a[388], w4_1.store());
+    store(&a[532], w4_1.store());
     let e4_4 = v4_4 - w4_4;
-    store(&a[389], e4_4.store());
+    store(&a[533], e4_4.store());
     let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
-    store(&a[390], f4_1_t5.store());
+    store(&a[534], f4_1_t5.store());
     let f4_1_t7 = w4_t1 - w4_t2;
-    store(&a[391], f4_1_t7.store());
+    store(&a[535], f4_1_t7.store());
     let f4_1_t9 = w4_t4 - w3_4;
-    store(&a[392], f4_1_t9.store());
+    store(&a[536], f4_1_t9.store());
     let f4_1_t20 = w4_0 * f4_1_t5;
-    store(&a[393], f4_1_t20.store());
-    let X5_01 = L::load(cpu, load(&a[336]));
+    store(&a[537], f4_1_t20.store());
+    let X5_01 = L::load(cpu, load(&a[480]));
     let v5_t2 = v4_4 * X5_01;
-    store(&a[394], v5_t2.store());
-    let X5_00 = L::load(cpu, load(&a[337]));
+    store(&a[538], v5_t2.store());
+    let X5_00 = L::load(cpu, load(&a[481]));
     let w5_0 = w4_1.madd(X5_01, w4_0 * X5_00);
-    store(&a[395], w5_0.store());
+    store(&a[539], w5_0.store());
     let w5_t1 = w4_0 * X5_01;
     let w5_t2 = w4_1 * X5_00;
     let w5_1 = w5_t2 - w5_t1;
-    store(&a[396], w5_1.store());
+    store(&a[540], w5_1.store());
     let w5_t4 = w4_4 * X5_01;
-    store(&a[397], w5_t4.store());
+    store(&a[541], w5_t4.store());
     let f5_1_t7 = w5_t1 - w5_t2;
-    store(&a[398], f5_1_t7.store());
-    let X6_00 = L::load(cpu, load(&a[353]));
+    store(&a[542], f5_1_t7.store());
+    let X6_00 = L::load(cpu, load(&a[497]));
     let n2087 = L::c(cpu, 0.09465) * (w5_1 * X6_00);
-    store(&a[399], n2087.store());
+    store(&a[543], n2087.store());
     let w6_t5 = L::c(cpu, 0.09465) * w5_0;
-    store(&a[400], w6_t5.store());
-    let X6_20 = L::load(cpu, load(&a[352]));
+    store(&a[544], w6_t5.store());
+    let X6_20 = L::load(cpu, load(&a[496]));
     let n2096 = w5_1 * X6_20;
-    store(&a[401], n2096.store());
+    store(&a[545], n2096.store());
     let w6_1 = qdr6 + w5_1;
-    store(&a[402], w6_1.store());
+    store(&a[546], w6_1.store());
 }
 /// Task 7 `v_3..6+w_3..5+…`: 56 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
@@ -445,91 +446,91 @@ fn task_7_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d5 = L::load(cpu, load(&a[22]));
-    let q_d5 = L::load(cpu, load(&a[16]));
-    let q5 = L::load(cpu, load(&a[4]));
-    let lambda5 = L::load(cpu, load(&a[34]));
+    let qd_d5 = L::load(cpu, load(&a[67]));
+    let q_d5 = L::load(cpu, load(&a[66]));
+    let q5 = L::load(cpu, load(&a[64]));
+    let lambda5 = L::load(cpu, load(&a[160]));
     let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
-    store(&a[416], qdr5.store());
-    let v2_t1 = L::load(cpu, load(&a[247]));
-    let X3_20 = L::load(cpu, load(&a[251]));
+    store(&a[560], qdr5.store());
+    let v2_t1 = L::load(cpu, load(&a[391]));
+    let X3_20 = L::load(cpu, load(&a[395]));
     let v3_t3 = v2_t1 * X3_20;
-    let v2_t2 = L::load(cpu, load(&a[248]));
-    let X3_00 = L::load(cpu, load(&a[252]));
+    let v2_t2 = L::load(cpu, load(&a[392]));
+    let X3_00 = L::load(cpu, load(&a[396]));
     let v3_t4 = v2_t2 * X3_00;
     let v3_t5 = v3_t3 + v3_t4;
-    store(&a[417], v3_t5.store());
-    let qd2 = L::load(cpu, load(&a[7]));
+    store(&a[561], v3_t5.store());
+    let qd2 = L::load(cpu, load(&a[17]));
     let v3_3 = L::c(cpu, 0.425)
         .madd(
             qd2 * X3_00,
             L::c(cpu, 0.016149999999999998)
                 .madd(v3_t3, L::c(cpu, 0.016149999999999998) * v3_t4),
         );
-    store(&a[418], v3_3.store());
-    let qd3 = L::load(cpu, load(&a[8]));
+    store(&a[562], v3_3.store());
+    let qd3 = L::load(cpu, load(&a[33]));
     let v3_1 = qd2 + qd3;
-    store(&a[419], v3_1.store());
-    let qdr2 = L::load(cpu, load(&a[243]));
-    let w3_t3 = L::load(cpu, load(&a[259]));
-    let w3_t4 = L::load(cpu, load(&a[260]));
+    store(&a[563], v3_1.store());
+    let qdr2 = L::load(cpu, load(&a[387]));
+    let w3_t3 = L::load(cpu, load(&a[403]));
+    let w3_t4 = L::load(cpu, load(&a[404]));
     let w3_3 = L::c(cpu, 0.425)
         .madd(
             qdr2 * X3_00,
             L::c(cpu, 0.016149999999999998)
                 .madd(w3_t3, L::c(cpu, 0.016149999999999998) * w3_t4),
         );
-    store(&a[420], w3_3.store());
-    let w3_t1 = L::load(cpu, load(&a[256]));
-    let w3_t2 = L::load(cpu, load(&a[257]));
+    store(&a[564], w3_3.store());
+    let w3_t1 = L::load(cpu, load(&a[400]));
+    let w3_t2 = L::load(cpu, load(&a[401]));
     let w3_5 = L::c(cpu, 0.425)
         .madd(
             qdr2 * X3_20,
             (-L::c(cpu, 0.016149999999999998))
                 .madd(w3_t1, L::c(cpu, 0.016149999999999998) * w3_t2),
         );
-    store(&a[421], w3_5.store());
-    let X4_20 = L::load(cpu, load(&a[273]));
-    let sin_q4 = L::load(cpu, load(&a[272]));
-    let v3_0 = L::load(cpu, load(&a[255]));
+    store(&a[565], w3_5.store());
+    let X4_20 = L::load(cpu, load(&a[417]));
+    let sin_q4 = L::load(cpu, load(&a[416]));
+    let v3_0 = L::load(cpu, load(&a[399]));
     let v4_0 = (-v3_0).madd(sin_q4, v3_t5 * X4_20);
-    store(&a[422], v4_0.store());
+    store(&a[566], v4_0.store());
     let v4_2 = v3_t5.madd(sin_q4, v3_0 * X4_20);
-    store(&a[423], v4_2.store());
-    let qd4 = L::load(cpu, load(&a[9]));
+    store(&a[567], v4_2.store());
+    let qd4 = L::load(cpu, load(&a[49]));
     let v4_1 = qd4 + v3_1;
-    store(&a[424], v4_1.store());
-    let w3_0 = L::load(cpu, load(&a[258]));
-    let w3_t5 = L::load(cpu, load(&a[261]));
+    store(&a[568], v4_1.store());
+    let w3_0 = L::load(cpu, load(&a[402]));
+    let w3_t5 = L::load(cpu, load(&a[405]));
     let w4_2 = w3_t5.madd(sin_q4, w3_0 * X4_20);
-    store(&a[425], w4_2.store());
-    let w3_1 = L::load(cpu, load(&a[262]));
+    store(&a[569], w4_2.store());
+    let w3_1 = L::load(cpu, load(&a[406]));
     let w4_t3 = w3_5.madd(X4_20, L::c(cpu, 0.39225).madd(w3_1 * sin_q4, w3_3 * sin_q4));
-    store(&a[426], w4_t3.store());
+    store(&a[570], w4_t3.store());
     let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
-    store(&a[427], f4_1_t2.store());
-    let X5_00 = L::load(cpu, load(&a[337]));
-    let X5_01 = L::load(cpu, load(&a[336]));
+    store(&a[571], f4_1_t2.store());
+    let X5_00 = L::load(cpu, load(&a[481]));
+    let X5_01 = L::load(cpu, load(&a[480]));
     let v5_0 = v4_1.madd(X5_01, v4_0 * X5_00);
-    store(&a[428], v5_0.store());
+    store(&a[572], v5_0.store());
     let v5_1 = (-v4_0).madd(X5_01, v4_1 * X5_00);
-    store(&a[429], v5_1.store());
-    let qd5 = L::load(cpu, load(&a[10]));
+    store(&a[573], v5_1.store());
+    let qd5 = L::load(cpu, load(&a[65]));
     let v5_2 = qd5 + v4_2;
-    store(&a[430], v5_2.store());
+    store(&a[574], v5_2.store());
     let w5_2 = qdr5 + w4_2;
-    store(&a[431], w5_2.store());
-    let X6_00 = L::load(cpu, load(&a[353]));
-    let X6_20 = L::load(cpu, load(&a[352]));
+    store(&a[575], w5_2.store());
+    let X6_00 = L::load(cpu, load(&a[497]));
+    let X6_20 = L::load(cpu, load(&a[496]));
     let v6_0 = (-v5_2).madd(X6_20, v5_0 * X6_00);
-    store(&a[432], v6_0.store());
+    store(&a[576], v6_0.store());
     let n2059 = v5_0 * X6_20;
-    store(&a[433], n2059.store());
-    let qd6 = L::load(cpu, load(&a[11]));
+    store(&a[577], n2059.store());
+    let qd6 = L::load(cpu, load(&a[81]));
     let v6_1 = qd6 + v5_1;
-    store(&a[434], v6_1.store());
+    store(&a[578], v6_1.store());
     let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
-    store(&a[435], f6_1_t1.store());
+    store(&a[579], f6_1_t1.store());
 }
 /// Task 8 `wd_3..5+f_3^1,6,4^1,5^1+w_5..6+…`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
@@ -546,82 +547,82 @@ fn task_8_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d4 = L::load(cpu, load(&a[27]));
-    let qd_d4 = L::load(cpu, load(&a[21]));
-    let qd4 = L::load(cpu, load(&a[9]));
-    let lambda4 = L::load(cpu, load(&a[33]));
+    let qdd_d4 = L::load(cpu, load(&a[52]));
+    let qd_d4 = L::load(cpu, load(&a[51]));
+    let qd4 = L::load(cpu, load(&a[49]));
+    let lambda4 = L::load(cpu, load(&a[144]));
     let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
-    let wd3_t6 = L::load(cpu, load(&a[303]));
-    let wd3_t1 = L::load(cpu, load(&a[321]));
+    let wd3_t6 = L::load(cpu, load(&a[447]));
+    let wd3_t1 = L::load(cpu, load(&a[465]));
     let wd3_3 = wd3_t6 - wd3_t1;
-    store(&a[448], wd3_3.store());
-    let v3_3 = L::load(cpu, load(&a[418]));
-    let qdr3 = L::load(cpu, load(&a[244]));
-    let n703 = L::load(cpu, load(&a[304]));
+    store(&a[592], wd3_3.store());
+    let v3_3 = L::load(cpu, load(&a[562]));
+    let qdr3 = L::load(cpu, load(&a[388]));
+    let n703 = L::load(cpu, load(&a[448]));
     let wd3_5 = qdr3.madd(v3_3, n703);
-    store(&a[449], wd3_5.store());
-    let v3_0 = L::load(cpu, load(&a[255]));
+    store(&a[593], wd3_5.store());
+    let v3_0 = L::load(cpu, load(&a[399]));
     let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
-    store(&a[450], f3_1_t1.store());
-    let w3_t5 = L::load(cpu, load(&a[261]));
+    store(&a[594], f3_1_t1.store());
+    let w3_t5 = L::load(cpu, load(&a[405]));
     let f3_1_t10 = w3_t5 * f3_1_t1;
-    store(&a[451], f3_1_t10.store());
+    store(&a[595], f3_1_t10.store());
     let f3_6_t3 = L::c(cpu, 2.0) * f3_1_t10;
-    store(&a[452], f3_6_t3.store());
-    let sin_q4 = L::load(cpu, load(&a[272]));
-    let wd3_1 = L::load(cpu, load(&a[305]));
-    let X4_20 = L::load(cpu, load(&a[273]));
+    store(&a[596], f3_6_t3.store());
+    let sin_q4 = L::load(cpu, load(&a[416]));
+    let wd3_1 = L::load(cpu, load(&a[449]));
+    let X4_20 = L::load(cpu, load(&a[417]));
     let wd4_t3 = wd3_5
         .madd(X4_20, L::c(cpu, 0.39225).madd(wd3_1 * sin_q4, wd3_3 * sin_q4));
-    store(&a[453], wd4_t3.store());
+    store(&a[597], wd4_t3.store());
     let wd4_1 = qddr4 + wd3_1;
-    store(&a[454], wd4_1.store());
-    let v4_2 = L::load(cpu, load(&a[423]));
+    store(&a[598], wd4_1.store());
+    let v4_2 = L::load(cpu, load(&a[567]));
     let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
-    store(&a[455], f4_1_t3.store());
-    let w4_1 = L::load(cpu, load(&a[388]));
+    store(&a[599], f4_1_t3.store());
+    let w4_1 = L::load(cpu, load(&a[532]));
     let f4_1_t11 = w4_1 * f4_1_t3;
-    store(&a[456], f4_1_t11.store());
-    let f4_1_t7 = L::load(cpu, load(&a[391]));
+    store(&a[600], f4_1_t11.store());
+    let f4_1_t7 = L::load(cpu, load(&a[535]));
     let f4_1_t13 = f4_1_t3 * f4_1_t7;
-    store(&a[457], f4_1_t13.store());
-    let w4_0 = L::load(cpu, load(&a[386]));
+    store(&a[601], f4_1_t13.store());
+    let w4_0 = L::load(cpu, load(&a[530]));
     let f4_1_t21 = w4_0 * f4_1_t3;
-    store(&a[458], f4_1_t21.store());
-    let X5_00 = L::load(cpu, load(&a[337]));
-    let w4_t3 = L::load(cpu, load(&a[426]));
-    let w4_2 = L::load(cpu, load(&a[425]));
+    store(&a[602], f4_1_t21.store());
+    let X5_00 = L::load(cpu, load(&a[481]));
+    let w4_t3 = L::load(cpu, load(&a[570]));
+    let w4_2 = L::load(cpu, load(&a[569]));
     let w5_t3 = L::c(cpu, 0.093).madd(w4_2 * X5_00, w4_t3 * X5_00);
-    store(&a[459], w5_t3.store());
-    let X5_01 = L::load(cpu, load(&a[336]));
-    let w4_4 = L::load(cpu, load(&a[387]));
+    store(&a[603], w5_t3.store());
+    let X5_01 = L::load(cpu, load(&a[480]));
+    let w4_4 = L::load(cpu, load(&a[531]));
     let w5_4 = w4_4.madd(X5_00, w4_t3.madd(X5_01, L::c(cpu, 0.093) * (w4_2 * X5_01)));
-    store(&a[460], w5_4.store());
-    let qdr5 = L::load(cpu, load(&a[416]));
-    let v5_0 = L::load(cpu, load(&a[428]));
+    store(&a[604], w5_4.store());
+    let qdr5 = L::load(cpu, load(&a[560]));
+    let v5_0 = L::load(cpu, load(&a[572]));
     let wd5_t1 = qdr5 * v5_0;
-    store(&a[461], wd5_t1.store());
+    store(&a[605], wd5_t1.store());
     let n1647 = wd4_1 * X5_01;
-    store(&a[462], n1647.store());
+    store(&a[606], n1647.store());
     let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
-    store(&a[463], f5_1_t1.store());
-    let v5_2 = L::load(cpu, load(&a[430]));
+    store(&a[607], f5_1_t1.store());
+    let v5_2 = L::load(cpu, load(&a[574]));
     let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
-    store(&a[464], f5_1_t3.store());
-    let w5_t4 = L::load(cpu, load(&a[397]));
+    store(&a[608], f5_1_t3.store());
+    let w5_t4 = L::load(cpu, load(&a[541]));
     let f5_1_t8 = w5_t3 - w5_t4;
-    store(&a[465], f5_1_t8.store());
-    let w5_2 = L::load(cpu, load(&a[431]));
+    store(&a[609], f5_1_t8.store());
+    let w5_2 = L::load(cpu, load(&a[575]));
     let f5_1_t11 = w5_2 * f5_1_t1;
-    store(&a[466], f5_1_t11.store());
-    let w5_0 = L::load(cpu, load(&a[395]));
+    store(&a[610], f5_1_t11.store());
+    let w5_0 = L::load(cpu, load(&a[539]));
     let f5_1_t12 = w5_0 * f5_1_t3;
-    store(&a[467], f5_1_t12.store());
+    store(&a[611], f5_1_t12.store());
     let n1719 = f5_1_t3 * f5_1_t8;
-    store(&a[468], n1719.store());
-    let w6_t5 = L::load(cpu, load(&a[400]));
+    store(&a[612], n1719.store());
+    let w6_t5 = L::load(cpu, load(&a[544]));
     let w6_4 = w5_4 - w6_t5;
-    store(&a[469], w6_4.store());
+    store(&a[613], w6_4.store());
 }
 /// Task 9 `wd_3..5+f_5^1,4..5,7,6^1+v_6+w_6+…`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
@@ -638,68 +639,68 @@ fn task_9_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d5 = L::load(cpu, load(&a[28]));
-    let qd_d5 = L::load(cpu, load(&a[22]));
-    let qd5 = L::load(cpu, load(&a[10]));
-    let lambda5 = L::load(cpu, load(&a[34]));
+    let qdd_d5 = L::load(cpu, load(&a[68]));
+    let qd_d5 = L::load(cpu, load(&a[67]));
+    let qd5 = L::load(cpu, load(&a[65]));
+    let lambda5 = L::load(cpu, load(&a[160]));
     let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
-    let v3_t5 = L::load(cpu, load(&a[417]));
-    let qdr3 = L::load(cpu, load(&a[244]));
-    let wd3_t3 = L::load(cpu, load(&a[300]));
-    let wd3_t2 = L::load(cpu, load(&a[299]));
+    let v3_t5 = L::load(cpu, load(&a[561]));
+    let qdr3 = L::load(cpu, load(&a[388]));
+    let wd3_t3 = L::load(cpu, load(&a[444]));
+    let wd3_t2 = L::load(cpu, load(&a[443]));
     let wd3_0 = qdr3.madd(v3_t5, wd3_t2 + wd3_t3);
-    store(&a[480], wd3_0.store());
-    let v3_0 = L::load(cpu, load(&a[255]));
-    let wd3_t5 = L::load(cpu, load(&a[302]));
-    let wd3_t4 = L::load(cpu, load(&a[301]));
+    store(&a[624], wd3_0.store());
+    let v3_0 = L::load(cpu, load(&a[399]));
+    let wd3_t5 = L::load(cpu, load(&a[446]));
+    let wd3_t4 = L::load(cpu, load(&a[445]));
     let wd3_2 = qdr3.madd(v3_0, wd3_t4 - wd3_t5);
-    store(&a[481], wd3_2.store());
-    let v4_2 = L::load(cpu, load(&a[423]));
-    let qdr4 = L::load(cpu, load(&a[368]));
-    let X4_20 = L::load(cpu, load(&a[273]));
-    let sin_q4 = L::load(cpu, load(&a[272]));
+    store(&a[625], wd3_2.store());
+    let v4_2 = L::load(cpu, load(&a[567]));
+    let qdr4 = L::load(cpu, load(&a[512]));
+    let X4_20 = L::load(cpu, load(&a[417]));
+    let sin_q4 = L::load(cpu, load(&a[416]));
     let wd4_t5 = qdr4.madd(v4_2, wd3_2.madd(X4_20, wd3_0 * sin_q4));
-    store(&a[482], wd4_t5.store());
-    let v4_0 = L::load(cpu, load(&a[422]));
+    store(&a[626], wd4_t5.store());
+    let v4_0 = L::load(cpu, load(&a[566]));
     let wd4_2 = qdr4.madd(v4_0, (-wd3_2).madd(sin_q4, wd3_0 * X4_20));
-    store(&a[483], wd4_2.store());
+    store(&a[627], wd4_2.store());
     let wd5_2 = qddr5 + wd4_2;
-    store(&a[484], wd5_2.store());
-    let v5_1 = L::load(cpu, load(&a[429]));
+    store(&a[628], wd5_2.store());
+    let v5_1 = L::load(cpu, load(&a[573]));
     let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
-    store(&a[485], f5_1_t2.store());
-    let w5_2 = L::load(cpu, load(&a[431]));
+    store(&a[629], f5_1_t2.store());
+    let w5_2 = L::load(cpu, load(&a[575]));
     let f5_1_t9 = w5_2 * f5_1_t2;
-    store(&a[486], f5_1_t9.store());
-    let w5_0 = L::load(cpu, load(&a[395]));
+    store(&a[630], f5_1_t9.store());
+    let w5_0 = L::load(cpu, load(&a[539]));
     let f5_1_t14 = w5_0 * f5_1_t2;
-    store(&a[487], f5_1_t14.store());
-    let f5_1_t7 = L::load(cpu, load(&a[398]));
+    store(&a[631], f5_1_t14.store());
+    let f5_1_t7 = L::load(cpu, load(&a[542]));
     let f5_4_t3 = f5_1_t2 * f5_1_t7;
-    store(&a[488], f5_4_t3.store());
+    store(&a[632], f5_4_t3.store());
     let f5_5_t3 = L::c(cpu, 2.0) * f5_1_t14;
-    store(&a[489], f5_5_t3.store());
+    store(&a[633], f5_5_t3.store());
     let f5_5_t4 = L::c(cpu, 2.0) * f5_1_t9;
-    store(&a[490], f5_5_t4.store());
+    store(&a[634], f5_5_t4.store());
     let f5_7_4 = wd5_2 + f5_5_t3;
-    store(&a[491], f5_7_4.store());
-    let X6_00 = L::load(cpu, load(&a[353]));
+    store(&a[635], f5_7_4.store());
+    let X6_00 = L::load(cpu, load(&a[497]));
     let n2063 = L::c(cpu, 0.09465) * (v5_1 * X6_00);
-    store(&a[492], n2063.store());
-    let X6_20 = L::load(cpu, load(&a[352]));
+    store(&a[636], n2063.store());
+    let X6_20 = L::load(cpu, load(&a[496]));
     let n2073 = L::c(cpu, 0.09465) * (v5_1 * X6_20);
-    store(&a[493], n2073.store());
+    store(&a[637], n2073.store());
     let w6_t1 = w5_0 * X6_00;
     let w6_t2 = w5_2 * X6_20;
     let w6_0 = w6_t1 - w6_t2;
-    store(&a[494], w6_0.store());
+    store(&a[638], w6_0.store());
     let w6_2 = w5_2.madd(X6_00, w5_0 * X6_20);
-    store(&a[495], w6_2.store());
-    let v6_1 = L::load(cpu, load(&a[434]));
+    store(&a[639], w6_2.store());
+    let v6_1 = L::load(cpu, load(&a[578]));
     let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
-    store(&a[496], f6_1_t2.store());
+    store(&a[640], f6_1_t2.store());
     let f6_1_t7 = w6_t2 - w6_t1;
-    store(&a[497], f6_1_t7.store());
+    store(&a[641], f6_1_t7.store());
 }
 /// Task 10 `f_2^1..3,5..6,8+F_2`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
@@ -716,30 +717,30 @@ fn task_10_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f2_1_t1 = L::load(cpu, load(&a[293]));
-    let f2_1_t6 = L::load(cpu, load(&a[294]));
+    let f2_1_t1 = L::load(cpu, load(&a[437]));
+    let f2_1_t6 = L::load(cpu, load(&a[438]));
     let f2_1_t11 = f2_1_t1 * f2_1_t6;
-    let f2_1_t12 = L::load(cpu, load(&a[380]));
+    let f2_1_t12 = L::load(cpu, load(&a[524]));
     let f2_1_2 = f2_1_t11 + f2_1_t12;
-    store(&a[512], f2_1_2.store());
-    let qdr2 = L::load(cpu, load(&a[243]));
+    store(&a[656], f2_1_2.store());
+    let qdr2 = L::load(cpu, load(&a[387]));
     let f2_2_t1 = qdr2 * f2_1_t1;
     let f2_2_2 = f2_2_t1 - f2_1_t12;
-    store(&a[513], f2_2_2.store());
-    let wd2_t5 = L::load(cpu, load(&a[290]));
+    store(&a[657], f2_2_2.store());
+    let wd2_t5 = L::load(cpu, load(&a[434]));
     let f2_3_2 = f2_1_t11 - f2_1_t12 - wd2_t5;
-    store(&a[514], f2_3_2.store());
+    store(&a[658], f2_3_2.store());
     let f2_5_0 = f2_2_t1 + ((-L::c(cpu, 2.0)).madd(f2_1_t12, f2_1_t11)) - wd2_t5;
-    store(&a[515], f2_5_0.store());
+    store(&a[659], f2_5_0.store());
     let f2_6_1 = f2_1_t11 - f2_2_t1 - wd2_t5;
-    store(&a[516], f2_6_1.store());
+    store(&a[660], f2_6_1.store());
     let f2_8_3 = wd2_t5 + (f2_2_t1 - f2_1_t11);
-    store(&a[517], f2_8_3.store());
-    let a2_2 = L::load(cpu, load(&a[113]));
-    let a2_1 = L::load(cpu, load(&a[112]));
-    let a2_3 = L::load(cpu, load(&a[114]));
+    store(&a[661], f2_8_3.store());
+    let a2_2 = L::load(cpu, load(&a[209]));
+    let a2_1 = L::load(cpu, load(&a[208]));
+    let a2_3 = L::load(cpu, load(&a[210]));
     let n2948 = a2_3.madd(f2_3_2, a2_2.madd(f2_2_2, a2_1 * f2_1_2));
-    store(&a[518], n2948.store());
+    store(&a[662], n2948.store());
 }
 /// Task 11 `f_3^1,4..5,8..9+…`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
@@ -756,62 +757,62 @@ fn task_11_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v3_t5 = L::load(cpu, load(&a[417]));
+    let v3_t5 = L::load(cpu, load(&a[561]));
     let v3_2 = -v3_t5;
-    let w3_t5 = L::load(cpu, load(&a[261]));
+    let w3_t5 = L::load(cpu, load(&a[405]));
     let e3_2 = w3_t5 - v3_t5;
-    store(&a[528], e3_2.store());
-    let v3_1 = L::load(cpu, load(&a[419]));
+    store(&a[672], e3_2.store());
+    let v3_1 = L::load(cpu, load(&a[563]));
     let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
-    store(&a[529], f3_1_t2.store());
+    store(&a[673], f3_1_t2.store());
     let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
-    store(&a[530], f3_1_t3.store());
-    let v3_3 = L::load(cpu, load(&a[418]));
+    store(&a[674], f3_1_t3.store());
+    let v3_3 = L::load(cpu, load(&a[562]));
     let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
-    let v3_5 = L::load(cpu, load(&a[320]));
+    let v3_5 = L::load(cpu, load(&a[464]));
     let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
-    store(&a[531], f3_1_t6.store());
-    let w3_t1 = L::load(cpu, load(&a[256]));
-    let w3_t2 = L::load(cpu, load(&a[257]));
+    store(&a[675], f3_1_t6.store());
+    let w3_t1 = L::load(cpu, load(&a[400]));
+    let w3_t2 = L::load(cpu, load(&a[401]));
     let f3_1_t7 = w3_t1 - w3_t2;
-    store(&a[532], f3_1_t7.store());
-    let w3_1 = L::load(cpu, load(&a[262]));
+    store(&a[676], f3_1_t7.store());
+    let w3_1 = L::load(cpu, load(&a[406]));
     let f3_1_t9 = w3_1 * f3_1_t3;
-    store(&a[533], f3_1_t9.store());
-    let f3_1_t1 = L::load(cpu, load(&a[450]));
+    store(&a[677], f3_1_t9.store());
+    let f3_1_t1 = L::load(cpu, load(&a[594]));
     let f3_1_t12 = w3_1 * f3_1_t1;
-    store(&a[534], f3_1_t12.store());
-    let w3_0 = L::load(cpu, load(&a[258]));
+    store(&a[678], f3_1_t12.store());
+    let w3_0 = L::load(cpu, load(&a[402]));
     let f3_1_t13 = w3_0 * f3_1_t2;
-    store(&a[535], f3_1_t13.store());
-    let f3_1_t5 = L::load(cpu, load(&a[384]));
+    store(&a[679], f3_1_t13.store());
+    let f3_1_t5 = L::load(cpu, load(&a[528]));
     let f3_1_t14 = w3_t5 * f3_1_t5;
     let n755 = w3_t5 * f3_1_t4;
-    store(&a[536], n755.store());
+    store(&a[680], n755.store());
     let n765 = w3_1 * f3_1_t4;
-    store(&a[537], n765.store());
+    store(&a[681], n765.store());
     let f3_1_t16 = w3_0 * f3_1_t5;
-    store(&a[538], f3_1_t16.store());
+    store(&a[682], f3_1_t16.store());
     let f3_4_t2 = w3_0 * f3_1_t1;
-    store(&a[539], f3_4_t2.store());
+    store(&a[683], f3_4_t2.store());
     let f3_5_t1 = f3_1_t1 * f3_1_t7;
-    store(&a[540], f3_5_t1.store());
+    store(&a[684], f3_5_t1.store());
     let f3_5_t2 = L::c(cpu, 2.0) * (w3_t5 * f3_1_t3);
-    store(&a[541], f3_5_t2.store());
+    store(&a[685], f3_5_t2.store());
     let f3_5_1 = f3_5_t1 - (f3_4_t2 + f3_5_t2);
-    store(&a[542], f3_5_1.store());
+    store(&a[686], f3_5_1.store());
     let f3_9_2 = f3_1_t4.madd(f3_1_t7, w3_0 * f3_1_t4);
-    store(&a[543], f3_9_2.store());
+    store(&a[687], f3_9_2.store());
     let f3_8_4 = f3_5_t1 + (f3_5_t2 - f3_4_t2);
-    store(&a[544], f3_8_4.store());
+    store(&a[688], f3_8_4.store());
     let f3_8_t1 = L::c(cpu, 2.0) * (w3_1 * f3_1_t6);
-    let wd3_t6 = L::load(cpu, load(&a[303]));
-    let wd3_t1 = L::load(cpu, load(&a[321]));
+    let wd3_t6 = L::load(cpu, load(&a[447]));
+    let wd3_t1 = L::load(cpu, load(&a[465]));
     let f3_8_2 = L::c(cpu, -2.0).madd(f3_1_t14, -f3_8_t1) + (wd3_t1 - wd3_t6);
-    store(&a[545], f3_8_2.store());
-    let wd3_3 = L::load(cpu, load(&a[448]));
+    store(&a[689], f3_8_2.store());
+    let wd3_3 = L::load(cpu, load(&a[592]));
     let f3_9_1 = wd3_3 + (L::c(cpu, 2.0).madd(f3_1_t14, f3_8_t1));
-    store(&a[546], f3_9_1.store());
+    store(&a[690], f3_9_1.store());
 }
 /// Task 12 `v_4..6+w_4..6+…`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
@@ -828,59 +829,59 @@ fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let sin_q4 = L::load(cpu, load(&a[272]));
-    let v3_1 = L::load(cpu, load(&a[419]));
-    let v3_3 = L::load(cpu, load(&a[418]));
-    let X4_20 = L::load(cpu, load(&a[273]));
-    let v3_5 = L::load(cpu, load(&a[320]));
+    let sin_q4 = L::load(cpu, load(&a[416]));
+    let v3_1 = L::load(cpu, load(&a[563]));
+    let v3_3 = L::load(cpu, load(&a[562]));
+    let X4_20 = L::load(cpu, load(&a[417]));
+    let v3_5 = L::load(cpu, load(&a[464]));
     let v4_t1 = v3_5.madd(X4_20, L::c(cpu, 0.39225).madd(v3_1 * sin_q4, v3_3 * sin_q4));
-    store(&a[560], v4_t1.store());
+    store(&a[704], v4_t1.store());
     let v4_3 = -v4_t1;
-    store(&a[561], v4_3.store());
+    store(&a[705], v4_3.store());
     let v4_t2 = v3_3.madd(X4_20, L::c(cpu, 0.39225) * (v3_1 * X4_20));
-    store(&a[562], v4_t2.store());
-    let v4_t3 = L::load(cpu, load(&a[322]));
+    store(&a[706], v4_t2.store());
+    let v4_t3 = L::load(cpu, load(&a[466]));
     let v4_5 = v4_t2 - v4_t3;
-    store(&a[563], v4_5.store());
-    let w3_1 = L::load(cpu, load(&a[262]));
-    let w3_3 = L::load(cpu, load(&a[420]));
+    store(&a[707], v4_5.store());
+    let w3_1 = L::load(cpu, load(&a[406]));
+    let w3_3 = L::load(cpu, load(&a[564]));
     let w4_t5 = w3_3.madd(X4_20, L::c(cpu, 0.39225) * (w3_1 * X4_20));
-    store(&a[564], w4_t5.store());
-    let w3_5 = L::load(cpu, load(&a[421]));
+    store(&a[708], w4_t5.store());
+    let w3_5 = L::load(cpu, load(&a[565]));
     let w4_t6 = w3_5 * sin_q4;
-    store(&a[565], w4_t6.store());
+    store(&a[709], w4_t6.store());
     let w4_5 = w4_t5 - w4_t6;
-    store(&a[566], w4_5.store());
-    let X5_00 = L::load(cpu, load(&a[337]));
-    let v4_2 = L::load(cpu, load(&a[423]));
+    store(&a[710], w4_5.store());
+    let X5_00 = L::load(cpu, load(&a[481]));
+    let v4_2 = L::load(cpu, load(&a[567]));
     let v5_t1 = L::c(cpu, 0.093).madd(v4_2 * X5_00, v4_t1 * X5_00);
-    let v5_t2 = L::load(cpu, load(&a[394]));
+    let v5_t2 = L::load(cpu, load(&a[538]));
     let v5_3 = v5_t2 - v5_t1;
-    store(&a[567], v5_3.store());
-    let X5_01 = L::load(cpu, load(&a[336]));
-    let v4_4 = L::load(cpu, load(&a[385]));
+    store(&a[711], v5_3.store());
+    let X5_01 = L::load(cpu, load(&a[480]));
+    let v4_4 = L::load(cpu, load(&a[529]));
     let v5_4 = v4_4.madd(X5_00, v4_t1.madd(X5_01, L::c(cpu, 0.093) * (v4_2 * X5_01)));
-    store(&a[568], v5_4.store());
-    let w4_0 = L::load(cpu, load(&a[386]));
+    store(&a[712], v5_4.store());
+    let w4_0 = L::load(cpu, load(&a[530]));
     let w5_5 = L::c(cpu, 0.093).madd(w4_0, w4_5);
-    store(&a[569], w5_5.store());
+    store(&a[713], w5_5.store());
     let n1638 = v5_t1 - v5_t2;
-    store(&a[570], n1638.store());
+    store(&a[714], n1638.store());
     let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
-    store(&a[571], f5_1_t4.store());
-    let n2059 = L::load(cpu, load(&a[433]));
-    let X6_00 = L::load(cpu, load(&a[353]));
-    let v5_2 = L::load(cpu, load(&a[430]));
+    store(&a[715], f5_1_t4.store());
+    let n2059 = L::load(cpu, load(&a[577]));
+    let X6_00 = L::load(cpu, load(&a[497]));
+    let v5_2 = L::load(cpu, load(&a[574]));
     let v6_2 = v5_2.madd(X6_00, n2059);
-    store(&a[572], v6_2.store());
-    let v5_0 = L::load(cpu, load(&a[428]));
+    store(&a[716], v6_2.store());
+    let v5_0 = L::load(cpu, load(&a[572]));
     let v6_4 = (-L::c(cpu, 0.09465)).madd(v5_0, v5_4);
-    store(&a[573], v6_4.store());
-    let X6_20 = L::load(cpu, load(&a[352]));
+    store(&a[717], v6_4.store());
+    let X6_20 = L::load(cpu, load(&a[496]));
     let w6_t4 = w5_5 * X6_20;
-    store(&a[574], w6_t4.store());
+    store(&a[718], w6_t4.store());
     let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
-    store(&a[575], f6_1_t3.store());
+    store(&a[719], f6_1_t3.store());
 }
 /// Task 13 `wd_4..6+f_4^1..2,5,5^1,5..7,6^1..4,6..7,9+F_4,6+…`: 57 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
@@ -897,107 +898,107 @@ fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d6 = L::load(cpu, load(&a[29]));
-    let qd_d6 = L::load(cpu, load(&a[23]));
-    let qd6 = L::load(cpu, load(&a[11]));
-    let lambda6 = L::load(cpu, load(&a[35]));
+    let qdd_d6 = L::load(cpu, load(&a[84]));
+    let qd_d6 = L::load(cpu, load(&a[83]));
+    let qd6 = L::load(cpu, load(&a[81]));
+    let lambda6 = L::load(cpu, load(&a[176]));
     let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
-    let qdr4 = L::load(cpu, load(&a[368]));
-    let v4_t1 = L::load(cpu, load(&a[560]));
+    let qdr4 = L::load(cpu, load(&a[512]));
+    let v4_t1 = L::load(cpu, load(&a[704]));
     let wd4_t2 = qdr4 * v4_t1;
-    store(&a[576], wd4_t2.store());
-    let X4_20 = L::load(cpu, load(&a[273]));
-    let wd3_3 = L::load(cpu, load(&a[448]));
-    let n1171 = L::load(cpu, load(&a[306]));
-    let sin_q4 = L::load(cpu, load(&a[272]));
-    let wd3_5 = L::load(cpu, load(&a[449]));
+    store(&a[720], wd4_t2.store());
+    let X4_20 = L::load(cpu, load(&a[417]));
+    let wd3_3 = L::load(cpu, load(&a[592]));
+    let n1171 = L::load(cpu, load(&a[450]));
+    let sin_q4 = L::load(cpu, load(&a[416]));
+    let wd3_5 = L::load(cpu, load(&a[593]));
     let wd4_t4 = (-wd3_5).madd(sin_q4, wd3_3.madd(X4_20, L::c(cpu, 0.39225) * n1171));
-    store(&a[577], wd4_t4.store());
+    store(&a[721], wd4_t4.store());
     let wd4_5 = wd4_t4 - wd4_t2;
-    store(&a[578], wd4_5.store());
-    let w4_2 = L::load(cpu, load(&a[425]));
-    let f4_1_t2 = L::load(cpu, load(&a[427]));
+    store(&a[722], wd4_5.store());
+    let w4_2 = L::load(cpu, load(&a[569]));
+    let f4_1_t2 = L::load(cpu, load(&a[571]));
     let f4_1_t10 = w4_2 * f4_1_t2;
-    let f4_1_t11 = L::load(cpu, load(&a[456]));
-    let wd4_t5 = L::load(cpu, load(&a[482]));
+    let f4_1_t11 = L::load(cpu, load(&a[600]));
+    let wd4_t5 = L::load(cpu, load(&a[626]));
     let f4_1_0 = f4_1_t11 - f4_1_t10 - wd4_t5;
-    store(&a[579], f4_1_0.store());
+    store(&a[723], f4_1_0.store());
     let f4_3_0 = f4_1_t10 + f4_1_t11;
-    store(&a[580], f4_3_0.store());
+    store(&a[724], f4_3_0.store());
     let f4_9_4 = L::c(cpu, 2.0).madd(f4_1_t10, wd4_t5);
-    store(&a[581], f4_9_4.store());
-    let X5_01 = L::load(cpu, load(&a[336]));
-    let X5_00 = L::load(cpu, load(&a[337]));
-    let wd4_1 = L::load(cpu, load(&a[454]));
+    store(&a[725], f4_9_4.store());
+    let X5_01 = L::load(cpu, load(&a[480]));
+    let X5_00 = L::load(cpu, load(&a[481]));
+    let wd4_1 = L::load(cpu, load(&a[598]));
     let wd5_t2 = wd4_1.madd(X5_00, wd4_t5 * X5_01);
     let wd5_t3 = L::c(cpu, 0.093) * wd4_t5;
     let wd5_5 = wd4_5 - wd5_t3;
-    store(&a[582], wd5_5.store());
-    let v5_1 = L::load(cpu, load(&a[429]));
-    let qdr5 = L::load(cpu, load(&a[416]));
-    let n1647 = L::load(cpu, load(&a[462]));
+    store(&a[726], wd5_5.store());
+    let v5_1 = L::load(cpu, load(&a[573]));
+    let qdr5 = L::load(cpu, load(&a[560]));
+    let n1647 = L::load(cpu, load(&a[606]));
     let wd5_0 = qdr5.madd(v5_1, (-wd4_t5).madd(X5_00, n1647));
-    store(&a[583], wd5_0.store());
-    let wd5_t1 = L::load(cpu, load(&a[461]));
+    store(&a[727], wd5_0.store());
+    let wd5_t1 = L::load(cpu, load(&a[605]));
     let wd5_1 = wd5_t2 - wd5_t1;
-    store(&a[584], wd5_1.store());
-    let w5_1 = L::load(cpu, load(&a[396]));
-    let f5_1_t3 = L::load(cpu, load(&a[464]));
+    store(&a[728], wd5_1.store());
+    let w5_1 = L::load(cpu, load(&a[540]));
+    let f5_1_t3 = L::load(cpu, load(&a[608]));
     let f5_1_t10 = w5_1 * f5_1_t3;
-    store(&a[585], f5_1_t10.store());
-    let f5_1_t9 = L::load(cpu, load(&a[486]));
+    store(&a[729], f5_1_t10.store());
+    let f5_1_t9 = L::load(cpu, load(&a[630]));
     let n1701 = f5_1_t10 - f5_1_t9;
-    store(&a[586], n1701.store());
-    let w5_2 = L::load(cpu, load(&a[431]));
+    store(&a[730], n1701.store());
+    let w5_2 = L::load(cpu, load(&a[575]));
     let f5_5_t2 = L::c(cpu, 2.0) * (w5_2 * f5_1_t3);
-    store(&a[587], f5_5_t2.store());
-    let f5_1_t11 = L::load(cpu, load(&a[466]));
+    store(&a[731], f5_5_t2.store());
+    let f5_1_t11 = L::load(cpu, load(&a[610]));
     let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t11, wd5_1);
-    store(&a[588], f5_6_2.store());
+    store(&a[732], f5_6_2.store());
     let n1883 = wd5_t3 - wd4_5;
-    store(&a[589], n1883.store());
+    store(&a[733], n1883.store());
     let n1884 = wd5_t1 - wd5_t2;
-    store(&a[590], n1884.store());
-    let X6_00 = L::load(cpu, load(&a[353]));
+    store(&a[734], n1884.store());
+    let X6_00 = L::load(cpu, load(&a[497]));
     let n2123 = L::c(cpu, 0.09465) * (wd5_1 * X6_00);
-    store(&a[591], n2123.store());
-    let X6_20 = L::load(cpu, load(&a[352]));
+    store(&a[735], n2123.store());
+    let X6_20 = L::load(cpu, load(&a[496]));
     let n2133 = L::c(cpu, 0.09465) * (wd5_1 * X6_20);
-    store(&a[592], n2133.store());
+    store(&a[736], n2133.store());
     let wd6_1 = qddr6 + wd5_1;
-    store(&a[593], wd6_1.store());
-    let w6_2 = L::load(cpu, load(&a[495]));
-    let f6_1_t1 = L::load(cpu, load(&a[435]));
+    store(&a[737], wd6_1.store());
+    let w6_2 = L::load(cpu, load(&a[639]));
+    let f6_1_t1 = L::load(cpu, load(&a[579]));
     let f6_1_t12 = w6_2 * f6_1_t1;
-    let f6_1_t3 = L::load(cpu, load(&a[575]));
-    let f6_1_t7 = L::load(cpu, load(&a[497]));
+    let f6_1_t3 = L::load(cpu, load(&a[719]));
+    let f6_1_t7 = L::load(cpu, load(&a[641]));
     let f6_1_t13 = f6_1_t3 * f6_1_t7;
-    let w6_0 = L::load(cpu, load(&a[494]));
+    let w6_0 = L::load(cpu, load(&a[638]));
     let f6_1_t21 = w6_0 * f6_1_t3;
-    store(&a[594], f6_1_t21.store());
+    store(&a[738], f6_1_t21.store());
     let f6_1_1 = f6_1_t12 + f6_1_t21;
-    store(&a[595], f6_1_1.store());
+    store(&a[739], f6_1_1.store());
     let f6_2_1 = wd6_1 + (f6_1_t12 + f6_1_t13);
-    store(&a[596], f6_2_1.store());
+    store(&a[740], f6_2_1.store());
     let f6_3_1 = f6_1_t13 - f6_1_t12;
-    store(&a[597], f6_3_1.store());
+    store(&a[741], f6_3_1.store());
     let n2246 = f6_1_t13 - f6_1_t21;
-    store(&a[598], n2246.store());
+    store(&a[742], n2246.store());
     let f6_6_t3 = L::c(cpu, 2.0) * f6_1_t12;
     let n2287 = f6_1_t13 + f6_6_t3;
-    store(&a[599], n2287.store());
+    store(&a[743], n2287.store());
     let n2349 = f6_1_t21 - f6_1_t13;
-    store(&a[600], n2349.store());
+    store(&a[744], n2349.store());
     let f6_9_3 = wd6_1 + f6_6_t3;
-    store(&a[601], f6_9_3.store());
-    let a6_2 = L::load(cpu, load(&a[153]));
-    let a6_1 = L::load(cpu, load(&a[152]));
-    let a6_3 = L::load(cpu, load(&a[154]));
+    store(&a[745], f6_9_3.store());
+    let a6_2 = L::load(cpu, load(&a[273]));
+    let a6_1 = L::load(cpu, load(&a[272]));
+    let a6_3 = L::load(cpu, load(&a[274]));
     let n2549 = a6_3.madd(f6_3_1, a6_2.madd(f6_2_1, a6_1 * f6_1_1));
-    store(&a[602], n2549.store());
-    let a4_1 = L::load(cpu, load(&a[132]));
+    store(&a[746], n2549.store());
+    let a4_1 = L::load(cpu, load(&a[240]));
     let n2717 = a4_1 * f4_1_0;
-    store(&a[603], n2717.store());
+    store(&a[747], n2717.store());
 }
 /// Task 14 `f_2^4..5,8,3^7,4^8..9+wd_4..5`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
@@ -1014,52 +1015,52 @@ fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd2_0 = L::load(cpu, load(&a[289]));
-    let f2_1_t8 = L::load(cpu, load(&a[377]));
+    let wd2_0 = L::load(cpu, load(&a[433]));
+    let f2_1_t8 = L::load(cpu, load(&a[521]));
     let f2_4_1 = L::c(cpu, 2.0).madd(f2_1_t8, wd2_0);
-    store(&a[608], f2_4_1.store());
-    let f2_1_t3 = L::load(cpu, load(&a[374]));
-    let f2_1_t6 = L::load(cpu, load(&a[294]));
+    store(&a[752], f2_4_1.store());
+    let f2_1_t3 = L::load(cpu, load(&a[518]));
+    let f2_1_t6 = L::load(cpu, load(&a[438]));
     let f2_5_t1 = f2_1_t3 * f2_1_t6;
-    let f2_1_t7 = L::load(cpu, load(&a[376]));
+    let f2_1_t7 = L::load(cpu, load(&a[520]));
     let f2_5_2 = wd2_0 + (f2_5_t1 + (L::c(cpu, 2.0).madd(f2_1_t7, f2_1_t8)));
-    store(&a[609], f2_5_2.store());
+    store(&a[753], f2_5_2.store());
     let f2_8_5 = wd2_0 + (f2_1_t8 - f2_5_t1);
-    store(&a[610], f2_8_5.store());
+    store(&a[754], f2_8_5.store());
     let f3_7_t3 = L::c(cpu, 0.425) * wd2_0;
-    store(&a[611], f3_7_t3.store());
-    let qdr4 = L::load(cpu, load(&a[368]));
-    let v4_t2 = L::load(cpu, load(&a[562]));
-    let v4_t3 = L::load(cpu, load(&a[322]));
+    store(&a[755], f3_7_t3.store());
+    let qdr4 = L::load(cpu, load(&a[512]));
+    let v4_t2 = L::load(cpu, load(&a[706]));
+    let v4_t3 = L::load(cpu, load(&a[466]));
     let wd4_t1 = qdr4 * (v4_t3 - v4_t2);
-    let wd3_0 = L::load(cpu, load(&a[480]));
+    let wd3_0 = L::load(cpu, load(&a[624]));
     let wd4_4 = L::c(cpu, -0.39225).madd(wd3_0, -f3_7_t3);
-    store(&a[612], wd4_4.store());
-    let wd4_t3 = L::load(cpu, load(&a[453]));
+    store(&a[756], wd4_4.store());
+    let wd4_t3 = L::load(cpu, load(&a[597]));
     let wd4_3 = wd4_t1 - wd4_t3;
-    store(&a[613], wd4_3.store());
+    store(&a[757], wd4_3.store());
     let n1454 = wd4_t3 - wd4_t1;
-    store(&a[614], n1454.store());
+    store(&a[758], n1454.store());
     let n1511 = L::c(cpu, 0.39225).madd(wd3_0, f3_7_t3);
-    store(&a[615], n1511.store());
-    let v5_4 = L::load(cpu, load(&a[568]));
-    let qdr5 = L::load(cpu, load(&a[416]));
-    let X5_01 = L::load(cpu, load(&a[336]));
-    let X5_00 = L::load(cpu, load(&a[337]));
-    let wd4_2 = L::load(cpu, load(&a[483]));
+    store(&a[759], n1511.store());
+    let v5_4 = L::load(cpu, load(&a[712]));
+    let qdr5 = L::load(cpu, load(&a[560]));
+    let X5_01 = L::load(cpu, load(&a[480]));
+    let X5_00 = L::load(cpu, load(&a[481]));
+    let wd4_2 = L::load(cpu, load(&a[627]));
     let wd5_3 = qdr5
         .madd(
             v5_4,
             wd4_4.madd(X5_01, (-L::c(cpu, 0.093)).madd(wd4_2 * X5_00, wd4_3 * X5_00)),
         );
-    store(&a[616], wd5_3.store());
-    let n1638 = L::load(cpu, load(&a[570]));
+    store(&a[760], wd5_3.store());
+    let n1638 = L::load(cpu, load(&a[714]));
     let wd5_4 = qdr5
         .madd(
             n1638,
             wd4_4.madd(X5_00, (-wd4_3).madd(X5_01, L::c(cpu, 0.093) * (wd4_2 * X5_01))),
         );
-    store(&a[617], wd5_4.store());
+    store(&a[761], wd5_4.store());
 }
 /// Task 15 `f_2^1..2,4..9+adot_2^1..4,8+F_2+…`: 102 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
@@ -1076,99 +1077,99 @@ fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = L::load(cpu, load(&a[7]));
-    let qdr2 = L::load(cpu, load(&a[243]));
+    let qd2 = L::load(cpu, load(&a[17]));
+    let qdr2 = L::load(cpu, load(&a[387]));
     let s2 = qd2 - qdr2;
-    store(&a[624], s2.store());
-    let v2_t1 = L::load(cpu, load(&a[247]));
+    store(&a[768], s2.store());
+    let v2_t1 = L::load(cpu, load(&a[391]));
     let v2_5 = L::c(cpu, -0.13585) * v2_t1;
-    let w2_t1 = L::load(cpu, load(&a[249]));
+    let w2_t1 = L::load(cpu, load(&a[393]));
     let e2_0 = w2_t1 - v2_t1;
-    store(&a[625], e2_0.store());
-    let w2_t2 = L::load(cpu, load(&a[250]));
-    let v2_t2 = L::load(cpu, load(&a[248]));
+    store(&a[769], e2_0.store());
+    let w2_t2 = L::load(cpu, load(&a[394]));
+    let v2_t2 = L::load(cpu, load(&a[392]));
     let e2_2 = w2_t2 - v2_t2;
-    store(&a[626], e2_2.store());
+    store(&a[770], e2_2.store());
     let e2_5 = (-L::c(cpu, 0.13585)).madd(v2_t1, L::c(cpu, 0.13585) * w2_t1);
-    store(&a[627], e2_5.store());
+    store(&a[771], e2_5.store());
     let f2_1_t5 = L::c(cpu, 0.5) * v2_5;
     let f2_1_t13 = qdr2 * f2_1_t5;
-    let f2_1_t4 = L::load(cpu, load(&a[375]));
-    let f2_1_t6 = L::load(cpu, load(&a[294]));
+    let f2_1_t4 = L::load(cpu, load(&a[519]));
+    let f2_1_t6 = L::load(cpu, load(&a[438]));
     let f2_1_t15 = f2_1_t4 * f2_1_t6;
-    let f2_1_t9 = L::load(cpu, load(&a[295]));
-    let f2_1_t10 = L::load(cpu, load(&a[379]));
+    let f2_1_t9 = L::load(cpu, load(&a[439]));
+    let f2_1_t10 = L::load(cpu, load(&a[523]));
     let f2_3_1 = f2_1_t9 + f2_1_t10;
-    let wd2_0 = L::load(cpu, load(&a[289]));
-    let n299 = L::load(cpu, load(&a[378]));
+    let wd2_0 = L::load(cpu, load(&a[433]));
+    let n299 = L::load(cpu, load(&a[522]));
     let f2_1_0 = wd2_0 + n299;
     let adot2_1_t1 = s2 * f2_3_1;
-    let f2_1_2 = L::load(cpu, load(&a[512]));
-    let p2_1 = L::load(cpu, load(&a[52]));
+    let f2_1_2 = L::load(cpu, load(&a[656]));
+    let p2_1 = L::load(cpu, load(&a[114]));
     let adot2_1 = -(p2_1 * (e2_2.madd(f2_1_2, e2_0.madd(f2_1_0, -adot2_1_t1))));
-    store(&a[178], adot2_1.store());
-    let qddr2 = L::load(cpu, load(&a[288]));
+    store(&a[305], adot2_1.store());
+    let qddr2 = L::load(cpu, load(&a[432]));
     let f2_2_1 = qddr2 + (f2_1_t10 - f2_1_t9);
-    let f2_2_2 = L::load(cpu, load(&a[513]));
-    let f2_2_0 = L::load(cpu, load(&a[381]));
-    let p2_2 = L::load(cpu, load(&a[53]));
+    let f2_2_2 = L::load(cpu, load(&a[657]));
+    let f2_2_0 = L::load(cpu, load(&a[525]));
+    let p2_2 = L::load(cpu, load(&a[115]));
     let adot2_2 = -(p2_2 * (e2_2.madd(f2_2_2, s2.madd(f2_2_1, e2_0 * f2_2_0))));
-    store(&a[179], adot2_2.store());
-    let f2_3_2 = L::load(cpu, load(&a[514]));
-    let f2_3_0 = L::load(cpu, load(&a[382]));
-    let p2_3 = L::load(cpu, load(&a[54]));
+    store(&a[306], adot2_2.store());
+    let f2_3_2 = L::load(cpu, load(&a[658]));
+    let f2_3_0 = L::load(cpu, load(&a[526]));
+    let p2_3 = L::load(cpu, load(&a[116]));
     let adot2_3 = -(p2_3 * (e2_2.madd(f2_3_2, e2_0.madd(f2_3_0, adot2_1_t1))));
-    store(&a[180], adot2_3.store());
-    let f2_1_t2 = L::load(cpu, load(&a[373]));
+    store(&a[307], adot2_3.store());
+    let f2_1_t2 = L::load(cpu, load(&a[517]));
     let f2_4_t1 = qdr2 * f2_1_t2;
     let f2_4_t2 = f2_1_t2 * f2_1_t6;
-    let f2_1_t14 = L::load(cpu, load(&a[296]));
+    let f2_1_t14 = L::load(cpu, load(&a[440]));
     let f2_4_t3 = L::c(cpu, 2.0) * f2_1_t14;
     let f2_4_2 = f2_4_t2 + (L::c(cpu, -2.0).madd(f2_1_t14, -f2_4_t1));
-    store(&a[628], f2_4_2.store());
+    store(&a[772], f2_4_2.store());
     let f2_4_t4 = L::c(cpu, 2.0) * f2_1_t10;
     let f2_4_0 = qddr2 + f2_4_t4;
-    let f2_4_1 = L::load(cpu, load(&a[608]));
+    let f2_4_1 = L::load(cpu, load(&a[752]));
     let n377 = s2.madd(f2_4_1, e2_0 * f2_4_0);
-    store(&a[629], n377.store());
-    let f2_1_t3 = L::load(cpu, load(&a[374]));
+    store(&a[773], n377.store());
+    let f2_1_t3 = L::load(cpu, load(&a[518]));
     let f2_5_t2 = L::c(cpu, 2.0) * (w2_t2 * f2_1_t3);
     let f2_5_1 = f2_4_t3 - f2_5_t2;
-    store(&a[630], f2_5_1.store());
+    store(&a[774], f2_5_1.store());
     let f2_6_0 = L::c(cpu, 2.0).madd(f2_4_t1, f2_5_t2);
-    store(&a[631], f2_6_0.store());
+    store(&a[775], f2_6_0.store());
     let f2_7_3 = f2_4_t2 + (f2_5_t2 - f2_4_t1);
-    store(&a[632], f2_7_3.store());
+    store(&a[776], f2_7_3.store());
     let f2_7_t1 = L::c(cpu, 2.0) * (w2_t2 * f2_1_t4);
     let f2_7_t2 = L::c(cpu, 2.0) * (w2_t1 * f2_1_t5);
     let f2_7_2 = f2_7_t2 - f2_7_t1;
-    store(&a[633], f2_7_2.store());
-    let wd2_5 = L::load(cpu, load(&a[292]));
+    store(&a[777], f2_7_2.store());
+    let wd2_5 = L::load(cpu, load(&a[436]));
     let f2_10_5 = L::c(cpu, 2.0).madd(f2_1_t15, wd2_5);
-    store(&a[634], f2_10_5.store());
-    let n450 = L::load(cpu, load(&a[298]));
+    store(&a[778], f2_10_5.store());
+    let n450 = L::load(cpu, load(&a[442]));
     let f2_7_5 = n450 - f2_4_t4;
-    store(&a[635], f2_7_5.store());
+    store(&a[779], f2_7_5.store());
     let f2_8_0 = wd2_5 + ((-qdr2).madd(f2_1_t4, f2_1_t15));
-    let wd2_3 = L::load(cpu, load(&a[291]));
+    let wd2_3 = L::load(cpu, load(&a[435]));
     let f2_8_2 = f2_1_t5.madd(f2_1_t6, -f2_1_t13) - wd2_3;
-    store(&a[636], f2_8_2.store());
+    store(&a[780], f2_8_2.store());
     let n502 = e2_2.madd(f2_8_2, e2_0 * f2_8_0);
-    store(&a[637], n502.store());
+    store(&a[781], n502.store());
     let f2_9_5 = f2_4_t2 + (f2_4_t3 - f2_4_t1);
-    store(&a[638], f2_9_5.store());
+    store(&a[782], f2_9_5.store());
     let f2_9_0 = f2_7_t1 - f2_7_t2;
-    store(&a[639], f2_9_0.store());
+    store(&a[783], f2_9_0.store());
     let f2_9_1 = L::c(cpu, 2.0).madd(f2_1_t13, wd2_3);
-    store(&a[640], f2_9_1.store());
-    let f2_6_1 = L::load(cpu, load(&a[516]));
-    let a2_6 = L::load(cpu, load(&a[117]));
-    let a2_5 = L::load(cpu, load(&a[116]));
-    let a2_4 = L::load(cpu, load(&a[115]));
-    let a2_3 = L::load(cpu, load(&a[114]));
-    let a2_1 = L::load(cpu, load(&a[112]));
-    let a2_2 = L::load(cpu, load(&a[113]));
-    let a2_7 = L::load(cpu, load(&a[118]));
+    store(&a[784], f2_9_1.store());
+    let f2_6_1 = L::load(cpu, load(&a[660]));
+    let a2_6 = L::load(cpu, load(&a[213]));
+    let a2_5 = L::load(cpu, load(&a[212]));
+    let a2_4 = L::load(cpu, load(&a[211]));
+    let a2_3 = L::load(cpu, load(&a[210]));
+    let a2_1 = L::load(cpu, load(&a[208]));
+    let a2_2 = L::load(cpu, load(&a[209]));
+    let a2_7 = L::load(cpu, load(&a[214]));
     let n2974 = (-a2_7)
         .madd(
             f2_10_5,
@@ -1186,10 +1187,10 @@ fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[641], n2974.store());
-    let a2_8 = L::load(cpu, load(&a[119]));
-    let f2_5_0 = L::load(cpu, load(&a[515]));
-    let a2_9 = L::load(cpu, load(&a[120]));
+    store(&a[785], n2974.store());
+    let a2_8 = L::load(cpu, load(&a[215]));
+    let f2_5_0 = L::load(cpu, load(&a[659]));
+    let a2_9 = L::load(cpu, load(&a[216]));
     let n2991 = a2_9
         .madd(
             f2_9_0,
@@ -1211,7 +1212,7 @@ fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[642], n2991.store());
+    store(&a[786], n2991.store());
 }
 /// Task 16 `adot_2^4..10+F_2`: 71 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
@@ -1228,59 +1229,59 @@ fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f2_4_2 = L::load(cpu, load(&a[628]));
-    let e2_2 = L::load(cpu, load(&a[626]));
-    let n377 = L::load(cpu, load(&a[629]));
-    let p2_4 = L::load(cpu, load(&a[55]));
+    let f2_4_2 = L::load(cpu, load(&a[772]));
+    let e2_2 = L::load(cpu, load(&a[770]));
+    let n377 = L::load(cpu, load(&a[773]));
+    let p2_4 = L::load(cpu, load(&a[117]));
     let adot2_4 = -(p2_4 * (e2_2.madd(f2_4_2, n377)));
-    store(&a[181], adot2_4.store());
-    let f2_5_2 = L::load(cpu, load(&a[609]));
-    let f2_5_1 = L::load(cpu, load(&a[630]));
-    let s2 = L::load(cpu, load(&a[624]));
-    let f2_5_0 = L::load(cpu, load(&a[515]));
-    let e2_0 = L::load(cpu, load(&a[625]));
-    let p2_5 = L::load(cpu, load(&a[56]));
+    store(&a[308], adot2_4.store());
+    let f2_5_2 = L::load(cpu, load(&a[753]));
+    let f2_5_1 = L::load(cpu, load(&a[774]));
+    let s2 = L::load(cpu, load(&a[768]));
+    let f2_5_0 = L::load(cpu, load(&a[659]));
+    let e2_0 = L::load(cpu, load(&a[769]));
+    let p2_5 = L::load(cpu, load(&a[118]));
     let adot2_5 = -(p2_5 * (e2_2.madd(f2_5_2, s2.madd(f2_5_1, e2_0 * f2_5_0))));
-    store(&a[182], adot2_5.store());
-    let f2_6_2 = L::load(cpu, load(&a[297]));
-    let f2_6_1 = L::load(cpu, load(&a[516]));
-    let f2_6_0 = L::load(cpu, load(&a[631]));
-    let p2_6 = L::load(cpu, load(&a[57]));
+    store(&a[309], adot2_5.store());
+    let f2_6_2 = L::load(cpu, load(&a[441]));
+    let f2_6_1 = L::load(cpu, load(&a[660]));
+    let f2_6_0 = L::load(cpu, load(&a[775]));
+    let p2_6 = L::load(cpu, load(&a[119]));
     let adot2_6 = -(p2_6 * (e2_2.madd(f2_6_2, s2.madd(f2_6_1, e2_0 * f2_6_0))));
-    store(&a[183], adot2_6.store());
-    let f2_7_5 = L::load(cpu, load(&a[635]));
-    let e2_5 = L::load(cpu, load(&a[627]));
-    let f2_7_3 = L::load(cpu, load(&a[632]));
-    let e2_3 = L::load(cpu, load(&a[372]));
-    let f2_10_5 = L::load(cpu, load(&a[634]));
-    let f2_7_2 = L::load(cpu, load(&a[633]));
-    let p2_7 = L::load(cpu, load(&a[58]));
+    store(&a[310], adot2_6.store());
+    let f2_7_5 = L::load(cpu, load(&a[779]));
+    let e2_5 = L::load(cpu, load(&a[771]));
+    let f2_7_3 = L::load(cpu, load(&a[776]));
+    let e2_3 = L::load(cpu, load(&a[516]));
+    let f2_10_5 = L::load(cpu, load(&a[778]));
+    let f2_7_2 = L::load(cpu, load(&a[777]));
+    let p2_7 = L::load(cpu, load(&a[120]));
     let adot2_7 = -(p2_7
         * (e2_5.madd(f2_7_5, e2_3.madd(f2_7_3, (-s2).madd(f2_10_5, e2_2 * f2_7_2)))));
-    store(&a[184], adot2_7.store());
-    let f2_8_5 = L::load(cpu, load(&a[610]));
-    let f2_8_3 = L::load(cpu, load(&a[517]));
-    let n502 = L::load(cpu, load(&a[637]));
-    let p2_8 = L::load(cpu, load(&a[59]));
+    store(&a[311], adot2_7.store());
+    let f2_8_5 = L::load(cpu, load(&a[754]));
+    let f2_8_3 = L::load(cpu, load(&a[661]));
+    let n502 = L::load(cpu, load(&a[781]));
+    let p2_8 = L::load(cpu, load(&a[121]));
     let adot2_8 = -(p2_8 * (e2_5.madd(f2_8_5, e2_3.madd(f2_8_3, n502))));
-    store(&a[185], adot2_8.store());
-    let f2_9_5 = L::load(cpu, load(&a[638]));
-    let f2_9_1 = L::load(cpu, load(&a[640]));
-    let f2_9_0 = L::load(cpu, load(&a[639]));
-    let p2_9 = L::load(cpu, load(&a[60]));
+    store(&a[312], adot2_8.store());
+    let f2_9_5 = L::load(cpu, load(&a[782]));
+    let f2_9_1 = L::load(cpu, load(&a[784]));
+    let f2_9_0 = L::load(cpu, load(&a[783]));
+    let p2_9 = L::load(cpu, load(&a[122]));
     let adot2_9 = -(p2_9
         * (e2_5.madd(f2_9_5, e2_3.madd(f2_6_2, s2.madd(f2_9_1, e2_0 * f2_9_0)))));
-    store(&a[186], adot2_9.store());
-    let p2_10 = L::load(cpu, load(&a[61]));
+    store(&a[313], adot2_9.store());
+    let p2_10 = L::load(cpu, load(&a[123]));
     let adot2_10 = -(p2_10 * (e2_5.madd(f2_10_5, e2_3 * f2_9_1)));
-    store(&a[187], adot2_10.store());
-    let a2_7 = L::load(cpu, load(&a[118]));
-    let a2_6 = L::load(cpu, load(&a[117]));
-    let a2_5 = L::load(cpu, load(&a[116]));
-    let a2_4 = L::load(cpu, load(&a[115]));
-    let n2948 = L::load(cpu, load(&a[518]));
-    let f2_8_2 = L::load(cpu, load(&a[636]));
-    let a2_8 = L::load(cpu, load(&a[119]));
+    store(&a[314], adot2_10.store());
+    let a2_7 = L::load(cpu, load(&a[214]));
+    let a2_6 = L::load(cpu, load(&a[213]));
+    let a2_5 = L::load(cpu, load(&a[212]));
+    let a2_4 = L::load(cpu, load(&a[211]));
+    let n2948 = L::load(cpu, load(&a[662]));
+    let f2_8_2 = L::load(cpu, load(&a[780]));
+    let a2_8 = L::load(cpu, load(&a[215]));
     let n2982 = a2_8
         .madd(
             f2_8_2,
@@ -1290,13 +1291,13 @@ fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     a2_6.madd(f2_6_2, a2_5.madd(f2_5_2, a2_4.madd(f2_4_2, n2948))),
                 ),
         );
-    store(&a[656], n2982.store());
-    let a2_9 = L::load(cpu, load(&a[120]));
-    let a2_10 = L::load(cpu, load(&a[121]));
+    store(&a[800], n2982.store());
+    let a2_9 = L::load(cpu, load(&a[216]));
+    let a2_10 = L::load(cpu, load(&a[217]));
     let n2999 = a2_10.madd(f2_9_1, a2_9.madd(f2_6_2, a2_8.madd(f2_8_3, a2_7 * f2_7_3)));
-    store(&a[657], n2999.store());
+    store(&a[801], n2999.store());
     let n3001 = a2_10.madd(f2_10_5, a2_9.madd(f2_9_5, a2_8.madd(f2_8_5, a2_7 * f2_7_5)));
-    store(&a[658], n3001.store());
+    store(&a[802], n3001.store());
 }
 /// Task 17 `f_3^1..10+F_3+…`: 102 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
@@ -1313,118 +1314,118 @@ fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v3_0 = L::load(cpu, load(&a[255]));
-    let w3_0 = L::load(cpu, load(&a[258]));
+    let v3_0 = L::load(cpu, load(&a[399]));
+    let w3_0 = L::load(cpu, load(&a[402]));
     let e3_0 = v3_0 - w3_0;
-    store(&a[672], e3_0.store());
-    let w3_t5 = L::load(cpu, load(&a[261]));
-    let f3_1_t2 = L::load(cpu, load(&a[529]));
+    store(&a[816], e3_0.store());
+    let w3_t5 = L::load(cpu, load(&a[405]));
+    let f3_1_t2 = L::load(cpu, load(&a[673]));
     let f3_1_t8 = w3_t5 * f3_1_t2;
-    let f3_1_t3 = L::load(cpu, load(&a[530]));
-    let f3_1_t7 = L::load(cpu, load(&a[532]));
+    let f3_1_t3 = L::load(cpu, load(&a[674]));
+    let f3_1_t7 = L::load(cpu, load(&a[676]));
     let f3_1_t11 = f3_1_t3 * f3_1_t7;
-    let f3_1_t6 = L::load(cpu, load(&a[531]));
+    let f3_1_t6 = L::load(cpu, load(&a[675]));
     let f3_1_t15 = f3_1_t6 * f3_1_t7;
     let f3_1_t17 = w3_0 * f3_1_t3;
-    let f3_1_t10 = L::load(cpu, load(&a[451]));
+    let f3_1_t10 = L::load(cpu, load(&a[595]));
     let f3_1_1 = f3_1_t17 - f3_1_t10;
-    store(&a[673], f3_1_1.store());
-    let f3_1_t12 = L::load(cpu, load(&a[534]));
-    let f3_1_t13 = L::load(cpu, load(&a[535]));
+    store(&a[817], f3_1_1.store());
+    let f3_1_t12 = L::load(cpu, load(&a[678]));
+    let f3_1_t13 = L::load(cpu, load(&a[679]));
     let f3_2_2 = f3_1_t12 + f3_1_t13;
-    store(&a[674], f3_2_2.store());
-    let wd3_0 = L::load(cpu, load(&a[480]));
-    let f3_1_t9 = L::load(cpu, load(&a[533]));
+    store(&a[818], f3_2_2.store());
+    let wd3_0 = L::load(cpu, load(&a[624]));
+    let f3_1_t9 = L::load(cpu, load(&a[677]));
     let f3_1_0 = wd3_0 + (f3_1_t8 + f3_1_t9);
     let n776 = e3_0 * f3_1_0;
-    store(&a[675], n776.store());
+    store(&a[819], n776.store());
     let f3_2_0 = f3_1_t8 - f3_1_t9;
-    let wd3_1 = L::load(cpu, load(&a[305]));
+    let wd3_1 = L::load(cpu, load(&a[449]));
     let f3_2_1 = wd3_1 + (f3_1_t11 - f3_1_t10);
-    store(&a[676], f3_2_1.store());
+    store(&a[820], f3_2_1.store());
     let n787 = e3_0 * f3_2_0;
-    store(&a[677], n787.store());
+    store(&a[821], n787.store());
     let f3_3_0 = f3_1_t9 - f3_1_t8;
     let f3_3_1 = f3_1_t10 + f3_1_t11;
-    store(&a[678], f3_3_1.store());
-    let wd3_2 = L::load(cpu, load(&a[481]));
+    store(&a[822], f3_3_1.store());
+    let wd3_2 = L::load(cpu, load(&a[625]));
     let f3_3_2 = wd3_2 + (f3_1_t13 - f3_1_t12);
-    store(&a[679], f3_3_2.store());
+    store(&a[823], f3_3_2.store());
     let n797 = e3_0 * f3_3_0;
-    store(&a[680], n797.store());
-    let w3_1 = L::load(cpu, load(&a[262]));
+    store(&a[824], n797.store());
+    let w3_1 = L::load(cpu, load(&a[406]));
     let f3_4_t1 = w3_1 * f3_1_t2;
     let f3_4_t3 = L::c(cpu, 2.0) * f3_4_t1;
-    let f3_4_t2 = L::load(cpu, load(&a[539]));
+    let f3_4_t2 = L::load(cpu, load(&a[683]));
     let f3_4_2 = L::c(cpu, 2.0).madd(f3_4_t2, -f3_4_t3);
-    store(&a[681], f3_4_2.store());
+    store(&a[825], f3_4_2.store());
     let f3_4_0 = wd3_1 + (f3_1_t11 - f3_1_t17);
-    store(&a[682], f3_4_0.store());
+    store(&a[826], f3_4_0.store());
     let f3_4_1 = L::c(cpu, 2.0).madd(f3_1_t9, wd3_0);
-    store(&a[683], f3_4_1.store());
+    store(&a[827], f3_4_1.store());
     let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t13, wd3_2);
-    store(&a[684], f3_5_0.store());
+    store(&a[828], f3_5_0.store());
     let f3_5_2 = L::c(cpu, 2.0).madd(f3_1_t8, wd3_0);
-    store(&a[685], f3_5_2.store());
+    store(&a[829], f3_5_2.store());
     let f3_6_t1 = f3_1_t2 * f3_1_t7;
-    let f3_5_t2 = L::load(cpu, load(&a[541]));
+    let f3_5_t2 = L::load(cpu, load(&a[685]));
     let f3_6_0 = f3_4_t3 + f3_5_t2;
     let f3_6_t2 = L::c(cpu, 2.0) * f3_1_t12;
     let f3_6_1 = wd3_2 + (f3_6_t1 + (f3_1_t13 - f3_6_t2));
-    store(&a[686], f3_6_1.store());
-    let f3_6_t3 = L::load(cpu, load(&a[452]));
+    store(&a[830], f3_6_1.store());
+    let f3_6_t3 = L::load(cpu, load(&a[596]));
     let f3_6_2 = wd3_1 + (f3_1_t17 + (f3_1_t11 - f3_6_t3));
-    store(&a[687], f3_6_2.store());
+    store(&a[831], f3_6_2.store());
     let n861 = e3_0 * f3_6_0;
-    store(&a[688], n861.store());
+    store(&a[832], n861.store());
     let f3_7_3 = f3_5_t2 - f3_4_t3;
-    store(&a[689], f3_7_3.store());
-    let n765 = L::load(cpu, load(&a[537]));
+    store(&a[833], f3_7_3.store());
+    let n765 = L::load(cpu, load(&a[681]));
     let f3_7_t1 = L::c(cpu, 2.0) * n765;
-    let n755 = L::load(cpu, load(&a[536]));
+    let n755 = L::load(cpu, load(&a[680]));
     let f3_7_t2 = L::c(cpu, 2.0) * n755;
-    let f3_1_t16 = L::load(cpu, load(&a[538]));
-    let f3_1_t5 = L::load(cpu, load(&a[384]));
-    let wd3_5 = L::load(cpu, load(&a[449]));
+    let f3_1_t16 = L::load(cpu, load(&a[682]));
+    let f3_1_t5 = L::load(cpu, load(&a[528]));
+    let wd3_5 = L::load(cpu, load(&a[593]));
     let f3_7_1 = f3_1_t5.madd(f3_1_t7, f3_7_t1 - f3_1_t16) - wd3_5;
-    store(&a[690], f3_7_1.store());
-    let f3_7_t3 = L::load(cpu, load(&a[611]));
+    store(&a[834], f3_7_1.store());
+    let f3_7_t3 = L::load(cpu, load(&a[755]));
     let f3_7_2 = (-w3_0).madd(f3_1_t6, f3_1_t15 - f3_7_t2) - f3_7_t3;
-    store(&a[691], f3_7_2.store());
+    store(&a[835], f3_7_2.store());
     let f3_7_4 = wd3_2 + (f3_1_t13 - f3_6_t1);
-    store(&a[692], f3_7_4.store());
+    store(&a[836], f3_7_4.store());
     let f3_7_5 = f3_1_t17 - f3_1_t11 - wd3_1;
-    store(&a[693], f3_7_5.store());
+    store(&a[837], f3_7_5.store());
     let f3_8_0 = wd3_5 + (L::c(cpu, 2.0).madd(f3_1_t16, -f3_7_t1));
-    store(&a[694], f3_8_0.store());
+    store(&a[838], f3_8_0.store());
     let f3_8_3 = f3_6_t2 - wd3_2;
-    store(&a[695], f3_8_3.store());
+    store(&a[839], f3_8_3.store());
     let n1004 = L::c(cpu, -2.0).madd(f3_4_t1, -f3_4_t2);
-    store(&a[696], n1004.store());
+    store(&a[840], n1004.store());
     let f3_9_t1 = L::c(cpu, 2.0) * f3_1_t15;
     let f3_9_0 = f3_7_t3 + (f3_7_t2 - f3_9_t1);
-    store(&a[697], f3_9_0.store());
+    store(&a[841], f3_9_0.store());
     let f3_9_3 = wd3_1 - f3_6_t3;
-    store(&a[698], f3_9_3.store());
+    store(&a[842], f3_9_3.store());
     let f3_10_4 = f3_9_t1 - f3_7_t2 - f3_7_t3;
-    store(&a[699], f3_10_4.store());
-    let a3_4 = L::load(cpu, load(&a[125]));
-    let a3_3 = L::load(cpu, load(&a[124]));
-    let a3_1 = L::load(cpu, load(&a[122]));
-    let a3_2 = L::load(cpu, load(&a[123]));
-    let a3_5 = L::load(cpu, load(&a[126]));
+    store(&a[843], f3_10_4.store());
+    let a3_4 = L::load(cpu, load(&a[227]));
+    let a3_3 = L::load(cpu, load(&a[226]));
+    let a3_1 = L::load(cpu, load(&a[224]));
+    let a3_2 = L::load(cpu, load(&a[225]));
+    let a3_5 = L::load(cpu, load(&a[228]));
     let n2851 = a3_5
         .madd(
             f3_5_2,
             a3_4.madd(f3_4_2, a3_3.madd(f3_3_2, (-a3_1).madd(f3_2_2, a3_2 * f3_2_2))),
         );
-    store(&a[700], n2851.store());
-    let a3_7 = L::load(cpu, load(&a[128]));
-    let a3_8 = L::load(cpu, load(&a[129]));
+    store(&a[844], n2851.store());
+    let a3_7 = L::load(cpu, load(&a[230]));
+    let a3_8 = L::load(cpu, load(&a[231]));
     let n2875 = a3_8.madd(f3_8_3, a3_7 * f3_7_3);
-    store(&a[701], n2875.store());
-    let a3_6 = L::load(cpu, load(&a[127]));
-    let a3_9 = L::load(cpu, load(&a[130]));
+    store(&a[845], n2875.store());
+    let a3_6 = L::load(cpu, load(&a[229]));
+    let a3_9 = L::load(cpu, load(&a[232]));
     let n2885 = a3_9
         .madd(
             f3_9_0,
@@ -1446,12 +1447,12 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[702], n2885.store());
-    let f3_8_4 = L::load(cpu, load(&a[544]));
-    let a3_10 = L::load(cpu, load(&a[131]));
+    store(&a[846], n2885.store());
+    let f3_8_4 = L::load(cpu, load(&a[688]));
+    let a3_10 = L::load(cpu, load(&a[233]));
     let n2895 = a3_10
         .madd(f3_10_4, (-a3_9).madd(f3_5_2, a3_8.madd(f3_8_4, a3_7 * f3_7_4)));
-    store(&a[703], n2895.store());
+    store(&a[847], n2895.store());
 }
 /// Task 18 `adot_3^1,3,6..7+F_3+…`: 41 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
@@ -1468,62 +1469,62 @@ fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v3_1 = L::load(cpu, load(&a[419]));
-    let w3_1 = L::load(cpu, load(&a[262]));
+    let v3_1 = L::load(cpu, load(&a[563]));
+    let w3_1 = L::load(cpu, load(&a[406]));
     let e3_1 = v3_1 - w3_1;
-    store(&a[704], e3_1.store());
-    let n776 = L::load(cpu, load(&a[675]));
-    let f3_1_1 = L::load(cpu, load(&a[673]));
+    store(&a[848], e3_1.store());
+    let n776 = L::load(cpu, load(&a[819]));
+    let f3_1_1 = L::load(cpu, load(&a[817]));
     let n778 = e3_1.madd(f3_1_1, n776);
-    store(&a[705], n778.store());
-    let f3_3_2 = L::load(cpu, load(&a[679]));
-    let e3_2 = L::load(cpu, load(&a[528]));
-    let f3_3_1 = L::load(cpu, load(&a[678]));
-    let n797 = L::load(cpu, load(&a[680]));
-    let p3_3 = L::load(cpu, load(&a[64]));
+    store(&a[849], n778.store());
+    let f3_3_2 = L::load(cpu, load(&a[823]));
+    let e3_2 = L::load(cpu, load(&a[672]));
+    let f3_3_1 = L::load(cpu, load(&a[822]));
+    let n797 = L::load(cpu, load(&a[824]));
+    let p3_3 = L::load(cpu, load(&a[132]));
     let adot3_3 = -(p3_3 * (e3_2.madd(f3_3_2, e3_1.madd(f3_3_1, n797))));
-    store(&a[190], adot3_3.store());
-    let f3_6_2 = L::load(cpu, load(&a[687]));
-    let f3_6_1 = L::load(cpu, load(&a[686]));
-    let n861 = L::load(cpu, load(&a[688]));
-    let p3_6 = L::load(cpu, load(&a[67]));
+    store(&a[323], adot3_3.store());
+    let f3_6_2 = L::load(cpu, load(&a[831]));
+    let f3_6_1 = L::load(cpu, load(&a[830]));
+    let n861 = L::load(cpu, load(&a[832]));
+    let p3_6 = L::load(cpu, load(&a[135]));
     let adot3_6 = -(p3_6 * (e3_2.madd(f3_6_2, e3_1.madd(f3_6_1, n861))));
-    store(&a[193], adot3_6.store());
-    let f3_7_1 = L::load(cpu, load(&a[690]));
-    let f3_7_2 = L::load(cpu, load(&a[691]));
+    store(&a[326], adot3_6.store());
+    let f3_7_1 = L::load(cpu, load(&a[834]));
+    let f3_7_2 = L::load(cpu, load(&a[835]));
     let n919 = e3_2.madd(f3_7_2, e3_1 * f3_7_1);
-    store(&a[706], n919.store());
-    let f3_5_t1 = L::load(cpu, load(&a[540]));
-    let n1004 = L::load(cpu, load(&a[696]));
+    store(&a[850], n919.store());
+    let f3_5_t1 = L::load(cpu, load(&a[684]));
+    let n1004 = L::load(cpu, load(&a[840]));
     let f3_9_5 = f3_5_t1 + n1004;
-    store(&a[707], f3_9_5.store());
-    let f3_4_1 = L::load(cpu, load(&a[683]));
-    let a3_4 = L::load(cpu, load(&a[125]));
-    let a3_3 = L::load(cpu, load(&a[124]));
-    let f3_2_1 = L::load(cpu, load(&a[676]));
-    let a3_2 = L::load(cpu, load(&a[123]));
-    let a3_1 = L::load(cpu, load(&a[122]));
-    let f3_5_1 = L::load(cpu, load(&a[542]));
-    let a3_5 = L::load(cpu, load(&a[126]));
+    store(&a[851], f3_9_5.store());
+    let f3_4_1 = L::load(cpu, load(&a[827]));
+    let a3_4 = L::load(cpu, load(&a[227]));
+    let a3_3 = L::load(cpu, load(&a[226]));
+    let f3_2_1 = L::load(cpu, load(&a[820]));
+    let a3_2 = L::load(cpu, load(&a[225]));
+    let a3_1 = L::load(cpu, load(&a[224]));
+    let f3_5_1 = L::load(cpu, load(&a[686]));
+    let a3_5 = L::load(cpu, load(&a[228]));
     let n2850 = a3_5
         .madd(
             f3_5_1,
             a3_4.madd(f3_4_1, a3_3.madd(f3_3_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1))),
         );
-    store(&a[708], n2850.store());
-    let f3_8_2 = L::load(cpu, load(&a[545]));
-    let a3_8 = L::load(cpu, load(&a[129]));
-    let a3_7 = L::load(cpu, load(&a[128]));
-    let a3_6 = L::load(cpu, load(&a[127]));
-    let n2851 = L::load(cpu, load(&a[700]));
-    let f3_9_2 = L::load(cpu, load(&a[543]));
-    let a3_9 = L::load(cpu, load(&a[130]));
+    store(&a[852], n2850.store());
+    let f3_8_2 = L::load(cpu, load(&a[689]));
+    let a3_8 = L::load(cpu, load(&a[231]));
+    let a3_7 = L::load(cpu, load(&a[230]));
+    let a3_6 = L::load(cpu, load(&a[229]));
+    let n2851 = L::load(cpu, load(&a[844]));
+    let f3_9_2 = L::load(cpu, load(&a[687]));
+    let a3_9 = L::load(cpu, load(&a[232]));
     let n2887 = a3_9
         .madd(f3_9_2, a3_8.madd(f3_8_2, a3_7.madd(f3_7_2, a3_6.madd(f3_6_2, n2851))));
-    store(&a[709], n2887.store());
-    let f3_7_5 = L::load(cpu, load(&a[693]));
+    store(&a[853], n2887.store());
+    let f3_7_5 = L::load(cpu, load(&a[837]));
     let n2890 = a3_9.madd(f3_9_5, a3_8.madd(f3_4_1, a3_7 * f3_7_5));
-    store(&a[710], n2890.store());
+    store(&a[854], n2890.store());
 }
 /// Task 19 `adot_3^1..2,4..5,7..10+…`: 66 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
@@ -1540,53 +1541,53 @@ fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v3_3 = L::load(cpu, load(&a[418]));
-    let w3_3 = L::load(cpu, load(&a[420]));
+    let v3_3 = L::load(cpu, load(&a[562]));
+    let w3_3 = L::load(cpu, load(&a[564]));
     let e3_3 = v3_3 - w3_3;
-    let v3_5 = L::load(cpu, load(&a[320]));
-    let w3_5 = L::load(cpu, load(&a[421]));
+    let v3_5 = L::load(cpu, load(&a[464]));
+    let w3_5 = L::load(cpu, load(&a[565]));
     let e3_5 = v3_5 - w3_5;
-    let e3_2 = L::load(cpu, load(&a[528]));
-    let f3_2_2 = L::load(cpu, load(&a[674]));
+    let e3_2 = L::load(cpu, load(&a[672]));
+    let f3_2_2 = L::load(cpu, load(&a[818]));
     let adot3_1_t1 = e3_2 * f3_2_2;
-    let n778 = L::load(cpu, load(&a[705]));
-    let p3_1 = L::load(cpu, load(&a[62]));
+    let n778 = L::load(cpu, load(&a[849]));
+    let p3_1 = L::load(cpu, load(&a[130]));
     let adot3_1 = -(p3_1 * (n778 - adot3_1_t1));
-    store(&a[188], adot3_1.store());
-    let f3_2_1 = L::load(cpu, load(&a[676]));
-    let e3_1 = L::load(cpu, load(&a[704]));
-    let n787 = L::load(cpu, load(&a[677]));
-    let p3_2 = L::load(cpu, load(&a[63]));
+    store(&a[321], adot3_1.store());
+    let f3_2_1 = L::load(cpu, load(&a[820]));
+    let e3_1 = L::load(cpu, load(&a[848]));
+    let n787 = L::load(cpu, load(&a[821]));
+    let p3_2 = L::load(cpu, load(&a[131]));
     let adot3_2 = -(p3_2 * (adot3_1_t1 + (e3_1.madd(f3_2_1, n787))));
-    store(&a[189], adot3_2.store());
-    let f3_4_2 = L::load(cpu, load(&a[681]));
-    let f3_4_1 = L::load(cpu, load(&a[683]));
-    let f3_4_0 = L::load(cpu, load(&a[682]));
-    let e3_0 = L::load(cpu, load(&a[672]));
-    let p3_4 = L::load(cpu, load(&a[65]));
+    store(&a[322], adot3_2.store());
+    let f3_4_2 = L::load(cpu, load(&a[825]));
+    let f3_4_1 = L::load(cpu, load(&a[827]));
+    let f3_4_0 = L::load(cpu, load(&a[826]));
+    let e3_0 = L::load(cpu, load(&a[816]));
+    let p3_4 = L::load(cpu, load(&a[133]));
     let adot3_4 = -(p3_4 * (e3_2.madd(f3_4_2, e3_1.madd(f3_4_1, e3_0 * f3_4_0))));
-    store(&a[191], adot3_4.store());
-    let f3_5_2 = L::load(cpu, load(&a[685]));
-    let f3_5_1 = L::load(cpu, load(&a[542]));
-    let f3_5_0 = L::load(cpu, load(&a[684]));
-    let p3_5 = L::load(cpu, load(&a[66]));
+    store(&a[324], adot3_4.store());
+    let f3_5_2 = L::load(cpu, load(&a[829]));
+    let f3_5_1 = L::load(cpu, load(&a[686]));
+    let f3_5_0 = L::load(cpu, load(&a[828]));
+    let p3_5 = L::load(cpu, load(&a[134]));
     let adot3_5 = -(p3_5 * (e3_2.madd(f3_5_2, e3_1.madd(f3_5_1, e3_0 * f3_5_0))));
-    store(&a[192], adot3_5.store());
-    let f3_7_5 = L::load(cpu, load(&a[693]));
-    let f3_7_4 = L::load(cpu, load(&a[692]));
-    let e3_4 = L::load(cpu, load(&a[383]));
-    let f3_7_3 = L::load(cpu, load(&a[689]));
-    let n919 = L::load(cpu, load(&a[706]));
-    let p3_7 = L::load(cpu, load(&a[68]));
+    store(&a[325], adot3_5.store());
+    let f3_7_5 = L::load(cpu, load(&a[837]));
+    let f3_7_4 = L::load(cpu, load(&a[836]));
+    let e3_4 = L::load(cpu, load(&a[527]));
+    let f3_7_3 = L::load(cpu, load(&a[833]));
+    let n919 = L::load(cpu, load(&a[850]));
+    let p3_7 = L::load(cpu, load(&a[136]));
     let adot3_7 = -(p3_7
         * (e3_5.madd(f3_7_5, e3_4.madd(f3_7_4, e3_3.madd(f3_7_3, n919)))));
-    store(&a[194], adot3_7.store());
-    let f3_8_4 = L::load(cpu, load(&a[544]));
-    let f3_8_3 = L::load(cpu, load(&a[695]));
-    let f3_8_2 = L::load(cpu, load(&a[545]));
-    let f3_9_2 = L::load(cpu, load(&a[543]));
-    let f3_8_0 = L::load(cpu, load(&a[694]));
-    let p3_8 = L::load(cpu, load(&a[69]));
+    store(&a[327], adot3_7.store());
+    let f3_8_4 = L::load(cpu, load(&a[688]));
+    let f3_8_3 = L::load(cpu, load(&a[839]));
+    let f3_8_2 = L::load(cpu, load(&a[689]));
+    let f3_9_2 = L::load(cpu, load(&a[687]));
+    let f3_8_0 = L::load(cpu, load(&a[838]));
+    let p3_8 = L::load(cpu, load(&a[137]));
     let adot3_8 = -(p3_8
         * (e3_5
             .madd(
@@ -1601,12 +1602,12 @@ fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             )));
-    store(&a[195], adot3_8.store());
-    let f3_9_5 = L::load(cpu, load(&a[707]));
-    let f3_9_3 = L::load(cpu, load(&a[698]));
-    let f3_9_1 = L::load(cpu, load(&a[546]));
-    let f3_9_0 = L::load(cpu, load(&a[697]));
-    let p3_9 = L::load(cpu, load(&a[70]));
+    store(&a[328], adot3_8.store());
+    let f3_9_5 = L::load(cpu, load(&a[851]));
+    let f3_9_3 = L::load(cpu, load(&a[842]));
+    let f3_9_1 = L::load(cpu, load(&a[690]));
+    let f3_9_0 = L::load(cpu, load(&a[841]));
+    let p3_9 = L::load(cpu, load(&a[138]));
     let adot3_9 = -(p3_9
         * (e3_5
             .madd(
@@ -1621,11 +1622,11 @@ fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             )));
-    store(&a[196], adot3_9.store());
-    let f3_10_4 = L::load(cpu, load(&a[699]));
-    let p3_10 = L::load(cpu, load(&a[71]));
+    store(&a[329], adot3_9.store());
+    let f3_10_4 = L::load(cpu, load(&a[843]));
+    let p3_10 = L::load(cpu, load(&a[139]));
     let adot3_10 = -(p3_10 * (e3_5.madd(f3_8_0, e3_4.madd(f3_10_4, e3_3 * f3_9_1))));
-    store(&a[197], adot3_10.store());
+    store(&a[330], adot3_10.store());
 }
 /// Task 20 `f_4^1,3..10+…`: 58 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
@@ -1642,92 +1643,92 @@ fn task_20_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_0 = L::load(cpu, load(&a[422]));
+    let v4_0 = L::load(cpu, load(&a[566]));
     let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
-    store(&a[720], f4_1_t1.store());
-    let v4_3 = L::load(cpu, load(&a[561]));
+    store(&a[864], f4_1_t1.store());
+    let v4_3 = L::load(cpu, load(&a[705]));
     let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
-    store(&a[721], f4_1_t4.store());
-    let v4_5 = L::load(cpu, load(&a[563]));
+    store(&a[865], f4_1_t4.store());
+    let v4_5 = L::load(cpu, load(&a[707]));
     let f4_1_t6 = L::c(cpu, 0.5) * v4_5;
-    store(&a[722], f4_1_t6.store());
-    let w4_t6 = L::load(cpu, load(&a[565]));
-    let w4_t5 = L::load(cpu, load(&a[564]));
+    store(&a[866], f4_1_t6.store());
+    let w4_t6 = L::load(cpu, load(&a[709]));
+    let w4_t5 = L::load(cpu, load(&a[708]));
     let f4_1_t8 = w4_t6 - w4_t5;
-    let w4_2 = L::load(cpu, load(&a[425]));
+    let w4_2 = L::load(cpu, load(&a[569]));
     let f4_1_t12 = w4_2 * f4_1_t1;
-    store(&a[723], f4_1_t12.store());
-    let f4_1_t13 = L::load(cpu, load(&a[457]));
+    store(&a[867], f4_1_t12.store());
+    let f4_1_t13 = L::load(cpu, load(&a[601]));
     let n1213 = f4_1_t12 + f4_1_t13;
-    store(&a[724], n1213.store());
-    let w4_1 = L::load(cpu, load(&a[388]));
+    store(&a[868], n1213.store());
+    let w4_1 = L::load(cpu, load(&a[532]));
     let f4_1_t14 = w4_1 * f4_1_t1;
-    let w4_0 = L::load(cpu, load(&a[386]));
-    let f4_1_t2 = L::load(cpu, load(&a[427]));
+    let w4_0 = L::load(cpu, load(&a[530]));
+    let f4_1_t2 = L::load(cpu, load(&a[571]));
     let f4_1_t15 = w4_0 * f4_1_t2;
-    store(&a[725], f4_1_t15.store());
+    store(&a[869], f4_1_t15.store());
     let n1217 = f4_1_t15 - f4_1_t14;
-    store(&a[726], n1217.store());
+    store(&a[870], n1217.store());
     let f4_1_t16 = f4_1_t2 * f4_1_t8;
-    let f4_1_t3 = L::load(cpu, load(&a[455]));
-    let w4_4 = L::load(cpu, load(&a[387]));
+    let f4_1_t3 = L::load(cpu, load(&a[599]));
+    let w4_4 = L::load(cpu, load(&a[531]));
     let f4_1_t17 = w4_4.madd(f4_1_t3, f4_1_t16);
-    store(&a[727], f4_1_t17.store());
+    store(&a[871], f4_1_t17.store());
     let n1224 = w4_1 * f4_1_t6;
-    store(&a[728], n1224.store());
+    store(&a[872], n1224.store());
     let n1229 = w4_2 * f4_1_t4;
-    store(&a[729], n1229.store());
-    let f4_1_t9 = L::load(cpu, load(&a[392]));
+    store(&a[873], n1229.store());
+    let f4_1_t9 = L::load(cpu, load(&a[536]));
     let f4_1_t19 = f4_1_t1 * f4_1_t9;
-    let f4_1_t21 = L::load(cpu, load(&a[458]));
+    let f4_1_t21 = L::load(cpu, load(&a[602]));
     let f4_1_1 = f4_1_t12 + f4_1_t21;
-    store(&a[730], f4_1_1.store());
+    store(&a[874], f4_1_1.store());
     let f4_2_2 = f4_1_t14 + f4_1_t15;
-    store(&a[731], f4_2_2.store());
+    store(&a[875], f4_2_2.store());
     let f4_3_1 = f4_1_t13 - f4_1_t12;
-    store(&a[732], f4_3_1.store());
+    store(&a[876], f4_3_1.store());
     let f4_4_t1 = w4_1 * f4_1_t2;
     let f4_4_t2 = w4_0 * f4_1_t1;
     let f4_4_t3 = L::c(cpu, 2.0) * f4_4_t1;
     let f4_4_t4 = L::c(cpu, -2.0) * f4_4_t1;
     let f4_4_2 = L::c(cpu, 2.0).madd(f4_4_t2, -f4_4_t3);
-    store(&a[733], f4_4_2.store());
-    let f4_1_t7 = L::load(cpu, load(&a[391]));
+    store(&a[877], f4_4_2.store());
+    let f4_1_t7 = L::load(cpu, load(&a[535]));
     let f4_5_t1 = f4_1_t1 * f4_1_t7;
     let f4_5_t2 = L::c(cpu, 2.0) * (w4_2 * f4_1_t3);
     let f4_5_1 = f4_5_t1 + (f4_5_t2 - f4_4_t2);
-    store(&a[734], f4_5_1.store());
+    store(&a[878], f4_5_1.store());
     let f4_6_0 = f4_4_t3 - f4_5_t2;
-    store(&a[735], f4_6_0.store());
+    store(&a[879], f4_6_0.store());
     let f4_6_t2 = L::c(cpu, 2.0) * f4_1_t14;
-    store(&a[736], f4_6_t2.store());
+    store(&a[880], f4_6_t2.store());
     let f4_7_t1 = w4_4 * f4_1_t1;
     let f4_7_t2 = f4_1_t1 * f4_1_t8;
-    store(&a[737], f4_7_t2.store());
+    store(&a[881], f4_7_t2.store());
     let f4_7_3 = f4_4_t4 - f4_5_t2;
-    store(&a[738], f4_7_3.store());
+    store(&a[882], f4_7_3.store());
     let f4_7_t3 = L::c(cpu, 2.0) * (w4_1 * f4_1_t4);
-    let f4_1_t5 = L::load(cpu, load(&a[390]));
-    let f4_1_t20 = L::load(cpu, load(&a[393]));
+    let f4_1_t5 = L::load(cpu, load(&a[534]));
+    let f4_1_t20 = L::load(cpu, load(&a[537]));
     let n1380 = f4_1_t5.madd(f4_1_t7, f4_7_t3 - f4_1_t19 - f4_1_t20 - f4_7_t1);
-    store(&a[739], n1380.store());
+    store(&a[883], n1380.store());
     let f4_8_4 = f4_5_t1 - (f4_4_t2 + f4_5_t2);
-    store(&a[740], f4_8_4.store());
+    store(&a[884], f4_8_4.store());
     let n1445 = f4_7_t1 + (L::c(cpu, 2.0).madd(f4_1_t20, f4_1_t19 - f4_7_t3));
-    store(&a[741], n1445.store());
+    store(&a[885], n1445.store());
     let f4_8_t3 = L::c(cpu, 2.0) * (w4_2 * f4_1_t5);
-    store(&a[742], f4_8_t3.store());
+    store(&a[886], f4_8_t3.store());
     let f4_9_5 = f4_5_t1 + (f4_4_t4 - f4_4_t2);
-    store(&a[743], f4_9_5.store());
-    let w4_5 = L::load(cpu, load(&a[566]));
+    store(&a[887], f4_9_5.store());
+    let w4_5 = L::load(cpu, load(&a[710]));
     let f4_10_0 = f4_1_t5.madd(f4_1_t8, w4_5 * f4_1_t5);
-    store(&a[744], f4_10_0.store());
+    store(&a[888], f4_10_0.store());
     let n1558 = f4_1_t16 - f4_8_t3;
-    store(&a[745], n1558.store());
-    let a4_2 = L::load(cpu, load(&a[133]));
-    let a4_1 = L::load(cpu, load(&a[132]));
+    store(&a[889], n1558.store());
+    let a4_2 = L::load(cpu, load(&a[241]));
+    let a4_1 = L::load(cpu, load(&a[240]));
     let n2727 = (-a4_1).madd(f4_2_2, a4_2 * f4_2_2);
-    store(&a[746], n2727.store());
+    store(&a[890], n2727.store());
 }
 /// Task 21 `f_4^1,3..10+F_4`: 78 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
@@ -1744,92 +1745,92 @@ fn task_21_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f4_1_t6 = L::load(cpu, load(&a[722]));
-    let f4_1_t7 = L::load(cpu, load(&a[391]));
+    let f4_1_t6 = L::load(cpu, load(&a[866]));
+    let f4_1_t7 = L::load(cpu, load(&a[535]));
     let f4_1_t18 = f4_1_t6 * f4_1_t7;
-    let wd4_2 = L::load(cpu, load(&a[483]));
-    let n1217 = L::load(cpu, load(&a[726]));
+    let wd4_2 = L::load(cpu, load(&a[627]));
+    let n1217 = L::load(cpu, load(&a[870]));
     let f4_3_2 = wd4_2 + n1217;
-    store(&a[752], f4_3_2.store());
-    let f4_1_t13 = L::load(cpu, load(&a[457]));
-    let f4_1_t21 = L::load(cpu, load(&a[458]));
+    store(&a[896], f4_3_2.store());
+    let f4_1_t13 = L::load(cpu, load(&a[601]));
+    let f4_1_t21 = L::load(cpu, load(&a[602]));
     let n1286 = f4_1_t13 - f4_1_t21;
-    store(&a[753], n1286.store());
-    let f4_1_t15 = L::load(cpu, load(&a[725]));
+    store(&a[897], n1286.store());
+    let f4_1_t15 = L::load(cpu, load(&a[869]));
     let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t15, wd4_2);
-    store(&a[754], f4_5_0.store());
-    let f4_1_t2 = L::load(cpu, load(&a[427]));
+    store(&a[898], f4_5_0.store());
+    let f4_1_t2 = L::load(cpu, load(&a[571]));
     let f4_6_t1 = f4_1_t2 * f4_1_t7;
-    let f4_1_t12 = L::load(cpu, load(&a[723]));
+    let f4_1_t12 = L::load(cpu, load(&a[867]));
     let f4_6_t3 = L::c(cpu, 2.0) * f4_1_t12;
-    let f4_6_t2 = L::load(cpu, load(&a[736]));
+    let f4_6_t2 = L::load(cpu, load(&a[880]));
     let f4_6_1 = wd4_2 + (f4_6_t1 + (f4_1_t15 - f4_6_t2));
-    store(&a[755], f4_6_1.store());
-    let wd4_1 = L::load(cpu, load(&a[454]));
+    store(&a[899], f4_6_1.store());
+    let wd4_1 = L::load(cpu, load(&a[598]));
     let f4_6_2 = wd4_1 + (f4_1_t21 + (f4_1_t13 + f4_6_t3));
-    store(&a[756], f4_6_2.store());
-    let n1229 = L::load(cpu, load(&a[729]));
+    store(&a[900], f4_6_2.store());
+    let n1229 = L::load(cpu, load(&a[873]));
     let f4_7_t4 = L::c(cpu, 2.0) * n1229;
-    let f4_1_t1 = L::load(cpu, load(&a[720]));
-    let w4_5 = L::load(cpu, load(&a[566]));
+    let f4_1_t1 = L::load(cpu, load(&a[864]));
+    let w4_5 = L::load(cpu, load(&a[710]));
     let f4_7_t5 = w4_5.madd(f4_1_t1, f4_7_t4);
     let n1388 = f4_1_t21 - f4_1_t13;
-    store(&a[757], n1388.store());
-    let n1380 = L::load(cpu, load(&a[739]));
-    let wd4_t4 = L::load(cpu, load(&a[577]));
-    let wd4_t2 = L::load(cpu, load(&a[576]));
+    store(&a[901], n1388.store());
+    let n1380 = L::load(cpu, load(&a[883]));
+    let wd4_t4 = L::load(cpu, load(&a[721]));
+    let wd4_t2 = L::load(cpu, load(&a[720]));
     let f4_7_1 = n1380 + (wd4_t2 - wd4_t4);
-    store(&a[758], f4_7_1.store());
-    let wd4_4 = L::load(cpu, load(&a[612]));
-    let w4_0 = L::load(cpu, load(&a[386]));
-    let f4_7_t2 = L::load(cpu, load(&a[737]));
+    store(&a[902], f4_7_1.store());
+    let wd4_4 = L::load(cpu, load(&a[756]));
+    let w4_0 = L::load(cpu, load(&a[530]));
+    let f4_7_t2 = L::load(cpu, load(&a[881]));
     let f4_7_2 = wd4_4 + ((-w4_0).madd(f4_1_t6, f4_7_t2 + (f4_1_t18 + f4_7_t5)));
-    store(&a[759], f4_7_2.store());
+    store(&a[903], f4_7_2.store());
     let f4_7_4 = wd4_2 + (f4_1_t15 - f4_6_t1);
-    store(&a[760], f4_7_4.store());
+    store(&a[904], f4_7_4.store());
     let f4_8_t1 = w4_5 * f4_1_t2;
-    let f4_1_t3 = L::load(cpu, load(&a[455]));
-    let f4_1_t9 = L::load(cpu, load(&a[392]));
+    let f4_1_t3 = L::load(cpu, load(&a[599]));
+    let f4_1_t9 = L::load(cpu, load(&a[536]));
     let f4_8_t2 = f4_1_t3 * f4_1_t9;
-    let f4_1_t4 = L::load(cpu, load(&a[721]));
+    let f4_1_t4 = L::load(cpu, load(&a[865]));
     let f4_9_2 = f4_1_t4.madd(f4_1_t7, w4_0 * f4_1_t4);
-    store(&a[761], f4_9_2.store());
-    let n1224 = L::load(cpu, load(&a[728]));
+    store(&a[905], f4_9_2.store());
+    let n1224 = L::load(cpu, load(&a[872]));
     let f4_8_t4 = L::c(cpu, 2.0) * n1224;
-    let f4_1_t17 = L::load(cpu, load(&a[727]));
-    let f4_8_t3 = L::load(cpu, load(&a[742]));
-    let n1454 = L::load(cpu, load(&a[614]));
+    let f4_1_t17 = L::load(cpu, load(&a[871]));
+    let f4_8_t3 = L::load(cpu, load(&a[886]));
+    let n1454 = L::load(cpu, load(&a[758]));
     let f4_8_2 = f4_8_t3 - f4_1_t17 - f4_8_t4 - f4_8_t1 - f4_8_t2 + n1454;
-    store(&a[762], f4_8_2.store());
+    store(&a[906], f4_8_2.store());
     let f4_8_3 = f4_6_t2 - wd4_2;
-    store(&a[763], f4_8_3.store());
+    store(&a[907], f4_8_3.store());
     let f4_9_t1 = L::c(cpu, 2.0) * f4_1_t18;
     let n1504 = f4_7_t2 + (f4_7_t5 + f4_9_t1);
-    store(&a[764], n1504.store());
-    let wd4_3 = L::load(cpu, load(&a[613]));
+    store(&a[908], n1504.store());
+    let wd4_3 = L::load(cpu, load(&a[757]));
     let f4_9_1 = wd4_3 + (f4_8_t2 + (f4_8_t1 + (f4_8_t4 + (f4_1_t17 - f4_8_t3))));
-    store(&a[765], f4_9_1.store());
+    store(&a[909], f4_9_1.store());
     let f4_9_3 = wd4_1 + f4_6_t3;
-    store(&a[766], f4_9_3.store());
-    let w4_4 = L::load(cpu, load(&a[387]));
+    store(&a[910], f4_9_3.store());
+    let w4_4 = L::load(cpu, load(&a[531]));
     let f4_10_2 = f4_1_t4.madd(f4_1_t9, w4_4 * f4_1_t4);
-    store(&a[767], f4_10_2.store());
-    let n1558 = L::load(cpu, load(&a[745]));
+    store(&a[911], f4_10_2.store());
+    let n1558 = L::load(cpu, load(&a[889]));
     let f4_10_3 = wd4_3 + (f4_8_t1 + (f4_8_t4 + n1558));
-    store(&a[768], f4_10_3.store());
+    store(&a[912], f4_10_3.store());
     let f4_10_4 = wd4_4 + (f4_7_t4 + f4_9_t1);
-    store(&a[769], f4_10_4.store());
-    let a4_9 = L::load(cpu, load(&a[140]));
-    let a4_8 = L::load(cpu, load(&a[139]));
-    let a4_7 = L::load(cpu, load(&a[138]));
-    let a4_6 = L::load(cpu, load(&a[137]));
-    let f4_9_4 = L::load(cpu, load(&a[581]));
-    let a4_5 = L::load(cpu, load(&a[136]));
-    let f4_4_2 = L::load(cpu, load(&a[733]));
-    let a4_4 = L::load(cpu, load(&a[135]));
-    let a4_3 = L::load(cpu, load(&a[134]));
-    let n2727 = L::load(cpu, load(&a[746]));
-    let a4_10 = L::load(cpu, load(&a[141]));
+    store(&a[913], f4_10_4.store());
+    let a4_9 = L::load(cpu, load(&a[248]));
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let a4_7 = L::load(cpu, load(&a[246]));
+    let a4_6 = L::load(cpu, load(&a[245]));
+    let f4_9_4 = L::load(cpu, load(&a[725]));
+    let a4_5 = L::load(cpu, load(&a[244]));
+    let f4_4_2 = L::load(cpu, load(&a[877]));
+    let a4_4 = L::load(cpu, load(&a[243]));
+    let a4_3 = L::load(cpu, load(&a[242]));
+    let n2727 = L::load(cpu, load(&a[890]));
+    let a4_10 = L::load(cpu, load(&a[249]));
     let n2791 = a4_10
         .madd(
             f4_10_2,
@@ -1852,10 +1853,10 @@ fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[770], n2791.store());
-    let f4_8_4 = L::load(cpu, load(&a[740]));
+    store(&a[914], n2791.store());
+    let f4_8_4 = L::load(cpu, load(&a[884]));
     let n2793 = a4_10.madd(f4_10_4, a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, a4_7 * f4_7_4)));
-    store(&a[771], n2793.store());
+    store(&a[915], n2793.store());
 }
 /// Task 22 `f_4^2,4,7..9+adot_4^4..6,9..10+F_4+…`: 41 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
@@ -1872,59 +1873,59 @@ fn task_22_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_0 = L::load(cpu, load(&a[422]));
-    let w4_0 = L::load(cpu, load(&a[386]));
+    let v4_0 = L::load(cpu, load(&a[566]));
+    let w4_0 = L::load(cpu, load(&a[530]));
     let e4_0 = v4_0 - w4_0;
-    store(&a[784], e4_0.store());
-    let v4_1 = L::load(cpu, load(&a[424]));
-    let w4_1 = L::load(cpu, load(&a[388]));
+    store(&a[928], e4_0.store());
+    let v4_1 = L::load(cpu, load(&a[568]));
+    let w4_1 = L::load(cpu, load(&a[532]));
     let e4_1 = v4_1 - w4_1;
-    store(&a[785], e4_1.store());
-    let wd4_1 = L::load(cpu, load(&a[454]));
-    let n1213 = L::load(cpu, load(&a[724]));
+    store(&a[929], e4_1.store());
+    let wd4_1 = L::load(cpu, load(&a[598]));
+    let n1213 = L::load(cpu, load(&a[868]));
     let f4_2_1 = wd4_1 + n1213;
-    store(&a[786], f4_2_1.store());
-    let n1286 = L::load(cpu, load(&a[753]));
+    store(&a[930], f4_2_1.store());
+    let n1286 = L::load(cpu, load(&a[897]));
     let f4_4_0 = wd4_1 + n1286;
-    let f4_1_t11 = L::load(cpu, load(&a[456]));
-    let wd4_t5 = L::load(cpu, load(&a[482]));
+    let f4_1_t11 = L::load(cpu, load(&a[600]));
+    let wd4_t5 = L::load(cpu, load(&a[626]));
     let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t11, -wd4_t5);
-    store(&a[787], f4_4_1.store());
+    store(&a[931], f4_4_1.store());
     let n1290 = e4_0 * f4_4_0;
-    store(&a[788], n1290.store());
-    let f4_5_0 = L::load(cpu, load(&a[754]));
-    let f4_5_1 = L::load(cpu, load(&a[734]));
+    store(&a[932], n1290.store());
+    let f4_5_0 = L::load(cpu, load(&a[898]));
+    let f4_5_1 = L::load(cpu, load(&a[878]));
     let n1313 = e4_1.madd(f4_5_1, e4_0 * f4_5_0);
-    store(&a[789], n1313.store());
-    let f4_6_0 = L::load(cpu, load(&a[735]));
-    let f4_6_1 = L::load(cpu, load(&a[755]));
+    store(&a[933], n1313.store());
+    let f4_6_0 = L::load(cpu, load(&a[879]));
+    let f4_6_1 = L::load(cpu, load(&a[899]));
     let n1335 = e4_1.madd(f4_6_1, e4_0 * f4_6_0);
-    store(&a[790], n1335.store());
-    let n1388 = L::load(cpu, load(&a[757]));
+    store(&a[934], n1335.store());
+    let n1388 = L::load(cpu, load(&a[901]));
     let f4_7_5 = n1388 - wd4_1;
-    store(&a[791], f4_7_5.store());
-    let wd4_5 = L::load(cpu, load(&a[578]));
-    let n1445 = L::load(cpu, load(&a[741]));
+    store(&a[935], f4_7_5.store());
+    let wd4_5 = L::load(cpu, load(&a[722]));
+    let n1445 = L::load(cpu, load(&a[885]));
     let f4_8_0 = wd4_5 + n1445;
-    store(&a[792], f4_8_0.store());
-    let n1511 = L::load(cpu, load(&a[615]));
-    let n1504 = L::load(cpu, load(&a[764]));
+    store(&a[936], f4_8_0.store());
+    let n1511 = L::load(cpu, load(&a[759]));
+    let n1504 = L::load(cpu, load(&a[908]));
     let f4_9_0 = n1511 - n1504;
     let n1515 = e4_0 * f4_9_0;
-    store(&a[793], n1515.store());
-    let f4_10_0 = L::load(cpu, load(&a[744]));
+    store(&a[937], n1515.store());
+    let f4_10_0 = L::load(cpu, load(&a[888]));
     let n1564 = e4_0 * f4_10_0;
-    store(&a[794], n1564.store());
-    let a4_9 = L::load(cpu, load(&a[140]));
-    let a4_8 = L::load(cpu, load(&a[139]));
-    let a4_6 = L::load(cpu, load(&a[137]));
-    let a4_5 = L::load(cpu, load(&a[136]));
-    let a4_4 = L::load(cpu, load(&a[135]));
-    let f4_3_0 = L::load(cpu, load(&a[580]));
-    let a4_3 = L::load(cpu, load(&a[134]));
-    let a4_2 = L::load(cpu, load(&a[133]));
-    let n2717 = L::load(cpu, load(&a[603]));
-    let a4_10 = L::load(cpu, load(&a[141]));
+    store(&a[938], n1564.store());
+    let a4_9 = L::load(cpu, load(&a[248]));
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let a4_6 = L::load(cpu, load(&a[245]));
+    let a4_5 = L::load(cpu, load(&a[244]));
+    let a4_4 = L::load(cpu, load(&a[243]));
+    let f4_3_0 = L::load(cpu, load(&a[724]));
+    let a4_3 = L::load(cpu, load(&a[242]));
+    let a4_2 = L::load(cpu, load(&a[241]));
+    let n2717 = L::load(cpu, load(&a[747]));
+    let a4_10 = L::load(cpu, load(&a[249]));
     let n2790 = a4_10
         .madd(
             f4_10_0,
@@ -1950,11 +1951,11 @@ fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[795], n2790.store());
-    let f4_9_5 = L::load(cpu, load(&a[743]));
-    let a4_7 = L::load(cpu, load(&a[138]));
+    store(&a[939], n2790.store());
+    let f4_9_5 = L::load(cpu, load(&a[887]));
+    let a4_7 = L::load(cpu, load(&a[246]));
     let n2794 = a4_10.madd(f4_8_0, a4_9.madd(f4_9_5, a4_8.madd(f4_4_1, a4_7 * f4_7_5)));
-    store(&a[796], n2794.store());
+    store(&a[940], n2794.store());
 }
 /// Task 23 `adot_4^1..10+…`: 82 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
@@ -1971,71 +1972,71 @@ fn task_23_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_2 = L::load(cpu, load(&a[423]));
-    let w4_2 = L::load(cpu, load(&a[425]));
+    let v4_2 = L::load(cpu, load(&a[567]));
+    let w4_2 = L::load(cpu, load(&a[569]));
     let e4_2 = v4_2 - w4_2;
-    let w4_t3 = L::load(cpu, load(&a[426]));
-    let v4_t1 = L::load(cpu, load(&a[560]));
+    let w4_t3 = L::load(cpu, load(&a[570]));
+    let v4_t1 = L::load(cpu, load(&a[704]));
     let e4_3 = w4_t3 - v4_t1;
-    let v4_5 = L::load(cpu, load(&a[563]));
-    let w4_5 = L::load(cpu, load(&a[566]));
+    let v4_5 = L::load(cpu, load(&a[707]));
+    let w4_5 = L::load(cpu, load(&a[710]));
     let e4_5 = v4_5 - w4_5;
-    let f4_2_2 = L::load(cpu, load(&a[731]));
+    let f4_2_2 = L::load(cpu, load(&a[875]));
     let adot4_1_t1 = e4_2 * f4_2_2;
-    let f4_1_1 = L::load(cpu, load(&a[730]));
-    let e4_1 = L::load(cpu, load(&a[785]));
-    let f4_1_0 = L::load(cpu, load(&a[579]));
-    let e4_0 = L::load(cpu, load(&a[784]));
-    let p4_1 = L::load(cpu, load(&a[72]));
+    let f4_1_1 = L::load(cpu, load(&a[874]));
+    let e4_1 = L::load(cpu, load(&a[929]));
+    let f4_1_0 = L::load(cpu, load(&a[723]));
+    let e4_0 = L::load(cpu, load(&a[928]));
+    let p4_1 = L::load(cpu, load(&a[146]));
     let adot4_1 = -(p4_1 * (e4_1.madd(f4_1_1, e4_0 * f4_1_0) - adot4_1_t1));
-    store(&a[198], adot4_1.store());
-    let f4_3_0 = L::load(cpu, load(&a[580]));
+    store(&a[337], adot4_1.store());
+    let f4_3_0 = L::load(cpu, load(&a[724]));
     let adot4_2_t1 = e4_0 * f4_3_0;
-    let f4_2_1 = L::load(cpu, load(&a[786]));
-    let p4_2 = L::load(cpu, load(&a[73]));
+    let f4_2_1 = L::load(cpu, load(&a[930]));
+    let p4_2 = L::load(cpu, load(&a[147]));
     let adot4_2 = -(p4_2 * (adot4_1_t1 + (e4_1.madd(f4_2_1, -adot4_2_t1))));
-    store(&a[199], adot4_2.store());
-    let f4_3_2 = L::load(cpu, load(&a[752]));
-    let f4_3_1 = L::load(cpu, load(&a[732]));
-    let p4_3 = L::load(cpu, load(&a[74]));
+    store(&a[338], adot4_2.store());
+    let f4_3_2 = L::load(cpu, load(&a[896]));
+    let f4_3_1 = L::load(cpu, load(&a[876]));
+    let p4_3 = L::load(cpu, load(&a[148]));
     let adot4_3 = -(p4_3 * (e4_2.madd(f4_3_2, e4_1.madd(f4_3_1, adot4_2_t1))));
-    store(&a[200], adot4_3.store());
-    let f4_4_2 = L::load(cpu, load(&a[733]));
-    let f4_4_1 = L::load(cpu, load(&a[787]));
-    let n1290 = L::load(cpu, load(&a[788]));
-    let p4_4 = L::load(cpu, load(&a[75]));
+    store(&a[339], adot4_3.store());
+    let f4_4_2 = L::load(cpu, load(&a[877]));
+    let f4_4_1 = L::load(cpu, load(&a[931]));
+    let n1290 = L::load(cpu, load(&a[932]));
+    let p4_4 = L::load(cpu, load(&a[149]));
     let adot4_4 = -(p4_4 * (e4_2.madd(f4_4_2, e4_1.madd(f4_4_1, n1290))));
-    store(&a[201], adot4_4.store());
-    let f4_9_4 = L::load(cpu, load(&a[581]));
-    let n1313 = L::load(cpu, load(&a[789]));
-    let p4_5 = L::load(cpu, load(&a[76]));
+    store(&a[340], adot4_4.store());
+    let f4_9_4 = L::load(cpu, load(&a[725]));
+    let n1313 = L::load(cpu, load(&a[933]));
+    let p4_5 = L::load(cpu, load(&a[150]));
     let adot4_5 = -(p4_5 * ((-e4_2).madd(f4_9_4, n1313)));
-    store(&a[202], adot4_5.store());
-    let f4_6_2 = L::load(cpu, load(&a[756]));
-    let n1335 = L::load(cpu, load(&a[790]));
-    let p4_6 = L::load(cpu, load(&a[77]));
+    store(&a[341], adot4_5.store());
+    let f4_6_2 = L::load(cpu, load(&a[900]));
+    let n1335 = L::load(cpu, load(&a[934]));
+    let p4_6 = L::load(cpu, load(&a[151]));
     let adot4_6 = -(p4_6 * (e4_2.madd(f4_6_2, n1335)));
-    store(&a[203], adot4_6.store());
-    let f4_7_5 = L::load(cpu, load(&a[791]));
-    let f4_7_4 = L::load(cpu, load(&a[760]));
-    let e4_4 = L::load(cpu, load(&a[389]));
-    let f4_7_3 = L::load(cpu, load(&a[738]));
-    let f4_7_2 = L::load(cpu, load(&a[759]));
-    let f4_7_1 = L::load(cpu, load(&a[758]));
-    let p4_7 = L::load(cpu, load(&a[78]));
+    store(&a[342], adot4_6.store());
+    let f4_7_5 = L::load(cpu, load(&a[935]));
+    let f4_7_4 = L::load(cpu, load(&a[904]));
+    let e4_4 = L::load(cpu, load(&a[533]));
+    let f4_7_3 = L::load(cpu, load(&a[882]));
+    let f4_7_2 = L::load(cpu, load(&a[903]));
+    let f4_7_1 = L::load(cpu, load(&a[902]));
+    let p4_7 = L::load(cpu, load(&a[152]));
     let adot4_7 = -(p4_7
         * (e4_5
             .madd(
                 f4_7_5,
                 e4_4.madd(f4_7_4, e4_3.madd(f4_7_3, e4_2.madd(f4_7_2, e4_1 * f4_7_1))),
             )));
-    store(&a[204], adot4_7.store());
-    let f4_8_4 = L::load(cpu, load(&a[740]));
-    let f4_8_3 = L::load(cpu, load(&a[763]));
-    let f4_8_2 = L::load(cpu, load(&a[762]));
-    let f4_9_2 = L::load(cpu, load(&a[761]));
-    let f4_8_0 = L::load(cpu, load(&a[792]));
-    let p4_8 = L::load(cpu, load(&a[79]));
+    store(&a[343], adot4_7.store());
+    let f4_8_4 = L::load(cpu, load(&a[884]));
+    let f4_8_3 = L::load(cpu, load(&a[907]));
+    let f4_8_2 = L::load(cpu, load(&a[906]));
+    let f4_9_2 = L::load(cpu, load(&a[905]));
+    let f4_8_0 = L::load(cpu, load(&a[936]));
+    let p4_8 = L::load(cpu, load(&a[153]));
     let adot4_8 = -(p4_8
         * (e4_5
             .madd(
@@ -2050,12 +2051,12 @@ fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             )));
-    store(&a[205], adot4_8.store());
-    let f4_9_5 = L::load(cpu, load(&a[743]));
-    let f4_9_3 = L::load(cpu, load(&a[766]));
-    let f4_9_1 = L::load(cpu, load(&a[765]));
-    let n1515 = L::load(cpu, load(&a[793]));
-    let p4_9 = L::load(cpu, load(&a[80]));
+    store(&a[344], adot4_8.store());
+    let f4_9_5 = L::load(cpu, load(&a[887]));
+    let f4_9_3 = L::load(cpu, load(&a[910]));
+    let f4_9_1 = L::load(cpu, load(&a[909]));
+    let n1515 = L::load(cpu, load(&a[937]));
+    let p4_9 = L::load(cpu, load(&a[154]));
     let adot4_9 = -(p4_9
         * (e4_5
             .madd(
@@ -2066,19 +2067,19 @@ fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         e4_3.madd(f4_9_3, e4_2.madd(f4_9_2, e4_1.madd(f4_9_1, n1515))),
                     ),
             )));
-    store(&a[206], adot4_9.store());
-    let f4_10_4 = L::load(cpu, load(&a[769]));
-    let f4_10_3 = L::load(cpu, load(&a[768]));
-    let f4_10_2 = L::load(cpu, load(&a[767]));
-    let n1564 = L::load(cpu, load(&a[794]));
-    let p4_10 = L::load(cpu, load(&a[81]));
+    store(&a[345], adot4_9.store());
+    let f4_10_4 = L::load(cpu, load(&a[913]));
+    let f4_10_3 = L::load(cpu, load(&a[912]));
+    let f4_10_2 = L::load(cpu, load(&a[911]));
+    let n1564 = L::load(cpu, load(&a[938]));
+    let p4_10 = L::load(cpu, load(&a[155]));
     let adot4_10 = -(p4_10
         * (e4_5
             .madd(
                 f4_8_0,
                 e4_4.madd(f4_10_4, e4_3.madd(f4_10_3, e4_2.madd(f4_10_2, n1564))),
             )));
-    store(&a[207], adot4_10.store());
+    store(&a[346], adot4_10.store());
 }
 /// Task 24 `v_5..6+f_5^1..2,4,7,6^1,4..5,7..8,10+…`: 57 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
@@ -2095,116 +2096,116 @@ fn task_24_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_5 = L::load(cpu, load(&a[563]));
-    let v4_0 = L::load(cpu, load(&a[422]));
+    let v4_5 = L::load(cpu, load(&a[707]));
+    let v4_0 = L::load(cpu, load(&a[566]));
     let v5_5 = L::c(cpu, 0.093).madd(v4_0, v4_5);
-    store(&a[800], v5_5.store());
-    let w5_t4 = L::load(cpu, load(&a[397]));
-    let w5_t3 = L::load(cpu, load(&a[459]));
+    store(&a[944], v5_5.store());
+    let w5_t4 = L::load(cpu, load(&a[541]));
+    let w5_t3 = L::load(cpu, load(&a[603]));
     let w5_3 = w5_t4 - w5_t3;
-    store(&a[801], w5_3.store());
-    let v5_4 = L::load(cpu, load(&a[568]));
+    store(&a[945], w5_3.store());
+    let v5_4 = L::load(cpu, load(&a[712]));
     let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
-    store(&a[802], f5_1_t5.store());
-    let w5_1 = L::load(cpu, load(&a[396]));
-    let f5_1_t1 = L::load(cpu, load(&a[463]));
+    store(&a[946], f5_1_t5.store());
+    let w5_1 = L::load(cpu, load(&a[540]));
+    let f5_1_t1 = L::load(cpu, load(&a[607]));
     let f5_2_t1 = w5_1 * f5_1_t1;
-    store(&a[803], f5_2_t1.store());
-    let f5_1_t2 = L::load(cpu, load(&a[485]));
+    store(&a[947], f5_2_t1.store());
+    let f5_1_t2 = L::load(cpu, load(&a[629]));
     let f5_4_t1 = w5_1 * f5_1_t2;
-    store(&a[804], f5_4_t1.store());
-    let w5_0 = L::load(cpu, load(&a[395]));
+    store(&a[948], f5_4_t1.store());
+    let w5_0 = L::load(cpu, load(&a[539]));
     let f5_4_t2 = w5_0 * f5_1_t1;
-    store(&a[805], f5_4_t2.store());
+    store(&a[949], f5_4_t2.store());
     let f5_4_t4 = L::c(cpu, 2.0) * f5_4_t2;
-    store(&a[806], f5_4_t4.store());
-    let f5_1_t7 = L::load(cpu, load(&a[398]));
+    store(&a[950], f5_4_t4.store());
+    let f5_1_t7 = L::load(cpu, load(&a[542]));
     let f5_7_0 = w5_1.madd(f5_1_t5, f5_1_t5 * f5_1_t7);
-    store(&a[807], f5_7_0.store());
-    let n1719 = L::load(cpu, load(&a[468]));
-    let f5_1_t4 = L::load(cpu, load(&a[571]));
-    let w5_2 = L::load(cpu, load(&a[431]));
+    store(&a[951], f5_7_0.store());
+    let n1719 = L::load(cpu, load(&a[612]));
+    let f5_1_t4 = L::load(cpu, load(&a[715]));
+    let w5_2 = L::load(cpu, load(&a[575]));
     let f5_7_t5 = L::c(cpu, 2.0).madd(w5_2 * f5_1_t4, n1719);
-    store(&a[808], f5_7_t5.store());
-    let X6_00 = L::load(cpu, load(&a[353]));
-    let v5_3 = L::load(cpu, load(&a[567]));
-    let n2063 = L::load(cpu, load(&a[492]));
-    let X6_20 = L::load(cpu, load(&a[352]));
+    store(&a[952], f5_7_t5.store());
+    let X6_00 = L::load(cpu, load(&a[497]));
+    let v5_3 = L::load(cpu, load(&a[711]));
+    let n2063 = L::load(cpu, load(&a[636]));
+    let X6_20 = L::load(cpu, load(&a[496]));
     let v6_3 = (-v5_5).madd(X6_20, v5_3.madd(X6_00, n2063));
-    store(&a[809], v6_3.store());
-    let n2073 = L::load(cpu, load(&a[493]));
+    store(&a[953], v6_3.store());
+    let n2073 = L::load(cpu, load(&a[637]));
     let v6_5 = v5_5.madd(X6_00, v5_3.madd(X6_20, n2073));
-    store(&a[810], v6_5.store());
-    let n2087 = L::load(cpu, load(&a[399]));
+    store(&a[954], v6_5.store());
+    let n2087 = L::load(cpu, load(&a[543]));
     let w6_t3 = w5_3.madd(X6_00, n2087);
-    let w6_t4 = L::load(cpu, load(&a[574]));
+    let w6_t4 = L::load(cpu, load(&a[718]));
     let w6_3 = w6_t3 - w6_t4;
-    store(&a[811], w6_3.store());
-    let v6_0 = L::load(cpu, load(&a[432]));
-    let w6_0 = L::load(cpu, load(&a[494]));
+    store(&a[955], w6_3.store());
+    let v6_0 = L::load(cpu, load(&a[576]));
+    let w6_0 = L::load(cpu, load(&a[638]));
     let e6_0 = v6_0 - w6_0;
-    store(&a[812], e6_0.store());
-    let v6_1 = L::load(cpu, load(&a[434]));
-    let w6_1 = L::load(cpu, load(&a[402]));
+    store(&a[956], e6_0.store());
+    let v6_1 = L::load(cpu, load(&a[578]));
+    let w6_1 = L::load(cpu, load(&a[546]));
     let e6_1 = v6_1 - w6_1;
-    store(&a[813], e6_1.store());
-    let v6_4 = L::load(cpu, load(&a[573]));
-    let w6_4 = L::load(cpu, load(&a[469]));
+    store(&a[957], e6_1.store());
+    let v6_4 = L::load(cpu, load(&a[717]));
+    let w6_4 = L::load(cpu, load(&a[613]));
     let e6_4 = v6_4 - w6_4;
-    store(&a[814], e6_4.store());
+    store(&a[958], e6_4.store());
     let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
     let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
-    store(&a[815], f6_1_t5.store());
+    store(&a[959], f6_1_t5.store());
     let f6_1_t6 = L::c(cpu, 0.5) * v6_5;
-    store(&a[816], f6_1_t6.store());
+    store(&a[960], f6_1_t6.store());
     let f6_1_t8 = w6_t4 - w6_t3;
-    store(&a[817], f6_1_t8.store());
-    let w6_t5 = L::load(cpu, load(&a[400]));
-    let w5_4 = L::load(cpu, load(&a[460]));
+    store(&a[961], f6_1_t8.store());
+    let w6_t5 = L::load(cpu, load(&a[544]));
+    let w5_4 = L::load(cpu, load(&a[604]));
     let f6_1_t9 = w6_t5 - w5_4;
-    store(&a[818], f6_1_t9.store());
-    let f6_1_t3 = L::load(cpu, load(&a[575]));
+    store(&a[962], f6_1_t9.store());
+    let f6_1_t3 = L::load(cpu, load(&a[719]));
     let f6_1_t11 = w6_1 * f6_1_t3;
-    store(&a[819], f6_1_t11.store());
+    store(&a[963], f6_1_t11.store());
     let f6_1_t16 = w6_4 * f6_1_t3;
-    store(&a[820], f6_1_t16.store());
-    let w6_2 = L::load(cpu, load(&a[495]));
+    store(&a[964], f6_1_t16.store());
+    let w6_2 = L::load(cpu, load(&a[639]));
     let n2182 = w6_2 * f6_1_t5;
-    store(&a[821], n2182.store());
+    store(&a[965], n2182.store());
     let n2188 = f6_1_t3 * f6_1_t8;
-    store(&a[822], n2188.store());
+    store(&a[966], n2188.store());
     let n2190 = w6_2 * f6_1_t4;
-    store(&a[823], n2190.store());
-    let f6_1_t7 = L::load(cpu, load(&a[497]));
+    store(&a[967], n2190.store());
+    let f6_1_t7 = L::load(cpu, load(&a[641]));
     let f6_1_t17 = f6_1_t6 * f6_1_t7;
-    store(&a[824], f6_1_t17.store());
-    let f6_1_t1 = L::load(cpu, load(&a[435]));
+    store(&a[968], f6_1_t17.store());
+    let f6_1_t1 = L::load(cpu, load(&a[579]));
     let f6_1_t18 = f6_1_t1 * f6_1_t9;
-    store(&a[825], f6_1_t18.store());
+    store(&a[969], f6_1_t18.store());
     let n2197 = w6_1 * f6_1_t4;
-    store(&a[826], n2197.store());
+    store(&a[970], n2197.store());
     let f6_1_t20 = w6_0 * f6_1_t5;
-    store(&a[827], f6_1_t20.store());
-    let f6_1_t2 = L::load(cpu, load(&a[496]));
+    store(&a[971], f6_1_t20.store());
+    let f6_1_t2 = L::load(cpu, load(&a[640]));
     let f6_4_t1 = w6_1 * f6_1_t2;
     let f6_4_t2 = w6_0 * f6_1_t1;
-    store(&a[828], f6_4_t2.store());
+    store(&a[972], f6_4_t2.store());
     let f6_4_t3 = L::c(cpu, 2.0) * f6_4_t1;
-    store(&a[829], f6_4_t3.store());
+    store(&a[973], f6_4_t3.store());
     let f6_4_t4 = L::c(cpu, -2.0) * f6_4_t1;
-    store(&a[830], f6_4_t4.store());
+    store(&a[974], f6_4_t4.store());
     let n2257 = w6_2 * f6_1_t3;
-    store(&a[831], n2257.store());
+    store(&a[975], n2257.store());
     let f6_5_t1 = f6_1_t1 * f6_1_t7;
-    store(&a[832], f6_5_t1.store());
+    store(&a[976], f6_5_t1.store());
     let f6_7_t1 = w6_4 * f6_1_t1;
-    store(&a[833], f6_7_t1.store());
+    store(&a[977], f6_7_t1.store());
     let f6_9_2 = f6_1_t4.madd(f6_1_t7, w6_0 * f6_1_t4);
-    store(&a[834], f6_9_2.store());
+    store(&a[978], f6_9_2.store());
     let f6_8_t4 = L::c(cpu, 2.0) * (w6_1 * f6_1_t6);
-    store(&a[835], f6_8_t4.store());
+    store(&a[979], f6_8_t4.store());
     let f6_10_2 = f6_1_t4.madd(f6_1_t9, w6_4 * f6_1_t4);
-    store(&a[836], f6_10_2.store());
+    store(&a[980], f6_10_2.store());
 }
 /// Task 25 `f_5^1..2,4..5,7..10,6^7,9..10+F_5+…`: 78 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
@@ -2221,114 +2222,114 @@ fn task_25_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v5_5 = L::load(cpu, load(&a[800]));
+    let v5_5 = L::load(cpu, load(&a[944]));
     let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
-    let w5_1 = L::load(cpu, load(&a[396]));
+    let w5_1 = L::load(cpu, load(&a[540]));
     let f5_1_t15 = w5_1 * f5_1_t6;
-    let f5_1_t11 = L::load(cpu, load(&a[466]));
-    let f5_1_t12 = L::load(cpu, load(&a[467]));
+    let f5_1_t11 = L::load(cpu, load(&a[610]));
+    let f5_1_t12 = L::load(cpu, load(&a[611]));
     let f5_1_1 = f5_1_t11 + f5_1_t12;
-    store(&a[848], f5_1_1.store());
-    let wd5_0 = L::load(cpu, load(&a[583]));
-    let n1701 = L::load(cpu, load(&a[586]));
+    store(&a[992], f5_1_1.store());
+    let wd5_0 = L::load(cpu, load(&a[727]));
+    let n1701 = L::load(cpu, load(&a[730]));
     let f5_1_0 = wd5_0 + n1701;
-    store(&a[849], f5_1_0.store());
-    let f5_1_t9 = L::load(cpu, load(&a[486]));
-    let f5_1_t10 = L::load(cpu, load(&a[585]));
+    store(&a[993], f5_1_0.store());
+    let f5_1_t9 = L::load(cpu, load(&a[630]));
+    let f5_1_t10 = L::load(cpu, load(&a[729]));
     let f5_3_0 = f5_1_t9 + f5_1_t10;
-    store(&a[850], f5_3_0.store());
-    let wd5_1 = L::load(cpu, load(&a[584]));
+    store(&a[994], f5_3_0.store());
+    let wd5_1 = L::load(cpu, load(&a[728]));
     let f5_2_1 = wd5_1 + (f5_1_t11 - f5_1_t12);
-    store(&a[851], f5_2_1.store());
-    let f5_4_t3 = L::load(cpu, load(&a[488]));
-    let f5_4_t1 = L::load(cpu, load(&a[804]));
-    let f5_4_t4 = L::load(cpu, load(&a[806]));
+    store(&a[995], f5_2_1.store());
+    let f5_4_t3 = L::load(cpu, load(&a[632]));
+    let f5_4_t1 = L::load(cpu, load(&a[948]));
+    let f5_4_t4 = L::load(cpu, load(&a[950]));
     let f5_4_2 = f5_4_t3 + (f5_4_t4 - f5_4_t1);
-    store(&a[852], f5_4_2.store());
+    store(&a[996], f5_4_2.store());
     let f5_4_t5 = L::c(cpu, 2.0) * f5_1_t12;
     let f5_4_0 = wd5_1 - f5_4_t5;
-    store(&a[853], f5_4_0.store());
+    store(&a[997], f5_4_0.store());
     let f5_4_1 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_0);
-    store(&a[854], f5_4_1.store());
-    let f5_1_t3 = L::load(cpu, load(&a[464]));
-    let f5_1_t7 = L::load(cpu, load(&a[398]));
+    store(&a[998], f5_4_1.store());
+    let f5_1_t3 = L::load(cpu, load(&a[608]));
+    let f5_1_t7 = L::load(cpu, load(&a[542]));
     let f5_5_t1 = f5_1_t3 * f5_1_t7;
-    let f5_5_t2 = L::load(cpu, load(&a[587]));
+    let f5_5_t2 = L::load(cpu, load(&a[731]));
     let f5_5_1 = f5_5_t2 - f5_4_t4;
-    store(&a[855], f5_5_1.store());
-    let f5_5_t4 = L::load(cpu, load(&a[490]));
+    store(&a[999], f5_5_1.store());
+    let f5_5_t4 = L::load(cpu, load(&a[634]));
     let f5_5_2 = wd5_0 + (f5_5_t1 + (f5_1_t10 - f5_5_t4));
-    store(&a[856], f5_5_2.store());
-    let w5_3 = L::load(cpu, load(&a[801]));
+    store(&a[1000], f5_5_2.store());
+    let w5_3 = L::load(cpu, load(&a[945]));
     let f5_7_t2 = w5_3 * f5_1_t3;
     let f5_7_3 = f5_4_t3 - f5_4_t1 - f5_5_t2;
-    store(&a[857], f5_7_3.store());
-    let w5_0 = L::load(cpu, load(&a[395]));
+    store(&a[1001], f5_7_3.store());
+    let w5_0 = L::load(cpu, load(&a[539]));
     let f5_7_t6 = L::c(cpu, 2.0) * (w5_0 * f5_1_t6);
-    let wd5_4 = L::load(cpu, load(&a[617]));
-    let f5_7_t5 = L::load(cpu, load(&a[808]));
+    let wd5_4 = L::load(cpu, load(&a[761]));
+    let f5_7_t5 = L::load(cpu, load(&a[952]));
     let f5_7_2 = wd5_4 + (f5_7_t2 + (f5_7_t5 - f5_7_t6));
-    store(&a[858], f5_7_2.store());
-    let n1884 = L::load(cpu, load(&a[590]));
+    store(&a[1002], f5_7_2.store());
+    let n1884 = L::load(cpu, load(&a[734]));
     let f5_7_5 = f5_4_t5 + n1884;
-    store(&a[859], f5_7_5.store());
-    let f5_4_t2 = L::load(cpu, load(&a[805]));
+    store(&a[1003], f5_7_5.store());
+    let f5_4_t2 = L::load(cpu, load(&a[949]));
     let f5_8_4 = L::c(cpu, -2.0).madd(f5_4_t2, -f5_5_t2);
-    store(&a[860], f5_8_4.store());
-    let f5_1_t5 = L::load(cpu, load(&a[802]));
-    let w5_2 = L::load(cpu, load(&a[431]));
+    store(&a[1004], f5_8_4.store());
+    let f5_1_t5 = L::load(cpu, load(&a[946]));
+    let w5_2 = L::load(cpu, load(&a[575]));
     let f5_8_t1 = L::c(cpu, 2.0) * (w5_2 * f5_1_t5);
-    let wd5_3 = L::load(cpu, load(&a[616]));
+    let wd5_3 = L::load(cpu, load(&a[760]));
     let f5_8_2 = f5_1_t6.madd(f5_1_t7, f5_8_t1 - f5_1_t15) - wd5_3;
-    store(&a[861], f5_8_2.store());
+    store(&a[1005], f5_8_2.store());
     let f5_8_5 = wd5_0 + (f5_1_t10 - f5_5_t1);
-    store(&a[862], f5_8_5.store());
+    store(&a[1006], f5_8_5.store());
     let f5_9_0 = f5_7_t6 - f5_7_t5 - f5_7_t2 - wd5_4;
-    store(&a[863], f5_9_0.store());
+    store(&a[1007], f5_9_0.store());
     let f5_9_1 = wd5_3 + (L::c(cpu, 2.0).madd(f5_1_t15, -f5_8_t1));
-    store(&a[864], f5_9_1.store());
+    store(&a[1008], f5_9_1.store());
     let f5_9_4 = f5_5_t4 - wd5_0;
-    store(&a[865], f5_9_4.store());
-    let f5_1_t8 = L::load(cpu, load(&a[465]));
+    store(&a[1009], f5_9_4.store());
+    let f5_1_t8 = L::load(cpu, load(&a[609]));
     let f5_10_1 = f5_1_t6.madd(f5_1_t8, w5_3 * f5_1_t6);
-    store(&a[866], f5_10_1.store());
+    store(&a[1010], f5_10_1.store());
     let wd6_t5 = L::c(cpu, 0.09465) * wd5_0;
     let wd6_4 = wd5_4 - wd6_t5;
-    store(&a[867], wd6_4.store());
-    let w6_3 = L::load(cpu, load(&a[811]));
-    let f6_1_t3 = L::load(cpu, load(&a[575]));
+    store(&a[1011], wd6_4.store());
+    let w6_3 = L::load(cpu, load(&a[955]));
+    let f6_1_t3 = L::load(cpu, load(&a[719]));
     let f6_7_t3 = w6_3 * f6_1_t3;
-    store(&a[868], f6_7_t3.store());
-    let n2188 = L::load(cpu, load(&a[822]));
-    let n2190 = L::load(cpu, load(&a[823]));
+    store(&a[1012], f6_7_t3.store());
+    let n2188 = L::load(cpu, load(&a[966]));
+    let n2190 = L::load(cpu, load(&a[967]));
     let f6_7_t5 = L::c(cpu, 2.0).madd(n2190, n2188);
-    store(&a[869], f6_7_t5.store());
-    let f6_1_t17 = L::load(cpu, load(&a[824]));
+    store(&a[1013], f6_7_t5.store());
+    let f6_1_t17 = L::load(cpu, load(&a[968]));
     let f6_9_t1 = f6_7_t3 + (L::c(cpu, 2.0).madd(f6_1_t17, f6_7_t5));
     let f6_9_0 = wd6_t5 - wd5_4 - f6_9_t1;
-    store(&a[870], f6_9_0.store());
-    let f6_1_t6 = L::load(cpu, load(&a[816]));
-    let f6_1_t8 = L::load(cpu, load(&a[817]));
+    store(&a[1014], f6_9_0.store());
+    let f6_1_t6 = L::load(cpu, load(&a[960]));
+    let f6_1_t8 = L::load(cpu, load(&a[961]));
     let f6_10_1 = f6_1_t6.madd(f6_1_t8, w6_3 * f6_1_t6);
-    store(&a[871], f6_10_1.store());
+    store(&a[1015], f6_10_1.store());
     let f6_10_4 = wd6_4 + f6_9_t1;
-    store(&a[872], f6_10_4.store());
-    let a5_3 = L::load(cpu, load(&a[144]));
-    let a5_2 = L::load(cpu, load(&a[143]));
-    let a5_1 = L::load(cpu, load(&a[142]));
-    let a5_4 = L::load(cpu, load(&a[145]));
+    store(&a[1016], f6_10_4.store());
+    let a5_3 = L::load(cpu, load(&a[258]));
+    let a5_2 = L::load(cpu, load(&a[257]));
+    let a5_1 = L::load(cpu, load(&a[256]));
+    let a5_4 = L::load(cpu, load(&a[259]));
     let n2633 = a5_4
         .madd(f5_4_0, a5_3.madd(f5_3_0, (-a5_2).madd(f5_3_0, a5_1 * f5_1_0)));
-    store(&a[873], n2633.store());
-    let a5_7 = L::load(cpu, load(&a[148]));
-    let a5_8 = L::load(cpu, load(&a[149]));
+    store(&a[1017], n2633.store());
+    let a5_7 = L::load(cpu, load(&a[262]));
+    let a5_8 = L::load(cpu, load(&a[263]));
     let n2666 = a5_8.madd(f5_8_5, a5_7 * f5_7_5);
-    store(&a[874], n2666.store());
-    let a5_9 = L::load(cpu, load(&a[150]));
-    let f5_7_4 = L::load(cpu, load(&a[491]));
-    let a5_10 = L::load(cpu, load(&a[151]));
+    store(&a[1018], n2666.store());
+    let a5_9 = L::load(cpu, load(&a[264]));
+    let f5_7_4 = L::load(cpu, load(&a[635]));
+    let a5_10 = L::load(cpu, load(&a[265]));
     let n2686 = a5_10.madd(f5_7_2, a5_9.madd(f5_9_4, a5_8.madd(f5_8_4, a5_7 * f5_7_4)));
-    store(&a[875], n2686.store());
+    store(&a[1019], n2686.store());
 }
 /// Task 26 `f_5^1..3,5..6,8,6^1,3,5..10+wd_6+F_5..6+…`: 68 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
@@ -2345,91 +2346,91 @@ fn task_26_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_1_t1 = L::load(cpu, load(&a[463]));
-    let f5_1_t7 = L::load(cpu, load(&a[398]));
+    let f5_1_t1 = L::load(cpu, load(&a[607]));
+    let f5_1_t7 = L::load(cpu, load(&a[542]));
     let f5_1_t13 = f5_1_t1 * f5_1_t7;
-    let f5_1_t14 = L::load(cpu, load(&a[487]));
+    let f5_1_t14 = L::load(cpu, load(&a[631]));
     let f5_1_2 = f5_1_t13 - f5_1_t14;
-    store(&a[880], f5_1_2.store());
-    let f5_2_t1 = L::load(cpu, load(&a[803]));
+    store(&a[1024], f5_1_2.store());
+    let f5_2_t1 = L::load(cpu, load(&a[947]));
     let f5_2_2 = f5_1_t14 + f5_2_t1;
-    store(&a[881], f5_2_2.store());
-    let wd5_2 = L::load(cpu, load(&a[484]));
+    store(&a[1025], f5_2_2.store());
+    let wd5_2 = L::load(cpu, load(&a[628]));
     let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
-    store(&a[882], f5_3_2.store());
-    let f5_5_t3 = L::load(cpu, load(&a[489]));
+    store(&a[1026], f5_3_2.store());
+    let f5_5_t3 = L::load(cpu, load(&a[633]));
     let f5_5_0 = wd5_2 + (f5_2_t1 + (f5_1_t13 + f5_5_t3));
-    store(&a[883], f5_5_0.store());
+    store(&a[1027], f5_5_0.store());
     let f5_6_1 = wd5_2 + (f5_1_t13 - f5_2_t1);
-    store(&a[884], f5_6_1.store());
+    store(&a[1028], f5_6_1.store());
     let f5_8_3 = f5_2_t1 - f5_1_t13 - wd5_2;
-    store(&a[885], f5_8_3.store());
-    let X6_20 = L::load(cpu, load(&a[352]));
-    let w5_3 = L::load(cpu, load(&a[801]));
-    let n2096 = L::load(cpu, load(&a[401]));
-    let X6_00 = L::load(cpu, load(&a[353]));
-    let w5_5 = L::load(cpu, load(&a[569]));
+    store(&a[1029], f5_8_3.store());
+    let X6_20 = L::load(cpu, load(&a[496]));
+    let w5_3 = L::load(cpu, load(&a[945]));
+    let n2096 = L::load(cpu, load(&a[545]));
+    let X6_00 = L::load(cpu, load(&a[497]));
+    let w5_5 = L::load(cpu, load(&a[713]));
     let w6_5 = w5_5.madd(X6_00, w5_3.madd(X6_20, L::c(cpu, 0.09465) * n2096));
-    let qdr6 = L::load(cpu, load(&a[370]));
-    let v6_5 = L::load(cpu, load(&a[810]));
+    let qdr6 = L::load(cpu, load(&a[514]));
+    let v6_5 = L::load(cpu, load(&a[954]));
     let wd6_t2 = qdr6 * v6_5;
-    let wd5_3 = L::load(cpu, load(&a[616]));
-    let n2123 = L::load(cpu, load(&a[591]));
-    let wd5_5 = L::load(cpu, load(&a[582]));
+    let wd5_3 = L::load(cpu, load(&a[760]));
+    let n2123 = L::load(cpu, load(&a[735]));
+    let wd5_5 = L::load(cpu, load(&a[726]));
     let wd6_t4 = (-wd5_5).madd(X6_20, wd5_3.madd(X6_00, n2123));
-    let v6_0 = L::load(cpu, load(&a[432]));
-    let wd5_0 = L::load(cpu, load(&a[583]));
+    let v6_0 = L::load(cpu, load(&a[576]));
+    let wd5_0 = L::load(cpu, load(&a[727]));
     let wd6_2 = qdr6.madd(v6_0, wd5_2.madd(X6_00, wd5_0 * X6_20));
     let wd6_3 = wd6_t4 - wd6_t2;
     let e6_5 = v6_5 - w6_5;
-    store(&a[886], e6_5.store());
-    let w6_1 = L::load(cpu, load(&a[402]));
-    let f6_1_t1 = L::load(cpu, load(&a[435]));
+    store(&a[1030], e6_5.store());
+    let w6_1 = L::load(cpu, load(&a[546]));
+    let f6_1_t1 = L::load(cpu, load(&a[579]));
     let f6_1_t14 = w6_1 * f6_1_t1;
-    let w6_0 = L::load(cpu, load(&a[494]));
-    let f6_1_t2 = L::load(cpu, load(&a[496]));
+    let w6_0 = L::load(cpu, load(&a[638]));
+    let f6_1_t2 = L::load(cpu, load(&a[640]));
     let f6_1_t15 = w6_0 * f6_1_t2;
     let f6_2_2 = f6_1_t14 + f6_1_t15;
-    store(&a[887], f6_2_2.store());
+    store(&a[1031], f6_2_2.store());
     let f6_3_2 = wd6_2 + (f6_1_t15 - f6_1_t14);
-    store(&a[888], f6_3_2.store());
+    store(&a[1032], f6_3_2.store());
     let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t15, wd6_2);
-    store(&a[889], f6_5_0.store());
-    let f6_1_t7 = L::load(cpu, load(&a[497]));
+    store(&a[1033], f6_5_0.store());
+    let f6_1_t7 = L::load(cpu, load(&a[641]));
     let f6_6_t1 = f6_1_t2 * f6_1_t7;
     let f6_6_t2 = L::c(cpu, 2.0) * f6_1_t14;
     let f6_6_1 = wd6_2 + (f6_6_t1 + (f6_1_t15 - f6_6_t2));
-    store(&a[890], f6_6_1.store());
+    store(&a[1034], f6_6_1.store());
     let f6_7_4 = wd6_2 + (f6_1_t15 - f6_6_t1);
-    store(&a[891], f6_7_4.store());
-    let f6_1_t3 = L::load(cpu, load(&a[575]));
-    let f6_1_t9 = L::load(cpu, load(&a[818]));
+    store(&a[1035], f6_7_4.store());
+    let f6_1_t3 = L::load(cpu, load(&a[719]));
+    let f6_1_t9 = L::load(cpu, load(&a[962]));
     let f6_8_t1 = f6_1_t3 * f6_1_t9;
-    let n2182 = L::load(cpu, load(&a[821]));
+    let n2182 = L::load(cpu, load(&a[965]));
     let f6_8_t3 = L::c(cpu, 2.0) * n2182;
-    let f6_8_t4 = L::load(cpu, load(&a[835]));
-    let f6_1_t16 = L::load(cpu, load(&a[820]));
+    let f6_8_t4 = L::load(cpu, load(&a[979]));
+    let f6_1_t16 = L::load(cpu, load(&a[964]));
     let f6_8_2 = f6_8_t3 - f6_1_t16 - f6_8_t4 - f6_8_t1 + (wd6_t2 - wd6_t4);
-    store(&a[892], f6_8_2.store());
+    store(&a[1036], f6_8_2.store());
     let f6_8_3 = f6_6_t2 - wd6_2;
-    store(&a[893], f6_8_3.store());
+    store(&a[1037], f6_8_3.store());
     let f6_9_1 = wd6_3 + (f6_8_t1 + (f6_8_t4 + (f6_1_t16 - f6_8_t3)));
-    store(&a[894], f6_9_1.store());
+    store(&a[1038], f6_9_1.store());
     let f6_10_3 = wd6_3 + (f6_8_t4 - f6_8_t3);
-    store(&a[895], f6_10_3.store());
-    let a6_1 = L::load(cpu, load(&a[152]));
-    let a6_2 = L::load(cpu, load(&a[153]));
-    let a6_3 = L::load(cpu, load(&a[154]));
+    store(&a[1039], f6_10_3.store());
+    let a6_1 = L::load(cpu, load(&a[272]));
+    let a6_2 = L::load(cpu, load(&a[273]));
+    let a6_3 = L::load(cpu, load(&a[274]));
     let n2550 = a6_3.madd(f6_3_2, (-a6_1).madd(f6_2_2, a6_2 * f6_2_2));
-    store(&a[896], n2550.store());
-    let a6_7 = L::load(cpu, load(&a[158]));
+    store(&a[1040], n2550.store());
+    let a6_7 = L::load(cpu, load(&a[278]));
     let n2572 = a6_7 * f6_7_4;
-    store(&a[897], n2572.store());
-    let a5_2 = L::load(cpu, load(&a[143]));
-    let a5_1 = L::load(cpu, load(&a[142]));
-    let a5_3 = L::load(cpu, load(&a[144]));
+    store(&a[1041], n2572.store());
+    let a5_2 = L::load(cpu, load(&a[257]));
+    let a5_1 = L::load(cpu, load(&a[256]));
+    let a5_3 = L::load(cpu, load(&a[258]));
     let n2629 = a5_3.madd(f5_3_2, a5_2.madd(f5_2_2, a5_1 * f5_1_2));
-    store(&a[898], n2629.store());
+    store(&a[1042], n2629.store());
 }
 /// Task 27 `f_5^1,6..10+F_5`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
@@ -2446,50 +2447,50 @@ fn task_27_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w5_3 = L::load(cpu, load(&a[801]));
-    let f5_1_t2 = L::load(cpu, load(&a[485]));
+    let w5_3 = L::load(cpu, load(&a[945]));
+    let f5_1_t2 = L::load(cpu, load(&a[629]));
     let f5_1_t16 = w5_3 * f5_1_t2;
-    let f5_1_t4 = L::load(cpu, load(&a[571]));
-    let f5_1_t7 = L::load(cpu, load(&a[398]));
+    let f5_1_t4 = L::load(cpu, load(&a[715]));
+    let f5_1_t7 = L::load(cpu, load(&a[542]));
     let f5_1_t17 = f5_1_t4 * f5_1_t7;
-    let f5_4_t1 = L::load(cpu, load(&a[804]));
-    let f5_5_t2 = L::load(cpu, load(&a[587]));
+    let f5_4_t1 = L::load(cpu, load(&a[948]));
+    let f5_5_t2 = L::load(cpu, load(&a[731]));
     let f5_6_0 = L::c(cpu, 2.0).madd(f5_4_t1, -f5_5_t2);
-    store(&a[912], f5_6_0.store());
-    let f5_1_t8 = L::load(cpu, load(&a[465]));
+    store(&a[1056], f5_6_0.store());
+    let f5_1_t8 = L::load(cpu, load(&a[609]));
     let f5_7_t1 = f5_1_t2 * f5_1_t8;
     let f5_7_t3 = L::c(cpu, 2.0) * f5_1_t17;
-    let f5_1_t5 = L::load(cpu, load(&a[802]));
-    let w5_0 = L::load(cpu, load(&a[395]));
+    let f5_1_t5 = L::load(cpu, load(&a[946]));
+    let w5_0 = L::load(cpu, load(&a[539]));
     let f5_7_t4 = L::c(cpu, 2.0) * (w5_0 * f5_1_t5);
-    let n1883 = L::load(cpu, load(&a[589]));
+    let n1883 = L::load(cpu, load(&a[733]));
     let f5_7_1 = n1883 - (f5_7_t1 + (f5_1_t16 + f5_7_t3 + f5_7_t4));
-    store(&a[913], f5_7_1.store());
-    let wd5_5 = L::load(cpu, load(&a[582]));
-    let w5_1 = L::load(cpu, load(&a[396]));
+    store(&a[1057], f5_7_1.store());
+    let wd5_5 = L::load(cpu, load(&a[726]));
+    let w5_1 = L::load(cpu, load(&a[540]));
     let f5_8_0 = wd5_5
         + ((-w5_1).madd(f5_1_t4, f5_7_t1 + (f5_7_t4 + (f5_1_t16 + f5_1_t17))));
-    store(&a[914], f5_8_0.store());
-    let f5_4_t3 = L::load(cpu, load(&a[488]));
-    let f5_4_t4 = L::load(cpu, load(&a[806]));
+    store(&a[1058], f5_8_0.store());
+    let f5_4_t3 = L::load(cpu, load(&a[632]));
+    let f5_4_t4 = L::load(cpu, load(&a[950]));
     let f5_9_5 = f5_4_t3 - (f5_4_t1 + f5_4_t4);
-    store(&a[915], f5_9_5.store());
+    store(&a[1059], f5_9_5.store());
     let f5_10_5 = wd5_5 + (f5_7_t3 + f5_7_t4);
-    store(&a[916], f5_10_5.store());
-    let f5_7_0 = L::load(cpu, load(&a[807]));
-    let a5_7 = L::load(cpu, load(&a[148]));
-    let a5_6 = L::load(cpu, load(&a[147]));
-    let f5_5_0 = L::load(cpu, load(&a[883]));
-    let a5_5 = L::load(cpu, load(&a[146]));
-    let n2633 = L::load(cpu, load(&a[873]));
-    let a5_8 = L::load(cpu, load(&a[149]));
+    store(&a[1060], f5_10_5.store());
+    let f5_7_0 = L::load(cpu, load(&a[951]));
+    let a5_7 = L::load(cpu, load(&a[262]));
+    let a5_6 = L::load(cpu, load(&a[261]));
+    let f5_5_0 = L::load(cpu, load(&a[1027]));
+    let a5_5 = L::load(cpu, load(&a[260]));
+    let n2633 = L::load(cpu, load(&a[1017]));
+    let a5_8 = L::load(cpu, load(&a[263]));
     let n2662 = a5_8
         .madd(f5_8_0, a5_7.madd(f5_7_0, a5_6.madd(f5_6_0, a5_5.madd(f5_5_0, n2633))));
-    store(&a[917], n2662.store());
-    let n2666 = L::load(cpu, load(&a[874]));
-    let a5_9 = L::load(cpu, load(&a[150]));
+    store(&a[1061], n2662.store());
+    let n2666 = L::load(cpu, load(&a[1018]));
+    let a5_9 = L::load(cpu, load(&a[264]));
     let n2679 = a5_9.madd(f5_9_5, n2666);
-    store(&a[918], n2679.store());
+    store(&a[1062], n2679.store());
 }
 /// Task 28 `adot_5^1..10+…`: 92 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
@@ -2506,67 +2507,67 @@ fn task_28_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v5_0 = L::load(cpu, load(&a[428]));
-    let w5_0 = L::load(cpu, load(&a[395]));
+    let v5_0 = L::load(cpu, load(&a[572]));
+    let w5_0 = L::load(cpu, load(&a[539]));
     let e5_0 = v5_0 - w5_0;
-    let v5_1 = L::load(cpu, load(&a[429]));
-    let w5_1 = L::load(cpu, load(&a[396]));
+    let v5_1 = L::load(cpu, load(&a[573]));
+    let w5_1 = L::load(cpu, load(&a[540]));
     let e5_1 = v5_1 - w5_1;
-    let v5_2 = L::load(cpu, load(&a[430]));
-    let w5_2 = L::load(cpu, load(&a[431]));
+    let v5_2 = L::load(cpu, load(&a[574]));
+    let w5_2 = L::load(cpu, load(&a[575]));
     let e5_2 = v5_2 - w5_2;
-    let v5_3 = L::load(cpu, load(&a[567]));
-    let w5_3 = L::load(cpu, load(&a[801]));
+    let v5_3 = L::load(cpu, load(&a[711]));
+    let w5_3 = L::load(cpu, load(&a[945]));
     let e5_3 = v5_3 - w5_3;
-    let v5_4 = L::load(cpu, load(&a[568]));
-    let w5_4 = L::load(cpu, load(&a[460]));
+    let v5_4 = L::load(cpu, load(&a[712]));
+    let w5_4 = L::load(cpu, load(&a[604]));
     let e5_4 = v5_4 - w5_4;
-    let v5_5 = L::load(cpu, load(&a[800]));
-    let w5_5 = L::load(cpu, load(&a[569]));
+    let v5_5 = L::load(cpu, load(&a[944]));
+    let w5_5 = L::load(cpu, load(&a[713]));
     let e5_5 = v5_5 - w5_5;
-    let f5_1_1 = L::load(cpu, load(&a[848]));
+    let f5_1_1 = L::load(cpu, load(&a[992]));
     let adot5_1_t1 = e5_1 * f5_1_1;
-    let f5_1_2 = L::load(cpu, load(&a[880]));
-    let f5_1_0 = L::load(cpu, load(&a[849]));
-    let p5_1 = L::load(cpu, load(&a[82]));
+    let f5_1_2 = L::load(cpu, load(&a[1024]));
+    let f5_1_0 = L::load(cpu, load(&a[993]));
+    let p5_1 = L::load(cpu, load(&a[162]));
     let adot5_1 = -(p5_1 * (e5_2.madd(f5_1_2, e5_0.madd(f5_1_0, adot5_1_t1))));
-    store(&a[208], adot5_1.store());
-    let f5_3_0 = L::load(cpu, load(&a[850]));
+    store(&a[353], adot5_1.store());
+    let f5_3_0 = L::load(cpu, load(&a[994]));
     let adot5_2_t1 = e5_0 * f5_3_0;
-    let f5_2_2 = L::load(cpu, load(&a[881]));
-    let f5_2_1 = L::load(cpu, load(&a[851]));
-    let p5_2 = L::load(cpu, load(&a[83]));
+    let f5_2_2 = L::load(cpu, load(&a[1025]));
+    let f5_2_1 = L::load(cpu, load(&a[995]));
+    let p5_2 = L::load(cpu, load(&a[163]));
     let adot5_2 = -(p5_2 * (e5_2.madd(f5_2_2, e5_1.madd(f5_2_1, -adot5_2_t1))));
-    store(&a[209], adot5_2.store());
-    let f5_3_2 = L::load(cpu, load(&a[882]));
-    let p5_3 = L::load(cpu, load(&a[84]));
+    store(&a[354], adot5_2.store());
+    let f5_3_2 = L::load(cpu, load(&a[1026]));
+    let p5_3 = L::load(cpu, load(&a[164]));
     let adot5_3 = -(p5_3 * (e5_2.madd(f5_3_2, adot5_2_t1 - adot5_1_t1)));
-    store(&a[210], adot5_3.store());
-    let f5_4_2 = L::load(cpu, load(&a[852]));
-    let f5_4_1 = L::load(cpu, load(&a[854]));
-    let f5_4_0 = L::load(cpu, load(&a[853]));
-    let p5_4 = L::load(cpu, load(&a[85]));
+    store(&a[355], adot5_3.store());
+    let f5_4_2 = L::load(cpu, load(&a[996]));
+    let f5_4_1 = L::load(cpu, load(&a[998]));
+    let f5_4_0 = L::load(cpu, load(&a[997]));
+    let p5_4 = L::load(cpu, load(&a[165]));
     let adot5_4 = -(p5_4 * (e5_2.madd(f5_4_2, e5_1.madd(f5_4_1, e5_0 * f5_4_0))));
-    store(&a[211], adot5_4.store());
-    let f5_5_2 = L::load(cpu, load(&a[856]));
-    let f5_5_1 = L::load(cpu, load(&a[855]));
-    let f5_5_0 = L::load(cpu, load(&a[883]));
-    let p5_5 = L::load(cpu, load(&a[86]));
+    store(&a[356], adot5_4.store());
+    let f5_5_2 = L::load(cpu, load(&a[1000]));
+    let f5_5_1 = L::load(cpu, load(&a[999]));
+    let f5_5_0 = L::load(cpu, load(&a[1027]));
+    let p5_5 = L::load(cpu, load(&a[166]));
     let adot5_5 = -(p5_5 * (e5_2.madd(f5_5_2, e5_1.madd(f5_5_1, e5_0 * f5_5_0))));
-    store(&a[212], adot5_5.store());
-    let f5_6_2 = L::load(cpu, load(&a[588]));
-    let f5_6_1 = L::load(cpu, load(&a[884]));
-    let f5_6_0 = L::load(cpu, load(&a[912]));
-    let p5_6 = L::load(cpu, load(&a[87]));
+    store(&a[357], adot5_5.store());
+    let f5_6_2 = L::load(cpu, load(&a[732]));
+    let f5_6_1 = L::load(cpu, load(&a[1028]));
+    let f5_6_0 = L::load(cpu, load(&a[1056]));
+    let p5_6 = L::load(cpu, load(&a[167]));
     let adot5_6 = -(p5_6 * (e5_2.madd(f5_6_2, e5_1.madd(f5_6_1, e5_0 * f5_6_0))));
-    store(&a[213], adot5_6.store());
-    let f5_7_5 = L::load(cpu, load(&a[859]));
-    let f5_7_4 = L::load(cpu, load(&a[491]));
-    let f5_7_3 = L::load(cpu, load(&a[857]));
-    let f5_7_2 = L::load(cpu, load(&a[858]));
-    let f5_7_1 = L::load(cpu, load(&a[913]));
-    let f5_7_0 = L::load(cpu, load(&a[807]));
-    let p5_7 = L::load(cpu, load(&a[88]));
+    store(&a[358], adot5_6.store());
+    let f5_7_5 = L::load(cpu, load(&a[1003]));
+    let f5_7_4 = L::load(cpu, load(&a[635]));
+    let f5_7_3 = L::load(cpu, load(&a[1001]));
+    let f5_7_2 = L::load(cpu, load(&a[1002]));
+    let f5_7_1 = L::load(cpu, load(&a[1057]));
+    let f5_7_0 = L::load(cpu, load(&a[951]));
+    let p5_7 = L::load(cpu, load(&a[168]));
     let adot5_7 = -(p5_7
         * (e5_5
             .madd(
@@ -2581,25 +2582,25 @@ fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             )));
-    store(&a[214], adot5_7.store());
-    let f5_8_5 = L::load(cpu, load(&a[862]));
-    let f5_8_4 = L::load(cpu, load(&a[860]));
-    let f5_8_3 = L::load(cpu, load(&a[885]));
-    let f5_8_2 = L::load(cpu, load(&a[861]));
-    let f5_8_0 = L::load(cpu, load(&a[914]));
-    let p5_8 = L::load(cpu, load(&a[89]));
+    store(&a[359], adot5_7.store());
+    let f5_8_5 = L::load(cpu, load(&a[1006]));
+    let f5_8_4 = L::load(cpu, load(&a[1004]));
+    let f5_8_3 = L::load(cpu, load(&a[1029]));
+    let f5_8_2 = L::load(cpu, load(&a[1005]));
+    let f5_8_0 = L::load(cpu, load(&a[1058]));
+    let p5_8 = L::load(cpu, load(&a[169]));
     let adot5_8 = -(p5_8
         * (e5_5
             .madd(
                 f5_8_5,
                 e5_4.madd(f5_8_4, e5_3.madd(f5_8_3, e5_2.madd(f5_8_2, e5_0 * f5_8_0))),
             )));
-    store(&a[215], adot5_8.store());
-    let f5_9_5 = L::load(cpu, load(&a[915]));
-    let f5_9_4 = L::load(cpu, load(&a[865]));
-    let f5_9_1 = L::load(cpu, load(&a[864]));
-    let f5_9_0 = L::load(cpu, load(&a[863]));
-    let p5_9 = L::load(cpu, load(&a[90]));
+    store(&a[360], adot5_8.store());
+    let f5_9_5 = L::load(cpu, load(&a[1059]));
+    let f5_9_4 = L::load(cpu, load(&a[1009]));
+    let f5_9_1 = L::load(cpu, load(&a[1008]));
+    let f5_9_0 = L::load(cpu, load(&a[1007]));
+    let p5_9 = L::load(cpu, load(&a[170]));
     let adot5_9 = -(p5_9
         * (e5_5
             .madd(
@@ -2614,13 +2615,13 @@ fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             )));
-    store(&a[216], adot5_9.store());
-    let f5_10_5 = L::load(cpu, load(&a[916]));
-    let f5_10_1 = L::load(cpu, load(&a[866]));
-    let p5_10 = L::load(cpu, load(&a[91]));
+    store(&a[361], adot5_9.store());
+    let f5_10_5 = L::load(cpu, load(&a[1060]));
+    let f5_10_1 = L::load(cpu, load(&a[1010]));
+    let p5_10 = L::load(cpu, load(&a[171]));
     let adot5_10 = -(p5_10
         * (e5_5.madd(f5_10_5, e5_4.madd(f5_7_2, e5_3.madd(f5_9_1, e5_1 * f5_10_1)))));
-    store(&a[217], adot5_10.store());
+    store(&a[362], adot5_10.store());
 }
 /// Task 29 `wd_6+f_6^1..2,4..10+F_5..6+…`: 79 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
@@ -2637,107 +2638,107 @@ fn task_29_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdr6 = L::load(cpu, load(&a[370]));
-    let v6_2 = L::load(cpu, load(&a[572]));
+    let qdr6 = L::load(cpu, load(&a[514]));
+    let v6_2 = L::load(cpu, load(&a[716]));
     let wd6_t1 = qdr6 * v6_2;
-    let X6_00 = L::load(cpu, load(&a[353]));
-    let wd5_0 = L::load(cpu, load(&a[583]));
-    let X6_20 = L::load(cpu, load(&a[352]));
-    let wd5_2 = L::load(cpu, load(&a[484]));
+    let X6_00 = L::load(cpu, load(&a[497]));
+    let wd5_0 = L::load(cpu, load(&a[727]));
+    let X6_20 = L::load(cpu, load(&a[496]));
+    let wd5_2 = L::load(cpu, load(&a[628]));
     let wd6_t3 = (-wd5_2).madd(X6_20, wd5_0 * X6_00);
     let wd6_0 = wd6_t3 - wd6_t1;
-    let v6_3 = L::load(cpu, load(&a[809]));
-    let wd5_5 = L::load(cpu, load(&a[582]));
-    let wd5_3 = L::load(cpu, load(&a[616]));
-    let n2133 = L::load(cpu, load(&a[592]));
+    let v6_3 = L::load(cpu, load(&a[953]));
+    let wd5_5 = L::load(cpu, load(&a[726]));
+    let wd5_3 = L::load(cpu, load(&a[760]));
+    let n2133 = L::load(cpu, load(&a[736]));
     let wd6_5 = qdr6.madd(v6_3, wd5_5.madd(X6_00, wd5_3.madd(X6_20, n2133)));
-    let w6_2 = L::load(cpu, load(&a[495]));
+    let w6_2 = L::load(cpu, load(&a[639]));
     let e6_2 = v6_2 - w6_2;
-    store(&a[928], e6_2.store());
-    let f6_1_t2 = L::load(cpu, load(&a[496]));
+    store(&a[1072], e6_2.store());
+    let f6_1_t2 = L::load(cpu, load(&a[640]));
     let f6_1_t10 = w6_2 * f6_1_t2;
-    let f6_1_t18 = L::load(cpu, load(&a[825]));
-    let w6_3 = L::load(cpu, load(&a[811]));
+    let f6_1_t18 = L::load(cpu, load(&a[969]));
+    let w6_3 = L::load(cpu, load(&a[955]));
     let f6_1_t19 = w6_3.madd(f6_1_t2, f6_1_t18);
-    let f6_1_t11 = L::load(cpu, load(&a[819]));
+    let f6_1_t11 = L::load(cpu, load(&a[963]));
     let f6_1_0 = wd6_0 + (f6_1_t11 - f6_1_t10);
-    store(&a[929], f6_1_0.store());
+    store(&a[1073], f6_1_0.store());
     let f6_3_0 = f6_1_t10 + f6_1_t11;
-    store(&a[930], f6_3_0.store());
-    let f6_4_t2 = L::load(cpu, load(&a[828]));
-    let f6_4_t3 = L::load(cpu, load(&a[829]));
+    store(&a[1074], f6_3_0.store());
+    let f6_4_t2 = L::load(cpu, load(&a[972]));
+    let f6_4_t3 = L::load(cpu, load(&a[973]));
     let f6_4_2 = L::c(cpu, 2.0).madd(f6_4_t2, -f6_4_t3);
-    store(&a[931], f6_4_2.store());
-    let wd6_1 = L::load(cpu, load(&a[593]));
-    let n2246 = L::load(cpu, load(&a[598]));
+    store(&a[1075], f6_4_2.store());
+    let wd6_1 = L::load(cpu, load(&a[737]));
+    let n2246 = L::load(cpu, load(&a[742]));
     let f6_4_0 = wd6_1 + n2246;
-    store(&a[932], f6_4_0.store());
+    store(&a[1076], f6_4_0.store());
     let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t11, wd6_0);
-    store(&a[933], f6_4_1.store());
-    let n2257 = L::load(cpu, load(&a[831]));
+    store(&a[1077], f6_4_1.store());
+    let n2257 = L::load(cpu, load(&a[975]));
     let f6_5_t2 = L::c(cpu, 2.0) * n2257;
-    let f6_5_t1 = L::load(cpu, load(&a[832]));
+    let f6_5_t1 = L::load(cpu, load(&a[976]));
     let f6_5_1 = f6_5_t1 + (f6_5_t2 - f6_4_t2);
-    store(&a[934], f6_5_1.store());
+    store(&a[1078], f6_5_1.store());
     let f6_5_t3 = L::c(cpu, 2.0) * f6_1_t10;
     let f6_5_2 = wd6_0 - f6_5_t3;
-    store(&a[935], f6_5_2.store());
+    store(&a[1079], f6_5_2.store());
     let f6_6_0 = f6_4_t3 - f6_5_t2;
-    store(&a[936], f6_6_0.store());
-    let n2287 = L::load(cpu, load(&a[599]));
-    let f6_1_t21 = L::load(cpu, load(&a[594]));
+    store(&a[1080], f6_6_0.store());
+    let n2287 = L::load(cpu, load(&a[743]));
+    let f6_1_t21 = L::load(cpu, load(&a[738]));
     let f6_6_2 = wd6_1 + (f6_1_t21 + n2287);
-    store(&a[937], f6_6_2.store());
-    let f6_1_t8 = L::load(cpu, load(&a[817]));
+    store(&a[1081], f6_6_2.store());
+    let f6_1_t8 = L::load(cpu, load(&a[961]));
     let f6_7_t2 = f6_1_t2 * f6_1_t8;
-    let f6_4_t4 = L::load(cpu, load(&a[830]));
+    let f6_4_t4 = L::load(cpu, load(&a[974]));
     let f6_7_3 = f6_4_t4 - f6_5_t2;
-    store(&a[938], f6_7_3.store());
-    let n2197 = L::load(cpu, load(&a[826]));
+    store(&a[1082], f6_7_3.store());
+    let n2197 = L::load(cpu, load(&a[970]));
     let f6_7_t4 = L::c(cpu, 2.0) * n2197;
-    let f6_7_t1 = L::load(cpu, load(&a[833]));
-    let f6_1_t20 = L::load(cpu, load(&a[827]));
-    let f6_1_t7 = L::load(cpu, load(&a[497]));
-    let f6_1_t5 = L::load(cpu, load(&a[815]));
+    let f6_7_t1 = L::load(cpu, load(&a[977]));
+    let f6_1_t20 = L::load(cpu, load(&a[971]));
+    let f6_1_t7 = L::load(cpu, load(&a[641]));
+    let f6_1_t5 = L::load(cpu, load(&a[959]));
     let f6_7_1 = f6_1_t5.madd(f6_1_t7, f6_7_t4 - f6_1_t19 - f6_1_t20 - f6_7_t1) - f6_7_t2
         - wd6_5;
-    store(&a[939], f6_7_1.store());
-    let n2349 = L::load(cpu, load(&a[600]));
+    store(&a[1083], f6_7_1.store());
+    let n2349 = L::load(cpu, load(&a[744]));
     let f6_7_5 = n2349 - wd6_1;
-    store(&a[940], f6_7_5.store());
+    store(&a[1084], f6_7_5.store());
     let f6_8_4 = f6_5_t1 - (f6_4_t2 + f6_5_t2);
-    store(&a[941], f6_8_4.store());
+    store(&a[1085], f6_8_4.store());
     let f6_8_t2 = L::c(cpu, 2.0) * f6_1_t20;
     let f6_8_0 = wd6_5 + (f6_7_t2 + (f6_7_t1 + (f6_1_t19 - f6_7_t4 + f6_8_t2)));
-    store(&a[942], f6_8_0.store());
+    store(&a[1086], f6_8_0.store());
     let f6_9_5 = f6_5_t1 + (f6_4_t4 - f6_4_t2);
-    store(&a[943], f6_9_5.store());
+    store(&a[1087], f6_9_5.store());
     let f6_9_4 = f6_5_t3 + (wd6_t1 - wd6_t3);
-    store(&a[944], f6_9_4.store());
+    store(&a[1088], f6_9_4.store());
     let f6_10_5 = wd6_5 + (f6_7_t1 + (f6_8_t2 + (f6_1_t18 - f6_7_t4)));
-    store(&a[945], f6_10_5.store());
-    let a6_3 = L::load(cpu, load(&a[154]));
-    let a6_2 = L::load(cpu, load(&a[153]));
-    let a6_1 = L::load(cpu, load(&a[152]));
-    let a6_4 = L::load(cpu, load(&a[155]));
+    store(&a[1089], f6_10_5.store());
+    let a6_3 = L::load(cpu, load(&a[274]));
+    let a6_2 = L::load(cpu, load(&a[273]));
+    let a6_1 = L::load(cpu, load(&a[272]));
+    let a6_4 = L::load(cpu, load(&a[275]));
     let n2554 = a6_4
         .madd(f6_4_0, a6_3.madd(f6_3_0, (-a6_2).madd(f6_3_0, a6_1 * f6_1_0)));
-    store(&a[946], n2554.store());
-    let n2549 = L::load(cpu, load(&a[602]));
-    let a6_5 = L::load(cpu, load(&a[156]));
+    store(&a[1090], n2554.store());
+    let n2549 = L::load(cpu, load(&a[746]));
+    let a6_5 = L::load(cpu, load(&a[276]));
     let n2561 = a6_5.madd(f6_5_1, a6_4.madd(f6_4_1, n2549));
-    store(&a[947], n2561.store());
-    let a6_7 = L::load(cpu, load(&a[158]));
+    store(&a[1091], n2561.store());
+    let a6_7 = L::load(cpu, load(&a[278]));
     let n2571 = a6_7 * f6_7_3;
-    store(&a[948], n2571.store());
-    let a6_9 = L::load(cpu, load(&a[160]));
-    let a6_8 = L::load(cpu, load(&a[159]));
-    let a6_10 = L::load(cpu, load(&a[161]));
+    store(&a[1092], n2571.store());
+    let a6_9 = L::load(cpu, load(&a[280]));
+    let a6_8 = L::load(cpu, load(&a[279]));
+    let a6_10 = L::load(cpu, load(&a[281]));
     let F6_5 = a6_10.madd(f6_10_5, a6_9.madd(f6_9_5, a6_8.madd(f6_4_1, a6_7 * f6_7_5)));
     let F5_t2 = X6_20 * F6_5;
-    store(&a[949], F5_t2.store());
+    store(&a[1093], F5_t2.store());
     let n2707 = X6_00 * F6_5;
-    store(&a[950], n2707.store());
+    store(&a[1094], n2707.store());
 }
 /// Task 30 `f_6^7+F_5..6`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
@@ -2754,28 +2755,28 @@ fn task_30_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd6_4 = L::load(cpu, load(&a[867]));
-    let f6_1_t6 = L::load(cpu, load(&a[816]));
-    let w6_0 = L::load(cpu, load(&a[494]));
-    let f6_7_t5 = L::load(cpu, load(&a[869]));
-    let f6_1_t17 = L::load(cpu, load(&a[824]));
-    let f6_7_t3 = L::load(cpu, load(&a[868]));
+    let wd6_4 = L::load(cpu, load(&a[1011]));
+    let f6_1_t6 = L::load(cpu, load(&a[960]));
+    let w6_0 = L::load(cpu, load(&a[638]));
+    let f6_7_t5 = L::load(cpu, load(&a[1013]));
+    let f6_1_t17 = L::load(cpu, load(&a[968]));
+    let f6_7_t3 = L::load(cpu, load(&a[1012]));
     let f6_7_2 = wd6_4 + (f6_7_t3 + ((-w6_0).madd(f6_1_t6, f6_1_t17 + f6_7_t5)));
-    store(&a[960], f6_7_2.store());
-    let f6_9_2 = L::load(cpu, load(&a[834]));
-    let a6_9 = L::load(cpu, load(&a[160]));
-    let f6_8_2 = L::load(cpu, load(&a[892]));
-    let a6_8 = L::load(cpu, load(&a[159]));
-    let a6_7 = L::load(cpu, load(&a[158]));
-    let f6_6_2 = L::load(cpu, load(&a[937]));
-    let a6_6 = L::load(cpu, load(&a[157]));
-    let f6_5_2 = L::load(cpu, load(&a[935]));
-    let a6_5 = L::load(cpu, load(&a[156]));
-    let f6_4_2 = L::load(cpu, load(&a[931]));
-    let a6_4 = L::load(cpu, load(&a[155]));
-    let n2550 = L::load(cpu, load(&a[896]));
-    let f6_10_2 = L::load(cpu, load(&a[836]));
-    let a6_10 = L::load(cpu, load(&a[161]));
+    store(&a[1104], f6_7_2.store());
+    let f6_9_2 = L::load(cpu, load(&a[978]));
+    let a6_9 = L::load(cpu, load(&a[280]));
+    let f6_8_2 = L::load(cpu, load(&a[1036]));
+    let a6_8 = L::load(cpu, load(&a[279]));
+    let a6_7 = L::load(cpu, load(&a[278]));
+    let f6_6_2 = L::load(cpu, load(&a[1081]));
+    let a6_6 = L::load(cpu, load(&a[277]));
+    let f6_5_2 = L::load(cpu, load(&a[1079]));
+    let a6_5 = L::load(cpu, load(&a[276]));
+    let f6_4_2 = L::load(cpu, load(&a[1075]));
+    let a6_4 = L::load(cpu, load(&a[275]));
+    let n2550 = L::load(cpu, load(&a[1040]));
+    let f6_10_2 = L::load(cpu, load(&a[980]));
+    let a6_10 = L::load(cpu, load(&a[281]));
     let F6_2 = a6_10
         .madd(
             f6_10_2,
@@ -2794,10 +2795,10 @@ fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[961], F6_2.store());
-    let X6_00 = L::load(cpu, load(&a[353]));
+    store(&a[1105], F6_2.store());
+    let X6_00 = L::load(cpu, load(&a[497]));
     let n2702 = X6_00 * F6_2;
-    store(&a[962], n2702.store());
+    store(&a[1106], n2702.store());
 }
 /// Task 31 `adot_6^1..10+…`: 89 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
@@ -2814,69 +2815,69 @@ fn task_31_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v6_3 = L::load(cpu, load(&a[809]));
-    let w6_3 = L::load(cpu, load(&a[811]));
+    let v6_3 = L::load(cpu, load(&a[953]));
+    let w6_3 = L::load(cpu, load(&a[955]));
     let e6_3 = v6_3 - w6_3;
-    let e6_2 = L::load(cpu, load(&a[928]));
-    let f6_2_2 = L::load(cpu, load(&a[887]));
+    let e6_2 = L::load(cpu, load(&a[1072]));
+    let f6_2_2 = L::load(cpu, load(&a[1031]));
     let adot6_1_t1 = e6_2 * f6_2_2;
-    let f6_1_1 = L::load(cpu, load(&a[595]));
-    let e6_1 = L::load(cpu, load(&a[813]));
-    let f6_1_0 = L::load(cpu, load(&a[929]));
-    let e6_0 = L::load(cpu, load(&a[812]));
-    let p6_1 = L::load(cpu, load(&a[92]));
+    let f6_1_1 = L::load(cpu, load(&a[739]));
+    let e6_1 = L::load(cpu, load(&a[957]));
+    let f6_1_0 = L::load(cpu, load(&a[1073]));
+    let e6_0 = L::load(cpu, load(&a[956]));
+    let p6_1 = L::load(cpu, load(&a[178]));
     let adot6_1 = -(p6_1 * (e6_1.madd(f6_1_1, e6_0 * f6_1_0) - adot6_1_t1));
-    store(&a[218], adot6_1.store());
-    let f6_3_0 = L::load(cpu, load(&a[930]));
+    store(&a[369], adot6_1.store());
+    let f6_3_0 = L::load(cpu, load(&a[1074]));
     let adot6_2_t1 = e6_0 * f6_3_0;
-    let f6_2_1 = L::load(cpu, load(&a[596]));
-    let p6_2 = L::load(cpu, load(&a[93]));
+    let f6_2_1 = L::load(cpu, load(&a[740]));
+    let p6_2 = L::load(cpu, load(&a[179]));
     let adot6_2 = -(p6_2 * (adot6_1_t1 + (e6_1.madd(f6_2_1, -adot6_2_t1))));
-    store(&a[219], adot6_2.store());
-    let f6_3_2 = L::load(cpu, load(&a[888]));
-    let f6_3_1 = L::load(cpu, load(&a[597]));
-    let p6_3 = L::load(cpu, load(&a[94]));
+    store(&a[370], adot6_2.store());
+    let f6_3_2 = L::load(cpu, load(&a[1032]));
+    let f6_3_1 = L::load(cpu, load(&a[741]));
+    let p6_3 = L::load(cpu, load(&a[180]));
     let adot6_3 = -(p6_3 * (e6_2.madd(f6_3_2, e6_1.madd(f6_3_1, adot6_2_t1))));
-    store(&a[220], adot6_3.store());
-    let f6_4_2 = L::load(cpu, load(&a[931]));
-    let f6_4_1 = L::load(cpu, load(&a[933]));
-    let f6_4_0 = L::load(cpu, load(&a[932]));
-    let p6_4 = L::load(cpu, load(&a[95]));
+    store(&a[371], adot6_3.store());
+    let f6_4_2 = L::load(cpu, load(&a[1075]));
+    let f6_4_1 = L::load(cpu, load(&a[1077]));
+    let f6_4_0 = L::load(cpu, load(&a[1076]));
+    let p6_4 = L::load(cpu, load(&a[181]));
     let adot6_4 = -(p6_4 * (e6_2.madd(f6_4_2, e6_1.madd(f6_4_1, e6_0 * f6_4_0))));
-    store(&a[221], adot6_4.store());
-    let f6_5_2 = L::load(cpu, load(&a[935]));
-    let f6_5_1 = L::load(cpu, load(&a[934]));
-    let f6_5_0 = L::load(cpu, load(&a[889]));
-    let p6_5 = L::load(cpu, load(&a[96]));
+    store(&a[372], adot6_4.store());
+    let f6_5_2 = L::load(cpu, load(&a[1079]));
+    let f6_5_1 = L::load(cpu, load(&a[1078]));
+    let f6_5_0 = L::load(cpu, load(&a[1033]));
+    let p6_5 = L::load(cpu, load(&a[182]));
     let adot6_5 = -(p6_5 * (e6_2.madd(f6_5_2, e6_1.madd(f6_5_1, e6_0 * f6_5_0))));
-    store(&a[222], adot6_5.store());
-    let f6_6_2 = L::load(cpu, load(&a[937]));
-    let f6_6_1 = L::load(cpu, load(&a[890]));
-    let f6_6_0 = L::load(cpu, load(&a[936]));
-    let p6_6 = L::load(cpu, load(&a[97]));
+    store(&a[373], adot6_5.store());
+    let f6_6_2 = L::load(cpu, load(&a[1081]));
+    let f6_6_1 = L::load(cpu, load(&a[1034]));
+    let f6_6_0 = L::load(cpu, load(&a[1080]));
+    let p6_6 = L::load(cpu, load(&a[183]));
     let adot6_6 = -(p6_6 * (e6_2.madd(f6_6_2, e6_1.madd(f6_6_1, e6_0 * f6_6_0))));
-    store(&a[223], adot6_6.store());
-    let f6_7_5 = L::load(cpu, load(&a[940]));
-    let e6_5 = L::load(cpu, load(&a[886]));
-    let f6_7_4 = L::load(cpu, load(&a[891]));
-    let e6_4 = L::load(cpu, load(&a[814]));
-    let f6_7_3 = L::load(cpu, load(&a[938]));
-    let f6_7_2 = L::load(cpu, load(&a[960]));
-    let f6_7_1 = L::load(cpu, load(&a[939]));
-    let p6_7 = L::load(cpu, load(&a[98]));
+    store(&a[374], adot6_6.store());
+    let f6_7_5 = L::load(cpu, load(&a[1084]));
+    let e6_5 = L::load(cpu, load(&a[1030]));
+    let f6_7_4 = L::load(cpu, load(&a[1035]));
+    let e6_4 = L::load(cpu, load(&a[958]));
+    let f6_7_3 = L::load(cpu, load(&a[1082]));
+    let f6_7_2 = L::load(cpu, load(&a[1104]));
+    let f6_7_1 = L::load(cpu, load(&a[1083]));
+    let p6_7 = L::load(cpu, load(&a[184]));
     let adot6_7 = -(p6_7
         * (e6_5
             .madd(
                 f6_7_5,
                 e6_4.madd(f6_7_4, e6_3.madd(f6_7_3, e6_2.madd(f6_7_2, e6_1 * f6_7_1))),
             )));
-    store(&a[224], adot6_7.store());
-    let f6_8_4 = L::load(cpu, load(&a[941]));
-    let f6_8_3 = L::load(cpu, load(&a[893]));
-    let f6_8_2 = L::load(cpu, load(&a[892]));
-    let f6_9_2 = L::load(cpu, load(&a[834]));
-    let f6_8_0 = L::load(cpu, load(&a[942]));
-    let p6_8 = L::load(cpu, load(&a[99]));
+    store(&a[375], adot6_7.store());
+    let f6_8_4 = L::load(cpu, load(&a[1085]));
+    let f6_8_3 = L::load(cpu, load(&a[1037]));
+    let f6_8_2 = L::load(cpu, load(&a[1036]));
+    let f6_9_2 = L::load(cpu, load(&a[978]));
+    let f6_8_0 = L::load(cpu, load(&a[1086]));
+    let p6_8 = L::load(cpu, load(&a[185]));
     let adot6_8 = -(p6_8
         * (e6_5
             .madd(
@@ -2891,13 +2892,13 @@ fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             )));
-    store(&a[225], adot6_8.store());
-    let f6_9_5 = L::load(cpu, load(&a[943]));
-    let f6_9_4 = L::load(cpu, load(&a[944]));
-    let f6_9_3 = L::load(cpu, load(&a[601]));
-    let f6_9_1 = L::load(cpu, load(&a[894]));
-    let f6_9_0 = L::load(cpu, load(&a[870]));
-    let p6_9 = L::load(cpu, load(&a[100]));
+    store(&a[376], adot6_8.store());
+    let f6_9_5 = L::load(cpu, load(&a[1087]));
+    let f6_9_4 = L::load(cpu, load(&a[1088]));
+    let f6_9_3 = L::load(cpu, load(&a[745]));
+    let f6_9_1 = L::load(cpu, load(&a[1038]));
+    let f6_9_0 = L::load(cpu, load(&a[1014]));
+    let p6_9 = L::load(cpu, load(&a[186]));
     let adot6_9 = -(p6_9
         * (e6_5
             .madd(
@@ -2912,13 +2913,13 @@ fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             )));
-    store(&a[226], adot6_9.store());
-    let f6_10_5 = L::load(cpu, load(&a[945]));
-    let f6_10_4 = L::load(cpu, load(&a[872]));
-    let f6_10_3 = L::load(cpu, load(&a[895]));
-    let f6_10_2 = L::load(cpu, load(&a[836]));
-    let f6_10_1 = L::load(cpu, load(&a[871]));
-    let p6_10 = L::load(cpu, load(&a[101]));
+    store(&a[377], adot6_9.store());
+    let f6_10_5 = L::load(cpu, load(&a[1089]));
+    let f6_10_4 = L::load(cpu, load(&a[1016]));
+    let f6_10_3 = L::load(cpu, load(&a[1039]));
+    let f6_10_2 = L::load(cpu, load(&a[980]));
+    let f6_10_1 = L::load(cpu, load(&a[1015]));
+    let p6_10 = L::load(cpu, load(&a[187]));
     let adot6_10 = -(p6_10
         * (e6_5
             .madd(
@@ -2929,7 +2930,7 @@ fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         e6_3.madd(f6_10_3, e6_2.madd(f6_10_2, e6_1 * f6_10_1)),
                     ),
             )));
-    store(&a[227], adot6_10.store());
+    store(&a[378], adot6_10.store());
 }
 /// Task 32 `F_3..6`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
@@ -2946,52 +2947,52 @@ fn task_32_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_9_3 = L::load(cpu, load(&a[601]));
-    let a6_9 = L::load(cpu, load(&a[160]));
-    let f6_8_3 = L::load(cpu, load(&a[893]));
-    let a6_8 = L::load(cpu, load(&a[159]));
-    let n2571 = L::load(cpu, load(&a[948]));
-    let f6_10_3 = L::load(cpu, load(&a[895]));
-    let a6_10 = L::load(cpu, load(&a[161]));
+    let f6_9_3 = L::load(cpu, load(&a[745]));
+    let a6_9 = L::load(cpu, load(&a[280]));
+    let f6_8_3 = L::load(cpu, load(&a[1037]));
+    let a6_8 = L::load(cpu, load(&a[279]));
+    let n2571 = L::load(cpu, load(&a[1092]));
+    let f6_10_3 = L::load(cpu, load(&a[1039]));
+    let a6_10 = L::load(cpu, load(&a[281]));
     let F6_3 = a6_10.madd(f6_10_3, a6_9.madd(f6_9_3, a6_8.madd(f6_8_3, n2571)));
-    let f6_9_4 = L::load(cpu, load(&a[944]));
-    let f6_8_4 = L::load(cpu, load(&a[941]));
-    let n2572 = L::load(cpu, load(&a[897]));
-    let f6_10_4 = L::load(cpu, load(&a[872]));
+    let f6_9_4 = L::load(cpu, load(&a[1088]));
+    let f6_8_4 = L::load(cpu, load(&a[1085]));
+    let n2572 = L::load(cpu, load(&a[1041]));
+    let f6_10_4 = L::load(cpu, load(&a[1016]));
     let F6_4 = a6_10.madd(f6_10_4, a6_9.madd(f6_9_4, a6_8.madd(f6_8_4, n2572)));
-    store(&a[976], F6_4.store());
-    let X6_00 = L::load(cpu, load(&a[353]));
+    store(&a[1120], F6_4.store());
+    let X6_00 = L::load(cpu, load(&a[497]));
     let F5_t1 = X6_00 * F6_3;
-    store(&a[977], F5_t1.store());
-    let n2707 = L::load(cpu, load(&a[950]));
-    let X6_20 = L::load(cpu, load(&a[352]));
+    store(&a[1121], F5_t1.store());
+    let n2707 = L::load(cpu, load(&a[1094]));
+    let X6_20 = L::load(cpu, load(&a[496]));
     let n2708 = (-X6_20).madd(F6_3, n2707);
-    store(&a[978], n2708.store());
-    let f5_9_1 = L::load(cpu, load(&a[864]));
-    let a5_10 = L::load(cpu, load(&a[151]));
-    let f5_6_2 = L::load(cpu, load(&a[588]));
-    let a5_9 = L::load(cpu, load(&a[150]));
-    let f5_8_3 = L::load(cpu, load(&a[885]));
-    let a5_8 = L::load(cpu, load(&a[149]));
-    let f5_7_3 = L::load(cpu, load(&a[857]));
-    let a5_7 = L::load(cpu, load(&a[148]));
-    let F5_t2 = L::load(cpu, load(&a[949]));
+    store(&a[1122], n2708.store());
+    let f5_9_1 = L::load(cpu, load(&a[1008]));
+    let a5_10 = L::load(cpu, load(&a[265]));
+    let f5_6_2 = L::load(cpu, load(&a[732]));
+    let a5_9 = L::load(cpu, load(&a[264]));
+    let f5_8_3 = L::load(cpu, load(&a[1029]));
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let f5_7_3 = L::load(cpu, load(&a[1001]));
+    let a5_7 = L::load(cpu, load(&a[262]));
+    let F5_t2 = L::load(cpu, load(&a[1093]));
     let F5_3 = a5_10.madd(f5_9_1, a5_9.madd(f5_6_2, a5_8.madd(f5_8_3, a5_7 * f5_7_3)))
         + (F5_t1 + F5_t2);
-    let n2686 = L::load(cpu, load(&a[875]));
+    let n2686 = L::load(cpu, load(&a[1019]));
     let F5_4 = F6_4 + n2686;
-    let X5_00 = L::load(cpu, load(&a[337]));
+    let X5_00 = L::load(cpu, load(&a[481]));
     let F4_t1 = X5_00 * F5_3;
-    store(&a[979], F4_t1.store());
-    let X5_01 = L::load(cpu, load(&a[336]));
+    store(&a[1123], F4_t1.store());
+    let X5_01 = L::load(cpu, load(&a[480]));
     let F4_t2 = X5_01 * F5_4;
-    store(&a[980], F4_t2.store());
-    let n2793 = L::load(cpu, load(&a[771]));
+    store(&a[1124], F4_t2.store());
+    let n2793 = L::load(cpu, load(&a[915]));
     let F4_4 = n2793 + (X5_00.madd(F5_4, X5_01 * F5_3));
-    store(&a[981], F4_4.store());
-    let n2895 = L::load(cpu, load(&a[703]));
+    store(&a[1125], F4_4.store());
+    let n2895 = L::load(cpu, load(&a[847]));
     let F3_4 = F4_4 + n2895;
-    store(&a[982], F3_4.store());
+    store(&a[1126], F3_4.store());
 }
 /// Task 33 `F_3..6+…`: 41 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
@@ -3008,43 +3009,43 @@ fn task_33_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd5 = L::load(cpu, load(&a[10]));
-    let qdr5 = L::load(cpu, load(&a[416]));
+    let qd5 = L::load(cpu, load(&a[65]));
+    let qdr5 = L::load(cpu, load(&a[560]));
     let s5 = qd5 - qdr5;
-    let f6_8_0 = L::load(cpu, load(&a[942]));
-    let a6_8 = L::load(cpu, load(&a[159]));
-    let f6_6_0 = L::load(cpu, load(&a[936]));
-    let a6_6 = L::load(cpu, load(&a[157]));
-    let f6_5_0 = L::load(cpu, load(&a[889]));
-    let a6_5 = L::load(cpu, load(&a[156]));
-    let n2554 = L::load(cpu, load(&a[946]));
-    let f6_9_0 = L::load(cpu, load(&a[870]));
-    let a6_9 = L::load(cpu, load(&a[160]));
+    let f6_8_0 = L::load(cpu, load(&a[1086]));
+    let a6_8 = L::load(cpu, load(&a[279]));
+    let f6_6_0 = L::load(cpu, load(&a[1080]));
+    let a6_6 = L::load(cpu, load(&a[277]));
+    let f6_5_0 = L::load(cpu, load(&a[1033]));
+    let a6_5 = L::load(cpu, load(&a[276]));
+    let n2554 = L::load(cpu, load(&a[1090]));
+    let f6_9_0 = L::load(cpu, load(&a[1014]));
+    let a6_9 = L::load(cpu, load(&a[280]));
     let F6_0 = a6_9
         .madd(f6_9_0, a6_8.madd(f6_8_0, a6_6.madd(f6_6_0, a6_5.madd(f6_5_0, n2554))));
-    let f5_9_0 = L::load(cpu, load(&a[863]));
-    let a5_9 = L::load(cpu, load(&a[150]));
-    let n2662 = L::load(cpu, load(&a[917]));
-    let F6_4 = L::load(cpu, load(&a[976]));
-    let F6_2 = L::load(cpu, load(&a[961]));
-    let X6_20 = L::load(cpu, load(&a[352]));
-    let X6_00 = L::load(cpu, load(&a[353]));
+    let f5_9_0 = L::load(cpu, load(&a[1007]));
+    let a5_9 = L::load(cpu, load(&a[264]));
+    let n2662 = L::load(cpu, load(&a[1061]));
+    let F6_4 = L::load(cpu, load(&a[1120]));
+    let F6_2 = L::load(cpu, load(&a[1105]));
+    let X6_20 = L::load(cpu, load(&a[496]));
+    let X6_00 = L::load(cpu, load(&a[497]));
     let F5_0 = a5_9.madd(f5_9_0, n2662)
         + ((-L::c(cpu, 0.09465)).madd(F6_4, X6_20.madd(F6_2, X6_00 * F6_0)));
-    store(&a[992], F5_0.store());
-    let f5_7_0 = L::load(cpu, load(&a[807]));
-    let f5_8_2 = L::load(cpu, load(&a[861]));
-    let a5_8 = L::load(cpu, load(&a[149]));
-    let f5_7_2 = L::load(cpu, load(&a[858]));
-    let a5_7 = L::load(cpu, load(&a[148]));
-    let f5_6_2 = L::load(cpu, load(&a[588]));
-    let a5_6 = L::load(cpu, load(&a[147]));
-    let f5_5_2 = L::load(cpu, load(&a[856]));
-    let a5_5 = L::load(cpu, load(&a[146]));
-    let f5_4_2 = L::load(cpu, load(&a[852]));
-    let a5_4 = L::load(cpu, load(&a[145]));
-    let n2629 = L::load(cpu, load(&a[898]));
-    let n2702 = L::load(cpu, load(&a[962]));
+    store(&a[1136], F5_0.store());
+    let f5_7_0 = L::load(cpu, load(&a[951]));
+    let f5_8_2 = L::load(cpu, load(&a[1005]));
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let f5_7_2 = L::load(cpu, load(&a[1002]));
+    let a5_7 = L::load(cpu, load(&a[262]));
+    let f5_6_2 = L::load(cpu, load(&a[732]));
+    let a5_6 = L::load(cpu, load(&a[261]));
+    let f5_5_2 = L::load(cpu, load(&a[1000]));
+    let a5_5 = L::load(cpu, load(&a[260]));
+    let f5_4_2 = L::load(cpu, load(&a[996]));
+    let a5_4 = L::load(cpu, load(&a[259]));
+    let n2629 = L::load(cpu, load(&a[1042]));
+    let n2702 = L::load(cpu, load(&a[1106]));
     let F5_2 = (-a5_9)
         .madd(
             f5_7_0,
@@ -3059,21 +3060,21 @@ fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         ) + ((-X6_20).madd(F6_0, n2702));
-    let kd5 = L::load(cpu, load(&a[40]));
+    let kd5 = L::load(cpu, load(&a[161]));
     let tau5 = (-kd5).madd(s5, F5_2);
-    store(&a[166], tau5.store());
-    let X5_00 = L::load(cpu, load(&a[337]));
+    store(&a[352], tau5.store());
+    let X5_00 = L::load(cpu, load(&a[481]));
     let n2795 = X5_00 * F5_0;
-    store(&a[993], n2795.store());
-    let n2791 = L::load(cpu, load(&a[770]));
-    let F4_t2 = L::load(cpu, load(&a[980]));
-    let F4_t1 = L::load(cpu, load(&a[979]));
+    store(&a[1137], n2795.store());
+    let n2791 = L::load(cpu, load(&a[914]));
+    let F4_t2 = L::load(cpu, load(&a[1124]));
+    let F4_t1 = L::load(cpu, load(&a[1123]));
     let F4_2 = n2791
         + (L::c(cpu, 0.093).madd(F4_t2, (-L::c(cpu, 0.093)).madd(F4_t1, F5_2)));
-    store(&a[994], F4_2.store());
-    let X4_20 = L::load(cpu, load(&a[273]));
+    store(&a[1138], F4_2.store());
+    let X4_20 = L::load(cpu, load(&a[417]));
     let n2899 = X4_20 * F4_2;
-    store(&a[995], n2899.store());
+    store(&a[1139], n2899.store());
 }
 /// Task 34 `F_5..6+…`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
@@ -3090,17 +3091,17 @@ fn task_34_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_9_1 = L::load(cpu, load(&a[894]));
-    let a6_9 = L::load(cpu, load(&a[160]));
-    let f6_9_2 = L::load(cpu, load(&a[834]));
-    let a6_8 = L::load(cpu, load(&a[159]));
-    let f6_7_1 = L::load(cpu, load(&a[939]));
-    let a6_7 = L::load(cpu, load(&a[158]));
-    let f6_6_1 = L::load(cpu, load(&a[890]));
-    let a6_6 = L::load(cpu, load(&a[157]));
-    let n2561 = L::load(cpu, load(&a[947]));
-    let f6_10_1 = L::load(cpu, load(&a[871]));
-    let a6_10 = L::load(cpu, load(&a[161]));
+    let f6_9_1 = L::load(cpu, load(&a[1038]));
+    let a6_9 = L::load(cpu, load(&a[280]));
+    let f6_9_2 = L::load(cpu, load(&a[978]));
+    let a6_8 = L::load(cpu, load(&a[279]));
+    let f6_7_1 = L::load(cpu, load(&a[1083]));
+    let a6_7 = L::load(cpu, load(&a[278]));
+    let f6_6_1 = L::load(cpu, load(&a[1034]));
+    let a6_6 = L::load(cpu, load(&a[277]));
+    let n2561 = L::load(cpu, load(&a[1091]));
+    let f6_10_1 = L::load(cpu, load(&a[1015]));
+    let a6_10 = L::load(cpu, load(&a[281]));
     let F6_1 = a6_10
         .madd(
             f6_10_1,
@@ -3110,29 +3111,29 @@ fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-a6_8).madd(f6_9_2, a6_7.madd(f6_7_1, a6_6.madd(f6_6_1, n2561))),
                 ),
         );
-    let s6 = L::load(cpu, load(&a[371]));
-    let kd6 = L::load(cpu, load(&a[41]));
+    let s6 = L::load(cpu, load(&a[515]));
+    let kd6 = L::load(cpu, load(&a[177]));
     let tau6 = (-kd6).madd(s6, F6_1);
-    store(&a[167], tau6.store());
-    let f5_10_1 = L::load(cpu, load(&a[866]));
-    let a5_10 = L::load(cpu, load(&a[151]));
-    let f5_9_1 = L::load(cpu, load(&a[864]));
-    let a5_9 = L::load(cpu, load(&a[150]));
-    let f5_7_1 = L::load(cpu, load(&a[913]));
-    let a5_7 = L::load(cpu, load(&a[148]));
-    let f5_6_1 = L::load(cpu, load(&a[884]));
-    let a5_6 = L::load(cpu, load(&a[147]));
-    let f5_5_1 = L::load(cpu, load(&a[855]));
-    let a5_5 = L::load(cpu, load(&a[146]));
-    let f5_4_1 = L::load(cpu, load(&a[854]));
-    let a5_4 = L::load(cpu, load(&a[145]));
-    let f5_1_1 = L::load(cpu, load(&a[848]));
-    let a5_3 = L::load(cpu, load(&a[144]));
-    let f5_2_1 = L::load(cpu, load(&a[851]));
-    let a5_2 = L::load(cpu, load(&a[143]));
-    let a5_1 = L::load(cpu, load(&a[142]));
-    let F5_t2 = L::load(cpu, load(&a[949]));
-    let F5_t1 = L::load(cpu, load(&a[977]));
+    store(&a[368], tau6.store());
+    let f5_10_1 = L::load(cpu, load(&a[1010]));
+    let a5_10 = L::load(cpu, load(&a[265]));
+    let f5_9_1 = L::load(cpu, load(&a[1008]));
+    let a5_9 = L::load(cpu, load(&a[264]));
+    let f5_7_1 = L::load(cpu, load(&a[1057]));
+    let a5_7 = L::load(cpu, load(&a[262]));
+    let f5_6_1 = L::load(cpu, load(&a[1028]));
+    let a5_6 = L::load(cpu, load(&a[261]));
+    let f5_5_1 = L::load(cpu, load(&a[999]));
+    let a5_5 = L::load(cpu, load(&a[260]));
+    let f5_4_1 = L::load(cpu, load(&a[998]));
+    let a5_4 = L::load(cpu, load(&a[259]));
+    let f5_1_1 = L::load(cpu, load(&a[992]));
+    let a5_3 = L::load(cpu, load(&a[258]));
+    let f5_2_1 = L::load(cpu, load(&a[995]));
+    let a5_2 = L::load(cpu, load(&a[257]));
+    let a5_1 = L::load(cpu, load(&a[256]));
+    let F5_t2 = L::load(cpu, load(&a[1093]));
+    let F5_t1 = L::load(cpu, load(&a[1121]));
     let F5_1 = a5_10
         .madd(
             f5_10_1,
@@ -3158,7 +3159,7 @@ fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         ) + (L::c(cpu, 0.09465).madd(F5_t2, L::c(cpu, 0.09465).madd(F5_t1, F6_1)));
-    store(&a[1008], F5_1.store());
+    store(&a[1152], F5_1.store());
 }
 /// Task 35 `F_2..5`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
@@ -3175,53 +3176,53 @@ fn task_35_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_10_5 = L::load(cpu, load(&a[916]));
-    let a5_10 = L::load(cpu, load(&a[151]));
-    let n2679 = L::load(cpu, load(&a[918]));
-    let n2708 = L::load(cpu, load(&a[978]));
+    let f5_10_5 = L::load(cpu, load(&a[1060]));
+    let a5_10 = L::load(cpu, load(&a[265]));
+    let n2679 = L::load(cpu, load(&a[1062]));
+    let n2708 = L::load(cpu, load(&a[1122]));
     let F5_5 = a5_10.madd(f5_10_5, n2679) + n2708;
-    store(&a[1024], F5_5.store());
-    let f4_10_3 = L::load(cpu, load(&a[768]));
-    let a4_10 = L::load(cpu, load(&a[141]));
-    let f4_9_3 = L::load(cpu, load(&a[766]));
-    let a4_9 = L::load(cpu, load(&a[140]));
-    let f4_8_3 = L::load(cpu, load(&a[763]));
-    let a4_8 = L::load(cpu, load(&a[139]));
-    let f4_7_3 = L::load(cpu, load(&a[738]));
-    let a4_7 = L::load(cpu, load(&a[138]));
-    let F4_t2 = L::load(cpu, load(&a[980]));
-    let F4_t1 = L::load(cpu, load(&a[979]));
+    store(&a[1168], F5_5.store());
+    let f4_10_3 = L::load(cpu, load(&a[912]));
+    let a4_10 = L::load(cpu, load(&a[249]));
+    let f4_9_3 = L::load(cpu, load(&a[910]));
+    let a4_9 = L::load(cpu, load(&a[248]));
+    let f4_8_3 = L::load(cpu, load(&a[907]));
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let f4_7_3 = L::load(cpu, load(&a[882]));
+    let a4_7 = L::load(cpu, load(&a[246]));
+    let F4_t2 = L::load(cpu, load(&a[1124]));
+    let F4_t1 = L::load(cpu, load(&a[1123]));
     let F4_3 = a4_10.madd(f4_10_3, a4_9.madd(f4_9_3, a4_8.madd(f4_8_3, a4_7 * f4_7_3)))
         + (F4_t1 - F4_t2);
-    let n2794 = L::load(cpu, load(&a[796]));
+    let n2794 = L::load(cpu, load(&a[940]));
     let F4_5 = F5_5 + n2794;
-    let sin_q4 = L::load(cpu, load(&a[272]));
+    let sin_q4 = L::load(cpu, load(&a[416]));
     let F3_t1 = sin_q4 * F4_3;
-    store(&a[1025], F3_t1.store());
-    let X4_20 = L::load(cpu, load(&a[273]));
+    store(&a[1169], F3_t1.store());
+    let X4_20 = L::load(cpu, load(&a[417]));
     let F3_t2 = X4_20 * F4_5;
-    store(&a[1026], F3_t2.store());
-    let f3_9_1 = L::load(cpu, load(&a[546]));
-    let a3_10 = L::load(cpu, load(&a[131]));
-    let f3_9_3 = L::load(cpu, load(&a[698]));
-    let a3_9 = L::load(cpu, load(&a[130]));
-    let n2875 = L::load(cpu, load(&a[701]));
+    store(&a[1170], F3_t2.store());
+    let f3_9_1 = L::load(cpu, load(&a[690]));
+    let a3_10 = L::load(cpu, load(&a[233]));
+    let f3_9_3 = L::load(cpu, load(&a[842]));
+    let a3_9 = L::load(cpu, load(&a[232]));
+    let n2875 = L::load(cpu, load(&a[845]));
     let F3_3 = a3_10.madd(f3_9_1, a3_9.madd(f3_9_3, n2875)) + (F3_t2 - F3_t1);
-    let f3_8_0 = L::load(cpu, load(&a[694]));
-    let n2890 = L::load(cpu, load(&a[710]));
+    let f3_8_0 = L::load(cpu, load(&a[838]));
+    let n2890 = L::load(cpu, load(&a[854]));
     let F3_5 = a3_10.madd(f3_8_0, n2890) - (sin_q4.madd(F4_5, X4_20 * F4_3));
-    let X3_20 = L::load(cpu, load(&a[251]));
+    let X3_20 = L::load(cpu, load(&a[395]));
     let F2_t1 = X3_20 * F3_3;
-    store(&a[1027], F2_t1.store());
-    let X3_00 = L::load(cpu, load(&a[252]));
+    store(&a[1171], F2_t1.store());
+    let X3_00 = L::load(cpu, load(&a[396]));
     let F2_t2 = X3_00 * F3_5;
-    store(&a[1028], F2_t2.store());
+    store(&a[1172], F2_t2.store());
     let F2_t3 = X3_00 * F3_3;
-    store(&a[1029], F2_t3.store());
+    store(&a[1173], F2_t3.store());
     let F2_t4 = X3_20 * F3_5;
-    store(&a[1030], F2_t4.store());
+    store(&a[1174], F2_t4.store());
     let n3029 = F2_t3 + F2_t4;
-    store(&a[1031], n3029.store());
+    store(&a[1175], n3029.store());
 }
 /// Task 36 `F_2..4+tau_2..4+…`: 48 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
@@ -3238,31 +3239,31 @@ fn task_36_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd3 = L::load(cpu, load(&a[8]));
-    let qdr3 = L::load(cpu, load(&a[244]));
+    let qd3 = L::load(cpu, load(&a[33]));
+    let qdr3 = L::load(cpu, load(&a[388]));
     let s3 = qd3 - qdr3;
-    let f4_9_1 = L::load(cpu, load(&a[765]));
-    let a4_9 = L::load(cpu, load(&a[140]));
-    let f4_9_2 = L::load(cpu, load(&a[761]));
-    let a4_8 = L::load(cpu, load(&a[139]));
-    let f4_7_1 = L::load(cpu, load(&a[758]));
-    let a4_7 = L::load(cpu, load(&a[138]));
-    let f4_6_1 = L::load(cpu, load(&a[755]));
-    let a4_6 = L::load(cpu, load(&a[137]));
-    let f4_5_1 = L::load(cpu, load(&a[734]));
-    let a4_5 = L::load(cpu, load(&a[136]));
-    let f4_4_1 = L::load(cpu, load(&a[787]));
-    let a4_4 = L::load(cpu, load(&a[135]));
-    let f4_3_1 = L::load(cpu, load(&a[732]));
-    let a4_3 = L::load(cpu, load(&a[134]));
-    let f4_2_1 = L::load(cpu, load(&a[786]));
-    let a4_2 = L::load(cpu, load(&a[133]));
-    let f4_1_1 = L::load(cpu, load(&a[730]));
-    let a4_1 = L::load(cpu, load(&a[132]));
-    let F5_1 = L::load(cpu, load(&a[1008]));
-    let X5_00 = L::load(cpu, load(&a[337]));
-    let F5_0 = L::load(cpu, load(&a[992]));
-    let X5_01 = L::load(cpu, load(&a[336]));
+    let f4_9_1 = L::load(cpu, load(&a[909]));
+    let a4_9 = L::load(cpu, load(&a[248]));
+    let f4_9_2 = L::load(cpu, load(&a[905]));
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let f4_7_1 = L::load(cpu, load(&a[902]));
+    let a4_7 = L::load(cpu, load(&a[246]));
+    let f4_6_1 = L::load(cpu, load(&a[899]));
+    let a4_6 = L::load(cpu, load(&a[245]));
+    let f4_5_1 = L::load(cpu, load(&a[878]));
+    let a4_5 = L::load(cpu, load(&a[244]));
+    let f4_4_1 = L::load(cpu, load(&a[931]));
+    let a4_4 = L::load(cpu, load(&a[243]));
+    let f4_3_1 = L::load(cpu, load(&a[876]));
+    let a4_3 = L::load(cpu, load(&a[242]));
+    let f4_2_1 = L::load(cpu, load(&a[930]));
+    let a4_2 = L::load(cpu, load(&a[241]));
+    let f4_1_1 = L::load(cpu, load(&a[874]));
+    let a4_1 = L::load(cpu, load(&a[240]));
+    let F5_1 = L::load(cpu, load(&a[1152]));
+    let X5_00 = L::load(cpu, load(&a[481]));
+    let F5_0 = L::load(cpu, load(&a[1136]));
+    let X5_01 = L::load(cpu, load(&a[480]));
     let F4_1 = a4_9
         .madd(
             f4_9_1,
@@ -3288,38 +3289,38 @@ fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         ) + (X5_00.madd(F5_1, X5_01 * F5_0));
-    let s4 = L::load(cpu, load(&a[369]));
-    let kd4 = L::load(cpu, load(&a[39]));
+    let s4 = L::load(cpu, load(&a[513]));
+    let kd4 = L::load(cpu, load(&a[145]));
     let tau4 = (-kd4).madd(s4, F4_1);
-    store(&a[165], tau4.store());
-    let f3_9_1 = L::load(cpu, load(&a[546]));
-    let a3_9 = L::load(cpu, load(&a[130]));
-    let f3_9_2 = L::load(cpu, load(&a[543]));
-    let a3_8 = L::load(cpu, load(&a[129]));
-    let f3_7_1 = L::load(cpu, load(&a[690]));
-    let a3_7 = L::load(cpu, load(&a[128]));
-    let f3_6_1 = L::load(cpu, load(&a[686]));
-    let a3_6 = L::load(cpu, load(&a[127]));
-    let n2850 = L::load(cpu, load(&a[708]));
-    let F3_t2 = L::load(cpu, load(&a[1026]));
-    let F3_t1 = L::load(cpu, load(&a[1025]));
+    store(&a[336], tau4.store());
+    let f3_9_1 = L::load(cpu, load(&a[690]));
+    let a3_9 = L::load(cpu, load(&a[232]));
+    let f3_9_2 = L::load(cpu, load(&a[687]));
+    let a3_8 = L::load(cpu, load(&a[231]));
+    let f3_7_1 = L::load(cpu, load(&a[834]));
+    let a3_7 = L::load(cpu, load(&a[230]));
+    let f3_6_1 = L::load(cpu, load(&a[830]));
+    let a3_6 = L::load(cpu, load(&a[229]));
+    let n2850 = L::load(cpu, load(&a[852]));
+    let F3_t2 = L::load(cpu, load(&a[1170]));
+    let F3_t1 = L::load(cpu, load(&a[1169]));
     let F3_1 = a3_9
         .madd(f3_9_1, (-a3_8).madd(f3_9_2, a3_7.madd(f3_7_1, a3_6.madd(f3_6_1, n2850))))
         + (L::c(cpu, 0.39225).madd(F3_t2, (-L::c(cpu, 0.39225)).madd(F3_t1, F4_1)));
-    let kd3 = L::load(cpu, load(&a[38]));
+    let kd3 = L::load(cpu, load(&a[129]));
     let tau3 = (-kd3).madd(s3, F3_1);
-    store(&a[164], tau3.store());
-    let f2_9_1 = L::load(cpu, load(&a[640]));
-    let a2_9 = L::load(cpu, load(&a[120]));
-    let n2974 = L::load(cpu, load(&a[641]));
-    let F2_t4 = L::load(cpu, load(&a[1030]));
-    let F2_t3 = L::load(cpu, load(&a[1029]));
+    store(&a[320], tau3.store());
+    let f2_9_1 = L::load(cpu, load(&a[784]));
+    let a2_9 = L::load(cpu, load(&a[216]));
+    let n2974 = L::load(cpu, load(&a[785]));
+    let F2_t4 = L::load(cpu, load(&a[1174]));
+    let F2_t3 = L::load(cpu, load(&a[1173]));
     let F2_1 = a2_9.madd(f2_9_1, n2974)
         + (L::c(cpu, 0.425).madd(F2_t4, L::c(cpu, 0.425).madd(F2_t3, F3_1)));
-    let s2 = L::load(cpu, load(&a[624]));
-    let kd2 = L::load(cpu, load(&a[37]));
+    let s2 = L::load(cpu, load(&a[768]));
+    let kd2 = L::load(cpu, load(&a[113]));
     let tau2 = (-kd2).madd(s2, F2_1);
-    store(&a[163], tau2.store());
+    store(&a[304], tau2.store());
 }
 /// Task 37 `F_1..4+…`: 48 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
@@ -3336,27 +3337,27 @@ fn task_37_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2790 = L::load(cpu, load(&a[795]));
-    let F5_5 = L::load(cpu, load(&a[1024]));
-    let F5_1 = L::load(cpu, load(&a[1008]));
-    let X5_01 = L::load(cpu, load(&a[336]));
-    let n2795 = L::load(cpu, load(&a[993]));
+    let n2790 = L::load(cpu, load(&a[939]));
+    let F5_5 = L::load(cpu, load(&a[1168]));
+    let F5_1 = L::load(cpu, load(&a[1152]));
+    let X5_01 = L::load(cpu, load(&a[480]));
+    let n2795 = L::load(cpu, load(&a[1137]));
     let F4_0 = n2790 + (L::c(cpu, 0.093).madd(F5_5, (-X5_01).madd(F5_1, n2795)));
-    let n2885 = L::load(cpu, load(&a[702]));
-    let F4_4 = L::load(cpu, load(&a[981]));
-    let sin_q4 = L::load(cpu, load(&a[272]));
-    let n2899 = L::load(cpu, load(&a[995]));
+    let n2885 = L::load(cpu, load(&a[846]));
+    let F4_4 = L::load(cpu, load(&a[1125]));
+    let sin_q4 = L::load(cpu, load(&a[416]));
+    let n2899 = L::load(cpu, load(&a[1139]));
     let F3_0 = n2885 + ((-L::c(cpu, 0.39225)).madd(F4_4, (-sin_q4).madd(F4_0, n2899)));
-    let n2887 = L::load(cpu, load(&a[709]));
-    let F4_2 = L::load(cpu, load(&a[994]));
-    let X4_20 = L::load(cpu, load(&a[273]));
+    let n2887 = L::load(cpu, load(&a[853]));
+    let F4_2 = L::load(cpu, load(&a[1138]));
+    let X4_20 = L::load(cpu, load(&a[417]));
     let F3_2 = n2887 - (sin_q4.madd(F4_2, X4_20 * F4_0));
-    let n2991 = L::load(cpu, load(&a[642]));
-    let F2_t2 = L::load(cpu, load(&a[1028]));
-    let F3_4 = L::load(cpu, load(&a[982]));
-    let F2_t1 = L::load(cpu, load(&a[1027]));
-    let X3_20 = L::load(cpu, load(&a[251]));
-    let X3_00 = L::load(cpu, load(&a[252]));
+    let n2991 = L::load(cpu, load(&a[786]));
+    let F2_t2 = L::load(cpu, load(&a[1172]));
+    let F3_4 = L::load(cpu, load(&a[1126]));
+    let F2_t1 = L::load(cpu, load(&a[1171]));
+    let X3_20 = L::load(cpu, load(&a[395]));
+    let X3_00 = L::load(cpu, load(&a[396]));
     let F2_0 = n2991
         + ((-L::c(cpu, 0.1197))
             .madd(
@@ -3367,24 +3368,24 @@ fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         L::c(cpu, 0.1197).madd(F2_t1, X3_20.madd(F3_2, X3_00 * F3_0)),
                     ),
             ));
-    let n2982 = L::load(cpu, load(&a[656]));
-    let F2_t4 = L::load(cpu, load(&a[1030]));
-    let F2_t3 = L::load(cpu, load(&a[1029]));
+    let n2982 = L::load(cpu, load(&a[800]));
+    let F2_t4 = L::load(cpu, load(&a[1174]));
+    let F2_t3 = L::load(cpu, load(&a[1173]));
     let F2_2 = n2982
         + (L::c(cpu, 0.1197)
             .madd(
                 F2_t4,
                 L::c(cpu, 0.1197).madd(F2_t3, (-X3_20).madd(F3_0, X3_00 * F3_2)),
             ));
-    let n2999 = L::load(cpu, load(&a[657]));
-    let n3029 = L::load(cpu, load(&a[1031]));
+    let n2999 = L::load(cpu, load(&a[801]));
+    let n3029 = L::load(cpu, load(&a[1175]));
     let F2_3 = n2999 + n3029;
-    let n3001 = L::load(cpu, load(&a[658]));
+    let n3001 = L::load(cpu, load(&a[802]));
     let F2_5 = n3001 + (F2_t2 - F2_t1);
-    let qddr1 = L::load(cpu, load(&a[240]));
-    let a1_3 = L::load(cpu, load(&a[104]));
-    let X2_20 = L::load(cpu, load(&a[246]));
-    let sin_q2 = L::load(cpu, load(&a[245]));
+    let qddr1 = L::load(cpu, load(&a[384]));
+    let a1_3 = L::load(cpu, load(&a[194]));
+    let X2_20 = L::load(cpu, load(&a[390]));
+    let sin_q2 = L::load(cpu, load(&a[389]));
     let F1_2 = a1_3
         .madd(
             qddr1,
@@ -3395,10 +3396,10 @@ fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(sin_q2 * F2_3, -(sin_q2.madd(F2_2, X2_20 * F2_0))),
                 ),
         );
-    let s1 = L::load(cpu, load(&a[241]));
-    let kd1 = L::load(cpu, load(&a[36]));
+    let s1 = L::load(cpu, load(&a[385]));
+    let kd1 = L::load(cpu, load(&a[97]));
     let tau1 = (-kd1).madd(s1, F1_2);
-    store(&a[162], tau1.store());
+    store(&a[288], tau1.store());
 }
 /// The task graph: tasks in a topological order with cost estimates and the scalars
 /// each edge carries.
@@ -3409,6 +3410,74 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     op_critical_path: 94,
     dof: 6,
     arena_len: ARENA_LEN,
+    io: &[
+        IoRun::new(0, 0, 1),
+        IoRun::new(1, 16, 1),
+        IoRun::new(2, 32, 1),
+        IoRun::new(3, 48, 1),
+        IoRun::new(4, 64, 1),
+        IoRun::new(5, 80, 1),
+        IoRun::new(6, 1, 1),
+        IoRun::new(7, 17, 1),
+        IoRun::new(8, 33, 1),
+        IoRun::new(9, 49, 1),
+        IoRun::new(10, 65, 1),
+        IoRun::new(11, 81, 1),
+        IoRun::new(12, 2, 1),
+        IoRun::new(13, 18, 1),
+        IoRun::new(14, 34, 1),
+        IoRun::new(15, 50, 1),
+        IoRun::new(16, 66, 1),
+        IoRun::new(17, 82, 1),
+        IoRun::new(18, 3, 1),
+        IoRun::new(19, 19, 1),
+        IoRun::new(20, 35, 1),
+        IoRun::new(21, 51, 1),
+        IoRun::new(22, 67, 1),
+        IoRun::new(23, 83, 1),
+        IoRun::new(24, 4, 1),
+        IoRun::new(25, 20, 1),
+        IoRun::new(26, 36, 1),
+        IoRun::new(27, 52, 1),
+        IoRun::new(28, 68, 1),
+        IoRun::new(29, 84, 1),
+        IoRun::new(30, 96, 1),
+        IoRun::new(31, 112, 1),
+        IoRun::new(32, 128, 1),
+        IoRun::new(33, 144, 1),
+        IoRun::new(34, 160, 1),
+        IoRun::new(35, 176, 1),
+        IoRun::new(36, 97, 1),
+        IoRun::new(37, 113, 1),
+        IoRun::new(38, 129, 1),
+        IoRun::new(39, 145, 1),
+        IoRun::new(40, 161, 1),
+        IoRun::new(41, 177, 1),
+        IoRun::new(42, 98, 10),
+        IoRun::new(52, 114, 10),
+        IoRun::new(62, 130, 10),
+        IoRun::new(72, 146, 10),
+        IoRun::new(82, 162, 10),
+        IoRun::new(92, 178, 10),
+        IoRun::new(102, 192, 10),
+        IoRun::new(112, 208, 10),
+        IoRun::new(122, 224, 10),
+        IoRun::new(132, 240, 10),
+        IoRun::new(142, 256, 10),
+        IoRun::new(152, 272, 10),
+        IoRun::new(162, 288, 1),
+        IoRun::new(163, 304, 1),
+        IoRun::new(164, 320, 1),
+        IoRun::new(165, 336, 1),
+        IoRun::new(166, 352, 1),
+        IoRun::new(167, 368, 1),
+        IoRun::new(168, 289, 10),
+        IoRun::new(178, 305, 10),
+        IoRun::new(188, 321, 10),
+        IoRun::new(198, 337, 10),
+        IoRun::new(208, 353, 10),
+        IoRun::new(218, 369, 10),
+    ],
     tasks: &[
         TaskSpec {
             name: "qdr_1..3+X_2..3+w_2..3+…",
@@ -3797,14 +3866,14 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
     ],
     constant_outputs: &[
-        (168, 0.0),
-        (169, 0.0),
-        (171, 0.0),
-        (172, 0.0),
-        (173, 0.0),
-        (174, 0.0),
-        (175, 0.0),
-        (176, 0.0),
-        (177, 0.0),
+        (289, 0.0),
+        (290, 0.0),
+        (292, 0.0),
+        (293, 0.0),
+        (294, 0.0),
+        (295, 0.0),
+        (296, 0.0),
+        (297, 0.0),
+        (298, 0.0),
     ],
 };

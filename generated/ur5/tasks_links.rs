@@ -3,9 +3,10 @@
 
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::lane::Lane;
-use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, Update, load, store};
-/// Slots of the arena: inputs, outputs, then values handed between tasks.
-pub const ARENA_LEN: usize = 608;
+use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, Update, load, store};
+/// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
+/// handed between tasks.
+pub const ARENA_LEN: usize = 752;
 /// Task 0 `up_1`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
@@ -21,24 +22,24 @@ fn task_0_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d1 = L::load(cpu, load(&a[18]));
-    let q_d1 = L::load(cpu, load(&a[12]));
+    let qd_d1 = L::load(cpu, load(&a[3]));
+    let q_d1 = L::load(cpu, load(&a[2]));
     let q1 = L::load(cpu, load(&a[0]));
-    let lambda1 = L::load(cpu, load(&a[30]));
+    let lambda1 = L::load(cpu, load(&a[96]));
     let qdr1 = (-lambda1).madd(q1 - q_d1, qd_d1);
-    store(&a[240], qdr1.store());
-    let qdd_d1 = L::load(cpu, load(&a[24]));
-    let qd1 = L::load(cpu, load(&a[6]));
+    store(&a[384], qdr1.store());
+    let qdd_d1 = L::load(cpu, load(&a[4]));
+    let qd1 = L::load(cpu, load(&a[1]));
     let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
-    store(&a[241], qddr1.store());
+    store(&a[385], qddr1.store());
     let s1 = qd1 - qdr1;
-    store(&a[242], s1.store());
-    let q2 = L::load(cpu, load(&a[1]));
+    store(&a[386], s1.store());
+    let q2 = L::load(cpu, load(&a[16]));
     let sincos_q2 = q2.sin_cos();
     let sin_q2 = sincos_q2.0;
-    store(&a[243], sin_q2.store());
+    store(&a[387], sin_q2.store());
     let X2_20 = sincos_q2.1;
-    store(&a[244], X2_20.store());
+    store(&a[388], X2_20.store());
 }
 /// Task 1 `up_2`: 54 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
@@ -55,72 +56,72 @@ fn task_1_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let lambda2 = L::load(cpu, load(&a[31]));
-    let q_d2 = L::load(cpu, load(&a[13]));
-    let q2 = L::load(cpu, load(&a[1]));
+    let lambda2 = L::load(cpu, load(&a[112]));
+    let q_d2 = L::load(cpu, load(&a[18]));
+    let q2 = L::load(cpu, load(&a[16]));
     let qdr2_t1 = lambda2 * (q2 - q_d2);
-    store(&a[256], qdr2_t1.store());
+    store(&a[400], qdr2_t1.store());
     let qd_d2 = L::load(cpu, load(&a[19]));
     let qdr2 = qd_d2 - qdr2_t1;
-    store(&a[257], qdr2.store());
-    let qd2 = L::load(cpu, load(&a[7]));
+    store(&a[401], qdr2.store());
+    let qd2 = L::load(cpu, load(&a[17]));
     let qddr2_t1 = lambda2 * (qd2 - qd_d2);
-    store(&a[258], qddr2_t1.store());
-    let qdd_d2 = L::load(cpu, load(&a[25]));
+    store(&a[402], qddr2_t1.store());
+    let qdd_d2 = L::load(cpu, load(&a[20]));
     let qddr2 = qdd_d2 - qddr2_t1;
-    store(&a[259], qddr2.store());
+    store(&a[403], qddr2.store());
     let s2 = qd2 - qdr2;
-    store(&a[260], s2.store());
-    let qd1 = L::load(cpu, load(&a[6]));
-    let X2_20 = L::load(cpu, load(&a[244]));
+    store(&a[404], s2.store());
+    let qd1 = L::load(cpu, load(&a[1]));
+    let X2_20 = L::load(cpu, load(&a[388]));
     let v2_t1 = qd1 * X2_20;
-    store(&a[261], v2_t1.store());
+    store(&a[405], v2_t1.store());
     let v2_0 = -v2_t1;
-    store(&a[262], v2_0.store());
-    let sin_q2 = L::load(cpu, load(&a[243]));
+    store(&a[406], v2_0.store());
+    let sin_q2 = L::load(cpu, load(&a[387]));
     let v2_t2 = qd1 * sin_q2;
-    store(&a[263], v2_t2.store());
+    store(&a[407], v2_t2.store());
     let v2_2 = -v2_t2;
-    store(&a[264], v2_2.store());
+    store(&a[408], v2_2.store());
     let v2_3 = L::c(cpu, 0.13585) * v2_t2;
-    store(&a[265], v2_3.store());
+    store(&a[409], v2_3.store());
     let v2_5 = L::c(cpu, -0.13585) * v2_t1;
-    store(&a[266], v2_5.store());
-    let qdr1 = L::load(cpu, load(&a[240]));
+    store(&a[410], v2_5.store());
+    let qdr1 = L::load(cpu, load(&a[384]));
     let w2_t1 = qdr1 * X2_20;
-    store(&a[267], w2_t1.store());
+    store(&a[411], w2_t1.store());
     let w2_t2 = qdr1 * sin_q2;
-    store(&a[268], w2_t2.store());
+    store(&a[412], w2_t2.store());
     let w2_3 = L::c(cpu, 0.13585) * w2_t2;
     let wd2_t1 = qdr2 * v2_t2;
     let wd2_t2 = qdr2 * v2_t1;
-    let qddr1 = L::load(cpu, load(&a[241]));
+    let qddr1 = L::load(cpu, load(&a[385]));
     let wd2_t3 = qddr1 * X2_20;
     let wd2_t4 = qddr1 * sin_q2;
     let wd2_0 = wd2_t1 - wd2_t3;
-    store(&a[269], wd2_0.store());
+    store(&a[413], wd2_0.store());
     let wd2_t5 = wd2_t2 + wd2_t4;
-    store(&a[270], wd2_t5.store());
+    store(&a[414], wd2_t5.store());
     let wd2_3 = L::c(cpu, 0.13585)
         .madd(wd2_t2, (-L::c(cpu, 9.81)).madd(X2_20, L::c(cpu, 0.13585) * wd2_t4));
-    store(&a[271], wd2_3.store());
+    store(&a[415], wd2_3.store());
     let wd2_5 = L::c(cpu, 0.13585)
         .madd(wd2_t1, (-L::c(cpu, 9.81)).madd(sin_q2, L::c(cpu, -0.13585) * wd2_t3));
-    store(&a[272], wd2_5.store());
+    store(&a[416], wd2_5.store());
     let e2_0 = w2_t1 - v2_t1;
-    store(&a[273], e2_0.store());
+    store(&a[417], e2_0.store());
     let e2_2 = w2_t2 - v2_t2;
-    store(&a[274], e2_2.store());
+    store(&a[418], e2_2.store());
     let e2_3 = v2_3 - w2_3;
-    store(&a[275], e2_3.store());
+    store(&a[419], e2_3.store());
     let e2_5 = (-L::c(cpu, 0.13585)).madd(v2_t1, L::c(cpu, 0.13585) * w2_t1);
-    store(&a[276], e2_5.store());
-    let q3 = L::load(cpu, load(&a[2]));
+    store(&a[420], e2_5.store());
+    let q3 = L::load(cpu, load(&a[32]));
     let sincos_q3 = q3.sin_cos();
     let X3_20 = sincos_q3.0;
-    store(&a[277], X3_20.store());
+    store(&a[421], X3_20.store());
     let X3_00 = sincos_q3.1;
-    store(&a[278], X3_00.store());
+    store(&a[422], X3_00.store());
 }
 /// Task 2 `up_3`: 106 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
@@ -137,91 +138,91 @@ fn task_2_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d3 = L::load(cpu, load(&a[20]));
-    let q_d3 = L::load(cpu, load(&a[14]));
-    let q3 = L::load(cpu, load(&a[2]));
-    let lambda3 = L::load(cpu, load(&a[32]));
+    let qd_d3 = L::load(cpu, load(&a[35]));
+    let q_d3 = L::load(cpu, load(&a[34]));
+    let q3 = L::load(cpu, load(&a[32]));
+    let lambda3 = L::load(cpu, load(&a[128]));
     let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
-    let qdd_d3 = L::load(cpu, load(&a[26]));
-    let qd3 = L::load(cpu, load(&a[8]));
+    let qdd_d3 = L::load(cpu, load(&a[36]));
+    let qd3 = L::load(cpu, load(&a[33]));
     let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
     let s3 = qd3 - qdr3;
-    store(&a[288], s3.store());
-    let v2_t1 = L::load(cpu, load(&a[261]));
-    let X3_00 = L::load(cpu, load(&a[278]));
+    store(&a[432], s3.store());
+    let v2_t1 = L::load(cpu, load(&a[405]));
+    let X3_00 = L::load(cpu, load(&a[422]));
     let v3_t1 = v2_t1 * X3_00;
-    let v2_t2 = L::load(cpu, load(&a[263]));
-    let X3_20 = L::load(cpu, load(&a[277]));
+    let v2_t2 = L::load(cpu, load(&a[407]));
+    let X3_20 = L::load(cpu, load(&a[421]));
     let v3_t2 = v2_t2 * X3_20;
     let v3_0 = v3_t2 - v3_t1;
-    store(&a[289], v3_0.store());
+    store(&a[433], v3_0.store());
     let v3_t3 = v2_t1 * X3_20;
     let v3_t4 = v2_t2 * X3_00;
     let v3_t5 = v3_t3 + v3_t4;
-    store(&a[290], v3_t5.store());
+    store(&a[434], v3_t5.store());
     let v3_2 = -v3_t5;
-    store(&a[291], v3_2.store());
-    let qd2 = L::load(cpu, load(&a[7]));
+    store(&a[435], v3_2.store());
+    let qd2 = L::load(cpu, load(&a[17]));
     let v3_3 = L::c(cpu, 0.425)
         .madd(
             qd2 * X3_00,
             L::c(cpu, 0.016149999999999998)
                 .madd(v3_t3, L::c(cpu, 0.016149999999999998) * v3_t4),
         );
-    store(&a[292], v3_3.store());
+    store(&a[436], v3_3.store());
     let v3_4 = L::c(cpu, 0.425) * v2_t1;
-    store(&a[293], v3_4.store());
+    store(&a[437], v3_4.store());
     let v3_5 = L::c(cpu, 0.425)
         .madd(
             qd2 * X3_20,
             (-L::c(cpu, 0.016149999999999998))
                 .madd(v3_t1, L::c(cpu, 0.016149999999999998) * v3_t2),
         );
-    store(&a[294], v3_5.store());
+    store(&a[438], v3_5.store());
     let v3_1 = qd2 + qd3;
-    store(&a[295], v3_1.store());
-    let w2_t1 = L::load(cpu, load(&a[267]));
+    store(&a[439], v3_1.store());
+    let w2_t1 = L::load(cpu, load(&a[411]));
     let w3_t1 = w2_t1 * X3_00;
-    store(&a[296], w3_t1.store());
-    let w2_t2 = L::load(cpu, load(&a[268]));
+    store(&a[440], w3_t1.store());
+    let w2_t2 = L::load(cpu, load(&a[412]));
     let w3_t2 = w2_t2 * X3_20;
-    store(&a[297], w3_t2.store());
+    store(&a[441], w3_t2.store());
     let w3_0 = w3_t2 - w3_t1;
-    store(&a[298], w3_0.store());
+    store(&a[442], w3_0.store());
     let w3_t3 = w2_t1 * X3_20;
     let w3_t4 = w2_t2 * X3_00;
     let w3_t5 = w3_t3 + w3_t4;
-    store(&a[299], w3_t5.store());
-    let qdr2 = L::load(cpu, load(&a[257]));
+    store(&a[443], w3_t5.store());
+    let qdr2 = L::load(cpu, load(&a[401]));
     let w3_3 = L::c(cpu, 0.425)
         .madd(
             qdr2 * X3_00,
             L::c(cpu, 0.016149999999999998)
                 .madd(w3_t3, L::c(cpu, 0.016149999999999998) * w3_t4),
         );
-    store(&a[300], w3_3.store());
+    store(&a[444], w3_3.store());
     let w3_4 = L::c(cpu, 0.425) * w2_t1;
-    store(&a[301], w3_4.store());
+    store(&a[445], w3_4.store());
     let w3_5 = L::c(cpu, 0.425)
         .madd(
             qdr2 * X3_20,
             (-L::c(cpu, 0.016149999999999998))
                 .madd(w3_t1, L::c(cpu, 0.016149999999999998) * w3_t2),
         );
-    store(&a[302], w3_5.store());
+    store(&a[446], w3_5.store());
     let w3_1 = qdr2 + qdr3;
-    store(&a[303], w3_1.store());
+    store(&a[447], w3_1.store());
     let wd3_t1 = qdr3 * v3_5;
-    store(&a[304], wd3_t1.store());
-    let wd2_0 = L::load(cpu, load(&a[269]));
+    store(&a[448], wd3_t1.store());
+    let wd2_0 = L::load(cpu, load(&a[413]));
     let wd3_t2 = wd2_0 * X3_00;
-    let wd2_t5 = L::load(cpu, load(&a[270]));
+    let wd2_t5 = L::load(cpu, load(&a[414]));
     let wd3_t3 = wd2_t5 * X3_20;
     let wd3_t4 = wd2_0 * X3_20;
     let wd3_t5 = wd2_t5 * X3_00;
-    let wd2_3 = L::load(cpu, load(&a[271]));
-    let qddr2 = L::load(cpu, load(&a[259]));
-    let wd2_5 = L::load(cpu, load(&a[272]));
+    let wd2_3 = L::load(cpu, load(&a[415]));
+    let qddr2 = L::load(cpu, load(&a[403]));
+    let wd2_5 = L::load(cpu, load(&a[416]));
     let wd3_t6 = (-wd2_5)
         .madd(
             X3_20,
@@ -236,15 +237,15 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[305], wd3_t6.store());
+    store(&a[449], wd3_t6.store());
     let wd3_1 = qddr2 + qddr3;
-    store(&a[306], wd3_1.store());
+    store(&a[450], wd3_1.store());
     let wd3_0 = qdr3.madd(v3_t5, wd3_t2 + wd3_t3);
-    store(&a[307], wd3_0.store());
+    store(&a[451], wd3_0.store());
     let wd3_2 = qdr3.madd(v3_0, wd3_t4 - wd3_t5);
-    store(&a[308], wd3_2.store());
+    store(&a[452], wd3_2.store());
     let wd3_3 = wd3_t6 - wd3_t1;
-    store(&a[309], wd3_3.store());
+    store(&a[453], wd3_3.store());
     let wd3_5 = qdr3
         .madd(
             v3_3,
@@ -263,27 +264,27 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[310], wd3_5.store());
+    store(&a[454], wd3_5.store());
     let e3_0 = v3_0 - w3_0;
-    store(&a[311], e3_0.store());
+    store(&a[455], e3_0.store());
     let e3_1 = v3_1 - w3_1;
-    store(&a[312], e3_1.store());
+    store(&a[456], e3_1.store());
     let e3_2 = w3_t5 - v3_t5;
-    store(&a[313], e3_2.store());
+    store(&a[457], e3_2.store());
     let e3_3 = v3_3 - w3_3;
-    store(&a[314], e3_3.store());
+    store(&a[458], e3_3.store());
     let e3_4 = v3_4 - w3_4;
-    store(&a[315], e3_4.store());
+    store(&a[459], e3_4.store());
     let e3_5 = v3_5 - w3_5;
-    store(&a[316], e3_5.store());
+    store(&a[460], e3_5.store());
     let f3_7_t3 = L::c(cpu, 0.425) * wd2_0;
-    store(&a[317], f3_7_t3.store());
-    let q4 = L::load(cpu, load(&a[3]));
+    store(&a[461], f3_7_t3.store());
+    let q4 = L::load(cpu, load(&a[48]));
     let sincos_q4 = q4.sin_cos();
     let sin_q4 = sincos_q4.0;
-    store(&a[318], sin_q4.store());
+    store(&a[462], sin_q4.store());
     let X4_20 = sincos_q4.1;
-    store(&a[319], X4_20.store());
+    store(&a[463], X4_20.store());
 }
 /// Task 3 `up_4`: 102 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
@@ -300,114 +301,114 @@ fn task_3_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d4 = L::load(cpu, load(&a[21]));
-    let q_d4 = L::load(cpu, load(&a[15]));
-    let q4 = L::load(cpu, load(&a[3]));
-    let lambda4 = L::load(cpu, load(&a[33]));
+    let qd_d4 = L::load(cpu, load(&a[51]));
+    let q_d4 = L::load(cpu, load(&a[50]));
+    let q4 = L::load(cpu, load(&a[48]));
+    let lambda4 = L::load(cpu, load(&a[144]));
     let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
-    let qdd_d4 = L::load(cpu, load(&a[27]));
-    let qd4 = L::load(cpu, load(&a[9]));
+    let qdd_d4 = L::load(cpu, load(&a[52]));
+    let qd4 = L::load(cpu, load(&a[49]));
     let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
     let s4 = qd4 - qdr4;
-    store(&a[320], s4.store());
-    let X4_20 = L::load(cpu, load(&a[319]));
-    let v3_t5 = L::load(cpu, load(&a[290]));
-    let sin_q4 = L::load(cpu, load(&a[318]));
-    let v3_0 = L::load(cpu, load(&a[289]));
+    store(&a[464], s4.store());
+    let X4_20 = L::load(cpu, load(&a[463]));
+    let v3_t5 = L::load(cpu, load(&a[434]));
+    let sin_q4 = L::load(cpu, load(&a[462]));
+    let v3_0 = L::load(cpu, load(&a[433]));
     let v4_0 = (-v3_0).madd(sin_q4, v3_t5 * X4_20);
-    store(&a[321], v4_0.store());
+    store(&a[465], v4_0.store());
     let v4_2 = v3_t5.madd(sin_q4, v3_0 * X4_20);
-    store(&a[322], v4_2.store());
-    let v3_1 = L::load(cpu, load(&a[295]));
-    let v3_3 = L::load(cpu, load(&a[292]));
-    let v3_5 = L::load(cpu, load(&a[294]));
+    store(&a[466], v4_2.store());
+    let v3_1 = L::load(cpu, load(&a[439]));
+    let v3_3 = L::load(cpu, load(&a[436]));
+    let v3_5 = L::load(cpu, load(&a[438]));
     let v4_t1 = v3_5.madd(X4_20, L::c(cpu, 0.39225).madd(v3_1 * sin_q4, v3_3 * sin_q4));
-    store(&a[323], v4_t1.store());
+    store(&a[467], v4_t1.store());
     let v4_3 = -v4_t1;
-    store(&a[324], v4_3.store());
-    let v3_4 = L::load(cpu, load(&a[293]));
+    store(&a[468], v4_3.store());
+    let v3_4 = L::load(cpu, load(&a[437]));
     let v4_4 = (-L::c(cpu, 0.39225)).madd(v3_0, v3_4);
-    store(&a[325], v4_4.store());
+    store(&a[469], v4_4.store());
     let v4_t2 = v3_3.madd(X4_20, L::c(cpu, 0.39225) * (v3_1 * X4_20));
     let v4_t3 = v3_5 * sin_q4;
     let v4_5 = v4_t2 - v4_t3;
-    store(&a[326], v4_5.store());
+    store(&a[470], v4_5.store());
     let v4_1 = qd4 + v3_1;
-    store(&a[327], v4_1.store());
-    let w3_0 = L::load(cpu, load(&a[298]));
+    store(&a[471], v4_1.store());
+    let w3_0 = L::load(cpu, load(&a[442]));
     let w4_t1 = w3_0 * sin_q4;
-    store(&a[328], w4_t1.store());
-    let w3_t5 = L::load(cpu, load(&a[299]));
+    store(&a[472], w4_t1.store());
+    let w3_t5 = L::load(cpu, load(&a[443]));
     let w4_t2 = w3_t5 * X4_20;
-    store(&a[329], w4_t2.store());
+    store(&a[473], w4_t2.store());
     let w4_0 = w4_t2 - w4_t1;
-    store(&a[330], w4_0.store());
+    store(&a[474], w4_0.store());
     let w4_2 = w3_t5.madd(sin_q4, w3_0 * X4_20);
-    store(&a[331], w4_2.store());
-    let w3_1 = L::load(cpu, load(&a[303]));
-    let w3_3 = L::load(cpu, load(&a[300]));
-    let w3_5 = L::load(cpu, load(&a[302]));
+    store(&a[475], w4_2.store());
+    let w3_1 = L::load(cpu, load(&a[447]));
+    let w3_3 = L::load(cpu, load(&a[444]));
+    let w3_5 = L::load(cpu, load(&a[446]));
     let w4_t3 = w3_5.madd(X4_20, L::c(cpu, 0.39225).madd(w3_1 * sin_q4, w3_3 * sin_q4));
-    store(&a[332], w4_t3.store());
+    store(&a[476], w4_t3.store());
     let w4_t4 = L::c(cpu, 0.39225) * w3_0;
-    store(&a[333], w4_t4.store());
-    let w3_4 = L::load(cpu, load(&a[301]));
+    store(&a[477], w4_t4.store());
+    let w3_4 = L::load(cpu, load(&a[445]));
     let w4_4 = w3_4 - w4_t4;
-    store(&a[334], w4_4.store());
+    store(&a[478], w4_4.store());
     let w4_t5 = w3_3.madd(X4_20, L::c(cpu, 0.39225) * (w3_1 * X4_20));
-    store(&a[335], w4_t5.store());
+    store(&a[479], w4_t5.store());
     let w4_t6 = w3_5 * sin_q4;
-    store(&a[336], w4_t6.store());
+    store(&a[480], w4_t6.store());
     let w4_5 = w4_t5 - w4_t6;
-    store(&a[337], w4_5.store());
+    store(&a[481], w4_5.store());
     let w4_1 = qdr4 + w3_1;
-    store(&a[338], w4_1.store());
+    store(&a[482], w4_1.store());
     let wd4_t1 = qdr4 * (v4_t3 - v4_t2);
-    store(&a[339], wd4_t1.store());
+    store(&a[483], wd4_t1.store());
     let wd4_t2 = qdr4 * v4_t1;
-    store(&a[340], wd4_t2.store());
-    let wd3_1 = L::load(cpu, load(&a[306]));
-    let wd3_3 = L::load(cpu, load(&a[309]));
-    let wd3_5 = L::load(cpu, load(&a[310]));
+    store(&a[484], wd4_t2.store());
+    let wd3_1 = L::load(cpu, load(&a[450]));
+    let wd3_3 = L::load(cpu, load(&a[453]));
+    let wd3_5 = L::load(cpu, load(&a[454]));
     let wd4_t3 = wd3_5
         .madd(X4_20, L::c(cpu, 0.39225).madd(wd3_1 * sin_q4, wd3_3 * sin_q4));
-    store(&a[341], wd4_t3.store());
-    let wd3_0 = L::load(cpu, load(&a[307]));
-    let f3_7_t3 = L::load(cpu, load(&a[317]));
+    store(&a[485], wd4_t3.store());
+    let wd3_0 = L::load(cpu, load(&a[451]));
+    let f3_7_t3 = L::load(cpu, load(&a[461]));
     let wd4_4 = L::c(cpu, -0.39225).madd(wd3_0, -f3_7_t3);
-    store(&a[342], wd4_4.store());
+    store(&a[486], wd4_4.store());
     let wd4_t4 = (-wd3_5)
         .madd(sin_q4, wd3_3.madd(X4_20, L::c(cpu, 0.39225) * (wd3_1 * X4_20)));
-    store(&a[343], wd4_t4.store());
+    store(&a[487], wd4_t4.store());
     let wd4_1 = qddr4 + wd3_1;
-    store(&a[344], wd4_1.store());
-    let wd3_2 = L::load(cpu, load(&a[308]));
+    store(&a[488], wd4_1.store());
+    let wd3_2 = L::load(cpu, load(&a[452]));
     let wd4_t5 = qdr4.madd(v4_2, wd3_2.madd(X4_20, wd3_0 * sin_q4));
-    store(&a[345], wd4_t5.store());
+    store(&a[489], wd4_t5.store());
     let wd4_2 = qdr4.madd(v4_0, (-wd3_2).madd(sin_q4, wd3_0 * X4_20));
-    store(&a[346], wd4_2.store());
+    store(&a[490], wd4_2.store());
     let wd4_3 = wd4_t1 - wd4_t3;
-    store(&a[347], wd4_3.store());
+    store(&a[491], wd4_3.store());
     let wd4_5 = wd4_t4 - wd4_t2;
-    store(&a[348], wd4_5.store());
+    store(&a[492], wd4_5.store());
     let e4_0 = v4_0 - w4_0;
-    store(&a[349], e4_0.store());
+    store(&a[493], e4_0.store());
     let e4_1 = v4_1 - w4_1;
-    store(&a[350], e4_1.store());
+    store(&a[494], e4_1.store());
     let e4_2 = v4_2 - w4_2;
-    store(&a[351], e4_2.store());
+    store(&a[495], e4_2.store());
     let e4_3 = w4_t3 - v4_t1;
-    store(&a[352], e4_3.store());
+    store(&a[496], e4_3.store());
     let e4_4 = v4_4 - w4_4;
-    store(&a[353], e4_4.store());
+    store(&a[497], e4_4.store());
     let e4_5 = v4_5 - w4_5;
-    store(&a[354], e4_5.store());
-    let q5 = L::load(cpu, load(&a[4]));
+    store(&a[498], e4_5.store());
+    let q5 = L::load(cpu, load(&a[64]));
     let sincos_q5 = q5.sin_cos();
     let X5_01 = sincos_q5.0;
-    store(&a[355], X5_01.store());
+    store(&a[499], X5_01.store());
     let X5_00 = sincos_q5.1;
-    store(&a[356], X5_00.store());
+    store(&a[500], X5_00.store());
 }
 /// Task 4 `up_5`: 101 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
@@ -424,114 +425,114 @@ fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d5 = L::load(cpu, load(&a[22]));
-    let q_d5 = L::load(cpu, load(&a[16]));
-    let q5 = L::load(cpu, load(&a[4]));
-    let lambda5 = L::load(cpu, load(&a[34]));
+    let qd_d5 = L::load(cpu, load(&a[67]));
+    let q_d5 = L::load(cpu, load(&a[66]));
+    let q5 = L::load(cpu, load(&a[64]));
+    let lambda5 = L::load(cpu, load(&a[160]));
     let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
-    let qdd_d5 = L::load(cpu, load(&a[28]));
-    let qd5 = L::load(cpu, load(&a[10]));
+    let qdd_d5 = L::load(cpu, load(&a[68]));
+    let qd5 = L::load(cpu, load(&a[65]));
     let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
     let s5 = qd5 - qdr5;
-    store(&a[368], s5.store());
-    let X5_00 = L::load(cpu, load(&a[356]));
-    let v4_0 = L::load(cpu, load(&a[321]));
-    let X5_01 = L::load(cpu, load(&a[355]));
-    let v4_1 = L::load(cpu, load(&a[327]));
+    store(&a[512], s5.store());
+    let X5_00 = L::load(cpu, load(&a[500]));
+    let v4_0 = L::load(cpu, load(&a[465]));
+    let X5_01 = L::load(cpu, load(&a[499]));
+    let v4_1 = L::load(cpu, load(&a[471]));
     let v5_0 = v4_1.madd(X5_01, v4_0 * X5_00);
-    store(&a[369], v5_0.store());
+    store(&a[513], v5_0.store());
     let v5_1 = (-v4_0).madd(X5_01, v4_1 * X5_00);
-    store(&a[370], v5_1.store());
-    let v4_t1 = L::load(cpu, load(&a[323]));
-    let v4_2 = L::load(cpu, load(&a[322]));
+    store(&a[514], v5_1.store());
+    let v4_t1 = L::load(cpu, load(&a[467]));
+    let v4_2 = L::load(cpu, load(&a[466]));
     let v5_t1 = L::c(cpu, 0.093).madd(v4_2 * X5_00, v4_t1 * X5_00);
-    let v4_4 = L::load(cpu, load(&a[325]));
+    let v4_4 = L::load(cpu, load(&a[469]));
     let v5_t2 = v4_4 * X5_01;
     let v5_3 = v5_t2 - v5_t1;
-    store(&a[371], v5_3.store());
+    store(&a[515], v5_3.store());
     let v5_4 = v4_4.madd(X5_00, v4_t1.madd(X5_01, L::c(cpu, 0.093) * (v4_2 * X5_01)));
-    store(&a[372], v5_4.store());
-    let v4_5 = L::load(cpu, load(&a[326]));
+    store(&a[516], v5_4.store());
+    let v4_5 = L::load(cpu, load(&a[470]));
     let v5_5 = L::c(cpu, 0.093).madd(v4_0, v4_5);
-    store(&a[373], v5_5.store());
+    store(&a[517], v5_5.store());
     let v5_2 = qd5 + v4_2;
-    store(&a[374], v5_2.store());
-    let w4_0 = L::load(cpu, load(&a[330]));
-    let w4_1 = L::load(cpu, load(&a[338]));
+    store(&a[518], v5_2.store());
+    let w4_0 = L::load(cpu, load(&a[474]));
+    let w4_1 = L::load(cpu, load(&a[482]));
     let w5_0 = w4_1.madd(X5_01, w4_0 * X5_00);
-    store(&a[375], w5_0.store());
+    store(&a[519], w5_0.store());
     let w5_t1 = w4_0 * X5_01;
-    store(&a[376], w5_t1.store());
+    store(&a[520], w5_t1.store());
     let w5_t2 = w4_1 * X5_00;
-    store(&a[377], w5_t2.store());
+    store(&a[521], w5_t2.store());
     let w5_1 = w5_t2 - w5_t1;
-    store(&a[378], w5_1.store());
-    let w4_t3 = L::load(cpu, load(&a[332]));
-    let w4_2 = L::load(cpu, load(&a[331]));
+    store(&a[522], w5_1.store());
+    let w4_t3 = L::load(cpu, load(&a[476]));
+    let w4_2 = L::load(cpu, load(&a[475]));
     let w5_t3 = L::c(cpu, 0.093).madd(w4_2 * X5_00, w4_t3 * X5_00);
-    store(&a[379], w5_t3.store());
-    let w4_4 = L::load(cpu, load(&a[334]));
+    store(&a[523], w5_t3.store());
+    let w4_4 = L::load(cpu, load(&a[478]));
     let w5_t4 = w4_4 * X5_01;
-    store(&a[380], w5_t4.store());
+    store(&a[524], w5_t4.store());
     let w5_3 = w5_t4 - w5_t3;
-    store(&a[381], w5_3.store());
+    store(&a[525], w5_3.store());
     let w5_4 = w4_4.madd(X5_00, w4_t3.madd(X5_01, L::c(cpu, 0.093) * (w4_2 * X5_01)));
-    store(&a[382], w5_4.store());
-    let w4_5 = L::load(cpu, load(&a[337]));
+    store(&a[526], w5_4.store());
+    let w4_5 = L::load(cpu, load(&a[481]));
     let w5_5 = L::c(cpu, 0.093).madd(w4_0, w4_5);
-    store(&a[383], w5_5.store());
+    store(&a[527], w5_5.store());
     let w5_2 = qdr5 + w4_2;
-    store(&a[384], w5_2.store());
+    store(&a[528], w5_2.store());
     let wd5_t1 = qdr5 * v5_0;
-    store(&a[385], wd5_t1.store());
-    let wd4_t5 = L::load(cpu, load(&a[345]));
-    let wd4_1 = L::load(cpu, load(&a[344]));
+    store(&a[529], wd5_t1.store());
+    let wd4_t5 = L::load(cpu, load(&a[489]));
+    let wd4_1 = L::load(cpu, load(&a[488]));
     let wd5_t2 = wd4_1.madd(X5_00, wd4_t5 * X5_01);
-    store(&a[386], wd5_t2.store());
+    store(&a[530], wd5_t2.store());
     let wd5_t3 = L::c(cpu, 0.093) * wd4_t5;
-    store(&a[387], wd5_t3.store());
-    let wd4_5 = L::load(cpu, load(&a[348]));
+    store(&a[531], wd5_t3.store());
+    let wd4_5 = L::load(cpu, load(&a[492]));
     let wd5_5 = wd4_5 - wd5_t3;
-    store(&a[388], wd5_5.store());
-    let wd4_2 = L::load(cpu, load(&a[346]));
+    store(&a[532], wd5_5.store());
+    let wd4_2 = L::load(cpu, load(&a[490]));
     let wd5_2 = qddr5 + wd4_2;
-    store(&a[389], wd5_2.store());
+    store(&a[533], wd5_2.store());
     let wd5_0 = qdr5.madd(v5_1, (-wd4_t5).madd(X5_00, wd4_1 * X5_01));
-    store(&a[390], wd5_0.store());
+    store(&a[534], wd5_0.store());
     let wd5_1 = wd5_t2 - wd5_t1;
-    store(&a[391], wd5_1.store());
-    let wd4_4 = L::load(cpu, load(&a[342]));
-    let wd4_3 = L::load(cpu, load(&a[347]));
+    store(&a[535], wd5_1.store());
+    let wd4_4 = L::load(cpu, load(&a[486]));
+    let wd4_3 = L::load(cpu, load(&a[491]));
     let wd5_3 = qdr5
         .madd(
             v5_4,
             wd4_4.madd(X5_01, (-L::c(cpu, 0.093)).madd(wd4_2 * X5_00, wd4_3 * X5_00)),
         );
-    store(&a[392], wd5_3.store());
+    store(&a[536], wd5_3.store());
     let wd5_4 = qdr5
         .madd(
             v5_t1 - v5_t2,
             wd4_4.madd(X5_00, (-wd4_3).madd(X5_01, L::c(cpu, 0.093) * (wd4_2 * X5_01))),
         );
-    store(&a[393], wd5_4.store());
+    store(&a[537], wd5_4.store());
     let e5_0 = v5_0 - w5_0;
-    store(&a[394], e5_0.store());
+    store(&a[538], e5_0.store());
     let e5_1 = v5_1 - w5_1;
-    store(&a[395], e5_1.store());
+    store(&a[539], e5_1.store());
     let e5_2 = v5_2 - w5_2;
-    store(&a[396], e5_2.store());
+    store(&a[540], e5_2.store());
     let e5_3 = v5_3 - w5_3;
-    store(&a[397], e5_3.store());
+    store(&a[541], e5_3.store());
     let e5_4 = v5_4 - w5_4;
-    store(&a[398], e5_4.store());
+    store(&a[542], e5_4.store());
     let e5_5 = v5_5 - w5_5;
-    store(&a[399], e5_5.store());
-    let q6 = L::load(cpu, load(&a[5]));
+    store(&a[543], e5_5.store());
+    let q6 = L::load(cpu, load(&a[80]));
     let sincos_q6 = q6.sin_cos();
     let X6_20 = sincos_q6.0;
-    store(&a[400], X6_20.store());
+    store(&a[544], X6_20.store());
     let X6_00 = sincos_q6.1;
-    store(&a[401], X6_00.store());
+    store(&a[545], X6_00.store());
 }
 /// Task 5 `up_6`: 84 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
@@ -548,109 +549,109 @@ fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d6 = L::load(cpu, load(&a[23]));
-    let q_d6 = L::load(cpu, load(&a[17]));
-    let q6 = L::load(cpu, load(&a[5]));
-    let lambda6 = L::load(cpu, load(&a[35]));
+    let qd_d6 = L::load(cpu, load(&a[83]));
+    let q_d6 = L::load(cpu, load(&a[82]));
+    let q6 = L::load(cpu, load(&a[80]));
+    let lambda6 = L::load(cpu, load(&a[176]));
     let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
-    let qdd_d6 = L::load(cpu, load(&a[29]));
-    let qd6 = L::load(cpu, load(&a[11]));
+    let qdd_d6 = L::load(cpu, load(&a[84]));
+    let qd6 = L::load(cpu, load(&a[81]));
     let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
     let s6 = qd6 - qdr6;
-    store(&a[416], s6.store());
-    let X6_00 = L::load(cpu, load(&a[401]));
-    let v5_0 = L::load(cpu, load(&a[369]));
-    let X6_20 = L::load(cpu, load(&a[400]));
-    let v5_2 = L::load(cpu, load(&a[374]));
+    store(&a[560], s6.store());
+    let X6_00 = L::load(cpu, load(&a[545]));
+    let v5_0 = L::load(cpu, load(&a[513]));
+    let X6_20 = L::load(cpu, load(&a[544]));
+    let v5_2 = L::load(cpu, load(&a[518]));
     let v6_0 = (-v5_2).madd(X6_20, v5_0 * X6_00);
-    store(&a[417], v6_0.store());
+    store(&a[561], v6_0.store());
     let v6_2 = v5_2.madd(X6_00, v5_0 * X6_20);
-    store(&a[418], v6_2.store());
-    let v5_3 = L::load(cpu, load(&a[371]));
-    let v5_1 = L::load(cpu, load(&a[370]));
-    let v5_5 = L::load(cpu, load(&a[373]));
+    store(&a[562], v6_2.store());
+    let v5_3 = L::load(cpu, load(&a[515]));
+    let v5_1 = L::load(cpu, load(&a[514]));
+    let v5_5 = L::load(cpu, load(&a[517]));
     let v6_3 = (-v5_5)
         .madd(X6_20, v5_3.madd(X6_00, L::c(cpu, 0.09465) * (v5_1 * X6_00)));
-    store(&a[419], v6_3.store());
-    let v5_4 = L::load(cpu, load(&a[372]));
+    store(&a[563], v6_3.store());
+    let v5_4 = L::load(cpu, load(&a[516]));
     let v6_4 = (-L::c(cpu, 0.09465)).madd(v5_0, v5_4);
-    store(&a[420], v6_4.store());
+    store(&a[564], v6_4.store());
     let v6_5 = v5_5.madd(X6_00, v5_3.madd(X6_20, L::c(cpu, 0.09465) * (v5_1 * X6_20)));
-    store(&a[421], v6_5.store());
+    store(&a[565], v6_5.store());
     let v6_1 = qd6 + v5_1;
-    store(&a[422], v6_1.store());
-    let w5_0 = L::load(cpu, load(&a[375]));
+    store(&a[566], v6_1.store());
+    let w5_0 = L::load(cpu, load(&a[519]));
     let w6_t1 = w5_0 * X6_00;
-    store(&a[423], w6_t1.store());
-    let w5_2 = L::load(cpu, load(&a[384]));
+    store(&a[567], w6_t1.store());
+    let w5_2 = L::load(cpu, load(&a[528]));
     let w6_t2 = w5_2 * X6_20;
-    store(&a[424], w6_t2.store());
+    store(&a[568], w6_t2.store());
     let w6_0 = w6_t1 - w6_t2;
-    store(&a[425], w6_0.store());
+    store(&a[569], w6_0.store());
     let w6_2 = w5_2.madd(X6_00, w5_0 * X6_20);
-    store(&a[426], w6_2.store());
-    let w5_1 = L::load(cpu, load(&a[378]));
-    let w5_3 = L::load(cpu, load(&a[381]));
+    store(&a[570], w6_2.store());
+    let w5_1 = L::load(cpu, load(&a[522]));
+    let w5_3 = L::load(cpu, load(&a[525]));
     let w6_t3 = w5_3.madd(X6_00, L::c(cpu, 0.09465) * (w5_1 * X6_00));
-    store(&a[427], w6_t3.store());
-    let w5_5 = L::load(cpu, load(&a[383]));
+    store(&a[571], w6_t3.store());
+    let w5_5 = L::load(cpu, load(&a[527]));
     let w6_t4 = w5_5 * X6_20;
-    store(&a[428], w6_t4.store());
+    store(&a[572], w6_t4.store());
     let w6_3 = w6_t3 - w6_t4;
-    store(&a[429], w6_3.store());
+    store(&a[573], w6_3.store());
     let w6_t5 = L::c(cpu, 0.09465) * w5_0;
-    store(&a[430], w6_t5.store());
-    let w5_4 = L::load(cpu, load(&a[382]));
+    store(&a[574], w6_t5.store());
+    let w5_4 = L::load(cpu, load(&a[526]));
     let w6_4 = w5_4 - w6_t5;
-    store(&a[431], w6_4.store());
+    store(&a[575], w6_4.store());
     let w6_5 = w5_5.madd(X6_00, w5_3.madd(X6_20, L::c(cpu, 0.09465) * (w5_1 * X6_20)));
     let w6_1 = qdr6 + w5_1;
-    store(&a[432], w6_1.store());
+    store(&a[576], w6_1.store());
     let wd6_t1 = qdr6 * v6_2;
-    store(&a[433], wd6_t1.store());
+    store(&a[577], wd6_t1.store());
     let wd6_t2 = qdr6 * v6_5;
-    store(&a[434], wd6_t2.store());
-    let wd5_0 = L::load(cpu, load(&a[390]));
-    let wd5_2 = L::load(cpu, load(&a[389]));
+    store(&a[578], wd6_t2.store());
+    let wd5_0 = L::load(cpu, load(&a[534]));
+    let wd5_2 = L::load(cpu, load(&a[533]));
     let wd6_t3 = (-wd5_2).madd(X6_20, wd5_0 * X6_00);
-    store(&a[435], wd6_t3.store());
-    let wd5_3 = L::load(cpu, load(&a[392]));
-    let wd5_1 = L::load(cpu, load(&a[391]));
-    let wd5_5 = L::load(cpu, load(&a[388]));
+    store(&a[579], wd6_t3.store());
+    let wd5_3 = L::load(cpu, load(&a[536]));
+    let wd5_1 = L::load(cpu, load(&a[535]));
+    let wd5_5 = L::load(cpu, load(&a[532]));
     let wd6_t4 = (-wd5_5)
         .madd(X6_20, wd5_3.madd(X6_00, L::c(cpu, 0.09465) * (wd5_1 * X6_00)));
-    store(&a[436], wd6_t4.store());
+    store(&a[580], wd6_t4.store());
     let wd6_t5 = L::c(cpu, 0.09465) * wd5_0;
-    store(&a[437], wd6_t5.store());
-    let wd5_4 = L::load(cpu, load(&a[393]));
+    store(&a[581], wd6_t5.store());
+    let wd5_4 = L::load(cpu, load(&a[537]));
     let wd6_4 = wd5_4 - wd6_t5;
-    store(&a[438], wd6_4.store());
+    store(&a[582], wd6_4.store());
     let wd6_1 = qddr6 + wd5_1;
-    store(&a[439], wd6_1.store());
+    store(&a[583], wd6_1.store());
     let wd6_0 = wd6_t3 - wd6_t1;
-    store(&a[440], wd6_0.store());
+    store(&a[584], wd6_0.store());
     let wd6_2 = qdr6.madd(v6_0, wd5_2.madd(X6_00, wd5_0 * X6_20));
-    store(&a[441], wd6_2.store());
+    store(&a[585], wd6_2.store());
     let wd6_3 = wd6_t4 - wd6_t2;
-    store(&a[442], wd6_3.store());
+    store(&a[586], wd6_3.store());
     let wd6_5 = qdr6
         .madd(
             v6_3,
             wd5_5.madd(X6_00, wd5_3.madd(X6_20, L::c(cpu, 0.09465) * (wd5_1 * X6_20))),
         );
-    store(&a[443], wd6_5.store());
+    store(&a[587], wd6_5.store());
     let e6_0 = v6_0 - w6_0;
-    store(&a[444], e6_0.store());
+    store(&a[588], e6_0.store());
     let e6_1 = v6_1 - w6_1;
-    store(&a[445], e6_1.store());
+    store(&a[589], e6_1.store());
     let e6_2 = v6_2 - w6_2;
-    store(&a[446], e6_2.store());
+    store(&a[590], e6_2.store());
     let e6_3 = v6_3 - w6_3;
-    store(&a[447], e6_3.store());
+    store(&a[591], e6_3.store());
     let e6_4 = v6_4 - w6_4;
-    store(&a[448], e6_4.store());
+    store(&a[592], e6_4.store());
     let e6_5 = v6_5 - w6_5;
-    store(&a[449], e6_5.store());
+    store(&a[593], e6_5.store());
 }
 /// Task 6 `cols_1`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_6(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
@@ -671,15 +672,15 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let s1 = L::load(cpu, load(&a[242]));
-    let qddr1 = L::load(cpu, load(&a[241]));
-    let p1_3 = L::load(cpu, load(&a[44]));
+    let s1 = L::load(cpu, load(&a[386]));
+    let qddr1 = L::load(cpu, load(&a[385]));
+    let p1_3 = L::load(cpu, load(&a[100]));
     let adot1_3 = -(p1_3 * (qddr1 * s1));
-    store(&a[170], adot1_3.store());
+    store(&a[291], adot1_3.store());
     if let Some(u) = update {
         u.update(
             a,
-            6,
+            192,
             0,
             [0.0, 0.0, adot1_3.store(), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
         );
@@ -704,25 +705,25 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let v2_0 = L::load(cpu, load(&a[262]));
+    let v2_0 = L::load(cpu, load(&a[406]));
     let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
-    let qd2 = L::load(cpu, load(&a[7]));
+    let qd2 = L::load(cpu, load(&a[17]));
     let f2_1_t2 = L::c(cpu, 0.5) * qd2;
-    let v2_2 = L::load(cpu, load(&a[264]));
+    let v2_2 = L::load(cpu, load(&a[408]));
     let f2_1_t3 = L::c(cpu, 0.5) * v2_2;
-    let v2_3 = L::load(cpu, load(&a[265]));
+    let v2_3 = L::load(cpu, load(&a[409]));
     let f2_1_t4 = L::c(cpu, 0.5) * v2_3;
-    let v2_5 = L::load(cpu, load(&a[266]));
+    let v2_5 = L::load(cpu, load(&a[410]));
     let f2_1_t5 = L::c(cpu, 0.5) * v2_5;
-    let qdr2_t1 = L::load(cpu, load(&a[256]));
+    let qdr2_t1 = L::load(cpu, load(&a[400]));
     let qd_d2 = L::load(cpu, load(&a[19]));
     let f2_1_t6 = qdr2_t1 - qd_d2;
-    let w2_t2 = L::load(cpu, load(&a[268]));
+    let w2_t2 = L::load(cpu, load(&a[412]));
     let f2_1_t7 = w2_t2 * f2_1_t2;
-    let qdr2 = L::load(cpu, load(&a[257]));
+    let qdr2 = L::load(cpu, load(&a[401]));
     let f2_1_t8 = qdr2 * f2_1_t3;
     let f2_1_t9 = w2_t2 * f2_1_t1;
-    let w2_t1 = L::load(cpu, load(&a[267]));
+    let w2_t1 = L::load(cpu, load(&a[411]));
     let f2_1_t10 = w2_t1 * f2_1_t3;
     let f2_1_t11 = f2_1_t1 * f2_1_t6;
     let f2_1_t12 = w2_t1 * f2_1_t2;
@@ -731,29 +732,29 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f2_1_t15 = f2_1_t4 * f2_1_t6;
     let f2_3_1 = f2_1_t9 + f2_1_t10;
     let f2_1_2 = f2_1_t11 + f2_1_t12;
-    let wd2_0 = L::load(cpu, load(&a[269]));
+    let wd2_0 = L::load(cpu, load(&a[413]));
     let f2_1_0 = wd2_0 + (f2_1_t7 + f2_1_t8);
-    let s2 = L::load(cpu, load(&a[260]));
+    let s2 = L::load(cpu, load(&a[404]));
     let adot2_1_t1 = s2 * f2_3_1;
-    let e2_2 = L::load(cpu, load(&a[274]));
-    let e2_0 = L::load(cpu, load(&a[273]));
-    let p2_1 = L::load(cpu, load(&a[52]));
+    let e2_2 = L::load(cpu, load(&a[418]));
+    let e2_0 = L::load(cpu, load(&a[417]));
+    let p2_1 = L::load(cpu, load(&a[114]));
     let adot2_1 = -(p2_1 * (e2_2.madd(f2_1_2, e2_0.madd(f2_1_0, -adot2_1_t1))));
-    store(&a[178], adot2_1.store());
+    store(&a[305], adot2_1.store());
     let f2_2_t1 = qdr2 * f2_1_t1;
     let f2_2_0 = f2_1_t7 - f2_1_t8;
     let f2_2_2 = f2_2_t1 - f2_1_t12;
-    let qddr2 = L::load(cpu, load(&a[259]));
+    let qddr2 = L::load(cpu, load(&a[403]));
     let f2_2_1 = qddr2 + (f2_1_t10 - f2_1_t9);
-    let p2_2 = L::load(cpu, load(&a[53]));
+    let p2_2 = L::load(cpu, load(&a[115]));
     let adot2_2 = -(p2_2 * (e2_2.madd(f2_2_2, s2.madd(f2_2_1, e2_0 * f2_2_0))));
-    store(&a[179], adot2_2.store());
+    store(&a[306], adot2_2.store());
     let f2_3_0 = f2_1_t8 - f2_1_t7;
-    let wd2_t5 = L::load(cpu, load(&a[270]));
+    let wd2_t5 = L::load(cpu, load(&a[414]));
     let f2_3_2 = f2_1_t11 - f2_1_t12 - wd2_t5;
-    let p2_3 = L::load(cpu, load(&a[54]));
+    let p2_3 = L::load(cpu, load(&a[116]));
     let adot2_3 = -(p2_3 * (e2_2.madd(f2_3_2, e2_0.madd(f2_3_0, adot2_1_t1))));
-    store(&a[180], adot2_3.store());
+    store(&a[307], adot2_3.store());
     let f2_4_t1 = qdr2 * f2_1_t2;
     let f2_4_t2 = f2_1_t2 * f2_1_t6;
     let f2_4_t3 = L::c(cpu, 2.0) * f2_1_t14;
@@ -761,61 +762,61 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f2_4_t4 = L::c(cpu, 2.0) * f2_1_t10;
     let f2_4_0 = qddr2 + f2_4_t4;
     let f2_4_1 = L::c(cpu, 2.0).madd(f2_1_t8, wd2_0);
-    let p2_4 = L::load(cpu, load(&a[55]));
+    let p2_4 = L::load(cpu, load(&a[117]));
     let adot2_4 = -(p2_4 * (e2_2.madd(f2_4_2, s2.madd(f2_4_1, e2_0 * f2_4_0))));
-    store(&a[181], adot2_4.store());
+    store(&a[308], adot2_4.store());
     let f2_5_t1 = f2_1_t3 * f2_1_t6;
     let f2_5_t2 = L::c(cpu, 2.0) * (w2_t2 * f2_1_t3);
     let f2_5_1 = f2_4_t3 - f2_5_t2;
     let f2_5_0 = f2_2_t1 + ((-L::c(cpu, 2.0)).madd(f2_1_t12, f2_1_t11)) - wd2_t5;
     let f2_5_2 = wd2_0 + (f2_5_t1 + (L::c(cpu, 2.0).madd(f2_1_t7, f2_1_t8)));
-    let p2_5 = L::load(cpu, load(&a[56]));
+    let p2_5 = L::load(cpu, load(&a[118]));
     let adot2_5 = -(p2_5 * (e2_2.madd(f2_5_2, s2.madd(f2_5_1, e2_0 * f2_5_0))));
-    store(&a[182], adot2_5.store());
+    store(&a[309], adot2_5.store());
     let f2_6_0 = L::c(cpu, 2.0).madd(f2_4_t1, f2_5_t2);
     let f2_6_1 = f2_1_t11 - f2_2_t1 - wd2_t5;
     let f2_6_2 = (-L::c(cpu, 2.0)).madd(f2_1_t9, qddr2);
-    let p2_6 = L::load(cpu, load(&a[57]));
+    let p2_6 = L::load(cpu, load(&a[119]));
     let adot2_6 = -(p2_6 * (e2_2.madd(f2_6_2, s2.madd(f2_6_1, e2_0 * f2_6_0))));
-    store(&a[183], adot2_6.store());
+    store(&a[310], adot2_6.store());
     let f2_7_3 = f2_4_t2 + (f2_5_t2 - f2_4_t1);
     let f2_7_t1 = L::c(cpu, 2.0) * (w2_t2 * f2_1_t4);
     let f2_7_t2 = L::c(cpu, 2.0) * (w2_t1 * f2_1_t5);
     let f2_7_2 = f2_7_t2 - f2_7_t1;
-    let wd2_5 = L::load(cpu, load(&a[272]));
+    let wd2_5 = L::load(cpu, load(&a[416]));
     let f2_10_5 = L::c(cpu, 2.0).madd(f2_1_t15, wd2_5);
-    let qdd_d2 = L::load(cpu, load(&a[25]));
-    let qddr2_t1 = L::load(cpu, load(&a[258]));
+    let qdd_d2 = L::load(cpu, load(&a[20]));
+    let qddr2_t1 = L::load(cpu, load(&a[402]));
     let f2_7_5 = qddr2_t1 - qdd_d2 - f2_4_t4;
-    let e2_5 = L::load(cpu, load(&a[276]));
-    let e2_3 = L::load(cpu, load(&a[275]));
-    let p2_7 = L::load(cpu, load(&a[58]));
+    let e2_5 = L::load(cpu, load(&a[420]));
+    let e2_3 = L::load(cpu, load(&a[419]));
+    let p2_7 = L::load(cpu, load(&a[120]));
     let adot2_7 = -(p2_7
         * (e2_5.madd(f2_7_5, e2_3.madd(f2_7_3, (-s2).madd(f2_10_5, e2_2 * f2_7_2)))));
-    store(&a[184], adot2_7.store());
+    store(&a[311], adot2_7.store());
     let f2_8_0 = wd2_5 + ((-qdr2).madd(f2_1_t4, f2_1_t15));
-    let wd2_3 = L::load(cpu, load(&a[271]));
+    let wd2_3 = L::load(cpu, load(&a[415]));
     let f2_8_2 = f2_1_t5.madd(f2_1_t6, -f2_1_t13) - wd2_3;
     let f2_8_3 = wd2_t5 + (f2_2_t1 - f2_1_t11);
     let f2_8_5 = wd2_0 + (f2_1_t8 - f2_5_t1);
-    let p2_8 = L::load(cpu, load(&a[59]));
+    let p2_8 = L::load(cpu, load(&a[121]));
     let adot2_8 = -(p2_8
         * (e2_5.madd(f2_8_5, e2_3.madd(f2_8_3, e2_2.madd(f2_8_2, e2_0 * f2_8_0)))));
-    store(&a[185], adot2_8.store());
+    store(&a[312], adot2_8.store());
     let f2_9_5 = f2_4_t2 + (f2_4_t3 - f2_4_t1);
     let f2_9_0 = f2_7_t1 - f2_7_t2;
     let f2_9_1 = L::c(cpu, 2.0).madd(f2_1_t13, wd2_3);
-    let p2_9 = L::load(cpu, load(&a[60]));
+    let p2_9 = L::load(cpu, load(&a[122]));
     let adot2_9 = -(p2_9
         * (e2_5.madd(f2_9_5, e2_3.madd(f2_6_2, s2.madd(f2_9_1, e2_0 * f2_9_0)))));
-    store(&a[186], adot2_9.store());
-    let p2_10 = L::load(cpu, load(&a[61]));
+    store(&a[313], adot2_9.store());
+    let p2_10 = L::load(cpu, load(&a[123]));
     let adot2_10 = -(p2_10 * (e2_5.madd(f2_10_5, e2_3 * f2_9_1)));
-    store(&a[187], adot2_10.store());
+    store(&a[314], adot2_10.store());
     if let Some(u) = update {
         u.update(
             a,
-            6,
+            208,
             1,
             [
                 adot2_1.store(),
@@ -831,14 +832,14 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a2_7 = L::load(cpu, load(&a[118]));
-    let a2_6 = L::load(cpu, load(&a[117]));
-    let a2_5 = L::load(cpu, load(&a[116]));
-    let a2_4 = L::load(cpu, load(&a[115]));
-    let a2_3 = L::load(cpu, load(&a[114]));
-    let a2_2 = L::load(cpu, load(&a[113]));
-    let a2_1 = L::load(cpu, load(&a[112]));
-    let a2_8 = L::load(cpu, load(&a[119]));
+    let a2_7 = L::load(cpu, load(&a[214]));
+    let a2_6 = L::load(cpu, load(&a[213]));
+    let a2_5 = L::load(cpu, load(&a[212]));
+    let a2_4 = L::load(cpu, load(&a[211]));
+    let a2_3 = L::load(cpu, load(&a[210]));
+    let a2_2 = L::load(cpu, load(&a[209]));
+    let a2_1 = L::load(cpu, load(&a[208]));
+    let a2_8 = L::load(cpu, load(&a[215]));
     let n2982 = a2_8
         .madd(
             f2_8_2,
@@ -860,8 +861,8 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[464], n2982.store());
-    let a2_9 = L::load(cpu, load(&a[120]));
+    store(&a[608], n2982.store());
+    let a2_9 = L::load(cpu, load(&a[216]));
     let n2991 = a2_9
         .madd(
             f2_9_0,
@@ -883,7 +884,7 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[465], n2991.store());
+    store(&a[609], n2991.store());
     let n2992 = a2_9
         .madd(
             f2_9_1,
@@ -905,12 +906,12 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[466], n2992.store());
-    let a2_10 = L::load(cpu, load(&a[121]));
+    store(&a[610], n2992.store());
+    let a2_10 = L::load(cpu, load(&a[217]));
     let n2999 = a2_10.madd(f2_9_1, a2_9.madd(f2_6_2, a2_8.madd(f2_8_3, a2_7 * f2_7_3)));
-    store(&a[467], n2999.store());
+    store(&a[611], n2999.store());
     let n3001 = a2_10.madd(f2_10_5, a2_9.madd(f2_9_5, a2_8.madd(f2_8_5, a2_7 * f2_7_5)));
-    store(&a[468], n3001.store());
+    store(&a[612], n3001.store());
 }
 /// Task 8 `cols_3`: 255 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 3's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_8(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
@@ -931,29 +932,29 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let v3_0 = L::load(cpu, load(&a[289]));
+    let v3_0 = L::load(cpu, load(&a[433]));
     let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
-    let v3_1 = L::load(cpu, load(&a[295]));
+    let v3_1 = L::load(cpu, load(&a[439]));
     let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
-    let v3_2 = L::load(cpu, load(&a[291]));
+    let v3_2 = L::load(cpu, load(&a[435]));
     let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
-    let v3_3 = L::load(cpu, load(&a[292]));
+    let v3_3 = L::load(cpu, load(&a[436]));
     let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
-    let v3_4 = L::load(cpu, load(&a[293]));
+    let v3_4 = L::load(cpu, load(&a[437]));
     let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
-    let v3_5 = L::load(cpu, load(&a[294]));
+    let v3_5 = L::load(cpu, load(&a[438]));
     let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
-    let w3_t1 = L::load(cpu, load(&a[296]));
-    let w3_t2 = L::load(cpu, load(&a[297]));
+    let w3_t1 = L::load(cpu, load(&a[440]));
+    let w3_t2 = L::load(cpu, load(&a[441]));
     let f3_1_t7 = w3_t1 - w3_t2;
-    let w3_t5 = L::load(cpu, load(&a[299]));
+    let w3_t5 = L::load(cpu, load(&a[443]));
     let f3_1_t8 = w3_t5 * f3_1_t2;
-    let w3_1 = L::load(cpu, load(&a[303]));
+    let w3_1 = L::load(cpu, load(&a[447]));
     let f3_1_t9 = w3_1 * f3_1_t3;
     let f3_1_t10 = w3_t5 * f3_1_t1;
     let f3_1_t11 = f3_1_t3 * f3_1_t7;
     let f3_1_t12 = w3_1 * f3_1_t1;
-    let w3_0 = L::load(cpu, load(&a[298]));
+    let w3_0 = L::load(cpu, load(&a[442]));
     let f3_1_t13 = w3_0 * f3_1_t2;
     let f3_1_t14 = w3_t5 * f3_1_t5;
     let f3_1_t15 = f3_1_t6 * f3_1_t7;
@@ -961,83 +962,83 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f3_1_t17 = w3_0 * f3_1_t3;
     let f3_1_1 = f3_1_t17 - f3_1_t10;
     let f3_2_2 = f3_1_t12 + f3_1_t13;
-    let wd3_0 = L::load(cpu, load(&a[307]));
+    let wd3_0 = L::load(cpu, load(&a[451]));
     let f3_1_0 = wd3_0 + (f3_1_t8 + f3_1_t9);
-    let e3_2 = L::load(cpu, load(&a[313]));
+    let e3_2 = L::load(cpu, load(&a[457]));
     let adot3_1_t1 = e3_2 * f3_2_2;
-    let e3_1 = L::load(cpu, load(&a[312]));
-    let e3_0 = L::load(cpu, load(&a[311]));
-    let p3_1 = L::load(cpu, load(&a[62]));
+    let e3_1 = L::load(cpu, load(&a[456]));
+    let e3_0 = L::load(cpu, load(&a[455]));
+    let p3_1 = L::load(cpu, load(&a[130]));
     let adot3_1 = -(p3_1 * (e3_1.madd(f3_1_1, e3_0 * f3_1_0) - adot3_1_t1));
-    store(&a[188], adot3_1.store());
+    store(&a[321], adot3_1.store());
     let f3_2_0 = f3_1_t8 - f3_1_t9;
-    let wd3_1 = L::load(cpu, load(&a[306]));
+    let wd3_1 = L::load(cpu, load(&a[450]));
     let f3_2_1 = wd3_1 + (f3_1_t11 - f3_1_t10);
-    let p3_2 = L::load(cpu, load(&a[63]));
+    let p3_2 = L::load(cpu, load(&a[131]));
     let adot3_2 = -(p3_2 * (adot3_1_t1 + (e3_1.madd(f3_2_1, e3_0 * f3_2_0))));
-    store(&a[189], adot3_2.store());
+    store(&a[322], adot3_2.store());
     let f3_3_0 = f3_1_t9 - f3_1_t8;
     let f3_3_1 = f3_1_t10 + f3_1_t11;
-    let wd3_2 = L::load(cpu, load(&a[308]));
+    let wd3_2 = L::load(cpu, load(&a[452]));
     let f3_3_2 = wd3_2 + (f3_1_t13 - f3_1_t12);
-    let p3_3 = L::load(cpu, load(&a[64]));
+    let p3_3 = L::load(cpu, load(&a[132]));
     let adot3_3 = -(p3_3 * (e3_2.madd(f3_3_2, e3_1.madd(f3_3_1, e3_0 * f3_3_0))));
-    store(&a[190], adot3_3.store());
+    store(&a[323], adot3_3.store());
     let f3_4_t1 = w3_1 * f3_1_t2;
     let f3_4_t2 = w3_0 * f3_1_t1;
     let f3_4_t3 = L::c(cpu, 2.0) * f3_4_t1;
     let f3_4_2 = L::c(cpu, 2.0).madd(f3_4_t2, -f3_4_t3);
     let f3_4_0 = wd3_1 + (f3_1_t11 - f3_1_t17);
     let f3_4_1 = L::c(cpu, 2.0).madd(f3_1_t9, wd3_0);
-    let p3_4 = L::load(cpu, load(&a[65]));
+    let p3_4 = L::load(cpu, load(&a[133]));
     let adot3_4 = -(p3_4 * (e3_2.madd(f3_4_2, e3_1.madd(f3_4_1, e3_0 * f3_4_0))));
-    store(&a[191], adot3_4.store());
+    store(&a[324], adot3_4.store());
     let f3_5_t1 = f3_1_t1 * f3_1_t7;
     let f3_5_t2 = L::c(cpu, 2.0) * (w3_t5 * f3_1_t3);
     let f3_5_1 = f3_5_t1 - (f3_4_t2 + f3_5_t2);
     let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t13, wd3_2);
     let f3_5_2 = L::c(cpu, 2.0).madd(f3_1_t8, wd3_0);
-    let p3_5 = L::load(cpu, load(&a[66]));
+    let p3_5 = L::load(cpu, load(&a[134]));
     let adot3_5 = -(p3_5 * (e3_2.madd(f3_5_2, e3_1.madd(f3_5_1, e3_0 * f3_5_0))));
-    store(&a[192], adot3_5.store());
+    store(&a[325], adot3_5.store());
     let f3_6_t1 = f3_1_t2 * f3_1_t7;
     let f3_6_0 = f3_4_t3 + f3_5_t2;
     let f3_6_t2 = L::c(cpu, 2.0) * f3_1_t12;
     let f3_6_t3 = L::c(cpu, 2.0) * f3_1_t10;
     let f3_6_1 = wd3_2 + (f3_6_t1 + (f3_1_t13 - f3_6_t2));
     let f3_6_2 = wd3_1 + (f3_1_t17 + (f3_1_t11 - f3_6_t3));
-    let p3_6 = L::load(cpu, load(&a[67]));
+    let p3_6 = L::load(cpu, load(&a[135]));
     let adot3_6 = -(p3_6 * (e3_2.madd(f3_6_2, e3_1.madd(f3_6_1, e3_0 * f3_6_0))));
-    store(&a[193], adot3_6.store());
+    store(&a[326], adot3_6.store());
     let f3_7_3 = f3_5_t2 - f3_4_t3;
     let f3_7_t1 = L::c(cpu, 2.0) * (w3_1 * f3_1_t4);
     let f3_7_t2 = L::c(cpu, 2.0) * (w3_t5 * f3_1_t4);
-    let wd3_5 = L::load(cpu, load(&a[310]));
+    let wd3_5 = L::load(cpu, load(&a[454]));
     let f3_7_1 = f3_1_t5.madd(f3_1_t7, f3_7_t1 - f3_1_t16) - wd3_5;
-    let f3_7_t3 = L::load(cpu, load(&a[317]));
+    let f3_7_t3 = L::load(cpu, load(&a[461]));
     let f3_7_2 = (-w3_0).madd(f3_1_t6, f3_1_t15 - f3_7_t2) - f3_7_t3;
     let f3_7_4 = wd3_2 + (f3_1_t13 - f3_6_t1);
     let f3_7_5 = f3_1_t17 - f3_1_t11 - wd3_1;
-    let e3_5 = L::load(cpu, load(&a[316]));
-    let e3_4 = L::load(cpu, load(&a[315]));
-    let e3_3 = L::load(cpu, load(&a[314]));
-    let p3_7 = L::load(cpu, load(&a[68]));
+    let e3_5 = L::load(cpu, load(&a[460]));
+    let e3_4 = L::load(cpu, load(&a[459]));
+    let e3_3 = L::load(cpu, load(&a[458]));
+    let p3_7 = L::load(cpu, load(&a[136]));
     let adot3_7 = -(p3_7
         * (e3_5
             .madd(
                 f3_7_5,
                 e3_4.madd(f3_7_4, e3_3.madd(f3_7_3, e3_2.madd(f3_7_2, e3_1 * f3_7_1))),
             )));
-    store(&a[194], adot3_7.store());
+    store(&a[327], adot3_7.store());
     let f3_9_2 = f3_1_t4.madd(f3_1_t7, w3_0 * f3_1_t4);
     let f3_8_4 = f3_5_t1 + (f3_5_t2 - f3_4_t2);
     let f3_8_t1 = L::c(cpu, 2.0) * (w3_1 * f3_1_t6);
     let f3_8_0 = wd3_5 + (L::c(cpu, 2.0).madd(f3_1_t16, -f3_7_t1));
-    let wd3_t6 = L::load(cpu, load(&a[305]));
-    let wd3_t1 = L::load(cpu, load(&a[304]));
+    let wd3_t6 = L::load(cpu, load(&a[449]));
+    let wd3_t1 = L::load(cpu, load(&a[448]));
     let f3_8_2 = L::c(cpu, -2.0).madd(f3_1_t14, -f3_8_t1) + (wd3_t1 - wd3_t6);
     let f3_8_3 = f3_6_t2 - wd3_2;
-    let p3_8 = L::load(cpu, load(&a[69]));
+    let p3_8 = L::load(cpu, load(&a[137]));
     let adot3_8 = -(p3_8
         * (e3_5
             .madd(
@@ -1052,14 +1053,14 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[195], adot3_8.store());
+    store(&a[328], adot3_8.store());
     let f3_9_5 = f3_5_t1 + (L::c(cpu, -2.0).madd(f3_4_t1, -f3_4_t2));
     let f3_9_t1 = L::c(cpu, 2.0) * f3_1_t15;
     let f3_9_0 = f3_7_t3 + (f3_7_t2 - f3_9_t1);
-    let wd3_3 = L::load(cpu, load(&a[309]));
+    let wd3_3 = L::load(cpu, load(&a[453]));
     let f3_9_1 = wd3_3 + (L::c(cpu, 2.0).madd(f3_1_t14, f3_8_t1));
     let f3_9_3 = wd3_1 - f3_6_t3;
-    let p3_9 = L::load(cpu, load(&a[70]));
+    let p3_9 = L::load(cpu, load(&a[138]));
     let adot3_9 = -(p3_9
         * (e3_5
             .madd(
@@ -1074,15 +1075,15 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[196], adot3_9.store());
+    store(&a[329], adot3_9.store());
     let f3_10_4 = f3_9_t1 - f3_7_t2 - f3_7_t3;
-    let p3_10 = L::load(cpu, load(&a[71]));
+    let p3_10 = L::load(cpu, load(&a[139]));
     let adot3_10 = -(p3_10 * (e3_5.madd(f3_8_0, e3_4.madd(f3_10_4, e3_3 * f3_9_1))));
-    store(&a[197], adot3_10.store());
+    store(&a[330], adot3_10.store());
     if let Some(u) = update {
         u.update(
             a,
-            6,
+            224,
             2,
             [
                 adot3_1.store(),
@@ -1098,14 +1099,14 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a3_8 = L::load(cpu, load(&a[129]));
-    let a3_6 = L::load(cpu, load(&a[127]));
-    let a3_5 = L::load(cpu, load(&a[126]));
-    let a3_4 = L::load(cpu, load(&a[125]));
-    let a3_3 = L::load(cpu, load(&a[124]));
-    let a3_2 = L::load(cpu, load(&a[123]));
-    let a3_1 = L::load(cpu, load(&a[122]));
-    let a3_9 = L::load(cpu, load(&a[130]));
+    let a3_8 = L::load(cpu, load(&a[231]));
+    let a3_6 = L::load(cpu, load(&a[229]));
+    let a3_5 = L::load(cpu, load(&a[228]));
+    let a3_4 = L::load(cpu, load(&a[227]));
+    let a3_3 = L::load(cpu, load(&a[226]));
+    let a3_2 = L::load(cpu, load(&a[225]));
+    let a3_1 = L::load(cpu, load(&a[224]));
+    let a3_9 = L::load(cpu, load(&a[232]));
     let n2885 = a3_9
         .madd(
             f3_9_0,
@@ -1127,8 +1128,8 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[480], n2885.store());
-    let a3_7 = L::load(cpu, load(&a[128]));
+    store(&a[624], n2885.store());
+    let a3_7 = L::load(cpu, load(&a[230]));
     let n2886 = a3_9
         .madd(
             f3_9_1,
@@ -1154,7 +1155,7 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[481], n2886.store());
+    store(&a[625], n2886.store());
     let n2887 = a3_9
         .madd(
             f3_9_2,
@@ -1180,15 +1181,15 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[482], n2887.store());
-    let a3_10 = L::load(cpu, load(&a[131]));
+    store(&a[626], n2887.store());
+    let a3_10 = L::load(cpu, load(&a[233]));
     let n2894 = a3_10.madd(f3_9_1, a3_9.madd(f3_9_3, a3_8.madd(f3_8_3, a3_7 * f3_7_3)));
-    store(&a[483], n2894.store());
+    store(&a[627], n2894.store());
     let n2895 = a3_10
         .madd(f3_10_4, (-a3_9).madd(f3_5_2, a3_8.madd(f3_8_4, a3_7 * f3_7_4)));
-    store(&a[484], n2895.store());
+    store(&a[628], n2895.store());
     let n2896 = a3_10.madd(f3_8_0, a3_9.madd(f3_9_5, a3_8.madd(f3_4_1, a3_7 * f3_7_5)));
-    store(&a[485], n2896.store());
+    store(&a[629], n2896.store());
 }
 /// Task 9 `cols_4`: 297 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 4's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_9(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
@@ -1209,38 +1210,38 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let v4_0 = L::load(cpu, load(&a[321]));
+    let v4_0 = L::load(cpu, load(&a[465]));
     let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
-    let v4_1 = L::load(cpu, load(&a[327]));
+    let v4_1 = L::load(cpu, load(&a[471]));
     let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
-    let v4_2 = L::load(cpu, load(&a[322]));
+    let v4_2 = L::load(cpu, load(&a[466]));
     let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
-    let v4_3 = L::load(cpu, load(&a[324]));
+    let v4_3 = L::load(cpu, load(&a[468]));
     let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
-    let v4_4 = L::load(cpu, load(&a[325]));
+    let v4_4 = L::load(cpu, load(&a[469]));
     let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
-    let v4_5 = L::load(cpu, load(&a[326]));
+    let v4_5 = L::load(cpu, load(&a[470]));
     let f4_1_t6 = L::c(cpu, 0.5) * v4_5;
-    let w4_t1 = L::load(cpu, load(&a[328]));
-    let w4_t2 = L::load(cpu, load(&a[329]));
+    let w4_t1 = L::load(cpu, load(&a[472]));
+    let w4_t2 = L::load(cpu, load(&a[473]));
     let f4_1_t7 = w4_t1 - w4_t2;
-    let w4_t6 = L::load(cpu, load(&a[336]));
-    let w4_t5 = L::load(cpu, load(&a[335]));
+    let w4_t6 = L::load(cpu, load(&a[480]));
+    let w4_t5 = L::load(cpu, load(&a[479]));
     let f4_1_t8 = w4_t6 - w4_t5;
-    let w4_t4 = L::load(cpu, load(&a[333]));
-    let w3_4 = L::load(cpu, load(&a[301]));
+    let w4_t4 = L::load(cpu, load(&a[477]));
+    let w3_4 = L::load(cpu, load(&a[445]));
     let f4_1_t9 = w4_t4 - w3_4;
-    let w4_2 = L::load(cpu, load(&a[331]));
+    let w4_2 = L::load(cpu, load(&a[475]));
     let f4_1_t10 = w4_2 * f4_1_t2;
-    let w4_1 = L::load(cpu, load(&a[338]));
+    let w4_1 = L::load(cpu, load(&a[482]));
     let f4_1_t11 = w4_1 * f4_1_t3;
     let f4_1_t12 = w4_2 * f4_1_t1;
     let f4_1_t13 = f4_1_t3 * f4_1_t7;
     let f4_1_t14 = w4_1 * f4_1_t1;
-    let w4_0 = L::load(cpu, load(&a[330]));
+    let w4_0 = L::load(cpu, load(&a[474]));
     let f4_1_t15 = w4_0 * f4_1_t2;
     let f4_1_t16 = f4_1_t2 * f4_1_t8;
-    let w4_4 = L::load(cpu, load(&a[334]));
+    let w4_4 = L::load(cpu, load(&a[478]));
     let f4_1_t17 = w4_4.madd(f4_1_t3, f4_1_t16);
     let f4_1_t18 = f4_1_t6 * f4_1_t7;
     let f4_1_t19 = f4_1_t1 * f4_1_t9;
@@ -1248,28 +1249,28 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f4_1_t21 = w4_0 * f4_1_t3;
     let f4_1_1 = f4_1_t12 + f4_1_t21;
     let f4_2_2 = f4_1_t14 + f4_1_t15;
-    let wd4_t5 = L::load(cpu, load(&a[345]));
+    let wd4_t5 = L::load(cpu, load(&a[489]));
     let f4_1_0 = f4_1_t11 - f4_1_t10 - wd4_t5;
-    let e4_2 = L::load(cpu, load(&a[351]));
+    let e4_2 = L::load(cpu, load(&a[495]));
     let adot4_1_t1 = e4_2 * f4_2_2;
-    let e4_1 = L::load(cpu, load(&a[350]));
-    let e4_0 = L::load(cpu, load(&a[349]));
-    let p4_1 = L::load(cpu, load(&a[72]));
+    let e4_1 = L::load(cpu, load(&a[494]));
+    let e4_0 = L::load(cpu, load(&a[493]));
+    let p4_1 = L::load(cpu, load(&a[146]));
     let adot4_1 = -(p4_1 * (e4_1.madd(f4_1_1, e4_0 * f4_1_0) - adot4_1_t1));
-    store(&a[198], adot4_1.store());
+    store(&a[337], adot4_1.store());
     let f4_3_0 = f4_1_t10 + f4_1_t11;
-    let wd4_1 = L::load(cpu, load(&a[344]));
+    let wd4_1 = L::load(cpu, load(&a[488]));
     let f4_2_1 = wd4_1 + (f4_1_t12 + f4_1_t13);
     let adot4_2_t1 = e4_0 * f4_3_0;
-    let p4_2 = L::load(cpu, load(&a[73]));
+    let p4_2 = L::load(cpu, load(&a[147]));
     let adot4_2 = -(p4_2 * (adot4_1_t1 + (e4_1.madd(f4_2_1, -adot4_2_t1))));
-    store(&a[199], adot4_2.store());
+    store(&a[338], adot4_2.store());
     let f4_3_1 = f4_1_t13 - f4_1_t12;
-    let wd4_2 = L::load(cpu, load(&a[346]));
+    let wd4_2 = L::load(cpu, load(&a[490]));
     let f4_3_2 = wd4_2 + (f4_1_t15 - f4_1_t14);
-    let p4_3 = L::load(cpu, load(&a[74]));
+    let p4_3 = L::load(cpu, load(&a[148]));
     let adot4_3 = -(p4_3 * (e4_2.madd(f4_3_2, e4_1.madd(f4_3_1, adot4_2_t1))));
-    store(&a[200], adot4_3.store());
+    store(&a[339], adot4_3.store());
     let f4_4_t1 = w4_1 * f4_1_t2;
     let f4_4_t2 = w4_0 * f4_1_t1;
     let f4_4_t3 = L::c(cpu, 2.0) * f4_4_t1;
@@ -1277,65 +1278,65 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f4_4_2 = L::c(cpu, 2.0).madd(f4_4_t2, -f4_4_t3);
     let f4_4_0 = wd4_1 + (f4_1_t13 - f4_1_t21);
     let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t11, -wd4_t5);
-    let p4_4 = L::load(cpu, load(&a[75]));
+    let p4_4 = L::load(cpu, load(&a[149]));
     let adot4_4 = -(p4_4 * (e4_2.madd(f4_4_2, e4_1.madd(f4_4_1, e4_0 * f4_4_0))));
-    store(&a[201], adot4_4.store());
+    store(&a[340], adot4_4.store());
     let f4_5_t1 = f4_1_t1 * f4_1_t7;
     let f4_5_t2 = L::c(cpu, 2.0) * (w4_2 * f4_1_t3);
     let f4_5_1 = f4_5_t1 + (f4_5_t2 - f4_4_t2);
     let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t15, wd4_2);
     let f4_9_4 = L::c(cpu, 2.0).madd(f4_1_t10, wd4_t5);
-    let p4_5 = L::load(cpu, load(&a[76]));
+    let p4_5 = L::load(cpu, load(&a[150]));
     let adot4_5 = -(p4_5 * ((-e4_2).madd(f4_9_4, e4_1.madd(f4_5_1, e4_0 * f4_5_0))));
-    store(&a[202], adot4_5.store());
+    store(&a[341], adot4_5.store());
     let f4_6_t1 = f4_1_t2 * f4_1_t7;
     let f4_6_0 = f4_4_t3 - f4_5_t2;
     let f4_6_t2 = L::c(cpu, 2.0) * f4_1_t14;
     let f4_6_t3 = L::c(cpu, 2.0) * f4_1_t12;
     let f4_6_1 = wd4_2 + (f4_6_t1 + (f4_1_t15 - f4_6_t2));
     let f4_6_2 = wd4_1 + (f4_1_t21 + (f4_1_t13 + f4_6_t3));
-    let p4_6 = L::load(cpu, load(&a[77]));
+    let p4_6 = L::load(cpu, load(&a[151]));
     let adot4_6 = -(p4_6 * (e4_2.madd(f4_6_2, e4_1.madd(f4_6_1, e4_0 * f4_6_0))));
-    store(&a[203], adot4_6.store());
+    store(&a[342], adot4_6.store());
     let f4_7_t1 = w4_4 * f4_1_t1;
     let f4_7_t2 = f4_1_t1 * f4_1_t8;
     let f4_7_3 = f4_4_t4 - f4_5_t2;
     let f4_7_t3 = L::c(cpu, 2.0) * (w4_1 * f4_1_t4);
     let f4_7_t4 = L::c(cpu, 2.0) * (w4_2 * f4_1_t4);
-    let w4_5 = L::load(cpu, load(&a[337]));
+    let w4_5 = L::load(cpu, load(&a[481]));
     let f4_7_t5 = w4_5.madd(f4_1_t1, f4_7_t4);
-    let wd4_t4 = L::load(cpu, load(&a[343]));
-    let wd4_t2 = L::load(cpu, load(&a[340]));
+    let wd4_t4 = L::load(cpu, load(&a[487]));
+    let wd4_t2 = L::load(cpu, load(&a[484]));
     let f4_7_1 = f4_1_t5.madd(f4_1_t7, f4_7_t3 - f4_1_t19 - f4_1_t20 - f4_7_t1)
         + (wd4_t2 - wd4_t4);
-    let wd4_4 = L::load(cpu, load(&a[342]));
+    let wd4_4 = L::load(cpu, load(&a[486]));
     let f4_7_2 = wd4_4 + ((-w4_0).madd(f4_1_t6, f4_7_t2 + (f4_1_t18 + f4_7_t5)));
     let f4_7_4 = wd4_2 + (f4_1_t15 - f4_6_t1);
     let f4_7_5 = f4_1_t21 - f4_1_t13 - wd4_1;
-    let e4_5 = L::load(cpu, load(&a[354]));
-    let e4_4 = L::load(cpu, load(&a[353]));
-    let e4_3 = L::load(cpu, load(&a[352]));
-    let p4_7 = L::load(cpu, load(&a[78]));
+    let e4_5 = L::load(cpu, load(&a[498]));
+    let e4_4 = L::load(cpu, load(&a[497]));
+    let e4_3 = L::load(cpu, load(&a[496]));
+    let p4_7 = L::load(cpu, load(&a[152]));
     let adot4_7 = -(p4_7
         * (e4_5
             .madd(
                 f4_7_5,
                 e4_4.madd(f4_7_4, e4_3.madd(f4_7_3, e4_2.madd(f4_7_2, e4_1 * f4_7_1))),
             )));
-    store(&a[204], adot4_7.store());
+    store(&a[343], adot4_7.store());
     let f4_8_t1 = w4_5 * f4_1_t2;
     let f4_8_t2 = f4_1_t3 * f4_1_t9;
     let f4_9_2 = f4_1_t4.madd(f4_1_t7, w4_0 * f4_1_t4);
     let f4_8_4 = f4_5_t1 - (f4_4_t2 + f4_5_t2);
     let f4_8_t3 = L::c(cpu, 2.0) * (w4_2 * f4_1_t5);
     let f4_8_t4 = L::c(cpu, 2.0) * (w4_1 * f4_1_t6);
-    let wd4_5 = L::load(cpu, load(&a[348]));
+    let wd4_5 = L::load(cpu, load(&a[492]));
     let f4_8_0 = wd4_5 + (f4_7_t1 + (L::c(cpu, 2.0).madd(f4_1_t20, f4_1_t19 - f4_7_t3)));
-    let wd4_t1 = L::load(cpu, load(&a[339]));
-    let wd4_t3 = L::load(cpu, load(&a[341]));
+    let wd4_t1 = L::load(cpu, load(&a[483]));
+    let wd4_t3 = L::load(cpu, load(&a[485]));
     let f4_8_2 = f4_8_t3 - f4_1_t17 - f4_8_t4 - f4_8_t1 - f4_8_t2 + (wd4_t3 - wd4_t1);
     let f4_8_3 = f4_6_t2 - wd4_2;
-    let p4_8 = L::load(cpu, load(&a[79]));
+    let p4_8 = L::load(cpu, load(&a[153]));
     let adot4_8 = -(p4_8
         * (e4_5
             .madd(
@@ -1350,17 +1351,17 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[205], adot4_8.store());
+    store(&a[344], adot4_8.store());
     let f4_9_5 = f4_5_t1 + (f4_4_t4 - f4_4_t2);
     let f4_9_t1 = L::c(cpu, 2.0) * f4_1_t18;
-    let wd3_0 = L::load(cpu, load(&a[307]));
-    let f3_7_t3 = L::load(cpu, load(&a[317]));
+    let wd3_0 = L::load(cpu, load(&a[451]));
+    let f3_7_t3 = L::load(cpu, load(&a[461]));
     let f4_9_0 = L::c(cpu, 0.39225).madd(wd3_0, f3_7_t3)
         - (f4_7_t2 + (f4_7_t5 + f4_9_t1));
-    let wd4_3 = L::load(cpu, load(&a[347]));
+    let wd4_3 = L::load(cpu, load(&a[491]));
     let f4_9_1 = wd4_3 + (f4_8_t2 + (f4_8_t1 + (f4_8_t4 + (f4_1_t17 - f4_8_t3))));
     let f4_9_3 = wd4_1 + f4_6_t3;
-    let p4_9 = L::load(cpu, load(&a[80]));
+    let p4_9 = L::load(cpu, load(&a[154]));
     let adot4_9 = -(p4_9
         * (e4_5
             .madd(
@@ -1375,12 +1376,12 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[206], adot4_9.store());
+    store(&a[345], adot4_9.store());
     let f4_10_0 = f4_1_t5.madd(f4_1_t8, w4_5 * f4_1_t5);
     let f4_10_2 = f4_1_t4.madd(f4_1_t9, w4_4 * f4_1_t4);
     let f4_10_3 = wd4_3 + (f4_8_t1 + (f4_8_t4 + (f4_1_t16 - f4_8_t3)));
     let f4_10_4 = wd4_4 + (f4_7_t4 + f4_9_t1);
-    let p4_10 = L::load(cpu, load(&a[81]));
+    let p4_10 = L::load(cpu, load(&a[155]));
     let adot4_10 = -(p4_10
         * (e4_5
             .madd(
@@ -1391,11 +1392,11 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         e4_3.madd(f4_10_3, e4_2.madd(f4_10_2, e4_0 * f4_10_0)),
                     ),
             )));
-    store(&a[207], adot4_10.store());
+    store(&a[346], adot4_10.store());
     if let Some(u) = update {
         u.update(
             a,
-            6,
+            240,
             3,
             [
                 adot4_1.store(),
@@ -1411,15 +1412,15 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a4_8 = L::load(cpu, load(&a[139]));
-    let a4_7 = L::load(cpu, load(&a[138]));
-    let a4_6 = L::load(cpu, load(&a[137]));
-    let a4_5 = L::load(cpu, load(&a[136]));
-    let a4_4 = L::load(cpu, load(&a[135]));
-    let a4_3 = L::load(cpu, load(&a[134]));
-    let a4_2 = L::load(cpu, load(&a[133]));
-    let a4_1 = L::load(cpu, load(&a[132]));
-    let a4_9 = L::load(cpu, load(&a[140]));
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let a4_7 = L::load(cpu, load(&a[246]));
+    let a4_6 = L::load(cpu, load(&a[245]));
+    let a4_5 = L::load(cpu, load(&a[244]));
+    let a4_4 = L::load(cpu, load(&a[243]));
+    let a4_3 = L::load(cpu, load(&a[242]));
+    let a4_2 = L::load(cpu, load(&a[241]));
+    let a4_1 = L::load(cpu, load(&a[240]));
+    let a4_9 = L::load(cpu, load(&a[248]));
     let n2780 = a4_9
         .madd(
             f4_9_1,
@@ -1445,8 +1446,8 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[496], n2780.store());
-    let a4_10 = L::load(cpu, load(&a[141]));
+    store(&a[640], n2780.store());
+    let a4_10 = L::load(cpu, load(&a[249]));
     let n2790 = a4_10
         .madd(
             f4_10_0,
@@ -1472,7 +1473,7 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[497], n2790.store());
+    store(&a[641], n2790.store());
     let n2791 = a4_10
         .madd(
             f4_10_2,
@@ -1502,13 +1503,13 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[498], n2791.store());
+    store(&a[642], n2791.store());
     let n2792 = a4_10.madd(f4_10_3, a4_9.madd(f4_9_3, a4_8.madd(f4_8_3, a4_7 * f4_7_3)));
-    store(&a[499], n2792.store());
+    store(&a[643], n2792.store());
     let n2793 = a4_10.madd(f4_10_4, a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, a4_7 * f4_7_4)));
-    store(&a[500], n2793.store());
+    store(&a[644], n2793.store());
     let n2794 = a4_10.madd(f4_8_0, a4_9.madd(f4_9_5, a4_8.madd(f4_4_1, a4_7 * f4_7_5)));
-    store(&a[501], n2794.store());
+    store(&a[645], n2794.store());
 }
 /// Task 10 `cols_5`: 273 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 5's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_10(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
@@ -1529,62 +1530,62 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let v5_0 = L::load(cpu, load(&a[369]));
+    let v5_0 = L::load(cpu, load(&a[513]));
     let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
-    let v5_1 = L::load(cpu, load(&a[370]));
+    let v5_1 = L::load(cpu, load(&a[514]));
     let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
-    let v5_2 = L::load(cpu, load(&a[374]));
+    let v5_2 = L::load(cpu, load(&a[518]));
     let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
-    let v5_3 = L::load(cpu, load(&a[371]));
+    let v5_3 = L::load(cpu, load(&a[515]));
     let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
-    let v5_4 = L::load(cpu, load(&a[372]));
+    let v5_4 = L::load(cpu, load(&a[516]));
     let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
-    let v5_5 = L::load(cpu, load(&a[373]));
+    let v5_5 = L::load(cpu, load(&a[517]));
     let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
-    let w5_t1 = L::load(cpu, load(&a[376]));
-    let w5_t2 = L::load(cpu, load(&a[377]));
+    let w5_t1 = L::load(cpu, load(&a[520]));
+    let w5_t2 = L::load(cpu, load(&a[521]));
     let f5_1_t7 = w5_t1 - w5_t2;
-    let w5_t3 = L::load(cpu, load(&a[379]));
-    let w5_t4 = L::load(cpu, load(&a[380]));
+    let w5_t3 = L::load(cpu, load(&a[523]));
+    let w5_t4 = L::load(cpu, load(&a[524]));
     let f5_1_t8 = w5_t3 - w5_t4;
-    let w5_2 = L::load(cpu, load(&a[384]));
+    let w5_2 = L::load(cpu, load(&a[528]));
     let f5_1_t9 = w5_2 * f5_1_t2;
-    let w5_1 = L::load(cpu, load(&a[378]));
+    let w5_1 = L::load(cpu, load(&a[522]));
     let f5_1_t10 = w5_1 * f5_1_t3;
     let f5_1_t11 = w5_2 * f5_1_t1;
-    let w5_0 = L::load(cpu, load(&a[375]));
+    let w5_0 = L::load(cpu, load(&a[519]));
     let f5_1_t12 = w5_0 * f5_1_t3;
     let f5_1_t13 = f5_1_t1 * f5_1_t7;
     let f5_1_t14 = w5_0 * f5_1_t2;
     let f5_1_t15 = w5_1 * f5_1_t6;
-    let w5_3 = L::load(cpu, load(&a[381]));
+    let w5_3 = L::load(cpu, load(&a[525]));
     let f5_1_t16 = w5_3 * f5_1_t2;
     let f5_1_t17 = f5_1_t4 * f5_1_t7;
     let f5_1_1 = f5_1_t11 + f5_1_t12;
     let f5_1_2 = f5_1_t13 - f5_1_t14;
-    let wd5_0 = L::load(cpu, load(&a[390]));
+    let wd5_0 = L::load(cpu, load(&a[534]));
     let f5_1_0 = wd5_0 + (f5_1_t10 - f5_1_t9);
-    let e5_1 = L::load(cpu, load(&a[395]));
+    let e5_1 = L::load(cpu, load(&a[539]));
     let adot5_1_t1 = e5_1 * f5_1_1;
-    let e5_2 = L::load(cpu, load(&a[396]));
-    let e5_0 = L::load(cpu, load(&a[394]));
-    let p5_1 = L::load(cpu, load(&a[82]));
+    let e5_2 = L::load(cpu, load(&a[540]));
+    let e5_0 = L::load(cpu, load(&a[538]));
+    let p5_1 = L::load(cpu, load(&a[162]));
     let adot5_1 = -(p5_1 * (e5_2.madd(f5_1_2, e5_0.madd(f5_1_0, adot5_1_t1))));
-    store(&a[208], adot5_1.store());
+    store(&a[353], adot5_1.store());
     let f5_2_t1 = w5_1 * f5_1_t1;
     let f5_3_0 = f5_1_t9 + f5_1_t10;
     let f5_2_2 = f5_1_t14 + f5_2_t1;
-    let wd5_1 = L::load(cpu, load(&a[391]));
+    let wd5_1 = L::load(cpu, load(&a[535]));
     let f5_2_1 = wd5_1 + (f5_1_t11 - f5_1_t12);
     let adot5_2_t1 = e5_0 * f5_3_0;
-    let p5_2 = L::load(cpu, load(&a[83]));
+    let p5_2 = L::load(cpu, load(&a[163]));
     let adot5_2 = -(p5_2 * (e5_2.madd(f5_2_2, e5_1.madd(f5_2_1, -adot5_2_t1))));
-    store(&a[209], adot5_2.store());
-    let wd5_2 = L::load(cpu, load(&a[389]));
+    store(&a[354], adot5_2.store());
+    let wd5_2 = L::load(cpu, load(&a[533]));
     let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
-    let p5_3 = L::load(cpu, load(&a[84]));
+    let p5_3 = L::load(cpu, load(&a[164]));
     let adot5_3 = -(p5_3 * (e5_2.madd(f5_3_2, adot5_2_t1 - adot5_1_t1)));
-    store(&a[210], adot5_3.store());
+    store(&a[355], adot5_3.store());
     let f5_4_t1 = w5_1 * f5_1_t2;
     let f5_4_t2 = w5_0 * f5_1_t1;
     let f5_4_t3 = f5_1_t2 * f5_1_t7;
@@ -1593,9 +1594,9 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f5_4_t5 = L::c(cpu, 2.0) * f5_1_t12;
     let f5_4_0 = wd5_1 - f5_4_t5;
     let f5_4_1 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_0);
-    let p5_4 = L::load(cpu, load(&a[85]));
+    let p5_4 = L::load(cpu, load(&a[165]));
     let adot5_4 = -(p5_4 * (e5_2.madd(f5_4_2, e5_1.madd(f5_4_1, e5_0 * f5_4_0))));
-    store(&a[211], adot5_4.store());
+    store(&a[356], adot5_4.store());
     let f5_5_t1 = f5_1_t3 * f5_1_t7;
     let f5_5_t2 = L::c(cpu, 2.0) * (w5_2 * f5_1_t3);
     let f5_5_1 = f5_5_t2 - f5_4_t4;
@@ -1603,15 +1604,15 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f5_5_t4 = L::c(cpu, 2.0) * f5_1_t9;
     let f5_5_0 = wd5_2 + (f5_2_t1 + (f5_1_t13 + f5_5_t3));
     let f5_5_2 = wd5_0 + (f5_5_t1 + (f5_1_t10 - f5_5_t4));
-    let p5_5 = L::load(cpu, load(&a[86]));
+    let p5_5 = L::load(cpu, load(&a[166]));
     let adot5_5 = -(p5_5 * (e5_2.madd(f5_5_2, e5_1.madd(f5_5_1, e5_0 * f5_5_0))));
-    store(&a[212], adot5_5.store());
+    store(&a[357], adot5_5.store());
     let f5_6_0 = L::c(cpu, 2.0).madd(f5_4_t1, -f5_5_t2);
     let f5_6_1 = wd5_2 + (f5_1_t13 - f5_2_t1);
     let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t11, wd5_1);
-    let p5_6 = L::load(cpu, load(&a[87]));
+    let p5_6 = L::load(cpu, load(&a[167]));
     let adot5_6 = -(p5_6 * (e5_2.madd(f5_6_2, e5_1.madd(f5_6_1, e5_0 * f5_6_0))));
-    store(&a[213], adot5_6.store());
+    store(&a[358], adot5_6.store());
     let f5_7_t1 = f5_1_t2 * f5_1_t8;
     let f5_7_t2 = w5_3 * f5_1_t3;
     let f5_7_0 = w5_1.madd(f5_1_t5, f5_1_t5 * f5_1_t7);
@@ -1620,19 +1621,19 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f5_7_t4 = L::c(cpu, 2.0) * (w5_0 * f5_1_t5);
     let f5_7_t5 = L::c(cpu, 2.0).madd(w5_2 * f5_1_t4, f5_1_t3 * f5_1_t8);
     let f5_7_t6 = L::c(cpu, 2.0) * (w5_0 * f5_1_t6);
-    let wd4_5 = L::load(cpu, load(&a[348]));
-    let wd5_t3 = L::load(cpu, load(&a[387]));
+    let wd4_5 = L::load(cpu, load(&a[492]));
+    let wd5_t3 = L::load(cpu, load(&a[531]));
     let f5_7_1 = wd5_t3 - wd4_5 - (f5_7_t1 + (f5_1_t16 + f5_7_t3 + f5_7_t4));
-    let wd5_4 = L::load(cpu, load(&a[393]));
+    let wd5_4 = L::load(cpu, load(&a[537]));
     let f5_7_2 = wd5_4 + (f5_7_t2 + (f5_7_t5 - f5_7_t6));
     let f5_7_4 = wd5_2 + f5_5_t3;
-    let wd5_t2 = L::load(cpu, load(&a[386]));
-    let wd5_t1 = L::load(cpu, load(&a[385]));
+    let wd5_t2 = L::load(cpu, load(&a[530]));
+    let wd5_t1 = L::load(cpu, load(&a[529]));
     let f5_7_5 = f5_4_t5 + (wd5_t1 - wd5_t2);
-    let e5_5 = L::load(cpu, load(&a[399]));
-    let e5_4 = L::load(cpu, load(&a[398]));
-    let e5_3 = L::load(cpu, load(&a[397]));
-    let p5_7 = L::load(cpu, load(&a[88]));
+    let e5_5 = L::load(cpu, load(&a[543]));
+    let e5_4 = L::load(cpu, load(&a[542]));
+    let e5_3 = L::load(cpu, load(&a[541]));
+    let p5_7 = L::load(cpu, load(&a[168]));
     let adot5_7 = -(p5_7
         * (e5_5
             .madd(
@@ -1647,29 +1648,29 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[214], adot5_7.store());
+    store(&a[359], adot5_7.store());
     let f5_8_4 = L::c(cpu, -2.0).madd(f5_4_t2, -f5_5_t2);
     let f5_8_t1 = L::c(cpu, 2.0) * (w5_2 * f5_1_t5);
-    let wd5_5 = L::load(cpu, load(&a[388]));
+    let wd5_5 = L::load(cpu, load(&a[532]));
     let f5_8_0 = wd5_5
         + ((-w5_1).madd(f5_1_t4, f5_7_t1 + (f5_7_t4 + (f5_1_t16 + f5_1_t17))));
-    let wd5_3 = L::load(cpu, load(&a[392]));
+    let wd5_3 = L::load(cpu, load(&a[536]));
     let f5_8_2 = f5_1_t6.madd(f5_1_t7, f5_8_t1 - f5_1_t15) - wd5_3;
     let f5_8_3 = f5_2_t1 - f5_1_t13 - wd5_2;
     let f5_8_5 = wd5_0 + (f5_1_t10 - f5_5_t1);
-    let p5_8 = L::load(cpu, load(&a[89]));
+    let p5_8 = L::load(cpu, load(&a[169]));
     let adot5_8 = -(p5_8
         * (e5_5
             .madd(
                 f5_8_5,
                 e5_4.madd(f5_8_4, e5_3.madd(f5_8_3, e5_2.madd(f5_8_2, e5_0 * f5_8_0))),
             )));
-    store(&a[215], adot5_8.store());
+    store(&a[360], adot5_8.store());
     let f5_9_5 = f5_4_t3 - (f5_4_t1 + f5_4_t4);
     let f5_9_0 = f5_7_t6 - f5_7_t5 - f5_7_t2 - wd5_4;
     let f5_9_1 = wd5_3 + (L::c(cpu, 2.0).madd(f5_1_t15, -f5_8_t1));
     let f5_9_4 = f5_5_t4 - wd5_0;
-    let p5_9 = L::load(cpu, load(&a[90]));
+    let p5_9 = L::load(cpu, load(&a[170]));
     let adot5_9 = -(p5_9
         * (e5_5
             .madd(
@@ -1684,17 +1685,17 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[216], adot5_9.store());
+    store(&a[361], adot5_9.store());
     let f5_10_1 = f5_1_t6.madd(f5_1_t8, w5_3 * f5_1_t6);
     let f5_10_5 = wd5_5 + (f5_7_t3 + f5_7_t4);
-    let p5_10 = L::load(cpu, load(&a[91]));
+    let p5_10 = L::load(cpu, load(&a[171]));
     let adot5_10 = -(p5_10
         * (e5_5.madd(f5_10_5, e5_4.madd(f5_7_2, e5_3.madd(f5_9_1, e5_1 * f5_10_1)))));
-    store(&a[217], adot5_10.store());
+    store(&a[362], adot5_10.store());
     if let Some(u) = update {
         u.update(
             a,
-            6,
+            256,
             4,
             [
                 adot5_1.store(),
@@ -1710,15 +1711,15 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a5_8 = L::load(cpu, load(&a[149]));
-    let a5_7 = L::load(cpu, load(&a[148]));
-    let a5_6 = L::load(cpu, load(&a[147]));
-    let a5_5 = L::load(cpu, load(&a[146]));
-    let a5_4 = L::load(cpu, load(&a[145]));
-    let a5_3 = L::load(cpu, load(&a[144]));
-    let a5_2 = L::load(cpu, load(&a[143]));
-    let a5_1 = L::load(cpu, load(&a[142]));
-    let a5_9 = L::load(cpu, load(&a[150]));
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let a5_7 = L::load(cpu, load(&a[262]));
+    let a5_6 = L::load(cpu, load(&a[261]));
+    let a5_5 = L::load(cpu, load(&a[260]));
+    let a5_4 = L::load(cpu, load(&a[259]));
+    let a5_3 = L::load(cpu, load(&a[258]));
+    let a5_2 = L::load(cpu, load(&a[257]));
+    let a5_1 = L::load(cpu, load(&a[256]));
+    let a5_9 = L::load(cpu, load(&a[264]));
     let n2674 = a5_9
         .madd(
             f5_9_0,
@@ -1744,7 +1745,7 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[512], n2674.store());
+    store(&a[656], n2674.store());
     let n2676 = (-a5_9)
         .madd(
             f5_7_0,
@@ -1770,8 +1771,8 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[513], n2676.store());
-    let a5_10 = L::load(cpu, load(&a[151]));
+    store(&a[657], n2676.store());
+    let a5_10 = L::load(cpu, load(&a[265]));
     let n2684 = a5_10
         .madd(
             f5_10_1,
@@ -1797,13 +1798,13 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[514], n2684.store());
+    store(&a[658], n2684.store());
     let n2685 = a5_10.madd(f5_9_1, a5_9.madd(f5_6_2, a5_8.madd(f5_8_3, a5_7 * f5_7_3)));
-    store(&a[515], n2685.store());
+    store(&a[659], n2685.store());
     let n2686 = a5_10.madd(f5_7_2, a5_9.madd(f5_9_4, a5_8.madd(f5_8_4, a5_7 * f5_7_4)));
-    store(&a[516], n2686.store());
+    store(&a[660], n2686.store());
     let n2687 = a5_10.madd(f5_10_5, a5_9.madd(f5_9_5, a5_8.madd(f5_8_5, a5_7 * f5_7_5)));
-    store(&a[517], n2687.store());
+    store(&a[661], n2687.store());
 }
 /// Task 11 `cols_6`: 298 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 6's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_11(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
@@ -1824,68 +1825,68 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let v6_0 = L::load(cpu, load(&a[417]));
+    let v6_0 = L::load(cpu, load(&a[561]));
     let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
-    let v6_1 = L::load(cpu, load(&a[422]));
+    let v6_1 = L::load(cpu, load(&a[566]));
     let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
-    let v6_2 = L::load(cpu, load(&a[418]));
+    let v6_2 = L::load(cpu, load(&a[562]));
     let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
-    let v6_3 = L::load(cpu, load(&a[419]));
+    let v6_3 = L::load(cpu, load(&a[563]));
     let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
-    let v6_4 = L::load(cpu, load(&a[420]));
+    let v6_4 = L::load(cpu, load(&a[564]));
     let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
-    let v6_5 = L::load(cpu, load(&a[421]));
+    let v6_5 = L::load(cpu, load(&a[565]));
     let f6_1_t6 = L::c(cpu, 0.5) * v6_5;
-    let w6_t2 = L::load(cpu, load(&a[424]));
-    let w6_t1 = L::load(cpu, load(&a[423]));
+    let w6_t2 = L::load(cpu, load(&a[568]));
+    let w6_t1 = L::load(cpu, load(&a[567]));
     let f6_1_t7 = w6_t2 - w6_t1;
-    let w6_t4 = L::load(cpu, load(&a[428]));
-    let w6_t3 = L::load(cpu, load(&a[427]));
+    let w6_t4 = L::load(cpu, load(&a[572]));
+    let w6_t3 = L::load(cpu, load(&a[571]));
     let f6_1_t8 = w6_t4 - w6_t3;
-    let w6_t5 = L::load(cpu, load(&a[430]));
-    let w5_4 = L::load(cpu, load(&a[382]));
+    let w6_t5 = L::load(cpu, load(&a[574]));
+    let w5_4 = L::load(cpu, load(&a[526]));
     let f6_1_t9 = w6_t5 - w5_4;
-    let w6_2 = L::load(cpu, load(&a[426]));
+    let w6_2 = L::load(cpu, load(&a[570]));
     let f6_1_t10 = w6_2 * f6_1_t2;
-    let w6_1 = L::load(cpu, load(&a[432]));
+    let w6_1 = L::load(cpu, load(&a[576]));
     let f6_1_t11 = w6_1 * f6_1_t3;
     let f6_1_t12 = w6_2 * f6_1_t1;
     let f6_1_t13 = f6_1_t3 * f6_1_t7;
     let f6_1_t14 = w6_1 * f6_1_t1;
-    let w6_0 = L::load(cpu, load(&a[425]));
+    let w6_0 = L::load(cpu, load(&a[569]));
     let f6_1_t15 = w6_0 * f6_1_t2;
-    let w6_4 = L::load(cpu, load(&a[431]));
+    let w6_4 = L::load(cpu, load(&a[575]));
     let f6_1_t16 = w6_4 * f6_1_t3;
     let f6_1_t17 = f6_1_t6 * f6_1_t7;
     let f6_1_t18 = f6_1_t1 * f6_1_t9;
-    let w6_3 = L::load(cpu, load(&a[429]));
+    let w6_3 = L::load(cpu, load(&a[573]));
     let f6_1_t19 = w6_3.madd(f6_1_t2, f6_1_t18);
     let f6_1_t20 = w6_0 * f6_1_t5;
     let f6_1_t21 = w6_0 * f6_1_t3;
     let f6_1_1 = f6_1_t12 + f6_1_t21;
     let f6_2_2 = f6_1_t14 + f6_1_t15;
-    let wd6_0 = L::load(cpu, load(&a[440]));
+    let wd6_0 = L::load(cpu, load(&a[584]));
     let f6_1_0 = wd6_0 + (f6_1_t11 - f6_1_t10);
-    let e6_2 = L::load(cpu, load(&a[446]));
+    let e6_2 = L::load(cpu, load(&a[590]));
     let adot6_1_t1 = e6_2 * f6_2_2;
-    let e6_1 = L::load(cpu, load(&a[445]));
-    let e6_0 = L::load(cpu, load(&a[444]));
-    let p6_1 = L::load(cpu, load(&a[92]));
+    let e6_1 = L::load(cpu, load(&a[589]));
+    let e6_0 = L::load(cpu, load(&a[588]));
+    let p6_1 = L::load(cpu, load(&a[178]));
     let adot6_1 = -(p6_1 * (e6_1.madd(f6_1_1, e6_0 * f6_1_0) - adot6_1_t1));
-    store(&a[218], adot6_1.store());
+    store(&a[369], adot6_1.store());
     let f6_3_0 = f6_1_t10 + f6_1_t11;
-    let wd6_1 = L::load(cpu, load(&a[439]));
+    let wd6_1 = L::load(cpu, load(&a[583]));
     let f6_2_1 = wd6_1 + (f6_1_t12 + f6_1_t13);
     let adot6_2_t1 = e6_0 * f6_3_0;
-    let p6_2 = L::load(cpu, load(&a[93]));
+    let p6_2 = L::load(cpu, load(&a[179]));
     let adot6_2 = -(p6_2 * (adot6_1_t1 + (e6_1.madd(f6_2_1, -adot6_2_t1))));
-    store(&a[219], adot6_2.store());
+    store(&a[370], adot6_2.store());
     let f6_3_1 = f6_1_t13 - f6_1_t12;
-    let wd6_2 = L::load(cpu, load(&a[441]));
+    let wd6_2 = L::load(cpu, load(&a[585]));
     let f6_3_2 = wd6_2 + (f6_1_t15 - f6_1_t14);
-    let p6_3 = L::load(cpu, load(&a[94]));
+    let p6_3 = L::load(cpu, load(&a[180]));
     let adot6_3 = -(p6_3 * (e6_2.madd(f6_3_2, e6_1.madd(f6_3_1, adot6_2_t1))));
-    store(&a[220], adot6_3.store());
+    store(&a[371], adot6_3.store());
     let f6_4_t1 = w6_1 * f6_1_t2;
     let f6_4_t2 = w6_0 * f6_1_t1;
     let f6_4_t3 = L::c(cpu, 2.0) * f6_4_t1;
@@ -1893,51 +1894,51 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f6_4_2 = L::c(cpu, 2.0).madd(f6_4_t2, -f6_4_t3);
     let f6_4_0 = wd6_1 + (f6_1_t13 - f6_1_t21);
     let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t11, wd6_0);
-    let p6_4 = L::load(cpu, load(&a[95]));
+    let p6_4 = L::load(cpu, load(&a[181]));
     let adot6_4 = -(p6_4 * (e6_2.madd(f6_4_2, e6_1.madd(f6_4_1, e6_0 * f6_4_0))));
-    store(&a[221], adot6_4.store());
+    store(&a[372], adot6_4.store());
     let f6_5_t1 = f6_1_t1 * f6_1_t7;
     let f6_5_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t3);
     let f6_5_1 = f6_5_t1 + (f6_5_t2 - f6_4_t2);
     let f6_5_t3 = L::c(cpu, 2.0) * f6_1_t10;
     let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t15, wd6_2);
     let f6_5_2 = wd6_0 - f6_5_t3;
-    let p6_5 = L::load(cpu, load(&a[96]));
+    let p6_5 = L::load(cpu, load(&a[182]));
     let adot6_5 = -(p6_5 * (e6_2.madd(f6_5_2, e6_1.madd(f6_5_1, e6_0 * f6_5_0))));
-    store(&a[222], adot6_5.store());
+    store(&a[373], adot6_5.store());
     let f6_6_t1 = f6_1_t2 * f6_1_t7;
     let f6_6_0 = f6_4_t3 - f6_5_t2;
     let f6_6_t2 = L::c(cpu, 2.0) * f6_1_t14;
     let f6_6_t3 = L::c(cpu, 2.0) * f6_1_t12;
     let f6_6_1 = wd6_2 + (f6_6_t1 + (f6_1_t15 - f6_6_t2));
     let f6_6_2 = wd6_1 + (f6_1_t21 + (f6_1_t13 + f6_6_t3));
-    let p6_6 = L::load(cpu, load(&a[97]));
+    let p6_6 = L::load(cpu, load(&a[183]));
     let adot6_6 = -(p6_6 * (e6_2.madd(f6_6_2, e6_1.madd(f6_6_1, e6_0 * f6_6_0))));
-    store(&a[223], adot6_6.store());
+    store(&a[374], adot6_6.store());
     let f6_7_t1 = w6_4 * f6_1_t1;
     let f6_7_t2 = f6_1_t2 * f6_1_t8;
     let f6_7_t3 = w6_3 * f6_1_t3;
     let f6_7_3 = f6_4_t4 - f6_5_t2;
     let f6_7_t4 = L::c(cpu, 2.0) * (w6_1 * f6_1_t4);
     let f6_7_t5 = L::c(cpu, 2.0).madd(w6_2 * f6_1_t4, f6_1_t3 * f6_1_t8);
-    let wd6_5 = L::load(cpu, load(&a[443]));
+    let wd6_5 = L::load(cpu, load(&a[587]));
     let f6_7_1 = f6_1_t5.madd(f6_1_t7, f6_7_t4 - f6_1_t19 - f6_1_t20 - f6_7_t1) - f6_7_t2
         - wd6_5;
-    let wd6_4 = L::load(cpu, load(&a[438]));
+    let wd6_4 = L::load(cpu, load(&a[582]));
     let f6_7_2 = wd6_4 + (f6_7_t3 + ((-w6_0).madd(f6_1_t6, f6_1_t17 + f6_7_t5)));
     let f6_7_4 = wd6_2 + (f6_1_t15 - f6_6_t1);
     let f6_7_5 = f6_1_t21 - f6_1_t13 - wd6_1;
-    let e6_5 = L::load(cpu, load(&a[449]));
-    let e6_4 = L::load(cpu, load(&a[448]));
-    let e6_3 = L::load(cpu, load(&a[447]));
-    let p6_7 = L::load(cpu, load(&a[98]));
+    let e6_5 = L::load(cpu, load(&a[593]));
+    let e6_4 = L::load(cpu, load(&a[592]));
+    let e6_3 = L::load(cpu, load(&a[591]));
+    let p6_7 = L::load(cpu, load(&a[184]));
     let adot6_7 = -(p6_7
         * (e6_5
             .madd(
                 f6_7_5,
                 e6_4.madd(f6_7_4, e6_3.madd(f6_7_3, e6_2.madd(f6_7_2, e6_1 * f6_7_1))),
             )));
-    store(&a[224], adot6_7.store());
+    store(&a[375], adot6_7.store());
     let f6_8_t1 = f6_1_t3 * f6_1_t9;
     let f6_9_2 = f6_1_t4.madd(f6_1_t7, w6_0 * f6_1_t4);
     let f6_8_4 = f6_5_t1 - (f6_4_t2 + f6_5_t2);
@@ -1945,11 +1946,11 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f6_8_t3 = L::c(cpu, 2.0) * (w6_2 * f6_1_t5);
     let f6_8_t4 = L::c(cpu, 2.0) * (w6_1 * f6_1_t6);
     let f6_8_0 = wd6_5 + (f6_7_t2 + (f6_7_t1 + (f6_1_t19 - f6_7_t4 + f6_8_t2)));
-    let wd6_t4 = L::load(cpu, load(&a[436]));
-    let wd6_t2 = L::load(cpu, load(&a[434]));
+    let wd6_t4 = L::load(cpu, load(&a[580]));
+    let wd6_t2 = L::load(cpu, load(&a[578]));
     let f6_8_2 = f6_8_t3 - f6_1_t16 - f6_8_t4 - f6_8_t1 + (wd6_t2 - wd6_t4);
     let f6_8_3 = f6_6_t2 - wd6_2;
-    let p6_8 = L::load(cpu, load(&a[99]));
+    let p6_8 = L::load(cpu, load(&a[185]));
     let adot6_8 = -(p6_8
         * (e6_5
             .madd(
@@ -1964,19 +1965,19 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[225], adot6_8.store());
+    store(&a[376], adot6_8.store());
     let f6_9_5 = f6_5_t1 + (f6_4_t4 - f6_4_t2);
     let f6_9_t1 = f6_7_t3 + (L::c(cpu, 2.0).madd(f6_1_t17, f6_7_t5));
-    let wd5_4 = L::load(cpu, load(&a[393]));
-    let wd6_t5 = L::load(cpu, load(&a[437]));
+    let wd5_4 = L::load(cpu, load(&a[537]));
+    let wd6_t5 = L::load(cpu, load(&a[581]));
     let f6_9_0 = wd6_t5 - wd5_4 - f6_9_t1;
-    let wd6_3 = L::load(cpu, load(&a[442]));
+    let wd6_3 = L::load(cpu, load(&a[586]));
     let f6_9_1 = wd6_3 + (f6_8_t1 + (f6_8_t4 + (f6_1_t16 - f6_8_t3)));
     let f6_9_3 = wd6_1 + f6_6_t3;
-    let wd6_t3 = L::load(cpu, load(&a[435]));
-    let wd6_t1 = L::load(cpu, load(&a[433]));
+    let wd6_t3 = L::load(cpu, load(&a[579]));
+    let wd6_t1 = L::load(cpu, load(&a[577]));
     let f6_9_4 = f6_5_t3 + (wd6_t1 - wd6_t3);
-    let p6_9 = L::load(cpu, load(&a[100]));
+    let p6_9 = L::load(cpu, load(&a[186]));
     let adot6_9 = -(p6_9
         * (e6_5
             .madd(
@@ -1991,13 +1992,13 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[226], adot6_9.store());
+    store(&a[377], adot6_9.store());
     let f6_10_1 = f6_1_t6.madd(f6_1_t8, w6_3 * f6_1_t6);
     let f6_10_2 = f6_1_t4.madd(f6_1_t9, w6_4 * f6_1_t4);
     let f6_10_3 = wd6_3 + (f6_8_t4 - f6_8_t3);
     let f6_10_4 = wd6_4 + f6_9_t1;
     let f6_10_5 = wd6_5 + (f6_7_t1 + (f6_8_t2 + (f6_1_t18 - f6_7_t4)));
-    let p6_10 = L::load(cpu, load(&a[101]));
+    let p6_10 = L::load(cpu, load(&a[187]));
     let adot6_10 = -(p6_10
         * (e6_5
             .madd(
@@ -2008,11 +2009,11 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         e6_3.madd(f6_10_3, e6_2.madd(f6_10_2, e6_1 * f6_10_1)),
                     ),
             )));
-    store(&a[227], adot6_10.store());
+    store(&a[378], adot6_10.store());
     if let Some(u) = update {
         u.update(
             a,
-            6,
+            272,
             5,
             [
                 adot6_1.store(),
@@ -2028,14 +2029,14 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a6_8 = L::load(cpu, load(&a[159]));
-    let a6_6 = L::load(cpu, load(&a[157]));
-    let a6_5 = L::load(cpu, load(&a[156]));
-    let a6_4 = L::load(cpu, load(&a[155]));
-    let a6_3 = L::load(cpu, load(&a[154]));
-    let a6_2 = L::load(cpu, load(&a[153]));
-    let a6_1 = L::load(cpu, load(&a[152]));
-    let a6_9 = L::load(cpu, load(&a[160]));
+    let a6_8 = L::load(cpu, load(&a[279]));
+    let a6_6 = L::load(cpu, load(&a[277]));
+    let a6_5 = L::load(cpu, load(&a[276]));
+    let a6_4 = L::load(cpu, load(&a[275]));
+    let a6_3 = L::load(cpu, load(&a[274]));
+    let a6_2 = L::load(cpu, load(&a[273]));
+    let a6_1 = L::load(cpu, load(&a[272]));
+    let a6_9 = L::load(cpu, load(&a[280]));
     let F6_0 = a6_9
         .madd(
             f6_9_0,
@@ -2057,9 +2058,9 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[528], F6_0.store());
-    let a6_7 = L::load(cpu, load(&a[158]));
-    let a6_10 = L::load(cpu, load(&a[161]));
+    store(&a[672], F6_0.store());
+    let a6_7 = L::load(cpu, load(&a[278]));
+    let a6_10 = L::load(cpu, load(&a[281]));
     let F6_1 = a6_10
         .madd(
             f6_10_1,
@@ -2089,7 +2090,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[529], F6_1.store());
+    store(&a[673], F6_1.store());
     let F6_2 = a6_10
         .madd(
             f6_10_2,
@@ -2119,13 +2120,13 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[530], F6_2.store());
+    store(&a[674], F6_2.store());
     let F6_3 = a6_10.madd(f6_10_3, a6_9.madd(f6_9_3, a6_8.madd(f6_8_3, a6_7 * f6_7_3)));
-    store(&a[531], F6_3.store());
+    store(&a[675], F6_3.store());
     let F6_4 = a6_10.madd(f6_10_4, a6_9.madd(f6_9_4, a6_8.madd(f6_8_4, a6_7 * f6_7_4)));
-    store(&a[532], F6_4.store());
+    store(&a[676], F6_4.store());
     let F6_5 = a6_10.madd(f6_10_5, a6_9.madd(f6_9_5, a6_8.madd(f6_4_1, a6_7 * f6_7_5)));
-    store(&a[533], F6_5.store());
+    store(&a[677], F6_5.store());
 }
 /// Task 12 `down_6`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
@@ -2142,11 +2143,11 @@ fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F6_1 = L::load(cpu, load(&a[529]));
-    let s6 = L::load(cpu, load(&a[416]));
-    let kd6 = L::load(cpu, load(&a[41]));
+    let F6_1 = L::load(cpu, load(&a[673]));
+    let s6 = L::load(cpu, load(&a[560]));
+    let kd6 = L::load(cpu, load(&a[177]));
     let tau6 = (-kd6).madd(s6, F6_1);
-    store(&a[167], tau6.store());
+    store(&a[368], tau6.store());
 }
 /// Task 13 `down_5`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
@@ -2163,40 +2164,40 @@ fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X6_00 = L::load(cpu, load(&a[401]));
-    let F6_3 = L::load(cpu, load(&a[531]));
+    let X6_00 = L::load(cpu, load(&a[545]));
+    let F6_3 = L::load(cpu, load(&a[675]));
     let F5_t1 = X6_00 * F6_3;
-    let X6_20 = L::load(cpu, load(&a[400]));
-    let F6_5 = L::load(cpu, load(&a[533]));
+    let X6_20 = L::load(cpu, load(&a[544]));
+    let F6_5 = L::load(cpu, load(&a[677]));
     let F5_t2 = X6_20 * F6_5;
-    let n2674 = L::load(cpu, load(&a[512]));
-    let F6_4 = L::load(cpu, load(&a[532]));
-    let F6_2 = L::load(cpu, load(&a[530]));
-    let F6_0 = L::load(cpu, load(&a[528]));
+    let n2674 = L::load(cpu, load(&a[656]));
+    let F6_4 = L::load(cpu, load(&a[676]));
+    let F6_2 = L::load(cpu, load(&a[674]));
+    let F6_0 = L::load(cpu, load(&a[672]));
     let F5_0 = n2674
         + ((-L::c(cpu, 0.09465)).madd(F6_4, X6_20.madd(F6_2, X6_00 * F6_0)));
-    store(&a[544], F5_0.store());
-    let n2684 = L::load(cpu, load(&a[514]));
-    let F6_1 = L::load(cpu, load(&a[529]));
+    store(&a[688], F5_0.store());
+    let n2684 = L::load(cpu, load(&a[658]));
+    let F6_1 = L::load(cpu, load(&a[673]));
     let F5_1 = n2684
         + (L::c(cpu, 0.09465).madd(F5_t2, L::c(cpu, 0.09465).madd(F5_t1, F6_1)));
-    store(&a[545], F5_1.store());
-    let n2676 = L::load(cpu, load(&a[513]));
+    store(&a[689], F5_1.store());
+    let n2676 = L::load(cpu, load(&a[657]));
     let F5_2 = n2676 + ((-X6_20).madd(F6_0, X6_00 * F6_2));
-    store(&a[546], F5_2.store());
-    let n2685 = L::load(cpu, load(&a[515]));
+    store(&a[690], F5_2.store());
+    let n2685 = L::load(cpu, load(&a[659]));
     let F5_3 = n2685 + (F5_t1 + F5_t2);
-    store(&a[547], F5_3.store());
-    let n2686 = L::load(cpu, load(&a[516]));
+    store(&a[691], F5_3.store());
+    let n2686 = L::load(cpu, load(&a[660]));
     let F5_4 = F6_4 + n2686;
-    store(&a[548], F5_4.store());
-    let n2687 = L::load(cpu, load(&a[517]));
+    store(&a[692], F5_4.store());
+    let n2687 = L::load(cpu, load(&a[661]));
     let F5_5 = n2687 + ((-X6_20).madd(F6_3, X6_00 * F6_5));
-    store(&a[549], F5_5.store());
-    let s5 = L::load(cpu, load(&a[368]));
-    let kd5 = L::load(cpu, load(&a[40]));
+    store(&a[693], F5_5.store());
+    let s5 = L::load(cpu, load(&a[512]));
+    let kd5 = L::load(cpu, load(&a[161]));
     let tau5 = (-kd5).madd(s5, F5_2);
-    store(&a[166], tau5.store());
+    store(&a[352], tau5.store());
 }
 /// Task 14 `down_4`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
@@ -2213,39 +2214,39 @@ fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X5_00 = L::load(cpu, load(&a[356]));
-    let F5_3 = L::load(cpu, load(&a[547]));
+    let X5_00 = L::load(cpu, load(&a[500]));
+    let F5_3 = L::load(cpu, load(&a[691]));
     let F4_t1 = X5_00 * F5_3;
-    let X5_01 = L::load(cpu, load(&a[355]));
-    let F5_4 = L::load(cpu, load(&a[548]));
+    let X5_01 = L::load(cpu, load(&a[499]));
+    let F5_4 = L::load(cpu, load(&a[692]));
     let F4_t2 = X5_01 * F5_4;
-    let n2790 = L::load(cpu, load(&a[497]));
-    let F5_5 = L::load(cpu, load(&a[549]));
-    let F5_1 = L::load(cpu, load(&a[545]));
-    let F5_0 = L::load(cpu, load(&a[544]));
+    let n2790 = L::load(cpu, load(&a[641]));
+    let F5_5 = L::load(cpu, load(&a[693]));
+    let F5_1 = L::load(cpu, load(&a[689]));
+    let F5_0 = L::load(cpu, load(&a[688]));
     let F4_0 = n2790 + (L::c(cpu, 0.093).madd(F5_5, (-X5_01).madd(F5_1, X5_00 * F5_0)));
-    store(&a[560], F4_0.store());
-    let n2780 = L::load(cpu, load(&a[496]));
+    store(&a[704], F4_0.store());
+    let n2780 = L::load(cpu, load(&a[640]));
     let F4_1 = n2780 + (X5_00.madd(F5_1, X5_01 * F5_0));
-    store(&a[561], F4_1.store());
-    let n2791 = L::load(cpu, load(&a[498]));
-    let F5_2 = L::load(cpu, load(&a[546]));
+    store(&a[705], F4_1.store());
+    let n2791 = L::load(cpu, load(&a[642]));
+    let F5_2 = L::load(cpu, load(&a[690]));
     let F4_2 = n2791
         + (L::c(cpu, 0.093).madd(F4_t2, (-L::c(cpu, 0.093)).madd(F4_t1, F5_2)));
-    store(&a[562], F4_2.store());
-    let n2792 = L::load(cpu, load(&a[499]));
+    store(&a[706], F4_2.store());
+    let n2792 = L::load(cpu, load(&a[643]));
     let F4_3 = n2792 + (F4_t1 - F4_t2);
-    store(&a[563], F4_3.store());
-    let n2793 = L::load(cpu, load(&a[500]));
+    store(&a[707], F4_3.store());
+    let n2793 = L::load(cpu, load(&a[644]));
     let F4_4 = n2793 + (X5_00.madd(F5_4, X5_01 * F5_3));
-    store(&a[564], F4_4.store());
-    let n2794 = L::load(cpu, load(&a[501]));
+    store(&a[708], F4_4.store());
+    let n2794 = L::load(cpu, load(&a[645]));
     let F4_5 = F5_5 + n2794;
-    store(&a[565], F4_5.store());
-    let s4 = L::load(cpu, load(&a[320]));
-    let kd4 = L::load(cpu, load(&a[39]));
+    store(&a[709], F4_5.store());
+    let s4 = L::load(cpu, load(&a[464]));
+    let kd4 = L::load(cpu, load(&a[145]));
     let tau4 = (-kd4).madd(s4, F4_1);
-    store(&a[165], tau4.store());
+    store(&a[336], tau4.store());
 }
 /// Task 15 `down_3`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
@@ -2262,40 +2263,40 @@ fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let sin_q4 = L::load(cpu, load(&a[318]));
-    let F4_3 = L::load(cpu, load(&a[563]));
+    let sin_q4 = L::load(cpu, load(&a[462]));
+    let F4_3 = L::load(cpu, load(&a[707]));
     let F3_t1 = sin_q4 * F4_3;
-    let X4_20 = L::load(cpu, load(&a[319]));
-    let F4_5 = L::load(cpu, load(&a[565]));
+    let X4_20 = L::load(cpu, load(&a[463]));
+    let F4_5 = L::load(cpu, load(&a[709]));
     let F3_t2 = X4_20 * F4_5;
-    let n2885 = L::load(cpu, load(&a[480]));
-    let F4_4 = L::load(cpu, load(&a[564]));
-    let F4_0 = L::load(cpu, load(&a[560]));
-    let F4_2 = L::load(cpu, load(&a[562]));
+    let n2885 = L::load(cpu, load(&a[624]));
+    let F4_4 = L::load(cpu, load(&a[708]));
+    let F4_0 = L::load(cpu, load(&a[704]));
+    let F4_2 = L::load(cpu, load(&a[706]));
     let F3_0 = n2885
         + ((-L::c(cpu, 0.39225)).madd(F4_4, (-sin_q4).madd(F4_0, X4_20 * F4_2)));
-    store(&a[576], F3_0.store());
-    let n2886 = L::load(cpu, load(&a[481]));
-    let F4_1 = L::load(cpu, load(&a[561]));
+    store(&a[720], F3_0.store());
+    let n2886 = L::load(cpu, load(&a[625]));
+    let F4_1 = L::load(cpu, load(&a[705]));
     let F3_1 = n2886
         + (L::c(cpu, 0.39225).madd(F3_t2, (-L::c(cpu, 0.39225)).madd(F3_t1, F4_1)));
-    store(&a[577], F3_1.store());
-    let n2887 = L::load(cpu, load(&a[482]));
+    store(&a[721], F3_1.store());
+    let n2887 = L::load(cpu, load(&a[626]));
     let F3_2 = n2887 - (sin_q4.madd(F4_2, X4_20 * F4_0));
-    store(&a[578], F3_2.store());
-    let n2894 = L::load(cpu, load(&a[483]));
+    store(&a[722], F3_2.store());
+    let n2894 = L::load(cpu, load(&a[627]));
     let F3_3 = n2894 + (F3_t2 - F3_t1);
-    store(&a[579], F3_3.store());
-    let n2895 = L::load(cpu, load(&a[484]));
+    store(&a[723], F3_3.store());
+    let n2895 = L::load(cpu, load(&a[628]));
     let F3_4 = F4_4 + n2895;
-    store(&a[580], F3_4.store());
-    let n2896 = L::load(cpu, load(&a[485]));
+    store(&a[724], F3_4.store());
+    let n2896 = L::load(cpu, load(&a[629]));
     let F3_5 = n2896 - (sin_q4.madd(F4_5, X4_20 * F4_3));
-    store(&a[581], F3_5.store());
-    let s3 = L::load(cpu, load(&a[288]));
-    let kd3 = L::load(cpu, load(&a[38]));
+    store(&a[725], F3_5.store());
+    let s3 = L::load(cpu, load(&a[432]));
+    let kd3 = L::load(cpu, load(&a[129]));
     let tau3 = (-kd3).madd(s3, F3_1);
-    store(&a[164], tau3.store());
+    store(&a[320], tau3.store());
 }
 /// Task 16 `down_2`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
@@ -2312,18 +2313,18 @@ fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X3_20 = L::load(cpu, load(&a[277]));
-    let F3_3 = L::load(cpu, load(&a[579]));
+    let X3_20 = L::load(cpu, load(&a[421]));
+    let F3_3 = L::load(cpu, load(&a[723]));
     let F2_t1 = X3_20 * F3_3;
-    let X3_00 = L::load(cpu, load(&a[278]));
-    let F3_5 = L::load(cpu, load(&a[581]));
+    let X3_00 = L::load(cpu, load(&a[422]));
+    let F3_5 = L::load(cpu, load(&a[725]));
     let F2_t2 = X3_00 * F3_5;
     let F2_t3 = X3_00 * F3_3;
     let F2_t4 = X3_20 * F3_5;
-    let n2991 = L::load(cpu, load(&a[465]));
-    let F3_4 = L::load(cpu, load(&a[580]));
-    let F3_2 = L::load(cpu, load(&a[578]));
-    let F3_0 = L::load(cpu, load(&a[576]));
+    let n2991 = L::load(cpu, load(&a[609]));
+    let F3_4 = L::load(cpu, load(&a[724]));
+    let F3_2 = L::load(cpu, load(&a[722]));
+    let F3_0 = L::load(cpu, load(&a[720]));
     let F2_0 = n2991
         + ((-L::c(cpu, 0.1197))
             .madd(
@@ -2334,29 +2335,29 @@ fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         L::c(cpu, 0.1197).madd(F2_t1, X3_20.madd(F3_2, X3_00 * F3_0)),
                     ),
             ));
-    store(&a[592], F2_0.store());
-    let n2992 = L::load(cpu, load(&a[466]));
-    let F3_1 = L::load(cpu, load(&a[577]));
+    store(&a[736], F2_0.store());
+    let n2992 = L::load(cpu, load(&a[610]));
+    let F3_1 = L::load(cpu, load(&a[721]));
     let F2_1 = n2992
         + (L::c(cpu, 0.425).madd(F2_t4, L::c(cpu, 0.425).madd(F2_t3, F3_1)));
-    let n2982 = L::load(cpu, load(&a[464]));
+    let n2982 = L::load(cpu, load(&a[608]));
     let F2_2 = n2982
         + (L::c(cpu, 0.1197)
             .madd(
                 F2_t4,
                 L::c(cpu, 0.1197).madd(F2_t3, (-X3_20).madd(F3_0, X3_00 * F3_2)),
             ));
-    store(&a[593], F2_2.store());
-    let n2999 = L::load(cpu, load(&a[467]));
+    store(&a[737], F2_2.store());
+    let n2999 = L::load(cpu, load(&a[611]));
     let F2_3 = n2999 + (F2_t3 + F2_t4);
-    store(&a[594], F2_3.store());
-    let n3001 = L::load(cpu, load(&a[468]));
+    store(&a[738], F2_3.store());
+    let n3001 = L::load(cpu, load(&a[612]));
     let F2_5 = n3001 + (F2_t2 - F2_t1);
-    store(&a[595], F2_5.store());
-    let s2 = L::load(cpu, load(&a[260]));
-    let kd2 = L::load(cpu, load(&a[37]));
+    store(&a[739], F2_5.store());
+    let s2 = L::load(cpu, load(&a[404]));
+    let kd2 = L::load(cpu, load(&a[113]));
     let tau2 = (-kd2).madd(s2, F2_1);
-    store(&a[163], tau2.store());
+    store(&a[304], tau2.store());
 }
 /// Task 17 `down_1`: 13 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
@@ -2373,14 +2374,14 @@ fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qddr1 = L::load(cpu, load(&a[241]));
-    let a1_3 = L::load(cpu, load(&a[104]));
-    let F2_5 = L::load(cpu, load(&a[595]));
-    let X2_20 = L::load(cpu, load(&a[244]));
-    let F2_2 = L::load(cpu, load(&a[593]));
-    let sin_q2 = L::load(cpu, load(&a[243]));
-    let F2_0 = L::load(cpu, load(&a[592]));
-    let F2_3 = L::load(cpu, load(&a[594]));
+    let qddr1 = L::load(cpu, load(&a[385]));
+    let a1_3 = L::load(cpu, load(&a[194]));
+    let F2_5 = L::load(cpu, load(&a[739]));
+    let X2_20 = L::load(cpu, load(&a[388]));
+    let F2_2 = L::load(cpu, load(&a[737]));
+    let sin_q2 = L::load(cpu, load(&a[387]));
+    let F2_0 = L::load(cpu, load(&a[736]));
+    let F2_3 = L::load(cpu, load(&a[738]));
     let F1_2 = a1_3
         .madd(
             qddr1,
@@ -2391,10 +2392,10 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(sin_q2 * F2_3, -(sin_q2.madd(F2_2, X2_20 * F2_0))),
                 ),
         );
-    let s1 = L::load(cpu, load(&a[242]));
-    let kd1 = L::load(cpu, load(&a[36]));
+    let s1 = L::load(cpu, load(&a[386]));
+    let kd1 = L::load(cpu, load(&a[97]));
     let tau1 = (-kd1).madd(s1, F1_2);
-    store(&a[162], tau1.store());
+    store(&a[288], tau1.store());
 }
 /// The task graph: tasks in a topological order with cost estimates and the scalars
 /// each edge carries.
@@ -2405,6 +2406,74 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     op_critical_path: 94,
     dof: 6,
     arena_len: ARENA_LEN,
+    io: &[
+        IoRun::new(0, 0, 1),
+        IoRun::new(1, 16, 1),
+        IoRun::new(2, 32, 1),
+        IoRun::new(3, 48, 1),
+        IoRun::new(4, 64, 1),
+        IoRun::new(5, 80, 1),
+        IoRun::new(6, 1, 1),
+        IoRun::new(7, 17, 1),
+        IoRun::new(8, 33, 1),
+        IoRun::new(9, 49, 1),
+        IoRun::new(10, 65, 1),
+        IoRun::new(11, 81, 1),
+        IoRun::new(12, 2, 1),
+        IoRun::new(13, 18, 1),
+        IoRun::new(14, 34, 1),
+        IoRun::new(15, 50, 1),
+        IoRun::new(16, 66, 1),
+        IoRun::new(17, 82, 1),
+        IoRun::new(18, 3, 1),
+        IoRun::new(19, 19, 1),
+        IoRun::new(20, 35, 1),
+        IoRun::new(21, 51, 1),
+        IoRun::new(22, 67, 1),
+        IoRun::new(23, 83, 1),
+        IoRun::new(24, 4, 1),
+        IoRun::new(25, 20, 1),
+        IoRun::new(26, 36, 1),
+        IoRun::new(27, 52, 1),
+        IoRun::new(28, 68, 1),
+        IoRun::new(29, 84, 1),
+        IoRun::new(30, 96, 1),
+        IoRun::new(31, 112, 1),
+        IoRun::new(32, 128, 1),
+        IoRun::new(33, 144, 1),
+        IoRun::new(34, 160, 1),
+        IoRun::new(35, 176, 1),
+        IoRun::new(36, 97, 1),
+        IoRun::new(37, 113, 1),
+        IoRun::new(38, 129, 1),
+        IoRun::new(39, 145, 1),
+        IoRun::new(40, 161, 1),
+        IoRun::new(41, 177, 1),
+        IoRun::new(42, 98, 10),
+        IoRun::new(52, 114, 10),
+        IoRun::new(62, 130, 10),
+        IoRun::new(72, 146, 10),
+        IoRun::new(82, 162, 10),
+        IoRun::new(92, 178, 10),
+        IoRun::new(102, 192, 10),
+        IoRun::new(112, 208, 10),
+        IoRun::new(122, 224, 10),
+        IoRun::new(132, 240, 10),
+        IoRun::new(142, 256, 10),
+        IoRun::new(152, 272, 10),
+        IoRun::new(162, 288, 1),
+        IoRun::new(163, 304, 1),
+        IoRun::new(164, 320, 1),
+        IoRun::new(165, 336, 1),
+        IoRun::new(166, 352, 1),
+        IoRun::new(167, 368, 1),
+        IoRun::new(168, 289, 10),
+        IoRun::new(178, 305, 10),
+        IoRun::new(188, 321, 10),
+        IoRun::new(198, 337, 10),
+        IoRun::new(208, 353, 10),
+        IoRun::new(218, 369, 10),
+    ],
     tasks: &[
         TaskSpec {
             name: "up_1",
@@ -2540,14 +2609,14 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
     ],
     constant_outputs: &[
-        (168, 0.0),
-        (169, 0.0),
-        (171, 0.0),
-        (172, 0.0),
-        (173, 0.0),
-        (174, 0.0),
-        (175, 0.0),
-        (176, 0.0),
-        (177, 0.0),
+        (289, 0.0),
+        (290, 0.0),
+        (292, 0.0),
+        (293, 0.0),
+        (294, 0.0),
+        (295, 0.0),
+        (296, 0.0),
+        (297, 0.0),
+        (298, 0.0),
     ],
 };

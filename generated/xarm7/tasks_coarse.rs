@@ -3,9 +3,10 @@
 
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::lane::Lane;
-use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, Update, load, store};
-/// Slots of the arena: inputs, outputs, then values handed between tasks.
-pub const ARENA_LEN: usize = 1168;
+use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, Update, load, store};
+/// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
+/// handed between tasks.
+pub const ARENA_LEN: usize = 1344;
 /// Task 0 `qdr_1..3+X_2..3+v_2..3+w_2..3+…`: 86 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_0(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
@@ -25,74 +26,74 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let qd_d1 = L::load(cpu, load(&a[21]));
-    let q_d1 = L::load(cpu, load(&a[14]));
+    let qd_d1 = L::load(cpu, load(&a[3]));
+    let q_d1 = L::load(cpu, load(&a[2]));
     let q1 = L::load(cpu, load(&a[0]));
-    let lambda1 = L::load(cpu, load(&a[35]));
+    let lambda1 = L::load(cpu, load(&a[112]));
     let qdr1 = (-lambda1).madd(q1 - q_d1, qd_d1);
-    let qdd_d1 = L::load(cpu, load(&a[28]));
-    let qd1 = L::load(cpu, load(&a[7]));
+    let qdd_d1 = L::load(cpu, load(&a[4]));
+    let qd1 = L::load(cpu, load(&a[1]));
     let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
-    store(&a[272], qddr1.store());
+    store(&a[448], qddr1.store());
     let s1 = qd1 - qdr1;
-    store(&a[273], s1.store());
-    let qd_d2 = L::load(cpu, load(&a[22]));
-    let q_d2 = L::load(cpu, load(&a[15]));
-    let q2 = L::load(cpu, load(&a[1]));
-    let lambda2 = L::load(cpu, load(&a[36]));
+    store(&a[449], s1.store());
+    let qd_d2 = L::load(cpu, load(&a[19]));
+    let q_d2 = L::load(cpu, load(&a[18]));
+    let q2 = L::load(cpu, load(&a[16]));
+    let lambda2 = L::load(cpu, load(&a[128]));
     let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
-    store(&a[274], qdr2.store());
-    let qd_d3 = L::load(cpu, load(&a[23]));
-    let q_d3 = L::load(cpu, load(&a[16]));
-    let q3 = L::load(cpu, load(&a[2]));
-    let lambda3 = L::load(cpu, load(&a[37]));
+    store(&a[450], qdr2.store());
+    let qd_d3 = L::load(cpu, load(&a[35]));
+    let q_d3 = L::load(cpu, load(&a[34]));
+    let q3 = L::load(cpu, load(&a[32]));
+    let lambda3 = L::load(cpu, load(&a[144]));
     let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
-    store(&a[275], qdr3.store());
-    let qd3 = L::load(cpu, load(&a[9]));
+    store(&a[451], qdr3.store());
+    let qd3 = L::load(cpu, load(&a[33]));
     let s3 = qd3 - qdr3;
-    store(&a[276], s3.store());
-    let p1_3 = L::load(cpu, load(&a[51]));
+    store(&a[452], s3.store());
+    let p1_3 = L::load(cpu, load(&a[116]));
     let adot1_3 = -(p1_3 * (qddr1 * s1));
-    store(&a[198], adot1_3.store());
+    store(&a[339], adot1_3.store());
     let sincos_q2 = q2.sin_cos();
     let sin_q2 = sincos_q2.0;
-    store(&a[277], sin_q2.store());
+    store(&a[453], sin_q2.store());
     let X2_00 = sincos_q2.1;
-    store(&a[278], X2_00.store());
+    store(&a[454], X2_00.store());
     let v2_t1 = qd1 * sin_q2;
-    store(&a[279], v2_t1.store());
+    store(&a[455], v2_t1.store());
     let v2_t2 = qd1 * X2_00;
-    store(&a[280], v2_t2.store());
-    let qd2 = L::load(cpu, load(&a[8]));
+    store(&a[456], v2_t2.store());
+    let qd2 = L::load(cpu, load(&a[17]));
     let v2_2 = (-L::c(cpu, 0.000003673205103346574)).madd(qd1, qd2);
-    store(&a[281], v2_2.store());
+    store(&a[457], v2_2.store());
     let w2_t1 = qdr1 * sin_q2;
-    store(&a[282], w2_t1.store());
+    store(&a[458], w2_t1.store());
     let w2_t2 = qdr1 * X2_00;
-    store(&a[283], w2_t2.store());
+    store(&a[459], w2_t2.store());
     let w2_t3 = L::c(cpu, 0.000003673205103346574) * qdr1;
-    store(&a[284], w2_t3.store());
+    store(&a[460], w2_t3.store());
     let w2_2 = qdr2 - w2_t3;
-    store(&a[285], w2_2.store());
+    store(&a[461], w2_2.store());
     let f2_1_t3 = L::c(cpu, 0.5) * v2_2;
-    store(&a[286], f2_1_t3.store());
+    store(&a[462], f2_1_t3.store());
     let f2_5_t1 = w2_2 * f2_1_t3;
-    store(&a[287], f2_5_t1.store());
+    store(&a[463], f2_5_t1.store());
     let sincos_q3 = q3.sin_cos();
     let sin_q3 = sincos_q3.0;
-    store(&a[288], sin_q3.store());
+    store(&a[464], sin_q3.store());
     let X3_00 = sincos_q3.1;
-    store(&a[289], X3_00.store());
+    store(&a[465], X3_00.store());
     let v3_t1 = v2_t1 * X3_00;
-    store(&a[290], v3_t1.store());
+    store(&a[466], v3_t1.store());
     let v3_t2 = v2_2 * sin_q3;
-    store(&a[291], v3_t2.store());
+    store(&a[467], v3_t2.store());
     let n542 = L::c(cpu, 0.9999999999865075) * v2_t2;
-    store(&a[292], n542.store());
+    store(&a[468], n542.store());
     let v3_4 = (-L::c(cpu, 0.293)).madd(v3_t2, L::c(cpu, 0.2929999999960467) * v3_t1);
-    store(&a[293], v3_4.store());
+    store(&a[469], v3_4.store());
     let w3_t1 = w2_t1 * X3_00;
-    store(&a[294], w3_t1.store());
+    store(&a[470], w3_t1.store());
     let w3_t2 = w2_2 * sin_q3;
     let w3_0 = L::c(cpu, 0.9999999999932537)
         .madd(
@@ -100,28 +101,28 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(
             (-L::c(cpu, 0.9999999999932537))
                 .madd(w3_t1, L::c(cpu, 0.0000036732051033217936) * (w2_t2 * sin_q3)),
         );
-    store(&a[295], w3_0.store());
+    store(&a[471], w3_0.store());
     let w3_t3 = w2_t1 * sin_q3;
-    store(&a[296], w3_t3.store());
+    store(&a[472], w3_t3.store());
     let w3_t4 = w2_2 * X3_00;
-    store(&a[297], w3_t4.store());
+    store(&a[473], w3_t4.store());
     let w3_1 = L::c(cpu, 0.9999999999932537)
         .madd(
             w3_t4,
             L::c(cpu, 0.0000036732051033217936)
                 .madd(w2_t2 * X3_00, L::c(cpu, 0.9999999999932537) * w3_t3),
         );
-    store(&a[298], w3_1.store());
+    store(&a[474], w3_1.store());
     let w3_t6 = L::c(cpu, 0.293) * w3_t2;
-    store(&a[299], w3_t6.store());
+    store(&a[475], w3_t6.store());
     let w3_2 = qdr3
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(w2_2, L::c(cpu, 0.9999999999865075) * w2_t2));
-    store(&a[300], w3_2.store());
+    store(&a[476], w3_2.store());
     if let Some(u) = update {
         u.update(
             a,
-            7,
+            224,
             0,
             [0.0, 0.0, adot1_3.store(), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
         );
@@ -142,12 +143,12 @@ fn task_1_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q4 = L::load(cpu, load(&a[3]));
+    let q4 = L::load(cpu, load(&a[48]));
     let sincos_q4 = q4.sin_cos();
     let sin_q4 = sincos_q4.0;
-    store(&a[304], sin_q4.store());
+    store(&a[480], sin_q4.store());
     let X4_00 = sincos_q4.1;
-    store(&a[305], X4_00.store());
+    store(&a[481], X4_00.store());
 }
 /// Task 2 `w_3..4+X_5+…`: 49 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
@@ -164,64 +165,64 @@ fn task_2_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d4 = L::load(cpu, load(&a[24]));
-    let q_d4 = L::load(cpu, load(&a[17]));
-    let q4 = L::load(cpu, load(&a[3]));
-    let lambda4 = L::load(cpu, load(&a[38]));
+    let qd_d4 = L::load(cpu, load(&a[51]));
+    let q_d4 = L::load(cpu, load(&a[50]));
+    let q4 = L::load(cpu, load(&a[48]));
+    let lambda4 = L::load(cpu, load(&a[160]));
     let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
-    store(&a[320], qdr4.store());
-    let qd4 = L::load(cpu, load(&a[10]));
+    store(&a[496], qdr4.store());
+    let qd4 = L::load(cpu, load(&a[49]));
     let s4 = qd4 - qdr4;
-    store(&a[321], s4.store());
-    let qd3 = L::load(cpu, load(&a[9]));
-    let v2_2 = L::load(cpu, load(&a[281]));
-    let n542 = L::load(cpu, load(&a[292]));
+    store(&a[497], s4.store());
+    let qd3 = L::load(cpu, load(&a[33]));
+    let v2_2 = L::load(cpu, load(&a[457]));
+    let n542 = L::load(cpu, load(&a[468]));
     let v3_2 = qd3 + ((-L::c(cpu, 0.000003673205103346574)).madd(v2_2, n542));
-    store(&a[322], v3_2.store());
-    let w3_t1 = L::load(cpu, load(&a[294]));
+    store(&a[498], v3_2.store());
+    let w3_t1 = L::load(cpu, load(&a[470]));
     let w3_t5 = L::c(cpu, 0.2929999999960467) * w3_t1;
-    store(&a[323], w3_t5.store());
-    let w3_t6 = L::load(cpu, load(&a[299]));
+    store(&a[499], w3_t5.store());
+    let w3_t6 = L::load(cpu, load(&a[475]));
     let w3_4 = w3_t5 - w3_t6;
-    store(&a[324], w3_4.store());
-    let w3_1 = L::load(cpu, load(&a[298]));
-    let sin_q4 = L::load(cpu, load(&a[304]));
+    store(&a[500], w3_4.store());
+    let w3_1 = L::load(cpu, load(&a[474]));
+    let sin_q4 = L::load(cpu, load(&a[480]));
     let w4_t1 = w3_1 * sin_q4;
-    store(&a[325], w4_t1.store());
-    let w3_2 = L::load(cpu, load(&a[300]));
+    store(&a[501], w4_t1.store());
+    let w3_2 = L::load(cpu, load(&a[476]));
     let w4_t2 = w3_2 * sin_q4;
-    store(&a[326], w4_t2.store());
-    let X4_00 = L::load(cpu, load(&a[305]));
-    let w3_0 = L::load(cpu, load(&a[295]));
+    store(&a[502], w4_t2.store());
+    let X4_00 = L::load(cpu, load(&a[481]));
+    let w3_0 = L::load(cpu, load(&a[471]));
     let w4_0 = L::c(cpu, 0.9999999999932537)
         .madd(w4_t2, (-L::c(cpu, 0.000003673205103346574)).madd(w4_t1, w3_0 * X4_00));
-    store(&a[327], w4_0.store());
+    store(&a[503], w4_0.store());
     let w4_t3 = w3_1 * X4_00;
-    store(&a[328], w4_t3.store());
+    store(&a[504], w4_t3.store());
     let w4_t4 = L::c(cpu, 0.000003673205103346574).madd(w4_t3, w3_0 * sin_q4);
-    store(&a[329], w4_t4.store());
+    store(&a[505], w4_t4.store());
     let w4_t5 = w3_2 * X4_00;
-    store(&a[330], w4_t5.store());
+    store(&a[506], w4_t5.store());
     let w4_t6 = L::c(cpu, 0.9999999999932537) * w4_t5;
-    store(&a[331], w4_t6.store());
+    store(&a[507], w4_t6.store());
     let w4_1 = w4_t6 - w4_t4;
-    store(&a[332], w4_1.store());
+    store(&a[508], w4_1.store());
     let w4_2 = qdr4
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(w3_2, L::c(cpu, -0.9999999999932537) * w3_1));
-    store(&a[333], w4_2.store());
-    let q5 = L::load(cpu, load(&a[4]));
+    store(&a[509], w4_2.store());
+    let q5 = L::load(cpu, load(&a[64]));
     let sincos_q5 = q5.sin_cos();
     let sin_q5 = sincos_q5.0;
-    store(&a[334], sin_q5.store());
+    store(&a[510], sin_q5.store());
     let X5_00 = sincos_q5.1;
-    store(&a[335], X5_00.store());
+    store(&a[511], X5_00.store());
     let X5_t1 = L::c(cpu, 0.00000028467339550935945)
         .madd(X5_00, L::c(cpu, 0.3425) * sin_q5);
-    store(&a[336], X5_t1.store());
+    store(&a[512], X5_t1.store());
     let X5_32 = (-L::c(cpu, 0.00000028467339550935945))
         .madd(sin_q5, L::c(cpu, 0.3425) * X5_00);
-    store(&a[337], X5_32.store());
+    store(&a[513], X5_32.store());
 }
 /// Task 3 `w_5..7+X_6..7+…`: 93 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
@@ -238,89 +239,89 @@ fn task_3_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d5 = L::load(cpu, load(&a[25]));
-    let q_d5 = L::load(cpu, load(&a[18]));
-    let q5 = L::load(cpu, load(&a[4]));
-    let lambda5 = L::load(cpu, load(&a[39]));
+    let qd_d5 = L::load(cpu, load(&a[67]));
+    let q_d5 = L::load(cpu, load(&a[66]));
+    let q5 = L::load(cpu, load(&a[64]));
+    let lambda5 = L::load(cpu, load(&a[176]));
     let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
-    store(&a[352], qdr5.store());
-    let qd5 = L::load(cpu, load(&a[11]));
+    store(&a[528], qdr5.store());
+    let qd5 = L::load(cpu, load(&a[65]));
     let s5 = qd5 - qdr5;
-    store(&a[353], s5.store());
-    let w4_0 = L::load(cpu, load(&a[327]));
-    let X5_00 = L::load(cpu, load(&a[335]));
+    store(&a[529], s5.store());
+    let w4_0 = L::load(cpu, load(&a[503]));
+    let X5_00 = L::load(cpu, load(&a[511]));
     let w5_t1 = w4_0 * X5_00;
-    let w4_1 = L::load(cpu, load(&a[332]));
-    let sin_q5 = L::load(cpu, load(&a[334]));
+    let w4_1 = L::load(cpu, load(&a[508]));
+    let sin_q5 = L::load(cpu, load(&a[510]));
     let w5_t2 = w4_1 * sin_q5;
-    let w4_2 = L::load(cpu, load(&a[333]));
+    let w4_2 = L::load(cpu, load(&a[509]));
     let w5_0 = L::c(cpu, 0.9999999999932537)
         .madd(w4_2 * sin_q5, (-L::c(cpu, 0.000003673205103346574)).madd(w5_t2, w5_t1));
-    store(&a[354], w5_0.store());
+    store(&a[530], w5_0.store());
     let w5_t3 = w4_0 * sin_q5;
     let w5_t4 = w4_1 * X5_00;
     let w5_t5 = L::c(cpu, 0.000003673205103346574).madd(w5_t4, w5_t3);
     let w5_t6 = L::c(cpu, 0.9999999999932537) * (w4_2 * X5_00);
     let w5_1 = w5_t6 - w5_t5;
-    store(&a[355], w5_1.store());
+    store(&a[531], w5_1.store());
     let n1753 = (-L::c(cpu, 0.07749999999947717))
         .madd(w5_t2, L::c(cpu, -0.34249999999768943) * w5_t3);
-    store(&a[356], n1753.store());
+    store(&a[532], n1753.store());
     let n1768 = (-L::c(cpu, 0.07749999999947717))
         .madd(w5_t4, L::c(cpu, -0.34249999999768943) * w5_t1);
-    store(&a[357], n1768.store());
+    store(&a[533], n1768.store());
     let w5_2 = qdr5
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(w4_2, L::c(cpu, -0.9999999999932537) * w4_1));
-    store(&a[358], w5_2.store());
+    store(&a[534], w5_2.store());
     let f5_1_t7 = w5_t5 - w5_t6;
-    store(&a[359], f5_1_t7.store());
-    let q6 = L::load(cpu, load(&a[5]));
+    store(&a[535], f5_1_t7.store());
+    let q6 = L::load(cpu, load(&a[80]));
     let sincos_q6 = q6.sin_cos();
     let sin_q6 = sincos_q6.0;
-    store(&a[360], sin_q6.store());
+    store(&a[536], sin_q6.store());
     let X6_00 = sincos_q6.1;
-    store(&a[361], X6_00.store());
+    store(&a[537], X6_00.store());
     let w6_0 = L::c(cpu, 0.9999999999932537)
         .madd(
             w5_2 * sin_q6,
             (-L::c(cpu, 0.000003673205103346574)).madd(w5_1 * sin_q6, w5_0 * X6_00),
         );
-    store(&a[362], w6_0.store());
+    store(&a[538], w6_0.store());
     let w6_t1 = L::c(cpu, 0.000003673205103346574).madd(w5_1 * X6_00, w5_0 * sin_q6);
     let w6_t2 = L::c(cpu, 0.9999999999932537) * (w5_2 * X6_00);
     let w6_1 = w6_t2 - w6_t1;
-    store(&a[363], w6_1.store());
+    store(&a[539], w6_1.store());
     let n2321 = (-L::c(cpu, 0.000003673205103346574))
         .madd(w5_2, L::c(cpu, -0.9999999999932537) * w5_1);
-    store(&a[364], n2321.store());
+    store(&a[540], n2321.store());
     let f6_1_t7 = w6_t1 - w6_t2;
-    store(&a[365], f6_1_t7.store());
-    let q7 = L::load(cpu, load(&a[6]));
+    store(&a[541], f6_1_t7.store());
+    let q7 = L::load(cpu, load(&a[96]));
     let sincos_q7 = q7.sin_cos();
     let sin_q7 = sincos_q7.0;
-    store(&a[366], sin_q7.store());
+    store(&a[542], sin_q7.store());
     let X7_00 = sincos_q7.1;
-    store(&a[367], X7_00.store());
+    store(&a[543], X7_00.store());
     let X7_t1 = L::c(cpu, 0.0000002791635878543396)
         .madd(sin_q7, L::c(cpu, 0.097) * X7_00);
-    store(&a[368], X7_t1.store());
+    store(&a[544], X7_t1.store());
     let X7_42 = (-L::c(cpu, 0.0000002791635878543396))
         .madd(X7_00, L::c(cpu, 0.097) * sin_q7);
-    store(&a[369], X7_42.store());
+    store(&a[545], X7_42.store());
     let w7_t1 = w6_0 * X7_00;
-    store(&a[370], w7_t1.store());
+    store(&a[546], w7_t1.store());
     let w7_t2 = w6_1 * sin_q7;
-    store(&a[371], w7_t2.store());
+    store(&a[547], w7_t2.store());
     let w7_t5 = w6_0 * sin_q7;
-    store(&a[372], w7_t5.store());
+    store(&a[548], w7_t5.store());
     let w7_t6 = w6_1 * X7_00;
-    store(&a[373], w7_t6.store());
+    store(&a[549], w7_t6.store());
     let n2963 = (-L::c(cpu, 0.09699999999934561))
         .madd(w7_t1, L::c(cpu, 0.07599999999948728) * w7_t6);
-    store(&a[374], n2963.store());
+    store(&a[550], n2963.store());
     let n2978 = L::c(cpu, 0.0000002791635878543396) * w6_1;
-    store(&a[375], n2978.store());
+    store(&a[551], n2978.store());
 }
 /// Task 4 `v_2..4+f_2^1,3^1,7+w_3..4+e_3+…`: 49 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
@@ -337,27 +338,27 @@ fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_t1 = L::load(cpu, load(&a[279]));
+    let v2_t1 = L::load(cpu, load(&a[455]));
     let v2_0 = L::c(cpu, -0.9999999999932537) * v2_t1;
     let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
-    store(&a[384], f2_1_t1.store());
-    let w2_t2 = L::load(cpu, load(&a[283]));
+    store(&a[560], f2_1_t1.store());
+    let w2_t2 = L::load(cpu, load(&a[459]));
     let f2_1_t11 = w2_t2 * f2_1_t1;
-    store(&a[385], f2_1_t11.store());
-    let v3_t1 = L::load(cpu, load(&a[290]));
-    let sin_q3 = L::load(cpu, load(&a[288]));
-    let v2_t2 = L::load(cpu, load(&a[280]));
-    let v3_t2 = L::load(cpu, load(&a[291]));
+    store(&a[561], f2_1_t11.store());
+    let v3_t1 = L::load(cpu, load(&a[466]));
+    let sin_q3 = L::load(cpu, load(&a[464]));
+    let v2_t2 = L::load(cpu, load(&a[456]));
+    let v3_t2 = L::load(cpu, load(&a[467]));
     let v3_0 = L::c(cpu, 0.9999999999932537)
         .madd(
             v3_t2,
             (-L::c(cpu, 0.9999999999932537))
                 .madd(v3_t1, L::c(cpu, 0.0000036732051033217936) * (v2_t2 * sin_q3)),
         );
-    store(&a[386], v3_0.store());
+    store(&a[562], v3_0.store());
     let v3_t3 = v2_t1 * sin_q3;
-    let v2_2 = L::load(cpu, load(&a[281]));
-    let X3_00 = L::load(cpu, load(&a[289]));
+    let v2_2 = L::load(cpu, load(&a[457]));
+    let X3_00 = L::load(cpu, load(&a[465]));
     let v3_t4 = v2_2 * X3_00;
     let v3_1 = L::c(cpu, 0.9999999999932537)
         .madd(
@@ -365,60 +366,60 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
             L::c(cpu, 0.0000036732051033217936)
                 .madd(v2_t2 * X3_00, L::c(cpu, 0.9999999999932537) * v3_t3),
         );
-    store(&a[387], v3_1.store());
+    store(&a[563], v3_1.store());
     let v3_3 = L::c(cpu, 0.293).madd(v3_t4, L::c(cpu, 0.2929999999960467) * v3_t3);
-    store(&a[388], v3_3.store());
+    store(&a[564], v3_3.store());
     let v3_5 = L::c(cpu, -0.0000010762490952732853) * v2_t1;
-    let w3_t3 = L::load(cpu, load(&a[296]));
-    let w3_t4 = L::load(cpu, load(&a[297]));
+    let w3_t3 = L::load(cpu, load(&a[472]));
+    let w3_t4 = L::load(cpu, load(&a[473]));
     let w3_3 = L::c(cpu, 0.293).madd(w3_t4, L::c(cpu, 0.2929999999960467) * w3_t3);
-    store(&a[389], w3_3.store());
-    let qdr3 = L::load(cpu, load(&a[275]));
+    store(&a[565], w3_3.store());
+    let qdr3 = L::load(cpu, load(&a[451]));
     let wd3_t1 = qdr3 * v3_0;
-    store(&a[390], wd3_t1.store());
+    store(&a[566], wd3_t1.store());
     let wd3_t2 = qdr3 * v3_3;
-    store(&a[391], wd3_t2.store());
-    let w3_0 = L::load(cpu, load(&a[295]));
+    store(&a[567], wd3_t2.store());
+    let w3_0 = L::load(cpu, load(&a[471]));
     let e3_0 = v3_0 - w3_0;
-    store(&a[392], e3_0.store());
-    let w3_1 = L::load(cpu, load(&a[298]));
+    store(&a[568], e3_0.store());
+    let w3_1 = L::load(cpu, load(&a[474]));
     let e3_1 = v3_1 - w3_1;
-    store(&a[393], e3_1.store());
+    store(&a[569], e3_1.store());
     let e3_3 = v3_3 - w3_3;
-    store(&a[394], e3_3.store());
-    let w2_t1 = L::load(cpu, load(&a[282]));
+    store(&a[570], e3_3.store());
+    let w2_t1 = L::load(cpu, load(&a[458]));
     let e3_5 = (-L::c(cpu, 0.0000010762490952732853))
         .madd(v2_t1, L::c(cpu, 0.0000010762490952732853) * w2_t1);
-    store(&a[395], e3_5.store());
+    store(&a[571], e3_5.store());
     let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
-    store(&a[396], f3_1_t4.store());
+    store(&a[572], f3_1_t4.store());
     let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
     let n711 = w3_1 * f3_1_t6;
-    store(&a[397], n711.store());
+    store(&a[573], n711.store());
     let f3_7_t5 = L::c(cpu, 2.0) * (w3_0 * f3_1_t6);
-    store(&a[398], f3_7_t5.store());
-    let X4_00 = L::load(cpu, load(&a[305]));
+    store(&a[574], f3_7_t5.store());
+    let X4_00 = L::load(cpu, load(&a[481]));
     let n1028 = v3_0 * X4_00;
-    store(&a[399], n1028.store());
-    let sin_q4 = L::load(cpu, load(&a[304]));
+    store(&a[575], n1028.store());
+    let sin_q4 = L::load(cpu, load(&a[480]));
     let v4_t1 = v3_1 * sin_q4;
-    store(&a[400], v4_t1.store());
+    store(&a[576], v4_t1.store());
     let n1036 = v3_0 * sin_q4;
-    store(&a[401], n1036.store());
+    store(&a[577], n1036.store());
     let v4_t3 = v3_1 * X4_00;
-    store(&a[402], v4_t3.store());
+    store(&a[578], v4_t3.store());
     let n1046 = L::c(cpu, -0.9999999999932537) * v3_1;
-    store(&a[403], n1046.store());
+    store(&a[579], n1046.store());
     let v4_t6 = L::c(cpu, 0.0000010762490952660245) * (v2_t1 * sin_q4);
-    store(&a[404], v4_t6.store());
+    store(&a[580], v4_t6.store());
     let n1078 = v2_t1 * X4_00;
-    store(&a[405], n1078.store());
+    store(&a[581], n1078.store());
     let n1083 = L::c(cpu, 0.00000019284326792569511) * v3_1;
-    store(&a[406], n1083.store());
+    store(&a[582], n1083.store());
     let w4_t8 = L::c(cpu, 0.0000010762490952660245) * (w2_t1 * sin_q4);
-    store(&a[407], w4_t8.store());
+    store(&a[583], w4_t8.store());
     let n1142 = w2_t1 * X4_00;
-    store(&a[408], n1142.store());
+    store(&a[584], n1142.store());
 }
 /// Task 5 `wd_2..4+f_2^1,6,3^1,4,6,8,4^1+w_4..5+…`: 93 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
@@ -435,58 +436,58 @@ fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d2 = L::load(cpu, load(&a[29]));
-    let qd_d2 = L::load(cpu, load(&a[22]));
-    let qd2 = L::load(cpu, load(&a[8]));
-    let lambda2 = L::load(cpu, load(&a[36]));
+    let qdd_d2 = L::load(cpu, load(&a[20]));
+    let qd_d2 = L::load(cpu, load(&a[19]));
+    let qd2 = L::load(cpu, load(&a[17]));
+    let lambda2 = L::load(cpu, load(&a[128]));
     let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
-    let qdr2 = L::load(cpu, load(&a[274]));
+    let qdr2 = L::load(cpu, load(&a[450]));
     let s2 = qd2 - qdr2;
-    store(&a[416], s2.store());
-    let qdd_d3 = L::load(cpu, load(&a[30]));
-    let qd_d3 = L::load(cpu, load(&a[23]));
-    let qd3 = L::load(cpu, load(&a[9]));
-    let lambda3 = L::load(cpu, load(&a[37]));
+    store(&a[592], s2.store());
+    let qdd_d3 = L::load(cpu, load(&a[36]));
+    let qd_d3 = L::load(cpu, load(&a[35]));
+    let qd3 = L::load(cpu, load(&a[33]));
+    let lambda3 = L::load(cpu, load(&a[144]));
     let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
-    let qddr1 = L::load(cpu, load(&a[272]));
+    let qddr1 = L::load(cpu, load(&a[448]));
     let wd2_2 = (-L::c(cpu, 0.000003673205103346574)).madd(qddr1, qddr2);
-    store(&a[417], wd2_2.store());
-    let sin_q2 = L::load(cpu, load(&a[277]));
-    let v2_t2 = L::load(cpu, load(&a[280]));
+    store(&a[593], wd2_2.store());
+    let sin_q2 = L::load(cpu, load(&a[453]));
+    let v2_t2 = L::load(cpu, load(&a[456]));
     let wd2_0 = (-L::c(cpu, 0.9999999999932537))
         .madd(qdr2 * v2_t2, L::c(cpu, -0.9999999999932537) * (qddr1 * sin_q2));
-    store(&a[418], wd2_0.store());
-    let v2_t1 = L::load(cpu, load(&a[279]));
-    let X2_00 = L::load(cpu, load(&a[278]));
+    store(&a[594], wd2_0.store());
+    let v2_t1 = L::load(cpu, load(&a[455]));
+    let X2_00 = L::load(cpu, load(&a[454]));
     let wd2_1 = (-L::c(cpu, 0.9999999999932537))
         .madd(qddr1 * X2_00, L::c(cpu, 0.9999999999932537) * (qdr2 * v2_t1));
-    store(&a[419], wd2_1.store());
-    let w2_2 = L::load(cpu, load(&a[285]));
-    let f2_1_t1 = L::load(cpu, load(&a[384]));
+    store(&a[595], wd2_1.store());
+    let w2_2 = L::load(cpu, load(&a[461]));
+    let f2_1_t1 = L::load(cpu, load(&a[560]));
     let f2_1_t8 = w2_2 * f2_1_t1;
-    store(&a[420], f2_1_t8.store());
+    store(&a[596], f2_1_t8.store());
     let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t8, wd2_1);
-    store(&a[421], f2_6_2.store());
-    let X3_00 = L::load(cpu, load(&a[289]));
+    store(&a[597], f2_6_2.store());
+    let X3_00 = L::load(cpu, load(&a[465]));
     let wd3_t3 = wd2_0 * X3_00;
-    store(&a[422], wd3_t3.store());
-    let sin_q3 = L::load(cpu, load(&a[288]));
+    store(&a[598], wd3_t3.store());
+    let sin_q3 = L::load(cpu, load(&a[464]));
     let wd3_t4 = wd2_2 * sin_q3;
-    store(&a[423], wd3_t4.store());
+    store(&a[599], wd3_t4.store());
     let wd3_t5 = wd2_0 * sin_q3;
     let wd3_t6 = wd2_2 * X3_00;
     let wd3_t7 = L::c(cpu, 0.9999999999932537)
         .madd(wd3_t6, -(L::c(cpu, 0.000003673205103346574).madd(wd2_1 * X3_00, wd3_t5)));
-    store(&a[424], wd3_t7.store());
+    store(&a[600], wd3_t7.store());
     let wd3_2 = qddr3
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(wd2_2, L::c(cpu, -0.9999999999932537) * wd2_1));
-    store(&a[425], wd3_2.store());
-    let wd3_t1 = L::load(cpu, load(&a[390]));
+    store(&a[601], wd3_2.store());
+    let wd3_t1 = L::load(cpu, load(&a[566]));
     let wd3_1 = wd3_t7 - wd3_t1;
-    store(&a[426], wd3_1.store());
-    let v3_4 = L::load(cpu, load(&a[293]));
-    let qdr3 = L::load(cpu, load(&a[275]));
+    store(&a[602], wd3_1.store());
+    let v3_4 = L::load(cpu, load(&a[469]));
+    let qdr3 = L::load(cpu, load(&a[451]));
     let wd3_3 = qdr3
         .madd(
             v3_4,
@@ -505,46 +506,46 @@ fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[427], wd3_3.store());
-    let v3_0 = L::load(cpu, load(&a[386]));
+    store(&a[603], wd3_3.store());
+    let v3_0 = L::load(cpu, load(&a[562]));
     let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
-    store(&a[428], f3_1_t1.store());
-    let v3_1 = L::load(cpu, load(&a[387]));
+    store(&a[604], f3_1_t1.store());
+    let v3_1 = L::load(cpu, load(&a[563]));
     let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
-    store(&a[429], f3_1_t2.store());
+    store(&a[605], f3_1_t2.store());
     let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
-    store(&a[430], f3_1_t5.store());
-    let w3_1 = L::load(cpu, load(&a[298]));
+    store(&a[606], f3_1_t5.store());
+    let w3_1 = L::load(cpu, load(&a[474]));
     let f3_1_t12 = w3_1 * f3_1_t1;
-    store(&a[431], f3_1_t12.store());
+    store(&a[607], f3_1_t12.store());
     let f3_4_t1 = w3_1 * f3_1_t2;
-    store(&a[432], f3_4_t1.store());
-    let w3_0 = L::load(cpu, load(&a[295]));
+    store(&a[608], f3_4_t1.store());
+    let w3_0 = L::load(cpu, load(&a[471]));
     let f3_4_t2 = w3_0 * f3_1_t1;
-    store(&a[433], f3_4_t2.store());
+    store(&a[609], f3_4_t2.store());
     let f3_6_t1 = L::c(cpu, 2.0) * f3_1_t12;
-    store(&a[434], f3_6_t1.store());
-    let w3_2 = L::load(cpu, load(&a[300]));
+    store(&a[610], f3_6_t1.store());
+    let w3_2 = L::load(cpu, load(&a[476]));
     let f3_8_t2 = L::c(cpu, 2.0) * (w3_2 * f3_1_t5);
-    store(&a[435], f3_8_t2.store());
-    let n711 = L::load(cpu, load(&a[397]));
+    store(&a[611], f3_8_t2.store());
+    let n711 = L::load(cpu, load(&a[573]));
     let f3_8_t3 = L::c(cpu, 2.0) * n711;
-    store(&a[436], f3_8_t3.store());
-    let v3_2 = L::load(cpu, load(&a[322]));
-    let n1083 = L::load(cpu, load(&a[406]));
+    store(&a[612], f3_8_t3.store());
+    let v3_2 = L::load(cpu, load(&a[498]));
+    let n1083 = L::load(cpu, load(&a[582]));
     let v4_5 = L::c(cpu, 0.000000000003953283669229965)
         .madd(
             v2_t1,
             (-L::c(cpu, 0.9999999999932537))
                 .madd(v3_4, (-L::c(cpu, 0.052499999999645816)).madd(v3_2, n1083)),
         );
-    store(&a[437], v4_5.store());
-    let sin_q4 = L::load(cpu, load(&a[304]));
-    let w3_3 = L::load(cpu, load(&a[389]));
-    let w4_t5 = L::load(cpu, load(&a[330]));
-    let w4_t3 = L::load(cpu, load(&a[328]));
-    let X4_00 = L::load(cpu, load(&a[305]));
-    let w3_4 = L::load(cpu, load(&a[324]));
+    store(&a[613], v4_5.store());
+    let sin_q4 = L::load(cpu, load(&a[480]));
+    let w3_3 = L::load(cpu, load(&a[565]));
+    let w4_t5 = L::load(cpu, load(&a[506]));
+    let w4_t3 = L::load(cpu, load(&a[504]));
+    let X4_00 = L::load(cpu, load(&a[481]));
+    let w3_4 = L::load(cpu, load(&a[500]));
     let w4_t9 = (-L::c(cpu, 0.000003673205103346574))
         .madd(
             w3_4 * X4_00,
@@ -555,11 +556,11 @@ fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         .madd(w4_t5, L::c(cpu, -0.052499999999645816) * w4_t3),
                 ),
         );
-    let n1142 = L::load(cpu, load(&a[408]));
+    let n1142 = L::load(cpu, load(&a[584]));
     let w4_t10 = L::c(cpu, 0.0000010762490952660245) * n1142;
     let w4_4 = w4_t9 - w4_t10;
-    store(&a[438], w4_4.store());
-    let w2_t1 = L::load(cpu, load(&a[282]));
+    store(&a[614], w4_4.store());
+    let w2_t1 = L::load(cpu, load(&a[458]));
     let w4_5 = L::c(cpu, 0.000000000003953283669229965)
         .madd(
             w2_t1,
@@ -570,31 +571,31 @@ fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         .madd(w3_2, L::c(cpu, 0.00000019284326792569511) * w3_1),
                 ),
         );
-    store(&a[439], w4_5.store());
+    store(&a[615], w4_5.store());
     let wd4_t2 = wd3_1 * sin_q4;
-    store(&a[440], wd4_t2.store());
+    store(&a[616], wd4_t2.store());
     let wd4_t3 = wd3_2 * sin_q4;
-    store(&a[441], wd4_t3.store());
+    store(&a[617], wd4_t3.store());
     let wd4_t4 = wd3_1 * X4_00;
-    store(&a[442], wd4_t4.store());
+    store(&a[618], wd4_t4.store());
     let wd4_t5 = wd3_2 * X4_00;
-    store(&a[443], wd4_t5.store());
+    store(&a[619], wd4_t5.store());
     let f4_1_t6 = L::c(cpu, 0.5) * v4_5;
-    store(&a[444], f4_1_t6.store());
+    store(&a[620], f4_1_t6.store());
     let f4_1_t9 = w4_t10 - w4_t9;
-    store(&a[445], f4_1_t9.store());
-    let sin_q5 = L::load(cpu, load(&a[334]));
+    store(&a[621], f4_1_t9.store());
+    let sin_q5 = L::load(cpu, load(&a[510]));
     let n1758 = w4_4 * sin_q5;
-    store(&a[446], n1758.store());
+    store(&a[622], n1758.store());
     let n1762 = w4_5 * sin_q5;
-    store(&a[447], n1762.store());
-    let X5_00 = L::load(cpu, load(&a[335]));
+    store(&a[623], n1762.store());
+    let X5_00 = L::load(cpu, load(&a[511]));
     let n1775 = w4_4 * X5_00;
-    store(&a[448], n1775.store());
+    store(&a[624], n1775.store());
     let n1779 = w4_5 * X5_00;
-    store(&a[449], n1779.store());
+    store(&a[625], n1779.store());
     let w5_t8 = L::c(cpu, 0.000003673205103346574) * w4_5;
-    store(&a[450], w5_t8.store());
+    store(&a[626], w5_t8.store());
 }
 /// Task 6 `v_4..6+f_4^1,4,5^1+…`: 93 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
@@ -611,23 +612,23 @@ fn task_6_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v3_2 = L::load(cpu, load(&a[322]));
-    let sin_q4 = L::load(cpu, load(&a[304]));
+    let v3_2 = L::load(cpu, load(&a[498]));
+    let sin_q4 = L::load(cpu, load(&a[480]));
     let v4_t2 = v3_2 * sin_q4;
-    let v4_t1 = L::load(cpu, load(&a[400]));
-    let n1028 = L::load(cpu, load(&a[399]));
+    let v4_t1 = L::load(cpu, load(&a[576]));
+    let n1028 = L::load(cpu, load(&a[575]));
     let v4_0 = L::c(cpu, 0.9999999999932537)
         .madd(v4_t2, (-L::c(cpu, 0.000003673205103346574)).madd(v4_t1, n1028));
-    store(&a[464], v4_0.store());
-    let X4_00 = L::load(cpu, load(&a[305]));
+    store(&a[640], v4_0.store());
+    let X4_00 = L::load(cpu, load(&a[481]));
     let v4_t4 = v3_2 * X4_00;
-    let v4_t3 = L::load(cpu, load(&a[402]));
-    let n1036 = L::load(cpu, load(&a[401]));
+    let v4_t3 = L::load(cpu, load(&a[578]));
+    let n1036 = L::load(cpu, load(&a[577]));
     let v4_1 = L::c(cpu, 0.9999999999932537)
         .madd(v4_t4, -(L::c(cpu, 0.000003673205103346574).madd(v4_t3, n1036)));
-    store(&a[465], v4_1.store());
-    let v3_3 = L::load(cpu, load(&a[388]));
-    let v3_4 = L::load(cpu, load(&a[293]));
+    store(&a[641], v4_1.store());
+    let v3_3 = L::load(cpu, load(&a[564]));
+    let v3_4 = L::load(cpu, load(&a[469]));
     let v4_t5 = (-L::c(cpu, 0.000003673205103346574))
         .madd(
             v3_4 * sin_q4,
@@ -638,11 +639,11 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         .madd(v4_t2, L::c(cpu, -0.052499999999645816) * v4_t1),
                 ),
         );
-    store(&a[466], v4_t5.store());
-    let v4_t6 = L::load(cpu, load(&a[404]));
+    store(&a[642], v4_t5.store());
+    let v4_t6 = L::load(cpu, load(&a[580]));
     let v4_3 = v4_t5 - v4_t6;
-    store(&a[467], v4_3.store());
-    let n1078 = L::load(cpu, load(&a[405]));
+    store(&a[643], v4_3.store());
+    let n1078 = L::load(cpu, load(&a[581]));
     let v4_4 = (-L::c(cpu, 0.0000010762490952660245))
         .madd(
             n1078,
@@ -657,15 +658,15 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[468], v4_4.store());
-    let qd4 = L::load(cpu, load(&a[10]));
-    let n1046 = L::load(cpu, load(&a[403]));
+    store(&a[644], v4_4.store());
+    let qd4 = L::load(cpu, load(&a[49]));
+    let n1046 = L::load(cpu, load(&a[579]));
     let v4_2 = qd4 + ((-L::c(cpu, 0.000003673205103346574)).madd(v3_2, n1046));
-    store(&a[469], v4_2.store());
-    let w3_3 = L::load(cpu, load(&a[389]));
-    let w4_t2 = L::load(cpu, load(&a[326]));
-    let w4_t1 = L::load(cpu, load(&a[325]));
-    let w3_4 = L::load(cpu, load(&a[324]));
+    store(&a[645], v4_2.store());
+    let w3_3 = L::load(cpu, load(&a[565]));
+    let w4_t2 = L::load(cpu, load(&a[502]));
+    let w4_t1 = L::load(cpu, load(&a[501]));
+    let w3_4 = L::load(cpu, load(&a[500]));
     let w4_t7 = (-L::c(cpu, 0.000003673205103346574))
         .madd(
             w3_4 * sin_q4,
@@ -676,62 +677,62 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         .madd(w4_t2, L::c(cpu, -0.052499999999645816) * w4_t1),
                 ),
         );
-    let w4_t8 = L::load(cpu, load(&a[407]));
+    let w4_t8 = L::load(cpu, load(&a[583]));
     let w4_3 = w4_t7 - w4_t8;
-    store(&a[470], w4_3.store());
-    let qdr4 = L::load(cpu, load(&a[320]));
+    store(&a[646], w4_3.store());
+    let qdr4 = L::load(cpu, load(&a[496]));
     let wd4_t1 = qdr4 * v4_0;
-    store(&a[471], wd4_t1.store());
-    let w4_0 = L::load(cpu, load(&a[327]));
+    store(&a[647], wd4_t1.store());
+    let w4_0 = L::load(cpu, load(&a[503]));
     let e4_0 = v4_0 - w4_0;
-    store(&a[472], e4_0.store());
-    let w4_1 = L::load(cpu, load(&a[332]));
+    store(&a[648], e4_0.store());
+    let w4_1 = L::load(cpu, load(&a[508]));
     let e4_1 = v4_1 - w4_1;
-    store(&a[473], e4_1.store());
-    let w4_2 = L::load(cpu, load(&a[333]));
+    store(&a[649], e4_1.store());
+    let w4_2 = L::load(cpu, load(&a[509]));
     let e4_2 = v4_2 - w4_2;
-    store(&a[474], e4_2.store());
+    store(&a[650], e4_2.store());
     let e4_3 = v4_3 - w4_3;
-    store(&a[475], e4_3.store());
+    store(&a[651], e4_3.store());
     let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
-    store(&a[476], f4_1_t1.store());
+    store(&a[652], f4_1_t1.store());
     let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
-    store(&a[477], f4_1_t2.store());
+    store(&a[653], f4_1_t2.store());
     let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
-    store(&a[478], f4_1_t4.store());
+    store(&a[654], f4_1_t4.store());
     let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
-    store(&a[479], f4_1_t5.store());
+    store(&a[655], f4_1_t5.store());
     let f4_1_t8 = w4_t8 - w4_t7;
-    store(&a[480], f4_1_t8.store());
+    store(&a[656], f4_1_t8.store());
     let f4_1_t10 = w4_2 * f4_1_t2;
-    store(&a[481], f4_1_t10.store());
+    store(&a[657], f4_1_t10.store());
     let f4_1_t12 = w4_2 * f4_1_t1;
-    store(&a[482], f4_1_t12.store());
+    store(&a[658], f4_1_t12.store());
     let f4_1_t15 = w4_0 * f4_1_t2;
-    store(&a[483], f4_1_t15.store());
+    store(&a[659], f4_1_t15.store());
     let n1271 = w4_2 * f4_1_t5;
-    store(&a[484], n1271.store());
+    store(&a[660], n1271.store());
     let n1279 = w4_2 * f4_1_t4;
-    store(&a[485], n1279.store());
+    store(&a[661], n1279.store());
     let n1289 = w4_0 * f4_1_t5;
-    store(&a[486], n1289.store());
+    store(&a[662], n1289.store());
     let f4_4_t2 = w4_0 * f4_1_t1;
-    store(&a[487], f4_4_t2.store());
-    let X5_00 = L::load(cpu, load(&a[335]));
+    store(&a[663], f4_4_t2.store());
+    let X5_00 = L::load(cpu, load(&a[511]));
     let v5_t1 = v4_0 * X5_00;
-    store(&a[488], v5_t1.store());
-    let sin_q5 = L::load(cpu, load(&a[334]));
+    store(&a[664], v5_t1.store());
+    let sin_q5 = L::load(cpu, load(&a[510]));
     let v5_t2 = v4_1 * sin_q5;
     let v5_0 = L::c(cpu, 0.9999999999932537)
         .madd(v4_2 * sin_q5, (-L::c(cpu, 0.000003673205103346574)).madd(v5_t2, v5_t1));
-    store(&a[489], v5_0.store());
+    store(&a[665], v5_0.store());
     let v5_t3 = v4_0 * sin_q5;
     let v5_t4 = v4_1 * X5_00;
-    store(&a[490], v5_t4.store());
+    store(&a[666], v5_t4.store());
     let v5_1 = L::c(cpu, 0.9999999999932537)
         .madd(v4_2 * X5_00, -(L::c(cpu, 0.000003673205103346574).madd(v5_t4, v5_t3)));
-    store(&a[491], v5_1.store());
-    let X5_32 = L::load(cpu, load(&a[337]));
+    store(&a[667], v5_1.store());
+    let X5_32 = L::load(cpu, load(&a[513]));
     let n1694 = (-L::c(cpu, 0.000003673205103346574))
         .madd(
             v4_4 * sin_q5,
@@ -746,23 +747,23 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[492], n1694.store());
+    store(&a[668], n1694.store());
     let n1708 = v4_4 * X5_00;
-    store(&a[493], n1708.store());
-    let qd5 = L::load(cpu, load(&a[11]));
+    store(&a[669], n1708.store());
+    let qd5 = L::load(cpu, load(&a[65]));
     let v5_2 = qd5
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(v4_2, L::c(cpu, -0.9999999999932537) * v4_1));
-    store(&a[494], v5_2.store());
+    store(&a[670], v5_2.store());
     let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
-    store(&a[495], f5_1_t1.store());
+    store(&a[671], f5_1_t1.store());
     let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
-    store(&a[496], f5_1_t2.store());
-    let qd6 = L::load(cpu, load(&a[12]));
+    store(&a[672], f5_1_t2.store());
+    let qd6 = L::load(cpu, load(&a[81]));
     let v6_2 = qd6
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(v5_2, L::c(cpu, -0.9999999999932537) * v5_1));
-    store(&a[497], v6_2.store());
+    store(&a[673], v6_2.store());
 }
 /// Task 7 `qddr_4..6+wd_3..6+…`: 84 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
@@ -779,27 +780,27 @@ fn task_7_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d4 = L::load(cpu, load(&a[31]));
-    let qd_d4 = L::load(cpu, load(&a[24]));
-    let qd4 = L::load(cpu, load(&a[10]));
-    let lambda4 = L::load(cpu, load(&a[38]));
+    let qdd_d4 = L::load(cpu, load(&a[52]));
+    let qd_d4 = L::load(cpu, load(&a[51]));
+    let qd4 = L::load(cpu, load(&a[49]));
+    let lambda4 = L::load(cpu, load(&a[160]));
     let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
-    let qdd_d5 = L::load(cpu, load(&a[32]));
-    let qd_d5 = L::load(cpu, load(&a[25]));
-    let qd5 = L::load(cpu, load(&a[11]));
-    let lambda5 = L::load(cpu, load(&a[39]));
+    let qdd_d5 = L::load(cpu, load(&a[68]));
+    let qd_d5 = L::load(cpu, load(&a[67]));
+    let qd5 = L::load(cpu, load(&a[65]));
+    let lambda5 = L::load(cpu, load(&a[176]));
     let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
-    let qdd_d6 = L::load(cpu, load(&a[33]));
-    let qd_d6 = L::load(cpu, load(&a[26]));
-    let qd6 = L::load(cpu, load(&a[12]));
-    let lambda6 = L::load(cpu, load(&a[40]));
+    let qdd_d6 = L::load(cpu, load(&a[84]));
+    let qd_d6 = L::load(cpu, load(&a[83]));
+    let qd6 = L::load(cpu, load(&a[81]));
+    let lambda6 = L::load(cpu, load(&a[192]));
     let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
-    let v3_1 = L::load(cpu, load(&a[387]));
-    let qdr3 = L::load(cpu, load(&a[275]));
-    let wd3_t4 = L::load(cpu, load(&a[423]));
-    let sin_q3 = L::load(cpu, load(&a[288]));
-    let wd2_1 = L::load(cpu, load(&a[419]));
-    let wd3_t3 = L::load(cpu, load(&a[422]));
+    let v3_1 = L::load(cpu, load(&a[563]));
+    let qdr3 = L::load(cpu, load(&a[451]));
+    let wd3_t4 = L::load(cpu, load(&a[599]));
+    let sin_q3 = L::load(cpu, load(&a[464]));
+    let wd2_1 = L::load(cpu, load(&a[595]));
+    let wd3_t3 = L::load(cpu, load(&a[598]));
     let wd3_0 = qdr3
         .madd(
             v3_1,
@@ -809,27 +810,27 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.000003673205103346574)).madd(wd2_1 * sin_q3, wd3_t3),
                 ),
         );
-    store(&a[512], wd3_0.store());
-    let wd4_t5 = L::load(cpu, load(&a[443]));
-    let wd4_t4 = L::load(cpu, load(&a[442]));
-    let sin_q4 = L::load(cpu, load(&a[304]));
+    store(&a[688], wd3_0.store());
+    let wd4_t5 = L::load(cpu, load(&a[619]));
+    let wd4_t4 = L::load(cpu, load(&a[618]));
+    let sin_q4 = L::load(cpu, load(&a[480]));
     let wd4_t6 = L::c(cpu, 0.9999999999932537)
         .madd(
             wd4_t5,
             -(L::c(cpu, 0.000003673205103346574).madd(wd4_t4, wd3_0 * sin_q4)),
         );
-    store(&a[513], wd4_t6.store());
-    let wd3_2 = L::load(cpu, load(&a[425]));
-    let wd3_1 = L::load(cpu, load(&a[426]));
+    store(&a[689], wd4_t6.store());
+    let wd3_2 = L::load(cpu, load(&a[601]));
+    let wd3_1 = L::load(cpu, load(&a[602]));
     let wd4_2 = qddr4
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(wd3_2, L::c(cpu, -0.9999999999932537) * wd3_1));
-    store(&a[514], wd4_2.store());
-    let v4_1 = L::load(cpu, load(&a[465]));
-    let qdr4 = L::load(cpu, load(&a[320]));
-    let wd4_t3 = L::load(cpu, load(&a[441]));
-    let wd4_t2 = L::load(cpu, load(&a[440]));
-    let X4_00 = L::load(cpu, load(&a[305]));
+    store(&a[690], wd4_2.store());
+    let v4_1 = L::load(cpu, load(&a[641]));
+    let qdr4 = L::load(cpu, load(&a[496]));
+    let wd4_t3 = L::load(cpu, load(&a[617]));
+    let wd4_t2 = L::load(cpu, load(&a[616]));
+    let X4_00 = L::load(cpu, load(&a[481]));
     let wd4_0 = qdr4
         .madd(
             v4_1,
@@ -839,16 +840,16 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.000003673205103346574)).madd(wd4_t2, wd3_0 * X4_00),
                 ),
         );
-    store(&a[515], wd4_0.store());
-    let wd4_t1 = L::load(cpu, load(&a[471]));
+    store(&a[691], wd4_0.store());
+    let wd4_t1 = L::load(cpu, load(&a[647]));
     let wd4_1 = wd4_t6 - wd4_t1;
-    store(&a[516], wd4_1.store());
-    let qdr5 = L::load(cpu, load(&a[352]));
-    let v5_0 = L::load(cpu, load(&a[489]));
+    store(&a[692], wd4_1.store());
+    let qdr5 = L::load(cpu, load(&a[528]));
+    let v5_0 = L::load(cpu, load(&a[665]));
     let wd5_t1 = qdr5 * v5_0;
-    let X5_00 = L::load(cpu, load(&a[335]));
+    let X5_00 = L::load(cpu, load(&a[511]));
     let wd5_t3 = wd4_0 * X5_00;
-    let sin_q5 = L::load(cpu, load(&a[334]));
+    let sin_q5 = L::load(cpu, load(&a[510]));
     let wd5_t4 = wd4_1 * sin_q5;
     let wd5_t5 = wd4_0 * sin_q5;
     let wd5_t6 = wd4_1 * X5_00;
@@ -856,22 +857,22 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
         .madd(wd4_2 * X5_00, -(L::c(cpu, 0.000003673205103346574).madd(wd5_t6, wd5_t5)));
     let n1832 = (-L::c(cpu, 0.07749999999947717))
         .madd(wd5_t4, L::c(cpu, -0.34249999999768943) * wd5_t5);
-    store(&a[517], n1832.store());
-    let X5_t1 = L::load(cpu, load(&a[336]));
+    store(&a[693], n1832.store());
+    let X5_t1 = L::load(cpu, load(&a[512]));
     let n1850 = (-wd4_2)
         .madd(
             X5_t1,
             (-L::c(cpu, 0.07749999999947717))
                 .madd(wd5_t6, L::c(cpu, -0.34249999999768943) * wd5_t3),
         );
-    store(&a[518], n1850.store());
+    store(&a[694], n1850.store());
     let n1861 = L::c(cpu, 0.0000012580727478962017) * wd4_0;
-    store(&a[519], n1861.store());
+    store(&a[695], n1861.store());
     let wd5_2 = qddr5
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(wd4_2, L::c(cpu, -0.9999999999932537) * wd4_1));
-    store(&a[520], wd5_2.store());
-    let v5_1 = L::load(cpu, load(&a[491]));
+    store(&a[696], wd5_2.store());
+    let v5_1 = L::load(cpu, load(&a[667]));
     let wd5_0 = qdr5
         .madd(
             v5_1,
@@ -881,37 +882,37 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.000003673205103346574)).madd(wd5_t4, wd5_t3),
                 ),
         );
-    store(&a[521], wd5_0.store());
+    store(&a[697], wd5_0.store());
     let wd5_1 = wd5_t7 - wd5_t1;
-    store(&a[522], wd5_1.store());
-    let v5_2 = L::load(cpu, load(&a[494]));
+    store(&a[698], wd5_1.store());
+    let v5_2 = L::load(cpu, load(&a[670]));
     let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
-    store(&a[523], f5_1_t3.store());
-    let w5_0 = L::load(cpu, load(&a[354]));
-    let f5_1_t1 = L::load(cpu, load(&a[495]));
+    store(&a[699], f5_1_t3.store());
+    let w5_0 = L::load(cpu, load(&a[530]));
+    let f5_1_t1 = L::load(cpu, load(&a[671]));
     let f5_4_t2 = w5_0 * f5_1_t1;
-    store(&a[524], f5_4_t2.store());
+    store(&a[700], f5_4_t2.store());
     let f5_4_t4 = L::c(cpu, 2.0) * f5_4_t2;
-    store(&a[525], f5_4_t4.store());
+    store(&a[701], f5_4_t4.store());
     let n2078 = wd5_t1 - wd5_t7;
-    store(&a[526], n2078.store());
-    let X6_00 = L::load(cpu, load(&a[361]));
-    let sin_q6 = L::load(cpu, load(&a[360]));
+    store(&a[702], n2078.store());
+    let X6_00 = L::load(cpu, load(&a[537]));
+    let sin_q6 = L::load(cpu, load(&a[536]));
     let n2362 = (-L::c(cpu, 0.000003673205103346574))
         .madd(wd5_1 * sin_q6, wd5_0 * X6_00);
-    store(&a[527], n2362.store());
+    store(&a[703], n2362.store());
     let n2363 = wd5_2 * sin_q6;
-    store(&a[528], n2363.store());
+    store(&a[704], n2363.store());
     let wd6_t3 = L::c(cpu, 0.9999999999932537)
         .madd(
             wd5_2 * X6_00,
             -(L::c(cpu, 0.000003673205103346574).madd(wd5_1 * X6_00, wd5_0 * sin_q6)),
         );
-    store(&a[529], wd6_t3.store());
+    store(&a[705], wd6_t3.store());
     let wd6_2 = qddr6
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(wd5_2, L::c(cpu, -0.9999999999932537) * wd5_1));
-    store(&a[530], wd6_2.store());
+    store(&a[706], wd6_2.store());
 }
 /// Task 8 `wd_2..5+f_2^1..4,3^1..5,7..10,4^7+…`: 135 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
@@ -928,51 +929,51 @@ fn task_8_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_t2 = L::load(cpu, load(&a[280]));
+    let v2_t2 = L::load(cpu, load(&a[456]));
     let v2_1 = L::c(cpu, -0.9999999999932537) * v2_t2;
-    let w2_t1 = L::load(cpu, load(&a[282]));
-    let v2_t1 = L::load(cpu, load(&a[279]));
+    let w2_t1 = L::load(cpu, load(&a[458]));
+    let v2_t1 = L::load(cpu, load(&a[455]));
     let e2_0 = (-L::c(cpu, 0.9999999999932537))
         .madd(v2_t1, L::c(cpu, 0.9999999999932537) * w2_t1);
-    store(&a[544], e2_0.store());
+    store(&a[720], e2_0.store());
     let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
-    let w2_t3 = L::load(cpu, load(&a[284]));
-    let qdr2 = L::load(cpu, load(&a[274]));
+    let w2_t3 = L::load(cpu, load(&a[460]));
+    let qdr2 = L::load(cpu, load(&a[450]));
     let f2_1_t4 = w2_t3 - qdr2;
-    store(&a[545], f2_1_t4.store());
+    store(&a[721], f2_1_t4.store());
     let f2_1_t5 = f2_1_t2 * f2_1_t4;
-    store(&a[546], f2_1_t5.store());
-    let w2_t2 = L::load(cpu, load(&a[283]));
-    let f2_1_t3 = L::load(cpu, load(&a[286]));
+    store(&a[722], f2_1_t5.store());
+    let w2_t2 = L::load(cpu, load(&a[459]));
+    let f2_1_t3 = L::load(cpu, load(&a[462]));
     let f2_1_t6 = w2_t2 * f2_1_t3;
-    store(&a[547], f2_1_t6.store());
+    store(&a[723], f2_1_t6.store());
     let f2_1_t7 = L::c(cpu, 0.9999999999932537) * f2_1_t6;
     let f2_1_t13 = w2_t1 * f2_1_t2;
-    store(&a[548], f2_1_t13.store());
-    let wd2_0 = L::load(cpu, load(&a[418]));
+    store(&a[724], f2_1_t13.store());
+    let wd2_0 = L::load(cpu, load(&a[594]));
     let f2_1_0 = wd2_0 + (f2_1_t5 - f2_1_t7);
-    store(&a[549], f2_1_0.store());
+    store(&a[725], f2_1_0.store());
     let n345 = e2_0 * f2_1_0;
-    store(&a[550], n345.store());
+    store(&a[726], n345.store());
     let f2_2_0 = f2_1_t5 + f2_1_t7;
-    store(&a[551], f2_2_0.store());
+    store(&a[727], f2_2_0.store());
     let n356 = e2_0 * f2_2_0;
-    store(&a[552], n356.store());
-    let w2_2 = L::load(cpu, load(&a[285]));
+    store(&a[728], n356.store());
+    let w2_2 = L::load(cpu, load(&a[461]));
     let f2_3_t1 = w2_2 * f2_1_t2;
-    store(&a[553], f2_3_t1.store());
+    store(&a[729], f2_3_t1.store());
     let f2_3_0 = f2_3_t1 - f2_1_t7;
-    store(&a[554], f2_3_0.store());
+    store(&a[730], f2_3_0.store());
     let n368 = e2_0 * f2_3_0;
-    store(&a[555], n368.store());
+    store(&a[731], n368.store());
     let f2_4_t1 = w2_t2 * f2_1_t2;
-    store(&a[556], f2_4_t1.store());
-    let X3_00 = L::load(cpu, load(&a[289]));
-    let X2_00 = L::load(cpu, load(&a[278]));
-    let sin_q3 = L::load(cpu, load(&a[288]));
-    let sin_q2 = L::load(cpu, load(&a[277]));
-    let wd3_t4 = L::load(cpu, load(&a[423]));
-    let wd3_t3 = L::load(cpu, load(&a[422]));
+    store(&a[732], f2_4_t1.store());
+    let X3_00 = L::load(cpu, load(&a[465]));
+    let X2_00 = L::load(cpu, load(&a[454]));
+    let sin_q3 = L::load(cpu, load(&a[464]));
+    let sin_q2 = L::load(cpu, load(&a[453]));
+    let wd3_t4 = L::load(cpu, load(&a[599]));
+    let wd3_t3 = L::load(cpu, load(&a[598]));
     let wd3_t8 = (-L::c(cpu, 0.00003603414206358679))
         .madd(
             X3_00,
@@ -990,82 +991,82 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let wd3_5 = L::c(cpu, 9.809999999867637)
         .madd(X2_00, L::c(cpu, 0.000001076249095280546) * wd2_0)
         + L::c(cpu, 0.0000000001323607945235754);
-    let wd3_t2 = L::load(cpu, load(&a[391]));
+    let wd3_t2 = L::load(cpu, load(&a[567]));
     let wd3_4 = wd3_t8 - wd3_t2;
-    let v3_2 = L::load(cpu, load(&a[322]));
+    let v3_2 = L::load(cpu, load(&a[498]));
     let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
-    let w3_t6 = L::load(cpu, load(&a[299]));
-    let w3_t5 = L::load(cpu, load(&a[323]));
+    let w3_t6 = L::load(cpu, load(&a[475]));
+    let w3_t5 = L::load(cpu, load(&a[499]));
     let f3_1_t7 = w3_t6 - w3_t5;
-    let w3_2 = L::load(cpu, load(&a[300]));
-    let f3_1_t2 = L::load(cpu, load(&a[429]));
+    let w3_2 = L::load(cpu, load(&a[476]));
+    let f3_1_t2 = L::load(cpu, load(&a[605]));
     let f3_1_t8 = w3_2 * f3_1_t2;
-    let w3_1 = L::load(cpu, load(&a[298]));
+    let w3_1 = L::load(cpu, load(&a[474]));
     let f3_1_t9 = w3_1 * f3_1_t3;
-    store(&a[557], f3_1_t9.store());
+    store(&a[733], f3_1_t9.store());
     let n695 = f3_1_t9 - f3_1_t8;
-    store(&a[558], n695.store());
-    let f3_1_t1 = L::load(cpu, load(&a[428]));
+    store(&a[734], n695.store());
+    let f3_1_t1 = L::load(cpu, load(&a[604]));
     let f3_1_t10 = w3_2 * f3_1_t1;
-    store(&a[559], f3_1_t10.store());
-    let w3_0 = L::load(cpu, load(&a[295]));
+    store(&a[735], f3_1_t10.store());
+    let w3_0 = L::load(cpu, load(&a[471]));
     let f3_1_t11 = w3_0 * f3_1_t3;
     let f3_1_t13 = w3_0 * f3_1_t2;
-    let w3_4 = L::load(cpu, load(&a[324]));
+    let w3_4 = L::load(cpu, load(&a[500]));
     let f3_1_t14 = w3_4 * f3_1_t3;
     let f3_1_t15 = f3_1_t1 * f3_1_t7;
     let f3_1_1 = f3_1_t10 + f3_1_t11;
-    store(&a[560], f3_1_1.store());
-    let f3_1_t12 = L::load(cpu, load(&a[431]));
+    store(&a[736], f3_1_1.store());
+    let f3_1_t12 = L::load(cpu, load(&a[607]));
     let f3_2_2 = f3_1_t12 + f3_1_t13;
-    store(&a[561], f3_2_2.store());
+    store(&a[737], f3_2_2.store());
     let f3_3_0 = f3_1_t8 + f3_1_t9;
-    store(&a[562], f3_3_0.store());
-    let wd3_1 = L::load(cpu, load(&a[426]));
+    store(&a[738], f3_3_0.store());
+    let wd3_1 = L::load(cpu, load(&a[602]));
     let f3_2_1 = wd3_1 + (f3_1_t10 - f3_1_t11);
-    store(&a[563], f3_2_1.store());
-    let wd3_2 = L::load(cpu, load(&a[425]));
+    store(&a[739], f3_2_1.store());
+    let wd3_2 = L::load(cpu, load(&a[601]));
     let f3_3_2 = wd3_2 + (f3_1_t13 - f3_1_t12);
-    store(&a[564], f3_3_2.store());
+    store(&a[740], f3_3_2.store());
     let f3_4_t6 = L::c(cpu, 2.0) * f3_1_t11;
     let f3_4_0 = wd3_1 - f3_4_t6;
-    store(&a[565], f3_4_0.store());
+    store(&a[741], f3_4_0.store());
     let n787 = w3_2 * f3_1_t3;
-    store(&a[566], n787.store());
+    store(&a[742], n787.store());
     let f3_5_t2 = L::c(cpu, 2.0) * f3_1_t8;
-    store(&a[567], f3_5_t2.store());
+    store(&a[743], f3_5_t2.store());
     let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t13, wd3_2);
-    store(&a[568], f3_5_0.store());
+    store(&a[744], f3_5_0.store());
     let f3_7_t1 = w3_4 * f3_1_t1;
-    let f3_1_t4 = L::load(cpu, load(&a[396]));
+    let f3_1_t4 = L::load(cpu, load(&a[572]));
     let f3_7_t2 = L::c(cpu, 2.0) * (w3_1 * f3_1_t4);
-    let f3_1_t5 = L::load(cpu, load(&a[430]));
+    let f3_1_t5 = L::load(cpu, load(&a[606]));
     let f3_7_t3 = L::c(cpu, 2.0) * (w3_0 * f3_1_t5);
     let f3_7_t4 = L::c(cpu, 2.0) * (w3_2 * f3_1_t4);
     let f3_7_1 = f3_7_t2 - f3_1_t15 - f3_7_t3 - f3_7_t1 - wd3_5;
-    store(&a[569], f3_7_1.store());
-    let f3_7_t5 = L::load(cpu, load(&a[398]));
+    store(&a[745], f3_7_1.store());
+    let f3_7_t5 = L::load(cpu, load(&a[574]));
     let f3_7_2 = wd3_4 + (f3_7_t4 - f3_7_t5);
-    store(&a[570], f3_7_2.store());
-    let wd3_t7 = L::load(cpu, load(&a[424]));
-    let wd3_t1 = L::load(cpu, load(&a[390]));
+    store(&a[746], f3_7_2.store());
+    let wd3_t7 = L::load(cpu, load(&a[600]));
+    let wd3_t1 = L::load(cpu, load(&a[566]));
     let f3_7_5 = f3_4_t6 + (wd3_t1 - wd3_t7);
-    store(&a[571], f3_7_5.store());
+    store(&a[747], f3_7_5.store());
     let f3_8_t1 = f3_1_t3 * f3_1_t7;
-    let f3_8_t3 = L::load(cpu, load(&a[436]));
-    let f3_8_t2 = L::load(cpu, load(&a[435]));
+    let f3_8_t3 = L::load(cpu, load(&a[612]));
+    let f3_8_t2 = L::load(cpu, load(&a[611]));
     let n909 = f3_8_t2 - f3_1_t14 - f3_8_t3 - f3_8_t1;
-    store(&a[572], n909.store());
+    store(&a[748], n909.store());
     let f3_8_0 = wd3_5 + (f3_7_t1 + (f3_7_t3 + (f3_1_t15 - f3_7_t2)));
-    store(&a[573], f3_8_0.store());
+    store(&a[749], f3_8_0.store());
     let n946 = f3_7_t5 - f3_7_t4;
-    store(&a[574], n946.store());
+    store(&a[750], n946.store());
     let n949 = f3_8_t1 + (f3_8_t3 + (f3_1_t14 - f3_8_t2));
-    store(&a[575], n949.store());
+    store(&a[751], n949.store());
     let n950 = wd3_t2 - wd3_t8;
-    store(&a[576], n950.store());
+    store(&a[752], n950.store());
     let f3_10_2 = f3_1_t4.madd(f3_1_t7, w3_4 * f3_1_t4);
-    store(&a[577], f3_10_2.store());
+    store(&a[753], f3_10_2.store());
     let wd4_t7 = (-L::c(cpu, 0.9999999999932537))
         .madd(
             wd3_4,
@@ -1074,14 +1075,14 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
         );
     let wd4_t8 = L::c(cpu, 0.000003673205103346574) * wd3_5;
     let wd4_5 = wd4_t7 - wd4_t8;
-    store(&a[578], wd4_5.store());
-    let v4_4 = L::load(cpu, load(&a[468]));
-    let qdr4 = L::load(cpu, load(&a[320]));
-    let sin_q4 = L::load(cpu, load(&a[304]));
-    let X4_00 = L::load(cpu, load(&a[305]));
-    let wd3_3 = L::load(cpu, load(&a[427]));
-    let wd4_t3 = L::load(cpu, load(&a[441]));
-    let wd4_t2 = L::load(cpu, load(&a[440]));
+    store(&a[754], wd4_5.store());
+    let v4_4 = L::load(cpu, load(&a[644]));
+    let qdr4 = L::load(cpu, load(&a[496]));
+    let sin_q4 = L::load(cpu, load(&a[480]));
+    let X4_00 = L::load(cpu, load(&a[481]));
+    let wd3_3 = L::load(cpu, load(&a[603]));
+    let wd4_t3 = L::load(cpu, load(&a[617]));
+    let wd4_t2 = L::load(cpu, load(&a[616]));
     let wd4_3 = qdr4
         .madd(
             v4_4,
@@ -1100,11 +1101,11 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[579], wd4_3.store());
-    let v4_t5 = L::load(cpu, load(&a[466]));
-    let v4_t6 = L::load(cpu, load(&a[404]));
-    let wd4_t5 = L::load(cpu, load(&a[443]));
-    let wd4_t4 = L::load(cpu, load(&a[442]));
+    store(&a[755], wd4_3.store());
+    let v4_t5 = L::load(cpu, load(&a[642]));
+    let v4_t6 = L::load(cpu, load(&a[580]));
+    let wd4_t5 = L::load(cpu, load(&a[619]));
+    let wd4_t4 = L::load(cpu, load(&a[618]));
     let wd4_4 = qdr4
         .madd(
             v4_t6 - v4_t5,
@@ -1123,29 +1124,29 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[580], wd4_4.store());
+    store(&a[756], wd4_4.store());
     let n1445 = wd4_t8 - wd4_t7;
-    store(&a[581], n1445.store());
-    let sin_q5 = L::load(cpu, load(&a[334]));
+    store(&a[757], n1445.store());
+    let sin_q5 = L::load(cpu, load(&a[510]));
     let n1837 = wd4_4 * sin_q5;
-    store(&a[582], n1837.store());
+    store(&a[758], n1837.store());
     let n1841 = wd4_5 * sin_q5;
-    store(&a[583], n1841.store());
-    let X5_00 = L::load(cpu, load(&a[335]));
+    store(&a[759], n1841.store());
+    let X5_00 = L::load(cpu, load(&a[511]));
     let n1854 = wd4_4 * X5_00;
-    store(&a[584], n1854.store());
+    store(&a[760], n1854.store());
     let n1858 = wd4_5 * X5_00;
-    store(&a[585], n1858.store());
+    store(&a[761], n1858.store());
     let wd5_t10 = L::c(cpu, 0.000003673205103346574) * wd4_5;
-    store(&a[586], wd5_t10.store());
-    let a3_2 = L::load(cpu, load(&a[140]));
-    let a3_1 = L::load(cpu, load(&a[139]));
-    let a3_3 = L::load(cpu, load(&a[141]));
+    store(&a[762], wd5_t10.store());
+    let a3_2 = L::load(cpu, load(&a[257]));
+    let a3_1 = L::load(cpu, load(&a[256]));
+    let a3_3 = L::load(cpu, load(&a[258]));
     let n4006 = (-a3_3).madd(f3_1_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1));
-    store(&a[587], n4006.store());
-    let a3_7 = L::load(cpu, load(&a[145]));
+    store(&a[763], n4006.store());
+    let a3_7 = L::load(cpu, load(&a[262]));
     let n4030 = a3_7 * f3_7_5;
-    store(&a[588], n4030.store());
+    store(&a[764], n4030.store());
 }
 /// Task 9 `f_2^1..6+adot_2^1..9+F_2+…`: 147 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 2's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_9(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
@@ -1166,94 +1167,94 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let w2_t2 = L::load(cpu, load(&a[283]));
-    let v2_t2 = L::load(cpu, load(&a[280]));
+    let w2_t2 = L::load(cpu, load(&a[459]));
+    let v2_t2 = L::load(cpu, load(&a[456]));
     let e2_1 = (-L::c(cpu, 0.9999999999932537))
         .madd(v2_t2, L::c(cpu, 0.9999999999932537) * w2_t2);
-    let v2_2 = L::load(cpu, load(&a[281]));
-    let w2_2 = L::load(cpu, load(&a[285]));
+    let v2_2 = L::load(cpu, load(&a[457]));
+    let w2_2 = L::load(cpu, load(&a[461]));
     let e2_2 = v2_2 - w2_2;
-    let w2_t1 = L::load(cpu, load(&a[282]));
-    let f2_1_t3 = L::load(cpu, load(&a[286]));
+    let w2_t1 = L::load(cpu, load(&a[458]));
+    let f2_1_t3 = L::load(cpu, load(&a[462]));
     let f2_1_t9 = w2_t1 * f2_1_t3;
     let f2_1_t10 = L::c(cpu, 0.9999999999932537) * f2_1_t9;
-    let f2_1_t11 = L::load(cpu, load(&a[385]));
+    let f2_1_t11 = L::load(cpu, load(&a[561]));
     let f2_1_t12 = L::c(cpu, 0.9999999999932537) * f2_1_t11;
-    let f2_1_t13 = L::load(cpu, load(&a[548]));
+    let f2_1_t13 = L::load(cpu, load(&a[724]));
     let f2_1_t14 = L::c(cpu, 0.9999999999932537) * f2_1_t13;
-    let f2_1_t8 = L::load(cpu, load(&a[420]));
+    let f2_1_t8 = L::load(cpu, load(&a[596]));
     let f2_1_1 = f2_1_t8 - f2_1_t10;
     let f2_1_2 = f2_1_t12 + f2_1_t14;
-    let n345 = L::load(cpu, load(&a[550]));
-    let p2_1 = L::load(cpu, load(&a[59]));
+    let n345 = L::load(cpu, load(&a[726]));
+    let p2_1 = L::load(cpu, load(&a[130]));
     let adot2_1 = -(p2_1 * (e2_2.madd(f2_1_2, e2_1.madd(f2_1_1, n345))));
-    store(&a[206], adot2_1.store());
+    store(&a[353], adot2_1.store());
     let f2_2_2 = L::c(cpu, -0.9999999999932537).madd(f2_1_t11, -f2_1_t14);
-    let wd2_1 = L::load(cpu, load(&a[419]));
+    let wd2_1 = L::load(cpu, load(&a[595]));
     let f2_2_1 = wd2_1 + (f2_1_t8 + f2_1_t10);
-    let n356 = L::load(cpu, load(&a[552]));
-    let p2_2 = L::load(cpu, load(&a[60]));
+    let n356 = L::load(cpu, load(&a[728]));
+    let p2_2 = L::load(cpu, load(&a[131]));
     let adot2_2 = -(p2_2 * (e2_2.madd(f2_2_2, e2_1.madd(f2_2_1, n356))));
-    store(&a[207], adot2_2.store());
+    store(&a[354], adot2_2.store());
     let f2_3_1 = f2_1_t10 - f2_1_t8;
-    let wd2_2 = L::load(cpu, load(&a[417]));
+    let wd2_2 = L::load(cpu, load(&a[593]));
     let f2_3_2 = wd2_2 + (f2_1_t12 - f2_1_t14);
-    let n368 = L::load(cpu, load(&a[555]));
-    let p2_3 = L::load(cpu, load(&a[61]));
+    let n368 = L::load(cpu, load(&a[731]));
+    let p2_3 = L::load(cpu, load(&a[132]));
     let adot2_3 = -(p2_3 * (e2_2.madd(f2_3_2, e2_1.madd(f2_3_1, n368))));
-    store(&a[208], adot2_3.store());
-    let f2_1_t1 = L::load(cpu, load(&a[384]));
+    store(&a[355], adot2_3.store());
+    let f2_1_t1 = L::load(cpu, load(&a[560]));
     let f2_4_t2 = L::c(cpu, 1.9999999999865075) * (w2_t1 * f2_1_t1);
-    let f2_4_t1 = L::load(cpu, load(&a[556]));
+    let f2_4_t1 = L::load(cpu, load(&a[732]));
     let f2_4_2 = L::c(cpu, 1.9999999999865075).madd(f2_4_t1, -f2_4_t2);
-    let f2_1_t4 = L::load(cpu, load(&a[545]));
+    let f2_1_t4 = L::load(cpu, load(&a[721]));
     let f2_4_0 = wd2_1
         + (f2_1_t1.madd(f2_1_t4, L::c(cpu, 1.9999999999865075).madd(f2_1_t9, f2_1_t8)));
-    let wd2_0 = L::load(cpu, load(&a[418]));
-    let f2_1_t6 = L::load(cpu, load(&a[547]));
-    let f2_1_t5 = L::load(cpu, load(&a[546]));
-    let f2_3_t1 = L::load(cpu, load(&a[553]));
+    let wd2_0 = L::load(cpu, load(&a[594]));
+    let f2_1_t6 = L::load(cpu, load(&a[723]));
+    let f2_1_t5 = L::load(cpu, load(&a[722]));
+    let f2_3_t1 = L::load(cpu, load(&a[729]));
     let f2_4_1 = wd2_0
         + (f2_3_t1 + ((-L::c(cpu, 1.9999999999865075)).madd(f2_1_t6, f2_1_t5)));
-    let e2_0 = L::load(cpu, load(&a[544]));
-    let p2_4 = L::load(cpu, load(&a[62]));
+    let e2_0 = L::load(cpu, load(&a[720]));
+    let p2_4 = L::load(cpu, load(&a[133]));
     let adot2_4 = -(p2_4 * (e2_2.madd(f2_4_2, e2_1.madd(f2_4_1, e2_0 * f2_4_0))));
-    store(&a[209], adot2_4.store());
-    let f2_5_t1 = L::load(cpu, load(&a[287]));
+    store(&a[356], adot2_4.store());
+    let f2_5_t1 = L::load(cpu, load(&a[463]));
     let f2_5_1 = L::c(cpu, 2.0).madd(f2_5_t1, f2_4_t2);
     let f2_5_0 = (-L::c(cpu, 1.9999999999865075)).madd(f2_1_t13, wd2_2);
     let f2_5_2 = wd2_0 + (f2_1_t5 - f2_3_t1);
-    let p2_5 = L::load(cpu, load(&a[63]));
+    let p2_5 = L::load(cpu, load(&a[134]));
     let adot2_5 = -(p2_5 * (e2_2.madd(f2_5_2, e2_1.madd(f2_5_1, e2_0 * f2_5_0))));
-    store(&a[210], adot2_5.store());
+    store(&a[357], adot2_5.store());
     let f2_6_0 = f2_1_t3
         .madd(f2_1_t4, L::c(cpu, -1.9999999999865075).madd(f2_4_t1, -f2_5_t1));
     let f2_6_1 = L::c(cpu, 1.9999999999865075).madd(f2_1_t11, wd2_2);
-    let f2_6_2 = L::load(cpu, load(&a[421]));
-    let p2_6 = L::load(cpu, load(&a[64]));
+    let f2_6_2 = L::load(cpu, load(&a[597]));
+    let p2_6 = L::load(cpu, load(&a[135]));
     let adot2_6 = -(p2_6 * (e2_2.madd(f2_6_2, e2_1.madd(f2_6_1, e2_0 * f2_6_0))));
-    store(&a[211], adot2_6.store());
-    let X2_00 = L::load(cpu, load(&a[278]));
-    let p2_7 = L::load(cpu, load(&a[65]));
+    store(&a[358], adot2_6.store());
+    let X2_00 = L::load(cpu, load(&a[454]));
+    let p2_7 = L::load(cpu, load(&a[136]));
     let adot2_7 = -(p2_7
         * ((-L::c(cpu, 9.809999999933819))
             .madd(X2_00 * e2_2, L::c(cpu, 0.00003603414206382989) * e2_1)));
-    store(&a[212], adot2_7.store());
-    let sin_q2 = L::load(cpu, load(&a[277]));
-    let p2_8 = L::load(cpu, load(&a[66]));
+    store(&a[359], adot2_7.store());
+    let sin_q2 = L::load(cpu, load(&a[453]));
+    let p2_8 = L::load(cpu, load(&a[137]));
     let adot2_8 = -(p2_8
         * ((-L::c(cpu, 0.00003603414206382989))
             .madd(e2_0, L::c(cpu, 9.809999999933819) * (sin_q2 * e2_2))));
-    store(&a[213], adot2_8.store());
-    let p2_9 = L::load(cpu, load(&a[67]));
+    store(&a[360], adot2_8.store());
+    let p2_9 = L::load(cpu, load(&a[138]));
     let adot2_9 = -(p2_9
         * ((-L::c(cpu, 9.809999999933819))
             .madd(sin_q2 * e2_1, L::c(cpu, 9.809999999933819) * (X2_00 * e2_0))));
-    store(&a[214], adot2_9.store());
+    store(&a[361], adot2_9.store());
     if let Some(u) = update {
         u.update(
             a,
-            7,
+            240,
             1,
             [
                 adot2_1.store(),
@@ -1269,13 +1270,13 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a2_6 = L::load(cpu, load(&a[134]));
-    let a2_5 = L::load(cpu, load(&a[133]));
-    let a2_4 = L::load(cpu, load(&a[132]));
-    let a2_3 = L::load(cpu, load(&a[131]));
-    let a2_2 = L::load(cpu, load(&a[130]));
-    let a2_1 = L::load(cpu, load(&a[129]));
-    let a2_7 = L::load(cpu, load(&a[135]));
+    let a2_6 = L::load(cpu, load(&a[245]));
+    let a2_5 = L::load(cpu, load(&a[244]));
+    let a2_4 = L::load(cpu, load(&a[243]));
+    let a2_3 = L::load(cpu, load(&a[242]));
+    let a2_2 = L::load(cpu, load(&a[241]));
+    let a2_1 = L::load(cpu, load(&a[240]));
+    let a2_7 = L::load(cpu, load(&a[246]));
     let n4165 = (-L::c(cpu, 9.809999999933819))
         .madd(
             a2_7 * X2_00,
@@ -1293,14 +1294,14 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[592], n4165.store());
-    let a2_8 = L::load(cpu, load(&a[136]));
+    store(&a[768], n4165.store());
+    let a2_8 = L::load(cpu, load(&a[247]));
     let n4167 = a2_8 * sin_q2;
-    store(&a[593], n4167.store());
-    let f2_3_0 = L::load(cpu, load(&a[554]));
-    let f2_2_0 = L::load(cpu, load(&a[551]));
-    let f2_1_0 = L::load(cpu, load(&a[549]));
-    let a2_9 = L::load(cpu, load(&a[137]));
+    store(&a[769], n4167.store());
+    let f2_3_0 = L::load(cpu, load(&a[730]));
+    let f2_2_0 = L::load(cpu, load(&a[727]));
+    let f2_1_0 = L::load(cpu, load(&a[725]));
+    let a2_9 = L::load(cpu, load(&a[248]));
     let n4185 = L::c(cpu, 9.809999999933819)
         .madd(
             a2_9 * X2_00,
@@ -1322,7 +1323,7 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[594], n4185.store());
+    store(&a[770], n4185.store());
     let n4187 = (-L::c(cpu, 9.809999999933819))
         .madd(
             a2_9 * sin_q2,
@@ -1344,7 +1345,7 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[595], n4187.store());
+    store(&a[771], n4187.store());
 }
 /// Task 10 `f_3^1,4..9+adot_3^1..9+F_3+…`: 147 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
@@ -1361,111 +1362,111 @@ fn task_10_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v3_2 = L::load(cpu, load(&a[322]));
-    let w3_2 = L::load(cpu, load(&a[300]));
+    let v3_2 = L::load(cpu, load(&a[498]));
+    let w3_2 = L::load(cpu, load(&a[476]));
     let e3_2 = v3_2 - w3_2;
-    store(&a[608], e3_2.store());
-    let v3_4 = L::load(cpu, load(&a[293]));
-    let w3_4 = L::load(cpu, load(&a[324]));
+    store(&a[784], e3_2.store());
+    let v3_4 = L::load(cpu, load(&a[469]));
+    let w3_4 = L::load(cpu, load(&a[500]));
     let e3_4 = v3_4 - w3_4;
-    store(&a[609], e3_4.store());
-    let wd3_0 = L::load(cpu, load(&a[512]));
-    let n695 = L::load(cpu, load(&a[558]));
+    store(&a[785], e3_4.store());
+    let wd3_0 = L::load(cpu, load(&a[688]));
+    let n695 = L::load(cpu, load(&a[734]));
     let f3_1_0 = wd3_0 + n695;
-    let e3_1 = L::load(cpu, load(&a[393]));
-    let f3_1_1 = L::load(cpu, load(&a[560]));
+    let e3_1 = L::load(cpu, load(&a[569]));
+    let f3_1_1 = L::load(cpu, load(&a[736]));
     let adot3_1_t1 = e3_1 * f3_1_1;
-    let f3_2_2 = L::load(cpu, load(&a[561]));
+    let f3_2_2 = L::load(cpu, load(&a[737]));
     let adot3_1_t2 = e3_2 * f3_2_2;
-    let e3_0 = L::load(cpu, load(&a[392]));
-    let p3_1 = L::load(cpu, load(&a[69]));
+    let e3_0 = L::load(cpu, load(&a[568]));
+    let p3_1 = L::load(cpu, load(&a[146]));
     let adot3_1 = -(p3_1 * (e3_0.madd(f3_1_0, adot3_1_t1) - adot3_1_t2));
-    store(&a[216], adot3_1.store());
-    let f3_3_0 = L::load(cpu, load(&a[562]));
+    store(&a[369], adot3_1.store());
+    let f3_3_0 = L::load(cpu, load(&a[738]));
     let adot3_2_t1 = e3_0 * f3_3_0;
-    let f3_2_1 = L::load(cpu, load(&a[563]));
-    let p3_2 = L::load(cpu, load(&a[70]));
+    let f3_2_1 = L::load(cpu, load(&a[739]));
+    let p3_2 = L::load(cpu, load(&a[147]));
     let adot3_2 = -(p3_2 * (adot3_1_t2 + (e3_1.madd(f3_2_1, -adot3_2_t1))));
-    store(&a[217], adot3_2.store());
-    let f3_3_2 = L::load(cpu, load(&a[564]));
-    let p3_3 = L::load(cpu, load(&a[71]));
+    store(&a[370], adot3_2.store());
+    let f3_3_2 = L::load(cpu, load(&a[740]));
+    let p3_3 = L::load(cpu, load(&a[148]));
     let adot3_3 = -(p3_3 * (e3_2.madd(f3_3_2, adot3_2_t1 - adot3_1_t1)));
-    store(&a[218], adot3_3.store());
-    let f3_4_t1 = L::load(cpu, load(&a[432]));
+    store(&a[371], adot3_3.store());
+    let f3_4_t1 = L::load(cpu, load(&a[608]));
     let f3_4_t3 = L::c(cpu, 2.0) * f3_4_t1;
     let f3_4_t4 = L::c(cpu, -2.0) * f3_4_t1;
-    let f3_4_t2 = L::load(cpu, load(&a[433]));
+    let f3_4_t2 = L::load(cpu, load(&a[609]));
     let f3_4_t5 = L::c(cpu, 2.0) * f3_4_t2;
     let f3_4_2 = f3_4_t5 - f3_4_t3;
-    let f3_1_t9 = L::load(cpu, load(&a[557]));
+    let f3_1_t9 = L::load(cpu, load(&a[733]));
     let f3_4_1 = L::c(cpu, 2.0).madd(f3_1_t9, wd3_0);
-    let f3_4_0 = L::load(cpu, load(&a[565]));
-    let p3_4 = L::load(cpu, load(&a[72]));
+    let f3_4_0 = L::load(cpu, load(&a[741]));
+    let p3_4 = L::load(cpu, load(&a[149]));
     let adot3_4 = -(p3_4 * (e3_2.madd(f3_4_2, e3_1.madd(f3_4_1, e3_0 * f3_4_0))));
-    store(&a[219], adot3_4.store());
-    let n787 = L::load(cpu, load(&a[566]));
+    store(&a[372], adot3_4.store());
+    let n787 = L::load(cpu, load(&a[742]));
     let f3_5_t1 = L::c(cpu, 2.0) * n787;
     let f3_5_1 = f3_5_t1 - f3_4_t5;
-    let f3_5_t2 = L::load(cpu, load(&a[567]));
+    let f3_5_t2 = L::load(cpu, load(&a[743]));
     let f3_5_2 = wd3_0 - f3_5_t2;
-    let f3_5_0 = L::load(cpu, load(&a[568]));
-    let p3_5 = L::load(cpu, load(&a[73]));
+    let f3_5_0 = L::load(cpu, load(&a[744]));
+    let p3_5 = L::load(cpu, load(&a[150]));
     let adot3_5 = -(p3_5 * (e3_2.madd(f3_5_2, e3_1.madd(f3_5_1, e3_0 * f3_5_0))));
-    store(&a[220], adot3_5.store());
+    store(&a[373], adot3_5.store());
     let f3_6_0 = f3_4_t3 - f3_5_t1;
-    let wd3_2 = L::load(cpu, load(&a[425]));
-    let f3_6_t1 = L::load(cpu, load(&a[434]));
+    let wd3_2 = L::load(cpu, load(&a[601]));
+    let f3_6_t1 = L::load(cpu, load(&a[610]));
     let f3_6_1 = wd3_2 - f3_6_t1;
-    let wd3_1 = L::load(cpu, load(&a[426]));
-    let f3_1_t10 = L::load(cpu, load(&a[559]));
+    let wd3_1 = L::load(cpu, load(&a[602]));
+    let f3_1_t10 = L::load(cpu, load(&a[735]));
     let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t10, wd3_1);
-    let p3_6 = L::load(cpu, load(&a[74]));
+    let p3_6 = L::load(cpu, load(&a[151]));
     let adot3_6 = -(p3_6 * (e3_2.madd(f3_6_2, e3_1.madd(f3_6_1, e3_0 * f3_6_0))));
-    store(&a[221], adot3_6.store());
+    store(&a[374], adot3_6.store());
     let f3_7_3 = f3_4_t4 - f3_5_t1;
-    let e3_3 = L::load(cpu, load(&a[394]));
-    let f3_7_2 = L::load(cpu, load(&a[570]));
-    let f3_7_1 = L::load(cpu, load(&a[569]));
+    let e3_3 = L::load(cpu, load(&a[570]));
+    let f3_7_2 = L::load(cpu, load(&a[746]));
+    let f3_7_1 = L::load(cpu, load(&a[745]));
     let n869 = e3_4.madd(f3_5_0, e3_3.madd(f3_7_3, e3_2.madd(f3_7_2, e3_1 * f3_7_1)));
-    store(&a[610], n869.store());
+    store(&a[786], n869.store());
     let f3_8_4 = L::c(cpu, -2.0).madd(f3_4_t2, -f3_5_t1);
-    let n909 = L::load(cpu, load(&a[572]));
-    let wd3_3 = L::load(cpu, load(&a[427]));
+    let n909 = L::load(cpu, load(&a[748]));
+    let wd3_3 = L::load(cpu, load(&a[603]));
     let f3_8_2 = n909 - wd3_3;
     let f3_8_3 = f3_6_t1 - wd3_2;
-    let e3_5 = L::load(cpu, load(&a[395]));
-    let f3_8_0 = L::load(cpu, load(&a[573]));
-    let p3_8 = L::load(cpu, load(&a[76]));
+    let e3_5 = L::load(cpu, load(&a[571]));
+    let f3_8_0 = L::load(cpu, load(&a[749]));
+    let p3_8 = L::load(cpu, load(&a[153]));
     let adot3_8 = -(p3_8
         * (e3_5
             .madd(
                 f3_4_1,
                 e3_4.madd(f3_8_4, e3_3.madd(f3_8_3, e3_2.madd(f3_8_2, e3_0 * f3_8_0))),
             )));
-    store(&a[223], adot3_8.store());
+    store(&a[376], adot3_8.store());
     let f3_9_5 = f3_4_t4 - f3_4_t5;
-    let n946 = L::load(cpu, load(&a[574]));
-    let n950 = L::load(cpu, load(&a[576]));
+    let n946 = L::load(cpu, load(&a[750]));
+    let n950 = L::load(cpu, load(&a[752]));
     let f3_9_0 = n946 + n950;
-    let n949 = L::load(cpu, load(&a[575]));
+    let n949 = L::load(cpu, load(&a[751]));
     let f3_9_1 = wd3_3 + n949;
     let f3_9_4 = f3_5_t2 - wd3_0;
-    let p3_9 = L::load(cpu, load(&a[77]));
+    let p3_9 = L::load(cpu, load(&a[154]));
     let adot3_9 = -(p3_9
         * (e3_5
             .madd(
                 f3_9_5,
                 e3_4.madd(f3_9_4, e3_3.madd(f3_6_2, e3_1.madd(f3_9_1, e3_0 * f3_9_0))),
             )));
-    store(&a[224], adot3_9.store());
-    let a3_7 = L::load(cpu, load(&a[145]));
-    let a3_6 = L::load(cpu, load(&a[144]));
-    let a3_5 = L::load(cpu, load(&a[143]));
-    let a3_4 = L::load(cpu, load(&a[142]));
-    let a3_3 = L::load(cpu, load(&a[141]));
-    let a3_1 = L::load(cpu, load(&a[139]));
-    let a3_2 = L::load(cpu, load(&a[140]));
-    let a3_8 = L::load(cpu, load(&a[146]));
+    store(&a[377], adot3_9.store());
+    let a3_7 = L::load(cpu, load(&a[262]));
+    let a3_6 = L::load(cpu, load(&a[261]));
+    let a3_5 = L::load(cpu, load(&a[260]));
+    let a3_4 = L::load(cpu, load(&a[259]));
+    let a3_3 = L::load(cpu, load(&a[258]));
+    let a3_1 = L::load(cpu, load(&a[256]));
+    let a3_2 = L::load(cpu, load(&a[257]));
+    let a3_8 = L::load(cpu, load(&a[263]));
     let n4039 = a3_8
         .madd(
             f3_8_2,
@@ -1487,8 +1488,8 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[611], n4039.store());
-    let a3_9 = L::load(cpu, load(&a[147]));
+    store(&a[787], n4039.store());
+    let a3_9 = L::load(cpu, load(&a[264]));
     let n4048 = a3_9
         .madd(
             f3_9_0,
@@ -1510,8 +1511,8 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[612], n4048.store());
-    let n4006 = L::load(cpu, load(&a[587]));
+    store(&a[788], n4048.store());
+    let n4006 = L::load(cpu, load(&a[763]));
     let n4049 = a3_9
         .madd(
             f3_9_1,
@@ -1521,14 +1522,14 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     a3_6.madd(f3_6_1, a3_5.madd(f3_5_1, a3_4.madd(f3_4_1, n4006))),
                 ),
         );
-    store(&a[613], n4049.store());
+    store(&a[789], n4049.store());
     let n4050 = a3_9.madd(f3_6_2, a3_8.madd(f3_8_3, a3_7 * f3_7_3));
-    store(&a[614], n4050.store());
+    store(&a[790], n4050.store());
     let n4051 = a3_9.madd(f3_9_4, a3_8.madd(f3_8_4, a3_7 * f3_5_0));
-    store(&a[615], n4051.store());
-    let n4030 = L::load(cpu, load(&a[588]));
+    store(&a[791], n4051.store());
+    let n4030 = L::load(cpu, load(&a[764]));
     let n4052 = a3_9.madd(f3_9_5, a3_8.madd(f3_4_1, n4030));
-    store(&a[616], n4052.store());
+    store(&a[792], n4052.store());
 }
 /// Task 11 `f_4^1,5^1+v_5..6+w_5..6+…`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
@@ -1545,19 +1546,19 @@ fn task_11_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_4 = L::load(cpu, load(&a[468]));
-    let w4_4 = L::load(cpu, load(&a[438]));
+    let v4_4 = L::load(cpu, load(&a[644]));
+    let w4_4 = L::load(cpu, load(&a[614]));
     let e4_4 = v4_4 - w4_4;
-    store(&a[624], e4_4.store());
-    let v4_2 = L::load(cpu, load(&a[469]));
+    store(&a[800], e4_4.store());
+    let v4_2 = L::load(cpu, load(&a[645]));
     let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
-    store(&a[625], f4_1_t3.store());
-    let w4_0 = L::load(cpu, load(&a[327]));
+    store(&a[801], f4_1_t3.store());
+    let w4_0 = L::load(cpu, load(&a[503]));
     let f4_1_t13 = w4_0 * f4_1_t3;
-    store(&a[626], f4_1_t13.store());
-    let v4_1 = L::load(cpu, load(&a[465]));
-    let v4_0 = L::load(cpu, load(&a[464]));
-    let v4_5 = L::load(cpu, load(&a[437]));
+    store(&a[802], f4_1_t13.store());
+    let v4_1 = L::load(cpu, load(&a[641]));
+    let v4_0 = L::load(cpu, load(&a[640]));
+    let v4_5 = L::load(cpu, load(&a[613]));
     let v5_5 = (-L::c(cpu, 0.000003673205103346574))
         .madd(
             v4_5,
@@ -1572,9 +1573,9 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[627], v5_5.store());
-    let w4_2 = L::load(cpu, load(&a[333]));
-    let w4_1 = L::load(cpu, load(&a[332]));
+    store(&a[803], v5_5.store());
+    let w4_2 = L::load(cpu, load(&a[509]));
+    let w4_1 = L::load(cpu, load(&a[508]));
     let w5_t7 = (-L::c(cpu, 0.9999999999932537))
         .madd(
             w4_4,
@@ -1585,27 +1586,27 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(w4_1, L::c(cpu, 0.0000012580727478962017) * w4_0),
                 ),
         );
-    let w5_t8 = L::load(cpu, load(&a[450]));
+    let w5_t8 = L::load(cpu, load(&a[626]));
     let w5_5 = w5_t7 - w5_t8;
-    store(&a[628], w5_5.store());
+    store(&a[804], w5_5.store());
     let e5_5 = v5_5 - w5_5;
-    store(&a[629], e5_5.store());
+    store(&a[805], e5_5.store());
     let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
-    store(&a[630], f5_1_t6.store());
+    store(&a[806], f5_1_t6.store());
     let f5_1_t8 = w5_t8 - w5_t7;
-    store(&a[631], f5_1_t8.store());
-    let sin_q6 = L::load(cpu, load(&a[360]));
+    store(&a[807], f5_1_t8.store());
+    let sin_q6 = L::load(cpu, load(&a[536]));
     let n2282 = v5_5 * sin_q6;
-    store(&a[632], n2282.store());
-    let X6_00 = L::load(cpu, load(&a[361]));
+    store(&a[808], n2282.store());
+    let X6_00 = L::load(cpu, load(&a[537]));
     let n2292 = v5_5 * X6_00;
-    store(&a[633], n2292.store());
+    store(&a[809], n2292.store());
     let n2327 = w5_5 * sin_q6;
-    store(&a[634], n2327.store());
+    store(&a[810], n2327.store());
     let w6_t4 = L::c(cpu, 0.9999999999932537) * (w5_5 * X6_00);
-    store(&a[635], w6_t4.store());
+    store(&a[811], w6_t4.store());
     let w6_t5 = L::c(cpu, 0.000003673205103346574) * w5_5;
-    store(&a[636], w6_t5.store());
+    store(&a[812], w6_t5.store());
 }
 /// Task 12 `f_4^1..10+adot_4^1..3+F_4`: 96 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
@@ -1622,114 +1623,114 @@ fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_t4 = L::load(cpu, load(&a[329]));
-    let w4_t6 = L::load(cpu, load(&a[331]));
+    let w4_t4 = L::load(cpu, load(&a[505]));
+    let w4_t6 = L::load(cpu, load(&a[507]));
     let f4_1_t7 = w4_t4 - w4_t6;
-    store(&a[640], f4_1_t7.store());
-    let w4_1 = L::load(cpu, load(&a[332]));
-    let f4_1_t3 = L::load(cpu, load(&a[625]));
+    store(&a[816], f4_1_t7.store());
+    let w4_1 = L::load(cpu, load(&a[508]));
+    let f4_1_t3 = L::load(cpu, load(&a[801]));
     let f4_1_t11 = w4_1 * f4_1_t3;
-    store(&a[641], f4_1_t11.store());
-    let f4_1_t1 = L::load(cpu, load(&a[476]));
+    store(&a[817], f4_1_t11.store());
+    let f4_1_t1 = L::load(cpu, load(&a[652]));
     let f4_1_t14 = f4_1_t1 * f4_1_t7;
-    let f4_1_t6 = L::load(cpu, load(&a[444]));
+    let f4_1_t6 = L::load(cpu, load(&a[620]));
     let f4_1_t17 = w4_1 * f4_1_t6;
-    store(&a[642], f4_1_t17.store());
-    let f4_1_t9 = L::load(cpu, load(&a[445]));
+    store(&a[818], f4_1_t17.store());
+    let f4_1_t9 = L::load(cpu, load(&a[621]));
     let f4_1_t18 = f4_1_t1 * f4_1_t9;
-    let f4_1_t2 = L::load(cpu, load(&a[477]));
-    let w4_3 = L::load(cpu, load(&a[470]));
+    let f4_1_t2 = L::load(cpu, load(&a[653]));
+    let w4_3 = L::load(cpu, load(&a[646]));
     let f4_1_t19 = w4_3.madd(f4_1_t2, f4_1_t18);
-    let f4_1_t4 = L::load(cpu, load(&a[478]));
+    let f4_1_t4 = L::load(cpu, load(&a[654]));
     let f4_1_t20 = f4_1_t4 * f4_1_t7;
-    let f4_1_t12 = L::load(cpu, load(&a[482]));
-    let f4_1_t13 = L::load(cpu, load(&a[626]));
+    let f4_1_t12 = L::load(cpu, load(&a[658]));
+    let f4_1_t13 = L::load(cpu, load(&a[802]));
     let f4_1_1 = f4_1_t12 + f4_1_t13;
-    let f4_1_t15 = L::load(cpu, load(&a[483]));
+    let f4_1_t15 = L::load(cpu, load(&a[659]));
     let f4_1_2 = f4_1_t14 - f4_1_t15;
-    store(&a[643], f4_1_2.store());
-    let e4_1 = L::load(cpu, load(&a[473]));
+    store(&a[819], f4_1_2.store());
+    let e4_1 = L::load(cpu, load(&a[649]));
     let adot4_1_t1 = e4_1 * f4_1_1;
-    store(&a[644], adot4_1_t1.store());
+    store(&a[820], adot4_1_t1.store());
     let f4_2_t1 = w4_1 * f4_1_t1;
-    let f4_1_t10 = L::load(cpu, load(&a[481]));
+    let f4_1_t10 = L::load(cpu, load(&a[657]));
     let f4_3_0 = f4_1_t10 + f4_1_t11;
-    store(&a[645], f4_3_0.store());
+    store(&a[821], f4_3_0.store());
     let f4_2_2 = f4_1_t15 + f4_2_t1;
-    let wd4_1 = L::load(cpu, load(&a[516]));
+    let wd4_1 = L::load(cpu, load(&a[692]));
     let f4_2_1 = wd4_1 + (f4_1_t12 - f4_1_t13);
-    let e4_0 = L::load(cpu, load(&a[472]));
+    let e4_0 = L::load(cpu, load(&a[648]));
     let adot4_2_t1 = e4_0 * f4_3_0;
-    let e4_2 = L::load(cpu, load(&a[474]));
-    let p4_2 = L::load(cpu, load(&a[80]));
+    let e4_2 = L::load(cpu, load(&a[650]));
+    let p4_2 = L::load(cpu, load(&a[163]));
     let adot4_2 = -(p4_2 * (e4_2.madd(f4_2_2, e4_1.madd(f4_2_1, -adot4_2_t1))));
-    store(&a[227], adot4_2.store());
-    let wd4_2 = L::load(cpu, load(&a[514]));
+    store(&a[386], adot4_2.store());
+    let wd4_2 = L::load(cpu, load(&a[690]));
     let f4_3_2 = wd4_2 + (f4_1_t14 + f4_1_t15);
-    let p4_3 = L::load(cpu, load(&a[81]));
+    let p4_3 = L::load(cpu, load(&a[164]));
     let adot4_3 = -(p4_3 * (e4_2.madd(f4_3_2, adot4_2_t1 - adot4_1_t1)));
-    store(&a[228], adot4_3.store());
+    store(&a[387], adot4_3.store());
     let f4_4_t1 = w4_1 * f4_1_t2;
-    store(&a[646], f4_4_t1.store());
+    store(&a[822], f4_4_t1.store());
     let f4_4_t3 = f4_1_t2 * f4_1_t7;
-    store(&a[647], f4_4_t3.store());
-    let f4_4_t2 = L::load(cpu, load(&a[487]));
+    store(&a[823], f4_4_t3.store());
+    let f4_4_t2 = L::load(cpu, load(&a[663]));
     let f4_4_t4 = L::c(cpu, 2.0) * f4_4_t2;
     let n1332 = f4_4_t4 - f4_4_t1;
-    store(&a[648], n1332.store());
-    let wd4_0 = L::load(cpu, load(&a[515]));
+    store(&a[824], n1332.store());
+    let wd4_0 = L::load(cpu, load(&a[691]));
     let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t11, wd4_0);
-    store(&a[649], f4_4_1.store());
-    let w4_2 = L::load(cpu, load(&a[333]));
+    store(&a[825], f4_4_1.store());
+    let w4_2 = L::load(cpu, load(&a[509]));
     let f4_5_t2 = L::c(cpu, 2.0) * (w4_2 * f4_1_t3);
-    store(&a[650], f4_5_t2.store());
+    store(&a[826], f4_5_t2.store());
     let f4_5_1 = f4_5_t2 - f4_4_t4;
-    store(&a[651], f4_5_1.store());
+    store(&a[827], f4_5_1.store());
     let f4_5_t3 = L::c(cpu, 2.0) * f4_1_t15;
     let f4_5_0 = wd4_2 + (f4_2_t1 + (f4_1_t14 + f4_5_t3));
-    store(&a[652], f4_5_0.store());
+    store(&a[828], f4_5_0.store());
     let f4_6_1 = wd4_2 + (f4_1_t14 - f4_2_t1);
-    store(&a[653], f4_6_1.store());
-    let w4_4 = L::load(cpu, load(&a[438]));
+    store(&a[829], f4_6_1.store());
+    let w4_4 = L::load(cpu, load(&a[614]));
     let f4_7_t1 = w4_4 * f4_1_t1;
-    let f4_1_t8 = L::load(cpu, load(&a[480]));
+    let f4_1_t8 = L::load(cpu, load(&a[656]));
     let f4_7_t2 = f4_1_t2 * f4_1_t8;
     let f4_7_t3 = w4_3 * f4_1_t3;
-    let f4_1_t5 = L::load(cpu, load(&a[479]));
+    let f4_1_t5 = L::load(cpu, load(&a[655]));
     let f4_7_0 = w4_1.madd(f4_1_t5, f4_1_t5 * f4_1_t7);
-    store(&a[654], f4_7_0.store());
+    store(&a[830], f4_7_0.store());
     let f4_7_t4 = L::c(cpu, 2.0) * f4_1_t20;
-    let n1289 = L::load(cpu, load(&a[486]));
+    let n1289 = L::load(cpu, load(&a[662]));
     let f4_7_t5 = L::c(cpu, 2.0) * n1289;
     let n1438 = f4_7_t2 + (f4_7_t1 + (f4_1_t19 + f4_7_t4 + f4_7_t5));
-    store(&a[655], n1438.store());
-    let n1279 = L::load(cpu, load(&a[485]));
+    store(&a[831], n1438.store());
+    let n1279 = L::load(cpu, load(&a[661]));
     let f4_7_t6 = L::c(cpu, 2.0).madd(n1279, f4_1_t3 * f4_1_t8);
-    let w4_0 = L::load(cpu, load(&a[327]));
+    let w4_0 = L::load(cpu, load(&a[503]));
     let f4_7_t7 = L::c(cpu, 2.0) * (w4_0 * f4_1_t6);
     let n1444 = f4_7_t3 + (f4_7_t6 - f4_7_t7);
-    store(&a[656], n1444.store());
+    store(&a[832], n1444.store());
     let f4_7_4 = wd4_2 + f4_5_t3;
-    store(&a[657], f4_7_4.store());
+    store(&a[833], f4_7_4.store());
     let n1494 = (-w4_1)
         .madd(f4_1_t4, f4_7_t2 + (f4_7_t1 + (f4_1_t19 + f4_1_t20 + f4_7_t5)));
-    store(&a[658], n1494.store());
+    store(&a[834], n1494.store());
     let f4_8_3 = f4_2_t1 - f4_1_t14 - wd4_2;
-    store(&a[659], f4_8_3.store());
+    store(&a[835], f4_8_3.store());
     let f4_9_5 = f4_4_t3 - (f4_4_t1 + f4_4_t4);
-    store(&a[660], f4_9_5.store());
+    store(&a[836], f4_9_5.store());
     let n1552 = f4_7_t7 - f4_7_t6 - f4_7_t3;
-    store(&a[661], n1552.store());
+    store(&a[837], n1552.store());
     let n1610 = f4_7_t1 + (f4_7_t5 + (f4_1_t18 + f4_7_t4));
-    store(&a[662], n1610.store());
-    let a4_2 = L::load(cpu, load(&a[150]));
-    let a4_1 = L::load(cpu, load(&a[149]));
-    let a4_3 = L::load(cpu, load(&a[151]));
+    store(&a[838], n1610.store());
+    let a4_2 = L::load(cpu, load(&a[273]));
+    let a4_1 = L::load(cpu, load(&a[272]));
+    let a4_3 = L::load(cpu, load(&a[274]));
     let n3859 = a4_3.madd(f4_3_2, a4_2.madd(f4_2_2, a4_1 * f4_1_2));
-    store(&a[663], n3859.store());
-    let a4_5 = L::load(cpu, load(&a[153]));
-    let a4_4 = L::load(cpu, load(&a[152]));
-    let a4_6 = L::load(cpu, load(&a[154]));
+    store(&a[839], n3859.store());
+    let a4_5 = L::load(cpu, load(&a[276]));
+    let a4_4 = L::load(cpu, load(&a[275]));
+    let a4_6 = L::load(cpu, load(&a[277]));
     let n3876 = a4_6
         .madd(
             f4_6_1,
@@ -1743,7 +1744,7 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[664], n3876.store());
+    store(&a[840], n3876.store());
 }
 /// Task 13 `v_5..6+w_5..6+…`: 55 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
@@ -1760,17 +1761,17 @@ fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n1694 = L::load(cpu, load(&a[492]));
-    let sin_q5 = L::load(cpu, load(&a[334]));
-    let v4_5 = L::load(cpu, load(&a[437]));
+    let n1694 = L::load(cpu, load(&a[668]));
+    let sin_q5 = L::load(cpu, load(&a[510]));
+    let v4_5 = L::load(cpu, load(&a[613]));
     let v5_3 = L::c(cpu, 0.9999999999932537).madd(v4_5 * sin_q5, n1694);
-    let n1708 = L::load(cpu, load(&a[493]));
-    let v4_3 = L::load(cpu, load(&a[467]));
-    let X5_t1 = L::load(cpu, load(&a[336]));
-    let v4_2 = L::load(cpu, load(&a[469]));
-    let v5_t4 = L::load(cpu, load(&a[490]));
-    let v5_t1 = L::load(cpu, load(&a[488]));
-    let X5_00 = L::load(cpu, load(&a[335]));
+    let n1708 = L::load(cpu, load(&a[669]));
+    let v4_3 = L::load(cpu, load(&a[643]));
+    let X5_t1 = L::load(cpu, load(&a[512]));
+    let v4_2 = L::load(cpu, load(&a[645]));
+    let v5_t4 = L::load(cpu, load(&a[666]));
+    let v5_t1 = L::load(cpu, load(&a[664]));
+    let X5_00 = L::load(cpu, load(&a[511]));
     let v5_4 = L::c(cpu, 0.9999999999932537)
         .madd(
             v4_5 * X5_00,
@@ -1789,72 +1790,72 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[672], v5_4.store());
-    let n1758 = L::load(cpu, load(&a[446]));
-    let w4_3 = L::load(cpu, load(&a[470]));
-    let X5_32 = L::load(cpu, load(&a[337]));
-    let w4_2 = L::load(cpu, load(&a[333]));
-    let n1753 = L::load(cpu, load(&a[356]));
-    let n1762 = L::load(cpu, load(&a[447]));
+    store(&a[848], v5_4.store());
+    let n1758 = L::load(cpu, load(&a[622]));
+    let w4_3 = L::load(cpu, load(&a[646]));
+    let X5_32 = L::load(cpu, load(&a[513]));
+    let w4_2 = L::load(cpu, load(&a[509]));
+    let n1753 = L::load(cpu, load(&a[532]));
+    let n1762 = L::load(cpu, load(&a[623]));
     let w5_3 = L::c(cpu, 0.9999999999932537)
         .madd(
             n1762,
             (-L::c(cpu, 0.000003673205103346574))
                 .madd(n1758, w4_3.madd(X5_00, w4_2.madd(X5_32, n1753))),
         );
-    let n1775 = L::load(cpu, load(&a[448]));
-    let n1768 = L::load(cpu, load(&a[357]));
-    let n1779 = L::load(cpu, load(&a[449]));
+    let n1775 = L::load(cpu, load(&a[624]));
+    let n1768 = L::load(cpu, load(&a[533]));
+    let n1779 = L::load(cpu, load(&a[625]));
     let w5_4 = L::c(cpu, 0.9999999999932537)
         .madd(
             n1779,
             (-L::c(cpu, 0.000003673205103346574))
                 .madd(n1775, (-w4_3).madd(sin_q5, (-w4_2).madd(X5_t1, n1768))),
         );
-    store(&a[673], w5_4.store());
-    let qdr5 = L::load(cpu, load(&a[352]));
+    store(&a[849], w5_4.store());
+    let qdr5 = L::load(cpu, load(&a[528]));
     let wd5_t2 = qdr5 * v5_3;
-    store(&a[674], wd5_t2.store());
+    store(&a[850], wd5_t2.store());
     let e5_3 = v5_3 - w5_3;
-    store(&a[675], e5_3.store());
+    store(&a[851], e5_3.store());
     let e5_4 = v5_4 - w5_4;
-    store(&a[676], e5_4.store());
+    store(&a[852], e5_4.store());
     let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
-    store(&a[677], f5_1_t4.store());
+    store(&a[853], f5_1_t4.store());
     let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
-    store(&a[678], f5_1_t5.store());
-    let f5_1_t7 = L::load(cpu, load(&a[359]));
+    store(&a[854], f5_1_t5.store());
+    let f5_1_t7 = L::load(cpu, load(&a[535]));
     let f5_1_t17 = f5_1_t4 * f5_1_t7;
-    store(&a[679], f5_1_t17.store());
-    let X6_00 = L::load(cpu, load(&a[361]));
+    store(&a[855], f5_1_t17.store());
+    let X6_00 = L::load(cpu, load(&a[537]));
     let n2277 = v5_3 * X6_00;
-    store(&a[680], n2277.store());
-    let sin_q6 = L::load(cpu, load(&a[360]));
+    store(&a[856], n2277.store());
+    let sin_q6 = L::load(cpu, load(&a[536]));
     let n2278 = v5_4 * sin_q6;
-    store(&a[681], n2278.store());
+    store(&a[857], n2278.store());
     let n2285 = v5_3 * sin_q6;
-    store(&a[682], n2285.store());
+    store(&a[858], n2285.store());
     let n2287 = v5_4 * X6_00;
-    store(&a[683], n2287.store());
-    let v5_5 = L::load(cpu, load(&a[627]));
+    store(&a[859], n2287.store());
+    let v5_5 = L::load(cpu, load(&a[803]));
     let v6_5 = (-L::c(cpu, 0.000003673205103346574))
         .madd(v5_5, L::c(cpu, -0.9999999999932537) * v5_4);
-    store(&a[684], v6_5.store());
+    store(&a[860], v6_5.store());
     let n2322 = w5_3 * X6_00;
-    store(&a[685], n2322.store());
+    store(&a[861], n2322.store());
     let n2323 = w5_4 * sin_q6;
-    store(&a[686], n2323.store());
+    store(&a[862], n2323.store());
     let w6_t3 = L::c(cpu, 0.000003673205103346574).madd(w5_4 * X6_00, w5_3 * sin_q6);
-    let w6_t4 = L::load(cpu, load(&a[635]));
+    let w6_t4 = L::load(cpu, load(&a[811]));
     let w6_4 = w6_t4 - w6_t3;
-    store(&a[687], w6_4.store());
-    let w6_t5 = L::load(cpu, load(&a[636]));
+    store(&a[863], w6_4.store());
+    let w6_t5 = L::load(cpu, load(&a[812]));
     let w6_5 = L::c(cpu, -0.9999999999932537).madd(w5_4, -w6_t5);
-    store(&a[688], w6_5.store());
+    store(&a[864], w6_5.store());
     let e6_5 = v6_5 - w6_5;
-    store(&a[689], e6_5.store());
+    store(&a[865], e6_5.store());
     let f6_1_t9 = w6_t3 - w6_t4;
-    store(&a[690], f6_1_t9.store());
+    store(&a[866], f6_1_t9.store());
 }
 /// Task 14 `f_5^1..2,5..6+v_6`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
@@ -1871,42 +1872,42 @@ fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_1_t1 = L::load(cpu, load(&a[495]));
-    let f5_1_t7 = L::load(cpu, load(&a[359]));
+    let f5_1_t1 = L::load(cpu, load(&a[671]));
+    let f5_1_t7 = L::load(cpu, load(&a[535]));
     let f5_1_t13 = f5_1_t1 * f5_1_t7;
-    store(&a[704], f5_1_t13.store());
-    let w5_0 = L::load(cpu, load(&a[354]));
-    let f5_1_t2 = L::load(cpu, load(&a[496]));
+    store(&a[880], f5_1_t13.store());
+    let w5_0 = L::load(cpu, load(&a[530]));
+    let f5_1_t2 = L::load(cpu, load(&a[672]));
     let f5_1_t14 = w5_0 * f5_1_t2;
-    store(&a[705], f5_1_t14.store());
-    let w5_1 = L::load(cpu, load(&a[355]));
+    store(&a[881], f5_1_t14.store());
+    let w5_1 = L::load(cpu, load(&a[531]));
     let f5_2_t1 = w5_1 * f5_1_t1;
-    store(&a[706], f5_2_t1.store());
+    store(&a[882], f5_2_t1.store());
     let f5_2_2 = f5_1_t14 + f5_2_t1;
-    store(&a[707], f5_2_2.store());
+    store(&a[883], f5_2_2.store());
     let f5_5_t3 = L::c(cpu, 2.0) * f5_1_t14;
-    store(&a[708], f5_5_t3.store());
+    store(&a[884], f5_5_t3.store());
     let n2003 = f5_2_t1 + (f5_1_t13 + f5_5_t3);
-    store(&a[709], n2003.store());
+    store(&a[885], n2003.store());
     let n2023 = f5_1_t13 - f5_2_t1;
-    store(&a[710], n2023.store());
-    let sin_q6 = L::load(cpu, load(&a[360]));
-    let v5_1 = L::load(cpu, load(&a[491]));
-    let X6_00 = L::load(cpu, load(&a[361]));
-    let v5_0 = L::load(cpu, load(&a[489]));
-    let v5_2 = L::load(cpu, load(&a[494]));
+    store(&a[886], n2023.store());
+    let sin_q6 = L::load(cpu, load(&a[536]));
+    let v5_1 = L::load(cpu, load(&a[667]));
+    let X6_00 = L::load(cpu, load(&a[537]));
+    let v5_0 = L::load(cpu, load(&a[665]));
+    let v5_2 = L::load(cpu, load(&a[670]));
     let v6_0 = L::c(cpu, 0.9999999999932537)
         .madd(
             v5_2 * sin_q6,
             (-L::c(cpu, 0.000003673205103346574)).madd(v5_1 * sin_q6, v5_0 * X6_00),
         );
-    store(&a[711], v6_0.store());
+    store(&a[887], v6_0.store());
     let v6_1 = L::c(cpu, 0.9999999999932537)
         .madd(
             v5_2 * X6_00,
             -(L::c(cpu, 0.000003673205103346574).madd(v5_1 * X6_00, v5_0 * sin_q6)),
         );
-    store(&a[712], v6_1.store());
+    store(&a[888], v6_1.store());
 }
 /// Task 15 `w_6..7+f_6^1,5,7^1,6+v_7+…`: 62 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
@@ -1923,112 +1924,112 @@ fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d6 = L::load(cpu, load(&a[26]));
-    let q_d6 = L::load(cpu, load(&a[19]));
-    let q6 = L::load(cpu, load(&a[5]));
-    let lambda6 = L::load(cpu, load(&a[40]));
+    let qd_d6 = L::load(cpu, load(&a[83]));
+    let q_d6 = L::load(cpu, load(&a[82]));
+    let q6 = L::load(cpu, load(&a[80]));
+    let lambda6 = L::load(cpu, load(&a[192]));
     let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
-    store(&a[720], qdr6.store());
-    let qd6 = L::load(cpu, load(&a[12]));
+    store(&a[896], qdr6.store());
+    let qd6 = L::load(cpu, load(&a[81]));
     let s6 = qd6 - qdr6;
-    store(&a[721], s6.store());
-    let qd_d7 = L::load(cpu, load(&a[27]));
-    let q_d7 = L::load(cpu, load(&a[20]));
-    let q7 = L::load(cpu, load(&a[6]));
-    let lambda7 = L::load(cpu, load(&a[41]));
+    store(&a[897], s6.store());
+    let qd_d7 = L::load(cpu, load(&a[99]));
+    let q_d7 = L::load(cpu, load(&a[98]));
+    let q7 = L::load(cpu, load(&a[96]));
+    let lambda7 = L::load(cpu, load(&a[208]));
     let qdr7 = (-lambda7).madd(q7 - q_d7, qd_d7);
-    store(&a[722], qdr7.store());
-    let qd7 = L::load(cpu, load(&a[13]));
+    store(&a[898], qdr7.store());
+    let qd7 = L::load(cpu, load(&a[97]));
     let s7 = qd7 - qdr7;
-    store(&a[723], s7.store());
-    let n2321 = L::load(cpu, load(&a[364]));
+    store(&a[899], s7.store());
+    let n2321 = L::load(cpu, load(&a[540]));
     let w6_2 = qdr6 + n2321;
-    store(&a[724], w6_2.store());
-    let v6_0 = L::load(cpu, load(&a[711]));
+    store(&a[900], w6_2.store());
+    let v6_0 = L::load(cpu, load(&a[887]));
     let wd6_t1 = qdr6 * v6_0;
-    store(&a[725], wd6_t1.store());
-    let w6_0 = L::load(cpu, load(&a[362]));
+    store(&a[901], wd6_t1.store());
+    let w6_0 = L::load(cpu, load(&a[538]));
     let e6_0 = v6_0 - w6_0;
-    store(&a[726], e6_0.store());
-    let v6_1 = L::load(cpu, load(&a[712]));
-    let w6_1 = L::load(cpu, load(&a[363]));
+    store(&a[902], e6_0.store());
+    let v6_1 = L::load(cpu, load(&a[888]));
+    let w6_1 = L::load(cpu, load(&a[539]));
     let e6_1 = v6_1 - w6_1;
-    store(&a[727], e6_1.store());
-    let v6_2 = L::load(cpu, load(&a[497]));
+    store(&a[903], e6_1.store());
+    let v6_2 = L::load(cpu, load(&a[673]));
     let e6_2 = v6_2 - w6_2;
-    store(&a[728], e6_2.store());
+    store(&a[904], e6_2.store());
     let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
-    store(&a[729], f6_1_t1.store());
+    store(&a[905], f6_1_t1.store());
     let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
-    store(&a[730], f6_1_t2.store());
+    store(&a[906], f6_1_t2.store());
     let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
-    store(&a[731], f6_1_t3.store());
+    store(&a[907], f6_1_t3.store());
     let f6_1_t10 = w6_2 * f6_1_t2;
-    store(&a[732], f6_1_t10.store());
+    store(&a[908], f6_1_t10.store());
     let f6_1_t12 = w6_2 * f6_1_t1;
-    store(&a[733], f6_1_t12.store());
-    let f6_1_t7 = L::load(cpu, load(&a[365]));
+    store(&a[909], f6_1_t12.store());
+    let f6_1_t7 = L::load(cpu, load(&a[541]));
     let f6_1_t14 = f6_1_t1 * f6_1_t7;
-    store(&a[734], f6_1_t14.store());
+    store(&a[910], f6_1_t14.store());
     let f6_1_t15 = w6_0 * f6_1_t2;
-    store(&a[735], f6_1_t15.store());
+    store(&a[911], f6_1_t15.store());
     let n2443 = f6_1_t14 + f6_1_t15;
-    store(&a[736], n2443.store());
+    store(&a[912], n2443.store());
     let f6_1_2 = f6_1_t14 - f6_1_t15;
-    store(&a[737], f6_1_2.store());
+    store(&a[913], f6_1_2.store());
     let n2523 = w6_2 * f6_1_t3;
-    store(&a[738], n2523.store());
-    let X7_00 = L::load(cpu, load(&a[367]));
+    store(&a[914], n2523.store());
+    let X7_00 = L::load(cpu, load(&a[543]));
     let v7_t1 = v6_0 * X7_00;
-    store(&a[739], v7_t1.store());
-    let sin_q7 = L::load(cpu, load(&a[366]));
+    store(&a[915], v7_t1.store());
+    let sin_q7 = L::load(cpu, load(&a[542]));
     let v7_t2 = v6_1 * sin_q7;
-    store(&a[740], v7_t2.store());
+    store(&a[916], v7_t2.store());
     let v7_t3 = (-L::c(cpu, 0.000003673205103346574)).madd(v7_t2, v7_t1);
-    store(&a[741], v7_t3.store());
+    store(&a[917], v7_t3.store());
     let v7_t4 = L::c(cpu, 0.9999999999932537) * (v6_2 * sin_q7);
-    store(&a[742], v7_t4.store());
+    store(&a[918], v7_t4.store());
     let v7_t5 = v6_0 * sin_q7;
-    store(&a[743], v7_t5.store());
+    store(&a[919], v7_t5.store());
     let v7_t6 = v6_1 * X7_00;
-    store(&a[744], v7_t6.store());
+    store(&a[920], v7_t6.store());
     let v7_t7 = L::c(cpu, 0.9999999999932537)
         .madd(v6_2 * X7_00, L::c(cpu, 0.000003673205103346574).madd(v7_t6, v7_t5));
-    store(&a[745], v7_t7.store());
+    store(&a[921], v7_t7.store());
     let v7_1 = -v7_t7;
-    let w7_t1 = L::load(cpu, load(&a[370]));
-    let w7_t2 = L::load(cpu, load(&a[371]));
+    let w7_t1 = L::load(cpu, load(&a[546]));
+    let w7_t2 = L::load(cpu, load(&a[547]));
     let w7_t3 = (-L::c(cpu, 0.000003673205103346574)).madd(w7_t2, w7_t1);
     let w7_t4 = L::c(cpu, 0.9999999999932537) * (w6_2 * sin_q7);
     let w7_0 = w7_t3 - w7_t4;
-    store(&a[746], w7_0.store());
-    let w7_t6 = L::load(cpu, load(&a[373]));
-    let w7_t5 = L::load(cpu, load(&a[372]));
+    store(&a[922], w7_0.store());
+    let w7_t6 = L::load(cpu, load(&a[549]));
+    let w7_t5 = L::load(cpu, load(&a[548]));
     let w7_t7 = L::c(cpu, 0.9999999999932537)
         .madd(w6_2 * X7_00, L::c(cpu, 0.000003673205103346574).madd(w7_t6, w7_t5));
-    store(&a[747], w7_t7.store());
+    store(&a[923], w7_t7.store());
     let n2946 = (-L::c(cpu, 0.09699999999934561))
         .madd(w7_t5, L::c(cpu, 0.07599999999948728) * w7_t2);
-    store(&a[748], n2946.store());
+    store(&a[924], n2946.store());
     let w7_2 = qdr7
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(w6_2, L::c(cpu, 0.9999999999932537) * w6_1));
-    store(&a[749], w7_2.store());
+    store(&a[925], w7_2.store());
     let wd7_t2 = qdr7 * (v7_t4 - v7_t3);
-    store(&a[750], wd7_t2.store());
+    store(&a[926], wd7_t2.store());
     let f7_1_t2 = L::c(cpu, 0.5) * v7_1;
-    store(&a[751], f7_1_t2.store());
+    store(&a[927], f7_1_t2.store());
     let f7_1_t7 = w7_t4 - w7_t3;
-    store(&a[752], f7_1_t7.store());
+    store(&a[928], f7_1_t7.store());
     let f7_1_t11 = w7_2 * f7_1_t2;
-    store(&a[753], f7_1_t11.store());
+    store(&a[929], f7_1_t11.store());
     let f7_1_t16 = w7_0 * f7_1_t2;
-    store(&a[754], f7_1_t16.store());
+    store(&a[930], f7_1_t16.store());
     let f7_6_t1 = f7_1_t2 * f7_1_t7;
-    store(&a[755], f7_6_t1.store());
-    let a6_1 = L::load(cpu, load(&a[169]));
+    store(&a[931], f7_6_t1.store());
+    let a6_1 = L::load(cpu, load(&a[304]));
     let n3574 = a6_1 * f6_1_2;
-    store(&a[756], n3574.store());
+    store(&a[932], n3574.store());
 }
 /// Task 16 `f_4^4,6..7,10,5^7..8,7^1+wd_6+v_7+…`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
@@ -2045,62 +2046,62 @@ fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f4_1_t13 = L::load(cpu, load(&a[626]));
+    let f4_1_t13 = L::load(cpu, load(&a[802]));
     let f4_4_t5 = L::c(cpu, 2.0) * f4_1_t13;
-    let wd4_1 = L::load(cpu, load(&a[516]));
+    let wd4_1 = L::load(cpu, load(&a[692]));
     let f4_4_0 = wd4_1 - f4_4_t5;
-    store(&a[768], f4_4_0.store());
-    let f4_1_t12 = L::load(cpu, load(&a[482]));
+    store(&a[944], f4_4_0.store());
+    let f4_1_t12 = L::load(cpu, load(&a[658]));
     let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_1);
-    store(&a[769], f4_6_2.store());
-    let wd4_t6 = L::load(cpu, load(&a[513]));
-    let wd4_t1 = L::load(cpu, load(&a[471]));
+    store(&a[945], f4_6_2.store());
+    let wd4_t6 = L::load(cpu, load(&a[689]));
+    let wd4_t1 = L::load(cpu, load(&a[647]));
     let f4_7_5 = f4_4_t5 + (wd4_t1 - wd4_t6);
-    store(&a[770], f4_7_5.store());
-    let w4_3 = L::load(cpu, load(&a[470]));
-    let f4_1_t6 = L::load(cpu, load(&a[444]));
+    store(&a[946], f4_7_5.store());
+    let w4_3 = L::load(cpu, load(&a[646]));
+    let f4_1_t6 = L::load(cpu, load(&a[620]));
     let n1580 = w4_3 * f4_1_t6;
-    store(&a[771], n1580.store());
-    let wd5_2 = L::load(cpu, load(&a[520]));
-    let f5_5_t3 = L::load(cpu, load(&a[708]));
+    store(&a[947], n1580.store());
+    let wd5_2 = L::load(cpu, load(&a[696]));
+    let f5_5_t3 = L::load(cpu, load(&a[884]));
     let f5_7_4 = wd5_2 + f5_5_t3;
-    store(&a[772], f5_7_4.store());
-    let f5_1_t13 = L::load(cpu, load(&a[704]));
-    let f5_2_t1 = L::load(cpu, load(&a[706]));
+    store(&a[948], f5_7_4.store());
+    let f5_1_t13 = L::load(cpu, load(&a[880]));
+    let f5_2_t1 = L::load(cpu, load(&a[882]));
     let f5_8_3 = f5_2_t1 - f5_1_t13 - wd5_2;
-    store(&a[773], f5_8_3.store());
-    let v6_1 = L::load(cpu, load(&a[712]));
-    let qdr6 = L::load(cpu, load(&a[720]));
-    let n2363 = L::load(cpu, load(&a[528]));
-    let n2362 = L::load(cpu, load(&a[527]));
+    store(&a[949], f5_8_3.store());
+    let v6_1 = L::load(cpu, load(&a[888]));
+    let qdr6 = L::load(cpu, load(&a[896]));
+    let n2363 = L::load(cpu, load(&a[704]));
+    let n2362 = L::load(cpu, load(&a[703]));
     let wd6_0 = qdr6.madd(v6_1, L::c(cpu, 0.9999999999932537).madd(n2363, n2362));
-    store(&a[774], wd6_0.store());
-    let wd6_t3 = L::load(cpu, load(&a[529]));
-    let wd6_t1 = L::load(cpu, load(&a[725]));
+    store(&a[950], wd6_0.store());
+    let wd6_t3 = L::load(cpu, load(&a[705]));
+    let wd6_t1 = L::load(cpu, load(&a[901]));
     let wd6_1 = wd6_t3 - wd6_t1;
-    store(&a[775], wd6_1.store());
-    let v7_t3 = L::load(cpu, load(&a[741]));
-    let v7_t4 = L::load(cpu, load(&a[742]));
+    store(&a[951], wd6_1.store());
+    let v7_t3 = L::load(cpu, load(&a[917]));
+    let v7_t4 = L::load(cpu, load(&a[918]));
     let v7_0 = v7_t3 - v7_t4;
-    store(&a[776], v7_0.store());
+    store(&a[952], v7_0.store());
     let n2907 = L::c(cpu, 0.0000002791635878543396) * v6_1;
-    store(&a[777], n2907.store());
-    let qd7 = L::load(cpu, load(&a[13]));
-    let v6_2 = L::load(cpu, load(&a[497]));
+    store(&a[953], n2907.store());
+    let qd7 = L::load(cpu, load(&a[97]));
+    let v6_2 = L::load(cpu, load(&a[673]));
     let v7_2 = qd7
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(v6_2, L::c(cpu, 0.9999999999932537) * v6_1));
-    store(&a[778], v7_2.store());
+    store(&a[954], v7_2.store());
     let f7_1_t1 = L::c(cpu, 0.5) * v7_0;
-    store(&a[779], f7_1_t1.store());
+    store(&a[955], f7_1_t1.store());
     let f7_1_t3 = L::c(cpu, 0.5) * v7_2;
-    store(&a[780], f7_1_t3.store());
-    let a5_7 = L::load(cpu, load(&a[165]));
+    store(&a[956], f7_1_t3.store());
+    let a5_7 = L::load(cpu, load(&a[294]));
     let n3761 = a5_7 * f5_7_4;
-    store(&a[781], n3761.store());
-    let a4_7 = L::load(cpu, load(&a[155]));
+    store(&a[957], n3761.store());
+    let a4_7 = L::load(cpu, load(&a[278]));
     let n3883 = a4_7 * f4_7_5;
-    store(&a[782], n3883.store());
+    store(&a[958], n3883.store());
 }
 /// Task 17 `wd_7+f_7^1..9+F_7+…`: 107 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
@@ -2117,21 +2118,21 @@ fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d7 = L::load(cpu, load(&a[34]));
-    let qd_d7 = L::load(cpu, load(&a[27]));
-    let qd7 = L::load(cpu, load(&a[13]));
-    let lambda7 = L::load(cpu, load(&a[41]));
+    let qdd_d7 = L::load(cpu, load(&a[100]));
+    let qd_d7 = L::load(cpu, load(&a[99]));
+    let qd7 = L::load(cpu, load(&a[97]));
+    let lambda7 = L::load(cpu, load(&a[208]));
     let qddr7 = (-lambda7).madd(qd7 - qd_d7, qdd_d7);
-    let qdr7 = L::load(cpu, load(&a[722]));
-    let v7_t7 = L::load(cpu, load(&a[745]));
+    let qdr7 = L::load(cpu, load(&a[898]));
+    let v7_t7 = L::load(cpu, load(&a[921]));
     let wd7_t1 = qdr7 * v7_t7;
-    let wd6_0 = L::load(cpu, load(&a[774]));
-    let X7_00 = L::load(cpu, load(&a[367]));
+    let wd6_0 = L::load(cpu, load(&a[950]));
+    let X7_00 = L::load(cpu, load(&a[543]));
     let wd7_t3 = wd6_0 * X7_00;
-    let wd6_1 = L::load(cpu, load(&a[775]));
-    let sin_q7 = L::load(cpu, load(&a[366]));
+    let wd6_1 = L::load(cpu, load(&a[951]));
+    let sin_q7 = L::load(cpu, load(&a[542]));
     let wd7_t4 = wd6_1 * sin_q7;
-    let wd6_2 = L::load(cpu, load(&a[530]));
+    let wd6_2 = L::load(cpu, load(&a[706]));
     let wd7_t5 = (-L::c(cpu, 0.9999999999932537))
         .madd(
             wd6_2 * sin_q7,
@@ -2141,116 +2142,116 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     let wd7_t7 = wd6_1 * X7_00;
     let wd7_t8 = L::c(cpu, 0.9999999999932537)
         .madd(wd6_2 * X7_00, L::c(cpu, 0.000003673205103346574).madd(wd7_t7, wd7_t6));
-    let X7_t1 = L::load(cpu, load(&a[368]));
+    let X7_t1 = L::load(cpu, load(&a[544]));
     let n3030 = (-wd6_2)
         .madd(
             X7_t1,
             (-L::c(cpu, 0.09699999999934561))
                 .madd(wd7_t6, L::c(cpu, 0.07599999999948728) * wd7_t4),
         );
-    store(&a[784], n3030.store());
-    let X7_42 = L::load(cpu, load(&a[369]));
+    store(&a[960], n3030.store());
+    let X7_42 = L::load(cpu, load(&a[545]));
     let n3046 = wd6_2
         .madd(
             X7_42,
             (-L::c(cpu, 0.09699999999934561))
                 .madd(wd7_t3, L::c(cpu, 0.07599999999948728) * wd7_t7),
         );
-    store(&a[785], n3046.store());
+    store(&a[961], n3046.store());
     let n3063 = L::c(cpu, 0.07599999999948728)
         .madd(
             wd6_2,
             (-L::c(cpu, 0.0000003563008950246177))
                 .madd(wd6_0, L::c(cpu, 0.0000002791635878543396) * wd6_1),
         );
-    store(&a[786], n3063.store());
+    store(&a[962], n3063.store());
     let wd7_2 = qddr7
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(wd6_2, L::c(cpu, 0.9999999999932537) * wd6_1));
     let wd7_0 = wd7_t5 - wd7_t1;
-    let wd7_t2 = L::load(cpu, load(&a[750]));
+    let wd7_t2 = L::load(cpu, load(&a[926]));
     let wd7_1 = wd7_t2 - wd7_t8;
-    let v7_0 = L::load(cpu, load(&a[776]));
-    let w7_0 = L::load(cpu, load(&a[746]));
+    let v7_0 = L::load(cpu, load(&a[952]));
+    let w7_0 = L::load(cpu, load(&a[922]));
     let e7_0 = v7_0 - w7_0;
-    store(&a[787], e7_0.store());
-    let w7_t7 = L::load(cpu, load(&a[747]));
-    let f7_1_t3 = L::load(cpu, load(&a[780]));
+    store(&a[963], e7_0.store());
+    let w7_t7 = L::load(cpu, load(&a[923]));
+    let f7_1_t3 = L::load(cpu, load(&a[956]));
     let f7_1_t12 = w7_t7 * f7_1_t3;
-    let w7_2 = L::load(cpu, load(&a[749]));
-    let f7_1_t1 = L::load(cpu, load(&a[779]));
+    let w7_2 = L::load(cpu, load(&a[925]));
+    let f7_1_t1 = L::load(cpu, load(&a[955]));
     let f7_1_t13 = w7_2 * f7_1_t1;
-    let f7_1_t7 = L::load(cpu, load(&a[752]));
+    let f7_1_t7 = L::load(cpu, load(&a[928]));
     let f7_1_t14 = f7_1_t3 * f7_1_t7;
     let f7_1_t15 = w7_t7 * f7_1_t1;
     let f7_1_t23 = w7_0 * f7_1_t3;
     let f7_1_1 = f7_1_t13 + f7_1_t23;
-    store(&a[788], f7_1_1.store());
-    let f7_1_t16 = L::load(cpu, load(&a[754]));
+    store(&a[964], f7_1_1.store());
+    let f7_1_t16 = L::load(cpu, load(&a[930]));
     let f7_1_2 = f7_1_t15 - f7_1_t16;
-    store(&a[789], f7_1_2.store());
-    let f7_1_t11 = L::load(cpu, load(&a[753]));
+    store(&a[965], f7_1_2.store());
+    let f7_1_t11 = L::load(cpu, load(&a[929]));
     let f7_1_0 = wd7_0 - (f7_1_t11 + f7_1_t12);
-    store(&a[790], f7_1_0.store());
+    store(&a[966], f7_1_0.store());
     let f7_2_0 = f7_1_t12 - f7_1_t11;
-    store(&a[791], f7_2_0.store());
+    store(&a[967], f7_2_0.store());
     let f7_2_2 = f7_1_t16 - f7_1_t15;
-    store(&a[792], f7_2_2.store());
+    store(&a[968], f7_2_2.store());
     let f7_2_1 = wd7_1 + (f7_1_t13 + f7_1_t14);
-    store(&a[793], f7_2_1.store());
+    store(&a[969], f7_2_1.store());
     let f7_3_0 = f7_1_t11 - f7_1_t12;
-    store(&a[794], f7_3_0.store());
+    store(&a[970], f7_3_0.store());
     let f7_3_1 = f7_1_t14 - f7_1_t13;
-    store(&a[795], f7_3_1.store());
+    store(&a[971], f7_3_1.store());
     let f7_3_2 = wd7_2 + (f7_1_t15 + f7_1_t16);
-    store(&a[796], f7_3_2.store());
+    store(&a[972], f7_3_2.store());
     let f7_4_0 = wd7_1 + (f7_1_t14 - f7_1_t23);
-    store(&a[797], f7_4_0.store());
+    store(&a[973], f7_4_0.store());
     let f7_4_1 = (-L::c(cpu, 2.0)).madd(f7_1_t12, wd7_0);
-    store(&a[798], f7_4_1.store());
+    store(&a[974], f7_4_1.store());
     let f7_5_t3 = L::c(cpu, 2.0) * f7_1_t11;
     let f7_5_0 = L::c(cpu, 2.0).madd(f7_1_t16, wd7_2);
-    store(&a[799], f7_5_0.store());
+    store(&a[975], f7_5_0.store());
     let f7_5_2 = wd7_0 - f7_5_t3;
-    store(&a[800], f7_5_2.store());
+    store(&a[976], f7_5_2.store());
     let f7_6_t2 = L::c(cpu, 2.0) * f7_1_t15;
     let f7_6_t3 = L::c(cpu, 2.0) * f7_1_t13;
-    let f7_6_t1 = L::load(cpu, load(&a[755]));
+    let f7_6_t1 = L::load(cpu, load(&a[931]));
     let f7_6_1 = wd7_2 + (f7_6_t1 + (f7_1_t16 + f7_6_t2));
-    store(&a[801], f7_6_1.store());
+    store(&a[977], f7_6_1.store());
     let f7_6_2 = wd7_1 + (f7_1_t23 + (f7_1_t14 + f7_6_t3));
-    store(&a[802], f7_6_2.store());
+    store(&a[978], f7_6_2.store());
     let f7_7_4 = wd7_2 + (f7_1_t16 - f7_6_t1);
-    store(&a[803], f7_7_4.store());
+    store(&a[979], f7_7_4.store());
     let f7_7_5 = f7_1_t23 - f7_1_t14 + (wd7_t8 - wd7_t2);
-    store(&a[804], f7_7_5.store());
+    store(&a[980], f7_7_5.store());
     let f7_8_t6 = wd7_2 + f7_6_t2;
-    store(&a[805], f7_8_t6.store());
+    store(&a[981], f7_8_t6.store());
     let f7_9_3 = wd7_1 + f7_6_t3;
-    store(&a[806], f7_9_3.store());
+    store(&a[982], f7_9_3.store());
     let f7_9_4 = f7_5_t3 + (wd7_t1 - wd7_t5);
-    store(&a[807], f7_9_4.store());
-    let a7_2 = L::load(cpu, load(&a[180]));
-    let a7_1 = L::load(cpu, load(&a[179]));
-    let a7_3 = L::load(cpu, load(&a[181]));
+    store(&a[983], f7_9_4.store());
+    let a7_2 = L::load(cpu, load(&a[321]));
+    let a7_1 = L::load(cpu, load(&a[320]));
+    let a7_3 = L::load(cpu, load(&a[322]));
     let n3505 = a7_3.madd(f7_3_2, a7_2.madd(f7_2_2, a7_1 * f7_1_2));
-    store(&a[808], n3505.store());
-    let a7_4 = L::load(cpu, load(&a[182]));
+    store(&a[984], n3505.store());
+    let a7_4 = L::load(cpu, load(&a[323]));
     let n3510 = a7_4.madd(f7_4_1, a7_3.madd(f7_3_1, a7_2.madd(f7_2_1, a7_1 * f7_1_1)));
-    store(&a[809], n3510.store());
-    let a7_5 = L::load(cpu, load(&a[183]));
+    store(&a[985], n3510.store());
+    let a7_5 = L::load(cpu, load(&a[324]));
     let n3515 = a7_5
         .madd(
             f7_5_0,
             a7_4.madd(f7_4_0, a7_3.madd(f7_3_0, a7_2.madd(f7_2_0, a7_1 * f7_1_0))),
         );
-    store(&a[810], n3515.store());
-    let a7_7 = L::load(cpu, load(&a[185]));
+    store(&a[986], n3515.store());
+    let a7_7 = L::load(cpu, load(&a[326]));
     let n3527 = a7_7 * f7_7_4;
-    store(&a[811], n3527.store());
-    let a7_8 = L::load(cpu, load(&a[186]));
+    store(&a[987], n3527.store());
+    let a7_8 = L::load(cpu, load(&a[327]));
     let n3544 = a7_8.madd(f7_4_1, a7_7 * f7_7_5);
-    store(&a[812], n3544.store());
+    store(&a[988], n3544.store());
 }
 /// Task 18 `f_4^1,4..10+adot_4^1,4..10+F_4`: 147 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
@@ -2267,83 +2268,83 @@ fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_4 = L::load(cpu, load(&a[438]));
-    let f4_1_t3 = L::load(cpu, load(&a[625]));
+    let w4_4 = L::load(cpu, load(&a[614]));
+    let f4_1_t3 = L::load(cpu, load(&a[801]));
     let f4_1_t16 = w4_4 * f4_1_t3;
-    let wd4_0 = L::load(cpu, load(&a[515]));
-    let f4_1_t10 = L::load(cpu, load(&a[481]));
-    let f4_1_t11 = L::load(cpu, load(&a[641]));
+    let wd4_0 = L::load(cpu, load(&a[691]));
+    let f4_1_t10 = L::load(cpu, load(&a[657]));
+    let f4_1_t11 = L::load(cpu, load(&a[817]));
     let f4_1_0 = wd4_0 + (f4_1_t11 - f4_1_t10);
-    let f4_1_2 = L::load(cpu, load(&a[643]));
-    let e4_2 = L::load(cpu, load(&a[474]));
-    let adot4_1_t1 = L::load(cpu, load(&a[644]));
-    let e4_0 = L::load(cpu, load(&a[472]));
-    let p4_1 = L::load(cpu, load(&a[79]));
+    let f4_1_2 = L::load(cpu, load(&a[819]));
+    let e4_2 = L::load(cpu, load(&a[650]));
+    let adot4_1_t1 = L::load(cpu, load(&a[820]));
+    let e4_0 = L::load(cpu, load(&a[648]));
+    let p4_1 = L::load(cpu, load(&a[162]));
     let adot4_1 = -(p4_1 * (e4_2.madd(f4_1_2, e4_0.madd(f4_1_0, adot4_1_t1))));
-    store(&a[226], adot4_1.store());
-    let f4_4_t3 = L::load(cpu, load(&a[647]));
-    let n1332 = L::load(cpu, load(&a[648]));
+    store(&a[385], adot4_1.store());
+    let f4_4_t3 = L::load(cpu, load(&a[823]));
+    let n1332 = L::load(cpu, load(&a[824]));
     let f4_4_2 = f4_4_t3 + n1332;
-    let f4_4_1 = L::load(cpu, load(&a[649]));
-    let e4_1 = L::load(cpu, load(&a[473]));
-    let f4_4_0 = L::load(cpu, load(&a[768]));
-    let p4_4 = L::load(cpu, load(&a[82]));
+    let f4_4_1 = L::load(cpu, load(&a[825]));
+    let e4_1 = L::load(cpu, load(&a[649]));
+    let f4_4_0 = L::load(cpu, load(&a[944]));
+    let p4_4 = L::load(cpu, load(&a[165]));
     let adot4_4 = -(p4_4 * (e4_2.madd(f4_4_2, e4_1.madd(f4_4_1, e4_0 * f4_4_0))));
-    store(&a[229], adot4_4.store());
-    let f4_1_t7 = L::load(cpu, load(&a[640]));
+    store(&a[388], adot4_4.store());
+    let f4_1_t7 = L::load(cpu, load(&a[816]));
     let f4_5_t1 = f4_1_t3 * f4_1_t7;
     let f4_5_t4 = L::c(cpu, 2.0) * f4_1_t10;
     let f4_5_2 = wd4_0 + (f4_5_t1 + (f4_1_t11 - f4_5_t4));
-    let f4_5_1 = L::load(cpu, load(&a[651]));
-    let f4_5_0 = L::load(cpu, load(&a[652]));
-    let p4_5 = L::load(cpu, load(&a[83]));
+    let f4_5_1 = L::load(cpu, load(&a[827]));
+    let f4_5_0 = L::load(cpu, load(&a[828]));
+    let p4_5 = L::load(cpu, load(&a[166]));
     let adot4_5 = -(p4_5 * (e4_2.madd(f4_5_2, e4_1.madd(f4_5_1, e4_0 * f4_5_0))));
-    store(&a[230], adot4_5.store());
-    let f4_4_t1 = L::load(cpu, load(&a[646]));
-    let f4_5_t2 = L::load(cpu, load(&a[650]));
+    store(&a[389], adot4_5.store());
+    let f4_4_t1 = L::load(cpu, load(&a[822]));
+    let f4_5_t2 = L::load(cpu, load(&a[826]));
     let f4_6_0 = L::c(cpu, 2.0).madd(f4_4_t1, -f4_5_t2);
-    let f4_6_2 = L::load(cpu, load(&a[769]));
-    let f4_6_1 = L::load(cpu, load(&a[653]));
-    let p4_6 = L::load(cpu, load(&a[84]));
+    let f4_6_2 = L::load(cpu, load(&a[945]));
+    let f4_6_1 = L::load(cpu, load(&a[829]));
+    let p4_6 = L::load(cpu, load(&a[167]));
     let adot4_6 = -(p4_6 * (e4_2.madd(f4_6_2, e4_1.madd(f4_6_1, e4_0 * f4_6_0))));
-    store(&a[231], adot4_6.store());
+    store(&a[390], adot4_6.store());
     let f4_7_3 = f4_4_t3 - f4_4_t1 - f4_5_t2;
-    let n1445 = L::load(cpu, load(&a[581]));
-    let n1438 = L::load(cpu, load(&a[655]));
+    let n1445 = L::load(cpu, load(&a[757]));
+    let n1438 = L::load(cpu, load(&a[831]));
     let f4_7_1 = n1445 - n1438;
-    let wd4_4 = L::load(cpu, load(&a[580]));
-    let n1444 = L::load(cpu, load(&a[656]));
+    let wd4_4 = L::load(cpu, load(&a[756]));
+    let n1444 = L::load(cpu, load(&a[832]));
     let f4_7_2 = wd4_4 + n1444;
-    let e4_3 = L::load(cpu, load(&a[475]));
-    let f4_7_0 = L::load(cpu, load(&a[654]));
-    let f4_7_4 = L::load(cpu, load(&a[657]));
-    let e4_4 = L::load(cpu, load(&a[624]));
+    let e4_3 = L::load(cpu, load(&a[651]));
+    let f4_7_0 = L::load(cpu, load(&a[830]));
+    let f4_7_4 = L::load(cpu, load(&a[833]));
+    let e4_4 = L::load(cpu, load(&a[800]));
     let n1459 = e4_4
         .madd(
             f4_7_4,
             e4_3.madd(f4_7_3, e4_2.madd(f4_7_2, e4_1.madd(f4_7_1, e4_0 * f4_7_0))),
         );
-    store(&a[816], n1459.store());
-    let f4_1_t9 = L::load(cpu, load(&a[445]));
+    store(&a[992], n1459.store());
+    let f4_1_t9 = L::load(cpu, load(&a[621]));
     let f4_8_t1 = f4_1_t3 * f4_1_t9;
-    let f4_4_t2 = L::load(cpu, load(&a[487]));
+    let f4_4_t2 = L::load(cpu, load(&a[663]));
     let f4_8_4 = L::c(cpu, -2.0).madd(f4_4_t2, -f4_5_t2);
-    let n1271 = L::load(cpu, load(&a[484]));
+    let n1271 = L::load(cpu, load(&a[660]));
     let f4_8_t2 = L::c(cpu, 2.0) * n1271;
-    let wd4_5 = L::load(cpu, load(&a[578]));
-    let n1494 = L::load(cpu, load(&a[658]));
+    let wd4_5 = L::load(cpu, load(&a[754]));
+    let n1494 = L::load(cpu, load(&a[834]));
     let f4_8_0 = wd4_5 + n1494;
-    let f4_1_t17 = L::load(cpu, load(&a[642]));
-    let f4_1_t6 = L::load(cpu, load(&a[444]));
-    let wd4_3 = L::load(cpu, load(&a[579]));
+    let f4_1_t17 = L::load(cpu, load(&a[818]));
+    let f4_1_t6 = L::load(cpu, load(&a[620]));
+    let wd4_3 = L::load(cpu, load(&a[755]));
     let f4_8_2 = f4_1_t6.madd(f4_1_t7, f4_8_t2 - f4_1_t16 - f4_1_t17) - f4_8_t1 - wd4_3;
     let f4_8_5 = wd4_0 + (f4_1_t11 - f4_5_t1);
-    store(&a[817], f4_8_5.store());
-    let f4_8_3 = L::load(cpu, load(&a[659]));
+    store(&a[993], f4_8_5.store());
+    let f4_8_3 = L::load(cpu, load(&a[835]));
     let n1515 = e4_4.madd(f4_8_4, e4_3.madd(f4_8_3, e4_2.madd(f4_8_2, e4_0 * f4_8_0)));
-    store(&a[818], n1515.store());
+    store(&a[994], n1515.store());
     let f4_9_t1 = L::c(cpu, 2.0) * f4_1_t17;
-    let n1552 = L::load(cpu, load(&a[661]));
+    let n1552 = L::load(cpu, load(&a[837]));
     let f4_9_0 = n1552 - wd4_4;
     let f4_9_1 = wd4_3 + (f4_8_t1 + (f4_1_t16 - f4_8_t2 + f4_9_t1));
     let f4_9_4 = f4_5_t4 - wd4_0;
@@ -2352,32 +2353,32 @@ fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
             f4_9_4,
             e4_3.madd(f4_6_2, (-e4_2).madd(f4_7_0, e4_1.madd(f4_9_1, e4_0 * f4_9_0))),
         );
-    store(&a[819], n1571.store());
-    let n1580 = L::load(cpu, load(&a[771]));
-    let f4_1_t8 = L::load(cpu, load(&a[480]));
+    store(&a[995], n1571.store());
+    let n1580 = L::load(cpu, load(&a[947]));
+    let f4_1_t8 = L::load(cpu, load(&a[656]));
     let f4_10_1 = f4_1_t6.madd(f4_1_t8, n1580);
-    let f4_1_t4 = L::load(cpu, load(&a[478]));
+    let f4_1_t4 = L::load(cpu, load(&a[654]));
     let f4_10_2 = f4_1_t4.madd(f4_1_t9, w4_4 * f4_1_t4);
     let f4_10_3 = wd4_3 + (f4_9_t1 - f4_8_t2);
-    store(&a[820], f4_10_3.store());
-    let n1610 = L::load(cpu, load(&a[662]));
+    store(&a[996], f4_10_3.store());
+    let n1610 = L::load(cpu, load(&a[838]));
     let f4_10_5 = wd4_5 + n1610;
-    store(&a[821], f4_10_5.store());
+    store(&a[997], f4_10_5.store());
     let n1619 = e4_4
         .madd(f4_7_2, e4_3.madd(f4_10_3, e4_2.madd(f4_10_2, e4_1 * f4_10_1)));
-    store(&a[822], n1619.store());
-    let a4_7 = L::load(cpu, load(&a[155]));
+    store(&a[998], n1619.store());
+    let a4_7 = L::load(cpu, load(&a[278]));
     let n3881 = a4_7 * f4_7_3;
-    store(&a[823], n3881.store());
-    let a4_8 = L::load(cpu, load(&a[156]));
-    let a4_6 = L::load(cpu, load(&a[154]));
-    let a4_5 = L::load(cpu, load(&a[153]));
-    let a4_4 = L::load(cpu, load(&a[152]));
-    let f4_3_0 = L::load(cpu, load(&a[645]));
-    let a4_3 = L::load(cpu, load(&a[151]));
-    let a4_2 = L::load(cpu, load(&a[150]));
-    let a4_1 = L::load(cpu, load(&a[149]));
-    let a4_9 = L::load(cpu, load(&a[157]));
+    store(&a[999], n3881.store());
+    let a4_8 = L::load(cpu, load(&a[279]));
+    let a4_6 = L::load(cpu, load(&a[277]));
+    let a4_5 = L::load(cpu, load(&a[276]));
+    let a4_4 = L::load(cpu, load(&a[275]));
+    let f4_3_0 = L::load(cpu, load(&a[821]));
+    let a4_3 = L::load(cpu, load(&a[274]));
+    let a4_2 = L::load(cpu, load(&a[273]));
+    let a4_1 = L::load(cpu, load(&a[272]));
+    let a4_9 = L::load(cpu, load(&a[280]));
     let n3904 = a4_9
         .madd(
             f4_9_0,
@@ -2403,12 +2404,12 @@ fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[824], n3904.store());
-    let n3876 = L::load(cpu, load(&a[664]));
-    let a4_10 = L::load(cpu, load(&a[158]));
+    store(&a[1000], n3904.store());
+    let n3876 = L::load(cpu, load(&a[840]));
+    let a4_10 = L::load(cpu, load(&a[281]));
     let n3915 = a4_10.madd(f4_10_1, a4_9.madd(f4_9_1, a4_7.madd(f4_7_1, n3876)));
-    store(&a[825], n3915.store());
-    let n3859 = L::load(cpu, load(&a[663]));
+    store(&a[1001], n3915.store());
+    let n3859 = L::load(cpu, load(&a[839]));
     let n3916 = a4_10
         .madd(
             f4_10_2,
@@ -2427,9 +2428,9 @@ fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[826], n3916.store());
+    store(&a[1002], n3916.store());
     let n3918 = a4_10.madd(f4_7_2, a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, a4_7 * f4_7_4)));
-    store(&a[827], n3918.store());
+    store(&a[1003], n3918.store());
 }
 /// Task 19 `f_5^1..2,4..10+adot_5^2,4+F_5+…`: 73 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
@@ -2446,97 +2447,97 @@ fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v5_0 = L::load(cpu, load(&a[489]));
-    let w5_0 = L::load(cpu, load(&a[354]));
+    let v5_0 = L::load(cpu, load(&a[665]));
+    let w5_0 = L::load(cpu, load(&a[530]));
     let e5_0 = v5_0 - w5_0;
-    store(&a[832], e5_0.store());
-    let v5_1 = L::load(cpu, load(&a[491]));
-    let w5_1 = L::load(cpu, load(&a[355]));
+    store(&a[1008], e5_0.store());
+    let v5_1 = L::load(cpu, load(&a[667]));
+    let w5_1 = L::load(cpu, load(&a[531]));
     let e5_1 = v5_1 - w5_1;
-    store(&a[833], e5_1.store());
-    let v5_2 = L::load(cpu, load(&a[494]));
-    let w5_2 = L::load(cpu, load(&a[358]));
+    store(&a[1009], e5_1.store());
+    let v5_2 = L::load(cpu, load(&a[670]));
+    let w5_2 = L::load(cpu, load(&a[534]));
     let e5_2 = v5_2 - w5_2;
-    store(&a[834], e5_2.store());
-    let f5_1_t2 = L::load(cpu, load(&a[496]));
+    store(&a[1010], e5_2.store());
+    let f5_1_t2 = L::load(cpu, load(&a[672]));
     let f5_1_t9 = w5_2 * f5_1_t2;
-    store(&a[835], f5_1_t9.store());
-    let f5_1_t3 = L::load(cpu, load(&a[523]));
+    store(&a[1011], f5_1_t9.store());
+    let f5_1_t3 = L::load(cpu, load(&a[699]));
     let f5_1_t10 = w5_1 * f5_1_t3;
-    store(&a[836], f5_1_t10.store());
-    let f5_1_t1 = L::load(cpu, load(&a[495]));
+    store(&a[1012], f5_1_t10.store());
+    let f5_1_t1 = L::load(cpu, load(&a[671]));
     let f5_1_t11 = w5_2 * f5_1_t1;
-    store(&a[837], f5_1_t11.store());
+    store(&a[1013], f5_1_t11.store());
     let f5_1_t12 = w5_0 * f5_1_t3;
     let f5_1_1 = f5_1_t11 + f5_1_t12;
-    store(&a[838], f5_1_1.store());
-    let wd5_0 = L::load(cpu, load(&a[521]));
+    store(&a[1014], f5_1_1.store());
+    let wd5_0 = L::load(cpu, load(&a[697]));
     let f5_1_0 = wd5_0 + (f5_1_t10 - f5_1_t9);
-    store(&a[839], f5_1_0.store());
+    store(&a[1015], f5_1_0.store());
     let f5_3_0 = f5_1_t9 + f5_1_t10;
-    let wd5_1 = L::load(cpu, load(&a[522]));
+    let wd5_1 = L::load(cpu, load(&a[698]));
     let f5_2_1 = wd5_1 + (f5_1_t11 - f5_1_t12);
     let adot5_2_t1 = e5_0 * f5_3_0;
-    store(&a[840], adot5_2_t1.store());
-    let f5_2_2 = L::load(cpu, load(&a[707]));
-    let p5_2 = L::load(cpu, load(&a[90]));
+    store(&a[1016], adot5_2_t1.store());
+    let f5_2_2 = L::load(cpu, load(&a[883]));
+    let p5_2 = L::load(cpu, load(&a[179]));
     let adot5_2 = -(p5_2 * (e5_2.madd(f5_2_2, e5_1.madd(f5_2_1, -adot5_2_t1))));
-    store(&a[237], adot5_2.store());
+    store(&a[402], adot5_2.store());
     let f5_4_t1 = w5_1 * f5_1_t2;
-    let f5_1_t7 = L::load(cpu, load(&a[359]));
+    let f5_1_t7 = L::load(cpu, load(&a[535]));
     let f5_4_t3 = f5_1_t2 * f5_1_t7;
-    let f5_4_t4 = L::load(cpu, load(&a[525]));
+    let f5_4_t4 = L::load(cpu, load(&a[701]));
     let f5_4_2 = f5_4_t3 + (f5_4_t4 - f5_4_t1);
-    store(&a[841], f5_4_2.store());
+    store(&a[1017], f5_4_2.store());
     let f5_4_t5 = L::c(cpu, 2.0) * f5_1_t12;
     let f5_4_0 = wd5_1 - f5_4_t5;
     let f5_4_1 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_0);
-    store(&a[842], f5_4_1.store());
-    let p5_4 = L::load(cpu, load(&a[92]));
+    store(&a[1018], f5_4_1.store());
+    let p5_4 = L::load(cpu, load(&a[181]));
     let adot5_4 = -(p5_4 * (e5_2.madd(f5_4_2, e5_1.madd(f5_4_1, e5_0 * f5_4_0))));
-    store(&a[239], adot5_4.store());
+    store(&a[404], adot5_4.store());
     let f5_5_t1 = f5_1_t3 * f5_1_t7;
-    store(&a[843], f5_5_t1.store());
+    store(&a[1019], f5_5_t1.store());
     let f5_5_t2 = L::c(cpu, 2.0) * (w5_2 * f5_1_t3);
-    store(&a[844], f5_5_t2.store());
+    store(&a[1020], f5_5_t2.store());
     let f5_5_1 = f5_5_t2 - f5_4_t4;
-    store(&a[845], f5_5_1.store());
+    store(&a[1021], f5_5_1.store());
     let f5_6_0 = L::c(cpu, 2.0).madd(f5_4_t1, -f5_5_t2);
-    store(&a[846], f5_6_0.store());
+    store(&a[1022], f5_6_0.store());
     let f5_7_3 = f5_4_t3 - f5_4_t1 - f5_5_t2;
-    store(&a[847], f5_7_3.store());
-    let f5_1_t5 = L::load(cpu, load(&a[678]));
+    store(&a[1023], f5_7_3.store());
+    let f5_1_t5 = L::load(cpu, load(&a[854]));
     let f5_7_t2 = L::c(cpu, 2.0) * (w5_0 * f5_1_t5);
-    store(&a[848], f5_7_t2.store());
-    let n2078 = L::load(cpu, load(&a[526]));
+    store(&a[1024], f5_7_t2.store());
+    let n2078 = L::load(cpu, load(&a[702]));
     let f5_7_5 = f5_4_t5 + n2078;
-    store(&a[849], f5_7_5.store());
-    let f5_1_t17 = L::load(cpu, load(&a[679]));
-    let f5_1_t4 = L::load(cpu, load(&a[677]));
+    store(&a[1025], f5_7_5.store());
+    let f5_1_t17 = L::load(cpu, load(&a[855]));
+    let f5_1_t4 = L::load(cpu, load(&a[853]));
     let n2128 = (-w5_1).madd(f5_1_t4, f5_1_t17 + f5_7_t2);
-    store(&a[850], n2128.store());
+    store(&a[1026], n2128.store());
     let f5_8_5 = wd5_0 + (f5_1_t10 - f5_5_t1);
-    store(&a[851], f5_8_5.store());
+    store(&a[1027], f5_8_5.store());
     let f5_9_5 = f5_4_t3 - (f5_4_t1 + f5_4_t4);
-    store(&a[852], f5_9_5.store());
+    store(&a[1028], f5_9_5.store());
     let n2236 = L::c(cpu, 2.0).madd(f5_1_t17, f5_7_t2);
-    store(&a[853], n2236.store());
-    let a5_2 = L::load(cpu, load(&a[160]));
-    let a5_1 = L::load(cpu, load(&a[159]));
-    let a5_3 = L::load(cpu, load(&a[161]));
+    store(&a[1029], n2236.store());
+    let a5_2 = L::load(cpu, load(&a[289]));
+    let a5_1 = L::load(cpu, load(&a[288]));
+    let a5_3 = L::load(cpu, load(&a[290]));
     let n3737 = (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1));
-    store(&a[854], n3737.store());
-    let a5_4 = L::load(cpu, load(&a[162]));
+    store(&a[1030], n3737.store());
+    let a5_4 = L::load(cpu, load(&a[291]));
     let n3742 = a5_4
         .madd(f5_4_0, a5_3.madd(f5_3_0, (-a5_2).madd(f5_3_0, a5_1 * f5_1_0)));
-    store(&a[855], n3742.store());
-    let a5_7 = L::load(cpu, load(&a[165]));
+    store(&a[1031], n3742.store());
+    let a5_7 = L::load(cpu, load(&a[294]));
     let n3760 = a5_7 * f5_7_3;
-    store(&a[856], n3760.store());
-    let a5_8 = L::load(cpu, load(&a[166]));
-    let a5_9 = L::load(cpu, load(&a[167]));
+    store(&a[1032], n3760.store());
+    let a5_8 = L::load(cpu, load(&a[295]));
+    let a5_9 = L::load(cpu, load(&a[296]));
     let n3788 = a5_9.madd(f5_9_5, a5_8.madd(f5_8_5, a5_7 * f5_7_5));
-    store(&a[857], n3788.store());
+    store(&a[1033], n3788.store());
 }
 /// Task 20 `v_6+f_6^1,4,7..8`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
@@ -2553,55 +2554,55 @@ fn task_20_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2278 = L::load(cpu, load(&a[681]));
-    let n2277 = L::load(cpu, load(&a[680]));
-    let n2282 = L::load(cpu, load(&a[632]));
+    let n2278 = L::load(cpu, load(&a[857]));
+    let n2277 = L::load(cpu, load(&a[856]));
+    let n2282 = L::load(cpu, load(&a[808]));
     let v6_3 = L::c(cpu, 0.9999999999932537)
         .madd(n2282, (-L::c(cpu, 0.000003673205103346574)).madd(n2278, n2277));
-    store(&a[864], v6_3.store());
-    let n2292 = L::load(cpu, load(&a[633]));
-    let n2287 = L::load(cpu, load(&a[683]));
-    let n2285 = L::load(cpu, load(&a[682]));
+    store(&a[1040], v6_3.store());
+    let n2292 = L::load(cpu, load(&a[809]));
+    let n2287 = L::load(cpu, load(&a[859]));
+    let n2285 = L::load(cpu, load(&a[858]));
     let v6_4 = L::c(cpu, 0.9999999999932537)
         .madd(n2292, -(L::c(cpu, 0.000003673205103346574).madd(n2287, n2285)));
-    store(&a[865], v6_4.store());
+    store(&a[1041], v6_4.store());
     let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
-    store(&a[866], f6_1_t4.store());
+    store(&a[1042], f6_1_t4.store());
     let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
-    store(&a[867], f6_1_t5.store());
-    let w6_t5 = L::load(cpu, load(&a[636]));
-    let w5_4 = L::load(cpu, load(&a[673]));
+    store(&a[1043], f6_1_t5.store());
+    let w6_t5 = L::load(cpu, load(&a[812]));
+    let w5_4 = L::load(cpu, load(&a[849]));
     let f6_1_t8 = L::c(cpu, 0.9999999999932537).madd(w5_4, w6_t5);
-    store(&a[868], f6_1_t8.store());
-    let f6_1_t2 = L::load(cpu, load(&a[730]));
+    store(&a[1044], f6_1_t8.store());
+    let f6_1_t2 = L::load(cpu, load(&a[906]));
     let f6_1_t16 = f6_1_t2 * f6_1_t8;
-    store(&a[869], f6_1_t16.store());
-    let w6_4 = L::load(cpu, load(&a[687]));
-    let f6_1_t3 = L::load(cpu, load(&a[731]));
+    store(&a[1045], f6_1_t16.store());
+    let w6_4 = L::load(cpu, load(&a[863]));
+    let f6_1_t3 = L::load(cpu, load(&a[907]));
     let f6_1_t17 = w6_4 * f6_1_t3;
-    store(&a[870], f6_1_t17.store());
-    let f6_1_t1 = L::load(cpu, load(&a[729]));
-    let f6_1_t9 = L::load(cpu, load(&a[690]));
+    store(&a[1046], f6_1_t17.store());
+    let f6_1_t1 = L::load(cpu, load(&a[905]));
+    let f6_1_t9 = L::load(cpu, load(&a[866]));
     let f6_1_t19 = f6_1_t1 * f6_1_t9;
-    store(&a[871], f6_1_t19.store());
-    let f6_1_t7 = L::load(cpu, load(&a[365]));
+    store(&a[1047], f6_1_t19.store());
+    let f6_1_t7 = L::load(cpu, load(&a[541]));
     let f6_1_t20 = f6_1_t4 * f6_1_t7;
-    store(&a[872], f6_1_t20.store());
-    let w6_1 = L::load(cpu, load(&a[363]));
+    store(&a[1048], f6_1_t20.store());
+    let w6_1 = L::load(cpu, load(&a[539]));
     let f6_4_t1 = w6_1 * f6_1_t2;
-    store(&a[873], f6_4_t1.store());
+    store(&a[1049], f6_4_t1.store());
     let f6_4_t3 = f6_1_t2 * f6_1_t7;
-    store(&a[874], f6_4_t3.store());
-    let w6_0 = L::load(cpu, load(&a[362]));
+    store(&a[1050], f6_4_t3.store());
+    let w6_0 = L::load(cpu, load(&a[538]));
     let f6_7_t3 = L::c(cpu, 2.0) * (w6_0 * f6_1_t5);
-    store(&a[875], f6_7_t3.store());
+    store(&a[1051], f6_7_t3.store());
     let f6_8_t2 = f6_1_t3 * f6_1_t9;
-    store(&a[876], f6_8_t2.store());
-    let w6_2 = L::load(cpu, load(&a[724]));
+    store(&a[1052], f6_8_t2.store());
+    let w6_2 = L::load(cpu, load(&a[900]));
     let f6_8_t3 = L::c(cpu, 2.0) * (w6_2 * f6_1_t5);
-    store(&a[877], f6_8_t3.store());
+    store(&a[1053], f6_8_t3.store());
     let n2674 = f6_8_t3 - (f6_1_t16 + f6_1_t17);
-    store(&a[878], n2674.store());
+    store(&a[1054], n2674.store());
 }
 /// Task 21 `wd_5..6+f_5^10,6^1,7..10+…`: 59 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
@@ -2618,39 +2619,39 @@ fn task_21_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n1854 = L::load(cpu, load(&a[584]));
-    let sin_q5 = L::load(cpu, load(&a[334]));
-    let wd4_3 = L::load(cpu, load(&a[579]));
-    let n1850 = L::load(cpu, load(&a[518]));
-    let n1858 = L::load(cpu, load(&a[585]));
+    let n1854 = L::load(cpu, load(&a[760]));
+    let sin_q5 = L::load(cpu, load(&a[510]));
+    let wd4_3 = L::load(cpu, load(&a[755]));
+    let n1850 = L::load(cpu, load(&a[694]));
+    let n1858 = L::load(cpu, load(&a[761]));
     let wd5_t8 = L::c(cpu, 0.9999999999932537)
         .madd(
             n1858,
             (-L::c(cpu, 0.000003673205103346574))
                 .madd(n1854, (-wd4_3).madd(sin_q5, n1850)),
         );
-    store(&a[880], wd5_t8.store());
-    let wd4_2 = L::load(cpu, load(&a[514]));
-    let wd4_1 = L::load(cpu, load(&a[516]));
-    let n1861 = L::load(cpu, load(&a[519]));
-    let wd4_4 = L::load(cpu, load(&a[580]));
+    store(&a[1056], wd5_t8.store());
+    let wd4_2 = L::load(cpu, load(&a[690]));
+    let wd4_1 = L::load(cpu, load(&a[692]));
+    let n1861 = L::load(cpu, load(&a[695]));
+    let wd4_4 = L::load(cpu, load(&a[756]));
     let wd5_t9 = (-L::c(cpu, 0.9999999999932537))
         .madd(
             wd4_4,
             (-L::c(cpu, 0.07749999999947717))
                 .madd(wd4_2, L::c(cpu, 0.00000028467339550935945).madd(wd4_1, n1861)),
         );
-    store(&a[881], wd5_t9.store());
-    let wd5_t10 = L::load(cpu, load(&a[586]));
+    store(&a[1057], wd5_t9.store());
+    let wd5_t10 = L::load(cpu, load(&a[762]));
     let wd5_5 = wd5_t9 - wd5_t10;
-    store(&a[882], wd5_5.store());
-    let v5_4 = L::load(cpu, load(&a[672]));
-    let qdr5 = L::load(cpu, load(&a[352]));
-    let n1841 = L::load(cpu, load(&a[583]));
-    let n1837 = L::load(cpu, load(&a[582]));
-    let X5_00 = L::load(cpu, load(&a[335]));
-    let X5_32 = L::load(cpu, load(&a[337]));
-    let n1832 = L::load(cpu, load(&a[517]));
+    store(&a[1058], wd5_5.store());
+    let v5_4 = L::load(cpu, load(&a[848]));
+    let qdr5 = L::load(cpu, load(&a[528]));
+    let n1841 = L::load(cpu, load(&a[759]));
+    let n1837 = L::load(cpu, load(&a[758]));
+    let X5_00 = L::load(cpu, load(&a[511]));
+    let X5_32 = L::load(cpu, load(&a[513]));
+    let n1832 = L::load(cpu, load(&a[693]));
     let wd5_3 = qdr5
         .madd(
             v5_4,
@@ -2661,67 +2662,67 @@ fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(n1837, wd4_3.madd(X5_00, wd4_2.madd(X5_32, n1832))),
                 ),
         );
-    store(&a[883], wd5_3.store());
-    let wd5_t2 = L::load(cpu, load(&a[674]));
+    store(&a[1059], wd5_3.store());
+    let wd5_t2 = L::load(cpu, load(&a[850]));
     let wd5_4 = wd5_t8 - wd5_t2;
-    store(&a[884], wd5_4.store());
-    let n2236 = L::load(cpu, load(&a[853]));
+    store(&a[1060], wd5_4.store());
+    let n2236 = L::load(cpu, load(&a[1029]));
     let f5_10_5 = wd5_5 + n2236;
-    store(&a[885], f5_10_5.store());
-    let qdr6 = L::load(cpu, load(&a[720]));
-    let v6_3 = L::load(cpu, load(&a[864]));
+    store(&a[1061], f5_10_5.store());
+    let qdr6 = L::load(cpu, load(&a[896]));
+    let v6_3 = L::load(cpu, load(&a[1040]));
     let wd6_t2 = qdr6 * v6_3;
-    let X6_00 = L::load(cpu, load(&a[361]));
+    let X6_00 = L::load(cpu, load(&a[537]));
     let n2380 = wd5_3 * X6_00;
-    store(&a[886], n2380.store());
-    let sin_q6 = L::load(cpu, load(&a[360]));
+    store(&a[1062], n2380.store());
+    let sin_q6 = L::load(cpu, load(&a[536]));
     let n2381 = wd5_4 * sin_q6;
-    store(&a[887], n2381.store());
+    store(&a[1063], n2381.store());
     let n2385 = wd5_5 * sin_q6;
-    store(&a[888], n2385.store());
+    store(&a[1064], n2385.store());
     let wd6_t4 = L::c(cpu, 0.9999999999932537)
         .madd(
             wd5_5 * X6_00,
             -(L::c(cpu, 0.000003673205103346574).madd(wd5_4 * X6_00, wd5_3 * sin_q6)),
         );
     let wd6_t5 = L::c(cpu, 0.000003673205103346574) * wd5_5;
-    store(&a[889], wd6_t5.store());
+    store(&a[1065], wd6_t5.store());
     let wd6_5 = L::c(cpu, -0.9999999999932537).madd(wd5_4, -wd6_t5);
-    store(&a[890], wd6_5.store());
+    store(&a[1066], wd6_5.store());
     let wd6_4 = wd6_t4 - wd6_t2;
-    store(&a[891], wd6_4.store());
-    let v6_5 = L::load(cpu, load(&a[684]));
+    store(&a[1067], wd6_4.store());
+    let v6_5 = L::load(cpu, load(&a[860]));
     let f6_1_t6 = L::c(cpu, 0.5) * v6_5;
-    store(&a[892], f6_1_t6.store());
-    let w6_1 = L::load(cpu, load(&a[363]));
+    store(&a[1068], f6_1_t6.store());
+    let w6_1 = L::load(cpu, load(&a[539]));
     let f6_1_t18 = w6_1 * f6_1_t6;
-    store(&a[893], f6_1_t18.store());
-    let w6_4 = L::load(cpu, load(&a[687]));
-    let f6_1_t1 = L::load(cpu, load(&a[729]));
+    store(&a[1069], f6_1_t18.store());
+    let w6_4 = L::load(cpu, load(&a[863]));
+    let f6_1_t1 = L::load(cpu, load(&a[905]));
     let f6_7_t1 = w6_4 * f6_1_t1;
-    let f6_7_t3 = L::load(cpu, load(&a[875]));
-    let f6_1_t20 = L::load(cpu, load(&a[872]));
-    let f6_1_t19 = L::load(cpu, load(&a[871]));
+    let f6_7_t3 = L::load(cpu, load(&a[1051]));
+    let f6_1_t20 = L::load(cpu, load(&a[1048]));
+    let f6_1_t19 = L::load(cpu, load(&a[1047]));
     let f6_7_t4 = f6_7_t1 + (L::c(cpu, 2.0).madd(f6_1_t20, f6_1_t19) + f6_7_t3);
-    store(&a[894], f6_7_t4.store());
-    let n2674 = L::load(cpu, load(&a[878]));
+    store(&a[1070], f6_7_t4.store());
+    let n2674 = L::load(cpu, load(&a[1054]));
     let n2675 = n2674 - f6_1_t18;
-    store(&a[895], n2675.store());
-    let f6_1_t4 = L::load(cpu, load(&a[866]));
+    store(&a[1071], n2675.store());
+    let f6_1_t4 = L::load(cpu, load(&a[1042]));
     let f6_8_0 = wd6_5
         + ((-w6_1).madd(f6_1_t4, f6_7_t1 + (f6_7_t3 + (f6_1_t19 + f6_1_t20))));
-    store(&a[896], f6_8_0.store());
-    let e6_0 = L::load(cpu, load(&a[726]));
+    store(&a[1072], f6_8_0.store());
+    let e6_0 = L::load(cpu, load(&a[902]));
     let n2687 = e6_0 * f6_8_0;
-    store(&a[897], n2687.store());
+    store(&a[1073], n2687.store());
     let n2736 = wd6_t2 - wd6_t4;
-    store(&a[898], n2736.store());
+    store(&a[1074], n2736.store());
     let f6_10_5 = wd6_5 + f6_7_t4;
-    store(&a[899], f6_10_5.store());
-    let n3788 = L::load(cpu, load(&a[857]));
-    let a5_10 = L::load(cpu, load(&a[168]));
+    store(&a[1075], f6_10_5.store());
+    let n3788 = L::load(cpu, load(&a[1033]));
+    let a5_10 = L::load(cpu, load(&a[297]));
     let n3796 = a5_10.madd(f5_10_5, n3788);
-    store(&a[900], n3796.store());
+    store(&a[1076], n3796.store());
 }
 /// Task 22 `f_5^1,3,5..10+adot_5^1,3,5..10+F_5`: 137 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
@@ -2738,113 +2739,113 @@ fn task_22_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_1_t2 = L::load(cpu, load(&a[496]));
-    let f5_1_t8 = L::load(cpu, load(&a[631]));
+    let f5_1_t2 = L::load(cpu, load(&a[672]));
+    let f5_1_t8 = L::load(cpu, load(&a[807]));
     let f5_1_t15 = f5_1_t2 * f5_1_t8;
-    let w5_1 = L::load(cpu, load(&a[355]));
-    let f5_1_t6 = L::load(cpu, load(&a[630]));
+    let w5_1 = L::load(cpu, load(&a[531]));
+    let f5_1_t6 = L::load(cpu, load(&a[806]));
     let f5_1_t16 = w5_1 * f5_1_t6;
-    let f5_1_t13 = L::load(cpu, load(&a[704]));
-    let f5_1_t14 = L::load(cpu, load(&a[705]));
+    let f5_1_t13 = L::load(cpu, load(&a[880]));
+    let f5_1_t14 = L::load(cpu, load(&a[881]));
     let f5_1_2 = f5_1_t13 - f5_1_t14;
-    store(&a[912], f5_1_2.store());
-    let e5_1 = L::load(cpu, load(&a[833]));
-    let f5_1_1 = L::load(cpu, load(&a[838]));
+    store(&a[1088], f5_1_2.store());
+    let e5_1 = L::load(cpu, load(&a[1009]));
+    let f5_1_1 = L::load(cpu, load(&a[1014]));
     let adot5_1_t1 = e5_1 * f5_1_1;
-    let e5_2 = L::load(cpu, load(&a[834]));
-    let f5_1_0 = L::load(cpu, load(&a[839]));
-    let e5_0 = L::load(cpu, load(&a[832]));
-    let p5_1 = L::load(cpu, load(&a[89]));
+    let e5_2 = L::load(cpu, load(&a[1010]));
+    let f5_1_0 = L::load(cpu, load(&a[1015]));
+    let e5_0 = L::load(cpu, load(&a[1008]));
+    let p5_1 = L::load(cpu, load(&a[178]));
     let adot5_1 = -(p5_1 * (e5_2.madd(f5_1_2, e5_0.madd(f5_1_0, adot5_1_t1))));
-    store(&a[236], adot5_1.store());
-    let wd5_2 = L::load(cpu, load(&a[520]));
+    store(&a[401], adot5_1.store());
+    let wd5_2 = L::load(cpu, load(&a[696]));
     let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
-    store(&a[913], f5_3_2.store());
-    let adot5_2_t1 = L::load(cpu, load(&a[840]));
-    let p5_3 = L::load(cpu, load(&a[91]));
+    store(&a[1089], f5_3_2.store());
+    let adot5_2_t1 = L::load(cpu, load(&a[1016]));
+    let p5_3 = L::load(cpu, load(&a[180]));
     let adot5_3 = -(p5_3 * (e5_2.madd(f5_3_2, adot5_2_t1 - adot5_1_t1)));
-    store(&a[238], adot5_3.store());
-    let f5_1_t9 = L::load(cpu, load(&a[835]));
+    store(&a[403], adot5_3.store());
+    let f5_1_t9 = L::load(cpu, load(&a[1011]));
     let f5_5_t4 = L::c(cpu, 2.0) * f5_1_t9;
-    let n2003 = L::load(cpu, load(&a[709]));
+    let n2003 = L::load(cpu, load(&a[885]));
     let f5_5_0 = wd5_2 + n2003;
-    let wd5_0 = L::load(cpu, load(&a[521]));
-    let f5_1_t10 = L::load(cpu, load(&a[836]));
-    let f5_5_t1 = L::load(cpu, load(&a[843]));
+    let wd5_0 = L::load(cpu, load(&a[697]));
+    let f5_1_t10 = L::load(cpu, load(&a[1012]));
+    let f5_5_t1 = L::load(cpu, load(&a[1019]));
     let f5_5_2 = wd5_0 + (f5_5_t1 + (f5_1_t10 - f5_5_t4));
-    store(&a[914], f5_5_2.store());
-    let f5_5_1 = L::load(cpu, load(&a[845]));
-    let p5_5 = L::load(cpu, load(&a[93]));
+    store(&a[1090], f5_5_2.store());
+    let f5_5_1 = L::load(cpu, load(&a[1021]));
+    let p5_5 = L::load(cpu, load(&a[182]));
     let adot5_5 = -(p5_5 * (e5_2.madd(f5_5_2, e5_1.madd(f5_5_1, e5_0 * f5_5_0))));
-    store(&a[240], adot5_5.store());
-    let n2023 = L::load(cpu, load(&a[710]));
+    store(&a[405], adot5_5.store());
+    let n2023 = L::load(cpu, load(&a[886]));
     let f5_6_1 = wd5_2 + n2023;
-    let wd5_1 = L::load(cpu, load(&a[522]));
-    let f5_1_t11 = L::load(cpu, load(&a[837]));
+    let wd5_1 = L::load(cpu, load(&a[698]));
+    let f5_1_t11 = L::load(cpu, load(&a[1013]));
     let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t11, wd5_1);
-    store(&a[915], f5_6_2.store());
-    let f5_6_0 = L::load(cpu, load(&a[846]));
-    let p5_6 = L::load(cpu, load(&a[94]));
+    store(&a[1091], f5_6_2.store());
+    let f5_6_0 = L::load(cpu, load(&a[1022]));
+    let p5_6 = L::load(cpu, load(&a[183]));
     let adot5_6 = -(p5_6 * (e5_2.madd(f5_6_2, e5_1.madd(f5_6_1, e5_0 * f5_6_0))));
-    store(&a[241], adot5_6.store());
-    let f5_1_t1 = L::load(cpu, load(&a[495]));
+    store(&a[406], adot5_6.store());
+    let f5_1_t1 = L::load(cpu, load(&a[671]));
     let f5_7_t1 = f5_1_t1 * f5_1_t8;
-    let f5_1_t7 = L::load(cpu, load(&a[359]));
-    let f5_1_t5 = L::load(cpu, load(&a[678]));
+    let f5_1_t7 = L::load(cpu, load(&a[535]));
+    let f5_1_t5 = L::load(cpu, load(&a[854]));
     let f5_7_0 = w5_1.madd(f5_1_t5, f5_1_t5 * f5_1_t7);
-    store(&a[916], f5_7_0.store());
-    let f5_1_t4 = L::load(cpu, load(&a[677]));
-    let w5_2 = L::load(cpu, load(&a[358]));
+    store(&a[1092], f5_7_0.store());
+    let f5_1_t4 = L::load(cpu, load(&a[853]));
+    let w5_2 = L::load(cpu, load(&a[534]));
     let f5_7_t3 = L::c(cpu, 2.0) * (w5_2 * f5_1_t4);
-    let w5_5 = L::load(cpu, load(&a[628]));
+    let w5_5 = L::load(cpu, load(&a[804]));
     let f5_7_t4 = w5_5.madd(f5_1_t1, f5_7_t3);
-    let w5_0 = L::load(cpu, load(&a[354]));
+    let w5_0 = L::load(cpu, load(&a[530]));
     let f5_7_t5 = L::c(cpu, 2.0) * (w5_0 * f5_1_t6);
-    let f5_7_t2 = L::load(cpu, load(&a[848]));
-    let f5_1_t17 = L::load(cpu, load(&a[679]));
-    let wd5_t9 = L::load(cpu, load(&a[881]));
-    let wd5_t10 = L::load(cpu, load(&a[586]));
+    let f5_7_t2 = L::load(cpu, load(&a[1024]));
+    let f5_1_t17 = L::load(cpu, load(&a[855]));
+    let wd5_t9 = L::load(cpu, load(&a[1057]));
+    let wd5_t10 = L::load(cpu, load(&a[762]));
     let f5_7_1 = L::c(cpu, -2.0).madd(f5_1_t17, -f5_7_t2) + (wd5_t10 - wd5_t9);
-    let wd5_4 = L::load(cpu, load(&a[884]));
+    let wd5_4 = L::load(cpu, load(&a[1060]));
     let f5_7_2 = wd5_4 + (f5_7_t1 + (f5_7_t4 - f5_7_t5));
-    store(&a[917], f5_7_2.store());
+    store(&a[1093], f5_7_2.store());
     let n2087 = e5_2.madd(f5_7_2, e5_1.madd(f5_7_1, e5_0 * f5_7_0));
-    store(&a[918], n2087.store());
+    store(&a[1094], n2087.store());
     let f5_8_t1 = w5_5 * f5_1_t2;
-    let f5_4_t2 = L::load(cpu, load(&a[524]));
-    let f5_5_t2 = L::load(cpu, load(&a[844]));
+    let f5_4_t2 = L::load(cpu, load(&a[700]));
+    let f5_5_t2 = L::load(cpu, load(&a[1020]));
     let f5_8_4 = L::c(cpu, -2.0).madd(f5_4_t2, -f5_5_t2);
     let f5_8_t2 = L::c(cpu, 2.0) * (w5_2 * f5_1_t5);
-    let wd5_5 = L::load(cpu, load(&a[882]));
-    let n2128 = L::load(cpu, load(&a[850]));
+    let wd5_5 = L::load(cpu, load(&a[1058]));
+    let n2128 = L::load(cpu, load(&a[1026]));
     let f5_8_0 = wd5_5 + n2128;
-    let wd5_3 = L::load(cpu, load(&a[883]));
+    let wd5_3 = L::load(cpu, load(&a[1059]));
     let f5_8_2 = f5_1_t6.madd(f5_1_t7, f5_8_t2 - f5_1_t15 - f5_1_t16 - f5_8_t1) - wd5_3;
-    store(&a[919], f5_8_2.store());
-    let f5_8_3 = L::load(cpu, load(&a[773]));
-    let e5_3 = L::load(cpu, load(&a[675]));
-    let e5_4 = L::load(cpu, load(&a[676]));
+    store(&a[1095], f5_8_2.store());
+    let f5_8_3 = L::load(cpu, load(&a[949]));
+    let e5_3 = L::load(cpu, load(&a[851]));
+    let e5_4 = L::load(cpu, load(&a[852]));
     let n2149 = e5_4.madd(f5_8_4, e5_3.madd(f5_8_3, e5_2.madd(f5_8_2, e5_0 * f5_8_0)));
-    store(&a[920], n2149.store());
-    let wd5_t8 = L::load(cpu, load(&a[880]));
-    let wd5_t2 = L::load(cpu, load(&a[674]));
+    store(&a[1096], n2149.store());
+    let wd5_t8 = L::load(cpu, load(&a[1056]));
+    let wd5_t2 = L::load(cpu, load(&a[850]));
     let f5_9_0 = f5_7_t5 - f5_7_t4 - f5_7_t1 + (wd5_t2 - wd5_t8);
     let f5_9_1 = wd5_3 + (f5_8_t1 + (L::c(cpu, 2.0).madd(f5_1_t16, f5_1_t15 - f5_8_t2)));
     let f5_9_4 = f5_5_t4 - wd5_0;
-    store(&a[921], f5_9_4.store());
+    store(&a[1097], f5_9_4.store());
     let n2195 = e5_1.madd(f5_9_1, e5_0 * f5_9_0);
-    store(&a[922], n2195.store());
+    store(&a[1098], n2195.store());
     let f5_10_0 = f5_1_t5.madd(f5_1_t8, w5_5 * f5_1_t5);
     let f5_10_4 = wd5_4 + (f5_7_t3 - f5_7_t5);
     let n2243 = e5_4.madd(f5_10_4, e5_3.madd(f5_9_1, e5_0 * f5_10_0));
-    store(&a[923], n2243.store());
-    let a5_7 = L::load(cpu, load(&a[165]));
-    let a5_6 = L::load(cpu, load(&a[164]));
-    let a5_5 = L::load(cpu, load(&a[163]));
-    let f5_4_1 = L::load(cpu, load(&a[842]));
-    let a5_4 = L::load(cpu, load(&a[162]));
-    let n3737 = L::load(cpu, load(&a[854]));
-    let a5_9 = L::load(cpu, load(&a[167]));
+    store(&a[1099], n2243.store());
+    let a5_7 = L::load(cpu, load(&a[294]));
+    let a5_6 = L::load(cpu, load(&a[293]));
+    let a5_5 = L::load(cpu, load(&a[292]));
+    let f5_4_1 = L::load(cpu, load(&a[1018]));
+    let a5_4 = L::load(cpu, load(&a[291]));
+    let n3737 = L::load(cpu, load(&a[1030]));
+    let a5_9 = L::load(cpu, load(&a[296]));
     let n3784 = a5_9
         .madd(
             f5_9_1,
@@ -2854,10 +2855,10 @@ fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     a5_6.madd(f5_6_1, a5_5.madd(f5_5_1, a5_4.madd(f5_4_1, n3737))),
                 ),
         );
-    store(&a[924], n3784.store());
-    let a5_8 = L::load(cpu, load(&a[166]));
-    let n3742 = L::load(cpu, load(&a[855]));
-    let a5_10 = L::load(cpu, load(&a[168]));
+    store(&a[1100], n3784.store());
+    let a5_8 = L::load(cpu, load(&a[295]));
+    let n3742 = L::load(cpu, load(&a[1031]));
+    let a5_10 = L::load(cpu, load(&a[297]));
     let n3793 = a5_10
         .madd(
             f5_10_0,
@@ -2872,13 +2873,13 @@ fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[925], n3793.store());
-    let n3760 = L::load(cpu, load(&a[856]));
+    store(&a[1101], n3793.store());
+    let n3760 = L::load(cpu, load(&a[1032]));
     let n3794 = a5_10.madd(f5_9_1, a5_9.madd(f5_6_2, a5_8.madd(f5_8_3, n3760)));
-    store(&a[926], n3794.store());
-    let n3761 = L::load(cpu, load(&a[781]));
+    store(&a[1102], n3794.store());
+    let n3761 = L::load(cpu, load(&a[957]));
     let n3795 = a5_10.madd(f5_10_4, a5_9.madd(f5_9_4, a5_8.madd(f5_8_4, n3761)));
-    store(&a[927], n3795.store());
+    store(&a[1103], n3795.store());
 }
 /// Task 23 `w_6..7+v_7+f_7^1,4..10+…`: 96 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
@@ -2895,21 +2896,21 @@ fn task_23_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2323 = L::load(cpu, load(&a[686]));
-    let n2322 = L::load(cpu, load(&a[685]));
-    let n2327 = L::load(cpu, load(&a[634]));
+    let n2323 = L::load(cpu, load(&a[862]));
+    let n2322 = L::load(cpu, load(&a[861]));
+    let n2327 = L::load(cpu, load(&a[810]));
     let w6_3 = L::c(cpu, 0.9999999999932537)
         .madd(n2327, (-L::c(cpu, 0.000003673205103346574)).madd(n2323, n2322));
-    let v6_3 = L::load(cpu, load(&a[864]));
+    let v6_3 = L::load(cpu, load(&a[1040]));
     let e6_3 = v6_3 - w6_3;
-    store(&a[928], e6_3.store());
-    let X7_00 = L::load(cpu, load(&a[367]));
-    let X7_t1 = L::load(cpu, load(&a[368]));
-    let v6_2 = L::load(cpu, load(&a[497]));
-    let v7_t5 = L::load(cpu, load(&a[743]));
-    let v7_t2 = L::load(cpu, load(&a[740]));
-    let sin_q7 = L::load(cpu, load(&a[366]));
-    let v6_4 = L::load(cpu, load(&a[865]));
+    store(&a[1104], e6_3.store());
+    let X7_00 = L::load(cpu, load(&a[543]));
+    let X7_t1 = L::load(cpu, load(&a[544]));
+    let v6_2 = L::load(cpu, load(&a[673]));
+    let v7_t5 = L::load(cpu, load(&a[919]));
+    let v7_t2 = L::load(cpu, load(&a[916]));
+    let sin_q7 = L::load(cpu, load(&a[542]));
+    let v6_4 = L::load(cpu, load(&a[1041]));
     let v7_t8 = (-L::c(cpu, 0.000003673205103346574))
         .madd(
             v6_4 * sin_q7,
@@ -2924,13 +2925,13 @@ fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    let v6_5 = L::load(cpu, load(&a[684]));
+    let v6_5 = L::load(cpu, load(&a[860]));
     let v7_t9 = L::c(cpu, 0.9999999999932537) * (v6_5 * sin_q7);
     let v7_3 = v7_t8 - v7_t9;
-    store(&a[929], v7_3.store());
-    let X7_42 = L::load(cpu, load(&a[369]));
-    let v7_t1 = L::load(cpu, load(&a[739]));
-    let v7_t6 = L::load(cpu, load(&a[744]));
+    store(&a[1105], v7_3.store());
+    let X7_42 = L::load(cpu, load(&a[545]));
+    let v7_t1 = L::load(cpu, load(&a[915]));
+    let v7_t6 = L::load(cpu, load(&a[920]));
     let v7_4 = (-L::c(cpu, 0.9999999999932537))
         .madd(
             v6_5 * X7_00,
@@ -2949,24 +2950,24 @@ fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[930], v7_4.store());
-    let w6_2 = L::load(cpu, load(&a[724]));
-    let n2946 = L::load(cpu, load(&a[748]));
-    let w6_4 = L::load(cpu, load(&a[687]));
+    store(&a[1106], v7_4.store());
+    let w6_2 = L::load(cpu, load(&a[900]));
+    let n2946 = L::load(cpu, load(&a[924]));
+    let w6_4 = L::load(cpu, load(&a[863]));
     let w7_t8 = (-L::c(cpu, 0.000003673205103346574))
         .madd(w6_4 * sin_q7, w6_3.madd(X7_00, (-w6_2).madd(X7_t1, n2946)));
-    let w6_5 = L::load(cpu, load(&a[688]));
+    let w6_5 = L::load(cpu, load(&a[864]));
     let w7_t9 = L::c(cpu, 0.9999999999932537) * (w6_5 * sin_q7);
     let w7_3 = w7_t8 - w7_t9;
-    store(&a[931], w7_3.store());
-    let n2963 = L::load(cpu, load(&a[374]));
+    store(&a[1107], w7_3.store());
+    let n2963 = L::load(cpu, load(&a[550]));
     let w7_t10 = (-L::c(cpu, 0.000003673205103346574))
         .madd(w6_4 * X7_00, (-w6_3).madd(sin_q7, w6_2.madd(X7_42, n2963)));
     let w7_t11 = L::c(cpu, 0.9999999999932537) * (w6_5 * X7_00);
     let w7_4 = w7_t10 - w7_t11;
-    store(&a[932], w7_4.store());
-    let w6_0 = L::load(cpu, load(&a[362]));
-    let n2978 = L::load(cpu, load(&a[375]));
+    store(&a[1108], w7_4.store());
+    let w6_0 = L::load(cpu, load(&a[538]));
+    let n2978 = L::load(cpu, load(&a[551]));
     let w7_t12 = L::c(cpu, 0.9999999999932537)
         .madd(
             w6_4,
@@ -2975,60 +2976,60 @@ fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
         );
     let w7_t13 = L::c(cpu, 0.000003673205103346574) * w6_5;
     let w7_5 = w7_t12 - w7_t13;
-    store(&a[933], w7_5.store());
+    store(&a[1109], w7_5.store());
     let n2992 = v7_t9 - v7_t8;
-    store(&a[934], n2992.store());
+    store(&a[1110], n2992.store());
     let f7_1_t4 = L::c(cpu, 0.5) * v7_3;
-    store(&a[935], f7_1_t4.store());
+    store(&a[1111], f7_1_t4.store());
     let f7_1_t5 = L::c(cpu, 0.5) * v7_4;
-    store(&a[936], f7_1_t5.store());
+    store(&a[1112], f7_1_t5.store());
     let f7_1_t8 = w7_t13 - w7_t12;
-    store(&a[937], f7_1_t8.store());
+    store(&a[1113], f7_1_t8.store());
     let f7_1_t9 = w7_t9 - w7_t8;
-    store(&a[938], f7_1_t9.store());
+    store(&a[1114], f7_1_t9.store());
     let f7_1_t10 = w7_t11 - w7_t10;
-    store(&a[939], f7_1_t10.store());
-    let f7_1_t3 = L::load(cpu, load(&a[780]));
+    store(&a[1115], f7_1_t10.store());
+    let f7_1_t3 = L::load(cpu, load(&a[956]));
     let f7_1_t19 = f7_1_t3 * f7_1_t9;
-    let w7_t7 = L::load(cpu, load(&a[747]));
+    let w7_t7 = L::load(cpu, load(&a[923]));
     let n3128 = w7_t7 * f7_1_t4;
-    store(&a[940], n3128.store());
-    let f7_1_t2 = L::load(cpu, load(&a[751]));
+    store(&a[1116], n3128.store());
+    let f7_1_t2 = L::load(cpu, load(&a[927]));
     let f7_4_t1 = w7_t7 * f7_1_t2;
-    let w7_0 = L::load(cpu, load(&a[746]));
-    let f7_1_t1 = L::load(cpu, load(&a[779]));
+    let w7_0 = L::load(cpu, load(&a[922]));
+    let f7_1_t1 = L::load(cpu, load(&a[955]));
     let f7_4_t2 = w7_0 * f7_1_t1;
     let f7_4_t3 = L::c(cpu, 2.0) * f7_4_t1;
     let f7_4_2 = L::c(cpu, 2.0).madd(f7_4_t2, f7_4_t3);
-    store(&a[941], f7_4_2.store());
-    let f7_1_t7 = L::load(cpu, load(&a[752]));
+    store(&a[1117], f7_4_2.store());
+    let f7_1_t7 = L::load(cpu, load(&a[928]));
     let f7_5_t1 = f7_1_t1 * f7_1_t7;
-    let w7_2 = L::load(cpu, load(&a[749]));
+    let w7_2 = L::load(cpu, load(&a[925]));
     let f7_5_t2 = L::c(cpu, 2.0) * (w7_2 * f7_1_t3);
     let f7_5_1 = f7_5_t1 + (f7_5_t2 - f7_4_t2);
-    store(&a[942], f7_5_1.store());
+    store(&a[1118], f7_5_1.store());
     let f7_6_0 = L::c(cpu, -2.0).madd(f7_4_t1, -f7_5_t2);
-    store(&a[943], f7_6_0.store());
+    store(&a[1119], f7_6_0.store());
     let f7_7_3 = f7_4_t3 - f7_5_t2;
-    store(&a[944], f7_7_3.store());
+    store(&a[1120], f7_7_3.store());
     let f7_7_t7 = L::c(cpu, 2.0) * (w7_2 * f7_1_t4);
     let f7_7_t8 = w7_5.madd(f7_1_t1, f7_1_t19) + f7_7_t7;
-    store(&a[945], f7_7_t8.store());
+    store(&a[1121], f7_7_t8.store());
     let f7_8_t1 = w7_5 * f7_1_t2;
-    store(&a[946], f7_8_t1.store());
+    store(&a[1122], f7_8_t1.store());
     let f7_8_t2 = f7_1_t3 * f7_1_t10;
-    store(&a[947], f7_8_t2.store());
+    store(&a[1123], f7_8_t2.store());
     let f7_8_4 = f7_5_t1 - (f7_4_t2 + f7_5_t2);
-    store(&a[948], f7_8_4.store());
+    store(&a[1124], f7_8_4.store());
     let f7_9_5 = f7_5_t1 + (f7_4_t3 - f7_4_t2);
-    store(&a[949], f7_9_5.store());
+    store(&a[1125], f7_9_5.store());
     let f7_10_0 = f7_1_t5.madd(f7_1_t8, w7_5 * f7_1_t5);
-    store(&a[950], f7_10_0.store());
+    store(&a[1126], f7_10_0.store());
     let n3469 = f7_1_t19 + f7_7_t7;
-    store(&a[951], n3469.store());
-    let a7_7 = L::load(cpu, load(&a[185]));
+    store(&a[1127], n3469.store());
+    let a7_7 = L::load(cpu, load(&a[326]));
     let n3526 = a7_7 * f7_7_3;
-    store(&a[952], n3526.store());
+    store(&a[1128], n3526.store());
 }
 /// Task 24 `wd_6..7+f_6^8..10,7^7`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
@@ -3045,52 +3046,52 @@ fn task_24_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v6_4 = L::load(cpu, load(&a[865]));
-    let qdr6 = L::load(cpu, load(&a[720]));
-    let n2385 = L::load(cpu, load(&a[888]));
-    let n2381 = L::load(cpu, load(&a[887]));
-    let n2380 = L::load(cpu, load(&a[886]));
+    let v6_4 = L::load(cpu, load(&a[1041]));
+    let qdr6 = L::load(cpu, load(&a[896]));
+    let n2385 = L::load(cpu, load(&a[1064]));
+    let n2381 = L::load(cpu, load(&a[1063]));
+    let n2380 = L::load(cpu, load(&a[1062]));
     let wd6_3 = qdr6
         .madd(
             v6_4,
             L::c(cpu, 0.9999999999932537)
                 .madd(n2385, (-L::c(cpu, 0.000003673205103346574)).madd(n2381, n2380)),
         );
-    let w6_5 = L::load(cpu, load(&a[688]));
-    let f6_1_t2 = L::load(cpu, load(&a[730]));
+    let w6_5 = L::load(cpu, load(&a[864]));
+    let f6_1_t2 = L::load(cpu, load(&a[906]));
     let f6_8_t1 = w6_5 * f6_1_t2;
-    let f6_8_t2 = L::load(cpu, load(&a[876]));
-    let n2675 = L::load(cpu, load(&a[895]));
-    let f6_1_t7 = L::load(cpu, load(&a[365]));
-    let f6_1_t6 = L::load(cpu, load(&a[892]));
+    let f6_8_t2 = L::load(cpu, load(&a[1052]));
+    let n2675 = L::load(cpu, load(&a[1071]));
+    let f6_1_t7 = L::load(cpu, load(&a[541]));
+    let f6_1_t6 = L::load(cpu, load(&a[1068]));
     let f6_8_2 = f6_1_t6.madd(f6_1_t7, n2675 - f6_8_t1) - f6_8_t2 - wd6_3;
-    store(&a[960], f6_8_2.store());
-    let f6_1_t18 = L::load(cpu, load(&a[893]));
+    store(&a[1136], f6_8_2.store());
+    let f6_1_t18 = L::load(cpu, load(&a[1069]));
     let f6_9_t1 = L::c(cpu, 2.0) * f6_1_t18;
-    let f6_8_t3 = L::load(cpu, load(&a[877]));
-    let f6_1_t17 = L::load(cpu, load(&a[870]));
+    let f6_8_t3 = L::load(cpu, load(&a[1053]));
+    let f6_1_t17 = L::load(cpu, load(&a[1046]));
     let f6_9_1 = wd6_3 + (f6_8_t2 + (f6_1_t17 - f6_8_t3 + f6_9_t1));
-    store(&a[961], f6_9_1.store());
-    let f6_1_t16 = L::load(cpu, load(&a[869]));
+    store(&a[1137], f6_9_1.store());
+    let f6_1_t16 = L::load(cpu, load(&a[1045]));
     let f6_10_3 = wd6_3 + (f6_8_t1 + (f6_9_t1 + (f6_1_t16 - f6_8_t3)));
-    store(&a[962], f6_10_3.store());
-    let n3030 = L::load(cpu, load(&a[784]));
-    let X7_00 = L::load(cpu, load(&a[367]));
+    store(&a[1138], f6_10_3.store());
+    let n3030 = L::load(cpu, load(&a[960]));
+    let X7_00 = L::load(cpu, load(&a[543]));
     let n3032 = wd6_3.madd(X7_00, n3030);
-    store(&a[963], n3032.store());
-    let wd6_5 = L::load(cpu, load(&a[890]));
-    let sin_q7 = L::load(cpu, load(&a[366]));
+    store(&a[1139], n3032.store());
+    let wd6_5 = L::load(cpu, load(&a[1066]));
+    let sin_q7 = L::load(cpu, load(&a[542]));
     let n3037 = wd6_5 * sin_q7;
-    store(&a[964], n3037.store());
-    let n3063 = L::load(cpu, load(&a[786]));
-    let wd6_4 = L::load(cpu, load(&a[891]));
+    store(&a[1140], n3037.store());
+    let n3063 = L::load(cpu, load(&a[962]));
+    let wd6_4 = L::load(cpu, load(&a[1067]));
     let wd7_t9 = L::c(cpu, 0.9999999999932537).madd(wd6_4, n3063);
     let wd7_t10 = L::c(cpu, 0.000003673205103346574) * wd6_5;
     let wd7_5 = wd7_t9 - wd7_t10;
-    store(&a[965], wd7_5.store());
-    let n2992 = L::load(cpu, load(&a[934]));
-    let qdr7 = L::load(cpu, load(&a[722]));
-    let n3046 = L::load(cpu, load(&a[785]));
+    store(&a[1141], wd7_5.store());
+    let n2992 = L::load(cpu, load(&a[1110]));
+    let qdr7 = L::load(cpu, load(&a[898]));
+    let n3046 = L::load(cpu, load(&a[961]));
     let wd7_4 = qdr7
         .madd(
             n2992,
@@ -3101,9 +3102,9 @@ fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(wd6_4 * X7_00, (-wd6_3).madd(sin_q7, n3046)),
                 ),
         );
-    store(&a[966], wd7_4.store());
+    store(&a[1142], wd7_4.store());
     let n3286 = wd7_t10 - wd7_t9;
-    store(&a[967], n3286.store());
+    store(&a[1143], n3286.store());
 }
 /// Task 25 `f_6^1..2,4..10+adot_6^1..7,10+F_6`: 117 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
@@ -3120,107 +3121,107 @@ fn task_25_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w6_1 = L::load(cpu, load(&a[363]));
-    let f6_1_t3 = L::load(cpu, load(&a[731]));
+    let w6_1 = L::load(cpu, load(&a[539]));
+    let f6_1_t3 = L::load(cpu, load(&a[907]));
     let f6_1_t11 = w6_1 * f6_1_t3;
-    let w6_0 = L::load(cpu, load(&a[362]));
+    let w6_0 = L::load(cpu, load(&a[538]));
     let f6_1_t13 = w6_0 * f6_1_t3;
-    let f6_1_t12 = L::load(cpu, load(&a[733]));
+    let f6_1_t12 = L::load(cpu, load(&a[909]));
     let f6_1_1 = f6_1_t12 + f6_1_t13;
-    let wd6_0 = L::load(cpu, load(&a[774]));
-    let f6_1_t10 = L::load(cpu, load(&a[732]));
+    let wd6_0 = L::load(cpu, load(&a[950]));
+    let f6_1_t10 = L::load(cpu, load(&a[908]));
     let f6_1_0 = wd6_0 + (f6_1_t11 - f6_1_t10);
-    let e6_1 = L::load(cpu, load(&a[727]));
+    let e6_1 = L::load(cpu, load(&a[903]));
     let adot6_1_t1 = e6_1 * f6_1_1;
-    let f6_1_2 = L::load(cpu, load(&a[737]));
-    let e6_2 = L::load(cpu, load(&a[728]));
-    let e6_0 = L::load(cpu, load(&a[726]));
-    let p6_1 = L::load(cpu, load(&a[99]));
+    let f6_1_2 = L::load(cpu, load(&a[913]));
+    let e6_2 = L::load(cpu, load(&a[904]));
+    let e6_0 = L::load(cpu, load(&a[902]));
+    let p6_1 = L::load(cpu, load(&a[194]));
     let adot6_1 = -(p6_1 * (e6_2.madd(f6_1_2, e6_0.madd(f6_1_0, adot6_1_t1))));
-    store(&a[246], adot6_1.store());
-    let f6_1_t1 = L::load(cpu, load(&a[729]));
+    store(&a[417], adot6_1.store());
+    let f6_1_t1 = L::load(cpu, load(&a[905]));
     let f6_2_t1 = w6_1 * f6_1_t1;
     let f6_3_0 = f6_1_t10 + f6_1_t11;
-    let f6_1_t15 = L::load(cpu, load(&a[735]));
+    let f6_1_t15 = L::load(cpu, load(&a[911]));
     let f6_2_2 = f6_1_t15 + f6_2_t1;
-    let wd6_1 = L::load(cpu, load(&a[775]));
+    let wd6_1 = L::load(cpu, load(&a[951]));
     let f6_2_1 = wd6_1 + (f6_1_t12 - f6_1_t13);
     let adot6_2_t1 = e6_0 * f6_3_0;
-    let p6_2 = L::load(cpu, load(&a[100]));
+    let p6_2 = L::load(cpu, load(&a[195]));
     let adot6_2 = -(p6_2 * (e6_2.madd(f6_2_2, e6_1.madd(f6_2_1, -adot6_2_t1))));
-    store(&a[247], adot6_2.store());
+    store(&a[418], adot6_2.store());
     let n2497 = adot6_2_t1 - adot6_1_t1;
-    store(&a[976], n2497.store());
+    store(&a[1152], n2497.store());
     let f6_4_t2 = w6_0 * f6_1_t1;
     let f6_4_t4 = L::c(cpu, 2.0) * f6_4_t2;
-    store(&a[977], f6_4_t4.store());
+    store(&a[1153], f6_4_t4.store());
     let f6_4_t5 = L::c(cpu, 2.0) * f6_1_t13;
     let f6_4_0 = wd6_1 - f6_4_t5;
     let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t11, wd6_0);
     let n2518 = e6_1.madd(f6_4_1, e6_0 * f6_4_0);
-    store(&a[978], n2518.store());
-    let f6_1_t7 = L::load(cpu, load(&a[365]));
+    store(&a[1154], n2518.store());
+    let f6_1_t7 = L::load(cpu, load(&a[541]));
     let f6_5_t1 = f6_1_t3 * f6_1_t7;
-    let n2523 = L::load(cpu, load(&a[738]));
+    let n2523 = L::load(cpu, load(&a[914]));
     let f6_5_t2 = L::c(cpu, 2.0) * n2523;
     let f6_5_1 = f6_5_t2 - f6_4_t4;
     let f6_5_t3 = L::c(cpu, 2.0) * f6_1_t15;
     let f6_5_t4 = L::c(cpu, 2.0) * f6_1_t10;
-    let wd6_2 = L::load(cpu, load(&a[530]));
-    let f6_1_t14 = L::load(cpu, load(&a[734]));
+    let wd6_2 = L::load(cpu, load(&a[706]));
+    let f6_1_t14 = L::load(cpu, load(&a[910]));
     let f6_5_0 = wd6_2 + (f6_2_t1 + (f6_1_t14 + f6_5_t3));
     let f6_5_2 = wd6_0 + (f6_5_t1 + (f6_1_t11 - f6_5_t4));
-    store(&a[979], f6_5_2.store());
-    let p6_5 = L::load(cpu, load(&a[103]));
+    store(&a[1155], f6_5_2.store());
+    let p6_5 = L::load(cpu, load(&a[198]));
     let adot6_5 = -(p6_5 * (e6_2.madd(f6_5_2, e6_1.madd(f6_5_1, e6_0 * f6_5_0))));
-    store(&a[250], adot6_5.store());
-    let f6_4_t1 = L::load(cpu, load(&a[873]));
+    store(&a[421], adot6_5.store());
+    let f6_4_t1 = L::load(cpu, load(&a[1049]));
     let f6_6_0 = L::c(cpu, 2.0).madd(f6_4_t1, -f6_5_t2);
     let f6_6_1 = wd6_2 + (f6_1_t14 - f6_2_t1);
     let n2559 = e6_1.madd(f6_6_1, e6_0 * f6_6_0);
-    store(&a[980], n2559.store());
-    let f6_1_t5 = L::load(cpu, load(&a[867]));
+    store(&a[1156], n2559.store());
+    let f6_1_t5 = L::load(cpu, load(&a[1043]));
     let f6_7_0 = w6_1.madd(f6_1_t5, f6_1_t5 * f6_1_t7);
-    store(&a[981], f6_7_0.store());
-    let f6_4_t3 = L::load(cpu, load(&a[874]));
+    store(&a[1157], f6_7_0.store());
+    let f6_4_t3 = L::load(cpu, load(&a[1050]));
     let f6_7_3 = f6_4_t3 - f6_4_t1 - f6_5_t2;
-    store(&a[982], f6_7_3.store());
+    store(&a[1158], f6_7_3.store());
     let f6_7_4 = wd6_2 + f6_5_t3;
-    store(&a[983], f6_7_4.store());
-    let wd6_t3 = L::load(cpu, load(&a[529]));
-    let wd6_t1 = L::load(cpu, load(&a[725]));
+    store(&a[1159], f6_7_4.store());
+    let wd6_t3 = L::load(cpu, load(&a[705]));
+    let wd6_t1 = L::load(cpu, load(&a[901]));
     let f6_7_5 = f6_4_t5 + (wd6_t1 - wd6_t3);
-    store(&a[984], f6_7_5.store());
+    store(&a[1160], f6_7_5.store());
     let n2621 = e6_0 * f6_7_0;
-    store(&a[985], n2621.store());
-    let f6_1_t8 = L::load(cpu, load(&a[868]));
-    let w6_5 = L::load(cpu, load(&a[688]));
+    store(&a[1161], n2621.store());
+    let f6_1_t8 = L::load(cpu, load(&a[1044]));
+    let w6_5 = L::load(cpu, load(&a[864]));
     let f6_8_1 = w6_5.madd(f6_1_t3, f6_1_t3 * f6_1_t8);
-    store(&a[986], f6_8_1.store());
+    store(&a[1162], f6_8_1.store());
     let f6_8_4 = L::c(cpu, -2.0).madd(f6_4_t2, -f6_5_t2);
-    store(&a[987], f6_8_4.store());
+    store(&a[1163], f6_8_4.store());
     let f6_8_3 = f6_2_t1 - f6_1_t14 - wd6_2;
-    store(&a[988], f6_8_3.store());
+    store(&a[1164], f6_8_3.store());
     let f6_8_5 = wd6_0 + (f6_1_t11 - f6_5_t1);
-    store(&a[989], f6_8_5.store());
+    store(&a[1165], f6_8_5.store());
     let f6_9_4 = f6_5_t4 - wd6_0;
-    store(&a[990], f6_9_4.store());
+    store(&a[1166], f6_9_4.store());
     let f6_10_0 = f6_1_t5.madd(f6_1_t8, w6_5 * f6_1_t5);
-    store(&a[991], f6_10_0.store());
-    let f6_1_t4 = L::load(cpu, load(&a[866]));
+    store(&a[1167], f6_10_0.store());
+    let f6_1_t4 = L::load(cpu, load(&a[1042]));
     let f6_10_t1 = f6_1_t4.madd(f6_1_t8, w6_5 * f6_1_t4);
-    store(&a[992], f6_10_t1.store());
+    store(&a[1168], f6_10_t1.store());
     let n2797 = e6_0 * f6_10_0;
-    store(&a[993], n2797.store());
-    let n3574 = L::load(cpu, load(&a[756]));
-    let a6_2 = L::load(cpu, load(&a[170]));
+    store(&a[1169], n2797.store());
+    let n3574 = L::load(cpu, load(&a[932]));
+    let a6_2 = L::load(cpu, load(&a[305]));
     let n3581 = a6_2.madd(f6_2_2, n3574);
-    store(&a[994], n3581.store());
-    let a6_5 = L::load(cpu, load(&a[173]));
-    let a6_4 = L::load(cpu, load(&a[172]));
-    let a6_3 = L::load(cpu, load(&a[171]));
-    let a6_1 = L::load(cpu, load(&a[169]));
-    let a6_6 = L::load(cpu, load(&a[174]));
+    store(&a[1170], n3581.store());
+    let a6_5 = L::load(cpu, load(&a[308]));
+    let a6_4 = L::load(cpu, load(&a[307]));
+    let a6_3 = L::load(cpu, load(&a[306]));
+    let a6_1 = L::load(cpu, load(&a[304]));
+    let a6_6 = L::load(cpu, load(&a[309]));
     let n3605 = a6_6
         .madd(
             f6_6_1,
@@ -3234,10 +3235,10 @@ fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[995], n3605.store());
-    let a6_7 = L::load(cpu, load(&a[175]));
+    store(&a[1171], n3605.store());
+    let a6_7 = L::load(cpu, load(&a[310]));
     let n3612 = a6_7 * f6_7_5;
-    store(&a[996], n3612.store());
+    store(&a[1172], n3612.store());
     let n3613 = a6_7
         .madd(
             f6_7_0,
@@ -3255,11 +3256,11 @@ fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[997], n3613.store());
-    let a6_8 = L::load(cpu, load(&a[176]));
-    let a6_9 = L::load(cpu, load(&a[177]));
+    store(&a[1173], n3613.store());
+    let a6_8 = L::load(cpu, load(&a[311]));
+    let a6_9 = L::load(cpu, load(&a[312]));
     let n3639 = a6_9.madd(f6_9_4, a6_8.madd(f6_8_4, a6_7 * f6_7_4));
-    store(&a[998], n3639.store());
+    store(&a[1174], n3639.store());
 }
 /// Task 26 `f_6^1,6..7,9..10+adot_6^6..7+F_6+…`: 46 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
@@ -3276,46 +3277,46 @@ fn task_26_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v6_4 = L::load(cpu, load(&a[865]));
-    let w6_4 = L::load(cpu, load(&a[687]));
+    let v6_4 = L::load(cpu, load(&a[1041]));
+    let w6_4 = L::load(cpu, load(&a[863]));
     let e6_4 = v6_4 - w6_4;
-    store(&a[1008], e6_4.store());
-    let wd6_1 = L::load(cpu, load(&a[775]));
-    let f6_1_t12 = L::load(cpu, load(&a[733]));
+    store(&a[1184], e6_4.store());
+    let wd6_1 = L::load(cpu, load(&a[951]));
+    let f6_1_t12 = L::load(cpu, load(&a[909]));
     let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t12, wd6_1);
-    store(&a[1009], f6_6_2.store());
-    let e6_2 = L::load(cpu, load(&a[728]));
-    let n2559 = L::load(cpu, load(&a[980]));
-    let p6_6 = L::load(cpu, load(&a[104]));
+    store(&a[1185], f6_6_2.store());
+    let e6_2 = L::load(cpu, load(&a[904]));
+    let n2559 = L::load(cpu, load(&a[1156]));
+    let p6_6 = L::load(cpu, load(&a[199]));
     let adot6_6 = -(p6_6 * (e6_2.madd(f6_6_2, n2559)));
-    store(&a[251], adot6_6.store());
-    let f6_1_t1 = L::load(cpu, load(&a[729]));
-    let f6_1_t8 = L::load(cpu, load(&a[868]));
+    store(&a[422], adot6_6.store());
+    let f6_1_t1 = L::load(cpu, load(&a[905]));
+    let f6_1_t8 = L::load(cpu, load(&a[1044]));
     let f6_7_t2 = f6_1_t1 * f6_1_t8;
-    let f6_1_t4 = L::load(cpu, load(&a[866]));
-    let w6_2 = L::load(cpu, load(&a[724]));
+    let f6_1_t4 = L::load(cpu, load(&a[1042]));
+    let w6_2 = L::load(cpu, load(&a[900]));
     let f6_7_t5 = L::c(cpu, 2.0) * (w6_2 * f6_1_t4);
-    let w6_5 = L::load(cpu, load(&a[688]));
+    let w6_5 = L::load(cpu, load(&a[864]));
     let f6_7_t6 = w6_5.madd(f6_1_t1, f6_7_t5);
-    let f6_1_t6 = L::load(cpu, load(&a[892]));
-    let w6_0 = L::load(cpu, load(&a[362]));
+    let f6_1_t6 = L::load(cpu, load(&a[1068]));
+    let w6_0 = L::load(cpu, load(&a[538]));
     let f6_7_t7 = L::c(cpu, 2.0) * (w6_0 * f6_1_t6);
-    let wd5_4 = L::load(cpu, load(&a[884]));
-    let wd6_t5 = L::load(cpu, load(&a[889]));
-    let f6_7_t4 = L::load(cpu, load(&a[894]));
+    let wd5_4 = L::load(cpu, load(&a[1060]));
+    let wd6_t5 = L::load(cpu, load(&a[1065]));
+    let f6_7_t4 = L::load(cpu, load(&a[1070]));
     let f6_7_1 = L::c(cpu, 0.9999999999932537).madd(wd5_4, wd6_t5) - f6_7_t4;
-    store(&a[1010], f6_7_1.store());
-    let wd6_4 = L::load(cpu, load(&a[891]));
+    store(&a[1186], f6_7_1.store());
+    let wd6_4 = L::load(cpu, load(&a[1067]));
     let f6_7_2 = wd6_4 + (f6_7_t2 + (f6_7_t6 - f6_7_t7));
-    store(&a[1011], f6_7_2.store());
-    let f6_7_5 = L::load(cpu, load(&a[984]));
-    let e6_5 = L::load(cpu, load(&a[689]));
-    let f6_7_4 = L::load(cpu, load(&a[983]));
-    let f6_7_3 = L::load(cpu, load(&a[982]));
-    let e6_3 = L::load(cpu, load(&a[928]));
-    let e6_1 = L::load(cpu, load(&a[727]));
-    let n2621 = L::load(cpu, load(&a[985]));
-    let p6_7 = L::load(cpu, load(&a[105]));
+    store(&a[1187], f6_7_2.store());
+    let f6_7_5 = L::load(cpu, load(&a[1160]));
+    let e6_5 = L::load(cpu, load(&a[865]));
+    let f6_7_4 = L::load(cpu, load(&a[1159]));
+    let f6_7_3 = L::load(cpu, load(&a[1158]));
+    let e6_3 = L::load(cpu, load(&a[1104]));
+    let e6_1 = L::load(cpu, load(&a[903]));
+    let n2621 = L::load(cpu, load(&a[1161]));
+    let p6_7 = L::load(cpu, load(&a[200]));
     let adot6_7 = -(p6_7
         * (e6_5
             .madd(
@@ -3326,26 +3327,26 @@ fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         e6_3.madd(f6_7_3, e6_2.madd(f6_7_2, e6_1.madd(f6_7_1, n2621))),
                     ),
             )));
-    store(&a[252], adot6_7.store());
-    let n2736 = L::load(cpu, load(&a[898]));
+    store(&a[423], adot6_7.store());
+    let n2736 = L::load(cpu, load(&a[1074]));
     let f6_9_0 = f6_7_t7 - f6_7_t6 - f6_7_t2 + n2736;
-    store(&a[1012], f6_9_0.store());
+    store(&a[1188], f6_9_0.store());
     let f6_10_4 = wd6_4 + (f6_7_t5 - f6_7_t7);
-    store(&a[1013], f6_10_4.store());
-    let a6_7 = L::load(cpu, load(&a[175]));
+    store(&a[1189], f6_10_4.store());
+    let a6_7 = L::load(cpu, load(&a[310]));
     let n3610 = a6_7 * f6_7_3;
-    store(&a[1014], n3610.store());
-    let a6_9 = L::load(cpu, load(&a[177]));
-    let f6_8_0 = L::load(cpu, load(&a[896]));
-    let a6_8 = L::load(cpu, load(&a[176]));
-    let n3613 = L::load(cpu, load(&a[997]));
-    let f6_10_0 = L::load(cpu, load(&a[991]));
-    let a6_10 = L::load(cpu, load(&a[178]));
+    store(&a[1190], n3610.store());
+    let a6_9 = L::load(cpu, load(&a[312]));
+    let f6_8_0 = L::load(cpu, load(&a[1072]));
+    let a6_8 = L::load(cpu, load(&a[311]));
+    let n3613 = L::load(cpu, load(&a[1173]));
+    let f6_10_0 = L::load(cpu, load(&a[1167]));
+    let a6_10 = L::load(cpu, load(&a[313]));
     let n3648 = a6_10.madd(f6_10_0, a6_9.madd(f6_9_0, a6_8.madd(f6_8_0, n3613)));
-    store(&a[1015], n3648.store());
-    let n3639 = L::load(cpu, load(&a[998]));
+    store(&a[1191], n3648.store());
+    let n3639 = L::load(cpu, load(&a[1174]));
     let n3652 = a6_10.madd(f6_10_4, n3639);
-    store(&a[1016], n3652.store());
+    store(&a[1192], n3652.store());
 }
 /// Task 27 `adot_6^3..4,8..10+F_6+…`: 81 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
@@ -3362,33 +3363,33 @@ fn task_27_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd6_2 = L::load(cpu, load(&a[530]));
-    let n2443 = L::load(cpu, load(&a[736]));
+    let wd6_2 = L::load(cpu, load(&a[706]));
+    let n2443 = L::load(cpu, load(&a[912]));
     let f6_3_2 = wd6_2 + n2443;
-    let e6_2 = L::load(cpu, load(&a[728]));
-    let n2497 = L::load(cpu, load(&a[976]));
-    let p6_3 = L::load(cpu, load(&a[101]));
+    let e6_2 = L::load(cpu, load(&a[904]));
+    let n2497 = L::load(cpu, load(&a[1152]));
+    let p6_3 = L::load(cpu, load(&a[196]));
     let adot6_3 = -(p6_3 * (e6_2.madd(f6_3_2, n2497)));
-    store(&a[248], adot6_3.store());
-    let f6_4_t3 = L::load(cpu, load(&a[874]));
-    let f6_4_t1 = L::load(cpu, load(&a[873]));
-    let f6_4_t4 = L::load(cpu, load(&a[977]));
+    store(&a[419], adot6_3.store());
+    let f6_4_t3 = L::load(cpu, load(&a[1050]));
+    let f6_4_t1 = L::load(cpu, load(&a[1049]));
+    let f6_4_t4 = L::load(cpu, load(&a[1153]));
     let f6_4_2 = f6_4_t3 + (f6_4_t4 - f6_4_t1);
-    let n2518 = L::load(cpu, load(&a[978]));
-    let p6_4 = L::load(cpu, load(&a[102]));
+    let n2518 = L::load(cpu, load(&a[1154]));
+    let p6_4 = L::load(cpu, load(&a[197]));
     let adot6_4 = -(p6_4 * (e6_2.madd(f6_4_2, n2518)));
-    store(&a[249], adot6_4.store());
-    let f6_8_5 = L::load(cpu, load(&a[989]));
-    let e6_5 = L::load(cpu, load(&a[689]));
-    let f6_8_4 = L::load(cpu, load(&a[987]));
-    let e6_4 = L::load(cpu, load(&a[1008]));
-    let f6_8_3 = L::load(cpu, load(&a[988]));
-    let e6_3 = L::load(cpu, load(&a[928]));
-    let f6_8_2 = L::load(cpu, load(&a[960]));
-    let f6_8_1 = L::load(cpu, load(&a[986]));
-    let e6_1 = L::load(cpu, load(&a[727]));
-    let n2687 = L::load(cpu, load(&a[897]));
-    let p6_8 = L::load(cpu, load(&a[106]));
+    store(&a[420], adot6_4.store());
+    let f6_8_5 = L::load(cpu, load(&a[1165]));
+    let e6_5 = L::load(cpu, load(&a[865]));
+    let f6_8_4 = L::load(cpu, load(&a[1163]));
+    let e6_4 = L::load(cpu, load(&a[1184]));
+    let f6_8_3 = L::load(cpu, load(&a[1164]));
+    let e6_3 = L::load(cpu, load(&a[1104]));
+    let f6_8_2 = L::load(cpu, load(&a[1136]));
+    let f6_8_1 = L::load(cpu, load(&a[1162]));
+    let e6_1 = L::load(cpu, load(&a[903]));
+    let n2687 = L::load(cpu, load(&a[1073]));
+    let p6_8 = L::load(cpu, load(&a[201]));
     let adot6_8 = -(p6_8
         * (e6_5
             .madd(
@@ -3399,15 +3400,15 @@ fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         e6_3.madd(f6_8_3, e6_2.madd(f6_8_2, e6_1.madd(f6_8_1, n2687))),
                     ),
             )));
-    store(&a[253], adot6_8.store());
+    store(&a[424], adot6_8.store());
     let f6_9_5 = f6_4_t3 - (f6_4_t1 + f6_4_t4);
-    let f6_9_4 = L::load(cpu, load(&a[990]));
-    let f6_6_2 = L::load(cpu, load(&a[1009]));
-    let f6_7_0 = L::load(cpu, load(&a[981]));
-    let f6_9_1 = L::load(cpu, load(&a[961]));
-    let f6_9_0 = L::load(cpu, load(&a[1012]));
-    let e6_0 = L::load(cpu, load(&a[726]));
-    let p6_9 = L::load(cpu, load(&a[107]));
+    let f6_9_4 = L::load(cpu, load(&a[1166]));
+    let f6_6_2 = L::load(cpu, load(&a[1185]));
+    let f6_7_0 = L::load(cpu, load(&a[1157]));
+    let f6_9_1 = L::load(cpu, load(&a[1137]));
+    let f6_9_0 = L::load(cpu, load(&a[1188]));
+    let e6_0 = L::load(cpu, load(&a[902]));
+    let p6_9 = L::load(cpu, load(&a[202]));
     let adot6_9 = -(p6_9
         * (e6_5
             .madd(
@@ -3422,18 +3423,18 @@ fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             )));
-    store(&a[254], adot6_9.store());
-    let f6_1_t4 = L::load(cpu, load(&a[866]));
-    let w6_4 = L::load(cpu, load(&a[687]));
-    let f6_1_t9 = L::load(cpu, load(&a[690]));
+    store(&a[425], adot6_9.store());
+    let f6_1_t4 = L::load(cpu, load(&a[1042]));
+    let w6_4 = L::load(cpu, load(&a[863]));
+    let f6_1_t9 = L::load(cpu, load(&a[866]));
     let f6_10_2 = f6_1_t4.madd(f6_1_t9, w6_4 * f6_1_t4);
-    store(&a[1024], f6_10_2.store());
-    let f6_10_5 = L::load(cpu, load(&a[899]));
-    let f6_10_4 = L::load(cpu, load(&a[1013]));
-    let f6_10_3 = L::load(cpu, load(&a[962]));
-    let f6_10_t1 = L::load(cpu, load(&a[992]));
-    let n2797 = L::load(cpu, load(&a[993]));
-    let p6_10 = L::load(cpu, load(&a[108]));
+    store(&a[1200], f6_10_2.store());
+    let f6_10_5 = L::load(cpu, load(&a[1075]));
+    let f6_10_4 = L::load(cpu, load(&a[1189]));
+    let f6_10_3 = L::load(cpu, load(&a[1138]));
+    let f6_10_t1 = L::load(cpu, load(&a[1168]));
+    let n2797 = L::load(cpu, load(&a[1169]));
+    let p6_10 = L::load(cpu, load(&a[203]));
     let adot6_10 = -(p6_10
         * (e6_5
             .madd(
@@ -3448,17 +3449,17 @@ fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             )));
-    store(&a[255], adot6_10.store());
-    let a6_8 = L::load(cpu, load(&a[176]));
-    let f6_7_2 = L::load(cpu, load(&a[1011]));
-    let a6_7 = L::load(cpu, load(&a[175]));
-    let a6_6 = L::load(cpu, load(&a[174]));
-    let f6_5_2 = L::load(cpu, load(&a[979]));
-    let a6_5 = L::load(cpu, load(&a[173]));
-    let a6_4 = L::load(cpu, load(&a[172]));
-    let a6_3 = L::load(cpu, load(&a[171]));
-    let n3581 = L::load(cpu, load(&a[994]));
-    let a6_9 = L::load(cpu, load(&a[177]));
+    store(&a[426], adot6_10.store());
+    let a6_8 = L::load(cpu, load(&a[311]));
+    let f6_7_2 = L::load(cpu, load(&a[1187]));
+    let a6_7 = L::load(cpu, load(&a[310]));
+    let a6_6 = L::load(cpu, load(&a[309]));
+    let f6_5_2 = L::load(cpu, load(&a[1155]));
+    let a6_5 = L::load(cpu, load(&a[308]));
+    let a6_4 = L::load(cpu, load(&a[307]));
+    let a6_3 = L::load(cpu, load(&a[306]));
+    let n3581 = L::load(cpu, load(&a[1170]));
+    let a6_9 = L::load(cpu, load(&a[312]));
     let n3637 = (-a6_9)
         .madd(
             f6_7_0,
@@ -3477,16 +3478,16 @@ fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1025], n3637.store());
-    let f6_7_1 = L::load(cpu, load(&a[1010]));
-    let n3605 = L::load(cpu, load(&a[995]));
-    let a6_10 = L::load(cpu, load(&a[178]));
+    store(&a[1201], n3637.store());
+    let f6_7_1 = L::load(cpu, load(&a[1186]));
+    let n3605 = L::load(cpu, load(&a[1171]));
+    let a6_10 = L::load(cpu, load(&a[313]));
     let n3649 = (-a6_10)
         .madd(f6_10_t1, a6_9.madd(f6_9_1, a6_8.madd(f6_8_1, a6_7.madd(f6_7_1, n3605))));
-    store(&a[1026], n3649.store());
-    let n3612 = L::load(cpu, load(&a[996]));
+    store(&a[1202], n3649.store());
+    let n3612 = L::load(cpu, load(&a[1172]));
     let n3653 = a6_10.madd(f6_10_5, a6_9.madd(f6_9_5, a6_8.madd(f6_8_5, n3612)));
-    store(&a[1027], n3653.store());
+    store(&a[1203], n3653.store());
 }
 /// Task 28 `v_7+f_7^1,7..10`: 48 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
@@ -3503,11 +3504,11 @@ fn task_28_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v6_4 = L::load(cpu, load(&a[865]));
-    let v6_2 = L::load(cpu, load(&a[497]));
-    let v6_0 = L::load(cpu, load(&a[711]));
-    let n2907 = L::load(cpu, load(&a[777]));
-    let v6_5 = L::load(cpu, load(&a[684]));
+    let v6_4 = L::load(cpu, load(&a[1041]));
+    let v6_2 = L::load(cpu, load(&a[673]));
+    let v6_0 = L::load(cpu, load(&a[887]));
+    let n2907 = L::load(cpu, load(&a[953]));
+    let v6_5 = L::load(cpu, load(&a[860]));
     let v7_5 = (-L::c(cpu, 0.000003673205103346574))
         .madd(
             v6_5,
@@ -3521,57 +3522,57 @@ fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1040], v7_5.store());
+    store(&a[1216], v7_5.store());
     let f7_1_t6 = L::c(cpu, 0.5) * v7_5;
-    store(&a[1041], f7_1_t6.store());
-    let f7_1_t2 = L::load(cpu, load(&a[751]));
-    let f7_1_t8 = L::load(cpu, load(&a[937]));
+    store(&a[1217], f7_1_t6.store());
+    let f7_1_t2 = L::load(cpu, load(&a[927]));
+    let f7_1_t8 = L::load(cpu, load(&a[1113]));
     let f7_1_t17 = f7_1_t2 * f7_1_t8;
-    let f7_1_t3 = L::load(cpu, load(&a[780]));
-    let w7_4 = L::load(cpu, load(&a[932]));
+    let f7_1_t3 = L::load(cpu, load(&a[956]));
+    let w7_4 = L::load(cpu, load(&a[1108]));
     let f7_1_t18 = w7_4.madd(f7_1_t3, f7_1_t17);
-    store(&a[1042], f7_1_t18.store());
-    let f7_1_t7 = L::load(cpu, load(&a[752]));
+    store(&a[1218], f7_1_t18.store());
+    let f7_1_t7 = L::load(cpu, load(&a[928]));
     let f7_1_t20 = f7_1_t6 * f7_1_t7;
-    store(&a[1043], f7_1_t20.store());
-    let f7_1_t1 = L::load(cpu, load(&a[779]));
-    let f7_1_t10 = L::load(cpu, load(&a[939]));
+    store(&a[1219], f7_1_t20.store());
+    let f7_1_t1 = L::load(cpu, load(&a[955]));
+    let f7_1_t10 = L::load(cpu, load(&a[1115]));
     let f7_1_t21 = f7_1_t1 * f7_1_t10;
-    let w7_0 = L::load(cpu, load(&a[746]));
-    let f7_1_t5 = L::load(cpu, load(&a[936]));
+    let w7_0 = L::load(cpu, load(&a[922]));
+    let f7_1_t5 = L::load(cpu, load(&a[1112]));
     let f7_1_t22 = w7_0 * f7_1_t5;
     let f7_7_t1 = w7_4 * f7_1_t1;
     let f7_7_t2 = f7_1_t1 * f7_1_t8;
-    store(&a[1044], f7_7_t2.store());
-    let f7_1_t9 = L::load(cpu, load(&a[938]));
+    store(&a[1220], f7_7_t2.store());
+    let f7_1_t9 = L::load(cpu, load(&a[1114]));
     let f7_7_t3 = f7_1_t2 * f7_1_t9;
-    let w7_3 = L::load(cpu, load(&a[931]));
+    let w7_3 = L::load(cpu, load(&a[1107]));
     let f7_7_t4 = w7_3 * f7_1_t3;
-    store(&a[1045], f7_7_t4.store());
-    let n3128 = L::load(cpu, load(&a[940]));
+    store(&a[1221], f7_7_t4.store());
+    let n3128 = L::load(cpu, load(&a[1116]));
     let f7_7_t5 = L::c(cpu, 2.0) * n3128;
     let f7_7_t6 = w7_3.madd(f7_1_t2, f7_1_t21) + f7_7_t5;
     let n3276 = f7_1_t5.madd(f7_1_t7, -(f7_7_t1 + (f7_1_t22 + f7_7_t6))) - f7_7_t3;
-    store(&a[1046], n3276.store());
-    let f7_1_t4 = L::load(cpu, load(&a[935]));
+    store(&a[1222], n3276.store());
+    let f7_1_t4 = L::load(cpu, load(&a[1111]));
     let f7_9_2 = f7_1_t4.madd(f7_1_t7, w7_0 * f7_1_t4);
-    store(&a[1047], f7_9_2.store());
+    store(&a[1223], f7_9_2.store());
     let f7_8_t3 = L::c(cpu, 2.0) * f7_1_t22;
     let n3339 = f7_7_t3 + (f7_7_t1 + (f7_7_t6 + f7_8_t3));
-    store(&a[1048], n3339.store());
-    let w7_2 = L::load(cpu, load(&a[749]));
+    store(&a[1224], n3339.store());
+    let w7_2 = L::load(cpu, load(&a[925]));
     let f7_8_t4 = L::c(cpu, 2.0) * (w7_2 * f7_1_t5);
-    store(&a[1049], f7_8_t4.store());
+    store(&a[1225], f7_8_t4.store());
     let f7_9_t1 = L::c(cpu, 2.0) * f7_1_t20;
-    store(&a[1050], f7_9_t1.store());
+    store(&a[1226], f7_9_t1.store());
     let f7_10_1 = f7_1_t6.madd(f7_1_t9, w7_3 * f7_1_t6);
-    store(&a[1051], f7_10_1.store());
+    store(&a[1227], f7_10_1.store());
     let f7_10_2 = f7_1_t4.madd(f7_1_t10, w7_4 * f7_1_t4);
-    store(&a[1052], f7_10_2.store());
+    store(&a[1228], f7_10_2.store());
     let n3466 = f7_1_t17 - f7_8_t4;
-    store(&a[1053], n3466.store());
+    store(&a[1229], n3466.store());
     let n3474 = f7_7_t1 + (f7_8_t3 + (f7_1_t21 + f7_7_t5));
-    store(&a[1054], n3474.store());
+    store(&a[1230], n3474.store());
 }
 /// Task 29 `wd_7+f_7^1,8..10+F_7`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
@@ -3588,12 +3589,12 @@ fn task_29_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v7_4 = L::load(cpu, load(&a[930]));
-    let qdr7 = L::load(cpu, load(&a[722]));
-    let n3037 = L::load(cpu, load(&a[964]));
-    let sin_q7 = L::load(cpu, load(&a[366]));
-    let wd6_4 = L::load(cpu, load(&a[891]));
-    let n3032 = L::load(cpu, load(&a[963]));
+    let v7_4 = L::load(cpu, load(&a[1106]));
+    let qdr7 = L::load(cpu, load(&a[898]));
+    let n3037 = L::load(cpu, load(&a[1140]));
+    let sin_q7 = L::load(cpu, load(&a[542]));
+    let wd6_4 = L::load(cpu, load(&a[1067]));
+    let n3032 = L::load(cpu, load(&a[1139]));
     let wd7_3 = qdr7
         .madd(
             v7_4,
@@ -3603,28 +3604,28 @@ fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-L::c(cpu, 0.000003673205103346574)).madd(wd6_4 * sin_q7, n3032),
                 ),
         );
-    let f7_1_t6 = L::load(cpu, load(&a[1041]));
-    let w7_t7 = L::load(cpu, load(&a[747]));
+    let f7_1_t6 = L::load(cpu, load(&a[1217]));
+    let w7_t7 = L::load(cpu, load(&a[923]));
     let f7_8_t5 = L::c(cpu, 2.0) * (w7_t7 * f7_1_t6);
-    let f7_8_t2 = L::load(cpu, load(&a[947]));
-    let f7_8_t1 = L::load(cpu, load(&a[946]));
-    let f7_1_t18 = L::load(cpu, load(&a[1042]));
-    let f7_8_t4 = L::load(cpu, load(&a[1049]));
+    let f7_8_t2 = L::load(cpu, load(&a[1123]));
+    let f7_8_t1 = L::load(cpu, load(&a[1122]));
+    let f7_1_t18 = L::load(cpu, load(&a[1218]));
+    let f7_8_t4 = L::load(cpu, load(&a[1225]));
     let f7_8_2 = f7_8_t4 - f7_1_t18 + f7_8_t5 - f7_8_t1 - f7_8_t2 - wd7_3;
-    store(&a[1056], f7_8_2.store());
+    store(&a[1232], f7_8_2.store());
     let f7_9_1 = wd7_3 + (f7_8_t2 + (f7_8_t1 + (f7_1_t18 - f7_8_t4 - f7_8_t5)));
-    store(&a[1057], f7_9_1.store());
-    let n3466 = L::load(cpu, load(&a[1053]));
+    store(&a[1233], f7_9_1.store());
+    let n3466 = L::load(cpu, load(&a[1229]));
     let f7_10_3 = wd7_3 + (f7_8_t1 + (n3466 - f7_8_t5));
-    store(&a[1058], f7_10_3.store());
-    let f7_9_3 = L::load(cpu, load(&a[806]));
-    let a7_9 = L::load(cpu, load(&a[187]));
-    let f7_8_t6 = L::load(cpu, load(&a[805]));
-    let a7_8 = L::load(cpu, load(&a[186]));
-    let n3526 = L::load(cpu, load(&a[952]));
-    let a7_10 = L::load(cpu, load(&a[188]));
+    store(&a[1234], f7_10_3.store());
+    let f7_9_3 = L::load(cpu, load(&a[982]));
+    let a7_9 = L::load(cpu, load(&a[328]));
+    let f7_8_t6 = L::load(cpu, load(&a[981]));
+    let a7_8 = L::load(cpu, load(&a[327]));
+    let n3526 = L::load(cpu, load(&a[1128]));
+    let a7_10 = L::load(cpu, load(&a[329]));
     let F7_3 = a7_10.madd(f7_10_3, a7_9.madd(f7_9_3, (-a7_8).madd(f7_8_t6, n3526)));
-    store(&a[1059], F7_3.store());
+    store(&a[1235], F7_3.store());
 }
 /// Task 30 `f_7^7,9..10+F_6..7`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
@@ -3641,44 +3642,44 @@ fn task_30_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd7_4 = L::load(cpu, load(&a[966]));
-    let f7_1_t6 = L::load(cpu, load(&a[1041]));
-    let w7_0 = L::load(cpu, load(&a[746]));
-    let f7_7_t8 = L::load(cpu, load(&a[945]));
-    let f7_1_t20 = L::load(cpu, load(&a[1043]));
-    let f7_7_t2 = L::load(cpu, load(&a[1044]));
-    let f7_7_t4 = L::load(cpu, load(&a[1045]));
+    let wd7_4 = L::load(cpu, load(&a[1142]));
+    let f7_1_t6 = L::load(cpu, load(&a[1217]));
+    let w7_0 = L::load(cpu, load(&a[922]));
+    let f7_7_t8 = L::load(cpu, load(&a[1121]));
+    let f7_1_t20 = L::load(cpu, load(&a[1219]));
+    let f7_7_t2 = L::load(cpu, load(&a[1220]));
+    let f7_7_t4 = L::load(cpu, load(&a[1221]));
     let f7_7_2 = wd7_4
         + (f7_7_t4 + ((-w7_0).madd(f7_1_t6, f7_7_t2 + (f7_1_t20 + f7_7_t8))));
-    store(&a[1072], f7_7_2.store());
-    let f7_9_t1 = L::load(cpu, load(&a[1050]));
+    store(&a[1248], f7_7_2.store());
+    let f7_9_t1 = L::load(cpu, load(&a[1226]));
     let f7_9_t2 = wd7_4 + (f7_7_t4 + (f7_7_t2 + (f7_7_t8 + f7_9_t1)));
-    store(&a[1073], f7_9_t2.store());
-    let n3469 = L::load(cpu, load(&a[951]));
+    store(&a[1249], f7_9_t2.store());
+    let n3469 = L::load(cpu, load(&a[1127]));
     let f7_10_4 = wd7_4 + (f7_7_t4 + (f7_9_t1 + n3469));
-    store(&a[1074], f7_10_4.store());
-    let f7_6_2 = L::load(cpu, load(&a[802]));
-    let a7_6 = L::load(cpu, load(&a[184]));
-    let f7_5_2 = L::load(cpu, load(&a[800]));
-    let a7_5 = L::load(cpu, load(&a[183]));
-    let f7_4_2 = L::load(cpu, load(&a[941]));
-    let a7_4 = L::load(cpu, load(&a[182]));
-    let n3505 = L::load(cpu, load(&a[808]));
-    let a7_7 = L::load(cpu, load(&a[185]));
+    store(&a[1250], f7_10_4.store());
+    let f7_6_2 = L::load(cpu, load(&a[978]));
+    let a7_6 = L::load(cpu, load(&a[325]));
+    let f7_5_2 = L::load(cpu, load(&a[976]));
+    let a7_5 = L::load(cpu, load(&a[324]));
+    let f7_4_2 = L::load(cpu, load(&a[1117]));
+    let a7_4 = L::load(cpu, load(&a[323]));
+    let n3505 = L::load(cpu, load(&a[984]));
+    let a7_7 = L::load(cpu, load(&a[326]));
     let n3530 = a7_7
         .madd(f7_7_2, a7_6.madd(f7_6_2, a7_5.madd(f7_5_2, a7_4.madd(f7_4_2, n3505))));
-    store(&a[1075], n3530.store());
-    let f7_9_4 = L::load(cpu, load(&a[807]));
-    let a7_9 = L::load(cpu, load(&a[187]));
-    let f7_8_4 = L::load(cpu, load(&a[948]));
-    let a7_8 = L::load(cpu, load(&a[186]));
-    let n3527 = L::load(cpu, load(&a[811]));
-    let a7_10 = L::load(cpu, load(&a[188]));
+    store(&a[1251], n3530.store());
+    let f7_9_4 = L::load(cpu, load(&a[983]));
+    let a7_9 = L::load(cpu, load(&a[328]));
+    let f7_8_4 = L::load(cpu, load(&a[1124]));
+    let a7_8 = L::load(cpu, load(&a[327]));
+    let n3527 = L::load(cpu, load(&a[987]));
+    let a7_10 = L::load(cpu, load(&a[329]));
     let F7_4 = a7_10.madd(f7_10_4, a7_9.madd(f7_9_4, a7_8.madd(f7_8_4, n3527)));
-    store(&a[1076], F7_4.store());
-    let X7_00 = L::load(cpu, load(&a[367]));
+    store(&a[1252], F7_4.store());
+    let X7_00 = L::load(cpu, load(&a[543]));
     let F6_t2 = X7_00 * F7_4;
-    store(&a[1077], F6_t2.store());
+    store(&a[1253], F6_t2.store());
 }
 /// Task 31 `F_5..7+…`: 61 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
@@ -3695,38 +3696,38 @@ fn task_31_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n3276 = L::load(cpu, load(&a[1046]));
-    let n3286 = L::load(cpu, load(&a[967]));
+    let n3276 = L::load(cpu, load(&a[1222]));
+    let n3286 = L::load(cpu, load(&a[1143]));
     let f7_7_1 = n3276 + n3286;
-    store(&a[1088], f7_7_1.store());
-    let wd7_5 = L::load(cpu, load(&a[965]));
-    let n3339 = L::load(cpu, load(&a[1048]));
+    store(&a[1264], f7_7_1.store());
+    let wd7_5 = L::load(cpu, load(&a[1141]));
+    let n3339 = L::load(cpu, load(&a[1224]));
     let f7_8_0 = wd7_5 + n3339;
-    store(&a[1089], f7_8_0.store());
-    let n3474 = L::load(cpu, load(&a[1054]));
+    store(&a[1265], f7_8_0.store());
+    let n3474 = L::load(cpu, load(&a[1230]));
     let f7_10_5 = wd7_5 + n3474;
-    store(&a[1090], f7_10_5.store());
-    let f7_9_t2 = L::load(cpu, load(&a[1073]));
-    let a7_9 = L::load(cpu, load(&a[187]));
-    let a7_8 = L::load(cpu, load(&a[186]));
-    let f7_6_0 = L::load(cpu, load(&a[943]));
-    let a7_6 = L::load(cpu, load(&a[184]));
-    let n3515 = L::load(cpu, load(&a[810]));
-    let f7_10_0 = L::load(cpu, load(&a[950]));
-    let a7_10 = L::load(cpu, load(&a[188]));
+    store(&a[1266], f7_10_5.store());
+    let f7_9_t2 = L::load(cpu, load(&a[1249]));
+    let a7_9 = L::load(cpu, load(&a[328]));
+    let a7_8 = L::load(cpu, load(&a[327]));
+    let f7_6_0 = L::load(cpu, load(&a[1119]));
+    let a7_6 = L::load(cpu, load(&a[325]));
+    let n3515 = L::load(cpu, load(&a[986]));
+    let f7_10_0 = L::load(cpu, load(&a[1126]));
+    let a7_10 = L::load(cpu, load(&a[329]));
     let F7_0 = a7_10
         .madd(
             f7_10_0,
             (-a7_9).madd(f7_9_t2, a7_8.madd(f7_8_0, a7_6.madd(f7_6_0, n3515))),
         );
-    let f7_9_1 = L::load(cpu, load(&a[1057]));
-    let f7_9_2 = L::load(cpu, load(&a[1047]));
-    let a7_7 = L::load(cpu, load(&a[185]));
-    let f7_6_1 = L::load(cpu, load(&a[801]));
-    let f7_5_1 = L::load(cpu, load(&a[942]));
-    let a7_5 = L::load(cpu, load(&a[183]));
-    let n3510 = L::load(cpu, load(&a[809]));
-    let f7_10_1 = L::load(cpu, load(&a[1051]));
+    let f7_9_1 = L::load(cpu, load(&a[1233]));
+    let f7_9_2 = L::load(cpu, load(&a[1223]));
+    let a7_7 = L::load(cpu, load(&a[326]));
+    let f7_6_1 = L::load(cpu, load(&a[977]));
+    let f7_5_1 = L::load(cpu, load(&a[1118]));
+    let a7_5 = L::load(cpu, load(&a[324]));
+    let n3510 = L::load(cpu, load(&a[985]));
+    let f7_10_1 = L::load(cpu, load(&a[1227]));
     let F7_1 = a7_10
         .madd(
             f7_10_1,
@@ -3741,48 +3742,48 @@ fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1091], F7_1.store());
-    let f7_8_2 = L::load(cpu, load(&a[1056]));
-    let n3530 = L::load(cpu, load(&a[1075]));
-    let f7_10_2 = L::load(cpu, load(&a[1052]));
+    store(&a[1267], F7_1.store());
+    let f7_8_2 = L::load(cpu, load(&a[1232]));
+    let n3530 = L::load(cpu, load(&a[1251]));
+    let f7_10_2 = L::load(cpu, load(&a[1228]));
     let F7_2 = a7_10.madd(f7_10_2, a7_9.madd(f7_9_2, a7_8.madd(f7_8_2, n3530)));
-    store(&a[1092], F7_2.store());
-    let f7_9_5 = L::load(cpu, load(&a[949]));
-    let n3544 = L::load(cpu, load(&a[812]));
+    store(&a[1268], F7_2.store());
+    let f7_9_5 = L::load(cpu, load(&a[1125]));
+    let n3544 = L::load(cpu, load(&a[988]));
     let F7_5 = a7_10.madd(f7_10_5, a7_9.madd(f7_9_5, n3544));
-    store(&a[1093], F7_5.store());
-    let s7 = L::load(cpu, load(&a[723]));
-    let kd7 = L::load(cpu, load(&a[48]));
+    store(&a[1269], F7_5.store());
+    let s7 = L::load(cpu, load(&a[899]));
+    let kd7 = L::load(cpu, load(&a[209]));
     let tau7 = (-kd7).madd(s7, F7_2);
-    store(&a[195], tau7.store());
-    let X7_00 = L::load(cpu, load(&a[367]));
+    store(&a[432], tau7.store());
+    let X7_00 = L::load(cpu, load(&a[543]));
     let n3654 = X7_00 * F7_0;
-    store(&a[1094], n3654.store());
-    let sin_q7 = L::load(cpu, load(&a[366]));
-    let F7_3 = L::load(cpu, load(&a[1059]));
+    store(&a[1270], n3654.store());
+    let sin_q7 = L::load(cpu, load(&a[542]));
+    let F7_3 = L::load(cpu, load(&a[1235]));
     let F6_t1 = sin_q7 * F7_3;
-    store(&a[1095], F6_t1.store());
+    store(&a[1271], F6_t1.store());
     let F6_t3 = sin_q7 * F7_0;
-    store(&a[1096], F6_t3.store());
-    let F6_t2 = L::load(cpu, load(&a[1077]));
+    store(&a[1272], F6_t3.store());
+    let F6_t2 = L::load(cpu, load(&a[1253]));
     let n3713 = (-L::c(cpu, 0.000003673205103346574))
         .madd(
             F7_5,
             (-L::c(cpu, 0.9999999999932537))
                 .madd(F6_t2, L::c(cpu, -0.9999999999932537) * F6_t1),
         );
-    store(&a[1097], n3713.store());
-    let f6_10_3 = L::load(cpu, load(&a[962]));
-    let a6_10 = L::load(cpu, load(&a[178]));
-    let f6_6_2 = L::load(cpu, load(&a[1009]));
-    let a6_9 = L::load(cpu, load(&a[177]));
-    let f6_8_3 = L::load(cpu, load(&a[988]));
-    let a6_8 = L::load(cpu, load(&a[176]));
-    let n3610 = L::load(cpu, load(&a[1014]));
-    let F7_4 = L::load(cpu, load(&a[1076]));
+    store(&a[1273], n3713.store());
+    let f6_10_3 = L::load(cpu, load(&a[1138]));
+    let a6_10 = L::load(cpu, load(&a[313]));
+    let f6_6_2 = L::load(cpu, load(&a[1185]));
+    let a6_9 = L::load(cpu, load(&a[312]));
+    let f6_8_3 = L::load(cpu, load(&a[1164]));
+    let a6_8 = L::load(cpu, load(&a[311]));
+    let n3610 = L::load(cpu, load(&a[1190]));
+    let F7_4 = L::load(cpu, load(&a[1252]));
     let F6_3 = a6_10.madd(f6_10_3, a6_9.madd(f6_6_2, a6_8.madd(f6_8_3, n3610)))
         + ((-sin_q7).madd(F7_4, X7_00 * F7_3));
-    let n3652 = L::load(cpu, load(&a[1016]));
+    let n3652 = L::load(cpu, load(&a[1192]));
     let F6_4 = n3652
         + (L::c(cpu, 0.9999999999932537)
             .madd(
@@ -3790,13 +3791,13 @@ fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                 (-L::c(cpu, 0.000003673205103346574))
                     .madd(F6_t2, L::c(cpu, -0.000003673205103346574) * F6_t1),
             ));
-    store(&a[1098], F6_4.store());
-    let X6_00 = L::load(cpu, load(&a[361]));
+    store(&a[1274], F6_4.store());
+    let X6_00 = L::load(cpu, load(&a[537]));
     let n3816 = X6_00 * F6_3;
-    store(&a[1099], n3816.store());
-    let sin_q6 = L::load(cpu, load(&a[360]));
+    store(&a[1275], n3816.store());
+    let sin_q6 = L::load(cpu, load(&a[536]));
     let F5_t3 = sin_q6 * F6_3;
-    store(&a[1100], F5_t3.store());
+    store(&a[1276], F5_t3.store());
 }
 /// Task 32 `adot_4^7..10,5^7..10+F_3..6+…`: 84 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
@@ -3813,77 +3814,77 @@ fn task_32_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_5 = L::load(cpu, load(&a[437]));
-    let w4_5 = L::load(cpu, load(&a[439]));
+    let v4_5 = L::load(cpu, load(&a[613]));
+    let w4_5 = L::load(cpu, load(&a[615]));
     let e4_5 = v4_5 - w4_5;
-    let f4_7_5 = L::load(cpu, load(&a[770]));
-    let n1459 = L::load(cpu, load(&a[816]));
-    let p4_7 = L::load(cpu, load(&a[85]));
+    let f4_7_5 = L::load(cpu, load(&a[946]));
+    let n1459 = L::load(cpu, load(&a[992]));
+    let p4_7 = L::load(cpu, load(&a[168]));
     let adot4_7 = -(p4_7 * (e4_5.madd(f4_7_5, n1459)));
-    store(&a[232], adot4_7.store());
-    let f4_8_5 = L::load(cpu, load(&a[817]));
-    let n1515 = L::load(cpu, load(&a[818]));
-    let p4_8 = L::load(cpu, load(&a[86]));
+    store(&a[391], adot4_7.store());
+    let f4_8_5 = L::load(cpu, load(&a[993]));
+    let n1515 = L::load(cpu, load(&a[994]));
+    let p4_8 = L::load(cpu, load(&a[169]));
     let adot4_8 = -(p4_8 * (e4_5.madd(f4_8_5, n1515)));
-    store(&a[233], adot4_8.store());
-    let f4_9_5 = L::load(cpu, load(&a[660]));
-    let n1571 = L::load(cpu, load(&a[819]));
-    let p4_9 = L::load(cpu, load(&a[87]));
+    store(&a[392], adot4_8.store());
+    let f4_9_5 = L::load(cpu, load(&a[836]));
+    let n1571 = L::load(cpu, load(&a[995]));
+    let p4_9 = L::load(cpu, load(&a[170]));
     let adot4_9 = -(p4_9 * (e4_5.madd(f4_9_5, n1571)));
-    store(&a[234], adot4_9.store());
-    let f4_10_5 = L::load(cpu, load(&a[821]));
-    let n1619 = L::load(cpu, load(&a[822]));
-    let p4_10 = L::load(cpu, load(&a[88]));
+    store(&a[393], adot4_9.store());
+    let f4_10_5 = L::load(cpu, load(&a[997]));
+    let n1619 = L::load(cpu, load(&a[998]));
+    let p4_10 = L::load(cpu, load(&a[171]));
     let adot4_10 = -(p4_10 * (e4_5.madd(f4_10_5, n1619)));
-    store(&a[235], adot4_10.store());
-    let f5_7_5 = L::load(cpu, load(&a[849]));
-    let e5_5 = L::load(cpu, load(&a[629]));
-    let f5_7_4 = L::load(cpu, load(&a[772]));
-    let e5_4 = L::load(cpu, load(&a[676]));
-    let f5_7_3 = L::load(cpu, load(&a[847]));
-    let e5_3 = L::load(cpu, load(&a[675]));
-    let n2087 = L::load(cpu, load(&a[918]));
-    let p5_7 = L::load(cpu, load(&a[95]));
+    store(&a[394], adot4_10.store());
+    let f5_7_5 = L::load(cpu, load(&a[1025]));
+    let e5_5 = L::load(cpu, load(&a[805]));
+    let f5_7_4 = L::load(cpu, load(&a[948]));
+    let e5_4 = L::load(cpu, load(&a[852]));
+    let f5_7_3 = L::load(cpu, load(&a[1023]));
+    let e5_3 = L::load(cpu, load(&a[851]));
+    let n2087 = L::load(cpu, load(&a[1094]));
+    let p5_7 = L::load(cpu, load(&a[184]));
     let adot5_7 = -(p5_7
         * (e5_5.madd(f5_7_5, e5_4.madd(f5_7_4, e5_3.madd(f5_7_3, n2087)))));
-    store(&a[242], adot5_7.store());
-    let f5_8_5 = L::load(cpu, load(&a[851]));
-    let n2149 = L::load(cpu, load(&a[920]));
-    let p5_8 = L::load(cpu, load(&a[96]));
+    store(&a[407], adot5_7.store());
+    let f5_8_5 = L::load(cpu, load(&a[1027]));
+    let n2149 = L::load(cpu, load(&a[1096]));
+    let p5_8 = L::load(cpu, load(&a[185]));
     let adot5_8 = -(p5_8 * (e5_5.madd(f5_8_5, n2149)));
-    store(&a[243], adot5_8.store());
-    let f5_9_5 = L::load(cpu, load(&a[852]));
-    let f5_9_4 = L::load(cpu, load(&a[921]));
-    let f5_6_2 = L::load(cpu, load(&a[915]));
-    let f5_7_0 = L::load(cpu, load(&a[916]));
-    let e5_2 = L::load(cpu, load(&a[834]));
-    let n2195 = L::load(cpu, load(&a[922]));
-    let p5_9 = L::load(cpu, load(&a[97]));
+    store(&a[408], adot5_8.store());
+    let f5_9_5 = L::load(cpu, load(&a[1028]));
+    let f5_9_4 = L::load(cpu, load(&a[1097]));
+    let f5_6_2 = L::load(cpu, load(&a[1091]));
+    let f5_7_0 = L::load(cpu, load(&a[1092]));
+    let e5_2 = L::load(cpu, load(&a[1010]));
+    let n2195 = L::load(cpu, load(&a[1098]));
+    let p5_9 = L::load(cpu, load(&a[186]));
     let adot5_9 = -(p5_9
         * (e5_5
             .madd(
                 f5_9_5,
                 e5_4.madd(f5_9_4, e5_3.madd(f5_6_2, (-e5_2).madd(f5_7_0, n2195))),
             )));
-    store(&a[244], adot5_9.store());
-    let f5_10_5 = L::load(cpu, load(&a[885]));
-    let n2243 = L::load(cpu, load(&a[923]));
-    let p5_10 = L::load(cpu, load(&a[98]));
+    store(&a[409], adot5_9.store());
+    let f5_10_5 = L::load(cpu, load(&a[1061]));
+    let n2243 = L::load(cpu, load(&a[1099]));
+    let p5_10 = L::load(cpu, load(&a[187]));
     let adot5_10 = -(p5_10 * (e5_5.madd(f5_10_5, n2243)));
-    store(&a[245], adot5_10.store());
-    let n3653 = L::load(cpu, load(&a[1027]));
-    let n3713 = L::load(cpu, load(&a[1097]));
+    store(&a[410], adot5_10.store());
+    let n3653 = L::load(cpu, load(&a[1203]));
+    let n3713 = L::load(cpu, load(&a[1273]));
     let F6_5 = n3653 + n3713;
-    let X6_00 = L::load(cpu, load(&a[361]));
-    let F6_4 = L::load(cpu, load(&a[1098]));
+    let X6_00 = L::load(cpu, load(&a[537]));
+    let F6_4 = L::load(cpu, load(&a[1274]));
     let F5_t4 = X6_00 * F6_4;
-    let n3794 = L::load(cpu, load(&a[926]));
-    let sin_q6 = L::load(cpu, load(&a[360]));
-    let n3816 = L::load(cpu, load(&a[1099]));
+    let n3794 = L::load(cpu, load(&a[1102]));
+    let sin_q6 = L::load(cpu, load(&a[536]));
+    let n3816 = L::load(cpu, load(&a[1275]));
     let F5_3 = n3794 + ((-sin_q6).madd(F6_4, n3816));
-    store(&a[1104], F5_3.store());
-    let n3795 = L::load(cpu, load(&a[927]));
-    let F5_t3 = L::load(cpu, load(&a[1100]));
+    store(&a[1280], F5_3.store());
+    let n3795 = L::load(cpu, load(&a[1103]));
+    let F5_t3 = L::load(cpu, load(&a[1276]));
     let F5_4 = n3795
         + ((-L::c(cpu, 0.9999999999932537))
             .madd(
@@ -3891,8 +3892,8 @@ fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                 (-L::c(cpu, 0.000003673205103346574))
                     .madd(F5_t4, L::c(cpu, -0.000003673205103346574) * F5_t3),
             ));
-    store(&a[1105], F5_4.store());
-    let n3796 = L::load(cpu, load(&a[900]));
+    store(&a[1281], F5_4.store());
+    let n3796 = L::load(cpu, load(&a[1076]));
     let F5_5 = n3796
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(
@@ -3900,16 +3901,16 @@ fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                 L::c(cpu, 0.9999999999932537)
                     .madd(F5_t4, L::c(cpu, 0.9999999999932537) * F5_t3),
             ));
-    store(&a[1106], F5_5.store());
-    let sin_q5 = L::load(cpu, load(&a[334]));
+    store(&a[1282], F5_5.store());
+    let sin_q5 = L::load(cpu, load(&a[510]));
     let F4_t1 = sin_q5 * F5_3;
-    store(&a[1107], F4_t1.store());
-    let X5_00 = L::load(cpu, load(&a[335]));
+    store(&a[1283], F4_t1.store());
+    let X5_00 = L::load(cpu, load(&a[511]));
     let F4_t2 = X5_00 * F5_4;
-    store(&a[1108], F4_t2.store());
+    store(&a[1284], F4_t2.store());
     let n3968 = (-sin_q5).madd(F5_4, X5_00 * F5_3);
-    store(&a[1109], n3968.store());
-    let n3918 = L::load(cpu, load(&a[827]));
+    store(&a[1285], n3968.store());
+    let n3918 = L::load(cpu, load(&a[1003]));
     let F4_4 = n3918
         + ((-L::c(cpu, 0.9999999999932537))
             .madd(
@@ -3917,11 +3918,11 @@ fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                 (-L::c(cpu, 0.000003673205103346574))
                     .madd(F4_t2, L::c(cpu, -0.000003673205103346574) * F4_t1),
             ));
-    store(&a[1110], F4_4.store());
-    let a4_10 = L::load(cpu, load(&a[158]));
-    let a4_9 = L::load(cpu, load(&a[157]));
-    let a4_8 = L::load(cpu, load(&a[156]));
-    let n3883 = L::load(cpu, load(&a[782]));
+    store(&a[1286], F4_4.store());
+    let a4_10 = L::load(cpu, load(&a[281]));
+    let a4_9 = L::load(cpu, load(&a[280]));
+    let a4_8 = L::load(cpu, load(&a[279]));
+    let n3883 = L::load(cpu, load(&a[958]));
     let F4_5 = a4_10.madd(f4_10_5, a4_9.madd(f4_9_5, a4_8.madd(f4_8_5, n3883)))
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(
@@ -3929,10 +3930,10 @@ fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                 L::c(cpu, 0.9999999999932537)
                     .madd(F4_t2, L::c(cpu, 0.9999999999932537) * F4_t1),
             ));
-    store(&a[1111], F4_5.store());
-    let X4_00 = L::load(cpu, load(&a[305]));
+    store(&a[1287], F4_5.store());
+    let X4_00 = L::load(cpu, load(&a[481]));
     let F3_t4 = X4_00 * F4_4;
-    store(&a[1112], F3_t4.store());
+    store(&a[1288], F3_t4.store());
 }
 /// Task 33 `adot_3^7,10+F_2..4+…`: 49 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
@@ -3949,46 +3950,46 @@ fn task_33_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f3_7_5 = L::load(cpu, load(&a[571]));
-    let e3_5 = L::load(cpu, load(&a[395]));
-    let n869 = L::load(cpu, load(&a[610]));
-    let p3_7 = L::load(cpu, load(&a[75]));
+    let f3_7_5 = L::load(cpu, load(&a[747]));
+    let e3_5 = L::load(cpu, load(&a[571]));
+    let n869 = L::load(cpu, load(&a[786]));
+    let p3_7 = L::load(cpu, load(&a[152]));
     let adot3_7 = -(p3_7 * (e3_5.madd(f3_7_5, n869)));
-    store(&a[222], adot3_7.store());
-    let wd3_3 = L::load(cpu, load(&a[427]));
-    let f3_8_t2 = L::load(cpu, load(&a[435]));
-    let f3_8_t3 = L::load(cpu, load(&a[436]));
+    store(&a[375], adot3_7.store());
+    let wd3_3 = L::load(cpu, load(&a[603]));
+    let f3_8_t2 = L::load(cpu, load(&a[611]));
+    let f3_8_t3 = L::load(cpu, load(&a[612]));
     let f3_10_3 = wd3_3 + (f3_8_t3 - f3_8_t2);
-    let f3_8_0 = L::load(cpu, load(&a[573]));
-    let f3_7_2 = L::load(cpu, load(&a[570]));
-    let e3_4 = L::load(cpu, load(&a[609]));
-    let e3_3 = L::load(cpu, load(&a[394]));
-    let f3_10_2 = L::load(cpu, load(&a[577]));
-    let e3_2 = L::load(cpu, load(&a[608]));
-    let p3_10 = L::load(cpu, load(&a[78]));
+    let f3_8_0 = L::load(cpu, load(&a[749]));
+    let f3_7_2 = L::load(cpu, load(&a[746]));
+    let e3_4 = L::load(cpu, load(&a[785]));
+    let e3_3 = L::load(cpu, load(&a[570]));
+    let f3_10_2 = L::load(cpu, load(&a[753]));
+    let e3_2 = L::load(cpu, load(&a[784]));
+    let p3_10 = L::load(cpu, load(&a[155]));
     let adot3_10 = -(p3_10
         * (e3_5.madd(f3_8_0, e3_4.madd(f3_7_2, e3_3.madd(f3_10_3, e3_2 * f3_10_2)))));
-    store(&a[225], adot3_10.store());
-    let f4_10_3 = L::load(cpu, load(&a[820]));
-    let a4_10 = L::load(cpu, load(&a[158]));
-    let f4_6_2 = L::load(cpu, load(&a[769]));
-    let a4_9 = L::load(cpu, load(&a[157]));
-    let f4_8_3 = L::load(cpu, load(&a[659]));
-    let a4_8 = L::load(cpu, load(&a[156]));
-    let n3881 = L::load(cpu, load(&a[823]));
-    let n3968 = L::load(cpu, load(&a[1109]));
+    store(&a[378], adot3_10.store());
+    let f4_10_3 = L::load(cpu, load(&a[996]));
+    let a4_10 = L::load(cpu, load(&a[281]));
+    let f4_6_2 = L::load(cpu, load(&a[945]));
+    let a4_9 = L::load(cpu, load(&a[280]));
+    let f4_8_3 = L::load(cpu, load(&a[835]));
+    let a4_8 = L::load(cpu, load(&a[279]));
+    let n3881 = L::load(cpu, load(&a[999]));
+    let n3968 = L::load(cpu, load(&a[1285]));
     let F4_3 = a4_10.madd(f4_10_3, a4_9.madd(f4_6_2, a4_8.madd(f4_8_3, n3881))) + n3968;
-    let sin_q4 = L::load(cpu, load(&a[304]));
+    let sin_q4 = L::load(cpu, load(&a[480]));
     let F3_t3 = sin_q4 * F4_3;
-    store(&a[1120], F3_t3.store());
-    let a3_10 = L::load(cpu, load(&a[148]));
-    let n4050 = L::load(cpu, load(&a[614]));
-    let F4_4 = L::load(cpu, load(&a[1110]));
-    let X4_00 = L::load(cpu, load(&a[305]));
+    store(&a[1296], F3_t3.store());
+    let a3_10 = L::load(cpu, load(&a[265]));
+    let n4050 = L::load(cpu, load(&a[790]));
+    let F4_4 = L::load(cpu, load(&a[1286]));
+    let X4_00 = L::load(cpu, load(&a[481]));
     let F3_3 = a3_10.madd(f3_10_3, n4050) + ((-sin_q4).madd(F4_4, X4_00 * F4_3));
-    let n4051 = L::load(cpu, load(&a[615]));
-    let F4_5 = L::load(cpu, load(&a[1111]));
-    let F3_t4 = L::load(cpu, load(&a[1112]));
+    let n4051 = L::load(cpu, load(&a[791]));
+    let F4_5 = L::load(cpu, load(&a[1287]));
+    let F3_t4 = L::load(cpu, load(&a[1288]));
     let F3_4 = a3_10.madd(f3_7_2, n4051)
         + ((-L::c(cpu, 0.9999999999932537))
             .madd(
@@ -3996,7 +3997,7 @@ fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                 (-L::c(cpu, 0.000003673205103346574))
                     .madd(F3_t4, L::c(cpu, -0.000003673205103346574) * F3_t3),
             ));
-    let n4052 = L::load(cpu, load(&a[616]));
+    let n4052 = L::load(cpu, load(&a[792]));
     let F3_5 = a3_10.madd(f3_8_0, n4052)
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(
@@ -4004,17 +4005,17 @@ fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                 L::c(cpu, 0.9999999999932537)
                     .madd(F3_t4, L::c(cpu, 0.9999999999932537) * F3_t3),
             ));
-    store(&a[1121], F3_5.store());
-    let sin_q3 = L::load(cpu, load(&a[288]));
+    store(&a[1297], F3_5.store());
+    let sin_q3 = L::load(cpu, load(&a[464]));
     let n4206 = sin_q3 * F3_3;
-    store(&a[1122], n4206.store());
-    let X3_00 = L::load(cpu, load(&a[289]));
+    store(&a[1298], n4206.store());
+    let X3_00 = L::load(cpu, load(&a[465]));
     let n4210 = X3_00 * F3_4;
-    store(&a[1123], n4210.store());
+    store(&a[1299], n4210.store());
     let n4231 = X3_00 * F3_3;
-    store(&a[1124], n4231.store());
+    store(&a[1300], n4231.store());
     let n4234 = sin_q3 * F3_4;
-    store(&a[1125], n4234.store());
+    store(&a[1301], n4234.store());
 }
 /// Task 34 `adot_7^1..10+…`: 97 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
@@ -4031,77 +4032,77 @@ fn task_34_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w7_t7 = L::load(cpu, load(&a[747]));
-    let v7_t7 = L::load(cpu, load(&a[745]));
+    let w7_t7 = L::load(cpu, load(&a[923]));
+    let v7_t7 = L::load(cpu, load(&a[921]));
     let e7_1 = w7_t7 - v7_t7;
-    let v7_2 = L::load(cpu, load(&a[778]));
-    let w7_2 = L::load(cpu, load(&a[749]));
+    let v7_2 = L::load(cpu, load(&a[954]));
+    let w7_2 = L::load(cpu, load(&a[925]));
     let e7_2 = v7_2 - w7_2;
-    let v7_3 = L::load(cpu, load(&a[929]));
-    let w7_3 = L::load(cpu, load(&a[931]));
+    let v7_3 = L::load(cpu, load(&a[1105]));
+    let w7_3 = L::load(cpu, load(&a[1107]));
     let e7_3 = v7_3 - w7_3;
-    let v7_4 = L::load(cpu, load(&a[930]));
-    let w7_4 = L::load(cpu, load(&a[932]));
+    let v7_4 = L::load(cpu, load(&a[1106]));
+    let w7_4 = L::load(cpu, load(&a[1108]));
     let e7_4 = v7_4 - w7_4;
-    let v7_5 = L::load(cpu, load(&a[1040]));
-    let w7_5 = L::load(cpu, load(&a[933]));
+    let v7_5 = L::load(cpu, load(&a[1216]));
+    let w7_5 = L::load(cpu, load(&a[1109]));
     let e7_5 = v7_5 - w7_5;
-    let f7_1_2 = L::load(cpu, load(&a[789]));
-    let f7_1_1 = L::load(cpu, load(&a[788]));
-    let f7_1_0 = L::load(cpu, load(&a[790]));
-    let e7_0 = L::load(cpu, load(&a[787]));
-    let p7_1 = L::load(cpu, load(&a[109]));
+    let f7_1_2 = L::load(cpu, load(&a[965]));
+    let f7_1_1 = L::load(cpu, load(&a[964]));
+    let f7_1_0 = L::load(cpu, load(&a[966]));
+    let e7_0 = L::load(cpu, load(&a[963]));
+    let p7_1 = L::load(cpu, load(&a[210]));
     let adot7_1 = -(p7_1 * (e7_2.madd(f7_1_2, e7_1.madd(f7_1_1, e7_0 * f7_1_0))));
-    store(&a[256], adot7_1.store());
-    let f7_2_2 = L::load(cpu, load(&a[792]));
-    let f7_2_1 = L::load(cpu, load(&a[793]));
-    let f7_2_0 = L::load(cpu, load(&a[791]));
-    let p7_2 = L::load(cpu, load(&a[110]));
+    store(&a[433], adot7_1.store());
+    let f7_2_2 = L::load(cpu, load(&a[968]));
+    let f7_2_1 = L::load(cpu, load(&a[969]));
+    let f7_2_0 = L::load(cpu, load(&a[967]));
+    let p7_2 = L::load(cpu, load(&a[211]));
     let adot7_2 = -(p7_2 * (e7_2.madd(f7_2_2, e7_1.madd(f7_2_1, e7_0 * f7_2_0))));
-    store(&a[257], adot7_2.store());
-    let f7_3_2 = L::load(cpu, load(&a[796]));
-    let f7_3_1 = L::load(cpu, load(&a[795]));
-    let f7_3_0 = L::load(cpu, load(&a[794]));
-    let p7_3 = L::load(cpu, load(&a[111]));
+    store(&a[434], adot7_2.store());
+    let f7_3_2 = L::load(cpu, load(&a[972]));
+    let f7_3_1 = L::load(cpu, load(&a[971]));
+    let f7_3_0 = L::load(cpu, load(&a[970]));
+    let p7_3 = L::load(cpu, load(&a[212]));
     let adot7_3 = -(p7_3 * (e7_2.madd(f7_3_2, e7_1.madd(f7_3_1, e7_0 * f7_3_0))));
-    store(&a[258], adot7_3.store());
-    let f7_4_2 = L::load(cpu, load(&a[941]));
-    let f7_4_1 = L::load(cpu, load(&a[798]));
-    let f7_4_0 = L::load(cpu, load(&a[797]));
-    let p7_4 = L::load(cpu, load(&a[112]));
+    store(&a[435], adot7_3.store());
+    let f7_4_2 = L::load(cpu, load(&a[1117]));
+    let f7_4_1 = L::load(cpu, load(&a[974]));
+    let f7_4_0 = L::load(cpu, load(&a[973]));
+    let p7_4 = L::load(cpu, load(&a[213]));
     let adot7_4 = -(p7_4 * (e7_2.madd(f7_4_2, e7_1.madd(f7_4_1, e7_0 * f7_4_0))));
-    store(&a[259], adot7_4.store());
-    let f7_5_2 = L::load(cpu, load(&a[800]));
-    let f7_5_1 = L::load(cpu, load(&a[942]));
-    let f7_5_0 = L::load(cpu, load(&a[799]));
-    let p7_5 = L::load(cpu, load(&a[113]));
+    store(&a[436], adot7_4.store());
+    let f7_5_2 = L::load(cpu, load(&a[976]));
+    let f7_5_1 = L::load(cpu, load(&a[1118]));
+    let f7_5_0 = L::load(cpu, load(&a[975]));
+    let p7_5 = L::load(cpu, load(&a[214]));
     let adot7_5 = -(p7_5 * (e7_2.madd(f7_5_2, e7_1.madd(f7_5_1, e7_0 * f7_5_0))));
-    store(&a[260], adot7_5.store());
-    let f7_6_2 = L::load(cpu, load(&a[802]));
-    let f7_6_1 = L::load(cpu, load(&a[801]));
-    let f7_6_0 = L::load(cpu, load(&a[943]));
-    let p7_6 = L::load(cpu, load(&a[114]));
+    store(&a[437], adot7_5.store());
+    let f7_6_2 = L::load(cpu, load(&a[978]));
+    let f7_6_1 = L::load(cpu, load(&a[977]));
+    let f7_6_0 = L::load(cpu, load(&a[1119]));
+    let p7_6 = L::load(cpu, load(&a[215]));
     let adot7_6 = -(p7_6 * (e7_2.madd(f7_6_2, e7_1.madd(f7_6_1, e7_0 * f7_6_0))));
-    store(&a[261], adot7_6.store());
-    let f7_7_5 = L::load(cpu, load(&a[804]));
-    let f7_7_4 = L::load(cpu, load(&a[803]));
-    let f7_7_3 = L::load(cpu, load(&a[944]));
-    let f7_7_2 = L::load(cpu, load(&a[1072]));
-    let f7_7_1 = L::load(cpu, load(&a[1088]));
-    let p7_7 = L::load(cpu, load(&a[115]));
+    store(&a[438], adot7_6.store());
+    let f7_7_5 = L::load(cpu, load(&a[980]));
+    let f7_7_4 = L::load(cpu, load(&a[979]));
+    let f7_7_3 = L::load(cpu, load(&a[1120]));
+    let f7_7_2 = L::load(cpu, load(&a[1248]));
+    let f7_7_1 = L::load(cpu, load(&a[1264]));
+    let p7_7 = L::load(cpu, load(&a[216]));
     let adot7_7 = -(p7_7
         * (e7_5
             .madd(
                 f7_7_5,
                 e7_4.madd(f7_7_4, e7_3.madd(f7_7_3, e7_2.madd(f7_7_2, e7_1 * f7_7_1))),
             )));
-    store(&a[262], adot7_7.store());
-    let f7_8_4 = L::load(cpu, load(&a[948]));
-    let f7_8_t6 = L::load(cpu, load(&a[805]));
-    let f7_8_2 = L::load(cpu, load(&a[1056]));
-    let f7_9_2 = L::load(cpu, load(&a[1047]));
-    let f7_8_0 = L::load(cpu, load(&a[1089]));
-    let p7_8 = L::load(cpu, load(&a[116]));
+    store(&a[439], adot7_7.store());
+    let f7_8_4 = L::load(cpu, load(&a[1124]));
+    let f7_8_t6 = L::load(cpu, load(&a[981]));
+    let f7_8_2 = L::load(cpu, load(&a[1232]));
+    let f7_9_2 = L::load(cpu, load(&a[1223]));
+    let f7_8_0 = L::load(cpu, load(&a[1265]));
+    let p7_8 = L::load(cpu, load(&a[217]));
     let adot7_8 = -(p7_8
         * (e7_5
             .madd(
@@ -4116,13 +4117,13 @@ fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             )));
-    store(&a[263], adot7_8.store());
-    let f7_9_5 = L::load(cpu, load(&a[949]));
-    let f7_9_4 = L::load(cpu, load(&a[807]));
-    let f7_9_3 = L::load(cpu, load(&a[806]));
-    let f7_9_t2 = L::load(cpu, load(&a[1073]));
-    let f7_9_1 = L::load(cpu, load(&a[1057]));
-    let p7_9 = L::load(cpu, load(&a[117]));
+    store(&a[440], adot7_8.store());
+    let f7_9_5 = L::load(cpu, load(&a[1125]));
+    let f7_9_4 = L::load(cpu, load(&a[983]));
+    let f7_9_3 = L::load(cpu, load(&a[982]));
+    let f7_9_t2 = L::load(cpu, load(&a[1249]));
+    let f7_9_1 = L::load(cpu, load(&a[1233]));
+    let p7_9 = L::load(cpu, load(&a[218]));
     let adot7_9 = -(p7_9
         * (e7_5
             .madd(
@@ -4137,14 +4138,14 @@ fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             )));
-    store(&a[264], adot7_9.store());
-    let f7_10_5 = L::load(cpu, load(&a[1090]));
-    let f7_10_4 = L::load(cpu, load(&a[1074]));
-    let f7_10_3 = L::load(cpu, load(&a[1058]));
-    let f7_10_2 = L::load(cpu, load(&a[1052]));
-    let f7_10_1 = L::load(cpu, load(&a[1051]));
-    let f7_10_0 = L::load(cpu, load(&a[950]));
-    let p7_10 = L::load(cpu, load(&a[118]));
+    store(&a[441], adot7_9.store());
+    let f7_10_5 = L::load(cpu, load(&a[1266]));
+    let f7_10_4 = L::load(cpu, load(&a[1250]));
+    let f7_10_3 = L::load(cpu, load(&a[1234]));
+    let f7_10_2 = L::load(cpu, load(&a[1228]));
+    let f7_10_1 = L::load(cpu, load(&a[1227]));
+    let f7_10_0 = L::load(cpu, load(&a[1126]));
+    let p7_10 = L::load(cpu, load(&a[219]));
     let adot7_10 = -(p7_10
         * (e7_5
             .madd(
@@ -4159,7 +4160,7 @@ fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             )));
-    store(&a[265], adot7_10.store());
+    store(&a[442], adot7_10.store());
 }
 /// Task 35 `F_4..6+…`: 86 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
@@ -4176,15 +4177,15 @@ fn task_35_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X7_00 = L::load(cpu, load(&a[367]));
-    let F7_1 = L::load(cpu, load(&a[1091]));
+    let X7_00 = L::load(cpu, load(&a[543]));
+    let F7_1 = L::load(cpu, load(&a[1267]));
     let F6_t4 = X7_00 * F7_1;
-    let n3648 = L::load(cpu, load(&a[1015]));
-    let F7_5 = L::load(cpu, load(&a[1093]));
-    let F6_t2 = L::load(cpu, load(&a[1077]));
-    let F6_t1 = L::load(cpu, load(&a[1095]));
-    let sin_q7 = L::load(cpu, load(&a[366]));
-    let n3654 = L::load(cpu, load(&a[1094]));
+    let n3648 = L::load(cpu, load(&a[1191]));
+    let F7_5 = L::load(cpu, load(&a[1269]));
+    let F6_t2 = L::load(cpu, load(&a[1253]));
+    let F6_t1 = L::load(cpu, load(&a[1271]));
+    let sin_q7 = L::load(cpu, load(&a[542]));
+    let n3654 = L::load(cpu, load(&a[1270]));
     let F6_0 = n3648
         + ((-L::c(cpu, 0.0000003563008950246177))
             .madd(
@@ -4196,9 +4197,9 @@ fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(F6_t1, (-sin_q7).madd(F7_1, n3654)),
                     ),
             ));
-    let n3649 = L::load(cpu, load(&a[1026]));
-    let F7_2 = L::load(cpu, load(&a[1092]));
-    let F6_t3 = L::load(cpu, load(&a[1096]));
+    let n3649 = L::load(cpu, load(&a[1202]));
+    let F7_2 = L::load(cpu, load(&a[1268]));
+    let F6_t3 = L::load(cpu, load(&a[1272]));
     let F6_1 = n3649
         + (L::c(cpu, 0.0000002791635878543396)
             .madd(
@@ -4218,13 +4219,13 @@ fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    let f6_10_2 = L::load(cpu, load(&a[1024]));
-    let a6_10 = L::load(cpu, load(&a[178]));
-    let n3637 = L::load(cpu, load(&a[1025]));
-    let F7_4 = L::load(cpu, load(&a[1076]));
-    let X7_42 = L::load(cpu, load(&a[369]));
-    let F7_3 = L::load(cpu, load(&a[1059]));
-    let X7_t1 = L::load(cpu, load(&a[368]));
+    let f6_10_2 = L::load(cpu, load(&a[1200]));
+    let a6_10 = L::load(cpu, load(&a[313]));
+    let n3637 = L::load(cpu, load(&a[1201]));
+    let F7_4 = L::load(cpu, load(&a[1252]));
+    let X7_42 = L::load(cpu, load(&a[545]));
+    let F7_3 = L::load(cpu, load(&a[1235]));
+    let X7_t1 = L::load(cpu, load(&a[544]));
     let F6_2 = a6_10.madd(f6_10_2, n3637)
         + (L::c(cpu, 0.07599999999948728)
             .madd(
@@ -4244,17 +4245,17 @@ fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    let s6 = L::load(cpu, load(&a[721]));
-    let kd6 = L::load(cpu, load(&a[47]));
+    let s6 = L::load(cpu, load(&a[897]));
+    let kd6 = L::load(cpu, load(&a[193]));
     let tau6 = (-kd6).madd(s6, F6_2);
-    store(&a[194], tau6.store());
-    let sin_q6 = L::load(cpu, load(&a[360]));
+    store(&a[416], tau6.store());
+    let sin_q6 = L::load(cpu, load(&a[536]));
     let F5_t1 = sin_q6 * F6_0;
-    let X6_00 = L::load(cpu, load(&a[361]));
+    let X6_00 = L::load(cpu, load(&a[537]));
     let F5_t2 = X6_00 * F6_1;
-    let n3793 = L::load(cpu, load(&a[925]));
+    let n3793 = L::load(cpu, load(&a[1101]));
     let F5_0 = n3793 + ((-sin_q6).madd(F6_1, X6_00 * F6_0));
-    let n3784 = L::load(cpu, load(&a[924]));
+    let n3784 = L::load(cpu, load(&a[1100]));
     let F5_1 = n3784
         + ((-L::c(cpu, 0.9999999999932537))
             .madd(
@@ -4262,24 +4263,24 @@ fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                 (-L::c(cpu, 0.000003673205103346574))
                     .madd(F5_t2, L::c(cpu, -0.000003673205103346574) * F5_t1),
             ));
-    let f5_7_0 = L::load(cpu, load(&a[916]));
-    let a5_9 = L::load(cpu, load(&a[167]));
-    let f5_8_2 = L::load(cpu, load(&a[919]));
-    let a5_8 = L::load(cpu, load(&a[166]));
-    let f5_7_2 = L::load(cpu, load(&a[917]));
-    let a5_7 = L::load(cpu, load(&a[165]));
-    let f5_6_2 = L::load(cpu, load(&a[915]));
-    let a5_6 = L::load(cpu, load(&a[164]));
-    let f5_5_2 = L::load(cpu, load(&a[914]));
-    let a5_5 = L::load(cpu, load(&a[163]));
-    let f5_4_2 = L::load(cpu, load(&a[841]));
-    let a5_4 = L::load(cpu, load(&a[162]));
-    let f5_3_2 = L::load(cpu, load(&a[913]));
-    let a5_3 = L::load(cpu, load(&a[161]));
-    let f5_2_2 = L::load(cpu, load(&a[707]));
-    let a5_2 = L::load(cpu, load(&a[160]));
-    let f5_1_2 = L::load(cpu, load(&a[912]));
-    let a5_1 = L::load(cpu, load(&a[159]));
+    let f5_7_0 = L::load(cpu, load(&a[1092]));
+    let a5_9 = L::load(cpu, load(&a[296]));
+    let f5_8_2 = L::load(cpu, load(&a[1095]));
+    let a5_8 = L::load(cpu, load(&a[295]));
+    let f5_7_2 = L::load(cpu, load(&a[1093]));
+    let a5_7 = L::load(cpu, load(&a[294]));
+    let f5_6_2 = L::load(cpu, load(&a[1091]));
+    let a5_6 = L::load(cpu, load(&a[293]));
+    let f5_5_2 = L::load(cpu, load(&a[1090]));
+    let a5_5 = L::load(cpu, load(&a[292]));
+    let f5_4_2 = L::load(cpu, load(&a[1017]));
+    let a5_4 = L::load(cpu, load(&a[291]));
+    let f5_3_2 = L::load(cpu, load(&a[1089]));
+    let a5_3 = L::load(cpu, load(&a[290]));
+    let f5_2_2 = L::load(cpu, load(&a[883]));
+    let a5_2 = L::load(cpu, load(&a[289]));
+    let f5_1_2 = L::load(cpu, load(&a[1088]));
+    let a5_1 = L::load(cpu, load(&a[288]));
     let F5_2 = (-a5_9)
         .madd(
             f5_7_0,
@@ -4311,23 +4312,23 @@ fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                 L::c(cpu, 0.9999999999932537)
                     .madd(F5_t2, L::c(cpu, 0.9999999999932537) * F5_t1),
             ));
-    store(&a[1136], F5_2.store());
-    let s5 = L::load(cpu, load(&a[353]));
-    let kd5 = L::load(cpu, load(&a[46]));
+    store(&a[1312], F5_2.store());
+    let s5 = L::load(cpu, load(&a[529]));
+    let kd5 = L::load(cpu, load(&a[177]));
     let tau5 = (-kd5).madd(s5, F5_2);
-    store(&a[193], tau5.store());
-    let X5_00 = L::load(cpu, load(&a[335]));
-    let sin_q5 = L::load(cpu, load(&a[334]));
+    store(&a[400], tau5.store());
+    let X5_00 = L::load(cpu, load(&a[511]));
+    let sin_q5 = L::load(cpu, load(&a[510]));
     let n3923 = (-sin_q5).madd(F5_1, X5_00 * F5_0);
-    store(&a[1137], n3923.store());
+    store(&a[1313], n3923.store());
     let F4_t3 = sin_q5 * F5_0;
     let F4_t4 = X5_00 * F5_1;
     let n3939 = (-L::c(cpu, 0.000003673205103346574))
         .madd(F4_t4, L::c(cpu, -0.000003673205103346574) * F4_t3);
-    store(&a[1138], n3939.store());
+    store(&a[1314], n3939.store());
     let n3953 = L::c(cpu, 0.9999999999932537)
         .madd(F4_t4, L::c(cpu, 0.9999999999932537) * F4_t3);
-    store(&a[1139], n3953.store());
+    store(&a[1315], n3953.store());
 }
 /// Task 36 `F_2..4+…`: 47 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
@@ -4344,11 +4345,11 @@ fn task_36_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n3904 = L::load(cpu, load(&a[824]));
-    let F5_5 = L::load(cpu, load(&a[1106]));
-    let F4_t2 = L::load(cpu, load(&a[1108]));
-    let F4_t1 = L::load(cpu, load(&a[1107]));
-    let n3923 = L::load(cpu, load(&a[1137]));
+    let n3904 = L::load(cpu, load(&a[1000]));
+    let F5_5 = L::load(cpu, load(&a[1282]));
+    let F4_t2 = L::load(cpu, load(&a[1284]));
+    let F4_t1 = L::load(cpu, load(&a[1283]));
+    let n3923 = L::load(cpu, load(&a[1313]));
     let F4_0 = n3904
         + (L::c(cpu, 0.0000012580727478962017)
             .madd(
@@ -4356,9 +4357,9 @@ fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                 (-L::c(cpu, 0.34249999999768943))
                     .madd(F4_t2, (-L::c(cpu, 0.34249999999768943)).madd(F4_t1, n3923)),
             ));
-    let n3915 = L::load(cpu, load(&a[825]));
-    let F5_2 = L::load(cpu, load(&a[1136]));
-    let n3939 = L::load(cpu, load(&a[1138]));
+    let n3915 = L::load(cpu, load(&a[1001]));
+    let F5_2 = L::load(cpu, load(&a[1312]));
+    let n3939 = L::load(cpu, load(&a[1314]));
     let F4_1 = n3915
         + (L::c(cpu, 0.00000028467339550935945)
             .madd(
@@ -4373,12 +4374,12 @@ fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    let n3916 = L::load(cpu, load(&a[826]));
-    let F5_4 = L::load(cpu, load(&a[1105]));
-    let X5_t1 = L::load(cpu, load(&a[336]));
-    let F5_3 = L::load(cpu, load(&a[1104]));
-    let X5_32 = L::load(cpu, load(&a[337]));
-    let n3953 = L::load(cpu, load(&a[1139]));
+    let n3916 = L::load(cpu, load(&a[1002]));
+    let F5_4 = L::load(cpu, load(&a[1281]));
+    let X5_t1 = L::load(cpu, load(&a[512]));
+    let F5_3 = L::load(cpu, load(&a[1280]));
+    let X5_32 = L::load(cpu, load(&a[513]));
+    let n3953 = L::load(cpu, load(&a[1315]));
     let F4_2 = n3916
         + ((-L::c(cpu, 0.07749999999947717))
             .madd(
@@ -4393,13 +4394,13 @@ fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    let s4 = L::load(cpu, load(&a[321]));
-    let kd4 = L::load(cpu, load(&a[45]));
+    let s4 = L::load(cpu, load(&a[497]));
+    let kd4 = L::load(cpu, load(&a[161]));
     let tau4 = (-kd4).madd(s4, F4_2);
-    store(&a[192], tau4.store());
-    let sin_q4 = L::load(cpu, load(&a[304]));
+    store(&a[384], tau4.store());
+    let sin_q4 = L::load(cpu, load(&a[480]));
     let F3_t1 = sin_q4 * F4_0;
-    let X4_00 = L::load(cpu, load(&a[305]));
+    let X4_00 = L::load(cpu, load(&a[481]));
     let F3_t2 = X4_00 * F4_1;
     let n4073 = (-L::c(cpu, 0.9999999999932537))
         .madd(
@@ -4407,25 +4408,25 @@ fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
             (-L::c(cpu, 0.000003673205103346574))
                 .madd(F3_t2, L::c(cpu, -0.000003673205103346574) * F3_t1),
         );
-    store(&a[1152], n4073.store());
+    store(&a[1328], n4073.store());
     let n4089 = (-L::c(cpu, 0.000003673205103346574))
         .madd(
             F4_2,
             L::c(cpu, 0.9999999999932537)
                 .madd(F3_t2, L::c(cpu, 0.9999999999932537) * F3_t1),
         );
-    store(&a[1153], n4089.store());
-    let n4048 = L::load(cpu, load(&a[612]));
+    store(&a[1329], n4089.store());
+    let n4048 = L::load(cpu, load(&a[788]));
     let F3_0 = n4048 + ((-sin_q4).madd(F4_1, X4_00 * F4_0));
-    let X3_00 = L::load(cpu, load(&a[289]));
+    let X3_00 = L::load(cpu, load(&a[465]));
     let n4202 = X3_00 * F3_0;
-    store(&a[1154], n4202.store());
-    let sin_q3 = L::load(cpu, load(&a[288]));
+    store(&a[1330], n4202.store());
+    let sin_q3 = L::load(cpu, load(&a[464]));
     let F2_t1 = sin_q3 * F3_0;
     let n4217 = L::c(cpu, -0.000003673205103346574) * F2_t1;
-    store(&a[1155], n4217.store());
+    store(&a[1331], n4217.store());
     let n4225 = L::c(cpu, 0.9999999999932537) * F2_t1;
-    store(&a[1156], n4225.store());
+    store(&a[1332], n4225.store());
 }
 /// Task 37 `F_1..3+tau_1..3`: 57 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
@@ -4442,11 +4443,11 @@ fn task_37_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n4049 = L::load(cpu, load(&a[613]));
-    let F4_5 = L::load(cpu, load(&a[1111]));
-    let F3_t4 = L::load(cpu, load(&a[1112]));
-    let F3_t3 = L::load(cpu, load(&a[1120]));
-    let n4073 = L::load(cpu, load(&a[1152]));
+    let n4049 = L::load(cpu, load(&a[789]));
+    let F4_5 = L::load(cpu, load(&a[1287]));
+    let F3_t4 = L::load(cpu, load(&a[1288]));
+    let F3_t3 = L::load(cpu, load(&a[1296]));
+    let n4073 = L::load(cpu, load(&a[1328]));
     let F3_1 = n4049
         + (L::c(cpu, 0.00000019284326792569511)
             .madd(
@@ -4454,10 +4455,10 @@ fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                 (-L::c(cpu, 0.052499999999645816))
                     .madd(F3_t4, (-L::c(cpu, 0.052499999999645816)).madd(F3_t3, n4073)),
             ));
-    let f3_10_2 = L::load(cpu, load(&a[577]));
-    let a3_10 = L::load(cpu, load(&a[148]));
-    let n4039 = L::load(cpu, load(&a[611]));
-    let n4089 = L::load(cpu, load(&a[1153]));
+    let f3_10_2 = L::load(cpu, load(&a[753]));
+    let a3_10 = L::load(cpu, load(&a[265]));
+    let n4039 = L::load(cpu, load(&a[787]));
+    let n4089 = L::load(cpu, load(&a[1329]));
     let F3_2 = a3_10.madd(f3_10_2, n4039)
         + ((-L::c(cpu, 0.052499999999645816))
             .madd(
@@ -4468,18 +4469,18 @@ fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         (-L::c(cpu, 0.00000019284326792569511)).madd(F3_t3, n4089),
                     ),
             ));
-    let s3 = L::load(cpu, load(&a[276]));
-    let kd3 = L::load(cpu, load(&a[44]));
+    let s3 = L::load(cpu, load(&a[452]));
+    let kd3 = L::load(cpu, load(&a[145]));
     let tau3 = (-kd3).madd(s3, F3_2);
-    store(&a[191], tau3.store());
-    let X3_00 = L::load(cpu, load(&a[289]));
+    store(&a[368], tau3.store());
+    let X3_00 = L::load(cpu, load(&a[465]));
     let F2_t2 = X3_00 * F3_1;
-    let n4185 = L::load(cpu, load(&a[594]));
-    let F3_5 = L::load(cpu, load(&a[1121]));
-    let n4210 = L::load(cpu, load(&a[1123]));
-    let n4206 = L::load(cpu, load(&a[1122]));
-    let sin_q3 = L::load(cpu, load(&a[288]));
-    let n4202 = L::load(cpu, load(&a[1154]));
+    let n4185 = L::load(cpu, load(&a[770]));
+    let F3_5 = L::load(cpu, load(&a[1297]));
+    let n4210 = L::load(cpu, load(&a[1299]));
+    let n4206 = L::load(cpu, load(&a[1298]));
+    let sin_q3 = L::load(cpu, load(&a[464]));
+    let n4202 = L::load(cpu, load(&a[1330]));
     let F2_0 = n4185
         + (L::c(cpu, 0.000001076249095280546)
             .madd(
@@ -4491,16 +4492,16 @@ fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(n4206, (-sin_q3).madd(F3_1, n4202)),
                     ),
             ));
-    let n4187 = L::load(cpu, load(&a[595]));
-    let n4217 = L::load(cpu, load(&a[1155]));
+    let n4187 = L::load(cpu, load(&a[771]));
+    let n4217 = L::load(cpu, load(&a[1331]));
     let F2_1 = n4187
         + ((-L::c(cpu, 0.9999999999932537))
             .madd(F3_2, (-L::c(cpu, 0.000003673205103346574)).madd(F2_t2, n4217)));
-    let n4167 = L::load(cpu, load(&a[593]));
-    let n4165 = L::load(cpu, load(&a[592]));
-    let n4234 = L::load(cpu, load(&a[1125]));
-    let n4231 = L::load(cpu, load(&a[1124]));
-    let n4225 = L::load(cpu, load(&a[1156]));
+    let n4167 = L::load(cpu, load(&a[769]));
+    let n4165 = L::load(cpu, load(&a[768]));
+    let n4234 = L::load(cpu, load(&a[1301]));
+    let n4231 = L::load(cpu, load(&a[1300]));
+    let n4225 = L::load(cpu, load(&a[1332]));
     let F2_2 = L::c(cpu, 9.809999999933819).madd(n4167, n4165)
         + ((-L::c(cpu, 0.293))
             .madd(
@@ -4512,14 +4513,14 @@ fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(F3_2, L::c(cpu, 0.9999999999932537).madd(F2_t2, n4225)),
                     ),
             ));
-    let s2 = L::load(cpu, load(&a[416]));
-    let kd2 = L::load(cpu, load(&a[43]));
+    let s2 = L::load(cpu, load(&a[592]));
+    let kd2 = L::load(cpu, load(&a[129]));
     let tau2 = (-kd2).madd(s2, F2_2);
-    store(&a[190], tau2.store());
-    let qddr1 = L::load(cpu, load(&a[272]));
-    let a1_3 = L::load(cpu, load(&a[121]));
-    let X2_00 = L::load(cpu, load(&a[278]));
-    let sin_q2 = L::load(cpu, load(&a[277]));
+    store(&a[352], tau2.store());
+    let qddr1 = L::load(cpu, load(&a[448]));
+    let a1_3 = L::load(cpu, load(&a[226]));
+    let X2_00 = L::load(cpu, load(&a[454]));
+    let sin_q2 = L::load(cpu, load(&a[453]));
     let F1_2 = a1_3
         .madd(
             qddr1,
@@ -4533,10 +4534,10 @@ fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    let s1 = L::load(cpu, load(&a[273]));
-    let kd1 = L::load(cpu, load(&a[42]));
+    let s1 = L::load(cpu, load(&a[449]));
+    let kd1 = L::load(cpu, load(&a[113]));
     let tau1 = (-kd1).madd(s1, F1_2);
-    store(&a[189], tau1.store());
+    store(&a[336], tau1.store());
 }
 /// The task graph: tasks in a topological order with cost estimates and the scalars
 /// each edge carries.
@@ -4547,6 +4548,85 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     op_critical_path: 135,
     dof: 7,
     arena_len: ARENA_LEN,
+    io: &[
+        IoRun::new(0, 0, 1),
+        IoRun::new(1, 16, 1),
+        IoRun::new(2, 32, 1),
+        IoRun::new(3, 48, 1),
+        IoRun::new(4, 64, 1),
+        IoRun::new(5, 80, 1),
+        IoRun::new(6, 96, 1),
+        IoRun::new(7, 1, 1),
+        IoRun::new(8, 17, 1),
+        IoRun::new(9, 33, 1),
+        IoRun::new(10, 49, 1),
+        IoRun::new(11, 65, 1),
+        IoRun::new(12, 81, 1),
+        IoRun::new(13, 97, 1),
+        IoRun::new(14, 2, 1),
+        IoRun::new(15, 18, 1),
+        IoRun::new(16, 34, 1),
+        IoRun::new(17, 50, 1),
+        IoRun::new(18, 66, 1),
+        IoRun::new(19, 82, 1),
+        IoRun::new(20, 98, 1),
+        IoRun::new(21, 3, 1),
+        IoRun::new(22, 19, 1),
+        IoRun::new(23, 35, 1),
+        IoRun::new(24, 51, 1),
+        IoRun::new(25, 67, 1),
+        IoRun::new(26, 83, 1),
+        IoRun::new(27, 99, 1),
+        IoRun::new(28, 4, 1),
+        IoRun::new(29, 20, 1),
+        IoRun::new(30, 36, 1),
+        IoRun::new(31, 52, 1),
+        IoRun::new(32, 68, 1),
+        IoRun::new(33, 84, 1),
+        IoRun::new(34, 100, 1),
+        IoRun::new(35, 112, 1),
+        IoRun::new(36, 128, 1),
+        IoRun::new(37, 144, 1),
+        IoRun::new(38, 160, 1),
+        IoRun::new(39, 176, 1),
+        IoRun::new(40, 192, 1),
+        IoRun::new(41, 208, 1),
+        IoRun::new(42, 113, 1),
+        IoRun::new(43, 129, 1),
+        IoRun::new(44, 145, 1),
+        IoRun::new(45, 161, 1),
+        IoRun::new(46, 177, 1),
+        IoRun::new(47, 193, 1),
+        IoRun::new(48, 209, 1),
+        IoRun::new(49, 114, 10),
+        IoRun::new(59, 130, 10),
+        IoRun::new(69, 146, 10),
+        IoRun::new(79, 162, 10),
+        IoRun::new(89, 178, 10),
+        IoRun::new(99, 194, 10),
+        IoRun::new(109, 210, 10),
+        IoRun::new(119, 224, 10),
+        IoRun::new(129, 240, 10),
+        IoRun::new(139, 256, 10),
+        IoRun::new(149, 272, 10),
+        IoRun::new(159, 288, 10),
+        IoRun::new(169, 304, 10),
+        IoRun::new(179, 320, 10),
+        IoRun::new(189, 336, 1),
+        IoRun::new(190, 352, 1),
+        IoRun::new(191, 368, 1),
+        IoRun::new(192, 384, 1),
+        IoRun::new(193, 400, 1),
+        IoRun::new(194, 416, 1),
+        IoRun::new(195, 432, 1),
+        IoRun::new(196, 337, 10),
+        IoRun::new(206, 353, 10),
+        IoRun::new(216, 369, 10),
+        IoRun::new(226, 385, 10),
+        IoRun::new(236, 401, 10),
+        IoRun::new(246, 417, 10),
+        IoRun::new(256, 433, 10),
+    ],
     tasks: &[
         TaskSpec {
             name: "qdr_1..3+X_2..3+v_2..3+w_2..3+…",
@@ -4904,15 +4984,15 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
     ],
     constant_outputs: &[
-        (196, 0.0),
-        (197, 0.0),
-        (199, 0.0),
-        (200, 0.0),
-        (201, 0.0),
-        (202, 0.0),
-        (203, 0.0),
-        (204, 0.0),
-        (205, 0.0),
-        (215, 0.0),
+        (337, 0.0),
+        (338, 0.0),
+        (340, 0.0),
+        (341, 0.0),
+        (342, 0.0),
+        (343, 0.0),
+        (344, 0.0),
+        (345, 0.0),
+        (346, 0.0),
+        (362, 0.0),
     ],
 };

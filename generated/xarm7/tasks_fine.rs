@@ -3,9 +3,10 @@
 
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::lane::Lane;
-use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, Update, load, store};
-/// Slots of the arena: inputs, outputs, then values handed between tasks.
-pub const ARENA_LEN: usize = 1488;
+use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, Update, load, store};
+/// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
+/// handed between tasks.
+pub const ARENA_LEN: usize = 1664;
 /// Task 0 `qdr_1..3+X_2..3+…`: 55 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_0(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
@@ -25,60 +26,60 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let qd_d1 = L::load(cpu, load(&a[21]));
-    let q_d1 = L::load(cpu, load(&a[14]));
+    let qd_d1 = L::load(cpu, load(&a[3]));
+    let q_d1 = L::load(cpu, load(&a[2]));
     let q1 = L::load(cpu, load(&a[0]));
-    let lambda1 = L::load(cpu, load(&a[35]));
+    let lambda1 = L::load(cpu, load(&a[112]));
     let qdr1 = (-lambda1).madd(q1 - q_d1, qd_d1);
-    store(&a[272], qdr1.store());
-    let qdd_d1 = L::load(cpu, load(&a[28]));
-    let qd1 = L::load(cpu, load(&a[7]));
+    store(&a[448], qdr1.store());
+    let qdd_d1 = L::load(cpu, load(&a[4]));
+    let qd1 = L::load(cpu, load(&a[1]));
     let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
-    store(&a[273], qddr1.store());
+    store(&a[449], qddr1.store());
     let s1 = qd1 - qdr1;
-    store(&a[274], s1.store());
-    let qd_d2 = L::load(cpu, load(&a[22]));
-    let q_d2 = L::load(cpu, load(&a[15]));
-    let q2 = L::load(cpu, load(&a[1]));
-    let lambda2 = L::load(cpu, load(&a[36]));
+    store(&a[450], s1.store());
+    let qd_d2 = L::load(cpu, load(&a[19]));
+    let q_d2 = L::load(cpu, load(&a[18]));
+    let q2 = L::load(cpu, load(&a[16]));
+    let lambda2 = L::load(cpu, load(&a[128]));
     let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
-    store(&a[275], qdr2.store());
-    let qd_d3 = L::load(cpu, load(&a[23]));
-    let q_d3 = L::load(cpu, load(&a[16]));
-    let q3 = L::load(cpu, load(&a[2]));
-    let lambda3 = L::load(cpu, load(&a[37]));
+    store(&a[451], qdr2.store());
+    let qd_d3 = L::load(cpu, load(&a[35]));
+    let q_d3 = L::load(cpu, load(&a[34]));
+    let q3 = L::load(cpu, load(&a[32]));
+    let lambda3 = L::load(cpu, load(&a[144]));
     let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
-    store(&a[276], qdr3.store());
-    let p1_3 = L::load(cpu, load(&a[51]));
+    store(&a[452], qdr3.store());
+    let p1_3 = L::load(cpu, load(&a[116]));
     let adot1_3 = -(p1_3 * (qddr1 * s1));
-    store(&a[198], adot1_3.store());
+    store(&a[339], adot1_3.store());
     let sincos_q2 = q2.sin_cos();
     let sin_q2 = sincos_q2.0;
-    store(&a[277], sin_q2.store());
+    store(&a[453], sin_q2.store());
     let X2_00 = sincos_q2.1;
-    store(&a[278], X2_00.store());
+    store(&a[454], X2_00.store());
     let v2_t1 = qd1 * sin_q2;
-    store(&a[279], v2_t1.store());
+    store(&a[455], v2_t1.store());
     let v2_t2 = qd1 * X2_00;
-    store(&a[280], v2_t2.store());
-    let qd2 = L::load(cpu, load(&a[8]));
+    store(&a[456], v2_t2.store());
+    let qd2 = L::load(cpu, load(&a[17]));
     let v2_2 = (-L::c(cpu, 0.000003673205103346574)).madd(qd1, qd2);
-    store(&a[281], v2_2.store());
+    store(&a[457], v2_2.store());
     let w2_t1 = qdr1 * sin_q2;
-    store(&a[282], w2_t1.store());
+    store(&a[458], w2_t1.store());
     let w2_t3 = L::c(cpu, 0.000003673205103346574) * qdr1;
-    store(&a[283], w2_t3.store());
+    store(&a[459], w2_t3.store());
     let f2_1_t4 = w2_t3 - qdr2;
-    store(&a[284], f2_1_t4.store());
+    store(&a[460], f2_1_t4.store());
     let sincos_q3 = q3.sin_cos();
     let sin_q3 = sincos_q3.0;
-    store(&a[285], sin_q3.store());
+    store(&a[461], sin_q3.store());
     let X3_00 = sincos_q3.1;
-    store(&a[286], X3_00.store());
+    store(&a[462], X3_00.store());
     if let Some(u) = update {
         u.update(
             a,
-            7,
+            224,
             0,
             [0.0, 0.0, adot1_3.store(), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
         );
@@ -99,40 +100,40 @@ fn task_1_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d2 = L::load(cpu, load(&a[29]));
-    let qd_d2 = L::load(cpu, load(&a[22]));
-    let qd2 = L::load(cpu, load(&a[8]));
-    let lambda2 = L::load(cpu, load(&a[36]));
+    let qdd_d2 = L::load(cpu, load(&a[20]));
+    let qd_d2 = L::load(cpu, load(&a[19]));
+    let qd2 = L::load(cpu, load(&a[17]));
+    let lambda2 = L::load(cpu, load(&a[128]));
     let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
-    let qdr2 = L::load(cpu, load(&a[275]));
+    let qdr2 = L::load(cpu, load(&a[451]));
     let s2 = qd2 - qdr2;
-    store(&a[288], s2.store());
-    let qddr1 = L::load(cpu, load(&a[273]));
+    store(&a[464], s2.store());
+    let qddr1 = L::load(cpu, load(&a[449]));
     let wd2_2 = (-L::c(cpu, 0.000003673205103346574)).madd(qddr1, qddr2);
-    store(&a[289], wd2_2.store());
-    let sin_q2 = L::load(cpu, load(&a[277]));
-    let v2_t2 = L::load(cpu, load(&a[280]));
+    store(&a[465], wd2_2.store());
+    let sin_q2 = L::load(cpu, load(&a[453]));
+    let v2_t2 = L::load(cpu, load(&a[456]));
     let wd2_0 = (-L::c(cpu, 0.9999999999932537))
         .madd(qdr2 * v2_t2, L::c(cpu, -0.9999999999932537) * (qddr1 * sin_q2));
-    store(&a[290], wd2_0.store());
-    let v2_t1 = L::load(cpu, load(&a[279]));
-    let X2_00 = L::load(cpu, load(&a[278]));
+    store(&a[466], wd2_0.store());
+    let v2_t1 = L::load(cpu, load(&a[455]));
+    let X2_00 = L::load(cpu, load(&a[454]));
     let wd2_1 = (-L::c(cpu, 0.9999999999932537))
         .madd(qddr1 * X2_00, L::c(cpu, 0.9999999999932537) * (qdr2 * v2_t1));
-    store(&a[291], wd2_1.store());
-    let X3_00 = L::load(cpu, load(&a[286]));
+    store(&a[467], wd2_1.store());
+    let X3_00 = L::load(cpu, load(&a[462]));
     let wd3_t3 = wd2_0 * X3_00;
-    store(&a[292], wd3_t3.store());
-    let sin_q3 = L::load(cpu, load(&a[285]));
+    store(&a[468], wd3_t3.store());
+    let sin_q3 = L::load(cpu, load(&a[461]));
     let wd3_t4 = wd2_2 * sin_q3;
-    store(&a[293], wd3_t4.store());
+    store(&a[469], wd3_t4.store());
     let wd3_t5 = wd2_0 * sin_q3;
-    store(&a[294], wd3_t5.store());
+    store(&a[470], wd3_t5.store());
     let wd3_t6 = wd2_2 * X3_00;
-    store(&a[295], wd3_t6.store());
+    store(&a[471], wd3_t6.store());
     let n624 = (-L::c(cpu, 0.000003673205103346574))
         .madd(wd2_2, L::c(cpu, -0.9999999999932537) * wd2_1);
-    store(&a[296], n624.store());
+    store(&a[472], n624.store());
     let n641 = (-L::c(cpu, 0.00003603414206358679))
         .madd(
             sin_q3,
@@ -147,14 +148,14 @@ fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[297], n641.store());
+    store(&a[473], n641.store());
     let n645 = (-L::c(cpu, 0.293))
         .madd(wd3_t4, L::c(cpu, -0.29299999999802334) * wd3_t3);
-    store(&a[298], n645.store());
+    store(&a[474], n645.store());
     let n646 = sin_q2 * sin_q3;
-    store(&a[299], n646.store());
+    store(&a[475], n646.store());
     let n650 = X2_00 * X3_00;
-    store(&a[300], n650.store());
+    store(&a[476], n650.store());
 }
 /// Task 2 `X_4`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
@@ -171,12 +172,12 @@ fn task_2_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q4 = L::load(cpu, load(&a[3]));
+    let q4 = L::load(cpu, load(&a[48]));
     let sincos_q4 = q4.sin_cos();
     let sin_q4 = sincos_q4.0;
-    store(&a[304], sin_q4.store());
+    store(&a[480], sin_q4.store());
     let X4_00 = sincos_q4.1;
-    store(&a[305], X4_00.store());
+    store(&a[481], X4_00.store());
 }
 /// Task 3 `v_2..3+w_2..4+…`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
@@ -193,75 +194,75 @@ fn task_3_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_t2 = L::load(cpu, load(&a[280]));
+    let v2_t2 = L::load(cpu, load(&a[456]));
     let v2_1 = L::c(cpu, -0.9999999999932537) * v2_t2;
-    store(&a[320], v2_1.store());
-    let qdr1 = L::load(cpu, load(&a[272]));
-    let X2_00 = L::load(cpu, load(&a[278]));
+    store(&a[496], v2_1.store());
+    let qdr1 = L::load(cpu, load(&a[448]));
+    let X2_00 = L::load(cpu, load(&a[454]));
     let w2_t2 = qdr1 * X2_00;
-    store(&a[321], w2_t2.store());
-    let qdr2 = L::load(cpu, load(&a[275]));
-    let w2_t3 = L::load(cpu, load(&a[283]));
+    store(&a[497], w2_t2.store());
+    let qdr2 = L::load(cpu, load(&a[451]));
+    let w2_t3 = L::load(cpu, load(&a[459]));
     let w2_2 = qdr2 - w2_t3;
-    store(&a[322], w2_2.store());
-    let qd3 = L::load(cpu, load(&a[9]));
-    let v2_2 = L::load(cpu, load(&a[281]));
+    store(&a[498], w2_2.store());
+    let qd3 = L::load(cpu, load(&a[33]));
+    let v2_2 = L::load(cpu, load(&a[457]));
     let v3_2 = qd3
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(v2_2, L::c(cpu, 0.9999999999865075) * v2_t2));
-    store(&a[323], v3_2.store());
-    let w2_t1 = L::load(cpu, load(&a[282]));
-    let X3_00 = L::load(cpu, load(&a[286]));
+    store(&a[499], v3_2.store());
+    let w2_t1 = L::load(cpu, load(&a[458]));
+    let X3_00 = L::load(cpu, load(&a[462]));
     let w3_t1 = w2_t1 * X3_00;
-    let sin_q3 = L::load(cpu, load(&a[285]));
+    let sin_q3 = L::load(cpu, load(&a[461]));
     let w3_t2 = w2_2 * sin_q3;
-    store(&a[324], w3_t2.store());
+    store(&a[500], w3_t2.store());
     let w3_0 = L::c(cpu, 0.9999999999932537)
         .madd(
             w3_t2,
             (-L::c(cpu, 0.9999999999932537))
                 .madd(w3_t1, L::c(cpu, 0.0000036732051033217936) * (w2_t2 * sin_q3)),
         );
-    store(&a[325], w3_0.store());
+    store(&a[501], w3_0.store());
     let w3_t3 = w2_t1 * sin_q3;
-    store(&a[326], w3_t3.store());
+    store(&a[502], w3_t3.store());
     let w3_t4 = w2_2 * X3_00;
-    store(&a[327], w3_t4.store());
+    store(&a[503], w3_t4.store());
     let w3_1 = L::c(cpu, 0.9999999999932537)
         .madd(
             w3_t4,
             L::c(cpu, 0.0000036732051033217936)
                 .madd(w2_t2 * X3_00, L::c(cpu, 0.9999999999932537) * w3_t3),
         );
-    store(&a[328], w3_1.store());
+    store(&a[504], w3_1.store());
     let w3_t5 = L::c(cpu, 0.2929999999960467) * w3_t1;
-    store(&a[329], w3_t5.store());
-    let qdr3 = L::load(cpu, load(&a[276]));
+    store(&a[505], w3_t5.store());
+    let qdr3 = L::load(cpu, load(&a[452]));
     let w3_2 = qdr3
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(w2_2, L::c(cpu, 0.9999999999865075) * w2_t2));
-    store(&a[330], w3_2.store());
+    store(&a[506], w3_2.store());
     let e3_2 = v3_2 - w3_2;
-    store(&a[331], e3_2.store());
-    let X4_00 = L::load(cpu, load(&a[305]));
+    store(&a[507], e3_2.store());
+    let X4_00 = L::load(cpu, load(&a[481]));
     let n1094 = w3_0 * X4_00;
-    store(&a[332], n1094.store());
-    let sin_q4 = L::load(cpu, load(&a[304]));
+    store(&a[508], n1094.store());
+    let sin_q4 = L::load(cpu, load(&a[480]));
     let w4_t1 = w3_1 * sin_q4;
-    store(&a[333], w4_t1.store());
+    store(&a[509], w4_t1.store());
     let w4_t2 = w3_2 * sin_q4;
-    store(&a[334], w4_t2.store());
+    store(&a[510], w4_t2.store());
     let n1102 = w3_0 * sin_q4;
-    store(&a[335], n1102.store());
+    store(&a[511], n1102.store());
     let w4_t3 = w3_1 * X4_00;
-    store(&a[336], w4_t3.store());
+    store(&a[512], w4_t3.store());
     let w4_t5 = w3_2 * X4_00;
-    store(&a[337], w4_t5.store());
+    store(&a[513], w4_t5.store());
     let w4_t6 = L::c(cpu, 0.9999999999932537) * w4_t5;
-    store(&a[338], w4_t6.store());
+    store(&a[514], w4_t6.store());
     let n1119 = (-L::c(cpu, 0.00000019284326792569511))
         .madd(w4_t2, L::c(cpu, -0.052499999999645816) * w4_t1);
-    store(&a[339], n1119.store());
+    store(&a[515], n1119.store());
 }
 /// Task 4 `f_2^1..6+adot_2^1..3+F_2+…`: 86 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
@@ -278,26 +279,26 @@ fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_t1 = L::load(cpu, load(&a[279]));
+    let v2_t1 = L::load(cpu, load(&a[455]));
     let v2_0 = L::c(cpu, -0.9999999999932537) * v2_t1;
-    let w2_t1 = L::load(cpu, load(&a[282]));
+    let w2_t1 = L::load(cpu, load(&a[458]));
     let e2_0 = (-L::c(cpu, 0.9999999999932537))
         .madd(v2_t1, L::c(cpu, 0.9999999999932537) * w2_t1);
-    store(&a[352], e2_0.store());
-    let w2_t2 = L::load(cpu, load(&a[321]));
-    let v2_t2 = L::load(cpu, load(&a[280]));
+    store(&a[528], e2_0.store());
+    let w2_t2 = L::load(cpu, load(&a[497]));
+    let v2_t2 = L::load(cpu, load(&a[456]));
     let e2_1 = (-L::c(cpu, 0.9999999999932537))
         .madd(v2_t2, L::c(cpu, 0.9999999999932537) * w2_t2);
-    store(&a[353], e2_1.store());
-    let v2_2 = L::load(cpu, load(&a[281]));
-    let w2_2 = L::load(cpu, load(&a[322]));
+    store(&a[529], e2_1.store());
+    let v2_2 = L::load(cpu, load(&a[457]));
+    let w2_2 = L::load(cpu, load(&a[498]));
     let e2_2 = v2_2 - w2_2;
-    store(&a[354], e2_2.store());
+    store(&a[530], e2_2.store());
     let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
-    let v2_1 = L::load(cpu, load(&a[320]));
+    let v2_1 = L::load(cpu, load(&a[496]));
     let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
     let f2_1_t3 = L::c(cpu, 0.5) * v2_2;
-    let f2_1_t4 = L::load(cpu, load(&a[284]));
+    let f2_1_t4 = L::load(cpu, load(&a[460]));
     let f2_1_t5 = f2_1_t2 * f2_1_t4;
     let f2_1_t6 = w2_t2 * f2_1_t3;
     let f2_1_t7 = L::c(cpu, 0.9999999999932537) * f2_1_t6;
@@ -305,65 +306,65 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let f2_1_t9 = w2_t1 * f2_1_t3;
     let f2_1_t10 = L::c(cpu, 0.9999999999932537) * f2_1_t9;
     let f2_1_t11 = w2_t2 * f2_1_t1;
-    store(&a[355], f2_1_t11.store());
+    store(&a[531], f2_1_t11.store());
     let f2_1_t12 = L::c(cpu, 0.9999999999932537) * f2_1_t11;
     let f2_1_t13 = w2_t1 * f2_1_t2;
-    store(&a[356], f2_1_t13.store());
+    store(&a[532], f2_1_t13.store());
     let f2_1_t14 = L::c(cpu, 0.9999999999932537) * f2_1_t13;
     let n340 = f2_1_t12 - f2_1_t14;
-    store(&a[357], n340.store());
+    store(&a[533], n340.store());
     let f2_1_1 = f2_1_t8 - f2_1_t10;
     let f2_1_2 = f2_1_t12 + f2_1_t14;
-    let wd2_0 = L::load(cpu, load(&a[290]));
+    let wd2_0 = L::load(cpu, load(&a[466]));
     let f2_1_0 = wd2_0 + (f2_1_t5 - f2_1_t7);
-    let p2_1 = L::load(cpu, load(&a[59]));
+    let p2_1 = L::load(cpu, load(&a[130]));
     let adot2_1 = -(p2_1 * (e2_2.madd(f2_1_2, e2_1.madd(f2_1_1, e2_0 * f2_1_0))));
-    store(&a[206], adot2_1.store());
+    store(&a[353], adot2_1.store());
     let f2_2_0 = f2_1_t5 + f2_1_t7;
     let f2_2_2 = L::c(cpu, -0.9999999999932537).madd(f2_1_t11, -f2_1_t14);
-    let wd2_1 = L::load(cpu, load(&a[291]));
+    let wd2_1 = L::load(cpu, load(&a[467]));
     let f2_2_1 = wd2_1 + (f2_1_t8 + f2_1_t10);
-    let p2_2 = L::load(cpu, load(&a[60]));
+    let p2_2 = L::load(cpu, load(&a[131]));
     let adot2_2 = -(p2_2 * (e2_2.madd(f2_2_2, e2_1.madd(f2_2_1, e2_0 * f2_2_0))));
-    store(&a[207], adot2_2.store());
+    store(&a[354], adot2_2.store());
     let f2_3_t1 = w2_2 * f2_1_t2;
     let f2_3_0 = f2_3_t1 - f2_1_t7;
     let f2_3_1 = f2_1_t10 - f2_1_t8;
-    store(&a[358], f2_3_1.store());
+    store(&a[534], f2_3_1.store());
     let n368 = e2_0 * f2_3_0;
-    store(&a[359], n368.store());
+    store(&a[535], n368.store());
     let f2_4_t1 = w2_t2 * f2_1_t2;
-    store(&a[360], f2_4_t1.store());
+    store(&a[536], f2_4_t1.store());
     let f2_4_t2 = L::c(cpu, 1.9999999999865075) * (w2_t1 * f2_1_t1);
-    store(&a[361], f2_4_t2.store());
+    store(&a[537], f2_4_t2.store());
     let f2_4_0 = wd2_1
         + (f2_1_t1.madd(f2_1_t4, L::c(cpu, 1.9999999999865075).madd(f2_1_t9, f2_1_t8)));
-    store(&a[362], f2_4_0.store());
+    store(&a[538], f2_4_0.store());
     let f2_4_1 = wd2_0
         + (f2_3_t1 + ((-L::c(cpu, 1.9999999999865075)).madd(f2_1_t6, f2_1_t5)));
-    store(&a[363], f2_4_1.store());
+    store(&a[539], f2_4_1.store());
     let f2_5_t1 = w2_2 * f2_1_t3;
     let f2_5_1 = L::c(cpu, 2.0).madd(f2_5_t1, f2_4_t2);
-    store(&a[364], f2_5_1.store());
+    store(&a[540], f2_5_1.store());
     let f2_5_2 = wd2_0 + (f2_1_t5 - f2_3_t1);
-    store(&a[365], f2_5_2.store());
+    store(&a[541], f2_5_2.store());
     let f2_6_0 = f2_1_t3
         .madd(f2_1_t4, L::c(cpu, -1.9999999999865075).madd(f2_4_t1, -f2_5_t1));
-    store(&a[366], f2_6_0.store());
+    store(&a[542], f2_6_0.store());
     let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t8, wd2_1);
-    store(&a[367], f2_6_2.store());
+    store(&a[543], f2_6_2.store());
     let e3_5 = (-L::c(cpu, 0.0000010762490952732853))
         .madd(v2_t1, L::c(cpu, 0.0000010762490952732853) * w2_t1);
-    store(&a[368], e3_5.store());
-    let a2_1 = L::load(cpu, load(&a[129]));
-    let a2_2 = L::load(cpu, load(&a[130]));
+    store(&a[544], e3_5.store());
+    let a2_1 = L::load(cpu, load(&a[240]));
+    let a2_2 = L::load(cpu, load(&a[241]));
     let n4131 = a2_2.madd(f2_2_1, a2_1 * f2_1_1);
-    store(&a[369], n4131.store());
+    store(&a[545], n4131.store());
     let n4132 = a2_2.madd(f2_2_2, a2_1 * f2_1_2);
-    store(&a[370], n4132.store());
-    let a2_3 = L::load(cpu, load(&a[131]));
+    store(&a[546], n4132.store());
+    let a2_3 = L::load(cpu, load(&a[242]));
     let n4136 = a2_3.madd(f2_3_0, a2_2.madd(f2_2_0, a2_1 * f2_1_0));
-    store(&a[371], n4136.store());
+    store(&a[547], n4136.store());
 }
 /// Task 5 `v_3..4+f_3^1+w_4+…`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
@@ -380,22 +381,22 @@ fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_t1 = L::load(cpu, load(&a[279]));
-    let X3_00 = L::load(cpu, load(&a[286]));
+    let v2_t1 = L::load(cpu, load(&a[455]));
+    let X3_00 = L::load(cpu, load(&a[462]));
     let v3_t1 = v2_t1 * X3_00;
-    store(&a[384], v3_t1.store());
-    let v2_2 = L::load(cpu, load(&a[281]));
-    let sin_q3 = L::load(cpu, load(&a[285]));
+    store(&a[560], v3_t1.store());
+    let v2_2 = L::load(cpu, load(&a[457]));
+    let sin_q3 = L::load(cpu, load(&a[461]));
     let v3_t2 = v2_2 * sin_q3;
-    store(&a[385], v3_t2.store());
-    let v2_t2 = L::load(cpu, load(&a[280]));
+    store(&a[561], v3_t2.store());
+    let v2_t2 = L::load(cpu, load(&a[456]));
     let v3_0 = L::c(cpu, 0.9999999999932537)
         .madd(
             v3_t2,
             (-L::c(cpu, 0.9999999999932537))
                 .madd(v3_t1, L::c(cpu, 0.0000036732051033217936) * (v2_t2 * sin_q3)),
         );
-    store(&a[386], v3_0.store());
+    store(&a[562], v3_0.store());
     let v3_t3 = v2_t1 * sin_q3;
     let v3_t4 = v2_2 * X3_00;
     let v3_1 = L::c(cpu, 0.9999999999932537)
@@ -404,40 +405,40 @@ fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
             L::c(cpu, 0.0000036732051033217936)
                 .madd(v2_t2 * X3_00, L::c(cpu, 0.9999999999932537) * v3_t3),
         );
-    store(&a[387], v3_1.store());
+    store(&a[563], v3_1.store());
     let v3_3 = L::c(cpu, 0.293).madd(v3_t4, L::c(cpu, 0.2929999999960467) * v3_t3);
-    store(&a[388], v3_3.store());
+    store(&a[564], v3_3.store());
     let v3_5 = L::c(cpu, -0.0000010762490952732853) * v2_t1;
-    let qdr3 = L::load(cpu, load(&a[276]));
+    let qdr3 = L::load(cpu, load(&a[452]));
     let wd3_t1 = qdr3 * v3_0;
-    store(&a[389], wd3_t1.store());
+    store(&a[565], wd3_t1.store());
     let wd3_t2 = qdr3 * v3_3;
-    store(&a[390], wd3_t2.store());
+    store(&a[566], wd3_t2.store());
     let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
-    store(&a[391], f3_1_t1.store());
+    store(&a[567], f3_1_t1.store());
     let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
-    store(&a[392], f3_1_t2.store());
+    store(&a[568], f3_1_t2.store());
     let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
-    store(&a[393], f3_1_t4.store());
+    store(&a[569], f3_1_t4.store());
     let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
-    store(&a[394], f3_1_t6.store());
-    let sin_q4 = L::load(cpu, load(&a[304]));
+    store(&a[570], f3_1_t6.store());
+    let sin_q4 = L::load(cpu, load(&a[480]));
     let v4_t1 = v3_1 * sin_q4;
-    store(&a[395], v4_t1.store());
-    let X4_00 = L::load(cpu, load(&a[305]));
+    store(&a[571], v4_t1.store());
+    let X4_00 = L::load(cpu, load(&a[481]));
     let n1032 = (-L::c(cpu, 0.000003673205103346574)).madd(v4_t1, v3_0 * X4_00);
-    store(&a[396], n1032.store());
+    store(&a[572], n1032.store());
     let v4_t3 = v3_1 * X4_00;
-    store(&a[397], v4_t3.store());
+    store(&a[573], v4_t3.store());
     let n1041 = L::c(cpu, 0.000003673205103346574).madd(v4_t3, v3_0 * sin_q4);
-    store(&a[398], n1041.store());
+    store(&a[574], n1041.store());
     let n1046 = L::c(cpu, -0.9999999999932537) * v3_1;
-    store(&a[399], n1046.store());
-    let w2_t1 = L::load(cpu, load(&a[282]));
+    store(&a[575], n1046.store());
+    let w2_t1 = L::load(cpu, load(&a[458]));
     let w4_t8 = L::c(cpu, 0.0000010762490952660245) * (w2_t1 * sin_q4);
-    store(&a[400], w4_t8.store());
+    store(&a[576], w4_t8.store());
     let w4_t10 = L::c(cpu, 0.0000010762490952660245) * (w2_t1 * X4_00);
-    store(&a[401], w4_t10.store());
+    store(&a[577], w4_t10.store());
 }
 /// Task 6 `w_3..4+wd_3..4+…`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
@@ -454,29 +455,29 @@ fn task_6_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d3 = L::load(cpu, load(&a[30]));
-    let qd_d3 = L::load(cpu, load(&a[23]));
-    let qd3 = L::load(cpu, load(&a[9]));
-    let lambda3 = L::load(cpu, load(&a[37]));
+    let qdd_d3 = L::load(cpu, load(&a[36]));
+    let qd_d3 = L::load(cpu, load(&a[35]));
+    let qd3 = L::load(cpu, load(&a[33]));
+    let lambda3 = L::load(cpu, load(&a[144]));
     let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
-    let w3_t3 = L::load(cpu, load(&a[326]));
-    let w3_t4 = L::load(cpu, load(&a[327]));
+    let w3_t3 = L::load(cpu, load(&a[502]));
+    let w3_t4 = L::load(cpu, load(&a[503]));
     let w3_3 = L::c(cpu, 0.293).madd(w3_t4, L::c(cpu, 0.2929999999960467) * w3_t3);
-    store(&a[416], w3_3.store());
-    let wd3_t6 = L::load(cpu, load(&a[295]));
-    let X3_00 = L::load(cpu, load(&a[286]));
-    let wd2_1 = L::load(cpu, load(&a[291]));
-    let wd3_t5 = L::load(cpu, load(&a[294]));
+    store(&a[592], w3_3.store());
+    let wd3_t6 = L::load(cpu, load(&a[471]));
+    let X3_00 = L::load(cpu, load(&a[462]));
+    let wd2_1 = L::load(cpu, load(&a[467]));
+    let wd3_t5 = L::load(cpu, load(&a[470]));
     let wd3_t7 = L::c(cpu, 0.9999999999932537)
         .madd(wd3_t6, -(L::c(cpu, 0.000003673205103346574).madd(wd2_1 * X3_00, wd3_t5)));
-    let n624 = L::load(cpu, load(&a[296]));
+    let n624 = L::load(cpu, load(&a[472]));
     let wd3_2 = qddr3 + n624;
-    store(&a[417], wd3_2.store());
-    let v3_1 = L::load(cpu, load(&a[387]));
-    let qdr3 = L::load(cpu, load(&a[276]));
-    let wd3_t4 = L::load(cpu, load(&a[293]));
-    let sin_q3 = L::load(cpu, load(&a[285]));
-    let wd3_t3 = L::load(cpu, load(&a[292]));
+    store(&a[593], wd3_2.store());
+    let v3_1 = L::load(cpu, load(&a[563]));
+    let qdr3 = L::load(cpu, load(&a[452]));
+    let wd3_t4 = L::load(cpu, load(&a[469]));
+    let sin_q3 = L::load(cpu, load(&a[461]));
+    let wd3_t3 = L::load(cpu, load(&a[468]));
     let wd3_0 = qdr3
         .madd(
             v3_1,
@@ -486,32 +487,32 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.000003673205103346574)).madd(wd2_1 * sin_q3, wd3_t3),
                 ),
         );
-    store(&a[418], wd3_0.store());
-    let wd3_t1 = L::load(cpu, load(&a[389]));
+    store(&a[594], wd3_0.store());
+    let wd3_t1 = L::load(cpu, load(&a[565]));
     let wd3_1 = wd3_t7 - wd3_t1;
-    store(&a[419], wd3_1.store());
+    store(&a[595], wd3_1.store());
     let n859 = wd3_t1 - wd3_t7;
-    store(&a[420], n859.store());
-    let n1119 = L::load(cpu, load(&a[339]));
-    let X4_00 = L::load(cpu, load(&a[305]));
+    store(&a[596], n859.store());
+    let n1119 = L::load(cpu, load(&a[515]));
+    let X4_00 = L::load(cpu, load(&a[481]));
     let n1121 = w3_3.madd(X4_00, n1119);
-    store(&a[421], n1121.store());
-    let w4_t3 = L::load(cpu, load(&a[336]));
-    let w4_t5 = L::load(cpu, load(&a[337]));
+    store(&a[597], n1121.store());
+    let w4_t3 = L::load(cpu, load(&a[512]));
+    let w4_t5 = L::load(cpu, load(&a[513]));
     let n1134 = (-L::c(cpu, 0.00000019284326792569511))
         .madd(w4_t5, L::c(cpu, -0.052499999999645816) * w4_t3);
-    store(&a[422], n1134.store());
-    let sin_q4 = L::load(cpu, load(&a[304]));
+    store(&a[598], n1134.store());
+    let sin_q4 = L::load(cpu, load(&a[480]));
     let wd4_t2 = wd3_1 * sin_q4;
-    store(&a[423], wd4_t2.store());
+    store(&a[599], wd4_t2.store());
     let wd4_t3 = wd3_2 * sin_q4;
-    store(&a[424], wd4_t3.store());
+    store(&a[600], wd4_t3.store());
     let wd4_t4 = wd3_1 * X4_00;
-    store(&a[425], wd4_t4.store());
+    store(&a[601], wd4_t4.store());
     let n1181 = L::c(cpu, 0.000003673205103346574).madd(wd4_t4, wd3_0 * sin_q4);
-    store(&a[426], n1181.store());
+    store(&a[602], n1181.store());
     let wd4_t5 = wd3_2 * X4_00;
-    store(&a[427], wd4_t5.store());
+    store(&a[603], wd4_t5.store());
 }
 /// Task 7 `f_3^1,4,6..8,10+…`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
@@ -528,65 +529,65 @@ fn task_7_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v3_t1 = L::load(cpu, load(&a[384]));
-    let v3_t2 = L::load(cpu, load(&a[385]));
+    let v3_t1 = L::load(cpu, load(&a[560]));
+    let v3_t2 = L::load(cpu, load(&a[561]));
     let v3_4 = (-L::c(cpu, 0.293)).madd(v3_t2, L::c(cpu, 0.2929999999960467) * v3_t1);
-    store(&a[432], v3_4.store());
-    let w3_t2 = L::load(cpu, load(&a[324]));
+    store(&a[608], v3_4.store());
+    let w3_t2 = L::load(cpu, load(&a[500]));
     let w3_t6 = L::c(cpu, 0.293) * w3_t2;
-    let w3_t5 = L::load(cpu, load(&a[329]));
+    let w3_t5 = L::load(cpu, load(&a[505]));
     let w3_4 = w3_t5 - w3_t6;
-    store(&a[433], w3_4.store());
-    let v3_0 = L::load(cpu, load(&a[386]));
-    let w3_0 = L::load(cpu, load(&a[325]));
+    store(&a[609], w3_4.store());
+    let v3_0 = L::load(cpu, load(&a[562]));
+    let w3_0 = L::load(cpu, load(&a[501]));
     let e3_0 = v3_0 - w3_0;
-    store(&a[434], e3_0.store());
-    let v3_1 = L::load(cpu, load(&a[387]));
-    let w3_1 = L::load(cpu, load(&a[328]));
+    store(&a[610], e3_0.store());
+    let v3_1 = L::load(cpu, load(&a[563]));
+    let w3_1 = L::load(cpu, load(&a[504]));
     let e3_1 = v3_1 - w3_1;
-    store(&a[435], e3_1.store());
-    let v3_2 = L::load(cpu, load(&a[323]));
+    store(&a[611], e3_1.store());
+    let v3_2 = L::load(cpu, load(&a[499]));
     let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
-    store(&a[436], f3_1_t3.store());
+    store(&a[612], f3_1_t3.store());
     let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
-    store(&a[437], f3_1_t5.store());
+    store(&a[613], f3_1_t5.store());
     let f3_1_t7 = w3_t6 - w3_t5;
-    store(&a[438], f3_1_t7.store());
+    store(&a[614], f3_1_t7.store());
     let f3_1_t9 = w3_1 * f3_1_t3;
-    store(&a[439], f3_1_t9.store());
-    let f3_1_t1 = L::load(cpu, load(&a[391]));
+    store(&a[615], f3_1_t9.store());
+    let f3_1_t1 = L::load(cpu, load(&a[567]));
     let f3_1_t12 = w3_1 * f3_1_t1;
-    store(&a[440], f3_1_t12.store());
+    store(&a[616], f3_1_t12.store());
     let f3_1_t15 = f3_1_t1 * f3_1_t7;
-    let f3_1_t2 = L::load(cpu, load(&a[392]));
+    let f3_1_t2 = L::load(cpu, load(&a[568]));
     let f3_4_t1 = w3_1 * f3_1_t2;
-    store(&a[441], f3_4_t1.store());
+    store(&a[617], f3_4_t1.store());
     let f3_4_t2 = w3_0 * f3_1_t1;
-    store(&a[442], f3_4_t2.store());
+    store(&a[618], f3_4_t2.store());
     let f3_6_t1 = L::c(cpu, 2.0) * f3_1_t12;
-    store(&a[443], f3_6_t1.store());
+    store(&a[619], f3_6_t1.store());
     let f3_7_t1 = w3_4 * f3_1_t1;
-    store(&a[444], f3_7_t1.store());
-    let f3_1_t4 = L::load(cpu, load(&a[393]));
+    store(&a[620], f3_7_t1.store());
+    let f3_1_t4 = L::load(cpu, load(&a[569]));
     let f3_7_t2 = L::c(cpu, 2.0) * (w3_1 * f3_1_t4);
     let f3_7_t3 = L::c(cpu, 2.0) * (w3_0 * f3_1_t5);
-    store(&a[445], f3_7_t3.store());
+    store(&a[621], f3_7_t3.store());
     let n854 = f3_7_t2 - f3_1_t15 - f3_7_t3 - f3_7_t1;
-    store(&a[446], n854.store());
-    let w3_2 = L::load(cpu, load(&a[330]));
+    store(&a[622], n854.store());
+    let w3_2 = L::load(cpu, load(&a[506]));
     let f3_7_t4 = L::c(cpu, 2.0) * (w3_2 * f3_1_t4);
-    store(&a[447], f3_7_t4.store());
-    let f3_1_t6 = L::load(cpu, load(&a[394]));
+    store(&a[623], f3_7_t4.store());
+    let f3_1_t6 = L::load(cpu, load(&a[570]));
     let f3_7_t5 = L::c(cpu, 2.0) * (w3_0 * f3_1_t6);
-    store(&a[448], f3_7_t5.store());
+    store(&a[624], f3_7_t5.store());
     let n857 = f3_7_t4 - f3_7_t5;
-    store(&a[449], n857.store());
+    store(&a[625], n857.store());
     let n901 = f3_1_t15 - f3_7_t2;
-    store(&a[450], n901.store());
+    store(&a[626], n901.store());
     let f3_8_t3 = L::c(cpu, 2.0) * (w3_1 * f3_1_t6);
-    store(&a[451], f3_8_t3.store());
+    store(&a[627], f3_8_t3.store());
     let n980 = w3_4 * f3_1_t4;
-    store(&a[452], n980.store());
+    store(&a[628], n980.store());
 }
 /// Task 8 `wd_3..4+f_3^1,4..5,7..10+…`: 48 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
@@ -603,93 +604,93 @@ fn task_8_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X2_00 = L::load(cpu, load(&a[278]));
-    let wd2_0 = L::load(cpu, load(&a[290]));
+    let X2_00 = L::load(cpu, load(&a[454]));
+    let wd2_0 = L::load(cpu, load(&a[466]));
     let wd3_5 = L::c(cpu, 9.809999999867637)
         .madd(X2_00, L::c(cpu, 0.000001076249095280546) * wd2_0)
         + L::c(cpu, 0.0000000001323607945235754);
-    store(&a[464], wd3_5.store());
-    let v3_4 = L::load(cpu, load(&a[432]));
-    let qdr3 = L::load(cpu, load(&a[276]));
-    let n641 = L::load(cpu, load(&a[297]));
+    store(&a[640], wd3_5.store());
+    let v3_4 = L::load(cpu, load(&a[608]));
+    let qdr3 = L::load(cpu, load(&a[452]));
+    let n641 = L::load(cpu, load(&a[473]));
     let wd3_3 = qdr3.madd(v3_4, n641);
-    let w3_2 = L::load(cpu, load(&a[330]));
-    let f3_1_t2 = L::load(cpu, load(&a[392]));
+    let w3_2 = L::load(cpu, load(&a[506]));
+    let f3_1_t2 = L::load(cpu, load(&a[568]));
     let f3_1_t8 = w3_2 * f3_1_t2;
-    store(&a[465], f3_1_t8.store());
-    let f3_1_t1 = L::load(cpu, load(&a[391]));
+    store(&a[641], f3_1_t8.store());
+    let f3_1_t1 = L::load(cpu, load(&a[567]));
     let f3_1_t10 = w3_2 * f3_1_t1;
-    store(&a[466], f3_1_t10.store());
-    let w3_0 = L::load(cpu, load(&a[325]));
-    let f3_1_t3 = L::load(cpu, load(&a[436]));
+    store(&a[642], f3_1_t10.store());
+    let w3_0 = L::load(cpu, load(&a[501]));
+    let f3_1_t3 = L::load(cpu, load(&a[612]));
     let f3_1_t11 = w3_0 * f3_1_t3;
     let n699 = f3_1_t10 - f3_1_t11;
-    store(&a[467], n699.store());
+    store(&a[643], n699.store());
     let f3_1_t13 = w3_0 * f3_1_t2;
-    store(&a[468], f3_1_t13.store());
-    let w3_4 = L::load(cpu, load(&a[433]));
+    store(&a[644], f3_1_t13.store());
+    let w3_4 = L::load(cpu, load(&a[609]));
     let f3_1_t14 = w3_4 * f3_1_t3;
     let f3_1_1 = f3_1_t10 + f3_1_t11;
-    store(&a[469], f3_1_1.store());
+    store(&a[645], f3_1_1.store());
     let f3_4_t6 = L::c(cpu, 2.0) * f3_1_t11;
-    store(&a[470], f3_4_t6.store());
+    store(&a[646], f3_4_t6.store());
     let f3_5_t1 = L::c(cpu, 2.0) * (w3_2 * f3_1_t3);
-    store(&a[471], f3_5_t1.store());
-    let n854 = L::load(cpu, load(&a[446]));
+    store(&a[647], f3_5_t1.store());
+    let n854 = L::load(cpu, load(&a[622]));
     let f3_7_1 = n854 - wd3_5;
-    store(&a[472], f3_7_1.store());
-    let n859 = L::load(cpu, load(&a[420]));
+    store(&a[648], f3_7_1.store());
+    let n859 = L::load(cpu, load(&a[596]));
     let f3_7_5 = f3_4_t6 + n859;
-    store(&a[473], f3_7_5.store());
-    let f3_1_t7 = L::load(cpu, load(&a[438]));
+    store(&a[649], f3_7_5.store());
+    let f3_1_t7 = L::load(cpu, load(&a[614]));
     let f3_8_t1 = f3_1_t3 * f3_1_t7;
-    let f3_1_t5 = L::load(cpu, load(&a[437]));
+    let f3_1_t5 = L::load(cpu, load(&a[613]));
     let f3_8_t2 = L::c(cpu, 2.0) * (w3_2 * f3_1_t5);
-    let f3_8_t3 = L::load(cpu, load(&a[451]));
+    let f3_8_t3 = L::load(cpu, load(&a[627]));
     let f3_8_2 = f3_8_t2 - f3_1_t14 - f3_8_t3 - f3_8_t1 - wd3_3;
-    store(&a[474], f3_8_2.store());
+    store(&a[650], f3_8_2.store());
     let f3_9_1 = wd3_3 + (f3_8_t1 + (f3_8_t3 + (f3_1_t14 - f3_8_t2)));
-    store(&a[475], f3_9_1.store());
+    store(&a[651], f3_9_1.store());
     let f3_10_3 = wd3_3 + (f3_8_t3 - f3_8_t2);
-    store(&a[476], f3_10_3.store());
-    let wd4_t3 = L::load(cpu, load(&a[424]));
-    let wd4_t2 = L::load(cpu, load(&a[423]));
-    let X4_00 = L::load(cpu, load(&a[305]));
+    store(&a[652], f3_10_3.store());
+    let wd4_t3 = L::load(cpu, load(&a[600]));
+    let wd4_t2 = L::load(cpu, load(&a[599]));
+    let X4_00 = L::load(cpu, load(&a[481]));
     let n1195 = wd3_3
         .madd(
             X4_00,
             (-L::c(cpu, 0.00000019284326792569511))
                 .madd(wd4_t3, L::c(cpu, -0.052499999999645816) * wd4_t2),
         );
-    store(&a[477], n1195.store());
-    let sin_q4 = L::load(cpu, load(&a[304]));
+    store(&a[653], n1195.store());
+    let sin_q4 = L::load(cpu, load(&a[480]));
     let n1200 = wd3_5 * sin_q4;
-    store(&a[478], n1200.store());
-    let wd4_t5 = L::load(cpu, load(&a[427]));
-    let wd4_t4 = L::load(cpu, load(&a[425]));
+    store(&a[654], n1200.store());
+    let wd4_t5 = L::load(cpu, load(&a[603]));
+    let wd4_t4 = L::load(cpu, load(&a[601]));
     let n1209 = (-wd3_3)
         .madd(
             sin_q4,
             (-L::c(cpu, 0.00000019284326792569511))
                 .madd(wd4_t5, L::c(cpu, -0.052499999999645816) * wd4_t4),
         );
-    store(&a[479], n1209.store());
+    store(&a[655], n1209.store());
     let n1214 = wd3_5 * X4_00;
-    store(&a[480], n1214.store());
+    store(&a[656], n1214.store());
     let wd4_t8 = L::c(cpu, 0.000003673205103346574) * wd3_5;
-    store(&a[481], wd4_t8.store());
-    let a3_7 = L::load(cpu, load(&a[145]));
+    store(&a[657], wd4_t8.store());
+    let a3_7 = L::load(cpu, load(&a[262]));
     let n4030 = a3_7 * f3_7_5;
-    store(&a[482], n4030.store());
-    let a2_8 = L::load(cpu, load(&a[136]));
-    let sin_q2 = L::load(cpu, load(&a[277]));
+    store(&a[658], n4030.store());
+    let a2_8 = L::load(cpu, load(&a[247]));
+    let sin_q2 = L::load(cpu, load(&a[453]));
     let n4167 = a2_8 * sin_q2;
-    store(&a[483], n4167.store());
-    let a2_9 = L::load(cpu, load(&a[137]));
+    store(&a[659], n4167.store());
+    let a2_9 = L::load(cpu, load(&a[248]));
     let n4178 = a2_9 * X2_00;
-    store(&a[484], n4178.store());
+    store(&a[660], n4178.store());
     let n4180 = a2_9 * sin_q2;
-    store(&a[485], n4180.store());
+    store(&a[661], n4180.store());
 }
 /// Task 9 `adot_2^3..9+F_2+…`: 86 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
@@ -706,62 +707,62 @@ fn task_9_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd2_2 = L::load(cpu, load(&a[289]));
-    let n340 = L::load(cpu, load(&a[357]));
+    let wd2_2 = L::load(cpu, load(&a[465]));
+    let n340 = L::load(cpu, load(&a[533]));
     let f2_3_2 = wd2_2 + n340;
-    let e2_2 = L::load(cpu, load(&a[354]));
-    let f2_3_1 = L::load(cpu, load(&a[358]));
-    let e2_1 = L::load(cpu, load(&a[353]));
-    let n368 = L::load(cpu, load(&a[359]));
-    let p2_3 = L::load(cpu, load(&a[61]));
+    let e2_2 = L::load(cpu, load(&a[530]));
+    let f2_3_1 = L::load(cpu, load(&a[534]));
+    let e2_1 = L::load(cpu, load(&a[529]));
+    let n368 = L::load(cpu, load(&a[535]));
+    let p2_3 = L::load(cpu, load(&a[132]));
     let adot2_3 = -(p2_3 * (e2_2.madd(f2_3_2, e2_1.madd(f2_3_1, n368))));
-    store(&a[208], adot2_3.store());
-    let f2_4_t1 = L::load(cpu, load(&a[360]));
-    let f2_4_t2 = L::load(cpu, load(&a[361]));
+    store(&a[355], adot2_3.store());
+    let f2_4_t1 = L::load(cpu, load(&a[536]));
+    let f2_4_t2 = L::load(cpu, load(&a[537]));
     let f2_4_2 = L::c(cpu, 1.9999999999865075).madd(f2_4_t1, -f2_4_t2);
-    let f2_4_1 = L::load(cpu, load(&a[363]));
-    let f2_4_0 = L::load(cpu, load(&a[362]));
-    let e2_0 = L::load(cpu, load(&a[352]));
-    let p2_4 = L::load(cpu, load(&a[62]));
+    let f2_4_1 = L::load(cpu, load(&a[539]));
+    let f2_4_0 = L::load(cpu, load(&a[538]));
+    let e2_0 = L::load(cpu, load(&a[528]));
+    let p2_4 = L::load(cpu, load(&a[133]));
     let adot2_4 = -(p2_4 * (e2_2.madd(f2_4_2, e2_1.madd(f2_4_1, e2_0 * f2_4_0))));
-    store(&a[209], adot2_4.store());
-    let f2_1_t13 = L::load(cpu, load(&a[356]));
+    store(&a[356], adot2_4.store());
+    let f2_1_t13 = L::load(cpu, load(&a[532]));
     let f2_5_0 = (-L::c(cpu, 1.9999999999865075)).madd(f2_1_t13, wd2_2);
-    let f2_5_2 = L::load(cpu, load(&a[365]));
-    let f2_5_1 = L::load(cpu, load(&a[364]));
-    let p2_5 = L::load(cpu, load(&a[63]));
+    let f2_5_2 = L::load(cpu, load(&a[541]));
+    let f2_5_1 = L::load(cpu, load(&a[540]));
+    let p2_5 = L::load(cpu, load(&a[134]));
     let adot2_5 = -(p2_5 * (e2_2.madd(f2_5_2, e2_1.madd(f2_5_1, e2_0 * f2_5_0))));
-    store(&a[210], adot2_5.store());
-    let f2_1_t11 = L::load(cpu, load(&a[355]));
+    store(&a[357], adot2_5.store());
+    let f2_1_t11 = L::load(cpu, load(&a[531]));
     let f2_6_1 = L::c(cpu, 1.9999999999865075).madd(f2_1_t11, wd2_2);
-    let f2_6_2 = L::load(cpu, load(&a[367]));
-    let f2_6_0 = L::load(cpu, load(&a[366]));
-    let p2_6 = L::load(cpu, load(&a[64]));
+    let f2_6_2 = L::load(cpu, load(&a[543]));
+    let f2_6_0 = L::load(cpu, load(&a[542]));
+    let p2_6 = L::load(cpu, load(&a[135]));
     let adot2_6 = -(p2_6 * (e2_2.madd(f2_6_2, e2_1.madd(f2_6_1, e2_0 * f2_6_0))));
-    store(&a[211], adot2_6.store());
-    let X2_00 = L::load(cpu, load(&a[278]));
-    let p2_7 = L::load(cpu, load(&a[65]));
+    store(&a[358], adot2_6.store());
+    let X2_00 = L::load(cpu, load(&a[454]));
+    let p2_7 = L::load(cpu, load(&a[136]));
     let adot2_7 = -(p2_7
         * ((-L::c(cpu, 9.809999999933819))
             .madd(X2_00 * e2_2, L::c(cpu, 0.00003603414206382989) * e2_1)));
-    store(&a[212], adot2_7.store());
-    let sin_q2 = L::load(cpu, load(&a[277]));
-    let p2_8 = L::load(cpu, load(&a[66]));
+    store(&a[359], adot2_7.store());
+    let sin_q2 = L::load(cpu, load(&a[453]));
+    let p2_8 = L::load(cpu, load(&a[137]));
     let adot2_8 = -(p2_8
         * ((-L::c(cpu, 0.00003603414206382989))
             .madd(e2_0, L::c(cpu, 9.809999999933819) * (sin_q2 * e2_2))));
-    store(&a[213], adot2_8.store());
-    let p2_9 = L::load(cpu, load(&a[67]));
+    store(&a[360], adot2_8.store());
+    let p2_9 = L::load(cpu, load(&a[138]));
     let adot2_9 = -(p2_9
         * ((-L::c(cpu, 9.809999999933819))
             .madd(sin_q2 * e2_1, L::c(cpu, 9.809999999933819) * (X2_00 * e2_0))));
-    store(&a[214], adot2_9.store());
-    let a2_6 = L::load(cpu, load(&a[134]));
-    let a2_5 = L::load(cpu, load(&a[133]));
-    let a2_4 = L::load(cpu, load(&a[132]));
-    let a2_3 = L::load(cpu, load(&a[131]));
-    let n4132 = L::load(cpu, load(&a[370]));
-    let a2_7 = L::load(cpu, load(&a[135]));
+    store(&a[361], adot2_9.store());
+    let a2_6 = L::load(cpu, load(&a[245]));
+    let a2_5 = L::load(cpu, load(&a[244]));
+    let a2_4 = L::load(cpu, load(&a[243]));
+    let a2_3 = L::load(cpu, load(&a[242]));
+    let n4132 = L::load(cpu, load(&a[546]));
+    let a2_7 = L::load(cpu, load(&a[246]));
     let n4165 = (-L::c(cpu, 9.809999999933819))
         .madd(
             a2_7 * X2_00,
@@ -771,10 +772,10 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     a2_5.madd(f2_5_2, a2_4.madd(f2_4_2, a2_3.madd(f2_3_2, n4132))),
                 ),
         );
-    store(&a[496], n4165.store());
-    let a2_8 = L::load(cpu, load(&a[136]));
-    let n4136 = L::load(cpu, load(&a[371]));
-    let n4178 = L::load(cpu, load(&a[484]));
+    store(&a[672], n4165.store());
+    let a2_8 = L::load(cpu, load(&a[247]));
+    let n4136 = L::load(cpu, load(&a[547]));
+    let n4178 = L::load(cpu, load(&a[660]));
     let n4185 = L::c(cpu, 9.809999999933819)
         .madd(
             n4178,
@@ -784,9 +785,9 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     a2_6.madd(f2_6_0, a2_5.madd(f2_5_0, a2_4.madd(f2_4_0, n4136))),
                 ),
         );
-    store(&a[497], n4185.store());
-    let n4131 = L::load(cpu, load(&a[369]));
-    let n4180 = L::load(cpu, load(&a[485]));
+    store(&a[673], n4185.store());
+    let n4131 = L::load(cpu, load(&a[545]));
+    let n4180 = L::load(cpu, load(&a[661]));
     let n4187 = (-L::c(cpu, 9.809999999933819))
         .madd(
             n4180,
@@ -801,7 +802,7 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[498], n4187.store());
+    store(&a[674], n4187.store());
 }
 /// Task 10 `X_5`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
@@ -818,18 +819,18 @@ fn task_10_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q5 = L::load(cpu, load(&a[4]));
+    let q5 = L::load(cpu, load(&a[64]));
     let sincos_q5 = q5.sin_cos();
     let sin_q5 = sincos_q5.0;
-    store(&a[512], sin_q5.store());
+    store(&a[688], sin_q5.store());
     let X5_00 = sincos_q5.1;
-    store(&a[513], X5_00.store());
+    store(&a[689], X5_00.store());
     let X5_t1 = L::c(cpu, 0.00000028467339550935945)
         .madd(X5_00, L::c(cpu, 0.3425) * sin_q5);
-    store(&a[514], X5_t1.store());
+    store(&a[690], X5_t1.store());
     let X5_32 = (-L::c(cpu, 0.00000028467339550935945))
         .madd(sin_q5, L::c(cpu, 0.3425) * X5_00);
-    store(&a[515], X5_32.store());
+    store(&a[691], X5_32.store());
 }
 /// Task 11 `v_4..5+w_4..5+….1`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
@@ -846,68 +847,68 @@ fn task_11_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d4 = L::load(cpu, load(&a[24]));
-    let q_d4 = L::load(cpu, load(&a[17]));
-    let q4 = L::load(cpu, load(&a[3]));
-    let lambda4 = L::load(cpu, load(&a[38]));
+    let qd_d4 = L::load(cpu, load(&a[51]));
+    let q_d4 = L::load(cpu, load(&a[50]));
+    let q4 = L::load(cpu, load(&a[48]));
+    let lambda4 = L::load(cpu, load(&a[160]));
     let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
-    store(&a[528], qdr4.store());
-    let qd4 = L::load(cpu, load(&a[10]));
+    store(&a[704], qdr4.store());
+    let qd4 = L::load(cpu, load(&a[49]));
     let s4 = qd4 - qdr4;
-    store(&a[529], s4.store());
-    let v3_2 = L::load(cpu, load(&a[323]));
-    let sin_q4 = L::load(cpu, load(&a[304]));
+    store(&a[705], s4.store());
+    let v3_2 = L::load(cpu, load(&a[499]));
+    let sin_q4 = L::load(cpu, load(&a[480]));
     let v4_t2 = v3_2 * sin_q4;
-    store(&a[530], v4_t2.store());
-    let n1032 = L::load(cpu, load(&a[396]));
+    store(&a[706], v4_t2.store());
+    let n1032 = L::load(cpu, load(&a[572]));
     let v4_0 = L::c(cpu, 0.9999999999932537).madd(v4_t2, n1032);
-    store(&a[531], v4_0.store());
-    let X4_00 = L::load(cpu, load(&a[305]));
+    store(&a[707], v4_0.store());
+    let X4_00 = L::load(cpu, load(&a[481]));
     let v4_t4 = v3_2 * X4_00;
-    store(&a[532], v4_t4.store());
-    let n1041 = L::load(cpu, load(&a[398]));
+    store(&a[708], v4_t4.store());
+    let n1041 = L::load(cpu, load(&a[574]));
     let v4_1 = L::c(cpu, 0.9999999999932537).madd(v4_t4, -n1041);
-    store(&a[533], v4_1.store());
-    let n1046 = L::load(cpu, load(&a[399]));
+    store(&a[709], v4_1.store());
+    let n1046 = L::load(cpu, load(&a[575]));
     let v4_2 = qd4 + ((-L::c(cpu, 0.000003673205103346574)).madd(v3_2, n1046));
-    store(&a[534], v4_2.store());
-    let w4_t1 = L::load(cpu, load(&a[333]));
-    let n1094 = L::load(cpu, load(&a[332]));
-    let w4_t2 = L::load(cpu, load(&a[334]));
+    store(&a[710], v4_2.store());
+    let w4_t1 = L::load(cpu, load(&a[509]));
+    let n1094 = L::load(cpu, load(&a[508]));
+    let w4_t2 = L::load(cpu, load(&a[510]));
     let w4_0 = L::c(cpu, 0.9999999999932537)
         .madd(w4_t2, (-L::c(cpu, 0.000003673205103346574)).madd(w4_t1, n1094));
-    store(&a[535], w4_0.store());
-    let n1102 = L::load(cpu, load(&a[335]));
-    let w4_t3 = L::load(cpu, load(&a[336]));
+    store(&a[711], w4_0.store());
+    let n1102 = L::load(cpu, load(&a[511]));
+    let w4_t3 = L::load(cpu, load(&a[512]));
     let w4_t4 = L::c(cpu, 0.000003673205103346574).madd(w4_t3, n1102);
-    store(&a[536], w4_t4.store());
-    let w4_t6 = L::load(cpu, load(&a[338]));
+    store(&a[712], w4_t4.store());
+    let w4_t6 = L::load(cpu, load(&a[514]));
     let w4_1 = w4_t6 - w4_t4;
-    store(&a[537], w4_1.store());
-    let w3_2 = L::load(cpu, load(&a[330]));
-    let w3_1 = L::load(cpu, load(&a[328]));
+    store(&a[713], w4_1.store());
+    let w3_2 = L::load(cpu, load(&a[506]));
+    let w3_1 = L::load(cpu, load(&a[504]));
     let w4_2 = qdr4
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(w3_2, L::c(cpu, -0.9999999999932537) * w3_1));
-    store(&a[538], w4_2.store());
-    let X5_00 = L::load(cpu, load(&a[513]));
+    store(&a[714], w4_2.store());
+    let X5_00 = L::load(cpu, load(&a[689]));
     let v5_t1 = v4_0 * X5_00;
-    store(&a[539], v5_t1.store());
-    let sin_q5 = L::load(cpu, load(&a[512]));
+    store(&a[715], v5_t1.store());
+    let sin_q5 = L::load(cpu, load(&a[688]));
     let v5_t2 = v4_1 * sin_q5;
-    store(&a[540], v5_t2.store());
+    store(&a[716], v5_t2.store());
     let n1666 = v4_2 * sin_q5;
-    store(&a[541], n1666.store());
+    store(&a[717], n1666.store());
     let v5_t3 = v4_0 * sin_q5;
-    store(&a[542], v5_t3.store());
+    store(&a[718], v5_t3.store());
     let v5_t4 = v4_1 * X5_00;
-    store(&a[543], v5_t4.store());
+    store(&a[719], v5_t4.store());
     let n1676 = v4_2 * X5_00;
-    store(&a[544], n1676.store());
+    store(&a[720], n1676.store());
     let w5_t3 = w4_0 * sin_q5;
-    store(&a[545], w5_t3.store());
+    store(&a[721], w5_t3.store());
     let w5_t4 = w4_1 * X5_00;
-    store(&a[546], w5_t4.store());
+    store(&a[722], w5_t4.store());
 }
 /// Task 12 `wd_3..5+f_3^6,8..9,4^1,5+w_4+…`: 48 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
@@ -924,66 +925,66 @@ fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d4 = L::load(cpu, load(&a[31]));
-    let qd_d4 = L::load(cpu, load(&a[24]));
-    let qd4 = L::load(cpu, load(&a[10]));
-    let lambda4 = L::load(cpu, load(&a[38]));
+    let qdd_d4 = L::load(cpu, load(&a[52]));
+    let qd_d4 = L::load(cpu, load(&a[51]));
+    let qd4 = L::load(cpu, load(&a[49]));
+    let lambda4 = L::load(cpu, load(&a[160]));
     let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
-    let n650 = L::load(cpu, load(&a[300]));
-    let n646 = L::load(cpu, load(&a[299]));
-    let n645 = L::load(cpu, load(&a[298]));
-    let X3_00 = L::load(cpu, load(&a[286]));
+    let n650 = L::load(cpu, load(&a[476]));
+    let n646 = L::load(cpu, load(&a[475]));
+    let n645 = L::load(cpu, load(&a[474]));
+    let X3_00 = L::load(cpu, load(&a[462]));
     let wd3_t8 = (-L::c(cpu, 0.00003603414206358679))
         .madd(
             X3_00,
             L::c(cpu, 0.00003603414206358679)
                 .madd(n650, L::c(cpu, 9.809999999933819).madd(n646, n645)),
         );
-    let wd3_t2 = L::load(cpu, load(&a[390]));
+    let wd3_t2 = L::load(cpu, load(&a[566]));
     let wd3_4 = wd3_t8 - wd3_t2;
-    store(&a[560], wd3_4.store());
-    let wd3_2 = L::load(cpu, load(&a[417]));
-    let f3_6_t1 = L::load(cpu, load(&a[443]));
+    store(&a[736], wd3_4.store());
+    let wd3_2 = L::load(cpu, load(&a[593]));
+    let f3_6_t1 = L::load(cpu, load(&a[619]));
     let f3_6_1 = wd3_2 - f3_6_t1;
-    store(&a[561], f3_6_1.store());
+    store(&a[737], f3_6_1.store());
     let f3_8_3 = f3_6_t1 - wd3_2;
-    store(&a[562], f3_8_3.store());
-    let f3_7_t4 = L::load(cpu, load(&a[447]));
-    let f3_7_t5 = L::load(cpu, load(&a[448]));
+    store(&a[738], f3_8_3.store());
+    let f3_7_t4 = L::load(cpu, load(&a[623]));
+    let f3_7_t5 = L::load(cpu, load(&a[624]));
     let f3_9_0 = f3_7_t5 - f3_7_t4 + (wd3_t2 - wd3_t8);
-    store(&a[563], f3_9_0.store());
-    let sin_q4 = L::load(cpu, load(&a[304]));
-    let w3_3 = L::load(cpu, load(&a[416]));
-    let n1134 = L::load(cpu, load(&a[422]));
-    let X4_00 = L::load(cpu, load(&a[305]));
-    let w3_4 = L::load(cpu, load(&a[433]));
+    store(&a[739], f3_9_0.store());
+    let sin_q4 = L::load(cpu, load(&a[480]));
+    let w3_3 = L::load(cpu, load(&a[592]));
+    let n1134 = L::load(cpu, load(&a[598]));
+    let X4_00 = L::load(cpu, load(&a[481]));
+    let w3_4 = L::load(cpu, load(&a[609]));
     let w4_t9 = (-L::c(cpu, 0.000003673205103346574))
         .madd(w3_4 * X4_00, (-w3_3).madd(sin_q4, n1134));
-    store(&a[564], w4_t9.store());
-    let w4_t10 = L::load(cpu, load(&a[401]));
+    store(&a[740], w4_t9.store());
+    let w4_t10 = L::load(cpu, load(&a[577]));
     let w4_4 = w4_t9 - w4_t10;
-    store(&a[565], w4_4.store());
+    store(&a[741], w4_4.store());
     let n1196 = wd3_4 * sin_q4;
-    store(&a[566], n1196.store());
+    store(&a[742], n1196.store());
     let n1210 = wd3_4 * X4_00;
-    store(&a[567], n1210.store());
-    let wd3_1 = L::load(cpu, load(&a[419]));
+    store(&a[743], n1210.store());
+    let wd3_1 = L::load(cpu, load(&a[595]));
     let wd4_t7 = (-L::c(cpu, 0.9999999999932537))
         .madd(
             wd3_4,
             (-L::c(cpu, 0.052499999999645816))
                 .madd(wd3_2, L::c(cpu, 0.00000019284326792569511) * wd3_1),
         );
-    store(&a[568], wd4_t7.store());
+    store(&a[744], wd4_t7.store());
     let wd4_2 = qddr4
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(wd3_2, L::c(cpu, -0.9999999999932537) * wd3_1));
-    store(&a[569], wd4_2.store());
-    let v4_1 = L::load(cpu, load(&a[533]));
-    let qdr4 = L::load(cpu, load(&a[528]));
-    let wd4_t3 = L::load(cpu, load(&a[424]));
-    let wd4_t2 = L::load(cpu, load(&a[423]));
-    let wd3_0 = L::load(cpu, load(&a[418]));
+    store(&a[745], wd4_2.store());
+    let v4_1 = L::load(cpu, load(&a[709]));
+    let qdr4 = L::load(cpu, load(&a[704]));
+    let wd4_t3 = L::load(cpu, load(&a[600]));
+    let wd4_t2 = L::load(cpu, load(&a[599]));
+    let wd3_0 = L::load(cpu, load(&a[594]));
     let wd4_0 = qdr4
         .madd(
             v4_1,
@@ -993,28 +994,28 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-L::c(cpu, 0.000003673205103346574)).madd(wd4_t2, wd3_0 * X4_00),
                 ),
         );
-    store(&a[570], wd4_0.store());
+    store(&a[746], wd4_0.store());
     let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
-    store(&a[571], f4_1_t2.store());
-    let w4_0 = L::load(cpu, load(&a[535]));
+    store(&a[747], f4_1_t2.store());
+    let w4_0 = L::load(cpu, load(&a[711]));
     let f4_1_t15 = w4_0 * f4_1_t2;
-    store(&a[572], f4_1_t15.store());
+    store(&a[748], f4_1_t15.store());
     let f4_5_t3 = L::c(cpu, 2.0) * f4_1_t15;
-    store(&a[573], f4_5_t3.store());
-    let X5_00 = L::load(cpu, load(&a[513]));
+    store(&a[749], f4_5_t3.store());
+    let X5_00 = L::load(cpu, load(&a[689]));
     let wd5_t3 = wd4_0 * X5_00;
-    store(&a[574], wd5_t3.store());
-    let sin_q5 = L::load(cpu, load(&a[512]));
+    store(&a[750], wd5_t3.store());
+    let sin_q5 = L::load(cpu, load(&a[688]));
     let n1812 = wd4_2 * sin_q5;
-    store(&a[575], n1812.store());
+    store(&a[751], n1812.store());
     let wd5_t5 = wd4_0 * sin_q5;
-    store(&a[576], wd5_t5.store());
+    store(&a[752], wd5_t5.store());
     let n1822 = wd4_2 * X5_00;
-    store(&a[577], n1822.store());
+    store(&a[753], n1822.store());
     let n1829 = L::c(cpu, -0.34249999999768943) * wd5_t5;
-    store(&a[578], n1829.store());
+    store(&a[754], n1829.store());
     let n1844 = L::c(cpu, -0.34249999999768943) * wd5_t3;
-    store(&a[579], n1844.store());
+    store(&a[755], n1844.store());
 }
 /// Task 13 `v_5..6+w_5..6+X_6+…`: 49 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
@@ -1031,67 +1032,67 @@ fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d5 = L::load(cpu, load(&a[25]));
-    let q_d5 = L::load(cpu, load(&a[18]));
-    let q5 = L::load(cpu, load(&a[4]));
-    let lambda5 = L::load(cpu, load(&a[39]));
+    let qd_d5 = L::load(cpu, load(&a[67]));
+    let q_d5 = L::load(cpu, load(&a[66]));
+    let q5 = L::load(cpu, load(&a[64]));
+    let lambda5 = L::load(cpu, load(&a[176]));
     let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
-    store(&a[592], qdr5.store());
-    let qd5 = L::load(cpu, load(&a[11]));
+    store(&a[768], qdr5.store());
+    let qd5 = L::load(cpu, load(&a[65]));
     let s5 = qd5 - qdr5;
-    store(&a[593], s5.store());
-    let v5_t2 = L::load(cpu, load(&a[540]));
-    let v5_t1 = L::load(cpu, load(&a[539]));
-    let n1666 = L::load(cpu, load(&a[541]));
+    store(&a[769], s5.store());
+    let v5_t2 = L::load(cpu, load(&a[716]));
+    let v5_t1 = L::load(cpu, load(&a[715]));
+    let n1666 = L::load(cpu, load(&a[717]));
     let v5_0 = L::c(cpu, 0.9999999999932537)
         .madd(n1666, (-L::c(cpu, 0.000003673205103346574)).madd(v5_t2, v5_t1));
-    store(&a[594], v5_0.store());
-    let n1676 = L::load(cpu, load(&a[544]));
-    let v5_t4 = L::load(cpu, load(&a[543]));
-    let v5_t3 = L::load(cpu, load(&a[542]));
+    store(&a[770], v5_0.store());
+    let n1676 = L::load(cpu, load(&a[720]));
+    let v5_t4 = L::load(cpu, load(&a[719]));
+    let v5_t3 = L::load(cpu, load(&a[718]));
     let v5_1 = L::c(cpu, 0.9999999999932537)
         .madd(n1676, -(L::c(cpu, 0.000003673205103346574).madd(v5_t4, v5_t3)));
-    store(&a[595], v5_1.store());
-    let X5_32 = L::load(cpu, load(&a[515]));
-    let v4_2 = L::load(cpu, load(&a[534]));
+    store(&a[771], v5_1.store());
+    let X5_32 = L::load(cpu, load(&a[691]));
+    let v4_2 = L::load(cpu, load(&a[710]));
     let n1688 = v4_2
         .madd(
             X5_32,
             (-L::c(cpu, 0.07749999999947717))
                 .madd(v5_t2, L::c(cpu, -0.34249999999768943) * v5_t3),
         );
-    store(&a[596], n1688.store());
-    let X5_t1 = L::load(cpu, load(&a[514]));
+    store(&a[772], n1688.store());
+    let X5_t1 = L::load(cpu, load(&a[690]));
     let n1704 = (-v4_2)
         .madd(
             X5_t1,
             (-L::c(cpu, 0.07749999999947717))
                 .madd(v5_t4, L::c(cpu, -0.34249999999768943) * v5_t1),
         );
-    store(&a[597], n1704.store());
-    let v4_1 = L::load(cpu, load(&a[533]));
+    store(&a[773], n1704.store());
+    let v4_1 = L::load(cpu, load(&a[709]));
     let v5_2 = qd5
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(v4_2, L::c(cpu, -0.9999999999932537) * v4_1));
-    store(&a[598], v5_2.store());
-    let w4_2 = L::load(cpu, load(&a[538]));
-    let w4_1 = L::load(cpu, load(&a[537]));
+    store(&a[774], v5_2.store());
+    let w4_2 = L::load(cpu, load(&a[714]));
+    let w4_1 = L::load(cpu, load(&a[713]));
     let w5_2 = qdr5
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(w4_2, L::c(cpu, -0.9999999999932537) * w4_1));
-    store(&a[599], w5_2.store());
-    let q6 = L::load(cpu, load(&a[5]));
+    store(&a[775], w5_2.store());
+    let q6 = L::load(cpu, load(&a[80]));
     let sincos_q6 = q6.sin_cos();
     let sin_q6 = sincos_q6.0;
-    store(&a[600], sin_q6.store());
+    store(&a[776], sin_q6.store());
     let X6_00 = sincos_q6.1;
-    store(&a[601], X6_00.store());
+    store(&a[777], X6_00.store());
     let n2270 = v5_2 * X6_00;
-    store(&a[602], n2270.store());
+    store(&a[778], n2270.store());
     let n2305 = w5_2 * sin_q6;
-    store(&a[603], n2305.store());
+    store(&a[779], n2305.store());
     let n2315 = w5_2 * X6_00;
-    store(&a[604], n2315.store());
+    store(&a[780], n2315.store());
 }
 /// Task 14 `f_3^1..9+adot_3^1..7,9+F_3`: 86 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
@@ -1108,78 +1109,78 @@ fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f3_1_t12 = L::load(cpu, load(&a[440]));
-    let f3_1_t13 = L::load(cpu, load(&a[468]));
+    let f3_1_t12 = L::load(cpu, load(&a[616]));
+    let f3_1_t13 = L::load(cpu, load(&a[644]));
     let f3_2_2 = f3_1_t12 + f3_1_t13;
-    store(&a[608], f3_2_2.store());
-    let wd3_0 = L::load(cpu, load(&a[418]));
-    let f3_1_t8 = L::load(cpu, load(&a[465]));
-    let f3_1_t9 = L::load(cpu, load(&a[439]));
+    store(&a[784], f3_2_2.store());
+    let wd3_0 = L::load(cpu, load(&a[594]));
+    let f3_1_t8 = L::load(cpu, load(&a[641]));
+    let f3_1_t9 = L::load(cpu, load(&a[615]));
     let f3_1_0 = wd3_0 + (f3_1_t9 - f3_1_t8);
-    let e3_1 = L::load(cpu, load(&a[435]));
-    let f3_1_1 = L::load(cpu, load(&a[469]));
+    let e3_1 = L::load(cpu, load(&a[611]));
+    let f3_1_1 = L::load(cpu, load(&a[645]));
     let adot3_1_t1 = e3_1 * f3_1_1;
-    let e3_0 = L::load(cpu, load(&a[434]));
+    let e3_0 = L::load(cpu, load(&a[610]));
     let n740 = e3_0.madd(f3_1_0, adot3_1_t1);
-    store(&a[609], n740.store());
+    store(&a[785], n740.store());
     let f3_3_0 = f3_1_t8 + f3_1_t9;
-    let wd3_1 = L::load(cpu, load(&a[419]));
-    let n699 = L::load(cpu, load(&a[467]));
+    let wd3_1 = L::load(cpu, load(&a[595]));
+    let n699 = L::load(cpu, load(&a[643]));
     let f3_2_1 = wd3_1 + n699;
     let adot3_2_t1 = e3_0 * f3_3_0;
     let n753 = e3_1.madd(f3_2_1, -adot3_2_t1);
-    store(&a[610], n753.store());
-    let wd3_2 = L::load(cpu, load(&a[417]));
+    store(&a[786], n753.store());
+    let wd3_2 = L::load(cpu, load(&a[593]));
     let f3_3_2 = wd3_2 + (f3_1_t13 - f3_1_t12);
-    let e3_2 = L::load(cpu, load(&a[331]));
-    let p3_3 = L::load(cpu, load(&a[71]));
+    let e3_2 = L::load(cpu, load(&a[507]));
+    let p3_3 = L::load(cpu, load(&a[148]));
     let adot3_3 = -(p3_3 * (e3_2.madd(f3_3_2, adot3_2_t1 - adot3_1_t1)));
-    store(&a[218], adot3_3.store());
-    let f3_4_t1 = L::load(cpu, load(&a[441]));
+    store(&a[371], adot3_3.store());
+    let f3_4_t1 = L::load(cpu, load(&a[617]));
     let f3_4_t3 = L::c(cpu, 2.0) * f3_4_t1;
     let f3_4_t4 = L::c(cpu, -2.0) * f3_4_t1;
-    let f3_4_t2 = L::load(cpu, load(&a[442]));
+    let f3_4_t2 = L::load(cpu, load(&a[618]));
     let f3_4_t5 = L::c(cpu, 2.0) * f3_4_t2;
     let f3_4_2 = f3_4_t5 - f3_4_t3;
-    let f3_4_t6 = L::load(cpu, load(&a[470]));
+    let f3_4_t6 = L::load(cpu, load(&a[646]));
     let f3_4_0 = wd3_1 - f3_4_t6;
     let f3_4_1 = L::c(cpu, 2.0).madd(f3_1_t9, wd3_0);
-    store(&a[611], f3_4_1.store());
-    let p3_4 = L::load(cpu, load(&a[72]));
+    store(&a[787], f3_4_1.store());
+    let p3_4 = L::load(cpu, load(&a[149]));
     let adot3_4 = -(p3_4 * (e3_2.madd(f3_4_2, e3_1.madd(f3_4_1, e3_0 * f3_4_0))));
-    store(&a[219], adot3_4.store());
-    let f3_5_t1 = L::load(cpu, load(&a[471]));
+    store(&a[372], adot3_4.store());
+    let f3_5_t1 = L::load(cpu, load(&a[647]));
     let f3_5_1 = f3_5_t1 - f3_4_t5;
     let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t13, wd3_2);
-    store(&a[612], f3_5_0.store());
+    store(&a[788], f3_5_0.store());
     let n800 = e3_1.madd(f3_5_1, e3_0 * f3_5_0);
-    store(&a[613], n800.store());
+    store(&a[789], n800.store());
     let f3_6_0 = f3_4_t3 - f3_5_t1;
-    let f3_6_1 = L::load(cpu, load(&a[561]));
+    let f3_6_1 = L::load(cpu, load(&a[737]));
     let n815 = e3_1.madd(f3_6_1, e3_0 * f3_6_0);
-    store(&a[614], n815.store());
+    store(&a[790], n815.store());
     let f3_7_3 = f3_4_t4 - f3_5_t1;
-    store(&a[615], f3_7_3.store());
-    let f3_7_1 = L::load(cpu, load(&a[472]));
+    store(&a[791], f3_7_3.store());
+    let f3_7_1 = L::load(cpu, load(&a[648]));
     let n863 = e3_1 * f3_7_1;
-    store(&a[616], n863.store());
+    store(&a[792], n863.store());
     let f3_8_4 = L::c(cpu, -2.0).madd(f3_4_t2, -f3_5_t1);
-    store(&a[617], f3_8_4.store());
+    store(&a[793], f3_8_4.store());
     let f3_9_5 = f3_4_t4 - f3_4_t5;
-    store(&a[618], f3_9_5.store());
-    let f3_9_0 = L::load(cpu, load(&a[563]));
-    let f3_9_1 = L::load(cpu, load(&a[475]));
+    store(&a[794], f3_9_5.store());
+    let f3_9_0 = L::load(cpu, load(&a[739]));
+    let f3_9_1 = L::load(cpu, load(&a[651]));
     let n957 = e3_1.madd(f3_9_1, e3_0 * f3_9_0);
-    store(&a[619], n957.store());
-    let a3_3 = L::load(cpu, load(&a[141]));
-    let a3_1 = L::load(cpu, load(&a[139]));
-    let a3_2 = L::load(cpu, load(&a[140]));
-    let a3_4 = L::load(cpu, load(&a[142]));
+    store(&a[795], n957.store());
+    let a3_3 = L::load(cpu, load(&a[258]));
+    let a3_1 = L::load(cpu, load(&a[256]));
+    let a3_2 = L::load(cpu, load(&a[257]));
+    let a3_4 = L::load(cpu, load(&a[259]));
     let n4013 = a3_4
         .madd(f3_4_2, a3_3.madd(f3_3_2, (-a3_1).madd(f3_2_2, a3_2 * f3_2_2)));
-    store(&a[620], n4013.store());
-    let a3_5 = L::load(cpu, load(&a[143]));
-    let a3_6 = L::load(cpu, load(&a[144]));
+    store(&a[796], n4013.store());
+    let a3_5 = L::load(cpu, load(&a[260]));
+    let a3_6 = L::load(cpu, load(&a[261]));
     let n4023 = a3_6
         .madd(
             f3_6_0,
@@ -1193,12 +1194,12 @@ fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[621], n4023.store());
-    let a3_7 = L::load(cpu, load(&a[145]));
-    let a3_8 = L::load(cpu, load(&a[146]));
+    store(&a[797], n4023.store());
+    let a3_7 = L::load(cpu, load(&a[262]));
+    let a3_8 = L::load(cpu, load(&a[263]));
     let n4041 = a3_8.madd(f3_8_4, a3_7 * f3_5_0);
-    store(&a[622], n4041.store());
-    let a3_9 = L::load(cpu, load(&a[147]));
+    store(&a[798], n4041.store());
+    let a3_9 = L::load(cpu, load(&a[264]));
     let n4049 = a3_9
         .madd(
             f3_9_1,
@@ -1220,7 +1221,7 @@ fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[623], n4049.store());
+    store(&a[799], n4049.store());
 }
 /// Task 15 `adot_3^1..2,5..10+f_3^5..10+F_3+…`: 85 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
@@ -1237,105 +1238,105 @@ fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v3_3 = L::load(cpu, load(&a[388]));
-    let w3_3 = L::load(cpu, load(&a[416]));
+    let v3_3 = L::load(cpu, load(&a[564]));
+    let w3_3 = L::load(cpu, load(&a[592]));
     let e3_3 = v3_3 - w3_3;
-    let v3_4 = L::load(cpu, load(&a[432]));
-    let w3_4 = L::load(cpu, load(&a[433]));
+    let v3_4 = L::load(cpu, load(&a[608]));
+    let w3_4 = L::load(cpu, load(&a[609]));
     let e3_4 = v3_4 - w3_4;
-    let e3_2 = L::load(cpu, load(&a[331]));
-    let f3_2_2 = L::load(cpu, load(&a[608]));
+    let e3_2 = L::load(cpu, load(&a[507]));
+    let f3_2_2 = L::load(cpu, load(&a[784]));
     let adot3_1_t2 = e3_2 * f3_2_2;
-    let n740 = L::load(cpu, load(&a[609]));
-    let p3_1 = L::load(cpu, load(&a[69]));
+    let n740 = L::load(cpu, load(&a[785]));
+    let p3_1 = L::load(cpu, load(&a[146]));
     let adot3_1 = -(p3_1 * (n740 - adot3_1_t2));
-    store(&a[216], adot3_1.store());
-    let n753 = L::load(cpu, load(&a[610]));
-    let p3_2 = L::load(cpu, load(&a[70]));
+    store(&a[369], adot3_1.store());
+    let n753 = L::load(cpu, load(&a[786]));
+    let p3_2 = L::load(cpu, load(&a[147]));
     let adot3_2 = -(p3_2 * (adot3_1_t2 + n753));
-    store(&a[217], adot3_2.store());
-    let f3_1_t8 = L::load(cpu, load(&a[465]));
+    store(&a[370], adot3_2.store());
+    let f3_1_t8 = L::load(cpu, load(&a[641]));
     let f3_5_t2 = L::c(cpu, 2.0) * f3_1_t8;
-    let wd3_0 = L::load(cpu, load(&a[418]));
+    let wd3_0 = L::load(cpu, load(&a[594]));
     let f3_5_2 = wd3_0 - f3_5_t2;
-    let n800 = L::load(cpu, load(&a[613]));
-    let p3_5 = L::load(cpu, load(&a[73]));
+    let n800 = L::load(cpu, load(&a[789]));
+    let p3_5 = L::load(cpu, load(&a[150]));
     let adot3_5 = -(p3_5 * (e3_2.madd(f3_5_2, n800)));
-    store(&a[220], adot3_5.store());
-    let wd3_1 = L::load(cpu, load(&a[419]));
-    let f3_1_t10 = L::load(cpu, load(&a[466]));
+    store(&a[373], adot3_5.store());
+    let wd3_1 = L::load(cpu, load(&a[595]));
+    let f3_1_t10 = L::load(cpu, load(&a[642]));
     let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t10, wd3_1);
-    let n815 = L::load(cpu, load(&a[614]));
-    let p3_6 = L::load(cpu, load(&a[74]));
+    let n815 = L::load(cpu, load(&a[790]));
+    let p3_6 = L::load(cpu, load(&a[151]));
     let adot3_6 = -(p3_6 * (e3_2.madd(f3_6_2, n815)));
-    store(&a[221], adot3_6.store());
-    let wd3_4 = L::load(cpu, load(&a[560]));
-    let n857 = L::load(cpu, load(&a[449]));
+    store(&a[374], adot3_6.store());
+    let wd3_4 = L::load(cpu, load(&a[736]));
+    let n857 = L::load(cpu, load(&a[625]));
     let f3_7_2 = wd3_4 + n857;
-    let f3_7_5 = L::load(cpu, load(&a[473]));
-    let e3_5 = L::load(cpu, load(&a[368]));
-    let f3_5_0 = L::load(cpu, load(&a[612]));
-    let f3_7_3 = L::load(cpu, load(&a[615]));
-    let n863 = L::load(cpu, load(&a[616]));
-    let p3_7 = L::load(cpu, load(&a[75]));
+    let f3_7_5 = L::load(cpu, load(&a[649]));
+    let e3_5 = L::load(cpu, load(&a[544]));
+    let f3_5_0 = L::load(cpu, load(&a[788]));
+    let f3_7_3 = L::load(cpu, load(&a[791]));
+    let n863 = L::load(cpu, load(&a[792]));
+    let p3_7 = L::load(cpu, load(&a[152]));
     let adot3_7 = -(p3_7
         * (e3_5
             .madd(
                 f3_7_5,
                 e3_4.madd(f3_5_0, e3_3.madd(f3_7_3, e3_2.madd(f3_7_2, n863))),
             )));
-    store(&a[222], adot3_7.store());
-    let wd3_5 = L::load(cpu, load(&a[464]));
-    let n901 = L::load(cpu, load(&a[450]));
-    let f3_7_t3 = L::load(cpu, load(&a[445]));
-    let f3_7_t1 = L::load(cpu, load(&a[444]));
+    store(&a[375], adot3_7.store());
+    let wd3_5 = L::load(cpu, load(&a[640]));
+    let n901 = L::load(cpu, load(&a[626]));
+    let f3_7_t3 = L::load(cpu, load(&a[621]));
+    let f3_7_t1 = L::load(cpu, load(&a[620]));
     let f3_8_0 = wd3_5 + (f3_7_t1 + (f3_7_t3 + n901));
-    store(&a[624], f3_8_0.store());
-    let f3_4_1 = L::load(cpu, load(&a[611]));
-    let f3_8_4 = L::load(cpu, load(&a[617]));
-    let f3_8_3 = L::load(cpu, load(&a[562]));
-    let f3_8_2 = L::load(cpu, load(&a[474]));
-    let e3_0 = L::load(cpu, load(&a[434]));
-    let p3_8 = L::load(cpu, load(&a[76]));
+    store(&a[800], f3_8_0.store());
+    let f3_4_1 = L::load(cpu, load(&a[787]));
+    let f3_8_4 = L::load(cpu, load(&a[793]));
+    let f3_8_3 = L::load(cpu, load(&a[738]));
+    let f3_8_2 = L::load(cpu, load(&a[650]));
+    let e3_0 = L::load(cpu, load(&a[610]));
+    let p3_8 = L::load(cpu, load(&a[153]));
     let adot3_8 = -(p3_8
         * (e3_5
             .madd(
                 f3_4_1,
                 e3_4.madd(f3_8_4, e3_3.madd(f3_8_3, e3_2.madd(f3_8_2, e3_0 * f3_8_0))),
             )));
-    store(&a[223], adot3_8.store());
+    store(&a[376], adot3_8.store());
     let f3_9_4 = f3_5_t2 - wd3_0;
-    let f3_9_5 = L::load(cpu, load(&a[618]));
-    let n957 = L::load(cpu, load(&a[619]));
-    let p3_9 = L::load(cpu, load(&a[77]));
+    let f3_9_5 = L::load(cpu, load(&a[794]));
+    let n957 = L::load(cpu, load(&a[795]));
+    let p3_9 = L::load(cpu, load(&a[154]));
     let adot3_9 = -(p3_9
         * (e3_5.madd(f3_9_5, e3_4.madd(f3_9_4, e3_3.madd(f3_6_2, n957)))));
-    store(&a[224], adot3_9.store());
-    let n980 = L::load(cpu, load(&a[452]));
-    let f3_1_t7 = L::load(cpu, load(&a[438]));
-    let f3_1_t4 = L::load(cpu, load(&a[393]));
+    store(&a[377], adot3_9.store());
+    let n980 = L::load(cpu, load(&a[628]));
+    let f3_1_t7 = L::load(cpu, load(&a[614]));
+    let f3_1_t4 = L::load(cpu, load(&a[569]));
     let f3_10_2 = f3_1_t4.madd(f3_1_t7, n980);
-    store(&a[625], f3_10_2.store());
-    let f3_10_3 = L::load(cpu, load(&a[476]));
-    let p3_10 = L::load(cpu, load(&a[78]));
+    store(&a[801], f3_10_2.store());
+    let f3_10_3 = L::load(cpu, load(&a[652]));
+    let p3_10 = L::load(cpu, load(&a[155]));
     let adot3_10 = -(p3_10
         * (e3_5.madd(f3_8_0, e3_4.madd(f3_7_2, e3_3.madd(f3_10_3, e3_2 * f3_10_2)))));
-    store(&a[225], adot3_10.store());
-    let a3_7 = L::load(cpu, load(&a[145]));
-    let a3_6 = L::load(cpu, load(&a[144]));
-    let a3_5 = L::load(cpu, load(&a[143]));
-    let n4013 = L::load(cpu, load(&a[620]));
-    let a3_8 = L::load(cpu, load(&a[146]));
+    store(&a[378], adot3_10.store());
+    let a3_7 = L::load(cpu, load(&a[262]));
+    let a3_6 = L::load(cpu, load(&a[261]));
+    let a3_5 = L::load(cpu, load(&a[260]));
+    let n4013 = L::load(cpu, load(&a[796]));
+    let a3_8 = L::load(cpu, load(&a[263]));
     let n4039 = a3_8
         .madd(f3_8_2, a3_7.madd(f3_7_2, a3_6.madd(f3_6_2, a3_5.madd(f3_5_2, n4013))));
-    store(&a[626], n4039.store());
-    let a3_9 = L::load(cpu, load(&a[147]));
-    let a3_10 = L::load(cpu, load(&a[148]));
+    store(&a[802], n4039.store());
+    let a3_9 = L::load(cpu, load(&a[264]));
+    let a3_10 = L::load(cpu, load(&a[265]));
     let n4058 = a3_10.madd(f3_10_3, a3_9.madd(f3_6_2, a3_8.madd(f3_8_3, a3_7 * f3_7_3)));
-    store(&a[627], n4058.store());
-    let n4041 = L::load(cpu, load(&a[622]));
+    store(&a[803], n4058.store());
+    let n4041 = L::load(cpu, load(&a[798]));
     let n4059 = a3_10.madd(f3_7_2, a3_9.madd(f3_9_4, n4041));
-    store(&a[628], n4059.store());
+    store(&a[804], n4059.store());
 }
 /// Task 16 `v_4..5+w_4..5+….2`: 48 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
@@ -1352,12 +1353,12 @@ fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X4_00 = L::load(cpu, load(&a[305]));
-    let v3_3 = L::load(cpu, load(&a[388]));
-    let v4_t2 = L::load(cpu, load(&a[530]));
-    let v4_t1 = L::load(cpu, load(&a[395]));
-    let sin_q4 = L::load(cpu, load(&a[304]));
-    let v3_4 = L::load(cpu, load(&a[432]));
+    let X4_00 = L::load(cpu, load(&a[481]));
+    let v3_3 = L::load(cpu, load(&a[564]));
+    let v4_t2 = L::load(cpu, load(&a[706]));
+    let v4_t1 = L::load(cpu, load(&a[571]));
+    let sin_q4 = L::load(cpu, load(&a[480]));
+    let v3_4 = L::load(cpu, load(&a[608]));
     let v4_t5 = (-L::c(cpu, 0.000003673205103346574))
         .madd(
             v3_4 * sin_q4,
@@ -1368,12 +1369,12 @@ fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(v4_t2, L::c(cpu, -0.052499999999645816) * v4_t1),
                 ),
         );
-    let v2_t1 = L::load(cpu, load(&a[279]));
+    let v2_t1 = L::load(cpu, load(&a[455]));
     let v4_t6 = L::c(cpu, 0.0000010762490952660245) * (v2_t1 * sin_q4);
     let v4_3 = v4_t5 - v4_t6;
-    store(&a[640], v4_3.store());
-    let v4_t4 = L::load(cpu, load(&a[532]));
-    let v4_t3 = L::load(cpu, load(&a[397]));
+    store(&a[816], v4_3.store());
+    let v4_t4 = L::load(cpu, load(&a[708]));
+    let v4_t3 = L::load(cpu, load(&a[573]));
     let v4_4 = (-L::c(cpu, 0.0000010762490952660245))
         .madd(
             v2_t1 * X4_00,
@@ -1388,9 +1389,9 @@ fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[641], v4_4.store());
-    let v3_2 = L::load(cpu, load(&a[323]));
-    let v3_1 = L::load(cpu, load(&a[387]));
+    store(&a[817], v4_4.store());
+    let v3_2 = L::load(cpu, load(&a[499]));
+    let v3_1 = L::load(cpu, load(&a[563]));
     let v4_5 = L::c(cpu, 0.000000000003953283669229965)
         .madd(
             v2_t1,
@@ -1401,11 +1402,11 @@ fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(v3_2, L::c(cpu, 0.00000019284326792569511) * v3_1),
                 ),
         );
-    store(&a[642], v4_5.store());
-    let w3_4 = L::load(cpu, load(&a[433]));
-    let w3_2 = L::load(cpu, load(&a[330]));
-    let w3_1 = L::load(cpu, load(&a[328]));
-    let w2_t1 = L::load(cpu, load(&a[282]));
+    store(&a[818], v4_5.store());
+    let w3_4 = L::load(cpu, load(&a[609]));
+    let w3_2 = L::load(cpu, load(&a[506]));
+    let w3_1 = L::load(cpu, load(&a[504]));
+    let w2_t1 = L::load(cpu, load(&a[458]));
     let w4_5 = L::c(cpu, 0.000000000003953283669229965)
         .madd(
             w2_t1,
@@ -1417,31 +1418,31 @@ fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                 ),
         );
     let n1161 = v4_t6 - v4_t5;
-    store(&a[643], n1161.store());
+    store(&a[819], n1161.store());
     let e4_5 = v4_5 - w4_5;
-    store(&a[644], e4_5.store());
+    store(&a[820], e4_5.store());
     let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
-    store(&a[645], f4_1_t4.store());
+    store(&a[821], f4_1_t4.store());
     let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
-    store(&a[646], f4_1_t5.store());
+    store(&a[822], f4_1_t5.store());
     let f4_1_t6 = L::c(cpu, 0.5) * v4_5;
-    store(&a[647], f4_1_t6.store());
-    let sin_q5 = L::load(cpu, load(&a[512]));
+    store(&a[823], f4_1_t6.store());
+    let sin_q5 = L::load(cpu, load(&a[688]));
     let n1691 = v4_4 * sin_q5;
-    store(&a[648], n1691.store());
+    store(&a[824], n1691.store());
     let n1695 = v4_5 * sin_q5;
-    store(&a[649], n1695.store());
-    let X5_00 = L::load(cpu, load(&a[513]));
+    store(&a[825], n1695.store());
+    let X5_00 = L::load(cpu, load(&a[689]));
     let n1708 = v4_4 * X5_00;
-    store(&a[650], n1708.store());
+    store(&a[826], n1708.store());
     let n1712 = v4_5 * X5_00;
-    store(&a[651], n1712.store());
+    store(&a[827], n1712.store());
     let n1762 = w4_5 * sin_q5;
-    store(&a[652], n1762.store());
+    store(&a[828], n1762.store());
     let n1779 = w4_5 * X5_00;
-    store(&a[653], n1779.store());
+    store(&a[829], n1779.store());
     let w5_t8 = L::c(cpu, 0.000003673205103346574) * w4_5;
-    store(&a[654], w5_t8.store());
+    store(&a[830], w5_t8.store());
 }
 /// Task 17 `w_4..5+wd_4..5+f_4^1,7+…`: 48 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
@@ -1458,55 +1459,55 @@ fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n1121 = L::load(cpu, load(&a[421]));
-    let sin_q4 = L::load(cpu, load(&a[304]));
-    let w3_4 = L::load(cpu, load(&a[433]));
+    let n1121 = L::load(cpu, load(&a[597]));
+    let sin_q4 = L::load(cpu, load(&a[480]));
+    let w3_4 = L::load(cpu, load(&a[609]));
     let w4_t7 = (-L::c(cpu, 0.000003673205103346574)).madd(w3_4 * sin_q4, n1121);
-    let w4_t8 = L::load(cpu, load(&a[400]));
+    let w4_t8 = L::load(cpu, load(&a[576]));
     let w4_3 = w4_t7 - w4_t8;
-    store(&a[656], w4_3.store());
-    let qdr4 = L::load(cpu, load(&a[528]));
-    let v4_0 = L::load(cpu, load(&a[531]));
+    store(&a[832], w4_3.store());
+    let qdr4 = L::load(cpu, load(&a[704]));
+    let v4_0 = L::load(cpu, load(&a[707]));
     let wd4_t1 = qdr4 * v4_0;
-    let wd4_t5 = L::load(cpu, load(&a[427]));
-    let n1181 = L::load(cpu, load(&a[426]));
+    let wd4_t5 = L::load(cpu, load(&a[603]));
+    let n1181 = L::load(cpu, load(&a[602]));
     let wd4_t6 = L::c(cpu, 0.9999999999932537).madd(wd4_t5, -n1181);
     let wd4_1 = wd4_t6 - wd4_t1;
-    store(&a[657], wd4_1.store());
-    let w4_0 = L::load(cpu, load(&a[535]));
+    store(&a[833], wd4_1.store());
+    let w4_0 = L::load(cpu, load(&a[711]));
     let e4_0 = v4_0 - w4_0;
-    store(&a[658], e4_0.store());
+    store(&a[834], e4_0.store());
     let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
-    store(&a[659], f4_1_t1.store());
-    let v4_2 = L::load(cpu, load(&a[534]));
+    store(&a[835], f4_1_t1.store());
+    let v4_2 = L::load(cpu, load(&a[710]));
     let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
-    store(&a[660], f4_1_t3.store());
+    store(&a[836], f4_1_t3.store());
     let f4_1_t8 = w4_t8 - w4_t7;
-    store(&a[661], f4_1_t8.store());
+    store(&a[837], f4_1_t8.store());
     let f4_1_t13 = w4_0 * f4_1_t3;
-    store(&a[662], f4_1_t13.store());
+    store(&a[838], f4_1_t13.store());
     let n1446 = wd4_t1 - wd4_t6;
-    store(&a[663], n1446.store());
+    store(&a[839], n1446.store());
     let n1715 = L::c(cpu, 0.0000012580727478962017) * v4_0;
-    store(&a[664], n1715.store());
-    let X5_00 = L::load(cpu, load(&a[513]));
+    store(&a[840], n1715.store());
+    let X5_00 = L::load(cpu, load(&a[689]));
     let w5_t1 = w4_0 * X5_00;
-    let w4_1 = L::load(cpu, load(&a[537]));
-    let sin_q5 = L::load(cpu, load(&a[512]));
+    let w4_1 = L::load(cpu, load(&a[713]));
+    let sin_q5 = L::load(cpu, load(&a[688]));
     let w5_t2 = w4_1 * sin_q5;
-    let w4_2 = L::load(cpu, load(&a[538]));
+    let w4_2 = L::load(cpu, load(&a[714]));
     let w5_0 = L::c(cpu, 0.9999999999932537)
         .madd(w4_2 * sin_q5, (-L::c(cpu, 0.000003673205103346574)).madd(w5_t2, w5_t1));
-    store(&a[665], w5_0.store());
-    let w5_t3 = L::load(cpu, load(&a[545]));
-    let w5_t4 = L::load(cpu, load(&a[546]));
+    store(&a[841], w5_0.store());
+    let w5_t3 = L::load(cpu, load(&a[721]));
+    let w5_t4 = L::load(cpu, load(&a[722]));
     let w5_t5 = L::c(cpu, 0.000003673205103346574).madd(w5_t4, w5_t3);
-    store(&a[666], w5_t5.store());
+    store(&a[842], w5_t5.store());
     let w5_t6 = L::c(cpu, 0.9999999999932537) * (w4_2 * X5_00);
-    store(&a[667], w5_t6.store());
+    store(&a[843], w5_t6.store());
     let w5_1 = w5_t6 - w5_t5;
-    store(&a[668], w5_1.store());
-    let X5_32 = L::load(cpu, load(&a[515]));
+    store(&a[844], w5_1.store());
+    let X5_32 = L::load(cpu, load(&a[691]));
     let n1757 = w4_3
         .madd(
             X5_00,
@@ -1517,8 +1518,8 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(w5_t2, L::c(cpu, -0.34249999999768943) * w5_t3),
                 ),
         );
-    store(&a[669], n1757.store());
-    let X5_t1 = L::load(cpu, load(&a[514]));
+    store(&a[845], n1757.store());
+    let X5_t1 = L::load(cpu, load(&a[690]));
     let n1774 = (-w4_3)
         .madd(
             sin_q5,
@@ -1529,18 +1530,18 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(w5_t4, L::c(cpu, -0.34249999999768943) * w5_t1),
                 ),
         );
-    store(&a[670], n1774.store());
+    store(&a[846], n1774.store());
     let n1787 = (-L::c(cpu, 0.07749999999947717))
         .madd(
             w4_2,
             L::c(cpu, 0.00000028467339550935945)
                 .madd(w4_1, L::c(cpu, 0.0000012580727478962017) * w4_0),
         );
-    store(&a[671], n1787.store());
+    store(&a[847], n1787.store());
     let wd5_t4 = wd4_1 * sin_q5;
-    store(&a[672], wd5_t4.store());
+    store(&a[848], wd5_t4.store());
     let wd5_t6 = wd4_1 * X5_00;
-    store(&a[673], wd5_t6.store());
+    store(&a[849], wd5_t6.store());
 }
 /// Task 18 `f_4^1..2,6,5^1..4,6..7+wd_5..6+F_4..5+…`: 64 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
@@ -1557,111 +1558,111 @@ fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d5 = L::load(cpu, load(&a[32]));
-    let qd_d5 = L::load(cpu, load(&a[25]));
-    let qd5 = L::load(cpu, load(&a[11]));
-    let lambda5 = L::load(cpu, load(&a[39]));
+    let qdd_d5 = L::load(cpu, load(&a[68]));
+    let qd_d5 = L::load(cpu, load(&a[67]));
+    let qd5 = L::load(cpu, load(&a[65]));
+    let lambda5 = L::load(cpu, load(&a[176]));
     let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
-    let qdd_d6 = L::load(cpu, load(&a[33]));
-    let qd_d6 = L::load(cpu, load(&a[26]));
-    let qd6 = L::load(cpu, load(&a[12]));
-    let lambda6 = L::load(cpu, load(&a[40]));
+    let qdd_d6 = L::load(cpu, load(&a[84]));
+    let qd_d6 = L::load(cpu, load(&a[83]));
+    let qd6 = L::load(cpu, load(&a[81]));
+    let lambda6 = L::load(cpu, load(&a[192]));
     let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
-    let w4_2 = L::load(cpu, load(&a[538]));
-    let f4_1_t1 = L::load(cpu, load(&a[659]));
+    let w4_2 = L::load(cpu, load(&a[714]));
+    let f4_1_t1 = L::load(cpu, load(&a[835]));
     let f4_1_t12 = w4_2 * f4_1_t1;
-    let f4_1_t13 = L::load(cpu, load(&a[662]));
+    let f4_1_t13 = L::load(cpu, load(&a[838]));
     let f4_1_1 = f4_1_t12 + f4_1_t13;
-    store(&a[688], f4_1_1.store());
-    let wd4_1 = L::load(cpu, load(&a[657]));
+    store(&a[864], f4_1_1.store());
+    let wd4_1 = L::load(cpu, load(&a[833]));
     let f4_2_1 = wd4_1 + (f4_1_t12 - f4_1_t13);
-    store(&a[689], f4_2_1.store());
+    store(&a[865], f4_2_1.store());
     let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_1);
-    store(&a[690], f4_6_2.store());
-    let qdr5 = L::load(cpu, load(&a[592]));
-    let v5_0 = L::load(cpu, load(&a[594]));
+    store(&a[866], f4_6_2.store());
+    let qdr5 = L::load(cpu, load(&a[768]));
+    let v5_0 = L::load(cpu, load(&a[770]));
     let wd5_t1 = qdr5 * v5_0;
-    let n1822 = L::load(cpu, load(&a[577]));
-    let wd5_t6 = L::load(cpu, load(&a[673]));
-    let wd5_t5 = L::load(cpu, load(&a[576]));
+    let n1822 = L::load(cpu, load(&a[753]));
+    let wd5_t6 = L::load(cpu, load(&a[849]));
+    let wd5_t5 = L::load(cpu, load(&a[752]));
     let wd5_t7 = L::c(cpu, 0.9999999999932537)
         .madd(n1822, -(L::c(cpu, 0.000003673205103346574).madd(wd5_t6, wd5_t5)));
-    let wd4_2 = L::load(cpu, load(&a[569]));
+    let wd4_2 = L::load(cpu, load(&a[745]));
     let wd5_2 = qddr5
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(wd4_2, L::c(cpu, -0.9999999999932537) * wd4_1));
-    store(&a[691], wd5_2.store());
+    store(&a[867], wd5_2.store());
     let wd5_1 = wd5_t7 - wd5_t1;
-    store(&a[692], wd5_1.store());
-    let w5_0 = L::load(cpu, load(&a[665]));
+    store(&a[868], wd5_1.store());
+    let w5_0 = L::load(cpu, load(&a[841]));
     let e5_0 = v5_0 - w5_0;
-    store(&a[693], e5_0.store());
+    store(&a[869], e5_0.store());
     let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
-    store(&a[694], f5_1_t1.store());
-    let v5_1 = L::load(cpu, load(&a[595]));
+    store(&a[870], f5_1_t1.store());
+    let v5_1 = L::load(cpu, load(&a[771]));
     let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
-    store(&a[695], f5_1_t2.store());
-    let w5_t5 = L::load(cpu, load(&a[666]));
-    let w5_t6 = L::load(cpu, load(&a[667]));
+    store(&a[871], f5_1_t2.store());
+    let w5_t5 = L::load(cpu, load(&a[842]));
+    let w5_t6 = L::load(cpu, load(&a[843]));
     let f5_1_t7 = w5_t5 - w5_t6;
-    store(&a[696], f5_1_t7.store());
-    let w5_2 = L::load(cpu, load(&a[599]));
+    store(&a[872], f5_1_t7.store());
+    let w5_2 = L::load(cpu, load(&a[775]));
     let f5_1_t9 = w5_2 * f5_1_t2;
-    store(&a[697], f5_1_t9.store());
+    store(&a[873], f5_1_t9.store());
     let f5_1_t11 = w5_2 * f5_1_t1;
-    store(&a[698], f5_1_t11.store());
+    store(&a[874], f5_1_t11.store());
     let f5_1_t13 = f5_1_t1 * f5_1_t7;
-    store(&a[699], f5_1_t13.store());
+    store(&a[875], f5_1_t13.store());
     let f5_1_t14 = w5_0 * f5_1_t2;
-    store(&a[700], f5_1_t14.store());
+    store(&a[876], f5_1_t14.store());
     let f5_1_2 = f5_1_t13 - f5_1_t14;
-    store(&a[701], f5_1_2.store());
-    let w5_1 = L::load(cpu, load(&a[668]));
+    store(&a[877], f5_1_2.store());
+    let w5_1 = L::load(cpu, load(&a[844]));
     let f5_2_t1 = w5_1 * f5_1_t1;
-    store(&a[702], f5_2_t1.store());
+    store(&a[878], f5_2_t1.store());
     let f5_2_2 = f5_1_t14 + f5_2_t1;
-    store(&a[703], f5_2_2.store());
+    store(&a[879], f5_2_2.store());
     let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
-    store(&a[704], f5_3_2.store());
+    store(&a[880], f5_3_2.store());
     let f5_4_t1 = w5_1 * f5_1_t2;
-    store(&a[705], f5_4_t1.store());
+    store(&a[881], f5_4_t1.store());
     let f5_4_t2 = w5_0 * f5_1_t1;
-    store(&a[706], f5_4_t2.store());
+    store(&a[882], f5_4_t2.store());
     let f5_4_t3 = f5_1_t2 * f5_1_t7;
-    store(&a[707], f5_4_t3.store());
+    store(&a[883], f5_4_t3.store());
     let f5_4_t4 = L::c(cpu, 2.0) * f5_4_t2;
-    store(&a[708], f5_4_t4.store());
+    store(&a[884], f5_4_t4.store());
     let f5_4_2 = f5_4_t3 + (f5_4_t4 - f5_4_t1);
-    store(&a[709], f5_4_2.store());
+    store(&a[885], f5_4_2.store());
     let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t11, wd5_1);
-    store(&a[710], f5_6_2.store());
+    store(&a[886], f5_6_2.store());
     let n2078 = wd5_t1 - wd5_t7;
-    store(&a[711], n2078.store());
-    let sin_q6 = L::load(cpu, load(&a[600]));
+    store(&a[887], n2078.store());
+    let sin_q6 = L::load(cpu, load(&a[776]));
     let n2359 = wd5_1 * sin_q6;
-    store(&a[712], n2359.store());
+    store(&a[888], n2359.store());
     let n2363 = wd5_2 * sin_q6;
-    store(&a[713], n2363.store());
-    let X6_00 = L::load(cpu, load(&a[601]));
+    store(&a[889], n2363.store());
+    let X6_00 = L::load(cpu, load(&a[777]));
     let n2368 = wd5_1 * X6_00;
-    store(&a[714], n2368.store());
+    store(&a[890], n2368.store());
     let n2373 = wd5_2 * X6_00;
-    store(&a[715], n2373.store());
+    store(&a[891], n2373.store());
     let wd6_2 = qddr6
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(wd5_2, L::c(cpu, -0.9999999999932537) * wd5_1));
-    store(&a[716], wd6_2.store());
-    let a5_3 = L::load(cpu, load(&a[161]));
-    let a5_2 = L::load(cpu, load(&a[160]));
-    let a5_1 = L::load(cpu, load(&a[159]));
-    let a5_4 = L::load(cpu, load(&a[162]));
+    store(&a[892], wd6_2.store());
+    let a5_3 = L::load(cpu, load(&a[290]));
+    let a5_2 = L::load(cpu, load(&a[289]));
+    let a5_1 = L::load(cpu, load(&a[288]));
+    let a5_4 = L::load(cpu, load(&a[291]));
     let n3744 = a5_4.madd(f5_4_2, a5_3.madd(f5_3_2, a5_2.madd(f5_2_2, a5_1 * f5_1_2)));
-    store(&a[717], n3744.store());
-    let a4_2 = L::load(cpu, load(&a[150]));
-    let a4_1 = L::load(cpu, load(&a[149]));
-    let a4_3 = L::load(cpu, load(&a[151]));
+    store(&a[893], n3744.store());
+    let a4_2 = L::load(cpu, load(&a[273]));
+    let a4_1 = L::load(cpu, load(&a[272]));
+    let a4_3 = L::load(cpu, load(&a[274]));
     let n3858 = (-a4_3).madd(f4_1_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1));
-    store(&a[718], n3858.store());
+    store(&a[894], n3858.store());
 }
 /// Task 19 `wd_4..6`: 56 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
@@ -1678,39 +1679,39 @@ fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd4_t7 = L::load(cpu, load(&a[568]));
-    let wd4_t8 = L::load(cpu, load(&a[481]));
+    let wd4_t7 = L::load(cpu, load(&a[744]));
+    let wd4_t8 = L::load(cpu, load(&a[657]));
     let wd4_5 = wd4_t7 - wd4_t8;
-    store(&a[720], wd4_5.store());
-    let v4_4 = L::load(cpu, load(&a[641]));
-    let qdr4 = L::load(cpu, load(&a[528]));
-    let n1200 = L::load(cpu, load(&a[478]));
-    let n1196 = L::load(cpu, load(&a[566]));
-    let n1195 = L::load(cpu, load(&a[477]));
+    store(&a[896], wd4_5.store());
+    let v4_4 = L::load(cpu, load(&a[817]));
+    let qdr4 = L::load(cpu, load(&a[704]));
+    let n1200 = L::load(cpu, load(&a[654]));
+    let n1196 = L::load(cpu, load(&a[742]));
+    let n1195 = L::load(cpu, load(&a[653]));
     let wd4_3 = qdr4
         .madd(
             v4_4,
             L::c(cpu, 0.9999999999932537)
                 .madd(n1200, (-L::c(cpu, 0.000003673205103346574)).madd(n1196, n1195)),
         );
-    store(&a[721], wd4_3.store());
-    let n1161 = L::load(cpu, load(&a[643]));
-    let n1214 = L::load(cpu, load(&a[480]));
-    let n1210 = L::load(cpu, load(&a[567]));
-    let n1209 = L::load(cpu, load(&a[479]));
+    store(&a[897], wd4_3.store());
+    let n1161 = L::load(cpu, load(&a[819]));
+    let n1214 = L::load(cpu, load(&a[656]));
+    let n1210 = L::load(cpu, load(&a[743]));
+    let n1209 = L::load(cpu, load(&a[655]));
     let wd4_4 = qdr4
         .madd(
             n1161,
             L::c(cpu, 0.9999999999932537)
                 .madd(n1214, (-L::c(cpu, 0.000003673205103346574)).madd(n1210, n1209)),
         );
-    store(&a[722], wd4_4.store());
-    let sin_q5 = L::load(cpu, load(&a[512]));
-    let X5_00 = L::load(cpu, load(&a[513]));
-    let X5_32 = L::load(cpu, load(&a[515]));
-    let wd4_2 = L::load(cpu, load(&a[569]));
-    let wd5_t4 = L::load(cpu, load(&a[672]));
-    let n1829 = L::load(cpu, load(&a[578]));
+    store(&a[898], wd4_4.store());
+    let sin_q5 = L::load(cpu, load(&a[688]));
+    let X5_00 = L::load(cpu, load(&a[689]));
+    let X5_32 = L::load(cpu, load(&a[691]));
+    let wd4_2 = L::load(cpu, load(&a[745]));
+    let wd5_t4 = L::load(cpu, load(&a[848]));
+    let n1829 = L::load(cpu, load(&a[754]));
     let n1843 = L::c(cpu, 0.9999999999932537)
         .madd(
             wd4_5 * sin_q5,
@@ -1728,10 +1729,10 @@ fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[723], n1843.store());
-    let X5_t1 = L::load(cpu, load(&a[514]));
-    let wd5_t6 = L::load(cpu, load(&a[673]));
-    let n1844 = L::load(cpu, load(&a[579]));
+    store(&a[899], n1843.store());
+    let X5_t1 = L::load(cpu, load(&a[690]));
+    let wd5_t6 = L::load(cpu, load(&a[849]));
+    let n1844 = L::load(cpu, load(&a[755]));
     let wd5_t8 = L::c(cpu, 0.9999999999932537)
         .madd(
             wd4_5 * X5_00,
@@ -1749,9 +1750,9 @@ fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[724], wd5_t8.store());
-    let wd4_1 = L::load(cpu, load(&a[657]));
-    let wd4_0 = L::load(cpu, load(&a[570]));
+    store(&a[900], wd5_t8.store());
+    let wd4_1 = L::load(cpu, load(&a[833]));
+    let wd4_0 = L::load(cpu, load(&a[746]));
     let wd5_t9 = (-L::c(cpu, 0.9999999999932537))
         .madd(
             wd4_4,
@@ -1762,32 +1763,32 @@ fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(wd4_1, L::c(cpu, 0.0000012580727478962017) * wd4_0),
                 ),
         );
-    store(&a[725], wd5_t9.store());
+    store(&a[901], wd5_t9.store());
     let wd5_t10 = L::c(cpu, 0.000003673205103346574) * wd4_5;
-    store(&a[726], wd5_t10.store());
+    store(&a[902], wd5_t10.store());
     let wd5_5 = wd5_t9 - wd5_t10;
-    store(&a[727], wd5_5.store());
-    let v5_1 = L::load(cpu, load(&a[595]));
-    let qdr5 = L::load(cpu, load(&a[592]));
-    let n1812 = L::load(cpu, load(&a[575]));
-    let wd5_t3 = L::load(cpu, load(&a[574]));
+    store(&a[903], wd5_5.store());
+    let v5_1 = L::load(cpu, load(&a[771]));
+    let qdr5 = L::load(cpu, load(&a[768]));
+    let n1812 = L::load(cpu, load(&a[751]));
+    let wd5_t3 = L::load(cpu, load(&a[750]));
     let wd5_0 = qdr5
         .madd(
             v5_1,
             L::c(cpu, 0.9999999999932537)
                 .madd(n1812, (-L::c(cpu, 0.000003673205103346574)).madd(wd5_t4, wd5_t3)),
         );
-    store(&a[728], wd5_0.store());
-    let X6_00 = L::load(cpu, load(&a[601]));
+    store(&a[904], wd5_0.store());
+    let X6_00 = L::load(cpu, load(&a[777]));
     let n2358 = wd5_0 * X6_00;
-    store(&a[729], n2358.store());
-    let sin_q6 = L::load(cpu, load(&a[600]));
+    store(&a[905], n2358.store());
+    let sin_q6 = L::load(cpu, load(&a[776]));
     let n2366 = wd5_0 * sin_q6;
-    store(&a[730], n2366.store());
+    store(&a[906], n2366.store());
     let n2385 = wd5_5 * sin_q6;
-    store(&a[731], n2385.store());
+    store(&a[907], n2385.store());
     let n2395 = wd5_5 * X6_00;
-    store(&a[732], n2395.store());
+    store(&a[908], n2395.store());
 }
 /// Task 20 `f_4^1..10+F_4+…`: 76 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
@@ -1804,117 +1805,117 @@ fn task_20_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_1 = L::load(cpu, load(&a[533]));
-    let w4_1 = L::load(cpu, load(&a[537]));
+    let v4_1 = L::load(cpu, load(&a[709]));
+    let w4_1 = L::load(cpu, load(&a[713]));
     let e4_1 = v4_1 - w4_1;
-    store(&a[736], e4_1.store());
-    let v4_3 = L::load(cpu, load(&a[640]));
-    let w4_3 = L::load(cpu, load(&a[656]));
+    store(&a[912], e4_1.store());
+    let v4_3 = L::load(cpu, load(&a[816]));
+    let w4_3 = L::load(cpu, load(&a[832]));
     let e4_3 = v4_3 - w4_3;
-    store(&a[737], e4_3.store());
-    let w4_t4 = L::load(cpu, load(&a[536]));
-    let w4_t6 = L::load(cpu, load(&a[338]));
+    store(&a[913], e4_3.store());
+    let w4_t4 = L::load(cpu, load(&a[712]));
+    let w4_t6 = L::load(cpu, load(&a[514]));
     let f4_1_t7 = w4_t4 - w4_t6;
-    store(&a[738], f4_1_t7.store());
-    let w4_t10 = L::load(cpu, load(&a[401]));
-    let w4_t9 = L::load(cpu, load(&a[564]));
+    store(&a[914], f4_1_t7.store());
+    let w4_t10 = L::load(cpu, load(&a[577]));
+    let w4_t9 = L::load(cpu, load(&a[740]));
     let f4_1_t9 = w4_t10 - w4_t9;
-    store(&a[739], f4_1_t9.store());
-    let w4_2 = L::load(cpu, load(&a[538]));
-    let f4_1_t2 = L::load(cpu, load(&a[571]));
+    store(&a[915], f4_1_t9.store());
+    let w4_2 = L::load(cpu, load(&a[714]));
+    let f4_1_t2 = L::load(cpu, load(&a[747]));
     let f4_1_t10 = w4_2 * f4_1_t2;
-    let f4_1_t3 = L::load(cpu, load(&a[660]));
+    let f4_1_t3 = L::load(cpu, load(&a[836]));
     let f4_1_t11 = w4_1 * f4_1_t3;
-    let f4_1_t1 = L::load(cpu, load(&a[659]));
+    let f4_1_t1 = L::load(cpu, load(&a[835]));
     let f4_1_t14 = f4_1_t1 * f4_1_t7;
-    let f4_1_t5 = L::load(cpu, load(&a[646]));
+    let f4_1_t5 = L::load(cpu, load(&a[822]));
     let n1271 = w4_2 * f4_1_t5;
-    store(&a[740], n1271.store());
-    let f4_1_t4 = L::load(cpu, load(&a[645]));
+    store(&a[916], n1271.store());
+    let f4_1_t4 = L::load(cpu, load(&a[821]));
     let n1279 = w4_2 * f4_1_t4;
-    store(&a[741], n1279.store());
-    let w4_0 = L::load(cpu, load(&a[535]));
+    store(&a[917], n1279.store());
+    let w4_0 = L::load(cpu, load(&a[711]));
     let n1289 = w4_0 * f4_1_t5;
-    store(&a[742], n1289.store());
-    let f4_1_t15 = L::load(cpu, load(&a[572]));
+    store(&a[918], n1289.store());
+    let f4_1_t15 = L::load(cpu, load(&a[748]));
     let f4_1_2 = f4_1_t14 - f4_1_t15;
-    store(&a[743], f4_1_2.store());
-    let wd4_0 = L::load(cpu, load(&a[570]));
+    store(&a[919], f4_1_2.store());
+    let wd4_0 = L::load(cpu, load(&a[746]));
     let f4_1_0 = wd4_0 + (f4_1_t11 - f4_1_t10);
-    store(&a[744], f4_1_0.store());
+    store(&a[920], f4_1_0.store());
     let f4_2_t1 = w4_1 * f4_1_t1;
     let f4_3_0 = f4_1_t10 + f4_1_t11;
-    store(&a[745], f4_3_0.store());
+    store(&a[921], f4_3_0.store());
     let f4_2_2 = f4_1_t15 + f4_2_t1;
-    store(&a[746], f4_2_2.store());
-    let wd4_2 = L::load(cpu, load(&a[569]));
+    store(&a[922], f4_2_2.store());
+    let wd4_2 = L::load(cpu, load(&a[745]));
     let f4_3_2 = wd4_2 + (f4_1_t14 + f4_1_t15);
-    store(&a[747], f4_3_2.store());
+    store(&a[923], f4_3_2.store());
     let f4_4_t1 = w4_1 * f4_1_t2;
-    store(&a[748], f4_4_t1.store());
+    store(&a[924], f4_4_t1.store());
     let f4_4_t2 = w4_0 * f4_1_t1;
     let f4_4_t3 = f4_1_t2 * f4_1_t7;
     let f4_4_t4 = L::c(cpu, 2.0) * f4_4_t2;
     let f4_4_2 = f4_4_t3 + (f4_4_t4 - f4_4_t1);
-    store(&a[749], f4_4_2.store());
+    store(&a[925], f4_4_2.store());
     let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t11, wd4_0);
-    store(&a[750], f4_4_1.store());
+    store(&a[926], f4_4_1.store());
     let f4_5_t1 = f4_1_t3 * f4_1_t7;
     let f4_5_t2 = L::c(cpu, 2.0) * (w4_2 * f4_1_t3);
-    store(&a[751], f4_5_t2.store());
+    store(&a[927], f4_5_t2.store());
     let f4_5_1 = f4_5_t2 - f4_4_t4;
-    store(&a[752], f4_5_1.store());
+    store(&a[928], f4_5_1.store());
     let f4_5_t4 = L::c(cpu, 2.0) * f4_1_t10;
-    let f4_5_t3 = L::load(cpu, load(&a[573]));
+    let f4_5_t3 = L::load(cpu, load(&a[749]));
     let f4_5_0 = wd4_2 + (f4_2_t1 + (f4_1_t14 + f4_5_t3));
-    store(&a[753], f4_5_0.store());
+    store(&a[929], f4_5_0.store());
     let f4_5_2 = wd4_0 + (f4_5_t1 + (f4_1_t11 - f4_5_t4));
-    store(&a[754], f4_5_2.store());
+    store(&a[930], f4_5_2.store());
     let f4_6_1 = wd4_2 + (f4_1_t14 - f4_2_t1);
-    store(&a[755], f4_6_1.store());
+    store(&a[931], f4_6_1.store());
     let f4_7_0 = w4_1.madd(f4_1_t5, f4_1_t5 * f4_1_t7);
-    store(&a[756], f4_7_0.store());
+    store(&a[932], f4_7_0.store());
     let n1423 = f4_4_t3 - f4_4_t1;
-    store(&a[757], n1423.store());
-    let f4_1_t6 = L::load(cpu, load(&a[647]));
+    store(&a[933], n1423.store());
+    let f4_1_t6 = L::load(cpu, load(&a[823]));
     let f4_7_t7 = L::c(cpu, 2.0) * (w4_0 * f4_1_t6);
-    store(&a[758], f4_7_t7.store());
+    store(&a[934], f4_7_t7.store());
     let f4_7_4 = wd4_2 + f4_5_t3;
-    store(&a[759], f4_7_4.store());
+    store(&a[935], f4_7_4.store());
     let f4_8_4 = L::c(cpu, -2.0).madd(f4_4_t2, -f4_5_t2);
-    store(&a[760], f4_8_4.store());
+    store(&a[936], f4_8_4.store());
     let f4_8_3 = f4_2_t1 - f4_1_t14 - wd4_2;
-    store(&a[761], f4_8_3.store());
+    store(&a[937], f4_8_3.store());
     let f4_8_5 = wd4_0 + (f4_1_t11 - f4_5_t1);
-    store(&a[762], f4_8_5.store());
+    store(&a[938], f4_8_5.store());
     let f4_9_5 = f4_4_t3 - (f4_4_t1 + f4_4_t4);
-    store(&a[763], f4_9_5.store());
+    store(&a[939], f4_9_5.store());
     let f4_9_4 = f4_5_t4 - wd4_0;
-    store(&a[764], f4_9_4.store());
-    let f4_1_t8 = L::load(cpu, load(&a[661]));
+    store(&a[940], f4_9_4.store());
+    let f4_1_t8 = L::load(cpu, load(&a[837]));
     let f4_10_1 = f4_1_t6.madd(f4_1_t8, w4_3 * f4_1_t6);
-    store(&a[765], f4_10_1.store());
-    let w4_4 = L::load(cpu, load(&a[565]));
+    store(&a[941], f4_10_1.store());
+    let w4_4 = L::load(cpu, load(&a[741]));
     let f4_10_2 = f4_1_t4.madd(f4_1_t9, w4_4 * f4_1_t4);
-    store(&a[766], f4_10_2.store());
+    store(&a[942], f4_10_2.store());
     let n1613 = e4_1 * f4_10_1;
-    store(&a[767], n1613.store());
-    let a4_4 = L::load(cpu, load(&a[152]));
-    let a4_3 = L::load(cpu, load(&a[151]));
-    let a4_2 = L::load(cpu, load(&a[150]));
-    let a4_1 = L::load(cpu, load(&a[149]));
-    let a4_5 = L::load(cpu, load(&a[153]));
+    store(&a[943], n1613.store());
+    let a4_4 = L::load(cpu, load(&a[275]));
+    let a4_3 = L::load(cpu, load(&a[274]));
+    let a4_2 = L::load(cpu, load(&a[273]));
+    let a4_1 = L::load(cpu, load(&a[272]));
+    let a4_5 = L::load(cpu, load(&a[276]));
     let n3871 = a4_5
         .madd(
             f4_5_2,
             a4_4.madd(f4_4_2, a4_3.madd(f4_3_2, a4_2.madd(f4_2_2, a4_1 * f4_1_2))),
         );
-    store(&a[768], n3871.store());
-    let a4_8 = L::load(cpu, load(&a[156]));
-    let a4_7 = L::load(cpu, load(&a[155]));
-    let a4_9 = L::load(cpu, load(&a[157]));
+    store(&a[944], n3871.store());
+    let a4_8 = L::load(cpu, load(&a[279]));
+    let a4_7 = L::load(cpu, load(&a[278]));
+    let a4_9 = L::load(cpu, load(&a[280]));
     let n3908 = a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, a4_7 * f4_7_4));
-    store(&a[769], n3908.store());
+    store(&a[945], n3908.store());
 }
 /// Task 21 `f_4^1,4,7..10+adot_4^1..4,8..9+F_4`: 78 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
@@ -1931,105 +1932,105 @@ fn task_21_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_4 = L::load(cpu, load(&a[565]));
-    let f4_1_t3 = L::load(cpu, load(&a[660]));
+    let w4_4 = L::load(cpu, load(&a[741]));
+    let f4_1_t3 = L::load(cpu, load(&a[836]));
     let f4_1_t16 = w4_4 * f4_1_t3;
-    let w4_1 = L::load(cpu, load(&a[537]));
-    let f4_1_t6 = L::load(cpu, load(&a[647]));
+    let w4_1 = L::load(cpu, load(&a[713]));
+    let f4_1_t6 = L::load(cpu, load(&a[823]));
     let f4_1_t17 = w4_1 * f4_1_t6;
-    let f4_1_t1 = L::load(cpu, load(&a[659]));
-    let f4_1_t9 = L::load(cpu, load(&a[739]));
+    let f4_1_t1 = L::load(cpu, load(&a[835]));
+    let f4_1_t9 = L::load(cpu, load(&a[915]));
     let f4_1_t18 = f4_1_t1 * f4_1_t9;
-    let f4_1_t2 = L::load(cpu, load(&a[571]));
-    let w4_3 = L::load(cpu, load(&a[656]));
+    let f4_1_t2 = L::load(cpu, load(&a[747]));
+    let w4_3 = L::load(cpu, load(&a[832]));
     let f4_1_t19 = w4_3.madd(f4_1_t2, f4_1_t18);
-    let f4_1_t4 = L::load(cpu, load(&a[645]));
-    let f4_1_t7 = L::load(cpu, load(&a[738]));
+    let f4_1_t4 = L::load(cpu, load(&a[821]));
+    let f4_1_t7 = L::load(cpu, load(&a[914]));
     let f4_1_t20 = f4_1_t4 * f4_1_t7;
-    let e4_1 = L::load(cpu, load(&a[736]));
-    let f4_1_1 = L::load(cpu, load(&a[688]));
+    let e4_1 = L::load(cpu, load(&a[912]));
+    let f4_1_1 = L::load(cpu, load(&a[864]));
     let adot4_1_t1 = e4_1 * f4_1_1;
-    let f4_1_0 = L::load(cpu, load(&a[744]));
-    let e4_0 = L::load(cpu, load(&a[658]));
+    let f4_1_0 = L::load(cpu, load(&a[920]));
+    let e4_0 = L::load(cpu, load(&a[834]));
     let n1297 = e4_0.madd(f4_1_0, adot4_1_t1);
-    store(&a[784], n1297.store());
-    let f4_3_0 = L::load(cpu, load(&a[745]));
+    store(&a[960], n1297.store());
+    let f4_3_0 = L::load(cpu, load(&a[921]));
     let adot4_2_t1 = e4_0 * f4_3_0;
-    store(&a[785], adot4_2_t1.store());
+    store(&a[961], adot4_2_t1.store());
     let n1320 = adot4_2_t1 - adot4_1_t1;
-    store(&a[786], n1320.store());
-    let f4_1_t13 = L::load(cpu, load(&a[662]));
+    store(&a[962], n1320.store());
+    let f4_1_t13 = L::load(cpu, load(&a[838]));
     let f4_4_t5 = L::c(cpu, 2.0) * f4_1_t13;
-    let wd4_1 = L::load(cpu, load(&a[657]));
+    let wd4_1 = L::load(cpu, load(&a[833]));
     let f4_4_0 = wd4_1 - f4_4_t5;
     let n1339 = e4_0 * f4_4_0;
-    store(&a[787], n1339.store());
+    store(&a[963], n1339.store());
     let f4_7_t1 = w4_4 * f4_1_t1;
-    let f4_1_t8 = L::load(cpu, load(&a[661]));
+    let f4_1_t8 = L::load(cpu, load(&a[837]));
     let f4_7_t2 = f4_1_t2 * f4_1_t8;
     let f4_7_t3 = w4_3 * f4_1_t3;
     let f4_7_t4 = L::c(cpu, 2.0) * f4_1_t20;
-    let n1289 = L::load(cpu, load(&a[742]));
+    let n1289 = L::load(cpu, load(&a[918]));
     let f4_7_t5 = L::c(cpu, 2.0) * n1289;
-    let n1279 = L::load(cpu, load(&a[741]));
+    let n1279 = L::load(cpu, load(&a[917]));
     let f4_7_t6 = L::c(cpu, 2.0).madd(n1279, f4_1_t3 * f4_1_t8);
-    let wd4_t7 = L::load(cpu, load(&a[568]));
-    let wd4_t8 = L::load(cpu, load(&a[481]));
+    let wd4_t7 = L::load(cpu, load(&a[744]));
+    let wd4_t8 = L::load(cpu, load(&a[657]));
     let f4_7_1 = wd4_t8 - wd4_t7
         - (f4_7_t2 + (f4_7_t1 + (f4_1_t19 + f4_7_t4 + f4_7_t5)));
-    store(&a[788], f4_7_1.store());
-    let wd4_4 = L::load(cpu, load(&a[722]));
-    let f4_7_t7 = L::load(cpu, load(&a[758]));
+    store(&a[964], f4_7_1.store());
+    let wd4_4 = L::load(cpu, load(&a[898]));
+    let f4_7_t7 = L::load(cpu, load(&a[934]));
     let f4_7_2 = wd4_4 + (f4_7_t3 + (f4_7_t6 - f4_7_t7));
-    store(&a[789], f4_7_2.store());
-    let n1446 = L::load(cpu, load(&a[663]));
+    store(&a[965], f4_7_2.store());
+    let n1446 = L::load(cpu, load(&a[839]));
     let f4_7_5 = f4_4_t5 + n1446;
-    store(&a[790], f4_7_5.store());
+    store(&a[966], f4_7_5.store());
     let f4_8_t1 = f4_1_t3 * f4_1_t9;
-    let n1271 = L::load(cpu, load(&a[740]));
+    let n1271 = L::load(cpu, load(&a[916]));
     let f4_8_t2 = L::c(cpu, 2.0) * n1271;
     let n1500 = f4_1_t6.madd(f4_1_t7, f4_8_t2 - f4_1_t16 - f4_1_t17) - f4_8_t1;
-    store(&a[791], n1500.store());
-    let wd4_5 = L::load(cpu, load(&a[720]));
+    store(&a[967], n1500.store());
+    let wd4_5 = L::load(cpu, load(&a[896]));
     let f4_8_0 = wd4_5
         + ((-w4_1).madd(f4_1_t4, f4_7_t2 + (f4_7_t1 + (f4_1_t19 + f4_1_t20 + f4_7_t5))));
-    store(&a[792], f4_8_0.store());
+    store(&a[968], f4_8_0.store());
     let n1509 = e4_0 * f4_8_0;
-    store(&a[793], n1509.store());
+    store(&a[969], n1509.store());
     let f4_9_t1 = L::c(cpu, 2.0) * f4_1_t17;
     let n1556 = f4_8_t1 + (f4_1_t16 - f4_8_t2 + f4_9_t1);
-    store(&a[794], n1556.store());
+    store(&a[970], n1556.store());
     let f4_9_0 = f4_7_t7 - f4_7_t6 - f4_7_t3 - wd4_4;
-    store(&a[795], f4_9_0.store());
+    store(&a[971], f4_9_0.store());
     let n1562 = e4_0 * f4_9_0;
-    store(&a[796], n1562.store());
+    store(&a[972], n1562.store());
     let n1607 = f4_9_t1 - f4_8_t2;
-    store(&a[797], n1607.store());
+    store(&a[973], n1607.store());
     let f4_10_5 = wd4_5 + (f4_7_t1 + (f4_7_t5 + (f4_1_t18 + f4_7_t4)));
-    store(&a[798], f4_10_5.store());
-    let a4_3 = L::load(cpu, load(&a[151]));
-    let a4_2 = L::load(cpu, load(&a[150]));
-    let a4_1 = L::load(cpu, load(&a[149]));
-    let a4_4 = L::load(cpu, load(&a[152]));
+    store(&a[974], f4_10_5.store());
+    let a4_3 = L::load(cpu, load(&a[274]));
+    let a4_2 = L::load(cpu, load(&a[273]));
+    let a4_1 = L::load(cpu, load(&a[272]));
+    let a4_4 = L::load(cpu, load(&a[275]));
     let n3863 = a4_4
         .madd(f4_4_0, a4_3.madd(f4_3_0, (-a4_2).madd(f4_3_0, a4_1 * f4_1_0)));
-    store(&a[799], n3863.store());
-    let a4_7 = L::load(cpu, load(&a[155]));
+    store(&a[975], n3863.store());
+    let a4_7 = L::load(cpu, load(&a[278]));
     let n3883 = a4_7 * f4_7_5;
-    store(&a[800], n3883.store());
-    let f4_6_1 = L::load(cpu, load(&a[755]));
-    let a4_6 = L::load(cpu, load(&a[154]));
-    let f4_5_1 = L::load(cpu, load(&a[752]));
-    let a4_5 = L::load(cpu, load(&a[153]));
-    let f4_4_1 = L::load(cpu, load(&a[750]));
-    let n3858 = L::load(cpu, load(&a[718]));
+    store(&a[976], n3883.store());
+    let f4_6_1 = L::load(cpu, load(&a[931]));
+    let a4_6 = L::load(cpu, load(&a[277]));
+    let f4_5_1 = L::load(cpu, load(&a[928]));
+    let a4_5 = L::load(cpu, load(&a[276]));
+    let f4_4_1 = L::load(cpu, load(&a[926]));
+    let n3858 = L::load(cpu, load(&a[894]));
     let n3885 = a4_7
         .madd(f4_7_1, a4_6.madd(f4_6_1, a4_5.madd(f4_5_1, a4_4.madd(f4_4_1, n3858))));
-    store(&a[801], n3885.store());
-    let n3908 = L::load(cpu, load(&a[769]));
-    let a4_10 = L::load(cpu, load(&a[158]));
+    store(&a[977], n3885.store());
+    let n3908 = L::load(cpu, load(&a[945]));
+    let a4_10 = L::load(cpu, load(&a[281]));
     let n3918 = a4_10.madd(f4_7_2, n3908);
-    store(&a[802], n3918.store());
+    store(&a[978], n3918.store());
 }
 /// Task 22 `adot_4^1,8,10+f_4^6..10+F_4+…`: 50 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
@@ -2046,49 +2047,49 @@ fn task_22_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_2 = L::load(cpu, load(&a[534]));
-    let w4_2 = L::load(cpu, load(&a[538]));
+    let v4_2 = L::load(cpu, load(&a[710]));
+    let w4_2 = L::load(cpu, load(&a[714]));
     let e4_2 = v4_2 - w4_2;
-    store(&a[816], e4_2.store());
-    let f4_1_2 = L::load(cpu, load(&a[743]));
-    let n1297 = L::load(cpu, load(&a[784]));
-    let p4_1 = L::load(cpu, load(&a[79]));
+    store(&a[992], e4_2.store());
+    let f4_1_2 = L::load(cpu, load(&a[919]));
+    let n1297 = L::load(cpu, load(&a[960]));
+    let p4_1 = L::load(cpu, load(&a[162]));
     let adot4_1 = -(p4_1 * (e4_2.madd(f4_1_2, n1297)));
-    store(&a[226], adot4_1.store());
-    let f4_4_t1 = L::load(cpu, load(&a[748]));
-    let f4_5_t2 = L::load(cpu, load(&a[751]));
+    store(&a[385], adot4_1.store());
+    let f4_4_t1 = L::load(cpu, load(&a[924]));
+    let f4_5_t2 = L::load(cpu, load(&a[927]));
     let f4_6_0 = L::c(cpu, 2.0).madd(f4_4_t1, -f4_5_t2);
-    store(&a[817], f4_6_0.store());
-    let n1423 = L::load(cpu, load(&a[757]));
+    store(&a[993], f4_6_0.store());
+    let n1423 = L::load(cpu, load(&a[933]));
     let f4_7_3 = n1423 - f4_5_t2;
-    store(&a[818], f4_7_3.store());
-    let n1500 = L::load(cpu, load(&a[791]));
-    let wd4_3 = L::load(cpu, load(&a[721]));
+    store(&a[994], f4_7_3.store());
+    let n1500 = L::load(cpu, load(&a[967]));
+    let wd4_3 = L::load(cpu, load(&a[897]));
     let f4_8_2 = n1500 - wd4_3;
-    let n1509 = L::load(cpu, load(&a[793]));
-    let f4_8_3 = L::load(cpu, load(&a[761]));
-    let e4_3 = L::load(cpu, load(&a[737]));
+    let n1509 = L::load(cpu, load(&a[969]));
+    let f4_8_3 = L::load(cpu, load(&a[937]));
+    let e4_3 = L::load(cpu, load(&a[913]));
     let n1513 = e4_3.madd(f4_8_3, e4_2.madd(f4_8_2, n1509));
-    store(&a[819], n1513.store());
-    let n1556 = L::load(cpu, load(&a[794]));
+    store(&a[995], n1513.store());
+    let n1556 = L::load(cpu, load(&a[970]));
     let f4_9_1 = wd4_3 + n1556;
-    store(&a[820], f4_9_1.store());
-    let n1607 = L::load(cpu, load(&a[797]));
+    store(&a[996], f4_9_1.store());
+    let n1607 = L::load(cpu, load(&a[973]));
     let f4_10_3 = wd4_3 + n1607;
-    let f4_10_2 = L::load(cpu, load(&a[766]));
-    let n1613 = L::load(cpu, load(&a[767]));
+    let f4_10_2 = L::load(cpu, load(&a[942]));
+    let n1613 = L::load(cpu, load(&a[943]));
     let n1617 = e4_3.madd(f4_10_3, e4_2.madd(f4_10_2, n1613));
-    store(&a[821], n1617.store());
-    let f4_8_0 = L::load(cpu, load(&a[792]));
-    let a4_8 = L::load(cpu, load(&a[156]));
-    let f4_7_0 = L::load(cpu, load(&a[756]));
-    let a4_7 = L::load(cpu, load(&a[155]));
-    let a4_6 = L::load(cpu, load(&a[154]));
-    let f4_5_0 = L::load(cpu, load(&a[753]));
-    let a4_5 = L::load(cpu, load(&a[153]));
-    let n3863 = L::load(cpu, load(&a[799]));
-    let f4_9_0 = L::load(cpu, load(&a[795]));
-    let a4_9 = L::load(cpu, load(&a[157]));
+    store(&a[997], n1617.store());
+    let f4_8_0 = L::load(cpu, load(&a[968]));
+    let a4_8 = L::load(cpu, load(&a[279]));
+    let f4_7_0 = L::load(cpu, load(&a[932]));
+    let a4_7 = L::load(cpu, load(&a[278]));
+    let a4_6 = L::load(cpu, load(&a[277]));
+    let f4_5_0 = L::load(cpu, load(&a[929]));
+    let a4_5 = L::load(cpu, load(&a[276]));
+    let n3863 = L::load(cpu, load(&a[975]));
+    let f4_9_0 = L::load(cpu, load(&a[971]));
+    let a4_9 = L::load(cpu, load(&a[280]));
     let n3904 = a4_9
         .madd(
             f4_9_0,
@@ -2098,15 +2099,15 @@ fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     a4_7.madd(f4_7_0, a4_6.madd(f4_6_0, a4_5.madd(f4_5_0, n3863))),
                 ),
         );
-    store(&a[822], n3904.store());
-    let n3885 = L::load(cpu, load(&a[801]));
-    let f4_10_1 = L::load(cpu, load(&a[765]));
-    let a4_10 = L::load(cpu, load(&a[158]));
+    store(&a[998], n3904.store());
+    let n3885 = L::load(cpu, load(&a[977]));
+    let f4_10_1 = L::load(cpu, load(&a[941]));
+    let a4_10 = L::load(cpu, load(&a[281]));
     let n3915 = a4_10.madd(f4_10_1, a4_9.madd(f4_9_1, n3885));
-    store(&a[823], n3915.store());
-    let f4_7_2 = L::load(cpu, load(&a[789]));
-    let f4_6_2 = L::load(cpu, load(&a[690]));
-    let n3871 = L::load(cpu, load(&a[768]));
+    store(&a[999], n3915.store());
+    let f4_7_2 = L::load(cpu, load(&a[965]));
+    let f4_6_2 = L::load(cpu, load(&a[866]));
+    let n3871 = L::load(cpu, load(&a[944]));
     let n3916 = a4_10
         .madd(
             f4_10_2,
@@ -2116,9 +2117,9 @@ fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     a4_8.madd(f4_8_2, a4_7.madd(f4_7_2, a4_6.madd(f4_6_2, n3871))),
                 ),
         );
-    store(&a[824], n3916.store());
+    store(&a[1000], n3916.store());
     let n3917 = a4_10.madd(f4_10_3, a4_9.madd(f4_6_2, a4_8.madd(f4_8_3, a4_7 * f4_7_3)));
-    store(&a[825], n3917.store());
+    store(&a[1001], n3917.store());
 }
 /// Task 23 `adot_4^2..10+…`: 68 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
@@ -2135,50 +2136,50 @@ fn task_23_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_4 = L::load(cpu, load(&a[641]));
-    let w4_4 = L::load(cpu, load(&a[565]));
+    let v4_4 = L::load(cpu, load(&a[817]));
+    let w4_4 = L::load(cpu, load(&a[741]));
     let e4_4 = v4_4 - w4_4;
-    let f4_2_2 = L::load(cpu, load(&a[746]));
-    let e4_2 = L::load(cpu, load(&a[816]));
-    let adot4_2_t1 = L::load(cpu, load(&a[785]));
-    let f4_2_1 = L::load(cpu, load(&a[689]));
-    let e4_1 = L::load(cpu, load(&a[736]));
-    let p4_2 = L::load(cpu, load(&a[80]));
+    let f4_2_2 = L::load(cpu, load(&a[922]));
+    let e4_2 = L::load(cpu, load(&a[992]));
+    let adot4_2_t1 = L::load(cpu, load(&a[961]));
+    let f4_2_1 = L::load(cpu, load(&a[865]));
+    let e4_1 = L::load(cpu, load(&a[912]));
+    let p4_2 = L::load(cpu, load(&a[163]));
     let adot4_2 = -(p4_2 * (e4_2.madd(f4_2_2, e4_1.madd(f4_2_1, -adot4_2_t1))));
-    store(&a[227], adot4_2.store());
-    let f4_3_2 = L::load(cpu, load(&a[747]));
-    let n1320 = L::load(cpu, load(&a[786]));
-    let p4_3 = L::load(cpu, load(&a[81]));
+    store(&a[386], adot4_2.store());
+    let f4_3_2 = L::load(cpu, load(&a[923]));
+    let n1320 = L::load(cpu, load(&a[962]));
+    let p4_3 = L::load(cpu, load(&a[164]));
     let adot4_3 = -(p4_3 * (e4_2.madd(f4_3_2, n1320)));
-    store(&a[228], adot4_3.store());
-    let f4_4_2 = L::load(cpu, load(&a[749]));
-    let f4_4_1 = L::load(cpu, load(&a[750]));
-    let n1339 = L::load(cpu, load(&a[787]));
-    let p4_4 = L::load(cpu, load(&a[82]));
+    store(&a[387], adot4_3.store());
+    let f4_4_2 = L::load(cpu, load(&a[925]));
+    let f4_4_1 = L::load(cpu, load(&a[926]));
+    let n1339 = L::load(cpu, load(&a[963]));
+    let p4_4 = L::load(cpu, load(&a[165]));
     let adot4_4 = -(p4_4 * (e4_2.madd(f4_4_2, e4_1.madd(f4_4_1, n1339))));
-    store(&a[229], adot4_4.store());
-    let f4_5_2 = L::load(cpu, load(&a[754]));
-    let f4_5_1 = L::load(cpu, load(&a[752]));
-    let f4_5_0 = L::load(cpu, load(&a[753]));
-    let e4_0 = L::load(cpu, load(&a[658]));
-    let p4_5 = L::load(cpu, load(&a[83]));
+    store(&a[388], adot4_4.store());
+    let f4_5_2 = L::load(cpu, load(&a[930]));
+    let f4_5_1 = L::load(cpu, load(&a[928]));
+    let f4_5_0 = L::load(cpu, load(&a[929]));
+    let e4_0 = L::load(cpu, load(&a[834]));
+    let p4_5 = L::load(cpu, load(&a[166]));
     let adot4_5 = -(p4_5 * (e4_2.madd(f4_5_2, e4_1.madd(f4_5_1, e4_0 * f4_5_0))));
-    store(&a[230], adot4_5.store());
-    let f4_6_2 = L::load(cpu, load(&a[690]));
-    let f4_6_1 = L::load(cpu, load(&a[755]));
-    let f4_6_0 = L::load(cpu, load(&a[817]));
-    let p4_6 = L::load(cpu, load(&a[84]));
+    store(&a[389], adot4_5.store());
+    let f4_6_2 = L::load(cpu, load(&a[866]));
+    let f4_6_1 = L::load(cpu, load(&a[931]));
+    let f4_6_0 = L::load(cpu, load(&a[993]));
+    let p4_6 = L::load(cpu, load(&a[167]));
     let adot4_6 = -(p4_6 * (e4_2.madd(f4_6_2, e4_1.madd(f4_6_1, e4_0 * f4_6_0))));
-    store(&a[231], adot4_6.store());
-    let f4_7_5 = L::load(cpu, load(&a[790]));
-    let e4_5 = L::load(cpu, load(&a[644]));
-    let f4_7_4 = L::load(cpu, load(&a[759]));
-    let f4_7_3 = L::load(cpu, load(&a[818]));
-    let e4_3 = L::load(cpu, load(&a[737]));
-    let f4_7_2 = L::load(cpu, load(&a[789]));
-    let f4_7_1 = L::load(cpu, load(&a[788]));
-    let f4_7_0 = L::load(cpu, load(&a[756]));
-    let p4_7 = L::load(cpu, load(&a[85]));
+    store(&a[390], adot4_6.store());
+    let f4_7_5 = L::load(cpu, load(&a[966]));
+    let e4_5 = L::load(cpu, load(&a[820]));
+    let f4_7_4 = L::load(cpu, load(&a[935]));
+    let f4_7_3 = L::load(cpu, load(&a[994]));
+    let e4_3 = L::load(cpu, load(&a[913]));
+    let f4_7_2 = L::load(cpu, load(&a[965]));
+    let f4_7_1 = L::load(cpu, load(&a[964]));
+    let f4_7_0 = L::load(cpu, load(&a[932]));
+    let p4_7 = L::load(cpu, load(&a[168]));
     let adot4_7 = -(p4_7
         * (e4_5
             .madd(
@@ -2193,18 +2194,18 @@ fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             )));
-    store(&a[232], adot4_7.store());
-    let f4_8_5 = L::load(cpu, load(&a[762]));
-    let f4_8_4 = L::load(cpu, load(&a[760]));
-    let n1513 = L::load(cpu, load(&a[819]));
-    let p4_8 = L::load(cpu, load(&a[86]));
+    store(&a[391], adot4_7.store());
+    let f4_8_5 = L::load(cpu, load(&a[938]));
+    let f4_8_4 = L::load(cpu, load(&a[936]));
+    let n1513 = L::load(cpu, load(&a[995]));
+    let p4_8 = L::load(cpu, load(&a[169]));
     let adot4_8 = -(p4_8 * (e4_5.madd(f4_8_5, e4_4.madd(f4_8_4, n1513))));
-    store(&a[233], adot4_8.store());
-    let f4_9_5 = L::load(cpu, load(&a[763]));
-    let f4_9_4 = L::load(cpu, load(&a[764]));
-    let f4_9_1 = L::load(cpu, load(&a[820]));
-    let n1562 = L::load(cpu, load(&a[796]));
-    let p4_9 = L::load(cpu, load(&a[87]));
+    store(&a[392], adot4_8.store());
+    let f4_9_5 = L::load(cpu, load(&a[939]));
+    let f4_9_4 = L::load(cpu, load(&a[940]));
+    let f4_9_1 = L::load(cpu, load(&a[996]));
+    let n1562 = L::load(cpu, load(&a[972]));
+    let p4_9 = L::load(cpu, load(&a[170]));
     let adot4_9 = -(p4_9
         * (e4_5
             .madd(
@@ -2215,12 +2216,12 @@ fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         e4_3.madd(f4_6_2, (-e4_2).madd(f4_7_0, e4_1.madd(f4_9_1, n1562))),
                     ),
             )));
-    store(&a[234], adot4_9.store());
-    let f4_10_5 = L::load(cpu, load(&a[798]));
-    let n1617 = L::load(cpu, load(&a[821]));
-    let p4_10 = L::load(cpu, load(&a[88]));
+    store(&a[393], adot4_9.store());
+    let f4_10_5 = L::load(cpu, load(&a[974]));
+    let n1617 = L::load(cpu, load(&a[997]));
+    let p4_10 = L::load(cpu, load(&a[171]));
     let adot4_10 = -(p4_10 * (e4_5.madd(f4_10_5, e4_4.madd(f4_7_2, n1617))));
-    store(&a[235], adot4_10.store());
+    store(&a[394], adot4_10.store());
 }
 /// Task 24 `v_5..6+w_5..6+…`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
@@ -2237,11 +2238,11 @@ fn task_24_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_4 = L::load(cpu, load(&a[641]));
-    let v4_2 = L::load(cpu, load(&a[534]));
-    let v4_1 = L::load(cpu, load(&a[533]));
-    let n1715 = L::load(cpu, load(&a[664]));
-    let v4_5 = L::load(cpu, load(&a[642]));
+    let v4_4 = L::load(cpu, load(&a[817]));
+    let v4_2 = L::load(cpu, load(&a[710]));
+    let v4_1 = L::load(cpu, load(&a[709]));
+    let n1715 = L::load(cpu, load(&a[840]));
+    let v4_5 = L::load(cpu, load(&a[818]));
     let v5_5 = (-L::c(cpu, 0.000003673205103346574))
         .madd(
             v4_5,
@@ -2255,50 +2256,50 @@ fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[832], v5_5.store());
-    let sin_q5 = L::load(cpu, load(&a[512]));
-    let w4_4 = L::load(cpu, load(&a[565]));
-    let n1757 = L::load(cpu, load(&a[669]));
-    let n1762 = L::load(cpu, load(&a[652]));
+    store(&a[1008], v5_5.store());
+    let sin_q5 = L::load(cpu, load(&a[688]));
+    let w4_4 = L::load(cpu, load(&a[741]));
+    let n1757 = L::load(cpu, load(&a[845]));
+    let n1762 = L::load(cpu, load(&a[828]));
     let w5_3 = L::c(cpu, 0.9999999999932537)
         .madd(n1762, (-L::c(cpu, 0.000003673205103346574)).madd(w4_4 * sin_q5, n1757));
-    store(&a[833], w5_3.store());
-    let X5_00 = L::load(cpu, load(&a[513]));
-    let n1774 = L::load(cpu, load(&a[670]));
-    let n1779 = L::load(cpu, load(&a[653]));
+    store(&a[1009], w5_3.store());
+    let X5_00 = L::load(cpu, load(&a[689]));
+    let n1774 = L::load(cpu, load(&a[846]));
+    let n1779 = L::load(cpu, load(&a[829]));
     let w5_4 = L::c(cpu, 0.9999999999932537)
         .madd(n1779, (-L::c(cpu, 0.000003673205103346574)).madd(w4_4 * X5_00, n1774));
-    store(&a[834], w5_4.store());
-    let n1787 = L::load(cpu, load(&a[671]));
+    store(&a[1010], w5_4.store());
+    let n1787 = L::load(cpu, load(&a[847]));
     let w5_t7 = (-L::c(cpu, 0.9999999999932537)).madd(w4_4, n1787);
-    let w5_t8 = L::load(cpu, load(&a[654]));
+    let w5_t8 = L::load(cpu, load(&a[830]));
     let w5_5 = w5_t7 - w5_t8;
-    store(&a[835], w5_5.store());
+    store(&a[1011], w5_5.store());
     let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
-    store(&a[836], f5_1_t6.store());
+    store(&a[1012], f5_1_t6.store());
     let f5_1_t8 = w5_t8 - w5_t7;
-    store(&a[837], f5_1_t8.store());
-    let w5_1 = L::load(cpu, load(&a[668]));
+    store(&a[1013], f5_1_t8.store());
+    let w5_1 = L::load(cpu, load(&a[844]));
     let f5_1_t16 = w5_1 * f5_1_t6;
-    store(&a[838], f5_1_t16.store());
-    let sin_q6 = L::load(cpu, load(&a[600]));
+    store(&a[1014], f5_1_t16.store());
+    let sin_q6 = L::load(cpu, load(&a[776]));
     let n2282 = v5_5 * sin_q6;
-    store(&a[839], n2282.store());
-    let X6_00 = L::load(cpu, load(&a[601]));
+    store(&a[1015], n2282.store());
+    let X6_00 = L::load(cpu, load(&a[777]));
     let n2292 = v5_5 * X6_00;
-    store(&a[840], n2292.store());
+    store(&a[1016], n2292.store());
     let n2326 = (-L::c(cpu, 0.000003673205103346574)).madd(w5_4 * sin_q6, w5_3 * X6_00);
-    store(&a[841], n2326.store());
+    store(&a[1017], n2326.store());
     let n2327 = w5_5 * sin_q6;
-    store(&a[842], n2327.store());
+    store(&a[1018], n2327.store());
     let n2330 = w5_3 * sin_q6;
-    store(&a[843], n2330.store());
+    store(&a[1019], n2330.store());
     let n2332 = w5_4 * X6_00;
-    store(&a[844], n2332.store());
+    store(&a[1020], n2332.store());
     let w6_t4 = L::c(cpu, 0.9999999999932537) * (w5_5 * X6_00);
-    store(&a[845], w6_t4.store());
+    store(&a[1021], w6_t4.store());
     let w6_t5 = L::c(cpu, 0.000003673205103346574) * w5_5;
-    store(&a[846], w6_t5.store());
+    store(&a[1022], w6_t5.store());
 }
 /// Task 25 `X_7`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
@@ -2315,18 +2316,18 @@ fn task_25_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q7 = L::load(cpu, load(&a[6]));
+    let q7 = L::load(cpu, load(&a[96]));
     let sincos_q7 = q7.sin_cos();
     let sin_q7 = sincos_q7.0;
-    store(&a[848], sin_q7.store());
+    store(&a[1024], sin_q7.store());
     let X7_00 = sincos_q7.1;
-    store(&a[849], X7_00.store());
+    store(&a[1025], X7_00.store());
     let X7_t1 = L::c(cpu, 0.0000002791635878543396)
         .madd(sin_q7, L::c(cpu, 0.097) * X7_00);
-    store(&a[850], X7_t1.store());
+    store(&a[1026], X7_t1.store());
     let X7_42 = (-L::c(cpu, 0.0000002791635878543396))
         .madd(X7_00, L::c(cpu, 0.097) * sin_q7);
-    store(&a[851], X7_42.store());
+    store(&a[1027], X7_42.store());
 }
 /// Task 26 `v_6..7+w_6..7+…`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
@@ -2343,63 +2344,63 @@ fn task_26_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d6 = L::load(cpu, load(&a[26]));
-    let q_d6 = L::load(cpu, load(&a[19]));
-    let q6 = L::load(cpu, load(&a[5]));
-    let lambda6 = L::load(cpu, load(&a[40]));
+    let qd_d6 = L::load(cpu, load(&a[83]));
+    let q_d6 = L::load(cpu, load(&a[82]));
+    let q6 = L::load(cpu, load(&a[80]));
+    let lambda6 = L::load(cpu, load(&a[192]));
     let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
-    store(&a[864], qdr6.store());
-    let qd6 = L::load(cpu, load(&a[12]));
+    store(&a[1040], qdr6.store());
+    let qd6 = L::load(cpu, load(&a[81]));
     let s6 = qd6 - qdr6;
-    store(&a[865], s6.store());
-    let sin_q6 = L::load(cpu, load(&a[600]));
-    let v5_1 = L::load(cpu, load(&a[595]));
-    let X6_00 = L::load(cpu, load(&a[601]));
-    let v5_0 = L::load(cpu, load(&a[594]));
-    let v5_2 = L::load(cpu, load(&a[598]));
+    store(&a[1041], s6.store());
+    let sin_q6 = L::load(cpu, load(&a[776]));
+    let v5_1 = L::load(cpu, load(&a[771]));
+    let X6_00 = L::load(cpu, load(&a[777]));
+    let v5_0 = L::load(cpu, load(&a[770]));
+    let v5_2 = L::load(cpu, load(&a[774]));
     let v6_0 = L::c(cpu, 0.9999999999932537)
         .madd(
             v5_2 * sin_q6,
             (-L::c(cpu, 0.000003673205103346574)).madd(v5_1 * sin_q6, v5_0 * X6_00),
         );
-    store(&a[866], v6_0.store());
-    let n2270 = L::load(cpu, load(&a[602]));
+    store(&a[1042], v6_0.store());
+    let n2270 = L::load(cpu, load(&a[778]));
     let v6_1 = L::c(cpu, 0.9999999999932537)
         .madd(
             n2270,
             -(L::c(cpu, 0.000003673205103346574).madd(v5_1 * X6_00, v5_0 * sin_q6)),
         );
-    store(&a[867], v6_1.store());
+    store(&a[1043], v6_1.store());
     let v6_2 = qd6
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(v5_2, L::c(cpu, -0.9999999999932537) * v5_1));
-    store(&a[868], v6_2.store());
-    let w5_2 = L::load(cpu, load(&a[599]));
-    let w5_1 = L::load(cpu, load(&a[668]));
+    store(&a[1044], v6_2.store());
+    let w5_2 = L::load(cpu, load(&a[775]));
+    let w5_1 = L::load(cpu, load(&a[844]));
     let w6_2 = qdr6
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(w5_2, L::c(cpu, -0.9999999999932537) * w5_1));
-    store(&a[869], w6_2.store());
+    store(&a[1045], w6_2.store());
     let e6_2 = v6_2 - w6_2;
-    store(&a[870], e6_2.store());
-    let X7_00 = L::load(cpu, load(&a[849]));
+    store(&a[1046], e6_2.store());
+    let X7_00 = L::load(cpu, load(&a[1025]));
     let v7_t1 = v6_0 * X7_00;
-    store(&a[871], v7_t1.store());
-    let sin_q7 = L::load(cpu, load(&a[848]));
+    store(&a[1047], v7_t1.store());
+    let sin_q7 = L::load(cpu, load(&a[1024]));
     let v7_t2 = v6_1 * sin_q7;
-    store(&a[872], v7_t2.store());
+    store(&a[1048], v7_t2.store());
     let v7_t4 = L::c(cpu, 0.9999999999932537) * (v6_2 * sin_q7);
-    store(&a[873], v7_t4.store());
+    store(&a[1049], v7_t4.store());
     let v7_t5 = v6_0 * sin_q7;
-    store(&a[874], v7_t5.store());
+    store(&a[1050], v7_t5.store());
     let v7_t6 = v6_1 * X7_00;
-    store(&a[875], v7_t6.store());
+    store(&a[1051], v7_t6.store());
     let n2863 = v6_2 * X7_00;
-    store(&a[876], n2863.store());
+    store(&a[1052], n2863.store());
     let w7_t4 = L::c(cpu, 0.9999999999932537) * (w6_2 * sin_q7);
-    store(&a[877], w7_t4.store());
+    store(&a[1053], w7_t4.store());
     let n2934 = w6_2 * X7_00;
-    store(&a[878], n2934.store());
+    store(&a[1054], n2934.store());
 }
 /// Task 27 `v_5..6+w_6..7+…`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
@@ -2416,64 +2417,64 @@ fn task_27_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n1691 = L::load(cpu, load(&a[648]));
-    let X5_00 = L::load(cpu, load(&a[513]));
-    let v4_3 = L::load(cpu, load(&a[640]));
-    let n1688 = L::load(cpu, load(&a[596]));
-    let n1695 = L::load(cpu, load(&a[649]));
+    let n1691 = L::load(cpu, load(&a[824]));
+    let X5_00 = L::load(cpu, load(&a[689]));
+    let v4_3 = L::load(cpu, load(&a[816]));
+    let n1688 = L::load(cpu, load(&a[772]));
+    let n1695 = L::load(cpu, load(&a[825]));
     let v5_3 = L::c(cpu, 0.9999999999932537)
         .madd(
             n1695,
             (-L::c(cpu, 0.000003673205103346574)).madd(n1691, v4_3.madd(X5_00, n1688)),
         );
-    store(&a[880], v5_3.store());
-    let n1708 = L::load(cpu, load(&a[650]));
-    let sin_q5 = L::load(cpu, load(&a[512]));
-    let n1704 = L::load(cpu, load(&a[597]));
-    let n1712 = L::load(cpu, load(&a[651]));
+    store(&a[1056], v5_3.store());
+    let n1708 = L::load(cpu, load(&a[826]));
+    let sin_q5 = L::load(cpu, load(&a[688]));
+    let n1704 = L::load(cpu, load(&a[773]));
+    let n1712 = L::load(cpu, load(&a[827]));
     let v5_4 = L::c(cpu, 0.9999999999932537)
         .madd(
             n1712,
             (-L::c(cpu, 0.000003673205103346574))
                 .madd(n1708, (-v4_3).madd(sin_q5, n1704)),
         );
-    store(&a[881], v5_4.store());
+    store(&a[1057], v5_4.store());
     let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
-    store(&a[882], f5_1_t5.store());
-    let X6_00 = L::load(cpu, load(&a[601]));
-    let sin_q6 = L::load(cpu, load(&a[600]));
+    store(&a[1058], f5_1_t5.store());
+    let X6_00 = L::load(cpu, load(&a[777]));
+    let sin_q6 = L::load(cpu, load(&a[776]));
     let n2281 = (-L::c(cpu, 0.000003673205103346574)).madd(v5_4 * sin_q6, v5_3 * X6_00);
-    store(&a[883], n2281.store());
+    store(&a[1059], n2281.store());
     let n2285 = v5_3 * sin_q6;
-    store(&a[884], n2285.store());
+    store(&a[1060], n2285.store());
     let n2287 = v5_4 * X6_00;
-    store(&a[885], n2287.store());
-    let w5_1 = L::load(cpu, load(&a[668]));
-    let w5_0 = L::load(cpu, load(&a[665]));
-    let n2305 = L::load(cpu, load(&a[603]));
+    store(&a[1061], n2287.store());
+    let w5_1 = L::load(cpu, load(&a[844]));
+    let w5_0 = L::load(cpu, load(&a[841]));
+    let n2305 = L::load(cpu, load(&a[779]));
     let w6_0 = L::c(cpu, 0.9999999999932537)
         .madd(
             n2305,
             (-L::c(cpu, 0.000003673205103346574)).madd(w5_1 * sin_q6, w5_0 * X6_00),
         );
-    store(&a[886], w6_0.store());
+    store(&a[1062], w6_0.store());
     let w6_t1 = L::c(cpu, 0.000003673205103346574).madd(w5_1 * X6_00, w5_0 * sin_q6);
-    let n2315 = L::load(cpu, load(&a[604]));
+    let n2315 = L::load(cpu, load(&a[780]));
     let w6_t2 = L::c(cpu, 0.9999999999932537) * n2315;
     let w6_1 = w6_t2 - w6_t1;
-    store(&a[887], w6_1.store());
+    store(&a[1063], w6_1.store());
     let f6_1_t7 = w6_t1 - w6_t2;
-    store(&a[888], f6_1_t7.store());
-    let X7_00 = L::load(cpu, load(&a[849]));
+    store(&a[1064], f6_1_t7.store());
+    let X7_00 = L::load(cpu, load(&a[1025]));
     let w7_t1 = w6_0 * X7_00;
-    store(&a[889], w7_t1.store());
-    let sin_q7 = L::load(cpu, load(&a[848]));
+    store(&a[1065], w7_t1.store());
+    let sin_q7 = L::load(cpu, load(&a[1024]));
     let w7_t2 = w6_1 * sin_q7;
-    store(&a[890], w7_t2.store());
+    store(&a[1066], w7_t2.store());
     let w7_t5 = w6_0 * sin_q7;
-    store(&a[891], w7_t5.store());
+    store(&a[1067], w7_t5.store());
     let w7_t6 = w6_1 * X7_00;
-    store(&a[892], w7_t6.store());
+    store(&a[1068], w7_t6.store());
 }
 /// Task 28 `v_7+w_7+f_7^1,5+…`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
@@ -2490,60 +2491,60 @@ fn task_28_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d7 = L::load(cpu, load(&a[27]));
-    let q_d7 = L::load(cpu, load(&a[20]));
-    let q7 = L::load(cpu, load(&a[6]));
-    let lambda7 = L::load(cpu, load(&a[41]));
+    let qd_d7 = L::load(cpu, load(&a[99]));
+    let q_d7 = L::load(cpu, load(&a[98]));
+    let q7 = L::load(cpu, load(&a[96]));
+    let lambda7 = L::load(cpu, load(&a[208]));
     let qdr7 = (-lambda7).madd(q7 - q_d7, qd_d7);
-    store(&a[896], qdr7.store());
-    let qd7 = L::load(cpu, load(&a[13]));
+    store(&a[1072], qdr7.store());
+    let qd7 = L::load(cpu, load(&a[97]));
     let s7 = qd7 - qdr7;
-    store(&a[897], s7.store());
-    let v6_0 = L::load(cpu, load(&a[866]));
-    let v6_1 = L::load(cpu, load(&a[867]));
-    let v6_2 = L::load(cpu, load(&a[868]));
+    store(&a[1073], s7.store());
+    let v6_0 = L::load(cpu, load(&a[1042]));
+    let v6_1 = L::load(cpu, load(&a[1043]));
+    let v6_2 = L::load(cpu, load(&a[1044]));
     let n2911 = L::c(cpu, 0.07599999999948728)
         .madd(
             v6_2,
             (-L::c(cpu, 0.0000003563008950246177))
                 .madd(v6_0, L::c(cpu, 0.0000002791635878543396) * v6_1),
         );
-    store(&a[898], n2911.store());
+    store(&a[1074], n2911.store());
     let v7_2 = qd7
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(v6_2, L::c(cpu, 0.9999999999932537) * v6_1));
-    let w7_t1 = L::load(cpu, load(&a[889]));
-    let w7_t2 = L::load(cpu, load(&a[890]));
+    let w7_t1 = L::load(cpu, load(&a[1065]));
+    let w7_t2 = L::load(cpu, load(&a[1066]));
     let w7_t3 = (-L::c(cpu, 0.000003673205103346574)).madd(w7_t2, w7_t1);
-    let w7_t4 = L::load(cpu, load(&a[877]));
+    let w7_t4 = L::load(cpu, load(&a[1053]));
     let w7_0 = w7_t3 - w7_t4;
-    store(&a[899], w7_0.store());
-    let w7_t6 = L::load(cpu, load(&a[892]));
-    let w7_t5 = L::load(cpu, load(&a[891]));
-    let n2934 = L::load(cpu, load(&a[878]));
+    store(&a[1075], w7_0.store());
+    let w7_t6 = L::load(cpu, load(&a[1068]));
+    let w7_t5 = L::load(cpu, load(&a[1067]));
+    let n2934 = L::load(cpu, load(&a[1054]));
     let w7_t7 = L::c(cpu, 0.9999999999932537)
         .madd(n2934, L::c(cpu, 0.000003673205103346574).madd(w7_t6, w7_t5));
-    store(&a[900], w7_t7.store());
-    let w6_2 = L::load(cpu, load(&a[869]));
-    let w6_1 = L::load(cpu, load(&a[887]));
+    store(&a[1076], w7_t7.store());
+    let w6_2 = L::load(cpu, load(&a[1045]));
+    let w6_1 = L::load(cpu, load(&a[1063]));
     let w7_2 = qdr7
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(w6_2, L::c(cpu, 0.9999999999932537) * w6_1));
-    store(&a[901], w7_2.store());
+    store(&a[1077], w7_2.store());
     let e7_2 = v7_2 - w7_2;
-    store(&a[902], e7_2.store());
+    store(&a[1078], e7_2.store());
     let f7_1_t3 = L::c(cpu, 0.5) * v7_2;
-    store(&a[903], f7_1_t3.store());
+    store(&a[1079], f7_1_t3.store());
     let f7_1_t7 = w7_t4 - w7_t3;
-    store(&a[904], f7_1_t7.store());
+    store(&a[1080], f7_1_t7.store());
     let f7_1_t12 = w7_t7 * f7_1_t3;
-    store(&a[905], f7_1_t12.store());
+    store(&a[1081], f7_1_t12.store());
     let f7_1_t14 = f7_1_t3 * f7_1_t7;
-    store(&a[906], f7_1_t14.store());
+    store(&a[1082], f7_1_t14.store());
     let f7_1_t23 = w7_0 * f7_1_t3;
-    store(&a[907], f7_1_t23.store());
+    store(&a[1083], f7_1_t23.store());
     let n3186 = w7_2 * f7_1_t3;
-    store(&a[908], n3186.store());
+    store(&a[1084], n3186.store());
 }
 /// Task 29 `wd_5..6+…`: 14 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
@@ -2560,37 +2561,37 @@ fn task_29_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdr5 = L::load(cpu, load(&a[592]));
-    let v5_3 = L::load(cpu, load(&a[880]));
+    let qdr5 = L::load(cpu, load(&a[768]));
+    let v5_3 = L::load(cpu, load(&a[1056]));
     let wd5_t2 = qdr5 * v5_3;
-    store(&a[912], wd5_t2.store());
-    let v5_4 = L::load(cpu, load(&a[881]));
-    let n1843 = L::load(cpu, load(&a[723]));
+    store(&a[1088], wd5_t2.store());
+    let v5_4 = L::load(cpu, load(&a[1057]));
+    let n1843 = L::load(cpu, load(&a[899]));
     let wd5_3 = qdr5.madd(v5_4, n1843);
-    store(&a[913], wd5_3.store());
-    let wd5_t8 = L::load(cpu, load(&a[724]));
+    store(&a[1089], wd5_3.store());
+    let wd5_t8 = L::load(cpu, load(&a[900]));
     let wd5_4 = wd5_t8 - wd5_t2;
-    store(&a[914], wd5_4.store());
-    let v5_1 = L::load(cpu, load(&a[595]));
-    let w5_1 = L::load(cpu, load(&a[668]));
+    store(&a[1090], wd5_4.store());
+    let v5_1 = L::load(cpu, load(&a[771]));
+    let w5_1 = L::load(cpu, load(&a[844]));
     let e5_1 = v5_1 - w5_1;
-    store(&a[915], e5_1.store());
-    let v5_2 = L::load(cpu, load(&a[598]));
+    store(&a[1091], e5_1.store());
+    let v5_2 = L::load(cpu, load(&a[774]));
     let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
-    store(&a[916], f5_1_t3.store());
-    let sin_q6 = L::load(cpu, load(&a[600]));
-    let X6_00 = L::load(cpu, load(&a[601]));
-    let n2385 = L::load(cpu, load(&a[731]));
+    store(&a[1092], f5_1_t3.store());
+    let sin_q6 = L::load(cpu, load(&a[776]));
+    let X6_00 = L::load(cpu, load(&a[777]));
+    let n2385 = L::load(cpu, load(&a[907]));
     let n2387 = L::c(cpu, 0.9999999999932537)
         .madd(
             n2385,
             (-L::c(cpu, 0.000003673205103346574)).madd(wd5_4 * sin_q6, wd5_3 * X6_00),
         );
-    store(&a[917], n2387.store());
+    store(&a[1093], n2387.store());
     let n2388 = wd5_3 * sin_q6;
-    store(&a[918], n2388.store());
+    store(&a[1094], n2388.store());
     let n2390 = wd5_4 * X6_00;
-    store(&a[919], n2390.store());
+    store(&a[1095], n2390.store());
 }
 /// Task 30 `f_5^1,5..10+adot_5^5..8+F_5`: 60 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
@@ -2607,85 +2608,85 @@ fn task_30_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v5_3 = L::load(cpu, load(&a[880]));
+    let v5_3 = L::load(cpu, load(&a[1056]));
     let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
-    let f5_1_t2 = L::load(cpu, load(&a[695]));
-    let f5_1_t8 = L::load(cpu, load(&a[837]));
+    let f5_1_t2 = L::load(cpu, load(&a[871]));
+    let f5_1_t8 = L::load(cpu, load(&a[1013]));
     let f5_1_t15 = f5_1_t2 * f5_1_t8;
-    store(&a[928], f5_1_t15.store());
-    let w5_2 = L::load(cpu, load(&a[599]));
-    let f5_1_t5 = L::load(cpu, load(&a[882]));
+    store(&a[1104], f5_1_t15.store());
+    let w5_2 = L::load(cpu, load(&a[775]));
+    let f5_1_t5 = L::load(cpu, load(&a[1058]));
     let n1916 = w5_2 * f5_1_t5;
-    store(&a[929], n1916.store());
+    store(&a[1105], n1916.store());
     let n1925 = w5_2 * f5_1_t4;
-    store(&a[930], n1925.store());
-    let f5_1_t7 = L::load(cpu, load(&a[696]));
+    store(&a[1106], n1925.store());
+    let f5_1_t7 = L::load(cpu, load(&a[872]));
     let f5_1_t17 = f5_1_t4 * f5_1_t7;
-    let f5_1_t3 = L::load(cpu, load(&a[916]));
+    let f5_1_t3 = L::load(cpu, load(&a[1092]));
     let f5_5_t2 = L::c(cpu, 2.0) * (w5_2 * f5_1_t3);
-    store(&a[931], f5_5_t2.store());
-    let f5_4_t4 = L::load(cpu, load(&a[708]));
+    store(&a[1107], f5_5_t2.store());
+    let f5_4_t4 = L::load(cpu, load(&a[884]));
     let f5_5_1 = f5_5_t2 - f5_4_t4;
-    store(&a[932], f5_5_1.store());
-    let f5_1_t14 = L::load(cpu, load(&a[700]));
+    store(&a[1108], f5_5_1.store());
+    let f5_1_t14 = L::load(cpu, load(&a[876]));
     let f5_5_t3 = L::c(cpu, 2.0) * f5_1_t14;
-    let wd5_2 = L::load(cpu, load(&a[691]));
-    let f5_1_t13 = L::load(cpu, load(&a[699]));
-    let f5_2_t1 = L::load(cpu, load(&a[702]));
+    let wd5_2 = L::load(cpu, load(&a[867]));
+    let f5_1_t13 = L::load(cpu, load(&a[875]));
+    let f5_2_t1 = L::load(cpu, load(&a[878]));
     let f5_5_0 = wd5_2 + (f5_2_t1 + (f5_1_t13 + f5_5_t3));
-    store(&a[933], f5_5_0.store());
-    let e5_0 = L::load(cpu, load(&a[693]));
-    let e5_1 = L::load(cpu, load(&a[915]));
+    store(&a[1109], f5_5_0.store());
+    let e5_0 = L::load(cpu, load(&a[869]));
+    let e5_1 = L::load(cpu, load(&a[1091]));
     let n2012 = e5_1.madd(f5_5_1, e5_0 * f5_5_0);
-    store(&a[934], n2012.store());
-    let f5_4_t1 = L::load(cpu, load(&a[705]));
+    store(&a[1110], n2012.store());
+    let f5_4_t1 = L::load(cpu, load(&a[881]));
     let f5_6_0 = L::c(cpu, 2.0).madd(f5_4_t1, -f5_5_t2);
-    store(&a[935], f5_6_0.store());
+    store(&a[1111], f5_6_0.store());
     let f5_6_1 = wd5_2 + (f5_1_t13 - f5_2_t1);
-    store(&a[936], f5_6_1.store());
+    store(&a[1112], f5_6_1.store());
     let n2029 = e5_1.madd(f5_6_1, e5_0 * f5_6_0);
-    store(&a[937], n2029.store());
-    let w5_1 = L::load(cpu, load(&a[668]));
+    store(&a[1113], n2029.store());
+    let w5_1 = L::load(cpu, load(&a[844]));
     let f5_7_0 = w5_1.madd(f5_1_t5, f5_1_t5 * f5_1_t7);
-    store(&a[938], f5_7_0.store());
-    let f5_4_t3 = L::load(cpu, load(&a[707]));
+    store(&a[1114], f5_7_0.store());
+    let f5_4_t3 = L::load(cpu, load(&a[883]));
     let f5_7_3 = f5_4_t3 - f5_4_t1 - f5_5_t2;
-    store(&a[939], f5_7_3.store());
-    let w5_0 = L::load(cpu, load(&a[665]));
+    store(&a[1115], f5_7_3.store());
+    let w5_0 = L::load(cpu, load(&a[841]));
     let f5_7_t2 = L::c(cpu, 2.0) * (w5_0 * f5_1_t5);
-    let f5_1_t6 = L::load(cpu, load(&a[836]));
+    let f5_1_t6 = L::load(cpu, load(&a[1012]));
     let f5_7_t5 = L::c(cpu, 2.0) * (w5_0 * f5_1_t6);
-    store(&a[940], f5_7_t5.store());
-    let wd5_t9 = L::load(cpu, load(&a[725]));
-    let wd5_t10 = L::load(cpu, load(&a[726]));
+    store(&a[1116], f5_7_t5.store());
+    let wd5_t9 = L::load(cpu, load(&a[901]));
+    let wd5_t10 = L::load(cpu, load(&a[902]));
     let f5_7_1 = L::c(cpu, -2.0).madd(f5_1_t17, -f5_7_t2) + (wd5_t10 - wd5_t9);
-    store(&a[941], f5_7_1.store());
+    store(&a[1117], f5_7_1.store());
     let f5_7_4 = wd5_2 + f5_5_t3;
-    store(&a[942], f5_7_4.store());
+    store(&a[1118], f5_7_4.store());
     let n2085 = e5_1.madd(f5_7_1, e5_0 * f5_7_0);
-    store(&a[943], n2085.store());
-    let wd5_5 = L::load(cpu, load(&a[727]));
+    store(&a[1119], n2085.store());
+    let wd5_5 = L::load(cpu, load(&a[903]));
     let f5_8_0 = wd5_5 + ((-w5_1).madd(f5_1_t4, f5_1_t17 + f5_7_t2));
-    store(&a[944], f5_8_0.store());
+    store(&a[1120], f5_8_0.store());
     let f5_8_3 = f5_2_t1 - f5_1_t13 - wd5_2;
-    store(&a[945], f5_8_3.store());
+    store(&a[1121], f5_8_3.store());
     let n2143 = e5_0 * f5_8_0;
-    store(&a[946], n2143.store());
+    store(&a[1122], n2143.store());
     let f5_9_5 = f5_4_t3 - (f5_4_t1 + f5_4_t4);
-    store(&a[947], f5_9_5.store());
-    let w5_5 = L::load(cpu, load(&a[835]));
+    store(&a[1123], f5_9_5.store());
+    let w5_5 = L::load(cpu, load(&a[1011]));
     let f5_10_0 = f5_1_t5.madd(f5_1_t8, w5_5 * f5_1_t5);
-    store(&a[948], f5_10_0.store());
+    store(&a[1124], f5_10_0.store());
     let f5_10_5 = wd5_5 + (L::c(cpu, 2.0).madd(f5_1_t17, f5_7_t2));
-    store(&a[949], f5_10_5.store());
-    let a5_7 = L::load(cpu, load(&a[165]));
+    store(&a[1125], f5_10_5.store());
+    let a5_7 = L::load(cpu, load(&a[294]));
     let n3761 = a5_7 * f5_7_4;
-    store(&a[950], n3761.store());
-    let a5_8 = L::load(cpu, load(&a[166]));
-    let f5_6_2 = L::load(cpu, load(&a[710]));
-    let a5_9 = L::load(cpu, load(&a[167]));
+    store(&a[1126], n3761.store());
+    let a5_8 = L::load(cpu, load(&a[295]));
+    let f5_6_2 = L::load(cpu, load(&a[886]));
+    let a5_9 = L::load(cpu, load(&a[296]));
     let n3786 = a5_9.madd(f5_6_2, a5_8.madd(f5_8_3, a5_7 * f5_7_3));
-    store(&a[951], n3786.store());
+    store(&a[1127], n3786.store());
 }
 /// Task 31 `f_5^1..2,4..5,7..9+adot_5^1..4+F_5`: 50 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
@@ -2702,64 +2703,64 @@ fn task_31_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w5_1 = L::load(cpu, load(&a[668]));
-    let f5_1_t3 = L::load(cpu, load(&a[916]));
+    let w5_1 = L::load(cpu, load(&a[844]));
+    let f5_1_t3 = L::load(cpu, load(&a[1092]));
     let f5_1_t10 = w5_1 * f5_1_t3;
-    let w5_0 = L::load(cpu, load(&a[665]));
+    let w5_0 = L::load(cpu, load(&a[841]));
     let f5_1_t12 = w5_0 * f5_1_t3;
-    let f5_1_t11 = L::load(cpu, load(&a[698]));
+    let f5_1_t11 = L::load(cpu, load(&a[874]));
     let f5_1_1 = f5_1_t11 + f5_1_t12;
-    let wd5_0 = L::load(cpu, load(&a[728]));
-    let f5_1_t9 = L::load(cpu, load(&a[697]));
+    let wd5_0 = L::load(cpu, load(&a[904]));
+    let f5_1_t9 = L::load(cpu, load(&a[873]));
     let f5_1_0 = wd5_0 + (f5_1_t10 - f5_1_t9);
-    let e5_1 = L::load(cpu, load(&a[915]));
+    let e5_1 = L::load(cpu, load(&a[1091]));
     let adot5_1_t1 = e5_1 * f5_1_1;
-    let e5_0 = L::load(cpu, load(&a[693]));
+    let e5_0 = L::load(cpu, load(&a[869]));
     let n1944 = e5_0.madd(f5_1_0, adot5_1_t1);
-    store(&a[960], n1944.store());
+    store(&a[1136], n1944.store());
     let f5_3_0 = f5_1_t9 + f5_1_t10;
-    let wd5_1 = L::load(cpu, load(&a[692]));
+    let wd5_1 = L::load(cpu, load(&a[868]));
     let f5_2_1 = wd5_1 + (f5_1_t11 - f5_1_t12);
     let adot5_2_t1 = e5_0 * f5_3_0;
     let n1958 = e5_1.madd(f5_2_1, -adot5_2_t1);
-    store(&a[961], n1958.store());
+    store(&a[1137], n1958.store());
     let n1967 = adot5_2_t1 - adot5_1_t1;
-    store(&a[962], n1967.store());
+    store(&a[1138], n1967.store());
     let f5_4_t5 = L::c(cpu, 2.0) * f5_1_t12;
     let f5_4_0 = wd5_1 - f5_4_t5;
     let f5_4_1 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_0);
     let n1988 = e5_1.madd(f5_4_1, e5_0 * f5_4_0);
-    store(&a[963], n1988.store());
-    let f5_1_t7 = L::load(cpu, load(&a[696]));
+    store(&a[1139], n1988.store());
+    let f5_1_t7 = L::load(cpu, load(&a[872]));
     let f5_5_t1 = f5_1_t3 * f5_1_t7;
     let f5_5_t4 = L::c(cpu, 2.0) * f5_1_t9;
     let f5_5_2 = wd5_0 + (f5_5_t1 + (f5_1_t10 - f5_5_t4));
-    store(&a[964], f5_5_2.store());
-    let n2078 = L::load(cpu, load(&a[711]));
+    store(&a[1140], f5_5_2.store());
+    let n2078 = L::load(cpu, load(&a[887]));
     let f5_7_5 = f5_4_t5 + n2078;
-    store(&a[965], f5_7_5.store());
+    store(&a[1141], f5_7_5.store());
     let f5_8_5 = wd5_0 + (f5_1_t10 - f5_5_t1);
-    store(&a[966], f5_8_5.store());
+    store(&a[1142], f5_8_5.store());
     let f5_9_4 = f5_5_t4 - wd5_0;
-    store(&a[967], f5_9_4.store());
-    let a5_3 = L::load(cpu, load(&a[161]));
-    let a5_2 = L::load(cpu, load(&a[160]));
-    let a5_1 = L::load(cpu, load(&a[159]));
-    let a5_4 = L::load(cpu, load(&a[162]));
+    store(&a[1143], f5_9_4.store());
+    let a5_3 = L::load(cpu, load(&a[290]));
+    let a5_2 = L::load(cpu, load(&a[289]));
+    let a5_1 = L::load(cpu, load(&a[288]));
+    let a5_4 = L::load(cpu, load(&a[291]));
     let n3742 = a5_4
         .madd(f5_4_0, a5_3.madd(f5_3_0, (-a5_2).madd(f5_3_0, a5_1 * f5_1_0)));
-    store(&a[968], n3742.store());
+    store(&a[1144], n3742.store());
     let n3743 = a5_4
         .madd(f5_4_1, (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1)));
-    store(&a[969], n3743.store());
-    let n3744 = L::load(cpu, load(&a[717]));
-    let a5_5 = L::load(cpu, load(&a[163]));
+    store(&a[1145], n3743.store());
+    let n3744 = L::load(cpu, load(&a[893]));
+    let a5_5 = L::load(cpu, load(&a[292]));
     let n3750 = a5_5.madd(f5_5_2, n3744);
-    store(&a[970], n3750.store());
-    let a5_7 = L::load(cpu, load(&a[165]));
-    let a5_8 = L::load(cpu, load(&a[166]));
+    store(&a[1146], n3750.store());
+    let a5_7 = L::load(cpu, load(&a[294]));
+    let a5_8 = L::load(cpu, load(&a[295]));
     let n3775 = a5_8.madd(f5_8_5, a5_7 * f5_7_5);
-    store(&a[971], n3775.store());
+    store(&a[1147], n3775.store());
 }
 /// Task 32 `adot_5^1,7..8+f_5^1,5,7..10+F_5+…`: 75 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
@@ -2776,80 +2777,80 @@ fn task_32_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v5_2 = L::load(cpu, load(&a[598]));
-    let w5_2 = L::load(cpu, load(&a[599]));
+    let v5_2 = L::load(cpu, load(&a[774]));
+    let w5_2 = L::load(cpu, load(&a[775]));
     let e5_2 = v5_2 - w5_2;
-    store(&a[976], e5_2.store());
-    let v5_3 = L::load(cpu, load(&a[880]));
-    let w5_3 = L::load(cpu, load(&a[833]));
+    store(&a[1152], e5_2.store());
+    let v5_3 = L::load(cpu, load(&a[1056]));
+    let w5_3 = L::load(cpu, load(&a[1009]));
     let e5_3 = v5_3 - w5_3;
-    store(&a[977], e5_3.store());
-    let v5_4 = L::load(cpu, load(&a[881]));
-    let w5_4 = L::load(cpu, load(&a[834]));
+    store(&a[1153], e5_3.store());
+    let v5_4 = L::load(cpu, load(&a[1057]));
+    let w5_4 = L::load(cpu, load(&a[1010]));
     let e5_4 = v5_4 - w5_4;
-    store(&a[978], e5_4.store());
-    let f5_1_2 = L::load(cpu, load(&a[701]));
-    let n1944 = L::load(cpu, load(&a[960]));
-    let p5_1 = L::load(cpu, load(&a[89]));
+    store(&a[1154], e5_4.store());
+    let f5_1_2 = L::load(cpu, load(&a[877]));
+    let n1944 = L::load(cpu, load(&a[1136]));
+    let p5_1 = L::load(cpu, load(&a[178]));
     let adot5_1 = -(p5_1 * (e5_2.madd(f5_1_2, n1944)));
-    store(&a[236], adot5_1.store());
-    let f5_1_t1 = L::load(cpu, load(&a[694]));
-    let f5_1_t8 = L::load(cpu, load(&a[837]));
+    store(&a[401], adot5_1.store());
+    let f5_1_t1 = L::load(cpu, load(&a[870]));
+    let f5_1_t8 = L::load(cpu, load(&a[1013]));
     let f5_7_t1 = f5_1_t1 * f5_1_t8;
-    let n1925 = L::load(cpu, load(&a[930]));
+    let n1925 = L::load(cpu, load(&a[1106]));
     let f5_7_t3 = L::c(cpu, 2.0) * n1925;
-    let w5_5 = L::load(cpu, load(&a[835]));
+    let w5_5 = L::load(cpu, load(&a[1011]));
     let f5_7_t4 = w5_5.madd(f5_1_t1, f5_7_t3);
-    let wd5_4 = L::load(cpu, load(&a[914]));
-    let f5_7_t5 = L::load(cpu, load(&a[940]));
+    let wd5_4 = L::load(cpu, load(&a[1090]));
+    let f5_7_t5 = L::load(cpu, load(&a[1116]));
     let f5_7_2 = wd5_4 + (f5_7_t1 + (f5_7_t4 - f5_7_t5));
-    let f5_7_3 = L::load(cpu, load(&a[939]));
-    let n2085 = L::load(cpu, load(&a[943]));
-    let f5_7_4 = L::load(cpu, load(&a[942]));
+    let f5_7_3 = L::load(cpu, load(&a[1115]));
+    let n2085 = L::load(cpu, load(&a[1119]));
+    let f5_7_4 = L::load(cpu, load(&a[1118]));
     let n2091 = e5_4.madd(f5_7_4, e5_3.madd(f5_7_3, e5_2.madd(f5_7_2, n2085)));
-    store(&a[979], n2091.store());
-    let f5_1_t2 = L::load(cpu, load(&a[695]));
+    store(&a[1155], n2091.store());
+    let f5_1_t2 = L::load(cpu, load(&a[871]));
     let f5_8_t1 = w5_5 * f5_1_t2;
-    let f5_4_t2 = L::load(cpu, load(&a[706]));
-    let f5_5_t2 = L::load(cpu, load(&a[931]));
+    let f5_4_t2 = L::load(cpu, load(&a[882]));
+    let f5_5_t2 = L::load(cpu, load(&a[1107]));
     let f5_8_4 = L::c(cpu, -2.0).madd(f5_4_t2, -f5_5_t2);
-    let n1916 = L::load(cpu, load(&a[929]));
+    let n1916 = L::load(cpu, load(&a[1105]));
     let f5_8_t2 = L::c(cpu, 2.0) * n1916;
-    let f5_1_t16 = L::load(cpu, load(&a[838]));
-    let f5_1_t15 = L::load(cpu, load(&a[928]));
-    let f5_1_t7 = L::load(cpu, load(&a[696]));
-    let f5_1_t6 = L::load(cpu, load(&a[836]));
-    let wd5_3 = L::load(cpu, load(&a[913]));
+    let f5_1_t16 = L::load(cpu, load(&a[1014]));
+    let f5_1_t15 = L::load(cpu, load(&a[1104]));
+    let f5_1_t7 = L::load(cpu, load(&a[872]));
+    let f5_1_t6 = L::load(cpu, load(&a[1012]));
+    let wd5_3 = L::load(cpu, load(&a[1089]));
     let f5_8_2 = f5_1_t6.madd(f5_1_t7, f5_8_t2 - f5_1_t15 - f5_1_t16 - f5_8_t1) - wd5_3;
-    let f5_8_3 = L::load(cpu, load(&a[945]));
-    let n2143 = L::load(cpu, load(&a[946]));
+    let f5_8_3 = L::load(cpu, load(&a[1121]));
+    let n2143 = L::load(cpu, load(&a[1122]));
     let n2149 = e5_4.madd(f5_8_4, e5_3.madd(f5_8_3, e5_2.madd(f5_8_2, n2143)));
-    store(&a[980], n2149.store());
-    let wd5_t8 = L::load(cpu, load(&a[724]));
-    let wd5_t2 = L::load(cpu, load(&a[912]));
+    store(&a[1156], n2149.store());
+    let wd5_t8 = L::load(cpu, load(&a[900]));
+    let wd5_t2 = L::load(cpu, load(&a[1088]));
     let f5_9_0 = f5_7_t5 - f5_7_t4 - f5_7_t1 + (wd5_t2 - wd5_t8);
-    store(&a[981], f5_9_0.store());
+    store(&a[1157], f5_9_0.store());
     let f5_9_1 = wd5_3 + (f5_8_t1 + (L::c(cpu, 2.0).madd(f5_1_t16, f5_1_t15 - f5_8_t2)));
-    store(&a[982], f5_9_1.store());
+    store(&a[1158], f5_9_1.store());
     let f5_10_4 = wd5_4 + (f5_7_t3 - f5_7_t5);
-    store(&a[983], f5_10_4.store());
-    let a5_8 = L::load(cpu, load(&a[166]));
-    let a5_7 = L::load(cpu, load(&a[165]));
-    let f5_6_2 = L::load(cpu, load(&a[710]));
-    let a5_6 = L::load(cpu, load(&a[164]));
-    let n3750 = L::load(cpu, load(&a[970]));
-    let f5_7_0 = L::load(cpu, load(&a[938]));
-    let a5_9 = L::load(cpu, load(&a[167]));
+    store(&a[1159], f5_10_4.store());
+    let a5_8 = L::load(cpu, load(&a[295]));
+    let a5_7 = L::load(cpu, load(&a[294]));
+    let f5_6_2 = L::load(cpu, load(&a[886]));
+    let a5_6 = L::load(cpu, load(&a[293]));
+    let n3750 = L::load(cpu, load(&a[1146]));
+    let f5_7_0 = L::load(cpu, load(&a[1114]));
+    let a5_9 = L::load(cpu, load(&a[296]));
     let n3785 = (-a5_9)
         .madd(f5_7_0, a5_8.madd(f5_8_2, a5_7.madd(f5_7_2, a5_6.madd(f5_6_2, n3750))));
-    store(&a[984], n3785.store());
-    let f5_8_0 = L::load(cpu, load(&a[944]));
-    let f5_6_0 = L::load(cpu, load(&a[935]));
-    let f5_5_0 = L::load(cpu, load(&a[933]));
-    let a5_5 = L::load(cpu, load(&a[163]));
-    let n3742 = L::load(cpu, load(&a[968]));
-    let f5_10_0 = L::load(cpu, load(&a[948]));
-    let a5_10 = L::load(cpu, load(&a[168]));
+    store(&a[1160], n3785.store());
+    let f5_8_0 = L::load(cpu, load(&a[1120]));
+    let f5_6_0 = L::load(cpu, load(&a[1111]));
+    let f5_5_0 = L::load(cpu, load(&a[1109]));
+    let a5_5 = L::load(cpu, load(&a[292]));
+    let n3742 = L::load(cpu, load(&a[1144]));
+    let f5_10_0 = L::load(cpu, load(&a[1124]));
+    let a5_10 = L::load(cpu, load(&a[297]));
     let n3793 = a5_10
         .madd(
             f5_10_0,
@@ -2864,14 +2865,14 @@ fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[985], n3793.store());
-    let n3786 = L::load(cpu, load(&a[951]));
+    store(&a[1161], n3793.store());
+    let n3786 = L::load(cpu, load(&a[1127]));
     let n3794 = a5_10.madd(f5_9_1, n3786);
-    store(&a[986], n3794.store());
-    let f5_9_4 = L::load(cpu, load(&a[967]));
-    let n3761 = L::load(cpu, load(&a[950]));
+    store(&a[1162], n3794.store());
+    let f5_9_4 = L::load(cpu, load(&a[1143]));
+    let n3761 = L::load(cpu, load(&a[1126]));
     let n3795 = a5_10.madd(f5_10_4, a5_9.madd(f5_9_4, a5_8.madd(f5_8_4, n3761)));
-    store(&a[987], n3795.store());
+    store(&a[1163], n3795.store());
 }
 /// Task 33 `adot_5^2..10+…`: 51 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
@@ -2888,55 +2889,55 @@ fn task_33_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v5_5 = L::load(cpu, load(&a[832]));
-    let w5_5 = L::load(cpu, load(&a[835]));
+    let v5_5 = L::load(cpu, load(&a[1008]));
+    let w5_5 = L::load(cpu, load(&a[1011]));
     let e5_5 = v5_5 - w5_5;
-    let f5_2_2 = L::load(cpu, load(&a[703]));
-    let e5_2 = L::load(cpu, load(&a[976]));
-    let n1958 = L::load(cpu, load(&a[961]));
-    let p5_2 = L::load(cpu, load(&a[90]));
+    let f5_2_2 = L::load(cpu, load(&a[879]));
+    let e5_2 = L::load(cpu, load(&a[1152]));
+    let n1958 = L::load(cpu, load(&a[1137]));
+    let p5_2 = L::load(cpu, load(&a[179]));
     let adot5_2 = -(p5_2 * (e5_2.madd(f5_2_2, n1958)));
-    store(&a[237], adot5_2.store());
-    let f5_3_2 = L::load(cpu, load(&a[704]));
-    let n1967 = L::load(cpu, load(&a[962]));
-    let p5_3 = L::load(cpu, load(&a[91]));
+    store(&a[402], adot5_2.store());
+    let f5_3_2 = L::load(cpu, load(&a[880]));
+    let n1967 = L::load(cpu, load(&a[1138]));
+    let p5_3 = L::load(cpu, load(&a[180]));
     let adot5_3 = -(p5_3 * (e5_2.madd(f5_3_2, n1967)));
-    store(&a[238], adot5_3.store());
-    let f5_4_2 = L::load(cpu, load(&a[709]));
-    let n1988 = L::load(cpu, load(&a[963]));
-    let p5_4 = L::load(cpu, load(&a[92]));
+    store(&a[403], adot5_3.store());
+    let f5_4_2 = L::load(cpu, load(&a[885]));
+    let n1988 = L::load(cpu, load(&a[1139]));
+    let p5_4 = L::load(cpu, load(&a[181]));
     let adot5_4 = -(p5_4 * (e5_2.madd(f5_4_2, n1988)));
-    store(&a[239], adot5_4.store());
-    let f5_5_2 = L::load(cpu, load(&a[964]));
-    let n2012 = L::load(cpu, load(&a[934]));
-    let p5_5 = L::load(cpu, load(&a[93]));
+    store(&a[404], adot5_4.store());
+    let f5_5_2 = L::load(cpu, load(&a[1140]));
+    let n2012 = L::load(cpu, load(&a[1110]));
+    let p5_5 = L::load(cpu, load(&a[182]));
     let adot5_5 = -(p5_5 * (e5_2.madd(f5_5_2, n2012)));
-    store(&a[240], adot5_5.store());
-    let f5_6_2 = L::load(cpu, load(&a[710]));
-    let n2029 = L::load(cpu, load(&a[937]));
-    let p5_6 = L::load(cpu, load(&a[94]));
+    store(&a[405], adot5_5.store());
+    let f5_6_2 = L::load(cpu, load(&a[886]));
+    let n2029 = L::load(cpu, load(&a[1113]));
+    let p5_6 = L::load(cpu, load(&a[183]));
     let adot5_6 = -(p5_6 * (e5_2.madd(f5_6_2, n2029)));
-    store(&a[241], adot5_6.store());
-    let f5_7_5 = L::load(cpu, load(&a[965]));
-    let n2091 = L::load(cpu, load(&a[979]));
-    let p5_7 = L::load(cpu, load(&a[95]));
+    store(&a[406], adot5_6.store());
+    let f5_7_5 = L::load(cpu, load(&a[1141]));
+    let n2091 = L::load(cpu, load(&a[1155]));
+    let p5_7 = L::load(cpu, load(&a[184]));
     let adot5_7 = -(p5_7 * (e5_5.madd(f5_7_5, n2091)));
-    store(&a[242], adot5_7.store());
-    let f5_8_5 = L::load(cpu, load(&a[966]));
-    let n2149 = L::load(cpu, load(&a[980]));
-    let p5_8 = L::load(cpu, load(&a[96]));
+    store(&a[407], adot5_7.store());
+    let f5_8_5 = L::load(cpu, load(&a[1142]));
+    let n2149 = L::load(cpu, load(&a[1156]));
+    let p5_8 = L::load(cpu, load(&a[185]));
     let adot5_8 = -(p5_8 * (e5_5.madd(f5_8_5, n2149)));
-    store(&a[243], adot5_8.store());
-    let f5_9_5 = L::load(cpu, load(&a[947]));
-    let f5_9_4 = L::load(cpu, load(&a[967]));
-    let e5_4 = L::load(cpu, load(&a[978]));
-    let e5_3 = L::load(cpu, load(&a[977]));
-    let f5_7_0 = L::load(cpu, load(&a[938]));
-    let f5_9_1 = L::load(cpu, load(&a[982]));
-    let e5_1 = L::load(cpu, load(&a[915]));
-    let f5_9_0 = L::load(cpu, load(&a[981]));
-    let e5_0 = L::load(cpu, load(&a[693]));
-    let p5_9 = L::load(cpu, load(&a[97]));
+    store(&a[408], adot5_8.store());
+    let f5_9_5 = L::load(cpu, load(&a[1123]));
+    let f5_9_4 = L::load(cpu, load(&a[1143]));
+    let e5_4 = L::load(cpu, load(&a[1154]));
+    let e5_3 = L::load(cpu, load(&a[1153]));
+    let f5_7_0 = L::load(cpu, load(&a[1114]));
+    let f5_9_1 = L::load(cpu, load(&a[1158]));
+    let e5_1 = L::load(cpu, load(&a[1091]));
+    let f5_9_0 = L::load(cpu, load(&a[1157]));
+    let e5_0 = L::load(cpu, load(&a[869]));
+    let p5_9 = L::load(cpu, load(&a[186]));
     let adot5_9 = -(p5_9
         * (e5_5
             .madd(
@@ -2951,14 +2952,14 @@ fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             )));
-    store(&a[244], adot5_9.store());
-    let f5_10_5 = L::load(cpu, load(&a[949]));
-    let f5_10_4 = L::load(cpu, load(&a[983]));
-    let f5_10_0 = L::load(cpu, load(&a[948]));
-    let p5_10 = L::load(cpu, load(&a[98]));
+    store(&a[409], adot5_9.store());
+    let f5_10_5 = L::load(cpu, load(&a[1125]));
+    let f5_10_4 = L::load(cpu, load(&a[1159]));
+    let f5_10_0 = L::load(cpu, load(&a[1124]));
+    let p5_10 = L::load(cpu, load(&a[187]));
     let adot5_10 = -(p5_10
         * (e5_5.madd(f5_10_5, e5_4.madd(f5_10_4, e5_3.madd(f5_9_1, e5_0 * f5_10_0)))));
-    store(&a[245], adot5_10.store());
+    store(&a[410], adot5_10.store());
 }
 /// Task 34 `v_6..7+…`: 35 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
@@ -2975,35 +2976,35 @@ fn task_34_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2281 = L::load(cpu, load(&a[883]));
-    let n2282 = L::load(cpu, load(&a[839]));
+    let n2281 = L::load(cpu, load(&a[1059]));
+    let n2282 = L::load(cpu, load(&a[1015]));
     let v6_3 = L::c(cpu, 0.9999999999932537).madd(n2282, n2281);
-    store(&a[992], v6_3.store());
-    let n2292 = L::load(cpu, load(&a[840]));
-    let n2287 = L::load(cpu, load(&a[885]));
-    let n2285 = L::load(cpu, load(&a[884]));
+    store(&a[1168], v6_3.store());
+    let n2292 = L::load(cpu, load(&a[1016]));
+    let n2287 = L::load(cpu, load(&a[1061]));
+    let n2285 = L::load(cpu, load(&a[1060]));
     let v6_4 = L::c(cpu, 0.9999999999932537)
         .madd(n2292, -(L::c(cpu, 0.000003673205103346574).madd(n2287, n2285)));
-    store(&a[993], v6_4.store());
-    let v5_4 = L::load(cpu, load(&a[881]));
-    let v5_5 = L::load(cpu, load(&a[832]));
+    store(&a[1169], v6_4.store());
+    let v5_4 = L::load(cpu, load(&a[1057]));
+    let v5_5 = L::load(cpu, load(&a[1008]));
     let v6_5 = (-L::c(cpu, 0.000003673205103346574))
         .madd(v5_5, L::c(cpu, -0.9999999999932537) * v5_4);
-    store(&a[994], v6_5.store());
-    let n2330 = L::load(cpu, load(&a[843]));
-    let n2332 = L::load(cpu, load(&a[844]));
+    store(&a[1170], v6_5.store());
+    let n2330 = L::load(cpu, load(&a[1019]));
+    let n2332 = L::load(cpu, load(&a[1020]));
     let w6_t3 = L::c(cpu, 0.000003673205103346574).madd(n2332, n2330);
-    let w6_t4 = L::load(cpu, load(&a[845]));
+    let w6_t4 = L::load(cpu, load(&a[1021]));
     let w6_4 = w6_t4 - w6_t3;
-    store(&a[995], w6_4.store());
+    store(&a[1171], w6_4.store());
     let f6_1_t9 = w6_t3 - w6_t4;
-    store(&a[996], f6_1_t9.store());
-    let X7_00 = L::load(cpu, load(&a[849]));
-    let X7_t1 = L::load(cpu, load(&a[850]));
-    let v6_2 = L::load(cpu, load(&a[868]));
-    let v7_t5 = L::load(cpu, load(&a[874]));
-    let v7_t2 = L::load(cpu, load(&a[872]));
-    let sin_q7 = L::load(cpu, load(&a[848]));
+    store(&a[1172], f6_1_t9.store());
+    let X7_00 = L::load(cpu, load(&a[1025]));
+    let X7_t1 = L::load(cpu, load(&a[1026]));
+    let v6_2 = L::load(cpu, load(&a[1044]));
+    let v7_t5 = L::load(cpu, load(&a[1050]));
+    let v7_t2 = L::load(cpu, load(&a[1048]));
+    let sin_q7 = L::load(cpu, load(&a[1024]));
     let v7_t8 = (-L::c(cpu, 0.000003673205103346574))
         .madd(
             v6_4 * sin_q7,
@@ -3018,12 +3019,12 @@ fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[997], v7_t8.store());
+    store(&a[1173], v7_t8.store());
     let v7_t9 = L::c(cpu, 0.9999999999932537) * (v6_5 * sin_q7);
-    store(&a[998], v7_t9.store());
-    let X7_42 = L::load(cpu, load(&a[851]));
-    let v7_t1 = L::load(cpu, load(&a[871]));
-    let v7_t6 = L::load(cpu, load(&a[875]));
+    store(&a[1174], v7_t9.store());
+    let X7_42 = L::load(cpu, load(&a[1027]));
+    let v7_t1 = L::load(cpu, load(&a[1047]));
+    let v7_t6 = L::load(cpu, load(&a[1051]));
     let n2901 = (-L::c(cpu, 0.000003673205103346574))
         .madd(
             v6_4 * X7_00,
@@ -3038,7 +3039,7 @@ fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[999], n2901.store());
+    store(&a[1175], n2901.store());
 }
 /// Task 35 `w_6..7+f_6^1,4..5+…`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
@@ -3055,71 +3056,71 @@ fn task_35_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w5_4 = L::load(cpu, load(&a[834]));
-    let w6_t5 = L::load(cpu, load(&a[846]));
+    let w5_4 = L::load(cpu, load(&a[1010]));
+    let w6_t5 = L::load(cpu, load(&a[1022]));
     let w6_5 = L::c(cpu, -0.9999999999932537).madd(w5_4, -w6_t5);
-    store(&a[1008], w6_5.store());
-    let qdr6 = L::load(cpu, load(&a[864]));
-    let v6_0 = L::load(cpu, load(&a[866]));
+    store(&a[1184], w6_5.store());
+    let qdr6 = L::load(cpu, load(&a[1040]));
+    let v6_0 = L::load(cpu, load(&a[1042]));
     let wd6_t1 = qdr6 * v6_0;
-    store(&a[1009], wd6_t1.store());
+    store(&a[1185], wd6_t1.store());
     let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
-    store(&a[1010], f6_1_t1.store());
-    let v6_1 = L::load(cpu, load(&a[867]));
+    store(&a[1186], f6_1_t1.store());
+    let v6_1 = L::load(cpu, load(&a[1043]));
     let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
-    store(&a[1011], f6_1_t2.store());
-    let v6_2 = L::load(cpu, load(&a[868]));
+    store(&a[1187], f6_1_t2.store());
+    let v6_2 = L::load(cpu, load(&a[1044]));
     let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
-    store(&a[1012], f6_1_t3.store());
+    store(&a[1188], f6_1_t3.store());
     let f6_1_t8 = L::c(cpu, 0.9999999999932537).madd(w5_4, w6_t5);
-    store(&a[1013], f6_1_t8.store());
-    let w6_2 = L::load(cpu, load(&a[869]));
+    store(&a[1189], f6_1_t8.store());
+    let w6_2 = L::load(cpu, load(&a[1045]));
     let f6_1_t12 = w6_2 * f6_1_t1;
-    store(&a[1014], f6_1_t12.store());
-    let f6_1_t7 = L::load(cpu, load(&a[888]));
+    store(&a[1190], f6_1_t12.store());
+    let f6_1_t7 = L::load(cpu, load(&a[1064]));
     let f6_1_t14 = f6_1_t1 * f6_1_t7;
-    store(&a[1015], f6_1_t14.store());
-    let w6_0 = L::load(cpu, load(&a[886]));
+    store(&a[1191], f6_1_t14.store());
+    let w6_0 = L::load(cpu, load(&a[1062]));
     let f6_1_t15 = w6_0 * f6_1_t2;
-    store(&a[1016], f6_1_t15.store());
+    store(&a[1192], f6_1_t15.store());
     let f6_4_t2 = w6_0 * f6_1_t1;
-    store(&a[1017], f6_4_t2.store());
+    store(&a[1193], f6_4_t2.store());
     let f6_5_t1 = f6_1_t3 * f6_1_t7;
-    store(&a[1018], f6_5_t1.store());
-    let w7_t5 = L::load(cpu, load(&a[891]));
-    let w7_t2 = L::load(cpu, load(&a[890]));
-    let X7_t1 = L::load(cpu, load(&a[850]));
+    store(&a[1194], f6_5_t1.store());
+    let w7_t5 = L::load(cpu, load(&a[1067]));
+    let w7_t2 = L::load(cpu, load(&a[1066]));
+    let X7_t1 = L::load(cpu, load(&a[1026]));
     let n2949 = (-w6_2)
         .madd(
             X7_t1,
             (-L::c(cpu, 0.09699999999934561))
                 .madd(w7_t5, L::c(cpu, 0.07599999999948728) * w7_t2),
         );
-    store(&a[1019], n2949.store());
-    let sin_q7 = L::load(cpu, load(&a[848]));
+    store(&a[1195], n2949.store());
+    let sin_q7 = L::load(cpu, load(&a[1024]));
     let w7_t9 = L::c(cpu, 0.9999999999932537) * (w6_5 * sin_q7);
-    store(&a[1020], w7_t9.store());
-    let w7_t1 = L::load(cpu, load(&a[889]));
-    let w7_t6 = L::load(cpu, load(&a[892]));
-    let X7_42 = L::load(cpu, load(&a[851]));
+    store(&a[1196], w7_t9.store());
+    let w7_t1 = L::load(cpu, load(&a[1065]));
+    let w7_t6 = L::load(cpu, load(&a[1068]));
+    let X7_42 = L::load(cpu, load(&a[1027]));
     let n2965 = w6_2
         .madd(
             X7_42,
             (-L::c(cpu, 0.09699999999934561))
                 .madd(w7_t1, L::c(cpu, 0.07599999999948728) * w7_t6),
         );
-    store(&a[1021], n2965.store());
-    let X7_00 = L::load(cpu, load(&a[849]));
+    store(&a[1197], n2965.store());
+    let X7_00 = L::load(cpu, load(&a[1025]));
     let n2973 = w6_5 * X7_00;
-    store(&a[1022], n2973.store());
-    let w6_1 = L::load(cpu, load(&a[887]));
+    store(&a[1198], n2973.store());
+    let w6_1 = L::load(cpu, load(&a[1063]));
     let n2982 = L::c(cpu, 0.07599999999948728)
         .madd(
             w6_2,
             (-L::c(cpu, 0.0000003563008950246177))
                 .madd(w6_0, L::c(cpu, 0.0000002791635878543396) * w6_1),
         );
-    store(&a[1023], n2982.store());
+    store(&a[1199], n2982.store());
 }
 /// Task 36 `w_6..7+wd_6..7+f_7^1,7`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
@@ -3136,55 +3137,55 @@ fn task_36_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2326 = L::load(cpu, load(&a[841]));
-    let n2327 = L::load(cpu, load(&a[842]));
+    let n2326 = L::load(cpu, load(&a[1017]));
+    let n2327 = L::load(cpu, load(&a[1018]));
     let w6_3 = L::c(cpu, 0.9999999999932537).madd(n2327, n2326);
-    store(&a[1024], w6_3.store());
-    let qdr6 = L::load(cpu, load(&a[864]));
-    let v6_3 = L::load(cpu, load(&a[992]));
+    store(&a[1200], w6_3.store());
+    let qdr6 = L::load(cpu, load(&a[1040]));
+    let v6_3 = L::load(cpu, load(&a[1168]));
     let wd6_t2 = qdr6 * v6_3;
-    store(&a[1025], wd6_t2.store());
-    let n2395 = L::load(cpu, load(&a[732]));
-    let n2390 = L::load(cpu, load(&a[919]));
-    let n2388 = L::load(cpu, load(&a[918]));
+    store(&a[1201], wd6_t2.store());
+    let n2395 = L::load(cpu, load(&a[908]));
+    let n2390 = L::load(cpu, load(&a[1095]));
+    let n2388 = L::load(cpu, load(&a[1094]));
     let wd6_t4 = L::c(cpu, 0.9999999999932537)
         .madd(n2395, -(L::c(cpu, 0.000003673205103346574).madd(n2390, n2388)));
-    store(&a[1026], wd6_t4.store());
-    let wd5_5 = L::load(cpu, load(&a[727]));
+    store(&a[1202], wd6_t4.store());
+    let wd5_5 = L::load(cpu, load(&a[903]));
     let wd6_t5 = L::c(cpu, 0.000003673205103346574) * wd5_5;
-    store(&a[1027], wd6_t5.store());
-    let wd5_4 = L::load(cpu, load(&a[914]));
+    store(&a[1203], wd6_t5.store());
+    let wd5_4 = L::load(cpu, load(&a[1090]));
     let wd6_5 = L::c(cpu, -0.9999999999932537).madd(wd5_4, -wd6_t5);
-    store(&a[1028], wd6_5.store());
+    store(&a[1204], wd6_5.store());
     let wd6_4 = wd6_t4 - wd6_t2;
-    store(&a[1029], wd6_4.store());
-    let X7_00 = L::load(cpu, load(&a[849]));
-    let n2949 = L::load(cpu, load(&a[1019]));
-    let sin_q7 = L::load(cpu, load(&a[848]));
-    let w6_4 = L::load(cpu, load(&a[995]));
+    store(&a[1205], wd6_4.store());
+    let X7_00 = L::load(cpu, load(&a[1025]));
+    let n2949 = L::load(cpu, load(&a[1195]));
+    let sin_q7 = L::load(cpu, load(&a[1024]));
+    let w6_4 = L::load(cpu, load(&a[1171]));
     let w7_t8 = (-L::c(cpu, 0.000003673205103346574))
         .madd(w6_4 * sin_q7, w6_3.madd(X7_00, n2949));
-    let w7_t9 = L::load(cpu, load(&a[1020]));
+    let w7_t9 = L::load(cpu, load(&a[1196]));
     let w7_3 = w7_t8 - w7_t9;
-    store(&a[1030], w7_3.store());
-    let n2965 = L::load(cpu, load(&a[1021]));
+    store(&a[1206], w7_3.store());
+    let n2965 = L::load(cpu, load(&a[1197]));
     let w7_t10 = (-L::c(cpu, 0.000003673205103346574))
         .madd(w6_4 * X7_00, (-w6_3).madd(sin_q7, n2965));
-    let n2973 = L::load(cpu, load(&a[1022]));
+    let n2973 = L::load(cpu, load(&a[1198]));
     let w7_t11 = L::c(cpu, 0.9999999999932537) * n2973;
     let w7_4 = w7_t10 - w7_t11;
-    store(&a[1031], w7_4.store());
+    store(&a[1207], w7_4.store());
     let n3054 = wd6_5 * X7_00;
-    store(&a[1032], n3054.store());
+    store(&a[1208], n3054.store());
     let f7_1_t9 = w7_t9 - w7_t8;
-    store(&a[1033], f7_1_t9.store());
+    store(&a[1209], f7_1_t9.store());
     let f7_1_t10 = w7_t11 - w7_t10;
-    store(&a[1034], f7_1_t10.store());
-    let f7_1_t3 = L::load(cpu, load(&a[903]));
+    store(&a[1210], f7_1_t10.store());
+    let f7_1_t3 = L::load(cpu, load(&a[1079]));
     let f7_1_t19 = f7_1_t3 * f7_1_t9;
-    store(&a[1035], f7_1_t19.store());
+    store(&a[1211], f7_1_t19.store());
     let f7_7_t4 = w7_3 * f7_1_t3;
-    store(&a[1036], f7_7_t4.store());
+    store(&a[1212], f7_7_t4.store());
 }
 /// Task 37 `wd_6..7+…`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
@@ -3201,65 +3202,65 @@ fn task_37_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2373 = L::load(cpu, load(&a[715]));
-    let n2368 = L::load(cpu, load(&a[714]));
-    let n2366 = L::load(cpu, load(&a[730]));
+    let n2373 = L::load(cpu, load(&a[891]));
+    let n2368 = L::load(cpu, load(&a[890]));
+    let n2366 = L::load(cpu, load(&a[906]));
     let wd6_t3 = L::c(cpu, 0.9999999999932537)
         .madd(n2373, -(L::c(cpu, 0.000003673205103346574).madd(n2368, n2366)));
-    let v6_1 = L::load(cpu, load(&a[867]));
-    let qdr6 = L::load(cpu, load(&a[864]));
-    let n2363 = L::load(cpu, load(&a[713]));
-    let n2359 = L::load(cpu, load(&a[712]));
-    let n2358 = L::load(cpu, load(&a[729]));
+    let v6_1 = L::load(cpu, load(&a[1043]));
+    let qdr6 = L::load(cpu, load(&a[1040]));
+    let n2363 = L::load(cpu, load(&a[889]));
+    let n2359 = L::load(cpu, load(&a[888]));
+    let n2358 = L::load(cpu, load(&a[905]));
     let wd6_0 = qdr6
         .madd(
             v6_1,
             L::c(cpu, 0.9999999999932537)
                 .madd(n2363, (-L::c(cpu, 0.000003673205103346574)).madd(n2359, n2358)),
         );
-    store(&a[1040], wd6_0.store());
-    let wd6_t1 = L::load(cpu, load(&a[1009]));
+    store(&a[1216], wd6_0.store());
+    let wd6_t1 = L::load(cpu, load(&a[1185]));
     let wd6_1 = wd6_t3 - wd6_t1;
-    store(&a[1041], wd6_1.store());
-    let f6_1_t12 = L::load(cpu, load(&a[1014]));
+    store(&a[1217], wd6_1.store());
+    let f6_1_t12 = L::load(cpu, load(&a[1190]));
     let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t12, wd6_1);
-    store(&a[1042], f6_6_2.store());
+    store(&a[1218], f6_6_2.store());
     let n2616 = wd6_t1 - wd6_t3;
-    store(&a[1043], n2616.store());
-    let X7_00 = L::load(cpu, load(&a[849]));
+    store(&a[1219], n2616.store());
+    let X7_00 = L::load(cpu, load(&a[1025]));
     let wd7_t3 = wd6_0 * X7_00;
-    store(&a[1044], wd7_t3.store());
-    let sin_q7 = L::load(cpu, load(&a[848]));
+    store(&a[1220], wd7_t3.store());
+    let sin_q7 = L::load(cpu, load(&a[1024]));
     let wd7_t4 = wd6_1 * sin_q7;
-    store(&a[1045], wd7_t4.store());
+    store(&a[1221], wd7_t4.store());
     let wd7_t6 = wd6_0 * sin_q7;
-    store(&a[1046], wd7_t6.store());
+    store(&a[1222], wd7_t6.store());
     let wd7_t7 = wd6_1 * X7_00;
-    store(&a[1047], wd7_t7.store());
-    let X7_t1 = L::load(cpu, load(&a[850]));
-    let wd6_2 = L::load(cpu, load(&a[716]));
+    store(&a[1223], wd7_t7.store());
+    let X7_t1 = L::load(cpu, load(&a[1026]));
+    let wd6_2 = L::load(cpu, load(&a[892]));
     let n3030 = (-wd6_2)
         .madd(
             X7_t1,
             (-L::c(cpu, 0.09699999999934561))
                 .madd(wd7_t6, L::c(cpu, 0.07599999999948728) * wd7_t4),
         );
-    store(&a[1048], n3030.store());
-    let X7_42 = L::load(cpu, load(&a[851]));
+    store(&a[1224], n3030.store());
+    let X7_42 = L::load(cpu, load(&a[1027]));
     let n3046 = wd6_2
         .madd(
             X7_42,
             (-L::c(cpu, 0.09699999999934561))
                 .madd(wd7_t3, L::c(cpu, 0.07599999999948728) * wd7_t7),
         );
-    store(&a[1049], n3046.store());
+    store(&a[1225], n3046.store());
     let n3063 = L::c(cpu, 0.07599999999948728)
         .madd(
             wd6_2,
             (-L::c(cpu, 0.0000003563008950246177))
                 .madd(wd6_0, L::c(cpu, 0.0000002791635878543396) * wd6_1),
         );
-    store(&a[1050], n3063.store());
+    store(&a[1226], n3063.store());
 }
 /// Task 38 `f_6^1..5,7..9+adot_6^5+F_6+…`: 53 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
@@ -3276,85 +3277,85 @@ fn task_38_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_38_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v6_0 = L::load(cpu, load(&a[866]));
-    let w6_0 = L::load(cpu, load(&a[886]));
+    let v6_0 = L::load(cpu, load(&a[1042]));
+    let w6_0 = L::load(cpu, load(&a[1062]));
     let e6_0 = v6_0 - w6_0;
-    store(&a[1056], e6_0.store());
-    let v6_1 = L::load(cpu, load(&a[867]));
-    let w6_1 = L::load(cpu, load(&a[887]));
+    store(&a[1232], e6_0.store());
+    let v6_1 = L::load(cpu, load(&a[1043]));
+    let w6_1 = L::load(cpu, load(&a[1063]));
     let e6_1 = v6_1 - w6_1;
-    store(&a[1057], e6_1.store());
-    let w6_2 = L::load(cpu, load(&a[869]));
-    let f6_1_t2 = L::load(cpu, load(&a[1011]));
+    store(&a[1233], e6_1.store());
+    let w6_2 = L::load(cpu, load(&a[1045]));
+    let f6_1_t2 = L::load(cpu, load(&a[1187]));
     let f6_1_t10 = w6_2 * f6_1_t2;
-    let f6_1_t3 = L::load(cpu, load(&a[1012]));
+    let f6_1_t3 = L::load(cpu, load(&a[1188]));
     let f6_1_t11 = w6_1 * f6_1_t3;
-    store(&a[1058], f6_1_t11.store());
+    store(&a[1234], f6_1_t11.store());
     let f6_1_t13 = w6_0 * f6_1_t3;
-    store(&a[1059], f6_1_t13.store());
-    let f6_1_t14 = L::load(cpu, load(&a[1015]));
-    let f6_1_t15 = L::load(cpu, load(&a[1016]));
+    store(&a[1235], f6_1_t13.store());
+    let f6_1_t14 = L::load(cpu, load(&a[1191]));
+    let f6_1_t15 = L::load(cpu, load(&a[1192]));
     let f6_1_2 = f6_1_t14 - f6_1_t15;
-    store(&a[1060], f6_1_2.store());
-    let wd6_0 = L::load(cpu, load(&a[1040]));
+    store(&a[1236], f6_1_2.store());
+    let wd6_0 = L::load(cpu, load(&a[1216]));
     let f6_1_0 = wd6_0 + (f6_1_t11 - f6_1_t10);
-    store(&a[1061], f6_1_0.store());
-    let f6_1_t1 = L::load(cpu, load(&a[1010]));
+    store(&a[1237], f6_1_0.store());
+    let f6_1_t1 = L::load(cpu, load(&a[1186]));
     let f6_2_t1 = w6_1 * f6_1_t1;
-    store(&a[1062], f6_2_t1.store());
+    store(&a[1238], f6_2_t1.store());
     let f6_3_0 = f6_1_t10 + f6_1_t11;
-    store(&a[1063], f6_3_0.store());
+    store(&a[1239], f6_3_0.store());
     let f6_2_2 = f6_1_t15 + f6_2_t1;
-    store(&a[1064], f6_2_2.store());
-    let wd6_2 = L::load(cpu, load(&a[716]));
+    store(&a[1240], f6_2_2.store());
+    let wd6_2 = L::load(cpu, load(&a[892]));
     let f6_3_2 = wd6_2 + (f6_1_t14 + f6_1_t15);
-    store(&a[1065], f6_3_2.store());
-    let f6_4_t2 = L::load(cpu, load(&a[1017]));
+    store(&a[1241], f6_3_2.store());
+    let f6_4_t2 = L::load(cpu, load(&a[1193]));
     let f6_4_t4 = L::c(cpu, 2.0) * f6_4_t2;
-    store(&a[1066], f6_4_t4.store());
+    store(&a[1242], f6_4_t4.store());
     let f6_4_t5 = L::c(cpu, 2.0) * f6_1_t13;
-    let wd6_1 = L::load(cpu, load(&a[1041]));
+    let wd6_1 = L::load(cpu, load(&a[1217]));
     let f6_4_0 = wd6_1 - f6_4_t5;
-    store(&a[1067], f6_4_0.store());
+    store(&a[1243], f6_4_0.store());
     let f6_5_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t3);
-    store(&a[1068], f6_5_t2.store());
+    store(&a[1244], f6_5_t2.store());
     let f6_5_1 = f6_5_t2 - f6_4_t4;
-    store(&a[1069], f6_5_1.store());
+    store(&a[1245], f6_5_1.store());
     let f6_5_t3 = L::c(cpu, 2.0) * f6_1_t15;
     let f6_5_t4 = L::c(cpu, 2.0) * f6_1_t10;
     let f6_5_0 = wd6_2 + (f6_2_t1 + (f6_1_t14 + f6_5_t3));
-    store(&a[1070], f6_5_0.store());
-    let f6_5_t1 = L::load(cpu, load(&a[1018]));
+    store(&a[1246], f6_5_0.store());
+    let f6_5_t1 = L::load(cpu, load(&a[1194]));
     let f6_5_2 = wd6_0 + (f6_5_t1 + (f6_1_t11 - f6_5_t4));
-    store(&a[1071], f6_5_2.store());
-    let e6_2 = L::load(cpu, load(&a[870]));
-    let p6_5 = L::load(cpu, load(&a[103]));
+    store(&a[1247], f6_5_2.store());
+    let e6_2 = L::load(cpu, load(&a[1046]));
+    let p6_5 = L::load(cpu, load(&a[198]));
     let adot6_5 = -(p6_5 * (e6_2.madd(f6_5_2, e6_1.madd(f6_5_1, e6_0 * f6_5_0))));
-    store(&a[250], adot6_5.store());
+    store(&a[421], adot6_5.store());
     let f6_7_4 = wd6_2 + f6_5_t3;
-    store(&a[1072], f6_7_4.store());
-    let n2616 = L::load(cpu, load(&a[1043]));
+    store(&a[1248], f6_7_4.store());
+    let n2616 = L::load(cpu, load(&a[1219]));
     let f6_7_5 = f6_4_t5 + n2616;
-    store(&a[1073], f6_7_5.store());
+    store(&a[1249], f6_7_5.store());
     let f6_8_3 = f6_2_t1 - f6_1_t14 - wd6_2;
-    store(&a[1074], f6_8_3.store());
+    store(&a[1250], f6_8_3.store());
     let f6_8_5 = wd6_0 + (f6_1_t11 - f6_5_t1);
-    store(&a[1075], f6_8_5.store());
+    store(&a[1251], f6_8_5.store());
     let f6_9_4 = f6_5_t4 - wd6_0;
-    store(&a[1076], f6_9_4.store());
-    let a6_1 = L::load(cpu, load(&a[169]));
-    let a6_2 = L::load(cpu, load(&a[170]));
+    store(&a[1252], f6_9_4.store());
+    let a6_1 = L::load(cpu, load(&a[304]));
+    let a6_2 = L::load(cpu, load(&a[305]));
     let n3579 = (-a6_2).madd(f6_3_0, a6_1 * f6_1_0);
-    store(&a[1077], n3579.store());
-    let a6_3 = L::load(cpu, load(&a[171]));
+    store(&a[1253], n3579.store());
+    let a6_3 = L::load(cpu, load(&a[306]));
     let n3588 = a6_3.madd(f6_3_2, a6_2.madd(f6_2_2, a6_1 * f6_1_2));
-    store(&a[1078], n3588.store());
-    let a6_7 = L::load(cpu, load(&a[175]));
+    store(&a[1254], n3588.store());
+    let a6_7 = L::load(cpu, load(&a[310]));
     let n3611 = a6_7 * f6_7_4;
-    store(&a[1079], n3611.store());
-    let a6_8 = L::load(cpu, load(&a[176]));
+    store(&a[1255], n3611.store());
+    let a6_8 = L::load(cpu, load(&a[311]));
     let n3627 = a6_8.madd(f6_8_5, a6_7 * f6_7_5);
-    store(&a[1080], n3627.store());
+    store(&a[1256], n3627.store());
 }
 /// Task 39 `f_6^7,7^1,7..8+v_7+w_7+…`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
@@ -3371,61 +3372,61 @@ fn task_39_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_39_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_1_t1 = L::load(cpu, load(&a[1010]));
-    let f6_1_t8 = L::load(cpu, load(&a[1013]));
+    let f6_1_t1 = L::load(cpu, load(&a[1186]));
+    let f6_1_t8 = L::load(cpu, load(&a[1189]));
     let f6_7_t2 = f6_1_t1 * f6_1_t8;
-    store(&a[1088], f6_7_t2.store());
-    let v7_t1 = L::load(cpu, load(&a[871]));
-    let v7_t2 = L::load(cpu, load(&a[872]));
+    store(&a[1264], f6_7_t2.store());
+    let v7_t1 = L::load(cpu, load(&a[1047]));
+    let v7_t2 = L::load(cpu, load(&a[1048]));
     let v7_t3 = (-L::c(cpu, 0.000003673205103346574)).madd(v7_t2, v7_t1);
-    store(&a[1089], v7_t3.store());
-    let v7_t4 = L::load(cpu, load(&a[873]));
+    store(&a[1265], v7_t3.store());
+    let v7_t4 = L::load(cpu, load(&a[1049]));
     let v7_0 = v7_t3 - v7_t4;
-    store(&a[1090], v7_0.store());
-    let v7_t6 = L::load(cpu, load(&a[875]));
-    let v7_t5 = L::load(cpu, load(&a[874]));
-    let n2863 = L::load(cpu, load(&a[876]));
+    store(&a[1266], v7_0.store());
+    let v7_t6 = L::load(cpu, load(&a[1051]));
+    let v7_t5 = L::load(cpu, load(&a[1050]));
+    let n2863 = L::load(cpu, load(&a[1052]));
     let v7_t7 = L::c(cpu, 0.9999999999932537)
         .madd(n2863, L::c(cpu, 0.000003673205103346574).madd(v7_t6, v7_t5));
-    store(&a[1091], v7_t7.store());
+    store(&a[1267], v7_t7.store());
     let v7_1 = -v7_t7;
-    let v7_t8 = L::load(cpu, load(&a[997]));
-    let v7_t9 = L::load(cpu, load(&a[998]));
+    let v7_t8 = L::load(cpu, load(&a[1173]));
+    let v7_t9 = L::load(cpu, load(&a[1174]));
     let v7_3 = v7_t8 - v7_t9;
-    store(&a[1092], v7_3.store());
-    let n2982 = L::load(cpu, load(&a[1023]));
-    let w6_4 = L::load(cpu, load(&a[995]));
+    store(&a[1268], v7_3.store());
+    let n2982 = L::load(cpu, load(&a[1199]));
+    let w6_4 = L::load(cpu, load(&a[1171]));
     let w7_t12 = L::c(cpu, 0.9999999999932537).madd(w6_4, n2982);
-    let w6_5 = L::load(cpu, load(&a[1008]));
+    let w6_5 = L::load(cpu, load(&a[1184]));
     let w7_t13 = L::c(cpu, 0.000003673205103346574) * w6_5;
     let w7_5 = w7_t12 - w7_t13;
-    store(&a[1093], w7_5.store());
+    store(&a[1269], w7_5.store());
     let n2992 = v7_t9 - v7_t8;
-    store(&a[1094], n2992.store());
+    store(&a[1270], n2992.store());
     let f7_1_t1 = L::c(cpu, 0.5) * v7_0;
-    store(&a[1095], f7_1_t1.store());
+    store(&a[1271], f7_1_t1.store());
     let f7_1_t2 = L::c(cpu, 0.5) * v7_1;
-    store(&a[1096], f7_1_t2.store());
+    store(&a[1272], f7_1_t2.store());
     let f7_1_t4 = L::c(cpu, 0.5) * v7_3;
-    store(&a[1097], f7_1_t4.store());
+    store(&a[1273], f7_1_t4.store());
     let f7_1_t8 = w7_t13 - w7_t12;
-    store(&a[1098], f7_1_t8.store());
+    store(&a[1274], f7_1_t8.store());
     let f7_1_t17 = f7_1_t2 * f7_1_t8;
-    store(&a[1099], f7_1_t17.store());
+    store(&a[1275], f7_1_t17.store());
     let f7_7_t2 = f7_1_t1 * f7_1_t8;
-    store(&a[1100], f7_7_t2.store());
-    let w7_t7 = L::load(cpu, load(&a[900]));
+    store(&a[1276], f7_7_t2.store());
+    let w7_t7 = L::load(cpu, load(&a[1076]));
     let f7_7_t5 = L::c(cpu, 2.0) * (w7_t7 * f7_1_t4);
-    store(&a[1101], f7_7_t5.store());
-    let w7_2 = L::load(cpu, load(&a[901]));
+    store(&a[1277], f7_7_t5.store());
+    let w7_2 = L::load(cpu, load(&a[1077]));
     let f7_7_t7 = L::c(cpu, 2.0) * (w7_2 * f7_1_t4);
-    store(&a[1102], f7_7_t7.store());
+    store(&a[1278], f7_7_t7.store());
     let f7_8_t1 = w7_5 * f7_1_t2;
-    store(&a[1103], f7_8_t1.store());
-    let w7_0 = L::load(cpu, load(&a[899]));
-    let f7_1_t7 = L::load(cpu, load(&a[904]));
+    store(&a[1279], f7_8_t1.store());
+    let w7_0 = L::load(cpu, load(&a[1075]));
+    let f7_1_t7 = L::load(cpu, load(&a[1080]));
     let f7_9_2 = f7_1_t4.madd(f7_1_t7, w7_0 * f7_1_t4);
-    store(&a[1104], f7_9_2.store());
+    store(&a[1280], f7_9_2.store());
 }
 /// Task 40 `qddr_7+wd_7+f_7^1..3,5..8+F_7`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
@@ -3442,47 +3443,47 @@ fn task_40_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_40_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d7 = L::load(cpu, load(&a[34]));
-    let qd_d7 = L::load(cpu, load(&a[27]));
-    let qd7 = L::load(cpu, load(&a[13]));
-    let lambda7 = L::load(cpu, load(&a[41]));
+    let qdd_d7 = L::load(cpu, load(&a[100]));
+    let qd_d7 = L::load(cpu, load(&a[99]));
+    let qd7 = L::load(cpu, load(&a[97]));
+    let lambda7 = L::load(cpu, load(&a[208]));
     let qddr7 = (-lambda7).madd(qd7 - qd_d7, qdd_d7);
-    let wd6_2 = L::load(cpu, load(&a[716]));
-    let wd6_1 = L::load(cpu, load(&a[1041]));
+    let wd6_2 = L::load(cpu, load(&a[892]));
+    let wd6_1 = L::load(cpu, load(&a[1217]));
     let wd7_2 = qddr7
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(wd6_2, L::c(cpu, 0.9999999999932537) * wd6_1));
-    let w7_t7 = L::load(cpu, load(&a[900]));
-    let f7_1_t1 = L::load(cpu, load(&a[1095]));
+    let w7_t7 = L::load(cpu, load(&a[1076]));
+    let f7_1_t1 = L::load(cpu, load(&a[1271]));
     let f7_1_t15 = w7_t7 * f7_1_t1;
-    let w7_0 = L::load(cpu, load(&a[899]));
-    let f7_1_t2 = L::load(cpu, load(&a[1096]));
+    let w7_0 = L::load(cpu, load(&a[1075]));
+    let f7_1_t2 = L::load(cpu, load(&a[1272]));
     let f7_1_t16 = w7_0 * f7_1_t2;
     let f7_1_2 = f7_1_t15 - f7_1_t16;
-    store(&a[1120], f7_1_2.store());
+    store(&a[1296], f7_1_2.store());
     let f7_2_2 = f7_1_t16 - f7_1_t15;
-    store(&a[1121], f7_2_2.store());
+    store(&a[1297], f7_2_2.store());
     let f7_3_2 = wd7_2 + (f7_1_t15 + f7_1_t16);
-    store(&a[1122], f7_3_2.store());
+    store(&a[1298], f7_3_2.store());
     let f7_5_0 = L::c(cpu, 2.0).madd(f7_1_t16, wd7_2);
-    store(&a[1123], f7_5_0.store());
-    let f7_1_t7 = L::load(cpu, load(&a[904]));
+    store(&a[1299], f7_5_0.store());
+    let f7_1_t7 = L::load(cpu, load(&a[1080]));
     let f7_6_t1 = f7_1_t2 * f7_1_t7;
     let f7_6_t2 = L::c(cpu, 2.0) * f7_1_t15;
     let f7_6_1 = wd7_2 + (f7_6_t1 + (f7_1_t16 + f7_6_t2));
-    store(&a[1124], f7_6_1.store());
+    store(&a[1300], f7_6_1.store());
     let f7_7_4 = wd7_2 + (f7_1_t16 - f7_6_t1);
-    store(&a[1125], f7_7_4.store());
+    store(&a[1301], f7_7_4.store());
     let f7_8_t6 = wd7_2 + f7_6_t2;
-    store(&a[1126], f7_8_t6.store());
-    let a7_2 = L::load(cpu, load(&a[180]));
-    let a7_1 = L::load(cpu, load(&a[179]));
-    let a7_3 = L::load(cpu, load(&a[181]));
+    store(&a[1302], f7_8_t6.store());
+    let a7_2 = L::load(cpu, load(&a[321]));
+    let a7_1 = L::load(cpu, load(&a[320]));
+    let a7_3 = L::load(cpu, load(&a[322]));
     let n3505 = a7_3.madd(f7_3_2, a7_2.madd(f7_2_2, a7_1 * f7_1_2));
-    store(&a[1127], n3505.store());
-    let a7_7 = L::load(cpu, load(&a[185]));
+    store(&a[1303], n3505.store());
+    let a7_7 = L::load(cpu, load(&a[326]));
     let n3527 = a7_7 * f7_7_4;
-    store(&a[1128], n3527.store());
+    store(&a[1304], n3527.store());
 }
 /// Task 41 `v_7+f_7^1,7..10+…`: 35 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
@@ -3499,65 +3500,65 @@ fn task_41_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_41_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v6_4 = L::load(cpu, load(&a[993]));
-    let qdr6 = L::load(cpu, load(&a[864]));
-    let n2387 = L::load(cpu, load(&a[917]));
+    let v6_4 = L::load(cpu, load(&a[1169]));
+    let qdr6 = L::load(cpu, load(&a[1040]));
+    let n2387 = L::load(cpu, load(&a[1093]));
     let wd6_3 = qdr6.madd(v6_4, n2387);
-    store(&a[1136], wd6_3.store());
-    let n2901 = L::load(cpu, load(&a[999]));
-    let X7_00 = L::load(cpu, load(&a[849]));
-    let v6_5 = L::load(cpu, load(&a[994]));
+    store(&a[1312], wd6_3.store());
+    let n2901 = L::load(cpu, load(&a[1175]));
+    let X7_00 = L::load(cpu, load(&a[1025]));
+    let v6_5 = L::load(cpu, load(&a[1170]));
     let v7_4 = (-L::c(cpu, 0.9999999999932537)).madd(v6_5 * X7_00, n2901);
-    store(&a[1137], v7_4.store());
-    let n2911 = L::load(cpu, load(&a[898]));
+    store(&a[1313], v7_4.store());
+    let n2911 = L::load(cpu, load(&a[1074]));
     let v7_5 = (-L::c(cpu, 0.000003673205103346574))
         .madd(v6_5, L::c(cpu, 0.9999999999932537).madd(v6_4, n2911));
-    store(&a[1138], v7_5.store());
+    store(&a[1314], v7_5.store());
     let f7_1_t5 = L::c(cpu, 0.5) * v7_4;
-    store(&a[1139], f7_1_t5.store());
+    store(&a[1315], f7_1_t5.store());
     let f7_1_t6 = L::c(cpu, 0.5) * v7_5;
-    store(&a[1140], f7_1_t6.store());
-    let f7_1_t17 = L::load(cpu, load(&a[1099]));
-    let f7_1_t3 = L::load(cpu, load(&a[903]));
-    let w7_4 = L::load(cpu, load(&a[1031]));
+    store(&a[1316], f7_1_t6.store());
+    let f7_1_t17 = L::load(cpu, load(&a[1275]));
+    let f7_1_t3 = L::load(cpu, load(&a[1079]));
+    let w7_4 = L::load(cpu, load(&a[1207]));
     let f7_1_t18 = w7_4.madd(f7_1_t3, f7_1_t17);
-    store(&a[1141], f7_1_t18.store());
-    let f7_1_t7 = L::load(cpu, load(&a[904]));
+    store(&a[1317], f7_1_t18.store());
+    let f7_1_t7 = L::load(cpu, load(&a[1080]));
     let f7_1_t20 = f7_1_t6 * f7_1_t7;
-    store(&a[1142], f7_1_t20.store());
-    let f7_1_t1 = L::load(cpu, load(&a[1095]));
-    let f7_1_t10 = L::load(cpu, load(&a[1034]));
+    store(&a[1318], f7_1_t20.store());
+    let f7_1_t1 = L::load(cpu, load(&a[1271]));
+    let f7_1_t10 = L::load(cpu, load(&a[1210]));
     let f7_1_t21 = f7_1_t1 * f7_1_t10;
-    let w7_0 = L::load(cpu, load(&a[899]));
+    let w7_0 = L::load(cpu, load(&a[1075]));
     let f7_1_t22 = w7_0 * f7_1_t5;
     let f7_7_t1 = w7_4 * f7_1_t1;
-    store(&a[1143], f7_7_t1.store());
-    let f7_1_t2 = L::load(cpu, load(&a[1096]));
-    let f7_1_t9 = L::load(cpu, load(&a[1033]));
+    store(&a[1319], f7_7_t1.store());
+    let f7_1_t2 = L::load(cpu, load(&a[1272]));
+    let f7_1_t9 = L::load(cpu, load(&a[1209]));
     let f7_7_t3 = f7_1_t2 * f7_1_t9;
-    store(&a[1144], f7_7_t3.store());
-    let w7_3 = L::load(cpu, load(&a[1030]));
-    let f7_7_t5 = L::load(cpu, load(&a[1101]));
+    store(&a[1320], f7_7_t3.store());
+    let w7_3 = L::load(cpu, load(&a[1206]));
+    let f7_7_t5 = L::load(cpu, load(&a[1277]));
     let f7_7_t6 = w7_3.madd(f7_1_t2, f7_1_t21) + f7_7_t5;
     let n3273 = f7_7_t1 + (f7_1_t22 + f7_7_t6);
-    store(&a[1145], n3273.store());
+    store(&a[1321], n3273.store());
     let f7_8_t3 = L::c(cpu, 2.0) * f7_1_t22;
     let n3337 = f7_7_t6 + f7_8_t3;
-    store(&a[1146], n3337.store());
-    let w7_2 = L::load(cpu, load(&a[901]));
+    store(&a[1322], n3337.store());
+    let w7_2 = L::load(cpu, load(&a[1077]));
     let f7_8_t4 = L::c(cpu, 2.0) * (w7_2 * f7_1_t5);
-    store(&a[1147], f7_8_t4.store());
-    let w7_t7 = L::load(cpu, load(&a[900]));
+    store(&a[1323], f7_8_t4.store());
+    let w7_t7 = L::load(cpu, load(&a[1076]));
     let f7_8_t5 = L::c(cpu, 2.0) * (w7_t7 * f7_1_t6);
-    store(&a[1148], f7_8_t5.store());
+    store(&a[1324], f7_8_t5.store());
     let f7_9_t1 = L::c(cpu, 2.0) * f7_1_t20;
-    store(&a[1149], f7_9_t1.store());
-    let w7_5 = L::load(cpu, load(&a[1093]));
-    let f7_1_t8 = L::load(cpu, load(&a[1098]));
+    store(&a[1325], f7_9_t1.store());
+    let w7_5 = L::load(cpu, load(&a[1269]));
+    let f7_1_t8 = L::load(cpu, load(&a[1274]));
     let f7_10_0 = f7_1_t5.madd(f7_1_t8, w7_5 * f7_1_t5);
-    store(&a[1150], f7_10_0.store());
+    store(&a[1326], f7_10_0.store());
     let n3473 = f7_8_t3 + (f7_1_t21 + f7_7_t5);
-    store(&a[1151], n3473.store());
+    store(&a[1327], n3473.store());
 }
 /// Task 42 `f_6^1,4,7..10,7^7+…`: 53 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
@@ -3574,72 +3575,72 @@ fn task_42_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_42_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v6_3 = L::load(cpu, load(&a[992]));
+    let v6_3 = L::load(cpu, load(&a[1168]));
     let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
-    store(&a[1152], f6_1_t4.store());
-    let v6_4 = L::load(cpu, load(&a[993]));
+    store(&a[1328], f6_1_t4.store());
+    let v6_4 = L::load(cpu, load(&a[1169]));
     let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
-    let v6_5 = L::load(cpu, load(&a[994]));
+    let v6_5 = L::load(cpu, load(&a[1170]));
     let f6_1_t6 = L::c(cpu, 0.5) * v6_5;
-    let f6_1_t2 = L::load(cpu, load(&a[1011]));
-    let f6_1_t8 = L::load(cpu, load(&a[1013]));
+    let f6_1_t2 = L::load(cpu, load(&a[1187]));
+    let f6_1_t8 = L::load(cpu, load(&a[1189]));
     let f6_1_t16 = f6_1_t2 * f6_1_t8;
-    let w6_4 = L::load(cpu, load(&a[995]));
-    let f6_1_t3 = L::load(cpu, load(&a[1012]));
+    let w6_4 = L::load(cpu, load(&a[1171]));
+    let f6_1_t3 = L::load(cpu, load(&a[1188]));
     let f6_1_t17 = w6_4 * f6_1_t3;
-    store(&a[1153], f6_1_t17.store());
-    let w6_1 = L::load(cpu, load(&a[887]));
+    store(&a[1329], f6_1_t17.store());
+    let w6_1 = L::load(cpu, load(&a[1063]));
     let f6_1_t18 = w6_1 * f6_1_t6;
     let f6_4_t1 = w6_1 * f6_1_t2;
-    store(&a[1154], f6_4_t1.store());
-    let f6_1_t7 = L::load(cpu, load(&a[888]));
+    store(&a[1330], f6_4_t1.store());
+    let f6_1_t7 = L::load(cpu, load(&a[1064]));
     let f6_4_t3 = f6_1_t2 * f6_1_t7;
-    store(&a[1155], f6_4_t3.store());
+    store(&a[1331], f6_4_t3.store());
     let f6_7_0 = w6_1.madd(f6_1_t5, f6_1_t5 * f6_1_t7);
-    store(&a[1156], f6_7_0.store());
+    store(&a[1332], f6_7_0.store());
     let n2595 = f6_4_t3 - f6_4_t1;
-    store(&a[1157], n2595.store());
-    let w6_0 = L::load(cpu, load(&a[886]));
+    store(&a[1333], n2595.store());
+    let w6_0 = L::load(cpu, load(&a[1062]));
     let f6_7_t3 = L::c(cpu, 2.0) * (w6_0 * f6_1_t5);
-    store(&a[1158], f6_7_t3.store());
-    let w6_2 = L::load(cpu, load(&a[869]));
+    store(&a[1334], f6_7_t3.store());
+    let w6_2 = L::load(cpu, load(&a[1045]));
     let f6_7_t5 = L::c(cpu, 2.0) * (w6_2 * f6_1_t4);
-    let f6_1_t1 = L::load(cpu, load(&a[1010]));
-    let w6_5 = L::load(cpu, load(&a[1008]));
+    let f6_1_t1 = L::load(cpu, load(&a[1186]));
+    let w6_5 = L::load(cpu, load(&a[1184]));
     let f6_7_t6 = w6_5.madd(f6_1_t1, f6_7_t5);
     let f6_7_t7 = L::c(cpu, 2.0) * (w6_0 * f6_1_t6);
-    let wd6_4 = L::load(cpu, load(&a[1029]));
-    let f6_7_t2 = L::load(cpu, load(&a[1088]));
+    let wd6_4 = L::load(cpu, load(&a[1205]));
+    let f6_7_t2 = L::load(cpu, load(&a[1264]));
     let f6_7_2 = wd6_4 + (f6_7_t2 + (f6_7_t6 - f6_7_t7));
-    store(&a[1159], f6_7_2.store());
+    store(&a[1335], f6_7_2.store());
     let f6_8_t1 = w6_5 * f6_1_t2;
     let f6_8_t3 = L::c(cpu, 2.0) * (w6_2 * f6_1_t5);
-    store(&a[1160], f6_8_t3.store());
+    store(&a[1336], f6_8_t3.store());
     let n2677 = f6_1_t6
         .madd(f6_1_t7, f6_8_t3 - (f6_1_t16 + f6_1_t17) - f6_1_t18 - f6_8_t1);
-    store(&a[1161], n2677.store());
+    store(&a[1337], n2677.store());
     let f6_9_t1 = L::c(cpu, 2.0) * f6_1_t18;
-    store(&a[1162], f6_9_t1.store());
-    let wd6_t4 = L::load(cpu, load(&a[1026]));
-    let wd6_t2 = L::load(cpu, load(&a[1025]));
+    store(&a[1338], f6_9_t1.store());
+    let wd6_t4 = L::load(cpu, load(&a[1202]));
+    let wd6_t2 = L::load(cpu, load(&a[1201]));
     let f6_9_0 = f6_7_t7 - f6_7_t6 - f6_7_t2 + (wd6_t2 - wd6_t4);
-    store(&a[1163], f6_9_0.store());
+    store(&a[1339], f6_9_0.store());
     let f6_10_0 = f6_1_t5.madd(f6_1_t8, w6_5 * f6_1_t5);
-    store(&a[1164], f6_10_0.store());
+    store(&a[1340], f6_10_0.store());
     let f6_10_t1 = f6_1_t4.madd(f6_1_t8, w6_5 * f6_1_t4);
-    store(&a[1165], f6_10_t1.store());
+    store(&a[1341], f6_10_t1.store());
     let n2792 = f6_8_t1 + (f6_9_t1 + (f6_1_t16 - f6_8_t3));
-    store(&a[1166], n2792.store());
+    store(&a[1342], n2792.store());
     let f6_10_4 = wd6_4 + (f6_7_t5 - f6_7_t7);
-    store(&a[1167], f6_10_4.store());
-    let n3063 = L::load(cpu, load(&a[1050]));
+    store(&a[1343], f6_10_4.store());
+    let n3063 = L::load(cpu, load(&a[1226]));
     let wd7_t9 = L::c(cpu, 0.9999999999932537).madd(wd6_4, n3063);
-    let wd6_5 = L::load(cpu, load(&a[1028]));
+    let wd6_5 = L::load(cpu, load(&a[1204]));
     let wd7_t10 = L::c(cpu, 0.000003673205103346574) * wd6_5;
     let wd7_5 = wd7_t9 - wd7_t10;
-    store(&a[1168], wd7_5.store());
+    store(&a[1344], wd7_5.store());
     let n3286 = wd7_t10 - wd7_t9;
-    store(&a[1169], n3286.store());
+    store(&a[1345], n3286.store());
 }
 /// Task 43 `f_6^1,6..8,10+F_6`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
@@ -3656,48 +3657,48 @@ fn task_43_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_43_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_1_t1 = L::load(cpu, load(&a[1010]));
-    let f6_1_t9 = L::load(cpu, load(&a[996]));
+    let f6_1_t1 = L::load(cpu, load(&a[1186]));
+    let f6_1_t9 = L::load(cpu, load(&a[1172]));
     let f6_1_t19 = f6_1_t1 * f6_1_t9;
-    let f6_1_t4 = L::load(cpu, load(&a[1152]));
-    let f6_1_t7 = L::load(cpu, load(&a[888]));
+    let f6_1_t4 = L::load(cpu, load(&a[1328]));
+    let f6_1_t7 = L::load(cpu, load(&a[1064]));
     let f6_1_t20 = f6_1_t4 * f6_1_t7;
-    let f6_4_t1 = L::load(cpu, load(&a[1154]));
-    let f6_5_t2 = L::load(cpu, load(&a[1068]));
+    let f6_4_t1 = L::load(cpu, load(&a[1330]));
+    let f6_5_t2 = L::load(cpu, load(&a[1244]));
     let f6_6_0 = L::c(cpu, 2.0).madd(f6_4_t1, -f6_5_t2);
-    store(&a[1184], f6_6_0.store());
-    let w6_4 = L::load(cpu, load(&a[995]));
+    store(&a[1360], f6_6_0.store());
+    let w6_4 = L::load(cpu, load(&a[1171]));
     let f6_7_t1 = w6_4 * f6_1_t1;
-    let f6_7_t3 = L::load(cpu, load(&a[1158]));
+    let f6_7_t3 = L::load(cpu, load(&a[1334]));
     let f6_7_t4 = f6_7_t1 + (L::c(cpu, 2.0).madd(f6_1_t20, f6_1_t19) + f6_7_t3);
-    let wd5_4 = L::load(cpu, load(&a[914]));
-    let wd6_t5 = L::load(cpu, load(&a[1027]));
+    let wd5_4 = L::load(cpu, load(&a[1090]));
+    let wd6_t5 = L::load(cpu, load(&a[1203]));
     let f6_7_1 = L::c(cpu, 0.9999999999932537).madd(wd5_4, wd6_t5) - f6_7_t4;
-    store(&a[1185], f6_7_1.store());
-    let wd6_5 = L::load(cpu, load(&a[1028]));
-    let w6_1 = L::load(cpu, load(&a[887]));
+    store(&a[1361], f6_7_1.store());
+    let wd6_5 = L::load(cpu, load(&a[1204]));
+    let w6_1 = L::load(cpu, load(&a[1063]));
     let f6_8_0 = wd6_5
         + ((-w6_1).madd(f6_1_t4, f6_7_t1 + (f6_7_t3 + (f6_1_t19 + f6_1_t20))));
-    store(&a[1186], f6_8_0.store());
+    store(&a[1362], f6_8_0.store());
     let f6_10_2 = f6_1_t4.madd(f6_1_t9, w6_4 * f6_1_t4);
-    store(&a[1187], f6_10_2.store());
+    store(&a[1363], f6_10_2.store());
     let f6_10_5 = wd6_5 + f6_7_t4;
-    store(&a[1188], f6_10_5.store());
-    let f6_9_0 = L::load(cpu, load(&a[1163]));
-    let a6_9 = L::load(cpu, load(&a[177]));
-    let a6_8 = L::load(cpu, load(&a[176]));
-    let f6_7_0 = L::load(cpu, load(&a[1156]));
-    let a6_7 = L::load(cpu, load(&a[175]));
-    let a6_6 = L::load(cpu, load(&a[174]));
-    let f6_5_0 = L::load(cpu, load(&a[1070]));
-    let a6_5 = L::load(cpu, load(&a[173]));
-    let f6_4_0 = L::load(cpu, load(&a[1067]));
-    let a6_4 = L::load(cpu, load(&a[172]));
-    let f6_3_0 = L::load(cpu, load(&a[1063]));
-    let a6_3 = L::load(cpu, load(&a[171]));
-    let n3579 = L::load(cpu, load(&a[1077]));
-    let f6_10_0 = L::load(cpu, load(&a[1164]));
-    let a6_10 = L::load(cpu, load(&a[178]));
+    store(&a[1364], f6_10_5.store());
+    let f6_9_0 = L::load(cpu, load(&a[1339]));
+    let a6_9 = L::load(cpu, load(&a[312]));
+    let a6_8 = L::load(cpu, load(&a[311]));
+    let f6_7_0 = L::load(cpu, load(&a[1332]));
+    let a6_7 = L::load(cpu, load(&a[310]));
+    let a6_6 = L::load(cpu, load(&a[309]));
+    let f6_5_0 = L::load(cpu, load(&a[1246]));
+    let a6_5 = L::load(cpu, load(&a[308]));
+    let f6_4_0 = L::load(cpu, load(&a[1243]));
+    let a6_4 = L::load(cpu, load(&a[307]));
+    let f6_3_0 = L::load(cpu, load(&a[1239]));
+    let a6_3 = L::load(cpu, load(&a[306]));
+    let n3579 = L::load(cpu, load(&a[1253]));
+    let f6_10_0 = L::load(cpu, load(&a[1340]));
+    let a6_10 = L::load(cpu, load(&a[313]));
     let n3648 = a6_10
         .madd(
             f6_10_0,
@@ -3720,7 +3721,7 @@ fn task_43_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1189], n3648.store());
+    store(&a[1365], n3648.store());
 }
 /// Task 44 `f_6^4..5,7..10+F_6`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
@@ -3737,42 +3738,42 @@ fn task_44_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_44_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_4_t3 = L::load(cpu, load(&a[1155]));
-    let f6_4_t1 = L::load(cpu, load(&a[1154]));
-    let f6_4_t4 = L::load(cpu, load(&a[1066]));
+    let f6_4_t3 = L::load(cpu, load(&a[1331]));
+    let f6_4_t1 = L::load(cpu, load(&a[1330]));
+    let f6_4_t4 = L::load(cpu, load(&a[1242]));
     let f6_4_2 = f6_4_t3 + (f6_4_t4 - f6_4_t1);
-    store(&a[1200], f6_4_2.store());
-    let n2595 = L::load(cpu, load(&a[1157]));
-    let f6_5_t2 = L::load(cpu, load(&a[1068]));
+    store(&a[1376], f6_4_2.store());
+    let n2595 = L::load(cpu, load(&a[1333]));
+    let f6_5_t2 = L::load(cpu, load(&a[1244]));
     let f6_7_3 = n2595 - f6_5_t2;
-    store(&a[1201], f6_7_3.store());
-    let f6_1_t3 = L::load(cpu, load(&a[1012]));
-    let f6_1_t9 = L::load(cpu, load(&a[996]));
+    store(&a[1377], f6_7_3.store());
+    let f6_1_t3 = L::load(cpu, load(&a[1188]));
+    let f6_1_t9 = L::load(cpu, load(&a[1172]));
     let f6_8_t2 = f6_1_t3 * f6_1_t9;
-    store(&a[1202], f6_8_t2.store());
-    let f6_4_t2 = L::load(cpu, load(&a[1017]));
+    store(&a[1378], f6_8_t2.store());
+    let f6_4_t2 = L::load(cpu, load(&a[1193]));
     let f6_8_4 = L::c(cpu, -2.0).madd(f6_4_t2, -f6_5_t2);
-    store(&a[1203], f6_8_4.store());
-    let n2677 = L::load(cpu, load(&a[1161]));
-    let wd6_3 = L::load(cpu, load(&a[1136]));
+    store(&a[1379], f6_8_4.store());
+    let n2677 = L::load(cpu, load(&a[1337]));
+    let wd6_3 = L::load(cpu, load(&a[1312]));
     let f6_8_2 = n2677 - f6_8_t2 - wd6_3;
-    store(&a[1204], f6_8_2.store());
+    store(&a[1380], f6_8_2.store());
     let f6_9_5 = f6_4_t3 - (f6_4_t1 + f6_4_t4);
-    store(&a[1205], f6_9_5.store());
-    let n2792 = L::load(cpu, load(&a[1166]));
+    store(&a[1381], f6_9_5.store());
+    let n2792 = L::load(cpu, load(&a[1342]));
     let f6_10_3 = wd6_3 + n2792;
-    store(&a[1206], f6_10_3.store());
-    let a6_8 = L::load(cpu, load(&a[176]));
-    let f6_7_2 = L::load(cpu, load(&a[1159]));
-    let a6_7 = L::load(cpu, load(&a[175]));
-    let f6_6_2 = L::load(cpu, load(&a[1042]));
-    let a6_6 = L::load(cpu, load(&a[174]));
-    let f6_5_2 = L::load(cpu, load(&a[1071]));
-    let a6_5 = L::load(cpu, load(&a[173]));
-    let a6_4 = L::load(cpu, load(&a[172]));
-    let n3588 = L::load(cpu, load(&a[1078]));
-    let f6_7_0 = L::load(cpu, load(&a[1156]));
-    let a6_9 = L::load(cpu, load(&a[177]));
+    store(&a[1382], f6_10_3.store());
+    let a6_8 = L::load(cpu, load(&a[311]));
+    let f6_7_2 = L::load(cpu, load(&a[1335]));
+    let a6_7 = L::load(cpu, load(&a[310]));
+    let f6_6_2 = L::load(cpu, load(&a[1218]));
+    let a6_6 = L::load(cpu, load(&a[309]));
+    let f6_5_2 = L::load(cpu, load(&a[1247]));
+    let a6_5 = L::load(cpu, load(&a[308]));
+    let a6_4 = L::load(cpu, load(&a[307]));
+    let n3588 = L::load(cpu, load(&a[1254]));
+    let f6_7_0 = L::load(cpu, load(&a[1332]));
+    let a6_9 = L::load(cpu, load(&a[312]));
     let n3637 = (-a6_9)
         .madd(
             f6_7_0,
@@ -3787,19 +3788,19 @@ fn task_44_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1207], n3637.store());
-    let n3627 = L::load(cpu, load(&a[1080]));
+    store(&a[1383], n3637.store());
+    let n3627 = L::load(cpu, load(&a[1256]));
     let n3640 = a6_9.madd(f6_9_5, n3627);
-    store(&a[1208], n3640.store());
-    let f6_8_3 = L::load(cpu, load(&a[1074]));
-    let a6_10 = L::load(cpu, load(&a[178]));
+    store(&a[1384], n3640.store());
+    let f6_8_3 = L::load(cpu, load(&a[1250]));
+    let a6_10 = L::load(cpu, load(&a[313]));
     let n3651 = a6_10.madd(f6_10_3, a6_9.madd(f6_6_2, a6_8.madd(f6_8_3, a6_7 * f6_7_3)));
-    store(&a[1209], n3651.store());
-    let f6_9_4 = L::load(cpu, load(&a[1076]));
-    let n3611 = L::load(cpu, load(&a[1079]));
-    let f6_10_4 = L::load(cpu, load(&a[1167]));
+    store(&a[1385], n3651.store());
+    let f6_9_4 = L::load(cpu, load(&a[1252]));
+    let n3611 = L::load(cpu, load(&a[1255]));
+    let f6_10_4 = L::load(cpu, load(&a[1343]));
     let n3652 = a6_10.madd(f6_10_4, a6_9.madd(f6_9_4, a6_8.madd(f6_8_4, n3611)));
-    store(&a[1210], n3652.store());
+    store(&a[1386], n3652.store());
 }
 /// Task 45 `f_6^1..2,4,6..9+F_6+…`: 35 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
@@ -3816,53 +3817,53 @@ fn task_45_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_45_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_1_t12 = L::load(cpu, load(&a[1014]));
-    let f6_1_t13 = L::load(cpu, load(&a[1059]));
+    let f6_1_t12 = L::load(cpu, load(&a[1190]));
+    let f6_1_t13 = L::load(cpu, load(&a[1235]));
     let f6_1_1 = f6_1_t12 + f6_1_t13;
-    let e6_1 = L::load(cpu, load(&a[1057]));
+    let e6_1 = L::load(cpu, load(&a[1233]));
     let adot6_1_t1 = e6_1 * f6_1_1;
-    store(&a[1216], adot6_1_t1.store());
-    let wd6_1 = L::load(cpu, load(&a[1041]));
+    store(&a[1392], adot6_1_t1.store());
+    let wd6_1 = L::load(cpu, load(&a[1217]));
     let f6_2_1 = wd6_1 + (f6_1_t12 - f6_1_t13);
-    store(&a[1217], f6_2_1.store());
-    let e6_0 = L::load(cpu, load(&a[1056]));
-    let f6_3_0 = L::load(cpu, load(&a[1063]));
+    store(&a[1393], f6_2_1.store());
+    let e6_0 = L::load(cpu, load(&a[1232]));
+    let f6_3_0 = L::load(cpu, load(&a[1239]));
     let adot6_2_t1 = e6_0 * f6_3_0;
-    store(&a[1218], adot6_2_t1.store());
-    let wd6_0 = L::load(cpu, load(&a[1040]));
-    let f6_1_t11 = L::load(cpu, load(&a[1058]));
+    store(&a[1394], adot6_2_t1.store());
+    let wd6_0 = L::load(cpu, load(&a[1216]));
+    let f6_1_t11 = L::load(cpu, load(&a[1234]));
     let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t11, wd6_0);
-    store(&a[1219], f6_4_1.store());
-    let wd6_2 = L::load(cpu, load(&a[716]));
-    let f6_2_t1 = L::load(cpu, load(&a[1062]));
-    let f6_1_t14 = L::load(cpu, load(&a[1015]));
+    store(&a[1395], f6_4_1.store());
+    let wd6_2 = L::load(cpu, load(&a[892]));
+    let f6_2_t1 = L::load(cpu, load(&a[1238]));
+    let f6_1_t14 = L::load(cpu, load(&a[1191]));
     let f6_6_1 = wd6_2 + (f6_1_t14 - f6_2_t1);
-    store(&a[1220], f6_6_1.store());
-    let f6_1_t8 = L::load(cpu, load(&a[1013]));
-    let f6_1_t3 = L::load(cpu, load(&a[1012]));
-    let w6_5 = L::load(cpu, load(&a[1008]));
+    store(&a[1396], f6_6_1.store());
+    let f6_1_t8 = L::load(cpu, load(&a[1189]));
+    let f6_1_t3 = L::load(cpu, load(&a[1188]));
+    let w6_5 = L::load(cpu, load(&a[1184]));
     let f6_8_1 = w6_5.madd(f6_1_t3, f6_1_t3 * f6_1_t8);
-    store(&a[1221], f6_8_1.store());
-    let wd6_3 = L::load(cpu, load(&a[1136]));
-    let f6_9_t1 = L::load(cpu, load(&a[1162]));
-    let f6_8_t3 = L::load(cpu, load(&a[1160]));
-    let f6_1_t17 = L::load(cpu, load(&a[1153]));
-    let f6_8_t2 = L::load(cpu, load(&a[1202]));
+    store(&a[1397], f6_8_1.store());
+    let wd6_3 = L::load(cpu, load(&a[1312]));
+    let f6_9_t1 = L::load(cpu, load(&a[1338]));
+    let f6_8_t3 = L::load(cpu, load(&a[1336]));
+    let f6_1_t17 = L::load(cpu, load(&a[1329]));
+    let f6_8_t2 = L::load(cpu, load(&a[1378]));
     let f6_9_1 = wd6_3 + (f6_8_t2 + (f6_1_t17 - f6_8_t3 + f6_9_t1));
-    store(&a[1222], f6_9_1.store());
-    let a6_9 = L::load(cpu, load(&a[177]));
-    let a6_8 = L::load(cpu, load(&a[176]));
-    let f6_7_1 = L::load(cpu, load(&a[1185]));
-    let a6_7 = L::load(cpu, load(&a[175]));
-    let a6_6 = L::load(cpu, load(&a[174]));
-    let f6_5_1 = L::load(cpu, load(&a[1069]));
-    let a6_5 = L::load(cpu, load(&a[173]));
-    let a6_4 = L::load(cpu, load(&a[172]));
-    let a6_3 = L::load(cpu, load(&a[171]));
-    let a6_2 = L::load(cpu, load(&a[170]));
-    let a6_1 = L::load(cpu, load(&a[169]));
-    let f6_10_t1 = L::load(cpu, load(&a[1165]));
-    let a6_10 = L::load(cpu, load(&a[178]));
+    store(&a[1398], f6_9_1.store());
+    let a6_9 = L::load(cpu, load(&a[312]));
+    let a6_8 = L::load(cpu, load(&a[311]));
+    let f6_7_1 = L::load(cpu, load(&a[1361]));
+    let a6_7 = L::load(cpu, load(&a[310]));
+    let a6_6 = L::load(cpu, load(&a[309]));
+    let f6_5_1 = L::load(cpu, load(&a[1245]));
+    let a6_5 = L::load(cpu, load(&a[308]));
+    let a6_4 = L::load(cpu, load(&a[307]));
+    let a6_3 = L::load(cpu, load(&a[306]));
+    let a6_2 = L::load(cpu, load(&a[305]));
+    let a6_1 = L::load(cpu, load(&a[304]));
+    let f6_10_t1 = L::load(cpu, load(&a[1341]));
+    let a6_10 = L::load(cpu, load(&a[313]));
     let n3649 = (-a6_10)
         .madd(
             f6_10_t1,
@@ -3892,7 +3893,7 @@ fn task_45_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1223], n3649.store());
+    store(&a[1399], n3649.store());
 }
 /// Task 46 `adot_6^1..4,6..10+…`: 86 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
@@ -3909,53 +3910,53 @@ fn task_46_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_46_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v6_3 = L::load(cpu, load(&a[992]));
-    let w6_3 = L::load(cpu, load(&a[1024]));
+    let v6_3 = L::load(cpu, load(&a[1168]));
+    let w6_3 = L::load(cpu, load(&a[1200]));
     let e6_3 = v6_3 - w6_3;
-    let v6_4 = L::load(cpu, load(&a[993]));
-    let w6_4 = L::load(cpu, load(&a[995]));
+    let v6_4 = L::load(cpu, load(&a[1169]));
+    let w6_4 = L::load(cpu, load(&a[1171]));
     let e6_4 = v6_4 - w6_4;
-    let v6_5 = L::load(cpu, load(&a[994]));
-    let w6_5 = L::load(cpu, load(&a[1008]));
+    let v6_5 = L::load(cpu, load(&a[1170]));
+    let w6_5 = L::load(cpu, load(&a[1184]));
     let e6_5 = v6_5 - w6_5;
-    let f6_1_2 = L::load(cpu, load(&a[1060]));
-    let e6_2 = L::load(cpu, load(&a[870]));
-    let adot6_1_t1 = L::load(cpu, load(&a[1216]));
-    let f6_1_0 = L::load(cpu, load(&a[1061]));
-    let e6_0 = L::load(cpu, load(&a[1056]));
-    let p6_1 = L::load(cpu, load(&a[99]));
+    let f6_1_2 = L::load(cpu, load(&a[1236]));
+    let e6_2 = L::load(cpu, load(&a[1046]));
+    let adot6_1_t1 = L::load(cpu, load(&a[1392]));
+    let f6_1_0 = L::load(cpu, load(&a[1237]));
+    let e6_0 = L::load(cpu, load(&a[1232]));
+    let p6_1 = L::load(cpu, load(&a[194]));
     let adot6_1 = -(p6_1 * (e6_2.madd(f6_1_2, e6_0.madd(f6_1_0, adot6_1_t1))));
-    store(&a[246], adot6_1.store());
-    let f6_2_2 = L::load(cpu, load(&a[1064]));
-    let adot6_2_t1 = L::load(cpu, load(&a[1218]));
-    let f6_2_1 = L::load(cpu, load(&a[1217]));
-    let e6_1 = L::load(cpu, load(&a[1057]));
-    let p6_2 = L::load(cpu, load(&a[100]));
+    store(&a[417], adot6_1.store());
+    let f6_2_2 = L::load(cpu, load(&a[1240]));
+    let adot6_2_t1 = L::load(cpu, load(&a[1394]));
+    let f6_2_1 = L::load(cpu, load(&a[1393]));
+    let e6_1 = L::load(cpu, load(&a[1233]));
+    let p6_2 = L::load(cpu, load(&a[195]));
     let adot6_2 = -(p6_2 * (e6_2.madd(f6_2_2, e6_1.madd(f6_2_1, -adot6_2_t1))));
-    store(&a[247], adot6_2.store());
-    let f6_3_2 = L::load(cpu, load(&a[1065]));
-    let p6_3 = L::load(cpu, load(&a[101]));
+    store(&a[418], adot6_2.store());
+    let f6_3_2 = L::load(cpu, load(&a[1241]));
+    let p6_3 = L::load(cpu, load(&a[196]));
     let adot6_3 = -(p6_3 * (e6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1)));
-    store(&a[248], adot6_3.store());
-    let f6_4_2 = L::load(cpu, load(&a[1200]));
-    let f6_4_1 = L::load(cpu, load(&a[1219]));
-    let f6_4_0 = L::load(cpu, load(&a[1067]));
-    let p6_4 = L::load(cpu, load(&a[102]));
+    store(&a[419], adot6_3.store());
+    let f6_4_2 = L::load(cpu, load(&a[1376]));
+    let f6_4_1 = L::load(cpu, load(&a[1395]));
+    let f6_4_0 = L::load(cpu, load(&a[1243]));
+    let p6_4 = L::load(cpu, load(&a[197]));
     let adot6_4 = -(p6_4 * (e6_2.madd(f6_4_2, e6_1.madd(f6_4_1, e6_0 * f6_4_0))));
-    store(&a[249], adot6_4.store());
-    let f6_6_2 = L::load(cpu, load(&a[1042]));
-    let f6_6_1 = L::load(cpu, load(&a[1220]));
-    let f6_6_0 = L::load(cpu, load(&a[1184]));
-    let p6_6 = L::load(cpu, load(&a[104]));
+    store(&a[420], adot6_4.store());
+    let f6_6_2 = L::load(cpu, load(&a[1218]));
+    let f6_6_1 = L::load(cpu, load(&a[1396]));
+    let f6_6_0 = L::load(cpu, load(&a[1360]));
+    let p6_6 = L::load(cpu, load(&a[199]));
     let adot6_6 = -(p6_6 * (e6_2.madd(f6_6_2, e6_1.madd(f6_6_1, e6_0 * f6_6_0))));
-    store(&a[251], adot6_6.store());
-    let f6_7_5 = L::load(cpu, load(&a[1073]));
-    let f6_7_4 = L::load(cpu, load(&a[1072]));
-    let f6_7_3 = L::load(cpu, load(&a[1201]));
-    let f6_7_2 = L::load(cpu, load(&a[1159]));
-    let f6_7_1 = L::load(cpu, load(&a[1185]));
-    let f6_7_0 = L::load(cpu, load(&a[1156]));
-    let p6_7 = L::load(cpu, load(&a[105]));
+    store(&a[422], adot6_6.store());
+    let f6_7_5 = L::load(cpu, load(&a[1249]));
+    let f6_7_4 = L::load(cpu, load(&a[1248]));
+    let f6_7_3 = L::load(cpu, load(&a[1377]));
+    let f6_7_2 = L::load(cpu, load(&a[1335]));
+    let f6_7_1 = L::load(cpu, load(&a[1361]));
+    let f6_7_0 = L::load(cpu, load(&a[1332]));
+    let p6_7 = L::load(cpu, load(&a[200]));
     let adot6_7 = -(p6_7
         * (e6_5
             .madd(
@@ -3970,14 +3971,14 @@ fn task_46_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             )));
-    store(&a[252], adot6_7.store());
-    let f6_8_5 = L::load(cpu, load(&a[1075]));
-    let f6_8_4 = L::load(cpu, load(&a[1203]));
-    let f6_8_3 = L::load(cpu, load(&a[1074]));
-    let f6_8_2 = L::load(cpu, load(&a[1204]));
-    let f6_8_1 = L::load(cpu, load(&a[1221]));
-    let f6_8_0 = L::load(cpu, load(&a[1186]));
-    let p6_8 = L::load(cpu, load(&a[106]));
+    store(&a[423], adot6_7.store());
+    let f6_8_5 = L::load(cpu, load(&a[1251]));
+    let f6_8_4 = L::load(cpu, load(&a[1379]));
+    let f6_8_3 = L::load(cpu, load(&a[1250]));
+    let f6_8_2 = L::load(cpu, load(&a[1380]));
+    let f6_8_1 = L::load(cpu, load(&a[1397]));
+    let f6_8_0 = L::load(cpu, load(&a[1362]));
+    let p6_8 = L::load(cpu, load(&a[201]));
     let adot6_8 = -(p6_8
         * (e6_5
             .madd(
@@ -3992,12 +3993,12 @@ fn task_46_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             )));
-    store(&a[253], adot6_8.store());
-    let f6_9_5 = L::load(cpu, load(&a[1205]));
-    let f6_9_4 = L::load(cpu, load(&a[1076]));
-    let f6_9_1 = L::load(cpu, load(&a[1222]));
-    let f6_9_0 = L::load(cpu, load(&a[1163]));
-    let p6_9 = L::load(cpu, load(&a[107]));
+    store(&a[424], adot6_8.store());
+    let f6_9_5 = L::load(cpu, load(&a[1381]));
+    let f6_9_4 = L::load(cpu, load(&a[1252]));
+    let f6_9_1 = L::load(cpu, load(&a[1398]));
+    let f6_9_0 = L::load(cpu, load(&a[1339]));
+    let p6_9 = L::load(cpu, load(&a[202]));
     let adot6_9 = -(p6_9
         * (e6_5
             .madd(
@@ -4012,14 +4013,14 @@ fn task_46_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             )));
-    store(&a[254], adot6_9.store());
-    let f6_10_5 = L::load(cpu, load(&a[1188]));
-    let f6_10_4 = L::load(cpu, load(&a[1167]));
-    let f6_10_3 = L::load(cpu, load(&a[1206]));
-    let f6_10_2 = L::load(cpu, load(&a[1187]));
-    let f6_10_t1 = L::load(cpu, load(&a[1165]));
-    let f6_10_0 = L::load(cpu, load(&a[1164]));
-    let p6_10 = L::load(cpu, load(&a[108]));
+    store(&a[425], adot6_9.store());
+    let f6_10_5 = L::load(cpu, load(&a[1364]));
+    let f6_10_4 = L::load(cpu, load(&a[1343]));
+    let f6_10_3 = L::load(cpu, load(&a[1382]));
+    let f6_10_2 = L::load(cpu, load(&a[1363]));
+    let f6_10_t1 = L::load(cpu, load(&a[1341]));
+    let f6_10_0 = L::load(cpu, load(&a[1340]));
+    let p6_10 = L::load(cpu, load(&a[203]));
     let adot6_10 = -(p6_10
         * (e6_5
             .madd(
@@ -4034,7 +4035,7 @@ fn task_46_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             )));
-    store(&a[255], adot6_10.store());
+    store(&a[426], adot6_10.store());
 }
 /// Task 47 `wd_7+f_7^1..4,6..7,9+F_7`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
@@ -4051,45 +4052,45 @@ fn task_47_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_47_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdr7 = L::load(cpu, load(&a[896]));
-    let v7_t3 = L::load(cpu, load(&a[1089]));
-    let v7_t4 = L::load(cpu, load(&a[873]));
+    let qdr7 = L::load(cpu, load(&a[1072]));
+    let v7_t3 = L::load(cpu, load(&a[1265]));
+    let v7_t4 = L::load(cpu, load(&a[1049]));
     let wd7_t2 = qdr7 * (v7_t4 - v7_t3);
-    let wd7_t7 = L::load(cpu, load(&a[1047]));
-    let wd7_t6 = L::load(cpu, load(&a[1046]));
-    let X7_00 = L::load(cpu, load(&a[849]));
-    let wd6_2 = L::load(cpu, load(&a[716]));
+    let wd7_t7 = L::load(cpu, load(&a[1223]));
+    let wd7_t6 = L::load(cpu, load(&a[1222]));
+    let X7_00 = L::load(cpu, load(&a[1025]));
+    let wd6_2 = L::load(cpu, load(&a[892]));
     let wd7_t8 = L::c(cpu, 0.9999999999932537)
         .madd(wd6_2 * X7_00, L::c(cpu, 0.000003673205103346574).madd(wd7_t7, wd7_t6));
     let wd7_1 = wd7_t2 - wd7_t8;
-    let w7_2 = L::load(cpu, load(&a[901]));
-    let f7_1_t1 = L::load(cpu, load(&a[1095]));
+    let w7_2 = L::load(cpu, load(&a[1077]));
+    let f7_1_t1 = L::load(cpu, load(&a[1271]));
     let f7_1_t13 = w7_2 * f7_1_t1;
-    let f7_1_t23 = L::load(cpu, load(&a[907]));
+    let f7_1_t23 = L::load(cpu, load(&a[1083]));
     let f7_1_1 = f7_1_t13 + f7_1_t23;
-    store(&a[1232], f7_1_1.store());
-    let f7_1_t14 = L::load(cpu, load(&a[906]));
+    store(&a[1408], f7_1_1.store());
+    let f7_1_t14 = L::load(cpu, load(&a[1082]));
     let f7_2_1 = wd7_1 + (f7_1_t13 + f7_1_t14);
-    store(&a[1233], f7_2_1.store());
+    store(&a[1409], f7_2_1.store());
     let f7_3_1 = f7_1_t14 - f7_1_t13;
-    store(&a[1234], f7_3_1.store());
+    store(&a[1410], f7_3_1.store());
     let f7_4_0 = wd7_1 + (f7_1_t14 - f7_1_t23);
-    store(&a[1235], f7_4_0.store());
+    store(&a[1411], f7_4_0.store());
     let f7_6_t3 = L::c(cpu, 2.0) * f7_1_t13;
     let f7_6_2 = wd7_1 + (f7_1_t23 + (f7_1_t14 + f7_6_t3));
-    store(&a[1236], f7_6_2.store());
+    store(&a[1412], f7_6_2.store());
     let f7_7_5 = f7_1_t23 - f7_1_t14 + (wd7_t8 - wd7_t2);
-    store(&a[1237], f7_7_5.store());
+    store(&a[1413], f7_7_5.store());
     let f7_9_3 = wd7_1 + f7_6_t3;
-    store(&a[1238], f7_9_3.store());
-    let a7_2 = L::load(cpu, load(&a[180]));
-    let a7_1 = L::load(cpu, load(&a[179]));
-    let a7_3 = L::load(cpu, load(&a[181]));
+    store(&a[1414], f7_9_3.store());
+    let a7_2 = L::load(cpu, load(&a[321]));
+    let a7_1 = L::load(cpu, load(&a[320]));
+    let a7_3 = L::load(cpu, load(&a[322]));
     let n3504 = a7_3.madd(f7_3_1, a7_2.madd(f7_2_1, a7_1 * f7_1_1));
-    store(&a[1239], n3504.store());
-    let a7_7 = L::load(cpu, load(&a[185]));
+    store(&a[1415], n3504.store());
+    let a7_7 = L::load(cpu, load(&a[326]));
     let n3528 = a7_7 * f7_7_5;
-    store(&a[1240], n3528.store());
+    store(&a[1416], n3528.store());
 }
 /// Task 48 `wd_7+f_7^1..5,9+F_7`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
@@ -4106,41 +4107,41 @@ fn task_48_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_48_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdr7 = L::load(cpu, load(&a[896]));
-    let v7_t7 = L::load(cpu, load(&a[1091]));
+    let qdr7 = L::load(cpu, load(&a[1072]));
+    let v7_t7 = L::load(cpu, load(&a[1267]));
     let wd7_t1 = qdr7 * v7_t7;
-    let wd7_t4 = L::load(cpu, load(&a[1045]));
-    let wd7_t3 = L::load(cpu, load(&a[1044]));
-    let sin_q7 = L::load(cpu, load(&a[848]));
-    let wd6_2 = L::load(cpu, load(&a[716]));
+    let wd7_t4 = L::load(cpu, load(&a[1221]));
+    let wd7_t3 = L::load(cpu, load(&a[1220]));
+    let sin_q7 = L::load(cpu, load(&a[1024]));
+    let wd6_2 = L::load(cpu, load(&a[892]));
     let wd7_t5 = (-L::c(cpu, 0.9999999999932537))
         .madd(
             wd6_2 * sin_q7,
             (-L::c(cpu, 0.000003673205103346574)).madd(wd7_t4, wd7_t3),
         );
     let wd7_0 = wd7_t5 - wd7_t1;
-    let w7_2 = L::load(cpu, load(&a[901]));
-    let f7_1_t2 = L::load(cpu, load(&a[1096]));
+    let w7_2 = L::load(cpu, load(&a[1077]));
+    let f7_1_t2 = L::load(cpu, load(&a[1272]));
     let f7_1_t11 = w7_2 * f7_1_t2;
-    let f7_1_t12 = L::load(cpu, load(&a[905]));
+    let f7_1_t12 = L::load(cpu, load(&a[1081]));
     let f7_1_0 = wd7_0 - (f7_1_t11 + f7_1_t12);
-    store(&a[1248], f7_1_0.store());
+    store(&a[1424], f7_1_0.store());
     let f7_2_0 = f7_1_t12 - f7_1_t11;
-    store(&a[1249], f7_2_0.store());
+    store(&a[1425], f7_2_0.store());
     let f7_3_0 = f7_1_t11 - f7_1_t12;
-    store(&a[1250], f7_3_0.store());
+    store(&a[1426], f7_3_0.store());
     let f7_4_1 = (-L::c(cpu, 2.0)).madd(f7_1_t12, wd7_0);
-    store(&a[1251], f7_4_1.store());
+    store(&a[1427], f7_4_1.store());
     let f7_5_t3 = L::c(cpu, 2.0) * f7_1_t11;
     let f7_5_2 = wd7_0 - f7_5_t3;
-    store(&a[1252], f7_5_2.store());
+    store(&a[1428], f7_5_2.store());
     let f7_9_4 = f7_5_t3 + (wd7_t1 - wd7_t5);
-    store(&a[1253], f7_9_4.store());
-    let a7_2 = L::load(cpu, load(&a[180]));
-    let a7_1 = L::load(cpu, load(&a[179]));
-    let a7_3 = L::load(cpu, load(&a[181]));
+    store(&a[1429], f7_9_4.store());
+    let a7_2 = L::load(cpu, load(&a[321]));
+    let a7_1 = L::load(cpu, load(&a[320]));
+    let a7_3 = L::load(cpu, load(&a[322]));
     let n3503 = a7_3.madd(f7_3_0, a7_2.madd(f7_2_0, a7_1 * f7_1_0));
-    store(&a[1254], n3503.store());
+    store(&a[1430], n3503.store());
 }
 /// Task 49 `f_7^4..9+…`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
@@ -4157,32 +4158,32 @@ fn task_49_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_49_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w7_t7 = L::load(cpu, load(&a[900]));
-    let f7_1_t2 = L::load(cpu, load(&a[1096]));
+    let w7_t7 = L::load(cpu, load(&a[1076]));
+    let f7_1_t2 = L::load(cpu, load(&a[1272]));
     let f7_4_t1 = w7_t7 * f7_1_t2;
-    let w7_0 = L::load(cpu, load(&a[899]));
-    let f7_1_t1 = L::load(cpu, load(&a[1095]));
+    let w7_0 = L::load(cpu, load(&a[1075]));
+    let f7_1_t1 = L::load(cpu, load(&a[1271]));
     let f7_4_t2 = w7_0 * f7_1_t1;
     let f7_4_t3 = L::c(cpu, 2.0) * f7_4_t1;
     let f7_4_2 = L::c(cpu, 2.0).madd(f7_4_t2, f7_4_t3);
-    store(&a[1264], f7_4_2.store());
-    let f7_1_t7 = L::load(cpu, load(&a[904]));
+    store(&a[1440], f7_4_2.store());
+    let f7_1_t7 = L::load(cpu, load(&a[1080]));
     let f7_5_t1 = f7_1_t1 * f7_1_t7;
-    let n3186 = L::load(cpu, load(&a[908]));
+    let n3186 = L::load(cpu, load(&a[1084]));
     let f7_5_t2 = L::c(cpu, 2.0) * n3186;
     let f7_5_1 = f7_5_t1 + (f7_5_t2 - f7_4_t2);
-    store(&a[1265], f7_5_1.store());
+    store(&a[1441], f7_5_1.store());
     let f7_6_0 = L::c(cpu, -2.0).madd(f7_4_t1, -f7_5_t2);
-    store(&a[1266], f7_6_0.store());
+    store(&a[1442], f7_6_0.store());
     let f7_7_3 = f7_4_t3 - f7_5_t2;
-    store(&a[1267], f7_7_3.store());
+    store(&a[1443], f7_7_3.store());
     let f7_8_4 = f7_5_t1 - (f7_4_t2 + f7_5_t2);
-    store(&a[1268], f7_8_4.store());
+    store(&a[1444], f7_8_4.store());
     let f7_9_5 = f7_5_t1 + (f7_4_t3 - f7_4_t2);
-    store(&a[1269], f7_9_5.store());
-    let a7_7 = L::load(cpu, load(&a[185]));
+    store(&a[1445], f7_9_5.store());
+    let a7_7 = L::load(cpu, load(&a[326]));
     let n3526 = a7_7 * f7_7_3;
-    store(&a[1270], n3526.store());
+    store(&a[1446], n3526.store());
 }
 /// Task 50 `wd_7+f_7^8..10+F_7`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
@@ -4199,14 +4200,14 @@ fn task_50_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_50_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v7_4 = L::load(cpu, load(&a[1137]));
-    let qdr7 = L::load(cpu, load(&a[896]));
-    let sin_q7 = L::load(cpu, load(&a[848]));
-    let wd6_5 = L::load(cpu, load(&a[1028]));
-    let wd6_4 = L::load(cpu, load(&a[1029]));
-    let X7_00 = L::load(cpu, load(&a[849]));
-    let wd6_3 = L::load(cpu, load(&a[1136]));
-    let n3030 = L::load(cpu, load(&a[1048]));
+    let v7_4 = L::load(cpu, load(&a[1313]));
+    let qdr7 = L::load(cpu, load(&a[1072]));
+    let sin_q7 = L::load(cpu, load(&a[1024]));
+    let wd6_5 = L::load(cpu, load(&a[1204]));
+    let wd6_4 = L::load(cpu, load(&a[1205]));
+    let X7_00 = L::load(cpu, load(&a[1025]));
+    let wd6_3 = L::load(cpu, load(&a[1312]));
+    let n3030 = L::load(cpu, load(&a[1224]));
     let wd7_3 = qdr7
         .madd(
             v7_4,
@@ -4217,28 +4218,28 @@ fn task_50_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(wd6_4 * sin_q7, wd6_3.madd(X7_00, n3030)),
                 ),
         );
-    store(&a[1280], wd7_3.store());
-    let f7_1_t3 = L::load(cpu, load(&a[903]));
-    let f7_1_t10 = L::load(cpu, load(&a[1034]));
+    store(&a[1456], wd7_3.store());
+    let f7_1_t3 = L::load(cpu, load(&a[1079]));
+    let f7_1_t10 = L::load(cpu, load(&a[1210]));
     let f7_8_t2 = f7_1_t3 * f7_1_t10;
-    store(&a[1281], f7_8_t2.store());
-    let f7_8_t5 = L::load(cpu, load(&a[1148]));
-    let f7_8_t4 = L::load(cpu, load(&a[1147]));
-    let f7_1_t18 = L::load(cpu, load(&a[1141]));
-    let f7_8_t1 = L::load(cpu, load(&a[1103]));
+    store(&a[1457], f7_8_t2.store());
+    let f7_8_t5 = L::load(cpu, load(&a[1324]));
+    let f7_8_t4 = L::load(cpu, load(&a[1323]));
+    let f7_1_t18 = L::load(cpu, load(&a[1317]));
+    let f7_8_t1 = L::load(cpu, load(&a[1279]));
     let f7_9_1 = wd7_3 + (f7_8_t2 + (f7_8_t1 + (f7_1_t18 - f7_8_t4 - f7_8_t5)));
-    store(&a[1282], f7_9_1.store());
-    let f7_1_t17 = L::load(cpu, load(&a[1099]));
+    store(&a[1458], f7_9_1.store());
+    let f7_1_t17 = L::load(cpu, load(&a[1275]));
     let f7_10_3 = wd7_3 + (f7_8_t1 + (f7_1_t17 - f7_8_t4 - f7_8_t5));
-    store(&a[1283], f7_10_3.store());
-    let f7_9_3 = L::load(cpu, load(&a[1238]));
-    let a7_9 = L::load(cpu, load(&a[187]));
-    let f7_8_t6 = L::load(cpu, load(&a[1126]));
-    let a7_8 = L::load(cpu, load(&a[186]));
-    let n3526 = L::load(cpu, load(&a[1270]));
-    let a7_10 = L::load(cpu, load(&a[188]));
+    store(&a[1459], f7_10_3.store());
+    let f7_9_3 = L::load(cpu, load(&a[1414]));
+    let a7_9 = L::load(cpu, load(&a[328]));
+    let f7_8_t6 = L::load(cpu, load(&a[1302]));
+    let a7_8 = L::load(cpu, load(&a[327]));
+    let n3526 = L::load(cpu, load(&a[1446]));
+    let a7_10 = L::load(cpu, load(&a[329]));
     let F7_3 = a7_10.madd(f7_10_3, a7_9.madd(f7_9_3, (-a7_8).madd(f7_8_t6, n3526)));
-    store(&a[1284], F7_3.store());
+    store(&a[1460], F7_3.store());
 }
 /// Task 51 `wd_7+f_7^1,7,9..10+F_7`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
@@ -4255,14 +4256,14 @@ fn task_51_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_51_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2992 = L::load(cpu, load(&a[1094]));
-    let qdr7 = L::load(cpu, load(&a[896]));
-    let n3054 = L::load(cpu, load(&a[1032]));
-    let X7_00 = L::load(cpu, load(&a[849]));
-    let wd6_4 = L::load(cpu, load(&a[1029]));
-    let sin_q7 = L::load(cpu, load(&a[848]));
-    let wd6_3 = L::load(cpu, load(&a[1136]));
-    let n3046 = L::load(cpu, load(&a[1049]));
+    let n2992 = L::load(cpu, load(&a[1270]));
+    let qdr7 = L::load(cpu, load(&a[1072]));
+    let n3054 = L::load(cpu, load(&a[1208]));
+    let X7_00 = L::load(cpu, load(&a[1025]));
+    let wd6_4 = L::load(cpu, load(&a[1205]));
+    let sin_q7 = L::load(cpu, load(&a[1024]));
+    let wd6_3 = L::load(cpu, load(&a[1312]));
+    let n3046 = L::load(cpu, load(&a[1225]));
     let wd7_4 = qdr7
         .madd(
             n2992,
@@ -4273,28 +4274,28 @@ fn task_51_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(wd6_4 * X7_00, (-wd6_3).madd(sin_q7, n3046)),
                 ),
         );
-    store(&a[1296], wd7_4.store());
-    let f7_1_t19 = L::load(cpu, load(&a[1035]));
-    let f7_1_t1 = L::load(cpu, load(&a[1095]));
-    let w7_5 = L::load(cpu, load(&a[1093]));
-    let f7_7_t7 = L::load(cpu, load(&a[1102]));
+    store(&a[1472], wd7_4.store());
+    let f7_1_t19 = L::load(cpu, load(&a[1211]));
+    let f7_1_t1 = L::load(cpu, load(&a[1271]));
+    let w7_5 = L::load(cpu, load(&a[1269]));
+    let f7_7_t7 = L::load(cpu, load(&a[1278]));
     let f7_7_t8 = w7_5.madd(f7_1_t1, f7_1_t19) + f7_7_t7;
-    store(&a[1297], f7_7_t8.store());
-    let f7_9_t1 = L::load(cpu, load(&a[1149]));
-    let f7_7_t2 = L::load(cpu, load(&a[1100]));
-    let f7_7_t4 = L::load(cpu, load(&a[1036]));
+    store(&a[1473], f7_7_t8.store());
+    let f7_9_t1 = L::load(cpu, load(&a[1325]));
+    let f7_7_t2 = L::load(cpu, load(&a[1276]));
+    let f7_7_t4 = L::load(cpu, load(&a[1212]));
     let f7_9_t2 = wd7_4 + (f7_7_t4 + (f7_7_t2 + (f7_7_t8 + f7_9_t1)));
-    store(&a[1298], f7_9_t2.store());
+    store(&a[1474], f7_9_t2.store());
     let f7_10_4 = wd7_4 + (f7_7_t4 + (f7_9_t1 + (f7_1_t19 + f7_7_t7)));
-    store(&a[1299], f7_10_4.store());
-    let f7_9_4 = L::load(cpu, load(&a[1253]));
-    let a7_9 = L::load(cpu, load(&a[187]));
-    let f7_8_4 = L::load(cpu, load(&a[1268]));
-    let a7_8 = L::load(cpu, load(&a[186]));
-    let n3527 = L::load(cpu, load(&a[1128]));
-    let a7_10 = L::load(cpu, load(&a[188]));
+    store(&a[1475], f7_10_4.store());
+    let f7_9_4 = L::load(cpu, load(&a[1429]));
+    let a7_9 = L::load(cpu, load(&a[328]));
+    let f7_8_4 = L::load(cpu, load(&a[1444]));
+    let a7_8 = L::load(cpu, load(&a[327]));
+    let n3527 = L::load(cpu, load(&a[1304]));
+    let a7_10 = L::load(cpu, load(&a[329]));
     let F7_4 = a7_10.madd(f7_10_4, a7_9.madd(f7_9_4, a7_8.madd(f7_8_4, n3527)));
-    store(&a[1300], F7_4.store());
+    store(&a[1476], F7_4.store());
 }
 /// Task 52 `f_7^7,10+F_6..7`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
@@ -4311,36 +4312,36 @@ fn task_52_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_52_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f7_7_t3 = L::load(cpu, load(&a[1144]));
-    let n3273 = L::load(cpu, load(&a[1145]));
-    let f7_1_t7 = L::load(cpu, load(&a[904]));
-    let f7_1_t5 = L::load(cpu, load(&a[1139]));
-    let n3286 = L::load(cpu, load(&a[1169]));
+    let f7_7_t3 = L::load(cpu, load(&a[1320]));
+    let n3273 = L::load(cpu, load(&a[1321]));
+    let f7_1_t7 = L::load(cpu, load(&a[1080]));
+    let f7_1_t5 = L::load(cpu, load(&a[1315]));
+    let n3286 = L::load(cpu, load(&a[1345]));
     let f7_7_1 = f7_1_t5.madd(f7_1_t7, -n3273) - f7_7_t3 + n3286;
-    store(&a[1312], f7_7_1.store());
-    let f7_1_t6 = L::load(cpu, load(&a[1140]));
-    let w7_3 = L::load(cpu, load(&a[1030]));
-    let f7_1_t9 = L::load(cpu, load(&a[1033]));
+    store(&a[1488], f7_7_1.store());
+    let f7_1_t6 = L::load(cpu, load(&a[1316]));
+    let w7_3 = L::load(cpu, load(&a[1206]));
+    let f7_1_t9 = L::load(cpu, load(&a[1209]));
     let f7_10_1 = f7_1_t6.madd(f7_1_t9, w7_3 * f7_1_t6);
-    store(&a[1313], f7_10_1.store());
-    let wd7_5 = L::load(cpu, load(&a[1168]));
-    let n3473 = L::load(cpu, load(&a[1151]));
-    let f7_7_t1 = L::load(cpu, load(&a[1143]));
+    store(&a[1489], f7_10_1.store());
+    let wd7_5 = L::load(cpu, load(&a[1344]));
+    let n3473 = L::load(cpu, load(&a[1327]));
+    let f7_7_t1 = L::load(cpu, load(&a[1319]));
     let f7_10_5 = wd7_5 + (f7_7_t1 + n3473);
-    store(&a[1314], f7_10_5.store());
-    let f7_9_1 = L::load(cpu, load(&a[1282]));
-    let a7_9 = L::load(cpu, load(&a[187]));
-    let f7_9_2 = L::load(cpu, load(&a[1104]));
-    let a7_8 = L::load(cpu, load(&a[186]));
-    let a7_7 = L::load(cpu, load(&a[185]));
-    let f7_6_1 = L::load(cpu, load(&a[1124]));
-    let a7_6 = L::load(cpu, load(&a[184]));
-    let f7_5_1 = L::load(cpu, load(&a[1265]));
-    let a7_5 = L::load(cpu, load(&a[183]));
-    let f7_4_1 = L::load(cpu, load(&a[1251]));
-    let a7_4 = L::load(cpu, load(&a[182]));
-    let n3504 = L::load(cpu, load(&a[1239]));
-    let a7_10 = L::load(cpu, load(&a[188]));
+    store(&a[1490], f7_10_5.store());
+    let f7_9_1 = L::load(cpu, load(&a[1458]));
+    let a7_9 = L::load(cpu, load(&a[328]));
+    let f7_9_2 = L::load(cpu, load(&a[1280]));
+    let a7_8 = L::load(cpu, load(&a[327]));
+    let a7_7 = L::load(cpu, load(&a[326]));
+    let f7_6_1 = L::load(cpu, load(&a[1300]));
+    let a7_6 = L::load(cpu, load(&a[325]));
+    let f7_5_1 = L::load(cpu, load(&a[1441]));
+    let a7_5 = L::load(cpu, load(&a[324]));
+    let f7_4_1 = L::load(cpu, load(&a[1427]));
+    let a7_4 = L::load(cpu, load(&a[323]));
+    let n3504 = L::load(cpu, load(&a[1415]));
+    let a7_10 = L::load(cpu, load(&a[329]));
     let F7_1 = a7_10
         .madd(
             f7_10_1,
@@ -4359,14 +4360,14 @@ fn task_52_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1315], F7_1.store());
-    let f7_9_5 = L::load(cpu, load(&a[1269]));
-    let n3528 = L::load(cpu, load(&a[1240]));
+    store(&a[1491], F7_1.store());
+    let f7_9_5 = L::load(cpu, load(&a[1445]));
+    let n3528 = L::load(cpu, load(&a[1416]));
     let F7_5 = a7_10.madd(f7_10_5, a7_9.madd(f7_9_5, a7_8.madd(f7_4_1, n3528)));
-    store(&a[1316], F7_5.store());
-    let X7_00 = L::load(cpu, load(&a[849]));
+    store(&a[1492], F7_5.store());
+    let X7_00 = L::load(cpu, load(&a[1025]));
     let F6_t4 = X7_00 * F7_1;
-    store(&a[1317], F6_t4.store());
+    store(&a[1493], F6_t4.store());
 }
 /// Task 53 `f_7^7..8,10+F_7+…`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
@@ -4383,41 +4384,41 @@ fn task_53_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_53_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd7_4 = L::load(cpu, load(&a[1296]));
-    let f7_1_t6 = L::load(cpu, load(&a[1140]));
-    let w7_0 = L::load(cpu, load(&a[899]));
-    let f7_7_t8 = L::load(cpu, load(&a[1297]));
-    let f7_1_t20 = L::load(cpu, load(&a[1142]));
-    let f7_7_t2 = L::load(cpu, load(&a[1100]));
-    let f7_7_t4 = L::load(cpu, load(&a[1036]));
+    let wd7_4 = L::load(cpu, load(&a[1472]));
+    let f7_1_t6 = L::load(cpu, load(&a[1316]));
+    let w7_0 = L::load(cpu, load(&a[1075]));
+    let f7_7_t8 = L::load(cpu, load(&a[1473]));
+    let f7_1_t20 = L::load(cpu, load(&a[1318]));
+    let f7_7_t2 = L::load(cpu, load(&a[1276]));
+    let f7_7_t4 = L::load(cpu, load(&a[1212]));
     let f7_7_2 = wd7_4
         + (f7_7_t4 + ((-w7_0).madd(f7_1_t6, f7_7_t2 + (f7_1_t20 + f7_7_t8))));
-    store(&a[1328], f7_7_2.store());
-    let f7_8_t2 = L::load(cpu, load(&a[1281]));
-    let f7_8_t1 = L::load(cpu, load(&a[1103]));
-    let f7_8_t5 = L::load(cpu, load(&a[1148]));
-    let f7_1_t18 = L::load(cpu, load(&a[1141]));
-    let f7_8_t4 = L::load(cpu, load(&a[1147]));
-    let wd7_3 = L::load(cpu, load(&a[1280]));
+    store(&a[1504], f7_7_2.store());
+    let f7_8_t2 = L::load(cpu, load(&a[1457]));
+    let f7_8_t1 = L::load(cpu, load(&a[1279]));
+    let f7_8_t5 = L::load(cpu, load(&a[1324]));
+    let f7_1_t18 = L::load(cpu, load(&a[1317]));
+    let f7_8_t4 = L::load(cpu, load(&a[1323]));
+    let wd7_3 = L::load(cpu, load(&a[1456]));
     let f7_8_2 = f7_8_t4 - f7_1_t18 + f7_8_t5 - f7_8_t1 - f7_8_t2 - wd7_3;
-    store(&a[1329], f7_8_2.store());
-    let f7_1_t4 = L::load(cpu, load(&a[1097]));
-    let w7_4 = L::load(cpu, load(&a[1031]));
-    let f7_1_t10 = L::load(cpu, load(&a[1034]));
+    store(&a[1505], f7_8_2.store());
+    let f7_1_t4 = L::load(cpu, load(&a[1273]));
+    let w7_4 = L::load(cpu, load(&a[1207]));
+    let f7_1_t10 = L::load(cpu, load(&a[1210]));
     let f7_10_2 = f7_1_t4.madd(f7_1_t10, w7_4 * f7_1_t4);
-    store(&a[1330], f7_10_2.store());
-    let f7_9_2 = L::load(cpu, load(&a[1104]));
-    let a7_9 = L::load(cpu, load(&a[187]));
-    let a7_8 = L::load(cpu, load(&a[186]));
-    let a7_7 = L::load(cpu, load(&a[185]));
-    let f7_6_2 = L::load(cpu, load(&a[1236]));
-    let a7_6 = L::load(cpu, load(&a[184]));
-    let f7_5_2 = L::load(cpu, load(&a[1252]));
-    let a7_5 = L::load(cpu, load(&a[183]));
-    let f7_4_2 = L::load(cpu, load(&a[1264]));
-    let a7_4 = L::load(cpu, load(&a[182]));
-    let n3505 = L::load(cpu, load(&a[1127]));
-    let a7_10 = L::load(cpu, load(&a[188]));
+    store(&a[1506], f7_10_2.store());
+    let f7_9_2 = L::load(cpu, load(&a[1280]));
+    let a7_9 = L::load(cpu, load(&a[328]));
+    let a7_8 = L::load(cpu, load(&a[327]));
+    let a7_7 = L::load(cpu, load(&a[326]));
+    let f7_6_2 = L::load(cpu, load(&a[1412]));
+    let a7_6 = L::load(cpu, load(&a[325]));
+    let f7_5_2 = L::load(cpu, load(&a[1428]));
+    let a7_5 = L::load(cpu, load(&a[324]));
+    let f7_4_2 = L::load(cpu, load(&a[1440]));
+    let a7_4 = L::load(cpu, load(&a[323]));
+    let n3505 = L::load(cpu, load(&a[1303]));
+    let a7_10 = L::load(cpu, load(&a[329]));
     let F7_2 = a7_10
         .madd(
             f7_10_2,
@@ -4436,11 +4437,11 @@ fn task_53_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1331], F7_2.store());
-    let s7 = L::load(cpu, load(&a[897]));
-    let kd7 = L::load(cpu, load(&a[48]));
+    store(&a[1507], F7_2.store());
+    let s7 = L::load(cpu, load(&a[1073]));
+    let kd7 = L::load(cpu, load(&a[209]));
     let tau7 = (-kd7).madd(s7, F7_2);
-    store(&a[195], tau7.store());
+    store(&a[432], tau7.store());
 }
 /// Task 54 `f_7^8+F_6..7`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
@@ -4457,24 +4458,24 @@ fn task_54_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_54_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd7_5 = L::load(cpu, load(&a[1168]));
-    let n3337 = L::load(cpu, load(&a[1146]));
-    let f7_7_t1 = L::load(cpu, load(&a[1143]));
-    let f7_7_t3 = L::load(cpu, load(&a[1144]));
+    let wd7_5 = L::load(cpu, load(&a[1344]));
+    let n3337 = L::load(cpu, load(&a[1322]));
+    let f7_7_t1 = L::load(cpu, load(&a[1319]));
+    let f7_7_t3 = L::load(cpu, load(&a[1320]));
     let f7_8_0 = wd7_5 + (f7_7_t3 + (f7_7_t1 + n3337));
-    store(&a[1344], f7_8_0.store());
-    let f7_9_t2 = L::load(cpu, load(&a[1298]));
-    let a7_9 = L::load(cpu, load(&a[187]));
-    let a7_8 = L::load(cpu, load(&a[186]));
-    let f7_6_0 = L::load(cpu, load(&a[1266]));
-    let a7_6 = L::load(cpu, load(&a[184]));
-    let f7_5_0 = L::load(cpu, load(&a[1123]));
-    let a7_5 = L::load(cpu, load(&a[183]));
-    let f7_4_0 = L::load(cpu, load(&a[1235]));
-    let a7_4 = L::load(cpu, load(&a[182]));
-    let n3503 = L::load(cpu, load(&a[1254]));
-    let f7_10_0 = L::load(cpu, load(&a[1150]));
-    let a7_10 = L::load(cpu, load(&a[188]));
+    store(&a[1520], f7_8_0.store());
+    let f7_9_t2 = L::load(cpu, load(&a[1474]));
+    let a7_9 = L::load(cpu, load(&a[328]));
+    let a7_8 = L::load(cpu, load(&a[327]));
+    let f7_6_0 = L::load(cpu, load(&a[1442]));
+    let a7_6 = L::load(cpu, load(&a[325]));
+    let f7_5_0 = L::load(cpu, load(&a[1299]));
+    let a7_5 = L::load(cpu, load(&a[324]));
+    let f7_4_0 = L::load(cpu, load(&a[1411]));
+    let a7_4 = L::load(cpu, load(&a[323]));
+    let n3503 = L::load(cpu, load(&a[1430]));
+    let f7_10_0 = L::load(cpu, load(&a[1326]));
+    let a7_10 = L::load(cpu, load(&a[329]));
     let F7_0 = a7_10
         .madd(
             f7_10_0,
@@ -4489,29 +4490,29 @@ fn task_54_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    let X7_00 = L::load(cpu, load(&a[849]));
+    let X7_00 = L::load(cpu, load(&a[1025]));
     let n3654 = X7_00 * F7_0;
-    store(&a[1345], n3654.store());
-    let sin_q7 = L::load(cpu, load(&a[848]));
-    let F7_3 = L::load(cpu, load(&a[1284]));
+    store(&a[1521], n3654.store());
+    let sin_q7 = L::load(cpu, load(&a[1024]));
+    let F7_3 = L::load(cpu, load(&a[1460]));
     let F6_t1 = sin_q7 * F7_3;
-    store(&a[1346], F6_t1.store());
-    let F7_4 = L::load(cpu, load(&a[1300]));
+    store(&a[1522], F6_t1.store());
+    let F7_4 = L::load(cpu, load(&a[1476]));
     let F6_t2 = X7_00 * F7_4;
-    store(&a[1347], F6_t2.store());
+    store(&a[1523], F6_t2.store());
     let F6_t3 = sin_q7 * F7_0;
     let n3670 = L::c(cpu, -0.000003673205103346574) * F6_t3;
-    store(&a[1348], n3670.store());
+    store(&a[1524], n3670.store());
     let n3683 = L::c(cpu, -0.9999999999932537) * F6_t3;
-    store(&a[1349], n3683.store());
+    store(&a[1525], n3683.store());
     let n3700 = (-sin_q7).madd(F7_4, X7_00 * F7_3);
-    store(&a[1350], n3700.store());
+    store(&a[1526], n3700.store());
     let n3704 = (-L::c(cpu, 0.000003673205103346574))
         .madd(F6_t2, L::c(cpu, -0.000003673205103346574) * F6_t1);
-    store(&a[1351], n3704.store());
+    store(&a[1527], n3704.store());
     let n3710 = (-L::c(cpu, 0.9999999999932537))
         .madd(F6_t2, L::c(cpu, -0.9999999999932537) * F6_t1);
-    store(&a[1352], n3710.store());
+    store(&a[1528], n3710.store());
 }
 /// Task 55 `adot_7^1..10+…`: 81 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
@@ -4528,71 +4529,71 @@ fn task_55_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_55_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v7_0 = L::load(cpu, load(&a[1090]));
-    let w7_0 = L::load(cpu, load(&a[899]));
+    let v7_0 = L::load(cpu, load(&a[1266]));
+    let w7_0 = L::load(cpu, load(&a[1075]));
     let e7_0 = v7_0 - w7_0;
-    let w7_t7 = L::load(cpu, load(&a[900]));
-    let v7_t7 = L::load(cpu, load(&a[1091]));
+    let w7_t7 = L::load(cpu, load(&a[1076]));
+    let v7_t7 = L::load(cpu, load(&a[1267]));
     let e7_1 = w7_t7 - v7_t7;
-    let v7_3 = L::load(cpu, load(&a[1092]));
-    let w7_3 = L::load(cpu, load(&a[1030]));
+    let v7_3 = L::load(cpu, load(&a[1268]));
+    let w7_3 = L::load(cpu, load(&a[1206]));
     let e7_3 = v7_3 - w7_3;
-    store(&a[1360], e7_3.store());
-    let v7_4 = L::load(cpu, load(&a[1137]));
-    let w7_4 = L::load(cpu, load(&a[1031]));
+    store(&a[1536], e7_3.store());
+    let v7_4 = L::load(cpu, load(&a[1313]));
+    let w7_4 = L::load(cpu, load(&a[1207]));
     let e7_4 = v7_4 - w7_4;
-    store(&a[1361], e7_4.store());
-    let v7_5 = L::load(cpu, load(&a[1138]));
-    let w7_5 = L::load(cpu, load(&a[1093]));
+    store(&a[1537], e7_4.store());
+    let v7_5 = L::load(cpu, load(&a[1314]));
+    let w7_5 = L::load(cpu, load(&a[1269]));
     let e7_5 = v7_5 - w7_5;
-    store(&a[1362], e7_5.store());
-    let f7_1_2 = L::load(cpu, load(&a[1120]));
-    let e7_2 = L::load(cpu, load(&a[902]));
-    let f7_1_1 = L::load(cpu, load(&a[1232]));
-    let f7_1_0 = L::load(cpu, load(&a[1248]));
-    let p7_1 = L::load(cpu, load(&a[109]));
+    store(&a[1538], e7_5.store());
+    let f7_1_2 = L::load(cpu, load(&a[1296]));
+    let e7_2 = L::load(cpu, load(&a[1078]));
+    let f7_1_1 = L::load(cpu, load(&a[1408]));
+    let f7_1_0 = L::load(cpu, load(&a[1424]));
+    let p7_1 = L::load(cpu, load(&a[210]));
     let adot7_1 = -(p7_1 * (e7_2.madd(f7_1_2, e7_1.madd(f7_1_1, e7_0 * f7_1_0))));
-    store(&a[256], adot7_1.store());
-    let f7_2_2 = L::load(cpu, load(&a[1121]));
-    let f7_2_1 = L::load(cpu, load(&a[1233]));
-    let f7_2_0 = L::load(cpu, load(&a[1249]));
-    let p7_2 = L::load(cpu, load(&a[110]));
+    store(&a[433], adot7_1.store());
+    let f7_2_2 = L::load(cpu, load(&a[1297]));
+    let f7_2_1 = L::load(cpu, load(&a[1409]));
+    let f7_2_0 = L::load(cpu, load(&a[1425]));
+    let p7_2 = L::load(cpu, load(&a[211]));
     let adot7_2 = -(p7_2 * (e7_2.madd(f7_2_2, e7_1.madd(f7_2_1, e7_0 * f7_2_0))));
-    store(&a[257], adot7_2.store());
-    let f7_3_2 = L::load(cpu, load(&a[1122]));
-    let f7_3_1 = L::load(cpu, load(&a[1234]));
-    let f7_3_0 = L::load(cpu, load(&a[1250]));
-    let p7_3 = L::load(cpu, load(&a[111]));
+    store(&a[434], adot7_2.store());
+    let f7_3_2 = L::load(cpu, load(&a[1298]));
+    let f7_3_1 = L::load(cpu, load(&a[1410]));
+    let f7_3_0 = L::load(cpu, load(&a[1426]));
+    let p7_3 = L::load(cpu, load(&a[212]));
     let adot7_3 = -(p7_3 * (e7_2.madd(f7_3_2, e7_1.madd(f7_3_1, e7_0 * f7_3_0))));
-    store(&a[258], adot7_3.store());
-    let f7_4_2 = L::load(cpu, load(&a[1264]));
-    let f7_4_1 = L::load(cpu, load(&a[1251]));
-    let f7_4_0 = L::load(cpu, load(&a[1235]));
-    let p7_4 = L::load(cpu, load(&a[112]));
+    store(&a[435], adot7_3.store());
+    let f7_4_2 = L::load(cpu, load(&a[1440]));
+    let f7_4_1 = L::load(cpu, load(&a[1427]));
+    let f7_4_0 = L::load(cpu, load(&a[1411]));
+    let p7_4 = L::load(cpu, load(&a[213]));
     let adot7_4 = -(p7_4 * (e7_2.madd(f7_4_2, e7_1.madd(f7_4_1, e7_0 * f7_4_0))));
-    store(&a[259], adot7_4.store());
-    let f7_5_2 = L::load(cpu, load(&a[1252]));
-    let f7_5_1 = L::load(cpu, load(&a[1265]));
-    let f7_5_0 = L::load(cpu, load(&a[1123]));
-    let p7_5 = L::load(cpu, load(&a[113]));
+    store(&a[436], adot7_4.store());
+    let f7_5_2 = L::load(cpu, load(&a[1428]));
+    let f7_5_1 = L::load(cpu, load(&a[1441]));
+    let f7_5_0 = L::load(cpu, load(&a[1299]));
+    let p7_5 = L::load(cpu, load(&a[214]));
     let adot7_5 = -(p7_5 * (e7_2.madd(f7_5_2, e7_1.madd(f7_5_1, e7_0 * f7_5_0))));
-    store(&a[260], adot7_5.store());
-    let f7_6_2 = L::load(cpu, load(&a[1236]));
-    let f7_6_1 = L::load(cpu, load(&a[1124]));
-    let f7_6_0 = L::load(cpu, load(&a[1266]));
-    let p7_6 = L::load(cpu, load(&a[114]));
+    store(&a[437], adot7_5.store());
+    let f7_6_2 = L::load(cpu, load(&a[1412]));
+    let f7_6_1 = L::load(cpu, load(&a[1300]));
+    let f7_6_0 = L::load(cpu, load(&a[1442]));
+    let p7_6 = L::load(cpu, load(&a[215]));
     let adot7_6 = -(p7_6 * (e7_2.madd(f7_6_2, e7_1.madd(f7_6_1, e7_0 * f7_6_0))));
-    store(&a[261], adot7_6.store());
-    let f7_7_1 = L::load(cpu, load(&a[1312]));
-    let f7_7_2 = L::load(cpu, load(&a[1328]));
+    store(&a[438], adot7_6.store());
+    let f7_7_1 = L::load(cpu, load(&a[1488]));
+    let f7_7_2 = L::load(cpu, load(&a[1504]));
     let n3294 = e7_2.madd(f7_7_2, e7_1 * f7_7_1);
-    store(&a[1363], n3294.store());
-    let f7_8_4 = L::load(cpu, load(&a[1268]));
-    let f7_8_t6 = L::load(cpu, load(&a[1126]));
-    let f7_8_2 = L::load(cpu, load(&a[1329]));
-    let f7_9_2 = L::load(cpu, load(&a[1104]));
-    let f7_8_0 = L::load(cpu, load(&a[1344]));
-    let p7_8 = L::load(cpu, load(&a[116]));
+    store(&a[1539], n3294.store());
+    let f7_8_4 = L::load(cpu, load(&a[1444]));
+    let f7_8_t6 = L::load(cpu, load(&a[1302]));
+    let f7_8_2 = L::load(cpu, load(&a[1505]));
+    let f7_9_2 = L::load(cpu, load(&a[1280]));
+    let f7_8_0 = L::load(cpu, load(&a[1520]));
+    let p7_8 = L::load(cpu, load(&a[217]));
     let adot7_8 = -(p7_8
         * (e7_5
             .madd(
@@ -4607,18 +4608,18 @@ fn task_55_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             )));
-    store(&a[263], adot7_8.store());
-    let f7_9_t2 = L::load(cpu, load(&a[1298]));
-    let f7_9_1 = L::load(cpu, load(&a[1282]));
+    store(&a[440], adot7_8.store());
+    let f7_9_t2 = L::load(cpu, load(&a[1474]));
+    let f7_9_1 = L::load(cpu, load(&a[1458]));
     let n3424 = e7_2.madd(f7_9_2, (-e7_0).madd(f7_9_t2, e7_1 * f7_9_1));
-    store(&a[1364], n3424.store());
-    let f7_10_5 = L::load(cpu, load(&a[1314]));
-    let f7_10_4 = L::load(cpu, load(&a[1299]));
-    let f7_10_3 = L::load(cpu, load(&a[1283]));
-    let f7_10_2 = L::load(cpu, load(&a[1330]));
-    let f7_10_1 = L::load(cpu, load(&a[1313]));
-    let f7_10_0 = L::load(cpu, load(&a[1150]));
-    let p7_10 = L::load(cpu, load(&a[118]));
+    store(&a[1540], n3424.store());
+    let f7_10_5 = L::load(cpu, load(&a[1490]));
+    let f7_10_4 = L::load(cpu, load(&a[1475]));
+    let f7_10_3 = L::load(cpu, load(&a[1459]));
+    let f7_10_2 = L::load(cpu, load(&a[1506]));
+    let f7_10_1 = L::load(cpu, load(&a[1489]));
+    let f7_10_0 = L::load(cpu, load(&a[1326]));
+    let p7_10 = L::load(cpu, load(&a[219]));
     let adot7_10 = -(p7_10
         * (e7_5
             .madd(
@@ -4633,7 +4634,7 @@ fn task_55_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             )));
-    store(&a[265], adot7_10.store());
+    store(&a[442], adot7_10.store());
 }
 /// Task 56 `adot_7^7,9`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
@@ -4650,25 +4651,25 @@ fn task_56_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_56_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f7_7_5 = L::load(cpu, load(&a[1237]));
-    let e7_5 = L::load(cpu, load(&a[1362]));
-    let f7_7_4 = L::load(cpu, load(&a[1125]));
-    let e7_4 = L::load(cpu, load(&a[1361]));
-    let f7_7_3 = L::load(cpu, load(&a[1267]));
-    let e7_3 = L::load(cpu, load(&a[1360]));
-    let n3294 = L::load(cpu, load(&a[1363]));
-    let p7_7 = L::load(cpu, load(&a[115]));
+    let f7_7_5 = L::load(cpu, load(&a[1413]));
+    let e7_5 = L::load(cpu, load(&a[1538]));
+    let f7_7_4 = L::load(cpu, load(&a[1301]));
+    let e7_4 = L::load(cpu, load(&a[1537]));
+    let f7_7_3 = L::load(cpu, load(&a[1443]));
+    let e7_3 = L::load(cpu, load(&a[1536]));
+    let n3294 = L::load(cpu, load(&a[1539]));
+    let p7_7 = L::load(cpu, load(&a[216]));
     let adot7_7 = -(p7_7
         * (e7_5.madd(f7_7_5, e7_4.madd(f7_7_4, e7_3.madd(f7_7_3, n3294)))));
-    store(&a[262], adot7_7.store());
-    let f7_9_5 = L::load(cpu, load(&a[1269]));
-    let f7_9_4 = L::load(cpu, load(&a[1253]));
-    let f7_9_3 = L::load(cpu, load(&a[1238]));
-    let n3424 = L::load(cpu, load(&a[1364]));
-    let p7_9 = L::load(cpu, load(&a[117]));
+    store(&a[439], adot7_7.store());
+    let f7_9_5 = L::load(cpu, load(&a[1445]));
+    let f7_9_4 = L::load(cpu, load(&a[1429]));
+    let f7_9_3 = L::load(cpu, load(&a[1414]));
+    let n3424 = L::load(cpu, load(&a[1540]));
+    let p7_9 = L::load(cpu, load(&a[218]));
     let adot7_9 = -(p7_9
         * (e7_5.madd(f7_9_5, e7_4.madd(f7_9_4, e7_3.madd(f7_9_3, n3424)))));
-    store(&a[264], adot7_9.store());
+    store(&a[441], adot7_9.store());
 }
 /// Task 57 `F_5..6+…`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
@@ -4685,12 +4686,12 @@ fn task_57_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_57_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F6_t2 = L::load(cpu, load(&a[1347]));
-    let F6_t1 = L::load(cpu, load(&a[1346]));
-    let F7_2 = L::load(cpu, load(&a[1331]));
-    let F6_t4 = L::load(cpu, load(&a[1317]));
-    let n3670 = L::load(cpu, load(&a[1348]));
-    let F7_5 = L::load(cpu, load(&a[1316]));
+    let F6_t2 = L::load(cpu, load(&a[1523]));
+    let F6_t1 = L::load(cpu, load(&a[1522]));
+    let F7_2 = L::load(cpu, load(&a[1507]));
+    let F6_t4 = L::load(cpu, load(&a[1493]));
+    let n3670 = L::load(cpu, load(&a[1524]));
+    let F7_5 = L::load(cpu, load(&a[1492]));
     let n3682 = L::c(cpu, 0.0000002791635878543396)
         .madd(
             F7_5,
@@ -4708,11 +4709,11 @@ fn task_57_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1376], n3682.store());
-    let n3648 = L::load(cpu, load(&a[1189]));
-    let F7_1 = L::load(cpu, load(&a[1315]));
-    let sin_q7 = L::load(cpu, load(&a[848]));
-    let n3654 = L::load(cpu, load(&a[1345]));
+    store(&a[1552], n3682.store());
+    let n3648 = L::load(cpu, load(&a[1365]));
+    let F7_1 = L::load(cpu, load(&a[1491]));
+    let sin_q7 = L::load(cpu, load(&a[1024]));
+    let n3654 = L::load(cpu, load(&a[1521]));
     let F6_0 = n3648
         + ((-L::c(cpu, 0.0000003563008950246177))
             .madd(
@@ -4724,14 +4725,14 @@ fn task_57_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(F6_t1, (-sin_q7).madd(F7_1, n3654)),
                     ),
             ));
-    let f6_10_2 = L::load(cpu, load(&a[1187]));
-    let a6_10 = L::load(cpu, load(&a[178]));
-    let n3637 = L::load(cpu, load(&a[1207]));
-    let F7_4 = L::load(cpu, load(&a[1300]));
-    let X7_42 = L::load(cpu, load(&a[851]));
-    let F7_3 = L::load(cpu, load(&a[1284]));
-    let X7_t1 = L::load(cpu, load(&a[850]));
-    let n3683 = L::load(cpu, load(&a[1349]));
+    let f6_10_2 = L::load(cpu, load(&a[1363]));
+    let a6_10 = L::load(cpu, load(&a[313]));
+    let n3637 = L::load(cpu, load(&a[1383]));
+    let F7_4 = L::load(cpu, load(&a[1476]));
+    let X7_42 = L::load(cpu, load(&a[1027]));
+    let F7_3 = L::load(cpu, load(&a[1460]));
+    let X7_t1 = L::load(cpu, load(&a[1026]));
+    let n3683 = L::load(cpu, load(&a[1525]));
     let F6_2 = a6_10.madd(f6_10_2, n3637)
         + (L::c(cpu, 0.07599999999948728)
             .madd(
@@ -4750,20 +4751,20 @@ fn task_57_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[1377], F6_2.store());
-    let s6 = L::load(cpu, load(&a[865]));
-    let kd6 = L::load(cpu, load(&a[47]));
+    store(&a[1553], F6_2.store());
+    let s6 = L::load(cpu, load(&a[1041]));
+    let kd6 = L::load(cpu, load(&a[193]));
     let tau6 = (-kd6).madd(s6, F6_2);
-    store(&a[194], tau6.store());
-    let X6_00 = L::load(cpu, load(&a[601]));
+    store(&a[416], tau6.store());
+    let X6_00 = L::load(cpu, load(&a[777]));
     let n3797 = X6_00 * F6_0;
-    store(&a[1378], n3797.store());
-    let sin_q6 = L::load(cpu, load(&a[600]));
+    store(&a[1554], n3797.store());
+    let sin_q6 = L::load(cpu, load(&a[776]));
     let F5_t1 = sin_q6 * F6_0;
     let n3802 = L::c(cpu, -0.000003673205103346574) * F5_t1;
-    store(&a[1379], n3802.store());
+    store(&a[1555], n3802.store());
     let n3810 = L::c(cpu, 0.9999999999932537) * F5_t1;
-    store(&a[1380], n3810.store());
+    store(&a[1556], n3810.store());
 }
 /// Task 58 `F_3..6`: 53 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
@@ -4780,27 +4781,27 @@ fn task_58_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_58_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n3651 = L::load(cpu, load(&a[1209]));
-    let n3700 = L::load(cpu, load(&a[1350]));
+    let n3651 = L::load(cpu, load(&a[1385]));
+    let n3700 = L::load(cpu, load(&a[1526]));
     let F6_3 = n3651 + n3700;
-    let n3652 = L::load(cpu, load(&a[1210]));
-    let F7_5 = L::load(cpu, load(&a[1316]));
-    let n3704 = L::load(cpu, load(&a[1351]));
+    let n3652 = L::load(cpu, load(&a[1386]));
+    let F7_5 = L::load(cpu, load(&a[1492]));
+    let n3704 = L::load(cpu, load(&a[1527]));
     let F6_4 = n3652 + (L::c(cpu, 0.9999999999932537).madd(F7_5, n3704));
-    let f6_10_5 = L::load(cpu, load(&a[1188]));
-    let a6_10 = L::load(cpu, load(&a[178]));
-    let n3640 = L::load(cpu, load(&a[1208]));
-    let n3710 = L::load(cpu, load(&a[1352]));
+    let f6_10_5 = L::load(cpu, load(&a[1364]));
+    let a6_10 = L::load(cpu, load(&a[313]));
+    let n3640 = L::load(cpu, load(&a[1384]));
+    let n3710 = L::load(cpu, load(&a[1528]));
     let F6_5 = a6_10.madd(f6_10_5, n3640)
         + ((-L::c(cpu, 0.000003673205103346574)).madd(F7_5, n3710));
-    let sin_q6 = L::load(cpu, load(&a[600]));
+    let sin_q6 = L::load(cpu, load(&a[776]));
     let F5_t3 = sin_q6 * F6_3;
-    let X6_00 = L::load(cpu, load(&a[601]));
+    let X6_00 = L::load(cpu, load(&a[777]));
     let F5_t4 = X6_00 * F6_4;
-    let n3794 = L::load(cpu, load(&a[986]));
+    let n3794 = L::load(cpu, load(&a[1162]));
     let F5_3 = n3794 + ((-sin_q6).madd(F6_4, X6_00 * F6_3));
-    store(&a[1392], F5_3.store());
-    let n3795 = L::load(cpu, load(&a[987]));
+    store(&a[1568], F5_3.store());
+    let n3795 = L::load(cpu, load(&a[1163]));
     let F5_4 = n3795
         + ((-L::c(cpu, 0.9999999999932537))
             .madd(
@@ -4808,12 +4809,12 @@ fn task_58_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                 (-L::c(cpu, 0.000003673205103346574))
                     .madd(F5_t4, L::c(cpu, -0.000003673205103346574) * F5_t3),
             ));
-    store(&a[1393], F5_4.store());
-    let f5_10_5 = L::load(cpu, load(&a[949]));
-    let a5_10 = L::load(cpu, load(&a[168]));
-    let f5_9_5 = L::load(cpu, load(&a[947]));
-    let a5_9 = L::load(cpu, load(&a[167]));
-    let n3775 = L::load(cpu, load(&a[971]));
+    store(&a[1569], F5_4.store());
+    let f5_10_5 = L::load(cpu, load(&a[1125]));
+    let a5_10 = L::load(cpu, load(&a[297]));
+    let f5_9_5 = L::load(cpu, load(&a[1123]));
+    let a5_9 = L::load(cpu, load(&a[296]));
+    let n3775 = L::load(cpu, load(&a[1147]));
     let F5_5 = a5_10.madd(f5_10_5, a5_9.madd(f5_9_5, n3775))
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(
@@ -4821,18 +4822,18 @@ fn task_58_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                 L::c(cpu, 0.9999999999932537)
                     .madd(F5_t4, L::c(cpu, 0.9999999999932537) * F5_t3),
             ));
-    store(&a[1394], F5_5.store());
-    let sin_q5 = L::load(cpu, load(&a[512]));
+    store(&a[1570], F5_5.store());
+    let sin_q5 = L::load(cpu, load(&a[688]));
     let F4_t1 = sin_q5 * F5_3;
-    store(&a[1395], F4_t1.store());
-    let X5_00 = L::load(cpu, load(&a[513]));
+    store(&a[1571], F4_t1.store());
+    let X5_00 = L::load(cpu, load(&a[689]));
     let F4_t2 = X5_00 * F5_4;
-    store(&a[1396], F4_t2.store());
+    store(&a[1572], F4_t2.store());
     let n3976 = L::c(cpu, 0.9999999999932537) * F4_t1;
-    store(&a[1397], n3976.store());
-    let n3917 = L::load(cpu, load(&a[825]));
+    store(&a[1573], n3976.store());
+    let n3917 = L::load(cpu, load(&a[1001]));
     let F4_3 = n3917 + ((-sin_q5).madd(F5_4, X5_00 * F5_3));
-    let n3918 = L::load(cpu, load(&a[802]));
+    let n3918 = L::load(cpu, load(&a[978]));
     let F4_4 = n3918
         + ((-L::c(cpu, 0.9999999999932537))
             .madd(
@@ -4840,19 +4841,19 @@ fn task_58_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                 (-L::c(cpu, 0.000003673205103346574))
                     .madd(F4_t2, L::c(cpu, -0.000003673205103346574) * F4_t1),
             ));
-    let sin_q4 = L::load(cpu, load(&a[304]));
+    let sin_q4 = L::load(cpu, load(&a[480]));
     let F3_t3 = sin_q4 * F4_3;
-    store(&a[1398], F3_t3.store());
-    let X4_00 = L::load(cpu, load(&a[305]));
+    store(&a[1574], F3_t3.store());
+    let X4_00 = L::load(cpu, load(&a[481]));
     let F3_t4 = X4_00 * F4_4;
-    store(&a[1399], F3_t4.store());
+    store(&a[1575], F3_t4.store());
     let n4102 = (-sin_q4).madd(F4_4, X4_00 * F4_3);
-    store(&a[1400], n4102.store());
+    store(&a[1576], n4102.store());
     let n4106 = (-L::c(cpu, 0.000003673205103346574))
         .madd(F3_t4, L::c(cpu, -0.000003673205103346574) * F3_t3);
-    store(&a[1401], n4106.store());
+    store(&a[1577], n4106.store());
     let n4110 = L::c(cpu, 0.9999999999932537) * F3_t3;
-    store(&a[1402], n4110.store());
+    store(&a[1578], n4110.store());
 }
 /// Task 59 `F_4..6+…`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
@@ -4869,52 +4870,52 @@ fn task_59_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_59_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n3649 = L::load(cpu, load(&a[1223]));
-    let n3682 = L::load(cpu, load(&a[1376]));
+    let n3649 = L::load(cpu, load(&a[1399]));
+    let n3682 = L::load(cpu, load(&a[1552]));
     let F6_1 = n3649 + n3682;
-    let X6_00 = L::load(cpu, load(&a[601]));
+    let X6_00 = L::load(cpu, load(&a[777]));
     let F5_t2 = X6_00 * F6_1;
-    let n3793 = L::load(cpu, load(&a[985]));
-    let sin_q6 = L::load(cpu, load(&a[600]));
-    let n3797 = L::load(cpu, load(&a[1378]));
+    let n3793 = L::load(cpu, load(&a[1161]));
+    let sin_q6 = L::load(cpu, load(&a[776]));
+    let n3797 = L::load(cpu, load(&a[1554]));
     let F5_0 = n3793 + ((-sin_q6).madd(F6_1, n3797));
-    store(&a[1408], F5_0.store());
-    let f5_9_1 = L::load(cpu, load(&a[982]));
-    let a5_9 = L::load(cpu, load(&a[167]));
-    let f5_7_1 = L::load(cpu, load(&a[941]));
-    let a5_7 = L::load(cpu, load(&a[165]));
-    let f5_6_1 = L::load(cpu, load(&a[936]));
-    let a5_6 = L::load(cpu, load(&a[164]));
-    let f5_5_1 = L::load(cpu, load(&a[932]));
-    let a5_5 = L::load(cpu, load(&a[163]));
-    let n3743 = L::load(cpu, load(&a[969]));
-    let F6_2 = L::load(cpu, load(&a[1377]));
-    let n3802 = L::load(cpu, load(&a[1379]));
+    store(&a[1584], F5_0.store());
+    let f5_9_1 = L::load(cpu, load(&a[1158]));
+    let a5_9 = L::load(cpu, load(&a[296]));
+    let f5_7_1 = L::load(cpu, load(&a[1117]));
+    let a5_7 = L::load(cpu, load(&a[294]));
+    let f5_6_1 = L::load(cpu, load(&a[1112]));
+    let a5_6 = L::load(cpu, load(&a[293]));
+    let f5_5_1 = L::load(cpu, load(&a[1108]));
+    let a5_5 = L::load(cpu, load(&a[292]));
+    let n3743 = L::load(cpu, load(&a[1145]));
+    let F6_2 = L::load(cpu, load(&a[1553]));
+    let n3802 = L::load(cpu, load(&a[1555]));
     let F5_1 = a5_9
         .madd(f5_9_1, a5_7.madd(f5_7_1, a5_6.madd(f5_6_1, a5_5.madd(f5_5_1, n3743))))
         + ((-L::c(cpu, 0.9999999999932537))
             .madd(F6_2, (-L::c(cpu, 0.000003673205103346574)).madd(F5_t2, n3802)));
-    store(&a[1409], F5_1.store());
-    let n3785 = L::load(cpu, load(&a[984]));
-    let n3810 = L::load(cpu, load(&a[1380]));
+    store(&a[1585], F5_1.store());
+    let n3785 = L::load(cpu, load(&a[1160]));
+    let n3810 = L::load(cpu, load(&a[1556]));
     let F5_2 = n3785
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(F6_2, L::c(cpu, 0.9999999999932537).madd(F5_t2, n3810)));
-    store(&a[1410], F5_2.store());
-    let s5 = L::load(cpu, load(&a[593]));
-    let kd5 = L::load(cpu, load(&a[46]));
+    store(&a[1586], F5_2.store());
+    let s5 = L::load(cpu, load(&a[769]));
+    let kd5 = L::load(cpu, load(&a[177]));
     let tau5 = (-kd5).madd(s5, F5_2);
-    store(&a[193], tau5.store());
-    let sin_q5 = L::load(cpu, load(&a[512]));
+    store(&a[400], tau5.store());
+    let sin_q5 = L::load(cpu, load(&a[688]));
     let F4_t3 = sin_q5 * F5_0;
-    let X5_00 = L::load(cpu, load(&a[513]));
+    let X5_00 = L::load(cpu, load(&a[689]));
     let F4_t4 = X5_00 * F5_1;
-    store(&a[1411], F4_t4.store());
+    store(&a[1587], F4_t4.store());
     let n3939 = (-L::c(cpu, 0.000003673205103346574))
         .madd(F4_t4, L::c(cpu, -0.000003673205103346574) * F4_t3);
-    store(&a[1412], n3939.store());
+    store(&a[1588], n3939.store());
     let n3951 = L::c(cpu, 0.9999999999932537) * F4_t3;
-    store(&a[1413], n3951.store());
+    store(&a[1589], n3951.store());
 }
 /// Task 60 `F_3..4`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
@@ -4931,14 +4932,14 @@ fn task_60_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_60_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n3904 = L::load(cpu, load(&a[822]));
-    let F5_5 = L::load(cpu, load(&a[1394]));
-    let F4_t2 = L::load(cpu, load(&a[1396]));
-    let F4_t1 = L::load(cpu, load(&a[1395]));
-    let F5_1 = L::load(cpu, load(&a[1409]));
-    let sin_q5 = L::load(cpu, load(&a[512]));
-    let F5_0 = L::load(cpu, load(&a[1408]));
-    let X5_00 = L::load(cpu, load(&a[513]));
+    let n3904 = L::load(cpu, load(&a[998]));
+    let F5_5 = L::load(cpu, load(&a[1570]));
+    let F4_t2 = L::load(cpu, load(&a[1572]));
+    let F4_t1 = L::load(cpu, load(&a[1571]));
+    let F5_1 = L::load(cpu, load(&a[1585]));
+    let sin_q5 = L::load(cpu, load(&a[688]));
+    let F5_0 = L::load(cpu, load(&a[1584]));
+    let X5_00 = L::load(cpu, load(&a[689]));
     let F4_0 = n3904
         + (L::c(cpu, 0.0000012580727478962017)
             .madd(
@@ -4950,24 +4951,24 @@ fn task_60_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(F4_t1, (-sin_q5).madd(F5_1, X5_00 * F5_0)),
                     ),
             ));
-    let f4_10_5 = L::load(cpu, load(&a[798]));
-    let a4_10 = L::load(cpu, load(&a[158]));
-    let f4_9_5 = L::load(cpu, load(&a[763]));
-    let a4_9 = L::load(cpu, load(&a[157]));
-    let f4_8_5 = L::load(cpu, load(&a[762]));
-    let a4_8 = L::load(cpu, load(&a[156]));
-    let n3883 = L::load(cpu, load(&a[800]));
-    let n3976 = L::load(cpu, load(&a[1397]));
+    let f4_10_5 = L::load(cpu, load(&a[974]));
+    let a4_10 = L::load(cpu, load(&a[281]));
+    let f4_9_5 = L::load(cpu, load(&a[939]));
+    let a4_9 = L::load(cpu, load(&a[280]));
+    let f4_8_5 = L::load(cpu, load(&a[938]));
+    let a4_8 = L::load(cpu, load(&a[279]));
+    let n3883 = L::load(cpu, load(&a[976]));
+    let n3976 = L::load(cpu, load(&a[1573]));
     let F4_5 = a4_10.madd(f4_10_5, a4_9.madd(f4_9_5, a4_8.madd(f4_8_5, n3883)))
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(F5_5, L::c(cpu, 0.9999999999932537).madd(F4_t2, n3976)));
-    store(&a[1424], F4_5.store());
-    let X4_00 = L::load(cpu, load(&a[305]));
+    store(&a[1600], F4_5.store());
+    let X4_00 = L::load(cpu, load(&a[481]));
     let n4061 = X4_00 * F4_0;
-    store(&a[1425], n4061.store());
-    let sin_q4 = L::load(cpu, load(&a[304]));
+    store(&a[1601], n4061.store());
+    let sin_q4 = L::load(cpu, load(&a[480]));
     let F3_t1 = sin_q4 * F4_0;
-    store(&a[1426], F3_t1.store());
+    store(&a[1602], F3_t1.store());
 }
 /// Task 61 `F_3..4+…`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
@@ -4984,12 +4985,12 @@ fn task_61_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_61_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n3915 = L::load(cpu, load(&a[823]));
-    let F5_5 = L::load(cpu, load(&a[1394]));
-    let F4_t2 = L::load(cpu, load(&a[1396]));
-    let F4_t1 = L::load(cpu, load(&a[1395]));
-    let F5_2 = L::load(cpu, load(&a[1410]));
-    let n3939 = L::load(cpu, load(&a[1412]));
+    let n3915 = L::load(cpu, load(&a[999]));
+    let F5_5 = L::load(cpu, load(&a[1570]));
+    let F4_t2 = L::load(cpu, load(&a[1572]));
+    let F4_t1 = L::load(cpu, load(&a[1571]));
+    let F5_2 = L::load(cpu, load(&a[1586]));
+    let n3939 = L::load(cpu, load(&a[1588]));
     let F4_1 = n3915
         + (L::c(cpu, 0.00000028467339550935945)
             .madd(
@@ -5004,14 +5005,14 @@ fn task_61_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[1440], F4_1.store());
-    let n3916 = L::load(cpu, load(&a[824]));
-    let F5_4 = L::load(cpu, load(&a[1393]));
-    let X5_t1 = L::load(cpu, load(&a[514]));
-    let F5_3 = L::load(cpu, load(&a[1392]));
-    let X5_32 = L::load(cpu, load(&a[515]));
-    let F4_t4 = L::load(cpu, load(&a[1411]));
-    let n3951 = L::load(cpu, load(&a[1413]));
+    store(&a[1616], F4_1.store());
+    let n3916 = L::load(cpu, load(&a[1000]));
+    let F5_4 = L::load(cpu, load(&a[1569]));
+    let X5_t1 = L::load(cpu, load(&a[690]));
+    let F5_3 = L::load(cpu, load(&a[1568]));
+    let X5_32 = L::load(cpu, load(&a[691]));
+    let F4_t4 = L::load(cpu, load(&a[1587]));
+    let n3951 = L::load(cpu, load(&a[1589]));
     let F4_2 = n3916
         + ((-L::c(cpu, 0.07749999999947717))
             .madd(
@@ -5030,14 +5031,14 @@ fn task_61_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[1441], F4_2.store());
-    let s4 = L::load(cpu, load(&a[529]));
-    let kd4 = L::load(cpu, load(&a[45]));
+    store(&a[1617], F4_2.store());
+    let s4 = L::load(cpu, load(&a[705]));
+    let kd4 = L::load(cpu, load(&a[161]));
     let tau4 = (-kd4).madd(s4, F4_2);
-    store(&a[192], tau4.store());
-    let X4_00 = L::load(cpu, load(&a[305]));
+    store(&a[384], tau4.store());
+    let X4_00 = L::load(cpu, load(&a[481]));
     let F3_t2 = X4_00 * F4_1;
-    store(&a[1442], F3_t2.store());
+    store(&a[1618], F3_t2.store());
 }
 /// Task 62 `F_2..3+…`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
@@ -5054,16 +5055,16 @@ fn task_62_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_62_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd3 = L::load(cpu, load(&a[9]));
-    let qdr3 = L::load(cpu, load(&a[276]));
+    let qd3 = L::load(cpu, load(&a[33]));
+    let qdr3 = L::load(cpu, load(&a[452]));
     let s3 = qd3 - qdr3;
-    let n4049 = L::load(cpu, load(&a[623]));
-    let F4_5 = L::load(cpu, load(&a[1424]));
-    let F3_t4 = L::load(cpu, load(&a[1399]));
-    let F3_t3 = L::load(cpu, load(&a[1398]));
-    let F4_2 = L::load(cpu, load(&a[1441]));
-    let F3_t2 = L::load(cpu, load(&a[1442]));
-    let F3_t1 = L::load(cpu, load(&a[1426]));
+    let n4049 = L::load(cpu, load(&a[799]));
+    let F4_5 = L::load(cpu, load(&a[1600]));
+    let F3_t4 = L::load(cpu, load(&a[1575]));
+    let F3_t3 = L::load(cpu, load(&a[1574]));
+    let F4_2 = L::load(cpu, load(&a[1617]));
+    let F3_t2 = L::load(cpu, load(&a[1618]));
+    let F3_t1 = L::load(cpu, load(&a[1602]));
     let F3_1 = n4049
         + (L::c(cpu, 0.00000019284326792569511)
             .madd(
@@ -5083,10 +5084,10 @@ fn task_62_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[1456], F3_1.store());
-    let f3_10_2 = L::load(cpu, load(&a[625]));
-    let a3_10 = L::load(cpu, load(&a[148]));
-    let n4039 = L::load(cpu, load(&a[626]));
+    store(&a[1632], F3_1.store());
+    let f3_10_2 = L::load(cpu, load(&a[801]));
+    let a3_10 = L::load(cpu, load(&a[265]));
+    let n4039 = L::load(cpu, load(&a[802]));
     let F3_2 = a3_10.madd(f3_10_2, n4039)
         + ((-L::c(cpu, 0.052499999999645816))
             .madd(
@@ -5106,13 +5107,13 @@ fn task_62_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[1457], F3_2.store());
-    let kd3 = L::load(cpu, load(&a[44]));
+    store(&a[1633], F3_2.store());
+    let kd3 = L::load(cpu, load(&a[145]));
     let tau3 = (-kd3).madd(s3, F3_2);
-    store(&a[191], tau3.store());
-    let X3_00 = L::load(cpu, load(&a[286]));
+    store(&a[368], tau3.store());
+    let X3_00 = L::load(cpu, load(&a[462]));
     let F2_t2 = X3_00 * F3_1;
-    store(&a[1458], F2_t2.store());
+    store(&a[1634], F2_t2.store());
 }
 /// Task 63 `F_2..3`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
@@ -5129,50 +5130,50 @@ fn task_63_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_63_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f3_9_0 = L::load(cpu, load(&a[563]));
-    let a3_9 = L::load(cpu, load(&a[147]));
-    let f3_8_0 = L::load(cpu, load(&a[624]));
-    let a3_8 = L::load(cpu, load(&a[146]));
-    let n4023 = L::load(cpu, load(&a[621]));
-    let F4_1 = L::load(cpu, load(&a[1440]));
-    let sin_q4 = L::load(cpu, load(&a[304]));
-    let n4061 = L::load(cpu, load(&a[1425]));
+    let f3_9_0 = L::load(cpu, load(&a[739]));
+    let a3_9 = L::load(cpu, load(&a[264]));
+    let f3_8_0 = L::load(cpu, load(&a[800]));
+    let a3_8 = L::load(cpu, load(&a[263]));
+    let n4023 = L::load(cpu, load(&a[797]));
+    let F4_1 = L::load(cpu, load(&a[1616]));
+    let sin_q4 = L::load(cpu, load(&a[480]));
+    let n4061 = L::load(cpu, load(&a[1601]));
     let F3_0 = a3_9.madd(f3_9_0, a3_8.madd(f3_8_0, n4023))
         + ((-sin_q4).madd(F4_1, n4061));
-    let n4058 = L::load(cpu, load(&a[627]));
-    let n4102 = L::load(cpu, load(&a[1400]));
+    let n4058 = L::load(cpu, load(&a[803]));
+    let n4102 = L::load(cpu, load(&a[1576]));
     let F3_3 = n4058 + n4102;
-    let n4059 = L::load(cpu, load(&a[628]));
-    let F4_5 = L::load(cpu, load(&a[1424]));
-    let n4106 = L::load(cpu, load(&a[1401]));
+    let n4059 = L::load(cpu, load(&a[804]));
+    let F4_5 = L::load(cpu, load(&a[1600]));
+    let n4106 = L::load(cpu, load(&a[1577]));
     let F3_4 = n4059 + ((-L::c(cpu, 0.9999999999932537)).madd(F4_5, n4106));
-    let a3_10 = L::load(cpu, load(&a[148]));
-    let f3_9_5 = L::load(cpu, load(&a[618]));
-    let f3_4_1 = L::load(cpu, load(&a[611]));
-    let n4030 = L::load(cpu, load(&a[482]));
-    let F3_t4 = L::load(cpu, load(&a[1399]));
-    let n4110 = L::load(cpu, load(&a[1402]));
+    let a3_10 = L::load(cpu, load(&a[265]));
+    let f3_9_5 = L::load(cpu, load(&a[794]));
+    let f3_4_1 = L::load(cpu, load(&a[787]));
+    let n4030 = L::load(cpu, load(&a[658]));
+    let F3_t4 = L::load(cpu, load(&a[1575]));
+    let n4110 = L::load(cpu, load(&a[1578]));
     let F3_5 = a3_10.madd(f3_8_0, a3_9.madd(f3_9_5, a3_8.madd(f3_4_1, n4030)))
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(F4_5, L::c(cpu, 0.9999999999932537).madd(F3_t4, n4110)));
-    store(&a[1472], F3_5.store());
-    let X3_00 = L::load(cpu, load(&a[286]));
+    store(&a[1648], F3_5.store());
+    let X3_00 = L::load(cpu, load(&a[462]));
     let n4202 = X3_00 * F3_0;
-    store(&a[1473], n4202.store());
-    let sin_q3 = L::load(cpu, load(&a[285]));
+    store(&a[1649], n4202.store());
+    let sin_q3 = L::load(cpu, load(&a[461]));
     let n4206 = sin_q3 * F3_3;
-    store(&a[1474], n4206.store());
+    store(&a[1650], n4206.store());
     let n4210 = X3_00 * F3_4;
-    store(&a[1475], n4210.store());
+    store(&a[1651], n4210.store());
     let F2_t1 = sin_q3 * F3_0;
     let n4217 = L::c(cpu, -0.000003673205103346574) * F2_t1;
-    store(&a[1476], n4217.store());
+    store(&a[1652], n4217.store());
     let n4225 = L::c(cpu, 0.9999999999932537) * F2_t1;
-    store(&a[1477], n4225.store());
+    store(&a[1653], n4225.store());
     let n4231 = X3_00 * F3_3;
-    store(&a[1478], n4231.store());
+    store(&a[1654], n4231.store());
     let n4234 = sin_q3 * F3_4;
-    store(&a[1479], n4234.store());
+    store(&a[1655], n4234.store());
 }
 /// Task 64 `F_1..2+tau_1..2`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
@@ -5189,13 +5190,13 @@ fn task_64_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_64_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n4185 = L::load(cpu, load(&a[497]));
-    let F3_5 = L::load(cpu, load(&a[1472]));
-    let n4210 = L::load(cpu, load(&a[1475]));
-    let n4206 = L::load(cpu, load(&a[1474]));
-    let F3_1 = L::load(cpu, load(&a[1456]));
-    let sin_q3 = L::load(cpu, load(&a[285]));
-    let n4202 = L::load(cpu, load(&a[1473]));
+    let n4185 = L::load(cpu, load(&a[673]));
+    let F3_5 = L::load(cpu, load(&a[1648]));
+    let n4210 = L::load(cpu, load(&a[1651]));
+    let n4206 = L::load(cpu, load(&a[1650]));
+    let F3_1 = L::load(cpu, load(&a[1632]));
+    let sin_q3 = L::load(cpu, load(&a[461]));
+    let n4202 = L::load(cpu, load(&a[1649]));
     let F2_0 = n4185
         + (L::c(cpu, 0.000001076249095280546)
             .madd(
@@ -5207,18 +5208,18 @@ fn task_64_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(n4206, (-sin_q3).madd(F3_1, n4202)),
                     ),
             ));
-    let n4187 = L::load(cpu, load(&a[498]));
-    let F3_2 = L::load(cpu, load(&a[1457]));
-    let F2_t2 = L::load(cpu, load(&a[1458]));
-    let n4217 = L::load(cpu, load(&a[1476]));
+    let n4187 = L::load(cpu, load(&a[674]));
+    let F3_2 = L::load(cpu, load(&a[1633]));
+    let F2_t2 = L::load(cpu, load(&a[1634]));
+    let n4217 = L::load(cpu, load(&a[1652]));
     let F2_1 = n4187
         + ((-L::c(cpu, 0.9999999999932537))
             .madd(F3_2, (-L::c(cpu, 0.000003673205103346574)).madd(F2_t2, n4217)));
-    let n4167 = L::load(cpu, load(&a[483]));
-    let n4165 = L::load(cpu, load(&a[496]));
-    let n4234 = L::load(cpu, load(&a[1479]));
-    let n4231 = L::load(cpu, load(&a[1478]));
-    let n4225 = L::load(cpu, load(&a[1477]));
+    let n4167 = L::load(cpu, load(&a[659]));
+    let n4165 = L::load(cpu, load(&a[672]));
+    let n4234 = L::load(cpu, load(&a[1655]));
+    let n4231 = L::load(cpu, load(&a[1654]));
+    let n4225 = L::load(cpu, load(&a[1653]));
     let F2_2 = L::c(cpu, 9.809999999933819).madd(n4167, n4165)
         + ((-L::c(cpu, 0.293))
             .madd(
@@ -5230,14 +5231,14 @@ fn task_64_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(F3_2, L::c(cpu, 0.9999999999932537).madd(F2_t2, n4225)),
                     ),
             ));
-    let s2 = L::load(cpu, load(&a[288]));
-    let kd2 = L::load(cpu, load(&a[43]));
+    let s2 = L::load(cpu, load(&a[464]));
+    let kd2 = L::load(cpu, load(&a[129]));
     let tau2 = (-kd2).madd(s2, F2_2);
-    store(&a[190], tau2.store());
-    let qddr1 = L::load(cpu, load(&a[273]));
-    let a1_3 = L::load(cpu, load(&a[121]));
-    let X2_00 = L::load(cpu, load(&a[278]));
-    let sin_q2 = L::load(cpu, load(&a[277]));
+    store(&a[352], tau2.store());
+    let qddr1 = L::load(cpu, load(&a[449]));
+    let a1_3 = L::load(cpu, load(&a[226]));
+    let X2_00 = L::load(cpu, load(&a[454]));
+    let sin_q2 = L::load(cpu, load(&a[453]));
     let F1_2 = a1_3
         .madd(
             qddr1,
@@ -5251,10 +5252,10 @@ fn task_64_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    let s1 = L::load(cpu, load(&a[274]));
-    let kd1 = L::load(cpu, load(&a[42]));
+    let s1 = L::load(cpu, load(&a[450]));
+    let kd1 = L::load(cpu, load(&a[113]));
     let tau1 = (-kd1).madd(s1, F1_2);
-    store(&a[189], tau1.store());
+    store(&a[336], tau1.store());
 }
 /// The task graph: tasks in a topological order with cost estimates and the scalars
 /// each edge carries.
@@ -5265,6 +5266,85 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     op_critical_path: 135,
     dof: 7,
     arena_len: ARENA_LEN,
+    io: &[
+        IoRun::new(0, 0, 1),
+        IoRun::new(1, 16, 1),
+        IoRun::new(2, 32, 1),
+        IoRun::new(3, 48, 1),
+        IoRun::new(4, 64, 1),
+        IoRun::new(5, 80, 1),
+        IoRun::new(6, 96, 1),
+        IoRun::new(7, 1, 1),
+        IoRun::new(8, 17, 1),
+        IoRun::new(9, 33, 1),
+        IoRun::new(10, 49, 1),
+        IoRun::new(11, 65, 1),
+        IoRun::new(12, 81, 1),
+        IoRun::new(13, 97, 1),
+        IoRun::new(14, 2, 1),
+        IoRun::new(15, 18, 1),
+        IoRun::new(16, 34, 1),
+        IoRun::new(17, 50, 1),
+        IoRun::new(18, 66, 1),
+        IoRun::new(19, 82, 1),
+        IoRun::new(20, 98, 1),
+        IoRun::new(21, 3, 1),
+        IoRun::new(22, 19, 1),
+        IoRun::new(23, 35, 1),
+        IoRun::new(24, 51, 1),
+        IoRun::new(25, 67, 1),
+        IoRun::new(26, 83, 1),
+        IoRun::new(27, 99, 1),
+        IoRun::new(28, 4, 1),
+        IoRun::new(29, 20, 1),
+        IoRun::new(30, 36, 1),
+        IoRun::new(31, 52, 1),
+        IoRun::new(32, 68, 1),
+        IoRun::new(33, 84, 1),
+        IoRun::new(34, 100, 1),
+        IoRun::new(35, 112, 1),
+        IoRun::new(36, 128, 1),
+        IoRun::new(37, 144, 1),
+        IoRun::new(38, 160, 1),
+        IoRun::new(39, 176, 1),
+        IoRun::new(40, 192, 1),
+        IoRun::new(41, 208, 1),
+        IoRun::new(42, 113, 1),
+        IoRun::new(43, 129, 1),
+        IoRun::new(44, 145, 1),
+        IoRun::new(45, 161, 1),
+        IoRun::new(46, 177, 1),
+        IoRun::new(47, 193, 1),
+        IoRun::new(48, 209, 1),
+        IoRun::new(49, 114, 10),
+        IoRun::new(59, 130, 10),
+        IoRun::new(69, 146, 10),
+        IoRun::new(79, 162, 10),
+        IoRun::new(89, 178, 10),
+        IoRun::new(99, 194, 10),
+        IoRun::new(109, 210, 10),
+        IoRun::new(119, 224, 10),
+        IoRun::new(129, 240, 10),
+        IoRun::new(139, 256, 10),
+        IoRun::new(149, 272, 10),
+        IoRun::new(159, 288, 10),
+        IoRun::new(169, 304, 10),
+        IoRun::new(179, 320, 10),
+        IoRun::new(189, 336, 1),
+        IoRun::new(190, 352, 1),
+        IoRun::new(191, 368, 1),
+        IoRun::new(192, 384, 1),
+        IoRun::new(193, 400, 1),
+        IoRun::new(194, 416, 1),
+        IoRun::new(195, 432, 1),
+        IoRun::new(196, 337, 10),
+        IoRun::new(206, 353, 10),
+        IoRun::new(216, 369, 10),
+        IoRun::new(226, 385, 10),
+        IoRun::new(236, 401, 10),
+        IoRun::new(246, 417, 10),
+        IoRun::new(256, 433, 10),
+    ],
     tasks: &[
         TaskSpec {
             name: "qdr_1..3+X_2..3+…",
@@ -5871,15 +5951,15 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
     ],
     constant_outputs: &[
-        (196, 0.0),
-        (197, 0.0),
-        (199, 0.0),
-        (200, 0.0),
-        (201, 0.0),
-        (202, 0.0),
-        (203, 0.0),
-        (204, 0.0),
-        (205, 0.0),
-        (215, 0.0),
+        (337, 0.0),
+        (338, 0.0),
+        (340, 0.0),
+        (341, 0.0),
+        (342, 0.0),
+        (343, 0.0),
+        (344, 0.0),
+        (345, 0.0),
+        (346, 0.0),
+        (362, 0.0),
     ],
 };

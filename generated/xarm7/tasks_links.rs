@@ -3,9 +3,10 @@
 
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::lane::Lane;
-use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, Update, load, store};
-/// Slots of the arena: inputs, outputs, then values handed between tasks.
-pub const ARENA_LEN: usize = 720;
+use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, Update, load, store};
+/// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
+/// handed between tasks.
+pub const ARENA_LEN: usize = 896;
 /// Task 0 `up_1`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
@@ -21,24 +22,24 @@ fn task_0_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d1 = L::load(cpu, load(&a[21]));
-    let q_d1 = L::load(cpu, load(&a[14]));
+    let qd_d1 = L::load(cpu, load(&a[3]));
+    let q_d1 = L::load(cpu, load(&a[2]));
     let q1 = L::load(cpu, load(&a[0]));
-    let lambda1 = L::load(cpu, load(&a[35]));
+    let lambda1 = L::load(cpu, load(&a[112]));
     let qdr1 = (-lambda1).madd(q1 - q_d1, qd_d1);
-    store(&a[272], qdr1.store());
-    let qdd_d1 = L::load(cpu, load(&a[28]));
-    let qd1 = L::load(cpu, load(&a[7]));
+    store(&a[448], qdr1.store());
+    let qdd_d1 = L::load(cpu, load(&a[4]));
+    let qd1 = L::load(cpu, load(&a[1]));
     let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
-    store(&a[273], qddr1.store());
+    store(&a[449], qddr1.store());
     let s1 = qd1 - qdr1;
-    store(&a[274], s1.store());
-    let q2 = L::load(cpu, load(&a[1]));
+    store(&a[450], s1.store());
+    let q2 = L::load(cpu, load(&a[16]));
     let sincos_q2 = q2.sin_cos();
     let sin_q2 = sincos_q2.0;
-    store(&a[275], sin_q2.store());
+    store(&a[451], sin_q2.store());
     let X2_00 = sincos_q2.1;
-    store(&a[276], X2_00.store());
+    store(&a[452], X2_00.store());
 }
 /// Task 1 `up_2`: 52 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
@@ -55,62 +56,62 @@ fn task_1_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d2 = L::load(cpu, load(&a[22]));
-    let q_d2 = L::load(cpu, load(&a[15]));
-    let q2 = L::load(cpu, load(&a[1]));
-    let lambda2 = L::load(cpu, load(&a[36]));
+    let qd_d2 = L::load(cpu, load(&a[19]));
+    let q_d2 = L::load(cpu, load(&a[18]));
+    let q2 = L::load(cpu, load(&a[16]));
+    let lambda2 = L::load(cpu, load(&a[128]));
     let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
-    store(&a[288], qdr2.store());
-    let qdd_d2 = L::load(cpu, load(&a[29]));
-    let qd2 = L::load(cpu, load(&a[8]));
+    store(&a[464], qdr2.store());
+    let qdd_d2 = L::load(cpu, load(&a[20]));
+    let qd2 = L::load(cpu, load(&a[17]));
     let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
     let s2 = qd2 - qdr2;
-    store(&a[289], s2.store());
-    let qd1 = L::load(cpu, load(&a[7]));
-    let sin_q2 = L::load(cpu, load(&a[275]));
+    store(&a[465], s2.store());
+    let qd1 = L::load(cpu, load(&a[1]));
+    let sin_q2 = L::load(cpu, load(&a[451]));
     let v2_t1 = qd1 * sin_q2;
-    store(&a[290], v2_t1.store());
+    store(&a[466], v2_t1.store());
     let v2_0 = L::c(cpu, -0.9999999999932537) * v2_t1;
-    store(&a[291], v2_0.store());
-    let X2_00 = L::load(cpu, load(&a[276]));
+    store(&a[467], v2_0.store());
+    let X2_00 = L::load(cpu, load(&a[452]));
     let v2_t2 = qd1 * X2_00;
-    store(&a[292], v2_t2.store());
+    store(&a[468], v2_t2.store());
     let v2_1 = L::c(cpu, -0.9999999999932537) * v2_t2;
-    store(&a[293], v2_1.store());
+    store(&a[469], v2_1.store());
     let v2_2 = (-L::c(cpu, 0.000003673205103346574)).madd(qd1, qd2);
-    store(&a[294], v2_2.store());
-    let qdr1 = L::load(cpu, load(&a[272]));
+    store(&a[470], v2_2.store());
+    let qdr1 = L::load(cpu, load(&a[448]));
     let w2_t1 = qdr1 * sin_q2;
-    store(&a[295], w2_t1.store());
+    store(&a[471], w2_t1.store());
     let w2_t2 = qdr1 * X2_00;
-    store(&a[296], w2_t2.store());
+    store(&a[472], w2_t2.store());
     let w2_t3 = L::c(cpu, 0.000003673205103346574) * qdr1;
-    store(&a[297], w2_t3.store());
+    store(&a[473], w2_t3.store());
     let w2_2 = qdr2 - w2_t3;
-    store(&a[298], w2_2.store());
-    let qddr1 = L::load(cpu, load(&a[273]));
+    store(&a[474], w2_2.store());
+    let qddr1 = L::load(cpu, load(&a[449]));
     let wd2_2 = (-L::c(cpu, 0.000003673205103346574)).madd(qddr1, qddr2);
-    store(&a[299], wd2_2.store());
+    store(&a[475], wd2_2.store());
     let wd2_0 = (-L::c(cpu, 0.9999999999932537))
         .madd(qdr2 * v2_t2, L::c(cpu, -0.9999999999932537) * (qddr1 * sin_q2));
-    store(&a[300], wd2_0.store());
+    store(&a[476], wd2_0.store());
     let wd2_1 = (-L::c(cpu, 0.9999999999932537))
         .madd(qddr1 * X2_00, L::c(cpu, 0.9999999999932537) * (qdr2 * v2_t1));
-    store(&a[301], wd2_1.store());
+    store(&a[477], wd2_1.store());
     let e2_0 = (-L::c(cpu, 0.9999999999932537))
         .madd(v2_t1, L::c(cpu, 0.9999999999932537) * w2_t1);
-    store(&a[302], e2_0.store());
+    store(&a[478], e2_0.store());
     let e2_1 = (-L::c(cpu, 0.9999999999932537))
         .madd(v2_t2, L::c(cpu, 0.9999999999932537) * w2_t2);
-    store(&a[303], e2_1.store());
+    store(&a[479], e2_1.store());
     let e2_2 = v2_2 - w2_2;
-    store(&a[304], e2_2.store());
-    let q3 = L::load(cpu, load(&a[2]));
+    store(&a[480], e2_2.store());
+    let q3 = L::load(cpu, load(&a[32]));
     let sincos_q3 = q3.sin_cos();
     let sin_q3 = sincos_q3.0;
-    store(&a[305], sin_q3.store());
+    store(&a[481], sin_q3.store());
     let X3_00 = sincos_q3.1;
-    store(&a[306], X3_00.store());
+    store(&a[482], X3_00.store());
 }
 /// Task 2 `up_3`: 136 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
@@ -127,30 +128,30 @@ fn task_2_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d3 = L::load(cpu, load(&a[23]));
-    let q_d3 = L::load(cpu, load(&a[16]));
-    let q3 = L::load(cpu, load(&a[2]));
-    let lambda3 = L::load(cpu, load(&a[37]));
+    let qd_d3 = L::load(cpu, load(&a[35]));
+    let q_d3 = L::load(cpu, load(&a[34]));
+    let q3 = L::load(cpu, load(&a[32]));
+    let lambda3 = L::load(cpu, load(&a[144]));
     let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
-    let qdd_d3 = L::load(cpu, load(&a[30]));
-    let qd3 = L::load(cpu, load(&a[9]));
+    let qdd_d3 = L::load(cpu, load(&a[36]));
+    let qd3 = L::load(cpu, load(&a[33]));
     let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
     let s3 = qd3 - qdr3;
-    store(&a[320], s3.store());
-    let v2_t1 = L::load(cpu, load(&a[290]));
-    let X3_00 = L::load(cpu, load(&a[306]));
+    store(&a[496], s3.store());
+    let v2_t1 = L::load(cpu, load(&a[466]));
+    let X3_00 = L::load(cpu, load(&a[482]));
     let v3_t1 = v2_t1 * X3_00;
-    let v2_2 = L::load(cpu, load(&a[294]));
-    let sin_q3 = L::load(cpu, load(&a[305]));
+    let v2_2 = L::load(cpu, load(&a[470]));
+    let sin_q3 = L::load(cpu, load(&a[481]));
     let v3_t2 = v2_2 * sin_q3;
-    let v2_t2 = L::load(cpu, load(&a[292]));
+    let v2_t2 = L::load(cpu, load(&a[468]));
     let v3_0 = L::c(cpu, 0.9999999999932537)
         .madd(
             v3_t2,
             (-L::c(cpu, 0.9999999999932537))
                 .madd(v3_t1, L::c(cpu, 0.0000036732051033217936) * (v2_t2 * sin_q3)),
         );
-    store(&a[321], v3_0.store());
+    store(&a[497], v3_0.store());
     let v3_t3 = v2_t1 * sin_q3;
     let v3_t4 = v2_2 * X3_00;
     let v3_1 = L::c(cpu, 0.9999999999932537)
@@ -159,29 +160,29 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
             L::c(cpu, 0.0000036732051033217936)
                 .madd(v2_t2 * X3_00, L::c(cpu, 0.9999999999932537) * v3_t3),
         );
-    store(&a[322], v3_1.store());
+    store(&a[498], v3_1.store());
     let v3_3 = L::c(cpu, 0.293).madd(v3_t4, L::c(cpu, 0.2929999999960467) * v3_t3);
-    store(&a[323], v3_3.store());
+    store(&a[499], v3_3.store());
     let v3_4 = (-L::c(cpu, 0.293)).madd(v3_t2, L::c(cpu, 0.2929999999960467) * v3_t1);
-    store(&a[324], v3_4.store());
+    store(&a[500], v3_4.store());
     let v3_5 = L::c(cpu, -0.0000010762490952732853) * v2_t1;
-    store(&a[325], v3_5.store());
+    store(&a[501], v3_5.store());
     let v3_2 = qd3
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(v2_2, L::c(cpu, 0.9999999999865075) * v2_t2));
-    store(&a[326], v3_2.store());
-    let w2_t1 = L::load(cpu, load(&a[295]));
+    store(&a[502], v3_2.store());
+    let w2_t1 = L::load(cpu, load(&a[471]));
     let w3_t1 = w2_t1 * X3_00;
-    let w2_2 = L::load(cpu, load(&a[298]));
+    let w2_2 = L::load(cpu, load(&a[474]));
     let w3_t2 = w2_2 * sin_q3;
-    let w2_t2 = L::load(cpu, load(&a[296]));
+    let w2_t2 = L::load(cpu, load(&a[472]));
     let w3_0 = L::c(cpu, 0.9999999999932537)
         .madd(
             w3_t2,
             (-L::c(cpu, 0.9999999999932537))
                 .madd(w3_t1, L::c(cpu, 0.0000036732051033217936) * (w2_t2 * sin_q3)),
         );
-    store(&a[327], w3_0.store());
+    store(&a[503], w3_0.store());
     let w3_t3 = w2_t1 * sin_q3;
     let w3_t4 = w2_2 * X3_00;
     let w3_1 = L::c(cpu, 0.9999999999932537)
@@ -190,35 +191,35 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
             L::c(cpu, 0.0000036732051033217936)
                 .madd(w2_t2 * X3_00, L::c(cpu, 0.9999999999932537) * w3_t3),
         );
-    store(&a[328], w3_1.store());
+    store(&a[504], w3_1.store());
     let w3_3 = L::c(cpu, 0.293).madd(w3_t4, L::c(cpu, 0.2929999999960467) * w3_t3);
-    store(&a[329], w3_3.store());
+    store(&a[505], w3_3.store());
     let w3_t5 = L::c(cpu, 0.2929999999960467) * w3_t1;
-    store(&a[330], w3_t5.store());
+    store(&a[506], w3_t5.store());
     let w3_t6 = L::c(cpu, 0.293) * w3_t2;
-    store(&a[331], w3_t6.store());
+    store(&a[507], w3_t6.store());
     let w3_4 = w3_t5 - w3_t6;
-    store(&a[332], w3_4.store());
+    store(&a[508], w3_4.store());
     let w3_2 = qdr3
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(w2_2, L::c(cpu, 0.9999999999865075) * w2_t2));
-    store(&a[333], w3_2.store());
+    store(&a[509], w3_2.store());
     let wd3_t1 = qdr3 * v3_0;
-    store(&a[334], wd3_t1.store());
+    store(&a[510], wd3_t1.store());
     let wd3_t2 = qdr3 * v3_3;
-    store(&a[335], wd3_t2.store());
-    let wd2_0 = L::load(cpu, load(&a[300]));
+    store(&a[511], wd3_t2.store());
+    let wd2_0 = L::load(cpu, load(&a[476]));
     let wd3_t3 = wd2_0 * X3_00;
-    let wd2_2 = L::load(cpu, load(&a[299]));
+    let wd2_2 = L::load(cpu, load(&a[475]));
     let wd3_t4 = wd2_2 * sin_q3;
     let wd3_t5 = wd2_0 * sin_q3;
     let wd3_t6 = wd2_2 * X3_00;
-    let wd2_1 = L::load(cpu, load(&a[301]));
+    let wd2_1 = L::load(cpu, load(&a[477]));
     let wd3_t7 = L::c(cpu, 0.9999999999932537)
         .madd(wd3_t6, -(L::c(cpu, 0.000003673205103346574).madd(wd2_1 * X3_00, wd3_t5)));
-    store(&a[336], wd3_t7.store());
-    let X2_00 = L::load(cpu, load(&a[276]));
-    let sin_q2 = L::load(cpu, load(&a[275]));
+    store(&a[512], wd3_t7.store());
+    let X2_00 = L::load(cpu, load(&a[452]));
+    let sin_q2 = L::load(cpu, load(&a[451]));
     let wd3_t8 = (-L::c(cpu, 0.00003603414206358679))
         .madd(
             X3_00,
@@ -233,15 +234,15 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[337], wd3_t8.store());
+    store(&a[513], wd3_t8.store());
     let wd3_5 = L::c(cpu, 9.809999999867637)
         .madd(X2_00, L::c(cpu, 0.000001076249095280546) * wd2_0)
         + L::c(cpu, 0.0000000001323607945235754);
-    store(&a[338], wd3_5.store());
+    store(&a[514], wd3_5.store());
     let wd3_2 = qddr3
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(wd2_2, L::c(cpu, -0.9999999999932537) * wd2_1));
-    store(&a[339], wd3_2.store());
+    store(&a[515], wd3_2.store());
     let wd3_0 = qdr3
         .madd(
             v3_1,
@@ -251,9 +252,9 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.000003673205103346574)).madd(wd2_1 * sin_q3, wd3_t3),
                 ),
         );
-    store(&a[340], wd3_0.store());
+    store(&a[516], wd3_0.store());
     let wd3_1 = wd3_t7 - wd3_t1;
-    store(&a[341], wd3_1.store());
+    store(&a[517], wd3_1.store());
     let wd3_3 = qdr3
         .madd(
             v3_4,
@@ -272,28 +273,28 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[342], wd3_3.store());
+    store(&a[518], wd3_3.store());
     let wd3_4 = wd3_t8 - wd3_t2;
-    store(&a[343], wd3_4.store());
+    store(&a[519], wd3_4.store());
     let e3_0 = v3_0 - w3_0;
-    store(&a[344], e3_0.store());
+    store(&a[520], e3_0.store());
     let e3_1 = v3_1 - w3_1;
-    store(&a[345], e3_1.store());
+    store(&a[521], e3_1.store());
     let e3_2 = v3_2 - w3_2;
-    store(&a[346], e3_2.store());
+    store(&a[522], e3_2.store());
     let e3_3 = v3_3 - w3_3;
-    store(&a[347], e3_3.store());
+    store(&a[523], e3_3.store());
     let e3_4 = v3_4 - w3_4;
-    store(&a[348], e3_4.store());
+    store(&a[524], e3_4.store());
     let e3_5 = (-L::c(cpu, 0.0000010762490952732853))
         .madd(v2_t1, L::c(cpu, 0.0000010762490952732853) * w2_t1);
-    store(&a[349], e3_5.store());
-    let q4 = L::load(cpu, load(&a[3]));
+    store(&a[525], e3_5.store());
+    let q4 = L::load(cpu, load(&a[48]));
     let sincos_q4 = q4.sin_cos();
     let sin_q4 = sincos_q4.0;
-    store(&a[350], sin_q4.store());
+    store(&a[526], sin_q4.store());
     let X4_00 = sincos_q4.1;
-    store(&a[351], X4_00.store());
+    store(&a[527], X4_00.store());
 }
 /// Task 3 `up_4`: 185 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
@@ -310,33 +311,33 @@ fn task_3_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d4 = L::load(cpu, load(&a[24]));
-    let q_d4 = L::load(cpu, load(&a[17]));
-    let q4 = L::load(cpu, load(&a[3]));
-    let lambda4 = L::load(cpu, load(&a[38]));
+    let qd_d4 = L::load(cpu, load(&a[51]));
+    let q_d4 = L::load(cpu, load(&a[50]));
+    let q4 = L::load(cpu, load(&a[48]));
+    let lambda4 = L::load(cpu, load(&a[160]));
     let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
-    let qdd_d4 = L::load(cpu, load(&a[31]));
-    let qd4 = L::load(cpu, load(&a[10]));
+    let qdd_d4 = L::load(cpu, load(&a[52]));
+    let qd4 = L::load(cpu, load(&a[49]));
     let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
     let s4 = qd4 - qdr4;
-    store(&a[352], s4.store());
-    let v3_1 = L::load(cpu, load(&a[322]));
-    let sin_q4 = L::load(cpu, load(&a[350]));
+    store(&a[528], s4.store());
+    let v3_1 = L::load(cpu, load(&a[498]));
+    let sin_q4 = L::load(cpu, load(&a[526]));
     let v4_t1 = v3_1 * sin_q4;
-    let v3_2 = L::load(cpu, load(&a[326]));
+    let v3_2 = L::load(cpu, load(&a[502]));
     let v4_t2 = v3_2 * sin_q4;
-    let X4_00 = L::load(cpu, load(&a[351]));
-    let v3_0 = L::load(cpu, load(&a[321]));
+    let X4_00 = L::load(cpu, load(&a[527]));
+    let v3_0 = L::load(cpu, load(&a[497]));
     let v4_0 = L::c(cpu, 0.9999999999932537)
         .madd(v4_t2, (-L::c(cpu, 0.000003673205103346574)).madd(v4_t1, v3_0 * X4_00));
-    store(&a[353], v4_0.store());
+    store(&a[529], v4_0.store());
     let v4_t3 = v3_1 * X4_00;
     let v4_t4 = v3_2 * X4_00;
     let v4_1 = L::c(cpu, 0.9999999999932537)
         .madd(v4_t4, -(L::c(cpu, 0.000003673205103346574).madd(v4_t3, v3_0 * sin_q4)));
-    store(&a[354], v4_1.store());
-    let v3_3 = L::load(cpu, load(&a[323]));
-    let v3_4 = L::load(cpu, load(&a[324]));
+    store(&a[530], v4_1.store());
+    let v3_3 = L::load(cpu, load(&a[499]));
+    let v3_4 = L::load(cpu, load(&a[500]));
     let v4_t5 = (-L::c(cpu, 0.000003673205103346574))
         .madd(
             v3_4 * sin_q4,
@@ -347,10 +348,10 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         .madd(v4_t2, L::c(cpu, -0.052499999999645816) * v4_t1),
                 ),
         );
-    let v2_t1 = L::load(cpu, load(&a[290]));
+    let v2_t1 = L::load(cpu, load(&a[466]));
     let v4_t6 = L::c(cpu, 0.0000010762490952660245) * (v2_t1 * sin_q4);
     let v4_3 = v4_t5 - v4_t6;
-    store(&a[355], v4_3.store());
+    store(&a[531], v4_3.store());
     let v4_4 = (-L::c(cpu, 0.0000010762490952660245))
         .madd(
             v2_t1 * X4_00,
@@ -365,7 +366,7 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[356], v4_4.store());
+    store(&a[532], v4_4.store());
     let v4_5 = L::c(cpu, 0.000000000003953283669229965)
         .madd(
             v2_t1,
@@ -376,29 +377,29 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         .madd(v3_2, L::c(cpu, 0.00000019284326792569511) * v3_1),
                 ),
         );
-    store(&a[357], v4_5.store());
+    store(&a[533], v4_5.store());
     let v4_2 = qd4
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(v3_2, L::c(cpu, -0.9999999999932537) * v3_1));
-    store(&a[358], v4_2.store());
-    let w3_1 = L::load(cpu, load(&a[328]));
+    store(&a[534], v4_2.store());
+    let w3_1 = L::load(cpu, load(&a[504]));
     let w4_t1 = w3_1 * sin_q4;
-    let w3_2 = L::load(cpu, load(&a[333]));
+    let w3_2 = L::load(cpu, load(&a[509]));
     let w4_t2 = w3_2 * sin_q4;
-    let w3_0 = L::load(cpu, load(&a[327]));
+    let w3_0 = L::load(cpu, load(&a[503]));
     let w4_0 = L::c(cpu, 0.9999999999932537)
         .madd(w4_t2, (-L::c(cpu, 0.000003673205103346574)).madd(w4_t1, w3_0 * X4_00));
-    store(&a[359], w4_0.store());
+    store(&a[535], w4_0.store());
     let w4_t3 = w3_1 * X4_00;
     let w4_t4 = L::c(cpu, 0.000003673205103346574).madd(w4_t3, w3_0 * sin_q4);
-    store(&a[360], w4_t4.store());
+    store(&a[536], w4_t4.store());
     let w4_t5 = w3_2 * X4_00;
     let w4_t6 = L::c(cpu, 0.9999999999932537) * w4_t5;
-    store(&a[361], w4_t6.store());
+    store(&a[537], w4_t6.store());
     let w4_1 = w4_t6 - w4_t4;
-    store(&a[362], w4_1.store());
-    let w3_3 = L::load(cpu, load(&a[329]));
-    let w3_4 = L::load(cpu, load(&a[332]));
+    store(&a[538], w4_1.store());
+    let w3_3 = L::load(cpu, load(&a[505]));
+    let w3_4 = L::load(cpu, load(&a[508]));
     let w4_t7 = (-L::c(cpu, 0.000003673205103346574))
         .madd(
             w3_4 * sin_q4,
@@ -409,12 +410,12 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         .madd(w4_t2, L::c(cpu, -0.052499999999645816) * w4_t1),
                 ),
         );
-    store(&a[363], w4_t7.store());
-    let w2_t1 = L::load(cpu, load(&a[295]));
+    store(&a[539], w4_t7.store());
+    let w2_t1 = L::load(cpu, load(&a[471]));
     let w4_t8 = L::c(cpu, 0.0000010762490952660245) * (w2_t1 * sin_q4);
-    store(&a[364], w4_t8.store());
+    store(&a[540], w4_t8.store());
     let w4_3 = w4_t7 - w4_t8;
-    store(&a[365], w4_3.store());
+    store(&a[541], w4_3.store());
     let w4_t9 = (-L::c(cpu, 0.000003673205103346574))
         .madd(
             w3_4 * X4_00,
@@ -425,11 +426,11 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         .madd(w4_t5, L::c(cpu, -0.052499999999645816) * w4_t3),
                 ),
         );
-    store(&a[366], w4_t9.store());
+    store(&a[542], w4_t9.store());
     let w4_t10 = L::c(cpu, 0.0000010762490952660245) * (w2_t1 * X4_00);
-    store(&a[367], w4_t10.store());
+    store(&a[543], w4_t10.store());
     let w4_4 = w4_t9 - w4_t10;
-    store(&a[368], w4_4.store());
+    store(&a[544], w4_4.store());
     let w4_5 = L::c(cpu, 0.000000000003953283669229965)
         .madd(
             w2_t1,
@@ -440,43 +441,43 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         .madd(w3_2, L::c(cpu, 0.00000019284326792569511) * w3_1),
                 ),
         );
-    store(&a[369], w4_5.store());
+    store(&a[545], w4_5.store());
     let w4_2 = qdr4
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(w3_2, L::c(cpu, -0.9999999999932537) * w3_1));
-    store(&a[370], w4_2.store());
+    store(&a[546], w4_2.store());
     let wd4_t1 = qdr4 * v4_0;
-    store(&a[371], wd4_t1.store());
-    let wd3_1 = L::load(cpu, load(&a[341]));
+    store(&a[547], wd4_t1.store());
+    let wd3_1 = L::load(cpu, load(&a[517]));
     let wd4_t2 = wd3_1 * sin_q4;
-    let wd3_2 = L::load(cpu, load(&a[339]));
+    let wd3_2 = L::load(cpu, load(&a[515]));
     let wd4_t3 = wd3_2 * sin_q4;
     let wd4_t4 = wd3_1 * X4_00;
     let wd4_t5 = wd3_2 * X4_00;
-    let wd3_0 = L::load(cpu, load(&a[340]));
+    let wd3_0 = L::load(cpu, load(&a[516]));
     let wd4_t6 = L::c(cpu, 0.9999999999932537)
         .madd(
             wd4_t5,
             -(L::c(cpu, 0.000003673205103346574).madd(wd4_t4, wd3_0 * sin_q4)),
         );
-    store(&a[372], wd4_t6.store());
-    let wd3_4 = L::load(cpu, load(&a[343]));
+    store(&a[548], wd4_t6.store());
+    let wd3_4 = L::load(cpu, load(&a[519]));
     let wd4_t7 = (-L::c(cpu, 0.9999999999932537))
         .madd(
             wd3_4,
             (-L::c(cpu, 0.052499999999645816))
                 .madd(wd3_2, L::c(cpu, 0.00000019284326792569511) * wd3_1),
         );
-    store(&a[373], wd4_t7.store());
-    let wd3_5 = L::load(cpu, load(&a[338]));
+    store(&a[549], wd4_t7.store());
+    let wd3_5 = L::load(cpu, load(&a[514]));
     let wd4_t8 = L::c(cpu, 0.000003673205103346574) * wd3_5;
-    store(&a[374], wd4_t8.store());
+    store(&a[550], wd4_t8.store());
     let wd4_5 = wd4_t7 - wd4_t8;
-    store(&a[375], wd4_5.store());
+    store(&a[551], wd4_5.store());
     let wd4_2 = qddr4
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(wd3_2, L::c(cpu, -0.9999999999932537) * wd3_1));
-    store(&a[376], wd4_2.store());
+    store(&a[552], wd4_2.store());
     let wd4_0 = qdr4
         .madd(
             v4_1,
@@ -486,10 +487,10 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.000003673205103346574)).madd(wd4_t2, wd3_0 * X4_00),
                 ),
         );
-    store(&a[377], wd4_0.store());
+    store(&a[553], wd4_0.store());
     let wd4_1 = wd4_t6 - wd4_t1;
-    store(&a[378], wd4_1.store());
-    let wd3_3 = L::load(cpu, load(&a[342]));
+    store(&a[554], wd4_1.store());
+    let wd3_3 = L::load(cpu, load(&a[518]));
     let wd4_3 = qdr4
         .madd(
             v4_4,
@@ -508,7 +509,7 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[379], wd4_3.store());
+    store(&a[555], wd4_3.store());
     let wd4_4 = qdr4
         .madd(
             v4_t6 - v4_t5,
@@ -527,31 +528,31 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[380], wd4_4.store());
+    store(&a[556], wd4_4.store());
     let e4_0 = v4_0 - w4_0;
-    store(&a[381], e4_0.store());
+    store(&a[557], e4_0.store());
     let e4_1 = v4_1 - w4_1;
-    store(&a[382], e4_1.store());
+    store(&a[558], e4_1.store());
     let e4_2 = v4_2 - w4_2;
-    store(&a[383], e4_2.store());
+    store(&a[559], e4_2.store());
     let e4_3 = v4_3 - w4_3;
-    store(&a[384], e4_3.store());
+    store(&a[560], e4_3.store());
     let e4_4 = v4_4 - w4_4;
-    store(&a[385], e4_4.store());
+    store(&a[561], e4_4.store());
     let e4_5 = v4_5 - w4_5;
-    store(&a[386], e4_5.store());
-    let q5 = L::load(cpu, load(&a[4]));
+    store(&a[562], e4_5.store());
+    let q5 = L::load(cpu, load(&a[64]));
     let sincos_q5 = q5.sin_cos();
     let sin_q5 = sincos_q5.0;
-    store(&a[387], sin_q5.store());
+    store(&a[563], sin_q5.store());
     let X5_00 = sincos_q5.1;
-    store(&a[388], X5_00.store());
+    store(&a[564], X5_00.store());
     let X5_t1 = L::c(cpu, 0.00000028467339550935945)
         .madd(X5_00, L::c(cpu, 0.3425) * sin_q5);
-    store(&a[389], X5_t1.store());
+    store(&a[565], X5_t1.store());
     let X5_32 = (-L::c(cpu, 0.00000028467339550935945))
         .madd(sin_q5, L::c(cpu, 0.3425) * X5_00);
-    store(&a[390], X5_32.store());
+    store(&a[566], X5_32.store());
 }
 /// Task 4 `up_5`: 196 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
@@ -568,35 +569,35 @@ fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d5 = L::load(cpu, load(&a[25]));
-    let q_d5 = L::load(cpu, load(&a[18]));
-    let q5 = L::load(cpu, load(&a[4]));
-    let lambda5 = L::load(cpu, load(&a[39]));
+    let qd_d5 = L::load(cpu, load(&a[67]));
+    let q_d5 = L::load(cpu, load(&a[66]));
+    let q5 = L::load(cpu, load(&a[64]));
+    let lambda5 = L::load(cpu, load(&a[176]));
     let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
-    let qdd_d5 = L::load(cpu, load(&a[32]));
-    let qd5 = L::load(cpu, load(&a[11]));
+    let qdd_d5 = L::load(cpu, load(&a[68]));
+    let qd5 = L::load(cpu, load(&a[65]));
     let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
     let s5 = qd5 - qdr5;
-    store(&a[400], s5.store());
-    let v4_0 = L::load(cpu, load(&a[353]));
-    let X5_00 = L::load(cpu, load(&a[388]));
+    store(&a[576], s5.store());
+    let v4_0 = L::load(cpu, load(&a[529]));
+    let X5_00 = L::load(cpu, load(&a[564]));
     let v5_t1 = v4_0 * X5_00;
-    let v4_1 = L::load(cpu, load(&a[354]));
-    let sin_q5 = L::load(cpu, load(&a[387]));
+    let v4_1 = L::load(cpu, load(&a[530]));
+    let sin_q5 = L::load(cpu, load(&a[563]));
     let v5_t2 = v4_1 * sin_q5;
-    let v4_2 = L::load(cpu, load(&a[358]));
+    let v4_2 = L::load(cpu, load(&a[534]));
     let v5_0 = L::c(cpu, 0.9999999999932537)
         .madd(v4_2 * sin_q5, (-L::c(cpu, 0.000003673205103346574)).madd(v5_t2, v5_t1));
-    store(&a[401], v5_0.store());
+    store(&a[577], v5_0.store());
     let v5_t3 = v4_0 * sin_q5;
     let v5_t4 = v4_1 * X5_00;
     let v5_1 = L::c(cpu, 0.9999999999932537)
         .madd(v4_2 * X5_00, -(L::c(cpu, 0.000003673205103346574).madd(v5_t4, v5_t3)));
-    store(&a[402], v5_1.store());
-    let v4_4 = L::load(cpu, load(&a[356]));
-    let v4_3 = L::load(cpu, load(&a[355]));
-    let X5_32 = L::load(cpu, load(&a[390]));
-    let v4_5 = L::load(cpu, load(&a[357]));
+    store(&a[578], v5_1.store());
+    let v4_4 = L::load(cpu, load(&a[532]));
+    let v4_3 = L::load(cpu, load(&a[531]));
+    let X5_32 = L::load(cpu, load(&a[566]));
+    let v4_5 = L::load(cpu, load(&a[533]));
     let v5_3 = L::c(cpu, 0.9999999999932537)
         .madd(
             v4_5 * sin_q5,
@@ -615,8 +616,8 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[403], v5_3.store());
-    let X5_t1 = L::load(cpu, load(&a[389]));
+    store(&a[579], v5_3.store());
+    let X5_t1 = L::load(cpu, load(&a[565]));
     let v5_4 = L::c(cpu, 0.9999999999932537)
         .madd(
             v4_5 * X5_00,
@@ -635,7 +636,7 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[404], v5_4.store());
+    store(&a[580], v5_4.store());
     let v5_5 = (-L::c(cpu, 0.000003673205103346574))
         .madd(
             v4_5,
@@ -650,30 +651,30 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[405], v5_5.store());
+    store(&a[581], v5_5.store());
     let v5_2 = qd5
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(v4_2, L::c(cpu, -0.9999999999932537) * v4_1));
-    store(&a[406], v5_2.store());
-    let w4_0 = L::load(cpu, load(&a[359]));
+    store(&a[582], v5_2.store());
+    let w4_0 = L::load(cpu, load(&a[535]));
     let w5_t1 = w4_0 * X5_00;
-    let w4_1 = L::load(cpu, load(&a[362]));
+    let w4_1 = L::load(cpu, load(&a[538]));
     let w5_t2 = w4_1 * sin_q5;
-    let w4_2 = L::load(cpu, load(&a[370]));
+    let w4_2 = L::load(cpu, load(&a[546]));
     let w5_0 = L::c(cpu, 0.9999999999932537)
         .madd(w4_2 * sin_q5, (-L::c(cpu, 0.000003673205103346574)).madd(w5_t2, w5_t1));
-    store(&a[407], w5_0.store());
+    store(&a[583], w5_0.store());
     let w5_t3 = w4_0 * sin_q5;
     let w5_t4 = w4_1 * X5_00;
     let w5_t5 = L::c(cpu, 0.000003673205103346574).madd(w5_t4, w5_t3);
-    store(&a[408], w5_t5.store());
+    store(&a[584], w5_t5.store());
     let w5_t6 = L::c(cpu, 0.9999999999932537) * (w4_2 * X5_00);
-    store(&a[409], w5_t6.store());
+    store(&a[585], w5_t6.store());
     let w5_1 = w5_t6 - w5_t5;
-    store(&a[410], w5_1.store());
-    let w4_4 = L::load(cpu, load(&a[368]));
-    let w4_3 = L::load(cpu, load(&a[365]));
-    let w4_5 = L::load(cpu, load(&a[369]));
+    store(&a[586], w5_1.store());
+    let w4_4 = L::load(cpu, load(&a[544]));
+    let w4_3 = L::load(cpu, load(&a[541]));
+    let w4_5 = L::load(cpu, load(&a[545]));
     let w5_3 = L::c(cpu, 0.9999999999932537)
         .madd(
             w4_5 * sin_q5,
@@ -692,7 +693,7 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[411], w5_3.store());
+    store(&a[587], w5_3.store());
     let w5_4 = L::c(cpu, 0.9999999999932537)
         .madd(
             w4_5 * X5_00,
@@ -711,7 +712,7 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[412], w5_4.store());
+    store(&a[588], w5_4.store());
     let w5_t7 = (-L::c(cpu, 0.9999999999932537))
         .madd(
             w4_4,
@@ -722,32 +723,32 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         .madd(w4_1, L::c(cpu, 0.0000012580727478962017) * w4_0),
                 ),
         );
-    store(&a[413], w5_t7.store());
+    store(&a[589], w5_t7.store());
     let w5_t8 = L::c(cpu, 0.000003673205103346574) * w4_5;
-    store(&a[414], w5_t8.store());
+    store(&a[590], w5_t8.store());
     let w5_5 = w5_t7 - w5_t8;
-    store(&a[415], w5_5.store());
+    store(&a[591], w5_5.store());
     let w5_2 = qdr5
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(w4_2, L::c(cpu, -0.9999999999932537) * w4_1));
-    store(&a[416], w5_2.store());
+    store(&a[592], w5_2.store());
     let wd5_t1 = qdr5 * v5_0;
-    store(&a[417], wd5_t1.store());
+    store(&a[593], wd5_t1.store());
     let wd5_t2 = qdr5 * v5_3;
-    store(&a[418], wd5_t2.store());
-    let wd4_0 = L::load(cpu, load(&a[377]));
+    store(&a[594], wd5_t2.store());
+    let wd4_0 = L::load(cpu, load(&a[553]));
     let wd5_t3 = wd4_0 * X5_00;
-    let wd4_1 = L::load(cpu, load(&a[378]));
+    let wd4_1 = L::load(cpu, load(&a[554]));
     let wd5_t4 = wd4_1 * sin_q5;
     let wd5_t5 = wd4_0 * sin_q5;
     let wd5_t6 = wd4_1 * X5_00;
-    let wd4_2 = L::load(cpu, load(&a[376]));
+    let wd4_2 = L::load(cpu, load(&a[552]));
     let wd5_t7 = L::c(cpu, 0.9999999999932537)
         .madd(wd4_2 * X5_00, -(L::c(cpu, 0.000003673205103346574).madd(wd5_t6, wd5_t5)));
-    store(&a[419], wd5_t7.store());
-    let wd4_4 = L::load(cpu, load(&a[380]));
-    let wd4_3 = L::load(cpu, load(&a[379]));
-    let wd4_5 = L::load(cpu, load(&a[375]));
+    store(&a[595], wd5_t7.store());
+    let wd4_4 = L::load(cpu, load(&a[556]));
+    let wd4_3 = L::load(cpu, load(&a[555]));
+    let wd4_5 = L::load(cpu, load(&a[551]));
     let wd5_t8 = L::c(cpu, 0.9999999999932537)
         .madd(
             wd4_5 * X5_00,
@@ -766,7 +767,7 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[420], wd5_t8.store());
+    store(&a[596], wd5_t8.store());
     let wd5_t9 = (-L::c(cpu, 0.9999999999932537))
         .madd(
             wd4_4,
@@ -777,15 +778,15 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         .madd(wd4_1, L::c(cpu, 0.0000012580727478962017) * wd4_0),
                 ),
         );
-    store(&a[421], wd5_t9.store());
+    store(&a[597], wd5_t9.store());
     let wd5_t10 = L::c(cpu, 0.000003673205103346574) * wd4_5;
-    store(&a[422], wd5_t10.store());
+    store(&a[598], wd5_t10.store());
     let wd5_5 = wd5_t9 - wd5_t10;
-    store(&a[423], wd5_5.store());
+    store(&a[599], wd5_5.store());
     let wd5_2 = qddr5
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(wd4_2, L::c(cpu, -0.9999999999932537) * wd4_1));
-    store(&a[424], wd5_2.store());
+    store(&a[600], wd5_2.store());
     let wd5_0 = qdr5
         .madd(
             v5_1,
@@ -795,9 +796,9 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.000003673205103346574)).madd(wd5_t4, wd5_t3),
                 ),
         );
-    store(&a[425], wd5_0.store());
+    store(&a[601], wd5_0.store());
     let wd5_1 = wd5_t7 - wd5_t1;
-    store(&a[426], wd5_1.store());
+    store(&a[602], wd5_1.store());
     let wd5_3 = qdr5
         .madd(
             v5_4,
@@ -820,27 +821,27 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[427], wd5_3.store());
+    store(&a[603], wd5_3.store());
     let wd5_4 = wd5_t8 - wd5_t2;
-    store(&a[428], wd5_4.store());
+    store(&a[604], wd5_4.store());
     let e5_0 = v5_0 - w5_0;
-    store(&a[429], e5_0.store());
+    store(&a[605], e5_0.store());
     let e5_1 = v5_1 - w5_1;
-    store(&a[430], e5_1.store());
+    store(&a[606], e5_1.store());
     let e5_2 = v5_2 - w5_2;
-    store(&a[431], e5_2.store());
+    store(&a[607], e5_2.store());
     let e5_3 = v5_3 - w5_3;
-    store(&a[432], e5_3.store());
+    store(&a[608], e5_3.store());
     let e5_4 = v5_4 - w5_4;
-    store(&a[433], e5_4.store());
+    store(&a[609], e5_4.store());
     let e5_5 = v5_5 - w5_5;
-    store(&a[434], e5_5.store());
-    let q6 = L::load(cpu, load(&a[5]));
+    store(&a[610], e5_5.store());
+    let q6 = L::load(cpu, load(&a[80]));
     let sincos_q6 = q6.sin_cos();
     let sin_q6 = sincos_q6.0;
-    store(&a[435], sin_q6.store());
+    store(&a[611], sin_q6.store());
     let X6_00 = sincos_q6.1;
-    store(&a[436], X6_00.store());
+    store(&a[612], X6_00.store());
 }
 /// Task 5 `up_6`: 148 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
@@ -857,123 +858,123 @@ fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d6 = L::load(cpu, load(&a[26]));
-    let q_d6 = L::load(cpu, load(&a[19]));
-    let q6 = L::load(cpu, load(&a[5]));
-    let lambda6 = L::load(cpu, load(&a[40]));
+    let qd_d6 = L::load(cpu, load(&a[83]));
+    let q_d6 = L::load(cpu, load(&a[82]));
+    let q6 = L::load(cpu, load(&a[80]));
+    let lambda6 = L::load(cpu, load(&a[192]));
     let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
-    let qdd_d6 = L::load(cpu, load(&a[33]));
-    let qd6 = L::load(cpu, load(&a[12]));
+    let qdd_d6 = L::load(cpu, load(&a[84]));
+    let qd6 = L::load(cpu, load(&a[81]));
     let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
     let s6 = qd6 - qdr6;
-    store(&a[448], s6.store());
-    let sin_q6 = L::load(cpu, load(&a[435]));
-    let v5_1 = L::load(cpu, load(&a[402]));
-    let X6_00 = L::load(cpu, load(&a[436]));
-    let v5_0 = L::load(cpu, load(&a[401]));
-    let v5_2 = L::load(cpu, load(&a[406]));
+    store(&a[624], s6.store());
+    let sin_q6 = L::load(cpu, load(&a[611]));
+    let v5_1 = L::load(cpu, load(&a[578]));
+    let X6_00 = L::load(cpu, load(&a[612]));
+    let v5_0 = L::load(cpu, load(&a[577]));
+    let v5_2 = L::load(cpu, load(&a[582]));
     let v6_0 = L::c(cpu, 0.9999999999932537)
         .madd(
             v5_2 * sin_q6,
             (-L::c(cpu, 0.000003673205103346574)).madd(v5_1 * sin_q6, v5_0 * X6_00),
         );
-    store(&a[449], v6_0.store());
+    store(&a[625], v6_0.store());
     let v6_1 = L::c(cpu, 0.9999999999932537)
         .madd(
             v5_2 * X6_00,
             -(L::c(cpu, 0.000003673205103346574).madd(v5_1 * X6_00, v5_0 * sin_q6)),
         );
-    store(&a[450], v6_1.store());
-    let v5_4 = L::load(cpu, load(&a[404]));
-    let v5_3 = L::load(cpu, load(&a[403]));
-    let v5_5 = L::load(cpu, load(&a[405]));
+    store(&a[626], v6_1.store());
+    let v5_4 = L::load(cpu, load(&a[580]));
+    let v5_3 = L::load(cpu, load(&a[579]));
+    let v5_5 = L::load(cpu, load(&a[581]));
     let v6_3 = L::c(cpu, 0.9999999999932537)
         .madd(
             v5_5 * sin_q6,
             (-L::c(cpu, 0.000003673205103346574)).madd(v5_4 * sin_q6, v5_3 * X6_00),
         );
-    store(&a[451], v6_3.store());
+    store(&a[627], v6_3.store());
     let v6_4 = L::c(cpu, 0.9999999999932537)
         .madd(
             v5_5 * X6_00,
             -(L::c(cpu, 0.000003673205103346574).madd(v5_4 * X6_00, v5_3 * sin_q6)),
         );
-    store(&a[452], v6_4.store());
+    store(&a[628], v6_4.store());
     let v6_5 = (-L::c(cpu, 0.000003673205103346574))
         .madd(v5_5, L::c(cpu, -0.9999999999932537) * v5_4);
-    store(&a[453], v6_5.store());
+    store(&a[629], v6_5.store());
     let v6_2 = qd6
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(v5_2, L::c(cpu, -0.9999999999932537) * v5_1));
-    store(&a[454], v6_2.store());
-    let w5_1 = L::load(cpu, load(&a[410]));
-    let w5_0 = L::load(cpu, load(&a[407]));
-    let w5_2 = L::load(cpu, load(&a[416]));
+    store(&a[630], v6_2.store());
+    let w5_1 = L::load(cpu, load(&a[586]));
+    let w5_0 = L::load(cpu, load(&a[583]));
+    let w5_2 = L::load(cpu, load(&a[592]));
     let w6_0 = L::c(cpu, 0.9999999999932537)
         .madd(
             w5_2 * sin_q6,
             (-L::c(cpu, 0.000003673205103346574)).madd(w5_1 * sin_q6, w5_0 * X6_00),
         );
-    store(&a[455], w6_0.store());
+    store(&a[631], w6_0.store());
     let w6_t1 = L::c(cpu, 0.000003673205103346574).madd(w5_1 * X6_00, w5_0 * sin_q6);
-    store(&a[456], w6_t1.store());
+    store(&a[632], w6_t1.store());
     let w6_t2 = L::c(cpu, 0.9999999999932537) * (w5_2 * X6_00);
-    store(&a[457], w6_t2.store());
+    store(&a[633], w6_t2.store());
     let w6_1 = w6_t2 - w6_t1;
-    store(&a[458], w6_1.store());
-    let w5_4 = L::load(cpu, load(&a[412]));
-    let w5_3 = L::load(cpu, load(&a[411]));
-    let w5_5 = L::load(cpu, load(&a[415]));
+    store(&a[634], w6_1.store());
+    let w5_4 = L::load(cpu, load(&a[588]));
+    let w5_3 = L::load(cpu, load(&a[587]));
+    let w5_5 = L::load(cpu, load(&a[591]));
     let w6_3 = L::c(cpu, 0.9999999999932537)
         .madd(
             w5_5 * sin_q6,
             (-L::c(cpu, 0.000003673205103346574)).madd(w5_4 * sin_q6, w5_3 * X6_00),
         );
-    store(&a[459], w6_3.store());
+    store(&a[635], w6_3.store());
     let w6_t3 = L::c(cpu, 0.000003673205103346574).madd(w5_4 * X6_00, w5_3 * sin_q6);
-    store(&a[460], w6_t3.store());
+    store(&a[636], w6_t3.store());
     let w6_t4 = L::c(cpu, 0.9999999999932537) * (w5_5 * X6_00);
-    store(&a[461], w6_t4.store());
+    store(&a[637], w6_t4.store());
     let w6_4 = w6_t4 - w6_t3;
-    store(&a[462], w6_4.store());
+    store(&a[638], w6_4.store());
     let w6_t5 = L::c(cpu, 0.000003673205103346574) * w5_5;
-    store(&a[463], w6_t5.store());
+    store(&a[639], w6_t5.store());
     let w6_5 = L::c(cpu, -0.9999999999932537).madd(w5_4, -w6_t5);
-    store(&a[464], w6_5.store());
+    store(&a[640], w6_5.store());
     let w6_2 = qdr6
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(w5_2, L::c(cpu, -0.9999999999932537) * w5_1));
-    store(&a[465], w6_2.store());
+    store(&a[641], w6_2.store());
     let wd6_t1 = qdr6 * v6_0;
-    store(&a[466], wd6_t1.store());
+    store(&a[642], wd6_t1.store());
     let wd6_t2 = qdr6 * v6_3;
-    store(&a[467], wd6_t2.store());
-    let wd5_2 = L::load(cpu, load(&a[424]));
-    let wd5_1 = L::load(cpu, load(&a[426]));
-    let wd5_0 = L::load(cpu, load(&a[425]));
+    store(&a[643], wd6_t2.store());
+    let wd5_2 = L::load(cpu, load(&a[600]));
+    let wd5_1 = L::load(cpu, load(&a[602]));
+    let wd5_0 = L::load(cpu, load(&a[601]));
     let wd6_t3 = L::c(cpu, 0.9999999999932537)
         .madd(
             wd5_2 * X6_00,
             -(L::c(cpu, 0.000003673205103346574).madd(wd5_1 * X6_00, wd5_0 * sin_q6)),
         );
-    store(&a[468], wd6_t3.store());
-    let wd5_5 = L::load(cpu, load(&a[423]));
-    let wd5_4 = L::load(cpu, load(&a[428]));
-    let wd5_3 = L::load(cpu, load(&a[427]));
+    store(&a[644], wd6_t3.store());
+    let wd5_5 = L::load(cpu, load(&a[599]));
+    let wd5_4 = L::load(cpu, load(&a[604]));
+    let wd5_3 = L::load(cpu, load(&a[603]));
     let wd6_t4 = L::c(cpu, 0.9999999999932537)
         .madd(
             wd5_5 * X6_00,
             -(L::c(cpu, 0.000003673205103346574).madd(wd5_4 * X6_00, wd5_3 * sin_q6)),
         );
-    store(&a[469], wd6_t4.store());
+    store(&a[645], wd6_t4.store());
     let wd6_t5 = L::c(cpu, 0.000003673205103346574) * wd5_5;
-    store(&a[470], wd6_t5.store());
+    store(&a[646], wd6_t5.store());
     let wd6_5 = L::c(cpu, -0.9999999999932537).madd(wd5_4, -wd6_t5);
-    store(&a[471], wd6_5.store());
+    store(&a[647], wd6_5.store());
     let wd6_2 = qddr6
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(wd5_2, L::c(cpu, -0.9999999999932537) * wd5_1));
-    store(&a[472], wd6_2.store());
+    store(&a[648], wd6_2.store());
     let wd6_0 = qdr6
         .madd(
             v6_1,
@@ -984,9 +985,9 @@ fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         .madd(wd5_1 * sin_q6, wd5_0 * X6_00),
                 ),
         );
-    store(&a[473], wd6_0.store());
+    store(&a[649], wd6_0.store());
     let wd6_1 = wd6_t3 - wd6_t1;
-    store(&a[474], wd6_1.store());
+    store(&a[650], wd6_1.store());
     let wd6_3 = qdr6
         .madd(
             v6_4,
@@ -997,33 +998,33 @@ fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         .madd(wd5_4 * sin_q6, wd5_3 * X6_00),
                 ),
         );
-    store(&a[475], wd6_3.store());
+    store(&a[651], wd6_3.store());
     let wd6_4 = wd6_t4 - wd6_t2;
-    store(&a[476], wd6_4.store());
+    store(&a[652], wd6_4.store());
     let e6_0 = v6_0 - w6_0;
-    store(&a[477], e6_0.store());
+    store(&a[653], e6_0.store());
     let e6_1 = v6_1 - w6_1;
-    store(&a[478], e6_1.store());
+    store(&a[654], e6_1.store());
     let e6_2 = v6_2 - w6_2;
-    store(&a[479], e6_2.store());
+    store(&a[655], e6_2.store());
     let e6_3 = v6_3 - w6_3;
-    store(&a[480], e6_3.store());
+    store(&a[656], e6_3.store());
     let e6_4 = v6_4 - w6_4;
-    store(&a[481], e6_4.store());
+    store(&a[657], e6_4.store());
     let e6_5 = v6_5 - w6_5;
-    store(&a[482], e6_5.store());
-    let q7 = L::load(cpu, load(&a[6]));
+    store(&a[658], e6_5.store());
+    let q7 = L::load(cpu, load(&a[96]));
     let sincos_q7 = q7.sin_cos();
     let sin_q7 = sincos_q7.0;
-    store(&a[483], sin_q7.store());
+    store(&a[659], sin_q7.store());
     let X7_00 = sincos_q7.1;
-    store(&a[484], X7_00.store());
+    store(&a[660], X7_00.store());
     let X7_t1 = L::c(cpu, 0.0000002791635878543396)
         .madd(sin_q7, L::c(cpu, 0.097) * X7_00);
-    store(&a[485], X7_t1.store());
+    store(&a[661], X7_t1.store());
     let X7_42 = (-L::c(cpu, 0.0000002791635878543396))
         .madd(X7_00, L::c(cpu, 0.097) * sin_q7);
-    store(&a[486], X7_42.store());
+    store(&a[662], X7_42.store());
 }
 /// Task 6 `up_7`: 183 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
@@ -1040,36 +1041,36 @@ fn task_6_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d7 = L::load(cpu, load(&a[27]));
-    let q_d7 = L::load(cpu, load(&a[20]));
-    let q7 = L::load(cpu, load(&a[6]));
-    let lambda7 = L::load(cpu, load(&a[41]));
+    let qd_d7 = L::load(cpu, load(&a[99]));
+    let q_d7 = L::load(cpu, load(&a[98]));
+    let q7 = L::load(cpu, load(&a[96]));
+    let lambda7 = L::load(cpu, load(&a[208]));
     let qdr7 = (-lambda7).madd(q7 - q_d7, qd_d7);
-    let qdd_d7 = L::load(cpu, load(&a[34]));
-    let qd7 = L::load(cpu, load(&a[13]));
+    let qdd_d7 = L::load(cpu, load(&a[100]));
+    let qd7 = L::load(cpu, load(&a[97]));
     let qddr7 = (-lambda7).madd(qd7 - qd_d7, qdd_d7);
     let s7 = qd7 - qdr7;
-    store(&a[496], s7.store());
-    let v6_0 = L::load(cpu, load(&a[449]));
-    let X7_00 = L::load(cpu, load(&a[484]));
+    store(&a[672], s7.store());
+    let v6_0 = L::load(cpu, load(&a[625]));
+    let X7_00 = L::load(cpu, load(&a[660]));
     let v7_t1 = v6_0 * X7_00;
-    let v6_1 = L::load(cpu, load(&a[450]));
-    let sin_q7 = L::load(cpu, load(&a[483]));
+    let v6_1 = L::load(cpu, load(&a[626]));
+    let sin_q7 = L::load(cpu, load(&a[659]));
     let v7_t2 = v6_1 * sin_q7;
     let v7_t3 = (-L::c(cpu, 0.000003673205103346574)).madd(v7_t2, v7_t1);
-    let v6_2 = L::load(cpu, load(&a[454]));
+    let v6_2 = L::load(cpu, load(&a[630]));
     let v7_t4 = L::c(cpu, 0.9999999999932537) * (v6_2 * sin_q7);
     let v7_0 = v7_t3 - v7_t4;
-    store(&a[497], v7_0.store());
+    store(&a[673], v7_0.store());
     let v7_t5 = v6_0 * sin_q7;
     let v7_t6 = v6_1 * X7_00;
     let v7_t7 = L::c(cpu, 0.9999999999932537)
         .madd(v6_2 * X7_00, L::c(cpu, 0.000003673205103346574).madd(v7_t6, v7_t5));
     let v7_1 = -v7_t7;
-    store(&a[498], v7_1.store());
-    let v6_3 = L::load(cpu, load(&a[451]));
-    let X7_t1 = L::load(cpu, load(&a[485]));
-    let v6_4 = L::load(cpu, load(&a[452]));
+    store(&a[674], v7_1.store());
+    let v6_3 = L::load(cpu, load(&a[627]));
+    let X7_t1 = L::load(cpu, load(&a[661]));
+    let v6_4 = L::load(cpu, load(&a[628]));
     let v7_t8 = (-L::c(cpu, 0.000003673205103346574))
         .madd(
             v6_4 * sin_q7,
@@ -1084,11 +1085,11 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    let v6_5 = L::load(cpu, load(&a[453]));
+    let v6_5 = L::load(cpu, load(&a[629]));
     let v7_t9 = L::c(cpu, 0.9999999999932537) * (v6_5 * sin_q7);
     let v7_3 = v7_t8 - v7_t9;
-    store(&a[499], v7_3.store());
-    let X7_42 = L::load(cpu, load(&a[486]));
+    store(&a[675], v7_3.store());
+    let X7_42 = L::load(cpu, load(&a[662]));
     let v7_4 = (-L::c(cpu, 0.9999999999932537))
         .madd(
             v6_5 * X7_00,
@@ -1107,7 +1108,7 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[500], v7_4.store());
+    store(&a[676], v7_4.store());
     let v7_5 = (-L::c(cpu, 0.000003673205103346574))
         .madd(
             v6_5,
@@ -1122,29 +1123,29 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[501], v7_5.store());
+    store(&a[677], v7_5.store());
     let v7_2 = qd7
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(v6_2, L::c(cpu, 0.9999999999932537) * v6_1));
-    store(&a[502], v7_2.store());
-    let w6_0 = L::load(cpu, load(&a[455]));
+    store(&a[678], v7_2.store());
+    let w6_0 = L::load(cpu, load(&a[631]));
     let w7_t1 = w6_0 * X7_00;
-    let w6_1 = L::load(cpu, load(&a[458]));
+    let w6_1 = L::load(cpu, load(&a[634]));
     let w7_t2 = w6_1 * sin_q7;
     let w7_t3 = (-L::c(cpu, 0.000003673205103346574)).madd(w7_t2, w7_t1);
-    store(&a[503], w7_t3.store());
-    let w6_2 = L::load(cpu, load(&a[465]));
+    store(&a[679], w7_t3.store());
+    let w6_2 = L::load(cpu, load(&a[641]));
     let w7_t4 = L::c(cpu, 0.9999999999932537) * (w6_2 * sin_q7);
-    store(&a[504], w7_t4.store());
+    store(&a[680], w7_t4.store());
     let w7_0 = w7_t3 - w7_t4;
-    store(&a[505], w7_0.store());
+    store(&a[681], w7_0.store());
     let w7_t5 = w6_0 * sin_q7;
     let w7_t6 = w6_1 * X7_00;
     let w7_t7 = L::c(cpu, 0.9999999999932537)
         .madd(w6_2 * X7_00, L::c(cpu, 0.000003673205103346574).madd(w7_t6, w7_t5));
-    store(&a[506], w7_t7.store());
-    let w6_3 = L::load(cpu, load(&a[459]));
-    let w6_4 = L::load(cpu, load(&a[462]));
+    store(&a[682], w7_t7.store());
+    let w6_3 = L::load(cpu, load(&a[635]));
+    let w6_4 = L::load(cpu, load(&a[638]));
     let w7_t8 = (-L::c(cpu, 0.000003673205103346574))
         .madd(
             w6_4 * sin_q7,
@@ -1159,12 +1160,12 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[507], w7_t8.store());
-    let w6_5 = L::load(cpu, load(&a[464]));
+    store(&a[683], w7_t8.store());
+    let w6_5 = L::load(cpu, load(&a[640]));
     let w7_t9 = L::c(cpu, 0.9999999999932537) * (w6_5 * sin_q7);
-    store(&a[508], w7_t9.store());
+    store(&a[684], w7_t9.store());
     let w7_3 = w7_t8 - w7_t9;
-    store(&a[509], w7_3.store());
+    store(&a[685], w7_3.store());
     let w7_t10 = (-L::c(cpu, 0.000003673205103346574))
         .madd(
             w6_4 * X7_00,
@@ -1179,11 +1180,11 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[510], w7_t10.store());
+    store(&a[686], w7_t10.store());
     let w7_t11 = L::c(cpu, 0.9999999999932537) * (w6_5 * X7_00);
-    store(&a[511], w7_t11.store());
+    store(&a[687], w7_t11.store());
     let w7_4 = w7_t10 - w7_t11;
-    store(&a[512], w7_4.store());
+    store(&a[688], w7_4.store());
     let w7_t12 = L::c(cpu, 0.9999999999932537)
         .madd(
             w6_4,
@@ -1194,36 +1195,36 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         .madd(w6_0, L::c(cpu, 0.0000002791635878543396) * w6_1),
                 ),
         );
-    store(&a[513], w7_t12.store());
+    store(&a[689], w7_t12.store());
     let w7_t13 = L::c(cpu, 0.000003673205103346574) * w6_5;
-    store(&a[514], w7_t13.store());
+    store(&a[690], w7_t13.store());
     let w7_5 = w7_t12 - w7_t13;
-    store(&a[515], w7_5.store());
+    store(&a[691], w7_5.store());
     let w7_2 = qdr7
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(w6_2, L::c(cpu, 0.9999999999932537) * w6_1));
-    store(&a[516], w7_2.store());
+    store(&a[692], w7_2.store());
     let wd7_t1 = qdr7 * v7_t7;
-    store(&a[517], wd7_t1.store());
+    store(&a[693], wd7_t1.store());
     let wd7_t2 = qdr7 * (v7_t4 - v7_t3);
-    store(&a[518], wd7_t2.store());
-    let wd6_0 = L::load(cpu, load(&a[473]));
+    store(&a[694], wd7_t2.store());
+    let wd6_0 = L::load(cpu, load(&a[649]));
     let wd7_t3 = wd6_0 * X7_00;
-    let wd6_1 = L::load(cpu, load(&a[474]));
+    let wd6_1 = L::load(cpu, load(&a[650]));
     let wd7_t4 = wd6_1 * sin_q7;
-    let wd6_2 = L::load(cpu, load(&a[472]));
+    let wd6_2 = L::load(cpu, load(&a[648]));
     let wd7_t5 = (-L::c(cpu, 0.9999999999932537))
         .madd(
             wd6_2 * sin_q7,
             (-L::c(cpu, 0.000003673205103346574)).madd(wd7_t4, wd7_t3),
         );
-    store(&a[519], wd7_t5.store());
+    store(&a[695], wd7_t5.store());
     let wd7_t6 = wd6_0 * sin_q7;
     let wd7_t7 = wd6_1 * X7_00;
     let wd7_t8 = L::c(cpu, 0.9999999999932537)
         .madd(wd6_2 * X7_00, L::c(cpu, 0.000003673205103346574).madd(wd7_t7, wd7_t6));
-    store(&a[520], wd7_t8.store());
-    let wd6_4 = L::load(cpu, load(&a[476]));
+    store(&a[696], wd7_t8.store());
+    let wd6_4 = L::load(cpu, load(&a[652]));
     let wd7_t9 = L::c(cpu, 0.9999999999932537)
         .madd(
             wd6_4,
@@ -1234,21 +1235,21 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         .madd(wd6_0, L::c(cpu, 0.0000002791635878543396) * wd6_1),
                 ),
         );
-    store(&a[521], wd7_t9.store());
-    let wd6_5 = L::load(cpu, load(&a[471]));
+    store(&a[697], wd7_t9.store());
+    let wd6_5 = L::load(cpu, load(&a[647]));
     let wd7_t10 = L::c(cpu, 0.000003673205103346574) * wd6_5;
-    store(&a[522], wd7_t10.store());
+    store(&a[698], wd7_t10.store());
     let wd7_5 = wd7_t9 - wd7_t10;
-    store(&a[523], wd7_5.store());
+    store(&a[699], wd7_5.store());
     let wd7_2 = qddr7
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(wd6_2, L::c(cpu, 0.9999999999932537) * wd6_1));
-    store(&a[524], wd7_2.store());
+    store(&a[700], wd7_2.store());
     let wd7_0 = wd7_t5 - wd7_t1;
-    store(&a[525], wd7_0.store());
+    store(&a[701], wd7_0.store());
     let wd7_1 = wd7_t2 - wd7_t8;
-    store(&a[526], wd7_1.store());
-    let wd6_3 = L::load(cpu, load(&a[475]));
+    store(&a[702], wd7_1.store());
+    let wd6_3 = L::load(cpu, load(&a[651]));
     let wd7_3 = qdr7
         .madd(
             v7_4,
@@ -1271,7 +1272,7 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[527], wd7_3.store());
+    store(&a[703], wd7_3.store());
     let wd7_4 = qdr7
         .madd(
             v7_t9 - v7_t8,
@@ -1294,19 +1295,19 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[528], wd7_4.store());
+    store(&a[704], wd7_4.store());
     let e7_0 = v7_0 - w7_0;
-    store(&a[529], e7_0.store());
+    store(&a[705], e7_0.store());
     let e7_1 = w7_t7 - v7_t7;
-    store(&a[530], e7_1.store());
+    store(&a[706], e7_1.store());
     let e7_2 = v7_2 - w7_2;
-    store(&a[531], e7_2.store());
+    store(&a[707], e7_2.store());
     let e7_3 = v7_3 - w7_3;
-    store(&a[532], e7_3.store());
+    store(&a[708], e7_3.store());
     let e7_4 = v7_4 - w7_4;
-    store(&a[533], e7_4.store());
+    store(&a[709], e7_4.store());
     let e7_5 = v7_5 - w7_5;
-    store(&a[534], e7_5.store());
+    store(&a[710], e7_5.store());
 }
 /// Task 7 `cols_1`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_7(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
@@ -1327,15 +1328,15 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let s1 = L::load(cpu, load(&a[274]));
-    let qddr1 = L::load(cpu, load(&a[273]));
-    let p1_3 = L::load(cpu, load(&a[51]));
+    let s1 = L::load(cpu, load(&a[450]));
+    let qddr1 = L::load(cpu, load(&a[449]));
+    let p1_3 = L::load(cpu, load(&a[116]));
     let adot1_3 = -(p1_3 * (qddr1 * s1));
-    store(&a[198], adot1_3.store());
+    store(&a[339], adot1_3.store());
     if let Some(u) = update {
         u.update(
             a,
-            7,
+            224,
             0,
             [0.0, 0.0, adot1_3.store(), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
         );
@@ -1360,22 +1361,22 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let v2_0 = L::load(cpu, load(&a[291]));
+    let v2_0 = L::load(cpu, load(&a[467]));
     let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
-    let v2_1 = L::load(cpu, load(&a[293]));
+    let v2_1 = L::load(cpu, load(&a[469]));
     let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
-    let v2_2 = L::load(cpu, load(&a[294]));
+    let v2_2 = L::load(cpu, load(&a[470]));
     let f2_1_t3 = L::c(cpu, 0.5) * v2_2;
-    let w2_t3 = L::load(cpu, load(&a[297]));
-    let qdr2 = L::load(cpu, load(&a[288]));
+    let w2_t3 = L::load(cpu, load(&a[473]));
+    let qdr2 = L::load(cpu, load(&a[464]));
     let f2_1_t4 = w2_t3 - qdr2;
     let f2_1_t5 = f2_1_t2 * f2_1_t4;
-    let w2_t2 = L::load(cpu, load(&a[296]));
+    let w2_t2 = L::load(cpu, load(&a[472]));
     let f2_1_t6 = w2_t2 * f2_1_t3;
     let f2_1_t7 = L::c(cpu, 0.9999999999932537) * f2_1_t6;
-    let w2_2 = L::load(cpu, load(&a[298]));
+    let w2_2 = L::load(cpu, load(&a[474]));
     let f2_1_t8 = w2_2 * f2_1_t1;
-    let w2_t1 = L::load(cpu, load(&a[295]));
+    let w2_t1 = L::load(cpu, load(&a[471]));
     let f2_1_t9 = w2_t1 * f2_1_t3;
     let f2_1_t10 = L::c(cpu, 0.9999999999932537) * f2_1_t9;
     let f2_1_t11 = w2_t2 * f2_1_t1;
@@ -1384,29 +1385,29 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f2_1_t14 = L::c(cpu, 0.9999999999932537) * f2_1_t13;
     let f2_1_1 = f2_1_t8 - f2_1_t10;
     let f2_1_2 = f2_1_t12 + f2_1_t14;
-    let wd2_0 = L::load(cpu, load(&a[300]));
+    let wd2_0 = L::load(cpu, load(&a[476]));
     let f2_1_0 = wd2_0 + (f2_1_t5 - f2_1_t7);
-    let e2_2 = L::load(cpu, load(&a[304]));
-    let e2_1 = L::load(cpu, load(&a[303]));
-    let e2_0 = L::load(cpu, load(&a[302]));
-    let p2_1 = L::load(cpu, load(&a[59]));
+    let e2_2 = L::load(cpu, load(&a[480]));
+    let e2_1 = L::load(cpu, load(&a[479]));
+    let e2_0 = L::load(cpu, load(&a[478]));
+    let p2_1 = L::load(cpu, load(&a[130]));
     let adot2_1 = -(p2_1 * (e2_2.madd(f2_1_2, e2_1.madd(f2_1_1, e2_0 * f2_1_0))));
-    store(&a[206], adot2_1.store());
+    store(&a[353], adot2_1.store());
     let f2_2_0 = f2_1_t5 + f2_1_t7;
     let f2_2_2 = L::c(cpu, -0.9999999999932537).madd(f2_1_t11, -f2_1_t14);
-    let wd2_1 = L::load(cpu, load(&a[301]));
+    let wd2_1 = L::load(cpu, load(&a[477]));
     let f2_2_1 = wd2_1 + (f2_1_t8 + f2_1_t10);
-    let p2_2 = L::load(cpu, load(&a[60]));
+    let p2_2 = L::load(cpu, load(&a[131]));
     let adot2_2 = -(p2_2 * (e2_2.madd(f2_2_2, e2_1.madd(f2_2_1, e2_0 * f2_2_0))));
-    store(&a[207], adot2_2.store());
+    store(&a[354], adot2_2.store());
     let f2_3_t1 = w2_2 * f2_1_t2;
     let f2_3_0 = f2_3_t1 - f2_1_t7;
     let f2_3_1 = f2_1_t10 - f2_1_t8;
-    let wd2_2 = L::load(cpu, load(&a[299]));
+    let wd2_2 = L::load(cpu, load(&a[475]));
     let f2_3_2 = wd2_2 + (f2_1_t12 - f2_1_t14);
-    let p2_3 = L::load(cpu, load(&a[61]));
+    let p2_3 = L::load(cpu, load(&a[132]));
     let adot2_3 = -(p2_3 * (e2_2.madd(f2_3_2, e2_1.madd(f2_3_1, e2_0 * f2_3_0))));
-    store(&a[208], adot2_3.store());
+    store(&a[355], adot2_3.store());
     let f2_4_t1 = w2_t2 * f2_1_t2;
     let f2_4_t2 = L::c(cpu, 1.9999999999865075) * (w2_t1 * f2_1_t1);
     let f2_4_2 = L::c(cpu, 1.9999999999865075).madd(f2_4_t1, -f2_4_t2);
@@ -1414,44 +1415,44 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
         + (f2_1_t1.madd(f2_1_t4, L::c(cpu, 1.9999999999865075).madd(f2_1_t9, f2_1_t8)));
     let f2_4_1 = wd2_0
         + (f2_3_t1 + ((-L::c(cpu, 1.9999999999865075)).madd(f2_1_t6, f2_1_t5)));
-    let p2_4 = L::load(cpu, load(&a[62]));
+    let p2_4 = L::load(cpu, load(&a[133]));
     let adot2_4 = -(p2_4 * (e2_2.madd(f2_4_2, e2_1.madd(f2_4_1, e2_0 * f2_4_0))));
-    store(&a[209], adot2_4.store());
+    store(&a[356], adot2_4.store());
     let f2_5_t1 = w2_2 * f2_1_t3;
     let f2_5_1 = L::c(cpu, 2.0).madd(f2_5_t1, f2_4_t2);
     let f2_5_0 = (-L::c(cpu, 1.9999999999865075)).madd(f2_1_t13, wd2_2);
     let f2_5_2 = wd2_0 + (f2_1_t5 - f2_3_t1);
-    let p2_5 = L::load(cpu, load(&a[63]));
+    let p2_5 = L::load(cpu, load(&a[134]));
     let adot2_5 = -(p2_5 * (e2_2.madd(f2_5_2, e2_1.madd(f2_5_1, e2_0 * f2_5_0))));
-    store(&a[210], adot2_5.store());
+    store(&a[357], adot2_5.store());
     let f2_6_0 = f2_1_t3
         .madd(f2_1_t4, L::c(cpu, -1.9999999999865075).madd(f2_4_t1, -f2_5_t1));
     let f2_6_1 = L::c(cpu, 1.9999999999865075).madd(f2_1_t11, wd2_2);
     let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t8, wd2_1);
-    let p2_6 = L::load(cpu, load(&a[64]));
+    let p2_6 = L::load(cpu, load(&a[135]));
     let adot2_6 = -(p2_6 * (e2_2.madd(f2_6_2, e2_1.madd(f2_6_1, e2_0 * f2_6_0))));
-    store(&a[211], adot2_6.store());
-    let X2_00 = L::load(cpu, load(&a[276]));
-    let p2_7 = L::load(cpu, load(&a[65]));
+    store(&a[358], adot2_6.store());
+    let X2_00 = L::load(cpu, load(&a[452]));
+    let p2_7 = L::load(cpu, load(&a[136]));
     let adot2_7 = -(p2_7
         * ((-L::c(cpu, 9.809999999933819))
             .madd(X2_00 * e2_2, L::c(cpu, 0.00003603414206382989) * e2_1)));
-    store(&a[212], adot2_7.store());
-    let sin_q2 = L::load(cpu, load(&a[275]));
-    let p2_8 = L::load(cpu, load(&a[66]));
+    store(&a[359], adot2_7.store());
+    let sin_q2 = L::load(cpu, load(&a[451]));
+    let p2_8 = L::load(cpu, load(&a[137]));
     let adot2_8 = -(p2_8
         * ((-L::c(cpu, 0.00003603414206382989))
             .madd(e2_0, L::c(cpu, 9.809999999933819) * (sin_q2 * e2_2))));
-    store(&a[213], adot2_8.store());
-    let p2_9 = L::load(cpu, load(&a[67]));
+    store(&a[360], adot2_8.store());
+    let p2_9 = L::load(cpu, load(&a[138]));
     let adot2_9 = -(p2_9
         * ((-L::c(cpu, 9.809999999933819))
             .madd(sin_q2 * e2_1, L::c(cpu, 9.809999999933819) * (X2_00 * e2_0))));
-    store(&a[214], adot2_9.store());
+    store(&a[361], adot2_9.store());
     if let Some(u) = update {
         u.update(
             a,
-            7,
+            240,
             1,
             [
                 adot2_1.store(),
@@ -1467,14 +1468,14 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a2_7 = L::load(cpu, load(&a[135]));
-    let a2_6 = L::load(cpu, load(&a[134]));
-    let a2_5 = L::load(cpu, load(&a[133]));
-    let a2_4 = L::load(cpu, load(&a[132]));
-    let a2_3 = L::load(cpu, load(&a[131]));
-    let a2_2 = L::load(cpu, load(&a[130]));
-    let a2_1 = L::load(cpu, load(&a[129]));
-    let a2_8 = L::load(cpu, load(&a[136]));
+    let a2_7 = L::load(cpu, load(&a[246]));
+    let a2_6 = L::load(cpu, load(&a[245]));
+    let a2_5 = L::load(cpu, load(&a[244]));
+    let a2_4 = L::load(cpu, load(&a[243]));
+    let a2_3 = L::load(cpu, load(&a[242]));
+    let a2_2 = L::load(cpu, load(&a[241]));
+    let a2_1 = L::load(cpu, load(&a[240]));
+    let a2_8 = L::load(cpu, load(&a[247]));
     let n4174 = L::c(cpu, 9.809999999933819)
         .madd(
             a2_8 * sin_q2,
@@ -1496,8 +1497,8 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[544], n4174.store());
-    let a2_9 = L::load(cpu, load(&a[137]));
+    store(&a[720], n4174.store());
+    let a2_9 = L::load(cpu, load(&a[248]));
     let n4185 = L::c(cpu, 9.809999999933819)
         .madd(
             a2_9 * X2_00,
@@ -1519,7 +1520,7 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[545], n4185.store());
+    store(&a[721], n4185.store());
     let n4187 = (-L::c(cpu, 9.809999999933819))
         .madd(
             a2_9 * sin_q2,
@@ -1541,7 +1542,7 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[546], n4187.store());
+    store(&a[722], n4187.store());
 }
 /// Task 9 `cols_3`: 243 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 3's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_9(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
@@ -1562,57 +1563,57 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let v3_0 = L::load(cpu, load(&a[321]));
+    let v3_0 = L::load(cpu, load(&a[497]));
     let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
-    let v3_1 = L::load(cpu, load(&a[322]));
+    let v3_1 = L::load(cpu, load(&a[498]));
     let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
-    let v3_2 = L::load(cpu, load(&a[326]));
+    let v3_2 = L::load(cpu, load(&a[502]));
     let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
-    let v3_3 = L::load(cpu, load(&a[323]));
+    let v3_3 = L::load(cpu, load(&a[499]));
     let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
-    let v3_4 = L::load(cpu, load(&a[324]));
+    let v3_4 = L::load(cpu, load(&a[500]));
     let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
-    let v3_5 = L::load(cpu, load(&a[325]));
+    let v3_5 = L::load(cpu, load(&a[501]));
     let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
-    let w3_t6 = L::load(cpu, load(&a[331]));
-    let w3_t5 = L::load(cpu, load(&a[330]));
+    let w3_t6 = L::load(cpu, load(&a[507]));
+    let w3_t5 = L::load(cpu, load(&a[506]));
     let f3_1_t7 = w3_t6 - w3_t5;
-    let w3_2 = L::load(cpu, load(&a[333]));
+    let w3_2 = L::load(cpu, load(&a[509]));
     let f3_1_t8 = w3_2 * f3_1_t2;
-    let w3_1 = L::load(cpu, load(&a[328]));
+    let w3_1 = L::load(cpu, load(&a[504]));
     let f3_1_t9 = w3_1 * f3_1_t3;
     let f3_1_t10 = w3_2 * f3_1_t1;
-    let w3_0 = L::load(cpu, load(&a[327]));
+    let w3_0 = L::load(cpu, load(&a[503]));
     let f3_1_t11 = w3_0 * f3_1_t3;
     let f3_1_t12 = w3_1 * f3_1_t1;
     let f3_1_t13 = w3_0 * f3_1_t2;
-    let w3_4 = L::load(cpu, load(&a[332]));
+    let w3_4 = L::load(cpu, load(&a[508]));
     let f3_1_t14 = w3_4 * f3_1_t3;
     let f3_1_t15 = f3_1_t1 * f3_1_t7;
     let f3_1_1 = f3_1_t10 + f3_1_t11;
     let f3_2_2 = f3_1_t12 + f3_1_t13;
-    let wd3_0 = L::load(cpu, load(&a[340]));
+    let wd3_0 = L::load(cpu, load(&a[516]));
     let f3_1_0 = wd3_0 + (f3_1_t9 - f3_1_t8);
-    let e3_1 = L::load(cpu, load(&a[345]));
+    let e3_1 = L::load(cpu, load(&a[521]));
     let adot3_1_t1 = e3_1 * f3_1_1;
-    let e3_2 = L::load(cpu, load(&a[346]));
+    let e3_2 = L::load(cpu, load(&a[522]));
     let adot3_1_t2 = e3_2 * f3_2_2;
-    let e3_0 = L::load(cpu, load(&a[344]));
-    let p3_1 = L::load(cpu, load(&a[69]));
+    let e3_0 = L::load(cpu, load(&a[520]));
+    let p3_1 = L::load(cpu, load(&a[146]));
     let adot3_1 = -(p3_1 * (e3_0.madd(f3_1_0, adot3_1_t1) - adot3_1_t2));
-    store(&a[216], adot3_1.store());
+    store(&a[369], adot3_1.store());
     let f3_3_0 = f3_1_t8 + f3_1_t9;
-    let wd3_1 = L::load(cpu, load(&a[341]));
+    let wd3_1 = L::load(cpu, load(&a[517]));
     let f3_2_1 = wd3_1 + (f3_1_t10 - f3_1_t11);
     let adot3_2_t1 = e3_0 * f3_3_0;
-    let p3_2 = L::load(cpu, load(&a[70]));
+    let p3_2 = L::load(cpu, load(&a[147]));
     let adot3_2 = -(p3_2 * (adot3_1_t2 + (e3_1.madd(f3_2_1, -adot3_2_t1))));
-    store(&a[217], adot3_2.store());
-    let wd3_2 = L::load(cpu, load(&a[339]));
+    store(&a[370], adot3_2.store());
+    let wd3_2 = L::load(cpu, load(&a[515]));
     let f3_3_2 = wd3_2 + (f3_1_t13 - f3_1_t12);
-    let p3_3 = L::load(cpu, load(&a[71]));
+    let p3_3 = L::load(cpu, load(&a[148]));
     let adot3_3 = -(p3_3 * (e3_2.madd(f3_3_2, adot3_2_t1 - adot3_1_t1)));
-    store(&a[218], adot3_3.store());
+    store(&a[371], adot3_3.store());
     let f3_4_t1 = w3_1 * f3_1_t2;
     let f3_4_t2 = w3_0 * f3_1_t1;
     let f3_4_t3 = L::c(cpu, 2.0) * f3_4_t1;
@@ -1622,88 +1623,88 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f3_4_t6 = L::c(cpu, 2.0) * f3_1_t11;
     let f3_4_0 = wd3_1 - f3_4_t6;
     let f3_4_1 = L::c(cpu, 2.0).madd(f3_1_t9, wd3_0);
-    let p3_4 = L::load(cpu, load(&a[72]));
+    let p3_4 = L::load(cpu, load(&a[149]));
     let adot3_4 = -(p3_4 * (e3_2.madd(f3_4_2, e3_1.madd(f3_4_1, e3_0 * f3_4_0))));
-    store(&a[219], adot3_4.store());
+    store(&a[372], adot3_4.store());
     let f3_5_t1 = L::c(cpu, 2.0) * (w3_2 * f3_1_t3);
     let f3_5_1 = f3_5_t1 - f3_4_t5;
     let f3_5_t2 = L::c(cpu, 2.0) * f3_1_t8;
     let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t13, wd3_2);
     let f3_5_2 = wd3_0 - f3_5_t2;
-    let p3_5 = L::load(cpu, load(&a[73]));
+    let p3_5 = L::load(cpu, load(&a[150]));
     let adot3_5 = -(p3_5 * (e3_2.madd(f3_5_2, e3_1.madd(f3_5_1, e3_0 * f3_5_0))));
-    store(&a[220], adot3_5.store());
+    store(&a[373], adot3_5.store());
     let f3_6_0 = f3_4_t3 - f3_5_t1;
     let f3_6_t1 = L::c(cpu, 2.0) * f3_1_t12;
     let f3_6_1 = wd3_2 - f3_6_t1;
     let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t10, wd3_1);
-    let p3_6 = L::load(cpu, load(&a[74]));
+    let p3_6 = L::load(cpu, load(&a[151]));
     let adot3_6 = -(p3_6 * (e3_2.madd(f3_6_2, e3_1.madd(f3_6_1, e3_0 * f3_6_0))));
-    store(&a[221], adot3_6.store());
+    store(&a[374], adot3_6.store());
     let f3_7_t1 = w3_4 * f3_1_t1;
     let f3_7_3 = f3_4_t4 - f3_5_t1;
     let f3_7_t2 = L::c(cpu, 2.0) * (w3_1 * f3_1_t4);
     let f3_7_t3 = L::c(cpu, 2.0) * (w3_0 * f3_1_t5);
     let f3_7_t4 = L::c(cpu, 2.0) * (w3_2 * f3_1_t4);
     let f3_7_t5 = L::c(cpu, 2.0) * (w3_0 * f3_1_t6);
-    let wd3_5 = L::load(cpu, load(&a[338]));
+    let wd3_5 = L::load(cpu, load(&a[514]));
     let f3_7_1 = f3_7_t2 - f3_1_t15 - f3_7_t3 - f3_7_t1 - wd3_5;
-    let wd3_4 = L::load(cpu, load(&a[343]));
+    let wd3_4 = L::load(cpu, load(&a[519]));
     let f3_7_2 = wd3_4 + (f3_7_t4 - f3_7_t5);
-    let wd3_t7 = L::load(cpu, load(&a[336]));
-    let wd3_t1 = L::load(cpu, load(&a[334]));
+    let wd3_t7 = L::load(cpu, load(&a[512]));
+    let wd3_t1 = L::load(cpu, load(&a[510]));
     let f3_7_5 = f3_4_t6 + (wd3_t1 - wd3_t7);
-    let e3_5 = L::load(cpu, load(&a[349]));
-    let e3_4 = L::load(cpu, load(&a[348]));
-    let e3_3 = L::load(cpu, load(&a[347]));
-    let p3_7 = L::load(cpu, load(&a[75]));
+    let e3_5 = L::load(cpu, load(&a[525]));
+    let e3_4 = L::load(cpu, load(&a[524]));
+    let e3_3 = L::load(cpu, load(&a[523]));
+    let p3_7 = L::load(cpu, load(&a[152]));
     let adot3_7 = -(p3_7
         * (e3_5
             .madd(
                 f3_7_5,
                 e3_4.madd(f3_5_0, e3_3.madd(f3_7_3, e3_2.madd(f3_7_2, e3_1 * f3_7_1))),
             )));
-    store(&a[222], adot3_7.store());
+    store(&a[375], adot3_7.store());
     let f3_8_t1 = f3_1_t3 * f3_1_t7;
     let f3_8_4 = L::c(cpu, -2.0).madd(f3_4_t2, -f3_5_t1);
     let f3_8_t2 = L::c(cpu, 2.0) * (w3_2 * f3_1_t5);
     let f3_8_t3 = L::c(cpu, 2.0) * (w3_1 * f3_1_t6);
     let f3_8_0 = wd3_5 + (f3_7_t1 + (f3_7_t3 + (f3_1_t15 - f3_7_t2)));
-    let wd3_3 = L::load(cpu, load(&a[342]));
+    let wd3_3 = L::load(cpu, load(&a[518]));
     let f3_8_2 = f3_8_t2 - f3_1_t14 - f3_8_t3 - f3_8_t1 - wd3_3;
     let f3_8_3 = f3_6_t1 - wd3_2;
-    let p3_8 = L::load(cpu, load(&a[76]));
+    let p3_8 = L::load(cpu, load(&a[153]));
     let adot3_8 = -(p3_8
         * (e3_5
             .madd(
                 f3_4_1,
                 e3_4.madd(f3_8_4, e3_3.madd(f3_8_3, e3_2.madd(f3_8_2, e3_0 * f3_8_0))),
             )));
-    store(&a[223], adot3_8.store());
+    store(&a[376], adot3_8.store());
     let f3_9_5 = f3_4_t4 - f3_4_t5;
-    let wd3_t8 = L::load(cpu, load(&a[337]));
-    let wd3_t2 = L::load(cpu, load(&a[335]));
+    let wd3_t8 = L::load(cpu, load(&a[513]));
+    let wd3_t2 = L::load(cpu, load(&a[511]));
     let f3_9_0 = f3_7_t5 - f3_7_t4 + (wd3_t2 - wd3_t8);
     let f3_9_1 = wd3_3 + (f3_8_t1 + (f3_8_t3 + (f3_1_t14 - f3_8_t2)));
     let f3_9_4 = f3_5_t2 - wd3_0;
-    let p3_9 = L::load(cpu, load(&a[77]));
+    let p3_9 = L::load(cpu, load(&a[154]));
     let adot3_9 = -(p3_9
         * (e3_5
             .madd(
                 f3_9_5,
                 e3_4.madd(f3_9_4, e3_3.madd(f3_6_2, e3_1.madd(f3_9_1, e3_0 * f3_9_0))),
             )));
-    store(&a[224], adot3_9.store());
+    store(&a[377], adot3_9.store());
     let f3_10_2 = f3_1_t4.madd(f3_1_t7, w3_4 * f3_1_t4);
     let f3_10_3 = wd3_3 + (f3_8_t3 - f3_8_t2);
-    let p3_10 = L::load(cpu, load(&a[78]));
+    let p3_10 = L::load(cpu, load(&a[155]));
     let adot3_10 = -(p3_10
         * (e3_5.madd(f3_8_0, e3_4.madd(f3_7_2, e3_3.madd(f3_10_3, e3_2 * f3_10_2)))));
-    store(&a[225], adot3_10.store());
+    store(&a[378], adot3_10.store());
     if let Some(u) = update {
         u.update(
             a,
-            7,
+            256,
             2,
             [
                 adot3_1.store(),
@@ -1719,14 +1720,14 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a3_8 = L::load(cpu, load(&a[146]));
-    let a3_6 = L::load(cpu, load(&a[144]));
-    let a3_5 = L::load(cpu, load(&a[143]));
-    let a3_4 = L::load(cpu, load(&a[142]));
-    let a3_3 = L::load(cpu, load(&a[141]));
-    let a3_2 = L::load(cpu, load(&a[140]));
-    let a3_1 = L::load(cpu, load(&a[139]));
-    let a3_9 = L::load(cpu, load(&a[147]));
+    let a3_8 = L::load(cpu, load(&a[263]));
+    let a3_6 = L::load(cpu, load(&a[261]));
+    let a3_5 = L::load(cpu, load(&a[260]));
+    let a3_4 = L::load(cpu, load(&a[259]));
+    let a3_3 = L::load(cpu, load(&a[258]));
+    let a3_2 = L::load(cpu, load(&a[257]));
+    let a3_1 = L::load(cpu, load(&a[256]));
+    let a3_9 = L::load(cpu, load(&a[264]));
     let n4048 = a3_9
         .madd(
             f3_9_0,
@@ -1748,8 +1749,8 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[560], n4048.store());
-    let a3_7 = L::load(cpu, load(&a[145]));
+    store(&a[736], n4048.store());
+    let a3_7 = L::load(cpu, load(&a[262]));
     let n4049 = a3_9
         .madd(
             f3_9_1,
@@ -1771,8 +1772,8 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[561], n4049.store());
-    let a3_10 = L::load(cpu, load(&a[148]));
+    store(&a[737], n4049.store());
+    let a3_10 = L::load(cpu, load(&a[265]));
     let n4057 = a3_10
         .madd(
             f3_10_2,
@@ -1798,13 +1799,13 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[562], n4057.store());
+    store(&a[738], n4057.store());
     let n4058 = a3_10.madd(f3_10_3, a3_9.madd(f3_6_2, a3_8.madd(f3_8_3, a3_7 * f3_7_3)));
-    store(&a[563], n4058.store());
+    store(&a[739], n4058.store());
     let n4059 = a3_10.madd(f3_7_2, a3_9.madd(f3_9_4, a3_8.madd(f3_8_4, a3_7 * f3_5_0)));
-    store(&a[564], n4059.store());
+    store(&a[740], n4059.store());
     let n4060 = a3_10.madd(f3_8_0, a3_9.madd(f3_9_5, a3_8.madd(f3_4_1, a3_7 * f3_7_5)));
-    store(&a[565], n4060.store());
+    store(&a[741], n4060.store());
 }
 /// Task 10 `cols_4`: 296 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 4's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_10(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
@@ -1825,68 +1826,68 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let v4_0 = L::load(cpu, load(&a[353]));
+    let v4_0 = L::load(cpu, load(&a[529]));
     let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
-    let v4_1 = L::load(cpu, load(&a[354]));
+    let v4_1 = L::load(cpu, load(&a[530]));
     let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
-    let v4_2 = L::load(cpu, load(&a[358]));
+    let v4_2 = L::load(cpu, load(&a[534]));
     let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
-    let v4_3 = L::load(cpu, load(&a[355]));
+    let v4_3 = L::load(cpu, load(&a[531]));
     let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
-    let v4_4 = L::load(cpu, load(&a[356]));
+    let v4_4 = L::load(cpu, load(&a[532]));
     let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
-    let v4_5 = L::load(cpu, load(&a[357]));
+    let v4_5 = L::load(cpu, load(&a[533]));
     let f4_1_t6 = L::c(cpu, 0.5) * v4_5;
-    let w4_t4 = L::load(cpu, load(&a[360]));
-    let w4_t6 = L::load(cpu, load(&a[361]));
+    let w4_t4 = L::load(cpu, load(&a[536]));
+    let w4_t6 = L::load(cpu, load(&a[537]));
     let f4_1_t7 = w4_t4 - w4_t6;
-    let w4_t8 = L::load(cpu, load(&a[364]));
-    let w4_t7 = L::load(cpu, load(&a[363]));
+    let w4_t8 = L::load(cpu, load(&a[540]));
+    let w4_t7 = L::load(cpu, load(&a[539]));
     let f4_1_t8 = w4_t8 - w4_t7;
-    let w4_t10 = L::load(cpu, load(&a[367]));
-    let w4_t9 = L::load(cpu, load(&a[366]));
+    let w4_t10 = L::load(cpu, load(&a[543]));
+    let w4_t9 = L::load(cpu, load(&a[542]));
     let f4_1_t9 = w4_t10 - w4_t9;
-    let w4_2 = L::load(cpu, load(&a[370]));
+    let w4_2 = L::load(cpu, load(&a[546]));
     let f4_1_t10 = w4_2 * f4_1_t2;
-    let w4_1 = L::load(cpu, load(&a[362]));
+    let w4_1 = L::load(cpu, load(&a[538]));
     let f4_1_t11 = w4_1 * f4_1_t3;
     let f4_1_t12 = w4_2 * f4_1_t1;
-    let w4_0 = L::load(cpu, load(&a[359]));
+    let w4_0 = L::load(cpu, load(&a[535]));
     let f4_1_t13 = w4_0 * f4_1_t3;
     let f4_1_t14 = f4_1_t1 * f4_1_t7;
     let f4_1_t15 = w4_0 * f4_1_t2;
-    let w4_4 = L::load(cpu, load(&a[368]));
+    let w4_4 = L::load(cpu, load(&a[544]));
     let f4_1_t16 = w4_4 * f4_1_t3;
     let f4_1_t17 = w4_1 * f4_1_t6;
     let f4_1_t18 = f4_1_t1 * f4_1_t9;
-    let w4_3 = L::load(cpu, load(&a[365]));
+    let w4_3 = L::load(cpu, load(&a[541]));
     let f4_1_t19 = w4_3.madd(f4_1_t2, f4_1_t18);
     let f4_1_t20 = f4_1_t4 * f4_1_t7;
     let f4_1_1 = f4_1_t12 + f4_1_t13;
     let f4_1_2 = f4_1_t14 - f4_1_t15;
-    let wd4_0 = L::load(cpu, load(&a[377]));
+    let wd4_0 = L::load(cpu, load(&a[553]));
     let f4_1_0 = wd4_0 + (f4_1_t11 - f4_1_t10);
-    let e4_1 = L::load(cpu, load(&a[382]));
+    let e4_1 = L::load(cpu, load(&a[558]));
     let adot4_1_t1 = e4_1 * f4_1_1;
-    let e4_2 = L::load(cpu, load(&a[383]));
-    let e4_0 = L::load(cpu, load(&a[381]));
-    let p4_1 = L::load(cpu, load(&a[79]));
+    let e4_2 = L::load(cpu, load(&a[559]));
+    let e4_0 = L::load(cpu, load(&a[557]));
+    let p4_1 = L::load(cpu, load(&a[162]));
     let adot4_1 = -(p4_1 * (e4_2.madd(f4_1_2, e4_0.madd(f4_1_0, adot4_1_t1))));
-    store(&a[226], adot4_1.store());
+    store(&a[385], adot4_1.store());
     let f4_2_t1 = w4_1 * f4_1_t1;
     let f4_3_0 = f4_1_t10 + f4_1_t11;
     let f4_2_2 = f4_1_t15 + f4_2_t1;
-    let wd4_1 = L::load(cpu, load(&a[378]));
+    let wd4_1 = L::load(cpu, load(&a[554]));
     let f4_2_1 = wd4_1 + (f4_1_t12 - f4_1_t13);
     let adot4_2_t1 = e4_0 * f4_3_0;
-    let p4_2 = L::load(cpu, load(&a[80]));
+    let p4_2 = L::load(cpu, load(&a[163]));
     let adot4_2 = -(p4_2 * (e4_2.madd(f4_2_2, e4_1.madd(f4_2_1, -adot4_2_t1))));
-    store(&a[227], adot4_2.store());
-    let wd4_2 = L::load(cpu, load(&a[376]));
+    store(&a[386], adot4_2.store());
+    let wd4_2 = L::load(cpu, load(&a[552]));
     let f4_3_2 = wd4_2 + (f4_1_t14 + f4_1_t15);
-    let p4_3 = L::load(cpu, load(&a[81]));
+    let p4_3 = L::load(cpu, load(&a[164]));
     let adot4_3 = -(p4_3 * (e4_2.madd(f4_3_2, adot4_2_t1 - adot4_1_t1)));
-    store(&a[228], adot4_3.store());
+    store(&a[387], adot4_3.store());
     let f4_4_t1 = w4_1 * f4_1_t2;
     let f4_4_t2 = w4_0 * f4_1_t1;
     let f4_4_t3 = f4_1_t2 * f4_1_t7;
@@ -1895,9 +1896,9 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f4_4_t5 = L::c(cpu, 2.0) * f4_1_t13;
     let f4_4_0 = wd4_1 - f4_4_t5;
     let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t11, wd4_0);
-    let p4_4 = L::load(cpu, load(&a[82]));
+    let p4_4 = L::load(cpu, load(&a[165]));
     let adot4_4 = -(p4_4 * (e4_2.madd(f4_4_2, e4_1.madd(f4_4_1, e4_0 * f4_4_0))));
-    store(&a[229], adot4_4.store());
+    store(&a[388], adot4_4.store());
     let f4_5_t1 = f4_1_t3 * f4_1_t7;
     let f4_5_t2 = L::c(cpu, 2.0) * (w4_2 * f4_1_t3);
     let f4_5_1 = f4_5_t2 - f4_4_t4;
@@ -1905,15 +1906,15 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f4_5_t4 = L::c(cpu, 2.0) * f4_1_t10;
     let f4_5_0 = wd4_2 + (f4_2_t1 + (f4_1_t14 + f4_5_t3));
     let f4_5_2 = wd4_0 + (f4_5_t1 + (f4_1_t11 - f4_5_t4));
-    let p4_5 = L::load(cpu, load(&a[83]));
+    let p4_5 = L::load(cpu, load(&a[166]));
     let adot4_5 = -(p4_5 * (e4_2.madd(f4_5_2, e4_1.madd(f4_5_1, e4_0 * f4_5_0))));
-    store(&a[230], adot4_5.store());
+    store(&a[389], adot4_5.store());
     let f4_6_0 = L::c(cpu, 2.0).madd(f4_4_t1, -f4_5_t2);
     let f4_6_1 = wd4_2 + (f4_1_t14 - f4_2_t1);
     let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_1);
-    let p4_6 = L::load(cpu, load(&a[84]));
+    let p4_6 = L::load(cpu, load(&a[167]));
     let adot4_6 = -(p4_6 * (e4_2.madd(f4_6_2, e4_1.madd(f4_6_1, e4_0 * f4_6_0))));
-    store(&a[231], adot4_6.store());
+    store(&a[390], adot4_6.store());
     let f4_7_t1 = w4_4 * f4_1_t1;
     let f4_7_t2 = f4_1_t2 * f4_1_t8;
     let f4_7_t3 = w4_3 * f4_1_t3;
@@ -1923,20 +1924,20 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f4_7_t5 = L::c(cpu, 2.0) * (w4_0 * f4_1_t5);
     let f4_7_t6 = L::c(cpu, 2.0).madd(w4_2 * f4_1_t4, f4_1_t3 * f4_1_t8);
     let f4_7_t7 = L::c(cpu, 2.0) * (w4_0 * f4_1_t6);
-    let wd4_t7 = L::load(cpu, load(&a[373]));
-    let wd4_t8 = L::load(cpu, load(&a[374]));
+    let wd4_t7 = L::load(cpu, load(&a[549]));
+    let wd4_t8 = L::load(cpu, load(&a[550]));
     let f4_7_1 = wd4_t8 - wd4_t7
         - (f4_7_t2 + (f4_7_t1 + (f4_1_t19 + f4_7_t4 + f4_7_t5)));
-    let wd4_4 = L::load(cpu, load(&a[380]));
+    let wd4_4 = L::load(cpu, load(&a[556]));
     let f4_7_2 = wd4_4 + (f4_7_t3 + (f4_7_t6 - f4_7_t7));
     let f4_7_4 = wd4_2 + f4_5_t3;
-    let wd4_t6 = L::load(cpu, load(&a[372]));
-    let wd4_t1 = L::load(cpu, load(&a[371]));
+    let wd4_t6 = L::load(cpu, load(&a[548]));
+    let wd4_t1 = L::load(cpu, load(&a[547]));
     let f4_7_5 = f4_4_t5 + (wd4_t1 - wd4_t6);
-    let e4_5 = L::load(cpu, load(&a[386]));
-    let e4_4 = L::load(cpu, load(&a[385]));
-    let e4_3 = L::load(cpu, load(&a[384]));
-    let p4_7 = L::load(cpu, load(&a[85]));
+    let e4_5 = L::load(cpu, load(&a[562]));
+    let e4_4 = L::load(cpu, load(&a[561]));
+    let e4_3 = L::load(cpu, load(&a[560]));
+    let p4_7 = L::load(cpu, load(&a[168]));
     let adot4_7 = -(p4_7
         * (e4_5
             .madd(
@@ -1951,31 +1952,31 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[232], adot4_7.store());
+    store(&a[391], adot4_7.store());
     let f4_8_t1 = f4_1_t3 * f4_1_t9;
     let f4_8_4 = L::c(cpu, -2.0).madd(f4_4_t2, -f4_5_t2);
     let f4_8_t2 = L::c(cpu, 2.0) * (w4_2 * f4_1_t5);
-    let wd4_5 = L::load(cpu, load(&a[375]));
+    let wd4_5 = L::load(cpu, load(&a[551]));
     let f4_8_0 = wd4_5
         + ((-w4_1).madd(f4_1_t4, f4_7_t2 + (f4_7_t1 + (f4_1_t19 + f4_1_t20 + f4_7_t5))));
-    let wd4_3 = L::load(cpu, load(&a[379]));
+    let wd4_3 = L::load(cpu, load(&a[555]));
     let f4_8_2 = f4_1_t6.madd(f4_1_t7, f4_8_t2 - f4_1_t16 - f4_1_t17) - f4_8_t1 - wd4_3;
     let f4_8_3 = f4_2_t1 - f4_1_t14 - wd4_2;
     let f4_8_5 = wd4_0 + (f4_1_t11 - f4_5_t1);
-    let p4_8 = L::load(cpu, load(&a[86]));
+    let p4_8 = L::load(cpu, load(&a[169]));
     let adot4_8 = -(p4_8
         * (e4_5
             .madd(
                 f4_8_5,
                 e4_4.madd(f4_8_4, e4_3.madd(f4_8_3, e4_2.madd(f4_8_2, e4_0 * f4_8_0))),
             )));
-    store(&a[233], adot4_8.store());
+    store(&a[392], adot4_8.store());
     let f4_9_5 = f4_4_t3 - (f4_4_t1 + f4_4_t4);
     let f4_9_t1 = L::c(cpu, 2.0) * f4_1_t17;
     let f4_9_0 = f4_7_t7 - f4_7_t6 - f4_7_t3 - wd4_4;
     let f4_9_1 = wd4_3 + (f4_8_t1 + (f4_1_t16 - f4_8_t2 + f4_9_t1));
     let f4_9_4 = f4_5_t4 - wd4_0;
-    let p4_9 = L::load(cpu, load(&a[87]));
+    let p4_9 = L::load(cpu, load(&a[170]));
     let adot4_9 = -(p4_9
         * (e4_5
             .madd(
@@ -1990,23 +1991,23 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[234], adot4_9.store());
+    store(&a[393], adot4_9.store());
     let f4_10_1 = f4_1_t6.madd(f4_1_t8, w4_3 * f4_1_t6);
     let f4_10_2 = f4_1_t4.madd(f4_1_t9, w4_4 * f4_1_t4);
     let f4_10_3 = wd4_3 + (f4_9_t1 - f4_8_t2);
     let f4_10_5 = wd4_5 + (f4_7_t1 + (f4_7_t5 + (f4_1_t18 + f4_7_t4)));
-    let p4_10 = L::load(cpu, load(&a[88]));
+    let p4_10 = L::load(cpu, load(&a[171]));
     let adot4_10 = -(p4_10
         * (e4_5
             .madd(
                 f4_10_5,
                 e4_4.madd(f4_7_2, e4_3.madd(f4_10_3, e4_2.madd(f4_10_2, e4_1 * f4_10_1))),
             )));
-    store(&a[235], adot4_10.store());
+    store(&a[394], adot4_10.store());
     if let Some(u) = update {
         u.update(
             a,
-            7,
+            272,
             3,
             [
                 adot4_1.store(),
@@ -2022,15 +2023,15 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a4_8 = L::load(cpu, load(&a[156]));
-    let a4_7 = L::load(cpu, load(&a[155]));
-    let a4_6 = L::load(cpu, load(&a[154]));
-    let a4_5 = L::load(cpu, load(&a[153]));
-    let a4_4 = L::load(cpu, load(&a[152]));
-    let a4_3 = L::load(cpu, load(&a[151]));
-    let a4_2 = L::load(cpu, load(&a[150]));
-    let a4_1 = L::load(cpu, load(&a[149]));
-    let a4_9 = L::load(cpu, load(&a[157]));
+    let a4_8 = L::load(cpu, load(&a[279]));
+    let a4_7 = L::load(cpu, load(&a[278]));
+    let a4_6 = L::load(cpu, load(&a[277]));
+    let a4_5 = L::load(cpu, load(&a[276]));
+    let a4_4 = L::load(cpu, load(&a[275]));
+    let a4_3 = L::load(cpu, load(&a[274]));
+    let a4_2 = L::load(cpu, load(&a[273]));
+    let a4_1 = L::load(cpu, load(&a[272]));
+    let a4_9 = L::load(cpu, load(&a[280]));
     let n3904 = a4_9
         .madd(
             f4_9_0,
@@ -2056,8 +2057,8 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[576], n3904.store());
-    let a4_10 = L::load(cpu, load(&a[158]));
+    store(&a[752], n3904.store());
+    let a4_10 = L::load(cpu, load(&a[281]));
     let n3915 = a4_10
         .madd(
             f4_10_1,
@@ -2083,7 +2084,7 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[577], n3915.store());
+    store(&a[753], n3915.store());
     let n3916 = a4_10
         .madd(
             f4_10_2,
@@ -2113,13 +2114,13 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[578], n3916.store());
+    store(&a[754], n3916.store());
     let n3917 = a4_10.madd(f4_10_3, a4_9.madd(f4_6_2, a4_8.madd(f4_8_3, a4_7 * f4_7_3)));
-    store(&a[579], n3917.store());
+    store(&a[755], n3917.store());
     let n3918 = a4_10.madd(f4_7_2, a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, a4_7 * f4_7_4)));
-    store(&a[580], n3918.store());
+    store(&a[756], n3918.store());
     let n3919 = a4_10.madd(f4_10_5, a4_9.madd(f4_9_5, a4_8.madd(f4_8_5, a4_7 * f4_7_5)));
-    store(&a[581], n3919.store());
+    store(&a[757], n3919.store());
 }
 /// Task 11 `cols_5`: 277 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 5's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_11(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
@@ -2140,30 +2141,30 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let v5_0 = L::load(cpu, load(&a[401]));
+    let v5_0 = L::load(cpu, load(&a[577]));
     let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
-    let v5_1 = L::load(cpu, load(&a[402]));
+    let v5_1 = L::load(cpu, load(&a[578]));
     let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
-    let v5_2 = L::load(cpu, load(&a[406]));
+    let v5_2 = L::load(cpu, load(&a[582]));
     let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
-    let v5_3 = L::load(cpu, load(&a[403]));
+    let v5_3 = L::load(cpu, load(&a[579]));
     let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
-    let v5_4 = L::load(cpu, load(&a[404]));
+    let v5_4 = L::load(cpu, load(&a[580]));
     let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
-    let v5_5 = L::load(cpu, load(&a[405]));
+    let v5_5 = L::load(cpu, load(&a[581]));
     let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
-    let w5_t5 = L::load(cpu, load(&a[408]));
-    let w5_t6 = L::load(cpu, load(&a[409]));
+    let w5_t5 = L::load(cpu, load(&a[584]));
+    let w5_t6 = L::load(cpu, load(&a[585]));
     let f5_1_t7 = w5_t5 - w5_t6;
-    let w5_t8 = L::load(cpu, load(&a[414]));
-    let w5_t7 = L::load(cpu, load(&a[413]));
+    let w5_t8 = L::load(cpu, load(&a[590]));
+    let w5_t7 = L::load(cpu, load(&a[589]));
     let f5_1_t8 = w5_t8 - w5_t7;
-    let w5_2 = L::load(cpu, load(&a[416]));
+    let w5_2 = L::load(cpu, load(&a[592]));
     let f5_1_t9 = w5_2 * f5_1_t2;
-    let w5_1 = L::load(cpu, load(&a[410]));
+    let w5_1 = L::load(cpu, load(&a[586]));
     let f5_1_t10 = w5_1 * f5_1_t3;
     let f5_1_t11 = w5_2 * f5_1_t1;
-    let w5_0 = L::load(cpu, load(&a[407]));
+    let w5_0 = L::load(cpu, load(&a[583]));
     let f5_1_t12 = w5_0 * f5_1_t3;
     let f5_1_t13 = f5_1_t1 * f5_1_t7;
     let f5_1_t14 = w5_0 * f5_1_t2;
@@ -2172,29 +2173,29 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f5_1_t17 = f5_1_t4 * f5_1_t7;
     let f5_1_1 = f5_1_t11 + f5_1_t12;
     let f5_1_2 = f5_1_t13 - f5_1_t14;
-    let wd5_0 = L::load(cpu, load(&a[425]));
+    let wd5_0 = L::load(cpu, load(&a[601]));
     let f5_1_0 = wd5_0 + (f5_1_t10 - f5_1_t9);
-    let e5_1 = L::load(cpu, load(&a[430]));
+    let e5_1 = L::load(cpu, load(&a[606]));
     let adot5_1_t1 = e5_1 * f5_1_1;
-    let e5_2 = L::load(cpu, load(&a[431]));
-    let e5_0 = L::load(cpu, load(&a[429]));
-    let p5_1 = L::load(cpu, load(&a[89]));
+    let e5_2 = L::load(cpu, load(&a[607]));
+    let e5_0 = L::load(cpu, load(&a[605]));
+    let p5_1 = L::load(cpu, load(&a[178]));
     let adot5_1 = -(p5_1 * (e5_2.madd(f5_1_2, e5_0.madd(f5_1_0, adot5_1_t1))));
-    store(&a[236], adot5_1.store());
+    store(&a[401], adot5_1.store());
     let f5_2_t1 = w5_1 * f5_1_t1;
     let f5_3_0 = f5_1_t9 + f5_1_t10;
     let f5_2_2 = f5_1_t14 + f5_2_t1;
-    let wd5_1 = L::load(cpu, load(&a[426]));
+    let wd5_1 = L::load(cpu, load(&a[602]));
     let f5_2_1 = wd5_1 + (f5_1_t11 - f5_1_t12);
     let adot5_2_t1 = e5_0 * f5_3_0;
-    let p5_2 = L::load(cpu, load(&a[90]));
+    let p5_2 = L::load(cpu, load(&a[179]));
     let adot5_2 = -(p5_2 * (e5_2.madd(f5_2_2, e5_1.madd(f5_2_1, -adot5_2_t1))));
-    store(&a[237], adot5_2.store());
-    let wd5_2 = L::load(cpu, load(&a[424]));
+    store(&a[402], adot5_2.store());
+    let wd5_2 = L::load(cpu, load(&a[600]));
     let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
-    let p5_3 = L::load(cpu, load(&a[91]));
+    let p5_3 = L::load(cpu, load(&a[180]));
     let adot5_3 = -(p5_3 * (e5_2.madd(f5_3_2, adot5_2_t1 - adot5_1_t1)));
-    store(&a[238], adot5_3.store());
+    store(&a[403], adot5_3.store());
     let f5_4_t1 = w5_1 * f5_1_t2;
     let f5_4_t2 = w5_0 * f5_1_t1;
     let f5_4_t3 = f5_1_t2 * f5_1_t7;
@@ -2203,9 +2204,9 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f5_4_t5 = L::c(cpu, 2.0) * f5_1_t12;
     let f5_4_0 = wd5_1 - f5_4_t5;
     let f5_4_1 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_0);
-    let p5_4 = L::load(cpu, load(&a[92]));
+    let p5_4 = L::load(cpu, load(&a[181]));
     let adot5_4 = -(p5_4 * (e5_2.madd(f5_4_2, e5_1.madd(f5_4_1, e5_0 * f5_4_0))));
-    store(&a[239], adot5_4.store());
+    store(&a[404], adot5_4.store());
     let f5_5_t1 = f5_1_t3 * f5_1_t7;
     let f5_5_t2 = L::c(cpu, 2.0) * (w5_2 * f5_1_t3);
     let f5_5_1 = f5_5_t2 - f5_4_t4;
@@ -2213,36 +2214,36 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f5_5_t4 = L::c(cpu, 2.0) * f5_1_t9;
     let f5_5_0 = wd5_2 + (f5_2_t1 + (f5_1_t13 + f5_5_t3));
     let f5_5_2 = wd5_0 + (f5_5_t1 + (f5_1_t10 - f5_5_t4));
-    let p5_5 = L::load(cpu, load(&a[93]));
+    let p5_5 = L::load(cpu, load(&a[182]));
     let adot5_5 = -(p5_5 * (e5_2.madd(f5_5_2, e5_1.madd(f5_5_1, e5_0 * f5_5_0))));
-    store(&a[240], adot5_5.store());
+    store(&a[405], adot5_5.store());
     let f5_6_0 = L::c(cpu, 2.0).madd(f5_4_t1, -f5_5_t2);
     let f5_6_1 = wd5_2 + (f5_1_t13 - f5_2_t1);
     let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t11, wd5_1);
-    let p5_6 = L::load(cpu, load(&a[94]));
+    let p5_6 = L::load(cpu, load(&a[183]));
     let adot5_6 = -(p5_6 * (e5_2.madd(f5_6_2, e5_1.madd(f5_6_1, e5_0 * f5_6_0))));
-    store(&a[241], adot5_6.store());
+    store(&a[406], adot5_6.store());
     let f5_7_t1 = f5_1_t1 * f5_1_t8;
     let f5_7_0 = w5_1.madd(f5_1_t5, f5_1_t5 * f5_1_t7);
     let f5_7_3 = f5_4_t3 - f5_4_t1 - f5_5_t2;
     let f5_7_t2 = L::c(cpu, 2.0) * (w5_0 * f5_1_t5);
     let f5_7_t3 = L::c(cpu, 2.0) * (w5_2 * f5_1_t4);
-    let w5_5 = L::load(cpu, load(&a[415]));
+    let w5_5 = L::load(cpu, load(&a[591]));
     let f5_7_t4 = w5_5.madd(f5_1_t1, f5_7_t3);
     let f5_7_t5 = L::c(cpu, 2.0) * (w5_0 * f5_1_t6);
-    let wd5_t9 = L::load(cpu, load(&a[421]));
-    let wd5_t10 = L::load(cpu, load(&a[422]));
+    let wd5_t9 = L::load(cpu, load(&a[597]));
+    let wd5_t10 = L::load(cpu, load(&a[598]));
     let f5_7_1 = L::c(cpu, -2.0).madd(f5_1_t17, -f5_7_t2) + (wd5_t10 - wd5_t9);
-    let wd5_4 = L::load(cpu, load(&a[428]));
+    let wd5_4 = L::load(cpu, load(&a[604]));
     let f5_7_2 = wd5_4 + (f5_7_t1 + (f5_7_t4 - f5_7_t5));
     let f5_7_4 = wd5_2 + f5_5_t3;
-    let wd5_t7 = L::load(cpu, load(&a[419]));
-    let wd5_t1 = L::load(cpu, load(&a[417]));
+    let wd5_t7 = L::load(cpu, load(&a[595]));
+    let wd5_t1 = L::load(cpu, load(&a[593]));
     let f5_7_5 = f5_4_t5 + (wd5_t1 - wd5_t7);
-    let e5_5 = L::load(cpu, load(&a[434]));
-    let e5_4 = L::load(cpu, load(&a[433]));
-    let e5_3 = L::load(cpu, load(&a[432]));
-    let p5_7 = L::load(cpu, load(&a[95]));
+    let e5_5 = L::load(cpu, load(&a[610]));
+    let e5_4 = L::load(cpu, load(&a[609]));
+    let e5_3 = L::load(cpu, load(&a[608]));
+    let p5_7 = L::load(cpu, load(&a[184]));
     let adot5_7 = -(p5_7
         * (e5_5
             .madd(
@@ -2257,31 +2258,31 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[242], adot5_7.store());
+    store(&a[407], adot5_7.store());
     let f5_8_t1 = w5_5 * f5_1_t2;
     let f5_8_4 = L::c(cpu, -2.0).madd(f5_4_t2, -f5_5_t2);
     let f5_8_t2 = L::c(cpu, 2.0) * (w5_2 * f5_1_t5);
-    let wd5_5 = L::load(cpu, load(&a[423]));
+    let wd5_5 = L::load(cpu, load(&a[599]));
     let f5_8_0 = wd5_5 + ((-w5_1).madd(f5_1_t4, f5_1_t17 + f5_7_t2));
-    let wd5_3 = L::load(cpu, load(&a[427]));
+    let wd5_3 = L::load(cpu, load(&a[603]));
     let f5_8_2 = f5_1_t6.madd(f5_1_t7, f5_8_t2 - f5_1_t15 - f5_1_t16 - f5_8_t1) - wd5_3;
     let f5_8_3 = f5_2_t1 - f5_1_t13 - wd5_2;
     let f5_8_5 = wd5_0 + (f5_1_t10 - f5_5_t1);
-    let p5_8 = L::load(cpu, load(&a[96]));
+    let p5_8 = L::load(cpu, load(&a[185]));
     let adot5_8 = -(p5_8
         * (e5_5
             .madd(
                 f5_8_5,
                 e5_4.madd(f5_8_4, e5_3.madd(f5_8_3, e5_2.madd(f5_8_2, e5_0 * f5_8_0))),
             )));
-    store(&a[243], adot5_8.store());
+    store(&a[408], adot5_8.store());
     let f5_9_5 = f5_4_t3 - (f5_4_t1 + f5_4_t4);
-    let wd5_t8 = L::load(cpu, load(&a[420]));
-    let wd5_t2 = L::load(cpu, load(&a[418]));
+    let wd5_t8 = L::load(cpu, load(&a[596]));
+    let wd5_t2 = L::load(cpu, load(&a[594]));
     let f5_9_0 = f5_7_t5 - f5_7_t4 - f5_7_t1 + (wd5_t2 - wd5_t8);
     let f5_9_1 = wd5_3 + (f5_8_t1 + (L::c(cpu, 2.0).madd(f5_1_t16, f5_1_t15 - f5_8_t2)));
     let f5_9_4 = f5_5_t4 - wd5_0;
-    let p5_9 = L::load(cpu, load(&a[97]));
+    let p5_9 = L::load(cpu, load(&a[186]));
     let adot5_9 = -(p5_9
         * (e5_5
             .madd(
@@ -2296,18 +2297,18 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[244], adot5_9.store());
+    store(&a[409], adot5_9.store());
     let f5_10_0 = f5_1_t5.madd(f5_1_t8, w5_5 * f5_1_t5);
     let f5_10_4 = wd5_4 + (f5_7_t3 - f5_7_t5);
     let f5_10_5 = wd5_5 + (L::c(cpu, 2.0).madd(f5_1_t17, f5_7_t2));
-    let p5_10 = L::load(cpu, load(&a[98]));
+    let p5_10 = L::load(cpu, load(&a[187]));
     let adot5_10 = -(p5_10
         * (e5_5.madd(f5_10_5, e5_4.madd(f5_10_4, e5_3.madd(f5_9_1, e5_0 * f5_10_0)))));
-    store(&a[245], adot5_10.store());
+    store(&a[410], adot5_10.store());
     if let Some(u) = update {
         u.update(
             a,
-            7,
+            288,
             4,
             [
                 adot5_1.store(),
@@ -2323,14 +2324,14 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a5_7 = L::load(cpu, load(&a[165]));
-    let a5_6 = L::load(cpu, load(&a[164]));
-    let a5_5 = L::load(cpu, load(&a[163]));
-    let a5_4 = L::load(cpu, load(&a[162]));
-    let a5_3 = L::load(cpu, load(&a[161]));
-    let a5_2 = L::load(cpu, load(&a[160]));
-    let a5_1 = L::load(cpu, load(&a[159]));
-    let a5_9 = L::load(cpu, load(&a[167]));
+    let a5_7 = L::load(cpu, load(&a[294]));
+    let a5_6 = L::load(cpu, load(&a[293]));
+    let a5_5 = L::load(cpu, load(&a[292]));
+    let a5_4 = L::load(cpu, load(&a[291]));
+    let a5_3 = L::load(cpu, load(&a[290]));
+    let a5_2 = L::load(cpu, load(&a[289]));
+    let a5_1 = L::load(cpu, load(&a[288]));
+    let a5_9 = L::load(cpu, load(&a[296]));
     let n3784 = a5_9
         .madd(
             f5_9_1,
@@ -2352,8 +2353,8 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[592], n3784.store());
-    let a5_8 = L::load(cpu, load(&a[166]));
+    store(&a[768], n3784.store());
+    let a5_8 = L::load(cpu, load(&a[295]));
     let n3785 = (-a5_9)
         .madd(
             f5_7_0,
@@ -2379,8 +2380,8 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[593], n3785.store());
-    let a5_10 = L::load(cpu, load(&a[168]));
+    store(&a[769], n3785.store());
+    let a5_10 = L::load(cpu, load(&a[297]));
     let n3793 = a5_10
         .madd(
             f5_10_0,
@@ -2410,13 +2411,13 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[594], n3793.store());
+    store(&a[770], n3793.store());
     let n3794 = a5_10.madd(f5_9_1, a5_9.madd(f5_6_2, a5_8.madd(f5_8_3, a5_7 * f5_7_3)));
-    store(&a[595], n3794.store());
+    store(&a[771], n3794.store());
     let n3795 = a5_10.madd(f5_10_4, a5_9.madd(f5_9_4, a5_8.madd(f5_8_4, a5_7 * f5_7_4)));
-    store(&a[596], n3795.store());
+    store(&a[772], n3795.store());
     let n3796 = a5_10.madd(f5_10_5, a5_9.madd(f5_9_5, a5_8.madd(f5_8_5, a5_7 * f5_7_5)));
-    store(&a[597], n3796.store());
+    store(&a[773], n3796.store());
 }
 /// Task 12 `cols_6`: 313 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 6's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_12(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
@@ -2437,67 +2438,67 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let v6_0 = L::load(cpu, load(&a[449]));
+    let v6_0 = L::load(cpu, load(&a[625]));
     let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
-    let v6_1 = L::load(cpu, load(&a[450]));
+    let v6_1 = L::load(cpu, load(&a[626]));
     let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
-    let v6_2 = L::load(cpu, load(&a[454]));
+    let v6_2 = L::load(cpu, load(&a[630]));
     let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
-    let v6_3 = L::load(cpu, load(&a[451]));
+    let v6_3 = L::load(cpu, load(&a[627]));
     let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
-    let v6_4 = L::load(cpu, load(&a[452]));
+    let v6_4 = L::load(cpu, load(&a[628]));
     let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
-    let v6_5 = L::load(cpu, load(&a[453]));
+    let v6_5 = L::load(cpu, load(&a[629]));
     let f6_1_t6 = L::c(cpu, 0.5) * v6_5;
-    let w6_t1 = L::load(cpu, load(&a[456]));
-    let w6_t2 = L::load(cpu, load(&a[457]));
+    let w6_t1 = L::load(cpu, load(&a[632]));
+    let w6_t2 = L::load(cpu, load(&a[633]));
     let f6_1_t7 = w6_t1 - w6_t2;
-    let w6_t5 = L::load(cpu, load(&a[463]));
-    let w5_4 = L::load(cpu, load(&a[412]));
+    let w6_t5 = L::load(cpu, load(&a[639]));
+    let w5_4 = L::load(cpu, load(&a[588]));
     let f6_1_t8 = L::c(cpu, 0.9999999999932537).madd(w5_4, w6_t5);
-    let w6_t3 = L::load(cpu, load(&a[460]));
-    let w6_t4 = L::load(cpu, load(&a[461]));
+    let w6_t3 = L::load(cpu, load(&a[636]));
+    let w6_t4 = L::load(cpu, load(&a[637]));
     let f6_1_t9 = w6_t3 - w6_t4;
-    let w6_2 = L::load(cpu, load(&a[465]));
+    let w6_2 = L::load(cpu, load(&a[641]));
     let f6_1_t10 = w6_2 * f6_1_t2;
-    let w6_1 = L::load(cpu, load(&a[458]));
+    let w6_1 = L::load(cpu, load(&a[634]));
     let f6_1_t11 = w6_1 * f6_1_t3;
     let f6_1_t12 = w6_2 * f6_1_t1;
-    let w6_0 = L::load(cpu, load(&a[455]));
+    let w6_0 = L::load(cpu, load(&a[631]));
     let f6_1_t13 = w6_0 * f6_1_t3;
     let f6_1_t14 = f6_1_t1 * f6_1_t7;
     let f6_1_t15 = w6_0 * f6_1_t2;
     let f6_1_t16 = f6_1_t2 * f6_1_t8;
-    let w6_4 = L::load(cpu, load(&a[462]));
+    let w6_4 = L::load(cpu, load(&a[638]));
     let f6_1_t17 = w6_4 * f6_1_t3;
     let f6_1_t18 = w6_1 * f6_1_t6;
     let f6_1_t19 = f6_1_t1 * f6_1_t9;
     let f6_1_t20 = f6_1_t4 * f6_1_t7;
     let f6_1_1 = f6_1_t12 + f6_1_t13;
     let f6_1_2 = f6_1_t14 - f6_1_t15;
-    let wd6_0 = L::load(cpu, load(&a[473]));
+    let wd6_0 = L::load(cpu, load(&a[649]));
     let f6_1_0 = wd6_0 + (f6_1_t11 - f6_1_t10);
-    let e6_1 = L::load(cpu, load(&a[478]));
+    let e6_1 = L::load(cpu, load(&a[654]));
     let adot6_1_t1 = e6_1 * f6_1_1;
-    let e6_2 = L::load(cpu, load(&a[479]));
-    let e6_0 = L::load(cpu, load(&a[477]));
-    let p6_1 = L::load(cpu, load(&a[99]));
+    let e6_2 = L::load(cpu, load(&a[655]));
+    let e6_0 = L::load(cpu, load(&a[653]));
+    let p6_1 = L::load(cpu, load(&a[194]));
     let adot6_1 = -(p6_1 * (e6_2.madd(f6_1_2, e6_0.madd(f6_1_0, adot6_1_t1))));
-    store(&a[246], adot6_1.store());
+    store(&a[417], adot6_1.store());
     let f6_2_t1 = w6_1 * f6_1_t1;
     let f6_3_0 = f6_1_t10 + f6_1_t11;
     let f6_2_2 = f6_1_t15 + f6_2_t1;
-    let wd6_1 = L::load(cpu, load(&a[474]));
+    let wd6_1 = L::load(cpu, load(&a[650]));
     let f6_2_1 = wd6_1 + (f6_1_t12 - f6_1_t13);
     let adot6_2_t1 = e6_0 * f6_3_0;
-    let p6_2 = L::load(cpu, load(&a[100]));
+    let p6_2 = L::load(cpu, load(&a[195]));
     let adot6_2 = -(p6_2 * (e6_2.madd(f6_2_2, e6_1.madd(f6_2_1, -adot6_2_t1))));
-    store(&a[247], adot6_2.store());
-    let wd6_2 = L::load(cpu, load(&a[472]));
+    store(&a[418], adot6_2.store());
+    let wd6_2 = L::load(cpu, load(&a[648]));
     let f6_3_2 = wd6_2 + (f6_1_t14 + f6_1_t15);
-    let p6_3 = L::load(cpu, load(&a[101]));
+    let p6_3 = L::load(cpu, load(&a[196]));
     let adot6_3 = -(p6_3 * (e6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1)));
-    store(&a[248], adot6_3.store());
+    store(&a[419], adot6_3.store());
     let f6_4_t1 = w6_1 * f6_1_t2;
     let f6_4_t2 = w6_0 * f6_1_t1;
     let f6_4_t3 = f6_1_t2 * f6_1_t7;
@@ -2506,9 +2507,9 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f6_4_t5 = L::c(cpu, 2.0) * f6_1_t13;
     let f6_4_0 = wd6_1 - f6_4_t5;
     let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t11, wd6_0);
-    let p6_4 = L::load(cpu, load(&a[102]));
+    let p6_4 = L::load(cpu, load(&a[197]));
     let adot6_4 = -(p6_4 * (e6_2.madd(f6_4_2, e6_1.madd(f6_4_1, e6_0 * f6_4_0))));
-    store(&a[249], adot6_4.store());
+    store(&a[420], adot6_4.store());
     let f6_5_t1 = f6_1_t3 * f6_1_t7;
     let f6_5_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t3);
     let f6_5_1 = f6_5_t2 - f6_4_t4;
@@ -2516,15 +2517,15 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f6_5_t4 = L::c(cpu, 2.0) * f6_1_t10;
     let f6_5_0 = wd6_2 + (f6_2_t1 + (f6_1_t14 + f6_5_t3));
     let f6_5_2 = wd6_0 + (f6_5_t1 + (f6_1_t11 - f6_5_t4));
-    let p6_5 = L::load(cpu, load(&a[103]));
+    let p6_5 = L::load(cpu, load(&a[198]));
     let adot6_5 = -(p6_5 * (e6_2.madd(f6_5_2, e6_1.madd(f6_5_1, e6_0 * f6_5_0))));
-    store(&a[250], adot6_5.store());
+    store(&a[421], adot6_5.store());
     let f6_6_0 = L::c(cpu, 2.0).madd(f6_4_t1, -f6_5_t2);
     let f6_6_1 = wd6_2 + (f6_1_t14 - f6_2_t1);
     let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t12, wd6_1);
-    let p6_6 = L::load(cpu, load(&a[104]));
+    let p6_6 = L::load(cpu, load(&a[199]));
     let adot6_6 = -(p6_6 * (e6_2.madd(f6_6_2, e6_1.madd(f6_6_1, e6_0 * f6_6_0))));
-    store(&a[251], adot6_6.store());
+    store(&a[422], adot6_6.store());
     let f6_7_t1 = w6_4 * f6_1_t1;
     let f6_7_t2 = f6_1_t1 * f6_1_t8;
     let f6_7_0 = w6_1.madd(f6_1_t5, f6_1_t5 * f6_1_t7);
@@ -2532,22 +2533,22 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f6_7_t3 = L::c(cpu, 2.0) * (w6_0 * f6_1_t5);
     let f6_7_t4 = f6_7_t1 + (L::c(cpu, 2.0).madd(f6_1_t20, f6_1_t19) + f6_7_t3);
     let f6_7_t5 = L::c(cpu, 2.0) * (w6_2 * f6_1_t4);
-    let w6_5 = L::load(cpu, load(&a[464]));
+    let w6_5 = L::load(cpu, load(&a[640]));
     let f6_7_t6 = w6_5.madd(f6_1_t1, f6_7_t5);
     let f6_7_t7 = L::c(cpu, 2.0) * (w6_0 * f6_1_t6);
-    let wd5_4 = L::load(cpu, load(&a[428]));
-    let wd6_t5 = L::load(cpu, load(&a[470]));
+    let wd5_4 = L::load(cpu, load(&a[604]));
+    let wd6_t5 = L::load(cpu, load(&a[646]));
     let f6_7_1 = L::c(cpu, 0.9999999999932537).madd(wd5_4, wd6_t5) - f6_7_t4;
-    let wd6_4 = L::load(cpu, load(&a[476]));
+    let wd6_4 = L::load(cpu, load(&a[652]));
     let f6_7_2 = wd6_4 + (f6_7_t2 + (f6_7_t6 - f6_7_t7));
     let f6_7_4 = wd6_2 + f6_5_t3;
-    let wd6_t3 = L::load(cpu, load(&a[468]));
-    let wd6_t1 = L::load(cpu, load(&a[466]));
+    let wd6_t3 = L::load(cpu, load(&a[644]));
+    let wd6_t1 = L::load(cpu, load(&a[642]));
     let f6_7_5 = f6_4_t5 + (wd6_t1 - wd6_t3);
-    let e6_5 = L::load(cpu, load(&a[482]));
-    let e6_4 = L::load(cpu, load(&a[481]));
-    let e6_3 = L::load(cpu, load(&a[480]));
-    let p6_7 = L::load(cpu, load(&a[105]));
+    let e6_5 = L::load(cpu, load(&a[658]));
+    let e6_4 = L::load(cpu, load(&a[657]));
+    let e6_3 = L::load(cpu, load(&a[656]));
+    let p6_7 = L::load(cpu, load(&a[200]));
     let adot6_7 = -(p6_7
         * (e6_5
             .madd(
@@ -2562,22 +2563,22 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[252], adot6_7.store());
+    store(&a[423], adot6_7.store());
     let f6_8_t1 = w6_5 * f6_1_t2;
     let f6_8_t2 = f6_1_t3 * f6_1_t9;
     let f6_8_1 = w6_5.madd(f6_1_t3, f6_1_t3 * f6_1_t8);
     let f6_8_4 = L::c(cpu, -2.0).madd(f6_4_t2, -f6_5_t2);
     let f6_8_t3 = L::c(cpu, 2.0) * (w6_2 * f6_1_t5);
-    let wd6_5 = L::load(cpu, load(&a[471]));
+    let wd6_5 = L::load(cpu, load(&a[647]));
     let f6_8_0 = wd6_5
         + ((-w6_1).madd(f6_1_t4, f6_7_t1 + (f6_7_t3 + (f6_1_t19 + f6_1_t20))));
-    let wd6_3 = L::load(cpu, load(&a[475]));
+    let wd6_3 = L::load(cpu, load(&a[651]));
     let f6_8_2 = f6_1_t6
         .madd(f6_1_t7, f6_8_t3 - (f6_1_t16 + f6_1_t17) - f6_1_t18 - f6_8_t1) - f6_8_t2
         - wd6_3;
     let f6_8_3 = f6_2_t1 - f6_1_t14 - wd6_2;
     let f6_8_5 = wd6_0 + (f6_1_t11 - f6_5_t1);
-    let p6_8 = L::load(cpu, load(&a[106]));
+    let p6_8 = L::load(cpu, load(&a[201]));
     let adot6_8 = -(p6_8
         * (e6_5
             .madd(
@@ -2592,15 +2593,15 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[253], adot6_8.store());
+    store(&a[424], adot6_8.store());
     let f6_9_5 = f6_4_t3 - (f6_4_t1 + f6_4_t4);
     let f6_9_t1 = L::c(cpu, 2.0) * f6_1_t18;
-    let wd6_t4 = L::load(cpu, load(&a[469]));
-    let wd6_t2 = L::load(cpu, load(&a[467]));
+    let wd6_t4 = L::load(cpu, load(&a[645]));
+    let wd6_t2 = L::load(cpu, load(&a[643]));
     let f6_9_0 = f6_7_t7 - f6_7_t6 - f6_7_t2 + (wd6_t2 - wd6_t4);
     let f6_9_1 = wd6_3 + (f6_8_t2 + (f6_1_t17 - f6_8_t3 + f6_9_t1));
     let f6_9_4 = f6_5_t4 - wd6_0;
-    let p6_9 = L::load(cpu, load(&a[107]));
+    let p6_9 = L::load(cpu, load(&a[202]));
     let adot6_9 = -(p6_9
         * (e6_5
             .madd(
@@ -2615,14 +2616,14 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[254], adot6_9.store());
+    store(&a[425], adot6_9.store());
     let f6_10_0 = f6_1_t5.madd(f6_1_t8, w6_5 * f6_1_t5);
     let f6_10_t1 = f6_1_t4.madd(f6_1_t8, w6_5 * f6_1_t4);
     let f6_10_2 = f6_1_t4.madd(f6_1_t9, w6_4 * f6_1_t4);
     let f6_10_3 = wd6_3 + (f6_8_t1 + (f6_9_t1 + (f6_1_t16 - f6_8_t3)));
     let f6_10_4 = wd6_4 + (f6_7_t5 - f6_7_t7);
     let f6_10_5 = wd6_5 + f6_7_t4;
-    let p6_10 = L::load(cpu, load(&a[108]));
+    let p6_10 = L::load(cpu, load(&a[203]));
     let adot6_10 = -(p6_10
         * (e6_5
             .madd(
@@ -2637,11 +2638,11 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[255], adot6_10.store());
+    store(&a[426], adot6_10.store());
     if let Some(u) = update {
         u.update(
             a,
-            7,
+            304,
             5,
             [
                 adot6_1.store(),
@@ -2657,16 +2658,16 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a6_9 = L::load(cpu, load(&a[177]));
-    let a6_8 = L::load(cpu, load(&a[176]));
-    let a6_7 = L::load(cpu, load(&a[175]));
-    let a6_6 = L::load(cpu, load(&a[174]));
-    let a6_5 = L::load(cpu, load(&a[173]));
-    let a6_4 = L::load(cpu, load(&a[172]));
-    let a6_3 = L::load(cpu, load(&a[171]));
-    let a6_2 = L::load(cpu, load(&a[170]));
-    let a6_1 = L::load(cpu, load(&a[169]));
-    let a6_10 = L::load(cpu, load(&a[178]));
+    let a6_9 = L::load(cpu, load(&a[312]));
+    let a6_8 = L::load(cpu, load(&a[311]));
+    let a6_7 = L::load(cpu, load(&a[310]));
+    let a6_6 = L::load(cpu, load(&a[309]));
+    let a6_5 = L::load(cpu, load(&a[308]));
+    let a6_4 = L::load(cpu, load(&a[307]));
+    let a6_3 = L::load(cpu, load(&a[306]));
+    let a6_2 = L::load(cpu, load(&a[305]));
+    let a6_1 = L::load(cpu, load(&a[304]));
+    let a6_10 = L::load(cpu, load(&a[313]));
     let n3648 = a6_10
         .madd(
             f6_10_0,
@@ -2696,7 +2697,7 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[608], n3648.store());
+    store(&a[784], n3648.store());
     let n3649 = (-a6_10)
         .madd(
             f6_10_t1,
@@ -2726,7 +2727,7 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[609], n3649.store());
+    store(&a[785], n3649.store());
     let n3650 = a6_10
         .madd(
             f6_10_2,
@@ -2756,13 +2757,13 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[610], n3650.store());
+    store(&a[786], n3650.store());
     let n3651 = a6_10.madd(f6_10_3, a6_9.madd(f6_6_2, a6_8.madd(f6_8_3, a6_7 * f6_7_3)));
-    store(&a[611], n3651.store());
+    store(&a[787], n3651.store());
     let n3652 = a6_10.madd(f6_10_4, a6_9.madd(f6_9_4, a6_8.madd(f6_8_4, a6_7 * f6_7_4)));
-    store(&a[612], n3652.store());
+    store(&a[788], n3652.store());
     let n3653 = a6_10.madd(f6_10_5, a6_9.madd(f6_9_5, a6_8.madd(f6_8_5, a6_7 * f6_7_5)));
-    store(&a[613], n3653.store());
+    store(&a[789], n3653.store());
 }
 /// Task 13 `cols_7`: 324 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 7's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_13(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
@@ -2783,41 +2784,41 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let v7_0 = L::load(cpu, load(&a[497]));
+    let v7_0 = L::load(cpu, load(&a[673]));
     let f7_1_t1 = L::c(cpu, 0.5) * v7_0;
-    let v7_1 = L::load(cpu, load(&a[498]));
+    let v7_1 = L::load(cpu, load(&a[674]));
     let f7_1_t2 = L::c(cpu, 0.5) * v7_1;
-    let v7_2 = L::load(cpu, load(&a[502]));
+    let v7_2 = L::load(cpu, load(&a[678]));
     let f7_1_t3 = L::c(cpu, 0.5) * v7_2;
-    let v7_3 = L::load(cpu, load(&a[499]));
+    let v7_3 = L::load(cpu, load(&a[675]));
     let f7_1_t4 = L::c(cpu, 0.5) * v7_3;
-    let v7_4 = L::load(cpu, load(&a[500]));
+    let v7_4 = L::load(cpu, load(&a[676]));
     let f7_1_t5 = L::c(cpu, 0.5) * v7_4;
-    let v7_5 = L::load(cpu, load(&a[501]));
+    let v7_5 = L::load(cpu, load(&a[677]));
     let f7_1_t6 = L::c(cpu, 0.5) * v7_5;
-    let w7_t4 = L::load(cpu, load(&a[504]));
-    let w7_t3 = L::load(cpu, load(&a[503]));
+    let w7_t4 = L::load(cpu, load(&a[680]));
+    let w7_t3 = L::load(cpu, load(&a[679]));
     let f7_1_t7 = w7_t4 - w7_t3;
-    let w7_t13 = L::load(cpu, load(&a[514]));
-    let w7_t12 = L::load(cpu, load(&a[513]));
+    let w7_t13 = L::load(cpu, load(&a[690]));
+    let w7_t12 = L::load(cpu, load(&a[689]));
     let f7_1_t8 = w7_t13 - w7_t12;
-    let w7_t9 = L::load(cpu, load(&a[508]));
-    let w7_t8 = L::load(cpu, load(&a[507]));
+    let w7_t9 = L::load(cpu, load(&a[684]));
+    let w7_t8 = L::load(cpu, load(&a[683]));
     let f7_1_t9 = w7_t9 - w7_t8;
-    let w7_t11 = L::load(cpu, load(&a[511]));
-    let w7_t10 = L::load(cpu, load(&a[510]));
+    let w7_t11 = L::load(cpu, load(&a[687]));
+    let w7_t10 = L::load(cpu, load(&a[686]));
     let f7_1_t10 = w7_t11 - w7_t10;
-    let w7_2 = L::load(cpu, load(&a[516]));
+    let w7_2 = L::load(cpu, load(&a[692]));
     let f7_1_t11 = w7_2 * f7_1_t2;
-    let w7_t7 = L::load(cpu, load(&a[506]));
+    let w7_t7 = L::load(cpu, load(&a[682]));
     let f7_1_t12 = w7_t7 * f7_1_t3;
     let f7_1_t13 = w7_2 * f7_1_t1;
     let f7_1_t14 = f7_1_t3 * f7_1_t7;
     let f7_1_t15 = w7_t7 * f7_1_t1;
-    let w7_0 = L::load(cpu, load(&a[505]));
+    let w7_0 = L::load(cpu, load(&a[681]));
     let f7_1_t16 = w7_0 * f7_1_t2;
     let f7_1_t17 = f7_1_t2 * f7_1_t8;
-    let w7_4 = L::load(cpu, load(&a[512]));
+    let w7_4 = L::load(cpu, load(&a[688]));
     let f7_1_t18 = w7_4.madd(f7_1_t3, f7_1_t17);
     let f7_1_t19 = f7_1_t3 * f7_1_t9;
     let f7_1_t20 = f7_1_t6 * f7_1_t7;
@@ -2826,88 +2827,88 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f7_1_t23 = w7_0 * f7_1_t3;
     let f7_1_1 = f7_1_t13 + f7_1_t23;
     let f7_1_2 = f7_1_t15 - f7_1_t16;
-    let wd7_0 = L::load(cpu, load(&a[525]));
+    let wd7_0 = L::load(cpu, load(&a[701]));
     let f7_1_0 = wd7_0 - (f7_1_t11 + f7_1_t12);
-    let e7_2 = L::load(cpu, load(&a[531]));
-    let e7_1 = L::load(cpu, load(&a[530]));
-    let e7_0 = L::load(cpu, load(&a[529]));
-    let p7_1 = L::load(cpu, load(&a[109]));
+    let e7_2 = L::load(cpu, load(&a[707]));
+    let e7_1 = L::load(cpu, load(&a[706]));
+    let e7_0 = L::load(cpu, load(&a[705]));
+    let p7_1 = L::load(cpu, load(&a[210]));
     let adot7_1 = -(p7_1 * (e7_2.madd(f7_1_2, e7_1.madd(f7_1_1, e7_0 * f7_1_0))));
-    store(&a[256], adot7_1.store());
+    store(&a[433], adot7_1.store());
     let f7_2_0 = f7_1_t12 - f7_1_t11;
     let f7_2_2 = f7_1_t16 - f7_1_t15;
-    let wd7_1 = L::load(cpu, load(&a[526]));
+    let wd7_1 = L::load(cpu, load(&a[702]));
     let f7_2_1 = wd7_1 + (f7_1_t13 + f7_1_t14);
-    let p7_2 = L::load(cpu, load(&a[110]));
+    let p7_2 = L::load(cpu, load(&a[211]));
     let adot7_2 = -(p7_2 * (e7_2.madd(f7_2_2, e7_1.madd(f7_2_1, e7_0 * f7_2_0))));
-    store(&a[257], adot7_2.store());
+    store(&a[434], adot7_2.store());
     let f7_3_0 = f7_1_t11 - f7_1_t12;
     let f7_3_1 = f7_1_t14 - f7_1_t13;
-    let wd7_2 = L::load(cpu, load(&a[524]));
+    let wd7_2 = L::load(cpu, load(&a[700]));
     let f7_3_2 = wd7_2 + (f7_1_t15 + f7_1_t16);
-    let p7_3 = L::load(cpu, load(&a[111]));
+    let p7_3 = L::load(cpu, load(&a[212]));
     let adot7_3 = -(p7_3 * (e7_2.madd(f7_3_2, e7_1.madd(f7_3_1, e7_0 * f7_3_0))));
-    store(&a[258], adot7_3.store());
+    store(&a[435], adot7_3.store());
     let f7_4_t1 = w7_t7 * f7_1_t2;
     let f7_4_t2 = w7_0 * f7_1_t1;
     let f7_4_t3 = L::c(cpu, 2.0) * f7_4_t1;
     let f7_4_2 = L::c(cpu, 2.0).madd(f7_4_t2, f7_4_t3);
     let f7_4_0 = wd7_1 + (f7_1_t14 - f7_1_t23);
     let f7_4_1 = (-L::c(cpu, 2.0)).madd(f7_1_t12, wd7_0);
-    let p7_4 = L::load(cpu, load(&a[112]));
+    let p7_4 = L::load(cpu, load(&a[213]));
     let adot7_4 = -(p7_4 * (e7_2.madd(f7_4_2, e7_1.madd(f7_4_1, e7_0 * f7_4_0))));
-    store(&a[259], adot7_4.store());
+    store(&a[436], adot7_4.store());
     let f7_5_t1 = f7_1_t1 * f7_1_t7;
     let f7_5_t2 = L::c(cpu, 2.0) * (w7_2 * f7_1_t3);
     let f7_5_1 = f7_5_t1 + (f7_5_t2 - f7_4_t2);
     let f7_5_t3 = L::c(cpu, 2.0) * f7_1_t11;
     let f7_5_0 = L::c(cpu, 2.0).madd(f7_1_t16, wd7_2);
     let f7_5_2 = wd7_0 - f7_5_t3;
-    let p7_5 = L::load(cpu, load(&a[113]));
+    let p7_5 = L::load(cpu, load(&a[214]));
     let adot7_5 = -(p7_5 * (e7_2.madd(f7_5_2, e7_1.madd(f7_5_1, e7_0 * f7_5_0))));
-    store(&a[260], adot7_5.store());
+    store(&a[437], adot7_5.store());
     let f7_6_t1 = f7_1_t2 * f7_1_t7;
     let f7_6_0 = L::c(cpu, -2.0).madd(f7_4_t1, -f7_5_t2);
     let f7_6_t2 = L::c(cpu, 2.0) * f7_1_t15;
     let f7_6_t3 = L::c(cpu, 2.0) * f7_1_t13;
     let f7_6_1 = wd7_2 + (f7_6_t1 + (f7_1_t16 + f7_6_t2));
     let f7_6_2 = wd7_1 + (f7_1_t23 + (f7_1_t14 + f7_6_t3));
-    let p7_6 = L::load(cpu, load(&a[114]));
+    let p7_6 = L::load(cpu, load(&a[215]));
     let adot7_6 = -(p7_6 * (e7_2.madd(f7_6_2, e7_1.madd(f7_6_1, e7_0 * f7_6_0))));
-    store(&a[261], adot7_6.store());
+    store(&a[438], adot7_6.store());
     let f7_7_t1 = w7_4 * f7_1_t1;
     let f7_7_t2 = f7_1_t1 * f7_1_t8;
     let f7_7_t3 = f7_1_t2 * f7_1_t9;
-    let w7_3 = L::load(cpu, load(&a[509]));
+    let w7_3 = L::load(cpu, load(&a[685]));
     let f7_7_t4 = w7_3 * f7_1_t3;
     let f7_7_3 = f7_4_t3 - f7_5_t2;
     let f7_7_t5 = L::c(cpu, 2.0) * (w7_t7 * f7_1_t4);
     let f7_7_t6 = w7_3.madd(f7_1_t2, f7_1_t21) + f7_7_t5;
     let f7_7_t7 = L::c(cpu, 2.0) * (w7_2 * f7_1_t4);
-    let w7_5 = L::load(cpu, load(&a[515]));
+    let w7_5 = L::load(cpu, load(&a[691]));
     let f7_7_t8 = w7_5.madd(f7_1_t1, f7_1_t19) + f7_7_t7;
-    let wd7_t9 = L::load(cpu, load(&a[521]));
-    let wd7_t10 = L::load(cpu, load(&a[522]));
+    let wd7_t9 = L::load(cpu, load(&a[697]));
+    let wd7_t10 = L::load(cpu, load(&a[698]));
     let f7_7_1 = f7_1_t5.madd(f7_1_t7, -(f7_7_t1 + (f7_1_t22 + f7_7_t6))) - f7_7_t3
         + (wd7_t10 - wd7_t9);
-    let wd7_4 = L::load(cpu, load(&a[528]));
+    let wd7_4 = L::load(cpu, load(&a[704]));
     let f7_7_2 = wd7_4
         + (f7_7_t4 + ((-w7_0).madd(f7_1_t6, f7_7_t2 + (f7_1_t20 + f7_7_t8))));
     let f7_7_4 = wd7_2 + (f7_1_t16 - f7_6_t1);
-    let wd7_t2 = L::load(cpu, load(&a[518]));
-    let wd7_t8 = L::load(cpu, load(&a[520]));
+    let wd7_t2 = L::load(cpu, load(&a[694]));
+    let wd7_t8 = L::load(cpu, load(&a[696]));
     let f7_7_5 = f7_1_t23 - f7_1_t14 + (wd7_t8 - wd7_t2);
-    let e7_5 = L::load(cpu, load(&a[534]));
-    let e7_4 = L::load(cpu, load(&a[533]));
-    let e7_3 = L::load(cpu, load(&a[532]));
-    let p7_7 = L::load(cpu, load(&a[115]));
+    let e7_5 = L::load(cpu, load(&a[710]));
+    let e7_4 = L::load(cpu, load(&a[709]));
+    let e7_3 = L::load(cpu, load(&a[708]));
+    let p7_7 = L::load(cpu, load(&a[216]));
     let adot7_7 = -(p7_7
         * (e7_5
             .madd(
                 f7_7_5,
                 e7_4.madd(f7_7_4, e7_3.madd(f7_7_3, e7_2.madd(f7_7_2, e7_1 * f7_7_1))),
             )));
-    store(&a[262], adot7_7.store());
+    store(&a[439], adot7_7.store());
     let f7_8_t1 = w7_5 * f7_1_t2;
     let f7_8_t2 = f7_1_t3 * f7_1_t10;
     let f7_9_2 = f7_1_t4.madd(f7_1_t7, w7_0 * f7_1_t4);
@@ -2915,12 +2916,12 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f7_8_t3 = L::c(cpu, 2.0) * f7_1_t22;
     let f7_8_t4 = L::c(cpu, 2.0) * (w7_2 * f7_1_t5);
     let f7_8_t5 = L::c(cpu, 2.0) * (w7_t7 * f7_1_t6);
-    let wd7_5 = L::load(cpu, load(&a[523]));
+    let wd7_5 = L::load(cpu, load(&a[699]));
     let f7_8_0 = wd7_5 + (f7_7_t3 + (f7_7_t1 + (f7_7_t6 + f7_8_t3)));
-    let wd7_3 = L::load(cpu, load(&a[527]));
+    let wd7_3 = L::load(cpu, load(&a[703]));
     let f7_8_2 = f7_8_t4 - f7_1_t18 + f7_8_t5 - f7_8_t1 - f7_8_t2 - wd7_3;
     let f7_8_t6 = wd7_2 + f7_6_t2;
-    let p7_8 = L::load(cpu, load(&a[116]));
+    let p7_8 = L::load(cpu, load(&a[217]));
     let adot7_8 = -(p7_8
         * (e7_5
             .madd(
@@ -2935,16 +2936,16 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[263], adot7_8.store());
+    store(&a[440], adot7_8.store());
     let f7_9_5 = f7_5_t1 + (f7_4_t3 - f7_4_t2);
     let f7_9_t1 = L::c(cpu, 2.0) * f7_1_t20;
     let f7_9_t2 = wd7_4 + (f7_7_t4 + (f7_7_t2 + (f7_7_t8 + f7_9_t1)));
     let f7_9_1 = wd7_3 + (f7_8_t2 + (f7_8_t1 + (f7_1_t18 - f7_8_t4 - f7_8_t5)));
     let f7_9_3 = wd7_1 + f7_6_t3;
-    let wd7_t5 = L::load(cpu, load(&a[519]));
-    let wd7_t1 = L::load(cpu, load(&a[517]));
+    let wd7_t5 = L::load(cpu, load(&a[695]));
+    let wd7_t1 = L::load(cpu, load(&a[693]));
     let f7_9_4 = f7_5_t3 + (wd7_t1 - wd7_t5);
-    let p7_9 = L::load(cpu, load(&a[117]));
+    let p7_9 = L::load(cpu, load(&a[218]));
     let adot7_9 = -(p7_9
         * (e7_5
             .madd(
@@ -2959,14 +2960,14 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[264], adot7_9.store());
+    store(&a[441], adot7_9.store());
     let f7_10_0 = f7_1_t5.madd(f7_1_t8, w7_5 * f7_1_t5);
     let f7_10_1 = f7_1_t6.madd(f7_1_t9, w7_3 * f7_1_t6);
     let f7_10_2 = f7_1_t4.madd(f7_1_t10, w7_4 * f7_1_t4);
     let f7_10_3 = wd7_3 + (f7_8_t1 + (f7_1_t17 - f7_8_t4 - f7_8_t5));
     let f7_10_4 = wd7_4 + (f7_7_t4 + (f7_9_t1 + (f7_1_t19 + f7_7_t7)));
     let f7_10_5 = wd7_5 + (f7_7_t1 + (f7_8_t3 + (f7_1_t21 + f7_7_t5)));
-    let p7_10 = L::load(cpu, load(&a[118]));
+    let p7_10 = L::load(cpu, load(&a[219]));
     let adot7_10 = -(p7_10
         * (e7_5
             .madd(
@@ -2981,11 +2982,11 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             )));
-    store(&a[265], adot7_10.store());
+    store(&a[442], adot7_10.store());
     if let Some(u) = update {
         u.update(
             a,
-            7,
+            320,
             6,
             [
                 adot7_1.store(),
@@ -3001,15 +3002,15 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a7_9 = L::load(cpu, load(&a[187]));
-    let a7_8 = L::load(cpu, load(&a[186]));
-    let a7_6 = L::load(cpu, load(&a[184]));
-    let a7_5 = L::load(cpu, load(&a[183]));
-    let a7_4 = L::load(cpu, load(&a[182]));
-    let a7_3 = L::load(cpu, load(&a[181]));
-    let a7_2 = L::load(cpu, load(&a[180]));
-    let a7_1 = L::load(cpu, load(&a[179]));
-    let a7_10 = L::load(cpu, load(&a[188]));
+    let a7_9 = L::load(cpu, load(&a[328]));
+    let a7_8 = L::load(cpu, load(&a[327]));
+    let a7_6 = L::load(cpu, load(&a[325]));
+    let a7_5 = L::load(cpu, load(&a[324]));
+    let a7_4 = L::load(cpu, load(&a[323]));
+    let a7_3 = L::load(cpu, load(&a[322]));
+    let a7_2 = L::load(cpu, load(&a[321]));
+    let a7_1 = L::load(cpu, load(&a[320]));
+    let a7_10 = L::load(cpu, load(&a[329]));
     let F7_0 = a7_10
         .madd(
             f7_10_0,
@@ -3035,8 +3036,8 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[624], F7_0.store());
-    let a7_7 = L::load(cpu, load(&a[185]));
+    store(&a[800], F7_0.store());
+    let a7_7 = L::load(cpu, load(&a[326]));
     let F7_1 = a7_10
         .madd(
             f7_10_1,
@@ -3066,7 +3067,7 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[625], F7_1.store());
+    store(&a[801], F7_1.store());
     let F7_2 = a7_10
         .madd(
             f7_10_2,
@@ -3096,14 +3097,14 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[626], F7_2.store());
+    store(&a[802], F7_2.store());
     let F7_3 = a7_10
         .madd(f7_10_3, a7_9.madd(f7_9_3, (-a7_8).madd(f7_8_t6, a7_7 * f7_7_3)));
-    store(&a[627], F7_3.store());
+    store(&a[803], F7_3.store());
     let F7_4 = a7_10.madd(f7_10_4, a7_9.madd(f7_9_4, a7_8.madd(f7_8_4, a7_7 * f7_7_4)));
-    store(&a[628], F7_4.store());
+    store(&a[804], F7_4.store());
     let F7_5 = a7_10.madd(f7_10_5, a7_9.madd(f7_9_5, a7_8.madd(f7_4_1, a7_7 * f7_7_5)));
-    store(&a[629], F7_5.store());
+    store(&a[805], F7_5.store());
 }
 /// Task 14 `down_7`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
@@ -3120,11 +3121,11 @@ fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F7_2 = L::load(cpu, load(&a[626]));
-    let s7 = L::load(cpu, load(&a[496]));
-    let kd7 = L::load(cpu, load(&a[48]));
+    let F7_2 = L::load(cpu, load(&a[802]));
+    let s7 = L::load(cpu, load(&a[672]));
+    let kd7 = L::load(cpu, load(&a[209]));
     let tau7 = (-kd7).madd(s7, F7_2);
-    store(&a[195], tau7.store());
+    store(&a[432], tau7.store());
 }
 /// Task 15 `down_6`: 56 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
@@ -3141,18 +3142,18 @@ fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let sin_q7 = L::load(cpu, load(&a[483]));
-    let F7_3 = L::load(cpu, load(&a[627]));
+    let sin_q7 = L::load(cpu, load(&a[659]));
+    let F7_3 = L::load(cpu, load(&a[803]));
     let F6_t1 = sin_q7 * F7_3;
-    let X7_00 = L::load(cpu, load(&a[484]));
-    let F7_4 = L::load(cpu, load(&a[628]));
+    let X7_00 = L::load(cpu, load(&a[660]));
+    let F7_4 = L::load(cpu, load(&a[804]));
     let F6_t2 = X7_00 * F7_4;
-    let F7_0 = L::load(cpu, load(&a[624]));
+    let F7_0 = L::load(cpu, load(&a[800]));
     let F6_t3 = sin_q7 * F7_0;
-    let F7_1 = L::load(cpu, load(&a[625]));
+    let F7_1 = L::load(cpu, load(&a[801]));
     let F6_t4 = X7_00 * F7_1;
-    let n3648 = L::load(cpu, load(&a[608]));
-    let F7_5 = L::load(cpu, load(&a[629]));
+    let n3648 = L::load(cpu, load(&a[784]));
+    let F7_5 = L::load(cpu, load(&a[805]));
     let F6_0 = n3648
         + ((-L::c(cpu, 0.0000003563008950246177))
             .madd(
@@ -3164,9 +3165,9 @@ fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(F6_t1, (-sin_q7).madd(F7_1, X7_00 * F7_0)),
                     ),
             ));
-    store(&a[640], F6_0.store());
-    let n3649 = L::load(cpu, load(&a[609]));
-    let F7_2 = L::load(cpu, load(&a[626]));
+    store(&a[816], F6_0.store());
+    let n3649 = L::load(cpu, load(&a[785]));
+    let F7_2 = L::load(cpu, load(&a[802]));
     let F6_1 = n3649
         + (L::c(cpu, 0.0000002791635878543396)
             .madd(
@@ -3186,10 +3187,10 @@ fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[641], F6_1.store());
-    let n3650 = L::load(cpu, load(&a[610]));
-    let X7_42 = L::load(cpu, load(&a[486]));
-    let X7_t1 = L::load(cpu, load(&a[485]));
+    store(&a[817], F6_1.store());
+    let n3650 = L::load(cpu, load(&a[786]));
+    let X7_42 = L::load(cpu, load(&a[662]));
+    let X7_t1 = L::load(cpu, load(&a[661]));
     let F6_2 = n3650
         + (L::c(cpu, 0.07599999999948728)
             .madd(
@@ -3209,11 +3210,11 @@ fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[642], F6_2.store());
-    let n3651 = L::load(cpu, load(&a[611]));
+    store(&a[818], F6_2.store());
+    let n3651 = L::load(cpu, load(&a[787]));
     let F6_3 = n3651 + ((-sin_q7).madd(F7_4, X7_00 * F7_3));
-    store(&a[643], F6_3.store());
-    let n3652 = L::load(cpu, load(&a[612]));
+    store(&a[819], F6_3.store());
+    let n3652 = L::load(cpu, load(&a[788]));
     let F6_4 = n3652
         + (L::c(cpu, 0.9999999999932537)
             .madd(
@@ -3221,8 +3222,8 @@ fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                 (-L::c(cpu, 0.000003673205103346574))
                     .madd(F6_t2, L::c(cpu, -0.000003673205103346574) * F6_t1),
             ));
-    store(&a[644], F6_4.store());
-    let n3653 = L::load(cpu, load(&a[613]));
+    store(&a[820], F6_4.store());
+    let n3653 = L::load(cpu, load(&a[789]));
     let F6_5 = n3653
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(
@@ -3230,11 +3231,11 @@ fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                 (-L::c(cpu, 0.9999999999932537))
                     .madd(F6_t2, L::c(cpu, -0.9999999999932537) * F6_t1),
             ));
-    store(&a[645], F6_5.store());
-    let s6 = L::load(cpu, load(&a[448]));
-    let kd6 = L::load(cpu, load(&a[47]));
+    store(&a[821], F6_5.store());
+    let s6 = L::load(cpu, load(&a[624]));
+    let kd6 = L::load(cpu, load(&a[193]));
     let tau6 = (-kd6).madd(s6, F6_2);
-    store(&a[194], tau6.store());
+    store(&a[416], tau6.store());
 }
 /// Task 16 `down_5`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
@@ -3251,21 +3252,21 @@ fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let sin_q6 = L::load(cpu, load(&a[435]));
-    let F6_0 = L::load(cpu, load(&a[640]));
+    let sin_q6 = L::load(cpu, load(&a[611]));
+    let F6_0 = L::load(cpu, load(&a[816]));
     let F5_t1 = sin_q6 * F6_0;
-    let X6_00 = L::load(cpu, load(&a[436]));
-    let F6_1 = L::load(cpu, load(&a[641]));
+    let X6_00 = L::load(cpu, load(&a[612]));
+    let F6_1 = L::load(cpu, load(&a[817]));
     let F5_t2 = X6_00 * F6_1;
-    let F6_3 = L::load(cpu, load(&a[643]));
+    let F6_3 = L::load(cpu, load(&a[819]));
     let F5_t3 = sin_q6 * F6_3;
-    let F6_4 = L::load(cpu, load(&a[644]));
+    let F6_4 = L::load(cpu, load(&a[820]));
     let F5_t4 = X6_00 * F6_4;
-    let n3793 = L::load(cpu, load(&a[594]));
+    let n3793 = L::load(cpu, load(&a[770]));
     let F5_0 = n3793 + ((-sin_q6).madd(F6_1, X6_00 * F6_0));
-    store(&a[656], F5_0.store());
-    let n3784 = L::load(cpu, load(&a[592]));
-    let F6_2 = L::load(cpu, load(&a[642]));
+    store(&a[832], F5_0.store());
+    let n3784 = L::load(cpu, load(&a[768]));
+    let F6_2 = L::load(cpu, load(&a[818]));
     let F5_1 = n3784
         + ((-L::c(cpu, 0.9999999999932537))
             .madd(
@@ -3273,8 +3274,8 @@ fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                 (-L::c(cpu, 0.000003673205103346574))
                     .madd(F5_t2, L::c(cpu, -0.000003673205103346574) * F5_t1),
             ));
-    store(&a[657], F5_1.store());
-    let n3785 = L::load(cpu, load(&a[593]));
+    store(&a[833], F5_1.store());
+    let n3785 = L::load(cpu, load(&a[769]));
     let F5_2 = n3785
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(
@@ -3282,12 +3283,12 @@ fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                 L::c(cpu, 0.9999999999932537)
                     .madd(F5_t2, L::c(cpu, 0.9999999999932537) * F5_t1),
             ));
-    store(&a[658], F5_2.store());
-    let n3794 = L::load(cpu, load(&a[595]));
+    store(&a[834], F5_2.store());
+    let n3794 = L::load(cpu, load(&a[771]));
     let F5_3 = n3794 + ((-sin_q6).madd(F6_4, X6_00 * F6_3));
-    store(&a[659], F5_3.store());
-    let n3795 = L::load(cpu, load(&a[596]));
-    let F6_5 = L::load(cpu, load(&a[645]));
+    store(&a[835], F5_3.store());
+    let n3795 = L::load(cpu, load(&a[772]));
+    let F6_5 = L::load(cpu, load(&a[821]));
     let F5_4 = n3795
         + ((-L::c(cpu, 0.9999999999932537))
             .madd(
@@ -3295,8 +3296,8 @@ fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                 (-L::c(cpu, 0.000003673205103346574))
                     .madd(F5_t4, L::c(cpu, -0.000003673205103346574) * F5_t3),
             ));
-    store(&a[660], F5_4.store());
-    let n3796 = L::load(cpu, load(&a[597]));
+    store(&a[836], F5_4.store());
+    let n3796 = L::load(cpu, load(&a[773]));
     let F5_5 = n3796
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(
@@ -3304,11 +3305,11 @@ fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                 L::c(cpu, 0.9999999999932537)
                     .madd(F5_t4, L::c(cpu, 0.9999999999932537) * F5_t3),
             ));
-    store(&a[661], F5_5.store());
-    let s5 = L::load(cpu, load(&a[400]));
-    let kd5 = L::load(cpu, load(&a[46]));
+    store(&a[837], F5_5.store());
+    let s5 = L::load(cpu, load(&a[576]));
+    let kd5 = L::load(cpu, load(&a[177]));
     let tau5 = (-kd5).madd(s5, F5_2);
-    store(&a[193], tau5.store());
+    store(&a[400], tau5.store());
 }
 /// Task 17 `down_4`: 56 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
@@ -3325,18 +3326,18 @@ fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let sin_q5 = L::load(cpu, load(&a[387]));
-    let F5_3 = L::load(cpu, load(&a[659]));
+    let sin_q5 = L::load(cpu, load(&a[563]));
+    let F5_3 = L::load(cpu, load(&a[835]));
     let F4_t1 = sin_q5 * F5_3;
-    let X5_00 = L::load(cpu, load(&a[388]));
-    let F5_4 = L::load(cpu, load(&a[660]));
+    let X5_00 = L::load(cpu, load(&a[564]));
+    let F5_4 = L::load(cpu, load(&a[836]));
     let F4_t2 = X5_00 * F5_4;
-    let F5_0 = L::load(cpu, load(&a[656]));
+    let F5_0 = L::load(cpu, load(&a[832]));
     let F4_t3 = sin_q5 * F5_0;
-    let F5_1 = L::load(cpu, load(&a[657]));
+    let F5_1 = L::load(cpu, load(&a[833]));
     let F4_t4 = X5_00 * F5_1;
-    let n3904 = L::load(cpu, load(&a[576]));
-    let F5_5 = L::load(cpu, load(&a[661]));
+    let n3904 = L::load(cpu, load(&a[752]));
+    let F5_5 = L::load(cpu, load(&a[837]));
     let F4_0 = n3904
         + (L::c(cpu, 0.0000012580727478962017)
             .madd(
@@ -3348,9 +3349,9 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(F4_t1, (-sin_q5).madd(F5_1, X5_00 * F5_0)),
                     ),
             ));
-    store(&a[672], F4_0.store());
-    let n3915 = L::load(cpu, load(&a[577]));
-    let F5_2 = L::load(cpu, load(&a[658]));
+    store(&a[848], F4_0.store());
+    let n3915 = L::load(cpu, load(&a[753]));
+    let F5_2 = L::load(cpu, load(&a[834]));
     let F4_1 = n3915
         + (L::c(cpu, 0.00000028467339550935945)
             .madd(
@@ -3370,10 +3371,10 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[673], F4_1.store());
-    let n3916 = L::load(cpu, load(&a[578]));
-    let X5_t1 = L::load(cpu, load(&a[389]));
-    let X5_32 = L::load(cpu, load(&a[390]));
+    store(&a[849], F4_1.store());
+    let n3916 = L::load(cpu, load(&a[754]));
+    let X5_t1 = L::load(cpu, load(&a[565]));
+    let X5_32 = L::load(cpu, load(&a[566]));
     let F4_2 = n3916
         + ((-L::c(cpu, 0.07749999999947717))
             .madd(
@@ -3393,11 +3394,11 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[674], F4_2.store());
-    let n3917 = L::load(cpu, load(&a[579]));
+    store(&a[850], F4_2.store());
+    let n3917 = L::load(cpu, load(&a[755]));
     let F4_3 = n3917 + ((-sin_q5).madd(F5_4, X5_00 * F5_3));
-    store(&a[675], F4_3.store());
-    let n3918 = L::load(cpu, load(&a[580]));
+    store(&a[851], F4_3.store());
+    let n3918 = L::load(cpu, load(&a[756]));
     let F4_4 = n3918
         + ((-L::c(cpu, 0.9999999999932537))
             .madd(
@@ -3405,8 +3406,8 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                 (-L::c(cpu, 0.000003673205103346574))
                     .madd(F4_t2, L::c(cpu, -0.000003673205103346574) * F4_t1),
             ));
-    store(&a[676], F4_4.store());
-    let n3919 = L::load(cpu, load(&a[581]));
+    store(&a[852], F4_4.store());
+    let n3919 = L::load(cpu, load(&a[757]));
     let F4_5 = n3919
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(
@@ -3414,11 +3415,11 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                 L::c(cpu, 0.9999999999932537)
                     .madd(F4_t2, L::c(cpu, 0.9999999999932537) * F4_t1),
             ));
-    store(&a[677], F4_5.store());
-    let s4 = L::load(cpu, load(&a[352]));
-    let kd4 = L::load(cpu, load(&a[45]));
+    store(&a[853], F4_5.store());
+    let s4 = L::load(cpu, load(&a[528]));
+    let kd4 = L::load(cpu, load(&a[161]));
     let tau4 = (-kd4).madd(s4, F4_2);
-    store(&a[192], tau4.store());
+    store(&a[384], tau4.store());
 }
 /// Task 18 `down_3`: 50 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
@@ -3435,22 +3436,22 @@ fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let sin_q4 = L::load(cpu, load(&a[350]));
-    let F4_0 = L::load(cpu, load(&a[672]));
+    let sin_q4 = L::load(cpu, load(&a[526]));
+    let F4_0 = L::load(cpu, load(&a[848]));
     let F3_t1 = sin_q4 * F4_0;
-    let X4_00 = L::load(cpu, load(&a[351]));
-    let F4_1 = L::load(cpu, load(&a[673]));
+    let X4_00 = L::load(cpu, load(&a[527]));
+    let F4_1 = L::load(cpu, load(&a[849]));
     let F3_t2 = X4_00 * F4_1;
-    let F4_3 = L::load(cpu, load(&a[675]));
+    let F4_3 = L::load(cpu, load(&a[851]));
     let F3_t3 = sin_q4 * F4_3;
-    let F4_4 = L::load(cpu, load(&a[676]));
+    let F4_4 = L::load(cpu, load(&a[852]));
     let F3_t4 = X4_00 * F4_4;
-    let n4048 = L::load(cpu, load(&a[560]));
+    let n4048 = L::load(cpu, load(&a[736]));
     let F3_0 = n4048 + ((-sin_q4).madd(F4_1, X4_00 * F4_0));
-    store(&a[688], F3_0.store());
-    let n4049 = L::load(cpu, load(&a[561]));
-    let F4_5 = L::load(cpu, load(&a[677]));
-    let F4_2 = L::load(cpu, load(&a[674]));
+    store(&a[864], F3_0.store());
+    let n4049 = L::load(cpu, load(&a[737]));
+    let F4_5 = L::load(cpu, load(&a[853]));
+    let F4_2 = L::load(cpu, load(&a[850]));
     let F3_1 = n4049
         + (L::c(cpu, 0.00000019284326792569511)
             .madd(
@@ -3470,8 +3471,8 @@ fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[689], F3_1.store());
-    let n4057 = L::load(cpu, load(&a[562]));
+    store(&a[865], F3_1.store());
+    let n4057 = L::load(cpu, load(&a[738]));
     let F3_2 = n4057
         + ((-L::c(cpu, 0.052499999999645816))
             .madd(
@@ -3491,11 +3492,11 @@ fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[690], F3_2.store());
-    let n4058 = L::load(cpu, load(&a[563]));
+    store(&a[866], F3_2.store());
+    let n4058 = L::load(cpu, load(&a[739]));
     let F3_3 = n4058 + ((-sin_q4).madd(F4_4, X4_00 * F4_3));
-    store(&a[691], F3_3.store());
-    let n4059 = L::load(cpu, load(&a[564]));
+    store(&a[867], F3_3.store());
+    let n4059 = L::load(cpu, load(&a[740]));
     let F3_4 = n4059
         + ((-L::c(cpu, 0.9999999999932537))
             .madd(
@@ -3503,8 +3504,8 @@ fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                 (-L::c(cpu, 0.000003673205103346574))
                     .madd(F3_t4, L::c(cpu, -0.000003673205103346574) * F3_t3),
             ));
-    store(&a[692], F3_4.store());
-    let n4060 = L::load(cpu, load(&a[565]));
+    store(&a[868], F3_4.store());
+    let n4060 = L::load(cpu, load(&a[741]));
     let F3_5 = n4060
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(
@@ -3512,11 +3513,11 @@ fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                 L::c(cpu, 0.9999999999932537)
                     .madd(F3_t4, L::c(cpu, 0.9999999999932537) * F3_t3),
             ));
-    store(&a[693], F3_5.store());
-    let s3 = L::load(cpu, load(&a[320]));
-    let kd3 = L::load(cpu, load(&a[44]));
+    store(&a[869], F3_5.store());
+    let s3 = L::load(cpu, load(&a[496]));
+    let kd3 = L::load(cpu, load(&a[145]));
     let tau3 = (-kd3).madd(s3, F3_2);
-    store(&a[191], tau3.store());
+    store(&a[368], tau3.store());
 }
 /// Task 19 `down_2`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
@@ -3533,16 +3534,16 @@ fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let sin_q3 = L::load(cpu, load(&a[305]));
-    let F3_0 = L::load(cpu, load(&a[688]));
+    let sin_q3 = L::load(cpu, load(&a[481]));
+    let F3_0 = L::load(cpu, load(&a[864]));
     let F2_t1 = sin_q3 * F3_0;
-    let X3_00 = L::load(cpu, load(&a[306]));
-    let F3_1 = L::load(cpu, load(&a[689]));
+    let X3_00 = L::load(cpu, load(&a[482]));
+    let F3_1 = L::load(cpu, load(&a[865]));
     let F2_t2 = X3_00 * F3_1;
-    let n4185 = L::load(cpu, load(&a[545]));
-    let F3_5 = L::load(cpu, load(&a[693]));
-    let F3_4 = L::load(cpu, load(&a[692]));
-    let F3_3 = L::load(cpu, load(&a[691]));
+    let n4185 = L::load(cpu, load(&a[721]));
+    let F3_5 = L::load(cpu, load(&a[869]));
+    let F3_4 = L::load(cpu, load(&a[868]));
+    let F3_3 = L::load(cpu, load(&a[867]));
     let F2_0 = n4185
         + (L::c(cpu, 0.000001076249095280546)
             .madd(
@@ -3554,9 +3555,9 @@ fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(sin_q3 * F3_3, (-sin_q3).madd(F3_1, X3_00 * F3_0)),
                     ),
             ));
-    store(&a[704], F2_0.store());
-    let n4187 = L::load(cpu, load(&a[546]));
-    let F3_2 = L::load(cpu, load(&a[690]));
+    store(&a[880], F2_0.store());
+    let n4187 = L::load(cpu, load(&a[722]));
+    let F3_2 = L::load(cpu, load(&a[866]));
     let F2_1 = n4187
         + ((-L::c(cpu, 0.9999999999932537))
             .madd(
@@ -3564,8 +3565,8 @@ fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                 (-L::c(cpu, 0.000003673205103346574))
                     .madd(F2_t2, L::c(cpu, -0.000003673205103346574) * F2_t1),
             ));
-    store(&a[705], F2_1.store());
-    let n4174 = L::load(cpu, load(&a[544]));
+    store(&a[881], F2_1.store());
+    let n4174 = L::load(cpu, load(&a[720]));
     let F2_2 = n4174
         + ((-L::c(cpu, 0.293))
             .madd(
@@ -3581,11 +3582,11 @@ fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[706], F2_2.store());
-    let s2 = L::load(cpu, load(&a[289]));
-    let kd2 = L::load(cpu, load(&a[43]));
+    store(&a[882], F2_2.store());
+    let s2 = L::load(cpu, load(&a[465]));
+    let kd2 = L::load(cpu, load(&a[129]));
     let tau2 = (-kd2).madd(s2, F2_2);
-    store(&a[190], tau2.store());
+    store(&a[352], tau2.store());
 }
 /// Task 20 `down_1`: 11 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
@@ -3602,13 +3603,13 @@ fn task_20_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qddr1 = L::load(cpu, load(&a[273]));
-    let a1_3 = L::load(cpu, load(&a[121]));
-    let F2_2 = L::load(cpu, load(&a[706]));
-    let F2_1 = L::load(cpu, load(&a[705]));
-    let X2_00 = L::load(cpu, load(&a[276]));
-    let F2_0 = L::load(cpu, load(&a[704]));
-    let sin_q2 = L::load(cpu, load(&a[275]));
+    let qddr1 = L::load(cpu, load(&a[449]));
+    let a1_3 = L::load(cpu, load(&a[226]));
+    let F2_2 = L::load(cpu, load(&a[882]));
+    let F2_1 = L::load(cpu, load(&a[881]));
+    let X2_00 = L::load(cpu, load(&a[452]));
+    let F2_0 = L::load(cpu, load(&a[880]));
+    let sin_q2 = L::load(cpu, load(&a[451]));
     let F1_2 = a1_3
         .madd(
             qddr1,
@@ -3622,10 +3623,10 @@ fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    let s1 = L::load(cpu, load(&a[274]));
-    let kd1 = L::load(cpu, load(&a[42]));
+    let s1 = L::load(cpu, load(&a[450]));
+    let kd1 = L::load(cpu, load(&a[113]));
     let tau1 = (-kd1).madd(s1, F1_2);
-    store(&a[189], tau1.store());
+    store(&a[336], tau1.store());
 }
 /// The task graph: tasks in a topological order with cost estimates and the scalars
 /// each edge carries.
@@ -3636,6 +3637,85 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     op_critical_path: 135,
     dof: 7,
     arena_len: ARENA_LEN,
+    io: &[
+        IoRun::new(0, 0, 1),
+        IoRun::new(1, 16, 1),
+        IoRun::new(2, 32, 1),
+        IoRun::new(3, 48, 1),
+        IoRun::new(4, 64, 1),
+        IoRun::new(5, 80, 1),
+        IoRun::new(6, 96, 1),
+        IoRun::new(7, 1, 1),
+        IoRun::new(8, 17, 1),
+        IoRun::new(9, 33, 1),
+        IoRun::new(10, 49, 1),
+        IoRun::new(11, 65, 1),
+        IoRun::new(12, 81, 1),
+        IoRun::new(13, 97, 1),
+        IoRun::new(14, 2, 1),
+        IoRun::new(15, 18, 1),
+        IoRun::new(16, 34, 1),
+        IoRun::new(17, 50, 1),
+        IoRun::new(18, 66, 1),
+        IoRun::new(19, 82, 1),
+        IoRun::new(20, 98, 1),
+        IoRun::new(21, 3, 1),
+        IoRun::new(22, 19, 1),
+        IoRun::new(23, 35, 1),
+        IoRun::new(24, 51, 1),
+        IoRun::new(25, 67, 1),
+        IoRun::new(26, 83, 1),
+        IoRun::new(27, 99, 1),
+        IoRun::new(28, 4, 1),
+        IoRun::new(29, 20, 1),
+        IoRun::new(30, 36, 1),
+        IoRun::new(31, 52, 1),
+        IoRun::new(32, 68, 1),
+        IoRun::new(33, 84, 1),
+        IoRun::new(34, 100, 1),
+        IoRun::new(35, 112, 1),
+        IoRun::new(36, 128, 1),
+        IoRun::new(37, 144, 1),
+        IoRun::new(38, 160, 1),
+        IoRun::new(39, 176, 1),
+        IoRun::new(40, 192, 1),
+        IoRun::new(41, 208, 1),
+        IoRun::new(42, 113, 1),
+        IoRun::new(43, 129, 1),
+        IoRun::new(44, 145, 1),
+        IoRun::new(45, 161, 1),
+        IoRun::new(46, 177, 1),
+        IoRun::new(47, 193, 1),
+        IoRun::new(48, 209, 1),
+        IoRun::new(49, 114, 10),
+        IoRun::new(59, 130, 10),
+        IoRun::new(69, 146, 10),
+        IoRun::new(79, 162, 10),
+        IoRun::new(89, 178, 10),
+        IoRun::new(99, 194, 10),
+        IoRun::new(109, 210, 10),
+        IoRun::new(119, 224, 10),
+        IoRun::new(129, 240, 10),
+        IoRun::new(139, 256, 10),
+        IoRun::new(149, 272, 10),
+        IoRun::new(159, 288, 10),
+        IoRun::new(169, 304, 10),
+        IoRun::new(179, 320, 10),
+        IoRun::new(189, 336, 1),
+        IoRun::new(190, 352, 1),
+        IoRun::new(191, 368, 1),
+        IoRun::new(192, 384, 1),
+        IoRun::new(193, 400, 1),
+        IoRun::new(194, 416, 1),
+        IoRun::new(195, 432, 1),
+        IoRun::new(196, 337, 10),
+        IoRun::new(206, 353, 10),
+        IoRun::new(216, 369, 10),
+        IoRun::new(226, 385, 10),
+        IoRun::new(236, 401, 10),
+        IoRun::new(246, 417, 10),
+        IoRun::new(256, 433, 10),
+    ],
     tasks: &[
         TaskSpec {
             name: "up_1",
@@ -3798,15 +3878,15 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
     ],
     constant_outputs: &[
-        (196, 0.0),
-        (197, 0.0),
-        (199, 0.0),
-        (200, 0.0),
-        (201, 0.0),
-        (202, 0.0),
-        (203, 0.0),
-        (204, 0.0),
-        (205, 0.0),
-        (215, 0.0),
+        (337, 0.0),
+        (338, 0.0),
+        (340, 0.0),
+        (341, 0.0),
+        (342, 0.0),
+        (343, 0.0),
+        (344, 0.0),
+        (345, 0.0),
+        (346, 0.0),
+        (362, 0.0),
     ],
 };

@@ -36,21 +36,19 @@ pub enum ExecutorError {
         /// The predecessor.
         pred: usize,
     },
-    /// The arena is too short for the law's inputs and outputs.
+    /// The graph's map of inputs and outputs to arena slots ([`GeneratedGraph::io`]) is wrong.
+    ///
+    /// [`GeneratedGraph::io`]: crate::taskgraph::GeneratedGraph::io
     #[error(
-        "robot `{robot}`, preset `{preset}`: the arena has {arena_len} slots but the {dof}-joint law needs at least {needed} for inputs and outputs; regenerate the task graph"
+        "robot `{robot}`, preset `{preset}`: the arena's input/output map is wrong: {reason}; regenerate the task graph"
     )]
-    ArenaTooShort {
+    IoMap {
         /// Robot name.
         robot: &'static str,
         /// Preset name.
         preset: &'static str,
-        /// Slots of the arena.
-        arena_len: usize,
-        /// Joints.
-        dof: usize,
-        /// Input plus output slots.
-        needed: usize,
+        /// What is wrong.
+        reason: String,
     },
     /// Two tasks write the same arena slot: running them on two workers would race.
     #[error(

@@ -46,6 +46,7 @@ mod predict;
 mod proof;
 mod resident;
 mod runtime;
+mod sharing;
 mod stats;
 mod wait;
 
@@ -63,6 +64,7 @@ pub use deadline::{DeadlineMonitor, Miss};
 pub use error::ExecutorError;
 pub use measure::{io_time_ns, measure_handoff, serial_cycle_ns, task_times_ns};
 pub use predict::{TaskIo, predicted_cycle, task_io};
+pub use sharing::{FalseSharing, false_sharing};
 pub use stats::{LatencyStats, median};
 pub use wait::Wait;
 
@@ -280,7 +282,7 @@ impl Executor {
             // Links whose estimates no task reads: nothing waits for them, so the caller updates them last.
             let mut updater = resident.updater(tick, &mut self.rates0);
             for &k in &resident.orphans {
-                updater.update_from_outputs(shared.arena(), dof, k);
+                updater.update_from_outputs(self.graph, shared.arena(), k);
             }
         }
         self.cycle = cycle;
@@ -296,9 +298,8 @@ impl Executor {
         if !self.resident() {
             return Err(ExecutorError::NotResident);
         }
-        let start = self.graph.layout().estimates_start();
-        let slots = &self.shared.arena()[start..start + PARAMS_PER_LINK * self.graph.dof];
-        Ok(slots.iter().map(load).collect())
+        let arena = self.shared.arena();
+        Ok((0..self.graph.dof).flat_map(|k| arena[self.graph.link_estimate_slots(k)].iter().map(load)).collect())
     }
 
     /// Replaces the resident estimates (ten per link, finite) between cycles. The rates the
@@ -319,9 +320,11 @@ impl Executor {
         if let Some(j) = estimates.iter().position(|a| !a.is_finite()) {
             return Err(bad(format!("entry {j} is {}", estimates[j])));
         }
-        let start = self.graph.layout().estimates_start();
-        for (slot, &a) in self.shared.arena()[start..].iter().zip(estimates) {
-            store(slot, a);
+        let arena = self.shared.arena();
+        for (k, a) in estimates.chunks_exact(PARAMS_PER_LINK).enumerate() {
+            for (slot, &a) in arena[self.graph.link_estimate_slots(k)].iter().zip(a) {
+                store(slot, a);
+            }
         }
         Ok(())
     }

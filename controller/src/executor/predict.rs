@@ -15,6 +15,8 @@
 //! writes them only when their bits change, which a control loop's do not, so they stay in
 //! the helper's cache and are not charged.
 
+use std::collections::HashSet;
+
 use super::error::ExecutorError;
 use super::proof::{input_reads, prove};
 use crate::schedule::{CommModel, Schedule, TaskGraph};
@@ -58,9 +60,11 @@ pub fn task_io(graph: &GeneratedGraph) -> Result<Vec<TaskIo>, ExecutorError> {
     let proof = prove(graph)?;
     let reads = input_reads(graph, &proof.writes)?;
     let layout = graph.layout();
-    let outputs = layout.input_len()..layout.input_len() + layout.output_len();
-    let rates = layout.input_len() + layout.n..outputs.end;
-    let count = |w: &[usize], r: &std::ops::Range<usize>| w.iter().filter(|s| r.contains(s)).count() as u32;
+    let slots =
+        |law: std::ops::Range<usize>| -> HashSet<usize> { graph.io_runs(law).iter().flat_map(|r| r.slots()).collect() };
+    let (nin, nout) = (layout.input_len(), layout.output_len());
+    let (outputs, rates) = (slots(nin..nin + nout), slots(nin + layout.n..nin + nout));
+    let count = |w: &[usize], r: &HashSet<usize>| w.iter().filter(|s| r.contains(s)).count() as u32;
     Ok(reads
         .into_iter()
         .zip(&proof.writes)

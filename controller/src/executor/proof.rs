@@ -48,20 +48,12 @@ pub(crate) fn prove(graph: &GeneratedGraph) -> Result<Proof, ExecutorError> {
         preset: graph.preset,
         source,
     })?;
-    let layout = graph.layout();
-    let (n_in, n_out) = (layout.input_len(), layout.output_len());
-    if graph.arena_len < n_in + n_out {
-        return Err(ExecutorError::ArenaTooShort {
-            robot: graph.robot,
-            preset: graph.preset,
-            arena_len: graph.arena_len,
-            dof: graph.dof,
-            needed: n_in + n_out,
-        });
-    }
+    check_io(graph).map_err(|reason| ExecutorError::IoMap { robot: graph.robot, preset: graph.preset, reason })?;
     let writes = writes(graph)?;
     let mut caller = vec![false; graph.arena_len];
-    caller[..n_in].fill(true);
+    for s in input_slots(graph) {
+        caller[s] = true;
+    }
     for &(slot, _) in graph.constant_outputs {
         caller[slot as usize] = true;
     }
@@ -74,12 +66,63 @@ pub(crate) fn prove(graph: &GeneratedGraph) -> Result<Proof, ExecutorError> {
             written[s] = true;
         }
     }
-    if let Some(output) = (0..n_out).find(|&o| !written[n_in + o]) {
-        return Err(ExecutorError::OutputNeverWritten { output, slot: n_in + output });
+    let layout = graph.layout();
+    let (n_in, n_out) = (layout.input_len(), layout.output_len());
+    let slot = |o: usize| graph.io_slot(n_in + o).expect("checked: the io runs cover the outputs");
+    if let Some(output) = (0..n_out).find(|&o| !written[slot(o)]) {
+        return Err(ExecutorError::OutputNeverWritten { output, slot: slot(output) });
     }
     let ancestry = Ancestry::new(tasks);
     reads_from_ancestors(graph, &ancestry, &writes)?;
     Ok(Proof { ancestry, writes })
+}
+
+/// Checks that `graph.io` places every input and output once, in runs that each lie in one
+/// block of the law and within the arena, and in ascending `law` order.
+fn check_io(graph: &GeneratedGraph) -> Result<(), String> {
+    let layout = graph.layout();
+    let n_in = layout.input_len();
+    let mut bounds: Vec<usize> = InputBlock::ALL.iter().map(|&b| layout.block(b).start).collect();
+    bounds.extend([n_in, n_in + layout.n, n_in + layout.output_len()]);
+    let mut next = 0;
+    let mut taken = vec![false; graph.arena_len];
+    for (i, r) in graph.io.iter().enumerate() {
+        let (law, slots) = (r.law_range(), r.slots());
+        if r.len == 0 || law.start != next {
+            return Err(format!("run {i} covers entries {law:?}, but the next entry to place is {next}"));
+        }
+        if let Some(b) = bounds.iter().find(|&&b| law.start < b && b < law.end) {
+            return Err(format!("run {i} (entries {law:?}) crosses the block boundary at entry {b}"));
+        }
+        if slots.end > graph.arena_len {
+            return Err(format!("run {i} takes slots {slots:?}, past the arena's {} slots", graph.arena_len));
+        }
+        if let Some(s) = slots.clone().find(|&s| taken[s]) {
+            return Err(format!("run {i} takes slot {s}, which an earlier run takes"));
+        }
+        taken[slots].fill(true);
+        next = law.end;
+    }
+    let needed = *bounds.last().expect("bounds are not empty");
+    if next != needed {
+        return Err(format!("the runs place entries 0..{next}, but the {}-joint law has {needed}", layout.n));
+    }
+    // The estimate update reads a link's `â_k` and `ȧ_k` as ten consecutive slots each.
+    for k in 0..layout.n {
+        let rates = layout.link_a_dot(k);
+        for (what, law) in [("â", layout.link_estimates(k)), ("ȧ", n_in + rates.start..n_in + rates.end)] {
+            let (first, last) = (graph.io_slot(law.start), graph.io_slot(law.end - 1));
+            if first.zip(last).is_none_or(|(f, l)| l != f + law.len() - 1) {
+                return Err(format!("link {}'s {what} (entries {law:?}) is not in one run", k + 1));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The slots of the law's inputs.
+pub(crate) fn input_slots(graph: &GeneratedGraph) -> impl Iterator<Item = usize> {
+    graph.io_runs(0..graph.layout().input_len()).iter().flat_map(|r| r.slots())
 }
 
 /// How many input slots each task reads, and how many of them are estimates `â` and gains
@@ -94,7 +137,8 @@ pub(crate) fn input_reads(
     let (estimates, gains) = (layout.block(InputBlock::AHat), layout.gains());
     let mut reads = vec![(0u32, 0u32, 0u32); graph.tasks.len()];
     for i in 0..layout.input_len() {
-        for t in readers(graph, writes, &arena, i..i + 1)? {
+        let s = graph.io_slot(i).expect("checked: the io runs cover the inputs");
+        for t in readers(graph, writes, &arena, s..s + 1)? {
             reads[t].0 += 1;
             reads[t].1 += u32::from(estimates.contains(&i));
             reads[t].2 += u32::from(gains.contains(&i));
@@ -202,9 +246,11 @@ fn reads_from_ancestors(
     writes: &[Vec<usize>],
 ) -> Result<(), ExecutorError> {
     let arena = graph.new_arena();
-    let n_in = graph.layout().input_len();
-    for (s, slot) in arena.iter().enumerate() {
-        store(slot, if s < n_in { fill(s, 0) } else { f64::from_bits(POISON) });
+    for slot in arena.iter() {
+        store(slot, f64::from_bits(POISON));
+    }
+    for s in input_slots(graph) {
+        store(&arena[s], fill(s, 0));
     }
     for &(slot, v) in graph.constant_outputs {
         store(&arena[slot as usize], v);

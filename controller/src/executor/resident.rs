@@ -73,7 +73,7 @@ impl Resident {
         let arena = proof::filled_arena(graph);
         for (k, &h) in host.iter().enumerate() {
             // Every reader must see the update: the host itself, or a task after it.
-            let readers = proof::readers(graph, writes, &arena, layout.link_estimates(k))?;
+            let readers = proof::readers(graph, writes, &arena, graph.link_estimate_slots(k))?;
             if let Some(&reader) = readers.iter().find(|&&t| h.is_none_or(|h| t != h && !ancestry.is_ancestor(h, t))) {
                 return Err(ExecutorError::EstimatesShared {
                     robot: graph.robot,

@@ -27,7 +27,7 @@ use super::plan::Plan;
 use super::resident::{Rates, Resident};
 use super::wait::{Backoff, Wait};
 use crate::law::Layout;
-use crate::taskgraph::{TaskSpec, Update};
+use crate::taskgraph::{ARENA_ALIGN_SLOTS, TaskSpec, Update};
 
 /// The cycle number that tells helpers to exit.
 pub(crate) const SHUTDOWN: u64 = u64::MAX;
@@ -59,15 +59,13 @@ pub(crate) struct Failure {
 /// Why a worker stopped in the middle of a cycle.
 pub(crate) struct Abort;
 
-/// Slots per 128 bytes: the arena starts on a 128-byte boundary, so a generator that groups
-/// each task's slots into aligned blocks keeps workers off each other's cache lines.
-const ALIGN_SLOTS: usize = 16;
-
-/// A zeroed arena of `len` slots starting on a 128-byte boundary: the storage and the offset.
+/// A zeroed arena of `len` slots starting on a 128-byte boundary ([`ARENA_ALIGN_SLOTS`]), so
+/// the generator's aligned blocks keep workers off each other's cache lines: the storage and
+/// the offset.
 pub(crate) fn aligned_arena(len: usize) -> (Box<[AtomicU64]>, usize) {
-    let storage: Box<[AtomicU64]> = (0..len + ALIGN_SLOTS).map(|_| AtomicU64::new(0)).collect();
-    let misalign = (storage.as_ptr() as usize / std::mem::size_of::<AtomicU64>()) % ALIGN_SLOTS;
-    (storage, (ALIGN_SLOTS - misalign) % ALIGN_SLOTS)
+    let storage: Box<[AtomicU64]> = (0..len + ARENA_ALIGN_SLOTS).map(|_| AtomicU64::new(0)).collect();
+    let misalign = (storage.as_ptr() as usize / std::mem::size_of::<AtomicU64>()) % ARENA_ALIGN_SLOTS;
+    (storage, (ARENA_ALIGN_SLOTS - misalign) % ARENA_ALIGN_SLOTS)
 }
 
 /// Everything the workers share.
