@@ -154,7 +154,8 @@ impl Executor {
     ) -> Result<Executor, ExecutorError> {
         let proof = proof::prove(graph)?;
         let resident = rule.map(|rule| Resident::new(graph, rule, &proof.writes, &proof.ancestry)).transpose()?;
-        let mut plans = plan::plans(graph, &proof.ancestry, schedule)?;
+        let input_lines = proof::input_lines(graph, &proof.writes)?;
+        let mut plans = plan::plans(graph, &proof.ancestry, schedule, &input_lines)?;
         let procs = plans.len();
         let per_worker = |n: usize| -> Box<[Padded<AtomicU64>]> { (0..n).map(|_| Padded::default()).collect() };
         let (storage, offset) = runtime::aligned_arena(graph.arena_len);

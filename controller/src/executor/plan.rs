@@ -6,6 +6,8 @@
 //! It does not look at start times: the executor is correct for any order compatible with the
 //! precedence, which [`Schedule::validate`] implies but does not require to check here.
 
+use std::sync::atomic::{AtomicU64, Ordering};
+
 use super::ancestry::Ancestry;
 use super::error::ExecutorError;
 use crate::schedule::Schedule;
@@ -29,13 +31,32 @@ pub(crate) struct Plan {
     pub(crate) steps: Box<[Step]>,
     /// Tasks on other workers to wait for, grouped by step.
     pub(crate) waits: Box<[u32]>,
+    /// One slot of each 64-byte line of inputs the tasks read, ascending: a helper loads them
+    /// all at the start of its cycle (see [`Plan::prefetch`]).
+    pub(crate) input_lines: Box<[u32]>,
+}
+
+impl Plan {
+    /// Loads one slot of every line of inputs the list reads, before the first task: the
+    /// caller has just written them on its core, and the loads miss. Issued together, the
+    /// misses overlap; issued where the generated code first uses each value (right before,
+    /// to keep registers free), each would wait on its own, deep inside a task.
+    pub(crate) fn prefetch(&self, arena: &[AtomicU64]) {
+        let mut sink = 0;
+        for &s in &self.input_lines {
+            sink ^= arena[s as usize].load(Ordering::Relaxed);
+        }
+        std::hint::black_box(sink);
+    }
 }
 
 /// The plans of every processor of `schedule` (processor 0 first), after checking it.
+/// `input_lines` is [`proof::input_lines`](super::proof::input_lines)' answer.
 pub(crate) fn plans(
     graph: &GeneratedGraph,
     ancestry: &Ancestry,
     schedule: &Schedule,
+    input_lines: &[Vec<u32>],
 ) -> Result<Vec<Plan>, ExecutorError> {
     let n = graph.tasks.len();
     if schedule.procs == 0 {
@@ -89,13 +110,19 @@ pub(crate) fn plans(
         .iter()
         .zip(waits)
         .zip(ends)
-        .map(|((list, w), e)| Plan {
-            steps: list
-                .iter()
-                .zip(e)
-                .map(|(&t, waits_end)| Step { task: t as u32, waits_end, publish: publish[t] })
-                .collect(),
-            waits: w.into_boxed_slice(),
+        .map(|((list, w), e)| {
+            let mut lines: Vec<u32> = list.iter().flat_map(|&t| input_lines[t].iter().copied()).collect();
+            lines.sort_unstable();
+            lines.dedup();
+            Plan {
+                steps: list
+                    .iter()
+                    .zip(e)
+                    .map(|(&t, waits_end)| Step { task: t as u32, waits_end, publish: publish[t] })
+                    .collect(),
+                waits: w.into_boxed_slice(),
+                input_lines: lines.into_boxed_slice(),
+            }
         })
         .collect())
 }

@@ -147,6 +147,23 @@ pub(crate) fn input_reads(
     Ok(reads)
 }
 
+/// For each task, the 64-byte lines of input slots it reads, as the first slot of each line,
+/// ascending (a line counts if poisoning it reaches the task's writes).
+pub(crate) fn input_lines(graph: &GeneratedGraph, writes: &[Vec<usize>]) -> Result<Vec<Vec<u32>>, ExecutorError> {
+    const LINE: usize = 8;
+    let arena = filled_arena(graph);
+    let mut lines: Vec<usize> = input_slots(graph).map(|s| s / LINE * LINE).collect();
+    lines.sort_unstable();
+    lines.dedup();
+    let mut read = vec![Vec::new(); graph.tasks.len()];
+    for first in lines {
+        for t in readers(graph, writes, &arena, first..(first + LINE).min(graph.arena_len))? {
+            read[t].push(first as u32);
+        }
+    }
+    Ok(read)
+}
+
 /// An arena of finite values (run 0's fill), for [`readers`].
 pub(crate) fn filled_arena(graph: &GeneratedGraph) -> Box<[AtomicU64]> {
     let arena = graph.new_arena();
@@ -270,4 +287,60 @@ fn reads_from_ancestors(
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use std::sync::atomic::AtomicU64;
+
+    use super::*;
+    use crate::taskgraph::{IoRun, TaskSpec, Update};
+
+    // A one-joint law in law order (one run per block; inputs 0..27, τ at 27, ȧ at 28..38),
+    // a hand-over at 40, and `Λ` (slot 5) and `â` (17..27) read across two lines.
+    fn handover(a: &[AtomicU64], _: Update<'_, '_>) {
+        store(&a[40], 2.0 * load(&a[0]) + load(&a[5]));
+    }
+    fn tau(a: &[AtomicU64], _: Update<'_, '_>) {
+        store(&a[27], load(&a[40]) + load(&a[17]) * load(&a[26]));
+    }
+    fn a_dot(a: &[AtomicU64], _: Update<'_, '_>) {
+        for i in 0..10 {
+            store(&a[28 + i], load(&a[40]) + i as f64);
+        }
+    }
+    const fn spec(name: &'static str, preds: &'static [(u32, u32)], run: fn(&[AtomicU64], Update<'_, '_>)) -> TaskSpec {
+        TaskSpec { name, cost: 1, preds, run, updates: &[] }
+    }
+    static GRAPH: GeneratedGraph = GeneratedGraph {
+        robot: "toy",
+        preset: "test",
+        grain_tasks: 3,
+        op_critical_path: 0,
+        dof: 1,
+        arena_len: 48,
+        io: &[
+            IoRun::new(0, 0, 1),
+            IoRun::new(1, 1, 1),
+            IoRun::new(2, 2, 1),
+            IoRun::new(3, 3, 1),
+            IoRun::new(4, 4, 1),
+            IoRun::new(5, 5, 1),
+            IoRun::new(6, 6, 1),
+            IoRun::new(7, 7, 10),
+            IoRun::new(17, 17, 10),
+            IoRun::new(27, 27, 1),
+            IoRun::new(28, 28, 10),
+        ],
+        tasks: &[spec("handover", &[], handover), spec("tau", &[(0, 1)], tau), spec("a_dot", &[(0, 1)], a_dot)],
+        constant_outputs: &[],
+    };
+
+    #[test]
+    fn input_lines_are_the_lines_of_inputs_each_task_reads() {
+        let proof = prove(&GRAPH).unwrap();
+        // `handover` reads q (line 0) and Λ (line 0); `tau` reads â at 17 (line 16) and 26
+        // (line 24), and the hand-over, which is no input; `a_dot` reads no input.
+        assert_eq!(input_lines(&GRAPH, &proof.writes).unwrap(), [vec![0], vec![16, 24], vec![]]);
+    }
 }

@@ -227,6 +227,7 @@ pub(crate) fn helper(shared: Arc<Shared>, worker: usize, plan: Plan, core: Optio
     let mut rates = Rates::new(shared.layout);
     let mut next = 1;
     while let Some(cycle) = shared.next_cycle(worker, next) {
+        plan.prefetch(shared.arena());
         if shared.failure.get().is_some() || shared.run_list_catching(worker, &plan, cycle, &mut rates).is_err() {
             return;
         }
