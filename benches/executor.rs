@@ -17,7 +17,8 @@ fn executor(c: &mut Criterion) {
     let robot = built.robot().expect("built-in robot parses");
     let mut r = rng(1);
     let inputs: Vec<_> = (0..64).map(|_| law_input(&mut r, &robot)).collect();
-    let cal = Calibration::measure(built.graphs, &inputs[0]);
+    let cal =
+        Calibration::measure(built.graphs, &inputs[0], |i, o| built.step(i, o).expect("buffers sized for the robot"));
     let mut out = LawOutput::zeros(robot.dof());
     let mut group = c.benchmark_group("puma560-cycle");
     let mut i = 0;

@@ -184,6 +184,7 @@ fn calibrate_writes_a_calibration_the_graphs_accept() {
     let (stdout, _) = arcgen(&["calibrate", "--robot", "planar2", "--out", file.to_str().unwrap()]);
     assert!(stdout.contains("hand-off"), "{stdout}");
     let cal = Calibration::read(&file).unwrap();
+    assert!(cal.kernel_ns.is_some_and(|k| k > 0.0), "the kernel's time: {:?}", cal.kernel_ns);
     let built = arcgen::robots::by_name("planar2").unwrap();
     for graph in built.graphs {
         assert_eq!(cal.task_costs_ps(graph).unwrap().len(), graph.tasks.len());
@@ -217,6 +218,12 @@ fn bench_reports_every_configuration_and_an_auto_choice_in_json() {
     }
     let auto = &v["executor"]["auto"];
     assert!(auto["choice"].is_string() && auto["reason"].is_string(), "{v}");
+    // The model is scaled to the speed the kernel ran at in the rounds.
+    let (then, factor) =
+        (v["executor"]["calibration_kernel_ns"].as_f64().unwrap(), v["executor"]["speed_factor"].as_f64().unwrap());
+    let now = configs[0]["latency"]["median_ns"].as_f64().unwrap();
+    assert!((factor - now / then).abs() <= 1e-12 * factor, "{factor} against {now} / {then}");
+    assert!(configs[1..].iter().all(|c| c["predicted_ns"].as_f64().is_some_and(|p| p > 0.0)), "{v}");
 }
 
 #[test]

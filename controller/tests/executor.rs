@@ -9,7 +9,7 @@ use std::time::Duration;
 
 use arcgen_controller::executor::{
     CALIBRATION_FORMAT, Calibration, CalibrationError, Config, DeadlineMonitor, Executor, ExecutorError, FalseSharing,
-    LatencyStats, Pin, TaskIo, Wait, false_sharing, predicted_cycle, task_io,
+    LatencyStats, MAX_TIME_NS, Pin, TaskIo, Wait, false_sharing, predicted_cycle, task_io,
 };
 use arcgen_controller::law::{InputBlock, LawInput, LawOutput};
 use arcgen_controller::schedule::{CommModel, Edge, Schedule, Slot, Task, TaskGraph};
@@ -473,7 +473,7 @@ fn task_io_counts_what_each_task_reads_from_and_writes_for_the_caller() {
 
 #[test]
 fn calibrations_round_trip_and_are_checked_against_the_graph() {
-    let mut cal = Calibration::measure(&[&GOOD], &input(0.5, 0.5));
+    let mut cal = Calibration::measure(&[&GOOD], &input(0.5, 0.5), |i, o| GOOD.run_serial(&GOOD.new_arena(), i, o));
     assert_eq!((cal.format.as_str(), cal.robot.as_str()), (CALIBRATION_FORMAT, "toy"));
     assert_eq!(cal.presets[0].tasks.len(), 4);
     assert!(cal.handoff.latency_ns > 0.0 && cal.handoff.round_trips.len() == 5, "{:?}", cal.handoff);
@@ -534,6 +534,21 @@ fn calibrations_round_trip_and_are_checked_against_the_graph() {
     std::fs::write(&path, v.to_string()).unwrap();
     let e = Calibration::read(&path).unwrap_err().to_string();
     assert!(e.contains("calibration format `arcgen-calibration/0`"), "{e}");
+    // The kernel's time: the speed factor is a time now over it; files without one (written
+    // before stop 24) still read, and give no factor.
+    let k = cal.kernel_ns.expect("measure times the kernel");
+    assert!(k > 0.0 && k <= MAX_TIME_NS, "{k}");
+    assert!(cal.speed_factor(3.0 * k).is_some_and(|f| (f - 3.0).abs() < 1e-15), "{:?}", cal.speed_factor(3.0 * k));
+    assert_eq!(cal.speed_factor(f64::NAN), None);
+    let mut v = serde_json::to_value(&cal).unwrap();
+    v.as_object_mut().unwrap().remove("kernel_ns");
+    std::fs::write(&path, v.to_string()).unwrap();
+    let old = Calibration::read(&path).unwrap();
+    assert_eq!((old.kernel_ns, old.speed_factor(k)), (None, None));
+    v["kernel_ns"] = (-1.0).into();
+    std::fs::write(&path, v.to_string()).unwrap();
+    let e = Calibration::read(&path).unwrap_err().to_string();
+    assert!(e.contains("kernel_ns is -1 ns, not a measured time"), "{e}");
     let e = Calibration::read(dir.join("missing.json")).unwrap_err().to_string();
     assert!(e.contains("missing.json: reading the calibration file failed"), "{e}");
     std::fs::remove_dir_all(&dir).unwrap();

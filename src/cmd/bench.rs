@@ -204,6 +204,14 @@ struct Setup {
     resident: bool,
 }
 
+/// What [`Bench::measure`] found: the kernel's row, then one per configuration; the serial
+/// controller; the calibration's speed factor the predictions are scaled by.
+struct Rounds {
+    rows: Vec<Measured>,
+    controller: LatencyStats,
+    speed: Option<f64>,
+}
+
 /// One measured configuration, as printed and in the JSON.
 #[derive(Serialize)]
 struct Measured {
@@ -297,7 +305,10 @@ impl Bench<'_> {
     /// The kernel, every configuration of `setups` and the serial controller, timed cycle by
     /// cycle in [`ROUNDS`] interleaved rounds: the kernel's row first, then one row per setup,
     /// and the controller's latencies.
-    fn measure(&self, setups: &[Setup]) -> Result<(Vec<Measured>, LatencyStats), Box<dyn Error>> {
+    /// Times the kernel, `setups` and the serial controller in interleaved rounds. The model's
+    /// predictions come scaled by `cal`'s speed factor for the kernel's pooled median, the
+    /// factor too (`None`: the calibration has no kernel time, nothing is scaled).
+    fn measure(&self, setups: &[Setup], cal: &Calibration) -> Result<Rounds, Box<dyn Error>> {
         let (mut kernel, mut controller) = (Pool::default(), Pool::default());
         let mut pools: Vec<Pool> = setups.iter().map(|_| Pool::default()).collect();
         let mut shapes = Vec::new();
@@ -312,6 +323,7 @@ impl Bench<'_> {
             controller.round(self.period, |samples, _| self.controller(samples))?;
         }
         let k = kernel.stats();
+        let speed = cal.speed_factor(k.median_ns);
         let mut rows = vec![Measured {
             name: "kernel".into(),
             kind: "kernel",
@@ -340,14 +352,14 @@ impl Bench<'_> {
                 handoffs: shape.handoffs,
                 pinned: shape.pinned,
                 schedule_ns: Some(setup.schedule_ns),
-                predicted_ns: Some(setup.predicted_ns),
+                predicted_ns: Some(setup.predicted_ns * speed.unwrap_or(1.0)),
                 speedup: k.median_ns / latency.median_ns,
                 speedup_range: pool.speedup_range(&kernel),
                 latency,
                 deadline_misses: pool.misses,
             });
         }
-        Ok((rows, controller.stats()))
+        Ok(Rounds { rows, controller: controller.stats(), speed })
     }
 
     /// One round of the fused kernel.
@@ -655,10 +667,12 @@ fn scale_up(bench: &Bench, budget: u64) -> Result<Vec<ScalePoint>, Box<dyn Error
     let mut points = Vec::new();
     for built in robots {
         let inputs = inputs(built)?;
-        let cal = Calibration::measure(built.graphs, &inputs[0]);
+        let cal = Calibration::measure(built.graphs, &inputs[0], |i, o| {
+            built.step(i, o).expect("buffers sized for the robot")
+        });
         let b = Bench { built, inputs: &inputs, ..*bench };
         let setups = setups(built, &cal, &[2], budget)?;
-        let (mut configs, _) = b.measure(&setups)?;
+        let Rounds { rows: mut configs, speed, .. } = b.measure(&setups, &cal)?;
         let k = configs.remove(0).latency.median_ns;
         let best = configs
             .iter()
@@ -671,7 +685,7 @@ fn scale_up(bench: &Bench, budget: u64) -> Result<Vec<ScalePoint>, Box<dyn Error
             let costs = cal.task_costs_ps(graph)?;
             let tg = graph.task_graph_with(|i| costs[i])?;
             if let Some((_, _, ps)) = best_link_split(graph, &tg, &bare, &task_io(graph)?) {
-                bare_metal_ns = Some(cal.preset(graph)?.io_ns + ps as f64 / 1000.0);
+                bare_metal_ns = Some((cal.preset(graph)?.io_ns + ps as f64 / 1000.0) * speed.unwrap_or(1.0));
             }
         }
         points.push(ScalePoint {
@@ -767,7 +781,12 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn Error>> {
     let workers: Vec<usize> = (1..=max_m).collect();
     let (cal, source) = match &args.costs {
         Some(path) => (Calibration::read(path)?, path.display().to_string()),
-        None => (Calibration::measure(built.graphs, &inputs[0]), "measured now".to_string()),
+        None => (
+            Calibration::measure(built.graphs, &inputs[0], |i, o| {
+                built.step(i, o).expect("buffers sized for the robot")
+            }),
+            "measured now".to_string(),
+        ),
     };
     if args.verify {
         let setups = setups(built, &cal, &workers, args.budget)?;
@@ -817,7 +836,7 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn Error>> {
     let bench = Bench { built, inputs: &inputs, cycles, wait, period };
     let clock = LatencyStats::measure(1000, 10_000, None, |_| Ok::<(), std::convert::Infallible>(()))?;
     let setups = setups(built, &cal, &workers, args.budget)?;
-    let (measured, controller) = bench.measure(&setups)?;
+    let Rounds { rows: measured, controller, speed } = bench.measure(&setups, &cal)?;
     let chosen = if args.auto { Some(auto(&measured, cal.handoff.latency_ns)?) } else { None };
     let scale = if args.scale { Some(scale_up(&bench, args.budget)?) } else { None };
 
@@ -834,6 +853,8 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn Error>> {
                 "machine": machine,
                 "calibration": source,
                 "handoff": cal.handoff,
+                "calibration_kernel_ns": cal.kernel_ns,
+                "speed_factor": speed,
                 "cycles": cycles,
                 // The variant as Rust writes it (`SpinThenYield { spins: 4096 }`), kept as it was.
                 "wait": format!("{wait:?}"),
@@ -863,6 +884,14 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn Error>> {
         if cal.handoff.pinned { "" } else { " (threads not pinned)" },
         clock.median_ns
     )?;
+    let scaled = match (speed, cal.kernel_ns) {
+        (Some(f), Some(then)) => format!(
+            "predictions scaled by {f:.2}: the kernel took {then:.0} ns when calibrated, {:.0} ns in these rounds",
+            measured[0].latency.median_ns
+        ),
+        _ => "predictions unscaled: the calibration has no kernel time (run `arcgen calibrate` again)".to_string(),
+    };
+    writeln!(stdout, "  {scaled}")?;
     writeln!(
         stdout,
         "  ns; schedule: the scheduler's length (measured task times; oblivious: free communication, aware: measured latency\n  and per-scalar cost as arrival delays); predicted: the executor's model (hand-offs pulled by the consumer,\n  helpers' inputs and outputs included, scatter/gather added); thr: threads; h-off: cross-worker waits per cycle"

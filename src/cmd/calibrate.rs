@@ -53,7 +53,7 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn Error>> {
     arcgen_controller::atomic_file::prepare(&out)
         .map_err(|e| format!("{}: cannot write the calibration: {e}", out.display()))?;
     let input = law_input(&mut rng(1), &robot);
-    let cal = Calibration::measure(&graphs, &input);
+    let cal = Calibration::measure(&graphs, &input, |i, o| built.step(i, o).expect("buffers sized for the robot"));
     cal.write(&out)?;
 
     let m = &cal.machine;

@@ -14,8 +14,8 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use super::measure::{io_time_ns, measure_handoff, serial_cycle_ns, task_times_ns};
-use crate::law::LawInput;
+use super::measure::{io_time_ns, kernel_time_ns, measure_handoff, serial_cycle_ns, task_times_ns};
+use crate::law::{LawInput, LawOutput};
 use crate::schedule::CommModel;
 use crate::taskgraph::GeneratedGraph;
 
@@ -142,6 +142,12 @@ pub struct Calibration {
     pub handoff: Handoff,
     /// Task times per preset.
     pub presets: Vec<PresetTimes>,
+    /// Median time of the robot's fused kernel, taken with the task times, nanoseconds: how
+    /// fast this core ran then. `arcgen bench` scales the executor's model by the kernel's time
+    /// in its own rounds over this one, since a VM's core can run at another speed a minute
+    /// later. Absent in files written before stop 24 (no scaling then).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kernel_ns: Option<f64>,
 }
 
 /// Why a calibration file could not be used.
@@ -228,9 +234,15 @@ pub const MAX_TIME_NS: f64 = 1e9;
 
 impl Calibration {
     /// Measures `graphs` (one robot's presets) on this machine: task times on `input`, the
-    /// serial cycle, scatter/gather, and the hand-off between two pinned threads.
-    pub fn measure(graphs: &[&GeneratedGraph], input: &LawInput) -> Calibration {
+    /// serial cycle, scatter/gather, the robot's fused `kernel` on `input` (writing its output),
+    /// and the hand-off between two pinned threads.
+    pub fn measure(
+        graphs: &[&GeneratedGraph],
+        input: &LawInput,
+        kernel: impl FnMut(&LawInput, &mut LawOutput),
+    ) -> Calibration {
         let machine = Machine::current();
+        let kernel_ns = graphs.first().map(|g| kernel_time_ns(g.dof, input, kernel));
         let presets = graphs
             .iter()
             .map(|g| PresetTimes {
@@ -251,6 +263,7 @@ impl Calibration {
             machine,
             handoff: measure_handoff(&VOLUMES),
             presets,
+            kernel_ns,
         }
     }
 
@@ -275,6 +288,7 @@ impl Calibration {
             ("handoff.latency_ns".to_string(), c.handoff.latency_ns),
             ("handoff.per_scalar_ns".to_string(), c.handoff.per_scalar_ns),
         ];
+        times.extend(c.kernel_ns.map(|k| ("kernel_ns".to_string(), k)));
         for p in &c.presets {
             times.push((format!("{}: serial_cycle_ns", p.preset), p.serial_cycle_ns));
             times.push((format!("{}: io_ns", p.preset), p.io_ns));
@@ -343,6 +357,15 @@ impl Calibration {
         let p = self.preset(graph)?;
         let k = p.context_factor();
         Ok(p.tasks.iter().map(|t| (t.median_ns * k * 1000.0).round() as u64).collect())
+    }
+
+    /// How much slower (above 1) or faster this core runs now than when the calibration was
+    /// taken: `kernel_now_ns`, the fused kernel's time now, over [`Calibration::kernel_ns`];
+    /// `None` for a calibration without a kernel time.
+    pub fn speed_factor(&self, kernel_now_ns: f64) -> Option<f64> {
+        self.kernel_ns
+            .filter(|&k| k > 0.0 && kernel_now_ns.is_finite() && kernel_now_ns > 0.0)
+            .map(|k| kernel_now_ns / k)
     }
 
     /// The measured communication model in picoseconds: one-way latency and per-scalar cost.

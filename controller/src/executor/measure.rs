@@ -63,6 +63,15 @@ pub fn serial_cycle_ns(graph: &GeneratedGraph, input: &LawInput) -> f64 {
     median_ns(|| graph.run_serial(&arena, black_box(input), &mut out))
 }
 
+/// Median time of one call of a robot's fused `kernel` (`dof` joints) on `input`, in nanoseconds.
+pub fn kernel_time_ns(dof: usize, input: &LawInput, mut kernel: impl FnMut(&LawInput, &mut LawOutput)) -> f64 {
+    let mut out = LawOutput::zeros(dof);
+    median_ns(|| {
+        kernel(black_box(input), &mut out);
+        black_box(&out);
+    })
+}
+
 /// Median time of writing the inputs into the arena and reading the outputs back, the part
 /// of a cycle that no task accounts for, in nanoseconds.
 pub fn io_time_ns(graph: &GeneratedGraph, input: &LawInput) -> f64 {

@@ -62,7 +62,7 @@ pub use calibration::{
 pub use config::{Config, Pin, pin_current_thread};
 pub use deadline::{DeadlineMonitor, Miss};
 pub use error::ExecutorError;
-pub use measure::{io_time_ns, measure_handoff, serial_cycle_ns, task_times_ns};
+pub use measure::{io_time_ns, kernel_time_ns, measure_handoff, serial_cycle_ns, task_times_ns};
 pub use predict::{TaskIo, predicted_cycle, task_io};
 pub use sharing::{FalseSharing, false_sharing};
 pub use stats::{LatencyStats, median};
