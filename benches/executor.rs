@@ -6,7 +6,7 @@
 use std::hint::black_box;
 
 use arcgen::robots::by_name;
-use arcgen_controller::executor::{Calibration, Config, Executor, Pin, Wait};
+use arcgen_controller::executor::{Config, Executor, Pin, Wait};
 use arcgen_controller::law::LawOutput;
 use arcgen_controller::sample::{law_input, rng};
 use arcgen_controller::schedule::{Budget, df_ihs};
@@ -17,8 +17,7 @@ fn executor(c: &mut Criterion) {
     let robot = built.robot().expect("built-in robot parses");
     let mut r = rng(1);
     let inputs: Vec<_> = (0..64).map(|_| law_input(&mut r, &robot)).collect();
-    let cal =
-        Calibration::measure(built.graphs, &inputs[0], |i, o| built.step(i, o).expect("buffers sized for the robot"));
+    let cal = built.calibrate(built.graphs, &inputs[0]);
     let mut out = LawOutput::zeros(robot.dof());
     let mut group = c.benchmark_group("puma560-cycle");
     let mut i = 0;

@@ -5,6 +5,7 @@
 
 use std::sync::OnceLock;
 
+use arcgen_controller::executor::Calibration;
 use arcgen_controller::law::{EstimateUpdate, LawInput, LawKernel, LawOutput};
 use arcgen_controller::model::{ModelError, Robot};
 use arcgen_controller::taskgraph::GeneratedGraph;
@@ -60,6 +61,12 @@ impl BuiltRobot {
     /// The robot file's text, as built.
     pub fn robot_file(&self) -> &'static str {
         self.files[0].1
+    }
+
+    /// Calibrates `graphs` (this robot's presets, or some of them) on this machine, this
+    /// robot's fused kernel timed with them (see [`Calibration::measure`]).
+    pub fn calibrate(&self, graphs: &[&GeneratedGraph], input: &LawInput) -> Calibration {
+        Calibration::measure(graphs, input, |i, o| self.step(i, o).expect("buffers sized for the robot"))
     }
 
     /// Runs the generated kernel: one control cycle of the adaptive law (fused multiply-adds

@@ -85,7 +85,7 @@ fn every_arena_slot_has_at_most_one_writer() {
     for built in BUILT {
         for graph in built.graphs {
             let n_in = graph.layout().input_len();
-            let inputs: Vec<usize> = graph.io_runs(0..n_in).iter().flat_map(|r| r.slots()).collect();
+            let inputs: Vec<usize> = graph.io_slots(0..n_in).collect();
             let mut writer: Vec<Option<usize>> = vec![None; graph.arena_len];
             for (t, task) in graph.tasks.iter().enumerate() {
                 let arena = graph.new_arena();

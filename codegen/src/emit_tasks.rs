@@ -42,8 +42,7 @@ struct Slots {
 impl Slots {
     /// The slot of the law's entry `law` (inputs ‖ outputs).
     fn io(&self, law: usize) -> usize {
-        let r = self.io.iter().find(|r| r.law_range().contains(&law)).expect("the runs cover the law");
-        r.slot as usize + law - r.law as usize
+        IoRun::slot_of(&self.io, law).expect("the runs cover the law")
     }
 }
 

@@ -124,6 +124,13 @@ impl IoRun {
     pub fn slots(&self) -> Range<usize> {
         self.slot as usize..(self.slot + self.len) as usize
     }
+
+    /// The slot of the law's entry `law` in `runs` (ascending by `law`, as
+    /// [`GeneratedGraph::io`]); `None` if no run holds it.
+    pub fn slot_of(runs: &[IoRun], law: usize) -> Option<usize> {
+        let r = runs[..runs.partition_point(|r| r.law as usize <= law)].last()?;
+        r.law_range().contains(&law).then(|| r.slot as usize + law - r.law as usize)
+    }
 }
 
 /// Writes the input entries of `runs` into their slots with `put`.
@@ -218,10 +225,14 @@ impl GeneratedGraph {
         &self.io[lo..hi]
     }
 
+    /// The slots of the law's entries `law` (as [`GeneratedGraph::io_runs`]), run by run.
+    pub fn io_slots(&self, law: Range<usize>) -> impl Iterator<Item = usize> + 'static {
+        self.io_runs(law).iter().flat_map(IoRun::slots)
+    }
+
     /// The slot of the law's entry `law` (inputs ‖ outputs); `None` past the outputs.
     pub fn io_slot(&self, law: usize) -> Option<usize> {
-        let r = self.io[..self.io.partition_point(|r| r.law as usize <= law)].last()?;
-        r.law_range().contains(&law).then(|| r.slot as usize + law - r.law as usize)
+        IoRun::slot_of(self.io, law)
     }
 
     /// The slots of link `k`'s estimates `â_k` (one run holds them).

@@ -304,10 +304,9 @@ impl Bench<'_> {
 
     /// The kernel, every configuration of `setups` and the serial controller, timed cycle by
     /// cycle in [`ROUNDS`] interleaved rounds: the kernel's row first, then one row per setup,
-    /// and the controller's latencies.
-    /// Times the kernel, `setups` and the serial controller in interleaved rounds. The model's
-    /// predictions come scaled by `cal`'s speed factor for the kernel's pooled median, the
-    /// factor too (`None`: the calibration has no kernel time, nothing is scaled).
+    /// and the controller's latencies. The model's predictions come scaled by `cal`'s speed
+    /// factor for the kernel's pooled median, and the factor with them (`None`: the
+    /// calibration has no kernel time, nothing is scaled).
     fn measure(&self, setups: &[Setup], cal: &Calibration) -> Result<Rounds, Box<dyn Error>> {
         let (mut kernel, mut controller) = (Pool::default(), Pool::default());
         let mut pools: Vec<Pool> = setups.iter().map(|_| Pool::default()).collect();
@@ -667,9 +666,7 @@ fn scale_up(bench: &Bench, budget: u64) -> Result<Vec<ScalePoint>, Box<dyn Error
     let mut points = Vec::new();
     for built in robots {
         let inputs = inputs(built)?;
-        let cal = Calibration::measure(built.graphs, &inputs[0], |i, o| {
-            built.step(i, o).expect("buffers sized for the robot")
-        });
+        let cal = built.calibrate(built.graphs, &inputs[0]);
         let b = Bench { built, inputs: &inputs, ..*bench };
         let setups = setups(built, &cal, &[2], budget)?;
         let Rounds { rows: mut configs, speed, .. } = b.measure(&setups, &cal)?;
@@ -781,12 +778,7 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn Error>> {
     let workers: Vec<usize> = (1..=max_m).collect();
     let (cal, source) = match &args.costs {
         Some(path) => (Calibration::read(path)?, path.display().to_string()),
-        None => (
-            Calibration::measure(built.graphs, &inputs[0], |i, o| {
-                built.step(i, o).expect("buffers sized for the robot")
-            }),
-            "measured now".to_string(),
-        ),
+        None => (built.calibrate(built.graphs, &inputs[0]), "measured now".to_string()),
     };
     if args.verify {
         let setups = setups(built, &cal, &workers, args.budget)?;

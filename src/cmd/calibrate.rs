@@ -10,7 +10,6 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use arcgen::RobotArg;
-use arcgen_controller::executor::Calibration;
 use arcgen_controller::sample::{law_input, rng};
 use arcgen_controller::taskgraph::GeneratedGraph;
 
@@ -53,7 +52,7 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn Error>> {
     arcgen_controller::atomic_file::prepare(&out)
         .map_err(|e| format!("{}: cannot write the calibration: {e}", out.display()))?;
     let input = law_input(&mut rng(1), &robot);
-    let cal = Calibration::measure(&graphs, &input, |i, o| built.step(i, o).expect("buffers sized for the robot"));
+    let cal = built.calibrate(&graphs, &input);
     cal.write(&out)?;
 
     let m = &cal.machine;

@@ -59,29 +59,7 @@ pub(crate) fn plans(
     input_lines: &[Vec<u32>],
 ) -> Result<Vec<Plan>, ExecutorError> {
     let n = graph.tasks.len();
-    if schedule.procs == 0 {
-        return Err(ExecutorError::NoProcessor);
-    }
-    if schedule.slots.len() != n {
-        return Err(ExecutorError::SlotCount {
-            robot: graph.robot,
-            preset: graph.preset,
-            slots: schedule.slots.len(),
-            tasks: n,
-        });
-    }
-    let mut proc_of = vec![usize::MAX; n];
-    for (k, slot) in schedule.slots.iter().enumerate() {
-        if slot.task >= n || proc_of[slot.task] != usize::MAX {
-            return Err(ExecutorError::BadSlot { slot: k, task: slot.task });
-        }
-        if slot.proc >= schedule.procs {
-            return Err(ExecutorError::ProcessorOutOfRange { task: slot.task, proc: slot.proc, procs: schedule.procs });
-        }
-        proc_of[slot.task] = slot.proc;
-    }
-    let lists = schedule.assignment();
-    check_deadlock_free(graph, &lists, &proc_of)?;
+    let lists = checked_lists(graph, schedule)?;
     let mut publish = vec![false; n];
     let mut waits: Vec<Vec<u32>> = Vec::with_capacity(lists.len());
     let mut ends: Vec<Vec<u32>> = Vec::with_capacity(lists.len());
@@ -125,6 +103,36 @@ pub(crate) fn plans(
             }
         })
         .collect())
+}
+
+/// Each processor's task list of `schedule`, after checking that it places every task of
+/// `graph` exactly once, on an existing processor, in orders that cannot deadlock.
+pub(crate) fn checked_lists(graph: &GeneratedGraph, schedule: &Schedule) -> Result<Vec<Vec<usize>>, ExecutorError> {
+    let n = graph.tasks.len();
+    if schedule.procs == 0 {
+        return Err(ExecutorError::NoProcessor);
+    }
+    if schedule.slots.len() != n {
+        return Err(ExecutorError::SlotCount {
+            robot: graph.robot,
+            preset: graph.preset,
+            slots: schedule.slots.len(),
+            tasks: n,
+        });
+    }
+    let mut proc_of = vec![usize::MAX; n];
+    for (k, slot) in schedule.slots.iter().enumerate() {
+        if slot.task >= n || proc_of[slot.task] != usize::MAX {
+            return Err(ExecutorError::BadSlot { slot: k, task: slot.task });
+        }
+        if slot.proc >= schedule.procs {
+            return Err(ExecutorError::ProcessorOutOfRange { task: slot.task, proc: slot.proc, procs: schedule.procs });
+        }
+        proc_of[slot.task] = slot.proc;
+    }
+    let lists = schedule.assignment();
+    check_deadlock_free(graph, &lists, &proc_of)?;
+    Ok(lists)
 }
 
 /// Plays the lists as the workers would: each runs its next task once all its predecessors

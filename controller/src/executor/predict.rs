@@ -60,10 +60,9 @@ pub fn task_io(graph: &GeneratedGraph) -> Result<Vec<TaskIo>, ExecutorError> {
     let proof = prove(graph)?;
     let reads = input_reads(graph, &proof.writes)?;
     let layout = graph.layout();
-    let slots =
-        |law: std::ops::Range<usize>| -> HashSet<usize> { graph.io_runs(law).iter().flat_map(|r| r.slots()).collect() };
     let (nin, nout) = (layout.input_len(), layout.output_len());
-    let (outputs, rates) = (slots(nin..nin + nout), slots(nin + layout.n..nin + nout));
+    let outputs: HashSet<usize> = graph.io_slots(nin..nin + nout).collect();
+    let rates: HashSet<usize> = graph.io_slots(nin + layout.n..nin + nout).collect();
     let count = |w: &[usize], r: &HashSet<usize>| w.iter().filter(|s| r.contains(s)).count() as u32;
     Ok(reads
         .into_iter()

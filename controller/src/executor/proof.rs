@@ -122,7 +122,7 @@ fn check_io(graph: &GeneratedGraph) -> Result<(), String> {
 
 /// The slots of the law's inputs.
 pub(crate) fn input_slots(graph: &GeneratedGraph) -> impl Iterator<Item = usize> {
-    graph.io_runs(0..graph.layout().input_len()).iter().flat_map(|r| r.slots())
+    graph.io_slots(0..graph.layout().input_len())
 }
 
 /// How many input slots each task reads, and how many of them are estimates `â` and gains

@@ -14,6 +14,7 @@
 use std::collections::BTreeSet;
 
 use super::error::ExecutorError;
+use super::plan::checked_lists;
 use super::proof::{self, filled_arena, input_slots, readers};
 use crate::schedule::Schedule;
 use crate::taskgraph::{ARENA_ALIGN_SLOTS, GeneratedGraph};
@@ -42,29 +43,14 @@ pub struct FalseSharing {
 /// [`Executor::step_adapting`]: super::Executor::step_adapting
 ///
 /// # Errors
-/// As [`Executor::new`](super::Executor::new) for a graph that fails its checks; a task the
-/// schedule places on no processor or twice, or past the table, as there.
+/// As [`Executor::new`](super::Executor::new) for a graph or a schedule that fails its checks.
 pub fn false_sharing(
     graph: &GeneratedGraph,
     schedule: &Schedule,
     resident: bool,
 ) -> Result<Vec<FalseSharing>, ExecutorError> {
     let proof = proof::prove(graph)?;
-    let lists = schedule.assignment();
-    let mut seen = vec![false; graph.tasks.len()];
-    for (k, slot) in schedule.slots.iter().enumerate() {
-        if slot.task >= seen.len() || std::mem::replace(&mut seen[slot.task], true) {
-            return Err(ExecutorError::BadSlot { slot: k, task: slot.task });
-        }
-    }
-    if schedule.slots.len() != seen.len() {
-        return Err(ExecutorError::SlotCount {
-            robot: graph.robot,
-            preset: graph.preset,
-            slots: schedule.slots.len(),
-            tasks: seen.len(),
-        });
-    }
+    let lists = checked_lists(graph, schedule)?;
     let reads = task_reads(graph, &proof.writes)?;
     let threads = lists.len();
     let (mut writes_of, mut reads_of) = (vec![BTreeSet::new(); threads], vec![BTreeSet::new(); threads]);
@@ -84,17 +70,17 @@ pub fn false_sharing(
     // resident (then the links no task hosts, updated after the cycle), and the gather.
     let layout = graph.layout();
     let (gains, n_in) = (layout.gains(), layout.input_len());
-    writes_of[0].extend(graph.io_runs(0..gains.start).iter().flat_map(|r| r.slots()));
+    writes_of[0].extend(graph.io_slots(0..gains.start));
     if resident {
         for k in (0..graph.dof).filter(|&k| !hosted[k]) {
             writes_of[0].extend(graph.link_estimate_slots(k));
             reads_of[0].extend(graph.link_estimate_slots(k).chain(graph.link_a_dot_slots(k)));
         }
     } else {
-        writes_of[0].extend(graph.io_runs(gains.end..n_in).iter().flat_map(|r| r.slots()));
+        writes_of[0].extend(graph.io_slots(gains.end..n_in));
     }
     let gathered = if resident { n_in..n_in + graph.dof } else { n_in..n_in + layout.output_len() };
-    reads_of[0].extend(graph.io_runs(gathered).iter().flat_map(|r| r.slots()));
+    reads_of[0].extend(graph.io_slots(gathered));
 
     let mut found = Vec::new();
     for block in 0..graph.arena_len.div_ceil(ARENA_ALIGN_SLOTS) {
