@@ -227,6 +227,36 @@ fn bench_reports_every_configuration_and_an_auto_choice_in_json() {
 }
 
 #[test]
+fn bench_profile_accounts_for_each_worker_next_to_the_model() {
+    let (stdout, _) =
+        arcgen(&["bench", "--robot", "planar2", "--json", "--profile", "--cycles", "1000", "--max-workers", "2"]);
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    let configs = v["executor"]["configs"].as_array().unwrap();
+    assert!(configs[0]["profile"].is_null(), "the kernel has no profile: {}", configs[0]);
+    // Every preset's task count, from its one-worker row.
+    let mut tasks = std::collections::HashMap::new();
+    for c in &configs[1..] {
+        let (m, p) = (&c["profile"]["measured"], &c["profile"]["predicted"]);
+        assert_eq!(m["cycles"], 200, "one round's cycles (1000 over 5 rounds): {c}");
+        let workers = m["workers"].as_array().unwrap();
+        assert_eq!(workers.len() as u64, c["workers"].as_u64().unwrap(), "{c}");
+        assert_eq!(p["workers"].as_array().unwrap().len(), workers.len(), "{c}");
+        let n: u64 = workers.iter().map(|w| w["tasks"].as_u64().unwrap()).sum();
+        assert_eq!(*tasks.entry(c["preset"].to_string()).or_insert(n), n, "every task placed once: {c}");
+        let f = |x: &serde_json::Value| x.as_f64().unwrap();
+        let caller = f(&m["scatter_ns"])
+            + f(&workers[0]["run_ns"])
+            + f(&workers[0]["wait_ns"])
+            + f(&m["join_ns"])
+            + f(&m["gather_ns"]);
+        assert!(caller <= f(&m["cycle_ns"]) * (1.0 + 1e-9), "the caller's parts fit in its cycle: {c}");
+        assert!(f(&workers[0]["run_ns"]) > 0.0 && f(&p["workers"][0]["run_ns"]) > 0.0, "{c}");
+    }
+    let (stdout, _) = arcgen(&["bench", "--robot", "planar2", "--profile", "--cycles", "500", "--max-workers", "2"]);
+    assert!(stdout.contains("where each cycle goes") && stdout.contains("M=2 links 1-1 | 2-2"), "{stdout}");
+}
+
+#[test]
 fn bench_text_names_the_wait_policy_in_words() {
     let (stdout, _) = arcgen(&["bench", "--robot", "planar2", "--cycles", "500", "--max-workers", "2"]);
     assert!(stdout.contains("workers wait: spin 4096 then yield"), "{stdout}");

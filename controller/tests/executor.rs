@@ -9,7 +9,8 @@ use std::time::Duration;
 
 use arcgen_controller::executor::{
     CALIBRATION_FORMAT, Calibration, CalibrationError, Config, DeadlineMonitor, Executor, ExecutorError, FalseSharing,
-    LatencyStats, MAX_TIME_NS, Pin, TaskIo, Wait, false_sharing, predicted_cycle, task_io,
+    LatencyStats, MAX_TIME_NS, Pin, Prediction, TaskIo, Wait, WorkerPrediction, false_sharing, predicted_breakdown,
+    predicted_cycle, task_io,
 };
 use arcgen_controller::law::{InputBlock, LawInput, LawOutput};
 use arcgen_controller::schedule::{CommModel, Edge, Schedule, Slot, Task, TaskGraph};
@@ -440,6 +441,11 @@ fn the_cost_model_replays_the_orders_with_fork_join_and_hand_offs() {
     // c starts at 10 + 100, pulls 3 scalars (30) and ends at 145; the caller sees it at 245;
     // b ends at 30.
     assert_eq!(predicted_cycle(&g, &s, &comm, &[]), Some(245));
+    // Where it goes: c's processor starts one hand-off in, waits 10 more for a's flag, and
+    // runs 5 + 30; the caller runs 30 and then waits 215 to see c's end.
+    let worker = |start, run, wait| WorkerPrediction { start, run, wait };
+    let want = Prediction { cycle: 245, workers: vec![worker(0, 30, 0), worker(100, 35, 10)], join: 215, outputs: 0 };
+    assert_eq!(predicted_breakdown(&g, &s, &comm, &[]), Some(want));
     assert_eq!(predicted_cycle(&g, &s, &CommModel::none(), &[]), Some(30));
     assert_eq!(predicted_cycle(&g, &schedule(&[&[0, 1, 2]]), &comm, &[]), Some(35));
     assert_eq!(predicted_cycle(&g, &schedule(&[&[1, 0, 2]]), &comm, &[]), None, "deadlock");
@@ -448,11 +454,50 @@ fn the_cost_model_replays_the_orders_with_fork_join_and_hand_offs() {
     // which the caller pulls (20) after seeing c's end at 285.
     let io = [(1, 0), (0, 1), (4, 2)].map(|(inputs, outputs)| TaskIo { inputs, outputs, ..TaskIo::default() });
     assert_eq!(predicted_cycle(&g, &s, &comm, &io), Some(305));
+    let want = Prediction { cycle: 305, workers: vec![worker(0, 30, 0), worker(100, 75, 10)], join: 255, outputs: 20 };
+    assert_eq!(predicted_breakdown(&g, &s, &comm, &io), Some(want));
     // On the caller alone, inputs and outputs cost nothing extra.
     assert_eq!(predicted_cycle(&g, &schedule(&[&[0, 1, 2]]), &comm, &io), Some(35));
     // Gains that hold still stay in the helper's cache: of c's 4 inputs, 3 gains cost nothing.
     let held = [io[0], io[1], TaskIo { gains: 3, ..io[2] }];
     assert_eq!(predicted_cycle(&g, &s, &comm, &held), Some(275));
+}
+
+#[test]
+fn a_profile_accounts_for_every_worker_inside_the_cycle() {
+    let mut ex = Executor::new(&GOOD, &schedule(&[&[0, 1], &[2, 3]]), config(Wait::Spin)).unwrap();
+    let mut out = LawOutput::zeros(1);
+    ex.step(&input(0.5, 0.25), &mut out).unwrap();
+    assert_eq!(ex.profile(), None, "not profiling");
+    ex.set_profiling(true);
+    assert_eq!(ex.profile(), None, "no profiled cycle yet");
+    let cycles = 300;
+    for c in 0..cycles {
+        let (q, qd) = (0.01 * c as f64, 0.5 - 0.003 * c as f64);
+        ex.step(&input(q, qd), &mut out).unwrap();
+        assert_eq!(out.as_slice(), expected(q, qd).as_slice(), "profiling changes no result");
+    }
+    let p = ex.profile().unwrap();
+    assert_eq!(p.cycles, cycles);
+    // The helper's `adot` waits for the caller's `double_q`; nothing else waits.
+    assert_eq!(p.workers.iter().map(|w| (w.worker, w.tasks, w.waits)).collect::<Vec<_>>(), [(0, 2, 0), (1, 2, 1)]);
+    assert_eq!(p.workers[0].wait_ns, 0.0, "a worker that never waits has no wait: {p:?}");
+    assert!(p.workers.iter().all(|w| w.run_ns > 0.0), "{p:?}");
+    assert_eq!(p.workers[0].start_ns, 0.0);
+    // The caller's parts are disjoint stretches of its cycle; a helper's run between the
+    // caller's publication and the caller seeing it finish.
+    let slack = 1e-9 * p.cycle_ns;
+    let caller = p.scatter_ns + p.workers[0].run_ns + p.workers[0].wait_ns + p.join_ns + p.gather_ns;
+    assert!(caller <= p.cycle_ns + slack, "{p:?}");
+    let helper = p.workers[1].start_ns + p.workers[1].run_ns + p.workers[1].wait_ns;
+    assert!(helper <= p.cycle_ns - p.scatter_ns - p.gather_ns + slack, "{p:?}");
+    // Off, then on again: from zero.
+    ex.set_profiling(false);
+    ex.step(&input(0.5, 0.25), &mut out).unwrap();
+    assert_eq!(ex.profile(), None);
+    ex.set_profiling(true);
+    ex.step(&input(0.5, 0.25), &mut out).unwrap();
+    assert_eq!(ex.profile().map(|p| p.cycles), Some(1));
 }
 
 #[test]

@@ -19,8 +19,8 @@ use arcgen::robots::GeneratedKernel;
 use arcgen::robots::{BUILT, BuiltRobot};
 use arcgen_controller::control::{Adaptation, AdaptiveController, Controller, Desired, Remedy, Tick};
 use arcgen_controller::executor::{
-    Calibration, Config, DeadlineMonitor, Executor, LatencyStats, Machine, Pin, TaskIo, Wait, median,
-    pin_current_thread, predicted_cycle, task_io,
+    Calibration, Config, CycleProfile, DeadlineMonitor, Executor, ExecutorError, LatencyStats, Machine, Pin,
+    Prediction, TaskIo, Wait, median, pin_current_thread, predicted_breakdown, predicted_cycle, task_io,
 };
 use arcgen_controller::law::{InputBlock, LawInput, LawOutput, slotine_li};
 use arcgen_controller::sample::{control_stream, rng};
@@ -70,6 +70,10 @@ pub struct Args {
     /// fused kernel's, bit for bit; the exit status is non-zero if any differs.
     #[arg(long, conflicts_with_all = ["auto", "scale"])]
     verify: bool,
+    /// After the timed rounds, run every executor configuration once more with its workers
+    /// timing each task, and print where each worker's cycle goes next to the model's account.
+    #[arg(long, conflicts_with = "verify")]
+    profile: bool,
     /// How workers wait.
     #[arg(long, value_enum, default_value = "yield")]
     wait: WaitArg,
@@ -199,6 +203,10 @@ struct Setup {
     schedule_ns: f64,
     /// The executor's cost model under the measured communication, scatter/gather included, ns.
     predicted_ns: f64,
+    /// The same model's account of the cycle, worker by worker, ps (scatter/gather apart).
+    prediction: Prediction,
+    /// The calibration's scatter and gather time, ns.
+    io_ns: f64,
     /// Whether the estimates stay on their owners ([`Executor::with_estimates`]): the cycle
     /// then integrates them too (`step_adapting`), and neither `â` nor `ȧ` crosses cores.
     resident: bool,
@@ -232,6 +240,50 @@ struct Measured {
     speedup: f64,
     /// The lowest and highest of the per-round speed-ups.
     speedup_range: [f64; 2],
+    /// With `--profile`: where the cycle goes, measured and in the model.
+    profile: Option<ProfileRow>,
+}
+
+/// A configuration's profiled pass next to the model's account of the same cycle.
+#[derive(Serialize)]
+struct ProfileRow {
+    measured: CycleProfile,
+    predicted: PredictedProfile,
+}
+
+/// The model's account of a cycle ([`Prediction`]), ns, scaled like `predicted_ns`.
+#[derive(Serialize)]
+struct PredictedProfile {
+    /// Scatter and gather together: the calibration's time for them.
+    io_ns: f64,
+    join_ns: f64,
+    /// The caller's pull of the helpers' outputs.
+    outputs_ns: f64,
+    workers: Vec<PredictedWorker>,
+}
+
+#[derive(Serialize)]
+struct PredictedWorker {
+    start_ns: f64,
+    run_ns: f64,
+    wait_ns: f64,
+}
+
+impl PredictedProfile {
+    fn new(setup: &Setup, speed: f64) -> PredictedProfile {
+        let ns = |ps: u64| ps as f64 / 1000.0 * speed;
+        let p = &setup.prediction;
+        PredictedProfile {
+            io_ns: setup.io_ns * speed,
+            join_ns: ns(p.join),
+            outputs_ns: ns(p.outputs),
+            workers: p
+                .workers
+                .iter()
+                .map(|w| PredictedWorker { start_ns: ns(w.start), run_ns: ns(w.run), wait_ns: ns(w.wait) })
+                .collect(),
+        }
+    }
 }
 
 /// Rounds the configurations are timed in. Each round times the kernel, every configuration
@@ -283,6 +335,8 @@ struct Bench<'a> {
     cycles: usize,
     wait: Wait,
     period: Duration,
+    /// Whether every configuration gets a profiled pass after the timed rounds.
+    profile: bool,
 }
 
 /// An executor's shape, as measured.
@@ -321,6 +375,10 @@ impl Bench<'_> {
             }
             controller.round(self.period, |samples, _| self.controller(samples))?;
         }
+        let mut profiles = Vec::with_capacity(setups.len());
+        for setup in setups {
+            profiles.push(if self.profile { Some(self.profiled(setup)?) } else { None });
+        }
         let k = kernel.stats();
         let speed = cal.speed_factor(k.median_ns);
         let mut rows = vec![Measured {
@@ -338,8 +396,9 @@ impl Bench<'_> {
             deadline_misses: kernel.misses,
             speedup: 1.0,
             speedup_range: [1.0, 1.0],
+            profile: None,
         }];
-        for ((setup, mut pool), shape) in setups.iter().zip(pools).zip(shapes) {
+        for (((setup, mut pool), shape), profile) in setups.iter().zip(pools).zip(shapes).zip(profiles) {
             let latency = pool.stats();
             rows.push(Measured {
                 name: setup.name.clone(),
@@ -356,6 +415,10 @@ impl Bench<'_> {
                 speedup_range: pool.speedup_range(&kernel),
                 latency,
                 deadline_misses: pool.misses,
+                profile: profile.map(|measured| ProfileRow {
+                    measured,
+                    predicted: PredictedProfile::new(setup, speed.unwrap_or(1.0)),
+                }),
             });
         }
         Ok(Rounds { rows, controller: controller.stats(), speed })
@@ -403,22 +466,49 @@ impl Bench<'_> {
         samples: &mut Vec<u64>,
         monitor: &mut DeadlineMonitor,
     ) -> Result<Shape, Box<dyn Error>> {
-        let config = Config { wait: self.wait, pin: Pin::All, deadline: None };
+        let mut ex = self.build(setup)?;
         let mut out = LawOutput::zeros(self.built.dof);
-        let n = self.inputs.len();
-        let mut ex = if setup.resident {
+        LatencyStats::sample(self.warmup(), self.round_cycles(), Some(monitor), samples, |i| {
+            self.cycle(&mut ex, setup, i, &mut out)
+        })?;
+        Ok(Shape { threads: ex.threads(), handoffs: ex.handoffs(), pinned: ex.pinned().to_vec() })
+    }
+
+    /// A round's worth of cycles of a configuration with its workers timing every task,
+    /// after the same warm-up: where its cycle goes.
+    fn profiled(&self, setup: &Setup) -> Result<CycleProfile, Box<dyn Error>> {
+        let mut ex = self.build(setup)?;
+        let mut out = LawOutput::zeros(self.built.dof);
+        for i in 0..self.warmup() {
+            self.cycle(&mut ex, setup, i, &mut out)?;
+        }
+        ex.set_profiling(true);
+        for i in 0..self.round_cycles() {
+            self.cycle(&mut ex, setup, i, &mut out)?;
+        }
+        Ok(ex.profile().ok_or("a profiled pass ran no cycle")?)
+    }
+
+    /// The executor of a configuration, pinned.
+    fn build(&self, setup: &Setup) -> Result<Executor, Box<dyn Error>> {
+        let config = Config { wait: self.wait, pin: Pin::All, deadline: None };
+        Ok(if setup.resident {
             let estimates = self.inputs[0].get(InputBlock::AHat);
             let rule = Adaptation::new(Remedy::None, estimates.len())?;
             Executor::with_estimates(setup.graph, &setup.schedule, config, rule, estimates)?
         } else {
             Executor::new(setup.graph, &setup.schedule, config)?
-        };
-        let tick = Tick { dt: 1e-3, integrate: true, adapt: true };
-        LatencyStats::sample(self.warmup(), self.round_cycles(), Some(monitor), samples, |i| {
-            let input = black_box(&self.inputs[i % n]);
-            if setup.resident { ex.step_adapting(input, tick, &mut out) } else { ex.step(input, &mut out) }
-        })?;
-        Ok(Shape { threads: ex.threads(), handoffs: ex.handoffs(), pinned: ex.pinned().to_vec() })
+        })
+    }
+
+    /// Cycle `i` of a configuration: `step`, or `step_adapting` when resident.
+    fn cycle(&self, ex: &mut Executor, setup: &Setup, i: usize, out: &mut LawOutput) -> Result<(), ExecutorError> {
+        let input = black_box(&self.inputs[i % self.inputs.len()]);
+        if setup.resident {
+            ex.step_adapting(input, Tick { dt: 1e-3, integrate: true, adapt: true }, out)
+        } else {
+            ex.step(input, out)
+        }
     }
 }
 
@@ -431,6 +521,9 @@ fn setups(built: &BuiltRobot, cal: &Calibration, workers: &[usize], budget: u64)
         let costs = cal.task_costs_ps(graph)?;
         graphs.push((graph, graph.task_graph_with(|i| costs[i])?, cal.preset(graph)?.io_ns, task_io(graph)?));
     }
+    let account = |tg: &TaskGraph, schedule: &Schedule, io: &[TaskIo]| {
+        predicted_breakdown(tg, schedule, &aware, io).ok_or("a configuration's schedule deadlocks")
+    };
     let mut out = Vec::new();
     for &m in workers {
         for (graph, tg, io_ns, io) in &graphs {
@@ -466,6 +559,8 @@ fn setups(built: &BuiltRobot, cal: &Calibration, workers: &[usize], budget: u64)
                     comm,
                     schedule_ns: schedule.length as f64 / 1000.0,
                     predicted_ns: io_ns + predicted as f64 / 1000.0,
+                    prediction: account(tg, &schedule, io)?,
+                    io_ns,
                     schedule,
                     resident: false,
                 });
@@ -480,6 +575,8 @@ fn setups(built: &BuiltRobot, cal: &Calibration, workers: &[usize], budget: u64)
                     comm: "whole links",
                     schedule_ns: schedule.length as f64 / 1000.0,
                     predicted_ns: io_ns + predicted as f64 / 1000.0,
+                    prediction: account(tg, &schedule, io)?,
+                    io_ns,
                     schedule,
                     resident: false,
                 });
@@ -505,6 +602,8 @@ fn setups(built: &BuiltRobot, cal: &Calibration, workers: &[usize], budget: u64)
                         comm: "whole links",
                         schedule_ns: schedule.length as f64 / 1000.0,
                         predicted_ns: io_ns + predicted as f64 / 1000.0,
+                        prediction: account(tg, &schedule, &resident_io)?,
+                        io_ns,
                         schedule,
                         resident: true,
                     });
@@ -746,6 +845,50 @@ fn print_table(out: &mut impl Write, rows: &[Measured], period: Duration) -> std
     Ok(())
 }
 
+/// The profiled passes: per configuration, the caller's scatter and gather, its wait for the
+/// helpers, and each worker's start, run and wait, the model's figure in brackets.
+fn print_profiles(out: &mut impl Write, rows: &[Measured]) -> std::io::Result<()> {
+    writeln!(out)?;
+    writeln!(
+        out,
+        "where each cycle goes (--profile: one more pass per configuration, each worker's list and waits timed:\n  two clock reads a worker and two a wait, which the pass's cycle includes and its parts do not); mean ns per cycle,\n  the model's account in brackets (scaled as predicted): io: the caller's scatter + gather; join: the caller waiting,\n  after its list, for the helpers (model: + their outputs' pull); start: a helper learning of the cycle;\n  run: its list, waits excepted; wait: for other workers, between tasks"
+    )?;
+    writeln!(
+        out,
+        "  {:<34} {:>9} {:>17} {:>17} {:>3} {:>5} {:>15} {:>17} {:>17}",
+        "configuration", "cycle", "io", "join", "w", "tasks", "start", "run", "wait"
+    )?;
+    let pair = |m: f64, p: f64| format!("{m:.0} ({p:.0})");
+    for r in rows {
+        let Some(ProfileRow { measured: m, predicted: p }) = &r.profile else { continue };
+        let used = m.workers.iter().zip(&p.workers).filter(|(w, _)| w.tasks > 0);
+        for (k, (w, pw)) in used.enumerate() {
+            let head = if k == 0 {
+                format!(
+                    "{:<34} {:>9.0} {:>17} {:>17}",
+                    r.name,
+                    m.cycle_ns,
+                    pair(m.scatter_ns + m.gather_ns, p.io_ns),
+                    pair(m.join_ns, p.join_ns + p.outputs_ns)
+                )
+            } else {
+                format!("{:<34} {:>9} {:>17} {:>17}", "", "", "", "")
+            };
+            let start = if k == 0 { "-".to_string() } else { pair(w.start_ns, pw.start_ns) };
+            writeln!(
+                out,
+                "  {head} {:>3} {:>5} {:>15} {:>17} {:>17}",
+                w.worker,
+                w.tasks,
+                start,
+                pair(w.run_ns, pw.run_ns),
+                pair(w.wait_ns, pw.wait_ns)
+            )?;
+        }
+    }
+    Ok(())
+}
+
 fn fmt_period(p: Duration) -> String {
     if p.as_micros().is_multiple_of(1000) { format!("{}ms", p.as_millis()) } else { format!("{}us", p.as_micros()) }
 }
@@ -825,7 +968,7 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn Error>> {
         WaitArg::Park => Wait::SpinThenPark { spins },
     };
     let period = Duration::from_micros(args.period_us);
-    let bench = Bench { built, inputs: &inputs, cycles, wait, period };
+    let bench = Bench { built, inputs: &inputs, cycles, wait, period, profile: args.profile };
     let clock = LatencyStats::measure(1000, 10_000, None, |_| Ok::<(), std::convert::Infallible>(()))?;
     let setups = setups(built, &cal, &workers, args.budget)?;
     let Rounds { rows: measured, controller, speed } = bench.measure(&setups, &cal)?;
@@ -889,6 +1032,9 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn Error>> {
         "  ns; schedule: the scheduler's length (measured task times; oblivious: free communication, aware: measured latency\n  and per-scalar cost as arrival delays); predicted: the executor's model (hand-offs pulled by the consumer,\n  helpers' inputs and outputs included, scatter/gather added); thr: threads; h-off: cross-worker waits per cycle"
     )?;
     print_table(&mut stdout, &measured, period)?;
+    if args.profile {
+        print_profiles(&mut stdout, &measured)?;
+    }
     let resident =
         measured.iter().filter(|m| m.kind == "resident").map(|m| m.latency.median_ns).fold(f64::MAX, f64::min);
     writeln!(

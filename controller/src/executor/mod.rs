@@ -32,6 +32,9 @@
 //!   [`predicted_cycle`] is the executor's own cost model, which also charges what the
 //!   scheduler's model leaves out: on a cache-coherent machine the consumer pulls every
 //!   shared scalar, including the caller's inputs and outputs, whatever the slack.
+//!   [`predicted_breakdown`] gives the same model worker by worker, and
+//!   [`Executor::set_profiling`] measures the same parts on the running executor
+//!   ([`CycleProfile`]), so the two can be compared part by part.
 
 #![forbid(unsafe_code)]
 
@@ -43,6 +46,7 @@ mod error;
 mod measure;
 mod plan;
 mod predict;
+mod profile;
 mod proof;
 mod resident;
 mod runtime;
@@ -63,7 +67,8 @@ pub use config::{Config, Pin, pin_current_thread};
 pub use deadline::{DeadlineMonitor, Miss};
 pub use error::ExecutorError;
 pub use measure::{io_time_ns, kernel_time_ns, measure_handoff, serial_cycle_ns, task_times_ns};
-pub use predict::{TaskIo, predicted_cycle, task_io};
+pub use predict::{Prediction, TaskIo, WorkerPrediction, predicted_breakdown, predicted_cycle, task_io};
+pub use profile::{CycleProfile, WorkerProfile};
 pub use sharing::{FalseSharing, false_sharing};
 pub use stats::{LatencyStats, median};
 pub use wait::Wait;
@@ -74,6 +79,7 @@ use crate::law::{LawInput, LawOutput};
 use crate::schedule::Schedule;
 use crate::taskgraph::{GeneratedGraph, load, store};
 use plan::Plan;
+use profile::{CallerTotals, Clocks};
 use resident::{Rates, Resident};
 use runtime::{Padded, SHUTDOWN, Shared, helper};
 
@@ -94,6 +100,11 @@ pub struct Executor {
     pinned: Vec<Option<usize>>,
     cycle: u64,
     monitor: Option<DeadlineMonitor>,
+    /// Whether cycles are profiled ([`Executor::set_profiling`]), and the caller's totals.
+    profiling: bool,
+    totals: CallerTotals,
+    /// Per worker, its tasks and how many of them wait for another worker first.
+    lists: Vec<(usize, usize)>,
 }
 
 impl std::fmt::Debug for Executor {
@@ -174,6 +185,8 @@ impl Executor {
             failure: OnceLock::new(),
             wait: config.wait,
             resident,
+            profiling: AtomicBool::new(false),
+            clocks: Clocks::new(procs),
         });
         let core_for = |k: usize| if config.pin == Pin::None { None } else { config::core_for(k) };
         let mut pinned = vec![None; procs];
@@ -181,6 +194,7 @@ impl Executor {
             pinned[0] = config::pin_current_thread(0);
         }
         let handoffs = plans.iter().map(|p| p.waits.len()).sum();
+        let lists = plans.iter().map(|p| (p.steps.len(), p.waiting_steps())).collect();
         let plan0 = std::mem::take(&mut plans[0]);
         let mut executor = Executor {
             graph,
@@ -194,6 +208,9 @@ impl Executor {
             pinned,
             cycle: 0,
             monitor: config.deadline.map(DeadlineMonitor::new),
+            profiling: false,
+            totals: CallerTotals::default(),
+            lists,
         };
         for (k, plan) in plans.into_iter().enumerate().skip(1).filter(|(_, p)| !p.steps.is_empty()) {
             let shared = Arc::clone(&executor.shared);
@@ -226,8 +243,9 @@ impl Executor {
     /// [`ExecutorError::DofMismatch`] for buffers of another robot;
     /// [`ExecutorError::WorkerPanicked`] if a task panicked, in this cycle or an earlier one.
     pub fn step(&mut self, input: &LawInput, out: &mut LawOutput) -> Result<(), ExecutorError> {
-        self.cycle(input, out, None)?;
+        let stamps = self.cycle(input, out, None)?;
         self.graph.gather(self.shared.arena(), out);
+        self.account(stamps);
         Ok(())
     }
 
@@ -244,14 +262,21 @@ impl Executor {
         if !self.resident() {
             return Err(ExecutorError::NotResident);
         }
-        self.cycle(input, out, Some(tick))?;
+        let stamps = self.cycle(input, out, Some(tick))?;
         self.graph.gather_tau(self.shared.arena(), out);
+        self.account(stamps);
         Ok(())
     }
 
     /// Runs one cycle (the estimates updated under `tick`, when given and resident); the caller
-    /// gathers what it needs.
-    fn cycle(&mut self, input: &LawInput, out: &LawOutput, tick: Option<Tick>) -> Result<(), ExecutorError> {
+    /// gathers what it needs. While profiling, returns when the cycle began and when every
+    /// helper was seen finished (nanoseconds on the profile's clock).
+    fn cycle(
+        &mut self,
+        input: &LawInput,
+        out: &LawOutput,
+        tick: Option<Tick>,
+    ) -> Result<Option<[u64; 2]>, ExecutorError> {
         let shared = &*self.shared;
         if shared.failure.get().is_some() {
             return Err(self.failure());
@@ -265,20 +290,31 @@ impl Executor {
             return Err(mismatch("output", out.layout().n));
         }
         let started = self.monitor.is_some().then(Instant::now);
+        let begin = self.profiling.then(|| shared.clocks.now_ns());
         let cycle = self.cycle + 1;
         self.graph.scatter_cycle(input, shared.arena(), &mut self.gains, shared.resident.is_some());
         if let Some(resident) = &shared.resident {
             resident.publish(tick);
         }
+        if let Some(begin) = begin {
+            shared.clocks.publish();
+            self.totals.scatter += shared.clocks.now_ns() - begin;
+        }
         shared.cycle.store(cycle, Ordering::Release);
         if shared.wait.parks() {
             shared.wake_parked(&self.helpers);
         }
-        let ran = shared.run_list_catching(0, &self.plan0, cycle, &mut self.rates0).is_ok()
-            && self.helpers.iter().all(|(k, _)| shared.wait_for(&shared.finished[*k], cycle).is_ok());
+        let listed = shared.run_list_catching(0, &self.plan0, cycle, &mut self.rates0, self.profiling).is_ok();
+        let own_end = begin.map(|_| shared.clocks.now_ns());
+        let ran = listed && self.helpers.iter().all(|(k, _)| shared.wait_for(&shared.finished[*k], cycle).is_ok());
         if !ran {
             return Err(self.failure());
         }
+        let joined = own_end.map(|own_end| {
+            let now = shared.clocks.now_ns();
+            self.totals.join += now - own_end;
+            now
+        });
         if let (Some(resident), Some(tick)) = (&shared.resident, tick) {
             // Links whose estimates no task reads: nothing waits for them, so the caller updates them last.
             let mut updater = resident.updater(tick, &mut self.rates0);
@@ -290,7 +326,36 @@ impl Executor {
         if let (Some(monitor), Some(started)) = (&mut self.monitor, started) {
             monitor.record(cycle, started.elapsed());
         }
-        Ok(())
+        Ok(begin.zip(joined).map(|(b, j)| [b, j]))
+    }
+
+    /// Adds a profiled cycle's gather and length to the caller's totals.
+    fn account(&mut self, stamps: Option<[u64; 2]>) {
+        if let Some([begin, joined]) = stamps {
+            let now = self.shared.clocks.now_ns();
+            self.totals.gather += now - joined;
+            self.totals.cycle += now - begin;
+            self.totals.cycles += 1;
+        }
+    }
+
+    /// Starts (or stops) profiling, from zero: each later cycle is timed worker by worker
+    /// (see [`CycleProfile`]), at the price of two clock reads per worker and two per wait
+    /// for another worker. Between cycles only, which `&mut self` guarantees.
+    pub fn set_profiling(&mut self, on: bool) {
+        self.profiling = on;
+        self.shared.profiling.store(on, Ordering::Relaxed);
+        self.shared.clocks.reset();
+        self.totals = CallerTotals::default();
+    }
+
+    /// Where the cycles since [`Executor::set_profiling`] went, worker by worker; `None`
+    /// when not profiling or before the first profiled cycle.
+    pub fn profile(&self) -> Option<CycleProfile> {
+        if !self.profiling {
+            return None;
+        }
+        CycleProfile::new(self.totals, &self.shared.clocks, &self.lists)
     }
 
     /// The resident estimates, ten per link (an error for an executor without them). They

@@ -37,6 +37,19 @@ pub(crate) struct Plan {
 }
 
 impl Plan {
+    /// How many steps wait for another worker before their task.
+    pub(crate) fn waiting_steps(&self) -> usize {
+        let mut start = 0;
+        self.steps
+            .iter()
+            .filter(|s| {
+                let waits = s.waits_end > start;
+                start = s.waits_end;
+                waits
+            })
+            .count()
+    }
+
     /// Loads one slot of every line of inputs the list reads, before the first task: the
     /// caller has just written them on its core, and the loads miss. Issued together, the
     /// misses overlap; issued where the generated code first uses each value (right before,

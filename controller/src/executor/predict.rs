@@ -77,9 +77,40 @@ pub fn task_io(graph: &GeneratedGraph) -> Result<Vec<TaskIo>, ExecutorError> {
         .collect())
 }
 
+/// The model's account of one cycle ([`predicted_breakdown`]), in the graph's cost unit.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Prediction {
+    /// The cycle's length, what [`predicted_cycle`] returns.
+    pub cycle: u64,
+    /// Per processor of the schedule, processor 0 (the caller) first.
+    pub workers: Vec<WorkerPrediction>,
+    /// The caller's wait, after its own list, until it has seen every helper's end.
+    pub join: u64,
+    /// The caller's pull of the helpers' outputs, at the end of the cycle.
+    pub outputs: u64,
+}
+
+/// One processor's share of a [`Prediction`]: where its time goes from the cycle's start.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub struct WorkerPrediction {
+    /// Before its first task can start: one hand-off for a helper (it learns of the cycle
+    /// from the caller), nothing for the caller.
+    pub start: u64,
+    /// In its tasks, the scalars it pulls from other processors included.
+    pub run: u64,
+    /// Waiting, between its tasks, for predecessors on other processors.
+    pub wait: u64,
+}
+
 /// Predicted length of one executor cycle of `schedule` under `comm` (see the module
 /// documentation), in the graph's cost unit; `io` is [`task_io`]'s answer, or empty to leave
-/// the caller's inputs and outputs out.
+/// the caller's inputs and outputs out. [`predicted_breakdown`] says where the time goes.
+pub fn predicted_cycle(graph: &TaskGraph, schedule: &Schedule, comm: &CommModel, io: &[TaskIo]) -> Option<u64> {
+    predicted_breakdown(graph, schedule, comm, io).map(|p| p.cycle)
+}
+
+/// The executor's cost model of one cycle, worker by worker (arguments as
+/// [`predicted_cycle`]).
 ///
 /// Each processor runs its list in order. A task starts once its processor is free and, for
 /// each predecessor, its finish has been seen: at once on the same processor, one
@@ -89,7 +120,12 @@ pub fn task_io(graph: &GeneratedGraph) -> Result<Vec<TaskIo>, ExecutorError> {
 /// helper's end one `comm.latency` later, and then pulls all helpers' outputs. Scattering and
 /// gathering on the caller's side are not included. `None` if the schedule does not place
 /// every task of `graph` exactly once on its processors, or if its orders deadlock.
-pub fn predicted_cycle(graph: &TaskGraph, schedule: &Schedule, comm: &CommModel, io: &[TaskIo]) -> Option<u64> {
+pub fn predicted_breakdown(
+    graph: &TaskGraph,
+    schedule: &Schedule,
+    comm: &CommModel,
+    io: &[TaskIo],
+) -> Option<Prediction> {
     let n = graph.len();
     let mut proc_of = vec![usize::MAX; n];
     for slot in &schedule.slots {
@@ -106,6 +142,8 @@ pub fn predicted_cycle(graph: &TaskGraph, schedule: &Schedule, comm: &CommModel,
     let lists = schedule.assignment();
     let mut finish: Vec<Option<u64>> = vec![None; n];
     let mut free: Vec<u64> = (0..lists.len()).map(|p| if p == 0 { 0 } else { comm.latency }).collect();
+    let mut workers: Vec<WorkerPrediction> =
+        free.iter().map(|&start| WorkerPrediction { start, ..WorkerPrediction::default() }).collect();
     let mut outputs = vec![0u64; lists.len()];
     let mut pos = vec![0usize; lists.len()];
     let mut placed = 0;
@@ -129,7 +167,10 @@ pub fn predicted_cycle(graph: &TaskGraph, schedule: &Schedule, comm: &CommModel,
                     pulled += u64::from(io_of(t).inputs - io_of(t).gains);
                     outputs[p] += u64::from(io_of(t).outputs);
                 }
-                let end = start.saturating_add(graph.tasks()[t].cost).saturating_add(pull(pulled));
+                let run = graph.tasks()[t].cost.saturating_add(pull(pulled));
+                let end = start.saturating_add(run);
+                workers[p].wait += start - free[p];
+                workers[p].run += run;
                 finish[t] = Some(end);
                 free[p] = end;
                 pos[p] += 1;
@@ -142,5 +183,6 @@ pub fn predicted_cycle(graph: &TaskGraph, schedule: &Schedule, comm: &CommModel,
     }
     let seen = (1..lists.len()).filter(|&p| !lists[p].is_empty()).map(|p| free[p].saturating_add(comm.latency));
     let end = seen.fold(free[0], u64::max);
-    Some(end.saturating_add(pull(outputs.iter().sum())))
+    let pulled = pull(outputs.iter().sum());
+    Some(Prediction { cycle: end.saturating_add(pulled), workers, join: end - free[0], outputs: pulled })
 }

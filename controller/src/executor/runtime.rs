@@ -21,9 +21,11 @@ use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering, fence};
 use std::sync::{Arc, OnceLock};
 use std::thread::JoinHandle;
+use std::time::Instant;
 
 use super::error::panic_message;
 use super::plan::Plan;
+use super::profile::{Clock, Clocks};
 use super::resident::{Rates, Resident};
 use super::wait::{Backoff, Wait};
 use crate::law::Layout;
@@ -96,6 +98,10 @@ pub(crate) struct Shared {
     pub(crate) wait: Wait,
     /// The resident estimates' rule and tick, when the executor keeps them.
     pub(crate) resident: Option<Resident>,
+    /// Whether the workers time their cycles (set by the caller between cycles).
+    pub(crate) profiling: AtomicBool,
+    /// The workers' clocks while profiling.
+    pub(crate) clocks: Clocks,
 }
 
 impl Shared {
@@ -122,17 +128,21 @@ impl Shared {
     }
 
     /// Runs one worker's list for `cycle`; `current` tracks the running task for panic reports,
-    /// `rates` are the worker's own when the estimates are resident.
+    /// `rates` are the worker's own when the estimates are resident, `clock` times the list
+    /// and its waits while profiling.
     pub(crate) fn run_list(
         &self,
         plan: &Plan,
         cycle: u64,
         current: &Cell<usize>,
         rates: &mut Rates,
+        clock: Option<&Clock>,
     ) -> Result<(), Abort> {
         match self.resident.as_ref().and_then(|r| Some((r, r.tick()?))) {
-            Some((resident, tick)) => self.run_steps(plan, cycle, current, Some(&mut resident.updater(tick, rates))),
-            None => self.run_steps(plan, cycle, current, None),
+            Some((resident, tick)) => {
+                self.run_steps(plan, cycle, current, Some(&mut resident.updater(tick, rates)), clock)
+            }
+            None => self.run_steps(plan, cycle, current, None, clock),
         }
     }
 
@@ -143,13 +153,21 @@ impl Shared {
         cycle: u64,
         current: &Cell<usize>,
         mut update: Update<'_, '_>,
+        clock: Option<&Clock>,
     ) -> Result<(), Abort> {
         let arena = self.arena();
+        let listed = clock.map(|_| Instant::now());
         let mut start = 0;
         for step in plan.steps.iter() {
             let end = step.waits_end as usize;
-            for &p in &plan.waits[start..end] {
-                self.wait_for(&self.done[p as usize], cycle)?;
+            if end > start {
+                let waiting = clock.map(|_| Instant::now());
+                for &p in &plan.waits[start..end] {
+                    self.wait_for(&self.done[p as usize], cycle)?;
+                }
+                if let (Some(clock), Some(waiting)) = (clock, waiting) {
+                    clock.waited(waiting.elapsed().as_nanos() as u64);
+                }
             }
             start = end;
             let t = step.task as usize;
@@ -159,19 +177,25 @@ impl Shared {
                 self.done[t].store(cycle, Ordering::Release);
             }
         }
+        if let (Some(clock), Some(listed)) = (clock, listed) {
+            clock.listed(listed.elapsed().as_nanos() as u64);
+        }
         Ok(())
     }
 
-    /// Runs one worker's list for `cycle`, recording a task panic as the executor's failure.
+    /// Runs one worker's list for `cycle`, recording a task panic as the executor's failure;
+    /// timed on the worker's clock when `profiling`.
     pub(crate) fn run_list_catching(
         &self,
         worker: usize,
         plan: &Plan,
         cycle: u64,
         rates: &mut Rates,
+        profiling: bool,
     ) -> Result<(), Abort> {
         let current = Cell::new(usize::MAX);
-        match catch_unwind(AssertUnwindSafe(|| self.run_list(plan, cycle, &current, rates))) {
+        let clock = profiling.then(|| self.clocks.worker(worker));
+        match catch_unwind(AssertUnwindSafe(|| self.run_list(plan, cycle, &current, rates, clock))) {
             Ok(r) => r,
             Err(payload) => {
                 let _ =
@@ -227,8 +251,15 @@ pub(crate) fn helper(shared: Arc<Shared>, worker: usize, plan: Plan, core: Optio
     let mut rates = Rates::new(shared.layout);
     let mut next = 1;
     while let Some(cycle) = shared.next_cycle(worker, next) {
+        // The caller sets the flag before it publishes the cycle, which this thread has acquired.
+        let profiling = shared.profiling.load(Ordering::Relaxed);
+        if profiling {
+            shared.clocks.helper_started(worker);
+        }
         plan.prefetch(shared.arena());
-        if shared.failure.get().is_some() || shared.run_list_catching(worker, &plan, cycle, &mut rates).is_err() {
+        if shared.failure.get().is_some()
+            || shared.run_list_catching(worker, &plan, cycle, &mut rates, profiling).is_err()
+        {
             return;
         }
         shared.finished[worker].store(cycle, Ordering::Release);
