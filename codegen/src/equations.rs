@@ -27,7 +27,7 @@ fn kind(q: &Quantity) -> &'static str {
         Quantity::V(_) => "v",
         Quantity::W(_) => "w",
         Quantity::Wd(_) => "w' (wd)",
-        Quantity::E(_) => "e",
+        Quantity::E(_) => "ē = −e (ebar)",
         Quantity::F(..) => "f^i",
         Quantity::ADot(..) => "ȧ^i (adot)",
         Quantity::BigF(_) => "F",

@@ -29,7 +29,8 @@ pub enum Quantity {
     W(usize),
     /// Reference acceleration `w'_k`.
     Wd(usize),
-    /// Velocity error `e_k = v_k − w_k`.
+    /// Velocity error, negated: `ē_k = w_k − v_k = −e_k` (it enters only `ȧ`, whose minus
+    /// sign it takes: `ȧ = P ēᵀ f`, without a negation per entry).
     E(usize),
     /// Regressor column `f_k^i`.
     F(usize, usize),
@@ -43,7 +44,7 @@ pub enum Quantity {
 
 impl Quantity {
     /// The key users type (`arcgen inspect tau_3`): `qdr_k`, `qddr_k`, `s_k`, `X_k`, `v_k`,
-    /// `w_k`, `wd_k`, `e_k`, `f_k^i`, `adot_k^i`, `F_k`, `tau_k`.
+    /// `w_k`, `wd_k`, `ebar_k`, `f_k^i`, `adot_k^i`, `F_k`, `tau_k`.
     pub fn key(&self) -> String {
         match *self {
             Quantity::Qdr(k) => format!("qdr_{}", k + 1),
@@ -53,7 +54,7 @@ impl Quantity {
             Quantity::V(k) => format!("v_{}", k + 1),
             Quantity::W(k) => format!("w_{}", k + 1),
             Quantity::Wd(k) => format!("wd_{}", k + 1),
-            Quantity::E(k) => format!("e_{}", k + 1),
+            Quantity::E(k) => format!("ebar_{}", k + 1),
             Quantity::F(k, i) => format!("f_{}^{}", k + 1, i + 1),
             Quantity::ADot(k, i) => format!("adot_{}^{}", k + 1, i + 1),
             Quantity::BigF(k) => format!("F_{}", k + 1),
@@ -129,12 +130,14 @@ impl Quantity {
             Quantity::W(_) => format!("w_{k} = X_{k}(w_{km} + d q̇_r,{k})"),
             Quantity::Wd(_) if axis_in_child => format!("w'_{k} = X_{k} w'_{km} + d q̈_r,{k} + v_{k} × d q̇_r,{k}"),
             Quantity::Wd(_) => format!("w'_{k} = X_{k}(w'_{km} + d q̈_r,{k} + v_{km} × d q̇_r,{k})"),
-            Quantity::E(_) => format!("e_{k} = v_{k} − w_{k}"),
+            Quantity::E(_) => format!("ē_{k} = w_{k} − v_{k} = −e_{k}, the velocity error negated"),
             Quantity::F(_, i) => format!(
                 "f_{k}^{0} = R_{0} w'_{k} + ½[v_{k} ×* (R_{0} w_{k}) + w_{k} ×* (R_{0} v_{k}) + R_{0} (w_{k} × v_{k})]",
                 i + 1
             ),
-            Quantity::ADot(_, i) => format!("ȧ_{k}^{0} = −P_{k}^{0} e_{k}ᵀ f_{k}^{0}", i + 1),
+            Quantity::ADot(_, i) => {
+                format!("ȧ_{k}^{0} = −P_{k}^{0} e_{k}ᵀ f_{k}^{0} = P_{k}^{0} ē_{k}ᵀ f_{k}^{0}", i + 1)
+            }
             Quantity::BigF(_) => format!("F_{k} = X_{}ᵀ F_{} + Σ_i f_{k}^i â_{k}^i", k + 1, k + 1),
             Quantity::Tau(_) if axis_in_child => format!("τ_{k} = dᵀ F_{k} − K_d,{k} s_{k}"),
             Quantity::Tau(_) => format!("τ_{k} = dᵀ(X_{k}ᵀ F_{k}) − K_d,{k} s_{k}"),
@@ -197,8 +200,11 @@ pub fn trace_law<S: Scalar>(robot: &Robot, input: &[S], observe: &mut dyn FnMut(
             add(&add(&mat_vec(&x, &wd), &scale(&d, qdd_r[k])), &coriolis)
         };
         observe(Quantity::Wd(k), &wd);
-        let e = sub(&v, &w);
-        observe(Quantity::E(k), &e);
+        // ȧ = −P eᵀ f with e = v − w, computed as P ēᵀ f with ē = w − v, without a negation
+        // per entry. IEEE negation is exact and rounding symmetric, so only the order in which
+        // the DAG rebuilds a component's difference of sums can change the rounding.
+        let e_bar = sub(&w, &v);
+        observe(Quantity::E(k), &e_bar);
         // The bracket is bilinear in v, so its ½ goes into v once (exactly: ½ is a power of
         // two) instead of into every component of every column.
         let v_half = v.map(|x| x.scaled(0.5));
@@ -212,7 +218,7 @@ pub fn trace_law<S: Scalar>(robot: &Robot, input: &[S], observe: &mut dyn FnMut(
             let f = add(&mat_vec(&r, &wd), &bracket);
             observe(Quantity::F(k, i), &f);
             let j = PARAMS_PER_LINK * k + i;
-            out[n + j] = -(get(P, j) * dot(&e, &f));
+            out[n + j] = get(P, j) * dot(&e_bar, &f);
             observe(Quantity::ADot(k, i), &out[n + j..=n + j]);
             f
         });

@@ -8,9 +8,9 @@ pub const INPUT_LEN: usize = 324;
 /// Length of the flat output (`11·DOF`).
 pub const OUTPUT_LEN: usize = 132;
 /// Operations of `step`: multiplications, additions, negations, sin/cos.
-pub const OPS: [u64; 4] = [2058, 1955, 118, 22];
+pub const OPS: [u64; 4] = [2058, 1957, 7, 22];
 /// Operations of the naive dense 6×6 formulation of the same law.
-pub const NAIVE_OPS: [u64; 4] = [31608, 28572, 1440, 24];
+pub const NAIVE_OPS: [u64; 4] = [31608, 28572, 1320, 24];
 /// One cycle of the Slotine–Li adaptive law specialised to `arm12`: reads the flat input (layout `arcgen_controller::law::Layout { n: 12 }`) and writes `τ` then `ȧ`. On x86-64 with AVX2 and FMA (detected at run time) every `a·b + c` is one fused multiply-add (rounded once; within 1e-14 of [`step_plain`]); elsewhere it is [`step_plain`].
 pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     #[cfg(target_arch = "x86_64")]
@@ -253,8 +253,9 @@ fn law<
     let s12 = qd12 - qdr12;
     // link 1, upward pass
     arcgen_controller::lane::section_boundary();
+    let ebar1_1 = qdr1 - qd1;
     let p1_2 = L::load(cpu, input[85]);
-    let adot1_2 = -(p1_2 * (qddr1 * s1));
+    let adot1_2 = p1_2 * (qddr1 * ebar1_1);
     out[13] = L::store(adot1_2);
     // link 2, upward pass
     arcgen_controller::lane::section_boundary();
@@ -277,12 +278,13 @@ fn law<
     let wd2_t4 = L::c(cpu, 0.4318) * wd2_t2;
     let wd2_t5 = L::c(cpu, 0.4318) * wd2_t3;
     let wd2_5 = wd2_t4 - wd2_t5;
-    let e2_0 = v2_0 - w2_0;
-    let e2_1 = v2_1 - w2_1;
-    let e2_4 = v2_4 - w2_4;
-    let e2_t1 = L::c(cpu, 0.4318) * w2_1;
-    let e2_t2 = L::c(cpu, 0.4318) * v2_1;
-    let e2_5 = e2_t1 - e2_t2;
+    let ebar2_0 = w2_0 - v2_0;
+    let ebar2_1 = w2_1 - v2_1;
+    let ebar2_2 = qdr2 - qd2;
+    let ebar2_4 = w2_4 - v2_4;
+    let ebar2_t1 = L::c(cpu, 0.4318) * v2_1;
+    let ebar2_t2 = L::c(cpu, 0.4318) * w2_1;
+    let ebar2_5 = ebar2_t1 - ebar2_t2;
     let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
     let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
     let f2_1_t3 = L::c(cpu, 0.5) * qd2;
@@ -301,21 +303,21 @@ fn law<
     let f2_1_1 = f2_1_t9 + f2_1_t10;
     let f2_2_2 = f2_1_t11 + f2_1_t12;
     let f2_1_0 = wd2_0 + (f2_1_t7 + f2_1_t8);
-    let adot2_1_t1 = e2_1 * f2_1_1;
-    let adot2_1_t2 = s2 * f2_2_2;
+    let adot2_1_t1 = ebar2_1 * f2_1_1;
+    let adot2_1_t2 = ebar2_2 * f2_2_2;
     let p2_1 = L::load(cpu, input[94]);
-    let adot2_1 = -(p2_1 * (e2_0.madd(f2_1_0, adot2_1_t1) - adot2_1_t2));
+    let adot2_1 = p2_1 * (ebar2_0.madd(f2_1_0, adot2_1_t1) - adot2_1_t2);
     out[22] = L::store(adot2_1);
     let f2_2_0 = f2_1_t7 - f2_1_t8;
     let f2_2_1 = wd2_1 + (f2_1_t9 - f2_1_t10);
     let p2_2 = L::load(cpu, input[95]);
-    let adot2_2 = -(p2_2 * (adot2_1_t2 + (e2_1.madd(f2_2_1, e2_0 * f2_2_0))));
+    let adot2_2 = p2_2 * (adot2_1_t2 + (ebar2_1.madd(f2_2_1, ebar2_0 * f2_2_0)));
     out[23] = L::store(adot2_2);
     let f2_3_t1 = qdr2 * f2_1_t2;
     let f2_3_0 = f2_1_t8 + f2_3_t1;
     let f2_3_2 = qddr2 + (f2_1_t12 - f2_1_t11);
     let p2_3 = L::load(cpu, input[96]);
-    let adot2_3 = -(p2_3 * (s2.madd(f2_3_2, e2_0.madd(f2_3_0, -adot2_1_t1))));
+    let adot2_3 = p2_3 * (ebar2_2.madd(f2_3_2, ebar2_0.madd(f2_3_0, -adot2_1_t1)));
     out[24] = L::store(adot2_3);
     let f2_4_t1 = L::c(cpu, 2.0) * f2_1_t13;
     let f2_4_t2 = L::c(cpu, 2.0) * (w2_0 * f2_1_t1);
@@ -325,20 +327,20 @@ fn law<
     let f2_4_0 = wd2_1 + (f2_1_t1.madd(f2_1_t6, f2_1_t9 - f2_4_t3));
     let f2_4_1 = wd2_0 + (f2_3_t1 + (f2_1_t7 + f2_4_t4));
     let p2_4 = L::load(cpu, input[97]);
-    let adot2_4 = -(p2_4 * (s2.madd(f2_4_2, e2_1.madd(f2_4_1, e2_0 * f2_4_0))));
+    let adot2_4 = p2_4 * (ebar2_2.madd(f2_4_2, ebar2_1.madd(f2_4_1, ebar2_0 * f2_4_0)));
     out[25] = L::store(adot2_4);
     let f2_5_1 = L::c(cpu, 2.0).madd(f2_1_t14, -f2_4_t2);
     let f2_5_0 = L::c(cpu, 2.0).madd(f2_1_t12, qddr2);
     let f2_5_2 = wd2_0 + (f2_1_t7 - f2_3_t1);
     let p2_5 = L::load(cpu, input[98]);
-    let adot2_5 = -(p2_5 * (s2.madd(f2_5_2, e2_1.madd(f2_5_1, e2_0 * f2_5_0))));
+    let adot2_5 = p2_5 * (ebar2_2.madd(f2_5_2, ebar2_1.madd(f2_5_1, ebar2_0 * f2_5_0)));
     out[26] = L::store(adot2_5);
     let f2_6_t1 = f2_1_t3 * f2_1_t6;
     let f2_6_0 = f2_6_t1 + (f2_4_t1 - f2_1_t14);
     let f2_6_1 = (-L::c(cpu, 2.0)).madd(f2_1_t11, qddr2);
     let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t9, wd2_1);
     let p2_6 = L::load(cpu, input[99]);
-    let adot2_6 = -(p2_6 * (s2.madd(f2_6_2, e2_1.madd(f2_6_1, e2_0 * f2_6_0))));
+    let adot2_6 = p2_6 * (ebar2_2.madd(f2_6_2, ebar2_1.madd(f2_6_1, ebar2_0 * f2_6_0)));
     out[27] = L::store(adot2_6);
     let f2_8_1 = f2_1_t5.madd(f2_1_t6, qdr2 * f2_1_t5);
     let f2_7_t1 = L::c(cpu, 2.0) * (w2_0 * f2_1_t4);
@@ -348,12 +350,16 @@ fn law<
     let f2_7_2 = wd2_4 - f2_7_t2;
     let f2_7_5 = f2_4_t3 + (wd2_t2 - wd2_t3);
     let p2_7 = L::load(cpu, input[100]);
-    let adot2_7 = -(p2_7
-        * (e2_5
+    let adot2_7 = p2_7
+        * (ebar2_5
             .madd(
                 f2_7_5,
-                e2_4.madd(f2_5_0, s2.madd(f2_7_2, (-e2_0).madd(f2_8_1, e2_1 * f2_7_1))),
-            )));
+                ebar2_4
+                    .madd(
+                        f2_5_0,
+                        ebar2_2.madd(f2_7_2, (-ebar2_0).madd(f2_8_1, ebar2_1 * f2_7_1)),
+                    ),
+            ));
     out[28] = L::store(adot2_7);
     let f2_8_4 = f2_6_t1 - (f2_1_t14 + f2_4_t2);
     let f2_8_t1 = L::c(cpu, 2.0) * (w2_1 * f2_1_t5);
@@ -361,23 +367,28 @@ fn law<
     let f2_8_2 = L::c(cpu, -2.0).madd(f2_1_t15, -f2_8_t1) - wd2_3;
     let f2_8_5 = wd2_0 + f2_4_t4;
     let p2_8 = L::load(cpu, input[101]);
-    let adot2_8 = -(p2_8
-        * (e2_5
+    let adot2_8 = p2_8
+        * (ebar2_5
             .madd(
                 f2_8_5,
-                e2_4.madd(f2_8_4, s2.madd(f2_8_2, e2_1.madd(f2_8_1, e2_0 * f2_8_0))),
-            )));
+                ebar2_4
+                    .madd(
+                        f2_8_4,
+                        ebar2_2.madd(f2_8_2, ebar2_1.madd(f2_8_1, ebar2_0 * f2_8_0)),
+                    ),
+            ));
     out[29] = L::store(adot2_8);
     let f2_9_5 = L::c(cpu, -2.0).madd(f2_1_t13, -f2_4_t2);
     let f2_9_0 = f2_7_t2 - wd2_4;
     let f2_9_1 = wd2_3 + ((-qdr2).madd(f2_1_t4, f2_1_t15 + f2_8_t1));
     let f2_9_4 = f2_3_t1 - f2_1_t7 - wd2_0;
     let p2_9 = L::load(cpu, input[102]);
-    let adot2_9 = -(p2_9
-        * (e2_5.madd(f2_9_5, e2_4.madd(f2_9_4, e2_1.madd(f2_9_1, e2_0 * f2_9_0)))));
+    let adot2_9 = p2_9
+        * (ebar2_5
+            .madd(f2_9_5, ebar2_4.madd(f2_9_4, ebar2_1.madd(f2_9_1, ebar2_0 * f2_9_0))));
     out[30] = L::store(adot2_9);
     let p2_10 = L::load(cpu, input[103]);
-    let adot2_10 = -(p2_10 * (e2_5.madd(f2_8_0, e2_4 * f2_7_2)));
+    let adot2_10 = p2_10 * (ebar2_5.madd(f2_8_0, ebar2_4 * f2_7_2));
     out[31] = L::store(adot2_10);
     // link 3, upward pass
     arcgen_controller::lane::section_boundary();
@@ -396,7 +407,7 @@ fn law<
             qd2 * X3_01,
             (-L::c(cpu, 0.15005)).madd(v3_t4, L::c(cpu, 0.15005) * v3_t5),
         );
-    let v3_4 = e2_t2 + ((-L::c(cpu, 0.0203)).madd(v3_t4, L::c(cpu, 0.0203) * v3_t5));
+    let v3_4 = ebar2_t1 + ((-L::c(cpu, 0.0203)).madd(v3_t4, L::c(cpu, 0.0203) * v3_t5));
     let v3_5 = L::c(cpu, 0.4318)
         .madd(
             qd2 * X3_00,
@@ -418,7 +429,7 @@ fn law<
             qdr2 * X3_01,
             (-L::c(cpu, 0.15005)).madd(w3_t4, L::c(cpu, 0.15005) * w3_t5),
         );
-    let w3_4 = e2_t1 + ((-L::c(cpu, 0.0203)).madd(w3_t4, L::c(cpu, 0.0203) * w3_t5));
+    let w3_4 = ebar2_t2 + ((-L::c(cpu, 0.0203)).madd(w3_t4, L::c(cpu, 0.0203) * w3_t5));
     let w3_5 = L::c(cpu, 0.4318)
         .madd(
             qdr2 * X3_00,
@@ -463,12 +474,12 @@ fn law<
                         ),
                 ),
         );
-    let e3_0 = v3_0 - w3_0;
-    let e3_1 = w3_t1 - v3_t1;
-    let e3_2 = v3_2 - w3_2;
-    let e3_3 = v3_3 - w3_3;
-    let e3_4 = v3_4 - w3_4;
-    let e3_5 = v3_5 - w3_5;
+    let ebar3_0 = w3_0 - v3_0;
+    let ebar3_1 = v3_t1 - w3_t1;
+    let ebar3_2 = w3_2 - v3_2;
+    let ebar3_3 = w3_3 - v3_3;
+    let ebar3_4 = w3_4 - v3_4;
+    let ebar3_5 = w3_5 - v3_5;
     let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
     let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
     let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
@@ -488,21 +499,21 @@ fn law<
     let f3_1_1 = f3_1_t10 + f3_1_t11;
     let f3_1_2 = f3_1_t12 - f3_1_t13;
     let f3_1_0 = wd3_0 + (f3_1_t8 - f3_1_t9);
-    let adot3_1_t1 = e3_1 * f3_1_1;
+    let adot3_1_t1 = ebar3_1 * f3_1_1;
     let p3_1 = L::load(cpu, input[104]);
-    let adot3_1 = -(p3_1 * (e3_2.madd(f3_1_2, e3_0.madd(f3_1_0, adot3_1_t1))));
+    let adot3_1 = p3_1 * (ebar3_2.madd(f3_1_2, ebar3_0.madd(f3_1_0, adot3_1_t1)));
     out[32] = L::store(adot3_1);
     let f3_2_0 = f3_1_t8 + f3_1_t9;
     let f3_2_2 = f3_1_t13 - f3_1_t12;
     let f3_2_1 = f3_1_t10 - f3_1_t11 - wd3_t1;
     let p3_2 = L::load(cpu, input[105]);
-    let adot3_2 = -(p3_2 * (e3_2.madd(f3_2_2, e3_1.madd(f3_2_1, e3_0 * f3_2_0))));
+    let adot3_2 = p3_2 * (ebar3_2.madd(f3_2_2, ebar3_1.madd(f3_2_1, ebar3_0 * f3_2_0)));
     out[33] = L::store(adot3_2);
     let f3_3_t1 = w3_2 * f3_1_t2;
     let f3_3_0 = f3_3_t1 - f3_1_t9;
     let f3_3_2 = wd3_2 + (f3_1_t12 + f3_1_t13);
     let p3_3 = L::load(cpu, input[106]);
-    let adot3_3 = -(p3_3 * (e3_2.madd(f3_3_2, e3_0.madd(f3_3_0, -adot3_1_t1))));
+    let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, ebar3_0.madd(f3_3_0, -adot3_1_t1)));
     out[34] = L::store(adot3_3);
     let f3_4_t1 = w3_t1 * f3_1_t2;
     let f3_4_t2 = w3_0 * f3_1_t1;
@@ -515,14 +526,14 @@ fn law<
     let f3_4_0 = f3_4_t3 + (f3_1_t10 - f3_4_t6) - wd3_t1;
     let f3_4_1 = wd3_0 + (f3_3_t1 + (f3_1_t8 - f3_4_t7));
     let p3_4 = L::load(cpu, input[107]);
-    let adot3_4 = -(p3_4 * (e3_2.madd(f3_4_2, e3_1.madd(f3_4_1, e3_0 * f3_4_0))));
+    let adot3_4 = p3_4 * (ebar3_2.madd(f3_4_2, ebar3_1.madd(f3_4_1, ebar3_0 * f3_4_0)));
     out[35] = L::store(adot3_4);
     let f3_5_t1 = w3_2 * f3_1_t3;
     let f3_5_1 = L::c(cpu, 2.0).madd(f3_5_t1, -f3_4_t5);
     let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t13, wd3_2);
     let f3_5_2 = wd3_0 + (f3_1_t8 - f3_3_t1);
     let p3_5 = L::load(cpu, input[108]);
-    let adot3_5 = -(p3_5 * (e3_2.madd(f3_5_2, e3_1.madd(f3_5_1, e3_0 * f3_5_0))));
+    let adot3_5 = p3_5 * (ebar3_2.madd(f3_5_2, ebar3_1.madd(f3_5_1, ebar3_0 * f3_5_0)));
     out[36] = L::store(adot3_5);
     let f3_6_t1 = f3_1_t3 * f3_1_t7;
     let f3_6_0 = f3_6_t1 + (L::c(cpu, -2.0).madd(f3_4_t1, -f3_5_t1));
@@ -530,7 +541,7 @@ fn law<
     let f3_6_1 = wd3_2 + f3_6_t2;
     let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t10, -wd3_t1);
     let p3_6 = L::load(cpu, input[109]);
-    let adot3_6 = -(p3_6 * (e3_2.madd(f3_6_2, e3_1.madd(f3_6_1, e3_0 * f3_6_0))));
+    let adot3_6 = p3_6 * (ebar3_2.madd(f3_6_2, ebar3_1.madd(f3_6_1, ebar3_0 * f3_6_0)));
     out[37] = L::store(adot3_6);
     let f3_8_1 = f3_1_t6.madd(f3_1_t7, w3_2 * f3_1_t6);
     let f3_7_3 = f3_6_t1 + (f3_4_t4 - f3_5_t1);
@@ -540,20 +551,21 @@ fn law<
     let f3_7_2 = wd3_4 + (L::c(cpu, 2.0).madd(f3_1_t15, -f3_7_t2));
     let f3_7_5 = wd3_t1 + f3_4_t6;
     let p3_7 = L::load(cpu, input[110]);
-    let adot3_7 = -(p3_7
-        * (e3_5
+    let adot3_7 = p3_7
+        * (ebar3_5
             .madd(
                 f3_7_5,
-                e3_4
+                ebar3_4
                     .madd(
                         f3_5_0,
-                        e3_3
+                        ebar3_3
                             .madd(
                                 f3_7_3,
-                                e3_2.madd(f3_7_2, (-e3_0).madd(f3_8_1, e3_1 * f3_7_1)),
+                                ebar3_2
+                                    .madd(f3_7_2, (-ebar3_0).madd(f3_8_1, ebar3_1 * f3_7_1)),
                             ),
                     ),
-            )));
+            ));
     out[38] = L::store(adot3_7);
     let f3_8_4 = f3_6_t1 + (L::c(cpu, -2.0).madd(f3_4_t2, -f3_5_t1));
     let f3_8_t1 = L::c(cpu, 2.0) * f3_1_t14;
@@ -563,20 +575,20 @@ fn law<
     let f3_8_3 = wd3_t7 - wd3_t8 - f3_6_t2;
     let f3_8_5 = wd3_0 - f3_4_t7;
     let p3_8 = L::load(cpu, input[111]);
-    let adot3_8 = -(p3_8
-        * (e3_5
+    let adot3_8 = p3_8
+        * (ebar3_5
             .madd(
                 f3_8_5,
-                e3_4
+                ebar3_4
                     .madd(
                         f3_8_4,
-                        e3_3
+                        ebar3_3
                             .madd(
                                 f3_8_3,
-                                e3_2.madd(f3_8_2, e3_1.madd(f3_8_1, e3_0 * f3_8_0)),
+                                ebar3_2.madd(f3_8_2, ebar3_1.madd(f3_8_1, ebar3_0 * f3_8_0)),
                             ),
                     ),
-            )));
+            ));
     out[39] = L::store(adot3_8);
     let f3_9_5 = f3_4_t4 - f3_4_t5;
     let f3_9_0 = f3_1_t4.madd(f3_1_t7, f3_7_t2 - f3_1_t15) - wd3_4;
@@ -584,16 +596,21 @@ fn law<
     let f3_9_3 = f3_1_t10 - f3_4_t3 - wd3_t1;
     let f3_9_4 = f3_3_t1 - f3_1_t8 - wd3_0;
     let p3_9 = L::load(cpu, input[112]);
-    let adot3_9 = -(p3_9
-        * (e3_5
+    let adot3_9 = p3_9
+        * (ebar3_5
             .madd(
                 f3_9_5,
-                e3_4.madd(f3_9_4, e3_3.madd(f3_9_3, e3_1.madd(f3_9_1, e3_0 * f3_9_0))),
-            )));
+                ebar3_4
+                    .madd(
+                        f3_9_4,
+                        ebar3_3.madd(f3_9_3, ebar3_1.madd(f3_9_1, ebar3_0 * f3_9_0)),
+                    ),
+            ));
     out[40] = L::store(adot3_9);
     let f3_10_3 = wd3_3 + (f3_8_t1 - f3_8_t2);
     let p3_10 = L::load(cpu, input[113]);
-    let adot3_10 = -(p3_10 * (e3_5.madd(f3_8_0, e3_4.madd(f3_7_2, e3_3 * f3_10_3))));
+    let adot3_10 = p3_10
+        * (ebar3_5.madd(f3_8_0, ebar3_4.madd(f3_7_2, ebar3_3 * f3_10_3)));
     out[41] = L::store(adot3_10);
     // link 4, upward pass
     arcgen_controller::lane::section_boundary();
@@ -663,11 +680,11 @@ fn law<
         .madd(wd4_t3, (-L::c(cpu, 0.4318)).madd(wd4_t6, L::c(cpu, 0.4318) * wd4_t5));
     let wd4_t10 = X4_00 * wd4_t4;
     let wd4_5 = wd4_t9 - wd4_t10;
-    let e4_0 = v4_0 - w4_0;
-    let e4_1 = v4_1 - w4_1;
-    let e4_2 = v4_2 - w4_2;
-    let e4_3 = v4_3 - w4_3;
-    let e4_5 = v4_5 - w4_5;
+    let ebar4_0 = w4_0 - v4_0;
+    let ebar4_1 = w4_1 - v4_1;
+    let ebar4_2 = w4_2 - v4_2;
+    let ebar4_3 = w4_3 - v4_3;
+    let ebar4_5 = w4_5 - v4_5;
     let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
     let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
     let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
@@ -688,20 +705,20 @@ fn law<
     let f4_1_1 = f4_1_t9 + f4_1_t16;
     let f4_2_2 = f4_1_t11 + f4_1_t12;
     let f4_1_0 = wd4_0 + (f4_1_t8 - f4_1_t7);
-    let adot4_1_t1 = e4_2 * f4_2_2;
+    let adot4_1_t1 = ebar4_2 * f4_2_2;
     let p4_1 = L::load(cpu, input[114]);
-    let adot4_1 = -(p4_1 * (e4_1.madd(f4_1_1, e4_0 * f4_1_0) - adot4_1_t1));
+    let adot4_1 = p4_1 * (ebar4_1.madd(f4_1_1, ebar4_0 * f4_1_0) - adot4_1_t1);
     out[42] = L::store(adot4_1);
     let f4_3_0 = f4_1_t7 + f4_1_t8;
     let f4_2_1 = wd4_1 + (f4_1_t9 + f4_1_t10);
-    let adot4_2_t1 = e4_0 * f4_3_0;
+    let adot4_2_t1 = ebar4_0 * f4_3_0;
     let p4_2 = L::load(cpu, input[115]);
-    let adot4_2 = -(p4_2 * (adot4_1_t1 + (e4_1.madd(f4_2_1, -adot4_2_t1))));
+    let adot4_2 = p4_2 * (adot4_1_t1 + (ebar4_1.madd(f4_2_1, -adot4_2_t1)));
     out[43] = L::store(adot4_2);
     let f4_3_1 = f4_1_t10 - f4_1_t9;
     let f4_3_2 = wd4_2 + (f4_1_t12 - f4_1_t11);
     let p4_3 = L::load(cpu, input[116]);
-    let adot4_3 = -(p4_3 * (e4_2.madd(f4_3_2, e4_1.madd(f4_3_1, adot4_2_t1))));
+    let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, ebar4_1.madd(f4_3_1, adot4_2_t1)));
     out[44] = L::store(adot4_3);
     let f4_4_t1 = w4_1 * f4_1_t2;
     let f4_4_t2 = w4_0 * f4_1_t1;
@@ -711,7 +728,7 @@ fn law<
     let f4_4_0 = wd4_1 + (f4_1_t10 - f4_1_t16);
     let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t8, wd4_0);
     let p4_4 = L::load(cpu, input[117]);
-    let adot4_4 = -(p4_4 * (e4_2.madd(f4_4_2, e4_1.madd(f4_4_1, e4_0 * f4_4_0))));
+    let adot4_4 = p4_4 * (ebar4_2.madd(f4_4_2, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
     out[45] = L::store(adot4_4);
     let f4_5_t1 = f4_1_t1 * f4_1_t6;
     let f4_5_t2 = L::c(cpu, 2.0) * (w4_2 * f4_1_t3);
@@ -720,7 +737,7 @@ fn law<
     let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_2);
     let f4_5_2 = wd4_0 - f4_5_t3;
     let p4_5 = L::load(cpu, input[118]);
-    let adot4_5 = -(p4_5 * (e4_2.madd(f4_5_2, e4_1.madd(f4_5_1, e4_0 * f4_5_0))));
+    let adot4_5 = p4_5 * (ebar4_2.madd(f4_5_2, ebar4_1.madd(f4_5_1, ebar4_0 * f4_5_0)));
     out[46] = L::store(adot4_5);
     let f4_6_t1 = f4_1_t2 * f4_1_t6;
     let f4_6_0 = f4_4_t3 - f4_5_t2;
@@ -729,7 +746,7 @@ fn law<
     let f4_6_1 = wd4_2 + (f4_6_t1 + (f4_1_t12 - f4_6_t2));
     let f4_6_2 = wd4_1 + (f4_1_t16 + (f4_1_t10 + f4_6_t3));
     let p4_6 = L::load(cpu, input[119]);
-    let adot4_6 = -(p4_6 * (e4_2.madd(f4_6_2, e4_1.madd(f4_6_1, e4_0 * f4_6_0))));
+    let adot4_6 = p4_6 * (ebar4_2.madd(f4_6_2, ebar4_1.madd(f4_6_1, ebar4_0 * f4_6_0)));
     out[47] = L::store(adot4_6);
     let f4_7_t1 = f4_1_t1 * w5_4;
     let f4_7_3 = f4_4_t4 - f4_5_t2;
@@ -742,12 +759,16 @@ fn law<
     let f4_7_4 = wd4_2 + (f4_1_t12 - f4_6_t1);
     let f4_7_5 = f4_1_t16 - f4_1_t10 - wd4_1;
     let p4_7 = L::load(cpu, input[120]);
-    let adot4_7 = -(p4_7
-        * (e4_5
+    let adot4_7 = p4_7
+        * (ebar4_5
             .madd(
                 f4_7_5,
-                e3_5.madd(f4_7_4, e4_3.madd(f4_7_3, e4_2.madd(f4_7_2, e4_1 * f4_7_1))),
-            )));
+                ebar3_5
+                    .madd(
+                        f4_7_4,
+                        ebar4_3.madd(f4_7_3, ebar4_2.madd(f4_7_2, ebar4_1 * f4_7_1)),
+                    ),
+            ));
     out[48] = L::store(adot4_7);
     let f4_8_t1 = w4_5 * f4_1_t2;
     let f4_9_2 = f4_1_t4.madd(f4_1_t6, w4_0 * f4_1_t4);
@@ -758,20 +779,21 @@ fn law<
     let f4_8_2 = f4_8_t2 - f4_1_t13 - f4_8_t3 - f4_8_t1 - wd4_3;
     let f4_8_3 = f4_6_t2 - wd4_2;
     let p4_8 = L::load(cpu, input[121]);
-    let adot4_8 = -(p4_8
-        * (e4_5
+    let adot4_8 = p4_8
+        * (ebar4_5
             .madd(
                 f4_4_1,
-                e3_5
+                ebar3_5
                     .madd(
                         f4_8_4,
-                        e4_3
+                        ebar4_3
                             .madd(
                                 f4_8_3,
-                                e4_2.madd(f4_8_2, (-e4_1).madd(f4_9_2, e4_0 * f4_8_0)),
+                                ebar4_2
+                                    .madd(f4_8_2, (-ebar4_1).madd(f4_9_2, ebar4_0 * f4_8_0)),
                             ),
                     ),
-            )));
+            ));
     out[49] = L::store(adot4_8);
     let f4_9_5 = f4_5_t1 + (f4_4_t4 - f4_4_t2);
     let f4_9_t1 = L::c(cpu, 2.0) * f4_1_t14;
@@ -780,26 +802,31 @@ fn law<
     let f4_9_3 = wd4_1 + f4_6_t3;
     let f4_9_4 = f4_5_t3 + (wd4_t6 - wd4_t5);
     let p4_9 = L::load(cpu, input[122]);
-    let adot4_9 = -(p4_9
-        * (e4_5
+    let adot4_9 = p4_9
+        * (ebar4_5
             .madd(
                 f4_9_5,
-                e3_5
+                ebar3_5
                     .madd(
                         f4_9_4,
-                        e4_3
+                        ebar4_3
                             .madd(
                                 f4_9_3,
-                                e4_2.madd(f4_9_2, (-e4_0).madd(f4_9_t2, e4_1 * f4_9_1)),
+                                ebar4_2
+                                    .madd(f4_9_2, (-ebar4_0).madd(f4_9_t2, ebar4_1 * f4_9_1)),
                             ),
                     ),
-            )));
+            ));
     out[50] = L::store(adot4_9);
     let f4_10_0 = f3_1_t6.madd(w5_4, f3_1_t6 * w4_5);
     let f4_10_4 = wd3_5 + (f4_7_t3 + f4_9_t1);
     let p4_10 = L::load(cpu, input[123]);
-    let adot4_10 = -(p4_10
-        * (e4_5.madd(f4_8_0, e3_5.madd(f4_10_4, e4_3.madd(f4_9_1, e4_0 * f4_10_0)))));
+    let adot4_10 = p4_10
+        * (ebar4_5
+            .madd(
+                f4_8_0,
+                ebar3_5.madd(f4_10_4, ebar4_3.madd(f4_9_1, ebar4_0 * f4_10_0)),
+            ));
     out[51] = L::store(adot4_10);
     // link 5, upward pass
     arcgen_controller::lane::section_boundary();
@@ -863,12 +890,12 @@ fn law<
             (-X5_01)
                 .madd(wd5_t4, (-L::c(cpu, 0.1)).madd(wd5_t7, L::c(cpu, -0.1) * wd5_t6)),
         );
-    let e5_0 = v5_0 - w5_0;
-    let e5_1 = w5_t1 - v5_t1;
-    let e5_2 = v5_2 - w5_2;
-    let e5_3 = v5_3 - w5_3;
-    let e5_4 = v5_4 - w5_4;
-    let e5_5 = v5_5 - w5_5;
+    let ebar5_0 = w5_0 - v5_0;
+    let ebar5_1 = v5_t1 - w5_t1;
+    let ebar5_2 = w5_2 - v5_2;
+    let ebar5_3 = w5_3 - v5_3;
+    let ebar5_4 = w5_4 - v5_4;
+    let ebar5_5 = w5_5 - v5_5;
     let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
     let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
     let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
@@ -888,21 +915,21 @@ fn law<
     let f5_1_1 = f5_1_t10 + f5_1_t11;
     let f5_1_2 = f5_1_t12 - f5_1_t13;
     let f5_1_0 = wd5_0 + (f5_1_t8 - f5_1_t9);
-    let adot5_1_t1 = e5_1 * f5_1_1;
+    let adot5_1_t1 = ebar5_1 * f5_1_1;
     let p5_1 = L::load(cpu, input[124]);
-    let adot5_1 = -(p5_1 * (e5_2.madd(f5_1_2, e5_0.madd(f5_1_0, adot5_1_t1))));
+    let adot5_1 = p5_1 * (ebar5_2.madd(f5_1_2, ebar5_0.madd(f5_1_0, adot5_1_t1)));
     out[52] = L::store(adot5_1);
     let f5_2_0 = f5_1_t8 + f5_1_t9;
     let f5_2_2 = f5_1_t13 - f5_1_t12;
     let f5_2_1 = f5_1_t10 - f5_1_t11 - wd5_t1;
     let p5_2 = L::load(cpu, input[125]);
-    let adot5_2 = -(p5_2 * (e5_2.madd(f5_2_2, e5_1.madd(f5_2_1, e5_0 * f5_2_0))));
+    let adot5_2 = p5_2 * (ebar5_2.madd(f5_2_2, ebar5_1.madd(f5_2_1, ebar5_0 * f5_2_0)));
     out[53] = L::store(adot5_2);
     let f5_3_t1 = w5_2 * f5_1_t2;
     let f5_3_0 = f5_3_t1 - f5_1_t9;
     let f5_3_2 = wd5_2 + (f5_1_t12 + f5_1_t13);
     let p5_3 = L::load(cpu, input[126]);
-    let adot5_3 = -(p5_3 * (e5_2.madd(f5_3_2, e5_0.madd(f5_3_0, -adot5_1_t1))));
+    let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, ebar5_0.madd(f5_3_0, -adot5_1_t1)));
     out[54] = L::store(adot5_3);
     let f5_4_t1 = w5_t1 * f5_1_t2;
     let f5_4_t2 = w5_0 * f5_1_t1;
@@ -915,14 +942,14 @@ fn law<
     let f5_4_0 = f5_4_t3 + (f5_1_t10 - f5_4_t6) - wd5_t1;
     let f5_4_1 = wd5_0 + (f5_3_t1 + (f5_1_t8 - f5_4_t7));
     let p5_4 = L::load(cpu, input[127]);
-    let adot5_4 = -(p5_4 * (e5_2.madd(f5_4_2, e5_1.madd(f5_4_1, e5_0 * f5_4_0))));
+    let adot5_4 = p5_4 * (ebar5_2.madd(f5_4_2, ebar5_1.madd(f5_4_1, ebar5_0 * f5_4_0)));
     out[55] = L::store(adot5_4);
     let f5_5_t1 = w5_2 * f5_1_t3;
     let f5_5_1 = L::c(cpu, 2.0).madd(f5_5_t1, -f5_4_t5);
     let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t13, wd5_2);
     let f5_5_2 = wd5_0 + (f5_1_t8 - f5_3_t1);
     let p5_5 = L::load(cpu, input[128]);
-    let adot5_5 = -(p5_5 * (e5_2.madd(f5_5_2, e5_1.madd(f5_5_1, e5_0 * f5_5_0))));
+    let adot5_5 = p5_5 * (ebar5_2.madd(f5_5_2, ebar5_1.madd(f5_5_1, ebar5_0 * f5_5_0)));
     out[56] = L::store(adot5_5);
     let f5_6_t1 = f5_1_t3 * f5_1_t7;
     let f5_6_0 = f5_6_t1 + (L::c(cpu, -2.0).madd(f5_4_t1, -f5_5_t1));
@@ -930,7 +957,7 @@ fn law<
     let f5_6_1 = wd5_2 + f5_6_t2;
     let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t10, -wd5_t1);
     let p5_6 = L::load(cpu, input[129]);
-    let adot5_6 = -(p5_6 * (e5_2.madd(f5_6_2, e5_1.madd(f5_6_1, e5_0 * f5_6_0))));
+    let adot5_6 = p5_6 * (ebar5_2.madd(f5_6_2, ebar5_1.madd(f5_6_1, ebar5_0 * f5_6_0)));
     out[57] = L::store(adot5_6);
     let f5_8_1 = f5_1_t6.madd(f5_1_t7, w5_2 * f5_1_t6);
     let f5_7_3 = f5_6_t1 + (f5_4_t4 - f5_5_t1);
@@ -948,20 +975,21 @@ fn law<
     let f5_7_2 = wd5_4 + (L::c(cpu, 2.0).madd(f5_1_t16, -f5_7_t1));
     let f5_7_5 = wd5_t1 + f5_4_t6;
     let p5_7 = L::load(cpu, input[130]);
-    let adot5_7 = -(p5_7
-        * (e5_5
+    let adot5_7 = p5_7
+        * (ebar5_5
             .madd(
                 f5_7_5,
-                e5_4
+                ebar5_4
                     .madd(
                         f5_5_0,
-                        e5_3
+                        ebar5_3
                             .madd(
                                 f5_7_3,
-                                e5_2.madd(f5_7_2, -(e5_1.madd(f5_8_0, e5_0 * f5_8_1))),
+                                ebar5_2
+                                    .madd(f5_7_2, -(ebar5_1.madd(f5_8_0, ebar5_0 * f5_8_1))),
                             ),
                     ),
-            )));
+            ));
     out[58] = L::store(adot5_7);
     let f5_8_t1 = w4_5 * f5_1_t3;
     let f5_8_4 = f5_6_t1 + (L::c(cpu, -2.0).madd(f5_4_t2, -f5_5_t1));
@@ -971,20 +999,20 @@ fn law<
     let f5_8_3 = wd5_t8 - wd5_t9 - f5_6_t2;
     let f5_8_5 = wd5_0 - f5_4_t7;
     let p5_8 = L::load(cpu, input[131]);
-    let adot5_8 = -(p5_8
-        * (e5_5
+    let adot5_8 = p5_8
+        * (ebar5_5
             .madd(
                 f5_8_5,
-                e5_4
+                ebar5_4
                     .madd(
                         f5_8_4,
-                        e5_3
+                        ebar5_3
                             .madd(
                                 f5_8_3,
-                                e5_2.madd(f5_8_2, e5_1.madd(f5_8_1, e5_0 * f5_8_0)),
+                                ebar5_2.madd(f5_8_2, ebar5_1.madd(f5_8_1, ebar5_0 * f5_8_0)),
                             ),
                     ),
-            )));
+            ));
     out[59] = L::store(adot5_8);
     let f5_9_5 = f5_4_t4 - f5_4_t5;
     let f5_9_0 = wd4_5 + (f5_1_t4.madd(f5_1_t7, f5_7_t1 - f5_1_t16));
@@ -993,18 +1021,26 @@ fn law<
     let f5_9_3 = f5_1_t10 - f5_4_t3 - wd5_t1;
     let f5_9_4 = f5_3_t1 - f5_1_t8 - wd5_0;
     let p5_9 = L::load(cpu, input[132]);
-    let adot5_9 = -(p5_9
-        * (e5_5
+    let adot5_9 = p5_9
+        * (ebar5_5
             .madd(
                 f5_9_5,
-                e5_4.madd(f5_9_4, e5_3.madd(f5_9_3, e5_1.madd(f5_9_1, e5_0 * f5_9_0))),
-            )));
+                ebar5_4
+                    .madd(
+                        f5_9_4,
+                        ebar5_3.madd(f5_9_3, ebar5_1.madd(f5_9_1, ebar5_0 * f5_9_0)),
+                    ),
+            ));
     out[60] = L::store(adot5_9);
     let f5_10_2 = w4_5.madd(f5_1_t4, w5_4 * f5_1_t4);
     let f5_10_3 = wd5_3 + (f5_8_t2 - f5_8_t3);
     let p5_10 = L::load(cpu, input[133]);
-    let adot5_10 = -(p5_10
-        * (e5_5.madd(f5_8_0, e5_4.madd(f5_7_2, e5_3.madd(f5_10_3, e5_2 * f5_10_2)))));
+    let adot5_10 = p5_10
+        * (ebar5_5
+            .madd(
+                f5_8_0,
+                ebar5_4.madd(f5_7_2, ebar5_3.madd(f5_10_3, ebar5_2 * f5_10_2)),
+            ));
     out[61] = L::store(adot5_10);
     // link 6, upward pass
     arcgen_controller::lane::section_boundary();
@@ -1062,11 +1098,11 @@ fn law<
         .madd(wd6_t3, (-L::c(cpu, 0.1)).madd(wd6_t6, L::c(cpu, 0.1) * wd6_t5));
     let wd6_t10 = X6_00 * wd6_t4;
     let wd6_5 = wd6_t9 - wd6_t10;
-    let e6_0 = v6_0 - w6_0;
-    let e6_1 = v6_1 - w6_1;
-    let e6_2 = v6_2 - w6_2;
-    let e6_3 = v6_3 - w6_3;
-    let e6_5 = v6_5 - w6_5;
+    let ebar6_0 = w6_0 - v6_0;
+    let ebar6_1 = w6_1 - v6_1;
+    let ebar6_2 = w6_2 - v6_2;
+    let ebar6_3 = w6_3 - v6_3;
+    let ebar6_5 = w6_5 - v6_5;
     let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
     let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
     let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
@@ -1087,20 +1123,20 @@ fn law<
     let f6_1_1 = f6_1_t10 + f6_1_t17;
     let f6_2_2 = f6_1_t12 + f6_1_t13;
     let f6_1_0 = wd6_0 + (f6_1_t9 - f6_1_t8);
-    let adot6_1_t1 = e6_2 * f6_2_2;
+    let adot6_1_t1 = ebar6_2 * f6_2_2;
     let p6_1 = L::load(cpu, input[134]);
-    let adot6_1 = -(p6_1 * (e6_1.madd(f6_1_1, e6_0 * f6_1_0) - adot6_1_t1));
+    let adot6_1 = p6_1 * (ebar6_1.madd(f6_1_1, ebar6_0 * f6_1_0) - adot6_1_t1);
     out[62] = L::store(adot6_1);
     let f6_3_0 = f6_1_t8 + f6_1_t9;
     let f6_2_1 = wd6_1 + (f6_1_t10 + f6_1_t11);
-    let adot6_2_t1 = e6_0 * f6_3_0;
+    let adot6_2_t1 = ebar6_0 * f6_3_0;
     let p6_2 = L::load(cpu, input[135]);
-    let adot6_2 = -(p6_2 * (adot6_1_t1 + (e6_1.madd(f6_2_1, -adot6_2_t1))));
+    let adot6_2 = p6_2 * (adot6_1_t1 + (ebar6_1.madd(f6_2_1, -adot6_2_t1)));
     out[63] = L::store(adot6_2);
     let f6_3_1 = f6_1_t11 - f6_1_t10;
     let f6_3_2 = wd6_2 + (f6_1_t13 - f6_1_t12);
     let p6_3 = L::load(cpu, input[136]);
-    let adot6_3 = -(p6_3 * (e6_2.madd(f6_3_2, e6_1.madd(f6_3_1, adot6_2_t1))));
+    let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, ebar6_1.madd(f6_3_1, adot6_2_t1)));
     out[64] = L::store(adot6_3);
     let f6_4_t1 = w6_1 * f6_1_t2;
     let f6_4_t2 = w6_0 * f6_1_t1;
@@ -1110,7 +1146,7 @@ fn law<
     let f6_4_0 = wd6_1 + (f6_1_t11 - f6_1_t17);
     let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t9, wd6_0);
     let p6_4 = L::load(cpu, input[137]);
-    let adot6_4 = -(p6_4 * (e6_2.madd(f6_4_2, e6_1.madd(f6_4_1, e6_0 * f6_4_0))));
+    let adot6_4 = p6_4 * (ebar6_2.madd(f6_4_2, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
     out[65] = L::store(adot6_4);
     let f6_5_t1 = f6_1_t1 * f6_1_t6;
     let f6_5_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t3);
@@ -1119,7 +1155,7 @@ fn law<
     let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t13, wd6_2);
     let f6_5_2 = wd6_0 - f6_5_t3;
     let p6_5 = L::load(cpu, input[138]);
-    let adot6_5 = -(p6_5 * (e6_2.madd(f6_5_2, e6_1.madd(f6_5_1, e6_0 * f6_5_0))));
+    let adot6_5 = p6_5 * (ebar6_2.madd(f6_5_2, ebar6_1.madd(f6_5_1, ebar6_0 * f6_5_0)));
     out[66] = L::store(adot6_5);
     let f6_6_t1 = f6_1_t2 * f6_1_t6;
     let f6_6_0 = f6_4_t3 - f6_5_t2;
@@ -1128,7 +1164,7 @@ fn law<
     let f6_6_1 = wd6_2 + (f6_6_t1 + (f6_1_t13 - f6_6_t2));
     let f6_6_2 = wd6_1 + (f6_1_t17 + (f6_1_t11 + f6_6_t3));
     let p6_6 = L::load(cpu, input[139]);
-    let adot6_6 = -(p6_6 * (e6_2.madd(f6_6_2, e6_1.madd(f6_6_1, e6_0 * f6_6_0))));
+    let adot6_6 = p6_6 * (ebar6_2.madd(f6_6_2, ebar6_1.madd(f6_6_1, ebar6_0 * f6_6_0)));
     out[67] = L::store(adot6_6);
     let f6_7_t1 = f6_1_t1 * f6_1_t7;
     let f6_7_3 = f6_4_t4 - f6_5_t2;
@@ -1141,12 +1177,16 @@ fn law<
     let f6_7_4 = wd6_2 + (f6_1_t13 - f6_6_t1);
     let f6_7_5 = f6_1_t17 - f6_1_t11 - wd6_1;
     let p6_7 = L::load(cpu, input[140]);
-    let adot6_7 = -(p6_7
-        * (e6_5
+    let adot6_7 = p6_7
+        * (ebar6_5
             .madd(
                 f6_7_5,
-                e5_5.madd(f6_7_4, e6_3.madd(f6_7_3, e6_2.madd(f6_7_2, e6_1 * f6_7_1))),
-            )));
+                ebar5_5
+                    .madd(
+                        f6_7_4,
+                        ebar6_3.madd(f6_7_3, ebar6_2.madd(f6_7_2, ebar6_1 * f6_7_1)),
+                    ),
+            ));
     out[68] = L::store(adot6_7);
     let f6_8_t1 = w6_5 * f6_1_t2;
     let f6_9_2 = f6_1_t4.madd(f6_1_t6, w6_0 * f6_1_t4);
@@ -1157,20 +1197,21 @@ fn law<
     let f6_8_2 = f6_8_t2 - f6_1_t14 - f6_8_t3 - f6_8_t1 - wd6_3;
     let f6_8_3 = f6_6_t2 - wd6_2;
     let p6_8 = L::load(cpu, input[141]);
-    let adot6_8 = -(p6_8
-        * (e6_5
+    let adot6_8 = p6_8
+        * (ebar6_5
             .madd(
                 f6_4_1,
-                e5_5
+                ebar5_5
                     .madd(
                         f6_8_4,
-                        e6_3
+                        ebar6_3
                             .madd(
                                 f6_8_3,
-                                e6_2.madd(f6_8_2, (-e6_1).madd(f6_9_2, e6_0 * f6_8_0)),
+                                ebar6_2
+                                    .madd(f6_8_2, (-ebar6_1).madd(f6_9_2, ebar6_0 * f6_8_0)),
                             ),
                     ),
-            )));
+            ));
     out[69] = L::store(adot6_8);
     let f6_9_5 = f6_5_t1 + (f6_4_t4 - f6_4_t2);
     let f6_9_t1 = L::c(cpu, 2.0) * f6_1_t15;
@@ -1179,26 +1220,31 @@ fn law<
     let f6_9_3 = wd6_1 + f6_6_t3;
     let f6_9_4 = f6_5_t3 + (wd6_t6 - wd6_t5);
     let p6_9 = L::load(cpu, input[142]);
-    let adot6_9 = -(p6_9
-        * (e6_5
+    let adot6_9 = p6_9
+        * (ebar6_5
             .madd(
                 f6_9_5,
-                e5_5
+                ebar5_5
                     .madd(
                         f6_9_4,
-                        e6_3
+                        ebar6_3
                             .madd(
                                 f6_9_3,
-                                e6_2.madd(f6_9_2, (-e6_0).madd(f6_9_t2, e6_1 * f6_9_1)),
+                                ebar6_2
+                                    .madd(f6_9_2, (-ebar6_0).madd(f6_9_t2, ebar6_1 * f6_9_1)),
                             ),
                     ),
-            )));
+            ));
     out[70] = L::store(adot6_9);
     let f6_10_0 = f5_1_t6.madd(f6_1_t7, f5_1_t6 * w6_5);
     let f6_10_4 = wd5_5 + (f6_7_t3 + f6_9_t1);
     let p6_10 = L::load(cpu, input[143]);
-    let adot6_10 = -(p6_10
-        * (e6_5.madd(f6_8_0, e5_5.madd(f6_10_4, e6_3.madd(f6_9_1, e6_0 * f6_10_0)))));
+    let adot6_10 = p6_10
+        * (ebar6_5
+            .madd(
+                f6_8_0,
+                ebar5_5.madd(f6_10_4, ebar6_3.madd(f6_9_1, ebar6_0 * f6_10_0)),
+            ));
     out[71] = L::store(adot6_10);
     // link 7, upward pass
     arcgen_controller::lane::section_boundary();
@@ -1256,11 +1302,11 @@ fn law<
         .madd(wd7_t3, L::c(cpu, 0.2).madd(wd7_t6, L::c(cpu, 0.2) * wd7_t5));
     let wd7_t10 = X7_00 * wd7_t4;
     let wd7_5 = wd7_t9 - wd7_t10;
-    let e7_0 = v7_0 - w7_0;
-    let e7_1 = v7_1 - w7_1;
-    let e7_2 = v7_2 - w7_2;
-    let e7_3 = v7_3 - w7_3;
-    let e7_5 = v7_5 - w7_5;
+    let ebar7_0 = w7_0 - v7_0;
+    let ebar7_1 = w7_1 - v7_1;
+    let ebar7_2 = w7_2 - v7_2;
+    let ebar7_3 = w7_3 - v7_3;
+    let ebar7_5 = w7_5 - v7_5;
     let f7_1_t1 = L::c(cpu, 0.5) * v7_0;
     let f7_1_t2 = L::c(cpu, 0.5) * v7_1;
     let f7_1_t3 = L::c(cpu, 0.5) * v7_2;
@@ -1283,21 +1329,21 @@ fn law<
     let f7_1_1 = f7_1_t10 + f7_1_t11;
     let f7_2_2 = f7_1_t12 + f7_1_t13;
     let f7_1_0 = wd7_0 + (f7_1_t8 + f7_1_t9);
-    let adot7_1_t1 = e7_1 * f7_1_1;
-    let adot7_1_t2 = e7_2 * f7_2_2;
+    let adot7_1_t1 = ebar7_1 * f7_1_1;
+    let adot7_1_t2 = ebar7_2 * f7_2_2;
     let p7_1 = L::load(cpu, input[144]);
-    let adot7_1 = -(p7_1 * (e7_0.madd(f7_1_0, adot7_1_t1) - adot7_1_t2));
+    let adot7_1 = p7_1 * (ebar7_0.madd(f7_1_0, adot7_1_t1) - adot7_1_t2);
     out[72] = L::store(adot7_1);
     let f7_2_0 = f7_1_t8 - f7_1_t9;
     let f7_2_1 = wd7_1 + (f7_1_t10 - f7_1_t11);
     let p7_2 = L::load(cpu, input[145]);
-    let adot7_2 = -(p7_2 * (adot7_1_t2 + (e7_1.madd(f7_2_1, e7_0 * f7_2_0))));
+    let adot7_2 = p7_2 * (adot7_1_t2 + (ebar7_1.madd(f7_2_1, ebar7_0 * f7_2_0)));
     out[73] = L::store(adot7_2);
     let f7_3_t1 = w7_2 * f7_1_t2;
     let f7_3_0 = f7_1_t9 + f7_3_t1;
     let f7_3_2 = wd7_2 + (f7_1_t13 - f7_1_t12);
     let p7_3 = L::load(cpu, input[146]);
-    let adot7_3 = -(p7_3 * (e7_2.madd(f7_3_2, e7_0.madd(f7_3_0, -adot7_1_t1))));
+    let adot7_3 = p7_3 * (ebar7_2.madd(f7_3_2, ebar7_0.madd(f7_3_0, -adot7_1_t1)));
     out[74] = L::store(adot7_3);
     let f7_4_t1 = w7_1 * f7_1_t2;
     let f7_4_t2 = w7_0 * f7_1_t1;
@@ -1311,14 +1357,14 @@ fn law<
     let f7_4_0 = wd7_1 + (f7_4_t3 + (f7_1_t10 - f7_4_t7));
     let f7_4_1 = wd7_0 + (f7_3_t1 + (f7_1_t8 + f7_4_t8));
     let p7_4 = L::load(cpu, input[147]);
-    let adot7_4 = -(p7_4 * (e7_2.madd(f7_4_2, e7_1.madd(f7_4_1, e7_0 * f7_4_0))));
+    let adot7_4 = p7_4 * (ebar7_2.madd(f7_4_2, ebar7_1.madd(f7_4_1, ebar7_0 * f7_4_0)));
     out[75] = L::store(adot7_4);
     let f7_5_t1 = w7_2 * f7_1_t3;
     let f7_5_1 = L::c(cpu, 2.0).madd(f7_5_t1, -f7_4_t6);
     let f7_5_0 = L::c(cpu, 2.0).madd(f7_1_t13, wd7_2);
     let f7_5_2 = wd7_0 + (f7_1_t8 - f7_3_t1);
     let p7_5 = L::load(cpu, input[148]);
-    let adot7_5 = -(p7_5 * (e7_2.madd(f7_5_2, e7_1.madd(f7_5_1, e7_0 * f7_5_0))));
+    let adot7_5 = p7_5 * (ebar7_2.madd(f7_5_2, ebar7_1.madd(f7_5_1, ebar7_0 * f7_5_0)));
     out[76] = L::store(adot7_5);
     let f7_6_t1 = f7_1_t3 * f7_1_t6;
     let f7_6_0 = f7_6_t1 + (f7_4_t4 - f7_5_t1);
@@ -1326,7 +1372,7 @@ fn law<
     let f7_6_1 = wd7_2 - f7_6_t2;
     let f7_6_2 = L::c(cpu, 2.0).madd(f7_1_t10, wd7_1);
     let p7_6 = L::load(cpu, input[149]);
-    let adot7_6 = -(p7_6 * (e7_2.madd(f7_6_2, e7_1.madd(f7_6_1, e7_0 * f7_6_0))));
+    let adot7_6 = p7_6 * (ebar7_2.madd(f7_6_2, ebar7_1.madd(f7_6_1, ebar7_0 * f7_6_0)));
     out[77] = L::store(adot7_6);
     let f7_7_t1 = w6_5 * f7_1_t1;
     let f7_7_t2 = f7_1_t1 * f7_1_t7;
@@ -1340,20 +1386,21 @@ fn law<
     let f7_7_2 = wd6_5 + (f7_7_t2 + (f7_1_t17 + f7_7_t5 - f7_7_t6));
     let f7_7_5 = f7_4_t7 - wd7_1;
     let p7_7 = L::load(cpu, input[150]);
-    let adot7_7 = -(p7_7
-        * (e7_5
+    let adot7_7 = p7_7
+        * (ebar7_5
             .madd(
                 f7_7_5,
-                e6_5
+                ebar6_5
                     .madd(
                         f7_5_0,
-                        e7_3
+                        ebar7_3
                             .madd(
                                 f7_7_3,
-                                e7_2.madd(f7_7_2, (-e7_0).madd(f7_8_1, e7_1 * f7_7_1)),
+                                ebar7_2
+                                    .madd(f7_7_2, (-ebar7_0).madd(f7_8_1, ebar7_1 * f7_7_1)),
                             ),
                     ),
-            )));
+            ));
     out[78] = L::store(adot7_7);
     let f7_8_t1 = w7_5 * f7_1_t2;
     let f7_8_t2 = f6_1_t7 * f7_1_t3;
@@ -1365,20 +1412,21 @@ fn law<
     let f7_8_3 = f7_6_t2 + (wd7_t8 - wd7_t7);
     let f7_8_5 = wd7_0 + f7_4_t8;
     let p7_8 = L::load(cpu, input[151]);
-    let adot7_8 = -(p7_8
-        * (e7_5
+    let adot7_8 = p7_8
+        * (ebar7_5
             .madd(
                 f7_8_5,
-                e6_5
+                ebar6_5
                     .madd(
                         f7_8_4,
-                        e7_3
+                        ebar7_3
                             .madd(
                                 f7_8_3,
-                                (-e7_2).madd(f7_8_t5, e7_1.madd(f7_8_1, e7_0 * f7_8_0)),
+                                (-ebar7_2)
+                                    .madd(f7_8_t5, ebar7_1.madd(f7_8_1, ebar7_0 * f7_8_0)),
                             ),
                     ),
-            )));
+            ));
     out[79] = L::store(adot7_8);
     let f7_9_5 = f7_4_t5 - f7_4_t6;
     let f7_9_0 = f6_7_t5
@@ -1388,28 +1436,32 @@ fn law<
     let f7_9_3 = wd7_1 + (f7_1_t10 - f7_4_t3);
     let f7_9_4 = f7_3_t1 - f7_1_t8 - wd7_0;
     let p7_9 = L::load(cpu, input[152]);
-    let adot7_9 = -(p7_9
-        * (e7_5
+    let adot7_9 = p7_9
+        * (ebar7_5
             .madd(
                 f7_9_5,
-                e6_5.madd(f7_9_4, e7_3.madd(f7_9_3, e7_1.madd(f7_9_1, e7_0 * f7_9_0))),
-            )));
+                ebar6_5
+                    .madd(
+                        f7_9_4,
+                        ebar7_3.madd(f7_9_3, ebar7_1.madd(f7_9_1, ebar7_0 * f7_9_0)),
+                    ),
+            ));
     out[80] = L::store(adot7_9);
     let f7_10_0 = f6_1_t5.madd(f7_1_t7, f6_1_t5 * w7_5);
     let f7_10_2 = f6_1_t7.madd(f7_1_t4, w6_5 * f7_1_t4);
     let f7_10_3 = wd7_3 + (f7_8_t1 + (f7_8_t4 + (f7_1_t14 + f7_8_t3)));
     let f7_10_4 = wd6_5 + (f7_7_t5 - f7_7_t6);
     let p7_10 = L::load(cpu, input[153]);
-    let adot7_10 = -(p7_10
-        * (e7_5
+    let adot7_10 = p7_10
+        * (ebar7_5
             .madd(
                 f7_8_0,
-                e6_5
+                ebar6_5
                     .madd(
                         f7_10_4,
-                        e7_3.madd(f7_10_3, e7_2.madd(f7_10_2, e7_0 * f7_10_0)),
+                        ebar7_3.madd(f7_10_3, ebar7_2.madd(f7_10_2, ebar7_0 * f7_10_0)),
                     ),
-            )));
+            ));
     out[81] = L::store(adot7_10);
     // link 8, upward pass
     arcgen_controller::lane::section_boundary();
@@ -1443,12 +1495,12 @@ fn law<
     let wd8_3 = X8_01.madd(wd8_t4, X8_00 * wd8_t3);
     let wd8_4 = X8_00.madd(wd8_t4, (-X8_01).madd(wd8_t3, L::c(cpu, 0.4318) * wd8_2));
     let wd8_5 = wd7_5 + ((-L::c(cpu, 0.4318)).madd(wd8_t6, L::c(cpu, 0.4318) * wd8_t5));
-    let e8_0 = v8_0 - w8_0;
-    let e8_1 = v8_1 - w8_1;
-    let e8_2 = v8_2 - w8_2;
-    let e8_3 = v8_3 - w8_3;
-    let e8_4 = v8_4 - w8_4;
-    let e8_5 = v8_5 - w8_5;
+    let ebar8_0 = w8_0 - v8_0;
+    let ebar8_1 = w8_1 - v8_1;
+    let ebar8_2 = w8_2 - v8_2;
+    let ebar8_3 = w8_3 - v8_3;
+    let ebar8_4 = w8_4 - v8_4;
+    let ebar8_5 = w8_5 - v8_5;
     let f8_1_t1 = L::c(cpu, 0.5) * v8_0;
     let f8_1_t2 = L::c(cpu, 0.5) * v8_1;
     let f8_1_t3 = L::c(cpu, 0.5) * v8_2;
@@ -1467,21 +1519,21 @@ fn law<
     let f8_1_1 = f8_1_t10 + f8_1_t11;
     let f8_1_2 = f8_1_t12 - f8_1_t13;
     let f8_1_0 = wd8_0 + (f8_1_t9 - f8_1_t8);
-    let adot8_1_t1 = e8_1 * f8_1_1;
+    let adot8_1_t1 = ebar8_1 * f8_1_1;
     let p8_1 = L::load(cpu, input[154]);
-    let adot8_1 = -(p8_1 * (e8_2.madd(f8_1_2, e8_0.madd(f8_1_0, adot8_1_t1))));
+    let adot8_1 = p8_1 * (ebar8_2.madd(f8_1_2, ebar8_0.madd(f8_1_0, adot8_1_t1)));
     out[82] = L::store(adot8_1);
     let f8_2_t1 = w8_1 * f8_1_t1;
     let f8_3_0 = f8_1_t8 + f8_1_t9;
     let f8_2_2 = f8_1_t13 + f8_2_t1;
     let f8_2_1 = wd8_1 + (f8_1_t10 - f8_1_t11);
-    let adot8_2_t1 = e8_0 * f8_3_0;
+    let adot8_2_t1 = ebar8_0 * f8_3_0;
     let p8_2 = L::load(cpu, input[155]);
-    let adot8_2 = -(p8_2 * (e8_2.madd(f8_2_2, e8_1.madd(f8_2_1, -adot8_2_t1))));
+    let adot8_2 = p8_2 * (ebar8_2.madd(f8_2_2, ebar8_1.madd(f8_2_1, -adot8_2_t1)));
     out[83] = L::store(adot8_2);
     let f8_3_2 = wd8_2 + (f8_1_t12 + f8_1_t13);
     let p8_3 = L::load(cpu, input[156]);
-    let adot8_3 = -(p8_3 * (e8_2.madd(f8_3_2, adot8_2_t1 - adot8_1_t1)));
+    let adot8_3 = p8_3 * (ebar8_2.madd(f8_3_2, adot8_2_t1 - adot8_1_t1));
     out[84] = L::store(adot8_3);
     let f8_4_t1 = w8_1 * f8_1_t2;
     let f8_4_t2 = w8_0 * f8_1_t1;
@@ -1492,7 +1544,7 @@ fn law<
     let f8_4_0 = wd8_1 - f8_4_t5;
     let f8_4_1 = L::c(cpu, 2.0).madd(f8_1_t9, wd8_0);
     let p8_4 = L::load(cpu, input[157]);
-    let adot8_4 = -(p8_4 * (e8_2.madd(f8_4_2, e8_1.madd(f8_4_1, e8_0 * f8_4_0))));
+    let adot8_4 = p8_4 * (ebar8_2.madd(f8_4_2, ebar8_1.madd(f8_4_1, ebar8_0 * f8_4_0)));
     out[85] = L::store(adot8_4);
     let f8_5_t1 = f8_1_t3 * f8_1_t7;
     let f8_5_t2 = L::c(cpu, 2.0) * (w8_2 * f8_1_t3);
@@ -1502,13 +1554,13 @@ fn law<
     let f8_5_0 = wd8_2 + (f8_2_t1 + (f8_1_t12 + f8_5_t3));
     let f8_5_2 = wd8_0 + (f8_5_t1 + (f8_1_t9 - f8_5_t4));
     let p8_5 = L::load(cpu, input[158]);
-    let adot8_5 = -(p8_5 * (e8_2.madd(f8_5_2, e8_1.madd(f8_5_1, e8_0 * f8_5_0))));
+    let adot8_5 = p8_5 * (ebar8_2.madd(f8_5_2, ebar8_1.madd(f8_5_1, ebar8_0 * f8_5_0)));
     out[86] = L::store(adot8_5);
     let f8_6_0 = L::c(cpu, 2.0).madd(f8_4_t1, -f8_5_t2);
     let f8_6_1 = wd8_2 + (f8_1_t12 - f8_2_t1);
     let f8_6_2 = L::c(cpu, 2.0).madd(f8_1_t10, wd8_1);
     let p8_6 = L::load(cpu, input[159]);
-    let adot8_6 = -(p8_6 * (e8_2.madd(f8_6_2, e8_1.madd(f8_6_1, e8_0 * f8_6_0))));
+    let adot8_6 = p8_6 * (ebar8_2.madd(f8_6_2, ebar8_1.madd(f8_6_1, ebar8_0 * f8_6_0)));
     out[87] = L::store(adot8_6);
     let f8_7_0 = w8_1.madd(f8_1_t5, f8_1_t5 * f8_1_t7);
     let f8_7_3 = f8_4_t3 - f8_4_t1 - f8_5_t2;
@@ -1520,20 +1572,20 @@ fn law<
     let f8_7_4 = wd8_2 + f8_5_t3;
     let f8_7_5 = f8_4_t5 + (wd8_t5 - wd8_t6);
     let p8_7 = L::load(cpu, input[160]);
-    let adot8_7 = -(p8_7
-        * (e8_5
+    let adot8_7 = p8_7
+        * (ebar8_5
             .madd(
                 f8_7_5,
-                e8_4
+                ebar8_4
                     .madd(
                         f8_7_4,
-                        e8_3
+                        ebar8_3
                             .madd(
                                 f8_7_3,
-                                e8_2.madd(f8_7_2, e8_1.madd(f8_7_1, e8_0 * f8_7_0)),
+                                ebar8_2.madd(f8_7_2, ebar8_1.madd(f8_7_1, ebar8_0 * f8_7_0)),
                             ),
                     ),
-            )));
+            ));
     out[88] = L::store(adot8_7);
     let f8_8_4 = L::c(cpu, -2.0).madd(f8_4_t2, -f8_5_t2);
     let f8_8_t1 = L::c(cpu, 2.0) * (w8_2 * f8_1_t5);
@@ -1542,36 +1594,42 @@ fn law<
     let f8_8_3 = f8_2_t1 - f8_1_t12 - wd8_2;
     let f8_8_5 = wd8_0 + (f8_1_t9 - f8_5_t1);
     let p8_8 = L::load(cpu, input[161]);
-    let adot8_8 = -(p8_8
-        * (e8_5
+    let adot8_8 = p8_8
+        * (ebar8_5
             .madd(
                 f8_8_5,
-                e8_4.madd(f8_8_4, e8_3.madd(f8_8_3, e8_2.madd(f8_8_2, e8_0 * f8_8_0))),
-            )));
+                ebar8_4
+                    .madd(
+                        f8_8_4,
+                        ebar8_3.madd(f8_8_3, ebar8_2.madd(f8_8_2, ebar8_0 * f8_8_0)),
+                    ),
+            ));
     out[89] = L::store(adot8_8);
     let f8_9_5 = f8_4_t3 - (f8_4_t1 + f8_4_t4);
     let f8_9_0 = f8_7_t3 - f8_7_t2 - wd8_4;
     let f8_9_1 = wd8_3 + (L::c(cpu, 2.0).madd(f8_1_t14, -f8_8_t1));
     let f8_9_4 = f8_5_t4 - wd8_0;
     let p8_9 = L::load(cpu, input[162]);
-    let adot8_9 = -(p8_9
-        * (e8_5
+    let adot8_9 = p8_9
+        * (ebar8_5
             .madd(
                 f8_9_5,
-                e8_4
+                ebar8_4
                     .madd(
                         f8_9_4,
-                        e8_3
+                        ebar8_3
                             .madd(
                                 f8_6_2,
-                                (-e8_2).madd(f8_7_0, e8_1.madd(f8_9_1, e8_0 * f8_9_0)),
+                                (-ebar8_2)
+                                    .madd(f8_7_0, ebar8_1.madd(f8_9_1, ebar8_0 * f8_9_0)),
                             ),
                     ),
-            )));
+            ));
     out[90] = L::store(adot8_9);
     let f8_10_5 = wd8_5 + (L::c(cpu, 2.0).madd(f8_1_t15, f8_7_t1));
     let p8_10 = L::load(cpu, input[163]);
-    let adot8_10 = -(p8_10 * (e8_5.madd(f8_10_5, e8_4.madd(f8_7_2, e8_3 * f8_9_1))));
+    let adot8_10 = p8_10
+        * (ebar8_5.madd(f8_10_5, ebar8_4.madd(f8_7_2, ebar8_3 * f8_9_1)));
     out[91] = L::store(adot8_10);
     // link 9, upward pass
     arcgen_controller::lane::section_boundary();
@@ -1677,12 +1735,12 @@ fn law<
                         ),
                 ),
         );
-    let e9_0 = v9_0 - w9_0;
-    let e9_1 = w9_t1 - v9_t1;
-    let e9_2 = v9_2 - w9_2;
-    let e9_3 = v9_3 - w9_3;
-    let e9_4 = v9_4 - w9_4;
-    let e9_5 = v9_5 - w9_5;
+    let ebar9_0 = w9_0 - v9_0;
+    let ebar9_1 = v9_t1 - w9_t1;
+    let ebar9_2 = w9_2 - v9_2;
+    let ebar9_3 = w9_3 - v9_3;
+    let ebar9_4 = w9_4 - v9_4;
+    let ebar9_5 = w9_5 - v9_5;
     let f9_1_t1 = L::c(cpu, 0.5) * v9_0;
     let f9_1_t2 = L::c(cpu, 0.5) * v9_1;
     let f9_1_t3 = L::c(cpu, 0.5) * v9_2;
@@ -1703,21 +1761,21 @@ fn law<
     let f9_1_1 = f9_1_t11 + f9_1_t12;
     let f9_1_2 = f9_1_t13 - f9_1_t14;
     let f9_1_0 = wd9_0 + (f9_1_t9 - f9_1_t10);
-    let adot9_1_t1 = e9_1 * f9_1_1;
+    let adot9_1_t1 = ebar9_1 * f9_1_1;
     let p9_1 = L::load(cpu, input[164]);
-    let adot9_1 = -(p9_1 * (e9_2.madd(f9_1_2, e9_0.madd(f9_1_0, adot9_1_t1))));
+    let adot9_1 = p9_1 * (ebar9_2.madd(f9_1_2, ebar9_0.madd(f9_1_0, adot9_1_t1)));
     out[92] = L::store(adot9_1);
     let f9_2_0 = f9_1_t9 + f9_1_t10;
     let f9_2_2 = f9_1_t14 - f9_1_t13;
     let f9_2_1 = f9_1_t11 - f9_1_t12 - wd9_t1;
     let p9_2 = L::load(cpu, input[165]);
-    let adot9_2 = -(p9_2 * (e9_2.madd(f9_2_2, e9_1.madd(f9_2_1, e9_0 * f9_2_0))));
+    let adot9_2 = p9_2 * (ebar9_2.madd(f9_2_2, ebar9_1.madd(f9_2_1, ebar9_0 * f9_2_0)));
     out[93] = L::store(adot9_2);
     let f9_3_t1 = w9_2 * f9_1_t2;
     let f9_3_0 = f9_3_t1 - f9_1_t10;
     let f9_3_2 = wd9_2 + (f9_1_t13 + f9_1_t14);
     let p9_3 = L::load(cpu, input[166]);
-    let adot9_3 = -(p9_3 * (e9_2.madd(f9_3_2, e9_0.madd(f9_3_0, -adot9_1_t1))));
+    let adot9_3 = p9_3 * (ebar9_2.madd(f9_3_2, ebar9_0.madd(f9_3_0, -adot9_1_t1)));
     out[94] = L::store(adot9_3);
     let f9_4_t1 = w9_t1 * f9_1_t2;
     let f9_4_t2 = w9_0 * f9_1_t1;
@@ -1730,14 +1788,14 @@ fn law<
     let f9_4_0 = f9_4_t3 + (f9_1_t11 - f9_4_t6) - wd9_t1;
     let f9_4_1 = wd9_0 + (f9_3_t1 + (f9_1_t9 - f9_4_t7));
     let p9_4 = L::load(cpu, input[167]);
-    let adot9_4 = -(p9_4 * (e9_2.madd(f9_4_2, e9_1.madd(f9_4_1, e9_0 * f9_4_0))));
+    let adot9_4 = p9_4 * (ebar9_2.madd(f9_4_2, ebar9_1.madd(f9_4_1, ebar9_0 * f9_4_0)));
     out[95] = L::store(adot9_4);
     let f9_5_t1 = w9_2 * f9_1_t3;
     let f9_5_1 = L::c(cpu, 2.0).madd(f9_5_t1, -f9_4_t5);
     let f9_5_0 = L::c(cpu, 2.0).madd(f9_1_t14, wd9_2);
     let f9_5_2 = wd9_0 + (f9_1_t9 - f9_3_t1);
     let p9_5 = L::load(cpu, input[168]);
-    let adot9_5 = -(p9_5 * (e9_2.madd(f9_5_2, e9_1.madd(f9_5_1, e9_0 * f9_5_0))));
+    let adot9_5 = p9_5 * (ebar9_2.madd(f9_5_2, ebar9_1.madd(f9_5_1, ebar9_0 * f9_5_0)));
     out[96] = L::store(adot9_5);
     let f9_6_t1 = f9_1_t3 * f9_1_t7;
     let f9_6_0 = f9_6_t1 + (L::c(cpu, -2.0).madd(f9_4_t1, -f9_5_t1));
@@ -1745,7 +1803,7 @@ fn law<
     let f9_6_1 = wd9_2 + f9_6_t2;
     let f9_6_2 = L::c(cpu, 2.0).madd(f9_1_t11, -wd9_t1);
     let p9_6 = L::load(cpu, input[169]);
-    let adot9_6 = -(p9_6 * (e9_2.madd(f9_6_2, e9_1.madd(f9_6_1, e9_0 * f9_6_0))));
+    let adot9_6 = p9_6 * (ebar9_2.madd(f9_6_2, ebar9_1.madd(f9_6_1, ebar9_0 * f9_6_0)));
     out[97] = L::store(adot9_6);
     let f9_8_1 = f9_1_t6.madd(f9_1_t7, w9_2 * f9_1_t6);
     let f9_7_3 = f9_6_t1 + (f9_4_t4 - f9_5_t1);
@@ -1763,20 +1821,21 @@ fn law<
     let f9_7_2 = wd9_4 + (L::c(cpu, 2.0).madd(f9_1_t17, -f9_7_t1));
     let f9_7_5 = wd9_t1 + f9_4_t6;
     let p9_7 = L::load(cpu, input[170]);
-    let adot9_7 = -(p9_7
-        * (e9_5
+    let adot9_7 = p9_7
+        * (ebar9_5
             .madd(
                 f9_7_5,
-                e9_4
+                ebar9_4
                     .madd(
                         f9_5_0,
-                        e9_3
+                        ebar9_3
                             .madd(
                                 f9_7_3,
-                                e9_2.madd(f9_7_2, -(e9_1.madd(f9_8_0, e9_0 * f9_8_1))),
+                                ebar9_2
+                                    .madd(f9_7_2, -(ebar9_1.madd(f9_8_0, ebar9_0 * f9_8_1))),
                             ),
                     ),
-            )));
+            ));
     out[98] = L::store(adot9_7);
     let f9_8_t1 = f9_1_t3 * f9_1_t8;
     let f9_8_4 = f9_6_t1 + (L::c(cpu, -2.0).madd(f9_4_t2, -f9_5_t1));
@@ -1786,20 +1845,20 @@ fn law<
     let f9_8_3 = wd9_t8 - wd9_t9 - f9_6_t2;
     let f9_8_5 = wd9_0 - f9_4_t7;
     let p9_8 = L::load(cpu, input[171]);
-    let adot9_8 = -(p9_8
-        * (e9_5
+    let adot9_8 = p9_8
+        * (ebar9_5
             .madd(
                 f9_8_5,
-                e9_4
+                ebar9_4
                     .madd(
                         f9_8_4,
-                        e9_3
+                        ebar9_3
                             .madd(
                                 f9_8_3,
-                                e9_2.madd(f9_8_2, e9_1.madd(f9_8_1, e9_0 * f9_8_0)),
+                                ebar9_2.madd(f9_8_2, ebar9_1.madd(f9_8_1, ebar9_0 * f9_8_0)),
                             ),
                     ),
-            )));
+            ));
     out[99] = L::store(adot9_8);
     let f9_9_5 = f9_4_t4 - f9_4_t5;
     let f9_9_0 = f9_1_t4.madd(f9_1_t7, f9_7_t1 - f9_1_t17) + (wd8_5 - wd9_t10);
@@ -1808,18 +1867,26 @@ fn law<
     let f9_9_3 = f9_1_t11 - f9_4_t3 - wd9_t1;
     let f9_9_4 = f9_3_t1 - f9_1_t9 - wd9_0;
     let p9_9 = L::load(cpu, input[172]);
-    let adot9_9 = -(p9_9
-        * (e9_5
+    let adot9_9 = p9_9
+        * (ebar9_5
             .madd(
                 f9_9_5,
-                e9_4.madd(f9_9_4, e9_3.madd(f9_9_3, e9_1.madd(f9_9_1, e9_0 * f9_9_0))),
-            )));
+                ebar9_4
+                    .madd(
+                        f9_9_4,
+                        ebar9_3.madd(f9_9_3, ebar9_1.madd(f9_9_1, ebar9_0 * f9_9_0)),
+                    ),
+            ));
     out[100] = L::store(adot9_9);
     let f9_10_2 = f9_1_t4.madd(f9_1_t8, w9_4 * f9_1_t4);
     let f9_10_3 = wd9_3 + (f9_8_t2 - f9_8_t3);
     let p9_10 = L::load(cpu, input[173]);
-    let adot9_10 = -(p9_10
-        * (e9_5.madd(f9_8_0, e9_4.madd(f9_7_2, e9_3.madd(f9_10_3, e9_2 * f9_10_2)))));
+    let adot9_10 = p9_10
+        * (ebar9_5
+            .madd(
+                f9_8_0,
+                ebar9_4.madd(f9_7_2, ebar9_3.madd(f9_10_3, ebar9_2 * f9_10_2)),
+            ));
     out[101] = L::store(adot9_10);
     // link 10, upward pass
     arcgen_controller::lane::section_boundary();
@@ -1889,11 +1956,11 @@ fn law<
         .madd(wd10_t3, (-L::c(cpu, 0.4318)).madd(wd10_t6, L::c(cpu, 0.4318) * wd10_t5));
     let wd10_t10 = X10_00 * wd10_t4;
     let wd10_5 = wd10_t9 - wd10_t10;
-    let e10_0 = v10_0 - w10_0;
-    let e10_1 = v10_1 - w10_1;
-    let e10_2 = v10_2 - w10_2;
-    let e10_3 = v10_3 - w10_3;
-    let e10_5 = v10_5 - w10_5;
+    let ebar10_0 = w10_0 - v10_0;
+    let ebar10_1 = w10_1 - v10_1;
+    let ebar10_2 = w10_2 - v10_2;
+    let ebar10_3 = w10_3 - v10_3;
+    let ebar10_5 = w10_5 - v10_5;
     let f10_1_t1 = L::c(cpu, 0.5) * v10_0;
     let f10_1_t2 = L::c(cpu, 0.5) * v10_1;
     let f10_1_t3 = L::c(cpu, 0.5) * v10_2;
@@ -1914,20 +1981,20 @@ fn law<
     let f10_1_1 = f10_1_t9 + f10_1_t16;
     let f10_2_2 = f10_1_t11 + f10_1_t12;
     let f10_1_0 = wd10_0 + (f10_1_t8 - f10_1_t7);
-    let adot10_1_t1 = e10_2 * f10_2_2;
+    let adot10_1_t1 = ebar10_2 * f10_2_2;
     let p10_1 = L::load(cpu, input[174]);
-    let adot10_1 = -(p10_1 * (e10_1.madd(f10_1_1, e10_0 * f10_1_0) - adot10_1_t1));
+    let adot10_1 = p10_1 * (ebar10_1.madd(f10_1_1, ebar10_0 * f10_1_0) - adot10_1_t1);
     out[102] = L::store(adot10_1);
     let f10_3_0 = f10_1_t7 + f10_1_t8;
     let f10_2_1 = wd10_1 + (f10_1_t9 + f10_1_t10);
-    let adot10_2_t1 = e10_0 * f10_3_0;
+    let adot10_2_t1 = ebar10_0 * f10_3_0;
     let p10_2 = L::load(cpu, input[175]);
-    let adot10_2 = -(p10_2 * (adot10_1_t1 + (e10_1.madd(f10_2_1, -adot10_2_t1))));
+    let adot10_2 = p10_2 * (adot10_1_t1 + (ebar10_1.madd(f10_2_1, -adot10_2_t1)));
     out[103] = L::store(adot10_2);
     let f10_3_1 = f10_1_t10 - f10_1_t9;
     let f10_3_2 = wd10_2 + (f10_1_t12 - f10_1_t11);
     let p10_3 = L::load(cpu, input[176]);
-    let adot10_3 = -(p10_3 * (e10_2.madd(f10_3_2, e10_1.madd(f10_3_1, adot10_2_t1))));
+    let adot10_3 = p10_3 * (ebar10_2.madd(f10_3_2, ebar10_1.madd(f10_3_1, adot10_2_t1)));
     out[104] = L::store(adot10_3);
     let f10_4_t1 = w10_1 * f10_1_t2;
     let f10_4_t2 = w10_0 * f10_1_t1;
@@ -1937,8 +2004,8 @@ fn law<
     let f10_4_0 = wd10_1 + (f10_1_t10 - f10_1_t16);
     let f10_4_1 = L::c(cpu, 2.0).madd(f10_1_t8, wd10_0);
     let p10_4 = L::load(cpu, input[177]);
-    let adot10_4 = -(p10_4
-        * (e10_2.madd(f10_4_2, e10_1.madd(f10_4_1, e10_0 * f10_4_0))));
+    let adot10_4 = p10_4
+        * (ebar10_2.madd(f10_4_2, ebar10_1.madd(f10_4_1, ebar10_0 * f10_4_0)));
     out[105] = L::store(adot10_4);
     let f10_5_t1 = f10_1_t1 * f10_1_t6;
     let f10_5_t2 = L::c(cpu, 2.0) * (w10_2 * f10_1_t3);
@@ -1947,8 +2014,8 @@ fn law<
     let f10_5_0 = L::c(cpu, 2.0).madd(f10_1_t12, wd10_2);
     let f10_5_2 = wd10_0 - f10_5_t3;
     let p10_5 = L::load(cpu, input[178]);
-    let adot10_5 = -(p10_5
-        * (e10_2.madd(f10_5_2, e10_1.madd(f10_5_1, e10_0 * f10_5_0))));
+    let adot10_5 = p10_5
+        * (ebar10_2.madd(f10_5_2, ebar10_1.madd(f10_5_1, ebar10_0 * f10_5_0)));
     out[106] = L::store(adot10_5);
     let f10_6_t1 = f10_1_t2 * f10_1_t6;
     let f10_6_0 = f10_4_t3 - f10_5_t2;
@@ -1957,8 +2024,8 @@ fn law<
     let f10_6_1 = wd10_2 + (f10_6_t1 + (f10_1_t12 - f10_6_t2));
     let f10_6_2 = wd10_1 + (f10_1_t16 + (f10_1_t10 + f10_6_t3));
     let p10_6 = L::load(cpu, input[179]);
-    let adot10_6 = -(p10_6
-        * (e10_2.madd(f10_6_2, e10_1.madd(f10_6_1, e10_0 * f10_6_0))));
+    let adot10_6 = p10_6
+        * (ebar10_2.madd(f10_6_2, ebar10_1.madd(f10_6_1, ebar10_0 * f10_6_0)));
     out[107] = L::store(adot10_6);
     let f10_7_t1 = f10_1_t1 * w11_4;
     let f10_7_3 = f10_4_t4 - f10_5_t2;
@@ -1971,16 +2038,17 @@ fn law<
     let f10_7_4 = wd10_2 + (f10_1_t12 - f10_6_t1);
     let f10_7_5 = f10_1_t16 - f10_1_t10 - wd10_1;
     let p10_7 = L::load(cpu, input[180]);
-    let adot10_7 = -(p10_7
-        * (e10_5
+    let adot10_7 = p10_7
+        * (ebar10_5
             .madd(
                 f10_7_5,
-                e9_5
+                ebar9_5
                     .madd(
                         f10_7_4,
-                        e10_3.madd(f10_7_3, e10_2.madd(f10_7_2, e10_1 * f10_7_1)),
+                        ebar10_3
+                            .madd(f10_7_3, ebar10_2.madd(f10_7_2, ebar10_1 * f10_7_1)),
                     ),
-            )));
+            ));
     out[108] = L::store(adot10_7);
     let f10_8_t1 = w10_5 * f10_1_t2;
     let f10_9_2 = f10_1_t4.madd(f10_1_t6, w10_0 * f10_1_t4);
@@ -1991,20 +2059,24 @@ fn law<
     let f10_8_2 = f10_8_t2 - f10_1_t13 - f10_8_t3 - f10_8_t1 - wd10_3;
     let f10_8_3 = f10_6_t2 - wd10_2;
     let p10_8 = L::load(cpu, input[181]);
-    let adot10_8 = -(p10_8
-        * (e10_5
+    let adot10_8 = p10_8
+        * (ebar10_5
             .madd(
                 f10_4_1,
-                e9_5
+                ebar9_5
                     .madd(
                         f10_8_4,
-                        e10_3
+                        ebar10_3
                             .madd(
                                 f10_8_3,
-                                e10_2.madd(f10_8_2, (-e10_1).madd(f10_9_2, e10_0 * f10_8_0)),
+                                ebar10_2
+                                    .madd(
+                                        f10_8_2,
+                                        (-ebar10_1).madd(f10_9_2, ebar10_0 * f10_8_0),
+                                    ),
                             ),
                     ),
-            )));
+            ));
     out[109] = L::store(adot10_8);
     let f10_9_5 = f10_5_t1 + (f10_4_t4 - f10_4_t2);
     let f10_9_t1 = L::c(cpu, 2.0) * f10_1_t14;
@@ -2013,28 +2085,34 @@ fn law<
     let f10_9_3 = wd10_1 + f10_6_t3;
     let f10_9_4 = f10_5_t3 + (wd10_t6 - wd10_t5);
     let p10_9 = L::load(cpu, input[182]);
-    let adot10_9 = -(p10_9
-        * (e10_5
+    let adot10_9 = p10_9
+        * (ebar10_5
             .madd(
                 f10_9_5,
-                e9_5
+                ebar9_5
                     .madd(
                         f10_9_4,
-                        e10_3
+                        ebar10_3
                             .madd(
                                 f10_9_3,
-                                e10_2
-                                    .madd(f10_9_2, (-e10_0).madd(f10_9_t2, e10_1 * f10_9_1)),
+                                ebar10_2
+                                    .madd(
+                                        f10_9_2,
+                                        (-ebar10_0).madd(f10_9_t2, ebar10_1 * f10_9_1),
+                                    ),
                             ),
                     ),
-            )));
+            ));
     out[110] = L::store(adot10_9);
     let f10_10_0 = f9_1_t6.madd(w11_4, f9_1_t6 * w10_5);
     let f10_10_4 = wd9_5 + (f10_7_t3 + f10_9_t1);
     let p10_10 = L::load(cpu, input[183]);
-    let adot10_10 = -(p10_10
-        * (e10_5
-            .madd(f10_8_0, e9_5.madd(f10_10_4, e10_3.madd(f10_9_1, e10_0 * f10_10_0)))));
+    let adot10_10 = p10_10
+        * (ebar10_5
+            .madd(
+                f10_8_0,
+                ebar9_5.madd(f10_10_4, ebar10_3.madd(f10_9_1, ebar10_0 * f10_10_0)),
+            ));
     out[111] = L::store(adot10_10);
     // link 11, upward pass
     arcgen_controller::lane::section_boundary();
@@ -2104,12 +2182,12 @@ fn law<
                     (-L::c(cpu, 0.1)).madd(wd11_t7, L::c(cpu, -0.1) * wd11_t6),
                 ),
         );
-    let e11_0 = v11_0 - w11_0;
-    let e11_1 = w11_t1 - v11_t1;
-    let e11_2 = v11_2 - w11_2;
-    let e11_3 = v11_3 - w11_3;
-    let e11_4 = v11_4 - w11_4;
-    let e11_5 = v11_5 - w11_5;
+    let ebar11_0 = w11_0 - v11_0;
+    let ebar11_1 = v11_t1 - w11_t1;
+    let ebar11_2 = w11_2 - v11_2;
+    let ebar11_3 = w11_3 - v11_3;
+    let ebar11_4 = w11_4 - v11_4;
+    let ebar11_5 = w11_5 - v11_5;
     let f11_1_t1 = L::c(cpu, 0.5) * v11_0;
     let f11_1_t2 = L::c(cpu, 0.5) * v11_1;
     let f11_1_t3 = L::c(cpu, 0.5) * v11_2;
@@ -2129,22 +2207,23 @@ fn law<
     let f11_1_1 = f11_1_t10 + f11_1_t11;
     let f11_1_2 = f11_1_t12 - f11_1_t13;
     let f11_1_0 = wd11_0 + (f11_1_t8 - f11_1_t9);
-    let adot11_1_t1 = e11_1 * f11_1_1;
+    let adot11_1_t1 = ebar11_1 * f11_1_1;
     let p11_1 = L::load(cpu, input[184]);
-    let adot11_1 = -(p11_1 * (e11_2.madd(f11_1_2, e11_0.madd(f11_1_0, adot11_1_t1))));
+    let adot11_1 = p11_1 * (ebar11_2.madd(f11_1_2, ebar11_0.madd(f11_1_0, adot11_1_t1)));
     out[112] = L::store(adot11_1);
     let f11_2_0 = f11_1_t8 + f11_1_t9;
     let f11_2_2 = f11_1_t13 - f11_1_t12;
     let f11_2_1 = f11_1_t10 - f11_1_t11 - wd11_t1;
     let p11_2 = L::load(cpu, input[185]);
-    let adot11_2 = -(p11_2
-        * (e11_2.madd(f11_2_2, e11_1.madd(f11_2_1, e11_0 * f11_2_0))));
+    let adot11_2 = p11_2
+        * (ebar11_2.madd(f11_2_2, ebar11_1.madd(f11_2_1, ebar11_0 * f11_2_0)));
     out[113] = L::store(adot11_2);
     let f11_3_t1 = w11_2 * f11_1_t2;
     let f11_3_0 = f11_3_t1 - f11_1_t9;
     let f11_3_2 = wd11_2 + (f11_1_t12 + f11_1_t13);
     let p11_3 = L::load(cpu, input[186]);
-    let adot11_3 = -(p11_3 * (e11_2.madd(f11_3_2, e11_0.madd(f11_3_0, -adot11_1_t1))));
+    let adot11_3 = p11_3
+        * (ebar11_2.madd(f11_3_2, ebar11_0.madd(f11_3_0, -adot11_1_t1)));
     out[114] = L::store(adot11_3);
     let f11_4_t1 = w11_t1 * f11_1_t2;
     let f11_4_t2 = w11_0 * f11_1_t1;
@@ -2157,16 +2236,16 @@ fn law<
     let f11_4_0 = f11_4_t3 + (f11_1_t10 - f11_4_t6) - wd11_t1;
     let f11_4_1 = wd11_0 + (f11_3_t1 + (f11_1_t8 - f11_4_t7));
     let p11_4 = L::load(cpu, input[187]);
-    let adot11_4 = -(p11_4
-        * (e11_2.madd(f11_4_2, e11_1.madd(f11_4_1, e11_0 * f11_4_0))));
+    let adot11_4 = p11_4
+        * (ebar11_2.madd(f11_4_2, ebar11_1.madd(f11_4_1, ebar11_0 * f11_4_0)));
     out[115] = L::store(adot11_4);
     let f11_5_t1 = w11_2 * f11_1_t3;
     let f11_5_1 = L::c(cpu, 2.0).madd(f11_5_t1, -f11_4_t5);
     let f11_5_0 = L::c(cpu, 2.0).madd(f11_1_t13, wd11_2);
     let f11_5_2 = wd11_0 + (f11_1_t8 - f11_3_t1);
     let p11_5 = L::load(cpu, input[188]);
-    let adot11_5 = -(p11_5
-        * (e11_2.madd(f11_5_2, e11_1.madd(f11_5_1, e11_0 * f11_5_0))));
+    let adot11_5 = p11_5
+        * (ebar11_2.madd(f11_5_2, ebar11_1.madd(f11_5_1, ebar11_0 * f11_5_0)));
     out[116] = L::store(adot11_5);
     let f11_6_t1 = f11_1_t3 * f11_1_t7;
     let f11_6_0 = f11_6_t1 + (L::c(cpu, -2.0).madd(f11_4_t1, -f11_5_t1));
@@ -2174,8 +2253,8 @@ fn law<
     let f11_6_1 = wd11_2 + f11_6_t2;
     let f11_6_2 = L::c(cpu, 2.0).madd(f11_1_t10, -wd11_t1);
     let p11_6 = L::load(cpu, input[189]);
-    let adot11_6 = -(p11_6
-        * (e11_2.madd(f11_6_2, e11_1.madd(f11_6_1, e11_0 * f11_6_0))));
+    let adot11_6 = p11_6
+        * (ebar11_2.madd(f11_6_2, ebar11_1.madd(f11_6_1, ebar11_0 * f11_6_0)));
     out[117] = L::store(adot11_6);
     let f11_8_1 = f11_1_t6.madd(f11_1_t7, w11_2 * f11_1_t6);
     let f11_7_3 = f11_6_t1 + (f11_4_t4 - f11_5_t1);
@@ -2193,20 +2272,24 @@ fn law<
     let f11_7_2 = wd11_4 + (L::c(cpu, 2.0).madd(f11_1_t16, -f11_7_t1));
     let f11_7_5 = wd11_t1 + f11_4_t6;
     let p11_7 = L::load(cpu, input[190]);
-    let adot11_7 = -(p11_7
-        * (e11_5
+    let adot11_7 = p11_7
+        * (ebar11_5
             .madd(
                 f11_7_5,
-                e11_4
+                ebar11_4
                     .madd(
                         f11_5_0,
-                        e11_3
+                        ebar11_3
                             .madd(
                                 f11_7_3,
-                                e11_2.madd(f11_7_2, -(e11_1.madd(f11_8_0, e11_0 * f11_8_1))),
+                                ebar11_2
+                                    .madd(
+                                        f11_7_2,
+                                        -(ebar11_1.madd(f11_8_0, ebar11_0 * f11_8_1)),
+                                    ),
                             ),
                     ),
-            )));
+            ));
     out[118] = L::store(adot11_7);
     let f11_8_t1 = w10_5 * f11_1_t3;
     let f11_8_4 = f11_6_t1 + (L::c(cpu, -2.0).madd(f11_4_t2, -f11_5_t1));
@@ -2216,20 +2299,21 @@ fn law<
     let f11_8_3 = wd11_t8 - wd11_t9 - f11_6_t2;
     let f11_8_5 = wd11_0 - f11_4_t7;
     let p11_8 = L::load(cpu, input[191]);
-    let adot11_8 = -(p11_8
-        * (e11_5
+    let adot11_8 = p11_8
+        * (ebar11_5
             .madd(
                 f11_8_5,
-                e11_4
+                ebar11_4
                     .madd(
                         f11_8_4,
-                        e11_3
+                        ebar11_3
                             .madd(
                                 f11_8_3,
-                                e11_2.madd(f11_8_2, e11_1.madd(f11_8_1, e11_0 * f11_8_0)),
+                                ebar11_2
+                                    .madd(f11_8_2, ebar11_1.madd(f11_8_1, ebar11_0 * f11_8_0)),
                             ),
                     ),
-            )));
+            ));
     out[119] = L::store(adot11_8);
     let f11_9_5 = f11_4_t4 - f11_4_t5;
     let f11_9_0 = wd10_5 + (f11_1_t4.madd(f11_1_t7, f11_7_t1 - f11_1_t16));
@@ -2238,26 +2322,27 @@ fn law<
     let f11_9_3 = f11_1_t10 - f11_4_t3 - wd11_t1;
     let f11_9_4 = f11_3_t1 - f11_1_t8 - wd11_0;
     let p11_9 = L::load(cpu, input[192]);
-    let adot11_9 = -(p11_9
-        * (e11_5
+    let adot11_9 = p11_9
+        * (ebar11_5
             .madd(
                 f11_9_5,
-                e11_4
+                ebar11_4
                     .madd(
                         f11_9_4,
-                        e11_3.madd(f11_9_3, e11_1.madd(f11_9_1, e11_0 * f11_9_0)),
+                        ebar11_3
+                            .madd(f11_9_3, ebar11_1.madd(f11_9_1, ebar11_0 * f11_9_0)),
                     ),
-            )));
+            ));
     out[120] = L::store(adot11_9);
     let f11_10_2 = w10_5.madd(f11_1_t4, w11_4 * f11_1_t4);
     let f11_10_3 = wd11_3 + (f11_8_t2 - f11_8_t3);
     let p11_10 = L::load(cpu, input[193]);
-    let adot11_10 = -(p11_10
-        * (e11_5
+    let adot11_10 = p11_10
+        * (ebar11_5
             .madd(
                 f11_8_0,
-                e11_4.madd(f11_7_2, e11_3.madd(f11_10_3, e11_2 * f11_10_2)),
-            )));
+                ebar11_4.madd(f11_7_2, ebar11_3.madd(f11_10_3, ebar11_2 * f11_10_2)),
+            ));
     out[121] = L::store(adot11_10);
     // link 12, upward pass
     arcgen_controller::lane::section_boundary();
@@ -2291,11 +2376,11 @@ fn law<
     let wd12_t8 = X12_01 * wd12_t3;
     let wd12_t9 = X12_00 * wd12_t4;
     let wd12_4 = wd12_t9 - wd12_t8;
-    let e12_0 = v12_0 - w12_0;
-    let e12_1 = w12_t3 - v12_t1;
-    let e12_2 = v12_2 - w12_2;
-    let e12_3 = v12_3 - w12_3;
-    let e12_4 = v12_4 - w12_4;
+    let ebar12_0 = w12_0 - v12_0;
+    let ebar12_1 = v12_t1 - w12_t3;
+    let ebar12_2 = w12_2 - v12_2;
+    let ebar12_3 = w12_3 - v12_3;
+    let ebar12_4 = w12_4 - v12_4;
     let f12_1_t1 = L::c(cpu, 0.5) * v12_0;
     let f12_1_t2 = L::c(cpu, 0.5) * v12_1;
     let f12_1_t3 = L::c(cpu, 0.5) * v12_2;
@@ -2319,22 +2404,22 @@ fn law<
     let f12_1_2 = f12_1_t12 - f12_1_t13;
     let f12_1_0 = wd12_0 - (f12_1_t8 + f12_1_t9);
     let p12_1 = L::load(cpu, input[194]);
-    let adot12_1 = -(p12_1
-        * (e12_2.madd(f12_1_2, e12_1.madd(f12_1_1, e12_0 * f12_1_0))));
+    let adot12_1 = p12_1
+        * (ebar12_2.madd(f12_1_2, ebar12_1.madd(f12_1_1, ebar12_0 * f12_1_0)));
     out[122] = L::store(adot12_1);
     let f12_2_0 = f12_1_t9 - f12_1_t8;
     let f12_2_2 = f12_1_t13 - f12_1_t12;
     let f12_2_1 = f12_1_t10 + f12_1_t11 - wd12_t7;
     let p12_2 = L::load(cpu, input[195]);
-    let adot12_2 = -(p12_2
-        * (e12_2.madd(f12_2_2, e12_1.madd(f12_2_1, e12_0 * f12_2_0))));
+    let adot12_2 = p12_2
+        * (ebar12_2.madd(f12_2_2, ebar12_1.madd(f12_2_1, ebar12_0 * f12_2_0)));
     out[123] = L::store(adot12_2);
     let f12_3_0 = f12_1_t8 - f12_1_t9;
     let f12_3_1 = f12_1_t11 - f12_1_t10;
     let f12_3_2 = wd12_2 + (f12_1_t12 + f12_1_t13);
     let p12_3 = L::load(cpu, input[196]);
-    let adot12_3 = -(p12_3
-        * (e12_2.madd(f12_3_2, e12_1.madd(f12_3_1, e12_0 * f12_3_0))));
+    let adot12_3 = p12_3
+        * (ebar12_2.madd(f12_3_2, ebar12_1.madd(f12_3_1, ebar12_0 * f12_3_0)));
     out[124] = L::store(adot12_3);
     let f12_4_t1 = w12_t3 * f12_1_t2;
     let f12_4_t2 = w12_0 * f12_1_t1;
@@ -2343,8 +2428,8 @@ fn law<
     let f12_4_0 = f12_1_t11 - f12_1_t19 - wd12_t7;
     let f12_4_1 = (-L::c(cpu, 2.0)).madd(f12_1_t9, wd12_0);
     let p12_4 = L::load(cpu, input[197]);
-    let adot12_4 = -(p12_4
-        * (e12_2.madd(f12_4_2, e12_1.madd(f12_4_1, e12_0 * f12_4_0))));
+    let adot12_4 = p12_4
+        * (ebar12_2.madd(f12_4_2, ebar12_1.madd(f12_4_1, ebar12_0 * f12_4_0)));
     out[125] = L::store(adot12_4);
     let f12_5_t1 = f12_1_t1 * f12_1_t6;
     let f12_5_t2 = L::c(cpu, 2.0) * (w12_2 * f12_1_t3);
@@ -2353,8 +2438,8 @@ fn law<
     let f12_5_0 = L::c(cpu, 2.0).madd(f12_1_t13, wd12_2);
     let f12_5_2 = wd12_0 - f12_5_t3;
     let p12_5 = L::load(cpu, input[198]);
-    let adot12_5 = -(p12_5
-        * (e12_2.madd(f12_5_2, e12_1.madd(f12_5_1, e12_0 * f12_5_0))));
+    let adot12_5 = p12_5
+        * (ebar12_2.madd(f12_5_2, ebar12_1.madd(f12_5_1, ebar12_0 * f12_5_0)));
     out[126] = L::store(adot12_5);
     let f12_6_t1 = f12_1_t2 * f12_1_t6;
     let f12_6_0 = L::c(cpu, -2.0).madd(f12_4_t1, -f12_5_t2);
@@ -2363,8 +2448,8 @@ fn law<
     let f12_6_1 = wd12_2 + (f12_6_t1 + (f12_1_t13 + f12_6_t2));
     let f12_6_2 = f12_1_t19 + (f12_1_t11 + f12_6_t3) - wd12_t7;
     let p12_6 = L::load(cpu, input[199]);
-    let adot12_6 = -(p12_6
-        * (e12_2.madd(f12_6_2, e12_1.madd(f12_6_1, e12_0 * f12_6_0))));
+    let adot12_6 = p12_6
+        * (ebar12_2.madd(f12_6_2, ebar12_1.madd(f12_6_1, ebar12_0 * f12_6_0)));
     out[127] = L::store(adot12_6);
     let f12_7_t1 = w12_4 * f12_1_t1;
     let f12_7_3 = f12_4_t3 - f12_5_t2;
@@ -2375,16 +2460,17 @@ fn law<
     let f12_7_4 = wd12_2 + (f12_1_t13 - f12_6_t1);
     let f12_7_5 = wd12_t7 + (f12_1_t19 - f12_1_t11);
     let p12_7 = L::load(cpu, input[200]);
-    let adot12_7 = -(p12_7
-        * (e11_5
+    let adot12_7 = p12_7
+        * (ebar11_5
             .madd(
                 f12_7_5,
-                e12_4
+                ebar12_4
                     .madd(
                         f12_7_4,
-                        e12_3.madd(f12_7_3, e12_2.madd(f12_7_2, e12_1 * f12_7_1)),
+                        ebar12_3
+                            .madd(f12_7_3, ebar12_2.madd(f12_7_2, ebar12_1 * f12_7_1)),
                     ),
-            )));
+            ));
     out[128] = L::store(adot12_7);
     let f12_8_t1 = f12_1_t3 * f12_1_t7;
     let f12_9_2 = f12_1_t4.madd(f12_1_t6, w12_0 * f12_1_t4);
@@ -2395,20 +2481,24 @@ fn law<
     let f12_8_2 = f12_8_t2 - f12_1_t14 + f12_8_t3 - f12_8_t1 - wd12_3;
     let f12_8_t4 = wd12_2 + f12_6_t2;
     let p12_8 = L::load(cpu, input[201]);
-    let adot12_8 = -(p12_8
-        * (e11_5
+    let adot12_8 = p12_8
+        * (ebar11_5
             .madd(
                 f12_4_1,
-                e12_4
+                ebar12_4
                     .madd(
                         f12_8_4,
-                        (-e12_3)
+                        (-ebar12_3)
                             .madd(
                                 f12_8_t4,
-                                e12_2.madd(f12_8_2, (-e12_1).madd(f12_9_2, e12_0 * f12_8_0)),
+                                ebar12_2
+                                    .madd(
+                                        f12_8_2,
+                                        (-ebar12_1).madd(f12_9_2, ebar12_0 * f12_8_0),
+                                    ),
                             ),
                     ),
-            )));
+            ));
     out[129] = L::store(adot12_8);
     let f12_9_5 = f12_5_t1 + (f12_4_t3 - f12_4_t2);
     let f12_9_t1 = L::c(cpu, 2.0) * f12_1_t17;
@@ -2417,31 +2507,32 @@ fn law<
     let f12_9_3 = f12_6_t3 - wd12_t7;
     let f12_9_4 = f12_5_t3 + (wd12_t6 - wd12_t5);
     let p12_9 = L::load(cpu, input[202]);
-    let adot12_9 = -(p12_9
-        * (e11_5
+    let adot12_9 = p12_9
+        * (ebar11_5
             .madd(
                 f12_9_5,
-                e12_4
+                ebar12_4
                     .madd(
                         f12_9_4,
-                        e12_3
+                        ebar12_3
                             .madd(
                                 f12_9_3,
-                                e12_2.madd(f12_9_2, e12_1.madd(f12_9_1, e12_0 * f12_9_0)),
+                                ebar12_2
+                                    .madd(f12_9_2, ebar12_1.madd(f12_9_1, ebar12_0 * f12_9_0)),
                             ),
                     ),
-            )));
+            ));
     out[130] = L::store(adot12_9);
     let f12_10_2 = f12_1_t4.madd(f12_1_t7, w12_4 * f12_1_t4);
     let f12_10_3 = wd12_3 + (L::c(cpu, -2.0).madd(f12_1_t15, -f12_8_t3));
     let f12_10_4 = wd12_4 + (f12_7_t3 + f12_9_t1);
     let p12_10 = L::load(cpu, input[203]);
-    let adot12_10 = -(p12_10
-        * (e11_5
+    let adot12_10 = p12_10
+        * (ebar11_5
             .madd(
                 f12_8_0,
-                e12_4.madd(f12_10_4, e12_3.madd(f12_10_3, e12_2 * f12_10_2)),
-            )));
+                ebar12_4.madd(f12_10_4, ebar12_3.madd(f12_10_3, ebar12_2 * f12_10_2)),
+            ));
     out[131] = L::store(adot12_10);
     // link 12, downward pass
     arcgen_controller::lane::section_boundary();

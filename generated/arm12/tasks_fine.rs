@@ -6,8 +6,8 @@ use arcgen_controller::lane::Lane;
 use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, Update, load, store};
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
-pub const ARENA_LEN: usize = 2304;
-/// Task 0 `X_2..3+w_2..3+…`: 55 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
+pub const ARENA_LEN: usize = 2288;
+/// Task 0 `qdr_1..3+X_2..3+v_2..3+w_2..3+…`: 63 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_0(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -31,53 +31,71 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(
     let q1 = L::load(cpu, load(&a[0]));
     let lambda1 = L::load(cpu, load(&a[96]));
     let qdr1 = (-lambda1).madd(q1 - q_d1, qd_d1);
+    store(&a[672], qdr1.store());
     let qdd_d1 = L::load(cpu, load(&a[8]));
     let qd1 = L::load(cpu, load(&a[2]));
     let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
-    store(&a[672], qddr1.store());
-    let s1 = qd1 - qdr1;
-    store(&a[673], s1.store());
-    let p1_2 = L::load(cpu, load(&a[101]));
-    let adot1_2 = -(p1_2 * (qddr1 * s1));
-    store(&a[483], adot1_2.store());
+    store(&a[673], qddr1.store());
+    let lambda2 = L::load(cpu, load(&a[97]));
+    let q_d2 = L::load(cpu, load(&a[5]));
     let q2 = L::load(cpu, load(&a[1]));
+    let qdr2_t1 = lambda2 * (q2 - q_d2);
+    store(&a[674], qdr2_t1.store());
+    let qd_d2 = L::load(cpu, load(&a[7]));
+    let qdr2 = qd_d2 - qdr2_t1;
+    store(&a[675], qdr2.store());
+    let qd_d3 = L::load(cpu, load(&a[22]));
+    let q_d3 = L::load(cpu, load(&a[20]));
+    let q3 = L::load(cpu, load(&a[16]));
+    let lambda3 = L::load(cpu, load(&a[128]));
+    let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
+    store(&a[676], qdr3.store());
+    let ebar1_1 = qdr1 - qd1;
+    let p1_2 = L::load(cpu, load(&a[101]));
+    let adot1_2 = p1_2 * (qddr1 * ebar1_1);
+    store(&a[483], adot1_2.store());
     let sincos_q2 = q2.sin_cos();
     let X2_01 = sincos_q2.0;
-    store(&a[674], X2_01.store());
+    store(&a[677], X2_01.store());
     let X2_00 = sincos_q2.1;
-    store(&a[675], X2_00.store());
+    store(&a[678], X2_00.store());
     let v2_0 = qd1 * X2_01;
-    store(&a[676], v2_0.store());
+    store(&a[679], v2_0.store());
     let v2_1 = qd1 * X2_00;
-    store(&a[677], v2_1.store());
+    store(&a[680], v2_1.store());
     let w2_0 = qdr1 * X2_01;
-    store(&a[678], w2_0.store());
+    store(&a[681], w2_0.store());
     let w2_1 = qdr1 * X2_00;
-    store(&a[679], w2_1.store());
-    let q3 = L::load(cpu, load(&a[16]));
+    store(&a[682], w2_1.store());
     let sincos_q3 = q3.sin_cos();
     let X3_01 = sincos_q3.0;
-    store(&a[680], X3_01.store());
+    store(&a[683], X3_01.store());
     let X3_00 = sincos_q3.1;
-    store(&a[681], X3_00.store());
+    store(&a[684], X3_00.store());
     let v3_t2 = v2_0 * X3_00;
-    store(&a[682], v3_t2.store());
+    store(&a[685], v3_t2.store());
     let v3_t3 = v2_1 * X3_01;
-    store(&a[683], v3_t3.store());
+    store(&a[686], v3_t3.store());
     let v3_0 = v3_t2 + v3_t3;
-    store(&a[684], v3_0.store());
+    store(&a[687], v3_0.store());
+    let v3_t4 = v2_0 * X3_01;
+    store(&a[688], v3_t4.store());
+    let v3_t5 = v2_1 * X3_00;
+    store(&a[689], v3_t5.store());
+    let w3_t1 = qdr2 + qdr3;
+    store(&a[690], w3_t1.store());
     let w3_t2 = w2_0 * X3_00;
-    store(&a[685], w3_t2.store());
+    store(&a[691], w3_t2.store());
     let w3_t3 = w2_1 * X3_01;
-    store(&a[686], w3_t3.store());
+    store(&a[692], w3_t3.store());
     let w3_0 = w3_t2 + w3_t3;
-    store(&a[687], w3_0.store());
+    store(&a[693], w3_0.store());
     let w3_t4 = w2_0 * X3_01;
-    store(&a[688], w3_t4.store());
+    store(&a[694], w3_t4.store());
     let w3_t5 = w2_1 * X3_00;
-    store(&a[689], w3_t5.store());
+    store(&a[695], w3_t5.store());
     let w3_2 = w3_t5 - w3_t4;
-    store(&a[690], w3_2.store());
+    store(&a[696], w3_2.store());
     if let Some(u) = update {
         u.update(
             a,
@@ -87,7 +105,7 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(
         );
     }
 }
-/// Task 1 `v_3..4+X_4+…`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 1 `v_3..4+X_4`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -106,21 +124,18 @@ fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let qd3 = L::load(cpu, load(&a[18]));
     let v3_t1 = qd2 + qd3;
     store(&a[704], v3_t1.store());
-    let v3_1 = -v3_t1;
-    let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
-    store(&a[705], f3_1_t2.store());
     let q4 = L::load(cpu, load(&a[17]));
     let sincos_q4 = q4.sin_cos();
     let X4_01 = sincos_q4.0;
-    store(&a[706], X4_01.store());
+    store(&a[705], X4_01.store());
     let X4_00 = sincos_q4.1;
-    store(&a[707], X4_00.store());
+    store(&a[706], X4_00.store());
     let v4_t2 = v3_t1 * X4_01;
-    store(&a[708], v4_t2.store());
+    store(&a[707], v4_t2.store());
     let v4_t4 = v3_t1 * X4_00;
-    store(&a[709], v4_t4.store());
+    store(&a[708], v4_t4.store());
 }
-/// Task 2 `qdr_2..4+w_3..4+X_5`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 2 `qdr_4,6+w_4..5+X_5`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -135,48 +150,43 @@ fn task_2_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let lambda2 = L::load(cpu, load(&a[97]));
-    let q_d2 = L::load(cpu, load(&a[5]));
-    let q2 = L::load(cpu, load(&a[1]));
-    let qdr2_t1 = lambda2 * (q2 - q_d2);
-    store(&a[720], qdr2_t1.store());
-    let qd_d2 = L::load(cpu, load(&a[7]));
-    let qdr2 = qd_d2 - qdr2_t1;
-    store(&a[721], qdr2.store());
-    let qd_d3 = L::load(cpu, load(&a[22]));
-    let q_d3 = L::load(cpu, load(&a[20]));
-    let q3 = L::load(cpu, load(&a[16]));
-    let lambda3 = L::load(cpu, load(&a[128]));
-    let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
-    store(&a[722], qdr3.store());
     let qd_d4 = L::load(cpu, load(&a[23]));
     let q_d4 = L::load(cpu, load(&a[21]));
     let q4 = L::load(cpu, load(&a[17]));
     let lambda4 = L::load(cpu, load(&a[129]));
     let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
-    store(&a[723], qdr4.store());
-    let w3_t1 = qdr2 + qdr3;
-    store(&a[724], w3_t1.store());
-    let w3_2 = L::load(cpu, load(&a[690]));
+    store(&a[720], qdr4.store());
+    let qd_d6 = L::load(cpu, load(&a[39]));
+    let q_d6 = L::load(cpu, load(&a[37]));
+    let q6 = L::load(cpu, load(&a[33]));
+    let lambda6 = L::load(cpu, load(&a[161]));
+    let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
+    store(&a[721], qdr6.store());
+    let w3_2 = L::load(cpu, load(&a[696]));
     let w4_1 = qdr4 + w3_2;
-    store(&a[725], w4_1.store());
-    let w3_0 = L::load(cpu, load(&a[687]));
-    let X4_00 = L::load(cpu, load(&a[707]));
+    store(&a[722], w4_1.store());
+    let w3_0 = L::load(cpu, load(&a[693]));
+    let X4_00 = L::load(cpu, load(&a[706]));
     let w4_t1 = w3_0 * X4_00;
-    store(&a[726], w4_t1.store());
-    let X4_01 = L::load(cpu, load(&a[706]));
+    store(&a[723], w4_t1.store());
+    let w3_t1 = L::load(cpu, load(&a[690]));
+    let X4_01 = L::load(cpu, load(&a[705]));
     let w4_t2 = w3_t1 * X4_01;
-    store(&a[727], w4_t2.store());
+    store(&a[724], w4_t2.store());
     let w4_0 = w4_t1 - w4_t2;
-    store(&a[728], w4_0.store());
+    store(&a[725], w4_0.store());
     let q5 = L::load(cpu, load(&a[32]));
     let sincos_q5 = q5.sin_cos();
     let X5_01 = sincos_q5.0;
-    store(&a[729], X5_01.store());
+    store(&a[726], X5_01.store());
     let X5_00 = sincos_q5.1;
-    store(&a[730], X5_00.store());
+    store(&a[727], X5_00.store());
+    let w5_t4 = w4_0 * X5_01;
+    store(&a[728], w5_t4.store());
+    let w5_t5 = w4_1 * X5_00;
+    store(&a[729], w5_t5.store());
 }
-/// Task 3 `qddr_2..3+wd_2..3+f_2^1,3,5..7,3^8`: 49 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 3 `wd_2..4+v_3+w_3..4+…`: 84 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -196,74 +206,126 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let qd2 = L::load(cpu, load(&a[3]));
     let lambda2 = L::load(cpu, load(&a[97]));
     let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
+    store(&a[736], qddr2.store());
     let qdd_d3 = L::load(cpu, load(&a[24]));
     let qd_d3 = L::load(cpu, load(&a[22]));
     let qd3 = L::load(cpu, load(&a[18]));
     let lambda3 = L::load(cpu, load(&a[128]));
     let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
     let qd1 = L::load(cpu, load(&a[2]));
-    let qdr2 = L::load(cpu, load(&a[721]));
+    let qdr2 = L::load(cpu, load(&a[675]));
     let wd2_t1 = qd1 * qdr2;
-    let X2_00 = L::load(cpu, load(&a[675]));
-    let X2_01 = L::load(cpu, load(&a[674]));
-    let qddr1 = L::load(cpu, load(&a[672]));
+    let X2_00 = L::load(cpu, load(&a[678]));
+    let X2_01 = L::load(cpu, load(&a[677]));
+    let qddr1 = L::load(cpu, load(&a[673]));
     let wd2_0 = qddr1.madd(X2_01, X2_00 * wd2_t1);
-    store(&a[736], wd2_0.store());
+    store(&a[737], wd2_0.store());
     let wd2_t2 = X2_01 * wd2_t1;
     let wd2_t3 = qddr1 * X2_00;
     let wd2_1 = wd2_t3 - wd2_t2;
-    store(&a[737], wd2_1.store());
+    store(&a[738], wd2_1.store());
+    let wd2_3 = L::c(cpu, 9.81) * X2_01;
+    store(&a[739], wd2_3.store());
     let wd2_4 = L::c(cpu, 9.81).madd(X2_00, L::c(cpu, 0.4318) * qddr2);
-    store(&a[738], wd2_4.store());
+    store(&a[740], wd2_4.store());
     let wd2_t4 = L::c(cpu, 0.4318) * wd2_t2;
+    store(&a[741], wd2_t4.store());
     let wd2_t5 = L::c(cpu, 0.4318) * wd2_t3;
-    let wd2_5 = wd2_t4 - wd2_t5;
-    store(&a[739], wd2_5.store());
-    let v2_0 = L::load(cpu, load(&a[676]));
-    let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
-    store(&a[740], f2_1_t1.store());
-    let v2_1 = L::load(cpu, load(&a[677]));
+    store(&a[742], wd2_t5.store());
+    let v2_1 = L::load(cpu, load(&a[680]));
+    let ebar2_t1 = L::c(cpu, 0.4318) * v2_1;
+    store(&a[743], ebar2_t1.store());
+    let w2_1 = L::load(cpu, load(&a[682]));
+    let ebar2_t2 = L::c(cpu, 0.4318) * w2_1;
+    store(&a[744], ebar2_t2.store());
     let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
-    store(&a[741], f2_1_t2.store());
-    let w2_1 = L::load(cpu, load(&a[679]));
-    let f2_1_t11 = w2_1 * f2_1_t1;
-    let w2_0 = L::load(cpu, load(&a[678]));
+    store(&a[745], f2_1_t2.store());
+    let w2_0 = L::load(cpu, load(&a[681]));
     let f2_1_t12 = w2_0 * f2_1_t2;
-    let f2_2_2 = f2_1_t11 + f2_1_t12;
-    store(&a[742], f2_2_2.store());
-    let f2_3_2 = qddr2 + (f2_1_t12 - f2_1_t11);
-    store(&a[743], f2_3_2.store());
-    let f2_5_0 = L::c(cpu, 2.0).madd(f2_1_t12, qddr2);
-    store(&a[744], f2_5_0.store());
-    let f2_6_1 = (-L::c(cpu, 2.0)).madd(f2_1_t11, qddr2);
-    store(&a[745], f2_6_1.store());
+    store(&a[746], f2_1_t12.store());
     let f2_7_t3 = wd2_t5 - wd2_t4;
-    store(&a[746], f2_7_t3.store());
-    let n657 = wd2_t2 - wd2_t3;
-    store(&a[747], n657.store());
+    store(&a[747], f2_7_t3.store());
+    let n652 = wd2_t2 - wd2_t3;
+    store(&a[748], n652.store());
+    let v3_t4 = L::load(cpu, load(&a[688]));
+    let v3_t5 = L::load(cpu, load(&a[689]));
+    let X3_01 = L::load(cpu, load(&a[683]));
+    let v3_3 = L::c(cpu, 0.4318)
+        .madd(
+            qd2 * X3_01,
+            (-L::c(cpu, 0.15005)).madd(v3_t4, L::c(cpu, 0.15005) * v3_t5),
+        );
+    store(&a[749], v3_3.store());
+    let v3_4 = ebar2_t1 + ((-L::c(cpu, 0.0203)).madd(v3_t4, L::c(cpu, 0.0203) * v3_t5));
+    store(&a[750], v3_4.store());
+    let w3_t4 = L::load(cpu, load(&a[694]));
+    let w3_t5 = L::load(cpu, load(&a[695]));
+    let w3_3 = L::c(cpu, 0.4318)
+        .madd(
+            qdr2 * X3_01,
+            (-L::c(cpu, 0.15005)).madd(w3_t4, L::c(cpu, 0.15005) * w3_t5),
+        );
+    store(&a[751], w3_3.store());
+    let n826 = (-L::c(cpu, 0.0203)).madd(w3_t4, L::c(cpu, 0.0203) * w3_t5);
+    store(&a[752], n826.store());
     let wd3_t1 = qddr2 + qddr3;
-    store(&a[748], wd3_t1.store());
-    let qdr3 = L::load(cpu, load(&a[722]));
+    store(&a[753], wd3_t1.store());
+    let qdr3 = L::load(cpu, load(&a[676]));
     let wd3_t2 = qdr3.madd(v2_1, wd2_0);
-    store(&a[749], wd3_t2.store());
+    let v2_0 = L::load(cpu, load(&a[679]));
     let wd3_t3 = (-qdr3).madd(v2_0, wd2_1);
-    let X3_01 = L::load(cpu, load(&a[680]));
+    let wd3_t4 = L::c(cpu, 0.4318).madd(qd2 * qdr3, wd2_3);
+    store(&a[754], wd3_t4.store());
+    let X3_00 = L::load(cpu, load(&a[684]));
+    let wd3_t5 = X3_00 * wd3_t2;
+    store(&a[755], wd3_t5.store());
     let wd3_t6 = X3_01 * wd3_t3;
-    store(&a[750], wd3_t6.store());
+    store(&a[756], wd3_t6.store());
+    let wd3_0 = wd3_t5 + wd3_t6;
+    store(&a[757], wd3_0.store());
     let wd3_t7 = X3_01 * wd3_t2;
-    let X3_00 = L::load(cpu, load(&a[681]));
     let wd3_t8 = X3_00 * wd3_t3;
     let wd3_2 = wd3_t8 - wd3_t7;
-    store(&a[751], wd3_2.store());
-    let n870 = (-L::c(cpu, 0.15005)).madd(wd3_t7, L::c(cpu, 0.15005) * wd3_t8);
-    store(&a[752], n870.store());
+    store(&a[758], wd3_2.store());
+    let wd3_3 = wd2_4
+        .madd(
+            X3_01,
+            X3_00
+                .madd(
+                    wd3_t4,
+                    (-L::c(cpu, 0.15005)).madd(wd3_t7, L::c(cpu, 0.15005) * wd3_t8),
+                ),
+        );
+    store(&a[759], wd3_3.store());
     let wd3_4 = f2_7_t3
         + ((-L::c(cpu, 0.0203)).madd(wd3_t7, L::c(cpu, 0.0203) * wd3_t8));
-    store(&a[753], wd3_4.store());
-    let n1144 = wd3_t7 - wd3_t8;
-    store(&a[754], n1144.store());
+    store(&a[760], wd3_4.store());
+    let n1128 = wd3_t7 - wd3_t8;
+    store(&a[761], n1128.store());
+    let w4_t1 = L::load(cpu, load(&a[723]));
+    let w4_t2 = L::load(cpu, load(&a[724]));
+    let n1277 = (-L::c(cpu, 0.4318)).madd(w4_t2, L::c(cpu, 0.4318) * w4_t1);
+    store(&a[762], n1277.store());
+    let v3_t1 = L::load(cpu, load(&a[704]));
+    let qdr4 = L::load(cpu, load(&a[720]));
+    let wd4_t1 = (-qdr4).madd(v3_t1, wd3_0);
+    store(&a[763], wd4_t1.store());
+    let v3_0 = L::load(cpu, load(&a[687]));
+    let wd4_t2 = qdr4.madd(v3_0, wd3_t1);
+    let wd4_t3 = qdr4.madd(v3_4, wd3_3);
+    store(&a[764], wd4_t3.store());
+    let wd4_t4 = (-qdr4).madd(v3_3, wd3_4);
+    store(&a[765], wd4_t4.store());
+    let X4_00 = L::load(cpu, load(&a[706]));
+    let wd4_t5 = X4_00 * wd4_t1;
+    store(&a[766], wd4_t5.store());
+    let X4_01 = L::load(cpu, load(&a[705]));
+    let wd4_t6 = X4_01 * wd4_t2;
+    store(&a[767], wd4_t6.store());
+    let wd4_t8 = X4_00 * wd4_t2;
+    store(&a[768], wd4_t8.store());
 }
-/// Task 4 `qdr_5,7+v_4..6+w_4..7+X_6+…`: 49 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 4 `v_3..6+w_4..7+X_6..7+…`: 84 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -283,77 +345,107 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let q5 = L::load(cpu, load(&a[32]));
     let lambda5 = L::load(cpu, load(&a[160]));
     let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
-    store(&a[768], qdr5.store());
+    store(&a[784], qdr5.store());
     let qd5 = L::load(cpu, load(&a[34]));
     let s5 = qd5 - qdr5;
-    store(&a[769], s5.store());
-    let qd_d7 = L::load(cpu, load(&a[54]));
-    let q_d7 = L::load(cpu, load(&a[52]));
-    let q7 = L::load(cpu, load(&a[48]));
-    let lambda7 = L::load(cpu, load(&a[192]));
-    let qdr7 = (-lambda7).madd(q7 - q_d7, qd_d7);
-    store(&a[770], qdr7.store());
-    let v3_0 = L::load(cpu, load(&a[684]));
-    let X4_01 = L::load(cpu, load(&a[706]));
+    store(&a[785], s5.store());
+    let v3_t5 = L::load(cpu, load(&a[689]));
+    let v3_t4 = L::load(cpu, load(&a[688]));
+    let v3_2 = v3_t5 - v3_t4;
+    store(&a[786], v3_2.store());
+    let qd4 = L::load(cpu, load(&a[19]));
+    let v4_1 = qd4 + v3_2;
+    store(&a[787], v4_1.store());
+    let v3_0 = L::load(cpu, load(&a[687]));
+    let X4_00 = L::load(cpu, load(&a[706]));
+    let v4_t1 = v3_0 * X4_00;
+    store(&a[788], v4_t1.store());
+    let v4_t2 = L::load(cpu, load(&a[707]));
+    let v4_0 = v4_t1 - v4_t2;
+    store(&a[789], v4_0.store());
+    let X4_01 = L::load(cpu, load(&a[705]));
     let v4_t3 = v3_0 * X4_01;
-    let v4_t4 = L::load(cpu, load(&a[709]));
+    let v4_t4 = L::load(cpu, load(&a[708]));
     let v4_2 = v4_t3 + v4_t4;
-    store(&a[771], v4_2.store());
-    let n1260 = L::c(cpu, -0.4318) * v4_t3;
-    store(&a[772], n1260.store());
-    let w3_0 = L::load(cpu, load(&a[687]));
+    store(&a[790], v4_2.store());
+    let n1244 = (-L::c(cpu, 0.4318)).madd(v4_t4, L::c(cpu, -0.4318) * v4_t3);
+    store(&a[791], n1244.store());
+    let w3_0 = L::load(cpu, load(&a[693]));
     let w4_t3 = w3_0 * X4_01;
-    let w3_t1 = L::load(cpu, load(&a[724]));
-    let X4_00 = L::load(cpu, load(&a[707]));
+    let w3_t1 = L::load(cpu, load(&a[690]));
     let w4_t4 = w3_t1 * X4_00;
-    store(&a[773], w4_t4.store());
     let w4_2 = w4_t3 + w4_t4;
-    store(&a[774], w4_2.store());
-    let n1285 = L::c(cpu, -0.4318) * w4_t3;
-    store(&a[775], n1285.store());
+    store(&a[792], w4_2.store());
+    let n1269 = (-L::c(cpu, 0.4318)).madd(w4_t4, L::c(cpu, -0.4318) * w4_t3);
+    store(&a[793], n1269.store());
+    let w4_1 = L::load(cpu, load(&a[722]));
+    let ebar4_1 = w4_1 - v4_1;
+    store(&a[794], ebar4_1.store());
     let v5_t1 = qd5 + v4_2;
-    store(&a[776], v5_t1.store());
-    let v5_1 = -v5_t1;
-    store(&a[777], v5_1.store());
+    store(&a[795], v5_t1.store());
+    let X5_00 = L::load(cpu, load(&a[727]));
+    let v5_t2 = v4_0 * X5_00;
+    store(&a[796], v5_t2.store());
+    let X5_01 = L::load(cpu, load(&a[726]));
+    let v5_t3 = v4_1 * X5_01;
+    store(&a[797], v5_t3.store());
+    let v5_0 = v5_t2 + v5_t3;
+    store(&a[798], v5_0.store());
+    let v5_t4 = v4_0 * X5_01;
+    store(&a[799], v5_t4.store());
+    let v5_t5 = v4_1 * X5_00;
+    store(&a[800], v5_t5.store());
+    let n1704 = (-L::c(cpu, 0.1)).madd(v5_t4, L::c(cpu, 0.1) * v5_t5);
+    store(&a[801], n1704.store());
     let w5_t1 = qdr5 + w4_2;
-    store(&a[778], w5_t1.store());
-    let w4_0 = L::load(cpu, load(&a[728]));
-    let X5_00 = L::load(cpu, load(&a[730]));
+    store(&a[802], w5_t1.store());
+    let w4_0 = L::load(cpu, load(&a[725]));
     let w5_t2 = w4_0 * X5_00;
-    let w4_1 = L::load(cpu, load(&a[725]));
-    let X5_01 = L::load(cpu, load(&a[729]));
+    store(&a[803], w5_t2.store());
     let w5_t3 = w4_1 * X5_01;
-    store(&a[779], w5_t3.store());
+    store(&a[804], w5_t3.store());
     let w5_0 = w5_t2 + w5_t3;
-    store(&a[780], w5_0.store());
-    let n1765 = L::c(cpu, -0.1) * w5_t2;
-    store(&a[781], n1765.store());
-    let e5_1 = w5_t1 - v5_t1;
-    store(&a[782], e5_1.store());
+    store(&a[805], w5_0.store());
     let q6 = L::load(cpu, load(&a[33]));
     let sincos_q6 = q6.sin_cos();
     let X6_01 = sincos_q6.0;
-    store(&a[783], X6_01.store());
+    store(&a[806], X6_01.store());
     let X6_00 = sincos_q6.1;
-    store(&a[784], X6_00.store());
+    store(&a[807], X6_00.store());
+    let v6_t1 = v5_0 * X6_00;
+    store(&a[808], v6_t1.store());
     let v6_t2 = v5_t1 * X6_01;
-    store(&a[785], v6_t2.store());
+    store(&a[809], v6_t2.store());
+    let v6_t3 = v5_0 * X6_01;
     let v6_t4 = v5_t1 * X6_00;
-    store(&a[786], v6_t4.store());
+    let v6_2 = v6_t3 + v6_t4;
+    store(&a[810], v6_2.store());
+    let n2162 = (-L::c(cpu, 0.1)).madd(v6_t4, L::c(cpu, -0.1) * v6_t3);
+    store(&a[811], n2162.store());
     let w6_t1 = w5_0 * X6_00;
-    store(&a[787], w6_t1.store());
+    store(&a[812], w6_t1.store());
     let w6_t2 = w5_t1 * X6_01;
-    store(&a[788], w6_t2.store());
+    store(&a[813], w6_t2.store());
+    let w6_0 = w6_t1 - w6_t2;
+    store(&a[814], w6_0.store());
     let w6_t3 = w5_0 * X6_01;
     let w6_t4 = w5_t1 * X6_00;
     let w6_2 = w6_t3 + w6_t4;
-    store(&a[789], w6_2.store());
-    let n2226 = (-L::c(cpu, 0.1)).madd(w6_t4, L::c(cpu, -0.1) * w6_t3);
-    store(&a[790], n2226.store());
-    let w7_1 = qdr7 + w6_2;
-    store(&a[791], w7_1.store());
+    store(&a[815], w6_2.store());
+    let n2187 = (-L::c(cpu, 0.1)).madd(w6_t4, L::c(cpu, -0.1) * w6_t3);
+    store(&a[816], n2187.store());
+    let q7 = L::load(cpu, load(&a[48]));
+    let sincos_q7 = q7.sin_cos();
+    let X7_01 = sincos_q7.0;
+    store(&a[817], X7_01.store());
+    let X7_00 = sincos_q7.1;
+    store(&a[818], X7_00.store());
+    let w7_t1 = w6_0 * X7_00;
+    store(&a[819], w7_t1.store());
+    let w7_t3 = w6_0 * X7_01;
+    store(&a[820], w7_t3.store());
 }
-/// Task 5 `v_3..7+w_5..7+X_7+…`: 49 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 5 `v_5..10+w_5..10+X_8..10+…`: 103 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -368,88 +460,132 @@ fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d6 = L::load(cpu, load(&a[39]));
-    let q_d6 = L::load(cpu, load(&a[37]));
-    let q6 = L::load(cpu, load(&a[33]));
-    let lambda6 = L::load(cpu, load(&a[161]));
-    let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
-    store(&a[800], qdr6.store());
-    let qd6 = L::load(cpu, load(&a[35]));
-    let s6 = qd6 - qdr6;
-    store(&a[801], s6.store());
-    let v2_0 = L::load(cpu, load(&a[676]));
-    let X3_01 = L::load(cpu, load(&a[680]));
-    let v3_t4 = v2_0 * X3_01;
-    store(&a[802], v3_t4.store());
-    let v2_1 = L::load(cpu, load(&a[677]));
-    let X3_00 = L::load(cpu, load(&a[681]));
-    let v3_t5 = v2_1 * X3_00;
-    let v3_2 = v3_t5 - v3_t4;
-    let n798 = (-L::c(cpu, 0.15005)).madd(v3_t4, L::c(cpu, 0.15005) * v3_t5);
-    store(&a[803], n798.store());
-    let qd2 = L::load(cpu, load(&a[3]));
-    let n799 = qd2 * X3_01;
-    store(&a[804], n799.store());
-    let n803 = L::c(cpu, 0.0203) * v3_t5;
-    store(&a[805], n803.store());
-    let w3_2 = L::load(cpu, load(&a[690]));
-    let e3_2 = v3_2 - w3_2;
-    store(&a[806], e3_2.store());
-    let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
-    store(&a[807], f3_1_t3.store());
-    let qd4 = L::load(cpu, load(&a[19]));
-    let v4_1 = qd4 + v3_2;
-    store(&a[808], v4_1.store());
-    let v3_0 = L::load(cpu, load(&a[684]));
-    let X4_00 = L::load(cpu, load(&a[707]));
-    let v4_t1 = v3_0 * X4_00;
-    store(&a[809], v4_t1.store());
-    let v4_t2 = L::load(cpu, load(&a[708]));
-    let v4_0 = v4_t1 - v4_t2;
-    store(&a[810], v4_0.store());
-    let w4_1 = L::load(cpu, load(&a[725]));
-    let e4_1 = v4_1 - w4_1;
-    store(&a[811], e4_1.store());
-    let X5_01 = L::load(cpu, load(&a[729]));
-    let v5_t3 = v4_1 * X5_01;
-    store(&a[812], v5_t3.store());
-    let v5_t4 = v4_0 * X5_01;
-    store(&a[813], v5_t4.store());
-    let X5_00 = L::load(cpu, load(&a[730]));
-    let v5_t5 = v4_1 * X5_00;
-    let v5_2 = v5_t5 - v5_t4;
-    store(&a[814], v5_2.store());
-    let n1731 = L::c(cpu, 0.1) * v5_t5;
-    store(&a[815], n1731.store());
-    let w4_0 = L::load(cpu, load(&a[728]));
-    let w5_t4 = w4_0 * X5_01;
-    store(&a[816], w5_t4.store());
-    let w5_t5 = w4_1 * X5_00;
-    store(&a[817], w5_t5.store());
-    let w5_2 = w5_t5 - w5_t4;
-    store(&a[818], w5_2.store());
-    let f5_1_t7 = w5_t4 - w5_t5;
-    store(&a[819], f5_1_t7.store());
-    let v6_1 = qd6 + v5_2;
-    store(&a[820], v6_1.store());
-    let w6_1 = qdr6 + w5_2;
-    store(&a[821], w6_1.store());
+    let qd_d7 = L::load(cpu, load(&a[54]));
+    let q_d7 = L::load(cpu, load(&a[52]));
     let q7 = L::load(cpu, load(&a[48]));
-    let sincos_q7 = q7.sin_cos();
-    let X7_01 = sincos_q7.0;
-    store(&a[822], X7_01.store());
-    let X7_00 = sincos_q7.1;
-    store(&a[823], X7_00.store());
+    let lambda7 = L::load(cpu, load(&a[192]));
+    let qdr7 = (-lambda7).madd(q7 - q_d7, qd_d7);
+    store(&a[832], qdr7.store());
+    let qd7 = L::load(cpu, load(&a[50]));
+    let s7 = qd7 - qdr7;
+    store(&a[833], s7.store());
+    let qd_d8 = L::load(cpu, load(&a[55]));
+    let q_d8 = L::load(cpu, load(&a[53]));
+    let q8 = L::load(cpu, load(&a[49]));
+    let lambda8 = L::load(cpu, load(&a[193]));
+    let qdr8 = (-lambda8).madd(q8 - q_d8, qd_d8);
+    store(&a[834], qdr8.store());
+    let qd8 = L::load(cpu, load(&a[51]));
+    let s8 = qd8 - qdr8;
+    store(&a[835], s8.store());
+    let qd_d9 = L::load(cpu, load(&a[70]));
+    let q_d9 = L::load(cpu, load(&a[68]));
+    let q9 = L::load(cpu, load(&a[64]));
+    let lambda9 = L::load(cpu, load(&a[224]));
+    let qdr9 = (-lambda9).madd(q9 - q_d9, qd_d9);
+    store(&a[836], qdr9.store());
+    let qd9 = L::load(cpu, load(&a[66]));
+    let s9 = qd9 - qdr9;
+    store(&a[837], s9.store());
+    let v5_t5 = L::load(cpu, load(&a[800]));
+    let v5_t4 = L::load(cpu, load(&a[799]));
+    let v5_2 = v5_t5 - v5_t4;
+    store(&a[838], v5_2.store());
+    let w5_t5 = L::load(cpu, load(&a[729]));
+    let w5_t4 = L::load(cpu, load(&a[728]));
+    let w5_2 = w5_t5 - w5_t4;
+    store(&a[839], w5_2.store());
+    let qd6 = L::load(cpu, load(&a[35]));
+    let v6_1 = qd6 + v5_2;
+    store(&a[840], v6_1.store());
+    let v6_t1 = L::load(cpu, load(&a[808]));
+    let v6_t2 = L::load(cpu, load(&a[809]));
+    let v6_0 = v6_t1 - v6_t2;
+    store(&a[841], v6_0.store());
+    let qdr6 = L::load(cpu, load(&a[721]));
+    let w6_1 = qdr6 + w5_2;
+    store(&a[842], w6_1.store());
+    let v6_2 = L::load(cpu, load(&a[810]));
+    let v7_1 = qd7 + v6_2;
+    store(&a[843], v7_1.store());
+    let X7_00 = L::load(cpu, load(&a[818]));
+    let v7_t1 = v6_0 * X7_00;
+    store(&a[844], v7_t1.store());
+    let X7_01 = L::load(cpu, load(&a[817]));
     let v7_t2 = v6_1 * X7_01;
-    store(&a[824], v7_t2.store());
+    store(&a[845], v7_t2.store());
+    let v7_0 = v7_t1 + v7_t2;
+    store(&a[846], v7_0.store());
+    let v7_t3 = v6_0 * X7_01;
     let v7_t4 = v6_1 * X7_00;
-    store(&a[825], v7_t4.store());
+    let v7_2 = v7_t3 - v7_t4;
+    store(&a[847], v7_2.store());
+    let n2619 = (-L::c(cpu, 0.2)).madd(v7_t3, L::c(cpu, 0.2) * v7_t4);
+    store(&a[848], n2619.store());
+    let w6_2 = L::load(cpu, load(&a[815]));
+    let w7_1 = qdr7 + w6_2;
+    store(&a[849], w7_1.store());
     let w7_t2 = w6_1 * X7_01;
-    store(&a[826], w7_t2.store());
+    let w7_t1 = L::load(cpu, load(&a[819]));
+    let w7_0 = w7_t1 + w7_t2;
+    store(&a[850], w7_0.store());
     let w7_t4 = w6_1 * X7_00;
-    store(&a[827], w7_t4.store());
+    store(&a[851], w7_t4.store());
+    let w7_t3 = L::load(cpu, load(&a[820]));
+    let w7_2 = w7_t3 - w7_t4;
+    store(&a[852], w7_2.store());
+    let n2643 = (-L::c(cpu, 0.2)).madd(w7_t3, L::c(cpu, 0.2) * w7_t4);
+    store(&a[853], n2643.store());
+    let n2650 = L::c(cpu, 0.2).madd(w7_t2, L::c(cpu, 0.2) * w7_t1);
+    store(&a[854], n2650.store());
+    let ebar7_2 = w7_2 - v7_2;
+    store(&a[855], ebar7_2.store());
+    let sincos_q8 = q8.sin_cos();
+    let X8_01 = sincos_q8.0;
+    store(&a[856], X8_01.store());
+    let X8_00 = sincos_q8.1;
+    store(&a[857], X8_00.store());
+    let v8_2 = qd8 + v7_2;
+    store(&a[858], v8_2.store());
+    let n3098 = L::c(cpu, 0.4318) * v8_2;
+    store(&a[859], n3098.store());
+    let w8_2 = qdr8 + w7_2;
+    store(&a[860], w8_2.store());
+    let w8_0 = w7_1.madd(X8_01, w7_0 * X8_00);
+    store(&a[861], w8_0.store());
+    let w8_t1 = w7_0 * X8_01;
+    store(&a[862], w8_t1.store());
+    let w8_t2 = w7_1 * X8_00;
+    store(&a[863], w8_t2.store());
+    let f8_1_t7 = w8_t1 - w8_t2;
+    store(&a[864], f8_1_t7.store());
+    let sincos_q9 = q9.sin_cos();
+    let X9_01 = sincos_q9.0;
+    store(&a[865], X9_01.store());
+    let X9_00 = sincos_q9.1;
+    store(&a[866], X9_00.store());
+    let v9_t1 = qd9 + v8_2;
+    store(&a[867], v9_t1.store());
+    let w9_t1 = qdr9 + w8_2;
+    store(&a[868], w9_t1.store());
+    let w9_t4 = w8_0 * X9_01;
+    store(&a[869], w9_t4.store());
+    let ebar9_1 = v9_t1 - w9_t1;
+    store(&a[870], ebar9_1.store());
+    let q10 = L::load(cpu, load(&a[65]));
+    let sincos_q10 = q10.sin_cos();
+    let X10_01 = sincos_q10.0;
+    store(&a[871], X10_01.store());
+    let X10_00 = sincos_q10.1;
+    store(&a[872], X10_00.store());
+    let v10_t2 = v9_t1 * X10_01;
+    store(&a[873], v10_t2.store());
+    let v10_t4 = v9_t1 * X10_00;
+    store(&a[874], v10_t4.store());
+    let w10_t2 = w9_t1 * X10_01;
+    store(&a[875], w10_t2.store());
 }
-/// Task 6 `v_3..4+w_3..4+wd_4..5+…`: 51 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 6 `f_2^1..9+adot_2^1..4+F_2+…`: 130 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -464,78 +600,135 @@ fn task_6_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d4 = L::load(cpu, load(&a[25]));
-    let qd_d4 = L::load(cpu, load(&a[23]));
-    let qd4 = L::load(cpu, load(&a[19]));
-    let lambda4 = L::load(cpu, load(&a[129]));
-    let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
-    let w2_1 = L::load(cpu, load(&a[679]));
-    let e2_t1 = L::c(cpu, 0.4318) * w2_1;
-    store(&a[832], e2_t1.store());
-    let v2_1 = L::load(cpu, load(&a[677]));
-    let e2_t2 = L::c(cpu, 0.4318) * v2_1;
-    store(&a[833], e2_t2.store());
-    let n798 = L::load(cpu, load(&a[803]));
-    let n799 = L::load(cpu, load(&a[804]));
-    let v3_3 = L::c(cpu, 0.4318).madd(n799, n798);
-    store(&a[834], v3_3.store());
-    let v3_t4 = L::load(cpu, load(&a[802]));
-    let n803 = L::load(cpu, load(&a[805]));
-    let v3_4 = e2_t2 + ((-L::c(cpu, 0.0203)).madd(v3_t4, n803));
-    store(&a[835], v3_4.store());
-    let w3_t4 = L::load(cpu, load(&a[688]));
-    let w3_t5 = L::load(cpu, load(&a[689]));
-    let X3_01 = L::load(cpu, load(&a[680]));
-    let qdr2 = L::load(cpu, load(&a[721]));
-    let w3_3 = L::c(cpu, 0.4318)
-        .madd(
-            qdr2 * X3_01,
-            (-L::c(cpu, 0.15005)).madd(w3_t4, L::c(cpu, 0.15005) * w3_t5),
-        );
-    store(&a[836], w3_3.store());
-    let w3_4 = e2_t1 + ((-L::c(cpu, 0.0203)).madd(w3_t4, L::c(cpu, 0.0203) * w3_t5));
-    store(&a[837], w3_4.store());
-    let X4_00 = L::load(cpu, load(&a[707]));
-    let v4_t4 = L::load(cpu, load(&a[709]));
-    let n1260 = L::load(cpu, load(&a[772]));
-    let X4_01 = L::load(cpu, load(&a[706]));
-    let v4_3 = v3_4
-        .madd(X4_01, v3_3.madd(X4_00, (-L::c(cpu, 0.4318)).madd(v4_t4, n1260)));
-    store(&a[838], v4_3.store());
-    let v4_t2 = L::load(cpu, load(&a[708]));
-    let v4_t1 = L::load(cpu, load(&a[809]));
-    let v4_t5 = v3_3
-        .madd(X4_01, (-L::c(cpu, 0.4318)).madd(v4_t2, L::c(cpu, 0.4318) * v4_t1));
-    store(&a[839], v4_t5.store());
-    let w4_t4 = L::load(cpu, load(&a[773]));
-    let n1285 = L::load(cpu, load(&a[775]));
-    let w4_3 = w3_4
-        .madd(X4_01, w3_3.madd(X4_00, (-L::c(cpu, 0.4318)).madd(w4_t4, n1285)));
-    store(&a[840], w4_3.store());
-    let w4_t2 = L::load(cpu, load(&a[727]));
-    let w4_t1 = L::load(cpu, load(&a[726]));
-    let w4_t5 = w3_3
-        .madd(X4_01, (-L::c(cpu, 0.4318)).madd(w4_t2, L::c(cpu, 0.4318) * w4_t1));
-    store(&a[841], w4_t5.store());
-    let w4_t6 = w3_4 * X4_00;
-    store(&a[842], w4_t6.store());
-    let wd3_2 = L::load(cpu, load(&a[751]));
-    let wd4_1 = qddr4 + wd3_2;
-    store(&a[843], wd4_1.store());
-    let wd3_4 = L::load(cpu, load(&a[753]));
-    let qdr4 = L::load(cpu, load(&a[723]));
-    let wd4_t4 = (-qdr4).madd(v3_3, wd3_4);
-    store(&a[844], wd4_t4.store());
-    let wd4_t10 = X4_00 * wd4_t4;
-    store(&a[845], wd4_t10.store());
-    let qdr5 = L::load(cpu, load(&a[768]));
-    let wd5_t3 = qdr5.madd(v4_t2 - v4_t1, wd4_1);
-    store(&a[846], wd5_t3.store());
-    let X5_00 = L::load(cpu, load(&a[730]));
-    let wd5_t9 = X5_00 * wd5_t3;
-    store(&a[847], wd5_t9.store());
+    let qd2 = L::load(cpu, load(&a[3]));
+    let v2_4 = L::c(cpu, 0.4318) * qd2;
+    let v2_1 = L::load(cpu, load(&a[680]));
+    let v2_5 = L::c(cpu, -0.4318) * v2_1;
+    let qdr2 = L::load(cpu, load(&a[675]));
+    let w2_4 = L::c(cpu, 0.4318) * qdr2;
+    let wd2_t4 = L::load(cpu, load(&a[741]));
+    let wd2_t5 = L::load(cpu, load(&a[742]));
+    let wd2_5 = wd2_t4 - wd2_t5;
+    let w2_0 = L::load(cpu, load(&a[681]));
+    let v2_0 = L::load(cpu, load(&a[679]));
+    let ebar2_0 = w2_0 - v2_0;
+    store(&a[880], ebar2_0.store());
+    let w2_1 = L::load(cpu, load(&a[682]));
+    let ebar2_1 = w2_1 - v2_1;
+    store(&a[881], ebar2_1.store());
+    let ebar2_2 = qdr2 - qd2;
+    store(&a[882], ebar2_2.store());
+    let ebar2_4 = w2_4 - v2_4;
+    store(&a[883], ebar2_4.store());
+    let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
+    let f2_1_t3 = L::c(cpu, 0.5) * qd2;
+    let f2_1_t4 = L::c(cpu, 0.5) * v2_4;
+    let f2_1_t5 = L::c(cpu, 0.5) * v2_5;
+    let qdr2_t1 = L::load(cpu, load(&a[674]));
+    let qd_d2 = L::load(cpu, load(&a[7]));
+    let f2_1_t6 = qdr2_t1 - qd_d2;
+    let f2_1_t2 = L::load(cpu, load(&a[745]));
+    let f2_1_t7 = f2_1_t2 * f2_1_t6;
+    let f2_1_t8 = w2_1 * f2_1_t3;
+    let f2_1_t9 = qdr2 * f2_1_t1;
+    let f2_1_t10 = w2_0 * f2_1_t3;
+    let f2_1_t11 = w2_1 * f2_1_t1;
+    store(&a[884], f2_1_t11.store());
+    let f2_1_t13 = w2_1 * f2_1_t2;
+    let f2_1_t14 = qdr2 * f2_1_t3;
+    let f2_1_t15 = f2_1_t4 * f2_1_t6;
+    let f2_1_1 = f2_1_t9 + f2_1_t10;
+    let f2_1_t12 = L::load(cpu, load(&a[746]));
+    let f2_2_2 = f2_1_t11 + f2_1_t12;
+    let wd2_0 = L::load(cpu, load(&a[737]));
+    let f2_1_0 = wd2_0 + (f2_1_t7 + f2_1_t8);
+    let adot2_1_t1 = ebar2_1 * f2_1_1;
+    let adot2_1_t2 = ebar2_2 * f2_2_2;
+    let p2_1 = L::load(cpu, load(&a[110]));
+    let adot2_1 = p2_1 * (ebar2_0.madd(f2_1_0, adot2_1_t1) - adot2_1_t2);
+    store(&a[492], adot2_1.store());
+    let f2_2_0 = f2_1_t7 - f2_1_t8;
+    let wd2_1 = L::load(cpu, load(&a[738]));
+    let f2_2_1 = wd2_1 + (f2_1_t9 - f2_1_t10);
+    let p2_2 = L::load(cpu, load(&a[111]));
+    let adot2_2 = p2_2 * (adot2_1_t2 + (ebar2_1.madd(f2_2_1, ebar2_0 * f2_2_0)));
+    store(&a[493], adot2_2.store());
+    let f2_3_t1 = qdr2 * f2_1_t2;
+    let f2_3_0 = f2_1_t8 + f2_3_t1;
+    let qddr2 = L::load(cpu, load(&a[736]));
+    let f2_3_2 = qddr2 + (f2_1_t12 - f2_1_t11);
+    let p2_3 = L::load(cpu, load(&a[112]));
+    let adot2_3 = p2_3 * (ebar2_2.madd(f2_3_2, ebar2_0.madd(f2_3_0, -adot2_1_t1)));
+    store(&a[494], adot2_3.store());
+    let f2_4_t1 = L::c(cpu, 2.0) * f2_1_t13;
+    let f2_4_t2 = L::c(cpu, 2.0) * (w2_0 * f2_1_t1);
+    let f2_4_2 = f2_4_t2 - f2_4_t1;
+    let f2_4_t3 = L::c(cpu, 2.0) * f2_1_t10;
+    let f2_4_t4 = L::c(cpu, 2.0) * f2_1_t8;
+    let f2_4_0 = wd2_1 + (f2_1_t1.madd(f2_1_t6, f2_1_t9 - f2_4_t3));
+    let f2_4_1 = wd2_0 + (f2_3_t1 + (f2_1_t7 + f2_4_t4));
+    let p2_4 = L::load(cpu, load(&a[113]));
+    let adot2_4 = p2_4 * (ebar2_2.madd(f2_4_2, ebar2_1.madd(f2_4_1, ebar2_0 * f2_4_0)));
+    store(&a[495], adot2_4.store());
+    let f2_5_1 = L::c(cpu, 2.0).madd(f2_1_t14, -f2_4_t2);
+    store(&a[885], f2_5_1.store());
+    let f2_5_2 = wd2_0 + (f2_1_t7 - f2_3_t1);
+    store(&a[886], f2_5_2.store());
+    let f2_6_t1 = f2_1_t3 * f2_1_t6;
+    let f2_6_0 = f2_6_t1 + (f2_4_t1 - f2_1_t14);
+    store(&a[887], f2_6_0.store());
+    let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t9, wd2_1);
+    store(&a[888], f2_6_2.store());
+    let f2_8_1 = f2_1_t5.madd(f2_1_t6, qdr2 * f2_1_t5);
+    store(&a[889], f2_8_1.store());
+    let f2_7_t1 = L::c(cpu, 2.0) * (w2_0 * f2_1_t4);
+    let f2_7_t2 = L::c(cpu, 2.0) * (w2_0 * f2_1_t5);
+    let f2_7_t3 = L::load(cpu, load(&a[747]));
+    let f2_7_1 = f2_7_t3 - f2_7_t1;
+    store(&a[890], f2_7_1.store());
+    let wd2_4 = L::load(cpu, load(&a[740]));
+    let f2_7_2 = wd2_4 - f2_7_t2;
+    store(&a[891], f2_7_2.store());
+    let n652 = L::load(cpu, load(&a[748]));
+    let f2_7_5 = f2_4_t3 + n652;
+    store(&a[892], f2_7_5.store());
+    let f2_8_4 = f2_6_t1 - (f2_1_t14 + f2_4_t2);
+    store(&a[893], f2_8_4.store());
+    let f2_8_t1 = L::c(cpu, 2.0) * (w2_1 * f2_1_t5);
+    let n689 = L::c(cpu, -2.0).madd(f2_1_t15, -f2_8_t1);
+    store(&a[894], n689.store());
+    let f2_8_0 = wd2_5 + f2_7_t1;
+    store(&a[895], f2_8_0.store());
+    let f2_8_5 = wd2_0 + f2_4_t4;
+    store(&a[896], f2_8_5.store());
+    let f2_9_5 = L::c(cpu, -2.0).madd(f2_1_t13, -f2_4_t2);
+    store(&a[897], f2_9_5.store());
+    let n722 = (-qdr2).madd(f2_1_t4, f2_1_t15 + f2_8_t1);
+    store(&a[898], n722.store());
+    let f2_9_0 = f2_7_t2 - wd2_4;
+    store(&a[899], f2_9_0.store());
+    let f2_9_4 = f2_3_t1 - f2_1_t7 - wd2_0;
+    store(&a[900], f2_9_4.store());
+    let a2_3 = L::load(cpu, load(&a[300]));
+    let a2_2 = L::load(cpu, load(&a[299]));
+    let a2_1 = L::load(cpu, load(&a[298]));
+    let a2_4 = L::load(cpu, load(&a[301]));
+    let n6455 = a2_4.madd(f2_4_0, a2_3.madd(f2_3_0, a2_2.madd(f2_2_0, a2_1 * f2_1_0)));
+    store(&a[901], n6455.store());
+    let n6456 = a2_4
+        .madd(f2_4_1, (-a2_3).madd(f2_1_1, a2_2.madd(f2_2_1, a2_1 * f2_1_1)));
+    store(&a[902], n6456.store());
+    let n6457 = a2_4
+        .madd(f2_4_2, a2_3.madd(f2_3_2, (-a2_1).madd(f2_2_2, a2_2 * f2_2_2)));
+    store(&a[903], n6457.store());
+    let a2_9 = L::load(cpu, load(&a[306]));
+    let a2_8 = L::load(cpu, load(&a[305]));
+    let a2_7 = L::load(cpu, load(&a[304]));
+    let a2_10 = L::load(cpu, load(&a[307]));
+    let n6507 = a2_10.madd(f2_8_0, a2_9.madd(f2_9_5, a2_8.madd(f2_8_5, a2_7 * f2_7_5)));
+    store(&a[904], n6507.store());
 }
-/// Task 7 `f_2^1..9+adot_2^1..10+F_2+…`: 122 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 7 `adot_2^5..10+F_2+…`: 86 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -550,157 +743,111 @@ fn task_7_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = L::load(cpu, load(&a[3]));
-    let v2_4 = L::c(cpu, 0.4318) * qd2;
-    let v2_1 = L::load(cpu, load(&a[677]));
-    let v2_5 = L::c(cpu, -0.4318) * v2_1;
-    let qdr2 = L::load(cpu, load(&a[721]));
-    let w2_4 = L::c(cpu, 0.4318) * qdr2;
-    let v2_0 = L::load(cpu, load(&a[676]));
-    let w2_0 = L::load(cpu, load(&a[678]));
-    let e2_0 = v2_0 - w2_0;
-    let w2_1 = L::load(cpu, load(&a[679]));
-    let e2_1 = v2_1 - w2_1;
-    store(&a[848], e2_1.store());
-    let e2_4 = v2_4 - w2_4;
-    store(&a[849], e2_4.store());
-    let e2_t1 = L::load(cpu, load(&a[832]));
-    let e2_t2 = L::load(cpu, load(&a[833]));
-    let e2_5 = e2_t1 - e2_t2;
-    store(&a[850], e2_5.store());
-    let f2_1_t3 = L::c(cpu, 0.5) * qd2;
-    let f2_1_t4 = L::c(cpu, 0.5) * v2_4;
-    let f2_1_t5 = L::c(cpu, 0.5) * v2_5;
-    let qdr2_t1 = L::load(cpu, load(&a[720]));
-    let qd_d2 = L::load(cpu, load(&a[7]));
-    let f2_1_t6 = qdr2_t1 - qd_d2;
-    let f2_1_t2 = L::load(cpu, load(&a[741]));
-    let f2_1_t7 = f2_1_t2 * f2_1_t6;
-    let f2_1_t8 = w2_1 * f2_1_t3;
-    let f2_1_t1 = L::load(cpu, load(&a[740]));
-    let f2_1_t9 = qdr2 * f2_1_t1;
-    let f2_1_t10 = w2_0 * f2_1_t3;
-    let f2_1_t13 = w2_1 * f2_1_t2;
-    let f2_1_t14 = qdr2 * f2_1_t3;
-    store(&a[851], f2_1_t14.store());
-    let f2_1_t15 = f2_1_t4 * f2_1_t6;
-    let f2_1_1 = f2_1_t9 + f2_1_t10;
-    let wd2_0 = L::load(cpu, load(&a[736]));
-    let f2_1_0 = wd2_0 + (f2_1_t7 + f2_1_t8);
-    let adot2_1_t1 = e2_1 * f2_1_1;
-    let n536 = e2_0.madd(f2_1_0, adot2_1_t1);
-    store(&a[852], n536.store());
-    let f2_2_0 = f2_1_t7 - f2_1_t8;
-    let wd2_1 = L::load(cpu, load(&a[737]));
-    let f2_2_1 = wd2_1 + (f2_1_t9 - f2_1_t10);
-    let n547 = e2_1.madd(f2_2_1, e2_0 * f2_2_0);
-    store(&a[853], n547.store());
-    let f2_3_t1 = qdr2 * f2_1_t2;
-    let f2_3_0 = f2_1_t8 + f2_3_t1;
-    let n558 = e2_0.madd(f2_3_0, -adot2_1_t1);
-    store(&a[854], n558.store());
-    let f2_4_t1 = L::c(cpu, 2.0) * f2_1_t13;
-    let f2_4_t2 = L::c(cpu, 2.0) * (w2_0 * f2_1_t1);
-    store(&a[855], f2_4_t2.store());
-    let f2_4_2 = f2_4_t2 - f2_4_t1;
-    store(&a[856], f2_4_2.store());
-    let f2_4_t3 = L::c(cpu, 2.0) * f2_1_t10;
-    let f2_4_t4 = L::c(cpu, 2.0) * f2_1_t8;
-    let f2_4_0 = wd2_1 + (f2_1_t1.madd(f2_1_t6, f2_1_t9 - f2_4_t3));
-    let f2_4_1 = wd2_0 + (f2_3_t1 + (f2_1_t7 + f2_4_t4));
-    store(&a[857], f2_4_1.store());
-    let n581 = e2_0 * f2_4_0;
-    store(&a[858], n581.store());
-    let f2_5_2 = wd2_0 + (f2_1_t7 - f2_3_t1);
-    store(&a[859], f2_5_2.store());
-    let f2_5_0 = L::load(cpu, load(&a[744]));
-    let n598 = e2_0 * f2_5_0;
-    store(&a[860], n598.store());
-    let f2_6_t1 = f2_1_t3 * f2_1_t6;
-    store(&a[861], f2_6_t1.store());
-    let f2_6_0 = f2_6_t1 + (f2_4_t1 - f2_1_t14);
-    let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t9, wd2_1);
-    store(&a[862], f2_6_2.store());
-    let n616 = e2_0 * f2_6_0;
-    store(&a[863], n616.store());
-    let f2_8_1 = f2_1_t5.madd(f2_1_t6, qdr2 * f2_1_t5);
-    store(&a[864], f2_8_1.store());
-    let f2_7_t1 = L::c(cpu, 2.0) * (w2_0 * f2_1_t4);
-    let f2_7_t2 = L::c(cpu, 2.0) * (w2_0 * f2_1_t5);
-    let f2_7_t3 = L::load(cpu, load(&a[746]));
-    let f2_7_1 = f2_7_t3 - f2_7_t1;
-    store(&a[865], f2_7_1.store());
-    let wd2_4 = L::load(cpu, load(&a[738]));
-    let f2_7_2 = wd2_4 - f2_7_t2;
-    store(&a[866], f2_7_2.store());
-    let n657 = L::load(cpu, load(&a[747]));
-    let f2_7_5 = f2_4_t3 + n657;
-    store(&a[867], f2_7_5.store());
-    let n664 = (-e2_0).madd(f2_8_1, e2_1 * f2_7_1);
-    store(&a[868], n664.store());
-    let f2_8_t1 = L::c(cpu, 2.0) * (w2_1 * f2_1_t5);
-    let n695 = L::c(cpu, -2.0).madd(f2_1_t15, -f2_8_t1);
-    store(&a[869], n695.store());
-    let wd2_5 = L::load(cpu, load(&a[739]));
-    let f2_8_0 = wd2_5 + f2_7_t1;
-    let f2_8_5 = wd2_0 + f2_4_t4;
-    store(&a[870], f2_8_5.store());
-    let n704 = e2_1.madd(f2_8_1, e2_0 * f2_8_0);
-    store(&a[871], n704.store());
-    let f2_9_5 = L::c(cpu, -2.0).madd(f2_1_t13, -f2_4_t2);
-    store(&a[872], f2_9_5.store());
-    let n729 = (-qdr2).madd(f2_1_t4, f2_1_t15 + f2_8_t1);
-    store(&a[873], n729.store());
-    let f2_9_0 = f2_7_t2 - wd2_4;
-    let f2_9_4 = f2_3_t1 - f2_1_t7 - wd2_0;
-    store(&a[874], f2_9_4.store());
-    let n738 = e2_0 * f2_9_0;
-    store(&a[875], n738.store());
+    let ebar2_t1 = L::load(cpu, load(&a[743]));
+    let ebar2_t2 = L::load(cpu, load(&a[744]));
+    let ebar2_5 = ebar2_t1 - ebar2_t2;
+    let qddr2 = L::load(cpu, load(&a[736]));
+    let f2_1_t12 = L::load(cpu, load(&a[746]));
+    let f2_5_0 = L::c(cpu, 2.0).madd(f2_1_t12, qddr2);
+    let p2_5 = L::load(cpu, load(&a[114]));
+    let f2_5_2 = L::load(cpu, load(&a[886]));
+    let ebar2_2 = L::load(cpu, load(&a[882]));
+    let f2_5_1 = L::load(cpu, load(&a[885]));
+    let ebar2_1 = L::load(cpu, load(&a[881]));
+    let ebar2_0 = L::load(cpu, load(&a[880]));
+    let adot2_5 = p2_5 * (ebar2_2.madd(f2_5_2, ebar2_1.madd(f2_5_1, ebar2_0 * f2_5_0)));
+    store(&a[496], adot2_5.store());
+    let f2_1_t11 = L::load(cpu, load(&a[884]));
+    let f2_6_1 = (-L::c(cpu, 2.0)).madd(f2_1_t11, qddr2);
+    let p2_6 = L::load(cpu, load(&a[115]));
+    let f2_6_2 = L::load(cpu, load(&a[888]));
+    let f2_6_0 = L::load(cpu, load(&a[887]));
+    let adot2_6 = p2_6 * (ebar2_2.madd(f2_6_2, ebar2_1.madd(f2_6_1, ebar2_0 * f2_6_0)));
+    store(&a[497], adot2_6.store());
+    let p2_7 = L::load(cpu, load(&a[116]));
+    let f2_7_5 = L::load(cpu, load(&a[892]));
+    let ebar2_4 = L::load(cpu, load(&a[883]));
+    let f2_7_2 = L::load(cpu, load(&a[891]));
+    let f2_8_1 = L::load(cpu, load(&a[889]));
+    let f2_7_1 = L::load(cpu, load(&a[890]));
+    let adot2_7 = p2_7
+        * (ebar2_5
+            .madd(
+                f2_7_5,
+                ebar2_4
+                    .madd(
+                        f2_5_0,
+                        ebar2_2.madd(f2_7_2, (-ebar2_0).madd(f2_8_1, ebar2_1 * f2_7_1)),
+                    ),
+            ));
+    store(&a[498], adot2_7.store());
+    let n689 = L::load(cpu, load(&a[894]));
+    let wd2_3 = L::load(cpu, load(&a[739]));
+    let f2_8_2 = n689 - wd2_3;
+    let p2_8 = L::load(cpu, load(&a[117]));
+    let f2_8_5 = L::load(cpu, load(&a[896]));
+    let f2_8_4 = L::load(cpu, load(&a[893]));
+    let f2_8_0 = L::load(cpu, load(&a[895]));
+    let adot2_8 = p2_8
+        * (ebar2_5
+            .madd(
+                f2_8_5,
+                ebar2_4
+                    .madd(
+                        f2_8_4,
+                        ebar2_2.madd(f2_8_2, ebar2_1.madd(f2_8_1, ebar2_0 * f2_8_0)),
+                    ),
+            ));
+    store(&a[499], adot2_8.store());
+    let n722 = L::load(cpu, load(&a[898]));
+    let f2_9_1 = wd2_3 + n722;
+    let p2_9 = L::load(cpu, load(&a[118]));
+    let f2_9_5 = L::load(cpu, load(&a[897]));
+    let f2_9_4 = L::load(cpu, load(&a[900]));
+    let f2_9_0 = L::load(cpu, load(&a[899]));
+    let adot2_9 = p2_9
+        * (ebar2_5
+            .madd(f2_9_5, ebar2_4.madd(f2_9_4, ebar2_1.madd(f2_9_1, ebar2_0 * f2_9_0))));
+    store(&a[500], adot2_9.store());
     let p2_10 = L::load(cpu, load(&a[119]));
-    let adot2_10 = -(p2_10 * (e2_5.madd(f2_8_0, e2_4 * f2_7_2)));
+    let adot2_10 = p2_10 * (ebar2_5.madd(f2_8_0, ebar2_4 * f2_7_2));
     store(&a[501], adot2_10.store());
-    let a2_2 = L::load(cpu, load(&a[299]));
-    let a2_1 = L::load(cpu, load(&a[298]));
-    let a2_3 = L::load(cpu, load(&a[300]));
-    let n6559 = (-a2_3).madd(f2_1_1, a2_2.madd(f2_2_1, a2_1 * f2_1_1));
-    store(&a[876], n6559.store());
-    let a2_8 = L::load(cpu, load(&a[305]));
     let a2_7 = L::load(cpu, load(&a[304]));
     let a2_6 = L::load(cpu, load(&a[303]));
     let a2_5 = L::load(cpu, load(&a[302]));
-    let a2_4 = L::load(cpu, load(&a[301]));
+    let n6457 = L::load(cpu, load(&a[903]));
+    let a2_8 = L::load(cpu, load(&a[305]));
+    let n6488 = a2_8
+        .madd(f2_8_2, a2_7.madd(f2_7_2, a2_6.madd(f2_6_2, a2_5.madd(f2_5_2, n6457))));
+    store(&a[912], n6488.store());
+    let n6455 = L::load(cpu, load(&a[901]));
     let a2_9 = L::load(cpu, load(&a[306]));
-    let n6606 = a2_9
+    let n6497 = a2_9
         .madd(
             f2_9_0,
             a2_8
                 .madd(
                     f2_8_0,
-                    (-a2_7)
-                        .madd(
-                            f2_8_1,
-                            a2_6
-                                .madd(
-                                    f2_6_0,
-                                    a2_5
-                                        .madd(
-                                            f2_5_0,
-                                            a2_4
-                                                .madd(
-                                                    f2_4_0,
-                                                    a2_3.madd(f2_3_0, a2_2.madd(f2_2_0, a2_1 * f2_1_0)),
-                                                ),
-                                        ),
-                                ),
-                        ),
+                    (-a2_7).madd(f2_8_1, a2_6.madd(f2_6_0, a2_5.madd(f2_5_0, n6455))),
                 ),
         );
-    store(&a[877], n6606.store());
+    store(&a[913], n6497.store());
+    let n6456 = L::load(cpu, load(&a[902]));
+    let n6498 = a2_9
+        .madd(
+            f2_9_1,
+            a2_8
+                .madd(
+                    f2_8_1,
+                    a2_7.madd(f2_7_1, a2_6.madd(f2_6_1, a2_5.madd(f2_5_1, n6456))),
+                ),
+        );
+    store(&a[914], n6498.store());
     let a2_10 = L::load(cpu, load(&a[307]));
-    let n6616 = a2_10.madd(f2_8_0, a2_9.madd(f2_9_5, a2_8.madd(f2_8_5, a2_7 * f2_7_5)));
-    store(&a[878], n6616.store());
+    let n6506 = a2_10.madd(f2_7_2, a2_9.madd(f2_9_4, a2_8.madd(f2_8_4, a2_7 * f2_5_0)));
+    store(&a[915], n6506.store());
 }
-/// Task 8 `v_3+w_3+wd_3..5+f_3^1,7,4^1,9+…`: 51 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 8 `v_3..4+w_3..4+…`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -716,9 +863,9 @@ fn task_8_fma(a: &[AtomicU64; ARENA_LEN]) {
 #[inline(always)]
 fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
     let v3_t1 = L::load(cpu, load(&a[704]));
-    let v3_t3 = L::load(cpu, load(&a[683]));
-    let v3_t2 = L::load(cpu, load(&a[682]));
-    let X3_00 = L::load(cpu, load(&a[681]));
+    let v3_t3 = L::load(cpu, load(&a[686]));
+    let v3_t2 = L::load(cpu, load(&a[685]));
+    let X3_00 = L::load(cpu, load(&a[684]));
     let qd2 = L::load(cpu, load(&a[3]));
     let v3_5 = L::c(cpu, 0.4318)
         .madd(
@@ -729,11 +876,15 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.15005)).madd(v3_t3, L::c(cpu, -0.15005) * v3_t2),
                 ),
         );
-    store(&a[880], v3_5.store());
-    let w3_t1 = L::load(cpu, load(&a[724]));
-    let w3_t3 = L::load(cpu, load(&a[686]));
-    let w3_t2 = L::load(cpu, load(&a[685]));
-    let qdr2 = L::load(cpu, load(&a[721]));
+    store(&a[928], v3_5.store());
+    let ebar2_t2 = L::load(cpu, load(&a[744]));
+    let n826 = L::load(cpu, load(&a[752]));
+    let w3_4 = ebar2_t2 + n826;
+    store(&a[929], w3_4.store());
+    let w3_t1 = L::load(cpu, load(&a[690]));
+    let w3_t3 = L::load(cpu, load(&a[692]));
+    let w3_t2 = L::load(cpu, load(&a[691]));
+    let qdr2 = L::load(cpu, load(&a[675]));
     let w3_5 = L::c(cpu, 0.4318)
         .madd(
             qdr2 * X3_00,
@@ -743,71 +894,24 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.15005)).madd(w3_t3, L::c(cpu, -0.15005) * w3_t2),
                 ),
         );
-    store(&a[881], w3_5.store());
-    let wd3_t2 = L::load(cpu, load(&a[749]));
-    let wd3_t5 = X3_00 * wd3_t2;
-    let wd3_t6 = L::load(cpu, load(&a[750]));
-    let wd3_0 = wd3_t5 + wd3_t6;
-    store(&a[882], wd3_0.store());
-    let n883 = (-L::c(cpu, 0.15005)).madd(wd3_t6, L::c(cpu, -0.15005) * wd3_t5);
-    store(&a[883], n883.store());
-    let e3_5 = v3_5 - w3_5;
-    store(&a[884], e3_5.store());
+    store(&a[930], w3_5.store());
+    let ebar3_5 = w3_5 - v3_5;
+    store(&a[931], ebar3_5.store());
     let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
-    store(&a[885], f3_1_t6.store());
-    let n931 = w3_t1 * f3_1_t6;
-    store(&a[886], n931.store());
-    let w3_0 = L::load(cpu, load(&a[687]));
-    let n940 = w3_0 * f3_1_t6;
-    store(&a[887], n940.store());
-    let w3_2 = L::load(cpu, load(&a[690]));
-    let n1050 = w3_2 * f3_1_t6;
-    store(&a[888], n1050.store());
-    let qdr4 = L::load(cpu, load(&a[723]));
-    let wd4_t1 = (-qdr4).madd(v3_t1, wd3_0);
-    let wd3_t1 = L::load(cpu, load(&a[748]));
-    let v3_0 = L::load(cpu, load(&a[684]));
-    let wd4_t2 = qdr4.madd(v3_0, wd3_t1);
-    let X4_00 = L::load(cpu, load(&a[707]));
-    let wd4_t5 = X4_00 * wd4_t1;
-    let X4_01 = L::load(cpu, load(&a[706]));
-    let wd4_t6 = X4_01 * wd4_t2;
-    let wd4_0 = wd4_t5 - wd4_t6;
-    store(&a[889], wd4_0.store());
-    let wd4_t7 = X4_01 * wd4_t1;
-    store(&a[890], wd4_t7.store());
-    let wd4_t8 = X4_00 * wd4_t2;
-    store(&a[891], wd4_t8.store());
-    let n1330 = (-L::c(cpu, 0.4318)).madd(wd4_t8, L::c(cpu, -0.4318) * wd4_t7);
-    store(&a[892], n1330.store());
-    let n1338 = (-L::c(cpu, 0.4318)).madd(wd4_t6, L::c(cpu, 0.4318) * wd4_t5);
-    store(&a[893], n1338.store());
-    let v4_0 = L::load(cpu, load(&a[810]));
-    let w4_0 = L::load(cpu, load(&a[728]));
-    let e4_0 = v4_0 - w4_0;
-    store(&a[894], e4_0.store());
-    let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
-    store(&a[895], f4_1_t1.store());
-    let v4_1 = L::load(cpu, load(&a[808]));
-    let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
-    store(&a[896], f4_1_t2.store());
-    let w4_1 = L::load(cpu, load(&a[725]));
-    let f4_1_t11 = w4_1 * f4_1_t1;
-    store(&a[897], f4_1_t11.store());
-    let f4_1_t12 = w4_0 * f4_1_t2;
-    store(&a[898], f4_1_t12.store());
-    let n1653 = wd4_t6 - wd4_t5;
-    store(&a[899], n1653.store());
-    let qdr5 = L::load(cpu, load(&a[768]));
-    let wd5_t2 = qdr5.madd(v4_1, wd4_0);
-    let X5_00 = L::load(cpu, load(&a[730]));
-    let wd5_t6 = X5_00 * wd5_t2;
-    store(&a[900], wd5_t6.store());
-    let X5_01 = L::load(cpu, load(&a[729]));
-    let wd5_t8 = X5_01 * wd5_t2;
-    store(&a[901], wd5_t8.store());
+    store(&a[932], f3_1_t6.store());
+    let X4_00 = L::load(cpu, load(&a[706]));
+    let v3_3 = L::load(cpu, load(&a[749]));
+    let n1244 = L::load(cpu, load(&a[791]));
+    let X4_01 = L::load(cpu, load(&a[705]));
+    let v3_4 = L::load(cpu, load(&a[750]));
+    let v4_3 = v3_4.madd(X4_01, v3_3.madd(X4_00, n1244));
+    store(&a[933], v4_3.store());
+    let w3_3 = L::load(cpu, load(&a[751]));
+    let n1269 = L::load(cpu, load(&a[793]));
+    let w4_3 = w3_4.madd(X4_01, w3_3.madd(X4_00, n1269));
+    store(&a[934], w4_3.store());
 }
-/// Task 9 `wd_2..5+f_3^1..10,4^7+…`: 110 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 9 `qddr_4,6+wd_3..6+v_5+w_5+…`: 59 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -822,164 +926,108 @@ fn task_9_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X2_01 = L::load(cpu, load(&a[674]));
-    let wd2_3 = L::c(cpu, 9.81) * X2_01;
-    store(&a[912], wd2_3.store());
-    let qdr3 = L::load(cpu, load(&a[722]));
-    let qd2 = L::load(cpu, load(&a[3]));
-    let wd3_t4 = L::c(cpu, 0.4318).madd(qd2 * qdr3, wd2_3);
-    let X3_00 = L::load(cpu, load(&a[681]));
-    let n870 = L::load(cpu, load(&a[752]));
-    let X3_01 = L::load(cpu, load(&a[680]));
-    let wd2_4 = L::load(cpu, load(&a[738]));
-    let wd3_3 = wd2_4.madd(X3_01, X3_00.madd(wd3_t4, n870));
-    store(&a[913], wd3_3.store());
-    let wd3_t1 = L::load(cpu, load(&a[748]));
-    let n883 = L::load(cpu, load(&a[883]));
+    let qdd_d4 = L::load(cpu, load(&a[25]));
+    let qd_d4 = L::load(cpu, load(&a[23]));
+    let qd4 = L::load(cpu, load(&a[19]));
+    let lambda4 = L::load(cpu, load(&a[129]));
+    let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
+    let qdd_d6 = L::load(cpu, load(&a[41]));
+    let qd_d6 = L::load(cpu, load(&a[39]));
+    let qd6 = L::load(cpu, load(&a[35]));
+    let lambda6 = L::load(cpu, load(&a[161]));
+    let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
+    let wd3_t4 = L::load(cpu, load(&a[754]));
+    let X3_01 = L::load(cpu, load(&a[683]));
+    let wd3_t1 = L::load(cpu, load(&a[753]));
+    let wd3_t6 = L::load(cpu, load(&a[756]));
+    let wd3_t5 = L::load(cpu, load(&a[755]));
+    let X3_00 = L::load(cpu, load(&a[684]));
+    let wd2_4 = L::load(cpu, load(&a[740]));
     let wd3_5 = wd2_4
-        .madd(X3_00, (-X3_01).madd(wd3_t4, L::c(cpu, 0.0203).madd(wd3_t1, n883)));
-    store(&a[914], wd3_5.store());
-    let v3_0 = L::load(cpu, load(&a[684]));
-    let w3_0 = L::load(cpu, load(&a[687]));
-    let e3_0 = v3_0 - w3_0;
-    store(&a[915], e3_0.store());
-    let w3_t1 = L::load(cpu, load(&a[724]));
-    let v3_t1 = L::load(cpu, load(&a[704]));
-    let e3_1 = w3_t1 - v3_t1;
-    store(&a[916], e3_1.store());
-    let v3_3 = L::load(cpu, load(&a[834]));
-    let w3_3 = L::load(cpu, load(&a[836]));
-    let e3_3 = v3_3 - w3_3;
-    store(&a[917], e3_3.store());
-    let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
-    store(&a[918], f3_1_t1.store());
-    let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
-    store(&a[919], f3_1_t4.store());
-    let v3_4 = L::load(cpu, load(&a[835]));
-    let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
-    store(&a[920], f3_1_t5.store());
-    let w3_t4 = L::load(cpu, load(&a[688]));
-    let w3_t5 = L::load(cpu, load(&a[689]));
-    let f3_1_t7 = w3_t4 - w3_t5;
-    let f3_1_t2 = L::load(cpu, load(&a[705]));
-    let f3_1_t8 = f3_1_t2 * f3_1_t7;
-    store(&a[921], f3_1_t8.store());
-    let f3_1_t3 = L::load(cpu, load(&a[807]));
-    let f3_1_t9 = w3_t1 * f3_1_t3;
-    let w3_2 = L::load(cpu, load(&a[690]));
-    let f3_1_t10 = w3_2 * f3_1_t1;
-    store(&a[922], f3_1_t10.store());
-    let f3_1_t11 = w3_0 * f3_1_t3;
-    let f3_1_t14 = f3_1_t5 * f3_1_t7;
-    let f3_1_t15 = w3_2 * f3_1_t4;
-    let f3_1_1 = f3_1_t10 + f3_1_t11;
-    store(&a[923], f3_1_1.store());
-    let wd3_0 = L::load(cpu, load(&a[882]));
-    let f3_1_0 = wd3_0 + (f3_1_t8 - f3_1_t9);
-    store(&a[924], f3_1_0.store());
-    let f3_2_0 = f3_1_t8 + f3_1_t9;
-    store(&a[925], f3_2_0.store());
-    let f3_2_1 = f3_1_t10 - f3_1_t11 - wd3_t1;
-    store(&a[926], f3_2_1.store());
-    let f3_3_t1 = w3_2 * f3_1_t2;
-    store(&a[927], f3_3_t1.store());
-    let f3_3_0 = f3_3_t1 - f3_1_t9;
-    store(&a[928], f3_3_0.store());
-    let f3_4_t1 = w3_t1 * f3_1_t2;
-    let f3_4_t2 = w3_0 * f3_1_t1;
-    store(&a[929], f3_4_t2.store());
-    let f3_4_t3 = f3_1_t1 * f3_1_t7;
-    let f3_4_t4 = L::c(cpu, 2.0) * f3_4_t1;
-    let f3_4_t5 = L::c(cpu, 2.0) * f3_4_t2;
-    store(&a[930], f3_4_t5.store());
-    let f3_4_2 = f3_4_t4 + f3_4_t5;
-    store(&a[931], f3_4_2.store());
-    let f3_4_t6 = L::c(cpu, 2.0) * f3_1_t11;
-    let f3_4_t7 = L::c(cpu, 2.0) * f3_1_t9;
-    let f3_4_0 = f3_4_t3 + (f3_1_t10 - f3_4_t6) - wd3_t1;
-    store(&a[932], f3_4_0.store());
-    let f3_4_1 = wd3_0 + (f3_3_t1 + (f3_1_t8 - f3_4_t7));
-    store(&a[933], f3_4_1.store());
-    let e3_2 = L::load(cpu, load(&a[806]));
-    let p3_4 = L::load(cpu, load(&a[135]));
-    let adot3_4 = -(p3_4 * (e3_2.madd(f3_4_2, e3_1.madd(f3_4_1, e3_0 * f3_4_0))));
-    store(&a[517], adot3_4.store());
-    let f3_5_t1 = w3_2 * f3_1_t3;
-    store(&a[934], f3_5_t1.store());
-    let f3_5_2 = wd3_0 + (f3_1_t8 - f3_3_t1);
-    store(&a[935], f3_5_2.store());
-    let f3_6_t1 = f3_1_t3 * f3_1_t7;
-    store(&a[936], f3_6_t1.store());
-    let f3_6_0 = f3_6_t1 + (L::c(cpu, -2.0).madd(f3_4_t1, -f3_5_t1));
-    store(&a[937], f3_6_0.store());
-    let n1050 = L::load(cpu, load(&a[888]));
-    let f3_1_t6 = L::load(cpu, load(&a[885]));
-    let f3_8_1 = f3_1_t6.madd(f3_1_t7, n1050);
-    store(&a[938], f3_8_1.store());
-    let f3_7_3 = f3_6_t1 + (f3_4_t4 - f3_5_t1);
-    store(&a[939], f3_7_3.store());
-    let n940 = L::load(cpu, load(&a[887]));
-    let f3_7_t2 = L::c(cpu, 2.0) * n940;
-    let n1090 = L::c(cpu, 2.0).madd(f3_1_t15, -f3_7_t2);
-    store(&a[940], n1090.store());
-    let f3_7_5 = wd3_t1 + f3_4_t6;
-    store(&a[941], f3_7_5.store());
-    let f3_8_t1 = L::c(cpu, 2.0) * f3_1_t14;
-    let n931 = L::load(cpu, load(&a[886]));
-    let f3_8_t2 = L::c(cpu, 2.0) * n931;
-    let n1140 = f3_8_t2 - f3_8_t1;
-    store(&a[942], n1140.store());
-    let f3_8_5 = wd3_0 - f3_4_t7;
-    store(&a[943], f3_8_5.store());
-    let f3_9_5 = f3_4_t4 - f3_4_t5;
-    store(&a[944], f3_9_5.store());
-    let n1186 = f3_1_t4.madd(f3_1_t7, f3_7_t2 - f3_1_t15);
-    store(&a[945], n1186.store());
-    let n1187 = f3_1_t14 - f3_8_t2;
-    store(&a[946], n1187.store());
-    let f3_9_3 = f3_1_t10 - f3_4_t3 - wd3_t1;
-    store(&a[947], f3_9_3.store());
-    let f3_10_3 = wd3_3 + (f3_8_t1 - f3_8_t2);
-    store(&a[948], f3_10_3.store());
-    let qdr4 = L::load(cpu, load(&a[723]));
-    let wd4_t3 = qdr4.madd(v3_4, wd3_3);
-    let X4_00 = L::load(cpu, load(&a[707]));
-    let n1330 = L::load(cpu, load(&a[892]));
-    let wd4_t4 = L::load(cpu, load(&a[844]));
-    let X4_01 = L::load(cpu, load(&a[706]));
-    let wd4_3 = X4_01.madd(wd4_t4, X4_00.madd(wd4_t3, n1330));
-    store(&a[949], wd4_3.store());
-    let n1338 = L::load(cpu, load(&a[893]));
-    let wd4_t9 = X4_01.madd(wd4_t3, n1338);
-    let wd4_t10 = L::load(cpu, load(&a[845]));
-    let wd4_5 = wd4_t9 - wd4_t10;
-    store(&a[950], wd4_5.store());
-    let wd5_4 = wd4_t10 - wd4_t9;
-    store(&a[951], wd5_4.store());
-    let v3_5 = L::load(cpu, load(&a[880]));
-    let qdr5 = L::load(cpu, load(&a[768]));
-    let wd5_t4 = qdr5.madd(v3_5, wd4_3);
-    store(&a[952], wd5_t4.store());
-    let v4_3 = L::load(cpu, load(&a[838]));
-    let wd5_t5 = (-qdr5).madd(v4_3, wd3_5);
-    store(&a[953], wd5_t5.store());
-    let X5_00 = L::load(cpu, load(&a[730]));
-    let wd5_t8 = L::load(cpu, load(&a[901]));
-    let wd5_t9 = L::load(cpu, load(&a[847]));
-    let X5_01 = L::load(cpu, load(&a[729]));
-    let wd5_3 = X5_01
         .madd(
-            wd5_t5,
-            X5_00.madd(wd5_t4, (-L::c(cpu, 0.1)).madd(wd5_t8, L::c(cpu, 0.1) * wd5_t9)),
+            X3_00,
+            (-X3_01)
+                .madd(
+                    wd3_t4,
+                    L::c(cpu, 0.0203)
+                        .madd(
+                            wd3_t1,
+                            (-L::c(cpu, 0.15005))
+                                .madd(wd3_t6, L::c(cpu, -0.15005) * wd3_t5),
+                        ),
+                ),
         );
-    store(&a[954], wd5_3.store());
-    let a3_8 = L::load(cpu, load(&a[327]));
-    let a3_7 = L::load(cpu, load(&a[326]));
-    let a3_9 = L::load(cpu, load(&a[328]));
-    let n6493 = a3_9.madd(f3_9_5, a3_8.madd(f3_8_5, a3_7 * f3_7_5));
-    store(&a[955], n6493.store());
+    store(&a[944], wd3_5.store());
+    let wd3_2 = L::load(cpu, load(&a[758]));
+    let wd4_1 = qddr4 + wd3_2;
+    store(&a[945], wd4_1.store());
+    let wd4_t5 = L::load(cpu, load(&a[766]));
+    let wd4_t6 = L::load(cpu, load(&a[767]));
+    let wd4_0 = wd4_t5 - wd4_t6;
+    store(&a[946], wd4_0.store());
+    let n1626 = wd4_t6 - wd4_t5;
+    store(&a[947], n1626.store());
+    let X5_01 = L::load(cpu, load(&a[726]));
+    let v4_3 = L::load(cpu, load(&a[933]));
+    let v5_t3 = L::load(cpu, load(&a[797]));
+    let v5_t2 = L::load(cpu, load(&a[796]));
+    let X5_00 = L::load(cpu, load(&a[727]));
+    let v3_5 = L::load(cpu, load(&a[928]));
+    let v5_5 = v3_5
+        .madd(
+            X5_00,
+            (-v4_3).madd(X5_01, (-L::c(cpu, 0.1)).madd(v5_t3, L::c(cpu, -0.1) * v5_t2)),
+        );
+    store(&a[948], v5_5.store());
+    let w4_3 = L::load(cpu, load(&a[934]));
+    let w5_t3 = L::load(cpu, load(&a[804]));
+    let w5_t2 = L::load(cpu, load(&a[803]));
+    let w3_5 = L::load(cpu, load(&a[930]));
+    let w5_5 = w3_5
+        .madd(
+            X5_00,
+            (-w4_3).madd(X5_01, (-L::c(cpu, 0.1)).madd(w5_t3, L::c(cpu, -0.1) * w5_t2)),
+        );
+    store(&a[949], w5_5.store());
+    let v4_1 = L::load(cpu, load(&a[787]));
+    let qdr5 = L::load(cpu, load(&a[784]));
+    let wd5_t2 = qdr5.madd(v4_1, wd4_0);
+    let v4_t1 = L::load(cpu, load(&a[788]));
+    let v4_t2 = L::load(cpu, load(&a[707]));
+    let wd5_t3 = qdr5.madd(v4_t2 - v4_t1, wd4_1);
+    let wd5_t5 = (-qdr5).madd(v4_3, wd3_5);
+    store(&a[950], wd5_t5.store());
+    let wd5_t6 = X5_00 * wd5_t2;
+    let wd5_t7 = X5_01 * wd5_t3;
+    let wd5_0 = wd5_t6 + wd5_t7;
+    store(&a[951], wd5_0.store());
+    let wd5_t8 = X5_01 * wd5_t2;
+    let wd5_t9 = X5_00 * wd5_t3;
+    let wd5_2 = wd5_t9 - wd5_t8;
+    store(&a[952], wd5_2.store());
+    let n1770 = (-L::c(cpu, 0.1)).madd(wd5_t8, L::c(cpu, 0.1) * wd5_t9);
+    store(&a[953], n1770.store());
+    let n1778 = (-L::c(cpu, 0.1)).madd(wd5_t7, L::c(cpu, -0.1) * wd5_t6);
+    store(&a[954], n1778.store());
+    let ebar5_5 = w5_5 - v5_5;
+    store(&a[955], ebar5_5.store());
+    let n2042 = wd5_t8 - wd5_t9;
+    store(&a[956], n2042.store());
+    let wd6_1 = qddr6 + wd5_2;
+    store(&a[957], wd6_1.store());
+    let v5_t1 = L::load(cpu, load(&a[795]));
+    let qdr6 = L::load(cpu, load(&a[721]));
+    let wd6_t1 = (-qdr6).madd(v5_t1, wd5_0);
+    let X6_00 = L::load(cpu, load(&a[807]));
+    let wd6_t5 = X6_00 * wd6_t1;
+    store(&a[958], wd6_t5.store());
+    let X6_01 = L::load(cpu, load(&a[806]));
+    let wd6_t7 = X6_01 * wd6_t1;
+    store(&a[959], wd6_t7.store());
+    let n2225 = L::c(cpu, -0.1) * wd6_t7;
+    store(&a[960], n2225.store());
 }
-/// Task 10 `adot_2^1..9+F_2+…`: 94 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 10 `v_4..6+w_4..6+wd_4..6+…`: 76 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -994,130 +1042,126 @@ fn task_10_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = L::load(cpu, load(&a[3]));
-    let qdr2 = L::load(cpu, load(&a[721]));
-    let s2 = qd2 - qdr2;
-    store(&a[960], s2.store());
-    let f2_2_2 = L::load(cpu, load(&a[742]));
-    let adot2_1_t2 = s2 * f2_2_2;
-    let n536 = L::load(cpu, load(&a[852]));
-    let p2_1 = L::load(cpu, load(&a[110]));
-    let adot2_1 = -(p2_1 * (n536 - adot2_1_t2));
-    store(&a[492], adot2_1.store());
-    let n547 = L::load(cpu, load(&a[853]));
-    let p2_2 = L::load(cpu, load(&a[111]));
-    let adot2_2 = -(p2_2 * (adot2_1_t2 + n547));
-    store(&a[493], adot2_2.store());
-    let f2_3_2 = L::load(cpu, load(&a[743]));
-    let n558 = L::load(cpu, load(&a[854]));
-    let p2_3 = L::load(cpu, load(&a[112]));
-    let adot2_3 = -(p2_3 * (s2.madd(f2_3_2, n558)));
-    store(&a[494], adot2_3.store());
-    let f2_4_2 = L::load(cpu, load(&a[856]));
-    let f2_4_1 = L::load(cpu, load(&a[857]));
-    let e2_1 = L::load(cpu, load(&a[848]));
-    let n581 = L::load(cpu, load(&a[858]));
-    let p2_4 = L::load(cpu, load(&a[113]));
-    let adot2_4 = -(p2_4 * (s2.madd(f2_4_2, e2_1.madd(f2_4_1, n581))));
-    store(&a[495], adot2_4.store());
-    let f2_1_t14 = L::load(cpu, load(&a[851]));
-    let f2_4_t2 = L::load(cpu, load(&a[855]));
-    let f2_5_1 = L::c(cpu, 2.0).madd(f2_1_t14, -f2_4_t2);
-    let f2_5_2 = L::load(cpu, load(&a[859]));
-    let n598 = L::load(cpu, load(&a[860]));
-    let p2_5 = L::load(cpu, load(&a[114]));
-    let adot2_5 = -(p2_5 * (s2.madd(f2_5_2, e2_1.madd(f2_5_1, n598))));
-    store(&a[496], adot2_5.store());
-    let f2_6_2 = L::load(cpu, load(&a[862]));
-    let f2_6_1 = L::load(cpu, load(&a[745]));
-    let n616 = L::load(cpu, load(&a[863]));
-    let p2_6 = L::load(cpu, load(&a[115]));
-    let adot2_6 = -(p2_6 * (s2.madd(f2_6_2, e2_1.madd(f2_6_1, n616))));
-    store(&a[497], adot2_6.store());
-    let f2_7_5 = L::load(cpu, load(&a[867]));
-    let e2_5 = L::load(cpu, load(&a[850]));
-    let f2_5_0 = L::load(cpu, load(&a[744]));
-    let e2_4 = L::load(cpu, load(&a[849]));
-    let f2_7_2 = L::load(cpu, load(&a[866]));
-    let n664 = L::load(cpu, load(&a[868]));
-    let p2_7 = L::load(cpu, load(&a[116]));
-    let adot2_7 = -(p2_7
-        * (e2_5.madd(f2_7_5, e2_4.madd(f2_5_0, s2.madd(f2_7_2, n664)))));
-    store(&a[498], adot2_7.store());
-    let f2_6_t1 = L::load(cpu, load(&a[861]));
-    let f2_8_4 = f2_6_t1 - (f2_1_t14 + f2_4_t2);
-    let n695 = L::load(cpu, load(&a[869]));
-    let wd2_3 = L::load(cpu, load(&a[912]));
-    let f2_8_2 = n695 - wd2_3;
-    let f2_8_5 = L::load(cpu, load(&a[870]));
-    let n704 = L::load(cpu, load(&a[871]));
-    let p2_8 = L::load(cpu, load(&a[117]));
-    let adot2_8 = -(p2_8
-        * (e2_5.madd(f2_8_5, e2_4.madd(f2_8_4, s2.madd(f2_8_2, n704)))));
-    store(&a[499], adot2_8.store());
-    let n729 = L::load(cpu, load(&a[873]));
-    let f2_9_1 = wd2_3 + n729;
-    let f2_9_5 = L::load(cpu, load(&a[872]));
-    let f2_9_4 = L::load(cpu, load(&a[874]));
-    let n738 = L::load(cpu, load(&a[875]));
-    let p2_9 = L::load(cpu, load(&a[118]));
-    let adot2_9 = -(p2_9
-        * (e2_5.madd(f2_9_5, e2_4.madd(f2_9_4, e2_1.madd(f2_9_1, n738)))));
-    store(&a[500], adot2_9.store());
-    let a2_7 = L::load(cpu, load(&a[304]));
-    let a2_6 = L::load(cpu, load(&a[303]));
-    let a2_5 = L::load(cpu, load(&a[302]));
-    let a2_4 = L::load(cpu, load(&a[301]));
-    let a2_3 = L::load(cpu, load(&a[300]));
-    let a2_1 = L::load(cpu, load(&a[298]));
-    let a2_2 = L::load(cpu, load(&a[299]));
-    let a2_8 = L::load(cpu, load(&a[305]));
-    let n6597 = a2_8
+    let qdd_d5 = L::load(cpu, load(&a[40]));
+    let qd_d5 = L::load(cpu, load(&a[38]));
+    let qd5 = L::load(cpu, load(&a[34]));
+    let lambda5 = L::load(cpu, load(&a[160]));
+    let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
+    let v4_t2 = L::load(cpu, load(&a[707]));
+    let v4_t1 = L::load(cpu, load(&a[788]));
+    let X4_01 = L::load(cpu, load(&a[705]));
+    let v3_3 = L::load(cpu, load(&a[749]));
+    let v4_t5 = v3_3
+        .madd(X4_01, (-L::c(cpu, 0.4318)).madd(v4_t2, L::c(cpu, 0.4318) * v4_t1));
+    store(&a[976], v4_t5.store());
+    let v3_4 = L::load(cpu, load(&a[750]));
+    let X4_00 = L::load(cpu, load(&a[706]));
+    let v4_t6 = v3_4 * X4_00;
+    store(&a[977], v4_t6.store());
+    let n1277 = L::load(cpu, load(&a[762]));
+    let w3_3 = L::load(cpu, load(&a[751]));
+    let w4_t5 = w3_3.madd(X4_01, n1277);
+    store(&a[978], w4_t5.store());
+    let w3_4 = L::load(cpu, load(&a[929]));
+    let w4_t6 = w3_4 * X4_00;
+    store(&a[979], w4_t6.store());
+    let wd4_t1 = L::load(cpu, load(&a[763]));
+    let wd4_t7 = X4_01 * wd4_t1;
+    let wd4_t8 = L::load(cpu, load(&a[768]));
+    let wd4_2 = wd4_t7 + wd4_t8;
+    store(&a[980], wd4_2.store());
+    let wd4_t3 = L::load(cpu, load(&a[764]));
+    let wd4_t4 = L::load(cpu, load(&a[765]));
+    let wd4_3 = X4_01
         .madd(
-            f2_8_2,
-            a2_7
+            wd4_t4,
+            X4_00
                 .madd(
-                    f2_7_2,
-                    a2_6
-                        .madd(
-                            f2_6_2,
-                            a2_5
-                                .madd(
-                                    f2_5_2,
-                                    a2_4
-                                        .madd(
-                                            f2_4_2,
-                                            a2_3.madd(f2_3_2, (-a2_1).madd(f2_2_2, a2_2 * f2_2_2)),
-                                        ),
-                                ),
-                        ),
+                    wd4_t3,
+                    (-L::c(cpu, 0.4318)).madd(wd4_t8, L::c(cpu, -0.4318) * wd4_t7),
                 ),
         );
-    store(&a[961], n6597.store());
-    let f2_8_1 = L::load(cpu, load(&a[864]));
-    let f2_7_1 = L::load(cpu, load(&a[865]));
-    let n6559 = L::load(cpu, load(&a[876]));
-    let a2_9 = L::load(cpu, load(&a[306]));
-    let n6607 = a2_9
+    store(&a[981], wd4_3.store());
+    let wd4_t6 = L::load(cpu, load(&a[767]));
+    let wd4_t5 = L::load(cpu, load(&a[766]));
+    let wd4_t9 = X4_01
+        .madd(wd4_t3, (-L::c(cpu, 0.4318)).madd(wd4_t6, L::c(cpu, 0.4318) * wd4_t5));
+    store(&a[982], wd4_t9.store());
+    let wd4_t10 = X4_00 * wd4_t4;
+    store(&a[983], wd4_t10.store());
+    let v4_1 = L::load(cpu, load(&a[787]));
+    let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
+    store(&a[984], f4_1_t2.store());
+    let w5_4 = w4_t6 - w4_t5;
+    store(&a[985], w5_4.store());
+    let w4_0 = L::load(cpu, load(&a[725]));
+    let f4_1_t12 = w4_0 * f4_1_t2;
+    store(&a[986], f4_1_t12.store());
+    let X5_00 = L::load(cpu, load(&a[727]));
+    let v4_3 = L::load(cpu, load(&a[933]));
+    let n1704 = L::load(cpu, load(&a[801]));
+    let X5_01 = L::load(cpu, load(&a[726]));
+    let v3_5 = L::load(cpu, load(&a[928]));
+    let v5_3 = v3_5.madd(X5_01, v4_3.madd(X5_00, n1704));
+    store(&a[987], v5_3.store());
+    let v5_4 = v4_t6 - v4_t5;
+    store(&a[988], v5_4.store());
+    let w4_3 = L::load(cpu, load(&a[934]));
+    let w5_t4 = L::load(cpu, load(&a[728]));
+    let w5_t5 = L::load(cpu, load(&a[729]));
+    let w3_5 = L::load(cpu, load(&a[930]));
+    let w5_3 = w3_5
         .madd(
-            f2_9_1,
-            a2_8
-                .madd(
-                    f2_8_1,
-                    a2_7
-                        .madd(
-                            f2_7_1,
-                            a2_6
-                                .madd(f2_6_1, a2_5.madd(f2_5_1, a2_4.madd(f2_4_1, n6559))),
-                        ),
-                ),
+            X5_01,
+            w4_3.madd(X5_00, (-L::c(cpu, 0.1)).madd(w5_t4, L::c(cpu, 0.1) * w5_t5)),
         );
-    store(&a[962], n6607.store());
-    let a2_10 = L::load(cpu, load(&a[307]));
-    let n6615 = a2_10.madd(f2_7_2, a2_9.madd(f2_9_4, a2_8.madd(f2_8_4, a2_7 * f2_5_0)));
-    store(&a[963], n6615.store());
+    store(&a[989], w5_3.store());
+    let wd5_t1 = qddr5 + wd4_2;
+    store(&a[990], wd5_t1.store());
+    let qdr5 = L::load(cpu, load(&a[784]));
+    let wd5_t4 = qdr5.madd(v3_5, wd4_3);
+    store(&a[991], wd5_t4.store());
+    let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
+    store(&a[992], f5_1_t4.store());
+    let n2115 = w5_4 * f5_1_t4;
+    store(&a[993], n2115.store());
+    let X6_00 = L::load(cpu, load(&a[807]));
+    let n2162 = L::load(cpu, load(&a[811]));
+    let X6_01 = L::load(cpu, load(&a[806]));
+    let v6_3 = v5_4.madd(X6_01, v5_3.madd(X6_00, n2162));
+    store(&a[994], v6_3.store());
+    let v6_t2 = L::load(cpu, load(&a[809]));
+    let v6_t1 = L::load(cpu, load(&a[808]));
+    let v6_5 = (-v5_4)
+        .madd(
+            X6_00,
+            v5_3.madd(X6_01, (-L::c(cpu, 0.1)).madd(v6_t2, L::c(cpu, 0.1) * v6_t1)),
+        );
+    store(&a[995], v6_5.store());
+    let n2187 = L::load(cpu, load(&a[816]));
+    let w6_3 = w5_4.madd(X6_01, w5_3.madd(X6_00, n2187));
+    store(&a[996], w6_3.store());
+    let w6_t2 = L::load(cpu, load(&a[813]));
+    let w6_t1 = L::load(cpu, load(&a[812]));
+    let w6_t5 = w5_3.madd(X6_01, (-L::c(cpu, 0.1)).madd(w6_t2, L::c(cpu, 0.1) * w6_t1));
+    let w6_t6 = w5_4 * X6_00;
+    let w6_5 = w6_t5 - w6_t6;
+    store(&a[997], w6_5.store());
+    let v5_0 = L::load(cpu, load(&a[798]));
+    let qdr6 = L::load(cpu, load(&a[721]));
+    let wd6_t2 = qdr6.madd(v5_0, wd5_t1);
+    let wd6_t6 = X6_01 * wd6_t2;
+    store(&a[998], wd6_t6.store());
+    let wd6_t8 = X6_00 * wd6_t2;
+    store(&a[999], wd6_t8.store());
+    let ebar6_3 = w6_3 - v6_3;
+    store(&a[1000], ebar6_3.store());
+    let ebar6_5 = w6_5 - v6_5;
+    store(&a[1001], ebar6_5.store());
+    let f6_1_t7 = w6_t6 - w6_t5;
+    store(&a[1002], f6_1_t7.store());
 }
-/// Task 11 `f_3^1..3,5..9+adot_3^1..3,5..9+F_3`: 133 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 11 `qddr_7+wd_6..8+f_6^1,3+…`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1132,138 +1176,1285 @@ fn task_11_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w3_t1 = L::load(cpu, load(&a[724]));
-    let f3_1_t1 = L::load(cpu, load(&a[918]));
+    let qdd_d7 = L::load(cpu, load(&a[56]));
+    let qd_d7 = L::load(cpu, load(&a[54]));
+    let qd7 = L::load(cpu, load(&a[50]));
+    let lambda7 = L::load(cpu, load(&a[192]));
+    let qddr7 = (-lambda7).madd(qd7 - qd_d7, qdd_d7);
+    let wd6_t5 = L::load(cpu, load(&a[958]));
+    let wd6_t6 = L::load(cpu, load(&a[998]));
+    let wd6_0 = wd6_t5 - wd6_t6;
+    store(&a[1008], wd6_0.store());
+    let wd6_t7 = L::load(cpu, load(&a[959]));
+    let wd6_t8 = L::load(cpu, load(&a[999]));
+    let wd6_2 = wd6_t7 + wd6_t8;
+    store(&a[1009], wd6_2.store());
+    let v6_0 = L::load(cpu, load(&a[841]));
+    let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
+    store(&a[1010], f6_1_t1.store());
+    let v6_2 = L::load(cpu, load(&a[810]));
+    let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
+    store(&a[1011], f6_1_t3.store());
+    let w6_t2 = L::load(cpu, load(&a[813]));
+    let w6_t1 = L::load(cpu, load(&a[812]));
+    let f6_1_t6 = w6_t2 - w6_t1;
+    store(&a[1012], f6_1_t6.store());
+    let w6_2 = L::load(cpu, load(&a[815]));
+    let f6_1_t10 = w6_2 * f6_1_t1;
+    store(&a[1013], f6_1_t10.store());
+    let f6_1_t11 = f6_1_t3 * f6_1_t6;
+    store(&a[1014], f6_1_t11.store());
+    let f6_3_1 = f6_1_t11 - f6_1_t10;
+    store(&a[1015], f6_3_1.store());
+    let wd7_1 = qddr7 + wd6_2;
+    store(&a[1016], wd7_1.store());
+    let v6_1 = L::load(cpu, load(&a[840]));
+    let qdr7 = L::load(cpu, load(&a[832]));
+    let wd7_t1 = qdr7.madd(v6_1, wd6_0);
+    let wd6_1 = L::load(cpu, load(&a[957]));
+    let v6_t1 = L::load(cpu, load(&a[808]));
+    let v6_t2 = L::load(cpu, load(&a[809]));
+    let wd7_t2 = qdr7.madd(v6_t2 - v6_t1, wd6_1);
+    let X7_00 = L::load(cpu, load(&a[818]));
+    let wd7_t5 = X7_00 * wd7_t1;
+    store(&a[1017], wd7_t5.store());
+    let X7_01 = L::load(cpu, load(&a[817]));
+    let wd7_t6 = X7_01 * wd7_t2;
+    store(&a[1018], wd7_t6.store());
+    let wd7_0 = wd7_t5 + wd7_t6;
+    store(&a[1019], wd7_0.store());
+    let wd7_t7 = X7_01 * wd7_t1;
+    store(&a[1020], wd7_t7.store());
+    let wd7_t8 = X7_00 * wd7_t2;
+    store(&a[1021], wd7_t8.store());
+    let w7_0 = L::load(cpu, load(&a[850]));
+    let v7_0 = L::load(cpu, load(&a[846]));
+    let ebar7_0 = w7_0 - v7_0;
+    store(&a[1022], ebar7_0.store());
+    let v7_1 = L::load(cpu, load(&a[843]));
+    let qdr8 = L::load(cpu, load(&a[834]));
+    let wd8_t1 = qdr8.madd(v7_1, wd7_0);
+    let wd8_t2 = (-qdr8).madd(v7_0, wd7_1);
+    store(&a[1023], wd8_t2.store());
+    let X8_00 = L::load(cpu, load(&a[857]));
+    let n3147 = X8_00 * wd8_t1;
+    store(&a[1024], n3147.store());
+    let X8_01 = L::load(cpu, load(&a[856]));
+    let wd8_t5 = X8_01 * wd8_t1;
+    store(&a[1025], wd8_t5.store());
+}
+/// Task 12 `qdr_10+wd_5+v_7+w_7..10+…`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_12_fma(a) };
+    }
+    task_12_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_12_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let qd_d10 = L::load(cpu, load(&a[71]));
+    let q_d10 = L::load(cpu, load(&a[69]));
+    let q10 = L::load(cpu, load(&a[65]));
+    let lambda10 = L::load(cpu, load(&a[225]));
+    let qdr10 = (-lambda10).madd(q10 - q_d10, qd_d10);
+    store(&a[1040], qdr10.store());
+    let wd5_t4 = L::load(cpu, load(&a[991]));
+    let X5_01 = L::load(cpu, load(&a[726]));
+    let n1778 = L::load(cpu, load(&a[954]));
+    let wd5_t5 = L::load(cpu, load(&a[950]));
+    let X5_00 = L::load(cpu, load(&a[727]));
+    let wd5_5 = X5_00.madd(wd5_t5, (-X5_01).madd(wd5_t4, n1778));
+    store(&a[1041], wd5_5.store());
+    let X7_00 = L::load(cpu, load(&a[818]));
+    let v6_3 = L::load(cpu, load(&a[994]));
+    let n2619 = L::load(cpu, load(&a[848]));
+    let X7_01 = L::load(cpu, load(&a[817]));
+    let v5_5 = L::load(cpu, load(&a[948]));
+    let v7_3 = v5_5.madd(X7_01, v6_3.madd(X7_00, n2619));
+    store(&a[1042], v7_3.store());
+    let w6_3 = L::load(cpu, load(&a[996]));
+    let n2643 = L::load(cpu, load(&a[853]));
+    let w5_5 = L::load(cpu, load(&a[949]));
+    let w7_3 = w5_5.madd(X7_01, w6_3.madd(X7_00, n2643));
+    store(&a[1043], w7_3.store());
+    let n2650 = L::load(cpu, load(&a[854]));
+    let w7_t5 = w6_3.madd(X7_01, n2650);
+    store(&a[1044], w7_t5.store());
+    let ebar7_3 = w7_3 - v7_3;
+    store(&a[1045], ebar7_3.store());
+    let w8_t2 = L::load(cpu, load(&a[863]));
+    let w8_t1 = L::load(cpu, load(&a[862]));
+    let w8_1 = w8_t2 - w8_t1;
+    store(&a[1046], w8_1.store());
+    let w8_0 = L::load(cpu, load(&a[861]));
+    let X9_00 = L::load(cpu, load(&a[866]));
+    let w9_t2 = w8_0 * X9_00;
+    store(&a[1047], w9_t2.store());
+    let X9_01 = L::load(cpu, load(&a[865]));
+    let w9_t3 = w8_1 * X9_01;
+    store(&a[1048], w9_t3.store());
+    let w9_0 = w9_t2 + w9_t3;
+    store(&a[1049], w9_0.store());
+    let w9_t5 = w8_1 * X9_00;
+    store(&a[1050], w9_t5.store());
+    let w9_t4 = L::load(cpu, load(&a[869]));
+    let w9_2 = w9_t5 - w9_t4;
+    store(&a[1051], w9_2.store());
+    let w10_1 = qdr10 + w9_2;
+    store(&a[1052], w10_1.store());
+    let X10_00 = L::load(cpu, load(&a[872]));
+    let w10_t1 = w9_0 * X10_00;
+    store(&a[1053], w10_t1.store());
+    let X10_01 = L::load(cpu, load(&a[871]));
+    let w10_t3 = w9_0 * X10_01;
+    store(&a[1054], w10_t3.store());
+    let w9_t1 = L::load(cpu, load(&a[868]));
+    let w10_t4 = w9_t1 * X10_00;
+    store(&a[1055], w10_t4.store());
+    let n4055 = L::c(cpu, 0.4318) * w10_t1;
+    store(&a[1056], n4055.store());
+}
+/// Task 13 `f_3^1..10+…`: 82 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_13_fma(a) };
+    }
+    task_13_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_13_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let v3_t1 = L::load(cpu, load(&a[704]));
+    let v3_1 = -v3_t1;
+    let w3_0 = L::load(cpu, load(&a[693]));
+    let v3_0 = L::load(cpu, load(&a[687]));
+    let ebar3_0 = w3_0 - v3_0;
+    store(&a[1072], ebar3_0.store());
+    let w3_t1 = L::load(cpu, load(&a[690]));
+    let ebar3_1 = v3_t1 - w3_t1;
+    store(&a[1073], ebar3_1.store());
+    let w3_2 = L::load(cpu, load(&a[696]));
+    let v3_2 = L::load(cpu, load(&a[786]));
+    let ebar3_2 = w3_2 - v3_2;
+    store(&a[1074], ebar3_2.store());
+    let w3_3 = L::load(cpu, load(&a[751]));
+    let v3_3 = L::load(cpu, load(&a[749]));
+    let ebar3_3 = w3_3 - v3_3;
+    store(&a[1075], ebar3_3.store());
+    let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
+    let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
+    let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
+    let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
+    let v3_4 = L::load(cpu, load(&a[750]));
+    let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
+    let w3_t4 = L::load(cpu, load(&a[694]));
+    let w3_t5 = L::load(cpu, load(&a[695]));
+    let f3_1_t7 = w3_t4 - w3_t5;
+    let f3_1_t8 = f3_1_t2 * f3_1_t7;
+    let f3_1_t9 = w3_t1 * f3_1_t3;
+    let f3_1_t10 = w3_2 * f3_1_t1;
+    store(&a[1076], f3_1_t10.store());
+    let f3_1_t11 = w3_0 * f3_1_t3;
+    store(&a[1077], f3_1_t11.store());
     let f3_1_t12 = w3_t1 * f3_1_t1;
-    let w3_0 = L::load(cpu, load(&a[687]));
-    let f3_1_t2 = L::load(cpu, load(&a[705]));
+    store(&a[1078], f3_1_t12.store());
     let f3_1_t13 = w3_0 * f3_1_t2;
-    let f3_1_t4 = L::load(cpu, load(&a[919]));
+    store(&a[1079], f3_1_t13.store());
+    let f3_1_t14 = f3_1_t5 * f3_1_t7;
+    let f3_1_t15 = w3_2 * f3_1_t4;
     let f3_1_t16 = w3_t1 * f3_1_t4;
+    let wd3_0 = L::load(cpu, load(&a[757]));
+    let f3_1_0 = wd3_0 + (f3_1_t8 - f3_1_t9);
+    store(&a[1080], f3_1_0.store());
+    let f3_2_0 = f3_1_t8 + f3_1_t9;
+    store(&a[1081], f3_2_0.store());
+    let f3_3_t1 = w3_2 * f3_1_t2;
+    let f3_3_0 = f3_3_t1 - f3_1_t9;
+    store(&a[1082], f3_3_0.store());
+    let f3_4_t1 = w3_t1 * f3_1_t2;
+    let f3_4_t2 = w3_0 * f3_1_t1;
+    let f3_4_t3 = f3_1_t1 * f3_1_t7;
+    let f3_4_t4 = L::c(cpu, 2.0) * f3_4_t1;
+    let f3_4_t5 = L::c(cpu, 2.0) * f3_4_t2;
+    let f3_4_2 = f3_4_t4 + f3_4_t5;
+    store(&a[1083], f3_4_2.store());
+    let f3_4_t6 = L::c(cpu, 2.0) * f3_1_t11;
+    store(&a[1084], f3_4_t6.store());
+    let n983 = f3_4_t3 + (f3_1_t10 - f3_4_t6);
+    store(&a[1085], n983.store());
+    let f3_4_t7 = L::c(cpu, 2.0) * f3_1_t9;
+    store(&a[1086], f3_4_t7.store());
+    let f3_4_1 = wd3_0 + (f3_3_t1 + (f3_1_t8 - f3_4_t7));
+    store(&a[1087], f3_4_1.store());
+    let f3_5_t1 = w3_2 * f3_1_t3;
+    let f3_5_1 = L::c(cpu, 2.0).madd(f3_5_t1, -f3_4_t5);
+    store(&a[1088], f3_5_1.store());
+    let n1004 = f3_1_t8 - f3_3_t1;
+    store(&a[1089], n1004.store());
+    let wd3_2 = L::load(cpu, load(&a[758]));
+    let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t13, wd3_2);
+    store(&a[1090], f3_5_0.store());
+    let f3_6_t1 = f3_1_t3 * f3_1_t7;
+    store(&a[1091], f3_6_t1.store());
+    let f3_6_0 = f3_6_t1 + (L::c(cpu, -2.0).madd(f3_4_t1, -f3_5_t1));
+    store(&a[1092], f3_6_0.store());
+    let f3_1_t6 = L::load(cpu, load(&a[932]));
+    let f3_8_1 = f3_1_t6.madd(f3_1_t7, w3_2 * f3_1_t6);
+    store(&a[1093], f3_8_1.store());
+    let n1065 = f3_4_t4 - f3_5_t1;
+    store(&a[1094], n1065.store());
+    let f3_7_t1 = L::c(cpu, 2.0) * (w3_0 * f3_1_t5);
+    let n1072 = L::c(cpu, -2.0).madd(f3_1_t16, -f3_7_t1);
+    store(&a[1095], n1072.store());
+    let f3_7_t2 = L::c(cpu, 2.0) * (w3_0 * f3_1_t6);
+    let n1075 = L::c(cpu, 2.0).madd(f3_1_t15, -f3_7_t2);
+    store(&a[1096], n1075.store());
+    let n1115 = L::c(cpu, -2.0).madd(f3_4_t2, -f3_5_t1);
+    store(&a[1097], n1115.store());
+    let n1120 = L::c(cpu, 2.0).madd(f3_1_t16, f3_7_t1);
+    store(&a[1098], n1120.store());
+    let f3_8_t1 = L::c(cpu, 2.0) * f3_1_t14;
+    let f3_8_t2 = L::c(cpu, 2.0) * (w3_t1 * f3_1_t6);
+    let n1124 = f3_8_t2 - f3_8_t1;
+    store(&a[1099], n1124.store());
+    let f3_9_5 = f3_4_t4 - f3_4_t5;
+    store(&a[1100], f3_9_5.store());
+    let n1169 = f3_1_t4.madd(f3_1_t7, f3_7_t2 - f3_1_t15);
+    store(&a[1101], n1169.store());
+    let n1171 = (-w3_2).madd(f3_1_t5, f3_1_t14 - f3_8_t2);
+    store(&a[1102], n1171.store());
+    let n1172 = f3_1_t10 - f3_4_t3;
+    store(&a[1103], n1172.store());
+    let f3_9_4 = f3_3_t1 - f3_1_t8 - wd3_0;
+    store(&a[1104], f3_9_4.store());
+    let wd3_3 = L::load(cpu, load(&a[759]));
+    let f3_10_3 = wd3_3 + (f3_8_t1 - f3_8_t2);
+    store(&a[1105], f3_10_3.store());
+    let n1219 = ebar3_3 * f3_10_3;
+    store(&a[1106], n1219.store());
+    let a3_7 = L::load(cpu, load(&a[326]));
+    let n6358 = a3_7 * f3_5_0;
+    store(&a[1107], n6358.store());
+}
+/// Task 14 `f_4^1,5..10,5^1..6,8..10+…`: 96 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_14_fma(a) };
+    }
+    task_14_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_14_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let v4_t5 = L::load(cpu, load(&a[976]));
+    let v4_t6 = L::load(cpu, load(&a[977]));
+    let v4_5 = v4_t5 - v4_t6;
+    store(&a[1120], v4_5.store());
+    let w4_t5 = L::load(cpu, load(&a[978]));
+    let w4_t6 = L::load(cpu, load(&a[979]));
+    let w4_5 = w4_t5 - w4_t6;
+    store(&a[1121], w4_5.store());
+    let w4_2 = L::load(cpu, load(&a[792]));
+    let v4_2 = L::load(cpu, load(&a[790]));
+    let ebar4_2 = w4_2 - v4_2;
+    store(&a[1122], ebar4_2.store());
+    let w4_3 = L::load(cpu, load(&a[934]));
+    let v4_3 = L::load(cpu, load(&a[933]));
+    let ebar4_3 = w4_3 - v4_3;
+    store(&a[1123], ebar4_3.store());
+    let v4_0 = L::load(cpu, load(&a[789]));
+    let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
+    store(&a[1124], f4_1_t1.store());
+    let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
+    store(&a[1125], f4_1_t3.store());
+    let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
+    let f4_1_t5 = L::c(cpu, 0.5) * v4_5;
+    let w4_t2 = L::load(cpu, load(&a[724]));
+    let w4_t1 = L::load(cpu, load(&a[723]));
+    let f4_1_t6 = w4_t2 - w4_t1;
+    store(&a[1126], f4_1_t6.store());
+    let f4_1_t9 = w4_2 * f4_1_t1;
+    store(&a[1127], f4_1_t9.store());
+    let w4_1 = L::load(cpu, load(&a[722]));
+    let f4_1_t11 = w4_1 * f4_1_t1;
+    store(&a[1128], f4_1_t11.store());
+    let f4_1_t2 = L::load(cpu, load(&a[984]));
+    let w5_4 = L::load(cpu, load(&a[985]));
+    let f4_1_t13 = f4_1_t2 * w5_4;
+    let f4_1_t14 = f4_1_t5 * f4_1_t6;
+    let f3_1_t6 = L::load(cpu, load(&a[932]));
+    let w4_0 = L::load(cpu, load(&a[725]));
+    let f4_1_t15 = f3_1_t6 * w4_0;
+    let f4_1_t16 = w4_0 * f4_1_t3;
+    store(&a[1129], f4_1_t16.store());
+    let wd4_2 = L::load(cpu, load(&a[980]));
+    let f4_1_t12 = L::load(cpu, load(&a[986]));
+    let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_2);
+    store(&a[1130], f4_5_0.store());
+    let f4_6_t1 = f4_1_t2 * f4_1_t6;
+    let f4_6_t2 = L::c(cpu, 2.0) * f4_1_t11;
+    let f4_6_1 = wd4_2 + (f4_6_t1 + (f4_1_t12 - f4_6_t2));
+    store(&a[1131], f4_6_1.store());
+    let f4_7_t1 = f4_1_t1 * w5_4;
+    let f4_7_t2 = L::c(cpu, 2.0) * (w4_1 * f4_1_t4);
+    let n1503 = f4_7_t2 - f4_1_t15;
+    store(&a[1132], n1503.store());
+    let f4_7_t3 = L::c(cpu, 2.0) * (w4_2 * f4_1_t4);
+    let f4_7_t4 = w4_5.madd(f4_1_t1, f4_7_t3);
+    let n1509 = (-w4_0).madd(f4_1_t5, f4_7_t1 + (f4_1_t14 + f4_7_t4));
+    store(&a[1133], n1509.store());
+    let f4_7_4 = wd4_2 + (f4_1_t12 - f4_6_t1);
+    store(&a[1134], f4_7_4.store());
+    let f4_8_t1 = w4_5 * f4_1_t2;
+    let f4_9_2 = f4_1_t4.madd(f4_1_t6, w4_0 * f4_1_t4);
+    store(&a[1135], f4_9_2.store());
+    let n1565 = L::c(cpu, 2.0).madd(f4_1_t15, -f4_7_t2);
+    store(&a[1136], n1565.store());
+    let f4_8_t2 = L::c(cpu, 2.0) * (f3_1_t6 * w4_2);
+    let f4_8_t3 = L::c(cpu, 2.0) * (w4_1 * f4_1_t5);
+    let n1571 = f4_8_t2 - f4_1_t13 - f4_8_t3 - f4_8_t1;
+    store(&a[1137], n1571.store());
+    let f4_8_3 = f4_6_t2 - wd4_2;
+    store(&a[1138], f4_8_3.store());
+    let f4_9_t1 = L::c(cpu, 2.0) * f4_1_t14;
+    let n1621 = f4_7_t1 + (f4_7_t4 + f4_9_t1);
+    store(&a[1139], n1621.store());
+    let n1625 = f4_8_t1 + (f4_8_t3 + (f4_1_t13 - f4_8_t2));
+    store(&a[1140], n1625.store());
+    let f4_10_0 = f3_1_t6.madd(w5_4, f3_1_t6 * w4_5);
+    store(&a[1141], f4_10_0.store());
+    let n1673 = f4_7_t3 + f4_9_t1;
+    store(&a[1142], n1673.store());
+    let v5_t1 = L::load(cpu, load(&a[795]));
+    let v5_1 = -v5_t1;
+    let w5_0 = L::load(cpu, load(&a[805]));
+    let v5_0 = L::load(cpu, load(&a[798]));
+    let ebar5_0 = w5_0 - v5_0;
+    store(&a[1143], ebar5_0.store());
+    let w5_t1 = L::load(cpu, load(&a[802]));
+    let ebar5_1 = v5_t1 - w5_t1;
+    store(&a[1144], ebar5_1.store());
+    let w5_2 = L::load(cpu, load(&a[839]));
+    let v5_2 = L::load(cpu, load(&a[838]));
+    let ebar5_2 = w5_2 - v5_2;
+    store(&a[1145], ebar5_2.store());
+    let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
+    store(&a[1146], f5_1_t1.store());
+    let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
+    store(&a[1147], f5_1_t2.store());
+    let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
+    store(&a[1148], f5_1_t3.store());
+    let w5_t4 = L::load(cpu, load(&a[728]));
+    let w5_t5 = L::load(cpu, load(&a[729]));
+    let f5_1_t7 = w5_t4 - w5_t5;
+    store(&a[1149], f5_1_t7.store());
+    let f5_1_t8 = f5_1_t2 * f5_1_t7;
+    let f5_1_t9 = w5_t1 * f5_1_t3;
+    let f5_1_t10 = w5_2 * f5_1_t1;
+    store(&a[1150], f5_1_t10.store());
+    let f5_1_t12 = w5_t1 * f5_1_t1;
+    let f5_1_t13 = w5_0 * f5_1_t2;
+    store(&a[1151], f5_1_t13.store());
+    let n1816 = f5_1_t12 + f5_1_t13;
+    store(&a[1152], n1816.store());
+    let f5_1_t14 = w5_4 * f5_1_t3;
+    store(&a[1153], f5_1_t14.store());
+    let f5_1_t4 = L::load(cpu, load(&a[992]));
+    let f5_1_t16 = w5_2 * f5_1_t4;
+    store(&a[1154], f5_1_t16.store());
+    let n1835 = w4_5 * f5_1_t1;
+    store(&a[1155], n1835.store());
+    let f5_1_2 = f5_1_t12 - f5_1_t13;
+    store(&a[1156], f5_1_2.store());
+    let wd5_0 = L::load(cpu, load(&a[951]));
+    let f5_1_0 = wd5_0 + (f5_1_t8 - f5_1_t9);
+    store(&a[1157], f5_1_0.store());
+    let f5_2_0 = f5_1_t8 + f5_1_t9;
+    store(&a[1158], f5_2_0.store());
+    let f5_2_2 = f5_1_t13 - f5_1_t12;
+    store(&a[1159], f5_2_2.store());
+    let f5_3_t1 = w5_2 * f5_1_t2;
+    let f5_3_0 = f5_3_t1 - f5_1_t9;
+    store(&a[1160], f5_3_0.store());
+    let f5_4_t7 = L::c(cpu, 2.0) * f5_1_t9;
+    store(&a[1161], f5_4_t7.store());
+    let f5_4_1 = wd5_0 + (f5_3_t1 + (f5_1_t8 - f5_4_t7));
+    store(&a[1162], f5_4_1.store());
+    let f5_5_t1 = w5_2 * f5_1_t3;
+    store(&a[1163], f5_5_t1.store());
+    let n1904 = f5_1_t8 - f5_3_t1;
+    store(&a[1164], n1904.store());
+    let f5_6_t2 = L::c(cpu, 2.0) * f5_1_t12;
+    store(&a[1165], f5_6_t2.store());
+    let n2042 = L::load(cpu, load(&a[956]));
+    let f5_8_3 = n2042 - f5_6_t2;
+    store(&a[1166], f5_8_3.store());
+    let f5_9_4 = f5_3_t1 - f5_1_t8 - wd5_0;
+    store(&a[1167], f5_9_4.store());
+    let n2115 = L::load(cpu, load(&a[993]));
+    let f5_10_2 = w4_5.madd(f5_1_t4, n2115);
+    store(&a[1168], f5_10_2.store());
+}
+/// Task 15 `wd_5..8+…`: 50 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_15_fma(a) };
+    }
+    task_15_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_15_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let wd4_t10 = L::load(cpu, load(&a[983]));
+    let wd4_t9 = L::load(cpu, load(&a[982]));
+    let wd5_4 = wd4_t10 - wd4_t9;
+    store(&a[1184], wd5_4.store());
+    let wd5_t4 = L::load(cpu, load(&a[991]));
+    let X5_00 = L::load(cpu, load(&a[727]));
+    let n1770 = L::load(cpu, load(&a[953]));
+    let wd5_t5 = L::load(cpu, load(&a[950]));
+    let X5_01 = L::load(cpu, load(&a[726]));
+    let wd5_3 = X5_01.madd(wd5_t5, X5_00.madd(wd5_t4, n1770));
+    store(&a[1185], wd5_3.store());
+    let v5_4 = L::load(cpu, load(&a[988]));
+    let qdr6 = L::load(cpu, load(&a[721]));
+    let wd6_t3 = qdr6.madd(v5_4, wd5_3);
+    let v5_3 = L::load(cpu, load(&a[987]));
+    let wd6_t4 = (-qdr6).madd(v5_3, wd5_4);
+    let X6_00 = L::load(cpu, load(&a[807]));
+    let wd6_t8 = L::load(cpu, load(&a[999]));
+    let n2225 = L::load(cpu, load(&a[960]));
+    let X6_01 = L::load(cpu, load(&a[806]));
+    let wd6_3 = X6_01
+        .madd(wd6_t4, X6_00.madd(wd6_t3, (-L::c(cpu, 0.1)).madd(wd6_t8, n2225)));
+    store(&a[1186], wd6_3.store());
+    let wd6_t6 = L::load(cpu, load(&a[998]));
+    let wd6_t5 = L::load(cpu, load(&a[958]));
+    let wd6_t9 = X6_01
+        .madd(wd6_t3, (-L::c(cpu, 0.1)).madd(wd6_t6, L::c(cpu, 0.1) * wd6_t5));
+    let wd6_t10 = X6_00 * wd6_t4;
+    let wd6_5 = wd6_t9 - wd6_t10;
+    store(&a[1187], wd6_5.store());
+    let f6_7_t5 = wd6_t10 - wd6_t9;
+    store(&a[1188], f6_7_t5.store());
+    let v5_5 = L::load(cpu, load(&a[948]));
+    let qdr7 = L::load(cpu, load(&a[832]));
+    let wd7_t3 = qdr7.madd(v5_5, wd6_3);
+    let wd5_5 = L::load(cpu, load(&a[1041]));
+    let v6_3 = L::load(cpu, load(&a[994]));
+    let wd7_t4 = (-qdr7).madd(v6_3, wd5_5);
+    let X7_00 = L::load(cpu, load(&a[818]));
+    let wd7_t7 = L::load(cpu, load(&a[1020]));
+    let wd7_t8 = L::load(cpu, load(&a[1021]));
+    let X7_01 = L::load(cpu, load(&a[817]));
+    let wd7_3 = X7_01
+        .madd(
+            wd7_t4,
+            X7_00.madd(wd7_t3, (-L::c(cpu, 0.2)).madd(wd7_t7, L::c(cpu, 0.2) * wd7_t8)),
+        );
+    store(&a[1189], wd7_3.store());
+    let wd7_t6 = L::load(cpu, load(&a[1018]));
+    let wd7_t5 = L::load(cpu, load(&a[1017]));
+    let wd7_t9 = X7_01
+        .madd(wd7_t3, L::c(cpu, 0.2).madd(wd7_t6, L::c(cpu, 0.2) * wd7_t5));
+    let wd7_t10 = X7_00 * wd7_t4;
+    let wd7_5 = wd7_t9 - wd7_t10;
+    store(&a[1190], wd7_5.store());
+    let v7_3 = L::load(cpu, load(&a[1042]));
+    let f7_1_t4 = L::c(cpu, 0.5) * v7_3;
+    store(&a[1191], f7_1_t4.store());
+    let n2885 = wd7_t10 - wd7_t9;
+    store(&a[1192], n2885.store());
+    let v6_5 = L::load(cpu, load(&a[995]));
+    let qdr8 = L::load(cpu, load(&a[834]));
+    let wd8_t3 = qdr8.madd(v6_5, wd7_3);
+    store(&a[1193], wd8_t3.store());
+    let wd8_t4 = (-qdr8).madd(v7_3, wd6_5);
+    store(&a[1194], wd8_t4.store());
+    let X8_00 = L::load(cpu, load(&a[857]));
+    let X8_01 = L::load(cpu, load(&a[856]));
+    let wd8_3 = X8_01.madd(wd8_t4, X8_00 * wd8_t3);
+    store(&a[1195], wd8_3.store());
+}
+/// Task 16 `X_11`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_16_fma(a) };
+    }
+    task_16_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_16_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let q11 = L::load(cpu, load(&a[80]));
+    let sincos_q11 = q11.sin_cos();
+    let X11_01 = sincos_q11.0;
+    store(&a[1200], X11_01.store());
+    let X11_00 = sincos_q11.1;
+    store(&a[1201], X11_00.store());
+}
+/// Task 17 `v_8..11`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_17_fma(a) };
+    }
+    task_17_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_17_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let X8_00 = L::load(cpu, load(&a[857]));
+    let v7_0 = L::load(cpu, load(&a[846]));
+    let X8_01 = L::load(cpu, load(&a[856]));
+    let v7_1 = L::load(cpu, load(&a[843]));
+    let v8_0 = v7_1.madd(X8_01, v7_0 * X8_00);
+    store(&a[1216], v8_0.store());
+    let v8_t1 = v7_0 * X8_01;
+    let v8_t2 = v7_1 * X8_00;
+    store(&a[1217], v8_t2.store());
+    let v8_1 = v8_t2 - v8_t1;
+    store(&a[1218], v8_1.store());
+    let n3104 = L::c(cpu, 0.4318) * v8_t1;
+    store(&a[1219], n3104.store());
+    let X9_00 = L::load(cpu, load(&a[866]));
+    let v9_t2 = v8_0 * X9_00;
+    let X9_01 = L::load(cpu, load(&a[865]));
+    let v9_t3 = v8_1 * X9_01;
+    let v9_0 = v9_t2 + v9_t3;
+    store(&a[1220], v9_0.store());
+    let v9_t4 = v8_0 * X9_01;
+    store(&a[1221], v9_t4.store());
+    let v9_t5 = v8_1 * X9_00;
+    store(&a[1222], v9_t5.store());
+    let n3542 = (-L::c(cpu, 0.15005)).madd(v9_t4, L::c(cpu, 0.15005) * v9_t5);
+    store(&a[1223], n3542.store());
+    let n3550 = (-L::c(cpu, 0.0203)).madd(v9_t4, L::c(cpu, 0.0203) * v9_t5);
+    store(&a[1224], n3550.store());
+    let n3556 = (-L::c(cpu, 0.15005)).madd(v9_t3, L::c(cpu, -0.15005) * v9_t2);
+    store(&a[1225], n3556.store());
+    let X10_00 = L::load(cpu, load(&a[872]));
+    let v10_t1 = v9_0 * X10_00;
+    store(&a[1226], v10_t1.store());
+    let v10_t2 = L::load(cpu, load(&a[873]));
+    let v10_0 = v10_t1 - v10_t2;
+    store(&a[1227], v10_0.store());
+    let X10_01 = L::load(cpu, load(&a[871]));
+    let v10_t3 = v9_0 * X10_01;
+    store(&a[1228], v10_t3.store());
+    let n4033 = (-L::c(cpu, 0.4318)).madd(v10_t2, L::c(cpu, 0.4318) * v10_t1);
+    store(&a[1229], n4033.store());
+    let X11_00 = L::load(cpu, load(&a[1201]));
+    let v11_t2 = v10_0 * X11_00;
+    store(&a[1230], v11_t2.store());
+    let n4489 = L::c(cpu, -0.1) * v11_t2;
+    store(&a[1231], n4489.store());
+}
+/// Task 18 `qddr_8..9+wd_7..10+f_7^1,6,8,8^1..2,4,6+…`: 51 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_18_fma(a) };
+    }
+    task_18_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_18_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let qdd_d8 = L::load(cpu, load(&a[57]));
+    let qd_d8 = L::load(cpu, load(&a[55]));
+    let qd8 = L::load(cpu, load(&a[51]));
+    let lambda8 = L::load(cpu, load(&a[193]));
+    let qddr8 = (-lambda8).madd(qd8 - qd_d8, qdd_d8);
+    let qdd_d9 = L::load(cpu, load(&a[72]));
+    let qd_d9 = L::load(cpu, load(&a[70]));
+    let qd9 = L::load(cpu, load(&a[66]));
+    let lambda9 = L::load(cpu, load(&a[224]));
+    let qddr9 = (-lambda9).madd(qd9 - qd_d9, qdd_d9);
+    let wd7_t7 = L::load(cpu, load(&a[1020]));
+    let wd7_t8 = L::load(cpu, load(&a[1021]));
+    let wd7_2 = wd7_t7 - wd7_t8;
+    store(&a[1232], wd7_2.store());
+    let v7_0 = L::load(cpu, load(&a[846]));
+    let f7_1_t1 = L::c(cpu, 0.5) * v7_0;
+    store(&a[1233], f7_1_t1.store());
+    let w7_1 = L::load(cpu, load(&a[849]));
+    let f7_1_t12 = w7_1 * f7_1_t1;
+    store(&a[1234], f7_1_t12.store());
+    let f7_6_t2 = L::c(cpu, 2.0) * f7_1_t12;
+    store(&a[1235], f7_6_t2.store());
+    let f7_6_1 = wd7_2 - f7_6_t2;
+    store(&a[1236], f7_6_1.store());
+    let n2956 = wd7_t8 - wd7_t7;
+    store(&a[1237], n2956.store());
+    let wd8_2 = qddr8 + wd7_2;
+    store(&a[1238], wd8_2.store());
+    let n3147 = L::load(cpu, load(&a[1024]));
+    let wd8_t2 = L::load(cpu, load(&a[1023]));
+    let X8_01 = L::load(cpu, load(&a[856]));
+    let wd8_0 = X8_01.madd(wd8_t2, n3147);
+    store(&a[1239], wd8_0.store());
+    let X8_00 = L::load(cpu, load(&a[857]));
+    let wd8_t6 = X8_00 * wd8_t2;
+    store(&a[1240], wd8_t6.store());
+    let wd8_t5 = L::load(cpu, load(&a[1025]));
+    let wd8_1 = wd8_t6 - wd8_t5;
+    store(&a[1241], wd8_1.store());
+    let n3157 = L::c(cpu, 0.4318) * wd8_2;
+    store(&a[1242], n3157.store());
+    let n3166 = (-L::c(cpu, 0.4318)).madd(wd8_t6, L::c(cpu, 0.4318) * wd8_t5);
+    store(&a[1243], n3166.store());
+    let w8_0 = L::load(cpu, load(&a[861]));
+    let v8_0 = L::load(cpu, load(&a[1216]));
+    let ebar8_0 = w8_0 - v8_0;
+    store(&a[1244], ebar8_0.store());
+    let f8_1_t1 = L::c(cpu, 0.5) * v8_0;
+    let w8_2 = L::load(cpu, load(&a[860]));
+    let f8_1_t10 = w8_2 * f8_1_t1;
+    store(&a[1245], f8_1_t10.store());
+    let f8_1_t7 = L::load(cpu, load(&a[864]));
+    let f8_1_t12 = f8_1_t1 * f8_1_t7;
+    store(&a[1246], f8_1_t12.store());
+    let w8_1 = L::load(cpu, load(&a[1046]));
+    let f8_2_t1 = w8_1 * f8_1_t1;
+    store(&a[1247], f8_2_t1.store());
+    let f8_4_t2 = w8_0 * f8_1_t1;
+    store(&a[1248], f8_4_t2.store());
+    let f8_4_t4 = L::c(cpu, 2.0) * f8_4_t2;
+    store(&a[1249], f8_4_t4.store());
+    let f8_6_1 = wd8_2 + (f8_1_t12 - f8_2_t1);
+    store(&a[1250], f8_6_1.store());
+    let f8_6_2 = L::c(cpu, 2.0).madd(f8_1_t10, wd8_1);
+    store(&a[1251], f8_6_2.store());
+    let wd9_t1 = qddr9 + wd8_2;
+    store(&a[1252], wd9_t1.store());
+    let v8_1 = L::load(cpu, load(&a[1218]));
+    let qdr9 = L::load(cpu, load(&a[836]));
+    let wd9_t2 = qdr9.madd(v8_1, wd8_0);
+    let wd9_t3 = (-qdr9).madd(v8_0, wd8_1);
+    let X9_00 = L::load(cpu, load(&a[866]));
+    let wd9_t6 = X9_00 * wd9_t2;
+    let X9_01 = L::load(cpu, load(&a[865]));
+    let wd9_t7 = X9_01 * wd9_t3;
+    let wd9_0 = wd9_t6 + wd9_t7;
+    store(&a[1253], wd9_0.store());
+    let wd9_t8 = X9_01 * wd9_t2;
+    store(&a[1254], wd9_t8.store());
+    let wd9_t9 = X9_00 * wd9_t3;
+    store(&a[1255], wd9_t9.store());
+    let n3637 = (-L::c(cpu, 0.15005)).madd(wd9_t7, L::c(cpu, -0.15005) * wd9_t6);
+    store(&a[1256], n3637.store());
+    let v9_t1 = L::load(cpu, load(&a[867]));
+    let qdr10 = L::load(cpu, load(&a[1040]));
+    let wd10_t1 = (-qdr10).madd(v9_t1, wd9_0);
+    store(&a[1257], wd10_t1.store());
+    let v9_0 = L::load(cpu, load(&a[1220]));
+    let wd10_t2 = qdr10.madd(v9_0, wd9_t1);
+    store(&a[1258], wd10_t2.store());
+    let X10_00 = L::load(cpu, load(&a[872]));
+    let wd10_t5 = X10_00 * wd10_t1;
+    store(&a[1259], wd10_t5.store());
+    let X10_01 = L::load(cpu, load(&a[871]));
+    let wd10_t6 = X10_01 * wd10_t2;
+    store(&a[1260], wd10_t6.store());
+}
+/// Task 19 `v_9..12+w_10..12+X_12+…`: 61 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_19_fma(a) };
+    }
+    task_19_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_19_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let qd_d11 = L::load(cpu, load(&a[86]));
+    let q_d11 = L::load(cpu, load(&a[84]));
+    let q11 = L::load(cpu, load(&a[80]));
+    let lambda11 = L::load(cpu, load(&a[256]));
+    let qdr11 = (-lambda11).madd(q11 - q_d11, qd_d11);
+    store(&a[1264], qdr11.store());
+    let qd_d12 = L::load(cpu, load(&a[87]));
+    let q_d12 = L::load(cpu, load(&a[85]));
+    let q12 = L::load(cpu, load(&a[81]));
+    let lambda12 = L::load(cpu, load(&a[257]));
+    let qdr12 = (-lambda12).madd(q12 - q_d12, qd_d12);
+    store(&a[1265], qdr12.store());
+    let qd12 = L::load(cpu, load(&a[83]));
+    let s12 = qd12 - qdr12;
+    store(&a[1266], s12.store());
+    let v9_t5 = L::load(cpu, load(&a[1222]));
+    let v9_t4 = L::load(cpu, load(&a[1221]));
+    let v9_2 = v9_t5 - v9_t4;
+    store(&a[1267], v9_2.store());
+    let qd10 = L::load(cpu, load(&a[67]));
+    let v10_1 = qd10 + v9_2;
+    store(&a[1268], v10_1.store());
+    let w10_t1 = L::load(cpu, load(&a[1053]));
+    let w10_t2 = L::load(cpu, load(&a[875]));
+    let w10_0 = w10_t1 - w10_t2;
+    store(&a[1269], w10_0.store());
+    let w10_t3 = L::load(cpu, load(&a[1054]));
+    let w10_t4 = L::load(cpu, load(&a[1055]));
+    let w10_2 = w10_t3 + w10_t4;
+    store(&a[1270], w10_2.store());
+    let n4050 = (-L::c(cpu, 0.4318)).madd(w10_t4, L::c(cpu, -0.4318) * w10_t3);
+    store(&a[1271], n4050.store());
+    let w10_1 = L::load(cpu, load(&a[1052]));
+    let ebar10_1 = w10_1 - v10_1;
+    store(&a[1272], ebar10_1.store());
+    let f10_1_t6 = w10_t2 - w10_t1;
+    store(&a[1273], f10_1_t6.store());
+    let X11_01 = L::load(cpu, load(&a[1200]));
+    let v11_t3 = v10_1 * X11_01;
+    let v11_t2 = L::load(cpu, load(&a[1230]));
+    let v11_0 = v11_t2 + v11_t3;
+    store(&a[1274], v11_0.store());
+    let v10_0 = L::load(cpu, load(&a[1227]));
+    let v11_t4 = v10_0 * X11_01;
+    let X11_00 = L::load(cpu, load(&a[1201]));
+    let v11_t5 = v10_1 * X11_00;
+    let v11_2 = v11_t5 - v11_t4;
+    store(&a[1275], v11_2.store());
+    let n4483 = (-L::c(cpu, 0.1)).madd(v11_t4, L::c(cpu, 0.1) * v11_t5);
+    store(&a[1276], n4483.store());
+    let n4489 = L::load(cpu, load(&a[1231]));
+    let n4492 = (-L::c(cpu, 0.1)).madd(v11_t3, n4489);
+    store(&a[1277], n4492.store());
+    let w11_t1 = qdr11 + w10_2;
+    store(&a[1278], w11_t1.store());
+    let w11_t2 = w10_0 * X11_00;
+    let w11_t3 = w10_1 * X11_01;
+    let w11_0 = w11_t2 + w11_t3;
+    store(&a[1279], w11_0.store());
+    let w11_t4 = w10_0 * X11_01;
+    store(&a[1280], w11_t4.store());
+    let w11_t5 = w10_1 * X11_00;
+    store(&a[1281], w11_t5.store());
+    let w11_2 = w11_t5 - w11_t4;
+    store(&a[1282], w11_2.store());
+    let n4510 = (-L::c(cpu, 0.1)).madd(w11_t4, L::c(cpu, 0.1) * w11_t5);
+    store(&a[1283], n4510.store());
+    let n4518 = (-L::c(cpu, 0.1)).madd(w11_t3, L::c(cpu, -0.1) * w11_t2);
+    store(&a[1284], n4518.store());
+    let ebar11_0 = w11_0 - v11_0;
+    store(&a[1285], ebar11_0.store());
+    let f11_1_t1 = L::c(cpu, 0.5) * v11_0;
+    store(&a[1286], f11_1_t1.store());
+    let f11_4_t2 = w11_0 * f11_1_t1;
+    store(&a[1287], f11_4_t2.store());
+    let sincos_q12 = q12.sin_cos();
+    let X12_01 = sincos_q12.0;
+    store(&a[1288], X12_01.store());
+    let X12_00 = sincos_q12.1;
+    store(&a[1289], X12_00.store());
+    let n4926 = v11_0 * X12_00;
+    store(&a[1290], n4926.store());
+    let n4930 = v11_0 * X12_01;
+    store(&a[1291], n4930.store());
+    let w12_2 = qdr12 + w11_2;
+    store(&a[1292], w12_2.store());
+}
+/// Task 20 `f_5^1,6^1,7..8,7^10,8^1,9^1,4+v_7..10+w_7..10+…`: 50 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_20_fma(a) };
+    }
+    task_20_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_20_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_20_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let w5_4 = L::load(cpu, load(&a[985]));
+    let v5_4 = L::load(cpu, load(&a[988]));
+    let ebar5_4 = w5_4 - v5_4;
+    store(&a[1296], ebar5_4.store());
+    let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
+    store(&a[1297], f5_1_t5.store());
+    let v5_5 = L::load(cpu, load(&a[948]));
+    let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
+    store(&a[1298], f5_1_t6.store());
+    let w5_0 = L::load(cpu, load(&a[805]));
+    let n1832 = w5_0 * f5_1_t6;
+    store(&a[1299], n1832.store());
+    let n1840 = w5_0 * f5_1_t5;
+    store(&a[1300], n1840.store());
+    let v6_3 = L::load(cpu, load(&a[994]));
+    let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
+    store(&a[1301], f6_1_t4.store());
+    let v6_5 = L::load(cpu, load(&a[995]));
+    let f6_1_t5 = L::c(cpu, 0.5) * v6_5;
+    store(&a[1302], f6_1_t5.store());
+    let w6_0 = L::load(cpu, load(&a[814]));
+    let f6_1_t16 = f5_1_t6 * w6_0;
+    let w6_1 = L::load(cpu, load(&a[842]));
+    let f6_7_t2 = L::c(cpu, 2.0) * (w6_1 * f6_1_t4);
+    let n2420 = f6_7_t2 - f6_1_t16;
+    store(&a[1303], n2420.store());
+    let n2482 = L::c(cpu, 2.0).madd(f6_1_t16, -f6_7_t2);
+    store(&a[1304], n2482.store());
+    let X7_01 = L::load(cpu, load(&a[817]));
+    let v7_t2 = L::load(cpu, load(&a[845]));
+    let v7_t1 = L::load(cpu, load(&a[844]));
+    let X7_00 = L::load(cpu, load(&a[818]));
+    let v7_5 = (-v5_5)
+        .madd(
+            X7_00,
+            v6_3.madd(X7_01, L::c(cpu, 0.2).madd(v7_t2, L::c(cpu, 0.2) * v7_t1)),
+        );
+    store(&a[1305], v7_5.store());
+    let w5_5 = L::load(cpu, load(&a[949]));
+    let w7_t6 = w5_5 * X7_00;
+    store(&a[1306], w7_t6.store());
+    let w7_t5 = L::load(cpu, load(&a[1044]));
+    let w7_5 = w7_t5 - w7_t6;
+    store(&a[1307], w7_5.store());
+    let n3028 = f6_1_t5 * w7_5;
+    store(&a[1308], n3028.store());
+    let v8_t2 = L::load(cpu, load(&a[1217]));
+    let n3104 = L::load(cpu, load(&a[1219]));
+    let v8_5 = v7_5 + ((-L::c(cpu, 0.4318)).madd(v8_t2, n3104));
+    store(&a[1309], v8_5.store());
+    let w8_t2 = L::load(cpu, load(&a[863]));
+    let w8_t1 = L::load(cpu, load(&a[862]));
+    let w8_5 = w7_5 + ((-L::c(cpu, 0.4318)).madd(w8_t2, L::c(cpu, 0.4318) * w8_t1));
+    store(&a[1310], w8_5.store());
+    let f8_1_t6 = L::c(cpu, 0.5) * v8_5;
+    store(&a[1311], f8_1_t6.store());
+    let v9_t1 = L::load(cpu, load(&a[867]));
+    let v9_1 = -v9_t1;
+    let n3550 = L::load(cpu, load(&a[1224]));
+    let v9_4 = n3550 - v8_5;
+    store(&a[1312], v9_4.store());
+    let w9_t5 = L::load(cpu, load(&a[1050]));
+    let w9_t4 = L::load(cpu, load(&a[869]));
+    let w9_t6 = (-L::c(cpu, 0.0203)).madd(w9_t4, L::c(cpu, 0.0203) * w9_t5);
+    let w9_4 = w9_t6 - w8_5;
+    store(&a[1313], w9_4.store());
+    let w9_0 = L::load(cpu, load(&a[1049]));
+    let v9_0 = L::load(cpu, load(&a[1220]));
+    let ebar9_0 = w9_0 - v9_0;
+    store(&a[1314], ebar9_0.store());
+    let ebar9_4 = w9_4 - v9_4;
+    store(&a[1315], ebar9_4.store());
+    let f9_1_t1 = L::c(cpu, 0.5) * v9_0;
+    store(&a[1316], f9_1_t1.store());
+    let f9_1_t2 = L::c(cpu, 0.5) * v9_1;
+    store(&a[1317], f9_1_t2.store());
+    let f9_1_t5 = L::c(cpu, 0.5) * v9_4;
+    store(&a[1318], f9_1_t5.store());
+    let f9_1_t7 = w9_t4 - w9_t5;
+    store(&a[1319], f9_1_t7.store());
+    let f9_1_t8 = w8_5 - w9_t6;
+    store(&a[1320], f9_1_t8.store());
+    let f9_1_t16 = f9_1_t5 * f9_1_t7;
+    store(&a[1321], f9_1_t16.store());
+    let n3697 = f9_1_t1 * f9_1_t8;
+    store(&a[1322], n3697.store());
+    let n3702 = w9_0 * f9_1_t5;
+    store(&a[1323], n3702.store());
+    let w9_t1 = L::load(cpu, load(&a[868]));
+    let f9_4_t1 = w9_t1 * f9_1_t2;
+    store(&a[1324], f9_4_t1.store());
+    let X10_00 = L::load(cpu, load(&a[872]));
+    let v10_t6 = v9_4 * X10_00;
+    store(&a[1325], v10_t6.store());
+    let w10_t6 = w9_4 * X10_00;
+    store(&a[1326], w10_t6.store());
+}
+/// Task 21 `f_3^1,7..9,4^1..2,4..10,5^1..2,4..9+adot_3^7,5^1..3+F_3..5+…`: 129 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_21_fma(a) };
+    }
+    task_21_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_21_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_21_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let f3_1_t10 = L::load(cpu, load(&a[1076]));
+    let f3_1_t11 = L::load(cpu, load(&a[1077]));
+    let n912 = f3_1_t10 - f3_1_t11;
+    store(&a[1328], n912.store());
+    let f3_1_1 = f3_1_t10 + f3_1_t11;
+    store(&a[1329], f3_1_1.store());
+    let f3_6_t1 = L::load(cpu, load(&a[1091]));
+    let n1065 = L::load(cpu, load(&a[1094]));
+    let f3_7_3 = f3_6_t1 + n1065;
+    let n1072 = L::load(cpu, load(&a[1095]));
+    let wd3_5 = L::load(cpu, load(&a[944]));
+    let f3_7_1 = n1072 - wd3_5;
+    store(&a[1330], f3_7_1.store());
+    let wd3_4 = L::load(cpu, load(&a[760]));
+    let n1075 = L::load(cpu, load(&a[1096]));
+    let f3_7_2 = wd3_4 + n1075;
+    store(&a[1331], f3_7_2.store());
+    let ebar3_2 = L::load(cpu, load(&a[1074]));
+    let f3_8_1 = L::load(cpu, load(&a[1093]));
+    let ebar3_0 = L::load(cpu, load(&a[1072]));
+    let ebar3_1 = L::load(cpu, load(&a[1073]));
+    let ebar3_3 = L::load(cpu, load(&a[1075]));
+    let n1087 = ebar3_3
+        .madd(f3_7_3, ebar3_2.madd(f3_7_2, (-ebar3_0).madd(f3_8_1, ebar3_1 * f3_7_1)));
+    store(&a[1332], n1087.store());
+    let n1115 = L::load(cpu, load(&a[1097]));
+    let f3_8_4 = f3_6_t1 + n1115;
+    store(&a[1333], f3_8_4.store());
+    let n1120 = L::load(cpu, load(&a[1098]));
+    let f3_8_0 = wd3_5 + n1120;
+    store(&a[1334], f3_8_0.store());
+    let n1169 = L::load(cpu, load(&a[1101]));
+    let f3_9_0 = n1169 - wd3_4;
+    store(&a[1335], f3_9_0.store());
+    let wd4_t9 = L::load(cpu, load(&a[982]));
+    let wd4_t10 = L::load(cpu, load(&a[983]));
+    let wd4_5 = wd4_t9 - wd4_t10;
+    let w4_0 = L::load(cpu, load(&a[725]));
+    let v4_0 = L::load(cpu, load(&a[789]));
+    let ebar4_0 = w4_0 - v4_0;
+    store(&a[1336], ebar4_0.store());
+    let w4_2 = L::load(cpu, load(&a[792]));
+    let f4_1_t2 = L::load(cpu, load(&a[984]));
+    let f4_1_t7 = w4_2 * f4_1_t2;
+    let w4_1 = L::load(cpu, load(&a[722]));
+    let f4_1_t3 = L::load(cpu, load(&a[1125]));
+    let f4_1_t8 = w4_1 * f4_1_t3;
+    store(&a[1337], f4_1_t8.store());
+    let f4_1_t6 = L::load(cpu, load(&a[1126]));
+    let f4_1_t10 = f4_1_t3 * f4_1_t6;
+    store(&a[1338], f4_1_t10.store());
+    let wd4_0 = L::load(cpu, load(&a[946]));
+    let f4_1_0 = wd4_0 + (f4_1_t8 - f4_1_t7);
+    store(&a[1339], f4_1_0.store());
+    let f4_3_0 = f4_1_t7 + f4_1_t8;
+    store(&a[1340], f4_3_0.store());
+    let f4_4_t1 = w4_1 * f4_1_t2;
+    let f4_1_t1 = L::load(cpu, load(&a[1124]));
+    let f4_4_t2 = w4_0 * f4_1_t1;
+    store(&a[1341], f4_4_t2.store());
+    let f4_4_t3 = L::c(cpu, 2.0) * f4_4_t1;
+    store(&a[1342], f4_4_t3.store());
+    let f4_4_t4 = L::c(cpu, -2.0) * f4_4_t1;
+    let f4_5_t1 = f4_1_t1 * f4_1_t6;
+    let f4_5_t2 = L::c(cpu, 2.0) * (w4_2 * f4_1_t3);
+    let f4_5_1 = f4_5_t1 + (f4_5_t2 - f4_4_t2);
+    store(&a[1343], f4_5_1.store());
+    let f4_5_t3 = L::c(cpu, 2.0) * f4_1_t7;
+    let f4_5_2 = wd4_0 - f4_5_t3;
+    store(&a[1344], f4_5_2.store());
+    let f4_6_0 = f4_4_t3 - f4_5_t2;
+    store(&a[1345], f4_6_0.store());
+    let f4_7_3 = f4_4_t4 - f4_5_t2;
+    store(&a[1346], f4_7_3.store());
+    let n1503 = L::load(cpu, load(&a[1132]));
+    let f3_1_t6 = L::load(cpu, load(&a[932]));
+    let wd5_4 = L::load(cpu, load(&a[1184]));
+    let f4_7_1 = f3_1_t6.madd(f4_1_t6, n1503) + wd5_4;
+    store(&a[1347], f4_7_1.store());
+    let f4_8_4 = f4_5_t1 - (f4_4_t2 + f4_5_t2);
+    store(&a[1348], f4_8_4.store());
+    let n1565 = L::load(cpu, load(&a[1136]));
+    let f4_8_0 = wd4_5 + n1565;
+    store(&a[1349], f4_8_0.store());
+    let f4_9_5 = f4_5_t1 + (f4_4_t4 - f4_4_t2);
+    store(&a[1350], f4_9_5.store());
+    let n1626 = L::load(cpu, load(&a[947]));
+    let f4_9_4 = f4_5_t3 + n1626;
+    store(&a[1351], f4_9_4.store());
+    let n1673 = L::load(cpu, load(&a[1142]));
+    let f4_10_4 = wd3_5 + n1673;
+    store(&a[1352], f4_10_4.store());
+    let w5_0 = L::load(cpu, load(&a[805]));
+    let f5_1_t3 = L::load(cpu, load(&a[1148]));
+    let f5_1_t11 = w5_0 * f5_1_t3;
+    let f5_1_t10 = L::load(cpu, load(&a[1150]));
+    let f5_1_1 = f5_1_t10 + f5_1_t11;
+    let ebar5_1 = L::load(cpu, load(&a[1144]));
+    let adot5_1_t1 = ebar5_1 * f5_1_1;
+    let p5_1 = L::load(cpu, load(&a[164]));
+    let f5_1_2 = L::load(cpu, load(&a[1156]));
+    let ebar5_2 = L::load(cpu, load(&a[1145]));
+    let f5_1_0 = L::load(cpu, load(&a[1157]));
+    let ebar5_0 = L::load(cpu, load(&a[1143]));
+    let adot5_1 = p5_1 * (ebar5_2.madd(f5_1_2, ebar5_0.madd(f5_1_0, adot5_1_t1)));
+    store(&a[546], adot5_1.store());
+    let wd5_t1 = L::load(cpu, load(&a[990]));
+    let f5_2_1 = f5_1_t10 - f5_1_t11 - wd5_t1;
+    let f5_2_0 = L::load(cpu, load(&a[1158]));
+    let n1858 = ebar5_1.madd(f5_2_1, ebar5_0 * f5_2_0);
+    store(&a[1353], n1858.store());
+    let f5_3_0 = L::load(cpu, load(&a[1160]));
+    let n1869 = ebar5_0.madd(f5_3_0, -adot5_1_t1);
+    store(&a[1354], n1869.store());
+    let w5_t1 = L::load(cpu, load(&a[802]));
+    let f5_1_t2 = L::load(cpu, load(&a[1147]));
+    let f5_4_t1 = w5_t1 * f5_1_t2;
+    let f5_1_t1 = L::load(cpu, load(&a[1146]));
+    let f5_4_t2 = w5_0 * f5_1_t1;
+    let f5_1_t7 = L::load(cpu, load(&a[1149]));
+    let f5_4_t3 = f5_1_t1 * f5_1_t7;
+    let f5_4_t4 = L::c(cpu, 2.0) * f5_4_t1;
+    let f5_4_t5 = L::c(cpu, 2.0) * f5_4_t2;
+    let f5_4_2 = f5_4_t4 + f5_4_t5;
+    store(&a[1355], f5_4_2.store());
+    let f5_4_t6 = L::c(cpu, 2.0) * f5_1_t11;
+    store(&a[1356], f5_4_t6.store());
+    let f5_4_0 = f5_4_t3 + (f5_1_t10 - f5_4_t6) - wd5_t1;
+    store(&a[1357], f5_4_0.store());
+    let f5_5_t1 = L::load(cpu, load(&a[1163]));
+    let f5_5_1 = L::c(cpu, 2.0).madd(f5_5_t1, -f5_4_t5);
+    store(&a[1358], f5_5_1.store());
+    let wd5_2 = L::load(cpu, load(&a[952]));
+    let f5_1_t13 = L::load(cpu, load(&a[1151]));
+    let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t13, wd5_2);
+    store(&a[1359], f5_5_0.store());
+    let f5_6_t1 = f5_1_t3 * f5_1_t7;
+    let f5_6_0 = f5_6_t1 + (L::c(cpu, -2.0).madd(f5_4_t1, -f5_5_t1));
+    store(&a[1360], f5_6_0.store());
+    let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t10, -wd5_t1);
+    store(&a[1361], f5_6_2.store());
+    let f5_7_3 = f5_6_t1 + (f5_4_t4 - f5_5_t1);
+    store(&a[1362], f5_7_3.store());
+    let w5_4 = L::load(cpu, load(&a[985]));
+    let n1840 = L::load(cpu, load(&a[1300]));
+    let f5_1_t4 = L::load(cpu, load(&a[992]));
+    let n1835 = L::load(cpu, load(&a[1155]));
+    let n1978 = w5_4
+        .madd(
+            f5_1_t1,
+            L::c(cpu, 2.0).madd(n1840, L::c(cpu, 2.0).madd(w5_t1 * f5_1_t4, n1835)),
+        );
+    store(&a[1363], n1978.store());
+    let n1832 = L::load(cpu, load(&a[1299]));
+    let f5_7_t1 = L::c(cpu, 2.0) * n1832;
+    let f5_1_t16 = L::load(cpu, load(&a[1154]));
+    let f5_7_2 = wd5_4 + (L::c(cpu, 2.0).madd(f5_1_t16, -f5_7_t1));
+    store(&a[1364], f5_7_2.store());
+    let f5_8_4 = f5_6_t1 + (L::c(cpu, -2.0).madd(f5_4_t2, -f5_5_t1));
+    store(&a[1365], f5_8_4.store());
+    let f5_9_5 = f5_4_t4 - f5_4_t5;
+    store(&a[1366], f5_9_5.store());
+    let n2088 = f5_1_t10 - f5_4_t3;
+    store(&a[1367], n2088.store());
+    let f5_9_0 = wd4_5 + (f5_1_t4.madd(f5_1_t7, f5_7_t1 - f5_1_t16));
+    store(&a[1368], f5_9_0.store());
+    let a5_2 = L::load(cpu, load(&a[353]));
+    let a5_1 = L::load(cpu, load(&a[352]));
+    let a5_3 = L::load(cpu, load(&a[354]));
+    let n6114 = a5_3.madd(f5_3_0, a5_2.madd(f5_2_0, a5_1 * f5_1_0));
+    store(&a[1369], n6114.store());
+    let n6115 = (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1));
+    store(&a[1370], n6115.store());
+    let f5_9_4 = L::load(cpu, load(&a[1167]));
+    let a5_9 = L::load(cpu, load(&a[360]));
+    let a5_8 = L::load(cpu, load(&a[359]));
+    let a5_7 = L::load(cpu, load(&a[358]));
+    let a5_10 = L::load(cpu, load(&a[361]));
+    let n6174 = a5_10.madd(f5_7_2, a5_9.madd(f5_9_4, a5_8.madd(f5_8_4, a5_7 * f5_5_0)));
+    store(&a[1371], n6174.store());
+    let a4_7 = L::load(cpu, load(&a[336]));
+    let n6249 = a4_7 * f4_7_3;
+    store(&a[1372], n6249.store());
+    let a3_1 = L::load(cpu, load(&a[320]));
+    let n6320 = a3_1 * f3_1_1;
+    store(&a[1373], n6320.store());
+    let a3_7 = L::load(cpu, load(&a[326]));
+    let n6357 = a3_7 * f3_7_3;
+    store(&a[1374], n6357.store());
+    let f3_9_4 = L::load(cpu, load(&a[1104]));
+    let a3_9 = L::load(cpu, load(&a[328]));
+    let a3_8 = L::load(cpu, load(&a[327]));
+    let n6358 = L::load(cpu, load(&a[1107]));
+    let a3_10 = L::load(cpu, load(&a[329]));
+    let n6389 = a3_10.madd(f3_7_2, a3_9.madd(f3_9_4, a3_8.madd(f3_8_4, n6358)));
+    store(&a[1375], n6389.store());
+}
+/// Task 22 `f_3^1..9+adot_3^1..10+F_3+…`: 130 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_22_fma(a) };
+    }
+    task_22_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_22_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_22_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let w3_4 = L::load(cpu, load(&a[929]));
+    let v3_4 = L::load(cpu, load(&a[750]));
+    let ebar3_4 = w3_4 - v3_4;
+    store(&a[1376], ebar3_4.store());
+    let f3_1_t12 = L::load(cpu, load(&a[1078]));
+    let f3_1_t13 = L::load(cpu, load(&a[1079]));
     let f3_1_2 = f3_1_t12 - f3_1_t13;
-    let e3_1 = L::load(cpu, load(&a[916]));
-    let f3_1_1 = L::load(cpu, load(&a[923]));
-    let adot3_1_t1 = e3_1 * f3_1_1;
-    let e3_2 = L::load(cpu, load(&a[806]));
-    let f3_1_0 = L::load(cpu, load(&a[924]));
-    let e3_0 = L::load(cpu, load(&a[915]));
+    let ebar3_1 = L::load(cpu, load(&a[1073]));
+    let f3_1_1 = L::load(cpu, load(&a[1329]));
+    let adot3_1_t1 = ebar3_1 * f3_1_1;
     let p3_1 = L::load(cpu, load(&a[132]));
-    let adot3_1 = -(p3_1 * (e3_2.madd(f3_1_2, e3_0.madd(f3_1_0, adot3_1_t1))));
+    let ebar3_2 = L::load(cpu, load(&a[1074]));
+    let f3_1_0 = L::load(cpu, load(&a[1080]));
+    let ebar3_0 = L::load(cpu, load(&a[1072]));
+    let adot3_1 = p3_1 * (ebar3_2.madd(f3_1_2, ebar3_0.madd(f3_1_0, adot3_1_t1)));
     store(&a[514], adot3_1.store());
     let f3_2_2 = f3_1_t13 - f3_1_t12;
-    let f3_2_1 = L::load(cpu, load(&a[926]));
-    let f3_2_0 = L::load(cpu, load(&a[925]));
+    let n912 = L::load(cpu, load(&a[1328]));
+    let wd3_t1 = L::load(cpu, load(&a[753]));
+    let f3_2_1 = n912 - wd3_t1;
     let p3_2 = L::load(cpu, load(&a[133]));
-    let adot3_2 = -(p3_2 * (e3_2.madd(f3_2_2, e3_1.madd(f3_2_1, e3_0 * f3_2_0))));
+    let f3_2_0 = L::load(cpu, load(&a[1081]));
+    let adot3_2 = p3_2 * (ebar3_2.madd(f3_2_2, ebar3_1.madd(f3_2_1, ebar3_0 * f3_2_0)));
     store(&a[515], adot3_2.store());
-    let wd3_2 = L::load(cpu, load(&a[751]));
+    let wd3_2 = L::load(cpu, load(&a[758]));
     let f3_3_2 = wd3_2 + (f3_1_t12 + f3_1_t13);
-    let f3_3_0 = L::load(cpu, load(&a[928]));
     let p3_3 = L::load(cpu, load(&a[134]));
-    let adot3_3 = -(p3_3 * (e3_2.madd(f3_3_2, e3_0.madd(f3_3_0, -adot3_1_t1))));
+    let f3_3_0 = L::load(cpu, load(&a[1082]));
+    let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, ebar3_0.madd(f3_3_0, -adot3_1_t1)));
     store(&a[516], adot3_3.store());
-    let f3_5_t1 = L::load(cpu, load(&a[934]));
-    let f3_4_t5 = L::load(cpu, load(&a[930]));
-    let f3_5_1 = L::c(cpu, 2.0).madd(f3_5_t1, -f3_4_t5);
-    let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t13, wd3_2);
-    store(&a[976], f3_5_0.store());
-    let f3_5_2 = L::load(cpu, load(&a[935]));
+    let n983 = L::load(cpu, load(&a[1085]));
+    let f3_4_0 = n983 - wd3_t1;
+    let p3_4 = L::load(cpu, load(&a[135]));
+    let f3_4_2 = L::load(cpu, load(&a[1083]));
+    let f3_4_1 = L::load(cpu, load(&a[1087]));
+    let adot3_4 = p3_4 * (ebar3_2.madd(f3_4_2, ebar3_1.madd(f3_4_1, ebar3_0 * f3_4_0)));
+    store(&a[517], adot3_4.store());
+    let wd3_0 = L::load(cpu, load(&a[757]));
+    let n1004 = L::load(cpu, load(&a[1089]));
+    let f3_5_2 = wd3_0 + n1004;
     let p3_5 = L::load(cpu, load(&a[136]));
-    let adot3_5 = -(p3_5 * (e3_2.madd(f3_5_2, e3_1.madd(f3_5_1, e3_0 * f3_5_0))));
+    let f3_5_1 = L::load(cpu, load(&a[1088]));
+    let f3_5_0 = L::load(cpu, load(&a[1090]));
+    let adot3_5 = p3_5 * (ebar3_2.madd(f3_5_2, ebar3_1.madd(f3_5_1, ebar3_0 * f3_5_0)));
     store(&a[518], adot3_5.store());
     let f3_6_t2 = L::c(cpu, 2.0) * f3_1_t12;
     let f3_6_1 = wd3_2 + f3_6_t2;
-    let f3_1_t10 = L::load(cpu, load(&a[922]));
-    let wd3_t1 = L::load(cpu, load(&a[748]));
+    let f3_1_t10 = L::load(cpu, load(&a[1076]));
     let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t10, -wd3_t1);
-    let f3_6_0 = L::load(cpu, load(&a[937]));
     let p3_6 = L::load(cpu, load(&a[137]));
-    let adot3_6 = -(p3_6 * (e3_2.madd(f3_6_2, e3_1.madd(f3_6_1, e3_0 * f3_6_0))));
+    let f3_6_0 = L::load(cpu, load(&a[1092]));
+    let adot3_6 = p3_6 * (ebar3_2.madd(f3_6_2, ebar3_1.madd(f3_6_1, ebar3_0 * f3_6_0)));
     store(&a[519], adot3_6.store());
-    let f3_1_t5 = L::load(cpu, load(&a[920]));
-    let f3_7_t1 = L::c(cpu, 2.0) * (w3_0 * f3_1_t5);
-    let wd3_5 = L::load(cpu, load(&a[914]));
-    let f3_7_1 = L::c(cpu, -2.0).madd(f3_1_t16, -f3_7_t1) - wd3_5;
-    let wd3_4 = L::load(cpu, load(&a[753]));
-    let n1090 = L::load(cpu, load(&a[940]));
-    let f3_7_2 = wd3_4 + n1090;
-    store(&a[977], f3_7_2.store());
-    let f3_8_1 = L::load(cpu, load(&a[938]));
-    let n1100 = e3_2.madd(f3_7_2, (-e3_0).madd(f3_8_1, e3_1 * f3_7_1));
-    store(&a[978], n1100.store());
-    let f3_8_0 = wd3_5 + (L::c(cpu, 2.0).madd(f3_1_t16, f3_7_t1));
-    store(&a[979], f3_8_0.store());
-    let n1140 = L::load(cpu, load(&a[942]));
-    let wd3_3 = L::load(cpu, load(&a[913]));
-    let f3_8_2 = n1140 - wd3_3;
-    store(&a[980], f3_8_2.store());
-    let n1144 = L::load(cpu, load(&a[754]));
-    let f3_8_3 = n1144 - f3_6_t2;
-    let e3_3 = L::load(cpu, load(&a[917]));
-    let n1155 = e3_3.madd(f3_8_3, e3_2.madd(f3_8_2, e3_1.madd(f3_8_1, e3_0 * f3_8_0)));
-    store(&a[981], n1155.store());
-    let n1186 = L::load(cpu, load(&a[945]));
-    let f3_9_0 = n1186 - wd3_4;
-    let w3_2 = L::load(cpu, load(&a[690]));
-    let n1187 = L::load(cpu, load(&a[946]));
-    let f3_9_1 = wd3_3 + ((-w3_2).madd(f3_1_t5, n1187));
-    store(&a[982], f3_9_1.store());
-    let f3_9_3 = L::load(cpu, load(&a[947]));
-    let n1201 = e3_3.madd(f3_9_3, e3_1.madd(f3_9_1, e3_0 * f3_9_0));
-    store(&a[983], n1201.store());
-    let a3_6 = L::load(cpu, load(&a[325]));
+    let f3_4_t6 = L::load(cpu, load(&a[1084]));
+    let f3_7_5 = wd3_t1 + f3_4_t6;
+    let p3_7 = L::load(cpu, load(&a[138]));
+    let ebar3_5 = L::load(cpu, load(&a[931]));
+    let n1087 = L::load(cpu, load(&a[1332]));
+    let adot3_7 = p3_7 * (ebar3_5.madd(f3_7_5, ebar3_4.madd(f3_5_0, n1087)));
+    store(&a[520], adot3_7.store());
+    let n1124 = L::load(cpu, load(&a[1099]));
+    let wd3_3 = L::load(cpu, load(&a[759]));
+    let f3_8_2 = n1124 - wd3_3;
+    store(&a[1377], f3_8_2.store());
+    let n1128 = L::load(cpu, load(&a[761]));
+    let f3_8_3 = n1128 - f3_6_t2;
+    let f3_4_t7 = L::load(cpu, load(&a[1086]));
+    let f3_8_5 = wd3_0 - f3_4_t7;
+    store(&a[1378], f3_8_5.store());
+    let f3_8_1 = L::load(cpu, load(&a[1093]));
+    let f3_8_0 = L::load(cpu, load(&a[1334]));
+    let ebar3_3 = L::load(cpu, load(&a[1075]));
+    let n1139 = ebar3_3
+        .madd(f3_8_3, ebar3_2.madd(f3_8_2, ebar3_1.madd(f3_8_1, ebar3_0 * f3_8_0)));
+    store(&a[1379], n1139.store());
+    let n1171 = L::load(cpu, load(&a[1102]));
+    let f3_9_1 = wd3_3 + n1171;
+    let n1172 = L::load(cpu, load(&a[1103]));
+    let f3_9_3 = n1172 - wd3_t1;
+    let p3_9 = L::load(cpu, load(&a[140]));
+    let f3_9_5 = L::load(cpu, load(&a[1100]));
+    let f3_9_4 = L::load(cpu, load(&a[1104]));
+    let f3_9_0 = L::load(cpu, load(&a[1335]));
+    let adot3_9 = p3_9
+        * (ebar3_5
+            .madd(
+                f3_9_5,
+                ebar3_4
+                    .madd(
+                        f3_9_4,
+                        ebar3_3.madd(f3_9_3, ebar3_1.madd(f3_9_1, ebar3_0 * f3_9_0)),
+                    ),
+            ));
+    store(&a[522], adot3_9.store());
+    let n1219 = L::load(cpu, load(&a[1106]));
+    let f3_7_2 = L::load(cpu, load(&a[1331]));
+    let n1221 = ebar3_4.madd(f3_7_2, n1219);
+    store(&a[1380], n1221.store());
     let a3_5 = L::load(cpu, load(&a[324]));
-    let f3_4_2 = L::load(cpu, load(&a[931]));
     let a3_4 = L::load(cpu, load(&a[323]));
     let a3_3 = L::load(cpu, load(&a[322]));
     let a3_2 = L::load(cpu, load(&a[321]));
     let a3_1 = L::load(cpu, load(&a[320]));
-    let a3_7 = L::load(cpu, load(&a[326]));
-    let n6471 = a3_7
+    let a3_6 = L::load(cpu, load(&a[325]));
+    let n6352 = a3_6
         .madd(
-            f3_7_2,
-            a3_6
+            f3_6_2,
+            a3_5
                 .madd(
-                    f3_6_2,
-                    a3_5
+                    f3_5_2,
+                    a3_4
                         .madd(
-                            f3_5_2,
-                            a3_4
-                                .madd(
-                                    f3_4_2,
-                                    a3_3.madd(f3_3_2, a3_2.madd(f3_2_2, a3_1 * f3_1_2)),
-                                ),
+                            f3_4_2,
+                            a3_3.madd(f3_3_2, a3_2.madd(f3_2_2, a3_1 * f3_1_2)),
                         ),
                 ),
         );
-    store(&a[984], n6471.store());
-    let f3_4_1 = L::load(cpu, load(&a[933]));
+    store(&a[1381], n6352.store());
     let a3_8 = L::load(cpu, load(&a[327]));
-    let n6479 = a3_8
-        .madd(
-            f3_8_1,
-            a3_7
-                .madd(
-                    f3_7_1,
-                    a3_6
-                        .madd(
-                            f3_6_1,
-                            a3_5
-                                .madd(
-                                    f3_5_1,
-                                    a3_4
-                                        .madd(
-                                            f3_4_1,
-                                            (-a3_3).madd(f3_1_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1)),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[985], n6479.store());
-    let f3_4_0 = L::load(cpu, load(&a[932]));
+    let a3_7 = L::load(cpu, load(&a[326]));
     let a3_9 = L::load(cpu, load(&a[328]));
-    let n6489 = a3_9
+    let n6380 = a3_9
         .madd(
             f3_9_0,
             a3_8
@@ -1288,1024 +2479,177 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[986], n6489.store());
-    let f3_7_3 = L::load(cpu, load(&a[939]));
-    let f3_10_3 = L::load(cpu, load(&a[948]));
-    let a3_10 = L::load(cpu, load(&a[329]));
-    let n6497 = a3_10.madd(f3_10_3, a3_9.madd(f3_9_3, a3_8.madd(f3_8_3, a3_7 * f3_7_3)));
-    store(&a[987], n6497.store());
-}
-/// Task 12 `v_5..6+w_6..7`: 11 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_12_fma(a) };
-    }
-    task_12_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_12_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_0 = L::load(cpu, load(&a[810]));
-    let X5_00 = L::load(cpu, load(&a[730]));
-    let v5_t2 = v4_0 * X5_00;
-    let v5_t3 = L::load(cpu, load(&a[812]));
-    let v5_0 = v5_t2 + v5_t3;
-    store(&a[992], v5_0.store());
-    let n1739 = L::c(cpu, -0.1) * v5_t2;
-    store(&a[993], n1739.store());
-    let X6_00 = L::load(cpu, load(&a[784]));
-    let v6_t1 = v5_0 * X6_00;
-    store(&a[994], v6_t1.store());
-    let v6_t2 = L::load(cpu, load(&a[785]));
-    let v6_0 = v6_t1 - v6_t2;
-    store(&a[995], v6_0.store());
-    let X6_01 = L::load(cpu, load(&a[783]));
-    let v6_t3 = v5_0 * X6_01;
-    store(&a[996], v6_t3.store());
-    let w6_t1 = L::load(cpu, load(&a[787]));
-    let w6_t2 = L::load(cpu, load(&a[788]));
-    let w6_0 = w6_t1 - w6_t2;
-    store(&a[997], w6_0.store());
-    let X7_01 = L::load(cpu, load(&a[822]));
-    let w7_t3 = w6_0 * X7_01;
-    store(&a[998], w7_t3.store());
-    let w7_t4 = L::load(cpu, load(&a[827]));
-    let n2692 = (-L::c(cpu, 0.2)).madd(w7_t3, L::c(cpu, 0.2) * w7_t4);
-    store(&a[999], n2692.store());
-}
-/// Task 13 `qdr_8..9+v_7..10+w_7..10+X_10+…`: 48 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_13_fma(a) };
-    }
-    task_13_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_13_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d8 = L::load(cpu, load(&a[55]));
-    let q_d8 = L::load(cpu, load(&a[53]));
-    let q8 = L::load(cpu, load(&a[49]));
-    let lambda8 = L::load(cpu, load(&a[193]));
-    let qdr8 = (-lambda8).madd(q8 - q_d8, qd_d8);
-    store(&a[1008], qdr8.store());
-    let qd8 = L::load(cpu, load(&a[51]));
-    let s8 = qd8 - qdr8;
-    store(&a[1009], s8.store());
-    let qd_d9 = L::load(cpu, load(&a[70]));
-    let q_d9 = L::load(cpu, load(&a[68]));
-    let q9 = L::load(cpu, load(&a[64]));
-    let lambda9 = L::load(cpu, load(&a[224]));
-    let qdr9 = (-lambda9).madd(q9 - q_d9, qd_d9);
-    store(&a[1010], qdr9.store());
-    let qd9 = L::load(cpu, load(&a[66]));
-    let s9 = qd9 - qdr9;
-    store(&a[1011], s9.store());
-    let v6_0 = L::load(cpu, load(&a[995]));
-    let X7_01 = L::load(cpu, load(&a[822]));
-    let v7_t3 = v6_0 * X7_01;
-    let v7_t4 = L::load(cpu, load(&a[825]));
-    let v7_2 = v7_t3 - v7_t4;
-    let n2668 = (-L::c(cpu, 0.2)).madd(v7_t3, L::c(cpu, 0.2) * v7_t4);
-    store(&a[1012], n2668.store());
-    let w7_t3 = L::load(cpu, load(&a[998]));
-    let w7_t4 = L::load(cpu, load(&a[827]));
-    let w7_2 = w7_t3 - w7_t4;
-    store(&a[1013], w7_2.store());
-    let e7_2 = v7_2 - w7_2;
-    store(&a[1014], e7_2.store());
-    let f7_1_t3 = L::c(cpu, 0.5) * v7_2;
-    store(&a[1015], f7_1_t3.store());
-    let w7_1 = L::load(cpu, load(&a[791]));
-    let f7_1_t9 = w7_1 * f7_1_t3;
-    store(&a[1016], f7_1_t9.store());
-    let f7_4_t8 = L::c(cpu, 2.0) * f7_1_t9;
-    store(&a[1017], f7_4_t8.store());
-    let v8_2 = qd8 + v7_2;
-    store(&a[1018], v8_2.store());
-    let n3157 = L::c(cpu, 0.4318) * v8_2;
-    store(&a[1019], n3157.store());
-    let w8_2 = qdr8 + w7_2;
-    store(&a[1020], w8_2.store());
-    let n3179 = L::c(cpu, 0.4318) * w8_2;
-    store(&a[1021], n3179.store());
-    let e8_2 = v8_2 - w8_2;
-    store(&a[1022], e8_2.store());
-    let v9_t1 = qd9 + v8_2;
-    store(&a[1023], v9_t1.store());
-    let v9_1 = -v9_t1;
-    let w9_t1 = qdr9 + w8_2;
-    store(&a[1024], w9_t1.store());
-    let e9_1 = w9_t1 - v9_t1;
-    store(&a[1025], e9_1.store());
-    let f9_1_t2 = L::c(cpu, 0.5) * v9_1;
-    store(&a[1026], f9_1_t2.store());
-    let q10 = L::load(cpu, load(&a[65]));
-    let sincos_q10 = q10.sin_cos();
-    let X10_01 = sincos_q10.0;
-    store(&a[1027], X10_01.store());
-    let X10_00 = sincos_q10.1;
-    store(&a[1028], X10_00.store());
-    let v10_t2 = v9_t1 * X10_01;
-    store(&a[1029], v10_t2.store());
-    let v10_t4 = v9_t1 * X10_00;
-    store(&a[1030], v10_t4.store());
-    let w10_t2 = w9_t1 * X10_01;
-    store(&a[1031], w10_t2.store());
-    let w10_t4 = w9_t1 * X10_00;
-    store(&a[1032], w10_t4.store());
-}
-/// Task 14 `v_6..9+w_7..9+X_8..9+…`: 74 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_14_fma(a) };
-    }
-    task_14_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_14_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d10 = L::load(cpu, load(&a[71]));
-    let q_d10 = L::load(cpu, load(&a[69]));
-    let q10 = L::load(cpu, load(&a[65]));
-    let lambda10 = L::load(cpu, load(&a[225]));
-    let qdr10 = (-lambda10).madd(q10 - q_d10, qd_d10);
-    store(&a[1040], qdr10.store());
-    let qd10 = L::load(cpu, load(&a[67]));
-    let s10 = qd10 - qdr10;
-    store(&a[1041], s10.store());
-    let v6_t3 = L::load(cpu, load(&a[996]));
-    let v6_t4 = L::load(cpu, load(&a[786]));
-    let v6_2 = v6_t3 + v6_t4;
-    store(&a[1042], v6_2.store());
-    let qd7 = L::load(cpu, load(&a[50]));
-    let v7_1 = qd7 + v6_2;
-    store(&a[1043], v7_1.store());
-    let v6_0 = L::load(cpu, load(&a[995]));
-    let X7_00 = L::load(cpu, load(&a[823]));
-    let v7_t1 = v6_0 * X7_00;
-    store(&a[1044], v7_t1.store());
-    let v7_t2 = L::load(cpu, load(&a[824]));
-    let v7_0 = v7_t1 + v7_t2;
-    store(&a[1045], v7_0.store());
-    let w6_0 = L::load(cpu, load(&a[997]));
-    let w7_t1 = w6_0 * X7_00;
-    store(&a[1046], w7_t1.store());
-    let w7_t2 = L::load(cpu, load(&a[826]));
-    let w7_0 = w7_t1 + w7_t2;
-    store(&a[1047], w7_0.store());
-    let q8 = L::load(cpu, load(&a[49]));
-    let sincos_q8 = q8.sin_cos();
-    let X8_01 = sincos_q8.0;
-    store(&a[1048], X8_01.store());
-    let X8_00 = sincos_q8.1;
-    store(&a[1049], X8_00.store());
-    let v8_0 = v7_1.madd(X8_01, v7_0 * X8_00);
-    store(&a[1050], v8_0.store());
-    let v8_t1 = v7_0 * X8_01;
-    store(&a[1051], v8_t1.store());
-    let v8_t2 = v7_1 * X8_00;
-    store(&a[1052], v8_t2.store());
-    let v8_1 = v8_t2 - v8_t1;
-    store(&a[1053], v8_1.store());
-    let w7_1 = L::load(cpu, load(&a[791]));
-    let w8_0 = w7_1.madd(X8_01, w7_0 * X8_00);
-    store(&a[1054], w8_0.store());
-    let w8_t1 = w7_0 * X8_01;
-    store(&a[1055], w8_t1.store());
-    let w8_t2 = w7_1 * X8_00;
-    store(&a[1056], w8_t2.store());
-    let w8_1 = w8_t2 - w8_t1;
-    store(&a[1057], w8_1.store());
-    let q9 = L::load(cpu, load(&a[64]));
-    let sincos_q9 = q9.sin_cos();
-    let X9_01 = sincos_q9.0;
-    store(&a[1058], X9_01.store());
-    let X9_00 = sincos_q9.1;
-    store(&a[1059], X9_00.store());
-    let v9_t2 = v8_0 * X9_00;
-    store(&a[1060], v9_t2.store());
-    let v9_t3 = v8_1 * X9_01;
-    store(&a[1061], v9_t3.store());
-    let v9_t4 = v8_0 * X9_01;
-    store(&a[1062], v9_t4.store());
-    let v9_t5 = v8_1 * X9_00;
-    let v9_2 = v9_t5 - v9_t4;
-    store(&a[1063], v9_2.store());
-    let n3611 = (-L::c(cpu, 0.15005)).madd(v9_t4, L::c(cpu, 0.15005) * v9_t5);
-    store(&a[1064], n3611.store());
-    let n3617 = L::c(cpu, 0.0203) * v9_t5;
-    store(&a[1065], n3617.store());
-    let w9_t2 = w8_0 * X9_00;
-    store(&a[1066], w9_t2.store());
-    let w9_t3 = w8_1 * X9_01;
-    store(&a[1067], w9_t3.store());
-    let w9_t4 = w8_0 * X9_01;
-    store(&a[1068], w9_t4.store());
-    let w9_t5 = w8_1 * X9_00;
-    store(&a[1069], w9_t5.store());
-    let w9_2 = w9_t5 - w9_t4;
-    store(&a[1070], w9_2.store());
-    let n3645 = (-L::c(cpu, 0.15005)).madd(w9_t4, L::c(cpu, 0.15005) * w9_t5);
-    store(&a[1071], n3645.store());
-    let w9_t6 = (-L::c(cpu, 0.0203)).madd(w9_t4, L::c(cpu, 0.0203) * w9_t5);
-    store(&a[1072], w9_t6.store());
-}
-/// Task 15 `qddr_5..7+wd_4..9+f_4^1,3,7^1..2,5,8^7`: 81 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_15_fma(a) };
-    }
-    task_15_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_15_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d5 = L::load(cpu, load(&a[40]));
-    let qd_d5 = L::load(cpu, load(&a[38]));
-    let qd5 = L::load(cpu, load(&a[34]));
-    let lambda5 = L::load(cpu, load(&a[160]));
-    let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
-    let qdd_d6 = L::load(cpu, load(&a[41]));
-    let qd_d6 = L::load(cpu, load(&a[39]));
-    let qd6 = L::load(cpu, load(&a[35]));
-    let lambda6 = L::load(cpu, load(&a[161]));
-    let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
-    let qdd_d7 = L::load(cpu, load(&a[56]));
-    let qd_d7 = L::load(cpu, load(&a[54]));
-    let qd7 = L::load(cpu, load(&a[50]));
-    let lambda7 = L::load(cpu, load(&a[192]));
-    let qddr7 = (-lambda7).madd(qd7 - qd_d7, qdd_d7);
-    let wd4_t7 = L::load(cpu, load(&a[890]));
-    let wd4_t8 = L::load(cpu, load(&a[891]));
-    let wd4_2 = wd4_t7 + wd4_t8;
-    store(&a[1088], wd4_2.store());
-    let f4_1_t11 = L::load(cpu, load(&a[897]));
-    let f4_1_t12 = L::load(cpu, load(&a[898]));
-    let f4_3_2 = wd4_2 + (f4_1_t12 - f4_1_t11);
-    store(&a[1089], f4_3_2.store());
-    let wd5_t1 = qddr5 + wd4_2;
-    store(&a[1090], wd5_t1.store());
-    let X5_01 = L::load(cpu, load(&a[729]));
-    let wd5_t3 = L::load(cpu, load(&a[846]));
-    let wd5_t7 = X5_01 * wd5_t3;
-    let wd5_t6 = L::load(cpu, load(&a[900]));
-    let wd5_0 = wd5_t6 + wd5_t7;
-    store(&a[1091], wd5_0.store());
-    let wd5_t9 = L::load(cpu, load(&a[847]));
-    let wd5_t8 = L::load(cpu, load(&a[901]));
-    let wd5_2 = wd5_t9 - wd5_t8;
-    store(&a[1092], wd5_2.store());
-    let n1807 = (-L::c(cpu, 0.1)).madd(wd5_t7, L::c(cpu, -0.1) * wd5_t6);
-    store(&a[1093], n1807.store());
-    let wd6_1 = qddr6 + wd5_2;
-    store(&a[1094], wd6_1.store());
-    let v5_t1 = L::load(cpu, load(&a[776]));
-    let qdr6 = L::load(cpu, load(&a[800]));
-    let wd6_t1 = (-qdr6).madd(v5_t1, wd5_0);
-    let v5_0 = L::load(cpu, load(&a[992]));
-    let wd6_t2 = qdr6.madd(v5_0, wd5_t1);
-    let X6_00 = L::load(cpu, load(&a[784]));
-    let wd6_t5 = X6_00 * wd6_t1;
-    store(&a[1095], wd6_t5.store());
-    let X6_01 = L::load(cpu, load(&a[783]));
-    let wd6_t6 = X6_01 * wd6_t2;
-    store(&a[1096], wd6_t6.store());
-    let wd6_0 = wd6_t5 - wd6_t6;
-    store(&a[1097], wd6_0.store());
-    let wd6_t7 = X6_01 * wd6_t1;
-    let wd6_t8 = X6_00 * wd6_t2;
-    let wd6_2 = wd6_t7 + wd6_t8;
-    store(&a[1098], wd6_2.store());
-    let n2267 = (-L::c(cpu, 0.1)).madd(wd6_t8, L::c(cpu, -0.1) * wd6_t7);
-    store(&a[1099], n2267.store());
-    let n2275 = (-L::c(cpu, 0.1)).madd(wd6_t6, L::c(cpu, 0.1) * wd6_t5);
-    store(&a[1100], n2275.store());
-    let wd7_1 = qddr7 + wd6_2;
-    store(&a[1101], wd7_1.store());
-    let v6_1 = L::load(cpu, load(&a[820]));
-    let qdr7 = L::load(cpu, load(&a[770]));
-    let wd7_t1 = qdr7.madd(v6_1, wd6_0);
-    let v6_t1 = L::load(cpu, load(&a[994]));
-    let v6_t2 = L::load(cpu, load(&a[785]));
-    let wd7_t2 = qdr7.madd(v6_t2 - v6_t1, wd6_1);
-    let X7_00 = L::load(cpu, load(&a[823]));
-    let wd7_t5 = X7_00 * wd7_t1;
-    let X7_01 = L::load(cpu, load(&a[822]));
-    let wd7_t6 = X7_01 * wd7_t2;
-    let wd7_0 = wd7_t5 + wd7_t6;
-    store(&a[1102], wd7_0.store());
-    let wd7_t7 = X7_01 * wd7_t1;
-    store(&a[1103], wd7_t7.store());
-    let wd7_t8 = X7_00 * wd7_t2;
-    store(&a[1104], wd7_t8.store());
-    let wd7_2 = wd7_t7 - wd7_t8;
-    store(&a[1105], wd7_2.store());
-    let n2730 = (-L::c(cpu, 0.2)).madd(wd7_t7, L::c(cpu, 0.2) * wd7_t8);
-    store(&a[1106], n2730.store());
-    let n2737 = L::c(cpu, 0.2).madd(wd7_t6, L::c(cpu, 0.2) * wd7_t5);
-    store(&a[1107], n2737.store());
-    let v7_0 = L::load(cpu, load(&a[1045]));
-    let f7_1_t1 = L::c(cpu, 0.5) * v7_0;
-    store(&a[1108], f7_1_t1.store());
-    let w7_2 = L::load(cpu, load(&a[1013]));
-    let f7_1_t10 = w7_2 * f7_1_t1;
-    store(&a[1109], f7_1_t10.store());
-    let w7_0 = L::load(cpu, load(&a[1047]));
-    let f7_1_t3 = L::load(cpu, load(&a[1015]));
-    let f7_1_t11 = w7_0 * f7_1_t3;
-    store(&a[1110], f7_1_t11.store());
-    let f7_1_1 = f7_1_t10 + f7_1_t11;
-    store(&a[1111], f7_1_1.store());
-    let f7_2_1 = wd7_1 + (f7_1_t10 - f7_1_t11);
-    store(&a[1112], f7_2_1.store());
-    let f7_5_t1 = w7_2 * f7_1_t3;
-    store(&a[1113], f7_5_t1.store());
-    let v7_1 = L::load(cpu, load(&a[1043]));
-    let qdr8 = L::load(cpu, load(&a[1008]));
-    let wd8_t1 = qdr8.madd(v7_1, wd7_0);
-    let wd8_t2 = (-qdr8).madd(v7_0, wd7_1);
-    let X8_00 = L::load(cpu, load(&a[1049]));
-    let X8_01 = L::load(cpu, load(&a[1048]));
-    let wd8_0 = X8_01.madd(wd8_t2, X8_00 * wd8_t1);
-    store(&a[1114], wd8_0.store());
-    let wd8_t5 = X8_01 * wd8_t1;
-    let wd8_t6 = X8_00 * wd8_t2;
-    let wd8_1 = wd8_t6 - wd8_t5;
-    store(&a[1115], wd8_1.store());
-    let n3225 = (-L::c(cpu, 0.4318)).madd(wd8_t6, L::c(cpu, 0.4318) * wd8_t5);
-    store(&a[1116], n3225.store());
-    let n3426 = wd8_t5 - wd8_t6;
-    store(&a[1117], n3426.store());
-    let v8_1 = L::load(cpu, load(&a[1053]));
-    let qdr9 = L::load(cpu, load(&a[1010]));
-    let wd9_t2 = qdr9.madd(v8_1, wd8_0);
-    store(&a[1118], wd9_t2.store());
-    let v8_0 = L::load(cpu, load(&a[1050]));
-    let wd9_t3 = (-qdr9).madd(v8_0, wd8_1);
-    store(&a[1119], wd9_t3.store());
-    let X9_00 = L::load(cpu, load(&a[1059]));
-    let wd9_t6 = X9_00 * wd9_t2;
-    store(&a[1120], wd9_t6.store());
-    let n3703 = L::c(cpu, -0.15005) * wd9_t6;
-    store(&a[1121], n3703.store());
-}
-/// Task 16 `v_9..12+w_9..11+X_11..12+…`: 81 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_16_fma(a) };
-    }
-    task_16_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_16_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d12 = L::load(cpu, load(&a[87]));
-    let q_d12 = L::load(cpu, load(&a[85]));
-    let q12 = L::load(cpu, load(&a[81]));
-    let lambda12 = L::load(cpu, load(&a[257]));
-    let qdr12 = (-lambda12).madd(q12 - q_d12, qd_d12);
-    store(&a[1136], qdr12.store());
-    let v9_t2 = L::load(cpu, load(&a[1060]));
-    let v9_t3 = L::load(cpu, load(&a[1061]));
-    let v9_0 = v9_t2 + v9_t3;
-    store(&a[1137], v9_0.store());
-    let w9_t2 = L::load(cpu, load(&a[1066]));
-    let w9_t3 = L::load(cpu, load(&a[1067]));
-    let w9_0 = w9_t2 + w9_t3;
-    store(&a[1138], w9_0.store());
-    let e9_0 = v9_0 - w9_0;
-    store(&a[1139], e9_0.store());
-    let f9_1_t1 = L::c(cpu, 0.5) * v9_0;
-    store(&a[1140], f9_1_t1.store());
-    let v9_2 = L::load(cpu, load(&a[1063]));
-    let f9_1_t3 = L::c(cpu, 0.5) * v9_2;
-    store(&a[1141], f9_1_t3.store());
-    let qd10 = L::load(cpu, load(&a[67]));
-    let v10_1 = qd10 + v9_2;
-    store(&a[1142], v10_1.store());
-    let X10_00 = L::load(cpu, load(&a[1028]));
-    let v10_t1 = v9_0 * X10_00;
-    store(&a[1143], v10_t1.store());
-    let v10_t2 = L::load(cpu, load(&a[1029]));
-    let v10_0 = v10_t1 - v10_t2;
-    store(&a[1144], v10_0.store());
-    let X10_01 = L::load(cpu, load(&a[1027]));
-    let v10_t3 = v9_0 * X10_01;
-    let v10_t4 = L::load(cpu, load(&a[1030]));
-    let v10_2 = v10_t3 + v10_t4;
-    store(&a[1145], v10_2.store());
-    let n4104 = (-L::c(cpu, 0.4318)).madd(v10_t4, L::c(cpu, -0.4318) * v10_t3);
-    store(&a[1146], n4104.store());
-    let n4112 = (-L::c(cpu, 0.4318)).madd(v10_t2, L::c(cpu, 0.4318) * v10_t1);
-    store(&a[1147], n4112.store());
-    let qdr10 = L::load(cpu, load(&a[1040]));
-    let w9_2 = L::load(cpu, load(&a[1070]));
-    let w10_1 = qdr10 + w9_2;
-    store(&a[1148], w10_1.store());
-    let w10_t1 = w9_0 * X10_00;
-    store(&a[1149], w10_t1.store());
-    let w10_t2 = L::load(cpu, load(&a[1031]));
-    let w10_0 = w10_t1 - w10_t2;
-    store(&a[1150], w10_0.store());
-    let w10_t3 = w9_0 * X10_01;
-    let w10_t4 = L::load(cpu, load(&a[1032]));
-    let w10_2 = w10_t3 + w10_t4;
-    store(&a[1151], w10_2.store());
-    let n4129 = (-L::c(cpu, 0.4318)).madd(w10_t4, L::c(cpu, -0.4318) * w10_t3);
-    store(&a[1152], n4129.store());
-    let q11 = L::load(cpu, load(&a[80]));
-    let sincos_q11 = q11.sin_cos();
-    let X11_01 = sincos_q11.0;
-    store(&a[1153], X11_01.store());
-    let X11_00 = sincos_q11.1;
-    store(&a[1154], X11_00.store());
-    let qd11 = L::load(cpu, load(&a[82]));
-    let v11_t1 = qd11 + v10_2;
-    store(&a[1155], v11_t1.store());
-    let v11_t2 = v10_0 * X11_00;
-    let v11_t3 = v10_1 * X11_01;
-    let v11_0 = v11_t2 + v11_t3;
-    store(&a[1156], v11_0.store());
-    let v11_t4 = v10_0 * X11_01;
-    store(&a[1157], v11_t4.store());
-    let v11_t5 = v10_1 * X11_00;
-    store(&a[1158], v11_t5.store());
-    let n4581 = (-L::c(cpu, 0.1)).madd(v11_t3, L::c(cpu, -0.1) * v11_t2);
-    store(&a[1159], n4581.store());
-    let w11_t3 = w10_1 * X11_01;
-    store(&a[1160], w11_t3.store());
-    let w11_t4 = w10_0 * X11_01;
-    store(&a[1161], w11_t4.store());
-    let w11_t5 = w10_1 * X11_00;
-    store(&a[1162], w11_t5.store());
-    let w11_2 = w11_t5 - w11_t4;
-    store(&a[1163], w11_2.store());
-    let n4599 = (-L::c(cpu, 0.1)).madd(w11_t4, L::c(cpu, 0.1) * w11_t5);
-    store(&a[1164], n4599.store());
-    let sincos_q12 = q12.sin_cos();
-    let X12_01 = sincos_q12.0;
-    store(&a[1165], X12_01.store());
-    let X12_00 = sincos_q12.1;
-    store(&a[1166], X12_00.store());
-    let v12_0 = (-v11_t1).madd(X12_01, v11_0 * X12_00);
-    store(&a[1167], v12_0.store());
-    let v12_t1 = v11_t1.madd(X12_00, v11_0 * X12_01);
-    store(&a[1168], v12_t1.store());
-}
-/// Task 17 `v_4..6+w_4..6+…`: 59 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_17_fma(a) };
-    }
-    task_17_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_17_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v3_4 = L::load(cpu, load(&a[835]));
-    let X4_00 = L::load(cpu, load(&a[707]));
-    let v4_t6 = v3_4 * X4_00;
-    let v4_t5 = L::load(cpu, load(&a[839]));
-    let v4_5 = v4_t5 - v4_t6;
-    store(&a[1184], v4_5.store());
-    let w4_t5 = L::load(cpu, load(&a[841]));
-    let w4_t6 = L::load(cpu, load(&a[842]));
-    let w4_5 = w4_t5 - w4_t6;
-    store(&a[1185], w4_5.store());
-    let f4_1_t5 = L::c(cpu, 0.5) * v4_5;
-    store(&a[1186], f4_1_t5.store());
-    let w5_4 = w4_t6 - w4_t5;
-    store(&a[1187], w5_4.store());
-    let f4_1_t1 = L::load(cpu, load(&a[895]));
-    let f4_7_t1 = f4_1_t1 * w5_4;
-    store(&a[1188], f4_7_t1.store());
-    let X5_00 = L::load(cpu, load(&a[730]));
-    let v4_3 = L::load(cpu, load(&a[838]));
-    let v5_t4 = L::load(cpu, load(&a[813]));
-    let n1731 = L::load(cpu, load(&a[815]));
-    let X5_01 = L::load(cpu, load(&a[729]));
-    let v3_5 = L::load(cpu, load(&a[880]));
-    let v5_3 = v3_5.madd(X5_01, v4_3.madd(X5_00, (-L::c(cpu, 0.1)).madd(v5_t4, n1731)));
-    store(&a[1189], v5_3.store());
-    let v5_4 = v4_t6 - v4_t5;
-    store(&a[1190], v5_4.store());
-    let v5_t3 = L::load(cpu, load(&a[812]));
-    let n1739 = L::load(cpu, load(&a[993]));
-    let v5_5 = v3_5
-        .madd(X5_00, (-v4_3).madd(X5_01, (-L::c(cpu, 0.1)).madd(v5_t3, n1739)));
-    store(&a[1191], v5_5.store());
-    let w4_3 = L::load(cpu, load(&a[840]));
-    let w5_t4 = L::load(cpu, load(&a[816]));
-    let w5_t5 = L::load(cpu, load(&a[817]));
-    let w3_5 = L::load(cpu, load(&a[881]));
-    let w5_3 = w3_5
+    store(&a[1382], n6380.store());
+    let f3_7_1 = L::load(cpu, load(&a[1330]));
+    let n6320 = L::load(cpu, load(&a[1373]));
+    let n6381 = a3_9
         .madd(
-            X5_01,
-            w4_3.madd(X5_00, (-L::c(cpu, 0.1)).madd(w5_t4, L::c(cpu, 0.1) * w5_t5)),
-        );
-    let w5_t3 = L::load(cpu, load(&a[779]));
-    let n1765 = L::load(cpu, load(&a[781]));
-    let w5_5 = w3_5
-        .madd(X5_00, (-w4_3).madd(X5_01, (-L::c(cpu, 0.1)).madd(w5_t3, n1765)));
-    store(&a[1192], w5_5.store());
-    let e5_3 = v5_3 - w5_3;
-    store(&a[1193], e5_3.store());
-    let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
-    store(&a[1194], f5_1_t6.store());
-    let X6_00 = L::load(cpu, load(&a[784]));
-    let v6_t4 = L::load(cpu, load(&a[786]));
-    let v6_t3 = L::load(cpu, load(&a[996]));
-    let X6_01 = L::load(cpu, load(&a[783]));
-    let v6_3 = v5_4
-        .madd(
-            X6_01,
-            v5_3.madd(X6_00, (-L::c(cpu, 0.1)).madd(v6_t4, L::c(cpu, -0.1) * v6_t3)),
-        );
-    store(&a[1195], v6_3.store());
-    let v6_t2 = L::load(cpu, load(&a[785]));
-    let v6_t1 = L::load(cpu, load(&a[994]));
-    let v6_5 = (-v5_4)
-        .madd(
-            X6_00,
-            v5_3.madd(X6_01, (-L::c(cpu, 0.1)).madd(v6_t2, L::c(cpu, 0.1) * v6_t1)),
-        );
-    store(&a[1196], v6_5.store());
-    let n2226 = L::load(cpu, load(&a[790]));
-    let w6_3 = w5_4.madd(X6_01, w5_3.madd(X6_00, n2226));
-    store(&a[1197], w6_3.store());
-    let w6_t2 = L::load(cpu, load(&a[788]));
-    let w6_t1 = L::load(cpu, load(&a[787]));
-    let w6_t5 = w5_3.madd(X6_01, (-L::c(cpu, 0.1)).madd(w6_t2, L::c(cpu, 0.1) * w6_t1));
-    store(&a[1198], w6_t5.store());
-    let w6_t6 = w5_4 * X6_00;
-    store(&a[1199], w6_t6.store());
-    let f6_1_t5 = L::c(cpu, 0.5) * v6_5;
-    store(&a[1200], f6_1_t5.store());
-}
-/// Task 18 `f_4^1,3,5..7,9,5^1,3..8+…`: 85 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_18_fma(a) };
-    }
-    task_18_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_18_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_2 = L::load(cpu, load(&a[771]));
-    let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
-    store(&a[1216], f4_1_t3.store());
-    let v4_3 = L::load(cpu, load(&a[838]));
-    let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
-    store(&a[1217], f4_1_t4.store());
-    let w4_t2 = L::load(cpu, load(&a[727]));
-    let w4_t1 = L::load(cpu, load(&a[726]));
-    let f4_1_t6 = w4_t2 - w4_t1;
-    store(&a[1218], f4_1_t6.store());
-    let w4_2 = L::load(cpu, load(&a[774]));
-    let f4_1_t2 = L::load(cpu, load(&a[896]));
-    let f4_1_t7 = w4_2 * f4_1_t2;
-    store(&a[1219], f4_1_t7.store());
-    let w4_1 = L::load(cpu, load(&a[725]));
-    let f4_1_t8 = w4_1 * f4_1_t3;
-    store(&a[1220], f4_1_t8.store());
-    let f4_1_t1 = L::load(cpu, load(&a[895]));
-    let f4_1_t9 = w4_2 * f4_1_t1;
-    let f4_1_t10 = f4_1_t3 * f4_1_t6;
-    store(&a[1221], f4_1_t10.store());
-    let n1370 = f4_1_t9 + f4_1_t10;
-    store(&a[1222], n1370.store());
-    let f4_1_t5 = L::load(cpu, load(&a[1186]));
-    let f4_1_t14 = f4_1_t5 * f4_1_t6;
-    store(&a[1223], f4_1_t14.store());
-    let f3_1_t6 = L::load(cpu, load(&a[885]));
-    let w4_0 = L::load(cpu, load(&a[728]));
-    let f4_1_t15 = f3_1_t6 * w4_0;
-    store(&a[1224], f4_1_t15.store());
-    let f4_1_t16 = w4_0 * f4_1_t3;
-    store(&a[1225], f4_1_t16.store());
-    let f4_1_1 = f4_1_t9 + f4_1_t16;
-    store(&a[1226], f4_1_1.store());
-    let wd4_0 = L::load(cpu, load(&a[889]));
-    let f4_1_0 = wd4_0 + (f4_1_t8 - f4_1_t7);
-    store(&a[1227], f4_1_0.store());
-    let e4_0 = L::load(cpu, load(&a[894]));
-    let e4_1 = L::load(cpu, load(&a[811]));
-    let n1408 = e4_1.madd(f4_1_1, e4_0 * f4_1_0);
-    store(&a[1228], n1408.store());
-    let f4_3_1 = f4_1_t10 - f4_1_t9;
-    store(&a[1229], f4_3_1.store());
-    let f4_5_t3 = L::c(cpu, 2.0) * f4_1_t7;
-    let f4_5_2 = wd4_0 - f4_5_t3;
-    store(&a[1230], f4_5_2.store());
-    let f4_6_t3 = L::c(cpu, 2.0) * f4_1_t9;
-    let n1486 = f4_1_t16 + (f4_1_t10 + f4_6_t3);
-    store(&a[1231], n1486.store());
-    let f4_7_t2 = L::c(cpu, 2.0) * (w4_1 * f4_1_t4);
-    store(&a[1232], f4_7_t2.store());
-    let f4_7_t3 = L::c(cpu, 2.0) * (w4_2 * f4_1_t4);
-    store(&a[1233], f4_7_t3.store());
-    let w4_5 = L::load(cpu, load(&a[1185]));
-    let f4_7_t4 = w4_5.madd(f4_1_t1, f4_7_t3);
-    store(&a[1234], f4_7_t4.store());
-    let n1537 = f4_1_t16 - f4_1_t10;
-    store(&a[1235], n1537.store());
-    let wd5_4 = L::load(cpu, load(&a[951]));
-    let f4_7_1 = f3_1_t6.madd(f4_1_t6, f4_7_t2 - f4_1_t15) + wd5_4;
-    store(&a[1236], f4_7_1.store());
-    let wd3_5 = L::load(cpu, load(&a[914]));
-    let f4_7_t1 = L::load(cpu, load(&a[1188]));
-    let f4_7_2 = wd3_5 + ((-w4_0).madd(f4_1_t5, f4_7_t1 + (f4_1_t14 + f4_7_t4)));
-    store(&a[1237], f4_7_2.store());
-    let wd4_1 = L::load(cpu, load(&a[843]));
-    let f4_9_3 = wd4_1 + f4_6_t3;
-    store(&a[1238], f4_9_3.store());
-    let n1653 = L::load(cpu, load(&a[899]));
-    let f4_9_4 = f4_5_t3 + n1653;
-    store(&a[1239], f4_9_4.store());
-    let v5_4 = L::load(cpu, load(&a[1190]));
-    let w5_4 = L::load(cpu, load(&a[1187]));
-    let e5_4 = v5_4 - w5_4;
-    store(&a[1240], e5_4.store());
-    let v5_0 = L::load(cpu, load(&a[992]));
-    let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
-    store(&a[1241], f5_1_t1.store());
-    let v5_1 = L::load(cpu, load(&a[777]));
-    let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
-    let v5_2 = L::load(cpu, load(&a[814]));
-    let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
-    let v5_3 = L::load(cpu, load(&a[1189]));
-    let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
-    store(&a[1242], f5_1_t4.store());
-    let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
-    store(&a[1243], f5_1_t5.store());
-    let f5_1_t7 = L::load(cpu, load(&a[819]));
-    let f5_1_t8 = f5_1_t2 * f5_1_t7;
-    store(&a[1244], f5_1_t8.store());
-    let w5_t1 = L::load(cpu, load(&a[778]));
-    let f5_1_t9 = w5_t1 * f5_1_t3;
-    store(&a[1245], f5_1_t9.store());
-    let n1838 = f5_1_t8 - f5_1_t9;
-    store(&a[1246], n1838.store());
-    let w5_2 = L::load(cpu, load(&a[818]));
-    let f5_1_t10 = w5_2 * f5_1_t1;
-    store(&a[1247], f5_1_t10.store());
-    let w5_0 = L::load(cpu, load(&a[780]));
-    let f5_1_t11 = w5_0 * f5_1_t3;
-    store(&a[1248], f5_1_t11.store());
-    let n1842 = f5_1_t10 - f5_1_t11;
-    store(&a[1249], n1842.store());
-    let f5_1_t12 = w5_t1 * f5_1_t1;
-    store(&a[1250], f5_1_t12.store());
-    let f5_1_t13 = w5_0 * f5_1_t2;
-    store(&a[1251], f5_1_t13.store());
-    let f5_1_t14 = w5_4 * f5_1_t3;
-    store(&a[1252], f5_1_t14.store());
-    let f5_3_t1 = w5_2 * f5_1_t2;
-    store(&a[1253], f5_3_t1.store());
-    let f5_4_t1 = w5_t1 * f5_1_t2;
-    store(&a[1254], f5_4_t1.store());
-    let f5_4_t2 = w5_0 * f5_1_t1;
-    store(&a[1255], f5_4_t2.store());
-    let f5_4_t4 = L::c(cpu, 2.0) * f5_4_t1;
-    store(&a[1256], f5_4_t4.store());
-    let f5_5_t1 = w5_2 * f5_1_t3;
-    store(&a[1257], f5_5_t1.store());
-    let f5_6_t1 = f5_1_t3 * f5_1_t7;
-    store(&a[1258], f5_6_t1.store());
-    let f5_1_t6 = L::load(cpu, load(&a[1194]));
-    let f5_8_1 = f5_1_t6.madd(f5_1_t7, w5_2 * f5_1_t6);
-    store(&a[1259], f5_8_1.store());
-    let f5_7_3 = f5_6_t1 + (f5_4_t4 - f5_5_t1);
-    store(&a[1260], f5_7_3.store());
-    let n2013 = w5_4
-        .madd(
-            f5_1_t1,
-            L::c(cpu, 2.0)
+            f3_9_1,
+            a3_8
                 .madd(
-                    w5_0 * f5_1_t5,
-                    L::c(cpu, 2.0).madd(w5_t1 * f5_1_t4, w4_5 * f5_1_t1),
-                ),
-        );
-    store(&a[1261], n2013.store());
-    let f5_7_t1 = L::c(cpu, 2.0) * (w5_0 * f5_1_t6);
-    store(&a[1262], f5_7_t1.store());
-    let f5_8_t1 = w4_5 * f5_1_t3;
-    store(&a[1263], f5_8_t1.store());
-    let f5_8_4 = f5_6_t1 + (L::c(cpu, -2.0).madd(f5_4_t2, -f5_5_t1));
-    store(&a[1264], f5_8_4.store());
-    let f5_8_t3 = L::c(cpu, 2.0) * (w5_t1 * f5_1_t6);
-    store(&a[1265], f5_8_t3.store());
-    let a5_7 = L::load(cpu, load(&a[358]));
-    let n6249 = a5_7 * f5_7_3;
-    store(&a[1266], n6249.store());
-}
-/// Task 19 `f_4^1..2,4..10+adot_4^9..10+F_4+…`: 90 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_19_fma(a) };
-    }
-    task_19_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_19_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_3 = L::load(cpu, load(&a[838]));
-    let w4_3 = L::load(cpu, load(&a[840]));
-    let e4_3 = v4_3 - w4_3;
-    store(&a[1280], e4_3.store());
-    let v4_5 = L::load(cpu, load(&a[1184]));
-    let w4_5 = L::load(cpu, load(&a[1185]));
-    let e4_5 = v4_5 - w4_5;
-    store(&a[1281], e4_5.store());
-    let f4_1_t2 = L::load(cpu, load(&a[896]));
-    let w5_4 = L::load(cpu, load(&a[1187]));
-    let f4_1_t13 = f4_1_t2 * w5_4;
-    let f4_1_t7 = L::load(cpu, load(&a[1219]));
-    let f4_1_t8 = L::load(cpu, load(&a[1220]));
-    let f4_3_0 = f4_1_t7 + f4_1_t8;
-    store(&a[1282], f4_3_0.store());
-    let w4_1 = L::load(cpu, load(&a[725]));
-    let f4_4_t1 = w4_1 * f4_1_t2;
-    let w4_0 = L::load(cpu, load(&a[728]));
-    let f4_1_t1 = L::load(cpu, load(&a[895]));
-    let f4_4_t2 = w4_0 * f4_1_t1;
-    let f4_4_t3 = L::c(cpu, 2.0) * f4_4_t1;
-    let f4_4_t4 = L::c(cpu, -2.0) * f4_4_t1;
-    let f4_4_2 = L::c(cpu, 2.0).madd(f4_4_t2, -f4_4_t3);
-    store(&a[1283], f4_4_2.store());
-    let wd4_1 = L::load(cpu, load(&a[843]));
-    let f4_1_t16 = L::load(cpu, load(&a[1225]));
-    let f4_1_t10 = L::load(cpu, load(&a[1221]));
-    let f4_4_0 = wd4_1 + (f4_1_t10 - f4_1_t16);
-    store(&a[1284], f4_4_0.store());
-    let f4_1_t6 = L::load(cpu, load(&a[1218]));
-    let f4_5_t1 = f4_1_t1 * f4_1_t6;
-    let f4_1_t3 = L::load(cpu, load(&a[1216]));
-    let w4_2 = L::load(cpu, load(&a[774]));
-    let f4_5_t2 = L::c(cpu, 2.0) * (w4_2 * f4_1_t3);
-    let f4_5_1 = f4_5_t1 + (f4_5_t2 - f4_4_t2);
-    store(&a[1285], f4_5_1.store());
-    let wd4_2 = L::load(cpu, load(&a[1088]));
-    let f4_1_t12 = L::load(cpu, load(&a[898]));
-    let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_2);
-    store(&a[1286], f4_5_0.store());
-    let f4_6_t1 = f4_1_t2 * f4_1_t6;
-    let f4_6_0 = f4_4_t3 - f4_5_t2;
-    store(&a[1287], f4_6_0.store());
-    let f4_1_t11 = L::load(cpu, load(&a[897]));
-    let f4_6_t2 = L::c(cpu, 2.0) * f4_1_t11;
-    let f4_6_1 = wd4_2 + (f4_6_t1 + (f4_1_t12 - f4_6_t2));
-    store(&a[1288], f4_6_1.store());
-    let f4_7_3 = f4_4_t4 - f4_5_t2;
-    store(&a[1289], f4_7_3.store());
-    let f4_7_4 = wd4_2 + (f4_1_t12 - f4_6_t1);
-    store(&a[1290], f4_7_4.store());
-    let f4_8_t1 = w4_5 * f4_1_t2;
-    let f4_1_t4 = L::load(cpu, load(&a[1217]));
-    let f4_9_2 = f4_1_t4.madd(f4_1_t6, w4_0 * f4_1_t4);
-    store(&a[1291], f4_9_2.store());
-    let f4_8_4 = f4_5_t1 - (f4_4_t2 + f4_5_t2);
-    store(&a[1292], f4_8_4.store());
-    let f3_1_t6 = L::load(cpu, load(&a[885]));
-    let f4_8_t2 = L::c(cpu, 2.0) * (f3_1_t6 * w4_2);
-    let f4_1_t5 = L::load(cpu, load(&a[1186]));
-    let f4_8_t3 = L::c(cpu, 2.0) * (w4_1 * f4_1_t5);
-    let wd4_5 = L::load(cpu, load(&a[950]));
-    let f4_7_t2 = L::load(cpu, load(&a[1232]));
-    let f4_1_t15 = L::load(cpu, load(&a[1224]));
-    let f4_8_0 = wd4_5 + (L::c(cpu, 2.0).madd(f4_1_t15, -f4_7_t2));
-    store(&a[1293], f4_8_0.store());
-    let wd4_3 = L::load(cpu, load(&a[949]));
-    let f4_8_2 = f4_8_t2 - f4_1_t13 - f4_8_t3 - f4_8_t1 - wd4_3;
-    store(&a[1294], f4_8_2.store());
-    let f4_8_3 = f4_6_t2 - wd4_2;
-    store(&a[1295], f4_8_3.store());
-    let f4_9_5 = f4_5_t1 + (f4_4_t4 - f4_4_t2);
-    store(&a[1296], f4_9_5.store());
-    let f4_1_t14 = L::load(cpu, load(&a[1223]));
-    let f4_9_t1 = L::c(cpu, 2.0) * f4_1_t14;
-    let wd3_5 = L::load(cpu, load(&a[914]));
-    let f4_7_t4 = L::load(cpu, load(&a[1234]));
-    let f4_7_t1 = L::load(cpu, load(&a[1188]));
-    let f4_9_t2 = wd3_5 + (f4_7_t1 + (f4_7_t4 + f4_9_t1));
-    let f4_9_1 = wd4_3 + (f4_8_t1 + (f4_8_t3 + (f4_1_t13 - f4_8_t2)));
-    store(&a[1297], f4_9_1.store());
-    let e4_1 = L::load(cpu, load(&a[811]));
-    let e4_0 = L::load(cpu, load(&a[894]));
-    let n1662 = (-e4_0).madd(f4_9_t2, e4_1 * f4_9_1);
-    store(&a[1298], n1662.store());
-    let f4_10_0 = f3_1_t6.madd(w5_4, f3_1_t6 * w4_5);
-    let f4_7_t3 = L::load(cpu, load(&a[1233]));
-    let f4_10_4 = wd3_5 + (f4_7_t3 + f4_9_t1);
-    store(&a[1299], f4_10_4.store());
-    let e3_5 = L::load(cpu, load(&a[884]));
-    let p4_10 = L::load(cpu, load(&a[151]));
-    let adot4_10 = -(p4_10
-        * (e4_5.madd(f4_8_0, e3_5.madd(f4_10_4, e4_3.madd(f4_9_1, e4_0 * f4_10_0)))));
-    store(&a[533], adot4_10.store());
-    let a4_9 = L::load(cpu, load(&a[338]));
-    let a4_8 = L::load(cpu, load(&a[337]));
-    let a4_6 = L::load(cpu, load(&a[335]));
-    let a4_5 = L::load(cpu, load(&a[334]));
-    let a4_4 = L::load(cpu, load(&a[333]));
-    let a4_3 = L::load(cpu, load(&a[332]));
-    let a4_2 = L::load(cpu, load(&a[331]));
-    let f4_1_0 = L::load(cpu, load(&a[1227]));
-    let a4_1 = L::load(cpu, load(&a[330]));
-    let a4_10 = L::load(cpu, load(&a[339]));
-    let n6393 = a4_10
-        .madd(
-            f4_10_0,
-            (-a4_9)
-                .madd(
-                    f4_9_t2,
-                    a4_8
+                    f3_8_1,
+                    a3_7
                         .madd(
-                            f4_8_0,
-                            a4_6
+                            f3_7_1,
+                            a3_6
                                 .madd(
-                                    f4_6_0,
-                                    a4_5
+                                    f3_6_1,
+                                    a3_5
                                         .madd(
-                                            f4_5_0,
-                                            a4_4
+                                            f3_5_1,
+                                            a3_4
                                                 .madd(
-                                                    f4_4_0,
-                                                    a4_3.madd(f4_3_0, (-a4_2).madd(f4_3_0, a4_1 * f4_1_0)),
+                                                    f3_4_1,
+                                                    (-a3_3).madd(f3_1_1, a3_2.madd(f3_2_1, n6320)),
                                                 ),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[1300], n6393.store());
+    store(&a[1383], n6381.store());
+    let n6357 = L::load(cpu, load(&a[1374]));
+    let n6382 = a3_9.madd(f3_9_3, a3_8.madd(f3_8_3, n6357));
+    store(&a[1384], n6382.store());
+    let n6384 = a3_9.madd(f3_9_5, a3_8.madd(f3_8_5, a3_7 * f3_7_5));
+    store(&a[1385], n6384.store());
 }
-/// Task 20 `adot_4^1..9+F_4+…`: 133 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 23 `f_4^1..4,6..9+adot_4^1..10+F_4+…`: 130 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
-        return unsafe { task_20_fma(a) };
+        return unsafe { task_23_fma(a) };
     }
-    task_20_body::<f64>((), a)
+    task_23_body::<f64>((), a)
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_20_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_20_body::<arcgen_controller::lane::Fused>((), a)
+fn task_23_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_23_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_2 = L::load(cpu, load(&a[771]));
-    let w4_2 = L::load(cpu, load(&a[774]));
-    let e4_2 = v4_2 - w4_2;
-    let f4_1_t11 = L::load(cpu, load(&a[897]));
-    let f4_1_t12 = L::load(cpu, load(&a[898]));
+fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let w4_5 = L::load(cpu, load(&a[1121]));
+    let v4_5 = L::load(cpu, load(&a[1120]));
+    let ebar4_5 = w4_5 - v4_5;
+    store(&a[1392], ebar4_5.store());
+    let f4_1_t9 = L::load(cpu, load(&a[1127]));
+    let f4_1_t16 = L::load(cpu, load(&a[1129]));
+    let f4_1_1 = f4_1_t9 + f4_1_t16;
+    let f4_1_t11 = L::load(cpu, load(&a[1128]));
+    let f4_1_t12 = L::load(cpu, load(&a[986]));
     let f4_2_2 = f4_1_t11 + f4_1_t12;
-    let adot4_1_t1 = e4_2 * f4_2_2;
-    let n1408 = L::load(cpu, load(&a[1228]));
-    let p4_1 = L::load(cpu, load(&a[142]));
-    let adot4_1 = -(p4_1 * (n1408 - adot4_1_t1));
-    store(&a[524], adot4_1.store());
-    let wd4_1 = L::load(cpu, load(&a[843]));
-    let n1370 = L::load(cpu, load(&a[1222]));
-    let f4_2_1 = wd4_1 + n1370;
-    let e4_0 = L::load(cpu, load(&a[894]));
-    let f4_3_0 = L::load(cpu, load(&a[1282]));
-    let adot4_2_t1 = e4_0 * f4_3_0;
-    let e4_1 = L::load(cpu, load(&a[811]));
-    let p4_2 = L::load(cpu, load(&a[143]));
-    let adot4_2 = -(p4_2 * (adot4_1_t1 + (e4_1.madd(f4_2_1, -adot4_2_t1))));
-    store(&a[525], adot4_2.store());
-    let f4_3_2 = L::load(cpu, load(&a[1089]));
-    let f4_3_1 = L::load(cpu, load(&a[1229]));
+    store(&a[1393], f4_2_2.store());
+    let f4_1_0 = L::load(cpu, load(&a[1339]));
+    let ebar4_0 = L::load(cpu, load(&a[1336]));
+    let ebar4_1 = L::load(cpu, load(&a[794]));
+    let n1389 = ebar4_1.madd(f4_1_1, ebar4_0 * f4_1_0);
+    store(&a[1394], n1389.store());
+    let wd4_1 = L::load(cpu, load(&a[945]));
+    let f4_1_t10 = L::load(cpu, load(&a[1338]));
+    let f4_2_1 = wd4_1 + (f4_1_t9 + f4_1_t10);
+    let f4_3_0 = L::load(cpu, load(&a[1340]));
+    let adot4_2_t1 = ebar4_0 * f4_3_0;
+    let n1401 = ebar4_1.madd(f4_2_1, -adot4_2_t1);
+    store(&a[1395], n1401.store());
+    let f4_3_1 = f4_1_t10 - f4_1_t9;
+    let wd4_2 = L::load(cpu, load(&a[980]));
+    let f4_3_2 = wd4_2 + (f4_1_t12 - f4_1_t11);
     let p4_3 = L::load(cpu, load(&a[144]));
-    let adot4_3 = -(p4_3 * (e4_2.madd(f4_3_2, e4_1.madd(f4_3_1, adot4_2_t1))));
+    let ebar4_2 = L::load(cpu, load(&a[1122]));
+    let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, ebar4_1.madd(f4_3_1, adot4_2_t1)));
     store(&a[526], adot4_3.store());
-    let wd4_0 = L::load(cpu, load(&a[889]));
-    let f4_1_t8 = L::load(cpu, load(&a[1220]));
+    let f4_4_0 = wd4_1 + (f4_1_t10 - f4_1_t16);
+    let wd4_0 = L::load(cpu, load(&a[946]));
+    let f4_1_t8 = L::load(cpu, load(&a[1337]));
     let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t8, wd4_0);
-    let f4_4_2 = L::load(cpu, load(&a[1283]));
-    let f4_4_0 = L::load(cpu, load(&a[1284]));
-    let p4_4 = L::load(cpu, load(&a[145]));
-    let adot4_4 = -(p4_4 * (e4_2.madd(f4_4_2, e4_1.madd(f4_4_1, e4_0 * f4_4_0))));
-    store(&a[527], adot4_4.store());
-    let f4_5_2 = L::load(cpu, load(&a[1230]));
-    let f4_5_1 = L::load(cpu, load(&a[1285]));
-    let f4_5_0 = L::load(cpu, load(&a[1286]));
-    let p4_5 = L::load(cpu, load(&a[146]));
-    let adot4_5 = -(p4_5 * (e4_2.madd(f4_5_2, e4_1.madd(f4_5_1, e4_0 * f4_5_0))));
-    store(&a[528], adot4_5.store());
-    let n1486 = L::load(cpu, load(&a[1231]));
-    let f4_6_2 = wd4_1 + n1486;
-    let f4_6_1 = L::load(cpu, load(&a[1288]));
-    let f4_6_0 = L::load(cpu, load(&a[1287]));
+    store(&a[1396], f4_4_1.store());
+    let n1428 = ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0);
+    store(&a[1397], n1428.store());
+    let f4_5_0 = L::load(cpu, load(&a[1130]));
+    let f4_5_1 = L::load(cpu, load(&a[1343]));
+    let n1447 = ebar4_1.madd(f4_5_1, ebar4_0 * f4_5_0);
+    store(&a[1398], n1447.store());
+    let f4_6_t3 = L::c(cpu, 2.0) * f4_1_t9;
+    let f4_6_2 = wd4_1 + (f4_1_t16 + (f4_1_t10 + f4_6_t3));
+    store(&a[1399], f4_6_2.store());
     let p4_6 = L::load(cpu, load(&a[147]));
-    let adot4_6 = -(p4_6 * (e4_2.madd(f4_6_2, e4_1.madd(f4_6_1, e4_0 * f4_6_0))));
+    let f4_6_1 = L::load(cpu, load(&a[1131]));
+    let f4_6_0 = L::load(cpu, load(&a[1345]));
+    let adot4_6 = p4_6 * (ebar4_2.madd(f4_6_2, ebar4_1.madd(f4_6_1, ebar4_0 * f4_6_0)));
     store(&a[529], adot4_6.store());
-    let n1537 = L::load(cpu, load(&a[1235]));
-    let f4_7_5 = n1537 - wd4_1;
-    let e4_5 = L::load(cpu, load(&a[1281]));
-    let f4_7_4 = L::load(cpu, load(&a[1290]));
-    let e3_5 = L::load(cpu, load(&a[884]));
-    let f4_7_3 = L::load(cpu, load(&a[1289]));
-    let e4_3 = L::load(cpu, load(&a[1280]));
-    let f4_7_2 = L::load(cpu, load(&a[1237]));
-    let f4_7_1 = L::load(cpu, load(&a[1236]));
+    let wd3_5 = L::load(cpu, load(&a[944]));
+    let n1509 = L::load(cpu, load(&a[1133]));
+    let f4_7_2 = wd3_5 + n1509;
+    store(&a[1400], f4_7_2.store());
+    let f4_7_5 = f4_1_t16 - f4_1_t10 - wd4_1;
     let p4_7 = L::load(cpu, load(&a[148]));
-    let adot4_7 = -(p4_7
-        * (e4_5
+    let f4_7_4 = L::load(cpu, load(&a[1134]));
+    let ebar3_5 = L::load(cpu, load(&a[931]));
+    let f4_7_3 = L::load(cpu, load(&a[1346]));
+    let ebar4_3 = L::load(cpu, load(&a[1123]));
+    let f4_7_1 = L::load(cpu, load(&a[1347]));
+    let adot4_7 = p4_7
+        * (ebar4_5
             .madd(
                 f4_7_5,
-                e3_5.madd(f4_7_4, e4_3.madd(f4_7_3, e4_2.madd(f4_7_2, e4_1 * f4_7_1))),
-            )));
-    store(&a[530], adot4_7.store());
-    let f4_8_4 = L::load(cpu, load(&a[1292]));
-    let f4_8_3 = L::load(cpu, load(&a[1295]));
-    let f4_8_2 = L::load(cpu, load(&a[1294]));
-    let f4_9_2 = L::load(cpu, load(&a[1291]));
-    let f4_8_0 = L::load(cpu, load(&a[1293]));
-    let p4_8 = L::load(cpu, load(&a[149]));
-    let adot4_8 = -(p4_8
-        * (e4_5
-            .madd(
-                f4_4_1,
-                e3_5
+                ebar3_5
                     .madd(
-                        f4_8_4,
-                        e4_3
-                            .madd(
-                                f4_8_3,
-                                e4_2.madd(f4_8_2, (-e4_1).madd(f4_9_2, e4_0 * f4_8_0)),
-                            ),
+                        f4_7_4,
+                        ebar4_3.madd(f4_7_3, ebar4_2.madd(f4_7_2, ebar4_1 * f4_7_1)),
                     ),
-            )));
-    store(&a[531], adot4_8.store());
-    let f4_9_5 = L::load(cpu, load(&a[1296]));
-    let f4_9_4 = L::load(cpu, load(&a[1239]));
-    let f4_9_3 = L::load(cpu, load(&a[1238]));
-    let n1662 = L::load(cpu, load(&a[1298]));
+            ));
+    store(&a[530], adot4_7.store());
+    let n1571 = L::load(cpu, load(&a[1137]));
+    let wd4_3 = L::load(cpu, load(&a[981]));
+    let f4_8_2 = n1571 - wd4_3;
+    store(&a[1401], f4_8_2.store());
+    let f4_9_2 = L::load(cpu, load(&a[1135]));
+    let f4_8_0 = L::load(cpu, load(&a[1349]));
+    let f4_8_3 = L::load(cpu, load(&a[1138]));
+    let n1584 = ebar4_3
+        .madd(f4_8_3, ebar4_2.madd(f4_8_2, (-ebar4_1).madd(f4_9_2, ebar4_0 * f4_8_0)));
+    store(&a[1402], n1584.store());
+    let n1621 = L::load(cpu, load(&a[1139]));
+    let f4_9_t2 = wd3_5 + n1621;
+    let n1625 = L::load(cpu, load(&a[1140]));
+    let f4_9_1 = wd4_3 + n1625;
+    let f4_9_3 = wd4_1 + f4_6_t3;
     let p4_9 = L::load(cpu, load(&a[150]));
-    let adot4_9 = -(p4_9
-        * (e4_5
+    let f4_9_5 = L::load(cpu, load(&a[1350]));
+    let f4_9_4 = L::load(cpu, load(&a[1351]));
+    let adot4_9 = p4_9
+        * (ebar4_5
             .madd(
                 f4_9_5,
-                e3_5.madd(f4_9_4, e4_3.madd(f4_9_3, e4_2.madd(f4_9_2, n1662))),
-            )));
+                ebar3_5
+                    .madd(
+                        f4_9_4,
+                        ebar4_3
+                            .madd(
+                                f4_9_3,
+                                ebar4_2
+                                    .madd(f4_9_2, (-ebar4_0).madd(f4_9_t2, ebar4_1 * f4_9_1)),
+                            ),
+                    ),
+            ));
     store(&a[532], adot4_9.store());
+    let f4_10_0 = L::load(cpu, load(&a[1141]));
+    let f4_10_4 = L::load(cpu, load(&a[1352]));
+    let n1679 = ebar3_5.madd(f4_10_4, ebar4_3.madd(f4_9_1, ebar4_0 * f4_10_0));
+    store(&a[1403], n1679.store());
+    let a4_1 = L::load(cpu, load(&a[330]));
+    let a4_2 = L::load(cpu, load(&a[331]));
+    let a4_3 = L::load(cpu, load(&a[332]));
+    let n6228 = a4_3.madd(f4_3_2, (-a4_1).madd(f4_2_2, a4_2 * f4_2_2));
+    store(&a[1404], n6228.store());
     let a4_8 = L::load(cpu, load(&a[337]));
     let a4_7 = L::load(cpu, load(&a[336]));
     let a4_6 = L::load(cpu, load(&a[335]));
     let a4_5 = L::load(cpu, load(&a[334]));
     let a4_4 = L::load(cpu, load(&a[333]));
-    let a4_3 = L::load(cpu, load(&a[332]));
-    let a4_2 = L::load(cpu, load(&a[331]));
-    let f4_1_1 = L::load(cpu, load(&a[1226]));
-    let a4_1 = L::load(cpu, load(&a[330]));
-    let f4_9_1 = L::load(cpu, load(&a[1297]));
     let a4_9 = L::load(cpu, load(&a[338]));
-    let n6384 = a4_9
+    let n6275 = a4_9
         .madd(
             f4_9_1,
             (-a4_8)
@@ -2330,282 +2674,41 @@ fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1312], n6384.store());
-    let n6385 = a4_9
+    store(&a[1405], n6275.store());
+    let n6279 = a4_9.madd(f4_9_5, a4_8.madd(f4_4_1, a4_7 * f4_7_5));
+    store(&a[1406], n6279.store());
+    let a4_10 = L::load(cpu, load(&a[339]));
+    let n6284 = a4_10
         .madd(
-            f4_9_2,
-            a4_8
+            f4_10_0,
+            (-a4_9)
                 .madd(
-                    f4_8_2,
-                    a4_7
+                    f4_9_t2,
+                    a4_8
                         .madd(
-                            f4_7_2,
+                            f4_8_0,
                             a4_6
                                 .madd(
-                                    f4_6_2,
+                                    f4_6_0,
                                     a4_5
                                         .madd(
-                                            f4_5_2,
+                                            f4_5_0,
                                             a4_4
                                                 .madd(
-                                                    f4_4_2,
-                                                    a4_3.madd(f4_3_2, (-a4_1).madd(f4_2_2, a4_2 * f4_2_2)),
+                                                    f4_4_0,
+                                                    a4_3.madd(f4_3_0, (-a4_2).madd(f4_3_0, a4_1 * f4_1_0)),
                                                 ),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[1313], n6385.store());
-    let a4_10 = L::load(cpu, load(&a[339]));
-    let n6394 = a4_10.madd(f4_9_1, a4_9.madd(f4_9_3, a4_8.madd(f4_8_3, a4_7 * f4_7_3)));
-    store(&a[1314], n6394.store());
-    let f4_10_4 = L::load(cpu, load(&a[1299]));
-    let n6395 = a4_10.madd(f4_10_4, a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, a4_7 * f4_7_4)));
-    store(&a[1315], n6395.store());
-    let n6396 = a4_10.madd(f4_8_0, a4_9.madd(f4_9_5, a4_8.madd(f4_4_1, a4_7 * f4_7_5)));
-    store(&a[1316], n6396.store());
+    store(&a[1407], n6284.store());
+    let n6249 = L::load(cpu, load(&a[1372]));
+    let n6285 = a4_10.madd(f4_9_1, a4_9.madd(f4_9_3, a4_8.madd(f4_8_3, n6249)));
+    store(&a[1408], n6285.store());
 }
-/// Task 21 `w_6..9+v_7..9+…`: 56 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_21_fma(a) };
-    }
-    task_21_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_21_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_21_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w6_t5 = L::load(cpu, load(&a[1198]));
-    let w6_t6 = L::load(cpu, load(&a[1199]));
-    let w6_5 = w6_t5 - w6_t6;
-    store(&a[1328], w6_5.store());
-    let f6_1_t7 = w6_t6 - w6_t5;
-    store(&a[1329], f6_1_t7.store());
-    let X7_00 = L::load(cpu, load(&a[823]));
-    let v6_3 = L::load(cpu, load(&a[1195]));
-    let n2668 = L::load(cpu, load(&a[1012]));
-    let X7_01 = L::load(cpu, load(&a[822]));
-    let v5_5 = L::load(cpu, load(&a[1191]));
-    let v7_3 = v5_5.madd(X7_01, v6_3.madd(X7_00, n2668));
-    store(&a[1330], v7_3.store());
-    let v7_t2 = L::load(cpu, load(&a[824]));
-    let v7_t1 = L::load(cpu, load(&a[1044]));
-    let v7_5 = (-v5_5)
-        .madd(
-            X7_00,
-            v6_3.madd(X7_01, L::c(cpu, 0.2).madd(v7_t2, L::c(cpu, 0.2) * v7_t1)),
-        );
-    store(&a[1331], v7_5.store());
-    let w6_3 = L::load(cpu, load(&a[1197]));
-    let n2692 = L::load(cpu, load(&a[999]));
-    let w5_5 = L::load(cpu, load(&a[1192]));
-    let w7_3 = w5_5.madd(X7_01, w6_3.madd(X7_00, n2692));
-    store(&a[1332], w7_3.store());
-    let w7_t2 = L::load(cpu, load(&a[826]));
-    let w7_t1 = L::load(cpu, load(&a[1046]));
-    let w7_t5 = w6_3.madd(X7_01, L::c(cpu, 0.2).madd(w7_t2, L::c(cpu, 0.2) * w7_t1));
-    let w7_t6 = w5_5 * X7_00;
-    let w7_5 = w7_t5 - w7_t6;
-    store(&a[1333], w7_5.store());
-    let f7_1_t7 = w7_t6 - w7_t5;
-    store(&a[1334], f7_1_t7.store());
-    let X8_00 = L::load(cpu, load(&a[1049]));
-    let X8_01 = L::load(cpu, load(&a[1048]));
-    let v6_5 = L::load(cpu, load(&a[1196]));
-    let v8_3 = v6_5.madd(X8_01, v7_3 * X8_00);
-    store(&a[1335], v8_3.store());
-    let n3157 = L::load(cpu, load(&a[1019]));
-    let v8_4 = v6_5.madd(X8_00, (-v7_3).madd(X8_01, n3157));
-    store(&a[1336], v8_4.store());
-    let v8_t2 = L::load(cpu, load(&a[1052]));
-    let v8_t1 = L::load(cpu, load(&a[1051]));
-    let v8_5 = v7_5 + ((-L::c(cpu, 0.4318)).madd(v8_t2, L::c(cpu, 0.4318) * v8_t1));
-    store(&a[1337], v8_5.store());
-    let w8_3 = w6_5.madd(X8_01, w7_3 * X8_00);
-    store(&a[1338], w8_3.store());
-    let n3179 = L::load(cpu, load(&a[1021]));
-    let w8_4 = w6_5.madd(X8_00, (-w7_3).madd(X8_01, n3179));
-    store(&a[1339], w8_4.store());
-    let w8_t2 = L::load(cpu, load(&a[1056]));
-    let w8_t1 = L::load(cpu, load(&a[1055]));
-    let w8_5 = w7_5 + ((-L::c(cpu, 0.4318)).madd(w8_t2, L::c(cpu, 0.4318) * w8_t1));
-    store(&a[1340], w8_5.store());
-    let X9_00 = L::load(cpu, load(&a[1059]));
-    let n3611 = L::load(cpu, load(&a[1064]));
-    let X9_01 = L::load(cpu, load(&a[1058]));
-    let v9_3 = v8_4.madd(X9_01, v8_3.madd(X9_00, n3611));
-    store(&a[1341], v9_3.store());
-    let n3645 = L::load(cpu, load(&a[1071]));
-    let w9_3 = w8_4.madd(X9_01, w8_3.madd(X9_00, n3645));
-    store(&a[1342], w9_3.store());
-    let w9_t6 = L::load(cpu, load(&a[1072]));
-    let w9_4 = w9_t6 - w8_5;
-    store(&a[1343], w9_4.store());
-}
-/// Task 22 `qdr_11+v_9..11+w_10`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_22_fma(a) };
-    }
-    task_22_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_22_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_22_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d11 = L::load(cpu, load(&a[86]));
-    let q_d11 = L::load(cpu, load(&a[84]));
-    let q11 = L::load(cpu, load(&a[80]));
-    let lambda11 = L::load(cpu, load(&a[256]));
-    let qdr11 = (-lambda11).madd(q11 - q_d11, qd_d11);
-    store(&a[1344], qdr11.store());
-    let v9_t4 = L::load(cpu, load(&a[1062]));
-    let n3617 = L::load(cpu, load(&a[1065]));
-    let v8_5 = L::load(cpu, load(&a[1337]));
-    let v9_4 = (-L::c(cpu, 0.0203)).madd(v9_t4, n3617) - v8_5;
-    store(&a[1345], v9_4.store());
-    let X10_00 = L::load(cpu, load(&a[1028]));
-    let v9_3 = L::load(cpu, load(&a[1341]));
-    let n4104 = L::load(cpu, load(&a[1146]));
-    let X10_01 = L::load(cpu, load(&a[1027]));
-    let v10_3 = v9_4.madd(X10_01, v9_3.madd(X10_00, n4104));
-    store(&a[1346], v10_3.store());
-    let n4112 = L::load(cpu, load(&a[1147]));
-    let v10_t5 = v9_3.madd(X10_01, n4112);
-    store(&a[1347], v10_t5.store());
-    let v10_t6 = v9_4 * X10_00;
-    store(&a[1348], v10_t6.store());
-    let w9_3 = L::load(cpu, load(&a[1342]));
-    let n4129 = L::load(cpu, load(&a[1152]));
-    let w9_4 = L::load(cpu, load(&a[1343]));
-    let w10_3 = w9_4.madd(X10_01, w9_3.madd(X10_00, n4129));
-    store(&a[1349], w10_3.store());
-    let v11_4 = v10_t6 - v10_t5;
-    store(&a[1350], v11_4.store());
-    let n4581 = L::load(cpu, load(&a[1159]));
-    let X11_01 = L::load(cpu, load(&a[1153]));
-    let n4584 = (-v10_3).madd(X11_01, n4581);
-    store(&a[1351], n4584.store());
-}
-/// Task 23 `qddr_8..10+wd_8..11+…`: 56 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_23_fma(a) };
-    }
-    task_23_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_23_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_23_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d8 = L::load(cpu, load(&a[57]));
-    let qd_d8 = L::load(cpu, load(&a[55]));
-    let qd8 = L::load(cpu, load(&a[51]));
-    let lambda8 = L::load(cpu, load(&a[193]));
-    let qddr8 = (-lambda8).madd(qd8 - qd_d8, qdd_d8);
-    let qdd_d9 = L::load(cpu, load(&a[72]));
-    let qd_d9 = L::load(cpu, load(&a[70]));
-    let qd9 = L::load(cpu, load(&a[66]));
-    let lambda9 = L::load(cpu, load(&a[224]));
-    let qddr9 = (-lambda9).madd(qd9 - qd_d9, qdd_d9);
-    let qdd_d10 = L::load(cpu, load(&a[73]));
-    let qd_d10 = L::load(cpu, load(&a[71]));
-    let qd10 = L::load(cpu, load(&a[67]));
-    let lambda10 = L::load(cpu, load(&a[225]));
-    let qddr10 = (-lambda10).madd(qd10 - qd_d10, qdd_d10);
-    let w7_1 = L::load(cpu, load(&a[791]));
-    let f7_1_t1 = L::load(cpu, load(&a[1108]));
-    let f7_1_t12 = w7_1 * f7_1_t1;
-    store(&a[1360], f7_1_t12.store());
-    let f7_6_t2 = L::c(cpu, 2.0) * f7_1_t12;
-    store(&a[1361], f7_6_t2.store());
-    let wd7_t7 = L::load(cpu, load(&a[1103]));
-    let wd7_t8 = L::load(cpu, load(&a[1104]));
-    let f7_8_3 = f7_6_t2 + (wd7_t8 - wd7_t7);
-    store(&a[1362], f7_8_3.store());
-    let wd7_2 = L::load(cpu, load(&a[1105]));
-    let wd8_2 = qddr8 + wd7_2;
-    store(&a[1363], wd8_2.store());
-    let n3216 = L::c(cpu, 0.4318) * wd8_2;
-    store(&a[1364], n3216.store());
-    let wd9_t1 = qddr9 + wd8_2;
-    store(&a[1365], wd9_t1.store());
-    let X9_01 = L::load(cpu, load(&a[1058]));
-    let wd9_t3 = L::load(cpu, load(&a[1119]));
-    let wd9_t7 = X9_01 * wd9_t3;
-    let wd9_t6 = L::load(cpu, load(&a[1120]));
-    let wd9_0 = wd9_t6 + wd9_t7;
-    store(&a[1366], wd9_0.store());
-    let wd9_t2 = L::load(cpu, load(&a[1118]));
-    let wd9_t8 = X9_01 * wd9_t2;
-    store(&a[1367], wd9_t8.store());
-    let X9_00 = L::load(cpu, load(&a[1059]));
-    let wd9_t9 = X9_00 * wd9_t3;
-    store(&a[1368], wd9_t9.store());
-    let wd9_2 = wd9_t9 - wd9_t8;
-    store(&a[1369], wd9_2.store());
-    let n3693 = (-L::c(cpu, 0.15005)).madd(wd9_t8, L::c(cpu, 0.15005) * wd9_t9);
-    store(&a[1370], n3693.store());
-    let wd9_t10 = (-L::c(cpu, 0.0203)).madd(wd9_t8, L::c(cpu, 0.0203) * wd9_t9);
-    store(&a[1371], wd9_t10.store());
-    let n3703 = L::load(cpu, load(&a[1121]));
-    let n3706 = (-L::c(cpu, 0.15005)).madd(wd9_t7, n3703);
-    store(&a[1372], n3706.store());
-    let wd10_1 = qddr10 + wd9_2;
-    store(&a[1373], wd10_1.store());
-    let v9_t1 = L::load(cpu, load(&a[1023]));
-    let qdr10 = L::load(cpu, load(&a[1040]));
-    let wd10_t1 = (-qdr10).madd(v9_t1, wd9_0);
-    let v9_0 = L::load(cpu, load(&a[1137]));
-    let wd10_t2 = qdr10.madd(v9_0, wd9_t1);
-    let X10_00 = L::load(cpu, load(&a[1028]));
-    let wd10_t5 = X10_00 * wd10_t1;
-    let X10_01 = L::load(cpu, load(&a[1027]));
-    let wd10_t6 = X10_01 * wd10_t2;
-    let wd10_0 = wd10_t5 - wd10_t6;
-    store(&a[1374], wd10_0.store());
-    let wd10_t7 = X10_01 * wd10_t1;
-    let wd10_t8 = X10_00 * wd10_t2;
-    let wd10_2 = wd10_t7 + wd10_t8;
-    store(&a[1375], wd10_2.store());
-    let n4171 = (-L::c(cpu, 0.4318)).madd(wd10_t8, L::c(cpu, -0.4318) * wd10_t7);
-    store(&a[1376], n4171.store());
-    let n4179 = (-L::c(cpu, 0.4318)).madd(wd10_t6, L::c(cpu, 0.4318) * wd10_t5);
-    store(&a[1377], n4179.store());
-    let n4494 = wd10_t6 - wd10_t5;
-    store(&a[1378], n4494.store());
-    let v10_1 = L::load(cpu, load(&a[1142]));
-    let qdr11 = L::load(cpu, load(&a[1344]));
-    let wd11_t2 = qdr11.madd(v10_1, wd10_0);
-    let v10_t1 = L::load(cpu, load(&a[1143]));
-    let v10_t2 = L::load(cpu, load(&a[1029]));
-    let wd11_t3 = qdr11.madd(v10_t2 - v10_t1, wd10_1);
-    let X11_00 = L::load(cpu, load(&a[1154]));
-    let wd11_t6 = X11_00 * wd11_t2;
-    store(&a[1379], wd11_t6.store());
-    let X11_01 = L::load(cpu, load(&a[1153]));
-    let wd11_t7 = X11_01 * wd11_t3;
-    store(&a[1380], wd11_t7.store());
-    let wd11_t8 = X11_01 * wd11_t2;
-    store(&a[1381], wd11_t8.store());
-    let wd11_t9 = X11_00 * wd11_t3;
-    store(&a[1382], wd11_t9.store());
-}
-/// Task 24 `wd_5..7+f_6^7,7^1,4,6..10+…`: 79 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 24 `adot_4^1..2,4..5+F_4+…`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2620,124 +2723,57 @@ fn task_24_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd5_t4 = L::load(cpu, load(&a[952]));
-    let X5_01 = L::load(cpu, load(&a[729]));
-    let n1807 = L::load(cpu, load(&a[1093]));
-    let wd5_t5 = L::load(cpu, load(&a[953]));
-    let X5_00 = L::load(cpu, load(&a[730]));
-    let wd5_5 = X5_00.madd(wd5_t5, (-X5_01).madd(wd5_t4, n1807));
-    store(&a[1392], wd5_5.store());
-    let wd5_3 = L::load(cpu, load(&a[954]));
-    let v5_4 = L::load(cpu, load(&a[1190]));
-    let qdr6 = L::load(cpu, load(&a[800]));
-    let wd6_t3 = qdr6.madd(v5_4, wd5_3);
-    let wd5_4 = L::load(cpu, load(&a[951]));
-    let v5_3 = L::load(cpu, load(&a[1189]));
-    let wd6_t4 = (-qdr6).madd(v5_3, wd5_4);
-    let X6_00 = L::load(cpu, load(&a[784]));
-    let n2267 = L::load(cpu, load(&a[1099]));
-    let X6_01 = L::load(cpu, load(&a[783]));
-    let wd6_3 = X6_01.madd(wd6_t4, X6_00.madd(wd6_t3, n2267));
-    store(&a[1393], wd6_3.store());
-    let n2275 = L::load(cpu, load(&a[1100]));
-    let wd6_t9 = X6_01.madd(wd6_t3, n2275);
-    let wd6_t10 = X6_00 * wd6_t4;
-    let wd6_5 = wd6_t9 - wd6_t10;
-    store(&a[1394], wd6_5.store());
-    let f6_7_t5 = wd6_t10 - wd6_t9;
-    store(&a[1395], f6_7_t5.store());
-    let v5_5 = L::load(cpu, load(&a[1191]));
-    let qdr7 = L::load(cpu, load(&a[770]));
-    let wd7_t3 = qdr7.madd(v5_5, wd6_3);
-    let v6_3 = L::load(cpu, load(&a[1195]));
-    let wd7_t4 = (-qdr7).madd(v6_3, wd5_5);
-    let X7_00 = L::load(cpu, load(&a[823]));
-    let n2730 = L::load(cpu, load(&a[1106]));
-    let X7_01 = L::load(cpu, load(&a[822]));
-    let wd7_3 = X7_01.madd(wd7_t4, X7_00.madd(wd7_t3, n2730));
-    store(&a[1396], wd7_3.store());
-    let n2737 = L::load(cpu, load(&a[1107]));
-    let wd7_t9 = X7_01.madd(wd7_t3, n2737);
-    store(&a[1397], wd7_t9.store());
-    let wd7_t10 = X7_00 * wd7_t4;
-    store(&a[1398], wd7_t10.store());
-    let v7_1 = L::load(cpu, load(&a[1043]));
-    let f7_1_t2 = L::c(cpu, 0.5) * v7_1;
-    store(&a[1399], f7_1_t2.store());
-    let v7_3 = L::load(cpu, load(&a[1330]));
-    let f7_1_t4 = L::c(cpu, 0.5) * v7_3;
-    store(&a[1400], f7_1_t4.store());
-    let v7_5 = L::load(cpu, load(&a[1331]));
-    let f7_1_t5 = L::c(cpu, 0.5) * v7_5;
-    let w7_t4 = L::load(cpu, load(&a[827]));
-    let w7_t3 = L::load(cpu, load(&a[998]));
-    let f7_1_t6 = w7_t4 - w7_t3;
-    store(&a[1401], f7_1_t6.store());
-    let w7_5 = L::load(cpu, load(&a[1333]));
-    let f7_1_t1 = L::load(cpu, load(&a[1108]));
-    let f7_1_t17 = w7_5 * f7_1_t1;
-    let w7_2 = L::load(cpu, load(&a[1013]));
-    let f7_1_t18 = w7_2 * f7_1_t4;
-    let f6_1_t7 = L::load(cpu, load(&a[1329]));
-    let f7_1_t19 = f6_1_t7 * f7_1_t1;
-    store(&a[1402], f7_1_t19.store());
-    let w7_1 = L::load(cpu, load(&a[791]));
-    let f7_4_t1 = w7_1 * f7_1_t2;
-    let w7_0 = L::load(cpu, load(&a[1047]));
-    let f7_4_t2 = w7_0 * f7_1_t1;
-    store(&a[1403], f7_4_t2.store());
-    let f7_4_t3 = f7_1_t1 * f7_1_t6;
-    let f7_4_t4 = L::c(cpu, 2.0) * f7_4_t1;
-    let f7_4_t5 = L::c(cpu, -2.0) * f7_4_t1;
-    let f7_4_t6 = L::c(cpu, 2.0) * f7_4_t2;
-    store(&a[1404], f7_4_t6.store());
-    let f7_4_2 = f7_4_t6 - f7_4_t4;
-    store(&a[1405], f7_4_2.store());
-    let f7_1_t11 = L::load(cpu, load(&a[1110]));
-    let f7_4_t7 = L::c(cpu, 2.0) * f7_1_t11;
-    let wd7_1 = L::load(cpu, load(&a[1101]));
-    let f7_1_t10 = L::load(cpu, load(&a[1109]));
-    let f7_4_0 = wd7_1 + (f7_4_t3 + (f7_1_t10 - f7_4_t7));
-    store(&a[1406], f7_4_0.store());
-    let f7_5_t1 = L::load(cpu, load(&a[1113]));
-    let n2880 = f7_4_t4 - f7_5_t1;
-    store(&a[1407], n2880.store());
-    let f7_6_2 = L::c(cpu, 2.0).madd(f7_1_t10, wd7_1);
-    store(&a[1408], f7_6_2.store());
-    let w6_5 = L::load(cpu, load(&a[1328]));
-    let f7_7_t1 = w6_5 * f7_1_t1;
-    store(&a[1409], f7_7_t1.store());
-    let f7_1_t7 = L::load(cpu, load(&a[1334]));
-    let f7_7_t2 = f7_1_t1 * f7_1_t7;
-    let f7_8_1 = f7_1_t5.madd(f7_1_t6, w7_2 * f7_1_t5);
-    store(&a[1410], f7_8_1.store());
-    let n2925 = f7_4_t5 - f7_5_t1;
-    store(&a[1411], n2925.store());
-    let f7_7_t3 = L::c(cpu, 2.0) * (w7_1 * f7_1_t4);
-    store(&a[1412], f7_7_t3.store());
-    let f7_7_t5 = L::c(cpu, 2.0) * f7_1_t18;
-    let f7_7_t6 = L::c(cpu, 2.0) * (w7_0 * f7_1_t5);
-    let n2940 = wd7_t10 - wd7_t9;
-    store(&a[1413], n2940.store());
-    let f7_7_2 = wd6_5 + (f7_7_t2 + (f7_1_t17 + f7_7_t5 - f7_7_t6));
-    store(&a[1414], f7_7_2.store());
-    let f7_7_5 = f7_4_t7 - wd7_1;
-    store(&a[1415], f7_7_5.store());
-    let f7_8_t4 = L::c(cpu, 2.0) * (w7_1 * f7_1_t5);
-    store(&a[1416], f7_8_t4.store());
-    let f7_9_5 = f7_4_t5 - f7_4_t6;
-    store(&a[1417], f7_9_5.store());
-    let n3061 = f7_1_t4.madd(f7_1_t6, f7_7_t6 - (f7_1_t17 + f7_1_t18) - f7_7_t2);
-    store(&a[1418], n3061.store());
-    let f7_9_3 = wd7_1 + (f7_1_t10 - f7_4_t3);
-    store(&a[1419], f7_9_3.store());
-    let f7_10_4 = wd6_5 + (f7_7_t5 - f7_7_t6);
-    store(&a[1420], f7_10_4.store());
-    let a7_7 = L::load(cpu, load(&a[390]));
-    let n6035 = a7_7 * f7_7_5;
-    store(&a[1421], n6035.store());
+    let ebar4_2 = L::load(cpu, load(&a[1122]));
+    let f4_2_2 = L::load(cpu, load(&a[1393]));
+    let adot4_1_t1 = ebar4_2 * f4_2_2;
+    let p4_1 = L::load(cpu, load(&a[142]));
+    let n1389 = L::load(cpu, load(&a[1394]));
+    let adot4_1 = p4_1 * (n1389 - adot4_1_t1);
+    store(&a[524], adot4_1.store());
+    let p4_2 = L::load(cpu, load(&a[143]));
+    let n1401 = L::load(cpu, load(&a[1395]));
+    let adot4_2 = p4_2 * (adot4_1_t1 + n1401);
+    store(&a[525], adot4_2.store());
+    let f4_4_t2 = L::load(cpu, load(&a[1341]));
+    let f4_4_t3 = L::load(cpu, load(&a[1342]));
+    let f4_4_2 = L::c(cpu, 2.0).madd(f4_4_t2, -f4_4_t3);
+    let p4_4 = L::load(cpu, load(&a[145]));
+    let n1428 = L::load(cpu, load(&a[1397]));
+    let adot4_4 = p4_4 * (ebar4_2.madd(f4_4_2, n1428));
+    store(&a[527], adot4_4.store());
+    let p4_5 = L::load(cpu, load(&a[146]));
+    let f4_5_2 = L::load(cpu, load(&a[1344]));
+    let n1447 = L::load(cpu, load(&a[1398]));
+    let adot4_5 = p4_5 * (ebar4_2.madd(f4_5_2, n1447));
+    store(&a[528], adot4_5.store());
+    let f4_8_2 = L::load(cpu, load(&a[1401]));
+    let a4_8 = L::load(cpu, load(&a[337]));
+    let f4_7_2 = L::load(cpu, load(&a[1400]));
+    let a4_7 = L::load(cpu, load(&a[336]));
+    let f4_6_2 = L::load(cpu, load(&a[1399]));
+    let a4_6 = L::load(cpu, load(&a[335]));
+    let a4_5 = L::load(cpu, load(&a[334]));
+    let a4_4 = L::load(cpu, load(&a[333]));
+    let n6228 = L::load(cpu, load(&a[1404]));
+    let f4_9_2 = L::load(cpu, load(&a[1135]));
+    let a4_9 = L::load(cpu, load(&a[338]));
+    let n6276 = a4_9
+        .madd(
+            f4_9_2,
+            a4_8
+                .madd(
+                    f4_8_2,
+                    a4_7
+                        .madd(
+                            f4_7_2,
+                            a4_6
+                                .madd(f4_6_2, a4_5.madd(f4_5_2, a4_4.madd(f4_4_2, n6228))),
+                        ),
+                ),
+        );
+    store(&a[1424], n6276.store());
 }
-/// Task 25 `f_5^1..10+adot_5^1,7..10+F_5+…`: 115 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 25 `f_5^1,7..10,6^1..10+adot_6^1,5,7..8+F_6+…`: 129 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2752,150 +2788,162 @@ fn task_25_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v5_0 = L::load(cpu, load(&a[992]));
-    let w5_0 = L::load(cpu, load(&a[780]));
-    let e5_0 = v5_0 - w5_0;
-    store(&a[1424], e5_0.store());
-    let v5_2 = L::load(cpu, load(&a[814]));
-    let w5_2 = L::load(cpu, load(&a[818]));
-    let e5_2 = v5_2 - w5_2;
-    store(&a[1425], e5_2.store());
-    let v5_5 = L::load(cpu, load(&a[1191]));
-    let w5_5 = L::load(cpu, load(&a[1192]));
-    let e5_5 = v5_5 - w5_5;
-    store(&a[1426], e5_5.store());
-    let f5_1_t5 = L::load(cpu, load(&a[1243]));
-    let f5_1_t7 = L::load(cpu, load(&a[819]));
+    let f5_1_t5 = L::load(cpu, load(&a[1297]));
+    let f5_1_t7 = L::load(cpu, load(&a[1149]));
     let f5_1_t15 = f5_1_t5 * f5_1_t7;
-    let f5_1_t4 = L::load(cpu, load(&a[1242]));
-    let f5_1_t16 = w5_2 * f5_1_t4;
-    let f5_1_t10 = L::load(cpu, load(&a[1247]));
-    let f5_1_t11 = L::load(cpu, load(&a[1248]));
-    let f5_1_1 = f5_1_t10 + f5_1_t11;
-    store(&a[1427], f5_1_1.store());
-    let f5_1_t12 = L::load(cpu, load(&a[1250]));
-    let f5_1_t13 = L::load(cpu, load(&a[1251]));
-    let f5_1_2 = f5_1_t12 - f5_1_t13;
-    store(&a[1428], f5_1_2.store());
-    let wd5_0 = L::load(cpu, load(&a[1091]));
-    let n1838 = L::load(cpu, load(&a[1246]));
-    let f5_1_0 = wd5_0 + n1838;
-    store(&a[1429], f5_1_0.store());
-    let e5_1 = L::load(cpu, load(&a[782]));
-    let adot5_1_t1 = e5_1 * f5_1_1;
-    store(&a[1430], adot5_1_t1.store());
-    let p5_1 = L::load(cpu, load(&a[164]));
-    let adot5_1 = -(p5_1 * (e5_2.madd(f5_1_2, e5_0.madd(f5_1_0, adot5_1_t1))));
-    store(&a[546], adot5_1.store());
-    let f5_1_t8 = L::load(cpu, load(&a[1244]));
-    let f5_1_t9 = L::load(cpu, load(&a[1245]));
-    let f5_2_0 = f5_1_t8 + f5_1_t9;
-    store(&a[1431], f5_2_0.store());
-    let f5_3_t1 = L::load(cpu, load(&a[1253]));
-    let f5_3_0 = f5_3_t1 - f5_1_t9;
-    store(&a[1432], f5_3_0.store());
-    let f5_1_t1 = L::load(cpu, load(&a[1241]));
-    let f5_4_t3 = f5_1_t1 * f5_1_t7;
-    let f5_4_t6 = L::c(cpu, 2.0) * f5_1_t11;
-    let n1915 = f5_4_t3 + (f5_1_t10 - f5_4_t6);
-    store(&a[1433], n1915.store());
-    let f5_4_t7 = L::c(cpu, 2.0) * f5_1_t9;
-    store(&a[1434], f5_4_t7.store());
-    let wd5_2 = L::load(cpu, load(&a[1092]));
-    let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t13, wd5_2);
-    store(&a[1435], f5_5_0.store());
-    let f5_6_t2 = L::c(cpu, 2.0) * f5_1_t12;
-    store(&a[1436], f5_6_t2.store());
-    let wd5_5 = L::load(cpu, load(&a[1392]));
-    let n2013 = L::load(cpu, load(&a[1261]));
-    let f5_8_0 = wd5_5 + n2013;
-    store(&a[1437], f5_8_0.store());
-    let wd5_4 = L::load(cpu, load(&a[951]));
-    let f5_7_t1 = L::load(cpu, load(&a[1262]));
-    let f5_7_2 = wd5_4 + (L::c(cpu, 2.0).madd(f5_1_t16, -f5_7_t1));
-    store(&a[1438], f5_7_2.store());
-    let wd5_t1 = L::load(cpu, load(&a[1090]));
-    let f5_7_5 = wd5_t1 + f5_4_t6;
-    let e5_4 = L::load(cpu, load(&a[1240]));
-    let f5_7_3 = L::load(cpu, load(&a[1260]));
-    let e5_3 = L::load(cpu, load(&a[1193]));
-    let f5_8_1 = L::load(cpu, load(&a[1259]));
-    let p5_7 = L::load(cpu, load(&a[170]));
-    let adot5_7 = -(p5_7
-        * (e5_5
-            .madd(
-                f5_7_5,
-                e5_4
-                    .madd(
-                        f5_5_0,
-                        e5_3
-                            .madd(
-                                f5_7_3,
-                                e5_2.madd(f5_7_2, -(e5_1.madd(f5_8_0, e5_0 * f5_8_1))),
-                            ),
-                    ),
-            )));
-    store(&a[552], adot5_7.store());
+    let f5_1_t6 = L::load(cpu, load(&a[1298]));
+    let w5_2 = L::load(cpu, load(&a[839]));
+    let f5_8_1 = f5_1_t6.madd(f5_1_t7, w5_2 * f5_1_t6);
+    store(&a[1440], f5_8_1.store());
+    let w4_5 = L::load(cpu, load(&a[1121]));
+    let f5_1_t3 = L::load(cpu, load(&a[1148]));
+    let f5_8_t1 = w4_5 * f5_1_t3;
     let f5_8_t2 = L::c(cpu, 2.0) * f5_1_t15;
-    let f5_8_t1 = L::load(cpu, load(&a[1263]));
-    let f5_1_t14 = L::load(cpu, load(&a[1252]));
-    let f5_8_t3 = L::load(cpu, load(&a[1265]));
-    let wd5_3 = L::load(cpu, load(&a[954]));
+    let w5_t1 = L::load(cpu, load(&a[802]));
+    let f5_8_t3 = L::c(cpu, 2.0) * (w5_t1 * f5_1_t6);
+    let f5_1_t14 = L::load(cpu, load(&a[1153]));
+    let wd5_3 = L::load(cpu, load(&a[1185]));
     let f5_8_2 = f5_8_t3 - (f5_1_t14 + f5_8_t2) - f5_8_t1 - wd5_3;
-    store(&a[1439], f5_8_2.store());
-    let wd5_t9 = L::load(cpu, load(&a[847]));
-    let wd5_t8 = L::load(cpu, load(&a[901]));
-    let f5_8_3 = wd5_t8 - wd5_t9 - f5_6_t2;
-    let f5_8_5 = wd5_0 - f5_4_t7;
-    let f5_8_4 = L::load(cpu, load(&a[1264]));
-    let p5_8 = L::load(cpu, load(&a[171]));
-    let adot5_8 = -(p5_8
-        * (e5_5
-            .madd(
-                f5_8_5,
-                e5_4
-                    .madd(
-                        f5_8_4,
-                        e5_3
-                            .madd(
-                                f5_8_3,
-                                e5_2.madd(f5_8_2, e5_1.madd(f5_8_1, e5_0 * f5_8_0)),
-                            ),
-                    ),
-            )));
-    store(&a[553], adot5_8.store());
-    let wd4_5 = L::load(cpu, load(&a[950]));
-    let f5_9_0 = wd4_5 + (f5_1_t4.madd(f5_1_t7, f5_7_t1 - f5_1_t16));
-    store(&a[1440], f5_9_0.store());
+    store(&a[1441], f5_8_2.store());
     let f5_9_1 = wd5_3
         + ((-w5_2).madd(f5_1_t5, f5_8_t1 + (f5_1_t14 + f5_1_t15 - f5_8_t3)));
-    store(&a[1441], f5_9_1.store());
-    let f5_9_3 = f5_1_t10 - f5_4_t3 - wd5_t1;
-    let f5_9_4 = f5_3_t1 - f5_1_t8 - wd5_0;
-    let n2138 = e5_4.madd(f5_9_4, e5_3.madd(f5_9_3, e5_1.madd(f5_9_1, e5_0 * f5_9_0)));
-    store(&a[1442], n2138.store());
-    let w5_4 = L::load(cpu, load(&a[1187]));
-    let w4_5 = L::load(cpu, load(&a[1185]));
-    let f5_10_2 = w4_5.madd(f5_1_t4, w5_4 * f5_1_t4);
-    store(&a[1443], f5_10_2.store());
+    store(&a[1442], f5_9_1.store());
     let f5_10_3 = wd5_3 + (f5_8_t2 - f5_8_t3);
-    let p5_10 = L::load(cpu, load(&a[173]));
-    let adot5_10 = -(p5_10
-        * (e5_5.madd(f5_8_0, e5_4.madd(f5_7_2, e5_3.madd(f5_10_3, e5_2 * f5_10_2)))));
-    store(&a[555], adot5_10.store());
-    let a5_7 = L::load(cpu, load(&a[358]));
-    let a5_8 = L::load(cpu, load(&a[359]));
-    let n6266 = a5_8.madd(f5_8_5, a5_7 * f5_7_5);
-    store(&a[1444], n6266.store());
-    let a5_9 = L::load(cpu, load(&a[360]));
-    let n6249 = L::load(cpu, load(&a[1266]));
-    let a5_10 = L::load(cpu, load(&a[361]));
-    let n6282 = a5_10.madd(f5_10_3, a5_9.madd(f5_9_3, a5_8.madd(f5_8_3, n6249)));
-    store(&a[1445], n6282.store());
-    let n6283 = a5_10.madd(f5_7_2, a5_9.madd(f5_9_4, a5_8.madd(f5_8_4, a5_7 * f5_5_0)));
-    store(&a[1446], n6283.store());
+    store(&a[1443], f5_10_3.store());
+    let w6_0 = L::load(cpu, load(&a[814]));
+    let v6_0 = L::load(cpu, load(&a[841]));
+    let ebar6_0 = w6_0 - v6_0;
+    store(&a[1444], ebar6_0.store());
+    let w6_1 = L::load(cpu, load(&a[842]));
+    let v6_1 = L::load(cpu, load(&a[840]));
+    let ebar6_1 = w6_1 - v6_1;
+    store(&a[1445], ebar6_1.store());
+    let w6_2 = L::load(cpu, load(&a[815]));
+    let v6_2 = L::load(cpu, load(&a[810]));
+    let ebar6_2 = w6_2 - v6_2;
+    store(&a[1446], ebar6_2.store());
+    let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
+    let f6_1_t8 = w6_2 * f6_1_t2;
+    let f6_1_t3 = L::load(cpu, load(&a[1011]));
+    let f6_1_t9 = w6_1 * f6_1_t3;
+    let f6_1_t1 = L::load(cpu, load(&a[1010]));
+    let f6_1_t12 = w6_1 * f6_1_t1;
+    let f6_1_t13 = w6_0 * f6_1_t2;
+    let f6_1_t7 = L::load(cpu, load(&a[1002]));
+    let f6_1_t14 = f6_1_t2 * f6_1_t7;
+    let f6_1_t5 = L::load(cpu, load(&a[1302]));
+    let n2279 = w6_1 * f6_1_t5;
+    store(&a[1447], n2279.store());
+    let f6_1_t6 = L::load(cpu, load(&a[1012]));
+    let f6_1_t15 = f6_1_t5 * f6_1_t6;
+    let f6_2_2 = f6_1_t12 + f6_1_t13;
+    store(&a[1448], f6_2_2.store());
+    let wd6_0 = L::load(cpu, load(&a[1008]));
+    let f6_1_0 = wd6_0 + (f6_1_t9 - f6_1_t8);
+    let n2304 = ebar6_0 * f6_1_0;
+    store(&a[1449], n2304.store());
+    let f6_3_0 = f6_1_t8 + f6_1_t9;
+    store(&a[1450], f6_3_0.store());
+    let wd6_2 = L::load(cpu, load(&a[1009]));
+    let f6_3_2 = wd6_2 + (f6_1_t13 - f6_1_t12);
+    store(&a[1451], f6_3_2.store());
+    let f6_4_t1 = w6_1 * f6_1_t2;
+    let f6_4_t2 = w6_0 * f6_1_t1;
+    let f6_4_t3 = L::c(cpu, 2.0) * f6_4_t1;
+    let f6_4_t4 = L::c(cpu, -2.0) * f6_4_t1;
+    let f6_4_2 = L::c(cpu, 2.0).madd(f6_4_t2, -f6_4_t3);
+    store(&a[1452], f6_4_2.store());
+    let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t9, wd6_0);
+    store(&a[1453], f6_4_1.store());
+    let f6_5_t1 = f6_1_t1 * f6_1_t6;
+    let f6_5_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t3);
+    let f6_5_1 = f6_5_t1 + (f6_5_t2 - f6_4_t2);
+    store(&a[1454], f6_5_1.store());
+    let f6_5_t3 = L::c(cpu, 2.0) * f6_1_t8;
+    let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t13, wd6_2);
+    store(&a[1455], f6_5_0.store());
+    let f6_5_2 = wd6_0 - f6_5_t3;
+    let p6_5 = L::load(cpu, load(&a[178]));
+    let adot6_5 = p6_5 * (ebar6_2.madd(f6_5_2, ebar6_1.madd(f6_5_1, ebar6_0 * f6_5_0)));
+    store(&a[560], adot6_5.store());
+    let f6_6_t1 = f6_1_t2 * f6_1_t6;
+    let f6_6_0 = f6_4_t3 - f6_5_t2;
+    store(&a[1456], f6_6_0.store());
+    let f6_6_t2 = L::c(cpu, 2.0) * f6_1_t12;
+    let f6_6_1 = wd6_2 + (f6_6_t1 + (f6_1_t13 - f6_6_t2));
+    store(&a[1457], f6_6_1.store());
+    let f6_7_t1 = f6_1_t1 * f6_1_t7;
+    let f6_7_3 = f6_4_t4 - f6_5_t2;
+    store(&a[1458], f6_7_3.store());
+    let f6_1_t4 = L::load(cpu, load(&a[1301]));
+    let f6_7_t3 = L::c(cpu, 2.0) * (w6_2 * f6_1_t4);
+    let w6_5 = L::load(cpu, load(&a[997]));
+    let f6_7_t4 = w6_5.madd(f6_1_t1, f6_7_t3);
+    let n2420 = L::load(cpu, load(&a[1303]));
+    let f6_7_t5 = L::load(cpu, load(&a[1188]));
+    let f6_7_1 = f5_1_t6.madd(f6_1_t6, n2420) + f6_7_t5;
+    store(&a[1459], f6_7_1.store());
+    let wd5_5 = L::load(cpu, load(&a[1041]));
+    let f6_7_2 = wd5_5 + ((-w6_0).madd(f6_1_t5, f6_7_t1 + (f6_1_t15 + f6_7_t4)));
+    store(&a[1460], f6_7_2.store());
+    let f6_7_4 = wd6_2 + (f6_1_t13 - f6_6_t1);
+    store(&a[1461], f6_7_4.store());
+    let n2438 = ebar6_2.madd(f6_7_2, ebar6_1 * f6_7_1);
+    store(&a[1462], n2438.store());
+    let f6_8_t1 = w6_5 * f6_1_t2;
+    store(&a[1463], f6_8_t1.store());
+    let f6_9_2 = f6_1_t4.madd(f6_1_t6, w6_0 * f6_1_t4);
+    store(&a[1464], f6_9_2.store());
+    let f6_8_4 = f6_5_t1 - (f6_4_t2 + f6_5_t2);
+    store(&a[1465], f6_8_4.store());
+    let f6_8_t2 = L::c(cpu, 2.0) * (f5_1_t6 * w6_2);
+    let n2485 = f6_8_t2 - f6_1_t14;
+    store(&a[1466], n2485.store());
+    let wd6_5 = L::load(cpu, load(&a[1187]));
+    let n2482 = L::load(cpu, load(&a[1304]));
+    let f6_8_0 = wd6_5 + n2482;
+    store(&a[1467], f6_8_0.store());
+    let f6_8_3 = f6_6_t2 - wd6_2;
+    store(&a[1468], f6_8_3.store());
+    let n2497 = (-ebar6_1).madd(f6_9_2, ebar6_0 * f6_8_0);
+    store(&a[1469], n2497.store());
+    let f6_9_5 = f6_5_t1 + (f6_4_t4 - f6_4_t2);
+    store(&a[1470], f6_9_5.store());
+    let f6_9_t1 = L::c(cpu, 2.0) * f6_1_t15;
+    let n2540 = f6_1_t14 - f6_8_t2;
+    store(&a[1471], n2540.store());
+    let f6_9_t2 = wd5_5 + (f6_7_t1 + (f6_7_t4 + f6_9_t1));
+    store(&a[1472], f6_9_t2.store());
+    let wd6_t5 = L::load(cpu, load(&a[958]));
+    let wd6_t6 = L::load(cpu, load(&a[998]));
+    let f6_9_4 = f6_5_t3 + (wd6_t6 - wd6_t5);
+    store(&a[1473], f6_9_4.store());
+    let f6_10_0 = f5_1_t6.madd(f6_1_t7, f5_1_t6 * w6_5);
+    store(&a[1474], f6_10_0.store());
+    let n2590 = f6_7_t3 + f6_9_t1;
+    store(&a[1475], n2590.store());
+    let a6_1 = L::load(cpu, load(&a[362]));
+    let n5994 = a6_1 * f6_1_0;
+    store(&a[1476], n5994.store());
+    let a6_4 = L::load(cpu, load(&a[365]));
+    let a6_3 = L::load(cpu, load(&a[364]));
+    let a6_2 = L::load(cpu, load(&a[363]));
+    let a6_5 = L::load(cpu, load(&a[366]));
+    let n6022 = a6_5
+        .madd(
+            f6_5_2,
+            a6_4.madd(f6_4_2, a6_3.madd(f6_3_2, (-a6_1).madd(f6_2_2, a6_2 * f6_2_2))),
+        );
+    store(&a[1477], n6022.store());
+    let a6_7 = L::load(cpu, load(&a[368]));
+    let n6031 = a6_7 * f6_7_3;
+    store(&a[1478], n6031.store());
+    let a6_8 = L::load(cpu, load(&a[369]));
+    let a6_9 = L::load(cpu, load(&a[370]));
+    let n6060 = a6_9.madd(f6_9_4, a6_8.madd(f6_8_4, a6_7 * f6_7_4));
+    store(&a[1479], n6060.store());
 }
-/// Task 26 `f_5^1..6,9+adot_5^2..6,9+F_5`: 114 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 26 `f_5^3,6..7,6^10+F_6`: 6 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2910,77 +2958,159 @@ fn task_26_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_1_t13 = L::load(cpu, load(&a[1251]));
-    let f5_1_t12 = L::load(cpu, load(&a[1250]));
-    let f5_2_2 = f5_1_t13 - f5_1_t12;
-    let n1842 = L::load(cpu, load(&a[1249]));
-    let wd5_t1 = L::load(cpu, load(&a[1090]));
-    let f5_2_1 = n1842 - wd5_t1;
-    let e5_2 = L::load(cpu, load(&a[1425]));
-    let e5_1 = L::load(cpu, load(&a[782]));
-    let f5_2_0 = L::load(cpu, load(&a[1431]));
-    let e5_0 = L::load(cpu, load(&a[1424]));
-    let p5_2 = L::load(cpu, load(&a[165]));
-    let adot5_2 = -(p5_2 * (e5_2.madd(f5_2_2, e5_1.madd(f5_2_1, e5_0 * f5_2_0))));
-    store(&a[547], adot5_2.store());
-    let wd5_2 = L::load(cpu, load(&a[1092]));
-    let f5_3_2 = wd5_2 + (f5_1_t12 + f5_1_t13);
-    let adot5_1_t1 = L::load(cpu, load(&a[1430]));
-    let f5_3_0 = L::load(cpu, load(&a[1432]));
-    let p5_3 = L::load(cpu, load(&a[166]));
-    let adot5_3 = -(p5_3 * (e5_2.madd(f5_3_2, e5_0.madd(f5_3_0, -adot5_1_t1))));
-    store(&a[548], adot5_3.store());
-    let f5_4_t2 = L::load(cpu, load(&a[1255]));
-    let f5_4_t5 = L::c(cpu, 2.0) * f5_4_t2;
-    let f5_4_t4 = L::load(cpu, load(&a[1256]));
-    let f5_4_2 = f5_4_t4 + f5_4_t5;
-    let n1915 = L::load(cpu, load(&a[1433]));
-    let f5_4_0 = n1915 - wd5_t1;
-    let wd5_0 = L::load(cpu, load(&a[1091]));
-    let f5_4_t7 = L::load(cpu, load(&a[1434]));
-    let f5_1_t8 = L::load(cpu, load(&a[1244]));
-    let f5_3_t1 = L::load(cpu, load(&a[1253]));
-    let f5_4_1 = wd5_0 + (f5_3_t1 + (f5_1_t8 - f5_4_t7));
-    let p5_4 = L::load(cpu, load(&a[167]));
-    let adot5_4 = -(p5_4 * (e5_2.madd(f5_4_2, e5_1.madd(f5_4_1, e5_0 * f5_4_0))));
-    store(&a[549], adot5_4.store());
-    let f5_5_t1 = L::load(cpu, load(&a[1257]));
-    let f5_5_1 = L::c(cpu, 2.0).madd(f5_5_t1, -f5_4_t5);
-    let f5_5_2 = wd5_0 + (f5_1_t8 - f5_3_t1);
-    let f5_5_0 = L::load(cpu, load(&a[1435]));
-    let p5_5 = L::load(cpu, load(&a[168]));
-    let adot5_5 = -(p5_5 * (e5_2.madd(f5_5_2, e5_1.madd(f5_5_1, e5_0 * f5_5_0))));
-    store(&a[550], adot5_5.store());
-    let f5_6_t1 = L::load(cpu, load(&a[1258]));
-    let f5_4_t1 = L::load(cpu, load(&a[1254]));
-    let f5_6_0 = f5_6_t1 + (L::c(cpu, -2.0).madd(f5_4_t1, -f5_5_t1));
-    let f5_6_t2 = L::load(cpu, load(&a[1436]));
+    let wd5_2 = L::load(cpu, load(&a[952]));
+    let n1816 = L::load(cpu, load(&a[1152]));
+    let f5_3_2 = wd5_2 + n1816;
+    store(&a[1488], f5_3_2.store());
+    let f5_6_t2 = L::load(cpu, load(&a[1165]));
     let f5_6_1 = wd5_2 + f5_6_t2;
-    let f5_1_t10 = L::load(cpu, load(&a[1247]));
-    let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t10, -wd5_t1);
+    store(&a[1489], f5_6_1.store());
+    let wd5_5 = L::load(cpu, load(&a[1041]));
+    let n1978 = L::load(cpu, load(&a[1363]));
+    let f5_8_0 = wd5_5 + n1978;
+    store(&a[1490], f5_8_0.store());
+    let n2590 = L::load(cpu, load(&a[1475]));
+    let f6_10_4 = wd5_5 + n2590;
+    store(&a[1491], f6_10_4.store());
+    let n6060 = L::load(cpu, load(&a[1479]));
+    let a6_10 = L::load(cpu, load(&a[371]));
+    let n6068 = a6_10.madd(f6_10_4, n6060);
+    store(&a[1492], n6068.store());
+}
+/// Task 27 `adot_5^2..10+F_5+…`: 126 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_27_fma(a) };
+    }
+    task_27_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_27_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_27_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let w5_3 = L::load(cpu, load(&a[989]));
+    let v5_3 = L::load(cpu, load(&a[987]));
+    let ebar5_3 = w5_3 - v5_3;
+    let p5_2 = L::load(cpu, load(&a[165]));
+    let f5_2_2 = L::load(cpu, load(&a[1159]));
+    let ebar5_2 = L::load(cpu, load(&a[1145]));
+    let n1858 = L::load(cpu, load(&a[1353]));
+    let adot5_2 = p5_2 * (ebar5_2.madd(f5_2_2, n1858));
+    store(&a[547], adot5_2.store());
+    let p5_3 = L::load(cpu, load(&a[166]));
+    let f5_3_2 = L::load(cpu, load(&a[1488]));
+    let n1869 = L::load(cpu, load(&a[1354]));
+    let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, n1869));
+    store(&a[548], adot5_3.store());
+    let p5_4 = L::load(cpu, load(&a[167]));
+    let f5_4_2 = L::load(cpu, load(&a[1355]));
+    let f5_4_1 = L::load(cpu, load(&a[1162]));
+    let ebar5_1 = L::load(cpu, load(&a[1144]));
+    let f5_4_0 = L::load(cpu, load(&a[1357]));
+    let ebar5_0 = L::load(cpu, load(&a[1143]));
+    let adot5_4 = p5_4 * (ebar5_2.madd(f5_4_2, ebar5_1.madd(f5_4_1, ebar5_0 * f5_4_0)));
+    store(&a[549], adot5_4.store());
+    let wd5_0 = L::load(cpu, load(&a[951]));
+    let n1904 = L::load(cpu, load(&a[1164]));
+    let f5_5_2 = wd5_0 + n1904;
+    let p5_5 = L::load(cpu, load(&a[168]));
+    let f5_5_1 = L::load(cpu, load(&a[1358]));
+    let f5_5_0 = L::load(cpu, load(&a[1359]));
+    let adot5_5 = p5_5 * (ebar5_2.madd(f5_5_2, ebar5_1.madd(f5_5_1, ebar5_0 * f5_5_0)));
+    store(&a[550], adot5_5.store());
     let p5_6 = L::load(cpu, load(&a[169]));
-    let adot5_6 = -(p5_6 * (e5_2.madd(f5_6_2, e5_1.madd(f5_6_1, e5_0 * f5_6_0))));
+    let f5_6_2 = L::load(cpu, load(&a[1361]));
+    let f5_6_1 = L::load(cpu, load(&a[1489]));
+    let f5_6_0 = L::load(cpu, load(&a[1360]));
+    let adot5_6 = p5_6 * (ebar5_2.madd(f5_6_2, ebar5_1.madd(f5_6_1, ebar5_0 * f5_6_0)));
     store(&a[551], adot5_6.store());
-    let f5_9_5 = f5_4_t4 - f5_4_t5;
-    let e5_5 = L::load(cpu, load(&a[1426]));
-    let n2138 = L::load(cpu, load(&a[1442]));
+    let wd5_t1 = L::load(cpu, load(&a[990]));
+    let f5_4_t6 = L::load(cpu, load(&a[1356]));
+    let f5_7_5 = wd5_t1 + f5_4_t6;
+    let p5_7 = L::load(cpu, load(&a[170]));
+    let ebar5_5 = L::load(cpu, load(&a[955]));
+    let ebar5_4 = L::load(cpu, load(&a[1296]));
+    let f5_7_3 = L::load(cpu, load(&a[1362]));
+    let f5_8_0 = L::load(cpu, load(&a[1490]));
+    let f5_8_1 = L::load(cpu, load(&a[1440]));
+    let f5_7_2 = L::load(cpu, load(&a[1364]));
+    let adot5_7 = p5_7
+        * (ebar5_5
+            .madd(
+                f5_7_5,
+                ebar5_4
+                    .madd(
+                        f5_5_0,
+                        ebar5_3
+                            .madd(
+                                f5_7_3,
+                                ebar5_2
+                                    .madd(f5_7_2, -(ebar5_1.madd(f5_8_0, ebar5_0 * f5_8_1))),
+                            ),
+                    ),
+            ));
+    store(&a[552], adot5_7.store());
+    let f5_4_t7 = L::load(cpu, load(&a[1161]));
+    let f5_8_5 = wd5_0 - f5_4_t7;
+    let p5_8 = L::load(cpu, load(&a[171]));
+    let f5_8_4 = L::load(cpu, load(&a[1365]));
+    let f5_8_3 = L::load(cpu, load(&a[1166]));
+    let f5_8_2 = L::load(cpu, load(&a[1441]));
+    let adot5_8 = p5_8
+        * (ebar5_5
+            .madd(
+                f5_8_5,
+                ebar5_4
+                    .madd(
+                        f5_8_4,
+                        ebar5_3
+                            .madd(
+                                f5_8_3,
+                                ebar5_2.madd(f5_8_2, ebar5_1.madd(f5_8_1, ebar5_0 * f5_8_0)),
+                            ),
+                    ),
+            ));
+    store(&a[553], adot5_8.store());
+    let n2088 = L::load(cpu, load(&a[1367]));
+    let f5_9_3 = n2088 - wd5_t1;
     let p5_9 = L::load(cpu, load(&a[172]));
-    let adot5_9 = -(p5_9 * (e5_5.madd(f5_9_5, n2138)));
+    let f5_9_5 = L::load(cpu, load(&a[1366]));
+    let f5_9_4 = L::load(cpu, load(&a[1167]));
+    let f5_9_1 = L::load(cpu, load(&a[1442]));
+    let f5_9_0 = L::load(cpu, load(&a[1368]));
+    let adot5_9 = p5_9
+        * (ebar5_5
+            .madd(
+                f5_9_5,
+                ebar5_4
+                    .madd(
+                        f5_9_4,
+                        ebar5_3.madd(f5_9_3, ebar5_1.madd(f5_9_1, ebar5_0 * f5_9_0)),
+                    ),
+            ));
     store(&a[554], adot5_9.store());
-    let f5_8_0 = L::load(cpu, load(&a[1437]));
+    let p5_10 = L::load(cpu, load(&a[173]));
+    let f5_10_3 = L::load(cpu, load(&a[1443]));
+    let f5_10_2 = L::load(cpu, load(&a[1168]));
+    let adot5_10 = p5_10
+        * (ebar5_5
+            .madd(
+                f5_8_0,
+                ebar5_4.madd(f5_7_2, ebar5_3.madd(f5_10_3, ebar5_2 * f5_10_2)),
+            ));
+    store(&a[555], adot5_10.store());
     let a5_8 = L::load(cpu, load(&a[359]));
-    let f5_8_1 = L::load(cpu, load(&a[1259]));
     let a5_7 = L::load(cpu, load(&a[358]));
     let a5_6 = L::load(cpu, load(&a[357]));
     let a5_5 = L::load(cpu, load(&a[356]));
     let a5_4 = L::load(cpu, load(&a[355]));
-    let a5_3 = L::load(cpu, load(&a[354]));
-    let a5_2 = L::load(cpu, load(&a[353]));
-    let f5_1_0 = L::load(cpu, load(&a[1429]));
-    let a5_1 = L::load(cpu, load(&a[352]));
-    let f5_9_0 = L::load(cpu, load(&a[1440]));
+    let n6114 = L::load(cpu, load(&a[1369]));
     let a5_9 = L::load(cpu, load(&a[360]));
-    let n6272 = a5_9
+    let n6163 = a5_9
         .madd(
             f5_9_0,
             a5_8
@@ -2990,25 +3120,13 @@ fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(
                             f5_8_1,
                             a5_6
-                                .madd(
-                                    f5_6_0,
-                                    a5_5
-                                        .madd(
-                                            f5_5_0,
-                                            a5_4
-                                                .madd(
-                                                    f5_4_0,
-                                                    a5_3.madd(f5_3_0, a5_2.madd(f5_2_0, a5_1 * f5_1_0)),
-                                                ),
-                                        ),
-                                ),
+                                .madd(f5_6_0, a5_5.madd(f5_5_0, a5_4.madd(f5_4_0, n6114))),
                         ),
                 ),
         );
-    store(&a[1456], n6272.store());
-    let f5_1_1 = L::load(cpu, load(&a[1427]));
-    let f5_9_1 = L::load(cpu, load(&a[1441]));
-    let n6273 = a5_9
+    store(&a[1504], n6163.store());
+    let n6115 = L::load(cpu, load(&a[1370]));
+    let n6164 = a5_9
         .madd(
             f5_9_1,
             a5_8
@@ -3018,28 +3136,17 @@ fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(
                             f5_8_0,
                             a5_6
-                                .madd(
-                                    f5_6_1,
-                                    a5_5
-                                        .madd(
-                                            f5_5_1,
-                                            a5_4
-                                                .madd(
-                                                    f5_4_1,
-                                                    (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1)),
-                                                ),
-                                        ),
-                                ),
+                                .madd(f5_6_1, a5_5.madd(f5_5_1, a5_4.madd(f5_4_1, n6115))),
                         ),
                 ),
         );
-    store(&a[1457], n6273.store());
-    let f5_8_2 = L::load(cpu, load(&a[1439]));
-    let f5_7_2 = L::load(cpu, load(&a[1438]));
-    let f5_1_2 = L::load(cpu, load(&a[1428]));
-    let f5_10_2 = L::load(cpu, load(&a[1443]));
+    store(&a[1505], n6164.store());
+    let a5_3 = L::load(cpu, load(&a[354]));
+    let a5_2 = L::load(cpu, load(&a[353]));
+    let f5_1_2 = L::load(cpu, load(&a[1156]));
+    let a5_1 = L::load(cpu, load(&a[352]));
     let a5_10 = L::load(cpu, load(&a[361]));
-    let n6281 = a5_10
+    let n6172 = a5_10
         .madd(
             f5_10_2,
             a5_8
@@ -3064,137 +3171,13 @@ fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1458], n6281.store());
-    let n6266 = L::load(cpu, load(&a[1444]));
-    let n6284 = a5_10.madd(f5_8_0, a5_9.madd(f5_9_5, n6266));
-    store(&a[1459], n6284.store());
+    store(&a[1506], n6172.store());
+    let n6173 = a5_10.madd(f5_10_3, a5_9.madd(f5_9_3, a5_8.madd(f5_8_3, a5_7 * f5_7_3)));
+    store(&a[1507], n6173.store());
+    let n6175 = a5_10.madd(f5_8_0, a5_9.madd(f5_9_5, a5_8.madd(f5_8_5, a5_7 * f5_7_5)));
+    store(&a[1508], n6175.store());
 }
-/// Task 27 `f_6^1..10+F_6+…`: 80 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_27_fma(a) };
-    }
-    task_27_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_27_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_27_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v6_0 = L::load(cpu, load(&a[995]));
-    let w6_0 = L::load(cpu, load(&a[997]));
-    let e6_0 = v6_0 - w6_0;
-    store(&a[1472], e6_0.store());
-    let v6_1 = L::load(cpu, load(&a[820]));
-    let w6_1 = L::load(cpu, load(&a[821]));
-    let e6_1 = v6_1 - w6_1;
-    store(&a[1473], e6_1.store());
-    let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
-    store(&a[1474], f6_1_t1.store());
-    let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
-    store(&a[1475], f6_1_t2.store());
-    let v6_2 = L::load(cpu, load(&a[1042]));
-    let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
-    let v6_3 = L::load(cpu, load(&a[1195]));
-    let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
-    store(&a[1476], f6_1_t4.store());
-    let w6_t2 = L::load(cpu, load(&a[788]));
-    let w6_t1 = L::load(cpu, load(&a[787]));
-    let f6_1_t6 = w6_t2 - w6_t1;
-    store(&a[1477], f6_1_t6.store());
-    let w6_2 = L::load(cpu, load(&a[789]));
-    let f6_1_t8 = w6_2 * f6_1_t2;
-    let f6_1_t9 = w6_1 * f6_1_t3;
-    let f6_1_t10 = w6_2 * f6_1_t1;
-    store(&a[1478], f6_1_t10.store());
-    let f6_1_t11 = f6_1_t3 * f6_1_t6;
-    store(&a[1479], f6_1_t11.store());
-    let f6_1_t12 = w6_1 * f6_1_t1;
-    let f6_1_t13 = w6_0 * f6_1_t2;
-    let n2324 = w6_2 * f6_1_t4;
-    store(&a[1480], n2324.store());
-    let f5_1_t6 = L::load(cpu, load(&a[1194]));
-    let f6_1_t16 = f5_1_t6 * w6_0;
-    let f6_1_t17 = w6_0 * f6_1_t3;
-    let f6_1_1 = f6_1_t10 + f6_1_t17;
-    store(&a[1481], f6_1_1.store());
-    let f6_2_2 = f6_1_t12 + f6_1_t13;
-    store(&a[1482], f6_2_2.store());
-    let wd6_0 = L::load(cpu, load(&a[1097]));
-    let f6_1_0 = wd6_0 + (f6_1_t9 - f6_1_t8);
-    let n2343 = e6_0 * f6_1_0;
-    store(&a[1483], n2343.store());
-    let f6_3_0 = f6_1_t8 + f6_1_t9;
-    let adot6_2_t1 = e6_0 * f6_3_0;
-    store(&a[1484], adot6_2_t1.store());
-    let wd6_2 = L::load(cpu, load(&a[1098]));
-    let f6_3_2 = wd6_2 + (f6_1_t13 - f6_1_t12);
-    store(&a[1485], f6_3_2.store());
-    let wd6_1 = L::load(cpu, load(&a[1094]));
-    let f6_4_0 = wd6_1 + (f6_1_t11 - f6_1_t17);
-    let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t9, wd6_0);
-    store(&a[1486], f6_4_1.store());
-    let n2387 = e6_1.madd(f6_4_1, e6_0 * f6_4_0);
-    store(&a[1487], n2387.store());
-    let f6_5_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t3);
-    store(&a[1488], f6_5_t2.store());
-    let f6_5_t3 = L::c(cpu, 2.0) * f6_1_t8;
-    let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t13, wd6_2);
-    store(&a[1489], f6_5_0.store());
-    let f6_5_2 = wd6_0 - f6_5_t3;
-    store(&a[1490], f6_5_2.store());
-    let f6_6_t1 = f6_1_t2 * f6_1_t6;
-    let f6_6_t2 = L::c(cpu, 2.0) * f6_1_t12;
-    let f6_6_t3 = L::c(cpu, 2.0) * f6_1_t10;
-    let f6_6_1 = wd6_2 + (f6_6_t1 + (f6_1_t13 - f6_6_t2));
-    store(&a[1491], f6_6_1.store());
-    let f6_6_2 = wd6_1 + (f6_1_t17 + (f6_1_t11 + f6_6_t3));
-    store(&a[1492], f6_6_2.store());
-    let f6_7_t2 = L::c(cpu, 2.0) * (w6_1 * f6_1_t4);
-    let n2466 = f5_1_t6.madd(f6_1_t6, f6_7_t2 - f6_1_t16);
-    store(&a[1493], n2466.store());
-    let f6_7_4 = wd6_2 + (f6_1_t13 - f6_6_t1);
-    store(&a[1494], f6_7_4.store());
-    let f6_7_5 = f6_1_t17 - f6_1_t11 - wd6_1;
-    store(&a[1495], f6_7_5.store());
-    let n2528 = L::c(cpu, 2.0).madd(f6_1_t16, -f6_7_t2);
-    store(&a[1496], n2528.store());
-    let f6_8_t2 = L::c(cpu, 2.0) * (f5_1_t6 * w6_2);
-    store(&a[1497], f6_8_t2.store());
-    let f6_8_3 = f6_6_t2 - wd6_2;
-    store(&a[1498], f6_8_3.store());
-    let f6_9_3 = wd6_1 + f6_6_t3;
-    store(&a[1499], f6_9_3.store());
-    let wd6_t5 = L::load(cpu, load(&a[1095]));
-    let wd6_t6 = L::load(cpu, load(&a[1096]));
-    let f6_9_4 = f6_5_t3 + (wd6_t6 - wd6_t5);
-    store(&a[1500], f6_9_4.store());
-    let w6_5 = L::load(cpu, load(&a[1328]));
-    let f6_1_t7 = L::load(cpu, load(&a[1329]));
-    let f6_10_0 = f5_1_t6.madd(f6_1_t7, f5_1_t6 * w6_5);
-    store(&a[1501], f6_10_0.store());
-    let n2640 = e6_0 * f6_10_0;
-    store(&a[1502], n2640.store());
-    let a6_4 = L::load(cpu, load(&a[365]));
-    let a6_3 = L::load(cpu, load(&a[364]));
-    let a6_2 = L::load(cpu, load(&a[363]));
-    let a6_1 = L::load(cpu, load(&a[362]));
-    let a6_5 = L::load(cpu, load(&a[366]));
-    let n6129 = a6_5
-        .madd(
-            f6_5_0,
-            a6_4.madd(f6_4_0, a6_3.madd(f6_3_0, (-a6_2).madd(f6_3_0, a6_1 * f6_1_0))),
-        );
-    store(&a[1503], n6129.store());
-    let a6_7 = L::load(cpu, load(&a[368]));
-    let a6_8 = L::load(cpu, load(&a[369]));
-    let n6157 = a6_8.madd(f6_4_1, a6_7 * f6_7_5);
-    store(&a[1504], n6157.store());
-}
-/// Task 28 `f_6^1,7,9..10,7^1..5,7..10`: 59 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 28 `f_6^1..2,4,6..9+adot_6^1..4,6..10+F_6`: 127 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3209,187 +3192,99 @@ fn task_28_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_1_t5 = L::load(cpu, load(&a[1200]));
-    let f6_1_t6 = L::load(cpu, load(&a[1477]));
-    let f6_1_t15 = f6_1_t5 * f6_1_t6;
-    let f6_1_t1 = L::load(cpu, load(&a[1474]));
-    let f6_1_t7 = L::load(cpu, load(&a[1329]));
-    let f6_7_t1 = f6_1_t1 * f6_1_t7;
-    let n2324 = L::load(cpu, load(&a[1480]));
-    let f6_7_t3 = L::c(cpu, 2.0) * n2324;
-    let w6_5 = L::load(cpu, load(&a[1328]));
-    let f6_7_t4 = w6_5.madd(f6_1_t1, f6_7_t3);
-    let wd5_5 = L::load(cpu, load(&a[1392]));
-    let w6_0 = L::load(cpu, load(&a[997]));
-    let f6_7_2 = wd5_5 + ((-w6_0).madd(f6_1_t5, f6_7_t1 + (f6_1_t15 + f6_7_t4)));
-    store(&a[1520], f6_7_2.store());
-    let f6_9_t1 = L::c(cpu, 2.0) * f6_1_t15;
-    let f6_9_t2 = wd5_5 + (f6_7_t1 + (f6_7_t4 + f6_9_t1));
-    store(&a[1521], f6_9_t2.store());
-    let f6_10_4 = wd5_5 + (f6_7_t3 + f6_9_t1);
-    store(&a[1522], f6_10_4.store());
-    let f7_1_t2 = L::load(cpu, load(&a[1399]));
-    let f7_1_t6 = L::load(cpu, load(&a[1401]));
-    let f7_1_t8 = f7_1_t2 * f7_1_t6;
-    let f7_1_t7 = L::load(cpu, load(&a[1334]));
-    let f7_1_t14 = f7_1_t2 * f7_1_t7;
-    let f7_1_t3 = L::load(cpu, load(&a[1015]));
-    let f7_1_t15 = w6_5.madd(f7_1_t3, f7_1_t14);
-    let f7_1_t16 = f6_1_t5 * f7_1_t6;
-    let wd7_0 = L::load(cpu, load(&a[1102]));
-    let f7_1_t9 = L::load(cpu, load(&a[1016]));
-    let f7_1_0 = wd7_0 + (f7_1_t8 + f7_1_t9);
-    store(&a[1523], f7_1_0.store());
-    let f7_2_0 = f7_1_t8 - f7_1_t9;
-    store(&a[1524], f7_2_0.store());
-    let w7_2 = L::load(cpu, load(&a[1013]));
-    let f7_3_t1 = w7_2 * f7_1_t2;
-    let f7_3_0 = f7_1_t9 + f7_3_t1;
-    store(&a[1525], f7_3_0.store());
-    let f7_4_t8 = L::load(cpu, load(&a[1017]));
-    let f7_4_1 = wd7_0 + (f7_3_t1 + (f7_1_t8 + f7_4_t8));
-    store(&a[1526], f7_4_1.store());
-    let f7_5_2 = wd7_0 + (f7_1_t8 - f7_3_t1);
-    store(&a[1527], f7_5_2.store());
-    let w7_0 = L::load(cpu, load(&a[1047]));
-    let f7_7_t4 = L::c(cpu, 2.0) * (f6_1_t5 * w7_0);
-    store(&a[1528], f7_7_t4.store());
-    let w7_5 = L::load(cpu, load(&a[1333]));
-    let f7_8_t1 = w7_5 * f7_1_t2;
-    let f7_8_t2 = f6_1_t7 * f7_1_t3;
-    let f7_8_t3 = L::c(cpu, 2.0) * f7_1_t16;
-    let f7_8_t4 = L::load(cpu, load(&a[1416]));
-    let n3009 = f7_8_t2 + (f7_8_t1 + (f7_1_t15 + f7_8_t3 + f7_8_t4));
-    store(&a[1529], n3009.store());
-    let f7_8_5 = wd7_0 + f7_4_t8;
-    store(&a[1530], f7_8_5.store());
-    let n3065 = (-f6_1_t5)
-        .madd(w7_2, f7_8_t2 + (f7_8_t1 + (f7_1_t15 + f7_1_t16 + f7_8_t4)));
-    store(&a[1531], n3065.store());
-    let f7_9_4 = f7_3_t1 - f7_1_t8 - wd7_0;
-    store(&a[1532], f7_9_4.store());
-    let f7_10_0 = f6_1_t5.madd(f7_1_t7, f6_1_t5 * w7_5);
-    store(&a[1533], f7_10_0.store());
-    let f7_1_t4 = L::load(cpu, load(&a[1400]));
-    let f7_10_2 = f6_1_t7.madd(f7_1_t4, w6_5 * f7_1_t4);
-    store(&a[1534], f7_10_2.store());
-    let wd7_3 = L::load(cpu, load(&a[1396]));
-    let f7_10_3 = wd7_3 + (f7_8_t1 + (f7_8_t4 + (f7_1_t14 + f7_8_t3)));
-    store(&a[1535], f7_10_3.store());
-}
-/// Task 29 `f_6^1..9+adot_6^1..9+F_6+…`: 130 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_29_fma(a) };
-    }
-    task_29_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_29_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_29_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v6_2 = L::load(cpu, load(&a[1042]));
-    let w6_2 = L::load(cpu, load(&a[789]));
-    let e6_2 = v6_2 - w6_2;
-    let f6_1_t2 = L::load(cpu, load(&a[1475]));
-    let f6_1_t7 = L::load(cpu, load(&a[1329]));
-    let f6_1_t14 = f6_1_t2 * f6_1_t7;
-    let f6_2_2 = L::load(cpu, load(&a[1482]));
-    let adot6_1_t1 = e6_2 * f6_2_2;
-    let f6_1_1 = L::load(cpu, load(&a[1481]));
-    let e6_1 = L::load(cpu, load(&a[1473]));
-    let n2343 = L::load(cpu, load(&a[1483]));
+    let w6_0 = L::load(cpu, load(&a[814]));
+    let f6_1_t3 = L::load(cpu, load(&a[1011]));
+    let f6_1_t17 = w6_0 * f6_1_t3;
+    let f6_1_t10 = L::load(cpu, load(&a[1013]));
+    let f6_1_1 = f6_1_t10 + f6_1_t17;
+    let ebar6_2 = L::load(cpu, load(&a[1446]));
+    let f6_2_2 = L::load(cpu, load(&a[1448]));
+    let adot6_1_t1 = ebar6_2 * f6_2_2;
     let p6_1 = L::load(cpu, load(&a[174]));
-    let adot6_1 = -(p6_1 * (e6_1.madd(f6_1_1, n2343) - adot6_1_t1));
+    let ebar6_1 = L::load(cpu, load(&a[1445]));
+    let n2304 = L::load(cpu, load(&a[1449]));
+    let adot6_1 = p6_1 * (ebar6_1.madd(f6_1_1, n2304) - adot6_1_t1);
     store(&a[556], adot6_1.store());
-    let wd6_1 = L::load(cpu, load(&a[1094]));
-    let f6_1_t11 = L::load(cpu, load(&a[1479]));
-    let f6_1_t10 = L::load(cpu, load(&a[1478]));
+    let wd6_1 = L::load(cpu, load(&a[957]));
+    let f6_1_t11 = L::load(cpu, load(&a[1014]));
     let f6_2_1 = wd6_1 + (f6_1_t10 + f6_1_t11);
-    let adot6_2_t1 = L::load(cpu, load(&a[1484]));
+    let ebar6_0 = L::load(cpu, load(&a[1444]));
+    let f6_3_0 = L::load(cpu, load(&a[1450]));
+    let adot6_2_t1 = ebar6_0 * f6_3_0;
     let p6_2 = L::load(cpu, load(&a[175]));
-    let adot6_2 = -(p6_2 * (adot6_1_t1 + (e6_1.madd(f6_2_1, -adot6_2_t1))));
+    let adot6_2 = p6_2 * (adot6_1_t1 + (ebar6_1.madd(f6_2_1, -adot6_2_t1)));
     store(&a[557], adot6_2.store());
-    let f6_3_1 = f6_1_t11 - f6_1_t10;
-    let f6_3_2 = L::load(cpu, load(&a[1485]));
     let p6_3 = L::load(cpu, load(&a[176]));
-    let adot6_3 = -(p6_3 * (e6_2.madd(f6_3_2, e6_1.madd(f6_3_1, adot6_2_t1))));
+    let f6_3_2 = L::load(cpu, load(&a[1451]));
+    let f6_3_1 = L::load(cpu, load(&a[1015]));
+    let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, ebar6_1.madd(f6_3_1, adot6_2_t1)));
     store(&a[558], adot6_3.store());
-    let w6_1 = L::load(cpu, load(&a[821]));
-    let f6_4_t1 = w6_1 * f6_1_t2;
-    let w6_0 = L::load(cpu, load(&a[997]));
-    let f6_1_t1 = L::load(cpu, load(&a[1474]));
-    let f6_4_t2 = w6_0 * f6_1_t1;
-    let f6_4_t3 = L::c(cpu, 2.0) * f6_4_t1;
-    let f6_4_t4 = L::c(cpu, -2.0) * f6_4_t1;
-    let f6_4_2 = L::c(cpu, 2.0).madd(f6_4_t2, -f6_4_t3);
-    let n2387 = L::load(cpu, load(&a[1487]));
+    let f6_4_0 = wd6_1 + (f6_1_t11 - f6_1_t17);
     let p6_4 = L::load(cpu, load(&a[177]));
-    let adot6_4 = -(p6_4 * (e6_2.madd(f6_4_2, n2387)));
+    let f6_4_2 = L::load(cpu, load(&a[1452]));
+    let f6_4_1 = L::load(cpu, load(&a[1453]));
+    let adot6_4 = p6_4 * (ebar6_2.madd(f6_4_2, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
     store(&a[559], adot6_4.store());
-    let f6_1_t6 = L::load(cpu, load(&a[1477]));
-    let f6_5_t1 = f6_1_t1 * f6_1_t6;
-    let f6_5_t2 = L::load(cpu, load(&a[1488]));
-    let f6_5_1 = f6_5_t1 + (f6_5_t2 - f6_4_t2);
-    let f6_5_2 = L::load(cpu, load(&a[1490]));
-    let f6_5_0 = L::load(cpu, load(&a[1489]));
-    let e6_0 = L::load(cpu, load(&a[1472]));
-    let p6_5 = L::load(cpu, load(&a[178]));
-    let adot6_5 = -(p6_5 * (e6_2.madd(f6_5_2, e6_1.madd(f6_5_1, e6_0 * f6_5_0))));
-    store(&a[560], adot6_5.store());
-    let f6_6_0 = f6_4_t3 - f6_5_t2;
-    let f6_6_2 = L::load(cpu, load(&a[1492]));
-    let f6_6_1 = L::load(cpu, load(&a[1491]));
+    let f6_6_t3 = L::c(cpu, 2.0) * f6_1_t10;
+    let f6_6_2 = wd6_1 + (f6_1_t17 + (f6_1_t11 + f6_6_t3));
     let p6_6 = L::load(cpu, load(&a[179]));
-    let adot6_6 = -(p6_6 * (e6_2.madd(f6_6_2, e6_1.madd(f6_6_1, e6_0 * f6_6_0))));
+    let f6_6_1 = L::load(cpu, load(&a[1457]));
+    let f6_6_0 = L::load(cpu, load(&a[1456]));
+    let adot6_6 = p6_6 * (ebar6_2.madd(f6_6_2, ebar6_1.madd(f6_6_1, ebar6_0 * f6_6_0)));
     store(&a[561], adot6_6.store());
-    let f6_7_3 = f6_4_t4 - f6_5_t2;
-    store(&a[1536], f6_7_3.store());
-    let n2466 = L::load(cpu, load(&a[1493]));
-    let f6_7_t5 = L::load(cpu, load(&a[1395]));
-    let f6_7_1 = n2466 + f6_7_t5;
-    let f6_7_2 = L::load(cpu, load(&a[1520]));
-    let n2483 = e6_2.madd(f6_7_2, e6_1 * f6_7_1);
-    store(&a[1537], n2483.store());
-    let w6_5 = L::load(cpu, load(&a[1328]));
-    let f6_8_t1 = w6_5 * f6_1_t2;
-    let f6_1_t4 = L::load(cpu, load(&a[1476]));
-    let f6_9_2 = f6_1_t4.madd(f6_1_t6, w6_0 * f6_1_t4);
-    let f6_8_4 = f6_5_t1 - (f6_4_t2 + f6_5_t2);
-    store(&a[1538], f6_8_4.store());
-    let f6_1_t5 = L::load(cpu, load(&a[1200]));
-    let f6_8_t3 = L::c(cpu, 2.0) * (w6_1 * f6_1_t5);
-    let wd6_5 = L::load(cpu, load(&a[1394]));
-    let n2528 = L::load(cpu, load(&a[1496]));
-    let f6_8_0 = wd6_5 + n2528;
-    store(&a[1539], f6_8_0.store());
-    let f6_8_t2 = L::load(cpu, load(&a[1497]));
-    let wd6_3 = L::load(cpu, load(&a[1393]));
-    let f6_8_2 = f6_8_t2 - f6_1_t14 - f6_8_t3 - f6_8_t1 - wd6_3;
-    let n2545 = e6_2.madd(f6_8_2, (-e6_1).madd(f6_9_2, e6_0 * f6_8_0));
-    store(&a[1540], n2545.store());
-    let f6_9_5 = f6_5_t1 + (f6_4_t4 - f6_4_t2);
-    store(&a[1541], f6_9_5.store());
-    let f6_9_1 = wd6_3 + (f6_8_t1 + (f6_8_t3 + (f6_1_t14 - f6_8_t2)));
-    store(&a[1542], f6_9_1.store());
-    let f6_9_t2 = L::load(cpu, load(&a[1521]));
-    let n2601 = e6_2.madd(f6_9_2, (-e6_0).madd(f6_9_t2, e6_1 * f6_9_1));
-    store(&a[1543], n2601.store());
+    let f6_7_5 = f6_1_t17 - f6_1_t11 - wd6_1;
+    let p6_7 = L::load(cpu, load(&a[180]));
+    let ebar6_5 = L::load(cpu, load(&a[1001]));
+    let f6_7_4 = L::load(cpu, load(&a[1461]));
+    let ebar5_5 = L::load(cpu, load(&a[955]));
+    let f6_7_3 = L::load(cpu, load(&a[1458]));
+    let ebar6_3 = L::load(cpu, load(&a[1000]));
+    let n2438 = L::load(cpu, load(&a[1462]));
+    let adot6_7 = p6_7
+        * (ebar6_5.madd(f6_7_5, ebar5_5.madd(f6_7_4, ebar6_3.madd(f6_7_3, n2438))));
+    store(&a[562], adot6_7.store());
+    let n2279 = L::load(cpu, load(&a[1447]));
+    let f6_8_t3 = L::c(cpu, 2.0) * n2279;
+    let f6_8_t1 = L::load(cpu, load(&a[1463]));
+    let n2485 = L::load(cpu, load(&a[1466]));
+    let wd6_3 = L::load(cpu, load(&a[1186]));
+    let f6_8_2 = n2485 - f6_8_t3 - f6_8_t1 - wd6_3;
+    let f6_8_3 = L::load(cpu, load(&a[1468]));
+    let n2497 = L::load(cpu, load(&a[1469]));
+    let f6_8_4 = L::load(cpu, load(&a[1465]));
+    let n2503 = ebar5_5.madd(f6_8_4, ebar6_3.madd(f6_8_3, ebar6_2.madd(f6_8_2, n2497)));
+    store(&a[1520], n2503.store());
+    let n2540 = L::load(cpu, load(&a[1471]));
+    let f6_9_1 = wd6_3 + (f6_8_t1 + (f6_8_t3 + n2540));
+    let f6_9_3 = wd6_1 + f6_6_t3;
+    store(&a[1521], f6_9_3.store());
+    let f6_9_t2 = L::load(cpu, load(&a[1472]));
+    let f6_9_2 = L::load(cpu, load(&a[1464]));
+    let n2554 = ebar6_2.madd(f6_9_2, (-ebar6_0).madd(f6_9_t2, ebar6_1 * f6_9_1));
+    store(&a[1522], n2554.store());
+    let p6_10 = L::load(cpu, load(&a[183]));
+    let f6_8_0 = L::load(cpu, load(&a[1467]));
+    let f6_10_4 = L::load(cpu, load(&a[1491]));
+    let f6_10_0 = L::load(cpu, load(&a[1474]));
+    let adot6_10 = p6_10
+        * (ebar6_5
+            .madd(
+                f6_8_0,
+                ebar5_5.madd(f6_10_4, ebar6_3.madd(f6_9_1, ebar6_0 * f6_10_0)),
+            ));
+    store(&a[565], adot6_10.store());
     let a6_8 = L::load(cpu, load(&a[369]));
+    let f6_7_1 = L::load(cpu, load(&a[1459]));
     let a6_7 = L::load(cpu, load(&a[368]));
     let a6_6 = L::load(cpu, load(&a[367]));
+    let f6_5_1 = L::load(cpu, load(&a[1454]));
     let a6_5 = L::load(cpu, load(&a[366]));
-    let f6_4_1 = L::load(cpu, load(&a[1486]));
     let a6_4 = L::load(cpu, load(&a[365]));
     let a6_3 = L::load(cpu, load(&a[364]));
     let a6_2 = L::load(cpu, load(&a[363]));
     let a6_1 = L::load(cpu, load(&a[362]));
     let a6_9 = L::load(cpu, load(&a[370]));
-    let n6166 = a6_9
+    let n6057 = a6_9
         .madd(
             f6_9_1,
             (-a6_8)
@@ -3414,47 +3309,199 @@ fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1544], n6166.store());
-    let n6167 = a6_9
+    store(&a[1523], n6057.store());
+    let f6_7_2 = L::load(cpu, load(&a[1460]));
+    let n6022 = L::load(cpu, load(&a[1477]));
+    let n6058 = a6_9
+        .madd(f6_9_2, a6_8.madd(f6_8_2, a6_7.madd(f6_7_2, a6_6.madd(f6_6_2, n6022))));
+    store(&a[1524], n6058.store());
+    let f6_5_0 = L::load(cpu, load(&a[1455]));
+    let n5994 = L::load(cpu, load(&a[1476]));
+    let a6_10 = L::load(cpu, load(&a[371]));
+    let n6066 = a6_10
         .madd(
-            f6_9_2,
-            a6_8
+            f6_10_0,
+            (-a6_9)
                 .madd(
-                    f6_8_2,
-                    a6_7
+                    f6_9_t2,
+                    a6_8
                         .madd(
-                            f6_7_2,
+                            f6_8_0,
                             a6_6
                                 .madd(
-                                    f6_6_2,
+                                    f6_6_0,
                                     a6_5
                                         .madd(
-                                            f6_5_2,
+                                            f6_5_0,
                                             a6_4
                                                 .madd(
-                                                    f6_4_2,
-                                                    a6_3.madd(f6_3_2, (-a6_1).madd(f6_2_2, a6_2 * f6_2_2)),
+                                                    f6_4_0,
+                                                    a6_3.madd(f6_3_0, (-a6_2).madd(f6_3_0, n5994)),
                                                 ),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[1545], n6167.store());
-    let n6129 = L::load(cpu, load(&a[1503]));
-    let f6_10_0 = L::load(cpu, load(&a[1501]));
-    let a6_10 = L::load(cpu, load(&a[371]));
-    let n6175 = a6_10
-        .madd(
-            f6_10_0,
-            (-a6_9).madd(f6_9_t2, a6_8.madd(f6_8_0, a6_6.madd(f6_6_0, n6129))),
-        );
-    store(&a[1546], n6175.store());
-    let n6157 = L::load(cpu, load(&a[1504]));
-    let n6178 = a6_10.madd(f6_8_0, a6_9.madd(f6_9_5, n6157));
-    store(&a[1547], n6178.store());
+    store(&a[1525], n6066.store());
+    let n6031 = L::load(cpu, load(&a[1478]));
+    let n6067 = a6_10.madd(f6_9_1, a6_9.madd(f6_9_3, a6_8.madd(f6_8_3, n6031)));
+    store(&a[1526], n6067.store());
+    let f6_9_5 = L::load(cpu, load(&a[1470]));
+    let n6069 = a6_10.madd(f6_8_0, a6_9.madd(f6_9_5, a6_8.madd(f6_4_1, a6_7 * f6_7_5)));
+    store(&a[1527], n6069.store());
 }
-/// Task 30 `adot_6^7..10+F_6+…`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 29 `f_7^1..10+F_7+…`: 104 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_29_fma(a) };
+    }
+    task_29_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_29_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_29_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let w7_1 = L::load(cpu, load(&a[849]));
+    let v7_1 = L::load(cpu, load(&a[843]));
+    let ebar7_1 = w7_1 - v7_1;
+    store(&a[1536], ebar7_1.store());
+    let w7_5 = L::load(cpu, load(&a[1307]));
+    let v7_5 = L::load(cpu, load(&a[1305]));
+    let ebar7_5 = w7_5 - v7_5;
+    store(&a[1537], ebar7_5.store());
+    let f7_1_t2 = L::c(cpu, 0.5) * v7_1;
+    store(&a[1538], f7_1_t2.store());
+    let v7_2 = L::load(cpu, load(&a[847]));
+    let f7_1_t3 = L::c(cpu, 0.5) * v7_2;
+    store(&a[1539], f7_1_t3.store());
+    let f7_1_t5 = L::c(cpu, 0.5) * v7_5;
+    let w7_t4 = L::load(cpu, load(&a[851]));
+    let w7_t3 = L::load(cpu, load(&a[820]));
+    let f7_1_t6 = w7_t4 - w7_t3;
+    store(&a[1540], f7_1_t6.store());
+    let w7_t6 = L::load(cpu, load(&a[1306]));
+    let w7_t5 = L::load(cpu, load(&a[1044]));
+    let f7_1_t7 = w7_t6 - w7_t5;
+    store(&a[1541], f7_1_t7.store());
+    let f7_1_t8 = f7_1_t2 * f7_1_t6;
+    store(&a[1542], f7_1_t8.store());
+    let f7_1_t9 = w7_1 * f7_1_t3;
+    store(&a[1543], f7_1_t9.store());
+    let n2716 = f7_1_t8 + f7_1_t9;
+    store(&a[1544], n2716.store());
+    let w7_2 = L::load(cpu, load(&a[852]));
+    let f7_1_t1 = L::load(cpu, load(&a[1233]));
+    let f7_1_t10 = w7_2 * f7_1_t1;
+    let w7_0 = L::load(cpu, load(&a[850]));
+    let f7_1_t11 = w7_0 * f7_1_t3;
+    let f7_1_t13 = w7_0 * f7_1_t2;
+    let f7_1_t14 = f7_1_t2 * f7_1_t7;
+    store(&a[1545], f7_1_t14.store());
+    let n2730 = w7_1 * f7_1_t5;
+    store(&a[1546], n2730.store());
+    let f7_1_t17 = w7_5 * f7_1_t1;
+    let f7_1_t4 = L::load(cpu, load(&a[1191]));
+    let f7_1_t18 = w7_2 * f7_1_t4;
+    let f6_1_t7 = L::load(cpu, load(&a[1002]));
+    let f7_1_t19 = f6_1_t7 * f7_1_t1;
+    let f7_1_1 = f7_1_t10 + f7_1_t11;
+    let f7_1_t12 = L::load(cpu, load(&a[1234]));
+    let f7_2_2 = f7_1_t12 + f7_1_t13;
+    store(&a[1547], f7_2_2.store());
+    let adot7_1_t1 = ebar7_1 * f7_1_1;
+    store(&a[1548], adot7_1_t1.store());
+    let f7_2_0 = f7_1_t8 - f7_1_t9;
+    store(&a[1549], f7_2_0.store());
+    let wd7_1 = L::load(cpu, load(&a[1016]));
+    let f7_2_1 = wd7_1 + (f7_1_t10 - f7_1_t11);
+    store(&a[1550], f7_2_1.store());
+    let wd7_2 = L::load(cpu, load(&a[1232]));
+    let f7_3_2 = wd7_2 + (f7_1_t13 - f7_1_t12);
+    store(&a[1551], f7_3_2.store());
+    let f7_4_t1 = w7_1 * f7_1_t2;
+    let f7_4_t2 = w7_0 * f7_1_t1;
+    let f7_4_t3 = f7_1_t1 * f7_1_t6;
+    let f7_4_t4 = L::c(cpu, 2.0) * f7_4_t1;
+    let f7_4_t5 = L::c(cpu, -2.0) * f7_4_t1;
+    let f7_4_t6 = L::c(cpu, 2.0) * f7_4_t2;
+    let f7_4_2 = f7_4_t6 - f7_4_t4;
+    store(&a[1552], f7_4_2.store());
+    let f7_4_t7 = L::c(cpu, 2.0) * f7_1_t11;
+    store(&a[1553], f7_4_t7.store());
+    let n2792 = f7_4_t3 + (f7_1_t10 - f7_4_t7);
+    store(&a[1554], n2792.store());
+    let f7_4_t8 = L::c(cpu, 2.0) * f7_1_t9;
+    store(&a[1555], f7_4_t8.store());
+    let n2794 = f7_1_t8 + f7_4_t8;
+    store(&a[1556], n2794.store());
+    let f7_5_t1 = w7_2 * f7_1_t3;
+    let f7_5_1 = L::c(cpu, 2.0).madd(f7_5_t1, -f7_4_t6);
+    store(&a[1557], f7_5_1.store());
+    let f7_5_0 = L::c(cpu, 2.0).madd(f7_1_t13, wd7_2);
+    store(&a[1558], f7_5_0.store());
+    let f7_6_t1 = f7_1_t3 * f7_1_t6;
+    let f7_6_0 = f7_6_t1 + (f7_4_t4 - f7_5_t1);
+    store(&a[1559], f7_6_0.store());
+    let f7_6_2 = L::c(cpu, 2.0).madd(f7_1_t10, wd7_1);
+    store(&a[1560], f7_6_2.store());
+    let w6_5 = L::load(cpu, load(&a[997]));
+    let f7_7_t1 = w6_5 * f7_1_t1;
+    let f7_7_t2 = f7_1_t1 * f7_1_t7;
+    let f7_8_1 = f7_1_t5.madd(f7_1_t6, w7_2 * f7_1_t5);
+    store(&a[1561], f7_8_1.store());
+    let f7_7_3 = f7_6_t1 + (f7_4_t5 - f7_5_t1);
+    store(&a[1562], f7_7_3.store());
+    let f7_7_t3 = L::c(cpu, 2.0) * (w7_1 * f7_1_t4);
+    let f6_1_t5 = L::load(cpu, load(&a[1302]));
+    let f7_7_t4 = L::c(cpu, 2.0) * (f6_1_t5 * w7_0);
+    let f7_7_t5 = L::c(cpu, 2.0) * f7_1_t18;
+    let f7_7_t6 = L::c(cpu, 2.0) * (w7_0 * f7_1_t5);
+    let n2884 = f7_7_t2 + (f7_1_t17 + f7_7_t5 - f7_7_t6);
+    store(&a[1563], n2884.store());
+    let n2885 = L::load(cpu, load(&a[1192]));
+    let f7_7_1 = f7_7_t3 - f7_1_t19 - f7_7_t4 - f7_7_t1 + n2885;
+    store(&a[1564], f7_7_1.store());
+    let n2892 = ebar7_1 * f7_7_1;
+    store(&a[1565], n2892.store());
+    let f7_8_4 = f7_6_t1 + (L::c(cpu, -2.0).madd(f7_4_t2, -f7_5_t1));
+    store(&a[1566], f7_8_4.store());
+    let n2942 = f7_7_t1 + (f7_7_t4 + (f7_1_t19 - f7_7_t3));
+    store(&a[1567], n2942.store());
+    let f7_6_t2 = L::load(cpu, load(&a[1235]));
+    let n2956 = L::load(cpu, load(&a[1237]));
+    let f7_8_3 = f7_6_t2 + n2956;
+    store(&a[1568], f7_8_3.store());
+    let f7_9_5 = f7_4_t5 - f7_4_t6;
+    store(&a[1569], f7_9_5.store());
+    let n3003 = f7_7_t6 - (f7_1_t17 + f7_1_t18) - f7_7_t2;
+    store(&a[1570], n3003.store());
+    let f7_9_3 = wd7_1 + (f7_1_t10 - f7_4_t3);
+    store(&a[1571], f7_9_3.store());
+    let n3059 = f7_7_t5 - f7_7_t6;
+    store(&a[1572], n3059.store());
+    let a7_2 = L::load(cpu, load(&a[385]));
+    let a7_1 = L::load(cpu, load(&a[384]));
+    let a7_3 = L::load(cpu, load(&a[386]));
+    let n5900 = (-a7_3).madd(f7_1_1, a7_2.madd(f7_2_1, a7_1 * f7_1_1));
+    store(&a[1573], n5900.store());
+    let a7_4 = L::load(cpu, load(&a[387]));
+    let n5907 = a7_4
+        .madd(f7_4_2, a7_3.madd(f7_3_2, (-a7_1).madd(f7_2_2, a7_2 * f7_2_2)));
+    store(&a[1574], n5907.store());
+    let a7_7 = L::load(cpu, load(&a[390]));
+    let a7_8 = L::load(cpu, load(&a[391]));
+    let n5941 = a7_8.madd(f7_8_4, a7_7 * f7_5_0);
+    store(&a[1575], n5941.store());
+    let a7_9 = L::load(cpu, load(&a[392]));
+    let n5950 = a7_9.madd(f7_9_3, a7_8.madd(f7_8_3, a7_7 * f7_7_3));
+    store(&a[1576], n5950.store());
+}
+/// Task 30 `f_7^1,3..5,7..10+adot_7^1,3,5..10+F_7`: 130 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3469,561 +3516,122 @@ fn task_30_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v6_3 = L::load(cpu, load(&a[1195]));
-    let w6_3 = L::load(cpu, load(&a[1197]));
-    let e6_3 = v6_3 - w6_3;
-    let v6_5 = L::load(cpu, load(&a[1196]));
-    let w6_5 = L::load(cpu, load(&a[1328]));
-    let e6_5 = v6_5 - w6_5;
-    store(&a[1552], e6_5.store());
-    let f6_7_3 = L::load(cpu, load(&a[1536]));
-    let n2483 = L::load(cpu, load(&a[1537]));
-    let f6_7_4 = L::load(cpu, load(&a[1494]));
-    let e5_5 = L::load(cpu, load(&a[1426]));
-    let n2487 = e5_5.madd(f6_7_4, e6_3.madd(f6_7_3, n2483));
-    store(&a[1553], n2487.store());
-    let f6_8_3 = L::load(cpu, load(&a[1498]));
-    let n2545 = L::load(cpu, load(&a[1540]));
-    let f6_8_4 = L::load(cpu, load(&a[1538]));
-    let n2549 = e5_5.madd(f6_8_4, e6_3.madd(f6_8_3, n2545));
-    store(&a[1554], n2549.store());
-    let f6_9_3 = L::load(cpu, load(&a[1499]));
-    let n2601 = L::load(cpu, load(&a[1543]));
-    let f6_9_4 = L::load(cpu, load(&a[1500]));
-    let n2605 = e5_5.madd(f6_9_4, e6_3.madd(f6_9_3, n2601));
-    store(&a[1555], n2605.store());
-    let f6_8_0 = L::load(cpu, load(&a[1539]));
-    let f6_10_4 = L::load(cpu, load(&a[1522]));
-    let f6_9_1 = L::load(cpu, load(&a[1542]));
-    let n2640 = L::load(cpu, load(&a[1502]));
-    let p6_10 = L::load(cpu, load(&a[183]));
-    let adot6_10 = -(p6_10
-        * (e6_5.madd(f6_8_0, e5_5.madd(f6_10_4, e6_3.madd(f6_9_1, n2640)))));
-    store(&a[565], adot6_10.store());
-    let a6_9 = L::load(cpu, load(&a[370]));
-    let a6_8 = L::load(cpu, load(&a[369]));
-    let a6_7 = L::load(cpu, load(&a[368]));
-    let a6_10 = L::load(cpu, load(&a[371]));
-    let n6176 = a6_10.madd(f6_9_1, a6_9.madd(f6_9_3, a6_8.madd(f6_8_3, a6_7 * f6_7_3)));
-    store(&a[1556], n6176.store());
-    let n6177 = a6_10.madd(f6_10_4, a6_9.madd(f6_9_4, a6_8.madd(f6_8_4, a6_7 * f6_7_4)));
-    store(&a[1557], n6177.store());
-}
-/// Task 31 `f_8^1..2,4..10+adot_8^1..4+F_8+…`: 89 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_31_fma(a) };
-    }
-    task_31_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_31_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_31_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v8_0 = L::load(cpu, load(&a[1050]));
-    let w8_0 = L::load(cpu, load(&a[1054]));
-    let e8_0 = v8_0 - w8_0;
-    store(&a[1568], e8_0.store());
-    let v8_1 = L::load(cpu, load(&a[1053]));
-    let w8_1 = L::load(cpu, load(&a[1057]));
-    let e8_1 = v8_1 - w8_1;
-    store(&a[1569], e8_1.store());
-    let v8_3 = L::load(cpu, load(&a[1335]));
-    let w8_3 = L::load(cpu, load(&a[1338]));
-    let e8_3 = v8_3 - w8_3;
-    store(&a[1570], e8_3.store());
-    let v8_4 = L::load(cpu, load(&a[1336]));
-    let w8_4 = L::load(cpu, load(&a[1339]));
-    let e8_4 = v8_4 - w8_4;
-    store(&a[1571], e8_4.store());
-    let f8_1_t1 = L::c(cpu, 0.5) * v8_0;
-    store(&a[1572], f8_1_t1.store());
-    let f8_1_t2 = L::c(cpu, 0.5) * v8_1;
-    let v8_2 = L::load(cpu, load(&a[1018]));
-    let f8_1_t3 = L::c(cpu, 0.5) * v8_2;
-    let f8_1_t4 = L::c(cpu, 0.5) * v8_3;
-    store(&a[1573], f8_1_t4.store());
-    let f8_1_t5 = L::c(cpu, 0.5) * v8_4;
-    store(&a[1574], f8_1_t5.store());
-    let v8_5 = L::load(cpu, load(&a[1337]));
-    let f8_1_t6 = L::c(cpu, 0.5) * v8_5;
-    store(&a[1575], f8_1_t6.store());
-    let w8_t1 = L::load(cpu, load(&a[1055]));
-    let w8_t2 = L::load(cpu, load(&a[1056]));
-    let f8_1_t7 = w8_t1 - w8_t2;
-    store(&a[1576], f8_1_t7.store());
-    let w8_2 = L::load(cpu, load(&a[1020]));
-    let f8_1_t8 = w8_2 * f8_1_t2;
-    let f8_1_t9 = w8_1 * f8_1_t3;
-    let f8_1_t10 = w8_2 * f8_1_t1;
-    let f8_1_t11 = w8_0 * f8_1_t3;
-    let f8_1_t12 = f8_1_t1 * f8_1_t7;
-    store(&a[1577], f8_1_t12.store());
-    let f8_1_t13 = w8_0 * f8_1_t2;
-    store(&a[1578], f8_1_t13.store());
-    let n3277 = w8_0 * f8_1_t6;
-    store(&a[1579], n3277.store());
-    let f8_1_t15 = f8_1_t4 * f8_1_t7;
-    let f8_1_1 = f8_1_t10 + f8_1_t11;
-    let wd8_0 = L::load(cpu, load(&a[1114]));
-    let f8_1_0 = wd8_0 + (f8_1_t9 - f8_1_t8);
-    let adot8_1_t1 = e8_1 * f8_1_1;
-    let n3294 = e8_0.madd(f8_1_0, adot8_1_t1);
-    store(&a[1580], n3294.store());
-    let f8_3_0 = f8_1_t8 + f8_1_t9;
-    let wd8_1 = L::load(cpu, load(&a[1115]));
-    let f8_2_1 = wd8_1 + (f8_1_t10 - f8_1_t11);
-    let adot8_2_t1 = e8_0 * f8_3_0;
-    let n3308 = e8_1.madd(f8_2_1, -adot8_2_t1);
-    store(&a[1581], n3308.store());
-    let n3317 = adot8_2_t1 - adot8_1_t1;
-    store(&a[1582], n3317.store());
-    let f8_4_t1 = w8_1 * f8_1_t2;
-    let f8_4_t2 = w8_0 * f8_1_t1;
-    let f8_4_t3 = f8_1_t2 * f8_1_t7;
-    let f8_4_t4 = L::c(cpu, 2.0) * f8_4_t2;
-    let f8_4_2 = f8_4_t3 + (f8_4_t4 - f8_4_t1);
-    store(&a[1583], f8_4_2.store());
-    let f8_4_t5 = L::c(cpu, 2.0) * f8_1_t11;
-    let f8_4_0 = wd8_1 - f8_4_t5;
-    let f8_4_1 = L::c(cpu, 2.0).madd(f8_1_t9, wd8_0);
-    let n3338 = e8_1.madd(f8_4_1, e8_0 * f8_4_0);
-    store(&a[1584], n3338.store());
-    let f8_5_t1 = f8_1_t3 * f8_1_t7;
-    let f8_5_t2 = L::c(cpu, 2.0) * (w8_2 * f8_1_t3);
-    let f8_5_1 = f8_5_t2 - f8_4_t4;
-    store(&a[1585], f8_5_1.store());
-    let f8_5_t4 = L::c(cpu, 2.0) * f8_1_t8;
-    store(&a[1586], f8_5_t4.store());
-    let f8_5_2 = wd8_0 + (f8_5_t1 + (f8_1_t9 - f8_5_t4));
-    store(&a[1587], f8_5_2.store());
-    let f8_6_0 = L::c(cpu, 2.0).madd(f8_4_t1, -f8_5_t2);
-    store(&a[1588], f8_6_0.store());
-    let f8_6_2 = L::c(cpu, 2.0).madd(f8_1_t10, wd8_1);
-    store(&a[1589], f8_6_2.store());
-    let f8_7_3 = f8_4_t3 - f8_4_t1 - f8_5_t2;
-    store(&a[1590], f8_7_3.store());
-    let f8_7_t1 = L::c(cpu, 2.0) * (w8_0 * f8_1_t5);
-    let n3421 = L::c(cpu, -2.0).madd(f8_1_t15, -f8_7_t1);
-    store(&a[1591], n3421.store());
-    let n3426 = L::load(cpu, load(&a[1117]));
-    let f8_7_5 = f8_4_t5 + n3426;
-    store(&a[1592], f8_7_5.store());
-    let f8_8_4 = L::c(cpu, -2.0).madd(f8_4_t2, -f8_5_t2);
-    store(&a[1593], f8_8_4.store());
-    let n3471 = f8_1_t15 + f8_7_t1;
-    store(&a[1594], n3471.store());
-    let n3477 = f8_1_t9 - f8_5_t1;
-    store(&a[1595], n3477.store());
-    let f8_9_5 = f8_4_t3 - (f8_4_t1 + f8_4_t4);
-    store(&a[1596], f8_9_5.store());
-    let n3571 = L::c(cpu, 2.0).madd(f8_1_t15, f8_7_t1);
-    store(&a[1597], n3571.store());
-    let a8_3 = L::load(cpu, load(&a[396]));
-    let a8_2 = L::load(cpu, load(&a[395]));
-    let a8_1 = L::load(cpu, load(&a[394]));
-    let a8_4 = L::load(cpu, load(&a[397]));
-    let n5910 = a8_4
-        .madd(f8_4_0, a8_3.madd(f8_3_0, (-a8_2).madd(f8_3_0, a8_1 * f8_1_0)));
-    store(&a[1598], n5910.store());
-    let a8_5 = L::load(cpu, load(&a[398]));
-    let n5917 = a8_5
-        .madd(
-            f8_5_1,
-            a8_4.madd(f8_4_1, (-a8_3).madd(f8_1_1, a8_2.madd(f8_2_1, a8_1 * f8_1_1))),
-        );
-    store(&a[1599], n5917.store());
-    let a8_7 = L::load(cpu, load(&a[400]));
-    let n5930 = a8_7 * f8_7_5;
-    store(&a[1600], n5930.store());
-}
-/// Task 32 `v_9+w_9+…`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_32_fma(a) };
-    }
-    task_32_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_32_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_32_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X9_01 = L::load(cpu, load(&a[1058]));
-    let v8_3 = L::load(cpu, load(&a[1335]));
-    let v9_t1 = L::load(cpu, load(&a[1023]));
-    let v9_t3 = L::load(cpu, load(&a[1061]));
-    let v9_t2 = L::load(cpu, load(&a[1060]));
-    let X9_00 = L::load(cpu, load(&a[1059]));
-    let v8_4 = L::load(cpu, load(&a[1336]));
-    let v9_5 = v8_4
-        .madd(
-            X9_00,
-            (-v8_3)
-                .madd(
-                    X9_01,
-                    L::c(cpu, 0.0203)
-                        .madd(
-                            v9_t1,
-                            (-L::c(cpu, 0.15005))
-                                .madd(v9_t3, L::c(cpu, -0.15005) * v9_t2),
-                        ),
-                ),
-        );
-    store(&a[1616], v9_5.store());
-    let w8_3 = L::load(cpu, load(&a[1338]));
-    let w9_t1 = L::load(cpu, load(&a[1024]));
-    let w9_t3 = L::load(cpu, load(&a[1067]));
-    let w9_t2 = L::load(cpu, load(&a[1066]));
-    let w8_4 = L::load(cpu, load(&a[1339]));
-    let w9_5 = w8_4
-        .madd(
-            X9_00,
-            (-w8_3)
-                .madd(
-                    X9_01,
-                    L::c(cpu, 0.0203)
-                        .madd(
-                            w9_t1,
-                            (-L::c(cpu, 0.15005))
-                                .madd(w9_t3, L::c(cpu, -0.15005) * w9_t2),
-                        ),
-                ),
-        );
-    store(&a[1617], w9_5.store());
-    let e9_5 = v9_5 - w9_5;
-    store(&a[1618], e9_5.store());
-    let f9_1_t6 = L::c(cpu, 0.5) * v9_5;
-    store(&a[1619], f9_1_t6.store());
-}
-/// Task 33 `f_9^1,3..5,7,9,10^1,4..5,8,10+w_10,12+v_11..12+…`: 56 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_33_fma(a) };
-    }
-    task_33_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_33_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_33_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v9_2 = L::load(cpu, load(&a[1063]));
-    let w9_2 = L::load(cpu, load(&a[1070]));
-    let e9_2 = v9_2 - w9_2;
-    store(&a[1632], e9_2.store());
-    let v9_3 = L::load(cpu, load(&a[1341]));
-    let f9_1_t4 = L::c(cpu, 0.5) * v9_3;
-    store(&a[1633], f9_1_t4.store());
-    let w9_t4 = L::load(cpu, load(&a[1068]));
-    let w9_t5 = L::load(cpu, load(&a[1069]));
-    let f9_1_t7 = w9_t4 - w9_t5;
-    store(&a[1634], f9_1_t7.store());
-    let w9_t1 = L::load(cpu, load(&a[1024]));
-    let f9_1_t3 = L::load(cpu, load(&a[1141]));
-    let f9_1_t10 = w9_t1 * f9_1_t3;
-    store(&a[1635], f9_1_t10.store());
-    let f9_1_t1 = L::load(cpu, load(&a[1140]));
-    let f9_1_t11 = w9_2 * f9_1_t1;
-    store(&a[1636], f9_1_t11.store());
-    let f9_1_t13 = w9_t1 * f9_1_t1;
-    store(&a[1637], f9_1_t13.store());
-    let w9_0 = L::load(cpu, load(&a[1138]));
-    let f9_1_t2 = L::load(cpu, load(&a[1026]));
-    let f9_1_t14 = w9_0 * f9_1_t2;
-    store(&a[1638], f9_1_t14.store());
-    let f9_1_t17 = w9_2 * f9_1_t4;
-    let f9_3_t1 = w9_2 * f9_1_t2;
-    store(&a[1639], f9_3_t1.store());
-    let f9_3_0 = f9_3_t1 - f9_1_t10;
-    store(&a[1640], f9_3_0.store());
-    let f9_4_t3 = f9_1_t1 * f9_1_t7;
-    store(&a[1641], f9_4_t3.store());
-    let f9_5_t1 = w9_2 * f9_1_t3;
-    store(&a[1642], f9_5_t1.store());
-    let f9_1_t6 = L::load(cpu, load(&a[1619]));
-    let f9_7_t1 = L::c(cpu, 2.0) * (w9_0 * f9_1_t6);
-    let n3919 = L::c(cpu, 2.0).madd(f9_1_t17, -f9_7_t1);
-    store(&a[1643], n3919.store());
-    let n4022 = f9_1_t4.madd(f9_1_t7, f9_7_t1 - f9_1_t17);
-    store(&a[1644], n4022.store());
-    let w10_t2 = L::load(cpu, load(&a[1031]));
-    let w10_t1 = L::load(cpu, load(&a[1149]));
-    let X10_01 = L::load(cpu, load(&a[1027]));
-    let w9_3 = L::load(cpu, load(&a[1342]));
-    let w10_t5 = w9_3
-        .madd(X10_01, (-L::c(cpu, 0.4318)).madd(w10_t2, L::c(cpu, 0.4318) * w10_t1));
-    let w9_4 = L::load(cpu, load(&a[1343]));
-    let X10_00 = L::load(cpu, load(&a[1028]));
-    let w10_t6 = w9_4 * X10_00;
-    let w10_5 = w10_t5 - w10_t6;
-    store(&a[1645], w10_5.store());
-    let v10_0 = L::load(cpu, load(&a[1144]));
-    let w10_0 = L::load(cpu, load(&a[1150]));
-    let e10_0 = v10_0 - w10_0;
-    store(&a[1646], e10_0.store());
-    let v10_3 = L::load(cpu, load(&a[1346]));
-    let w10_3 = L::load(cpu, load(&a[1349]));
-    let e10_3 = v10_3 - w10_3;
-    store(&a[1647], e10_3.store());
-    let f10_1_t1 = L::c(cpu, 0.5) * v10_0;
-    store(&a[1648], f10_1_t1.store());
-    let v10_2 = L::load(cpu, load(&a[1145]));
-    let f10_1_t3 = L::c(cpu, 0.5) * v10_2;
-    store(&a[1649], f10_1_t3.store());
-    let f10_1_t4 = L::c(cpu, 0.5) * v10_3;
-    store(&a[1650], f10_1_t4.store());
-    let w11_4 = w10_t6 - w10_t5;
-    store(&a[1651], w11_4.store());
-    let w10_1 = L::load(cpu, load(&a[1148]));
-    let f10_1_t8 = w10_1 * f10_1_t3;
-    store(&a[1652], f10_1_t8.store());
-    let w10_2 = L::load(cpu, load(&a[1151]));
-    let f10_1_t9 = w10_2 * f10_1_t1;
-    store(&a[1653], f10_1_t9.store());
-    let f10_1_t11 = w10_1 * f10_1_t1;
-    store(&a[1654], f10_1_t11.store());
-    let n4228 = w10_2 * f10_1_t4;
-    store(&a[1655], n4228.store());
-    let n4236 = w10_1 * f10_1_t4;
-    store(&a[1656], n4236.store());
-    let f10_1_t16 = w10_0 * f10_1_t3;
-    store(&a[1657], f10_1_t16.store());
-    let f10_1_1 = f10_1_t9 + f10_1_t16;
-    store(&a[1658], f10_1_1.store());
-    let f10_4_t2 = w10_0 * f10_1_t1;
-    store(&a[1659], f10_4_t2.store());
-    let f10_5_t2 = L::c(cpu, 2.0) * (w10_2 * f10_1_t3);
-    store(&a[1660], f10_5_t2.store());
-    let f10_8_t2 = L::c(cpu, 2.0) * (f9_1_t6 * w10_2);
-    store(&a[1661], f10_8_t2.store());
-    let f10_10_0 = f9_1_t6.madd(w11_4, f9_1_t6 * w10_5);
-    store(&a[1662], f10_10_0.store());
-    let X11_00 = L::load(cpu, load(&a[1154]));
-    let v11_t4 = L::load(cpu, load(&a[1157]));
-    let v11_t5 = L::load(cpu, load(&a[1158]));
-    let X11_01 = L::load(cpu, load(&a[1153]));
-    let v9_5 = L::load(cpu, load(&a[1616]));
-    let v11_3 = v9_5
-        .madd(
-            X11_01,
-            v10_3.madd(X11_00, (-L::c(cpu, 0.1)).madd(v11_t4, L::c(cpu, 0.1) * v11_t5)),
-        );
-    store(&a[1663], v11_3.store());
-    let X12_00 = L::load(cpu, load(&a[1166]));
-    let n5035 = v11_3 * X12_00;
-    store(&a[1664], n5035.store());
-    let w12_t5 = w11_4 * X12_00;
-    store(&a[1665], w12_t5.store());
-}
-/// Task 34 `wd_7..12+…`: 48 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_34_fma(a) };
-    }
-    task_34_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_34_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_34_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd7_t9 = L::load(cpu, load(&a[1397]));
-    let wd7_t10 = L::load(cpu, load(&a[1398]));
-    let wd7_5 = wd7_t9 - wd7_t10;
-    store(&a[1680], wd7_5.store());
-    let wd7_3 = L::load(cpu, load(&a[1396]));
-    let v6_5 = L::load(cpu, load(&a[1196]));
-    let qdr8 = L::load(cpu, load(&a[1008]));
-    let wd8_t3 = qdr8.madd(v6_5, wd7_3);
-    let wd6_5 = L::load(cpu, load(&a[1394]));
-    let v7_3 = L::load(cpu, load(&a[1330]));
-    let wd8_t4 = (-qdr8).madd(v7_3, wd6_5);
-    let X8_00 = L::load(cpu, load(&a[1049]));
-    let X8_01 = L::load(cpu, load(&a[1048]));
-    let wd8_3 = X8_01.madd(wd8_t4, X8_00 * wd8_t3);
-    store(&a[1681], wd8_3.store());
-    let n3216 = L::load(cpu, load(&a[1364]));
-    let wd8_4 = X8_00.madd(wd8_t4, (-X8_01).madd(wd8_t3, n3216));
-    store(&a[1682], wd8_4.store());
-    let n3225 = L::load(cpu, load(&a[1116]));
-    let wd8_5 = wd7_5 + n3225;
-    store(&a[1683], wd8_5.store());
-    let v8_4 = L::load(cpu, load(&a[1336]));
-    let qdr9 = L::load(cpu, load(&a[1010]));
-    let wd9_t4 = qdr9.madd(v8_4, wd8_3);
-    let v8_3 = L::load(cpu, load(&a[1335]));
-    let wd9_t5 = (-qdr9).madd(v8_3, wd8_4);
-    let X9_00 = L::load(cpu, load(&a[1059]));
-    let n3693 = L::load(cpu, load(&a[1370]));
-    let X9_01 = L::load(cpu, load(&a[1058]));
-    let wd9_3 = X9_01.madd(wd9_t5, X9_00.madd(wd9_t4, n3693));
-    store(&a[1684], wd9_3.store());
-    let wd9_t10 = L::load(cpu, load(&a[1371]));
-    let wd9_4 = wd9_t10 - wd8_5;
-    store(&a[1685], wd9_4.store());
-    let wd9_t1 = L::load(cpu, load(&a[1365]));
-    let n3706 = L::load(cpu, load(&a[1372]));
-    let wd9_5 = X9_00
-        .madd(wd9_t5, (-X9_01).madd(wd9_t4, L::c(cpu, 0.0203).madd(wd9_t1, n3706)));
-    store(&a[1686], wd9_5.store());
-    let v9_4 = L::load(cpu, load(&a[1345]));
-    let qdr10 = L::load(cpu, load(&a[1040]));
-    let wd10_t3 = qdr10.madd(v9_4, wd9_3);
-    let v9_3 = L::load(cpu, load(&a[1341]));
-    let wd10_t4 = (-qdr10).madd(v9_3, wd9_4);
-    let X10_00 = L::load(cpu, load(&a[1028]));
-    let n4171 = L::load(cpu, load(&a[1376]));
-    let X10_01 = L::load(cpu, load(&a[1027]));
-    let wd10_3 = X10_01.madd(wd10_t4, X10_00.madd(wd10_t3, n4171));
-    store(&a[1687], wd10_3.store());
-    let n4179 = L::load(cpu, load(&a[1377]));
-    let wd10_t9 = X10_01.madd(wd10_t3, n4179);
-    let wd10_t10 = X10_00 * wd10_t4;
-    let wd10_5 = wd10_t9 - wd10_t10;
-    store(&a[1688], wd10_5.store());
-    let wd11_4 = wd10_t10 - wd10_t9;
-    store(&a[1689], wd11_4.store());
-    let v9_5 = L::load(cpu, load(&a[1616]));
-    let qdr11 = L::load(cpu, load(&a[1344]));
-    let wd11_t4 = qdr11.madd(v9_5, wd10_3);
-    store(&a[1690], wd11_t4.store());
-    let v10_3 = L::load(cpu, load(&a[1346]));
-    let wd11_t5 = (-qdr11).madd(v10_3, wd9_5);
-    store(&a[1691], wd11_t5.store());
-    let v11_3 = L::load(cpu, load(&a[1663]));
-    let qdr12 = L::load(cpu, load(&a[1136]));
-    let wd12_t4 = (-qdr12).madd(v11_3, wd11_4);
-    store(&a[1692], wd12_t4.store());
-    let X12_00 = L::load(cpu, load(&a[1166]));
-    let wd12_t9 = X12_00 * wd12_t4;
-    store(&a[1693], wd12_t9.store());
-}
-/// Task 35 `f_7^1,3,5..9+adot_7^1..10+F_7+…`: 133 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_35_fma(a) };
-    }
-    task_35_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_35_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_35_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v7_0 = L::load(cpu, load(&a[1045]));
-    let w7_0 = L::load(cpu, load(&a[1047]));
-    let e7_0 = v7_0 - w7_0;
-    let v7_1 = L::load(cpu, load(&a[1043]));
-    let w7_1 = L::load(cpu, load(&a[791]));
-    let e7_1 = v7_1 - w7_1;
-    store(&a[1696], e7_1.store());
-    let f7_1_t2 = L::load(cpu, load(&a[1399]));
-    let f7_1_t13 = w7_0 * f7_1_t2;
-    let f7_1_t12 = L::load(cpu, load(&a[1360]));
-    let f7_2_2 = f7_1_t12 + f7_1_t13;
-    let f7_1_1 = L::load(cpu, load(&a[1111]));
-    let adot7_1_t1 = e7_1 * f7_1_1;
-    let e7_2 = L::load(cpu, load(&a[1014]));
-    let adot7_1_t2 = e7_2 * f7_2_2;
-    let f7_1_0 = L::load(cpu, load(&a[1523]));
-    let p7_1 = L::load(cpu, load(&a[196]));
-    let adot7_1 = -(p7_1 * (e7_0.madd(f7_1_0, adot7_1_t1) - adot7_1_t2));
-    store(&a[578], adot7_1.store());
-    let f7_2_1 = L::load(cpu, load(&a[1112]));
-    let f7_2_0 = L::load(cpu, load(&a[1524]));
-    let p7_2 = L::load(cpu, load(&a[197]));
-    let adot7_2 = -(p7_2 * (adot7_1_t2 + (e7_1.madd(f7_2_1, e7_0 * f7_2_0))));
-    store(&a[579], adot7_2.store());
-    let wd7_2 = L::load(cpu, load(&a[1105]));
-    let f7_3_2 = wd7_2 + (f7_1_t13 - f7_1_t12);
-    let f7_3_0 = L::load(cpu, load(&a[1525]));
-    let p7_3 = L::load(cpu, load(&a[198]));
-    let adot7_3 = -(p7_3 * (e7_2.madd(f7_3_2, e7_0.madd(f7_3_0, -adot7_1_t1))));
-    store(&a[580], adot7_3.store());
-    let f7_4_0 = L::load(cpu, load(&a[1406]));
-    let f7_4_1 = L::load(cpu, load(&a[1526]));
-    let n2852 = e7_1.madd(f7_4_1, e7_0 * f7_4_0);
-    store(&a[1697], n2852.store());
-    let f7_5_t1 = L::load(cpu, load(&a[1113]));
-    let f7_4_t6 = L::load(cpu, load(&a[1404]));
-    let f7_5_1 = L::c(cpu, 2.0).madd(f7_5_t1, -f7_4_t6);
-    let f7_5_0 = L::c(cpu, 2.0).madd(f7_1_t13, wd7_2);
-    store(&a[1698], f7_5_0.store());
-    let n2871 = e7_1.madd(f7_5_1, e7_0 * f7_5_0);
-    store(&a[1699], n2871.store());
-    let f7_1_t3 = L::load(cpu, load(&a[1015]));
-    let f7_1_t6 = L::load(cpu, load(&a[1401]));
-    let f7_6_t1 = f7_1_t3 * f7_1_t6;
-    let n2880 = L::load(cpu, load(&a[1407]));
-    let f7_6_0 = f7_6_t1 + n2880;
-    let f7_6_t2 = L::load(cpu, load(&a[1361]));
-    let f7_6_1 = wd7_2 - f7_6_t2;
-    store(&a[1700], f7_6_1.store());
-    let n2887 = e7_0 * f7_6_0;
-    store(&a[1701], n2887.store());
-    let n2925 = L::load(cpu, load(&a[1411]));
-    let f7_7_3 = f7_6_t1 + n2925;
-    store(&a[1702], f7_7_3.store());
-    let f7_7_t1 = L::load(cpu, load(&a[1409]));
-    let f7_7_t4 = L::load(cpu, load(&a[1528]));
-    let f7_1_t19 = L::load(cpu, load(&a[1402]));
-    let f7_7_t3 = L::load(cpu, load(&a[1412]));
-    let n2940 = L::load(cpu, load(&a[1413]));
-    let f7_7_1 = f7_7_t3 - f7_1_t19 - f7_7_t4 - f7_7_t1 + n2940;
-    let f7_8_1 = L::load(cpu, load(&a[1410]));
-    let f7_7_2 = L::load(cpu, load(&a[1414]));
-    let n2950 = e7_2.madd(f7_7_2, (-e7_0).madd(f7_8_1, e7_1 * f7_7_1));
-    store(&a[1703], n2950.store());
-    let f7_4_t2 = L::load(cpu, load(&a[1403]));
-    let f7_8_4 = f7_6_t1 + (L::c(cpu, -2.0).madd(f7_4_t2, -f7_5_t1));
-    store(&a[1704], f7_8_4.store());
-    let wd7_5 = L::load(cpu, load(&a[1680]));
-    let f7_8_0 = wd7_5 + (f7_7_t1 + (f7_7_t4 + (f7_1_t19 - f7_7_t3)));
-    store(&a[1705], f7_8_0.store());
-    let wd7_3 = L::load(cpu, load(&a[1396]));
-    let n3009 = L::load(cpu, load(&a[1529]));
-    let f7_8_t5 = wd7_3 + n3009;
-    let n3023 = (-e7_2).madd(f7_8_t5, e7_1.madd(f7_8_1, e7_0 * f7_8_0));
-    store(&a[1706], n3023.store());
-    let f6_7_t5 = L::load(cpu, load(&a[1395]));
-    let n3061 = L::load(cpu, load(&a[1418]));
-    let f7_9_0 = f6_7_t5 + n3061;
-    let n3065 = L::load(cpu, load(&a[1531]));
-    let f7_9_1 = wd7_3 + n3065;
-    let n3075 = e7_1.madd(f7_9_1, e7_0 * f7_9_0);
-    store(&a[1707], n3075.store());
-    let f7_10_0 = L::load(cpu, load(&a[1533]));
-    let n3120 = e7_0 * f7_10_0;
-    store(&a[1708], n3120.store());
-    let a7_7 = L::load(cpu, load(&a[390]));
-    let n6034 = a7_7 * f7_5_0;
-    store(&a[1709], n6034.store());
+    let f7_1_t14 = L::load(cpu, load(&a[1545]));
+    let f7_1_t3 = L::load(cpu, load(&a[1539]));
+    let w6_5 = L::load(cpu, load(&a[997]));
+    let f7_1_t15 = w6_5.madd(f7_1_t3, f7_1_t14);
+    let f6_1_t5 = L::load(cpu, load(&a[1302]));
+    let f7_1_t6 = L::load(cpu, load(&a[1540]));
+    let f7_1_t16 = f6_1_t5 * f7_1_t6;
+    let wd7_0 = L::load(cpu, load(&a[1019]));
+    let n2716 = L::load(cpu, load(&a[1544]));
+    let f7_1_0 = wd7_0 + n2716;
+    let ebar7_0 = L::load(cpu, load(&a[1022]));
+    let adot7_1_t1 = L::load(cpu, load(&a[1548]));
+    let n2756 = ebar7_0.madd(f7_1_0, adot7_1_t1);
+    store(&a[1584], n2756.store());
+    let w7_2 = L::load(cpu, load(&a[852]));
+    let f7_1_t2 = L::load(cpu, load(&a[1538]));
+    let f7_3_t1 = w7_2 * f7_1_t2;
+    let f7_1_t9 = L::load(cpu, load(&a[1543]));
+    let f7_3_0 = f7_1_t9 + f7_3_t1;
+    let n2776 = ebar7_0.madd(f7_3_0, -adot7_1_t1);
+    store(&a[1585], n2776.store());
+    let wd7_1 = L::load(cpu, load(&a[1016]));
+    let n2792 = L::load(cpu, load(&a[1554]));
+    let f7_4_0 = wd7_1 + n2792;
+    store(&a[1586], f7_4_0.store());
+    let n2794 = L::load(cpu, load(&a[1556]));
+    let f7_4_1 = wd7_0 + (f7_3_t1 + n2794);
+    store(&a[1587], f7_4_1.store());
+    let f7_1_t8 = L::load(cpu, load(&a[1542]));
+    let f7_5_2 = wd7_0 + (f7_1_t8 - f7_3_t1);
+    store(&a[1588], f7_5_2.store());
+    let f7_5_0 = L::load(cpu, load(&a[1558]));
+    let n2816 = ebar7_0 * f7_5_0;
+    store(&a[1589], n2816.store());
+    let f7_6_0 = L::load(cpu, load(&a[1559]));
+    let f7_6_1 = L::load(cpu, load(&a[1236]));
+    let ebar7_1 = L::load(cpu, load(&a[1536]));
+    let n2835 = ebar7_1.madd(f7_6_1, ebar7_0 * f7_6_0);
+    store(&a[1590], n2835.store());
+    let wd6_5 = L::load(cpu, load(&a[1187]));
+    let n2884 = L::load(cpu, load(&a[1563]));
+    let f7_7_2 = wd6_5 + n2884;
+    let f7_4_t7 = L::load(cpu, load(&a[1553]));
+    let f7_7_5 = f7_4_t7 - wd7_1;
+    let p7_7 = L::load(cpu, load(&a[202]));
+    let ebar7_5 = L::load(cpu, load(&a[1537]));
+    let ebar6_5 = L::load(cpu, load(&a[1001]));
+    let f7_7_3 = L::load(cpu, load(&a[1562]));
+    let ebar7_3 = L::load(cpu, load(&a[1045]));
+    let ebar7_2 = L::load(cpu, load(&a[855]));
+    let f7_8_1 = L::load(cpu, load(&a[1561]));
+    let n2892 = L::load(cpu, load(&a[1565]));
+    let adot7_7 = p7_7
+        * (ebar7_5
+            .madd(
+                f7_7_5,
+                ebar6_5
+                    .madd(
+                        f7_5_0,
+                        ebar7_3
+                            .madd(
+                                f7_7_3,
+                                ebar7_2.madd(f7_7_2, (-ebar7_0).madd(f7_8_1, n2892)),
+                            ),
+                    ),
+            ));
+    store(&a[584], adot7_7.store());
+    let w7_5 = L::load(cpu, load(&a[1307]));
+    let f7_8_t1 = w7_5 * f7_1_t2;
+    let f6_1_t7 = L::load(cpu, load(&a[1002]));
+    let f7_8_t2 = f6_1_t7 * f7_1_t3;
+    let f7_8_t3 = L::c(cpu, 2.0) * f7_1_t16;
+    let n2730 = L::load(cpu, load(&a[1546]));
+    let f7_8_t4 = L::c(cpu, 2.0) * n2730;
+    let wd7_5 = L::load(cpu, load(&a[1190]));
+    let n2942 = L::load(cpu, load(&a[1567]));
+    let f7_8_0 = wd7_5 + n2942;
+    store(&a[1591], f7_8_0.store());
+    let wd7_3 = L::load(cpu, load(&a[1189]));
+    let f7_8_t5 = wd7_3 + (f7_8_t2 + (f7_8_t1 + (f7_1_t15 + f7_8_t3 + f7_8_t4)));
+    let f7_4_t8 = L::load(cpu, load(&a[1555]));
+    let f7_8_5 = wd7_0 + f7_4_t8;
+    store(&a[1592], f7_8_5.store());
+    let n2967 = (-ebar7_2).madd(f7_8_t5, ebar7_1.madd(f7_8_1, ebar7_0 * f7_8_0));
+    store(&a[1593], n2967.store());
+    let f6_7_t5 = L::load(cpu, load(&a[1188]));
+    let n3003 = L::load(cpu, load(&a[1570]));
+    let f7_1_t4 = L::load(cpu, load(&a[1191]));
+    let f7_9_0 = f6_7_t5 + (f7_1_t4.madd(f7_1_t6, n3003));
+    let f7_9_1 = wd7_3
+        + ((-f6_1_t5).madd(w7_2, f7_8_t2 + (f7_8_t1 + (f7_1_t15 + f7_1_t16 + f7_8_t4))));
+    store(&a[1594], f7_9_1.store());
+    let f7_9_4 = f7_3_t1 - f7_1_t8 - wd7_0;
+    store(&a[1595], f7_9_4.store());
+    let n3016 = ebar7_0 * f7_9_0;
+    store(&a[1596], n3016.store());
+    let n3028 = L::load(cpu, load(&a[1308]));
+    let f7_1_t7 = L::load(cpu, load(&a[1541]));
+    let f7_10_0 = f6_1_t5.madd(f7_1_t7, n3028);
+    let f7_10_2 = f6_1_t7.madd(f7_1_t4, w6_5 * f7_1_t4);
+    let f7_10_3 = wd7_3 + (f7_8_t1 + (f7_8_t4 + (f7_1_t14 + f7_8_t3)));
+    let n3059 = L::load(cpu, load(&a[1572]));
+    let f7_10_4 = wd6_5 + n3059;
+    store(&a[1597], f7_10_4.store());
+    let n3066 = ebar7_3.madd(f7_10_3, ebar7_2.madd(f7_10_2, ebar7_0 * f7_10_0));
+    store(&a[1598], n3066.store());
     let a7_8 = L::load(cpu, load(&a[391]));
+    let f7_7_1 = L::load(cpu, load(&a[1564]));
+    let a7_7 = L::load(cpu, load(&a[390]));
     let a7_6 = L::load(cpu, load(&a[389]));
+    let f7_5_1 = L::load(cpu, load(&a[1557]));
     let a7_5 = L::load(cpu, load(&a[388]));
     let a7_4 = L::load(cpu, load(&a[387]));
-    let a7_3 = L::load(cpu, load(&a[386]));
-    let a7_2 = L::load(cpu, load(&a[385]));
-    let a7_1 = L::load(cpu, load(&a[384]));
+    let n5900 = L::load(cpu, load(&a[1573]));
     let a7_9 = L::load(cpu, load(&a[392]));
-    let n6058 = a7_9
+    let n5949 = a7_9
         .madd(
             f7_9_1,
             a7_8
@@ -4033,28 +3641,17 @@ fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(
                             f7_7_1,
                             a7_6
-                                .madd(
-                                    f7_6_1,
-                                    a7_5
-                                        .madd(
-                                            f7_5_1,
-                                            a7_4
-                                                .madd(
-                                                    f7_4_1,
-                                                    (-a7_3).madd(f7_1_1, a7_2.madd(f7_2_1, a7_1 * f7_1_1)),
-                                                ),
-                                        ),
-                                ),
+                                .madd(f7_6_1, a7_5.madd(f7_5_1, a7_4.madd(f7_4_1, n5900))),
                         ),
                 ),
         );
-    store(&a[1710], n6058.store());
-    let f7_8_3 = L::load(cpu, load(&a[1362]));
-    let f7_9_3 = L::load(cpu, load(&a[1419]));
-    let n6059 = a7_9.madd(f7_9_3, a7_8.madd(f7_8_3, a7_7 * f7_7_3));
-    store(&a[1711], n6059.store());
+    store(&a[1599], n5949.store());
+    let a7_3 = L::load(cpu, load(&a[386]));
+    let f7_2_0 = L::load(cpu, load(&a[1549]));
+    let a7_2 = L::load(cpu, load(&a[385]));
+    let a7_1 = L::load(cpu, load(&a[384]));
     let a7_10 = L::load(cpu, load(&a[393]));
-    let n6067 = a7_10
+    let n5958 = a7_10
         .madd(
             f7_10_0,
             a7_9
@@ -4083,44 +3680,374 @@ fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1712], n6067.store());
-    let f7_6_2 = L::load(cpu, load(&a[1408]));
-    let f7_5_2 = L::load(cpu, load(&a[1527]));
-    let f7_4_2 = L::load(cpu, load(&a[1405]));
-    let f7_10_2 = L::load(cpu, load(&a[1534]));
-    let n6068 = a7_10
+    store(&a[1600], n5958.store());
+    let f7_6_2 = L::load(cpu, load(&a[1560]));
+    let n5907 = L::load(cpu, load(&a[1574]));
+    let n5959 = a7_10
         .madd(
             f7_10_2,
             (-a7_8)
                 .madd(
                     f7_8_t5,
-                    a7_7
+                    a7_7.madd(f7_7_2, a7_6.madd(f7_6_2, a7_5.madd(f7_5_2, n5907))),
+                ),
+        );
+    store(&a[1601], n5959.store());
+    let n5950 = L::load(cpu, load(&a[1576]));
+    let n5960 = a7_10.madd(f7_10_3, n5950);
+    store(&a[1602], n5960.store());
+    let n5941 = L::load(cpu, load(&a[1575]));
+    let n5961 = a7_10.madd(f7_10_4, a7_9.madd(f7_9_4, n5941));
+    store(&a[1603], n5961.store());
+    let f7_9_5 = L::load(cpu, load(&a[1569]));
+    let n5962 = a7_10.madd(f7_8_0, a7_9.madd(f7_9_5, a7_8.madd(f7_8_5, a7_7 * f7_7_5)));
+    store(&a[1604], n5962.store());
+}
+/// Task 31 `adot_6^8..9,7^1..6,8..10`: 56 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_31_fma(a) };
+    }
+    task_31_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_31_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_31_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let p6_8 = L::load(cpu, load(&a[181]));
+    let f6_4_1 = L::load(cpu, load(&a[1453]));
+    let ebar6_5 = L::load(cpu, load(&a[1001]));
+    let n2503 = L::load(cpu, load(&a[1520]));
+    let adot6_8 = p6_8 * (ebar6_5.madd(f6_4_1, n2503));
+    store(&a[563], adot6_8.store());
+    let p6_9 = L::load(cpu, load(&a[182]));
+    let f6_9_5 = L::load(cpu, load(&a[1470]));
+    let f6_9_4 = L::load(cpu, load(&a[1473]));
+    let ebar5_5 = L::load(cpu, load(&a[955]));
+    let f6_9_3 = L::load(cpu, load(&a[1521]));
+    let ebar6_3 = L::load(cpu, load(&a[1000]));
+    let n2554 = L::load(cpu, load(&a[1522]));
+    let adot6_9 = p6_9
+        * (ebar6_5.madd(f6_9_5, ebar5_5.madd(f6_9_4, ebar6_3.madd(f6_9_3, n2554))));
+    store(&a[564], adot6_9.store());
+    let ebar7_2 = L::load(cpu, load(&a[855]));
+    let f7_2_2 = L::load(cpu, load(&a[1547]));
+    let adot7_1_t2 = ebar7_2 * f7_2_2;
+    let p7_1 = L::load(cpu, load(&a[196]));
+    let n2756 = L::load(cpu, load(&a[1584]));
+    let adot7_1 = p7_1 * (n2756 - adot7_1_t2);
+    store(&a[578], adot7_1.store());
+    let p7_2 = L::load(cpu, load(&a[197]));
+    let f7_2_1 = L::load(cpu, load(&a[1550]));
+    let ebar7_1 = L::load(cpu, load(&a[1536]));
+    let f7_2_0 = L::load(cpu, load(&a[1549]));
+    let ebar7_0 = L::load(cpu, load(&a[1022]));
+    let adot7_2 = p7_2 * (adot7_1_t2 + (ebar7_1.madd(f7_2_1, ebar7_0 * f7_2_0)));
+    store(&a[579], adot7_2.store());
+    let p7_3 = L::load(cpu, load(&a[198]));
+    let f7_3_2 = L::load(cpu, load(&a[1551]));
+    let n2776 = L::load(cpu, load(&a[1585]));
+    let adot7_3 = p7_3 * (ebar7_2.madd(f7_3_2, n2776));
+    store(&a[580], adot7_3.store());
+    let p7_4 = L::load(cpu, load(&a[199]));
+    let f7_4_2 = L::load(cpu, load(&a[1552]));
+    let f7_4_1 = L::load(cpu, load(&a[1587]));
+    let f7_4_0 = L::load(cpu, load(&a[1586]));
+    let adot7_4 = p7_4 * (ebar7_2.madd(f7_4_2, ebar7_1.madd(f7_4_1, ebar7_0 * f7_4_0)));
+    store(&a[581], adot7_4.store());
+    let p7_5 = L::load(cpu, load(&a[200]));
+    let f7_5_2 = L::load(cpu, load(&a[1588]));
+    let f7_5_1 = L::load(cpu, load(&a[1557]));
+    let n2816 = L::load(cpu, load(&a[1589]));
+    let adot7_5 = p7_5 * (ebar7_2.madd(f7_5_2, ebar7_1.madd(f7_5_1, n2816)));
+    store(&a[582], adot7_5.store());
+    let p7_6 = L::load(cpu, load(&a[201]));
+    let f7_6_2 = L::load(cpu, load(&a[1560]));
+    let n2835 = L::load(cpu, load(&a[1590]));
+    let adot7_6 = p7_6 * (ebar7_2.madd(f7_6_2, n2835));
+    store(&a[583], adot7_6.store());
+    let p7_8 = L::load(cpu, load(&a[203]));
+    let f7_8_5 = L::load(cpu, load(&a[1592]));
+    let ebar7_5 = L::load(cpu, load(&a[1537]));
+    let f7_8_4 = L::load(cpu, load(&a[1566]));
+    let f7_8_3 = L::load(cpu, load(&a[1568]));
+    let ebar7_3 = L::load(cpu, load(&a[1045]));
+    let n2967 = L::load(cpu, load(&a[1593]));
+    let adot7_8 = p7_8
+        * (ebar7_5.madd(f7_8_5, ebar6_5.madd(f7_8_4, ebar7_3.madd(f7_8_3, n2967))));
+    store(&a[585], adot7_8.store());
+    let p7_9 = L::load(cpu, load(&a[204]));
+    let f7_9_5 = L::load(cpu, load(&a[1569]));
+    let f7_9_4 = L::load(cpu, load(&a[1595]));
+    let f7_9_3 = L::load(cpu, load(&a[1571]));
+    let f7_9_1 = L::load(cpu, load(&a[1594]));
+    let n3016 = L::load(cpu, load(&a[1596]));
+    let adot7_9 = p7_9
+        * (ebar7_5
+            .madd(
+                f7_9_5,
+                ebar6_5.madd(f7_9_4, ebar7_3.madd(f7_9_3, ebar7_1.madd(f7_9_1, n3016))),
+            ));
+    store(&a[586], adot7_9.store());
+    let p7_10 = L::load(cpu, load(&a[205]));
+    let f7_8_0 = L::load(cpu, load(&a[1591]));
+    let f7_10_4 = L::load(cpu, load(&a[1597]));
+    let n3066 = L::load(cpu, load(&a[1598]));
+    let adot7_10 = p7_10 * (ebar7_5.madd(f7_8_0, ebar6_5.madd(f7_10_4, n3066)));
+    store(&a[587], adot7_10.store());
+}
+/// Task 32 `v_8..10+w_8..9+…`: 50 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_32_fma(a) };
+    }
+    task_32_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_32_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_32_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let X8_00 = L::load(cpu, load(&a[857]));
+    let v7_3 = L::load(cpu, load(&a[1042]));
+    let X8_01 = L::load(cpu, load(&a[856]));
+    let v6_5 = L::load(cpu, load(&a[995]));
+    let v8_3 = v6_5.madd(X8_01, v7_3 * X8_00);
+    store(&a[1616], v8_3.store());
+    let n3098 = L::load(cpu, load(&a[859]));
+    let v8_4 = v6_5.madd(X8_00, (-v7_3).madd(X8_01, n3098));
+    store(&a[1617], v8_4.store());
+    let w7_3 = L::load(cpu, load(&a[1043]));
+    let w6_5 = L::load(cpu, load(&a[997]));
+    let w8_3 = w6_5.madd(X8_01, w7_3 * X8_00);
+    let w8_2 = L::load(cpu, load(&a[860]));
+    let w8_4 = w6_5.madd(X8_00, (-w7_3).madd(X8_01, L::c(cpu, 0.4318) * w8_2));
+    let ebar8_3 = w8_3 - v8_3;
+    store(&a[1618], ebar8_3.store());
+    let ebar8_4 = w8_4 - v8_4;
+    store(&a[1619], ebar8_4.store());
+    let f8_1_t4 = L::c(cpu, 0.5) * v8_3;
+    store(&a[1620], f8_1_t4.store());
+    let f8_1_t5 = L::c(cpu, 0.5) * v8_4;
+    store(&a[1621], f8_1_t5.store());
+    let f8_1_t7 = L::load(cpu, load(&a[864]));
+    let n3325 = f8_1_t5 * f8_1_t7;
+    store(&a[1622], n3325.store());
+    let X9_00 = L::load(cpu, load(&a[866]));
+    let n3542 = L::load(cpu, load(&a[1223]));
+    let X9_01 = L::load(cpu, load(&a[865]));
+    let v9_3 = v8_4.madd(X9_01, v8_3.madd(X9_00, n3542));
+    store(&a[1623], v9_3.store());
+    let v9_t1 = L::load(cpu, load(&a[867]));
+    let n3556 = L::load(cpu, load(&a[1225]));
+    let v9_5 = v8_4
+        .madd(X9_00, (-v8_3).madd(X9_01, L::c(cpu, 0.0203).madd(v9_t1, n3556)));
+    store(&a[1624], v9_5.store());
+    let w9_t4 = L::load(cpu, load(&a[869]));
+    let w9_t5 = L::load(cpu, load(&a[1050]));
+    let w9_3 = w8_4
+        .madd(
+            X9_01,
+            w8_3
+                .madd(
+                    X9_00,
+                    (-L::c(cpu, 0.15005)).madd(w9_t4, L::c(cpu, 0.15005) * w9_t5),
+                ),
+        );
+    store(&a[1625], w9_3.store());
+    let w9_t1 = L::load(cpu, load(&a[868]));
+    let w9_t3 = L::load(cpu, load(&a[1048]));
+    let w9_t2 = L::load(cpu, load(&a[1047]));
+    let w9_5 = w8_4
+        .madd(
+            X9_00,
+            (-w8_3)
+                .madd(
+                    X9_01,
+                    L::c(cpu, 0.0203)
                         .madd(
-                            f7_7_2,
-                            a7_6
-                                .madd(
-                                    f7_6_2,
-                                    a7_5
-                                        .madd(
-                                            f7_5_2,
-                                            a7_4
-                                                .madd(
-                                                    f7_4_2,
-                                                    a7_3.madd(f7_3_2, (-a7_1).madd(f7_2_2, a7_2 * f7_2_2)),
-                                                ),
-                                        ),
-                                ),
+                            w9_t1,
+                            (-L::c(cpu, 0.15005))
+                                .madd(w9_t3, L::c(cpu, -0.15005) * w9_t2),
                         ),
                 ),
         );
-    store(&a[1713], n6068.store());
-    let f7_9_5 = L::load(cpu, load(&a[1417]));
-    let f7_8_5 = L::load(cpu, load(&a[1530]));
-    let n6035 = L::load(cpu, load(&a[1421]));
-    let n6071 = a7_10.madd(f7_8_0, a7_9.madd(f7_9_5, a7_8.madd(f7_8_5, n6035)));
-    store(&a[1714], n6071.store());
+    store(&a[1626], w9_5.store());
+    let ebar9_3 = w9_3 - v9_3;
+    store(&a[1627], ebar9_3.store());
+    let f9_1_t4 = L::c(cpu, 0.5) * v9_3;
+    store(&a[1628], f9_1_t4.store());
+    let n4033 = L::load(cpu, load(&a[1229]));
+    let X10_01 = L::load(cpu, load(&a[871]));
+    let v10_t5 = v9_3.madd(X10_01, n4033);
+    store(&a[1629], v10_t5.store());
 }
-/// Task 36 `adot_6^7..9,7^4..10+…`: 62 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 33 `v_10..11+…`: 11 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_33_fma(a) };
+    }
+    task_33_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_33_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_33_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let v10_t3 = L::load(cpu, load(&a[1228]));
+    let v10_t4 = L::load(cpu, load(&a[874]));
+    let v10_2 = v10_t3 + v10_t4;
+    store(&a[1632], v10_2.store());
+    let X10_00 = L::load(cpu, load(&a[872]));
+    let v9_3 = L::load(cpu, load(&a[1623]));
+    let X10_01 = L::load(cpu, load(&a[871]));
+    let v9_4 = L::load(cpu, load(&a[1312]));
+    let v10_3 = v9_4
+        .madd(
+            X10_01,
+            v9_3
+                .madd(
+                    X10_00,
+                    (-L::c(cpu, 0.4318)).madd(v10_t4, L::c(cpu, -0.4318) * v10_t3),
+                ),
+        );
+    store(&a[1633], v10_3.store());
+    let qd11 = L::load(cpu, load(&a[82]));
+    let v11_t1 = qd11 + v10_2;
+    store(&a[1634], v11_t1.store());
+    let v11_1 = -v11_t1;
+    let f11_1_t2 = L::c(cpu, 0.5) * v11_1;
+    store(&a[1635], f11_1_t2.store());
+}
+/// Task 34 `f_9^1,4,7,10^1,8,11^1+w_10..12+v_11..12+…`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_34_fma(a) };
+    }
+    task_34_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_34_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_34_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let v9_5 = L::load(cpu, load(&a[1624]));
+    let f9_1_t6 = L::c(cpu, 0.5) * v9_5;
+    store(&a[1648], f9_1_t6.store());
+    let w9_0 = L::load(cpu, load(&a[1049]));
+    let f9_1_t1 = L::load(cpu, load(&a[1316]));
+    let f9_4_t2 = w9_0 * f9_1_t1;
+    store(&a[1649], f9_4_t2.store());
+    let f9_4_t5 = L::c(cpu, 2.0) * f9_4_t2;
+    store(&a[1650], f9_4_t5.store());
+    let w9_2 = L::load(cpu, load(&a[1051]));
+    let n3797 = w9_2 * f9_1_t6;
+    store(&a[1651], n3797.store());
+    let w9_4 = L::load(cpu, load(&a[1313]));
+    let n3702 = L::load(cpu, load(&a[1323]));
+    let f9_1_t4 = L::load(cpu, load(&a[1628]));
+    let w9_t1 = L::load(cpu, load(&a[868]));
+    let n3697 = L::load(cpu, load(&a[1322]));
+    let n3840 = w9_4
+        .madd(
+            f9_1_t1,
+            L::c(cpu, 2.0).madd(n3702, L::c(cpu, 2.0).madd(w9_t1 * f9_1_t4, n3697)),
+        );
+    store(&a[1652], n3840.store());
+    let X10_00 = L::load(cpu, load(&a[872]));
+    let w9_3 = L::load(cpu, load(&a[1625]));
+    let n4050 = L::load(cpu, load(&a[1271]));
+    let X10_01 = L::load(cpu, load(&a[871]));
+    let w10_3 = w9_4.madd(X10_01, w9_3.madd(X10_00, n4050));
+    let v10_3 = L::load(cpu, load(&a[1633]));
+    let ebar10_3 = w10_3 - v10_3;
+    store(&a[1653], ebar10_3.store());
+    let f10_1_t4 = L::c(cpu, 0.5) * v10_3;
+    store(&a[1654], f10_1_t4.store());
+    let w10_0 = L::load(cpu, load(&a[1269]));
+    let f10_1_t6 = L::load(cpu, load(&a[1273]));
+    let f10_9_2 = f10_1_t4.madd(f10_1_t6, w10_0 * f10_1_t4);
+    store(&a[1655], f10_9_2.store());
+    let X11_00 = L::load(cpu, load(&a[1201]));
+    let n4483 = L::load(cpu, load(&a[1276]));
+    let X11_01 = L::load(cpu, load(&a[1200]));
+    let v11_3 = v9_5.madd(X11_01, v10_3.madd(X11_00, n4483));
+    store(&a[1656], v11_3.store());
+    let v10_t6 = L::load(cpu, load(&a[1325]));
+    let v10_t5 = L::load(cpu, load(&a[1629]));
+    let v11_4 = v10_t6 - v10_t5;
+    store(&a[1657], v11_4.store());
+    let n4510 = L::load(cpu, load(&a[1283]));
+    let w9_5 = L::load(cpu, load(&a[1626]));
+    let w11_3 = w9_5.madd(X11_01, w10_3.madd(X11_00, n4510));
+    let n4518 = L::load(cpu, load(&a[1284]));
+    let n4521 = (-w10_3).madd(X11_01, n4518);
+    store(&a[1658], n4521.store());
+    let ebar11_3 = w11_3 - v11_3;
+    store(&a[1659], ebar11_3.store());
+    let f11_1_t4 = L::c(cpu, 0.5) * v11_3;
+    store(&a[1660], f11_1_t4.store());
+    let f11_1_t5 = L::c(cpu, 0.5) * v11_4;
+    store(&a[1661], f11_1_t5.store());
+    let X12_00 = L::load(cpu, load(&a[1289]));
+    let X12_01 = L::load(cpu, load(&a[1288]));
+    let v12_3 = v11_4.madd(X12_01, v11_3 * X12_00);
+    store(&a[1662], v12_3.store());
+    let n4954 = w11_3 * X12_00;
+    store(&a[1663], n4954.store());
+    let w12_t4 = w11_3 * X12_01;
+    store(&a[1664], w12_t4.store());
+}
+/// Task 35 `w_10+wd_10+f_10^1`: 10 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_35_fma(a) };
+    }
+    task_35_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_35_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_35_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let w10_t2 = L::load(cpu, load(&a[875]));
+    let n4055 = L::load(cpu, load(&a[1056]));
+    let X10_01 = L::load(cpu, load(&a[871]));
+    let w9_3 = L::load(cpu, load(&a[1625]));
+    let w10_t5 = w9_3.madd(X10_01, (-L::c(cpu, 0.4318)).madd(w10_t2, n4055));
+    let w10_t6 = L::load(cpu, load(&a[1326]));
+    let w10_5 = w10_t5 - w10_t6;
+    store(&a[1680], w10_5.store());
+    let wd10_t1 = L::load(cpu, load(&a[1257]));
+    let wd10_t7 = X10_01 * wd10_t1;
+    let X10_00 = L::load(cpu, load(&a[872]));
+    let wd10_t2 = L::load(cpu, load(&a[1258]));
+    let wd10_t8 = X10_00 * wd10_t2;
+    store(&a[1681], wd10_t8.store());
+    let wd10_2 = wd10_t7 + wd10_t8;
+    store(&a[1682], wd10_2.store());
+    let n4089 = L::c(cpu, -0.4318) * wd10_t7;
+    store(&a[1683], n4089.store());
+    let w11_4 = w10_t6 - w10_t5;
+    store(&a[1684], w11_4.store());
+}
+/// Task 36 `qddr_10..11+wd_9..12+v_11+…`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4135,85 +4062,73 @@ fn task_36_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_7_5 = L::load(cpu, load(&a[1495]));
-    let e6_5 = L::load(cpu, load(&a[1552]));
-    let n2487 = L::load(cpu, load(&a[1553]));
-    let p6_7 = L::load(cpu, load(&a[180]));
-    let adot6_7 = -(p6_7 * (e6_5.madd(f6_7_5, n2487)));
-    store(&a[562], adot6_7.store());
-    let f6_4_1 = L::load(cpu, load(&a[1486]));
-    let n2549 = L::load(cpu, load(&a[1554]));
-    let p6_8 = L::load(cpu, load(&a[181]));
-    let adot6_8 = -(p6_8 * (e6_5.madd(f6_4_1, n2549)));
-    store(&a[563], adot6_8.store());
-    let f6_9_5 = L::load(cpu, load(&a[1541]));
-    let n2605 = L::load(cpu, load(&a[1555]));
-    let p6_9 = L::load(cpu, load(&a[182]));
-    let adot6_9 = -(p6_9 * (e6_5.madd(f6_9_5, n2605)));
-    store(&a[564], adot6_9.store());
-    let v7_3 = L::load(cpu, load(&a[1330]));
-    let w7_3 = L::load(cpu, load(&a[1332]));
-    let e7_3 = v7_3 - w7_3;
-    let v7_5 = L::load(cpu, load(&a[1331]));
-    let w7_5 = L::load(cpu, load(&a[1333]));
-    let e7_5 = v7_5 - w7_5;
-    let f7_4_2 = L::load(cpu, load(&a[1405]));
-    let e7_2 = L::load(cpu, load(&a[1014]));
-    let n2852 = L::load(cpu, load(&a[1697]));
-    let p7_4 = L::load(cpu, load(&a[199]));
-    let adot7_4 = -(p7_4 * (e7_2.madd(f7_4_2, n2852)));
-    store(&a[581], adot7_4.store());
-    let f7_5_2 = L::load(cpu, load(&a[1527]));
-    let n2871 = L::load(cpu, load(&a[1699]));
-    let p7_5 = L::load(cpu, load(&a[200]));
-    let adot7_5 = -(p7_5 * (e7_2.madd(f7_5_2, n2871)));
-    store(&a[582], adot7_5.store());
-    let f7_6_2 = L::load(cpu, load(&a[1408]));
-    let f7_6_1 = L::load(cpu, load(&a[1700]));
-    let e7_1 = L::load(cpu, load(&a[1696]));
-    let n2887 = L::load(cpu, load(&a[1701]));
-    let p7_6 = L::load(cpu, load(&a[201]));
-    let adot7_6 = -(p7_6 * (e7_2.madd(f7_6_2, e7_1.madd(f7_6_1, n2887))));
-    store(&a[583], adot7_6.store());
-    let f7_7_5 = L::load(cpu, load(&a[1415]));
-    let f7_5_0 = L::load(cpu, load(&a[1698]));
-    let f7_7_3 = L::load(cpu, load(&a[1702]));
-    let n2950 = L::load(cpu, load(&a[1703]));
-    let p7_7 = L::load(cpu, load(&a[202]));
-    let adot7_7 = -(p7_7
-        * (e7_5.madd(f7_7_5, e6_5.madd(f7_5_0, e7_3.madd(f7_7_3, n2950)))));
-    store(&a[584], adot7_7.store());
-    let f7_8_5 = L::load(cpu, load(&a[1530]));
-    let f7_8_4 = L::load(cpu, load(&a[1704]));
-    let f7_8_3 = L::load(cpu, load(&a[1362]));
-    let n3023 = L::load(cpu, load(&a[1706]));
-    let p7_8 = L::load(cpu, load(&a[203]));
-    let adot7_8 = -(p7_8
-        * (e7_5.madd(f7_8_5, e6_5.madd(f7_8_4, e7_3.madd(f7_8_3, n3023)))));
-    store(&a[585], adot7_8.store());
-    let f7_9_5 = L::load(cpu, load(&a[1417]));
-    let f7_9_4 = L::load(cpu, load(&a[1532]));
-    let f7_9_3 = L::load(cpu, load(&a[1419]));
-    let n3075 = L::load(cpu, load(&a[1707]));
-    let p7_9 = L::load(cpu, load(&a[204]));
-    let adot7_9 = -(p7_9
-        * (e7_5.madd(f7_9_5, e6_5.madd(f7_9_4, e7_3.madd(f7_9_3, n3075)))));
-    store(&a[586], adot7_9.store());
-    let f7_8_0 = L::load(cpu, load(&a[1705]));
-    let f7_10_4 = L::load(cpu, load(&a[1420]));
-    let f7_10_3 = L::load(cpu, load(&a[1535]));
-    let f7_10_2 = L::load(cpu, load(&a[1534]));
-    let n3120 = L::load(cpu, load(&a[1708]));
-    let p7_10 = L::load(cpu, load(&a[205]));
-    let adot7_10 = -(p7_10
-        * (e7_5
-            .madd(
-                f7_8_0,
-                e6_5.madd(f7_10_4, e7_3.madd(f7_10_3, e7_2.madd(f7_10_2, n3120))),
-            )));
-    store(&a[587], adot7_10.store());
+    let qdd_d10 = L::load(cpu, load(&a[73]));
+    let qd_d10 = L::load(cpu, load(&a[71]));
+    let qd10 = L::load(cpu, load(&a[67]));
+    let lambda10 = L::load(cpu, load(&a[225]));
+    let qddr10 = (-lambda10).madd(qd10 - qd_d10, qdd_d10);
+    let qdd_d11 = L::load(cpu, load(&a[88]));
+    let qd_d11 = L::load(cpu, load(&a[86]));
+    let qd11 = L::load(cpu, load(&a[82]));
+    let lambda11 = L::load(cpu, load(&a[256]));
+    let qddr11 = (-lambda11).madd(qd11 - qd_d11, qdd_d11);
+    let wd9_t9 = L::load(cpu, load(&a[1255]));
+    let wd9_t8 = L::load(cpu, load(&a[1254]));
+    let wd9_2 = wd9_t9 - wd9_t8;
+    store(&a[1696], wd9_2.store());
+    let wd10_1 = qddr10 + wd9_2;
+    store(&a[1697], wd10_1.store());
+    let wd10_t5 = L::load(cpu, load(&a[1259]));
+    let wd10_t6 = L::load(cpu, load(&a[1260]));
+    let wd10_0 = wd10_t5 - wd10_t6;
+    store(&a[1698], wd10_0.store());
+    let X11_01 = L::load(cpu, load(&a[1200]));
+    let v10_3 = L::load(cpu, load(&a[1633]));
+    let n4492 = L::load(cpu, load(&a[1277]));
+    let X11_00 = L::load(cpu, load(&a[1201]));
+    let v9_5 = L::load(cpu, load(&a[1624]));
+    let v11_5 = v9_5.madd(X11_00, (-v10_3).madd(X11_01, n4492));
+    store(&a[1699], v11_5.store());
+    let wd10_2 = L::load(cpu, load(&a[1682]));
+    let wd11_t1 = qddr11 + wd10_2;
+    store(&a[1700], wd11_t1.store());
+    let v10_1 = L::load(cpu, load(&a[1268]));
+    let qdr11 = L::load(cpu, load(&a[1264]));
+    let wd11_t2 = qdr11.madd(v10_1, wd10_0);
+    let v10_t1 = L::load(cpu, load(&a[1226]));
+    let v10_t2 = L::load(cpu, load(&a[873]));
+    let wd11_t3 = qdr11.madd(v10_t2 - v10_t1, wd10_1);
+    let wd11_t6 = X11_00 * wd11_t2;
+    let wd11_t7 = X11_01 * wd11_t3;
+    let wd11_0 = wd11_t6 + wd11_t7;
+    store(&a[1701], wd11_0.store());
+    let wd11_t8 = X11_01 * wd11_t2;
+    store(&a[1702], wd11_t8.store());
+    let wd11_t9 = X11_00 * wd11_t3;
+    store(&a[1703], wd11_t9.store());
+    let wd11_2 = wd11_t9 - wd11_t8;
+    store(&a[1704], wd11_2.store());
+    let n4549 = (-L::c(cpu, 0.1)).madd(wd11_t8, L::c(cpu, 0.1) * wd11_t9);
+    store(&a[1705], n4549.store());
+    let n4557 = (-L::c(cpu, 0.1)).madd(wd11_t7, L::c(cpu, -0.1) * wd11_t6);
+    store(&a[1706], n4557.store());
+    let v11_t1 = L::load(cpu, load(&a[1634]));
+    let qdr12 = L::load(cpu, load(&a[1265]));
+    let wd12_t1 = (-qdr12).madd(v11_t1, wd11_0);
+    store(&a[1707], wd12_t1.store());
+    let v11_0 = L::load(cpu, load(&a[1274]));
+    let wd12_t2 = qdr12.madd(v11_0, wd11_t1);
+    store(&a[1708], wd12_t2.store());
+    let X12_00 = L::load(cpu, load(&a[1289]));
+    let wd12_t5 = X12_00 * wd12_t1;
+    let X12_01 = L::load(cpu, load(&a[1288]));
+    let wd12_t6 = X12_01 * wd12_t2;
+    let wd12_0 = wd12_t5 - wd12_t6;
+    store(&a[1709], wd12_0.store());
+    let n5295 = wd12_t6 - wd12_t5;
+    store(&a[1710], n5295.store());
 }
-/// Task 37 `f_8^1..3,5..10+adot_8^2..3,5..10+F_8+…`: 133 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 37 `wd_8..11`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4228,148 +4143,64 @@ fn task_37_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v8_5 = L::load(cpu, load(&a[1337]));
-    let w8_5 = L::load(cpu, load(&a[1340]));
-    let e8_5 = v8_5 - w8_5;
-    store(&a[1728], e8_5.store());
-    let w8_1 = L::load(cpu, load(&a[1057]));
-    let f8_1_t6 = L::load(cpu, load(&a[1575]));
-    let f8_1_t14 = w8_1 * f8_1_t6;
-    let f8_1_t12 = L::load(cpu, load(&a[1577]));
-    let f8_1_t13 = L::load(cpu, load(&a[1578]));
-    let f8_1_2 = f8_1_t12 - f8_1_t13;
-    store(&a[1729], f8_1_2.store());
-    let f8_1_t1 = L::load(cpu, load(&a[1572]));
-    let f8_2_t1 = w8_1 * f8_1_t1;
-    let f8_2_2 = f8_1_t13 + f8_2_t1;
-    let e8_2 = L::load(cpu, load(&a[1022]));
-    let n3308 = L::load(cpu, load(&a[1581]));
-    let p8_2 = L::load(cpu, load(&a[207]));
-    let adot8_2 = -(p8_2 * (e8_2.madd(f8_2_2, n3308)));
-    store(&a[589], adot8_2.store());
-    let wd8_2 = L::load(cpu, load(&a[1363]));
-    let f8_3_2 = wd8_2 + (f8_1_t12 + f8_1_t13);
-    let n3317 = L::load(cpu, load(&a[1582]));
-    let p8_3 = L::load(cpu, load(&a[208]));
-    let adot8_3 = -(p8_3 * (e8_2.madd(f8_3_2, n3317)));
-    store(&a[590], adot8_3.store());
-    let f8_5_t3 = L::c(cpu, 2.0) * f8_1_t13;
-    let f8_5_0 = wd8_2 + (f8_2_t1 + (f8_1_t12 + f8_5_t3));
-    let f8_5_2 = L::load(cpu, load(&a[1587]));
-    let f8_5_1 = L::load(cpu, load(&a[1585]));
-    let e8_1 = L::load(cpu, load(&a[1569]));
-    let e8_0 = L::load(cpu, load(&a[1568]));
-    let p8_5 = L::load(cpu, load(&a[210]));
-    let adot8_5 = -(p8_5 * (e8_2.madd(f8_5_2, e8_1.madd(f8_5_1, e8_0 * f8_5_0))));
-    store(&a[592], adot8_5.store());
-    let f8_6_1 = wd8_2 + (f8_1_t12 - f8_2_t1);
-    let f8_6_2 = L::load(cpu, load(&a[1589]));
-    let f8_6_0 = L::load(cpu, load(&a[1588]));
-    let p8_6 = L::load(cpu, load(&a[211]));
-    let adot8_6 = -(p8_6 * (e8_2.madd(f8_6_2, e8_1.madd(f8_6_1, e8_0 * f8_6_0))));
-    store(&a[593], adot8_6.store());
-    let f8_1_t7 = L::load(cpu, load(&a[1576]));
-    let f8_1_t5 = L::load(cpu, load(&a[1574]));
-    let f8_7_0 = w8_1.madd(f8_1_t5, f8_1_t5 * f8_1_t7);
-    store(&a[1730], f8_7_0.store());
-    let f8_1_t4 = L::load(cpu, load(&a[1573]));
-    let w8_2 = L::load(cpu, load(&a[1020]));
-    let f8_7_t2 = L::c(cpu, 2.0) * (w8_2 * f8_1_t4);
-    let n3277 = L::load(cpu, load(&a[1579]));
-    let f8_7_t3 = L::c(cpu, 2.0) * n3277;
-    let n3421 = L::load(cpu, load(&a[1591]));
-    let wd8_5 = L::load(cpu, load(&a[1683]));
-    let f8_7_1 = n3421 - wd8_5;
-    let wd8_4 = L::load(cpu, load(&a[1682]));
-    let f8_7_2 = wd8_4 + (f8_7_t2 - f8_7_t3);
-    store(&a[1731], f8_7_2.store());
-    let f8_7_4 = wd8_2 + f8_5_t3;
-    let f8_7_3 = L::load(cpu, load(&a[1590]));
-    let e8_3 = L::load(cpu, load(&a[1570]));
-    let e8_4 = L::load(cpu, load(&a[1571]));
-    let n3439 = e8_4
+    let wd8_t3 = L::load(cpu, load(&a[1193]));
+    let X8_01 = L::load(cpu, load(&a[856]));
+    let n3157 = L::load(cpu, load(&a[1242]));
+    let wd8_t4 = L::load(cpu, load(&a[1194]));
+    let X8_00 = L::load(cpu, load(&a[857]));
+    let wd8_4 = X8_00.madd(wd8_t4, (-X8_01).madd(wd8_t3, n3157));
+    store(&a[1712], wd8_4.store());
+    let wd7_5 = L::load(cpu, load(&a[1190]));
+    let n3166 = L::load(cpu, load(&a[1243]));
+    let wd8_5 = wd7_5 + n3166;
+    store(&a[1713], wd8_5.store());
+    let wd8_3 = L::load(cpu, load(&a[1195]));
+    let v8_4 = L::load(cpu, load(&a[1617]));
+    let qdr9 = L::load(cpu, load(&a[836]));
+    let wd9_t4 = qdr9.madd(v8_4, wd8_3);
+    let v8_3 = L::load(cpu, load(&a[1616]));
+    let wd9_t5 = (-qdr9).madd(v8_3, wd8_4);
+    let X9_00 = L::load(cpu, load(&a[866]));
+    let wd9_t8 = L::load(cpu, load(&a[1254]));
+    let wd9_t9 = L::load(cpu, load(&a[1255]));
+    let X9_01 = L::load(cpu, load(&a[865]));
+    let wd9_3 = X9_01
         .madd(
-            f8_7_4,
-            e8_3.madd(f8_7_3, e8_2.madd(f8_7_2, e8_1.madd(f8_7_1, e8_0 * f8_7_0))),
-        );
-    store(&a[1732], n3439.store());
-    let f8_8_t1 = L::c(cpu, 2.0) * (w8_2 * f8_1_t5);
-    let n3471 = L::load(cpu, load(&a[1594]));
-    let f8_8_0 = wd8_5 + ((-w8_1).madd(f8_1_t4, n3471));
-    let wd8_3 = L::load(cpu, load(&a[1681]));
-    let f8_8_2 = f8_1_t6.madd(f8_1_t7, f8_8_t1 - f8_1_t14) - wd8_3;
-    store(&a[1733], f8_8_2.store());
-    let f8_8_3 = f8_2_t1 - f8_1_t12 - wd8_2;
-    let wd8_0 = L::load(cpu, load(&a[1114]));
-    let n3477 = L::load(cpu, load(&a[1595]));
-    let f8_8_5 = wd8_0 + n3477;
-    store(&a[1734], f8_8_5.store());
-    let f8_8_4 = L::load(cpu, load(&a[1593]));
-    let p8_8 = L::load(cpu, load(&a[213]));
-    let adot8_8 = -(p8_8
-        * (e8_5
-            .madd(
-                f8_8_5,
-                e8_4.madd(f8_8_4, e8_3.madd(f8_8_3, e8_2.madd(f8_8_2, e8_0 * f8_8_0))),
-            )));
-    store(&a[595], adot8_8.store());
-    let f8_9_0 = f8_7_t3 - f8_7_t2 - wd8_4;
-    let f8_9_1 = wd8_3 + (L::c(cpu, 2.0).madd(f8_1_t14, -f8_8_t1));
-    let f8_5_t4 = L::load(cpu, load(&a[1586]));
-    let f8_9_4 = f8_5_t4 - wd8_0;
-    let f8_9_5 = L::load(cpu, load(&a[1596]));
-    let p8_9 = L::load(cpu, load(&a[214]));
-    let adot8_9 = -(p8_9
-        * (e8_5
-            .madd(
-                f8_9_5,
-                e8_4
-                    .madd(
-                        f8_9_4,
-                        e8_3
-                            .madd(
-                                f8_6_2,
-                                (-e8_2).madd(f8_7_0, e8_1.madd(f8_9_1, e8_0 * f8_9_0)),
-                            ),
-                    ),
-            )));
-    store(&a[596], adot8_9.store());
-    let n3571 = L::load(cpu, load(&a[1597]));
-    let f8_10_5 = wd8_5 + n3571;
-    store(&a[1735], f8_10_5.store());
-    let n3575 = e8_4.madd(f8_7_2, e8_3 * f8_9_1);
-    store(&a[1736], n3575.store());
-    let a8_2 = L::load(cpu, load(&a[395]));
-    let a8_1 = L::load(cpu, load(&a[394]));
-    let a8_3 = L::load(cpu, load(&a[396]));
-    let n5906 = a8_3.madd(f8_3_2, a8_2.madd(f8_2_2, a8_1 * f8_1_2));
-    store(&a[1737], n5906.store());
-    let a8_8 = L::load(cpu, load(&a[401]));
-    let a8_7 = L::load(cpu, load(&a[400]));
-    let a8_6 = L::load(cpu, load(&a[399]));
-    let a8_5 = L::load(cpu, load(&a[398]));
-    let n5910 = L::load(cpu, load(&a[1598]));
-    let a8_9 = L::load(cpu, load(&a[402]));
-    let n5951 = a8_9
-        .madd(
-            f8_9_0,
-            a8_8
+            wd9_t5,
+            X9_00
                 .madd(
-                    f8_8_0,
-                    a8_7.madd(f8_7_0, a8_6.madd(f8_6_0, a8_5.madd(f8_5_0, n5910))),
+                    wd9_t4,
+                    (-L::c(cpu, 0.15005)).madd(wd9_t8, L::c(cpu, 0.15005) * wd9_t9),
                 ),
         );
-    store(&a[1738], n5951.store());
-    let n5917 = L::load(cpu, load(&a[1599]));
-    let n5952 = a8_9.madd(f8_9_1, a8_7.madd(f8_7_1, a8_6.madd(f8_6_1, n5917)));
-    store(&a[1739], n5952.store());
-    let n5955 = a8_9.madd(f8_9_4, a8_8.madd(f8_8_4, a8_7 * f8_7_4));
-    store(&a[1740], n5955.store());
-    let a8_10 = L::load(cpu, load(&a[403]));
-    let n5960 = a8_10.madd(f8_9_1, a8_9.madd(f8_6_2, a8_8.madd(f8_8_3, a8_7 * f8_7_3)));
-    store(&a[1741], n5960.store());
+    store(&a[1714], wd9_3.store());
+    let wd9_t10 = (-L::c(cpu, 0.0203)).madd(wd9_t8, L::c(cpu, 0.0203) * wd9_t9);
+    store(&a[1715], wd9_t10.store());
+    let wd9_4 = wd9_t10 - wd8_5;
+    store(&a[1716], wd9_4.store());
+    let wd9_t1 = L::load(cpu, load(&a[1252]));
+    let n3637 = L::load(cpu, load(&a[1256]));
+    let wd9_5 = X9_00
+        .madd(wd9_t5, (-X9_01).madd(wd9_t4, L::c(cpu, 0.0203).madd(wd9_t1, n3637)));
+    store(&a[1717], wd9_5.store());
+    let v9_4 = L::load(cpu, load(&a[1312]));
+    let qdr10 = L::load(cpu, load(&a[1040]));
+    let wd10_t3 = qdr10.madd(v9_4, wd9_3);
+    store(&a[1718], wd10_t3.store());
+    let v9_3 = L::load(cpu, load(&a[1623]));
+    let wd10_t4 = (-qdr10).madd(v9_3, wd9_4);
+    store(&a[1719], wd10_t4.store());
+    let wd10_t8 = L::load(cpu, load(&a[1681]));
+    let n4089 = L::load(cpu, load(&a[1683]));
+    let X10_00 = L::load(cpu, load(&a[872]));
+    let n4094 = X10_00.madd(wd10_t3, (-L::c(cpu, 0.4318)).madd(wd10_t8, n4089));
+    store(&a[1720], n4094.store());
+    let v10_3 = L::load(cpu, load(&a[1633]));
+    let qdr11 = L::load(cpu, load(&a[1264]));
+    let wd11_t5 = (-qdr11).madd(v10_3, wd9_5);
+    store(&a[1721], wd11_t5.store());
 }
-/// Task 38 `adot_8^1,4,7,10+F_8`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 38 `f_8^1..2,4..10+F_8+…`: 94 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4384,57 +4215,126 @@ fn task_38_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_38_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f8_1_2 = L::load(cpu, load(&a[1729]));
-    let e8_2 = L::load(cpu, load(&a[1022]));
-    let n3294 = L::load(cpu, load(&a[1580]));
-    let p8_1 = L::load(cpu, load(&a[206]));
-    let adot8_1 = -(p8_1 * (e8_2.madd(f8_1_2, n3294)));
-    store(&a[588], adot8_1.store());
-    let f8_4_2 = L::load(cpu, load(&a[1583]));
-    let n3338 = L::load(cpu, load(&a[1584]));
-    let p8_4 = L::load(cpu, load(&a[209]));
-    let adot8_4 = -(p8_4 * (e8_2.madd(f8_4_2, n3338)));
-    store(&a[591], adot8_4.store());
-    let f8_7_5 = L::load(cpu, load(&a[1592]));
-    let e8_5 = L::load(cpu, load(&a[1728]));
-    let n3439 = L::load(cpu, load(&a[1732]));
-    let p8_7 = L::load(cpu, load(&a[212]));
-    let adot8_7 = -(p8_7 * (e8_5.madd(f8_7_5, n3439)));
-    store(&a[594], adot8_7.store());
-    let f8_10_5 = L::load(cpu, load(&a[1735]));
-    let n3575 = L::load(cpu, load(&a[1736]));
-    let p8_10 = L::load(cpu, load(&a[215]));
-    let adot8_10 = -(p8_10 * (e8_5.madd(f8_10_5, n3575)));
-    store(&a[597], adot8_10.store());
-    let f8_8_2 = L::load(cpu, load(&a[1733]));
-    let a8_8 = L::load(cpu, load(&a[401]));
-    let f8_7_2 = L::load(cpu, load(&a[1731]));
-    let a8_7 = L::load(cpu, load(&a[400]));
-    let f8_6_2 = L::load(cpu, load(&a[1589]));
-    let a8_6 = L::load(cpu, load(&a[399]));
-    let f8_5_2 = L::load(cpu, load(&a[1587]));
-    let a8_5 = L::load(cpu, load(&a[398]));
+    let w8_1 = L::load(cpu, load(&a[1046]));
+    let v8_1 = L::load(cpu, load(&a[1218]));
+    let ebar8_1 = w8_1 - v8_1;
+    store(&a[1728], ebar8_1.store());
+    let f8_1_t2 = L::c(cpu, 0.5) * v8_1;
+    let v8_2 = L::load(cpu, load(&a[858]));
+    let f8_1_t3 = L::c(cpu, 0.5) * v8_2;
+    let w8_2 = L::load(cpu, load(&a[860]));
+    let f8_1_t8 = w8_2 * f8_1_t2;
+    let f8_1_t9 = w8_1 * f8_1_t3;
+    let n3195 = f8_1_t9 - f8_1_t8;
+    store(&a[1729], n3195.store());
+    let w8_0 = L::load(cpu, load(&a[861]));
+    let f8_1_t11 = w8_0 * f8_1_t3;
+    let f8_1_t13 = w8_0 * f8_1_t2;
+    let f8_1_t12 = L::load(cpu, load(&a[1246]));
+    let n3202 = f8_1_t12 + f8_1_t13;
+    store(&a[1730], n3202.store());
+    let f8_1_t6 = L::load(cpu, load(&a[1311]));
+    let f8_1_t14 = w8_1 * f8_1_t6;
+    let f8_1_t4 = L::load(cpu, load(&a[1620]));
+    let f8_1_t7 = L::load(cpu, load(&a[864]));
+    let f8_1_t15 = f8_1_t4 * f8_1_t7;
+    let f8_1_t10 = L::load(cpu, load(&a[1245]));
+    let f8_1_1 = f8_1_t10 + f8_1_t11;
+    store(&a[1731], f8_1_1.store());
+    let f8_1_2 = f8_1_t12 - f8_1_t13;
+    store(&a[1732], f8_1_2.store());
+    let f8_3_0 = f8_1_t8 + f8_1_t9;
+    store(&a[1733], f8_3_0.store());
+    let f8_2_t1 = L::load(cpu, load(&a[1247]));
+    let f8_2_2 = f8_1_t13 + f8_2_t1;
+    store(&a[1734], f8_2_2.store());
+    let wd8_1 = L::load(cpu, load(&a[1241]));
+    let f8_2_1 = wd8_1 + (f8_1_t10 - f8_1_t11);
+    store(&a[1735], f8_2_1.store());
+    let f8_4_t1 = w8_1 * f8_1_t2;
+    let f8_4_t3 = f8_1_t2 * f8_1_t7;
+    let f8_4_t4 = L::load(cpu, load(&a[1249]));
+    let f8_4_2 = f8_4_t3 + (f8_4_t4 - f8_4_t1);
+    store(&a[1736], f8_4_2.store());
+    let f8_4_t5 = L::c(cpu, 2.0) * f8_1_t11;
+    let f8_4_0 = wd8_1 - f8_4_t5;
+    store(&a[1737], f8_4_0.store());
+    let wd8_0 = L::load(cpu, load(&a[1239]));
+    let f8_4_1 = L::c(cpu, 2.0).madd(f8_1_t9, wd8_0);
+    store(&a[1738], f8_4_1.store());
+    let f8_5_t1 = f8_1_t3 * f8_1_t7;
+    let f8_5_t2 = L::c(cpu, 2.0) * (w8_2 * f8_1_t3);
+    let f8_5_1 = f8_5_t2 - f8_4_t4;
+    store(&a[1739], f8_5_1.store());
+    let f8_5_t3 = L::c(cpu, 2.0) * f8_1_t13;
+    let n3290 = f8_2_t1 + (f8_1_t12 + f8_5_t3);
+    store(&a[1740], n3290.store());
+    let f8_5_t4 = L::c(cpu, 2.0) * f8_1_t8;
+    let n3294 = f8_5_t1 + (f8_1_t9 - f8_5_t4);
+    store(&a[1741], n3294.store());
+    let f8_6_0 = L::c(cpu, 2.0).madd(f8_4_t1, -f8_5_t2);
+    store(&a[1742], f8_6_0.store());
+    let n3325 = L::load(cpu, load(&a[1622]));
+    let f8_1_t5 = L::load(cpu, load(&a[1621]));
+    let f8_7_0 = w8_1.madd(f8_1_t5, n3325);
+    store(&a[1743], f8_7_0.store());
+    let f8_7_3 = f8_4_t3 - f8_4_t1 - f8_5_t2;
+    store(&a[1744], f8_7_3.store());
+    let f8_7_t1 = L::c(cpu, 2.0) * (w8_0 * f8_1_t5);
+    let f8_7_t2 = L::c(cpu, 2.0) * (w8_2 * f8_1_t4);
+    let f8_7_t3 = L::c(cpu, 2.0) * (w8_0 * f8_1_t6);
+    let wd8_5 = L::load(cpu, load(&a[1713]));
+    let f8_7_1 = L::c(cpu, -2.0).madd(f8_1_t15, -f8_7_t1) - wd8_5;
+    store(&a[1745], f8_7_1.store());
+    let wd8_4 = L::load(cpu, load(&a[1712]));
+    let f8_7_2 = wd8_4 + (f8_7_t2 - f8_7_t3);
+    store(&a[1746], f8_7_2.store());
+    let wd8_2 = L::load(cpu, load(&a[1238]));
+    let f8_7_4 = wd8_2 + f8_5_t3;
+    store(&a[1747], f8_7_4.store());
+    let wd8_t6 = L::load(cpu, load(&a[1240]));
+    let wd8_t5 = L::load(cpu, load(&a[1025]));
+    let f8_7_5 = f8_4_t5 + (wd8_t5 - wd8_t6);
+    store(&a[1748], f8_7_5.store());
+    let f8_4_t2 = L::load(cpu, load(&a[1248]));
+    let f8_8_4 = L::c(cpu, -2.0).madd(f8_4_t2, -f8_5_t2);
+    store(&a[1749], f8_8_4.store());
+    let f8_8_t1 = L::c(cpu, 2.0) * (w8_2 * f8_1_t5);
+    let n3409 = f8_1_t6.madd(f8_1_t7, f8_8_t1 - f8_1_t14);
+    store(&a[1750], n3409.store());
+    let n3410 = f8_2_t1 - f8_1_t12;
+    store(&a[1751], n3410.store());
+    let f8_8_0 = wd8_5 + ((-w8_1).madd(f8_1_t4, f8_1_t15 + f8_7_t1));
+    store(&a[1752], f8_8_0.store());
+    let f8_8_5 = wd8_0 + (f8_1_t9 - f8_5_t1);
+    store(&a[1753], f8_8_5.store());
+    let f8_9_5 = f8_4_t3 - (f8_4_t1 + f8_4_t4);
+    store(&a[1754], f8_9_5.store());
+    let n3457 = L::c(cpu, 2.0).madd(f8_1_t14, -f8_8_t1);
+    store(&a[1755], n3457.store());
+    let f8_9_0 = f8_7_t3 - f8_7_t2 - wd8_4;
+    store(&a[1756], f8_9_0.store());
+    let f8_9_4 = f8_5_t4 - wd8_0;
+    store(&a[1757], f8_9_4.store());
+    let f8_10_5 = wd8_5 + (L::c(cpu, 2.0).madd(f8_1_t15, f8_7_t1));
+    store(&a[1758], f8_10_5.store());
+    let a8_3 = L::load(cpu, load(&a[396]));
+    let a8_2 = L::load(cpu, load(&a[395]));
+    let a8_1 = L::load(cpu, load(&a[394]));
     let a8_4 = L::load(cpu, load(&a[397]));
-    let n5906 = L::load(cpu, load(&a[1737]));
-    let f8_7_0 = L::load(cpu, load(&a[1730]));
+    let n5802 = a8_4
+        .madd(f8_4_1, (-a8_3).madd(f8_1_1, a8_2.madd(f8_2_1, a8_1 * f8_1_1)));
+    store(&a[1759], n5802.store());
+    let a8_7 = L::load(cpu, load(&a[400]));
+    let n5819 = a8_7 * f8_7_3;
+    store(&a[1760], n5819.store());
     let a8_9 = L::load(cpu, load(&a[402]));
-    let n5953 = (-a8_9)
-        .madd(
-            f8_7_0,
-            a8_8
-                .madd(
-                    f8_8_2,
-                    a8_7
-                        .madd(
-                            f8_7_2,
-                            a8_6
-                                .madd(f8_6_2, a8_5.madd(f8_5_2, a8_4.madd(f8_4_2, n5906))),
-                        ),
-                ),
-        );
-    store(&a[1744], n5953.store());
+    let a8_8 = L::load(cpu, load(&a[401]));
+    let a8_10 = L::load(cpu, load(&a[403]));
+    let n5853 = a8_10.madd(f8_10_5, a8_9.madd(f8_9_5, a8_8.madd(f8_8_5, a8_7 * f8_7_5)));
+    store(&a[1761], n5853.store());
 }
-/// Task 39 `f_9^1..9+adot_9^2,4..6+F_9`: 114 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 39 `adot_8^1..10+F_8+…`: 125 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4449,132 +4349,196 @@ fn task_39_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_39_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f9_1_t2 = L::load(cpu, load(&a[1026]));
-    let f9_1_t7 = L::load(cpu, load(&a[1634]));
-    let f9_1_t9 = f9_1_t2 * f9_1_t7;
-    let w9_0 = L::load(cpu, load(&a[1138]));
-    let f9_1_t3 = L::load(cpu, load(&a[1141]));
-    let f9_1_t12 = w9_0 * f9_1_t3;
-    let f9_1_t11 = L::load(cpu, load(&a[1636]));
-    let f9_1_1 = f9_1_t11 + f9_1_t12;
-    store(&a[1760], f9_1_1.store());
-    let f9_1_t13 = L::load(cpu, load(&a[1637]));
-    let f9_1_t14 = L::load(cpu, load(&a[1638]));
-    let f9_1_2 = f9_1_t13 - f9_1_t14;
-    store(&a[1761], f9_1_2.store());
-    let wd9_0 = L::load(cpu, load(&a[1366]));
-    let f9_1_t10 = L::load(cpu, load(&a[1635]));
-    let f9_1_0 = wd9_0 + (f9_1_t9 - f9_1_t10);
-    store(&a[1762], f9_1_0.store());
-    let f9_2_0 = f9_1_t9 + f9_1_t10;
-    let f9_2_2 = f9_1_t14 - f9_1_t13;
-    let wd9_t1 = L::load(cpu, load(&a[1365]));
-    let f9_2_1 = f9_1_t11 - f9_1_t12 - wd9_t1;
-    let e9_2 = L::load(cpu, load(&a[1632]));
-    let e9_1 = L::load(cpu, load(&a[1025]));
-    let e9_0 = L::load(cpu, load(&a[1139]));
-    let p9_2 = L::load(cpu, load(&a[229]));
-    let adot9_2 = -(p9_2 * (e9_2.madd(f9_2_2, e9_1.madd(f9_2_1, e9_0 * f9_2_0))));
-    store(&a[611], adot9_2.store());
-    let wd9_2 = L::load(cpu, load(&a[1369]));
-    let f9_3_2 = wd9_2 + (f9_1_t13 + f9_1_t14);
-    store(&a[1763], f9_3_2.store());
-    let w9_t1 = L::load(cpu, load(&a[1024]));
-    let f9_4_t1 = w9_t1 * f9_1_t2;
-    let f9_1_t1 = L::load(cpu, load(&a[1140]));
-    let f9_4_t2 = w9_0 * f9_1_t1;
-    let f9_4_t4 = L::c(cpu, 2.0) * f9_4_t1;
-    let f9_4_t5 = L::c(cpu, 2.0) * f9_4_t2;
-    let f9_4_2 = f9_4_t4 + f9_4_t5;
-    let f9_4_t6 = L::c(cpu, 2.0) * f9_1_t12;
-    let f9_4_t7 = L::c(cpu, 2.0) * f9_1_t10;
-    let f9_4_t3 = L::load(cpu, load(&a[1641]));
-    let f9_4_0 = f9_4_t3 + (f9_1_t11 - f9_4_t6) - wd9_t1;
-    let f9_3_t1 = L::load(cpu, load(&a[1639]));
-    let f9_4_1 = wd9_0 + (f9_3_t1 + (f9_1_t9 - f9_4_t7));
-    let p9_4 = L::load(cpu, load(&a[231]));
-    let adot9_4 = -(p9_4 * (e9_2.madd(f9_4_2, e9_1.madd(f9_4_1, e9_0 * f9_4_0))));
-    store(&a[613], adot9_4.store());
-    let f9_5_t1 = L::load(cpu, load(&a[1642]));
-    let f9_5_1 = L::c(cpu, 2.0).madd(f9_5_t1, -f9_4_t5);
-    let f9_5_0 = L::c(cpu, 2.0).madd(f9_1_t14, wd9_2);
-    store(&a[1764], f9_5_0.store());
-    let f9_5_2 = wd9_0 + (f9_1_t9 - f9_3_t1);
-    let p9_5 = L::load(cpu, load(&a[232]));
-    let adot9_5 = -(p9_5 * (e9_2.madd(f9_5_2, e9_1.madd(f9_5_1, e9_0 * f9_5_0))));
-    store(&a[614], adot9_5.store());
-    let f9_6_t1 = f9_1_t3 * f9_1_t7;
-    let f9_6_0 = f9_6_t1 + (L::c(cpu, -2.0).madd(f9_4_t1, -f9_5_t1));
-    let f9_6_t2 = L::c(cpu, 2.0) * f9_1_t13;
-    let f9_6_1 = wd9_2 + f9_6_t2;
-    let n3864 = e9_1.madd(f9_6_1, e9_0 * f9_6_0);
-    store(&a[1765], n3864.store());
-    let f9_7_3 = f9_6_t1 + (f9_4_t4 - f9_5_t1);
-    store(&a[1766], f9_7_3.store());
-    let f9_7_5 = wd9_t1 + f9_4_t6;
-    store(&a[1767], f9_7_5.store());
-    let f9_8_4 = f9_6_t1 + (L::c(cpu, -2.0).madd(f9_4_t2, -f9_5_t1));
-    store(&a[1768], f9_8_4.store());
-    let wd9_t9 = L::load(cpu, load(&a[1368]));
-    let wd9_t8 = L::load(cpu, load(&a[1367]));
-    let f9_8_3 = wd9_t8 - wd9_t9 - f9_6_t2;
-    store(&a[1769], f9_8_3.store());
-    let f9_8_5 = wd9_0 - f9_4_t7;
-    store(&a[1770], f9_8_5.store());
-    let f9_9_5 = f9_4_t4 - f9_4_t5;
-    store(&a[1771], f9_9_5.store());
-    let f9_9_4 = f9_3_t1 - f9_1_t9 - wd9_0;
-    store(&a[1772], f9_9_4.store());
-    let a9_4 = L::load(cpu, load(&a[419]));
-    let a9_3 = L::load(cpu, load(&a[418]));
-    let a9_2 = L::load(cpu, load(&a[417]));
-    let a9_1 = L::load(cpu, load(&a[416]));
-    let a9_5 = L::load(cpu, load(&a[420]));
-    let n5798 = a9_5
+    let w8_2 = L::load(cpu, load(&a[860]));
+    let v8_2 = L::load(cpu, load(&a[858]));
+    let ebar8_2 = w8_2 - v8_2;
+    let w8_5 = L::load(cpu, load(&a[1310]));
+    let v8_5 = L::load(cpu, load(&a[1309]));
+    let ebar8_5 = w8_5 - v8_5;
+    let wd8_0 = L::load(cpu, load(&a[1239]));
+    let n3195 = L::load(cpu, load(&a[1729]));
+    let f8_1_0 = wd8_0 + n3195;
+    let ebar8_1 = L::load(cpu, load(&a[1728]));
+    let f8_1_1 = L::load(cpu, load(&a[1731]));
+    let adot8_1_t1 = ebar8_1 * f8_1_1;
+    let p8_1 = L::load(cpu, load(&a[206]));
+    let f8_1_2 = L::load(cpu, load(&a[1732]));
+    let ebar8_0 = L::load(cpu, load(&a[1244]));
+    let adot8_1 = p8_1 * (ebar8_2.madd(f8_1_2, ebar8_0.madd(f8_1_0, adot8_1_t1)));
+    store(&a[588], adot8_1.store());
+    let f8_3_0 = L::load(cpu, load(&a[1733]));
+    let adot8_2_t1 = ebar8_0 * f8_3_0;
+    let p8_2 = L::load(cpu, load(&a[207]));
+    let f8_2_2 = L::load(cpu, load(&a[1734]));
+    let f8_2_1 = L::load(cpu, load(&a[1735]));
+    let adot8_2 = p8_2 * (ebar8_2.madd(f8_2_2, ebar8_1.madd(f8_2_1, -adot8_2_t1)));
+    store(&a[589], adot8_2.store());
+    let wd8_2 = L::load(cpu, load(&a[1238]));
+    let n3202 = L::load(cpu, load(&a[1730]));
+    let f8_3_2 = wd8_2 + n3202;
+    let p8_3 = L::load(cpu, load(&a[208]));
+    let adot8_3 = p8_3 * (ebar8_2.madd(f8_3_2, adot8_2_t1 - adot8_1_t1));
+    store(&a[590], adot8_3.store());
+    let p8_4 = L::load(cpu, load(&a[209]));
+    let f8_4_2 = L::load(cpu, load(&a[1736]));
+    let f8_4_1 = L::load(cpu, load(&a[1738]));
+    let f8_4_0 = L::load(cpu, load(&a[1737]));
+    let adot8_4 = p8_4 * (ebar8_2.madd(f8_4_2, ebar8_1.madd(f8_4_1, ebar8_0 * f8_4_0)));
+    store(&a[591], adot8_4.store());
+    let n3290 = L::load(cpu, load(&a[1740]));
+    let f8_5_0 = wd8_2 + n3290;
+    let n3294 = L::load(cpu, load(&a[1741]));
+    let f8_5_2 = wd8_0 + n3294;
+    let p8_5 = L::load(cpu, load(&a[210]));
+    let f8_5_1 = L::load(cpu, load(&a[1739]));
+    let adot8_5 = p8_5 * (ebar8_2.madd(f8_5_2, ebar8_1.madd(f8_5_1, ebar8_0 * f8_5_0)));
+    store(&a[592], adot8_5.store());
+    let p8_6 = L::load(cpu, load(&a[211]));
+    let f8_6_2 = L::load(cpu, load(&a[1251]));
+    let f8_6_1 = L::load(cpu, load(&a[1250]));
+    let f8_6_0 = L::load(cpu, load(&a[1742]));
+    let adot8_6 = p8_6 * (ebar8_2.madd(f8_6_2, ebar8_1.madd(f8_6_1, ebar8_0 * f8_6_0)));
+    store(&a[593], adot8_6.store());
+    let p8_7 = L::load(cpu, load(&a[212]));
+    let f8_7_5 = L::load(cpu, load(&a[1748]));
+    let f8_7_4 = L::load(cpu, load(&a[1747]));
+    let ebar8_4 = L::load(cpu, load(&a[1619]));
+    let f8_7_3 = L::load(cpu, load(&a[1744]));
+    let ebar8_3 = L::load(cpu, load(&a[1618]));
+    let f8_7_2 = L::load(cpu, load(&a[1746]));
+    let f8_7_1 = L::load(cpu, load(&a[1745]));
+    let f8_7_0 = L::load(cpu, load(&a[1743]));
+    let adot8_7 = p8_7
+        * (ebar8_5
+            .madd(
+                f8_7_5,
+                ebar8_4
+                    .madd(
+                        f8_7_4,
+                        ebar8_3
+                            .madd(
+                                f8_7_3,
+                                ebar8_2.madd(f8_7_2, ebar8_1.madd(f8_7_1, ebar8_0 * f8_7_0)),
+                            ),
+                    ),
+            ));
+    store(&a[594], adot8_7.store());
+    let n3409 = L::load(cpu, load(&a[1750]));
+    let wd8_3 = L::load(cpu, load(&a[1195]));
+    let f8_8_2 = n3409 - wd8_3;
+    let n3410 = L::load(cpu, load(&a[1751]));
+    let f8_8_3 = n3410 - wd8_2;
+    store(&a[1776], f8_8_3.store());
+    let p8_8 = L::load(cpu, load(&a[213]));
+    let f8_8_5 = L::load(cpu, load(&a[1753]));
+    let f8_8_4 = L::load(cpu, load(&a[1749]));
+    let f8_8_0 = L::load(cpu, load(&a[1752]));
+    let adot8_8 = p8_8
+        * (ebar8_5
+            .madd(
+                f8_8_5,
+                ebar8_4
+                    .madd(
+                        f8_8_4,
+                        ebar8_3.madd(f8_8_3, ebar8_2.madd(f8_8_2, ebar8_0 * f8_8_0)),
+                    ),
+            ));
+    store(&a[595], adot8_8.store());
+    let n3457 = L::load(cpu, load(&a[1755]));
+    let f8_9_1 = wd8_3 + n3457;
+    store(&a[1777], f8_9_1.store());
+    let p8_9 = L::load(cpu, load(&a[214]));
+    let f8_9_5 = L::load(cpu, load(&a[1754]));
+    let f8_9_4 = L::load(cpu, load(&a[1757]));
+    let f8_9_0 = L::load(cpu, load(&a[1756]));
+    let adot8_9 = p8_9
+        * (ebar8_5
+            .madd(
+                f8_9_5,
+                ebar8_4
+                    .madd(
+                        f8_9_4,
+                        ebar8_3
+                            .madd(
+                                f8_6_2,
+                                (-ebar8_2)
+                                    .madd(f8_7_0, ebar8_1.madd(f8_9_1, ebar8_0 * f8_9_0)),
+                            ),
+                    ),
+            ));
+    store(&a[596], adot8_9.store());
+    let p8_10 = L::load(cpu, load(&a[215]));
+    let f8_10_5 = L::load(cpu, load(&a[1758]));
+    let adot8_10 = p8_10
+        * (ebar8_5.madd(f8_10_5, ebar8_4.madd(f8_7_2, ebar8_3 * f8_9_1)));
+    store(&a[597], adot8_10.store());
+    let a8_8 = L::load(cpu, load(&a[401]));
+    let a8_7 = L::load(cpu, load(&a[400]));
+    let a8_6 = L::load(cpu, load(&a[399]));
+    let a8_5 = L::load(cpu, load(&a[398]));
+    let a8_4 = L::load(cpu, load(&a[397]));
+    let a8_3 = L::load(cpu, load(&a[396]));
+    let a8_2 = L::load(cpu, load(&a[395]));
+    let a8_1 = L::load(cpu, load(&a[394]));
+    let a8_9 = L::load(cpu, load(&a[402]));
+    let n5842 = a8_9
         .madd(
-            f9_5_2,
-            a9_4.madd(f9_4_2, a9_3.madd(f9_3_2, a9_2.madd(f9_2_2, a9_1 * f9_1_2))),
-        );
-    store(&a[1773], n5798.store());
-    let f9_3_0 = L::load(cpu, load(&a[1640]));
-    let a9_6 = L::load(cpu, load(&a[421]));
-    let n5802 = a9_6
-        .madd(
-            f9_6_0,
-            a9_5
+            f8_9_0,
+            a8_8
                 .madd(
-                    f9_5_0,
-                    a9_4
+                    f8_8_0,
+                    a8_7
                         .madd(
-                            f9_4_0,
-                            a9_3.madd(f9_3_0, a9_2.madd(f9_2_0, a9_1 * f9_1_0)),
+                            f8_7_0,
+                            a8_6
+                                .madd(
+                                    f8_6_0,
+                                    a8_5
+                                        .madd(
+                                            f8_5_0,
+                                            a8_4
+                                                .madd(
+                                                    f8_4_0,
+                                                    a8_3.madd(f8_3_0, (-a8_2).madd(f8_3_0, a8_1 * f8_1_0)),
+                                                ),
+                                        ),
+                                ),
                         ),
                 ),
         );
-    store(&a[1774], n5802.store());
-    let n5803 = a9_6
+    store(&a[1778], n5842.store());
+    let n5802 = L::load(cpu, load(&a[1759]));
+    let n5843 = a8_9
+        .madd(f8_9_1, a8_7.madd(f8_7_1, a8_6.madd(f8_6_1, a8_5.madd(f8_5_1, n5802))));
+    store(&a[1779], n5843.store());
+    let n5844 = (-a8_9)
         .madd(
-            f9_6_1,
-            a9_5
+            f8_7_0,
+            a8_8
                 .madd(
-                    f9_5_1,
-                    a9_4
+                    f8_8_2,
+                    a8_7
                         .madd(
-                            f9_4_1,
-                            (-a9_3).madd(f9_1_1, a9_2.madd(f9_2_1, a9_1 * f9_1_1)),
+                            f8_7_2,
+                            a8_6
+                                .madd(
+                                    f8_6_2,
+                                    a8_5
+                                        .madd(
+                                            f8_5_2,
+                                            a8_4
+                                                .madd(
+                                                    f8_4_2,
+                                                    a8_3.madd(f8_3_2, a8_2.madd(f8_2_2, a8_1 * f8_1_2)),
+                                                ),
+                                        ),
+                                ),
                         ),
                 ),
         );
-    store(&a[1775], n5803.store());
-    let a9_8 = L::load(cpu, load(&a[423]));
-    let a9_7 = L::load(cpu, load(&a[422]));
-    let a9_9 = L::load(cpu, load(&a[424]));
-    let n5836 = a9_9.madd(f9_9_4, a9_8.madd(f9_8_4, a9_7 * f9_5_0));
-    store(&a[1776], n5836.store());
-    let n5837 = a9_9.madd(f9_9_5, a9_8.madd(f9_8_5, a9_7 * f9_7_5));
-    store(&a[1777], n5837.store());
+    store(&a[1780], n5844.store());
 }
-/// Task 40 `v_11..12+w_11..12+f_11^1,4,7,9,12^1,3,6+…`: 56 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 40 `f_9^1..10+adot_9^1..6,10+F_9+…`: 128 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4589,118 +4553,166 @@ fn task_40_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_40_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v11_t1 = L::load(cpu, load(&a[1155]));
-    let v11_1 = -v11_t1;
-    let v11_t5 = L::load(cpu, load(&a[1158]));
-    let v11_t4 = L::load(cpu, load(&a[1157]));
-    let v11_2 = v11_t5 - v11_t4;
-    let n4584 = L::load(cpu, load(&a[1351]));
-    let X11_00 = L::load(cpu, load(&a[1154]));
-    let v9_5 = L::load(cpu, load(&a[1616]));
-    let v11_5 = v9_5.madd(X11_00, n4584);
-    store(&a[1792], v11_5.store());
-    let qdr11 = L::load(cpu, load(&a[1344]));
-    let w10_2 = L::load(cpu, load(&a[1151]));
-    let w11_t1 = qdr11 + w10_2;
-    store(&a[1793], w11_t1.store());
-    let w10_0 = L::load(cpu, load(&a[1150]));
-    let w11_t2 = w10_0 * X11_00;
-    let w11_t3 = L::load(cpu, load(&a[1160]));
-    let w11_0 = w11_t2 + w11_t3;
-    store(&a[1794], w11_0.store());
-    let n4599 = L::load(cpu, load(&a[1164]));
-    let w10_3 = L::load(cpu, load(&a[1349]));
-    let n4601 = w10_3.madd(X11_00, n4599);
-    store(&a[1795], n4601.store());
-    let X11_01 = L::load(cpu, load(&a[1153]));
-    let n4610 = (-w10_3)
-        .madd(X11_01, (-L::c(cpu, 0.1)).madd(w11_t3, L::c(cpu, -0.1) * w11_t2));
-    store(&a[1796], n4610.store());
-    let w11_2 = L::load(cpu, load(&a[1163]));
-    let e11_2 = v11_2 - w11_2;
-    store(&a[1797], e11_2.store());
-    let v11_0 = L::load(cpu, load(&a[1156]));
-    let f11_1_t1 = L::c(cpu, 0.5) * v11_0;
-    store(&a[1798], f11_1_t1.store());
-    let f11_1_t2 = L::c(cpu, 0.5) * v11_1;
-    store(&a[1799], f11_1_t2.store());
-    let f11_1_t3 = L::c(cpu, 0.5) * v11_2;
-    store(&a[1800], f11_1_t3.store());
-    let f11_1_t6 = L::c(cpu, 0.5) * v11_5;
-    store(&a[1801], f11_1_t6.store());
-    let w11_t4 = L::load(cpu, load(&a[1161]));
-    let w11_t5 = L::load(cpu, load(&a[1162]));
-    let f11_1_t7 = w11_t4 - w11_t5;
-    store(&a[1802], f11_1_t7.store());
-    let f11_1_t10 = w11_2 * f11_1_t1;
-    store(&a[1803], f11_1_t10.store());
-    let f11_1_t12 = w11_t1 * f11_1_t1;
-    store(&a[1804], f11_1_t12.store());
-    let f11_1_t13 = w11_0 * f11_1_t2;
-    store(&a[1805], f11_1_t13.store());
-    let n4691 = w11_t1 * f11_1_t6;
-    store(&a[1806], n4691.store());
-    let n4700 = w11_0 * f11_1_t6;
-    store(&a[1807], n4700.store());
-    let f11_4_t2 = w11_0 * f11_1_t1;
-    store(&a[1808], f11_4_t2.store());
-    let f11_4_t3 = f11_1_t1 * f11_1_t7;
-    store(&a[1809], f11_4_t3.store());
-    let f11_8_1 = f11_1_t6.madd(f11_1_t7, w11_2 * f11_1_t6);
-    store(&a[1810], f11_8_1.store());
-    let n4964 = f11_1_t10 - f11_4_t3;
-    store(&a[1811], n4964.store());
-    let qd12 = L::load(cpu, load(&a[83]));
-    let v12_2 = qd12 + v11_2;
-    store(&a[1812], v12_2.store());
-    let v12_t1 = L::load(cpu, load(&a[1168]));
-    let v12_1 = -v12_t1;
-    let qdr12 = L::load(cpu, load(&a[1136]));
-    let w12_2 = qdr12 + w11_2;
-    store(&a[1813], w12_2.store());
-    let X12_00 = L::load(cpu, load(&a[1166]));
-    let w12_t1 = w11_0 * X12_00;
-    let X12_01 = L::load(cpu, load(&a[1165]));
-    let w12_t2 = w11_t1 * X12_01;
-    let w12_0 = w12_t1 - w12_t2;
-    store(&a[1814], w12_0.store());
-    let w12_t3 = w11_t1.madd(X12_00, w11_0 * X12_01);
-    store(&a[1815], w12_t3.store());
-    let v12_0 = L::load(cpu, load(&a[1167]));
-    let f12_1_t1 = L::c(cpu, 0.5) * v12_0;
-    store(&a[1816], f12_1_t1.store());
-    let f12_1_t2 = L::c(cpu, 0.5) * v12_1;
-    store(&a[1817], f12_1_t2.store());
-    let f12_1_t3 = L::c(cpu, 0.5) * v12_2;
-    store(&a[1818], f12_1_t3.store());
-    let f12_1_t6 = w12_t2 - w12_t1;
-    store(&a[1819], f12_1_t6.store());
-    let f12_1_t9 = w12_t3 * f12_1_t3;
-    store(&a[1820], f12_1_t9.store());
-    let f12_1_t10 = w12_2 * f12_1_t1;
-    let f12_1_t11 = f12_1_t3 * f12_1_t6;
-    store(&a[1821], f12_1_t11.store());
-    let n5121 = f12_1_t10 + f12_1_t11;
-    store(&a[1822], n5121.store());
-    let f12_1_t12 = w12_t3 * f12_1_t1;
-    store(&a[1823], f12_1_t12.store());
-    let f12_1_t13 = w12_0 * f12_1_t2;
-    store(&a[1824], f12_1_t13.store());
-    let n5132 = f11_1_t6 * w12_t3;
-    store(&a[1825], n5132.store());
-    let f12_1_t19 = w12_0 * f12_1_t3;
-    store(&a[1826], f12_1_t19.store());
-    let f12_1_1 = f12_1_t10 + f12_1_t19;
-    store(&a[1827], f12_1_1.store());
-    let f12_3_1 = f12_1_t11 - f12_1_t10;
-    store(&a[1828], f12_3_1.store());
-    let f12_6_t3 = L::c(cpu, 2.0) * f12_1_t10;
-    store(&a[1829], f12_6_t3.store());
-    let a12_1 = L::load(cpu, load(&a[458]));
-    let n5464 = a12_1 * f12_1_1;
-    store(&a[1830], n5464.store());
+    let w9_2 = L::load(cpu, load(&a[1051]));
+    let v9_2 = L::load(cpu, load(&a[1267]));
+    let ebar9_2 = w9_2 - v9_2;
+    store(&a[1792], ebar9_2.store());
+    let f9_1_t3 = L::c(cpu, 0.5) * v9_2;
+    let f9_1_t2 = L::load(cpu, load(&a[1317]));
+    let f9_1_t7 = L::load(cpu, load(&a[1319]));
+    let f9_1_t9 = f9_1_t2 * f9_1_t7;
+    let w9_t1 = L::load(cpu, load(&a[868]));
+    let f9_1_t10 = w9_t1 * f9_1_t3;
+    let f9_1_t1 = L::load(cpu, load(&a[1316]));
+    let f9_1_t11 = w9_2 * f9_1_t1;
+    let w9_0 = L::load(cpu, load(&a[1049]));
+    let f9_1_t12 = w9_0 * f9_1_t3;
+    let f9_1_t13 = w9_t1 * f9_1_t1;
+    let f9_1_t14 = w9_0 * f9_1_t2;
+    let w9_4 = L::load(cpu, load(&a[1313]));
+    let f9_1_t15 = w9_4 * f9_1_t3;
+    store(&a[1793], f9_1_t15.store());
+    let f9_1_1 = f9_1_t11 + f9_1_t12;
+    let f9_1_2 = f9_1_t13 - f9_1_t14;
+    store(&a[1794], f9_1_2.store());
+    let wd9_0 = L::load(cpu, load(&a[1253]));
+    let f9_1_0 = wd9_0 + (f9_1_t9 - f9_1_t10);
+    let ebar9_1 = L::load(cpu, load(&a[870]));
+    let adot9_1_t1 = ebar9_1 * f9_1_1;
+    let ebar9_0 = L::load(cpu, load(&a[1314]));
+    let n3710 = ebar9_0.madd(f9_1_0, adot9_1_t1);
+    store(&a[1795], n3710.store());
+    let f9_2_0 = f9_1_t9 + f9_1_t10;
+    let f9_2_2 = f9_1_t14 - f9_1_t13;
+    store(&a[1796], f9_2_2.store());
+    let wd9_t1 = L::load(cpu, load(&a[1252]));
+    let f9_2_1 = f9_1_t11 - f9_1_t12 - wd9_t1;
+    store(&a[1797], f9_2_1.store());
+    let n3718 = ebar9_0 * f9_2_0;
+    store(&a[1798], n3718.store());
+    let f9_3_t1 = w9_2 * f9_1_t2;
+    let f9_3_0 = f9_3_t1 - f9_1_t10;
+    let wd9_2 = L::load(cpu, load(&a[1696]));
+    let f9_3_2 = wd9_2 + (f9_1_t13 + f9_1_t14);
+    store(&a[1799], f9_3_2.store());
+    let n3731 = ebar9_0.madd(f9_3_0, -adot9_1_t1);
+    store(&a[1800], n3731.store());
+    let f9_4_t3 = f9_1_t1 * f9_1_t7;
+    let f9_4_t1 = L::load(cpu, load(&a[1324]));
+    let f9_4_t4 = L::c(cpu, 2.0) * f9_4_t1;
+    let f9_4_t5 = L::load(cpu, load(&a[1650]));
+    let f9_4_2 = f9_4_t4 + f9_4_t5;
+    store(&a[1801], f9_4_2.store());
+    let f9_4_t6 = L::c(cpu, 2.0) * f9_1_t12;
+    let f9_4_t7 = L::c(cpu, 2.0) * f9_1_t10;
+    let f9_4_0 = f9_4_t3 + (f9_1_t11 - f9_4_t6) - wd9_t1;
+    let f9_4_1 = wd9_0 + (f9_3_t1 + (f9_1_t9 - f9_4_t7));
+    store(&a[1802], f9_4_1.store());
+    let n3751 = ebar9_0 * f9_4_0;
+    store(&a[1803], n3751.store());
+    let f9_5_t1 = w9_2 * f9_1_t3;
+    let f9_5_1 = L::c(cpu, 2.0).madd(f9_5_t1, -f9_4_t5);
+    store(&a[1804], f9_5_1.store());
+    let f9_5_0 = L::c(cpu, 2.0).madd(f9_1_t14, wd9_2);
+    store(&a[1805], f9_5_0.store());
+    let f9_5_2 = wd9_0 + (f9_1_t9 - f9_3_t1);
+    store(&a[1806], f9_5_2.store());
+    let n3769 = ebar9_0 * f9_5_0;
+    store(&a[1807], n3769.store());
+    let f9_6_t1 = f9_1_t3 * f9_1_t7;
+    let f9_6_0 = f9_6_t1 + (L::c(cpu, -2.0).madd(f9_4_t1, -f9_5_t1));
+    let f9_6_t2 = L::c(cpu, 2.0) * f9_1_t13;
+    let f9_6_1 = wd9_2 + f9_6_t2;
+    let f9_6_2 = L::c(cpu, 2.0).madd(f9_1_t11, -wd9_t1);
+    let p9_6 = L::load(cpu, load(&a[233]));
+    let adot9_6 = p9_6 * (ebar9_2.madd(f9_6_2, ebar9_1.madd(f9_6_1, ebar9_0 * f9_6_0)));
+    store(&a[615], adot9_6.store());
+    let f9_7_3 = f9_6_t1 + (f9_4_t4 - f9_5_t1);
+    store(&a[1808], f9_7_3.store());
+    let f9_7_5 = wd9_t1 + f9_4_t6;
+    store(&a[1809], f9_7_5.store());
+    let f9_1_t8 = L::load(cpu, load(&a[1320]));
+    let f9_8_t1 = f9_1_t3 * f9_1_t8;
+    store(&a[1810], f9_8_t1.store());
+    let f9_4_t2 = L::load(cpu, load(&a[1649]));
+    let f9_8_4 = f9_6_t1 + (L::c(cpu, -2.0).madd(f9_4_t2, -f9_5_t1));
+    store(&a[1811], f9_8_4.store());
+    let wd9_t9 = L::load(cpu, load(&a[1255]));
+    let wd9_t8 = L::load(cpu, load(&a[1254]));
+    let f9_8_3 = wd9_t8 - wd9_t9 - f9_6_t2;
+    store(&a[1812], f9_8_3.store());
+    let f9_8_5 = wd9_0 - f9_4_t7;
+    store(&a[1813], f9_8_5.store());
+    let f9_9_5 = f9_4_t4 - f9_4_t5;
+    store(&a[1814], f9_9_5.store());
+    let f9_9_3 = f9_1_t11 - f9_4_t3 - wd9_t1;
+    store(&a[1815], f9_9_3.store());
+    let f9_9_4 = f9_3_t1 - f9_1_t9 - wd9_0;
+    store(&a[1816], f9_9_4.store());
+    let f9_1_t4 = L::load(cpu, load(&a[1628]));
+    let f9_10_2 = f9_1_t4.madd(f9_1_t8, w9_4 * f9_1_t4);
+    store(&a[1817], f9_10_2.store());
+    let n3998 = ebar9_2 * f9_10_2;
+    store(&a[1818], n3998.store());
+    let a9_5 = L::load(cpu, load(&a[420]));
+    let a9_4 = L::load(cpu, load(&a[419]));
+    let a9_3 = L::load(cpu, load(&a[418]));
+    let a9_2 = L::load(cpu, load(&a[417]));
+    let a9_1 = L::load(cpu, load(&a[416]));
+    let a9_6 = L::load(cpu, load(&a[421]));
+    let n5693 = a9_6
+        .madd(
+            f9_6_0,
+            a9_5
+                .madd(
+                    f9_5_0,
+                    a9_4
+                        .madd(
+                            f9_4_0,
+                            a9_3.madd(f9_3_0, a9_2.madd(f9_2_0, a9_1 * f9_1_0)),
+                        ),
+                ),
+        );
+    store(&a[1819], n5693.store());
+    let n5694 = a9_6
+        .madd(
+            f9_6_1,
+            a9_5
+                .madd(
+                    f9_5_1,
+                    a9_4
+                        .madd(
+                            f9_4_1,
+                            (-a9_3).madd(f9_1_1, a9_2.madd(f9_2_1, a9_1 * f9_1_1)),
+                        ),
+                ),
+        );
+    store(&a[1820], n5694.store());
+    let n5695 = a9_6
+        .madd(
+            f9_6_2,
+            a9_5
+                .madd(
+                    f9_5_2,
+                    a9_4
+                        .madd(
+                            f9_4_2,
+                            a9_3.madd(f9_3_2, a9_2.madd(f9_2_2, a9_1 * f9_1_2)),
+                        ),
+                ),
+        );
+    store(&a[1821], n5695.store());
+    let a9_8 = L::load(cpu, load(&a[423]));
+    let a9_7 = L::load(cpu, load(&a[422]));
+    let a9_9 = L::load(cpu, load(&a[424]));
+    let n5726 = a9_9.madd(f9_9_3, a9_8.madd(f9_8_3, a9_7 * f9_7_3));
+    store(&a[1822], n5726.store());
+    let n5727 = a9_9.madd(f9_9_4, a9_8.madd(f9_8_4, a9_7 * f9_5_0));
+    store(&a[1823], n5727.store());
+    let n5728 = a9_9.madd(f9_9_5, a9_8.madd(f9_8_5, a9_7 * f9_7_5));
+    store(&a[1824], n5728.store());
 }
-/// Task 41 `wd_11..12+f_11^9,12^1..7,9+F_12+…`: 55 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 41 `f_9^1,7..10+adot_9^7..9+F_9`: 52 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4715,82 +4727,63 @@ fn task_41_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_41_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d11 = L::load(cpu, load(&a[88]));
-    let qd_d11 = L::load(cpu, load(&a[86]));
-    let qd11 = L::load(cpu, load(&a[82]));
-    let lambda11 = L::load(cpu, load(&a[256]));
-    let qddr11 = (-lambda11).madd(qd11 - qd_d11, qdd_d11);
-    let wd10_2 = L::load(cpu, load(&a[1375]));
-    let wd11_t1 = qddr11 + wd10_2;
-    store(&a[1840], wd11_t1.store());
-    let wd11_t6 = L::load(cpu, load(&a[1379]));
-    let wd11_t7 = L::load(cpu, load(&a[1380]));
-    let wd11_0 = wd11_t6 + wd11_t7;
-    store(&a[1841], wd11_0.store());
-    let n4646 = (-L::c(cpu, 0.1)).madd(wd11_t7, L::c(cpu, -0.1) * wd11_t6);
-    store(&a[1842], n4646.store());
-    let n4964 = L::load(cpu, load(&a[1811]));
-    let f11_9_3 = n4964 - wd11_t1;
-    store(&a[1843], f11_9_3.store());
-    let v11_t1 = L::load(cpu, load(&a[1155]));
-    let qdr12 = L::load(cpu, load(&a[1136]));
-    let wd12_t1 = (-qdr12).madd(v11_t1, wd11_0);
-    let v11_0 = L::load(cpu, load(&a[1156]));
-    let wd12_t2 = qdr12.madd(v11_0, wd11_t1);
-    let X12_00 = L::load(cpu, load(&a[1166]));
-    let wd12_t5 = X12_00 * wd12_t1;
-    let X12_01 = L::load(cpu, load(&a[1165]));
-    let wd12_t6 = X12_01 * wd12_t2;
-    let wd12_0 = wd12_t5 - wd12_t6;
-    let wd12_t7 = X12_00.madd(wd12_t2, X12_01 * wd12_t1);
-    let w12_2 = L::load(cpu, load(&a[1813]));
-    let f12_1_t2 = L::load(cpu, load(&a[1817]));
-    let f12_1_t8 = w12_2 * f12_1_t2;
-    let f12_1_t9 = L::load(cpu, load(&a[1820]));
-    let f12_1_0 = wd12_0 - (f12_1_t8 + f12_1_t9);
-    store(&a[1844], f12_1_0.store());
-    let f12_2_0 = f12_1_t9 - f12_1_t8;
-    store(&a[1845], f12_2_0.store());
-    let n5121 = L::load(cpu, load(&a[1822]));
-    let f12_2_1 = n5121 - wd12_t7;
-    store(&a[1846], f12_2_1.store());
-    let f12_3_0 = f12_1_t8 - f12_1_t9;
-    store(&a[1847], f12_3_0.store());
-    let f12_1_t19 = L::load(cpu, load(&a[1826]));
-    let f12_1_t11 = L::load(cpu, load(&a[1821]));
-    let f12_4_0 = f12_1_t11 - f12_1_t19 - wd12_t7;
-    store(&a[1848], f12_4_0.store());
-    let f12_4_1 = (-L::c(cpu, 2.0)).madd(f12_1_t9, wd12_0);
-    store(&a[1849], f12_4_1.store());
-    let f12_5_t3 = L::c(cpu, 2.0) * f12_1_t8;
-    let f12_5_2 = wd12_0 - f12_5_t3;
-    store(&a[1850], f12_5_2.store());
-    let f12_6_t3 = L::load(cpu, load(&a[1829]));
-    let f12_6_2 = f12_1_t19 + (f12_1_t11 + f12_6_t3) - wd12_t7;
-    store(&a[1851], f12_6_2.store());
-    let f12_7_5 = wd12_t7 + (f12_1_t19 - f12_1_t11);
-    store(&a[1852], f12_7_5.store());
-    let f12_9_3 = f12_6_t3 - wd12_t7;
-    store(&a[1853], f12_9_3.store());
-    let f12_9_4 = f12_5_t3 + (wd12_t6 - wd12_t5);
-    store(&a[1854], f12_9_4.store());
-    let a12_3 = L::load(cpu, load(&a[460]));
-    let a12_2 = L::load(cpu, load(&a[459]));
-    let a12_1 = L::load(cpu, load(&a[458]));
-    let a12_4 = L::load(cpu, load(&a[461]));
-    let n5481 = a12_4
-        .madd(f12_4_0, a12_3.madd(f12_3_0, a12_2.madd(f12_2_0, a12_1 * f12_1_0)));
-    store(&a[1855], n5481.store());
-    let f12_3_1 = L::load(cpu, load(&a[1828]));
-    let n5464 = L::load(cpu, load(&a[1830]));
-    let n5482 = a12_4.madd(f12_4_1, a12_3.madd(f12_3_1, a12_2.madd(f12_2_1, n5464)));
-    store(&a[1856], n5482.store());
-    let a12_7 = L::load(cpu, load(&a[464]));
-    let a12_8 = L::load(cpu, load(&a[465]));
-    let n5516 = a12_8.madd(f12_4_1, a12_7 * f12_7_5);
-    store(&a[1857], n5516.store());
+    let w9_2 = L::load(cpu, load(&a[1051]));
+    let f9_1_t4 = L::load(cpu, load(&a[1628]));
+    let f9_1_t17 = w9_2 * f9_1_t4;
+    let n3797 = L::load(cpu, load(&a[1651]));
+    let f9_1_t7 = L::load(cpu, load(&a[1319]));
+    let f9_1_t6 = L::load(cpu, load(&a[1648]));
+    let f9_8_1 = f9_1_t6.madd(f9_1_t7, n3797);
+    let w9_0 = L::load(cpu, load(&a[1049]));
+    let f9_7_t1 = L::c(cpu, 2.0) * (w9_0 * f9_1_t6);
+    let wd9_5 = L::load(cpu, load(&a[1717]));
+    let n3840 = L::load(cpu, load(&a[1652]));
+    let f9_8_0 = wd9_5 + n3840;
+    store(&a[1840], f9_8_0.store());
+    let wd9_4 = L::load(cpu, load(&a[1716]));
+    let f9_7_2 = wd9_4 + (L::c(cpu, 2.0).madd(f9_1_t17, -f9_7_t1));
+    store(&a[1841], f9_7_2.store());
+    let ebar9_0 = L::load(cpu, load(&a[1314]));
+    let n3850 = ebar9_0 * f9_8_1;
+    store(&a[1842], n3850.store());
+    let f9_1_t16 = L::load(cpu, load(&a[1321]));
+    let f9_8_t2 = L::c(cpu, 2.0) * f9_1_t16;
+    let w9_t1 = L::load(cpu, load(&a[868]));
+    let f9_8_t3 = L::c(cpu, 2.0) * (w9_t1 * f9_1_t6);
+    let f9_8_t1 = L::load(cpu, load(&a[1810]));
+    let f9_1_t15 = L::load(cpu, load(&a[1793]));
+    let wd9_3 = L::load(cpu, load(&a[1714]));
+    let f9_8_2 = f9_8_t3 - (f9_1_t15 + f9_8_t2) - f9_8_t1 - wd9_3;
+    store(&a[1843], f9_8_2.store());
+    let ebar9_1 = L::load(cpu, load(&a[870]));
+    let ebar9_2 = L::load(cpu, load(&a[1792]));
+    let n3912 = ebar9_2.madd(f9_8_2, ebar9_1.madd(f9_8_1, ebar9_0 * f9_8_0));
+    store(&a[1844], n3912.store());
+    let wd9_t10 = L::load(cpu, load(&a[1715]));
+    let wd8_5 = L::load(cpu, load(&a[1713]));
+    let f9_9_0 = f9_1_t4.madd(f9_1_t7, f9_7_t1 - f9_1_t17) + (wd8_5 - wd9_t10);
+    let f9_1_t5 = L::load(cpu, load(&a[1318]));
+    let f9_9_1 = wd9_3
+        + ((-w9_2).madd(f9_1_t5, f9_8_t1 + (f9_1_t15 + f9_1_t16 - f9_8_t3)));
+    let n3960 = ebar9_1.madd(f9_9_1, ebar9_0 * f9_9_0);
+    store(&a[1845], n3960.store());
+    let f9_10_3 = wd9_3 + (f9_8_t2 - f9_8_t3);
+    store(&a[1846], f9_10_3.store());
+    let a9_8 = L::load(cpu, load(&a[423]));
+    let a9_7 = L::load(cpu, load(&a[422]));
+    let n5693 = L::load(cpu, load(&a[1819]));
+    let a9_9 = L::load(cpu, load(&a[424]));
+    let n5724 = a9_9.madd(f9_9_0, a9_8.madd(f9_8_0, (-a9_7).madd(f9_8_1, n5693)));
+    store(&a[1847], n5724.store());
+    let n5694 = L::load(cpu, load(&a[1820]));
+    let n5725 = a9_9.madd(f9_9_1, a9_8.madd(f9_8_1, (-a9_7).madd(f9_8_0, n5694)));
+    store(&a[1848], n5725.store());
+    let n5726 = L::load(cpu, load(&a[1822]));
+    let a9_10 = L::load(cpu, load(&a[425]));
+    let n5734 = a9_10.madd(f9_10_3, n5726);
+    store(&a[1849], n5734.store());
 }
-/// Task 42 `wd_11..12+f_11^1..3,5..6,8,12^1..3,5..9+F_11..12+…`: 46 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 42 `wd_10,12+f_10^1,4..10+…`: 73 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4805,75 +4798,116 @@ fn task_42_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_42_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d12 = L::load(cpu, load(&a[89]));
-    let qd_d12 = L::load(cpu, load(&a[87]));
-    let qd12 = L::load(cpu, load(&a[83]));
-    let lambda12 = L::load(cpu, load(&a[257]));
-    let qddr12 = (-lambda12).madd(qd12 - qd_d12, qdd_d12);
-    let wd11_t9 = L::load(cpu, load(&a[1382]));
-    let wd11_t8 = L::load(cpu, load(&a[1381]));
-    let wd11_2 = wd11_t9 - wd11_t8;
-    let n4638 = (-L::c(cpu, 0.1)).madd(wd11_t8, L::c(cpu, 0.1) * wd11_t9);
-    store(&a[1872], n4638.store());
-    let f11_1_t12 = L::load(cpu, load(&a[1804]));
-    let f11_1_t13 = L::load(cpu, load(&a[1805]));
-    let f11_1_2 = f11_1_t12 - f11_1_t13;
-    store(&a[1873], f11_1_2.store());
-    let f11_2_2 = f11_1_t13 - f11_1_t12;
-    store(&a[1874], f11_2_2.store());
-    let f11_3_2 = wd11_2 + (f11_1_t12 + f11_1_t13);
-    store(&a[1875], f11_3_2.store());
-    let f11_5_0 = L::c(cpu, 2.0).madd(f11_1_t13, wd11_2);
-    store(&a[1876], f11_5_0.store());
-    let f11_6_t2 = L::c(cpu, 2.0) * f11_1_t12;
-    let f11_6_1 = wd11_2 + f11_6_t2;
-    store(&a[1877], f11_6_1.store());
-    let f11_8_3 = wd11_t8 - wd11_t9 - f11_6_t2;
-    store(&a[1878], f11_8_3.store());
-    let wd12_2 = qddr12 + wd11_2;
-    let f11_1_t6 = L::load(cpu, load(&a[1801]));
-    let f12_1_t6 = L::load(cpu, load(&a[1819]));
-    let f12_1_t17 = f11_1_t6 * f12_1_t6;
-    store(&a[1879], f12_1_t17.store());
-    let f12_1_t12 = L::load(cpu, load(&a[1823]));
-    let f12_1_t13 = L::load(cpu, load(&a[1824]));
-    let f12_1_2 = f12_1_t12 - f12_1_t13;
-    store(&a[1880], f12_1_2.store());
-    let f12_2_2 = f12_1_t13 - f12_1_t12;
-    store(&a[1881], f12_2_2.store());
-    let f12_3_2 = wd12_2 + (f12_1_t12 + f12_1_t13);
-    store(&a[1882], f12_3_2.store());
-    let f12_5_0 = L::c(cpu, 2.0).madd(f12_1_t13, wd12_2);
-    store(&a[1883], f12_5_0.store());
-    let f12_1_t2 = L::load(cpu, load(&a[1817]));
-    let f12_6_t1 = f12_1_t2 * f12_1_t6;
-    let f12_6_t2 = L::c(cpu, 2.0) * f12_1_t12;
-    let f12_6_1 = wd12_2 + (f12_6_t1 + (f12_1_t13 + f12_6_t2));
-    store(&a[1884], f12_6_1.store());
-    let f12_7_4 = wd12_2 + (f12_1_t13 - f12_6_t1);
-    store(&a[1885], f12_7_4.store());
-    let f12_8_t4 = wd12_2 + f12_6_t2;
-    store(&a[1886], f12_8_t4.store());
-    let f12_9_t1 = L::c(cpu, 2.0) * f12_1_t17;
-    store(&a[1887], f12_9_t1.store());
-    let a12_2 = L::load(cpu, load(&a[459]));
-    let a12_1 = L::load(cpu, load(&a[458]));
-    let a12_3 = L::load(cpu, load(&a[460]));
-    let n5477 = a12_3.madd(f12_3_2, a12_2.madd(f12_2_2, a12_1 * f12_1_2));
-    store(&a[1888], n5477.store());
-    let a12_7 = L::load(cpu, load(&a[464]));
-    let n5499 = a12_7 * f12_7_4;
-    store(&a[1889], n5499.store());
-    let a11_2 = L::load(cpu, load(&a[449]));
-    let a11_1 = L::load(cpu, load(&a[448]));
-    let a11_3 = L::load(cpu, load(&a[450]));
-    let n5568 = a11_3.madd(f11_3_2, a11_2.madd(f11_2_2, a11_1 * f11_1_2));
-    store(&a[1890], n5568.store());
-    let a11_7 = L::load(cpu, load(&a[454]));
-    let n5593 = a11_7 * f11_5_0;
-    store(&a[1891], n5593.store());
+    let v10_t5 = L::load(cpu, load(&a[1629]));
+    let v10_t6 = L::load(cpu, load(&a[1325]));
+    let v10_5 = v10_t5 - v10_t6;
+    let wd10_t6 = L::load(cpu, load(&a[1260]));
+    let wd10_t5 = L::load(cpu, load(&a[1259]));
+    let wd10_t3 = L::load(cpu, load(&a[1718]));
+    let X10_01 = L::load(cpu, load(&a[871]));
+    let wd10_t9 = X10_01
+        .madd(wd10_t3, (-L::c(cpu, 0.4318)).madd(wd10_t6, L::c(cpu, 0.4318) * wd10_t5));
+    let X10_00 = L::load(cpu, load(&a[872]));
+    let wd10_t4 = L::load(cpu, load(&a[1719]));
+    let wd10_t10 = X10_00 * wd10_t4;
+    let wd10_5 = wd10_t9 - wd10_t10;
+    store(&a[1856], wd10_5.store());
+    let w10_0 = L::load(cpu, load(&a[1269]));
+    let v10_0 = L::load(cpu, load(&a[1227]));
+    let ebar10_0 = w10_0 - v10_0;
+    store(&a[1857], ebar10_0.store());
+    let w10_5 = L::load(cpu, load(&a[1680]));
+    let ebar10_5 = w10_5 - v10_5;
+    store(&a[1858], ebar10_5.store());
+    let f10_1_t1 = L::c(cpu, 0.5) * v10_0;
+    store(&a[1859], f10_1_t1.store());
+    let v10_1 = L::load(cpu, load(&a[1268]));
+    let f10_1_t2 = L::c(cpu, 0.5) * v10_1;
+    store(&a[1860], f10_1_t2.store());
+    let v10_2 = L::load(cpu, load(&a[1632]));
+    let f10_1_t3 = L::c(cpu, 0.5) * v10_2;
+    let f10_1_t5 = L::c(cpu, 0.5) * v10_5;
+    let w10_2 = L::load(cpu, load(&a[1270]));
+    let f10_1_t7 = w10_2 * f10_1_t2;
+    store(&a[1861], f10_1_t7.store());
+    let w10_1 = L::load(cpu, load(&a[1052]));
+    let f10_1_t8 = w10_1 * f10_1_t3;
+    store(&a[1862], f10_1_t8.store());
+    let f10_1_t9 = w10_2 * f10_1_t1;
+    store(&a[1863], f10_1_t9.store());
+    let f10_1_t6 = L::load(cpu, load(&a[1273]));
+    let f10_1_t10 = f10_1_t3 * f10_1_t6;
+    store(&a[1864], f10_1_t10.store());
+    let f10_1_t11 = w10_1 * f10_1_t1;
+    store(&a[1865], f10_1_t11.store());
+    let f10_1_t12 = w10_0 * f10_1_t2;
+    store(&a[1866], f10_1_t12.store());
+    let w11_4 = L::load(cpu, load(&a[1684]));
+    let f10_1_t13 = f10_1_t2 * w11_4;
+    store(&a[1867], f10_1_t13.store());
+    let n4143 = w10_1 * f10_1_t5;
+    store(&a[1868], n4143.store());
+    let f10_1_t14 = f10_1_t5 * f10_1_t6;
+    let f9_1_t6 = L::load(cpu, load(&a[1648]));
+    let f10_1_t15 = f9_1_t6 * w10_0;
+    let f10_1_t16 = w10_0 * f10_1_t3;
+    store(&a[1869], f10_1_t16.store());
+    let f10_4_t1 = w10_1 * f10_1_t2;
+    let f10_4_t3 = L::c(cpu, 2.0) * f10_4_t1;
+    store(&a[1870], f10_4_t3.store());
+    let f10_4_t4 = L::c(cpu, -2.0) * f10_4_t1;
+    store(&a[1871], f10_4_t4.store());
+    let f10_5_t2 = L::c(cpu, 2.0) * (w10_2 * f10_1_t3);
+    store(&a[1872], f10_5_t2.store());
+    let f10_5_t3 = L::c(cpu, 2.0) * f10_1_t7;
+    let wd10_0 = L::load(cpu, load(&a[1698]));
+    let f10_5_2 = wd10_0 - f10_5_t3;
+    store(&a[1873], f10_5_2.store());
+    let f10_6_0 = f10_4_t3 - f10_5_t2;
+    store(&a[1874], f10_6_0.store());
+    let f10_7_t1 = f10_1_t1 * w11_4;
+    let f10_7_3 = f10_4_t4 - f10_5_t2;
+    store(&a[1875], f10_7_3.store());
+    let f10_1_t4 = L::load(cpu, load(&a[1654]));
+    let f10_7_t2 = L::c(cpu, 2.0) * (w10_1 * f10_1_t4);
+    let f10_7_t3 = L::c(cpu, 2.0) * (w10_2 * f10_1_t4);
+    let f10_7_t4 = w10_5.madd(f10_1_t1, f10_7_t3);
+    let wd11_4 = wd10_t10 - wd10_t9;
+    store(&a[1876], wd11_4.store());
+    let f10_7_1 = f9_1_t6.madd(f10_1_t6, f10_7_t2 - f10_1_t15) + wd11_4;
+    store(&a[1877], f10_7_1.store());
+    let wd9_5 = L::load(cpu, load(&a[1717]));
+    let f10_7_2 = wd9_5 + ((-w10_0).madd(f10_1_t5, f10_7_t1 + (f10_1_t14 + f10_7_t4)));
+    store(&a[1878], f10_7_2.store());
+    let f10_8_t1 = w10_5 * f10_1_t2;
+    store(&a[1879], f10_8_t1.store());
+    let f10_8_t2 = L::c(cpu, 2.0) * (f9_1_t6 * w10_2);
+    store(&a[1880], f10_8_t2.store());
+    let f10_8_0 = wd10_5 + (L::c(cpu, 2.0).madd(f10_1_t15, -f10_7_t2));
+    store(&a[1881], f10_8_0.store());
+    let f10_9_t1 = L::c(cpu, 2.0) * f10_1_t14;
+    let f10_9_t2 = wd9_5 + (f10_7_t1 + (f10_7_t4 + f10_9_t1));
+    store(&a[1882], f10_9_t2.store());
+    let f10_9_4 = f10_5_t3 + (wd10_t6 - wd10_t5);
+    store(&a[1883], f10_9_4.store());
+    let f10_10_0 = f9_1_t6.madd(w11_4, f9_1_t6 * w10_5);
+    store(&a[1884], f10_10_0.store());
+    let f10_10_4 = wd9_5 + (f10_7_t3 + f10_9_t1);
+    store(&a[1885], f10_10_4.store());
+    let n4456 = ebar10_0 * f10_10_0;
+    store(&a[1886], n4456.store());
+    let v11_3 = L::load(cpu, load(&a[1656]));
+    let qdr12 = L::load(cpu, load(&a[1265]));
+    let wd12_t4 = (-qdr12).madd(v11_3, wd11_4);
+    store(&a[1887], wd12_t4.store());
+    let X12_00 = L::load(cpu, load(&a[1289]));
+    let wd12_t9 = X12_00 * wd12_t4;
+    store(&a[1888], wd12_t9.store());
+    let a10_7 = L::load(cpu, load(&a[432]));
+    let n5592 = a10_7 * f10_7_3;
+    store(&a[1889], n5592.store());
 }
-/// Task 43 `f_10^1..9,11^1+F_10+…`: 52 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 43 `f_11^1..10+F_11`: 75 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4888,108 +4922,115 @@ fn task_43_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_43_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v10_t5 = L::load(cpu, load(&a[1347]));
-    let v10_t6 = L::load(cpu, load(&a[1348]));
-    let v10_5 = v10_t5 - v10_t6;
-    store(&a[1904], v10_5.store());
-    let v10_1 = L::load(cpu, load(&a[1142]));
-    let f10_1_t2 = L::c(cpu, 0.5) * v10_1;
-    store(&a[1905], f10_1_t2.store());
-    let f10_1_t5 = L::c(cpu, 0.5) * v10_5;
-    store(&a[1906], f10_1_t5.store());
-    let w10_t2 = L::load(cpu, load(&a[1031]));
-    let w10_t1 = L::load(cpu, load(&a[1149]));
-    let f10_1_t6 = w10_t2 - w10_t1;
-    store(&a[1907], f10_1_t6.store());
-    let w10_2 = L::load(cpu, load(&a[1151]));
-    let f10_1_t7 = w10_2 * f10_1_t2;
-    let f10_1_t3 = L::load(cpu, load(&a[1649]));
-    let f10_1_t10 = f10_1_t3 * f10_1_t6;
-    store(&a[1908], f10_1_t10.store());
-    let w10_0 = L::load(cpu, load(&a[1150]));
-    let f10_1_t12 = w10_0 * f10_1_t2;
-    store(&a[1909], f10_1_t12.store());
-    let w11_4 = L::load(cpu, load(&a[1651]));
-    let f10_1_t13 = f10_1_t2 * w11_4;
-    store(&a[1910], f10_1_t13.store());
-    let w10_1 = L::load(cpu, load(&a[1148]));
-    let n4222 = w10_1 * f10_1_t5;
-    store(&a[1911], n4222.store());
-    let f10_1_t14 = f10_1_t5 * f10_1_t6;
-    store(&a[1912], f10_1_t14.store());
-    let f10_1_t11 = L::load(cpu, load(&a[1654]));
-    let f10_2_2 = f10_1_t11 + f10_1_t12;
-    store(&a[1913], f10_2_2.store());
-    let wd10_0 = L::load(cpu, load(&a[1374]));
-    let f10_1_t8 = L::load(cpu, load(&a[1652]));
-    let f10_1_0 = wd10_0 + (f10_1_t8 - f10_1_t7);
-    store(&a[1914], f10_1_0.store());
-    let f10_3_0 = f10_1_t7 + f10_1_t8;
-    store(&a[1915], f10_3_0.store());
-    let wd10_1 = L::load(cpu, load(&a[1373]));
-    let f10_1_t9 = L::load(cpu, load(&a[1653]));
-    let f10_2_1 = wd10_1 + (f10_1_t9 + f10_1_t10);
-    store(&a[1916], f10_2_1.store());
-    let f10_3_1 = f10_1_t10 - f10_1_t9;
-    store(&a[1917], f10_3_1.store());
-    let wd10_2 = L::load(cpu, load(&a[1375]));
-    let f10_3_2 = wd10_2 + (f10_1_t12 - f10_1_t11);
-    store(&a[1918], f10_3_2.store());
-    let f10_4_t1 = w10_1 * f10_1_t2;
-    store(&a[1919], f10_4_t1.store());
-    let f10_4_t4 = L::c(cpu, -2.0) * f10_4_t1;
-    store(&a[1920], f10_4_t4.store());
-    let f10_1_t1 = L::load(cpu, load(&a[1648]));
-    let f10_5_t1 = f10_1_t1 * f10_1_t6;
-    store(&a[1921], f10_5_t1.store());
-    let f10_4_t2 = L::load(cpu, load(&a[1659]));
-    let f10_5_t2 = L::load(cpu, load(&a[1660]));
-    let f10_5_1 = f10_5_t1 + (f10_5_t2 - f10_4_t2);
-    store(&a[1922], f10_5_1.store());
-    let f10_5_t3 = L::c(cpu, 2.0) * f10_1_t7;
-    store(&a[1923], f10_5_t3.store());
-    let f10_5_2 = wd10_0 - f10_5_t3;
-    store(&a[1924], f10_5_2.store());
-    let f10_6_t1 = f10_1_t2 * f10_1_t6;
-    store(&a[1925], f10_6_t1.store());
-    let f10_6_t2 = L::c(cpu, 2.0) * f10_1_t11;
-    let f10_6_1 = wd10_2 + (f10_6_t1 + (f10_1_t12 - f10_6_t2));
-    store(&a[1926], f10_6_1.store());
-    let n4228 = L::load(cpu, load(&a[1655]));
-    let f10_7_t3 = L::c(cpu, 2.0) * n4228;
-    store(&a[1927], f10_7_t3.store());
-    let f10_1_t16 = L::load(cpu, load(&a[1657]));
-    let f10_7_5 = f10_1_t16 - f10_1_t10 - wd10_1;
-    store(&a[1928], f10_7_5.store());
-    let f10_8_3 = f10_6_t2 - wd10_2;
-    store(&a[1929], f10_8_3.store());
-    let f10_9_5 = f10_5_t1 + (f10_4_t4 - f10_4_t2);
-    store(&a[1930], f10_9_5.store());
-    let f10_9_t1 = L::c(cpu, 2.0) * f10_1_t14;
-    store(&a[1931], f10_9_t1.store());
-    let v11_4 = L::load(cpu, load(&a[1350]));
-    let f11_1_t5 = L::c(cpu, 0.5) * v11_4;
-    store(&a[1932], f11_1_t5.store());
-    let w10_5 = L::load(cpu, load(&a[1645]));
-    let f11_1_t1 = L::load(cpu, load(&a[1798]));
-    let n4703 = w10_5 * f11_1_t1;
-    store(&a[1933], n4703.store());
-    let w11_0 = L::load(cpu, load(&a[1794]));
-    let n4708 = w11_0 * f11_1_t5;
-    store(&a[1934], n4708.store());
-    let a10_2 = L::load(cpu, load(&a[427]));
-    let a10_1 = L::load(cpu, load(&a[426]));
-    let a10_3 = L::load(cpu, load(&a[428]));
-    let n5678 = a10_3.madd(f10_3_0, (-a10_2).madd(f10_3_0, a10_1 * f10_1_0));
-    store(&a[1935], n5678.store());
-    let f10_1_1 = L::load(cpu, load(&a[1658]));
-    let n5679 = a10_3.madd(f10_3_1, a10_2.madd(f10_2_1, a10_1 * f10_1_1));
-    store(&a[1936], n5679.store());
-    let a10_7 = L::load(cpu, load(&a[432]));
-    let n5703 = a10_7 * f10_7_5;
-    store(&a[1937], n5703.store());
+    let v11_2 = L::load(cpu, load(&a[1275]));
+    let f11_1_t3 = L::c(cpu, 0.5) * v11_2;
+    store(&a[1904], f11_1_t3.store());
+    let w11_t4 = L::load(cpu, load(&a[1280]));
+    let w11_t5 = L::load(cpu, load(&a[1281]));
+    let f11_1_t7 = w11_t4 - w11_t5;
+    store(&a[1905], f11_1_t7.store());
+    let f11_1_t2 = L::load(cpu, load(&a[1635]));
+    let f11_1_t8 = f11_1_t2 * f11_1_t7;
+    store(&a[1906], f11_1_t8.store());
+    let w11_t1 = L::load(cpu, load(&a[1278]));
+    let f11_1_t9 = w11_t1 * f11_1_t3;
+    let w11_2 = L::load(cpu, load(&a[1282]));
+    let f11_1_t1 = L::load(cpu, load(&a[1286]));
+    let f11_1_t10 = w11_2 * f11_1_t1;
+    store(&a[1907], f11_1_t10.store());
+    let w11_0 = L::load(cpu, load(&a[1279]));
+    let f11_1_t11 = w11_0 * f11_1_t3;
+    store(&a[1908], f11_1_t11.store());
+    let f11_1_t12 = w11_t1 * f11_1_t1;
+    let f11_1_t13 = w11_0 * f11_1_t2;
+    let f11_1_2 = f11_1_t12 - f11_1_t13;
+    store(&a[1909], f11_1_2.store());
+    let wd11_0 = L::load(cpu, load(&a[1701]));
+    let f11_1_0 = wd11_0 + (f11_1_t8 - f11_1_t9);
+    store(&a[1910], f11_1_0.store());
+    let f11_2_0 = f11_1_t8 + f11_1_t9;
+    store(&a[1911], f11_2_0.store());
+    let f11_2_2 = f11_1_t13 - f11_1_t12;
+    store(&a[1912], f11_2_2.store());
+    let f11_3_t1 = w11_2 * f11_1_t2;
+    store(&a[1913], f11_3_t1.store());
+    let f11_3_0 = f11_3_t1 - f11_1_t9;
+    store(&a[1914], f11_3_0.store());
+    let wd11_2 = L::load(cpu, load(&a[1704]));
+    let f11_3_2 = wd11_2 + (f11_1_t12 + f11_1_t13);
+    store(&a[1915], f11_3_2.store());
+    let f11_4_t1 = w11_t1 * f11_1_t2;
+    let f11_4_t3 = f11_1_t1 * f11_1_t7;
+    let f11_4_t4 = L::c(cpu, 2.0) * f11_4_t1;
+    let f11_4_t2 = L::load(cpu, load(&a[1287]));
+    let f11_4_t5 = L::c(cpu, 2.0) * f11_4_t2;
+    store(&a[1916], f11_4_t5.store());
+    let f11_4_2 = f11_4_t4 + f11_4_t5;
+    store(&a[1917], f11_4_2.store());
+    let f11_4_t6 = L::c(cpu, 2.0) * f11_1_t11;
+    let f11_4_t7 = L::c(cpu, 2.0) * f11_1_t9;
+    store(&a[1918], f11_4_t7.store());
+    let wd11_t1 = L::load(cpu, load(&a[1700]));
+    let f11_4_0 = f11_4_t3 + (f11_1_t10 - f11_4_t6) - wd11_t1;
+    store(&a[1919], f11_4_0.store());
+    let f11_5_t1 = w11_2 * f11_1_t3;
+    store(&a[1920], f11_5_t1.store());
+    let f11_5_0 = L::c(cpu, 2.0).madd(f11_1_t13, wd11_2);
+    store(&a[1921], f11_5_0.store());
+    let f11_5_2 = wd11_0 + (f11_1_t8 - f11_3_t1);
+    store(&a[1922], f11_5_2.store());
+    let f11_6_t1 = f11_1_t3 * f11_1_t7;
+    let f11_6_0 = f11_6_t1 + (L::c(cpu, -2.0).madd(f11_4_t1, -f11_5_t1));
+    store(&a[1923], f11_6_0.store());
+    let f11_6_t2 = L::c(cpu, 2.0) * f11_1_t12;
+    let f11_6_1 = wd11_2 + f11_6_t2;
+    store(&a[1924], f11_6_1.store());
+    let f11_7_3 = f11_6_t1 + (f11_4_t4 - f11_5_t1);
+    store(&a[1925], f11_7_3.store());
+    let f11_7_5 = wd11_t1 + f11_4_t6;
+    store(&a[1926], f11_7_5.store());
+    let f11_8_4 = f11_6_t1 + (L::c(cpu, -2.0).madd(f11_4_t2, -f11_5_t1));
+    store(&a[1927], f11_8_4.store());
+    let wd11_t9 = L::load(cpu, load(&a[1703]));
+    let wd11_t8 = L::load(cpu, load(&a[1702]));
+    let f11_8_3 = wd11_t8 - wd11_t9 - f11_6_t2;
+    store(&a[1928], f11_8_3.store());
+    let f11_8_5 = wd11_0 - f11_4_t7;
+    store(&a[1929], f11_8_5.store());
+    let f11_9_5 = f11_4_t4 - f11_4_t5;
+    store(&a[1930], f11_9_5.store());
+    let f11_9_3 = f11_1_t10 - f11_4_t3 - wd11_t1;
+    store(&a[1931], f11_9_3.store());
+    let f11_9_4 = f11_3_t1 - f11_1_t8 - wd11_0;
+    store(&a[1932], f11_9_4.store());
+    let f11_1_t4 = L::load(cpu, load(&a[1660]));
+    let w11_4 = L::load(cpu, load(&a[1684]));
+    let w10_5 = L::load(cpu, load(&a[1680]));
+    let f11_10_2 = w10_5.madd(f11_1_t4, w11_4 * f11_1_t4);
+    store(&a[1933], f11_10_2.store());
+    let a11_3 = L::load(cpu, load(&a[450]));
+    let a11_2 = L::load(cpu, load(&a[449]));
+    let a11_1 = L::load(cpu, load(&a[448]));
+    let a11_4 = L::load(cpu, load(&a[451]));
+    let n5463 = a11_4
+        .madd(f11_4_0, a11_3.madd(f11_3_0, a11_2.madd(f11_2_0, a11_1 * f11_1_0)));
+    store(&a[1934], n5463.store());
+    let a11_5 = L::load(cpu, load(&a[452]));
+    let n5471 = a11_5
+        .madd(
+            f11_5_2,
+            a11_4
+                .madd(f11_4_2, a11_3.madd(f11_3_2, a11_2.madd(f11_2_2, a11_1 * f11_1_2))),
+        );
+    store(&a[1935], n5471.store());
+    let a11_7 = L::load(cpu, load(&a[454]));
+    let n5484 = a11_7 * f11_5_0;
+    store(&a[1936], n5484.store());
+    let a11_8 = L::load(cpu, load(&a[455]));
+    let n5500 = a11_8.madd(f11_8_5, a11_7 * f11_7_5);
+    store(&a[1937], n5500.store());
 }
-/// Task 44 `f_9^1,7..10,10^7..10+adot_9^7..8+F_10`: 61 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 44 `v_12+w_12+f_12^1,4..5+…`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -5004,91 +5045,52 @@ fn task_44_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_44_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v9_4 = L::load(cpu, load(&a[1345]));
-    let f9_1_t5 = L::c(cpu, 0.5) * v9_4;
-    let w8_5 = L::load(cpu, load(&a[1340]));
-    let w9_t6 = L::load(cpu, load(&a[1072]));
-    let f9_1_t8 = w8_5 - w9_t6;
-    let w9_4 = L::load(cpu, load(&a[1343]));
-    let f9_1_t3 = L::load(cpu, load(&a[1141]));
-    let f9_1_t15 = w9_4 * f9_1_t3;
-    let f9_1_t7 = L::load(cpu, load(&a[1634]));
-    let f9_1_t16 = f9_1_t5 * f9_1_t7;
-    let f9_1_t6 = L::load(cpu, load(&a[1619]));
-    let w9_2 = L::load(cpu, load(&a[1070]));
-    let f9_8_1 = f9_1_t6.madd(f9_1_t7, w9_2 * f9_1_t6);
-    store(&a[1952], f9_8_1.store());
-    let wd9_5 = L::load(cpu, load(&a[1686]));
-    let w9_0 = L::load(cpu, load(&a[1138]));
-    let f9_1_t4 = L::load(cpu, load(&a[1633]));
-    let w9_t1 = L::load(cpu, load(&a[1024]));
-    let f9_1_t1 = L::load(cpu, load(&a[1140]));
-    let f9_8_0 = wd9_5
-        + (w9_4
-            .madd(
-                f9_1_t1,
-                L::c(cpu, 2.0)
-                    .madd(
-                        w9_0 * f9_1_t5,
-                        L::c(cpu, 2.0).madd(w9_t1 * f9_1_t4, f9_1_t1 * f9_1_t8),
-                    ),
-            ));
-    store(&a[1953], f9_8_0.store());
-    let wd9_4 = L::load(cpu, load(&a[1685]));
-    let n3919 = L::load(cpu, load(&a[1643]));
-    let f9_7_2 = wd9_4 + n3919;
-    store(&a[1954], f9_7_2.store());
-    let e9_2 = L::load(cpu, load(&a[1632]));
-    let e9_1 = L::load(cpu, load(&a[1025]));
-    let e9_0 = L::load(cpu, load(&a[1139]));
-    let n3932 = e9_2.madd(f9_7_2, -(e9_1.madd(f9_8_0, e9_0 * f9_8_1)));
-    store(&a[1955], n3932.store());
-    let f9_8_t1 = f9_1_t3 * f9_1_t8;
-    let f9_8_t2 = L::c(cpu, 2.0) * f9_1_t16;
-    let f9_8_t3 = L::c(cpu, 2.0) * (w9_t1 * f9_1_t6);
-    let wd9_3 = L::load(cpu, load(&a[1684]));
-    let f9_8_2 = f9_8_t3 - (f9_1_t15 + f9_8_t2) - f9_8_t1 - wd9_3;
-    store(&a[1956], f9_8_2.store());
-    let n3988 = e9_2.madd(f9_8_2, e9_1.madd(f9_8_1, e9_0 * f9_8_0));
-    store(&a[1957], n3988.store());
-    let n4026 = (-w9_2).madd(f9_1_t5, f9_8_t1 + (f9_1_t15 + f9_1_t16 - f9_8_t3));
-    store(&a[1958], n4026.store());
-    let n4022 = L::load(cpu, load(&a[1644]));
-    let wd9_t10 = L::load(cpu, load(&a[1371]));
-    let wd8_5 = L::load(cpu, load(&a[1683]));
-    let f9_9_0 = n4022 + (wd8_5 - wd9_t10);
-    store(&a[1959], f9_9_0.store());
-    let f9_10_2 = f9_1_t4.madd(f9_1_t8, w9_4 * f9_1_t4);
-    store(&a[1960], f9_10_2.store());
-    let n4074 = f9_8_t2 - f9_8_t3;
-    store(&a[1961], n4074.store());
-    let wd10_2 = L::load(cpu, load(&a[1375]));
-    let f10_6_t1 = L::load(cpu, load(&a[1925]));
-    let f10_1_t12 = L::load(cpu, load(&a[1909]));
-    let f10_7_4 = wd10_2 + (f10_1_t12 - f10_6_t1);
-    store(&a[1962], f10_7_4.store());
-    let f10_5_t1 = L::load(cpu, load(&a[1921]));
-    let f10_5_t2 = L::load(cpu, load(&a[1660]));
-    let f10_4_t2 = L::load(cpu, load(&a[1659]));
-    let f10_8_4 = f10_5_t1 - (f10_4_t2 + f10_5_t2);
-    store(&a[1963], f10_8_4.store());
-    let f10_5_t3 = L::load(cpu, load(&a[1923]));
-    let n4494 = L::load(cpu, load(&a[1378]));
-    let f10_9_4 = f10_5_t3 + n4494;
-    store(&a[1964], f10_9_4.store());
-    let f10_9_t1 = L::load(cpu, load(&a[1931]));
-    let f10_7_t3 = L::load(cpu, load(&a[1927]));
-    let f10_10_4 = wd9_5 + (f10_7_t3 + f10_9_t1);
-    store(&a[1965], f10_10_4.store());
-    let a10_9 = L::load(cpu, load(&a[434]));
-    let a10_8 = L::load(cpu, load(&a[433]));
-    let a10_7 = L::load(cpu, load(&a[432]));
-    let a10_10 = L::load(cpu, load(&a[435]));
-    let n5738 = a10_10
-        .madd(f10_10_4, a10_9.madd(f10_9_4, a10_8.madd(f10_8_4, a10_7 * f10_7_4)));
-    store(&a[1966], n5738.store());
+    let qd12 = L::load(cpu, load(&a[83]));
+    let v11_2 = L::load(cpu, load(&a[1275]));
+    let v12_2 = qd12 + v11_2;
+    let n4926 = L::load(cpu, load(&a[1290]));
+    let X12_01 = L::load(cpu, load(&a[1288]));
+    let v11_t1 = L::load(cpu, load(&a[1634]));
+    let v12_0 = (-v11_t1).madd(X12_01, n4926);
+    store(&a[1952], v12_0.store());
+    let n4930 = L::load(cpu, load(&a[1291]));
+    let X12_00 = L::load(cpu, load(&a[1289]));
+    let v12_t1 = v11_t1.madd(X12_00, n4930);
+    store(&a[1953], v12_t1.store());
+    let v12_1 = -v12_t1;
+    let w11_0 = L::load(cpu, load(&a[1279]));
+    let w12_t1 = w11_0 * X12_00;
+    let w11_t1 = L::load(cpu, load(&a[1278]));
+    let w12_t2 = w11_t1 * X12_01;
+    let w12_0 = w12_t1 - w12_t2;
+    store(&a[1954], w12_0.store());
+    let w12_t3 = w11_t1.madd(X12_00, w11_0 * X12_01);
+    store(&a[1955], w12_t3.store());
+    let w12_2 = L::load(cpu, load(&a[1292]));
+    let ebar12_2 = w12_2 - v12_2;
+    store(&a[1956], ebar12_2.store());
+    let f12_1_t1 = L::c(cpu, 0.5) * v12_0;
+    store(&a[1957], f12_1_t1.store());
+    let f12_1_t2 = L::c(cpu, 0.5) * v12_1;
+    store(&a[1958], f12_1_t2.store());
+    let f12_1_t3 = L::c(cpu, 0.5) * v12_2;
+    store(&a[1959], f12_1_t3.store());
+    let f12_1_t6 = w12_t2 - w12_t1;
+    store(&a[1960], f12_1_t6.store());
+    let f12_1_t10 = w12_2 * f12_1_t1;
+    store(&a[1961], f12_1_t10.store());
+    let f12_1_t11 = f12_1_t3 * f12_1_t6;
+    store(&a[1962], f12_1_t11.store());
+    let f12_1_t12 = w12_t3 * f12_1_t1;
+    store(&a[1963], f12_1_t12.store());
+    let f12_1_t19 = w12_0 * f12_1_t3;
+    store(&a[1964], f12_1_t19.store());
+    let f12_4_t2 = w12_0 * f12_1_t1;
+    store(&a[1965], f12_4_t2.store());
+    let f12_5_t1 = f12_1_t1 * f12_1_t6;
+    store(&a[1966], f12_5_t1.store());
 }
-/// Task 45 `adot_9^1,3,6..7,9..10+F_9+…`: 64 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 45 `f_12^1,4..5,8`: 13 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -5103,80 +5105,34 @@ fn task_45_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_45_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v9_3 = L::load(cpu, load(&a[1341]));
-    let w9_3 = L::load(cpu, load(&a[1342]));
-    let e9_3 = v9_3 - w9_3;
-    store(&a[1968], e9_3.store());
-    let v9_4 = L::load(cpu, load(&a[1345]));
-    let w9_4 = L::load(cpu, load(&a[1343]));
-    let e9_4 = v9_4 - w9_4;
-    store(&a[1969], e9_4.store());
-    let e9_1 = L::load(cpu, load(&a[1025]));
-    let f9_1_1 = L::load(cpu, load(&a[1760]));
-    let adot9_1_t1 = e9_1 * f9_1_1;
-    let f9_1_2 = L::load(cpu, load(&a[1761]));
-    let e9_2 = L::load(cpu, load(&a[1632]));
-    let f9_1_0 = L::load(cpu, load(&a[1762]));
-    let e9_0 = L::load(cpu, load(&a[1139]));
-    let p9_1 = L::load(cpu, load(&a[228]));
-    let adot9_1 = -(p9_1 * (e9_2.madd(f9_1_2, e9_0.madd(f9_1_0, adot9_1_t1))));
-    store(&a[610], adot9_1.store());
-    let f9_3_2 = L::load(cpu, load(&a[1763]));
-    let f9_3_0 = L::load(cpu, load(&a[1640]));
-    let p9_3 = L::load(cpu, load(&a[230]));
-    let adot9_3 = -(p9_3 * (e9_2.madd(f9_3_2, e9_0.madd(f9_3_0, -adot9_1_t1))));
-    store(&a[612], adot9_3.store());
-    let f9_1_t11 = L::load(cpu, load(&a[1636]));
-    let wd9_t1 = L::load(cpu, load(&a[1365]));
-    let f9_6_2 = L::c(cpu, 2.0).madd(f9_1_t11, -wd9_t1);
-    let n3864 = L::load(cpu, load(&a[1765]));
-    let p9_6 = L::load(cpu, load(&a[233]));
-    let adot9_6 = -(p9_6 * (e9_2.madd(f9_6_2, n3864)));
-    store(&a[615], adot9_6.store());
-    let f9_7_5 = L::load(cpu, load(&a[1767]));
-    let e9_5 = L::load(cpu, load(&a[1618]));
-    let f9_5_0 = L::load(cpu, load(&a[1764]));
-    let f9_7_3 = L::load(cpu, load(&a[1766]));
-    let n3932 = L::load(cpu, load(&a[1955]));
-    let p9_7 = L::load(cpu, load(&a[234]));
-    let adot9_7 = -(p9_7
-        * (e9_5.madd(f9_7_5, e9_4.madd(f9_5_0, e9_3.madd(f9_7_3, n3932)))));
-    store(&a[616], adot9_7.store());
-    let wd9_3 = L::load(cpu, load(&a[1684]));
-    let n4026 = L::load(cpu, load(&a[1958]));
-    let f9_9_1 = wd9_3 + n4026;
-    store(&a[1970], f9_9_1.store());
-    let f9_4_t3 = L::load(cpu, load(&a[1641]));
-    let f9_9_3 = f9_1_t11 - f9_4_t3 - wd9_t1;
-    let f9_9_0 = L::load(cpu, load(&a[1959]));
-    let n4039 = e9_3.madd(f9_9_3, e9_1.madd(f9_9_1, e9_0 * f9_9_0));
-    store(&a[1971], n4039.store());
-    let n4074 = L::load(cpu, load(&a[1961]));
-    let f9_10_3 = wd9_3 + n4074;
-    let f9_10_2 = L::load(cpu, load(&a[1960]));
-    let f9_7_2 = L::load(cpu, load(&a[1954]));
-    let n4080 = e9_4.madd(f9_7_2, e9_3.madd(f9_10_3, e9_2 * f9_10_2));
-    store(&a[1972], n4080.store());
-    let f9_8_0 = L::load(cpu, load(&a[1953]));
-    let a9_8 = L::load(cpu, load(&a[423]));
-    let f9_8_1 = L::load(cpu, load(&a[1952]));
-    let a9_7 = L::load(cpu, load(&a[422]));
-    let n5802 = L::load(cpu, load(&a[1774]));
-    let a9_9 = L::load(cpu, load(&a[424]));
-    let n5833 = a9_9.madd(f9_9_0, a9_8.madd(f9_8_0, (-a9_7).madd(f9_8_1, n5802)));
-    store(&a[1973], n5833.store());
-    let f9_8_2 = L::load(cpu, load(&a[1956]));
-    let a9_6 = L::load(cpu, load(&a[421]));
-    let n5798 = L::load(cpu, load(&a[1773]));
-    let a9_10 = L::load(cpu, load(&a[425]));
-    let n5842 = a9_10
-        .madd(f9_10_2, a9_8.madd(f9_8_2, a9_7.madd(f9_7_2, a9_6.madd(f9_6_2, n5798))));
-    store(&a[1974], n5842.store());
-    let f9_8_3 = L::load(cpu, load(&a[1769]));
-    let n5843 = a9_10.madd(f9_10_3, a9_9.madd(f9_9_3, a9_8.madd(f9_8_3, a9_7 * f9_7_3)));
-    store(&a[1975], n5843.store());
+    let w12_2 = L::load(cpu, load(&a[1292]));
+    let f12_1_t2 = L::load(cpu, load(&a[1958]));
+    let f12_1_t8 = w12_2 * f12_1_t2;
+    store(&a[1968], f12_1_t8.store());
+    let w12_t3 = L::load(cpu, load(&a[1955]));
+    let f12_1_t3 = L::load(cpu, load(&a[1959]));
+    let f12_1_t9 = w12_t3 * f12_1_t3;
+    store(&a[1969], f12_1_t9.store());
+    let n5018 = f12_1_t8 + f12_1_t9;
+    store(&a[1970], n5018.store());
+    let f12_4_t1 = w12_t3 * f12_1_t2;
+    store(&a[1971], f12_4_t1.store());
+    let f12_4_t3 = L::c(cpu, 2.0) * f12_4_t1;
+    store(&a[1972], f12_4_t3.store());
+    let f12_4_t2 = L::load(cpu, load(&a[1965]));
+    let f12_4_2 = L::c(cpu, 2.0).madd(f12_4_t2, f12_4_t3);
+    store(&a[1973], f12_4_2.store());
+    let f12_5_t2 = L::c(cpu, 2.0) * (w12_2 * f12_1_t3);
+    store(&a[1974], f12_5_t2.store());
+    let f12_5_t1 = L::load(cpu, load(&a[1966]));
+    let f12_5_1 = f12_5_t1 + (f12_5_t2 - f12_4_t2);
+    store(&a[1975], f12_5_1.store());
+    let f12_5_t3 = L::c(cpu, 2.0) * f12_1_t8;
+    store(&a[1976], f12_5_t3.store());
+    let n5230 = f12_4_t2 + f12_5_t2;
+    store(&a[1977], n5230.store());
 }
-/// Task 46 `f_11^1,7,10,12^1,4..5,7..10+…`: 52 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 46 `f_12^1..9+adot_12^2..6+F_12+…`: 75 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -5191,84 +5147,104 @@ fn task_46_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_46_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n4601 = L::load(cpu, load(&a[1795]));
-    let X11_01 = L::load(cpu, load(&a[1153]));
-    let w9_5 = L::load(cpu, load(&a[1617]));
-    let w11_3 = w9_5.madd(X11_01, n4601);
-    store(&a[1984], w11_3.store());
-    let v11_3 = L::load(cpu, load(&a[1663]));
-    let f11_1_t4 = L::c(cpu, 0.5) * v11_3;
-    store(&a[1985], f11_1_t4.store());
-    let w11_2 = L::load(cpu, load(&a[1163]));
-    let f11_1_t16 = w11_2 * f11_1_t4;
-    store(&a[1986], f11_1_t16.store());
-    let w11_t1 = L::load(cpu, load(&a[1793]));
-    let n4706 = w11_t1 * f11_1_t4;
-    store(&a[1987], n4706.store());
-    let n4700 = L::load(cpu, load(&a[1807]));
-    let f11_7_t1 = L::c(cpu, 2.0) * n4700;
-    store(&a[1988], f11_7_t1.store());
-    let w11_4 = L::load(cpu, load(&a[1651]));
-    let w10_5 = L::load(cpu, load(&a[1645]));
-    let f11_10_2 = w10_5.madd(f11_1_t4, w11_4 * f11_1_t4);
-    store(&a[1989], f11_10_2.store());
-    let n5035 = L::load(cpu, load(&a[1664]));
-    let X12_01 = L::load(cpu, load(&a[1165]));
-    let v11_4 = L::load(cpu, load(&a[1350]));
-    let v12_3 = v11_4.madd(X12_01, n5035);
-    store(&a[1990], v12_3.store());
-    let X12_00 = L::load(cpu, load(&a[1166]));
-    let v12_4 = (-v11_3).madd(X12_01, v11_4 * X12_00);
-    store(&a[1991], v12_4.store());
-    let w12_t4 = w11_3 * X12_01;
-    let w12_t5 = L::load(cpu, load(&a[1665]));
-    let w12_4 = w12_t5 - w12_t4;
-    store(&a[1992], w12_4.store());
-    let f12_1_t4 = L::c(cpu, 0.5) * v12_3;
-    let f12_1_t5 = L::c(cpu, 0.5) * v12_4;
-    let f12_1_t7 = w12_t4 - w12_t5;
-    let f12_1_t3 = L::load(cpu, load(&a[1818]));
-    let f12_1_t14 = w12_4 * f12_1_t3;
-    store(&a[1993], f12_1_t14.store());
-    let w12_2 = L::load(cpu, load(&a[1813]));
-    let f12_1_t15 = w12_2 * f12_1_t5;
-    store(&a[1994], f12_1_t15.store());
-    let f12_1_t16 = w12_2 * f12_1_t4;
-    store(&a[1995], f12_1_t16.store());
-    let w12_0 = L::load(cpu, load(&a[1814]));
-    let f12_1_t18 = w12_0 * f12_1_t5;
-    let w12_t3 = L::load(cpu, load(&a[1815]));
-    let f12_1_t2 = L::load(cpu, load(&a[1817]));
-    let f12_4_t1 = w12_t3 * f12_1_t2;
-    store(&a[1996], f12_4_t1.store());
-    let f12_1_t1 = L::load(cpu, load(&a[1816]));
-    let f12_4_t2 = w12_0 * f12_1_t1;
-    store(&a[1997], f12_4_t2.store());
-    let f12_4_t3 = L::c(cpu, 2.0) * f12_4_t1;
-    store(&a[1998], f12_4_t3.store());
-    let f12_4_2 = L::c(cpu, 2.0).madd(f12_4_t2, f12_4_t3);
-    store(&a[1999], f12_4_2.store());
-    let f12_1_t6 = L::load(cpu, load(&a[1819]));
-    let f12_5_t1 = f12_1_t1 * f12_1_t6;
-    store(&a[2000], f12_5_t1.store());
-    let f12_5_t2 = L::c(cpu, 2.0) * (w12_2 * f12_1_t3);
-    store(&a[2001], f12_5_t2.store());
-    let f12_7_t1 = w12_4 * f12_1_t1;
-    let f12_7_t2 = L::c(cpu, 2.0).madd(w12_t3 * f12_1_t4, f12_1_t1 * f12_1_t7);
-    let n5289 = f12_1_t5.madd(f12_1_t6, -(f12_7_t1 + (f12_1_t18 + f12_7_t2)));
-    store(&a[2002], n5289.store());
-    let f12_8_t1 = f12_1_t3 * f12_1_t7;
-    store(&a[2003], f12_8_t1.store());
-    let f12_9_2 = f12_1_t4.madd(f12_1_t6, w12_0 * f12_1_t4);
-    store(&a[2004], f12_9_2.store());
-    let n5343 = f12_7_t1 + (L::c(cpu, 2.0).madd(f12_1_t18, f12_7_t2));
-    store(&a[2005], n5343.store());
-    let f12_9_5 = f12_5_t1 + (f12_4_t3 - f12_4_t2);
-    store(&a[2006], f12_9_5.store());
-    let f12_10_2 = f12_1_t4.madd(f12_1_t7, w12_4 * f12_1_t4);
-    store(&a[2007], f12_10_2.store());
+    let qdd_d12 = L::load(cpu, load(&a[89]));
+    let qd_d12 = L::load(cpu, load(&a[87]));
+    let qd12 = L::load(cpu, load(&a[83]));
+    let lambda12 = L::load(cpu, load(&a[257]));
+    let qddr12 = (-lambda12).madd(qd12 - qd_d12, qdd_d12);
+    let wd11_2 = L::load(cpu, load(&a[1704]));
+    let wd12_2 = qddr12 + wd11_2;
+    let wd12_t1 = L::load(cpu, load(&a[1707]));
+    let X12_01 = L::load(cpu, load(&a[1288]));
+    let wd12_t2 = L::load(cpu, load(&a[1708]));
+    let X12_00 = L::load(cpu, load(&a[1289]));
+    let wd12_t7 = X12_00.madd(wd12_t2, X12_01 * wd12_t1);
+    let w12_0 = L::load(cpu, load(&a[1954]));
+    let v12_0 = L::load(cpu, load(&a[1952]));
+    let ebar12_0 = w12_0 - v12_0;
+    store(&a[1984], ebar12_0.store());
+    let v12_t1 = L::load(cpu, load(&a[1953]));
+    let w12_t3 = L::load(cpu, load(&a[1955]));
+    let ebar12_1 = v12_t1 - w12_t3;
+    store(&a[1985], ebar12_1.store());
+    let f12_1_t2 = L::load(cpu, load(&a[1958]));
+    let f12_1_t13 = w12_0 * f12_1_t2;
+    let f12_1_t10 = L::load(cpu, load(&a[1961]));
+    let f12_1_t19 = L::load(cpu, load(&a[1964]));
+    let f12_1_1 = f12_1_t10 + f12_1_t19;
+    store(&a[1986], f12_1_1.store());
+    let f12_1_t12 = L::load(cpu, load(&a[1963]));
+    let f12_1_2 = f12_1_t12 - f12_1_t13;
+    store(&a[1987], f12_1_2.store());
+    let f12_1_t9 = L::load(cpu, load(&a[1969]));
+    let f12_1_t8 = L::load(cpu, load(&a[1968]));
+    let f12_2_0 = f12_1_t9 - f12_1_t8;
+    store(&a[1988], f12_2_0.store());
+    let f12_2_2 = f12_1_t13 - f12_1_t12;
+    let f12_1_t11 = L::load(cpu, load(&a[1962]));
+    let f12_2_1 = f12_1_t10 + f12_1_t11 - wd12_t7;
+    let p12_2 = L::load(cpu, load(&a[271]));
+    let ebar12_2 = L::load(cpu, load(&a[1956]));
+    let adot12_2 = p12_2
+        * (ebar12_2.madd(f12_2_2, ebar12_1.madd(f12_2_1, ebar12_0 * f12_2_0)));
+    store(&a[653], adot12_2.store());
+    let f12_3_0 = f12_1_t8 - f12_1_t9;
+    store(&a[1989], f12_3_0.store());
+    let f12_3_1 = f12_1_t11 - f12_1_t10;
+    let f12_3_2 = wd12_2 + (f12_1_t12 + f12_1_t13);
+    let p12_3 = L::load(cpu, load(&a[272]));
+    let adot12_3 = p12_3
+        * (ebar12_2.madd(f12_3_2, ebar12_1.madd(f12_3_1, ebar12_0 * f12_3_0)));
+    store(&a[654], adot12_3.store());
+    let f12_4_0 = f12_1_t11 - f12_1_t19 - wd12_t7;
+    store(&a[1990], f12_4_0.store());
+    let n5095 = ebar12_0 * f12_4_0;
+    store(&a[1991], n5095.store());
+    let f12_5_0 = L::c(cpu, 2.0).madd(f12_1_t13, wd12_2);
+    store(&a[1992], f12_5_0.store());
+    let n5114 = ebar12_0 * f12_5_0;
+    store(&a[1993], n5114.store());
+    let f12_1_t6 = L::load(cpu, load(&a[1960]));
+    let f12_6_t1 = f12_1_t2 * f12_1_t6;
+    let f12_4_t1 = L::load(cpu, load(&a[1971]));
+    let f12_5_t2 = L::load(cpu, load(&a[1974]));
+    let f12_6_0 = L::c(cpu, -2.0).madd(f12_4_t1, -f12_5_t2);
+    store(&a[1994], f12_6_0.store());
+    let f12_6_t2 = L::c(cpu, 2.0) * f12_1_t12;
+    let f12_6_t3 = L::c(cpu, 2.0) * f12_1_t10;
+    let f12_6_1 = wd12_2 + (f12_6_t1 + (f12_1_t13 + f12_6_t2));
+    store(&a[1995], f12_6_1.store());
+    let f12_6_2 = f12_1_t19 + (f12_1_t11 + f12_6_t3) - wd12_t7;
+    store(&a[1996], f12_6_2.store());
+    let p12_6 = L::load(cpu, load(&a[275]));
+    let adot12_6 = p12_6
+        * (ebar12_2.madd(f12_6_2, ebar12_1.madd(f12_6_1, ebar12_0 * f12_6_0)));
+    store(&a[657], adot12_6.store());
+    let f12_7_4 = wd12_2 + (f12_1_t13 - f12_6_t1);
+    store(&a[1997], f12_7_4.store());
+    let f12_7_5 = wd12_t7 + (f12_1_t19 - f12_1_t11);
+    store(&a[1998], f12_7_5.store());
+    let f12_8_t4 = wd12_2 + f12_6_t2;
+    store(&a[1999], f12_8_t4.store());
+    let f12_9_3 = f12_6_t3 - wd12_t7;
+    store(&a[2000], f12_9_3.store());
+    let a12_2 = L::load(cpu, load(&a[459]));
+    let a12_1 = L::load(cpu, load(&a[458]));
+    let a12_3 = L::load(cpu, load(&a[460]));
+    let n5367 = a12_3.madd(f12_3_1, a12_2.madd(f12_2_1, a12_1 * f12_1_1));
+    store(&a[2001], n5367.store());
+    let f12_4_2 = L::load(cpu, load(&a[1973]));
+    let a12_4 = L::load(cpu, load(&a[461]));
+    let n5374 = a12_4
+        .madd(f12_4_2, a12_3.madd(f12_3_2, a12_2.madd(f12_2_2, a12_1 * f12_1_2)));
+    store(&a[2002], n5374.store());
+    let a12_7 = L::load(cpu, load(&a[464]));
+    let n5390 = a12_7 * f12_7_4;
+    store(&a[2003], n5390.store());
+    let n5391 = a12_7 * f12_7_5;
+    store(&a[2004], n5391.store());
 }
-/// Task 47 `f_10^1,4..9,11^7,9+F_10`: 88 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 47 `wd_10..12+f_11^1,12^1,7..10+…`: 75 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -5283,141 +5259,101 @@ fn task_47_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_47_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f9_1_t6 = L::load(cpu, load(&a[1619]));
-    let w10_0 = L::load(cpu, load(&a[1150]));
-    let f10_1_t15 = f9_1_t6 * w10_0;
-    let f10_4_t1 = L::load(cpu, load(&a[1919]));
-    let f10_4_t3 = L::c(cpu, 2.0) * f10_4_t1;
-    let f10_4_t2 = L::load(cpu, load(&a[1659]));
-    let f10_4_2 = L::c(cpu, 2.0).madd(f10_4_t2, -f10_4_t3);
-    store(&a[2016], f10_4_2.store());
-    let wd10_1 = L::load(cpu, load(&a[1373]));
-    let f10_1_t16 = L::load(cpu, load(&a[1657]));
-    let f10_1_t10 = L::load(cpu, load(&a[1908]));
-    let f10_4_0 = wd10_1 + (f10_1_t10 - f10_1_t16);
-    store(&a[2017], f10_4_0.store());
-    let wd10_2 = L::load(cpu, load(&a[1375]));
-    let f10_1_t12 = L::load(cpu, load(&a[1909]));
-    let f10_5_0 = L::c(cpu, 2.0).madd(f10_1_t12, wd10_2);
-    store(&a[2018], f10_5_0.store());
-    let f10_5_t2 = L::load(cpu, load(&a[1660]));
-    let f10_6_0 = f10_4_t3 - f10_5_t2;
-    store(&a[2019], f10_6_0.store());
-    let f10_1_t9 = L::load(cpu, load(&a[1653]));
-    let f10_6_t3 = L::c(cpu, 2.0) * f10_1_t9;
-    let f10_6_2 = wd10_1 + (f10_1_t16 + (f10_1_t10 + f10_6_t3));
-    store(&a[2020], f10_6_2.store());
-    let f10_1_t1 = L::load(cpu, load(&a[1648]));
-    let w11_4 = L::load(cpu, load(&a[1651]));
-    let f10_7_t1 = f10_1_t1 * w11_4;
-    let f10_4_t4 = L::load(cpu, load(&a[1920]));
-    let f10_7_3 = f10_4_t4 - f10_5_t2;
-    store(&a[2021], f10_7_3.store());
-    let n4236 = L::load(cpu, load(&a[1656]));
-    let f10_7_t2 = L::c(cpu, 2.0) * n4236;
-    let w10_5 = L::load(cpu, load(&a[1645]));
-    let f10_7_t3 = L::load(cpu, load(&a[1927]));
-    let f10_7_t4 = w10_5.madd(f10_1_t1, f10_7_t3);
-    let f10_1_t6 = L::load(cpu, load(&a[1907]));
-    let wd11_4 = L::load(cpu, load(&a[1689]));
-    let f10_7_1 = f9_1_t6.madd(f10_1_t6, f10_7_t2 - f10_1_t15) + wd11_4;
-    store(&a[2022], f10_7_1.store());
-    let wd9_5 = L::load(cpu, load(&a[1686]));
-    let f10_1_t5 = L::load(cpu, load(&a[1906]));
-    let f10_1_t14 = L::load(cpu, load(&a[1912]));
-    let f10_7_2 = wd9_5 + ((-w10_0).madd(f10_1_t5, f10_7_t1 + (f10_1_t14 + f10_7_t4)));
-    store(&a[2023], f10_7_2.store());
-    let f10_1_t2 = L::load(cpu, load(&a[1905]));
-    let f10_8_t1 = w10_5 * f10_1_t2;
-    let f10_1_t4 = L::load(cpu, load(&a[1650]));
-    let f10_9_2 = f10_1_t4.madd(f10_1_t6, w10_0 * f10_1_t4);
-    store(&a[2024], f10_9_2.store());
-    let n4222 = L::load(cpu, load(&a[1911]));
-    let f10_8_t3 = L::c(cpu, 2.0) * n4222;
-    let wd10_5 = L::load(cpu, load(&a[1688]));
-    let f10_8_0 = wd10_5 + (L::c(cpu, 2.0).madd(f10_1_t15, -f10_7_t2));
-    store(&a[2025], f10_8_0.store());
-    let f10_1_t13 = L::load(cpu, load(&a[1910]));
-    let f10_8_t2 = L::load(cpu, load(&a[1661]));
-    let wd10_3 = L::load(cpu, load(&a[1687]));
-    let f10_8_2 = f10_8_t2 - f10_1_t13 - f10_8_t3 - f10_8_t1 - wd10_3;
-    store(&a[2026], f10_8_2.store());
-    let f10_9_t1 = L::load(cpu, load(&a[1931]));
-    let f10_9_t2 = wd9_5 + (f10_7_t1 + (f10_7_t4 + f10_9_t1));
-    store(&a[2027], f10_9_t2.store());
-    let f10_9_1 = wd10_3 + (f10_8_t1 + (f10_8_t3 + (f10_1_t13 - f10_8_t2)));
-    store(&a[2028], f10_9_1.store());
-    let f10_9_3 = wd10_1 + f10_6_t3;
-    store(&a[2029], f10_9_3.store());
-    let f11_7_t1 = L::load(cpu, load(&a[1988]));
-    let f11_1_t16 = L::load(cpu, load(&a[1986]));
-    let f11_7_2 = wd11_4 + (L::c(cpu, 2.0).madd(f11_1_t16, -f11_7_t1));
-    store(&a[2030], f11_7_2.store());
-    let f11_1_t7 = L::load(cpu, load(&a[1802]));
-    let f11_1_t4 = L::load(cpu, load(&a[1985]));
-    let f11_9_0 = wd10_5 + (f11_1_t4.madd(f11_1_t7, f11_7_t1 - f11_1_t16));
-    store(&a[2031], f11_9_0.store());
-    let a10_7 = L::load(cpu, load(&a[432]));
-    let a10_6 = L::load(cpu, load(&a[431]));
-    let f10_5_2 = L::load(cpu, load(&a[1924]));
-    let a10_5 = L::load(cpu, load(&a[430]));
-    let a10_4 = L::load(cpu, load(&a[429]));
-    let f10_3_2 = L::load(cpu, load(&a[1918]));
-    let a10_3 = L::load(cpu, load(&a[428]));
-    let f10_2_2 = L::load(cpu, load(&a[1913]));
-    let a10_1 = L::load(cpu, load(&a[426]));
-    let a10_2 = L::load(cpu, load(&a[427]));
-    let a10_8 = L::load(cpu, load(&a[433]));
-    let n5715 = a10_8
-        .madd(
-            f10_8_2,
-            a10_7
-                .madd(
-                    f10_7_2,
-                    a10_6
-                        .madd(
-                            f10_6_2,
-                            a10_5
-                                .madd(
-                                    f10_5_2,
-                                    a10_4
-                                        .madd(
-                                            f10_4_2,
-                                            a10_3.madd(f10_3_2, (-a10_1).madd(f10_2_2, a10_2 * f10_2_2)),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[2032], n5715.store());
-    let a10_9 = L::load(cpu, load(&a[434]));
-    let n5678 = L::load(cpu, load(&a[1935]));
-    let f10_10_0 = L::load(cpu, load(&a[1662]));
-    let a10_10 = L::load(cpu, load(&a[435]));
-    let n5736 = a10_10
-        .madd(
-            f10_10_0,
-            (-a10_9)
-                .madd(
-                    f10_9_t2,
-                    a10_8
-                        .madd(
-                            f10_8_0,
-                            a10_6
-                                .madd(
-                                    f10_6_0,
-                                    a10_5.madd(f10_5_0, a10_4.madd(f10_4_0, n5678)),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[2033], n5736.store());
-    let f10_8_3 = L::load(cpu, load(&a[1929]));
-    let n5737 = a10_10
-        .madd(f10_9_1, a10_9.madd(f10_9_3, a10_8.madd(f10_8_3, a10_7 * f10_7_3)));
-    store(&a[2034], n5737.store());
+    let n4094 = L::load(cpu, load(&a[1720]));
+    let wd10_t4 = L::load(cpu, load(&a[1719]));
+    let X10_01 = L::load(cpu, load(&a[871]));
+    let wd10_3 = X10_01.madd(wd10_t4, n4094);
+    store(&a[2016], wd10_3.store());
+    let v9_5 = L::load(cpu, load(&a[1624]));
+    let qdr11 = L::load(cpu, load(&a[1264]));
+    let wd11_t4 = qdr11.madd(v9_5, wd10_3);
+    let X11_00 = L::load(cpu, load(&a[1201]));
+    let n4549 = L::load(cpu, load(&a[1705]));
+    let wd11_t5 = L::load(cpu, load(&a[1721]));
+    let X11_01 = L::load(cpu, load(&a[1200]));
+    let wd11_3 = X11_01.madd(wd11_t5, X11_00.madd(wd11_t4, n4549));
+    store(&a[2017], wd11_3.store());
+    let n4557 = L::load(cpu, load(&a[1706]));
+    let wd11_5 = X11_00.madd(wd11_t5, (-X11_01).madd(wd11_t4, n4557));
+    store(&a[2018], wd11_5.store());
+    let v11_5 = L::load(cpu, load(&a[1699]));
+    let f11_1_t6 = L::c(cpu, 0.5) * v11_5;
+    store(&a[2019], f11_1_t6.store());
+    let X12_00 = L::load(cpu, load(&a[1289]));
+    let v11_4 = L::load(cpu, load(&a[1657]));
+    let X12_01 = L::load(cpu, load(&a[1288]));
+    let v11_3 = L::load(cpu, load(&a[1656]));
+    let v12_4 = (-v11_3).madd(X12_01, v11_4 * X12_00);
+    store(&a[2020], v12_4.store());
+    let w11_4 = L::load(cpu, load(&a[1684]));
+    let w12_t5 = w11_4 * X12_00;
+    let w12_t4 = L::load(cpu, load(&a[1664]));
+    let w12_4 = w12_t5 - w12_t4;
+    store(&a[2021], w12_4.store());
+    let qdr12 = L::load(cpu, load(&a[1265]));
+    let wd12_t3 = qdr12.madd(v11_4, wd11_3);
+    let n4988 = X12_00 * wd12_t3;
+    store(&a[2022], n4988.store());
+    let wd12_t8 = X12_01 * wd12_t3;
+    store(&a[2023], wd12_t8.store());
+    let v12_3 = L::load(cpu, load(&a[1662]));
+    let f12_1_t4 = L::c(cpu, 0.5) * v12_3;
+    let f12_1_t5 = L::c(cpu, 0.5) * v12_4;
+    let f12_1_t7 = w12_t4 - w12_t5;
+    let f12_1_t3 = L::load(cpu, load(&a[1959]));
+    let f12_1_t14 = w12_4 * f12_1_t3;
+    let w12_2 = L::load(cpu, load(&a[1292]));
+    let f12_1_t15 = w12_2 * f12_1_t5;
+    let f12_1_t16 = w12_2 * f12_1_t4;
+    let f12_1_t6 = L::load(cpu, load(&a[1960]));
+    let f12_1_t17 = f11_1_t6 * f12_1_t6;
+    let w12_0 = L::load(cpu, load(&a[1954]));
+    let f12_1_t18 = w12_0 * f12_1_t5;
+    let f12_1_t1 = L::load(cpu, load(&a[1957]));
+    let f12_7_t1 = w12_4 * f12_1_t1;
+    let f12_4_t3 = L::load(cpu, load(&a[1972]));
+    let f12_5_t2 = L::load(cpu, load(&a[1974]));
+    let f12_7_3 = f12_4_t3 - f12_5_t2;
+    store(&a[2024], f12_7_3.store());
+    let w12_t3 = L::load(cpu, load(&a[1955]));
+    let f12_7_t2 = L::c(cpu, 2.0).madd(w12_t3 * f12_1_t4, f12_1_t1 * f12_1_t7);
+    let f12_7_t3 = L::c(cpu, 2.0) * f12_1_t16;
+    let n5187 = (-f11_1_t6).madd(w12_0, f12_1_t17 + f12_7_t3);
+    store(&a[2025], n5187.store());
+    let f12_7_1 = f12_1_t5.madd(f12_1_t6, -(f12_7_t1 + (f12_1_t18 + f12_7_t2))) - wd11_5;
+    store(&a[2026], f12_7_1.store());
+    let f12_8_t1 = f12_1_t3 * f12_1_t7;
+    let f12_9_2 = f12_1_t4.madd(f12_1_t6, w12_0 * f12_1_t4);
+    store(&a[2027], f12_9_2.store());
+    let f12_5_t1 = L::load(cpu, load(&a[1966]));
+    let n5230 = L::load(cpu, load(&a[1977]));
+    let f12_8_4 = f12_5_t1 - n5230;
+    store(&a[2028], f12_8_4.store());
+    let f12_8_t2 = L::c(cpu, 2.0) * f12_1_t15;
+    let f12_8_t3 = L::c(cpu, 2.0) * (f11_1_t6 * w12_t3);
+    let n5243 = f12_8_t2 - f12_1_t14 + f12_8_t3 - f12_8_t1;
+    store(&a[2029], n5243.store());
+    let f12_8_0 = wd11_5 + (f12_7_t1 + (L::c(cpu, 2.0).madd(f12_1_t18, f12_7_t2)));
+    store(&a[2030], f12_8_0.store());
+    let f12_4_t2 = L::load(cpu, load(&a[1965]));
+    let f12_9_5 = f12_5_t1 + (f12_4_t3 - f12_4_t2);
+    store(&a[2031], f12_9_5.store());
+    let f12_9_t1 = L::c(cpu, 2.0) * f12_1_t17;
+    let n5290 = L::c(cpu, -2.0).madd(f12_1_t16, -f12_9_t1);
+    store(&a[2032], n5290.store());
+    let n5293 = f12_8_t1 + (f12_1_t14 - f12_8_t2 - f12_8_t3);
+    store(&a[2033], n5293.store());
+    let f12_10_2 = f12_1_t4.madd(f12_1_t7, w12_4 * f12_1_t4);
+    store(&a[2034], f12_10_2.store());
+    let n5342 = L::c(cpu, -2.0).madd(f12_1_t15, -f12_8_t3);
+    store(&a[2035], n5342.store());
+    let n5343 = f12_7_t3 + f12_9_t1;
+    store(&a[2036], n5343.store());
+    let a12_7 = L::load(cpu, load(&a[464]));
+    let n5389 = a12_7 * f12_7_3;
+    store(&a[2037], n5389.store());
 }
-/// Task 48 `wd_11..12+f_12^7..10`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 48 `f_10^1..4,6..7,9,11^1,7,9+F_10..11`: 72 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -5432,46 +5368,106 @@ fn task_48_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_48_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd11_t4 = L::load(cpu, load(&a[1690]));
-    let X11_00 = L::load(cpu, load(&a[1154]));
-    let n4638 = L::load(cpu, load(&a[1872]));
-    let wd11_t5 = L::load(cpu, load(&a[1691]));
-    let X11_01 = L::load(cpu, load(&a[1153]));
-    let wd11_3 = X11_01.madd(wd11_t5, X11_00.madd(wd11_t4, n4638));
-    store(&a[2048], wd11_3.store());
-    let v11_4 = L::load(cpu, load(&a[1350]));
-    let qdr12 = L::load(cpu, load(&a[1136]));
-    let wd12_t3 = qdr12.madd(v11_4, wd11_3);
-    let X12_00 = L::load(cpu, load(&a[1166]));
-    let wd12_t4 = L::load(cpu, load(&a[1692]));
-    let X12_01 = L::load(cpu, load(&a[1165]));
-    let wd12_3 = X12_01.madd(wd12_t4, X12_00 * wd12_t3);
-    let wd12_t8 = X12_01 * wd12_t3;
-    let wd12_t9 = L::load(cpu, load(&a[1693]));
-    let wd12_4 = wd12_t9 - wd12_t8;
-    store(&a[2049], wd12_4.store());
-    let f12_1_t16 = L::load(cpu, load(&a[1995]));
-    let f12_7_t3 = L::c(cpu, 2.0) * f12_1_t16;
-    store(&a[2050], f12_7_t3.store());
-    let f12_1_t15 = L::load(cpu, load(&a[1994]));
-    let f12_8_t2 = L::c(cpu, 2.0) * f12_1_t15;
-    let n5132 = L::load(cpu, load(&a[1825]));
-    let f12_8_t3 = L::c(cpu, 2.0) * n5132;
-    let f12_8_t1 = L::load(cpu, load(&a[2003]));
-    let f12_1_t14 = L::load(cpu, load(&a[1993]));
-    let f12_8_2 = f12_8_t2 - f12_1_t14 + f12_8_t3 - f12_8_t1 - wd12_3;
-    store(&a[2051], f12_8_2.store());
-    let f12_9_t1 = L::load(cpu, load(&a[1887]));
-    let f12_9_0 = L::c(cpu, -2.0).madd(f12_1_t16, -f12_9_t1) + (wd12_t8 - wd12_t9);
-    store(&a[2052], f12_9_0.store());
-    let f12_9_1 = wd12_3 + (f12_8_t1 + (f12_1_t14 - f12_8_t2 - f12_8_t3));
-    store(&a[2053], f12_9_1.store());
-    let f12_10_3 = wd12_3 + (L::c(cpu, -2.0).madd(f12_1_t15, -f12_8_t3));
-    store(&a[2054], f12_10_3.store());
-    let f12_10_4 = wd12_4 + (f12_7_t3 + f12_9_t1);
-    store(&a[2055], f12_10_4.store());
+    let f10_1_t9 = L::load(cpu, load(&a[1863]));
+    let f10_1_t16 = L::load(cpu, load(&a[1869]));
+    let f10_1_1 = f10_1_t9 + f10_1_t16;
+    store(&a[2048], f10_1_1.store());
+    let wd10_0 = L::load(cpu, load(&a[1698]));
+    let f10_1_t7 = L::load(cpu, load(&a[1861]));
+    let f10_1_t8 = L::load(cpu, load(&a[1862]));
+    let f10_1_0 = wd10_0 + (f10_1_t8 - f10_1_t7);
+    store(&a[2049], f10_1_0.store());
+    let f10_3_0 = f10_1_t7 + f10_1_t8;
+    store(&a[2050], f10_3_0.store());
+    let wd10_1 = L::load(cpu, load(&a[1697]));
+    let f10_1_t10 = L::load(cpu, load(&a[1864]));
+    let f10_2_1 = wd10_1 + (f10_1_t9 + f10_1_t10);
+    store(&a[2051], f10_2_1.store());
+    let f10_3_1 = f10_1_t10 - f10_1_t9;
+    store(&a[2052], f10_3_1.store());
+    let f10_4_0 = wd10_1 + (f10_1_t10 - f10_1_t16);
+    store(&a[2053], f10_4_0.store());
+    let f10_4_1 = L::c(cpu, 2.0).madd(f10_1_t8, wd10_0);
+    store(&a[2054], f10_4_1.store());
+    let f10_6_t3 = L::c(cpu, 2.0) * f10_1_t9;
+    let f10_6_2 = wd10_1 + (f10_1_t16 + (f10_1_t10 + f10_6_t3));
+    store(&a[2055], f10_6_2.store());
+    let f10_7_5 = f10_1_t16 - f10_1_t10 - wd10_1;
+    store(&a[2056], f10_7_5.store());
+    let f10_9_3 = wd10_1 + f10_6_t3;
+    store(&a[2057], f10_9_3.store());
+    let w11_2 = L::load(cpu, load(&a[1282]));
+    let f11_1_t4 = L::load(cpu, load(&a[1660]));
+    let f11_1_t16 = w11_2 * f11_1_t4;
+    let f11_1_t6 = L::load(cpu, load(&a[2019]));
+    let f11_1_t7 = L::load(cpu, load(&a[1905]));
+    let f11_8_1 = f11_1_t6.madd(f11_1_t7, w11_2 * f11_1_t6);
+    store(&a[2058], f11_8_1.store());
+    let w11_0 = L::load(cpu, load(&a[1279]));
+    let f11_7_t1 = L::c(cpu, 2.0) * (w11_0 * f11_1_t6);
+    let wd11_5 = L::load(cpu, load(&a[2018]));
+    let f11_1_t5 = L::load(cpu, load(&a[1661]));
+    let w11_t1 = L::load(cpu, load(&a[1278]));
+    let f11_1_t1 = L::load(cpu, load(&a[1286]));
+    let w10_5 = L::load(cpu, load(&a[1680]));
+    let w11_4 = L::load(cpu, load(&a[1684]));
+    let f11_8_0 = wd11_5
+        + (w11_4
+            .madd(
+                f11_1_t1,
+                L::c(cpu, 2.0)
+                    .madd(
+                        w11_0 * f11_1_t5,
+                        L::c(cpu, 2.0).madd(w11_t1 * f11_1_t4, w10_5 * f11_1_t1),
+                    ),
+            ));
+    store(&a[2059], f11_8_0.store());
+    let wd11_4 = L::load(cpu, load(&a[1876]));
+    let f11_7_2 = wd11_4 + (L::c(cpu, 2.0).madd(f11_1_t16, -f11_7_t1));
+    store(&a[2060], f11_7_2.store());
+    let wd10_5 = L::load(cpu, load(&a[1856]));
+    let f11_9_0 = wd10_5 + (f11_1_t4.madd(f11_1_t7, f11_7_t1 - f11_1_t16));
+    store(&a[2061], f11_9_0.store());
+    let a11_8 = L::load(cpu, load(&a[455]));
+    let a11_7 = L::load(cpu, load(&a[454]));
+    let f11_6_0 = L::load(cpu, load(&a[1923]));
+    let a11_6 = L::load(cpu, load(&a[453]));
+    let f11_5_0 = L::load(cpu, load(&a[1921]));
+    let a11_5 = L::load(cpu, load(&a[452]));
+    let n5463 = L::load(cpu, load(&a[1934]));
+    let a11_9 = L::load(cpu, load(&a[456]));
+    let n5506 = a11_9
+        .madd(
+            f11_9_0,
+            a11_8
+                .madd(
+                    f11_8_0,
+                    (-a11_7)
+                        .madd(f11_8_1, a11_6.madd(f11_6_0, a11_5.madd(f11_5_0, n5463))),
+                ),
+        );
+    store(&a[2062], n5506.store());
+    let f11_9_5 = L::load(cpu, load(&a[1930]));
+    let n5500 = L::load(cpu, load(&a[1937]));
+    let a11_10 = L::load(cpu, load(&a[457]));
+    let n5518 = a11_10.madd(f11_8_0, a11_9.madd(f11_9_5, n5500));
+    store(&a[2063], n5518.store());
+    let a10_3 = L::load(cpu, load(&a[428]));
+    let a10_2 = L::load(cpu, load(&a[427]));
+    let a10_1 = L::load(cpu, load(&a[426]));
+    let a10_4 = L::load(cpu, load(&a[429]));
+    let n5575 = a10_4
+        .madd(f10_4_0, a10_3.madd(f10_3_0, (-a10_2).madd(f10_3_0, a10_1 * f10_1_0)));
+    store(&a[2064], n5575.store());
+    let n5576 = a10_4
+        .madd(f10_4_1, a10_3.madd(f10_3_1, a10_2.madd(f10_2_1, a10_1 * f10_1_1)));
+    store(&a[2065], n5576.store());
+    let a10_7 = L::load(cpu, load(&a[432]));
+    let a10_8 = L::load(cpu, load(&a[433]));
+    let n5609 = a10_8.madd(f10_4_1, a10_7 * f10_7_5);
+    store(&a[2066], n5609.store());
 }
-/// Task 49 `f_11^7,12^5..8+F_12+tau_12+…`: 57 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 49 `f_10^1,3..9,11^1,8..10+F_10..11`: 73 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -5486,83 +5482,102 @@ fn task_49_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_49_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd11_t4 = L::load(cpu, load(&a[1690]));
-    let X11_01 = L::load(cpu, load(&a[1153]));
-    let n4646 = L::load(cpu, load(&a[1842]));
-    let wd11_t5 = L::load(cpu, load(&a[1691]));
-    let X11_00 = L::load(cpu, load(&a[1154]));
-    let wd11_5 = X11_00.madd(wd11_t5, (-X11_01).madd(wd11_t4, n4646));
-    let n4708 = L::load(cpu, load(&a[1934]));
-    let n4706 = L::load(cpu, load(&a[1987]));
-    let n4703 = L::load(cpu, load(&a[1933]));
-    let f11_1_t1 = L::load(cpu, load(&a[1798]));
-    let w11_4 = L::load(cpu, load(&a[1651]));
-    let f11_8_0 = wd11_5
-        + (w11_4
-            .madd(
-                f11_1_t1,
-                L::c(cpu, 2.0).madd(n4708, L::c(cpu, 2.0).madd(n4706, n4703)),
-            ));
-    store(&a[2064], f11_8_0.store());
-    let f12_5_t1 = L::load(cpu, load(&a[2000]));
-    let f12_4_t2 = L::load(cpu, load(&a[1997]));
-    let f12_5_t2 = L::load(cpu, load(&a[2001]));
-    let f12_5_1 = f12_5_t1 + (f12_5_t2 - f12_4_t2);
-    store(&a[2065], f12_5_1.store());
-    let f12_4_t1 = L::load(cpu, load(&a[1996]));
-    let f12_6_0 = L::c(cpu, -2.0).madd(f12_4_t1, -f12_5_t2);
-    store(&a[2066], f12_6_0.store());
-    let f12_4_t3 = L::load(cpu, load(&a[1998]));
-    let f12_7_3 = f12_4_t3 - f12_5_t2;
-    store(&a[2067], f12_7_3.store());
-    let n5289 = L::load(cpu, load(&a[2002]));
-    let f12_7_1 = n5289 - wd11_5;
-    store(&a[2068], f12_7_1.store());
-    let f12_8_4 = f12_5_t1 - (f12_4_t2 + f12_5_t2);
-    store(&a[2069], f12_8_4.store());
-    let n5343 = L::load(cpu, load(&a[2005]));
-    let f12_8_0 = wd11_5 + n5343;
-    store(&a[2070], f12_8_0.store());
-    let f12_6_1 = L::load(cpu, load(&a[1884]));
-    let a12_6 = L::load(cpu, load(&a[463]));
-    let a12_5 = L::load(cpu, load(&a[462]));
-    let n5482 = L::load(cpu, load(&a[1856]));
-    let a12_7 = L::load(cpu, load(&a[464]));
-    let n5501 = a12_7.madd(f12_7_1, a12_6.madd(f12_6_1, a12_5.madd(f12_5_1, n5482)));
-    store(&a[2071], n5501.store());
-    let a12_8 = L::load(cpu, load(&a[465]));
-    let f12_5_0 = L::load(cpu, load(&a[1883]));
-    let n5481 = L::load(cpu, load(&a[1855]));
-    let f12_9_0 = L::load(cpu, load(&a[2052]));
-    let a12_9 = L::load(cpu, load(&a[466]));
-    let F12_0 = a12_9
-        .madd(
-            f12_9_0,
-            a12_8.madd(f12_8_0, a12_6.madd(f12_6_0, a12_5.madd(f12_5_0, n5481))),
-        );
-    store(&a[2072], F12_0.store());
-    let f12_9_3 = L::load(cpu, load(&a[1853]));
-    let f12_8_t4 = L::load(cpu, load(&a[1886]));
-    let f12_10_3 = L::load(cpu, load(&a[2054]));
-    let a12_10 = L::load(cpu, load(&a[467]));
-    let F12_3 = a12_10
-        .madd(f12_10_3, a12_9.madd(f12_9_3, (-a12_8).madd(f12_8_t4, a12_7 * f12_7_3)));
-    let f12_9_4 = L::load(cpu, load(&a[1854]));
-    let n5499 = L::load(cpu, load(&a[1889]));
-    let f12_10_4 = L::load(cpu, load(&a[2055]));
-    let F12_4 = a12_10.madd(f12_10_4, a12_9.madd(f12_9_4, a12_8.madd(f12_8_4, n5499)));
-    let f12_9_5 = L::load(cpu, load(&a[2006]));
-    let n5516 = L::load(cpu, load(&a[1857]));
-    let F12_5 = a12_10.madd(f12_8_0, a12_9.madd(f12_9_5, n5516));
-    store(&a[2073], F12_5.store());
-    let X12_00 = L::load(cpu, load(&a[1166]));
-    let X12_01 = L::load(cpu, load(&a[1165]));
-    let n5547 = (-X12_01).madd(F12_4, X12_00 * F12_3);
-    store(&a[2074], n5547.store());
-    let n5550 = X12_00.madd(F12_4, X12_01 * F12_3);
-    store(&a[2075], n5550.store());
+    let f10_1_t11 = L::load(cpu, load(&a[1865]));
+    let f10_1_t12 = L::load(cpu, load(&a[1866]));
+    let f10_2_2 = f10_1_t11 + f10_1_t12;
+    store(&a[2080], f10_2_2.store());
+    let wd10_2 = L::load(cpu, load(&a[1682]));
+    let f10_3_2 = wd10_2 + (f10_1_t12 - f10_1_t11);
+    store(&a[2081], f10_3_2.store());
+    let w10_0 = L::load(cpu, load(&a[1269]));
+    let f10_1_t1 = L::load(cpu, load(&a[1859]));
+    let f10_4_t2 = w10_0 * f10_1_t1;
+    let f10_4_t3 = L::load(cpu, load(&a[1870]));
+    let f10_4_2 = L::c(cpu, 2.0).madd(f10_4_t2, -f10_4_t3);
+    store(&a[2082], f10_4_2.store());
+    let f10_1_t6 = L::load(cpu, load(&a[1273]));
+    let f10_5_t1 = f10_1_t1 * f10_1_t6;
+    let f10_5_t2 = L::load(cpu, load(&a[1872]));
+    let f10_5_1 = f10_5_t1 + (f10_5_t2 - f10_4_t2);
+    store(&a[2083], f10_5_1.store());
+    let f10_5_0 = L::c(cpu, 2.0).madd(f10_1_t12, wd10_2);
+    store(&a[2084], f10_5_0.store());
+    let f10_1_t2 = L::load(cpu, load(&a[1860]));
+    let f10_6_t1 = f10_1_t2 * f10_1_t6;
+    let f10_6_t2 = L::c(cpu, 2.0) * f10_1_t11;
+    let f10_6_1 = wd10_2 + (f10_6_t1 + (f10_1_t12 - f10_6_t2));
+    store(&a[2085], f10_6_1.store());
+    let f10_7_4 = wd10_2 + (f10_1_t12 - f10_6_t1);
+    store(&a[2086], f10_7_4.store());
+    let f10_8_4 = f10_5_t1 - (f10_4_t2 + f10_5_t2);
+    store(&a[2087], f10_8_4.store());
+    let n4143 = L::load(cpu, load(&a[1868]));
+    let f10_8_t3 = L::c(cpu, 2.0) * n4143;
+    let f10_8_t1 = L::load(cpu, load(&a[1879]));
+    let f10_1_t13 = L::load(cpu, load(&a[1867]));
+    let f10_8_t2 = L::load(cpu, load(&a[1880]));
+    let wd10_3 = L::load(cpu, load(&a[2016]));
+    let f10_8_2 = f10_8_t2 - f10_1_t13 - f10_8_t3 - f10_8_t1 - wd10_3;
+    store(&a[2088], f10_8_2.store());
+    let f10_8_3 = f10_6_t2 - wd10_2;
+    store(&a[2089], f10_8_3.store());
+    let f10_4_t4 = L::load(cpu, load(&a[1871]));
+    let f10_9_5 = f10_5_t1 + (f10_4_t4 - f10_4_t2);
+    store(&a[2090], f10_9_5.store());
+    let f10_9_1 = wd10_3 + (f10_8_t1 + (f10_8_t3 + (f10_1_t13 - f10_8_t2)));
+    store(&a[2091], f10_9_1.store());
+    let w11_4 = L::load(cpu, load(&a[1684]));
+    let f11_1_t3 = L::load(cpu, load(&a[1904]));
+    let f11_1_t14 = w11_4 * f11_1_t3;
+    let f11_1_t5 = L::load(cpu, load(&a[1661]));
+    let f11_1_t7 = L::load(cpu, load(&a[1905]));
+    let f11_1_t15 = f11_1_t5 * f11_1_t7;
+    let w10_5 = L::load(cpu, load(&a[1680]));
+    let f11_8_t1 = w10_5 * f11_1_t3;
+    let f11_8_t2 = L::c(cpu, 2.0) * f11_1_t15;
+    let f11_1_t6 = L::load(cpu, load(&a[2019]));
+    let w11_t1 = L::load(cpu, load(&a[1278]));
+    let f11_8_t3 = L::c(cpu, 2.0) * (w11_t1 * f11_1_t6);
+    let wd11_3 = L::load(cpu, load(&a[2017]));
+    let f11_8_2 = f11_8_t3 - (f11_1_t14 + f11_8_t2) - f11_8_t1 - wd11_3;
+    store(&a[2092], f11_8_2.store());
+    let w11_2 = L::load(cpu, load(&a[1282]));
+    let f11_9_1 = wd11_3
+        + ((-w11_2).madd(f11_1_t5, f11_8_t1 + (f11_1_t14 + f11_1_t15 - f11_8_t3)));
+    store(&a[2093], f11_9_1.store());
+    let f11_10_3 = wd11_3 + (f11_8_t2 - f11_8_t3);
+    store(&a[2094], f11_10_3.store());
+    let f11_9_3 = L::load(cpu, load(&a[1931]));
+    let a11_9 = L::load(cpu, load(&a[456]));
+    let f11_8_3 = L::load(cpu, load(&a[1928]));
+    let a11_8 = L::load(cpu, load(&a[455]));
+    let f11_7_3 = L::load(cpu, load(&a[1925]));
+    let a11_7 = L::load(cpu, load(&a[454]));
+    let a11_10 = L::load(cpu, load(&a[457]));
+    let n5516 = a11_10
+        .madd(f11_10_3, a11_9.madd(f11_9_3, a11_8.madd(f11_8_3, a11_7 * f11_7_3)));
+    store(&a[2095], n5516.store());
+    let a10_3 = L::load(cpu, load(&a[428]));
+    let a10_1 = L::load(cpu, load(&a[426]));
+    let a10_2 = L::load(cpu, load(&a[427]));
+    let a10_4 = L::load(cpu, load(&a[429]));
+    let n5577 = a10_4
+        .madd(f10_4_2, a10_3.madd(f10_3_2, (-a10_1).madd(f10_2_2, a10_2 * f10_2_2)));
+    store(&a[2096], n5577.store());
+    let n5592 = L::load(cpu, load(&a[1889]));
+    let a10_8 = L::load(cpu, load(&a[433]));
+    let n5607 = a10_8.madd(f10_8_3, n5592);
+    store(&a[2097], n5607.store());
+    let f10_9_4 = L::load(cpu, load(&a[1883]));
+    let a10_9 = L::load(cpu, load(&a[434]));
+    let a10_7 = L::load(cpu, load(&a[432]));
+    let f10_10_4 = L::load(cpu, load(&a[1885]));
+    let a10_10 = L::load(cpu, load(&a[435]));
+    let n5629 = a10_10
+        .madd(f10_10_4, a10_9.madd(f10_9_4, a10_8.madd(f10_8_4, a10_7 * f10_7_4)));
+    store(&a[2098], n5629.store());
 }
-/// Task 50 `f_11^1..9+adot_11^1..2,4+F_11+…`: 55 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 50 `adot_9^1..5,7..10,10^1..10+…`: 130 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -5577,75 +5592,208 @@ fn task_50_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_50_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v11_0 = L::load(cpu, load(&a[1156]));
-    let w11_0 = L::load(cpu, load(&a[1794]));
-    let e11_0 = v11_0 - w11_0;
-    store(&a[2080], e11_0.store());
-    let w11_t1 = L::load(cpu, load(&a[1793]));
-    let v11_t1 = L::load(cpu, load(&a[1155]));
-    let e11_1 = w11_t1 - v11_t1;
-    store(&a[2081], e11_1.store());
-    let f11_1_t2 = L::load(cpu, load(&a[1799]));
-    let f11_1_t7 = L::load(cpu, load(&a[1802]));
-    let f11_1_t8 = f11_1_t2 * f11_1_t7;
-    let f11_1_t3 = L::load(cpu, load(&a[1800]));
-    let f11_1_t9 = w11_t1 * f11_1_t3;
-    let f11_1_t11 = w11_0 * f11_1_t3;
-    let f11_1_t10 = L::load(cpu, load(&a[1803]));
-    let f11_1_1 = f11_1_t10 + f11_1_t11;
-    let wd11_0 = L::load(cpu, load(&a[1841]));
-    let f11_1_0 = wd11_0 + (f11_1_t8 - f11_1_t9);
-    store(&a[2082], f11_1_0.store());
-    let adot11_1_t1 = e11_1 * f11_1_1;
-    store(&a[2083], adot11_1_t1.store());
-    let f11_2_0 = f11_1_t8 + f11_1_t9;
-    let wd11_t1 = L::load(cpu, load(&a[1840]));
-    let f11_2_1 = f11_1_t10 - f11_1_t11 - wd11_t1;
-    let n4727 = e11_1.madd(f11_2_1, e11_0 * f11_2_0);
-    store(&a[2084], n4727.store());
-    let w11_2 = L::load(cpu, load(&a[1163]));
-    let f11_3_t1 = w11_2 * f11_1_t2;
-    let f11_3_0 = f11_3_t1 - f11_1_t9;
-    store(&a[2085], f11_3_0.store());
-    let f11_4_t6 = L::c(cpu, 2.0) * f11_1_t11;
-    let f11_4_t7 = L::c(cpu, 2.0) * f11_1_t9;
-    let f11_4_t3 = L::load(cpu, load(&a[1809]));
-    let f11_4_0 = f11_4_t3 + (f11_1_t10 - f11_4_t6) - wd11_t1;
-    let f11_4_1 = wd11_0 + (f11_3_t1 + (f11_1_t8 - f11_4_t7));
-    let n4762 = e11_1.madd(f11_4_1, e11_0 * f11_4_0);
-    store(&a[2086], n4762.store());
-    let f11_5_2 = wd11_0 + (f11_1_t8 - f11_3_t1);
-    store(&a[2087], f11_5_2.store());
-    let f11_6_2 = L::c(cpu, 2.0).madd(f11_1_t10, -wd11_t1);
-    store(&a[2088], f11_6_2.store());
-    let f11_7_5 = wd11_t1 + f11_4_t6;
-    store(&a[2089], f11_7_5.store());
-    let f11_8_5 = wd11_0 - f11_4_t7;
-    store(&a[2090], f11_8_5.store());
-    let f11_9_4 = f11_3_t1 - f11_1_t8 - wd11_0;
-    store(&a[2091], f11_9_4.store());
-    let a11_3 = L::load(cpu, load(&a[450]));
-    let a11_2 = L::load(cpu, load(&a[449]));
-    let a11_1 = L::load(cpu, load(&a[448]));
-    let a11_4 = L::load(cpu, load(&a[451]));
-    let n5573 = a11_4
-        .madd(f11_4_1, (-a11_3).madd(f11_1_1, a11_2.madd(f11_2_1, a11_1 * f11_1_1)));
-    store(&a[2092], n5573.store());
-    let f11_5_0 = L::load(cpu, load(&a[1876]));
-    let a11_5 = L::load(cpu, load(&a[452]));
-    let n5578 = a11_5
-        .madd(
-            f11_5_0,
-            a11_4
-                .madd(f11_4_0, a11_3.madd(f11_3_0, a11_2.madd(f11_2_0, a11_1 * f11_1_0))),
-        );
-    store(&a[2093], n5578.store());
-    let a11_7 = L::load(cpu, load(&a[454]));
-    let a11_8 = L::load(cpu, load(&a[455]));
-    let n5609 = a11_8.madd(f11_8_5, a11_7 * f11_7_5);
-    store(&a[2094], n5609.store());
+    let w9_5 = L::load(cpu, load(&a[1626]));
+    let v9_5 = L::load(cpu, load(&a[1624]));
+    let ebar9_5 = w9_5 - v9_5;
+    let p9_1 = L::load(cpu, load(&a[228]));
+    let f9_1_2 = L::load(cpu, load(&a[1794]));
+    let ebar9_2 = L::load(cpu, load(&a[1792]));
+    let n3710 = L::load(cpu, load(&a[1795]));
+    let adot9_1 = p9_1 * (ebar9_2.madd(f9_1_2, n3710));
+    store(&a[610], adot9_1.store());
+    let p9_2 = L::load(cpu, load(&a[229]));
+    let f9_2_2 = L::load(cpu, load(&a[1796]));
+    let f9_2_1 = L::load(cpu, load(&a[1797]));
+    let ebar9_1 = L::load(cpu, load(&a[870]));
+    let n3718 = L::load(cpu, load(&a[1798]));
+    let adot9_2 = p9_2 * (ebar9_2.madd(f9_2_2, ebar9_1.madd(f9_2_1, n3718)));
+    store(&a[611], adot9_2.store());
+    let p9_3 = L::load(cpu, load(&a[230]));
+    let f9_3_2 = L::load(cpu, load(&a[1799]));
+    let n3731 = L::load(cpu, load(&a[1800]));
+    let adot9_3 = p9_3 * (ebar9_2.madd(f9_3_2, n3731));
+    store(&a[612], adot9_3.store());
+    let p9_4 = L::load(cpu, load(&a[231]));
+    let f9_4_2 = L::load(cpu, load(&a[1801]));
+    let f9_4_1 = L::load(cpu, load(&a[1802]));
+    let n3751 = L::load(cpu, load(&a[1803]));
+    let adot9_4 = p9_4 * (ebar9_2.madd(f9_4_2, ebar9_1.madd(f9_4_1, n3751)));
+    store(&a[613], adot9_4.store());
+    let p9_5 = L::load(cpu, load(&a[232]));
+    let f9_5_2 = L::load(cpu, load(&a[1806]));
+    let f9_5_1 = L::load(cpu, load(&a[1804]));
+    let n3769 = L::load(cpu, load(&a[1807]));
+    let adot9_5 = p9_5 * (ebar9_2.madd(f9_5_2, ebar9_1.madd(f9_5_1, n3769)));
+    store(&a[614], adot9_5.store());
+    let p9_7 = L::load(cpu, load(&a[234]));
+    let f9_7_5 = L::load(cpu, load(&a[1809]));
+    let f9_5_0 = L::load(cpu, load(&a[1805]));
+    let ebar9_4 = L::load(cpu, load(&a[1315]));
+    let f9_7_3 = L::load(cpu, load(&a[1808]));
+    let ebar9_3 = L::load(cpu, load(&a[1627]));
+    let f9_8_0 = L::load(cpu, load(&a[1840]));
+    let n3850 = L::load(cpu, load(&a[1842]));
+    let f9_7_2 = L::load(cpu, load(&a[1841]));
+    let adot9_7 = p9_7
+        * (ebar9_5
+            .madd(
+                f9_7_5,
+                ebar9_4
+                    .madd(
+                        f9_5_0,
+                        ebar9_3
+                            .madd(
+                                f9_7_3,
+                                ebar9_2.madd(f9_7_2, -(ebar9_1.madd(f9_8_0, n3850))),
+                            ),
+                    ),
+            ));
+    store(&a[616], adot9_7.store());
+    let p9_8 = L::load(cpu, load(&a[235]));
+    let f9_8_5 = L::load(cpu, load(&a[1813]));
+    let f9_8_4 = L::load(cpu, load(&a[1811]));
+    let f9_8_3 = L::load(cpu, load(&a[1812]));
+    let n3912 = L::load(cpu, load(&a[1844]));
+    let adot9_8 = p9_8
+        * (ebar9_5.madd(f9_8_5, ebar9_4.madd(f9_8_4, ebar9_3.madd(f9_8_3, n3912))));
+    store(&a[617], adot9_8.store());
+    let p9_9 = L::load(cpu, load(&a[236]));
+    let f9_9_5 = L::load(cpu, load(&a[1814]));
+    let f9_9_4 = L::load(cpu, load(&a[1816]));
+    let f9_9_3 = L::load(cpu, load(&a[1815]));
+    let n3960 = L::load(cpu, load(&a[1845]));
+    let adot9_9 = p9_9
+        * (ebar9_5.madd(f9_9_5, ebar9_4.madd(f9_9_4, ebar9_3.madd(f9_9_3, n3960))));
+    store(&a[618], adot9_9.store());
+    let p9_10 = L::load(cpu, load(&a[237]));
+    let f9_10_3 = L::load(cpu, load(&a[1846]));
+    let n3998 = L::load(cpu, load(&a[1818]));
+    let adot9_10 = p9_10
+        * (ebar9_5.madd(f9_8_0, ebar9_4.madd(f9_7_2, ebar9_3.madd(f9_10_3, n3998))));
+    store(&a[619], adot9_10.store());
+    let w10_2 = L::load(cpu, load(&a[1270]));
+    let v10_2 = L::load(cpu, load(&a[1632]));
+    let ebar10_2 = w10_2 - v10_2;
+    let f10_2_2 = L::load(cpu, load(&a[2080]));
+    let adot10_1_t1 = ebar10_2 * f10_2_2;
+    let p10_1 = L::load(cpu, load(&a[238]));
+    let f10_1_1 = L::load(cpu, load(&a[2048]));
+    let ebar10_1 = L::load(cpu, load(&a[1272]));
+    let f10_1_0 = L::load(cpu, load(&a[2049]));
+    let ebar10_0 = L::load(cpu, load(&a[1857]));
+    let adot10_1 = p10_1 * (ebar10_1.madd(f10_1_1, ebar10_0 * f10_1_0) - adot10_1_t1);
+    store(&a[620], adot10_1.store());
+    let f10_3_0 = L::load(cpu, load(&a[2050]));
+    let adot10_2_t1 = ebar10_0 * f10_3_0;
+    let p10_2 = L::load(cpu, load(&a[239]));
+    let f10_2_1 = L::load(cpu, load(&a[2051]));
+    let adot10_2 = p10_2 * (adot10_1_t1 + (ebar10_1.madd(f10_2_1, -adot10_2_t1)));
+    store(&a[621], adot10_2.store());
+    let p10_3 = L::load(cpu, load(&a[240]));
+    let f10_3_2 = L::load(cpu, load(&a[2081]));
+    let f10_3_1 = L::load(cpu, load(&a[2052]));
+    let adot10_3 = p10_3 * (ebar10_2.madd(f10_3_2, ebar10_1.madd(f10_3_1, adot10_2_t1)));
+    store(&a[622], adot10_3.store());
+    let p10_4 = L::load(cpu, load(&a[241]));
+    let f10_4_2 = L::load(cpu, load(&a[2082]));
+    let f10_4_1 = L::load(cpu, load(&a[2054]));
+    let f10_4_0 = L::load(cpu, load(&a[2053]));
+    let adot10_4 = p10_4
+        * (ebar10_2.madd(f10_4_2, ebar10_1.madd(f10_4_1, ebar10_0 * f10_4_0)));
+    store(&a[623], adot10_4.store());
+    let p10_5 = L::load(cpu, load(&a[242]));
+    let f10_5_2 = L::load(cpu, load(&a[1873]));
+    let f10_5_1 = L::load(cpu, load(&a[2083]));
+    let f10_5_0 = L::load(cpu, load(&a[2084]));
+    let adot10_5 = p10_5
+        * (ebar10_2.madd(f10_5_2, ebar10_1.madd(f10_5_1, ebar10_0 * f10_5_0)));
+    store(&a[624], adot10_5.store());
+    let p10_6 = L::load(cpu, load(&a[243]));
+    let f10_6_2 = L::load(cpu, load(&a[2055]));
+    let f10_6_1 = L::load(cpu, load(&a[2085]));
+    let f10_6_0 = L::load(cpu, load(&a[1874]));
+    let adot10_6 = p10_6
+        * (ebar10_2.madd(f10_6_2, ebar10_1.madd(f10_6_1, ebar10_0 * f10_6_0)));
+    store(&a[625], adot10_6.store());
+    let p10_7 = L::load(cpu, load(&a[244]));
+    let f10_7_5 = L::load(cpu, load(&a[2056]));
+    let ebar10_5 = L::load(cpu, load(&a[1858]));
+    let f10_7_4 = L::load(cpu, load(&a[2086]));
+    let f10_7_3 = L::load(cpu, load(&a[1875]));
+    let ebar10_3 = L::load(cpu, load(&a[1653]));
+    let f10_7_2 = L::load(cpu, load(&a[1878]));
+    let f10_7_1 = L::load(cpu, load(&a[1877]));
+    let adot10_7 = p10_7
+        * (ebar10_5
+            .madd(
+                f10_7_5,
+                ebar9_5
+                    .madd(
+                        f10_7_4,
+                        ebar10_3
+                            .madd(f10_7_3, ebar10_2.madd(f10_7_2, ebar10_1 * f10_7_1)),
+                    ),
+            ));
+    store(&a[626], adot10_7.store());
+    let p10_8 = L::load(cpu, load(&a[245]));
+    let f10_8_4 = L::load(cpu, load(&a[2087]));
+    let f10_8_3 = L::load(cpu, load(&a[2089]));
+    let f10_8_2 = L::load(cpu, load(&a[2088]));
+    let f10_9_2 = L::load(cpu, load(&a[1655]));
+    let f10_8_0 = L::load(cpu, load(&a[1881]));
+    let adot10_8 = p10_8
+        * (ebar10_5
+            .madd(
+                f10_4_1,
+                ebar9_5
+                    .madd(
+                        f10_8_4,
+                        ebar10_3
+                            .madd(
+                                f10_8_3,
+                                ebar10_2
+                                    .madd(
+                                        f10_8_2,
+                                        (-ebar10_1).madd(f10_9_2, ebar10_0 * f10_8_0),
+                                    ),
+                            ),
+                    ),
+            ));
+    store(&a[627], adot10_8.store());
+    let p10_9 = L::load(cpu, load(&a[246]));
+    let f10_9_5 = L::load(cpu, load(&a[2090]));
+    let f10_9_4 = L::load(cpu, load(&a[1883]));
+    let f10_9_3 = L::load(cpu, load(&a[2057]));
+    let f10_9_t2 = L::load(cpu, load(&a[1882]));
+    let f10_9_1 = L::load(cpu, load(&a[2091]));
+    let adot10_9 = p10_9
+        * (ebar10_5
+            .madd(
+                f10_9_5,
+                ebar9_5
+                    .madd(
+                        f10_9_4,
+                        ebar10_3
+                            .madd(
+                                f10_9_3,
+                                ebar10_2
+                                    .madd(
+                                        f10_9_2,
+                                        (-ebar10_0).madd(f10_9_t2, ebar10_1 * f10_9_1),
+                                    ),
+                            ),
+                    ),
+            ));
+    store(&a[628], adot10_9.store());
+    let p10_10 = L::load(cpu, load(&a[247]));
+    let f10_10_4 = L::load(cpu, load(&a[1885]));
+    let n4456 = L::load(cpu, load(&a[1886]));
+    let adot10_10 = p10_10
+        * (ebar10_5
+            .madd(f10_8_0, ebar9_5.madd(f10_10_4, ebar10_3.madd(f10_9_1, n4456))));
+    store(&a[629], adot10_10.store());
 }
-/// Task 51 `f_11^1,4..10+F_11`: 45 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 51 `f_12^1,4..5,7..10+F_12+tau_12+…`: 71 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -5660,64 +5808,130 @@ fn task_51_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_51_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w11_4 = L::load(cpu, load(&a[1651]));
-    let f11_1_t3 = L::load(cpu, load(&a[1800]));
-    let f11_1_t14 = w11_4 * f11_1_t3;
-    let f11_1_t5 = L::load(cpu, load(&a[1932]));
-    let f11_1_t7 = L::load(cpu, load(&a[1802]));
-    let f11_1_t15 = f11_1_t5 * f11_1_t7;
-    let w11_t1 = L::load(cpu, load(&a[1793]));
-    let f11_1_t2 = L::load(cpu, load(&a[1799]));
-    let f11_4_t1 = w11_t1 * f11_1_t2;
-    let f11_4_t4 = L::c(cpu, 2.0) * f11_4_t1;
-    let f11_4_t2 = L::load(cpu, load(&a[1808]));
-    let f11_4_t5 = L::c(cpu, 2.0) * f11_4_t2;
-    let f11_4_2 = f11_4_t4 + f11_4_t5;
-    store(&a[2096], f11_4_2.store());
-    let w11_2 = L::load(cpu, load(&a[1163]));
-    let f11_5_t1 = w11_2 * f11_1_t3;
-    let f11_5_1 = L::c(cpu, 2.0).madd(f11_5_t1, -f11_4_t5);
-    store(&a[2097], f11_5_1.store());
-    let f11_6_t1 = f11_1_t3 * f11_1_t7;
-    let f11_6_0 = f11_6_t1 + (L::c(cpu, -2.0).madd(f11_4_t1, -f11_5_t1));
-    store(&a[2098], f11_6_0.store());
-    let f11_7_3 = f11_6_t1 + (f11_4_t4 - f11_5_t1);
-    store(&a[2099], f11_7_3.store());
-    let w10_5 = L::load(cpu, load(&a[1645]));
-    let f11_8_t1 = w10_5 * f11_1_t3;
-    let f11_8_4 = f11_6_t1 + (L::c(cpu, -2.0).madd(f11_4_t2, -f11_5_t1));
-    store(&a[2100], f11_8_4.store());
-    let f11_8_t2 = L::c(cpu, 2.0) * f11_1_t15;
-    let n4691 = L::load(cpu, load(&a[1806]));
-    let f11_8_t3 = L::c(cpu, 2.0) * n4691;
-    let wd11_3 = L::load(cpu, load(&a[2048]));
-    let f11_8_2 = f11_8_t3 - (f11_1_t14 + f11_8_t2) - f11_8_t1 - wd11_3;
-    store(&a[2101], f11_8_2.store());
-    let f11_9_5 = f11_4_t4 - f11_4_t5;
-    store(&a[2102], f11_9_5.store());
-    let f11_9_1 = wd11_3
-        + ((-w11_2).madd(f11_1_t5, f11_8_t1 + (f11_1_t14 + f11_1_t15 - f11_8_t3)));
-    store(&a[2103], f11_9_1.store());
-    let f11_10_3 = wd11_3 + (f11_8_t2 - f11_8_t3);
-    store(&a[2104], f11_10_3.store());
-    let n5568 = L::load(cpu, load(&a[1890]));
-    let a11_4 = L::load(cpu, load(&a[451]));
-    let n5574 = a11_4.madd(f11_4_2, n5568);
-    store(&a[2105], n5574.store());
-    let n5593 = L::load(cpu, load(&a[1891]));
-    let a11_8 = L::load(cpu, load(&a[455]));
-    let n5608 = a11_8.madd(f11_8_4, n5593);
-    store(&a[2106], n5608.store());
-    let f11_9_3 = L::load(cpu, load(&a[1843]));
-    let a11_9 = L::load(cpu, load(&a[456]));
-    let f11_8_3 = L::load(cpu, load(&a[1878]));
-    let a11_7 = L::load(cpu, load(&a[454]));
-    let a11_10 = L::load(cpu, load(&a[457]));
-    let n5625 = a11_10
-        .madd(f11_10_3, a11_9.madd(f11_9_3, a11_8.madd(f11_8_3, a11_7 * f11_7_3)));
-    store(&a[2107], n5625.store());
+    let n4988 = L::load(cpu, load(&a[2022]));
+    let wd12_t4 = L::load(cpu, load(&a[1887]));
+    let X12_01 = L::load(cpu, load(&a[1288]));
+    let wd12_3 = X12_01.madd(wd12_t4, n4988);
+    let wd12_t9 = L::load(cpu, load(&a[1888]));
+    let wd12_t8 = L::load(cpu, load(&a[2023]));
+    let wd12_4 = wd12_t9 - wd12_t8;
+    let wd12_0 = L::load(cpu, load(&a[1709]));
+    let n5018 = L::load(cpu, load(&a[1970]));
+    let f12_1_0 = wd12_0 - n5018;
+    store(&a[2112], f12_1_0.store());
+    let f12_1_t9 = L::load(cpu, load(&a[1969]));
+    let f12_4_1 = (-L::c(cpu, 2.0)).madd(f12_1_t9, wd12_0);
+    store(&a[2113], f12_4_1.store());
+    let f12_5_t3 = L::load(cpu, load(&a[1976]));
+    let f12_5_2 = wd12_0 - f12_5_t3;
+    store(&a[2114], f12_5_2.store());
+    let n5187 = L::load(cpu, load(&a[2025]));
+    let f12_7_2 = wd12_4 + n5187;
+    store(&a[2115], f12_7_2.store());
+    let n5243 = L::load(cpu, load(&a[2029]));
+    let f12_8_2 = n5243 - wd12_3;
+    store(&a[2116], f12_8_2.store());
+    let n5290 = L::load(cpu, load(&a[2032]));
+    let f12_9_0 = n5290 + (wd12_t8 - wd12_t9);
+    store(&a[2117], f12_9_0.store());
+    let n5293 = L::load(cpu, load(&a[2033]));
+    let f12_9_1 = wd12_3 + n5293;
+    store(&a[2118], f12_9_1.store());
+    let n5295 = L::load(cpu, load(&a[1710]));
+    let f12_9_4 = f12_5_t3 + n5295;
+    store(&a[2119], f12_9_4.store());
+    let n5342 = L::load(cpu, load(&a[2035]));
+    let f12_10_3 = wd12_3 + n5342;
+    store(&a[2120], f12_10_3.store());
+    let n5343 = L::load(cpu, load(&a[2036]));
+    let f12_10_4 = wd12_4 + n5343;
+    store(&a[2121], f12_10_4.store());
+    let a12_7 = L::load(cpu, load(&a[464]));
+    let f12_6_2 = L::load(cpu, load(&a[1996]));
+    let a12_6 = L::load(cpu, load(&a[463]));
+    let a12_5 = L::load(cpu, load(&a[462]));
+    let n5374 = L::load(cpu, load(&a[2002]));
+    let a12_8 = L::load(cpu, load(&a[465]));
+    let n5404 = a12_8
+        .madd(
+            f12_8_2,
+            a12_7.madd(f12_7_2, a12_6.madd(f12_6_2, a12_5.madd(f12_5_2, n5374))),
+        );
+    store(&a[2122], n5404.store());
+    let f12_8_0 = L::load(cpu, load(&a[2030]));
+    let f12_6_0 = L::load(cpu, load(&a[1994]));
+    let f12_5_0 = L::load(cpu, load(&a[1992]));
+    let f12_4_0 = L::load(cpu, load(&a[1990]));
+    let a12_4 = L::load(cpu, load(&a[461]));
+    let f12_3_0 = L::load(cpu, load(&a[1989]));
+    let a12_3 = L::load(cpu, load(&a[460]));
+    let f12_2_0 = L::load(cpu, load(&a[1988]));
+    let a12_2 = L::load(cpu, load(&a[459]));
+    let a12_1 = L::load(cpu, load(&a[458]));
+    let a12_9 = L::load(cpu, load(&a[466]));
+    let F12_0 = a12_9
+        .madd(
+            f12_9_0,
+            a12_8
+                .madd(
+                    f12_8_0,
+                    a12_6
+                        .madd(
+                            f12_6_0,
+                            a12_5
+                                .madd(
+                                    f12_5_0,
+                                    a12_4
+                                        .madd(
+                                            f12_4_0,
+                                            a12_3.madd(f12_3_0, a12_2.madd(f12_2_0, a12_1 * f12_1_0)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[2123], F12_0.store());
+    let f12_9_2 = L::load(cpu, load(&a[2027]));
+    let f12_7_1 = L::load(cpu, load(&a[2026]));
+    let f12_6_1 = L::load(cpu, load(&a[1995]));
+    let f12_5_1 = L::load(cpu, load(&a[1975]));
+    let n5367 = L::load(cpu, load(&a[2001]));
+    let F12_1 = a12_9
+        .madd(
+            f12_9_1,
+            (-a12_8)
+                .madd(
+                    f12_9_2,
+                    a12_7
+                        .madd(
+                            f12_7_1,
+                            a12_6
+                                .madd(
+                                    f12_6_1,
+                                    a12_5.madd(f12_5_1, a12_4.madd(f12_4_1, n5367)),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[2124], F12_1.store());
+    let f12_9_3 = L::load(cpu, load(&a[2000]));
+    let f12_8_t4 = L::load(cpu, load(&a[1999]));
+    let n5389 = L::load(cpu, load(&a[2037]));
+    let a12_10 = L::load(cpu, load(&a[467]));
+    let F12_3 = a12_10
+        .madd(f12_10_3, a12_9.madd(f12_9_3, (-a12_8).madd(f12_8_t4, n5389)));
+    let f12_8_4 = L::load(cpu, load(&a[2028]));
+    let n5390 = L::load(cpu, load(&a[2003]));
+    let F12_4 = a12_10.madd(f12_10_4, a12_9.madd(f12_9_4, a12_8.madd(f12_8_4, n5390)));
+    let X12_00 = L::load(cpu, load(&a[1289]));
+    let n5431 = (-X12_01).madd(F12_1, X12_00 * F12_0);
+    store(&a[2125], n5431.store());
+    let n5438 = (-X12_01).madd(F12_4, X12_00 * F12_3);
+    store(&a[2126], n5438.store());
+    let n5441 = X12_00.madd(F12_4, X12_01 * F12_3);
+    store(&a[2127], n5441.store());
 }
-/// Task 52 `F_11..12+tau_11..12+…`: 68 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 52 `f_11^1..2,4..5+tau_11..12+F_10..11+…`: 46 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -5732,80 +5946,48 @@ fn task_52_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_52_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd12 = L::load(cpu, load(&a[83]));
-    let qdr12 = L::load(cpu, load(&a[1136]));
-    let s12 = qd12 - qdr12;
-    let wd12_4 = L::load(cpu, load(&a[2049]));
-    let w12_0 = L::load(cpu, load(&a[1814]));
-    let f11_1_t6 = L::load(cpu, load(&a[1801]));
-    let f12_7_t3 = L::load(cpu, load(&a[2050]));
-    let f12_1_t17 = L::load(cpu, load(&a[1879]));
-    let f12_7_2 = wd12_4 + ((-f11_1_t6).madd(w12_0, f12_1_t17 + f12_7_t3));
-    store(&a[2112], f12_7_2.store());
-    let f12_9_2 = L::load(cpu, load(&a[2004]));
-    let a12_8 = L::load(cpu, load(&a[465]));
-    let n5501 = L::load(cpu, load(&a[2071]));
-    let f12_9_1 = L::load(cpu, load(&a[2053]));
-    let a12_9 = L::load(cpu, load(&a[466]));
-    let F12_1 = a12_9.madd(f12_9_1, (-a12_8).madd(f12_9_2, n5501));
-    let f12_8_2 = L::load(cpu, load(&a[2051]));
-    let a12_7 = L::load(cpu, load(&a[464]));
-    let f12_6_2 = L::load(cpu, load(&a[1851]));
-    let a12_6 = L::load(cpu, load(&a[463]));
-    let f12_5_2 = L::load(cpu, load(&a[1850]));
-    let a12_5 = L::load(cpu, load(&a[462]));
-    let f12_4_2 = L::load(cpu, load(&a[1999]));
-    let a12_4 = L::load(cpu, load(&a[461]));
-    let n5477 = L::load(cpu, load(&a[1888]));
-    let f12_10_2 = L::load(cpu, load(&a[2007]));
-    let a12_10 = L::load(cpu, load(&a[467]));
-    let F12_2 = a12_10
-        .madd(
-            f12_10_2,
-            a12_9
-                .madd(
-                    f12_9_2,
-                    a12_8
-                        .madd(
-                            f12_8_2,
-                            a12_7
-                                .madd(
-                                    f12_7_2,
-                                    a12_6
-                                        .madd(
-                                            f12_6_2,
-                                            a12_5.madd(f12_5_2, a12_4.madd(f12_4_2, n5477)),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    let kd12 = L::load(cpu, load(&a[259]));
-    let tau12 = (-kd12).madd(s12, F12_2);
-    store(&a[641], tau12.store());
-    let X12_01 = L::load(cpu, load(&a[1165]));
-    let F12_0 = L::load(cpu, load(&a[2072]));
-    let X12_00 = L::load(cpu, load(&a[1166]));
-    let f11_9_0 = L::load(cpu, load(&a[2031]));
+    let qd11 = L::load(cpu, load(&a[82]));
+    let qdr11 = L::load(cpu, load(&a[1264]));
+    let s11 = qd11 - qdr11;
+    let v11_t1 = L::load(cpu, load(&a[1634]));
+    let w11_t1 = L::load(cpu, load(&a[1278]));
+    let ebar11_1 = v11_t1 - w11_t1;
+    store(&a[2128], ebar11_1.store());
+    let f11_1_t10 = L::load(cpu, load(&a[1907]));
+    let f11_1_t11 = L::load(cpu, load(&a[1908]));
+    let f11_1_1 = f11_1_t10 + f11_1_t11;
+    let adot11_1_t1 = ebar11_1 * f11_1_1;
+    store(&a[2129], adot11_1_t1.store());
+    let wd11_t1 = L::load(cpu, load(&a[1700]));
+    let f11_2_1 = f11_1_t10 - f11_1_t11 - wd11_t1;
+    store(&a[2130], f11_2_1.store());
+    let wd11_0 = L::load(cpu, load(&a[1701]));
+    let f11_4_t7 = L::load(cpu, load(&a[1918]));
+    let f11_1_t8 = L::load(cpu, load(&a[1906]));
+    let f11_3_t1 = L::load(cpu, load(&a[1913]));
+    let f11_4_1 = wd11_0 + (f11_3_t1 + (f11_1_t8 - f11_4_t7));
+    store(&a[2131], f11_4_1.store());
+    let f11_5_t1 = L::load(cpu, load(&a[1920]));
+    let f11_4_t5 = L::load(cpu, load(&a[1916]));
+    let f11_5_1 = L::c(cpu, 2.0).madd(f11_5_t1, -f11_4_t5);
+    store(&a[2132], f11_5_1.store());
+    let F12_1 = L::load(cpu, load(&a[2124]));
+    let X12_00 = L::load(cpu, load(&a[1289]));
+    let F12_0 = L::load(cpu, load(&a[2123]));
+    let X12_01 = L::load(cpu, load(&a[1288]));
+    let f11_9_1 = L::load(cpu, load(&a[2093]));
     let a11_9 = L::load(cpu, load(&a[456]));
-    let f11_8_0 = L::load(cpu, load(&a[2064]));
+    let f11_8_1 = L::load(cpu, load(&a[2058]));
     let a11_8 = L::load(cpu, load(&a[455]));
-    let f11_8_1 = L::load(cpu, load(&a[1810]));
+    let f11_8_0 = L::load(cpu, load(&a[2059]));
     let a11_7 = L::load(cpu, load(&a[454]));
-    let f11_6_0 = L::load(cpu, load(&a[2098]));
+    let f11_6_1 = L::load(cpu, load(&a[1924]));
     let a11_6 = L::load(cpu, load(&a[453]));
-    let n5578 = L::load(cpu, load(&a[2093]));
-    let F11_0 = (-X12_01).madd(F12_1, X12_00 * F12_0)
-        + (a11_9
-            .madd(
-                f11_9_0,
-                a11_8.madd(f11_8_0, (-a11_7).madd(f11_8_1, a11_6.madd(f11_6_0, n5578))),
-            ));
-    let f11_9_1 = L::load(cpu, load(&a[2103]));
-    let f11_6_1 = L::load(cpu, load(&a[1877]));
-    let f11_5_1 = L::load(cpu, load(&a[2097]));
     let a11_5 = L::load(cpu, load(&a[452]));
-    let n5573 = L::load(cpu, load(&a[2092]));
+    let a11_4 = L::load(cpu, load(&a[451]));
+    let a11_3 = L::load(cpu, load(&a[450]));
+    let a11_2 = L::load(cpu, load(&a[449]));
+    let a11_1 = L::load(cpu, load(&a[448]));
     let F11_1 = X12_00.madd(F12_1, X12_01 * F12_0)
         + (a11_9
             .madd(
@@ -5816,40 +5998,48 @@ fn task_52_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         (-a11_7)
                             .madd(
                                 f11_8_0,
-                                a11_6.madd(f11_6_1, a11_5.madd(f11_5_1, n5573)),
+                                a11_6
+                                    .madd(
+                                        f11_6_1,
+                                        a11_5
+                                            .madd(
+                                                f11_5_1,
+                                                a11_4
+                                                    .madd(
+                                                        f11_4_1,
+                                                        (-a11_3).madd(f11_1_1, a11_2.madd(f11_2_1, a11_1 * f11_1_1)),
+                                                    ),
+                                            ),
+                                    ),
                             ),
                     ),
             ));
-    store(&a[2113], F11_1.store());
-    let f11_10_2 = L::load(cpu, load(&a[1989]));
-    let a11_10 = L::load(cpu, load(&a[457]));
-    let f11_8_2 = L::load(cpu, load(&a[2101]));
-    let f11_7_2 = L::load(cpu, load(&a[2030]));
-    let f11_6_2 = L::load(cpu, load(&a[2088]));
-    let f11_5_2 = L::load(cpu, load(&a[2087]));
-    let n5574 = L::load(cpu, load(&a[2105]));
-    let F11_2 = F12_2
-        + (a11_10
-            .madd(
-                f11_10_2,
-                a11_8
-                    .madd(
-                        f11_8_2,
-                        a11_7
-                            .madd(
-                                f11_7_2,
-                                a11_6.madd(f11_6_2, a11_5.madd(f11_5_2, n5574)),
-                            ),
-                    ),
-            ));
-    let X11_00 = L::load(cpu, load(&a[1154]));
-    let X11_01 = L::load(cpu, load(&a[1153]));
-    let n5637 = (-X11_01).madd(F11_2, X11_00 * F11_0);
-    store(&a[2114], n5637.store());
-    let n5648 = X11_00.madd(F11_2, X11_01 * F11_0);
-    store(&a[2115], n5648.store());
+    let kd11 = L::load(cpu, load(&a[258]));
+    let tau11 = -(kd11.madd(s11, F11_1));
+    store(&a[640], tau11.store());
+    let f10_9_2 = L::load(cpu, load(&a[1655]));
+    let a10_9 = L::load(cpu, load(&a[434]));
+    let f10_8_2 = L::load(cpu, load(&a[2088]));
+    let a10_8 = L::load(cpu, load(&a[433]));
+    let f10_7_2 = L::load(cpu, load(&a[1878]));
+    let a10_7 = L::load(cpu, load(&a[432]));
+    let f10_6_2 = L::load(cpu, load(&a[2055]));
+    let a10_6 = L::load(cpu, load(&a[431]));
+    let f10_5_2 = L::load(cpu, load(&a[1873]));
+    let a10_5 = L::load(cpu, load(&a[430]));
+    let n5577 = L::load(cpu, load(&a[2096]));
+    let F10_2 = a10_9
+        .madd(
+            f10_9_2,
+            a10_8
+                .madd(
+                    f10_8_2,
+                    a10_7.madd(f10_7_2, a10_6.madd(f10_6_2, a10_5.madd(f10_5_2, n5577))),
+                ),
+        ) - F11_1;
+    store(&a[2133], F10_2.store());
 }
-/// Task 53 `F_9..11+tau_9..11+…`: 56 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 53 `adot_12^1,4..5,7..10+…`: 65 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -5864,108 +6054,122 @@ fn task_53_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_53_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd10_0 = L::load(cpu, load(&a[1374]));
-    let f10_1_t8 = L::load(cpu, load(&a[1652]));
-    let f10_4_1 = L::c(cpu, 2.0).madd(f10_1_t8, wd10_0);
-    store(&a[2128], f10_4_1.store());
-    let n5547 = L::load(cpu, load(&a[2074]));
-    let n5625 = L::load(cpu, load(&a[2107]));
-    let F11_3 = n5547 + n5625;
-    let n5550 = L::load(cpu, load(&a[2075]));
-    let f11_7_2 = L::load(cpu, load(&a[2030]));
-    let a11_10 = L::load(cpu, load(&a[457]));
-    let f11_9_4 = L::load(cpu, load(&a[2091]));
-    let a11_9 = L::load(cpu, load(&a[456]));
-    let n5608 = L::load(cpu, load(&a[2106]));
-    let F11_4 = n5550 + (a11_10.madd(f11_7_2, a11_9.madd(f11_9_4, n5608)));
-    let F12_5 = L::load(cpu, load(&a[2073]));
-    let f11_8_0 = L::load(cpu, load(&a[2064]));
-    let f11_9_5 = L::load(cpu, load(&a[2102]));
-    let n5609 = L::load(cpu, load(&a[2094]));
-    let F11_5 = F12_5 + (a11_10.madd(f11_8_0, a11_9.madd(f11_9_5, n5609)));
-    let X11_01 = L::load(cpu, load(&a[1153]));
-    let tau11_t1 = X11_01 * F11_3;
-    store(&a[2129], tau11_t1.store());
-    let X11_00 = L::load(cpu, load(&a[1154]));
-    let tau11_t2 = X11_00 * F11_5;
-    store(&a[2130], tau11_t2.store());
-    let tau11_t3 = X11_00 * F11_3;
-    store(&a[2131], tau11_t3.store());
-    let tau11_t4 = X11_01 * F11_5;
-    store(&a[2132], tau11_t4.store());
-    let f10_9_2 = L::load(cpu, load(&a[2024]));
-    let a10_8 = L::load(cpu, load(&a[433]));
-    let f10_7_1 = L::load(cpu, load(&a[2022]));
-    let a10_7 = L::load(cpu, load(&a[432]));
-    let f10_6_1 = L::load(cpu, load(&a[1926]));
-    let a10_6 = L::load(cpu, load(&a[431]));
-    let f10_5_1 = L::load(cpu, load(&a[1922]));
-    let a10_5 = L::load(cpu, load(&a[430]));
-    let a10_4 = L::load(cpu, load(&a[429]));
-    let n5679 = L::load(cpu, load(&a[1936]));
-    let f10_9_1 = L::load(cpu, load(&a[2028]));
-    let a10_9 = L::load(cpu, load(&a[434]));
-    let n5727 = a10_9
-        .madd(
-            f10_9_1,
-            (-a10_8)
-                .madd(
-                    f10_9_2,
-                    a10_7
-                        .madd(
-                            f10_7_1,
-                            a10_6
-                                .madd(
-                                    f10_6_1,
-                                    a10_5.madd(f10_5_1, a10_4.madd(f10_4_1, n5679)),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[2133], n5727.store());
-    let n5737 = L::load(cpu, load(&a[2034]));
-    let F10_3 = tau11_t3 - tau11_t4 + n5737;
-    let n5738 = L::load(cpu, load(&a[1966]));
-    let F10_4 = tau11_t1 + tau11_t2 + n5738;
-    let f10_8_0 = L::load(cpu, load(&a[2025]));
-    let a10_10 = L::load(cpu, load(&a[435]));
-    let f10_9_5 = L::load(cpu, load(&a[1930]));
-    let n5703 = L::load(cpu, load(&a[1937]));
-    let F10_5 = a10_10.madd(f10_8_0, a10_9.madd(f10_9_5, a10_8.madd(f10_4_1, n5703)))
-        - F11_4;
-    let X10_01 = L::load(cpu, load(&a[1027]));
-    let tau10_t1 = X10_01 * F10_3;
-    store(&a[2134], tau10_t1.store());
-    let X10_00 = L::load(cpu, load(&a[1028]));
-    let tau10_t2 = X10_00 * F10_5;
-    store(&a[2135], tau10_t2.store());
-    let tau10_t3 = X10_00 * F10_3;
-    store(&a[2136], tau10_t3.store());
-    let tau10_t4 = X10_01 * F10_5;
-    store(&a[2137], tau10_t4.store());
-    let n5766 = tau10_t3 + tau10_t4;
-    store(&a[2138], n5766.store());
-    let f9_7_2 = L::load(cpu, load(&a[1954]));
-    let a9_10 = L::load(cpu, load(&a[425]));
-    let n5836 = L::load(cpu, load(&a[1776]));
-    let F9_4 = tau10_t1 - tau10_t2 + (a9_10.madd(f9_7_2, n5836));
-    store(&a[2139], F9_4.store());
-    let f9_8_0 = L::load(cpu, load(&a[1953]));
-    let n5837 = L::load(cpu, load(&a[1777]));
-    let F9_5 = F10_4 + (a9_10.madd(f9_8_0, n5837));
-    store(&a[2140], F9_5.store());
-    let X9_01 = L::load(cpu, load(&a[1058]));
-    let n5860 = X9_01 * F9_4;
-    store(&a[2141], n5860.store());
-    let X9_00 = L::load(cpu, load(&a[1059]));
-    let tau9_t2 = X9_00 * F9_5;
-    store(&a[2142], tau9_t2.store());
-    let n5874 = X9_00 * F9_4;
-    store(&a[2143], n5874.store());
-    let tau9_t4 = X9_01 * F9_5;
-    store(&a[2144], tau9_t4.store());
+    let n4521 = L::load(cpu, load(&a[1658]));
+    let X11_00 = L::load(cpu, load(&a[1201]));
+    let w9_5 = L::load(cpu, load(&a[1626]));
+    let w11_5 = w9_5.madd(X11_00, n4521);
+    let v11_5 = L::load(cpu, load(&a[1699]));
+    let ebar11_5 = w11_5 - v11_5;
+    store(&a[2144], ebar11_5.store());
+    let n4954 = L::load(cpu, load(&a[1663]));
+    let X12_01 = L::load(cpu, load(&a[1288]));
+    let w11_4 = L::load(cpu, load(&a[1684]));
+    let w12_3 = w11_4.madd(X12_01, n4954);
+    let v12_3 = L::load(cpu, load(&a[1662]));
+    let ebar12_3 = w12_3 - v12_3;
+    let w12_4 = L::load(cpu, load(&a[2021]));
+    let v12_4 = L::load(cpu, load(&a[2020]));
+    let ebar12_4 = w12_4 - v12_4;
+    let p12_1 = L::load(cpu, load(&a[270]));
+    let f12_1_2 = L::load(cpu, load(&a[1987]));
+    let ebar12_2 = L::load(cpu, load(&a[1956]));
+    let f12_1_1 = L::load(cpu, load(&a[1986]));
+    let ebar12_1 = L::load(cpu, load(&a[1985]));
+    let f12_1_0 = L::load(cpu, load(&a[2112]));
+    let ebar12_0 = L::load(cpu, load(&a[1984]));
+    let adot12_1 = p12_1
+        * (ebar12_2.madd(f12_1_2, ebar12_1.madd(f12_1_1, ebar12_0 * f12_1_0)));
+    store(&a[652], adot12_1.store());
+    let p12_4 = L::load(cpu, load(&a[273]));
+    let f12_4_2 = L::load(cpu, load(&a[1973]));
+    let f12_4_1 = L::load(cpu, load(&a[2113]));
+    let n5095 = L::load(cpu, load(&a[1991]));
+    let adot12_4 = p12_4 * (ebar12_2.madd(f12_4_2, ebar12_1.madd(f12_4_1, n5095)));
+    store(&a[655], adot12_4.store());
+    let p12_5 = L::load(cpu, load(&a[274]));
+    let f12_5_2 = L::load(cpu, load(&a[2114]));
+    let f12_5_1 = L::load(cpu, load(&a[1975]));
+    let n5114 = L::load(cpu, load(&a[1993]));
+    let adot12_5 = p12_5 * (ebar12_2.madd(f12_5_2, ebar12_1.madd(f12_5_1, n5114)));
+    store(&a[656], adot12_5.store());
+    let p12_7 = L::load(cpu, load(&a[276]));
+    let f12_7_5 = L::load(cpu, load(&a[1998]));
+    let f12_7_4 = L::load(cpu, load(&a[1997]));
+    let f12_7_3 = L::load(cpu, load(&a[2024]));
+    let f12_7_2 = L::load(cpu, load(&a[2115]));
+    let f12_7_1 = L::load(cpu, load(&a[2026]));
+    let adot12_7 = p12_7
+        * (ebar11_5
+            .madd(
+                f12_7_5,
+                ebar12_4
+                    .madd(
+                        f12_7_4,
+                        ebar12_3
+                            .madd(f12_7_3, ebar12_2.madd(f12_7_2, ebar12_1 * f12_7_1)),
+                    ),
+            ));
+    store(&a[658], adot12_7.store());
+    let p12_8 = L::load(cpu, load(&a[277]));
+    let f12_8_4 = L::load(cpu, load(&a[2028]));
+    let f12_8_t4 = L::load(cpu, load(&a[1999]));
+    let f12_8_2 = L::load(cpu, load(&a[2116]));
+    let f12_9_2 = L::load(cpu, load(&a[2027]));
+    let f12_8_0 = L::load(cpu, load(&a[2030]));
+    let adot12_8 = p12_8
+        * (ebar11_5
+            .madd(
+                f12_4_1,
+                ebar12_4
+                    .madd(
+                        f12_8_4,
+                        (-ebar12_3)
+                            .madd(
+                                f12_8_t4,
+                                ebar12_2
+                                    .madd(
+                                        f12_8_2,
+                                        (-ebar12_1).madd(f12_9_2, ebar12_0 * f12_8_0),
+                                    ),
+                            ),
+                    ),
+            ));
+    store(&a[659], adot12_8.store());
+    let p12_9 = L::load(cpu, load(&a[278]));
+    let f12_9_5 = L::load(cpu, load(&a[2031]));
+    let f12_9_4 = L::load(cpu, load(&a[2119]));
+    let f12_9_3 = L::load(cpu, load(&a[2000]));
+    let f12_9_1 = L::load(cpu, load(&a[2118]));
+    let f12_9_0 = L::load(cpu, load(&a[2117]));
+    let adot12_9 = p12_9
+        * (ebar11_5
+            .madd(
+                f12_9_5,
+                ebar12_4
+                    .madd(
+                        f12_9_4,
+                        ebar12_3
+                            .madd(
+                                f12_9_3,
+                                ebar12_2
+                                    .madd(f12_9_2, ebar12_1.madd(f12_9_1, ebar12_0 * f12_9_0)),
+                            ),
+                    ),
+            ));
+    store(&a[660], adot12_9.store());
+    let p12_10 = L::load(cpu, load(&a[279]));
+    let f12_10_4 = L::load(cpu, load(&a[2121]));
+    let f12_10_3 = L::load(cpu, load(&a[2120]));
+    let f12_10_2 = L::load(cpu, load(&a[2034]));
+    let adot12_10 = p12_10
+        * (ebar11_5
+            .madd(
+                f12_8_0,
+                ebar12_4.madd(f12_10_4, ebar12_3.madd(f12_10_3, ebar12_2 * f12_10_2)),
+            ));
+    store(&a[661], adot12_10.store());
 }
-/// Task 54 `tau_9..11+F_9..10+…`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 54 `F_10..11+…`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -5980,43 +6184,58 @@ fn task_54_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_54_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd11 = L::load(cpu, load(&a[82]));
-    let qdr11 = L::load(cpu, load(&a[1344]));
-    let s11 = qd11 - qdr11;
-    let kd11 = L::load(cpu, load(&a[258]));
-    let F11_1 = L::load(cpu, load(&a[2113]));
-    let tau11 = -(kd11.madd(s11, F11_1));
-    store(&a[640], tau11.store());
-    let tau11_t2 = L::load(cpu, load(&a[2130]));
-    let tau11_t1 = L::load(cpu, load(&a[2129]));
-    let n5637 = L::load(cpu, load(&a[2114]));
-    let n5736 = L::load(cpu, load(&a[2033]));
-    let F10_0 = (-L::c(cpu, 0.1)).madd(tau11_t2, (-L::c(cpu, 0.1)).madd(tau11_t1, n5637))
-        + n5736;
-    store(&a[2160], F10_0.store());
-    let f10_9_2 = L::load(cpu, load(&a[2024]));
-    let a10_9 = L::load(cpu, load(&a[434]));
-    let n5715 = L::load(cpu, load(&a[2032]));
-    let F10_2 = a10_9.madd(f10_9_2, n5715) - F11_1;
-    store(&a[2161], F10_2.store());
-    let tau10_t2 = L::load(cpu, load(&a[2135]));
-    let tau10_t1 = L::load(cpu, load(&a[2134]));
-    let X10_01 = L::load(cpu, load(&a[1027]));
-    let X10_00 = L::load(cpu, load(&a[1028]));
-    let n5833 = L::load(cpu, load(&a[1973]));
-    let F9_0 = L::c(cpu, 0.4318)
+    let f11_1_t10 = L::load(cpu, load(&a[1907]));
+    let wd11_t1 = L::load(cpu, load(&a[1700]));
+    let f11_6_2 = L::c(cpu, 2.0).madd(f11_1_t10, -wd11_t1);
+    store(&a[2160], f11_6_2.store());
+    let f11_8_2 = L::load(cpu, load(&a[2092]));
+    let a11_8 = L::load(cpu, load(&a[455]));
+    let f11_7_2 = L::load(cpu, load(&a[2060]));
+    let a11_7 = L::load(cpu, load(&a[454]));
+    let a11_6 = L::load(cpu, load(&a[453]));
+    let n5471 = L::load(cpu, load(&a[1935]));
+    let f11_10_2 = L::load(cpu, load(&a[1933]));
+    let a11_10 = L::load(cpu, load(&a[457]));
+    let n5515 = a11_10
         .madd(
-            tau10_t2,
-            (-L::c(cpu, 0.4318)).madd(tau10_t1, X10_01.madd(F10_2, X10_00 * F10_0)),
-        ) + n5833;
-    let X9_00 = L::load(cpu, load(&a[1059]));
-    let n5852 = X9_00 * F9_0;
-    store(&a[2162], n5852.store());
-    let X9_01 = L::load(cpu, load(&a[1058]));
-    let n5868 = X9_01 * F9_0;
-    store(&a[2163], n5868.store());
+            f11_10_2,
+            a11_8.madd(f11_8_2, a11_7.madd(f11_7_2, a11_6.madd(f11_6_2, n5471))),
+        );
+    store(&a[2161], n5515.store());
+    let n5441 = L::load(cpu, load(&a[2127]));
+    let f11_9_4 = L::load(cpu, load(&a[1932]));
+    let a11_9 = L::load(cpu, load(&a[456]));
+    let f11_8_4 = L::load(cpu, load(&a[1927]));
+    let n5484 = L::load(cpu, load(&a[1936]));
+    let F11_4 = n5441
+        + (a11_10.madd(f11_7_2, a11_9.madd(f11_9_4, a11_8.madd(f11_8_4, n5484))));
+    let f10_9_t2 = L::load(cpu, load(&a[1882]));
+    let a10_9 = L::load(cpu, load(&a[434]));
+    let f10_8_0 = L::load(cpu, load(&a[1881]));
+    let a10_8 = L::load(cpu, load(&a[433]));
+    let f10_6_0 = L::load(cpu, load(&a[1874]));
+    let a10_6 = L::load(cpu, load(&a[431]));
+    let f10_5_0 = L::load(cpu, load(&a[2084]));
+    let a10_5 = L::load(cpu, load(&a[430]));
+    let n5575 = L::load(cpu, load(&a[2064]));
+    let f10_10_0 = L::load(cpu, load(&a[1884]));
+    let a10_10 = L::load(cpu, load(&a[435]));
+    let n5627 = a10_10
+        .madd(
+            f10_10_0,
+            (-a10_9)
+                .madd(
+                    f10_9_t2,
+                    a10_8.madd(f10_8_0, a10_6.madd(f10_6_0, a10_5.madd(f10_5_0, n5575))),
+                ),
+        );
+    store(&a[2162], n5627.store());
+    let f10_9_5 = L::load(cpu, load(&a[2090]));
+    let n5609 = L::load(cpu, load(&a[2066]));
+    let F10_5 = a10_10.madd(f10_8_0, a10_9.madd(f10_9_5, n5609)) - F11_4;
+    store(&a[2163], F10_5.store());
 }
-/// Task 55 `adot_9^8..10,10^1..10+…`: 107 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 55 `adot_11^1..10+…`: 78 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -6031,147 +6250,132 @@ fn task_55_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_55_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f9_8_5 = L::load(cpu, load(&a[1770]));
-    let e9_5 = L::load(cpu, load(&a[1618]));
-    let f9_8_4 = L::load(cpu, load(&a[1768]));
-    let e9_4 = L::load(cpu, load(&a[1969]));
-    let f9_8_3 = L::load(cpu, load(&a[1769]));
-    let e9_3 = L::load(cpu, load(&a[1968]));
-    let n3988 = L::load(cpu, load(&a[1957]));
-    let p9_8 = L::load(cpu, load(&a[235]));
-    let adot9_8 = -(p9_8
-        * (e9_5.madd(f9_8_5, e9_4.madd(f9_8_4, e9_3.madd(f9_8_3, n3988)))));
-    store(&a[617], adot9_8.store());
-    let f9_9_5 = L::load(cpu, load(&a[1771]));
-    let f9_9_4 = L::load(cpu, load(&a[1772]));
-    let n4039 = L::load(cpu, load(&a[1971]));
-    let p9_9 = L::load(cpu, load(&a[236]));
-    let adot9_9 = -(p9_9 * (e9_5.madd(f9_9_5, e9_4.madd(f9_9_4, n4039))));
-    store(&a[618], adot9_9.store());
-    let f9_8_0 = L::load(cpu, load(&a[1953]));
-    let n4080 = L::load(cpu, load(&a[1972]));
-    let p9_10 = L::load(cpu, load(&a[237]));
-    let adot9_10 = -(p9_10 * (e9_5.madd(f9_8_0, n4080)));
-    store(&a[619], adot9_10.store());
-    let v10_1 = L::load(cpu, load(&a[1142]));
-    let w10_1 = L::load(cpu, load(&a[1148]));
-    let e10_1 = v10_1 - w10_1;
-    let v10_2 = L::load(cpu, load(&a[1145]));
-    let w10_2 = L::load(cpu, load(&a[1151]));
-    let e10_2 = v10_2 - w10_2;
-    let v10_5 = L::load(cpu, load(&a[1904]));
-    let w10_5 = L::load(cpu, load(&a[1645]));
-    let e10_5 = v10_5 - w10_5;
-    let f10_2_2 = L::load(cpu, load(&a[1913]));
-    let adot10_1_t1 = e10_2 * f10_2_2;
-    let f10_1_1 = L::load(cpu, load(&a[1658]));
-    let f10_1_0 = L::load(cpu, load(&a[1914]));
-    let e10_0 = L::load(cpu, load(&a[1646]));
-    let p10_1 = L::load(cpu, load(&a[238]));
-    let adot10_1 = -(p10_1 * (e10_1.madd(f10_1_1, e10_0 * f10_1_0) - adot10_1_t1));
-    store(&a[620], adot10_1.store());
-    let f10_3_0 = L::load(cpu, load(&a[1915]));
-    let adot10_2_t1 = e10_0 * f10_3_0;
-    let f10_2_1 = L::load(cpu, load(&a[1916]));
-    let p10_2 = L::load(cpu, load(&a[239]));
-    let adot10_2 = -(p10_2 * (adot10_1_t1 + (e10_1.madd(f10_2_1, -adot10_2_t1))));
-    store(&a[621], adot10_2.store());
-    let f10_3_2 = L::load(cpu, load(&a[1918]));
-    let f10_3_1 = L::load(cpu, load(&a[1917]));
-    let p10_3 = L::load(cpu, load(&a[240]));
-    let adot10_3 = -(p10_3 * (e10_2.madd(f10_3_2, e10_1.madd(f10_3_1, adot10_2_t1))));
-    store(&a[622], adot10_3.store());
-    let f10_4_2 = L::load(cpu, load(&a[2016]));
-    let f10_4_1 = L::load(cpu, load(&a[2128]));
-    let f10_4_0 = L::load(cpu, load(&a[2017]));
-    let p10_4 = L::load(cpu, load(&a[241]));
-    let adot10_4 = -(p10_4
-        * (e10_2.madd(f10_4_2, e10_1.madd(f10_4_1, e10_0 * f10_4_0))));
-    store(&a[623], adot10_4.store());
-    let f10_5_2 = L::load(cpu, load(&a[1924]));
-    let f10_5_1 = L::load(cpu, load(&a[1922]));
-    let f10_5_0 = L::load(cpu, load(&a[2018]));
-    let p10_5 = L::load(cpu, load(&a[242]));
-    let adot10_5 = -(p10_5
-        * (e10_2.madd(f10_5_2, e10_1.madd(f10_5_1, e10_0 * f10_5_0))));
-    store(&a[624], adot10_5.store());
-    let f10_6_2 = L::load(cpu, load(&a[2020]));
-    let f10_6_1 = L::load(cpu, load(&a[1926]));
-    let f10_6_0 = L::load(cpu, load(&a[2019]));
-    let p10_6 = L::load(cpu, load(&a[243]));
-    let adot10_6 = -(p10_6
-        * (e10_2.madd(f10_6_2, e10_1.madd(f10_6_1, e10_0 * f10_6_0))));
-    store(&a[625], adot10_6.store());
-    let f10_7_5 = L::load(cpu, load(&a[1928]));
-    let f10_7_4 = L::load(cpu, load(&a[1962]));
-    let f10_7_3 = L::load(cpu, load(&a[2021]));
-    let e10_3 = L::load(cpu, load(&a[1647]));
-    let f10_7_2 = L::load(cpu, load(&a[2023]));
-    let f10_7_1 = L::load(cpu, load(&a[2022]));
-    let p10_7 = L::load(cpu, load(&a[244]));
-    let adot10_7 = -(p10_7
-        * (e10_5
+    let w11_2 = L::load(cpu, load(&a[1282]));
+    let v11_2 = L::load(cpu, load(&a[1275]));
+    let ebar11_2 = w11_2 - v11_2;
+    let w11_4 = L::load(cpu, load(&a[1684]));
+    let v11_4 = L::load(cpu, load(&a[1657]));
+    let ebar11_4 = w11_4 - v11_4;
+    let p11_1 = L::load(cpu, load(&a[260]));
+    let f11_1_2 = L::load(cpu, load(&a[1909]));
+    let adot11_1_t1 = L::load(cpu, load(&a[2129]));
+    let f11_1_0 = L::load(cpu, load(&a[1910]));
+    let ebar11_0 = L::load(cpu, load(&a[1285]));
+    let adot11_1 = p11_1 * (ebar11_2.madd(f11_1_2, ebar11_0.madd(f11_1_0, adot11_1_t1)));
+    store(&a[642], adot11_1.store());
+    let p11_2 = L::load(cpu, load(&a[261]));
+    let f11_2_2 = L::load(cpu, load(&a[1912]));
+    let f11_2_1 = L::load(cpu, load(&a[2130]));
+    let ebar11_1 = L::load(cpu, load(&a[2128]));
+    let f11_2_0 = L::load(cpu, load(&a[1911]));
+    let adot11_2 = p11_2
+        * (ebar11_2.madd(f11_2_2, ebar11_1.madd(f11_2_1, ebar11_0 * f11_2_0)));
+    store(&a[643], adot11_2.store());
+    let p11_3 = L::load(cpu, load(&a[262]));
+    let f11_3_2 = L::load(cpu, load(&a[1915]));
+    let f11_3_0 = L::load(cpu, load(&a[1914]));
+    let adot11_3 = p11_3
+        * (ebar11_2.madd(f11_3_2, ebar11_0.madd(f11_3_0, -adot11_1_t1)));
+    store(&a[644], adot11_3.store());
+    let p11_4 = L::load(cpu, load(&a[263]));
+    let f11_4_2 = L::load(cpu, load(&a[1917]));
+    let f11_4_1 = L::load(cpu, load(&a[2131]));
+    let f11_4_0 = L::load(cpu, load(&a[1919]));
+    let adot11_4 = p11_4
+        * (ebar11_2.madd(f11_4_2, ebar11_1.madd(f11_4_1, ebar11_0 * f11_4_0)));
+    store(&a[645], adot11_4.store());
+    let p11_5 = L::load(cpu, load(&a[264]));
+    let f11_5_2 = L::load(cpu, load(&a[1922]));
+    let f11_5_1 = L::load(cpu, load(&a[2132]));
+    let f11_5_0 = L::load(cpu, load(&a[1921]));
+    let adot11_5 = p11_5
+        * (ebar11_2.madd(f11_5_2, ebar11_1.madd(f11_5_1, ebar11_0 * f11_5_0)));
+    store(&a[646], adot11_5.store());
+    let p11_6 = L::load(cpu, load(&a[265]));
+    let f11_6_2 = L::load(cpu, load(&a[2160]));
+    let f11_6_1 = L::load(cpu, load(&a[1924]));
+    let f11_6_0 = L::load(cpu, load(&a[1923]));
+    let adot11_6 = p11_6
+        * (ebar11_2.madd(f11_6_2, ebar11_1.madd(f11_6_1, ebar11_0 * f11_6_0)));
+    store(&a[647], adot11_6.store());
+    let p11_7 = L::load(cpu, load(&a[266]));
+    let f11_7_5 = L::load(cpu, load(&a[1926]));
+    let ebar11_5 = L::load(cpu, load(&a[2144]));
+    let f11_7_3 = L::load(cpu, load(&a[1925]));
+    let ebar11_3 = L::load(cpu, load(&a[1659]));
+    let f11_8_0 = L::load(cpu, load(&a[2059]));
+    let f11_8_1 = L::load(cpu, load(&a[2058]));
+    let f11_7_2 = L::load(cpu, load(&a[2060]));
+    let adot11_7 = p11_7
+        * (ebar11_5
             .madd(
-                f10_7_5,
-                e9_5
+                f11_7_5,
+                ebar11_4
                     .madd(
-                        f10_7_4,
-                        e10_3.madd(f10_7_3, e10_2.madd(f10_7_2, e10_1 * f10_7_1)),
-                    ),
-            )));
-    store(&a[626], adot10_7.store());
-    let f10_8_4 = L::load(cpu, load(&a[1963]));
-    let f10_8_3 = L::load(cpu, load(&a[1929]));
-    let f10_8_2 = L::load(cpu, load(&a[2026]));
-    let f10_9_2 = L::load(cpu, load(&a[2024]));
-    let f10_8_0 = L::load(cpu, load(&a[2025]));
-    let p10_8 = L::load(cpu, load(&a[245]));
-    let adot10_8 = -(p10_8
-        * (e10_5
-            .madd(
-                f10_4_1,
-                e9_5
-                    .madd(
-                        f10_8_4,
-                        e10_3
+                        f11_5_0,
+                        ebar11_3
                             .madd(
-                                f10_8_3,
-                                e10_2.madd(f10_8_2, (-e10_1).madd(f10_9_2, e10_0 * f10_8_0)),
+                                f11_7_3,
+                                ebar11_2
+                                    .madd(
+                                        f11_7_2,
+                                        -(ebar11_1.madd(f11_8_0, ebar11_0 * f11_8_1)),
+                                    ),
                             ),
                     ),
-            )));
-    store(&a[627], adot10_8.store());
-    let f10_9_5 = L::load(cpu, load(&a[1930]));
-    let f10_9_4 = L::load(cpu, load(&a[1964]));
-    let f10_9_3 = L::load(cpu, load(&a[2029]));
-    let f10_9_t2 = L::load(cpu, load(&a[2027]));
-    let f10_9_1 = L::load(cpu, load(&a[2028]));
-    let p10_9 = L::load(cpu, load(&a[246]));
-    let adot10_9 = -(p10_9
-        * (e10_5
+            ));
+    store(&a[648], adot11_7.store());
+    let p11_8 = L::load(cpu, load(&a[267]));
+    let f11_8_5 = L::load(cpu, load(&a[1929]));
+    let f11_8_4 = L::load(cpu, load(&a[1927]));
+    let f11_8_3 = L::load(cpu, load(&a[1928]));
+    let f11_8_2 = L::load(cpu, load(&a[2092]));
+    let adot11_8 = p11_8
+        * (ebar11_5
             .madd(
-                f10_9_5,
-                e9_5
+                f11_8_5,
+                ebar11_4
                     .madd(
-                        f10_9_4,
-                        e10_3
+                        f11_8_4,
+                        ebar11_3
                             .madd(
-                                f10_9_3,
-                                e10_2
-                                    .madd(f10_9_2, (-e10_0).madd(f10_9_t2, e10_1 * f10_9_1)),
+                                f11_8_3,
+                                ebar11_2
+                                    .madd(f11_8_2, ebar11_1.madd(f11_8_1, ebar11_0 * f11_8_0)),
                             ),
                     ),
-            )));
-    store(&a[628], adot10_9.store());
-    let f10_10_4 = L::load(cpu, load(&a[1965]));
-    let f10_10_0 = L::load(cpu, load(&a[1662]));
-    let p10_10 = L::load(cpu, load(&a[247]));
-    let adot10_10 = -(p10_10
-        * (e10_5
-            .madd(f10_8_0, e9_5.madd(f10_10_4, e10_3.madd(f10_9_1, e10_0 * f10_10_0)))));
-    store(&a[629], adot10_10.store());
+            ));
+    store(&a[649], adot11_8.store());
+    let p11_9 = L::load(cpu, load(&a[268]));
+    let f11_9_5 = L::load(cpu, load(&a[1930]));
+    let f11_9_4 = L::load(cpu, load(&a[1932]));
+    let f11_9_3 = L::load(cpu, load(&a[1931]));
+    let f11_9_1 = L::load(cpu, load(&a[2093]));
+    let f11_9_0 = L::load(cpu, load(&a[2061]));
+    let adot11_9 = p11_9
+        * (ebar11_5
+            .madd(
+                f11_9_5,
+                ebar11_4
+                    .madd(
+                        f11_9_4,
+                        ebar11_3
+                            .madd(f11_9_3, ebar11_1.madd(f11_9_1, ebar11_0 * f11_9_0)),
+                    ),
+            ));
+    store(&a[650], adot11_9.store());
+    let p11_10 = L::load(cpu, load(&a[269]));
+    let f11_10_3 = L::load(cpu, load(&a[2094]));
+    let f11_10_2 = L::load(cpu, load(&a[1933]));
+    let adot11_10 = p11_10
+        * (ebar11_5
+            .madd(
+                f11_8_0,
+                ebar11_4.madd(f11_7_2, ebar11_3.madd(f11_10_3, ebar11_2 * f11_10_2)),
+            ));
+    store(&a[651], adot11_10.store());
 }
-/// Task 56 `adot_11^1..10+…`: 85 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 56 `F_10..12+tau_11`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -6186,127 +6390,66 @@ fn task_56_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_56_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n4610 = L::load(cpu, load(&a[1796]));
-    let X11_00 = L::load(cpu, load(&a[1154]));
-    let w9_5 = L::load(cpu, load(&a[1617]));
-    let w11_5 = w9_5.madd(X11_00, n4610);
-    let v11_3 = L::load(cpu, load(&a[1663]));
-    let w11_3 = L::load(cpu, load(&a[1984]));
-    let e11_3 = v11_3 - w11_3;
-    let v11_4 = L::load(cpu, load(&a[1350]));
-    let w11_4 = L::load(cpu, load(&a[1651]));
-    let e11_4 = v11_4 - w11_4;
-    let v11_5 = L::load(cpu, load(&a[1792]));
-    let e11_5 = v11_5 - w11_5;
-    store(&a[2176], e11_5.store());
-    let f11_1_2 = L::load(cpu, load(&a[1873]));
-    let e11_2 = L::load(cpu, load(&a[1797]));
-    let adot11_1_t1 = L::load(cpu, load(&a[2083]));
-    let f11_1_0 = L::load(cpu, load(&a[2082]));
-    let e11_0 = L::load(cpu, load(&a[2080]));
-    let p11_1 = L::load(cpu, load(&a[260]));
-    let adot11_1 = -(p11_1 * (e11_2.madd(f11_1_2, e11_0.madd(f11_1_0, adot11_1_t1))));
-    store(&a[642], adot11_1.store());
-    let f11_2_2 = L::load(cpu, load(&a[1874]));
-    let n4727 = L::load(cpu, load(&a[2084]));
-    let p11_2 = L::load(cpu, load(&a[261]));
-    let adot11_2 = -(p11_2 * (e11_2.madd(f11_2_2, n4727)));
-    store(&a[643], adot11_2.store());
-    let f11_3_2 = L::load(cpu, load(&a[1875]));
-    let f11_3_0 = L::load(cpu, load(&a[2085]));
-    let p11_3 = L::load(cpu, load(&a[262]));
-    let adot11_3 = -(p11_3 * (e11_2.madd(f11_3_2, e11_0.madd(f11_3_0, -adot11_1_t1))));
-    store(&a[644], adot11_3.store());
-    let f11_4_2 = L::load(cpu, load(&a[2096]));
-    let n4762 = L::load(cpu, load(&a[2086]));
-    let p11_4 = L::load(cpu, load(&a[263]));
-    let adot11_4 = -(p11_4 * (e11_2.madd(f11_4_2, n4762)));
-    store(&a[645], adot11_4.store());
-    let f11_5_2 = L::load(cpu, load(&a[2087]));
-    let f11_5_1 = L::load(cpu, load(&a[2097]));
-    let e11_1 = L::load(cpu, load(&a[2081]));
-    let f11_5_0 = L::load(cpu, load(&a[1876]));
-    let p11_5 = L::load(cpu, load(&a[264]));
-    let adot11_5 = -(p11_5
-        * (e11_2.madd(f11_5_2, e11_1.madd(f11_5_1, e11_0 * f11_5_0))));
-    store(&a[646], adot11_5.store());
-    let f11_6_2 = L::load(cpu, load(&a[2088]));
-    let f11_6_1 = L::load(cpu, load(&a[1877]));
-    let f11_6_0 = L::load(cpu, load(&a[2098]));
-    let p11_6 = L::load(cpu, load(&a[265]));
-    let adot11_6 = -(p11_6
-        * (e11_2.madd(f11_6_2, e11_1.madd(f11_6_1, e11_0 * f11_6_0))));
-    store(&a[647], adot11_6.store());
-    let f11_7_5 = L::load(cpu, load(&a[2089]));
-    let f11_7_3 = L::load(cpu, load(&a[2099]));
-    let f11_8_0 = L::load(cpu, load(&a[2064]));
-    let f11_8_1 = L::load(cpu, load(&a[1810]));
-    let f11_7_2 = L::load(cpu, load(&a[2030]));
-    let p11_7 = L::load(cpu, load(&a[266]));
-    let adot11_7 = -(p11_7
-        * (e11_5
-            .madd(
-                f11_7_5,
-                e11_4
-                    .madd(
-                        f11_5_0,
-                        e11_3
-                            .madd(
-                                f11_7_3,
-                                e11_2.madd(f11_7_2, -(e11_1.madd(f11_8_0, e11_0 * f11_8_1))),
-                            ),
-                    ),
-            )));
-    store(&a[648], adot11_7.store());
-    let f11_8_5 = L::load(cpu, load(&a[2090]));
-    let f11_8_4 = L::load(cpu, load(&a[2100]));
-    let f11_8_3 = L::load(cpu, load(&a[1878]));
-    let f11_8_2 = L::load(cpu, load(&a[2101]));
-    let p11_8 = L::load(cpu, load(&a[267]));
-    let adot11_8 = -(p11_8
-        * (e11_5
-            .madd(
-                f11_8_5,
-                e11_4
-                    .madd(
-                        f11_8_4,
-                        e11_3
-                            .madd(
-                                f11_8_3,
-                                e11_2.madd(f11_8_2, e11_1.madd(f11_8_1, e11_0 * f11_8_0)),
-                            ),
-                    ),
-            )));
-    store(&a[649], adot11_8.store());
-    let f11_9_5 = L::load(cpu, load(&a[2102]));
-    let f11_9_4 = L::load(cpu, load(&a[2091]));
-    let f11_9_3 = L::load(cpu, load(&a[1843]));
-    let f11_9_1 = L::load(cpu, load(&a[2103]));
-    let f11_9_0 = L::load(cpu, load(&a[2031]));
-    let p11_9 = L::load(cpu, load(&a[268]));
-    let adot11_9 = -(p11_9
-        * (e11_5
-            .madd(
-                f11_9_5,
-                e11_4
-                    .madd(
-                        f11_9_4,
-                        e11_3.madd(f11_9_3, e11_1.madd(f11_9_1, e11_0 * f11_9_0)),
-                    ),
-            )));
-    store(&a[650], adot11_9.store());
-    let f11_10_3 = L::load(cpu, load(&a[2104]));
-    let f11_10_2 = L::load(cpu, load(&a[1989]));
-    let p11_10 = L::load(cpu, load(&a[269]));
-    let adot11_10 = -(p11_10
-        * (e11_5
-            .madd(
-                f11_8_0,
-                e11_4.madd(f11_7_2, e11_3.madd(f11_10_3, e11_2 * f11_10_2)),
-            )));
-    store(&a[651], adot11_10.store());
+    let f12_9_5 = L::load(cpu, load(&a[2031]));
+    let a12_9 = L::load(cpu, load(&a[466]));
+    let f12_4_1 = L::load(cpu, load(&a[2113]));
+    let a12_8 = L::load(cpu, load(&a[465]));
+    let n5391 = L::load(cpu, load(&a[2004]));
+    let f12_8_0 = L::load(cpu, load(&a[2030]));
+    let a12_10 = L::load(cpu, load(&a[467]));
+    let F12_5 = a12_10.madd(f12_8_0, a12_9.madd(f12_9_5, a12_8.madd(f12_4_1, n5391)));
+    let n5431 = L::load(cpu, load(&a[2125]));
+    let n5506 = L::load(cpu, load(&a[2062]));
+    let F11_0 = n5431 + n5506;
+    let n5438 = L::load(cpu, load(&a[2126]));
+    let n5516 = L::load(cpu, load(&a[2095]));
+    let F11_3 = n5438 + n5516;
+    let n5518 = L::load(cpu, load(&a[2063]));
+    let F11_5 = F12_5 + n5518;
+    let X11_00 = L::load(cpu, load(&a[1201]));
+    let n5525 = X11_00 * F11_0;
+    store(&a[2176], n5525.store());
+    let X11_01 = L::load(cpu, load(&a[1200]));
+    let tau11_t1 = X11_01 * F11_3;
+    store(&a[2177], tau11_t1.store());
+    let tau11_t2 = X11_00 * F11_5;
+    store(&a[2178], tau11_t2.store());
+    let n5537 = X11_01 * F11_0;
+    store(&a[2179], n5537.store());
+    let tau11_t3 = X11_00 * F11_3;
+    store(&a[2180], tau11_t3.store());
+    let tau11_t4 = X11_01 * F11_5;
+    store(&a[2181], tau11_t4.store());
+    let n5550 = tau11_t1 + tau11_t2;
+    store(&a[2182], n5550.store());
+    let f10_9_2 = L::load(cpu, load(&a[1655]));
+    let a10_8 = L::load(cpu, load(&a[433]));
+    let f10_7_1 = L::load(cpu, load(&a[1877]));
+    let a10_7 = L::load(cpu, load(&a[432]));
+    let f10_6_1 = L::load(cpu, load(&a[2085]));
+    let a10_6 = L::load(cpu, load(&a[431]));
+    let f10_5_1 = L::load(cpu, load(&a[2083]));
+    let a10_5 = L::load(cpu, load(&a[430]));
+    let n5576 = L::load(cpu, load(&a[2065]));
+    let f10_9_1 = L::load(cpu, load(&a[2091]));
+    let a10_9 = L::load(cpu, load(&a[434]));
+    let n5618 = a10_9
+        .madd(
+            f10_9_1,
+            (-a10_8)
+                .madd(
+                    f10_9_2,
+                    a10_7.madd(f10_7_1, a10_6.madd(f10_6_1, a10_5.madd(f10_5_1, n5576))),
+                ),
+        );
+    store(&a[2183], n5618.store());
+    let a10_10 = L::load(cpu, load(&a[435]));
+    let f10_9_3 = L::load(cpu, load(&a[2057]));
+    let n5607 = L::load(cpu, load(&a[2097]));
+    let F10_3 = tau11_t3 - tau11_t4 + (a10_10.madd(f10_9_1, a10_9.madd(f10_9_3, n5607)));
+    store(&a[2184], F10_3.store());
 }
-/// Task 57 `adot_12^1..10+…`: 96 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 57 `F_9..12+tau_10..12+…`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -6321,140 +6464,58 @@ fn task_57_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_57_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X12_00 = L::load(cpu, load(&a[1166]));
-    let w11_3 = L::load(cpu, load(&a[1984]));
-    let X12_01 = L::load(cpu, load(&a[1165]));
-    let w11_4 = L::load(cpu, load(&a[1651]));
-    let w12_3 = w11_4.madd(X12_01, w11_3 * X12_00);
-    let v12_0 = L::load(cpu, load(&a[1167]));
-    let w12_0 = L::load(cpu, load(&a[1814]));
-    let e12_0 = v12_0 - w12_0;
-    let w12_t3 = L::load(cpu, load(&a[1815]));
-    let v12_t1 = L::load(cpu, load(&a[1168]));
-    let e12_1 = w12_t3 - v12_t1;
-    let v12_2 = L::load(cpu, load(&a[1812]));
-    let w12_2 = L::load(cpu, load(&a[1813]));
-    let e12_2 = v12_2 - w12_2;
-    let v12_3 = L::load(cpu, load(&a[1990]));
-    let e12_3 = v12_3 - w12_3;
-    let v12_4 = L::load(cpu, load(&a[1991]));
-    let w12_4 = L::load(cpu, load(&a[1992]));
-    let e12_4 = v12_4 - w12_4;
-    let f12_1_2 = L::load(cpu, load(&a[1880]));
-    let f12_1_1 = L::load(cpu, load(&a[1827]));
-    let f12_1_0 = L::load(cpu, load(&a[1844]));
-    let p12_1 = L::load(cpu, load(&a[270]));
-    let adot12_1 = -(p12_1
-        * (e12_2.madd(f12_1_2, e12_1.madd(f12_1_1, e12_0 * f12_1_0))));
-    store(&a[652], adot12_1.store());
-    let f12_2_2 = L::load(cpu, load(&a[1881]));
-    let f12_2_1 = L::load(cpu, load(&a[1846]));
-    let f12_2_0 = L::load(cpu, load(&a[1845]));
-    let p12_2 = L::load(cpu, load(&a[271]));
-    let adot12_2 = -(p12_2
-        * (e12_2.madd(f12_2_2, e12_1.madd(f12_2_1, e12_0 * f12_2_0))));
-    store(&a[653], adot12_2.store());
-    let f12_3_2 = L::load(cpu, load(&a[1882]));
-    let f12_3_1 = L::load(cpu, load(&a[1828]));
-    let f12_3_0 = L::load(cpu, load(&a[1847]));
-    let p12_3 = L::load(cpu, load(&a[272]));
-    let adot12_3 = -(p12_3
-        * (e12_2.madd(f12_3_2, e12_1.madd(f12_3_1, e12_0 * f12_3_0))));
-    store(&a[654], adot12_3.store());
-    let f12_4_2 = L::load(cpu, load(&a[1999]));
-    let f12_4_1 = L::load(cpu, load(&a[1849]));
-    let f12_4_0 = L::load(cpu, load(&a[1848]));
-    let p12_4 = L::load(cpu, load(&a[273]));
-    let adot12_4 = -(p12_4
-        * (e12_2.madd(f12_4_2, e12_1.madd(f12_4_1, e12_0 * f12_4_0))));
-    store(&a[655], adot12_4.store());
-    let f12_5_2 = L::load(cpu, load(&a[1850]));
-    let f12_5_1 = L::load(cpu, load(&a[2065]));
-    let f12_5_0 = L::load(cpu, load(&a[1883]));
-    let p12_5 = L::load(cpu, load(&a[274]));
-    let adot12_5 = -(p12_5
-        * (e12_2.madd(f12_5_2, e12_1.madd(f12_5_1, e12_0 * f12_5_0))));
-    store(&a[656], adot12_5.store());
-    let f12_6_2 = L::load(cpu, load(&a[1851]));
-    let f12_6_1 = L::load(cpu, load(&a[1884]));
-    let f12_6_0 = L::load(cpu, load(&a[2066]));
-    let p12_6 = L::load(cpu, load(&a[275]));
-    let adot12_6 = -(p12_6
-        * (e12_2.madd(f12_6_2, e12_1.madd(f12_6_1, e12_0 * f12_6_0))));
-    store(&a[657], adot12_6.store());
-    let f12_7_5 = L::load(cpu, load(&a[1852]));
-    let e11_5 = L::load(cpu, load(&a[2176]));
-    let f12_7_4 = L::load(cpu, load(&a[1885]));
-    let f12_7_3 = L::load(cpu, load(&a[2067]));
-    let f12_7_2 = L::load(cpu, load(&a[2112]));
-    let f12_7_1 = L::load(cpu, load(&a[2068]));
-    let p12_7 = L::load(cpu, load(&a[276]));
-    let adot12_7 = -(p12_7
-        * (e11_5
-            .madd(
-                f12_7_5,
-                e12_4
-                    .madd(
-                        f12_7_4,
-                        e12_3.madd(f12_7_3, e12_2.madd(f12_7_2, e12_1 * f12_7_1)),
-                    ),
-            )));
-    store(&a[658], adot12_7.store());
-    let f12_8_4 = L::load(cpu, load(&a[2069]));
-    let f12_8_t4 = L::load(cpu, load(&a[1886]));
-    let f12_8_2 = L::load(cpu, load(&a[2051]));
-    let f12_9_2 = L::load(cpu, load(&a[2004]));
-    let f12_8_0 = L::load(cpu, load(&a[2070]));
-    let p12_8 = L::load(cpu, load(&a[277]));
-    let adot12_8 = -(p12_8
-        * (e11_5
-            .madd(
-                f12_4_1,
-                e12_4
-                    .madd(
-                        f12_8_4,
-                        (-e12_3)
-                            .madd(
-                                f12_8_t4,
-                                e12_2.madd(f12_8_2, (-e12_1).madd(f12_9_2, e12_0 * f12_8_0)),
-                            ),
-                    ),
-            )));
-    store(&a[659], adot12_8.store());
-    let f12_9_5 = L::load(cpu, load(&a[2006]));
-    let f12_9_4 = L::load(cpu, load(&a[1854]));
-    let f12_9_3 = L::load(cpu, load(&a[1853]));
-    let f12_9_1 = L::load(cpu, load(&a[2053]));
-    let f12_9_0 = L::load(cpu, load(&a[2052]));
-    let p12_9 = L::load(cpu, load(&a[278]));
-    let adot12_9 = -(p12_9
-        * (e11_5
-            .madd(
-                f12_9_5,
-                e12_4
-                    .madd(
-                        f12_9_4,
-                        e12_3
-                            .madd(
-                                f12_9_3,
-                                e12_2.madd(f12_9_2, e12_1.madd(f12_9_1, e12_0 * f12_9_0)),
-                            ),
-                    ),
-            )));
-    store(&a[660], adot12_9.store());
-    let f12_10_4 = L::load(cpu, load(&a[2055]));
-    let f12_10_3 = L::load(cpu, load(&a[2054]));
-    let f12_10_2 = L::load(cpu, load(&a[2007]));
-    let p12_10 = L::load(cpu, load(&a[279]));
-    let adot12_10 = -(p12_10
-        * (e11_5
-            .madd(
-                f12_8_0,
-                e12_4.madd(f12_10_4, e12_3.madd(f12_10_3, e12_2 * f12_10_2)),
-            )));
-    store(&a[661], adot12_10.store());
+    let qd10 = L::load(cpu, load(&a[67]));
+    let qdr10 = L::load(cpu, load(&a[1040]));
+    let s10 = qd10 - qdr10;
+    let f12_9_2 = L::load(cpu, load(&a[2027]));
+    let a12_9 = L::load(cpu, load(&a[466]));
+    let n5404 = L::load(cpu, load(&a[2122]));
+    let f12_10_2 = L::load(cpu, load(&a[2034]));
+    let a12_10 = L::load(cpu, load(&a[467]));
+    let F12_2 = a12_10.madd(f12_10_2, a12_9.madd(f12_9_2, n5404));
+    let s12 = L::load(cpu, load(&a[1266]));
+    let kd12 = L::load(cpu, load(&a[259]));
+    let tau12 = (-kd12).madd(s12, F12_2);
+    store(&a[641], tau12.store());
+    let n5515 = L::load(cpu, load(&a[2161]));
+    let F11_2 = F12_2 + n5515;
+    let tau11_t2 = L::load(cpu, load(&a[2178]));
+    let tau11_t1 = L::load(cpu, load(&a[2177]));
+    let X11_01 = L::load(cpu, load(&a[1200]));
+    let n5525 = L::load(cpu, load(&a[2176]));
+    let n5627 = L::load(cpu, load(&a[2162]));
+    let F10_0 = (-L::c(cpu, 0.1))
+        .madd(tau11_t2, (-L::c(cpu, 0.1)).madd(tau11_t1, (-X11_01).madd(F11_2, n5525)))
+        + n5627;
+    let tau11_t4 = L::load(cpu, load(&a[2181]));
+    let tau11_t3 = L::load(cpu, load(&a[2180]));
+    let X11_00 = L::load(cpu, load(&a[1201]));
+    let n5537 = L::load(cpu, load(&a[2179]));
+    let n5618 = L::load(cpu, load(&a[2183]));
+    let F10_1 = (-L::c(cpu, 0.1))
+        .madd(tau11_t4, L::c(cpu, 0.1).madd(tau11_t3, X11_00.madd(F11_2, n5537)))
+        + n5618;
+    let X10_00 = L::load(cpu, load(&a[872]));
+    let n5637 = X10_00 * F10_0;
+    store(&a[2192], n5637.store());
+    let X10_01 = L::load(cpu, load(&a[871]));
+    let n5647 = X10_01 * F10_0;
+    store(&a[2193], n5647.store());
+    let kd10 = L::load(cpu, load(&a[227]));
+    let tau10 = (-kd10).madd(s10, F10_1);
+    store(&a[609], tau10.store());
+    let f9_10_2 = L::load(cpu, load(&a[1817]));
+    let a9_10 = L::load(cpu, load(&a[425]));
+    let f9_8_2 = L::load(cpu, load(&a[1843]));
+    let a9_8 = L::load(cpu, load(&a[423]));
+    let f9_7_2 = L::load(cpu, load(&a[1841]));
+    let a9_7 = L::load(cpu, load(&a[422]));
+    let n5695 = L::load(cpu, load(&a[1821]));
+    let F9_2 = F10_1
+        + (a9_10.madd(f9_10_2, a9_8.madd(f9_8_2, a9_7.madd(f9_7_2, n5695))));
+    store(&a[2194], F9_2.store());
 }
-/// Task 58 `F_7..9+tau_7..9`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 58 `F_8..10+tau_8..10`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -6469,62 +6530,69 @@ fn task_58_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_58_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n5766 = L::load(cpu, load(&a[2138]));
-    let n5843 = L::load(cpu, load(&a[1975]));
-    let F9_3 = n5766 + n5843;
-    let X9_01 = L::load(cpu, load(&a[1058]));
+    let n5550 = L::load(cpu, load(&a[2182]));
+    let n5629 = L::load(cpu, load(&a[2098]));
+    let F10_4 = n5550 + n5629;
+    let X10_01 = L::load(cpu, load(&a[871]));
+    let F10_3 = L::load(cpu, load(&a[2184]));
+    let tau10_t1 = X10_01 * F10_3;
+    store(&a[2208], tau10_t1.store());
+    let X10_00 = L::load(cpu, load(&a[872]));
+    let F10_5 = L::load(cpu, load(&a[2163]));
+    let tau10_t2 = X10_00 * F10_5;
+    store(&a[2209], tau10_t2.store());
+    let tau10_t3 = X10_00 * F10_3;
+    store(&a[2210], tau10_t3.store());
+    let tau10_t4 = X10_01 * F10_5;
+    store(&a[2211], tau10_t4.store());
+    let n5734 = L::load(cpu, load(&a[1849]));
+    let F9_3 = tau10_t3 + tau10_t4 + n5734;
+    let f9_7_2 = L::load(cpu, load(&a[1841]));
+    let a9_10 = L::load(cpu, load(&a[425]));
+    let n5727 = L::load(cpu, load(&a[1823]));
+    let F9_4 = tau10_t1 - tau10_t2 + (a9_10.madd(f9_7_2, n5727));
+    let f9_8_0 = L::load(cpu, load(&a[1840]));
+    let n5728 = L::load(cpu, load(&a[1824]));
+    let F9_5 = F10_4 + (a9_10.madd(f9_8_0, n5728));
+    store(&a[2212], F9_5.store());
+    let X9_01 = L::load(cpu, load(&a[865]));
     let tau9_t1 = X9_01 * F9_3;
-    store(&a[2192], tau9_t1.store());
-    let X9_00 = L::load(cpu, load(&a[1059]));
+    store(&a[2213], tau9_t1.store());
+    let n5751 = X9_01 * F9_4;
+    store(&a[2214], n5751.store());
+    let X9_00 = L::load(cpu, load(&a[866]));
+    let tau9_t2 = X9_00 * F9_5;
+    store(&a[2215], tau9_t2.store());
     let tau9_t3 = X9_00 * F9_3;
-    store(&a[2193], tau9_t3.store());
-    let tau9_t4 = L::load(cpu, load(&a[2144]));
-    let n5960 = L::load(cpu, load(&a[1741]));
-    let F8_3 = tau9_t3 - tau9_t4 + n5960;
-    let tau9_t2 = L::load(cpu, load(&a[2142]));
-    let f8_7_2 = L::load(cpu, load(&a[1731]));
+    store(&a[2216], tau9_t3.store());
+    let n5765 = X9_00 * F9_4;
+    store(&a[2217], n5765.store());
+    let tau9_t4 = X9_01 * F9_5;
+    store(&a[2218], tau9_t4.store());
+    let n5776 = tau9_t3 - tau9_t4;
+    store(&a[2219], n5776.store());
+    let f8_7_2 = L::load(cpu, load(&a[1746]));
     let a8_10 = L::load(cpu, load(&a[403]));
-    let n5955 = L::load(cpu, load(&a[1740]));
-    let F8_4 = tau9_t1 + tau9_t2 + (a8_10.madd(f8_7_2, n5955));
-    store(&a[2194], F8_4.store());
-    let f8_10_5 = L::load(cpu, load(&a[1735]));
-    let f8_9_5 = L::load(cpu, load(&a[1596]));
+    let f8_9_4 = L::load(cpu, load(&a[1757]));
     let a8_9 = L::load(cpu, load(&a[402]));
-    let f8_8_5 = L::load(cpu, load(&a[1734]));
+    let f8_8_4 = L::load(cpu, load(&a[1749]));
     let a8_8 = L::load(cpu, load(&a[401]));
-    let n5930 = L::load(cpu, load(&a[1600]));
-    let F9_4 = L::load(cpu, load(&a[2139]));
-    let F8_5 = a8_10.madd(f8_10_5, a8_9.madd(f8_9_5, a8_8.madd(f8_8_5, n5930))) - F9_4;
-    let X8_01 = L::load(cpu, load(&a[1048]));
-    let n5973 = X8_01 * F8_5;
-    store(&a[2195], n5973.store());
-    let X8_00 = L::load(cpu, load(&a[1049]));
-    let n5979 = X8_00 * F8_5;
-    store(&a[2196], n5979.store());
-    let n5991 = X8_00.madd(F8_4, X8_01 * F8_3);
-    store(&a[2197], n5991.store());
-    let f7_10_3 = L::load(cpu, load(&a[1535]));
-    let a7_10 = L::load(cpu, load(&a[393]));
-    let n6059 = L::load(cpu, load(&a[1711]));
-    let F7_3 = (-X8_01).madd(F8_4, X8_00 * F8_3) + (a7_10.madd(f7_10_3, n6059));
-    let n6071 = L::load(cpu, load(&a[1714]));
-    let F7_5 = F8_5 + n6071;
-    let X7_01 = L::load(cpu, load(&a[822]));
-    let tau7_t1 = X7_01 * F7_3;
-    store(&a[2198], tau7_t1.store());
-    let X7_00 = L::load(cpu, load(&a[823]));
-    let tau7_t2 = X7_00 * F7_5;
-    store(&a[2199], tau7_t2.store());
-    let tau7_t3 = X7_00 * F7_3;
-    store(&a[2200], tau7_t3.store());
-    let tau7_t4 = X7_01 * F7_5;
-    store(&a[2201], tau7_t4.store());
-    let n6098 = tau7_t3 + tau7_t4;
-    store(&a[2202], n6098.store());
-    let n6100 = tau7_t1 - tau7_t2;
-    store(&a[2203], n6100.store());
+    let f8_7_4 = L::load(cpu, load(&a[1747]));
+    let a8_7 = L::load(cpu, load(&a[400]));
+    let F8_4 = tau9_t1 + tau9_t2
+        + (a8_10.madd(f8_7_2, a8_9.madd(f8_9_4, a8_8.madd(f8_8_4, a8_7 * f8_7_4))));
+    store(&a[2220], F8_4.store());
+    let n5853 = L::load(cpu, load(&a[1761]));
+    let F8_5 = n5853 - F9_4;
+    store(&a[2221], F8_5.store());
+    let X8_01 = L::load(cpu, load(&a[856]));
+    let n5864 = X8_01 * F8_5;
+    store(&a[2222], n5864.store());
+    let X8_00 = L::load(cpu, load(&a[857]));
+    let n5870 = X8_00 * F8_5;
+    store(&a[2223], n5870.store());
 }
-/// Task 59 `tau_7..11+F_6..10+…`: 44 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 59 `F_4..8+tau_4..8+…`: 48 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -6539,70 +6607,88 @@ fn task_59_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_59_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd7 = L::load(cpu, load(&a[50]));
-    let qdr7 = L::load(cpu, load(&a[770]));
-    let s7 = qd7 - qdr7;
-    let tau11_t4 = L::load(cpu, load(&a[2132]));
-    let tau11_t3 = L::load(cpu, load(&a[2131]));
-    let n5648 = L::load(cpu, load(&a[2115]));
-    let n5727 = L::load(cpu, load(&a[2133]));
-    let F10_1 = (-L::c(cpu, 0.1)).madd(tau11_t4, L::c(cpu, 0.1).madd(tau11_t3, n5648))
-        + n5727;
-    let s10 = L::load(cpu, load(&a[1041]));
-    let kd10 = L::load(cpu, load(&a[227]));
-    let tau10 = (-kd10).madd(s10, F10_1);
-    store(&a[609], tau10.store());
-    let n5842 = L::load(cpu, load(&a[1974]));
-    let F9_2 = F10_1 + n5842;
-    let tau9_t2 = L::load(cpu, load(&a[2142]));
-    let n5860 = L::load(cpu, load(&a[2141]));
-    let tau9_t1 = L::load(cpu, load(&a[2192]));
-    let X9_01 = L::load(cpu, load(&a[1058]));
-    let n5852 = L::load(cpu, load(&a[2162]));
-    let n5951 = L::load(cpu, load(&a[1738]));
-    let F8_0 = (-L::c(cpu, 0.15005))
-        .madd(
-            tau9_t2,
-            (-L::c(cpu, 0.0203))
-                .madd(
-                    n5860,
-                    (-L::c(cpu, 0.15005)).madd(tau9_t1, (-X9_01).madd(F9_2, n5852)),
-                ),
-        ) + n5951;
-    let tau9_t4 = L::load(cpu, load(&a[2144]));
-    let n5874 = L::load(cpu, load(&a[2143]));
-    let tau9_t3 = L::load(cpu, load(&a[2193]));
-    let X9_00 = L::load(cpu, load(&a[1059]));
-    let n5868 = L::load(cpu, load(&a[2163]));
-    let n5952 = L::load(cpu, load(&a[1739]));
-    let F8_1 = (-L::c(cpu, 0.15005))
-        .madd(
-            tau9_t4,
-            L::c(cpu, 0.0203)
-                .madd(n5874, L::c(cpu, 0.15005).madd(tau9_t3, X9_00.madd(F9_2, n5868))),
-        ) + n5952;
-    let n5973 = L::load(cpu, load(&a[2195]));
-    let X8_01 = L::load(cpu, load(&a[1048]));
-    let X8_00 = L::load(cpu, load(&a[1049]));
-    let n6067 = L::load(cpu, load(&a[1712]));
-    let F7_0 = L::c(cpu, 0.4318).madd(n5973, (-X8_01).madd(F8_1, X8_00 * F8_0)) + n6067;
-    let n5979 = L::load(cpu, load(&a[2196]));
-    let n6058 = L::load(cpu, load(&a[1710]));
-    let F7_1 = (-L::c(cpu, 0.4318)).madd(n5979, X8_00.madd(F8_1, X8_01 * F8_0)) + n6058;
-    let X7_00 = L::load(cpu, load(&a[823]));
-    let n6078 = X7_00 * F7_0;
-    store(&a[2208], n6078.store());
-    let X7_01 = L::load(cpu, load(&a[822]));
-    let n6088 = X7_01 * F7_0;
-    store(&a[2209], n6088.store());
-    let kd7 = L::load(cpu, load(&a[194]));
-    let tau7 = (-kd7).madd(s7, F7_1);
-    store(&a[576], tau7.store());
-    let n6167 = L::load(cpu, load(&a[1545]));
-    let F6_2 = F7_1 + n6167;
-    store(&a[2210], F6_2.store());
+    let p4_10 = L::load(cpu, load(&a[151]));
+    let f4_8_0 = L::load(cpu, load(&a[1349]));
+    let ebar4_5 = L::load(cpu, load(&a[1392]));
+    let n1679 = L::load(cpu, load(&a[1403]));
+    let adot4_10 = p4_10 * (ebar4_5.madd(f4_8_0, n1679));
+    store(&a[533], adot4_10.store());
+    let n5776 = L::load(cpu, load(&a[2219]));
+    let f8_9_1 = L::load(cpu, load(&a[1777]));
+    let a8_10 = L::load(cpu, load(&a[403]));
+    let f8_6_2 = L::load(cpu, load(&a[1251]));
+    let a8_9 = L::load(cpu, load(&a[402]));
+    let f8_8_3 = L::load(cpu, load(&a[1776]));
+    let a8_8 = L::load(cpu, load(&a[401]));
+    let n5819 = L::load(cpu, load(&a[1760]));
+    let F8_3 = n5776 + (a8_10.madd(f8_9_1, a8_9.madd(f8_6_2, a8_8.madd(f8_8_3, n5819))));
+    let F8_4 = L::load(cpu, load(&a[2220]));
+    let X8_01 = L::load(cpu, load(&a[856]));
+    let X8_00 = L::load(cpu, load(&a[857]));
+    let n5960 = L::load(cpu, load(&a[1602]));
+    let F7_3 = (-X8_01).madd(F8_4, X8_00 * F8_3) + n5960;
+    let n5961 = L::load(cpu, load(&a[1603]));
+    let F7_4 = X8_00.madd(F8_4, X8_01 * F8_3) + n5961;
+    let F8_5 = L::load(cpu, load(&a[2221]));
+    let n5962 = L::load(cpu, load(&a[1604]));
+    let F7_5 = F8_5 + n5962;
+    let X7_01 = L::load(cpu, load(&a[817]));
+    let tau7_t1 = X7_01 * F7_3;
+    store(&a[2224], tau7_t1.store());
+    let X7_00 = L::load(cpu, load(&a[818]));
+    let tau7_t2 = X7_00 * F7_5;
+    store(&a[2225], tau7_t2.store());
+    let tau7_t3 = X7_00 * F7_3;
+    store(&a[2226], tau7_t3.store());
+    let tau7_t4 = X7_01 * F7_5;
+    store(&a[2227], tau7_t4.store());
+    let n6067 = L::load(cpu, load(&a[1526]));
+    let F6_3 = tau7_t3 + tau7_t4 + n6067;
+    let n6068 = L::load(cpu, load(&a[1492]));
+    let F6_4 = tau7_t1 - tau7_t2 + n6068;
+    let n6069 = L::load(cpu, load(&a[1527]));
+    let F6_5 = F7_4 + n6069;
+    let X6_01 = L::load(cpu, load(&a[806]));
+    let tau6_t1 = X6_01 * F6_3;
+    store(&a[2228], tau6_t1.store());
+    let X6_00 = L::load(cpu, load(&a[807]));
+    let tau6_t2 = X6_00 * F6_5;
+    store(&a[2229], tau6_t2.store());
+    let tau6_t3 = X6_00 * F6_3;
+    store(&a[2230], tau6_t3.store());
+    let tau6_t4 = X6_01 * F6_5;
+    store(&a[2231], tau6_t4.store());
+    let n6173 = L::load(cpu, load(&a[1507]));
+    let F5_3 = tau6_t3 + tau6_t4 + n6173;
+    let n6174 = L::load(cpu, load(&a[1371]));
+    let F5_4 = tau6_t1 - tau6_t2 + n6174;
+    let n6175 = L::load(cpu, load(&a[1508]));
+    let F5_5 = F6_4 + n6175;
+    let X5_01 = L::load(cpu, load(&a[726]));
+    let tau5_t1 = X5_01 * F5_3;
+    store(&a[2232], tau5_t1.store());
+    let X5_00 = L::load(cpu, load(&a[727]));
+    let tau5_t2 = X5_00 * F5_5;
+    store(&a[2233], tau5_t2.store());
+    let tau5_t3 = X5_00 * F5_3;
+    store(&a[2234], tau5_t3.store());
+    let tau5_t4 = X5_01 * F5_5;
+    store(&a[2235], tau5_t4.store());
+    let n6285 = L::load(cpu, load(&a[1408]));
+    let F4_3 = tau5_t3 - tau5_t4 + n6285;
+    store(&a[2236], F4_3.store());
+    let a4_10 = L::load(cpu, load(&a[339]));
+    let n6279 = L::load(cpu, load(&a[1406]));
+    let F4_5 = a4_10.madd(f4_8_0, n6279) - F5_4;
+    store(&a[2237], F4_5.store());
+    let X4_01 = L::load(cpu, load(&a[705]));
+    let tau4_t1 = X4_01 * F4_3;
+    store(&a[2238], tau4_t1.store());
+    let X4_00 = L::load(cpu, load(&a[706]));
+    let tau4_t2 = X4_00 * F4_5;
+    store(&a[2239], tau4_t2.store());
 }
-/// Task 60 `tau_8..10+F_7..9`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 60 `adot_3^8,10,4^8+tau_2..5+F_2..4`: 43 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -6617,43 +6703,80 @@ fn task_60_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_60_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let tau10_t4 = L::load(cpu, load(&a[2137]));
-    let tau10_t3 = L::load(cpu, load(&a[2136]));
-    let F10_2 = L::load(cpu, load(&a[2161]));
-    let X10_00 = L::load(cpu, load(&a[1028]));
-    let F10_0 = L::load(cpu, load(&a[2160]));
-    let X10_01 = L::load(cpu, load(&a[1027]));
-    let f9_9_1 = L::load(cpu, load(&a[1970]));
-    let a9_9 = L::load(cpu, load(&a[424]));
-    let f9_8_1 = L::load(cpu, load(&a[1952]));
-    let a9_8 = L::load(cpu, load(&a[423]));
-    let f9_8_0 = L::load(cpu, load(&a[1953]));
-    let a9_7 = L::load(cpu, load(&a[422]));
-    let n5803 = L::load(cpu, load(&a[1775]));
-    let F9_1 = L::c(cpu, 0.4318)
-        .madd(
-            tau10_t4,
-            L::c(cpu, 0.4318).madd(tau10_t3, (-X10_00).madd(F10_2, X10_01 * F10_0)),
-        ) + (a9_9.madd(f9_9_1, a9_8.madd(f9_8_1, (-a9_7).madd(f9_8_0, n5803))));
-    let F9_5 = L::load(cpu, load(&a[2140]));
-    let tau9_t5 = L::c(cpu, 0.0203).madd(F9_5, -F9_1);
-    let s9 = L::load(cpu, load(&a[1011]));
-    let kd9 = L::load(cpu, load(&a[226]));
-    let tau9 = (-kd9).madd(s9, tau9_t5);
-    store(&a[608], tau9.store());
-    let n5953 = L::load(cpu, load(&a[1744]));
-    let F8_2 = tau9_t5 + n5953;
-    let F8_4 = L::load(cpu, load(&a[2194]));
-    let tau8_t1 = L::c(cpu, 0.4318).madd(F8_4, F8_2);
-    let s8 = L::load(cpu, load(&a[1009]));
-    let kd8 = L::load(cpu, load(&a[195]));
-    let tau8 = (-kd8).madd(s8, tau8_t1);
-    store(&a[577], tau8.store());
-    let n6068 = L::load(cpu, load(&a[1713]));
-    let F7_2 = tau8_t1 + n6068;
-    store(&a[2224], F7_2.store());
+    let p3_8 = L::load(cpu, load(&a[139]));
+    let f3_8_5 = L::load(cpu, load(&a[1378]));
+    let ebar3_5 = L::load(cpu, load(&a[931]));
+    let f3_8_4 = L::load(cpu, load(&a[1333]));
+    let ebar3_4 = L::load(cpu, load(&a[1376]));
+    let n1139 = L::load(cpu, load(&a[1379]));
+    let adot3_8 = p3_8 * (ebar3_5.madd(f3_8_5, ebar3_4.madd(f3_8_4, n1139)));
+    store(&a[521], adot3_8.store());
+    let p3_10 = L::load(cpu, load(&a[141]));
+    let f3_8_0 = L::load(cpu, load(&a[1334]));
+    let n1221 = L::load(cpu, load(&a[1380]));
+    let adot3_10 = p3_10 * (ebar3_5.madd(f3_8_0, n1221));
+    store(&a[523], adot3_10.store());
+    let p4_8 = L::load(cpu, load(&a[149]));
+    let f4_4_1 = L::load(cpu, load(&a[1396]));
+    let ebar4_5 = L::load(cpu, load(&a[1392]));
+    let f4_8_4 = L::load(cpu, load(&a[1348]));
+    let n1584 = L::load(cpu, load(&a[1402]));
+    let adot4_8 = p4_8 * (ebar4_5.madd(f4_4_1, ebar3_5.madd(f4_8_4, n1584)));
+    store(&a[531], adot4_8.store());
+    let tau5_t2 = L::load(cpu, load(&a[2233]));
+    let tau5_t1 = L::load(cpu, load(&a[2232]));
+    let f4_10_4 = L::load(cpu, load(&a[1352]));
+    let a4_10 = L::load(cpu, load(&a[339]));
+    let f4_9_4 = L::load(cpu, load(&a[1351]));
+    let a4_9 = L::load(cpu, load(&a[338]));
+    let a4_8 = L::load(cpu, load(&a[337]));
+    let f4_7_4 = L::load(cpu, load(&a[1134]));
+    let a4_7 = L::load(cpu, load(&a[336]));
+    let F4_4 = tau5_t1 + tau5_t2
+        + (a4_10.madd(f4_10_4, a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, a4_7 * f4_7_4))));
+    let X4_00 = L::load(cpu, load(&a[706]));
+    let F4_3 = L::load(cpu, load(&a[2236]));
+    let tau4_t3 = X4_00 * F4_3;
+    store(&a[2240], tau4_t3.store());
+    let X4_01 = L::load(cpu, load(&a[705]));
+    let F4_5 = L::load(cpu, load(&a[2237]));
+    let tau4_t4 = X4_01 * F4_5;
+    store(&a[2241], tau4_t4.store());
+    let f3_10_3 = L::load(cpu, load(&a[1105]));
+    let a3_10 = L::load(cpu, load(&a[329]));
+    let n6382 = L::load(cpu, load(&a[1384]));
+    let F3_3 = tau4_t3 + tau4_t4 + (a3_10.madd(f3_10_3, n6382));
+    let tau4_t2 = L::load(cpu, load(&a[2239]));
+    let tau4_t1 = L::load(cpu, load(&a[2238]));
+    let n6389 = L::load(cpu, load(&a[1375]));
+    let F3_4 = tau4_t1 - tau4_t2 + n6389;
+    let n6384 = L::load(cpu, load(&a[1385]));
+    let F3_5 = F4_4 + (a3_10.madd(f3_8_0, n6384));
+    store(&a[2242], F3_5.store());
+    let X3_01 = L::load(cpu, load(&a[683]));
+    let tau3_t1 = X3_01 * F3_3;
+    store(&a[2243], tau3_t1.store());
+    let n6405 = X3_01 * F3_4;
+    store(&a[2244], n6405.store());
+    let X3_00 = L::load(cpu, load(&a[684]));
+    let tau3_t2 = X3_00 * F3_5;
+    store(&a[2245], tau3_t2.store());
+    let n6416 = X3_00 * F3_3;
+    store(&a[2246], n6416.store());
+    let n6419 = X3_00 * F3_4;
+    store(&a[2247], n6419.store());
+    let n6422 = X3_01 * F3_5;
+    store(&a[2248], n6422.store());
+    let n6506 = L::load(cpu, load(&a[915]));
+    let F2_4 = tau3_t1 + tau3_t2 + n6506;
+    store(&a[2249], F2_4.store());
+    let n6507 = L::load(cpu, load(&a[904]));
+    let F2_5 = n6507 - F3_4;
+    let X2_00 = L::load(cpu, load(&a[678]));
+    let n6524 = X2_00 * F2_5;
+    store(&a[2250], n6524.store());
 }
-/// Task 61 `F_3..7+tau_3..6`: 42 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 61 `tau_7..10+F_7..9`: 64 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -6668,87 +6791,90 @@ fn task_61_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_61_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n5991 = L::load(cpu, load(&a[2197]));
-    let f7_10_4 = L::load(cpu, load(&a[1420]));
-    let a7_10 = L::load(cpu, load(&a[393]));
-    let f7_9_4 = L::load(cpu, load(&a[1532]));
-    let a7_9 = L::load(cpu, load(&a[392]));
-    let f7_8_4 = L::load(cpu, load(&a[1704]));
-    let a7_8 = L::load(cpu, load(&a[391]));
-    let n6034 = L::load(cpu, load(&a[1709]));
-    let F7_4 = n5991
-        + (a7_10.madd(f7_10_4, a7_9.madd(f7_9_4, a7_8.madd(f7_8_4, n6034))));
-    let n6098 = L::load(cpu, load(&a[2202]));
-    let n6176 = L::load(cpu, load(&a[1556]));
-    let F6_3 = n6098 + n6176;
-    let n6100 = L::load(cpu, load(&a[2203]));
-    let n6177 = L::load(cpu, load(&a[1557]));
-    let F6_4 = n6100 + n6177;
-    let n6178 = L::load(cpu, load(&a[1547]));
-    let F6_5 = F7_4 + n6178;
-    let X6_01 = L::load(cpu, load(&a[783]));
-    let tau6_t1 = X6_01 * F6_3;
-    store(&a[2240], tau6_t1.store());
-    let X6_00 = L::load(cpu, load(&a[784]));
-    let tau6_t2 = X6_00 * F6_5;
-    store(&a[2241], tau6_t2.store());
-    let tau6_t3 = X6_00 * F6_3;
-    store(&a[2242], tau6_t3.store());
-    let tau6_t4 = X6_01 * F6_5;
-    store(&a[2243], tau6_t4.store());
-    let n6282 = L::load(cpu, load(&a[1445]));
-    let F5_3 = tau6_t3 + tau6_t4 + n6282;
-    let n6283 = L::load(cpu, load(&a[1446]));
-    let F5_4 = tau6_t1 - tau6_t2 + n6283;
-    let n6284 = L::load(cpu, load(&a[1459]));
-    let F5_5 = F6_4 + n6284;
-    let X5_01 = L::load(cpu, load(&a[729]));
-    let tau5_t1 = X5_01 * F5_3;
-    store(&a[2244], tau5_t1.store());
-    let X5_00 = L::load(cpu, load(&a[730]));
-    let tau5_t2 = X5_00 * F5_5;
-    store(&a[2245], tau5_t2.store());
-    let tau5_t3 = X5_00 * F5_3;
-    store(&a[2246], tau5_t3.store());
-    let tau5_t4 = X5_01 * F5_5;
-    store(&a[2247], tau5_t4.store());
-    let n6394 = L::load(cpu, load(&a[1314]));
-    let F4_3 = tau5_t3 - tau5_t4 + n6394;
-    let n6395 = L::load(cpu, load(&a[1315]));
-    let F4_4 = tau5_t1 + tau5_t2 + n6395;
-    let n6396 = L::load(cpu, load(&a[1316]));
-    let F4_5 = n6396 - F5_4;
-    let X4_01 = L::load(cpu, load(&a[706]));
-    let tau4_t1 = X4_01 * F4_3;
-    store(&a[2248], tau4_t1.store());
-    let X4_00 = L::load(cpu, load(&a[707]));
-    let tau4_t2 = X4_00 * F4_5;
-    store(&a[2249], tau4_t2.store());
-    let tau4_t3 = X4_00 * F4_3;
-    store(&a[2250], tau4_t3.store());
-    let tau4_t4 = X4_01 * F4_5;
-    store(&a[2251], tau4_t4.store());
-    let n6497 = L::load(cpu, load(&a[987]));
-    let F3_3 = tau4_t3 + tau4_t4 + n6497;
-    let f3_8_0 = L::load(cpu, load(&a[979]));
-    let a3_10 = L::load(cpu, load(&a[329]));
-    let n6493 = L::load(cpu, load(&a[955]));
-    let F3_5 = F4_4 + (a3_10.madd(f3_8_0, n6493));
-    store(&a[2252], F3_5.store());
-    let X3_01 = L::load(cpu, load(&a[680]));
-    let tau3_t1 = X3_01 * F3_3;
-    store(&a[2253], tau3_t1.store());
-    let X3_00 = L::load(cpu, load(&a[681]));
-    let tau3_t2 = X3_00 * F3_5;
-    store(&a[2254], tau3_t2.store());
-    let n6525 = X3_00 * F3_3;
-    store(&a[2255], n6525.store());
-    let n6531 = X3_01 * F3_5;
-    store(&a[2256], n6531.store());
-    let n6540 = tau3_t1 + tau3_t2;
-    store(&a[2257], n6540.store());
+    let tau10_t2 = L::load(cpu, load(&a[2209]));
+    let tau10_t1 = L::load(cpu, load(&a[2208]));
+    let F10_2 = L::load(cpu, load(&a[2133]));
+    let X10_01 = L::load(cpu, load(&a[871]));
+    let n5637 = L::load(cpu, load(&a[2192]));
+    let n5724 = L::load(cpu, load(&a[1847]));
+    let F9_0 = L::c(cpu, 0.4318)
+        .madd(tau10_t2, (-L::c(cpu, 0.4318)).madd(tau10_t1, X10_01.madd(F10_2, n5637)))
+        + n5724;
+    let tau10_t4 = L::load(cpu, load(&a[2211]));
+    let tau10_t3 = L::load(cpu, load(&a[2210]));
+    let X10_00 = L::load(cpu, load(&a[872]));
+    let n5647 = L::load(cpu, load(&a[2193]));
+    let n5725 = L::load(cpu, load(&a[1848]));
+    let F9_1 = L::c(cpu, 0.4318)
+        .madd(tau10_t4, L::c(cpu, 0.4318).madd(tau10_t3, (-X10_00).madd(F10_2, n5647)))
+        + n5725;
+    let F9_5 = L::load(cpu, load(&a[2212]));
+    let tau9_t5 = L::c(cpu, 0.0203).madd(F9_5, -F9_1);
+    let s9 = L::load(cpu, load(&a[837]));
+    let kd9 = L::load(cpu, load(&a[226]));
+    let tau9 = (-kd9).madd(s9, tau9_t5);
+    store(&a[608], tau9.store());
+    let tau9_t2 = L::load(cpu, load(&a[2215]));
+    let n5751 = L::load(cpu, load(&a[2214]));
+    let tau9_t1 = L::load(cpu, load(&a[2213]));
+    let F9_2 = L::load(cpu, load(&a[2194]));
+    let X9_01 = L::load(cpu, load(&a[865]));
+    let X9_00 = L::load(cpu, load(&a[866]));
+    let n5842 = L::load(cpu, load(&a[1778]));
+    let F8_0 = (-L::c(cpu, 0.15005))
+        .madd(
+            tau9_t2,
+            (-L::c(cpu, 0.0203))
+                .madd(
+                    n5751,
+                    (-L::c(cpu, 0.15005))
+                        .madd(tau9_t1, (-X9_01).madd(F9_2, X9_00 * F9_0)),
+                ),
+        ) + n5842;
+    let tau9_t4 = L::load(cpu, load(&a[2218]));
+    let n5765 = L::load(cpu, load(&a[2217]));
+    let tau9_t3 = L::load(cpu, load(&a[2216]));
+    let n5843 = L::load(cpu, load(&a[1779]));
+    let F8_1 = (-L::c(cpu, 0.15005))
+        .madd(
+            tau9_t4,
+            L::c(cpu, 0.0203)
+                .madd(
+                    n5765,
+                    L::c(cpu, 0.15005).madd(tau9_t3, X9_00.madd(F9_2, X9_01 * F9_0)),
+                ),
+        ) + n5843;
+    let n5844 = L::load(cpu, load(&a[1780]));
+    let F8_2 = tau9_t5 + n5844;
+    let F8_4 = L::load(cpu, load(&a[2220]));
+    let tau8_t1 = L::c(cpu, 0.4318).madd(F8_4, F8_2);
+    let s8 = L::load(cpu, load(&a[835]));
+    let kd8 = L::load(cpu, load(&a[195]));
+    let tau8 = (-kd8).madd(s8, tau8_t1);
+    store(&a[577], tau8.store());
+    let n5864 = L::load(cpu, load(&a[2222]));
+    let X8_01 = L::load(cpu, load(&a[856]));
+    let X8_00 = L::load(cpu, load(&a[857]));
+    let n5958 = L::load(cpu, load(&a[1600]));
+    let F7_0 = L::c(cpu, 0.4318).madd(n5864, (-X8_01).madd(F8_1, X8_00 * F8_0)) + n5958;
+    let n5870 = L::load(cpu, load(&a[2223]));
+    let n5949 = L::load(cpu, load(&a[1599]));
+    let F7_1 = (-L::c(cpu, 0.4318)).madd(n5870, X8_00.madd(F8_1, X8_01 * F8_0)) + n5949;
+    store(&a[2256], F7_1.store());
+    let n5959 = L::load(cpu, load(&a[1601]));
+    let F7_2 = tau8_t1 + n5959;
+    let X7_00 = L::load(cpu, load(&a[818]));
+    let X7_01 = L::load(cpu, load(&a[817]));
+    let n5971 = X7_01.madd(F7_2, X7_00 * F7_0);
+    store(&a[2257], n5971.store());
+    let n5982 = (-X7_00).madd(F7_2, X7_01 * F7_0);
+    store(&a[2258], n5982.store());
+    let s7 = L::load(cpu, load(&a[833]));
+    let kd7 = L::load(cpu, load(&a[194]));
+    let tau7 = (-kd7).madd(s7, F7_1);
+    store(&a[576], tau7.store());
 }
-/// Task 62 `tau_2..7+F_2..6+…`: 98 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 62 `tau_3..7+F_3..6+…`: 73 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -6763,121 +6889,96 @@ fn task_62_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_62_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd3 = L::load(cpu, load(&a[18]));
-    let qdr3 = L::load(cpu, load(&a[722]));
-    let s3 = qd3 - qdr3;
     let qd4 = L::load(cpu, load(&a[19]));
-    let qdr4 = L::load(cpu, load(&a[723]));
+    let qdr4 = L::load(cpu, load(&a[720]));
     let s4 = qd4 - qdr4;
-    let tau7_t2 = L::load(cpu, load(&a[2199]));
-    let tau7_t1 = L::load(cpu, load(&a[2198]));
-    let F7_2 = L::load(cpu, load(&a[2224]));
-    let X7_01 = L::load(cpu, load(&a[822]));
-    let n6078 = L::load(cpu, load(&a[2208]));
-    let n6175 = L::load(cpu, load(&a[1546]));
-    let F6_0 = L::c(cpu, 0.2)
-        .madd(tau7_t2, (-L::c(cpu, 0.2)).madd(tau7_t1, X7_01.madd(F7_2, n6078))) + n6175;
-    let tau7_t4 = L::load(cpu, load(&a[2201]));
-    let tau7_t3 = L::load(cpu, load(&a[2200]));
-    let X7_00 = L::load(cpu, load(&a[823]));
-    let n6088 = L::load(cpu, load(&a[2209]));
-    let n6166 = L::load(cpu, load(&a[1544]));
-    let F6_1 = L::c(cpu, 0.2)
-        .madd(tau7_t4, L::c(cpu, 0.2).madd(tau7_t3, (-X7_00).madd(F7_2, n6088))) + n6166;
-    let s6 = L::load(cpu, load(&a[801]));
+    let qd6 = L::load(cpu, load(&a[35]));
+    let qdr6 = L::load(cpu, load(&a[721]));
+    let s6 = qd6 - qdr6;
+    let tau7_t2 = L::load(cpu, load(&a[2225]));
+    let tau7_t1 = L::load(cpu, load(&a[2224]));
+    let n5971 = L::load(cpu, load(&a[2257]));
+    let n6066 = L::load(cpu, load(&a[1525]));
+    let F6_0 = L::c(cpu, 0.2).madd(tau7_t2, (-L::c(cpu, 0.2)).madd(tau7_t1, n5971))
+        + n6066;
+    let tau7_t4 = L::load(cpu, load(&a[2227]));
+    let tau7_t3 = L::load(cpu, load(&a[2226]));
+    let n5982 = L::load(cpu, load(&a[2258]));
+    let n6057 = L::load(cpu, load(&a[1523]));
+    let F6_1 = L::c(cpu, 0.2).madd(tau7_t4, L::c(cpu, 0.2).madd(tau7_t3, n5982)) + n6057;
+    let F7_1 = L::load(cpu, load(&a[2256]));
+    let n6058 = L::load(cpu, load(&a[1524]));
+    let F6_2 = F7_1 + n6058;
     let kd6 = L::load(cpu, load(&a[163]));
     let tau6 = (-kd6).madd(s6, F6_1);
     store(&a[545], tau6.store());
-    let tau6_t2 = L::load(cpu, load(&a[2241]));
-    let tau6_t1 = L::load(cpu, load(&a[2240]));
-    let F6_2 = L::load(cpu, load(&a[2210]));
-    let X6_01 = L::load(cpu, load(&a[783]));
-    let X6_00 = L::load(cpu, load(&a[784]));
-    let n6272 = L::load(cpu, load(&a[1456]));
+    let tau6_t2 = L::load(cpu, load(&a[2229]));
+    let tau6_t1 = L::load(cpu, load(&a[2228]));
+    let X6_01 = L::load(cpu, load(&a[806]));
+    let X6_00 = L::load(cpu, load(&a[807]));
+    let n6163 = L::load(cpu, load(&a[1504]));
     let F5_0 = L::c(cpu, 0.1)
         .madd(tau6_t2, (-L::c(cpu, 0.1)).madd(tau6_t1, X6_01.madd(F6_2, X6_00 * F6_0)))
-        + n6272;
-    let tau6_t4 = L::load(cpu, load(&a[2243]));
-    let tau6_t3 = L::load(cpu, load(&a[2242]));
-    let n6273 = L::load(cpu, load(&a[1457]));
+        + n6163;
+    let tau6_t4 = L::load(cpu, load(&a[2231]));
+    let tau6_t3 = L::load(cpu, load(&a[2230]));
+    let n6164 = L::load(cpu, load(&a[1505]));
     let F5_1 = L::c(cpu, 0.1)
         .madd(tau6_t4, L::c(cpu, 0.1).madd(tau6_t3, (-X6_00).madd(F6_2, X6_01 * F6_0)))
-        + n6273;
-    let n6281 = L::load(cpu, load(&a[1458]));
-    let F5_2 = F6_1 + n6281;
-    let s5 = L::load(cpu, load(&a[769]));
+        + n6164;
+    let n6172 = L::load(cpu, load(&a[1506]));
+    let F5_2 = F6_1 + n6172;
+    let s5 = L::load(cpu, load(&a[785]));
     let kd5 = L::load(cpu, load(&a[162]));
     let tau5 = -(kd5.madd(s5, F5_1));
     store(&a[544], tau5.store());
-    let tau5_t2 = L::load(cpu, load(&a[2245]));
-    let tau5_t1 = L::load(cpu, load(&a[2244]));
-    let X5_01 = L::load(cpu, load(&a[729]));
-    let X5_00 = L::load(cpu, load(&a[730]));
-    let n6393 = L::load(cpu, load(&a[1300]));
+    let tau5_t2 = L::load(cpu, load(&a[2233]));
+    let tau5_t1 = L::load(cpu, load(&a[2232]));
+    let X5_01 = L::load(cpu, load(&a[726]));
+    let X5_00 = L::load(cpu, load(&a[727]));
+    let n6284 = L::load(cpu, load(&a[1407]));
     let F4_0 = (-L::c(cpu, 0.1))
         .madd(
             tau5_t2,
             (-L::c(cpu, 0.1)).madd(tau5_t1, (-X5_01).madd(F5_2, X5_00 * F5_0)),
-        ) + n6393;
-    let tau5_t4 = L::load(cpu, load(&a[2247]));
-    let tau5_t3 = L::load(cpu, load(&a[2246]));
-    let n6384 = L::load(cpu, load(&a[1312]));
+        ) + n6284;
+    store(&a[2272], F4_0.store());
+    let tau5_t4 = L::load(cpu, load(&a[2235]));
+    let tau5_t3 = L::load(cpu, load(&a[2234]));
+    let n6275 = L::load(cpu, load(&a[1405]));
     let F4_1 = (-L::c(cpu, 0.1))
         .madd(tau5_t4, L::c(cpu, 0.1).madd(tau5_t3, X5_00.madd(F5_2, X5_01 * F5_0)))
-        + n6384;
-    let n6385 = L::load(cpu, load(&a[1313]));
-    let F4_2 = n6385 - F5_1;
+        + n6275;
+    let n6276 = L::load(cpu, load(&a[1424]));
+    let F4_2 = n6276 - F5_1;
+    store(&a[2273], F4_2.store());
     let kd4 = L::load(cpu, load(&a[131]));
     let tau4 = (-kd4).madd(s4, F4_1);
     store(&a[513], tau4.store());
-    let tau4_t2 = L::load(cpu, load(&a[2249]));
-    let tau4_t1 = L::load(cpu, load(&a[2248]));
-    let X4_01 = L::load(cpu, load(&a[706]));
-    let X4_00 = L::load(cpu, load(&a[707]));
-    let n6489 = L::load(cpu, load(&a[986]));
+    let tau4_t2 = L::load(cpu, load(&a[2239]));
+    let tau4_t1 = L::load(cpu, load(&a[2238]));
+    let X4_01 = L::load(cpu, load(&a[705]));
+    let X4_00 = L::load(cpu, load(&a[706]));
+    let n6380 = L::load(cpu, load(&a[1382]));
     let F3_0 = L::c(cpu, 0.4318)
         .madd(
             tau4_t2,
             (-L::c(cpu, 0.4318)).madd(tau4_t1, X4_01.madd(F4_2, X4_00 * F4_0)),
-        ) + n6489;
-    let tau4_t4 = L::load(cpu, load(&a[2251]));
-    let tau4_t3 = L::load(cpu, load(&a[2250]));
-    let f3_9_1 = L::load(cpu, load(&a[982]));
-    let a3_9 = L::load(cpu, load(&a[328]));
-    let n6479 = L::load(cpu, load(&a[985]));
-    let F3_1 = L::c(cpu, 0.4318)
-        .madd(
-            tau4_t4,
-            L::c(cpu, 0.4318).madd(tau4_t3, (-X4_00).madd(F4_2, X4_01 * F4_0)),
-        ) + (a3_9.madd(f3_9_1, n6479));
-    let f3_8_2 = L::load(cpu, load(&a[980]));
+        ) + n6380;
+    let f3_8_2 = L::load(cpu, load(&a[1377]));
     let a3_8 = L::load(cpu, load(&a[327]));
-    let n6471 = L::load(cpu, load(&a[984]));
-    let F3_2 = F4_1 + (a3_8.madd(f3_8_2, n6471));
-    let X3_01 = L::load(cpu, load(&a[680]));
-    let X3_00 = L::load(cpu, load(&a[681]));
-    let tau3_t1 = L::load(cpu, load(&a[2253]));
-    let n6513 = (-L::c(cpu, 0.15005)).madd(tau3_t1, (-X3_01).madd(F3_2, X3_00 * F3_0));
-    store(&a[2272], n6513.store());
-    let n6525 = L::load(cpu, load(&a[2255]));
-    let n6527 = L::c(cpu, 0.15005).madd(n6525, X3_00.madd(F3_2, X3_01 * F3_0));
-    store(&a[2273], n6527.store());
-    let F3_5 = L::load(cpu, load(&a[2252]));
-    let tau3_t3 = L::c(cpu, 0.0203).madd(F3_5, -F3_1);
-    let kd3 = L::load(cpu, load(&a[130]));
-    let tau3 = (-kd3).madd(s3, tau3_t3);
-    store(&a[512], tau3.store());
-    let n6597 = L::load(cpu, load(&a[961]));
-    let F2_2 = tau3_t3 + n6597;
-    let n6540 = L::load(cpu, load(&a[2257]));
-    let n6615 = L::load(cpu, load(&a[963]));
-    let F2_4 = n6540 + n6615;
-    let s2 = L::load(cpu, load(&a[960]));
-    let kd2 = L::load(cpu, load(&a[99]));
-    let tau2 = (-kd2).madd(s2, L::c(cpu, 0.4318).madd(F2_4, F2_2));
-    store(&a[481], tau2.store());
+    let f3_7_2 = L::load(cpu, load(&a[1331]));
+    let a3_7 = L::load(cpu, load(&a[326]));
+    let n6352 = L::load(cpu, load(&a[1381]));
+    let F3_2 = F4_1 + (a3_8.madd(f3_8_2, a3_7.madd(f3_7_2, n6352)));
+    let X3_00 = L::load(cpu, load(&a[684]));
+    let X3_01 = L::load(cpu, load(&a[683]));
+    let n6400 = (-X3_01).madd(F3_2, X3_00 * F3_0);
+    store(&a[2274], n6400.store());
+    let n6415 = X3_00.madd(F3_2, X3_01 * F3_0);
+    store(&a[2275], n6415.store());
 }
-/// Task 63 `f_3^5,8..9+adot_3^7..10+F_2..3+…`: 46 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 63 `tau_1..3+F_1..2+…`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -6892,64 +6993,41 @@ fn task_63_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_63_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v3_4 = L::load(cpu, load(&a[835]));
-    let w3_4 = L::load(cpu, load(&a[837]));
-    let e3_4 = v3_4 - w3_4;
-    let f3_7_5 = L::load(cpu, load(&a[941]));
-    let e3_5 = L::load(cpu, load(&a[884]));
-    let f3_5_0 = L::load(cpu, load(&a[976]));
-    let f3_7_3 = L::load(cpu, load(&a[939]));
-    let e3_3 = L::load(cpu, load(&a[917]));
-    let n1100 = L::load(cpu, load(&a[978]));
-    let p3_7 = L::load(cpu, load(&a[138]));
-    let adot3_7 = -(p3_7
-        * (e3_5.madd(f3_7_5, e3_4.madd(f3_5_0, e3_3.madd(f3_7_3, n1100)))));
-    store(&a[520], adot3_7.store());
-    let f3_6_t1 = L::load(cpu, load(&a[936]));
-    let f3_5_t1 = L::load(cpu, load(&a[934]));
-    let f3_4_t2 = L::load(cpu, load(&a[929]));
-    let f3_8_4 = f3_6_t1 + (L::c(cpu, -2.0).madd(f3_4_t2, -f3_5_t1));
-    let f3_8_5 = L::load(cpu, load(&a[943]));
-    let n1155 = L::load(cpu, load(&a[981]));
-    let p3_8 = L::load(cpu, load(&a[139]));
-    let adot3_8 = -(p3_8 * (e3_5.madd(f3_8_5, e3_4.madd(f3_8_4, n1155))));
-    store(&a[521], adot3_8.store());
-    let f3_1_t8 = L::load(cpu, load(&a[921]));
-    let f3_3_t1 = L::load(cpu, load(&a[927]));
-    let wd3_0 = L::load(cpu, load(&a[882]));
-    let f3_9_4 = f3_3_t1 - f3_1_t8 - wd3_0;
-    let f3_9_5 = L::load(cpu, load(&a[944]));
-    let n1201 = L::load(cpu, load(&a[983]));
-    let p3_9 = L::load(cpu, load(&a[140]));
-    let adot3_9 = -(p3_9 * (e3_5.madd(f3_9_5, e3_4.madd(f3_9_4, n1201))));
-    store(&a[522], adot3_9.store());
-    let f3_8_0 = L::load(cpu, load(&a[979]));
-    let f3_7_2 = L::load(cpu, load(&a[977]));
-    let f3_10_3 = L::load(cpu, load(&a[948]));
-    let p3_10 = L::load(cpu, load(&a[141]));
-    let adot3_10 = -(p3_10 * (e3_5.madd(f3_8_0, e3_4.madd(f3_7_2, e3_3 * f3_10_3))));
-    store(&a[523], adot3_10.store());
-    let tau4_t2 = L::load(cpu, load(&a[2249]));
-    let tau4_t1 = L::load(cpu, load(&a[2248]));
-    let a3_10 = L::load(cpu, load(&a[329]));
-    let a3_9 = L::load(cpu, load(&a[328]));
-    let a3_8 = L::load(cpu, load(&a[327]));
-    let a3_7 = L::load(cpu, load(&a[326]));
-    let F3_4 = tau4_t1 - tau4_t2
-        + (a3_10.madd(f3_7_2, a3_9.madd(f3_9_4, a3_8.madd(f3_8_4, a3_7 * f3_5_0))));
-    let X3_01 = L::load(cpu, load(&a[680]));
-    let n6514 = X3_01 * F3_4;
-    store(&a[2288], n6514.store());
-    let X3_00 = L::load(cpu, load(&a[681]));
-    let n6528 = X3_00 * F3_4;
-    store(&a[2289], n6528.store());
-    let n6616 = L::load(cpu, load(&a[878]));
-    let F2_5 = n6616 - F3_4;
-    let X2_00 = L::load(cpu, load(&a[675]));
-    let n6633 = X2_00 * F2_5;
-    store(&a[2290], n6633.store());
+    let qd1 = L::load(cpu, load(&a[2]));
+    let qdr1 = L::load(cpu, load(&a[672]));
+    let s1 = qd1 - qdr1;
+    let tau3_t2 = L::load(cpu, load(&a[2245]));
+    let n6405 = L::load(cpu, load(&a[2244]));
+    let tau3_t1 = L::load(cpu, load(&a[2243]));
+    let n6400 = L::load(cpu, load(&a[2274]));
+    let n6497 = L::load(cpu, load(&a[913]));
+    let F2_0 = (-L::c(cpu, 0.15005))
+        .madd(
+            tau3_t2,
+            (-L::c(cpu, 0.0203)).madd(n6405, (-L::c(cpu, 0.15005)).madd(tau3_t1, n6400)),
+        ) + n6497;
+    let n6422 = L::load(cpu, load(&a[2248]));
+    let n6419 = L::load(cpu, load(&a[2247]));
+    let n6416 = L::load(cpu, load(&a[2246]));
+    let n6415 = L::load(cpu, load(&a[2275]));
+    let n6498 = L::load(cpu, load(&a[914]));
+    let F2_1 = (-L::c(cpu, 0.15005))
+        .madd(
+            n6422,
+            L::c(cpu, 0.0203).madd(n6419, L::c(cpu, 0.15005).madd(n6416, n6415)),
+        ) + n6498;
+    let n6524 = L::load(cpu, load(&a[2250]));
+    let X2_00 = L::load(cpu, load(&a[678]));
+    let X2_01 = L::load(cpu, load(&a[677]));
+    let qddr1 = L::load(cpu, load(&a[673]));
+    let a1_2 = L::load(cpu, load(&a[289]));
+    let F1_1 = a1_2
+        .madd(qddr1, (-L::c(cpu, 0.4318)).madd(n6524, X2_00.madd(F2_1, X2_01 * F2_0)));
+    let kd1 = L::load(cpu, load(&a[98]));
+    let tau1 = (-kd1).madd(s1, F1_1);
+    store(&a[480], tau1.store());
 }
-/// Task 64 `tau_1..3+F_1..2`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 64 `s_2..3+tau_2..4+F_2..3`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -6964,29 +7042,35 @@ fn task_64_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_64_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let tau3_t2 = L::load(cpu, load(&a[2254]));
-    let n6514 = L::load(cpu, load(&a[2288]));
-    let n6513 = L::load(cpu, load(&a[2272]));
-    let n6606 = L::load(cpu, load(&a[877]));
-    let F2_0 = (-L::c(cpu, 0.15005))
-        .madd(tau3_t2, (-L::c(cpu, 0.0203)).madd(n6514, n6513)) + n6606;
-    let n6531 = L::load(cpu, load(&a[2256]));
-    let n6528 = L::load(cpu, load(&a[2289]));
-    let n6527 = L::load(cpu, load(&a[2273]));
-    let n6607 = L::load(cpu, load(&a[962]));
-    let F2_1 = (-L::c(cpu, 0.15005)).madd(n6531, L::c(cpu, 0.0203).madd(n6528, n6527))
-        + n6607;
-    let n6633 = L::load(cpu, load(&a[2290]));
-    let X2_00 = L::load(cpu, load(&a[675]));
-    let X2_01 = L::load(cpu, load(&a[674]));
-    let qddr1 = L::load(cpu, load(&a[672]));
-    let a1_2 = L::load(cpu, load(&a[289]));
-    let F1_1 = a1_2
-        .madd(qddr1, (-L::c(cpu, 0.4318)).madd(n6633, X2_00.madd(F2_1, X2_01 * F2_0)));
-    let s1 = L::load(cpu, load(&a[673]));
-    let kd1 = L::load(cpu, load(&a[98]));
-    let tau1 = (-kd1).madd(s1, F1_1);
-    store(&a[480], tau1.store());
+    let qd2 = L::load(cpu, load(&a[3]));
+    let qdr2 = L::load(cpu, load(&a[675]));
+    let s2 = qd2 - qdr2;
+    let qd3 = L::load(cpu, load(&a[18]));
+    let qdr3 = L::load(cpu, load(&a[676]));
+    let s3 = qd3 - qdr3;
+    let tau4_t4 = L::load(cpu, load(&a[2241]));
+    let tau4_t3 = L::load(cpu, load(&a[2240]));
+    let F4_2 = L::load(cpu, load(&a[2273]));
+    let X4_00 = L::load(cpu, load(&a[706]));
+    let F4_0 = L::load(cpu, load(&a[2272]));
+    let X4_01 = L::load(cpu, load(&a[705]));
+    let n6381 = L::load(cpu, load(&a[1383]));
+    let F3_1 = L::c(cpu, 0.4318)
+        .madd(
+            tau4_t4,
+            L::c(cpu, 0.4318).madd(tau4_t3, (-X4_00).madd(F4_2, X4_01 * F4_0)),
+        ) + n6381;
+    let F3_5 = L::load(cpu, load(&a[2242]));
+    let tau3_t3 = L::c(cpu, 0.0203).madd(F3_5, -F3_1);
+    let kd3 = L::load(cpu, load(&a[130]));
+    let tau3 = (-kd3).madd(s3, tau3_t3);
+    store(&a[512], tau3.store());
+    let n6488 = L::load(cpu, load(&a[912]));
+    let F2_2 = tau3_t3 + n6488;
+    let F2_4 = L::load(cpu, load(&a[2249]));
+    let kd2 = L::load(cpu, load(&a[99]));
+    let tau2 = (-kd2).madd(s2, L::c(cpu, 0.4318).madd(F2_4, F2_2));
+    store(&a[481], tau2.store());
 }
 /// The task graph: tasks in a topological order with cost estimates and the scalars
 /// each edge carries.
@@ -7067,702 +7151,680 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     ],
     tasks: &[
         TaskSpec {
-            name: "X_2..3+w_2..3+…",
-            cost: 55,
+            name: "qdr_1..3+X_2..3+v_2..3+w_2..3+…",
+            cost: 63,
             preds: &[],
             run: |a, update| task_0(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[0],
         },
         TaskSpec {
-            name: "v_3..4+X_4+…",
-            cost: 21,
+            name: "v_3..4+X_4",
+            cost: 19,
             preds: &[],
             run: |a, _| task_1(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qdr_2..4+w_3..4+X_5",
-            cost: 30,
-            preds: &[(0, 2), (1, 2)],
+            name: "qdr_4,6+w_4..5+X_5",
+            cost: 28,
+            preds: &[(0, 3), (1, 2)],
             run: |a, _| task_2(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qddr_2..3+wd_2..3+f_2^1,3,5..7,3^8",
-            cost: 49,
-            preds: &[(0, 9), (2, 2)],
+            name: "wd_2..4+v_3+w_3..4+…",
+            cost: 84,
+            preds: &[(0, 16), (1, 3), (2, 3)],
             run: |a, _| task_3(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qdr_5,7+v_4..6+w_4..7+X_6+…",
-            cost: 49,
-            preds: &[(0, 2), (1, 3), (2, 5)],
+            name: "v_3..6+w_4..7+X_6..7+…",
+            cost: 84,
+            preds: &[(0, 5), (1, 4), (2, 4)],
             run: |a, _| task_4(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_3..7+w_5..7+X_7+…",
-            cost: 49,
-            preds: &[(0, 6), (1, 2), (2, 4)],
+            name: "v_5..10+w_5..10+X_8..10+…",
+            cost: 103,
+            preds: &[(2, 3), (4, 10)],
             run: |a, _| task_5(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_3..4+w_3..4+wd_4..5+…",
-            cost: 51,
-            preds: &[(0, 5), (1, 4), (2, 5), (3, 2), (4, 4), (5, 5)],
+            name: "f_2^1..9+adot_2^1..4+F_2+…",
+            cost: 130,
+            preds: &[(0, 6), (3, 10)],
             run: |a, _| task_6(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_2^1..9+adot_2^1..10+F_2+…",
-            cost: 122,
-            preds: &[(0, 4), (2, 2), (3, 9), (6, 2)],
+            name: "adot_2^5..10+F_2+…",
+            cost: 86,
+            preds: &[(3, 5), (6, 24)],
             run: |a, _| task_7(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_3+w_3+wd_3..5+f_3^1,7,4^1,9+…",
-            cost: 51,
-            preds: &[(0, 8), (1, 3), (2, 7), (3, 3), (4, 1), (5, 2)],
+            name: "v_3..4+w_3..4+…",
+            cost: 27,
+            preds: &[(0, 7), (1, 3), (3, 5), (4, 2)],
             run: |a, _| task_8(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_2..5+f_3^1..10,4^7+…",
-            cost: 110,
-            preds: &[(0, 8), (1, 4), (2, 5), (3, 3), (4, 1), (5, 2), (6, 7), (8, 10)],
+            name: "qddr_4,6+wd_3..6+v_5+w_5+…",
+            cost: 59,
+            preds: &[(0, 2), (1, 1), (2, 3), (3, 8), (4, 10), (8, 4)],
             run: |a, _| task_9(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_2^1..9+F_2+…",
-            cost: 94,
-            preds: &[(2, 1), (3, 4), (7, 29), (9, 1)],
+            name: "v_4..6+w_4..6+wd_4..6+…",
+            cost: 76,
+            preds: &[(1, 3), (2, 6), (3, 10), (4, 13), (8, 5)],
             run: |a, _| task_10(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_3^1..3,5..9+adot_3^1..3,5..9+F_3",
-            cost: 133,
-            preds: &[(0, 2), (1, 1), (2, 1), (3, 4), (5, 1), (9, 29)],
+            name: "qddr_7+wd_6..8+f_6^1,3+…",
+            cost: 29,
+            preds: &[(4, 8), (5, 9), (9, 3), (10, 2)],
             run: |a, _| task_11(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_5..6+w_6..7",
-            cost: 11,
-            preds: &[(2, 1), (4, 5), (5, 4)],
+            name: "qdr_10+wd_5+v_7+w_7..10+…",
+            cost: 29,
+            preds: &[(2, 2), (4, 2), (5, 12), (9, 4), (10, 3)],
             run: |a, _| task_12(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qdr_8..9+v_7..10+w_7..10+X_10+…",
-            cost: 48,
-            preds: &[(4, 1), (5, 3), (12, 2)],
+            name: "f_3^1..10+…",
+            cost: 82,
+            preds: &[(0, 6), (1, 1), (3, 6), (4, 1), (8, 1)],
             run: |a, _| task_13(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_6..9+w_7..9+X_8..9+…",
-            cost: 74,
-            preds: &[(4, 2), (5, 3), (12, 3)],
+            name: "f_4^1,5..10,5^1..6,8..10+…",
+            cost: 96,
+            preds: &[(2, 6), (4, 7), (5, 2), (8, 3), (9, 2), (10, 10)],
             run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qddr_5..7+wd_4..9+f_4^1,3,7^1..2,5,8^7",
-            cost: 81,
-            preds: &[(2, 1), (4, 5), (5, 4), (6, 2), (8, 6), (12, 2), (13, 4), (14, 8)],
+            name: "wd_5..8+…",
+            cost: 50,
+            preds: &[(2, 3), (4, 4), (5, 4), (9, 5), (10, 9), (11, 4), (12, 2)],
             run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_9..12+w_9..11+X_11..12+…",
-            cost: 81,
-            preds: &[(13, 6), (14, 7)],
+            name: "X_11",
+            cost: 16,
+            preds: &[],
             run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_4..6+w_4..6+…",
-            cost: 59,
-            preds: &[(1, 1), (2, 2), (4, 9), (5, 5), (6, 6), (8, 3), (12, 3)],
+            name: "v_8..11",
+            cost: 29,
+            preds: &[(5, 9), (16, 1)],
             run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^1,3,5..7,9,5^1,3..8+…",
-            cost: 85,
-            preds: &[(2, 4), (4, 5), (5, 4), (6, 2), (8, 6), (9, 2), (12, 1), (17, 7)],
+            name: "qddr_8..9+wd_7..10+f_7^1,6,8,8^1..2,4,6+…",
+            cost: 51,
+            preds: &[(5, 13), (11, 5), (12, 2), (17, 3)],
             run: |a, _| task_18(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^1..2,4..10+adot_4^9..10+F_4+…",
-            cost: 90,
-            preds: &[
-                (2, 2),
-                (4, 1),
-                (5, 1),
-                (6, 3),
-                (8, 7),
-                (9, 3),
-                (15, 1),
-                (17, 5),
-                (18, 13),
-            ],
+            name: "v_9..12+w_10..12+X_12+…",
+            cost: 61,
+            preds: &[(5, 1), (12, 4), (16, 2), (17, 5)],
             run: |a, _| task_19(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_4^1..9+F_4+…",
-            cost: 133,
-            preds: &[(4, 2), (5, 1), (6, 1), (8, 5), (15, 1), (18, 12), (19, 20)],
+            name: "f_5^1,6^1,7..8,7^10,8^1,9^1,4+v_7..10+w_7..10+…",
+            cost: 50,
+            preds: &[(4, 4), (5, 9), (9, 2), (10, 4), (12, 3), (17, 4)],
             run: |a, _| task_20(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "w_6..9+v_7..9+…",
-            cost: 56,
-            preds: &[(5, 4), (12, 1), (13, 3), (14, 13), (17, 7)],
+            name: "f_3^1,7..9,4^1..2,4..10,5^1..2,4..9+adot_3^7,5^1..3+F_3..5+…",
+            cost: 129,
+            preds: &[
+                (2, 2),
+                (3, 1),
+                (4, 4),
+                (8, 1),
+                (9, 4),
+                (10, 6),
+                (13, 16),
+                (14, 23),
+                (15, 1),
+                (20, 2),
+            ],
             run: |a, _| task_21(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qdr_11+v_9..11+w_10",
-            cost: 20,
-            preds: &[(13, 2), (14, 2), (16, 5), (21, 4)],
+            name: "f_3^1..9+adot_3^1..10+F_3+…",
+            cost: 130,
+            preds: &[(3, 6), (8, 2), (13, 26), (21, 9)],
             run: |a, _| task_22(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qddr_8..10+wd_8..11+…",
-            cost: 56,
-            preds: &[(4, 1), (13, 4), (14, 3), (15, 8), (16, 5), (22, 1)],
+            name: "f_4^1..4,6..9+adot_4^1..10+F_4+…",
+            cost: 130,
+            preds: &[(4, 1), (8, 1), (9, 3), (10, 3), (14, 17), (21, 14)],
             run: |a, _| task_23(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_5..7+f_6^7,7^1,4,6..10+…",
-            cost: 79,
-            preds: &[
-                (2, 2),
-                (4, 4),
-                (5, 4),
-                (9, 4),
-                (12, 1),
-                (13, 1),
-                (14, 2),
-                (15, 10),
-                (17, 4),
-                (21, 6),
-            ],
+            name: "adot_4^1..2,4..5+F_4+…",
+            cost: 25,
+            preds: &[(14, 2), (21, 3), (23, 9)],
             run: |a, _| task_24(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1..10+adot_5^1,7..10+F_5+…",
-            cost: 115,
+            name: "f_5^1,7..10,6^1..10+adot_6^1,5,7..8+F_6+…",
+            cost: 129,
             preds: &[
-                (4, 2),
-                (5, 3),
-                (6, 1),
-                (8, 1),
-                (9, 3),
+                (4, 4),
+                (5, 4),
+                (9, 1),
+                (10, 3),
+                (11, 5),
                 (12, 1),
+                (14, 4),
                 (15, 3),
-                (17, 5),
-                (18, 21),
-                (24, 1),
+                (20, 6),
             ],
             run: |a, _| task_25(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1..6,9+adot_5^2..6,9+F_5",
-            cost: 114,
-            preds: &[(4, 1), (15, 3), (18, 12), (25, 21)],
+            name: "f_5^3,6..7,6^10+F_6",
+            cost: 6,
+            preds: &[(9, 1), (12, 1), (14, 2), (21, 1), (25, 2)],
             run: |a, _| task_26(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^1..10+F_6+…",
-            cost: 80,
-            preds: &[(4, 3), (5, 2), (12, 2), (14, 1), (15, 5), (17, 2), (21, 2)],
+            name: "adot_5^2..10+F_5+…",
+            cost: 126,
+            preds: &[(9, 2), (10, 3), (14, 11), (20, 1), (21, 17), (25, 4), (26, 3)],
             run: |a, _| task_27(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^1,7,9..10,7^1..5,7..10",
-            cost: 59,
-            preds: &[
-                (12, 1),
-                (13, 4),
-                (14, 1),
-                (15, 1),
-                (17, 1),
-                (21, 4),
-                (24, 6),
-                (27, 3),
-            ],
+            name: "f_6^1..2,4,6..9+adot_6^1..4,6..10+F_6",
+            cost: 127,
+            preds: &[(4, 1), (9, 2), (10, 2), (11, 4), (15, 1), (25, 33), (26, 1)],
             run: |a, _| task_28(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^1..9+adot_6^1..9+F_6+…",
-            cost: 130,
+            name: "f_7^1..10+F_7+…",
+            cost: 104,
             preds: &[
                 (4, 1),
-                (5, 1),
+                (5, 6),
+                (10, 2),
+                (11, 1),
                 (12, 1),
-                (14, 1),
-                (15, 1),
-                (17, 1),
-                (21, 2),
-                (24, 3),
-                (27, 26),
-                (28, 2),
+                (15, 2),
+                (18, 5),
+                (20, 4),
             ],
             run: |a, _| task_29(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_6^7..10+F_6+…",
-            cost: 36,
-            preds: &[(17, 3), (21, 1), (25, 1), (27, 5), (28, 1), (29, 7)],
+            name: "f_7^1,3..5,7..10+adot_7^1,3,5..10+F_7",
+            cost: 130,
+            preds: &[
+                (5, 2),
+                (10, 3),
+                (11, 3),
+                (12, 1),
+                (15, 5),
+                (18, 1),
+                (20, 3),
+                (29, 34),
+            ],
             run: |a, _| task_30(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_8^1..2,4..10+adot_8^1..4+F_8+…",
-            cost: 89,
-            preds: &[(13, 2), (14, 6), (15, 3), (21, 5)],
+            name: "adot_6^8..9,7^1..6,8..10",
+            cost: 56,
+            preds: &[
+                (5, 1),
+                (9, 1),
+                (10, 2),
+                (11, 1),
+                (12, 1),
+                (25, 3),
+                (28, 3),
+                (29, 13),
+                (30, 15),
+            ],
             run: |a, _| task_31(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_9+w_9+…",
-            cost: 20,
-            preds: &[(13, 2), (14, 6), (21, 4)],
+            name: "v_8..10+w_8..9+…",
+            cost: 50,
+            preds: &[(5, 11), (10, 2), (12, 5), (17, 3)],
             run: |a, _| task_32(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_9^1,3..5,7,9,10^1,4..5,8,10+w_10,12+v_11..12+…",
-            cost: 56,
-            preds: &[(13, 5), (14, 4), (16, 14), (21, 3), (22, 2), (32, 2)],
+            name: "v_10..11+…",
+            cost: 11,
+            preds: &[(5, 3), (17, 1), (20, 1), (32, 1)],
             run: |a, _| task_33(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_7..12+…",
-            cost: 48,
-            preds: &[
-                (13, 4),
-                (14, 5),
-                (15, 1),
-                (16, 2),
-                (17, 1),
-                (21, 4),
-                (22, 3),
-                (23, 7),
-                (24, 4),
-                (32, 1),
-                (33, 1),
-            ],
+            name: "f_9^1,4,7,10^1,8,11^1+w_10..12+v_11..12+…",
+            cost: 39,
+            preds: &[(5, 3), (12, 2), (16, 2), (19, 8), (20, 5), (32, 5), (33, 1)],
             run: |a, _| task_34(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_7^1,3,5..9+adot_7^1..10+F_7+…",
-            cost: 133,
-            preds: &[
-                (4, 1),
-                (13, 2),
-                (14, 3),
-                (15, 4),
-                (23, 3),
-                (24, 21),
-                (28, 11),
-                (34, 1),
-            ],
+            name: "w_10+wd_10+f_10^1",
+            cost: 10,
+            preds: &[(5, 3), (12, 1), (18, 2), (20, 1), (32, 1)],
             run: |a, _| task_35(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_6^7..9,7^4..10+…",
-            cost: 62,
+            name: "qddr_10..11+wd_9..12+v_11+…",
+            cost: 39,
             preds: &[
-                (13, 1),
-                (21, 4),
-                (23, 1),
-                (24, 6),
-                (27, 2),
-                (28, 5),
-                (29, 1),
-                (30, 4),
-                (35, 13),
+                (5, 1),
+                (16, 2),
+                (17, 1),
+                (18, 4),
+                (19, 7),
+                (32, 1),
+                (33, 2),
+                (35, 1),
             ],
             run: |a, _| task_36(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_8^1..3,5..10+adot_8^2..3,5..10+F_8+…",
-            cost: 133,
-            preds: &[(13, 2), (14, 1), (15, 1), (21, 2), (23, 1), (31, 28), (34, 3)],
+            name: "wd_8..11",
+            cost: 36,
+            preds: &[
+                (5, 6),
+                (12, 1),
+                (15, 4),
+                (18, 6),
+                (19, 1),
+                (20, 1),
+                (32, 3),
+                (33, 1),
+                (35, 2),
+            ],
             run: |a, _| task_37(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_8^1,4,7,10+F_8",
-            cost: 28,
-            preds: &[(13, 1), (31, 6), (37, 9)],
+            name: "f_8^1..2,4..10+F_8+…",
+            cost: 94,
+            preds: &[
+                (5, 4),
+                (11, 1),
+                (12, 1),
+                (17, 1),
+                (18, 9),
+                (20, 1),
+                (32, 3),
+                (37, 2),
+            ],
             run: |a, _| task_38(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_9^1..9+adot_9^2,4..6+F_9",
-            cost: 114,
-            preds: &[(13, 3), (16, 4), (23, 5), (33, 10)],
+            name: "adot_8^1..10+F_8+…",
+            cost: 125,
+            preds: &[(5, 2), (15, 1), (18, 5), (20, 2), (32, 2), (38, 32)],
             run: |a, _| task_39(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_11..12+w_11..12+f_11^1,4,7,9,12^1,3,6+…",
-            cost: 56,
-            preds: &[(16, 18), (22, 3), (32, 1)],
+            name: "f_9^1..10+adot_9^1..6,10+F_9+…",
+            cost: 128,
+            preds: &[
+                (5, 2),
+                (12, 2),
+                (18, 4),
+                (19, 1),
+                (20, 7),
+                (32, 1),
+                (34, 2),
+                (36, 1),
+            ],
             run: |a, _| task_40(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_11..12+f_11^9,12^1..7,9+F_12+…",
-            cost: 55,
-            preds: &[(16, 5), (23, 3), (40, 10)],
+            name: "f_9^1,7..10+adot_9^7..9+F_9",
+            cost: 52,
+            preds: &[(5, 2), (12, 2), (20, 4), (32, 1), (34, 3), (37, 5), (40, 6)],
             run: |a, _| task_41(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_11..12+f_11^1..3,5..6,8,12^1..3,5..9+F_11..12+…",
-            cost: 46,
-            preds: &[(23, 2), (40, 7)],
+            name: "wd_10,12+f_10^1,4..10+…",
+            cost: 73,
+            preds: &[
+                (5, 2),
+                (12, 1),
+                (17, 1),
+                (18, 2),
+                (19, 6),
+                (20, 1),
+                (32, 1),
+                (33, 1),
+                (34, 3),
+                (35, 2),
+                (36, 1),
+                (37, 3),
+            ],
             run: |a, _| task_42(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_10^1..9,11^1+F_10+…",
-            cost: 52,
-            preds: &[(13, 1), (16, 5), (22, 3), (23, 3), (33, 12), (40, 2)],
+            name: "f_11^1..10+F_11",
+            cost: 75,
+            preds: &[(19, 8), (33, 1), (34, 1), (35, 2), (36, 5)],
             run: |a, _| task_43(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_9^1,7..10,10^7..10+adot_9^7..8+F_10",
-            cost: 61,
-            preds: &[
-                (13, 2),
-                (14, 2),
-                (16, 4),
-                (21, 2),
-                (22, 1),
-                (23, 3),
-                (32, 1),
-                (33, 7),
-                (34, 4),
-                (43, 6),
-            ],
+            name: "v_12+w_12+f_12^1,4..5+…",
+            cost: 23,
+            preds: &[(19, 8), (33, 1)],
             run: |a, _| task_44(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_9^1,3,6..7,9..10+F_9+…",
-            cost: 64,
-            preds: &[
-                (13, 1),
-                (16, 1),
-                (21, 3),
-                (22, 1),
-                (23, 1),
-                (32, 1),
-                (33, 4),
-                (34, 1),
-                (39, 11),
-                (44, 9),
-            ],
+            name: "f_12^1,4..5,8",
+            cost: 13,
+            preds: &[(19, 1), (44, 5)],
             run: |a, _| task_45(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_11^1,7,10,12^1,4..5,7..10+…",
-            cost: 52,
-            preds: &[(16, 4), (22, 1), (32, 1), (33, 5), (40, 10)],
+            name: "f_12^1..9+adot_12^2..6+F_12+…",
+            cost: 75,
+            preds: &[(19, 2), (36, 3), (44, 11), (45, 5)],
             run: |a, _| task_46(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_10^1,4..9,11^7,9+F_10",
-            cost: 88,
+            name: "wd_10..12+f_11^1,12^1,7..10+…",
+            cost: 75,
             preds: &[
-                (16, 1),
-                (23, 2),
+                (5, 1),
+                (16, 2),
+                (19, 5),
                 (32, 1),
-                (33, 11),
                 (34, 4),
-                (40, 1),
-                (43, 17),
-                (46, 3),
+                (35, 1),
+                (36, 3),
+                (37, 3),
+                (44, 7),
+                (45, 3),
             ],
             run: |a, _| task_47(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_11..12+f_12^7..10",
-            cost: 31,
-            preds: &[(16, 5), (22, 1), (34, 4), (40, 1), (42, 2), (46, 4)],
+            name: "f_10^1..4,6..7,9,11^1,7,9+F_10..11",
+            cost: 72,
+            preds: &[(19, 4), (34, 2), (35, 2), (36, 2), (42, 7), (43, 6), (47, 2)],
             run: |a, _| task_48(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_11^7,12^5..8+F_12+tau_12+…",
-            cost: 57,
-            preds: &[
-                (16, 4),
-                (33, 1),
-                (34, 2),
-                (40, 1),
-                (41, 6),
-                (42, 4),
-                (43, 2),
-                (46, 9),
-                (48, 3),
-            ],
+            name: "f_10^1,3..9,11^1,8..10+F_10..11",
+            cost: 73,
+            preds: &[(19, 4), (34, 1), (35, 3), (42, 14), (43, 5), (47, 3)],
             run: |a, _| task_49(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_11^1..9+adot_11^1..2,4+F_11+…",
-            cost: 55,
-            preds: &[(16, 3), (40, 7), (41, 2), (42, 1)],
+            name: "adot_9^1..5,7..10,10^1..10+…",
+            cost: 130,
+            preds: &[
+                (5, 1),
+                (19, 2),
+                (20, 1),
+                (32, 3),
+                (33, 1),
+                (34, 2),
+                (40, 24),
+                (41, 6),
+                (42, 12),
+                (48, 10),
+                (49, 12),
+            ],
             run: |a, _| task_50(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_11^1,4..10+F_11",
-            cost: 45,
-            preds: &[(16, 1), (33, 2), (40, 6), (41, 1), (42, 3), (43, 1), (48, 1)],
+            name: "f_12^1,4..5,7..10+F_12+tau_12+…",
+            cost: 71,
+            preds: &[(19, 2), (36, 2), (42, 2), (45, 4), (46, 12), (47, 13)],
             run: |a, _| task_51(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_11..12+tau_11..12+…",
-            cost: 68,
+            name: "f_11^1..2,4..5+tau_11..12+F_10..11+…",
+            cost: 46,
             preds: &[
-                (16, 5),
-                (40, 3),
-                (41, 2),
-                (42, 3),
-                (46, 4),
-                (47, 2),
-                (48, 4),
+                (19, 4),
+                (33, 1),
+                (34, 1),
+                (36, 2),
+                (42, 2),
+                (43, 8),
+                (48, 3),
                 (49, 3),
-                (50, 4),
-                (51, 5),
+                (51, 2),
             ],
             run: |a, _| task_52(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_9..11+tau_9..11+…",
-            cost: 56,
+            name: "adot_12^1,4..5,7..10+…",
+            cost: 65,
             preds: &[
-                (13, 2),
-                (14, 2),
-                (16, 2),
-                (23, 1),
-                (33, 1),
-                (39, 2),
-                (43, 5),
-                (44, 3),
-                (47, 6),
-                (49, 4),
-                (50, 2),
-                (51, 3),
+                (16, 1),
+                (19, 1),
+                (32, 1),
+                (34, 3),
+                (35, 1),
+                (36, 1),
+                (44, 1),
+                (45, 2),
+                (46, 10),
+                (47, 9),
+                (51, 10),
             ],
             run: |a, _| task_53(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "tau_9..11+F_9..10+…",
-            cost: 22,
-            preds: &[(13, 2), (14, 2), (22, 1), (45, 1), (47, 3), (52, 2), (53, 4)],
+            name: "F_10..11+…",
+            cost: 32,
+            preds: &[(36, 1), (42, 4), (43, 6), (48, 3), (49, 3), (51, 1)],
             run: |a, _| task_54(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_9^8..10,10^1..10+…",
-            cost: 107,
+            name: "adot_11^1..10+…",
+            cost: 78,
             preds: &[
-                (16, 4),
-                (32, 1),
-                (33, 5),
-                (39, 5),
-                (43, 13),
-                (44, 6),
-                (45, 4),
-                (47, 14),
+                (19, 3),
+                (34, 2),
+                (35, 1),
+                (43, 21),
+                (48, 4),
+                (49, 3),
+                (52, 5),
                 (53, 1),
+                (54, 1),
             ],
             run: |a, _| task_55(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_11^1..10+…",
-            cost: 85,
+            name: "F_10..12+tau_11",
+            cost: 32,
             preds: &[
-                (16, 1),
-                (22, 1),
-                (32, 1),
-                (33, 2),
-                (40, 4),
-                (41, 1),
-                (42, 6),
-                (46, 2),
+                (16, 2),
+                (34, 1),
+                (42, 1),
+                (46, 1),
                 (47, 2),
-                (49, 1),
-                (50, 12),
-                (51, 9),
+                (48, 4),
+                (49, 5),
+                (51, 3),
             ],
             run: |a, _| task_56(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_12^1..10+…",
-            cost: 96,
+            name: "F_9..12+tau_10..12+…",
+            cost: 33,
             preds: &[
-                (16, 4),
-                (33, 1),
-                (40, 6),
-                (41, 11),
-                (42, 7),
-                (46, 8),
-                (48, 5),
-                (49, 6),
-                (52, 1),
-                (56, 1),
+                (5, 2),
+                (12, 1),
+                (16, 2),
+                (19, 1),
+                (40, 2),
+                (41, 2),
+                (47, 2),
+                (51, 1),
+                (54, 2),
+                (56, 7),
             ],
             run: |a, _| task_57(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_7..9+tau_7..9",
-            cost: 34,
-            preds: &[
-                (5, 2),
-                (14, 4),
-                (28, 1),
-                (31, 2),
-                (35, 2),
-                (37, 5),
-                (45, 1),
-                (53, 4),
-            ],
+            name: "F_8..10+tau_8..10",
+            cost: 33,
+            preds: &[(5, 6), (38, 5), (40, 2), (41, 3), (49, 1), (54, 1), (56, 2)],
             run: |a, _| task_58(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "tau_7..11+F_6..10+…",
-            cost: 44,
+            name: "F_4..8+tau_4..8+…",
+            cost: 48,
             preds: &[
-                (4, 1),
+                (1, 2),
+                (2, 2),
+                (4, 4),
                 (5, 2),
-                (14, 5),
-                (29, 1),
-                (35, 2),
-                (37, 2),
-                (45, 1),
-                (52, 1),
-                (53, 7),
-                (54, 2),
-                (58, 4),
+                (18, 1),
+                (21, 2),
+                (23, 4),
+                (26, 1),
+                (27, 2),
+                (28, 2),
+                (30, 3),
+                (38, 1),
+                (39, 2),
+                (58, 3),
             ],
             run: |a, _| task_59(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "tau_8..10+F_7..9",
-            cost: 24,
+            name: "adot_3^8,10,4^8+tau_2..5+F_2..4",
+            cost: 43,
             preds: &[
-                (13, 4),
-                (35, 1),
-                (38, 1),
-                (39, 1),
-                (44, 2),
-                (45, 1),
-                (53, 3),
-                (54, 2),
-                (58, 1),
+                (0, 3),
+                (1, 2),
+                (6, 1),
+                (7, 1),
+                (8, 1),
+                (13, 1),
+                (14, 1),
+                (21, 6),
+                (22, 6),
+                (23, 3),
+                (59, 6),
             ],
             run: |a, _| task_60(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_3..7+tau_3..6",
-            cost: 42,
+            name: "tau_7..10+F_7..9",
+            cost: 64,
             preds: &[
-                (0, 2),
-                (1, 2),
-                (2, 2),
                 (4, 2),
-                (9, 1),
-                (11, 2),
-                (20, 3),
-                (24, 1),
-                (25, 2),
-                (26, 1),
-                (28, 1),
-                (29, 1),
-                (30, 2),
-                (35, 2),
-                (58, 3),
+                (5, 9),
+                (30, 3),
+                (39, 3),
+                (41, 2),
+                (52, 1),
+                (57, 3),
+                (58, 14),
             ],
             run: |a, _| task_61(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "tau_2..7+F_2..6+…",
-            cost: 98,
+            name: "tau_3..7+F_3..6+…",
+            cost: 73,
             preds: &[
                 (0, 2),
                 (1, 2),
                 (2, 4),
                 (4, 3),
-                (5, 3),
-                (10, 3),
-                (11, 5),
-                (19, 1),
-                (20, 2),
-                (26, 3),
-                (29, 2),
-                (58, 4),
-                (59, 3),
-                (60, 1),
-                (61, 16),
+                (21, 1),
+                (22, 3),
+                (23, 2),
+                (24, 1),
+                (27, 3),
+                (28, 3),
+                (59, 14),
+                (61, 3),
             ],
             run: |a, _| task_62(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_3^5,8..9+adot_3^7..10+F_2..3+…",
-            cost: 46,
-            preds: &[(0, 3), (6, 2), (7, 1), (8, 2), (9, 11), (11, 6), (61, 2)],
+            name: "tau_1..3+F_1..2+…",
+            cost: 24,
+            preds: &[(0, 4), (7, 2), (60, 7), (62, 2)],
             run: |a, _| task_63(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "tau_1..3+F_1..2",
+            name: "s_2..3+tau_2..4+F_2..3",
             cost: 19,
-            preds: &[(0, 4), (7, 1), (10, 1), (61, 2), (62, 2), (63, 3)],
+            preds: &[(0, 2), (1, 2), (7, 1), (22, 1), (60, 4), (62, 2)],
             run: |a, _| task_64(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },

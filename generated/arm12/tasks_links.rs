@@ -7,7 +7,7 @@ use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, Update, load
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
 pub const ARENA_LEN: usize = 1216;
-/// Task 0 `up_1-2`: 74 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 0 `up_1-2`: 76 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -47,61 +47,65 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     store(&a[676], qddr2.store());
     let s2 = qd2 - qdr2;
     store(&a[677], s2.store());
+    let ebar1_1 = qdr1 - qd1;
+    store(&a[678], ebar1_1.store());
     let sincos_q2 = q2.sin_cos();
     let X2_01 = sincos_q2.0;
-    store(&a[678], X2_01.store());
+    store(&a[679], X2_01.store());
     let X2_00 = sincos_q2.1;
-    store(&a[679], X2_00.store());
+    store(&a[680], X2_00.store());
     let v2_0 = qd1 * X2_01;
-    store(&a[680], v2_0.store());
+    store(&a[681], v2_0.store());
     let v2_1 = qd1 * X2_00;
-    store(&a[681], v2_1.store());
+    store(&a[682], v2_1.store());
     let v2_4 = L::c(cpu, 0.4318) * qd2;
-    store(&a[682], v2_4.store());
+    store(&a[683], v2_4.store());
     let v2_5 = L::c(cpu, -0.4318) * v2_1;
-    store(&a[683], v2_5.store());
+    store(&a[684], v2_5.store());
     let w2_0 = qdr1 * X2_01;
-    store(&a[684], w2_0.store());
+    store(&a[685], w2_0.store());
     let w2_1 = qdr1 * X2_00;
-    store(&a[685], w2_1.store());
+    store(&a[686], w2_1.store());
     let w2_4 = L::c(cpu, 0.4318) * qdr2;
     let wd2_t1 = qd1 * qdr2;
     let wd2_0 = qddr1.madd(X2_01, X2_00 * wd2_t1);
-    store(&a[686], wd2_0.store());
+    store(&a[687], wd2_0.store());
     let wd2_t2 = X2_01 * wd2_t1;
-    store(&a[687], wd2_t2.store());
+    store(&a[688], wd2_t2.store());
     let wd2_t3 = qddr1 * X2_00;
-    store(&a[688], wd2_t3.store());
+    store(&a[689], wd2_t3.store());
     let wd2_1 = wd2_t3 - wd2_t2;
-    store(&a[689], wd2_1.store());
+    store(&a[690], wd2_1.store());
     let wd2_3 = L::c(cpu, 9.81) * X2_01;
-    store(&a[690], wd2_3.store());
+    store(&a[691], wd2_3.store());
     let wd2_4 = L::c(cpu, 9.81).madd(X2_00, L::c(cpu, 0.4318) * qddr2);
-    store(&a[691], wd2_4.store());
+    store(&a[692], wd2_4.store());
     let wd2_t4 = L::c(cpu, 0.4318) * wd2_t2;
     let wd2_t5 = L::c(cpu, 0.4318) * wd2_t3;
     let wd2_5 = wd2_t4 - wd2_t5;
-    store(&a[692], wd2_5.store());
-    let e2_0 = v2_0 - w2_0;
-    store(&a[693], e2_0.store());
-    let e2_1 = v2_1 - w2_1;
-    store(&a[694], e2_1.store());
-    let e2_4 = v2_4 - w2_4;
-    store(&a[695], e2_4.store());
-    let e2_t1 = L::c(cpu, 0.4318) * w2_1;
-    store(&a[696], e2_t1.store());
-    let e2_t2 = L::c(cpu, 0.4318) * v2_1;
-    store(&a[697], e2_t2.store());
-    let e2_5 = e2_t1 - e2_t2;
-    store(&a[698], e2_5.store());
+    store(&a[693], wd2_5.store());
+    let ebar2_0 = w2_0 - v2_0;
+    store(&a[694], ebar2_0.store());
+    let ebar2_1 = w2_1 - v2_1;
+    store(&a[695], ebar2_1.store());
+    let ebar2_2 = qdr2 - qd2;
+    store(&a[696], ebar2_2.store());
+    let ebar2_4 = w2_4 - v2_4;
+    store(&a[697], ebar2_4.store());
+    let ebar2_t1 = L::c(cpu, 0.4318) * v2_1;
+    store(&a[698], ebar2_t1.store());
+    let ebar2_t2 = L::c(cpu, 0.4318) * w2_1;
+    store(&a[699], ebar2_t2.store());
+    let ebar2_5 = ebar2_t1 - ebar2_t2;
+    store(&a[700], ebar2_5.store());
     let f2_7_t3 = wd2_t5 - wd2_t4;
-    store(&a[699], f2_7_t3.store());
+    store(&a[701], f2_7_t3.store());
     let q3 = L::load(cpu, load(&a[16]));
     let sincos_q3 = q3.sin_cos();
     let X3_01 = sincos_q3.0;
-    store(&a[700], X3_01.store());
+    store(&a[702], X3_01.store());
     let X3_00 = sincos_q3.1;
-    store(&a[701], X3_00.store());
+    store(&a[703], X3_00.store());
 }
 /// Task 1 `up_3-4`: 216 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
@@ -140,11 +144,11 @@ fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     store(&a[705], s4.store());
     let qd2 = L::load(cpu, load(&a[3]));
     let v3_t1 = qd2 + qd3;
-    let v2_0 = L::load(cpu, load(&a[680]));
-    let X3_00 = L::load(cpu, load(&a[701]));
+    let v2_0 = L::load(cpu, load(&a[681]));
+    let X3_00 = L::load(cpu, load(&a[703]));
     let v3_t2 = v2_0 * X3_00;
-    let v2_1 = L::load(cpu, load(&a[681]));
-    let X3_01 = L::load(cpu, load(&a[700]));
+    let v2_1 = L::load(cpu, load(&a[682]));
+    let X3_01 = L::load(cpu, load(&a[702]));
     let v3_t3 = v2_1 * X3_01;
     let v3_0 = v3_t2 + v3_t3;
     store(&a[706], v3_0.store());
@@ -160,8 +164,8 @@ fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
             (-L::c(cpu, 0.15005)).madd(v3_t4, L::c(cpu, 0.15005) * v3_t5),
         );
     store(&a[709], v3_3.store());
-    let e2_t2 = L::load(cpu, load(&a[697]));
-    let v3_4 = e2_t2 + ((-L::c(cpu, 0.0203)).madd(v3_t4, L::c(cpu, 0.0203) * v3_t5));
+    let ebar2_t1 = L::load(cpu, load(&a[698]));
+    let v3_4 = ebar2_t1 + ((-L::c(cpu, 0.0203)).madd(v3_t4, L::c(cpu, 0.0203) * v3_t5));
     store(&a[710], v3_4.store());
     let v3_5 = L::c(cpu, 0.4318)
         .madd(
@@ -176,9 +180,9 @@ fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let qdr2 = L::load(cpu, load(&a[675]));
     let w3_t1 = qdr2 + qdr3;
     store(&a[712], w3_t1.store());
-    let w2_0 = L::load(cpu, load(&a[684]));
+    let w2_0 = L::load(cpu, load(&a[685]));
     let w3_t2 = w2_0 * X3_00;
-    let w2_1 = L::load(cpu, load(&a[685]));
+    let w2_1 = L::load(cpu, load(&a[686]));
     let w3_t3 = w2_1 * X3_01;
     let w3_0 = w3_t2 + w3_t3;
     store(&a[713], w3_0.store());
@@ -193,8 +197,8 @@ fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
             qdr2 * X3_01,
             (-L::c(cpu, 0.15005)).madd(w3_t4, L::c(cpu, 0.15005) * w3_t5),
         );
-    let e2_t1 = L::load(cpu, load(&a[696]));
-    let w3_4 = e2_t1 + ((-L::c(cpu, 0.0203)).madd(w3_t4, L::c(cpu, 0.0203) * w3_t5));
+    let ebar2_t2 = L::load(cpu, load(&a[699]));
+    let w3_4 = ebar2_t2 + ((-L::c(cpu, 0.0203)).madd(w3_t4, L::c(cpu, 0.0203) * w3_t5));
     let w3_5 = L::c(cpu, 0.4318)
         .madd(
             qdr2 * X3_00,
@@ -208,11 +212,11 @@ fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let qddr2 = L::load(cpu, load(&a[676]));
     let wd3_t1 = qddr2 + qddr3;
     store(&a[718], wd3_t1.store());
-    let wd2_0 = L::load(cpu, load(&a[686]));
+    let wd2_0 = L::load(cpu, load(&a[687]));
     let wd3_t2 = qdr3.madd(v2_1, wd2_0);
-    let wd2_1 = L::load(cpu, load(&a[689]));
+    let wd2_1 = L::load(cpu, load(&a[690]));
     let wd3_t3 = (-qdr3).madd(v2_0, wd2_1);
-    let wd2_3 = L::load(cpu, load(&a[690]));
+    let wd2_3 = L::load(cpu, load(&a[691]));
     let wd3_t4 = L::c(cpu, 0.4318).madd(qd2 * qdr3, wd2_3);
     let wd3_t5 = X3_00 * wd3_t2;
     let wd3_t6 = X3_01 * wd3_t3;
@@ -224,7 +228,7 @@ fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     store(&a[721], wd3_t8.store());
     let wd3_2 = wd3_t8 - wd3_t7;
     store(&a[722], wd3_2.store());
-    let wd2_4 = L::load(cpu, load(&a[691]));
+    let wd2_4 = L::load(cpu, load(&a[692]));
     let wd3_3 = wd2_4
         .madd(
             X3_01,
@@ -235,7 +239,7 @@ fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                 ),
         );
     store(&a[723], wd3_3.store());
-    let f2_7_t3 = L::load(cpu, load(&a[699]));
+    let f2_7_t3 = L::load(cpu, load(&a[701]));
     let wd3_4 = f2_7_t3
         + ((-L::c(cpu, 0.0203)).madd(wd3_t7, L::c(cpu, 0.0203) * wd3_t8));
     store(&a[724], wd3_4.store());
@@ -254,18 +258,18 @@ fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                 ),
         );
     store(&a[725], wd3_5.store());
-    let e3_0 = v3_0 - w3_0;
-    store(&a[726], e3_0.store());
-    let e3_1 = w3_t1 - v3_t1;
-    store(&a[727], e3_1.store());
-    let e3_2 = v3_2 - w3_2;
-    store(&a[728], e3_2.store());
-    let e3_3 = v3_3 - w3_3;
-    store(&a[729], e3_3.store());
-    let e3_4 = v3_4 - w3_4;
-    store(&a[730], e3_4.store());
-    let e3_5 = v3_5 - w3_5;
-    store(&a[731], e3_5.store());
+    let ebar3_0 = w3_0 - v3_0;
+    store(&a[726], ebar3_0.store());
+    let ebar3_1 = v3_t1 - w3_t1;
+    store(&a[727], ebar3_1.store());
+    let ebar3_2 = w3_2 - v3_2;
+    store(&a[728], ebar3_2.store());
+    let ebar3_3 = w3_3 - v3_3;
+    store(&a[729], ebar3_3.store());
+    let ebar3_4 = w3_4 - v3_4;
+    store(&a[730], ebar3_4.store());
+    let ebar3_5 = w3_5 - v3_5;
+    store(&a[731], ebar3_5.store());
     let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
     store(&a[732], f3_1_t6.store());
     let sincos_q4 = q4.sin_cos();
@@ -360,16 +364,16 @@ fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let wd4_t10 = X4_00 * wd4_t4;
     let wd4_5 = wd4_t9 - wd4_t10;
     store(&a[757], wd4_5.store());
-    let e4_0 = v4_0 - w4_0;
-    store(&a[758], e4_0.store());
-    let e4_1 = v4_1 - w4_1;
-    store(&a[759], e4_1.store());
-    let e4_2 = v4_2 - w4_2;
-    store(&a[760], e4_2.store());
-    let e4_3 = v4_3 - w4_3;
-    store(&a[761], e4_3.store());
-    let e4_5 = v4_5 - w4_5;
-    store(&a[762], e4_5.store());
+    let ebar4_0 = w4_0 - v4_0;
+    store(&a[758], ebar4_0.store());
+    let ebar4_1 = w4_1 - v4_1;
+    store(&a[759], ebar4_1.store());
+    let ebar4_2 = w4_2 - v4_2;
+    store(&a[760], ebar4_2.store());
+    let ebar4_3 = w4_3 - v4_3;
+    store(&a[761], ebar4_3.store());
+    let ebar4_5 = w4_5 - v4_5;
+    store(&a[762], ebar4_5.store());
     let w5_4 = w4_t6 - w4_t5;
     store(&a[763], w5_4.store());
     let wd5_4 = wd4_t10 - wd4_t9;
@@ -514,19 +518,19 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                 .madd(wd5_t4, (-L::c(cpu, 0.1)).madd(wd5_t7, L::c(cpu, -0.1) * wd5_t6)),
         );
     store(&a[788], wd5_5.store());
-    let e5_0 = v5_0 - w5_0;
-    store(&a[789], e5_0.store());
-    let e5_1 = w5_t1 - v5_t1;
-    store(&a[790], e5_1.store());
-    let e5_2 = v5_2 - w5_2;
-    store(&a[791], e5_2.store());
-    let e5_3 = v5_3 - w5_3;
-    store(&a[792], e5_3.store());
+    let ebar5_0 = w5_0 - v5_0;
+    store(&a[789], ebar5_0.store());
+    let ebar5_1 = v5_t1 - w5_t1;
+    store(&a[790], ebar5_1.store());
+    let ebar5_2 = w5_2 - v5_2;
+    store(&a[791], ebar5_2.store());
+    let ebar5_3 = w5_3 - v5_3;
+    store(&a[792], ebar5_3.store());
     let w5_4 = L::load(cpu, load(&a[763]));
-    let e5_4 = v5_4 - w5_4;
-    store(&a[793], e5_4.store());
-    let e5_5 = v5_5 - w5_5;
-    store(&a[794], e5_5.store());
+    let ebar5_4 = w5_4 - v5_4;
+    store(&a[793], ebar5_4.store());
+    let ebar5_5 = w5_5 - v5_5;
+    store(&a[794], ebar5_5.store());
     let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
     store(&a[795], f5_1_t6.store());
     let sincos_q6 = q6.sin_cos();
@@ -608,16 +612,16 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let wd6_t10 = X6_00 * wd6_t4;
     let wd6_5 = wd6_t9 - wd6_t10;
     store(&a[818], wd6_5.store());
-    let e6_0 = v6_0 - w6_0;
-    store(&a[819], e6_0.store());
-    let e6_1 = v6_1 - w6_1;
-    store(&a[820], e6_1.store());
-    let e6_2 = v6_2 - w6_2;
-    store(&a[821], e6_2.store());
-    let e6_3 = v6_3 - w6_3;
-    store(&a[822], e6_3.store());
-    let e6_5 = v6_5 - w6_5;
-    store(&a[823], e6_5.store());
+    let ebar6_0 = w6_0 - v6_0;
+    store(&a[819], ebar6_0.store());
+    let ebar6_1 = w6_1 - v6_1;
+    store(&a[820], ebar6_1.store());
+    let ebar6_2 = w6_2 - v6_2;
+    store(&a[821], ebar6_2.store());
+    let ebar6_3 = w6_3 - v6_3;
+    store(&a[822], ebar6_3.store());
+    let ebar6_5 = w6_5 - v6_5;
+    store(&a[823], ebar6_5.store());
     let f6_1_t5 = L::c(cpu, 0.5) * v6_5;
     store(&a[824], f6_1_t5.store());
     let f6_1_t7 = w6_t6 - w6_t5;
@@ -759,16 +763,16 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     store(&a[854], wd7_t10.store());
     let wd7_5 = wd7_t9 - wd7_t10;
     store(&a[855], wd7_5.store());
-    let e7_0 = v7_0 - w7_0;
-    store(&a[856], e7_0.store());
-    let e7_1 = v7_1 - w7_1;
-    store(&a[857], e7_1.store());
-    let e7_2 = v7_2 - w7_2;
-    store(&a[858], e7_2.store());
-    let e7_3 = v7_3 - w7_3;
-    store(&a[859], e7_3.store());
-    let e7_5 = v7_5 - w7_5;
-    store(&a[860], e7_5.store());
+    let ebar7_0 = w7_0 - v7_0;
+    store(&a[856], ebar7_0.store());
+    let ebar7_1 = w7_1 - v7_1;
+    store(&a[857], ebar7_1.store());
+    let ebar7_2 = w7_2 - v7_2;
+    store(&a[858], ebar7_2.store());
+    let ebar7_3 = w7_3 - v7_3;
+    store(&a[859], ebar7_3.store());
+    let ebar7_5 = w7_5 - v7_5;
+    store(&a[860], ebar7_5.store());
     let sincos_q8 = q8.sin_cos();
     let X8_01 = sincos_q8.0;
     store(&a[861], X8_01.store());
@@ -827,18 +831,18 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     store(&a[883], wd8_4.store());
     let wd8_5 = wd7_5 + ((-L::c(cpu, 0.4318)).madd(wd8_t6, L::c(cpu, 0.4318) * wd8_t5));
     store(&a[884], wd8_5.store());
-    let e8_0 = v8_0 - w8_0;
-    store(&a[885], e8_0.store());
-    let e8_1 = v8_1 - w8_1;
-    store(&a[886], e8_1.store());
-    let e8_2 = v8_2 - w8_2;
-    store(&a[887], e8_2.store());
-    let e8_3 = v8_3 - w8_3;
-    store(&a[888], e8_3.store());
-    let e8_4 = v8_4 - w8_4;
-    store(&a[889], e8_4.store());
-    let e8_5 = v8_5 - w8_5;
-    store(&a[890], e8_5.store());
+    let ebar8_0 = w8_0 - v8_0;
+    store(&a[885], ebar8_0.store());
+    let ebar8_1 = w8_1 - v8_1;
+    store(&a[886], ebar8_1.store());
+    let ebar8_2 = w8_2 - v8_2;
+    store(&a[887], ebar8_2.store());
+    let ebar8_3 = w8_3 - v8_3;
+    store(&a[888], ebar8_3.store());
+    let ebar8_4 = w8_4 - v8_4;
+    store(&a[889], ebar8_4.store());
+    let ebar8_5 = w8_5 - v8_5;
+    store(&a[890], ebar8_5.store());
     let q9 = L::load(cpu, load(&a[64]));
     let sincos_q9 = q9.sin_cos();
     let X9_01 = sincos_q9.0;
@@ -1024,18 +1028,18 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                 ),
         );
     store(&a[920], wd9_5.store());
-    let e9_0 = v9_0 - w9_0;
-    store(&a[921], e9_0.store());
-    let e9_1 = w9_t1 - v9_t1;
-    store(&a[922], e9_1.store());
-    let e9_2 = v9_2 - w9_2;
-    store(&a[923], e9_2.store());
-    let e9_3 = v9_3 - w9_3;
-    store(&a[924], e9_3.store());
-    let e9_4 = v9_4 - w9_4;
-    store(&a[925], e9_4.store());
-    let e9_5 = v9_5 - w9_5;
-    store(&a[926], e9_5.store());
+    let ebar9_0 = w9_0 - v9_0;
+    store(&a[921], ebar9_0.store());
+    let ebar9_1 = v9_t1 - w9_t1;
+    store(&a[922], ebar9_1.store());
+    let ebar9_2 = w9_2 - v9_2;
+    store(&a[923], ebar9_2.store());
+    let ebar9_3 = w9_3 - v9_3;
+    store(&a[924], ebar9_3.store());
+    let ebar9_4 = w9_4 - v9_4;
+    store(&a[925], ebar9_4.store());
+    let ebar9_5 = w9_5 - v9_5;
+    store(&a[926], ebar9_5.store());
     let f9_1_t6 = L::c(cpu, 0.5) * v9_5;
     store(&a[927], f9_1_t6.store());
     let sincos_q10 = q10.sin_cos();
@@ -1130,16 +1134,16 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let wd10_t10 = X10_00 * wd10_t4;
     let wd10_5 = wd10_t9 - wd10_t10;
     store(&a[952], wd10_5.store());
-    let e10_0 = v10_0 - w10_0;
-    store(&a[953], e10_0.store());
-    let e10_1 = v10_1 - w10_1;
-    store(&a[954], e10_1.store());
-    let e10_2 = v10_2 - w10_2;
-    store(&a[955], e10_2.store());
-    let e10_3 = v10_3 - w10_3;
-    store(&a[956], e10_3.store());
-    let e10_5 = v10_5 - w10_5;
-    store(&a[957], e10_5.store());
+    let ebar10_0 = w10_0 - v10_0;
+    store(&a[953], ebar10_0.store());
+    let ebar10_1 = w10_1 - v10_1;
+    store(&a[954], ebar10_1.store());
+    let ebar10_2 = w10_2 - v10_2;
+    store(&a[955], ebar10_2.store());
+    let ebar10_3 = w10_3 - v10_3;
+    store(&a[956], ebar10_3.store());
+    let ebar10_5 = w10_5 - v10_5;
+    store(&a[957], ebar10_5.store());
     let w11_4 = w10_t6 - w10_t5;
     store(&a[958], w11_4.store());
     let wd11_4 = wd10_t10 - wd10_t9;
@@ -1288,19 +1292,19 @@ fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                 ),
         );
     store(&a[994], wd11_5.store());
-    let e11_0 = v11_0 - w11_0;
-    store(&a[995], e11_0.store());
-    let e11_1 = w11_t1 - v11_t1;
-    store(&a[996], e11_1.store());
-    let e11_2 = v11_2 - w11_2;
-    store(&a[997], e11_2.store());
-    let e11_3 = v11_3 - w11_3;
-    store(&a[998], e11_3.store());
+    let ebar11_0 = w11_0 - v11_0;
+    store(&a[995], ebar11_0.store());
+    let ebar11_1 = v11_t1 - w11_t1;
+    store(&a[996], ebar11_1.store());
+    let ebar11_2 = w11_2 - v11_2;
+    store(&a[997], ebar11_2.store());
+    let ebar11_3 = w11_3 - v11_3;
+    store(&a[998], ebar11_3.store());
     let w11_4 = L::load(cpu, load(&a[958]));
-    let e11_4 = v11_4 - w11_4;
-    store(&a[999], e11_4.store());
-    let e11_5 = v11_5 - w11_5;
-    store(&a[1000], e11_5.store());
+    let ebar11_4 = w11_4 - v11_4;
+    store(&a[999], ebar11_4.store());
+    let ebar11_5 = w11_5 - v11_5;
+    store(&a[1000], ebar11_5.store());
     let f11_1_t6 = L::c(cpu, 0.5) * v11_5;
     store(&a[1001], f11_1_t6.store());
     let sincos_q12 = q12.sin_cos();
@@ -1359,18 +1363,18 @@ fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     store(&a[1025], wd12_t9.store());
     let wd12_4 = wd12_t9 - wd12_t8;
     store(&a[1026], wd12_4.store());
-    let e12_0 = v12_0 - w12_0;
-    store(&a[1027], e12_0.store());
-    let e12_1 = w12_t3 - v12_t1;
-    store(&a[1028], e12_1.store());
-    let e12_2 = v12_2 - w12_2;
-    store(&a[1029], e12_2.store());
-    let e12_3 = v12_3 - w12_3;
-    store(&a[1030], e12_3.store());
-    let e12_4 = v12_4 - w12_4;
-    store(&a[1031], e12_4.store());
+    let ebar12_0 = w12_0 - v12_0;
+    store(&a[1027], ebar12_0.store());
+    let ebar12_1 = v12_t1 - w12_t3;
+    store(&a[1028], ebar12_1.store());
+    let ebar12_2 = w12_2 - v12_2;
+    store(&a[1029], ebar12_2.store());
+    let ebar12_3 = w12_3 - v12_3;
+    store(&a[1030], ebar12_3.store());
+    let ebar12_4 = w12_4 - v12_4;
+    store(&a[1031], ebar12_4.store());
 }
-/// Task 6 `cols_1-2`: 223 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 1 to 2: runs `update` once their `ȧ` are stored.
+/// Task 6 `cols_1-2`: 212 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 1 to 2: runs `update` once their `ȧ` are stored.
 pub fn task_6(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1389,30 +1393,30 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let s1 = L::load(cpu, load(&a[673]));
-    let qddr1 = L::load(cpu, load(&a[672]));
     let p1_2 = L::load(cpu, load(&a[101]));
-    let adot1_2 = -(p1_2 * (qddr1 * s1));
+    let ebar1_1 = L::load(cpu, load(&a[678]));
+    let qddr1 = L::load(cpu, load(&a[672]));
+    let adot1_2 = p1_2 * (qddr1 * ebar1_1);
     store(&a[483], adot1_2.store());
-    let v2_0 = L::load(cpu, load(&a[680]));
+    let v2_0 = L::load(cpu, load(&a[681]));
     let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
-    let v2_1 = L::load(cpu, load(&a[681]));
+    let v2_1 = L::load(cpu, load(&a[682]));
     let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
     let qd2 = L::load(cpu, load(&a[3]));
     let f2_1_t3 = L::c(cpu, 0.5) * qd2;
-    let v2_4 = L::load(cpu, load(&a[682]));
+    let v2_4 = L::load(cpu, load(&a[683]));
     let f2_1_t4 = L::c(cpu, 0.5) * v2_4;
-    let v2_5 = L::load(cpu, load(&a[683]));
+    let v2_5 = L::load(cpu, load(&a[684]));
     let f2_1_t5 = L::c(cpu, 0.5) * v2_5;
     let qdr2_t1 = L::load(cpu, load(&a[674]));
     let qd_d2 = L::load(cpu, load(&a[7]));
     let f2_1_t6 = qdr2_t1 - qd_d2;
     let f2_1_t7 = f2_1_t2 * f2_1_t6;
-    let w2_1 = L::load(cpu, load(&a[685]));
+    let w2_1 = L::load(cpu, load(&a[686]));
     let f2_1_t8 = w2_1 * f2_1_t3;
     let qdr2 = L::load(cpu, load(&a[675]));
     let f2_1_t9 = qdr2 * f2_1_t1;
-    let w2_0 = L::load(cpu, load(&a[684]));
+    let w2_0 = L::load(cpu, load(&a[685]));
     let f2_1_t10 = w2_0 * f2_1_t3;
     let f2_1_t11 = w2_1 * f2_1_t1;
     let f2_1_t12 = w2_0 * f2_1_t2;
@@ -1421,28 +1425,28 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f2_1_t15 = f2_1_t4 * f2_1_t6;
     let f2_1_1 = f2_1_t9 + f2_1_t10;
     let f2_2_2 = f2_1_t11 + f2_1_t12;
-    let wd2_0 = L::load(cpu, load(&a[686]));
+    let wd2_0 = L::load(cpu, load(&a[687]));
     let f2_1_0 = wd2_0 + (f2_1_t7 + f2_1_t8);
-    let e2_1 = L::load(cpu, load(&a[694]));
-    let adot2_1_t1 = e2_1 * f2_1_1;
-    let s2 = L::load(cpu, load(&a[677]));
-    let adot2_1_t2 = s2 * f2_2_2;
-    let e2_0 = L::load(cpu, load(&a[693]));
+    let ebar2_1 = L::load(cpu, load(&a[695]));
+    let adot2_1_t1 = ebar2_1 * f2_1_1;
+    let ebar2_2 = L::load(cpu, load(&a[696]));
+    let adot2_1_t2 = ebar2_2 * f2_2_2;
     let p2_1 = L::load(cpu, load(&a[110]));
-    let adot2_1 = -(p2_1 * (e2_0.madd(f2_1_0, adot2_1_t1) - adot2_1_t2));
+    let ebar2_0 = L::load(cpu, load(&a[694]));
+    let adot2_1 = p2_1 * (ebar2_0.madd(f2_1_0, adot2_1_t1) - adot2_1_t2);
     store(&a[492], adot2_1.store());
     let f2_2_0 = f2_1_t7 - f2_1_t8;
-    let wd2_1 = L::load(cpu, load(&a[689]));
+    let wd2_1 = L::load(cpu, load(&a[690]));
     let f2_2_1 = wd2_1 + (f2_1_t9 - f2_1_t10);
     let p2_2 = L::load(cpu, load(&a[111]));
-    let adot2_2 = -(p2_2 * (adot2_1_t2 + (e2_1.madd(f2_2_1, e2_0 * f2_2_0))));
+    let adot2_2 = p2_2 * (adot2_1_t2 + (ebar2_1.madd(f2_2_1, ebar2_0 * f2_2_0)));
     store(&a[493], adot2_2.store());
     let f2_3_t1 = qdr2 * f2_1_t2;
     let f2_3_0 = f2_1_t8 + f2_3_t1;
     let qddr2 = L::load(cpu, load(&a[676]));
     let f2_3_2 = qddr2 + (f2_1_t12 - f2_1_t11);
     let p2_3 = L::load(cpu, load(&a[112]));
-    let adot2_3 = -(p2_3 * (s2.madd(f2_3_2, e2_0.madd(f2_3_0, -adot2_1_t1))));
+    let adot2_3 = p2_3 * (ebar2_2.madd(f2_3_2, ebar2_0.madd(f2_3_0, -adot2_1_t1)));
     store(&a[494], adot2_3.store());
     let f2_4_t1 = L::c(cpu, 2.0) * f2_1_t13;
     let f2_4_t2 = L::c(cpu, 2.0) * (w2_0 * f2_1_t1);
@@ -1452,66 +1456,75 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f2_4_0 = wd2_1 + (f2_1_t1.madd(f2_1_t6, f2_1_t9 - f2_4_t3));
     let f2_4_1 = wd2_0 + (f2_3_t1 + (f2_1_t7 + f2_4_t4));
     let p2_4 = L::load(cpu, load(&a[113]));
-    let adot2_4 = -(p2_4 * (s2.madd(f2_4_2, e2_1.madd(f2_4_1, e2_0 * f2_4_0))));
+    let adot2_4 = p2_4 * (ebar2_2.madd(f2_4_2, ebar2_1.madd(f2_4_1, ebar2_0 * f2_4_0)));
     store(&a[495], adot2_4.store());
     let f2_5_1 = L::c(cpu, 2.0).madd(f2_1_t14, -f2_4_t2);
     let f2_5_0 = L::c(cpu, 2.0).madd(f2_1_t12, qddr2);
     let f2_5_2 = wd2_0 + (f2_1_t7 - f2_3_t1);
     let p2_5 = L::load(cpu, load(&a[114]));
-    let adot2_5 = -(p2_5 * (s2.madd(f2_5_2, e2_1.madd(f2_5_1, e2_0 * f2_5_0))));
+    let adot2_5 = p2_5 * (ebar2_2.madd(f2_5_2, ebar2_1.madd(f2_5_1, ebar2_0 * f2_5_0)));
     store(&a[496], adot2_5.store());
     let f2_6_t1 = f2_1_t3 * f2_1_t6;
     let f2_6_0 = f2_6_t1 + (f2_4_t1 - f2_1_t14);
     let f2_6_1 = (-L::c(cpu, 2.0)).madd(f2_1_t11, qddr2);
     let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t9, wd2_1);
     let p2_6 = L::load(cpu, load(&a[115]));
-    let adot2_6 = -(p2_6 * (s2.madd(f2_6_2, e2_1.madd(f2_6_1, e2_0 * f2_6_0))));
+    let adot2_6 = p2_6 * (ebar2_2.madd(f2_6_2, ebar2_1.madd(f2_6_1, ebar2_0 * f2_6_0)));
     store(&a[497], adot2_6.store());
     let f2_8_1 = f2_1_t5.madd(f2_1_t6, qdr2 * f2_1_t5);
     let f2_7_t1 = L::c(cpu, 2.0) * (w2_0 * f2_1_t4);
     let f2_7_t2 = L::c(cpu, 2.0) * (w2_0 * f2_1_t5);
-    let f2_7_t3 = L::load(cpu, load(&a[699]));
+    let f2_7_t3 = L::load(cpu, load(&a[701]));
     let f2_7_1 = f2_7_t3 - f2_7_t1;
-    let wd2_4 = L::load(cpu, load(&a[691]));
+    let wd2_4 = L::load(cpu, load(&a[692]));
     let f2_7_2 = wd2_4 - f2_7_t2;
-    let wd2_t3 = L::load(cpu, load(&a[688]));
-    let wd2_t2 = L::load(cpu, load(&a[687]));
+    let wd2_t3 = L::load(cpu, load(&a[689]));
+    let wd2_t2 = L::load(cpu, load(&a[688]));
     let f2_7_5 = f2_4_t3 + (wd2_t2 - wd2_t3);
-    let e2_5 = L::load(cpu, load(&a[698]));
-    let e2_4 = L::load(cpu, load(&a[695]));
     let p2_7 = L::load(cpu, load(&a[116]));
-    let adot2_7 = -(p2_7
-        * (e2_5
+    let ebar2_5 = L::load(cpu, load(&a[700]));
+    let ebar2_4 = L::load(cpu, load(&a[697]));
+    let adot2_7 = p2_7
+        * (ebar2_5
             .madd(
                 f2_7_5,
-                e2_4.madd(f2_5_0, s2.madd(f2_7_2, (-e2_0).madd(f2_8_1, e2_1 * f2_7_1))),
-            )));
+                ebar2_4
+                    .madd(
+                        f2_5_0,
+                        ebar2_2.madd(f2_7_2, (-ebar2_0).madd(f2_8_1, ebar2_1 * f2_7_1)),
+                    ),
+            ));
     store(&a[498], adot2_7.store());
     let f2_8_4 = f2_6_t1 - (f2_1_t14 + f2_4_t2);
     let f2_8_t1 = L::c(cpu, 2.0) * (w2_1 * f2_1_t5);
-    let wd2_5 = L::load(cpu, load(&a[692]));
+    let wd2_5 = L::load(cpu, load(&a[693]));
     let f2_8_0 = wd2_5 + f2_7_t1;
-    let wd2_3 = L::load(cpu, load(&a[690]));
+    let wd2_3 = L::load(cpu, load(&a[691]));
     let f2_8_2 = L::c(cpu, -2.0).madd(f2_1_t15, -f2_8_t1) - wd2_3;
     let f2_8_5 = wd2_0 + f2_4_t4;
     let p2_8 = L::load(cpu, load(&a[117]));
-    let adot2_8 = -(p2_8
-        * (e2_5
+    let adot2_8 = p2_8
+        * (ebar2_5
             .madd(
                 f2_8_5,
-                e2_4.madd(f2_8_4, s2.madd(f2_8_2, e2_1.madd(f2_8_1, e2_0 * f2_8_0))),
-            )));
+                ebar2_4
+                    .madd(
+                        f2_8_4,
+                        ebar2_2.madd(f2_8_2, ebar2_1.madd(f2_8_1, ebar2_0 * f2_8_0)),
+                    ),
+            ));
     store(&a[499], adot2_8.store());
     let f2_9_5 = L::c(cpu, -2.0).madd(f2_1_t13, -f2_4_t2);
     let f2_9_0 = f2_7_t2 - wd2_4;
     let f2_9_1 = wd2_3 + ((-qdr2).madd(f2_1_t4, f2_1_t15 + f2_8_t1));
     let f2_9_4 = f2_3_t1 - f2_1_t7 - wd2_0;
     let p2_9 = L::load(cpu, load(&a[118]));
-    let adot2_9 = -(p2_9
-        * (e2_5.madd(f2_9_5, e2_4.madd(f2_9_4, e2_1.madd(f2_9_1, e2_0 * f2_9_0)))));
+    let adot2_9 = p2_9
+        * (ebar2_5
+            .madd(f2_9_5, ebar2_4.madd(f2_9_4, ebar2_1.madd(f2_9_1, ebar2_0 * f2_9_0))));
     store(&a[500], adot2_9.store());
     let p2_10 = L::load(cpu, load(&a[119]));
-    let adot2_10 = -(p2_10 * (e2_5.madd(f2_8_0, e2_4 * f2_7_2)));
+    let adot2_10 = p2_10 * (ebar2_5.madd(f2_8_0, ebar2_4 * f2_7_2));
     store(&a[501], adot2_10.store());
     if let Some(u) = update {
         u.update(
@@ -1546,7 +1559,7 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a2_1 = L::load(cpu, load(&a[298]));
     let a2_2 = L::load(cpu, load(&a[299]));
     let a2_8 = L::load(cpu, load(&a[305]));
-    let n6597 = a2_8
+    let n6488 = a2_8
         .madd(
             f2_8_2,
             a2_7
@@ -1567,9 +1580,9 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1040], n6597.store());
+    store(&a[1040], n6488.store());
     let a2_9 = L::load(cpu, load(&a[306]));
-    let n6606 = a2_9
+    let n6497 = a2_9
         .madd(
             f2_9_0,
             a2_8
@@ -1594,8 +1607,8 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1041], n6606.store());
-    let n6607 = a2_9
+    store(&a[1041], n6497.store());
+    let n6498 = a2_9
         .madd(
             f2_9_1,
             a2_8
@@ -1620,14 +1633,14 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1042], n6607.store());
+    store(&a[1042], n6498.store());
     let a2_10 = L::load(cpu, load(&a[307]));
-    let n6615 = a2_10.madd(f2_7_2, a2_9.madd(f2_9_4, a2_8.madd(f2_8_4, a2_7 * f2_5_0)));
-    store(&a[1043], n6615.store());
-    let n6616 = a2_10.madd(f2_8_0, a2_9.madd(f2_9_5, a2_8.madd(f2_8_5, a2_7 * f2_7_5)));
-    store(&a[1044], n6616.store());
+    let n6506 = a2_10.madd(f2_7_2, a2_9.madd(f2_9_4, a2_8.madd(f2_8_4, a2_7 * f2_5_0)));
+    store(&a[1043], n6506.store());
+    let n6507 = a2_10.madd(f2_8_0, a2_9.madd(f2_9_5, a2_8.madd(f2_8_5, a2_7 * f2_7_5)));
+    store(&a[1044], n6507.store());
 }
-/// Task 7 `cols_3-4`: 526 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 3 to 4: runs `update` once their `ȧ` are stored.
+/// Task 7 `cols_3-4`: 506 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 3 to 4: runs `update` once their `ȧ` are stored.
 pub fn task_7(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1675,26 +1688,26 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f3_1_2 = f3_1_t12 - f3_1_t13;
     let wd3_0 = L::load(cpu, load(&a[719]));
     let f3_1_0 = wd3_0 + (f3_1_t8 - f3_1_t9);
-    let e3_1 = L::load(cpu, load(&a[727]));
-    let adot3_1_t1 = e3_1 * f3_1_1;
-    let e3_2 = L::load(cpu, load(&a[728]));
-    let e3_0 = L::load(cpu, load(&a[726]));
+    let ebar3_1 = L::load(cpu, load(&a[727]));
+    let adot3_1_t1 = ebar3_1 * f3_1_1;
     let p3_1 = L::load(cpu, load(&a[132]));
-    let adot3_1 = -(p3_1 * (e3_2.madd(f3_1_2, e3_0.madd(f3_1_0, adot3_1_t1))));
+    let ebar3_2 = L::load(cpu, load(&a[728]));
+    let ebar3_0 = L::load(cpu, load(&a[726]));
+    let adot3_1 = p3_1 * (ebar3_2.madd(f3_1_2, ebar3_0.madd(f3_1_0, adot3_1_t1)));
     store(&a[514], adot3_1.store());
     let f3_2_0 = f3_1_t8 + f3_1_t9;
     let f3_2_2 = f3_1_t13 - f3_1_t12;
     let wd3_t1 = L::load(cpu, load(&a[718]));
     let f3_2_1 = f3_1_t10 - f3_1_t11 - wd3_t1;
     let p3_2 = L::load(cpu, load(&a[133]));
-    let adot3_2 = -(p3_2 * (e3_2.madd(f3_2_2, e3_1.madd(f3_2_1, e3_0 * f3_2_0))));
+    let adot3_2 = p3_2 * (ebar3_2.madd(f3_2_2, ebar3_1.madd(f3_2_1, ebar3_0 * f3_2_0)));
     store(&a[515], adot3_2.store());
     let f3_3_t1 = w3_2 * f3_1_t2;
     let f3_3_0 = f3_3_t1 - f3_1_t9;
     let wd3_2 = L::load(cpu, load(&a[722]));
     let f3_3_2 = wd3_2 + (f3_1_t12 + f3_1_t13);
     let p3_3 = L::load(cpu, load(&a[134]));
-    let adot3_3 = -(p3_3 * (e3_2.madd(f3_3_2, e3_0.madd(f3_3_0, -adot3_1_t1))));
+    let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, ebar3_0.madd(f3_3_0, -adot3_1_t1)));
     store(&a[516], adot3_3.store());
     let f3_4_t1 = w3_t1 * f3_1_t2;
     let f3_4_t2 = w3_0 * f3_1_t1;
@@ -1707,14 +1720,14 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f3_4_0 = f3_4_t3 + (f3_1_t10 - f3_4_t6) - wd3_t1;
     let f3_4_1 = wd3_0 + (f3_3_t1 + (f3_1_t8 - f3_4_t7));
     let p3_4 = L::load(cpu, load(&a[135]));
-    let adot3_4 = -(p3_4 * (e3_2.madd(f3_4_2, e3_1.madd(f3_4_1, e3_0 * f3_4_0))));
+    let adot3_4 = p3_4 * (ebar3_2.madd(f3_4_2, ebar3_1.madd(f3_4_1, ebar3_0 * f3_4_0)));
     store(&a[517], adot3_4.store());
     let f3_5_t1 = w3_2 * f3_1_t3;
     let f3_5_1 = L::c(cpu, 2.0).madd(f3_5_t1, -f3_4_t5);
     let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t13, wd3_2);
     let f3_5_2 = wd3_0 + (f3_1_t8 - f3_3_t1);
     let p3_5 = L::load(cpu, load(&a[136]));
-    let adot3_5 = -(p3_5 * (e3_2.madd(f3_5_2, e3_1.madd(f3_5_1, e3_0 * f3_5_0))));
+    let adot3_5 = p3_5 * (ebar3_2.madd(f3_5_2, ebar3_1.madd(f3_5_1, ebar3_0 * f3_5_0)));
     store(&a[518], adot3_5.store());
     let f3_6_t1 = f3_1_t3 * f3_1_t7;
     let f3_6_0 = f3_6_t1 + (L::c(cpu, -2.0).madd(f3_4_t1, -f3_5_t1));
@@ -1722,7 +1735,7 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f3_6_1 = wd3_2 + f3_6_t2;
     let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t10, -wd3_t1);
     let p3_6 = L::load(cpu, load(&a[137]));
-    let adot3_6 = -(p3_6 * (e3_2.madd(f3_6_2, e3_1.madd(f3_6_1, e3_0 * f3_6_0))));
+    let adot3_6 = p3_6 * (ebar3_2.madd(f3_6_2, ebar3_1.madd(f3_6_1, ebar3_0 * f3_6_0)));
     store(&a[519], adot3_6.store());
     let f3_1_t6 = L::load(cpu, load(&a[732]));
     let f3_8_1 = f3_1_t6.madd(f3_1_t7, w3_2 * f3_1_t6);
@@ -1734,24 +1747,25 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     let wd3_4 = L::load(cpu, load(&a[724]));
     let f3_7_2 = wd3_4 + (L::c(cpu, 2.0).madd(f3_1_t15, -f3_7_t2));
     let f3_7_5 = wd3_t1 + f3_4_t6;
-    let e3_5 = L::load(cpu, load(&a[731]));
-    let e3_4 = L::load(cpu, load(&a[730]));
-    let e3_3 = L::load(cpu, load(&a[729]));
     let p3_7 = L::load(cpu, load(&a[138]));
-    let adot3_7 = -(p3_7
-        * (e3_5
+    let ebar3_5 = L::load(cpu, load(&a[731]));
+    let ebar3_4 = L::load(cpu, load(&a[730]));
+    let ebar3_3 = L::load(cpu, load(&a[729]));
+    let adot3_7 = p3_7
+        * (ebar3_5
             .madd(
                 f3_7_5,
-                e3_4
+                ebar3_4
                     .madd(
                         f3_5_0,
-                        e3_3
+                        ebar3_3
                             .madd(
                                 f3_7_3,
-                                e3_2.madd(f3_7_2, (-e3_0).madd(f3_8_1, e3_1 * f3_7_1)),
+                                ebar3_2
+                                    .madd(f3_7_2, (-ebar3_0).madd(f3_8_1, ebar3_1 * f3_7_1)),
                             ),
                     ),
-            )));
+            ));
     store(&a[520], adot3_7.store());
     let f3_8_4 = f3_6_t1 + (L::c(cpu, -2.0).madd(f3_4_t2, -f3_5_t1));
     let f3_8_t1 = L::c(cpu, 2.0) * f3_1_t14;
@@ -1764,20 +1778,20 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f3_8_3 = wd3_t7 - wd3_t8 - f3_6_t2;
     let f3_8_5 = wd3_0 - f3_4_t7;
     let p3_8 = L::load(cpu, load(&a[139]));
-    let adot3_8 = -(p3_8
-        * (e3_5
+    let adot3_8 = p3_8
+        * (ebar3_5
             .madd(
                 f3_8_5,
-                e3_4
+                ebar3_4
                     .madd(
                         f3_8_4,
-                        e3_3
+                        ebar3_3
                             .madd(
                                 f3_8_3,
-                                e3_2.madd(f3_8_2, e3_1.madd(f3_8_1, e3_0 * f3_8_0)),
+                                ebar3_2.madd(f3_8_2, ebar3_1.madd(f3_8_1, ebar3_0 * f3_8_0)),
                             ),
                     ),
-            )));
+            ));
     store(&a[521], adot3_8.store());
     let f3_9_5 = f3_4_t4 - f3_4_t5;
     let f3_9_0 = f3_1_t4.madd(f3_1_t7, f3_7_t2 - f3_1_t15) - wd3_4;
@@ -1785,16 +1799,21 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f3_9_3 = f3_1_t10 - f3_4_t3 - wd3_t1;
     let f3_9_4 = f3_3_t1 - f3_1_t8 - wd3_0;
     let p3_9 = L::load(cpu, load(&a[140]));
-    let adot3_9 = -(p3_9
-        * (e3_5
+    let adot3_9 = p3_9
+        * (ebar3_5
             .madd(
                 f3_9_5,
-                e3_4.madd(f3_9_4, e3_3.madd(f3_9_3, e3_1.madd(f3_9_1, e3_0 * f3_9_0))),
-            )));
+                ebar3_4
+                    .madd(
+                        f3_9_4,
+                        ebar3_3.madd(f3_9_3, ebar3_1.madd(f3_9_1, ebar3_0 * f3_9_0)),
+                    ),
+            ));
     store(&a[522], adot3_9.store());
     let f3_10_3 = wd3_3 + (f3_8_t1 - f3_8_t2);
     let p3_10 = L::load(cpu, load(&a[141]));
-    let adot3_10 = -(p3_10 * (e3_5.madd(f3_8_0, e3_4.madd(f3_7_2, e3_3 * f3_10_3))));
+    let adot3_10 = p3_10
+        * (ebar3_5.madd(f3_8_0, ebar3_4.madd(f3_7_2, ebar3_3 * f3_10_3)));
     store(&a[523], adot3_10.store());
     let v4_0 = L::load(cpu, load(&a[738]));
     let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
@@ -1827,25 +1846,25 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f4_2_2 = f4_1_t11 + f4_1_t12;
     let wd4_0 = L::load(cpu, load(&a[754]));
     let f4_1_0 = wd4_0 + (f4_1_t8 - f4_1_t7);
-    let e4_2 = L::load(cpu, load(&a[760]));
-    let adot4_1_t1 = e4_2 * f4_2_2;
-    let e4_1 = L::load(cpu, load(&a[759]));
-    let e4_0 = L::load(cpu, load(&a[758]));
+    let ebar4_2 = L::load(cpu, load(&a[760]));
+    let adot4_1_t1 = ebar4_2 * f4_2_2;
     let p4_1 = L::load(cpu, load(&a[142]));
-    let adot4_1 = -(p4_1 * (e4_1.madd(f4_1_1, e4_0 * f4_1_0) - adot4_1_t1));
+    let ebar4_1 = L::load(cpu, load(&a[759]));
+    let ebar4_0 = L::load(cpu, load(&a[758]));
+    let adot4_1 = p4_1 * (ebar4_1.madd(f4_1_1, ebar4_0 * f4_1_0) - adot4_1_t1);
     store(&a[524], adot4_1.store());
     let f4_3_0 = f4_1_t7 + f4_1_t8;
     let wd4_1 = L::load(cpu, load(&a[751]));
     let f4_2_1 = wd4_1 + (f4_1_t9 + f4_1_t10);
-    let adot4_2_t1 = e4_0 * f4_3_0;
+    let adot4_2_t1 = ebar4_0 * f4_3_0;
     let p4_2 = L::load(cpu, load(&a[143]));
-    let adot4_2 = -(p4_2 * (adot4_1_t1 + (e4_1.madd(f4_2_1, -adot4_2_t1))));
+    let adot4_2 = p4_2 * (adot4_1_t1 + (ebar4_1.madd(f4_2_1, -adot4_2_t1)));
     store(&a[525], adot4_2.store());
     let f4_3_1 = f4_1_t10 - f4_1_t9;
     let wd4_2 = L::load(cpu, load(&a[755]));
     let f4_3_2 = wd4_2 + (f4_1_t12 - f4_1_t11);
     let p4_3 = L::load(cpu, load(&a[144]));
-    let adot4_3 = -(p4_3 * (e4_2.madd(f4_3_2, e4_1.madd(f4_3_1, adot4_2_t1))));
+    let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, ebar4_1.madd(f4_3_1, adot4_2_t1)));
     store(&a[526], adot4_3.store());
     let f4_4_t1 = w4_1 * f4_1_t2;
     let f4_4_t2 = w4_0 * f4_1_t1;
@@ -1855,7 +1874,7 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f4_4_0 = wd4_1 + (f4_1_t10 - f4_1_t16);
     let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t8, wd4_0);
     let p4_4 = L::load(cpu, load(&a[145]));
-    let adot4_4 = -(p4_4 * (e4_2.madd(f4_4_2, e4_1.madd(f4_4_1, e4_0 * f4_4_0))));
+    let adot4_4 = p4_4 * (ebar4_2.madd(f4_4_2, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
     store(&a[527], adot4_4.store());
     let f4_5_t1 = f4_1_t1 * f4_1_t6;
     let f4_5_t2 = L::c(cpu, 2.0) * (w4_2 * f4_1_t3);
@@ -1864,7 +1883,7 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_2);
     let f4_5_2 = wd4_0 - f4_5_t3;
     let p4_5 = L::load(cpu, load(&a[146]));
-    let adot4_5 = -(p4_5 * (e4_2.madd(f4_5_2, e4_1.madd(f4_5_1, e4_0 * f4_5_0))));
+    let adot4_5 = p4_5 * (ebar4_2.madd(f4_5_2, ebar4_1.madd(f4_5_1, ebar4_0 * f4_5_0)));
     store(&a[528], adot4_5.store());
     let f4_6_t1 = f4_1_t2 * f4_1_t6;
     let f4_6_0 = f4_4_t3 - f4_5_t2;
@@ -1873,7 +1892,7 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f4_6_1 = wd4_2 + (f4_6_t1 + (f4_1_t12 - f4_6_t2));
     let f4_6_2 = wd4_1 + (f4_1_t16 + (f4_1_t10 + f4_6_t3));
     let p4_6 = L::load(cpu, load(&a[147]));
-    let adot4_6 = -(p4_6 * (e4_2.madd(f4_6_2, e4_1.madd(f4_6_1, e4_0 * f4_6_0))));
+    let adot4_6 = p4_6 * (ebar4_2.madd(f4_6_2, ebar4_1.madd(f4_6_1, ebar4_0 * f4_6_0)));
     store(&a[529], adot4_6.store());
     let f4_7_t1 = f4_1_t1 * w5_4;
     let f4_7_3 = f4_4_t4 - f4_5_t2;
@@ -1886,15 +1905,19 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f4_7_2 = wd3_5 + ((-w4_0).madd(f4_1_t5, f4_7_t1 + (f4_1_t14 + f4_7_t4)));
     let f4_7_4 = wd4_2 + (f4_1_t12 - f4_6_t1);
     let f4_7_5 = f4_1_t16 - f4_1_t10 - wd4_1;
-    let e4_5 = L::load(cpu, load(&a[762]));
-    let e4_3 = L::load(cpu, load(&a[761]));
     let p4_7 = L::load(cpu, load(&a[148]));
-    let adot4_7 = -(p4_7
-        * (e4_5
+    let ebar4_5 = L::load(cpu, load(&a[762]));
+    let ebar4_3 = L::load(cpu, load(&a[761]));
+    let adot4_7 = p4_7
+        * (ebar4_5
             .madd(
                 f4_7_5,
-                e3_5.madd(f4_7_4, e4_3.madd(f4_7_3, e4_2.madd(f4_7_2, e4_1 * f4_7_1))),
-            )));
+                ebar3_5
+                    .madd(
+                        f4_7_4,
+                        ebar4_3.madd(f4_7_3, ebar4_2.madd(f4_7_2, ebar4_1 * f4_7_1)),
+                    ),
+            ));
     store(&a[530], adot4_7.store());
     let f4_8_t1 = w4_5 * f4_1_t2;
     let f4_9_2 = f4_1_t4.madd(f4_1_t6, w4_0 * f4_1_t4);
@@ -1907,20 +1930,21 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f4_8_2 = f4_8_t2 - f4_1_t13 - f4_8_t3 - f4_8_t1 - wd4_3;
     let f4_8_3 = f4_6_t2 - wd4_2;
     let p4_8 = L::load(cpu, load(&a[149]));
-    let adot4_8 = -(p4_8
-        * (e4_5
+    let adot4_8 = p4_8
+        * (ebar4_5
             .madd(
                 f4_4_1,
-                e3_5
+                ebar3_5
                     .madd(
                         f4_8_4,
-                        e4_3
+                        ebar4_3
                             .madd(
                                 f4_8_3,
-                                e4_2.madd(f4_8_2, (-e4_1).madd(f4_9_2, e4_0 * f4_8_0)),
+                                ebar4_2
+                                    .madd(f4_8_2, (-ebar4_1).madd(f4_9_2, ebar4_0 * f4_8_0)),
                             ),
                     ),
-            )));
+            ));
     store(&a[531], adot4_8.store());
     let f4_9_5 = f4_5_t1 + (f4_4_t4 - f4_4_t2);
     let f4_9_t1 = L::c(cpu, 2.0) * f4_1_t14;
@@ -1931,26 +1955,31 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     let wd4_t6 = L::load(cpu, load(&a[753]));
     let f4_9_4 = f4_5_t3 + (wd4_t6 - wd4_t5);
     let p4_9 = L::load(cpu, load(&a[150]));
-    let adot4_9 = -(p4_9
-        * (e4_5
+    let adot4_9 = p4_9
+        * (ebar4_5
             .madd(
                 f4_9_5,
-                e3_5
+                ebar3_5
                     .madd(
                         f4_9_4,
-                        e4_3
+                        ebar4_3
                             .madd(
                                 f4_9_3,
-                                e4_2.madd(f4_9_2, (-e4_0).madd(f4_9_t2, e4_1 * f4_9_1)),
+                                ebar4_2
+                                    .madd(f4_9_2, (-ebar4_0).madd(f4_9_t2, ebar4_1 * f4_9_1)),
                             ),
                     ),
-            )));
+            ));
     store(&a[532], adot4_9.store());
     let f4_10_0 = f3_1_t6.madd(w5_4, f3_1_t6 * w4_5);
     let f4_10_4 = wd3_5 + (f4_7_t3 + f4_9_t1);
     let p4_10 = L::load(cpu, load(&a[151]));
-    let adot4_10 = -(p4_10
-        * (e4_5.madd(f4_8_0, e3_5.madd(f4_10_4, e4_3.madd(f4_9_1, e4_0 * f4_10_0)))));
+    let adot4_10 = p4_10
+        * (ebar4_5
+            .madd(
+                f4_8_0,
+                ebar3_5.madd(f4_10_4, ebar4_3.madd(f4_9_1, ebar4_0 * f4_10_0)),
+            ));
     store(&a[533], adot4_10.store());
     if let Some(u) = update {
         u.update(
@@ -1997,7 +2026,7 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a4_2 = L::load(cpu, load(&a[331]));
     let a4_1 = L::load(cpu, load(&a[330]));
     let a4_9 = L::load(cpu, load(&a[338]));
-    let n6384 = a4_9
+    let n6275 = a4_9
         .madd(
             f4_9_1,
             (-a4_8)
@@ -2022,8 +2051,8 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1056], n6384.store());
-    let n6385 = a4_9
+    store(&a[1056], n6275.store());
+    let n6276 = a4_9
         .madd(
             f4_9_2,
             a4_8
@@ -2048,9 +2077,9 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1057], n6385.store());
+    store(&a[1057], n6276.store());
     let a4_10 = L::load(cpu, load(&a[339]));
-    let n6393 = a4_10
+    let n6284 = a4_10
         .madd(
             f4_10_0,
             (-a4_9)
@@ -2075,13 +2104,13 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1058], n6393.store());
-    let n6394 = a4_10.madd(f4_9_1, a4_9.madd(f4_9_3, a4_8.madd(f4_8_3, a4_7 * f4_7_3)));
-    store(&a[1059], n6394.store());
-    let n6395 = a4_10.madd(f4_10_4, a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, a4_7 * f4_7_4)));
-    store(&a[1060], n6395.store());
-    let n6396 = a4_10.madd(f4_8_0, a4_9.madd(f4_9_5, a4_8.madd(f4_4_1, a4_7 * f4_7_5)));
-    store(&a[1061], n6396.store());
+    store(&a[1058], n6284.store());
+    let n6285 = a4_10.madd(f4_9_1, a4_9.madd(f4_9_3, a4_8.madd(f4_8_3, a4_7 * f4_7_3)));
+    store(&a[1059], n6285.store());
+    let n6286 = a4_10.madd(f4_10_4, a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, a4_7 * f4_7_4)));
+    store(&a[1060], n6286.store());
+    let n6287 = a4_10.madd(f4_8_0, a4_9.madd(f4_9_5, a4_8.madd(f4_4_1, a4_7 * f4_7_5)));
+    store(&a[1061], n6287.store());
     let a3_7 = L::load(cpu, load(&a[326]));
     let a3_6 = L::load(cpu, load(&a[325]));
     let a3_5 = L::load(cpu, load(&a[324]));
@@ -2090,7 +2119,7 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a3_2 = L::load(cpu, load(&a[321]));
     let a3_1 = L::load(cpu, load(&a[320]));
     let a3_8 = L::load(cpu, load(&a[327]));
-    let n6480 = a3_8
+    let n6371 = a3_8
         .madd(
             f3_8_2,
             a3_7
@@ -2111,9 +2140,9 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1062], n6480.store());
+    store(&a[1062], n6371.store());
     let a3_9 = L::load(cpu, load(&a[328]));
-    let n6489 = a3_9
+    let n6380 = a3_9
         .madd(
             f3_9_0,
             a3_8
@@ -2138,8 +2167,8 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1063], n6489.store());
-    let n6490 = a3_9
+    store(&a[1063], n6380.store());
+    let n6381 = a3_9
         .madd(
             f3_9_1,
             a3_8
@@ -2164,16 +2193,16 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1064], n6490.store());
+    store(&a[1064], n6381.store());
     let a3_10 = L::load(cpu, load(&a[329]));
-    let n6497 = a3_10.madd(f3_10_3, a3_9.madd(f3_9_3, a3_8.madd(f3_8_3, a3_7 * f3_7_3)));
-    store(&a[1065], n6497.store());
-    let n6498 = a3_10.madd(f3_7_2, a3_9.madd(f3_9_4, a3_8.madd(f3_8_4, a3_7 * f3_5_0)));
-    store(&a[1066], n6498.store());
-    let n6499 = a3_10.madd(f3_8_0, a3_9.madd(f3_9_5, a3_8.madd(f3_8_5, a3_7 * f3_7_5)));
-    store(&a[1067], n6499.store());
+    let n6388 = a3_10.madd(f3_10_3, a3_9.madd(f3_9_3, a3_8.madd(f3_8_3, a3_7 * f3_7_3)));
+    store(&a[1065], n6388.store());
+    let n6389 = a3_10.madd(f3_7_2, a3_9.madd(f3_9_4, a3_8.madd(f3_8_4, a3_7 * f3_5_0)));
+    store(&a[1066], n6389.store());
+    let n6390 = a3_10.madd(f3_8_0, a3_9.madd(f3_9_5, a3_8.madd(f3_8_5, a3_7 * f3_7_5)));
+    store(&a[1067], n6390.store());
 }
-/// Task 8 `cols_5-6`: 539 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 5 to 6: runs `update` once their `ȧ` are stored.
+/// Task 8 `cols_5-6`: 519 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 5 to 6: runs `update` once their `ȧ` are stored.
 pub fn task_8(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2222,26 +2251,26 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f5_1_2 = f5_1_t12 - f5_1_t13;
     let wd5_0 = L::load(cpu, load(&a[783]));
     let f5_1_0 = wd5_0 + (f5_1_t8 - f5_1_t9);
-    let e5_1 = L::load(cpu, load(&a[790]));
-    let adot5_1_t1 = e5_1 * f5_1_1;
-    let e5_2 = L::load(cpu, load(&a[791]));
-    let e5_0 = L::load(cpu, load(&a[789]));
+    let ebar5_1 = L::load(cpu, load(&a[790]));
+    let adot5_1_t1 = ebar5_1 * f5_1_1;
     let p5_1 = L::load(cpu, load(&a[164]));
-    let adot5_1 = -(p5_1 * (e5_2.madd(f5_1_2, e5_0.madd(f5_1_0, adot5_1_t1))));
+    let ebar5_2 = L::load(cpu, load(&a[791]));
+    let ebar5_0 = L::load(cpu, load(&a[789]));
+    let adot5_1 = p5_1 * (ebar5_2.madd(f5_1_2, ebar5_0.madd(f5_1_0, adot5_1_t1)));
     store(&a[546], adot5_1.store());
     let f5_2_0 = f5_1_t8 + f5_1_t9;
     let f5_2_2 = f5_1_t13 - f5_1_t12;
     let wd5_t1 = L::load(cpu, load(&a[782]));
     let f5_2_1 = f5_1_t10 - f5_1_t11 - wd5_t1;
     let p5_2 = L::load(cpu, load(&a[165]));
-    let adot5_2 = -(p5_2 * (e5_2.madd(f5_2_2, e5_1.madd(f5_2_1, e5_0 * f5_2_0))));
+    let adot5_2 = p5_2 * (ebar5_2.madd(f5_2_2, ebar5_1.madd(f5_2_1, ebar5_0 * f5_2_0)));
     store(&a[547], adot5_2.store());
     let f5_3_t1 = w5_2 * f5_1_t2;
     let f5_3_0 = f5_3_t1 - f5_1_t9;
     let wd5_2 = L::load(cpu, load(&a[786]));
     let f5_3_2 = wd5_2 + (f5_1_t12 + f5_1_t13);
     let p5_3 = L::load(cpu, load(&a[166]));
-    let adot5_3 = -(p5_3 * (e5_2.madd(f5_3_2, e5_0.madd(f5_3_0, -adot5_1_t1))));
+    let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, ebar5_0.madd(f5_3_0, -adot5_1_t1)));
     store(&a[548], adot5_3.store());
     let f5_4_t1 = w5_t1 * f5_1_t2;
     let f5_4_t2 = w5_0 * f5_1_t1;
@@ -2254,14 +2283,14 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f5_4_0 = f5_4_t3 + (f5_1_t10 - f5_4_t6) - wd5_t1;
     let f5_4_1 = wd5_0 + (f5_3_t1 + (f5_1_t8 - f5_4_t7));
     let p5_4 = L::load(cpu, load(&a[167]));
-    let adot5_4 = -(p5_4 * (e5_2.madd(f5_4_2, e5_1.madd(f5_4_1, e5_0 * f5_4_0))));
+    let adot5_4 = p5_4 * (ebar5_2.madd(f5_4_2, ebar5_1.madd(f5_4_1, ebar5_0 * f5_4_0)));
     store(&a[549], adot5_4.store());
     let f5_5_t1 = w5_2 * f5_1_t3;
     let f5_5_1 = L::c(cpu, 2.0).madd(f5_5_t1, -f5_4_t5);
     let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t13, wd5_2);
     let f5_5_2 = wd5_0 + (f5_1_t8 - f5_3_t1);
     let p5_5 = L::load(cpu, load(&a[168]));
-    let adot5_5 = -(p5_5 * (e5_2.madd(f5_5_2, e5_1.madd(f5_5_1, e5_0 * f5_5_0))));
+    let adot5_5 = p5_5 * (ebar5_2.madd(f5_5_2, ebar5_1.madd(f5_5_1, ebar5_0 * f5_5_0)));
     store(&a[550], adot5_5.store());
     let f5_6_t1 = f5_1_t3 * f5_1_t7;
     let f5_6_0 = f5_6_t1 + (L::c(cpu, -2.0).madd(f5_4_t1, -f5_5_t1));
@@ -2269,7 +2298,7 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f5_6_1 = wd5_2 + f5_6_t2;
     let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t10, -wd5_t1);
     let p5_6 = L::load(cpu, load(&a[169]));
-    let adot5_6 = -(p5_6 * (e5_2.madd(f5_6_2, e5_1.madd(f5_6_1, e5_0 * f5_6_0))));
+    let adot5_6 = p5_6 * (ebar5_2.madd(f5_6_2, ebar5_1.madd(f5_6_1, ebar5_0 * f5_6_0)));
     store(&a[551], adot5_6.store());
     let f5_1_t6 = L::load(cpu, load(&a[795]));
     let f5_8_1 = f5_1_t6.madd(f5_1_t7, w5_2 * f5_1_t6);
@@ -2290,24 +2319,25 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let wd5_4 = L::load(cpu, load(&a[764]));
     let f5_7_2 = wd5_4 + (L::c(cpu, 2.0).madd(f5_1_t16, -f5_7_t1));
     let f5_7_5 = wd5_t1 + f5_4_t6;
-    let e5_5 = L::load(cpu, load(&a[794]));
-    let e5_4 = L::load(cpu, load(&a[793]));
-    let e5_3 = L::load(cpu, load(&a[792]));
     let p5_7 = L::load(cpu, load(&a[170]));
-    let adot5_7 = -(p5_7
-        * (e5_5
+    let ebar5_5 = L::load(cpu, load(&a[794]));
+    let ebar5_4 = L::load(cpu, load(&a[793]));
+    let ebar5_3 = L::load(cpu, load(&a[792]));
+    let adot5_7 = p5_7
+        * (ebar5_5
             .madd(
                 f5_7_5,
-                e5_4
+                ebar5_4
                     .madd(
                         f5_5_0,
-                        e5_3
+                        ebar5_3
                             .madd(
                                 f5_7_3,
-                                e5_2.madd(f5_7_2, -(e5_1.madd(f5_8_0, e5_0 * f5_8_1))),
+                                ebar5_2
+                                    .madd(f5_7_2, -(ebar5_1.madd(f5_8_0, ebar5_0 * f5_8_1))),
                             ),
                     ),
-            )));
+            ));
     store(&a[552], adot5_7.store());
     let f5_8_t1 = w4_5 * f5_1_t3;
     let f5_8_4 = f5_6_t1 + (L::c(cpu, -2.0).madd(f5_4_t2, -f5_5_t1));
@@ -2320,20 +2350,20 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f5_8_3 = wd5_t8 - wd5_t9 - f5_6_t2;
     let f5_8_5 = wd5_0 - f5_4_t7;
     let p5_8 = L::load(cpu, load(&a[171]));
-    let adot5_8 = -(p5_8
-        * (e5_5
+    let adot5_8 = p5_8
+        * (ebar5_5
             .madd(
                 f5_8_5,
-                e5_4
+                ebar5_4
                     .madd(
                         f5_8_4,
-                        e5_3
+                        ebar5_3
                             .madd(
                                 f5_8_3,
-                                e5_2.madd(f5_8_2, e5_1.madd(f5_8_1, e5_0 * f5_8_0)),
+                                ebar5_2.madd(f5_8_2, ebar5_1.madd(f5_8_1, ebar5_0 * f5_8_0)),
                             ),
                     ),
-            )));
+            ));
     store(&a[553], adot5_8.store());
     let f5_9_5 = f5_4_t4 - f5_4_t5;
     let wd4_5 = L::load(cpu, load(&a[757]));
@@ -2343,18 +2373,26 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f5_9_3 = f5_1_t10 - f5_4_t3 - wd5_t1;
     let f5_9_4 = f5_3_t1 - f5_1_t8 - wd5_0;
     let p5_9 = L::load(cpu, load(&a[172]));
-    let adot5_9 = -(p5_9
-        * (e5_5
+    let adot5_9 = p5_9
+        * (ebar5_5
             .madd(
                 f5_9_5,
-                e5_4.madd(f5_9_4, e5_3.madd(f5_9_3, e5_1.madd(f5_9_1, e5_0 * f5_9_0))),
-            )));
+                ebar5_4
+                    .madd(
+                        f5_9_4,
+                        ebar5_3.madd(f5_9_3, ebar5_1.madd(f5_9_1, ebar5_0 * f5_9_0)),
+                    ),
+            ));
     store(&a[554], adot5_9.store());
     let f5_10_2 = w4_5.madd(f5_1_t4, w5_4 * f5_1_t4);
     let f5_10_3 = wd5_3 + (f5_8_t2 - f5_8_t3);
     let p5_10 = L::load(cpu, load(&a[173]));
-    let adot5_10 = -(p5_10
-        * (e5_5.madd(f5_8_0, e5_4.madd(f5_7_2, e5_3.madd(f5_10_3, e5_2 * f5_10_2)))));
+    let adot5_10 = p5_10
+        * (ebar5_5
+            .madd(
+                f5_8_0,
+                ebar5_4.madd(f5_7_2, ebar5_3.madd(f5_10_3, ebar5_2 * f5_10_2)),
+            ));
     store(&a[555], adot5_10.store());
     let v6_0 = L::load(cpu, load(&a[801]));
     let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
@@ -2386,25 +2424,25 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f6_2_2 = f6_1_t12 + f6_1_t13;
     let wd6_0 = L::load(cpu, load(&a[815]));
     let f6_1_0 = wd6_0 + (f6_1_t9 - f6_1_t8);
-    let e6_2 = L::load(cpu, load(&a[821]));
-    let adot6_1_t1 = e6_2 * f6_2_2;
-    let e6_1 = L::load(cpu, load(&a[820]));
-    let e6_0 = L::load(cpu, load(&a[819]));
+    let ebar6_2 = L::load(cpu, load(&a[821]));
+    let adot6_1_t1 = ebar6_2 * f6_2_2;
     let p6_1 = L::load(cpu, load(&a[174]));
-    let adot6_1 = -(p6_1 * (e6_1.madd(f6_1_1, e6_0 * f6_1_0) - adot6_1_t1));
+    let ebar6_1 = L::load(cpu, load(&a[820]));
+    let ebar6_0 = L::load(cpu, load(&a[819]));
+    let adot6_1 = p6_1 * (ebar6_1.madd(f6_1_1, ebar6_0 * f6_1_0) - adot6_1_t1);
     store(&a[556], adot6_1.store());
     let f6_3_0 = f6_1_t8 + f6_1_t9;
     let wd6_1 = L::load(cpu, load(&a[812]));
     let f6_2_1 = wd6_1 + (f6_1_t10 + f6_1_t11);
-    let adot6_2_t1 = e6_0 * f6_3_0;
+    let adot6_2_t1 = ebar6_0 * f6_3_0;
     let p6_2 = L::load(cpu, load(&a[175]));
-    let adot6_2 = -(p6_2 * (adot6_1_t1 + (e6_1.madd(f6_2_1, -adot6_2_t1))));
+    let adot6_2 = p6_2 * (adot6_1_t1 + (ebar6_1.madd(f6_2_1, -adot6_2_t1)));
     store(&a[557], adot6_2.store());
     let f6_3_1 = f6_1_t11 - f6_1_t10;
     let wd6_2 = L::load(cpu, load(&a[816]));
     let f6_3_2 = wd6_2 + (f6_1_t13 - f6_1_t12);
     let p6_3 = L::load(cpu, load(&a[176]));
-    let adot6_3 = -(p6_3 * (e6_2.madd(f6_3_2, e6_1.madd(f6_3_1, adot6_2_t1))));
+    let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, ebar6_1.madd(f6_3_1, adot6_2_t1)));
     store(&a[558], adot6_3.store());
     let f6_4_t1 = w6_1 * f6_1_t2;
     let f6_4_t2 = w6_0 * f6_1_t1;
@@ -2414,7 +2452,7 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f6_4_0 = wd6_1 + (f6_1_t11 - f6_1_t17);
     let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t9, wd6_0);
     let p6_4 = L::load(cpu, load(&a[177]));
-    let adot6_4 = -(p6_4 * (e6_2.madd(f6_4_2, e6_1.madd(f6_4_1, e6_0 * f6_4_0))));
+    let adot6_4 = p6_4 * (ebar6_2.madd(f6_4_2, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
     store(&a[559], adot6_4.store());
     let f6_5_t1 = f6_1_t1 * f6_1_t6;
     let f6_5_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t3);
@@ -2423,7 +2461,7 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t13, wd6_2);
     let f6_5_2 = wd6_0 - f6_5_t3;
     let p6_5 = L::load(cpu, load(&a[178]));
-    let adot6_5 = -(p6_5 * (e6_2.madd(f6_5_2, e6_1.madd(f6_5_1, e6_0 * f6_5_0))));
+    let adot6_5 = p6_5 * (ebar6_2.madd(f6_5_2, ebar6_1.madd(f6_5_1, ebar6_0 * f6_5_0)));
     store(&a[560], adot6_5.store());
     let f6_6_t1 = f6_1_t2 * f6_1_t6;
     let f6_6_0 = f6_4_t3 - f6_5_t2;
@@ -2432,7 +2470,7 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f6_6_1 = wd6_2 + (f6_6_t1 + (f6_1_t13 - f6_6_t2));
     let f6_6_2 = wd6_1 + (f6_1_t17 + (f6_1_t11 + f6_6_t3));
     let p6_6 = L::load(cpu, load(&a[179]));
-    let adot6_6 = -(p6_6 * (e6_2.madd(f6_6_2, e6_1.madd(f6_6_1, e6_0 * f6_6_0))));
+    let adot6_6 = p6_6 * (ebar6_2.madd(f6_6_2, ebar6_1.madd(f6_6_1, ebar6_0 * f6_6_0)));
     store(&a[561], adot6_6.store());
     let f6_7_t1 = f6_1_t1 * f6_1_t7;
     let f6_7_3 = f6_4_t4 - f6_5_t2;
@@ -2445,15 +2483,19 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f6_7_2 = wd5_5 + ((-w6_0).madd(f6_1_t5, f6_7_t1 + (f6_1_t15 + f6_7_t4)));
     let f6_7_4 = wd6_2 + (f6_1_t13 - f6_6_t1);
     let f6_7_5 = f6_1_t17 - f6_1_t11 - wd6_1;
-    let e6_5 = L::load(cpu, load(&a[823]));
-    let e6_3 = L::load(cpu, load(&a[822]));
     let p6_7 = L::load(cpu, load(&a[180]));
-    let adot6_7 = -(p6_7
-        * (e6_5
+    let ebar6_5 = L::load(cpu, load(&a[823]));
+    let ebar6_3 = L::load(cpu, load(&a[822]));
+    let adot6_7 = p6_7
+        * (ebar6_5
             .madd(
                 f6_7_5,
-                e5_5.madd(f6_7_4, e6_3.madd(f6_7_3, e6_2.madd(f6_7_2, e6_1 * f6_7_1))),
-            )));
+                ebar5_5
+                    .madd(
+                        f6_7_4,
+                        ebar6_3.madd(f6_7_3, ebar6_2.madd(f6_7_2, ebar6_1 * f6_7_1)),
+                    ),
+            ));
     store(&a[562], adot6_7.store());
     let f6_8_t1 = w6_5 * f6_1_t2;
     let f6_9_2 = f6_1_t4.madd(f6_1_t6, w6_0 * f6_1_t4);
@@ -2466,20 +2508,21 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f6_8_2 = f6_8_t2 - f6_1_t14 - f6_8_t3 - f6_8_t1 - wd6_3;
     let f6_8_3 = f6_6_t2 - wd6_2;
     let p6_8 = L::load(cpu, load(&a[181]));
-    let adot6_8 = -(p6_8
-        * (e6_5
+    let adot6_8 = p6_8
+        * (ebar6_5
             .madd(
                 f6_4_1,
-                e5_5
+                ebar5_5
                     .madd(
                         f6_8_4,
-                        e6_3
+                        ebar6_3
                             .madd(
                                 f6_8_3,
-                                e6_2.madd(f6_8_2, (-e6_1).madd(f6_9_2, e6_0 * f6_8_0)),
+                                ebar6_2
+                                    .madd(f6_8_2, (-ebar6_1).madd(f6_9_2, ebar6_0 * f6_8_0)),
                             ),
                     ),
-            )));
+            ));
     store(&a[563], adot6_8.store());
     let f6_9_5 = f6_5_t1 + (f6_4_t4 - f6_4_t2);
     let f6_9_t1 = L::c(cpu, 2.0) * f6_1_t15;
@@ -2490,26 +2533,31 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let wd6_t6 = L::load(cpu, load(&a[814]));
     let f6_9_4 = f6_5_t3 + (wd6_t6 - wd6_t5);
     let p6_9 = L::load(cpu, load(&a[182]));
-    let adot6_9 = -(p6_9
-        * (e6_5
+    let adot6_9 = p6_9
+        * (ebar6_5
             .madd(
                 f6_9_5,
-                e5_5
+                ebar5_5
                     .madd(
                         f6_9_4,
-                        e6_3
+                        ebar6_3
                             .madd(
                                 f6_9_3,
-                                e6_2.madd(f6_9_2, (-e6_0).madd(f6_9_t2, e6_1 * f6_9_1)),
+                                ebar6_2
+                                    .madd(f6_9_2, (-ebar6_0).madd(f6_9_t2, ebar6_1 * f6_9_1)),
                             ),
                     ),
-            )));
+            ));
     store(&a[564], adot6_9.store());
     let f6_10_0 = f5_1_t6.madd(f6_1_t7, f5_1_t6 * w6_5);
     let f6_10_4 = wd5_5 + (f6_7_t3 + f6_9_t1);
     let p6_10 = L::load(cpu, load(&a[183]));
-    let adot6_10 = -(p6_10
-        * (e6_5.madd(f6_8_0, e5_5.madd(f6_10_4, e6_3.madd(f6_9_1, e6_0 * f6_10_0)))));
+    let adot6_10 = p6_10
+        * (ebar6_5
+            .madd(
+                f6_8_0,
+                ebar5_5.madd(f6_10_4, ebar6_3.madd(f6_9_1, ebar6_0 * f6_10_0)),
+            ));
     store(&a[565], adot6_10.store());
     if let Some(u) = update {
         u.update(
@@ -2556,7 +2604,7 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a6_2 = L::load(cpu, load(&a[363]));
     let a6_1 = L::load(cpu, load(&a[362]));
     let a6_9 = L::load(cpu, load(&a[370]));
-    let n6166 = a6_9
+    let n6057 = a6_9
         .madd(
             f6_9_1,
             (-a6_8)
@@ -2581,8 +2629,8 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1072], n6166.store());
-    let n6167 = a6_9
+    store(&a[1072], n6057.store());
+    let n6058 = a6_9
         .madd(
             f6_9_2,
             a6_8
@@ -2607,9 +2655,9 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1073], n6167.store());
+    store(&a[1073], n6058.store());
     let a6_10 = L::load(cpu, load(&a[371]));
-    let n6175 = a6_10
+    let n6066 = a6_10
         .madd(
             f6_10_0,
             (-a6_9)
@@ -2634,13 +2682,13 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1074], n6175.store());
-    let n6176 = a6_10.madd(f6_9_1, a6_9.madd(f6_9_3, a6_8.madd(f6_8_3, a6_7 * f6_7_3)));
-    store(&a[1075], n6176.store());
-    let n6177 = a6_10.madd(f6_10_4, a6_9.madd(f6_9_4, a6_8.madd(f6_8_4, a6_7 * f6_7_4)));
-    store(&a[1076], n6177.store());
-    let n6178 = a6_10.madd(f6_8_0, a6_9.madd(f6_9_5, a6_8.madd(f6_4_1, a6_7 * f6_7_5)));
-    store(&a[1077], n6178.store());
+    store(&a[1074], n6066.store());
+    let n6067 = a6_10.madd(f6_9_1, a6_9.madd(f6_9_3, a6_8.madd(f6_8_3, a6_7 * f6_7_3)));
+    store(&a[1075], n6067.store());
+    let n6068 = a6_10.madd(f6_10_4, a6_9.madd(f6_9_4, a6_8.madd(f6_8_4, a6_7 * f6_7_4)));
+    store(&a[1076], n6068.store());
+    let n6069 = a6_10.madd(f6_8_0, a6_9.madd(f6_9_5, a6_8.madd(f6_4_1, a6_7 * f6_7_5)));
+    store(&a[1077], n6069.store());
     let a5_8 = L::load(cpu, load(&a[359]));
     let a5_7 = L::load(cpu, load(&a[358]));
     let a5_6 = L::load(cpu, load(&a[357]));
@@ -2650,7 +2698,7 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a5_2 = L::load(cpu, load(&a[353]));
     let a5_1 = L::load(cpu, load(&a[352]));
     let a5_9 = L::load(cpu, load(&a[360]));
-    let n6272 = a5_9
+    let n6163 = a5_9
         .madd(
             f5_9_0,
             a5_8
@@ -2675,8 +2723,8 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1078], n6272.store());
-    let n6273 = a5_9
+    store(&a[1078], n6163.store());
+    let n6164 = a5_9
         .madd(
             f5_9_1,
             a5_8
@@ -2701,9 +2749,9 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1079], n6273.store());
+    store(&a[1079], n6164.store());
     let a5_10 = L::load(cpu, load(&a[361]));
-    let n6281 = a5_10
+    let n6172 = a5_10
         .madd(
             f5_10_2,
             a5_8
@@ -2728,15 +2776,15 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1080], n6281.store());
-    let n6282 = a5_10.madd(f5_10_3, a5_9.madd(f5_9_3, a5_8.madd(f5_8_3, a5_7 * f5_7_3)));
-    store(&a[1081], n6282.store());
-    let n6283 = a5_10.madd(f5_7_2, a5_9.madd(f5_9_4, a5_8.madd(f5_8_4, a5_7 * f5_5_0)));
-    store(&a[1082], n6283.store());
-    let n6284 = a5_10.madd(f5_8_0, a5_9.madd(f5_9_5, a5_8.madd(f5_8_5, a5_7 * f5_7_5)));
-    store(&a[1083], n6284.store());
+    store(&a[1080], n6172.store());
+    let n6173 = a5_10.madd(f5_10_3, a5_9.madd(f5_9_3, a5_8.madd(f5_8_3, a5_7 * f5_7_3)));
+    store(&a[1081], n6173.store());
+    let n6174 = a5_10.madd(f5_7_2, a5_9.madd(f5_9_4, a5_8.madd(f5_8_4, a5_7 * f5_5_0)));
+    store(&a[1082], n6174.store());
+    let n6175 = a5_10.madd(f5_8_0, a5_9.madd(f5_9_5, a5_8.madd(f5_8_5, a5_7 * f5_7_5)));
+    store(&a[1083], n6175.store());
 }
-/// Task 9 `cols_7-8`: 550 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 7 to 8: runs `update` once their `ȧ` are stored.
+/// Task 9 `cols_7-8`: 530 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 7 to 8: runs `update` once their `ȧ` are stored.
 pub fn task_9(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2794,26 +2842,26 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f7_2_2 = f7_1_t12 + f7_1_t13;
     let wd7_0 = L::load(cpu, load(&a[848]));
     let f7_1_0 = wd7_0 + (f7_1_t8 + f7_1_t9);
-    let e7_1 = L::load(cpu, load(&a[857]));
-    let adot7_1_t1 = e7_1 * f7_1_1;
-    let e7_2 = L::load(cpu, load(&a[858]));
-    let adot7_1_t2 = e7_2 * f7_2_2;
-    let e7_0 = L::load(cpu, load(&a[856]));
+    let ebar7_1 = L::load(cpu, load(&a[857]));
+    let adot7_1_t1 = ebar7_1 * f7_1_1;
+    let ebar7_2 = L::load(cpu, load(&a[858]));
+    let adot7_1_t2 = ebar7_2 * f7_2_2;
     let p7_1 = L::load(cpu, load(&a[196]));
-    let adot7_1 = -(p7_1 * (e7_0.madd(f7_1_0, adot7_1_t1) - adot7_1_t2));
+    let ebar7_0 = L::load(cpu, load(&a[856]));
+    let adot7_1 = p7_1 * (ebar7_0.madd(f7_1_0, adot7_1_t1) - adot7_1_t2);
     store(&a[578], adot7_1.store());
     let f7_2_0 = f7_1_t8 - f7_1_t9;
     let wd7_1 = L::load(cpu, load(&a[847]));
     let f7_2_1 = wd7_1 + (f7_1_t10 - f7_1_t11);
     let p7_2 = L::load(cpu, load(&a[197]));
-    let adot7_2 = -(p7_2 * (adot7_1_t2 + (e7_1.madd(f7_2_1, e7_0 * f7_2_0))));
+    let adot7_2 = p7_2 * (adot7_1_t2 + (ebar7_1.madd(f7_2_1, ebar7_0 * f7_2_0)));
     store(&a[579], adot7_2.store());
     let f7_3_t1 = w7_2 * f7_1_t2;
     let f7_3_0 = f7_1_t9 + f7_3_t1;
     let wd7_2 = L::load(cpu, load(&a[851]));
     let f7_3_2 = wd7_2 + (f7_1_t13 - f7_1_t12);
     let p7_3 = L::load(cpu, load(&a[198]));
-    let adot7_3 = -(p7_3 * (e7_2.madd(f7_3_2, e7_0.madd(f7_3_0, -adot7_1_t1))));
+    let adot7_3 = p7_3 * (ebar7_2.madd(f7_3_2, ebar7_0.madd(f7_3_0, -adot7_1_t1)));
     store(&a[580], adot7_3.store());
     let f7_4_t1 = w7_1 * f7_1_t2;
     let f7_4_t2 = w7_0 * f7_1_t1;
@@ -2827,14 +2875,14 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f7_4_0 = wd7_1 + (f7_4_t3 + (f7_1_t10 - f7_4_t7));
     let f7_4_1 = wd7_0 + (f7_3_t1 + (f7_1_t8 + f7_4_t8));
     let p7_4 = L::load(cpu, load(&a[199]));
-    let adot7_4 = -(p7_4 * (e7_2.madd(f7_4_2, e7_1.madd(f7_4_1, e7_0 * f7_4_0))));
+    let adot7_4 = p7_4 * (ebar7_2.madd(f7_4_2, ebar7_1.madd(f7_4_1, ebar7_0 * f7_4_0)));
     store(&a[581], adot7_4.store());
     let f7_5_t1 = w7_2 * f7_1_t3;
     let f7_5_1 = L::c(cpu, 2.0).madd(f7_5_t1, -f7_4_t6);
     let f7_5_0 = L::c(cpu, 2.0).madd(f7_1_t13, wd7_2);
     let f7_5_2 = wd7_0 + (f7_1_t8 - f7_3_t1);
     let p7_5 = L::load(cpu, load(&a[200]));
-    let adot7_5 = -(p7_5 * (e7_2.madd(f7_5_2, e7_1.madd(f7_5_1, e7_0 * f7_5_0))));
+    let adot7_5 = p7_5 * (ebar7_2.madd(f7_5_2, ebar7_1.madd(f7_5_1, ebar7_0 * f7_5_0)));
     store(&a[582], adot7_5.store());
     let f7_6_t1 = f7_1_t3 * f7_1_t6;
     let f7_6_0 = f7_6_t1 + (f7_4_t4 - f7_5_t1);
@@ -2842,7 +2890,7 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f7_6_1 = wd7_2 - f7_6_t2;
     let f7_6_2 = L::c(cpu, 2.0).madd(f7_1_t10, wd7_1);
     let p7_6 = L::load(cpu, load(&a[201]));
-    let adot7_6 = -(p7_6 * (e7_2.madd(f7_6_2, e7_1.madd(f7_6_1, e7_0 * f7_6_0))));
+    let adot7_6 = p7_6 * (ebar7_2.madd(f7_6_2, ebar7_1.madd(f7_6_1, ebar7_0 * f7_6_0)));
     store(&a[583], adot7_6.store());
     let f7_7_t1 = w6_5 * f7_1_t1;
     let f7_7_t2 = f7_1_t1 * f7_1_t7;
@@ -2858,24 +2906,25 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let wd6_5 = L::load(cpu, load(&a[818]));
     let f7_7_2 = wd6_5 + (f7_7_t2 + (f7_1_t17 + f7_7_t5 - f7_7_t6));
     let f7_7_5 = f7_4_t7 - wd7_1;
-    let e7_5 = L::load(cpu, load(&a[860]));
-    let e6_5 = L::load(cpu, load(&a[823]));
-    let e7_3 = L::load(cpu, load(&a[859]));
     let p7_7 = L::load(cpu, load(&a[202]));
-    let adot7_7 = -(p7_7
-        * (e7_5
+    let ebar7_5 = L::load(cpu, load(&a[860]));
+    let ebar6_5 = L::load(cpu, load(&a[823]));
+    let ebar7_3 = L::load(cpu, load(&a[859]));
+    let adot7_7 = p7_7
+        * (ebar7_5
             .madd(
                 f7_7_5,
-                e6_5
+                ebar6_5
                     .madd(
                         f7_5_0,
-                        e7_3
+                        ebar7_3
                             .madd(
                                 f7_7_3,
-                                e7_2.madd(f7_7_2, (-e7_0).madd(f7_8_1, e7_1 * f7_7_1)),
+                                ebar7_2
+                                    .madd(f7_7_2, (-ebar7_0).madd(f7_8_1, ebar7_1 * f7_7_1)),
                             ),
                     ),
-            )));
+            ));
     store(&a[584], adot7_7.store());
     let f7_8_t1 = w7_5 * f7_1_t2;
     let f7_8_t2 = f6_1_t7 * f7_1_t3;
@@ -2891,20 +2940,21 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f7_8_3 = f7_6_t2 + (wd7_t8 - wd7_t7);
     let f7_8_5 = wd7_0 + f7_4_t8;
     let p7_8 = L::load(cpu, load(&a[203]));
-    let adot7_8 = -(p7_8
-        * (e7_5
+    let adot7_8 = p7_8
+        * (ebar7_5
             .madd(
                 f7_8_5,
-                e6_5
+                ebar6_5
                     .madd(
                         f7_8_4,
-                        e7_3
+                        ebar7_3
                             .madd(
                                 f7_8_3,
-                                (-e7_2).madd(f7_8_t5, e7_1.madd(f7_8_1, e7_0 * f7_8_0)),
+                                (-ebar7_2)
+                                    .madd(f7_8_t5, ebar7_1.madd(f7_8_1, ebar7_0 * f7_8_0)),
                             ),
                     ),
-            )));
+            ));
     store(&a[585], adot7_8.store());
     let f7_9_5 = f7_4_t5 - f7_4_t6;
     let f6_7_t5 = L::load(cpu, load(&a[826]));
@@ -2915,28 +2965,32 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f7_9_3 = wd7_1 + (f7_1_t10 - f7_4_t3);
     let f7_9_4 = f7_3_t1 - f7_1_t8 - wd7_0;
     let p7_9 = L::load(cpu, load(&a[204]));
-    let adot7_9 = -(p7_9
-        * (e7_5
+    let adot7_9 = p7_9
+        * (ebar7_5
             .madd(
                 f7_9_5,
-                e6_5.madd(f7_9_4, e7_3.madd(f7_9_3, e7_1.madd(f7_9_1, e7_0 * f7_9_0))),
-            )));
+                ebar6_5
+                    .madd(
+                        f7_9_4,
+                        ebar7_3.madd(f7_9_3, ebar7_1.madd(f7_9_1, ebar7_0 * f7_9_0)),
+                    ),
+            ));
     store(&a[586], adot7_9.store());
     let f7_10_0 = f6_1_t5.madd(f7_1_t7, f6_1_t5 * w7_5);
     let f7_10_2 = f6_1_t7.madd(f7_1_t4, w6_5 * f7_1_t4);
     let f7_10_3 = wd7_3 + (f7_8_t1 + (f7_8_t4 + (f7_1_t14 + f7_8_t3)));
     let f7_10_4 = wd6_5 + (f7_7_t5 - f7_7_t6);
     let p7_10 = L::load(cpu, load(&a[205]));
-    let adot7_10 = -(p7_10
-        * (e7_5
+    let adot7_10 = p7_10
+        * (ebar7_5
             .madd(
                 f7_8_0,
-                e6_5
+                ebar6_5
                     .madd(
                         f7_10_4,
-                        e7_3.madd(f7_10_3, e7_2.madd(f7_10_2, e7_0 * f7_10_0)),
+                        ebar7_3.madd(f7_10_3, ebar7_2.madd(f7_10_2, ebar7_0 * f7_10_0)),
                     ),
-            )));
+            ));
     store(&a[587], adot7_10.store());
     let v8_0 = L::load(cpu, load(&a[864]));
     let f8_1_t1 = L::c(cpu, 0.5) * v8_0;
@@ -2968,26 +3022,26 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f8_1_2 = f8_1_t12 - f8_1_t13;
     let wd8_0 = L::load(cpu, load(&a[878]));
     let f8_1_0 = wd8_0 + (f8_1_t9 - f8_1_t8);
-    let e8_1 = L::load(cpu, load(&a[886]));
-    let adot8_1_t1 = e8_1 * f8_1_1;
-    let e8_2 = L::load(cpu, load(&a[887]));
-    let e8_0 = L::load(cpu, load(&a[885]));
+    let ebar8_1 = L::load(cpu, load(&a[886]));
+    let adot8_1_t1 = ebar8_1 * f8_1_1;
     let p8_1 = L::load(cpu, load(&a[206]));
-    let adot8_1 = -(p8_1 * (e8_2.madd(f8_1_2, e8_0.madd(f8_1_0, adot8_1_t1))));
+    let ebar8_2 = L::load(cpu, load(&a[887]));
+    let ebar8_0 = L::load(cpu, load(&a[885]));
+    let adot8_1 = p8_1 * (ebar8_2.madd(f8_1_2, ebar8_0.madd(f8_1_0, adot8_1_t1)));
     store(&a[588], adot8_1.store());
     let f8_2_t1 = w8_1 * f8_1_t1;
     let f8_3_0 = f8_1_t8 + f8_1_t9;
     let f8_2_2 = f8_1_t13 + f8_2_t1;
     let wd8_1 = L::load(cpu, load(&a[881]));
     let f8_2_1 = wd8_1 + (f8_1_t10 - f8_1_t11);
-    let adot8_2_t1 = e8_0 * f8_3_0;
+    let adot8_2_t1 = ebar8_0 * f8_3_0;
     let p8_2 = L::load(cpu, load(&a[207]));
-    let adot8_2 = -(p8_2 * (e8_2.madd(f8_2_2, e8_1.madd(f8_2_1, -adot8_2_t1))));
+    let adot8_2 = p8_2 * (ebar8_2.madd(f8_2_2, ebar8_1.madd(f8_2_1, -adot8_2_t1)));
     store(&a[589], adot8_2.store());
     let wd8_2 = L::load(cpu, load(&a[877]));
     let f8_3_2 = wd8_2 + (f8_1_t12 + f8_1_t13);
     let p8_3 = L::load(cpu, load(&a[208]));
-    let adot8_3 = -(p8_3 * (e8_2.madd(f8_3_2, adot8_2_t1 - adot8_1_t1)));
+    let adot8_3 = p8_3 * (ebar8_2.madd(f8_3_2, adot8_2_t1 - adot8_1_t1));
     store(&a[590], adot8_3.store());
     let f8_4_t1 = w8_1 * f8_1_t2;
     let f8_4_t2 = w8_0 * f8_1_t1;
@@ -2998,7 +3052,7 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f8_4_0 = wd8_1 - f8_4_t5;
     let f8_4_1 = L::c(cpu, 2.0).madd(f8_1_t9, wd8_0);
     let p8_4 = L::load(cpu, load(&a[209]));
-    let adot8_4 = -(p8_4 * (e8_2.madd(f8_4_2, e8_1.madd(f8_4_1, e8_0 * f8_4_0))));
+    let adot8_4 = p8_4 * (ebar8_2.madd(f8_4_2, ebar8_1.madd(f8_4_1, ebar8_0 * f8_4_0)));
     store(&a[591], adot8_4.store());
     let f8_5_t1 = f8_1_t3 * f8_1_t7;
     let f8_5_t2 = L::c(cpu, 2.0) * (w8_2 * f8_1_t3);
@@ -3008,13 +3062,13 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f8_5_0 = wd8_2 + (f8_2_t1 + (f8_1_t12 + f8_5_t3));
     let f8_5_2 = wd8_0 + (f8_5_t1 + (f8_1_t9 - f8_5_t4));
     let p8_5 = L::load(cpu, load(&a[210]));
-    let adot8_5 = -(p8_5 * (e8_2.madd(f8_5_2, e8_1.madd(f8_5_1, e8_0 * f8_5_0))));
+    let adot8_5 = p8_5 * (ebar8_2.madd(f8_5_2, ebar8_1.madd(f8_5_1, ebar8_0 * f8_5_0)));
     store(&a[592], adot8_5.store());
     let f8_6_0 = L::c(cpu, 2.0).madd(f8_4_t1, -f8_5_t2);
     let f8_6_1 = wd8_2 + (f8_1_t12 - f8_2_t1);
     let f8_6_2 = L::c(cpu, 2.0).madd(f8_1_t10, wd8_1);
     let p8_6 = L::load(cpu, load(&a[211]));
-    let adot8_6 = -(p8_6 * (e8_2.madd(f8_6_2, e8_1.madd(f8_6_1, e8_0 * f8_6_0))));
+    let adot8_6 = p8_6 * (ebar8_2.madd(f8_6_2, ebar8_1.madd(f8_6_1, ebar8_0 * f8_6_0)));
     store(&a[593], adot8_6.store());
     let f8_7_0 = w8_1.madd(f8_1_t5, f8_1_t5 * f8_1_t7);
     let f8_7_3 = f8_4_t3 - f8_4_t1 - f8_5_t2;
@@ -3029,24 +3083,24 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let wd8_t6 = L::load(cpu, load(&a[880]));
     let wd8_t5 = L::load(cpu, load(&a[879]));
     let f8_7_5 = f8_4_t5 + (wd8_t5 - wd8_t6);
-    let e8_5 = L::load(cpu, load(&a[890]));
-    let e8_4 = L::load(cpu, load(&a[889]));
-    let e8_3 = L::load(cpu, load(&a[888]));
     let p8_7 = L::load(cpu, load(&a[212]));
-    let adot8_7 = -(p8_7
-        * (e8_5
+    let ebar8_5 = L::load(cpu, load(&a[890]));
+    let ebar8_4 = L::load(cpu, load(&a[889]));
+    let ebar8_3 = L::load(cpu, load(&a[888]));
+    let adot8_7 = p8_7
+        * (ebar8_5
             .madd(
                 f8_7_5,
-                e8_4
+                ebar8_4
                     .madd(
                         f8_7_4,
-                        e8_3
+                        ebar8_3
                             .madd(
                                 f8_7_3,
-                                e8_2.madd(f8_7_2, e8_1.madd(f8_7_1, e8_0 * f8_7_0)),
+                                ebar8_2.madd(f8_7_2, ebar8_1.madd(f8_7_1, ebar8_0 * f8_7_0)),
                             ),
                     ),
-            )));
+            ));
     store(&a[594], adot8_7.store());
     let f8_8_4 = L::c(cpu, -2.0).madd(f8_4_t2, -f8_5_t2);
     let f8_8_t1 = L::c(cpu, 2.0) * (w8_2 * f8_1_t5);
@@ -3056,36 +3110,42 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f8_8_3 = f8_2_t1 - f8_1_t12 - wd8_2;
     let f8_8_5 = wd8_0 + (f8_1_t9 - f8_5_t1);
     let p8_8 = L::load(cpu, load(&a[213]));
-    let adot8_8 = -(p8_8
-        * (e8_5
+    let adot8_8 = p8_8
+        * (ebar8_5
             .madd(
                 f8_8_5,
-                e8_4.madd(f8_8_4, e8_3.madd(f8_8_3, e8_2.madd(f8_8_2, e8_0 * f8_8_0))),
-            )));
+                ebar8_4
+                    .madd(
+                        f8_8_4,
+                        ebar8_3.madd(f8_8_3, ebar8_2.madd(f8_8_2, ebar8_0 * f8_8_0)),
+                    ),
+            ));
     store(&a[595], adot8_8.store());
     let f8_9_5 = f8_4_t3 - (f8_4_t1 + f8_4_t4);
     let f8_9_0 = f8_7_t3 - f8_7_t2 - wd8_4;
     let f8_9_1 = wd8_3 + (L::c(cpu, 2.0).madd(f8_1_t14, -f8_8_t1));
     let f8_9_4 = f8_5_t4 - wd8_0;
     let p8_9 = L::load(cpu, load(&a[214]));
-    let adot8_9 = -(p8_9
-        * (e8_5
+    let adot8_9 = p8_9
+        * (ebar8_5
             .madd(
                 f8_9_5,
-                e8_4
+                ebar8_4
                     .madd(
                         f8_9_4,
-                        e8_3
+                        ebar8_3
                             .madd(
                                 f8_6_2,
-                                (-e8_2).madd(f8_7_0, e8_1.madd(f8_9_1, e8_0 * f8_9_0)),
+                                (-ebar8_2)
+                                    .madd(f8_7_0, ebar8_1.madd(f8_9_1, ebar8_0 * f8_9_0)),
                             ),
                     ),
-            )));
+            ));
     store(&a[596], adot8_9.store());
     let f8_10_5 = wd8_5 + (L::c(cpu, 2.0).madd(f8_1_t15, f8_7_t1));
     let p8_10 = L::load(cpu, load(&a[215]));
-    let adot8_10 = -(p8_10 * (e8_5.madd(f8_10_5, e8_4.madd(f8_7_2, e8_3 * f8_9_1))));
+    let adot8_10 = p8_10
+        * (ebar8_5.madd(f8_10_5, ebar8_4.madd(f8_7_2, ebar8_3 * f8_9_1)));
     store(&a[597], adot8_10.store());
     if let Some(u) = update {
         u.update(
@@ -3132,7 +3192,7 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a8_2 = L::load(cpu, load(&a[395]));
     let a8_1 = L::load(cpu, load(&a[394]));
     let a8_9 = L::load(cpu, load(&a[402]));
-    let n5951 = a8_9
+    let n5842 = a8_9
         .madd(
             f8_9_0,
             a8_8
@@ -3157,8 +3217,8 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1088], n5951.store());
-    let n5952 = a8_9
+    store(&a[1088], n5842.store());
+    let n5843 = a8_9
         .madd(
             f8_9_1,
             a8_7
@@ -3179,8 +3239,8 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1089], n5952.store());
-    let n5953 = (-a8_9)
+    store(&a[1089], n5843.store());
+    let n5844 = (-a8_9)
         .madd(
             f8_7_0,
             a8_8
@@ -3205,14 +3265,14 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1090], n5953.store());
+    store(&a[1090], n5844.store());
     let a8_10 = L::load(cpu, load(&a[403]));
-    let n5960 = a8_10.madd(f8_9_1, a8_9.madd(f8_6_2, a8_8.madd(f8_8_3, a8_7 * f8_7_3)));
-    store(&a[1091], n5960.store());
-    let n5961 = a8_10.madd(f8_7_2, a8_9.madd(f8_9_4, a8_8.madd(f8_8_4, a8_7 * f8_7_4)));
-    store(&a[1092], n5961.store());
-    let n5962 = a8_10.madd(f8_10_5, a8_9.madd(f8_9_5, a8_8.madd(f8_8_5, a8_7 * f8_7_5)));
-    store(&a[1093], n5962.store());
+    let n5851 = a8_10.madd(f8_9_1, a8_9.madd(f8_6_2, a8_8.madd(f8_8_3, a8_7 * f8_7_3)));
+    store(&a[1091], n5851.store());
+    let n5852 = a8_10.madd(f8_7_2, a8_9.madd(f8_9_4, a8_8.madd(f8_8_4, a8_7 * f8_7_4)));
+    store(&a[1092], n5852.store());
+    let n5853 = a8_10.madd(f8_10_5, a8_9.madd(f8_9_5, a8_8.madd(f8_8_5, a8_7 * f8_7_5)));
+    store(&a[1093], n5853.store());
     let a7_8 = L::load(cpu, load(&a[391]));
     let a7_7 = L::load(cpu, load(&a[390]));
     let a7_6 = L::load(cpu, load(&a[389]));
@@ -3222,7 +3282,7 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a7_2 = L::load(cpu, load(&a[385]));
     let a7_1 = L::load(cpu, load(&a[384]));
     let a7_9 = L::load(cpu, load(&a[392]));
-    let n6058 = a7_9
+    let n5949 = a7_9
         .madd(
             f7_9_1,
             a7_8
@@ -3247,9 +3307,9 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1094], n6058.store());
+    store(&a[1094], n5949.store());
     let a7_10 = L::load(cpu, load(&a[393]));
-    let n6067 = a7_10
+    let n5958 = a7_10
         .madd(
             f7_10_0,
             a7_9
@@ -3278,8 +3338,8 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1095], n6067.store());
-    let n6068 = a7_10
+    store(&a[1095], n5958.store());
+    let n5959 = a7_10
         .madd(
             f7_10_2,
             (-a7_8)
@@ -3304,15 +3364,15 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1096], n6068.store());
-    let n6069 = a7_10.madd(f7_10_3, a7_9.madd(f7_9_3, a7_8.madd(f7_8_3, a7_7 * f7_7_3)));
-    store(&a[1097], n6069.store());
-    let n6070 = a7_10.madd(f7_10_4, a7_9.madd(f7_9_4, a7_8.madd(f7_8_4, a7_7 * f7_5_0)));
-    store(&a[1098], n6070.store());
-    let n6071 = a7_10.madd(f7_8_0, a7_9.madd(f7_9_5, a7_8.madd(f7_8_5, a7_7 * f7_7_5)));
-    store(&a[1099], n6071.store());
+    store(&a[1096], n5959.store());
+    let n5960 = a7_10.madd(f7_10_3, a7_9.madd(f7_9_3, a7_8.madd(f7_8_3, a7_7 * f7_7_3)));
+    store(&a[1097], n5960.store());
+    let n5961 = a7_10.madd(f7_10_4, a7_9.madd(f7_9_4, a7_8.madd(f7_8_4, a7_7 * f7_5_0)));
+    store(&a[1098], n5961.store());
+    let n5962 = a7_10.madd(f7_8_0, a7_9.madd(f7_9_5, a7_8.madd(f7_8_5, a7_7 * f7_7_5)));
+    store(&a[1099], n5962.store());
 }
-/// Task 10 `cols_9-10`: 542 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 9 to 10: runs `update` once their `ȧ` are stored.
+/// Task 10 `cols_9-10`: 522 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 9 to 10: runs `update` once their `ȧ` are stored.
 pub fn task_10(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3364,26 +3424,26 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f9_1_2 = f9_1_t13 - f9_1_t14;
     let wd9_0 = L::load(cpu, load(&a[913]));
     let f9_1_0 = wd9_0 + (f9_1_t9 - f9_1_t10);
-    let e9_1 = L::load(cpu, load(&a[922]));
-    let adot9_1_t1 = e9_1 * f9_1_1;
-    let e9_2 = L::load(cpu, load(&a[923]));
-    let e9_0 = L::load(cpu, load(&a[921]));
+    let ebar9_1 = L::load(cpu, load(&a[922]));
+    let adot9_1_t1 = ebar9_1 * f9_1_1;
     let p9_1 = L::load(cpu, load(&a[228]));
-    let adot9_1 = -(p9_1 * (e9_2.madd(f9_1_2, e9_0.madd(f9_1_0, adot9_1_t1))));
+    let ebar9_2 = L::load(cpu, load(&a[923]));
+    let ebar9_0 = L::load(cpu, load(&a[921]));
+    let adot9_1 = p9_1 * (ebar9_2.madd(f9_1_2, ebar9_0.madd(f9_1_0, adot9_1_t1)));
     store(&a[610], adot9_1.store());
     let f9_2_0 = f9_1_t9 + f9_1_t10;
     let f9_2_2 = f9_1_t14 - f9_1_t13;
     let wd9_t1 = L::load(cpu, load(&a[912]));
     let f9_2_1 = f9_1_t11 - f9_1_t12 - wd9_t1;
     let p9_2 = L::load(cpu, load(&a[229]));
-    let adot9_2 = -(p9_2 * (e9_2.madd(f9_2_2, e9_1.madd(f9_2_1, e9_0 * f9_2_0))));
+    let adot9_2 = p9_2 * (ebar9_2.madd(f9_2_2, ebar9_1.madd(f9_2_1, ebar9_0 * f9_2_0)));
     store(&a[611], adot9_2.store());
     let f9_3_t1 = w9_2 * f9_1_t2;
     let f9_3_0 = f9_3_t1 - f9_1_t10;
     let wd9_2 = L::load(cpu, load(&a[916]));
     let f9_3_2 = wd9_2 + (f9_1_t13 + f9_1_t14);
     let p9_3 = L::load(cpu, load(&a[230]));
-    let adot9_3 = -(p9_3 * (e9_2.madd(f9_3_2, e9_0.madd(f9_3_0, -adot9_1_t1))));
+    let adot9_3 = p9_3 * (ebar9_2.madd(f9_3_2, ebar9_0.madd(f9_3_0, -adot9_1_t1)));
     store(&a[612], adot9_3.store());
     let f9_4_t1 = w9_t1 * f9_1_t2;
     let f9_4_t2 = w9_0 * f9_1_t1;
@@ -3396,14 +3456,14 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f9_4_0 = f9_4_t3 + (f9_1_t11 - f9_4_t6) - wd9_t1;
     let f9_4_1 = wd9_0 + (f9_3_t1 + (f9_1_t9 - f9_4_t7));
     let p9_4 = L::load(cpu, load(&a[231]));
-    let adot9_4 = -(p9_4 * (e9_2.madd(f9_4_2, e9_1.madd(f9_4_1, e9_0 * f9_4_0))));
+    let adot9_4 = p9_4 * (ebar9_2.madd(f9_4_2, ebar9_1.madd(f9_4_1, ebar9_0 * f9_4_0)));
     store(&a[613], adot9_4.store());
     let f9_5_t1 = w9_2 * f9_1_t3;
     let f9_5_1 = L::c(cpu, 2.0).madd(f9_5_t1, -f9_4_t5);
     let f9_5_0 = L::c(cpu, 2.0).madd(f9_1_t14, wd9_2);
     let f9_5_2 = wd9_0 + (f9_1_t9 - f9_3_t1);
     let p9_5 = L::load(cpu, load(&a[232]));
-    let adot9_5 = -(p9_5 * (e9_2.madd(f9_5_2, e9_1.madd(f9_5_1, e9_0 * f9_5_0))));
+    let adot9_5 = p9_5 * (ebar9_2.madd(f9_5_2, ebar9_1.madd(f9_5_1, ebar9_0 * f9_5_0)));
     store(&a[614], adot9_5.store());
     let f9_6_t1 = f9_1_t3 * f9_1_t7;
     let f9_6_0 = f9_6_t1 + (L::c(cpu, -2.0).madd(f9_4_t1, -f9_5_t1));
@@ -3411,7 +3471,7 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f9_6_1 = wd9_2 + f9_6_t2;
     let f9_6_2 = L::c(cpu, 2.0).madd(f9_1_t11, -wd9_t1);
     let p9_6 = L::load(cpu, load(&a[233]));
-    let adot9_6 = -(p9_6 * (e9_2.madd(f9_6_2, e9_1.madd(f9_6_1, e9_0 * f9_6_0))));
+    let adot9_6 = p9_6 * (ebar9_2.madd(f9_6_2, ebar9_1.madd(f9_6_1, ebar9_0 * f9_6_0)));
     store(&a[615], adot9_6.store());
     let f9_1_t6 = L::load(cpu, load(&a[927]));
     let f9_8_1 = f9_1_t6.madd(f9_1_t7, w9_2 * f9_1_t6);
@@ -3431,24 +3491,25 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let wd9_4 = L::load(cpu, load(&a[919]));
     let f9_7_2 = wd9_4 + (L::c(cpu, 2.0).madd(f9_1_t17, -f9_7_t1));
     let f9_7_5 = wd9_t1 + f9_4_t6;
-    let e9_5 = L::load(cpu, load(&a[926]));
-    let e9_4 = L::load(cpu, load(&a[925]));
-    let e9_3 = L::load(cpu, load(&a[924]));
     let p9_7 = L::load(cpu, load(&a[234]));
-    let adot9_7 = -(p9_7
-        * (e9_5
+    let ebar9_5 = L::load(cpu, load(&a[926]));
+    let ebar9_4 = L::load(cpu, load(&a[925]));
+    let ebar9_3 = L::load(cpu, load(&a[924]));
+    let adot9_7 = p9_7
+        * (ebar9_5
             .madd(
                 f9_7_5,
-                e9_4
+                ebar9_4
                     .madd(
                         f9_5_0,
-                        e9_3
+                        ebar9_3
                             .madd(
                                 f9_7_3,
-                                e9_2.madd(f9_7_2, -(e9_1.madd(f9_8_0, e9_0 * f9_8_1))),
+                                ebar9_2
+                                    .madd(f9_7_2, -(ebar9_1.madd(f9_8_0, ebar9_0 * f9_8_1))),
                             ),
                     ),
-            )));
+            ));
     store(&a[616], adot9_7.store());
     let f9_8_t1 = f9_1_t3 * f9_1_t8;
     let f9_8_4 = f9_6_t1 + (L::c(cpu, -2.0).madd(f9_4_t2, -f9_5_t1));
@@ -3461,20 +3522,20 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f9_8_3 = wd9_t8 - wd9_t9 - f9_6_t2;
     let f9_8_5 = wd9_0 - f9_4_t7;
     let p9_8 = L::load(cpu, load(&a[235]));
-    let adot9_8 = -(p9_8
-        * (e9_5
+    let adot9_8 = p9_8
+        * (ebar9_5
             .madd(
                 f9_8_5,
-                e9_4
+                ebar9_4
                     .madd(
                         f9_8_4,
-                        e9_3
+                        ebar9_3
                             .madd(
                                 f9_8_3,
-                                e9_2.madd(f9_8_2, e9_1.madd(f9_8_1, e9_0 * f9_8_0)),
+                                ebar9_2.madd(f9_8_2, ebar9_1.madd(f9_8_1, ebar9_0 * f9_8_0)),
                             ),
                     ),
-            )));
+            ));
     store(&a[617], adot9_8.store());
     let f9_9_5 = f9_4_t4 - f9_4_t5;
     let wd9_t10 = L::load(cpu, load(&a[918]));
@@ -3485,18 +3546,26 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f9_9_3 = f9_1_t11 - f9_4_t3 - wd9_t1;
     let f9_9_4 = f9_3_t1 - f9_1_t9 - wd9_0;
     let p9_9 = L::load(cpu, load(&a[236]));
-    let adot9_9 = -(p9_9
-        * (e9_5
+    let adot9_9 = p9_9
+        * (ebar9_5
             .madd(
                 f9_9_5,
-                e9_4.madd(f9_9_4, e9_3.madd(f9_9_3, e9_1.madd(f9_9_1, e9_0 * f9_9_0))),
-            )));
+                ebar9_4
+                    .madd(
+                        f9_9_4,
+                        ebar9_3.madd(f9_9_3, ebar9_1.madd(f9_9_1, ebar9_0 * f9_9_0)),
+                    ),
+            ));
     store(&a[618], adot9_9.store());
     let f9_10_2 = f9_1_t4.madd(f9_1_t8, w9_4 * f9_1_t4);
     let f9_10_3 = wd9_3 + (f9_8_t2 - f9_8_t3);
     let p9_10 = L::load(cpu, load(&a[237]));
-    let adot9_10 = -(p9_10
-        * (e9_5.madd(f9_8_0, e9_4.madd(f9_7_2, e9_3.madd(f9_10_3, e9_2 * f9_10_2)))));
+    let adot9_10 = p9_10
+        * (ebar9_5
+            .madd(
+                f9_8_0,
+                ebar9_4.madd(f9_7_2, ebar9_3.madd(f9_10_3, ebar9_2 * f9_10_2)),
+            ));
     store(&a[619], adot9_10.store());
     let v10_0 = L::load(cpu, load(&a[933]));
     let f10_1_t1 = L::c(cpu, 0.5) * v10_0;
@@ -3529,25 +3598,25 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f10_2_2 = f10_1_t11 + f10_1_t12;
     let wd10_0 = L::load(cpu, load(&a[949]));
     let f10_1_0 = wd10_0 + (f10_1_t8 - f10_1_t7);
-    let e10_2 = L::load(cpu, load(&a[955]));
-    let adot10_1_t1 = e10_2 * f10_2_2;
-    let e10_1 = L::load(cpu, load(&a[954]));
-    let e10_0 = L::load(cpu, load(&a[953]));
+    let ebar10_2 = L::load(cpu, load(&a[955]));
+    let adot10_1_t1 = ebar10_2 * f10_2_2;
     let p10_1 = L::load(cpu, load(&a[238]));
-    let adot10_1 = -(p10_1 * (e10_1.madd(f10_1_1, e10_0 * f10_1_0) - adot10_1_t1));
+    let ebar10_1 = L::load(cpu, load(&a[954]));
+    let ebar10_0 = L::load(cpu, load(&a[953]));
+    let adot10_1 = p10_1 * (ebar10_1.madd(f10_1_1, ebar10_0 * f10_1_0) - adot10_1_t1);
     store(&a[620], adot10_1.store());
     let f10_3_0 = f10_1_t7 + f10_1_t8;
     let wd10_1 = L::load(cpu, load(&a[946]));
     let f10_2_1 = wd10_1 + (f10_1_t9 + f10_1_t10);
-    let adot10_2_t1 = e10_0 * f10_3_0;
+    let adot10_2_t1 = ebar10_0 * f10_3_0;
     let p10_2 = L::load(cpu, load(&a[239]));
-    let adot10_2 = -(p10_2 * (adot10_1_t1 + (e10_1.madd(f10_2_1, -adot10_2_t1))));
+    let adot10_2 = p10_2 * (adot10_1_t1 + (ebar10_1.madd(f10_2_1, -adot10_2_t1)));
     store(&a[621], adot10_2.store());
     let f10_3_1 = f10_1_t10 - f10_1_t9;
     let wd10_2 = L::load(cpu, load(&a[950]));
     let f10_3_2 = wd10_2 + (f10_1_t12 - f10_1_t11);
     let p10_3 = L::load(cpu, load(&a[240]));
-    let adot10_3 = -(p10_3 * (e10_2.madd(f10_3_2, e10_1.madd(f10_3_1, adot10_2_t1))));
+    let adot10_3 = p10_3 * (ebar10_2.madd(f10_3_2, ebar10_1.madd(f10_3_1, adot10_2_t1)));
     store(&a[622], adot10_3.store());
     let f10_4_t1 = w10_1 * f10_1_t2;
     let f10_4_t2 = w10_0 * f10_1_t1;
@@ -3557,8 +3626,8 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f10_4_0 = wd10_1 + (f10_1_t10 - f10_1_t16);
     let f10_4_1 = L::c(cpu, 2.0).madd(f10_1_t8, wd10_0);
     let p10_4 = L::load(cpu, load(&a[241]));
-    let adot10_4 = -(p10_4
-        * (e10_2.madd(f10_4_2, e10_1.madd(f10_4_1, e10_0 * f10_4_0))));
+    let adot10_4 = p10_4
+        * (ebar10_2.madd(f10_4_2, ebar10_1.madd(f10_4_1, ebar10_0 * f10_4_0)));
     store(&a[623], adot10_4.store());
     let f10_5_t1 = f10_1_t1 * f10_1_t6;
     let f10_5_t2 = L::c(cpu, 2.0) * (w10_2 * f10_1_t3);
@@ -3567,8 +3636,8 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f10_5_0 = L::c(cpu, 2.0).madd(f10_1_t12, wd10_2);
     let f10_5_2 = wd10_0 - f10_5_t3;
     let p10_5 = L::load(cpu, load(&a[242]));
-    let adot10_5 = -(p10_5
-        * (e10_2.madd(f10_5_2, e10_1.madd(f10_5_1, e10_0 * f10_5_0))));
+    let adot10_5 = p10_5
+        * (ebar10_2.madd(f10_5_2, ebar10_1.madd(f10_5_1, ebar10_0 * f10_5_0)));
     store(&a[624], adot10_5.store());
     let f10_6_t1 = f10_1_t2 * f10_1_t6;
     let f10_6_0 = f10_4_t3 - f10_5_t2;
@@ -3577,8 +3646,8 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f10_6_1 = wd10_2 + (f10_6_t1 + (f10_1_t12 - f10_6_t2));
     let f10_6_2 = wd10_1 + (f10_1_t16 + (f10_1_t10 + f10_6_t3));
     let p10_6 = L::load(cpu, load(&a[243]));
-    let adot10_6 = -(p10_6
-        * (e10_2.madd(f10_6_2, e10_1.madd(f10_6_1, e10_0 * f10_6_0))));
+    let adot10_6 = p10_6
+        * (ebar10_2.madd(f10_6_2, ebar10_1.madd(f10_6_1, ebar10_0 * f10_6_0)));
     store(&a[625], adot10_6.store());
     let f10_7_t1 = f10_1_t1 * w11_4;
     let f10_7_3 = f10_4_t4 - f10_5_t2;
@@ -3591,19 +3660,20 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f10_7_2 = wd9_5 + ((-w10_0).madd(f10_1_t5, f10_7_t1 + (f10_1_t14 + f10_7_t4)));
     let f10_7_4 = wd10_2 + (f10_1_t12 - f10_6_t1);
     let f10_7_5 = f10_1_t16 - f10_1_t10 - wd10_1;
-    let e10_5 = L::load(cpu, load(&a[957]));
-    let e10_3 = L::load(cpu, load(&a[956]));
     let p10_7 = L::load(cpu, load(&a[244]));
-    let adot10_7 = -(p10_7
-        * (e10_5
+    let ebar10_5 = L::load(cpu, load(&a[957]));
+    let ebar10_3 = L::load(cpu, load(&a[956]));
+    let adot10_7 = p10_7
+        * (ebar10_5
             .madd(
                 f10_7_5,
-                e9_5
+                ebar9_5
                     .madd(
                         f10_7_4,
-                        e10_3.madd(f10_7_3, e10_2.madd(f10_7_2, e10_1 * f10_7_1)),
+                        ebar10_3
+                            .madd(f10_7_3, ebar10_2.madd(f10_7_2, ebar10_1 * f10_7_1)),
                     ),
-            )));
+            ));
     store(&a[626], adot10_7.store());
     let f10_8_t1 = w10_5 * f10_1_t2;
     let f10_9_2 = f10_1_t4.madd(f10_1_t6, w10_0 * f10_1_t4);
@@ -3616,20 +3686,24 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f10_8_2 = f10_8_t2 - f10_1_t13 - f10_8_t3 - f10_8_t1 - wd10_3;
     let f10_8_3 = f10_6_t2 - wd10_2;
     let p10_8 = L::load(cpu, load(&a[245]));
-    let adot10_8 = -(p10_8
-        * (e10_5
+    let adot10_8 = p10_8
+        * (ebar10_5
             .madd(
                 f10_4_1,
-                e9_5
+                ebar9_5
                     .madd(
                         f10_8_4,
-                        e10_3
+                        ebar10_3
                             .madd(
                                 f10_8_3,
-                                e10_2.madd(f10_8_2, (-e10_1).madd(f10_9_2, e10_0 * f10_8_0)),
+                                ebar10_2
+                                    .madd(
+                                        f10_8_2,
+                                        (-ebar10_1).madd(f10_9_2, ebar10_0 * f10_8_0),
+                                    ),
                             ),
                     ),
-            )));
+            ));
     store(&a[627], adot10_8.store());
     let f10_9_5 = f10_5_t1 + (f10_4_t4 - f10_4_t2);
     let f10_9_t1 = L::c(cpu, 2.0) * f10_1_t14;
@@ -3640,28 +3714,34 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let wd10_t6 = L::load(cpu, load(&a[948]));
     let f10_9_4 = f10_5_t3 + (wd10_t6 - wd10_t5);
     let p10_9 = L::load(cpu, load(&a[246]));
-    let adot10_9 = -(p10_9
-        * (e10_5
+    let adot10_9 = p10_9
+        * (ebar10_5
             .madd(
                 f10_9_5,
-                e9_5
+                ebar9_5
                     .madd(
                         f10_9_4,
-                        e10_3
+                        ebar10_3
                             .madd(
                                 f10_9_3,
-                                e10_2
-                                    .madd(f10_9_2, (-e10_0).madd(f10_9_t2, e10_1 * f10_9_1)),
+                                ebar10_2
+                                    .madd(
+                                        f10_9_2,
+                                        (-ebar10_0).madd(f10_9_t2, ebar10_1 * f10_9_1),
+                                    ),
                             ),
                     ),
-            )));
+            ));
     store(&a[628], adot10_9.store());
     let f10_10_0 = f9_1_t6.madd(w11_4, f9_1_t6 * w10_5);
     let f10_10_4 = wd9_5 + (f10_7_t3 + f10_9_t1);
     let p10_10 = L::load(cpu, load(&a[247]));
-    let adot10_10 = -(p10_10
-        * (e10_5
-            .madd(f10_8_0, e9_5.madd(f10_10_4, e10_3.madd(f10_9_1, e10_0 * f10_10_0)))));
+    let adot10_10 = p10_10
+        * (ebar10_5
+            .madd(
+                f10_8_0,
+                ebar9_5.madd(f10_10_4, ebar10_3.madd(f10_9_1, ebar10_0 * f10_10_0)),
+            ));
     store(&a[629], adot10_10.store());
     if let Some(u) = update {
         u.update(
@@ -3708,7 +3788,7 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a10_2 = L::load(cpu, load(&a[427]));
     let a10_1 = L::load(cpu, load(&a[426]));
     let a10_9 = L::load(cpu, load(&a[434]));
-    let n5727 = a10_9
+    let n5618 = a10_9
         .madd(
             f10_9_1,
             (-a10_8)
@@ -3733,8 +3813,8 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1104], n5727.store());
-    let n5728 = a10_9
+    store(&a[1104], n5618.store());
+    let n5619 = a10_9
         .madd(
             f10_9_2,
             a10_8
@@ -3759,9 +3839,9 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1105], n5728.store());
+    store(&a[1105], n5619.store());
     let a10_10 = L::load(cpu, load(&a[435]));
-    let n5736 = a10_10
+    let n5627 = a10_10
         .madd(
             f10_10_0,
             (-a10_9)
@@ -3786,16 +3866,16 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1106], n5736.store());
-    let n5737 = a10_10
+    store(&a[1106], n5627.store());
+    let n5628 = a10_10
         .madd(f10_9_1, a10_9.madd(f10_9_3, a10_8.madd(f10_8_3, a10_7 * f10_7_3)));
-    store(&a[1107], n5737.store());
-    let n5738 = a10_10
+    store(&a[1107], n5628.store());
+    let n5629 = a10_10
         .madd(f10_10_4, a10_9.madd(f10_9_4, a10_8.madd(f10_8_4, a10_7 * f10_7_4)));
-    store(&a[1108], n5738.store());
-    let n5739 = a10_10
+    store(&a[1108], n5629.store());
+    let n5630 = a10_10
         .madd(f10_8_0, a10_9.madd(f10_9_5, a10_8.madd(f10_4_1, a10_7 * f10_7_5)));
-    store(&a[1109], n5739.store());
+    store(&a[1109], n5630.store());
     let a9_8 = L::load(cpu, load(&a[423]));
     let a9_7 = L::load(cpu, load(&a[422]));
     let a9_6 = L::load(cpu, load(&a[421]));
@@ -3805,7 +3885,7 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a9_2 = L::load(cpu, load(&a[417]));
     let a9_1 = L::load(cpu, load(&a[416]));
     let a9_9 = L::load(cpu, load(&a[424]));
-    let n5833 = a9_9
+    let n5724 = a9_9
         .madd(
             f9_9_0,
             a9_8
@@ -3830,8 +3910,8 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1110], n5833.store());
-    let n5834 = a9_9
+    store(&a[1110], n5724.store());
+    let n5725 = a9_9
         .madd(
             f9_9_1,
             a9_8
@@ -3856,9 +3936,9 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1111], n5834.store());
+    store(&a[1111], n5725.store());
     let a9_10 = L::load(cpu, load(&a[425]));
-    let n5842 = a9_10
+    let n5733 = a9_10
         .madd(
             f9_10_2,
             a9_8
@@ -3883,15 +3963,15 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1112], n5842.store());
-    let n5843 = a9_10.madd(f9_10_3, a9_9.madd(f9_9_3, a9_8.madd(f9_8_3, a9_7 * f9_7_3)));
-    store(&a[1113], n5843.store());
-    let n5844 = a9_10.madd(f9_7_2, a9_9.madd(f9_9_4, a9_8.madd(f9_8_4, a9_7 * f9_5_0)));
-    store(&a[1114], n5844.store());
-    let n5845 = a9_10.madd(f9_8_0, a9_9.madd(f9_9_5, a9_8.madd(f9_8_5, a9_7 * f9_7_5)));
-    store(&a[1115], n5845.store());
+    store(&a[1112], n5733.store());
+    let n5734 = a9_10.madd(f9_10_3, a9_9.madd(f9_9_3, a9_8.madd(f9_8_3, a9_7 * f9_7_3)));
+    store(&a[1113], n5734.store());
+    let n5735 = a9_10.madd(f9_7_2, a9_9.madd(f9_9_4, a9_8.madd(f9_8_4, a9_7 * f9_5_0)));
+    store(&a[1114], n5735.store());
+    let n5736 = a9_10.madd(f9_8_0, a9_9.madd(f9_9_5, a9_8.madd(f9_8_5, a9_7 * f9_7_5)));
+    store(&a[1115], n5736.store());
 }
-/// Task 11 `cols_11-12`: 553 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 11 to 12: runs `update` once their `ȧ` are stored.
+/// Task 11 `cols_11-12`: 533 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 11 to 12: runs `update` once their `ȧ` are stored.
 pub fn task_11(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3940,27 +4020,28 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f11_1_2 = f11_1_t12 - f11_1_t13;
     let wd11_0 = L::load(cpu, load(&a[989]));
     let f11_1_0 = wd11_0 + (f11_1_t8 - f11_1_t9);
-    let e11_1 = L::load(cpu, load(&a[996]));
-    let adot11_1_t1 = e11_1 * f11_1_1;
-    let e11_2 = L::load(cpu, load(&a[997]));
-    let e11_0 = L::load(cpu, load(&a[995]));
+    let ebar11_1 = L::load(cpu, load(&a[996]));
+    let adot11_1_t1 = ebar11_1 * f11_1_1;
     let p11_1 = L::load(cpu, load(&a[260]));
-    let adot11_1 = -(p11_1 * (e11_2.madd(f11_1_2, e11_0.madd(f11_1_0, adot11_1_t1))));
+    let ebar11_2 = L::load(cpu, load(&a[997]));
+    let ebar11_0 = L::load(cpu, load(&a[995]));
+    let adot11_1 = p11_1 * (ebar11_2.madd(f11_1_2, ebar11_0.madd(f11_1_0, adot11_1_t1)));
     store(&a[642], adot11_1.store());
     let f11_2_0 = f11_1_t8 + f11_1_t9;
     let f11_2_2 = f11_1_t13 - f11_1_t12;
     let wd11_t1 = L::load(cpu, load(&a[988]));
     let f11_2_1 = f11_1_t10 - f11_1_t11 - wd11_t1;
     let p11_2 = L::load(cpu, load(&a[261]));
-    let adot11_2 = -(p11_2
-        * (e11_2.madd(f11_2_2, e11_1.madd(f11_2_1, e11_0 * f11_2_0))));
+    let adot11_2 = p11_2
+        * (ebar11_2.madd(f11_2_2, ebar11_1.madd(f11_2_1, ebar11_0 * f11_2_0)));
     store(&a[643], adot11_2.store());
     let f11_3_t1 = w11_2 * f11_1_t2;
     let f11_3_0 = f11_3_t1 - f11_1_t9;
     let wd11_2 = L::load(cpu, load(&a[992]));
     let f11_3_2 = wd11_2 + (f11_1_t12 + f11_1_t13);
     let p11_3 = L::load(cpu, load(&a[262]));
-    let adot11_3 = -(p11_3 * (e11_2.madd(f11_3_2, e11_0.madd(f11_3_0, -adot11_1_t1))));
+    let adot11_3 = p11_3
+        * (ebar11_2.madd(f11_3_2, ebar11_0.madd(f11_3_0, -adot11_1_t1)));
     store(&a[644], adot11_3.store());
     let f11_4_t1 = w11_t1 * f11_1_t2;
     let f11_4_t2 = w11_0 * f11_1_t1;
@@ -3973,16 +4054,16 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f11_4_0 = f11_4_t3 + (f11_1_t10 - f11_4_t6) - wd11_t1;
     let f11_4_1 = wd11_0 + (f11_3_t1 + (f11_1_t8 - f11_4_t7));
     let p11_4 = L::load(cpu, load(&a[263]));
-    let adot11_4 = -(p11_4
-        * (e11_2.madd(f11_4_2, e11_1.madd(f11_4_1, e11_0 * f11_4_0))));
+    let adot11_4 = p11_4
+        * (ebar11_2.madd(f11_4_2, ebar11_1.madd(f11_4_1, ebar11_0 * f11_4_0)));
     store(&a[645], adot11_4.store());
     let f11_5_t1 = w11_2 * f11_1_t3;
     let f11_5_1 = L::c(cpu, 2.0).madd(f11_5_t1, -f11_4_t5);
     let f11_5_0 = L::c(cpu, 2.0).madd(f11_1_t13, wd11_2);
     let f11_5_2 = wd11_0 + (f11_1_t8 - f11_3_t1);
     let p11_5 = L::load(cpu, load(&a[264]));
-    let adot11_5 = -(p11_5
-        * (e11_2.madd(f11_5_2, e11_1.madd(f11_5_1, e11_0 * f11_5_0))));
+    let adot11_5 = p11_5
+        * (ebar11_2.madd(f11_5_2, ebar11_1.madd(f11_5_1, ebar11_0 * f11_5_0)));
     store(&a[646], adot11_5.store());
     let f11_6_t1 = f11_1_t3 * f11_1_t7;
     let f11_6_0 = f11_6_t1 + (L::c(cpu, -2.0).madd(f11_4_t1, -f11_5_t1));
@@ -3990,8 +4071,8 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f11_6_1 = wd11_2 + f11_6_t2;
     let f11_6_2 = L::c(cpu, 2.0).madd(f11_1_t10, -wd11_t1);
     let p11_6 = L::load(cpu, load(&a[265]));
-    let adot11_6 = -(p11_6
-        * (e11_2.madd(f11_6_2, e11_1.madd(f11_6_1, e11_0 * f11_6_0))));
+    let adot11_6 = p11_6
+        * (ebar11_2.madd(f11_6_2, ebar11_1.madd(f11_6_1, ebar11_0 * f11_6_0)));
     store(&a[647], adot11_6.store());
     let f11_1_t6 = L::load(cpu, load(&a[1001]));
     let f11_8_1 = f11_1_t6.madd(f11_1_t7, w11_2 * f11_1_t6);
@@ -4012,24 +4093,28 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let wd11_4 = L::load(cpu, load(&a[959]));
     let f11_7_2 = wd11_4 + (L::c(cpu, 2.0).madd(f11_1_t16, -f11_7_t1));
     let f11_7_5 = wd11_t1 + f11_4_t6;
-    let e11_5 = L::load(cpu, load(&a[1000]));
-    let e11_4 = L::load(cpu, load(&a[999]));
-    let e11_3 = L::load(cpu, load(&a[998]));
     let p11_7 = L::load(cpu, load(&a[266]));
-    let adot11_7 = -(p11_7
-        * (e11_5
+    let ebar11_5 = L::load(cpu, load(&a[1000]));
+    let ebar11_4 = L::load(cpu, load(&a[999]));
+    let ebar11_3 = L::load(cpu, load(&a[998]));
+    let adot11_7 = p11_7
+        * (ebar11_5
             .madd(
                 f11_7_5,
-                e11_4
+                ebar11_4
                     .madd(
                         f11_5_0,
-                        e11_3
+                        ebar11_3
                             .madd(
                                 f11_7_3,
-                                e11_2.madd(f11_7_2, -(e11_1.madd(f11_8_0, e11_0 * f11_8_1))),
+                                ebar11_2
+                                    .madd(
+                                        f11_7_2,
+                                        -(ebar11_1.madd(f11_8_0, ebar11_0 * f11_8_1)),
+                                    ),
                             ),
                     ),
-            )));
+            ));
     store(&a[648], adot11_7.store());
     let f11_8_t1 = w10_5 * f11_1_t3;
     let f11_8_4 = f11_6_t1 + (L::c(cpu, -2.0).madd(f11_4_t2, -f11_5_t1));
@@ -4042,20 +4127,21 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f11_8_3 = wd11_t8 - wd11_t9 - f11_6_t2;
     let f11_8_5 = wd11_0 - f11_4_t7;
     let p11_8 = L::load(cpu, load(&a[267]));
-    let adot11_8 = -(p11_8
-        * (e11_5
+    let adot11_8 = p11_8
+        * (ebar11_5
             .madd(
                 f11_8_5,
-                e11_4
+                ebar11_4
                     .madd(
                         f11_8_4,
-                        e11_3
+                        ebar11_3
                             .madd(
                                 f11_8_3,
-                                e11_2.madd(f11_8_2, e11_1.madd(f11_8_1, e11_0 * f11_8_0)),
+                                ebar11_2
+                                    .madd(f11_8_2, ebar11_1.madd(f11_8_1, ebar11_0 * f11_8_0)),
                             ),
                     ),
-            )));
+            ));
     store(&a[649], adot11_8.store());
     let f11_9_5 = f11_4_t4 - f11_4_t5;
     let wd10_5 = L::load(cpu, load(&a[952]));
@@ -4065,26 +4151,27 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f11_9_3 = f11_1_t10 - f11_4_t3 - wd11_t1;
     let f11_9_4 = f11_3_t1 - f11_1_t8 - wd11_0;
     let p11_9 = L::load(cpu, load(&a[268]));
-    let adot11_9 = -(p11_9
-        * (e11_5
+    let adot11_9 = p11_9
+        * (ebar11_5
             .madd(
                 f11_9_5,
-                e11_4
+                ebar11_4
                     .madd(
                         f11_9_4,
-                        e11_3.madd(f11_9_3, e11_1.madd(f11_9_1, e11_0 * f11_9_0)),
+                        ebar11_3
+                            .madd(f11_9_3, ebar11_1.madd(f11_9_1, ebar11_0 * f11_9_0)),
                     ),
-            )));
+            ));
     store(&a[650], adot11_9.store());
     let f11_10_2 = w10_5.madd(f11_1_t4, w11_4 * f11_1_t4);
     let f11_10_3 = wd11_3 + (f11_8_t2 - f11_8_t3);
     let p11_10 = L::load(cpu, load(&a[269]));
-    let adot11_10 = -(p11_10
-        * (e11_5
+    let adot11_10 = p11_10
+        * (ebar11_5
             .madd(
                 f11_8_0,
-                e11_4.madd(f11_7_2, e11_3.madd(f11_10_3, e11_2 * f11_10_2)),
-            )));
+                ebar11_4.madd(f11_7_2, ebar11_3.madd(f11_10_3, ebar11_2 * f11_10_2)),
+            ));
     store(&a[651], adot11_10.store());
     let wd12_t1 = L::load(cpu, load(&a[1018]));
     let X12_01 = L::load(cpu, load(&a[1002]));
@@ -4127,27 +4214,27 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f12_1_2 = f12_1_t12 - f12_1_t13;
     let wd12_0 = L::load(cpu, load(&a[1022]));
     let f12_1_0 = wd12_0 - (f12_1_t8 + f12_1_t9);
-    let e12_2 = L::load(cpu, load(&a[1029]));
-    let e12_1 = L::load(cpu, load(&a[1028]));
-    let e12_0 = L::load(cpu, load(&a[1027]));
     let p12_1 = L::load(cpu, load(&a[270]));
-    let adot12_1 = -(p12_1
-        * (e12_2.madd(f12_1_2, e12_1.madd(f12_1_1, e12_0 * f12_1_0))));
+    let ebar12_2 = L::load(cpu, load(&a[1029]));
+    let ebar12_1 = L::load(cpu, load(&a[1028]));
+    let ebar12_0 = L::load(cpu, load(&a[1027]));
+    let adot12_1 = p12_1
+        * (ebar12_2.madd(f12_1_2, ebar12_1.madd(f12_1_1, ebar12_0 * f12_1_0)));
     store(&a[652], adot12_1.store());
     let f12_2_0 = f12_1_t9 - f12_1_t8;
     let f12_2_2 = f12_1_t13 - f12_1_t12;
     let f12_2_1 = f12_1_t10 + f12_1_t11 - wd12_t7;
     let p12_2 = L::load(cpu, load(&a[271]));
-    let adot12_2 = -(p12_2
-        * (e12_2.madd(f12_2_2, e12_1.madd(f12_2_1, e12_0 * f12_2_0))));
+    let adot12_2 = p12_2
+        * (ebar12_2.madd(f12_2_2, ebar12_1.madd(f12_2_1, ebar12_0 * f12_2_0)));
     store(&a[653], adot12_2.store());
     let f12_3_0 = f12_1_t8 - f12_1_t9;
     let f12_3_1 = f12_1_t11 - f12_1_t10;
     let wd12_2 = L::load(cpu, load(&a[1017]));
     let f12_3_2 = wd12_2 + (f12_1_t12 + f12_1_t13);
     let p12_3 = L::load(cpu, load(&a[272]));
-    let adot12_3 = -(p12_3
-        * (e12_2.madd(f12_3_2, e12_1.madd(f12_3_1, e12_0 * f12_3_0))));
+    let adot12_3 = p12_3
+        * (ebar12_2.madd(f12_3_2, ebar12_1.madd(f12_3_1, ebar12_0 * f12_3_0)));
     store(&a[654], adot12_3.store());
     let f12_4_t1 = w12_t3 * f12_1_t2;
     let f12_4_t2 = w12_0 * f12_1_t1;
@@ -4156,8 +4243,8 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f12_4_0 = f12_1_t11 - f12_1_t19 - wd12_t7;
     let f12_4_1 = (-L::c(cpu, 2.0)).madd(f12_1_t9, wd12_0);
     let p12_4 = L::load(cpu, load(&a[273]));
-    let adot12_4 = -(p12_4
-        * (e12_2.madd(f12_4_2, e12_1.madd(f12_4_1, e12_0 * f12_4_0))));
+    let adot12_4 = p12_4
+        * (ebar12_2.madd(f12_4_2, ebar12_1.madd(f12_4_1, ebar12_0 * f12_4_0)));
     store(&a[655], adot12_4.store());
     let f12_5_t1 = f12_1_t1 * f12_1_t6;
     let f12_5_t2 = L::c(cpu, 2.0) * (w12_2 * f12_1_t3);
@@ -4166,8 +4253,8 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f12_5_0 = L::c(cpu, 2.0).madd(f12_1_t13, wd12_2);
     let f12_5_2 = wd12_0 - f12_5_t3;
     let p12_5 = L::load(cpu, load(&a[274]));
-    let adot12_5 = -(p12_5
-        * (e12_2.madd(f12_5_2, e12_1.madd(f12_5_1, e12_0 * f12_5_0))));
+    let adot12_5 = p12_5
+        * (ebar12_2.madd(f12_5_2, ebar12_1.madd(f12_5_1, ebar12_0 * f12_5_0)));
     store(&a[656], adot12_5.store());
     let f12_6_t1 = f12_1_t2 * f12_1_t6;
     let f12_6_0 = L::c(cpu, -2.0).madd(f12_4_t1, -f12_5_t2);
@@ -4176,8 +4263,8 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f12_6_1 = wd12_2 + (f12_6_t1 + (f12_1_t13 + f12_6_t2));
     let f12_6_2 = f12_1_t19 + (f12_1_t11 + f12_6_t3) - wd12_t7;
     let p12_6 = L::load(cpu, load(&a[275]));
-    let adot12_6 = -(p12_6
-        * (e12_2.madd(f12_6_2, e12_1.madd(f12_6_1, e12_0 * f12_6_0))));
+    let adot12_6 = p12_6
+        * (ebar12_2.madd(f12_6_2, ebar12_1.madd(f12_6_1, ebar12_0 * f12_6_0)));
     store(&a[657], adot12_6.store());
     let f12_7_t1 = w12_4 * f12_1_t1;
     let f12_7_3 = f12_4_t3 - f12_5_t2;
@@ -4188,19 +4275,20 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f12_7_2 = wd12_4 + ((-f11_1_t6).madd(w12_0, f12_1_t17 + f12_7_t3));
     let f12_7_4 = wd12_2 + (f12_1_t13 - f12_6_t1);
     let f12_7_5 = wd12_t7 + (f12_1_t19 - f12_1_t11);
-    let e12_4 = L::load(cpu, load(&a[1031]));
-    let e12_3 = L::load(cpu, load(&a[1030]));
     let p12_7 = L::load(cpu, load(&a[276]));
-    let adot12_7 = -(p12_7
-        * (e11_5
+    let ebar12_4 = L::load(cpu, load(&a[1031]));
+    let ebar12_3 = L::load(cpu, load(&a[1030]));
+    let adot12_7 = p12_7
+        * (ebar11_5
             .madd(
                 f12_7_5,
-                e12_4
+                ebar12_4
                     .madd(
                         f12_7_4,
-                        e12_3.madd(f12_7_3, e12_2.madd(f12_7_2, e12_1 * f12_7_1)),
+                        ebar12_3
+                            .madd(f12_7_3, ebar12_2.madd(f12_7_2, ebar12_1 * f12_7_1)),
                     ),
-            )));
+            ));
     store(&a[658], adot12_7.store());
     let f12_8_t1 = f12_1_t3 * f12_1_t7;
     let f12_9_2 = f12_1_t4.madd(f12_1_t6, w12_0 * f12_1_t4);
@@ -4212,20 +4300,24 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f12_8_2 = f12_8_t2 - f12_1_t14 + f12_8_t3 - f12_8_t1 - wd12_3;
     let f12_8_t4 = wd12_2 + f12_6_t2;
     let p12_8 = L::load(cpu, load(&a[277]));
-    let adot12_8 = -(p12_8
-        * (e11_5
+    let adot12_8 = p12_8
+        * (ebar11_5
             .madd(
                 f12_4_1,
-                e12_4
+                ebar12_4
                     .madd(
                         f12_8_4,
-                        (-e12_3)
+                        (-ebar12_3)
                             .madd(
                                 f12_8_t4,
-                                e12_2.madd(f12_8_2, (-e12_1).madd(f12_9_2, e12_0 * f12_8_0)),
+                                ebar12_2
+                                    .madd(
+                                        f12_8_2,
+                                        (-ebar12_1).madd(f12_9_2, ebar12_0 * f12_8_0),
+                                    ),
                             ),
                     ),
-            )));
+            ));
     store(&a[659], adot12_8.store());
     let f12_9_5 = f12_5_t1 + (f12_4_t3 - f12_4_t2);
     let f12_9_t1 = L::c(cpu, 2.0) * f12_1_t17;
@@ -4238,31 +4330,32 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let wd12_t6 = L::load(cpu, load(&a[1021]));
     let f12_9_4 = f12_5_t3 + (wd12_t6 - wd12_t5);
     let p12_9 = L::load(cpu, load(&a[278]));
-    let adot12_9 = -(p12_9
-        * (e11_5
+    let adot12_9 = p12_9
+        * (ebar11_5
             .madd(
                 f12_9_5,
-                e12_4
+                ebar12_4
                     .madd(
                         f12_9_4,
-                        e12_3
+                        ebar12_3
                             .madd(
                                 f12_9_3,
-                                e12_2.madd(f12_9_2, e12_1.madd(f12_9_1, e12_0 * f12_9_0)),
+                                ebar12_2
+                                    .madd(f12_9_2, ebar12_1.madd(f12_9_1, ebar12_0 * f12_9_0)),
                             ),
                     ),
-            )));
+            ));
     store(&a[660], adot12_9.store());
     let f12_10_2 = f12_1_t4.madd(f12_1_t7, w12_4 * f12_1_t4);
     let f12_10_3 = wd12_3 + (L::c(cpu, -2.0).madd(f12_1_t15, -f12_8_t3));
     let f12_10_4 = wd12_4 + (f12_7_t3 + f12_9_t1);
     let p12_10 = L::load(cpu, load(&a[279]));
-    let adot12_10 = -(p12_10
-        * (e11_5
+    let adot12_10 = p12_10
+        * (ebar11_5
             .madd(
                 f12_8_0,
-                e12_4.madd(f12_10_4, e12_3.madd(f12_10_3, e12_2 * f12_10_2)),
-            )));
+                ebar12_4.madd(f12_10_4, ebar12_3.madd(f12_10_3, ebar12_2 * f12_10_2)),
+            ));
     store(&a[661], adot12_10.store());
     if let Some(u) = update {
         u.update(
@@ -4406,7 +4499,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a11_2 = L::load(cpu, load(&a[449]));
     let a11_1 = L::load(cpu, load(&a[448]));
     let a11_9 = L::load(cpu, load(&a[456]));
-    let n5615 = a11_9
+    let n5506 = a11_9
         .madd(
             f11_9_0,
             a11_8
@@ -4431,8 +4524,8 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1126], n5615.store());
-    let n5616 = a11_9
+    store(&a[1126], n5506.store());
+    let n5507 = a11_9
         .madd(
             f11_9_1,
             a11_8
@@ -4457,9 +4550,9 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1127], n5616.store());
+    store(&a[1127], n5507.store());
     let a11_10 = L::load(cpu, load(&a[457]));
-    let n5624 = a11_10
+    let n5515 = a11_10
         .madd(
             f11_10_2,
             a11_8
@@ -4484,16 +4577,16 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1128], n5624.store());
-    let n5625 = a11_10
+    store(&a[1128], n5515.store());
+    let n5516 = a11_10
         .madd(f11_10_3, a11_9.madd(f11_9_3, a11_8.madd(f11_8_3, a11_7 * f11_7_3)));
-    store(&a[1129], n5625.store());
-    let n5626 = a11_10
+    store(&a[1129], n5516.store());
+    let n5517 = a11_10
         .madd(f11_7_2, a11_9.madd(f11_9_4, a11_8.madd(f11_8_4, a11_7 * f11_5_0)));
-    store(&a[1130], n5626.store());
-    let n5627 = a11_10
+    store(&a[1130], n5517.store());
+    let n5518 = a11_10
         .madd(f11_8_0, a11_9.madd(f11_9_5, a11_8.madd(f11_8_5, a11_7 * f11_7_5)));
-    store(&a[1131], n5627.store());
+    store(&a[1131], n5518.store());
 }
 /// Task 12 `down_11-12`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
@@ -4519,26 +4612,26 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     let X12_01 = L::load(cpu, load(&a[1002]));
     let F12_0 = L::load(cpu, load(&a[1120]));
     let X12_00 = L::load(cpu, load(&a[1003]));
-    let n5615 = L::load(cpu, load(&a[1126]));
-    let F11_0 = (-X12_01).madd(F12_1, X12_00 * F12_0) + n5615;
+    let n5506 = L::load(cpu, load(&a[1126]));
+    let F11_0 = (-X12_01).madd(F12_1, X12_00 * F12_0) + n5506;
     store(&a[1136], F11_0.store());
-    let n5616 = L::load(cpu, load(&a[1127]));
-    let F11_1 = X12_00.madd(F12_1, X12_01 * F12_0) + n5616;
+    let n5507 = L::load(cpu, load(&a[1127]));
+    let F11_1 = X12_00.madd(F12_1, X12_01 * F12_0) + n5507;
     store(&a[1137], F11_1.store());
-    let n5624 = L::load(cpu, load(&a[1128]));
-    let F11_2 = F12_2 + n5624;
+    let n5515 = L::load(cpu, load(&a[1128]));
+    let F11_2 = F12_2 + n5515;
     store(&a[1138], F11_2.store());
     let F12_4 = L::load(cpu, load(&a[1124]));
     let F12_3 = L::load(cpu, load(&a[1123]));
-    let n5625 = L::load(cpu, load(&a[1129]));
-    let F11_3 = (-X12_01).madd(F12_4, X12_00 * F12_3) + n5625;
+    let n5516 = L::load(cpu, load(&a[1129]));
+    let F11_3 = (-X12_01).madd(F12_4, X12_00 * F12_3) + n5516;
     store(&a[1139], F11_3.store());
-    let n5626 = L::load(cpu, load(&a[1130]));
-    let F11_4 = X12_00.madd(F12_4, X12_01 * F12_3) + n5626;
+    let n5517 = L::load(cpu, load(&a[1130]));
+    let F11_4 = X12_00.madd(F12_4, X12_01 * F12_3) + n5517;
     store(&a[1140], F11_4.store());
     let F12_5 = L::load(cpu, load(&a[1125]));
-    let n5627 = L::load(cpu, load(&a[1131]));
-    let F11_5 = F12_5 + n5627;
+    let n5518 = L::load(cpu, load(&a[1131]));
+    let F11_5 = F12_5 + n5518;
     store(&a[1141], F11_5.store());
     let s11 = L::load(cpu, load(&a[976]));
     let kd11 = L::load(cpu, load(&a[258]));
@@ -4570,28 +4663,28 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     let tau11_t4 = X11_01 * F11_5;
     let F11_2 = L::load(cpu, load(&a[1138]));
     let F11_0 = L::load(cpu, load(&a[1136]));
-    let n5736 = L::load(cpu, load(&a[1106]));
+    let n5627 = L::load(cpu, load(&a[1106]));
     let F10_0 = (-L::c(cpu, 0.1))
         .madd(
             tau11_t2,
             (-L::c(cpu, 0.1)).madd(tau11_t1, (-X11_01).madd(F11_2, X11_00 * F11_0)),
-        ) + n5736;
-    let n5727 = L::load(cpu, load(&a[1104]));
+        ) + n5627;
+    let n5618 = L::load(cpu, load(&a[1104]));
     let F10_1 = (-L::c(cpu, 0.1))
         .madd(
             tau11_t4,
             L::c(cpu, 0.1).madd(tau11_t3, X11_00.madd(F11_2, X11_01 * F11_0)),
-        ) + n5727;
-    let n5728 = L::load(cpu, load(&a[1105]));
+        ) + n5618;
+    let n5619 = L::load(cpu, load(&a[1105]));
     let F11_1 = L::load(cpu, load(&a[1137]));
-    let F10_2 = n5728 - F11_1;
-    let n5737 = L::load(cpu, load(&a[1107]));
-    let F10_3 = tau11_t3 - tau11_t4 + n5737;
-    let n5738 = L::load(cpu, load(&a[1108]));
-    let F10_4 = tau11_t1 + tau11_t2 + n5738;
-    let n5739 = L::load(cpu, load(&a[1109]));
+    let F10_2 = n5619 - F11_1;
+    let n5628 = L::load(cpu, load(&a[1107]));
+    let F10_3 = tau11_t3 - tau11_t4 + n5628;
+    let n5629 = L::load(cpu, load(&a[1108]));
+    let F10_4 = tau11_t1 + tau11_t2 + n5629;
+    let n5630 = L::load(cpu, load(&a[1109]));
     let F11_4 = L::load(cpu, load(&a[1140]));
-    let F10_5 = n5739 - F11_4;
+    let F10_5 = n5630 - F11_4;
     let X10_01 = L::load(cpu, load(&a[928]));
     let tau10_t1 = X10_01 * F10_3;
     let X10_00 = L::load(cpu, load(&a[929]));
@@ -4602,30 +4695,30 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     let kd10 = L::load(cpu, load(&a[227]));
     let tau10 = (-kd10).madd(s10, F10_1);
     store(&a[609], tau10.store());
-    let n5833 = L::load(cpu, load(&a[1110]));
+    let n5724 = L::load(cpu, load(&a[1110]));
     let F9_0 = L::c(cpu, 0.4318)
         .madd(
             tau10_t2,
             (-L::c(cpu, 0.4318)).madd(tau10_t1, X10_01.madd(F10_2, X10_00 * F10_0)),
-        ) + n5833;
+        ) + n5724;
     store(&a[1152], F9_0.store());
-    let n5834 = L::load(cpu, load(&a[1111]));
+    let n5725 = L::load(cpu, load(&a[1111]));
     let F9_1 = L::c(cpu, 0.4318)
         .madd(
             tau10_t4,
             L::c(cpu, 0.4318).madd(tau10_t3, (-X10_00).madd(F10_2, X10_01 * F10_0)),
-        ) + n5834;
-    let n5842 = L::load(cpu, load(&a[1112]));
-    let F9_2 = F10_1 + n5842;
+        ) + n5725;
+    let n5733 = L::load(cpu, load(&a[1112]));
+    let F9_2 = F10_1 + n5733;
     store(&a[1153], F9_2.store());
-    let n5843 = L::load(cpu, load(&a[1113]));
-    let F9_3 = tau10_t3 + tau10_t4 + n5843;
+    let n5734 = L::load(cpu, load(&a[1113]));
+    let F9_3 = tau10_t3 + tau10_t4 + n5734;
     store(&a[1154], F9_3.store());
-    let n5844 = L::load(cpu, load(&a[1114]));
-    let F9_4 = tau10_t1 - tau10_t2 + n5844;
+    let n5735 = L::load(cpu, load(&a[1114]));
+    let F9_4 = tau10_t1 - tau10_t2 + n5735;
     store(&a[1155], F9_4.store());
-    let n5845 = L::load(cpu, load(&a[1115]));
-    let F9_5 = F10_4 + n5845;
+    let n5736 = L::load(cpu, load(&a[1115]));
+    let F9_5 = F10_4 + n5736;
     store(&a[1156], F9_5.store());
     let tau9_t5 = L::c(cpu, 0.0203).madd(F9_5, -F9_1);
     store(&a[1157], tau9_t5.store());
@@ -4660,7 +4753,7 @@ fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     let F9_4 = L::load(cpu, load(&a[1155]));
     let F9_2 = L::load(cpu, load(&a[1153]));
     let F9_0 = L::load(cpu, load(&a[1152]));
-    let n5951 = L::load(cpu, load(&a[1088]));
+    let n5842 = L::load(cpu, load(&a[1088]));
     let F8_0 = (-L::c(cpu, 0.15005))
         .madd(
             tau9_t2,
@@ -4670,8 +4763,8 @@ fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-L::c(cpu, 0.15005))
                         .madd(tau9_t1, (-X9_01).madd(F9_2, X9_00 * F9_0)),
                 ),
-        ) + n5951;
-    let n5952 = L::load(cpu, load(&a[1089]));
+        ) + n5842;
+    let n5843 = L::load(cpu, load(&a[1089]));
     let F8_1 = (-L::c(cpu, 0.15005))
         .madd(
             tau9_t4,
@@ -4680,16 +4773,16 @@ fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     X9_00 * F9_4,
                     L::c(cpu, 0.15005).madd(tau9_t3, X9_00.madd(F9_2, X9_01 * F9_0)),
                 ),
-        ) + n5952;
+        ) + n5843;
     let tau9_t5 = L::load(cpu, load(&a[1157]));
-    let n5953 = L::load(cpu, load(&a[1090]));
-    let F8_2 = tau9_t5 + n5953;
-    let n5960 = L::load(cpu, load(&a[1091]));
-    let F8_3 = tau9_t3 - tau9_t4 + n5960;
-    let n5961 = L::load(cpu, load(&a[1092]));
-    let F8_4 = tau9_t1 + tau9_t2 + n5961;
-    let n5962 = L::load(cpu, load(&a[1093]));
-    let F8_5 = n5962 - F9_4;
+    let n5844 = L::load(cpu, load(&a[1090]));
+    let F8_2 = tau9_t5 + n5844;
+    let n5851 = L::load(cpu, load(&a[1091]));
+    let F8_3 = tau9_t3 - tau9_t4 + n5851;
+    let n5852 = L::load(cpu, load(&a[1092]));
+    let F8_4 = tau9_t1 + tau9_t2 + n5852;
+    let n5853 = L::load(cpu, load(&a[1093]));
+    let F8_5 = n5853 - F9_4;
     let tau8_t1 = L::c(cpu, 0.4318).madd(F8_4, F8_2);
     let s8 = L::load(cpu, load(&a[833]));
     let kd8 = L::load(cpu, load(&a[195]));
@@ -4697,25 +4790,25 @@ fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     store(&a[577], tau8.store());
     let X8_01 = L::load(cpu, load(&a[861]));
     let X8_00 = L::load(cpu, load(&a[862]));
-    let n6067 = L::load(cpu, load(&a[1095]));
+    let n5958 = L::load(cpu, load(&a[1095]));
     let F7_0 = L::c(cpu, 0.4318).madd(X8_01 * F8_5, (-X8_01).madd(F8_1, X8_00 * F8_0))
-        + n6067;
+        + n5958;
     store(&a[1168], F7_0.store());
-    let n6058 = L::load(cpu, load(&a[1094]));
+    let n5949 = L::load(cpu, load(&a[1094]));
     let F7_1 = (-L::c(cpu, 0.4318)).madd(X8_00 * F8_5, X8_00.madd(F8_1, X8_01 * F8_0))
-        + n6058;
+        + n5949;
     store(&a[1169], F7_1.store());
-    let n6068 = L::load(cpu, load(&a[1096]));
-    let F7_2 = tau8_t1 + n6068;
+    let n5959 = L::load(cpu, load(&a[1096]));
+    let F7_2 = tau8_t1 + n5959;
     store(&a[1170], F7_2.store());
-    let n6069 = L::load(cpu, load(&a[1097]));
-    let F7_3 = (-X8_01).madd(F8_4, X8_00 * F8_3) + n6069;
+    let n5960 = L::load(cpu, load(&a[1097]));
+    let F7_3 = (-X8_01).madd(F8_4, X8_00 * F8_3) + n5960;
     store(&a[1171], F7_3.store());
-    let n6070 = L::load(cpu, load(&a[1098]));
-    let F7_4 = X8_00.madd(F8_4, X8_01 * F8_3) + n6070;
+    let n5961 = L::load(cpu, load(&a[1098]));
+    let F7_4 = X8_00.madd(F8_4, X8_01 * F8_3) + n5961;
     store(&a[1172], F7_4.store());
-    let n6071 = L::load(cpu, load(&a[1099]));
-    let F7_5 = F8_5 + n6071;
+    let n5962 = L::load(cpu, load(&a[1099]));
+    let F7_5 = F8_5 + n5962;
     store(&a[1173], F7_5.store());
     let s7 = L::load(cpu, load(&a[832]));
     let kd7 = L::load(cpu, load(&a[194]));
@@ -4747,24 +4840,24 @@ fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     let tau7_t4 = X7_01 * F7_5;
     let F7_2 = L::load(cpu, load(&a[1170]));
     let F7_0 = L::load(cpu, load(&a[1168]));
-    let n6175 = L::load(cpu, load(&a[1074]));
+    let n6066 = L::load(cpu, load(&a[1074]));
     let F6_0 = L::c(cpu, 0.2)
         .madd(tau7_t2, (-L::c(cpu, 0.2)).madd(tau7_t1, X7_01.madd(F7_2, X7_00 * F7_0)))
-        + n6175;
-    let n6166 = L::load(cpu, load(&a[1072]));
+        + n6066;
+    let n6057 = L::load(cpu, load(&a[1072]));
     let F6_1 = L::c(cpu, 0.2)
         .madd(tau7_t4, L::c(cpu, 0.2).madd(tau7_t3, (-X7_00).madd(F7_2, X7_01 * F7_0)))
-        + n6166;
+        + n6057;
     let F7_1 = L::load(cpu, load(&a[1169]));
-    let n6167 = L::load(cpu, load(&a[1073]));
-    let F6_2 = F7_1 + n6167;
-    let n6176 = L::load(cpu, load(&a[1075]));
-    let F6_3 = tau7_t3 + tau7_t4 + n6176;
-    let n6177 = L::load(cpu, load(&a[1076]));
-    let F6_4 = tau7_t1 - tau7_t2 + n6177;
+    let n6058 = L::load(cpu, load(&a[1073]));
+    let F6_2 = F7_1 + n6058;
+    let n6067 = L::load(cpu, load(&a[1075]));
+    let F6_3 = tau7_t3 + tau7_t4 + n6067;
+    let n6068 = L::load(cpu, load(&a[1076]));
+    let F6_4 = tau7_t1 - tau7_t2 + n6068;
     let F7_4 = L::load(cpu, load(&a[1172]));
-    let n6178 = L::load(cpu, load(&a[1077]));
-    let F6_5 = F7_4 + n6178;
+    let n6069 = L::load(cpu, load(&a[1077]));
+    let F6_5 = F7_4 + n6069;
     let X6_01 = L::load(cpu, load(&a[796]));
     let tau6_t1 = X6_01 * F6_3;
     let X6_00 = L::load(cpu, load(&a[797]));
@@ -4775,27 +4868,27 @@ fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     let kd6 = L::load(cpu, load(&a[163]));
     let tau6 = (-kd6).madd(s6, F6_1);
     store(&a[545], tau6.store());
-    let n6272 = L::load(cpu, load(&a[1078]));
+    let n6163 = L::load(cpu, load(&a[1078]));
     let F5_0 = L::c(cpu, 0.1)
         .madd(tau6_t2, (-L::c(cpu, 0.1)).madd(tau6_t1, X6_01.madd(F6_2, X6_00 * F6_0)))
-        + n6272;
+        + n6163;
     store(&a[1184], F5_0.store());
-    let n6273 = L::load(cpu, load(&a[1079]));
+    let n6164 = L::load(cpu, load(&a[1079]));
     let F5_1 = L::c(cpu, 0.1)
         .madd(tau6_t4, L::c(cpu, 0.1).madd(tau6_t3, (-X6_00).madd(F6_2, X6_01 * F6_0)))
-        + n6273;
+        + n6164;
     store(&a[1185], F5_1.store());
-    let n6281 = L::load(cpu, load(&a[1080]));
-    let F5_2 = F6_1 + n6281;
+    let n6172 = L::load(cpu, load(&a[1080]));
+    let F5_2 = F6_1 + n6172;
     store(&a[1186], F5_2.store());
-    let n6282 = L::load(cpu, load(&a[1081]));
-    let F5_3 = tau6_t3 + tau6_t4 + n6282;
+    let n6173 = L::load(cpu, load(&a[1081]));
+    let F5_3 = tau6_t3 + tau6_t4 + n6173;
     store(&a[1187], F5_3.store());
-    let n6283 = L::load(cpu, load(&a[1082]));
-    let F5_4 = tau6_t1 - tau6_t2 + n6283;
+    let n6174 = L::load(cpu, load(&a[1082]));
+    let F5_4 = tau6_t1 - tau6_t2 + n6174;
     store(&a[1188], F5_4.store());
-    let n6284 = L::load(cpu, load(&a[1083]));
-    let F5_5 = F6_4 + n6284;
+    let n6175 = L::load(cpu, load(&a[1083]));
+    let F5_5 = F6_4 + n6175;
     store(&a[1189], F5_5.store());
     let s5 = L::load(cpu, load(&a[768]));
     let kd5 = L::load(cpu, load(&a[162]));
@@ -4827,26 +4920,26 @@ fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     let tau5_t4 = X5_01 * F5_5;
     let F5_2 = L::load(cpu, load(&a[1186]));
     let F5_0 = L::load(cpu, load(&a[1184]));
-    let n6393 = L::load(cpu, load(&a[1058]));
+    let n6284 = L::load(cpu, load(&a[1058]));
     let F4_0 = (-L::c(cpu, 0.1))
         .madd(
             tau5_t2,
             (-L::c(cpu, 0.1)).madd(tau5_t1, (-X5_01).madd(F5_2, X5_00 * F5_0)),
-        ) + n6393;
-    let n6384 = L::load(cpu, load(&a[1056]));
+        ) + n6284;
+    let n6275 = L::load(cpu, load(&a[1056]));
     let F4_1 = (-L::c(cpu, 0.1))
         .madd(tau5_t4, L::c(cpu, 0.1).madd(tau5_t3, X5_00.madd(F5_2, X5_01 * F5_0)))
-        + n6384;
-    let n6385 = L::load(cpu, load(&a[1057]));
+        + n6275;
+    let n6276 = L::load(cpu, load(&a[1057]));
     let F5_1 = L::load(cpu, load(&a[1185]));
-    let F4_2 = n6385 - F5_1;
-    let n6394 = L::load(cpu, load(&a[1059]));
-    let F4_3 = tau5_t3 - tau5_t4 + n6394;
-    let n6395 = L::load(cpu, load(&a[1060]));
-    let F4_4 = tau5_t1 + tau5_t2 + n6395;
-    let n6396 = L::load(cpu, load(&a[1061]));
+    let F4_2 = n6276 - F5_1;
+    let n6285 = L::load(cpu, load(&a[1059]));
+    let F4_3 = tau5_t3 - tau5_t4 + n6285;
+    let n6286 = L::load(cpu, load(&a[1060]));
+    let F4_4 = tau5_t1 + tau5_t2 + n6286;
+    let n6287 = L::load(cpu, load(&a[1061]));
     let F5_4 = L::load(cpu, load(&a[1188]));
-    let F4_5 = n6396 - F5_4;
+    let F4_5 = n6287 - F5_4;
     let X4_01 = L::load(cpu, load(&a[733]));
     let tau4_t1 = X4_01 * F4_3;
     let X4_00 = L::load(cpu, load(&a[734]));
@@ -4857,30 +4950,30 @@ fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     let kd4 = L::load(cpu, load(&a[131]));
     let tau4 = (-kd4).madd(s4, F4_1);
     store(&a[513], tau4.store());
-    let n6489 = L::load(cpu, load(&a[1063]));
+    let n6380 = L::load(cpu, load(&a[1063]));
     let F3_0 = L::c(cpu, 0.4318)
         .madd(
             tau4_t2,
             (-L::c(cpu, 0.4318)).madd(tau4_t1, X4_01.madd(F4_2, X4_00 * F4_0)),
-        ) + n6489;
+        ) + n6380;
     store(&a[1200], F3_0.store());
-    let n6490 = L::load(cpu, load(&a[1064]));
+    let n6381 = L::load(cpu, load(&a[1064]));
     let F3_1 = L::c(cpu, 0.4318)
         .madd(
             tau4_t4,
             L::c(cpu, 0.4318).madd(tau4_t3, (-X4_00).madd(F4_2, X4_01 * F4_0)),
-        ) + n6490;
-    let n6480 = L::load(cpu, load(&a[1062]));
-    let F3_2 = F4_1 + n6480;
+        ) + n6381;
+    let n6371 = L::load(cpu, load(&a[1062]));
+    let F3_2 = F4_1 + n6371;
     store(&a[1201], F3_2.store());
-    let n6497 = L::load(cpu, load(&a[1065]));
-    let F3_3 = tau4_t3 + tau4_t4 + n6497;
+    let n6388 = L::load(cpu, load(&a[1065]));
+    let F3_3 = tau4_t3 + tau4_t4 + n6388;
     store(&a[1202], F3_3.store());
-    let n6498 = L::load(cpu, load(&a[1066]));
-    let F3_4 = tau4_t1 - tau4_t2 + n6498;
+    let n6389 = L::load(cpu, load(&a[1066]));
+    let F3_4 = tau4_t1 - tau4_t2 + n6389;
     store(&a[1203], F3_4.store());
-    let n6499 = L::load(cpu, load(&a[1067]));
-    let F3_5 = F4_4 + n6499;
+    let n6390 = L::load(cpu, load(&a[1067]));
+    let F3_5 = F4_4 + n6390;
     store(&a[1204], F3_5.store());
     let tau3_t3 = L::c(cpu, 0.0203).madd(F3_5, -F3_1);
     store(&a[1205], tau3_t3.store());
@@ -4904,16 +4997,16 @@ fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X3_01 = L::load(cpu, load(&a[700]));
+    let X3_01 = L::load(cpu, load(&a[702]));
     let F3_3 = L::load(cpu, load(&a[1202]));
     let tau3_t1 = X3_01 * F3_3;
-    let X3_00 = L::load(cpu, load(&a[701]));
+    let X3_00 = L::load(cpu, load(&a[703]));
     let F3_5 = L::load(cpu, load(&a[1204]));
     let tau3_t2 = X3_00 * F3_5;
     let F3_4 = L::load(cpu, load(&a[1203]));
     let F3_2 = L::load(cpu, load(&a[1201]));
     let F3_0 = L::load(cpu, load(&a[1200]));
-    let n6606 = L::load(cpu, load(&a[1041]));
+    let n6497 = L::load(cpu, load(&a[1041]));
     let F2_0 = (-L::c(cpu, 0.15005))
         .madd(
             tau3_t2,
@@ -4923,8 +5016,8 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-L::c(cpu, 0.15005))
                         .madd(tau3_t1, (-X3_01).madd(F3_2, X3_00 * F3_0)),
                 ),
-        ) + n6606;
-    let n6607 = L::load(cpu, load(&a[1042]));
+        ) + n6497;
+    let n6498 = L::load(cpu, load(&a[1042]));
     let F2_1 = (-L::c(cpu, 0.15005))
         .madd(
             X3_01 * F3_5,
@@ -4933,20 +5026,20 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     X3_00 * F3_4,
                     L::c(cpu, 0.15005).madd(X3_00 * F3_3, X3_00.madd(F3_2, X3_01 * F3_0)),
                 ),
-        ) + n6607;
+        ) + n6498;
     let tau3_t3 = L::load(cpu, load(&a[1205]));
-    let n6597 = L::load(cpu, load(&a[1040]));
-    let F2_2 = tau3_t3 + n6597;
-    let n6615 = L::load(cpu, load(&a[1043]));
-    let F2_4 = tau3_t1 + tau3_t2 + n6615;
-    let n6616 = L::load(cpu, load(&a[1044]));
-    let F2_5 = n6616 - F3_4;
+    let n6488 = L::load(cpu, load(&a[1040]));
+    let F2_2 = tau3_t3 + n6488;
+    let n6506 = L::load(cpu, load(&a[1043]));
+    let F2_4 = tau3_t1 + tau3_t2 + n6506;
+    let n6507 = L::load(cpu, load(&a[1044]));
+    let F2_5 = n6507 - F3_4;
     let s2 = L::load(cpu, load(&a[677]));
     let kd2 = L::load(cpu, load(&a[99]));
     let tau2 = (-kd2).madd(s2, L::c(cpu, 0.4318).madd(F2_4, F2_2));
     store(&a[481], tau2.store());
-    let X2_00 = L::load(cpu, load(&a[679]));
-    let X2_01 = L::load(cpu, load(&a[678]));
+    let X2_00 = L::load(cpu, load(&a[680]));
+    let X2_01 = L::load(cpu, load(&a[679]));
     let qddr1 = L::load(cpu, load(&a[672]));
     let a1_2 = L::load(cpu, load(&a[289]));
     let F1_1 = a1_2
@@ -5039,7 +5132,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     tasks: &[
         TaskSpec {
             name: "up_1-2",
-            cost: 74,
+            cost: 76,
             preds: &[],
             run: |a, _| task_0(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
@@ -5081,35 +5174,35 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "cols_1-2",
-            cost: 223,
+            cost: 212,
             preds: &[(0, 24)],
             run: |a, update| task_6(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[0, 1],
         },
         TaskSpec {
             name: "cols_3-4",
-            cost: 526,
+            cost: 506,
             preds: &[(1, 50)],
             run: |a, update| task_7(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[2, 3],
         },
         TaskSpec {
             name: "cols_5-6",
-            cost: 539,
+            cost: 519,
             preds: &[(1, 4), (2, 49)],
             run: |a, update| task_8(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[4, 5],
         },
         TaskSpec {
             name: "cols_7-8",
-            cost: 550,
+            cost: 530,
             preds: &[(2, 6), (3, 52)],
             run: |a, update| task_9(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[6, 7],
         },
         TaskSpec {
             name: "cols_9-10",
-            cost: 542,
+            cost: 522,
             preds: &[(3, 2), (4, 53)],
             run: |a, update| task_10(
                 a.try_into().expect("arena sized by GRAPH"),
@@ -5119,7 +5212,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "cols_11-12",
-            cost: 553,
+            cost: 533,
             preds: &[(4, 4), (5, 54)],
             run: |a, update| task_11(
                 a.try_into().expect("arena sized by GRAPH"),

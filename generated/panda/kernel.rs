@@ -8,9 +8,9 @@ pub const INPUT_LEN: usize = 189;
 /// Length of the flat output (`11·DOF`).
 pub const OUTPUT_LEN: usize = 77;
 /// Operations of `step`: multiplications, additions, negations, sin/cos.
-pub const OPS: [u64; 4] = [1080, 1048, 64, 12];
+pub const OPS: [u64; 4] = [1080, 1050, 6, 12];
 /// Operations of the naive dense 6×6 formulation of the same law.
-pub const NAIVE_OPS: [u64; 4] = [18283, 16561, 826, 14];
+pub const NAIVE_OPS: [u64; 4] = [18283, 16561, 756, 14];
 /// One cycle of the Slotine–Li adaptive law specialised to `panda`: reads the flat input (layout `arcgen_controller::law::Layout { n: 7 }`) and writes `τ` then `ȧ`. On x86-64 with AVX2 and FMA (detected at run time) every `a·b + c` is one fused multiply-add (rounded once; within 1e-14 of [`step_plain`]); elsewhere it is [`step_plain`].
 pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     #[cfg(target_arch = "x86_64")]
@@ -204,8 +204,9 @@ fn law<
     let s7 = qd7 - qdr7;
     // link 1, upward pass
     arcgen_controller::lane::section_boundary();
+    let ebar1_2 = qdr1 - qd1;
     let p1_3 = L::load(cpu, input[51]);
-    let adot1_3 = -(p1_3 * (qddr1 * s1));
+    let adot1_3 = p1_3 * (qddr1 * ebar1_2);
     out[9] = L::store(adot1_3);
     // link 2, upward pass
     arcgen_controller::lane::section_boundary();
@@ -222,8 +223,9 @@ fn law<
     let f2_9_0 = L::c(cpu, 9.81) * X2_00;
     let wd2_t3 = qddr1.madd(sin_q2, qdr2 * v2_t2);
     let wd2_1 = wd2_t1 - wd2_t2;
-    let e2_0 = w2_t1 - v2_t1;
-    let e2_1 = w2_t2 - v2_t2;
+    let ebar2_0 = v2_t1 - w2_t1;
+    let ebar2_1 = v2_t2 - w2_t2;
+    let ebar2_2 = qdr2 - qd2;
     let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
     let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
     let f2_1_t3 = L::c(cpu, 0.5) * qd2;
@@ -237,21 +239,21 @@ fn law<
     let f2_1_1 = f2_1_t7 - f2_1_t8;
     let f2_1_2 = f2_1_t9 + f2_1_t10;
     let f2_1_0 = f2_1_t5 - f2_1_t6 - wd2_t3;
-    let adot2_1_t1 = s2 * f2_1_2;
+    let adot2_1_t1 = ebar2_2 * f2_1_2;
     let p2_1 = L::load(cpu, input[59]);
-    let adot2_1 = -(p2_1 * (e2_1.madd(f2_1_1, e2_0 * f2_1_0) + adot2_1_t1));
+    let adot2_1 = p2_1 * (ebar2_1.madd(f2_1_1, ebar2_0 * f2_1_0) + adot2_1_t1);
     out[17] = L::store(adot2_1);
     let f2_2_0 = f2_1_t5 + f2_1_t6;
     let f2_2_1 = wd2_1 + (f2_1_t7 + f2_1_t8);
     let p2_2 = L::load(cpu, input[60]);
-    let adot2_2 = -(p2_2 * (e2_1.madd(f2_2_1, e2_0 * f2_2_0) - adot2_1_t1));
+    let adot2_2 = p2_2 * (ebar2_1.madd(f2_2_1, ebar2_0 * f2_2_0) - adot2_1_t1);
     out[18] = L::store(adot2_2);
     let f2_3_t1 = qdr2 * f2_1_t2;
     let f2_3_0 = f2_3_t1 - f2_1_t6;
     let f2_3_1 = f2_1_t8 - f2_1_t7;
     let f2_3_2 = qddr2 + (f2_1_t9 - f2_1_t10);
     let p2_3 = L::load(cpu, input[61]);
-    let adot2_3 = -(p2_3 * (s2.madd(f2_3_2, e2_1.madd(f2_3_1, e2_0 * f2_3_0))));
+    let adot2_3 = p2_3 * (ebar2_2.madd(f2_3_2, ebar2_1.madd(f2_3_1, ebar2_0 * f2_3_0)));
     out[19] = L::store(adot2_3);
     let f2_4_t1 = w2_t2 * f2_1_t2;
     let f2_4_t2 = L::c(cpu, 2.0) * (w2_t1 * f2_1_t1);
@@ -259,30 +261,31 @@ fn law<
     let f2_4_0 = wd2_1 + (f2_1_t1.madd(f2_1_t4, L::c(cpu, 2.0).madd(f2_1_t8, f2_1_t7)));
     let f2_4_1 = f2_3_t1 + ((-L::c(cpu, 2.0)).madd(f2_1_t6, f2_1_t5)) - wd2_t3;
     let p2_4 = L::load(cpu, input[62]);
-    let adot2_4 = -(p2_4 * (s2.madd(f2_4_2, e2_1.madd(f2_4_1, e2_0 * f2_4_0))));
+    let adot2_4 = p2_4 * (ebar2_2.madd(f2_4_2, ebar2_1.madd(f2_4_1, ebar2_0 * f2_4_0)));
     out[20] = L::store(adot2_4);
     let f2_5_t1 = qdr2 * f2_1_t3;
     let f2_5_1 = L::c(cpu, 2.0).madd(f2_5_t1, f2_4_t2);
     let f2_5_0 = (-L::c(cpu, 2.0)).madd(f2_1_t10, qddr2);
     let f2_5_2 = f2_1_t5 - f2_3_t1 - wd2_t3;
     let p2_5 = L::load(cpu, input[63]);
-    let adot2_5 = -(p2_5 * (s2.madd(f2_5_2, e2_1.madd(f2_5_1, e2_0 * f2_5_0))));
+    let adot2_5 = p2_5 * (ebar2_2.madd(f2_5_2, ebar2_1.madd(f2_5_1, ebar2_0 * f2_5_0)));
     out[21] = L::store(adot2_5);
     let f2_6_0 = f2_1_t3.madd(f2_1_t4, L::c(cpu, -2.0).madd(f2_4_t1, -f2_5_t1));
     let f2_6_1 = L::c(cpu, 2.0).madd(f2_1_t9, qddr2);
     let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t7, wd2_1);
     let p2_6 = L::load(cpu, input[64]);
-    let adot2_6 = -(p2_6 * (s2.madd(f2_6_2, e2_1.madd(f2_6_1, e2_0 * f2_6_0))));
+    let adot2_6 = p2_6 * (ebar2_2.madd(f2_6_2, ebar2_1.madd(f2_6_1, ebar2_0 * f2_6_0)));
     out[22] = L::store(adot2_6);
     let p2_7 = L::load(cpu, input[65]);
-    let adot2_7 = L::c(cpu, 9.81) * (p2_7 * (s2 * X2_00));
+    let adot2_7 = L::c(cpu, -9.81) * (p2_7 * (X2_00 * ebar2_2));
     out[23] = L::store(adot2_7);
     let p2_8 = L::load(cpu, input[66]);
-    let adot2_8 = L::c(cpu, -9.81) * (p2_8 * (s2 * sin_q2));
+    let adot2_8 = L::c(cpu, 9.81) * (p2_8 * (sin_q2 * ebar2_2));
     out[24] = L::store(adot2_8);
     let p2_9 = L::load(cpu, input[67]);
-    let adot2_9 = -(p2_9
-        * ((-L::c(cpu, 9.81)).madd(sin_q2 * e2_1, L::c(cpu, 9.81) * (X2_00 * e2_0))));
+    let adot2_9 = p2_9
+        * ((-L::c(cpu, 9.81))
+            .madd(sin_q2 * ebar2_1, L::c(cpu, 9.81) * (X2_00 * ebar2_0)));
     out[25] = L::store(adot2_9);
     // link 3, upward pass
     arcgen_controller::lane::section_boundary();
@@ -333,11 +336,11 @@ fn law<
                 ),
         );
     let wd3_4 = wd3_t6 - wd3_t1;
-    let e3_0 = v3_0 - w3_0;
-    let e3_1 = v3_1 - w3_1;
-    let e3_2 = v3_2 - w3_2;
-    let e3_3 = v3_3 - w3_3;
-    let e3_4 = v3_4 - w3_4;
+    let ebar3_0 = w3_0 - v3_0;
+    let ebar3_1 = w3_1 - v3_1;
+    let ebar3_2 = w3_2 - v3_2;
+    let ebar3_3 = w3_3 - v3_3;
+    let ebar3_4 = w3_4 - v3_4;
     let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
     let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
     let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
@@ -358,20 +361,20 @@ fn law<
     let f3_1_1 = f3_1_t10 + f3_1_t17;
     let f3_2_2 = f3_1_t12 + f3_1_t13;
     let f3_1_0 = wd3_0 + (f3_1_t9 - f3_1_t8);
-    let adot3_1_t1 = e3_2 * f3_2_2;
+    let adot3_1_t1 = ebar3_2 * f3_2_2;
     let p3_1 = L::load(cpu, input[69]);
-    let adot3_1 = -(p3_1 * (e3_1.madd(f3_1_1, e3_0 * f3_1_0) - adot3_1_t1));
+    let adot3_1 = p3_1 * (ebar3_1.madd(f3_1_1, ebar3_0 * f3_1_0) - adot3_1_t1);
     out[27] = L::store(adot3_1);
     let f3_3_0 = f3_1_t8 + f3_1_t9;
     let f3_2_1 = wd3_1 + (f3_1_t10 + f3_1_t11);
-    let adot3_2_t1 = e3_0 * f3_3_0;
+    let adot3_2_t1 = ebar3_0 * f3_3_0;
     let p3_2 = L::load(cpu, input[70]);
-    let adot3_2 = -(p3_2 * (adot3_1_t1 + (e3_1.madd(f3_2_1, -adot3_2_t1))));
+    let adot3_2 = p3_2 * (adot3_1_t1 + (ebar3_1.madd(f3_2_1, -adot3_2_t1)));
     out[28] = L::store(adot3_2);
     let f3_3_1 = f3_1_t11 - f3_1_t10;
     let f3_3_2 = wd3_2 + (f3_1_t13 - f3_1_t12);
     let p3_3 = L::load(cpu, input[71]);
-    let adot3_3 = -(p3_3 * (e3_2.madd(f3_3_2, e3_1.madd(f3_3_1, adot3_2_t1))));
+    let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, ebar3_1.madd(f3_3_1, adot3_2_t1)));
     out[29] = L::store(adot3_3);
     let f3_4_t1 = w3_1 * f3_1_t2;
     let f3_4_t2 = w3_0 * f3_1_t1;
@@ -380,7 +383,7 @@ fn law<
     let f3_4_0 = wd3_1 + (f3_1_t11 - f3_1_t17);
     let f3_4_1 = L::c(cpu, 2.0).madd(f3_1_t9, wd3_0);
     let p3_4 = L::load(cpu, input[72]);
-    let adot3_4 = -(p3_4 * (e3_2.madd(f3_4_2, e3_1.madd(f3_4_1, e3_0 * f3_4_0))));
+    let adot3_4 = p3_4 * (ebar3_2.madd(f3_4_2, ebar3_1.madd(f3_4_1, ebar3_0 * f3_4_0)));
     out[30] = L::store(adot3_4);
     let f3_5_t1 = f3_1_t1 * f3_1_t6;
     let f3_5_t2 = L::c(cpu, 2.0) * (w3_2 * f3_1_t3);
@@ -389,7 +392,7 @@ fn law<
     let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t13, wd3_2);
     let f3_5_2 = wd3_0 - f3_5_t3;
     let p3_5 = L::load(cpu, input[73]);
-    let adot3_5 = -(p3_5 * (e3_2.madd(f3_5_2, e3_1.madd(f3_5_1, e3_0 * f3_5_0))));
+    let adot3_5 = p3_5 * (ebar3_2.madd(f3_5_2, ebar3_1.madd(f3_5_1, ebar3_0 * f3_5_0)));
     out[31] = L::store(adot3_5);
     let f3_6_t1 = f3_1_t2 * f3_1_t6;
     let f3_6_0 = f3_4_t3 - f3_5_t2;
@@ -398,7 +401,7 @@ fn law<
     let f3_6_1 = wd3_2 + (f3_6_t1 + (f3_1_t13 - f3_6_t2));
     let f3_6_2 = wd3_1 + (f3_1_t17 + (f3_1_t11 + f3_6_t3));
     let p3_6 = L::load(cpu, input[74]);
-    let adot3_6 = -(p3_6 * (e3_2.madd(f3_6_2, e3_1.madd(f3_6_1, e3_0 * f3_6_0))));
+    let adot3_6 = p3_6 * (ebar3_2.madd(f3_6_2, ebar3_1.madd(f3_6_1, ebar3_0 * f3_6_0)));
     out[32] = L::store(adot3_6);
     let f3_7_t1 = w3_4 * f3_1_t1;
     let f3_7_3 = L::c(cpu, -2.0).madd(f3_4_t1, -f3_5_t2);
@@ -408,8 +411,9 @@ fn law<
     let f3_7_2 = wd3_4 + f3_7_t3;
     let f3_7_4 = wd3_2 + (f3_1_t13 - f3_6_t1);
     let p3_7 = L::load(cpu, input[75]);
-    let adot3_7 = -(p3_7
-        * (e3_4.madd(f3_7_4, e3_3.madd(f3_7_3, e3_2.madd(f3_7_2, e3_1 * f3_7_1)))));
+    let adot3_7 = p3_7
+        * (ebar3_4
+            .madd(f3_7_4, ebar3_3.madd(f3_7_3, ebar3_2.madd(f3_7_2, ebar3_1 * f3_7_1))));
     out[33] = L::store(adot3_7);
     let f3_8_t1 = f3_1_t3 * f3_1_t7;
     let f3_9_2 = f3_1_t4.madd(f3_1_t6, w3_0 * f3_1_t4);
@@ -420,12 +424,16 @@ fn law<
     let f3_8_2 = f3_8_t2 - f3_1_t14 - f3_8_t1 - wd3_3;
     let f3_8_3 = f3_6_t2 - wd3_2;
     let p3_8 = L::load(cpu, input[76]);
-    let adot3_8 = -(p3_8
-        * (e3_4
+    let adot3_8 = p3_8
+        * (ebar3_4
             .madd(
                 f3_8_4,
-                e3_3.madd(f3_8_3, e3_2.madd(f3_8_2, (-e3_1).madd(f3_9_2, e3_0 * f3_8_0))),
-            )));
+                ebar3_3
+                    .madd(
+                        f3_8_3,
+                        ebar3_2.madd(f3_8_2, (-ebar3_1).madd(f3_9_2, ebar3_0 * f3_8_0)),
+                    ),
+            ));
     out[34] = L::store(adot3_8);
     let f3_9_t1 = wd3_t1 - wd3_t6;
     let f3_9_0 = f3_9_t1 - f3_7_t3;
@@ -433,17 +441,22 @@ fn law<
     let f3_9_3 = wd3_1 + f3_6_t3;
     let f3_9_4 = f3_5_t3 - wd3_0;
     let p3_9 = L::load(cpu, input[77]);
-    let adot3_9 = -(p3_9
-        * (e3_4
+    let adot3_9 = p3_9
+        * (ebar3_4
             .madd(
                 f3_9_4,
-                e3_3.madd(f3_9_3, e3_2.madd(f3_9_2, e3_1.madd(f3_9_1, e3_0 * f3_9_0))),
-            )));
+                ebar3_3
+                    .madd(
+                        f3_9_3,
+                        ebar3_2.madd(f3_9_2, ebar3_1.madd(f3_9_1, ebar3_0 * f3_9_0)),
+                    ),
+            ));
     out[35] = L::store(adot3_9);
     let f3_10_2 = f3_1_t4.madd(f3_1_t7, w3_4 * f3_1_t4);
     let f3_10_3 = wd3_3 - f3_8_t2;
     let p3_10 = L::load(cpu, input[78]);
-    let adot3_10 = -(p3_10 * (e3_4.madd(f3_7_2, e3_3.madd(f3_10_3, e3_2 * f3_10_2))));
+    let adot3_10 = p3_10
+        * (ebar3_4.madd(f3_7_2, ebar3_3.madd(f3_10_3, ebar3_2 * f3_10_2)));
     out[36] = L::store(adot3_10);
     // link 4, upward pass
     arcgen_controller::lane::section_boundary();
@@ -489,12 +502,12 @@ fn law<
                     -(L::c(cpu, 0.0825).madd(wd3_1 * X4_00, wd3_3 * X4_02)),
                 ),
         );
-    let e4_0 = v4_0 - w4_0;
-    let e4_1 = v4_1 - w4_1;
-    let e4_2 = v4_2 - w4_2;
-    let e4_3 = v4_3 - w4_3;
-    let e4_4 = w4_t5 - v4_t3;
-    let e4_5 = v4_5 - w4_5;
+    let ebar4_0 = w4_0 - v4_0;
+    let ebar4_1 = w4_1 - v4_1;
+    let ebar4_2 = w4_2 - v4_2;
+    let ebar4_3 = w4_3 - v4_3;
+    let ebar4_4 = v4_t3 - w4_t5;
+    let ebar4_5 = w4_5 - v4_5;
     let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
     let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
     let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
@@ -523,22 +536,22 @@ fn law<
     let f4_1_1 = f4_1_t14 + f4_1_t15;
     let f4_1_2 = f4_1_t16 - f4_1_t17;
     let f4_1_0 = wd4_0 + f4_1_t13;
-    let adot4_1_t1 = e4_1 * f4_1_1;
+    let adot4_1_t1 = ebar4_1 * f4_1_1;
     let p4_1 = L::load(cpu, input[79]);
-    let adot4_1 = -(p4_1 * (e4_2.madd(f4_1_2, e4_0.madd(f4_1_0, adot4_1_t1))));
+    let adot4_1 = p4_1 * (ebar4_2.madd(f4_1_2, ebar4_0.madd(f4_1_0, adot4_1_t1)));
     out[37] = L::store(adot4_1);
     let f4_2_t1 = w4_1 * f4_1_t1;
     let f4_2_0 = f4_1_t11 - f4_1_t12;
     let f4_2_2 = f4_1_t17 + f4_2_t1;
     let f4_2_1 = wd4_1 + (f4_1_t14 - f4_1_t15);
     let p4_2 = L::load(cpu, input[80]);
-    let adot4_2 = -(p4_2 * (e4_2.madd(f4_2_2, e4_1.madd(f4_2_1, e4_0 * f4_2_0))));
+    let adot4_2 = p4_2 * (ebar4_2.madd(f4_2_2, ebar4_1.madd(f4_2_1, ebar4_0 * f4_2_0)));
     out[38] = L::store(adot4_2);
     let f4_3_t1 = w4_2 * f4_1_t2;
     let f4_3_0 = f4_1_t12 + f4_3_t1;
     let f4_3_2 = wd4_2 + (f4_1_t16 + f4_1_t17);
     let p4_3 = L::load(cpu, input[81]);
-    let adot4_3 = -(p4_3 * (e4_2.madd(f4_3_2, e4_0.madd(f4_3_0, -adot4_1_t1))));
+    let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, ebar4_0.madd(f4_3_0, -adot4_1_t1)));
     out[39] = L::store(adot4_3);
     let f4_4_t1 = w4_1 * f4_1_t2;
     let f4_4_t2 = w4_0 * f4_1_t1;
@@ -550,7 +563,7 @@ fn law<
     let f4_4_0 = wd4_1 + (f4_4_t3 + (f4_1_t14 - f4_4_t6));
     let f4_4_1 = wd4_0 + (f4_3_t1 + (L::c(cpu, 2.0).madd(f4_1_t12, f4_1_t11)));
     let p4_4 = L::load(cpu, input[82]);
-    let adot4_4 = -(p4_4 * (e4_2.madd(f4_4_2, e4_1.madd(f4_4_1, e4_0 * f4_4_0))));
+    let adot4_4 = p4_4 * (ebar4_2.madd(f4_4_2, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
     out[40] = L::store(adot4_4);
     let f4_5_t1 = w4_2 * f4_1_t3;
     let f4_5_t2 = f4_1_t3 * f4_1_t8;
@@ -559,14 +572,14 @@ fn law<
     let f4_5_0 = wd4_2 + (f4_2_t1 + (f4_1_t16 + f4_5_t3));
     let f4_5_2 = wd4_0 + (f4_1_t13 + (f4_5_t2 - f4_3_t1));
     let p4_5 = L::load(cpu, input[83]);
-    let adot4_5 = -(p4_5 * (e4_2.madd(f4_5_2, e4_1.madd(f4_5_1, e4_0 * f4_5_0))));
+    let adot4_5 = p4_5 * (ebar4_2.madd(f4_5_2, ebar4_1.madd(f4_5_1, ebar4_0 * f4_5_0)));
     out[41] = L::store(adot4_5);
     let f4_6_t1 = f4_1_t3 * f4_1_t7;
     let f4_6_0 = f4_6_t1 + (L::c(cpu, 2.0).madd(f4_4_t1, -f4_5_t1));
     let f4_6_1 = wd4_2 + (f4_1_t16 - f4_2_t1);
     let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t14, wd4_1);
     let p4_6 = L::load(cpu, input[84]);
-    let adot4_6 = -(p4_6 * (e4_2.madd(f4_6_2, e4_1.madd(f4_6_1, e4_0 * f4_6_0))));
+    let adot4_6 = p4_6 * (ebar4_2.madd(f4_6_2, ebar4_1.madd(f4_6_1, ebar4_0 * f4_6_0)));
     out[42] = L::store(adot4_6);
     let f4_7_t1 = w4_2 * f4_1_t6;
     let f4_7_t2 = f4_1_t5 * f4_1_t8;
@@ -586,20 +599,20 @@ fn law<
     let f4_7_4 = wd4_2 + f4_5_t3;
     let f4_7_5 = f4_4_t6 + (wd4_t1 - wd4_t3);
     let p4_7 = L::load(cpu, input[85]);
-    let adot4_7 = -(p4_7
-        * (e4_5
+    let adot4_7 = p4_7
+        * (ebar4_5
             .madd(
                 f4_7_5,
-                e4_4
+                ebar4_4
                     .madd(
                         f4_7_4,
-                        e4_3
+                        ebar4_3
                             .madd(
                                 f4_7_3,
-                                e4_2.madd(f4_7_2, e4_1.madd(f4_7_1, e4_0 * f4_7_0)),
+                                ebar4_2.madd(f4_7_2, ebar4_1.madd(f4_7_1, ebar4_0 * f4_7_0)),
                             ),
                     ),
-            )));
+            ));
     out[43] = L::store(adot4_7);
     let f4_8_t1 = w4_5 * f4_1_t2;
     let f4_8_1 = f4_7_t1 + f4_7_t4;
@@ -612,20 +625,20 @@ fn law<
     let f4_8_3 = f4_2_t1 - f4_1_t16 + (wd3_1 - qddr4);
     let f4_8_5 = wd4_0 + (f4_1_t12 - f4_5_t2);
     let p4_8 = L::load(cpu, input[86]);
-    let adot4_8 = -(p4_8
-        * (e4_5
+    let adot4_8 = p4_8
+        * (ebar4_5
             .madd(
                 f4_8_5,
-                e4_4
+                ebar4_4
                     .madd(
                         f4_8_4,
-                        e4_3
+                        ebar4_3
                             .madd(
                                 f4_8_3,
-                                e4_2.madd(f4_8_2, e4_1.madd(f4_8_1, e4_0 * f4_8_0)),
+                                ebar4_2.madd(f4_8_2, ebar4_1.madd(f4_8_1, ebar4_0 * f4_8_0)),
                             ),
                     ),
-            )));
+            ));
     out[44] = L::store(adot4_8);
     let f4_9_t1 = f4_7_t2 + f4_7_t5;
     let f4_9_5 = f4_4_t4 - (f4_4_t1 + f4_4_t5);
@@ -637,20 +650,21 @@ fn law<
     let f4_9_3 = wd4_1 + (f4_1_t14 - f4_4_t3);
     let f4_9_4 = f4_3_t1 - f4_1_t11 - wd4_0;
     let p4_9 = L::load(cpu, input[87]);
-    let adot4_9 = -(p4_9
-        * (e4_5
+    let adot4_9 = p4_9
+        * (ebar4_5
             .madd(
                 f4_9_5,
-                e4_4
+                ebar4_4
                     .madd(
                         f4_9_4,
-                        e4_3
+                        ebar4_3
                             .madd(
                                 f4_9_3,
-                                (-e4_2).madd(f4_9_t1, e4_1.madd(f4_9_1, e4_0 * f4_9_0)),
+                                (-ebar4_2)
+                                    .madd(f4_9_t1, ebar4_1.madd(f4_9_1, ebar4_0 * f4_9_0)),
                             ),
                     ),
-            )));
+            ));
     out[45] = L::store(adot4_9);
     let f4_10_0 = f4_1_t5.madd(f4_1_t9, w4_5 * f4_1_t5);
     let f4_10_1 = f4_1_t6.madd(f4_1_t10, w4_3 * f4_1_t6);
@@ -658,16 +672,16 @@ fn law<
     let f4_10_4 = wd4_4 + (f4_7_t7 + (f4_1_t21 + f4_7_t10 - f4_7_t11));
     let f4_10_5 = wd4_5 + (f4_7_t8 + f4_7_t9);
     let p4_10 = L::load(cpu, input[88]);
-    let adot4_10 = -(p4_10
-        * (e4_5
+    let adot4_10 = p4_10
+        * (ebar4_5
             .madd(
                 f4_10_5,
-                e4_4
+                ebar4_4
                     .madd(
                         f4_10_4,
-                        e4_3.madd(f4_10_3, e4_1.madd(f4_10_1, e4_0 * f4_10_0)),
+                        ebar4_3.madd(f4_10_3, ebar4_1.madd(f4_10_1, ebar4_0 * f4_10_0)),
                     ),
-            )));
+            ));
     out[46] = L::store(adot4_10);
     // link 5, upward pass
     arcgen_controller::lane::section_boundary();
@@ -785,12 +799,12 @@ fn law<
                         ),
                 ),
         );
-    let e5_0 = v5_0 - w5_0;
-    let e5_1 = w5_t5 - v5_t5;
-    let e5_2 = v5_2 - w5_2;
-    let e5_3 = v5_3 - w5_3;
-    let e5_4 = v5_4 - w5_4;
-    let e5_5 = w5_t10 - v5_t10;
+    let ebar5_0 = w5_0 - v5_0;
+    let ebar5_1 = v5_t5 - w5_t5;
+    let ebar5_2 = w5_2 - v5_2;
+    let ebar5_3 = w5_3 - v5_3;
+    let ebar5_4 = w5_4 - v5_4;
+    let ebar5_5 = v5_t10 - w5_t10;
     let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
     let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
     let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
@@ -816,19 +830,19 @@ fn law<
     let f5_1_2 = f5_1_t13 - f5_1_t14;
     let f5_1_0 = wd5_0 - (f5_1_t9 + f5_1_t10);
     let p5_1 = L::load(cpu, input[89]);
-    let adot5_1 = -(p5_1 * (e5_2.madd(f5_1_2, e5_1.madd(f5_1_1, e5_0 * f5_1_0))));
+    let adot5_1 = p5_1 * (ebar5_2.madd(f5_1_2, ebar5_1.madd(f5_1_1, ebar5_0 * f5_1_0)));
     out[47] = L::store(adot5_1);
     let f5_2_0 = f5_1_t10 - f5_1_t9;
     let f5_2_2 = f5_1_t14 - f5_1_t13;
     let f5_2_1 = wd5_1 + (f5_1_t11 + f5_1_t12);
     let p5_2 = L::load(cpu, input[90]);
-    let adot5_2 = -(p5_2 * (e5_2.madd(f5_2_2, e5_1.madd(f5_2_1, e5_0 * f5_2_0))));
+    let adot5_2 = p5_2 * (ebar5_2.madd(f5_2_2, ebar5_1.madd(f5_2_1, ebar5_0 * f5_2_0)));
     out[48] = L::store(adot5_2);
     let f5_3_0 = f5_1_t9 - f5_1_t10;
     let f5_3_1 = f5_1_t12 - f5_1_t11;
     let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
     let p5_3 = L::load(cpu, input[91]);
-    let adot5_3 = -(p5_3 * (e5_2.madd(f5_3_2, e5_1.madd(f5_3_1, e5_0 * f5_3_0))));
+    let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, ebar5_1.madd(f5_3_1, ebar5_0 * f5_3_0)));
     out[49] = L::store(adot5_3);
     let f5_4_t1 = w5_t5 * f5_1_t2;
     let f5_4_t2 = w5_0 * f5_1_t1;
@@ -837,7 +851,7 @@ fn law<
     let f5_4_0 = wd5_1 + (f5_1_t12 - f5_1_t20);
     let f5_4_1 = (-L::c(cpu, 2.0)).madd(f5_1_t10, wd5_0);
     let p5_4 = L::load(cpu, input[92]);
-    let adot5_4 = -(p5_4 * (e5_2.madd(f5_4_2, e5_1.madd(f5_4_1, e5_0 * f5_4_0))));
+    let adot5_4 = p5_4 * (ebar5_2.madd(f5_4_2, ebar5_1.madd(f5_4_1, ebar5_0 * f5_4_0)));
     out[50] = L::store(adot5_4);
     let f5_5_t1 = f5_1_t1 * f5_1_t7;
     let f5_5_t2 = L::c(cpu, 2.0) * (w5_2 * f5_1_t3);
@@ -846,7 +860,7 @@ fn law<
     let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t14, wd5_2);
     let f5_5_2 = wd5_0 - f5_5_t3;
     let p5_5 = L::load(cpu, input[93]);
-    let adot5_5 = -(p5_5 * (e5_2.madd(f5_5_2, e5_1.madd(f5_5_1, e5_0 * f5_5_0))));
+    let adot5_5 = p5_5 * (ebar5_2.madd(f5_5_2, ebar5_1.madd(f5_5_1, ebar5_0 * f5_5_0)));
     out[51] = L::store(adot5_5);
     let f5_6_t1 = f5_1_t2 * f5_1_t7;
     let f5_6_0 = L::c(cpu, -2.0).madd(f5_4_t1, -f5_5_t2);
@@ -855,7 +869,7 @@ fn law<
     let f5_6_1 = wd5_2 + (f5_6_t1 + (f5_1_t14 + f5_6_t2));
     let f5_6_2 = wd5_1 + (f5_1_t20 + (f5_1_t12 + f5_6_t3));
     let p5_6 = L::load(cpu, input[94]);
-    let adot5_6 = -(p5_6 * (e5_2.madd(f5_6_2, e5_1.madd(f5_6_1, e5_0 * f5_6_0))));
+    let adot5_6 = p5_6 * (ebar5_2.madd(f5_6_2, ebar5_1.madd(f5_6_1, ebar5_0 * f5_6_0)));
     out[52] = L::store(adot5_6);
     let f5_7_t1 = w5_4 * f5_1_t1;
     let f5_7_t2 = f5_1_t2 * f5_1_t8;
@@ -871,12 +885,16 @@ fn law<
     let f5_7_4 = wd5_2 + (f5_1_t14 - f5_6_t1);
     let f5_7_5 = f5_1_t20 - f5_1_t12 + f5_7_t7;
     let p5_7 = L::load(cpu, input[95]);
-    let adot5_7 = -(p5_7
-        * (e5_5
+    let adot5_7 = p5_7
+        * (ebar5_5
             .madd(
                 f5_7_5,
-                e5_4.madd(f5_7_4, e5_3.madd(f5_7_3, e5_2.madd(f5_7_2, e5_1 * f5_7_1))),
-            )));
+                ebar5_4
+                    .madd(
+                        f5_7_4,
+                        ebar5_3.madd(f5_7_3, ebar5_2.madd(f5_7_2, ebar5_1 * f5_7_1)),
+                    ),
+            ));
     out[53] = L::store(adot5_7);
     let f5_8_t1 = f5_1_t3 * w6_5;
     let f5_9_2 = f5_1_t4.madd(f5_1_t7, w5_0 * f5_1_t4);
@@ -888,20 +906,21 @@ fn law<
     let f5_8_2 = f5_8_t3 - f5_1_t15 + f5_8_t4 - f5_8_t1 - wd5_3;
     let f5_8_t5 = wd5_2 + f5_6_t2;
     let p5_8 = L::load(cpu, input[96]);
-    let adot5_8 = -(p5_8
-        * (e5_5
+    let adot5_8 = p5_8
+        * (ebar5_5
             .madd(
                 f5_4_1,
-                e5_4
+                ebar5_4
                     .madd(
                         f5_8_4,
-                        (-e5_3)
+                        (-ebar5_3)
                             .madd(
                                 f5_8_t5,
-                                e5_2.madd(f5_8_2, (-e5_1).madd(f5_9_2, e5_0 * f5_8_0)),
+                                ebar5_2
+                                    .madd(f5_8_2, (-ebar5_1).madd(f5_9_2, ebar5_0 * f5_8_0)),
                             ),
                     ),
-            )));
+            ));
     out[54] = L::store(adot5_8);
     let f5_9_5 = f5_5_t1 + (f5_4_t3 - f5_4_t2);
     let f5_10_4 = wd5_4 + (f5_7_t3 + (L::c(cpu, 2.0).madd(f5_1_t17, f5_7_t6)));
@@ -909,36 +928,37 @@ fn law<
     let f5_9_3 = wd5_1 + f5_6_t3;
     let f5_9_4 = f5_5_t3 + (wd5_t1 - wd5_t5);
     let p5_9 = L::load(cpu, input[97]);
-    let adot5_9 = -(p5_9
-        * (e5_5
+    let adot5_9 = p5_9
+        * (ebar5_5
             .madd(
                 f5_9_5,
-                e5_4
+                ebar5_4
                     .madd(
                         f5_9_4,
-                        e5_3
+                        ebar5_3
                             .madd(
                                 f5_9_3,
-                                e5_2.madd(f5_9_2, (-e5_0).madd(f5_10_4, e5_1 * f5_9_1)),
+                                ebar5_2
+                                    .madd(f5_9_2, (-ebar5_0).madd(f5_10_4, ebar5_1 * f5_9_1)),
                             ),
                     ),
-            )));
+            ));
     out[55] = L::store(adot5_9);
     let f5_10_1 = f5_1_t6.madd(f5_1_t8, w5_3 * f5_1_t6);
     let f5_10_2 = f5_1_t4.madd(w6_5, w5_4 * f5_1_t4);
     let f5_10_3 = wd5_3 + (L::c(cpu, -2.0).madd(f5_1_t16, -f5_8_t4));
     let f5_10_5 = wd5_5 + (f5_7_t1 + (f5_8_t2 + (f5_1_t18 + f5_7_t4)));
     let p5_10 = L::load(cpu, input[98]);
-    let adot5_10 = -(p5_10
-        * (e5_5
+    let adot5_10 = p5_10
+        * (ebar5_5
             .madd(
                 f5_10_5,
-                e5_4
+                ebar5_4
                     .madd(
                         f5_10_4,
-                        e5_3.madd(f5_10_3, e5_2.madd(f5_10_2, e5_1 * f5_10_1)),
+                        ebar5_3.madd(f5_10_3, ebar5_2.madd(f5_10_2, ebar5_1 * f5_10_1)),
                     ),
-            )));
+            ));
     out[56] = L::store(adot5_10);
     // link 6, upward pass
     arcgen_controller::lane::section_boundary();
@@ -972,12 +992,12 @@ fn law<
     let wd6_1 = wd6_t3 - wd6_t1;
     let wd6_3 = wd6_t4 - wd6_t2;
     let wd6_4 = qdr6.madd(v6_t4 - v6_t3, (-wd5_3).madd(X6_02, wd5_5 * X6_00));
-    let e6_0 = v6_0 - w6_0;
-    let e6_1 = v6_1 - w6_1;
-    let e6_2 = v6_2 - w6_2;
-    let e6_3 = v6_3 - w6_3;
-    let e6_4 = w6_t5 - v6_t5;
-    let e6_5 = v6_5 - w6_5;
+    let ebar6_0 = w6_0 - v6_0;
+    let ebar6_1 = w6_1 - v6_1;
+    let ebar6_2 = w6_2 - v6_2;
+    let ebar6_3 = w6_3 - v6_3;
+    let ebar6_4 = v6_t5 - w6_t5;
+    let ebar6_5 = w6_5 - v6_5;
     let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
     let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
     let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
@@ -1000,21 +1020,21 @@ fn law<
     let f6_1_1 = f6_1_t11 + f6_1_t12;
     let f6_1_2 = f6_1_t13 - f6_1_t14;
     let f6_1_0 = wd6_0 + (f6_1_t10 - f6_1_t9);
-    let adot6_1_t1 = e6_1 * f6_1_1;
+    let adot6_1_t1 = ebar6_1 * f6_1_1;
     let p6_1 = L::load(cpu, input[99]);
-    let adot6_1 = -(p6_1 * (e6_2.madd(f6_1_2, e6_0.madd(f6_1_0, adot6_1_t1))));
+    let adot6_1 = p6_1 * (ebar6_2.madd(f6_1_2, ebar6_0.madd(f6_1_0, adot6_1_t1)));
     out[57] = L::store(adot6_1);
     let f6_2_t1 = w6_1 * f6_1_t1;
     let f6_3_0 = f6_1_t9 + f6_1_t10;
     let f6_2_2 = f6_1_t14 + f6_2_t1;
     let f6_2_1 = wd6_1 + (f6_1_t11 - f6_1_t12);
-    let adot6_2_t1 = e6_0 * f6_3_0;
+    let adot6_2_t1 = ebar6_0 * f6_3_0;
     let p6_2 = L::load(cpu, input[100]);
-    let adot6_2 = -(p6_2 * (e6_2.madd(f6_2_2, e6_1.madd(f6_2_1, -adot6_2_t1))));
+    let adot6_2 = p6_2 * (ebar6_2.madd(f6_2_2, ebar6_1.madd(f6_2_1, -adot6_2_t1)));
     out[58] = L::store(adot6_2);
     let f6_3_2 = wd6_2 + (f6_1_t13 + f6_1_t14);
     let p6_3 = L::load(cpu, input[101]);
-    let adot6_3 = -(p6_3 * (e6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1)));
+    let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1));
     out[59] = L::store(adot6_3);
     let f6_4_t1 = w6_1 * f6_1_t2;
     let f6_4_t2 = w6_0 * f6_1_t1;
@@ -1025,7 +1045,7 @@ fn law<
     let f6_4_0 = wd6_1 - f6_4_t5;
     let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t10, wd6_0);
     let p6_4 = L::load(cpu, input[102]);
-    let adot6_4 = -(p6_4 * (e6_2.madd(f6_4_2, e6_1.madd(f6_4_1, e6_0 * f6_4_0))));
+    let adot6_4 = p6_4 * (ebar6_2.madd(f6_4_2, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
     out[60] = L::store(adot6_4);
     let f6_5_t1 = f6_1_t3 * f6_1_t7;
     let f6_5_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t3);
@@ -1035,13 +1055,13 @@ fn law<
     let f6_5_0 = wd6_2 + (f6_2_t1 + (f6_1_t13 + f6_5_t3));
     let f6_5_2 = wd6_0 + (f6_5_t1 + (f6_1_t10 - f6_5_t4));
     let p6_5 = L::load(cpu, input[103]);
-    let adot6_5 = -(p6_5 * (e6_2.madd(f6_5_2, e6_1.madd(f6_5_1, e6_0 * f6_5_0))));
+    let adot6_5 = p6_5 * (ebar6_2.madd(f6_5_2, ebar6_1.madd(f6_5_1, ebar6_0 * f6_5_0)));
     out[61] = L::store(adot6_5);
     let f6_6_0 = L::c(cpu, 2.0).madd(f6_4_t1, -f6_5_t2);
     let f6_6_1 = wd6_2 + (f6_1_t13 - f6_2_t1);
     let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t11, wd6_1);
     let p6_6 = L::load(cpu, input[104]);
-    let adot6_6 = -(p6_6 * (e6_2.madd(f6_6_2, e6_1.madd(f6_6_1, e6_0 * f6_6_0))));
+    let adot6_6 = p6_6 * (ebar6_2.madd(f6_6_2, ebar6_1.madd(f6_6_1, ebar6_0 * f6_6_0)));
     out[62] = L::store(adot6_6);
     let f6_7_t1 = w5_4 * f6_1_t1;
     let f6_7_t2 = f6_1_t2 * f6_1_t8;
@@ -1059,20 +1079,20 @@ fn law<
     let f6_7_4 = wd6_2 + f6_5_t3;
     let f6_7_5 = f6_4_t5 + f6_7_t9;
     let p6_7 = L::load(cpu, input[105]);
-    let adot6_7 = -(p6_7
-        * (e6_5
+    let adot6_7 = p6_7
+        * (ebar6_5
             .madd(
                 f6_7_5,
-                e6_4
+                ebar6_4
                     .madd(
                         f6_7_4,
-                        e6_3
+                        ebar6_3
                             .madd(
                                 f6_7_3,
-                                e6_2.madd(f6_7_2, e6_1.madd(f6_7_1, e6_0 * f6_7_0)),
+                                ebar6_2.madd(f6_7_2, ebar6_1.madd(f6_7_1, ebar6_0 * f6_7_0)),
                             ),
                     ),
-            )));
+            ));
     out[63] = L::store(adot6_7);
     let f6_8_t1 = w6_5 * f6_1_t2;
     let f6_8_4 = L::c(cpu, -2.0).madd(f6_4_t2, -f6_5_t2);
@@ -1084,44 +1104,53 @@ fn law<
     let f6_8_3 = f6_2_t1 - f6_1_t13 - wd6_2;
     let f6_8_5 = wd6_0 + (f6_1_t10 - f6_5_t1);
     let p6_8 = L::load(cpu, input[106]);
-    let adot6_8 = -(p6_8
-        * (e6_5
+    let adot6_8 = p6_8
+        * (ebar6_5
             .madd(
                 f6_8_5,
-                e6_4.madd(f6_8_4, e6_3.madd(f6_8_3, e6_2.madd(f6_8_2, e6_0 * f6_8_0))),
-            )));
+                ebar6_4
+                    .madd(
+                        f6_8_4,
+                        ebar6_3.madd(f6_8_3, ebar6_2.madd(f6_8_2, ebar6_0 * f6_8_0)),
+                    ),
+            ));
     out[64] = L::store(adot6_8);
     let f6_9_5 = f6_4_t3 - (f6_4_t1 + f6_4_t4);
     let f6_9_0 = f6_7_t8 - f6_7_t7 - f6_7_t1 - f6_7_t3 - wd6_4;
     let f6_9_1 = wd6_3 + (f6_8_t1 + (L::c(cpu, 2.0).madd(f6_1_t16, f6_1_t15 - f6_8_t2)));
     let f6_9_4 = f6_5_t4 - wd6_0;
     let p6_9 = L::load(cpu, input[107]);
-    let adot6_9 = -(p6_9
-        * (e6_5
+    let adot6_9 = p6_9
+        * (ebar6_5
             .madd(
                 f6_9_5,
-                e6_4
+                ebar6_4
                     .madd(
                         f6_9_4,
-                        e6_3
+                        ebar6_3
                             .madd(
                                 f6_6_2,
-                                (-e6_2).madd(f6_7_0, e6_1.madd(f6_9_1, e6_0 * f6_9_0)),
+                                (-ebar6_2)
+                                    .madd(f6_7_0, ebar6_1.madd(f6_9_1, ebar6_0 * f6_9_0)),
                             ),
                     ),
-            )));
+            ));
     out[65] = L::store(adot6_9);
     let f6_10_0 = w5_4.madd(f6_1_t5, w6_5 * f6_1_t5);
     let f6_10_1 = f6_1_t6.madd(f6_1_t8, w6_3 * f6_1_t6);
     let f6_10_4 = wd6_4 + (f6_7_t3 + (f6_1_t17 + f6_7_t6 - f6_7_t8));
     let f6_10_5 = f6_7_t4 + f6_7_t5 - wd5_4;
     let p6_10 = L::load(cpu, input[108]);
-    let adot6_10 = -(p6_10
-        * (e6_5
+    let adot6_10 = p6_10
+        * (ebar6_5
             .madd(
                 f6_10_5,
-                e6_4.madd(f6_10_4, e6_3.madd(f6_9_1, e6_1.madd(f6_10_1, e6_0 * f6_10_0))),
-            )));
+                ebar6_4
+                    .madd(
+                        f6_10_4,
+                        ebar6_3.madd(f6_9_1, ebar6_1.madd(f6_10_1, ebar6_0 * f6_10_0)),
+                    ),
+            ));
     out[66] = L::store(adot6_10);
     // link 7, upward pass
     arcgen_controller::lane::section_boundary();
@@ -1160,12 +1189,12 @@ fn law<
             v7_3,
             wd5_4.madd(X7_00, L::c(cpu, 0.088).madd(wd6_1 * X7_00, wd6_3 * X7_02)),
         );
-    let e7_0 = v7_0 - w7_0;
-    let e7_1 = v7_1 - w7_1;
-    let e7_2 = v7_2 - w7_2;
-    let e7_3 = v7_3 - w7_3;
-    let e7_4 = v7_4 - w7_4;
-    let e7_5 = v7_5 - w7_5;
+    let ebar7_0 = w7_0 - v7_0;
+    let ebar7_1 = w7_1 - v7_1;
+    let ebar7_2 = w7_2 - v7_2;
+    let ebar7_3 = w7_3 - v7_3;
+    let ebar7_4 = w7_4 - v7_4;
+    let ebar7_5 = w7_5 - v7_5;
     let f7_1_t1 = L::c(cpu, 0.5) * v7_0;
     let f7_1_t2 = L::c(cpu, 0.5) * v7_1;
     let f7_1_t3 = L::c(cpu, 0.5) * v7_2;
@@ -1189,21 +1218,21 @@ fn law<
     let f7_1_1 = f7_1_t12 + f7_1_t13;
     let f7_1_2 = f7_1_t14 - f7_1_t15;
     let f7_1_0 = wd7_0 + (f7_1_t11 - f7_1_t10);
-    let adot7_1_t1 = e7_1 * f7_1_1;
+    let adot7_1_t1 = ebar7_1 * f7_1_1;
     let p7_1 = L::load(cpu, input[109]);
-    let adot7_1 = -(p7_1 * (e7_2.madd(f7_1_2, e7_0.madd(f7_1_0, adot7_1_t1))));
+    let adot7_1 = p7_1 * (ebar7_2.madd(f7_1_2, ebar7_0.madd(f7_1_0, adot7_1_t1)));
     out[67] = L::store(adot7_1);
     let f7_2_t1 = w7_1 * f7_1_t1;
     let f7_3_0 = f7_1_t10 + f7_1_t11;
     let f7_2_2 = f7_1_t15 + f7_2_t1;
     let f7_2_1 = wd7_1 + (f7_1_t12 - f7_1_t13);
-    let adot7_2_t1 = e7_0 * f7_3_0;
+    let adot7_2_t1 = ebar7_0 * f7_3_0;
     let p7_2 = L::load(cpu, input[110]);
-    let adot7_2 = -(p7_2 * (e7_2.madd(f7_2_2, e7_1.madd(f7_2_1, -adot7_2_t1))));
+    let adot7_2 = p7_2 * (ebar7_2.madd(f7_2_2, ebar7_1.madd(f7_2_1, -adot7_2_t1)));
     out[68] = L::store(adot7_2);
     let f7_3_2 = wd7_2 + (f7_1_t14 + f7_1_t15);
     let p7_3 = L::load(cpu, input[111]);
-    let adot7_3 = -(p7_3 * (e7_2.madd(f7_3_2, adot7_2_t1 - adot7_1_t1)));
+    let adot7_3 = p7_3 * (ebar7_2.madd(f7_3_2, adot7_2_t1 - adot7_1_t1));
     out[69] = L::store(adot7_3);
     let f7_4_t1 = w7_1 * f7_1_t2;
     let f7_4_t2 = w7_0 * f7_1_t1;
@@ -1214,7 +1243,7 @@ fn law<
     let f7_4_0 = wd7_1 - f7_4_t5;
     let f7_4_1 = L::c(cpu, 2.0).madd(f7_1_t11, wd7_0);
     let p7_4 = L::load(cpu, input[112]);
-    let adot7_4 = -(p7_4 * (e7_2.madd(f7_4_2, e7_1.madd(f7_4_1, e7_0 * f7_4_0))));
+    let adot7_4 = p7_4 * (ebar7_2.madd(f7_4_2, ebar7_1.madd(f7_4_1, ebar7_0 * f7_4_0)));
     out[70] = L::store(adot7_4);
     let f7_5_t1 = f7_1_t3 * f7_1_t7;
     let f7_5_t2 = L::c(cpu, 2.0) * (w7_2 * f7_1_t3);
@@ -1224,13 +1253,13 @@ fn law<
     let f7_5_0 = wd7_2 + (f7_2_t1 + (f7_1_t14 + f7_5_t3));
     let f7_5_2 = wd7_0 + (f7_5_t1 + (f7_1_t11 - f7_5_t4));
     let p7_5 = L::load(cpu, input[113]);
-    let adot7_5 = -(p7_5 * (e7_2.madd(f7_5_2, e7_1.madd(f7_5_1, e7_0 * f7_5_0))));
+    let adot7_5 = p7_5 * (ebar7_2.madd(f7_5_2, ebar7_1.madd(f7_5_1, ebar7_0 * f7_5_0)));
     out[71] = L::store(adot7_5);
     let f7_6_0 = L::c(cpu, 2.0).madd(f7_4_t1, -f7_5_t2);
     let f7_6_1 = wd7_2 + (f7_1_t14 - f7_2_t1);
     let f7_6_2 = L::c(cpu, 2.0).madd(f7_1_t12, wd7_1);
     let p7_6 = L::load(cpu, input[114]);
-    let adot7_6 = -(p7_6 * (e7_2.madd(f7_6_2, e7_1.madd(f7_6_1, e7_0 * f7_6_0))));
+    let adot7_6 = p7_6 * (ebar7_2.madd(f7_6_2, ebar7_1.madd(f7_6_1, ebar7_0 * f7_6_0)));
     out[72] = L::store(adot7_6);
     let f7_7_t1 = w7_4 * f7_1_t1;
     let f7_7_t2 = f7_1_t1 * f7_1_t8;
@@ -1246,20 +1275,20 @@ fn law<
     let f7_7_4 = wd7_2 + f7_5_t3;
     let f7_7_5 = f7_4_t5 + (wd7_t1 - wd7_t2);
     let p7_7 = L::load(cpu, input[115]);
-    let adot7_7 = -(p7_7
-        * (e7_5
+    let adot7_7 = p7_7
+        * (ebar7_5
             .madd(
                 f7_7_5,
-                e7_4
+                ebar7_4
                     .madd(
                         f7_7_4,
-                        e7_3
+                        ebar7_3
                             .madd(
                                 f7_7_3,
-                                e7_2.madd(f7_7_2, e7_1.madd(f7_7_1, e7_0 * f7_7_0)),
+                                ebar7_2.madd(f7_7_2, ebar7_1.madd(f7_7_1, ebar7_0 * f7_7_0)),
                             ),
                     ),
-            )));
+            ));
     out[73] = L::store(adot7_7);
     let f7_8_t1 = w7_5 * f7_1_t2;
     let f7_8_t2 = f7_1_t3 * f7_1_t9;
@@ -1272,12 +1301,16 @@ fn law<
     let f7_8_3 = f7_2_t1 - f7_1_t14 - wd7_2;
     let f7_8_5 = wd7_0 + (f7_1_t11 - f7_5_t1);
     let p7_8 = L::load(cpu, input[116]);
-    let adot7_8 = -(p7_8
-        * (e7_5
+    let adot7_8 = p7_8
+        * (ebar7_5
             .madd(
                 f7_8_5,
-                e7_4.madd(f7_8_4, e7_3.madd(f7_8_3, e7_2.madd(f7_8_2, e7_0 * f7_8_0))),
-            )));
+                ebar7_4
+                    .madd(
+                        f7_8_4,
+                        ebar7_3.madd(f7_8_3, ebar7_2.madd(f7_8_2, ebar7_0 * f7_8_0)),
+                    ),
+            ));
     out[74] = L::store(adot7_8);
     let f7_9_5 = f7_4_t3 - (f7_4_t1 + f7_4_t4);
     let f7_9_t1 = L::c(cpu, 2.0) * f7_1_t18;
@@ -1285,20 +1318,21 @@ fn law<
     let f7_9_1 = wd7_3 + (f7_8_t2 + (f7_8_t1 + (f7_1_t17 - f7_8_t3 + f7_9_t1)));
     let f7_9_4 = f7_5_t4 - wd7_0;
     let p7_9 = L::load(cpu, input[117]);
-    let adot7_9 = -(p7_9
-        * (e7_5
+    let adot7_9 = p7_9
+        * (ebar7_5
             .madd(
                 f7_9_5,
-                e7_4
+                ebar7_4
                     .madd(
                         f7_9_4,
-                        e7_3
+                        ebar7_3
                             .madd(
                                 f7_6_2,
-                                (-e7_2).madd(f7_7_0, e7_1.madd(f7_9_1, e7_0 * f7_9_0)),
+                                (-ebar7_2)
+                                    .madd(f7_7_0, ebar7_1.madd(f7_9_1, ebar7_0 * f7_9_0)),
                             ),
                     ),
-            )));
+            ));
     out[75] = L::store(adot7_9);
     let f7_10_0 = f7_1_t5.madd(f7_1_t8, w7_5 * f7_1_t5);
     let f7_10_2 = f7_1_t4.madd(f7_1_t9, w7_4 * f7_1_t4);
@@ -1306,16 +1340,16 @@ fn law<
     let f7_10_4 = f7_7_t5 - f7_7_t7 - wd7_t4;
     let f7_10_5 = f7_7_t4 - wd7_t3;
     let p7_10 = L::load(cpu, input[118]);
-    let adot7_10 = -(p7_10
-        * (e7_5
+    let adot7_10 = p7_10
+        * (ebar7_5
             .madd(
                 f7_10_5,
-                e7_4
+                ebar7_4
                     .madd(
                         f7_10_4,
-                        e7_3.madd(f7_10_3, e7_2.madd(f7_10_2, e7_0 * f7_10_0)),
+                        ebar7_3.madd(f7_10_3, ebar7_2.madd(f7_10_2, ebar7_0 * f7_10_0)),
                     ),
-            )));
+            ));
     out[76] = L::store(adot7_10);
     // link 7, downward pass
     arcgen_controller::lane::section_boundary();

@@ -7,32 +7,51 @@ use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, Update, load
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
 pub const ARENA_LEN: usize = 1616;
-/// Task 0 `qdr_5+s_5`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 0 `qdr_1+qddr_1+s_1+adot_1^3+…`: 10 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
+pub fn task_0(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
-        return unsafe { task_0_fma(a) };
+        return unsafe { task_0_fma(a, update) };
     }
-    task_0_body::<f64>((), a)
+    task_0_body::<f64>((), a, update)
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_0_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_0_body::<arcgen_controller::lane::Fused>((), a)
+fn task_0_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+    task_0_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
-fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d5 = L::load(cpu, load(&a[67]));
-    let q_d5 = L::load(cpu, load(&a[66]));
-    let q5 = L::load(cpu, load(&a[64]));
-    let lambda5 = L::load(cpu, load(&a[176]));
-    let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
-    store(&a[448], qdr5.store());
-    let qd5 = L::load(cpu, load(&a[65]));
-    let s5 = qd5 - qdr5;
-    store(&a[449], s5.store());
+fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(
+    cpu: (),
+    a: &[AtomicU64; ARENA_LEN],
+    update: Update<'_, '_>,
+) {
+    let qd_d1 = L::load(cpu, load(&a[3]));
+    let q_d1 = L::load(cpu, load(&a[2]));
+    let q1 = L::load(cpu, load(&a[0]));
+    let lambda1 = L::load(cpu, load(&a[112]));
+    let qdr1 = (-lambda1).madd(q1 - q_d1, qd_d1);
+    store(&a[448], qdr1.store());
+    let qdd_d1 = L::load(cpu, load(&a[4]));
+    let qd1 = L::load(cpu, load(&a[1]));
+    let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
+    store(&a[449], qddr1.store());
+    let s1 = qd1 - qdr1;
+    store(&a[450], s1.store());
+    let ebar1_2 = qdr1 - qd1;
+    let p1_3 = L::load(cpu, load(&a[116]));
+    let adot1_3 = p1_3 * (qddr1 * ebar1_2);
+    store(&a[339], adot1_3.store());
+    if let Some(u) = update {
+        u.update(
+            a,
+            224,
+            0,
+            [0.0, 0.0, adot1_3.store(), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        );
+    }
 }
-/// Task 1 `X_2+v_2..3`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 1 `X_2+v_2..3`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -54,13 +73,15 @@ fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let X2_00 = sincos_q2.1;
     store(&a[465], X2_00.store());
     let qd1 = L::load(cpu, load(&a[1]));
+    let v2_t1 = qd1 * sin_q2;
+    store(&a[466], v2_t1.store());
     let v2_t2 = qd1 * X2_00;
-    store(&a[466], v2_t2.store());
+    store(&a[467], v2_t2.store());
     let qd3 = L::load(cpu, load(&a[33]));
     let v3_2 = qd3 + v2_t2;
-    store(&a[467], v3_2.store());
+    store(&a[468], v3_2.store());
 }
-/// Task 2 `X_3`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 2 `X_3+v_3`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -81,6 +102,13 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     store(&a[480], X3_02.store());
     let X3_00 = sincos_q3.1;
     store(&a[481], X3_00.store());
+    let qd2 = L::load(cpu, load(&a[17]));
+    let v3_t2 = qd2 * X3_02;
+    store(&a[482], v3_t2.store());
+    let v3_t4 = qd2 * X3_00;
+    store(&a[483], v3_t4.store());
+    let v3_t6 = L::c(cpu, 0.316) * v3_t2;
+    store(&a[484], v3_t6.store());
 }
 /// Task 3 `X_4`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
@@ -104,95 +132,54 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let X4_00 = sincos_q4.1;
     store(&a[497], X4_00.store());
 }
-/// Task 4 `qdr_1..3+qddr_1+adot_1^3+w_2..4+…`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_4(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+/// Task 4 `qdr_2,4+v_3..4+…`: 12 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
-        return unsafe { task_4_fma(a, update) };
+        return unsafe { task_4_fma(a) };
     }
-    task_4_body::<f64>((), a, update)
+    task_4_body::<f64>((), a)
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_4_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
-    task_4_body::<arcgen_controller::lane::Fused>((), a, update)
+fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_4_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(
-    cpu: (),
-    a: &[AtomicU64; ARENA_LEN],
-    update: Update<'_, '_>,
-) {
-    let qd_d1 = L::load(cpu, load(&a[3]));
-    let q_d1 = L::load(cpu, load(&a[2]));
-    let q1 = L::load(cpu, load(&a[0]));
-    let lambda1 = L::load(cpu, load(&a[112]));
-    let qdr1 = (-lambda1).madd(q1 - q_d1, qd_d1);
-    let qdd_d1 = L::load(cpu, load(&a[4]));
-    let qd1 = L::load(cpu, load(&a[1]));
-    let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
-    store(&a[512], qddr1.store());
-    let s1 = qd1 - qdr1;
-    store(&a[513], s1.store());
+fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
     let lambda2 = L::load(cpu, load(&a[128]));
     let q_d2 = L::load(cpu, load(&a[18]));
     let q2 = L::load(cpu, load(&a[16]));
     let qdr2_t1 = lambda2 * (q2 - q_d2);
-    store(&a[514], qdr2_t1.store());
+    store(&a[512], qdr2_t1.store());
     let qd_d2 = L::load(cpu, load(&a[19]));
     let qdr2 = qd_d2 - qdr2_t1;
-    store(&a[515], qdr2.store());
-    let qd_d3 = L::load(cpu, load(&a[35]));
-    let q_d3 = L::load(cpu, load(&a[34]));
-    let q3 = L::load(cpu, load(&a[32]));
-    let lambda3 = L::load(cpu, load(&a[144]));
-    let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
-    store(&a[516], qdr3.store());
-    let p1_3 = L::load(cpu, load(&a[116]));
-    let adot1_3 = -(p1_3 * (qddr1 * s1));
-    store(&a[339], adot1_3.store());
-    let sin_q2 = L::load(cpu, load(&a[464]));
-    let w2_t1 = qdr1 * sin_q2;
-    store(&a[517], w2_t1.store());
-    let X2_00 = L::load(cpu, load(&a[465]));
-    let w2_t2 = qdr1 * X2_00;
-    store(&a[518], w2_t2.store());
+    store(&a[513], qdr2.store());
+    let q4 = L::load(cpu, load(&a[48]));
+    let q_d4 = L::load(cpu, load(&a[50]));
+    let n210 = q4 - q_d4;
+    store(&a[514], n210.store());
+    let v2_t1 = L::load(cpu, load(&a[466]));
+    let wd2_t1 = qdr2 * v2_t1;
+    store(&a[515], wd2_t1.store());
     let X3_00 = L::load(cpu, load(&a[481]));
-    let w3_t1 = w2_t1 * X3_00;
-    store(&a[519], w3_t1.store());
+    let v3_t1 = v2_t1 * X3_00;
+    store(&a[516], v3_t1.store());
+    let v3_t2 = L::load(cpu, load(&a[482]));
+    let v3_0 = v3_t2 - v3_t1;
+    store(&a[517], v3_0.store());
     let X3_02 = L::load(cpu, load(&a[480]));
+    let v3_t3 = v2_t1 * X3_02;
+    store(&a[518], v3_t3.store());
     let w3_t2 = qdr2 * X3_02;
-    store(&a[520], w3_t2.store());
-    let w3_0 = w3_t2 - w3_t1;
-    store(&a[521], w3_0.store());
-    let w3_t3 = w2_t1 * X3_02;
-    store(&a[522], w3_t3.store());
-    let w3_t4 = qdr2 * X3_00;
-    store(&a[523], w3_t4.store());
-    let w3_1 = w3_t3 + w3_t4;
-    store(&a[524], w3_1.store());
-    let w3_2 = qdr3 + w2_t2;
-    store(&a[525], w3_2.store());
+    store(&a[519], w3_t2.store());
     let X4_00 = L::load(cpu, load(&a[497]));
-    let w4_t2 = w3_2 * X4_00;
-    store(&a[526], w4_t2.store());
-    let w4_t6 = L::c(cpu, 0.0825) * w3_2;
-    store(&a[527], w4_t6.store());
     let X4_02 = L::load(cpu, load(&a[496]));
-    let n917 = X2_00 * X4_02;
-    store(&a[528], n917.store());
-    let n927 = X2_00 * X4_00;
-    store(&a[529], n927.store());
-    if let Some(u) = update {
-        u.update(
-            a,
-            224,
-            0,
-            [0.0, 0.0, adot1_3.store(), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-        );
-    }
+    let v3_2 = L::load(cpu, load(&a[468]));
+    let v4_0 = v3_2.madd(X4_02, v3_0 * X4_00);
+    store(&a[520], v4_0.store());
 }
-/// Task 5 `v_2..4+…`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 5 `qdr_3+w_2..4+wd_4+…`: 12 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -207,49 +194,40 @@ fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd1 = L::load(cpu, load(&a[1]));
+    let qd_d3 = L::load(cpu, load(&a[35]));
+    let q_d3 = L::load(cpu, load(&a[34]));
+    let q3 = L::load(cpu, load(&a[32]));
+    let lambda3 = L::load(cpu, load(&a[144]));
+    let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
+    store(&a[528], qdr3.store());
+    let qd3 = L::load(cpu, load(&a[33]));
+    let s3 = qd3 - qdr3;
+    store(&a[529], s3.store());
+    let qdr1 = L::load(cpu, load(&a[448]));
     let sin_q2 = L::load(cpu, load(&a[464]));
-    let v2_t1 = qd1 * sin_q2;
-    store(&a[544], v2_t1.store());
-    let v2_0 = -v2_t1;
-    let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
-    store(&a[545], f2_1_t1.store());
+    let w2_t1 = qdr1 * sin_q2;
+    store(&a[530], w2_t1.store());
+    let X2_00 = L::load(cpu, load(&a[465]));
+    let w2_t2 = qdr1 * X2_00;
+    store(&a[531], w2_t2.store());
     let X3_00 = L::load(cpu, load(&a[481]));
-    let v3_t1 = v2_t1 * X3_00;
-    store(&a[546], v3_t1.store());
-    let qd2 = L::load(cpu, load(&a[17]));
+    let w3_t1 = w2_t1 * X3_00;
+    store(&a[532], w3_t1.store());
     let X3_02 = L::load(cpu, load(&a[480]));
-    let v3_t2 = qd2 * X3_02;
-    let v3_0 = v3_t2 - v3_t1;
-    store(&a[547], v3_0.store());
-    let v3_t3 = v2_t1 * X3_02;
-    let v3_t4 = qd2 * X3_00;
-    let v3_1 = v3_t3 + v3_t4;
-    store(&a[548], v3_1.store());
-    let v3_3 = L::c(cpu, 0.316).madd(v3_t4, L::c(cpu, 0.316) * v3_t3);
-    store(&a[549], v3_3.store());
-    let v3_t6 = L::c(cpu, 0.316) * v3_t2;
-    store(&a[550], v3_t6.store());
-    let n503 = v3_t1 - v3_t2;
-    store(&a[551], n503.store());
-    let X4_00 = L::load(cpu, load(&a[497]));
+    let w3_t3 = w2_t1 * X3_02;
+    store(&a[533], w3_t3.store());
+    let w3_2 = qdr3 + w2_t2;
+    store(&a[534], w3_2.store());
+    let w4_t6 = L::c(cpu, 0.0825) * w3_2;
+    store(&a[535], w4_t6.store());
     let X4_02 = L::load(cpu, load(&a[496]));
-    let v3_2 = L::load(cpu, load(&a[467]));
-    let v4_0 = v3_2.madd(X4_02, v3_0 * X4_00);
-    store(&a[552], v4_0.store());
-    let v4_1 = (-v3_0).madd(X4_02, v3_2 * X4_00);
-    store(&a[553], v4_1.store());
-    let v4_t1 = v3_3 * X4_00;
-    store(&a[554], v4_t1.store());
-    let v4_t2 = L::c(cpu, 0.0825) * (v3_1 * X4_02);
-    store(&a[555], v4_t2.store());
-    let v4_t3 = L::c(cpu, 0.0825).madd(v3_1 * X4_00, v3_3 * X4_02);
-    store(&a[556], v4_t3.store());
-    let v4_4 = -v4_t3;
-    let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
-    store(&a[557], f4_1_t5.store());
+    let n899 = X2_00 * X4_02;
+    store(&a[536], n899.store());
+    let X4_00 = L::load(cpu, load(&a[497]));
+    let n909 = X2_00 * X4_00;
+    store(&a[537], n909.store());
 }
-/// Task 6 `qddr_2..3+wd_2..3+…`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 6 `X_5`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -264,51 +242,14 @@ fn task_6_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d2 = L::load(cpu, load(&a[20]));
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let qd2 = L::load(cpu, load(&a[17]));
-    let lambda2 = L::load(cpu, load(&a[128]));
-    let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
-    store(&a[560], qddr2.store());
-    let qdd_d3 = L::load(cpu, load(&a[36]));
-    let qd_d3 = L::load(cpu, load(&a[35]));
-    let qd3 = L::load(cpu, load(&a[33]));
-    let lambda3 = L::load(cpu, load(&a[144]));
-    let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
-    let qdr2 = L::load(cpu, load(&a[515]));
-    let v2_t1 = L::load(cpu, load(&a[544]));
-    let wd2_t1 = qdr2 * v2_t1;
-    store(&a[561], wd2_t1.store());
-    let qddr1 = L::load(cpu, load(&a[512]));
-    let X2_00 = L::load(cpu, load(&a[465]));
-    let wd2_t2 = qddr1 * X2_00;
-    store(&a[562], wd2_t2.store());
-    let f2_9_0 = L::c(cpu, 9.81) * X2_00;
-    store(&a[563], f2_9_0.store());
-    let v2_t2 = L::load(cpu, load(&a[466]));
-    let sin_q2 = L::load(cpu, load(&a[464]));
-    let wd2_t3 = qddr1.madd(sin_q2, qdr2 * v2_t2);
-    store(&a[564], wd2_t3.store());
-    let X3_00 = L::load(cpu, load(&a[481]));
-    let wd3_t2 = wd2_t3 * X3_00;
-    let X3_02 = L::load(cpu, load(&a[480]));
-    let wd3_t3 = qddr2 * X3_02;
-    store(&a[565], wd3_t3.store());
-    let n528 = L::c(cpu, 0.316) * wd3_t2;
-    store(&a[566], n528.store());
-    let n532 = sin_q2 * X3_02;
-    store(&a[567], n532.store());
-    let wd3_2 = qddr3 + (wd2_t2 - wd2_t1);
-    store(&a[568], wd3_2.store());
-    let v3_1 = L::load(cpu, load(&a[548]));
-    let qdr3 = L::load(cpu, load(&a[516]));
-    let wd3_0 = qdr3.madd(v3_1, wd3_t3 - wd3_t2);
-    store(&a[569], wd3_0.store());
-    let a2_8 = L::load(cpu, load(&a[247]));
-    let n3435 = a2_8 * sin_q2;
-    store(&a[570], n3435.store());
+    let q5 = L::load(cpu, load(&a[64]));
+    let sincos_q5 = q5.sin_cos();
+    let sin_q5 = sincos_q5.0;
+    store(&a[544], sin_q5.store());
+    let X5_00 = sincos_q5.1;
+    store(&a[545], X5_00.store());
 }
-/// Task 7 `f_2^1..6+adot_2^1..3,6,9+…`: 71 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 7 `qddr_2+qdr_5+wd_2..3,5+v_3..5+…`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -323,93 +264,70 @@ fn task_7_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_t2 = L::load(cpu, load(&a[466]));
-    let v2_1 = -v2_t2;
-    let wd2_t1 = L::load(cpu, load(&a[561]));
-    let wd2_t2 = L::load(cpu, load(&a[562]));
-    let wd2_1 = wd2_t1 - wd2_t2;
-    store(&a[576], wd2_1.store());
-    let w2_t1 = L::load(cpu, load(&a[517]));
-    let v2_t1 = L::load(cpu, load(&a[544]));
-    let e2_0 = w2_t1 - v2_t1;
-    store(&a[577], e2_0.store());
-    let w2_t2 = L::load(cpu, load(&a[518]));
-    let e2_1 = w2_t2 - v2_t2;
-    store(&a[578], e2_1.store());
-    let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
-    let qd2 = L::load(cpu, load(&a[17]));
-    let f2_1_t3 = L::c(cpu, 0.5) * qd2;
-    let qdr2_t1 = L::load(cpu, load(&a[514]));
+    let qdd_d2 = L::load(cpu, load(&a[20]));
     let qd_d2 = L::load(cpu, load(&a[19]));
-    let f2_1_t4 = qdr2_t1 - qd_d2;
-    let f2_1_t5 = f2_1_t2 * f2_1_t4;
-    let f2_1_t6 = w2_t2 * f2_1_t3;
-    let qdr2 = L::load(cpu, load(&a[515]));
-    let f2_1_t1 = L::load(cpu, load(&a[545]));
-    let f2_1_t7 = qdr2 * f2_1_t1;
-    store(&a[579], f2_1_t7.store());
-    let f2_1_t8 = w2_t1 * f2_1_t3;
-    let f2_1_t9 = w2_t2 * f2_1_t1;
-    let f2_1_t10 = w2_t1 * f2_1_t2;
-    store(&a[580], f2_1_t10.store());
-    let n313 = f2_1_t9 - f2_1_t10;
-    store(&a[581], n313.store());
-    let f2_1_1 = f2_1_t7 - f2_1_t8;
-    let f2_1_2 = f2_1_t9 + f2_1_t10;
-    store(&a[582], f2_1_2.store());
-    let wd2_t3 = L::load(cpu, load(&a[564]));
-    let f2_1_0 = f2_1_t5 - f2_1_t6 - wd2_t3;
-    let n320 = e2_1.madd(f2_1_1, e2_0 * f2_1_0);
-    store(&a[583], n320.store());
-    let f2_2_0 = f2_1_t5 + f2_1_t6;
-    let f2_2_1 = wd2_1 + (f2_1_t7 + f2_1_t8);
-    store(&a[584], f2_2_1.store());
-    let n329 = e2_0 * f2_2_0;
-    store(&a[585], n329.store());
-    let f2_3_t1 = qdr2 * f2_1_t2;
-    let f2_3_0 = f2_3_t1 - f2_1_t6;
-    store(&a[586], f2_3_0.store());
-    let f2_3_1 = f2_1_t8 - f2_1_t7;
-    store(&a[587], f2_3_1.store());
-    let n343 = e2_1.madd(f2_3_1, e2_0 * f2_3_0);
-    store(&a[588], n343.store());
-    let f2_4_t1 = w2_t2 * f2_1_t2;
-    let f2_4_t2 = L::c(cpu, 2.0) * (w2_t1 * f2_1_t1);
-    let f2_4_2 = L::c(cpu, 2.0).madd(f2_4_t1, -f2_4_t2);
-    store(&a[589], f2_4_2.store());
-    let f2_4_0 = wd2_1 + (f2_1_t1.madd(f2_1_t4, L::c(cpu, 2.0).madd(f2_1_t8, f2_1_t7)));
-    store(&a[590], f2_4_0.store());
-    let f2_4_1 = f2_3_t1 + ((-L::c(cpu, 2.0)).madd(f2_1_t6, f2_1_t5)) - wd2_t3;
-    store(&a[591], f2_4_1.store());
-    let f2_5_t1 = qdr2 * f2_1_t3;
-    let f2_5_1 = L::c(cpu, 2.0).madd(f2_5_t1, f2_4_t2);
-    store(&a[592], f2_5_1.store());
-    let f2_5_2 = f2_1_t5 - f2_3_t1 - wd2_t3;
-    store(&a[593], f2_5_2.store());
-    let f2_6_0 = f2_1_t3.madd(f2_1_t4, L::c(cpu, -2.0).madd(f2_4_t1, -f2_5_t1));
-    store(&a[594], f2_6_0.store());
-    let qddr2 = L::load(cpu, load(&a[560]));
-    let f2_6_1 = L::c(cpu, 2.0).madd(f2_1_t9, qddr2);
-    store(&a[595], f2_6_1.store());
-    let n406 = e2_1.madd(f2_6_1, e2_0 * f2_6_0);
-    store(&a[596], n406.store());
+    let qd2 = L::load(cpu, load(&a[17]));
+    let lambda2 = L::load(cpu, load(&a[128]));
+    let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
+    store(&a[560], qddr2.store());
+    let qd_d5 = L::load(cpu, load(&a[67]));
+    let q_d5 = L::load(cpu, load(&a[66]));
+    let q5 = L::load(cpu, load(&a[64]));
+    let lambda5 = L::load(cpu, load(&a[176]));
+    let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
+    store(&a[561], qdr5.store());
+    let v2_t2 = L::load(cpu, load(&a[467]));
+    let qdr2 = L::load(cpu, load(&a[513]));
     let sin_q2 = L::load(cpu, load(&a[464]));
-    let X2_00 = L::load(cpu, load(&a[465]));
-    let p2_9 = L::load(cpu, load(&a[138]));
-    let adot2_9 = -(p2_9
-        * ((-L::c(cpu, 9.81)).madd(sin_q2 * e2_1, L::c(cpu, 9.81) * (X2_00 * e2_0))));
-    store(&a[361], adot2_9.store());
-    let a2_1 = L::load(cpu, load(&a[240]));
-    let n3395 = a2_1 * f2_1_1;
-    store(&a[597], n3395.store());
-    let a2_2 = L::load(cpu, load(&a[241]));
-    let n3401 = a2_2.madd(f2_2_0, a2_1 * f2_1_0);
-    store(&a[598], n3401.store());
-    let a2_7 = L::load(cpu, load(&a[246]));
-    let n3428 = a2_7 * X2_00;
-    store(&a[599], n3428.store());
+    let qddr1 = L::load(cpu, load(&a[449]));
+    let wd2_t3 = qddr1.madd(sin_q2, qdr2 * v2_t2);
+    store(&a[562], wd2_t3.store());
+    let v3_t3 = L::load(cpu, load(&a[518]));
+    let v3_t4 = L::load(cpu, load(&a[483]));
+    let v3_1 = v3_t3 + v3_t4;
+    store(&a[563], v3_1.store());
+    let X3_00 = L::load(cpu, load(&a[481]));
+    let wd3_t2 = wd2_t3 * X3_00;
+    store(&a[564], wd3_t2.store());
+    let X3_02 = L::load(cpu, load(&a[480]));
+    let wd3_t3 = qddr2 * X3_02;
+    store(&a[565], wd3_t3.store());
+    let n507 = wd3_t3 - wd3_t2;
+    store(&a[566], n507.store());
+    let wd3_t4 = wd2_t3 * X3_02;
+    store(&a[567], wd3_t4.store());
+    let wd3_t5 = qddr2 * X3_00;
+    store(&a[568], wd3_t5.store());
+    let X4_02 = L::load(cpu, load(&a[496]));
+    let n837 = v3_1 * X4_02;
+    store(&a[569], n837.store());
+    let X4_00 = L::load(cpu, load(&a[497]));
+    let n842 = v3_1 * X4_00;
+    store(&a[570], n842.store());
+    let qd4 = L::load(cpu, load(&a[49]));
+    let v4_2 = qd4 - v3_1;
+    store(&a[571], v4_2.store());
+    let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
+    store(&a[572], f4_1_t3.store());
+    let v4_0 = L::load(cpu, load(&a[520]));
+    let X5_00 = L::load(cpu, load(&a[545]));
+    let v5_t1 = v4_0 * X5_00;
+    store(&a[573], v5_t1.store());
+    let sin_q5 = L::load(cpu, load(&a[544]));
+    let v5_t2 = v4_2 * sin_q5;
+    store(&a[574], v5_t2.store());
+    let v5_t3 = v4_0 * sin_q5;
+    store(&a[575], v5_t3.store());
+    let v5_t4 = v4_2 * X5_00;
+    store(&a[576], v5_t4.store());
+    let v5_t5 = v5_t3 + v5_t4;
+    store(&a[577], v5_t5.store());
+    let wd5_t1 = qdr5 * v5_t5;
+    store(&a[578], wd5_t1.store());
+    let wd5_t2 = qdr5 * (v5_t2 - v5_t1);
+    store(&a[579], wd5_t2.store());
 }
-/// Task 8 `adot_2^1..2,4..5,7..8+F_2+…`: 53 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 8 `v_3..5+w_3..5+…`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -424,79 +342,61 @@ fn task_8_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = L::load(cpu, load(&a[17]));
-    let qdr2 = L::load(cpu, load(&a[515]));
-    let s2 = qd2 - qdr2;
-    store(&a[608], s2.store());
-    let f2_1_2 = L::load(cpu, load(&a[582]));
-    let adot2_1_t1 = s2 * f2_1_2;
-    let n320 = L::load(cpu, load(&a[583]));
-    let p2_1 = L::load(cpu, load(&a[130]));
-    let adot2_1 = -(p2_1 * (n320 + adot2_1_t1));
-    store(&a[353], adot2_1.store());
-    let f2_2_1 = L::load(cpu, load(&a[584]));
-    let e2_1 = L::load(cpu, load(&a[578]));
-    let n329 = L::load(cpu, load(&a[585]));
-    let p2_2 = L::load(cpu, load(&a[131]));
-    let adot2_2 = -(p2_2 * (e2_1.madd(f2_2_1, n329) - adot2_1_t1));
-    store(&a[354], adot2_2.store());
-    let f2_4_2 = L::load(cpu, load(&a[589]));
-    let f2_4_1 = L::load(cpu, load(&a[591]));
-    let f2_4_0 = L::load(cpu, load(&a[590]));
-    let e2_0 = L::load(cpu, load(&a[577]));
-    let p2_4 = L::load(cpu, load(&a[133]));
-    let adot2_4 = -(p2_4 * (s2.madd(f2_4_2, e2_1.madd(f2_4_1, e2_0 * f2_4_0))));
-    store(&a[356], adot2_4.store());
-    let qddr2 = L::load(cpu, load(&a[560]));
-    let f2_1_t10 = L::load(cpu, load(&a[580]));
-    let f2_5_0 = (-L::c(cpu, 2.0)).madd(f2_1_t10, qddr2);
-    let f2_5_2 = L::load(cpu, load(&a[593]));
-    let f2_5_1 = L::load(cpu, load(&a[592]));
-    let p2_5 = L::load(cpu, load(&a[134]));
-    let adot2_5 = -(p2_5 * (s2.madd(f2_5_2, e2_1.madd(f2_5_1, e2_0 * f2_5_0))));
-    store(&a[357], adot2_5.store());
-    let X2_00 = L::load(cpu, load(&a[465]));
-    let p2_7 = L::load(cpu, load(&a[136]));
-    let adot2_7 = L::c(cpu, 9.81) * (p2_7 * (s2 * X2_00));
-    store(&a[359], adot2_7.store());
-    let sin_q2 = L::load(cpu, load(&a[464]));
-    let p2_8 = L::load(cpu, load(&a[137]));
-    let adot2_8 = L::c(cpu, -9.81) * (p2_8 * (s2 * sin_q2));
-    store(&a[360], adot2_8.store());
-    let a2_5 = L::load(cpu, load(&a[244]));
-    let a2_4 = L::load(cpu, load(&a[243]));
-    let f2_3_1 = L::load(cpu, load(&a[587]));
-    let a2_3 = L::load(cpu, load(&a[242]));
-    let a2_2 = L::load(cpu, load(&a[241]));
-    let n3395 = L::load(cpu, load(&a[597]));
-    let f2_6_1 = L::load(cpu, load(&a[595]));
-    let a2_6 = L::load(cpu, load(&a[245]));
-    let n3426 = a2_6
-        .madd(
-            f2_6_1,
-            a2_5
-                .madd(
-                    f2_5_1,
-                    a2_4.madd(f2_4_1, a2_3.madd(f2_3_1, a2_2.madd(f2_2_1, n3395))),
-                ),
-        );
-    store(&a[609], n3426.store());
-    let f2_6_0 = L::load(cpu, load(&a[594]));
-    let f2_3_0 = L::load(cpu, load(&a[586]));
-    let n3401 = L::load(cpu, load(&a[598]));
-    let a2_9 = L::load(cpu, load(&a[248]));
-    let n3452 = L::c(cpu, 9.81)
-        .madd(
-            a2_9 * X2_00,
-            a2_6
-                .madd(
-                    f2_6_0,
-                    a2_5.madd(f2_5_0, a2_4.madd(f2_4_0, a2_3.madd(f2_3_0, n3401))),
-                ),
-        );
-    store(&a[610], n3452.store());
+    let qd_d4 = L::load(cpu, load(&a[51]));
+    let n210 = L::load(cpu, load(&a[514]));
+    let lambda4 = L::load(cpu, load(&a[160]));
+    let qdr4 = (-lambda4).madd(n210, qd_d4);
+    store(&a[592], qdr4.store());
+    let v3_t1 = L::load(cpu, load(&a[516]));
+    let v3_t5 = L::c(cpu, 0.316) * v3_t1;
+    let v3_t6 = L::load(cpu, load(&a[484]));
+    let v3_4 = v3_t5 - v3_t6;
+    store(&a[593], v3_4.store());
+    let qdr2 = L::load(cpu, load(&a[513]));
+    let X3_00 = L::load(cpu, load(&a[481]));
+    let w3_t4 = qdr2 * X3_00;
+    let w3_t3 = L::load(cpu, load(&a[533]));
+    let w3_1 = w3_t3 + w3_t4;
+    store(&a[594], w3_1.store());
+    let w3_3 = L::c(cpu, 0.316).madd(w3_t4, L::c(cpu, 0.316) * w3_t3);
+    store(&a[595], w3_3.store());
+    let X4_00 = L::load(cpu, load(&a[497]));
+    let v3_2 = L::load(cpu, load(&a[468]));
+    let X4_02 = L::load(cpu, load(&a[496]));
+    let v3_0 = L::load(cpu, load(&a[517]));
+    let v4_1 = (-v3_0).madd(X4_02, v3_2 * X4_00);
+    store(&a[596], v4_1.store());
+    let v4_5 = (-L::c(cpu, 0.0825)).madd(v3_2, v3_t6 - v3_t5);
+    store(&a[597], v4_5.store());
+    let n860 = w3_1 * X4_02;
+    store(&a[598], n860.store());
+    let n865 = w3_1 * X4_00;
+    store(&a[599], n865.store());
+    let n867 = w3_3 * X4_02;
+    store(&a[600], n867.store());
+    let w4_2 = qdr4 - w3_1;
+    store(&a[601], w4_2.store());
+    let f4_1_t7 = w3_1 - qdr4;
+    store(&a[602], f4_1_t7.store());
+    let sin_q5 = L::load(cpu, load(&a[544]));
+    let n1357 = v4_1 * sin_q5;
+    store(&a[603], n1357.store());
+    let v5_t7 = v4_5 * sin_q5;
+    store(&a[604], v5_t7.store());
+    let X5_00 = L::load(cpu, load(&a[545]));
+    let n1370 = v4_1 * X5_00;
+    store(&a[605], n1370.store());
+    let v5_t9 = v4_5 * X5_00;
+    store(&a[606], v5_t9.store());
+    let qd5 = L::load(cpu, load(&a[65]));
+    let v5_2 = qd5 + v4_1;
+    store(&a[607], v5_2.store());
+    let w5_t2 = w4_2 * sin_q5;
+    store(&a[608], w5_t2.store());
+    let w5_t4 = w4_2 * X5_00;
+    store(&a[609], w5_t4.store());
 }
-/// Task 9 `X_5`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 9 `v_3..4+w_3..5+f_3^1,10,4^1+…`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -511,14 +411,57 @@ fn task_9_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q5 = L::load(cpu, load(&a[64]));
-    let sincos_q5 = q5.sin_cos();
-    let sin_q5 = sincos_q5.0;
-    store(&a[624], sin_q5.store());
-    let X5_00 = sincos_q5.1;
-    store(&a[625], X5_00.store());
+    let v3_t3 = L::load(cpu, load(&a[518]));
+    let v3_t4 = L::load(cpu, load(&a[483]));
+    let v3_3 = L::c(cpu, 0.316).madd(v3_t4, L::c(cpu, 0.316) * v3_t3);
+    store(&a[624], v3_3.store());
+    let w3_t2 = L::load(cpu, load(&a[519]));
+    let w3_t1 = L::load(cpu, load(&a[532]));
+    let w3_0 = w3_t2 - w3_t1;
+    store(&a[625], w3_0.store());
+    let w3_t5 = L::c(cpu, 0.316) * w3_t1;
+    let w3_t6 = L::c(cpu, 0.316) * w3_t2;
+    let w3_4 = w3_t5 - w3_t6;
+    store(&a[626], w3_4.store());
+    let qdr3 = L::load(cpu, load(&a[528]));
+    let wd3_t1 = qdr3 * v3_3;
+    store(&a[627], wd3_t1.store());
+    let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
+    store(&a[628], f3_1_t4.store());
+    let f3_1_t7 = w3_t6 - w3_t5;
+    store(&a[629], f3_1_t7.store());
+    let f3_10_2 = f3_1_t4.madd(f3_1_t7, w3_4 * f3_1_t4);
+    store(&a[630], f3_10_2.store());
+    let X4_00 = L::load(cpu, load(&a[497]));
+    let v4_t1 = v3_3 * X4_00;
+    store(&a[631], v4_t1.store());
+    let X4_02 = L::load(cpu, load(&a[496]));
+    let n844 = v3_3 * X4_02;
+    store(&a[632], n844.store());
+    let w3_2 = L::load(cpu, load(&a[534]));
+    let w4_0 = w3_2.madd(X4_02, w3_0 * X4_00);
+    store(&a[633], w4_0.store());
+    let w4_t1 = w3_0 * X4_02;
+    let w4_t2 = w3_2 * X4_00;
+    let w4_1 = w4_t2 - w4_t1;
+    store(&a[634], w4_1.store());
+    let w4_t6 = L::load(cpu, load(&a[535]));
+    let w4_5 = f3_1_t7 - w4_t6;
+    store(&a[635], w4_5.store());
+    let f4_1_t8 = w4_t1 - w4_t2;
+    store(&a[636], f4_1_t8.store());
+    let X5_00 = L::load(cpu, load(&a[545]));
+    let w5_t1 = w4_0 * X5_00;
+    store(&a[637], w5_t1.store());
+    let sin_q5 = L::load(cpu, load(&a[544]));
+    let w5_t3 = w4_0 * sin_q5;
+    store(&a[638], w5_t3.store());
+    let n1398 = w4_1 * sin_q5;
+    store(&a[639], n1398.store());
+    let n1411 = w4_1 * X5_00;
+    store(&a[640], n1411.store());
 }
-/// Task 10 `qdr_4+v_3..5+w_4..5+f_4^1+…`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 10 `wd_2..4+…`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -533,56 +476,69 @@ fn task_10_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d4 = L::load(cpu, load(&a[51]));
-    let q_d4 = L::load(cpu, load(&a[50]));
-    let q4 = L::load(cpu, load(&a[48]));
-    let lambda4 = L::load(cpu, load(&a[160]));
-    let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
-    store(&a[640], qdr4.store());
-    let v3_t1 = L::load(cpu, load(&a[546]));
-    let v3_t5 = L::c(cpu, 0.316) * v3_t1;
-    let v3_t6 = L::load(cpu, load(&a[550]));
-    let v3_4 = v3_t5 - v3_t6;
-    store(&a[641], v3_4.store());
-    let v3_2 = L::load(cpu, load(&a[467]));
-    let v4_5 = (-L::c(cpu, 0.0825)).madd(v3_2, v3_t6 - v3_t5);
-    store(&a[642], v4_5.store());
-    let w3_0 = L::load(cpu, load(&a[521]));
+    let qdd_d3 = L::load(cpu, load(&a[36]));
+    let qd_d3 = L::load(cpu, load(&a[35]));
+    let qd3 = L::load(cpu, load(&a[33]));
+    let lambda3 = L::load(cpu, load(&a[144]));
+    let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
+    let qddr1 = L::load(cpu, load(&a[449]));
+    let X2_00 = L::load(cpu, load(&a[465]));
+    let wd2_t2 = qddr1 * X2_00;
+    store(&a[656], wd2_t2.store());
+    let f2_9_0 = L::c(cpu, 9.81) * X2_00;
+    store(&a[657], f2_9_0.store());
+    let wd3_t4 = L::load(cpu, load(&a[567]));
+    let wd3_t5 = L::load(cpu, load(&a[568]));
+    let n514 = L::c(cpu, 0.316).madd(wd3_t5, L::c(cpu, 0.316) * wd3_t4);
+    store(&a[658], n514.store());
+    let sin_q2 = L::load(cpu, load(&a[464]));
+    let X3_00 = L::load(cpu, load(&a[481]));
+    let n515 = sin_q2 * X3_00;
+    store(&a[659], n515.store());
+    let wd3_t3 = L::load(cpu, load(&a[565]));
+    let wd3_t2 = L::load(cpu, load(&a[564]));
+    let X3_02 = L::load(cpu, load(&a[480]));
+    let wd3_t6 = L::c(cpu, 9.81)
+        .madd(
+            sin_q2 * X3_02,
+            (-L::c(cpu, 0.316)).madd(wd3_t3, L::c(cpu, 0.316) * wd3_t2),
+        );
+    let wd2_t1 = L::load(cpu, load(&a[515]));
+    let wd3_2 = qddr3 + (wd2_t2 - wd2_t1);
+    store(&a[660], wd3_2.store());
+    let v3_1 = L::load(cpu, load(&a[563]));
+    let qdr3 = L::load(cpu, load(&a[528]));
+    let n507 = L::load(cpu, load(&a[566]));
+    let wd3_0 = qdr3.madd(v3_1, n507);
+    store(&a[661], wd3_0.store());
+    let wd3_t1 = L::load(cpu, load(&a[627]));
+    let wd3_4 = wd3_t6 - wd3_t1;
+    store(&a[662], wd3_4.store());
+    let w3_4 = L::load(cpu, load(&a[626]));
+    let v3_4 = L::load(cpu, load(&a[593]));
+    let ebar3_4 = w3_4 - v3_4;
+    store(&a[663], ebar3_4.store());
+    let f3_9_t1 = wd3_t1 - wd3_t6;
+    store(&a[664], f3_9_t1.store());
+    let qdr4 = L::load(cpu, load(&a[592]));
+    let v4_0 = L::load(cpu, load(&a[520]));
+    let wd4_t1 = qdr4 * v4_0;
+    store(&a[665], wd4_t1.store());
+    let X4_00 = L::load(cpu, load(&a[497]));
     let X4_02 = L::load(cpu, load(&a[496]));
-    let w4_t1 = w3_0 * X4_02;
-    let w4_t2 = L::load(cpu, load(&a[526]));
-    let w4_1 = w4_t2 - w4_t1;
-    store(&a[643], w4_1.store());
-    let w3_1 = L::load(cpu, load(&a[524]));
-    let w4_2 = qdr4 - w3_1;
-    store(&a[644], w4_2.store());
-    let v4_1 = L::load(cpu, load(&a[553]));
-    let e4_1 = v4_1 - w4_1;
-    store(&a[645], e4_1.store());
-    let f4_1_t6 = L::c(cpu, 0.5) * v4_5;
-    store(&a[646], f4_1_t6.store());
-    let f4_1_t7 = w3_1 - qdr4;
-    store(&a[647], f4_1_t7.store());
-    let f4_1_t8 = w4_t1 - w4_t2;
-    store(&a[648], f4_1_t8.store());
-    let f4_1_t20 = w4_1 * f4_1_t6;
-    store(&a[649], f4_1_t20.store());
-    let sin_q5 = L::load(cpu, load(&a[624]));
-    let v5_t7 = v4_5 * sin_q5;
-    store(&a[650], v5_t7.store());
-    let X5_00 = L::load(cpu, load(&a[625]));
-    let v5_t9 = v4_5 * X5_00;
-    store(&a[651], v5_t9.store());
-    let w5_t2 = w4_2 * sin_q5;
-    store(&a[652], w5_t2.store());
-    let w5_t4 = w4_2 * X5_00;
-    store(&a[653], w5_t4.store());
-    let n1426 = w4_1 * sin_q5;
-    store(&a[654], n1426.store());
-    let n1439 = w4_1 * X5_00;
-    store(&a[655], n1439.store());
+    let wd4_t3 = (-wd3_0).madd(X4_02, wd3_2 * X4_00);
+    store(&a[666], wd4_t3.store());
+    let wd4_t5 = L::c(cpu, 0.0825) * wd3_2;
+    store(&a[667], wd4_t5.store());
+    let wd4_5 = f3_9_t1 - wd4_t5;
+    store(&a[668], wd4_5.store());
+    let v4_1 = L::load(cpu, load(&a[596]));
+    let wd4_0 = qdr4.madd(v4_1, wd3_2.madd(X4_02, wd3_0 * X4_00));
+    store(&a[669], wd4_0.store());
+    let wd4_1 = wd4_t3 - wd4_t1;
+    store(&a[670], wd4_1.store());
 }
-/// Task 11 `qddr_5+w_3..5+wd_3..5+f_3^1,9,4^1+…`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 11 `wd_3..5+v_4..5+w_4..5+…`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -597,73 +553,71 @@ fn task_11_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let qdd_d4 = L::load(cpu, load(&a[52]));
+    let qd_d4 = L::load(cpu, load(&a[51]));
     let qd4 = L::load(cpu, load(&a[49]));
-    let qdr4 = L::load(cpu, load(&a[640]));
-    let s4 = qd4 - qdr4;
-    store(&a[656], s4.store());
-    let qdd_d5 = L::load(cpu, load(&a[68]));
-    let qd_d5 = L::load(cpu, load(&a[67]));
-    let qd5 = L::load(cpu, load(&a[65]));
-    let lambda5 = L::load(cpu, load(&a[176]));
-    let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
-    let w3_t1 = L::load(cpu, load(&a[519]));
-    let w3_t5 = L::c(cpu, 0.316) * w3_t1;
-    let w3_t2 = L::load(cpu, load(&a[520]));
-    let w3_t6 = L::c(cpu, 0.316) * w3_t2;
-    let w3_4 = w3_t5 - w3_t6;
-    store(&a[657], w3_4.store());
-    let qdr3 = L::load(cpu, load(&a[516]));
-    let v3_3 = L::load(cpu, load(&a[549]));
-    let wd3_t1 = qdr3 * v3_3;
-    store(&a[658], wd3_t1.store());
-    let wd3_t3 = L::load(cpu, load(&a[565]));
-    let n528 = L::load(cpu, load(&a[566]));
-    let n532 = L::load(cpu, load(&a[567]));
-    let wd3_t6 = L::c(cpu, 9.81).madd(n532, (-L::c(cpu, 0.316)).madd(wd3_t3, n528));
-    store(&a[659], wd3_t6.store());
-    let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
-    store(&a[660], f3_1_t4.store());
-    let v3_4 = L::load(cpu, load(&a[641]));
-    let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
-    store(&a[661], f3_1_t5.store());
-    let f3_1_t7 = w3_t6 - w3_t5;
-    store(&a[662], f3_1_t7.store());
-    let f3_9_t1 = wd3_t1 - wd3_t6;
-    store(&a[663], f3_9_t1.store());
-    let w4_t6 = L::load(cpu, load(&a[527]));
-    let w4_5 = f3_1_t7 - w4_t6;
-    store(&a[664], w4_5.store());
-    let v4_0 = L::load(cpu, load(&a[552]));
-    let wd4_t1 = qdr4 * v4_0;
-    store(&a[665], wd4_t1.store());
+    let lambda4 = L::load(cpu, load(&a[160]));
+    let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
+    store(&a[672], qddr4.store());
+    let v3_t2 = L::load(cpu, load(&a[482]));
+    let v3_t1 = L::load(cpu, load(&a[516]));
+    let qdr3 = L::load(cpu, load(&a[528]));
+    let wd3_t5 = L::load(cpu, load(&a[568]));
+    let wd3_t4 = L::load(cpu, load(&a[567]));
+    let wd3_1 = qdr3.madd(v3_t1 - v3_t2, wd3_t4 + wd3_t5);
+    store(&a[673], wd3_1.store());
+    let n837 = L::load(cpu, load(&a[569]));
+    let v4_t2 = L::c(cpu, 0.0825) * n837;
+    let v4_t1 = L::load(cpu, load(&a[631]));
+    let v4_3 = v4_t1 - v4_t2;
+    store(&a[674], v4_3.store());
+    let n844 = L::load(cpu, load(&a[632]));
+    let n842 = L::load(cpu, load(&a[570]));
+    let v4_t3 = L::c(cpu, 0.0825).madd(n842, n844);
+    store(&a[675], v4_t3.store());
+    let w3_3 = L::load(cpu, load(&a[595]));
     let X4_00 = L::load(cpu, load(&a[497]));
-    let wd3_2 = L::load(cpu, load(&a[568]));
-    let X4_02 = L::load(cpu, load(&a[496]));
-    let wd3_0 = L::load(cpu, load(&a[569]));
-    let wd4_t3 = (-wd3_0).madd(X4_02, wd3_2 * X4_00);
-    store(&a[666], wd4_t3.store());
-    let wd4_t5 = L::c(cpu, 0.0825) * wd3_2;
-    store(&a[667], wd4_t5.store());
-    let wd4_5 = f3_9_t1 - wd4_t5;
-    store(&a[668], wd4_5.store());
-    let wd4_1 = wd4_t3 - wd4_t1;
-    store(&a[669], wd4_1.store());
-    let f4_1_t9 = w4_t6 - f3_1_t7;
-    store(&a[670], f4_1_t9.store());
-    let sin_q5 = L::load(cpu, load(&a[624]));
-    let w5_t7 = w4_5 * sin_q5;
-    store(&a[671], w5_t7.store());
-    let X5_00 = L::load(cpu, load(&a[625]));
-    let w5_t9 = w4_5 * X5_00;
-    store(&a[672], w5_t9.store());
-    let n1476 = wd4_1 * sin_q5;
-    store(&a[673], n1476.store());
-    let n1489 = wd4_1 * X5_00;
-    store(&a[674], n1489.store());
-    let wd5_2 = qddr5 + wd4_1;
-    store(&a[675], wd5_2.store());
+    let w4_t3 = w3_3 * X4_00;
+    store(&a[676], w4_t3.store());
+    let n860 = L::load(cpu, load(&a[598]));
+    let w4_t4 = L::c(cpu, 0.0825) * n860;
+    store(&a[677], w4_t4.store());
+    let w4_3 = w4_t3 - w4_t4;
+    store(&a[678], w4_3.store());
+    let n867 = L::load(cpu, load(&a[600]));
+    let n865 = L::load(cpu, load(&a[599]));
+    let w4_t5 = L::c(cpu, 0.0825).madd(n865, n867);
+    store(&a[679], w4_t5.store());
+    let n880 = v4_t2 - v4_t1;
+    store(&a[680], n880.store());
+    let wd4_2 = qddr4 - wd3_1;
+    store(&a[681], wd4_2.store());
+    let v5_t4 = L::load(cpu, load(&a[576]));
+    let n1357 = L::load(cpu, load(&a[603]));
+    let v5_t3 = L::load(cpu, load(&a[575]));
+    let X5_00 = L::load(cpu, load(&a[545]));
+    let v5_t6 = v4_3
+        .madd(
+            X5_00,
+            (-L::c(cpu, 0.384))
+                .madd(v5_t4, (-L::c(cpu, 0.0825)).madd(n1357, L::c(cpu, -0.384) * v5_t3)),
+        );
+    store(&a[682], v5_t6.store());
+    let v5_t7 = L::load(cpu, load(&a[604]));
+    let v5_3 = v5_t6 - v5_t7;
+    store(&a[683], v5_3.store());
+    let v4_2 = L::load(cpu, load(&a[571]));
+    let v5_t10 = L::c(cpu, 0.0825).madd(v4_2, v4_t3);
+    store(&a[684], v5_t10.store());
+    let w4_2 = L::load(cpu, load(&a[601]));
+    let w5_t10 = L::c(cpu, 0.0825).madd(w4_2, w4_t5);
+    store(&a[685], w5_t10.store());
+    let wd5_t7 = wd4_2 * X5_00;
+    store(&a[686], wd5_t7.store());
+    let ebar5_5 = v5_t10 - w5_t10;
+    store(&a[687], ebar5_5.store());
 }
-/// Task 12 `w_3..5+v_4..5+…`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 12 `w_5..7+X_7+…`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -678,56 +632,46 @@ fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w3_t3 = L::load(cpu, load(&a[522]));
-    let w3_t4 = L::load(cpu, load(&a[523]));
-    let w3_3 = L::c(cpu, 0.316).madd(w3_t4, L::c(cpu, 0.316) * w3_t3);
-    store(&a[688], w3_3.store());
-    let qd4 = L::load(cpu, load(&a[49]));
-    let v3_1 = L::load(cpu, load(&a[548]));
-    let v4_2 = qd4 - v3_1;
-    store(&a[689], v4_2.store());
-    let X4_00 = L::load(cpu, load(&a[497]));
-    let w3_0 = L::load(cpu, load(&a[521]));
-    let X4_02 = L::load(cpu, load(&a[496]));
-    let w3_2 = L::load(cpu, load(&a[525]));
-    let w4_0 = w3_2.madd(X4_02, w3_0 * X4_00);
-    store(&a[690], w4_0.store());
-    let w4_t3 = w3_3 * X4_00;
-    store(&a[691], w4_t3.store());
-    let w3_1 = L::load(cpu, load(&a[524]));
-    let w4_t4 = L::c(cpu, 0.0825) * (w3_1 * X4_02);
-    store(&a[692], w4_t4.store());
-    let n883 = w3_1 * X4_00;
-    store(&a[693], n883.store());
-    let n885 = w3_3 * X4_02;
-    store(&a[694], n885.store());
-    let v4_0 = L::load(cpu, load(&a[552]));
-    let X5_00 = L::load(cpu, load(&a[625]));
-    let v5_t1 = v4_0 * X5_00;
-    store(&a[695], v5_t1.store());
-    let sin_q5 = L::load(cpu, load(&a[624]));
-    let v5_t2 = v4_2 * sin_q5;
-    store(&a[696], v5_t2.store());
-    let v5_t3 = v4_0 * sin_q5;
-    store(&a[697], v5_t3.store());
-    let v5_t4 = v4_2 * X5_00;
-    store(&a[698], v5_t4.store());
-    let v4_1 = L::load(cpu, load(&a[553]));
-    let n1398 = v4_1 * X5_00;
-    store(&a[699], n1398.store());
-    let qd5 = L::load(cpu, load(&a[65]));
-    let v5_2 = qd5 + v4_1;
-    store(&a[700], v5_2.store());
-    let w5_t1 = w4_0 * X5_00;
-    store(&a[701], w5_t1.store());
-    let w5_t3 = w4_0 * sin_q5;
-    store(&a[702], w5_t3.store());
-    let n1457 = v5_t2 - v5_t1;
-    store(&a[703], n1457.store());
-    let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
-    store(&a[704], f5_1_t3.store());
+    let qd_d6 = L::load(cpu, load(&a[83]));
+    let q_d6 = L::load(cpu, load(&a[82]));
+    let q6 = L::load(cpu, load(&a[80]));
+    let lambda6 = L::load(cpu, load(&a[192]));
+    let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
+    store(&a[688], qdr6.store());
+    let qd6 = L::load(cpu, load(&a[81]));
+    let s6 = qd6 - qdr6;
+    store(&a[689], s6.store());
+    let w5_t3 = L::load(cpu, load(&a[638]));
+    let w5_t4 = L::load(cpu, load(&a[609]));
+    let w5_t5 = w5_t3 + w5_t4;
+    store(&a[690], w5_t5.store());
+    let n1398 = L::load(cpu, load(&a[639]));
+    let n1404 = (-L::c(cpu, 0.384))
+        .madd(w5_t4, (-L::c(cpu, 0.0825)).madd(n1398, L::c(cpu, -0.384) * w5_t3));
+    store(&a[691], n1404.store());
+    let v5_t5 = L::load(cpu, load(&a[577]));
+    let v6_2 = qd6 + v5_t5;
+    store(&a[692], v6_2.store());
+    let w6_2 = qdr6 + w5_t5;
+    store(&a[693], w6_2.store());
+    let ebar6_2 = w6_2 - v6_2;
+    store(&a[694], ebar6_2.store());
+    let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
+    store(&a[695], f6_1_t3.store());
+    let f6_5_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t3);
+    store(&a[696], f6_5_t2.store());
+    let q7 = L::load(cpu, load(&a[96]));
+    let sincos_q7 = q7.sin_cos();
+    let X7_02 = sincos_q7.0;
+    store(&a[697], X7_02.store());
+    let X7_00 = sincos_q7.1;
+    store(&a[698], X7_00.store());
+    let w7_t2 = w6_2 * X7_00;
+    store(&a[699], w7_t2.store());
+    let w7_t5 = L::c(cpu, 0.088) * w6_2;
+    store(&a[700], w7_t5.store());
 }
-/// Task 13 `w_5..7+f_5^1,4,6^1+X_7+…`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 13 `f_2^1..6+adot_2^1..3,6,9+…`: 67 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -742,52 +686,90 @@ fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let q_d6 = L::load(cpu, load(&a[82]));
-    let q6 = L::load(cpu, load(&a[80]));
-    let lambda6 = L::load(cpu, load(&a[192]));
-    let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
-    store(&a[720], qdr6.store());
-    let v5_t3 = L::load(cpu, load(&a[697]));
-    let v5_t4 = L::load(cpu, load(&a[698]));
-    let v5_t5 = v5_t3 + v5_t4;
-    store(&a[721], v5_t5.store());
-    let v5_1 = -v5_t5;
-    let w5_t3 = L::load(cpu, load(&a[702]));
-    let w5_t4 = L::load(cpu, load(&a[653]));
-    let w5_t5 = w5_t3 + w5_t4;
-    store(&a[722], w5_t5.store());
-    let qdr5 = L::load(cpu, load(&a[448]));
-    let n1457 = L::load(cpu, load(&a[703]));
-    let wd5_t2 = qdr5 * n1457;
-    store(&a[723], wd5_t2.store());
-    let e5_1 = w5_t5 - v5_t5;
-    store(&a[724], e5_1.store());
-    let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
-    store(&a[725], f5_1_t2.store());
-    let f5_4_t1 = w5_t5 * f5_1_t2;
-    store(&a[726], f5_4_t1.store());
-    let f5_4_t3 = L::c(cpu, 2.0) * f5_4_t1;
-    store(&a[727], f5_4_t3.store());
-    let qd6 = L::load(cpu, load(&a[81]));
-    let v6_2 = qd6 + v5_t5;
-    store(&a[728], v6_2.store());
-    let w6_2 = qdr6 + w5_t5;
-    store(&a[729], w6_2.store());
-    let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
-    store(&a[730], f6_1_t3.store());
-    let q7 = L::load(cpu, load(&a[96]));
-    let sincos_q7 = q7.sin_cos();
-    let X7_02 = sincos_q7.0;
-    store(&a[731], X7_02.store());
-    let X7_00 = sincos_q7.1;
-    store(&a[732], X7_00.store());
-    let w7_t2 = w6_2 * X7_00;
-    store(&a[733], w7_t2.store());
-    let w7_t5 = L::c(cpu, 0.088) * w6_2;
-    store(&a[734], w7_t5.store());
+    let v2_t1 = L::load(cpu, load(&a[466]));
+    let v2_0 = -v2_t1;
+    let v2_t2 = L::load(cpu, load(&a[467]));
+    let v2_1 = -v2_t2;
+    let wd2_t1 = L::load(cpu, load(&a[515]));
+    let wd2_t2 = L::load(cpu, load(&a[656]));
+    let wd2_1 = wd2_t1 - wd2_t2;
+    store(&a[704], wd2_1.store());
+    let w2_t1 = L::load(cpu, load(&a[530]));
+    let ebar2_0 = v2_t1 - w2_t1;
+    store(&a[705], ebar2_0.store());
+    let w2_t2 = L::load(cpu, load(&a[531]));
+    let ebar2_1 = v2_t2 - w2_t2;
+    store(&a[706], ebar2_1.store());
+    let qdr2 = L::load(cpu, load(&a[513]));
+    let qd2 = L::load(cpu, load(&a[17]));
+    let ebar2_2 = qdr2 - qd2;
+    store(&a[707], ebar2_2.store());
+    let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
+    let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
+    let f2_1_t3 = L::c(cpu, 0.5) * qd2;
+    let qdr2_t1 = L::load(cpu, load(&a[512]));
+    let qd_d2 = L::load(cpu, load(&a[19]));
+    let f2_1_t4 = qdr2_t1 - qd_d2;
+    let f2_1_t5 = f2_1_t2 * f2_1_t4;
+    let f2_1_t6 = w2_t2 * f2_1_t3;
+    let f2_1_t7 = qdr2 * f2_1_t1;
+    store(&a[708], f2_1_t7.store());
+    let f2_1_t8 = w2_t1 * f2_1_t3;
+    let f2_1_t9 = w2_t2 * f2_1_t1;
+    store(&a[709], f2_1_t9.store());
+    let f2_1_t10 = w2_t1 * f2_1_t2;
+    store(&a[710], f2_1_t10.store());
+    let f2_1_1 = f2_1_t7 - f2_1_t8;
+    store(&a[711], f2_1_1.store());
+    let wd2_t3 = L::load(cpu, load(&a[562]));
+    let f2_1_0 = f2_1_t5 - f2_1_t6 - wd2_t3;
+    let n319 = ebar2_0 * f2_1_0;
+    store(&a[712], n319.store());
+    let f2_2_0 = f2_1_t5 + f2_1_t6;
+    let f2_2_1 = wd2_1 + (f2_1_t7 + f2_1_t8);
+    store(&a[713], f2_2_1.store());
+    let n329 = ebar2_0 * f2_2_0;
+    store(&a[714], n329.store());
+    let f2_3_t1 = qdr2 * f2_1_t2;
+    let f2_3_0 = f2_3_t1 - f2_1_t6;
+    let f2_3_1 = f2_1_t8 - f2_1_t7;
+    store(&a[715], f2_3_1.store());
+    let n340 = ebar2_0 * f2_3_0;
+    store(&a[716], n340.store());
+    let f2_4_t1 = w2_t2 * f2_1_t2;
+    let f2_4_t2 = L::c(cpu, 2.0) * (w2_t1 * f2_1_t1);
+    let f2_4_2 = L::c(cpu, 2.0).madd(f2_4_t1, -f2_4_t2);
+    store(&a[717], f2_4_2.store());
+    let f2_4_0 = wd2_1 + (f2_1_t1.madd(f2_1_t4, L::c(cpu, 2.0).madd(f2_1_t8, f2_1_t7)));
+    store(&a[718], f2_4_0.store());
+    let f2_4_1 = f2_3_t1 + ((-L::c(cpu, 2.0)).madd(f2_1_t6, f2_1_t5)) - wd2_t3;
+    store(&a[719], f2_4_1.store());
+    let f2_5_t1 = qdr2 * f2_1_t3;
+    let f2_5_1 = L::c(cpu, 2.0).madd(f2_5_t1, f2_4_t2);
+    store(&a[720], f2_5_1.store());
+    let f2_5_2 = f2_1_t5 - f2_3_t1 - wd2_t3;
+    store(&a[721], f2_5_2.store());
+    let f2_6_0 = f2_1_t3.madd(f2_1_t4, L::c(cpu, -2.0).madd(f2_4_t1, -f2_5_t1));
+    store(&a[722], f2_6_0.store());
+    let qddr2 = L::load(cpu, load(&a[560]));
+    let f2_6_1 = L::c(cpu, 2.0).madd(f2_1_t9, qddr2);
+    store(&a[723], f2_6_1.store());
+    let n402 = ebar2_1.madd(f2_6_1, ebar2_0 * f2_6_0);
+    store(&a[724], n402.store());
+    let p2_9 = L::load(cpu, load(&a[138]));
+    let sin_q2 = L::load(cpu, load(&a[464]));
+    let X2_00 = L::load(cpu, load(&a[465]));
+    let adot2_9 = p2_9
+        * ((-L::c(cpu, 9.81))
+            .madd(sin_q2 * ebar2_1, L::c(cpu, 9.81) * (X2_00 * ebar2_0)));
+    store(&a[361], adot2_9.store());
+    let a2_2 = L::load(cpu, load(&a[241]));
+    let a2_1 = L::load(cpu, load(&a[240]));
+    let a2_3 = L::load(cpu, load(&a[242]));
+    let n3349 = a2_3.madd(f2_3_0, a2_2.madd(f2_2_0, a2_1 * f2_1_0));
+    store(&a[725], n3349.store());
 }
-/// Task 14 `f_3^1..9+…`: 71 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 14 `f_2^1,3,5..6+adot_2^1..8+F_2`: 68 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -802,98 +784,98 @@ fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v3_0 = L::load(cpu, load(&a[547]));
-    let w3_0 = L::load(cpu, load(&a[521]));
-    let e3_0 = v3_0 - w3_0;
-    store(&a[736], e3_0.store());
-    let v3_1 = L::load(cpu, load(&a[548]));
-    let w3_1 = L::load(cpu, load(&a[524]));
-    let e3_1 = v3_1 - w3_1;
-    store(&a[737], e3_1.store());
-    let v3_2 = L::load(cpu, load(&a[467]));
-    let w3_2 = L::load(cpu, load(&a[525]));
-    let e3_2 = v3_2 - w3_2;
-    store(&a[738], e3_2.store());
-    let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
-    let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
-    let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
-    store(&a[739], f3_1_t3.store());
-    let w3_t1 = L::load(cpu, load(&a[519]));
-    let w3_t2 = L::load(cpu, load(&a[520]));
-    let f3_1_t6 = w3_t1 - w3_t2;
-    store(&a[740], f3_1_t6.store());
-    let f3_1_t8 = w3_2 * f3_1_t2;
-    let f3_1_t9 = w3_1 * f3_1_t3;
-    let f3_1_t10 = w3_2 * f3_1_t1;
-    store(&a[741], f3_1_t10.store());
-    let f3_1_t12 = w3_1 * f3_1_t1;
-    let f3_1_t13 = w3_0 * f3_1_t2;
-    let f3_1_t7 = L::load(cpu, load(&a[662]));
-    let f3_1_t15 = f3_1_t1 * f3_1_t7;
-    let f3_1_t5 = L::load(cpu, load(&a[661]));
-    let f3_1_t16 = w3_0 * f3_1_t5;
-    let f3_2_2 = f3_1_t12 + f3_1_t13;
-    store(&a[742], f3_2_2.store());
-    let wd3_0 = L::load(cpu, load(&a[569]));
-    let f3_1_0 = wd3_0 + (f3_1_t9 - f3_1_t8);
-    let n594 = e3_0 * f3_1_0;
-    store(&a[743], n594.store());
-    let f3_3_0 = f3_1_t8 + f3_1_t9;
-    store(&a[744], f3_3_0.store());
-    let wd3_2 = L::load(cpu, load(&a[568]));
-    let f3_3_2 = wd3_2 + (f3_1_t13 - f3_1_t12);
-    store(&a[745], f3_3_2.store());
-    let f3_4_t1 = w3_1 * f3_1_t2;
-    let f3_4_t2 = w3_0 * f3_1_t1;
-    let f3_4_t3 = L::c(cpu, 2.0) * f3_4_t1;
-    let f3_4_2 = L::c(cpu, 2.0).madd(f3_4_t2, -f3_4_t3);
-    store(&a[746], f3_4_2.store());
-    let f3_4_1 = L::c(cpu, 2.0).madd(f3_1_t9, wd3_0);
-    store(&a[747], f3_4_1.store());
-    let f3_5_t1 = f3_1_t1 * f3_1_t6;
-    let f3_5_t2 = L::c(cpu, 2.0) * (w3_2 * f3_1_t3);
-    let f3_5_1 = f3_5_t1 + (f3_5_t2 - f3_4_t2);
-    store(&a[748], f3_5_1.store());
-    let f3_5_t3 = L::c(cpu, 2.0) * f3_1_t8;
-    let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t13, wd3_2);
-    store(&a[749], f3_5_0.store());
-    let f3_5_2 = wd3_0 - f3_5_t3;
-    store(&a[750], f3_5_2.store());
-    let f3_6_t1 = f3_1_t2 * f3_1_t6;
-    let f3_6_0 = f3_4_t3 - f3_5_t2;
-    store(&a[751], f3_6_0.store());
-    let f3_6_t2 = L::c(cpu, 2.0) * f3_1_t12;
-    let f3_6_1 = wd3_2 + (f3_6_t1 + (f3_1_t13 - f3_6_t2));
-    store(&a[752], f3_6_1.store());
-    let w3_4 = L::load(cpu, load(&a[657]));
-    let f3_7_t1 = w3_4 * f3_1_t1;
-    let f3_7_3 = L::c(cpu, -2.0).madd(f3_4_t1, -f3_5_t2);
-    store(&a[753], f3_7_3.store());
-    let f3_1_t4 = L::load(cpu, load(&a[660]));
-    let f3_7_t2 = L::c(cpu, 2.0) * (w3_1 * f3_1_t4);
-    let f2_9_0 = L::load(cpu, load(&a[563]));
-    let f3_7_1 = f3_1_t5.madd(f3_1_t6, f3_7_t2 - f3_1_t15 - f3_1_t16 - f3_7_t1) - f2_9_0;
-    store(&a[754], f3_7_1.store());
-    let f3_7_4 = wd3_2 + (f3_1_t13 - f3_6_t1);
-    store(&a[755], f3_7_4.store());
-    let n719 = e3_1 * f3_7_1;
-    store(&a[756], n719.store());
-    let f3_8_4 = f3_5_t1 - (f3_4_t2 + f3_5_t2);
-    store(&a[757], f3_8_4.store());
-    let f3_8_0 = f2_9_0
-        + (f3_7_t1 + (L::c(cpu, 2.0).madd(f3_1_t16, f3_1_t15 - f3_7_t2)));
-    store(&a[758], f3_8_0.store());
-    let f3_8_3 = f3_6_t2 - wd3_2;
-    store(&a[759], f3_8_3.store());
-    let f3_9_4 = f3_5_t3 - wd3_0;
-    store(&a[760], f3_9_4.store());
-    let a3_2 = L::load(cpu, load(&a[257]));
-    let a3_1 = L::load(cpu, load(&a[256]));
-    let a3_3 = L::load(cpu, load(&a[258]));
-    let n3298 = a3_3.madd(f3_3_0, (-a3_2).madd(f3_3_0, a3_1 * f3_1_0));
-    store(&a[761], n3298.store());
+    let f2_1_t9 = L::load(cpu, load(&a[709]));
+    let f2_1_t10 = L::load(cpu, load(&a[710]));
+    let f2_1_2 = f2_1_t9 + f2_1_t10;
+    let ebar2_2 = L::load(cpu, load(&a[707]));
+    let adot2_1_t1 = ebar2_2 * f2_1_2;
+    let p2_1 = L::load(cpu, load(&a[130]));
+    let f2_1_1 = L::load(cpu, load(&a[711]));
+    let ebar2_1 = L::load(cpu, load(&a[706]));
+    let n319 = L::load(cpu, load(&a[712]));
+    let adot2_1 = p2_1 * (ebar2_1.madd(f2_1_1, n319) + adot2_1_t1);
+    store(&a[353], adot2_1.store());
+    let p2_2 = L::load(cpu, load(&a[131]));
+    let f2_2_1 = L::load(cpu, load(&a[713]));
+    let n329 = L::load(cpu, load(&a[714]));
+    let adot2_2 = p2_2 * (ebar2_1.madd(f2_2_1, n329) - adot2_1_t1);
+    store(&a[354], adot2_2.store());
+    let qddr2 = L::load(cpu, load(&a[560]));
+    let f2_3_2 = qddr2 + (f2_1_t9 - f2_1_t10);
+    let p2_3 = L::load(cpu, load(&a[132]));
+    let f2_3_1 = L::load(cpu, load(&a[715]));
+    let n340 = L::load(cpu, load(&a[716]));
+    let adot2_3 = p2_3 * (ebar2_2.madd(f2_3_2, ebar2_1.madd(f2_3_1, n340)));
+    store(&a[355], adot2_3.store());
+    let p2_4 = L::load(cpu, load(&a[133]));
+    let f2_4_2 = L::load(cpu, load(&a[717]));
+    let f2_4_1 = L::load(cpu, load(&a[719]));
+    let f2_4_0 = L::load(cpu, load(&a[718]));
+    let ebar2_0 = L::load(cpu, load(&a[705]));
+    let adot2_4 = p2_4 * (ebar2_2.madd(f2_4_2, ebar2_1.madd(f2_4_1, ebar2_0 * f2_4_0)));
+    store(&a[356], adot2_4.store());
+    let f2_5_0 = (-L::c(cpu, 2.0)).madd(f2_1_t10, qddr2);
+    let p2_5 = L::load(cpu, load(&a[134]));
+    let f2_5_2 = L::load(cpu, load(&a[721]));
+    let f2_5_1 = L::load(cpu, load(&a[720]));
+    let adot2_5 = p2_5 * (ebar2_2.madd(f2_5_2, ebar2_1.madd(f2_5_1, ebar2_0 * f2_5_0)));
+    store(&a[357], adot2_5.store());
+    let wd2_1 = L::load(cpu, load(&a[704]));
+    let f2_1_t7 = L::load(cpu, load(&a[708]));
+    let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t7, wd2_1);
+    let p2_6 = L::load(cpu, load(&a[135]));
+    let n402 = L::load(cpu, load(&a[724]));
+    let adot2_6 = p2_6 * (ebar2_2.madd(f2_6_2, n402));
+    store(&a[358], adot2_6.store());
+    let X2_00 = L::load(cpu, load(&a[465]));
+    let p2_7 = L::load(cpu, load(&a[136]));
+    let adot2_7 = L::c(cpu, -9.81) * (p2_7 * (X2_00 * ebar2_2));
+    store(&a[359], adot2_7.store());
+    let sin_q2 = L::load(cpu, load(&a[464]));
+    let p2_8 = L::load(cpu, load(&a[137]));
+    let adot2_8 = L::c(cpu, 9.81) * (p2_8 * (sin_q2 * ebar2_2));
+    store(&a[360], adot2_8.store());
+    let a2_7 = L::load(cpu, load(&a[246]));
+    let a2_6 = L::load(cpu, load(&a[245]));
+    let a2_5 = L::load(cpu, load(&a[244]));
+    let a2_4 = L::load(cpu, load(&a[243]));
+    let a2_3 = L::load(cpu, load(&a[242]));
+    let a2_2 = L::load(cpu, load(&a[241]));
+    let a2_1 = L::load(cpu, load(&a[240]));
+    let a2_8 = L::load(cpu, load(&a[247]));
+    let n3383 = L::c(cpu, 9.81)
+        .madd(
+            a2_8 * sin_q2,
+            (-L::c(cpu, 9.81))
+                .madd(
+                    a2_7 * X2_00,
+                    a2_6
+                        .madd(
+                            f2_6_2,
+                            a2_5
+                                .madd(
+                                    f2_5_2,
+                                    a2_4
+                                        .madd(
+                                            f2_4_2,
+                                            a2_3.madd(f2_3_2, (-a2_2).madd(f2_1_2, a2_1 * f2_1_2)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[736], n3383.store());
+    let f2_6_0 = L::load(cpu, load(&a[722]));
+    let n3349 = L::load(cpu, load(&a[725]));
+    let a2_9 = L::load(cpu, load(&a[248]));
+    let n3394 = L::c(cpu, 9.81)
+        .madd(
+            a2_9 * X2_00,
+            a2_6.madd(f2_6_0, a2_5.madd(f2_5_0, a2_4.madd(f2_4_0, n3349))),
+        );
+    store(&a[737], n3394.store());
 }
-/// Task 15 `X_6`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 15 `f_3^1,3..5,7..8+…`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -908,14 +890,78 @@ fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q6 = L::load(cpu, load(&a[80]));
-    let sincos_q6 = q6.sin_cos();
-    let X6_02 = sincos_q6.0;
-    store(&a[768], X6_02.store());
-    let X6_00 = sincos_q6.1;
-    store(&a[769], X6_00.store());
+    let w3_0 = L::load(cpu, load(&a[625]));
+    let v3_0 = L::load(cpu, load(&a[517]));
+    let ebar3_0 = w3_0 - v3_0;
+    store(&a[752], ebar3_0.store());
+    let w3_2 = L::load(cpu, load(&a[534]));
+    let v3_2 = L::load(cpu, load(&a[468]));
+    let ebar3_2 = w3_2 - v3_2;
+    store(&a[753], ebar3_2.store());
+    let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
+    let v3_1 = L::load(cpu, load(&a[563]));
+    let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
+    store(&a[754], f3_1_t2.store());
+    let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
+    let w3_t1 = L::load(cpu, load(&a[532]));
+    let w3_t2 = L::load(cpu, load(&a[519]));
+    let f3_1_t6 = w3_t1 - w3_t2;
+    store(&a[755], f3_1_t6.store());
+    let f3_1_t8 = w3_2 * f3_1_t2;
+    store(&a[756], f3_1_t8.store());
+    let w3_1 = L::load(cpu, load(&a[594]));
+    let f3_1_t9 = w3_1 * f3_1_t3;
+    store(&a[757], f3_1_t9.store());
+    let n556 = f3_1_t9 - f3_1_t8;
+    store(&a[758], n556.store());
+    let f3_1_t10 = w3_2 * f3_1_t1;
+    store(&a[759], f3_1_t10.store());
+    let f3_1_t11 = f3_1_t3 * f3_1_t6;
+    store(&a[760], f3_1_t11.store());
+    let f3_1_t12 = w3_1 * f3_1_t1;
+    store(&a[761], f3_1_t12.store());
+    let f3_1_t13 = w3_0 * f3_1_t2;
+    store(&a[762], f3_1_t13.store());
+    let n563 = f3_1_t13 - f3_1_t12;
+    store(&a[763], n563.store());
+    let w3_4 = L::load(cpu, load(&a[626]));
+    let f3_1_t14 = w3_4 * f3_1_t3;
+    store(&a[764], f3_1_t14.store());
+    let f3_1_t7 = L::load(cpu, load(&a[629]));
+    let f3_1_t15 = f3_1_t1 * f3_1_t7;
+    store(&a[765], f3_1_t15.store());
+    let f3_1_t17 = w3_0 * f3_1_t3;
+    store(&a[766], f3_1_t17.store());
+    let f3_1_1 = f3_1_t10 + f3_1_t17;
+    store(&a[767], f3_1_1.store());
+    let f3_2_2 = f3_1_t12 + f3_1_t13;
+    store(&a[768], f3_2_2.store());
+    let adot3_1_t1 = ebar3_2 * f3_2_2;
+    store(&a[769], adot3_1_t1.store());
+    let f3_3_1 = f3_1_t11 - f3_1_t10;
+    store(&a[770], f3_3_1.store());
+    let f3_4_t2 = w3_0 * f3_1_t1;
+    store(&a[771], f3_4_t2.store());
+    let n621 = f3_1_t11 - f3_1_t17;
+    store(&a[772], n621.store());
+    let f3_5_t1 = f3_1_t1 * f3_1_t6;
+    let f3_5_t2 = L::c(cpu, 2.0) * (w3_2 * f3_1_t3);
+    store(&a[773], f3_5_t2.store());
+    let f3_5_1 = f3_5_t1 + (f3_5_t2 - f3_4_t2);
+    store(&a[774], f3_5_1.store());
+    let f3_5_t3 = L::c(cpu, 2.0) * f3_1_t8;
+    store(&a[775], f3_5_t3.store());
+    let f3_7_t1 = w3_4 * f3_1_t1;
+    store(&a[776], f3_7_t1.store());
+    let f3_8_t1 = f3_1_t3 * f3_1_t7;
+    store(&a[777], f3_8_t1.store());
+    let f3_8_4 = f3_5_t1 - (f3_4_t2 + f3_5_t2);
+    store(&a[778], f3_8_4.store());
+    let a3_1 = L::load(cpu, load(&a[256]));
+    let n3227 = a3_1 * f3_1_1;
+    store(&a[779], n3227.store());
 }
-/// Task 16 `wd_3..5+v_4..6+…`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 16 `wd_3..4+f_3^1..2,4,6,8..10`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -930,71 +976,60 @@ fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d4 = L::load(cpu, load(&a[52]));
-    let qd_d4 = L::load(cpu, load(&a[51]));
-    let qd4 = L::load(cpu, load(&a[49]));
-    let lambda4 = L::load(cpu, load(&a[160]));
-    let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
-    store(&a[784], qddr4.store());
-    let wd2_t3 = L::load(cpu, load(&a[564]));
-    let X3_02 = L::load(cpu, load(&a[480]));
-    let wd3_t4 = wd2_t3 * X3_02;
-    let qddr2 = L::load(cpu, load(&a[560]));
-    let X3_00 = L::load(cpu, load(&a[481]));
-    let wd3_t5 = qddr2 * X3_00;
-    let n503 = L::load(cpu, load(&a[551]));
-    let qdr3 = L::load(cpu, load(&a[516]));
-    let wd3_1 = qdr3.madd(n503, wd3_t4 + wd3_t5);
-    store(&a[785], wd3_1.store());
-    let v3_4 = L::load(cpu, load(&a[641]));
-    let sin_q2 = L::load(cpu, load(&a[464]));
-    let wd3_3 = qdr3
+    let v3_4 = L::load(cpu, load(&a[593]));
+    let qdr3 = L::load(cpu, load(&a[528]));
+    let n515 = L::load(cpu, load(&a[659]));
+    let n514 = L::load(cpu, load(&a[658]));
+    let wd3_3 = qdr3.madd(v3_4, (-L::c(cpu, 9.81)).madd(n515, n514));
+    let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
+    store(&a[784], f3_1_t5.store());
+    let wd3_1 = L::load(cpu, load(&a[673]));
+    let f3_1_t11 = L::load(cpu, load(&a[760]));
+    let f3_1_t10 = L::load(cpu, load(&a[759]));
+    let f3_2_1 = wd3_1 + (f3_1_t10 + f3_1_t11);
+    store(&a[785], f3_2_1.store());
+    let n621 = L::load(cpu, load(&a[772]));
+    let f3_4_0 = wd3_1 + n621;
+    store(&a[786], f3_4_0.store());
+    let f3_6_t3 = L::c(cpu, 2.0) * f3_1_t10;
+    let f3_1_t17 = L::load(cpu, load(&a[766]));
+    let f3_6_2 = wd3_1 + (f3_1_t17 + (f3_1_t11 + f3_6_t3));
+    store(&a[787], f3_6_2.store());
+    let w3_2 = L::load(cpu, load(&a[534]));
+    let f3_8_t2 = L::c(cpu, 2.0) * (w3_2 * f3_1_t5);
+    let f3_8_t1 = L::load(cpu, load(&a[777]));
+    let f3_1_t14 = L::load(cpu, load(&a[764]));
+    let f3_8_2 = f3_8_t2 - f3_1_t14 - f3_8_t1 - wd3_3;
+    store(&a[788], f3_8_2.store());
+    let f3_9_1 = wd3_3 + (f3_8_t1 + (f3_1_t14 - f3_8_t2));
+    store(&a[789], f3_9_1.store());
+    let f3_9_3 = wd3_1 + f3_6_t3;
+    store(&a[790], f3_9_3.store());
+    let f3_10_3 = wd3_3 - f3_8_t2;
+    store(&a[791], f3_10_3.store());
+    let qdr4 = L::load(cpu, load(&a[592]));
+    let v4_t3 = L::load(cpu, load(&a[675]));
+    let wd4_t2 = qdr4 * v4_t3;
+    store(&a[792], wd4_t2.store());
+    let X4_02 = L::load(cpu, load(&a[496]));
+    let X4_00 = L::load(cpu, load(&a[497]));
+    let n899 = L::load(cpu, load(&a[536]));
+    let wd4_t4 = L::c(cpu, 9.81)
+        .madd(n899, (-L::c(cpu, 0.0825)).madd(wd3_1 * X4_02, wd3_3 * X4_00));
+    store(&a[793], wd4_t4.store());
+    let wd4_3 = wd4_t4 - wd4_t2;
+    store(&a[794], wd4_3.store());
+    let n880 = L::load(cpu, load(&a[680]));
+    let n909 = L::load(cpu, load(&a[537]));
+    let wd4_4 = qdr4
         .madd(
-            v3_4,
-            (-L::c(cpu, 9.81))
-                .madd(
-                    sin_q2 * X3_00,
-                    L::c(cpu, 0.316).madd(wd3_t5, L::c(cpu, 0.316) * wd3_t4),
-                ),
+            n880,
+            L::c(cpu, 9.81)
+                .madd(n909, -(L::c(cpu, 0.0825).madd(wd3_1 * X4_00, wd3_3 * X4_02))),
         );
-    store(&a[786], wd3_3.store());
-    let v4_t1 = L::load(cpu, load(&a[554]));
-    let v4_t2 = L::load(cpu, load(&a[555]));
-    let v4_3 = v4_t1 - v4_t2;
-    store(&a[787], v4_3.store());
-    let wd4_2 = qddr4 - wd3_1;
-    store(&a[788], wd4_2.store());
-    let v5_t4 = L::load(cpu, load(&a[698]));
-    let sin_q5 = L::load(cpu, load(&a[624]));
-    let v4_1 = L::load(cpu, load(&a[553]));
-    let v5_t3 = L::load(cpu, load(&a[697]));
-    let X5_00 = L::load(cpu, load(&a[625]));
-    let v5_t6 = v4_3
-        .madd(
-            X5_00,
-            (-L::c(cpu, 0.384))
-                .madd(
-                    v5_t4,
-                    (-L::c(cpu, 0.0825)).madd(v4_1 * sin_q5, L::c(cpu, -0.384) * v5_t3),
-                ),
-        );
-    let v5_t7 = L::load(cpu, load(&a[650]));
-    let v5_3 = v5_t6 - v5_t7;
-    store(&a[789], v5_3.store());
-    let n1458 = v5_t7 - v5_t6;
-    store(&a[790], n1458.store());
-    let wd5_t4 = wd4_2 * sin_q5;
-    store(&a[791], wd5_t4.store());
-    let wd5_t7 = wd4_2 * X5_00;
-    store(&a[792], wd5_t7.store());
-    let X6_00 = L::load(cpu, load(&a[769]));
-    let v6_t3 = v5_3 * X6_00;
-    store(&a[793], v6_t3.store());
-    let X6_02 = L::load(cpu, load(&a[768]));
-    let n1923 = v5_3 * X6_02;
-    store(&a[794], n1923.store());
+    store(&a[795], wd4_4.store());
 }
-/// Task 17 `v_5..7+w_5..7+f_5^5,6^1,7^1,5+…`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 17 `f_3^1..9+F_3+…`: 69 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1009,67 +1044,123 @@ fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d7 = L::load(cpu, load(&a[99]));
-    let q_d7 = L::load(cpu, load(&a[98]));
-    let q7 = L::load(cpu, load(&a[96]));
-    let lambda7 = L::load(cpu, load(&a[208]));
-    let qdr7 = (-lambda7).madd(q7 - q_d7, qd_d7);
-    store(&a[800], qdr7.store());
-    let qd7 = L::load(cpu, load(&a[97]));
-    let s7 = qd7 - qdr7;
-    store(&a[801], s7.store());
-    let v5_t1 = L::load(cpu, load(&a[695]));
-    let v5_t2 = L::load(cpu, load(&a[696]));
-    let v5_0 = v5_t1 - v5_t2;
-    store(&a[802], v5_0.store());
-    let w5_t1 = L::load(cpu, load(&a[701]));
-    let w5_t2 = L::load(cpu, load(&a[652]));
-    let w5_0 = w5_t1 - w5_t2;
-    store(&a[803], w5_0.store());
-    let qdr5 = L::load(cpu, load(&a[448]));
-    let w4_1 = L::load(cpu, load(&a[643]));
-    let w5_2 = qdr5 + w4_1;
-    store(&a[804], w5_2.store());
-    let e5_0 = v5_0 - w5_0;
-    store(&a[805], e5_0.store());
-    let f5_1_t3 = L::load(cpu, load(&a[704]));
-    let n1621 = w5_2 * f5_1_t3;
-    store(&a[806], n1621.store());
-    let X6_00 = L::load(cpu, load(&a[769]));
-    let X6_02 = L::load(cpu, load(&a[768]));
-    let v5_2 = L::load(cpu, load(&a[700]));
-    let v6_0 = v5_2.madd(X6_02, v5_0 * X6_00);
-    store(&a[807], v6_0.store());
-    let v6_t1 = v5_0 * X6_02;
-    let v6_t2 = v5_2 * X6_00;
-    let v6_1 = v6_t2 - v6_t1;
-    store(&a[808], v6_1.store());
-    let w6_0 = w5_2.madd(X6_02, w5_0 * X6_00);
-    store(&a[809], w6_0.store());
-    let w6_t1 = w5_0 * X6_02;
-    let w6_t2 = w5_2 * X6_00;
-    let w6_1 = w6_t2 - w6_t1;
-    store(&a[810], w6_1.store());
-    let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
-    store(&a[811], f6_1_t1.store());
-    let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
-    store(&a[812], f6_1_t2.store());
-    let f6_1_t7 = w6_t1 - w6_t2;
-    store(&a[813], f6_1_t7.store());
-    let f6_1_t13 = f6_1_t1 * f6_1_t7;
-    store(&a[814], f6_1_t13.store());
-    let f6_1_t14 = w6_0 * f6_1_t2;
-    store(&a[815], f6_1_t14.store());
-    let v7_2 = qd7 + (v6_t1 - v6_t2);
-    store(&a[816], v7_2.store());
-    let w7_2 = qdr7 + f6_1_t7;
-    store(&a[817], w7_2.store());
-    let f7_1_t3 = L::c(cpu, 0.5) * v7_2;
-    store(&a[818], f7_1_t3.store());
-    let f7_5_t2 = L::c(cpu, 2.0) * (w7_2 * f7_1_t3);
-    store(&a[819], f7_5_t2.store());
+    let w3_1 = L::load(cpu, load(&a[594]));
+    let v3_1 = L::load(cpu, load(&a[563]));
+    let ebar3_1 = w3_1 - v3_1;
+    store(&a[800], ebar3_1.store());
+    let w3_0 = L::load(cpu, load(&a[625]));
+    let f3_1_t5 = L::load(cpu, load(&a[784]));
+    let f3_1_t16 = w3_0 * f3_1_t5;
+    let wd3_0 = L::load(cpu, load(&a[661]));
+    let n556 = L::load(cpu, load(&a[758]));
+    let f3_1_0 = wd3_0 + n556;
+    store(&a[801], f3_1_0.store());
+    let f3_1_t8 = L::load(cpu, load(&a[756]));
+    let f3_1_t9 = L::load(cpu, load(&a[757]));
+    let f3_3_0 = f3_1_t8 + f3_1_t9;
+    store(&a[802], f3_3_0.store());
+    let wd3_2 = L::load(cpu, load(&a[660]));
+    let n563 = L::load(cpu, load(&a[763]));
+    let f3_3_2 = wd3_2 + n563;
+    store(&a[803], f3_3_2.store());
+    let f3_1_t2 = L::load(cpu, load(&a[754]));
+    let f3_4_t1 = w3_1 * f3_1_t2;
+    let f3_4_t3 = L::c(cpu, 2.0) * f3_4_t1;
+    store(&a[804], f3_4_t3.store());
+    let f3_4_1 = L::c(cpu, 2.0).madd(f3_1_t9, wd3_0);
+    store(&a[805], f3_4_1.store());
+    let f3_1_t13 = L::load(cpu, load(&a[762]));
+    let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t13, wd3_2);
+    store(&a[806], f3_5_0.store());
+    let f3_5_t3 = L::load(cpu, load(&a[775]));
+    let f3_5_2 = wd3_0 - f3_5_t3;
+    store(&a[807], f3_5_2.store());
+    let f3_1_t6 = L::load(cpu, load(&a[755]));
+    let f3_6_t1 = f3_1_t2 * f3_1_t6;
+    let f3_5_t2 = L::load(cpu, load(&a[773]));
+    let f3_6_0 = f3_4_t3 - f3_5_t2;
+    store(&a[808], f3_6_0.store());
+    let f3_1_t12 = L::load(cpu, load(&a[761]));
+    let f3_6_t2 = L::c(cpu, 2.0) * f3_1_t12;
+    let f3_6_1 = wd3_2 + (f3_6_t1 + (f3_1_t13 - f3_6_t2));
+    store(&a[809], f3_6_1.store());
+    let f3_7_3 = L::c(cpu, -2.0).madd(f3_4_t1, -f3_5_t2);
+    store(&a[810], f3_7_3.store());
+    let f3_1_t4 = L::load(cpu, load(&a[628]));
+    let f3_7_t2 = L::c(cpu, 2.0) * (w3_1 * f3_1_t4);
+    let f3_7_t1 = L::load(cpu, load(&a[776]));
+    let f3_1_t15 = L::load(cpu, load(&a[765]));
+    let f2_9_0 = L::load(cpu, load(&a[657]));
+    let f3_7_1 = f3_1_t5.madd(f3_1_t6, f3_7_t2 - f3_1_t15 - f3_1_t16 - f3_7_t1) - f2_9_0;
+    let f3_7_4 = wd3_2 + (f3_1_t13 - f3_6_t1);
+    store(&a[811], f3_7_4.store());
+    let n705 = ebar3_1 * f3_7_1;
+    store(&a[812], n705.store());
+    let f3_9_2 = f3_1_t4.madd(f3_1_t6, w3_0 * f3_1_t4);
+    store(&a[813], f3_9_2.store());
+    let f3_8_0 = f2_9_0
+        + (f3_7_t1 + (L::c(cpu, 2.0).madd(f3_1_t16, f3_1_t15 - f3_7_t2)));
+    store(&a[814], f3_8_0.store());
+    let f3_8_3 = f3_6_t2 - wd3_2;
+    store(&a[815], f3_8_3.store());
+    let f3_9_4 = f3_5_t3 - wd3_0;
+    store(&a[816], f3_9_4.store());
+    let a3_5 = L::load(cpu, load(&a[260]));
+    let f3_4_0 = L::load(cpu, load(&a[786]));
+    let a3_4 = L::load(cpu, load(&a[259]));
+    let a3_3 = L::load(cpu, load(&a[258]));
+    let a3_2 = L::load(cpu, load(&a[257]));
+    let a3_1 = L::load(cpu, load(&a[256]));
+    let a3_6 = L::load(cpu, load(&a[261]));
+    let n3258 = a3_6
+        .madd(
+            f3_6_0,
+            a3_5
+                .madd(
+                    f3_5_0,
+                    a3_4
+                        .madd(
+                            f3_4_0,
+                            a3_3.madd(f3_3_0, (-a3_2).madd(f3_3_0, a3_1 * f3_1_0)),
+                        ),
+                ),
+        );
+    store(&a[817], n3258.store());
+    let a3_7 = L::load(cpu, load(&a[262]));
+    let n3264 = a3_7 * f3_7_4;
+    store(&a[818], n3264.store());
+    let a3_8 = L::load(cpu, load(&a[263]));
+    let f3_5_1 = L::load(cpu, load(&a[774]));
+    let f3_3_1 = L::load(cpu, load(&a[770]));
+    let f3_2_1 = L::load(cpu, load(&a[785]));
+    let n3227 = L::load(cpu, load(&a[779]));
+    let f3_9_1 = L::load(cpu, load(&a[789]));
+    let a3_9 = L::load(cpu, load(&a[264]));
+    let n3288 = a3_9
+        .madd(
+            f3_9_1,
+            (-a3_8)
+                .madd(
+                    f3_9_2,
+                    a3_7
+                        .madd(
+                            f3_7_1,
+                            a3_6
+                                .madd(
+                                    f3_6_1,
+                                    a3_5
+                                        .madd(
+                                            f3_5_1,
+                                            a3_4
+                                                .madd(f3_4_1, a3_3.madd(f3_3_1, a3_2.madd(f3_2_1, n3227))),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[819], n3288.store());
 }
-/// Task 18 `f_3^1..4,6,8..10+F_3`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 18 `adot_3^7..10+…`: 42 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1084,52 +1175,73 @@ fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f3_1_t3 = L::load(cpu, load(&a[739]));
-    let f3_1_t6 = L::load(cpu, load(&a[740]));
-    let f3_1_t11 = f3_1_t3 * f3_1_t6;
-    let w3_4 = L::load(cpu, load(&a[657]));
-    let f3_1_t14 = w3_4 * f3_1_t3;
-    let w3_2 = L::load(cpu, load(&a[525]));
-    let f3_1_t4 = L::load(cpu, load(&a[660]));
-    let n578 = w3_2 * f3_1_t4;
-    store(&a[832], n578.store());
-    let w3_0 = L::load(cpu, load(&a[521]));
-    let f3_1_t17 = w3_0 * f3_1_t3;
-    let f3_1_t10 = L::load(cpu, load(&a[741]));
-    let f3_1_1 = f3_1_t10 + f3_1_t17;
-    store(&a[833], f3_1_1.store());
-    let wd3_1 = L::load(cpu, load(&a[785]));
-    let f3_2_1 = wd3_1 + (f3_1_t10 + f3_1_t11);
-    store(&a[834], f3_2_1.store());
-    let f3_3_1 = f3_1_t11 - f3_1_t10;
-    store(&a[835], f3_3_1.store());
-    let f3_4_0 = wd3_1 + (f3_1_t11 - f3_1_t17);
-    store(&a[836], f3_4_0.store());
-    let f3_6_t3 = L::c(cpu, 2.0) * f3_1_t10;
-    let f3_6_2 = wd3_1 + (f3_1_t17 + (f3_1_t11 + f3_6_t3));
-    store(&a[837], f3_6_2.store());
-    let f3_1_t7 = L::load(cpu, load(&a[662]));
-    let f3_8_t1 = f3_1_t3 * f3_1_t7;
-    let f3_9_2 = f3_1_t4.madd(f3_1_t6, w3_0 * f3_1_t4);
-    store(&a[838], f3_9_2.store());
-    let f3_1_t5 = L::load(cpu, load(&a[661]));
-    let f3_8_t2 = L::c(cpu, 2.0) * (w3_2 * f3_1_t5);
-    let wd3_3 = L::load(cpu, load(&a[786]));
-    let f3_8_2 = f3_8_t2 - f3_1_t14 - f3_8_t1 - wd3_3;
-    store(&a[839], f3_8_2.store());
-    let f3_9_1 = wd3_3 + (f3_8_t1 + (f3_1_t14 - f3_8_t2));
-    store(&a[840], f3_9_1.store());
-    let f3_9_3 = wd3_1 + f3_6_t3;
-    store(&a[841], f3_9_3.store());
-    let f3_10_3 = wd3_3 - f3_8_t2;
-    store(&a[842], f3_10_3.store());
-    let a3_2 = L::load(cpu, load(&a[257]));
-    let a3_1 = L::load(cpu, load(&a[256]));
-    let a3_3 = L::load(cpu, load(&a[258]));
-    let n3299 = a3_3.madd(f3_3_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1));
-    store(&a[843], n3299.store());
+    let w3_3 = L::load(cpu, load(&a[595]));
+    let v3_3 = L::load(cpu, load(&a[624]));
+    let ebar3_3 = w3_3 - v3_3;
+    let f3_1_t4 = L::load(cpu, load(&a[628]));
+    let w3_2 = L::load(cpu, load(&a[534]));
+    let f3_7_t3 = L::c(cpu, 2.0) * (w3_2 * f3_1_t4);
+    let wd3_4 = L::load(cpu, load(&a[662]));
+    let f3_7_2 = wd3_4 + f3_7_t3;
+    store(&a[832], f3_7_2.store());
+    let p3_7 = L::load(cpu, load(&a[152]));
+    let f3_7_4 = L::load(cpu, load(&a[811]));
+    let ebar3_4 = L::load(cpu, load(&a[663]));
+    let f3_7_3 = L::load(cpu, load(&a[810]));
+    let ebar3_2 = L::load(cpu, load(&a[753]));
+    let n705 = L::load(cpu, load(&a[812]));
+    let adot3_7 = p3_7
+        * (ebar3_4.madd(f3_7_4, ebar3_3.madd(f3_7_3, ebar3_2.madd(f3_7_2, n705))));
+    store(&a[375], adot3_7.store());
+    let p3_8 = L::load(cpu, load(&a[153]));
+    let f3_8_4 = L::load(cpu, load(&a[778]));
+    let f3_8_3 = L::load(cpu, load(&a[815]));
+    let f3_8_2 = L::load(cpu, load(&a[788]));
+    let f3_9_2 = L::load(cpu, load(&a[813]));
+    let ebar3_1 = L::load(cpu, load(&a[800]));
+    let f3_8_0 = L::load(cpu, load(&a[814]));
+    let ebar3_0 = L::load(cpu, load(&a[752]));
+    let adot3_8 = p3_8
+        * (ebar3_4
+            .madd(
+                f3_8_4,
+                ebar3_3
+                    .madd(
+                        f3_8_3,
+                        ebar3_2.madd(f3_8_2, (-ebar3_1).madd(f3_9_2, ebar3_0 * f3_8_0)),
+                    ),
+            ));
+    store(&a[376], adot3_8.store());
+    let f3_9_t1 = L::load(cpu, load(&a[664]));
+    let f3_9_0 = f3_9_t1 - f3_7_t3;
+    let p3_9 = L::load(cpu, load(&a[154]));
+    let f3_9_4 = L::load(cpu, load(&a[816]));
+    let f3_9_3 = L::load(cpu, load(&a[790]));
+    let f3_9_1 = L::load(cpu, load(&a[789]));
+    let adot3_9 = p3_9
+        * (ebar3_4
+            .madd(
+                f3_9_4,
+                ebar3_3
+                    .madd(
+                        f3_9_3,
+                        ebar3_2.madd(f3_9_2, ebar3_1.madd(f3_9_1, ebar3_0 * f3_9_0)),
+                    ),
+            ));
+    store(&a[377], adot3_9.store());
+    let p3_10 = L::load(cpu, load(&a[155]));
+    let f3_10_3 = L::load(cpu, load(&a[791]));
+    let f3_10_2 = L::load(cpu, load(&a[630]));
+    let adot3_10 = p3_10
+        * (ebar3_4.madd(f3_7_2, ebar3_3.madd(f3_10_3, ebar3_2 * f3_10_2)));
+    store(&a[378], adot3_10.store());
+    let a3_8 = L::load(cpu, load(&a[263]));
+    let n3258 = L::load(cpu, load(&a[817]));
+    let a3_9 = L::load(cpu, load(&a[264]));
+    let n3287 = a3_9.madd(f3_9_0, a3_8.madd(f3_8_0, n3258));
+    store(&a[833], n3287.store());
 }
-/// Task 19 `f_3^7,9..10+adot_3^7,10+F_3+…`: 58 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 19 `adot_3^1..6+F_3+…`: 54 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1144,75 +1256,62 @@ fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd3_t6 = L::load(cpu, load(&a[659]));
-    let wd3_t1 = L::load(cpu, load(&a[658]));
-    let wd3_4 = wd3_t6 - wd3_t1;
-    let v3_3 = L::load(cpu, load(&a[549]));
-    let w3_3 = L::load(cpu, load(&a[688]));
-    let e3_3 = v3_3 - w3_3;
-    store(&a[848], e3_3.store());
-    let v3_4 = L::load(cpu, load(&a[641]));
-    let w3_4 = L::load(cpu, load(&a[657]));
-    let e3_4 = v3_4 - w3_4;
-    store(&a[849], e3_4.store());
-    let n578 = L::load(cpu, load(&a[832]));
-    let f3_7_t3 = L::c(cpu, 2.0) * n578;
-    let f3_7_2 = wd3_4 + f3_7_t3;
-    store(&a[850], f3_7_2.store());
-    let e3_2 = L::load(cpu, load(&a[738]));
-    let n719 = L::load(cpu, load(&a[756]));
-    let f3_7_3 = L::load(cpu, load(&a[753]));
-    let n723 = e3_3.madd(f3_7_3, e3_2.madd(f3_7_2, n719));
-    store(&a[851], n723.store());
-    let f3_9_t1 = L::load(cpu, load(&a[663]));
-    let f3_9_0 = f3_9_t1 - f3_7_t3;
-    store(&a[852], f3_9_0.store());
-    let f3_1_t4 = L::load(cpu, load(&a[660]));
-    let f3_1_t7 = L::load(cpu, load(&a[662]));
-    let f3_10_2 = f3_1_t4.madd(f3_1_t7, w3_4 * f3_1_t4);
-    let f3_10_3 = L::load(cpu, load(&a[842]));
-    let p3_10 = L::load(cpu, load(&a[155]));
-    let adot3_10 = -(p3_10 * (e3_4.madd(f3_7_2, e3_3.madd(f3_10_3, e3_2 * f3_10_2))));
-    store(&a[378], adot3_10.store());
-    let f3_9_2 = L::load(cpu, load(&a[838]));
-    let a3_8 = L::load(cpu, load(&a[263]));
-    let f3_7_1 = L::load(cpu, load(&a[754]));
-    let a3_7 = L::load(cpu, load(&a[262]));
-    let f3_6_1 = L::load(cpu, load(&a[752]));
-    let a3_6 = L::load(cpu, load(&a[261]));
-    let f3_5_1 = L::load(cpu, load(&a[748]));
-    let a3_5 = L::load(cpu, load(&a[260]));
-    let f3_4_1 = L::load(cpu, load(&a[747]));
-    let a3_4 = L::load(cpu, load(&a[259]));
-    let n3299 = L::load(cpu, load(&a[843]));
-    let f3_9_1 = L::load(cpu, load(&a[840]));
+    let p3_1 = L::load(cpu, load(&a[146]));
+    let adot3_1_t1 = L::load(cpu, load(&a[769]));
+    let f3_1_1 = L::load(cpu, load(&a[767]));
+    let ebar3_1 = L::load(cpu, load(&a[800]));
+    let f3_1_0 = L::load(cpu, load(&a[801]));
+    let ebar3_0 = L::load(cpu, load(&a[752]));
+    let adot3_1 = p3_1 * (ebar3_1.madd(f3_1_1, ebar3_0 * f3_1_0) - adot3_1_t1);
+    store(&a[369], adot3_1.store());
+    let f3_3_0 = L::load(cpu, load(&a[802]));
+    let adot3_2_t1 = ebar3_0 * f3_3_0;
+    let p3_2 = L::load(cpu, load(&a[147]));
+    let f3_2_1 = L::load(cpu, load(&a[785]));
+    let adot3_2 = p3_2 * (adot3_1_t1 + (ebar3_1.madd(f3_2_1, -adot3_2_t1)));
+    store(&a[370], adot3_2.store());
+    let p3_3 = L::load(cpu, load(&a[148]));
+    let f3_3_2 = L::load(cpu, load(&a[803]));
+    let ebar3_2 = L::load(cpu, load(&a[753]));
+    let f3_3_1 = L::load(cpu, load(&a[770]));
+    let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, ebar3_1.madd(f3_3_1, adot3_2_t1)));
+    store(&a[371], adot3_3.store());
+    let f3_4_t2 = L::load(cpu, load(&a[771]));
+    let f3_4_t3 = L::load(cpu, load(&a[804]));
+    let f3_4_2 = L::c(cpu, 2.0).madd(f3_4_t2, -f3_4_t3);
+    let p3_4 = L::load(cpu, load(&a[149]));
+    let f3_4_1 = L::load(cpu, load(&a[805]));
+    let f3_4_0 = L::load(cpu, load(&a[786]));
+    let adot3_4 = p3_4 * (ebar3_2.madd(f3_4_2, ebar3_1.madd(f3_4_1, ebar3_0 * f3_4_0)));
+    store(&a[372], adot3_4.store());
+    let p3_5 = L::load(cpu, load(&a[150]));
+    let f3_5_2 = L::load(cpu, load(&a[807]));
+    let f3_5_1 = L::load(cpu, load(&a[774]));
+    let f3_5_0 = L::load(cpu, load(&a[806]));
+    let adot3_5 = p3_5 * (ebar3_2.madd(f3_5_2, ebar3_1.madd(f3_5_1, ebar3_0 * f3_5_0)));
+    store(&a[373], adot3_5.store());
+    let p3_6 = L::load(cpu, load(&a[151]));
+    let f3_6_2 = L::load(cpu, load(&a[787]));
+    let f3_6_1 = L::load(cpu, load(&a[809]));
+    let f3_6_0 = L::load(cpu, load(&a[808]));
+    let adot3_6 = p3_6 * (ebar3_2.madd(f3_6_2, ebar3_1.madd(f3_6_1, ebar3_0 * f3_6_0)));
+    store(&a[374], adot3_6.store());
+    let f3_9_2 = L::load(cpu, load(&a[813]));
     let a3_9 = L::load(cpu, load(&a[264]));
-    let n3346 = a3_9
-        .madd(
-            f3_9_1,
-            (-a3_8)
-                .madd(
-                    f3_9_2,
-                    a3_7
-                        .madd(
-                            f3_7_1,
-                            a3_6
-                                .madd(f3_6_1, a3_5.madd(f3_5_1, a3_4.madd(f3_4_1, n3299))),
-                        ),
-                ),
-        );
-    store(&a[853], n3346.store());
-    let f3_8_2 = L::load(cpu, load(&a[839]));
-    let f3_6_2 = L::load(cpu, load(&a[837]));
-    let f3_5_2 = L::load(cpu, load(&a[750]));
-    let f3_4_2 = L::load(cpu, load(&a[746]));
-    let f3_3_2 = L::load(cpu, load(&a[745]));
+    let f3_8_2 = L::load(cpu, load(&a[788]));
+    let a3_8 = L::load(cpu, load(&a[263]));
+    let f3_7_2 = L::load(cpu, load(&a[832]));
+    let a3_7 = L::load(cpu, load(&a[262]));
+    let a3_6 = L::load(cpu, load(&a[261]));
+    let a3_5 = L::load(cpu, load(&a[260]));
+    let a3_4 = L::load(cpu, load(&a[259]));
     let a3_3 = L::load(cpu, load(&a[258]));
-    let f3_2_2 = L::load(cpu, load(&a[742]));
+    let f3_2_2 = L::load(cpu, load(&a[768]));
     let a3_1 = L::load(cpu, load(&a[256]));
     let a3_2 = L::load(cpu, load(&a[257]));
+    let f3_10_2 = L::load(cpu, load(&a[630]));
     let a3_10 = L::load(cpu, load(&a[265]));
-    let n3355 = a3_10
+    let n3297 = a3_10
         .madd(
             f3_10_2,
             a3_9
@@ -1241,13 +1340,9 @@ fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[854], n3355.store());
-    let f3_9_3 = L::load(cpu, load(&a[841]));
-    let f3_8_3 = L::load(cpu, load(&a[759]));
-    let n3356 = a3_10.madd(f3_10_3, a3_9.madd(f3_9_3, a3_8.madd(f3_8_3, a3_7 * f3_7_3)));
-    store(&a[855], n3356.store());
+    store(&a[848], n3297.store());
 }
-/// Task 20 `adot_3^1..6`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 20 `f_4^1,4,7..10+…`: 42 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1262,47 +1357,72 @@ fn task_20_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let e3_2 = L::load(cpu, load(&a[738]));
-    let f3_2_2 = L::load(cpu, load(&a[742]));
-    let adot3_1_t1 = e3_2 * f3_2_2;
-    let f3_1_1 = L::load(cpu, load(&a[833]));
-    let e3_1 = L::load(cpu, load(&a[737]));
-    let n594 = L::load(cpu, load(&a[743]));
-    let p3_1 = L::load(cpu, load(&a[146]));
-    let adot3_1 = -(p3_1 * (e3_1.madd(f3_1_1, n594) - adot3_1_t1));
-    store(&a[369], adot3_1.store());
-    let e3_0 = L::load(cpu, load(&a[736]));
-    let f3_3_0 = L::load(cpu, load(&a[744]));
-    let adot3_2_t1 = e3_0 * f3_3_0;
-    let f3_2_1 = L::load(cpu, load(&a[834]));
-    let p3_2 = L::load(cpu, load(&a[147]));
-    let adot3_2 = -(p3_2 * (adot3_1_t1 + (e3_1.madd(f3_2_1, -adot3_2_t1))));
-    store(&a[370], adot3_2.store());
-    let f3_3_2 = L::load(cpu, load(&a[745]));
-    let f3_3_1 = L::load(cpu, load(&a[835]));
-    let p3_3 = L::load(cpu, load(&a[148]));
-    let adot3_3 = -(p3_3 * (e3_2.madd(f3_3_2, e3_1.madd(f3_3_1, adot3_2_t1))));
-    store(&a[371], adot3_3.store());
-    let f3_4_2 = L::load(cpu, load(&a[746]));
-    let f3_4_1 = L::load(cpu, load(&a[747]));
-    let f3_4_0 = L::load(cpu, load(&a[836]));
-    let p3_4 = L::load(cpu, load(&a[149]));
-    let adot3_4 = -(p3_4 * (e3_2.madd(f3_4_2, e3_1.madd(f3_4_1, e3_0 * f3_4_0))));
-    store(&a[372], adot3_4.store());
-    let f3_5_2 = L::load(cpu, load(&a[750]));
-    let f3_5_1 = L::load(cpu, load(&a[748]));
-    let f3_5_0 = L::load(cpu, load(&a[749]));
-    let p3_5 = L::load(cpu, load(&a[150]));
-    let adot3_5 = -(p3_5 * (e3_2.madd(f3_5_2, e3_1.madd(f3_5_1, e3_0 * f3_5_0))));
-    store(&a[373], adot3_5.store());
-    let f3_6_2 = L::load(cpu, load(&a[837]));
-    let f3_6_1 = L::load(cpu, load(&a[752]));
-    let f3_6_0 = L::load(cpu, load(&a[751]));
-    let p3_6 = L::load(cpu, load(&a[151]));
-    let adot3_6 = -(p3_6 * (e3_2.madd(f3_6_2, e3_1.madd(f3_6_1, e3_0 * f3_6_0))));
-    store(&a[374], adot3_6.store());
+    let v4_t3 = L::load(cpu, load(&a[675]));
+    let v4_4 = -v4_t3;
+    let w4_0 = L::load(cpu, load(&a[633]));
+    let v4_0 = L::load(cpu, load(&a[520]));
+    let ebar4_0 = w4_0 - v4_0;
+    store(&a[864], ebar4_0.store());
+    let w4_2 = L::load(cpu, load(&a[601]));
+    let v4_2 = L::load(cpu, load(&a[571]));
+    let ebar4_2 = w4_2 - v4_2;
+    store(&a[865], ebar4_2.store());
+    let w4_3 = L::load(cpu, load(&a[678]));
+    let v4_3 = L::load(cpu, load(&a[674]));
+    let ebar4_3 = w4_3 - v4_3;
+    store(&a[866], ebar4_3.store());
+    let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
+    store(&a[867], f4_1_t1.store());
+    let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
+    store(&a[868], f4_1_t4.store());
+    let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
+    store(&a[869], f4_1_t5.store());
+    let v4_5 = L::load(cpu, load(&a[597]));
+    let f4_1_t6 = L::c(cpu, 0.5) * v4_5;
+    store(&a[870], f4_1_t6.store());
+    let w4_t6 = L::load(cpu, load(&a[535]));
+    let f3_1_t7 = L::load(cpu, load(&a[629]));
+    let f4_1_t9 = w4_t6 - f3_1_t7;
+    store(&a[871], f4_1_t9.store());
+    let w4_t4 = L::load(cpu, load(&a[677]));
+    let w4_t3 = L::load(cpu, load(&a[676]));
+    let f4_1_t10 = w4_t4 - w4_t3;
+    store(&a[872], f4_1_t10.store());
+    let f4_1_t3 = L::load(cpu, load(&a[572]));
+    let f4_1_t21 = f4_1_t3 * f4_1_t10;
+    let w4_5 = L::load(cpu, load(&a[635]));
+    let f4_1_t22 = w4_5.madd(f4_1_t1, f4_1_t21);
+    let f4_1_t23 = w4_2 * f4_1_t4;
+    let f4_4_t2 = w4_0 * f4_1_t1;
+    store(&a[873], f4_4_t2.store());
+    let f4_7_t1 = w4_2 * f4_1_t6;
+    let f4_1_t8 = L::load(cpu, load(&a[636]));
+    let f4_7_t2 = f4_1_t5 * f4_1_t8;
+    let f4_7_t3 = f4_1_t1 * f4_1_t9;
+    let f4_1_t7 = L::load(cpu, load(&a[602]));
+    let f4_7_t4 = f4_1_t6 * f4_1_t7;
+    let w4_1 = L::load(cpu, load(&a[634]));
+    let f4_7_t5 = w4_1 * f4_1_t5;
+    let f4_7_0 = f4_7_t5 + (f4_7_t2 - f4_7_t1 - f4_7_t4);
+    store(&a[874], f4_7_0.store());
+    let f4_7_t10 = L::c(cpu, 2.0) * f4_1_t23;
+    let f4_7_t11 = L::c(cpu, 2.0) * (w4_0 * f4_1_t6);
+    let n1127 = f4_7_t3 + (f4_1_t22 + f4_7_t10 - f4_7_t11);
+    store(&a[875], n1127.store());
+    let f4_8_1 = f4_7_t1 + f4_7_t4;
+    store(&a[876], f4_8_1.store());
+    let f4_9_t1 = f4_7_t2 + f4_7_t5;
+    store(&a[877], f4_9_t1.store());
+    let n1255 = f4_7_t11 - (f4_1_t22 + f4_1_t23) - f4_7_t3;
+    store(&a[878], n1255.store());
+    let f4_10_0 = f4_1_t5.madd(f4_1_t9, w4_5 * f4_1_t5);
+    store(&a[879], f4_10_0.store());
+    let f4_10_1 = f4_1_t6.madd(f4_1_t10, w4_3 * f4_1_t6);
+    store(&a[880], f4_10_1.store());
+    let n1316 = f4_1_t21 + f4_7_t10 - f4_7_t11;
+    store(&a[881], n1316.store());
 }
-/// Task 21 `adot_3^8..9+F_3`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 21 `X_6`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1317,57 +1437,14 @@ fn task_21_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f3_8_4 = L::load(cpu, load(&a[757]));
-    let e3_4 = L::load(cpu, load(&a[849]));
-    let f3_8_3 = L::load(cpu, load(&a[759]));
-    let e3_3 = L::load(cpu, load(&a[848]));
-    let f3_8_2 = L::load(cpu, load(&a[839]));
-    let e3_2 = L::load(cpu, load(&a[738]));
-    let f3_9_2 = L::load(cpu, load(&a[838]));
-    let e3_1 = L::load(cpu, load(&a[737]));
-    let f3_8_0 = L::load(cpu, load(&a[758]));
-    let e3_0 = L::load(cpu, load(&a[736]));
-    let p3_8 = L::load(cpu, load(&a[153]));
-    let adot3_8 = -(p3_8
-        * (e3_4
-            .madd(
-                f3_8_4,
-                e3_3.madd(f3_8_3, e3_2.madd(f3_8_2, (-e3_1).madd(f3_9_2, e3_0 * f3_8_0))),
-            )));
-    store(&a[376], adot3_8.store());
-    let f3_9_4 = L::load(cpu, load(&a[760]));
-    let f3_9_3 = L::load(cpu, load(&a[841]));
-    let f3_9_1 = L::load(cpu, load(&a[840]));
-    let f3_9_0 = L::load(cpu, load(&a[852]));
-    let p3_9 = L::load(cpu, load(&a[154]));
-    let adot3_9 = -(p3_9
-        * (e3_4
-            .madd(
-                f3_9_4,
-                e3_3.madd(f3_9_3, e3_2.madd(f3_9_2, e3_1.madd(f3_9_1, e3_0 * f3_9_0))),
-            )));
-    store(&a[377], adot3_9.store());
-    let a3_8 = L::load(cpu, load(&a[263]));
-    let f3_6_0 = L::load(cpu, load(&a[751]));
-    let a3_6 = L::load(cpu, load(&a[261]));
-    let f3_5_0 = L::load(cpu, load(&a[749]));
-    let a3_5 = L::load(cpu, load(&a[260]));
-    let f3_4_0 = L::load(cpu, load(&a[836]));
-    let a3_4 = L::load(cpu, load(&a[259]));
-    let n3298 = L::load(cpu, load(&a[761]));
-    let a3_9 = L::load(cpu, load(&a[264]));
-    let n3345 = a3_9
-        .madd(
-            f3_9_0,
-            a3_8
-                .madd(
-                    f3_8_0,
-                    a3_6.madd(f3_6_0, a3_5.madd(f3_5_0, a3_4.madd(f3_4_0, n3298))),
-                ),
-        );
-    store(&a[864], n3345.store());
+    let q6 = L::load(cpu, load(&a[80]));
+    let sincos_q6 = q6.sin_cos();
+    let X6_02 = sincos_q6.0;
+    store(&a[896], X6_02.store());
+    let X6_00 = sincos_q6.1;
+    store(&a[897], X6_00.store());
 }
-/// Task 22 `w_4..6+wd_4..5+f_4^1,5..6,10,5^1+v_5..6+…`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 22 `v_5..7+w_5..7+f_5^1,5,7,6^1,7^1+…`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1382,69 +1459,70 @@ fn task_22_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_t3 = L::load(cpu, load(&a[691]));
-    let w4_t4 = L::load(cpu, load(&a[692]));
-    let w4_3 = w4_t3 - w4_t4;
-    store(&a[880], w4_3.store());
-    let n885 = L::load(cpu, load(&a[694]));
-    let n883 = L::load(cpu, load(&a[693]));
-    let w4_t5 = L::c(cpu, 0.0825).madd(n883, n885);
-    let v4_1 = L::load(cpu, load(&a[553]));
-    let qdr4 = L::load(cpu, load(&a[640]));
-    let X4_02 = L::load(cpu, load(&a[496]));
-    let wd3_2 = L::load(cpu, load(&a[568]));
-    let X4_00 = L::load(cpu, load(&a[497]));
-    let wd3_0 = L::load(cpu, load(&a[569]));
-    let wd4_0 = qdr4.madd(v4_1, wd3_2.madd(X4_02, wd3_0 * X4_00));
-    store(&a[881], wd4_0.store());
-    let v4_t3 = L::load(cpu, load(&a[556]));
-    let e4_4 = w4_t5 - v4_t3;
-    store(&a[882], e4_4.store());
-    let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
-    store(&a[883], f4_1_t2.store());
-    let v4_2 = L::load(cpu, load(&a[689]));
-    let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
-    store(&a[884], f4_1_t3.store());
-    let f4_1_t10 = w4_t4 - w4_t3;
-    store(&a[885], f4_1_t10.store());
-    let f4_1_t21 = f4_1_t3 * f4_1_t10;
-    store(&a[886], f4_1_t21.store());
-    let f4_1_t8 = L::load(cpu, load(&a[648]));
-    let f4_5_t2 = f4_1_t3 * f4_1_t8;
-    store(&a[887], f4_5_t2.store());
-    let f4_1_t7 = L::load(cpu, load(&a[647]));
-    let f4_6_t1 = f4_1_t3 * f4_1_t7;
-    store(&a[888], f4_6_t1.store());
-    let f4_1_t6 = L::load(cpu, load(&a[646]));
-    let f4_10_1 = f4_1_t6.madd(f4_1_t10, w4_3 * f4_1_t6);
-    store(&a[889], f4_10_1.store());
-    let v5_t10 = L::c(cpu, 0.0825).madd(v4_2, v4_t3);
-    store(&a[890], v5_t10.store());
-    let v5_5 = -v5_t10;
-    let w4_2 = L::load(cpu, load(&a[644]));
-    let w5_t10 = L::c(cpu, 0.0825).madd(w4_2, w4_t5);
-    store(&a[891], w5_t10.store());
-    let X5_00 = L::load(cpu, load(&a[625]));
-    let wd5_t3 = wd4_0 * X5_00;
-    store(&a[892], wd5_t3.store());
-    let sin_q5 = L::load(cpu, load(&a[624]));
-    let wd5_t6 = wd4_0 * sin_q5;
-    store(&a[893], wd5_t6.store());
-    let n1475 = L::c(cpu, -0.384) * wd5_t6;
-    store(&a[894], n1475.store());
-    let n1488 = L::c(cpu, -0.384) * wd5_t3;
-    store(&a[895], n1488.store());
-    let e5_5 = w5_t10 - v5_t10;
-    store(&a[896], e5_5.store());
-    let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
-    store(&a[897], f5_1_t6.store());
-    let X6_02 = L::load(cpu, load(&a[768]));
-    let v6_t4 = v5_t10 * X6_02;
-    store(&a[898], v6_t4.store());
-    let w6_t4 = w5_t10 * X6_02;
-    store(&a[899], w6_t4.store());
+    let qd_d7 = L::load(cpu, load(&a[99]));
+    let q_d7 = L::load(cpu, load(&a[98]));
+    let q7 = L::load(cpu, load(&a[96]));
+    let lambda7 = L::load(cpu, load(&a[208]));
+    let qdr7 = (-lambda7).madd(q7 - q_d7, qd_d7);
+    store(&a[912], qdr7.store());
+    let qd7 = L::load(cpu, load(&a[97]));
+    let s7 = qd7 - qdr7;
+    store(&a[913], s7.store());
+    let v5_t1 = L::load(cpu, load(&a[573]));
+    let v5_t2 = L::load(cpu, load(&a[574]));
+    let v5_0 = v5_t1 - v5_t2;
+    store(&a[914], v5_0.store());
+    let w5_t1 = L::load(cpu, load(&a[637]));
+    let w5_t2 = L::load(cpu, load(&a[608]));
+    let w5_0 = w5_t1 - w5_t2;
+    store(&a[915], w5_0.store());
+    let qdr5 = L::load(cpu, load(&a[561]));
+    let w4_1 = L::load(cpu, load(&a[634]));
+    let w5_2 = qdr5 + w4_1;
+    store(&a[916], w5_2.store());
+    let v5_2 = L::load(cpu, load(&a[607]));
+    let ebar5_2 = w5_2 - v5_2;
+    store(&a[917], ebar5_2.store());
+    let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
+    store(&a[918], f5_1_t3.store());
+    let f5_1_t7 = w5_t2 - w5_t1;
+    store(&a[919], f5_1_t7.store());
+    let f5_1_t12 = f5_1_t3 * f5_1_t7;
+    store(&a[920], f5_1_t12.store());
+    let f5_1_t20 = w5_0 * f5_1_t3;
+    store(&a[921], f5_1_t20.store());
+    let f5_5_t2 = L::c(cpu, 2.0) * (w5_2 * f5_1_t3);
+    store(&a[922], f5_5_t2.store());
+    let n1684 = f5_1_t20 - f5_1_t12;
+    store(&a[923], n1684.store());
+    let X6_00 = L::load(cpu, load(&a[897]));
+    let X6_02 = L::load(cpu, load(&a[896]));
+    let v6_0 = v5_2.madd(X6_02, v5_0 * X6_00);
+    store(&a[924], v6_0.store());
+    let v6_t1 = v5_0 * X6_02;
+    let v6_t2 = v5_2 * X6_00;
+    let v6_1 = v6_t2 - v6_t1;
+    store(&a[925], v6_1.store());
+    let w6_0 = w5_2.madd(X6_02, w5_0 * X6_00);
+    store(&a[926], w6_0.store());
+    let w6_t1 = w5_0 * X6_02;
+    let w6_t2 = w5_2 * X6_00;
+    let w6_1 = w6_t2 - w6_t1;
+    store(&a[927], w6_1.store());
+    let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
+    store(&a[928], f6_1_t1.store());
+    let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
+    store(&a[929], f6_1_t2.store());
+    let f6_1_t7 = w6_t1 - w6_t2;
+    store(&a[930], f6_1_t7.store());
+    let v7_2 = qd7 + (v6_t1 - v6_t2);
+    store(&a[931], v7_2.store());
+    let w7_2 = qdr7 + f6_1_t7;
+    store(&a[932], w7_2.store());
+    let f7_1_t3 = L::c(cpu, 0.5) * v7_2;
+    store(&a[933], f7_1_t3.store());
 }
-/// Task 23 `qddr_6+v_5+w_5+wd_5..6+…`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 23 `v_5+w_5,7+wd_5..7+…`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1459,64 +1537,68 @@ fn task_23_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d6 = L::load(cpu, load(&a[84]));
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let qd6 = L::load(cpu, load(&a[81]));
-    let lambda6 = L::load(cpu, load(&a[192]));
-    let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
-    let v5_t2 = L::load(cpu, load(&a[696]));
-    let n1398 = L::load(cpu, load(&a[699]));
-    let v5_t1 = L::load(cpu, load(&a[695]));
-    let sin_q5 = L::load(cpu, load(&a[624]));
-    let v4_3 = L::load(cpu, load(&a[787]));
+    let qdd_d5 = L::load(cpu, load(&a[68]));
+    let qd_d5 = L::load(cpu, load(&a[67]));
+    let qd5 = L::load(cpu, load(&a[65]));
+    let lambda5 = L::load(cpu, load(&a[176]));
+    let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
+    let v5_t2 = L::load(cpu, load(&a[574]));
+    let n1370 = L::load(cpu, load(&a[605]));
+    let v5_t1 = L::load(cpu, load(&a[573]));
+    let sin_q5 = L::load(cpu, load(&a[544]));
+    let v4_3 = L::load(cpu, load(&a[674]));
     let v5_t8 = (-v4_3)
         .madd(
             sin_q5,
             L::c(cpu, 0.384)
-                .madd(v5_t2, (-L::c(cpu, 0.0825)).madd(n1398, L::c(cpu, -0.384) * v5_t1)),
+                .madd(v5_t2, (-L::c(cpu, 0.0825)).madd(n1370, L::c(cpu, -0.384) * v5_t1)),
         );
-    let v5_t9 = L::load(cpu, load(&a[651]));
+    let v5_t9 = L::load(cpu, load(&a[606]));
     let v5_4 = v5_t8 - v5_t9;
-    store(&a[912], v5_4.store());
-    let w5_t2 = L::load(cpu, load(&a[652]));
-    let n1439 = L::load(cpu, load(&a[655]));
-    let w5_t1 = L::load(cpu, load(&a[701]));
-    let w4_3 = L::load(cpu, load(&a[880]));
+    store(&a[944], v5_4.store());
+    let w5_t2 = L::load(cpu, load(&a[608]));
+    let n1411 = L::load(cpu, load(&a[640]));
+    let w5_t1 = L::load(cpu, load(&a[637]));
+    let w4_3 = L::load(cpu, load(&a[678]));
     let w5_t8 = (-w4_3)
         .madd(
             sin_q5,
             L::c(cpu, 0.384)
-                .madd(w5_t2, (-L::c(cpu, 0.0825)).madd(n1439, L::c(cpu, -0.384) * w5_t1)),
+                .madd(w5_t2, (-L::c(cpu, 0.0825)).madd(n1411, L::c(cpu, -0.384) * w5_t1)),
         );
-    store(&a[913], w5_t8.store());
+    store(&a[945], w5_t8.store());
     let v6_5 = v5_t9 - v5_t8;
-    store(&a[914], v6_5.store());
-    let qdr5 = L::load(cpu, load(&a[448]));
-    let v5_t5 = L::load(cpu, load(&a[721]));
-    let wd5_t1 = qdr5 * v5_t5;
-    store(&a[915], wd5_t1.store());
-    let wd5_t3 = L::load(cpu, load(&a[892]));
-    let wd5_t4 = L::load(cpu, load(&a[791]));
+    store(&a[946], v6_5.store());
+    let wd4_0 = L::load(cpu, load(&a[669]));
+    let X5_00 = L::load(cpu, load(&a[545]));
+    let wd5_t3 = wd4_0 * X5_00;
+    store(&a[947], wd5_t3.store());
+    let wd4_2 = L::load(cpu, load(&a[681]));
+    let wd5_t4 = wd4_2 * sin_q5;
+    store(&a[948], wd5_t4.store());
     let wd5_t5 = wd5_t3 - wd5_t4;
-    store(&a[916], wd5_t5.store());
-    let wd5_t6 = L::load(cpu, load(&a[893]));
-    let wd5_t7 = L::load(cpu, load(&a[792]));
-    let wd5_t8 = wd5_t6 + wd5_t7;
-    store(&a[917], wd5_t8.store());
+    store(&a[949], wd5_t5.store());
+    let wd4_1 = L::load(cpu, load(&a[670]));
+    let wd5_2 = qddr5 + wd4_1;
+    store(&a[950], wd5_2.store());
+    let wd5_t1 = L::load(cpu, load(&a[578]));
     let wd5_0 = wd5_t5 - wd5_t1;
-    store(&a[918], wd5_0.store());
-    let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
-    store(&a[919], f5_1_t5.store());
-    let wd5_t2 = L::load(cpu, load(&a[723]));
-    let f5_7_t7 = wd5_t8 - wd5_t2;
-    store(&a[920], f5_7_t7.store());
-    let X6_00 = L::load(cpu, load(&a[769]));
-    let n1958 = wd5_0 * X6_00;
-    store(&a[921], n1958.store());
-    let wd6_2 = qddr6 + f5_7_t7;
-    store(&a[922], wd6_2.store());
+    store(&a[951], wd5_0.store());
+    let v6_1 = L::load(cpu, load(&a[925]));
+    let qdr6 = L::load(cpu, load(&a[688]));
+    let X6_02 = L::load(cpu, load(&a[896]));
+    let X6_00 = L::load(cpu, load(&a[897]));
+    let wd6_0 = qdr6.madd(v6_1, wd5_2.madd(X6_02, wd5_0 * X6_00));
+    store(&a[952], wd6_0.store());
+    let w6_1 = L::load(cpu, load(&a[927]));
+    let X7_02 = L::load(cpu, load(&a[697]));
+    let n2360 = w6_1 * X7_02;
+    store(&a[953], n2360.store());
+    let X7_00 = L::load(cpu, load(&a[698]));
+    let n2392 = wd6_0 * X7_00;
+    store(&a[954], n2392.store());
 }
-/// Task 24 `wd_4..6+…`: 49 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 24 `f_4^1..5,8..9,5^7+wd_5..7+…`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1531,89 +1613,68 @@ fn task_24_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdr4 = L::load(cpu, load(&a[640]));
-    let v4_t3 = L::load(cpu, load(&a[556]));
-    let wd4_t2 = qdr4 * v4_t3;
-    store(&a[928], wd4_t2.store());
-    let X4_02 = L::load(cpu, load(&a[496]));
-    let wd3_1 = L::load(cpu, load(&a[785]));
-    let X4_00 = L::load(cpu, load(&a[497]));
-    let wd3_3 = L::load(cpu, load(&a[786]));
-    let n917 = L::load(cpu, load(&a[528]));
-    let wd4_t4 = L::c(cpu, 9.81)
-        .madd(n917, (-L::c(cpu, 0.0825)).madd(wd3_1 * X4_02, wd3_3 * X4_00));
-    store(&a[929], wd4_t4.store());
-    let wd4_3 = wd4_t4 - wd4_t2;
-    store(&a[930], wd4_3.store());
-    let v4_t1 = L::load(cpu, load(&a[554]));
-    let v4_t2 = L::load(cpu, load(&a[555]));
-    let n927 = L::load(cpu, load(&a[529]));
-    let wd4_4 = qdr4
+    let qdd_d6 = L::load(cpu, load(&a[84]));
+    let qd_d6 = L::load(cpu, load(&a[83]));
+    let qd6 = L::load(cpu, load(&a[81]));
+    let lambda6 = L::load(cpu, load(&a[192]));
+    let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
+    let v4_1 = L::load(cpu, load(&a[596]));
+    let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
+    store(&a[960], f4_1_t2.store());
+    let f4_1_t7 = L::load(cpu, load(&a[602]));
+    let f4_1_t11 = f4_1_t2 * f4_1_t7;
+    let w4_1 = L::load(cpu, load(&a[634]));
+    let f4_1_t3 = L::load(cpu, load(&a[572]));
+    let f4_1_t12 = w4_1 * f4_1_t3;
+    let f4_1_t13 = f4_1_t11 + f4_1_t12;
+    let wd4_0 = L::load(cpu, load(&a[669]));
+    let f4_1_0 = wd4_0 + f4_1_t13;
+    store(&a[961], f4_1_0.store());
+    let f4_2_0 = f4_1_t11 - f4_1_t12;
+    store(&a[962], f4_2_0.store());
+    let w4_2 = L::load(cpu, load(&a[601]));
+    let f4_3_t1 = w4_2 * f4_1_t2;
+    let f4_3_0 = f4_1_t12 + f4_3_t1;
+    store(&a[963], f4_3_0.store());
+    let f4_4_1 = wd4_0 + (f4_3_t1 + (L::c(cpu, 2.0).madd(f4_1_t12, f4_1_t11)));
+    store(&a[964], f4_4_1.store());
+    let f4_1_t8 = L::load(cpu, load(&a[636]));
+    let f4_5_t2 = f4_1_t3 * f4_1_t8;
+    let f4_5_2 = wd4_0 + (f4_1_t13 + (f4_5_t2 - f4_3_t1));
+    store(&a[965], f4_5_2.store());
+    let f4_8_5 = wd4_0 + (f4_1_t12 - f4_5_t2);
+    store(&a[966], f4_8_5.store());
+    let f4_9_4 = f4_3_t1 - f4_1_t11 - wd4_0;
+    store(&a[967], f4_9_4.store());
+    let sin_q5 = L::load(cpu, load(&a[544]));
+    let wd5_t6 = wd4_0 * sin_q5;
+    let wd5_t7 = L::load(cpu, load(&a[686]));
+    let wd5_t8 = wd5_t6 + wd5_t7;
+    let wd4_1 = L::load(cpu, load(&a[670]));
+    let n1454 = (-L::c(cpu, 0.384))
         .madd(
-            v4_t2 - v4_t1,
-            L::c(cpu, 9.81)
-                .madd(n927, -(L::c(cpu, 0.0825).madd(wd3_1 * X4_00, wd3_3 * X4_02))),
+            wd5_t7,
+            (-L::c(cpu, 0.0825)).madd(wd4_1 * sin_q5, L::c(cpu, -0.384) * wd5_t6),
         );
-    store(&a[931], wd4_4.store());
-    let wd4_2 = L::load(cpu, load(&a[788]));
-    let wd5_t9 = L::c(cpu, 0.0825) * wd4_2;
-    let wd5_5 = wd4_4 - wd5_t9;
-    store(&a[932], wd5_5.store());
-    let v5_4 = L::load(cpu, load(&a[912]));
-    let qdr5 = L::load(cpu, load(&a[448]));
-    let sin_q5 = L::load(cpu, load(&a[624]));
-    let wd4_5 = L::load(cpu, load(&a[668]));
-    let X5_00 = L::load(cpu, load(&a[625]));
-    let wd5_t7 = L::load(cpu, load(&a[792]));
-    let n1476 = L::load(cpu, load(&a[673]));
-    let n1475 = L::load(cpu, load(&a[894]));
-    let wd5_3 = qdr5
-        .madd(
-            v5_4,
-            (-wd4_5)
-                .madd(
-                    sin_q5,
-                    wd4_3
-                        .madd(
-                            X5_00,
-                            (-L::c(cpu, 0.384))
-                                .madd(wd5_t7, (-L::c(cpu, 0.0825)).madd(n1476, n1475)),
-                        ),
-                ),
-        );
-    store(&a[933], wd5_3.store());
-    let n1458 = L::load(cpu, load(&a[790]));
-    let wd5_t4 = L::load(cpu, load(&a[791]));
-    let n1489 = L::load(cpu, load(&a[674]));
-    let n1488 = L::load(cpu, load(&a[895]));
-    let wd5_4 = qdr5
-        .madd(
-            n1458,
-            (-wd4_5)
-                .madd(
-                    X5_00,
-                    (-wd4_3)
-                        .madd(
-                            sin_q5,
-                            L::c(cpu, 0.384)
-                                .madd(wd5_t4, (-L::c(cpu, 0.0825)).madd(n1489, n1488)),
-                        ),
-                ),
-        );
-    store(&a[934], wd5_4.store());
-    let n1719 = wd5_t9 - wd4_4;
-    store(&a[935], n1719.store());
-    let X6_00 = L::load(cpu, load(&a[769]));
-    let X6_02 = L::load(cpu, load(&a[768]));
-    let wd6_t4 = wd5_5.madd(X6_02, wd5_3 * X6_00);
-    store(&a[936], wd6_t4.store());
-    let v6_t3 = L::load(cpu, load(&a[793]));
-    let v6_t4 = L::load(cpu, load(&a[898]));
-    let qdr6 = L::load(cpu, load(&a[720]));
-    let wd6_4 = qdr6.madd(v6_t4 - v6_t3, (-wd5_3).madd(X6_02, wd5_5 * X6_00));
-    store(&a[937], wd6_4.store());
+    store(&a[968], n1454.store());
+    let wd5_t2 = L::load(cpu, load(&a[579]));
+    let wd5_1 = wd5_t2 - wd5_t8;
+    store(&a[969], wd5_1.store());
+    let f5_7_t7 = wd5_t8 - wd5_t2;
+    let n1684 = L::load(cpu, load(&a[923]));
+    let f5_7_5 = n1684 + f5_7_t7;
+    store(&a[970], f5_7_5.store());
+    let wd6_2 = qddr6 + f5_7_t7;
+    store(&a[971], wd6_2.store());
+    let X7_00 = L::load(cpu, load(&a[698]));
+    let n2397 = wd6_2 * X7_00;
+    store(&a[972], n2397.store());
+    let a4_1 = L::load(cpu, load(&a[272]));
+    let a4_2 = L::load(cpu, load(&a[273]));
+    let n3105 = a4_2.madd(f4_2_0, a4_1 * f4_1_0);
+    store(&a[973], n3105.store());
 }
-/// Task 25 `f_4^1..10+…`: 71 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 25 `f_4^1..10+…`: 69 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1628,109 +1689,99 @@ fn task_25_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_0 = L::load(cpu, load(&a[552]));
-    let w4_0 = L::load(cpu, load(&a[690]));
-    let e4_0 = v4_0 - w4_0;
-    store(&a[944], e4_0.store());
-    let v4_2 = L::load(cpu, load(&a[689]));
-    let w4_2 = L::load(cpu, load(&a[644]));
-    let e4_2 = v4_2 - w4_2;
-    store(&a[945], e4_2.store());
-    let v4_3 = L::load(cpu, load(&a[787]));
-    let w4_3 = L::load(cpu, load(&a[880]));
-    let e4_3 = v4_3 - w4_3;
-    store(&a[946], e4_3.store());
-    let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
-    store(&a[947], f4_1_t1.store());
-    let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
-    store(&a[948], f4_1_t4.store());
-    let f4_1_t2 = L::load(cpu, load(&a[883]));
-    let f4_1_t7 = L::load(cpu, load(&a[647]));
-    let f4_1_t11 = f4_1_t2 * f4_1_t7;
-    let w4_1 = L::load(cpu, load(&a[643]));
-    let f4_1_t3 = L::load(cpu, load(&a[884]));
-    let f4_1_t12 = w4_1 * f4_1_t3;
-    let f4_1_t13 = f4_1_t11 + f4_1_t12;
+    let w4_1 = L::load(cpu, load(&a[634]));
+    let v4_1 = L::load(cpu, load(&a[596]));
+    let ebar4_1 = w4_1 - v4_1;
+    store(&a[976], ebar4_1.store());
+    let w4_2 = L::load(cpu, load(&a[601]));
+    let f4_1_t1 = L::load(cpu, load(&a[867]));
     let f4_1_t14 = w4_2 * f4_1_t1;
-    store(&a[949], f4_1_t14.store());
+    let w4_0 = L::load(cpu, load(&a[633]));
+    let f4_1_t3 = L::load(cpu, load(&a[572]));
     let f4_1_t15 = w4_0 * f4_1_t3;
-    store(&a[950], f4_1_t15.store());
-    let f4_1_t8 = L::load(cpu, load(&a[648]));
+    let f4_1_t8 = L::load(cpu, load(&a[636]));
     let f4_1_t16 = f4_1_t1 * f4_1_t8;
-    store(&a[951], f4_1_t16.store());
+    let f4_1_t2 = L::load(cpu, load(&a[960]));
     let f4_1_t17 = w4_0 * f4_1_t2;
-    store(&a[952], f4_1_t17.store());
-    let f4_1_t9 = L::load(cpu, load(&a[670]));
-    let f4_1_t18 = f4_1_t2 * f4_1_t9;
-    store(&a[953], f4_1_t18.store());
-    let w4_5 = L::load(cpu, load(&a[664]));
-    let f4_1_t21 = L::load(cpu, load(&a[886]));
-    let f4_1_t22 = w4_5.madd(f4_1_t1, f4_1_t21);
-    let f4_1_t23 = w4_2 * f4_1_t4;
-    let n983 = f4_1_t22 + f4_1_t23;
-    store(&a[954], n983.store());
+    let w4_3 = L::load(cpu, load(&a[678]));
+    let f4_1_t24 = w4_3 * f4_1_t2;
+    let f4_1_t4 = L::load(cpu, load(&a[868]));
     let f4_1_t25 = f4_1_t4 * f4_1_t8;
-    store(&a[955], f4_1_t25.store());
-    let f4_1_t5 = L::load(cpu, load(&a[557]));
-    let n992 = w4_0 * f4_1_t5;
-    store(&a[956], n992.store());
-    let wd4_0 = L::load(cpu, load(&a[881]));
-    let f4_1_0 = wd4_0 + f4_1_t13;
-    store(&a[957], f4_1_0.store());
-    let f4_2_0 = f4_1_t11 - f4_1_t12;
-    store(&a[958], f4_2_0.store());
-    let f4_3_t1 = w4_2 * f4_1_t2;
-    let f4_3_0 = f4_1_t12 + f4_3_t1;
-    store(&a[959], f4_3_0.store());
-    let f4_4_t1 = w4_1 * f4_1_t2;
-    let f4_4_t2 = w4_0 * f4_1_t1;
-    let f4_4_t4 = f4_1_t2 * f4_1_t8;
-    let f4_4_t5 = L::c(cpu, 2.0) * f4_4_t2;
-    let f4_4_2 = f4_4_t4 + (f4_4_t5 - f4_4_t1);
-    store(&a[960], f4_4_2.store());
-    let f4_4_1 = wd4_0 + (f4_3_t1 + (L::c(cpu, 2.0).madd(f4_1_t12, f4_1_t11)));
-    store(&a[961], f4_4_1.store());
-    let f4_5_t1 = w4_2 * f4_1_t3;
-    let f4_5_1 = L::c(cpu, 2.0).madd(f4_5_t1, -f4_4_t5);
-    store(&a[962], f4_5_1.store());
-    let f4_5_t2 = L::load(cpu, load(&a[887]));
-    let f4_5_2 = wd4_0 + (f4_1_t13 + (f4_5_t2 - f4_3_t1));
-    store(&a[963], f4_5_2.store());
-    let f4_6_t1 = L::load(cpu, load(&a[888]));
-    let f4_6_0 = f4_6_t1 + (L::c(cpu, 2.0).madd(f4_4_t1, -f4_5_t1));
-    store(&a[964], f4_6_0.store());
-    let f4_1_t6 = L::load(cpu, load(&a[646]));
-    let f4_7_t1 = w4_2 * f4_1_t6;
-    let f4_7_t2 = f4_1_t5 * f4_1_t8;
-    let f4_7_t3 = f4_1_t1 * f4_1_t9;
-    store(&a[965], f4_7_t3.store());
-    let f4_7_t4 = f4_1_t6 * f4_1_t7;
-    let f4_7_t5 = w4_1 * f4_1_t5;
-    let f4_7_0 = f4_7_t5 + (f4_7_t2 - f4_7_t1 - f4_7_t4);
-    store(&a[966], f4_7_0.store());
-    let f4_7_3 = f4_4_t4 - f4_5_t1 + (f4_6_t1 - f4_4_t1);
-    store(&a[967], f4_7_3.store());
-    let f4_7_t10 = L::c(cpu, 2.0) * f4_1_t23;
-    let f4_7_t11 = L::c(cpu, 2.0) * (w4_0 * f4_1_t6);
-    store(&a[968], f4_7_t11.store());
-    let n1151 = f4_7_t3 + (f4_1_t22 + f4_7_t10 - f4_7_t11);
-    store(&a[969], n1151.store());
-    let f4_8_1 = f4_7_t1 + f4_7_t4;
-    store(&a[970], f4_8_1.store());
-    let f4_8_4 = f4_6_t1 + (L::c(cpu, -2.0).madd(f4_4_t2, -f4_5_t1));
-    store(&a[971], f4_8_4.store());
-    let f4_8_5 = wd4_0 + (f4_1_t12 - f4_5_t2);
-    store(&a[972], f4_8_5.store());
-    let f4_9_t1 = f4_7_t2 + f4_7_t5;
-    store(&a[973], f4_9_t1.store());
-    let f4_9_5 = f4_4_t4 - (f4_4_t1 + f4_4_t5);
-    store(&a[974], f4_9_5.store());
-    let f4_9_4 = f4_3_t1 - f4_1_t11 - wd4_0;
-    store(&a[975], f4_9_4.store());
-    let n1342 = f4_1_t21 + f4_7_t10;
-    store(&a[976], n1342.store());
+    let f4_1_1 = f4_1_t14 + f4_1_t15;
+    store(&a[977], f4_1_1.store());
+    let f4_1_2 = f4_1_t16 - f4_1_t17;
+    store(&a[978], f4_1_2.store());
+    let f4_2_t1 = w4_1 * f4_1_t1;
+    let f4_2_2 = f4_1_t17 + f4_2_t1;
+    store(&a[979], f4_2_2.store());
+    let wd4_1 = L::load(cpu, load(&a[670]));
+    let f4_2_1 = wd4_1 + (f4_1_t14 - f4_1_t15);
+    store(&a[980], f4_2_1.store());
+    let wd4_2 = L::load(cpu, load(&a[681]));
+    let f4_3_2 = wd4_2 + (f4_1_t16 + f4_1_t17);
+    store(&a[981], f4_3_2.store());
+    let f4_1_t7 = L::load(cpu, load(&a[602]));
+    let f4_4_t3 = f4_1_t1 * f4_1_t7;
+    let f4_4_t6 = L::c(cpu, 2.0) * f4_1_t15;
+    let f4_4_0 = wd4_1 + (f4_4_t3 + (f4_1_t14 - f4_4_t6));
+    store(&a[982], f4_4_0.store());
+    let f4_5_t3 = L::c(cpu, 2.0) * f4_1_t17;
+    let f4_5_0 = wd4_2 + (f4_2_t1 + (f4_1_t16 + f4_5_t3));
+    store(&a[983], f4_5_0.store());
+    let f4_6_1 = wd4_2 + (f4_1_t16 - f4_2_t1);
+    store(&a[984], f4_6_1.store());
+    let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t14, wd4_1);
+    store(&a[985], f4_6_2.store());
+    let f4_1_t10 = L::load(cpu, load(&a[872]));
+    let f4_7_t6 = f4_1_t2 * f4_1_t10;
+    let f4_7_t7 = w4_3 * f4_1_t3;
+    let f4_7_t8 = L::c(cpu, 2.0) * f4_1_t25;
+    let f4_1_t5 = L::load(cpu, load(&a[869]));
+    let f4_7_t9 = L::c(cpu, 2.0) * (w4_0 * f4_1_t5);
+    let f3_9_t1 = L::load(cpu, load(&a[664]));
+    let wd4_t5 = L::load(cpu, load(&a[667]));
+    let f4_7_1 = wd4_t5 - f3_9_t1 - (f4_7_t6 + (f4_1_t24 + f4_7_t8 + f4_7_t9));
+    store(&a[986], f4_7_1.store());
+    let wd4_4 = L::load(cpu, load(&a[795]));
+    let n1127 = L::load(cpu, load(&a[875]));
+    let f4_7_2 = wd4_4 + (f4_7_t7 + n1127);
+    store(&a[987], f4_7_2.store());
+    let f4_7_4 = wd4_2 + f4_5_t3;
+    store(&a[988], f4_7_4.store());
+    let wd4_t3 = L::load(cpu, load(&a[666]));
+    let wd4_t1 = L::load(cpu, load(&a[665]));
+    let f4_7_5 = f4_4_t6 + (wd4_t1 - wd4_t3);
+    store(&a[989], f4_7_5.store());
+    let f4_7_0 = L::load(cpu, load(&a[874]));
+    let ebar4_0 = L::load(cpu, load(&a[864]));
+    let n1137 = ebar4_1.madd(f4_7_1, ebar4_0 * f4_7_0);
+    store(&a[990], n1137.store());
+    let n1198 = f4_2_t1 - f4_1_t16;
+    store(&a[991], n1198.store());
+    let wd4_5 = L::load(cpu, load(&a[668]));
+    let f4_8_0 = wd4_5
+        + ((-w4_1).madd(f4_1_t4, f4_7_t6 + (f4_7_t9 + (f4_1_t24 + f4_1_t25))));
+    store(&a[992], f4_8_0.store());
+    let f4_8_1 = L::load(cpu, load(&a[876]));
+    let n1208 = ebar4_1.madd(f4_8_1, ebar4_0 * f4_8_0);
+    store(&a[993], n1208.store());
+    let n1255 = L::load(cpu, load(&a[878]));
+    let f4_9_0 = f4_1_t4.madd(f4_1_t7, n1255 - f4_7_t7) - wd4_4;
+    store(&a[994], f4_9_0.store());
+    let f4_9_3 = wd4_1 + (f4_1_t14 - f4_4_t3);
+    store(&a[995], f4_9_3.store());
+    let n1316 = L::load(cpu, load(&a[881]));
+    let f4_10_4 = wd4_4 + (f4_7_t7 + n1316);
+    store(&a[996], f4_10_4.store());
+    let f4_10_5 = wd4_5 + (f4_7_t8 + f4_7_t9);
+    store(&a[997], f4_10_5.store());
+    let a4_7 = L::load(cpu, load(&a[278]));
+    let f4_8_5 = L::load(cpu, load(&a[966]));
+    let a4_8 = L::load(cpu, load(&a[279]));
+    let n3153 = a4_8.madd(f4_8_5, a4_7 * f4_7_5);
+    store(&a[998], n3153.store());
 }
-/// Task 26 `f_4^1,7..10+adot_4^7..10+…`: 59 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 26 `f_4^1,4..10`: 42 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1745,80 +1796,53 @@ fn task_26_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_5 = L::load(cpu, load(&a[642]));
-    let w4_5 = L::load(cpu, load(&a[664]));
-    let e4_5 = v4_5 - w4_5;
-    store(&a[992], e4_5.store());
-    let f4_1_t5 = L::load(cpu, load(&a[557]));
-    let f4_1_t7 = L::load(cpu, load(&a[647]));
+    let f4_1_t2 = L::load(cpu, load(&a[960]));
+    let f4_1_t9 = L::load(cpu, load(&a[871]));
+    let f4_1_t18 = f4_1_t2 * f4_1_t9;
+    let f4_1_t5 = L::load(cpu, load(&a[869]));
+    let f4_1_t7 = L::load(cpu, load(&a[602]));
     let f4_1_t19 = f4_1_t5 * f4_1_t7;
-    let w4_3 = L::load(cpu, load(&a[880]));
-    let f4_1_t2 = L::load(cpu, load(&a[883]));
-    let f4_1_t24 = w4_3 * f4_1_t2;
-    let f4_1_t10 = L::load(cpu, load(&a[885]));
-    let f4_7_t6 = f4_1_t2 * f4_1_t10;
-    let f4_1_t3 = L::load(cpu, load(&a[884]));
-    let f4_7_t7 = w4_3 * f4_1_t3;
-    let f4_1_t25 = L::load(cpu, load(&a[955]));
-    let f4_7_t8 = L::c(cpu, 2.0) * f4_1_t25;
-    let n992 = L::load(cpu, load(&a[956]));
-    let f4_7_t9 = L::c(cpu, 2.0) * n992;
-    let f3_9_t1 = L::load(cpu, load(&a[663]));
-    let wd4_t5 = L::load(cpu, load(&a[667]));
-    let f4_7_1 = wd4_t5 - f3_9_t1 - (f4_7_t6 + (f4_1_t24 + f4_7_t8 + f4_7_t9));
-    store(&a[993], f4_7_1.store());
-    let wd4_4 = L::load(cpu, load(&a[931]));
-    let n1151 = L::load(cpu, load(&a[969]));
-    let f4_7_2 = wd4_4 + (f4_7_t7 + n1151);
-    store(&a[994], f4_7_2.store());
-    let f4_7_0 = L::load(cpu, load(&a[966]));
-    let e4_0 = L::load(cpu, load(&a[944]));
-    let e4_1 = L::load(cpu, load(&a[645]));
-    let n1161 = e4_1.madd(f4_7_1, e4_0 * f4_7_0);
-    store(&a[995], n1161.store());
+    let w4_1 = L::load(cpu, load(&a[634]));
+    let f4_1_t6 = L::load(cpu, load(&a[870]));
+    let f4_1_t20 = w4_1 * f4_1_t6;
+    let f4_4_t1 = w4_1 * f4_1_t2;
+    let f4_1_t8 = L::load(cpu, load(&a[636]));
+    let f4_4_t4 = f4_1_t2 * f4_1_t8;
+    let f4_4_t2 = L::load(cpu, load(&a[873]));
+    let f4_4_t5 = L::c(cpu, 2.0) * f4_4_t2;
+    let f4_4_2 = f4_4_t4 + (f4_4_t5 - f4_4_t1);
+    store(&a[1008], f4_4_2.store());
+    let w4_2 = L::load(cpu, load(&a[601]));
+    let f4_1_t3 = L::load(cpu, load(&a[572]));
+    let f4_5_t1 = w4_2 * f4_1_t3;
+    let f4_5_1 = L::c(cpu, 2.0).madd(f4_5_t1, -f4_4_t5);
+    store(&a[1009], f4_5_1.store());
+    let f4_6_t1 = f4_1_t3 * f4_1_t7;
+    let f4_6_0 = f4_6_t1 + (L::c(cpu, 2.0).madd(f4_4_t1, -f4_5_t1));
+    store(&a[1010], f4_6_0.store());
+    let f4_7_3 = f4_4_t4 - f4_5_t1 + (f4_6_t1 - f4_4_t1);
+    store(&a[1011], f4_7_3.store());
+    let w4_5 = L::load(cpu, load(&a[635]));
     let f4_8_t1 = w4_5 * f4_1_t2;
-    let f4_1_t18 = L::load(cpu, load(&a[953]));
+    let f4_8_4 = f4_6_t1 + (L::c(cpu, -2.0).madd(f4_4_t2, -f4_5_t1));
+    store(&a[1012], f4_8_4.store());
     let f4_8_t2 = L::c(cpu, 2.0).madd(f4_1_t19, f4_1_t18);
-    let f4_1_t20 = L::load(cpu, load(&a[649]));
-    let n1220 = f4_8_t1 + (f4_1_t20 + f4_8_t2);
-    store(&a[996], n1220.store());
-    let wd4_5 = L::load(cpu, load(&a[668]));
-    let f4_1_t4 = L::load(cpu, load(&a[948]));
-    let w4_1 = L::load(cpu, load(&a[643]));
-    let f4_8_0 = wd4_5
-        + ((-w4_1).madd(f4_1_t4, f4_7_t6 + (f4_7_t9 + (f4_1_t24 + f4_1_t25))));
-    store(&a[997], f4_8_0.store());
-    let f4_8_1 = L::load(cpu, load(&a[970]));
-    let n1233 = e4_1.madd(f4_8_1, e4_0 * f4_8_0);
-    store(&a[998], n1233.store());
+    let wd4_t4 = L::load(cpu, load(&a[793]));
+    let wd4_t2 = L::load(cpu, load(&a[792]));
+    let f4_8_2 = f4_1_t6.madd(f4_1_t8, -(f4_8_t1 + (f4_1_t20 + f4_8_t2)))
+        + (wd4_t2 - wd4_t4);
+    store(&a[1013], f4_8_2.store());
+    let f4_9_5 = f4_4_t4 - (f4_4_t1 + f4_4_t5);
+    store(&a[1014], f4_9_5.store());
     let f4_9_t2 = L::c(cpu, 2.0) * f4_1_t20;
-    let f4_7_t3 = L::load(cpu, load(&a[965]));
-    let n983 = L::load(cpu, load(&a[954]));
-    let f4_7_t11 = L::load(cpu, load(&a[968]));
-    let f4_9_0 = f4_1_t4.madd(f4_1_t7, f4_7_t11 - n983 - f4_7_t3 - f4_7_t7) - wd4_4;
-    store(&a[999], f4_9_0.store());
-    let wd4_3 = L::load(cpu, load(&a[930]));
-    let w4_2 = L::load(cpu, load(&a[644]));
+    let wd4_3 = L::load(cpu, load(&a[794]));
     let f4_9_1 = wd4_3
         + ((-w4_2).madd(f4_1_t5, f4_8_t1 + (f4_1_t18 + f4_1_t19 + f4_9_t2)));
-    store(&a[1000], f4_9_1.store());
-    let n1297 = e4_0 * f4_9_0;
-    store(&a[1001], n1297.store());
-    let f4_1_t9 = L::load(cpu, load(&a[670]));
-    let f4_10_0 = f4_1_t5.madd(f4_1_t9, w4_5 * f4_1_t5);
-    store(&a[1002], f4_10_0.store());
+    store(&a[1015], f4_9_1.store());
     let f4_10_3 = wd4_3 + (f4_8_t1 + (f4_8_t2 + f4_9_t2));
-    store(&a[1003], f4_10_3.store());
-    let n1342 = L::load(cpu, load(&a[976]));
-    let f4_10_4 = wd4_4 + (f4_7_t7 + (n1342 - f4_7_t11));
-    store(&a[1004], f4_10_4.store());
-    let f4_10_5 = wd4_5 + (f4_7_t8 + f4_7_t9);
-    store(&a[1005], f4_10_5.store());
-    let f4_10_1 = L::load(cpu, load(&a[889]));
-    let n1351 = e4_1.madd(f4_10_1, e4_0 * f4_10_0);
-    store(&a[1006], n1351.store());
+    store(&a[1016], f4_10_3.store());
 }
-/// Task 27 `f_4^1..9+adot_4^1..2+F_4`: 63 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 27 `adot_4^1..2,4..6,9..10+F_4`: 54 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1833,89 +1857,106 @@ fn task_27_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f4_1_t14 = L::load(cpu, load(&a[949]));
-    let f4_1_t15 = L::load(cpu, load(&a[950]));
-    let f4_1_1 = f4_1_t14 + f4_1_t15;
-    let f4_1_t16 = L::load(cpu, load(&a[951]));
-    let f4_1_t17 = L::load(cpu, load(&a[952]));
-    let f4_1_2 = f4_1_t16 - f4_1_t17;
-    store(&a[1008], f4_1_2.store());
-    let e4_1 = L::load(cpu, load(&a[645]));
-    let adot4_1_t1 = e4_1 * f4_1_1;
-    store(&a[1009], adot4_1_t1.store());
-    let w4_1 = L::load(cpu, load(&a[643]));
-    let f4_1_t1 = L::load(cpu, load(&a[947]));
-    let f4_2_t1 = w4_1 * f4_1_t1;
-    let f4_2_2 = f4_1_t17 + f4_2_t1;
-    let wd4_1 = L::load(cpu, load(&a[669]));
-    let f4_2_1 = wd4_1 + (f4_1_t14 - f4_1_t15);
-    let e4_2 = L::load(cpu, load(&a[945]));
-    let f4_2_0 = L::load(cpu, load(&a[958]));
-    let e4_0 = L::load(cpu, load(&a[944]));
-    let p4_2 = L::load(cpu, load(&a[163]));
-    let adot4_2 = -(p4_2 * (e4_2.madd(f4_2_2, e4_1.madd(f4_2_1, e4_0 * f4_2_0))));
-    store(&a[386], adot4_2.store());
-    let wd4_2 = L::load(cpu, load(&a[788]));
-    let f4_3_2 = wd4_2 + (f4_1_t16 + f4_1_t17);
-    store(&a[1010], f4_3_2.store());
-    let f4_1_t7 = L::load(cpu, load(&a[647]));
-    let f4_4_t3 = f4_1_t1 * f4_1_t7;
-    let f4_4_t6 = L::c(cpu, 2.0) * f4_1_t15;
-    store(&a[1011], f4_4_t6.store());
-    let f4_4_0 = wd4_1 + (f4_4_t3 + (f4_1_t14 - f4_4_t6));
-    store(&a[1012], f4_4_0.store());
-    let f4_5_t3 = L::c(cpu, 2.0) * f4_1_t17;
-    let f4_5_0 = wd4_2 + (f4_2_t1 + (f4_1_t16 + f4_5_t3));
-    store(&a[1013], f4_5_0.store());
-    let f4_6_1 = wd4_2 + (f4_1_t16 - f4_2_t1);
-    store(&a[1014], f4_6_1.store());
-    let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t14, wd4_1);
-    store(&a[1015], f4_6_2.store());
-    let f4_7_4 = wd4_2 + f4_5_t3;
-    store(&a[1016], f4_7_4.store());
-    let n1223 = f4_2_t1 - f4_1_t16;
-    store(&a[1017], n1223.store());
-    let f4_9_3 = wd4_1 + (f4_1_t14 - f4_4_t3);
-    store(&a[1018], f4_9_3.store());
-    let f4_3_0 = L::load(cpu, load(&a[959]));
-    let a4_3 = L::load(cpu, load(&a[274]));
-    let a4_2 = L::load(cpu, load(&a[273]));
-    let f4_1_0 = L::load(cpu, load(&a[957]));
-    let a4_1 = L::load(cpu, load(&a[272]));
-    let a4_4 = L::load(cpu, load(&a[275]));
-    let n3176 = a4_4.madd(f4_4_0, a4_3.madd(f4_3_0, a4_2.madd(f4_2_0, a4_1 * f4_1_0)));
-    store(&a[1019], n3176.store());
-    let f4_4_1 = L::load(cpu, load(&a[961]));
-    let n3177 = a4_4
-        .madd(f4_4_1, (-a4_3).madd(f4_1_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1)));
-    store(&a[1020], n3177.store());
-    let f4_5_2 = L::load(cpu, load(&a[963]));
-    let a4_5 = L::load(cpu, load(&a[276]));
-    let f4_4_2 = L::load(cpu, load(&a[960]));
+    let ebar4_1 = L::load(cpu, load(&a[976]));
+    let f4_1_1 = L::load(cpu, load(&a[977]));
+    let adot4_1_t1 = ebar4_1 * f4_1_1;
+    store(&a[1024], adot4_1_t1.store());
+    let f4_2_0 = L::load(cpu, load(&a[962]));
+    let ebar4_0 = L::load(cpu, load(&a[864]));
+    let f4_2_1 = L::load(cpu, load(&a[980]));
+    let n993 = ebar4_1.madd(f4_2_1, ebar4_0 * f4_2_0);
+    store(&a[1025], n993.store());
+    let f4_4_0 = L::load(cpu, load(&a[982]));
+    let f4_4_1 = L::load(cpu, load(&a[964]));
+    let n1029 = ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0);
+    store(&a[1026], n1029.store());
+    let f4_5_0 = L::load(cpu, load(&a[983]));
+    let f4_5_1 = L::load(cpu, load(&a[1009]));
+    let n1050 = ebar4_1.madd(f4_5_1, ebar4_0 * f4_5_0);
+    store(&a[1027], n1050.store());
+    let f4_6_0 = L::load(cpu, load(&a[1010]));
+    let f4_6_1 = L::load(cpu, load(&a[984]));
+    let n1069 = ebar4_1.madd(f4_6_1, ebar4_0 * f4_6_0);
+    store(&a[1028], n1069.store());
+    let f4_9_0 = L::load(cpu, load(&a[994]));
+    let f4_9_1 = L::load(cpu, load(&a[1015]));
+    let n1273 = ebar4_1.madd(f4_9_1, ebar4_0 * f4_9_0);
+    store(&a[1029], n1273.store());
+    let f4_10_0 = L::load(cpu, load(&a[879]));
+    let f4_10_1 = L::load(cpu, load(&a[880]));
+    let n1324 = ebar4_1.madd(f4_10_1, ebar4_0 * f4_10_0);
+    store(&a[1030], n1324.store());
+    let a4_9 = L::load(cpu, load(&a[280]));
+    let f4_8_0 = L::load(cpu, load(&a[992]));
+    let a4_8 = L::load(cpu, load(&a[279]));
+    let f4_7_0 = L::load(cpu, load(&a[874]));
+    let a4_7 = L::load(cpu, load(&a[278]));
     let a4_6 = L::load(cpu, load(&a[277]));
-    let n3190 = a4_6
+    let a4_5 = L::load(cpu, load(&a[276]));
+    let a4_4 = L::load(cpu, load(&a[275]));
+    let f4_3_0 = L::load(cpu, load(&a[963]));
+    let a4_3 = L::load(cpu, load(&a[274]));
+    let n3105 = L::load(cpu, load(&a[973]));
+    let a4_10 = L::load(cpu, load(&a[281]));
+    let n3172 = a4_10
         .madd(
-            f4_6_2,
-            a4_5
+            f4_10_0,
+            a4_9
                 .madd(
-                    f4_5_2,
-                    a4_4
+                    f4_9_0,
+                    a4_8
                         .madd(
-                            f4_4_2,
-                            a4_3.madd(f4_3_2, a4_2.madd(f4_2_2, a4_1 * f4_1_2)),
+                            f4_8_0,
+                            a4_7
+                                .madd(
+                                    f4_7_0,
+                                    a4_6
+                                        .madd(
+                                            f4_6_0,
+                                            a4_5
+                                                .madd(f4_5_0, a4_4.madd(f4_4_0, a4_3.madd(f4_3_0, n3105))),
+                                        ),
+                                ),
                         ),
                 ),
         );
-    store(&a[1021], n3190.store());
-    let f4_8_4 = L::load(cpu, load(&a[971]));
-    let a4_8 = L::load(cpu, load(&a[279]));
-    let a4_7 = L::load(cpu, load(&a[278]));
-    let f4_9_4 = L::load(cpu, load(&a[975]));
-    let a4_9 = L::load(cpu, load(&a[280]));
-    let n3223 = a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, a4_7 * f4_7_4));
-    store(&a[1022], n3223.store());
+    store(&a[1031], n3172.store());
+    let f4_8_1 = L::load(cpu, load(&a[876]));
+    let f4_7_1 = L::load(cpu, load(&a[986]));
+    let a4_2 = L::load(cpu, load(&a[273]));
+    let a4_1 = L::load(cpu, load(&a[272]));
+    let n3173 = a4_10
+        .madd(
+            f4_10_1,
+            a4_9
+                .madd(
+                    f4_9_1,
+                    a4_8
+                        .madd(
+                            f4_8_1,
+                            a4_7
+                                .madd(
+                                    f4_7_1,
+                                    a4_6
+                                        .madd(
+                                            f4_6_1,
+                                            a4_5
+                                                .madd(
+                                                    f4_5_1,
+                                                    a4_4
+                                                        .madd(
+                                                            f4_4_1,
+                                                            (-a4_3).madd(f4_1_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1)),
+                                                        ),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1032], n3173.store());
 }
-/// Task 28 `adot_4^1,3..6+F_4`: 57 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 28 `F_4+…`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1930,86 +1971,63 @@ fn task_28_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f4_1_2 = L::load(cpu, load(&a[1008]));
-    let e4_2 = L::load(cpu, load(&a[945]));
-    let adot4_1_t1 = L::load(cpu, load(&a[1009]));
-    let f4_1_0 = L::load(cpu, load(&a[957]));
-    let e4_0 = L::load(cpu, load(&a[944]));
-    let p4_1 = L::load(cpu, load(&a[162]));
-    let adot4_1 = -(p4_1 * (e4_2.madd(f4_1_2, e4_0.madd(f4_1_0, adot4_1_t1))));
-    store(&a[385], adot4_1.store());
-    let f4_3_2 = L::load(cpu, load(&a[1010]));
-    let f4_3_0 = L::load(cpu, load(&a[959]));
-    let p4_3 = L::load(cpu, load(&a[164]));
-    let adot4_3 = -(p4_3 * (e4_2.madd(f4_3_2, e4_0.madd(f4_3_0, -adot4_1_t1))));
-    store(&a[387], adot4_3.store());
-    let f4_4_2 = L::load(cpu, load(&a[960]));
-    let f4_4_1 = L::load(cpu, load(&a[961]));
-    let e4_1 = L::load(cpu, load(&a[645]));
-    let f4_4_0 = L::load(cpu, load(&a[1012]));
-    let p4_4 = L::load(cpu, load(&a[165]));
-    let adot4_4 = -(p4_4 * (e4_2.madd(f4_4_2, e4_1.madd(f4_4_1, e4_0 * f4_4_0))));
-    store(&a[388], adot4_4.store());
-    let f4_5_2 = L::load(cpu, load(&a[963]));
-    let f4_5_1 = L::load(cpu, load(&a[962]));
-    let f4_5_0 = L::load(cpu, load(&a[1013]));
-    let p4_5 = L::load(cpu, load(&a[166]));
-    let adot4_5 = -(p4_5 * (e4_2.madd(f4_5_2, e4_1.madd(f4_5_1, e4_0 * f4_5_0))));
-    store(&a[389], adot4_5.store());
-    let f4_6_2 = L::load(cpu, load(&a[1015]));
-    let f4_6_1 = L::load(cpu, load(&a[1014]));
-    let f4_6_0 = L::load(cpu, load(&a[964]));
-    let p4_6 = L::load(cpu, load(&a[167]));
-    let adot4_6 = -(p4_6 * (e4_2.madd(f4_6_2, e4_1.madd(f4_6_1, e4_0 * f4_6_0))));
-    store(&a[390], adot4_6.store());
-    let f4_9_0 = L::load(cpu, load(&a[999]));
-    let a4_9 = L::load(cpu, load(&a[280]));
-    let f4_8_0 = L::load(cpu, load(&a[997]));
+    let n1198 = L::load(cpu, load(&a[991]));
+    let qddr4 = L::load(cpu, load(&a[672]));
+    let wd3_1 = L::load(cpu, load(&a[673]));
+    let f4_8_3 = n1198 + (wd3_1 - qddr4);
+    store(&a[1040], f4_8_3.store());
+    let f4_8_2 = L::load(cpu, load(&a[1013]));
     let a4_8 = L::load(cpu, load(&a[279]));
-    let f4_7_0 = L::load(cpu, load(&a[966]));
+    let f4_7_2 = L::load(cpu, load(&a[987]));
     let a4_7 = L::load(cpu, load(&a[278]));
+    let f4_6_2 = L::load(cpu, load(&a[985]));
     let a4_6 = L::load(cpu, load(&a[277]));
+    let f4_5_2 = L::load(cpu, load(&a[965]));
     let a4_5 = L::load(cpu, load(&a[276]));
-    let n3176 = L::load(cpu, load(&a[1019]));
-    let f4_10_0 = L::load(cpu, load(&a[1002]));
+    let f4_4_2 = L::load(cpu, load(&a[1008]));
+    let a4_4 = L::load(cpu, load(&a[275]));
+    let f4_3_2 = L::load(cpu, load(&a[981]));
+    let a4_3 = L::load(cpu, load(&a[274]));
+    let f4_2_2 = L::load(cpu, load(&a[979]));
+    let a4_2 = L::load(cpu, load(&a[273]));
+    let f4_1_2 = L::load(cpu, load(&a[978]));
+    let a4_1 = L::load(cpu, load(&a[272]));
+    let f4_9_t1 = L::load(cpu, load(&a[877]));
+    let a4_9 = L::load(cpu, load(&a[280]));
+    let n3163 = (-a4_9)
+        .madd(
+            f4_9_t1,
+            a4_8
+                .madd(
+                    f4_8_2,
+                    a4_7
+                        .madd(
+                            f4_7_2,
+                            a4_6
+                                .madd(
+                                    f4_6_2,
+                                    a4_5
+                                        .madd(
+                                            f4_5_2,
+                                            a4_4
+                                                .madd(
+                                                    f4_4_2,
+                                                    a4_3.madd(f4_3_2, a4_2.madd(f4_2_2, a4_1 * f4_1_2)),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1041], n3163.store());
+    let f4_9_3 = L::load(cpu, load(&a[995]));
+    let f4_7_3 = L::load(cpu, load(&a[1011]));
+    let f4_10_3 = L::load(cpu, load(&a[1016]));
     let a4_10 = L::load(cpu, load(&a[281]));
-    let n3230 = a4_10
-        .madd(
-            f4_10_0,
-            a4_9
-                .madd(
-                    f4_9_0,
-                    a4_8
-                        .madd(
-                            f4_8_0,
-                            a4_7
-                                .madd(f4_7_0, a4_6.madd(f4_6_0, a4_5.madd(f4_5_0, n3176))),
-                        ),
-                ),
-        );
-    store(&a[1024], n3230.store());
-    let f4_9_1 = L::load(cpu, load(&a[1000]));
-    let f4_8_1 = L::load(cpu, load(&a[970]));
-    let f4_7_1 = L::load(cpu, load(&a[993]));
-    let n3177 = L::load(cpu, load(&a[1020]));
-    let f4_10_1 = L::load(cpu, load(&a[889]));
-    let n3231 = a4_10
-        .madd(
-            f4_10_1,
-            a4_9
-                .madd(
-                    f4_9_1,
-                    a4_8
-                        .madd(
-                            f4_8_1,
-                            a4_7
-                                .madd(f4_7_1, a4_6.madd(f4_6_1, a4_5.madd(f4_5_1, n3177))),
-                        ),
-                ),
-        );
-    store(&a[1025], n3231.store());
+    let n3174 = a4_10.madd(f4_10_3, a4_9.madd(f4_9_3, a4_8.madd(f4_8_3, a4_7 * f4_7_3)));
+    store(&a[1042], n3174.store());
 }
-/// Task 29 `f_4^7..8+adot_4^7..8,10+F_4`: 56 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 29 `adot_4^1..10+…`: 58 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2024,71 +2042,96 @@ fn task_29_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f4_4_t6 = L::load(cpu, load(&a[1011]));
-    let wd4_t3 = L::load(cpu, load(&a[666]));
-    let wd4_t1 = L::load(cpu, load(&a[665]));
-    let f4_7_5 = f4_4_t6 + (wd4_t1 - wd4_t3);
-    let e4_5 = L::load(cpu, load(&a[992]));
-    let f4_7_4 = L::load(cpu, load(&a[1016]));
-    let e4_4 = L::load(cpu, load(&a[882]));
-    let f4_7_3 = L::load(cpu, load(&a[967]));
-    let e4_3 = L::load(cpu, load(&a[946]));
-    let f4_7_2 = L::load(cpu, load(&a[994]));
-    let e4_2 = L::load(cpu, load(&a[945]));
-    let n1161 = L::load(cpu, load(&a[995]));
+    let v4_t3 = L::load(cpu, load(&a[675]));
+    let w4_t5 = L::load(cpu, load(&a[679]));
+    let ebar4_4 = v4_t3 - w4_t5;
+    let w4_5 = L::load(cpu, load(&a[635]));
+    let v4_5 = L::load(cpu, load(&a[597]));
+    let ebar4_5 = w4_5 - v4_5;
+    let p4_1 = L::load(cpu, load(&a[162]));
+    let f4_1_2 = L::load(cpu, load(&a[978]));
+    let ebar4_2 = L::load(cpu, load(&a[865]));
+    let adot4_1_t1 = L::load(cpu, load(&a[1024]));
+    let f4_1_0 = L::load(cpu, load(&a[961]));
+    let ebar4_0 = L::load(cpu, load(&a[864]));
+    let adot4_1 = p4_1 * (ebar4_2.madd(f4_1_2, ebar4_0.madd(f4_1_0, adot4_1_t1)));
+    store(&a[385], adot4_1.store());
+    let p4_2 = L::load(cpu, load(&a[163]));
+    let f4_2_2 = L::load(cpu, load(&a[979]));
+    let n993 = L::load(cpu, load(&a[1025]));
+    let adot4_2 = p4_2 * (ebar4_2.madd(f4_2_2, n993));
+    store(&a[386], adot4_2.store());
+    let p4_3 = L::load(cpu, load(&a[164]));
+    let f4_3_2 = L::load(cpu, load(&a[981]));
+    let f4_3_0 = L::load(cpu, load(&a[963]));
+    let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, ebar4_0.madd(f4_3_0, -adot4_1_t1)));
+    store(&a[387], adot4_3.store());
+    let p4_4 = L::load(cpu, load(&a[165]));
+    let f4_4_2 = L::load(cpu, load(&a[1008]));
+    let n1029 = L::load(cpu, load(&a[1026]));
+    let adot4_4 = p4_4 * (ebar4_2.madd(f4_4_2, n1029));
+    store(&a[388], adot4_4.store());
+    let p4_5 = L::load(cpu, load(&a[166]));
+    let f4_5_2 = L::load(cpu, load(&a[965]));
+    let n1050 = L::load(cpu, load(&a[1027]));
+    let adot4_5 = p4_5 * (ebar4_2.madd(f4_5_2, n1050));
+    store(&a[389], adot4_5.store());
+    let p4_6 = L::load(cpu, load(&a[167]));
+    let f4_6_2 = L::load(cpu, load(&a[985]));
+    let n1069 = L::load(cpu, load(&a[1028]));
+    let adot4_6 = p4_6 * (ebar4_2.madd(f4_6_2, n1069));
+    store(&a[390], adot4_6.store());
     let p4_7 = L::load(cpu, load(&a[168]));
-    let adot4_7 = -(p4_7
-        * (e4_5
+    let f4_7_5 = L::load(cpu, load(&a[989]));
+    let f4_7_4 = L::load(cpu, load(&a[988]));
+    let f4_7_3 = L::load(cpu, load(&a[1011]));
+    let ebar4_3 = L::load(cpu, load(&a[866]));
+    let f4_7_2 = L::load(cpu, load(&a[987]));
+    let n1137 = L::load(cpu, load(&a[990]));
+    let adot4_7 = p4_7
+        * (ebar4_5
             .madd(
                 f4_7_5,
-                e4_4.madd(f4_7_4, e4_3.madd(f4_7_3, e4_2.madd(f4_7_2, n1161))),
-            )));
+                ebar4_4.madd(f4_7_4, ebar4_3.madd(f4_7_3, ebar4_2.madd(f4_7_2, n1137))),
+            ));
     store(&a[391], adot4_7.store());
-    let n1220 = L::load(cpu, load(&a[996]));
-    let f4_1_t8 = L::load(cpu, load(&a[648]));
-    let f4_1_t6 = L::load(cpu, load(&a[646]));
-    let wd4_t4 = L::load(cpu, load(&a[929]));
-    let wd4_t2 = L::load(cpu, load(&a[928]));
-    let f4_8_2 = f4_1_t6.madd(f4_1_t8, -n1220) + (wd4_t2 - wd4_t4);
-    let n1223 = L::load(cpu, load(&a[1017]));
-    let qddr4 = L::load(cpu, load(&a[784]));
-    let wd3_1 = L::load(cpu, load(&a[785]));
-    let f4_8_3 = n1223 + (wd3_1 - qddr4);
-    let f4_8_5 = L::load(cpu, load(&a[972]));
-    let f4_8_4 = L::load(cpu, load(&a[971]));
-    let n1233 = L::load(cpu, load(&a[998]));
     let p4_8 = L::load(cpu, load(&a[169]));
-    let adot4_8 = -(p4_8
-        * (e4_5
+    let f4_8_5 = L::load(cpu, load(&a[966]));
+    let f4_8_4 = L::load(cpu, load(&a[1012]));
+    let f4_8_3 = L::load(cpu, load(&a[1040]));
+    let f4_8_2 = L::load(cpu, load(&a[1013]));
+    let n1208 = L::load(cpu, load(&a[993]));
+    let adot4_8 = p4_8
+        * (ebar4_5
             .madd(
                 f4_8_5,
-                e4_4.madd(f4_8_4, e4_3.madd(f4_8_3, e4_2.madd(f4_8_2, n1233))),
-            )));
+                ebar4_4.madd(f4_8_4, ebar4_3.madd(f4_8_3, ebar4_2.madd(f4_8_2, n1208))),
+            ));
     store(&a[392], adot4_8.store());
-    let f4_10_5 = L::load(cpu, load(&a[1005]));
-    let f4_10_4 = L::load(cpu, load(&a[1004]));
-    let f4_10_3 = L::load(cpu, load(&a[1003]));
-    let n1351 = L::load(cpu, load(&a[1006]));
+    let p4_9 = L::load(cpu, load(&a[170]));
+    let f4_9_5 = L::load(cpu, load(&a[1014]));
+    let f4_9_4 = L::load(cpu, load(&a[967]));
+    let f4_9_3 = L::load(cpu, load(&a[995]));
+    let f4_9_t1 = L::load(cpu, load(&a[877]));
+    let n1273 = L::load(cpu, load(&a[1029]));
+    let adot4_9 = p4_9
+        * (ebar4_5
+            .madd(
+                f4_9_5,
+                ebar4_4
+                    .madd(f4_9_4, ebar4_3.madd(f4_9_3, (-ebar4_2).madd(f4_9_t1, n1273))),
+            ));
+    store(&a[393], adot4_9.store());
     let p4_10 = L::load(cpu, load(&a[171]));
-    let adot4_10 = -(p4_10
-        * (e4_5.madd(f4_10_5, e4_4.madd(f4_10_4, e4_3.madd(f4_10_3, n1351)))));
+    let f4_10_5 = L::load(cpu, load(&a[997]));
+    let f4_10_4 = L::load(cpu, load(&a[996]));
+    let f4_10_3 = L::load(cpu, load(&a[1016]));
+    let n1324 = L::load(cpu, load(&a[1030]));
+    let adot4_10 = p4_10
+        * (ebar4_5.madd(f4_10_5, ebar4_4.madd(f4_10_4, ebar4_3.madd(f4_10_3, n1324))));
     store(&a[394], adot4_10.store());
-    let a4_8 = L::load(cpu, load(&a[279]));
-    let a4_7 = L::load(cpu, load(&a[278]));
-    let n3190 = L::load(cpu, load(&a[1021]));
-    let f4_9_t1 = L::load(cpu, load(&a[973]));
-    let a4_9 = L::load(cpu, load(&a[280]));
-    let n3221 = (-a4_9).madd(f4_9_t1, a4_8.madd(f4_8_2, a4_7.madd(f4_7_2, n3190)));
-    store(&a[1040], n3221.store());
-    let f4_9_3 = L::load(cpu, load(&a[1018]));
-    let a4_10 = L::load(cpu, load(&a[281]));
-    let n3232 = a4_10.madd(f4_10_3, a4_9.madd(f4_9_3, a4_8.madd(f4_8_3, a4_7 * f4_7_3)));
-    store(&a[1041], n3232.store());
-    let f4_9_5 = L::load(cpu, load(&a[974]));
-    let F4_t1 = a4_10.madd(f4_10_5, a4_9.madd(f4_9_5, a4_8.madd(f4_8_5, a4_7 * f4_7_5)));
-    store(&a[1042], F4_t1.store());
 }
-/// Task 30 `adot_4^9`: 12 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 30 `w_5..6+f_5^1,7,6^1+…`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2103,35 +2146,68 @@ fn task_30_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f4_9_5 = L::load(cpu, load(&a[974]));
-    let e4_5 = L::load(cpu, load(&a[992]));
-    let f4_9_4 = L::load(cpu, load(&a[975]));
-    let e4_4 = L::load(cpu, load(&a[882]));
-    let f4_9_3 = L::load(cpu, load(&a[1018]));
-    let e4_3 = L::load(cpu, load(&a[946]));
-    let f4_9_t1 = L::load(cpu, load(&a[973]));
-    let e4_2 = L::load(cpu, load(&a[945]));
-    let f4_9_1 = L::load(cpu, load(&a[1000]));
-    let e4_1 = L::load(cpu, load(&a[645]));
-    let n1297 = L::load(cpu, load(&a[1001]));
-    let p4_9 = L::load(cpu, load(&a[170]));
-    let adot4_9 = -(p4_9
-        * (e4_5
-            .madd(
-                f4_9_5,
-                e4_4
-                    .madd(
-                        f4_9_4,
-                        e4_3
-                            .madd(
-                                f4_9_3,
-                                (-e4_2).madd(f4_9_t1, e4_1.madd(f4_9_1, n1297)),
-                            ),
-                    ),
-            )));
-    store(&a[393], adot4_9.store());
+    let v5_t5 = L::load(cpu, load(&a[577]));
+    let v5_1 = -v5_t5;
+    let v5_t10 = L::load(cpu, load(&a[684]));
+    let v5_5 = -v5_t10;
+    let n1404 = L::load(cpu, load(&a[691]));
+    let X5_00 = L::load(cpu, load(&a[545]));
+    let w4_3 = L::load(cpu, load(&a[678]));
+    let w5_t6 = w4_3.madd(X5_00, n1404);
+    let w4_5 = L::load(cpu, load(&a[635]));
+    let sin_q5 = L::load(cpu, load(&a[544]));
+    let w5_t7 = w4_5 * sin_q5;
+    let w5_3 = w5_t6 - w5_t7;
+    store(&a[1056], w5_3.store());
+    let w5_t9 = w4_5 * X5_00;
+    store(&a[1057], w5_t9.store());
+    let w5_0 = L::load(cpu, load(&a[915]));
+    let v5_0 = L::load(cpu, load(&a[914]));
+    let ebar5_0 = w5_0 - v5_0;
+    store(&a[1058], ebar5_0.store());
+    let v5_3 = L::load(cpu, load(&a[683]));
+    let ebar5_3 = w5_3 - v5_3;
+    store(&a[1059], ebar5_3.store());
+    let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
+    store(&a[1060], f5_1_t1.store());
+    let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
+    store(&a[1061], f5_1_t2.store());
+    let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
+    store(&a[1062], f5_1_t4.store());
+    let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
+    store(&a[1063], f5_1_t6.store());
+    let f5_1_t8 = w5_t7 - w5_t6;
+    store(&a[1064], f5_1_t8.store());
+    let w5_2 = L::load(cpu, load(&a[916]));
+    let f5_1_t9 = w5_2 * f5_1_t2;
+    store(&a[1065], f5_1_t9.store());
+    let w5_t5 = L::load(cpu, load(&a[690]));
+    let f5_1_t3 = L::load(cpu, load(&a[918]));
+    let f5_1_t10 = w5_t5 * f5_1_t3;
+    store(&a[1066], f5_1_t10.store());
+    let f5_1_t11 = w5_2 * f5_1_t1;
+    store(&a[1067], f5_1_t11.store());
+    let n1521 = w5_t5 * f5_1_t6;
+    store(&a[1068], n1521.store());
+    let n1535 = w5_t5 * f5_1_t4;
+    store(&a[1069], n1535.store());
+    let f5_7_t2 = f5_1_t2 * f5_1_t8;
+    store(&a[1070], f5_7_t2.store());
+    let f5_7_t6 = L::c(cpu, 2.0).madd(w5_2 * f5_1_t4, f5_1_t3 * f5_1_t8);
+    store(&a[1071], f5_7_t6.store());
+    let X6_00 = L::load(cpu, load(&a[897]));
+    let w6_t3 = w5_3 * X6_00;
+    let w5_t10 = L::load(cpu, load(&a[685]));
+    let X6_02 = L::load(cpu, load(&a[896]));
+    let w6_t4 = w5_t10 * X6_02;
+    let w6_3 = w6_t3 - w6_t4;
+    store(&a[1072], w6_3.store());
+    let w6_t5 = w5_t10.madd(X6_00, w5_3 * X6_02);
+    store(&a[1073], w6_t5.store());
+    let f6_1_t8 = w6_t4 - w6_t3;
+    store(&a[1074], f6_1_t8.store());
 }
-/// Task 31 `w_5..7+f_5^1,7,10,6^1,7+…`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 31 `wd_6..7+f_6^1..2,4..9+F_6+…`: 50 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2146,59 +2222,88 @@ fn task_31_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w5_t4 = L::load(cpu, load(&a[653]));
-    let n1426 = L::load(cpu, load(&a[654]));
-    let w5_t3 = L::load(cpu, load(&a[702]));
-    let X5_00 = L::load(cpu, load(&a[625]));
-    let w4_3 = L::load(cpu, load(&a[880]));
-    let w5_t6 = w4_3
-        .madd(
-            X5_00,
-            (-L::c(cpu, 0.384))
-                .madd(w5_t4, (-L::c(cpu, 0.0825)).madd(n1426, L::c(cpu, -0.384) * w5_t3)),
-        );
-    let w5_t7 = L::load(cpu, load(&a[671]));
-    let w5_3 = w5_t6 - w5_t7;
-    store(&a[1056], w5_3.store());
-    let v5_3 = L::load(cpu, load(&a[789]));
-    let e5_3 = v5_3 - w5_3;
-    store(&a[1057], e5_3.store());
-    let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
-    store(&a[1058], f5_1_t4.store());
-    let f5_1_t8 = w5_t7 - w5_t6;
-    store(&a[1059], f5_1_t8.store());
-    let f5_1_t2 = L::load(cpu, load(&a[725]));
-    let f5_7_t2 = f5_1_t2 * f5_1_t8;
-    store(&a[1060], f5_7_t2.store());
-    let w5_t5 = L::load(cpu, load(&a[722]));
-    let f5_7_t4 = L::c(cpu, 2.0) * (w5_t5 * f5_1_t4);
-    store(&a[1061], f5_7_t4.store());
-    let f5_1_t3 = L::load(cpu, load(&a[704]));
-    let w5_2 = L::load(cpu, load(&a[804]));
-    let f5_7_t6 = L::c(cpu, 2.0).madd(w5_2 * f5_1_t4, f5_1_t3 * f5_1_t8);
-    store(&a[1062], f5_7_t6.store());
-    let f5_1_t6 = L::load(cpu, load(&a[897]));
-    let n1865 = w5_3 * f5_1_t6;
-    store(&a[1063], n1865.store());
-    let X6_00 = L::load(cpu, load(&a[769]));
-    let w6_t3 = w5_3 * X6_00;
-    let w6_t4 = L::load(cpu, load(&a[899]));
-    let w6_3 = w6_t3 - w6_t4;
-    store(&a[1064], w6_3.store());
-    let X6_02 = L::load(cpu, load(&a[768]));
-    let w5_t10 = L::load(cpu, load(&a[891]));
-    let w6_t5 = w5_t10.madd(X6_00, w5_3 * X6_02);
-    store(&a[1065], w6_t5.store());
-    let f6_1_t8 = w6_t4 - w6_t3;
-    store(&a[1066], f6_1_t8.store());
-    let f6_1_t2 = L::load(cpu, load(&a[812]));
-    let f6_7_t2 = f6_1_t2 * f6_1_t8;
-    store(&a[1067], f6_7_t2.store());
-    let X7_02 = L::load(cpu, load(&a[731]));
-    let n2417 = w6_3 * X7_02;
-    store(&a[1068], n2417.store());
+    let qdd_d7 = L::load(cpu, load(&a[100]));
+    let qd_d7 = L::load(cpu, load(&a[99]));
+    let qd7 = L::load(cpu, load(&a[97]));
+    let lambda7 = L::load(cpu, load(&a[208]));
+    let qddr7 = (-lambda7).madd(qd7 - qd_d7, qdd_d7);
+    let qdr6 = L::load(cpu, load(&a[688]));
+    let v6_0 = L::load(cpu, load(&a[924]));
+    let wd6_t1 = qdr6 * v6_0;
+    let X6_00 = L::load(cpu, load(&a[897]));
+    let wd5_2 = L::load(cpu, load(&a[950]));
+    let X6_02 = L::load(cpu, load(&a[896]));
+    let wd5_0 = L::load(cpu, load(&a[951]));
+    let wd6_t3 = (-wd5_0).madd(X6_02, wd5_2 * X6_00);
+    let wd6_1 = wd6_t3 - wd6_t1;
+    let w6_0 = L::load(cpu, load(&a[926]));
+    let ebar6_0 = w6_0 - v6_0;
+    store(&a[1088], ebar6_0.store());
+    let w6_2 = L::load(cpu, load(&a[693]));
+    let f6_1_t2 = L::load(cpu, load(&a[929]));
+    let f6_1_t9 = w6_2 * f6_1_t2;
+    let w6_1 = L::load(cpu, load(&a[927]));
+    let f6_1_t3 = L::load(cpu, load(&a[695]));
+    let f6_1_t10 = w6_1 * f6_1_t3;
+    let f6_1_t1 = L::load(cpu, load(&a[928]));
+    let f6_1_t11 = w6_2 * f6_1_t1;
+    store(&a[1089], f6_1_t11.store());
+    let f6_1_t12 = w6_0 * f6_1_t3;
+    store(&a[1090], f6_1_t12.store());
+    let f6_1_t8 = L::load(cpu, load(&a[1074]));
+    let f6_1_t17 = f6_1_t3 * f6_1_t8;
+    store(&a[1091], f6_1_t17.store());
+    let wd6_0 = L::load(cpu, load(&a[952]));
+    let f6_1_0 = wd6_0 + (f6_1_t10 - f6_1_t9);
+    store(&a[1092], f6_1_0.store());
+    let f6_3_0 = f6_1_t9 + f6_1_t10;
+    let f6_2_1 = wd6_1 + (f6_1_t11 - f6_1_t12);
+    store(&a[1093], f6_2_1.store());
+    let adot6_2_t1 = ebar6_0 * f6_3_0;
+    store(&a[1094], adot6_2_t1.store());
+    let f6_4_t5 = L::c(cpu, 2.0) * f6_1_t12;
+    let f6_4_0 = wd6_1 - f6_4_t5;
+    store(&a[1095], f6_4_0.store());
+    let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t10, wd6_0);
+    store(&a[1096], f6_4_1.store());
+    let f6_1_t7 = L::load(cpu, load(&a[930]));
+    let f6_5_t1 = f6_1_t3 * f6_1_t7;
+    let f6_5_t4 = L::c(cpu, 2.0) * f6_1_t9;
+    let f6_5_2 = wd6_0 + (f6_5_t1 + (f6_1_t10 - f6_5_t4));
+    store(&a[1097], f6_5_2.store());
+    let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t11, wd6_1);
+    store(&a[1098], f6_6_2.store());
+    let w6_3 = L::load(cpu, load(&a[1072]));
+    let f6_7_t3 = w6_3 * f6_1_t3;
+    store(&a[1099], f6_7_t3.store());
+    let f6_7_t9 = wd6_t1 - wd6_t3;
+    let f6_7_5 = f6_4_t5 + f6_7_t9;
+    store(&a[1100], f6_7_5.store());
+    let f6_8_5 = wd6_0 + (f6_1_t10 - f6_5_t1);
+    store(&a[1101], f6_8_5.store());
+    let f6_9_4 = f6_5_t4 - wd6_0;
+    store(&a[1102], f6_9_4.store());
+    let X7_02 = L::load(cpu, load(&a[697]));
+    let n2399 = wd6_1 * X7_02;
+    store(&a[1103], n2399.store());
+    let X7_00 = L::load(cpu, load(&a[698]));
+    let n2407 = wd6_1 * X7_00;
+    store(&a[1104], n2407.store());
+    let wd7_2 = qddr7 + f6_7_t9;
+    store(&a[1105], wd7_2.store());
+    let a6_3 = L::load(cpu, load(&a[306]));
+    let a6_2 = L::load(cpu, load(&a[305]));
+    let a6_1 = L::load(cpu, load(&a[304]));
+    let a6_4 = L::load(cpu, load(&a[307]));
+    let n2906 = a6_4
+        .madd(f6_4_0, a6_3.madd(f6_3_0, (-a6_2).madd(f6_3_0, a6_1 * f6_1_0)));
+    store(&a[1106], n2906.store());
+    let a6_7 = L::load(cpu, load(&a[310]));
+    let a6_8 = L::load(cpu, load(&a[311]));
+    let n2939 = a6_8.madd(f6_8_5, a6_7 * f6_7_5);
+    store(&a[1107], n2939.store());
 }
-/// Task 32 `v_6..7+f_6^1,7^1,4+w_7`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 32 `f_5^1..6,9+adot_5^1..4+F_5+…`: 46 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2213,60 +2318,57 @@ fn task_32_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v6_t3 = L::load(cpu, load(&a[793]));
-    let v6_t4 = L::load(cpu, load(&a[898]));
-    let v6_3 = v6_t3 - v6_t4;
-    store(&a[1072], v6_3.store());
-    let n1923 = L::load(cpu, load(&a[794]));
-    let X6_00 = L::load(cpu, load(&a[769]));
-    let v5_t10 = L::load(cpu, load(&a[890]));
-    let v6_t5 = v5_t10.madd(X6_00, n1923);
-    store(&a[1073], v6_t5.store());
-    let v6_4 = -v6_t5;
-    let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
-    store(&a[1074], f6_1_t5.store());
-    let w6_2 = L::load(cpu, load(&a[729]));
-    let f6_1_t1 = L::load(cpu, load(&a[811]));
-    let f6_1_t11 = w6_2 * f6_1_t1;
-    store(&a[1075], f6_1_t11.store());
-    let X7_00 = L::load(cpu, load(&a[732]));
-    let v6_0 = L::load(cpu, load(&a[807]));
-    let X7_02 = L::load(cpu, load(&a[731]));
-    let v6_2 = L::load(cpu, load(&a[728]));
-    let v7_0 = v6_2.madd(X7_02, v6_0 * X7_00);
-    store(&a[1076], v7_0.store());
-    let v7_1 = (-v6_0).madd(X7_02, v6_2 * X7_00);
-    store(&a[1077], v7_1.store());
-    let n2390 = v6_3 * X7_02;
-    store(&a[1078], n2390.store());
-    let v7_5 = (-L::c(cpu, 0.088)).madd(v6_2, v6_t5);
-    store(&a[1079], v7_5.store());
-    let w6_0 = L::load(cpu, load(&a[809]));
-    let w7_0 = w6_2.madd(X7_02, w6_0 * X7_00);
-    store(&a[1080], w7_0.store());
-    let w7_t1 = w6_0 * X7_02;
-    let w7_t2 = L::load(cpu, load(&a[733]));
-    let w7_1 = w7_t2 - w7_t1;
-    store(&a[1081], w7_1.store());
-    let w6_1 = L::load(cpu, load(&a[810]));
-    let n2415 = w6_1 * X7_00;
-    store(&a[1082], n2415.store());
-    let f7_1_t2 = L::c(cpu, 0.5) * v7_1;
-    store(&a[1083], f7_1_t2.store());
-    let f7_1_t6 = L::c(cpu, 0.5) * v7_5;
-    store(&a[1084], f7_1_t6.store());
-    let f7_1_t7 = w7_t1 - w7_t2;
-    store(&a[1085], f7_1_t7.store());
-    let w7_2 = L::load(cpu, load(&a[817]));
-    let f7_1_t10 = w7_2 * f7_1_t2;
-    store(&a[1086], f7_1_t10.store());
-    let f7_1_t3 = L::load(cpu, load(&a[818]));
-    let f7_1_t11 = w7_1 * f7_1_t3;
-    store(&a[1087], f7_1_t11.store());
-    let f7_4_t1 = w7_1 * f7_1_t2;
-    store(&a[1088], f7_4_t1.store());
+    let v5_t5 = L::load(cpu, load(&a[577]));
+    let w5_t5 = L::load(cpu, load(&a[690]));
+    let ebar5_1 = v5_t5 - w5_t5;
+    store(&a[1120], ebar5_1.store());
+    let f5_1_t11 = L::load(cpu, load(&a[1067]));
+    let f5_1_t20 = L::load(cpu, load(&a[921]));
+    let f5_1_1 = f5_1_t11 + f5_1_t20;
+    let wd5_0 = L::load(cpu, load(&a[951]));
+    let f5_1_t10 = L::load(cpu, load(&a[1066]));
+    let f5_1_t9 = L::load(cpu, load(&a[1065]));
+    let f5_1_0 = wd5_0 - (f5_1_t9 + f5_1_t10);
+    let ebar5_0 = L::load(cpu, load(&a[1058]));
+    let n1546 = ebar5_1.madd(f5_1_1, ebar5_0 * f5_1_0);
+    store(&a[1121], n1546.store());
+    let f5_2_0 = f5_1_t10 - f5_1_t9;
+    let wd5_1 = L::load(cpu, load(&a[969]));
+    let f5_1_t12 = L::load(cpu, load(&a[920]));
+    let f5_2_1 = wd5_1 + (f5_1_t11 + f5_1_t12);
+    let n1556 = ebar5_1.madd(f5_2_1, ebar5_0 * f5_2_0);
+    store(&a[1122], n1556.store());
+    let f5_3_0 = f5_1_t9 - f5_1_t10;
+    let f5_3_1 = f5_1_t12 - f5_1_t11;
+    let n1566 = ebar5_1.madd(f5_3_1, ebar5_0 * f5_3_0);
+    store(&a[1123], n1566.store());
+    let f5_4_0 = wd5_1 + (f5_1_t12 - f5_1_t20);
+    let f5_4_1 = (-L::c(cpu, 2.0)).madd(f5_1_t10, wd5_0);
+    store(&a[1124], f5_4_1.store());
+    let n1585 = ebar5_1.madd(f5_4_1, ebar5_0 * f5_4_0);
+    store(&a[1125], n1585.store());
+    let f5_5_t3 = L::c(cpu, 2.0) * f5_1_t9;
+    let f5_5_2 = wd5_0 - f5_5_t3;
+    store(&a[1126], f5_5_2.store());
+    let f5_6_t3 = L::c(cpu, 2.0) * f5_1_t11;
+    let f5_6_2 = wd5_1 + (f5_1_t20 + (f5_1_t12 + f5_6_t3));
+    store(&a[1127], f5_6_2.store());
+    let f5_9_3 = wd5_1 + f5_6_t3;
+    store(&a[1128], f5_9_3.store());
+    let wd5_t5 = L::load(cpu, load(&a[949]));
+    let wd5_t1 = L::load(cpu, load(&a[578]));
+    let f5_9_4 = f5_5_t3 + (wd5_t1 - wd5_t5);
+    store(&a[1129], f5_9_4.store());
+    let a5_2 = L::load(cpu, load(&a[289]));
+    let a5_1 = L::load(cpu, load(&a[288]));
+    let a5_3 = L::load(cpu, load(&a[290]));
+    let n3011 = a5_3.madd(f5_3_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1));
+    store(&a[1130], n3011.store());
+    let a5_4 = L::load(cpu, load(&a[291]));
+    let n3016 = a5_4.madd(f5_4_0, a5_3.madd(f5_3_0, a5_2.madd(f5_2_0, a5_1 * f5_1_0)));
+    store(&a[1131], n3016.store());
 }
-/// Task 33 `w_5,7+f_5^1,7^1+wd_6..7+v_7`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 33 `f_5^1..10+F_5`: 53 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2281,36 +2383,72 @@ fn task_33_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w5_t8 = L::load(cpu, load(&a[913]));
-    let w5_t9 = L::load(cpu, load(&a[672]));
-    let w5_4 = w5_t8 - w5_t9;
-    store(&a[1104], w5_4.store());
-    let w6_5 = w5_t9 - w5_t8;
-    store(&a[1105], w6_5.store());
-    let v6_1 = L::load(cpu, load(&a[808]));
-    let qdr6 = L::load(cpu, load(&a[720]));
-    let X6_02 = L::load(cpu, load(&a[768]));
-    let wd5_2 = L::load(cpu, load(&a[675]));
-    let n1958 = L::load(cpu, load(&a[921]));
-    let wd6_0 = qdr6.madd(v6_1, wd5_2.madd(X6_02, n1958));
-    store(&a[1106], wd6_0.store());
-    let X7_00 = L::load(cpu, load(&a[732]));
-    let v6_5 = L::load(cpu, load(&a[914]));
-    let n2390 = L::load(cpu, load(&a[1078]));
-    let v7_4 = v6_5.madd(X7_00, -(L::c(cpu, 0.088).madd(v6_1 * X7_00, n2390)));
-    store(&a[1107], v7_4.store());
-    let n2417 = L::load(cpu, load(&a[1068]));
-    let n2415 = L::load(cpu, load(&a[1082]));
-    let w7_t3 = L::c(cpu, 0.088).madd(n2415, n2417);
-    store(&a[1108], w7_t3.store());
-    let w7_t4 = w6_5 * X7_00;
-    store(&a[1109], w7_t4.store());
-    let n2440 = wd6_0 * X7_00;
-    store(&a[1110], n2440.store());
-    let f7_1_t5 = L::c(cpu, 0.5) * v7_4;
-    store(&a[1111], f7_1_t5.store());
+    let w5_t5 = L::load(cpu, load(&a[690]));
+    let f5_1_t1 = L::load(cpu, load(&a[1060]));
+    let f5_1_t13 = w5_t5 * f5_1_t1;
+    let w5_0 = L::load(cpu, load(&a[915]));
+    let f5_1_t2 = L::load(cpu, load(&a[1061]));
+    let f5_1_t14 = w5_0 * f5_1_t2;
+    let f5_1_t6 = L::load(cpu, load(&a[1063]));
+    let f5_1_t7 = L::load(cpu, load(&a[919]));
+    let f5_1_t17 = f5_1_t6 * f5_1_t7;
+    let f5_1_2 = f5_1_t13 - f5_1_t14;
+    store(&a[1136], f5_1_2.store());
+    let f5_2_2 = f5_1_t14 - f5_1_t13;
+    store(&a[1137], f5_2_2.store());
+    let wd5_2 = L::load(cpu, load(&a[950]));
+    let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
+    store(&a[1138], f5_3_2.store());
+    let f5_4_t1 = w5_t5 * f5_1_t2;
+    let f5_4_t2 = w5_0 * f5_1_t1;
+    let f5_4_t3 = L::c(cpu, 2.0) * f5_4_t1;
+    let f5_4_2 = L::c(cpu, 2.0).madd(f5_4_t2, f5_4_t3);
+    store(&a[1139], f5_4_2.store());
+    let f5_5_t1 = f5_1_t1 * f5_1_t7;
+    let f5_5_t2 = L::load(cpu, load(&a[922]));
+    let f5_5_1 = f5_5_t1 + (f5_5_t2 - f5_4_t2);
+    store(&a[1140], f5_5_1.store());
+    let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t14, wd5_2);
+    store(&a[1141], f5_5_0.store());
+    let f5_6_t1 = f5_1_t2 * f5_1_t7;
+    let f5_6_0 = L::c(cpu, -2.0).madd(f5_4_t1, -f5_5_t2);
+    store(&a[1142], f5_6_0.store());
+    let f5_6_t2 = L::c(cpu, 2.0) * f5_1_t13;
+    let f5_6_1 = wd5_2 + (f5_6_t1 + (f5_1_t14 + f5_6_t2));
+    store(&a[1143], f5_6_1.store());
+    let f5_7_3 = f5_4_t3 - f5_5_t2;
+    store(&a[1144], f5_7_3.store());
+    let f5_7_t6 = L::load(cpu, load(&a[1071]));
+    let n1680 = (-w5_0).madd(f5_1_t6, f5_1_t17 + f5_7_t6);
+    store(&a[1145], n1680.store());
+    let f5_7_4 = wd5_2 + (f5_1_t14 - f5_6_t1);
+    store(&a[1146], f5_7_4.store());
+    let f5_8_4 = f5_5_t1 - (f5_4_t2 + f5_5_t2);
+    store(&a[1147], f5_8_4.store());
+    let f5_8_t5 = wd5_2 + f5_6_t2;
+    store(&a[1148], f5_8_t5.store());
+    let f5_9_5 = f5_5_t1 + (f5_4_t3 - f5_4_t2);
+    store(&a[1149], f5_9_5.store());
+    let n1795 = L::c(cpu, 2.0).madd(f5_1_t17, f5_7_t6);
+    store(&a[1150], n1795.store());
+    let w5_3 = L::load(cpu, load(&a[1056]));
+    let f5_1_t8 = L::load(cpu, load(&a[1064]));
+    let f5_10_1 = f5_1_t6.madd(f5_1_t8, w5_3 * f5_1_t6);
+    store(&a[1151], f5_10_1.store());
+    let a5_3 = L::load(cpu, load(&a[290]));
+    let a5_2 = L::load(cpu, load(&a[289]));
+    let a5_1 = L::load(cpu, load(&a[288]));
+    let a5_4 = L::load(cpu, load(&a[291]));
+    let n3018 = a5_4.madd(f5_4_2, a5_3.madd(f5_3_2, a5_2.madd(f5_2_2, a5_1 * f5_1_2)));
+    store(&a[1152], n3018.store());
+    let a5_7 = L::load(cpu, load(&a[294]));
+    let a5_8 = L::load(cpu, load(&a[295]));
+    let n3049 = (-a5_8).madd(f5_8_t5, a5_7 * f5_7_3);
+    store(&a[1153], n3049.store());
+    let n3050 = a5_8.madd(f5_8_4, a5_7 * f5_7_4);
+    store(&a[1154], n3050.store());
 }
-/// Task 34 `f_5^1,8,10,6^1..5,7,9..10+…`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 34 `v_6..7+f_6^1,4,7^1+w_7`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2325,70 +2463,65 @@ fn task_34_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v5_0 = L::load(cpu, load(&a[802]));
-    let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
-    store(&a[1120], f5_1_t1.store());
-    let w5_t2 = L::load(cpu, load(&a[652]));
-    let w5_t1 = L::load(cpu, load(&a[701]));
-    let f5_1_t7 = w5_t2 - w5_t1;
-    store(&a[1121], f5_1_t7.store());
-    let f5_1_t4 = L::load(cpu, load(&a[1058]));
-    let w5_0 = L::load(cpu, load(&a[803]));
-    let f5_9_2 = f5_1_t4.madd(f5_1_t7, w5_0 * f5_1_t4);
-    store(&a[1122], f5_9_2.store());
-    let n1865 = L::load(cpu, load(&a[1063]));
-    let f5_1_t8 = L::load(cpu, load(&a[1059]));
-    let f5_1_t6 = L::load(cpu, load(&a[897]));
-    let f5_10_1 = f5_1_t6.madd(f5_1_t8, n1865);
-    store(&a[1123], f5_10_1.store());
-    let e5_1 = L::load(cpu, load(&a[724]));
-    let n1898 = e5_1 * f5_10_1;
-    store(&a[1124], n1898.store());
-    let w6_1 = L::load(cpu, load(&a[810]));
-    let f6_1_t1 = L::load(cpu, load(&a[811]));
-    let f6_2_t1 = w6_1 * f6_1_t1;
-    store(&a[1125], f6_2_t1.store());
-    let f6_1_t14 = L::load(cpu, load(&a[815]));
-    let f6_2_2 = f6_1_t14 + f6_2_t1;
-    store(&a[1126], f6_2_2.store());
-    let wd6_2 = L::load(cpu, load(&a[922]));
-    let f6_1_t13 = L::load(cpu, load(&a[814]));
-    let f6_3_2 = wd6_2 + (f6_1_t13 + f6_1_t14);
-    store(&a[1127], f6_3_2.store());
-    let f6_1_t2 = L::load(cpu, load(&a[812]));
+    let v5_3 = L::load(cpu, load(&a[683]));
+    let X6_00 = L::load(cpu, load(&a[897]));
+    let v6_t3 = v5_3 * X6_00;
+    store(&a[1168], v6_t3.store());
+    let v5_t10 = L::load(cpu, load(&a[684]));
+    let X6_02 = L::load(cpu, load(&a[896]));
+    let v6_t4 = v5_t10 * X6_02;
+    store(&a[1169], v6_t4.store());
+    let v6_3 = v6_t3 - v6_t4;
+    store(&a[1170], v6_3.store());
+    let v6_t5 = v5_t10.madd(X6_00, v5_3 * X6_02);
+    store(&a[1171], v6_t5.store());
+    let v6_4 = -v6_t5;
+    let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
+    store(&a[1172], f6_1_t5.store());
+    let w6_0 = L::load(cpu, load(&a[926]));
+    let f6_1_t2 = L::load(cpu, load(&a[929]));
+    let f6_1_t14 = w6_0 * f6_1_t2;
+    store(&a[1173], f6_1_t14.store());
+    let n1994 = w6_0 * f6_1_t5;
+    store(&a[1174], n1994.store());
+    let w6_1 = L::load(cpu, load(&a[927]));
     let f6_4_t1 = w6_1 * f6_1_t2;
-    store(&a[1128], f6_4_t1.store());
-    let w6_0 = L::load(cpu, load(&a[809]));
+    store(&a[1175], f6_4_t1.store());
+    let f6_1_t1 = L::load(cpu, load(&a[928]));
     let f6_4_t2 = w6_0 * f6_1_t1;
-    store(&a[1129], f6_4_t2.store());
-    let f6_1_t7 = L::load(cpu, load(&a[813]));
+    store(&a[1176], f6_4_t2.store());
+    let f6_1_t7 = L::load(cpu, load(&a[930]));
     let f6_4_t3 = f6_1_t2 * f6_1_t7;
-    store(&a[1130], f6_4_t3.store());
+    store(&a[1177], f6_4_t3.store());
     let f6_4_t4 = L::c(cpu, 2.0) * f6_4_t2;
-    store(&a[1131], f6_4_t4.store());
-    let f6_4_2 = f6_4_t3 + (f6_4_t4 - f6_4_t1);
-    store(&a[1132], f6_4_2.store());
-    let f6_1_t3 = L::load(cpu, load(&a[730]));
-    let w6_2 = L::load(cpu, load(&a[729]));
-    let f6_5_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t3);
-    store(&a[1133], f6_5_t2.store());
-    let f6_5_t3 = L::c(cpu, 2.0) * f6_1_t14;
-    store(&a[1134], f6_5_t3.store());
-    let f6_5_0 = wd6_2 + (f6_2_t1 + (f6_1_t13 + f6_5_t3));
-    store(&a[1135], f6_5_0.store());
-    let f6_1_t5 = L::load(cpu, load(&a[1074]));
-    let f6_7_0 = w6_1.madd(f6_1_t5, f6_1_t5 * f6_1_t7);
-    store(&a[1136], f6_7_0.store());
-    let f6_7_3 = f6_4_t3 - f6_4_t1 - f6_5_t2;
-    store(&a[1137], f6_7_3.store());
-    let n2285 = f6_4_t1 + f6_4_t4;
-    store(&a[1138], n2285.store());
-    let w6_5 = L::load(cpu, load(&a[1105]));
-    let w5_4 = L::load(cpu, load(&a[1104]));
-    let f6_10_0 = w5_4.madd(f6_1_t5, w6_5 * f6_1_t5);
-    store(&a[1139], f6_10_0.store());
+    store(&a[1178], f6_4_t4.store());
+    let X7_00 = L::load(cpu, load(&a[698]));
+    let v6_0 = L::load(cpu, load(&a[924]));
+    let X7_02 = L::load(cpu, load(&a[697]));
+    let v6_2 = L::load(cpu, load(&a[692]));
+    let v7_0 = v6_2.madd(X7_02, v6_0 * X7_00);
+    store(&a[1179], v7_0.store());
+    let v7_1 = (-v6_0).madd(X7_02, v6_2 * X7_00);
+    store(&a[1180], v7_1.store());
+    let n2335 = v6_3 * X7_00;
+    store(&a[1181], n2335.store());
+    let n2342 = v6_3 * X7_02;
+    store(&a[1182], n2342.store());
+    let v7_5 = (-L::c(cpu, 0.088)).madd(v6_2, v6_t5);
+    store(&a[1183], v7_5.store());
+    let w6_2 = L::load(cpu, load(&a[693]));
+    let w7_0 = w6_2.madd(X7_02, w6_0 * X7_00);
+    store(&a[1184], w7_0.store());
+    let w7_t1 = w6_0 * X7_02;
+    let w7_t2 = L::load(cpu, load(&a[699]));
+    let w7_1 = w7_t2 - w7_t1;
+    store(&a[1185], w7_1.store());
+    let f7_1_t2 = L::c(cpu, 0.5) * v7_1;
+    store(&a[1186], f7_1_t2.store());
+    let f7_1_t7 = w7_t1 - w7_t2;
+    store(&a[1187], f7_1_t7.store());
 }
-/// Task 35 `f_5^1..7,9+F_5+…`: 45 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 35 `w_5,7+f_5^1,7^1,8+v_7+…`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2403,68 +2536,44 @@ fn task_35_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd5_t2 = L::load(cpu, load(&a[723]));
-    let wd5_t8 = L::load(cpu, load(&a[917]));
-    let wd5_1 = wd5_t2 - wd5_t8;
-    let w5_2 = L::load(cpu, load(&a[804]));
-    let f5_1_t2 = L::load(cpu, load(&a[725]));
-    let f5_1_t9 = w5_2 * f5_1_t2;
-    let w5_t5 = L::load(cpu, load(&a[722]));
-    let f5_1_t3 = L::load(cpu, load(&a[704]));
-    let f5_1_t10 = w5_t5 * f5_1_t3;
-    let f5_1_t1 = L::load(cpu, load(&a[1120]));
-    let f5_1_t11 = w5_2 * f5_1_t1;
-    let f5_1_t7 = L::load(cpu, load(&a[1121]));
-    let f5_1_t12 = f5_1_t3 * f5_1_t7;
-    let w5_0 = L::load(cpu, load(&a[803]));
-    let f5_1_t20 = w5_0 * f5_1_t3;
-    let f5_1_1 = f5_1_t11 + f5_1_t20;
-    store(&a[1152], f5_1_1.store());
-    let wd5_0 = L::load(cpu, load(&a[918]));
-    let f5_1_0 = wd5_0 - (f5_1_t9 + f5_1_t10);
-    let e5_0 = L::load(cpu, load(&a[805]));
-    let n1572 = e5_0 * f5_1_0;
-    store(&a[1153], n1572.store());
-    let f5_2_0 = f5_1_t10 - f5_1_t9;
-    let f5_2_1 = wd5_1 + (f5_1_t11 + f5_1_t12);
-    store(&a[1154], f5_2_1.store());
-    let n1583 = e5_0 * f5_2_0;
-    store(&a[1155], n1583.store());
-    let f5_3_0 = f5_1_t9 - f5_1_t10;
-    let f5_3_1 = f5_1_t12 - f5_1_t11;
-    store(&a[1156], f5_3_1.store());
-    let n1594 = e5_0 * f5_3_0;
-    store(&a[1157], n1594.store());
-    let f5_4_0 = wd5_1 + (f5_1_t12 - f5_1_t20);
-    let f5_4_1 = (-L::c(cpu, 2.0)).madd(f5_1_t10, wd5_0);
-    store(&a[1158], f5_4_1.store());
-    let n1614 = e5_0 * f5_4_0;
-    store(&a[1159], n1614.store());
-    let f5_5_t3 = L::c(cpu, 2.0) * f5_1_t9;
-    let f5_5_2 = wd5_0 - f5_5_t3;
-    store(&a[1160], f5_5_2.store());
-    let f5_6_t3 = L::c(cpu, 2.0) * f5_1_t11;
-    let f5_6_2 = wd5_1 + (f5_1_t20 + (f5_1_t12 + f5_6_t3));
-    store(&a[1161], f5_6_2.store());
-    let f5_7_t7 = L::load(cpu, load(&a[920]));
-    let f5_7_5 = f5_1_t20 - f5_1_t12 + f5_7_t7;
-    store(&a[1162], f5_7_5.store());
-    let f5_9_3 = wd5_1 + f5_6_t3;
-    store(&a[1163], f5_9_3.store());
-    let wd5_t5 = L::load(cpu, load(&a[916]));
-    let wd5_t1 = L::load(cpu, load(&a[915]));
-    let f5_9_4 = f5_5_t3 + (wd5_t1 - wd5_t5);
-    store(&a[1164], f5_9_4.store());
-    let a5_2 = L::load(cpu, load(&a[289]));
-    let a5_1 = L::load(cpu, load(&a[288]));
-    let a5_3 = L::load(cpu, load(&a[290]));
-    let n3069 = a5_3.madd(f5_3_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1));
-    store(&a[1165], n3069.store());
-    let a5_4 = L::load(cpu, load(&a[291]));
-    let n3074 = a5_4.madd(f5_4_0, a5_3.madd(f5_3_0, a5_2.madd(f5_2_0, a5_1 * f5_1_0)));
-    store(&a[1166], n3074.store());
+    let w5_t8 = L::load(cpu, load(&a[945]));
+    let w5_t9 = L::load(cpu, load(&a[1057]));
+    let w5_4 = w5_t8 - w5_t9;
+    store(&a[1200], w5_4.store());
+    let w6_5 = w5_t9 - w5_t8;
+    store(&a[1201], w6_5.store());
+    let X7_02 = L::load(cpu, load(&a[697]));
+    let v6_1 = L::load(cpu, load(&a[925]));
+    let n2335 = L::load(cpu, load(&a[1181]));
+    let v6_5 = L::load(cpu, load(&a[946]));
+    let v7_3 = v6_5.madd(X7_02, (-L::c(cpu, 0.088)).madd(v6_1 * X7_02, n2335));
+    store(&a[1202], v7_3.store());
+    let X7_00 = L::load(cpu, load(&a[698]));
+    let n2342 = L::load(cpu, load(&a[1182]));
+    let v7_4 = v6_5.madd(X7_00, -(L::c(cpu, 0.088).madd(v6_1 * X7_00, n2342)));
+    store(&a[1203], v7_4.store());
+    let w6_3 = L::load(cpu, load(&a[1072]));
+    let w6_1 = L::load(cpu, load(&a[927]));
+    let w7_t3 = L::c(cpu, 0.088).madd(w6_1 * X7_00, w6_3 * X7_02);
+    let w7_t4 = w6_5 * X7_00;
+    let w7_4 = w7_t4 - w7_t3;
+    store(&a[1204], w7_4.store());
+    let ebar7_4 = w7_4 - v7_4;
+    store(&a[1205], ebar7_4.store());
+    let f7_1_t4 = L::c(cpu, 0.5) * v7_3;
+    store(&a[1206], f7_1_t4.store());
+    let f7_1_t5 = L::c(cpu, 0.5) * v7_4;
+    store(&a[1207], f7_1_t5.store());
+    let f7_1_t9 = w7_t3 - w7_t4;
+    store(&a[1208], f7_1_t9.store());
+    let w7_2 = L::load(cpu, load(&a[932]));
+    let n2466 = w7_2 * f7_1_t5;
+    store(&a[1209], n2466.store());
+    let f7_1_t3 = L::load(cpu, load(&a[933]));
+    let f7_8_t2 = f7_1_t3 * f7_1_t9;
+    store(&a[1210], f7_8_t2.store());
 }
-/// Task 36 `f_5^1..9+F_5+…`: 51 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 36 `wd_5..7+…`: 37 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2479,79 +2588,68 @@ fn task_36_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w5_t5 = L::load(cpu, load(&a[722]));
-    let f5_1_t1 = L::load(cpu, load(&a[1120]));
-    let f5_1_t13 = w5_t5 * f5_1_t1;
-    let w5_0 = L::load(cpu, load(&a[803]));
-    let f5_1_t2 = L::load(cpu, load(&a[725]));
-    let f5_1_t14 = w5_0 * f5_1_t2;
-    let w6_5 = L::load(cpu, load(&a[1105]));
-    let f5_1_t18 = f5_1_t1 * w6_5;
-    store(&a[1168], f5_1_t18.store());
-    let f5_1_t5 = L::load(cpu, load(&a[919]));
-    let f5_1_t19 = w5_0 * f5_1_t5;
-    let f5_1_2 = f5_1_t13 - f5_1_t14;
-    store(&a[1169], f5_1_2.store());
-    let f5_2_2 = f5_1_t14 - f5_1_t13;
-    store(&a[1170], f5_2_2.store());
-    let wd5_2 = L::load(cpu, load(&a[675]));
-    let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
-    store(&a[1171], f5_3_2.store());
-    let f5_4_t2 = w5_0 * f5_1_t1;
-    store(&a[1172], f5_4_t2.store());
-    let f5_4_t3 = L::load(cpu, load(&a[727]));
-    let f5_4_2 = L::c(cpu, 2.0).madd(f5_4_t2, f5_4_t3);
-    store(&a[1173], f5_4_2.store());
-    let f5_1_t7 = L::load(cpu, load(&a[1121]));
-    let f5_5_t1 = f5_1_t1 * f5_1_t7;
-    store(&a[1174], f5_5_t1.store());
-    let n1621 = L::load(cpu, load(&a[806]));
-    let f5_5_t2 = L::c(cpu, 2.0) * n1621;
-    store(&a[1175], f5_5_t2.store());
-    let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t14, wd5_2);
-    store(&a[1176], f5_5_0.store());
-    let e5_0 = L::load(cpu, load(&a[805]));
-    let n1634 = e5_0 * f5_5_0;
-    store(&a[1177], n1634.store());
-    let f5_6_t1 = f5_1_t2 * f5_1_t7;
-    let f5_4_t1 = L::load(cpu, load(&a[726]));
-    let f5_6_0 = L::c(cpu, -2.0).madd(f5_4_t1, -f5_5_t2);
-    store(&a[1178], f5_6_0.store());
-    let f5_6_t2 = L::c(cpu, 2.0) * f5_1_t13;
-    let f5_6_1 = wd5_2 + (f5_6_t1 + (f5_1_t14 + f5_6_t2));
-    store(&a[1179], f5_6_1.store());
-    let w5_4 = L::load(cpu, load(&a[1104]));
-    let f5_7_t1 = w5_4 * f5_1_t1;
-    store(&a[1180], f5_7_t1.store());
-    let f5_7_3 = f5_4_t3 - f5_5_t2;
-    store(&a[1181], f5_7_3.store());
-    let w5_3 = L::load(cpu, load(&a[1056]));
-    let f5_7_t4 = L::load(cpu, load(&a[1061]));
-    let f5_7_t5 = w5_3.madd(f5_1_t2, f5_1_t18) + f5_7_t4;
-    let f5_7_t2 = L::load(cpu, load(&a[1060]));
-    let n1719 = L::load(cpu, load(&a[935]));
-    let f5_7_1 = f5_1_t5.madd(f5_1_t7, -(f5_7_t1 + (f5_1_t19 + f5_7_t5))) - f5_7_t2
-        + n1719;
-    store(&a[1182], f5_7_1.store());
-    let f5_7_4 = wd5_2 + (f5_1_t14 - f5_6_t1);
-    store(&a[1183], f5_7_4.store());
-    let f5_8_t2 = L::c(cpu, 2.0) * f5_1_t19;
-    store(&a[1184], f5_8_t2.store());
-    let wd5_5 = L::load(cpu, load(&a[932]));
-    let f5_8_0 = wd5_5 + (f5_7_t2 + (f5_7_t1 + (f5_7_t5 + f5_8_t2)));
-    store(&a[1185], f5_8_0.store());
-    let f5_8_t5 = wd5_2 + f5_6_t2;
-    store(&a[1186], f5_8_t5.store());
-    let f5_9_5 = f5_5_t1 + (f5_4_t3 - f5_4_t2);
-    store(&a[1187], f5_9_5.store());
-    let a5_3 = L::load(cpu, load(&a[290]));
-    let a5_2 = L::load(cpu, load(&a[289]));
-    let a5_1 = L::load(cpu, load(&a[288]));
-    let a5_4 = L::load(cpu, load(&a[291]));
-    let n3076 = a5_4.madd(f5_4_2, a5_3.madd(f5_3_2, a5_2.madd(f5_2_2, a5_1 * f5_1_2)));
-    store(&a[1188], n3076.store());
+    let wd4_2 = L::load(cpu, load(&a[681]));
+    let wd5_t9 = L::c(cpu, 0.0825) * wd4_2;
+    let wd4_4 = L::load(cpu, load(&a[795]));
+    let wd5_5 = wd4_4 - wd5_t9;
+    store(&a[1216], wd5_5.store());
+    let v5_4 = L::load(cpu, load(&a[944]));
+    let qdr5 = L::load(cpu, load(&a[561]));
+    let sin_q5 = L::load(cpu, load(&a[544]));
+    let wd4_5 = L::load(cpu, load(&a[668]));
+    let X5_00 = L::load(cpu, load(&a[545]));
+    let wd4_3 = L::load(cpu, load(&a[794]));
+    let n1454 = L::load(cpu, load(&a[968]));
+    let wd5_3 = qdr5.madd(v5_4, (-wd4_5).madd(sin_q5, wd4_3.madd(X5_00, n1454)));
+    store(&a[1217], wd5_3.store());
+    let v5_t6 = L::load(cpu, load(&a[682]));
+    let v5_t7 = L::load(cpu, load(&a[604]));
+    let wd5_t4 = L::load(cpu, load(&a[948]));
+    let wd4_1 = L::load(cpu, load(&a[670]));
+    let wd5_t3 = L::load(cpu, load(&a[947]));
+    let wd5_4 = qdr5
+        .madd(
+            v5_t7 - v5_t6,
+            (-wd4_5)
+                .madd(
+                    X5_00,
+                    (-wd4_3)
+                        .madd(
+                            sin_q5,
+                            L::c(cpu, 0.384)
+                                .madd(
+                                    wd5_t4,
+                                    (-L::c(cpu, 0.0825))
+                                        .madd(wd4_1 * X5_00, L::c(cpu, -0.384) * wd5_t3),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1218], wd5_4.store());
+    let n1685 = wd5_t9 - wd4_4;
+    store(&a[1219], n1685.store());
+    let qdr6 = L::load(cpu, load(&a[688]));
+    let v6_t5 = L::load(cpu, load(&a[1171]));
+    let wd6_t2 = qdr6 * v6_t5;
+    let X6_00 = L::load(cpu, load(&a[897]));
+    let X6_02 = L::load(cpu, load(&a[896]));
+    let wd6_t4 = wd5_5.madd(X6_02, wd5_3 * X6_00);
+    let wd6_3 = wd6_t4 - wd6_t2;
+    store(&a[1220], wd6_3.store());
+    let v6_t3 = L::load(cpu, load(&a[1168]));
+    let v6_t4 = L::load(cpu, load(&a[1169]));
+    let wd6_4 = qdr6.madd(v6_t4 - v6_t3, (-wd5_3).madd(X6_02, wd5_5 * X6_00));
+    store(&a[1221], wd6_4.store());
+    let n2200 = wd6_t2 - wd6_t4;
+    store(&a[1222], n2200.store());
+    let X7_00 = L::load(cpu, load(&a[698]));
+    let n2401 = wd6_3 * X7_00;
+    store(&a[1223], n2401.store());
+    let wd6_2 = L::load(cpu, load(&a[971]));
+    let wd7_t3 = L::c(cpu, 0.088).madd(wd6_2, wd6_4);
+    store(&a[1224], wd7_t3.store());
 }
-/// Task 37 `f_6^1..2,4..5,7..10+…`: 41 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 37 `f_5^1,8,6^1,7..9+…`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2566,77 +2664,47 @@ fn task_37_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v6_5 = L::load(cpu, load(&a[914]));
-    let w6_5 = L::load(cpu, load(&a[1105]));
-    let e6_5 = v6_5 - w6_5;
-    store(&a[1200], e6_5.store());
-    let v6_3 = L::load(cpu, load(&a[1072]));
-    let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
-    store(&a[1201], f6_1_t4.store());
+    let w5_4 = L::load(cpu, load(&a[1200]));
+    let v5_4 = L::load(cpu, load(&a[944]));
+    let ebar5_4 = w5_4 - v5_4;
+    store(&a[1232], ebar5_4.store());
+    let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
+    store(&a[1233], f5_1_t5.store());
+    let w5_2 = L::load(cpu, load(&a[916]));
+    let f5_1_t16 = w5_2 * f5_1_t5;
+    store(&a[1234], f5_1_t16.store());
+    let w5_0 = L::load(cpu, load(&a[915]));
+    let f5_1_t19 = w5_0 * f5_1_t5;
+    store(&a[1235], f5_1_t19.store());
+    let f5_1_t4 = L::load(cpu, load(&a[1062]));
+    let f5_1_t7 = L::load(cpu, load(&a[919]));
+    let f5_9_2 = f5_1_t4.madd(f5_1_t7, w5_0 * f5_1_t4);
+    store(&a[1236], f5_9_2.store());
+    let w6_5 = L::load(cpu, load(&a[1201]));
+    let v6_5 = L::load(cpu, load(&a[946]));
+    let ebar6_5 = w6_5 - v6_5;
+    store(&a[1237], ebar6_5.store());
     let f6_1_t6 = L::c(cpu, 0.5) * v6_5;
-    store(&a[1202], f6_1_t6.store());
-    let w6_2 = L::load(cpu, load(&a[729]));
-    let f6_1_t2 = L::load(cpu, load(&a[812]));
-    let f6_1_t9 = w6_2 * f6_1_t2;
-    let w6_1 = L::load(cpu, load(&a[810]));
-    let f6_1_t3 = L::load(cpu, load(&a[730]));
-    let f6_1_t10 = w6_1 * f6_1_t3;
-    let w6_0 = L::load(cpu, load(&a[809]));
-    let f6_1_t12 = w6_0 * f6_1_t3;
-    let f6_1_t11 = L::load(cpu, load(&a[1075]));
-    let n2006 = f6_1_t11 - f6_1_t12;
-    store(&a[1203], n2006.store());
-    let w5_4 = L::load(cpu, load(&a[1104]));
+    store(&a[1238], f6_1_t6.store());
+    let f6_1_t2 = L::load(cpu, load(&a[929]));
     let f6_1_t15 = w5_4 * f6_1_t2;
+    let w6_1 = L::load(cpu, load(&a[927]));
     let f6_1_t16 = w6_1 * f6_1_t6;
-    store(&a[1204], f6_1_t16.store());
-    let f6_1_t8 = L::load(cpu, load(&a[1066]));
-    let f6_1_t17 = f6_1_t3 * f6_1_t8;
-    let n2024 = w6_0 * f6_1_t6;
-    store(&a[1205], n2024.store());
-    let w6_3 = L::load(cpu, load(&a[1064]));
+    let w6_3 = L::load(cpu, load(&a[1072]));
     let f6_1_t18 = w6_3 * f6_1_t2;
-    store(&a[1206], f6_1_t18.store());
-    let f6_1_1 = f6_1_t11 + f6_1_t12;
-    store(&a[1207], f6_1_1.store());
-    let wd6_0 = L::load(cpu, load(&a[1106]));
-    let f6_1_0 = wd6_0 + (f6_1_t10 - f6_1_t9);
-    store(&a[1208], f6_1_0.store());
-    let f6_3_0 = f6_1_t9 + f6_1_t10;
-    store(&a[1209], f6_3_0.store());
-    let f6_4_t5 = L::c(cpu, 2.0) * f6_1_t12;
-    store(&a[1210], f6_4_t5.store());
-    let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t10, wd6_0);
-    store(&a[1211], f6_4_1.store());
-    let f6_1_t7 = L::load(cpu, load(&a[813]));
-    let f6_5_t1 = f6_1_t3 * f6_1_t7;
-    let f6_5_t4 = L::c(cpu, 2.0) * f6_1_t9;
-    let n2103 = f6_5_t1 + (f6_1_t10 - f6_5_t4);
-    store(&a[1212], n2103.store());
-    let f6_7_t3 = w6_3 * f6_1_t3;
-    store(&a[1213], f6_7_t3.store());
-    let f6_7_t6 = L::c(cpu, 2.0) * (w6_2 * f6_1_t4);
-    let f6_1_t1 = L::load(cpu, load(&a[811]));
-    let f6_7_t7 = w6_5.madd(f6_1_t1, f6_1_t17) + f6_7_t6;
-    store(&a[1214], f6_7_t7.store());
-    let f6_1_t5 = L::load(cpu, load(&a[1074]));
+    store(&a[1239], f6_1_t18.store());
+    let w6_0 = L::load(cpu, load(&a[926]));
+    let f6_7_t8 = L::c(cpu, 2.0) * (w6_0 * f6_1_t6);
+    store(&a[1240], f6_7_t8.store());
+    let f6_1_t5 = L::load(cpu, load(&a[1172]));
+    let w6_2 = L::load(cpu, load(&a[693]));
     let f6_8_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t5);
-    let n2240 = f6_8_t2 - f6_1_t15 - f6_1_t16;
-    store(&a[1215], n2240.store());
-    let f6_8_5 = wd6_0 + (f6_1_t10 - f6_5_t1);
-    store(&a[1216], f6_8_5.store());
-    let n2296 = f6_1_t15 - f6_8_t2;
-    store(&a[1217], n2296.store());
-    let f6_9_4 = f6_5_t4 - wd6_0;
-    store(&a[1218], f6_9_4.store());
-    let n2348 = f6_1_t17 + f6_7_t6;
-    store(&a[1219], n2348.store());
-    let a6_1 = L::load(cpu, load(&a[304]));
-    let a6_2 = L::load(cpu, load(&a[305]));
-    let n2951 = (-a6_2).madd(f6_3_0, a6_1 * f6_1_0);
-    store(&a[1220], n2951.store());
+    let n2195 = f6_8_t2 - f6_1_t15 - f6_1_t16;
+    store(&a[1241], n2195.store());
+    let n2252 = L::c(cpu, 2.0).madd(f6_1_t16, f6_1_t15 - f6_8_t2);
+    store(&a[1242], n2252.store());
 }
-/// Task 38 `f_7^1,4..9+…`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 38 `f_5^1,7..10`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2651,41 +2719,33 @@ fn task_38_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_38_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w6_t5 = L::load(cpu, load(&a[1065]));
-    let w7_t5 = L::load(cpu, load(&a[734]));
-    let w7_5 = w6_t5 - w7_t5;
-    store(&a[1232], w7_5.store());
-    let v7_0 = L::load(cpu, load(&a[1076]));
-    let f7_1_t1 = L::c(cpu, 0.5) * v7_0;
-    store(&a[1233], f7_1_t1.store());
-    let f7_1_t8 = w7_t5 - w6_t5;
-    store(&a[1234], f7_1_t8.store());
-    let w7_0 = L::load(cpu, load(&a[1080]));
-    let f7_4_t2 = w7_0 * f7_1_t1;
-    let f7_1_t2 = L::load(cpu, load(&a[1083]));
-    let f7_1_t7 = L::load(cpu, load(&a[1085]));
-    let f7_4_t3 = f7_1_t2 * f7_1_t7;
-    store(&a[1235], f7_4_t3.store());
-    let f7_4_t4 = L::c(cpu, 2.0) * f7_4_t2;
-    let f7_4_t1 = L::load(cpu, load(&a[1088]));
-    let n2576 = f7_4_t4 - f7_4_t1;
-    store(&a[1236], n2576.store());
-    let f7_1_t3 = L::load(cpu, load(&a[818]));
-    let f7_5_t1 = f7_1_t3 * f7_1_t7;
-    store(&a[1237], f7_5_t1.store());
-    let f7_5_t2 = L::load(cpu, load(&a[819]));
-    let f7_5_1 = f7_5_t2 - f7_4_t4;
-    store(&a[1238], f7_5_1.store());
-    let f7_6_0 = L::c(cpu, 2.0).madd(f7_4_t1, -f7_5_t2);
-    store(&a[1239], f7_6_0.store());
-    let f7_7_3 = f7_4_t3 - f7_4_t1 - f7_5_t2;
-    store(&a[1240], f7_7_3.store());
-    let f7_8_4 = L::c(cpu, -2.0).madd(f7_4_t2, -f7_5_t2);
-    store(&a[1241], f7_8_4.store());
-    let n2785 = f7_4_t1 + f7_4_t4;
-    store(&a[1242], n2785.store());
+    let w5_4 = L::load(cpu, load(&a[1200]));
+    let f5_1_t3 = L::load(cpu, load(&a[918]));
+    let f5_1_t15 = w5_4 * f5_1_t3;
+    let w5_3 = L::load(cpu, load(&a[1056]));
+    let f5_7_t3 = w5_3 * f5_1_t3;
+    let wd5_4 = L::load(cpu, load(&a[1218]));
+    let n1680 = L::load(cpu, load(&a[1145]));
+    let f5_7_2 = wd5_4 + (f5_7_t3 + n1680);
+    store(&a[1248], f5_7_2.store());
+    let w6_5 = L::load(cpu, load(&a[1201]));
+    let f5_8_t1 = f5_1_t3 * w6_5;
+    let f5_1_t16 = L::load(cpu, load(&a[1234]));
+    let f5_8_t3 = L::c(cpu, 2.0) * f5_1_t16;
+    let n1521 = L::load(cpu, load(&a[1068]));
+    let f5_8_t4 = L::c(cpu, 2.0) * n1521;
+    let wd5_3 = L::load(cpu, load(&a[1217]));
+    let f5_8_2 = f5_8_t3 - f5_1_t15 + f5_8_t4 - f5_8_t1 - wd5_3;
+    store(&a[1249], f5_8_2.store());
+    let n1795 = L::load(cpu, load(&a[1150]));
+    let f5_10_4 = wd5_4 + (f5_7_t3 + n1795);
+    store(&a[1250], f5_10_4.store());
+    let f5_9_1 = wd5_3 + (f5_8_t1 + (f5_1_t15 - f5_8_t3 - f5_8_t4));
+    store(&a[1251], f5_9_1.store());
+    let f5_10_3 = wd5_3 + (L::c(cpu, -2.0).madd(f5_1_t16, -f5_8_t4));
+    store(&a[1252], f5_10_3.store());
 }
-/// Task 39 `wd_6..7+f_6^7,7^1..8,10+…`: 41 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 39 `f_5^1,7..8,10+F_5+…`: 43 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2700,85 +2760,72 @@ fn task_39_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_39_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d7 = L::load(cpu, load(&a[100]));
-    let qd_d7 = L::load(cpu, load(&a[99]));
-    let qd7 = L::load(cpu, load(&a[97]));
-    let lambda7 = L::load(cpu, load(&a[208]));
-    let qddr7 = (-lambda7).madd(qd7 - qd_d7, qdd_d7);
-    let qdr6 = L::load(cpu, load(&a[720]));
-    let v6_0 = L::load(cpu, load(&a[807]));
-    let wd6_t1 = qdr6 * v6_0;
-    let X6_00 = L::load(cpu, load(&a[769]));
-    let wd5_2 = L::load(cpu, load(&a[675]));
-    let X6_02 = L::load(cpu, load(&a[768]));
-    let wd5_0 = L::load(cpu, load(&a[918]));
-    let wd6_t3 = (-wd5_0).madd(X6_02, wd5_2 * X6_00);
-    let wd6_1 = wd6_t3 - wd6_t1;
-    store(&a[1248], wd6_1.store());
-    let f6_7_t9 = wd6_t1 - wd6_t3;
-    store(&a[1249], f6_7_t9.store());
-    let qdr7 = L::load(cpu, load(&a[800]));
-    let v7_0 = L::load(cpu, load(&a[1076]));
-    let wd7_t1 = qdr7 * v7_0;
-    let X7_00 = L::load(cpu, load(&a[732]));
-    let wd6_2 = L::load(cpu, load(&a[922]));
-    let X7_02 = L::load(cpu, load(&a[731]));
-    let wd6_0 = L::load(cpu, load(&a[1106]));
-    let wd7_t2 = (-wd6_0).madd(X7_02, wd6_2 * X7_00);
-    let wd7_2 = qddr7 + f6_7_t9;
-    store(&a[1250], wd7_2.store());
-    let wd7_1 = wd7_t2 - wd7_t1;
-    store(&a[1251], wd7_1.store());
-    let w7_0 = L::load(cpu, load(&a[1080]));
-    let e7_0 = v7_0 - w7_0;
-    store(&a[1252], e7_0.store());
-    let w7_2 = L::load(cpu, load(&a[817]));
-    let f7_1_t1 = L::load(cpu, load(&a[1233]));
-    let f7_1_t12 = w7_2 * f7_1_t1;
-    store(&a[1253], f7_1_t12.store());
-    let f7_1_t3 = L::load(cpu, load(&a[818]));
-    let f7_1_t13 = w7_0 * f7_1_t3;
-    let f7_1_t7 = L::load(cpu, load(&a[1085]));
-    let f7_1_t14 = f7_1_t1 * f7_1_t7;
-    let f7_1_t2 = L::load(cpu, load(&a[1083]));
-    let f7_1_t15 = w7_0 * f7_1_t2;
-    let f7_1_1 = f7_1_t12 + f7_1_t13;
-    store(&a[1254], f7_1_1.store());
-    let f7_1_2 = f7_1_t14 - f7_1_t15;
-    store(&a[1255], f7_1_2.store());
-    let w7_1 = L::load(cpu, load(&a[1081]));
-    let f7_2_t1 = w7_1 * f7_1_t1;
-    store(&a[1256], f7_2_t1.store());
-    let f7_2_2 = f7_1_t15 + f7_2_t1;
-    store(&a[1257], f7_2_2.store());
-    let f7_2_1 = wd7_1 + (f7_1_t12 - f7_1_t13);
-    store(&a[1258], f7_2_1.store());
-    let f7_3_2 = wd7_2 + (f7_1_t14 + f7_1_t15);
-    store(&a[1259], f7_3_2.store());
-    let f7_4_t5 = L::c(cpu, 2.0) * f7_1_t13;
-    store(&a[1260], f7_4_t5.store());
-    let f7_5_t3 = L::c(cpu, 2.0) * f7_1_t15;
-    store(&a[1261], f7_5_t3.store());
-    let n2599 = f7_1_t14 + f7_5_t3;
-    store(&a[1262], n2599.store());
-    let n2620 = f7_1_t14 - f7_2_t1;
-    store(&a[1263], n2620.store());
-    let f7_1_t5 = L::load(cpu, load(&a[1111]));
-    let f7_7_0 = w7_1.madd(f7_1_t5, f7_1_t5 * f7_1_t7);
-    store(&a[1264], f7_7_0.store());
-    let n2681 = wd7_t1 - wd7_t2;
-    store(&a[1265], n2681.store());
-    let n2744 = f7_2_t1 - f7_1_t14;
-    store(&a[1266], n2744.store());
-    let w7_5 = L::load(cpu, load(&a[1232]));
-    let f7_1_t8 = L::load(cpu, load(&a[1234]));
-    let f7_10_0 = f7_1_t5.madd(f7_1_t8, w7_5 * f7_1_t5);
-    store(&a[1267], f7_10_0.store());
-    let a7_1 = L::load(cpu, load(&a[320]));
-    let n2867 = a7_1 * f7_1_2;
-    store(&a[1268], n2867.store());
+    let f5_1_t1 = L::load(cpu, load(&a[1060]));
+    let w6_5 = L::load(cpu, load(&a[1201]));
+    let f5_1_t18 = f5_1_t1 * w6_5;
+    let w5_4 = L::load(cpu, load(&a[1200]));
+    let f5_7_t1 = w5_4 * f5_1_t1;
+    let n1535 = L::load(cpu, load(&a[1069]));
+    let f5_7_t4 = L::c(cpu, 2.0) * n1535;
+    let f5_1_t2 = L::load(cpu, load(&a[1061]));
+    let w5_3 = L::load(cpu, load(&a[1056]));
+    let f5_7_t5 = w5_3.madd(f5_1_t2, f5_1_t18) + f5_7_t4;
+    let f5_7_t2 = L::load(cpu, load(&a[1070]));
+    let f5_1_t19 = L::load(cpu, load(&a[1235]));
+    let f5_1_t7 = L::load(cpu, load(&a[919]));
+    let f5_1_t5 = L::load(cpu, load(&a[1233]));
+    let n1685 = L::load(cpu, load(&a[1219]));
+    let f5_7_1 = f5_1_t5.madd(f5_1_t7, -(f5_7_t1 + (f5_1_t19 + f5_7_t5))) - f5_7_t2
+        + n1685;
+    store(&a[1264], f5_7_1.store());
+    let f5_8_t2 = L::c(cpu, 2.0) * f5_1_t19;
+    let wd5_5 = L::load(cpu, load(&a[1216]));
+    let f5_8_0 = wd5_5 + (f5_7_t2 + (f5_7_t1 + (f5_7_t5 + f5_8_t2)));
+    store(&a[1265], f5_8_0.store());
+    let ebar5_0 = L::load(cpu, load(&a[1058]));
+    let n1750 = ebar5_0 * f5_8_0;
+    store(&a[1266], n1750.store());
+    let f5_10_5 = wd5_5 + (f5_7_t1 + (f5_8_t2 + (f5_1_t18 + f5_7_t4)));
+    store(&a[1267], f5_10_5.store());
+    let f5_9_1 = L::load(cpu, load(&a[1251]));
+    let a5_9 = L::load(cpu, load(&a[296]));
+    let f5_9_2 = L::load(cpu, load(&a[1236]));
+    let a5_8 = L::load(cpu, load(&a[295]));
+    let a5_7 = L::load(cpu, load(&a[294]));
+    let f5_6_1 = L::load(cpu, load(&a[1143]));
+    let a5_6 = L::load(cpu, load(&a[293]));
+    let f5_5_1 = L::load(cpu, load(&a[1140]));
+    let a5_5 = L::load(cpu, load(&a[292]));
+    let f5_4_1 = L::load(cpu, load(&a[1124]));
+    let a5_4 = L::load(cpu, load(&a[291]));
+    let n3011 = L::load(cpu, load(&a[1130]));
+    let f5_10_1 = L::load(cpu, load(&a[1151]));
+    let a5_10 = L::load(cpu, load(&a[297]));
+    let n3070 = a5_10
+        .madd(
+            f5_10_1,
+            a5_9
+                .madd(
+                    f5_9_1,
+                    (-a5_8)
+                        .madd(
+                            f5_9_2,
+                            a5_7
+                                .madd(
+                                    f5_7_1,
+                                    a5_6
+                                        .madd(f5_6_1, a5_5.madd(f5_5_1, a5_4.madd(f5_4_1, n3011))),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1268], n3070.store());
+    let f5_9_5 = L::load(cpu, load(&a[1149]));
+    let f5_7_5 = L::load(cpu, load(&a[970]));
+    let n3074 = a5_10.madd(f5_10_5, a5_9.madd(f5_9_5, a5_8.madd(f5_4_1, a5_7 * f5_7_5)));
+    store(&a[1269], n3074.store());
 }
-/// Task 40 `wd_6..7+f_6^2,7,9..10`: 14 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 40 `adot_5^5..6,9..10+F_5`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2793,39 +2840,34 @@ fn task_40_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_40_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdr6 = L::load(cpu, load(&a[720]));
-    let v6_t5 = L::load(cpu, load(&a[1073]));
-    let wd6_t2 = qdr6 * v6_t5;
-    store(&a[1280], wd6_t2.store());
-    let wd6_t4 = L::load(cpu, load(&a[936]));
-    let wd6_3 = wd6_t4 - wd6_t2;
-    store(&a[1281], wd6_3.store());
-    let wd6_1 = L::load(cpu, load(&a[1248]));
-    let n2006 = L::load(cpu, load(&a[1203]));
-    let f6_2_1 = wd6_1 + n2006;
-    store(&a[1282], f6_2_1.store());
-    let w5_4 = L::load(cpu, load(&a[1104]));
-    let f6_1_t1 = L::load(cpu, load(&a[811]));
-    let f6_7_t1 = w5_4 * f6_1_t1;
-    store(&a[1283], f6_7_t1.store());
-    let n2024 = L::load(cpu, load(&a[1205]));
-    let f6_7_t8 = L::c(cpu, 2.0) * n2024;
-    store(&a[1284], f6_7_t8.store());
-    let f6_7_t7 = L::load(cpu, load(&a[1214]));
-    let f6_7_t3 = L::load(cpu, load(&a[1213]));
-    let n2295 = f6_7_t8 - f6_7_t7 - f6_7_t1 - f6_7_t3;
-    store(&a[1285], n2295.store());
-    let n2348 = L::load(cpu, load(&a[1219]));
-    let n2349 = n2348 - f6_7_t8;
-    store(&a[1286], n2349.store());
-    let X7_00 = L::load(cpu, load(&a[732]));
-    let n2449 = wd6_3 * X7_00;
-    store(&a[1287], n2449.store());
-    let X7_02 = L::load(cpu, load(&a[731]));
-    let n2460 = L::c(cpu, 0.088).madd(wd6_1 * X7_00, wd6_3 * X7_02);
-    store(&a[1288], n2460.store());
+    let f5_5_0 = L::load(cpu, load(&a[1141]));
+    let ebar5_0 = L::load(cpu, load(&a[1058]));
+    let f5_5_1 = L::load(cpu, load(&a[1140]));
+    let ebar5_1 = L::load(cpu, load(&a[1120]));
+    let n1604 = ebar5_1.madd(f5_5_1, ebar5_0 * f5_5_0);
+    store(&a[1280], n1604.store());
+    let f5_6_0 = L::load(cpu, load(&a[1142]));
+    let f5_6_1 = L::load(cpu, load(&a[1143]));
+    let n1626 = ebar5_1.madd(f5_6_1, ebar5_0 * f5_6_0);
+    store(&a[1281], n1626.store());
+    let f5_9_1 = L::load(cpu, load(&a[1251]));
+    let f5_10_4 = L::load(cpu, load(&a[1250]));
+    let n1812 = (-ebar5_0).madd(f5_10_4, ebar5_1 * f5_9_1);
+    store(&a[1282], n1812.store());
+    let f5_10_1 = L::load(cpu, load(&a[1151]));
+    let n1861 = ebar5_1 * f5_10_1;
+    store(&a[1283], n1861.store());
+    let f5_8_0 = L::load(cpu, load(&a[1265]));
+    let a5_8 = L::load(cpu, load(&a[295]));
+    let a5_6 = L::load(cpu, load(&a[293]));
+    let a5_5 = L::load(cpu, load(&a[292]));
+    let n3016 = L::load(cpu, load(&a[1131]));
+    let a5_9 = L::load(cpu, load(&a[296]));
+    let n3059 = (-a5_9)
+        .madd(f5_10_4, a5_8.madd(f5_8_0, a5_6.madd(f5_6_0, a5_5.madd(f5_5_0, n3016))));
+    store(&a[1284], n3059.store());
 }
-/// Task 41 `f_5^1,8..10,6^8..10`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 41 `adot_5^1..9`: 48 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2840,47 +2882,94 @@ fn task_41_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_41_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w5_4 = L::load(cpu, load(&a[1104]));
-    let f5_1_t3 = L::load(cpu, load(&a[704]));
-    let f5_1_t15 = w5_4 * f5_1_t3;
-    let w5_2 = L::load(cpu, load(&a[804]));
-    let f5_1_t5 = L::load(cpu, load(&a[919]));
-    let f5_1_t16 = w5_2 * f5_1_t5;
-    let w6_5 = L::load(cpu, load(&a[1105]));
-    let f5_8_t1 = f5_1_t3 * w6_5;
-    let f5_8_t3 = L::c(cpu, 2.0) * f5_1_t16;
-    let f5_1_t6 = L::load(cpu, load(&a[897]));
-    let w5_t5 = L::load(cpu, load(&a[722]));
-    let f5_8_t4 = L::c(cpu, 2.0) * (w5_t5 * f5_1_t6);
-    let wd5_3 = L::load(cpu, load(&a[933]));
-    let f5_8_2 = f5_8_t3 - f5_1_t15 + f5_8_t4 - f5_8_t1 - wd5_3;
-    store(&a[1296], f5_8_2.store());
-    let f5_9_1 = wd5_3 + (f5_8_t1 + (f5_1_t15 - f5_8_t3 - f5_8_t4));
-    store(&a[1297], f5_9_1.store());
-    let f5_10_3 = wd5_3 + (L::c(cpu, -2.0).madd(f5_1_t16, -f5_8_t4));
-    store(&a[1298], f5_10_3.store());
-    let f6_1_t2 = L::load(cpu, load(&a[812]));
-    let f6_8_t1 = w6_5 * f6_1_t2;
-    let f6_1_t7 = L::load(cpu, load(&a[813]));
-    let f6_1_t6 = L::load(cpu, load(&a[1202]));
-    let n2240 = L::load(cpu, load(&a[1215]));
-    let n2242 = f6_1_t6.madd(f6_1_t7, n2240 - f6_8_t1);
-    store(&a[1299], n2242.store());
-    let wd6_t2 = L::load(cpu, load(&a[1280]));
-    let wd6_t4 = L::load(cpu, load(&a[936]));
-    let n2245 = wd6_t2 - wd6_t4;
-    store(&a[1300], n2245.store());
-    let wd6_3 = L::load(cpu, load(&a[1281]));
-    let f6_1_t16 = L::load(cpu, load(&a[1204]));
-    let n2296 = L::load(cpu, load(&a[1217]));
-    let f6_9_1 = wd6_3 + (f6_8_t1 + (L::c(cpu, 2.0).madd(f6_1_t16, n2296)));
-    store(&a[1301], f6_9_1.store());
-    let w6_3 = L::load(cpu, load(&a[1064]));
-    let f6_1_t8 = L::load(cpu, load(&a[1066]));
-    let f6_10_1 = f6_1_t6.madd(f6_1_t8, w6_3 * f6_1_t6);
-    store(&a[1302], f6_10_1.store());
+    let p5_1 = L::load(cpu, load(&a[178]));
+    let f5_1_2 = L::load(cpu, load(&a[1136]));
+    let ebar5_2 = L::load(cpu, load(&a[917]));
+    let n1546 = L::load(cpu, load(&a[1121]));
+    let adot5_1 = p5_1 * (ebar5_2.madd(f5_1_2, n1546));
+    store(&a[401], adot5_1.store());
+    let p5_2 = L::load(cpu, load(&a[179]));
+    let f5_2_2 = L::load(cpu, load(&a[1137]));
+    let n1556 = L::load(cpu, load(&a[1122]));
+    let adot5_2 = p5_2 * (ebar5_2.madd(f5_2_2, n1556));
+    store(&a[402], adot5_2.store());
+    let p5_3 = L::load(cpu, load(&a[180]));
+    let f5_3_2 = L::load(cpu, load(&a[1138]));
+    let n1566 = L::load(cpu, load(&a[1123]));
+    let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, n1566));
+    store(&a[403], adot5_3.store());
+    let p5_4 = L::load(cpu, load(&a[181]));
+    let f5_4_2 = L::load(cpu, load(&a[1139]));
+    let n1585 = L::load(cpu, load(&a[1125]));
+    let adot5_4 = p5_4 * (ebar5_2.madd(f5_4_2, n1585));
+    store(&a[404], adot5_4.store());
+    let p5_5 = L::load(cpu, load(&a[182]));
+    let f5_5_2 = L::load(cpu, load(&a[1126]));
+    let n1604 = L::load(cpu, load(&a[1280]));
+    let adot5_5 = p5_5 * (ebar5_2.madd(f5_5_2, n1604));
+    store(&a[405], adot5_5.store());
+    let p5_6 = L::load(cpu, load(&a[183]));
+    let f5_6_2 = L::load(cpu, load(&a[1127]));
+    let n1626 = L::load(cpu, load(&a[1281]));
+    let adot5_6 = p5_6 * (ebar5_2.madd(f5_6_2, n1626));
+    store(&a[406], adot5_6.store());
+    let p5_7 = L::load(cpu, load(&a[184]));
+    let f5_7_5 = L::load(cpu, load(&a[970]));
+    let ebar5_5 = L::load(cpu, load(&a[687]));
+    let f5_7_4 = L::load(cpu, load(&a[1146]));
+    let ebar5_4 = L::load(cpu, load(&a[1232]));
+    let f5_7_3 = L::load(cpu, load(&a[1144]));
+    let ebar5_3 = L::load(cpu, load(&a[1059]));
+    let f5_7_2 = L::load(cpu, load(&a[1248]));
+    let f5_7_1 = L::load(cpu, load(&a[1264]));
+    let ebar5_1 = L::load(cpu, load(&a[1120]));
+    let adot5_7 = p5_7
+        * (ebar5_5
+            .madd(
+                f5_7_5,
+                ebar5_4
+                    .madd(
+                        f5_7_4,
+                        ebar5_3.madd(f5_7_3, ebar5_2.madd(f5_7_2, ebar5_1 * f5_7_1)),
+                    ),
+            ));
+    store(&a[407], adot5_7.store());
+    let p5_8 = L::load(cpu, load(&a[185]));
+    let f5_4_1 = L::load(cpu, load(&a[1124]));
+    let f5_8_4 = L::load(cpu, load(&a[1147]));
+    let f5_8_t5 = L::load(cpu, load(&a[1148]));
+    let f5_8_2 = L::load(cpu, load(&a[1249]));
+    let f5_9_2 = L::load(cpu, load(&a[1236]));
+    let n1750 = L::load(cpu, load(&a[1266]));
+    let adot5_8 = p5_8
+        * (ebar5_5
+            .madd(
+                f5_4_1,
+                ebar5_4
+                    .madd(
+                        f5_8_4,
+                        (-ebar5_3)
+                            .madd(
+                                f5_8_t5,
+                                ebar5_2.madd(f5_8_2, (-ebar5_1).madd(f5_9_2, n1750)),
+                            ),
+                    ),
+            ));
+    store(&a[408], adot5_8.store());
+    let p5_9 = L::load(cpu, load(&a[186]));
+    let f5_9_5 = L::load(cpu, load(&a[1149]));
+    let f5_9_4 = L::load(cpu, load(&a[1129]));
+    let f5_9_3 = L::load(cpu, load(&a[1128]));
+    let n1812 = L::load(cpu, load(&a[1282]));
+    let adot5_9 = p5_9
+        * (ebar5_5
+            .madd(
+                f5_9_5,
+                ebar5_4.madd(f5_9_4, ebar5_3.madd(f5_9_3, ebar5_2.madd(f5_9_2, n1812))),
+            ));
+    store(&a[409], adot5_9.store());
 }
-/// Task 42 `f_5^1,7,9+F_5`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 42 `f_6^1..3,5..8,10+F_6`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2895,48 +2984,52 @@ fn task_42_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_42_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_1_t6 = L::load(cpu, load(&a[897]));
-    let f5_1_t7 = L::load(cpu, load(&a[1121]));
-    let f5_1_t17 = f5_1_t6 * f5_1_t7;
-    let w5_3 = L::load(cpu, load(&a[1056]));
-    let f5_1_t3 = L::load(cpu, load(&a[704]));
-    let f5_7_t3 = w5_3 * f5_1_t3;
-    let wd5_4 = L::load(cpu, load(&a[934]));
-    let w5_0 = L::load(cpu, load(&a[803]));
-    let f5_7_t6 = L::load(cpu, load(&a[1062]));
-    let f5_7_2 = wd5_4 + (f5_7_t3 + ((-w5_0).madd(f5_1_t6, f5_1_t17 + f5_7_t6)));
-    store(&a[1312], f5_7_2.store());
-    let f5_10_4 = wd5_4 + (f5_7_t3 + (L::c(cpu, 2.0).madd(f5_1_t17, f5_7_t6)));
-    store(&a[1313], f5_10_4.store());
-    let f5_8_0 = L::load(cpu, load(&a[1185]));
-    let a5_8 = L::load(cpu, load(&a[295]));
-    let f5_6_0 = L::load(cpu, load(&a[1178]));
-    let a5_6 = L::load(cpu, load(&a[293]));
-    let f5_5_0 = L::load(cpu, load(&a[1176]));
-    let a5_5 = L::load(cpu, load(&a[292]));
-    let n3074 = L::load(cpu, load(&a[1166]));
-    let a5_9 = L::load(cpu, load(&a[296]));
-    let n3117 = (-a5_9)
-        .madd(f5_10_4, a5_8.madd(f5_8_0, a5_6.madd(f5_6_0, a5_5.madd(f5_5_0, n3074))));
-    store(&a[1314], n3117.store());
-    let f5_8_2 = L::load(cpu, load(&a[1296]));
-    let a5_7 = L::load(cpu, load(&a[294]));
-    let f5_6_2 = L::load(cpu, load(&a[1161]));
-    let f5_5_2 = L::load(cpu, load(&a[1160]));
-    let n3076 = L::load(cpu, load(&a[1188]));
-    let f5_9_2 = L::load(cpu, load(&a[1122]));
-    let n3119 = a5_9
-        .madd(
-            f5_9_2,
-            a5_8
-                .madd(
-                    f5_8_2,
-                    a5_7.madd(f5_7_2, a5_6.madd(f5_6_2, a5_5.madd(f5_5_2, n3076))),
-                ),
-        );
-    store(&a[1315], n3119.store());
+    let v6_3 = L::load(cpu, load(&a[1170]));
+    let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
+    store(&a[1296], f6_1_t4.store());
+    let f6_1_t1 = L::load(cpu, load(&a[928]));
+    let f6_1_t7 = L::load(cpu, load(&a[930]));
+    let f6_1_t13 = f6_1_t1 * f6_1_t7;
+    let f6_1_t19 = f6_1_t4 * f6_1_t7;
+    store(&a[1297], f6_1_t19.store());
+    let f6_1_t14 = L::load(cpu, load(&a[1173]));
+    let f6_1_2 = f6_1_t13 - f6_1_t14;
+    store(&a[1298], f6_1_2.store());
+    let w6_1 = L::load(cpu, load(&a[927]));
+    let f6_2_t1 = w6_1 * f6_1_t1;
+    let f6_2_2 = f6_1_t14 + f6_2_t1;
+    store(&a[1299], f6_2_2.store());
+    let wd6_2 = L::load(cpu, load(&a[971]));
+    let f6_3_2 = wd6_2 + (f6_1_t13 + f6_1_t14);
+    store(&a[1300], f6_3_2.store());
+    let f6_5_t3 = L::c(cpu, 2.0) * f6_1_t14;
+    let f6_5_0 = wd6_2 + (f6_2_t1 + (f6_1_t13 + f6_5_t3));
+    store(&a[1301], f6_5_0.store());
+    let f6_6_1 = wd6_2 + (f6_1_t13 - f6_2_t1);
+    store(&a[1302], f6_6_1.store());
+    let f6_1_t5 = L::load(cpu, load(&a[1172]));
+    let f6_7_0 = w6_1.madd(f6_1_t5, f6_1_t5 * f6_1_t7);
+    store(&a[1303], f6_7_0.store());
+    let f6_7_t4 = L::c(cpu, 2.0) * f6_1_t19;
+    store(&a[1304], f6_7_t4.store());
+    let w6_2 = L::load(cpu, load(&a[693]));
+    let f6_7_t6 = L::c(cpu, 2.0) * (w6_2 * f6_1_t4);
+    store(&a[1305], f6_7_t6.store());
+    let f6_7_4 = wd6_2 + f6_5_t3;
+    store(&a[1306], f6_7_4.store());
+    let n2198 = f6_2_t1 - f6_1_t13;
+    store(&a[1307], n2198.store());
+    let w6_5 = L::load(cpu, load(&a[1201]));
+    let w5_4 = L::load(cpu, load(&a[1200]));
+    let f6_10_0 = w5_4.madd(f6_1_t5, w6_5 * f6_1_t5);
+    store(&a[1308], f6_10_0.store());
+    let a6_2 = L::load(cpu, load(&a[305]));
+    let a6_1 = L::load(cpu, load(&a[304]));
+    let a6_3 = L::load(cpu, load(&a[306]));
+    let n2902 = a6_3.madd(f6_3_2, a6_2.madd(f6_2_2, a6_1 * f6_1_2));
+    store(&a[1309], n2902.store());
 }
-/// Task 43 `f_5^5,10+F_5+…`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 43 `f_6^5,7..9`: 7 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2951,60 +3044,26 @@ fn task_43_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_43_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_5_t1 = L::load(cpu, load(&a[1174]));
-    let f5_4_t2 = L::load(cpu, load(&a[1172]));
-    let f5_5_t2 = L::load(cpu, load(&a[1175]));
-    let f5_5_1 = f5_5_t1 + (f5_5_t2 - f5_4_t2);
-    let n1634 = L::load(cpu, load(&a[1177]));
-    let e5_1 = L::load(cpu, load(&a[724]));
-    let n1636 = e5_1.madd(f5_5_1, n1634);
-    store(&a[1328], n1636.store());
-    let wd5_5 = L::load(cpu, load(&a[932]));
-    let f5_7_t4 = L::load(cpu, load(&a[1061]));
-    let f5_1_t18 = L::load(cpu, load(&a[1168]));
-    let f5_8_t2 = L::load(cpu, load(&a[1184]));
-    let f5_7_t1 = L::load(cpu, load(&a[1180]));
-    let f5_10_5 = wd5_5 + (f5_7_t1 + (f5_8_t2 + (f5_1_t18 + f5_7_t4)));
-    store(&a[1329], f5_10_5.store());
-    let f5_9_1 = L::load(cpu, load(&a[1297]));
-    let a5_9 = L::load(cpu, load(&a[296]));
-    let f5_9_2 = L::load(cpu, load(&a[1122]));
-    let a5_8 = L::load(cpu, load(&a[295]));
-    let f5_7_1 = L::load(cpu, load(&a[1182]));
-    let a5_7 = L::load(cpu, load(&a[294]));
-    let f5_6_1 = L::load(cpu, load(&a[1179]));
-    let a5_6 = L::load(cpu, load(&a[293]));
-    let a5_5 = L::load(cpu, load(&a[292]));
-    let f5_4_1 = L::load(cpu, load(&a[1158]));
-    let a5_4 = L::load(cpu, load(&a[291]));
-    let n3069 = L::load(cpu, load(&a[1165]));
-    let f5_10_1 = L::load(cpu, load(&a[1123]));
-    let a5_10 = L::load(cpu, load(&a[297]));
-    let n3128 = a5_10
-        .madd(
-            f5_10_1,
-            a5_9
-                .madd(
-                    f5_9_1,
-                    (-a5_8)
-                        .madd(
-                            f5_9_2,
-                            a5_7
-                                .madd(
-                                    f5_7_1,
-                                    a5_6
-                                        .madd(f5_6_1, a5_5.madd(f5_5_1, a5_4.madd(f5_4_1, n3069))),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1330], n3128.store());
-    let f5_9_5 = L::load(cpu, load(&a[1187]));
-    let f5_7_5 = L::load(cpu, load(&a[1162]));
-    let n3132 = a5_10.madd(f5_10_5, a5_9.madd(f5_9_5, a5_8.madd(f5_4_1, a5_7 * f5_7_5)));
-    store(&a[1331], n3132.store());
+    let f6_1_t2 = L::load(cpu, load(&a[929]));
+    let f6_1_t8 = L::load(cpu, load(&a[1074]));
+    let f6_7_t2 = f6_1_t2 * f6_1_t8;
+    store(&a[1312], f6_7_t2.store());
+    let n1994 = L::load(cpu, load(&a[1174]));
+    let f6_7_t5 = L::c(cpu, 2.0) * n1994;
+    store(&a[1313], f6_7_t5.store());
+    let w6_5 = L::load(cpu, load(&a[1201]));
+    let f6_8_t1 = w6_5 * f6_1_t2;
+    store(&a[1314], f6_8_t1.store());
+    let f6_4_t2 = L::load(cpu, load(&a[1176]));
+    let f6_5_t2 = L::load(cpu, load(&a[696]));
+    let f6_8_4 = L::c(cpu, -2.0).madd(f6_4_t2, -f6_5_t2);
+    store(&a[1315], f6_8_4.store());
+    let wd6_3 = L::load(cpu, load(&a[1220]));
+    let n2252 = L::load(cpu, load(&a[1242]));
+    let f6_9_1 = wd6_3 + (f6_8_t1 + n2252);
+    store(&a[1316], f6_9_1.store());
 }
-/// Task 44 `adot_5^5..7,10+…`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 44 `f_6^1,5,7,10+adot_6^1..3,5,10+F_6+…`: 54 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3019,289 +3078,69 @@ fn task_44_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_44_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v5_2 = L::load(cpu, load(&a[700]));
-    let w5_2 = L::load(cpu, load(&a[804]));
-    let e5_2 = v5_2 - w5_2;
-    store(&a[1344], e5_2.store());
-    let v5_4 = L::load(cpu, load(&a[912]));
-    let w5_4 = L::load(cpu, load(&a[1104]));
-    let e5_4 = v5_4 - w5_4;
-    store(&a[1345], e5_4.store());
-    let f5_5_2 = L::load(cpu, load(&a[1160]));
-    let n1636 = L::load(cpu, load(&a[1328]));
-    let p5_5 = L::load(cpu, load(&a[182]));
-    let adot5_5 = -(p5_5 * (e5_2.madd(f5_5_2, n1636)));
-    store(&a[405], adot5_5.store());
-    let f5_6_2 = L::load(cpu, load(&a[1161]));
-    let f5_6_1 = L::load(cpu, load(&a[1179]));
-    let e5_1 = L::load(cpu, load(&a[724]));
-    let f5_6_0 = L::load(cpu, load(&a[1178]));
-    let e5_0 = L::load(cpu, load(&a[805]));
-    let p5_6 = L::load(cpu, load(&a[183]));
-    let adot5_6 = -(p5_6 * (e5_2.madd(f5_6_2, e5_1.madd(f5_6_1, e5_0 * f5_6_0))));
-    store(&a[406], adot5_6.store());
-    let f5_7_5 = L::load(cpu, load(&a[1162]));
-    let e5_5 = L::load(cpu, load(&a[896]));
-    let f5_7_4 = L::load(cpu, load(&a[1183]));
-    let f5_7_3 = L::load(cpu, load(&a[1181]));
-    let e5_3 = L::load(cpu, load(&a[1057]));
-    let f5_7_2 = L::load(cpu, load(&a[1312]));
-    let f5_7_1 = L::load(cpu, load(&a[1182]));
-    let p5_7 = L::load(cpu, load(&a[184]));
-    let adot5_7 = -(p5_7
-        * (e5_5
-            .madd(
-                f5_7_5,
-                e5_4.madd(f5_7_4, e5_3.madd(f5_7_3, e5_2.madd(f5_7_2, e5_1 * f5_7_1))),
-            )));
-    store(&a[407], adot5_7.store());
-    let f5_1_t4 = L::load(cpu, load(&a[1058]));
-    let w6_5 = L::load(cpu, load(&a[1105]));
-    let f5_10_2 = f5_1_t4.madd(w6_5, w5_4 * f5_1_t4);
-    let f5_10_5 = L::load(cpu, load(&a[1329]));
-    let f5_10_4 = L::load(cpu, load(&a[1313]));
-    let f5_10_3 = L::load(cpu, load(&a[1298]));
-    let n1898 = L::load(cpu, load(&a[1124]));
-    let p5_10 = L::load(cpu, load(&a[187]));
-    let adot5_10 = -(p5_10
-        * (e5_5
-            .madd(
-                f5_10_5,
-                e5_4.madd(f5_10_4, e5_3.madd(f5_10_3, e5_2.madd(f5_10_2, n1898))),
-            )));
-    store(&a[410], adot5_10.store());
-    let n3119 = L::load(cpu, load(&a[1315]));
-    let a5_10 = L::load(cpu, load(&a[297]));
-    let n3129 = a5_10.madd(f5_10_2, n3119);
-    store(&a[1346], n3129.store());
-}
-/// Task 45 `f_6^1,4,6..10+F_6`: 43 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_45_fma(a) };
-    }
-    task_45_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_45_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_45_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_45_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_1_t4 = L::load(cpu, load(&a[1201]));
-    let f6_1_t7 = L::load(cpu, load(&a[813]));
-    let f6_1_t19 = f6_1_t4 * f6_1_t7;
-    let wd6_1 = L::load(cpu, load(&a[1248]));
-    let f6_4_t5 = L::load(cpu, load(&a[1210]));
-    let f6_4_0 = wd6_1 - f6_4_t5;
-    store(&a[1360], f6_4_0.store());
-    let f6_4_t1 = L::load(cpu, load(&a[1128]));
-    let f6_5_t2 = L::load(cpu, load(&a[1133]));
-    let f6_6_0 = L::c(cpu, 2.0).madd(f6_4_t1, -f6_5_t2);
-    store(&a[1361], f6_6_0.store());
-    let f6_1_t11 = L::load(cpu, load(&a[1075]));
-    let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t11, wd6_1);
-    store(&a[1362], f6_6_2.store());
-    let f6_7_t4 = L::c(cpu, 2.0) * f6_1_t19;
-    let f6_1_t5 = L::load(cpu, load(&a[1074]));
-    let w6_0 = L::load(cpu, load(&a[809]));
-    let f6_7_t5 = L::c(cpu, 2.0) * (w6_0 * f6_1_t5);
-    let f6_1_t18 = L::load(cpu, load(&a[1206]));
-    let n2174 = f6_1_t18 + f6_7_t4 + f6_7_t5;
-    store(&a[1363], n2174.store());
-    let f6_7_t9 = L::load(cpu, load(&a[1249]));
-    let f6_7_5 = f6_4_t5 + f6_7_t9;
-    store(&a[1364], f6_7_5.store());
-    let w6_1 = L::load(cpu, load(&a[810]));
-    let f6_7_t2 = L::load(cpu, load(&a[1067]));
-    let wd5_4 = L::load(cpu, load(&a[934]));
-    let f6_8_0 = (-w6_1).madd(f6_1_t4, f6_7_t2 + (f6_7_t5 + (f6_1_t18 + f6_1_t19)))
-        - wd5_4;
-    store(&a[1365], f6_8_0.store());
-    let f6_1_t13 = L::load(cpu, load(&a[814]));
-    let f6_2_t1 = L::load(cpu, load(&a[1125]));
-    let wd6_2 = L::load(cpu, load(&a[922]));
-    let f6_8_3 = f6_2_t1 - f6_1_t13 - wd6_2;
-    store(&a[1366], f6_8_3.store());
-    let f6_4_t3 = L::load(cpu, load(&a[1130]));
-    let n2285 = L::load(cpu, load(&a[1138]));
-    let f6_9_5 = f6_4_t3 - n2285;
-    store(&a[1367], f6_9_5.store());
-    let f6_10_5 = f6_7_t4 + f6_7_t5 - wd5_4;
-    store(&a[1368], f6_10_5.store());
-    let f6_5_0 = L::load(cpu, load(&a[1135]));
-    let a6_5 = L::load(cpu, load(&a[308]));
-    let a6_4 = L::load(cpu, load(&a[307]));
-    let f6_3_0 = L::load(cpu, load(&a[1209]));
-    let a6_3 = L::load(cpu, load(&a[306]));
-    let n2951 = L::load(cpu, load(&a[1220]));
-    let a6_6 = L::load(cpu, load(&a[309]));
-    let n2976 = a6_6
-        .madd(f6_6_0, a6_5.madd(f6_5_0, a6_4.madd(f6_4_0, a6_3.madd(f6_3_0, n2951))));
-    store(&a[1369], n2976.store());
-    let a6_8 = L::load(cpu, load(&a[311]));
-    let f6_7_3 = L::load(cpu, load(&a[1137]));
-    let a6_7 = L::load(cpu, load(&a[310]));
-    let a6_9 = L::load(cpu, load(&a[312]));
-    let n3008 = a6_9.madd(f6_6_2, a6_8.madd(f6_8_3, a6_7 * f6_7_3));
-    store(&a[1370], n3008.store());
-    let f6_8_5 = L::load(cpu, load(&a[1216]));
-    let a6_10 = L::load(cpu, load(&a[313]));
-    let n3020 = a6_10.madd(f6_10_5, a6_9.madd(f6_9_5, a6_8.madd(f6_8_5, a6_7 * f6_7_5)));
-    store(&a[1371], n3020.store());
-}
-/// Task 46 `f_6^1,5,7..8+adot_6^1..4+F_6+…`: 53 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_46_fma(a) };
-    }
-    task_46_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_46_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_46_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_46_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v6_0 = L::load(cpu, load(&a[807]));
-    let w6_0 = L::load(cpu, load(&a[809]));
-    let e6_0 = v6_0 - w6_0;
-    store(&a[1376], e6_0.store());
-    let v6_1 = L::load(cpu, load(&a[808]));
-    let w6_1 = L::load(cpu, load(&a[810]));
-    let e6_1 = v6_1 - w6_1;
-    store(&a[1377], e6_1.store());
-    let v6_2 = L::load(cpu, load(&a[728]));
-    let w6_2 = L::load(cpu, load(&a[729]));
-    let e6_2 = v6_2 - w6_2;
-    store(&a[1378], e6_2.store());
-    let f6_1_t13 = L::load(cpu, load(&a[814]));
-    let f6_1_t14 = L::load(cpu, load(&a[815]));
-    let f6_1_2 = f6_1_t13 - f6_1_t14;
-    let f6_1_1 = L::load(cpu, load(&a[1207]));
-    let adot6_1_t1 = e6_1 * f6_1_1;
-    let f6_1_0 = L::load(cpu, load(&a[1208]));
+    let w6_1 = L::load(cpu, load(&a[927]));
+    let v6_1 = L::load(cpu, load(&a[925]));
+    let ebar6_1 = w6_1 - v6_1;
+    store(&a[1328], ebar6_1.store());
+    let w6_3 = L::load(cpu, load(&a[1072]));
+    let v6_3 = L::load(cpu, load(&a[1170]));
+    let ebar6_3 = w6_3 - v6_3;
+    store(&a[1329], ebar6_3.store());
+    let f6_1_t11 = L::load(cpu, load(&a[1089]));
+    let f6_1_t12 = L::load(cpu, load(&a[1090]));
+    let f6_1_1 = f6_1_t11 + f6_1_t12;
+    let adot6_1_t1 = ebar6_1 * f6_1_1;
     let p6_1 = L::load(cpu, load(&a[194]));
-    let adot6_1 = -(p6_1 * (e6_2.madd(f6_1_2, e6_0.madd(f6_1_0, adot6_1_t1))));
+    let f6_1_2 = L::load(cpu, load(&a[1298]));
+    let ebar6_2 = L::load(cpu, load(&a[694]));
+    let f6_1_0 = L::load(cpu, load(&a[1092]));
+    let ebar6_0 = L::load(cpu, load(&a[1088]));
+    let adot6_1 = p6_1 * (ebar6_2.madd(f6_1_2, ebar6_0.madd(f6_1_0, adot6_1_t1)));
     store(&a[417], adot6_1.store());
-    let f6_3_0 = L::load(cpu, load(&a[1209]));
-    let adot6_2_t1 = e6_0 * f6_3_0;
-    let f6_2_2 = L::load(cpu, load(&a[1126]));
-    let f6_2_1 = L::load(cpu, load(&a[1282]));
     let p6_2 = L::load(cpu, load(&a[195]));
-    let adot6_2 = -(p6_2 * (e6_2.madd(f6_2_2, e6_1.madd(f6_2_1, -adot6_2_t1))));
+    let f6_2_2 = L::load(cpu, load(&a[1299]));
+    let adot6_2_t1 = L::load(cpu, load(&a[1094]));
+    let f6_2_1 = L::load(cpu, load(&a[1093]));
+    let adot6_2 = p6_2 * (ebar6_2.madd(f6_2_2, ebar6_1.madd(f6_2_1, -adot6_2_t1)));
     store(&a[418], adot6_2.store());
-    let f6_3_2 = L::load(cpu, load(&a[1127]));
     let p6_3 = L::load(cpu, load(&a[196]));
-    let adot6_3 = -(p6_3 * (e6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1)));
+    let f6_3_2 = L::load(cpu, load(&a[1300]));
+    let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1));
     store(&a[419], adot6_3.store());
-    let f6_4_2 = L::load(cpu, load(&a[1132]));
-    let f6_4_1 = L::load(cpu, load(&a[1211]));
-    let f6_4_0 = L::load(cpu, load(&a[1360]));
-    let p6_4 = L::load(cpu, load(&a[197]));
-    let adot6_4 = -(p6_4 * (e6_2.madd(f6_4_2, e6_1.madd(f6_4_1, e6_0 * f6_4_0))));
-    store(&a[420], adot6_4.store());
-    let wd6_0 = L::load(cpu, load(&a[1106]));
-    let n2103 = L::load(cpu, load(&a[1212]));
-    let f6_5_2 = wd6_0 + n2103;
-    store(&a[1379], f6_5_2.store());
-    let wd6_4 = L::load(cpu, load(&a[937]));
-    let f6_7_t8 = L::load(cpu, load(&a[1284]));
-    let f6_7_t7 = L::load(cpu, load(&a[1214]));
-    let f6_7_t1 = L::load(cpu, load(&a[1283]));
-    let f6_7_t3 = L::load(cpu, load(&a[1213]));
-    let f6_7_2 = wd6_4 + (f6_7_t3 + (f6_7_t1 + (f6_7_t7 - f6_7_t8)));
-    store(&a[1380], f6_7_2.store());
-    let n2242 = L::load(cpu, load(&a[1299]));
-    let n2245 = L::load(cpu, load(&a[1300]));
-    let f6_8_2 = n2242 + n2245;
-    store(&a[1381], f6_8_2.store());
-    let a6_8 = L::load(cpu, load(&a[311]));
-    let a6_7 = L::load(cpu, load(&a[310]));
-    let f6_6_2 = L::load(cpu, load(&a[1362]));
-    let a6_6 = L::load(cpu, load(&a[309]));
-    let a6_5 = L::load(cpu, load(&a[308]));
-    let a6_4 = L::load(cpu, load(&a[307]));
-    let a6_3 = L::load(cpu, load(&a[306]));
-    let a6_2 = L::load(cpu, load(&a[305]));
-    let a6_1 = L::load(cpu, load(&a[304]));
-    let f6_7_0 = L::load(cpu, load(&a[1136]));
-    let a6_9 = L::load(cpu, load(&a[312]));
-    let n3007 = (-a6_9)
-        .madd(
-            f6_7_0,
-            a6_8
-                .madd(
-                    f6_8_2,
-                    a6_7
-                        .madd(
-                            f6_7_2,
-                            a6_6
-                                .madd(
-                                    f6_6_2,
-                                    a6_5
-                                        .madd(
-                                            f6_5_2,
-                                            a6_4
-                                                .madd(
-                                                    f6_4_2,
-                                                    a6_3.madd(f6_3_2, a6_2.madd(f6_2_2, a6_1 * f6_1_2)),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1382], n3007.store());
-}
-/// Task 47 `f_6^5..7+F_6`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_47_fma(a) };
-    }
-    task_47_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_47_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_47_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_47_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_5_t2 = L::load(cpu, load(&a[1133]));
-    let f6_4_t4 = L::load(cpu, load(&a[1131]));
+    let f6_5_t2 = L::load(cpu, load(&a[696]));
+    let f6_4_t4 = L::load(cpu, load(&a[1178]));
     let f6_5_1 = f6_5_t2 - f6_4_t4;
-    store(&a[1392], f6_5_1.store());
-    let wd6_2 = L::load(cpu, load(&a[922]));
-    let f6_2_t1 = L::load(cpu, load(&a[1125]));
-    let f6_1_t13 = L::load(cpu, load(&a[814]));
-    let f6_6_1 = wd6_2 + (f6_1_t13 - f6_2_t1);
-    store(&a[1393], f6_6_1.store());
-    let wd5_4 = L::load(cpu, load(&a[934]));
-    let n2174 = L::load(cpu, load(&a[1363]));
-    let f6_7_t2 = L::load(cpu, load(&a[1067]));
-    let f6_7_1 = wd5_4 - (f6_7_t2 + n2174);
-    store(&a[1394], f6_7_1.store());
-    let f6_9_1 = L::load(cpu, load(&a[1301]));
+    let p6_5 = L::load(cpu, load(&a[198]));
+    let f6_5_2 = L::load(cpu, load(&a[1097]));
+    let f6_5_0 = L::load(cpu, load(&a[1301]));
+    let adot6_5 = p6_5 * (ebar6_2.madd(f6_5_2, ebar6_1.madd(f6_5_1, ebar6_0 * f6_5_0)));
+    store(&a[421], adot6_5.store());
+    let wd5_4 = L::load(cpu, load(&a[1218]));
+    let f6_7_t5 = L::load(cpu, load(&a[1313]));
+    let f6_7_t4 = L::load(cpu, load(&a[1304]));
+    let f6_1_t18 = L::load(cpu, load(&a[1239]));
+    let f6_7_t2 = L::load(cpu, load(&a[1312]));
+    let f6_7_1 = wd5_4 - (f6_7_t2 + (f6_1_t18 + f6_7_t4 + f6_7_t5));
+    store(&a[1330], f6_7_1.store());
+    let f6_1_t6 = L::load(cpu, load(&a[1238]));
+    let f6_1_t8 = L::load(cpu, load(&a[1074]));
+    let f6_10_1 = f6_1_t6.madd(f6_1_t8, w6_3 * f6_1_t6);
+    let f6_10_0 = L::load(cpu, load(&a[1308]));
+    let f6_9_1 = L::load(cpu, load(&a[1316]));
+    let n2311 = ebar6_3.madd(f6_9_1, ebar6_1.madd(f6_10_1, ebar6_0 * f6_10_0));
+    store(&a[1331], n2311.store());
     let a6_9 = L::load(cpu, load(&a[312]));
     let a6_7 = L::load(cpu, load(&a[310]));
+    let f6_6_1 = L::load(cpu, load(&a[1302]));
     let a6_6 = L::load(cpu, load(&a[309]));
     let a6_5 = L::load(cpu, load(&a[308]));
-    let f6_4_1 = L::load(cpu, load(&a[1211]));
+    let f6_4_1 = L::load(cpu, load(&a[1096]));
     let a6_4 = L::load(cpu, load(&a[307]));
-    let f6_1_1 = L::load(cpu, load(&a[1207]));
     let a6_3 = L::load(cpu, load(&a[306]));
-    let f6_2_1 = L::load(cpu, load(&a[1282]));
     let a6_2 = L::load(cpu, load(&a[305]));
     let a6_1 = L::load(cpu, load(&a[304]));
-    let f6_10_1 = L::load(cpu, load(&a[1302]));
     let a6_10 = L::load(cpu, load(&a[313]));
-    let n3017 = a6_10
+    let n2959 = a6_10
         .madd(
             f6_10_1,
             a6_9
@@ -3326,9 +3165,235 @@ fn task_47_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1395], n3017.store());
+    store(&a[1332], n2959.store());
 }
-/// Task 48 `v_7+f_7^1..2,4..5,7,9..10+F_7+…`: 42 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 45 `f_6^1,4,6..10+F_6`: 54 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_45_fma(a) };
+    }
+    task_45_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_45_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_45_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_45_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let f6_4_t3 = L::load(cpu, load(&a[1177]));
+    let f6_4_t1 = L::load(cpu, load(&a[1175]));
+    let f6_4_t4 = L::load(cpu, load(&a[1178]));
+    let f6_4_2 = f6_4_t3 + (f6_4_t4 - f6_4_t1);
+    store(&a[1344], f6_4_2.store());
+    let f6_5_t2 = L::load(cpu, load(&a[696]));
+    let f6_6_0 = L::c(cpu, 2.0).madd(f6_4_t1, -f6_5_t2);
+    store(&a[1345], f6_6_0.store());
+    let w5_4 = L::load(cpu, load(&a[1200]));
+    let f6_1_t1 = L::load(cpu, load(&a[928]));
+    let f6_7_t1 = w5_4 * f6_1_t1;
+    let f6_1_t17 = L::load(cpu, load(&a[1091]));
+    let w6_5 = L::load(cpu, load(&a[1201]));
+    let f6_7_t6 = L::load(cpu, load(&a[1305]));
+    let f6_7_t7 = w6_5.madd(f6_1_t1, f6_1_t17) + f6_7_t6;
+    let wd6_4 = L::load(cpu, load(&a[1221]));
+    let f6_7_t8 = L::load(cpu, load(&a[1240]));
+    let f6_7_t3 = L::load(cpu, load(&a[1099]));
+    let f6_7_2 = wd6_4 + (f6_7_t3 + (f6_7_t1 + (f6_7_t7 - f6_7_t8)));
+    store(&a[1346], f6_7_2.store());
+    let f6_1_t4 = L::load(cpu, load(&a[1296]));
+    let w6_1 = L::load(cpu, load(&a[927]));
+    let f6_1_t19 = L::load(cpu, load(&a[1297]));
+    let f6_1_t18 = L::load(cpu, load(&a[1239]));
+    let f6_7_t5 = L::load(cpu, load(&a[1313]));
+    let f6_7_t2 = L::load(cpu, load(&a[1312]));
+    let wd5_4 = L::load(cpu, load(&a[1218]));
+    let f6_8_0 = (-w6_1).madd(f6_1_t4, f6_7_t2 + (f6_7_t5 + (f6_1_t18 + f6_1_t19)))
+        - wd5_4;
+    store(&a[1347], f6_8_0.store());
+    let f6_8_t1 = L::load(cpu, load(&a[1314]));
+    let n2195 = L::load(cpu, load(&a[1241]));
+    let f6_1_t7 = L::load(cpu, load(&a[930]));
+    let f6_1_t6 = L::load(cpu, load(&a[1238]));
+    let n2200 = L::load(cpu, load(&a[1222]));
+    let f6_8_2 = f6_1_t6.madd(f6_1_t7, n2195 - f6_8_t1) + n2200;
+    store(&a[1348], f6_8_2.store());
+    let f6_9_0 = f6_7_t8 - f6_7_t7 - f6_7_t1 - f6_7_t3 - wd6_4;
+    store(&a[1349], f6_9_0.store());
+    let f6_10_4 = wd6_4 + (f6_7_t3 + (f6_1_t17 + f6_7_t6 - f6_7_t8));
+    store(&a[1350], f6_10_4.store());
+    let a6_8 = L::load(cpu, load(&a[311]));
+    let a6_7 = L::load(cpu, load(&a[310]));
+    let f6_6_2 = L::load(cpu, load(&a[1098]));
+    let a6_6 = L::load(cpu, load(&a[309]));
+    let f6_5_2 = L::load(cpu, load(&a[1097]));
+    let a6_5 = L::load(cpu, load(&a[308]));
+    let a6_4 = L::load(cpu, load(&a[307]));
+    let n2902 = L::load(cpu, load(&a[1309]));
+    let f6_7_0 = L::load(cpu, load(&a[1303]));
+    let a6_9 = L::load(cpu, load(&a[312]));
+    let n2949 = (-a6_9)
+        .madd(
+            f6_7_0,
+            a6_8
+                .madd(
+                    f6_8_2,
+                    a6_7
+                        .madd(
+                            f6_7_2,
+                            a6_6
+                                .madd(f6_6_2, a6_5.madd(f6_5_2, a6_4.madd(f6_4_2, n2902))),
+                        ),
+                ),
+        );
+    store(&a[1351], n2949.store());
+    let f6_5_0 = L::load(cpu, load(&a[1301]));
+    let n2906 = L::load(cpu, load(&a[1106]));
+    let f6_10_0 = L::load(cpu, load(&a[1308]));
+    let a6_10 = L::load(cpu, load(&a[313]));
+    let n2958 = a6_10
+        .madd(
+            f6_10_0,
+            a6_9
+                .madd(
+                    f6_9_0,
+                    a6_8
+                        .madd(
+                            f6_8_0,
+                            a6_7
+                                .madd(f6_7_0, a6_6.madd(f6_6_0, a6_5.madd(f6_5_0, n2906))),
+                        ),
+                ),
+        );
+    store(&a[1352], n2958.store());
+}
+/// Task 46 `f_7^1,4..9+…`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_46_fma(a) };
+    }
+    task_46_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_46_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_46_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_46_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let w7_0 = L::load(cpu, load(&a[1184]));
+    let v7_0 = L::load(cpu, load(&a[1179]));
+    let ebar7_0 = w7_0 - v7_0;
+    store(&a[1360], ebar7_0.store());
+    let f7_1_t1 = L::c(cpu, 0.5) * v7_0;
+    store(&a[1361], f7_1_t1.store());
+    let w7_t5 = L::load(cpu, load(&a[700]));
+    let w6_t5 = L::load(cpu, load(&a[1073]));
+    let f7_1_t8 = w7_t5 - w6_t5;
+    store(&a[1362], f7_1_t8.store());
+    let w7_2 = L::load(cpu, load(&a[932]));
+    let f7_1_t2 = L::load(cpu, load(&a[1186]));
+    let f7_1_t10 = w7_2 * f7_1_t2;
+    store(&a[1363], f7_1_t10.store());
+    let w7_1 = L::load(cpu, load(&a[1185]));
+    let f7_1_t3 = L::load(cpu, load(&a[933]));
+    let f7_1_t11 = w7_1 * f7_1_t3;
+    store(&a[1364], f7_1_t11.store());
+    let f7_1_t13 = w7_0 * f7_1_t3;
+    store(&a[1365], f7_1_t13.store());
+    let f7_1_t15 = w7_0 * f7_1_t2;
+    store(&a[1366], f7_1_t15.store());
+    let f7_4_t1 = w7_1 * f7_1_t2;
+    let f7_4_t2 = w7_0 * f7_1_t1;
+    let f7_1_t7 = L::load(cpu, load(&a[1187]));
+    let f7_4_t3 = f7_1_t2 * f7_1_t7;
+    store(&a[1367], f7_4_t3.store());
+    let f7_4_t4 = L::c(cpu, 2.0) * f7_4_t2;
+    let n2525 = f7_4_t4 - f7_4_t1;
+    store(&a[1368], n2525.store());
+    let f7_5_t1 = f7_1_t3 * f7_1_t7;
+    store(&a[1369], f7_5_t1.store());
+    let f7_5_t2 = L::c(cpu, 2.0) * (w7_2 * f7_1_t3);
+    let f7_5_1 = f7_5_t2 - f7_4_t4;
+    store(&a[1370], f7_5_1.store());
+    let f7_6_0 = L::c(cpu, 2.0).madd(f7_4_t1, -f7_5_t2);
+    store(&a[1371], f7_6_0.store());
+    let f7_7_3 = f7_4_t3 - f7_4_t1 - f7_5_t2;
+    store(&a[1372], f7_7_3.store());
+    let f7_8_4 = L::c(cpu, -2.0).madd(f7_4_t2, -f7_5_t2);
+    store(&a[1373], f7_8_4.store());
+    let f7_9_5 = f7_4_t3 - (f7_4_t1 + f7_4_t4);
+    store(&a[1374], f7_9_5.store());
+}
+/// Task 47 `wd_7+f_7^1..2,4..5,8..10+F_7+…`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_47_fma(a) };
+    }
+    task_47_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_47_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_47_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_47_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let w6_t5 = L::load(cpu, load(&a[1073]));
+    let w7_t5 = L::load(cpu, load(&a[700]));
+    let w7_5 = w6_t5 - w7_t5;
+    store(&a[1376], w7_5.store());
+    let v7_1 = L::load(cpu, load(&a[1180]));
+    let qdr7 = L::load(cpu, load(&a[912]));
+    let X7_02 = L::load(cpu, load(&a[697]));
+    let wd6_2 = L::load(cpu, load(&a[971]));
+    let n2392 = L::load(cpu, load(&a[954]));
+    let wd7_0 = qdr7.madd(v7_1, wd6_2.madd(X7_02, n2392));
+    store(&a[1377], wd7_0.store());
+    let v7_5 = L::load(cpu, load(&a[1183]));
+    let ebar7_5 = w7_5 - v7_5;
+    store(&a[1378], ebar7_5.store());
+    let f7_1_t6 = L::c(cpu, 0.5) * v7_5;
+    store(&a[1379], f7_1_t6.store());
+    let f7_1_t2 = L::load(cpu, load(&a[1186]));
+    let f7_1_t8 = L::load(cpu, load(&a[1362]));
+    let f7_1_t16 = f7_1_t2 * f7_1_t8;
+    store(&a[1380], f7_1_t16.store());
+    let w7_1 = L::load(cpu, load(&a[1185]));
+    let f7_1_t18 = w7_1 * f7_1_t6;
+    store(&a[1381], f7_1_t18.store());
+    let f7_1_t10 = L::load(cpu, load(&a[1363]));
+    let f7_1_t11 = L::load(cpu, load(&a[1364]));
+    let f7_1_0 = wd7_0 + (f7_1_t11 - f7_1_t10);
+    store(&a[1382], f7_1_0.store());
+    let f7_3_0 = f7_1_t10 + f7_1_t11;
+    store(&a[1383], f7_3_0.store());
+    let f7_4_1 = L::c(cpu, 2.0).madd(f7_1_t11, wd7_0);
+    store(&a[1384], f7_4_1.store());
+    let f7_5_t4 = L::c(cpu, 2.0) * f7_1_t10;
+    store(&a[1385], f7_5_t4.store());
+    let f7_8_t1 = w7_5 * f7_1_t2;
+    store(&a[1386], f7_8_t1.store());
+    let n2466 = L::load(cpu, load(&a[1209]));
+    let f7_8_t3 = L::c(cpu, 2.0) * n2466;
+    store(&a[1387], f7_8_t3.store());
+    let f7_5_t1 = L::load(cpu, load(&a[1369]));
+    let f7_8_5 = wd7_0 + (f7_1_t11 - f7_5_t1);
+    store(&a[1388], f7_8_5.store());
+    let f7_9_4 = f7_5_t4 - wd7_0;
+    store(&a[1389], f7_9_4.store());
+    let n2790 = f7_1_t16 - f7_8_t3;
+    store(&a[1390], n2790.store());
+    let a7_2 = L::load(cpu, load(&a[321]));
+    let a7_1 = L::load(cpu, load(&a[320]));
+    let a7_3 = L::load(cpu, load(&a[322]));
+    let n2821 = a7_3.madd(f7_3_0, (-a7_2).madd(f7_3_0, a7_1 * f7_1_0));
+    store(&a[1391], n2821.store());
+}
+/// Task 48 `w_7+wd_7+f_7^1,8..10`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3343,72 +3408,41 @@ fn task_48_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_48_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X7_02 = L::load(cpu, load(&a[731]));
-    let v6_1 = L::load(cpu, load(&a[808]));
-    let X7_00 = L::load(cpu, load(&a[732]));
-    let v6_3 = L::load(cpu, load(&a[1072]));
-    let v6_5 = L::load(cpu, load(&a[914]));
-    let v7_3 = v6_5.madd(X7_02, (-L::c(cpu, 0.088)).madd(v6_1 * X7_02, v6_3 * X7_00));
-    store(&a[1408], v7_3.store());
-    let w7_t4 = L::load(cpu, load(&a[1109]));
-    let w7_t3 = L::load(cpu, load(&a[1108]));
-    let w7_4 = w7_t4 - w7_t3;
-    store(&a[1409], w7_4.store());
-    let v7_1 = L::load(cpu, load(&a[1077]));
-    let qdr7 = L::load(cpu, load(&a[800]));
-    let wd6_2 = L::load(cpu, load(&a[922]));
-    let n2440 = L::load(cpu, load(&a[1110]));
-    let wd7_0 = qdr7.madd(v7_1, wd6_2.madd(X7_02, n2440));
-    store(&a[1410], wd7_0.store());
-    let f7_1_t4 = L::c(cpu, 0.5) * v7_3;
-    store(&a[1411], f7_1_t4.store());
-    let f7_1_t9 = w7_t3 - w7_t4;
-    store(&a[1412], f7_1_t9.store());
-    let w7_1 = L::load(cpu, load(&a[1081]));
-    let f7_1_t6 = L::load(cpu, load(&a[1084]));
-    let f7_1_t18 = w7_1 * f7_1_t6;
-    store(&a[1413], f7_1_t18.store());
-    let f7_1_t10 = L::load(cpu, load(&a[1086]));
-    let f7_1_t11 = L::load(cpu, load(&a[1087]));
-    let f7_1_0 = wd7_0 + (f7_1_t11 - f7_1_t10);
-    store(&a[1414], f7_1_0.store());
-    let f7_3_0 = f7_1_t10 + f7_1_t11;
-    store(&a[1415], f7_3_0.store());
-    let f7_4_1 = L::c(cpu, 2.0).madd(f7_1_t11, wd7_0);
-    store(&a[1416], f7_4_1.store());
-    let f7_5_t4 = L::c(cpu, 2.0) * f7_1_t10;
-    let f7_5_t1 = L::load(cpu, load(&a[1237]));
-    let f7_5_2 = wd7_0 + (f7_5_t1 + (f7_1_t11 - f7_5_t4));
-    store(&a[1417], f7_5_2.store());
-    let f7_1_t1 = L::load(cpu, load(&a[1233]));
-    let f7_1_t8 = L::load(cpu, load(&a[1234]));
-    let f7_7_t2 = f7_1_t1 * f7_1_t8;
-    store(&a[1418], f7_7_t2.store());
-    let f7_1_t5 = L::load(cpu, load(&a[1111]));
-    let w7_0 = L::load(cpu, load(&a[1080]));
-    let f7_7_t3 = L::c(cpu, 2.0) * (w7_0 * f7_1_t5);
-    store(&a[1419], f7_7_t3.store());
-    let w7_2 = L::load(cpu, load(&a[817]));
-    let f7_7_t5 = L::c(cpu, 2.0) * (w7_2 * f7_1_t4);
-    store(&a[1420], f7_7_t5.store());
-    let w7_5 = L::load(cpu, load(&a[1232]));
-    let f7_7_t6 = w7_5.madd(f7_1_t1, f7_7_t5);
-    store(&a[1421], f7_7_t6.store());
-    let f7_7_t7 = L::c(cpu, 2.0) * (w7_0 * f7_1_t6);
-    store(&a[1422], f7_7_t7.store());
+    let n2360 = L::load(cpu, load(&a[953]));
+    let X7_00 = L::load(cpu, load(&a[698]));
+    let w6_3 = L::load(cpu, load(&a[1072]));
+    let X7_02 = L::load(cpu, load(&a[697]));
+    let w6_5 = L::load(cpu, load(&a[1201]));
+    let w7_3 = w6_5.madd(X7_02, (-L::c(cpu, 0.088)).madd(n2360, w6_3 * X7_00));
+    store(&a[1392], w7_3.store());
+    let v7_4 = L::load(cpu, load(&a[1203]));
+    let qdr7 = L::load(cpu, load(&a[912]));
+    let wd5_4 = L::load(cpu, load(&a[1218]));
+    let n2399 = L::load(cpu, load(&a[1103]));
+    let n2401 = L::load(cpu, load(&a[1223]));
+    let wd7_3 = qdr7
+        .madd(v7_4, (-wd5_4).madd(X7_02, (-L::c(cpu, 0.088)).madd(n2399, n2401)));
+    store(&a[1393], wd7_3.store());
+    let f7_1_t16 = L::load(cpu, load(&a[1380]));
+    let f7_1_t3 = L::load(cpu, load(&a[933]));
+    let w7_4 = L::load(cpu, load(&a[1204]));
+    let f7_1_t17 = w7_4.madd(f7_1_t3, f7_1_t16);
+    let f7_1_t7 = L::load(cpu, load(&a[1187]));
+    let f7_1_t6 = L::load(cpu, load(&a[1379]));
+    let f7_8_t1 = L::load(cpu, load(&a[1386]));
+    let f7_1_t18 = L::load(cpu, load(&a[1381]));
+    let f7_8_t3 = L::load(cpu, load(&a[1387]));
+    let n2687 = f7_1_t6.madd(f7_1_t7, f7_8_t3 - f7_1_t17 - f7_1_t18 - f7_8_t1);
+    store(&a[1394], n2687.store());
     let f7_9_t1 = L::c(cpu, 2.0) * f7_1_t18;
-    store(&a[1423], f7_9_t1.store());
-    let f7_9_4 = f7_5_t4 - wd7_0;
-    store(&a[1424], f7_9_4.store());
-    let f7_10_2 = f7_1_t4.madd(f7_1_t9, w7_4 * f7_1_t4);
-    store(&a[1425], f7_10_2.store());
-    let a7_2 = L::load(cpu, load(&a[321]));
-    let a7_1 = L::load(cpu, load(&a[320]));
-    let a7_3 = L::load(cpu, load(&a[322]));
-    let n2879 = a7_3.madd(f7_3_0, (-a7_2).madd(f7_3_0, a7_1 * f7_1_0));
-    store(&a[1426], n2879.store());
+    let f7_8_t2 = L::load(cpu, load(&a[1210]));
+    let f7_9_1 = wd7_3 + (f7_8_t2 + (f7_8_t1 + (f7_1_t17 - f7_8_t3 + f7_9_t1)));
+    store(&a[1395], f7_9_1.store());
+    let n2790 = L::load(cpu, load(&a[1390]));
+    let f7_10_3 = wd7_3 + (f7_8_t1 + (f7_9_t1 + n2790));
+    store(&a[1396], f7_10_3.store());
 }
-/// Task 49 `f_7^6..8+F_7`: 13 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 49 `wd_7+f_7^1..2,4..5,7+F_7+…`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3423,32 +3457,53 @@ fn task_49_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_49_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd7_2 = L::load(cpu, load(&a[1250]));
-    let n2620 = L::load(cpu, load(&a[1263]));
-    let f7_6_1 = wd7_2 + n2620;
-    store(&a[1440], f7_6_1.store());
-    let wd7_1 = L::load(cpu, load(&a[1251]));
-    let f7_1_t12 = L::load(cpu, load(&a[1253]));
-    let f7_6_2 = L::c(cpu, 2.0).madd(f7_1_t12, wd7_1);
-    store(&a[1441], f7_6_2.store());
-    let f7_5_t3 = L::load(cpu, load(&a[1261]));
-    let f7_7_4 = wd7_2 + f7_5_t3;
-    store(&a[1442], f7_7_4.store());
-    let n2744 = L::load(cpu, load(&a[1266]));
-    let f7_8_3 = n2744 - wd7_2;
-    store(&a[1443], f7_8_3.store());
-    let f7_7_3 = L::load(cpu, load(&a[1240]));
-    let a7_7 = L::load(cpu, load(&a[326]));
-    let a7_8 = L::load(cpu, load(&a[327]));
-    let n2916 = a7_8.madd(f7_8_3, a7_7 * f7_7_3);
-    store(&a[1444], n2916.store());
-    let f7_8_4 = L::load(cpu, load(&a[1241]));
-    let f7_9_4 = L::load(cpu, load(&a[1424]));
-    let a7_9 = L::load(cpu, load(&a[328]));
-    let n2930 = a7_9.madd(f7_9_4, a7_8.madd(f7_8_4, a7_7 * f7_7_4));
-    store(&a[1445], n2930.store());
+    let qdr7 = L::load(cpu, load(&a[912]));
+    let v7_0 = L::load(cpu, load(&a[1179]));
+    let wd7_t1 = qdr7 * v7_0;
+    let n2397 = L::load(cpu, load(&a[972]));
+    let X7_02 = L::load(cpu, load(&a[697]));
+    let wd6_0 = L::load(cpu, load(&a[952]));
+    let wd7_t2 = (-wd6_0).madd(X7_02, n2397);
+    let wd7_1 = wd7_t2 - wd7_t1;
+    store(&a[1408], wd7_1.store());
+    let w7_2 = L::load(cpu, load(&a[932]));
+    let v7_2 = L::load(cpu, load(&a[931]));
+    let ebar7_2 = w7_2 - v7_2;
+    store(&a[1409], ebar7_2.store());
+    let f7_1_t1 = L::load(cpu, load(&a[1361]));
+    let f7_1_t12 = w7_2 * f7_1_t1;
+    store(&a[1410], f7_1_t12.store());
+    let f7_1_t7 = L::load(cpu, load(&a[1187]));
+    let f7_1_t14 = f7_1_t1 * f7_1_t7;
+    store(&a[1411], f7_1_t14.store());
+    let f7_1_t13 = L::load(cpu, load(&a[1365]));
+    let f7_1_1 = f7_1_t12 + f7_1_t13;
+    store(&a[1412], f7_1_1.store());
+    let w7_1 = L::load(cpu, load(&a[1185]));
+    let f7_2_t1 = w7_1 * f7_1_t1;
+    store(&a[1413], f7_2_t1.store());
+    let f7_2_1 = wd7_1 + (f7_1_t12 - f7_1_t13);
+    store(&a[1414], f7_2_1.store());
+    let f7_4_t5 = L::c(cpu, 2.0) * f7_1_t13;
+    let f7_4_0 = wd7_1 - f7_4_t5;
+    store(&a[1415], f7_4_0.store());
+    let f7_1_t15 = L::load(cpu, load(&a[1366]));
+    let f7_5_t3 = L::c(cpu, 2.0) * f7_1_t15;
+    store(&a[1416], f7_5_t3.store());
+    let n2548 = f7_2_t1 + (f7_1_t14 + f7_5_t3);
+    store(&a[1417], n2548.store());
+    let f7_1_t5 = L::load(cpu, load(&a[1207]));
+    let f7_7_0 = w7_1.madd(f7_1_t5, f7_1_t5 * f7_1_t7);
+    store(&a[1418], f7_7_0.store());
+    let f7_7_5 = f7_4_t5 + (wd7_t1 - wd7_t2);
+    store(&a[1419], f7_7_5.store());
+    let a7_2 = L::load(cpu, load(&a[321]));
+    let a7_1 = L::load(cpu, load(&a[320]));
+    let a7_3 = L::load(cpu, load(&a[322]));
+    let n2822 = (-a7_3).madd(f7_1_1, a7_2.madd(f7_2_1, a7_1 * f7_1_1));
+    store(&a[1420], n2822.store());
 }
-/// Task 50 `f_6^5,7..8,10,7^1,7..10+F_6..7+…`: 54 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 50 `wd_7+f_7^1,7,9..10+…`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3463,96 +3518,42 @@ fn task_50_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_50_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd6_2 = L::load(cpu, load(&a[922]));
-    let f6_5_t3 = L::load(cpu, load(&a[1134]));
-    let f6_7_4 = wd6_2 + f6_5_t3;
-    store(&a[1456], f6_7_4.store());
-    let f6_4_t2 = L::load(cpu, load(&a[1129]));
-    let f6_5_t2 = L::load(cpu, load(&a[1133]));
-    let f6_8_4 = L::c(cpu, -2.0).madd(f6_4_t2, -f6_5_t2);
-    store(&a[1457], f6_8_4.store());
-    let wd6_4 = L::load(cpu, load(&a[937]));
-    let n2349 = L::load(cpu, load(&a[1286]));
-    let f6_7_t3 = L::load(cpu, load(&a[1213]));
-    let f6_10_4 = wd6_4 + (f6_7_t3 + n2349);
-    store(&a[1458], f6_10_4.store());
-    let wd7_t3 = L::c(cpu, 0.088).madd(wd6_2, wd6_4);
-    let f7_1_t1 = L::load(cpu, load(&a[1233]));
-    let f7_1_t9 = L::load(cpu, load(&a[1412]));
-    let f7_1_t19 = f7_1_t1 * f7_1_t9;
-    let f7_1_t4 = L::load(cpu, load(&a[1411]));
-    let f7_1_t7 = L::load(cpu, load(&a[1085]));
-    let f7_1_t20 = f7_1_t4 * f7_1_t7;
-    let w7_4 = L::load(cpu, load(&a[1409]));
-    let f7_7_t1 = w7_4 * f7_1_t1;
-    let f7_7_t3 = L::load(cpu, load(&a[1419]));
-    let f7_7_t4 = f7_7_t1 + (L::c(cpu, 2.0).madd(f7_1_t20, f7_1_t19) + f7_7_t3);
-    let f7_7_1 = wd7_t3 - f7_7_t4;
-    store(&a[1459], f7_7_1.store());
-    let f7_4_t5 = L::load(cpu, load(&a[1260]));
-    let n2681 = L::load(cpu, load(&a[1265]));
-    let f7_7_5 = f7_4_t5 + n2681;
-    store(&a[1460], f7_7_5.store());
-    let w7_1 = L::load(cpu, load(&a[1081]));
-    let f7_8_0 = (-w7_1).madd(f7_1_t4, f7_7_t1 + (f7_7_t3 + (f7_1_t19 + f7_1_t20)))
-        - wd7_t3;
-    store(&a[1461], f7_8_0.store());
-    let wd7_0 = L::load(cpu, load(&a[1410]));
-    let f7_5_t1 = L::load(cpu, load(&a[1237]));
-    let f7_1_t11 = L::load(cpu, load(&a[1087]));
-    let f7_8_5 = wd7_0 + (f7_1_t11 - f7_5_t1);
-    store(&a[1462], f7_8_5.store());
-    let f7_4_t3 = L::load(cpu, load(&a[1235]));
-    let n2785 = L::load(cpu, load(&a[1242]));
-    let f7_9_5 = f7_4_t3 - n2785;
-    store(&a[1463], f7_9_5.store());
-    let f7_10_5 = f7_7_t4 - wd7_t3;
-    store(&a[1464], f7_10_5.store());
-    let f7_6_1 = L::load(cpu, load(&a[1440]));
-    let a7_6 = L::load(cpu, load(&a[325]));
-    let f7_5_1 = L::load(cpu, load(&a[1238]));
-    let a7_5 = L::load(cpu, load(&a[324]));
-    let f7_4_1 = L::load(cpu, load(&a[1416]));
-    let a7_4 = L::load(cpu, load(&a[323]));
-    let f7_1_1 = L::load(cpu, load(&a[1254]));
-    let a7_3 = L::load(cpu, load(&a[322]));
-    let f7_2_1 = L::load(cpu, load(&a[1258]));
-    let a7_2 = L::load(cpu, load(&a[321]));
-    let a7_1 = L::load(cpu, load(&a[320]));
-    let a7_7 = L::load(cpu, load(&a[326]));
-    let n2907 = a7_7
-        .madd(
-            f7_7_1,
-            a7_6
-                .madd(
-                    f7_6_1,
-                    a7_5
-                        .madd(
-                            f7_5_1,
-                            a7_4
-                                .madd(
-                                    f7_4_1,
-                                    (-a7_3).madd(f7_1_1, a7_2.madd(f7_2_1, a7_1 * f7_1_1)),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1465], n2907.store());
-    let a7_9 = L::load(cpu, load(&a[328]));
-    let a7_8 = L::load(cpu, load(&a[327]));
-    let a7_10 = L::load(cpu, load(&a[329]));
-    let F7_5 = a7_10.madd(f7_10_5, a7_9.madd(f7_9_5, a7_8.madd(f7_8_5, a7_7 * f7_7_5)));
-    store(&a[1466], F7_5.store());
-    let a6_10 = L::load(cpu, load(&a[313]));
-    let f6_9_4 = L::load(cpu, load(&a[1218]));
-    let a6_9 = L::load(cpu, load(&a[312]));
-    let a6_8 = L::load(cpu, load(&a[311]));
-    let a6_7 = L::load(cpu, load(&a[310]));
-    let F6_4 = a6_10.madd(f6_10_4, a6_9.madd(f6_9_4, a6_8.madd(f6_8_4, a6_7 * f6_7_4)))
-        - F7_5;
-    store(&a[1467], F6_4.store());
+    let v7_3 = L::load(cpu, load(&a[1202]));
+    let qdr7 = L::load(cpu, load(&a[912]));
+    let X7_00 = L::load(cpu, load(&a[698]));
+    let wd5_4 = L::load(cpu, load(&a[1218]));
+    let n2407 = L::load(cpu, load(&a[1104]));
+    let X7_02 = L::load(cpu, load(&a[697]));
+    let wd6_3 = L::load(cpu, load(&a[1220]));
+    let wd7_t4 = qdr7
+        .madd(v7_3, wd5_4.madd(X7_00, L::c(cpu, 0.088).madd(n2407, wd6_3 * X7_02)));
+    let f7_1_t1 = L::load(cpu, load(&a[1361]));
+    let f7_1_t8 = L::load(cpu, load(&a[1362]));
+    let f7_7_t2 = f7_1_t1 * f7_1_t8;
+    let f7_1_t4 = L::load(cpu, load(&a[1206]));
+    let w7_2 = L::load(cpu, load(&a[932]));
+    let f7_7_t5 = L::c(cpu, 2.0) * (w7_2 * f7_1_t4);
+    let w7_5 = L::load(cpu, load(&a[1376]));
+    let f7_7_t6 = w7_5.madd(f7_1_t1, f7_7_t5);
+    let f7_1_t6 = L::load(cpu, load(&a[1379]));
+    let w7_0 = L::load(cpu, load(&a[1184]));
+    let f7_7_t7 = L::c(cpu, 2.0) * (w7_0 * f7_1_t6);
+    let f7_7_2 = f7_7_t2 + (f7_7_t6 - f7_7_t7) - wd7_t4;
+    store(&a[1424], f7_7_2.store());
+    let f7_9_0 = wd7_t4 + (f7_7_t7 - f7_7_t6 - f7_7_t2);
+    store(&a[1425], f7_9_0.store());
+    let ebar7_0 = L::load(cpu, load(&a[1360]));
+    let n2747 = ebar7_0 * f7_9_0;
+    store(&a[1426], n2747.store());
+    let f7_1_t5 = L::load(cpu, load(&a[1207]));
+    let f7_10_0 = f7_1_t5.madd(f7_1_t8, w7_5 * f7_1_t5);
+    store(&a[1427], f7_10_0.store());
+    let f7_10_4 = f7_7_t5 - f7_7_t7 - wd7_t4;
+    store(&a[1428], f7_10_4.store());
+    let n2797 = ebar7_0 * f7_10_0;
+    store(&a[1429], n2797.store());
 }
-/// Task 51 `wd_7+f_7^1,7..10+F_6..7`: 54 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 51 `f_7^1..3,5..8+F_7`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3567,72 +3568,47 @@ fn task_51_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_51_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v7_4 = L::load(cpu, load(&a[1107]));
-    let qdr7 = L::load(cpu, load(&a[800]));
-    let X7_02 = L::load(cpu, load(&a[731]));
-    let wd5_4 = L::load(cpu, load(&a[934]));
-    let wd6_1 = L::load(cpu, load(&a[1248]));
-    let n2449 = L::load(cpu, load(&a[1287]));
-    let wd7_3 = qdr7
-        .madd(
-            v7_4,
-            (-wd5_4).madd(X7_02, (-L::c(cpu, 0.088)).madd(wd6_1 * X7_02, n2449)),
-        );
-    let v7_3 = L::load(cpu, load(&a[1408]));
-    let X7_00 = L::load(cpu, load(&a[732]));
-    let n2460 = L::load(cpu, load(&a[1288]));
-    let wd7_t4 = qdr7.madd(v7_3, wd5_4.madd(X7_00, n2460));
-    let f7_1_t2 = L::load(cpu, load(&a[1083]));
-    let f7_1_t8 = L::load(cpu, load(&a[1234]));
-    let f7_1_t16 = f7_1_t2 * f7_1_t8;
-    let f7_1_t3 = L::load(cpu, load(&a[818]));
-    let w7_4 = L::load(cpu, load(&a[1409]));
-    let f7_1_t17 = w7_4.madd(f7_1_t3, f7_1_t16);
-    let f7_7_t7 = L::load(cpu, load(&a[1422]));
-    let f7_7_t6 = L::load(cpu, load(&a[1421]));
-    let f7_7_t2 = L::load(cpu, load(&a[1418]));
-    let f7_7_2 = f7_7_t2 + (f7_7_t6 - f7_7_t7) - wd7_t4;
-    store(&a[1472], f7_7_2.store());
-    let w7_5 = L::load(cpu, load(&a[1232]));
-    let f7_8_t1 = w7_5 * f7_1_t2;
-    let f7_1_t9 = L::load(cpu, load(&a[1412]));
-    let f7_8_t2 = f7_1_t3 * f7_1_t9;
-    let f7_1_t5 = L::load(cpu, load(&a[1111]));
-    let w7_2 = L::load(cpu, load(&a[817]));
-    let f7_8_t3 = L::c(cpu, 2.0) * (w7_2 * f7_1_t5);
-    let f7_1_t18 = L::load(cpu, load(&a[1413]));
-    let f7_1_t7 = L::load(cpu, load(&a[1085]));
-    let f7_1_t6 = L::load(cpu, load(&a[1084]));
-    let f7_8_2 = f7_1_t6.madd(f7_1_t7, f7_8_t3 - f7_1_t17 - f7_1_t18 - f7_8_t1) - f7_8_t2
-        - wd7_3;
-    store(&a[1473], f7_8_2.store());
-    let f7_9_0 = wd7_t4 + (f7_7_t7 - f7_7_t6 - f7_7_t2);
-    store(&a[1474], f7_9_0.store());
-    let f7_9_t1 = L::load(cpu, load(&a[1423]));
-    let f7_9_1 = wd7_3 + (f7_8_t2 + (f7_8_t1 + (f7_1_t17 - f7_8_t3 + f7_9_t1)));
-    store(&a[1475], f7_9_1.store());
-    let f7_10_3 = wd7_3 + (f7_8_t1 + (f7_9_t1 + (f7_1_t16 - f7_8_t3)));
-    store(&a[1476], f7_10_3.store());
-    let f7_7_t5 = L::load(cpu, load(&a[1420]));
-    let f7_10_4 = f7_7_t5 - f7_7_t7 - wd7_t4;
-    store(&a[1477], f7_10_4.store());
-    let f7_6_2 = L::load(cpu, load(&a[1441]));
+    let f7_1_t14 = L::load(cpu, load(&a[1411]));
+    let f7_1_t15 = L::load(cpu, load(&a[1366]));
+    let f7_1_2 = f7_1_t14 - f7_1_t15;
+    store(&a[1440], f7_1_2.store());
+    let f7_2_t1 = L::load(cpu, load(&a[1413]));
+    let f7_2_2 = f7_1_t15 + f7_2_t1;
+    store(&a[1441], f7_2_2.store());
+    let wd7_2 = L::load(cpu, load(&a[1105]));
+    let f7_3_2 = wd7_2 + (f7_1_t14 + f7_1_t15);
+    store(&a[1442], f7_3_2.store());
+    let n2548 = L::load(cpu, load(&a[1417]));
+    let f7_5_0 = wd7_2 + n2548;
+    store(&a[1443], f7_5_0.store());
+    let f7_6_1 = wd7_2 + (f7_1_t14 - f7_2_t1);
+    store(&a[1444], f7_6_1.store());
+    let wd7_1 = L::load(cpu, load(&a[1408]));
+    let f7_1_t12 = L::load(cpu, load(&a[1410]));
+    let f7_6_2 = L::c(cpu, 2.0).madd(f7_1_t12, wd7_1);
+    store(&a[1445], f7_6_2.store());
+    let f7_5_t3 = L::load(cpu, load(&a[1416]));
+    let f7_7_4 = wd7_2 + f7_5_t3;
+    store(&a[1446], f7_7_4.store());
+    let f7_8_3 = f7_2_t1 - f7_1_t14 - wd7_2;
+    store(&a[1447], f7_8_3.store());
+    let a7_2 = L::load(cpu, load(&a[321]));
+    let a7_1 = L::load(cpu, load(&a[320]));
+    let a7_3 = L::load(cpu, load(&a[322]));
+    let n2823 = a7_3.madd(f7_3_2, a7_2.madd(f7_2_2, a7_1 * f7_1_2));
+    store(&a[1448], n2823.store());
+    let a7_8 = L::load(cpu, load(&a[327]));
+    let f7_7_3 = L::load(cpu, load(&a[1372]));
+    let a7_7 = L::load(cpu, load(&a[326]));
     let a7_9 = L::load(cpu, load(&a[328]));
-    let n2916 = L::load(cpu, load(&a[1444]));
-    let a7_10 = L::load(cpu, load(&a[329]));
-    let F7_3 = a7_10.madd(f7_10_3, a7_9.madd(f7_6_2, n2916));
-    let n2930 = L::load(cpu, load(&a[1445]));
-    let F7_4 = a7_10.madd(f7_10_4, n2930);
-    let F6_t1 = X7_02 * F7_3;
-    store(&a[1478], F6_t1.store());
-    let F6_t2 = X7_00 * F7_4;
-    store(&a[1479], F6_t2.store());
-    let n3045 = (-X7_02).madd(F7_4, X7_00 * F7_3);
-    store(&a[1480], n3045.store());
-    let n3047 = F6_t1 + F6_t2;
-    store(&a[1481], n3047.store());
+    let n2871 = a7_9.madd(f7_6_2, a7_8.madd(f7_8_3, a7_7 * f7_7_3));
+    store(&a[1449], n2871.store());
+    let f7_8_4 = L::load(cpu, load(&a[1373]));
+    let f7_9_4 = L::load(cpu, load(&a[1389]));
+    let n2872 = a7_9.madd(f7_9_4, a7_8.madd(f7_8_4, a7_7 * f7_7_4));
+    store(&a[1450], n2872.store());
 }
-/// Task 52 `F_3..6+…`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 52 `f_6^7..10+F_4..7`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3647,63 +3623,58 @@ fn task_52_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_52_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_5_t1 = L::load(cpu, load(&a[1174]));
-    let f5_5_t2 = L::load(cpu, load(&a[1175]));
-    let f5_4_t2 = L::load(cpu, load(&a[1172]));
-    let f5_8_4 = f5_5_t1 - (f5_4_t2 + f5_5_t2);
-    store(&a[1488], f5_8_4.store());
-    let f6_9_1 = L::load(cpu, load(&a[1301]));
+    let f6_4_t1 = L::load(cpu, load(&a[1175]));
+    let f6_4_t3 = L::load(cpu, load(&a[1177]));
+    let f6_5_t2 = L::load(cpu, load(&a[696]));
+    let f6_7_3 = f6_4_t3 - f6_4_t1 - f6_5_t2;
+    store(&a[1456], f6_7_3.store());
+    let n2198 = L::load(cpu, load(&a[1307]));
+    let wd6_2 = L::load(cpu, load(&a[971]));
+    let f6_8_3 = n2198 - wd6_2;
+    store(&a[1457], f6_8_3.store());
+    let f6_4_t4 = L::load(cpu, load(&a[1178]));
+    let f6_9_5 = f6_4_t3 - (f6_4_t1 + f6_4_t4);
+    store(&a[1458], f6_9_5.store());
+    let f6_7_t5 = L::load(cpu, load(&a[1313]));
+    let f6_7_t4 = L::load(cpu, load(&a[1304]));
+    let wd5_4 = L::load(cpu, load(&a[1218]));
+    let f6_10_5 = f6_7_t4 + f6_7_t5 - wd5_4;
+    store(&a[1459], f6_10_5.store());
+    let n2871 = L::load(cpu, load(&a[1449]));
+    let f7_10_3 = L::load(cpu, load(&a[1396]));
+    let a7_10 = L::load(cpu, load(&a[329]));
+    let F7_3 = a7_10.madd(f7_10_3, n2871);
+    let n2872 = L::load(cpu, load(&a[1450]));
+    let f7_10_4 = L::load(cpu, load(&a[1428]));
+    let F7_4 = a7_10.madd(f7_10_4, n2872);
+    let a6_7 = L::load(cpu, load(&a[310]));
+    let a6_8 = L::load(cpu, load(&a[311]));
+    let n2937 = a6_8.madd(f6_8_3, a6_7 * f6_7_3);
+    store(&a[1460], n2937.store());
+    let X7_02 = L::load(cpu, load(&a[697]));
+    let F6_t1 = X7_02 * F7_3;
+    store(&a[1461], F6_t1.store());
+    let X7_00 = L::load(cpu, load(&a[698]));
+    let F6_t2 = X7_00 * F7_4;
+    store(&a[1462], F6_t2.store());
+    let n2987 = (-X7_02).madd(F7_4, X7_00 * F7_3);
+    store(&a[1463], n2987.store());
     let a6_10 = L::load(cpu, load(&a[313]));
-    let n3008 = L::load(cpu, load(&a[1370]));
-    let n3045 = L::load(cpu, load(&a[1480]));
-    let F6_3 = a6_10.madd(f6_9_1, n3008) + n3045;
-    let n3020 = L::load(cpu, load(&a[1371]));
-    let n3047 = L::load(cpu, load(&a[1481]));
-    let F6_5 = n3020 + n3047;
-    let f5_10_3 = L::load(cpu, load(&a[1298]));
+    let a6_9 = L::load(cpu, load(&a[312]));
+    let n2939 = L::load(cpu, load(&a[1107]));
+    let F6_5 = a6_10.madd(f6_10_5, a6_9.madd(f6_9_5, n2939)) + (F6_t1 + F6_t2);
+    let f5_10_4 = L::load(cpu, load(&a[1250]));
     let a5_10 = L::load(cpu, load(&a[297]));
-    let f5_9_3 = L::load(cpu, load(&a[1163]));
+    let f5_9_4 = L::load(cpu, load(&a[1129]));
     let a5_9 = L::load(cpu, load(&a[296]));
-    let f5_8_t5 = L::load(cpu, load(&a[1186]));
-    let a5_8 = L::load(cpu, load(&a[295]));
-    let f5_7_3 = L::load(cpu, load(&a[1181]));
-    let a5_7 = L::load(cpu, load(&a[294]));
-    let F6_4 = L::load(cpu, load(&a[1467]));
-    let X6_02 = L::load(cpu, load(&a[768]));
-    let X6_00 = L::load(cpu, load(&a[769]));
-    let F5_3 = a5_10
-        .madd(f5_10_3, a5_9.madd(f5_9_3, (-a5_8).madd(f5_8_t5, a5_7 * f5_7_3)))
-        + ((-X6_02).madd(F6_4, X6_00 * F6_3));
-    let f5_10_4 = L::load(cpu, load(&a[1313]));
-    let f5_9_4 = L::load(cpu, load(&a[1164]));
-    let f5_7_4 = L::load(cpu, load(&a[1183]));
-    let F5_4 = a5_10.madd(f5_10_4, a5_9.madd(f5_9_4, a5_8.madd(f5_8_4, a5_7 * f5_7_4)))
-        - F6_5;
-    let n3132 = L::load(cpu, load(&a[1331]));
-    let F5_5 = n3132 + (X6_00.madd(F6_4, X6_02 * F6_3));
-    store(&a[1489], F5_5.store());
-    let sin_q5 = L::load(cpu, load(&a[624]));
-    let F4_t2 = sin_q5 * F5_3;
-    store(&a[1490], F4_t2.store());
-    let X5_00 = L::load(cpu, load(&a[625]));
-    let F4_t3 = X5_00 * F5_4;
-    store(&a[1491], F4_t3.store());
-    let F4_t4 = X5_00 * F5_3;
-    store(&a[1492], F4_t4.store());
+    let n3050 = L::load(cpu, load(&a[1154]));
+    let F5_4 = a5_10.madd(f5_10_4, a5_9.madd(f5_9_4, n3050)) - F6_5;
+    store(&a[1464], F5_4.store());
+    let sin_q5 = L::load(cpu, load(&a[544]));
     let F4_t5 = sin_q5 * F5_4;
-    store(&a[1493], F4_t5.store());
-    let n3271 = F4_t4 - F4_t5;
-    store(&a[1494], n3271.store());
-    let f4_10_4 = L::load(cpu, load(&a[1004]));
-    let a4_10 = L::load(cpu, load(&a[281]));
-    let n3223 = L::load(cpu, load(&a[1022]));
-    let F4_4 = F5_5 + (a4_10.madd(f4_10_4, n3223));
-    store(&a[1495], F4_4.store());
-    let X4_00 = L::load(cpu, load(&a[497]));
-    let n3369 = X4_00 * F4_4;
-    store(&a[1496], n3369.store());
+    store(&a[1465], F4_t5.store());
 }
-/// Task 53 `adot_3^7+F_2..4`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 53 `adot_6^4,6..10+…`: 52 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3718,35 +3689,94 @@ fn task_53_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_53_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f3_7_4 = L::load(cpu, load(&a[755]));
-    let e3_4 = L::load(cpu, load(&a[849]));
-    let n723 = L::load(cpu, load(&a[851]));
-    let p3_7 = L::load(cpu, load(&a[152]));
-    let adot3_7 = -(p3_7 * (e3_4.madd(f3_7_4, n723)));
-    store(&a[375], adot3_7.store());
-    let F4_t2 = L::load(cpu, load(&a[1490]));
-    let F4_t3 = L::load(cpu, load(&a[1491]));
-    let F4_t6 = F4_t2 + F4_t3;
-    let F4_t1 = L::load(cpu, load(&a[1042]));
-    let F4_5 = F4_t1 - F4_t6;
-    store(&a[1504], F4_5.store());
-    let f3_7_2 = L::load(cpu, load(&a[850]));
-    let a3_10 = L::load(cpu, load(&a[265]));
-    let f3_9_4 = L::load(cpu, load(&a[760]));
-    let a3_9 = L::load(cpu, load(&a[264]));
-    let f3_8_4 = L::load(cpu, load(&a[757]));
-    let a3_8 = L::load(cpu, load(&a[263]));
-    let a3_7 = L::load(cpu, load(&a[262]));
-    let F3_4 = a3_10.madd(f3_7_2, a3_9.madd(f3_9_4, a3_8.madd(f3_8_4, a3_7 * f3_7_4)))
-        + (F4_t6 - F4_t1);
-    let X3_00 = L::load(cpu, load(&a[481]));
-    let n3474 = X3_00 * F3_4;
-    store(&a[1505], n3474.store());
-    let X3_02 = L::load(cpu, load(&a[480]));
-    let n3485 = X3_02 * F3_4;
-    store(&a[1506], n3485.store());
+    let v6_t5 = L::load(cpu, load(&a[1171]));
+    let w6_t5 = L::load(cpu, load(&a[1073]));
+    let ebar6_4 = v6_t5 - w6_t5;
+    let p6_4 = L::load(cpu, load(&a[197]));
+    let f6_4_2 = L::load(cpu, load(&a[1344]));
+    let ebar6_2 = L::load(cpu, load(&a[694]));
+    let f6_4_1 = L::load(cpu, load(&a[1096]));
+    let ebar6_1 = L::load(cpu, load(&a[1328]));
+    let f6_4_0 = L::load(cpu, load(&a[1095]));
+    let ebar6_0 = L::load(cpu, load(&a[1088]));
+    let adot6_4 = p6_4 * (ebar6_2.madd(f6_4_2, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
+    store(&a[420], adot6_4.store());
+    let p6_6 = L::load(cpu, load(&a[199]));
+    let f6_6_2 = L::load(cpu, load(&a[1098]));
+    let f6_6_1 = L::load(cpu, load(&a[1302]));
+    let f6_6_0 = L::load(cpu, load(&a[1345]));
+    let adot6_6 = p6_6 * (ebar6_2.madd(f6_6_2, ebar6_1.madd(f6_6_1, ebar6_0 * f6_6_0)));
+    store(&a[422], adot6_6.store());
+    let p6_7 = L::load(cpu, load(&a[200]));
+    let f6_7_5 = L::load(cpu, load(&a[1100]));
+    let ebar6_5 = L::load(cpu, load(&a[1237]));
+    let f6_7_4 = L::load(cpu, load(&a[1306]));
+    let f6_7_3 = L::load(cpu, load(&a[1456]));
+    let ebar6_3 = L::load(cpu, load(&a[1329]));
+    let f6_7_2 = L::load(cpu, load(&a[1346]));
+    let f6_7_1 = L::load(cpu, load(&a[1330]));
+    let f6_7_0 = L::load(cpu, load(&a[1303]));
+    let adot6_7 = p6_7
+        * (ebar6_5
+            .madd(
+                f6_7_5,
+                ebar6_4
+                    .madd(
+                        f6_7_4,
+                        ebar6_3
+                            .madd(
+                                f6_7_3,
+                                ebar6_2.madd(f6_7_2, ebar6_1.madd(f6_7_1, ebar6_0 * f6_7_0)),
+                            ),
+                    ),
+            ));
+    store(&a[423], adot6_7.store());
+    let p6_8 = L::load(cpu, load(&a[201]));
+    let f6_8_5 = L::load(cpu, load(&a[1101]));
+    let f6_8_4 = L::load(cpu, load(&a[1315]));
+    let f6_8_3 = L::load(cpu, load(&a[1457]));
+    let f6_8_2 = L::load(cpu, load(&a[1348]));
+    let f6_8_0 = L::load(cpu, load(&a[1347]));
+    let adot6_8 = p6_8
+        * (ebar6_5
+            .madd(
+                f6_8_5,
+                ebar6_4
+                    .madd(
+                        f6_8_4,
+                        ebar6_3.madd(f6_8_3, ebar6_2.madd(f6_8_2, ebar6_0 * f6_8_0)),
+                    ),
+            ));
+    store(&a[424], adot6_8.store());
+    let p6_9 = L::load(cpu, load(&a[202]));
+    let f6_9_5 = L::load(cpu, load(&a[1458]));
+    let f6_9_4 = L::load(cpu, load(&a[1102]));
+    let f6_9_1 = L::load(cpu, load(&a[1316]));
+    let f6_9_0 = L::load(cpu, load(&a[1349]));
+    let adot6_9 = p6_9
+        * (ebar6_5
+            .madd(
+                f6_9_5,
+                ebar6_4
+                    .madd(
+                        f6_9_4,
+                        ebar6_3
+                            .madd(
+                                f6_6_2,
+                                (-ebar6_2)
+                                    .madd(f6_7_0, ebar6_1.madd(f6_9_1, ebar6_0 * f6_9_0)),
+                            ),
+                    ),
+            ));
+    store(&a[425], adot6_9.store());
+    let p6_10 = L::load(cpu, load(&a[203]));
+    let f6_10_5 = L::load(cpu, load(&a[1459]));
+    let f6_10_4 = L::load(cpu, load(&a[1350]));
+    let n2311 = L::load(cpu, load(&a[1331]));
+    let adot6_10 = p6_10 * (ebar6_5.madd(f6_10_5, ebar6_4.madd(f6_10_4, n2311)));
+    store(&a[426], adot6_10.store());
 }
-/// Task 54 `adot_5^1..4,8..9`: 50 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 54 `f_7^1,7..8,10+F_7`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3761,80 +3791,40 @@ fn task_54_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_54_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_1_2 = L::load(cpu, load(&a[1169]));
-    let e5_2 = L::load(cpu, load(&a[1344]));
-    let f5_1_1 = L::load(cpu, load(&a[1152]));
-    let e5_1 = L::load(cpu, load(&a[724]));
-    let n1572 = L::load(cpu, load(&a[1153]));
-    let p5_1 = L::load(cpu, load(&a[178]));
-    let adot5_1 = -(p5_1 * (e5_2.madd(f5_1_2, e5_1.madd(f5_1_1, n1572))));
-    store(&a[401], adot5_1.store());
-    let f5_2_2 = L::load(cpu, load(&a[1170]));
-    let f5_2_1 = L::load(cpu, load(&a[1154]));
-    let n1583 = L::load(cpu, load(&a[1155]));
-    let p5_2 = L::load(cpu, load(&a[179]));
-    let adot5_2 = -(p5_2 * (e5_2.madd(f5_2_2, e5_1.madd(f5_2_1, n1583))));
-    store(&a[402], adot5_2.store());
-    let f5_3_2 = L::load(cpu, load(&a[1171]));
-    let f5_3_1 = L::load(cpu, load(&a[1156]));
-    let n1594 = L::load(cpu, load(&a[1157]));
-    let p5_3 = L::load(cpu, load(&a[180]));
-    let adot5_3 = -(p5_3 * (e5_2.madd(f5_3_2, e5_1.madd(f5_3_1, n1594))));
-    store(&a[403], adot5_3.store());
-    let f5_4_2 = L::load(cpu, load(&a[1173]));
-    let f5_4_1 = L::load(cpu, load(&a[1158]));
-    let n1614 = L::load(cpu, load(&a[1159]));
-    let p5_4 = L::load(cpu, load(&a[181]));
-    let adot5_4 = -(p5_4 * (e5_2.madd(f5_4_2, e5_1.madd(f5_4_1, n1614))));
-    store(&a[404], adot5_4.store());
-    let e5_5 = L::load(cpu, load(&a[896]));
-    let f5_8_4 = L::load(cpu, load(&a[1488]));
-    let e5_4 = L::load(cpu, load(&a[1345]));
-    let f5_8_t5 = L::load(cpu, load(&a[1186]));
-    let e5_3 = L::load(cpu, load(&a[1057]));
-    let f5_8_2 = L::load(cpu, load(&a[1296]));
-    let f5_9_2 = L::load(cpu, load(&a[1122]));
-    let f5_8_0 = L::load(cpu, load(&a[1185]));
-    let e5_0 = L::load(cpu, load(&a[805]));
-    let p5_8 = L::load(cpu, load(&a[185]));
-    let adot5_8 = -(p5_8
-        * (e5_5
-            .madd(
-                f5_4_1,
-                e5_4
-                    .madd(
-                        f5_8_4,
-                        (-e5_3)
-                            .madd(
-                                f5_8_t5,
-                                e5_2.madd(f5_8_2, (-e5_1).madd(f5_9_2, e5_0 * f5_8_0)),
-                            ),
-                    ),
-            )));
-    store(&a[408], adot5_8.store());
-    let f5_9_5 = L::load(cpu, load(&a[1187]));
-    let f5_9_4 = L::load(cpu, load(&a[1164]));
-    let f5_9_3 = L::load(cpu, load(&a[1163]));
-    let f5_10_4 = L::load(cpu, load(&a[1313]));
-    let f5_9_1 = L::load(cpu, load(&a[1297]));
-    let p5_9 = L::load(cpu, load(&a[186]));
-    let adot5_9 = -(p5_9
-        * (e5_5
-            .madd(
-                f5_9_5,
-                e5_4
-                    .madd(
-                        f5_9_4,
-                        e5_3
-                            .madd(
-                                f5_9_3,
-                                e5_2.madd(f5_9_2, (-e5_0).madd(f5_10_4, e5_1 * f5_9_1)),
-                            ),
-                    ),
-            )));
-    store(&a[409], adot5_9.store());
+    let f7_1_t1 = L::load(cpu, load(&a[1361]));
+    let f7_1_t9 = L::load(cpu, load(&a[1208]));
+    let f7_1_t19 = f7_1_t1 * f7_1_t9;
+    let f7_1_t4 = L::load(cpu, load(&a[1206]));
+    let f7_1_t7 = L::load(cpu, load(&a[1187]));
+    let f7_1_t20 = f7_1_t4 * f7_1_t7;
+    let w7_4 = L::load(cpu, load(&a[1204]));
+    let f7_7_t1 = w7_4 * f7_1_t1;
+    let f7_1_t5 = L::load(cpu, load(&a[1207]));
+    let w7_0 = L::load(cpu, load(&a[1184]));
+    let f7_7_t3 = L::c(cpu, 2.0) * (w7_0 * f7_1_t5);
+    let f7_7_t4 = f7_7_t1 + (L::c(cpu, 2.0).madd(f7_1_t20, f7_1_t19) + f7_7_t3);
+    let wd7_t3 = L::load(cpu, load(&a[1224]));
+    let f7_7_1 = wd7_t3 - f7_7_t4;
+    store(&a[1472], f7_7_1.store());
+    let w7_1 = L::load(cpu, load(&a[1185]));
+    let f7_8_0 = (-w7_1).madd(f7_1_t4, f7_7_t1 + (f7_7_t3 + (f7_1_t19 + f7_1_t20)))
+        - wd7_t3;
+    store(&a[1473], f7_8_0.store());
+    let f7_10_2 = f7_1_t4.madd(f7_1_t9, w7_4 * f7_1_t4);
+    store(&a[1474], f7_10_2.store());
+    let f7_10_5 = f7_7_t4 - wd7_t3;
+    store(&a[1475], f7_10_5.store());
+    let f7_9_5 = L::load(cpu, load(&a[1374]));
+    let a7_9 = L::load(cpu, load(&a[328]));
+    let f7_8_5 = L::load(cpu, load(&a[1388]));
+    let a7_8 = L::load(cpu, load(&a[327]));
+    let f7_7_5 = L::load(cpu, load(&a[1419]));
+    let a7_7 = L::load(cpu, load(&a[326]));
+    let a7_10 = L::load(cpu, load(&a[329]));
+    let F7_5 = a7_10.madd(f7_10_5, a7_9.madd(f7_9_5, a7_8.madd(f7_8_5, a7_7 * f7_7_5)));
+    store(&a[1476], F7_5.store());
 }
-/// Task 55 `adot_7^1..6+F_7+…`: 54 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 55 `adot_7^9..10+F_7+…`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3849,70 +3839,75 @@ fn task_55_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_55_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v7_1 = L::load(cpu, load(&a[1077]));
-    let w7_1 = L::load(cpu, load(&a[1081]));
-    let e7_1 = v7_1 - w7_1;
-    store(&a[1520], e7_1.store());
-    let v7_2 = L::load(cpu, load(&a[816]));
-    let w7_2 = L::load(cpu, load(&a[817]));
-    let e7_2 = v7_2 - w7_2;
-    store(&a[1521], e7_2.store());
-    let f7_1_1 = L::load(cpu, load(&a[1254]));
-    let adot7_1_t1 = e7_1 * f7_1_1;
-    let f7_1_2 = L::load(cpu, load(&a[1255]));
-    let f7_1_0 = L::load(cpu, load(&a[1414]));
-    let e7_0 = L::load(cpu, load(&a[1252]));
-    let p7_1 = L::load(cpu, load(&a[210]));
-    let adot7_1 = -(p7_1 * (e7_2.madd(f7_1_2, e7_0.madd(f7_1_0, adot7_1_t1))));
-    store(&a[433], adot7_1.store());
-    let f7_3_0 = L::load(cpu, load(&a[1415]));
-    let adot7_2_t1 = e7_0 * f7_3_0;
-    let f7_2_2 = L::load(cpu, load(&a[1257]));
-    let f7_2_1 = L::load(cpu, load(&a[1258]));
-    let p7_2 = L::load(cpu, load(&a[211]));
-    let adot7_2 = -(p7_2 * (e7_2.madd(f7_2_2, e7_1.madd(f7_2_1, -adot7_2_t1))));
-    store(&a[434], adot7_2.store());
-    let f7_3_2 = L::load(cpu, load(&a[1259]));
-    let p7_3 = L::load(cpu, load(&a[212]));
-    let adot7_3 = -(p7_3 * (e7_2.madd(f7_3_2, adot7_2_t1 - adot7_1_t1)));
-    store(&a[435], adot7_3.store());
-    let f7_4_t3 = L::load(cpu, load(&a[1235]));
-    let n2576 = L::load(cpu, load(&a[1236]));
-    let f7_4_2 = f7_4_t3 + n2576;
-    store(&a[1522], f7_4_2.store());
-    let wd7_1 = L::load(cpu, load(&a[1251]));
-    let f7_4_t5 = L::load(cpu, load(&a[1260]));
-    let f7_4_0 = wd7_1 - f7_4_t5;
-    let f7_4_1 = L::load(cpu, load(&a[1416]));
-    let p7_4 = L::load(cpu, load(&a[213]));
-    let adot7_4 = -(p7_4 * (e7_2.madd(f7_4_2, e7_1.madd(f7_4_1, e7_0 * f7_4_0))));
-    store(&a[436], adot7_4.store());
-    let wd7_2 = L::load(cpu, load(&a[1250]));
-    let n2599 = L::load(cpu, load(&a[1262]));
-    let f7_2_t1 = L::load(cpu, load(&a[1256]));
-    let f7_5_0 = wd7_2 + (f7_2_t1 + n2599);
-    let f7_5_2 = L::load(cpu, load(&a[1417]));
-    let f7_5_1 = L::load(cpu, load(&a[1238]));
-    let p7_5 = L::load(cpu, load(&a[214]));
-    let adot7_5 = -(p7_5 * (e7_2.madd(f7_5_2, e7_1.madd(f7_5_1, e7_0 * f7_5_0))));
-    store(&a[437], adot7_5.store());
-    let f7_6_2 = L::load(cpu, load(&a[1441]));
-    let f7_6_1 = L::load(cpu, load(&a[1440]));
-    let f7_6_0 = L::load(cpu, load(&a[1239]));
-    let p7_6 = L::load(cpu, load(&a[215]));
-    let adot7_6 = -(p7_6 * (e7_2.madd(f7_6_2, e7_1.madd(f7_6_1, e7_0 * f7_6_0))));
-    store(&a[438], adot7_6.store());
-    let a7_6 = L::load(cpu, load(&a[325]));
-    let a7_5 = L::load(cpu, load(&a[324]));
-    let a7_4 = L::load(cpu, load(&a[323]));
-    let n2879 = L::load(cpu, load(&a[1426]));
-    let f7_7_0 = L::load(cpu, load(&a[1264]));
+    let w7_1 = L::load(cpu, load(&a[1185]));
+    let v7_1 = L::load(cpu, load(&a[1180]));
+    let ebar7_1 = w7_1 - v7_1;
+    store(&a[1488], ebar7_1.store());
+    let w7_3 = L::load(cpu, load(&a[1392]));
+    let v7_3 = L::load(cpu, load(&a[1202]));
+    let ebar7_3 = w7_3 - v7_3;
+    store(&a[1489], ebar7_3.store());
+    let p7_9 = L::load(cpu, load(&a[218]));
+    let f7_9_5 = L::load(cpu, load(&a[1374]));
+    let ebar7_5 = L::load(cpu, load(&a[1378]));
+    let f7_9_4 = L::load(cpu, load(&a[1389]));
+    let ebar7_4 = L::load(cpu, load(&a[1205]));
+    let f7_6_2 = L::load(cpu, load(&a[1445]));
+    let f7_7_0 = L::load(cpu, load(&a[1418]));
+    let ebar7_2 = L::load(cpu, load(&a[1409]));
+    let f7_9_1 = L::load(cpu, load(&a[1395]));
+    let n2747 = L::load(cpu, load(&a[1426]));
+    let adot7_9 = p7_9
+        * (ebar7_5
+            .madd(
+                f7_9_5,
+                ebar7_4
+                    .madd(
+                        f7_9_4,
+                        ebar7_3
+                            .madd(
+                                f7_6_2,
+                                (-ebar7_2).madd(f7_7_0, ebar7_1.madd(f7_9_1, n2747)),
+                            ),
+                    ),
+            ));
+    store(&a[441], adot7_9.store());
+    let p7_10 = L::load(cpu, load(&a[219]));
+    let f7_10_5 = L::load(cpu, load(&a[1475]));
+    let f7_10_4 = L::load(cpu, load(&a[1428]));
+    let f7_10_3 = L::load(cpu, load(&a[1396]));
+    let f7_10_2 = L::load(cpu, load(&a[1474]));
+    let n2797 = L::load(cpu, load(&a[1429]));
+    let adot7_10 = p7_10
+        * (ebar7_5
+            .madd(
+                f7_10_5,
+                ebar7_4
+                    .madd(f7_10_4, ebar7_3.madd(f7_10_3, ebar7_2.madd(f7_10_2, n2797))),
+            ));
+    store(&a[442], adot7_10.store());
+    let f7_7_1 = L::load(cpu, load(&a[1472]));
     let a7_7 = L::load(cpu, load(&a[326]));
-    let n2906 = a7_7
-        .madd(f7_7_0, a7_6.madd(f7_6_0, a7_5.madd(f7_5_0, a7_4.madd(f7_4_0, n2879))));
-    store(&a[1523], n2906.store());
+    let f7_6_1 = L::load(cpu, load(&a[1444]));
+    let a7_6 = L::load(cpu, load(&a[325]));
+    let f7_5_1 = L::load(cpu, load(&a[1370]));
+    let a7_5 = L::load(cpu, load(&a[324]));
+    let f7_4_1 = L::load(cpu, load(&a[1384]));
+    let a7_4 = L::load(cpu, load(&a[323]));
+    let n2822 = L::load(cpu, load(&a[1420]));
+    let a7_9 = L::load(cpu, load(&a[328]));
+    let F7_1 = a7_9
+        .madd(
+            f7_9_1,
+            a7_7
+                .madd(
+                    f7_7_1,
+                    a7_6.madd(f7_6_1, a7_5.madd(f7_5_1, a7_4.madd(f7_4_1, n2822))),
+                ),
+        );
+    store(&a[1490], F7_1.store());
 }
-/// Task 56 `F_5..7+…`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 56 `f_7^4..5,8+F_6..7+…`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3927,288 +3922,32 @@ fn task_56_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_56_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2295 = L::load(cpu, load(&a[1285]));
-    let wd6_4 = L::load(cpu, load(&a[937]));
-    let f6_9_0 = n2295 - wd6_4;
-    store(&a[1536], f6_9_0.store());
-    let n2907 = L::load(cpu, load(&a[1465]));
-    let f7_9_1 = L::load(cpu, load(&a[1475]));
+    let f7_4_t3 = L::load(cpu, load(&a[1367]));
+    let n2525 = L::load(cpu, load(&a[1368]));
+    let f7_4_2 = f7_4_t3 + n2525;
+    store(&a[1504], f7_4_2.store());
+    let wd7_0 = L::load(cpu, load(&a[1377]));
+    let f7_5_t4 = L::load(cpu, load(&a[1385]));
+    let f7_1_t11 = L::load(cpu, load(&a[1364]));
+    let f7_5_t1 = L::load(cpu, load(&a[1369]));
+    let f7_5_2 = wd7_0 + (f7_5_t1 + (f7_1_t11 - f7_5_t4));
+    store(&a[1505], f7_5_2.store());
+    let f7_8_t2 = L::load(cpu, load(&a[1210]));
+    let n2687 = L::load(cpu, load(&a[1394]));
+    let wd7_3 = L::load(cpu, load(&a[1393]));
+    let f7_8_2 = n2687 - f7_8_t2 - wd7_3;
+    store(&a[1506], f7_8_2.store());
+    let f7_7_0 = L::load(cpu, load(&a[1418]));
     let a7_9 = L::load(cpu, load(&a[328]));
-    let F7_1 = a7_9.madd(f7_9_1, n2907);
-    let f7_9_0 = L::load(cpu, load(&a[1474]));
-    let f7_8_0 = L::load(cpu, load(&a[1461]));
     let a7_8 = L::load(cpu, load(&a[327]));
-    let n2906 = L::load(cpu, load(&a[1523]));
-    let f7_10_0 = L::load(cpu, load(&a[1267]));
-    let a7_10 = L::load(cpu, load(&a[329]));
-    let F7_0 = a7_10.madd(f7_10_0, a7_9.madd(f7_9_0, a7_8.madd(f7_8_0, n2906)));
-    let X7_00 = L::load(cpu, load(&a[732]));
-    let X7_02 = L::load(cpu, load(&a[731]));
-    let F7_5 = L::load(cpu, load(&a[1466]));
-    let n3041 = (-L::c(cpu, 0.088)).madd(F7_5, X7_00.madd(F7_1, X7_02 * F7_0));
-    store(&a[1537], n3041.store());
-    let f6_10_0 = L::load(cpu, load(&a[1139]));
-    let a6_10 = L::load(cpu, load(&a[313]));
-    let a6_9 = L::load(cpu, load(&a[312]));
-    let f6_8_0 = L::load(cpu, load(&a[1365]));
-    let a6_8 = L::load(cpu, load(&a[311]));
-    let f6_7_0 = L::load(cpu, load(&a[1136]));
-    let a6_7 = L::load(cpu, load(&a[310]));
-    let n2976 = L::load(cpu, load(&a[1369]));
-    let F6_0 = a6_10
-        .madd(f6_10_0, a6_9.madd(f6_9_0, a6_8.madd(f6_8_0, a6_7.madd(f6_7_0, n2976))))
-        + ((-X7_02).madd(F7_1, X7_00 * F7_0));
-    let X6_00 = L::load(cpu, load(&a[769]));
-    let n3133 = X6_00 * F6_0;
-    store(&a[1538], n3133.store());
-    let X6_02 = L::load(cpu, load(&a[768]));
-    let n3138 = X6_02 * F6_0;
-    store(&a[1539], n3138.store());
-}
-/// Task 57 `adot_6^5..10+…`: 64 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_57_fma(a) };
-    }
-    task_57_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_57_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_57_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_57_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v6_3 = L::load(cpu, load(&a[1072]));
-    let w6_3 = L::load(cpu, load(&a[1064]));
-    let e6_3 = v6_3 - w6_3;
-    let w6_t5 = L::load(cpu, load(&a[1065]));
-    let v6_t5 = L::load(cpu, load(&a[1073]));
-    let e6_4 = w6_t5 - v6_t5;
-    let f6_5_2 = L::load(cpu, load(&a[1379]));
-    let e6_2 = L::load(cpu, load(&a[1378]));
-    let f6_5_1 = L::load(cpu, load(&a[1392]));
-    let e6_1 = L::load(cpu, load(&a[1377]));
-    let f6_5_0 = L::load(cpu, load(&a[1135]));
-    let e6_0 = L::load(cpu, load(&a[1376]));
-    let p6_5 = L::load(cpu, load(&a[198]));
-    let adot6_5 = -(p6_5 * (e6_2.madd(f6_5_2, e6_1.madd(f6_5_1, e6_0 * f6_5_0))));
-    store(&a[421], adot6_5.store());
-    let f6_6_2 = L::load(cpu, load(&a[1362]));
-    let f6_6_1 = L::load(cpu, load(&a[1393]));
-    let f6_6_0 = L::load(cpu, load(&a[1361]));
-    let p6_6 = L::load(cpu, load(&a[199]));
-    let adot6_6 = -(p6_6 * (e6_2.madd(f6_6_2, e6_1.madd(f6_6_1, e6_0 * f6_6_0))));
-    store(&a[422], adot6_6.store());
-    let f6_7_5 = L::load(cpu, load(&a[1364]));
-    let e6_5 = L::load(cpu, load(&a[1200]));
-    let f6_7_4 = L::load(cpu, load(&a[1456]));
-    let f6_7_3 = L::load(cpu, load(&a[1137]));
-    let f6_7_2 = L::load(cpu, load(&a[1380]));
-    let f6_7_1 = L::load(cpu, load(&a[1394]));
-    let f6_7_0 = L::load(cpu, load(&a[1136]));
-    let p6_7 = L::load(cpu, load(&a[200]));
-    let adot6_7 = -(p6_7
-        * (e6_5
-            .madd(
-                f6_7_5,
-                e6_4
-                    .madd(
-                        f6_7_4,
-                        e6_3
-                            .madd(
-                                f6_7_3,
-                                e6_2.madd(f6_7_2, e6_1.madd(f6_7_1, e6_0 * f6_7_0)),
-                            ),
-                    ),
-            )));
-    store(&a[423], adot6_7.store());
-    let f6_8_5 = L::load(cpu, load(&a[1216]));
-    let f6_8_4 = L::load(cpu, load(&a[1457]));
-    let f6_8_3 = L::load(cpu, load(&a[1366]));
-    let f6_8_2 = L::load(cpu, load(&a[1381]));
-    let f6_8_0 = L::load(cpu, load(&a[1365]));
-    let p6_8 = L::load(cpu, load(&a[201]));
-    let adot6_8 = -(p6_8
-        * (e6_5
-            .madd(
-                f6_8_5,
-                e6_4.madd(f6_8_4, e6_3.madd(f6_8_3, e6_2.madd(f6_8_2, e6_0 * f6_8_0))),
-            )));
-    store(&a[424], adot6_8.store());
-    let f6_9_5 = L::load(cpu, load(&a[1367]));
-    let f6_9_4 = L::load(cpu, load(&a[1218]));
-    let f6_9_1 = L::load(cpu, load(&a[1301]));
-    let f6_9_0 = L::load(cpu, load(&a[1536]));
-    let p6_9 = L::load(cpu, load(&a[202]));
-    let adot6_9 = -(p6_9
-        * (e6_5
-            .madd(
-                f6_9_5,
-                e6_4
-                    .madd(
-                        f6_9_4,
-                        e6_3
-                            .madd(
-                                f6_6_2,
-                                (-e6_2).madd(f6_7_0, e6_1.madd(f6_9_1, e6_0 * f6_9_0)),
-                            ),
-                    ),
-            )));
-    store(&a[425], adot6_9.store());
-    let f6_10_5 = L::load(cpu, load(&a[1368]));
-    let f6_10_4 = L::load(cpu, load(&a[1458]));
-    let f6_10_1 = L::load(cpu, load(&a[1302]));
-    let f6_10_0 = L::load(cpu, load(&a[1139]));
-    let p6_10 = L::load(cpu, load(&a[203]));
-    let adot6_10 = -(p6_10
-        * (e6_5
-            .madd(
-                f6_10_5,
-                e6_4.madd(f6_10_4, e6_3.madd(f6_9_1, e6_1.madd(f6_10_1, e6_0 * f6_10_0))),
-            )));
-    store(&a[426], adot6_10.store());
-}
-/// Task 58 `w_7+adot_7^7..10+…`: 57 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_58_fma(a) };
-    }
-    task_58_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_58_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_58_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_58_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X7_02 = L::load(cpu, load(&a[731]));
-    let w6_1 = L::load(cpu, load(&a[810]));
-    let X7_00 = L::load(cpu, load(&a[732]));
-    let w6_3 = L::load(cpu, load(&a[1064]));
-    let w6_5 = L::load(cpu, load(&a[1105]));
-    let w7_3 = w6_5.madd(X7_02, (-L::c(cpu, 0.088)).madd(w6_1 * X7_02, w6_3 * X7_00));
-    let v7_3 = L::load(cpu, load(&a[1408]));
-    let e7_3 = v7_3 - w7_3;
-    let v7_4 = L::load(cpu, load(&a[1107]));
-    let w7_4 = L::load(cpu, load(&a[1409]));
-    let e7_4 = v7_4 - w7_4;
-    let v7_5 = L::load(cpu, load(&a[1079]));
-    let w7_5 = L::load(cpu, load(&a[1232]));
-    let e7_5 = v7_5 - w7_5;
-    let f7_7_5 = L::load(cpu, load(&a[1460]));
-    let f7_7_4 = L::load(cpu, load(&a[1442]));
-    let f7_7_3 = L::load(cpu, load(&a[1240]));
-    let f7_7_2 = L::load(cpu, load(&a[1472]));
-    let e7_2 = L::load(cpu, load(&a[1521]));
-    let f7_7_1 = L::load(cpu, load(&a[1459]));
-    let e7_1 = L::load(cpu, load(&a[1520]));
-    let f7_7_0 = L::load(cpu, load(&a[1264]));
-    let e7_0 = L::load(cpu, load(&a[1252]));
-    let p7_7 = L::load(cpu, load(&a[216]));
-    let adot7_7 = -(p7_7
-        * (e7_5
-            .madd(
-                f7_7_5,
-                e7_4
-                    .madd(
-                        f7_7_4,
-                        e7_3
-                            .madd(
-                                f7_7_3,
-                                e7_2.madd(f7_7_2, e7_1.madd(f7_7_1, e7_0 * f7_7_0)),
-                            ),
-                    ),
-            )));
-    store(&a[439], adot7_7.store());
-    let f7_8_5 = L::load(cpu, load(&a[1462]));
-    let f7_8_4 = L::load(cpu, load(&a[1241]));
-    let f7_8_3 = L::load(cpu, load(&a[1443]));
-    let f7_8_2 = L::load(cpu, load(&a[1473]));
-    let f7_8_0 = L::load(cpu, load(&a[1461]));
-    let p7_8 = L::load(cpu, load(&a[217]));
-    let adot7_8 = -(p7_8
-        * (e7_5
-            .madd(
-                f7_8_5,
-                e7_4.madd(f7_8_4, e7_3.madd(f7_8_3, e7_2.madd(f7_8_2, e7_0 * f7_8_0))),
-            )));
-    store(&a[440], adot7_8.store());
-    let f7_9_5 = L::load(cpu, load(&a[1463]));
-    let f7_9_4 = L::load(cpu, load(&a[1424]));
-    let f7_6_2 = L::load(cpu, load(&a[1441]));
-    let f7_9_1 = L::load(cpu, load(&a[1475]));
-    let f7_9_0 = L::load(cpu, load(&a[1474]));
-    let p7_9 = L::load(cpu, load(&a[218]));
-    let adot7_9 = -(p7_9
-        * (e7_5
-            .madd(
-                f7_9_5,
-                e7_4
-                    .madd(
-                        f7_9_4,
-                        e7_3
-                            .madd(
-                                f7_6_2,
-                                (-e7_2).madd(f7_7_0, e7_1.madd(f7_9_1, e7_0 * f7_9_0)),
-                            ),
-                    ),
-            )));
-    store(&a[441], adot7_9.store());
-    let f7_10_5 = L::load(cpu, load(&a[1464]));
-    let f7_10_4 = L::load(cpu, load(&a[1477]));
-    let f7_10_3 = L::load(cpu, load(&a[1476]));
-    let f7_10_2 = L::load(cpu, load(&a[1425]));
-    let f7_10_0 = L::load(cpu, load(&a[1267]));
-    let p7_10 = L::load(cpu, load(&a[219]));
-    let adot7_10 = -(p7_10
-        * (e7_5
-            .madd(
-                f7_10_5,
-                e7_4
-                    .madd(
-                        f7_10_4,
-                        e7_3.madd(f7_10_3, e7_2.madd(f7_10_2, e7_0 * f7_10_0)),
-                    ),
-            )));
-    store(&a[442], adot7_10.store());
-}
-/// Task 59 `F_6..7+…`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_59_fma(a) };
-    }
-    task_59_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_59_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_59_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_59_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f7_7_0 = L::load(cpu, load(&a[1264]));
-    let a7_9 = L::load(cpu, load(&a[328]));
-    let f7_8_2 = L::load(cpu, load(&a[1473]));
-    let a7_8 = L::load(cpu, load(&a[327]));
-    let f7_7_2 = L::load(cpu, load(&a[1472]));
+    let f7_7_2 = L::load(cpu, load(&a[1424]));
     let a7_7 = L::load(cpu, load(&a[326]));
-    let f7_6_2 = L::load(cpu, load(&a[1441]));
+    let f7_6_2 = L::load(cpu, load(&a[1445]));
     let a7_6 = L::load(cpu, load(&a[325]));
-    let f7_5_2 = L::load(cpu, load(&a[1417]));
     let a7_5 = L::load(cpu, load(&a[324]));
-    let f7_4_2 = L::load(cpu, load(&a[1522]));
     let a7_4 = L::load(cpu, load(&a[323]));
-    let f7_3_2 = L::load(cpu, load(&a[1259]));
-    let a7_3 = L::load(cpu, load(&a[322]));
-    let f7_2_2 = L::load(cpu, load(&a[1257]));
-    let a7_2 = L::load(cpu, load(&a[321]));
-    let n2867 = L::load(cpu, load(&a[1268]));
-    let f7_10_2 = L::load(cpu, load(&a[1425]));
+    let n2823 = L::load(cpu, load(&a[1448]));
+    let f7_10_2 = L::load(cpu, load(&a[1474]));
     let a7_10 = L::load(cpu, load(&a[329]));
     let F7_2 = a7_10
         .madd(
@@ -4223,31 +3962,241 @@ fn task_59_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                                 .madd(
                                     f7_7_2,
                                     a7_6
-                                        .madd(
-                                            f7_6_2,
-                                            a7_5
-                                                .madd(
-                                                    f7_5_2,
-                                                    a7_4
-                                                        .madd(f7_4_2, a7_3.madd(f7_3_2, a7_2.madd(f7_2_2, n2867))),
-                                                ),
-                                        ),
+                                        .madd(f7_6_2, a7_5.madd(f7_5_2, a7_4.madd(f7_4_2, n2823))),
                                 ),
                         ),
                 ),
         );
-    let s7 = L::load(cpu, load(&a[801]));
+    let s7 = L::load(cpu, load(&a[913]));
     let kd7 = L::load(cpu, load(&a[209]));
     let tau7 = (-kd7).madd(s7, F7_2);
     store(&a[432], tau7.store());
-    let n3017 = L::load(cpu, load(&a[1395]));
-    let F6_t2 = L::load(cpu, load(&a[1479]));
-    let F6_t1 = L::load(cpu, load(&a[1478]));
-    let F6_1 = n3017
+    let n2959 = L::load(cpu, load(&a[1332]));
+    let F6_t2 = L::load(cpu, load(&a[1462]));
+    let F6_t1 = L::load(cpu, load(&a[1461]));
+    let F6_1 = n2959
         - (L::c(cpu, 0.088).madd(F6_t2, L::c(cpu, 0.088).madd(F6_t1, F7_2)));
-    store(&a[1552], F6_1.store());
+    store(&a[1507], F6_1.store());
 }
-/// Task 60 `F_4..6+tau_6+…`: 14 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 57 `adot_7^1..8`: 56 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_57_fma(a) };
+    }
+    task_57_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_57_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_57_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_57_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let ebar7_1 = L::load(cpu, load(&a[1488]));
+    let f7_1_1 = L::load(cpu, load(&a[1412]));
+    let adot7_1_t1 = ebar7_1 * f7_1_1;
+    let p7_1 = L::load(cpu, load(&a[210]));
+    let f7_1_2 = L::load(cpu, load(&a[1440]));
+    let ebar7_2 = L::load(cpu, load(&a[1409]));
+    let f7_1_0 = L::load(cpu, load(&a[1382]));
+    let ebar7_0 = L::load(cpu, load(&a[1360]));
+    let adot7_1 = p7_1 * (ebar7_2.madd(f7_1_2, ebar7_0.madd(f7_1_0, adot7_1_t1)));
+    store(&a[433], adot7_1.store());
+    let f7_3_0 = L::load(cpu, load(&a[1383]));
+    let adot7_2_t1 = ebar7_0 * f7_3_0;
+    let p7_2 = L::load(cpu, load(&a[211]));
+    let f7_2_2 = L::load(cpu, load(&a[1441]));
+    let f7_2_1 = L::load(cpu, load(&a[1414]));
+    let adot7_2 = p7_2 * (ebar7_2.madd(f7_2_2, ebar7_1.madd(f7_2_1, -adot7_2_t1)));
+    store(&a[434], adot7_2.store());
+    let p7_3 = L::load(cpu, load(&a[212]));
+    let f7_3_2 = L::load(cpu, load(&a[1442]));
+    let adot7_3 = p7_3 * (ebar7_2.madd(f7_3_2, adot7_2_t1 - adot7_1_t1));
+    store(&a[435], adot7_3.store());
+    let p7_4 = L::load(cpu, load(&a[213]));
+    let f7_4_2 = L::load(cpu, load(&a[1504]));
+    let f7_4_1 = L::load(cpu, load(&a[1384]));
+    let f7_4_0 = L::load(cpu, load(&a[1415]));
+    let adot7_4 = p7_4 * (ebar7_2.madd(f7_4_2, ebar7_1.madd(f7_4_1, ebar7_0 * f7_4_0)));
+    store(&a[436], adot7_4.store());
+    let p7_5 = L::load(cpu, load(&a[214]));
+    let f7_5_2 = L::load(cpu, load(&a[1505]));
+    let f7_5_1 = L::load(cpu, load(&a[1370]));
+    let f7_5_0 = L::load(cpu, load(&a[1443]));
+    let adot7_5 = p7_5 * (ebar7_2.madd(f7_5_2, ebar7_1.madd(f7_5_1, ebar7_0 * f7_5_0)));
+    store(&a[437], adot7_5.store());
+    let p7_6 = L::load(cpu, load(&a[215]));
+    let f7_6_2 = L::load(cpu, load(&a[1445]));
+    let f7_6_1 = L::load(cpu, load(&a[1444]));
+    let f7_6_0 = L::load(cpu, load(&a[1371]));
+    let adot7_6 = p7_6 * (ebar7_2.madd(f7_6_2, ebar7_1.madd(f7_6_1, ebar7_0 * f7_6_0)));
+    store(&a[438], adot7_6.store());
+    let p7_7 = L::load(cpu, load(&a[216]));
+    let f7_7_5 = L::load(cpu, load(&a[1419]));
+    let ebar7_5 = L::load(cpu, load(&a[1378]));
+    let f7_7_4 = L::load(cpu, load(&a[1446]));
+    let ebar7_4 = L::load(cpu, load(&a[1205]));
+    let f7_7_3 = L::load(cpu, load(&a[1372]));
+    let ebar7_3 = L::load(cpu, load(&a[1489]));
+    let f7_7_2 = L::load(cpu, load(&a[1424]));
+    let f7_7_1 = L::load(cpu, load(&a[1472]));
+    let f7_7_0 = L::load(cpu, load(&a[1418]));
+    let adot7_7 = p7_7
+        * (ebar7_5
+            .madd(
+                f7_7_5,
+                ebar7_4
+                    .madd(
+                        f7_7_4,
+                        ebar7_3
+                            .madd(
+                                f7_7_3,
+                                ebar7_2.madd(f7_7_2, ebar7_1.madd(f7_7_1, ebar7_0 * f7_7_0)),
+                            ),
+                    ),
+            ));
+    store(&a[439], adot7_7.store());
+    let p7_8 = L::load(cpu, load(&a[217]));
+    let f7_8_5 = L::load(cpu, load(&a[1388]));
+    let f7_8_4 = L::load(cpu, load(&a[1373]));
+    let f7_8_3 = L::load(cpu, load(&a[1447]));
+    let f7_8_2 = L::load(cpu, load(&a[1506]));
+    let f7_8_0 = L::load(cpu, load(&a[1473]));
+    let adot7_8 = p7_8
+        * (ebar7_5
+            .madd(
+                f7_8_5,
+                ebar7_4
+                    .madd(
+                        f7_8_4,
+                        ebar7_3.madd(f7_8_3, ebar7_2.madd(f7_8_2, ebar7_0 * f7_8_0)),
+                    ),
+            ));
+    store(&a[440], adot7_8.store());
+}
+/// Task 58 `F_5..7+…`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_58_fma(a) };
+    }
+    task_58_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_58_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_58_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_58_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let f7_9_0 = L::load(cpu, load(&a[1425]));
+    let a7_9 = L::load(cpu, load(&a[328]));
+    let f7_8_0 = L::load(cpu, load(&a[1473]));
+    let a7_8 = L::load(cpu, load(&a[327]));
+    let f7_7_0 = L::load(cpu, load(&a[1418]));
+    let a7_7 = L::load(cpu, load(&a[326]));
+    let f7_6_0 = L::load(cpu, load(&a[1371]));
+    let a7_6 = L::load(cpu, load(&a[325]));
+    let f7_5_0 = L::load(cpu, load(&a[1443]));
+    let a7_5 = L::load(cpu, load(&a[324]));
+    let f7_4_0 = L::load(cpu, load(&a[1415]));
+    let a7_4 = L::load(cpu, load(&a[323]));
+    let n2821 = L::load(cpu, load(&a[1391]));
+    let f7_10_0 = L::load(cpu, load(&a[1427]));
+    let a7_10 = L::load(cpu, load(&a[329]));
+    let F7_0 = a7_10
+        .madd(
+            f7_10_0,
+            a7_9
+                .madd(
+                    f7_9_0,
+                    a7_8
+                        .madd(
+                            f7_8_0,
+                            a7_7
+                                .madd(
+                                    f7_7_0,
+                                    a7_6
+                                        .madd(f7_6_0, a7_5.madd(f7_5_0, a7_4.madd(f7_4_0, n2821))),
+                                ),
+                        ),
+                ),
+        );
+    let n2958 = L::load(cpu, load(&a[1352]));
+    let F7_1 = L::load(cpu, load(&a[1490]));
+    let X7_02 = L::load(cpu, load(&a[697]));
+    let X7_00 = L::load(cpu, load(&a[698]));
+    let F6_0 = n2958 + ((-X7_02).madd(F7_1, X7_00 * F7_0));
+    store(&a[1520], F6_0.store());
+    let n2949 = L::load(cpu, load(&a[1351]));
+    let F7_5 = L::load(cpu, load(&a[1476]));
+    let F6_2 = n2949 + ((-L::c(cpu, 0.088)).madd(F7_5, X7_00.madd(F7_1, X7_02 * F7_0)));
+    store(&a[1521], F6_2.store());
+    let s6 = L::load(cpu, load(&a[689]));
+    let kd6 = L::load(cpu, load(&a[193]));
+    let tau6 = (-kd6).madd(s6, F6_2);
+    store(&a[416], tau6.store());
+    let X6_00 = L::load(cpu, load(&a[897]));
+    let n3075 = X6_00 * F6_0;
+    store(&a[1522], n3075.store());
+}
+/// Task 59 `F_4..6`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_59_fma(a) };
+    }
+    task_59_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_59_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_59_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_59_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let f6_9_1 = L::load(cpu, load(&a[1316]));
+    let a6_10 = L::load(cpu, load(&a[313]));
+    let f6_6_2 = L::load(cpu, load(&a[1098]));
+    let a6_9 = L::load(cpu, load(&a[312]));
+    let n2937 = L::load(cpu, load(&a[1460]));
+    let n2987 = L::load(cpu, load(&a[1463]));
+    let F6_3 = a6_10.madd(f6_9_1, a6_9.madd(f6_6_2, n2937)) + n2987;
+    let f6_10_4 = L::load(cpu, load(&a[1350]));
+    let f6_9_4 = L::load(cpu, load(&a[1102]));
+    let f6_8_4 = L::load(cpu, load(&a[1315]));
+    let a6_8 = L::load(cpu, load(&a[311]));
+    let f6_7_4 = L::load(cpu, load(&a[1306]));
+    let a6_7 = L::load(cpu, load(&a[310]));
+    let F7_5 = L::load(cpu, load(&a[1476]));
+    let F6_4 = a6_10.madd(f6_10_4, a6_9.madd(f6_9_4, a6_8.madd(f6_8_4, a6_7 * f6_7_4)))
+        - F7_5;
+    store(&a[1536], F6_4.store());
+    let X6_02 = L::load(cpu, load(&a[896]));
+    let n3088 = X6_02 * F6_3;
+    store(&a[1537], n3088.store());
+    let f5_10_3 = L::load(cpu, load(&a[1252]));
+    let a5_10 = L::load(cpu, load(&a[297]));
+    let f5_9_3 = L::load(cpu, load(&a[1128]));
+    let a5_9 = L::load(cpu, load(&a[296]));
+    let n3049 = L::load(cpu, load(&a[1153]));
+    let X6_00 = L::load(cpu, load(&a[897]));
+    let F5_3 = a5_10.madd(f5_10_3, a5_9.madd(f5_9_3, n3049))
+        + ((-X6_02).madd(F6_4, X6_00 * F6_3));
+    let sin_q5 = L::load(cpu, load(&a[544]));
+    let F4_t2 = sin_q5 * F5_3;
+    store(&a[1538], F4_t2.store());
+    let X5_00 = L::load(cpu, load(&a[545]));
+    let F5_4 = L::load(cpu, load(&a[1464]));
+    let F4_t3 = X5_00 * F5_4;
+    store(&a[1539], F4_t3.store());
+    let F4_t4 = X5_00 * F5_3;
+    store(&a[1540], F4_t4.store());
+    let F4_t6 = F4_t2 + F4_t3;
+    store(&a[1541], F4_t6.store());
+}
+/// Task 60 `adot_5^10+F_4..5+…`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4262,30 +4211,71 @@ fn task_60_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_60_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd6 = L::load(cpu, load(&a[81]));
-    let qdr6 = L::load(cpu, load(&a[720]));
-    let s6 = qd6 - qdr6;
-    let n3007 = L::load(cpu, load(&a[1382]));
-    let n3041 = L::load(cpu, load(&a[1537]));
-    let F6_2 = n3007 + n3041;
-    let kd6 = L::load(cpu, load(&a[193]));
-    let tau6 = (-kd6).madd(s6, F6_2);
-    store(&a[416], tau6.store());
-    let n3117 = L::load(cpu, load(&a[1314]));
-    let F6_1 = L::load(cpu, load(&a[1552]));
-    let X6_02 = L::load(cpu, load(&a[768]));
-    let n3133 = L::load(cpu, load(&a[1538]));
-    let F5_0 = n3117 + ((-X6_02).madd(F6_1, n3133));
-    let n3128 = L::load(cpu, load(&a[1330]));
-    let F5_1 = n3128 - F6_2;
-    let X5_00 = L::load(cpu, load(&a[625]));
-    let sin_q5 = L::load(cpu, load(&a[624]));
-    let n3238 = (-sin_q5).madd(F5_1, X5_00 * F5_0);
-    store(&a[1568], n3238.store());
-    let n3257 = X5_00.madd(F5_1, sin_q5 * F5_0);
-    store(&a[1569], n3257.store());
+    let qd5 = L::load(cpu, load(&a[65]));
+    let qdr5 = L::load(cpu, load(&a[561]));
+    let s5 = qd5 - qdr5;
+    let f5_1_t4 = L::load(cpu, load(&a[1062]));
+    let w5_4 = L::load(cpu, load(&a[1200]));
+    let w6_5 = L::load(cpu, load(&a[1201]));
+    let f5_10_2 = f5_1_t4.madd(w6_5, w5_4 * f5_1_t4);
+    let p5_10 = L::load(cpu, load(&a[187]));
+    let f5_10_5 = L::load(cpu, load(&a[1267]));
+    let ebar5_5 = L::load(cpu, load(&a[687]));
+    let f5_10_4 = L::load(cpu, load(&a[1250]));
+    let ebar5_4 = L::load(cpu, load(&a[1232]));
+    let f5_10_3 = L::load(cpu, load(&a[1252]));
+    let ebar5_3 = L::load(cpu, load(&a[1059]));
+    let ebar5_2 = L::load(cpu, load(&a[917]));
+    let n1861 = L::load(cpu, load(&a[1283]));
+    let adot5_10 = p5_10
+        * (ebar5_5
+            .madd(
+                f5_10_5,
+                ebar5_4
+                    .madd(f5_10_4, ebar5_3.madd(f5_10_3, ebar5_2.madd(f5_10_2, n1861))),
+            ));
+    store(&a[410], adot5_10.store());
+    let a5_10 = L::load(cpu, load(&a[297]));
+    let f5_9_2 = L::load(cpu, load(&a[1236]));
+    let a5_9 = L::load(cpu, load(&a[296]));
+    let f5_8_2 = L::load(cpu, load(&a[1249]));
+    let a5_8 = L::load(cpu, load(&a[295]));
+    let f5_7_2 = L::load(cpu, load(&a[1248]));
+    let a5_7 = L::load(cpu, load(&a[294]));
+    let f5_6_2 = L::load(cpu, load(&a[1127]));
+    let a5_6 = L::load(cpu, load(&a[293]));
+    let f5_5_2 = L::load(cpu, load(&a[1126]));
+    let a5_5 = L::load(cpu, load(&a[292]));
+    let n3018 = L::load(cpu, load(&a[1152]));
+    let F6_1 = L::load(cpu, load(&a[1507]));
+    let X6_00 = L::load(cpu, load(&a[897]));
+    let F6_0 = L::load(cpu, load(&a[1520]));
+    let X6_02 = L::load(cpu, load(&a[896]));
+    let F5_2 = a5_10
+        .madd(
+            f5_10_2,
+            a5_9
+                .madd(
+                    f5_9_2,
+                    a5_8
+                        .madd(
+                            f5_8_2,
+                            a5_7
+                                .madd(f5_7_2, a5_6.madd(f5_6_2, a5_5.madd(f5_5_2, n3018))),
+                        ),
+                ),
+        ) + (X6_00.madd(F6_1, X6_02 * F6_0));
+    let kd5 = L::load(cpu, load(&a[177]));
+    let tau5 = (-kd5).madd(s5, F5_2);
+    store(&a[400], tau5.store());
+    let n3173 = L::load(cpu, load(&a[1032]));
+    let F4_t3 = L::load(cpu, load(&a[1539]));
+    let F4_t2 = L::load(cpu, load(&a[1538]));
+    let F4_1 = n3173
+        + ((-L::c(cpu, 0.0825)).madd(F4_t3, (-L::c(cpu, 0.0825)).madd(F4_t2, F5_2)));
+    store(&a[1552], F4_1.store());
 }
-/// Task 61 `F_2..5+tau_5`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 61 `F_2..5.1`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4300,36 +4290,62 @@ fn task_61_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_61_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n3129 = L::load(cpu, load(&a[1346]));
-    let F6_1 = L::load(cpu, load(&a[1552]));
-    let X6_00 = L::load(cpu, load(&a[769]));
-    let n3138 = L::load(cpu, load(&a[1539]));
-    let F5_2 = n3129 + (X6_00.madd(F6_1, n3138));
-    let s5 = L::load(cpu, load(&a[449]));
-    let kd5 = L::load(cpu, load(&a[177]));
-    let tau5 = (-kd5).madd(s5, F5_2);
-    store(&a[400], tau5.store());
-    let n3230 = L::load(cpu, load(&a[1024]));
-    let F4_t3 = L::load(cpu, load(&a[1491]));
-    let F4_t2 = L::load(cpu, load(&a[1490]));
-    let n3238 = L::load(cpu, load(&a[1568]));
-    let F4_0 = n3230
-        + ((-L::c(cpu, 0.384)).madd(F4_t3, (-L::c(cpu, 0.384)).madd(F4_t2, n3238)));
-    store(&a[1584], F4_0.store());
-    let n3231 = L::load(cpu, load(&a[1025]));
-    let F4_1 = n3231
-        + ((-L::c(cpu, 0.0825)).madd(F4_t3, (-L::c(cpu, 0.0825)).madd(F4_t2, F5_2)));
-    store(&a[1585], F4_1.store());
-    let n3345 = L::load(cpu, load(&a[864]));
-    let X4_02 = L::load(cpu, load(&a[496]));
+    let n3059 = L::load(cpu, load(&a[1284]));
+    let F6_1 = L::load(cpu, load(&a[1507]));
+    let X6_02 = L::load(cpu, load(&a[896]));
+    let n3075 = L::load(cpu, load(&a[1522]));
+    let F5_0 = n3059 + ((-X6_02).madd(F6_1, n3075));
+    let n3070 = L::load(cpu, load(&a[1268]));
+    let F6_2 = L::load(cpu, load(&a[1521]));
+    let F5_1 = n3070 - F6_2;
+    let f4_9_5 = L::load(cpu, load(&a[1014]));
+    let a4_9 = L::load(cpu, load(&a[280]));
+    let n3153 = L::load(cpu, load(&a[998]));
+    let f4_10_5 = L::load(cpu, load(&a[997]));
+    let a4_10 = L::load(cpu, load(&a[281]));
+    let F4_t1 = a4_10.madd(f4_10_5, a4_9.madd(f4_9_5, n3153));
+    let F4_t5 = L::load(cpu, load(&a[1465]));
+    let F4_t4 = L::load(cpu, load(&a[1540]));
+    let X5_00 = L::load(cpu, load(&a[545]));
+    let sin_q5 = L::load(cpu, load(&a[544]));
+    let n3208 = L::c(cpu, 0.384)
+        .madd(F4_t5, -(L::c(cpu, 0.384).madd(F4_t4, X5_00.madd(F5_1, sin_q5 * F5_0))));
+    store(&a[1568], n3208.store());
+    let n3172 = L::load(cpu, load(&a[1031]));
+    let F4_t3 = L::load(cpu, load(&a[1539]));
+    let F4_t2 = L::load(cpu, load(&a[1538]));
+    let F4_0 = n3172
+        + ((-L::c(cpu, 0.384))
+            .madd(
+                F4_t3,
+                (-L::c(cpu, 0.384)).madd(F4_t2, (-sin_q5).madd(F5_1, X5_00 * F5_0)),
+            ));
+    let F4_t6 = L::load(cpu, load(&a[1541]));
+    let F4_5 = F4_t1 - F4_t6;
+    store(&a[1569], F4_5.store());
     let X4_00 = L::load(cpu, load(&a[497]));
-    let F3_0 = n3345 + ((-X4_02).madd(F4_1, X4_00 * F4_0));
-    store(&a[1586], F3_0.store());
+    let n3301 = X4_00 * F4_0;
+    store(&a[1570], n3301.store());
+    let X4_02 = L::load(cpu, load(&a[496]));
+    let n3316 = X4_02 * F4_0;
+    store(&a[1571], n3316.store());
+    let f3_7_2 = L::load(cpu, load(&a[832]));
+    let a3_10 = L::load(cpu, load(&a[265]));
+    let f3_9_4 = L::load(cpu, load(&a[816]));
+    let a3_9 = L::load(cpu, load(&a[264]));
+    let f3_8_4 = L::load(cpu, load(&a[778]));
+    let a3_8 = L::load(cpu, load(&a[263]));
+    let n3264 = L::load(cpu, load(&a[818]));
+    let F3_4 = a3_10.madd(f3_7_2, a3_9.madd(f3_9_4, a3_8.madd(f3_8_4, n3264)))
+        + (F4_t6 - F4_t1);
+    let X3_00 = L::load(cpu, load(&a[481]));
+    let n3416 = X3_00 * F3_4;
+    store(&a[1572], n3416.store());
     let X3_02 = L::load(cpu, load(&a[480]));
-    let n3479 = X3_02 * F3_0;
-    store(&a[1587], n3479.store());
+    let n3427 = X3_02 * F3_4;
+    store(&a[1573], n3427.store());
 }
-/// Task 62 `F_2..4+…`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 62 `F_2..5.2`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4344,40 +4360,50 @@ fn task_62_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_62_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n3221 = L::load(cpu, load(&a[1040]));
-    let F5_5 = L::load(cpu, load(&a[1489]));
-    let F4_t4 = L::load(cpu, load(&a[1492]));
-    let n3257 = L::load(cpu, load(&a[1569]));
-    let F4_t5 = L::load(cpu, load(&a[1493]));
-    let F4_2 = n3221
-        + ((-L::c(cpu, 0.0825))
-            .madd(
-                F5_5,
-                L::c(cpu, 0.384).madd(F4_t5, -(L::c(cpu, 0.384).madd(F4_t4, n3257))),
-            ));
-    let n3232 = L::load(cpu, load(&a[1041]));
-    let n3271 = L::load(cpu, load(&a[1494]));
-    let F4_3 = n3232 + n3271;
-    let s4 = L::load(cpu, load(&a[656]));
-    let kd4 = L::load(cpu, load(&a[161]));
-    let tau4 = (-kd4).madd(s4, F4_2);
-    store(&a[384], tau4.store());
-    let n3346 = L::load(cpu, load(&a[853]));
-    let n3369 = L::load(cpu, load(&a[1496]));
+    let n3074 = L::load(cpu, load(&a[1269]));
+    let F6_4 = L::load(cpu, load(&a[1536]));
+    let X6_00 = L::load(cpu, load(&a[897]));
+    let n3088 = L::load(cpu, load(&a[1537]));
+    let F5_5 = n3074 + (X6_00.madd(F6_4, n3088));
+    store(&a[1584], F5_5.store());
+    let n3174 = L::load(cpu, load(&a[1042]));
+    let F4_t5 = L::load(cpu, load(&a[1465]));
+    let F4_t4 = L::load(cpu, load(&a[1540]));
+    let F4_3 = n3174 + (F4_t4 - F4_t5);
+    let f4_10_4 = L::load(cpu, load(&a[996]));
+    let a4_10 = L::load(cpu, load(&a[281]));
+    let f4_9_4 = L::load(cpu, load(&a[967]));
+    let a4_9 = L::load(cpu, load(&a[280]));
+    let f4_8_4 = L::load(cpu, load(&a[1012]));
+    let a4_8 = L::load(cpu, load(&a[279]));
+    let f4_7_4 = L::load(cpu, load(&a[988]));
+    let a4_7 = L::load(cpu, load(&a[278]));
+    let F4_4 = F5_5
+        + (a4_10.madd(f4_10_4, a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, a4_7 * f4_7_4))));
     let X4_02 = L::load(cpu, load(&a[496]));
-    let F3_1 = n3346
-        - (L::c(cpu, 0.0825).madd(n3369, L::c(cpu, 0.0825).madd(X4_02 * F4_3, F4_2)));
-    store(&a[1600], F3_1.store());
-    let n3356 = L::load(cpu, load(&a[855]));
-    let F4_4 = L::load(cpu, load(&a[1495]));
+    let n3306 = X4_02 * F4_3;
+    store(&a[1585], n3306.store());
     let X4_00 = L::load(cpu, load(&a[497]));
-    let F3_3 = n3356 + ((-X4_02).madd(F4_4, X4_00 * F4_3));
-    store(&a[1601], F3_3.store());
+    let n3311 = X4_00 * F4_4;
+    store(&a[1586], n3311.store());
+    let f3_10_3 = L::load(cpu, load(&a[791]));
+    let a3_10 = L::load(cpu, load(&a[265]));
+    let f3_9_3 = L::load(cpu, load(&a[790]));
+    let a3_9 = L::load(cpu, load(&a[264]));
+    let f3_8_3 = L::load(cpu, load(&a[815]));
+    let a3_8 = L::load(cpu, load(&a[263]));
+    let f3_7_3 = L::load(cpu, load(&a[810]));
+    let a3_7 = L::load(cpu, load(&a[262]));
+    let F3_3 = a3_10.madd(f3_10_3, a3_9.madd(f3_9_3, a3_8.madd(f3_8_3, a3_7 * f3_7_3)))
+        + ((-X4_02).madd(F4_4, X4_00 * F4_3));
+    let X3_02 = L::load(cpu, load(&a[480]));
+    let n3412 = X3_02 * F3_3;
+    store(&a[1587], n3412.store());
     let X3_00 = L::load(cpu, load(&a[481]));
-    let n3482 = X3_00 * F3_3;
-    store(&a[1602], n3482.store());
+    let n3424 = X3_00 * F3_3;
+    store(&a[1588], n3424.store());
 }
-/// Task 63 `F_1..3+tau_1,3+…`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 63 `F_2`: 14 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4392,46 +4418,40 @@ fn task_63_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_63_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd3 = L::load(cpu, load(&a[33]));
-    let qdr3 = L::load(cpu, load(&a[516]));
-    let s3 = qd3 - qdr3;
-    let n3355 = L::load(cpu, load(&a[854]));
-    let F4_5 = L::load(cpu, load(&a[1504]));
-    let F4_1 = L::load(cpu, load(&a[1585]));
-    let X4_00 = L::load(cpu, load(&a[497]));
-    let F4_0 = L::load(cpu, load(&a[1584]));
-    let X4_02 = L::load(cpu, load(&a[496]));
-    let F3_2 = n3355 + ((-L::c(cpu, 0.0825)).madd(F4_5, X4_00.madd(F4_1, X4_02 * F4_0)));
-    let kd3 = L::load(cpu, load(&a[145]));
-    let tau3 = (-kd3).madd(s3, F3_2);
-    store(&a[368], tau3.store());
-    let n3452 = L::load(cpu, load(&a[610]));
-    let n3474 = L::load(cpu, load(&a[1505]));
-    let F3_3 = L::load(cpu, load(&a[1601]));
-    let X3_02 = L::load(cpu, load(&a[480]));
-    let F3_1 = L::load(cpu, load(&a[1600]));
-    let F3_0 = L::load(cpu, load(&a[1586]));
-    let X3_00 = L::load(cpu, load(&a[481]));
-    let F2_0 = n3452
-        + ((-L::c(cpu, 0.316))
-            .madd(
-                n3474,
-                (-L::c(cpu, 0.316)).madd(X3_02 * F3_3, (-X3_02).madd(F3_1, X3_00 * F3_0)),
-            ));
+    let f2_6_1 = L::load(cpu, load(&a[723]));
+    let a2_6 = L::load(cpu, load(&a[245]));
+    let f2_5_1 = L::load(cpu, load(&a[720]));
+    let a2_5 = L::load(cpu, load(&a[244]));
+    let f2_4_1 = L::load(cpu, load(&a[719]));
+    let a2_4 = L::load(cpu, load(&a[243]));
+    let f2_3_1 = L::load(cpu, load(&a[715]));
+    let a2_3 = L::load(cpu, load(&a[242]));
+    let f2_2_1 = L::load(cpu, load(&a[713]));
+    let a2_2 = L::load(cpu, load(&a[241]));
+    let f2_1_1 = L::load(cpu, load(&a[711]));
+    let a2_1 = L::load(cpu, load(&a[240]));
     let sin_q2 = L::load(cpu, load(&a[464]));
     let a2_9 = L::load(cpu, load(&a[248]));
-    let n3426 = L::load(cpu, load(&a[609]));
-    let F2_1 = (-L::c(cpu, 9.81)).madd(a2_9 * sin_q2, n3426) - F3_2;
-    let qddr1 = L::load(cpu, load(&a[512]));
-    let a1_3 = L::load(cpu, load(&a[226]));
-    let X2_00 = L::load(cpu, load(&a[465]));
-    let F1_2 = a1_3.madd(qddr1, -(X2_00.madd(F2_1, sin_q2 * F2_0)));
-    let s1 = L::load(cpu, load(&a[513]));
-    let kd1 = L::load(cpu, load(&a[113]));
-    let tau1 = (-kd1).madd(s1, F1_2);
-    store(&a[336], tau1.store());
+    let n3396 = (-L::c(cpu, 9.81))
+        .madd(
+            a2_9 * sin_q2,
+            a2_6
+                .madd(
+                    f2_6_1,
+                    a2_5
+                        .madd(
+                            f2_5_1,
+                            a2_4
+                                .madd(
+                                    f2_4_1,
+                                    a2_3.madd(f2_3_1, a2_2.madd(f2_2_1, a2_1 * f2_1_1)),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1600], n3396.store());
 }
-/// Task 64 `adot_2^3,6+F_2+…`: 35 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 64 `F_1..4+tau_1..4+…`: 48 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4446,63 +4466,69 @@ fn task_64_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_64_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qddr2 = L::load(cpu, load(&a[560]));
-    let n313 = L::load(cpu, load(&a[581]));
-    let f2_3_2 = qddr2 + n313;
-    let s2 = L::load(cpu, load(&a[608]));
-    let n343 = L::load(cpu, load(&a[588]));
-    let p2_3 = L::load(cpu, load(&a[132]));
-    let adot2_3 = -(p2_3 * (s2.madd(f2_3_2, n343)));
-    store(&a[355], adot2_3.store());
-    let wd2_1 = L::load(cpu, load(&a[576]));
-    let f2_1_t7 = L::load(cpu, load(&a[579]));
-    let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t7, wd2_1);
-    let n406 = L::load(cpu, load(&a[596]));
-    let p2_6 = L::load(cpu, load(&a[135]));
-    let adot2_6 = -(p2_6 * (s2.madd(f2_6_2, n406)));
-    store(&a[358], adot2_6.store());
-    let n3435 = L::load(cpu, load(&a[570]));
-    let n3428 = L::load(cpu, load(&a[599]));
-    let a2_6 = L::load(cpu, load(&a[245]));
-    let f2_5_2 = L::load(cpu, load(&a[593]));
-    let a2_5 = L::load(cpu, load(&a[244]));
-    let f2_4_2 = L::load(cpu, load(&a[589]));
-    let a2_4 = L::load(cpu, load(&a[243]));
-    let a2_3 = L::load(cpu, load(&a[242]));
-    let f2_1_2 = L::load(cpu, load(&a[582]));
-    let a2_2 = L::load(cpu, load(&a[241]));
-    let a2_1 = L::load(cpu, load(&a[240]));
-    let n3485 = L::load(cpu, load(&a[1506]));
-    let n3482 = L::load(cpu, load(&a[1602]));
-    let F3_1 = L::load(cpu, load(&a[1600]));
+    let qd2 = L::load(cpu, load(&a[17]));
+    let qdr2 = L::load(cpu, load(&a[513]));
+    let s2 = qd2 - qdr2;
+    let qd4 = L::load(cpu, load(&a[49]));
+    let qdr4 = L::load(cpu, load(&a[592]));
+    let s4 = qd4 - qdr4;
+    let n3163 = L::load(cpu, load(&a[1041]));
+    let F5_5 = L::load(cpu, load(&a[1584]));
+    let n3208 = L::load(cpu, load(&a[1568]));
+    let F4_2 = n3163 + ((-L::c(cpu, 0.0825)).madd(F5_5, n3208));
+    let kd4 = L::load(cpu, load(&a[161]));
+    let tau4 = (-kd4).madd(s4, F4_2);
+    store(&a[384], tau4.store());
+    let n3287 = L::load(cpu, load(&a[833]));
+    let F4_1 = L::load(cpu, load(&a[1552]));
+    let X4_02 = L::load(cpu, load(&a[496]));
+    let n3301 = L::load(cpu, load(&a[1570]));
+    let F3_0 = n3287 + ((-X4_02).madd(F4_1, n3301));
+    let n3288 = L::load(cpu, load(&a[819]));
+    let n3311 = L::load(cpu, load(&a[1586]));
+    let n3306 = L::load(cpu, load(&a[1585]));
+    let F3_1 = n3288
+        - (L::c(cpu, 0.0825).madd(n3311, L::c(cpu, 0.0825).madd(n3306, F4_2)));
+    let n3297 = L::load(cpu, load(&a[848]));
+    let F4_5 = L::load(cpu, load(&a[1569]));
+    let X4_00 = L::load(cpu, load(&a[497]));
+    let n3316 = L::load(cpu, load(&a[1571]));
+    let F3_2 = n3297 + ((-L::c(cpu, 0.0825)).madd(F4_5, X4_00.madd(F4_1, n3316)));
+    let s3 = L::load(cpu, load(&a[529]));
+    let kd3 = L::load(cpu, load(&a[145]));
+    let tau3 = (-kd3).madd(s3, F3_2);
+    store(&a[368], tau3.store());
+    let n3394 = L::load(cpu, load(&a[737]));
+    let n3416 = L::load(cpu, load(&a[1572]));
+    let n3412 = L::load(cpu, load(&a[1587]));
+    let X3_02 = L::load(cpu, load(&a[480]));
     let X3_00 = L::load(cpu, load(&a[481]));
-    let n3479 = L::load(cpu, load(&a[1587]));
-    let F2_2 = L::c(cpu, 9.81)
-        .madd(
-            n3435,
-            (-L::c(cpu, 9.81))
-                .madd(
-                    n3428,
-                    a2_6
-                        .madd(
-                            f2_6_2,
-                            a2_5
-                                .madd(
-                                    f2_5_2,
-                                    a2_4
-                                        .madd(
-                                            f2_4_2,
-                                            a2_3.madd(f2_3_2, (-a2_2).madd(f2_1_2, a2_1 * f2_1_2)),
-                                        ),
-                                ),
-                        ),
-                ),
-        )
+    let F2_0 = n3394
         + ((-L::c(cpu, 0.316))
-            .madd(n3485, L::c(cpu, 0.316).madd(n3482, X3_00.madd(F3_1, n3479))));
+            .madd(
+                n3416,
+                (-L::c(cpu, 0.316)).madd(n3412, (-X3_02).madd(F3_1, X3_00 * F3_0)),
+            ));
+    let n3396 = L::load(cpu, load(&a[1600]));
+    let F2_1 = n3396 - F3_2;
+    let n3383 = L::load(cpu, load(&a[736]));
+    let n3427 = L::load(cpu, load(&a[1573]));
+    let n3424 = L::load(cpu, load(&a[1588]));
+    let F2_2 = n3383
+        + ((-L::c(cpu, 0.316))
+            .madd(n3427, L::c(cpu, 0.316).madd(n3424, X3_00.madd(F3_1, X3_02 * F3_0))));
     let kd2 = L::load(cpu, load(&a[129]));
     let tau2 = (-kd2).madd(s2, F2_2);
     store(&a[352], tau2.store());
+    let qddr1 = L::load(cpu, load(&a[449]));
+    let a1_3 = L::load(cpu, load(&a[226]));
+    let X2_00 = L::load(cpu, load(&a[465]));
+    let sin_q2 = L::load(cpu, load(&a[464]));
+    let F1_2 = a1_3.madd(qddr1, -(X2_00.madd(F2_1, sin_q2 * F2_0)));
+    let s1 = L::load(cpu, load(&a[450]));
+    let kd1 = L::load(cpu, load(&a[113]));
+    let tau1 = (-kd1).madd(s1, F1_2);
+    store(&a[336], tau1.store());
 }
 /// The task graph: tasks in a topological order with cost estimates and the scalars
 /// each edge carries.
@@ -4594,22 +4620,22 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     ],
     tasks: &[
         TaskSpec {
-            name: "qdr_5+s_5",
-            cost: 4,
+            name: "qdr_1+qddr_1+s_1+adot_1^3+…",
+            cost: 10,
             preds: &[],
-            run: |a, _| task_0(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
+            run: |a, update| task_0(a.try_into().expect("arena sized by GRAPH"), update),
+            updates: &[0],
         },
         TaskSpec {
             name: "X_2+v_2..3",
-            cost: 18,
+            cost: 19,
             preds: &[],
             run: |a, _| task_1(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "X_3",
-            cost: 16,
+            name: "X_3+v_3",
+            cost: 19,
             preds: &[],
             run: |a, _| task_2(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
@@ -4622,521 +4648,477 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
             updates: &[],
         },
         TaskSpec {
-            name: "qdr_1..3+qddr_1+adot_1^3+w_2..4+…",
-            cost: 29,
-            preds: &[(1, 2), (2, 2), (3, 2)],
-            run: |a, update| task_4(a.try_into().expect("arena sized by GRAPH"), update),
-            updates: &[0],
+            name: "qdr_2,4+v_3..4+…",
+            cost: 12,
+            preds: &[(1, 2), (2, 3), (3, 2)],
+            run: |a, _| task_4(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
         },
         TaskSpec {
-            name: "v_2..4+…",
-            cost: 29,
-            preds: &[(1, 2), (2, 2), (3, 2)],
+            name: "qdr_3+w_2..4+wd_4+…",
+            cost: 12,
+            preds: &[(0, 1), (1, 2), (2, 2), (3, 2)],
             run: |a, _| task_5(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "qddr_2..3+wd_2..3+…",
-            cost: 22,
-            preds: &[(1, 3), (2, 2), (4, 3), (5, 2)],
-            run: |a, _| task_6(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "f_2^1..6+adot_2^1..3,6,9+…",
-            cost: 71,
-            preds: &[(1, 3), (4, 4), (5, 2), (6, 4)],
-            run: |a, _| task_7(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "adot_2^1..2,4..5,7..8+F_2+…",
-            cost: 53,
-            preds: &[(1, 2), (4, 1), (6, 1), (7, 18)],
-            run: |a, _| task_8(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_5",
             cost: 16,
             preds: &[],
+            run: |a, _| task_6(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "qddr_2+qdr_5+wd_2..3,5+v_3..5+…",
+            cost: 27,
+            preds: &[(0, 1), (1, 2), (2, 3), (3, 2), (4, 3), (6, 2)],
+            run: |a, _| task_7(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "v_3..5+w_3..5+…",
+            cost: 27,
+            preds: &[(1, 1), (2, 2), (3, 2), (4, 4), (5, 1), (6, 2)],
+            run: |a, _| task_8(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "v_3..4+w_3..5+f_3^1,10,4^1+…",
+            cost: 27,
+            preds: &[(2, 1), (3, 2), (4, 2), (5, 4), (6, 2)],
             run: |a, _| task_9(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qdr_4+v_3..5+w_4..5+f_4^1+…",
-            cost: 22,
-            preds: &[(1, 1), (3, 1), (4, 3), (5, 3), (9, 2)],
+            name: "wd_2..4+…",
+            cost: 34,
+            preds: &[
+                (0, 1),
+                (1, 2),
+                (2, 2),
+                (3, 2),
+                (4, 2),
+                (5, 1),
+                (7, 6),
+                (8, 3),
+                (9, 2),
+            ],
             run: |a, _| task_10(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qddr_5+w_3..5+wd_3..5+f_3^1,9,4^1+…",
-            cost: 30,
-            preds: &[(3, 2), (4, 4), (5, 2), (6, 5), (9, 2), (10, 2)],
+            name: "wd_3..5+v_4..5+w_4..5+…",
+            cost: 32,
+            preds: &[(2, 1), (3, 1), (4, 1), (5, 1), (6, 1), (7, 7), (8, 7), (9, 2)],
             run: |a, _| task_11(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "w_3..5+v_4..5+…",
-            cost: 22,
-            preds: &[(3, 2), (4, 5), (5, 3), (9, 2)],
+            name: "w_5..7+X_7+…",
+            cost: 34,
+            preds: &[(7, 1), (8, 1), (9, 2)],
             run: |a, _| task_12(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "w_5..7+f_5^1,4,6^1+X_7+…",
-            cost: 32,
-            preds: &[(0, 1), (10, 1), (12, 4)],
+            name: "f_2^1..6+adot_2^1..3,6,9+…",
+            cost: 67,
+            preds: &[(1, 4), (4, 3), (5, 2), (7, 2), (10, 1)],
             run: |a, _| task_13(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_3^1..9+…",
-            cost: 71,
-            preds: &[(1, 1), (4, 5), (5, 2), (6, 3), (11, 4)],
+            name: "f_2^1,3,5..6+adot_2^1..8+F_2",
+            cost: 68,
+            preds: &[(1, 2), (7, 1), (13, 21)],
             run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "f_3^1,3..5,7..8+…",
+            cost: 34,
+            preds: &[(1, 1), (4, 2), (5, 2), (7, 1), (8, 1), (9, 3)],
+            run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "wd_3..4+f_3^1..2,4,6,8..10",
+            cost: 38,
+            preds: &[(3, 2), (5, 4), (8, 2), (10, 2), (11, 3), (15, 6)],
+            run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "f_3^1..9+F_3+…",
+            cost: 69,
+            preds: &[(7, 1), (8, 1), (9, 2), (10, 3), (15, 15), (16, 4)],
+            run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "adot_3^7..10+…",
+            cost: 42,
+            preds: &[(5, 1), (8, 1), (9, 3), (10, 3), (15, 3), (16, 4), (17, 9)],
+            run: |a, _| task_18(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "adot_3^1..6+F_3+…",
+            cost: 54,
+            preds: &[(9, 1), (15, 8), (16, 4), (17, 11), (18, 1)],
+            run: |a, _| task_19(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "f_4^1,4,7..10+…",
+            cost: 42,
+            preds: &[(4, 1), (5, 1), (7, 2), (8, 3), (9, 5), (11, 5)],
+            run: |a, _| task_20(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_6",
             cost: 16,
             preds: &[],
-            run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "wd_3..5+v_4..6+…",
-            cost: 32,
-            preds: &[
-                (1, 1),
-                (2, 2),
-                (4, 1),
-                (5, 4),
-                (6, 2),
-                (9, 2),
-                (10, 2),
-                (12, 2),
-                (15, 2),
-            ],
-            run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "v_5..7+w_5..7+f_5^5,6^1,7^1,5+…",
-            cost: 32,
-            preds: &[(0, 1), (10, 2), (12, 5), (15, 2)],
-            run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "f_3^1..4,6,8..10+F_3",
-            cost: 33,
-            preds: &[(4, 2), (11, 4), (14, 3), (16, 2)],
-            run: |a, _| task_18(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "f_3^7,9..10+adot_3^7,10+F_3+…",
-            cost: 58,
-            preds: &[(5, 1), (10, 1), (11, 6), (12, 1), (14, 12), (18, 8)],
-            run: |a, _| task_19(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "adot_3^1..6",
-            cost: 39,
-            preds: &[(14, 14), (18, 5)],
-            run: |a, _| task_20(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "adot_3^8..9+F_3",
-            cost: 32,
-            preds: &[(14, 10), (18, 5), (19, 3)],
             run: |a, _| task_21(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "w_4..6+wd_4..5+f_4^1,5..6,10,5^1+v_5..6+…",
-            cost: 31,
-            preds: &[(3, 2), (5, 2), (6, 2), (9, 2), (10, 5), (12, 5), (15, 1)],
+            name: "v_5..7+w_5..7+f_5^1,5,7,6^1,7^1+…",
+            cost: 34,
+            preds: &[(7, 3), (8, 2), (9, 2), (21, 2)],
             run: |a, _| task_22(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qddr_6+v_5+w_5+wd_5..6+…",
-            cost: 27,
+            name: "v_5+w_5,7+wd_5..7+…",
+            cost: 31,
             preds: &[
-                (0, 1),
-                (9, 1),
-                (10, 3),
-                (12, 4),
-                (13, 2),
-                (15, 1),
-                (16, 3),
-                (22, 3),
+                (6, 2),
+                (7, 3),
+                (8, 3),
+                (9, 2),
+                (10, 2),
+                (11, 3),
+                (12, 3),
+                (21, 2),
+                (22, 2),
             ],
             run: |a, _| task_23(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_4..6+…",
-            cost: 49,
-            preds: &[
-                (0, 1),
-                (3, 2),
-                (4, 2),
-                (5, 3),
-                (9, 2),
-                (10, 1),
-                (11, 3),
-                (13, 1),
-                (15, 2),
-                (16, 7),
-                (22, 3),
-                (23, 1),
-            ],
+            name: "f_4^1..5,8..9,5^7+wd_5..7+…",
+            cost: 39,
+            preds: &[(6, 1), (7, 2), (8, 3), (9, 2), (10, 2), (11, 1), (12, 1), (22, 1)],
             run: |a, _| task_24(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_4^1..10+…",
-            cost: 71,
-            preds: &[(5, 2), (10, 5), (11, 2), (12, 2), (16, 1), (22, 7)],
+            cost: 69,
+            preds: &[
+                (7, 1),
+                (8, 3),
+                (9, 3),
+                (10, 6),
+                (11, 2),
+                (16, 1),
+                (20, 10),
+                (24, 2),
+            ],
             run: |a, _| task_25(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^1,7..10+adot_4^7..10+…",
-            cost: 59,
-            preds: &[(5, 1), (10, 6), (11, 5), (22, 5), (24, 2), (25, 12)],
+            name: "f_4^1,4..10",
+            cost: 42,
+            preds: &[(7, 1), (8, 2), (9, 3), (16, 3), (20, 4), (24, 1)],
             run: |a, _| task_26(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^1..9+adot_4^1..2+F_4",
-            cost: 63,
-            preds: &[(10, 3), (11, 1), (16, 1), (25, 15)],
+            name: "adot_4^1..2,4..6,9..10+F_4",
+            cost: 54,
+            preds: &[(20, 5), (24, 4), (25, 9), (26, 3)],
             run: |a, _| task_27(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_4^1,3..6+F_4",
-            cost: 57,
-            preds: &[(10, 1), (22, 1), (25, 11), (26, 5), (27, 9)],
+            name: "F_4+…",
+            cost: 26,
+            preds: &[(11, 2), (20, 1), (24, 1), (25, 7), (26, 4)],
             run: |a, _| task_28(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^7..8+adot_4^7..8,10+F_4",
-            cost: 56,
+            name: "adot_4^1..10+…",
+            cost: 58,
             preds: &[
-                (10, 2),
+                (8, 1),
+                (9, 1),
                 (11, 2),
-                (16, 2),
-                (22, 1),
-                (24, 2),
-                (25, 7),
-                (26, 9),
-                (27, 5),
+                (20, 4),
+                (24, 5),
+                (25, 12),
+                (26, 6),
+                (27, 7),
+                (28, 1),
             ],
             run: |a, _| task_29(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_4^9",
-            cost: 12,
-            preds: &[(10, 1), (22, 1), (25, 5), (26, 3), (27, 1)],
+            name: "w_5..6+f_5^1,7,6^1+…",
+            cost: 31,
+            preds: &[(6, 2), (7, 1), (9, 1), (11, 4), (12, 2), (21, 2), (22, 4)],
             run: |a, _| task_30(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "w_5..7+f_5^1,7,10,6^1,7+…",
-            cost: 27,
-            preds: &[
-                (9, 1),
-                (10, 2),
-                (11, 1),
-                (12, 2),
-                (13, 3),
-                (15, 2),
-                (16, 1),
-                (17, 2),
-                (22, 4),
-            ],
+            name: "wd_6..7+f_6^1..2,4..9+F_6+…",
+            cost: 50,
+            preds: &[(12, 5), (21, 2), (22, 6), (23, 3), (30, 2)],
             run: |a, _| task_31(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_6..7+f_6^1,7^1,4+w_7",
-            cost: 27,
-            preds: &[(13, 5), (15, 1), (16, 2), (17, 6), (22, 2)],
+            name: "f_5^1..6,9+adot_5^1..4+F_5+…",
+            cost: 46,
+            preds: &[(7, 2), (12, 1), (22, 2), (23, 2), (24, 1), (30, 4)],
             run: |a, _| task_32(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "w_5,7+f_5^1,7^1+wd_6..7+v_7",
-            cost: 16,
-            preds: &[(11, 2), (13, 2), (15, 1), (17, 1), (23, 3), (31, 1), (32, 2)],
+            name: "f_5^1..10+F_5",
+            cost: 53,
+            preds: &[(12, 1), (22, 3), (23, 1), (30, 6)],
             run: |a, _| task_33(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1,8,10,6^1..5,7,9..10+…",
-            cost: 33,
-            preds: &[
-                (10, 1),
-                (12, 1),
-                (13, 3),
-                (17, 9),
-                (22, 1),
-                (23, 1),
-                (31, 3),
-                (32, 1),
-                (33, 2),
-            ],
+            name: "v_6..7+f_6^1,4,7^1+w_7",
+            cost: 31,
+            preds: &[(11, 2), (12, 5), (21, 2), (22, 6)],
             run: |a, _| task_34(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1..7,9+F_5+…",
-            cost: 45,
-            preds: &[(12, 1), (13, 3), (17, 3), (23, 5), (34, 2)],
+            name: "w_5,7+f_5^1,7^1,8+v_7+…",
+            cost: 24,
+            preds: &[(12, 2), (22, 4), (23, 2), (30, 2), (34, 2)],
             run: |a, _| task_35(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1..9+F_5+…",
-            cost: 51,
+            name: "wd_5..7+…",
+            cost: 37,
             preds: &[
-                (11, 1),
-                (13, 4),
-                (17, 3),
-                (23, 1),
+                (6, 2),
+                (7, 1),
+                (8, 1),
+                (10, 2),
+                (11, 2),
+                (12, 2),
+                (16, 2),
+                (21, 2),
+                (23, 3),
                 (24, 2),
-                (31, 3),
-                (33, 2),
-                (34, 2),
+                (34, 3),
             ],
             run: |a, _| task_36(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^1..2,4..5,7..10+…",
-            cost: 41,
-            preds: &[(13, 2), (17, 5), (23, 1), (31, 2), (32, 3), (33, 3)],
+            name: "f_5^1,8,6^1,7..9+…",
+            cost: 21,
+            preds: &[(12, 1), (22, 6), (23, 2), (30, 2), (34, 1), (35, 2)],
             run: |a, _| task_37(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_7^1,4..9+…",
-            cost: 16,
-            preds: &[(13, 1), (17, 2), (31, 1), (32, 5)],
+            name: "f_5^1,7..10",
+            cost: 20,
+            preds: &[(22, 1), (30, 2), (33, 2), (35, 2), (36, 2), (37, 1)],
             run: |a, _| task_38(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_6..7+f_6^7,7^1..8,10+…",
-            cost: 41,
+            name: "f_5^1,7..8,10+F_5+…",
+            cost: 43,
             preds: &[
-                (11, 1),
-                (13, 3),
-                (15, 2),
-                (17, 4),
-                (23, 2),
-                (32, 5),
-                (33, 2),
-                (38, 3),
+                (22, 1),
+                (24, 1),
+                (30, 6),
+                (32, 2),
+                (33, 4),
+                (35, 2),
+                (36, 2),
+                (37, 3),
+                (38, 1),
             ],
             run: |a, _| task_39(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_6..7+f_6^2,7,9..10",
-            cost: 14,
-            preds: &[(13, 3), (17, 1), (24, 1), (32, 1), (33, 1), (37, 5), (39, 1)],
+            name: "adot_5^5..6,9..10+F_5",
+            cost: 18,
+            preds: &[(30, 1), (32, 2), (33, 5), (38, 2), (39, 1)],
             run: |a, _| task_40(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1,8..10,6^8..10",
-            cost: 29,
+            name: "adot_5^1..9",
+            cost: 48,
             preds: &[
-                (12, 1),
-                (13, 1),
-                (17, 3),
+                (11, 1),
                 (22, 1),
-                (23, 1),
-                (24, 2),
-                (31, 2),
-                (33, 2),
-                (37, 4),
-                (40, 2),
+                (24, 1),
+                (30, 1),
+                (32, 10),
+                (33, 9),
+                (37, 2),
+                (38, 2),
+                (39, 2),
+                (40, 3),
             ],
             run: |a, _| task_41(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1,7,9+F_5",
-            cost: 29,
-            preds: &[
-                (12, 1),
-                (17, 1),
-                (22, 1),
-                (24, 1),
-                (31, 2),
-                (34, 2),
-                (35, 3),
-                (36, 4),
-                (41, 1),
-            ],
+            name: "f_6^1..3,5..8,10+F_6",
+            cost: 30,
+            preds: &[(12, 1), (22, 3), (24, 1), (34, 3), (35, 2)],
             run: |a, _| task_42(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^5,10+F_5+…",
-            cost: 29,
-            preds: &[(13, 1), (24, 1), (31, 1), (34, 2), (35, 3), (36, 10), (41, 1)],
+            name: "f_6^5,7..9",
+            cost: 7,
+            preds: &[(12, 1), (22, 1), (30, 1), (34, 2), (35, 1), (36, 1), (37, 1)],
             run: |a, _| task_43(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_5^5..7,10+…",
-            cost: 39,
+            name: "f_6^1,5,7,10+adot_6^1..3,5,10+F_6+…",
+            cost: 54,
             preds: &[
-                (12, 1),
-                (13, 1),
-                (17, 2),
-                (22, 1),
-                (23, 1),
-                (31, 2),
-                (33, 2),
-                (34, 1),
-                (35, 3),
-                (36, 5),
-                (41, 1),
-                (42, 3),
-                (43, 2),
+                (12, 2),
+                (22, 2),
+                (30, 2),
+                (31, 8),
+                (34, 2),
+                (36, 1),
+                (37, 2),
+                (42, 7),
+                (43, 3),
             ],
             run: |a, _| task_44(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_6^1,4,6..10+F_6",
-            cost: 43,
+            cost: 54,
             preds: &[
-                (17, 4),
-                (23, 1),
-                (24, 1),
-                (31, 1),
-                (32, 2),
-                (34, 7),
-                (37, 6),
-                (39, 2),
+                (12, 1),
+                (22, 3),
+                (31, 5),
+                (34, 3),
+                (35, 2),
+                (36, 3),
+                (37, 4),
+                (42, 7),
+                (43, 3),
             ],
             run: |a, _| task_45(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^1,5,7..8+adot_6^1..4+F_6+…",
-            cost: 53,
-            preds: &[
-                (13, 2),
-                (17, 6),
-                (24, 1),
-                (33, 1),
-                (34, 4),
-                (37, 7),
-                (40, 3),
-                (41, 2),
-                (45, 2),
-            ],
+            name: "f_7^1,4..9+…",
+            cost: 24,
+            preds: &[(12, 1), (22, 2), (30, 1), (34, 5)],
             run: |a, _| task_46(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^5..7+F_6",
-            cost: 22,
+            name: "wd_7+f_7^1..2,4..5,8..10+F_7+…",
+            cost: 26,
             preds: &[
-                (17, 1),
+                (12, 2),
+                (22, 1),
                 (23, 1),
                 (24, 1),
-                (31, 1),
-                (34, 3),
-                (37, 2),
-                (40, 1),
-                (41, 2),
-                (45, 1),
+                (30, 1),
+                (34, 4),
+                (35, 1),
+                (46, 4),
             ],
             run: |a, _| task_47(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_7+f_7^1..2,4..5,7,9..10+F_7+…",
-            cost: 42,
-            preds: &[(13, 2), (17, 3), (23, 2), (32, 7), (33, 4), (38, 4)],
+            name: "w_7+wd_7+f_7^1,8..10",
+            cost: 27,
+            preds: &[
+                (12, 2),
+                (22, 2),
+                (23, 1),
+                (30, 1),
+                (31, 1),
+                (34, 1),
+                (35, 4),
+                (36, 2),
+                (47, 6),
+            ],
             run: |a, _| task_48(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_7^6..8+F_7",
-            cost: 13,
-            preds: &[(38, 2), (39, 6), (48, 1)],
+            name: "wd_7+f_7^1..2,4..5,7+F_7+…",
+            cost: 26,
+            preds: &[(12, 1), (22, 3), (23, 1), (24, 1), (34, 3), (35, 1), (46, 3)],
             run: |a, _| task_49(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^5,7..8,10,7^1,7..10+F_6..7+…",
-            cost: 54,
+            name: "wd_7+f_7^1,7,9..10+…",
+            cost: 27,
             preds: &[
-                (23, 1),
-                (24, 1),
-                (32, 3),
-                (34, 3),
-                (37, 2),
-                (38, 5),
-                (39, 4),
-                (40, 1),
-                (48, 6),
-                (49, 1),
+                (12, 2),
+                (22, 2),
+                (31, 1),
+                (34, 1),
+                (35, 3),
+                (36, 2),
+                (46, 3),
+                (47, 2),
             ],
             run: |a, _| task_50(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_7+f_7^1,7..10+F_6..7",
-            cost: 54,
-            preds: &[
-                (13, 2),
-                (17, 3),
-                (24, 1),
-                (32, 3),
-                (33, 2),
-                (38, 2),
-                (39, 1),
-                (40, 2),
-                (48, 9),
-                (49, 3),
-            ],
+            name: "f_7^1..3,5..8+F_7",
+            cost: 27,
+            preds: &[(31, 1), (46, 3), (47, 1), (49, 6)],
             run: |a, _| task_51(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_3..6+…",
-            cost: 38,
+            name: "f_6^7..10+F_4..7",
+            cost: 31,
             preds: &[
-                (3, 1),
-                (9, 2),
-                (15, 2),
-                (26, 1),
-                (27, 1),
-                (35, 2),
-                (36, 6),
-                (41, 2),
-                (42, 1),
+                (6, 1),
+                (12, 3),
+                (24, 1),
+                (31, 1),
+                (32, 1),
+                (33, 1),
+                (34, 3),
+                (36, 1),
+                (38, 1),
+                (42, 2),
                 (43, 1),
-                (45, 2),
+                (48, 1),
                 (50, 1),
                 (51, 2),
             ],
@@ -5144,164 +5126,216 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
             updates: &[],
         },
         TaskSpec {
-            name: "adot_3^7+F_2..4",
-            cost: 17,
-            preds: &[(2, 2), (14, 3), (19, 3), (29, 1), (52, 2)],
+            name: "adot_6^4,6..10+…",
+            cost: 52,
+            preds: &[
+                (12, 1),
+                (30, 1),
+                (31, 7),
+                (34, 1),
+                (37, 1),
+                (42, 3),
+                (43, 2),
+                (44, 4),
+                (45, 7),
+                (52, 4),
+            ],
             run: |a, _| task_53(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_5^1..4,8..9",
-            cost: 50,
-            preds: &[
-                (13, 1),
-                (17, 1),
-                (22, 1),
-                (31, 1),
-                (34, 1),
-                (35, 10),
-                (36, 7),
-                (41, 2),
-                (42, 1),
-                (44, 2),
-                (52, 1),
-            ],
+            name: "f_7^1,7..8,10+F_7",
+            cost: 27,
+            preds: &[(34, 3), (35, 4), (36, 1), (46, 2), (47, 1), (49, 1)],
             run: |a, _| task_54(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_7^1..6+F_7+…",
-            cost: 54,
-            preds: &[(17, 2), (32, 2), (38, 4), (39, 12), (48, 5), (49, 2)],
+            name: "adot_7^9..10+F_7+…",
+            cost: 32,
+            preds: &[
+                (34, 2),
+                (35, 2),
+                (46, 2),
+                (47, 3),
+                (48, 3),
+                (49, 3),
+                (50, 3),
+                (51, 2),
+                (54, 3),
+            ],
             run: |a, _| task_55(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_5..7+…",
-            cost: 28,
+            name: "f_7^4..5,8+F_6..7+…",
+            cost: 27,
             preds: &[
-                (13, 2),
-                (15, 2),
-                (24, 1),
-                (34, 2),
-                (39, 1),
-                (40, 1),
-                (45, 2),
-                (50, 3),
+                (22, 1),
+                (35, 1),
+                (44, 1),
+                (46, 4),
+                (47, 2),
+                (48, 2),
+                (49, 1),
+                (50, 1),
                 (51, 2),
-                (55, 1),
+                (52, 2),
+                (54, 1),
             ],
             run: |a, _| task_56(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_6^5..10+…",
-            cost: 64,
+            name: "adot_7^1..8",
+            cost: 56,
             preds: &[
-                (31, 2),
-                (32, 2),
-                (34, 4),
-                (37, 3),
-                (41, 2),
-                (45, 7),
-                (46, 6),
-                (47, 3),
-                (50, 3),
-                (56, 1),
+                (35, 1),
+                (46, 5),
+                (47, 5),
+                (49, 6),
+                (50, 1),
+                (51, 8),
+                (54, 2),
+                (55, 2),
+                (56, 3),
             ],
             run: |a, _| task_57(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "w_7+adot_7^7..10+…",
-            cost: 57,
+            name: "F_5..7+…",
+            cost: 27,
             preds: &[
-                (13, 2),
-                (17, 1),
-                (31, 1),
-                (32, 1),
-                (33, 2),
-                (38, 3),
-                (39, 3),
-                (48, 4),
-                (49, 3),
-                (50, 6),
-                (51, 6),
-                (55, 2),
+                (12, 3),
+                (21, 1),
+                (45, 2),
+                (46, 1),
+                (47, 1),
+                (49, 2),
+                (50, 2),
+                (51, 1),
+                (54, 2),
+                (55, 1),
             ],
             run: |a, _| task_58(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_6..7+…",
-            cost: 25,
-            preds: &[(17, 1), (39, 4), (47, 1), (48, 2), (49, 1), (51, 4), (55, 1)],
+            name: "F_4..6",
+            cost: 26,
+            preds: &[
+                (6, 2),
+                (21, 2),
+                (31, 2),
+                (32, 1),
+                (33, 1),
+                (38, 1),
+                (42, 1),
+                (43, 2),
+                (45, 1),
+                (52, 3),
+                (54, 1),
+            ],
             run: |a, _| task_59(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_4..6+tau_6+…",
-            cost: 14,
+            name: "adot_5^10+F_4..5+…",
+            cost: 36,
             preds: &[
-                (9, 2),
-                (13, 1),
-                (15, 1),
-                (42, 1),
-                (43, 1),
-                (46, 1),
-                (56, 2),
-                (59, 1),
+                (7, 1),
+                (11, 1),
+                (21, 2),
+                (22, 1),
+                (27, 1),
+                (30, 2),
+                (32, 2),
+                (33, 1),
+                (35, 2),
+                (37, 2),
+                (38, 4),
+                (39, 1),
+                (40, 1),
+                (56, 1),
+                (58, 1),
+                (59, 2),
             ],
             run: |a, _| task_60(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_2..5+tau_5",
-            cost: 20,
+            name: "F_2..5.1",
+            cost: 36,
             preds: &[
-                (0, 1),
-                (2, 1),
+                (2, 2),
                 (3, 2),
+                (6, 2),
                 (15, 1),
+                (17, 2),
+                (18, 1),
                 (21, 1),
-                (28, 2),
-                (44, 1),
-                (52, 2),
+                (25, 2),
+                (26, 1),
+                (27, 1),
+                (39, 1),
+                (40, 1),
+                (52, 1),
                 (56, 1),
-                (59, 1),
-                (60, 1),
+                (58, 2),
+                (59, 4),
             ],
             run: |a, _| task_61(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_2..4+…",
-            cost: 21,
-            preds: &[(2, 1), (3, 2), (11, 1), (19, 2), (29, 2), (52, 6), (60, 1)],
+            name: "F_2..5.2",
+            cost: 28,
+            preds: &[
+                (2, 2),
+                (3, 2),
+                (16, 2),
+                (17, 2),
+                (21, 1),
+                (24, 1),
+                (25, 2),
+                (26, 1),
+                (28, 1),
+                (39, 1),
+                (52, 1),
+                (59, 3),
+            ],
             run: |a, _| task_62(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_1..3+tau_1,3+…",
-            cost: 29,
-            preds: &[
-                (1, 2),
-                (2, 2),
-                (3, 2),
-                (4, 3),
-                (8, 2),
-                (19, 1),
-                (53, 2),
-                (61, 3),
-                (62, 2),
-            ],
+            name: "F_2",
+            cost: 14,
+            preds: &[(1, 1), (13, 6)],
             run: |a, _| task_63(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_2^3,6+F_2+…",
-            cost: 35,
-            preds: &[(2, 1), (6, 2), (7, 9), (8, 1), (53, 1), (61, 1), (62, 2)],
+            name: "F_1..4+tau_1..4+…",
+            cost: 48,
+            preds: &[
+                (0, 2),
+                (1, 2),
+                (2, 2),
+                (3, 2),
+                (4, 1),
+                (5, 1),
+                (8, 1),
+                (14, 2),
+                (17, 1),
+                (18, 1),
+                (19, 1),
+                (28, 1),
+                (60, 1),
+                (61, 6),
+                (62, 5),
+                (63, 1),
+            ],
             run: |a, _| task_64(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },

@@ -7,7 +7,7 @@ use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, Update, load
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
 pub const ARENA_LEN: usize = 880;
-/// Task 0 `up_1`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 0 `up_1`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -34,14 +34,16 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     store(&a[449], qddr1.store());
     let s1 = qd1 - qdr1;
     store(&a[450], s1.store());
+    let ebar1_2 = qdr1 - qd1;
+    store(&a[451], ebar1_2.store());
     let q2 = L::load(cpu, load(&a[16]));
     let sincos_q2 = q2.sin_cos();
     let sin_q2 = sincos_q2.0;
-    store(&a[451], sin_q2.store());
+    store(&a[452], sin_q2.store());
     let X2_00 = sincos_q2.1;
-    store(&a[452], X2_00.store());
+    store(&a[453], X2_00.store());
 }
-/// Task 1 `up_2`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 1 `up_2`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -71,12 +73,12 @@ fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let s2 = qd2 - qdr2;
     store(&a[467], s2.store());
     let qd1 = L::load(cpu, load(&a[1]));
-    let sin_q2 = L::load(cpu, load(&a[451]));
+    let sin_q2 = L::load(cpu, load(&a[452]));
     let v2_t1 = qd1 * sin_q2;
     store(&a[468], v2_t1.store());
     let v2_0 = -v2_t1;
     store(&a[469], v2_0.store());
-    let X2_00 = L::load(cpu, load(&a[452]));
+    let X2_00 = L::load(cpu, load(&a[453]));
     let v2_t2 = qd1 * X2_00;
     store(&a[470], v2_t2.store());
     let v2_1 = -v2_t2;
@@ -97,16 +99,18 @@ fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     store(&a[477], wd2_t3.store());
     let wd2_1 = wd2_t1 - wd2_t2;
     store(&a[478], wd2_1.store());
-    let e2_0 = w2_t1 - v2_t1;
-    store(&a[479], e2_0.store());
-    let e2_1 = w2_t2 - v2_t2;
-    store(&a[480], e2_1.store());
+    let ebar2_0 = v2_t1 - w2_t1;
+    store(&a[479], ebar2_0.store());
+    let ebar2_1 = v2_t2 - w2_t2;
+    store(&a[480], ebar2_1.store());
+    let ebar2_2 = qdr2 - qd2;
+    store(&a[481], ebar2_2.store());
     let q3 = L::load(cpu, load(&a[32]));
     let sincos_q3 = q3.sin_cos();
     let X3_02 = sincos_q3.0;
-    store(&a[481], X3_02.store());
+    store(&a[482], X3_02.store());
     let X3_00 = sincos_q3.1;
-    store(&a[482], X3_00.store());
+    store(&a[483], X3_00.store());
 }
 /// Task 2 `up_3`: 85 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
@@ -134,10 +138,10 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let s3 = qd3 - qdr3;
     store(&a[496], s3.store());
     let v2_t1 = L::load(cpu, load(&a[468]));
-    let X3_00 = L::load(cpu, load(&a[482]));
+    let X3_00 = L::load(cpu, load(&a[483]));
     let v3_t1 = v2_t1 * X3_00;
     let qd2 = L::load(cpu, load(&a[17]));
-    let X3_02 = L::load(cpu, load(&a[481]));
+    let X3_02 = L::load(cpu, load(&a[482]));
     let v3_t2 = qd2 * X3_02;
     let v3_0 = v3_t2 - v3_t1;
     store(&a[497], v3_0.store());
@@ -184,7 +188,7 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let wd3_t3 = qddr2 * X3_02;
     let wd3_t4 = wd2_t3 * X3_02;
     let wd3_t5 = qddr2 * X3_00;
-    let sin_q2 = L::load(cpu, load(&a[451]));
+    let sin_q2 = L::load(cpu, load(&a[452]));
     let wd3_t6 = L::c(cpu, 9.81)
         .madd(
             sin_q2 * X3_02,
@@ -210,16 +214,16 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     store(&a[514], wd3_3.store());
     let wd3_4 = wd3_t6 - wd3_t1;
     store(&a[515], wd3_4.store());
-    let e3_0 = v3_0 - w3_0;
-    store(&a[516], e3_0.store());
-    let e3_1 = v3_1 - w3_1;
-    store(&a[517], e3_1.store());
-    let e3_2 = v3_2 - w3_2;
-    store(&a[518], e3_2.store());
-    let e3_3 = v3_3 - w3_3;
-    store(&a[519], e3_3.store());
-    let e3_4 = v3_4 - w3_4;
-    store(&a[520], e3_4.store());
+    let ebar3_0 = w3_0 - v3_0;
+    store(&a[516], ebar3_0.store());
+    let ebar3_1 = w3_1 - v3_1;
+    store(&a[517], ebar3_1.store());
+    let ebar3_2 = w3_2 - v3_2;
+    store(&a[518], ebar3_2.store());
+    let ebar3_3 = w3_3 - v3_3;
+    store(&a[519], ebar3_3.store());
+    let ebar3_4 = w3_4 - v3_4;
+    store(&a[520], ebar3_4.store());
     let f3_1_t7 = w3_t6 - w3_t5;
     store(&a[521], f3_1_t7.store());
     let f3_9_t1 = wd3_t1 - wd3_t6;
@@ -319,7 +323,7 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     store(&a[551], wd4_t3.store());
     let wd3_1 = L::load(cpu, load(&a[513]));
     let wd3_3 = L::load(cpu, load(&a[514]));
-    let X2_00 = L::load(cpu, load(&a[452]));
+    let X2_00 = L::load(cpu, load(&a[453]));
     let wd4_t4 = L::c(cpu, 9.81)
         .madd(X2_00 * X4_02, (-L::c(cpu, 0.0825)).madd(wd3_1 * X4_02, wd3_3 * X4_00));
     store(&a[552], wd4_t4.store());
@@ -346,18 +350,18 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                 ),
         );
     store(&a[559], wd4_4.store());
-    let e4_0 = v4_0 - w4_0;
-    store(&a[560], e4_0.store());
-    let e4_1 = v4_1 - w4_1;
-    store(&a[561], e4_1.store());
-    let e4_2 = v4_2 - w4_2;
-    store(&a[562], e4_2.store());
-    let e4_3 = v4_3 - w4_3;
-    store(&a[563], e4_3.store());
-    let e4_4 = w4_t5 - v4_t3;
-    store(&a[564], e4_4.store());
-    let e4_5 = v4_5 - w4_5;
-    store(&a[565], e4_5.store());
+    let ebar4_0 = w4_0 - v4_0;
+    store(&a[560], ebar4_0.store());
+    let ebar4_1 = w4_1 - v4_1;
+    store(&a[561], ebar4_1.store());
+    let ebar4_2 = w4_2 - v4_2;
+    store(&a[562], ebar4_2.store());
+    let ebar4_3 = w4_3 - v4_3;
+    store(&a[563], ebar4_3.store());
+    let ebar4_4 = v4_t3 - w4_t5;
+    store(&a[564], ebar4_4.store());
+    let ebar4_5 = w4_5 - v4_5;
+    store(&a[565], ebar4_5.store());
     let q5 = L::load(cpu, load(&a[64]));
     let sincos_q5 = q5.sin_cos();
     let sin_q5 = sincos_q5.0;
@@ -550,18 +554,18 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                 ),
         );
     store(&a[605], wd5_4.store());
-    let e5_0 = v5_0 - w5_0;
-    store(&a[606], e5_0.store());
-    let e5_1 = w5_t5 - v5_t5;
-    store(&a[607], e5_1.store());
-    let e5_2 = v5_2 - w5_2;
-    store(&a[608], e5_2.store());
-    let e5_3 = v5_3 - w5_3;
-    store(&a[609], e5_3.store());
-    let e5_4 = v5_4 - w5_4;
-    store(&a[610], e5_4.store());
-    let e5_5 = w5_t10 - v5_t10;
-    store(&a[611], e5_5.store());
+    let ebar5_0 = w5_0 - v5_0;
+    store(&a[606], ebar5_0.store());
+    let ebar5_1 = v5_t5 - w5_t5;
+    store(&a[607], ebar5_1.store());
+    let ebar5_2 = w5_2 - v5_2;
+    store(&a[608], ebar5_2.store());
+    let ebar5_3 = w5_3 - v5_3;
+    store(&a[609], ebar5_3.store());
+    let ebar5_4 = w5_4 - v5_4;
+    store(&a[610], ebar5_4.store());
+    let ebar5_5 = v5_t10 - w5_t10;
+    store(&a[611], ebar5_5.store());
     let w6_5 = w5_t9 - w5_t8;
     store(&a[612], w6_5.store());
     let f5_7_t7 = wd5_t8 - wd5_t2;
@@ -669,19 +673,19 @@ fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     store(&a[646], wd6_3.store());
     let wd6_4 = qdr6.madd(v6_t4 - v6_t3, (-wd5_3).madd(X6_02, wd5_5 * X6_00));
     store(&a[647], wd6_4.store());
-    let e6_0 = v6_0 - w6_0;
-    store(&a[648], e6_0.store());
-    let e6_1 = v6_1 - w6_1;
-    store(&a[649], e6_1.store());
-    let e6_2 = v6_2 - w6_2;
-    store(&a[650], e6_2.store());
-    let e6_3 = v6_3 - w6_3;
-    store(&a[651], e6_3.store());
-    let e6_4 = w6_t5 - v6_t5;
-    store(&a[652], e6_4.store());
+    let ebar6_0 = w6_0 - v6_0;
+    store(&a[648], ebar6_0.store());
+    let ebar6_1 = w6_1 - v6_1;
+    store(&a[649], ebar6_1.store());
+    let ebar6_2 = w6_2 - v6_2;
+    store(&a[650], ebar6_2.store());
+    let ebar6_3 = w6_3 - v6_3;
+    store(&a[651], ebar6_3.store());
+    let ebar6_4 = v6_t5 - w6_t5;
+    store(&a[652], ebar6_4.store());
     let w6_5 = L::load(cpu, load(&a[612]));
-    let e6_5 = v6_5 - w6_5;
-    store(&a[653], e6_5.store());
+    let ebar6_5 = w6_5 - v6_5;
+    store(&a[653], ebar6_5.store());
     let f6_1_t7 = w6_t1 - w6_t2;
     store(&a[654], f6_1_t7.store());
     let f6_7_t9 = wd6_t1 - wd6_t3;
@@ -791,20 +795,20 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
             (-wd5_4).madd(X7_02, (-L::c(cpu, 0.088)).madd(wd6_1 * X7_02, wd6_3 * X7_00)),
         );
     store(&a[695], wd7_3.store());
-    let e7_0 = v7_0 - w7_0;
-    store(&a[696], e7_0.store());
-    let e7_1 = v7_1 - w7_1;
-    store(&a[697], e7_1.store());
-    let e7_2 = v7_2 - w7_2;
-    store(&a[698], e7_2.store());
-    let e7_3 = v7_3 - w7_3;
-    store(&a[699], e7_3.store());
-    let e7_4 = v7_4 - w7_4;
-    store(&a[700], e7_4.store());
-    let e7_5 = v7_5 - w7_5;
-    store(&a[701], e7_5.store());
+    let ebar7_0 = w7_0 - v7_0;
+    store(&a[696], ebar7_0.store());
+    let ebar7_1 = w7_1 - v7_1;
+    store(&a[697], ebar7_1.store());
+    let ebar7_2 = w7_2 - v7_2;
+    store(&a[698], ebar7_2.store());
+    let ebar7_3 = w7_3 - v7_3;
+    store(&a[699], ebar7_3.store());
+    let ebar7_4 = w7_4 - v7_4;
+    store(&a[700], ebar7_4.store());
+    let ebar7_5 = w7_5 - v7_5;
+    store(&a[701], ebar7_5.store());
 }
-/// Task 7 `cols_1`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 7 `cols_1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_7(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -823,10 +827,10 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let s1 = L::load(cpu, load(&a[450]));
-    let qddr1 = L::load(cpu, load(&a[449]));
     let p1_3 = L::load(cpu, load(&a[116]));
-    let adot1_3 = -(p1_3 * (qddr1 * s1));
+    let ebar1_2 = L::load(cpu, load(&a[451]));
+    let qddr1 = L::load(cpu, load(&a[449]));
+    let adot1_3 = p1_3 * (qddr1 * ebar1_2);
     store(&a[339], adot1_3.store());
     if let Some(u) = update {
         u.update(
@@ -837,7 +841,7 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
         );
     }
 }
-/// Task 8 `cols_2`: 150 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 2's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 8 `cols_2`: 143 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 2's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_8(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -878,18 +882,18 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f2_1_2 = f2_1_t9 + f2_1_t10;
     let wd2_t3 = L::load(cpu, load(&a[477]));
     let f2_1_0 = f2_1_t5 - f2_1_t6 - wd2_t3;
-    let s2 = L::load(cpu, load(&a[467]));
-    let adot2_1_t1 = s2 * f2_1_2;
-    let e2_1 = L::load(cpu, load(&a[480]));
-    let e2_0 = L::load(cpu, load(&a[479]));
+    let ebar2_2 = L::load(cpu, load(&a[481]));
+    let adot2_1_t1 = ebar2_2 * f2_1_2;
     let p2_1 = L::load(cpu, load(&a[130]));
-    let adot2_1 = -(p2_1 * (e2_1.madd(f2_1_1, e2_0 * f2_1_0) + adot2_1_t1));
+    let ebar2_1 = L::load(cpu, load(&a[480]));
+    let ebar2_0 = L::load(cpu, load(&a[479]));
+    let adot2_1 = p2_1 * (ebar2_1.madd(f2_1_1, ebar2_0 * f2_1_0) + adot2_1_t1);
     store(&a[353], adot2_1.store());
     let f2_2_0 = f2_1_t5 + f2_1_t6;
     let wd2_1 = L::load(cpu, load(&a[478]));
     let f2_2_1 = wd2_1 + (f2_1_t7 + f2_1_t8);
     let p2_2 = L::load(cpu, load(&a[131]));
-    let adot2_2 = -(p2_2 * (e2_1.madd(f2_2_1, e2_0 * f2_2_0) - adot2_1_t1));
+    let adot2_2 = p2_2 * (ebar2_1.madd(f2_2_1, ebar2_0 * f2_2_0) - adot2_1_t1);
     store(&a[354], adot2_2.store());
     let f2_3_t1 = qdr2 * f2_1_t2;
     let f2_3_0 = f2_3_t1 - f2_1_t6;
@@ -897,7 +901,7 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let qddr2 = L::load(cpu, load(&a[466]));
     let f2_3_2 = qddr2 + (f2_1_t9 - f2_1_t10);
     let p2_3 = L::load(cpu, load(&a[132]));
-    let adot2_3 = -(p2_3 * (s2.madd(f2_3_2, e2_1.madd(f2_3_1, e2_0 * f2_3_0))));
+    let adot2_3 = p2_3 * (ebar2_2.madd(f2_3_2, ebar2_1.madd(f2_3_1, ebar2_0 * f2_3_0)));
     store(&a[355], adot2_3.store());
     let f2_4_t1 = w2_t2 * f2_1_t2;
     let f2_4_t2 = L::c(cpu, 2.0) * (w2_t1 * f2_1_t1);
@@ -905,32 +909,33 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f2_4_0 = wd2_1 + (f2_1_t1.madd(f2_1_t4, L::c(cpu, 2.0).madd(f2_1_t8, f2_1_t7)));
     let f2_4_1 = f2_3_t1 + ((-L::c(cpu, 2.0)).madd(f2_1_t6, f2_1_t5)) - wd2_t3;
     let p2_4 = L::load(cpu, load(&a[133]));
-    let adot2_4 = -(p2_4 * (s2.madd(f2_4_2, e2_1.madd(f2_4_1, e2_0 * f2_4_0))));
+    let adot2_4 = p2_4 * (ebar2_2.madd(f2_4_2, ebar2_1.madd(f2_4_1, ebar2_0 * f2_4_0)));
     store(&a[356], adot2_4.store());
     let f2_5_t1 = qdr2 * f2_1_t3;
     let f2_5_1 = L::c(cpu, 2.0).madd(f2_5_t1, f2_4_t2);
     let f2_5_0 = (-L::c(cpu, 2.0)).madd(f2_1_t10, qddr2);
     let f2_5_2 = f2_1_t5 - f2_3_t1 - wd2_t3;
     let p2_5 = L::load(cpu, load(&a[134]));
-    let adot2_5 = -(p2_5 * (s2.madd(f2_5_2, e2_1.madd(f2_5_1, e2_0 * f2_5_0))));
+    let adot2_5 = p2_5 * (ebar2_2.madd(f2_5_2, ebar2_1.madd(f2_5_1, ebar2_0 * f2_5_0)));
     store(&a[357], adot2_5.store());
     let f2_6_0 = f2_1_t3.madd(f2_1_t4, L::c(cpu, -2.0).madd(f2_4_t1, -f2_5_t1));
     let f2_6_1 = L::c(cpu, 2.0).madd(f2_1_t9, qddr2);
     let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t7, wd2_1);
     let p2_6 = L::load(cpu, load(&a[135]));
-    let adot2_6 = -(p2_6 * (s2.madd(f2_6_2, e2_1.madd(f2_6_1, e2_0 * f2_6_0))));
+    let adot2_6 = p2_6 * (ebar2_2.madd(f2_6_2, ebar2_1.madd(f2_6_1, ebar2_0 * f2_6_0)));
     store(&a[358], adot2_6.store());
-    let X2_00 = L::load(cpu, load(&a[452]));
+    let X2_00 = L::load(cpu, load(&a[453]));
     let p2_7 = L::load(cpu, load(&a[136]));
-    let adot2_7 = L::c(cpu, 9.81) * (p2_7 * (s2 * X2_00));
+    let adot2_7 = L::c(cpu, -9.81) * (p2_7 * (X2_00 * ebar2_2));
     store(&a[359], adot2_7.store());
-    let sin_q2 = L::load(cpu, load(&a[451]));
+    let sin_q2 = L::load(cpu, load(&a[452]));
     let p2_8 = L::load(cpu, load(&a[137]));
-    let adot2_8 = L::c(cpu, -9.81) * (p2_8 * (s2 * sin_q2));
+    let adot2_8 = L::c(cpu, 9.81) * (p2_8 * (sin_q2 * ebar2_2));
     store(&a[360], adot2_8.store());
     let p2_9 = L::load(cpu, load(&a[138]));
-    let adot2_9 = -(p2_9
-        * ((-L::c(cpu, 9.81)).madd(sin_q2 * e2_1, L::c(cpu, 9.81) * (X2_00 * e2_0))));
+    let adot2_9 = p2_9
+        * ((-L::c(cpu, 9.81))
+            .madd(sin_q2 * ebar2_1, L::c(cpu, 9.81) * (X2_00 * ebar2_0)));
     store(&a[361], adot2_9.store());
     if let Some(u) = update {
         u.update(
@@ -959,7 +964,7 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a2_2 = L::load(cpu, load(&a[241]));
     let a2_1 = L::load(cpu, load(&a[240]));
     let a2_8 = L::load(cpu, load(&a[247]));
-    let n3441 = L::c(cpu, 9.81)
+    let n3383 = L::c(cpu, 9.81)
         .madd(
             a2_8 * sin_q2,
             (-L::c(cpu, 9.81))
@@ -980,9 +985,9 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[704], n3441.store());
+    store(&a[704], n3383.store());
     let a2_9 = L::load(cpu, load(&a[248]));
-    let n3452 = L::c(cpu, 9.81)
+    let n3394 = L::c(cpu, 9.81)
         .madd(
             a2_9 * X2_00,
             a2_6
@@ -999,8 +1004,8 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[705], n3452.store());
-    let n3454 = (-L::c(cpu, 9.81))
+    store(&a[705], n3394.store());
+    let n3396 = (-L::c(cpu, 9.81))
         .madd(
             a2_9 * sin_q2,
             a2_6
@@ -1017,9 +1022,9 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[706], n3454.store());
+    store(&a[706], n3396.store());
 }
-/// Task 9 `cols_3`: 240 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 3's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 9 `cols_3`: 230 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 3's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_9(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1070,25 +1075,25 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f3_2_2 = f3_1_t12 + f3_1_t13;
     let wd3_0 = L::load(cpu, load(&a[512]));
     let f3_1_0 = wd3_0 + (f3_1_t9 - f3_1_t8);
-    let e3_2 = L::load(cpu, load(&a[518]));
-    let adot3_1_t1 = e3_2 * f3_2_2;
-    let e3_1 = L::load(cpu, load(&a[517]));
-    let e3_0 = L::load(cpu, load(&a[516]));
+    let ebar3_2 = L::load(cpu, load(&a[518]));
+    let adot3_1_t1 = ebar3_2 * f3_2_2;
     let p3_1 = L::load(cpu, load(&a[146]));
-    let adot3_1 = -(p3_1 * (e3_1.madd(f3_1_1, e3_0 * f3_1_0) - adot3_1_t1));
+    let ebar3_1 = L::load(cpu, load(&a[517]));
+    let ebar3_0 = L::load(cpu, load(&a[516]));
+    let adot3_1 = p3_1 * (ebar3_1.madd(f3_1_1, ebar3_0 * f3_1_0) - adot3_1_t1);
     store(&a[369], adot3_1.store());
     let f3_3_0 = f3_1_t8 + f3_1_t9;
     let wd3_1 = L::load(cpu, load(&a[513]));
     let f3_2_1 = wd3_1 + (f3_1_t10 + f3_1_t11);
-    let adot3_2_t1 = e3_0 * f3_3_0;
+    let adot3_2_t1 = ebar3_0 * f3_3_0;
     let p3_2 = L::load(cpu, load(&a[147]));
-    let adot3_2 = -(p3_2 * (adot3_1_t1 + (e3_1.madd(f3_2_1, -adot3_2_t1))));
+    let adot3_2 = p3_2 * (adot3_1_t1 + (ebar3_1.madd(f3_2_1, -adot3_2_t1)));
     store(&a[370], adot3_2.store());
     let f3_3_1 = f3_1_t11 - f3_1_t10;
     let wd3_2 = L::load(cpu, load(&a[511]));
     let f3_3_2 = wd3_2 + (f3_1_t13 - f3_1_t12);
     let p3_3 = L::load(cpu, load(&a[148]));
-    let adot3_3 = -(p3_3 * (e3_2.madd(f3_3_2, e3_1.madd(f3_3_1, adot3_2_t1))));
+    let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, ebar3_1.madd(f3_3_1, adot3_2_t1)));
     store(&a[371], adot3_3.store());
     let f3_4_t1 = w3_1 * f3_1_t2;
     let f3_4_t2 = w3_0 * f3_1_t1;
@@ -1097,7 +1102,7 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f3_4_0 = wd3_1 + (f3_1_t11 - f3_1_t17);
     let f3_4_1 = L::c(cpu, 2.0).madd(f3_1_t9, wd3_0);
     let p3_4 = L::load(cpu, load(&a[149]));
-    let adot3_4 = -(p3_4 * (e3_2.madd(f3_4_2, e3_1.madd(f3_4_1, e3_0 * f3_4_0))));
+    let adot3_4 = p3_4 * (ebar3_2.madd(f3_4_2, ebar3_1.madd(f3_4_1, ebar3_0 * f3_4_0)));
     store(&a[372], adot3_4.store());
     let f3_5_t1 = f3_1_t1 * f3_1_t6;
     let f3_5_t2 = L::c(cpu, 2.0) * (w3_2 * f3_1_t3);
@@ -1106,7 +1111,7 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t13, wd3_2);
     let f3_5_2 = wd3_0 - f3_5_t3;
     let p3_5 = L::load(cpu, load(&a[150]));
-    let adot3_5 = -(p3_5 * (e3_2.madd(f3_5_2, e3_1.madd(f3_5_1, e3_0 * f3_5_0))));
+    let adot3_5 = p3_5 * (ebar3_2.madd(f3_5_2, ebar3_1.madd(f3_5_1, ebar3_0 * f3_5_0)));
     store(&a[373], adot3_5.store());
     let f3_6_t1 = f3_1_t2 * f3_1_t6;
     let f3_6_0 = f3_4_t3 - f3_5_t2;
@@ -1115,7 +1120,7 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f3_6_1 = wd3_2 + (f3_6_t1 + (f3_1_t13 - f3_6_t2));
     let f3_6_2 = wd3_1 + (f3_1_t17 + (f3_1_t11 + f3_6_t3));
     let p3_6 = L::load(cpu, load(&a[151]));
-    let adot3_6 = -(p3_6 * (e3_2.madd(f3_6_2, e3_1.madd(f3_6_1, e3_0 * f3_6_0))));
+    let adot3_6 = p3_6 * (ebar3_2.madd(f3_6_2, ebar3_1.madd(f3_6_1, ebar3_0 * f3_6_0)));
     store(&a[374], adot3_6.store());
     let f3_7_t1 = w3_4 * f3_1_t1;
     let f3_7_3 = L::c(cpu, -2.0).madd(f3_4_t1, -f3_5_t2);
@@ -1126,11 +1131,12 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let wd3_4 = L::load(cpu, load(&a[515]));
     let f3_7_2 = wd3_4 + f3_7_t3;
     let f3_7_4 = wd3_2 + (f3_1_t13 - f3_6_t1);
-    let e3_4 = L::load(cpu, load(&a[520]));
-    let e3_3 = L::load(cpu, load(&a[519]));
     let p3_7 = L::load(cpu, load(&a[152]));
-    let adot3_7 = -(p3_7
-        * (e3_4.madd(f3_7_4, e3_3.madd(f3_7_3, e3_2.madd(f3_7_2, e3_1 * f3_7_1)))));
+    let ebar3_4 = L::load(cpu, load(&a[520]));
+    let ebar3_3 = L::load(cpu, load(&a[519]));
+    let adot3_7 = p3_7
+        * (ebar3_4
+            .madd(f3_7_4, ebar3_3.madd(f3_7_3, ebar3_2.madd(f3_7_2, ebar3_1 * f3_7_1))));
     store(&a[375], adot3_7.store());
     let f3_8_t1 = f3_1_t3 * f3_1_t7;
     let f3_9_2 = f3_1_t4.madd(f3_1_t6, w3_0 * f3_1_t4);
@@ -1142,12 +1148,16 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f3_8_2 = f3_8_t2 - f3_1_t14 - f3_8_t1 - wd3_3;
     let f3_8_3 = f3_6_t2 - wd3_2;
     let p3_8 = L::load(cpu, load(&a[153]));
-    let adot3_8 = -(p3_8
-        * (e3_4
+    let adot3_8 = p3_8
+        * (ebar3_4
             .madd(
                 f3_8_4,
-                e3_3.madd(f3_8_3, e3_2.madd(f3_8_2, (-e3_1).madd(f3_9_2, e3_0 * f3_8_0))),
-            )));
+                ebar3_3
+                    .madd(
+                        f3_8_3,
+                        ebar3_2.madd(f3_8_2, (-ebar3_1).madd(f3_9_2, ebar3_0 * f3_8_0)),
+                    ),
+            ));
     store(&a[376], adot3_8.store());
     let f3_9_t1 = L::load(cpu, load(&a[522]));
     let f3_9_0 = f3_9_t1 - f3_7_t3;
@@ -1155,17 +1165,22 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f3_9_3 = wd3_1 + f3_6_t3;
     let f3_9_4 = f3_5_t3 - wd3_0;
     let p3_9 = L::load(cpu, load(&a[154]));
-    let adot3_9 = -(p3_9
-        * (e3_4
+    let adot3_9 = p3_9
+        * (ebar3_4
             .madd(
                 f3_9_4,
-                e3_3.madd(f3_9_3, e3_2.madd(f3_9_2, e3_1.madd(f3_9_1, e3_0 * f3_9_0))),
-            )));
+                ebar3_3
+                    .madd(
+                        f3_9_3,
+                        ebar3_2.madd(f3_9_2, ebar3_1.madd(f3_9_1, ebar3_0 * f3_9_0)),
+                    ),
+            ));
     store(&a[377], adot3_9.store());
     let f3_10_2 = f3_1_t4.madd(f3_1_t7, w3_4 * f3_1_t4);
     let f3_10_3 = wd3_3 - f3_8_t2;
     let p3_10 = L::load(cpu, load(&a[155]));
-    let adot3_10 = -(p3_10 * (e3_4.madd(f3_7_2, e3_3.madd(f3_10_3, e3_2 * f3_10_2))));
+    let adot3_10 = p3_10
+        * (ebar3_4.madd(f3_7_2, ebar3_3.madd(f3_10_3, ebar3_2 * f3_10_2)));
     store(&a[378], adot3_10.store());
     if let Some(u) = update {
         u.update(
@@ -1194,7 +1209,7 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a3_2 = L::load(cpu, load(&a[257]));
     let a3_1 = L::load(cpu, load(&a[256]));
     let a3_9 = L::load(cpu, load(&a[264]));
-    let n3345 = a3_9
+    let n3287 = a3_9
         .madd(
             f3_9_0,
             a3_8
@@ -1215,9 +1230,9 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[720], n3345.store());
+    store(&a[720], n3287.store());
     let a3_7 = L::load(cpu, load(&a[262]));
-    let n3346 = a3_9
+    let n3288 = a3_9
         .madd(
             f3_9_1,
             (-a3_8)
@@ -1242,9 +1257,9 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[721], n3346.store());
+    store(&a[721], n3288.store());
     let a3_10 = L::load(cpu, load(&a[265]));
-    let n3355 = a3_10
+    let n3297 = a3_10
         .madd(
             f3_10_2,
             a3_9
@@ -1273,13 +1288,13 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[722], n3355.store());
-    let n3356 = a3_10.madd(f3_10_3, a3_9.madd(f3_9_3, a3_8.madd(f3_8_3, a3_7 * f3_7_3)));
-    store(&a[723], n3356.store());
-    let n3357 = a3_10.madd(f3_7_2, a3_9.madd(f3_9_4, a3_8.madd(f3_8_4, a3_7 * f3_7_4)));
-    store(&a[724], n3357.store());
+    store(&a[722], n3297.store());
+    let n3298 = a3_10.madd(f3_10_3, a3_9.madd(f3_9_3, a3_8.madd(f3_8_3, a3_7 * f3_7_3)));
+    store(&a[723], n3298.store());
+    let n3299 = a3_10.madd(f3_7_2, a3_9.madd(f3_9_4, a3_8.madd(f3_8_4, a3_7 * f3_7_4)));
+    store(&a[724], n3299.store());
 }
-/// Task 10 `cols_4`: 331 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 4's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 10 `cols_4`: 321 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 4's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_10(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1346,12 +1361,12 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f4_1_2 = f4_1_t16 - f4_1_t17;
     let wd4_0 = L::load(cpu, load(&a[556]));
     let f4_1_0 = wd4_0 + f4_1_t13;
-    let e4_1 = L::load(cpu, load(&a[561]));
-    let adot4_1_t1 = e4_1 * f4_1_1;
-    let e4_2 = L::load(cpu, load(&a[562]));
-    let e4_0 = L::load(cpu, load(&a[560]));
+    let ebar4_1 = L::load(cpu, load(&a[561]));
+    let adot4_1_t1 = ebar4_1 * f4_1_1;
     let p4_1 = L::load(cpu, load(&a[162]));
-    let adot4_1 = -(p4_1 * (e4_2.madd(f4_1_2, e4_0.madd(f4_1_0, adot4_1_t1))));
+    let ebar4_2 = L::load(cpu, load(&a[562]));
+    let ebar4_0 = L::load(cpu, load(&a[560]));
+    let adot4_1 = p4_1 * (ebar4_2.madd(f4_1_2, ebar4_0.madd(f4_1_0, adot4_1_t1)));
     store(&a[385], adot4_1.store());
     let f4_2_t1 = w4_1 * f4_1_t1;
     let f4_2_0 = f4_1_t11 - f4_1_t12;
@@ -1359,14 +1374,14 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let wd4_1 = L::load(cpu, load(&a[557]));
     let f4_2_1 = wd4_1 + (f4_1_t14 - f4_1_t15);
     let p4_2 = L::load(cpu, load(&a[163]));
-    let adot4_2 = -(p4_2 * (e4_2.madd(f4_2_2, e4_1.madd(f4_2_1, e4_0 * f4_2_0))));
+    let adot4_2 = p4_2 * (ebar4_2.madd(f4_2_2, ebar4_1.madd(f4_2_1, ebar4_0 * f4_2_0)));
     store(&a[386], adot4_2.store());
     let f4_3_t1 = w4_2 * f4_1_t2;
     let f4_3_0 = f4_1_t12 + f4_3_t1;
     let wd4_2 = L::load(cpu, load(&a[555]));
     let f4_3_2 = wd4_2 + (f4_1_t16 + f4_1_t17);
     let p4_3 = L::load(cpu, load(&a[164]));
-    let adot4_3 = -(p4_3 * (e4_2.madd(f4_3_2, e4_0.madd(f4_3_0, -adot4_1_t1))));
+    let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, ebar4_0.madd(f4_3_0, -adot4_1_t1)));
     store(&a[387], adot4_3.store());
     let f4_4_t1 = w4_1 * f4_1_t2;
     let f4_4_t2 = w4_0 * f4_1_t1;
@@ -1378,7 +1393,7 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f4_4_0 = wd4_1 + (f4_4_t3 + (f4_1_t14 - f4_4_t6));
     let f4_4_1 = wd4_0 + (f4_3_t1 + (L::c(cpu, 2.0).madd(f4_1_t12, f4_1_t11)));
     let p4_4 = L::load(cpu, load(&a[165]));
-    let adot4_4 = -(p4_4 * (e4_2.madd(f4_4_2, e4_1.madd(f4_4_1, e4_0 * f4_4_0))));
+    let adot4_4 = p4_4 * (ebar4_2.madd(f4_4_2, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
     store(&a[388], adot4_4.store());
     let f4_5_t1 = w4_2 * f4_1_t3;
     let f4_5_t2 = f4_1_t3 * f4_1_t8;
@@ -1387,14 +1402,14 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f4_5_0 = wd4_2 + (f4_2_t1 + (f4_1_t16 + f4_5_t3));
     let f4_5_2 = wd4_0 + (f4_1_t13 + (f4_5_t2 - f4_3_t1));
     let p4_5 = L::load(cpu, load(&a[166]));
-    let adot4_5 = -(p4_5 * (e4_2.madd(f4_5_2, e4_1.madd(f4_5_1, e4_0 * f4_5_0))));
+    let adot4_5 = p4_5 * (ebar4_2.madd(f4_5_2, ebar4_1.madd(f4_5_1, ebar4_0 * f4_5_0)));
     store(&a[389], adot4_5.store());
     let f4_6_t1 = f4_1_t3 * f4_1_t7;
     let f4_6_0 = f4_6_t1 + (L::c(cpu, 2.0).madd(f4_4_t1, -f4_5_t1));
     let f4_6_1 = wd4_2 + (f4_1_t16 - f4_2_t1);
     let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t14, wd4_1);
     let p4_6 = L::load(cpu, load(&a[167]));
-    let adot4_6 = -(p4_6 * (e4_2.madd(f4_6_2, e4_1.madd(f4_6_1, e4_0 * f4_6_0))));
+    let adot4_6 = p4_6 * (ebar4_2.madd(f4_6_2, ebar4_1.madd(f4_6_1, ebar4_0 * f4_6_0)));
     store(&a[390], adot4_6.store());
     let f4_7_t1 = w4_2 * f4_1_t6;
     let f4_7_t2 = f4_1_t5 * f4_1_t8;
@@ -1418,24 +1433,24 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let wd4_t3 = L::load(cpu, load(&a[551]));
     let wd4_t1 = L::load(cpu, load(&a[549]));
     let f4_7_5 = f4_4_t6 + (wd4_t1 - wd4_t3);
-    let e4_5 = L::load(cpu, load(&a[565]));
-    let e4_4 = L::load(cpu, load(&a[564]));
-    let e4_3 = L::load(cpu, load(&a[563]));
     let p4_7 = L::load(cpu, load(&a[168]));
-    let adot4_7 = -(p4_7
-        * (e4_5
+    let ebar4_5 = L::load(cpu, load(&a[565]));
+    let ebar4_4 = L::load(cpu, load(&a[564]));
+    let ebar4_3 = L::load(cpu, load(&a[563]));
+    let adot4_7 = p4_7
+        * (ebar4_5
             .madd(
                 f4_7_5,
-                e4_4
+                ebar4_4
                     .madd(
                         f4_7_4,
-                        e4_3
+                        ebar4_3
                             .madd(
                                 f4_7_3,
-                                e4_2.madd(f4_7_2, e4_1.madd(f4_7_1, e4_0 * f4_7_0)),
+                                ebar4_2.madd(f4_7_2, ebar4_1.madd(f4_7_1, ebar4_0 * f4_7_0)),
                             ),
                     ),
-            )));
+            ));
     store(&a[391], adot4_7.store());
     let f4_8_t1 = w4_5 * f4_1_t2;
     let f4_8_1 = f4_7_t1 + f4_7_t4;
@@ -1453,20 +1468,20 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f4_8_3 = f4_2_t1 - f4_1_t16 + (wd3_1 - qddr4);
     let f4_8_5 = wd4_0 + (f4_1_t12 - f4_5_t2);
     let p4_8 = L::load(cpu, load(&a[169]));
-    let adot4_8 = -(p4_8
-        * (e4_5
+    let adot4_8 = p4_8
+        * (ebar4_5
             .madd(
                 f4_8_5,
-                e4_4
+                ebar4_4
                     .madd(
                         f4_8_4,
-                        e4_3
+                        ebar4_3
                             .madd(
                                 f4_8_3,
-                                e4_2.madd(f4_8_2, e4_1.madd(f4_8_1, e4_0 * f4_8_0)),
+                                ebar4_2.madd(f4_8_2, ebar4_1.madd(f4_8_1, ebar4_0 * f4_8_0)),
                             ),
                     ),
-            )));
+            ));
     store(&a[392], adot4_8.store());
     let f4_9_t1 = f4_7_t2 + f4_7_t5;
     let f4_9_5 = f4_4_t4 - (f4_4_t1 + f4_4_t5);
@@ -1479,20 +1494,21 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f4_9_3 = wd4_1 + (f4_1_t14 - f4_4_t3);
     let f4_9_4 = f4_3_t1 - f4_1_t11 - wd4_0;
     let p4_9 = L::load(cpu, load(&a[170]));
-    let adot4_9 = -(p4_9
-        * (e4_5
+    let adot4_9 = p4_9
+        * (ebar4_5
             .madd(
                 f4_9_5,
-                e4_4
+                ebar4_4
                     .madd(
                         f4_9_4,
-                        e4_3
+                        ebar4_3
                             .madd(
                                 f4_9_3,
-                                (-e4_2).madd(f4_9_t1, e4_1.madd(f4_9_1, e4_0 * f4_9_0)),
+                                (-ebar4_2)
+                                    .madd(f4_9_t1, ebar4_1.madd(f4_9_1, ebar4_0 * f4_9_0)),
                             ),
                     ),
-            )));
+            ));
     store(&a[393], adot4_9.store());
     let f4_10_0 = f4_1_t5.madd(f4_1_t9, w4_5 * f4_1_t5);
     let f4_10_1 = f4_1_t6.madd(f4_1_t10, w4_3 * f4_1_t6);
@@ -1500,16 +1516,16 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f4_10_4 = wd4_4 + (f4_7_t7 + (f4_1_t21 + f4_7_t10 - f4_7_t11));
     let f4_10_5 = wd4_5 + (f4_7_t8 + f4_7_t9);
     let p4_10 = L::load(cpu, load(&a[171]));
-    let adot4_10 = -(p4_10
-        * (e4_5
+    let adot4_10 = p4_10
+        * (ebar4_5
             .madd(
                 f4_10_5,
-                e4_4
+                ebar4_4
                     .madd(
                         f4_10_4,
-                        e4_3.madd(f4_10_3, e4_1.madd(f4_10_1, e4_0 * f4_10_0)),
+                        ebar4_3.madd(f4_10_3, ebar4_1.madd(f4_10_1, ebar4_0 * f4_10_0)),
                     ),
-            )));
+            ));
     store(&a[394], adot4_10.store());
     if let Some(u) = update {
         u.update(
@@ -1539,7 +1555,7 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a4_2 = L::load(cpu, load(&a[273]));
     let a4_1 = L::load(cpu, load(&a[272]));
     let a4_9 = L::load(cpu, load(&a[280]));
-    let n3221 = (-a4_9)
+    let n3163 = (-a4_9)
         .madd(
             f4_9_t1,
             a4_8
@@ -1564,9 +1580,9 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[736], n3221.store());
+    store(&a[736], n3163.store());
     let a4_10 = L::load(cpu, load(&a[281]));
-    let n3230 = a4_10
+    let n3172 = a4_10
         .madd(
             f4_10_0,
             a4_9
@@ -1595,8 +1611,8 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[737], n3230.store());
-    let n3231 = a4_10
+    store(&a[737], n3172.store());
+    let n3173 = a4_10
         .madd(
             f4_10_1,
             a4_9
@@ -1625,15 +1641,15 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[738], n3231.store());
-    let n3232 = a4_10.madd(f4_10_3, a4_9.madd(f4_9_3, a4_8.madd(f4_8_3, a4_7 * f4_7_3)));
-    store(&a[739], n3232.store());
-    let n3233 = a4_10.madd(f4_10_4, a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, a4_7 * f4_7_4)));
-    store(&a[740], n3233.store());
+    store(&a[738], n3173.store());
+    let n3174 = a4_10.madd(f4_10_3, a4_9.madd(f4_9_3, a4_8.madd(f4_8_3, a4_7 * f4_7_3)));
+    store(&a[739], n3174.store());
+    let n3175 = a4_10.madd(f4_10_4, a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, a4_7 * f4_7_4)));
+    store(&a[740], n3175.store());
     let F4_t1 = a4_10.madd(f4_10_5, a4_9.madd(f4_9_5, a4_8.madd(f4_8_5, a4_7 * f4_7_5)));
     store(&a[741], F4_t1.store());
 }
-/// Task 11 `cols_5`: 299 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 5's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 11 `cols_5`: 289 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 5's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_11(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1691,25 +1707,25 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f5_1_2 = f5_1_t13 - f5_1_t14;
     let wd5_0 = L::load(cpu, load(&a[602]));
     let f5_1_0 = wd5_0 - (f5_1_t9 + f5_1_t10);
-    let e5_2 = L::load(cpu, load(&a[608]));
-    let e5_1 = L::load(cpu, load(&a[607]));
-    let e5_0 = L::load(cpu, load(&a[606]));
     let p5_1 = L::load(cpu, load(&a[178]));
-    let adot5_1 = -(p5_1 * (e5_2.madd(f5_1_2, e5_1.madd(f5_1_1, e5_0 * f5_1_0))));
+    let ebar5_2 = L::load(cpu, load(&a[608]));
+    let ebar5_1 = L::load(cpu, load(&a[607]));
+    let ebar5_0 = L::load(cpu, load(&a[606]));
+    let adot5_1 = p5_1 * (ebar5_2.madd(f5_1_2, ebar5_1.madd(f5_1_1, ebar5_0 * f5_1_0)));
     store(&a[401], adot5_1.store());
     let f5_2_0 = f5_1_t10 - f5_1_t9;
     let f5_2_2 = f5_1_t14 - f5_1_t13;
     let wd5_1 = L::load(cpu, load(&a[603]));
     let f5_2_1 = wd5_1 + (f5_1_t11 + f5_1_t12);
     let p5_2 = L::load(cpu, load(&a[179]));
-    let adot5_2 = -(p5_2 * (e5_2.madd(f5_2_2, e5_1.madd(f5_2_1, e5_0 * f5_2_0))));
+    let adot5_2 = p5_2 * (ebar5_2.madd(f5_2_2, ebar5_1.madd(f5_2_1, ebar5_0 * f5_2_0)));
     store(&a[402], adot5_2.store());
     let f5_3_0 = f5_1_t9 - f5_1_t10;
     let f5_3_1 = f5_1_t12 - f5_1_t11;
     let wd5_2 = L::load(cpu, load(&a[601]));
     let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
     let p5_3 = L::load(cpu, load(&a[180]));
-    let adot5_3 = -(p5_3 * (e5_2.madd(f5_3_2, e5_1.madd(f5_3_1, e5_0 * f5_3_0))));
+    let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, ebar5_1.madd(f5_3_1, ebar5_0 * f5_3_0)));
     store(&a[403], adot5_3.store());
     let f5_4_t1 = w5_t5 * f5_1_t2;
     let f5_4_t2 = w5_0 * f5_1_t1;
@@ -1718,7 +1734,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f5_4_0 = wd5_1 + (f5_1_t12 - f5_1_t20);
     let f5_4_1 = (-L::c(cpu, 2.0)).madd(f5_1_t10, wd5_0);
     let p5_4 = L::load(cpu, load(&a[181]));
-    let adot5_4 = -(p5_4 * (e5_2.madd(f5_4_2, e5_1.madd(f5_4_1, e5_0 * f5_4_0))));
+    let adot5_4 = p5_4 * (ebar5_2.madd(f5_4_2, ebar5_1.madd(f5_4_1, ebar5_0 * f5_4_0)));
     store(&a[404], adot5_4.store());
     let f5_5_t1 = f5_1_t1 * f5_1_t7;
     let f5_5_t2 = L::c(cpu, 2.0) * (w5_2 * f5_1_t3);
@@ -1727,7 +1743,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t14, wd5_2);
     let f5_5_2 = wd5_0 - f5_5_t3;
     let p5_5 = L::load(cpu, load(&a[182]));
-    let adot5_5 = -(p5_5 * (e5_2.madd(f5_5_2, e5_1.madd(f5_5_1, e5_0 * f5_5_0))));
+    let adot5_5 = p5_5 * (ebar5_2.madd(f5_5_2, ebar5_1.madd(f5_5_1, ebar5_0 * f5_5_0)));
     store(&a[405], adot5_5.store());
     let f5_6_t1 = f5_1_t2 * f5_1_t7;
     let f5_6_0 = L::c(cpu, -2.0).madd(f5_4_t1, -f5_5_t2);
@@ -1736,7 +1752,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f5_6_1 = wd5_2 + (f5_6_t1 + (f5_1_t14 + f5_6_t2));
     let f5_6_2 = wd5_1 + (f5_1_t20 + (f5_1_t12 + f5_6_t3));
     let p5_6 = L::load(cpu, load(&a[183]));
-    let adot5_6 = -(p5_6 * (e5_2.madd(f5_6_2, e5_1.madd(f5_6_1, e5_0 * f5_6_0))));
+    let adot5_6 = p5_6 * (ebar5_2.madd(f5_6_2, ebar5_1.madd(f5_6_1, ebar5_0 * f5_6_0)));
     store(&a[406], adot5_6.store());
     let f5_7_t1 = w5_4 * f5_1_t1;
     let f5_7_t2 = f5_1_t2 * f5_1_t8;
@@ -1755,16 +1771,20 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f5_7_4 = wd5_2 + (f5_1_t14 - f5_6_t1);
     let f5_7_t7 = L::load(cpu, load(&a[613]));
     let f5_7_5 = f5_1_t20 - f5_1_t12 + f5_7_t7;
-    let e5_5 = L::load(cpu, load(&a[611]));
-    let e5_4 = L::load(cpu, load(&a[610]));
-    let e5_3 = L::load(cpu, load(&a[609]));
     let p5_7 = L::load(cpu, load(&a[184]));
-    let adot5_7 = -(p5_7
-        * (e5_5
+    let ebar5_5 = L::load(cpu, load(&a[611]));
+    let ebar5_4 = L::load(cpu, load(&a[610]));
+    let ebar5_3 = L::load(cpu, load(&a[609]));
+    let adot5_7 = p5_7
+        * (ebar5_5
             .madd(
                 f5_7_5,
-                e5_4.madd(f5_7_4, e5_3.madd(f5_7_3, e5_2.madd(f5_7_2, e5_1 * f5_7_1))),
-            )));
+                ebar5_4
+                    .madd(
+                        f5_7_4,
+                        ebar5_3.madd(f5_7_3, ebar5_2.madd(f5_7_2, ebar5_1 * f5_7_1)),
+                    ),
+            ));
     store(&a[407], adot5_7.store());
     let f5_8_t1 = f5_1_t3 * w6_5;
     let f5_9_2 = f5_1_t4.madd(f5_1_t7, w5_0 * f5_1_t4);
@@ -1778,20 +1798,21 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f5_8_2 = f5_8_t3 - f5_1_t15 + f5_8_t4 - f5_8_t1 - wd5_3;
     let f5_8_t5 = wd5_2 + f5_6_t2;
     let p5_8 = L::load(cpu, load(&a[185]));
-    let adot5_8 = -(p5_8
-        * (e5_5
+    let adot5_8 = p5_8
+        * (ebar5_5
             .madd(
                 f5_4_1,
-                e5_4
+                ebar5_4
                     .madd(
                         f5_8_4,
-                        (-e5_3)
+                        (-ebar5_3)
                             .madd(
                                 f5_8_t5,
-                                e5_2.madd(f5_8_2, (-e5_1).madd(f5_9_2, e5_0 * f5_8_0)),
+                                ebar5_2
+                                    .madd(f5_8_2, (-ebar5_1).madd(f5_9_2, ebar5_0 * f5_8_0)),
                             ),
                     ),
-            )));
+            ));
     store(&a[408], adot5_8.store());
     let f5_9_5 = f5_5_t1 + (f5_4_t3 - f5_4_t2);
     let f5_10_4 = wd5_4 + (f5_7_t3 + (L::c(cpu, 2.0).madd(f5_1_t17, f5_7_t6)));
@@ -1801,36 +1822,37 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let wd5_t1 = L::load(cpu, load(&a[597]));
     let f5_9_4 = f5_5_t3 + (wd5_t1 - wd5_t5);
     let p5_9 = L::load(cpu, load(&a[186]));
-    let adot5_9 = -(p5_9
-        * (e5_5
+    let adot5_9 = p5_9
+        * (ebar5_5
             .madd(
                 f5_9_5,
-                e5_4
+                ebar5_4
                     .madd(
                         f5_9_4,
-                        e5_3
+                        ebar5_3
                             .madd(
                                 f5_9_3,
-                                e5_2.madd(f5_9_2, (-e5_0).madd(f5_10_4, e5_1 * f5_9_1)),
+                                ebar5_2
+                                    .madd(f5_9_2, (-ebar5_0).madd(f5_10_4, ebar5_1 * f5_9_1)),
                             ),
                     ),
-            )));
+            ));
     store(&a[409], adot5_9.store());
     let f5_10_1 = f5_1_t6.madd(f5_1_t8, w5_3 * f5_1_t6);
     let f5_10_2 = f5_1_t4.madd(w6_5, w5_4 * f5_1_t4);
     let f5_10_3 = wd5_3 + (L::c(cpu, -2.0).madd(f5_1_t16, -f5_8_t4));
     let f5_10_5 = wd5_5 + (f5_7_t1 + (f5_8_t2 + (f5_1_t18 + f5_7_t4)));
     let p5_10 = L::load(cpu, load(&a[187]));
-    let adot5_10 = -(p5_10
-        * (e5_5
+    let adot5_10 = p5_10
+        * (ebar5_5
             .madd(
                 f5_10_5,
-                e5_4
+                ebar5_4
                     .madd(
                         f5_10_4,
-                        e5_3.madd(f5_10_3, e5_2.madd(f5_10_2, e5_1 * f5_10_1)),
+                        ebar5_3.madd(f5_10_3, ebar5_2.madd(f5_10_2, ebar5_1 * f5_10_1)),
                     ),
-            )));
+            ));
     store(&a[410], adot5_10.store());
     if let Some(u) = update {
         u.update(
@@ -1859,7 +1881,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a5_2 = L::load(cpu, load(&a[289]));
     let a5_1 = L::load(cpu, load(&a[288]));
     let a5_9 = L::load(cpu, load(&a[296]));
-    let n3117 = (-a5_9)
+    let n3059 = (-a5_9)
         .madd(
             f5_10_4,
             a5_8
@@ -1880,10 +1902,10 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[752], n3117.store());
+    store(&a[752], n3059.store());
     let a5_7 = L::load(cpu, load(&a[294]));
     let a5_10 = L::load(cpu, load(&a[297]));
-    let n3128 = a5_10
+    let n3070 = a5_10
         .madd(
             f5_10_1,
             a5_9
@@ -1912,8 +1934,8 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[753], n3128.store());
-    let n3129 = a5_10
+    store(&a[753], n3070.store());
+    let n3071 = a5_10
         .madd(
             f5_10_2,
             a5_9
@@ -1942,16 +1964,16 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[754], n3129.store());
-    let n3130 = a5_10
+    store(&a[754], n3071.store());
+    let n3072 = a5_10
         .madd(f5_10_3, a5_9.madd(f5_9_3, (-a5_8).madd(f5_8_t5, a5_7 * f5_7_3)));
-    store(&a[755], n3130.store());
-    let n3131 = a5_10.madd(f5_10_4, a5_9.madd(f5_9_4, a5_8.madd(f5_8_4, a5_7 * f5_7_4)));
-    store(&a[756], n3131.store());
-    let n3132 = a5_10.madd(f5_10_5, a5_9.madd(f5_9_5, a5_8.madd(f5_4_1, a5_7 * f5_7_5)));
-    store(&a[757], n3132.store());
+    store(&a[755], n3072.store());
+    let n3073 = a5_10.madd(f5_10_4, a5_9.madd(f5_9_4, a5_8.madd(f5_8_4, a5_7 * f5_7_4)));
+    store(&a[756], n3073.store());
+    let n3074 = a5_10.madd(f5_10_5, a5_9.madd(f5_9_5, a5_8.madd(f5_4_1, a5_7 * f5_7_5)));
+    store(&a[757], n3074.store());
 }
-/// Task 12 `cols_6`: 293 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 6's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 12 `cols_6`: 283 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 6's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_12(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2006,26 +2028,26 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f6_1_2 = f6_1_t13 - f6_1_t14;
     let wd6_0 = L::load(cpu, load(&a[644]));
     let f6_1_0 = wd6_0 + (f6_1_t10 - f6_1_t9);
-    let e6_1 = L::load(cpu, load(&a[649]));
-    let adot6_1_t1 = e6_1 * f6_1_1;
-    let e6_2 = L::load(cpu, load(&a[650]));
-    let e6_0 = L::load(cpu, load(&a[648]));
+    let ebar6_1 = L::load(cpu, load(&a[649]));
+    let adot6_1_t1 = ebar6_1 * f6_1_1;
     let p6_1 = L::load(cpu, load(&a[194]));
-    let adot6_1 = -(p6_1 * (e6_2.madd(f6_1_2, e6_0.madd(f6_1_0, adot6_1_t1))));
+    let ebar6_2 = L::load(cpu, load(&a[650]));
+    let ebar6_0 = L::load(cpu, load(&a[648]));
+    let adot6_1 = p6_1 * (ebar6_2.madd(f6_1_2, ebar6_0.madd(f6_1_0, adot6_1_t1)));
     store(&a[417], adot6_1.store());
     let f6_2_t1 = w6_1 * f6_1_t1;
     let f6_3_0 = f6_1_t9 + f6_1_t10;
     let f6_2_2 = f6_1_t14 + f6_2_t1;
     let wd6_1 = L::load(cpu, load(&a[645]));
     let f6_2_1 = wd6_1 + (f6_1_t11 - f6_1_t12);
-    let adot6_2_t1 = e6_0 * f6_3_0;
+    let adot6_2_t1 = ebar6_0 * f6_3_0;
     let p6_2 = L::load(cpu, load(&a[195]));
-    let adot6_2 = -(p6_2 * (e6_2.madd(f6_2_2, e6_1.madd(f6_2_1, -adot6_2_t1))));
+    let adot6_2 = p6_2 * (ebar6_2.madd(f6_2_2, ebar6_1.madd(f6_2_1, -adot6_2_t1)));
     store(&a[418], adot6_2.store());
     let wd6_2 = L::load(cpu, load(&a[643]));
     let f6_3_2 = wd6_2 + (f6_1_t13 + f6_1_t14);
     let p6_3 = L::load(cpu, load(&a[196]));
-    let adot6_3 = -(p6_3 * (e6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1)));
+    let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1));
     store(&a[419], adot6_3.store());
     let f6_4_t1 = w6_1 * f6_1_t2;
     let f6_4_t2 = w6_0 * f6_1_t1;
@@ -2036,7 +2058,7 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f6_4_0 = wd6_1 - f6_4_t5;
     let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t10, wd6_0);
     let p6_4 = L::load(cpu, load(&a[197]));
-    let adot6_4 = -(p6_4 * (e6_2.madd(f6_4_2, e6_1.madd(f6_4_1, e6_0 * f6_4_0))));
+    let adot6_4 = p6_4 * (ebar6_2.madd(f6_4_2, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
     store(&a[420], adot6_4.store());
     let f6_5_t1 = f6_1_t3 * f6_1_t7;
     let f6_5_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t3);
@@ -2046,13 +2068,13 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f6_5_0 = wd6_2 + (f6_2_t1 + (f6_1_t13 + f6_5_t3));
     let f6_5_2 = wd6_0 + (f6_5_t1 + (f6_1_t10 - f6_5_t4));
     let p6_5 = L::load(cpu, load(&a[198]));
-    let adot6_5 = -(p6_5 * (e6_2.madd(f6_5_2, e6_1.madd(f6_5_1, e6_0 * f6_5_0))));
+    let adot6_5 = p6_5 * (ebar6_2.madd(f6_5_2, ebar6_1.madd(f6_5_1, ebar6_0 * f6_5_0)));
     store(&a[421], adot6_5.store());
     let f6_6_0 = L::c(cpu, 2.0).madd(f6_4_t1, -f6_5_t2);
     let f6_6_1 = wd6_2 + (f6_1_t13 - f6_2_t1);
     let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t11, wd6_1);
     let p6_6 = L::load(cpu, load(&a[199]));
-    let adot6_6 = -(p6_6 * (e6_2.madd(f6_6_2, e6_1.madd(f6_6_1, e6_0 * f6_6_0))));
+    let adot6_6 = p6_6 * (ebar6_2.madd(f6_6_2, ebar6_1.madd(f6_6_1, ebar6_0 * f6_6_0)));
     store(&a[422], adot6_6.store());
     let f6_7_t1 = w5_4 * f6_1_t1;
     let f6_7_t2 = f6_1_t2 * f6_1_t8;
@@ -2072,24 +2094,24 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f6_7_4 = wd6_2 + f6_5_t3;
     let f6_7_t9 = L::load(cpu, load(&a[655]));
     let f6_7_5 = f6_4_t5 + f6_7_t9;
-    let e6_5 = L::load(cpu, load(&a[653]));
-    let e6_4 = L::load(cpu, load(&a[652]));
-    let e6_3 = L::load(cpu, load(&a[651]));
     let p6_7 = L::load(cpu, load(&a[200]));
-    let adot6_7 = -(p6_7
-        * (e6_5
+    let ebar6_5 = L::load(cpu, load(&a[653]));
+    let ebar6_4 = L::load(cpu, load(&a[652]));
+    let ebar6_3 = L::load(cpu, load(&a[651]));
+    let adot6_7 = p6_7
+        * (ebar6_5
             .madd(
                 f6_7_5,
-                e6_4
+                ebar6_4
                     .madd(
                         f6_7_4,
-                        e6_3
+                        ebar6_3
                             .madd(
                                 f6_7_3,
-                                e6_2.madd(f6_7_2, e6_1.madd(f6_7_1, e6_0 * f6_7_0)),
+                                ebar6_2.madd(f6_7_2, ebar6_1.madd(f6_7_1, ebar6_0 * f6_7_0)),
                             ),
                     ),
-            )));
+            ));
     store(&a[423], adot6_7.store());
     let f6_8_t1 = w6_5 * f6_1_t2;
     let f6_8_4 = L::c(cpu, -2.0).madd(f6_4_t2, -f6_5_t2);
@@ -2103,12 +2125,16 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f6_8_3 = f6_2_t1 - f6_1_t13 - wd6_2;
     let f6_8_5 = wd6_0 + (f6_1_t10 - f6_5_t1);
     let p6_8 = L::load(cpu, load(&a[201]));
-    let adot6_8 = -(p6_8
-        * (e6_5
+    let adot6_8 = p6_8
+        * (ebar6_5
             .madd(
                 f6_8_5,
-                e6_4.madd(f6_8_4, e6_3.madd(f6_8_3, e6_2.madd(f6_8_2, e6_0 * f6_8_0))),
-            )));
+                ebar6_4
+                    .madd(
+                        f6_8_4,
+                        ebar6_3.madd(f6_8_3, ebar6_2.madd(f6_8_2, ebar6_0 * f6_8_0)),
+                    ),
+            ));
     store(&a[424], adot6_8.store());
     let f6_9_5 = f6_4_t3 - (f6_4_t1 + f6_4_t4);
     let f6_9_0 = f6_7_t8 - f6_7_t7 - f6_7_t1 - f6_7_t3 - wd6_4;
@@ -2116,32 +2142,37 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f6_9_1 = wd6_3 + (f6_8_t1 + (L::c(cpu, 2.0).madd(f6_1_t16, f6_1_t15 - f6_8_t2)));
     let f6_9_4 = f6_5_t4 - wd6_0;
     let p6_9 = L::load(cpu, load(&a[202]));
-    let adot6_9 = -(p6_9
-        * (e6_5
+    let adot6_9 = p6_9
+        * (ebar6_5
             .madd(
                 f6_9_5,
-                e6_4
+                ebar6_4
                     .madd(
                         f6_9_4,
-                        e6_3
+                        ebar6_3
                             .madd(
                                 f6_6_2,
-                                (-e6_2).madd(f6_7_0, e6_1.madd(f6_9_1, e6_0 * f6_9_0)),
+                                (-ebar6_2)
+                                    .madd(f6_7_0, ebar6_1.madd(f6_9_1, ebar6_0 * f6_9_0)),
                             ),
                     ),
-            )));
+            ));
     store(&a[425], adot6_9.store());
     let f6_10_0 = w5_4.madd(f6_1_t5, w6_5 * f6_1_t5);
     let f6_10_1 = f6_1_t6.madd(f6_1_t8, w6_3 * f6_1_t6);
     let f6_10_4 = wd6_4 + (f6_7_t3 + (f6_1_t17 + f6_7_t6 - f6_7_t8));
     let f6_10_5 = f6_7_t4 + f6_7_t5 - wd5_4;
     let p6_10 = L::load(cpu, load(&a[203]));
-    let adot6_10 = -(p6_10
-        * (e6_5
+    let adot6_10 = p6_10
+        * (ebar6_5
             .madd(
                 f6_10_5,
-                e6_4.madd(f6_10_4, e6_3.madd(f6_9_1, e6_1.madd(f6_10_1, e6_0 * f6_10_0))),
-            )));
+                ebar6_4
+                    .madd(
+                        f6_10_4,
+                        ebar6_3.madd(f6_9_1, ebar6_1.madd(f6_10_1, ebar6_0 * f6_10_0)),
+                    ),
+            ));
     store(&a[426], adot6_10.store());
     if let Some(u) = update {
         u.update(
@@ -2171,7 +2202,7 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a6_2 = L::load(cpu, load(&a[305]));
     let a6_1 = L::load(cpu, load(&a[304]));
     let a6_9 = L::load(cpu, load(&a[312]));
-    let n3007 = (-a6_9)
+    let n2949 = (-a6_9)
         .madd(
             f6_7_0,
             a6_8
@@ -2196,9 +2227,9 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[768], n3007.store());
+    store(&a[768], n2949.store());
     let a6_10 = L::load(cpu, load(&a[313]));
-    let n3016 = a6_10
+    let n2958 = a6_10
         .madd(
             f6_10_0,
             a6_9
@@ -2227,8 +2258,8 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[769], n3016.store());
-    let n3017 = a6_10
+    store(&a[769], n2958.store());
+    let n2959 = a6_10
         .madd(
             f6_10_1,
             a6_9
@@ -2253,15 +2284,15 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[770], n3017.store());
-    let n3018 = a6_10.madd(f6_9_1, a6_9.madd(f6_6_2, a6_8.madd(f6_8_3, a6_7 * f6_7_3)));
-    store(&a[771], n3018.store());
-    let n3019 = a6_10.madd(f6_10_4, a6_9.madd(f6_9_4, a6_8.madd(f6_8_4, a6_7 * f6_7_4)));
-    store(&a[772], n3019.store());
-    let n3020 = a6_10.madd(f6_10_5, a6_9.madd(f6_9_5, a6_8.madd(f6_8_5, a6_7 * f6_7_5)));
-    store(&a[773], n3020.store());
+    store(&a[770], n2959.store());
+    let n2960 = a6_10.madd(f6_9_1, a6_9.madd(f6_6_2, a6_8.madd(f6_8_3, a6_7 * f6_7_3)));
+    store(&a[771], n2960.store());
+    let n2961 = a6_10.madd(f6_10_4, a6_9.madd(f6_9_4, a6_8.madd(f6_8_4, a6_7 * f6_7_4)));
+    store(&a[772], n2961.store());
+    let n2962 = a6_10.madd(f6_10_5, a6_9.madd(f6_9_5, a6_8.madd(f6_8_5, a6_7 * f6_7_5)));
+    store(&a[773], n2962.store());
 }
-/// Task 13 `cols_7`: 306 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 7's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 13 `cols_7`: 296 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 7's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_13(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2334,26 +2365,26 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f7_1_2 = f7_1_t14 - f7_1_t15;
     let wd7_0 = L::load(cpu, load(&a[693]));
     let f7_1_0 = wd7_0 + (f7_1_t11 - f7_1_t10);
-    let e7_1 = L::load(cpu, load(&a[697]));
-    let adot7_1_t1 = e7_1 * f7_1_1;
-    let e7_2 = L::load(cpu, load(&a[698]));
-    let e7_0 = L::load(cpu, load(&a[696]));
+    let ebar7_1 = L::load(cpu, load(&a[697]));
+    let adot7_1_t1 = ebar7_1 * f7_1_1;
     let p7_1 = L::load(cpu, load(&a[210]));
-    let adot7_1 = -(p7_1 * (e7_2.madd(f7_1_2, e7_0.madd(f7_1_0, adot7_1_t1))));
+    let ebar7_2 = L::load(cpu, load(&a[698]));
+    let ebar7_0 = L::load(cpu, load(&a[696]));
+    let adot7_1 = p7_1 * (ebar7_2.madd(f7_1_2, ebar7_0.madd(f7_1_0, adot7_1_t1)));
     store(&a[433], adot7_1.store());
     let f7_2_t1 = w7_1 * f7_1_t1;
     let f7_3_0 = f7_1_t10 + f7_1_t11;
     let f7_2_2 = f7_1_t15 + f7_2_t1;
     let wd7_1 = L::load(cpu, load(&a[694]));
     let f7_2_1 = wd7_1 + (f7_1_t12 - f7_1_t13);
-    let adot7_2_t1 = e7_0 * f7_3_0;
+    let adot7_2_t1 = ebar7_0 * f7_3_0;
     let p7_2 = L::load(cpu, load(&a[211]));
-    let adot7_2 = -(p7_2 * (e7_2.madd(f7_2_2, e7_1.madd(f7_2_1, -adot7_2_t1))));
+    let adot7_2 = p7_2 * (ebar7_2.madd(f7_2_2, ebar7_1.madd(f7_2_1, -adot7_2_t1)));
     store(&a[434], adot7_2.store());
     let wd7_2 = L::load(cpu, load(&a[692]));
     let f7_3_2 = wd7_2 + (f7_1_t14 + f7_1_t15);
     let p7_3 = L::load(cpu, load(&a[212]));
-    let adot7_3 = -(p7_3 * (e7_2.madd(f7_3_2, adot7_2_t1 - adot7_1_t1)));
+    let adot7_3 = p7_3 * (ebar7_2.madd(f7_3_2, adot7_2_t1 - adot7_1_t1));
     store(&a[435], adot7_3.store());
     let f7_4_t1 = w7_1 * f7_1_t2;
     let f7_4_t2 = w7_0 * f7_1_t1;
@@ -2364,7 +2395,7 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f7_4_0 = wd7_1 - f7_4_t5;
     let f7_4_1 = L::c(cpu, 2.0).madd(f7_1_t11, wd7_0);
     let p7_4 = L::load(cpu, load(&a[213]));
-    let adot7_4 = -(p7_4 * (e7_2.madd(f7_4_2, e7_1.madd(f7_4_1, e7_0 * f7_4_0))));
+    let adot7_4 = p7_4 * (ebar7_2.madd(f7_4_2, ebar7_1.madd(f7_4_1, ebar7_0 * f7_4_0)));
     store(&a[436], adot7_4.store());
     let f7_5_t1 = f7_1_t3 * f7_1_t7;
     let f7_5_t2 = L::c(cpu, 2.0) * (w7_2 * f7_1_t3);
@@ -2374,13 +2405,13 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f7_5_0 = wd7_2 + (f7_2_t1 + (f7_1_t14 + f7_5_t3));
     let f7_5_2 = wd7_0 + (f7_5_t1 + (f7_1_t11 - f7_5_t4));
     let p7_5 = L::load(cpu, load(&a[214]));
-    let adot7_5 = -(p7_5 * (e7_2.madd(f7_5_2, e7_1.madd(f7_5_1, e7_0 * f7_5_0))));
+    let adot7_5 = p7_5 * (ebar7_2.madd(f7_5_2, ebar7_1.madd(f7_5_1, ebar7_0 * f7_5_0)));
     store(&a[437], adot7_5.store());
     let f7_6_0 = L::c(cpu, 2.0).madd(f7_4_t1, -f7_5_t2);
     let f7_6_1 = wd7_2 + (f7_1_t14 - f7_2_t1);
     let f7_6_2 = L::c(cpu, 2.0).madd(f7_1_t12, wd7_1);
     let p7_6 = L::load(cpu, load(&a[215]));
-    let adot7_6 = -(p7_6 * (e7_2.madd(f7_6_2, e7_1.madd(f7_6_1, e7_0 * f7_6_0))));
+    let adot7_6 = p7_6 * (ebar7_2.madd(f7_6_2, ebar7_1.madd(f7_6_1, ebar7_0 * f7_6_0)));
     store(&a[438], adot7_6.store());
     let f7_7_t1 = w7_4 * f7_1_t1;
     let f7_7_t2 = f7_1_t1 * f7_1_t8;
@@ -2398,24 +2429,24 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
     let wd7_t2 = L::load(cpu, load(&a[691]));
     let wd7_t1 = L::load(cpu, load(&a[690]));
     let f7_7_5 = f7_4_t5 + (wd7_t1 - wd7_t2);
-    let e7_5 = L::load(cpu, load(&a[701]));
-    let e7_4 = L::load(cpu, load(&a[700]));
-    let e7_3 = L::load(cpu, load(&a[699]));
     let p7_7 = L::load(cpu, load(&a[216]));
-    let adot7_7 = -(p7_7
-        * (e7_5
+    let ebar7_5 = L::load(cpu, load(&a[701]));
+    let ebar7_4 = L::load(cpu, load(&a[700]));
+    let ebar7_3 = L::load(cpu, load(&a[699]));
+    let adot7_7 = p7_7
+        * (ebar7_5
             .madd(
                 f7_7_5,
-                e7_4
+                ebar7_4
                     .madd(
                         f7_7_4,
-                        e7_3
+                        ebar7_3
                             .madd(
                                 f7_7_3,
-                                e7_2.madd(f7_7_2, e7_1.madd(f7_7_1, e7_0 * f7_7_0)),
+                                ebar7_2.madd(f7_7_2, ebar7_1.madd(f7_7_1, ebar7_0 * f7_7_0)),
                             ),
                     ),
-            )));
+            ));
     store(&a[439], adot7_7.store());
     let f7_8_t1 = w7_5 * f7_1_t2;
     let f7_8_t2 = f7_1_t3 * f7_1_t9;
@@ -2429,12 +2460,16 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f7_8_3 = f7_2_t1 - f7_1_t14 - wd7_2;
     let f7_8_5 = wd7_0 + (f7_1_t11 - f7_5_t1);
     let p7_8 = L::load(cpu, load(&a[217]));
-    let adot7_8 = -(p7_8
-        * (e7_5
+    let adot7_8 = p7_8
+        * (ebar7_5
             .madd(
                 f7_8_5,
-                e7_4.madd(f7_8_4, e7_3.madd(f7_8_3, e7_2.madd(f7_8_2, e7_0 * f7_8_0))),
-            )));
+                ebar7_4
+                    .madd(
+                        f7_8_4,
+                        ebar7_3.madd(f7_8_3, ebar7_2.madd(f7_8_2, ebar7_0 * f7_8_0)),
+                    ),
+            ));
     store(&a[440], adot7_8.store());
     let f7_9_5 = f7_4_t3 - (f7_4_t1 + f7_4_t4);
     let f7_9_t1 = L::c(cpu, 2.0) * f7_1_t18;
@@ -2442,20 +2477,21 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f7_9_1 = wd7_3 + (f7_8_t2 + (f7_8_t1 + (f7_1_t17 - f7_8_t3 + f7_9_t1)));
     let f7_9_4 = f7_5_t4 - wd7_0;
     let p7_9 = L::load(cpu, load(&a[218]));
-    let adot7_9 = -(p7_9
-        * (e7_5
+    let adot7_9 = p7_9
+        * (ebar7_5
             .madd(
                 f7_9_5,
-                e7_4
+                ebar7_4
                     .madd(
                         f7_9_4,
-                        e7_3
+                        ebar7_3
                             .madd(
                                 f7_6_2,
-                                (-e7_2).madd(f7_7_0, e7_1.madd(f7_9_1, e7_0 * f7_9_0)),
+                                (-ebar7_2)
+                                    .madd(f7_7_0, ebar7_1.madd(f7_9_1, ebar7_0 * f7_9_0)),
                             ),
                     ),
-            )));
+            ));
     store(&a[441], adot7_9.store());
     let f7_10_0 = f7_1_t5.madd(f7_1_t8, w7_5 * f7_1_t5);
     let f7_10_2 = f7_1_t4.madd(f7_1_t9, w7_4 * f7_1_t4);
@@ -2463,16 +2499,16 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f7_10_4 = f7_7_t5 - f7_7_t7 - wd7_t4;
     let f7_10_5 = f7_7_t4 - wd7_t3;
     let p7_10 = L::load(cpu, load(&a[219]));
-    let adot7_10 = -(p7_10
-        * (e7_5
+    let adot7_10 = p7_10
+        * (ebar7_5
             .madd(
                 f7_10_5,
-                e7_4
+                ebar7_4
                     .madd(
                         f7_10_4,
-                        e7_3.madd(f7_10_3, e7_2.madd(f7_10_2, e7_0 * f7_10_0)),
+                        ebar7_3.madd(f7_10_3, ebar7_2.madd(f7_10_2, ebar7_0 * f7_10_0)),
                     ),
-            )));
+            ));
     store(&a[442], adot7_10.store());
     if let Some(u) = update {
         u.update(
@@ -2634,28 +2670,28 @@ fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     let X7_00 = L::load(cpu, load(&a[657]));
     let F7_4 = L::load(cpu, load(&a[788]));
     let F6_t2 = X7_00 * F7_4;
-    let n3016 = L::load(cpu, load(&a[769]));
+    let n2958 = L::load(cpu, load(&a[769]));
     let F7_1 = L::load(cpu, load(&a[784]));
     let F7_0 = L::load(cpu, load(&a[785]));
-    let F6_0 = n3016 + ((-X7_02).madd(F7_1, X7_00 * F7_0));
+    let F6_0 = n2958 + ((-X7_02).madd(F7_1, X7_00 * F7_0));
     store(&a[800], F6_0.store());
-    let n3017 = L::load(cpu, load(&a[770]));
+    let n2959 = L::load(cpu, load(&a[770]));
     let F7_2 = L::load(cpu, load(&a[786]));
-    let F6_1 = n3017
+    let F6_1 = n2959
         - (L::c(cpu, 0.088).madd(F6_t2, L::c(cpu, 0.088).madd(F6_t1, F7_2)));
     store(&a[801], F6_1.store());
-    let n3007 = L::load(cpu, load(&a[768]));
+    let n2949 = L::load(cpu, load(&a[768]));
     let F7_5 = L::load(cpu, load(&a[789]));
-    let F6_2 = n3007 + ((-L::c(cpu, 0.088)).madd(F7_5, X7_00.madd(F7_1, X7_02 * F7_0)));
+    let F6_2 = n2949 + ((-L::c(cpu, 0.088)).madd(F7_5, X7_00.madd(F7_1, X7_02 * F7_0)));
     store(&a[802], F6_2.store());
-    let n3018 = L::load(cpu, load(&a[771]));
-    let F6_3 = n3018 + ((-X7_02).madd(F7_4, X7_00 * F7_3));
+    let n2960 = L::load(cpu, load(&a[771]));
+    let F6_3 = n2960 + ((-X7_02).madd(F7_4, X7_00 * F7_3));
     store(&a[803], F6_3.store());
-    let n3019 = L::load(cpu, load(&a[772]));
-    let F6_4 = n3019 - F7_5;
+    let n2961 = L::load(cpu, load(&a[772]));
+    let F6_4 = n2961 - F7_5;
     store(&a[804], F6_4.store());
-    let n3020 = L::load(cpu, load(&a[773]));
-    let F6_5 = n3020 + (F6_t1 + F6_t2);
+    let n2962 = L::load(cpu, load(&a[773]));
+    let F6_5 = n2962 + (F6_t1 + F6_t2);
     store(&a[805], F6_5.store());
     let s6 = L::load(cpu, load(&a[624]));
     let kd6 = L::load(cpu, load(&a[193]));
@@ -2677,31 +2713,31 @@ fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n3117 = L::load(cpu, load(&a[752]));
+    let n3059 = L::load(cpu, load(&a[752]));
     let F6_1 = L::load(cpu, load(&a[801]));
     let X6_02 = L::load(cpu, load(&a[614]));
     let F6_0 = L::load(cpu, load(&a[800]));
     let X6_00 = L::load(cpu, load(&a[615]));
-    let F5_0 = n3117 + ((-X6_02).madd(F6_1, X6_00 * F6_0));
+    let F5_0 = n3059 + ((-X6_02).madd(F6_1, X6_00 * F6_0));
     store(&a[816], F5_0.store());
-    let n3128 = L::load(cpu, load(&a[753]));
+    let n3070 = L::load(cpu, load(&a[753]));
     let F6_2 = L::load(cpu, load(&a[802]));
-    let F5_1 = n3128 - F6_2;
+    let F5_1 = n3070 - F6_2;
     store(&a[817], F5_1.store());
-    let n3129 = L::load(cpu, load(&a[754]));
-    let F5_2 = n3129 + (X6_00.madd(F6_1, X6_02 * F6_0));
+    let n3071 = L::load(cpu, load(&a[754]));
+    let F5_2 = n3071 + (X6_00.madd(F6_1, X6_02 * F6_0));
     store(&a[818], F5_2.store());
-    let n3130 = L::load(cpu, load(&a[755]));
+    let n3072 = L::load(cpu, load(&a[755]));
     let F6_4 = L::load(cpu, load(&a[804]));
     let F6_3 = L::load(cpu, load(&a[803]));
-    let F5_3 = n3130 + ((-X6_02).madd(F6_4, X6_00 * F6_3));
+    let F5_3 = n3072 + ((-X6_02).madd(F6_4, X6_00 * F6_3));
     store(&a[819], F5_3.store());
-    let n3131 = L::load(cpu, load(&a[756]));
+    let n3073 = L::load(cpu, load(&a[756]));
     let F6_5 = L::load(cpu, load(&a[805]));
-    let F5_4 = n3131 - F6_5;
+    let F5_4 = n3073 - F6_5;
     store(&a[820], F5_4.store());
-    let n3132 = L::load(cpu, load(&a[757]));
-    let F5_5 = n3132 + (X6_00.madd(F6_4, X6_02 * F6_3));
+    let n3074 = L::load(cpu, load(&a[757]));
+    let F5_5 = n3074 + (X6_00.madd(F6_4, X6_02 * F6_3));
     store(&a[821], F5_5.store());
     let s5 = L::load(cpu, load(&a[576]));
     let kd5 = L::load(cpu, load(&a[177]));
@@ -2733,24 +2769,24 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     let F4_t5 = sin_q5 * F5_4;
     let F4_t6 = F4_t2 + F4_t3;
     store(&a[832], F4_t6.store());
-    let n3230 = L::load(cpu, load(&a[737]));
+    let n3172 = L::load(cpu, load(&a[737]));
     let F5_1 = L::load(cpu, load(&a[817]));
     let F5_0 = L::load(cpu, load(&a[816]));
-    let F4_0 = n3230
+    let F4_0 = n3172
         + ((-L::c(cpu, 0.384))
             .madd(
                 F4_t3,
                 (-L::c(cpu, 0.384)).madd(F4_t2, (-sin_q5).madd(F5_1, X5_00 * F5_0)),
             ));
     store(&a[833], F4_0.store());
-    let n3231 = L::load(cpu, load(&a[738]));
+    let n3173 = L::load(cpu, load(&a[738]));
     let F5_2 = L::load(cpu, load(&a[818]));
-    let F4_1 = n3231
+    let F4_1 = n3173
         + ((-L::c(cpu, 0.0825)).madd(F4_t3, (-L::c(cpu, 0.0825)).madd(F4_t2, F5_2)));
     store(&a[834], F4_1.store());
-    let n3221 = L::load(cpu, load(&a[736]));
+    let n3163 = L::load(cpu, load(&a[736]));
     let F5_5 = L::load(cpu, load(&a[821]));
-    let F4_2 = n3221
+    let F4_2 = n3163
         + ((-L::c(cpu, 0.0825))
             .madd(
                 F5_5,
@@ -2761,11 +2797,11 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     ),
             ));
     store(&a[835], F4_2.store());
-    let n3232 = L::load(cpu, load(&a[739]));
-    let F4_3 = n3232 + (F4_t4 - F4_t5);
+    let n3174 = L::load(cpu, load(&a[739]));
+    let F4_3 = n3174 + (F4_t4 - F4_t5);
     store(&a[836], F4_3.store());
-    let n3233 = L::load(cpu, load(&a[740]));
-    let F4_4 = F5_5 + n3233;
+    let n3175 = L::load(cpu, load(&a[740]));
+    let F4_4 = F5_5 + n3175;
     store(&a[837], F4_4.store());
     let F4_t1 = L::load(cpu, load(&a[741]));
     let F4_5 = F4_t1 - F4_t6;
@@ -2790,32 +2826,32 @@ fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n3345 = L::load(cpu, load(&a[720]));
+    let n3287 = L::load(cpu, load(&a[720]));
     let F4_1 = L::load(cpu, load(&a[834]));
     let X4_02 = L::load(cpu, load(&a[523]));
     let F4_0 = L::load(cpu, load(&a[833]));
     let X4_00 = L::load(cpu, load(&a[524]));
-    let F3_0 = n3345 + ((-X4_02).madd(F4_1, X4_00 * F4_0));
+    let F3_0 = n3287 + ((-X4_02).madd(F4_1, X4_00 * F4_0));
     store(&a[848], F3_0.store());
-    let n3346 = L::load(cpu, load(&a[721]));
+    let n3288 = L::load(cpu, load(&a[721]));
     let F4_4 = L::load(cpu, load(&a[837]));
     let F4_3 = L::load(cpu, load(&a[836]));
     let F4_2 = L::load(cpu, load(&a[835]));
-    let F3_1 = n3346
+    let F3_1 = n3288
         - (L::c(cpu, 0.0825)
             .madd(X4_00 * F4_4, L::c(cpu, 0.0825).madd(X4_02 * F4_3, F4_2)));
     store(&a[849], F3_1.store());
-    let n3355 = L::load(cpu, load(&a[722]));
+    let n3297 = L::load(cpu, load(&a[722]));
     let F4_5 = L::load(cpu, load(&a[838]));
-    let F3_2 = n3355 + ((-L::c(cpu, 0.0825)).madd(F4_5, X4_00.madd(F4_1, X4_02 * F4_0)));
+    let F3_2 = n3297 + ((-L::c(cpu, 0.0825)).madd(F4_5, X4_00.madd(F4_1, X4_02 * F4_0)));
     store(&a[850], F3_2.store());
-    let n3356 = L::load(cpu, load(&a[723]));
-    let F3_3 = n3356 + ((-X4_02).madd(F4_4, X4_00 * F4_3));
+    let n3298 = L::load(cpu, load(&a[723]));
+    let F3_3 = n3298 + ((-X4_02).madd(F4_4, X4_00 * F4_3));
     store(&a[851], F3_3.store());
-    let n3357 = L::load(cpu, load(&a[724]));
+    let n3299 = L::load(cpu, load(&a[724]));
     let F4_t1 = L::load(cpu, load(&a[741]));
     let F4_t6 = L::load(cpu, load(&a[832]));
-    let F3_4 = n3357 + (F4_t6 - F4_t1);
+    let F3_4 = n3299 + (F4_t6 - F4_t1);
     store(&a[852], F3_4.store());
     let s3 = L::load(cpu, load(&a[496]));
     let kd3 = L::load(cpu, load(&a[145]));
@@ -2837,26 +2873,26 @@ fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n3452 = L::load(cpu, load(&a[705]));
+    let n3394 = L::load(cpu, load(&a[705]));
     let F3_4 = L::load(cpu, load(&a[852]));
-    let X3_00 = L::load(cpu, load(&a[482]));
+    let X3_00 = L::load(cpu, load(&a[483]));
     let F3_3 = L::load(cpu, load(&a[851]));
-    let X3_02 = L::load(cpu, load(&a[481]));
+    let X3_02 = L::load(cpu, load(&a[482]));
     let F3_1 = L::load(cpu, load(&a[849]));
     let F3_0 = L::load(cpu, load(&a[848]));
-    let F2_0 = n3452
+    let F2_0 = n3394
         + ((-L::c(cpu, 0.316))
             .madd(
                 X3_00 * F3_4,
                 (-L::c(cpu, 0.316)).madd(X3_02 * F3_3, (-X3_02).madd(F3_1, X3_00 * F3_0)),
             ));
     store(&a[864], F2_0.store());
-    let n3454 = L::load(cpu, load(&a[706]));
+    let n3396 = L::load(cpu, load(&a[706]));
     let F3_2 = L::load(cpu, load(&a[850]));
-    let F2_1 = n3454 - F3_2;
+    let F2_1 = n3396 - F3_2;
     store(&a[865], F2_1.store());
-    let n3441 = L::load(cpu, load(&a[704]));
-    let F2_2 = n3441
+    let n3383 = L::load(cpu, load(&a[704]));
+    let F2_2 = n3383
         + ((-L::c(cpu, 0.316))
             .madd(
                 X3_02 * F3_4,
@@ -2885,9 +2921,9 @@ fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     let qddr1 = L::load(cpu, load(&a[449]));
     let a1_3 = L::load(cpu, load(&a[226]));
     let F2_1 = L::load(cpu, load(&a[865]));
-    let X2_00 = L::load(cpu, load(&a[452]));
+    let X2_00 = L::load(cpu, load(&a[453]));
     let F2_0 = L::load(cpu, load(&a[864]));
-    let sin_q2 = L::load(cpu, load(&a[451]));
+    let sin_q2 = L::load(cpu, load(&a[452]));
     let F1_2 = a1_3.madd(qddr1, -(X2_00.madd(F2_1, sin_q2 * F2_0)));
     let s1 = L::load(cpu, load(&a[450]));
     let kd1 = L::load(cpu, load(&a[113]));
@@ -2985,14 +3021,14 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     tasks: &[
         TaskSpec {
             name: "up_1",
-            cost: 23,
+            cost: 24,
             preds: &[],
             run: |a, _| task_0(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "up_2",
-            cost: 38,
+            cost: 39,
             preds: &[(0, 4)],
             run: |a, _| task_1(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
@@ -3034,28 +3070,28 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "cols_1",
-            cost: 3,
+            cost: 2,
             preds: &[(0, 2)],
             run: |a, update| task_7(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[0],
         },
         TaskSpec {
             name: "cols_2",
-            cost: 150,
+            cost: 143,
             preds: &[(0, 2), (1, 12)],
             run: |a, update| task_8(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[1],
         },
         TaskSpec {
             name: "cols_3",
-            cost: 240,
+            cost: 230,
             preds: &[(1, 1), (2, 23)],
             run: |a, update| task_9(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[2],
         },
         TaskSpec {
             name: "cols_4",
-            cost: 331,
+            cost: 321,
             preds: &[(2, 4), (3, 35)],
             run: |a, update| task_10(
                 a.try_into().expect("arena sized by GRAPH"),
@@ -3065,7 +3101,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "cols_5",
-            cost: 299,
+            cost: 289,
             preds: &[(3, 1), (4, 32)],
             run: |a, update| task_11(
                 a.try_into().expect("arena sized by GRAPH"),
@@ -3075,7 +3111,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "cols_6",
-            cost: 293,
+            cost: 283,
             preds: &[(4, 3), (5, 27)],
             run: |a, update| task_12(
                 a.try_into().expect("arena sized by GRAPH"),
@@ -3085,7 +3121,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "cols_7",
-            cost: 306,
+            cost: 296,
             preds: &[(4, 1), (5, 7), (6, 29)],
             run: |a, update| task_13(
                 a.try_into().expect("arena sized by GRAPH"),

@@ -8,9 +8,9 @@ pub const INPUT_LEN: usize = 54;
 /// Length of the flat output (`11·DOF`).
 pub const OUTPUT_LEN: usize = 22;
 /// Operations of `step`: multiplications, additions, negations, sin/cos.
-pub const OPS: [u64; 4] = [75, 54, 8, 4];
+pub const OPS: [u64; 4] = [75, 55, 0, 4];
 /// Operations of the naive dense 6×6 formulation of the same law.
-pub const NAIVE_OPS: [u64; 4] = [5238, 4732, 240, 4];
+pub const NAIVE_OPS: [u64; 4] = [5238, 4732, 220, 4];
 /// One cycle of the Slotine–Li adaptive law specialised to `planar2`: reads the flat input (layout `arcgen_controller::law::Layout { n: 2 }`) and writes `τ` then `ȧ`. On x86-64 with AVX2 and FMA (detected at run time) every `a·b + c` is one fused multiply-add (rounded once; within 1e-14 of [`step_plain`]); elsewhere it is [`step_plain`].
 pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     #[cfg(target_arch = "x86_64")]
@@ -161,24 +161,25 @@ fn law<
     let X1_00 = sincos_q1.1;
     let wd1_3 = L::c(cpu, 9.81) * X1_01;
     let wd1_4 = L::c(cpu, 9.81).madd(X1_00, qddr1);
+    let ebar1_2 = qdr1 - qd1;
     let f1_1_t1 = L::c(cpu, 0.5) * qd1;
     let f1_1_t2 = qdr1 * f1_1_t1;
     let f1_1_t3 = f1_1_t1 * (qdr1_t1 - qd_d1);
-    let adot1_3_t1 = qddr1 * s1;
+    let adot1_3_t1 = qddr1 * ebar1_2;
     let p1_3 = L::load(cpu, input[16]);
-    let adot1_3 = -(p1_3 * adot1_3_t1);
+    let adot1_3 = p1_3 * adot1_3_t1;
     out[4] = L::store(adot1_3);
     let f1_6_0 = f1_1_t3 - f1_1_t2;
-    let adot1_7_t1 = s1 * wd1_4;
+    let adot1_7_t1 = wd1_4 * ebar1_2;
     let p1_7 = L::load(cpu, input[20]);
-    let adot1_7 = -(p1_7 * (adot1_3_t1 + adot1_7_t1));
+    let adot1_7 = p1_7 * (adot1_3_t1 + adot1_7_t1);
     out[8] = L::store(adot1_7);
     let f1_8_t1 = wd1_3 + (L::c(cpu, 3.0).madd(f1_1_t3, f1_1_t2));
     let p1_8 = L::load(cpu, input[21]);
-    let adot1_8 = -(p1_8 * ((-s1).madd(f1_8_t1, s1 * f1_6_0)));
+    let adot1_8 = p1_8 * ((-ebar1_2).madd(f1_8_t1, ebar1_2 * f1_6_0));
     out[9] = L::store(adot1_8);
     let p1_10 = L::load(cpu, input[23]);
-    let adot1_10 = -(p1_10 * adot1_7_t1);
+    let adot1_10 = p1_10 * adot1_7_t1;
     out[11] = L::store(adot1_10);
     // link 2, upward pass
     arcgen_controller::lane::section_boundary();
@@ -194,27 +195,29 @@ fn law<
     let wd2_t1 = qd1.madd(qdr2, wd1_3);
     let wd2_3 = wd1_4.madd(X2_01, X2_00 * wd2_t1);
     let wd2_4 = wd1_4.madd(X2_00, (-X2_01).madd(wd2_t1, L::c(cpu, 0.8) * wd2_2));
-    let e2_2 = v2_2 - w2_2;
-    let e2_3 = v2_3 - w2_3;
-    let e2_4 = v2_4 - w2_4;
+    let ebar2_2 = w2_2 - v2_2;
+    let ebar2_3 = w2_3 - v2_3;
+    let ebar2_4 = w2_4 - v2_4;
     let p2_3 = L::load(cpu, input[26]);
-    let adot2_3 = -(p2_3 * (wd2_2 * e2_2));
+    let adot2_3 = p2_3 * (wd2_2 * ebar2_2);
     out[14] = L::store(adot2_3);
     let f2_5_t1 = w2_2 * L::c(cpu, 0.5) * v2_2;
     let f2_7_2 = L::c(cpu, 2.0).madd(w2_2 * L::c(cpu, 0.5) * v2_3, wd2_4);
     let p2_7 = L::load(cpu, input[30]);
-    let adot2_7 = -(p2_7
-        * (wd2_2.madd(e2_4, (-L::c(cpu, 2.0)).madd(e2_3 * f2_5_t1, e2_2 * f2_7_2))));
+    let adot2_7 = p2_7
+        * (wd2_2
+            .madd(ebar2_4, (-L::c(cpu, 2.0)).madd(ebar2_3 * f2_5_t1, ebar2_2 * f2_7_2)));
     out[18] = L::store(adot2_7);
     let f2_8_t1 = L::c(cpu, 2.0) * (w2_2 * L::c(cpu, 0.5) * v2_4);
     let f2_8_2 = f2_8_t1 - wd2_3;
     let p2_8 = L::load(cpu, input[31]);
-    let adot2_8 = -(p2_8
-        * ((-L::c(cpu, 2.0)).madd(e2_4 * f2_5_t1, (-wd2_2).madd(e2_3, e2_2 * f2_8_2))));
+    let adot2_8 = p2_8
+        * ((-L::c(cpu, 2.0))
+            .madd(ebar2_4 * f2_5_t1, (-wd2_2).madd(ebar2_3, ebar2_2 * f2_8_2)));
     out[19] = L::store(adot2_8);
     let f2_9_1 = wd2_3 - f2_8_t1;
     let p2_10 = L::load(cpu, input[33]);
-    let adot2_10 = -(p2_10 * (e2_4.madd(f2_7_2, e2_3 * f2_9_1)));
+    let adot2_10 = p2_10 * (ebar2_4.madd(f2_7_2, ebar2_3 * f2_9_1));
     out[21] = L::store(adot2_10);
     // link 2, downward pass
     arcgen_controller::lane::section_boundary();

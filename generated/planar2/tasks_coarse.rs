@@ -7,7 +7,7 @@ use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, load, store}
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
 pub const ARENA_LEN: usize = 624;
-/// Task 0 `qdr_1+s_1`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 0 `qdr_1+f_1^1`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -28,11 +28,8 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let qdr1_t1 = lambda1 * (q1 - q_d1);
     store(&a[128], qdr1_t1.store());
     let qd_d1 = L::load(cpu, load(&a[3]));
-    let qdr1 = qd_d1 - qdr1_t1;
-    store(&a[129], qdr1.store());
-    let qd1 = L::load(cpu, load(&a[1]));
-    let s1 = qd1 - qdr1;
-    store(&a[130], s1.store());
+    let n89 = qdr1_t1 - qd_d1;
+    store(&a[129], n89.store());
 }
 /// Task 1 `qdr_2`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
@@ -56,7 +53,7 @@ fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
     store(&a[144], qdr2.store());
 }
-/// Task 2 `qddr_2`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 2 `qdr_1+s_1..2+w_2`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -71,14 +68,21 @@ fn task_2_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d2 = L::load(cpu, load(&a[20]));
-    let qd_d2 = L::load(cpu, load(&a[19]));
+    let qd_d1 = L::load(cpu, load(&a[3]));
+    let qdr1_t1 = L::load(cpu, load(&a[128]));
+    let qdr1 = qd_d1 - qdr1_t1;
+    store(&a[160], qdr1.store());
+    let qd1 = L::load(cpu, load(&a[1]));
+    let s1 = qd1 - qdr1;
+    store(&a[161], s1.store());
     let qd2 = L::load(cpu, load(&a[17]));
-    let lambda2 = L::load(cpu, load(&a[48]));
-    let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
-    store(&a[160], qddr2.store());
+    let qdr2 = L::load(cpu, load(&a[144]));
+    let s2 = qd2 - qdr2;
+    store(&a[162], s2.store());
+    let w2_2 = qdr1 + qdr2;
+    store(&a[163], w2_2.store());
 }
-/// Task 3 `qddr_1+wd_2+F_2`: 6 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 3 `qddr_2`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -93,22 +97,14 @@ fn task_3_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d1 = L::load(cpu, load(&a[4]));
-    let qd_d1 = L::load(cpu, load(&a[3]));
-    let qd1 = L::load(cpu, load(&a[1]));
-    let lambda1 = L::load(cpu, load(&a[32]));
-    let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
-    store(&a[176], qddr1.store());
-    let qddr2 = L::load(cpu, load(&a[160]));
-    let wd2_2 = qddr1 + qddr2;
-    store(&a[177], wd2_2.store());
-    let n161 = L::c(cpu, 0.8) * wd2_2;
-    store(&a[178], n161.store());
-    let a2_8 = L::load(cpu, load(&a[87]));
-    let n259 = a2_8 * wd2_2;
-    store(&a[179], n259.store());
+    let qdd_d2 = L::load(cpu, load(&a[20]));
+    let qd_d2 = L::load(cpu, load(&a[19]));
+    let qd2 = L::load(cpu, load(&a[17]));
+    let lambda2 = L::load(cpu, load(&a[48]));
+    let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
+    store(&a[176], qddr2.store());
 }
-/// Task 4 `s_2+f_1^1+w_2`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 4 `qddr_1+wd_2+F_2`: 6 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -123,18 +119,20 @@ fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = L::load(cpu, load(&a[17]));
-    let qdr2 = L::load(cpu, load(&a[144]));
-    let s2 = qd2 - qdr2;
-    store(&a[192], s2.store());
+    let qdd_d1 = L::load(cpu, load(&a[4]));
+    let qd_d1 = L::load(cpu, load(&a[3]));
     let qd1 = L::load(cpu, load(&a[1]));
-    let f1_1_t1 = L::c(cpu, 0.5) * qd1;
-    store(&a[193], f1_1_t1.store());
-    let qdr1 = L::load(cpu, load(&a[129]));
-    let f1_1_t2 = qdr1 * f1_1_t1;
-    store(&a[194], f1_1_t2.store());
-    let w2_2 = qdr1 + qdr2;
-    store(&a[195], w2_2.store());
+    let lambda1 = L::load(cpu, load(&a[32]));
+    let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
+    store(&a[192], qddr1.store());
+    let qddr2 = L::load(cpu, load(&a[176]));
+    let wd2_2 = qddr1 + qddr2;
+    store(&a[193], wd2_2.store());
+    let n158 = L::c(cpu, 0.8) * wd2_2;
+    store(&a[194], n158.store());
+    let a2_8 = L::load(cpu, load(&a[87]));
+    let n252 = a2_8 * wd2_2;
+    store(&a[195], n252.store());
 }
 /// Task 5 `X_1`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
@@ -196,12 +194,12 @@ fn task_7_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qddr1 = L::load(cpu, load(&a[176]));
+    let qddr1 = L::load(cpu, load(&a[192]));
     let X1_00 = L::load(cpu, load(&a[209]));
     let wd1_4 = L::c(cpu, 9.81).madd(X1_00, qddr1);
     store(&a[240], wd1_4.store());
 }
-/// Task 8 `f_1^1,6,8`: 5 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 8 `ebar_1+f_1^1,6,8`: 7 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -216,17 +214,20 @@ fn task_8_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f1_1_t1 = L::load(cpu, load(&a[193]));
-    let qd_d1 = L::load(cpu, load(&a[3]));
-    let qdr1_t1 = L::load(cpu, load(&a[128]));
-    let f1_1_t3 = f1_1_t1 * (qdr1_t1 - qd_d1);
-    let f1_1_t2 = L::load(cpu, load(&a[194]));
+    let qdr1 = L::load(cpu, load(&a[160]));
+    let qd1 = L::load(cpu, load(&a[1]));
+    let ebar1_2 = qdr1 - qd1;
+    store(&a[256], ebar1_2.store());
+    let f1_1_t1 = L::c(cpu, 0.5) * qd1;
+    let f1_1_t2 = qdr1 * f1_1_t1;
+    let n89 = L::load(cpu, load(&a[129]));
+    let f1_1_t3 = f1_1_t1 * n89;
     let f1_6_0 = f1_1_t3 - f1_1_t2;
-    store(&a[256], f1_6_0.store());
-    let n110 = L::c(cpu, 3.0).madd(f1_1_t3, f1_1_t2);
-    store(&a[257], n110.store());
+    store(&a[257], f1_6_0.store());
+    let n109 = L::c(cpu, 3.0).madd(f1_1_t3, f1_1_t2);
+    store(&a[258], n109.store());
 }
-/// Task 9 `adot_1^3,7`: 7 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 9 `adot_1^3,7,10`: 6 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -241,20 +242,22 @@ fn task_9_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qddr1 = L::load(cpu, load(&a[176]));
-    let s1 = L::load(cpu, load(&a[130]));
-    let adot1_3_t1 = qddr1 * s1;
+    let qddr1 = L::load(cpu, load(&a[192]));
+    let ebar1_2 = L::load(cpu, load(&a[256]));
+    let adot1_3_t1 = qddr1 * ebar1_2;
     let p1_3 = L::load(cpu, load(&a[36]));
-    let adot1_3 = -(p1_3 * adot1_3_t1);
+    let adot1_3 = p1_3 * adot1_3_t1;
     store(&a[99], adot1_3.store());
     let wd1_4 = L::load(cpu, load(&a[240]));
-    let adot1_7_t1 = s1 * wd1_4;
-    store(&a[272], adot1_7_t1.store());
+    let adot1_7_t1 = wd1_4 * ebar1_2;
     let p1_7 = L::load(cpu, load(&a[40]));
-    let adot1_7 = -(p1_7 * (adot1_3_t1 + adot1_7_t1));
+    let adot1_7 = p1_7 * (adot1_3_t1 + adot1_7_t1);
     store(&a[103], adot1_7.store());
+    let p1_10 = L::load(cpu, load(&a[43]));
+    let adot1_10 = p1_10 * adot1_7_t1;
+    store(&a[106], adot1_10.store());
 }
-/// Task 10 `f_1^8+adot_1^8`: 6 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 10 `X_2`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -269,17 +272,14 @@ fn task_10_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd1_3 = L::load(cpu, load(&a[224]));
-    let n110 = L::load(cpu, load(&a[257]));
-    let f1_8_t1 = wd1_3 + n110;
-    store(&a[288], f1_8_t1.store());
-    let s1 = L::load(cpu, load(&a[130]));
-    let f1_6_0 = L::load(cpu, load(&a[256]));
-    let p1_8 = L::load(cpu, load(&a[41]));
-    let adot1_8 = -(p1_8 * ((-s1).madd(f1_8_t1, s1 * f1_6_0)));
-    store(&a[104], adot1_8.store());
+    let q2 = L::load(cpu, load(&a[16]));
+    let sincos_q2 = q2.sin_cos();
+    let X2_01 = sincos_q2.0;
+    store(&a[272], X2_01.store());
+    let X2_00 = sincos_q2.1;
+    store(&a[273], X2_00.store());
 }
-/// Task 11 `adot_1^10`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 11 `v_2.1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -294,12 +294,14 @@ fn task_11_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let adot1_7_t1 = L::load(cpu, load(&a[272]));
-    let p1_10 = L::load(cpu, load(&a[43]));
-    let adot1_10 = -(p1_10 * adot1_7_t1);
-    store(&a[106], adot1_10.store());
+    let qd1 = L::load(cpu, load(&a[1]));
+    let qd2 = L::load(cpu, load(&a[17]));
+    let v2_2 = qd1 + qd2;
+    store(&a[288], v2_2.store());
+    let n143 = L::c(cpu, 0.8) * v2_2;
+    store(&a[289], n143.store());
 }
-/// Task 12 `X_2`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 12 `v_2.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -314,14 +316,13 @@ fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q2 = L::load(cpu, load(&a[16]));
-    let sincos_q2 = q2.sin_cos();
-    let X2_01 = sincos_q2.0;
-    store(&a[304], X2_01.store());
-    let X2_00 = sincos_q2.1;
-    store(&a[305], X2_00.store());
+    let n143 = L::load(cpu, load(&a[289]));
+    let X2_00 = L::load(cpu, load(&a[273]));
+    let qd1 = L::load(cpu, load(&a[1]));
+    let v2_4 = qd1.madd(X2_00, n143);
+    store(&a[304], v2_4.store());
 }
-/// Task 13 `v_2+w_2+e_2+f_2^1,5`: 6 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 13 `w_2+ebar_2+f_2^1,5`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -336,20 +337,16 @@ fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd1 = L::load(cpu, load(&a[1]));
-    let qd2 = L::load(cpu, load(&a[17]));
-    let v2_2 = qd1 + qd2;
-    let n146 = L::c(cpu, 0.8) * v2_2;
-    store(&a[320], n146.store());
-    let w2_2 = L::load(cpu, load(&a[195]));
-    let n151 = L::c(cpu, 0.8) * w2_2;
-    store(&a[321], n151.store());
-    let e2_2 = v2_2 - w2_2;
-    store(&a[322], e2_2.store());
+    let w2_2 = L::load(cpu, load(&a[163]));
+    let n148 = L::c(cpu, 0.8) * w2_2;
+    store(&a[320], n148.store());
+    let v2_2 = L::load(cpu, load(&a[288]));
+    let ebar2_2 = w2_2 - v2_2;
+    store(&a[321], ebar2_2.store());
     let f2_5_t1 = w2_2 * L::c(cpu, 0.5) * v2_2;
-    store(&a[323], f2_5_t1.store());
+    store(&a[322], f2_5_t1.store());
 }
-/// Task 14 `v_2+f_2^1`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 14 `v_2+w_2+ebar_2+f_2^1+…`: 6 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -365,14 +362,20 @@ fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
 #[inline(always)]
 fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
     let qd1 = L::load(cpu, load(&a[1]));
-    let X2_01 = L::load(cpu, load(&a[304]));
+    let X2_01 = L::load(cpu, load(&a[272]));
     let v2_3 = qd1 * X2_01;
-    store(&a[336], v2_3.store());
-    let w2_2 = L::load(cpu, load(&a[195]));
-    let n185 = w2_2 * L::c(cpu, 0.5) * v2_3;
-    store(&a[337], n185.store());
+    let qdr1 = L::load(cpu, load(&a[160]));
+    let w2_3 = qdr1 * X2_01;
+    let ebar2_3 = w2_3 - v2_3;
+    store(&a[336], ebar2_3.store());
+    let w2_2 = L::load(cpu, load(&a[163]));
+    let n182 = w2_2 * L::c(cpu, 0.5) * v2_3;
+    store(&a[337], n182.store());
+    let f2_5_t1 = L::load(cpu, load(&a[322]));
+    let n194 = ebar2_3 * f2_5_t1;
+    store(&a[338], n194.store());
 }
-/// Task 15 `v_2+f_2^1,8`: 5 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 15 `w_2+ebar_2+adot_2^8`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -387,16 +390,18 @@ fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n146 = L::load(cpu, load(&a[320]));
-    let X2_00 = L::load(cpu, load(&a[305]));
-    let qd1 = L::load(cpu, load(&a[1]));
-    let v2_4 = qd1.madd(X2_00, n146);
-    store(&a[352], v2_4.store());
-    let w2_2 = L::load(cpu, load(&a[195]));
-    let f2_8_t1 = L::c(cpu, 2.0) * (w2_2 * L::c(cpu, 0.5) * v2_4);
-    store(&a[353], f2_8_t1.store());
+    let n148 = L::load(cpu, load(&a[320]));
+    let X2_00 = L::load(cpu, load(&a[273]));
+    let qdr1 = L::load(cpu, load(&a[160]));
+    let w2_4 = qdr1.madd(X2_00, n148);
+    let v2_4 = L::load(cpu, load(&a[304]));
+    let ebar2_4 = w2_4 - v2_4;
+    store(&a[352], ebar2_4.store());
+    let f2_5_t1 = L::load(cpu, load(&a[322]));
+    let n211 = ebar2_4 * f2_5_t1;
+    store(&a[353], n211.store());
 }
-/// Task 16 `w_2+e_2+adot_2^7`: 5 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 16 `wd_2.1`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -411,21 +416,14 @@ fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdr1 = L::load(cpu, load(&a[129]));
-    let X2_01 = L::load(cpu, load(&a[304]));
-    let w2_3 = qdr1 * X2_01;
-    let n151 = L::load(cpu, load(&a[321]));
-    let X2_00 = L::load(cpu, load(&a[305]));
-    let w2_4 = qdr1.madd(X2_00, n151);
-    store(&a[368], w2_4.store());
-    let v2_3 = L::load(cpu, load(&a[336]));
-    let e2_3 = v2_3 - w2_3;
-    store(&a[369], e2_3.store());
-    let f2_5_t1 = L::load(cpu, load(&a[323]));
-    let n198 = e2_3 * f2_5_t1;
-    store(&a[370], n198.store());
+    let wd2_t1 = L::load(cpu, load(&a[225]));
+    let X2_00 = L::load(cpu, load(&a[273]));
+    let X2_01 = L::load(cpu, load(&a[272]));
+    let wd1_4 = L::load(cpu, load(&a[240]));
+    let wd2_3 = wd1_4.madd(X2_01, X2_00 * wd2_t1);
+    store(&a[368], wd2_3.store());
 }
-/// Task 17 `wd_2.1`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 17 `wd_2.2`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -441,13 +439,14 @@ fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
 #[inline(always)]
 fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
     let wd2_t1 = L::load(cpu, load(&a[225]));
-    let X2_00 = L::load(cpu, load(&a[305]));
-    let X2_01 = L::load(cpu, load(&a[304]));
+    let X2_01 = L::load(cpu, load(&a[272]));
+    let n158 = L::load(cpu, load(&a[194]));
+    let X2_00 = L::load(cpu, load(&a[273]));
     let wd1_4 = L::load(cpu, load(&a[240]));
-    let wd2_3 = wd1_4.madd(X2_01, X2_00 * wd2_t1);
-    store(&a[384], wd2_3.store());
+    let wd2_4 = wd1_4.madd(X2_00, (-X2_01).madd(wd2_t1, n158));
+    store(&a[384], wd2_4.store());
 }
-/// Task 18 `wd_2.2`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 18 `f_2^1,8`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -462,15 +461,12 @@ fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd2_t1 = L::load(cpu, load(&a[225]));
-    let X2_01 = L::load(cpu, load(&a[304]));
-    let n161 = L::load(cpu, load(&a[178]));
-    let X2_00 = L::load(cpu, load(&a[305]));
-    let wd1_4 = L::load(cpu, load(&a[240]));
-    let wd2_4 = wd1_4.madd(X2_00, (-X2_01).madd(wd2_t1, n161));
-    store(&a[400], wd2_4.store());
+    let v2_4 = L::load(cpu, load(&a[304]));
+    let w2_2 = L::load(cpu, load(&a[163]));
+    let f2_8_t1 = L::c(cpu, 2.0) * (w2_2 * L::c(cpu, 0.5) * v2_4);
+    store(&a[400], f2_8_t1.store());
 }
-/// Task 19 `e_2`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 19 `f_2^7`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -485,12 +481,12 @@ fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_4 = L::load(cpu, load(&a[352]));
-    let w2_4 = L::load(cpu, load(&a[368]));
-    let e2_4 = v2_4 - w2_4;
-    store(&a[416], e2_4.store());
+    let wd2_4 = L::load(cpu, load(&a[384]));
+    let n182 = L::load(cpu, load(&a[337]));
+    let f2_7_2 = L::c(cpu, 2.0).madd(n182, wd2_4);
+    store(&a[416], f2_7_2.store());
 }
-/// Task 20 `adot_2^3`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 20 `adot_2^7`: 6 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -505,13 +501,17 @@ fn task_20_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let e2_2 = L::load(cpu, load(&a[322]));
-    let wd2_2 = L::load(cpu, load(&a[177]));
-    let p2_3 = L::load(cpu, load(&a[52]));
-    let adot2_3 = -(p2_3 * (wd2_2 * e2_2));
-    store(&a[115], adot2_3.store());
+    let p2_7 = L::load(cpu, load(&a[56]));
+    let ebar2_4 = L::load(cpu, load(&a[352]));
+    let wd2_2 = L::load(cpu, load(&a[193]));
+    let n194 = L::load(cpu, load(&a[338]));
+    let f2_7_2 = L::load(cpu, load(&a[416]));
+    let ebar2_2 = L::load(cpu, load(&a[321]));
+    let adot2_7 = p2_7
+        * (wd2_2.madd(ebar2_4, (-L::c(cpu, 2.0)).madd(n194, ebar2_2 * f2_7_2)));
+    store(&a[119], adot2_7.store());
 }
-/// Task 21 `f_2^7`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 21 `f_2^8`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -526,12 +526,12 @@ fn task_21_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd2_4 = L::load(cpu, load(&a[400]));
-    let n185 = L::load(cpu, load(&a[337]));
-    let f2_7_2 = L::c(cpu, 2.0).madd(n185, wd2_4);
-    store(&a[432], f2_7_2.store());
+    let f2_8_t1 = L::load(cpu, load(&a[400]));
+    let wd2_3 = L::load(cpu, load(&a[368]));
+    let f2_8_2 = f2_8_t1 - wd2_3;
+    store(&a[432], f2_8_2.store());
 }
-/// Task 22 `adot_2^7`: 7 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 22 `adot_2^3,8`: 5 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -546,17 +546,17 @@ fn task_22_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let e2_4 = L::load(cpu, load(&a[416]));
-    let wd2_2 = L::load(cpu, load(&a[177]));
-    let n198 = L::load(cpu, load(&a[370]));
-    let f2_7_2 = L::load(cpu, load(&a[432]));
-    let e2_2 = L::load(cpu, load(&a[322]));
-    let p2_7 = L::load(cpu, load(&a[56]));
-    let adot2_7 = -(p2_7
-        * (wd2_2.madd(e2_4, (-L::c(cpu, 2.0)).madd(n198, e2_2 * f2_7_2))));
-    store(&a[119], adot2_7.store());
+    let p2_3 = L::load(cpu, load(&a[52]));
+    let ebar2_2 = L::load(cpu, load(&a[321]));
+    let wd2_2 = L::load(cpu, load(&a[193]));
+    let adot2_3 = p2_3 * (wd2_2 * ebar2_2);
+    store(&a[115], adot2_3.store());
+    let f2_8_2 = L::load(cpu, load(&a[432]));
+    let ebar2_3 = L::load(cpu, load(&a[336]));
+    let n210 = (-wd2_2).madd(ebar2_3, ebar2_2 * f2_8_2);
+    store(&a[448], n210.store());
 }
-/// Task 23 `f_2^8`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 23 `adot_2^8`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -571,12 +571,13 @@ fn task_23_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f2_8_t1 = L::load(cpu, load(&a[353]));
-    let wd2_3 = L::load(cpu, load(&a[384]));
-    let f2_8_2 = f2_8_t1 - wd2_3;
-    store(&a[448], f2_8_2.store());
+    let p2_8 = L::load(cpu, load(&a[57]));
+    let n211 = L::load(cpu, load(&a[353]));
+    let n210 = L::load(cpu, load(&a[448]));
+    let adot2_8 = p2_8 * ((-L::c(cpu, 2.0)).madd(n211, n210));
+    store(&a[120], adot2_8.store());
 }
-/// Task 24 `adot_2^8.1`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 24 `F_2.2`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -591,12 +592,16 @@ fn task_24_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let e2_2 = L::load(cpu, load(&a[322]));
-    let f2_8_2 = L::load(cpu, load(&a[448]));
-    let n212 = e2_2 * f2_8_2;
-    store(&a[464], n212.store());
+    let a2_8 = L::load(cpu, load(&a[87]));
+    let f2_5_t1 = L::load(cpu, load(&a[322]));
+    let n254 = a2_8 * f2_5_t1;
+    store(&a[464], n254.store());
+    let n252 = L::load(cpu, load(&a[195]));
+    let a2_7 = L::load(cpu, load(&a[86]));
+    let n258 = L::c(cpu, 2.0).madd(a2_7 * f2_5_t1, n252);
+    store(&a[465], n258.store());
 }
-/// Task 25 `adot_2^8.2`: 7 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 25 `f_2^9+F_2+tau_2`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -611,17 +616,18 @@ fn task_25_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f2_5_t1 = L::load(cpu, load(&a[323]));
-    let e2_4 = L::load(cpu, load(&a[416]));
-    let e2_3 = L::load(cpu, load(&a[369]));
-    let wd2_2 = L::load(cpu, load(&a[177]));
-    let n212 = L::load(cpu, load(&a[464]));
-    let p2_8 = L::load(cpu, load(&a[57]));
-    let adot2_8 = -(p2_8
-        * ((-L::c(cpu, 2.0)).madd(e2_4 * f2_5_t1, (-wd2_2).madd(e2_3, n212))));
-    store(&a[120], adot2_8.store());
+    let wd2_3 = L::load(cpu, load(&a[368]));
+    let f2_8_t1 = L::load(cpu, load(&a[400]));
+    let f2_9_1 = wd2_3 - f2_8_t1;
+    store(&a[480], f2_9_1.store());
+    let a2_10 = L::load(cpu, load(&a[89]));
+    let n258 = L::load(cpu, load(&a[465]));
+    let F2_3 = a2_10.madd(f2_9_1, -n258);
+    let X2_01 = L::load(cpu, load(&a[272]));
+    let n284 = X2_01 * F2_3;
+    store(&a[481], n284.store());
 }
-/// Task 26 `F_2.2`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 26 `adot_2^10.1`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -636,16 +642,14 @@ fn task_26_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let a2_8 = L::load(cpu, load(&a[87]));
-    let f2_5_t1 = L::load(cpu, load(&a[323]));
-    let n261 = a2_8 * f2_5_t1;
-    store(&a[480], n261.store());
-    let n259 = L::load(cpu, load(&a[179]));
-    let a2_7 = L::load(cpu, load(&a[86]));
-    let n265 = L::c(cpu, 2.0).madd(a2_7 * f2_5_t1, n259);
-    store(&a[481], n265.store());
+    let f2_9_1 = L::load(cpu, load(&a[480]));
+    let ebar2_3 = L::load(cpu, load(&a[336]));
+    let f2_7_2 = L::load(cpu, load(&a[416]));
+    let ebar2_4 = L::load(cpu, load(&a[352]));
+    let n234 = ebar2_4.madd(f2_7_2, ebar2_3 * f2_9_1);
+    store(&a[496], n234.store());
 }
-/// Task 27 `f_2^9+F_2+tau_2`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 27 `adot_2^10.2`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -660,18 +664,12 @@ fn task_27_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd2_3 = L::load(cpu, load(&a[384]));
-    let f2_8_t1 = L::load(cpu, load(&a[353]));
-    let f2_9_1 = wd2_3 - f2_8_t1;
-    store(&a[496], f2_9_1.store());
-    let a2_10 = L::load(cpu, load(&a[89]));
-    let n265 = L::load(cpu, load(&a[481]));
-    let F2_3 = a2_10.madd(f2_9_1, -n265);
-    let X2_01 = L::load(cpu, load(&a[304]));
-    let n291 = X2_01 * F2_3;
-    store(&a[497], n291.store());
+    let p2_10 = L::load(cpu, load(&a[59]));
+    let n234 = L::load(cpu, load(&a[496]));
+    let adot2_10 = p2_10 * n234;
+    store(&a[122], adot2_10.store());
 }
-/// Task 28 `adot_2^10`: 5 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 28 `F_2.1`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -686,15 +684,16 @@ fn task_28_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f2_7_2 = L::load(cpu, load(&a[432]));
-    let e2_4 = L::load(cpu, load(&a[416]));
-    let f2_9_1 = L::load(cpu, load(&a[496]));
-    let e2_3 = L::load(cpu, load(&a[369]));
-    let p2_10 = L::load(cpu, load(&a[59]));
-    let adot2_10 = -(p2_10 * (e2_4.madd(f2_7_2, e2_3 * f2_9_1)));
-    store(&a[122], adot2_10.store());
+    let a2_3 = L::load(cpu, load(&a[82]));
+    let wd2_2 = L::load(cpu, load(&a[193]));
+    let n236 = a2_3 * wd2_2;
+    store(&a[512], n236.store());
+    let a2_7 = L::load(cpu, load(&a[86]));
+    let n254 = L::load(cpu, load(&a[464]));
+    let n261 = (-L::c(cpu, 2.0)).madd(n254, a2_7 * wd2_2);
+    store(&a[513], n261.store());
 }
-/// Task 29 `F_2.1`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 29 `F_2.3`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -709,16 +708,13 @@ fn task_29_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let a2_3 = L::load(cpu, load(&a[82]));
-    let wd2_2 = L::load(cpu, load(&a[177]));
-    let n243 = a2_3 * wd2_2;
-    store(&a[512], n243.store());
+    let n236 = L::load(cpu, load(&a[512]));
+    let f2_7_2 = L::load(cpu, load(&a[416]));
     let a2_7 = L::load(cpu, load(&a[86]));
-    let n261 = L::load(cpu, load(&a[480]));
-    let n268 = (-L::c(cpu, 2.0)).madd(n261, a2_7 * wd2_2);
-    store(&a[513], n268.store());
+    let n250 = a2_7.madd(f2_7_2, n236);
+    store(&a[528], n250.store());
 }
-/// Task 30 `F_2.3`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 30 `F_2.4`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -733,13 +729,13 @@ fn task_30_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n243 = L::load(cpu, load(&a[512]));
-    let f2_7_2 = L::load(cpu, load(&a[432]));
-    let a2_7 = L::load(cpu, load(&a[86]));
-    let n257 = a2_7.madd(f2_7_2, n243);
-    store(&a[528], n257.store());
+    let n261 = L::load(cpu, load(&a[513]));
+    let f2_7_2 = L::load(cpu, load(&a[416]));
+    let a2_10 = L::load(cpu, load(&a[89]));
+    let F2_4 = a2_10.madd(f2_7_2, n261);
+    store(&a[544], F2_4.store());
 }
-/// Task 31 `F_2.4`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 31 `F_2+tau_2`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -754,13 +750,15 @@ fn task_31_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n268 = L::load(cpu, load(&a[513]));
-    let f2_7_2 = L::load(cpu, load(&a[432]));
-    let a2_10 = L::load(cpu, load(&a[89]));
-    let F2_4 = a2_10.madd(f2_7_2, n268);
-    store(&a[544], F2_4.store());
+    let n250 = L::load(cpu, load(&a[528]));
+    let f2_8_2 = L::load(cpu, load(&a[432]));
+    let a2_8 = L::load(cpu, load(&a[87]));
+    let F2_2 = a2_8.madd(f2_8_2, n250);
+    let F2_4 = L::load(cpu, load(&a[544]));
+    let tau2_t1 = L::c(cpu, 0.8).madd(F2_4, F2_2);
+    store(&a[560], tau2_t1.store());
 }
-/// Task 32 `F_2+tau_2`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 32 `tau_2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -775,15 +773,13 @@ fn task_32_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n257 = L::load(cpu, load(&a[528]));
-    let f2_8_2 = L::load(cpu, load(&a[448]));
-    let a2_8 = L::load(cpu, load(&a[87]));
-    let F2_2 = a2_8.madd(f2_8_2, n257);
-    let F2_4 = L::load(cpu, load(&a[544]));
-    let tau2_t1 = L::c(cpu, 0.8).madd(F2_4, F2_2);
-    store(&a[560], tau2_t1.store());
+    let tau2_t1 = L::load(cpu, load(&a[560]));
+    let s2 = L::load(cpu, load(&a[162]));
+    let kd2 = L::load(cpu, load(&a[49]));
+    let tau2 = (-kd2).madd(s2, tau2_t1);
+    store(&a[112], tau2.store());
 }
-/// Task 33 `tau_2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 33 `F_1`: 8 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -798,13 +794,19 @@ fn task_33_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let tau2_t1 = L::load(cpu, load(&a[560]));
-    let s2 = L::load(cpu, load(&a[192]));
-    let kd2 = L::load(cpu, load(&a[49]));
-    let tau2 = (-kd2).madd(s2, tau2_t1);
-    store(&a[112], tau2.store());
+    let qddr1 = L::load(cpu, load(&a[192]));
+    let a1_3 = L::load(cpu, load(&a[66]));
+    let wd1_4 = L::load(cpu, load(&a[240]));
+    let a1_7 = L::load(cpu, load(&a[70]));
+    let n300 = a1_7.madd(wd1_4, a1_3 * qddr1);
+    store(&a[576], n300.store());
+    let f1_6_0 = L::load(cpu, load(&a[257]));
+    let a1_8 = L::load(cpu, load(&a[71]));
+    let a1_10 = L::load(cpu, load(&a[73]));
+    let n316 = a1_10.madd(wd1_4, a1_8.madd(f1_6_0, a1_7 * qddr1));
+    store(&a[577], n316.store());
 }
-/// Task 34 `F_1.1`: 8 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 34 `f_1^8+F_1`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -819,19 +821,16 @@ fn task_34_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qddr1 = L::load(cpu, load(&a[176]));
-    let a1_3 = L::load(cpu, load(&a[66]));
-    let wd1_4 = L::load(cpu, load(&a[240]));
-    let a1_7 = L::load(cpu, load(&a[70]));
-    let n307 = a1_7.madd(wd1_4, a1_3 * qddr1);
-    store(&a[576], n307.store());
-    let f1_6_0 = L::load(cpu, load(&a[256]));
+    let wd1_3 = L::load(cpu, load(&a[224]));
+    let n109 = L::load(cpu, load(&a[258]));
+    let f1_8_t1 = wd1_3 + n109;
+    store(&a[592], f1_8_t1.store());
+    let n300 = L::load(cpu, load(&a[576]));
     let a1_8 = L::load(cpu, load(&a[71]));
-    let a1_10 = L::load(cpu, load(&a[73]));
-    let n323 = a1_10.madd(wd1_4, a1_8.madd(f1_6_0, a1_7 * qddr1));
-    store(&a[577], n323.store());
+    let n305 = (-a1_8).madd(f1_8_t1, n300);
+    store(&a[593], n305.store());
 }
-/// Task 35 `tau_2+F_1`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 35 `adot_1^8`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -846,14 +845,14 @@ fn task_35_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F2_4 = L::load(cpu, load(&a[544]));
-    let X2_00 = L::load(cpu, load(&a[305]));
-    let n291 = L::load(cpu, load(&a[497]));
-    let n323 = L::load(cpu, load(&a[577]));
-    let F1_4 = X2_00.madd(F2_4, n291) + n323;
-    store(&a[592], F1_4.store());
+    let p1_8 = L::load(cpu, load(&a[41]));
+    let f1_8_t1 = L::load(cpu, load(&a[592]));
+    let ebar1_2 = L::load(cpu, load(&a[256]));
+    let f1_6_0 = L::load(cpu, load(&a[257]));
+    let adot1_8 = p1_8 * ((-ebar1_2).madd(f1_8_t1, ebar1_2 * f1_6_0));
+    store(&a[104], adot1_8.store());
 }
-/// Task 36 `F_1.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 36 `tau_2+F_1`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -868,11 +867,12 @@ fn task_36_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n307 = L::load(cpu, load(&a[576]));
-    let f1_8_t1 = L::load(cpu, load(&a[288]));
-    let a1_8 = L::load(cpu, load(&a[71]));
-    let n312 = (-a1_8).madd(f1_8_t1, n307);
-    store(&a[608], n312.store());
+    let F2_4 = L::load(cpu, load(&a[544]));
+    let X2_00 = L::load(cpu, load(&a[273]));
+    let n284 = L::load(cpu, load(&a[481]));
+    let n316 = L::load(cpu, load(&a[577]));
+    let F1_4 = X2_00.madd(F2_4, n284) + n316;
+    store(&a[608], F1_4.store());
 }
 /// Task 37 `F_1+tau_1`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
@@ -890,10 +890,10 @@ fn task_37_fma(a: &[AtomicU64; ARENA_LEN]) {
 #[inline(always)]
 fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
     let tau2_t1 = L::load(cpu, load(&a[560]));
-    let n312 = L::load(cpu, load(&a[608]));
-    let F1_2 = tau2_t1 + n312;
-    let F1_4 = L::load(cpu, load(&a[592]));
-    let s1 = L::load(cpu, load(&a[130]));
+    let n305 = L::load(cpu, load(&a[593]));
+    let F1_2 = tau2_t1 + n305;
+    let F1_4 = L::load(cpu, load(&a[608]));
+    let s1 = L::load(cpu, load(&a[161]));
     let kd1 = L::load(cpu, load(&a[33]));
     let tau1 = (-kd1).madd(s1, F1_2 + F1_4);
     store(&a[96], tau1.store());
@@ -933,8 +933,8 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     ],
     tasks: &[
         TaskSpec {
-            name: "qdr_1+s_1",
-            cost: 4,
+            name: "qdr_1+f_1^1",
+            cost: 3,
             preds: &[],
             run: |a, _| task_0(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
@@ -947,23 +947,23 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
             updates: &[],
         },
         TaskSpec {
+            name: "qdr_1+s_1..2+w_2",
+            cost: 4,
+            preds: &[(0, 1), (1, 1)],
+            run: |a, _| task_2(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
             name: "qddr_2",
             cost: 3,
             preds: &[],
-            run: |a, _| task_2(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_3(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "qddr_1+wd_2+F_2",
             cost: 6,
-            preds: &[(2, 1)],
-            run: |a, _| task_3(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "s_2+f_1^1+w_2",
-            cost: 4,
-            preds: &[(0, 1), (1, 1)],
+            preds: &[(3, 1)],
             run: |a, _| task_4(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
@@ -984,217 +984,217 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         TaskSpec {
             name: "wd_1",
             cost: 2,
-            preds: &[(3, 1), (5, 1)],
+            preds: &[(4, 1), (5, 1)],
             run: |a, _| task_7(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_1^1,6,8",
-            cost: 5,
-            preds: &[(0, 1), (4, 2)],
+            name: "ebar_1+f_1^1,6,8",
+            cost: 7,
+            preds: &[(0, 1), (2, 1)],
             run: |a, _| task_8(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_1^3,7",
-            cost: 7,
-            preds: &[(0, 1), (3, 1), (7, 1)],
-            run: |a, _| task_9(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "f_1^8+adot_1^8",
+            name: "adot_1^3,7,10",
             cost: 6,
-            preds: &[(0, 1), (6, 1), (8, 2)],
-            run: |a, _| task_10(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "adot_1^10",
-            cost: 2,
-            preds: &[(9, 1)],
-            run: |a, _| task_11(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(4, 1), (7, 1), (8, 1)],
+            run: |a, _| task_9(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_2",
             cost: 16,
             preds: &[],
+            run: |a, _| task_10(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "v_2.1",
+            cost: 2,
+            preds: &[],
+            run: |a, _| task_11(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "v_2.2",
+            cost: 2,
+            preds: &[(10, 1), (11, 1)],
             run: |a, _| task_12(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_2+w_2+e_2+f_2^1,5",
-            cost: 6,
-            preds: &[(4, 1)],
+            name: "w_2+ebar_2+f_2^1,5",
+            cost: 4,
+            preds: &[(2, 1), (11, 1)],
             run: |a, _| task_13(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_2+f_2^1",
-            cost: 3,
-            preds: &[(4, 1), (12, 1)],
+            name: "v_2+w_2+ebar_2+f_2^1+…",
+            cost: 6,
+            preds: &[(2, 2), (10, 1), (13, 1)],
             run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_2+f_2^1,8",
-            cost: 5,
-            preds: &[(4, 1), (12, 1), (13, 1)],
+            name: "w_2+ebar_2+adot_2^8",
+            cost: 4,
+            preds: &[(2, 1), (10, 1), (12, 1), (13, 2)],
             run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "w_2+e_2+adot_2^7",
-            cost: 5,
-            preds: &[(0, 1), (12, 2), (13, 2), (14, 1)],
-            run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_2.1",
             cost: 3,
-            preds: &[(6, 1), (7, 1), (12, 2)],
-            run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(6, 1), (7, 1), (10, 2)],
+            run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_2.2",
             cost: 4,
-            preds: &[(3, 1), (6, 1), (7, 1), (12, 2)],
-            run: |a, _| task_18(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(4, 1), (6, 1), (7, 1), (10, 2)],
+            run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "e_2",
-            cost: 1,
-            preds: &[(15, 1), (16, 1)],
-            run: |a, _| task_19(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "adot_2^3",
+            name: "f_2^1,8",
             cost: 3,
-            preds: &[(3, 1), (13, 1)],
-            run: |a, _| task_20(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(2, 1), (12, 1)],
+            run: |a, _| task_18(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_2^7",
             cost: 2,
-            preds: &[(14, 1), (18, 1)],
-            run: |a, _| task_21(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(14, 1), (17, 1)],
+            run: |a, _| task_19(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_2^7",
-            cost: 7,
-            preds: &[(3, 1), (13, 1), (16, 1), (19, 1), (21, 1)],
-            run: |a, _| task_22(a.try_into().expect("arena sized by GRAPH")),
+            cost: 6,
+            preds: &[(4, 1), (13, 1), (14, 1), (15, 1), (19, 1)],
+            run: |a, _| task_20(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_2^8",
             cost: 1,
-            preds: &[(15, 1), (17, 1)],
+            preds: &[(16, 1), (18, 1)],
+            run: |a, _| task_21(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "adot_2^3,8",
+            cost: 5,
+            preds: &[(4, 1), (13, 1), (14, 1), (21, 1)],
+            run: |a, _| task_22(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "adot_2^8",
+            cost: 3,
+            preds: &[(15, 1), (22, 1)],
             run: |a, _| task_23(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "adot_2^8.1",
-            cost: 1,
-            preds: &[(13, 1), (23, 1)],
-            run: |a, _| task_24(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "adot_2^8.2",
-            cost: 7,
-            preds: &[(3, 1), (13, 1), (16, 1), (19, 1), (24, 1)],
-            run: |a, _| task_25(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_2.2",
             cost: 4,
-            preds: &[(3, 1), (13, 1)],
-            run: |a, _| task_26(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(4, 1), (13, 1)],
+            run: |a, _| task_24(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_2^9+F_2+tau_2",
             cost: 4,
-            preds: &[(12, 1), (15, 1), (17, 1), (26, 1)],
-            run: |a, _| task_27(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(10, 1), (16, 1), (18, 1), (24, 1)],
+            run: |a, _| task_25(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_2^10",
-            cost: 5,
-            preds: &[(16, 1), (19, 1), (21, 1), (27, 1)],
-            run: |a, _| task_28(a.try_into().expect("arena sized by GRAPH")),
+            name: "adot_2^10.1",
+            cost: 3,
+            preds: &[(14, 1), (15, 1), (19, 1), (25, 1)],
+            run: |a, _| task_26(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "adot_2^10.2",
+            cost: 1,
+            preds: &[(26, 1)],
+            run: |a, _| task_27(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_2.1",
             cost: 4,
-            preds: &[(3, 1), (26, 1)],
-            run: |a, _| task_29(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(4, 1), (24, 1)],
+            run: |a, _| task_28(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_2.3",
             cost: 2,
-            preds: &[(21, 1), (29, 1)],
-            run: |a, _| task_30(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(19, 1), (28, 1)],
+            run: |a, _| task_29(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_2.4",
             cost: 2,
-            preds: &[(21, 1), (29, 1)],
-            run: |a, _| task_31(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(19, 1), (28, 1)],
+            run: |a, _| task_30(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_2+tau_2",
             cost: 4,
-            preds: &[(23, 1), (30, 1), (31, 1)],
-            run: |a, _| task_32(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(21, 1), (29, 1), (30, 1)],
+            run: |a, _| task_31(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "tau_2",
             cost: 2,
-            preds: &[(4, 1), (32, 1)],
+            preds: &[(2, 1), (31, 1)],
+            run: |a, _| task_32(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "F_1",
+            cost: 8,
+            preds: &[(4, 1), (7, 1), (8, 1)],
             run: |a, _| task_33(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_1.1",
-            cost: 8,
-            preds: &[(3, 1), (7, 1), (8, 1)],
+            name: "f_1^8+F_1",
+            cost: 3,
+            preds: &[(6, 1), (8, 1), (33, 1)],
             run: |a, _| task_34(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "adot_1^8",
+            cost: 4,
+            preds: &[(8, 2), (34, 1)],
+            run: |a, _| task_35(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "tau_2+F_1",
             cost: 3,
-            preds: &[(12, 1), (27, 1), (31, 1), (34, 1)],
-            run: |a, _| task_35(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "F_1.2",
-            cost: 2,
-            preds: &[(10, 1), (34, 1)],
+            preds: &[(10, 1), (25, 1), (30, 1), (33, 1)],
             run: |a, _| task_36(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_1+tau_1",
             cost: 4,
-            preds: &[(0, 1), (32, 1), (35, 1), (36, 1)],
+            preds: &[(2, 1), (31, 1), (34, 1), (36, 1)],
             run: |a, _| task_37(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },

@@ -6,8 +6,8 @@ use arcgen_controller::lane::Lane;
 use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, load, store};
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
-pub const ARENA_LEN: usize = 1008;
-/// Task 0 `qdr_1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub const ARENA_LEN: usize = 1024;
+/// Task 0 `qdr_1+f_1^1`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -27,6 +27,9 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let q1 = L::load(cpu, load(&a[0]));
     let qdr1_t1 = lambda1 * (q1 - q_d1);
     store(&a[128], qdr1_t1.store());
+    let qd_d1 = L::load(cpu, load(&a[3]));
+    let n89 = qdr1_t1 - qd_d1;
+    store(&a[129], n89.store());
 }
 /// Task 1 `qdr_1+s_1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
@@ -95,7 +98,7 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
     store(&a[176], qdr2.store());
 }
-/// Task 4 `qddr_2`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 4 `qddr_2.1`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -110,14 +113,12 @@ fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d2 = L::load(cpu, load(&a[20]));
-    let qd_d2 = L::load(cpu, load(&a[19]));
     let qd2 = L::load(cpu, load(&a[17]));
-    let lambda2 = L::load(cpu, load(&a[48]));
-    let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
-    store(&a[192], qddr2.store());
+    let qd_d2 = L::load(cpu, load(&a[19]));
+    let n64 = qd2 - qd_d2;
+    store(&a[192], n64.store());
 }
-/// Task 5 `s_2+w_2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 5 `qddr_2.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -132,15 +133,13 @@ fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = L::load(cpu, load(&a[17]));
-    let qdr2 = L::load(cpu, load(&a[176]));
-    let s2 = qd2 - qdr2;
-    store(&a[208], s2.store());
-    let qdr1 = L::load(cpu, load(&a[144]));
-    let w2_2 = qdr1 + qdr2;
-    store(&a[209], w2_2.store());
+    let qdd_d2 = L::load(cpu, load(&a[20]));
+    let n64 = L::load(cpu, load(&a[192]));
+    let lambda2 = L::load(cpu, load(&a[48]));
+    let qddr2 = (-lambda2).madd(n64, qdd_d2);
+    store(&a[208], qddr2.store());
 }
-/// Task 6 `X_1`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 6 `s_2+w_2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -155,14 +154,15 @@ fn task_6_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q1 = L::load(cpu, load(&a[0]));
-    let sincos_q1 = q1.sin_cos();
-    let X1_01 = sincos_q1.0;
-    store(&a[224], X1_01.store());
-    let X1_00 = sincos_q1.1;
-    store(&a[225], X1_00.store());
+    let qd2 = L::load(cpu, load(&a[17]));
+    let qdr2 = L::load(cpu, load(&a[176]));
+    let s2 = qd2 - qdr2;
+    store(&a[224], s2.store());
+    let qdr1 = L::load(cpu, load(&a[144]));
+    let w2_2 = qdr1 + qdr2;
+    store(&a[225], w2_2.store());
 }
-/// Task 7 `wd_1..2`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 7 `X_1`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -177,15 +177,14 @@ fn task_7_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X1_01 = L::load(cpu, load(&a[224]));
-    let wd1_3 = L::c(cpu, 9.81) * X1_01;
-    store(&a[240], wd1_3.store());
-    let qdr2 = L::load(cpu, load(&a[176]));
-    let qd1 = L::load(cpu, load(&a[1]));
-    let wd2_t1 = qd1.madd(qdr2, wd1_3);
-    store(&a[241], wd2_t1.store());
+    let q1 = L::load(cpu, load(&a[0]));
+    let sincos_q1 = q1.sin_cos();
+    let X1_01 = sincos_q1.0;
+    store(&a[240], X1_01.store());
+    let X1_00 = sincos_q1.1;
+    store(&a[241], X1_00.store());
 }
-/// Task 8 `wd_1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 8 `wd_1.1`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -200,12 +199,11 @@ fn task_8_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qddr1 = L::load(cpu, load(&a[160]));
-    let X1_00 = L::load(cpu, load(&a[225]));
-    let wd1_4 = L::c(cpu, 9.81).madd(X1_00, qddr1);
-    store(&a[256], wd1_4.store());
+    let X1_01 = L::load(cpu, load(&a[240]));
+    let wd1_3 = L::c(cpu, 9.81) * X1_01;
+    store(&a[256], wd1_3.store());
 }
-/// Task 9 `f_1^1.1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 9 `wd_1.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -220,14 +218,12 @@ fn task_9_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd1 = L::load(cpu, load(&a[1]));
-    let f1_1_t1 = L::c(cpu, 0.5) * qd1;
-    store(&a[272], f1_1_t1.store());
-    let qdr1 = L::load(cpu, load(&a[144]));
-    let f1_1_t2 = qdr1 * f1_1_t1;
-    store(&a[273], f1_1_t2.store());
+    let qddr1 = L::load(cpu, load(&a[160]));
+    let X1_00 = L::load(cpu, load(&a[241]));
+    let wd1_4 = L::c(cpu, 9.81).madd(X1_00, qddr1);
+    store(&a[272], wd1_4.store());
 }
-/// Task 10 `f_1^1.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 10 `f_1^1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -242,13 +238,14 @@ fn task_10_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f1_1_t1 = L::load(cpu, load(&a[272]));
-    let qd_d1 = L::load(cpu, load(&a[3]));
-    let qdr1_t1 = L::load(cpu, load(&a[128]));
-    let f1_1_t3 = f1_1_t1 * (qdr1_t1 - qd_d1);
-    store(&a[288], f1_1_t3.store());
+    let qd1 = L::load(cpu, load(&a[1]));
+    let f1_1_t1 = L::c(cpu, 0.5) * qd1;
+    store(&a[288], f1_1_t1.store());
+    let n89 = L::load(cpu, load(&a[129]));
+    let f1_1_t3 = f1_1_t1 * n89;
+    store(&a[289], f1_1_t3.store());
 }
-/// Task 11 `adot_1^3,7`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 11 `ebar_1+f_1^1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -263,19 +260,15 @@ fn task_11_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qddr1 = L::load(cpu, load(&a[160]));
-    let s1 = L::load(cpu, load(&a[145]));
-    let adot1_3_t1 = qddr1 * s1;
-    let p1_3 = L::load(cpu, load(&a[36]));
-    let n93 = p1_3 * adot1_3_t1;
-    store(&a[304], n93.store());
-    let wd1_4 = L::load(cpu, load(&a[256]));
-    let adot1_7_t1 = s1 * wd1_4;
-    store(&a[305], adot1_7_t1.store());
-    let n100 = adot1_3_t1 + adot1_7_t1;
-    store(&a[306], n100.store());
+    let qdr1 = L::load(cpu, load(&a[144]));
+    let qd1 = L::load(cpu, load(&a[1]));
+    let ebar1_2 = qdr1 - qd1;
+    store(&a[304], ebar1_2.store());
+    let f1_1_t1 = L::load(cpu, load(&a[288]));
+    let f1_1_t2 = qdr1 * f1_1_t1;
+    store(&a[305], f1_1_t2.store());
 }
-/// Task 12 `adot_1^3`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 12 `adot_1^3,7`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -290,9 +283,17 @@ fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n93 = L::load(cpu, load(&a[304]));
-    let adot1_3 = -n93;
+    let qddr1 = L::load(cpu, load(&a[160]));
+    let ebar1_2 = L::load(cpu, load(&a[304]));
+    let adot1_3_t1 = qddr1 * ebar1_2;
+    let p1_3 = L::load(cpu, load(&a[36]));
+    let adot1_3 = p1_3 * adot1_3_t1;
     store(&a[99], adot1_3.store());
+    let wd1_4 = L::load(cpu, load(&a[272]));
+    let adot1_7_t1 = wd1_4 * ebar1_2;
+    store(&a[320], adot1_7_t1.store());
+    let n100 = adot1_3_t1 + adot1_7_t1;
+    store(&a[321], n100.store());
 }
 /// Task 13 `f_1^6,8`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
@@ -309,14 +310,14 @@ fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f1_1_t3 = L::load(cpu, load(&a[288]));
-    let f1_1_t2 = L::load(cpu, load(&a[273]));
+    let f1_1_t3 = L::load(cpu, load(&a[289]));
+    let f1_1_t2 = L::load(cpu, load(&a[305]));
     let f1_6_0 = f1_1_t3 - f1_1_t2;
-    store(&a[320], f1_6_0.store());
-    let n110 = L::c(cpu, 3.0).madd(f1_1_t3, f1_1_t2);
-    store(&a[321], n110.store());
+    store(&a[336], f1_6_0.store());
+    let n109 = L::c(cpu, 3.0).madd(f1_1_t3, f1_1_t2);
+    store(&a[337], n109.store());
 }
-/// Task 14 `adot_1^7`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 14 `adot_1^7`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -331,9 +332,9 @@ fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n100 = L::load(cpu, load(&a[306]));
     let p1_7 = L::load(cpu, load(&a[40]));
-    let adot1_7 = -(p1_7 * n100);
+    let n100 = L::load(cpu, load(&a[321]));
+    let adot1_7 = p1_7 * n100;
     store(&a[103], adot1_7.store());
 }
 /// Task 15 `f_1^8`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
@@ -351,10 +352,10 @@ fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd1_3 = L::load(cpu, load(&a[240]));
-    let n110 = L::load(cpu, load(&a[321]));
-    let f1_8_t1 = wd1_3 + n110;
-    store(&a[336], f1_8_t1.store());
+    let wd1_3 = L::load(cpu, load(&a[256]));
+    let n109 = L::load(cpu, load(&a[337]));
+    let f1_8_t1 = wd1_3 + n109;
+    store(&a[352], f1_8_t1.store());
 }
 /// Task 16 `adot_1^8.1`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
@@ -371,13 +372,13 @@ fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f1_6_0 = L::load(cpu, load(&a[320]));
-    let s1 = L::load(cpu, load(&a[145]));
-    let f1_8_t1 = L::load(cpu, load(&a[336]));
-    let n120 = (-s1).madd(f1_8_t1, s1 * f1_6_0);
-    store(&a[352], n120.store());
+    let f1_6_0 = L::load(cpu, load(&a[336]));
+    let ebar1_2 = L::load(cpu, load(&a[304]));
+    let f1_8_t1 = L::load(cpu, load(&a[352]));
+    let n119 = (-ebar1_2).madd(f1_8_t1, ebar1_2 * f1_6_0);
+    store(&a[368], n119.store());
 }
-/// Task 17 `adot_1^8.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 17 `adot_1^8.2`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -392,12 +393,12 @@ fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n120 = L::load(cpu, load(&a[352]));
     let p1_8 = L::load(cpu, load(&a[41]));
-    let adot1_8 = -(p1_8 * n120);
+    let n119 = L::load(cpu, load(&a[368]));
+    let adot1_8 = p1_8 * n119;
     store(&a[104], adot1_8.store());
 }
-/// Task 18 `adot_1^10`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 18 `adot_1^10`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -412,9 +413,9 @@ fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let adot1_7_t1 = L::load(cpu, load(&a[305]));
     let p1_10 = L::load(cpu, load(&a[43]));
-    let adot1_10 = -(p1_10 * adot1_7_t1);
+    let adot1_7_t1 = L::load(cpu, load(&a[320]));
+    let adot1_10 = p1_10 * adot1_7_t1;
     store(&a[106], adot1_10.store());
 }
 /// Task 19 `X_2`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
@@ -435,9 +436,9 @@ fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     let q2 = L::load(cpu, load(&a[16]));
     let sincos_q2 = q2.sin_cos();
     let X2_01 = sincos_q2.0;
-    store(&a[368], X2_01.store());
+    store(&a[384], X2_01.store());
     let X2_00 = sincos_q2.1;
-    store(&a[369], X2_00.store());
+    store(&a[385], X2_00.store());
 }
 /// Task 20 `v_2.1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
@@ -457,9 +458,9 @@ fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     let qd1 = L::load(cpu, load(&a[1]));
     let qd2 = L::load(cpu, load(&a[17]));
     let v2_2 = qd1 + qd2;
-    store(&a[384], v2_2.store());
-    let n146 = L::c(cpu, 0.8) * v2_2;
-    store(&a[385], n146.store());
+    store(&a[400], v2_2.store());
+    let n143 = L::c(cpu, 0.8) * v2_2;
+    store(&a[401], n143.store());
 }
 /// Task 21 `v_2+f_2^1`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
@@ -477,12 +478,12 @@ fn task_21_fma(a: &[AtomicU64; ARENA_LEN]) {
 #[inline(always)]
 fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
     let qd1 = L::load(cpu, load(&a[1]));
-    let X2_01 = L::load(cpu, load(&a[368]));
+    let X2_01 = L::load(cpu, load(&a[384]));
     let v2_3 = qd1 * X2_01;
-    store(&a[400], v2_3.store());
-    let w2_2 = L::load(cpu, load(&a[209]));
-    let n185 = w2_2 * L::c(cpu, 0.5) * v2_3;
-    store(&a[401], n185.store());
+    store(&a[416], v2_3.store());
+    let w2_2 = L::load(cpu, load(&a[225]));
+    let n182 = w2_2 * L::c(cpu, 0.5) * v2_3;
+    store(&a[417], n182.store());
 }
 /// Task 22 `v_2.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
@@ -499,13 +500,13 @@ fn task_22_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n146 = L::load(cpu, load(&a[385]));
-    let X2_00 = L::load(cpu, load(&a[369]));
+    let n143 = L::load(cpu, load(&a[401]));
+    let X2_00 = L::load(cpu, load(&a[385]));
     let qd1 = L::load(cpu, load(&a[1]));
-    let v2_4 = qd1.madd(X2_00, n146);
-    store(&a[416], v2_4.store());
+    let v2_4 = qd1.madd(X2_00, n143);
+    store(&a[432], v2_4.store());
 }
-/// Task 23 `w_2+e_2+f_2^1,5`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 23 `w_2+ebar_2+f_2^1,5`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -520,16 +521,16 @@ fn task_23_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w2_2 = L::load(cpu, load(&a[209]));
-    let n151 = L::c(cpu, 0.8) * w2_2;
-    store(&a[432], n151.store());
-    let v2_2 = L::load(cpu, load(&a[384]));
-    let e2_2 = v2_2 - w2_2;
-    store(&a[433], e2_2.store());
+    let w2_2 = L::load(cpu, load(&a[225]));
+    let n148 = L::c(cpu, 0.8) * w2_2;
+    store(&a[448], n148.store());
+    let v2_2 = L::load(cpu, load(&a[400]));
+    let ebar2_2 = w2_2 - v2_2;
+    store(&a[449], ebar2_2.store());
     let f2_5_t1 = w2_2 * L::c(cpu, 0.5) * v2_2;
-    store(&a[434], f2_5_t1.store());
+    store(&a[450], f2_5_t1.store());
 }
-/// Task 24 `w_2+e_2`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 24 `w_2+ebar_2`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -545,17 +546,17 @@ fn task_24_fma(a: &[AtomicU64; ARENA_LEN]) {
 #[inline(always)]
 fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
     let qdr1 = L::load(cpu, load(&a[144]));
-    let X2_01 = L::load(cpu, load(&a[368]));
+    let X2_01 = L::load(cpu, load(&a[384]));
     let w2_3 = qdr1 * X2_01;
-    let n151 = L::load(cpu, load(&a[432]));
-    let X2_00 = L::load(cpu, load(&a[369]));
-    let w2_4 = qdr1.madd(X2_00, n151);
-    store(&a[448], w2_4.store());
-    let v2_3 = L::load(cpu, load(&a[400]));
-    let e2_3 = v2_3 - w2_3;
-    store(&a[449], e2_3.store());
+    let n148 = L::load(cpu, load(&a[448]));
+    let X2_00 = L::load(cpu, load(&a[385]));
+    let w2_4 = qdr1.madd(X2_00, n148);
+    store(&a[464], w2_4.store());
+    let v2_3 = L::load(cpu, load(&a[416]));
+    let ebar2_3 = w2_3 - v2_3;
+    store(&a[465], ebar2_3.store());
 }
-/// Task 25 `wd_2.1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 25 `wd_2.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -570,14 +571,13 @@ fn task_25_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qddr1 = L::load(cpu, load(&a[160]));
-    let qddr2 = L::load(cpu, load(&a[192]));
-    let wd2_2 = qddr1 + qddr2;
-    store(&a[464], wd2_2.store());
-    let n161 = L::c(cpu, 0.8) * wd2_2;
-    store(&a[465], n161.store());
+    let wd1_3 = L::load(cpu, load(&a[256]));
+    let qdr2 = L::load(cpu, load(&a[176]));
+    let qd1 = L::load(cpu, load(&a[1]));
+    let wd2_t1 = qd1.madd(qdr2, wd1_3);
+    store(&a[480], wd2_t1.store());
 }
-/// Task 26 `wd_2.2`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 26 `wd_2.1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -592,14 +592,14 @@ fn task_26_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd2_t1 = L::load(cpu, load(&a[241]));
-    let X2_00 = L::load(cpu, load(&a[369]));
-    let X2_01 = L::load(cpu, load(&a[368]));
-    let wd1_4 = L::load(cpu, load(&a[256]));
-    let wd2_3 = wd1_4.madd(X2_01, X2_00 * wd2_t1);
-    store(&a[480], wd2_3.store());
+    let qddr1 = L::load(cpu, load(&a[160]));
+    let qddr2 = L::load(cpu, load(&a[208]));
+    let wd2_2 = qddr1 + qddr2;
+    store(&a[496], wd2_2.store());
+    let n158 = L::c(cpu, 0.8) * wd2_2;
+    store(&a[497], n158.store());
 }
-/// Task 27 `wd_2.3`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 27 `wd_2.3`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -614,15 +614,14 @@ fn task_27_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd2_t1 = L::load(cpu, load(&a[241]));
-    let X2_01 = L::load(cpu, load(&a[368]));
-    let n161 = L::load(cpu, load(&a[465]));
-    let X2_00 = L::load(cpu, load(&a[369]));
-    let wd1_4 = L::load(cpu, load(&a[256]));
-    let wd2_4 = wd1_4.madd(X2_00, (-X2_01).madd(wd2_t1, n161));
-    store(&a[496], wd2_4.store());
+    let wd2_t1 = L::load(cpu, load(&a[480]));
+    let X2_00 = L::load(cpu, load(&a[385]));
+    let X2_01 = L::load(cpu, load(&a[384]));
+    let wd1_4 = L::load(cpu, load(&a[272]));
+    let wd2_3 = wd1_4.madd(X2_01, X2_00 * wd2_t1);
+    store(&a[512], wd2_3.store());
 }
-/// Task 28 `e_2+adot_2^8`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 28 `wd_2.4`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -637,15 +636,15 @@ fn task_28_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_4 = L::load(cpu, load(&a[416]));
-    let w2_4 = L::load(cpu, load(&a[448]));
-    let e2_4 = v2_4 - w2_4;
-    store(&a[512], e2_4.store());
-    let f2_5_t1 = L::load(cpu, load(&a[434]));
-    let n216 = e2_4 * f2_5_t1;
-    store(&a[513], n216.store());
+    let wd2_t1 = L::load(cpu, load(&a[480]));
+    let X2_01 = L::load(cpu, load(&a[384]));
+    let n158 = L::load(cpu, load(&a[497]));
+    let X2_00 = L::load(cpu, load(&a[385]));
+    let wd1_4 = L::load(cpu, load(&a[272]));
+    let wd2_4 = wd1_4.madd(X2_00, (-X2_01).madd(wd2_t1, n158));
+    store(&a[528], wd2_4.store());
 }
-/// Task 29 `f_2^1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 29 `ebar_2+adot_2^8`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -660,12 +659,15 @@ fn task_29_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w2_2 = L::load(cpu, load(&a[209]));
-    let v2_4 = L::load(cpu, load(&a[416]));
-    let n180 = w2_2 * L::c(cpu, 0.5) * v2_4;
-    store(&a[528], n180.store());
+    let w2_4 = L::load(cpu, load(&a[464]));
+    let v2_4 = L::load(cpu, load(&a[432]));
+    let ebar2_4 = w2_4 - v2_4;
+    store(&a[544], ebar2_4.store());
+    let f2_5_t1 = L::load(cpu, load(&a[450]));
+    let n211 = ebar2_4 * f2_5_t1;
+    store(&a[545], n211.store());
 }
-/// Task 30 `adot_2^3.1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 30 `f_2^1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -680,13 +682,12 @@ fn task_30_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p2_3 = L::load(cpu, load(&a[52]));
-    let e2_2 = L::load(cpu, load(&a[433]));
-    let wd2_2 = L::load(cpu, load(&a[464]));
-    let n188 = p2_3 * (wd2_2 * e2_2);
-    store(&a[544], n188.store());
+    let w2_2 = L::load(cpu, load(&a[225]));
+    let v2_4 = L::load(cpu, load(&a[432]));
+    let n177 = w2_2 * L::c(cpu, 0.5) * v2_4;
+    store(&a[560], n177.store());
 }
-/// Task 31 `adot_2^3.2`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 31 `adot_2^3`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -701,8 +702,10 @@ fn task_31_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n188 = L::load(cpu, load(&a[544]));
-    let adot2_3 = -n188;
+    let p2_3 = L::load(cpu, load(&a[52]));
+    let ebar2_2 = L::load(cpu, load(&a[449]));
+    let wd2_2 = L::load(cpu, load(&a[496]));
+    let adot2_3 = p2_3 * (wd2_2 * ebar2_2);
     store(&a[115], adot2_3.store());
 }
 /// Task 32 `f_2^7`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
@@ -720,10 +723,10 @@ fn task_32_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd2_4 = L::load(cpu, load(&a[496]));
-    let n185 = L::load(cpu, load(&a[401]));
-    let f2_7_2 = L::c(cpu, 2.0).madd(n185, wd2_4);
-    store(&a[560], f2_7_2.store());
+    let wd2_4 = L::load(cpu, load(&a[528]));
+    let n182 = L::load(cpu, load(&a[417]));
+    let f2_7_2 = L::c(cpu, 2.0).madd(n182, wd2_4);
+    store(&a[576], f2_7_2.store());
 }
 /// Task 33 `f_2^8..9`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
@@ -740,12 +743,12 @@ fn task_33_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n180 = L::load(cpu, load(&a[528]));
-    let f2_8_t1 = L::c(cpu, 2.0) * n180;
-    store(&a[576], f2_8_t1.store());
-    let wd2_3 = L::load(cpu, load(&a[480]));
+    let n177 = L::load(cpu, load(&a[560]));
+    let f2_8_t1 = L::c(cpu, 2.0) * n177;
+    store(&a[592], f2_8_t1.store());
+    let wd2_3 = L::load(cpu, load(&a[512]));
     let f2_9_1 = wd2_3 - f2_8_t1;
-    store(&a[577], f2_9_1.store());
+    store(&a[593], f2_9_1.store());
 }
 /// Task 34 `adot_2^7,10`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
@@ -762,13 +765,13 @@ fn task_34_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let e2_3 = L::load(cpu, load(&a[449]));
-    let f2_5_t1 = L::load(cpu, load(&a[434]));
-    let n198 = e2_3 * f2_5_t1;
-    store(&a[592], n198.store());
-    let f2_9_1 = L::load(cpu, load(&a[577]));
-    let n238 = e2_3 * f2_9_1;
-    store(&a[593], n238.store());
+    let ebar2_3 = L::load(cpu, load(&a[465]));
+    let f2_5_t1 = L::load(cpu, load(&a[450]));
+    let n194 = ebar2_3 * f2_5_t1;
+    store(&a[608], n194.store());
+    let f2_9_1 = L::load(cpu, load(&a[593]));
+    let n232 = ebar2_3 * f2_9_1;
+    store(&a[609], n232.store());
 }
 /// Task 35 `f_2^8`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
@@ -785,10 +788,10 @@ fn task_35_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f2_8_t1 = L::load(cpu, load(&a[576]));
-    let wd2_3 = L::load(cpu, load(&a[480]));
+    let f2_8_t1 = L::load(cpu, load(&a[592]));
+    let wd2_3 = L::load(cpu, load(&a[512]));
     let f2_8_2 = f2_8_t1 - wd2_3;
-    store(&a[608], f2_8_2.store());
+    store(&a[624], f2_8_2.store());
 }
 /// Task 36 `adot_2^7..8`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
@@ -805,13 +808,13 @@ fn task_36_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let e2_2 = L::load(cpu, load(&a[433]));
-    let f2_7_2 = L::load(cpu, load(&a[560]));
-    let n197 = e2_2 * f2_7_2;
-    store(&a[624], n197.store());
-    let f2_8_2 = L::load(cpu, load(&a[608]));
-    let n212 = e2_2 * f2_8_2;
-    store(&a[625], n212.store());
+    let ebar2_2 = L::load(cpu, load(&a[449]));
+    let f2_7_2 = L::load(cpu, load(&a[576]));
+    let n193 = ebar2_2 * f2_7_2;
+    store(&a[640], n193.store());
+    let f2_8_2 = L::load(cpu, load(&a[624]));
+    let n207 = ebar2_2 * f2_8_2;
+    store(&a[641], n207.store());
 }
 /// Task 37 `adot_2^7.1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
@@ -828,10 +831,10 @@ fn task_37_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n197 = L::load(cpu, load(&a[624]));
-    let n198 = L::load(cpu, load(&a[592]));
-    let n201 = (-L::c(cpu, 2.0)).madd(n198, n197);
-    store(&a[640], n201.store());
+    let n193 = L::load(cpu, load(&a[640]));
+    let n194 = L::load(cpu, load(&a[608]));
+    let n197 = (-L::c(cpu, 2.0)).madd(n194, n193);
+    store(&a[656], n197.store());
 }
 /// Task 38 `adot_2^7.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
@@ -848,13 +851,13 @@ fn task_38_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_38_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n201 = L::load(cpu, load(&a[640]));
-    let e2_4 = L::load(cpu, load(&a[512]));
-    let wd2_2 = L::load(cpu, load(&a[464]));
-    let n203 = wd2_2.madd(e2_4, n201);
-    store(&a[656], n203.store());
+    let n197 = L::load(cpu, load(&a[656]));
+    let ebar2_4 = L::load(cpu, load(&a[544]));
+    let wd2_2 = L::load(cpu, load(&a[496]));
+    let n199 = wd2_2.madd(ebar2_4, n197);
+    store(&a[672], n199.store());
 }
-/// Task 39 `adot_2^7.3`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 39 `adot_2^7.3`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -869,9 +872,9 @@ fn task_39_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_39_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n203 = L::load(cpu, load(&a[656]));
     let p2_7 = L::load(cpu, load(&a[56]));
-    let adot2_7 = -(p2_7 * n203);
+    let n199 = L::load(cpu, load(&a[672]));
+    let adot2_7 = p2_7 * n199;
     store(&a[119], adot2_7.store());
 }
 /// Task 40 `adot_2^8.1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
@@ -889,11 +892,11 @@ fn task_40_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_40_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n212 = L::load(cpu, load(&a[625]));
-    let e2_3 = L::load(cpu, load(&a[449]));
-    let wd2_2 = L::load(cpu, load(&a[464]));
-    let n215 = (-wd2_2).madd(e2_3, n212);
-    store(&a[672], n215.store());
+    let n207 = L::load(cpu, load(&a[641]));
+    let ebar2_3 = L::load(cpu, load(&a[465]));
+    let wd2_2 = L::load(cpu, load(&a[496]));
+    let n210 = (-wd2_2).madd(ebar2_3, n207);
+    store(&a[688], n210.store());
 }
 /// Task 41 `adot_2^8.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
@@ -910,12 +913,12 @@ fn task_41_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_41_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n215 = L::load(cpu, load(&a[672]));
-    let n216 = L::load(cpu, load(&a[513]));
-    let n219 = (-L::c(cpu, 2.0)).madd(n216, n215);
-    store(&a[688], n219.store());
+    let n210 = L::load(cpu, load(&a[688]));
+    let n211 = L::load(cpu, load(&a[545]));
+    let n214 = (-L::c(cpu, 2.0)).madd(n211, n210);
+    store(&a[704], n214.store());
 }
-/// Task 42 `adot_2^8.3`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 42 `adot_2^8.3`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -930,9 +933,9 @@ fn task_42_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_42_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n219 = L::load(cpu, load(&a[688]));
     let p2_8 = L::load(cpu, load(&a[57]));
-    let adot2_8 = -(p2_8 * n219);
+    let n214 = L::load(cpu, load(&a[704]));
+    let adot2_8 = p2_8 * n214;
     store(&a[120], adot2_8.store());
 }
 /// Task 43 `adot_2^10.1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
@@ -950,13 +953,13 @@ fn task_43_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_43_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n238 = L::load(cpu, load(&a[593]));
-    let f2_7_2 = L::load(cpu, load(&a[560]));
-    let e2_4 = L::load(cpu, load(&a[512]));
-    let n240 = e2_4.madd(f2_7_2, n238);
-    store(&a[704], n240.store());
+    let n232 = L::load(cpu, load(&a[609]));
+    let f2_7_2 = L::load(cpu, load(&a[576]));
+    let ebar2_4 = L::load(cpu, load(&a[544]));
+    let n234 = ebar2_4.madd(f2_7_2, n232);
+    store(&a[720], n234.store());
 }
-/// Task 44 `adot_2^10.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 44 `adot_2^10.2`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -971,9 +974,9 @@ fn task_44_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_44_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n240 = L::load(cpu, load(&a[704]));
     let p2_10 = L::load(cpu, load(&a[59]));
-    let adot2_10 = -(p2_10 * n240);
+    let n234 = L::load(cpu, load(&a[720]));
+    let adot2_10 = p2_10 * n234;
     store(&a[122], adot2_10.store());
 }
 /// Task 45 `F_2.1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
@@ -992,12 +995,12 @@ fn task_45_fma(a: &[AtomicU64; ARENA_LEN]) {
 #[inline(always)]
 fn task_45_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
     let a2_3 = L::load(cpu, load(&a[82]));
-    let wd2_2 = L::load(cpu, load(&a[464]));
-    let n243 = a2_3 * wd2_2;
-    store(&a[720], n243.store());
+    let wd2_2 = L::load(cpu, load(&a[496]));
+    let n236 = a2_3 * wd2_2;
+    store(&a[736], n236.store());
     let a2_7 = L::load(cpu, load(&a[86]));
-    let n256 = a2_7 * wd2_2;
-    store(&a[721], n256.store());
+    let n249 = a2_7 * wd2_2;
+    store(&a[737], n249.store());
 }
 /// Task 46 `F_2.3`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
@@ -1014,11 +1017,11 @@ fn task_46_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_46_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n243 = L::load(cpu, load(&a[720]));
-    let f2_7_2 = L::load(cpu, load(&a[560]));
+    let n236 = L::load(cpu, load(&a[736]));
+    let f2_7_2 = L::load(cpu, load(&a[576]));
     let a2_7 = L::load(cpu, load(&a[86]));
-    let n257 = a2_7.madd(f2_7_2, n243);
-    store(&a[736], n257.store());
+    let n250 = a2_7.madd(f2_7_2, n236);
+    store(&a[752], n250.store());
 }
 /// Task 47 `F_2.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
@@ -1036,12 +1039,12 @@ fn task_47_fma(a: &[AtomicU64; ARENA_LEN]) {
 #[inline(always)]
 fn task_47_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
     let a2_7 = L::load(cpu, load(&a[86]));
-    let f2_5_t1 = L::load(cpu, load(&a[434]));
-    let n254 = a2_7 * f2_5_t1;
-    store(&a[752], n254.store());
+    let f2_5_t1 = L::load(cpu, load(&a[450]));
+    let n247 = a2_7 * f2_5_t1;
+    store(&a[768], n247.store());
     let a2_8 = L::load(cpu, load(&a[87]));
-    let n261 = a2_8 * f2_5_t1;
-    store(&a[753], n261.store());
+    let n254 = a2_8 * f2_5_t1;
+    store(&a[769], n254.store());
 }
 /// Task 48 `F_2.5`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
@@ -1058,11 +1061,11 @@ fn task_48_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_48_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n257 = L::load(cpu, load(&a[736]));
-    let f2_8_2 = L::load(cpu, load(&a[608]));
+    let n250 = L::load(cpu, load(&a[752]));
+    let f2_8_2 = L::load(cpu, load(&a[624]));
     let a2_8 = L::load(cpu, load(&a[87]));
-    let F2_2 = a2_8.madd(f2_8_2, n257);
-    store(&a[768], F2_2.store());
+    let F2_2 = a2_8.madd(f2_8_2, n250);
+    store(&a[784], F2_2.store());
 }
 /// Task 49 `F_2.4`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
@@ -1080,9 +1083,9 @@ fn task_49_fma(a: &[AtomicU64; ARENA_LEN]) {
 #[inline(always)]
 fn task_49_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
     let a2_8 = L::load(cpu, load(&a[87]));
-    let wd2_2 = L::load(cpu, load(&a[464]));
-    let n259 = a2_8 * wd2_2;
-    store(&a[784], n259.store());
+    let wd2_2 = L::load(cpu, load(&a[496]));
+    let n252 = a2_8 * wd2_2;
+    store(&a[800], n252.store());
 }
 /// Task 50 `F_2.6`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
@@ -1099,10 +1102,10 @@ fn task_50_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_50_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n259 = L::load(cpu, load(&a[784]));
-    let n254 = L::load(cpu, load(&a[752]));
-    let n265 = L::c(cpu, 2.0).madd(n254, n259);
-    store(&a[800], n265.store());
+    let n252 = L::load(cpu, load(&a[800]));
+    let n247 = L::load(cpu, load(&a[768]));
+    let n258 = L::c(cpu, 2.0).madd(n247, n252);
+    store(&a[816], n258.store());
 }
 /// Task 51 `F_2.7`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
@@ -1119,10 +1122,10 @@ fn task_51_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_51_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n256 = L::load(cpu, load(&a[721]));
-    let n261 = L::load(cpu, load(&a[753]));
-    let n268 = (-L::c(cpu, 2.0)).madd(n261, n256);
-    store(&a[816], n268.store());
+    let n249 = L::load(cpu, load(&a[737]));
+    let n254 = L::load(cpu, load(&a[769]));
+    let n261 = (-L::c(cpu, 2.0)).madd(n254, n249);
+    store(&a[832], n261.store());
 }
 /// Task 52 `F_2+tau_2`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
@@ -1139,13 +1142,13 @@ fn task_52_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_52_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f2_9_1 = L::load(cpu, load(&a[577]));
+    let f2_9_1 = L::load(cpu, load(&a[593]));
     let a2_10 = L::load(cpu, load(&a[89]));
-    let n265 = L::load(cpu, load(&a[800]));
-    let F2_3 = a2_10.madd(f2_9_1, -n265);
-    let X2_01 = L::load(cpu, load(&a[368]));
-    let n291 = X2_01 * F2_3;
-    store(&a[832], n291.store());
+    let n258 = L::load(cpu, load(&a[816]));
+    let F2_3 = a2_10.madd(f2_9_1, -n258);
+    let X2_01 = L::load(cpu, load(&a[384]));
+    let n284 = X2_01 * F2_3;
+    store(&a[848], n284.store());
 }
 /// Task 53 `F_2.8`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
@@ -1162,11 +1165,11 @@ fn task_53_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_53_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n268 = L::load(cpu, load(&a[816]));
-    let f2_7_2 = L::load(cpu, load(&a[560]));
+    let n261 = L::load(cpu, load(&a[832]));
+    let f2_7_2 = L::load(cpu, load(&a[576]));
     let a2_10 = L::load(cpu, load(&a[89]));
-    let F2_4 = a2_10.madd(f2_7_2, n268);
-    store(&a[848], F2_4.store());
+    let F2_4 = a2_10.madd(f2_7_2, n261);
+    store(&a[864], F2_4.store());
 }
 /// Task 54 `tau_2.1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
@@ -1183,11 +1186,11 @@ fn task_54_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_54_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n291 = L::load(cpu, load(&a[832]));
-    let F2_4 = L::load(cpu, load(&a[848]));
-    let X2_00 = L::load(cpu, load(&a[369]));
-    let n293 = X2_00.madd(F2_4, n291);
-    store(&a[864], n293.store());
+    let n284 = L::load(cpu, load(&a[848]));
+    let F2_4 = L::load(cpu, load(&a[864]));
+    let X2_00 = L::load(cpu, load(&a[385]));
+    let n286 = X2_00.madd(F2_4, n284);
+    store(&a[880], n286.store());
 }
 /// Task 55 `F_1.1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
@@ -1206,11 +1209,11 @@ fn task_55_fma(a: &[AtomicU64; ARENA_LEN]) {
 fn task_55_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
     let a1_3 = L::load(cpu, load(&a[66]));
     let qddr1 = L::load(cpu, load(&a[160]));
-    let n296 = a1_3 * qddr1;
-    store(&a[880], n296.store());
+    let n289 = a1_3 * qddr1;
+    store(&a[896], n289.store());
     let a1_7 = L::load(cpu, load(&a[70]));
-    let n306 = a1_7 * qddr1;
-    store(&a[881], n306.store());
+    let n299 = a1_7 * qddr1;
+    store(&a[897], n299.store());
 }
 /// Task 56 `F_1.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
@@ -1227,11 +1230,11 @@ fn task_56_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_56_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n296 = L::load(cpu, load(&a[880]));
-    let wd1_4 = L::load(cpu, load(&a[256]));
+    let n289 = L::load(cpu, load(&a[896]));
+    let wd1_4 = L::load(cpu, load(&a[272]));
     let a1_7 = L::load(cpu, load(&a[70]));
-    let n307 = a1_7.madd(wd1_4, n296);
-    store(&a[896], n307.store());
+    let n300 = a1_7.madd(wd1_4, n289);
+    store(&a[912], n300.store());
 }
 /// Task 57 `F_1.3`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
@@ -1248,11 +1251,11 @@ fn task_57_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_57_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n307 = L::load(cpu, load(&a[896]));
-    let f1_8_t1 = L::load(cpu, load(&a[336]));
+    let n300 = L::load(cpu, load(&a[912]));
+    let f1_8_t1 = L::load(cpu, load(&a[352]));
     let a1_8 = L::load(cpu, load(&a[71]));
-    let n312 = (-a1_8).madd(f1_8_t1, n307);
-    store(&a[912], n312.store());
+    let n305 = (-a1_8).madd(f1_8_t1, n300);
+    store(&a[928], n305.store());
 }
 /// Task 58 `tau_2+F_1`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
@@ -1269,13 +1272,13 @@ fn task_58_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_58_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F2_2 = L::load(cpu, load(&a[768]));
-    let F2_4 = L::load(cpu, load(&a[848]));
+    let F2_2 = L::load(cpu, load(&a[784]));
+    let F2_4 = L::load(cpu, load(&a[864]));
     let tau2_t1 = L::c(cpu, 0.8).madd(F2_4, F2_2);
-    store(&a[928], tau2_t1.store());
-    let n312 = L::load(cpu, load(&a[912]));
-    let F1_2 = tau2_t1 + n312;
-    store(&a[929], F1_2.store());
+    store(&a[944], tau2_t1.store());
+    let n305 = L::load(cpu, load(&a[928]));
+    let F1_2 = tau2_t1 + n305;
+    store(&a[945], F1_2.store());
 }
 /// Task 59 `tau_2.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
@@ -1292,8 +1295,8 @@ fn task_59_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_59_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let tau2_t1 = L::load(cpu, load(&a[928]));
-    let s2 = L::load(cpu, load(&a[208]));
+    let tau2_t1 = L::load(cpu, load(&a[944]));
+    let s2 = L::load(cpu, load(&a[224]));
     let kd2 = L::load(cpu, load(&a[49]));
     let tau2 = (-kd2).madd(s2, tau2_t1);
     store(&a[112], tau2.store());
@@ -1313,11 +1316,11 @@ fn task_60_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_60_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n306 = L::load(cpu, load(&a[881]));
-    let f1_6_0 = L::load(cpu, load(&a[320]));
+    let n299 = L::load(cpu, load(&a[897]));
+    let f1_6_0 = L::load(cpu, load(&a[336]));
     let a1_8 = L::load(cpu, load(&a[71]));
-    let n314 = a1_8.madd(f1_6_0, n306);
-    store(&a[944], n314.store());
+    let n307 = a1_8.madd(f1_6_0, n299);
+    store(&a[960], n307.store());
 }
 /// Task 61 `F_1.5`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
@@ -1334,11 +1337,11 @@ fn task_61_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_61_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n314 = L::load(cpu, load(&a[944]));
-    let wd1_4 = L::load(cpu, load(&a[256]));
+    let n307 = L::load(cpu, load(&a[960]));
+    let wd1_4 = L::load(cpu, load(&a[272]));
     let a1_10 = L::load(cpu, load(&a[73]));
-    let n323 = a1_10.madd(wd1_4, n314);
-    store(&a[960], n323.store());
+    let n316 = a1_10.madd(wd1_4, n307);
+    store(&a[976], n316.store());
 }
 /// Task 62 `F_1.6`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
@@ -1355,10 +1358,10 @@ fn task_62_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_62_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n293 = L::load(cpu, load(&a[864]));
-    let n323 = L::load(cpu, load(&a[960]));
-    let F1_4 = n293 + n323;
-    store(&a[976], F1_4.store());
+    let n286 = L::load(cpu, load(&a[880]));
+    let n316 = L::load(cpu, load(&a[976]));
+    let F1_4 = n286 + n316;
+    store(&a[992], F1_4.store());
 }
 /// Task 63 `tau_1.1`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
@@ -1375,10 +1378,10 @@ fn task_63_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_63_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F1_2 = L::load(cpu, load(&a[929]));
-    let F1_4 = L::load(cpu, load(&a[976]));
-    let n336 = F1_2 + F1_4;
-    store(&a[992], n336.store());
+    let F1_2 = L::load(cpu, load(&a[945]));
+    let F1_4 = L::load(cpu, load(&a[992]));
+    let n329 = F1_2 + F1_4;
+    store(&a[1008], n329.store());
 }
 /// Task 64 `tau_1.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
@@ -1395,10 +1398,10 @@ fn task_64_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_64_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n336 = L::load(cpu, load(&a[992]));
+    let n329 = L::load(cpu, load(&a[1008]));
     let s1 = L::load(cpu, load(&a[145]));
     let kd1 = L::load(cpu, load(&a[33]));
-    let tau1 = (-kd1).madd(s1, n336);
+    let tau1 = (-kd1).madd(s1, n329);
     store(&a[96], tau1.store());
 }
 /// The task graph: tasks in a topological order with cost estimates and the scalars
@@ -1436,8 +1439,8 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     ],
     tasks: &[
         TaskSpec {
-            name: "qdr_1",
-            cost: 2,
+            name: "qdr_1+f_1^1",
+            cost: 3,
             preds: &[],
             run: |a, _| task_0(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
@@ -1464,107 +1467,107 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
             updates: &[],
         },
         TaskSpec {
-            name: "qddr_2",
-            cost: 3,
+            name: "qddr_2.1",
+            cost: 1,
             preds: &[],
             run: |a, _| task_4(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "qddr_2.2",
+            cost: 2,
+            preds: &[(4, 1)],
+            run: |a, _| task_5(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "s_2+w_2",
             cost: 2,
             preds: &[(1, 1), (3, 1)],
-            run: |a, _| task_5(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_6(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_1",
             cost: 16,
             preds: &[],
-            run: |a, _| task_6(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "wd_1..2",
-            cost: 3,
-            preds: &[(3, 1), (6, 1)],
             run: |a, _| task_7(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_1",
-            cost: 2,
-            preds: &[(2, 1), (6, 1)],
+            name: "wd_1.1",
+            cost: 1,
+            preds: &[(7, 1)],
             run: |a, _| task_8(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_1^1.1",
+            name: "wd_1.2",
             cost: 2,
-            preds: &[(1, 1)],
+            preds: &[(2, 1), (7, 1)],
             run: |a, _| task_9(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_1^1.2",
+            name: "f_1^1",
             cost: 2,
-            preds: &[(0, 1), (9, 1)],
+            preds: &[(0, 1)],
             run: |a, _| task_10(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "ebar_1+f_1^1",
+            cost: 2,
+            preds: &[(1, 1), (10, 1)],
+            run: |a, _| task_11(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_1^3,7",
             cost: 4,
-            preds: &[(1, 1), (2, 1), (8, 1)],
-            run: |a, _| task_11(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "adot_1^3",
-            cost: 1,
-            preds: &[(11, 1)],
+            preds: &[(2, 1), (9, 1), (11, 1)],
             run: |a, _| task_12(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_1^6,8",
             cost: 3,
-            preds: &[(9, 1), (10, 1)],
+            preds: &[(10, 1), (11, 1)],
             run: |a, _| task_13(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_1^7",
-            cost: 2,
-            preds: &[(11, 1)],
+            cost: 1,
+            preds: &[(12, 1)],
             run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_1^8",
             cost: 1,
-            preds: &[(7, 1), (13, 1)],
+            preds: &[(8, 1), (13, 1)],
             run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_1^8.1",
             cost: 3,
-            preds: &[(1, 1), (13, 1), (15, 1)],
+            preds: &[(11, 1), (13, 1), (15, 1)],
             run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_1^8.2",
-            cost: 2,
+            cost: 1,
             preds: &[(16, 1)],
             run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_1^10",
-            cost: 2,
-            preds: &[(11, 1)],
+            cost: 1,
+            preds: &[(12, 1)],
             run: |a, _| task_18(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
@@ -1585,7 +1588,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         TaskSpec {
             name: "v_2+f_2^1",
             cost: 3,
-            preds: &[(5, 1), (19, 1)],
+            preds: &[(6, 1), (19, 1)],
             run: |a, _| task_21(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
@@ -1597,79 +1600,79 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
             updates: &[],
         },
         TaskSpec {
-            name: "w_2+e_2+f_2^1,5",
+            name: "w_2+ebar_2+f_2^1,5",
             cost: 4,
-            preds: &[(5, 1), (20, 1)],
+            preds: &[(6, 1), (20, 1)],
             run: |a, _| task_23(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "w_2+e_2",
+            name: "w_2+ebar_2",
             cost: 4,
             preds: &[(1, 1), (19, 2), (21, 1), (23, 1)],
             run: |a, _| task_24(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_2.1",
+            name: "wd_2.2",
             cost: 2,
-            preds: &[(2, 1), (4, 1)],
+            preds: &[(3, 1), (8, 1)],
             run: |a, _| task_25(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_2.2",
-            cost: 3,
-            preds: &[(7, 1), (8, 1), (19, 2)],
+            name: "wd_2.1",
+            cost: 2,
+            preds: &[(2, 1), (5, 1)],
             run: |a, _| task_26(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_2.3",
-            cost: 4,
-            preds: &[(7, 1), (8, 1), (19, 2), (25, 1)],
+            cost: 3,
+            preds: &[(9, 1), (19, 2), (25, 1)],
             run: |a, _| task_27(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "e_2+adot_2^8",
+            name: "wd_2.4",
+            cost: 4,
+            preds: &[(9, 1), (19, 2), (25, 1), (26, 1)],
+            run: |a, _| task_28(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "ebar_2+adot_2^8",
             cost: 2,
             preds: &[(22, 1), (23, 1), (24, 1)],
-            run: |a, _| task_28(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_29(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_2^1",
             cost: 2,
-            preds: &[(5, 1), (22, 1)],
-            run: |a, _| task_29(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "adot_2^3.1",
-            cost: 2,
-            preds: &[(23, 1), (25, 1)],
+            preds: &[(6, 1), (22, 1)],
             run: |a, _| task_30(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_2^3.2",
-            cost: 1,
-            preds: &[(30, 1)],
+            name: "adot_2^3",
+            cost: 2,
+            preds: &[(23, 1), (26, 1)],
             run: |a, _| task_31(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_2^7",
             cost: 2,
-            preds: &[(21, 1), (27, 1)],
+            preds: &[(21, 1), (28, 1)],
             run: |a, _| task_32(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_2^8..9",
             cost: 2,
-            preds: &[(26, 1), (29, 1)],
+            preds: &[(27, 1), (30, 1)],
             run: |a, _| task_33(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
@@ -1683,7 +1686,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         TaskSpec {
             name: "f_2^8",
             cost: 1,
-            preds: &[(26, 1), (33, 1)],
+            preds: &[(27, 1), (33, 1)],
             run: |a, _| task_35(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
@@ -1704,13 +1707,13 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         TaskSpec {
             name: "adot_2^7.2",
             cost: 2,
-            preds: &[(25, 1), (28, 1), (37, 1)],
+            preds: &[(26, 1), (29, 1), (37, 1)],
             run: |a, _| task_38(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_2^7.3",
-            cost: 2,
+            cost: 1,
             preds: &[(38, 1)],
             run: |a, _| task_39(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
@@ -1718,20 +1721,20 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         TaskSpec {
             name: "adot_2^8.1",
             cost: 2,
-            preds: &[(24, 1), (25, 1), (36, 1)],
+            preds: &[(24, 1), (26, 1), (36, 1)],
             run: |a, _| task_40(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_2^8.2",
             cost: 2,
-            preds: &[(28, 1), (40, 1)],
+            preds: &[(29, 1), (40, 1)],
             run: |a, _| task_41(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_2^8.3",
-            cost: 2,
+            cost: 1,
             preds: &[(41, 1)],
             run: |a, _| task_42(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
@@ -1739,13 +1742,13 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         TaskSpec {
             name: "adot_2^10.1",
             cost: 2,
-            preds: &[(28, 1), (32, 1), (34, 1)],
+            preds: &[(29, 1), (32, 1), (34, 1)],
             run: |a, _| task_43(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_2^10.2",
-            cost: 2,
+            cost: 1,
             preds: &[(43, 1)],
             run: |a, _| task_44(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
@@ -1753,7 +1756,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         TaskSpec {
             name: "F_2.1",
             cost: 2,
-            preds: &[(25, 1)],
+            preds: &[(26, 1)],
             run: |a, _| task_45(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
@@ -1781,7 +1784,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         TaskSpec {
             name: "F_2.4",
             cost: 1,
-            preds: &[(25, 1)],
+            preds: &[(26, 1)],
             run: |a, _| task_49(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
@@ -1830,7 +1833,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         TaskSpec {
             name: "F_1.2",
             cost: 2,
-            preds: &[(8, 1), (55, 1)],
+            preds: &[(9, 1), (55, 1)],
             run: |a, _| task_56(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
@@ -1851,7 +1854,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         TaskSpec {
             name: "tau_2.2",
             cost: 2,
-            preds: &[(5, 1), (58, 1)],
+            preds: &[(6, 1), (58, 1)],
             run: |a, _| task_59(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
@@ -1865,7 +1868,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         TaskSpec {
             name: "F_1.5",
             cost: 2,
-            preds: &[(8, 1), (60, 1)],
+            preds: &[(9, 1), (60, 1)],
             run: |a, _| task_61(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },

@@ -7,7 +7,7 @@ use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, Update, load
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
 pub const ARENA_LEN: usize = 208;
-/// Task 0 `up_1`: 42 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 0 `up_1`: 43 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -43,12 +43,14 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     store(&a[132], wd1_3.store());
     let wd1_4 = L::c(cpu, 9.81).madd(X1_00, qddr1);
     store(&a[133], wd1_4.store());
+    let ebar1_2 = qdr1 - qd1;
+    store(&a[134], ebar1_2.store());
     let q2 = L::load(cpu, load(&a[16]));
     let sincos_q2 = q2.sin_cos();
     let X2_01 = sincos_q2.0;
-    store(&a[134], X2_01.store());
+    store(&a[135], X2_01.store());
     let X2_00 = sincos_q2.1;
-    store(&a[135], X2_00.store());
+    store(&a[136], X2_00.store());
 }
 /// Task 1 `up_2`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
@@ -78,10 +80,10 @@ fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let qd1 = L::load(cpu, load(&a[1]));
     let v2_2 = qd1 + qd2;
     store(&a[145], v2_2.store());
-    let X2_01 = L::load(cpu, load(&a[134]));
+    let X2_01 = L::load(cpu, load(&a[135]));
     let v2_3 = qd1 * X2_01;
     store(&a[146], v2_3.store());
-    let X2_00 = L::load(cpu, load(&a[135]));
+    let X2_00 = L::load(cpu, load(&a[136]));
     let v2_4 = qd1.madd(X2_00, L::c(cpu, 0.8) * v2_2);
     store(&a[147], v2_4.store());
     let qdr1 = L::load(cpu, load(&a[129]));
@@ -99,14 +101,14 @@ fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     store(&a[150], wd2_3.store());
     let wd2_4 = wd1_4.madd(X2_00, (-X2_01).madd(wd2_t1, L::c(cpu, 0.8) * wd2_2));
     store(&a[151], wd2_4.store());
-    let e2_2 = v2_2 - w2_2;
-    store(&a[152], e2_2.store());
-    let e2_3 = v2_3 - w2_3;
-    store(&a[153], e2_3.store());
-    let e2_4 = v2_4 - w2_4;
-    store(&a[154], e2_4.store());
+    let ebar2_2 = w2_2 - v2_2;
+    store(&a[152], ebar2_2.store());
+    let ebar2_3 = w2_3 - v2_3;
+    store(&a[153], ebar2_3.store());
+    let ebar2_4 = w2_4 - v2_4;
+    store(&a[154], ebar2_4.store());
 }
-/// Task 2 `cols_1`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 2 `cols_1`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_2(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -133,24 +135,24 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(
     let qdr1_t1 = L::load(cpu, load(&a[128]));
     let f1_1_t3 = f1_1_t1 * (qdr1_t1 - qd_d1);
     let qddr1 = L::load(cpu, load(&a[130]));
-    let s1 = L::load(cpu, load(&a[131]));
-    let adot1_3_t1 = qddr1 * s1;
+    let ebar1_2 = L::load(cpu, load(&a[134]));
+    let adot1_3_t1 = qddr1 * ebar1_2;
     let p1_3 = L::load(cpu, load(&a[36]));
-    let adot1_3 = -(p1_3 * adot1_3_t1);
+    let adot1_3 = p1_3 * adot1_3_t1;
     store(&a[99], adot1_3.store());
     let f1_6_0 = f1_1_t3 - f1_1_t2;
     let wd1_4 = L::load(cpu, load(&a[133]));
-    let adot1_7_t1 = s1 * wd1_4;
+    let adot1_7_t1 = wd1_4 * ebar1_2;
     let p1_7 = L::load(cpu, load(&a[40]));
-    let adot1_7 = -(p1_7 * (adot1_3_t1 + adot1_7_t1));
+    let adot1_7 = p1_7 * (adot1_3_t1 + adot1_7_t1);
     store(&a[103], adot1_7.store());
     let wd1_3 = L::load(cpu, load(&a[132]));
     let f1_8_t1 = wd1_3 + (L::c(cpu, 3.0).madd(f1_1_t3, f1_1_t2));
     let p1_8 = L::load(cpu, load(&a[41]));
-    let adot1_8 = -(p1_8 * ((-s1).madd(f1_8_t1, s1 * f1_6_0)));
+    let adot1_8 = p1_8 * ((-ebar1_2).madd(f1_8_t1, ebar1_2 * f1_6_0));
     store(&a[104], adot1_8.store());
     let p1_10 = L::load(cpu, load(&a[43]));
-    let adot1_10 = -(p1_10 * adot1_7_t1);
+    let adot1_10 = p1_10 * adot1_7_t1;
     store(&a[106], adot1_10.store());
     if let Some(u) = update {
         u.update(
@@ -174,13 +176,13 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a1_7 = L::load(cpu, load(&a[70]));
     let a1_3 = L::load(cpu, load(&a[66]));
     let a1_8 = L::load(cpu, load(&a[71]));
-    let n312 = (-a1_8).madd(f1_8_t1, a1_7.madd(wd1_4, a1_3 * qddr1));
-    store(&a[160], n312.store());
+    let n305 = (-a1_8).madd(f1_8_t1, a1_7.madd(wd1_4, a1_3 * qddr1));
+    store(&a[160], n305.store());
     let a1_10 = L::load(cpu, load(&a[73]));
-    let n323 = a1_10.madd(wd1_4, a1_8.madd(f1_6_0, a1_7 * qddr1));
-    store(&a[161], n323.store());
+    let n316 = a1_10.madd(wd1_4, a1_8.madd(f1_6_0, a1_7 * qddr1));
+    store(&a[161], n316.store());
 }
-/// Task 3 `cols_2`: 52 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 2's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 3 `cols_2`: 48 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 2's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_3(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -199,10 +201,10 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let e2_2 = L::load(cpu, load(&a[152]));
-    let wd2_2 = L::load(cpu, load(&a[149]));
     let p2_3 = L::load(cpu, load(&a[52]));
-    let adot2_3 = -(p2_3 * (wd2_2 * e2_2));
+    let ebar2_2 = L::load(cpu, load(&a[152]));
+    let wd2_2 = L::load(cpu, load(&a[149]));
+    let adot2_3 = p2_3 * (wd2_2 * ebar2_2);
     store(&a[115], adot2_3.store());
     let w2_2 = L::load(cpu, load(&a[148]));
     let v2_2 = L::load(cpu, load(&a[145]));
@@ -210,23 +212,25 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(
     let wd2_4 = L::load(cpu, load(&a[151]));
     let v2_3 = L::load(cpu, load(&a[146]));
     let f2_7_2 = L::c(cpu, 2.0).madd(w2_2 * L::c(cpu, 0.5) * v2_3, wd2_4);
-    let e2_4 = L::load(cpu, load(&a[154]));
-    let e2_3 = L::load(cpu, load(&a[153]));
     let p2_7 = L::load(cpu, load(&a[56]));
-    let adot2_7 = -(p2_7
-        * (wd2_2.madd(e2_4, (-L::c(cpu, 2.0)).madd(e2_3 * f2_5_t1, e2_2 * f2_7_2))));
+    let ebar2_4 = L::load(cpu, load(&a[154]));
+    let ebar2_3 = L::load(cpu, load(&a[153]));
+    let adot2_7 = p2_7
+        * (wd2_2
+            .madd(ebar2_4, (-L::c(cpu, 2.0)).madd(ebar2_3 * f2_5_t1, ebar2_2 * f2_7_2)));
     store(&a[119], adot2_7.store());
     let v2_4 = L::load(cpu, load(&a[147]));
     let f2_8_t1 = L::c(cpu, 2.0) * (w2_2 * L::c(cpu, 0.5) * v2_4);
     let wd2_3 = L::load(cpu, load(&a[150]));
     let f2_8_2 = f2_8_t1 - wd2_3;
     let p2_8 = L::load(cpu, load(&a[57]));
-    let adot2_8 = -(p2_8
-        * ((-L::c(cpu, 2.0)).madd(e2_4 * f2_5_t1, (-wd2_2).madd(e2_3, e2_2 * f2_8_2))));
+    let adot2_8 = p2_8
+        * ((-L::c(cpu, 2.0))
+            .madd(ebar2_4 * f2_5_t1, (-wd2_2).madd(ebar2_3, ebar2_2 * f2_8_2)));
     store(&a[120], adot2_8.store());
     let f2_9_1 = wd2_3 - f2_8_t1;
     let p2_10 = L::load(cpu, load(&a[59]));
-    let adot2_10 = -(p2_10 * (e2_4.madd(f2_7_2, e2_3 * f2_9_1)));
+    let adot2_10 = p2_10 * (ebar2_4.madd(f2_7_2, ebar2_3 * f2_9_1));
     store(&a[122], adot2_10.store());
     if let Some(u) = update {
         u.update(
@@ -298,14 +302,14 @@ fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
 #[inline(always)]
 fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
     let tau2_t1 = L::load(cpu, load(&a[192]));
-    let n312 = L::load(cpu, load(&a[160]));
-    let F1_2 = tau2_t1 + n312;
+    let n305 = L::load(cpu, load(&a[160]));
+    let F1_2 = tau2_t1 + n305;
     let F2_4 = L::load(cpu, load(&a[178]));
-    let X2_00 = L::load(cpu, load(&a[135]));
+    let X2_00 = L::load(cpu, load(&a[136]));
     let F2_3 = L::load(cpu, load(&a[177]));
-    let X2_01 = L::load(cpu, load(&a[134]));
-    let n323 = L::load(cpu, load(&a[161]));
-    let F1_4 = X2_00.madd(F2_4, X2_01 * F2_3) + n323;
+    let X2_01 = L::load(cpu, load(&a[135]));
+    let n316 = L::load(cpu, load(&a[161]));
+    let F1_4 = X2_00.madd(F2_4, X2_01 * F2_3) + n316;
     let s1 = L::load(cpu, load(&a[131]));
     let kd1 = L::load(cpu, load(&a[33]));
     let tau1 = (-kd1).madd(s1, F1_2 + F1_4);
@@ -347,7 +351,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     tasks: &[
         TaskSpec {
             name: "up_1",
-            cost: 42,
+            cost: 43,
             preds: &[],
             run: |a, _| task_0(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
@@ -361,14 +365,14 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "cols_1",
-            cost: 32,
+            cost: 28,
             preds: &[(0, 6)],
             run: |a, update| task_2(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[0],
         },
         TaskSpec {
             name: "cols_2",
-            cost: 52,
+            cost: 48,
             preds: &[(1, 10)],
             run: |a, update| task_3(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[1],

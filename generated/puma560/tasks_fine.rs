@@ -6,8 +6,8 @@ use arcgen_controller::lane::Lane;
 use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, Update, load, store};
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
-pub const ARENA_LEN: usize = 1504;
-/// Task 0 `qdr_4`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub const ARENA_LEN: usize = 1376;
+/// Task 0 `qdr_2..3+w_2..3+wd_2..3+f_2^1+…`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -22,14 +22,44 @@ fn task_0_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d4 = L::load(cpu, load(&a[51]));
-    let q_d4 = L::load(cpu, load(&a[50]));
-    let q4 = L::load(cpu, load(&a[48]));
-    let lambda4 = L::load(cpu, load(&a[144]));
-    let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
-    store(&a[384], qdr4.store());
+    let lambda2 = L::load(cpu, load(&a[112]));
+    let q_d2 = L::load(cpu, load(&a[18]));
+    let q2 = L::load(cpu, load(&a[16]));
+    let qdr2_t1 = lambda2 * (q2 - q_d2);
+    let qd_d2 = L::load(cpu, load(&a[19]));
+    let qdr2 = qd_d2 - qdr2_t1;
+    store(&a[384], qdr2.store());
+    let qd_d3 = L::load(cpu, load(&a[35]));
+    let q_d3 = L::load(cpu, load(&a[34]));
+    let q3 = L::load(cpu, load(&a[32]));
+    let lambda3 = L::load(cpu, load(&a[128]));
+    let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
+    store(&a[385], qdr3.store());
+    let qd3 = L::load(cpu, load(&a[33]));
+    let s3 = qd3 - qdr3;
+    store(&a[386], s3.store());
+    let qd2 = L::load(cpu, load(&a[17]));
+    let v2_4 = L::c(cpu, 0.4318) * qd2;
+    let w2_4 = L::c(cpu, 0.4318) * qdr2;
+    let qd1 = L::load(cpu, load(&a[1]));
+    let wd2_t1 = qd1 * qdr2;
+    store(&a[387], wd2_t1.store());
+    let ebar2_2 = qdr2 - qd2;
+    store(&a[388], ebar2_2.store());
+    let ebar2_4 = w2_4 - v2_4;
+    store(&a[389], ebar2_4.store());
+    let f2_1_t4 = L::c(cpu, 0.5) * v2_4;
+    store(&a[390], f2_1_t4.store());
+    let f2_1_t6 = qdr2_t1 - qd_d2;
+    store(&a[391], f2_1_t6.store());
+    let f2_1_t15 = f2_1_t4 * f2_1_t6;
+    store(&a[392], f2_1_t15.store());
+    let w3_t1 = qdr2 + qdr3;
+    store(&a[393], w3_t1.store());
+    let n640 = qd2 * qdr3;
+    store(&a[394], n640.store());
 }
-/// Task 1 `qdr_5+s_5`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 1 `X_2+…`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -44,17 +74,17 @@ fn task_1_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d5 = L::load(cpu, load(&a[67]));
-    let q_d5 = L::load(cpu, load(&a[66]));
-    let q5 = L::load(cpu, load(&a[64]));
-    let lambda5 = L::load(cpu, load(&a[160]));
-    let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
-    store(&a[400], qdr5.store());
-    let qd5 = L::load(cpu, load(&a[65]));
-    let s5 = qd5 - qdr5;
-    store(&a[401], s5.store());
+    let q2 = L::load(cpu, load(&a[16]));
+    let sincos_q2 = q2.sin_cos();
+    let X2_01 = sincos_q2.0;
+    store(&a[400], X2_01.store());
+    let X2_00 = sincos_q2.1;
+    store(&a[401], X2_00.store());
+    let qd1 = L::load(cpu, load(&a[1]));
+    let v2_1 = qd1 * X2_00;
+    store(&a[402], v2_1.store());
 }
-/// Task 2 `X_2+v_2`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 2 `X_3+…`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -69,55 +99,31 @@ fn task_2_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q2 = L::load(cpu, load(&a[16]));
-    let sincos_q2 = q2.sin_cos();
-    let X2_01 = sincos_q2.0;
-    store(&a[416], X2_01.store());
-    let X2_00 = sincos_q2.1;
-    store(&a[417], X2_00.store());
-    let qd1 = L::load(cpu, load(&a[1]));
-    let v2_0 = qd1 * X2_01;
-    store(&a[418], v2_0.store());
-    let v2_1 = qd1 * X2_00;
-    store(&a[419], v2_1.store());
-}
-/// Task 3 `X_3`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_3_fma(a) };
-    }
-    task_3_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_3_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_3_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
     let q3 = L::load(cpu, load(&a[32]));
     let sincos_q3 = q3.sin_cos();
     let X3_01 = sincos_q3.0;
-    store(&a[432], X3_01.store());
+    store(&a[416], X3_01.store());
     let X3_00 = sincos_q3.1;
-    store(&a[433], X3_00.store());
+    store(&a[417], X3_00.store());
+    let qd2 = L::load(cpu, load(&a[17]));
+    let n586 = qd2 * X3_01;
+    store(&a[418], n586.store());
 }
-/// Task 4 `qdr_1+qddr_1+adot_1^2+w_2..3+…`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_4(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+/// Task 3 `qdr_1+qddr_1+adot_1^2+w_2..3+…`: 13 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
+pub fn task_3(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
-        return unsafe { task_4_fma(a, update) };
+        return unsafe { task_3_fma(a, update) };
     }
-    task_4_body::<f64>((), a, update)
+    task_3_body::<f64>((), a, update)
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_4_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
-    task_4_body::<arcgen_controller::lane::Fused>((), a, update)
+fn task_3_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+    task_3_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
-fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(
+fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(
     cpu: (),
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
@@ -127,43 +133,27 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(
     let q1 = L::load(cpu, load(&a[0]));
     let lambda1 = L::load(cpu, load(&a[96]));
     let qdr1 = (-lambda1).madd(q1 - q_d1, qd_d1);
+    store(&a[432], qdr1.store());
     let qdd_d1 = L::load(cpu, load(&a[4]));
     let qd1 = L::load(cpu, load(&a[1]));
     let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
-    store(&a[448], qddr1.store());
-    let s1 = qd1 - qdr1;
-    store(&a[449], s1.store());
+    store(&a[433], qddr1.store());
+    let ebar1_1 = qdr1 - qd1;
     let p1_2 = L::load(cpu, load(&a[99]));
-    let adot1_2 = -(p1_2 * (qddr1 * s1));
+    let adot1_2 = p1_2 * (qddr1 * ebar1_1);
     store(&a[290], adot1_2.store());
-    let X2_01 = L::load(cpu, load(&a[416]));
+    let X2_01 = L::load(cpu, load(&a[400]));
     let w2_0 = qdr1 * X2_01;
-    store(&a[450], w2_0.store());
-    let X2_00 = L::load(cpu, load(&a[417]));
+    store(&a[434], w2_0.store());
+    let X2_00 = L::load(cpu, load(&a[401]));
     let w2_1 = qdr1 * X2_00;
-    store(&a[451], w2_1.store());
-    let e2_t1 = L::c(cpu, 0.4318) * w2_1;
-    store(&a[452], e2_t1.store());
-    let v2_1 = L::load(cpu, load(&a[419]));
-    let e2_t2 = L::c(cpu, 0.4318) * v2_1;
-    store(&a[453], e2_t2.store());
-    let v2_0 = L::load(cpu, load(&a[418]));
-    let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
-    store(&a[454], f2_1_t1.store());
-    let X3_00 = L::load(cpu, load(&a[433]));
-    let w3_t2 = w2_0 * X3_00;
-    store(&a[455], w3_t2.store());
-    let X3_01 = L::load(cpu, load(&a[432]));
-    let w3_t3 = w2_1 * X3_01;
-    store(&a[456], w3_t3.store());
+    store(&a[435], w2_1.store());
+    let X3_01 = L::load(cpu, load(&a[416]));
     let w3_t4 = w2_0 * X3_01;
-    store(&a[457], w3_t4.store());
+    store(&a[436], w3_t4.store());
+    let X3_00 = L::load(cpu, load(&a[417]));
     let w3_t5 = w2_1 * X3_00;
-    store(&a[458], w3_t5.store());
-    let n622 = L::c(cpu, 0.15005) * w3_t5;
-    store(&a[459], n622.store());
-    let n629 = L::c(cpu, 0.0203) * w3_t5;
-    store(&a[460], n629.store());
+    store(&a[437], w3_t5.store());
     if let Some(u) = update {
         u.update(
             a,
@@ -173,7 +163,58 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(
         );
     }
 }
-/// Task 5 `qdr_2..3+w_2..3+wd_2..3+v_3+…`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 4 `qddr_2..3+f_2^1,5,7+…`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_4_fma(a) };
+    }
+    task_4_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_4_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let qdd_d2 = L::load(cpu, load(&a[20]));
+    let qd_d2 = L::load(cpu, load(&a[19]));
+    let qd2 = L::load(cpu, load(&a[17]));
+    let lambda2 = L::load(cpu, load(&a[112]));
+    let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
+    store(&a[448], qddr2.store());
+    let qdd_d3 = L::load(cpu, load(&a[36]));
+    let qd_d3 = L::load(cpu, load(&a[35]));
+    let qd3 = L::load(cpu, load(&a[33]));
+    let lambda3 = L::load(cpu, load(&a[128]));
+    let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
+    let v2_1 = L::load(cpu, load(&a[402]));
+    let v2_5 = L::c(cpu, -0.4318) * v2_1;
+    let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
+    store(&a[449], f2_1_t2.store());
+    let f2_1_t5 = L::c(cpu, 0.5) * v2_5;
+    store(&a[450], f2_1_t5.store());
+    let f2_1_t6 = L::load(cpu, load(&a[391]));
+    let f2_1_t7 = f2_1_t2 * f2_1_t6;
+    store(&a[451], f2_1_t7.store());
+    let w2_0 = L::load(cpu, load(&a[434]));
+    let f2_1_t12 = w2_0 * f2_1_t2;
+    store(&a[452], f2_1_t12.store());
+    let w2_1 = L::load(cpu, load(&a[435]));
+    let f2_1_t13 = w2_1 * f2_1_t2;
+    store(&a[453], f2_1_t13.store());
+    let f2_1_t4 = L::load(cpu, load(&a[390]));
+    let n323 = w2_0 * f2_1_t4;
+    store(&a[454], n323.store());
+    let f2_5_0 = L::c(cpu, 2.0).madd(f2_1_t12, qddr2);
+    store(&a[455], f2_5_0.store());
+    let f2_7_t2 = L::c(cpu, 2.0) * (w2_0 * f2_1_t5);
+    store(&a[456], f2_7_t2.store());
+    let wd3_t1 = qddr2 + qddr3;
+    store(&a[457], wd3_t1.store());
+}
+/// Task 5 `v_2..3+f_2^1,3^1`: 12 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -188,60 +229,31 @@ fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let lambda2 = L::load(cpu, load(&a[112]));
-    let q_d2 = L::load(cpu, load(&a[18]));
-    let q2 = L::load(cpu, load(&a[16]));
-    let qdr2_t1 = lambda2 * (q2 - q_d2);
-    store(&a[464], qdr2_t1.store());
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let qdr2 = qd_d2 - qdr2_t1;
-    store(&a[465], qdr2.store());
-    let qd2 = L::load(cpu, load(&a[17]));
-    let s2 = qd2 - qdr2;
-    store(&a[466], s2.store());
-    let qd_d3 = L::load(cpu, load(&a[35]));
-    let q_d3 = L::load(cpu, load(&a[34]));
-    let q3 = L::load(cpu, load(&a[32]));
-    let lambda3 = L::load(cpu, load(&a[128]));
-    let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
-    store(&a[467], qdr3.store());
-    let qd3 = L::load(cpu, load(&a[33]));
-    let s3 = qd3 - qdr3;
-    store(&a[468], s3.store());
-    let w2_4 = L::c(cpu, 0.4318) * qdr2;
-    store(&a[469], w2_4.store());
     let qd1 = L::load(cpu, load(&a[1]));
-    let wd2_t1 = qd1 * qdr2;
-    store(&a[470], wd2_t1.store());
-    let X2_00 = L::load(cpu, load(&a[417]));
-    let n260 = X2_00 * wd2_t1;
-    store(&a[471], n260.store());
-    let v2_0 = L::load(cpu, load(&a[418]));
-    let X3_00 = L::load(cpu, load(&a[433]));
+    let X2_01 = L::load(cpu, load(&a[400]));
+    let v2_0 = qd1 * X2_01;
+    store(&a[464], v2_0.store());
+    let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
+    store(&a[465], f2_1_t1.store());
+    let X3_00 = L::load(cpu, load(&a[417]));
     let v3_t2 = v2_0 * X3_00;
-    store(&a[472], v3_t2.store());
-    let v2_1 = L::load(cpu, load(&a[419]));
-    let X3_01 = L::load(cpu, load(&a[432]));
-    let v3_t3 = v2_1 * X3_01;
-    store(&a[473], v3_t3.store());
+    store(&a[466], v3_t2.store());
+    let X3_01 = L::load(cpu, load(&a[416]));
     let v3_t4 = v2_0 * X3_01;
-    store(&a[474], v3_t4.store());
+    store(&a[467], v3_t4.store());
+    let v2_1 = L::load(cpu, load(&a[402]));
     let v3_t5 = v2_1 * X3_00;
-    store(&a[475], v3_t5.store());
-    let n595 = qd2 * X3_01;
-    store(&a[476], n595.store());
-    let n609 = qd2 * X3_00;
-    store(&a[477], n609.store());
-    let w3_t1 = qdr2 + qdr3;
-    store(&a[478], w3_t1.store());
-    let n625 = qdr2 * X3_01;
-    store(&a[479], n625.store());
-    let n639 = qdr2 * X3_00;
-    store(&a[480], n639.store());
-    let n649 = qd2 * qdr3;
-    store(&a[481], n649.store());
+    store(&a[468], v3_t5.store());
+    let v3_2 = v3_t5 - v3_t4;
+    store(&a[469], v3_2.store());
+    let n586 = L::load(cpu, load(&a[418]));
+    let v3_3 = L::c(cpu, 0.4318)
+        .madd(n586, (-L::c(cpu, 0.15005)).madd(v3_t4, L::c(cpu, 0.15005) * v3_t5));
+    store(&a[470], v3_3.store());
+    let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
+    store(&a[471], f3_1_t3.store());
 }
-/// Task 6 `v_3..4+X_4+…`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 6 `wd_2..3`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -256,25 +268,37 @@ fn task_6_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = L::load(cpu, load(&a[17]));
-    let qd3 = L::load(cpu, load(&a[33]));
-    let v3_t1 = qd2 + qd3;
-    store(&a[496], v3_t1.store());
-    let v3_1 = -v3_t1;
-    let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
-    store(&a[497], f3_1_t2.store());
-    let q4 = L::load(cpu, load(&a[48]));
-    let sincos_q4 = q4.sin_cos();
-    let X4_01 = sincos_q4.0;
-    store(&a[498], X4_01.store());
-    let X4_00 = sincos_q4.1;
-    store(&a[499], X4_00.store());
-    let v4_t2 = v3_t1 * X4_01;
-    store(&a[500], v4_t2.store());
-    let v4_t4 = v3_t1 * X4_00;
-    store(&a[501], v4_t4.store());
+    let wd2_t1 = L::load(cpu, load(&a[387]));
+    let X2_00 = L::load(cpu, load(&a[401]));
+    let X2_01 = L::load(cpu, load(&a[400]));
+    let qddr1 = L::load(cpu, load(&a[433]));
+    let wd2_0 = qddr1.madd(X2_01, X2_00 * wd2_t1);
+    store(&a[480], wd2_0.store());
+    let wd2_t2 = X2_01 * wd2_t1;
+    store(&a[481], wd2_t2.store());
+    let wd2_t3 = qddr1 * X2_00;
+    store(&a[482], wd2_t3.store());
+    let wd2_1 = wd2_t3 - wd2_t2;
+    store(&a[483], wd2_1.store());
+    let v2_1 = L::load(cpu, load(&a[402]));
+    let qdr3 = L::load(cpu, load(&a[385]));
+    let wd3_t2 = qdr3.madd(v2_1, wd2_0);
+    let v2_0 = L::load(cpu, load(&a[464]));
+    let wd3_t3 = (-qdr3).madd(v2_0, wd2_1);
+    let X3_00 = L::load(cpu, load(&a[417]));
+    let wd3_t5 = X3_00 * wd3_t2;
+    let X3_01 = L::load(cpu, load(&a[416]));
+    let wd3_t6 = X3_01 * wd3_t3;
+    let wd3_0 = wd3_t5 + wd3_t6;
+    store(&a[484], wd3_0.store());
+    let wd3_t7 = X3_01 * wd3_t2;
+    store(&a[485], wd3_t7.store());
+    let wd3_t8 = X3_00 * wd3_t3;
+    store(&a[486], wd3_t8.store());
+    let n670 = (-L::c(cpu, 0.15005)).madd(wd3_t6, L::c(cpu, -0.15005) * wd3_t5);
+    store(&a[487], n670.store());
 }
-/// Task 7 `qddr_2..3+wd_2..5+f_2^1,3+v_3..4`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 7 `v_3..4+X_4`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -289,62 +313,24 @@ fn task_7_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d2 = L::load(cpu, load(&a[20]));
-    let qd_d2 = L::load(cpu, load(&a[19]));
     let qd2 = L::load(cpu, load(&a[17]));
-    let lambda2 = L::load(cpu, load(&a[112]));
-    let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
-    store(&a[512], qddr2.store());
-    let qdd_d3 = L::load(cpu, load(&a[36]));
-    let qd_d3 = L::load(cpu, load(&a[35]));
     let qd3 = L::load(cpu, load(&a[33]));
-    let lambda3 = L::load(cpu, load(&a[128]));
-    let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
-    let X2_00 = L::load(cpu, load(&a[417]));
-    let wd2_4 = L::c(cpu, 9.81).madd(X2_00, L::c(cpu, 0.4318) * qddr2);
-    store(&a[513], wd2_4.store());
-    let v2_1 = L::load(cpu, load(&a[419]));
-    let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
-    store(&a[514], f2_1_t2.store());
-    let w2_1 = L::load(cpu, load(&a[451]));
-    let f2_1_t1 = L::load(cpu, load(&a[454]));
-    let f2_1_t11 = w2_1 * f2_1_t1;
-    store(&a[515], f2_1_t11.store());
-    let w2_0 = L::load(cpu, load(&a[450]));
-    let f2_1_t12 = w2_0 * f2_1_t2;
-    store(&a[516], f2_1_t12.store());
-    let f2_3_2 = qddr2 + (f2_1_t12 - f2_1_t11);
-    store(&a[517], f2_3_2.store());
-    let v3_t2 = L::load(cpu, load(&a[472]));
-    let v3_t3 = L::load(cpu, load(&a[473]));
-    let v3_0 = v3_t2 + v3_t3;
-    store(&a[518], v3_0.store());
-    let wd3_t1 = qddr2 + qddr3;
-    store(&a[519], wd3_t1.store());
-    let X4_00 = L::load(cpu, load(&a[499]));
-    let v4_t1 = v3_0 * X4_00;
-    let v4_t2 = L::load(cpu, load(&a[500]));
-    let v4_0 = v4_t1 - v4_t2;
-    store(&a[520], v4_0.store());
-    let X4_01 = L::load(cpu, load(&a[498]));
-    let v4_t3 = v3_0 * X4_01;
-    let v4_t4 = L::load(cpu, load(&a[501]));
-    let v4_2 = v4_t3 + v4_t4;
-    store(&a[521], v4_2.store());
-    let n1059 = (-L::c(cpu, 0.4318)).madd(v4_t4, L::c(cpu, -0.4318) * v4_t3);
-    store(&a[522], n1059.store());
-    let n1067 = (-L::c(cpu, 0.4318)).madd(v4_t2, L::c(cpu, 0.4318) * v4_t1);
-    store(&a[523], n1067.store());
-    let qdr4 = L::load(cpu, load(&a[384]));
-    let wd4_t2 = qdr4.madd(v3_0, wd3_t1);
-    let wd4_t6 = X4_01 * wd4_t2;
-    store(&a[524], wd4_t6.store());
-    let wd4_t8 = X4_00 * wd4_t2;
-    store(&a[525], wd4_t8.store());
-    let n1545 = v4_t2 - v4_t1;
-    store(&a[526], n1545.store());
+    let v3_t1 = qd2 + qd3;
+    store(&a[496], v3_t1.store());
+    let v3_1 = -v3_t1;
+    store(&a[497], v3_1.store());
+    let q4 = L::load(cpu, load(&a[48]));
+    let sincos_q4 = q4.sin_cos();
+    let X4_01 = sincos_q4.0;
+    store(&a[498], X4_01.store());
+    let X4_00 = sincos_q4.1;
+    store(&a[499], X4_00.store());
+    let v4_t2 = v3_t1 * X4_01;
+    store(&a[500], v4_t2.store());
+    let v4_t4 = v3_t1 * X4_00;
+    store(&a[501], v4_t4.store());
 }
-/// Task 8 `wd_2..4+v_3+…`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 8 `qdr_4+w_3..4+ebar_3..4+f_3^1,3..4,4^1,4+…`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -359,69 +345,49 @@ fn task_8_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n260 = L::load(cpu, load(&a[471]));
-    let X2_01 = L::load(cpu, load(&a[416]));
-    let qddr1 = L::load(cpu, load(&a[448]));
-    let wd2_0 = qddr1.madd(X2_01, n260);
-    store(&a[528], wd2_0.store());
-    let wd2_t1 = L::load(cpu, load(&a[470]));
-    let wd2_t2 = X2_01 * wd2_t1;
-    store(&a[529], wd2_t2.store());
-    let X2_00 = L::load(cpu, load(&a[417]));
-    let wd2_t3 = qddr1 * X2_00;
-    store(&a[530], wd2_t3.store());
-    let wd2_1 = wd2_t3 - wd2_t2;
-    store(&a[531], wd2_1.store());
-    let wd2_3 = L::c(cpu, 9.81) * X2_01;
-    store(&a[532], wd2_3.store());
-    let n453 = wd2_t2 - wd2_t3;
-    store(&a[533], n453.store());
-    let v3_t1 = L::load(cpu, load(&a[496]));
-    let v3_t3 = L::load(cpu, load(&a[473]));
-    let v3_t2 = L::load(cpu, load(&a[472]));
-    let n609 = L::load(cpu, load(&a[477]));
-    let v3_5 = L::c(cpu, 0.4318)
-        .madd(
-            n609,
-            L::c(cpu, 0.0203)
-                .madd(
-                    v3_t1,
-                    (-L::c(cpu, 0.15005)).madd(v3_t3, L::c(cpu, -0.15005) * v3_t2),
-                ),
-        );
-    store(&a[534], v3_5.store());
-    let v2_1 = L::load(cpu, load(&a[419]));
-    let qdr3 = L::load(cpu, load(&a[467]));
-    let wd3_t2 = qdr3.madd(v2_1, wd2_0);
-    let v2_0 = L::load(cpu, load(&a[418]));
-    let wd3_t3 = (-qdr3).madd(v2_0, wd2_1);
-    let n649 = L::load(cpu, load(&a[481]));
-    let wd3_t4 = L::c(cpu, 0.4318).madd(n649, wd2_3);
-    store(&a[535], wd3_t4.store());
-    let X3_00 = L::load(cpu, load(&a[433]));
-    let wd3_t5 = X3_00 * wd3_t2;
-    store(&a[536], wd3_t5.store());
-    let X3_01 = L::load(cpu, load(&a[432]));
-    let wd3_t6 = X3_01 * wd3_t3;
-    store(&a[537], wd3_t6.store());
-    let wd3_0 = wd3_t5 + wd3_t6;
-    store(&a[538], wd3_0.store());
-    let wd3_t7 = X3_01 * wd3_t2;
-    store(&a[539], wd3_t7.store());
-    let wd3_t8 = X3_00 * wd3_t3;
-    let wd3_2 = wd3_t8 - wd3_t7;
-    store(&a[540], wd3_2.store());
-    let n664 = L::c(cpu, 0.15005) * wd3_t8;
-    store(&a[541], n664.store());
-    let n672 = L::c(cpu, 0.0203) * wd3_t8;
-    store(&a[542], n672.store());
-    let n940 = wd3_t7 - wd3_t8;
-    store(&a[543], n940.store());
-    let qdr4 = L::load(cpu, load(&a[384]));
-    let wd4_t1 = (-qdr4).madd(v3_t1, wd3_0);
-    store(&a[544], wd4_t1.store());
+    let qd_d4 = L::load(cpu, load(&a[51]));
+    let q_d4 = L::load(cpu, load(&a[50]));
+    let q4 = L::load(cpu, load(&a[48]));
+    let lambda4 = L::load(cpu, load(&a[144]));
+    let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
+    store(&a[512], qdr4.store());
+    let qd4 = L::load(cpu, load(&a[49]));
+    let s4 = qd4 - qdr4;
+    store(&a[513], s4.store());
+    let w3_t5 = L::load(cpu, load(&a[437]));
+    let w3_t4 = L::load(cpu, load(&a[436]));
+    let w3_2 = w3_t5 - w3_t4;
+    store(&a[514], w3_2.store());
+    let v3_2 = L::load(cpu, load(&a[469]));
+    let ebar3_2 = w3_2 - v3_2;
+    store(&a[515], ebar3_2.store());
+    let v3_1 = L::load(cpu, load(&a[497]));
+    let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
+    store(&a[516], f3_1_t2.store());
+    let f3_1_t7 = w3_t4 - w3_t5;
+    store(&a[517], f3_1_t7.store());
+    let f3_1_t8 = f3_1_t2 * f3_1_t7;
+    store(&a[518], f3_1_t8.store());
+    let f3_3_t1 = w3_2 * f3_1_t2;
+    store(&a[519], f3_3_t1.store());
+    let w3_t1 = L::load(cpu, load(&a[393]));
+    let f3_4_t1 = w3_t1 * f3_1_t2;
+    store(&a[520], f3_4_t1.store());
+    let v4_1 = qd4 + v3_2;
+    store(&a[521], v4_1.store());
+    let w4_1 = qdr4 + w3_2;
+    store(&a[522], w4_1.store());
+    let ebar4_1 = w4_1 - v4_1;
+    store(&a[523], ebar4_1.store());
+    let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
+    store(&a[524], f4_1_t2.store());
+    let f4_4_t1 = w4_1 * f4_1_t2;
+    let f4_4_t3 = L::c(cpu, 2.0) * f4_4_t1;
+    store(&a[525], f4_4_t3.store());
+    let f4_4_t4 = L::c(cpu, -2.0) * f4_4_t1;
+    store(&a[526], f4_4_t4.store());
 }
-/// Task 9 `qddr_5+wd_4..5`: 14 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 9 `ebar_2..3+f_2^1,4+v_3+w_3..4`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -436,31 +402,40 @@ fn task_9_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d5 = L::load(cpu, load(&a[68]));
-    let qd_d5 = L::load(cpu, load(&a[67]));
-    let qd5 = L::load(cpu, load(&a[65]));
-    let lambda5 = L::load(cpu, load(&a[160]));
-    let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
+    let v2_1 = L::load(cpu, load(&a[402]));
+    let ebar2_t1 = L::c(cpu, 0.4318) * v2_1;
+    store(&a[528], ebar2_t1.store());
+    let w2_1 = L::load(cpu, load(&a[435]));
+    let ebar2_t2 = L::c(cpu, 0.4318) * w2_1;
+    store(&a[529], ebar2_t2.store());
+    let qd2 = L::load(cpu, load(&a[17]));
+    let f2_1_t3 = L::c(cpu, 0.5) * qd2;
+    store(&a[530], f2_1_t3.store());
+    let f2_1_t8 = w2_1 * f2_1_t3;
+    store(&a[531], f2_1_t8.store());
+    let w2_0 = L::load(cpu, load(&a[434]));
+    let f2_1_t10 = w2_0 * f2_1_t3;
+    store(&a[532], f2_1_t10.store());
+    let f2_1_t1 = L::load(cpu, load(&a[465]));
+    let f2_1_t11 = w2_1 * f2_1_t1;
+    store(&a[533], f2_1_t11.store());
+    let f2_4_t2 = L::c(cpu, 2.0) * (w2_0 * f2_1_t1);
+    store(&a[534], f2_4_t2.store());
+    let v3_t4 = L::load(cpu, load(&a[467]));
+    let v3_t5 = L::load(cpu, load(&a[468]));
+    let v3_4 = ebar2_t1 + ((-L::c(cpu, 0.0203)).madd(v3_t4, L::c(cpu, 0.0203) * v3_t5));
+    store(&a[535], v3_4.store());
+    let w3_t4 = L::load(cpu, load(&a[436]));
+    let w3_t5 = L::load(cpu, load(&a[437]));
+    let w3_4 = ebar2_t2 + ((-L::c(cpu, 0.0203)).madd(w3_t4, L::c(cpu, 0.0203) * w3_t5));
+    store(&a[536], w3_4.store());
+    let ebar3_4 = w3_4 - v3_4;
+    store(&a[537], ebar3_4.store());
     let X4_00 = L::load(cpu, load(&a[499]));
-    let wd4_t1 = L::load(cpu, load(&a[544]));
-    let wd4_t5 = X4_00 * wd4_t1;
-    store(&a[560], wd4_t5.store());
-    let wd4_t6 = L::load(cpu, load(&a[524]));
-    let wd4_0 = wd4_t5 - wd4_t6;
-    store(&a[561], wd4_0.store());
-    let X4_01 = L::load(cpu, load(&a[498]));
-    let wd4_t7 = X4_01 * wd4_t1;
-    let wd4_t8 = L::load(cpu, load(&a[525]));
-    let wd4_2 = wd4_t7 + wd4_t8;
-    store(&a[562], wd4_2.store());
-    let n1126 = (-L::c(cpu, 0.4318)).madd(wd4_t8, L::c(cpu, -0.4318) * wd4_t7);
-    store(&a[563], n1126.store());
-    let n1134 = (-L::c(cpu, 0.4318)).madd(wd4_t6, L::c(cpu, 0.4318) * wd4_t5);
-    store(&a[564], n1134.store());
-    let wd5_t1 = qddr5 + wd4_2;
-    store(&a[565], wd5_t1.store());
+    let w4_t6 = w3_4 * X4_00;
+    store(&a[538], w4_t6.store());
 }
-/// Task 10 `f_2^1..9+…`: 55 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 10 `wd_2..4+f_2^1,3,7..8`: 35 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -475,85 +450,63 @@ fn task_10_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = L::load(cpu, load(&a[17]));
-    let v2_4 = L::c(cpu, 0.4318) * qd2;
-    let v2_1 = L::load(cpu, load(&a[419]));
-    let v2_5 = L::c(cpu, -0.4318) * v2_1;
-    let w2_1 = L::load(cpu, load(&a[451]));
-    let e2_1 = v2_1 - w2_1;
-    store(&a[576], e2_1.store());
-    let w2_4 = L::load(cpu, load(&a[469]));
-    let e2_4 = v2_4 - w2_4;
-    store(&a[577], e2_4.store());
-    let f2_1_t3 = L::c(cpu, 0.5) * qd2;
-    let f2_1_t4 = L::c(cpu, 0.5) * v2_4;
-    store(&a[578], f2_1_t4.store());
-    let f2_1_t5 = L::c(cpu, 0.5) * v2_5;
-    let qdr2_t1 = L::load(cpu, load(&a[464]));
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let f2_1_t6 = qdr2_t1 - qd_d2;
-    let f2_1_t2 = L::load(cpu, load(&a[514]));
-    let f2_1_t7 = f2_1_t2 * f2_1_t6;
-    store(&a[579], f2_1_t7.store());
-    let f2_1_t8 = w2_1 * f2_1_t3;
-    store(&a[580], f2_1_t8.store());
-    let qdr2 = L::load(cpu, load(&a[465]));
-    let f2_1_t1 = L::load(cpu, load(&a[454]));
-    let f2_1_t9 = qdr2 * f2_1_t1;
-    let w2_0 = L::load(cpu, load(&a[450]));
-    let f2_1_t10 = w2_0 * f2_1_t3;
-    let f2_1_t13 = w2_1 * f2_1_t2;
-    let f2_1_t14 = qdr2 * f2_1_t3;
-    let f2_1_t15 = f2_1_t4 * f2_1_t6;
-    store(&a[581], f2_1_t15.store());
-    let n313 = w2_1 * f2_1_t5;
-    store(&a[582], n313.store());
-    let n322 = w2_0 * f2_1_t4;
-    store(&a[583], n322.store());
-    let f2_1_1 = f2_1_t9 + f2_1_t10;
-    let adot2_1_t1 = e2_1 * f2_1_1;
-    store(&a[584], adot2_1_t1.store());
-    let wd2_1 = L::load(cpu, load(&a[531]));
-    let f2_2_1 = wd2_1 + (f2_1_t9 - f2_1_t10);
-    store(&a[585], f2_2_1.store());
-    let f2_3_t1 = qdr2 * f2_1_t2;
-    store(&a[586], f2_3_t1.store());
-    let f2_4_t1 = L::c(cpu, 2.0) * f2_1_t13;
-    let f2_4_t2 = L::c(cpu, 2.0) * (w2_0 * f2_1_t1);
-    let f2_4_2 = f2_4_t2 - f2_4_t1;
-    store(&a[587], f2_4_2.store());
-    let f2_4_t3 = L::c(cpu, 2.0) * f2_1_t10;
-    store(&a[588], f2_4_t3.store());
-    let f2_4_0 = wd2_1 + (f2_1_t1.madd(f2_1_t6, f2_1_t9 - f2_4_t3));
-    store(&a[589], f2_4_0.store());
-    let f2_5_1 = L::c(cpu, 2.0).madd(f2_1_t14, -f2_4_t2);
-    store(&a[590], f2_5_1.store());
-    let f2_6_t1 = f2_1_t3 * f2_1_t6;
-    let f2_6_0 = f2_6_t1 + (f2_4_t1 - f2_1_t14);
-    store(&a[591], f2_6_0.store());
-    let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t9, wd2_1);
-    store(&a[592], f2_6_2.store());
-    let f2_8_1 = f2_1_t5.madd(f2_1_t6, qdr2 * f2_1_t5);
-    store(&a[593], f2_8_1.store());
-    let f2_7_t2 = L::c(cpu, 2.0) * (w2_0 * f2_1_t5);
-    let wd2_4 = L::load(cpu, load(&a[513]));
-    let f2_7_2 = wd2_4 - f2_7_t2;
-    store(&a[594], f2_7_2.store());
-    let f2_8_4 = f2_6_t1 - (f2_1_t14 + f2_4_t2);
-    store(&a[595], f2_8_4.store());
-    let f2_9_5 = L::c(cpu, -2.0).madd(f2_1_t13, -f2_4_t2);
-    store(&a[596], f2_9_5.store());
-    let f2_9_0 = f2_7_t2 - wd2_4;
-    store(&a[597], f2_9_0.store());
-    let n554 = e2_4 * f2_7_2;
-    store(&a[598], n554.store());
-    let a2_2 = L::load(cpu, load(&a[209]));
-    let a2_1 = L::load(cpu, load(&a[208]));
-    let a2_3 = L::load(cpu, load(&a[210]));
-    let n2849 = (-a2_3).madd(f2_1_1, a2_2.madd(f2_2_1, a2_1 * f2_1_1));
-    store(&a[599], n2849.store());
+    let X2_01 = L::load(cpu, load(&a[400]));
+    let wd2_3 = L::c(cpu, 9.81) * X2_01;
+    store(&a[544], wd2_3.store());
+    let qddr2 = L::load(cpu, load(&a[448]));
+    let X2_00 = L::load(cpu, load(&a[401]));
+    let wd2_4 = L::c(cpu, 9.81).madd(X2_00, L::c(cpu, 0.4318) * qddr2);
+    store(&a[545], wd2_4.store());
+    let wd2_t2 = L::load(cpu, load(&a[481]));
+    let wd2_t4 = L::c(cpu, 0.4318) * wd2_t2;
+    let wd2_t3 = L::load(cpu, load(&a[482]));
+    let wd2_t5 = L::c(cpu, 0.4318) * wd2_t3;
+    let wd2_5 = wd2_t4 - wd2_t5;
+    let f2_1_t11 = L::load(cpu, load(&a[533]));
+    let f2_1_t12 = L::load(cpu, load(&a[452]));
+    let f2_2_2 = f2_1_t11 + f2_1_t12;
+    store(&a[546], f2_2_2.store());
+    let f2_3_2 = qddr2 + (f2_1_t12 - f2_1_t11);
+    store(&a[547], f2_3_2.store());
+    let n323 = L::load(cpu, load(&a[454]));
+    let f2_7_t1 = L::c(cpu, 2.0) * n323;
+    let f2_7_t3 = wd2_t5 - wd2_t4;
+    let f2_7_1 = f2_7_t3 - f2_7_t1;
+    store(&a[548], f2_7_1.store());
+    let f2_8_0 = wd2_5 + f2_7_t1;
+    store(&a[549], f2_8_0.store());
+    let n640 = L::load(cpu, load(&a[394]));
+    let wd3_t4 = L::c(cpu, 0.4318).madd(n640, wd2_3);
+    let X3_00 = L::load(cpu, load(&a[417]));
+    let wd3_t7 = L::load(cpu, load(&a[485]));
+    let wd3_t8 = L::load(cpu, load(&a[486]));
+    let X3_01 = L::load(cpu, load(&a[416]));
+    let wd3_3 = wd2_4
+        .madd(
+            X3_01,
+            X3_00
+                .madd(
+                    wd3_t4,
+                    (-L::c(cpu, 0.15005)).madd(wd3_t7, L::c(cpu, 0.15005) * wd3_t8),
+                ),
+        );
+    store(&a[550], wd3_3.store());
+    let wd3_4 = f2_7_t3
+        + ((-L::c(cpu, 0.0203)).madd(wd3_t7, L::c(cpu, 0.0203) * wd3_t8));
+    store(&a[551], wd3_4.store());
+    let wd3_t1 = L::load(cpu, load(&a[457]));
+    let n670 = L::load(cpu, load(&a[487]));
+    let n675 = (-X3_01).madd(wd3_t4, L::c(cpu, 0.0203).madd(wd3_t1, n670));
+    store(&a[552], n675.store());
+    let v3_4 = L::load(cpu, load(&a[535]));
+    let qdr4 = L::load(cpu, load(&a[512]));
+    let wd4_t3 = qdr4.madd(v3_4, wd3_3);
+    store(&a[553], wd4_t3.store());
+    let v3_3 = L::load(cpu, load(&a[470]));
+    let wd4_t4 = (-qdr4).madd(v3_3, wd3_4);
+    store(&a[554], wd4_t4.store());
 }
-/// Task 11 `f_2^1..5,8..9+F_2`: 37 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 11 `f_2^1..9+F_2`: 57 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -568,68 +521,78 @@ fn task_11_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd2_0 = L::load(cpu, load(&a[528]));
-    let f2_1_t8 = L::load(cpu, load(&a[580]));
-    let f2_1_t7 = L::load(cpu, load(&a[579]));
+    let qdr2 = L::load(cpu, load(&a[384]));
+    let f2_1_t1 = L::load(cpu, load(&a[465]));
+    let f2_1_t9 = qdr2 * f2_1_t1;
+    let f2_1_t3 = L::load(cpu, load(&a[530]));
+    let f2_1_t14 = qdr2 * f2_1_t3;
+    store(&a[560], f2_1_t14.store());
+    let f2_1_t10 = L::load(cpu, load(&a[532]));
+    let f2_1_1 = f2_1_t9 + f2_1_t10;
+    store(&a[561], f2_1_1.store());
+    let wd2_0 = L::load(cpu, load(&a[480]));
+    let f2_1_t8 = L::load(cpu, load(&a[531]));
+    let f2_1_t7 = L::load(cpu, load(&a[451]));
     let f2_1_0 = wd2_0 + (f2_1_t7 + f2_1_t8);
-    store(&a[608], f2_1_0.store());
+    store(&a[562], f2_1_0.store());
     let f2_2_0 = f2_1_t7 - f2_1_t8;
-    store(&a[609], f2_2_0.store());
-    let f2_3_t1 = L::load(cpu, load(&a[586]));
+    store(&a[563], f2_2_0.store());
+    let wd2_1 = L::load(cpu, load(&a[483]));
+    let f2_2_1 = wd2_1 + (f2_1_t9 - f2_1_t10);
+    store(&a[564], f2_2_1.store());
+    let f2_1_t2 = L::load(cpu, load(&a[449]));
+    let f2_3_t1 = qdr2 * f2_1_t2;
     let f2_3_0 = f2_1_t8 + f2_3_t1;
-    store(&a[610], f2_3_0.store());
+    store(&a[565], f2_3_0.store());
+    let f2_1_t13 = L::load(cpu, load(&a[453]));
+    let f2_4_t1 = L::c(cpu, 2.0) * f2_1_t13;
+    let f2_4_t2 = L::load(cpu, load(&a[534]));
+    let f2_4_2 = f2_4_t2 - f2_4_t1;
+    store(&a[566], f2_4_2.store());
+    let f2_4_t3 = L::c(cpu, 2.0) * f2_1_t10;
     let f2_4_t4 = L::c(cpu, 2.0) * f2_1_t8;
+    let f2_1_t6 = L::load(cpu, load(&a[391]));
+    let f2_4_0 = wd2_1 + (f2_1_t1.madd(f2_1_t6, f2_1_t9 - f2_4_t3));
+    store(&a[567], f2_4_0.store());
     let f2_4_1 = wd2_0 + (f2_3_t1 + (f2_1_t7 + f2_4_t4));
-    store(&a[611], f2_4_1.store());
-    let qddr2 = L::load(cpu, load(&a[512]));
-    let f2_1_t12 = L::load(cpu, load(&a[516]));
-    let f2_5_0 = L::c(cpu, 2.0).madd(f2_1_t12, qddr2);
-    store(&a[612], f2_5_0.store());
+    store(&a[568], f2_4_1.store());
     let f2_5_2 = wd2_0 + (f2_1_t7 - f2_3_t1);
-    store(&a[613], f2_5_2.store());
+    store(&a[569], f2_5_2.store());
+    let f2_6_t1 = f2_1_t3 * f2_1_t6;
+    store(&a[570], f2_6_t1.store());
+    let f2_6_0 = f2_6_t1 + (f2_4_t1 - f2_1_t14);
+    store(&a[571], f2_6_0.store());
+    let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t9, wd2_1);
+    store(&a[572], f2_6_2.store());
+    let f2_1_t5 = L::load(cpu, load(&a[450]));
+    let f2_8_1 = f2_1_t5.madd(f2_1_t6, qdr2 * f2_1_t5);
+    store(&a[573], f2_8_1.store());
+    let wd2_t3 = L::load(cpu, load(&a[482]));
+    let wd2_t2 = L::load(cpu, load(&a[481]));
+    let f2_7_5 = f2_4_t3 + (wd2_t2 - wd2_t3);
+    store(&a[574], f2_7_5.store());
     let f2_8_5 = wd2_0 + f2_4_t4;
-    store(&a[614], f2_8_5.store());
+    store(&a[575], f2_8_5.store());
+    let f2_9_5 = L::c(cpu, -2.0).madd(f2_1_t13, -f2_4_t2);
+    store(&a[576], f2_9_5.store());
     let f2_9_4 = f2_3_t1 - f2_1_t7 - wd2_0;
-    store(&a[615], f2_9_4.store());
-    let a2_4 = L::load(cpu, load(&a[211]));
-    let n2849 = L::load(cpu, load(&a[599]));
-    let f2_5_1 = L::load(cpu, load(&a[590]));
-    let a2_5 = L::load(cpu, load(&a[212]));
-    let n2861 = a2_5.madd(f2_5_1, a2_4.madd(f2_4_1, n2849));
-    store(&a[616], n2861.store());
-    let f2_6_0 = L::load(cpu, load(&a[591]));
-    let a2_6 = L::load(cpu, load(&a[213]));
-    let f2_4_0 = L::load(cpu, load(&a[589]));
+    store(&a[577], f2_9_4.store());
     let a2_3 = L::load(cpu, load(&a[210]));
     let a2_2 = L::load(cpu, load(&a[209]));
     let a2_1 = L::load(cpu, load(&a[208]));
-    let f2_8_1 = L::load(cpu, load(&a[593]));
-    let a2_7 = L::load(cpu, load(&a[214]));
-    let n2876 = (-a2_7)
-        .madd(
-            f2_8_1,
-            a2_6
-                .madd(
-                    f2_6_0,
-                    a2_5
-                        .madd(
-                            f2_5_0,
-                            a2_4
-                                .madd(
-                                    f2_4_0,
-                                    a2_3.madd(f2_3_0, a2_2.madd(f2_2_0, a2_1 * f2_1_0)),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[617], n2876.store());
-    let f2_8_4 = L::load(cpu, load(&a[595]));
+    let a2_4 = L::load(cpu, load(&a[211]));
+    let n2805 = a2_4.madd(f2_4_0, a2_3.madd(f2_3_0, a2_2.madd(f2_2_0, a2_1 * f2_1_0)));
+    store(&a[578], n2805.store());
+    let n2806 = a2_4
+        .madd(f2_4_1, (-a2_3).madd(f2_1_1, a2_2.madd(f2_2_1, a2_1 * f2_1_1)));
+    store(&a[579], n2806.store());
     let a2_8 = L::load(cpu, load(&a[215]));
+    let a2_7 = L::load(cpu, load(&a[214]));
     let a2_9 = L::load(cpu, load(&a[216]));
-    let n2899 = a2_9.madd(f2_9_4, a2_8.madd(f2_8_4, a2_7 * f2_5_0));
-    store(&a[618], n2899.store());
+    let n2851 = a2_9.madd(f2_9_5, a2_8.madd(f2_8_5, a2_7 * f2_7_5));
+    store(&a[580], n2851.store());
 }
-/// Task 12 `X_5`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 12 `f_2^1,5,7..9+adot_2^5,7..8,10+F_2+…`: 55 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -644,643 +607,63 @@ fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q5 = L::load(cpu, load(&a[64]));
-    let sincos_q5 = q5.sin_cos();
-    let X5_01 = sincos_q5.0;
-    store(&a[624], X5_01.store());
-    let X5_00 = sincos_q5.1;
-    store(&a[625], X5_00.store());
-}
-/// Task 13 `v_3..5+w_3..5+e_3..4+…`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_13_fma(a) };
-    }
-    task_13_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_13_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd4 = L::load(cpu, load(&a[49]));
-    let qdr4 = L::load(cpu, load(&a[384]));
-    let s4 = qd4 - qdr4;
-    store(&a[640], s4.store());
-    let v3_t5 = L::load(cpu, load(&a[475]));
-    let v3_t4 = L::load(cpu, load(&a[474]));
-    let v3_2 = v3_t5 - v3_t4;
-    store(&a[641], v3_2.store());
-    let n595 = L::load(cpu, load(&a[476]));
-    let v3_3 = L::c(cpu, 0.4318)
-        .madd(n595, (-L::c(cpu, 0.15005)).madd(v3_t4, L::c(cpu, 0.15005) * v3_t5));
-    store(&a[642], v3_3.store());
-    let e2_t2 = L::load(cpu, load(&a[453]));
-    let v3_4 = e2_t2 + ((-L::c(cpu, 0.0203)).madd(v3_t4, L::c(cpu, 0.0203) * v3_t5));
-    store(&a[643], v3_4.store());
-    let w3_t5 = L::load(cpu, load(&a[458]));
-    let w3_t4 = L::load(cpu, load(&a[457]));
-    let w3_2 = w3_t5 - w3_t4;
-    store(&a[644], w3_2.store());
-    let n622 = L::load(cpu, load(&a[459]));
-    let n625 = L::load(cpu, load(&a[479]));
-    let w3_3 = L::c(cpu, 0.4318).madd(n625, (-L::c(cpu, 0.15005)).madd(w3_t4, n622));
-    store(&a[645], w3_3.store());
-    let e2_t1 = L::load(cpu, load(&a[452]));
-    let n629 = L::load(cpu, load(&a[460]));
-    let w3_4 = e2_t1 + ((-L::c(cpu, 0.0203)).madd(w3_t4, n629));
-    store(&a[646], w3_4.store());
-    let e3_3 = v3_3 - w3_3;
-    store(&a[647], e3_3.store());
-    let e3_4 = v3_4 - w3_4;
-    store(&a[648], e3_4.store());
-    let f3_1_t7 = w3_t4 - w3_t5;
-    store(&a[649], f3_1_t7.store());
-    let v4_1 = qd4 + v3_2;
-    store(&a[650], v4_1.store());
-    let X4_00 = L::load(cpu, load(&a[499]));
-    let v4_t6 = v3_4 * X4_00;
-    store(&a[651], v4_t6.store());
-    let w4_1 = qdr4 + w3_2;
-    store(&a[652], w4_1.store());
-    let e4_1 = v4_1 - w4_1;
-    store(&a[653], e4_1.store());
-    let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
-    store(&a[654], f4_1_t2.store());
-    let X5_00 = L::load(cpu, load(&a[625]));
-    let n1518 = v4_1 * X5_00;
-    store(&a[655], n1518.store());
-    let w5_t3 = w4_1 * X5_00;
-    store(&a[656], w5_t3.store());
-}
-/// Task 14 `w_3..5+…`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_14_fma(a) };
-    }
-    task_14_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_14_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w3_t2 = L::load(cpu, load(&a[455]));
-    let w3_t3 = L::load(cpu, load(&a[456]));
-    let w3_0 = w3_t2 + w3_t3;
-    store(&a[672], w3_0.store());
-    let w3_t1 = L::load(cpu, load(&a[478]));
-    let n639 = L::load(cpu, load(&a[480]));
-    let w3_5 = L::c(cpu, 0.4318)
-        .madd(
-            n639,
-            L::c(cpu, 0.0203)
-                .madd(
-                    w3_t1,
-                    (-L::c(cpu, 0.15005)).madd(w3_t3, L::c(cpu, -0.15005) * w3_t2),
-                ),
-        );
-    store(&a[673], w3_5.store());
-    let X4_00 = L::load(cpu, load(&a[499]));
-    let w4_t1 = w3_0 * X4_00;
-    let X4_01 = L::load(cpu, load(&a[498]));
-    let w4_t2 = w3_t1 * X4_01;
-    let w4_0 = w4_t1 - w4_t2;
-    store(&a[674], w4_0.store());
-    let w4_t3 = w3_0 * X4_01;
-    let w4_t4 = w3_t1 * X4_00;
-    let w4_2 = w4_t3 + w4_t4;
-    store(&a[675], w4_2.store());
-    let n1084 = (-L::c(cpu, 0.4318)).madd(w4_t4, L::c(cpu, -0.4318) * w4_t3);
-    store(&a[676], n1084.store());
-    let n1092 = (-L::c(cpu, 0.4318)).madd(w4_t2, L::c(cpu, 0.4318) * w4_t1);
-    store(&a[677], n1092.store());
-    let f4_1_t6 = w4_t2 - w4_t1;
-    store(&a[678], f4_1_t6.store());
-    let X5_00 = L::load(cpu, load(&a[625]));
-    let n1529 = w4_0 * X5_00;
-    store(&a[679], n1529.store());
-    let X5_01 = L::load(cpu, load(&a[624]));
-    let w5_t2 = w4_0 * X5_01;
-    store(&a[680], w5_t2.store());
-    let w5_t5 = w3_5 * X5_00;
-    store(&a[681], w5_t5.store());
-}
-/// Task 15 `qddr_4+v_4..5+w_4..5+…`: 14 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_15_fma(a) };
-    }
-    task_15_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_15_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d4 = L::load(cpu, load(&a[52]));
-    let qd_d4 = L::load(cpu, load(&a[51]));
-    let qd4 = L::load(cpu, load(&a[49]));
-    let lambda4 = L::load(cpu, load(&a[144]));
-    let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
-    let v3_3 = L::load(cpu, load(&a[642]));
-    let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
-    store(&a[688], f3_1_t4.store());
-    let n1067 = L::load(cpu, load(&a[523]));
-    let X4_01 = L::load(cpu, load(&a[498]));
-    let v4_t5 = v3_3.madd(X4_01, n1067);
-    store(&a[689], v4_t5.store());
-    let X4_00 = L::load(cpu, load(&a[499]));
-    let w3_3 = L::load(cpu, load(&a[645]));
-    let n1084 = L::load(cpu, load(&a[676]));
-    let w3_4 = L::load(cpu, load(&a[646]));
-    let w4_3 = w3_4.madd(X4_01, w3_3.madd(X4_00, n1084));
-    store(&a[690], w4_3.store());
-    let wd3_2 = L::load(cpu, load(&a[540]));
-    let wd4_1 = qddr4 + wd3_2;
-    store(&a[691], wd4_1.store());
-    let v4_2 = L::load(cpu, load(&a[521]));
-    let w4_2 = L::load(cpu, load(&a[675]));
-    let e4_2 = v4_2 - w4_2;
-    store(&a[692], e4_2.store());
-    let qd5 = L::load(cpu, load(&a[65]));
-    let v5_t1 = qd5 + v4_2;
-    store(&a[693], v5_t1.store());
-    let qdr5 = L::load(cpu, load(&a[400]));
-    let w5_t1 = qdr5 + w4_2;
-    store(&a[694], w5_t1.store());
-}
-/// Task 16 `qdr_6+s_6+w_5..6+f_5^1`: 7 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_16_fma(a) };
-    }
-    task_16_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_16_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let q_d6 = L::load(cpu, load(&a[82]));
-    let q6 = L::load(cpu, load(&a[80]));
-    let lambda6 = L::load(cpu, load(&a[176]));
-    let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
-    store(&a[704], qdr6.store());
-    let qd6 = L::load(cpu, load(&a[81]));
-    let s6 = qd6 - qdr6;
-    store(&a[705], s6.store());
-    let w5_t3 = L::load(cpu, load(&a[656]));
-    let w5_t2 = L::load(cpu, load(&a[680]));
-    let w5_2 = w5_t3 - w5_t2;
-    store(&a[706], w5_2.store());
-    let f5_1_t7 = w5_t2 - w5_t3;
-    store(&a[707], f5_1_t7.store());
-    let w6_2 = qdr6 + w5_2;
-    store(&a[708], w6_2.store());
-}
-/// Task 17 `f_3^1..9+…`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_17_fma(a) };
-    }
-    task_17_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_17_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v3_0 = L::load(cpu, load(&a[518]));
-    let w3_0 = L::load(cpu, load(&a[672]));
-    let e3_0 = v3_0 - w3_0;
-    store(&a[720], e3_0.store());
-    let w3_t1 = L::load(cpu, load(&a[478]));
-    let v3_t1 = L::load(cpu, load(&a[496]));
-    let e3_1 = w3_t1 - v3_t1;
-    store(&a[721], e3_1.store());
-    let v3_2 = L::load(cpu, load(&a[641]));
-    let w3_2 = L::load(cpu, load(&a[644]));
-    let e3_2 = v3_2 - w3_2;
-    store(&a[722], e3_2.store());
-    let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
-    store(&a[723], f3_1_t1.store());
-    let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
-    let v3_4 = L::load(cpu, load(&a[643]));
-    let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
-    store(&a[724], f3_1_t5.store());
-    let f3_1_t2 = L::load(cpu, load(&a[497]));
-    let f3_1_t7 = L::load(cpu, load(&a[649]));
-    let f3_1_t8 = f3_1_t2 * f3_1_t7;
-    let f3_1_t9 = w3_t1 * f3_1_t3;
-    let f3_1_t11 = w3_0 * f3_1_t3;
-    store(&a[725], f3_1_t11.store());
-    let f3_1_t13 = w3_0 * f3_1_t2;
-    store(&a[726], f3_1_t13.store());
-    let wd3_0 = L::load(cpu, load(&a[538]));
-    let f3_1_0 = wd3_0 + (f3_1_t8 - f3_1_t9);
-    store(&a[727], f3_1_0.store());
-    let f3_2_0 = f3_1_t8 + f3_1_t9;
-    store(&a[728], f3_2_0.store());
-    let f3_3_t1 = w3_2 * f3_1_t2;
-    let f3_3_0 = f3_3_t1 - f3_1_t9;
-    store(&a[729], f3_3_0.store());
-    let f3_4_t1 = w3_t1 * f3_1_t2;
-    let f3_4_t2 = w3_0 * f3_1_t1;
-    store(&a[730], f3_4_t2.store());
-    let f3_4_t4 = L::c(cpu, 2.0) * f3_4_t1;
-    store(&a[731], f3_4_t4.store());
-    let f3_4_t7 = L::c(cpu, 2.0) * f3_1_t9;
-    let f3_4_1 = wd3_0 + (f3_3_t1 + (f3_1_t8 - f3_4_t7));
-    store(&a[732], f3_4_1.store());
-    let f3_5_t1 = w3_2 * f3_1_t3;
-    store(&a[733], f3_5_t1.store());
-    let f3_5_2 = wd3_0 + (f3_1_t8 - f3_3_t1);
-    store(&a[734], f3_5_2.store());
-    let f3_6_t1 = f3_1_t3 * f3_1_t7;
-    let f3_6_0 = f3_6_t1 + (L::c(cpu, -2.0).madd(f3_4_t1, -f3_5_t1));
-    store(&a[735], f3_6_0.store());
-    let f3_7_3 = f3_6_t1 + (f3_4_t4 - f3_5_t1);
-    store(&a[736], f3_7_3.store());
-    let f3_7_t1 = L::c(cpu, 2.0) * (w3_0 * f3_1_t5);
-    store(&a[737], f3_7_t1.store());
-    let f3_8_4 = f3_6_t1 + (L::c(cpu, -2.0).madd(f3_4_t2, -f3_5_t1));
-    store(&a[738], f3_8_4.store());
-    let f3_8_5 = wd3_0 - f3_4_t7;
-    store(&a[739], f3_8_5.store());
-    let f3_9_4 = f3_3_t1 - f3_1_t8 - wd3_0;
-    store(&a[740], f3_9_4.store());
-}
-/// Task 18 `v_4..6+w_5+…`: 14 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_18_fma(a) };
-    }
-    task_18_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_18_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X4_00 = L::load(cpu, load(&a[499]));
-    let v3_3 = L::load(cpu, load(&a[642]));
-    let n1059 = L::load(cpu, load(&a[522]));
-    let X4_01 = L::load(cpu, load(&a[498]));
-    let v3_4 = L::load(cpu, load(&a[643]));
-    let v4_3 = v3_4.madd(X4_01, v3_3.madd(X4_00, n1059));
-    store(&a[752], v4_3.store());
-    let X5_00 = L::load(cpu, load(&a[625]));
-    let v4_0 = L::load(cpu, load(&a[520]));
-    let X5_01 = L::load(cpu, load(&a[624]));
-    let v4_1 = L::load(cpu, load(&a[650]));
-    let v5_0 = v4_1.madd(X5_01, v4_0 * X5_00);
-    store(&a[753], v5_0.store());
-    let n1518 = L::load(cpu, load(&a[655]));
-    let v5_2 = (-v4_0).madd(X5_01, n1518);
-    store(&a[754], v5_2.store());
-    let n1520 = v4_3 * X5_00;
-    store(&a[755], n1520.store());
-    let n1529 = L::load(cpu, load(&a[679]));
-    let w4_1 = L::load(cpu, load(&a[652]));
-    let w5_0 = w4_1.madd(X5_01, n1529);
-    store(&a[756], w5_0.store());
-    let qd6 = L::load(cpu, load(&a[81]));
-    let v6_2 = qd6 + v5_2;
-    store(&a[757], v6_2.store());
-    let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
-    store(&a[758], f6_1_t3.store());
-}
-/// Task 19 `wd_3+f_3^1,4^1+e_4`: 14 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_19_fma(a) };
-    }
-    task_19_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_19_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd3_t4 = L::load(cpu, load(&a[535]));
-    let X3_01 = L::load(cpu, load(&a[432]));
-    let wd3_t1 = L::load(cpu, load(&a[519]));
-    let wd3_t6 = L::load(cpu, load(&a[537]));
-    let wd3_t5 = L::load(cpu, load(&a[536]));
-    let X3_00 = L::load(cpu, load(&a[433]));
-    let wd2_4 = L::load(cpu, load(&a[513]));
-    let wd3_5 = wd2_4
-        .madd(
-            X3_00,
-            (-X3_01)
-                .madd(
-                    wd3_t4,
-                    L::c(cpu, 0.0203)
-                        .madd(
-                            wd3_t1,
-                            (-L::c(cpu, 0.15005))
-                                .madd(wd3_t6, L::c(cpu, -0.15005) * wd3_t5),
-                        ),
-                ),
-        );
-    store(&a[768], wd3_5.store());
-    let v3_5 = L::load(cpu, load(&a[534]));
-    let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
-    store(&a[769], f3_1_t6.store());
-    let v4_0 = L::load(cpu, load(&a[520]));
-    let w4_0 = L::load(cpu, load(&a[674]));
-    let e4_0 = v4_0 - w4_0;
-    store(&a[770], e4_0.store());
-    let v4_3 = L::load(cpu, load(&a[752]));
-    let w4_3 = L::load(cpu, load(&a[690]));
-    let e4_3 = v4_3 - w4_3;
-    store(&a[771], e4_3.store());
-    let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
-    store(&a[772], f4_1_t1.store());
-    let v4_2 = L::load(cpu, load(&a[521]));
-    let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
-    store(&a[773], f4_1_t3.store());
-}
-/// Task 20 `wd_2..5+…`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_20_fma(a) };
-    }
-    task_20_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_20_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_20_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd2_t2 = L::load(cpu, load(&a[529]));
-    let wd2_t4 = L::c(cpu, 0.4318) * wd2_t2;
-    store(&a[784], wd2_t4.store());
-    let wd2_t3 = L::load(cpu, load(&a[530]));
-    let wd2_t5 = L::c(cpu, 0.4318) * wd2_t3;
-    store(&a[785], wd2_t5.store());
-    let f2_7_t3 = wd2_t5 - wd2_t4;
-    store(&a[786], f2_7_t3.store());
-    let wd3_t4 = L::load(cpu, load(&a[535]));
-    let X3_00 = L::load(cpu, load(&a[433]));
-    let wd3_t7 = L::load(cpu, load(&a[539]));
-    let n664 = L::load(cpu, load(&a[541]));
-    let X3_01 = L::load(cpu, load(&a[432]));
-    let wd2_4 = L::load(cpu, load(&a[513]));
-    let wd3_3 = wd2_4
-        .madd(X3_01, X3_00.madd(wd3_t4, (-L::c(cpu, 0.15005)).madd(wd3_t7, n664)));
-    store(&a[787], wd3_3.store());
-    let n672 = L::load(cpu, load(&a[542]));
-    let wd3_4 = f2_7_t3 + ((-L::c(cpu, 0.0203)).madd(wd3_t7, n672));
-    store(&a[788], wd3_4.store());
-    let v3_4 = L::load(cpu, load(&a[643]));
-    let qdr4 = L::load(cpu, load(&a[384]));
-    let wd4_t3 = qdr4.madd(v3_4, wd3_3);
-    let v3_3 = L::load(cpu, load(&a[642]));
-    let wd4_t4 = (-qdr4).madd(v3_3, wd3_4);
-    let X4_00 = L::load(cpu, load(&a[499]));
-    let n1126 = L::load(cpu, load(&a[563]));
-    let X4_01 = L::load(cpu, load(&a[498]));
-    let wd4_3 = X4_01.madd(wd4_t4, X4_00.madd(wd4_t3, n1126));
-    store(&a[789], wd4_3.store());
-    let n1134 = L::load(cpu, load(&a[564]));
-    let wd4_t9 = X4_01.madd(wd4_t3, n1134);
-    let wd4_t10 = X4_00 * wd4_t4;
-    let wd4_5 = wd4_t9 - wd4_t10;
-    store(&a[790], wd4_5.store());
-    let wd5_4 = wd4_t10 - wd4_t9;
-    store(&a[791], wd5_4.store());
-    let v3_5 = L::load(cpu, load(&a[534]));
-    let qdr5 = L::load(cpu, load(&a[400]));
-    let wd5_t4 = qdr5.madd(v3_5, wd4_3);
-    let wd3_5 = L::load(cpu, load(&a[768]));
-    let v4_3 = L::load(cpu, load(&a[752]));
-    let wd5_t5 = (-qdr5).madd(v4_3, wd3_5);
-    let X5_00 = L::load(cpu, load(&a[625]));
-    let X5_01 = L::load(cpu, load(&a[624]));
-    let wd5_3 = X5_01.madd(wd5_t5, X5_00 * wd5_t4);
-    store(&a[792], wd5_3.store());
-    let wd5_t8 = X5_01 * wd5_t4;
-    let wd5_t9 = X5_00 * wd5_t5;
-    let wd5_5 = wd5_t9 - wd5_t8;
-    store(&a[793], wd5_5.store());
-    let f5_7_t5 = wd5_t8 - wd5_t9;
-    store(&a[794], f5_7_t5.store());
-}
-/// Task 21 `adot_2^4,7..8,10+f_2^7..9+…`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_21_fma(a) };
-    }
-    task_21_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_21_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_21_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd2_t4 = L::load(cpu, load(&a[784]));
-    let wd2_t5 = L::load(cpu, load(&a[785]));
-    let wd2_5 = wd2_t4 - wd2_t5;
-    let v2_0 = L::load(cpu, load(&a[418]));
-    let w2_0 = L::load(cpu, load(&a[450]));
-    let e2_0 = v2_0 - w2_0;
-    store(&a[800], e2_0.store());
-    let e2_t1 = L::load(cpu, load(&a[452]));
-    let e2_t2 = L::load(cpu, load(&a[453]));
-    let e2_5 = e2_t1 - e2_t2;
-    store(&a[801], e2_5.store());
-    let f2_4_0 = L::load(cpu, load(&a[589]));
-    let n377 = e2_0 * f2_4_0;
-    store(&a[802], n377.store());
-    let n322 = L::load(cpu, load(&a[583]));
-    let f2_7_t1 = L::c(cpu, 2.0) * n322;
-    let f2_7_t3 = L::load(cpu, load(&a[786]));
-    let f2_7_1 = f2_7_t3 - f2_7_t1;
-    store(&a[803], f2_7_1.store());
-    let f2_8_1 = L::load(cpu, load(&a[593]));
-    let e2_1 = L::load(cpu, load(&a[576]));
-    let f2_7_2 = L::load(cpu, load(&a[594]));
-    let s2 = L::load(cpu, load(&a[466]));
-    let n462 = s2.madd(f2_7_2, (-e2_0).madd(f2_8_1, e2_1 * f2_7_1));
-    store(&a[804], n462.store());
-    let n313 = L::load(cpu, load(&a[582]));
-    let f2_8_t1 = L::c(cpu, 2.0) * n313;
-    let f2_8_0 = wd2_5 + f2_7_t1;
-    store(&a[805], f2_8_0.store());
-    let f2_1_t15 = L::load(cpu, load(&a[581]));
-    let wd2_3 = L::load(cpu, load(&a[532]));
+    let w2_0 = L::load(cpu, load(&a[434]));
+    let v2_0 = L::load(cpu, load(&a[464]));
+    let ebar2_0 = w2_0 - v2_0;
+    store(&a[592], ebar2_0.store());
+    let w2_1 = L::load(cpu, load(&a[435]));
+    let v2_1 = L::load(cpu, load(&a[402]));
+    let ebar2_1 = w2_1 - v2_1;
+    store(&a[593], ebar2_1.store());
+    let f2_1_t14 = L::load(cpu, load(&a[560]));
+    let f2_4_t2 = L::load(cpu, load(&a[534]));
+    let f2_5_1 = L::c(cpu, 2.0).madd(f2_1_t14, -f2_4_t2);
+    store(&a[594], f2_5_1.store());
+    let f2_5_0 = L::load(cpu, load(&a[455]));
+    let n393 = ebar2_1.madd(f2_5_1, ebar2_0 * f2_5_0);
+    store(&a[595], n393.store());
+    let wd2_4 = L::load(cpu, load(&a[545]));
+    let f2_7_t2 = L::load(cpu, load(&a[456]));
+    let f2_7_2 = wd2_4 - f2_7_t2;
+    let f2_8_1 = L::load(cpu, load(&a[573]));
+    let f2_7_1 = L::load(cpu, load(&a[548]));
+    let ebar2_2 = L::load(cpu, load(&a[388]));
+    let n457 = ebar2_2.madd(f2_7_2, (-ebar2_0).madd(f2_8_1, ebar2_1 * f2_7_1));
+    store(&a[596], n457.store());
+    let f2_6_t1 = L::load(cpu, load(&a[570]));
+    let f2_8_4 = f2_6_t1 - (f2_1_t14 + f2_4_t2);
+    let f2_1_t5 = L::load(cpu, load(&a[450]));
+    let f2_8_t1 = L::c(cpu, 2.0) * (w2_1 * f2_1_t5);
+    let f2_1_t15 = L::load(cpu, load(&a[392]));
+    let wd2_3 = L::load(cpu, load(&a[544]));
     let f2_8_2 = L::c(cpu, -2.0).madd(f2_1_t15, -f2_8_t1) - wd2_3;
-    store(&a[806], f2_8_2.store());
-    let f2_8_4 = L::load(cpu, load(&a[595]));
-    let e2_4 = L::load(cpu, load(&a[577]));
-    let n504 = e2_4.madd(f2_8_4, s2.madd(f2_8_2, e2_1.madd(f2_8_1, e2_0 * f2_8_0)));
-    store(&a[807], n504.store());
-    let f2_1_t4 = L::load(cpu, load(&a[578]));
-    let qdr2 = L::load(cpu, load(&a[465]));
+    let f2_8_0 = L::load(cpu, load(&a[549]));
+    let ebar2_4 = L::load(cpu, load(&a[389]));
+    let n498 = ebar2_4
+        .madd(f2_8_4, ebar2_2.madd(f2_8_2, ebar2_1.madd(f2_8_1, ebar2_0 * f2_8_0)));
+    store(&a[597], n498.store());
+    let f2_9_0 = f2_7_t2 - wd2_4;
+    store(&a[598], f2_9_0.store());
+    let f2_1_t4 = L::load(cpu, load(&a[390]));
+    let qdr2 = L::load(cpu, load(&a[384]));
     let f2_9_1 = wd2_3 + ((-qdr2).madd(f2_1_t4, f2_1_t15 + f2_8_t1));
-    store(&a[808], f2_9_1.store());
-    let n554 = L::load(cpu, load(&a[598]));
-    let p2_10 = L::load(cpu, load(&a[123]));
-    let adot2_10 = -(p2_10 * (e2_5.madd(f2_8_0, n554)));
-    store(&a[314], adot2_10.store());
-}
-/// Task 22 `adot_2^7..9+F_2+…`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_22_fma(a) };
-    }
-    task_22_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_22_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_22_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qddr2 = L::load(cpu, load(&a[512]));
-    let f2_1_t11 = L::load(cpu, load(&a[515]));
-    let f2_6_1 = (-L::c(cpu, 2.0)).madd(f2_1_t11, qddr2);
-    store(&a[816], f2_6_1.store());
-    let f2_4_t3 = L::load(cpu, load(&a[588]));
-    let n453 = L::load(cpu, load(&a[533]));
-    let f2_7_5 = f2_4_t3 + n453;
-    let e2_5 = L::load(cpu, load(&a[801]));
-    let f2_5_0 = L::load(cpu, load(&a[612]));
-    let e2_4 = L::load(cpu, load(&a[577]));
-    let n462 = L::load(cpu, load(&a[804]));
-    let p2_7 = L::load(cpu, load(&a[120]));
-    let adot2_7 = -(p2_7 * (e2_5.madd(f2_7_5, e2_4.madd(f2_5_0, n462))));
-    store(&a[311], adot2_7.store());
-    let f2_8_5 = L::load(cpu, load(&a[614]));
-    let n504 = L::load(cpu, load(&a[807]));
-    let p2_8 = L::load(cpu, load(&a[121]));
-    let adot2_8 = -(p2_8 * (e2_5.madd(f2_8_5, n504)));
-    store(&a[312], adot2_8.store());
-    let f2_9_5 = L::load(cpu, load(&a[596]));
-    let f2_9_4 = L::load(cpu, load(&a[615]));
-    let f2_9_1 = L::load(cpu, load(&a[808]));
-    let e2_1 = L::load(cpu, load(&a[576]));
-    let f2_9_0 = L::load(cpu, load(&a[597]));
-    let e2_0 = L::load(cpu, load(&a[800]));
-    let p2_9 = L::load(cpu, load(&a[122]));
-    let adot2_9 = -(p2_9
-        * (e2_5.madd(f2_9_5, e2_4.madd(f2_9_4, e2_1.madd(f2_9_1, e2_0 * f2_9_0)))));
-    store(&a[313], adot2_9.store());
-    let f2_8_0 = L::load(cpu, load(&a[805]));
-    let a2_8 = L::load(cpu, load(&a[215]));
-    let n2876 = L::load(cpu, load(&a[617]));
-    let a2_9 = L::load(cpu, load(&a[216]));
-    let n2896 = a2_9.madd(f2_9_0, a2_8.madd(f2_8_0, n2876));
-    store(&a[817], n2896.store());
-    let f2_8_1 = L::load(cpu, load(&a[593]));
-    let f2_7_1 = L::load(cpu, load(&a[803]));
+    store(&a[599], f2_9_1.store());
+    let n546 = ebar2_4 * f2_7_2;
+    store(&a[600], n546.store());
     let a2_7 = L::load(cpu, load(&a[214]));
+    let f2_6_2 = L::load(cpu, load(&a[572]));
     let a2_6 = L::load(cpu, load(&a[213]));
-    let n2861 = L::load(cpu, load(&a[616]));
-    let n2897 = a2_9
-        .madd(f2_9_1, a2_8.madd(f2_8_1, a2_7.madd(f2_7_1, a2_6.madd(f2_6_1, n2861))));
-    store(&a[818], n2897.store());
-    let n2900 = a2_9.madd(f2_9_5, a2_8.madd(f2_8_5, a2_7 * f2_7_5));
-    store(&a[819], n2900.store());
-}
-/// Task 23 `adot_2^1..6+F_2+…`: 54 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_23_fma(a) };
-    }
-    task_23_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_23_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_23_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f2_1_t11 = L::load(cpu, load(&a[515]));
-    let f2_1_t12 = L::load(cpu, load(&a[516]));
-    let f2_2_2 = f2_1_t11 + f2_1_t12;
-    let s2 = L::load(cpu, load(&a[466]));
-    let adot2_1_t2 = s2 * f2_2_2;
-    let adot2_1_t1 = L::load(cpu, load(&a[584]));
-    let f2_1_0 = L::load(cpu, load(&a[608]));
-    let e2_0 = L::load(cpu, load(&a[800]));
-    let p2_1 = L::load(cpu, load(&a[114]));
-    let adot2_1 = -(p2_1 * (e2_0.madd(f2_1_0, adot2_1_t1) - adot2_1_t2));
-    store(&a[305], adot2_1.store());
-    let f2_2_1 = L::load(cpu, load(&a[585]));
-    let e2_1 = L::load(cpu, load(&a[576]));
-    let f2_2_0 = L::load(cpu, load(&a[609]));
-    let p2_2 = L::load(cpu, load(&a[115]));
-    let adot2_2 = -(p2_2 * (adot2_1_t2 + (e2_1.madd(f2_2_1, e2_0 * f2_2_0))));
-    store(&a[306], adot2_2.store());
-    let f2_3_2 = L::load(cpu, load(&a[517]));
-    let f2_3_0 = L::load(cpu, load(&a[610]));
-    let p2_3 = L::load(cpu, load(&a[116]));
-    let adot2_3 = -(p2_3 * (s2.madd(f2_3_2, e2_0.madd(f2_3_0, -adot2_1_t1))));
-    store(&a[307], adot2_3.store());
-    let f2_4_2 = L::load(cpu, load(&a[587]));
-    let f2_4_1 = L::load(cpu, load(&a[611]));
-    let n377 = L::load(cpu, load(&a[802]));
-    let p2_4 = L::load(cpu, load(&a[117]));
-    let adot2_4 = -(p2_4 * (s2.madd(f2_4_2, e2_1.madd(f2_4_1, n377))));
-    store(&a[308], adot2_4.store());
-    let f2_5_2 = L::load(cpu, load(&a[613]));
-    let f2_5_1 = L::load(cpu, load(&a[590]));
-    let f2_5_0 = L::load(cpu, load(&a[612]));
-    let p2_5 = L::load(cpu, load(&a[118]));
-    let adot2_5 = -(p2_5 * (s2.madd(f2_5_2, e2_1.madd(f2_5_1, e2_0 * f2_5_0))));
-    store(&a[309], adot2_5.store());
-    let f2_6_2 = L::load(cpu, load(&a[592]));
-    let f2_6_1 = L::load(cpu, load(&a[816]));
-    let f2_6_0 = L::load(cpu, load(&a[591]));
-    let p2_6 = L::load(cpu, load(&a[119]));
-    let adot2_6 = -(p2_6 * (s2.madd(f2_6_2, e2_1.madd(f2_6_1, e2_0 * f2_6_0))));
-    store(&a[310], adot2_6.store());
-    let f2_7_2 = L::load(cpu, load(&a[594]));
-    let a2_7 = L::load(cpu, load(&a[214]));
-    let a2_6 = L::load(cpu, load(&a[213]));
+    let f2_5_2 = L::load(cpu, load(&a[569]));
     let a2_5 = L::load(cpu, load(&a[212]));
+    let f2_4_2 = L::load(cpu, load(&a[566]));
     let a2_4 = L::load(cpu, load(&a[211]));
+    let f2_3_2 = L::load(cpu, load(&a[547]));
     let a2_3 = L::load(cpu, load(&a[210]));
+    let f2_2_2 = L::load(cpu, load(&a[546]));
     let a2_1 = L::load(cpu, load(&a[208]));
     let a2_2 = L::load(cpu, load(&a[209]));
-    let f2_8_2 = L::load(cpu, load(&a[806]));
     let a2_8 = L::load(cpu, load(&a[215]));
-    let n2887 = a2_8
+    let n2838 = a2_8
         .madd(
             f2_8_2,
             a2_7
@@ -1301,9 +684,563 @@ fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[832], n2887.store());
+    store(&a[601], n2838.store());
+    let f2_9_4 = L::load(cpu, load(&a[577]));
+    let a2_9 = L::load(cpu, load(&a[216]));
+    let a2_10 = L::load(cpu, load(&a[217]));
+    let n2856 = a2_10.madd(f2_7_2, a2_9.madd(f2_9_4, a2_8.madd(f2_8_4, a2_7 * f2_5_0)));
+    store(&a[602], n2856.store());
 }
-/// Task 24 `f_3^1..2,4..5,7..9+F_3`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 13 `adot_2^6..10+F_2+…`: 45 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_13_fma(a) };
+    }
+    task_13_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_13_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let ebar2_t1 = L::load(cpu, load(&a[528]));
+    let ebar2_t2 = L::load(cpu, load(&a[529]));
+    let ebar2_5 = ebar2_t1 - ebar2_t2;
+    let qddr2 = L::load(cpu, load(&a[448]));
+    let f2_1_t11 = L::load(cpu, load(&a[533]));
+    let f2_6_1 = (-L::c(cpu, 2.0)).madd(f2_1_t11, qddr2);
+    let f2_6_0 = L::load(cpu, load(&a[571]));
+    let ebar2_0 = L::load(cpu, load(&a[592]));
+    let ebar2_1 = L::load(cpu, load(&a[593]));
+    let n410 = ebar2_1.madd(f2_6_1, ebar2_0 * f2_6_0);
+    store(&a[608], n410.store());
+    let p2_7 = L::load(cpu, load(&a[120]));
+    let f2_7_5 = L::load(cpu, load(&a[574]));
+    let f2_5_0 = L::load(cpu, load(&a[455]));
+    let ebar2_4 = L::load(cpu, load(&a[389]));
+    let n457 = L::load(cpu, load(&a[596]));
+    let adot2_7 = p2_7 * (ebar2_5.madd(f2_7_5, ebar2_4.madd(f2_5_0, n457)));
+    store(&a[311], adot2_7.store());
+    let p2_8 = L::load(cpu, load(&a[121]));
+    let f2_8_5 = L::load(cpu, load(&a[575]));
+    let n498 = L::load(cpu, load(&a[597]));
+    let adot2_8 = p2_8 * (ebar2_5.madd(f2_8_5, n498));
+    store(&a[312], adot2_8.store());
+    let p2_9 = L::load(cpu, load(&a[122]));
+    let f2_9_5 = L::load(cpu, load(&a[576]));
+    let f2_9_4 = L::load(cpu, load(&a[577]));
+    let f2_9_1 = L::load(cpu, load(&a[599]));
+    let f2_9_0 = L::load(cpu, load(&a[598]));
+    let adot2_9 = p2_9
+        * (ebar2_5
+            .madd(f2_9_5, ebar2_4.madd(f2_9_4, ebar2_1.madd(f2_9_1, ebar2_0 * f2_9_0))));
+    store(&a[313], adot2_9.store());
+    let p2_10 = L::load(cpu, load(&a[123]));
+    let f2_8_0 = L::load(cpu, load(&a[549]));
+    let n546 = L::load(cpu, load(&a[600]));
+    let adot2_10 = p2_10 * (ebar2_5.madd(f2_8_0, n546));
+    store(&a[314], adot2_10.store());
+    let a2_8 = L::load(cpu, load(&a[215]));
+    let f2_8_1 = L::load(cpu, load(&a[573]));
+    let a2_7 = L::load(cpu, load(&a[214]));
+    let a2_6 = L::load(cpu, load(&a[213]));
+    let a2_5 = L::load(cpu, load(&a[212]));
+    let n2805 = L::load(cpu, load(&a[578]));
+    let a2_9 = L::load(cpu, load(&a[216]));
+    let n2847 = a2_9
+        .madd(
+            f2_9_0,
+            a2_8
+                .madd(
+                    f2_8_0,
+                    (-a2_7).madd(f2_8_1, a2_6.madd(f2_6_0, a2_5.madd(f2_5_0, n2805))),
+                ),
+        );
+    store(&a[609], n2847.store());
+    let f2_7_1 = L::load(cpu, load(&a[548]));
+    let f2_5_1 = L::load(cpu, load(&a[594]));
+    let n2806 = L::load(cpu, load(&a[579]));
+    let n2848 = a2_9
+        .madd(
+            f2_9_1,
+            a2_8
+                .madd(
+                    f2_8_1,
+                    a2_7.madd(f2_7_1, a2_6.madd(f2_6_1, a2_5.madd(f2_5_1, n2806))),
+                ),
+        );
+    store(&a[610], n2848.store());
+}
+/// Task 14 `adot_2^1..6`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_14_fma(a) };
+    }
+    task_14_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_14_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let ebar2_1 = L::load(cpu, load(&a[593]));
+    let f2_1_1 = L::load(cpu, load(&a[561]));
+    let adot2_1_t1 = ebar2_1 * f2_1_1;
+    let ebar2_2 = L::load(cpu, load(&a[388]));
+    let f2_2_2 = L::load(cpu, load(&a[546]));
+    let adot2_1_t2 = ebar2_2 * f2_2_2;
+    let p2_1 = L::load(cpu, load(&a[114]));
+    let f2_1_0 = L::load(cpu, load(&a[562]));
+    let ebar2_0 = L::load(cpu, load(&a[592]));
+    let adot2_1 = p2_1 * (ebar2_0.madd(f2_1_0, adot2_1_t1) - adot2_1_t2);
+    store(&a[305], adot2_1.store());
+    let p2_2 = L::load(cpu, load(&a[115]));
+    let f2_2_1 = L::load(cpu, load(&a[564]));
+    let f2_2_0 = L::load(cpu, load(&a[563]));
+    let adot2_2 = p2_2 * (adot2_1_t2 + (ebar2_1.madd(f2_2_1, ebar2_0 * f2_2_0)));
+    store(&a[306], adot2_2.store());
+    let p2_3 = L::load(cpu, load(&a[116]));
+    let f2_3_2 = L::load(cpu, load(&a[547]));
+    let f2_3_0 = L::load(cpu, load(&a[565]));
+    let adot2_3 = p2_3 * (ebar2_2.madd(f2_3_2, ebar2_0.madd(f2_3_0, -adot2_1_t1)));
+    store(&a[307], adot2_3.store());
+    let p2_4 = L::load(cpu, load(&a[117]));
+    let f2_4_2 = L::load(cpu, load(&a[566]));
+    let f2_4_1 = L::load(cpu, load(&a[568]));
+    let f2_4_0 = L::load(cpu, load(&a[567]));
+    let adot2_4 = p2_4 * (ebar2_2.madd(f2_4_2, ebar2_1.madd(f2_4_1, ebar2_0 * f2_4_0)));
+    store(&a[308], adot2_4.store());
+    let p2_5 = L::load(cpu, load(&a[118]));
+    let f2_5_2 = L::load(cpu, load(&a[569]));
+    let n393 = L::load(cpu, load(&a[595]));
+    let adot2_5 = p2_5 * (ebar2_2.madd(f2_5_2, n393));
+    store(&a[309], adot2_5.store());
+    let p2_6 = L::load(cpu, load(&a[119]));
+    let f2_6_2 = L::load(cpu, load(&a[572]));
+    let n410 = L::load(cpu, load(&a[608]));
+    let adot2_6 = p2_6 * (ebar2_2.madd(f2_6_2, n410));
+    store(&a[310], adot2_6.store());
+}
+/// Task 15 `v_3..5+f_3^1,4^1+…`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_15_fma(a) };
+    }
+    task_15_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_15_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let v2_1 = L::load(cpu, load(&a[402]));
+    let X3_01 = L::load(cpu, load(&a[416]));
+    let v3_t3 = v2_1 * X3_01;
+    store(&a[624], v3_t3.store());
+    let v3_t2 = L::load(cpu, load(&a[466]));
+    let v3_0 = v3_t2 + v3_t3;
+    store(&a[625], v3_0.store());
+    let n594 = L::c(cpu, -0.15005) * v3_t2;
+    store(&a[626], n594.store());
+    let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
+    store(&a[627], f3_1_t1.store());
+    let X4_00 = L::load(cpu, load(&a[499]));
+    let v4_t1 = v3_0 * X4_00;
+    let v4_t2 = L::load(cpu, load(&a[500]));
+    let v4_0 = v4_t1 - v4_t2;
+    store(&a[628], v4_0.store());
+    let X4_01 = L::load(cpu, load(&a[498]));
+    let v4_t3 = v3_0 * X4_01;
+    let v4_t4 = L::load(cpu, load(&a[501]));
+    let v4_2 = v4_t3 + v4_t4;
+    store(&a[629], v4_2.store());
+    let n1040 = (-L::c(cpu, 0.4318)).madd(v4_t4, L::c(cpu, -0.4318) * v4_t3);
+    store(&a[630], n1040.store());
+    let n1048 = (-L::c(cpu, 0.4318)).madd(v4_t2, L::c(cpu, 0.4318) * v4_t1);
+    store(&a[631], n1048.store());
+    let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
+    store(&a[632], f4_1_t1.store());
+    let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
+    store(&a[633], f4_1_t3.store());
+    let qd5 = L::load(cpu, load(&a[65]));
+    let v5_t1 = qd5 + v4_2;
+    store(&a[634], v5_t1.store());
+    let n1516 = v4_t2 - v4_t1;
+    store(&a[635], n1516.store());
+}
+/// Task 16 `qddr_5+wd_4..5`: 14 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_16_fma(a) };
+    }
+    task_16_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_16_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let qdd_d5 = L::load(cpu, load(&a[68]));
+    let qd_d5 = L::load(cpu, load(&a[67]));
+    let qd5 = L::load(cpu, load(&a[65]));
+    let lambda5 = L::load(cpu, load(&a[160]));
+    let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
+    let wd3_0 = L::load(cpu, load(&a[484]));
+    let v3_t1 = L::load(cpu, load(&a[496]));
+    let qdr4 = L::load(cpu, load(&a[512]));
+    let wd4_t1 = (-qdr4).madd(v3_t1, wd3_0);
+    let wd3_t1 = L::load(cpu, load(&a[457]));
+    let v3_0 = L::load(cpu, load(&a[625]));
+    let wd4_t2 = qdr4.madd(v3_0, wd3_t1);
+    let X4_00 = L::load(cpu, load(&a[499]));
+    let wd4_t5 = X4_00 * wd4_t1;
+    store(&a[640], wd4_t5.store());
+    let X4_01 = L::load(cpu, load(&a[498]));
+    let wd4_t6 = X4_01 * wd4_t2;
+    store(&a[641], wd4_t6.store());
+    let wd4_0 = wd4_t5 - wd4_t6;
+    store(&a[642], wd4_0.store());
+    let wd4_t7 = X4_01 * wd4_t1;
+    store(&a[643], wd4_t7.store());
+    let wd4_t8 = X4_00 * wd4_t2;
+    store(&a[644], wd4_t8.store());
+    let wd4_2 = wd4_t7 + wd4_t8;
+    store(&a[645], wd4_2.store());
+    let wd5_t1 = qddr5 + wd4_2;
+    store(&a[646], wd5_t1.store());
+}
+/// Task 17 `w_3..4+…`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_17_fma(a) };
+    }
+    task_17_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_17_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let w2_0 = L::load(cpu, load(&a[434]));
+    let X3_00 = L::load(cpu, load(&a[417]));
+    let w3_t2 = w2_0 * X3_00;
+    let w2_1 = L::load(cpu, load(&a[435]));
+    let X3_01 = L::load(cpu, load(&a[416]));
+    let w3_t3 = w2_1 * X3_01;
+    let w3_0 = w3_t2 + w3_t3;
+    store(&a[656], w3_0.store());
+    let w3_t1 = L::load(cpu, load(&a[393]));
+    let qdr2 = L::load(cpu, load(&a[384]));
+    let w3_5 = L::c(cpu, 0.4318)
+        .madd(
+            qdr2 * X3_00,
+            L::c(cpu, 0.0203)
+                .madd(
+                    w3_t1,
+                    (-L::c(cpu, 0.15005)).madd(w3_t3, L::c(cpu, -0.15005) * w3_t2),
+                ),
+        );
+    store(&a[657], w3_5.store());
+    let X4_00 = L::load(cpu, load(&a[499]));
+    let w4_t1 = w3_0 * X4_00;
+    store(&a[658], w4_t1.store());
+    let X4_01 = L::load(cpu, load(&a[498]));
+    let w4_t2 = w3_t1 * X4_01;
+    store(&a[659], w4_t2.store());
+    let w4_0 = w4_t1 - w4_t2;
+    store(&a[660], w4_0.store());
+    let w4_t3 = w3_0 * X4_01;
+    store(&a[661], w4_t3.store());
+    let w4_t4 = w3_t1 * X4_00;
+    store(&a[662], w4_t4.store());
+    let n1062 = L::c(cpu, -0.4318) * w4_t3;
+    store(&a[663], n1062.store());
+    let f4_1_t6 = w4_t2 - w4_t1;
+    store(&a[664], f4_1_t6.store());
+}
+/// Task 18 `f_3^1..9+F_3+…`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_18_fma(a) };
+    }
+    task_18_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_18_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let w3_0 = L::load(cpu, load(&a[656]));
+    let v3_0 = L::load(cpu, load(&a[625]));
+    let ebar3_0 = w3_0 - v3_0;
+    store(&a[672], ebar3_0.store());
+    let v3_t1 = L::load(cpu, load(&a[496]));
+    let w3_t1 = L::load(cpu, load(&a[393]));
+    let ebar3_1 = v3_t1 - w3_t1;
+    store(&a[673], ebar3_1.store());
+    let f3_1_t3 = L::load(cpu, load(&a[471]));
+    let f3_1_t9 = w3_t1 * f3_1_t3;
+    let f3_1_t11 = w3_0 * f3_1_t3;
+    store(&a[674], f3_1_t11.store());
+    let f3_1_t2 = L::load(cpu, load(&a[516]));
+    let f3_1_t13 = w3_0 * f3_1_t2;
+    store(&a[675], f3_1_t13.store());
+    let wd3_0 = L::load(cpu, load(&a[484]));
+    let f3_1_t8 = L::load(cpu, load(&a[518]));
+    let f3_1_0 = wd3_0 + (f3_1_t8 - f3_1_t9);
+    store(&a[676], f3_1_0.store());
+    let f3_2_0 = f3_1_t8 + f3_1_t9;
+    store(&a[677], f3_2_0.store());
+    let f3_3_t1 = L::load(cpu, load(&a[519]));
+    let f3_3_0 = f3_3_t1 - f3_1_t9;
+    store(&a[678], f3_3_0.store());
+    let f3_1_t1 = L::load(cpu, load(&a[627]));
+    let f3_4_t2 = w3_0 * f3_1_t1;
+    let f3_4_t1 = L::load(cpu, load(&a[520]));
+    let f3_4_t4 = L::c(cpu, 2.0) * f3_4_t1;
+    let f3_4_t5 = L::c(cpu, 2.0) * f3_4_t2;
+    let f3_4_2 = f3_4_t4 + f3_4_t5;
+    store(&a[679], f3_4_2.store());
+    let f3_4_t7 = L::c(cpu, 2.0) * f3_1_t9;
+    let f3_4_1 = wd3_0 + (f3_3_t1 + (f3_1_t8 - f3_4_t7));
+    store(&a[680], f3_4_1.store());
+    let w3_2 = L::load(cpu, load(&a[514]));
+    let f3_5_t1 = w3_2 * f3_1_t3;
+    let f3_5_1 = L::c(cpu, 2.0).madd(f3_5_t1, -f3_4_t5);
+    store(&a[681], f3_5_1.store());
+    let f3_5_2 = wd3_0 + (f3_1_t8 - f3_3_t1);
+    store(&a[682], f3_5_2.store());
+    let n816 = L::c(cpu, -2.0).madd(f3_4_t1, -f3_5_t1);
+    store(&a[683], n816.store());
+    let n861 = f3_4_t4 - f3_5_t1;
+    store(&a[684], n861.store());
+    let n911 = L::c(cpu, -2.0).madd(f3_4_t2, -f3_5_t1);
+    store(&a[685], n911.store());
+    let f3_8_5 = wd3_0 - f3_4_t7;
+    store(&a[686], f3_8_5.store());
+    let f3_9_5 = f3_4_t4 - f3_4_t5;
+    store(&a[687], f3_9_5.store());
+    let f3_9_4 = f3_3_t1 - f3_1_t8 - wd3_0;
+    store(&a[688], f3_9_4.store());
+    let a3_2 = L::load(cpu, load(&a[225]));
+    let a3_1 = L::load(cpu, load(&a[224]));
+    let a3_3 = L::load(cpu, load(&a[226]));
+    let n2682 = a3_3.madd(f3_3_0, a3_2.madd(f3_2_0, a3_1 * f3_1_0));
+    store(&a[689], n2682.store());
+}
+/// Task 19 `X_5`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_19_fma(a) };
+    }
+    task_19_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_19_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let q5 = L::load(cpu, load(&a[64]));
+    let sincos_q5 = q5.sin_cos();
+    let X5_01 = sincos_q5.0;
+    store(&a[704], X5_01.store());
+    let X5_00 = sincos_q5.1;
+    store(&a[705], X5_00.store());
+}
+/// Task 20 `qdr_6+w_5..6+f_5^1,3,5,9+…`: 15 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_20_fma(a) };
+    }
+    task_20_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_20_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_20_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let qd_d6 = L::load(cpu, load(&a[83]));
+    let q_d6 = L::load(cpu, load(&a[82]));
+    let q6 = L::load(cpu, load(&a[80]));
+    let lambda6 = L::load(cpu, load(&a[176]));
+    let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
+    store(&a[720], qdr6.store());
+    let qd6 = L::load(cpu, load(&a[81]));
+    let s6 = qd6 - qdr6;
+    store(&a[721], s6.store());
+    let v5_t1 = L::load(cpu, load(&a[634]));
+    let v5_1 = -v5_t1;
+    let w4_0 = L::load(cpu, load(&a[660]));
+    let X5_01 = L::load(cpu, load(&a[704]));
+    let w5_t2 = w4_0 * X5_01;
+    let w4_1 = L::load(cpu, load(&a[522]));
+    let X5_00 = L::load(cpu, load(&a[705]));
+    let w5_t3 = w4_1 * X5_00;
+    let w5_2 = w5_t3 - w5_t2;
+    store(&a[722], w5_2.store());
+    let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
+    store(&a[723], f5_1_t2.store());
+    let f5_1_t7 = w5_t2 - w5_t3;
+    store(&a[724], f5_1_t7.store());
+    let f5_1_t9 = f5_1_t2 * f5_1_t7;
+    store(&a[725], f5_1_t9.store());
+    let f5_3_t1 = w5_2 * f5_1_t2;
+    store(&a[726], f5_3_t1.store());
+    let n1663 = f5_1_t9 - f5_3_t1;
+    store(&a[727], n1663.store());
+    let n1856 = f5_3_t1 - f5_1_t9;
+    store(&a[728], n1856.store());
+    let w6_2 = qdr6 + w5_2;
+    store(&a[729], w6_2.store());
+}
+/// Task 21 `X_6`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_21_fma(a) };
+    }
+    task_21_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_21_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_21_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let q6 = L::load(cpu, load(&a[80]));
+    let sincos_q6 = q6.sin_cos();
+    let X6_01 = sincos_q6.0;
+    store(&a[736], X6_01.store());
+    let X6_00 = sincos_q6.1;
+    store(&a[737], X6_00.store());
+}
+/// Task 22 `qdr_5+w_4..6+ebar_4..5+f_4^1..2,5+…`: 15 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_22_fma(a) };
+    }
+    task_22_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_22_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_22_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let qd_d5 = L::load(cpu, load(&a[67]));
+    let q_d5 = L::load(cpu, load(&a[66]));
+    let q5 = L::load(cpu, load(&a[64]));
+    let lambda5 = L::load(cpu, load(&a[160]));
+    let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
+    store(&a[752], qdr5.store());
+    let qd5 = L::load(cpu, load(&a[65]));
+    let s5 = qd5 - qdr5;
+    store(&a[753], s5.store());
+    let w4_t3 = L::load(cpu, load(&a[661]));
+    let w4_t4 = L::load(cpu, load(&a[662]));
+    let w4_2 = w4_t3 + w4_t4;
+    store(&a[754], w4_2.store());
+    let w4_0 = L::load(cpu, load(&a[660]));
+    let v4_0 = L::load(cpu, load(&a[628]));
+    let ebar4_0 = w4_0 - v4_0;
+    store(&a[755], ebar4_0.store());
+    let f4_1_t2 = L::load(cpu, load(&a[524]));
+    let f4_1_t7 = w4_2 * f4_1_t2;
+    store(&a[756], f4_1_t7.store());
+    let w4_1 = L::load(cpu, load(&a[522]));
+    let f4_1_t3 = L::load(cpu, load(&a[633]));
+    let f4_1_t8 = w4_1 * f4_1_t3;
+    store(&a[757], f4_1_t8.store());
+    let n1144 = f4_1_t8 - f4_1_t7;
+    store(&a[758], n1144.store());
+    let f4_3_0 = f4_1_t7 + f4_1_t8;
+    store(&a[759], f4_3_0.store());
+    let f4_5_t2 = L::c(cpu, 2.0) * (w4_2 * f4_1_t3);
+    store(&a[760], f4_5_t2.store());
+    let w5_t1 = qdr5 + w4_2;
+    store(&a[761], w5_t1.store());
+    let v5_t1 = L::load(cpu, load(&a[634]));
+    let ebar5_1 = v5_t1 - w5_t1;
+    store(&a[762], ebar5_1.store());
+    let X6_01 = L::load(cpu, load(&a[736]));
+    let w6_t2 = w5_t1 * X6_01;
+    store(&a[763], w6_t2.store());
+}
+/// Task 23 `qddr_4+wd_3..6+…`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_23_fma(a) };
+    }
+    task_23_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_23_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_23_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let qdd_d4 = L::load(cpu, load(&a[52]));
+    let qd_d4 = L::load(cpu, load(&a[51]));
+    let qd4 = L::load(cpu, load(&a[49]));
+    let lambda4 = L::load(cpu, load(&a[144]));
+    let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
+    let wd3_t8 = L::load(cpu, load(&a[486]));
+    let wd3_t7 = L::load(cpu, load(&a[485]));
+    let wd3_2 = wd3_t8 - wd3_t7;
+    store(&a[768], wd3_2.store());
+    let wd4_1 = qddr4 + wd3_2;
+    store(&a[769], wd4_1.store());
+    let wd4_0 = L::load(cpu, load(&a[642]));
+    let v4_1 = L::load(cpu, load(&a[521]));
+    let qdr5 = L::load(cpu, load(&a[752]));
+    let wd5_t2 = qdr5.madd(v4_1, wd4_0);
+    let n1516 = L::load(cpu, load(&a[635]));
+    let wd5_t3 = qdr5.madd(n1516, wd4_1);
+    let X5_00 = L::load(cpu, load(&a[705]));
+    let X5_01 = L::load(cpu, load(&a[704]));
+    let wd5_0 = X5_01.madd(wd5_t3, X5_00 * wd5_t2);
+    store(&a[770], wd5_0.store());
+    let wd5_t6 = X5_01 * wd5_t2;
+    let wd5_t7 = X5_00 * wd5_t3;
+    let wd5_2 = wd5_t7 - wd5_t6;
+    store(&a[771], wd5_2.store());
+    let n1804 = wd5_t6 - wd5_t7;
+    store(&a[772], n1804.store());
+    let v5_t1 = L::load(cpu, load(&a[634]));
+    let qdr6 = L::load(cpu, load(&a[720]));
+    let wd6_t1 = (-qdr6).madd(v5_t1, wd5_0);
+    store(&a[773], wd6_t1.store());
+}
+/// Task 24 `v_3..6+f_3^1,7..8,5^1`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1318,66 +1255,61 @@ fn task_24_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w3_2 = L::load(cpu, load(&a[644]));
-    let f3_1_t1 = L::load(cpu, load(&a[723]));
-    let f3_1_t10 = w3_2 * f3_1_t1;
-    store(&a[848], f3_1_t10.store());
-    let f3_1_t11 = L::load(cpu, load(&a[725]));
-    let n717 = f3_1_t10 - f3_1_t11;
-    store(&a[849], n717.store());
-    let w3_t1 = L::load(cpu, load(&a[478]));
-    let f3_1_t12 = w3_t1 * f3_1_t1;
-    store(&a[850], f3_1_t12.store());
-    let f3_1_t13 = L::load(cpu, load(&a[726]));
-    let n720 = f3_1_t12 + f3_1_t13;
-    store(&a[851], n720.store());
-    let f3_1_t4 = L::load(cpu, load(&a[688]));
-    let f3_1_t16 = w3_t1 * f3_1_t4;
-    let f3_1_1 = f3_1_t10 + f3_1_t11;
-    store(&a[852], f3_1_1.store());
-    let f3_1_2 = f3_1_t12 - f3_1_t13;
-    store(&a[853], f3_1_2.store());
-    let f3_2_2 = f3_1_t13 - f3_1_t12;
-    store(&a[854], f3_2_2.store());
-    let f3_1_t7 = L::load(cpu, load(&a[649]));
-    let f3_4_t3 = f3_1_t1 * f3_1_t7;
-    let f3_4_t2 = L::load(cpu, load(&a[730]));
-    let f3_4_t5 = L::c(cpu, 2.0) * f3_4_t2;
-    store(&a[855], f3_4_t5.store());
-    let f3_4_t4 = L::load(cpu, load(&a[731]));
-    let f3_4_2 = f3_4_t4 + f3_4_t5;
-    store(&a[856], f3_4_2.store());
-    let f3_4_t6 = L::c(cpu, 2.0) * f3_1_t11;
-    let n791 = f3_4_t3 + (f3_1_t10 - f3_4_t6);
-    store(&a[857], n791.store());
-    let wd3_2 = L::load(cpu, load(&a[540]));
-    let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t13, wd3_2);
-    store(&a[858], f3_5_0.store());
-    let f3_7_t1 = L::load(cpu, load(&a[737]));
-    let wd3_5 = L::load(cpu, load(&a[768]));
-    let f3_7_1 = L::c(cpu, -2.0).madd(f3_1_t16, -f3_7_t1) - wd3_5;
-    store(&a[859], f3_7_1.store());
-    let wd3_t1 = L::load(cpu, load(&a[519]));
-    let f3_7_5 = wd3_t1 + f3_4_t6;
-    store(&a[860], f3_7_5.store());
-    let f3_8_0 = wd3_5 + (L::c(cpu, 2.0).madd(f3_1_t16, f3_7_t1));
-    store(&a[861], f3_8_0.store());
-    let f3_9_5 = f3_4_t4 - f3_4_t5;
-    store(&a[862], f3_9_5.store());
-    let f3_9_3 = f3_1_t10 - f3_4_t3 - wd3_t1;
-    store(&a[863], f3_9_3.store());
-    let a3_7 = L::load(cpu, load(&a[230]));
-    let f3_8_5 = L::load(cpu, load(&a[739]));
-    let a3_8 = L::load(cpu, load(&a[231]));
-    let n2773 = a3_8.madd(f3_8_5, a3_7 * f3_7_5);
-    store(&a[864], n2773.store());
-    let f3_8_4 = L::load(cpu, load(&a[738]));
-    let f3_9_4 = L::load(cpu, load(&a[740]));
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let n2782 = a3_9.madd(f3_9_4, a3_8.madd(f3_8_4, a3_7 * f3_5_0));
-    store(&a[865], n2782.store());
+    let v3_t1 = L::load(cpu, load(&a[496]));
+    let v3_t3 = L::load(cpu, load(&a[624]));
+    let n594 = L::load(cpu, load(&a[626]));
+    let X3_00 = L::load(cpu, load(&a[417]));
+    let qd2 = L::load(cpu, load(&a[17]));
+    let v3_5 = L::c(cpu, 0.4318)
+        .madd(
+            qd2 * X3_00,
+            L::c(cpu, 0.0203).madd(v3_t1, (-L::c(cpu, 0.15005)).madd(v3_t3, n594)),
+        );
+    store(&a[784], v3_5.store());
+    let v3_4 = L::load(cpu, load(&a[535]));
+    let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
+    store(&a[785], f3_1_t5.store());
+    let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
+    store(&a[786], f3_1_t6.store());
+    let f3_1_t7 = L::load(cpu, load(&a[517]));
+    let f3_1_t14 = f3_1_t5 * f3_1_t7;
+    store(&a[787], f3_1_t14.store());
+    let w3_0 = L::load(cpu, load(&a[656]));
+    let n736 = w3_0 * f3_1_t5;
+    store(&a[788], n736.store());
+    let f3_7_t2 = L::c(cpu, 2.0) * (w3_0 * f3_1_t6);
+    store(&a[789], f3_7_t2.store());
+    let w3_t1 = L::load(cpu, load(&a[393]));
+    let f3_8_t2 = L::c(cpu, 2.0) * (w3_t1 * f3_1_t6);
+    store(&a[790], f3_8_t2.store());
+    let X4_00 = L::load(cpu, load(&a[499]));
+    let v3_3 = L::load(cpu, load(&a[470]));
+    let n1040 = L::load(cpu, load(&a[630]));
+    let X4_01 = L::load(cpu, load(&a[498]));
+    let v4_3 = v3_4.madd(X4_01, v3_3.madd(X4_00, n1040));
+    store(&a[791], v4_3.store());
+    let n1048 = L::load(cpu, load(&a[631]));
+    let v4_t5 = v3_3.madd(X4_01, n1048);
+    store(&a[792], v4_t5.store());
+    let v4_t6 = v3_4 * X4_00;
+    store(&a[793], v4_t6.store());
+    let X5_00 = L::load(cpu, load(&a[705]));
+    let X5_01 = L::load(cpu, load(&a[704]));
+    let v5_3 = v3_5.madd(X5_01, v4_3 * X5_00);
+    store(&a[794], v5_3.store());
+    let v5_4 = v4_t6 - v4_t5;
+    store(&a[795], v5_4.store());
+    let v5_5 = (-v4_3).madd(X5_01, v3_5 * X5_00);
+    store(&a[796], v5_5.store());
+    let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
+    store(&a[797], f5_1_t4.store());
+    let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
+    store(&a[798], f5_1_t6.store());
+    let X6_00 = L::load(cpu, load(&a[737]));
+    let n1937 = v5_4 * X6_00;
+    store(&a[799], n1937.store());
 }
-/// Task 25 `f_3^1..2,4,7..10+adot_3^2,4,7..10+F_3`: 59 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 25 `w_3..6+f_4^1,8,5^1,6^1`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1392,85 +1324,59 @@ fn task_25_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f3_1_t5 = L::load(cpu, load(&a[724]));
-    let f3_1_t7 = L::load(cpu, load(&a[649]));
-    let f3_1_t14 = f3_1_t5 * f3_1_t7;
-    let w3_2 = L::load(cpu, load(&a[644]));
-    let f3_1_t4 = L::load(cpu, load(&a[688]));
-    let f3_1_t15 = w3_2 * f3_1_t4;
-    let n717 = L::load(cpu, load(&a[849]));
-    let wd3_t1 = L::load(cpu, load(&a[519]));
-    let f3_2_1 = n717 - wd3_t1;
-    let f3_2_0 = L::load(cpu, load(&a[728]));
-    let e3_0 = L::load(cpu, load(&a[720]));
-    let e3_1 = L::load(cpu, load(&a[721]));
-    let n764 = e3_1.madd(f3_2_1, e3_0 * f3_2_0);
-    store(&a[880], n764.store());
-    let n791 = L::load(cpu, load(&a[857]));
-    let f3_4_0 = n791 - wd3_t1;
-    let n797 = e3_0 * f3_4_0;
-    store(&a[881], n797.store());
-    let f3_1_t6 = L::load(cpu, load(&a[769]));
-    let f3_8_1 = f3_1_t6.madd(f3_1_t7, w3_2 * f3_1_t6);
-    store(&a[882], f3_8_1.store());
-    let w3_0 = L::load(cpu, load(&a[672]));
-    let f3_7_t2 = L::c(cpu, 2.0) * (w3_0 * f3_1_t6);
-    let wd3_4 = L::load(cpu, load(&a[788]));
-    let f3_7_2 = wd3_4 + (L::c(cpu, 2.0).madd(f3_1_t15, -f3_7_t2));
-    store(&a[883], f3_7_2.store());
-    let f3_7_1 = L::load(cpu, load(&a[859]));
-    let e3_2 = L::load(cpu, load(&a[722]));
-    let n896 = e3_2.madd(f3_7_2, (-e3_0).madd(f3_8_1, e3_1 * f3_7_1));
-    store(&a[884], n896.store());
-    let f3_8_t1 = L::c(cpu, 2.0) * f3_1_t14;
-    let w3_t1 = L::load(cpu, load(&a[478]));
-    let f3_8_t2 = L::c(cpu, 2.0) * (w3_t1 * f3_1_t6);
-    let wd3_3 = L::load(cpu, load(&a[787]));
-    let f3_8_2 = f3_8_t2 - f3_8_t1 - wd3_3;
-    store(&a[885], f3_8_2.store());
-    let f3_8_0 = L::load(cpu, load(&a[861]));
-    let n949 = e3_2.madd(f3_8_2, e3_1.madd(f3_8_1, e3_0 * f3_8_0));
-    store(&a[886], n949.store());
-    let f3_9_0 = f3_1_t4.madd(f3_1_t7, f3_7_t2 - f3_1_t15) - wd3_4;
-    store(&a[887], f3_9_0.store());
-    let f3_9_1 = wd3_3 + ((-w3_2).madd(f3_1_t5, f3_1_t14 - f3_8_t2));
-    store(&a[888], f3_9_1.store());
-    let n993 = e3_0 * f3_9_0;
-    store(&a[889], n993.store());
-    let f3_10_3 = wd3_3 + (f3_8_t1 - f3_8_t2);
-    store(&a[890], f3_10_3.store());
-    let e3_3 = L::load(cpu, load(&a[647]));
-    let n1033 = e3_3 * f3_10_3;
-    store(&a[891], n1033.store());
-    let a3_2 = L::load(cpu, load(&a[225]));
-    let f3_1_1 = L::load(cpu, load(&a[852]));
-    let a3_1 = L::load(cpu, load(&a[224]));
-    let a3_3 = L::load(cpu, load(&a[226]));
-    let n2732 = (-a3_3).madd(f3_1_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1));
-    store(&a[892], n2732.store());
-    let f3_5_0 = L::load(cpu, load(&a[858]));
-    let a3_5 = L::load(cpu, load(&a[228]));
-    let a3_4 = L::load(cpu, load(&a[227]));
-    let f3_3_0 = L::load(cpu, load(&a[729]));
-    let f3_1_0 = L::load(cpu, load(&a[727]));
-    let f3_6_0 = L::load(cpu, load(&a[735]));
-    let a3_6 = L::load(cpu, load(&a[229]));
-    let n2749 = a3_6
+    let w3_t4 = L::load(cpu, load(&a[436]));
+    let w3_t5 = L::load(cpu, load(&a[437]));
+    let X3_01 = L::load(cpu, load(&a[416]));
+    let qdr2 = L::load(cpu, load(&a[384]));
+    let w3_3 = L::c(cpu, 0.4318)
         .madd(
-            f3_6_0,
-            a3_5
-                .madd(
-                    f3_5_0,
-                    a3_4
-                        .madd(
-                            f3_4_0,
-                            a3_3.madd(f3_3_0, a3_2.madd(f3_2_0, a3_1 * f3_1_0)),
-                        ),
-                ),
+            qdr2 * X3_01,
+            (-L::c(cpu, 0.15005)).madd(w3_t4, L::c(cpu, 0.15005) * w3_t5),
         );
-    store(&a[893], n2749.store());
+    store(&a[800], w3_3.store());
+    let X4_00 = L::load(cpu, load(&a[499]));
+    let w4_t4 = L::load(cpu, load(&a[662]));
+    let n1062 = L::load(cpu, load(&a[663]));
+    let X4_01 = L::load(cpu, load(&a[498]));
+    let w3_4 = L::load(cpu, load(&a[536]));
+    let w4_3 = w3_4
+        .madd(X4_01, w3_3.madd(X4_00, (-L::c(cpu, 0.4318)).madd(w4_t4, n1062)));
+    store(&a[801], w4_3.store());
+    let w4_t2 = L::load(cpu, load(&a[659]));
+    let w4_t1 = L::load(cpu, load(&a[658]));
+    let w4_t5 = w3_3
+        .madd(X4_01, (-L::c(cpu, 0.4318)).madd(w4_t2, L::c(cpu, 0.4318) * w4_t1));
+    let w4_t6 = L::load(cpu, load(&a[538]));
+    let w4_5 = w4_t5 - w4_t6;
+    store(&a[802], w4_5.store());
+    let w5_4 = w4_t6 - w4_t5;
+    store(&a[803], w5_4.store());
+    let f4_1_t2 = L::load(cpu, load(&a[524]));
+    let f4_1_t13 = f4_1_t2 * w5_4;
+    store(&a[804], f4_1_t13.store());
+    let f4_8_t1 = w4_5 * f4_1_t2;
+    store(&a[805], f4_8_t1.store());
+    let X5_00 = L::load(cpu, load(&a[705]));
+    let X5_01 = L::load(cpu, load(&a[704]));
+    let w3_5 = L::load(cpu, load(&a[657]));
+    let w5_3 = w3_5.madd(X5_01, w4_3 * X5_00);
+    store(&a[806], w5_3.store());
+    let w5_t4 = w4_3 * X5_01;
+    let w5_t5 = w3_5 * X5_00;
+    let w5_5 = w5_t5 - w5_t4;
+    store(&a[807], w5_5.store());
+    let f5_1_t8 = w5_t4 - w5_t5;
+    store(&a[808], f5_1_t8.store());
+    let X6_01 = L::load(cpu, load(&a[736]));
+    let w6_t4 = w5_3 * X6_01;
+    let X6_00 = L::load(cpu, load(&a[737]));
+    let w6_t5 = w5_4 * X6_00;
+    let w6_4 = w6_t5 - w6_t4;
+    store(&a[809], w6_4.store());
+    let f6_1_t7 = w6_t4 - w6_t5;
+    store(&a[810], f6_1_t7.store());
 }
-/// Task 26 `adot_3^1,3,6+f_3^3,6,8+F_3`: 42 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 26 `wd_3..5+…`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1485,69 +1391,47 @@ fn task_26_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let e3_1 = L::load(cpu, load(&a[721]));
-    let f3_1_1 = L::load(cpu, load(&a[852]));
-    let adot3_1_t1 = e3_1 * f3_1_1;
-    let f3_1_2 = L::load(cpu, load(&a[853]));
-    let e3_2 = L::load(cpu, load(&a[722]));
-    let f3_1_0 = L::load(cpu, load(&a[727]));
-    let e3_0 = L::load(cpu, load(&a[720]));
-    let p3_1 = L::load(cpu, load(&a[130]));
-    let adot3_1 = -(p3_1 * (e3_2.madd(f3_1_2, e3_0.madd(f3_1_0, adot3_1_t1))));
-    store(&a[321], adot3_1.store());
-    let wd3_2 = L::load(cpu, load(&a[540]));
-    let n720 = L::load(cpu, load(&a[851]));
-    let f3_3_2 = wd3_2 + n720;
-    let f3_3_0 = L::load(cpu, load(&a[729]));
-    let p3_3 = L::load(cpu, load(&a[132]));
-    let adot3_3 = -(p3_3 * (e3_2.madd(f3_3_2, e3_0.madd(f3_3_0, -adot3_1_t1))));
-    store(&a[323], adot3_3.store());
-    let f3_1_t12 = L::load(cpu, load(&a[850]));
-    let f3_6_t2 = L::c(cpu, 2.0) * f3_1_t12;
-    let f3_6_1 = wd3_2 + f3_6_t2;
-    store(&a[896], f3_6_1.store());
-    let f3_1_t10 = L::load(cpu, load(&a[848]));
-    let wd3_t1 = L::load(cpu, load(&a[519]));
-    let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t10, -wd3_t1);
-    let f3_6_0 = L::load(cpu, load(&a[735]));
-    let p3_6 = L::load(cpu, load(&a[135]));
-    let adot3_6 = -(p3_6 * (e3_2.madd(f3_6_2, e3_1.madd(f3_6_1, e3_0 * f3_6_0))));
-    store(&a[326], adot3_6.store());
-    let n940 = L::load(cpu, load(&a[543]));
-    let f3_8_3 = n940 - f3_6_t2;
-    store(&a[897], f3_8_3.store());
-    let f3_5_2 = L::load(cpu, load(&a[734]));
-    let a3_5 = L::load(cpu, load(&a[228]));
-    let f3_4_2 = L::load(cpu, load(&a[856]));
-    let a3_4 = L::load(cpu, load(&a[227]));
-    let a3_3 = L::load(cpu, load(&a[226]));
-    let f3_2_2 = L::load(cpu, load(&a[854]));
-    let a3_2 = L::load(cpu, load(&a[225]));
-    let a3_1 = L::load(cpu, load(&a[224]));
-    let a3_6 = L::load(cpu, load(&a[229]));
-    let n2751 = a3_6
+    let n675 = L::load(cpu, load(&a[552]));
+    let X3_00 = L::load(cpu, load(&a[417]));
+    let wd2_4 = L::load(cpu, load(&a[545]));
+    let wd3_5 = wd2_4.madd(X3_00, n675);
+    store(&a[816], wd3_5.store());
+    let wd4_t3 = L::load(cpu, load(&a[553]));
+    let X4_00 = L::load(cpu, load(&a[499]));
+    let wd4_t8 = L::load(cpu, load(&a[644]));
+    let wd4_t7 = L::load(cpu, load(&a[643]));
+    let wd4_t4 = L::load(cpu, load(&a[554]));
+    let X4_01 = L::load(cpu, load(&a[498]));
+    let wd4_3 = X4_01
         .madd(
-            f3_6_2,
-            a3_5
+            wd4_t4,
+            X4_00
                 .madd(
-                    f3_5_2,
-                    a3_4
-                        .madd(
-                            f3_4_2,
-                            a3_3.madd(f3_3_2, a3_2.madd(f3_2_2, a3_1 * f3_1_2)),
-                        ),
+                    wd4_t3,
+                    (-L::c(cpu, 0.4318)).madd(wd4_t8, L::c(cpu, -0.4318) * wd4_t7),
                 ),
         );
-    store(&a[898], n2751.store());
-    let a3_8 = L::load(cpu, load(&a[231]));
-    let f3_7_3 = L::load(cpu, load(&a[736]));
-    let a3_7 = L::load(cpu, load(&a[230]));
-    let f3_9_3 = L::load(cpu, load(&a[863]));
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let n2781 = a3_9.madd(f3_9_3, a3_8.madd(f3_8_3, a3_7 * f3_7_3));
-    store(&a[899], n2781.store());
+    store(&a[817], wd4_3.store());
+    let v4_3 = L::load(cpu, load(&a[791]));
+    let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
+    store(&a[818], f4_1_t4.store());
+    let v3_5 = L::load(cpu, load(&a[784]));
+    let qdr5 = L::load(cpu, load(&a[752]));
+    let wd5_t4 = qdr5.madd(v3_5, wd4_3);
+    let wd5_t5 = (-qdr5).madd(v4_3, wd3_5);
+    store(&a[819], wd5_t5.store());
+    let X5_00 = L::load(cpu, load(&a[705]));
+    let n1537 = X5_00 * wd5_t4;
+    store(&a[820], n1537.store());
+    let X5_01 = L::load(cpu, load(&a[704]));
+    let wd5_t8 = X5_01 * wd5_t4;
+    store(&a[821], wd5_t8.store());
+    let wd5_t9 = X5_00 * wd5_t5;
+    store(&a[822], wd5_t9.store());
+    let wd5_5 = wd5_t9 - wd5_t8;
+    store(&a[823], wd5_5.store());
 }
-/// Task 27 `X_6`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 27 `f_3^1,4,6..10+…`: 35 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1562,14 +1446,67 @@ fn task_27_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q6 = L::load(cpu, load(&a[80]));
-    let sincos_q6 = q6.sin_cos();
-    let X6_01 = sincos_q6.0;
-    store(&a[912], X6_01.store());
-    let X6_00 = sincos_q6.1;
-    store(&a[913], X6_00.store());
+    let v3_3 = L::load(cpu, load(&a[470]));
+    let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
+    let w3_2 = L::load(cpu, load(&a[514]));
+    let f3_1_t1 = L::load(cpu, load(&a[627]));
+    let f3_1_t10 = w3_2 * f3_1_t1;
+    store(&a[832], f3_1_t10.store());
+    let f3_1_t11 = L::load(cpu, load(&a[674]));
+    let n708 = f3_1_t10 - f3_1_t11;
+    store(&a[833], n708.store());
+    let w3_t1 = L::load(cpu, load(&a[393]));
+    let f3_1_t12 = w3_t1 * f3_1_t1;
+    store(&a[834], f3_1_t12.store());
+    let f3_1_t15 = w3_2 * f3_1_t4;
+    let f3_1_t16 = w3_t1 * f3_1_t4;
+    store(&a[835], f3_1_t16.store());
+    let f3_1_t7 = L::load(cpu, load(&a[517]));
+    let f3_4_t3 = f3_1_t1 * f3_1_t7;
+    let f3_4_t6 = L::c(cpu, 2.0) * f3_1_t11;
+    let n779 = f3_4_t3 + (f3_1_t10 - f3_4_t6);
+    store(&a[836], n779.store());
+    let f3_1_t3 = L::load(cpu, load(&a[471]));
+    let f3_6_t1 = f3_1_t3 * f3_1_t7;
+    let n816 = L::load(cpu, load(&a[683]));
+    let f3_6_0 = f3_6_t1 + n816;
+    store(&a[837], f3_6_0.store());
+    let wd3_t1 = L::load(cpu, load(&a[457]));
+    let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t10, -wd3_t1);
+    store(&a[838], f3_6_2.store());
+    let n861 = L::load(cpu, load(&a[684]));
+    let f3_7_3 = f3_6_t1 + n861;
+    store(&a[839], f3_7_3.store());
+    let f3_7_t2 = L::load(cpu, load(&a[789]));
+    let n871 = L::c(cpu, 2.0).madd(f3_1_t15, -f3_7_t2);
+    store(&a[840], n871.store());
+    let f3_7_5 = wd3_t1 + f3_4_t6;
+    store(&a[841], f3_7_5.store());
+    let n911 = L::load(cpu, load(&a[685]));
+    let f3_8_4 = f3_6_t1 + n911;
+    store(&a[842], f3_8_4.store());
+    let f3_1_t14 = L::load(cpu, load(&a[787]));
+    let f3_8_t1 = L::c(cpu, 2.0) * f3_1_t14;
+    let f3_8_t2 = L::load(cpu, load(&a[790]));
+    let wd3_3 = L::load(cpu, load(&a[550]));
+    let f3_8_2 = f3_8_t2 - f3_8_t1 - wd3_3;
+    store(&a[843], f3_8_2.store());
+    let n965 = f3_1_t4.madd(f3_1_t7, f3_7_t2 - f3_1_t15);
+    store(&a[844], n965.store());
+    let f3_1_t5 = L::load(cpu, load(&a[785]));
+    let f3_9_1 = wd3_3 + ((-w3_2).madd(f3_1_t5, f3_1_t14 - f3_8_t2));
+    store(&a[845], f3_9_1.store());
+    let f3_9_3 = f3_1_t10 - f3_4_t3 - wd3_t1;
+    store(&a[846], f3_9_3.store());
+    let f3_10_3 = wd3_3 + (f3_8_t1 - f3_8_t2);
+    store(&a[847], f3_10_3.store());
+    let a3_7 = L::load(cpu, load(&a[230]));
+    let n2707 = a3_7 * f3_7_3;
+    store(&a[848], n2707.store());
+    let n2709 = a3_7 * f3_7_5;
+    store(&a[849], n2709.store());
 }
-/// Task 28 `w_4,6+f_4^1,6^1+wd_6`: 14 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 28 `f_3^7..9+adot_3^9..10+…`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1584,41 +1521,55 @@ fn task_28_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n1092 = L::load(cpu, load(&a[677]));
-    let X4_01 = L::load(cpu, load(&a[498]));
-    let w3_3 = L::load(cpu, load(&a[645]));
-    let w4_t5 = w3_3.madd(X4_01, n1092);
-    let w3_4 = L::load(cpu, load(&a[646]));
-    let X4_00 = L::load(cpu, load(&a[499]));
-    let w4_t6 = w3_4 * X4_00;
-    let w4_5 = w4_t5 - w4_t6;
-    store(&a[928], w4_5.store());
-    let w5_4 = w4_t6 - w4_t5;
-    store(&a[929], w5_4.store());
-    let f4_1_t2 = L::load(cpu, load(&a[654]));
-    let f4_1_t13 = f4_1_t2 * w5_4;
-    store(&a[930], f4_1_t13.store());
-    let w5_0 = L::load(cpu, load(&a[756]));
-    let X6_00 = L::load(cpu, load(&a[913]));
-    let w6_t1 = w5_0 * X6_00;
-    let w5_t1 = L::load(cpu, load(&a[694]));
-    let X6_01 = L::load(cpu, load(&a[912]));
-    let w6_t2 = w5_t1 * X6_01;
-    let w6_0 = w6_t1 - w6_t2;
-    store(&a[931], w6_0.store());
-    let w6_t5 = w5_4 * X6_00;
-    store(&a[932], w6_t5.store());
-    let wd5_t1 = L::load(cpu, load(&a[565]));
-    let v5_0 = L::load(cpu, load(&a[753]));
-    let qdr6 = L::load(cpu, load(&a[704]));
-    let wd6_t2 = qdr6.madd(v5_0, wd5_t1);
-    store(&a[933], wd6_t2.store());
-    let wd6_t6 = X6_01 * wd6_t2;
-    store(&a[934], wd6_t6.store());
-    let f6_1_t6 = w6_t2 - w6_t1;
-    store(&a[935], f6_1_t6.store());
+    let w3_3 = L::load(cpu, load(&a[800]));
+    let v3_3 = L::load(cpu, load(&a[470]));
+    let ebar3_3 = w3_3 - v3_3;
+    store(&a[864], ebar3_3.store());
+    let w3_5 = L::load(cpu, load(&a[657]));
+    let v3_5 = L::load(cpu, load(&a[784]));
+    let ebar3_5 = w3_5 - v3_5;
+    store(&a[865], ebar3_5.store());
+    let n736 = L::load(cpu, load(&a[788]));
+    let f3_7_t1 = L::c(cpu, 2.0) * n736;
+    let f3_1_t16 = L::load(cpu, load(&a[835]));
+    let wd3_5 = L::load(cpu, load(&a[816]));
+    let f3_7_1 = L::c(cpu, -2.0).madd(f3_1_t16, -f3_7_t1) - wd3_5;
+    store(&a[866], f3_7_1.store());
+    let wd3_4 = L::load(cpu, load(&a[551]));
+    let n871 = L::load(cpu, load(&a[840]));
+    let f3_7_2 = wd3_4 + n871;
+    store(&a[867], f3_7_2.store());
+    let f3_8_0 = wd3_5 + (L::c(cpu, 2.0).madd(f3_1_t16, f3_7_t1));
+    store(&a[868], f3_8_0.store());
+    let n965 = L::load(cpu, load(&a[844]));
+    let f3_9_0 = n965 - wd3_4;
+    store(&a[869], f3_9_0.store());
+    let p3_9 = L::load(cpu, load(&a[138]));
+    let f3_9_5 = L::load(cpu, load(&a[687]));
+    let f3_9_4 = L::load(cpu, load(&a[688]));
+    let ebar3_4 = L::load(cpu, load(&a[537]));
+    let f3_9_3 = L::load(cpu, load(&a[846]));
+    let f3_9_1 = L::load(cpu, load(&a[845]));
+    let ebar3_1 = L::load(cpu, load(&a[673]));
+    let ebar3_0 = L::load(cpu, load(&a[672]));
+    let adot3_9 = p3_9
+        * (ebar3_5
+            .madd(
+                f3_9_5,
+                ebar3_4
+                    .madd(
+                        f3_9_4,
+                        ebar3_3.madd(f3_9_3, ebar3_1.madd(f3_9_1, ebar3_0 * f3_9_0)),
+                    ),
+            ));
+    store(&a[329], adot3_9.store());
+    let p3_10 = L::load(cpu, load(&a[139]));
+    let f3_10_3 = L::load(cpu, load(&a[847]));
+    let adot3_10 = p3_10
+        * (ebar3_5.madd(f3_8_0, ebar3_4.madd(f3_7_2, ebar3_3 * f3_10_3)));
+    store(&a[330], adot3_10.store());
 }
-/// Task 29 `f_4^1,4..10+…`: 35 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 29 `f_3^1..6,8+adot_3^2,5..6+F_3`: 54 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1633,62 +1584,83 @@ fn task_29_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_t5 = L::load(cpu, load(&a[689]));
-    let v4_t6 = L::load(cpu, load(&a[651]));
-    let v4_5 = v4_t5 - v4_t6;
-    let w4_5 = L::load(cpu, load(&a[928]));
-    let e4_5 = v4_5 - w4_5;
-    store(&a[944], e4_5.store());
-    let v4_3 = L::load(cpu, load(&a[752]));
-    let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
-    store(&a[945], f4_1_t4.store());
-    let f4_1_t5 = L::c(cpu, 0.5) * v4_5;
-    store(&a[946], f4_1_t5.store());
-    let w4_1 = L::load(cpu, load(&a[652]));
-    let f4_1_t1 = L::load(cpu, load(&a[772]));
-    let f4_1_t11 = w4_1 * f4_1_t1;
-    store(&a[947], f4_1_t11.store());
-    let n1177 = w4_1 * f4_1_t5;
-    store(&a[948], n1177.store());
-    let f4_1_t6 = L::load(cpu, load(&a[678]));
-    let f4_1_t14 = f4_1_t5 * f4_1_t6;
-    let f4_1_t2 = L::load(cpu, load(&a[654]));
-    let f4_4_t1 = w4_1 * f4_1_t2;
-    let w4_0 = L::load(cpu, load(&a[674]));
-    let f4_4_t2 = w4_0 * f4_1_t1;
-    let f4_4_t3 = L::c(cpu, 2.0) * f4_4_t1;
-    let f4_4_t4 = L::c(cpu, -2.0) * f4_4_t1;
-    let f4_4_2 = L::c(cpu, 2.0).madd(f4_4_t2, -f4_4_t3);
-    store(&a[949], f4_4_2.store());
-    let f4_5_t1 = f4_1_t1 * f4_1_t6;
-    let f4_1_t3 = L::load(cpu, load(&a[773]));
-    let w4_2 = L::load(cpu, load(&a[675]));
-    let f4_5_t2 = L::c(cpu, 2.0) * (w4_2 * f4_1_t3);
-    let f4_5_1 = f4_5_t1 + (f4_5_t2 - f4_4_t2);
-    store(&a[950], f4_5_1.store());
-    let f4_6_0 = f4_4_t3 - f4_5_t2;
-    store(&a[951], f4_6_0.store());
-    let f4_6_t2 = L::c(cpu, 2.0) * f4_1_t11;
-    store(&a[952], f4_6_t2.store());
-    let f4_7_3 = f4_4_t4 - f4_5_t2;
-    store(&a[953], f4_7_3.store());
-    let f4_7_t2 = L::c(cpu, 2.0) * (w4_1 * f4_1_t4);
-    store(&a[954], f4_7_t2.store());
-    let f4_7_t3 = L::c(cpu, 2.0) * (w4_2 * f4_1_t4);
-    let f4_7_t4 = w4_5.madd(f4_1_t1, f4_7_t3);
-    let n1328 = f4_1_t14 + f4_7_t4;
-    store(&a[955], n1328.store());
-    let f4_8_4 = f4_5_t1 - (f4_4_t2 + f4_5_t2);
-    store(&a[956], f4_8_4.store());
-    let f4_9_5 = f4_5_t1 + (f4_4_t4 - f4_4_t2);
-    store(&a[957], f4_9_5.store());
-    let f4_9_t1 = L::c(cpu, 2.0) * f4_1_t14;
-    let n1442 = f4_7_t4 + f4_9_t1;
-    store(&a[958], n1442.store());
-    let n1497 = f4_7_t3 + f4_9_t1;
-    store(&a[959], n1497.store());
+    let f3_1_t12 = L::load(cpu, load(&a[834]));
+    let f3_1_t13 = L::load(cpu, load(&a[675]));
+    let f3_1_2 = f3_1_t12 - f3_1_t13;
+    store(&a[880], f3_1_2.store());
+    let f3_2_2 = f3_1_t13 - f3_1_t12;
+    let n708 = L::load(cpu, load(&a[833]));
+    let wd3_t1 = L::load(cpu, load(&a[457]));
+    let f3_2_1 = n708 - wd3_t1;
+    store(&a[881], f3_2_1.store());
+    let p3_2 = L::load(cpu, load(&a[131]));
+    let ebar3_2 = L::load(cpu, load(&a[515]));
+    let ebar3_1 = L::load(cpu, load(&a[673]));
+    let f3_2_0 = L::load(cpu, load(&a[677]));
+    let ebar3_0 = L::load(cpu, load(&a[672]));
+    let adot3_2 = p3_2 * (ebar3_2.madd(f3_2_2, ebar3_1.madd(f3_2_1, ebar3_0 * f3_2_0)));
+    store(&a[322], adot3_2.store());
+    let wd3_2 = L::load(cpu, load(&a[768]));
+    let f3_3_2 = wd3_2 + (f3_1_t12 + f3_1_t13);
+    store(&a[882], f3_3_2.store());
+    let n779 = L::load(cpu, load(&a[836]));
+    let f3_4_0 = n779 - wd3_t1;
+    store(&a[883], f3_4_0.store());
+    let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t13, wd3_2);
+    store(&a[884], f3_5_0.store());
+    let p3_5 = L::load(cpu, load(&a[134]));
+    let f3_5_2 = L::load(cpu, load(&a[682]));
+    let f3_5_1 = L::load(cpu, load(&a[681]));
+    let adot3_5 = p3_5 * (ebar3_2.madd(f3_5_2, ebar3_1.madd(f3_5_1, ebar3_0 * f3_5_0)));
+    store(&a[325], adot3_5.store());
+    let f3_6_t2 = L::c(cpu, 2.0) * f3_1_t12;
+    let f3_6_1 = wd3_2 + f3_6_t2;
+    store(&a[885], f3_6_1.store());
+    let p3_6 = L::load(cpu, load(&a[135]));
+    let f3_6_2 = L::load(cpu, load(&a[838]));
+    let f3_6_0 = L::load(cpu, load(&a[837]));
+    let adot3_6 = p3_6 * (ebar3_2.madd(f3_6_2, ebar3_1.madd(f3_6_1, ebar3_0 * f3_6_0)));
+    store(&a[326], adot3_6.store());
+    let wd3_t8 = L::load(cpu, load(&a[486]));
+    let wd3_t7 = L::load(cpu, load(&a[485]));
+    let f3_8_3 = wd3_t7 - wd3_t8 - f3_6_t2;
+    store(&a[886], f3_8_3.store());
+    let a3_5 = L::load(cpu, load(&a[228]));
+    let a3_4 = L::load(cpu, load(&a[227]));
+    let n2682 = L::load(cpu, load(&a[689]));
+    let a3_6 = L::load(cpu, load(&a[229]));
+    let n2700 = a3_6.madd(f3_6_0, a3_5.madd(f3_5_0, a3_4.madd(f3_4_0, n2682)));
+    store(&a[887], n2700.store());
+    let f3_4_2 = L::load(cpu, load(&a[679]));
+    let a3_3 = L::load(cpu, load(&a[226]));
+    let a3_2 = L::load(cpu, load(&a[225]));
+    let a3_1 = L::load(cpu, load(&a[224]));
+    let n2702 = a3_6
+        .madd(
+            f3_6_2,
+            a3_5
+                .madd(
+                    f3_5_2,
+                    a3_4
+                        .madd(
+                            f3_4_2,
+                            a3_3.madd(f3_3_2, a3_2.madd(f3_2_2, a3_1 * f3_1_2)),
+                        ),
+                ),
+        );
+    store(&a[888], n2702.store());
+    let a3_7 = L::load(cpu, load(&a[230]));
+    let f3_8_4 = L::load(cpu, load(&a[842]));
+    let a3_8 = L::load(cpu, load(&a[231]));
+    let n2723 = a3_8.madd(f3_8_4, a3_7 * f3_5_0);
+    store(&a[889], n2723.store());
+    let n2707 = L::load(cpu, load(&a[848]));
+    let f3_9_3 = L::load(cpu, load(&a[846]));
+    let a3_9 = L::load(cpu, load(&a[232]));
+    let n2732 = a3_9.madd(f3_9_3, a3_8.madd(f3_8_3, n2707));
+    store(&a[890], n2732.store());
 }
-/// Task 30 `f_4^1..7,9..10+F_4+…`: 49 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 30 `adot_3^1,3..4+F_3+…`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1703,72 +1675,54 @@ fn task_30_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_2 = L::load(cpu, load(&a[675]));
-    let f4_1_t2 = L::load(cpu, load(&a[654]));
-    let f4_1_t7 = w4_2 * f4_1_t2;
-    let w4_1 = L::load(cpu, load(&a[652]));
-    let f4_1_t3 = L::load(cpu, load(&a[773]));
-    let f4_1_t8 = w4_1 * f4_1_t3;
-    let f4_1_t1 = L::load(cpu, load(&a[772]));
-    let f4_1_t9 = w4_2 * f4_1_t1;
-    let f4_1_t6 = L::load(cpu, load(&a[678]));
-    let f4_1_t10 = f4_1_t3 * f4_1_t6;
-    let w4_0 = L::load(cpu, load(&a[674]));
-    let f4_1_t16 = w4_0 * f4_1_t3;
-    let f4_1_1 = f4_1_t9 + f4_1_t16;
-    store(&a[960], f4_1_1.store());
-    let wd4_0 = L::load(cpu, load(&a[561]));
-    let f4_1_0 = wd4_0 + (f4_1_t8 - f4_1_t7);
-    let e4_0 = L::load(cpu, load(&a[770]));
-    let n1202 = e4_0 * f4_1_0;
-    store(&a[961], n1202.store());
-    let f4_3_0 = f4_1_t7 + f4_1_t8;
-    store(&a[962], f4_3_0.store());
-    let wd4_1 = L::load(cpu, load(&a[691]));
-    let f4_2_1 = wd4_1 + (f4_1_t9 + f4_1_t10);
-    store(&a[963], f4_2_1.store());
-    let f4_3_1 = f4_1_t10 - f4_1_t9;
-    store(&a[964], f4_3_1.store());
-    let f4_4_0 = wd4_1 + (f4_1_t10 - f4_1_t16);
-    store(&a[965], f4_4_0.store());
-    let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t8, wd4_0);
-    store(&a[966], f4_4_1.store());
-    let f4_5_t3 = L::c(cpu, 2.0) * f4_1_t7;
-    let f4_5_2 = wd4_0 - f4_5_t3;
-    store(&a[967], f4_5_2.store());
-    let f4_6_t3 = L::c(cpu, 2.0) * f4_1_t9;
-    let f4_6_2 = wd4_1 + (f4_1_t16 + (f4_1_t10 + f4_6_t3));
-    store(&a[968], f4_6_2.store());
-    let f4_7_5 = f4_1_t16 - f4_1_t10 - wd4_1;
-    store(&a[969], f4_7_5.store());
-    let f4_9_3 = wd4_1 + f4_6_t3;
-    store(&a[970], f4_9_3.store());
-    let wd4_t5 = L::load(cpu, load(&a[560]));
-    let wd4_t6 = L::load(cpu, load(&a[524]));
-    let f4_9_4 = f4_5_t3 + (wd4_t6 - wd4_t5);
-    store(&a[971], f4_9_4.store());
-    let w4_5 = L::load(cpu, load(&a[928]));
-    let f3_1_t6 = L::load(cpu, load(&a[769]));
-    let w5_4 = L::load(cpu, load(&a[929]));
-    let f4_10_0 = f3_1_t6.madd(w5_4, f3_1_t6 * w4_5);
-    store(&a[972], f4_10_0.store());
-    let n1499 = e4_0 * f4_10_0;
-    store(&a[973], n1499.store());
-    let a4_3 = L::load(cpu, load(&a[242]));
-    let a4_2 = L::load(cpu, load(&a[241]));
-    let a4_1 = L::load(cpu, load(&a[240]));
-    let a4_4 = L::load(cpu, load(&a[243]));
-    let n2631 = a4_4
-        .madd(f4_4_0, a4_3.madd(f4_3_0, (-a4_2).madd(f4_3_0, a4_1 * f4_1_0)));
-    store(&a[974], n2631.store());
-    let n2632 = a4_4.madd(f4_4_1, a4_3.madd(f4_3_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1)));
-    store(&a[975], n2632.store());
-    let a4_7 = L::load(cpu, load(&a[246]));
-    let a4_8 = L::load(cpu, load(&a[247]));
-    let n2665 = a4_8.madd(f4_4_1, a4_7 * f4_7_5);
-    store(&a[976], n2665.store());
+    let f3_1_t10 = L::load(cpu, load(&a[832]));
+    let f3_1_t11 = L::load(cpu, load(&a[674]));
+    let f3_1_1 = f3_1_t10 + f3_1_t11;
+    let ebar3_1 = L::load(cpu, load(&a[673]));
+    let adot3_1_t1 = ebar3_1 * f3_1_1;
+    let p3_1 = L::load(cpu, load(&a[130]));
+    let f3_1_2 = L::load(cpu, load(&a[880]));
+    let ebar3_2 = L::load(cpu, load(&a[515]));
+    let f3_1_0 = L::load(cpu, load(&a[676]));
+    let ebar3_0 = L::load(cpu, load(&a[672]));
+    let adot3_1 = p3_1 * (ebar3_2.madd(f3_1_2, ebar3_0.madd(f3_1_0, adot3_1_t1)));
+    store(&a[321], adot3_1.store());
+    let p3_3 = L::load(cpu, load(&a[132]));
+    let f3_3_2 = L::load(cpu, load(&a[882]));
+    let f3_3_0 = L::load(cpu, load(&a[678]));
+    let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, ebar3_0.madd(f3_3_0, -adot3_1_t1)));
+    store(&a[323], adot3_3.store());
+    let p3_4 = L::load(cpu, load(&a[133]));
+    let f3_4_2 = L::load(cpu, load(&a[679]));
+    let f3_4_1 = L::load(cpu, load(&a[680]));
+    let f3_4_0 = L::load(cpu, load(&a[883]));
+    let adot3_4 = p3_4 * (ebar3_2.madd(f3_4_2, ebar3_1.madd(f3_4_1, ebar3_0 * f3_4_0)));
+    store(&a[324], adot3_4.store());
+    let f3_5_1 = L::load(cpu, load(&a[681]));
+    let a3_5 = L::load(cpu, load(&a[228]));
+    let a3_4 = L::load(cpu, load(&a[227]));
+    let a3_3 = L::load(cpu, load(&a[226]));
+    let f3_2_1 = L::load(cpu, load(&a[881]));
+    let a3_2 = L::load(cpu, load(&a[225]));
+    let a3_1 = L::load(cpu, load(&a[224]));
+    let f3_6_1 = L::load(cpu, load(&a[885]));
+    let a3_6 = L::load(cpu, load(&a[229]));
+    let n2701 = a3_6
+        .madd(
+            f3_6_1,
+            a3_5
+                .madd(
+                    f3_5_1,
+                    a3_4
+                        .madd(
+                            f3_4_1,
+                            (-a3_3).madd(f3_1_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1)),
+                        ),
+                ),
+        );
+    store(&a[896], n2701.store());
 }
-/// Task 31 `f_4^1,6..9+adot_4^7..8+…`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 31 `v_4+f_4^1,5`: 5 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1783,59 +1737,23 @@ fn task_31_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_0 = L::load(cpu, load(&a[674]));
-    let f4_1_t2 = L::load(cpu, load(&a[654]));
-    let f4_1_t12 = w4_0 * f4_1_t2;
-    store(&a[992], f4_1_t12.store());
-    let f3_1_t6 = L::load(cpu, load(&a[769]));
-    let f4_1_t15 = f3_1_t6 * w4_0;
-    let f4_1_t11 = L::load(cpu, load(&a[947]));
-    let f4_2_2 = f4_1_t11 + f4_1_t12;
-    store(&a[993], f4_2_2.store());
-    let f4_1_t6 = L::load(cpu, load(&a[678]));
-    let f4_6_t1 = f4_1_t2 * f4_1_t6;
-    let f4_6_t2 = L::load(cpu, load(&a[952]));
-    let n1279 = f4_6_t1 + (f4_1_t12 - f4_6_t2);
-    store(&a[994], n1279.store());
-    let f4_7_t2 = L::load(cpu, load(&a[954]));
-    let wd5_4 = L::load(cpu, load(&a[791]));
-    let f4_7_1 = f3_1_t6.madd(f4_1_t6, f4_7_t2 - f4_1_t15) + wd5_4;
-    store(&a[995], f4_7_1.store());
-    let wd4_2 = L::load(cpu, load(&a[562]));
-    let f4_7_4 = wd4_2 + (f4_1_t12 - f4_6_t1);
-    store(&a[996], f4_7_4.store());
-    let e4_1 = L::load(cpu, load(&a[653]));
-    let n1340 = e4_1 * f4_7_1;
-    store(&a[997], n1340.store());
-    let w4_5 = L::load(cpu, load(&a[928]));
-    let f4_8_t1 = w4_5 * f4_1_t2;
-    let f4_1_t4 = L::load(cpu, load(&a[945]));
-    let f4_9_2 = f4_1_t4.madd(f4_1_t6, w4_0 * f4_1_t4);
-    store(&a[998], f4_9_2.store());
-    let w4_2 = L::load(cpu, load(&a[675]));
-    let f4_8_t2 = L::c(cpu, 2.0) * (f3_1_t6 * w4_2);
-    let n1177 = L::load(cpu, load(&a[948]));
-    let f4_8_t3 = L::c(cpu, 2.0) * n1177;
-    let wd4_5 = L::load(cpu, load(&a[790]));
-    let f4_8_0 = wd4_5 + (L::c(cpu, 2.0).madd(f4_1_t15, -f4_7_t2));
-    store(&a[999], f4_8_0.store());
-    let f4_1_t13 = L::load(cpu, load(&a[930]));
-    let wd4_3 = L::load(cpu, load(&a[789]));
-    let f4_8_2 = f4_8_t2 - f4_1_t13 - f4_8_t3 - f4_8_t1 - wd4_3;
-    store(&a[1000], f4_8_2.store());
-    let f4_8_3 = f4_6_t2 - wd4_2;
-    store(&a[1001], f4_8_3.store());
-    let e4_0 = L::load(cpu, load(&a[770]));
-    let e4_2 = L::load(cpu, load(&a[692]));
-    let n1404 = e4_2.madd(f4_8_2, (-e4_1).madd(f4_9_2, e4_0 * f4_8_0));
-    store(&a[1002], n1404.store());
-    let f4_9_1 = wd4_3 + (f4_8_t1 + (f4_8_t3 + (f4_1_t13 - f4_8_t2)));
-    store(&a[1003], f4_9_1.store());
-    let a4_2 = L::load(cpu, load(&a[241]));
-    let n2618 = a4_2 * f4_2_2;
-    store(&a[1004], n2618.store());
+    let v4_t5 = L::load(cpu, load(&a[792]));
+    let v4_t6 = L::load(cpu, load(&a[793]));
+    let v4_5 = v4_t5 - v4_t6;
+    store(&a[912], v4_5.store());
+    let f4_1_t5 = L::c(cpu, 0.5) * v4_5;
+    store(&a[913], f4_1_t5.store());
+    let w4_1 = L::load(cpu, load(&a[522]));
+    let n1158 = w4_1 * f4_1_t5;
+    store(&a[914], n1158.store());
+    let f4_1_t6 = L::load(cpu, load(&a[664]));
+    let f4_1_t14 = f4_1_t5 * f4_1_t6;
+    store(&a[915], f4_1_t14.store());
+    let f4_1_t1 = L::load(cpu, load(&a[632]));
+    let f4_5_t1 = f4_1_t1 * f4_1_t6;
+    store(&a[916], f4_5_t1.store());
 }
-/// Task 32 `adot_4^8+F_4+…`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 32 `f_4^1..4,6..7,9+F_4+…`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1850,35 +1768,56 @@ fn task_32_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v3_5 = L::load(cpu, load(&a[534]));
-    let w3_5 = L::load(cpu, load(&a[673]));
-    let e3_5 = v3_5 - w3_5;
-    store(&a[1008], e3_5.store());
-    let f4_4_1 = L::load(cpu, load(&a[966]));
-    let e4_5 = L::load(cpu, load(&a[944]));
-    let f4_8_4 = L::load(cpu, load(&a[956]));
-    let f4_8_3 = L::load(cpu, load(&a[1001]));
-    let e4_3 = L::load(cpu, load(&a[771]));
-    let n1404 = L::load(cpu, load(&a[1002]));
-    let p4_8 = L::load(cpu, load(&a[153]));
-    let adot4_8 = -(p4_8
-        * (e4_5.madd(f4_4_1, e3_5.madd(f4_8_4, e4_3.madd(f4_8_3, n1404)))));
-    store(&a[344], adot4_8.store());
-    let a4_8 = L::load(cpu, load(&a[247]));
-    let f4_7_4 = L::load(cpu, load(&a[996]));
+    let w4_2 = L::load(cpu, load(&a[754]));
+    let f4_1_t1 = L::load(cpu, load(&a[632]));
+    let f4_1_t9 = w4_2 * f4_1_t1;
+    let f4_1_t3 = L::load(cpu, load(&a[633]));
+    let f4_1_t6 = L::load(cpu, load(&a[664]));
+    let f4_1_t10 = f4_1_t3 * f4_1_t6;
+    let w4_0 = L::load(cpu, load(&a[660]));
+    let f4_1_t2 = L::load(cpu, load(&a[524]));
+    let f4_1_t12 = w4_0 * f4_1_t2;
+    store(&a[928], f4_1_t12.store());
+    let f3_1_t6 = L::load(cpu, load(&a[786]));
+    let f4_1_t15 = f3_1_t6 * w4_0;
+    store(&a[929], f4_1_t15.store());
+    let f4_1_t16 = w4_0 * f4_1_t3;
+    let f4_1_1 = f4_1_t9 + f4_1_t16;
+    store(&a[930], f4_1_1.store());
+    let wd4_1 = L::load(cpu, load(&a[769]));
+    let f4_2_1 = wd4_1 + (f4_1_t9 + f4_1_t10);
+    store(&a[931], f4_2_1.store());
+    let f4_3_1 = f4_1_t10 - f4_1_t9;
+    store(&a[932], f4_3_1.store());
+    let f4_4_0 = wd4_1 + (f4_1_t10 - f4_1_t16);
+    store(&a[933], f4_4_0.store());
+    let wd4_0 = L::load(cpu, load(&a[642]));
+    let f4_1_t8 = L::load(cpu, load(&a[757]));
+    let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t8, wd4_0);
+    store(&a[934], f4_4_1.store());
+    let ebar4_0 = L::load(cpu, load(&a[755]));
+    let ebar4_1 = L::load(cpu, load(&a[523]));
+    let n1224 = ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0);
+    store(&a[935], n1224.store());
+    let f4_6_t3 = L::c(cpu, 2.0) * f4_1_t9;
+    let f4_6_2 = wd4_1 + (f4_1_t16 + (f4_1_t10 + f4_6_t3));
+    store(&a[936], f4_6_2.store());
+    let f4_7_5 = f4_1_t16 - f4_1_t10 - wd4_1;
+    store(&a[937], f4_7_5.store());
+    let f4_9_3 = wd4_1 + f4_6_t3;
+    store(&a[938], f4_9_3.store());
+    let a4_3 = L::load(cpu, load(&a[242]));
+    let a4_2 = L::load(cpu, load(&a[241]));
+    let a4_1 = L::load(cpu, load(&a[240]));
+    let a4_4 = L::load(cpu, load(&a[243]));
+    let n2583 = a4_4.madd(f4_4_1, a4_3.madd(f4_3_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1)));
+    store(&a[939], n2583.store());
     let a4_7 = L::load(cpu, load(&a[246]));
-    let f4_9_4 = L::load(cpu, load(&a[971]));
-    let a4_9 = L::load(cpu, load(&a[248]));
-    let n2677 = a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, a4_7 * f4_7_4));
-    store(&a[1009], n2677.store());
-    let f4_9_3 = L::load(cpu, load(&a[970]));
-    let f4_7_3 = L::load(cpu, load(&a[953]));
-    let f4_9_1 = L::load(cpu, load(&a[1003]));
-    let a4_10 = L::load(cpu, load(&a[249]));
-    let n2684 = a4_10.madd(f4_9_1, a4_9.madd(f4_9_3, a4_8.madd(f4_8_3, a4_7 * f4_7_3)));
-    store(&a[1010], n2684.store());
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let n2616 = a4_8.madd(f4_4_1, a4_7 * f4_7_5);
+    store(&a[940], n2616.store());
 }
-/// Task 33 `adot_3^2,4..5,7..9+F_3+…`: 57 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 33 `f_4^1,4..9+F_4`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1893,86 +1832,52 @@ fn task_33_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f3_2_2 = L::load(cpu, load(&a[854]));
-    let e3_2 = L::load(cpu, load(&a[722]));
-    let n764 = L::load(cpu, load(&a[880]));
-    let p3_2 = L::load(cpu, load(&a[131]));
-    let adot3_2 = -(p3_2 * (e3_2.madd(f3_2_2, n764)));
-    store(&a[322], adot3_2.store());
-    let f3_4_2 = L::load(cpu, load(&a[856]));
-    let f3_4_1 = L::load(cpu, load(&a[732]));
-    let e3_1 = L::load(cpu, load(&a[721]));
-    let n797 = L::load(cpu, load(&a[881]));
-    let p3_4 = L::load(cpu, load(&a[133]));
-    let adot3_4 = -(p3_4 * (e3_2.madd(f3_4_2, e3_1.madd(f3_4_1, n797))));
-    store(&a[324], adot3_4.store());
-    let f3_5_t1 = L::load(cpu, load(&a[733]));
-    let f3_4_t5 = L::load(cpu, load(&a[855]));
-    let f3_5_1 = L::c(cpu, 2.0).madd(f3_5_t1, -f3_4_t5);
-    let f3_5_2 = L::load(cpu, load(&a[734]));
-    let f3_5_0 = L::load(cpu, load(&a[858]));
-    let e3_0 = L::load(cpu, load(&a[720]));
-    let p3_5 = L::load(cpu, load(&a[134]));
-    let adot3_5 = -(p3_5 * (e3_2.madd(f3_5_2, e3_1.madd(f3_5_1, e3_0 * f3_5_0))));
-    store(&a[325], adot3_5.store());
-    let f3_7_5 = L::load(cpu, load(&a[860]));
-    let e3_5 = L::load(cpu, load(&a[1008]));
-    let e3_4 = L::load(cpu, load(&a[648]));
-    let f3_7_3 = L::load(cpu, load(&a[736]));
-    let e3_3 = L::load(cpu, load(&a[647]));
-    let n896 = L::load(cpu, load(&a[884]));
-    let p3_7 = L::load(cpu, load(&a[136]));
-    let adot3_7 = -(p3_7
-        * (e3_5.madd(f3_7_5, e3_4.madd(f3_5_0, e3_3.madd(f3_7_3, n896)))));
-    store(&a[327], adot3_7.store());
-    let f3_8_5 = L::load(cpu, load(&a[739]));
-    let f3_8_4 = L::load(cpu, load(&a[738]));
-    let f3_8_3 = L::load(cpu, load(&a[897]));
-    let n949 = L::load(cpu, load(&a[886]));
-    let p3_8 = L::load(cpu, load(&a[137]));
-    let adot3_8 = -(p3_8
-        * (e3_5.madd(f3_8_5, e3_4.madd(f3_8_4, e3_3.madd(f3_8_3, n949)))));
-    store(&a[328], adot3_8.store());
-    let f3_9_5 = L::load(cpu, load(&a[862]));
-    let f3_9_4 = L::load(cpu, load(&a[740]));
-    let f3_9_3 = L::load(cpu, load(&a[863]));
-    let f3_9_1 = L::load(cpu, load(&a[888]));
-    let n993 = L::load(cpu, load(&a[889]));
-    let p3_9 = L::load(cpu, load(&a[138]));
-    let adot3_9 = -(p3_9
-        * (e3_5
-            .madd(
-                f3_9_5,
-                e3_4.madd(f3_9_4, e3_3.madd(f3_9_3, e3_1.madd(f3_9_1, n993))),
-            )));
-    store(&a[329], adot3_9.store());
-    let f3_8_1 = L::load(cpu, load(&a[882]));
-    let a3_8 = L::load(cpu, load(&a[231]));
-    let f3_7_1 = L::load(cpu, load(&a[859]));
-    let a3_7 = L::load(cpu, load(&a[230]));
-    let f3_6_1 = L::load(cpu, load(&a[896]));
-    let a3_6 = L::load(cpu, load(&a[229]));
-    let a3_5 = L::load(cpu, load(&a[228]));
-    let a3_4 = L::load(cpu, load(&a[227]));
-    let n2732 = L::load(cpu, load(&a[892]));
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let n2780 = a3_9
-        .madd(
-            f3_9_1,
-            a3_8
-                .madd(
-                    f3_8_1,
-                    a3_7
-                        .madd(
-                            f3_7_1,
-                            a3_6
-                                .madd(f3_6_1, a3_5.madd(f3_5_1, a3_4.madd(f3_4_1, n2732))),
-                        ),
-                ),
-        );
-    store(&a[1024], n2780.store());
+    let w4_0 = L::load(cpu, load(&a[660]));
+    let f4_1_t1 = L::load(cpu, load(&a[632]));
+    let f4_4_t2 = w4_0 * f4_1_t1;
+    let f4_4_t3 = L::load(cpu, load(&a[525]));
+    let f4_4_2 = L::c(cpu, 2.0).madd(f4_4_t2, -f4_4_t3);
+    store(&a[944], f4_4_2.store());
+    let f4_5_t1 = L::load(cpu, load(&a[916]));
+    let f4_5_t2 = L::load(cpu, load(&a[760]));
+    let f4_5_1 = f4_5_t1 + (f4_5_t2 - f4_4_t2);
+    store(&a[945], f4_5_1.store());
+    let f4_6_0 = f4_4_t3 - f4_5_t2;
+    store(&a[946], f4_6_0.store());
+    let f4_4_t4 = L::load(cpu, load(&a[526]));
+    let f4_7_3 = f4_4_t4 - f4_5_t2;
+    store(&a[947], f4_7_3.store());
+    let f4_1_t4 = L::load(cpu, load(&a[818]));
+    let w4_1 = L::load(cpu, load(&a[522]));
+    let f4_7_t2 = L::c(cpu, 2.0) * (w4_1 * f4_1_t4);
+    store(&a[948], f4_7_t2.store());
+    let f4_8_4 = f4_5_t1 - (f4_4_t2 + f4_5_t2);
+    store(&a[949], f4_8_4.store());
+    let f4_1_t15 = L::load(cpu, load(&a[929]));
+    let n1361 = L::c(cpu, 2.0).madd(f4_1_t15, -f4_7_t2);
+    store(&a[950], n1361.store());
+    let w4_2 = L::load(cpu, load(&a[754]));
+    let f3_1_t6 = L::load(cpu, load(&a[786]));
+    let f4_8_t2 = L::c(cpu, 2.0) * (f3_1_t6 * w4_2);
+    let n1158 = L::load(cpu, load(&a[914]));
+    let f4_8_t3 = L::c(cpu, 2.0) * n1158;
+    let f4_1_t13 = L::load(cpu, load(&a[804]));
+    let f4_8_t1 = L::load(cpu, load(&a[805]));
+    let n1367 = f4_8_t2 - f4_1_t13 - f4_8_t3 - f4_8_t1;
+    store(&a[951], n1367.store());
+    let f4_9_5 = f4_5_t1 + (f4_4_t4 - f4_4_t2);
+    store(&a[952], f4_9_5.store());
+    let n1421 = f4_8_t1 + (f4_8_t3 + (f4_1_t13 - f4_8_t2));
+    store(&a[953], n1421.store());
+    let a4_7 = L::load(cpu, load(&a[246]));
+    let n2599 = a4_7 * f4_7_3;
+    store(&a[954], n2599.store());
+    let n2616 = L::load(cpu, load(&a[940]));
+    let a4_9 = L::load(cpu, load(&a[248]));
+    let n2629 = a4_9.madd(f4_9_5, n2616);
+    store(&a[955], n2629.store());
 }
-/// Task 34 `e_5+f_5^1,4..5,6^1,5+w_6+…`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 34 `v_5..6+w_5..6+…`: 15 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1987,55 +1892,35 @@ fn task_34_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v5_t1 = L::load(cpu, load(&a[693]));
-    let v5_1 = -v5_t1;
-    let v5_0 = L::load(cpu, load(&a[753]));
-    let w5_0 = L::load(cpu, load(&a[756]));
-    let e5_0 = v5_0 - w5_0;
-    store(&a[1040], e5_0.store());
-    let w5_t1 = L::load(cpu, load(&a[694]));
-    let e5_1 = w5_t1 - v5_t1;
-    store(&a[1041], e5_1.store());
-    let v5_2 = L::load(cpu, load(&a[754]));
-    let w5_2 = L::load(cpu, load(&a[706]));
-    let e5_2 = v5_2 - w5_2;
-    store(&a[1042], e5_2.store());
-    let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
-    store(&a[1043], f5_1_t1.store());
-    let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
-    store(&a[1044], f5_1_t2.store());
-    let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
-    store(&a[1045], f5_1_t3.store());
-    let f5_1_t11 = w5_2 * f5_1_t1;
-    store(&a[1046], f5_1_t11.store());
-    let f5_1_t12 = w5_0 * f5_1_t3;
-    store(&a[1047], f5_1_t12.store());
-    let f5_1_t13 = w5_t1 * f5_1_t1;
-    store(&a[1048], f5_1_t13.store());
-    let f5_1_t14 = w5_0 * f5_1_t2;
-    store(&a[1049], f5_1_t14.store());
-    let n1605 = f5_1_t13 + f5_1_t14;
-    store(&a[1050], n1605.store());
-    let f5_1_2 = f5_1_t13 - f5_1_t14;
-    store(&a[1051], f5_1_2.store());
-    let f5_4_t1 = w5_t1 * f5_1_t2;
-    store(&a[1052], f5_4_t1.store());
-    let f5_4_t2 = w5_0 * f5_1_t1;
-    store(&a[1053], f5_4_t2.store());
-    let f5_5_t1 = w5_2 * f5_1_t3;
-    store(&a[1054], f5_5_t1.store());
-    let X6_01 = L::load(cpu, load(&a[912]));
-    let X6_00 = L::load(cpu, load(&a[913]));
-    let w6_t3 = w5_t1.madd(X6_00, w5_0 * X6_01);
-    store(&a[1055], w6_t3.store());
-    let f6_1_t3 = L::load(cpu, load(&a[758]));
-    let f6_1_t9 = w6_t3 * f6_1_t3;
-    store(&a[1056], f6_1_t9.store());
-    let w6_2 = L::load(cpu, load(&a[708]));
-    let f6_5_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t3);
-    store(&a[1057], f6_5_t2.store());
+    let X5_00 = L::load(cpu, load(&a[705]));
+    let v4_0 = L::load(cpu, load(&a[628]));
+    let X5_01 = L::load(cpu, load(&a[704]));
+    let v4_1 = L::load(cpu, load(&a[521]));
+    let v5_0 = v4_1.madd(X5_01, v4_0 * X5_00);
+    store(&a[960], v5_0.store());
+    let v5_2 = (-v4_0).madd(X5_01, v4_1 * X5_00);
+    store(&a[961], v5_2.store());
+    let w4_0 = L::load(cpu, load(&a[660]));
+    let w4_1 = L::load(cpu, load(&a[522]));
+    let w5_0 = w4_1.madd(X5_01, w4_0 * X5_00);
+    store(&a[962], w5_0.store());
+    let qd6 = L::load(cpu, load(&a[81]));
+    let v6_2 = qd6 + v5_2;
+    store(&a[963], v6_2.store());
+    let X6_00 = L::load(cpu, load(&a[737]));
+    let n1922 = v5_0 * X6_00;
+    store(&a[964], n1922.store());
+    let X6_01 = L::load(cpu, load(&a[736]));
+    let n1926 = v5_0 * X6_01;
+    store(&a[965], n1926.store());
+    let w6_t1 = w5_0 * X6_00;
+    store(&a[966], w6_t1.store());
+    let n1944 = w5_0 * X6_01;
+    store(&a[967], n1944.store());
+    let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
+    store(&a[968], f6_1_t3.store());
 }
-/// Task 35 `v_5..6+f_6^1,5,7+…`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 35 `f_5^1..2,4..5,8+…`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2050,46 +1935,48 @@ fn task_35_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n1520 = L::load(cpu, load(&a[755]));
-    let X5_01 = L::load(cpu, load(&a[624]));
-    let v3_5 = L::load(cpu, load(&a[534]));
-    let v5_3 = v3_5.madd(X5_01, n1520);
-    store(&a[1072], v5_3.store());
-    let v4_t6 = L::load(cpu, load(&a[651]));
-    let v4_t5 = L::load(cpu, load(&a[689]));
-    let v5_4 = v4_t6 - v4_t5;
-    store(&a[1073], v5_4.store());
-    let X6_00 = L::load(cpu, load(&a[913]));
-    let v5_0 = L::load(cpu, load(&a[753]));
-    let X6_01 = L::load(cpu, load(&a[912]));
-    let v5_t1 = L::load(cpu, load(&a[693]));
-    let v6_0 = (-v5_t1).madd(X6_01, v5_0 * X6_00);
-    store(&a[1074], v6_0.store());
-    let v6_t1 = v5_t1.madd(X6_00, v5_0 * X6_01);
-    store(&a[1075], v6_t1.store());
-    let v6_1 = -v6_t1;
-    let v6_3 = v5_4.madd(X6_01, v5_3 * X6_00);
-    store(&a[1076], v6_3.store());
-    let v6_2 = L::load(cpu, load(&a[757]));
-    let w6_2 = L::load(cpu, load(&a[708]));
-    let e6_2 = v6_2 - w6_2;
-    store(&a[1077], e6_2.store());
-    let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
-    store(&a[1078], f6_1_t1.store());
-    let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
-    store(&a[1079], f6_1_t2.store());
-    let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
-    store(&a[1080], f6_1_t4.store());
-    let f6_1_t8 = w6_2 * f6_1_t2;
-    store(&a[1081], f6_1_t8.store());
-    let f6_1_t10 = w6_2 * f6_1_t1;
-    store(&a[1082], f6_1_t10.store());
-    let f6_5_t3 = L::c(cpu, 2.0) * f6_1_t8;
-    store(&a[1083], f6_5_t3.store());
-    let f6_7_t4 = L::c(cpu, 2.0) * (w6_2 * f6_1_t4);
-    store(&a[1084], f6_7_t4.store());
+    let w5_0 = L::load(cpu, load(&a[962]));
+    let v5_0 = L::load(cpu, load(&a[960]));
+    let ebar5_0 = w5_0 - v5_0;
+    store(&a[976], ebar5_0.store());
+    let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
+    store(&a[977], f5_1_t1.store());
+    let v5_2 = L::load(cpu, load(&a[961]));
+    let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
+    store(&a[978], f5_1_t3.store());
+    let w5_t1 = L::load(cpu, load(&a[761]));
+    let f5_1_t10 = w5_t1 * f5_1_t3;
+    store(&a[979], f5_1_t10.store());
+    let w5_2 = L::load(cpu, load(&a[722]));
+    let f5_1_t11 = w5_2 * f5_1_t1;
+    store(&a[980], f5_1_t11.store());
+    let f5_1_t12 = w5_0 * f5_1_t3;
+    store(&a[981], f5_1_t12.store());
+    let f5_1_t13 = w5_t1 * f5_1_t1;
+    store(&a[982], f5_1_t13.store());
+    let f5_1_t2 = L::load(cpu, load(&a[723]));
+    let f5_1_t14 = w5_0 * f5_1_t2;
+    store(&a[983], f5_1_t14.store());
+    let n1576 = f5_1_t13 + f5_1_t14;
+    store(&a[984], n1576.store());
+    let f5_1_2 = f5_1_t13 - f5_1_t14;
+    store(&a[985], f5_1_2.store());
+    let f5_1_t9 = L::load(cpu, load(&a[725]));
+    let f5_2_0 = f5_1_t9 + f5_1_t10;
+    store(&a[986], f5_2_0.store());
+    let f5_2_2 = f5_1_t14 - f5_1_t13;
+    store(&a[987], f5_2_2.store());
+    let n1615 = ebar5_0 * f5_2_0;
+    store(&a[988], n1615.store());
+    let f5_4_t2 = w5_0 * f5_1_t1;
+    let f5_4_t5 = L::c(cpu, 2.0) * f5_4_t2;
+    store(&a[989], f5_4_t5.store());
+    let f5_5_t1 = w5_2 * f5_1_t3;
+    store(&a[990], f5_5_t1.store());
+    let n1787 = L::c(cpu, -2.0).madd(f5_4_t2, -f5_5_t1);
+    store(&a[991], n1787.store());
 }
-/// Task 36 `w_5..6+wd_5..6+…`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 36 `f_5^5+adot_5^5+F_5`: 8 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2104,44 +1991,23 @@ fn task_36_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X5_00 = L::load(cpu, load(&a[625]));
-    let w4_3 = L::load(cpu, load(&a[690]));
-    let X5_01 = L::load(cpu, load(&a[624]));
-    let w3_5 = L::load(cpu, load(&a[673]));
-    let w5_3 = w3_5.madd(X5_01, w4_3 * X5_00);
-    store(&a[1088], w5_3.store());
-    let w5_t4 = w4_3 * X5_01;
-    let w5_t5 = L::load(cpu, load(&a[681]));
-    let w5_5 = w5_t5 - w5_t4;
-    store(&a[1089], w5_5.store());
-    let wd4_0 = L::load(cpu, load(&a[561]));
-    let v4_1 = L::load(cpu, load(&a[650]));
-    let qdr5 = L::load(cpu, load(&a[400]));
-    let wd5_t2 = qdr5.madd(v4_1, wd4_0);
-    let wd4_1 = L::load(cpu, load(&a[691]));
-    let n1545 = L::load(cpu, load(&a[526]));
-    let wd5_t3 = qdr5.madd(n1545, wd4_1);
-    let wd5_0 = X5_01.madd(wd5_t3, X5_00 * wd5_t2);
-    store(&a[1090], wd5_0.store());
-    let wd5_t6 = X5_01 * wd5_t2;
-    let wd5_t7 = X5_00 * wd5_t3;
-    let wd5_2 = wd5_t7 - wd5_t6;
-    store(&a[1091], wd5_2.store());
-    let f5_1_t8 = w5_t4 - w5_t5;
-    store(&a[1092], f5_1_t8.store());
-    let n1840 = wd5_t6 - wd5_t7;
-    store(&a[1093], n1840.store());
-    let X6_01 = L::load(cpu, load(&a[912]));
-    let w6_t4 = w5_3 * X6_01;
-    store(&a[1094], w6_t4.store());
-    let v5_t1 = L::load(cpu, load(&a[693]));
-    let qdr6 = L::load(cpu, load(&a[704]));
-    let wd6_t1 = (-qdr6).madd(v5_t1, wd5_0);
-    store(&a[1095], wd6_t1.store());
-    let n2017 = X6_01 * wd6_t1;
-    store(&a[1096], n2017.store());
+    let f5_5_t1 = L::load(cpu, load(&a[990]));
+    let f5_4_t5 = L::load(cpu, load(&a[989]));
+    let f5_5_1 = L::c(cpu, 2.0).madd(f5_5_t1, -f5_4_t5);
+    store(&a[992], f5_5_1.store());
+    let wd5_2 = L::load(cpu, load(&a[771]));
+    let f5_1_t14 = L::load(cpu, load(&a[983]));
+    let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t14, wd5_2);
+    store(&a[993], f5_5_0.store());
+    let ebar5_0 = L::load(cpu, load(&a[976]));
+    let ebar5_1 = L::load(cpu, load(&a[762]));
+    let n1668 = ebar5_1.madd(f5_5_1, ebar5_0 * f5_5_0);
+    store(&a[994], n1668.store());
+    let a5_7 = L::load(cpu, load(&a[262]));
+    let n2500 = a5_7 * f5_5_0;
+    store(&a[995], n2500.store());
 }
-/// Task 37 `f_5^2,4..9,6^1..3,5..8+adot_5^6+F_5..6+…`: 59 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 37 `v_6+w_6+wd_6+f_6^1,5+…`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2156,98 +2022,48 @@ fn task_37_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d6 = L::load(cpu, load(&a[84]));
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let qd6 = L::load(cpu, load(&a[81]));
-    let lambda6 = L::load(cpu, load(&a[176]));
-    let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
-    let f5_1_t14 = L::load(cpu, load(&a[1049]));
-    let f5_1_t13 = L::load(cpu, load(&a[1048]));
-    let f5_2_2 = f5_1_t14 - f5_1_t13;
-    store(&a[1104], f5_2_2.store());
-    let f5_4_t1 = L::load(cpu, load(&a[1052]));
-    let f5_4_t4 = L::c(cpu, 2.0) * f5_4_t1;
-    let f5_4_t2 = L::load(cpu, load(&a[1053]));
-    let f5_4_t5 = L::c(cpu, 2.0) * f5_4_t2;
-    store(&a[1105], f5_4_t5.store());
-    let f5_4_2 = f5_4_t4 + f5_4_t5;
-    store(&a[1106], f5_4_2.store());
-    let wd5_2 = L::load(cpu, load(&a[1091]));
-    let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t14, wd5_2);
-    store(&a[1107], f5_5_0.store());
-    let f5_1_t3 = L::load(cpu, load(&a[1045]));
-    let f5_1_t7 = L::load(cpu, load(&a[707]));
-    let f5_6_t1 = f5_1_t3 * f5_1_t7;
-    store(&a[1108], f5_6_t1.store());
-    let f5_5_t1 = L::load(cpu, load(&a[1054]));
-    let f5_6_0 = f5_6_t1 + (L::c(cpu, -2.0).madd(f5_4_t1, -f5_5_t1));
-    store(&a[1109], f5_6_0.store());
-    let f5_6_t2 = L::c(cpu, 2.0) * f5_1_t13;
-    store(&a[1110], f5_6_t2.store());
-    let f5_6_1 = wd5_2 + f5_6_t2;
-    store(&a[1111], f5_6_1.store());
-    let f5_1_t11 = L::load(cpu, load(&a[1046]));
-    let wd5_t1 = L::load(cpu, load(&a[565]));
-    let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t11, -wd5_t1);
-    store(&a[1112], f5_6_2.store());
-    let e5_2 = L::load(cpu, load(&a[1042]));
-    let e5_1 = L::load(cpu, load(&a[1041]));
-    let e5_0 = L::load(cpu, load(&a[1040]));
-    let p5_6 = L::load(cpu, load(&a[167]));
-    let adot5_6 = -(p5_6 * (e5_2.madd(f5_6_2, e5_1.madd(f5_6_1, e5_0 * f5_6_0))));
-    store(&a[358], adot5_6.store());
-    let n1759 = f5_4_t4 - f5_5_t1;
-    store(&a[1113], n1759.store());
-    let f5_8_4 = f5_6_t1 + (L::c(cpu, -2.0).madd(f5_4_t2, -f5_5_t1));
-    store(&a[1114], f5_8_4.store());
-    let f5_9_5 = f5_4_t4 - f5_4_t5;
-    store(&a[1115], f5_9_5.store());
-    let wd6_2 = qddr6 + wd5_2;
-    let w6_t3 = L::load(cpu, load(&a[1055]));
-    let v6_t1 = L::load(cpu, load(&a[1075]));
-    let e6_1 = w6_t3 - v6_t1;
-    store(&a[1116], e6_1.store());
-    let f6_1_t1 = L::load(cpu, load(&a[1078]));
-    let f6_1_t12 = w6_t3 * f6_1_t1;
-    let w6_0 = L::load(cpu, load(&a[931]));
-    let f6_1_t2 = L::load(cpu, load(&a[1079]));
-    let f6_1_t13 = w6_0 * f6_1_t2;
-    let f6_1_2 = f6_1_t12 - f6_1_t13;
-    store(&a[1117], f6_1_2.store());
-    let f6_2_2 = f6_1_t13 - f6_1_t12;
-    store(&a[1118], f6_2_2.store());
-    let f6_3_2 = wd6_2 + (f6_1_t12 + f6_1_t13);
-    store(&a[1119], f6_3_2.store());
-    let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t13, wd6_2);
-    store(&a[1120], f6_5_0.store());
-    let f6_1_t6 = L::load(cpu, load(&a[935]));
-    let f6_6_t1 = f6_1_t2 * f6_1_t6;
-    let f6_6_t2 = L::c(cpu, 2.0) * f6_1_t12;
-    let f6_6_1 = wd6_2 + (f6_6_t1 + (f6_1_t13 + f6_6_t2));
-    store(&a[1121], f6_6_1.store());
-    let f6_7_4 = wd6_2 + (f6_1_t13 - f6_6_t1);
-    store(&a[1122], f6_7_4.store());
-    let f6_8_t5 = wd6_2 + f6_6_t2;
-    store(&a[1123], f6_8_t5.store());
-    let a6_2 = L::load(cpu, load(&a[273]));
-    let a6_1 = L::load(cpu, load(&a[272]));
-    let a6_3 = L::load(cpu, load(&a[274]));
-    let n2432 = a6_3.madd(f6_3_2, a6_2.madd(f6_2_2, a6_1 * f6_1_2));
-    store(&a[1124], n2432.store());
-    let a6_7 = L::load(cpu, load(&a[278]));
-    let n2454 = a6_7 * f6_7_4;
-    store(&a[1125], n2454.store());
-    let f5_1_2 = L::load(cpu, load(&a[1051]));
-    let a5_1 = L::load(cpu, load(&a[256]));
-    let a5_2 = L::load(cpu, load(&a[257]));
-    let n2518 = a5_2.madd(f5_2_2, a5_1 * f5_1_2);
-    store(&a[1126], n2518.store());
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let n2564 = a5_8.madd(f5_8_4, a5_7 * f5_5_0);
-    store(&a[1127], n2564.store());
+    let n1922 = L::load(cpu, load(&a[964]));
+    let X6_01 = L::load(cpu, load(&a[736]));
+    let v5_t1 = L::load(cpu, load(&a[634]));
+    let v6_0 = (-v5_t1).madd(X6_01, n1922);
+    store(&a[1008], v6_0.store());
+    let n1926 = L::load(cpu, load(&a[965]));
+    let X6_00 = L::load(cpu, load(&a[737]));
+    let v6_t1 = v5_t1.madd(X6_00, n1926);
+    store(&a[1009], v6_t1.store());
+    let v6_1 = -v6_t1;
+    let w6_t1 = L::load(cpu, load(&a[966]));
+    let w6_t2 = L::load(cpu, load(&a[763]));
+    let w6_0 = w6_t1 - w6_t2;
+    store(&a[1010], w6_0.store());
+    let n1944 = L::load(cpu, load(&a[967]));
+    let w5_t1 = L::load(cpu, load(&a[761]));
+    let w6_t3 = w5_t1.madd(X6_00, n1944);
+    store(&a[1011], w6_t3.store());
+    let wd5_t1 = L::load(cpu, load(&a[646]));
+    let v5_0 = L::load(cpu, load(&a[960]));
+    let qdr6 = L::load(cpu, load(&a[720]));
+    let wd6_t2 = qdr6.madd(v5_0, wd5_t1);
+    store(&a[1012], wd6_t2.store());
+    let w6_2 = L::load(cpu, load(&a[729]));
+    let v6_2 = L::load(cpu, load(&a[963]));
+    let ebar6_2 = w6_2 - v6_2;
+    store(&a[1013], ebar6_2.store());
+    let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
+    store(&a[1014], f6_1_t1.store());
+    let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
+    store(&a[1015], f6_1_t2.store());
+    let f6_1_t6 = w6_t2 - w6_t1;
+    store(&a[1016], f6_1_t6.store());
+    let f6_1_t8 = w6_2 * f6_1_t2;
+    store(&a[1017], f6_1_t8.store());
+    let f6_1_t10 = w6_2 * f6_1_t1;
+    store(&a[1018], f6_1_t10.store());
+    let f6_1_t3 = L::load(cpu, load(&a[968]));
+    let n2096 = w6_2 * f6_1_t3;
+    store(&a[1019], n2096.store());
 }
-/// Task 38 `f_5^1,7,6^1,3..5,8..9+…`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 38 `wd_6+f_6^1..9+…`: 57 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2262,76 +2078,101 @@ fn task_38_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_38_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X5_00 = L::load(cpu, load(&a[625]));
-    let v3_5 = L::load(cpu, load(&a[534]));
-    let X5_01 = L::load(cpu, load(&a[624]));
-    let v4_3 = L::load(cpu, load(&a[752]));
-    let v5_5 = (-v4_3).madd(X5_01, v3_5 * X5_00);
-    let v5_4 = L::load(cpu, load(&a[1073]));
-    let w5_4 = L::load(cpu, load(&a[929]));
-    let e5_4 = v5_4 - w5_4;
-    store(&a[1136], e5_4.store());
-    let w5_5 = L::load(cpu, load(&a[1089]));
-    let e5_5 = v5_5 - w5_5;
-    store(&a[1137], e5_5.store());
-    let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
-    store(&a[1138], f5_1_t5.store());
-    let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
-    store(&a[1139], f5_1_t6.store());
-    let w5_t1 = L::load(cpu, load(&a[694]));
-    let n1611 = w5_t1 * f5_1_t6;
-    store(&a[1140], n1611.store());
-    let f5_1_t1 = L::load(cpu, load(&a[1043]));
-    let f5_1_t18 = w5_5 * f5_1_t1;
-    store(&a[1141], f5_1_t18.store());
-    let w4_5 = L::load(cpu, load(&a[928]));
-    let n1623 = w4_5 * f5_1_t1;
-    store(&a[1142], n1623.store());
-    let w5_0 = L::load(cpu, load(&a[756]));
-    let n1628 = w5_0 * f5_1_t5;
-    store(&a[1143], n1628.store());
-    let w5_2 = L::load(cpu, load(&a[706]));
-    let f5_1_t7 = L::load(cpu, load(&a[707]));
-    let f5_8_1 = f5_1_t6.madd(f5_1_t7, w5_2 * f5_1_t6);
-    store(&a[1144], f5_8_1.store());
-    let f5_7_t4 = L::c(cpu, 2.0) * (w5_0 * f5_1_t6);
-    store(&a[1145], f5_7_t4.store());
-    let f6_1_t3 = L::load(cpu, load(&a[758]));
-    let f6_1_t6 = L::load(cpu, load(&a[935]));
+    let qdd_d6 = L::load(cpu, load(&a[84]));
+    let qd_d6 = L::load(cpu, load(&a[83]));
+    let qd6 = L::load(cpu, load(&a[81]));
+    let lambda6 = L::load(cpu, load(&a[176]));
+    let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
+    let wd5_2 = L::load(cpu, load(&a[771]));
+    let wd6_2 = qddr6 + wd5_2;
+    store(&a[1024], wd6_2.store());
+    let X6_00 = L::load(cpu, load(&a[737]));
+    let wd6_t1 = L::load(cpu, load(&a[773]));
+    let wd6_t5 = X6_00 * wd6_t1;
+    let X6_01 = L::load(cpu, load(&a[736]));
+    let wd6_t2 = L::load(cpu, load(&a[1012]));
+    let wd6_t6 = X6_01 * wd6_t2;
+    let wd6_0 = wd6_t5 - wd6_t6;
+    let wd6_t7 = X6_00.madd(wd6_t2, X6_01 * wd6_t1);
+    store(&a[1025], wd6_t7.store());
+    let w6_0 = L::load(cpu, load(&a[1010]));
+    let v6_0 = L::load(cpu, load(&a[1008]));
+    let ebar6_0 = w6_0 - v6_0;
+    store(&a[1026], ebar6_0.store());
+    let v6_t1 = L::load(cpu, load(&a[1009]));
+    let w6_t3 = L::load(cpu, load(&a[1011]));
+    let ebar6_1 = v6_t1 - w6_t3;
+    store(&a[1027], ebar6_1.store());
+    let f6_1_t3 = L::load(cpu, load(&a[968]));
+    let f6_1_t9 = w6_t3 * f6_1_t3;
+    let f6_1_t6 = L::load(cpu, load(&a[1016]));
     let f6_1_t11 = f6_1_t3 * f6_1_t6;
-    store(&a[1146], f6_1_t11.store());
-    let f6_1_t10 = L::load(cpu, load(&a[1082]));
-    let n2057 = f6_1_t10 + f6_1_t11;
-    store(&a[1147], n2057.store());
-    let f6_1_t16 = f5_1_t6 * f6_1_t6;
-    store(&a[1148], f6_1_t16.store());
-    let w6_0 = L::load(cpu, load(&a[931]));
+    let f6_1_t10 = L::load(cpu, load(&a[1018]));
+    let n2018 = f6_1_t10 + f6_1_t11;
+    store(&a[1028], n2018.store());
+    let f6_1_t1 = L::load(cpu, load(&a[1014]));
+    let f6_1_t12 = w6_t3 * f6_1_t1;
+    let f6_1_t2 = L::load(cpu, load(&a[1015]));
+    let f6_1_t13 = w6_0 * f6_1_t2;
+    store(&a[1029], f6_1_t13.store());
     let f6_1_t18 = w6_0 * f6_1_t3;
-    store(&a[1149], f6_1_t18.store());
     let f6_1_1 = f6_1_t10 + f6_1_t18;
-    store(&a[1150], f6_1_1.store());
+    store(&a[1030], f6_1_1.store());
+    let f6_1_2 = f6_1_t12 - f6_1_t13;
+    store(&a[1031], f6_1_2.store());
+    let f6_1_t8 = L::load(cpu, load(&a[1017]));
+    let f6_1_0 = wd6_0 - (f6_1_t8 + f6_1_t9);
+    store(&a[1032], f6_1_0.store());
+    let n2051 = ebar6_0 * f6_1_0;
+    store(&a[1033], n2051.store());
+    let f6_2_0 = f6_1_t9 - f6_1_t8;
+    store(&a[1034], f6_2_0.store());
+    let f6_2_2 = f6_1_t13 - f6_1_t12;
+    store(&a[1035], f6_2_2.store());
+    let f6_3_0 = f6_1_t8 - f6_1_t9;
+    store(&a[1036], f6_3_0.store());
     let f6_3_1 = f6_1_t11 - f6_1_t10;
-    store(&a[1151], f6_3_1.store());
-    let f6_1_t1 = L::load(cpu, load(&a[1078]));
-    let f6_4_t2 = w6_0 * f6_1_t1;
-    store(&a[1152], f6_4_t2.store());
-    let f6_5_t1 = f6_1_t1 * f6_1_t6;
-    store(&a[1153], f6_5_t1.store());
-    let f6_5_t2 = L::load(cpu, load(&a[1057]));
-    let f6_5_1 = f6_5_t1 + (f6_5_t2 - f6_4_t2);
-    store(&a[1154], f6_5_1.store());
-    let f6_8_4 = f6_5_t1 - (f6_4_t2 + f6_5_t2);
-    store(&a[1155], f6_8_4.store());
-    let w6_t3 = L::load(cpu, load(&a[1055]));
-    let f6_8_t4 = L::c(cpu, 2.0) * (f5_1_t6 * w6_t3);
-    store(&a[1156], f6_8_t4.store());
-    let f6_9_t1 = L::c(cpu, 2.0) * f6_1_t16;
-    store(&a[1157], f6_9_t1.store());
+    store(&a[1037], f6_3_1.store());
+    let f6_3_2 = wd6_2 + (f6_1_t12 + f6_1_t13);
+    store(&a[1038], f6_3_2.store());
+    let n2071 = ebar6_0 * f6_3_0;
+    store(&a[1039], n2071.store());
+    let f6_4_0 = f6_1_t11 - f6_1_t18 - wd6_t7;
+    store(&a[1040], f6_4_0.store());
+    let f6_4_1 = (-L::c(cpu, 2.0)).madd(f6_1_t9, wd6_0);
+    store(&a[1041], f6_4_1.store());
+    let n2090 = ebar6_0 * f6_4_0;
+    store(&a[1042], n2090.store());
+    let f6_5_t3 = L::c(cpu, 2.0) * f6_1_t8;
+    let f6_5_2 = wd6_0 - f6_5_t3;
+    store(&a[1043], f6_5_2.store());
+    let f6_6_t1 = f6_1_t2 * f6_1_t6;
+    let f6_6_t2 = L::c(cpu, 2.0) * f6_1_t12;
+    let f6_6_t3 = L::c(cpu, 2.0) * f6_1_t10;
+    let f6_6_1 = wd6_2 + (f6_6_t1 + (f6_1_t13 + f6_6_t2));
+    store(&a[1044], f6_6_1.store());
+    let f6_6_2 = f6_1_t18 + (f6_1_t11 + f6_6_t3) - wd6_t7;
+    store(&a[1045], f6_6_2.store());
+    let f6_7_4 = wd6_2 + (f6_1_t13 - f6_6_t1);
+    store(&a[1046], f6_7_4.store());
+    let f6_7_5 = wd6_t7 + (f6_1_t18 - f6_1_t11);
+    store(&a[1047], f6_7_5.store());
+    let f6_8_t5 = wd6_2 + f6_6_t2;
+    store(&a[1048], f6_8_t5.store());
+    let f6_9_3 = f6_6_t3 - wd6_t7;
+    store(&a[1049], f6_9_3.store());
+    let f6_9_4 = f6_5_t3 + (wd6_t6 - wd6_t5);
+    store(&a[1050], f6_9_4.store());
     let a6_1 = L::load(cpu, load(&a[272]));
-    let n2419 = a6_1 * f6_1_1;
-    store(&a[1158], n2419.store());
+    let n2370 = a6_1 * f6_1_1;
+    store(&a[1051], n2370.store());
+    let a6_7 = L::load(cpu, load(&a[278]));
+    let n2405 = a6_7 * f6_7_4;
+    store(&a[1052], n2405.store());
+    let n2406 = a6_7 * f6_7_5;
+    store(&a[1053], n2406.store());
 }
-/// Task 39 `f_5^1..5,7..10+F_5+…`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 39 `f_4^1,10,5^1,6^1,7..8+ebar_5..6+F_4+…`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2346,58 +2187,55 @@ fn task_39_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_39_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v5_3 = L::load(cpu, load(&a[1072]));
-    let w5_3 = L::load(cpu, load(&a[1088]));
-    let e5_3 = v5_3 - w5_3;
-    store(&a[1168], e5_3.store());
-    let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
-    store(&a[1169], f5_1_t4.store());
-    let f5_1_t2 = L::load(cpu, load(&a[1044]));
-    let f5_1_t7 = L::load(cpu, load(&a[707]));
-    let f5_1_t9 = f5_1_t2 * f5_1_t7;
-    let w5_t1 = L::load(cpu, load(&a[694]));
-    let f5_1_t3 = L::load(cpu, load(&a[1045]));
-    let f5_1_t10 = w5_t1 * f5_1_t3;
-    let f5_1_t8 = L::load(cpu, load(&a[1092]));
-    let f5_1_t15 = f5_1_t2 * f5_1_t8;
-    store(&a[1170], f5_1_t15.store());
-    let w5_4 = L::load(cpu, load(&a[929]));
-    let f5_1_t16 = w5_4.madd(f5_1_t3, f5_1_t15);
-    store(&a[1171], f5_1_t16.store());
-    let w5_2 = L::load(cpu, load(&a[706]));
-    let f5_1_t19 = w5_2 * f5_1_t4;
-    store(&a[1172], f5_1_t19.store());
-    let n1626 = w5_t1 * f5_1_t4;
-    store(&a[1173], n1626.store());
-    let wd5_0 = L::load(cpu, load(&a[1090]));
-    let f5_1_0 = wd5_0 + (f5_1_t9 - f5_1_t10);
-    store(&a[1174], f5_1_0.store());
-    let f5_2_0 = f5_1_t9 + f5_1_t10;
-    store(&a[1175], f5_2_0.store());
-    let f5_3_t1 = w5_2 * f5_1_t2;
-    let f5_3_0 = f5_3_t1 - f5_1_t10;
-    store(&a[1176], f5_3_0.store());
-    let f5_4_t7 = L::c(cpu, 2.0) * f5_1_t10;
-    let f5_4_1 = wd5_0 + (f5_3_t1 + (f5_1_t9 - f5_4_t7));
-    store(&a[1177], f5_4_1.store());
-    let f5_5_2 = wd5_0 + (f5_1_t9 - f5_3_t1);
-    store(&a[1178], f5_5_2.store());
-    let f5_7_t3 = L::c(cpu, 2.0) * f5_1_t19;
-    store(&a[1179], f5_7_t3.store());
-    let f5_8_5 = wd5_0 - f5_4_t7;
-    store(&a[1180], f5_8_5.store());
-    let f5_9_4 = f5_3_t1 - f5_1_t9 - wd5_0;
-    store(&a[1181], f5_9_4.store());
-    let w4_5 = L::load(cpu, load(&a[928]));
-    let f5_10_2 = w4_5.madd(f5_1_t4, w5_4 * f5_1_t4);
-    store(&a[1182], f5_10_2.store());
-    let a5_2 = L::load(cpu, load(&a[257]));
-    let a5_1 = L::load(cpu, load(&a[256]));
-    let a5_3 = L::load(cpu, load(&a[258]));
-    let n2523 = a5_3.madd(f5_3_0, a5_2.madd(f5_2_0, a5_1 * f5_1_0));
-    store(&a[1183], n2523.store());
+    let wd4_0 = L::load(cpu, load(&a[642]));
+    let n1144 = L::load(cpu, load(&a[758]));
+    let f4_1_0 = wd4_0 + n1144;
+    store(&a[1056], f4_1_0.store());
+    let w4_5 = L::load(cpu, load(&a[802]));
+    let f3_1_t6 = L::load(cpu, load(&a[786]));
+    let w5_4 = L::load(cpu, load(&a[803]));
+    let f4_10_0 = f3_1_t6.madd(w5_4, f3_1_t6 * w4_5);
+    store(&a[1057], f4_10_0.store());
+    let w5_3 = L::load(cpu, load(&a[806]));
+    let v5_3 = L::load(cpu, load(&a[794]));
+    let ebar5_3 = w5_3 - v5_3;
+    store(&a[1058], ebar5_3.store());
+    let v5_4 = L::load(cpu, load(&a[795]));
+    let ebar5_4 = w5_4 - v5_4;
+    store(&a[1059], ebar5_4.store());
+    let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
+    store(&a[1060], f5_1_t5.store());
+    let w5_0 = L::load(cpu, load(&a[962]));
+    let n1599 = w5_0 * f5_1_t5;
+    store(&a[1061], n1599.store());
+    let n1937 = L::load(cpu, load(&a[799]));
+    let X6_01 = L::load(cpu, load(&a[736]));
+    let v6_4 = (-v5_3).madd(X6_01, n1937);
+    let w6_4 = L::load(cpu, load(&a[809]));
+    let ebar6_4 = w6_4 - v6_4;
+    store(&a[1062], ebar6_4.store());
+    let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
+    store(&a[1063], f6_1_t5.store());
+    let w6_0 = L::load(cpu, load(&a[1010]));
+    let f6_1_t17 = w6_0 * f6_1_t5;
+    store(&a[1064], f6_1_t17.store());
+    let f6_1_t1 = L::load(cpu, load(&a[1014]));
+    let f6_7_t1 = w6_4 * f6_1_t1;
+    store(&a[1065], f6_7_t1.store());
+    let f5_1_t8 = L::load(cpu, load(&a[808]));
+    let f6_7_t2 = f5_1_t8 * f6_1_t1;
+    store(&a[1066], f6_7_t2.store());
+    let w6_2 = L::load(cpu, load(&a[729]));
+    let f6_8_t3 = L::c(cpu, 2.0) * (w6_2 * f6_1_t5);
+    store(&a[1067], f6_8_t3.store());
+    let f4_3_0 = L::load(cpu, load(&a[759]));
+    let a4_2 = L::load(cpu, load(&a[241]));
+    let a4_1 = L::load(cpu, load(&a[240]));
+    let a4_3 = L::load(cpu, load(&a[242]));
+    let n2576 = a4_3.madd(f4_3_0, (-a4_2).madd(f4_3_0, a4_1 * f4_1_0));
+    store(&a[1068], n2576.store());
 }
-/// Task 40 `f_5^1..2,4,7..10+F_5+…`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 40 `f_5^1,4,7,9,6^1,8..9+…`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2412,61 +2250,52 @@ fn task_40_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_40_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_1_t11 = L::load(cpu, load(&a[1046]));
-    let f5_1_t12 = L::load(cpu, load(&a[1047]));
+    let w5_5 = L::load(cpu, load(&a[807]));
+    let v5_5 = L::load(cpu, load(&a[796]));
+    let ebar5_5 = w5_5 - v5_5;
+    store(&a[1072], ebar5_5.store());
+    let f5_1_t11 = L::load(cpu, load(&a[980]));
+    let f5_1_t12 = L::load(cpu, load(&a[981]));
+    let n1573 = f5_1_t11 - f5_1_t12;
+    store(&a[1073], n1573.store());
+    let f5_1_t1 = L::load(cpu, load(&a[977]));
+    let f5_1_t18 = w5_5 * f5_1_t1;
+    store(&a[1074], f5_1_t18.store());
+    let w4_5 = L::load(cpu, load(&a[802]));
+    let n1594 = w4_5 * f5_1_t1;
+    store(&a[1075], n1594.store());
     let f5_1_1 = f5_1_t11 + f5_1_t12;
-    store(&a[1184], f5_1_1.store());
-    let wd5_t1 = L::load(cpu, load(&a[565]));
-    let f5_2_1 = f5_1_t11 - f5_1_t12 - wd5_t1;
-    store(&a[1185], f5_2_1.store());
-    let f5_1_t1 = L::load(cpu, load(&a[1043]));
-    let f5_1_t7 = L::load(cpu, load(&a[707]));
+    store(&a[1076], f5_1_1.store());
+    let ebar5_1 = L::load(cpu, load(&a[762]));
+    let adot5_1_t1 = ebar5_1 * f5_1_1;
+    store(&a[1077], adot5_1_t1.store());
+    let f5_1_t7 = L::load(cpu, load(&a[724]));
     let f5_4_t3 = f5_1_t1 * f5_1_t7;
-    store(&a[1186], f5_4_t3.store());
     let f5_4_t6 = L::c(cpu, 2.0) * f5_1_t12;
-    store(&a[1187], f5_4_t6.store());
-    let n1673 = f5_1_t11 - f5_4_t6;
-    store(&a[1188], n1673.store());
-    let f5_1_t8 = L::load(cpu, load(&a[1092]));
-    let f5_7_t1 = f5_1_t1 * f5_1_t8;
-    let w5_4 = L::load(cpu, load(&a[929]));
-    let n1628 = L::load(cpu, load(&a[1143]));
-    let n1626 = L::load(cpu, load(&a[1173]));
-    let n1623 = L::load(cpu, load(&a[1142]));
-    let f5_7_t2 = w5_4
-        .madd(f5_1_t1, L::c(cpu, 2.0).madd(n1628, L::c(cpu, 2.0).madd(n1626, n1623)));
-    let f5_7_t4 = L::load(cpu, load(&a[1145]));
-    let f5_7_t3 = L::load(cpu, load(&a[1179]));
-    let f5_1_t18 = L::load(cpu, load(&a[1141]));
-    let n1776 = f5_7_t1 + (f5_1_t18 + f5_7_t3 - f5_7_t4);
-    store(&a[1189], n1776.store());
-    let f5_7_t5 = L::load(cpu, load(&a[794]));
-    let f5_7_1 = f5_7_t5 - f5_7_t2;
-    store(&a[1190], f5_7_1.store());
-    let e5_1 = L::load(cpu, load(&a[1041]));
-    let f5_8_1 = L::load(cpu, load(&a[1144]));
-    let e5_0 = L::load(cpu, load(&a[1040]));
-    let n1784 = (-e5_0).madd(f5_8_1, e5_1 * f5_7_1);
-    store(&a[1191], n1784.store());
-    let wd5_5 = L::load(cpu, load(&a[793]));
-    let f5_8_0 = wd5_5 + f5_7_t2;
-    store(&a[1192], f5_8_0.store());
-    let wd4_5 = L::load(cpu, load(&a[790]));
-    let f5_1_t19 = L::load(cpu, load(&a[1172]));
-    let f5_1_t4 = L::load(cpu, load(&a[1169]));
-    let f5_9_0 = wd4_5
-        + (f5_1_t4.madd(f5_1_t7, f5_7_t4 - (f5_1_t18 + f5_1_t19) - f5_7_t1));
-    store(&a[1193], f5_9_0.store());
-    let wd5_4 = L::load(cpu, load(&a[791]));
-    let f5_10_4 = wd5_4 + (f5_7_t3 - f5_7_t4);
-    store(&a[1194], f5_10_4.store());
-    let a5_2 = L::load(cpu, load(&a[257]));
-    let a5_1 = L::load(cpu, load(&a[256]));
-    let a5_3 = L::load(cpu, load(&a[258]));
-    let n2524 = (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1));
-    store(&a[1195], n2524.store());
+    let wd5_t1 = L::load(cpu, load(&a[646]));
+    let f5_4_0 = f5_4_t3 + (f5_1_t11 - f5_4_t6) - wd5_t1;
+    store(&a[1078], f5_4_0.store());
+    let ebar5_0 = L::load(cpu, load(&a[976]));
+    let n1648 = ebar5_0 * f5_4_0;
+    store(&a[1079], n1648.store());
+    let f5_1_t6 = L::load(cpu, load(&a[798]));
+    let w5_0 = L::load(cpu, load(&a[962]));
+    let f5_7_t4 = L::c(cpu, 2.0) * (w5_0 * f5_1_t6);
+    store(&a[1080], f5_7_t4.store());
+    let f5_7_5 = wd5_t1 + f5_4_t6;
+    store(&a[1081], f5_7_5.store());
+    let f5_9_3 = f5_1_t11 - f5_4_t3 - wd5_t1;
+    store(&a[1082], f5_9_3.store());
+    let f6_1_t6 = L::load(cpu, load(&a[1016]));
+    let f6_1_t16 = f5_1_t6 * f6_1_t6;
+    store(&a[1083], f6_1_t16.store());
+    let w6_t3 = L::load(cpu, load(&a[1011]));
+    let f6_8_t4 = L::c(cpu, 2.0) * (f5_1_t6 * w6_t3);
+    store(&a[1084], f6_8_t4.store());
+    let f6_9_t1 = L::c(cpu, 2.0) * f6_1_t16;
+    store(&a[1085], f6_9_t1.store());
 }
-/// Task 41 `f_6^1,4,7..10+…`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 41 `f_5^1,3..5,8..9,6^1,4..5,7..8+F_5`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2481,65 +2310,53 @@ fn task_41_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_41_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X6_00 = L::load(cpu, load(&a[913]));
-    let v5_4 = L::load(cpu, load(&a[1073]));
-    let X6_01 = L::load(cpu, load(&a[912]));
-    let v5_3 = L::load(cpu, load(&a[1072]));
-    let v6_4 = (-v5_3).madd(X6_01, v5_4 * X6_00);
-    store(&a[1200], v6_4.store());
-    let w6_t5 = L::load(cpu, load(&a[932]));
-    let w6_t4 = L::load(cpu, load(&a[1094]));
-    let w6_4 = w6_t5 - w6_t4;
-    store(&a[1201], w6_4.store());
-    let wd6_t1 = L::load(cpu, load(&a[1095]));
-    let wd6_t5 = X6_00 * wd6_t1;
-    let wd6_t6 = L::load(cpu, load(&a[934]));
-    let wd6_0 = wd6_t5 - wd6_t6;
-    store(&a[1202], wd6_0.store());
-    let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
-    store(&a[1203], f6_1_t5.store());
-    let f6_1_t7 = w6_t4 - w6_t5;
-    let f5_1_t8 = L::load(cpu, load(&a[1092]));
-    let f6_1_t2 = L::load(cpu, load(&a[1079]));
+    let wd5_0 = L::load(cpu, load(&a[770]));
+    let f5_1_t10 = L::load(cpu, load(&a[979]));
+    let f5_1_t9 = L::load(cpu, load(&a[725]));
+    let f5_1_0 = wd5_0 + (f5_1_t9 - f5_1_t10);
+    store(&a[1088], f5_1_0.store());
+    let f5_3_t1 = L::load(cpu, load(&a[726]));
+    let f5_3_0 = f5_3_t1 - f5_1_t10;
+    store(&a[1089], f5_3_0.store());
+    let f5_4_t7 = L::c(cpu, 2.0) * f5_1_t10;
+    let f5_4_1 = wd5_0 + (f5_3_t1 + (f5_1_t9 - f5_4_t7));
+    store(&a[1090], f5_4_1.store());
+    let n1663 = L::load(cpu, load(&a[727]));
+    let f5_5_2 = wd5_0 + n1663;
+    store(&a[1091], f5_5_2.store());
+    let f5_8_5 = wd5_0 - f5_4_t7;
+    store(&a[1092], f5_8_5.store());
+    let n1856 = L::load(cpu, load(&a[728]));
+    let f5_9_4 = n1856 - wd5_0;
+    store(&a[1093], f5_9_4.store());
+    let f5_1_t8 = L::load(cpu, load(&a[808]));
+    let f6_1_t2 = L::load(cpu, load(&a[1015]));
     let f6_1_t14 = f5_1_t8 * f6_1_t2;
-    store(&a[1204], f6_1_t14.store());
-    let f6_1_t3 = L::load(cpu, load(&a[758]));
+    store(&a[1094], f6_1_t14.store());
+    let f6_1_t3 = L::load(cpu, load(&a[968]));
+    let w6_4 = L::load(cpu, load(&a[809]));
     let f6_1_t15 = w6_4.madd(f6_1_t3, f6_1_t14);
-    let w6_t3 = L::load(cpu, load(&a[1055]));
+    store(&a[1095], f6_1_t15.store());
+    let w6_t3 = L::load(cpu, load(&a[1011]));
     let f6_4_t1 = w6_t3 * f6_1_t2;
-    store(&a[1205], f6_4_t1.store());
+    store(&a[1096], f6_4_t1.store());
     let f6_4_t3 = L::c(cpu, 2.0) * f6_4_t1;
-    store(&a[1206], f6_4_t3.store());
-    let f6_5_t2 = L::load(cpu, load(&a[1057]));
+    store(&a[1097], f6_4_t3.store());
+    let n2096 = L::load(cpu, load(&a[1019]));
+    let f6_5_t2 = L::c(cpu, 2.0) * n2096;
+    store(&a[1098], f6_5_t2.store());
     let f6_7_3 = f6_4_t3 - f6_5_t2;
-    store(&a[1207], f6_7_3.store());
-    let f6_1_t1 = L::load(cpu, load(&a[1078]));
-    let f6_1_t4 = L::load(cpu, load(&a[1080]));
-    let f6_7_t3 = L::c(cpu, 2.0).madd(w6_t3 * f6_1_t4, f6_1_t1 * f6_1_t7);
-    store(&a[1208], f6_7_t3.store());
+    store(&a[1099], f6_7_3.store());
+    let f6_1_t7 = L::load(cpu, load(&a[810]));
     let f6_8_t2 = f6_1_t3 * f6_1_t7;
-    store(&a[1209], f6_8_t2.store());
-    let w6_0 = L::load(cpu, load(&a[931]));
-    let f6_1_t6 = L::load(cpu, load(&a[935]));
-    let f6_9_2 = f6_1_t4.madd(f6_1_t6, w6_0 * f6_1_t4);
-    store(&a[1210], f6_9_2.store());
-    let w6_2 = L::load(cpu, load(&a[708]));
-    let f6_8_t3 = L::c(cpu, 2.0) * (w6_2 * f6_1_t5);
-    store(&a[1211], f6_8_t3.store());
-    let n2288 = f6_8_t3 - f6_1_t15;
-    store(&a[1212], n2288.store());
-    let n2347 = f6_1_t15 - f6_8_t3;
-    store(&a[1213], n2347.store());
-    let f6_5_t3 = L::load(cpu, load(&a[1083]));
-    let f6_9_4 = f6_5_t3 + (wd6_t6 - wd6_t5);
-    store(&a[1214], f6_9_4.store());
-    let f6_10_2 = f6_1_t4.madd(f6_1_t7, w6_4 * f6_1_t4);
-    store(&a[1215], f6_10_2.store());
-    let a6_7 = L::load(cpu, load(&a[278]));
-    let n2453 = a6_7 * f6_7_3;
-    store(&a[1216], n2453.store());
+    store(&a[1100], f6_8_t2.store());
+    let a5_1 = L::load(cpu, load(&a[256]));
+    let f5_2_0 = L::load(cpu, load(&a[986]));
+    let a5_2 = L::load(cpu, load(&a[257]));
+    let n2467 = a5_2.madd(f5_2_0, a5_1 * f5_1_0);
+    store(&a[1101], n2467.store());
 }
-/// Task 42 `f_4^7,6^1,7..10+wd_6`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 42 `wd_4..6+f_4^5,7,9,6^8..10`: 37 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2554,61 +2371,63 @@ fn task_42_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_42_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f4_1_t1 = L::load(cpu, load(&a[772]));
-    let w5_4 = L::load(cpu, load(&a[929]));
-    let f4_7_t1 = f4_1_t1 * w5_4;
-    store(&a[1232], f4_7_t1.store());
-    let wd3_5 = L::load(cpu, load(&a[768]));
-    let f4_1_t5 = L::load(cpu, load(&a[946]));
-    let w4_0 = L::load(cpu, load(&a[674]));
-    let n1328 = L::load(cpu, load(&a[955]));
-    let f4_7_2 = wd3_5 + ((-w4_0).madd(f4_1_t5, f4_7_t1 + n1328));
-    store(&a[1233], f4_7_2.store());
-    let wd5_3 = L::load(cpu, load(&a[792]));
-    let v5_4 = L::load(cpu, load(&a[1073]));
-    let qdr6 = L::load(cpu, load(&a[704]));
+    let wd4_t6 = L::load(cpu, load(&a[641]));
+    let wd4_t5 = L::load(cpu, load(&a[640]));
+    let wd4_t3 = L::load(cpu, load(&a[553]));
+    let X4_01 = L::load(cpu, load(&a[498]));
+    let wd4_t9 = X4_01
+        .madd(wd4_t3, (-L::c(cpu, 0.4318)).madd(wd4_t6, L::c(cpu, 0.4318) * wd4_t5));
+    let X4_00 = L::load(cpu, load(&a[499]));
+    let wd4_t4 = L::load(cpu, load(&a[554]));
+    let wd4_t10 = X4_00 * wd4_t4;
+    let wd4_5 = wd4_t9 - wd4_t10;
+    store(&a[1104], wd4_5.store());
+    let f4_1_t7 = L::load(cpu, load(&a[756]));
+    let f4_5_t3 = L::c(cpu, 2.0) * f4_1_t7;
+    let wd4_0 = L::load(cpu, load(&a[642]));
+    let f4_5_2 = wd4_0 - f4_5_t3;
+    store(&a[1105], f4_5_2.store());
+    let wd5_4 = wd4_t10 - wd4_t9;
+    store(&a[1106], wd5_4.store());
+    let f4_9_4 = f4_5_t3 + (wd4_t6 - wd4_t5);
+    store(&a[1107], f4_9_4.store());
+    let n1537 = L::load(cpu, load(&a[820]));
+    let wd5_t5 = L::load(cpu, load(&a[819]));
+    let X5_01 = L::load(cpu, load(&a[704]));
+    let wd5_3 = X5_01.madd(wd5_t5, n1537);
+    store(&a[1108], wd5_3.store());
+    let v5_4 = L::load(cpu, load(&a[795]));
+    let qdr6 = L::load(cpu, load(&a[720]));
     let wd6_t3 = qdr6.madd(v5_4, wd5_3);
-    let wd5_4 = L::load(cpu, load(&a[791]));
-    let v5_3 = L::load(cpu, load(&a[1072]));
+    let v5_3 = L::load(cpu, load(&a[794]));
     let wd6_t4 = (-qdr6).madd(v5_3, wd5_4);
-    let X6_00 = L::load(cpu, load(&a[913]));
-    let X6_01 = L::load(cpu, load(&a[912]));
+    let X6_00 = L::load(cpu, load(&a[737]));
+    let X6_01 = L::load(cpu, load(&a[736]));
     let wd6_3 = X6_01.madd(wd6_t4, X6_00 * wd6_t3);
-    store(&a[1234], wd6_3.store());
+    store(&a[1109], wd6_3.store());
     let wd6_t8 = X6_01 * wd6_t3;
+    store(&a[1110], wd6_t8.store());
     let wd6_t9 = X6_00 * wd6_t4;
-    let wd6_4 = wd6_t9 - wd6_t8;
-    store(&a[1235], wd6_4.store());
-    let f5_1_t8 = L::load(cpu, load(&a[1092]));
-    let f6_1_t1 = L::load(cpu, load(&a[1078]));
-    let f6_7_t2 = f5_1_t8 * f6_1_t1;
-    store(&a[1236], f6_7_t2.store());
-    let w5_5 = L::load(cpu, load(&a[1089]));
-    let f6_7_t4 = L::load(cpu, load(&a[1084]));
-    let f6_7_t5 = w5_5.madd(f6_1_t1, f6_7_t4);
-    store(&a[1237], f6_7_t5.store());
-    let f6_1_t2 = L::load(cpu, load(&a[1079]));
+    store(&a[1111], wd6_t9.store());
+    let w5_5 = L::load(cpu, load(&a[807]));
+    let f6_1_t2 = L::load(cpu, load(&a[1015]));
     let f6_8_t1 = w5_5 * f6_1_t2;
-    store(&a[1238], f6_8_t1.store());
-    let n2288 = L::load(cpu, load(&a[1212]));
-    let f6_8_t4 = L::load(cpu, load(&a[1156]));
-    let n2290 = n2288 + f6_8_t4;
-    store(&a[1239], n2290.store());
-    let f6_9_t1 = L::load(cpu, load(&a[1157]));
-    let f6_9_0 = wd6_t8 - wd6_t9 - (f6_7_t2 + (f6_7_t5 + f6_9_t1));
-    store(&a[1240], f6_9_0.store());
-    let n2347 = L::load(cpu, load(&a[1213]));
-    let f6_8_t2 = L::load(cpu, load(&a[1209]));
-    let f6_9_1 = wd6_3 + (f6_8_t2 + (f6_8_t1 + (n2347 - f6_8_t4)));
-    store(&a[1241], f6_9_1.store());
-    let f6_8_t3 = L::load(cpu, load(&a[1211]));
-    let f6_1_t14 = L::load(cpu, load(&a[1204]));
-    let f6_10_3 = wd6_3 + (f6_8_t1 + (f6_1_t14 - f6_8_t3 - f6_8_t4));
-    store(&a[1242], f6_10_3.store());
-    let f6_10_4 = wd6_4 + (f6_7_t4 + f6_9_t1);
-    store(&a[1243], f6_10_4.store());
+    store(&a[1112], f6_8_t1.store());
+    let f6_8_t2 = L::load(cpu, load(&a[1100]));
+    let f6_8_t4 = L::load(cpu, load(&a[1084]));
+    let f6_1_t15 = L::load(cpu, load(&a[1095]));
+    let f6_8_t3 = L::load(cpu, load(&a[1067]));
+    let f6_8_2 = f6_8_t3 - f6_1_t15 + f6_8_t4 - f6_8_t1 - f6_8_t2 - wd6_3;
+    store(&a[1113], f6_8_2.store());
+    let n2304 = wd6_t8 - wd6_t9;
+    store(&a[1114], n2304.store());
+    let f6_9_1 = wd6_3 + (f6_8_t2 + (f6_8_t1 + (f6_1_t15 - f6_8_t3 - f6_8_t4)));
+    store(&a[1115], f6_9_1.store());
+    let f6_1_t14 = L::load(cpu, load(&a[1094]));
+    let n2354 = f6_1_t14 - f6_8_t3 - f6_8_t4;
+    store(&a[1116], n2354.store());
 }
-/// Task 43 `F_4+…`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 43 `f_4^1,3,5..9+adot_4^4..5,8+F_4+…`: 48 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2623,76 +2442,82 @@ fn task_43_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_43_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd4_2 = L::load(cpu, load(&a[562]));
-    let f4_1_t11 = L::load(cpu, load(&a[947]));
-    let f4_1_t12 = L::load(cpu, load(&a[992]));
+    let w4_2 = L::load(cpu, load(&a[754]));
+    let v4_2 = L::load(cpu, load(&a[629]));
+    let ebar4_2 = w4_2 - v4_2;
+    store(&a[1120], ebar4_2.store());
+    let w4_3 = L::load(cpu, load(&a[801]));
+    let v4_3 = L::load(cpu, load(&a[791]));
+    let ebar4_3 = w4_3 - v4_3;
+    store(&a[1121], ebar4_3.store());
+    let w4_1 = L::load(cpu, load(&a[522]));
+    let f4_1_t1 = L::load(cpu, load(&a[632]));
+    let f4_1_t11 = w4_1 * f4_1_t1;
+    let f4_1_t12 = L::load(cpu, load(&a[928]));
+    let f4_2_2 = f4_1_t11 + f4_1_t12;
+    store(&a[1122], f4_2_2.store());
+    let wd4_2 = L::load(cpu, load(&a[645]));
     let f4_3_2 = wd4_2 + (f4_1_t12 - f4_1_t11);
-    store(&a[1248], f4_3_2.store());
-    let n1279 = L::load(cpu, load(&a[994]));
-    let f4_6_1 = wd4_2 + n1279;
-    store(&a[1249], f4_6_1.store());
-    let n1499 = L::load(cpu, load(&a[973]));
-    let f4_9_1 = L::load(cpu, load(&a[1003]));
-    let e4_3 = L::load(cpu, load(&a[771]));
-    let n1501 = e4_3.madd(f4_9_1, n1499);
-    store(&a[1250], n1501.store());
-    let f4_9_2 = L::load(cpu, load(&a[998]));
-    let a4_8 = L::load(cpu, load(&a[247]));
-    let f4_7_1 = L::load(cpu, load(&a[995]));
+    store(&a[1123], f4_3_2.store());
+    let p4_4 = L::load(cpu, load(&a[149]));
+    let f4_4_2 = L::load(cpu, load(&a[944]));
+    let n1224 = L::load(cpu, load(&a[935]));
+    let adot4_4 = p4_4 * (ebar4_2.madd(f4_4_2, n1224));
+    store(&a[340], adot4_4.store());
+    let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_2);
+    store(&a[1124], f4_5_0.store());
+    let p4_5 = L::load(cpu, load(&a[150]));
+    let f4_5_2 = L::load(cpu, load(&a[1105]));
+    let f4_5_1 = L::load(cpu, load(&a[945]));
+    let ebar4_1 = L::load(cpu, load(&a[523]));
+    let ebar4_0 = L::load(cpu, load(&a[755]));
+    let adot4_5 = p4_5 * (ebar4_2.madd(f4_5_2, ebar4_1.madd(f4_5_1, ebar4_0 * f4_5_0)));
+    store(&a[341], adot4_5.store());
+    let f4_1_t2 = L::load(cpu, load(&a[524]));
+    let f4_1_t6 = L::load(cpu, load(&a[664]));
+    let f4_6_t1 = f4_1_t2 * f4_1_t6;
+    let f4_6_t2 = L::c(cpu, 2.0) * f4_1_t11;
+    let f4_6_1 = wd4_2 + (f4_6_t1 + (f4_1_t12 - f4_6_t2));
+    store(&a[1125], f4_6_1.store());
+    let f4_7_4 = wd4_2 + (f4_1_t12 - f4_6_t1);
+    store(&a[1126], f4_7_4.store());
+    let f4_1_t4 = L::load(cpu, load(&a[818]));
+    let w4_0 = L::load(cpu, load(&a[660]));
+    let f4_9_2 = f4_1_t4.madd(f4_1_t6, w4_0 * f4_1_t4);
+    store(&a[1127], f4_9_2.store());
+    let wd4_5 = L::load(cpu, load(&a[1104]));
+    let n1361 = L::load(cpu, load(&a[950]));
+    let f4_8_0 = wd4_5 + n1361;
+    store(&a[1128], f4_8_0.store());
+    let n1367 = L::load(cpu, load(&a[951]));
+    let wd4_3 = L::load(cpu, load(&a[817]));
+    let f4_8_2 = n1367 - wd4_3;
+    store(&a[1129], f4_8_2.store());
+    let f4_8_3 = f4_6_t2 - wd4_2;
+    let n1380 = ebar4_3
+        .madd(f4_8_3, ebar4_2.madd(f4_8_2, (-ebar4_1).madd(f4_9_2, ebar4_0 * f4_8_0)));
+    store(&a[1130], n1380.store());
+    let n1421 = L::load(cpu, load(&a[953]));
+    let f4_9_1 = wd4_3 + n1421;
+    store(&a[1131], f4_9_1.store());
+    let a4_2 = L::load(cpu, load(&a[241]));
+    let n2569 = a4_2 * f4_2_2;
+    store(&a[1132], n2569.store());
     let a4_7 = L::load(cpu, load(&a[246]));
-    let a4_6 = L::load(cpu, load(&a[245]));
-    let f4_5_1 = L::load(cpu, load(&a[950]));
-    let a4_5 = L::load(cpu, load(&a[244]));
-    let n2632 = L::load(cpu, load(&a[975]));
+    let n2600 = a4_7 * f4_7_4;
+    store(&a[1133], n2600.store());
+    let f4_9_3 = L::load(cpu, load(&a[938]));
     let a4_9 = L::load(cpu, load(&a[248]));
-    let n2674 = a4_9
-        .madd(
-            f4_9_1,
-            (-a4_8)
-                .madd(
-                    f4_9_2,
-                    a4_7.madd(f4_7_1, a4_6.madd(f4_6_1, a4_5.madd(f4_5_1, n2632))),
-                ),
-        );
-    store(&a[1251], n2674.store());
-    let f4_8_2 = L::load(cpu, load(&a[1000]));
-    let f4_7_2 = L::load(cpu, load(&a[1233]));
-    let f4_6_2 = L::load(cpu, load(&a[968]));
-    let f4_5_2 = L::load(cpu, load(&a[967]));
-    let f4_4_2 = L::load(cpu, load(&a[949]));
-    let a4_4 = L::load(cpu, load(&a[243]));
-    let a4_3 = L::load(cpu, load(&a[242]));
-    let f4_2_2 = L::load(cpu, load(&a[993]));
-    let a4_1 = L::load(cpu, load(&a[240]));
-    let n2618 = L::load(cpu, load(&a[1004]));
-    let n2675 = a4_9
-        .madd(
-            f4_9_2,
-            a4_8
-                .madd(
-                    f4_8_2,
-                    a4_7
-                        .madd(
-                            f4_7_2,
-                            a4_6
-                                .madd(
-                                    f4_6_2,
-                                    a4_5
-                                        .madd(
-                                            f4_5_2,
-                                            a4_4
-                                                .madd(
-                                                    f4_4_2,
-                                                    a4_3.madd(f4_3_2, (-a4_1).madd(f4_2_2, n2618)),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1252], n2675.store());
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let n2599 = L::load(cpu, load(&a[954]));
+    let a4_10 = L::load(cpu, load(&a[249]));
+    let n2635 = a4_10.madd(f4_9_1, a4_9.madd(f4_9_3, a4_8.madd(f4_8_3, n2599)));
+    store(&a[1134], n2635.store());
+    let n2629 = L::load(cpu, load(&a[955]));
+    let n2637 = a4_10.madd(f4_8_0, n2629);
+    store(&a[1135], n2637.store());
 }
-/// Task 44 `f_4^5,9+F_4`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 44 `v_6+w_6+f_6^1,7..8,10+…`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2707,40 +2532,37 @@ fn task_44_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_44_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd4_2 = L::load(cpu, load(&a[562]));
-    let f4_1_t12 = L::load(cpu, load(&a[992]));
-    let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_2);
-    store(&a[1264], f4_5_0.store());
-    let wd3_5 = L::load(cpu, load(&a[768]));
-    let n1442 = L::load(cpu, load(&a[958]));
-    let f4_7_t1 = L::load(cpu, load(&a[1232]));
-    let f4_9_t2 = wd3_5 + (f4_7_t1 + n1442);
-    store(&a[1265], f4_9_t2.store());
-    let a4_9 = L::load(cpu, load(&a[248]));
-    let f4_8_0 = L::load(cpu, load(&a[999]));
-    let a4_8 = L::load(cpu, load(&a[247]));
-    let f4_6_0 = L::load(cpu, load(&a[951]));
-    let a4_6 = L::load(cpu, load(&a[245]));
-    let a4_5 = L::load(cpu, load(&a[244]));
-    let n2631 = L::load(cpu, load(&a[974]));
-    let f4_10_0 = L::load(cpu, load(&a[972]));
-    let a4_10 = L::load(cpu, load(&a[249]));
-    let n2683 = a4_10
-        .madd(
-            f4_10_0,
-            (-a4_9)
-                .madd(
-                    f4_9_t2,
-                    a4_8.madd(f4_8_0, a4_6.madd(f4_6_0, a4_5.madd(f4_5_0, n2631))),
-                ),
-        );
-    store(&a[1266], n2683.store());
-    let f4_9_5 = L::load(cpu, load(&a[957]));
-    let n2665 = L::load(cpu, load(&a[976]));
-    let n2686 = a4_10.madd(f4_8_0, a4_9.madd(f4_9_5, n2665));
-    store(&a[1267], n2686.store());
+    let X6_00 = L::load(cpu, load(&a[737]));
+    let v5_3 = L::load(cpu, load(&a[794]));
+    let X6_01 = L::load(cpu, load(&a[736]));
+    let v5_4 = L::load(cpu, load(&a[795]));
+    let v6_3 = v5_4.madd(X6_01, v5_3 * X6_00);
+    let w5_3 = L::load(cpu, load(&a[806]));
+    let w5_4 = L::load(cpu, load(&a[803]));
+    let w6_3 = w5_4.madd(X6_01, w5_3 * X6_00);
+    let ebar6_3 = w6_3 - v6_3;
+    store(&a[1136], ebar6_3.store());
+    let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
+    let f6_1_t7 = L::load(cpu, load(&a[810]));
+    let f6_1_t1 = L::load(cpu, load(&a[1014]));
+    let w6_t3 = L::load(cpu, load(&a[1011]));
+    let f6_7_t3 = L::c(cpu, 2.0).madd(w6_t3 * f6_1_t4, f6_1_t1 * f6_1_t7);
+    store(&a[1137], f6_7_t3.store());
+    let w6_2 = L::load(cpu, load(&a[729]));
+    let f6_7_t4 = L::c(cpu, 2.0) * (w6_2 * f6_1_t4);
+    store(&a[1138], f6_7_t4.store());
+    let w5_5 = L::load(cpu, load(&a[807]));
+    let f6_7_t5 = w5_5.madd(f6_1_t1, f6_7_t4);
+    store(&a[1139], f6_7_t5.store());
+    let w6_0 = L::load(cpu, load(&a[1010]));
+    let f6_1_t6 = L::load(cpu, load(&a[1016]));
+    let f6_9_2 = f6_1_t4.madd(f6_1_t6, w6_0 * f6_1_t4);
+    store(&a[1140], f6_9_2.store());
+    let w6_4 = L::load(cpu, load(&a[809]));
+    let f6_10_2 = f6_1_t4.madd(f6_1_t7, w6_4 * f6_1_t4);
+    store(&a[1141], f6_10_2.store());
 }
-/// Task 45 `adot_4^2..6`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 45 `f_5^1,7..8,10,6^4..10+…`: 37 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2755,39 +2577,69 @@ fn task_45_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_45_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let e4_0 = L::load(cpu, load(&a[770]));
-    let f4_3_0 = L::load(cpu, load(&a[962]));
-    let adot4_2_t1 = e4_0 * f4_3_0;
-    let f4_2_1 = L::load(cpu, load(&a[963]));
-    let e4_1 = L::load(cpu, load(&a[653]));
-    let n1217 = e4_1.madd(f4_2_1, -adot4_2_t1);
-    store(&a[1280], n1217.store());
-    let f4_3_2 = L::load(cpu, load(&a[1248]));
-    let e4_2 = L::load(cpu, load(&a[692]));
-    let f4_3_1 = L::load(cpu, load(&a[964]));
-    let p4_3 = L::load(cpu, load(&a[148]));
-    let adot4_3 = -(p4_3 * (e4_2.madd(f4_3_2, e4_1.madd(f4_3_1, adot4_2_t1))));
-    store(&a[339], adot4_3.store());
-    let f4_4_2 = L::load(cpu, load(&a[949]));
-    let f4_4_1 = L::load(cpu, load(&a[966]));
-    let f4_4_0 = L::load(cpu, load(&a[965]));
-    let p4_4 = L::load(cpu, load(&a[149]));
-    let adot4_4 = -(p4_4 * (e4_2.madd(f4_4_2, e4_1.madd(f4_4_1, e4_0 * f4_4_0))));
-    store(&a[340], adot4_4.store());
-    let f4_5_2 = L::load(cpu, load(&a[967]));
-    let f4_5_1 = L::load(cpu, load(&a[950]));
-    let f4_5_0 = L::load(cpu, load(&a[1264]));
-    let p4_5 = L::load(cpu, load(&a[150]));
-    let adot4_5 = -(p4_5 * (e4_2.madd(f4_5_2, e4_1.madd(f4_5_1, e4_0 * f4_5_0))));
-    store(&a[341], adot4_5.store());
-    let f4_6_2 = L::load(cpu, load(&a[968]));
-    let f4_6_1 = L::load(cpu, load(&a[1249]));
-    let f4_6_0 = L::load(cpu, load(&a[951]));
-    let p4_6 = L::load(cpu, load(&a[151]));
-    let adot4_6 = -(p4_6 * (e4_2.madd(f4_6_2, e4_1.madd(f4_6_1, e4_0 * f4_6_0))));
-    store(&a[342], adot4_6.store());
+    let w5_2 = L::load(cpu, load(&a[722]));
+    let f5_1_t4 = L::load(cpu, load(&a[797]));
+    let f5_1_t19 = w5_2 * f5_1_t4;
+    store(&a[1152], f5_1_t19.store());
+    let f5_1_t1 = L::load(cpu, load(&a[977]));
+    let f5_1_t8 = L::load(cpu, load(&a[808]));
+    let f5_7_t1 = f5_1_t1 * f5_1_t8;
+    store(&a[1153], f5_7_t1.store());
+    let w5_4 = L::load(cpu, load(&a[803]));
+    let n1599 = L::load(cpu, load(&a[1061]));
+    let w5_t1 = L::load(cpu, load(&a[761]));
+    let n1594 = L::load(cpu, load(&a[1075]));
+    let f5_7_t2 = w5_4
+        .madd(
+            f5_1_t1,
+            L::c(cpu, 2.0).madd(n1599, L::c(cpu, 2.0).madd(w5_t1 * f5_1_t4, n1594)),
+        );
+    let wd5_t8 = L::load(cpu, load(&a[821]));
+    let wd5_t9 = L::load(cpu, load(&a[822]));
+    let f5_7_t5 = wd5_t8 - wd5_t9;
+    let f5_7_1 = f5_7_t5 - f5_7_t2;
+    store(&a[1154], f5_7_1.store());
+    let wd5_5 = L::load(cpu, load(&a[823]));
+    let f5_8_0 = wd5_5 + f5_7_t2;
+    store(&a[1155], f5_8_0.store());
+    let f5_1_t5 = L::load(cpu, load(&a[1060]));
+    let w5_5 = L::load(cpu, load(&a[807]));
+    let f5_10_0 = f5_1_t5.madd(f5_1_t8, w5_5 * f5_1_t5);
+    store(&a[1156], f5_10_0.store());
+    let w6_0 = L::load(cpu, load(&a[1010]));
+    let f6_1_t1 = L::load(cpu, load(&a[1014]));
+    let f6_4_t2 = w6_0 * f6_1_t1;
+    store(&a[1157], f6_4_t2.store());
+    let f6_1_t6 = L::load(cpu, load(&a[1016]));
+    let f6_5_t1 = f6_1_t1 * f6_1_t6;
+    store(&a[1158], f6_5_t1.store());
+    let f6_5_t2 = L::load(cpu, load(&a[1098]));
+    let f6_5_1 = f6_5_t1 + (f6_5_t2 - f6_4_t2);
+    store(&a[1159], f6_5_1.store());
+    let f6_4_t1 = L::load(cpu, load(&a[1096]));
+    let f6_6_0 = L::c(cpu, -2.0).madd(f6_4_t1, -f6_5_t2);
+    store(&a[1160], f6_6_0.store());
+    let f6_7_t3 = L::load(cpu, load(&a[1137]));
+    let f6_1_t17 = L::load(cpu, load(&a[1064]));
+    let f6_7_t1 = L::load(cpu, load(&a[1065]));
+    let f6_1_t5 = L::load(cpu, load(&a[1063]));
+    let f6_7_1 = f5_7_t5 + (f6_1_t5.madd(f6_1_t6, -(f6_7_t1 + (f6_1_t17 + f6_7_t3))));
+    store(&a[1161], f6_7_1.store());
+    let f6_8_4 = f6_5_t1 - (f6_4_t2 + f6_5_t2);
+    store(&a[1162], f6_8_4.store());
+    let f6_8_0 = wd5_5 + (f6_7_t1 + (L::c(cpu, 2.0).madd(f6_1_t17, f6_7_t3)));
+    store(&a[1163], f6_8_0.store());
+    let f6_4_t3 = L::load(cpu, load(&a[1097]));
+    let n2290 = f6_4_t3 - f6_4_t2;
+    store(&a[1164], n2290.store());
+    let f6_10_0 = f5_1_t8.madd(f6_1_t5, w5_5 * f6_1_t5);
+    store(&a[1165], f6_10_0.store());
+    let a6_7 = L::load(cpu, load(&a[278]));
+    let f6_7_3 = L::load(cpu, load(&a[1099]));
+    let n2404 = a6_7 * f6_7_3;
+    store(&a[1166], n2404.store());
 }
-/// Task 46 `adot_3^10,4^1..2,7,9`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 46 `f_5^3..4,6..9,6^9+F_5+…`: 37 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2802,67 +2654,67 @@ fn task_46_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_46_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f3_8_0 = L::load(cpu, load(&a[861]));
-    let e3_5 = L::load(cpu, load(&a[1008]));
-    let f3_7_2 = L::load(cpu, load(&a[883]));
-    let e3_4 = L::load(cpu, load(&a[648]));
-    let n1033 = L::load(cpu, load(&a[891]));
-    let p3_10 = L::load(cpu, load(&a[139]));
-    let adot3_10 = -(p3_10 * (e3_5.madd(f3_8_0, e3_4.madd(f3_7_2, n1033))));
-    store(&a[330], adot3_10.store());
-    let e4_2 = L::load(cpu, load(&a[692]));
-    let f4_2_2 = L::load(cpu, load(&a[993]));
-    let adot4_1_t1 = e4_2 * f4_2_2;
-    let f4_1_1 = L::load(cpu, load(&a[960]));
-    let e4_1 = L::load(cpu, load(&a[653]));
-    let n1202 = L::load(cpu, load(&a[961]));
-    let p4_1 = L::load(cpu, load(&a[146]));
-    let adot4_1 = -(p4_1 * (e4_1.madd(f4_1_1, n1202) - adot4_1_t1));
-    store(&a[337], adot4_1.store());
-    let n1217 = L::load(cpu, load(&a[1280]));
-    let p4_2 = L::load(cpu, load(&a[147]));
-    let adot4_2 = -(p4_2 * (adot4_1_t1 + n1217));
-    store(&a[338], adot4_2.store());
-    let f4_7_5 = L::load(cpu, load(&a[969]));
-    let e4_5 = L::load(cpu, load(&a[944]));
-    let f4_7_4 = L::load(cpu, load(&a[996]));
-    let f4_7_3 = L::load(cpu, load(&a[953]));
-    let e4_3 = L::load(cpu, load(&a[771]));
-    let f4_7_2 = L::load(cpu, load(&a[1233]));
-    let n1340 = L::load(cpu, load(&a[997]));
-    let p4_7 = L::load(cpu, load(&a[152]));
-    let adot4_7 = -(p4_7
-        * (e4_5
-            .madd(
-                f4_7_5,
-                e3_5.madd(f4_7_4, e4_3.madd(f4_7_3, e4_2.madd(f4_7_2, n1340))),
-            )));
-    store(&a[343], adot4_7.store());
-    let f4_9_5 = L::load(cpu, load(&a[957]));
-    let f4_9_4 = L::load(cpu, load(&a[971]));
-    let f4_9_3 = L::load(cpu, load(&a[970]));
-    let f4_9_2 = L::load(cpu, load(&a[998]));
-    let f4_9_t2 = L::load(cpu, load(&a[1265]));
-    let e4_0 = L::load(cpu, load(&a[770]));
-    let f4_9_1 = L::load(cpu, load(&a[1003]));
-    let p4_9 = L::load(cpu, load(&a[154]));
-    let adot4_9 = -(p4_9
-        * (e4_5
-            .madd(
-                f4_9_5,
-                e3_5
-                    .madd(
-                        f4_9_4,
-                        e4_3
-                            .madd(
-                                f4_9_3,
-                                e4_2.madd(f4_9_2, (-e4_0).madd(f4_9_t2, e4_1 * f4_9_1)),
-                            ),
-                    ),
-            )));
-    store(&a[345], adot4_9.store());
+    let wd5_2 = L::load(cpu, load(&a[771]));
+    let n1576 = L::load(cpu, load(&a[984]));
+    let f5_3_2 = wd5_2 + n1576;
+    store(&a[1168], f5_3_2.store());
+    let w5_t1 = L::load(cpu, load(&a[761]));
+    let f5_1_t2 = L::load(cpu, load(&a[723]));
+    let f5_4_t1 = w5_t1 * f5_1_t2;
+    let f5_4_t4 = L::c(cpu, 2.0) * f5_4_t1;
+    let f5_4_t5 = L::load(cpu, load(&a[989]));
+    let f5_4_2 = f5_4_t4 + f5_4_t5;
+    store(&a[1169], f5_4_2.store());
+    let f5_1_t3 = L::load(cpu, load(&a[978]));
+    let f5_1_t7 = L::load(cpu, load(&a[724]));
+    let f5_6_t1 = f5_1_t3 * f5_1_t7;
+    store(&a[1170], f5_6_t1.store());
+    let f5_5_t1 = L::load(cpu, load(&a[990]));
+    let f5_6_0 = f5_6_t1 + (L::c(cpu, -2.0).madd(f5_4_t1, -f5_5_t1));
+    store(&a[1171], f5_6_0.store());
+    let f5_1_t13 = L::load(cpu, load(&a[982]));
+    let f5_6_t2 = L::c(cpu, 2.0) * f5_1_t13;
+    let f5_6_1 = wd5_2 + f5_6_t2;
+    store(&a[1172], f5_6_1.store());
+    let ebar5_0 = L::load(cpu, load(&a[976]));
+    let n1685 = ebar5_0 * f5_6_0;
+    store(&a[1173], n1685.store());
+    let f5_1_t6 = L::load(cpu, load(&a[798]));
+    let w5_2 = L::load(cpu, load(&a[722]));
+    let f5_8_1 = f5_1_t6.madd(f5_1_t7, w5_2 * f5_1_t6);
+    store(&a[1174], f5_8_1.store());
+    let f5_7_3 = f5_6_t1 + (f5_4_t4 - f5_5_t1);
+    store(&a[1175], f5_7_3.store());
+    let n1804 = L::load(cpu, load(&a[772]));
+    let f5_8_3 = n1804 - f5_6_t2;
+    store(&a[1176], f5_8_3.store());
+    let f5_9_5 = f5_4_t4 - f5_4_t5;
+    store(&a[1177], f5_9_5.store());
+    let f6_7_t2 = L::load(cpu, load(&a[1066]));
+    let f6_9_t1 = L::load(cpu, load(&a[1085]));
+    let f6_7_t5 = L::load(cpu, load(&a[1139]));
+    let n2298 = f6_7_t2 + (f6_7_t5 + f6_9_t1);
+    store(&a[1178], n2298.store());
+    let a5_3 = L::load(cpu, load(&a[258]));
+    let f5_2_2 = L::load(cpu, load(&a[987]));
+    let a5_2 = L::load(cpu, load(&a[257]));
+    let f5_1_2 = L::load(cpu, load(&a[985]));
+    let a5_1 = L::load(cpu, load(&a[256]));
+    let a5_4 = L::load(cpu, load(&a[259]));
+    let n2482 = a5_4.madd(f5_4_2, a5_3.madd(f5_3_2, a5_2.madd(f5_2_2, a5_1 * f5_1_2)));
+    store(&a[1179], n2482.store());
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let a5_7 = L::load(cpu, load(&a[262]));
+    let f5_9_3 = L::load(cpu, load(&a[1082]));
+    let a5_9 = L::load(cpu, load(&a[264]));
+    let n2524 = a5_9.madd(f5_9_3, a5_8.madd(f5_8_3, a5_7 * f5_7_3));
+    store(&a[1180], n2524.store());
+    let f5_8_5 = L::load(cpu, load(&a[1092]));
+    let f5_7_5 = L::load(cpu, load(&a[1081]));
+    let n2526 = a5_9.madd(f5_9_5, a5_8.madd(f5_8_5, a5_7 * f5_7_5));
+    store(&a[1181], n2526.store());
 }
-/// Task 47 `f_5^1,8..10,6^1,7..8+…`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 47 `f_3^7,4^7,5^6..8,10+adot_3^7..8,4^7+F_5`: 40 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2877,50 +2729,64 @@ fn task_47_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_47_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_1_t5 = L::load(cpu, load(&a[1138]));
-    let f5_1_t7 = L::load(cpu, load(&a[707]));
-    let f5_1_t17 = f5_1_t5 * f5_1_t7;
-    let w5_5 = L::load(cpu, load(&a[1089]));
-    let f5_1_t2 = L::load(cpu, load(&a[1044]));
-    let f5_8_t1 = w5_5 * f5_1_t2;
-    let w4_5 = L::load(cpu, load(&a[928]));
-    let f5_1_t3 = L::load(cpu, load(&a[1045]));
-    let f5_8_t2 = w4_5 * f5_1_t3;
-    let f5_8_t3 = L::c(cpu, 2.0) * f5_1_t17;
-    let n1611 = L::load(cpu, load(&a[1140]));
-    let f5_8_t4 = L::c(cpu, 2.0) * n1611;
-    let f5_1_t16 = L::load(cpu, load(&a[1171]));
-    let n1836 = f5_8_t4 - (f5_1_t16 + f5_8_t3) - f5_8_t1 - f5_8_t2;
-    store(&a[1296], n1836.store());
-    let wd5_3 = L::load(cpu, load(&a[792]));
-    let w5_2 = L::load(cpu, load(&a[706]));
-    let f5_9_1 = wd5_3
-        + ((-w5_2).madd(f5_1_t5, f5_8_t2 + (f5_8_t1 + (f5_1_t16 + f5_1_t17 - f5_8_t4))));
-    store(&a[1297], f5_9_1.store());
-    let f5_1_t8 = L::load(cpu, load(&a[1092]));
-    let f5_10_0 = f5_1_t5.madd(f5_1_t8, w5_5 * f5_1_t5);
-    store(&a[1298], f5_10_0.store());
-    let f5_1_t15 = L::load(cpu, load(&a[1170]));
-    let f5_10_3 = wd5_3 + (f5_8_t1 + (f5_1_t15 + f5_8_t3 - f5_8_t4));
-    store(&a[1299], f5_10_3.store());
-    let e5_0 = L::load(cpu, load(&a[1040]));
-    let n1946 = e5_0 * f5_10_0;
-    store(&a[1300], n1946.store());
-    let w6_0 = L::load(cpu, load(&a[931]));
-    let f6_1_t5 = L::load(cpu, load(&a[1203]));
-    let f6_1_t17 = w6_0 * f6_1_t5;
-    let w6_4 = L::load(cpu, load(&a[1201]));
-    let f6_1_t1 = L::load(cpu, load(&a[1078]));
-    let f6_7_t1 = w6_4 * f6_1_t1;
-    let f6_1_t6 = L::load(cpu, load(&a[935]));
-    let f6_7_t3 = L::load(cpu, load(&a[1208]));
-    let n2224 = f6_1_t5.madd(f6_1_t6, -(f6_7_t1 + (f6_1_t17 + f6_7_t3)));
-    store(&a[1301], n2224.store());
-    let wd5_5 = L::load(cpu, load(&a[793]));
-    let f6_8_0 = wd5_5 + (f6_7_t1 + (L::c(cpu, 2.0).madd(f6_1_t17, f6_7_t3)));
-    store(&a[1302], f6_8_0.store());
+    let f3_1_t6 = L::load(cpu, load(&a[786]));
+    let w3_2 = L::load(cpu, load(&a[514]));
+    let f3_1_t7 = L::load(cpu, load(&a[517]));
+    let f3_8_1 = f3_1_t6.madd(f3_1_t7, w3_2 * f3_1_t6);
+    store(&a[1184], f3_8_1.store());
+    let ebar3_0 = L::load(cpu, load(&a[672]));
+    let f3_7_1 = L::load(cpu, load(&a[866]));
+    let ebar3_1 = L::load(cpu, load(&a[673]));
+    let f3_7_2 = L::load(cpu, load(&a[867]));
+    let ebar3_2 = L::load(cpu, load(&a[515]));
+    let n881 = ebar3_2.madd(f3_7_2, (-ebar3_0).madd(f3_8_1, ebar3_1 * f3_7_1));
+    store(&a[1185], n881.store());
+    let f3_8_0 = L::load(cpu, load(&a[868]));
+    let f3_8_2 = L::load(cpu, load(&a[843]));
+    let n933 = ebar3_2.madd(f3_8_2, ebar3_1.madd(f3_8_1, ebar3_0 * f3_8_0));
+    store(&a[1186], n933.store());
+    let f4_1_t15 = L::load(cpu, load(&a[929]));
+    let f4_7_t2 = L::load(cpu, load(&a[948]));
+    let f4_1_t6 = L::load(cpu, load(&a[664]));
+    let wd5_4 = L::load(cpu, load(&a[1106]));
+    let f4_7_1 = f3_1_t6.madd(f4_1_t6, f4_7_t2 - f4_1_t15) + wd5_4;
+    store(&a[1187], f4_7_1.store());
+    let ebar4_1 = L::load(cpu, load(&a[523]));
+    let n1315 = ebar4_1 * f4_7_1;
+    store(&a[1188], n1315.store());
+    let f5_1_t11 = L::load(cpu, load(&a[980]));
+    let wd5_t1 = L::load(cpu, load(&a[646]));
+    let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t11, -wd5_t1);
+    store(&a[1189], f5_6_2.store());
+    let f5_1_t19 = L::load(cpu, load(&a[1152]));
+    let f5_7_t3 = L::c(cpu, 2.0) * f5_1_t19;
+    let f5_7_t4 = L::load(cpu, load(&a[1080]));
+    let f5_1_t18 = L::load(cpu, load(&a[1074]));
+    let f5_7_t1 = L::load(cpu, load(&a[1153]));
+    let f5_7_2 = wd5_4 + (f5_7_t1 + (f5_1_t18 + f5_7_t3 - f5_7_t4));
+    store(&a[1190], f5_7_2.store());
+    let f5_6_t1 = L::load(cpu, load(&a[1170]));
+    let n1787 = L::load(cpu, load(&a[991]));
+    let f5_8_4 = f5_6_t1 + n1787;
+    store(&a[1191], f5_8_4.store());
+    let f5_10_4 = wd5_4 + (f5_7_t3 - f5_7_t4);
+    store(&a[1192], f5_10_4.store());
+    let a5_6 = L::load(cpu, load(&a[261]));
+    let f5_5_2 = L::load(cpu, load(&a[1091]));
+    let a5_5 = L::load(cpu, load(&a[260]));
+    let n2482 = L::load(cpu, load(&a[1179]));
+    let a5_7 = L::load(cpu, load(&a[262]));
+    let n2504 = a5_7.madd(f5_7_2, a5_6.madd(f5_6_2, a5_5.madd(f5_5_2, n2482)));
+    store(&a[1193], n2504.store());
+    let f5_9_4 = L::load(cpu, load(&a[1093]));
+    let a5_9 = L::load(cpu, load(&a[264]));
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let n2500 = L::load(cpu, load(&a[995]));
+    let a5_10 = L::load(cpu, load(&a[265]));
+    let n2535 = a5_10.madd(f5_10_4, a5_9.madd(f5_9_4, a5_8.madd(f5_8_4, n2500)));
+    store(&a[1194], n2535.store());
 }
-/// Task 48 `adot_5^1..3,7..9+F_5+…`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 48 `f_4^1,7,9..10,5^1,8..10+adot_5^8+…`: 49 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2935,76 +2801,64 @@ fn task_48_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_48_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let e5_1 = L::load(cpu, load(&a[1041]));
-    let f5_1_1 = L::load(cpu, load(&a[1184]));
-    let adot5_1_t1 = e5_1 * f5_1_1;
-    let f5_1_0 = L::load(cpu, load(&a[1174]));
-    let e5_0 = L::load(cpu, load(&a[1040]));
-    let n1636 = e5_0.madd(f5_1_0, adot5_1_t1);
-    store(&a[1312], n1636.store());
-    let f5_2_0 = L::load(cpu, load(&a[1175]));
-    let f5_2_1 = L::load(cpu, load(&a[1185]));
-    let n1647 = e5_1.madd(f5_2_1, e5_0 * f5_2_0);
-    store(&a[1313], n1647.store());
-    let wd5_2 = L::load(cpu, load(&a[1091]));
-    let n1605 = L::load(cpu, load(&a[1050]));
-    let f5_3_2 = wd5_2 + n1605;
-    store(&a[1314], f5_3_2.store());
-    let f5_3_0 = L::load(cpu, load(&a[1176]));
-    let n1659 = e5_0.madd(f5_3_0, -adot5_1_t1);
-    store(&a[1315], n1659.store());
-    let wd5_4 = L::load(cpu, load(&a[791]));
-    let n1776 = L::load(cpu, load(&a[1189]));
-    let f5_7_2 = wd5_4 + n1776;
-    let n1784 = L::load(cpu, load(&a[1191]));
-    let e5_2 = L::load(cpu, load(&a[1042]));
-    let n1786 = e5_2.madd(f5_7_2, n1784);
-    store(&a[1316], n1786.store());
-    let n1836 = L::load(cpu, load(&a[1296]));
-    let wd5_3 = L::load(cpu, load(&a[792]));
-    let f5_8_2 = n1836 - wd5_3;
-    store(&a[1317], f5_8_2.store());
-    let f5_8_0 = L::load(cpu, load(&a[1192]));
-    let f5_8_1 = L::load(cpu, load(&a[1144]));
-    let n1847 = e5_1.madd(f5_8_1, e5_0 * f5_8_0);
-    store(&a[1318], n1847.store());
-    let f5_9_0 = L::load(cpu, load(&a[1193]));
-    let f5_9_1 = L::load(cpu, load(&a[1297]));
-    let n1901 = e5_1.madd(f5_9_1, e5_0 * f5_9_0);
-    store(&a[1319], n1901.store());
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let f5_6_2 = L::load(cpu, load(&a[1112]));
-    let a5_6 = L::load(cpu, load(&a[261]));
-    let f5_5_2 = L::load(cpu, load(&a[1178]));
-    let a5_5 = L::load(cpu, load(&a[260]));
-    let f5_4_2 = L::load(cpu, load(&a[1106]));
-    let a5_4 = L::load(cpu, load(&a[259]));
-    let a5_3 = L::load(cpu, load(&a[258]));
-    let n2518 = L::load(cpu, load(&a[1126]));
-    let f5_10_2 = L::load(cpu, load(&a[1182]));
+    let f4_1_t1 = L::load(cpu, load(&a[632]));
+    let w5_4 = L::load(cpu, load(&a[803]));
+    let f4_7_t1 = f4_1_t1 * w5_4;
+    let f4_1_t4 = L::load(cpu, load(&a[818]));
+    let w4_2 = L::load(cpu, load(&a[754]));
+    let f4_7_t3 = L::c(cpu, 2.0) * (w4_2 * f4_1_t4);
+    let w4_5 = L::load(cpu, load(&a[802]));
+    let f4_7_t4 = w4_5.madd(f4_1_t1, f4_7_t3);
+    let wd3_5 = L::load(cpu, load(&a[816]));
+    let f4_1_t5 = L::load(cpu, load(&a[913]));
+    let w4_0 = L::load(cpu, load(&a[660]));
+    let f4_1_t14 = L::load(cpu, load(&a[915]));
+    let f4_7_2 = wd3_5 + ((-w4_0).madd(f4_1_t5, f4_7_t1 + (f4_1_t14 + f4_7_t4)));
+    store(&a[1200], f4_7_2.store());
+    let f4_9_t1 = L::c(cpu, 2.0) * f4_1_t14;
+    let f4_9_t2 = wd3_5 + (f4_7_t1 + (f4_7_t4 + f4_9_t1));
+    store(&a[1201], f4_9_t2.store());
+    let f4_10_4 = wd3_5 + (f4_7_t3 + f4_9_t1);
+    store(&a[1202], f4_10_4.store());
+    let w5_2 = L::load(cpu, load(&a[722]));
+    let v5_2 = L::load(cpu, load(&a[961]));
+    let ebar5_2 = w5_2 - v5_2;
+    store(&a[1203], ebar5_2.store());
+    let f5_1_t2 = L::load(cpu, load(&a[723]));
+    let f5_1_t8 = L::load(cpu, load(&a[808]));
+    let f5_1_t15 = f5_1_t2 * f5_1_t8;
+    let f5_1_t3 = L::load(cpu, load(&a[978]));
+    let f5_1_t16 = w5_4.madd(f5_1_t3, f5_1_t15);
+    let f5_1_t5 = L::load(cpu, load(&a[1060]));
+    let f5_1_t7 = L::load(cpu, load(&a[724]));
+    let f5_1_t17 = f5_1_t5 * f5_1_t7;
+    let w5_5 = L::load(cpu, load(&a[807]));
+    let f5_8_t1 = w5_5 * f5_1_t2;
+    let f5_8_t2 = w4_5 * f5_1_t3;
+    let f5_8_t3 = L::c(cpu, 2.0) * f5_1_t17;
+    let f5_1_t6 = L::load(cpu, load(&a[798]));
+    let w5_t1 = L::load(cpu, load(&a[761]));
+    let f5_8_t4 = L::c(cpu, 2.0) * (w5_t1 * f5_1_t6);
+    let wd5_3 = L::load(cpu, load(&a[1108]));
+    let f5_8_2 = f5_8_t4 - (f5_1_t16 + f5_8_t3) - f5_8_t1 - f5_8_t2 - wd5_3;
+    store(&a[1204], f5_8_2.store());
+    let f5_8_1 = L::load(cpu, load(&a[1174]));
+    let ebar5_1 = L::load(cpu, load(&a[762]));
+    let f5_8_0 = L::load(cpu, load(&a[1155]));
+    let ebar5_0 = L::load(cpu, load(&a[976]));
+    let n1813 = ebar5_2.madd(f5_8_2, ebar5_1.madd(f5_8_1, ebar5_0 * f5_8_0));
+    store(&a[1205], n1813.store());
+    let f5_9_1 = wd5_3
+        + ((-w5_2).madd(f5_1_t5, f5_8_t2 + (f5_8_t1 + (f5_1_t16 + f5_1_t17 - f5_8_t4))));
+    store(&a[1206], f5_9_1.store());
+    let f5_10_3 = wd5_3 + (f5_8_t1 + (f5_1_t15 + f5_8_t3 - f5_8_t4));
+    store(&a[1207], f5_10_3.store());
+    let n2524 = L::load(cpu, load(&a[1180]));
     let a5_10 = L::load(cpu, load(&a[265]));
-    let n2582 = a5_10
-        .madd(
-            f5_10_2,
-            a5_8
-                .madd(
-                    f5_8_2,
-                    a5_7
-                        .madd(
-                            f5_7_2,
-                            a5_6
-                                .madd(
-                                    f5_6_2,
-                                    a5_5
-                                        .madd(f5_5_2, a5_4.madd(f5_4_2, a5_3.madd(f5_3_2, n2518))),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1320], n2582.store());
+    let n2534 = a5_10.madd(f5_10_3, n2524);
+    store(&a[1208], n2534.store());
 }
-/// Task 49 `f_5^4..5+F_5+…`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 49 `adot_4^1..3,6,9..10`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3019,73 +2873,46 @@ fn task_49_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_49_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n1673 = L::load(cpu, load(&a[1188]));
-    let f5_4_t3 = L::load(cpu, load(&a[1186]));
-    let wd5_t1 = L::load(cpu, load(&a[565]));
-    let f5_4_0 = f5_4_t3 + n1673 - wd5_t1;
-    store(&a[1328], f5_4_0.store());
-    let f5_5_t1 = L::load(cpu, load(&a[1054]));
-    let f5_4_t5 = L::load(cpu, load(&a[1105]));
-    let f5_5_1 = L::c(cpu, 2.0).madd(f5_5_t1, -f5_4_t5);
-    let f5_5_0 = L::load(cpu, load(&a[1107]));
-    let e5_0 = L::load(cpu, load(&a[1040]));
-    let e5_1 = L::load(cpu, load(&a[1041]));
-    let n1701 = e5_1.madd(f5_5_1, e5_0 * f5_5_0);
-    store(&a[1329], n1701.store());
-    let f5_8_1 = L::load(cpu, load(&a[1144]));
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let f5_7_1 = L::load(cpu, load(&a[1190]));
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let f5_6_1 = L::load(cpu, load(&a[1111]));
-    let a5_6 = L::load(cpu, load(&a[261]));
-    let a5_5 = L::load(cpu, load(&a[260]));
-    let f5_4_1 = L::load(cpu, load(&a[1177]));
-    let a5_4 = L::load(cpu, load(&a[259]));
-    let n2524 = L::load(cpu, load(&a[1195]));
-    let f5_9_1 = L::load(cpu, load(&a[1297]));
-    let a5_9 = L::load(cpu, load(&a[264]));
-    let n2572 = a5_9
-        .madd(
-            f5_9_1,
-            a5_8
-                .madd(
-                    f5_8_1,
-                    a5_7
-                        .madd(
-                            f5_7_1,
-                            a5_6
-                                .madd(f5_6_1, a5_5.madd(f5_5_1, a5_4.madd(f5_4_1, n2524))),
-                        ),
-                ),
-        );
-    store(&a[1330], n2572.store());
-    let f5_9_0 = L::load(cpu, load(&a[1193]));
-    let f5_8_0 = L::load(cpu, load(&a[1192]));
-    let f5_6_0 = L::load(cpu, load(&a[1109]));
-    let n2523 = L::load(cpu, load(&a[1183]));
-    let f5_10_0 = L::load(cpu, load(&a[1298]));
-    let a5_10 = L::load(cpu, load(&a[265]));
-    let n2581 = a5_10
-        .madd(
-            f5_10_0,
-            a5_9
-                .madd(
-                    f5_9_0,
-                    a5_8
-                        .madd(
-                            f5_8_0,
-                            (-a5_7)
-                                .madd(
-                                    f5_8_1,
-                                    a5_6
-                                        .madd(f5_6_0, a5_5.madd(f5_5_0, a5_4.madd(f5_4_0, n2523))),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1331], n2581.store());
+    let ebar4_2 = L::load(cpu, load(&a[1120]));
+    let f4_2_2 = L::load(cpu, load(&a[1122]));
+    let adot4_1_t1 = ebar4_2 * f4_2_2;
+    let p4_1 = L::load(cpu, load(&a[146]));
+    let f4_1_1 = L::load(cpu, load(&a[930]));
+    let ebar4_1 = L::load(cpu, load(&a[523]));
+    let f4_1_0 = L::load(cpu, load(&a[1056]));
+    let ebar4_0 = L::load(cpu, load(&a[755]));
+    let adot4_1 = p4_1 * (ebar4_1.madd(f4_1_1, ebar4_0 * f4_1_0) - adot4_1_t1);
+    store(&a[337], adot4_1.store());
+    let f4_3_0 = L::load(cpu, load(&a[759]));
+    let adot4_2_t1 = ebar4_0 * f4_3_0;
+    let p4_2 = L::load(cpu, load(&a[147]));
+    let f4_2_1 = L::load(cpu, load(&a[931]));
+    let adot4_2 = p4_2 * (adot4_1_t1 + (ebar4_1.madd(f4_2_1, -adot4_2_t1)));
+    store(&a[338], adot4_2.store());
+    let p4_3 = L::load(cpu, load(&a[148]));
+    let f4_3_2 = L::load(cpu, load(&a[1123]));
+    let f4_3_1 = L::load(cpu, load(&a[932]));
+    let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, ebar4_1.madd(f4_3_1, adot4_2_t1)));
+    store(&a[339], adot4_3.store());
+    let p4_6 = L::load(cpu, load(&a[151]));
+    let f4_6_2 = L::load(cpu, load(&a[936]));
+    let f4_6_1 = L::load(cpu, load(&a[1125]));
+    let f4_6_0 = L::load(cpu, load(&a[946]));
+    let adot4_6 = p4_6 * (ebar4_2.madd(f4_6_2, ebar4_1.madd(f4_6_1, ebar4_0 * f4_6_0)));
+    store(&a[342], adot4_6.store());
+    let f4_9_2 = L::load(cpu, load(&a[1127]));
+    let f4_9_t2 = L::load(cpu, load(&a[1201]));
+    let f4_9_1 = L::load(cpu, load(&a[1131]));
+    let f4_9_3 = L::load(cpu, load(&a[938]));
+    let ebar4_3 = L::load(cpu, load(&a[1121]));
+    let n1435 = ebar4_3
+        .madd(f4_9_3, ebar4_2.madd(f4_9_2, (-ebar4_0).madd(f4_9_t2, ebar4_1 * f4_9_1)));
+    store(&a[1216], n1435.store());
+    let f4_10_0 = L::load(cpu, load(&a[1057]));
+    let n1473 = ebar4_3.madd(f4_9_1, ebar4_0 * f4_10_0);
+    store(&a[1217], n1473.store());
 }
-/// Task 50 `f_6^1..4,6..7,9+F_6+…`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 50 `adot_3^7..8,4^7..10+…`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3100,59 +2927,63 @@ fn task_50_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_50_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2017 = L::load(cpu, load(&a[1096]));
-    let wd6_t2 = L::load(cpu, load(&a[933]));
-    let X6_00 = L::load(cpu, load(&a[913]));
-    let wd6_t7 = X6_00.madd(wd6_t2, n2017);
-    let v6_0 = L::load(cpu, load(&a[1074]));
-    let w6_0 = L::load(cpu, load(&a[931]));
-    let e6_0 = v6_0 - w6_0;
-    store(&a[1344], e6_0.store());
-    let wd6_0 = L::load(cpu, load(&a[1202]));
-    let f6_1_t9 = L::load(cpu, load(&a[1056]));
-    let f6_1_t8 = L::load(cpu, load(&a[1081]));
-    let f6_1_0 = wd6_0 - (f6_1_t8 + f6_1_t9);
-    store(&a[1345], f6_1_0.store());
-    let f6_2_0 = f6_1_t9 - f6_1_t8;
-    store(&a[1346], f6_2_0.store());
-    let n2057 = L::load(cpu, load(&a[1147]));
-    let f6_2_1 = n2057 - wd6_t7;
-    store(&a[1347], f6_2_1.store());
-    let f6_3_0 = f6_1_t8 - f6_1_t9;
-    store(&a[1348], f6_3_0.store());
-    let f6_1_t18 = L::load(cpu, load(&a[1149]));
-    let f6_1_t11 = L::load(cpu, load(&a[1146]));
-    let f6_4_0 = f6_1_t11 - f6_1_t18 - wd6_t7;
-    store(&a[1349], f6_4_0.store());
-    let f6_4_1 = (-L::c(cpu, 2.0)).madd(f6_1_t9, wd6_0);
-    store(&a[1350], f6_4_1.store());
-    let f6_1_t10 = L::load(cpu, load(&a[1082]));
-    let f6_6_t3 = L::c(cpu, 2.0) * f6_1_t10;
-    let f6_6_2 = f6_1_t18 + (f6_1_t11 + f6_6_t3) - wd6_t7;
-    store(&a[1351], f6_6_2.store());
-    let f6_7_5 = wd6_t7 + (f6_1_t18 - f6_1_t11);
-    store(&a[1352], f6_7_5.store());
-    let f6_9_3 = f6_6_t3 - wd6_t7;
-    store(&a[1353], f6_9_3.store());
-    let a6_1 = L::load(cpu, load(&a[272]));
-    let n2418 = a6_1 * f6_1_0;
-    store(&a[1354], n2418.store());
-    let a6_4 = L::load(cpu, load(&a[275]));
-    let f6_3_1 = L::load(cpu, load(&a[1151]));
-    let a6_3 = L::load(cpu, load(&a[274]));
-    let a6_2 = L::load(cpu, load(&a[273]));
-    let n2419 = L::load(cpu, load(&a[1158]));
-    let f6_5_1 = L::load(cpu, load(&a[1154]));
-    let a6_5 = L::load(cpu, load(&a[276]));
-    let n2443 = a6_5
-        .madd(f6_5_1, a6_4.madd(f6_4_1, a6_3.madd(f6_3_1, a6_2.madd(f6_2_1, n2419))));
-    store(&a[1355], n2443.store());
-    let a6_7 = L::load(cpu, load(&a[278]));
-    let a6_8 = L::load(cpu, load(&a[279]));
-    let n2471 = a6_8.madd(f6_4_1, a6_7 * f6_7_5);
-    store(&a[1356], n2471.store());
+    let p3_7 = L::load(cpu, load(&a[136]));
+    let f3_7_5 = L::load(cpu, load(&a[841]));
+    let ebar3_5 = L::load(cpu, load(&a[865]));
+    let f3_5_0 = L::load(cpu, load(&a[884]));
+    let ebar3_4 = L::load(cpu, load(&a[537]));
+    let f3_7_3 = L::load(cpu, load(&a[839]));
+    let ebar3_3 = L::load(cpu, load(&a[864]));
+    let n881 = L::load(cpu, load(&a[1185]));
+    let adot3_7 = p3_7
+        * (ebar3_5.madd(f3_7_5, ebar3_4.madd(f3_5_0, ebar3_3.madd(f3_7_3, n881))));
+    store(&a[327], adot3_7.store());
+    let p3_8 = L::load(cpu, load(&a[137]));
+    let f3_8_5 = L::load(cpu, load(&a[686]));
+    let f3_8_4 = L::load(cpu, load(&a[842]));
+    let f3_8_3 = L::load(cpu, load(&a[886]));
+    let n933 = L::load(cpu, load(&a[1186]));
+    let adot3_8 = p3_8
+        * (ebar3_5.madd(f3_8_5, ebar3_4.madd(f3_8_4, ebar3_3.madd(f3_8_3, n933))));
+    store(&a[328], adot3_8.store());
+    let w4_5 = L::load(cpu, load(&a[802]));
+    let v4_5 = L::load(cpu, load(&a[912]));
+    let ebar4_5 = w4_5 - v4_5;
+    let p4_7 = L::load(cpu, load(&a[152]));
+    let f4_7_5 = L::load(cpu, load(&a[937]));
+    let f4_7_4 = L::load(cpu, load(&a[1126]));
+    let f4_7_3 = L::load(cpu, load(&a[947]));
+    let ebar4_3 = L::load(cpu, load(&a[1121]));
+    let f4_7_2 = L::load(cpu, load(&a[1200]));
+    let ebar4_2 = L::load(cpu, load(&a[1120]));
+    let n1315 = L::load(cpu, load(&a[1188]));
+    let adot4_7 = p4_7
+        * (ebar4_5
+            .madd(
+                f4_7_5,
+                ebar3_5.madd(f4_7_4, ebar4_3.madd(f4_7_3, ebar4_2.madd(f4_7_2, n1315))),
+            ));
+    store(&a[343], adot4_7.store());
+    let p4_8 = L::load(cpu, load(&a[153]));
+    let f4_4_1 = L::load(cpu, load(&a[934]));
+    let f4_8_4 = L::load(cpu, load(&a[949]));
+    let n1380 = L::load(cpu, load(&a[1130]));
+    let adot4_8 = p4_8 * (ebar4_5.madd(f4_4_1, ebar3_5.madd(f4_8_4, n1380)));
+    store(&a[344], adot4_8.store());
+    let p4_9 = L::load(cpu, load(&a[154]));
+    let f4_9_5 = L::load(cpu, load(&a[952]));
+    let f4_9_4 = L::load(cpu, load(&a[1107]));
+    let n1435 = L::load(cpu, load(&a[1216]));
+    let adot4_9 = p4_9 * (ebar4_5.madd(f4_9_5, ebar3_5.madd(f4_9_4, n1435)));
+    store(&a[345], adot4_9.store());
+    let p4_10 = L::load(cpu, load(&a[155]));
+    let f4_8_0 = L::load(cpu, load(&a[1128]));
+    let f4_10_4 = L::load(cpu, load(&a[1202]));
+    let n1473 = L::load(cpu, load(&a[1217]));
+    let adot4_10 = p4_10 * (ebar4_5.madd(f4_8_0, ebar3_5.madd(f4_10_4, n1473)));
+    store(&a[346], adot4_10.store());
 }
-/// Task 51 `f_6^4..5,9`: 5 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 51 `f_5^2,9..10+adot_5^2,4,6..7,10+F_5`: 51 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3167,19 +2998,108 @@ fn task_51_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_51_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_4_t3 = L::load(cpu, load(&a[1206]));
-    let f6_4_t2 = L::load(cpu, load(&a[1152]));
-    let f6_4_2 = L::c(cpu, 2.0).madd(f6_4_t2, f6_4_t3);
-    store(&a[1360], f6_4_2.store());
-    let wd6_0 = L::load(cpu, load(&a[1202]));
-    let f6_5_t3 = L::load(cpu, load(&a[1083]));
-    let f6_5_2 = wd6_0 - f6_5_t3;
-    store(&a[1361], f6_5_2.store());
-    let f6_5_t1 = L::load(cpu, load(&a[1153]));
-    let f6_9_5 = f6_5_t1 + (f6_4_t3 - f6_4_t2);
-    store(&a[1362], f6_9_5.store());
+    let n1573 = L::load(cpu, load(&a[1073]));
+    let wd5_t1 = L::load(cpu, load(&a[646]));
+    let f5_2_1 = n1573 - wd5_t1;
+    let n1615 = L::load(cpu, load(&a[988]));
+    let ebar5_1 = L::load(cpu, load(&a[762]));
+    let n1617 = ebar5_1.madd(f5_2_1, n1615);
+    store(&a[1232], n1617.store());
+    let n1648 = L::load(cpu, load(&a[1079]));
+    let f5_4_1 = L::load(cpu, load(&a[1090]));
+    let n1650 = ebar5_1.madd(f5_4_1, n1648);
+    store(&a[1233], n1650.store());
+    let n1685 = L::load(cpu, load(&a[1173]));
+    let f5_6_1 = L::load(cpu, load(&a[1172]));
+    let n1687 = ebar5_1.madd(f5_6_1, n1685);
+    store(&a[1234], n1687.store());
+    let f5_7_1 = L::load(cpu, load(&a[1154]));
+    let f5_8_1 = L::load(cpu, load(&a[1174]));
+    let ebar5_0 = L::load(cpu, load(&a[976]));
+    let n1749 = (-ebar5_0).madd(f5_8_1, ebar5_1 * f5_7_1);
+    store(&a[1235], n1749.store());
+    let wd4_5 = L::load(cpu, load(&a[1104]));
+    let f5_7_t1 = L::load(cpu, load(&a[1153]));
+    let f5_1_t19 = L::load(cpu, load(&a[1152]));
+    let f5_1_t18 = L::load(cpu, load(&a[1074]));
+    let f5_7_t4 = L::load(cpu, load(&a[1080]));
+    let f5_1_t7 = L::load(cpu, load(&a[724]));
+    let f5_1_t4 = L::load(cpu, load(&a[797]));
+    let f5_9_0 = wd4_5
+        + (f5_1_t4.madd(f5_1_t7, f5_7_t4 - (f5_1_t18 + f5_1_t19) - f5_7_t1));
+    store(&a[1236], f5_9_0.store());
+    let w5_4 = L::load(cpu, load(&a[803]));
+    let w4_5 = L::load(cpu, load(&a[802]));
+    let f5_10_2 = w4_5.madd(f5_1_t4, w5_4 * f5_1_t4);
+    store(&a[1237], f5_10_2.store());
+    let f5_10_0 = L::load(cpu, load(&a[1156]));
+    let n1908 = ebar5_0 * f5_10_0;
+    store(&a[1238], n1908.store());
+    let a5_7 = L::load(cpu, load(&a[262]));
+    let a5_6 = L::load(cpu, load(&a[261]));
+    let f5_5_1 = L::load(cpu, load(&a[992]));
+    let a5_5 = L::load(cpu, load(&a[260]));
+    let a5_4 = L::load(cpu, load(&a[259]));
+    let f5_1_1 = L::load(cpu, load(&a[1076]));
+    let a5_3 = L::load(cpu, load(&a[258]));
+    let a5_2 = L::load(cpu, load(&a[257]));
+    let a5_1 = L::load(cpu, load(&a[256]));
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let n2512 = a5_8
+        .madd(
+            f5_8_1,
+            a5_7
+                .madd(
+                    f5_7_1,
+                    a5_6
+                        .madd(
+                            f5_6_1,
+                            a5_5
+                                .madd(
+                                    f5_5_1,
+                                    a5_4
+                                        .madd(
+                                            f5_4_1,
+                                            (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1239], n2512.store());
+    let a5_9 = L::load(cpu, load(&a[264]));
+    let f5_8_0 = L::load(cpu, load(&a[1155]));
+    let f5_6_0 = L::load(cpu, load(&a[1171]));
+    let f5_5_0 = L::load(cpu, load(&a[993]));
+    let f5_4_0 = L::load(cpu, load(&a[1078]));
+    let f5_3_0 = L::load(cpu, load(&a[1089]));
+    let n2467 = L::load(cpu, load(&a[1101]));
+    let a5_10 = L::load(cpu, load(&a[265]));
+    let n2532 = a5_10
+        .madd(
+            f5_10_0,
+            a5_9
+                .madd(
+                    f5_9_0,
+                    a5_8
+                        .madd(
+                            f5_8_0,
+                            (-a5_7)
+                                .madd(
+                                    f5_8_1,
+                                    a5_6
+                                        .madd(
+                                            f5_6_0,
+                                            a5_5
+                                                .madd(f5_5_0, a5_4.madd(f5_4_0, a5_3.madd(f5_3_0, n2467))),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1240], n2532.store());
 }
-/// Task 52 `f_5^7..9+F_5..6`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 52 `adot_5^1..10`: 57 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3194,43 +3114,97 @@ fn task_52_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_52_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_6_t1 = L::load(cpu, load(&a[1108]));
-    let n1759 = L::load(cpu, load(&a[1113]));
-    let f5_7_3 = f5_6_t1 + n1759;
-    store(&a[1376], f5_7_3.store());
-    let wd5_t1 = L::load(cpu, load(&a[565]));
-    let f5_4_t6 = L::load(cpu, load(&a[1187]));
-    let f5_7_5 = wd5_t1 + f5_4_t6;
-    store(&a[1377], f5_7_5.store());
-    let n1840 = L::load(cpu, load(&a[1093]));
-    let f5_6_t2 = L::load(cpu, load(&a[1110]));
-    let f5_8_3 = n1840 - f5_6_t2;
-    store(&a[1378], f5_8_3.store());
-    let f5_4_t3 = L::load(cpu, load(&a[1186]));
-    let f5_1_t11 = L::load(cpu, load(&a[1046]));
-    let f5_9_3 = f5_1_t11 - f5_4_t3 - wd5_t1;
-    store(&a[1379], f5_9_3.store());
-    let f6_9_5 = L::load(cpu, load(&a[1362]));
-    let a6_9 = L::load(cpu, load(&a[280]));
-    let n2471 = L::load(cpu, load(&a[1356]));
-    let f6_8_0 = L::load(cpu, load(&a[1302]));
-    let a6_10 = L::load(cpu, load(&a[281]));
-    let F6_5 = a6_10.madd(f6_8_0, a6_9.madd(f6_9_5, n2471));
-    let a5_9 = L::load(cpu, load(&a[264]));
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let f5_10_3 = L::load(cpu, load(&a[1299]));
-    let a5_10 = L::load(cpu, load(&a[265]));
-    let n2583 = a5_10.madd(f5_10_3, a5_9.madd(f5_9_3, a5_8.madd(f5_8_3, a5_7 * f5_7_3)));
-    store(&a[1380], n2583.store());
-    let f5_8_0 = L::load(cpu, load(&a[1192]));
-    let f5_9_5 = L::load(cpu, load(&a[1115]));
-    let f5_8_5 = L::load(cpu, load(&a[1180]));
-    let F5_5 = F6_5
-        + (a5_10.madd(f5_8_0, a5_9.madd(f5_9_5, a5_8.madd(f5_8_5, a5_7 * f5_7_5))));
-    store(&a[1381], F5_5.store());
+    let p5_1 = L::load(cpu, load(&a[162]));
+    let f5_1_2 = L::load(cpu, load(&a[985]));
+    let ebar5_2 = L::load(cpu, load(&a[1203]));
+    let adot5_1_t1 = L::load(cpu, load(&a[1077]));
+    let f5_1_0 = L::load(cpu, load(&a[1088]));
+    let ebar5_0 = L::load(cpu, load(&a[976]));
+    let adot5_1 = p5_1 * (ebar5_2.madd(f5_1_2, ebar5_0.madd(f5_1_0, adot5_1_t1)));
+    store(&a[353], adot5_1.store());
+    let p5_2 = L::load(cpu, load(&a[163]));
+    let f5_2_2 = L::load(cpu, load(&a[987]));
+    let n1617 = L::load(cpu, load(&a[1232]));
+    let adot5_2 = p5_2 * (ebar5_2.madd(f5_2_2, n1617));
+    store(&a[354], adot5_2.store());
+    let p5_3 = L::load(cpu, load(&a[164]));
+    let f5_3_2 = L::load(cpu, load(&a[1168]));
+    let f5_3_0 = L::load(cpu, load(&a[1089]));
+    let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, ebar5_0.madd(f5_3_0, -adot5_1_t1)));
+    store(&a[355], adot5_3.store());
+    let p5_4 = L::load(cpu, load(&a[165]));
+    let f5_4_2 = L::load(cpu, load(&a[1169]));
+    let n1650 = L::load(cpu, load(&a[1233]));
+    let adot5_4 = p5_4 * (ebar5_2.madd(f5_4_2, n1650));
+    store(&a[356], adot5_4.store());
+    let p5_5 = L::load(cpu, load(&a[166]));
+    let f5_5_2 = L::load(cpu, load(&a[1091]));
+    let n1668 = L::load(cpu, load(&a[994]));
+    let adot5_5 = p5_5 * (ebar5_2.madd(f5_5_2, n1668));
+    store(&a[357], adot5_5.store());
+    let p5_6 = L::load(cpu, load(&a[167]));
+    let f5_6_2 = L::load(cpu, load(&a[1189]));
+    let n1687 = L::load(cpu, load(&a[1234]));
+    let adot5_6 = p5_6 * (ebar5_2.madd(f5_6_2, n1687));
+    store(&a[358], adot5_6.store());
+    let p5_7 = L::load(cpu, load(&a[168]));
+    let f5_7_5 = L::load(cpu, load(&a[1081]));
+    let ebar5_5 = L::load(cpu, load(&a[1072]));
+    let f5_5_0 = L::load(cpu, load(&a[993]));
+    let ebar5_4 = L::load(cpu, load(&a[1059]));
+    let f5_7_3 = L::load(cpu, load(&a[1175]));
+    let ebar5_3 = L::load(cpu, load(&a[1058]));
+    let f5_7_2 = L::load(cpu, load(&a[1190]));
+    let n1749 = L::load(cpu, load(&a[1235]));
+    let adot5_7 = p5_7
+        * (ebar5_5
+            .madd(
+                f5_7_5,
+                ebar5_4.madd(f5_5_0, ebar5_3.madd(f5_7_3, ebar5_2.madd(f5_7_2, n1749))),
+            ));
+    store(&a[359], adot5_7.store());
+    let p5_8 = L::load(cpu, load(&a[169]));
+    let f5_8_5 = L::load(cpu, load(&a[1092]));
+    let f5_8_4 = L::load(cpu, load(&a[1191]));
+    let f5_8_3 = L::load(cpu, load(&a[1176]));
+    let n1813 = L::load(cpu, load(&a[1205]));
+    let adot5_8 = p5_8
+        * (ebar5_5.madd(f5_8_5, ebar5_4.madd(f5_8_4, ebar5_3.madd(f5_8_3, n1813))));
+    store(&a[360], adot5_8.store());
+    let p5_9 = L::load(cpu, load(&a[170]));
+    let f5_9_5 = L::load(cpu, load(&a[1177]));
+    let f5_9_4 = L::load(cpu, load(&a[1093]));
+    let f5_9_3 = L::load(cpu, load(&a[1082]));
+    let f5_9_1 = L::load(cpu, load(&a[1206]));
+    let ebar5_1 = L::load(cpu, load(&a[762]));
+    let f5_9_0 = L::load(cpu, load(&a[1236]));
+    let adot5_9 = p5_9
+        * (ebar5_5
+            .madd(
+                f5_9_5,
+                ebar5_4
+                    .madd(
+                        f5_9_4,
+                        ebar5_3.madd(f5_9_3, ebar5_1.madd(f5_9_1, ebar5_0 * f5_9_0)),
+                    ),
+            ));
+    store(&a[361], adot5_9.store());
+    let p5_10 = L::load(cpu, load(&a[171]));
+    let f5_8_0 = L::load(cpu, load(&a[1155]));
+    let f5_10_4 = L::load(cpu, load(&a[1192]));
+    let f5_10_3 = L::load(cpu, load(&a[1207]));
+    let f5_10_2 = L::load(cpu, load(&a[1237]));
+    let n1908 = L::load(cpu, load(&a[1238]));
+    let adot5_10 = p5_10
+        * (ebar5_5
+            .madd(
+                f5_8_0,
+                ebar5_4
+                    .madd(f5_10_4, ebar5_3.madd(f5_10_3, ebar5_2.madd(f5_10_2, n1908))),
+            ));
+    store(&a[362], adot5_10.store());
 }
-/// Task 53 `adot_5^1..5,7..10`: 59 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 53 `f_6^4,7,10+F_6+tau_6+…`: 51 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3245,82 +3219,97 @@ fn task_53_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_53_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_1_2 = L::load(cpu, load(&a[1051]));
-    let e5_2 = L::load(cpu, load(&a[1042]));
-    let n1636 = L::load(cpu, load(&a[1312]));
-    let p5_1 = L::load(cpu, load(&a[162]));
-    let adot5_1 = -(p5_1 * (e5_2.madd(f5_1_2, n1636)));
-    store(&a[353], adot5_1.store());
-    let f5_2_2 = L::load(cpu, load(&a[1104]));
-    let n1647 = L::load(cpu, load(&a[1313]));
-    let p5_2 = L::load(cpu, load(&a[163]));
-    let adot5_2 = -(p5_2 * (e5_2.madd(f5_2_2, n1647)));
-    store(&a[354], adot5_2.store());
-    let f5_3_2 = L::load(cpu, load(&a[1314]));
-    let n1659 = L::load(cpu, load(&a[1315]));
-    let p5_3 = L::load(cpu, load(&a[164]));
-    let adot5_3 = -(p5_3 * (e5_2.madd(f5_3_2, n1659)));
-    store(&a[355], adot5_3.store());
-    let f5_4_2 = L::load(cpu, load(&a[1106]));
-    let f5_4_1 = L::load(cpu, load(&a[1177]));
-    let e5_1 = L::load(cpu, load(&a[1041]));
-    let f5_4_0 = L::load(cpu, load(&a[1328]));
-    let e5_0 = L::load(cpu, load(&a[1040]));
-    let p5_4 = L::load(cpu, load(&a[165]));
-    let adot5_4 = -(p5_4 * (e5_2.madd(f5_4_2, e5_1.madd(f5_4_1, e5_0 * f5_4_0))));
-    store(&a[356], adot5_4.store());
-    let f5_5_2 = L::load(cpu, load(&a[1178]));
-    let n1701 = L::load(cpu, load(&a[1329]));
-    let p5_5 = L::load(cpu, load(&a[166]));
-    let adot5_5 = -(p5_5 * (e5_2.madd(f5_5_2, n1701)));
-    store(&a[357], adot5_5.store());
-    let f5_7_5 = L::load(cpu, load(&a[1377]));
-    let e5_5 = L::load(cpu, load(&a[1137]));
-    let f5_5_0 = L::load(cpu, load(&a[1107]));
-    let e5_4 = L::load(cpu, load(&a[1136]));
-    let f5_7_3 = L::load(cpu, load(&a[1376]));
-    let e5_3 = L::load(cpu, load(&a[1168]));
-    let n1786 = L::load(cpu, load(&a[1316]));
-    let p5_7 = L::load(cpu, load(&a[168]));
-    let adot5_7 = -(p5_7
-        * (e5_5.madd(f5_7_5, e5_4.madd(f5_5_0, e5_3.madd(f5_7_3, n1786)))));
-    store(&a[359], adot5_7.store());
-    let f5_8_5 = L::load(cpu, load(&a[1180]));
-    let f5_8_4 = L::load(cpu, load(&a[1114]));
-    let f5_8_3 = L::load(cpu, load(&a[1378]));
-    let f5_8_2 = L::load(cpu, load(&a[1317]));
-    let n1847 = L::load(cpu, load(&a[1318]));
-    let p5_8 = L::load(cpu, load(&a[169]));
-    let adot5_8 = -(p5_8
-        * (e5_5
-            .madd(
-                f5_8_5,
-                e5_4.madd(f5_8_4, e5_3.madd(f5_8_3, e5_2.madd(f5_8_2, n1847))),
-            )));
-    store(&a[360], adot5_8.store());
-    let f5_9_5 = L::load(cpu, load(&a[1115]));
-    let f5_9_4 = L::load(cpu, load(&a[1181]));
-    let f5_9_3 = L::load(cpu, load(&a[1379]));
-    let n1901 = L::load(cpu, load(&a[1319]));
-    let p5_9 = L::load(cpu, load(&a[170]));
-    let adot5_9 = -(p5_9
-        * (e5_5.madd(f5_9_5, e5_4.madd(f5_9_4, e5_3.madd(f5_9_3, n1901)))));
-    store(&a[361], adot5_9.store());
-    let f5_8_0 = L::load(cpu, load(&a[1192]));
-    let f5_10_4 = L::load(cpu, load(&a[1194]));
-    let f5_10_3 = L::load(cpu, load(&a[1299]));
-    let f5_10_2 = L::load(cpu, load(&a[1182]));
-    let n1946 = L::load(cpu, load(&a[1300]));
-    let p5_10 = L::load(cpu, load(&a[171]));
-    let adot5_10 = -(p5_10
-        * (e5_5
-            .madd(
-                f5_8_0,
-                e5_4.madd(f5_10_4, e5_3.madd(f5_10_3, e5_2.madd(f5_10_2, n1946))),
-            )));
-    store(&a[362], adot5_10.store());
+    let wd6_t9 = L::load(cpu, load(&a[1111]));
+    let wd6_t8 = L::load(cpu, load(&a[1110]));
+    let wd6_4 = wd6_t9 - wd6_t8;
+    let f6_4_t3 = L::load(cpu, load(&a[1097]));
+    let f6_4_t2 = L::load(cpu, load(&a[1157]));
+    let f6_4_2 = L::c(cpu, 2.0).madd(f6_4_t2, f6_4_t3);
+    store(&a[1248], f6_4_2.store());
+    let w6_0 = L::load(cpu, load(&a[1010]));
+    let f5_1_t6 = L::load(cpu, load(&a[798]));
+    let f6_7_t5 = L::load(cpu, load(&a[1139]));
+    let f6_1_t16 = L::load(cpu, load(&a[1083]));
+    let f6_7_t2 = L::load(cpu, load(&a[1066]));
+    let f6_7_2 = wd6_4 + ((-f5_1_t6).madd(w6_0, f6_7_t2 + (f6_1_t16 + f6_7_t5)));
+    store(&a[1249], f6_7_2.store());
+    let wd6_3 = L::load(cpu, load(&a[1109]));
+    let n2354 = L::load(cpu, load(&a[1116]));
+    let f6_8_t1 = L::load(cpu, load(&a[1112]));
+    let f6_10_3 = wd6_3 + (f6_8_t1 + n2354);
+    store(&a[1250], f6_10_3.store());
+    let f6_9_t1 = L::load(cpu, load(&a[1085]));
+    let f6_7_t4 = L::load(cpu, load(&a[1138]));
+    let f6_10_4 = wd6_4 + (f6_7_t4 + f6_9_t1);
+    store(&a[1251], f6_10_4.store());
+    let f6_9_2 = L::load(cpu, load(&a[1140]));
+    let a6_9 = L::load(cpu, load(&a[280]));
+    let f6_8_2 = L::load(cpu, load(&a[1113]));
+    let a6_8 = L::load(cpu, load(&a[279]));
+    let a6_7 = L::load(cpu, load(&a[278]));
+    let f6_6_2 = L::load(cpu, load(&a[1045]));
+    let a6_6 = L::load(cpu, load(&a[277]));
+    let f6_5_2 = L::load(cpu, load(&a[1043]));
+    let a6_5 = L::load(cpu, load(&a[276]));
+    let a6_4 = L::load(cpu, load(&a[275]));
+    let f6_3_2 = L::load(cpu, load(&a[1038]));
+    let a6_3 = L::load(cpu, load(&a[274]));
+    let f6_2_2 = L::load(cpu, load(&a[1035]));
+    let a6_2 = L::load(cpu, load(&a[273]));
+    let f6_1_2 = L::load(cpu, load(&a[1031]));
+    let a6_1 = L::load(cpu, load(&a[272]));
+    let f6_10_2 = L::load(cpu, load(&a[1141]));
+    let a6_10 = L::load(cpu, load(&a[281]));
+    let F6_2 = a6_10
+        .madd(
+            f6_10_2,
+            a6_9
+                .madd(
+                    f6_9_2,
+                    a6_8
+                        .madd(
+                            f6_8_2,
+                            a6_7
+                                .madd(
+                                    f6_7_2,
+                                    a6_6
+                                        .madd(
+                                            f6_6_2,
+                                            a6_5
+                                                .madd(
+                                                    f6_5_2,
+                                                    a6_4
+                                                        .madd(
+                                                            f6_4_2,
+                                                            a6_3.madd(f6_3_2, a6_2.madd(f6_2_2, a6_1 * f6_1_2)),
+                                                        ),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1252], F6_2.store());
+    let f6_9_3 = L::load(cpu, load(&a[1049]));
+    let f6_8_t5 = L::load(cpu, load(&a[1048]));
+    let n2404 = L::load(cpu, load(&a[1166]));
+    let F6_3 = a6_10.madd(f6_10_3, a6_9.madd(f6_9_3, (-a6_8).madd(f6_8_t5, n2404)));
+    let f6_9_4 = L::load(cpu, load(&a[1050]));
+    let f6_8_4 = L::load(cpu, load(&a[1162]));
+    let n2405 = L::load(cpu, load(&a[1052]));
+    let F6_4 = a6_10.madd(f6_10_4, a6_9.madd(f6_9_4, a6_8.madd(f6_8_4, n2405)));
+    let X6_00 = L::load(cpu, load(&a[737]));
+    let X6_01 = L::load(cpu, load(&a[736]));
+    let n2455 = (-X6_01).madd(F6_4, X6_00 * F6_3);
+    store(&a[1253], n2455.store());
+    let n2458 = X6_00.madd(F6_4, X6_01 * F6_3);
+    store(&a[1254], n2458.store());
+    let s6 = L::load(cpu, load(&a[721]));
+    let kd6 = L::load(cpu, load(&a[177]));
+    let tau6 = (-kd6).madd(s6, F6_2);
+    store(&a[368], tau6.store());
 }
-/// Task 54 `adot_6^1..5`: 35 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 54 `F_5..6+…`: 51 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3335,88 +3324,69 @@ fn task_54_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_54_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_1_2 = L::load(cpu, load(&a[1117]));
-    let e6_2 = L::load(cpu, load(&a[1077]));
-    let f6_1_1 = L::load(cpu, load(&a[1150]));
-    let e6_1 = L::load(cpu, load(&a[1116]));
-    let f6_1_0 = L::load(cpu, load(&a[1345]));
-    let e6_0 = L::load(cpu, load(&a[1344]));
-    let p6_1 = L::load(cpu, load(&a[178]));
-    let adot6_1 = -(p6_1 * (e6_2.madd(f6_1_2, e6_1.madd(f6_1_1, e6_0 * f6_1_0))));
-    store(&a[369], adot6_1.store());
-    let f6_2_2 = L::load(cpu, load(&a[1118]));
-    let f6_2_1 = L::load(cpu, load(&a[1347]));
-    let f6_2_0 = L::load(cpu, load(&a[1346]));
-    let p6_2 = L::load(cpu, load(&a[179]));
-    let adot6_2 = -(p6_2 * (e6_2.madd(f6_2_2, e6_1.madd(f6_2_1, e6_0 * f6_2_0))));
-    store(&a[370], adot6_2.store());
-    let f6_3_2 = L::load(cpu, load(&a[1119]));
-    let f6_3_1 = L::load(cpu, load(&a[1151]));
-    let f6_3_0 = L::load(cpu, load(&a[1348]));
-    let p6_3 = L::load(cpu, load(&a[180]));
-    let adot6_3 = -(p6_3 * (e6_2.madd(f6_3_2, e6_1.madd(f6_3_1, e6_0 * f6_3_0))));
-    store(&a[371], adot6_3.store());
-    let f6_4_2 = L::load(cpu, load(&a[1360]));
-    let f6_4_1 = L::load(cpu, load(&a[1350]));
-    let f6_4_0 = L::load(cpu, load(&a[1349]));
-    let p6_4 = L::load(cpu, load(&a[181]));
-    let adot6_4 = -(p6_4 * (e6_2.madd(f6_4_2, e6_1.madd(f6_4_1, e6_0 * f6_4_0))));
-    store(&a[372], adot6_4.store());
-    let f6_5_2 = L::load(cpu, load(&a[1361]));
-    let f6_5_1 = L::load(cpu, load(&a[1154]));
-    let f6_5_0 = L::load(cpu, load(&a[1120]));
-    let p6_5 = L::load(cpu, load(&a[182]));
-    let adot6_5 = -(p6_5 * (e6_2.madd(f6_5_2, e6_1.madd(f6_5_1, e6_0 * f6_5_0))));
-    store(&a[373], adot6_5.store());
-}
-/// Task 55 `f_6^6,10+adot_6^6,9+F_6+…`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_55_fma(a) };
-    }
-    task_55_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_55_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_55_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_55_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_4_t1 = L::load(cpu, load(&a[1205]));
-    let f6_5_t2 = L::load(cpu, load(&a[1057]));
-    let f6_6_0 = L::c(cpu, -2.0).madd(f6_4_t1, -f6_5_t2);
-    let f6_6_2 = L::load(cpu, load(&a[1351]));
-    let e6_2 = L::load(cpu, load(&a[1077]));
-    let f6_6_1 = L::load(cpu, load(&a[1121]));
-    let e6_1 = L::load(cpu, load(&a[1116]));
-    let e6_0 = L::load(cpu, load(&a[1344]));
-    let p6_6 = L::load(cpu, load(&a[183]));
-    let adot6_6 = -(p6_6 * (e6_2.madd(f6_6_2, e6_1.madd(f6_6_1, e6_0 * f6_6_0))));
-    store(&a[374], adot6_6.store());
-    let f6_9_0 = L::load(cpu, load(&a[1240]));
-    let f6_9_1 = L::load(cpu, load(&a[1241]));
-    let n2359 = e6_1.madd(f6_9_1, e6_0 * f6_9_0);
-    store(&a[1392], n2359.store());
-    let f6_1_t5 = L::load(cpu, load(&a[1203]));
-    let w5_5 = L::load(cpu, load(&a[1089]));
-    let f5_1_t8 = L::load(cpu, load(&a[1092]));
-    let f6_10_0 = f5_1_t8.madd(f6_1_t5, w5_5 * f6_1_t5);
-    store(&a[1393], f6_10_0.store());
-    let a6_9 = L::load(cpu, load(&a[280]));
-    let f6_8_0 = L::load(cpu, load(&a[1302]));
+    let n2018 = L::load(cpu, load(&a[1028]));
+    let wd6_t7 = L::load(cpu, load(&a[1025]));
+    let f6_2_1 = n2018 - wd6_t7;
+    store(&a[1264], f6_2_1.store());
+    let wd6_2 = L::load(cpu, load(&a[1024]));
+    let f6_1_t13 = L::load(cpu, load(&a[1029]));
+    let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t13, wd6_2);
+    store(&a[1265], f6_5_0.store());
+    let f6_5_t1 = L::load(cpu, load(&a[1158]));
+    let n2290 = L::load(cpu, load(&a[1164]));
+    let f6_9_5 = f6_5_t1 + n2290;
+    store(&a[1266], f6_9_5.store());
+    let n2304 = L::load(cpu, load(&a[1114]));
+    let n2298 = L::load(cpu, load(&a[1178]));
+    let f6_9_0 = n2304 - n2298;
+    store(&a[1267], f6_9_0.store());
+    let f6_9_2 = L::load(cpu, load(&a[1140]));
     let a6_8 = L::load(cpu, load(&a[279]));
+    let f6_7_1 = L::load(cpu, load(&a[1161]));
+    let a6_7 = L::load(cpu, load(&a[278]));
+    let f6_6_1 = L::load(cpu, load(&a[1044]));
     let a6_6 = L::load(cpu, load(&a[277]));
-    let f6_5_0 = L::load(cpu, load(&a[1120]));
+    let f6_5_1 = L::load(cpu, load(&a[1159]));
     let a6_5 = L::load(cpu, load(&a[276]));
-    let f6_4_0 = L::load(cpu, load(&a[1349]));
+    let f6_4_1 = L::load(cpu, load(&a[1041]));
     let a6_4 = L::load(cpu, load(&a[275]));
-    let f6_3_0 = L::load(cpu, load(&a[1348]));
+    let f6_3_1 = L::load(cpu, load(&a[1037]));
     let a6_3 = L::load(cpu, load(&a[274]));
-    let f6_2_0 = L::load(cpu, load(&a[1346]));
     let a6_2 = L::load(cpu, load(&a[273]));
-    let n2418 = L::load(cpu, load(&a[1354]));
+    let n2370 = L::load(cpu, load(&a[1051]));
+    let f6_9_1 = L::load(cpu, load(&a[1115]));
+    let a6_9 = L::load(cpu, load(&a[280]));
+    let F6_1 = a6_9
+        .madd(
+            f6_9_1,
+            (-a6_8)
+                .madd(
+                    f6_9_2,
+                    a6_7
+                        .madd(
+                            f6_7_1,
+                            a6_6
+                                .madd(
+                                    f6_6_1,
+                                    a6_5
+                                        .madd(
+                                            f6_5_1,
+                                            a6_4
+                                                .madd(f6_4_1, a6_3.madd(f6_3_1, a6_2.madd(f6_2_1, n2370))),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1268], F6_1.store());
+    let f6_8_0 = L::load(cpu, load(&a[1163]));
+    let f6_6_0 = L::load(cpu, load(&a[1160]));
+    let f6_4_0 = L::load(cpu, load(&a[1040]));
+    let f6_3_0 = L::load(cpu, load(&a[1036]));
+    let f6_2_0 = L::load(cpu, load(&a[1034]));
+    let f6_1_0 = L::load(cpu, load(&a[1032]));
+    let a6_1 = L::load(cpu, load(&a[272]));
+    let f6_10_0 = L::load(cpu, load(&a[1165]));
     let a6_10 = L::load(cpu, load(&a[281]));
     let F6_0 = a6_10
         .madd(
@@ -3434,20 +3404,85 @@ fn task_55_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                                         .madd(
                                             f6_5_0,
                                             a6_4
-                                                .madd(f6_4_0, a6_3.madd(f6_3_0, a6_2.madd(f6_2_0, n2418))),
+                                                .madd(
+                                                    f6_4_0,
+                                                    a6_3.madd(f6_3_0, a6_2.madd(f6_2_0, a6_1 * f6_1_0)),
+                                                ),
                                         ),
                                 ),
                         ),
                 ),
         );
-    let X6_00 = L::load(cpu, load(&a[913]));
-    let n2494 = X6_00 * F6_0;
-    store(&a[1394], n2494.store());
-    let X6_01 = L::load(cpu, load(&a[912]));
-    let n2498 = X6_01 * F6_0;
-    store(&a[1395], n2498.store());
+    let n2406 = L::load(cpu, load(&a[1053]));
+    let F6_5 = a6_10.madd(f6_8_0, a6_9.madd(f6_9_5, a6_8.madd(f6_4_1, n2406)));
+    let X6_00 = L::load(cpu, load(&a[737]));
+    let X6_01 = L::load(cpu, load(&a[736]));
+    let n2448 = (-X6_01).madd(F6_1, X6_00 * F6_0);
+    store(&a[1269], n2448.store());
+    let n2449 = X6_01 * F6_0;
+    store(&a[1270], n2449.store());
+    let f5_8_0 = L::load(cpu, load(&a[1155]));
+    let a5_10 = L::load(cpu, load(&a[265]));
+    let n2526 = L::load(cpu, load(&a[1181]));
+    let F5_5 = F6_5 + (a5_10.madd(f5_8_0, n2526));
+    store(&a[1271], F5_5.store());
 }
-/// Task 56 `f_6^7..8+F_6+…`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 55 `adot_6^1..6`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_55_fma(a) };
+    }
+    task_55_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_55_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_55_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_55_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let p6_1 = L::load(cpu, load(&a[178]));
+    let f6_1_2 = L::load(cpu, load(&a[1031]));
+    let ebar6_2 = L::load(cpu, load(&a[1013]));
+    let f6_1_1 = L::load(cpu, load(&a[1030]));
+    let ebar6_1 = L::load(cpu, load(&a[1027]));
+    let n2051 = L::load(cpu, load(&a[1033]));
+    let adot6_1 = p6_1 * (ebar6_2.madd(f6_1_2, ebar6_1.madd(f6_1_1, n2051)));
+    store(&a[369], adot6_1.store());
+    let p6_2 = L::load(cpu, load(&a[179]));
+    let f6_2_2 = L::load(cpu, load(&a[1035]));
+    let f6_2_1 = L::load(cpu, load(&a[1264]));
+    let f6_2_0 = L::load(cpu, load(&a[1034]));
+    let ebar6_0 = L::load(cpu, load(&a[1026]));
+    let adot6_2 = p6_2 * (ebar6_2.madd(f6_2_2, ebar6_1.madd(f6_2_1, ebar6_0 * f6_2_0)));
+    store(&a[370], adot6_2.store());
+    let p6_3 = L::load(cpu, load(&a[180]));
+    let f6_3_2 = L::load(cpu, load(&a[1038]));
+    let f6_3_1 = L::load(cpu, load(&a[1037]));
+    let n2071 = L::load(cpu, load(&a[1039]));
+    let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, ebar6_1.madd(f6_3_1, n2071)));
+    store(&a[371], adot6_3.store());
+    let p6_4 = L::load(cpu, load(&a[181]));
+    let f6_4_2 = L::load(cpu, load(&a[1248]));
+    let f6_4_1 = L::load(cpu, load(&a[1041]));
+    let n2090 = L::load(cpu, load(&a[1042]));
+    let adot6_4 = p6_4 * (ebar6_2.madd(f6_4_2, ebar6_1.madd(f6_4_1, n2090)));
+    store(&a[372], adot6_4.store());
+    let p6_5 = L::load(cpu, load(&a[182]));
+    let f6_5_2 = L::load(cpu, load(&a[1043]));
+    let f6_5_1 = L::load(cpu, load(&a[1159]));
+    let f6_5_0 = L::load(cpu, load(&a[1265]));
+    let adot6_5 = p6_5 * (ebar6_2.madd(f6_5_2, ebar6_1.madd(f6_5_1, ebar6_0 * f6_5_0)));
+    store(&a[373], adot6_5.store());
+    let p6_6 = L::load(cpu, load(&a[183]));
+    let f6_6_2 = L::load(cpu, load(&a[1045]));
+    let f6_6_1 = L::load(cpu, load(&a[1044]));
+    let f6_6_0 = L::load(cpu, load(&a[1160]));
+    let adot6_6 = p6_6 * (ebar6_2.madd(f6_6_2, ebar6_1.madd(f6_6_1, ebar6_0 * f6_6_0)));
+    store(&a[374], adot6_6.store());
+}
+/// Task 56 `adot_6^7..10`: 44 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3462,68 +3497,91 @@ fn task_56_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_56_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_7_t5 = L::load(cpu, load(&a[794]));
-    let n2224 = L::load(cpu, load(&a[1301]));
-    let f6_7_1 = f5_7_t5 + n2224;
-    store(&a[1408], f6_7_1.store());
-    let wd6_4 = L::load(cpu, load(&a[1235]));
-    let w6_0 = L::load(cpu, load(&a[931]));
-    let f5_1_t6 = L::load(cpu, load(&a[1139]));
-    let f6_7_t5 = L::load(cpu, load(&a[1237]));
-    let f6_1_t16 = L::load(cpu, load(&a[1148]));
-    let f6_7_t2 = L::load(cpu, load(&a[1236]));
-    let f6_7_2 = wd6_4 + ((-f5_1_t6).madd(w6_0, f6_7_t2 + (f6_1_t16 + f6_7_t5)));
-    store(&a[1409], f6_7_2.store());
-    let f6_8_t2 = L::load(cpu, load(&a[1209]));
-    let f6_8_t1 = L::load(cpu, load(&a[1238]));
-    let n2290 = L::load(cpu, load(&a[1239]));
-    let wd6_3 = L::load(cpu, load(&a[1234]));
-    let f6_8_2 = n2290 - f6_8_t1 - f6_8_t2 - wd6_3;
-    store(&a[1410], f6_8_2.store());
-    let f6_9_2 = L::load(cpu, load(&a[1210]));
-    let a6_8 = L::load(cpu, load(&a[279]));
-    let a6_7 = L::load(cpu, load(&a[278]));
-    let f6_6_1 = L::load(cpu, load(&a[1121]));
-    let a6_6 = L::load(cpu, load(&a[277]));
-    let n2443 = L::load(cpu, load(&a[1355]));
-    let f6_9_1 = L::load(cpu, load(&a[1241]));
-    let a6_9 = L::load(cpu, load(&a[280]));
-    let F6_1 = a6_9
-        .madd(f6_9_1, (-a6_8).madd(f6_9_2, a6_7.madd(f6_7_1, a6_6.madd(f6_6_1, n2443))));
-    store(&a[1411], F6_1.store());
-    let f6_6_2 = L::load(cpu, load(&a[1351]));
-    let f6_5_2 = L::load(cpu, load(&a[1361]));
-    let a6_5 = L::load(cpu, load(&a[276]));
-    let f6_4_2 = L::load(cpu, load(&a[1360]));
-    let a6_4 = L::load(cpu, load(&a[275]));
-    let n2432 = L::load(cpu, load(&a[1124]));
-    let f6_10_2 = L::load(cpu, load(&a[1215]));
-    let a6_10 = L::load(cpu, load(&a[281]));
-    let F6_2 = a6_10
-        .madd(
-            f6_10_2,
-            a6_9
-                .madd(
-                    f6_9_2,
-                    a6_8
-                        .madd(
-                            f6_8_2,
-                            a6_7
-                                .madd(
-                                    f6_7_2,
-                                    a6_6
-                                        .madd(f6_6_2, a6_5.madd(f6_5_2, a6_4.madd(f6_4_2, n2432))),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1412], F6_2.store());
-    let s6 = L::load(cpu, load(&a[705]));
-    let kd6 = L::load(cpu, load(&a[177]));
-    let tau6 = (-kd6).madd(s6, F6_2);
-    store(&a[368], tau6.store());
+    let p6_7 = L::load(cpu, load(&a[184]));
+    let f6_7_5 = L::load(cpu, load(&a[1047]));
+    let ebar5_5 = L::load(cpu, load(&a[1072]));
+    let f6_7_4 = L::load(cpu, load(&a[1046]));
+    let ebar6_4 = L::load(cpu, load(&a[1062]));
+    let f6_7_3 = L::load(cpu, load(&a[1099]));
+    let ebar6_3 = L::load(cpu, load(&a[1136]));
+    let f6_7_2 = L::load(cpu, load(&a[1249]));
+    let ebar6_2 = L::load(cpu, load(&a[1013]));
+    let f6_7_1 = L::load(cpu, load(&a[1161]));
+    let ebar6_1 = L::load(cpu, load(&a[1027]));
+    let adot6_7 = p6_7
+        * (ebar5_5
+            .madd(
+                f6_7_5,
+                ebar6_4
+                    .madd(
+                        f6_7_4,
+                        ebar6_3.madd(f6_7_3, ebar6_2.madd(f6_7_2, ebar6_1 * f6_7_1)),
+                    ),
+            ));
+    store(&a[375], adot6_7.store());
+    let p6_8 = L::load(cpu, load(&a[185]));
+    let f6_4_1 = L::load(cpu, load(&a[1041]));
+    let f6_8_4 = L::load(cpu, load(&a[1162]));
+    let f6_8_t5 = L::load(cpu, load(&a[1048]));
+    let f6_8_2 = L::load(cpu, load(&a[1113]));
+    let f6_9_2 = L::load(cpu, load(&a[1140]));
+    let f6_8_0 = L::load(cpu, load(&a[1163]));
+    let ebar6_0 = L::load(cpu, load(&a[1026]));
+    let adot6_8 = p6_8
+        * (ebar5_5
+            .madd(
+                f6_4_1,
+                ebar6_4
+                    .madd(
+                        f6_8_4,
+                        (-ebar6_3)
+                            .madd(
+                                f6_8_t5,
+                                ebar6_2
+                                    .madd(f6_8_2, (-ebar6_1).madd(f6_9_2, ebar6_0 * f6_8_0)),
+                            ),
+                    ),
+            ));
+    store(&a[376], adot6_8.store());
+    let p6_9 = L::load(cpu, load(&a[186]));
+    let f6_9_5 = L::load(cpu, load(&a[1266]));
+    let f6_9_4 = L::load(cpu, load(&a[1050]));
+    let f6_9_3 = L::load(cpu, load(&a[1049]));
+    let f6_9_1 = L::load(cpu, load(&a[1115]));
+    let f6_9_0 = L::load(cpu, load(&a[1267]));
+    let adot6_9 = p6_9
+        * (ebar5_5
+            .madd(
+                f6_9_5,
+                ebar6_4
+                    .madd(
+                        f6_9_4,
+                        ebar6_3
+                            .madd(
+                                f6_9_3,
+                                ebar6_2.madd(f6_9_2, ebar6_1.madd(f6_9_1, ebar6_0 * f6_9_0)),
+                            ),
+                    ),
+            ));
+    store(&a[377], adot6_9.store());
+    let p6_10 = L::load(cpu, load(&a[187]));
+    let f6_10_4 = L::load(cpu, load(&a[1251]));
+    let f6_10_3 = L::load(cpu, load(&a[1250]));
+    let f6_10_2 = L::load(cpu, load(&a[1141]));
+    let f6_10_0 = L::load(cpu, load(&a[1165]));
+    let adot6_10 = p6_10
+        * (ebar5_5
+            .madd(
+                f6_8_0,
+                ebar6_4
+                    .madd(
+                        f6_10_4,
+                        ebar6_3.madd(f6_10_3, ebar6_2.madd(f6_10_2, ebar6_0 * f6_10_0)),
+                    ),
+            ));
+    store(&a[378], adot6_10.store());
 }
-/// Task 57 `adot_6^7..10+…`: 50 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 57 `tau_5..6+F_4..5`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3538,85 +3596,67 @@ fn task_57_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_57_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X6_00 = L::load(cpu, load(&a[913]));
-    let w5_3 = L::load(cpu, load(&a[1088]));
-    let X6_01 = L::load(cpu, load(&a[912]));
-    let w5_4 = L::load(cpu, load(&a[929]));
-    let w6_3 = w5_4.madd(X6_01, w5_3 * X6_00);
-    let v6_3 = L::load(cpu, load(&a[1076]));
-    let e6_3 = v6_3 - w6_3;
-    let v6_4 = L::load(cpu, load(&a[1200]));
-    let w6_4 = L::load(cpu, load(&a[1201]));
-    let e6_4 = v6_4 - w6_4;
-    let f6_7_5 = L::load(cpu, load(&a[1352]));
-    let e5_5 = L::load(cpu, load(&a[1137]));
-    let f6_7_4 = L::load(cpu, load(&a[1122]));
-    let f6_7_3 = L::load(cpu, load(&a[1207]));
-    let f6_7_2 = L::load(cpu, load(&a[1409]));
-    let e6_2 = L::load(cpu, load(&a[1077]));
-    let f6_7_1 = L::load(cpu, load(&a[1408]));
-    let e6_1 = L::load(cpu, load(&a[1116]));
-    let p6_7 = L::load(cpu, load(&a[184]));
-    let adot6_7 = -(p6_7
-        * (e5_5
-            .madd(
-                f6_7_5,
-                e6_4.madd(f6_7_4, e6_3.madd(f6_7_3, e6_2.madd(f6_7_2, e6_1 * f6_7_1))),
-            )));
-    store(&a[375], adot6_7.store());
-    let f6_4_1 = L::load(cpu, load(&a[1350]));
-    let f6_8_4 = L::load(cpu, load(&a[1155]));
-    let f6_8_t5 = L::load(cpu, load(&a[1123]));
-    let f6_8_2 = L::load(cpu, load(&a[1410]));
-    let f6_9_2 = L::load(cpu, load(&a[1210]));
-    let f6_8_0 = L::load(cpu, load(&a[1302]));
-    let e6_0 = L::load(cpu, load(&a[1344]));
-    let p6_8 = L::load(cpu, load(&a[185]));
-    let adot6_8 = -(p6_8
-        * (e5_5
-            .madd(
-                f6_4_1,
-                e6_4
-                    .madd(
-                        f6_8_4,
-                        (-e6_3)
-                            .madd(
-                                f6_8_t5,
-                                e6_2.madd(f6_8_2, (-e6_1).madd(f6_9_2, e6_0 * f6_8_0)),
-                            ),
-                    ),
-            )));
-    store(&a[376], adot6_8.store());
-    let f6_9_5 = L::load(cpu, load(&a[1362]));
-    let f6_9_4 = L::load(cpu, load(&a[1214]));
-    let f6_9_3 = L::load(cpu, load(&a[1353]));
-    let n2359 = L::load(cpu, load(&a[1392]));
-    let p6_9 = L::load(cpu, load(&a[186]));
-    let adot6_9 = -(p6_9
-        * (e5_5
-            .madd(
-                f6_9_5,
-                e6_4.madd(f6_9_4, e6_3.madd(f6_9_3, e6_2.madd(f6_9_2, n2359))),
-            )));
-    store(&a[377], adot6_9.store());
-    let f6_10_4 = L::load(cpu, load(&a[1243]));
-    let f6_10_3 = L::load(cpu, load(&a[1242]));
-    let f6_10_2 = L::load(cpu, load(&a[1215]));
-    let f6_10_0 = L::load(cpu, load(&a[1393]));
-    let p6_10 = L::load(cpu, load(&a[187]));
-    let adot6_10 = -(p6_10
-        * (e5_5
-            .madd(
-                f6_8_0,
-                e6_4
-                    .madd(
-                        f6_10_4,
-                        e6_3.madd(f6_10_3, e6_2.madd(f6_10_2, e6_0 * f6_10_0)),
-                    ),
-            )));
-    store(&a[378], adot6_10.store());
+    let F6_1 = L::load(cpu, load(&a[1268]));
+    let X6_00 = L::load(cpu, load(&a[737]));
+    let n2449 = L::load(cpu, load(&a[1270]));
+    let f5_9_1 = L::load(cpu, load(&a[1206]));
+    let a5_9 = L::load(cpu, load(&a[264]));
+    let n2512 = L::load(cpu, load(&a[1239]));
+    let F5_1 = X6_00.madd(F6_1, n2449) + (a5_9.madd(f5_9_1, n2512));
+    let s5 = L::load(cpu, load(&a[753]));
+    let kd5 = L::load(cpu, load(&a[161]));
+    let tau5 = -(kd5.madd(s5, F5_1));
+    store(&a[352], tau5.store());
+    let f4_8_4 = L::load(cpu, load(&a[949]));
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let n2600 = L::load(cpu, load(&a[1133]));
+    let f4_9_4 = L::load(cpu, load(&a[1107]));
+    let a4_9 = L::load(cpu, load(&a[248]));
+    let n2628 = a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, n2600));
+    store(&a[1280], n2628.store());
+    let f4_9_2 = L::load(cpu, load(&a[1127]));
+    let f4_8_2 = L::load(cpu, load(&a[1129]));
+    let f4_7_2 = L::load(cpu, load(&a[1200]));
+    let a4_7 = L::load(cpu, load(&a[246]));
+    let f4_6_2 = L::load(cpu, load(&a[936]));
+    let a4_6 = L::load(cpu, load(&a[245]));
+    let f4_5_2 = L::load(cpu, load(&a[1105]));
+    let a4_5 = L::load(cpu, load(&a[244]));
+    let f4_4_2 = L::load(cpu, load(&a[944]));
+    let a4_4 = L::load(cpu, load(&a[243]));
+    let f4_3_2 = L::load(cpu, load(&a[1123]));
+    let a4_3 = L::load(cpu, load(&a[242]));
+    let f4_2_2 = L::load(cpu, load(&a[1122]));
+    let a4_1 = L::load(cpu, load(&a[240]));
+    let n2569 = L::load(cpu, load(&a[1132]));
+    let F4_2 = a4_9
+        .madd(
+            f4_9_2,
+            a4_8
+                .madd(
+                    f4_8_2,
+                    a4_7
+                        .madd(
+                            f4_7_2,
+                            a4_6
+                                .madd(
+                                    f4_6_2,
+                                    a4_5
+                                        .madd(
+                                            f4_5_2,
+                                            a4_4
+                                                .madd(
+                                                    f4_4_2,
+                                                    a4_3.madd(f4_3_2, (-a4_1).madd(f4_2_2, n2569)),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
+        ) - F5_1;
+    store(&a[1281], F4_2.store());
 }
-/// Task 58 `F_4..6+tau_4..6`: 35 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 58 `F_4..5+tau_4..5`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3631,54 +3671,54 @@ fn task_58_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_58_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_9_3 = L::load(cpu, load(&a[1353]));
-    let a6_9 = L::load(cpu, load(&a[280]));
-    let f6_8_t5 = L::load(cpu, load(&a[1123]));
-    let a6_8 = L::load(cpu, load(&a[279]));
-    let n2453 = L::load(cpu, load(&a[1216]));
-    let f6_10_3 = L::load(cpu, load(&a[1242]));
-    let a6_10 = L::load(cpu, load(&a[281]));
-    let F6_3 = a6_10.madd(f6_10_3, a6_9.madd(f6_9_3, (-a6_8).madd(f6_8_t5, n2453)));
-    let f6_9_4 = L::load(cpu, load(&a[1214]));
-    let f6_8_4 = L::load(cpu, load(&a[1155]));
-    let n2454 = L::load(cpu, load(&a[1125]));
-    let f6_10_4 = L::load(cpu, load(&a[1243]));
-    let F6_4 = a6_10.madd(f6_10_4, a6_9.madd(f6_9_4, a6_8.madd(f6_8_4, n2454)));
-    let X6_01 = L::load(cpu, load(&a[912]));
-    let X6_00 = L::load(cpu, load(&a[913]));
-    let n2583 = L::load(cpu, load(&a[1380]));
-    let F5_3 = (-X6_01).madd(F6_4, X6_00 * F6_3) + n2583;
-    store(&a[1424], F5_3.store());
-    let f5_10_4 = L::load(cpu, load(&a[1194]));
+    let n2448 = L::load(cpu, load(&a[1269]));
+    let n2532 = L::load(cpu, load(&a[1240]));
+    let F5_0 = n2448 + n2532;
+    let F6_2 = L::load(cpu, load(&a[1252]));
+    let f5_10_2 = L::load(cpu, load(&a[1237]));
     let a5_10 = L::load(cpu, load(&a[265]));
-    let f5_9_4 = L::load(cpu, load(&a[1181]));
-    let a5_9 = L::load(cpu, load(&a[264]));
-    let n2564 = L::load(cpu, load(&a[1127]));
-    let F5_4 = X6_00.madd(F6_4, X6_01 * F6_3)
-        + (a5_10.madd(f5_10_4, a5_9.madd(f5_9_4, n2564)));
-    let F5_5 = L::load(cpu, load(&a[1381]));
-    let X5_01 = L::load(cpu, load(&a[624]));
-    let X5_00 = L::load(cpu, load(&a[625]));
-    let n2684 = L::load(cpu, load(&a[1010]));
-    let F4_3 = (-X5_01).madd(F5_5, X5_00 * F5_3) + n2684;
-    let n2686 = L::load(cpu, load(&a[1267]));
-    let F4_5 = n2686 - F5_4;
-    let X4_01 = L::load(cpu, load(&a[498]));
-    let tau4_t1 = X4_01 * F4_3;
-    store(&a[1425], tau4_t1.store());
+    let f5_8_2 = L::load(cpu, load(&a[1204]));
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let n2504 = L::load(cpu, load(&a[1193]));
+    let F5_2 = F6_2 + (a5_10.madd(f5_10_2, a5_8.madd(f5_8_2, n2504)));
+    let X5_01 = L::load(cpu, load(&a[704]));
+    let X5_00 = L::load(cpu, load(&a[705]));
+    let n2549 = X5_00.madd(F5_2, X5_01 * F5_0);
+    store(&a[1296], n2549.store());
+    let f4_10_0 = L::load(cpu, load(&a[1057]));
+    let a4_10 = L::load(cpu, load(&a[249]));
+    let f4_9_t2 = L::load(cpu, load(&a[1201]));
+    let a4_9 = L::load(cpu, load(&a[248]));
+    let f4_8_0 = L::load(cpu, load(&a[1128]));
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let f4_6_0 = L::load(cpu, load(&a[946]));
+    let a4_6 = L::load(cpu, load(&a[245]));
+    let f4_5_0 = L::load(cpu, load(&a[1124]));
+    let a4_5 = L::load(cpu, load(&a[244]));
+    let f4_4_0 = L::load(cpu, load(&a[933]));
+    let a4_4 = L::load(cpu, load(&a[243]));
+    let n2576 = L::load(cpu, load(&a[1068]));
+    let F4_0 = (-X5_01).madd(F5_2, X5_00 * F5_0)
+        + (a4_10
+            .madd(
+                f4_10_0,
+                (-a4_9)
+                    .madd(
+                        f4_9_t2,
+                        a4_8
+                            .madd(
+                                f4_8_0,
+                                a4_6
+                                    .madd(f4_6_0, a4_5.madd(f4_5_0, a4_4.madd(f4_4_0, n2576))),
+                            ),
+                    ),
+            ));
+    store(&a[1297], F4_0.store());
     let X4_00 = L::load(cpu, load(&a[499]));
-    let tau4_t2 = X4_00 * F4_5;
-    store(&a[1426], tau4_t2.store());
-    let tau4_t3 = X4_00 * F4_3;
-    store(&a[1427], tau4_t3.store());
-    let tau4_t4 = X4_01 * F4_5;
-    store(&a[1428], tau4_t4.store());
-    let n2713 = tau4_t3 + tau4_t4;
-    store(&a[1429], n2713.store());
-    let n2715 = tau4_t1 - tau4_t2;
-    store(&a[1430], n2715.store());
+    let n2644 = X4_00 * F4_0;
+    store(&a[1298], n2644.store());
 }
-/// Task 59 `adot_4^10+tau_3,5+F_3..4+…`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 59 `F_2..5+tau_2..5`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3693,38 +3733,58 @@ fn task_59_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_59_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd3_5 = L::load(cpu, load(&a[768]));
-    let n1497 = L::load(cpu, load(&a[959]));
-    let f4_10_4 = wd3_5 + n1497;
-    let f4_8_0 = L::load(cpu, load(&a[999]));
-    let e4_5 = L::load(cpu, load(&a[944]));
-    let e3_5 = L::load(cpu, load(&a[1008]));
-    let n1501 = L::load(cpu, load(&a[1250]));
-    let p4_10 = L::load(cpu, load(&a[155]));
-    let adot4_10 = -(p4_10 * (e4_5.madd(f4_8_0, e3_5.madd(f4_10_4, n1501))));
-    store(&a[346], adot4_10.store());
-    let F5_5 = L::load(cpu, load(&a[1381]));
-    let X5_00 = L::load(cpu, load(&a[625]));
-    let F5_3 = L::load(cpu, load(&a[1424]));
-    let X5_01 = L::load(cpu, load(&a[624]));
-    let a4_10 = L::load(cpu, load(&a[249]));
-    let n2677 = L::load(cpu, load(&a[1009]));
-    let F4_4 = X5_00.madd(F5_5, X5_01 * F5_3) + (a4_10.madd(f4_10_4, n2677));
-    let f3_8_0 = L::load(cpu, load(&a[861]));
+    let n2455 = L::load(cpu, load(&a[1253]));
+    let n2534 = L::load(cpu, load(&a[1208]));
+    let F5_3 = n2455 + n2534;
+    store(&a[1312], F5_3.store());
+    let n2458 = L::load(cpu, load(&a[1254]));
+    let n2535 = L::load(cpu, load(&a[1194]));
+    let F5_4 = n2458 + n2535;
+    let F5_5 = L::load(cpu, load(&a[1271]));
+    let X5_01 = L::load(cpu, load(&a[704]));
+    let X5_00 = L::load(cpu, load(&a[705]));
+    let n2635 = L::load(cpu, load(&a[1134]));
+    let F4_3 = (-X5_01).madd(F5_5, X5_00 * F5_3) + n2635;
+    let n2637 = L::load(cpu, load(&a[1135]));
+    let F4_5 = n2637 - F5_4;
+    let X4_01 = L::load(cpu, load(&a[498]));
+    let tau4_t1 = X4_01 * F4_3;
+    store(&a[1313], tau4_t1.store());
+    let X4_00 = L::load(cpu, load(&a[499]));
+    let tau4_t2 = X4_00 * F4_5;
+    store(&a[1314], tau4_t2.store());
+    let tau4_t3 = X4_00 * F4_3;
+    store(&a[1315], tau4_t3.store());
+    let tau4_t4 = X4_01 * F4_5;
+    store(&a[1316], tau4_t4.store());
+    let f3_10_3 = L::load(cpu, load(&a[847]));
     let a3_10 = L::load(cpu, load(&a[233]));
-    let f3_9_5 = L::load(cpu, load(&a[862]));
+    let n2732 = L::load(cpu, load(&a[890]));
+    let F3_3 = tau4_t3 + tau4_t4 + (a3_10.madd(f3_10_3, n2732));
+    let f3_7_2 = L::load(cpu, load(&a[867]));
+    let f3_9_4 = L::load(cpu, load(&a[688]));
     let a3_9 = L::load(cpu, load(&a[232]));
-    let n2773 = L::load(cpu, load(&a[864]));
-    let F3_5 = F4_4 + (a3_10.madd(f3_8_0, a3_9.madd(f3_9_5, n2773)));
-    store(&a[1440], F3_5.store());
-    let X3_00 = L::load(cpu, load(&a[433]));
-    let tau3_t2 = X3_00 * F3_5;
-    store(&a[1441], tau3_t2.store());
-    let X3_01 = L::load(cpu, load(&a[432]));
-    let n2821 = X3_01 * F3_5;
-    store(&a[1442], n2821.store());
+    let n2723 = L::load(cpu, load(&a[889]));
+    let F3_4 = tau4_t1 - tau4_t2 + (a3_10.madd(f3_7_2, a3_9.madd(f3_9_4, n2723)));
+    let X3_01 = L::load(cpu, load(&a[416]));
+    let tau3_t1 = X3_01 * F3_3;
+    store(&a[1317], tau3_t1.store());
+    let n2755 = X3_01 * F3_4;
+    store(&a[1318], n2755.store());
+    let X3_00 = L::load(cpu, load(&a[417]));
+    let n2766 = X3_00 * F3_3;
+    store(&a[1319], n2766.store());
+    let n2769 = X3_00 * F3_4;
+    store(&a[1320], n2769.store());
+    let f2_8_0 = L::load(cpu, load(&a[549]));
+    let a2_10 = L::load(cpu, load(&a[217]));
+    let n2851 = L::load(cpu, load(&a[580]));
+    let F2_5 = a2_10.madd(f2_8_0, n2851) - F3_4;
+    let X2_00 = L::load(cpu, load(&a[401]));
+    let n2874 = X2_00 * F2_5;
+    store(&a[1321], n2874.store());
 }
-/// Task 60 `tau_4..6+F_3..5`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 60 `tau_3,5+F_3..4`: 15 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3739,48 +3799,31 @@ fn task_60_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_60_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F6_1 = L::load(cpu, load(&a[1411]));
-    let X6_01 = L::load(cpu, load(&a[912]));
-    let n2494 = L::load(cpu, load(&a[1394]));
-    let n2581 = L::load(cpu, load(&a[1331]));
-    let F5_0 = (-X6_01).madd(F6_1, n2494) + n2581;
-    let X6_00 = L::load(cpu, load(&a[913]));
-    let n2498 = L::load(cpu, load(&a[1395]));
-    let n2572 = L::load(cpu, load(&a[1330]));
-    let F5_1 = X6_00.madd(F6_1, n2498) + n2572;
-    let F6_2 = L::load(cpu, load(&a[1412]));
-    let n2582 = L::load(cpu, load(&a[1320]));
-    let F5_2 = F6_2 + n2582;
-    let s5 = L::load(cpu, load(&a[401]));
-    let kd5 = L::load(cpu, load(&a[161]));
-    let tau5 = -(kd5.madd(s5, F5_1));
-    store(&a[352], tau5.store());
-    let X5_01 = L::load(cpu, load(&a[624]));
-    let X5_00 = L::load(cpu, load(&a[625]));
-    let n2683 = L::load(cpu, load(&a[1266]));
-    let F4_0 = (-X5_01).madd(F5_2, X5_00 * F5_0) + n2683;
-    store(&a[1456], F4_0.store());
-    let n2674 = L::load(cpu, load(&a[1251]));
-    let F4_1 = X5_00.madd(F5_2, X5_01 * F5_0) + n2674;
-    let n2675 = L::load(cpu, load(&a[1252]));
-    let F4_2 = n2675 - F5_1;
-    store(&a[1457], F4_2.store());
-    let X4_01 = L::load(cpu, load(&a[498]));
-    let n2703 = X4_01 * F4_0;
-    store(&a[1458], n2703.store());
-    let s4 = L::load(cpu, load(&a[640]));
-    let kd4 = L::load(cpu, load(&a[145]));
-    let tau4 = (-kd4).madd(s4, F4_1);
-    store(&a[336], tau4.store());
-    let f3_8_2 = L::load(cpu, load(&a[885]));
+    let F5_5 = L::load(cpu, load(&a[1271]));
+    let X5_00 = L::load(cpu, load(&a[705]));
+    let F5_3 = L::load(cpu, load(&a[1312]));
+    let X5_01 = L::load(cpu, load(&a[704]));
+    let f4_10_4 = L::load(cpu, load(&a[1202]));
+    let a4_10 = L::load(cpu, load(&a[249]));
+    let n2628 = L::load(cpu, load(&a[1280]));
+    let F4_4 = X5_00.madd(F5_5, X5_01 * F5_3) + (a4_10.madd(f4_10_4, n2628));
+    let f3_8_0 = L::load(cpu, load(&a[868]));
+    let a3_10 = L::load(cpu, load(&a[233]));
+    let f3_9_5 = L::load(cpu, load(&a[687]));
+    let a3_9 = L::load(cpu, load(&a[232]));
+    let f3_8_5 = L::load(cpu, load(&a[686]));
     let a3_8 = L::load(cpu, load(&a[231]));
-    let f3_7_2 = L::load(cpu, load(&a[883]));
-    let a3_7 = L::load(cpu, load(&a[230]));
-    let n2751 = L::load(cpu, load(&a[898]));
-    let F3_2 = F4_1 + (a3_8.madd(f3_8_2, a3_7.madd(f3_7_2, n2751)));
-    store(&a[1459], F3_2.store());
+    let n2709 = L::load(cpu, load(&a[849]));
+    let F3_5 = F4_4 + (a3_10.madd(f3_8_0, a3_9.madd(f3_9_5, a3_8.madd(f3_8_5, n2709))));
+    store(&a[1328], F3_5.store());
+    let X3_00 = L::load(cpu, load(&a[417]));
+    let tau3_t2 = X3_00 * F3_5;
+    store(&a[1329], tau3_t2.store());
+    let X3_01 = L::load(cpu, load(&a[416]));
+    let n2772 = X3_01 * F3_5;
+    store(&a[1330], n2772.store());
 }
-/// Task 61 `tau_3..4+F_3`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 61 `tau_2..4+F_2..3+…`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3795,33 +3838,44 @@ fn task_61_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_61_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let tau4_t2 = L::load(cpu, load(&a[1426]));
-    let tau4_t1 = L::load(cpu, load(&a[1425]));
-    let F4_2 = L::load(cpu, load(&a[1457]));
-    let X4_01 = L::load(cpu, load(&a[498]));
-    let F4_0 = L::load(cpu, load(&a[1456]));
+    let qd2 = L::load(cpu, load(&a[17]));
+    let qdr2 = L::load(cpu, load(&a[384]));
+    let s2 = qd2 - qdr2;
+    let tau4_t4 = L::load(cpu, load(&a[1316]));
+    let tau4_t3 = L::load(cpu, load(&a[1315]));
+    let F4_2 = L::load(cpu, load(&a[1281]));
     let X4_00 = L::load(cpu, load(&a[499]));
-    let f3_9_0 = L::load(cpu, load(&a[887]));
+    let F4_0 = L::load(cpu, load(&a[1297]));
+    let X4_01 = L::load(cpu, load(&a[498]));
+    let f3_9_1 = L::load(cpu, load(&a[845]));
     let a3_9 = L::load(cpu, load(&a[232]));
-    let f3_8_0 = L::load(cpu, load(&a[861]));
+    let f3_8_1 = L::load(cpu, load(&a[1184]));
     let a3_8 = L::load(cpu, load(&a[231]));
-    let f3_8_1 = L::load(cpu, load(&a[882]));
+    let f3_7_1 = L::load(cpu, load(&a[866]));
     let a3_7 = L::load(cpu, load(&a[230]));
-    let n2749 = L::load(cpu, load(&a[893]));
-    let F3_0 = L::c(cpu, 0.4318)
+    let n2701 = L::load(cpu, load(&a[896]));
+    let F3_1 = L::c(cpu, 0.4318)
         .madd(
-            tau4_t2,
-            (-L::c(cpu, 0.4318)).madd(tau4_t1, X4_01.madd(F4_2, X4_00 * F4_0)),
-        ) + (a3_9.madd(f3_9_0, a3_8.madd(f3_8_0, (-a3_7).madd(f3_8_1, n2749))));
-    let X3_00 = L::load(cpu, load(&a[433]));
-    let F3_2 = L::load(cpu, load(&a[1459]));
-    let X3_01 = L::load(cpu, load(&a[432]));
-    let n2799 = (-X3_01).madd(F3_2, X3_00 * F3_0);
-    store(&a[1472], n2799.store());
-    let n2814 = X3_00.madd(F3_2, X3_01 * F3_0);
-    store(&a[1473], n2814.store());
+            tau4_t4,
+            L::c(cpu, 0.4318).madd(tau4_t3, (-X4_00).madd(F4_2, X4_01 * F4_0)),
+        ) + (a3_9.madd(f3_9_1, a3_8.madd(f3_8_1, a3_7.madd(f3_7_1, n2701))));
+    let F3_5 = L::load(cpu, load(&a[1328]));
+    let tau3_t3 = L::c(cpu, 0.0203).madd(F3_5, -F3_1);
+    let s3 = L::load(cpu, load(&a[386]));
+    let kd3 = L::load(cpu, load(&a[129]));
+    let tau3 = (-kd3).madd(s3, tau3_t3);
+    store(&a[320], tau3.store());
+    let n2838 = L::load(cpu, load(&a[601]));
+    let F2_2 = tau3_t3 + n2838;
+    let tau3_t2 = L::load(cpu, load(&a[1329]));
+    let tau3_t1 = L::load(cpu, load(&a[1317]));
+    let n2856 = L::load(cpu, load(&a[602]));
+    let F2_4 = tau3_t1 + tau3_t2 + n2856;
+    let kd2 = L::load(cpu, load(&a[113]));
+    let tau2 = (-kd2).madd(s2, L::c(cpu, 0.4318).madd(F2_4, F2_2));
+    store(&a[304], tau2.store());
 }
-/// Task 62 `tau_2..4+F_2..3`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 62 `F_3..4+tau_4`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3836,42 +3890,41 @@ fn task_62_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_62_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let tau4_t3 = L::load(cpu, load(&a[1427]));
-    let F4_2 = L::load(cpu, load(&a[1457]));
-    let X4_00 = L::load(cpu, load(&a[499]));
-    let n2703 = L::load(cpu, load(&a[1458]));
-    let tau4_t4 = L::load(cpu, load(&a[1428]));
-    let n2712 = L::c(cpu, 0.4318)
-        .madd(tau4_t4, L::c(cpu, 0.4318).madd(tau4_t3, (-X4_00).madd(F4_2, n2703)));
-    store(&a[1488], n2712.store());
-    let n2713 = L::load(cpu, load(&a[1429]));
-    let f3_10_3 = L::load(cpu, load(&a[890]));
-    let a3_10 = L::load(cpu, load(&a[233]));
-    let n2781 = L::load(cpu, load(&a[899]));
-    let F3_3 = n2713 + (a3_10.madd(f3_10_3, n2781));
-    let n2715 = L::load(cpu, load(&a[1430]));
-    let f3_7_2 = L::load(cpu, load(&a[883]));
-    let n2782 = L::load(cpu, load(&a[865]));
-    let F3_4 = n2715 + (a3_10.madd(f3_7_2, n2782));
-    let X3_01 = L::load(cpu, load(&a[432]));
-    let tau3_t1 = X3_01 * F3_3;
-    store(&a[1489], tau3_t1.store());
-    let n2804 = X3_01 * F3_4;
-    store(&a[1490], n2804.store());
-    let X3_00 = L::load(cpu, load(&a[433]));
-    let n2815 = X3_00 * F3_3;
-    store(&a[1491], n2815.store());
-    let n2818 = X3_00 * F3_4;
-    store(&a[1492], n2818.store());
-    let f2_8_0 = L::load(cpu, load(&a[805]));
-    let a2_10 = L::load(cpu, load(&a[217]));
-    let n2900 = L::load(cpu, load(&a[819]));
-    let F2_5 = a2_10.madd(f2_8_0, n2900) - F3_4;
-    let X2_00 = L::load(cpu, load(&a[417]));
-    let n2923 = X2_00 * F2_5;
-    store(&a[1493], n2923.store());
+    let n2549 = L::load(cpu, load(&a[1296]));
+    let f4_9_1 = L::load(cpu, load(&a[1131]));
+    let a4_9 = L::load(cpu, load(&a[248]));
+    let f4_9_2 = L::load(cpu, load(&a[1127]));
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let f4_7_1 = L::load(cpu, load(&a[1187]));
+    let a4_7 = L::load(cpu, load(&a[246]));
+    let f4_6_1 = L::load(cpu, load(&a[1125]));
+    let a4_6 = L::load(cpu, load(&a[245]));
+    let f4_5_1 = L::load(cpu, load(&a[945]));
+    let a4_5 = L::load(cpu, load(&a[244]));
+    let n2583 = L::load(cpu, load(&a[939]));
+    let F4_1 = n2549
+        + (a4_9
+            .madd(
+                f4_9_1,
+                (-a4_8)
+                    .madd(
+                        f4_9_2,
+                        a4_7.madd(f4_7_1, a4_6.madd(f4_6_1, a4_5.madd(f4_5_1, n2583))),
+                    ),
+            ));
+    let s4 = L::load(cpu, load(&a[513]));
+    let kd4 = L::load(cpu, load(&a[145]));
+    let tau4 = (-kd4).madd(s4, F4_1);
+    store(&a[336], tau4.store());
+    let f3_8_2 = L::load(cpu, load(&a[843]));
+    let a3_8 = L::load(cpu, load(&a[231]));
+    let f3_7_2 = L::load(cpu, load(&a[867]));
+    let a3_7 = L::load(cpu, load(&a[230]));
+    let n2702 = L::load(cpu, load(&a[888]));
+    let F3_2 = F4_1 + (a3_8.madd(f3_8_2, a3_7.madd(f3_7_2, n2702)));
+    store(&a[1344], F3_2.store());
 }
-/// Task 63 `F_2..3+tau_2..3`: 14 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 63 `tau_3..4+F_3`: 15 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3886,29 +3939,29 @@ fn task_63_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_63_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2712 = L::load(cpu, load(&a[1488]));
-    let n2780 = L::load(cpu, load(&a[1024]));
-    let F3_1 = n2712 + n2780;
-    let F3_5 = L::load(cpu, load(&a[1440]));
-    let tau3_t3 = L::c(cpu, 0.0203).madd(F3_5, -F3_1);
-    let s3 = L::load(cpu, load(&a[468]));
-    let kd3 = L::load(cpu, load(&a[129]));
-    let tau3 = (-kd3).madd(s3, tau3_t3);
-    store(&a[320], tau3.store());
-    let n2887 = L::load(cpu, load(&a[832]));
-    let F2_2 = tau3_t3 + n2887;
-    let tau3_t2 = L::load(cpu, load(&a[1441]));
-    let tau3_t1 = L::load(cpu, load(&a[1489]));
-    let f2_7_2 = L::load(cpu, load(&a[594]));
-    let a2_10 = L::load(cpu, load(&a[217]));
-    let n2899 = L::load(cpu, load(&a[618]));
-    let F2_4 = tau3_t1 + tau3_t2 + (a2_10.madd(f2_7_2, n2899));
-    let s2 = L::load(cpu, load(&a[466]));
-    let kd2 = L::load(cpu, load(&a[113]));
-    let tau2 = (-kd2).madd(s2, L::c(cpu, 0.4318).madd(F2_4, F2_2));
-    store(&a[304], tau2.store());
+    let tau4_t2 = L::load(cpu, load(&a[1314]));
+    let tau4_t1 = L::load(cpu, load(&a[1313]));
+    let F4_2 = L::load(cpu, load(&a[1281]));
+    let X4_01 = L::load(cpu, load(&a[498]));
+    let n2644 = L::load(cpu, load(&a[1298]));
+    let f3_9_0 = L::load(cpu, load(&a[869]));
+    let a3_9 = L::load(cpu, load(&a[232]));
+    let f3_8_0 = L::load(cpu, load(&a[868]));
+    let a3_8 = L::load(cpu, load(&a[231]));
+    let f3_8_1 = L::load(cpu, load(&a[1184]));
+    let a3_7 = L::load(cpu, load(&a[230]));
+    let n2700 = L::load(cpu, load(&a[887]));
+    let F3_0 = L::c(cpu, 0.4318)
+        .madd(tau4_t2, (-L::c(cpu, 0.4318)).madd(tau4_t1, X4_01.madd(F4_2, n2644)))
+        + (a3_9.madd(f3_9_0, a3_8.madd(f3_8_0, (-a3_7).madd(f3_8_1, n2700))));
+    let X3_00 = L::load(cpu, load(&a[417]));
+    let n2747 = X3_00 * F3_0;
+    store(&a[1360], n2747.store());
+    let X3_01 = L::load(cpu, load(&a[416]));
+    let n2763 = X3_01 * F3_0;
+    store(&a[1361], n2763.store());
 }
-/// Task 64 `tau_1..3+F_1..2`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 64 `tau_1..3+F_1..2+…`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3923,34 +3976,44 @@ fn task_64_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_64_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let tau3_t2 = L::load(cpu, load(&a[1441]));
-    let n2804 = L::load(cpu, load(&a[1490]));
-    let tau3_t1 = L::load(cpu, load(&a[1489]));
-    let n2799 = L::load(cpu, load(&a[1472]));
-    let n2896 = L::load(cpu, load(&a[817]));
+    let qd1 = L::load(cpu, load(&a[1]));
+    let qdr1 = L::load(cpu, load(&a[432]));
+    let s1 = qd1 - qdr1;
+    let tau3_t2 = L::load(cpu, load(&a[1329]));
+    let n2755 = L::load(cpu, load(&a[1318]));
+    let tau3_t1 = L::load(cpu, load(&a[1317]));
+    let F3_2 = L::load(cpu, load(&a[1344]));
+    let X3_01 = L::load(cpu, load(&a[416]));
+    let n2747 = L::load(cpu, load(&a[1360]));
+    let n2847 = L::load(cpu, load(&a[609]));
     let F2_0 = (-L::c(cpu, 0.15005))
         .madd(
             tau3_t2,
-            (-L::c(cpu, 0.0203)).madd(n2804, (-L::c(cpu, 0.15005)).madd(tau3_t1, n2799)),
-        ) + n2896;
-    let n2821 = L::load(cpu, load(&a[1442]));
-    let n2818 = L::load(cpu, load(&a[1492]));
-    let n2815 = L::load(cpu, load(&a[1491]));
-    let n2814 = L::load(cpu, load(&a[1473]));
-    let n2897 = L::load(cpu, load(&a[818]));
+            (-L::c(cpu, 0.0203))
+                .madd(
+                    n2755,
+                    (-L::c(cpu, 0.15005)).madd(tau3_t1, (-X3_01).madd(F3_2, n2747)),
+                ),
+        ) + n2847;
+    let n2772 = L::load(cpu, load(&a[1330]));
+    let n2769 = L::load(cpu, load(&a[1320]));
+    let n2766 = L::load(cpu, load(&a[1319]));
+    let X3_00 = L::load(cpu, load(&a[417]));
+    let n2763 = L::load(cpu, load(&a[1361]));
+    let n2848 = L::load(cpu, load(&a[610]));
     let F2_1 = (-L::c(cpu, 0.15005))
         .madd(
-            n2821,
-            L::c(cpu, 0.0203).madd(n2818, L::c(cpu, 0.15005).madd(n2815, n2814)),
-        ) + n2897;
-    let n2923 = L::load(cpu, load(&a[1493]));
-    let X2_00 = L::load(cpu, load(&a[417]));
-    let X2_01 = L::load(cpu, load(&a[416]));
-    let qddr1 = L::load(cpu, load(&a[448]));
+            n2772,
+            L::c(cpu, 0.0203)
+                .madd(n2769, L::c(cpu, 0.15005).madd(n2766, X3_00.madd(F3_2, n2763))),
+        ) + n2848;
+    let n2874 = L::load(cpu, load(&a[1321]));
+    let X2_00 = L::load(cpu, load(&a[401]));
+    let X2_01 = L::load(cpu, load(&a[400]));
+    let qddr1 = L::load(cpu, load(&a[433]));
     let a1_2 = L::load(cpu, load(&a[193]));
     let F1_1 = a1_2
-        .madd(qddr1, (-L::c(cpu, 0.4318)).madd(n2923, X2_00.madd(F2_1, X2_01 * F2_0)));
-    let s1 = L::load(cpu, load(&a[449]));
+        .madd(qddr1, (-L::c(cpu, 0.4318)).madd(n2874, X2_00.madd(F2_1, X2_01 * F2_0)));
     let kd1 = L::load(cpu, load(&a[97]));
     let tau1 = (-kd1).madd(s1, F1_1);
     store(&a[288], tau1.store());
@@ -4034,675 +4097,748 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     ],
     tasks: &[
         TaskSpec {
-            name: "qdr_4",
-            cost: 3,
+            name: "qdr_2..3+w_2..3+wd_2..3+f_2^1+…",
+            cost: 17,
             preds: &[],
             run: |a, _| task_0(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qdr_5+s_5",
-            cost: 4,
+            name: "X_2+…",
+            cost: 17,
             preds: &[],
             run: |a, _| task_1(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "X_2+v_2",
-            cost: 18,
+            name: "X_3+…",
+            cost: 17,
             preds: &[],
             run: |a, _| task_2(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "X_3",
-            cost: 16,
-            preds: &[],
-            run: |a, _| task_3(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
             name: "qdr_1+qddr_1+adot_1^2+w_2..3+…",
-            cost: 21,
-            preds: &[(2, 4), (3, 2)],
-            run: |a, update| task_4(a.try_into().expect("arena sized by GRAPH"), update),
+            cost: 13,
+            preds: &[(1, 2), (2, 2)],
+            run: |a, update| task_3(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[0],
         },
         TaskSpec {
-            name: "qdr_2..3+w_2..3+wd_2..3+v_3+…",
-            cost: 21,
-            preds: &[(2, 3), (3, 2)],
+            name: "qddr_2..3+f_2^1,5,7+…",
+            cost: 18,
+            preds: &[(0, 2), (1, 1), (3, 2)],
+            run: |a, _| task_4(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "v_2..3+f_2^1,3^1",
+            cost: 12,
+            preds: &[(1, 2), (2, 3)],
             run: |a, _| task_5(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_3..4+X_4+…",
-            cost: 21,
-            preds: &[],
+            name: "wd_2..3",
+            cost: 18,
+            preds: &[(0, 2), (1, 3), (2, 2), (3, 1), (5, 1)],
             run: |a, _| task_6(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qddr_2..3+wd_2..5+f_2^1,3+v_3..4",
-            cost: 31,
-            preds: &[(0, 1), (2, 2), (4, 3), (5, 2), (6, 4)],
+            name: "v_3..4+X_4",
+            cost: 20,
+            preds: &[],
             run: |a, _| task_7(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_2..4+v_3+…",
-            cost: 31,
-            preds: &[(0, 1), (2, 4), (3, 2), (4, 1), (5, 7), (6, 1)],
+            name: "qdr_4+w_3..4+ebar_3..4+f_3^1,3..4,4^1,4+…",
+            cost: 18,
+            preds: &[(0, 1), (3, 2), (5, 1), (7, 1)],
             run: |a, _| task_8(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "ebar_2..3+f_2^1,4+v_3+w_3..4",
+            cost: 18,
+            preds: &[(1, 1), (3, 4), (5, 3), (7, 1)],
+            run: |a, _| task_9(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "wd_2..4+f_2^1,3,7..8",
+            cost: 35,
+            preds: &[(0, 1), (1, 2), (2, 2), (4, 4), (5, 1), (6, 5), (8, 1), (9, 2)],
+            run: |a, _| task_10(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "f_2^1..9+F_2",
+            cost: 57,
+            preds: &[(0, 2), (4, 4), (5, 1), (6, 4), (9, 4)],
+            run: |a, _| task_11(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "f_2^1,5,7..9+adot_2^5,7..8,10+F_2+…",
+            cost: 55,
+            preds: &[(0, 5), (1, 1), (3, 2), (4, 3), (5, 1), (9, 1), (10, 6), (11, 7)],
+            run: |a, _| task_12(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "adot_2^6..10+F_2+…",
+            cost: 45,
+            preds: &[(0, 1), (4, 2), (9, 3), (10, 2), (11, 8), (12, 8)],
+            run: |a, _| task_13(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "adot_2^1..6",
+            cost: 28,
+            preds: &[(0, 1), (10, 2), (11, 10), (12, 3), (13, 1)],
+            run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "v_3..5+f_3^1,4^1+…",
+            cost: 18,
+            preds: &[(1, 1), (2, 1), (5, 1), (7, 4)],
+            run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "qddr_5+wd_4..5",
             cost: 14,
-            preds: &[(6, 2), (7, 2), (8, 1)],
-            run: |a, _| task_9(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(4, 1), (6, 1), (7, 3), (8, 1), (15, 1)],
+            run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_2^1..9+…",
-            cost: 55,
-            preds: &[(2, 1), (4, 3), (5, 3), (7, 2), (8, 1)],
-            run: |a, _| task_10(a.try_into().expect("arena sized by GRAPH")),
+            name: "w_3..4+…",
+            cost: 18,
+            preds: &[(0, 2), (2, 2), (3, 2), (7, 2)],
+            run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_2^1..5,8..9+F_2",
-            cost: 37,
-            preds: &[(7, 2), (8, 1), (10, 9)],
-            run: |a, _| task_11(a.try_into().expect("arena sized by GRAPH")),
+            name: "f_3^1..9+F_3+…",
+            cost: 36,
+            preds: &[(0, 1), (5, 1), (6, 1), (7, 1), (8, 5), (15, 2), (17, 1)],
+            run: |a, _| task_18(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_5",
             cost: 16,
             preds: &[],
-            run: |a, _| task_12(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "v_3..5+w_3..5+e_3..4+…",
-            cost: 29,
-            preds: &[(0, 1), (4, 6), (5, 4), (6, 1), (12, 1)],
-            run: |a, _| task_13(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "w_3..5+…",
-            cost: 24,
-            preds: &[(4, 2), (5, 2), (6, 2), (12, 2)],
-            run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "qddr_4+v_4..5+w_4..5+…",
-            cost: 14,
-            preds: &[(1, 1), (6, 2), (7, 2), (8, 1), (13, 3), (14, 2)],
-            run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "qdr_6+s_6+w_5..6+f_5^1",
-            cost: 7,
-            preds: &[(13, 1), (14, 1)],
-            run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "f_3^1..9+…",
-            cost: 39,
-            preds: &[(5, 1), (6, 2), (7, 1), (8, 1), (13, 4), (14, 1)],
-            run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "v_4..6+w_5+…",
-            cost: 14,
-            preds: &[(6, 2), (7, 2), (12, 2), (13, 5), (14, 1)],
-            run: |a, _| task_18(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "wd_3+f_3^1,4^1+e_4",
-            cost: 14,
-            preds: &[(3, 2), (7, 4), (8, 4), (14, 1), (15, 1), (18, 1)],
             run: |a, _| task_19(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_2..5+…",
-            cost: 36,
-            preds: &[
-                (0, 1),
-                (1, 1),
-                (3, 2),
-                (6, 2),
-                (7, 1),
-                (8, 7),
-                (9, 2),
-                (12, 2),
-                (13, 2),
-                (18, 1),
-                (19, 1),
-            ],
+            name: "qdr_6+w_5..6+f_5^1,3,5,9+…",
+            cost: 15,
+            preds: &[(8, 1), (15, 1), (17, 1), (19, 2)],
             run: |a, _| task_20(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "adot_2^4,7..8,10+f_2^7..9+…",
-            cost: 31,
-            preds: &[(2, 1), (4, 3), (5, 2), (8, 1), (10, 11), (20, 3)],
-            run: |a, _| task_21(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "adot_2^7..9+F_2+…",
-            cost: 39,
-            preds: &[(7, 2), (8, 1), (10, 6), (11, 5), (21, 7)],
-            run: |a, _| task_22(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "adot_2^1..6+F_2+…",
-            cost: 54,
-            preds: &[(5, 1), (7, 3), (10, 8), (11, 6), (21, 3), (22, 1)],
-            run: |a, _| task_23(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "f_3^1..2,4..5,7..9+F_3",
-            cost: 34,
-            preds: &[(5, 1), (7, 1), (8, 1), (13, 2), (15, 1), (17, 9), (19, 1)],
-            run: |a, _| task_24(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "f_3^1..2,4,7..10+adot_3^2,4,7..10+F_3",
-            cost: 59,
-            preds: &[
-                (5, 1),
-                (7, 1),
-                (13, 3),
-                (14, 1),
-                (15, 1),
-                (17, 8),
-                (19, 1),
-                (20, 2),
-                (24, 6),
-            ],
-            run: |a, _| task_25(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "adot_3^1,3,6+f_3^3,6,8+F_3",
-            cost: 42,
-            preds: &[(7, 1), (8, 2), (17, 8), (24, 8)],
-            run: |a, _| task_26(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_6",
             cost: 16,
             preds: &[],
+            run: |a, _| task_21(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "qdr_5+w_4..6+ebar_4..5+f_4^1..2,5+…",
+            cost: 15,
+            preds: &[(8, 2), (15, 3), (17, 3), (21, 1)],
+            run: |a, _| task_22(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "qddr_4+wd_3..6+…",
+            cost: 18,
+            preds: &[(6, 2), (8, 1), (15, 2), (16, 1), (19, 2), (20, 1), (22, 1)],
+            run: |a, _| task_23(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "v_3..6+f_3^1,7..8,5^1",
+            cost: 32,
+            preds: &[
+                (0, 1),
+                (2, 1),
+                (5, 1),
+                (7, 3),
+                (8, 1),
+                (9, 1),
+                (15, 4),
+                (17, 1),
+                (19, 2),
+                (21, 1),
+            ],
+            run: |a, _| task_24(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "w_3..6+f_4^1,8,5^1,6^1",
+            cost: 32,
+            preds: &[
+                (0, 1),
+                (2, 1),
+                (3, 2),
+                (7, 2),
+                (8, 1),
+                (9, 2),
+                (17, 5),
+                (19, 2),
+                (21, 2),
+            ],
+            run: |a, _| task_25(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "wd_3..5+…",
+            cost: 18,
+            preds: &[(2, 1), (7, 2), (10, 4), (16, 2), (19, 2), (22, 1), (24, 2)],
+            run: |a, _| task_26(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "f_3^1,4,6..10+…",
+            cost: 35,
+            preds: &[(0, 1), (4, 1), (5, 2), (8, 2), (10, 1), (15, 1), (18, 4), (24, 4)],
             run: |a, _| task_27(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "w_4,6+f_4^1,6^1+wd_6",
-            cost: 14,
+            name: "f_3^7..9+adot_3^9..10+…",
+            cost: 27,
             preds: &[
-                (6, 2),
+                (5, 1),
                 (9, 1),
-                (13, 3),
-                (14, 1),
-                (15, 1),
-                (16, 1),
-                (18, 2),
-                (27, 2),
+                (10, 1),
+                (17, 1),
+                (18, 4),
+                (24, 2),
+                (25, 1),
+                (26, 1),
+                (27, 6),
             ],
             run: |a, _| task_28(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^1,4..10+…",
-            cost: 35,
-            preds: &[(13, 3), (14, 3), (15, 1), (18, 1), (19, 2), (28, 1)],
+            name: "f_3^1..6,8+adot_3^2,5..6+F_3",
+            cost: 54,
+            preds: &[(4, 1), (6, 2), (8, 1), (18, 8), (23, 1), (27, 8)],
             run: |a, _| task_29(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^1..7,9..10+F_4+…",
-            cost: 49,
-            preds: &[(7, 1), (9, 2), (13, 2), (14, 3), (15, 1), (19, 4), (28, 2)],
+            name: "adot_3^1,3..4+F_3+…",
+            cost: 29,
+            preds: &[(8, 1), (18, 8), (27, 1), (29, 5)],
             run: |a, _| task_30(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^1,6..9+adot_4^7..8+…",
-            cost: 38,
-            preds: &[
-                (9, 1),
-                (13, 2),
-                (14, 3),
-                (15, 1),
-                (19, 2),
-                (20, 3),
-                (28, 2),
-                (29, 5),
-            ],
+            name: "v_4+f_4^1,5",
+            cost: 5,
+            preds: &[(8, 1), (15, 1), (17, 1), (24, 2)],
             run: |a, _| task_31(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_4^8+F_4+…",
-            cost: 21,
-            preds: &[(8, 1), (14, 1), (19, 1), (29, 3), (30, 3), (31, 4)],
+            name: "f_4^1..4,6..7,9+F_4+…",
+            cost: 33,
+            preds: &[(8, 2), (15, 2), (16, 1), (17, 2), (22, 3), (23, 1), (24, 1)],
             run: |a, _| task_32(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_3^2,4..5,7..9+F_3+…",
-            cost: 57,
-            preds: &[(13, 2), (17, 10), (24, 8), (25, 8), (26, 2), (32, 1)],
+            name: "f_4^1,4..9+F_4",
+            cost: 27,
+            preds: &[
+                (8, 3),
+                (15, 1),
+                (17, 1),
+                (22, 2),
+                (24, 1),
+                (25, 2),
+                (26, 1),
+                (31, 2),
+                (32, 2),
+            ],
             run: |a, _| task_33(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "e_5+f_5^1,4..5,6^1,5+w_6+…",
-            cost: 22,
-            preds: &[(15, 2), (16, 2), (18, 4), (27, 2)],
+            name: "v_5..6+w_5..6+…",
+            cost: 15,
+            preds: &[(8, 2), (15, 1), (17, 1), (19, 2), (21, 2)],
             run: |a, _| task_34(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_5..6+f_6^1,5,7+…",
-            cost: 22,
-            preds: &[(8, 1), (12, 1), (13, 1), (15, 2), (16, 1), (18, 3), (27, 2)],
+            name: "f_5^1..2,4..5,8+…",
+            cost: 18,
+            preds: &[(20, 3), (22, 1), (34, 3)],
             run: |a, _| task_35(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "w_5..6+wd_5..6+…",
-            cost: 21,
-            preds: &[
-                (1, 1),
-                (7, 1),
-                (9, 1),
-                (12, 2),
-                (13, 1),
-                (14, 2),
-                (15, 3),
-                (16, 1),
-                (27, 1),
-            ],
+            name: "f_5^5+adot_5^5+F_5",
+            cost: 8,
+            preds: &[(22, 1), (23, 1), (35, 4)],
             run: |a, _| task_36(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^2,4..9,6^1..3,5..8+adot_5^6+F_5..6+…",
-            cost: 59,
-            preds: &[(9, 1), (16, 1), (28, 2), (34, 12), (35, 3), (36, 1)],
+            name: "v_6+w_6+wd_6+f_6^1,5+…",
+            cost: 17,
+            preds: &[(15, 1), (16, 1), (20, 2), (21, 2), (22, 2), (34, 7)],
             run: |a, _| task_37(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1,7,6^1,3..5,8..9+…",
-            cost: 32,
-            preds: &[
-                (8, 1),
-                (12, 2),
-                (15, 1),
-                (16, 2),
-                (18, 3),
-                (28, 4),
-                (34, 3),
-                (35, 3),
-                (36, 1),
-            ],
+            name: "wd_6+f_6^1..9+…",
+            cost: 57,
+            preds: &[(21, 2), (23, 2), (34, 1), (37, 10)],
             run: |a, _| task_38(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1..5,7..10+F_5+…",
-            cost: 32,
-            preds: &[(15, 1), (16, 2), (28, 2), (34, 2), (35, 1), (36, 3)],
+            name: "f_4^1,10,5^1,6^1,7..8+ebar_5..6+F_4+…",
+            cost: 22,
+            preds: &[
+                (16, 1),
+                (20, 1),
+                (21, 1),
+                (22, 2),
+                (24, 4),
+                (25, 5),
+                (34, 1),
+                (37, 2),
+            ],
             run: |a, _| task_39(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1..2,4,7..10+F_5+…",
-            cost: 34,
+            name: "f_5^1,4,7,9,6^1,8..9+…",
+            cost: 21,
             preds: &[
-                (9, 1),
                 (16, 1),
-                (20, 4),
-                (28, 1),
-                (34, 5),
-                (36, 1),
-                (38, 5),
-                (39, 4),
+                (20, 1),
+                (22, 1),
+                (24, 2),
+                (25, 2),
+                (34, 1),
+                (35, 4),
+                (37, 2),
             ],
             run: |a, _| task_40(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^1,4,7..10+…",
-            cost: 32,
-            preds: &[(16, 1), (18, 1), (27, 2), (28, 4), (34, 2), (35, 6), (36, 3)],
+            name: "f_5^1,3..5,8..9,6^1,4..5,7..8+F_5",
+            cost: 21,
+            preds: &[(20, 4), (23, 1), (25, 3), (34, 1), (35, 2), (37, 3)],
             run: |a, _| task_41(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^7,6^1,7..10+wd_6",
-            cost: 34,
+            name: "wd_4..6+f_4^5,7,9,6^8..10",
+            cost: 37,
             preds: &[
-                (14, 1),
-                (16, 1),
-                (19, 2),
-                (20, 2),
-                (27, 2),
-                (28, 1),
-                (29, 2),
-                (35, 5),
-                (36, 2),
-                (38, 2),
-                (41, 5),
+                (7, 2),
+                (10, 2),
+                (16, 3),
+                (19, 1),
+                (20, 1),
+                (21, 2),
+                (22, 1),
+                (24, 2),
+                (25, 1),
+                (26, 2),
+                (37, 1),
+                (39, 1),
+                (40, 1),
+                (41, 3),
             ],
             run: |a, _| task_42(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_4+…",
-            cost: 31,
-            preds: &[(9, 1), (19, 1), (29, 3), (30, 4), (31, 8), (42, 1)],
+            name: "f_4^1,3,5..9+adot_4^4..5,8+F_4+…",
+            cost: 48,
+            preds: &[
+                (8, 3),
+                (15, 2),
+                (16, 1),
+                (17, 2),
+                (22, 2),
+                (24, 1),
+                (25, 1),
+                (26, 2),
+                (32, 3),
+                (33, 7),
+                (42, 2),
+            ],
             run: |a, _| task_43(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^5,9+F_4",
-            cost: 18,
-            preds: &[(9, 1), (19, 1), (29, 3), (30, 3), (31, 2), (42, 1)],
+            name: "v_6+w_6+f_6^1,7..8,10+…",
+            cost: 22,
+            preds: &[(20, 1), (21, 2), (24, 2), (25, 5), (37, 4)],
             run: |a, _| task_44(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_4^2..6",
-            cost: 30,
-            preds: &[(13, 1), (15, 1), (19, 1), (29, 3), (30, 7), (43, 2), (44, 1)],
+            name: "f_5^1,7..8,10,6^4..10+…",
+            cost: 37,
+            preds: &[
+                (20, 1),
+                (22, 1),
+                (24, 1),
+                (25, 3),
+                (26, 3),
+                (35, 1),
+                (37, 3),
+                (39, 5),
+                (40, 1),
+                (41, 4),
+                (44, 1),
+            ],
             run: |a, _| task_45(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_3^10,4^1..2,7,9",
-            cost: 38,
+            name: "f_5^3..4,6..9,6^9+F_5+…",
+            cost: 37,
             preds: &[
-                (13, 2),
-                (15, 1),
-                (19, 2),
+                (20, 3),
+                (22, 1),
+                (23, 2),
                 (24, 1),
-                (25, 2),
-                (29, 3),
-                (30, 5),
-                (31, 5),
-                (32, 1),
-                (42, 1),
+                (35, 8),
+                (39, 1),
+                (40, 3),
+                (41, 1),
                 (44, 1),
-                (45, 1),
             ],
             run: |a, _| task_46(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1,8..10,6^1,7..8+…",
-            cost: 34,
+            name: "f_3^7,4^7,5^6..8,10+adot_3^7..8,4^7+F_5",
+            cost: 40,
             preds: &[
-                (16, 2),
-                (20, 2),
+                (8, 4),
+                (16, 1),
+                (17, 1),
+                (18, 2),
+                (24, 1),
+                (27, 1),
                 (28, 3),
-                (34, 3),
-                (35, 1),
-                (36, 2),
-                (38, 2),
-                (39, 2),
-                (41, 3),
+                (32, 1),
+                (33, 1),
+                (35, 2),
+                (36, 1),
+                (40, 2),
+                (41, 2),
+                (42, 1),
+                (45, 2),
+                (46, 2),
             ],
             run: |a, _| task_47(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_5^1..3,7..9+F_5+…",
-            cost: 33,
+            name: "f_4^1,7,9..10,5^1,8..10+adot_5^8+…",
+            cost: 49,
             preds: &[
-                (20, 2),
-                (34, 4),
-                (36, 1),
-                (37, 3),
-                (38, 1),
-                (39, 5),
-                (40, 6),
-                (47, 2),
+                (15, 1),
+                (17, 1),
+                (20, 3),
+                (22, 3),
+                (24, 1),
+                (25, 4),
+                (26, 2),
+                (31, 2),
+                (34, 1),
+                (35, 2),
+                (39, 1),
+                (42, 1),
+                (45, 1),
+                (46, 2),
             ],
             run: |a, _| task_48(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^4..5+F_5+…",
-            cost: 33,
-            preds: &[(9, 1), (34, 3), (37, 4), (38, 1), (39, 2), (40, 6), (47, 2)],
+            name: "adot_4^1..3,6,9..10",
+            cost: 32,
+            preds: &[(8, 1), (22, 2), (32, 5), (33, 1), (39, 2), (43, 7), (48, 1)],
             run: |a, _| task_49(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^1..4,6..7,9+F_6+…",
-            cost: 31,
-            preds: &[(27, 1), (28, 2), (34, 1), (35, 3), (36, 1), (38, 6), (41, 1)],
+            name: "adot_3^7..8,4^7..10+…",
+            cost: 39,
+            preds: &[
+                (9, 1),
+                (18, 1),
+                (25, 1),
+                (27, 3),
+                (28, 2),
+                (29, 2),
+                (31, 1),
+                (32, 2),
+                (33, 3),
+                (42, 1),
+                (43, 5),
+                (47, 3),
+                (48, 2),
+                (49, 2),
+            ],
             run: |a, _| task_50(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^4..5,9",
-            cost: 5,
-            preds: &[(35, 1), (38, 2), (41, 2)],
+            name: "f_5^2,9..10+adot_5^2,4,6..7,10+F_5",
+            cost: 51,
+            preds: &[
+                (16, 1),
+                (20, 1),
+                (22, 1),
+                (24, 1),
+                (25, 2),
+                (35, 2),
+                (36, 2),
+                (40, 6),
+                (41, 3),
+                (42, 1),
+                (45, 5),
+                (46, 4),
+            ],
             run: |a, _| task_51(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^7..9+F_5..6",
-            cost: 24,
+            name: "adot_5^1..10",
+            cost: 57,
             preds: &[
-                (9, 1),
-                (34, 1),
-                (36, 1),
-                (37, 4),
-                (39, 1),
-                (40, 3),
-                (47, 2),
-                (50, 1),
-                (51, 1),
+                (22, 1),
+                (35, 3),
+                (36, 2),
+                (39, 2),
+                (40, 4),
+                (41, 5),
+                (45, 1),
+                (46, 5),
+                (47, 4),
+                (48, 4),
+                (51, 7),
             ],
             run: |a, _| task_52(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_5^1..5,7..10",
-            cost: 59,
+            name: "f_6^4,7,10+F_6+tau_6+…",
+            cost: 51,
             preds: &[
-                (34, 4),
-                (37, 5),
-                (38, 2),
-                (39, 6),
+                (20, 1),
+                (21, 2),
+                (24, 1),
+                (37, 1),
+                (38, 9),
+                (39, 1),
                 (40, 2),
-                (47, 2),
-                (48, 8),
-                (49, 2),
-                (52, 4),
+                (41, 1),
+                (42, 6),
+                (44, 4),
+                (45, 3),
             ],
             run: |a, _| task_53(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_6^1..5",
-            cost: 35,
-            preds: &[(35, 1), (37, 5), (38, 3), (50, 7), (51, 2)],
+            name: "F_5..6+…",
+            cost: 51,
+            preds: &[(21, 2), (38, 13), (42, 2), (44, 1), (45, 8), (46, 2)],
             run: |a, _| task_54(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^6,10+adot_6^6,9+F_6+…",
+            name: "adot_6^1..6",
             cost: 33,
-            preds: &[
-                (27, 2),
-                (34, 1),
-                (35, 1),
-                (36, 2),
-                (37, 3),
-                (41, 2),
-                (42, 2),
-                (47, 1),
-                (50, 6),
-            ],
+            preds: &[(37, 1), (38, 15), (45, 2), (53, 1), (54, 2)],
             run: |a, _| task_55(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^7..8+F_6+…",
-            cost: 33,
+            name: "adot_6^7..10",
+            cost: 44,
             preds: &[
-                (16, 1),
-                (20, 1),
-                (28, 1),
-                (37, 2),
-                (38, 2),
-                (41, 3),
-                (42, 7),
-                (47, 1),
-                (50, 2),
-                (51, 2),
+                (37, 1),
+                (38, 8),
+                (39, 1),
+                (40, 1),
+                (41, 1),
+                (42, 2),
+                (44, 3),
+                (45, 4),
+                (53, 3),
+                (54, 2),
             ],
             run: |a, _| task_56(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_6^7..10+…",
-            cost: 50,
+            name: "tau_5..6+F_4..5",
+            cost: 29,
             preds: &[
-                (27, 2),
-                (28, 1),
-                (35, 2),
-                (36, 1),
-                (37, 3),
-                (38, 2),
-                (41, 6),
+                (21, 1),
+                (22, 1),
+                (32, 1),
+                (33, 2),
                 (42, 2),
-                (47, 1),
-                (50, 4),
+                (43, 6),
+                (48, 2),
                 (51, 1),
-                (55, 2),
-                (56, 3),
+                (54, 2),
             ],
             run: |a, _| task_57(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_4..6+tau_4..6",
-            cost: 35,
+            name: "F_4..5+tau_4..5",
+            cost: 26,
             preds: &[
-                (6, 2),
-                (12, 2),
-                (27, 2),
+                (7, 1),
+                (19, 2),
                 (32, 1),
-                (37, 3),
-                (38, 1),
-                (39, 1),
-                (40, 1),
-                (41, 2),
-                (42, 2),
-                (44, 1),
-                (50, 1),
-                (52, 2),
+                (33, 1),
+                (39, 2),
+                (43, 2),
+                (47, 1),
+                (48, 2),
+                (51, 2),
+                (53, 1),
+                (54, 1),
             ],
             run: |a, _| task_58(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_4^10+tau_3,5+F_3..4+…",
-            cost: 20,
+            name: "F_2..5+tau_2..5",
+            cost: 29,
             preds: &[
-                (3, 2),
-                (12, 2),
-                (19, 1),
-                (24, 3),
+                (1, 1),
+                (2, 2),
+                (7, 2),
+                (10, 1),
+                (11, 1),
+                (18, 1),
+                (19, 2),
+                (27, 1),
+                (28, 1),
                 (29, 2),
-                (31, 1),
-                (32, 2),
-                (43, 1),
-                (52, 1),
-                (58, 1),
+                (43, 2),
+                (47, 1),
+                (48, 1),
+                (53, 2),
+                (54, 1),
             ],
             run: |a, _| task_59(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "tau_4..6+F_3..5",
-            cost: 27,
+            name: "tau_3,5+F_3..4",
+            cost: 15,
             preds: &[
-                (1, 1),
-                (6, 1),
-                (12, 2),
-                (13, 1),
-                (25, 2),
-                (26, 1),
-                (27, 2),
-                (43, 2),
-                (44, 1),
+                (2, 2),
+                (18, 2),
+                (19, 2),
+                (27, 1),
+                (28, 1),
                 (48, 1),
-                (49, 2),
-                (55, 2),
-                (56, 2),
+                (54, 1),
+                (57, 1),
+                (59, 1),
             ],
             run: |a, _| task_60(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "tau_3..4+F_3",
-            cost: 20,
-            preds: &[(3, 2), (6, 2), (24, 1), (25, 3), (58, 2), (60, 3)],
+            name: "tau_2..4+F_2..3+…",
+            cost: 26,
+            preds: &[
+                (0, 2),
+                (7, 2),
+                (12, 2),
+                (27, 1),
+                (28, 1),
+                (30, 1),
+                (47, 1),
+                (57, 1),
+                (58, 1),
+                (59, 3),
+                (60, 2),
+            ],
             run: |a, _| task_61(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "tau_2..4+F_2..3",
-            cost: 20,
+            name: "F_3..4+tau_4",
+            cost: 18,
             preds: &[
-                (2, 1),
-                (3, 2),
-                (6, 1),
-                (21, 1),
-                (22, 1),
-                (24, 1),
-                (25, 2),
-                (26, 1),
-                (58, 4),
-                (60, 2),
+                (8, 1),
+                (27, 1),
+                (28, 1),
+                (29, 1),
+                (32, 1),
+                (33, 1),
+                (43, 3),
+                (47, 1),
+                (58, 1),
             ],
             run: |a, _| task_62(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_2..3+tau_2..3",
-            cost: 14,
-            preds: &[(5, 2), (10, 1), (11, 1), (23, 1), (33, 1), (59, 2), (62, 2)],
+            name: "tau_3..4+F_3",
+            cost: 15,
+            preds: &[
+                (2, 2),
+                (7, 1),
+                (28, 2),
+                (29, 1),
+                (47, 1),
+                (57, 1),
+                (58, 1),
+                (59, 2),
+            ],
             run: |a, _| task_63(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "tau_1..3+F_1..2",
-            cost: 23,
-            preds: &[(2, 2), (4, 2), (22, 2), (59, 2), (61, 2), (62, 5)],
+            name: "tau_1..3+F_1..2+…",
+            cost: 28,
+            preds: &[
+                (1, 2),
+                (2, 2),
+                (3, 2),
+                (13, 2),
+                (59, 5),
+                (60, 2),
+                (62, 1),
+                (63, 2),
+            ],
             run: |a, _| task_64(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },

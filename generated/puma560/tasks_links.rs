@@ -7,7 +7,7 @@ use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, Update, load
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
 pub const ARENA_LEN: usize = 736;
-/// Task 0 `up_1`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 0 `up_1`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -34,14 +34,16 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     store(&a[385], qddr1.store());
     let s1 = qd1 - qdr1;
     store(&a[386], s1.store());
+    let ebar1_1 = qdr1 - qd1;
+    store(&a[387], ebar1_1.store());
     let q2 = L::load(cpu, load(&a[16]));
     let sincos_q2 = q2.sin_cos();
     let X2_01 = sincos_q2.0;
-    store(&a[387], X2_01.store());
+    store(&a[388], X2_01.store());
     let X2_00 = sincos_q2.1;
-    store(&a[388], X2_00.store());
+    store(&a[389], X2_00.store());
 }
-/// Task 1 `up_2`: 51 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 1 `up_2`: 52 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -71,10 +73,10 @@ fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let s2 = qd2 - qdr2;
     store(&a[403], s2.store());
     let qd1 = L::load(cpu, load(&a[1]));
-    let X2_01 = L::load(cpu, load(&a[387]));
+    let X2_01 = L::load(cpu, load(&a[388]));
     let v2_0 = qd1 * X2_01;
     store(&a[404], v2_0.store());
-    let X2_00 = L::load(cpu, load(&a[388]));
+    let X2_00 = L::load(cpu, load(&a[389]));
     let v2_1 = qd1 * X2_00;
     store(&a[405], v2_1.store());
     let v2_4 = L::c(cpu, 0.4318) * qd2;
@@ -105,26 +107,28 @@ fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let wd2_t5 = L::c(cpu, 0.4318) * wd2_t3;
     let wd2_5 = wd2_t4 - wd2_t5;
     store(&a[416], wd2_5.store());
-    let e2_0 = v2_0 - w2_0;
-    store(&a[417], e2_0.store());
-    let e2_1 = v2_1 - w2_1;
-    store(&a[418], e2_1.store());
-    let e2_4 = v2_4 - w2_4;
-    store(&a[419], e2_4.store());
-    let e2_t1 = L::c(cpu, 0.4318) * w2_1;
-    store(&a[420], e2_t1.store());
-    let e2_t2 = L::c(cpu, 0.4318) * v2_1;
-    store(&a[421], e2_t2.store());
-    let e2_5 = e2_t1 - e2_t2;
-    store(&a[422], e2_5.store());
+    let ebar2_0 = w2_0 - v2_0;
+    store(&a[417], ebar2_0.store());
+    let ebar2_1 = w2_1 - v2_1;
+    store(&a[418], ebar2_1.store());
+    let ebar2_2 = qdr2 - qd2;
+    store(&a[419], ebar2_2.store());
+    let ebar2_4 = w2_4 - v2_4;
+    store(&a[420], ebar2_4.store());
+    let ebar2_t1 = L::c(cpu, 0.4318) * v2_1;
+    store(&a[421], ebar2_t1.store());
+    let ebar2_t2 = L::c(cpu, 0.4318) * w2_1;
+    store(&a[422], ebar2_t2.store());
+    let ebar2_5 = ebar2_t1 - ebar2_t2;
+    store(&a[423], ebar2_5.store());
     let f2_7_t3 = wd2_t5 - wd2_t4;
-    store(&a[423], f2_7_t3.store());
+    store(&a[424], f2_7_t3.store());
     let q3 = L::load(cpu, load(&a[32]));
     let sincos_q3 = q3.sin_cos();
     let X3_01 = sincos_q3.0;
-    store(&a[424], X3_01.store());
+    store(&a[425], X3_01.store());
     let X3_00 = sincos_q3.1;
-    store(&a[425], X3_00.store());
+    store(&a[426], X3_00.store());
 }
 /// Task 2 `up_3`: 115 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
@@ -155,10 +159,10 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let v3_t1 = qd2 + qd3;
     store(&a[433], v3_t1.store());
     let v2_0 = L::load(cpu, load(&a[404]));
-    let X3_00 = L::load(cpu, load(&a[425]));
+    let X3_00 = L::load(cpu, load(&a[426]));
     let v3_t2 = v2_0 * X3_00;
     let v2_1 = L::load(cpu, load(&a[405]));
-    let X3_01 = L::load(cpu, load(&a[424]));
+    let X3_01 = L::load(cpu, load(&a[425]));
     let v3_t3 = v2_1 * X3_01;
     let v3_0 = v3_t2 + v3_t3;
     store(&a[434], v3_0.store());
@@ -174,8 +178,8 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
             (-L::c(cpu, 0.15005)).madd(v3_t4, L::c(cpu, 0.15005) * v3_t5),
         );
     store(&a[437], v3_3.store());
-    let e2_t2 = L::load(cpu, load(&a[421]));
-    let v3_4 = e2_t2 + ((-L::c(cpu, 0.0203)).madd(v3_t4, L::c(cpu, 0.0203) * v3_t5));
+    let ebar2_t1 = L::load(cpu, load(&a[421]));
+    let v3_4 = ebar2_t1 + ((-L::c(cpu, 0.0203)).madd(v3_t4, L::c(cpu, 0.0203) * v3_t5));
     store(&a[438], v3_4.store());
     let v3_5 = L::c(cpu, 0.4318)
         .madd(
@@ -208,8 +212,8 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
             (-L::c(cpu, 0.15005)).madd(w3_t4, L::c(cpu, 0.15005) * w3_t5),
         );
     store(&a[445], w3_3.store());
-    let e2_t1 = L::load(cpu, load(&a[420]));
-    let w3_4 = e2_t1 + ((-L::c(cpu, 0.0203)).madd(w3_t4, L::c(cpu, 0.0203) * w3_t5));
+    let ebar2_t2 = L::load(cpu, load(&a[422]));
+    let w3_4 = ebar2_t2 + ((-L::c(cpu, 0.0203)).madd(w3_t4, L::c(cpu, 0.0203) * w3_t5));
     store(&a[446], w3_4.store());
     let w3_5 = L::c(cpu, 0.4318)
         .madd(
@@ -251,7 +255,7 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                 ),
         );
     store(&a[453], wd3_3.store());
-    let f2_7_t3 = L::load(cpu, load(&a[423]));
+    let f2_7_t3 = L::load(cpu, load(&a[424]));
     let wd3_4 = f2_7_t3
         + ((-L::c(cpu, 0.0203)).madd(wd3_t7, L::c(cpu, 0.0203) * wd3_t8));
     store(&a[454], wd3_4.store());
@@ -270,18 +274,18 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                 ),
         );
     store(&a[455], wd3_5.store());
-    let e3_0 = v3_0 - w3_0;
-    store(&a[456], e3_0.store());
-    let e3_1 = w3_t1 - v3_t1;
-    store(&a[457], e3_1.store());
-    let e3_2 = v3_2 - w3_2;
-    store(&a[458], e3_2.store());
-    let e3_3 = v3_3 - w3_3;
-    store(&a[459], e3_3.store());
-    let e3_4 = v3_4 - w3_4;
-    store(&a[460], e3_4.store());
-    let e3_5 = v3_5 - w3_5;
-    store(&a[461], e3_5.store());
+    let ebar3_0 = w3_0 - v3_0;
+    store(&a[456], ebar3_0.store());
+    let ebar3_1 = v3_t1 - w3_t1;
+    store(&a[457], ebar3_1.store());
+    let ebar3_2 = w3_2 - v3_2;
+    store(&a[458], ebar3_2.store());
+    let ebar3_3 = w3_3 - v3_3;
+    store(&a[459], ebar3_3.store());
+    let ebar3_4 = w3_4 - v3_4;
+    store(&a[460], ebar3_4.store());
+    let ebar3_5 = w3_5 - v3_5;
+    store(&a[461], ebar3_5.store());
     let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
     store(&a[462], f3_1_t6.store());
     let q4 = L::load(cpu, load(&a[48]));
@@ -420,16 +424,16 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let wd4_t10 = X4_00 * wd4_t4;
     let wd4_5 = wd4_t9 - wd4_t10;
     store(&a[503], wd4_5.store());
-    let e4_0 = v4_0 - w4_0;
-    store(&a[504], e4_0.store());
-    let e4_1 = v4_1 - w4_1;
-    store(&a[505], e4_1.store());
-    let e4_2 = v4_2 - w4_2;
-    store(&a[506], e4_2.store());
-    let e4_3 = v4_3 - w4_3;
-    store(&a[507], e4_3.store());
-    let e4_5 = v4_5 - w4_5;
-    store(&a[508], e4_5.store());
+    let ebar4_0 = w4_0 - v4_0;
+    store(&a[504], ebar4_0.store());
+    let ebar4_1 = w4_1 - v4_1;
+    store(&a[505], ebar4_1.store());
+    let ebar4_2 = w4_2 - v4_2;
+    store(&a[506], ebar4_2.store());
+    let ebar4_3 = w4_3 - v4_3;
+    store(&a[507], ebar4_3.store());
+    let ebar4_5 = w4_5 - v4_5;
+    store(&a[508], ebar4_5.store());
     let w5_4 = w4_t6 - w4_t5;
     store(&a[509], w5_4.store());
     let wd5_4 = wd4_t10 - wd4_t9;
@@ -536,19 +540,19 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let wd5_t9 = X5_00 * wd5_t5;
     let wd5_5 = wd5_t9 - wd5_t8;
     store(&a[548], wd5_5.store());
-    let e5_0 = v5_0 - w5_0;
-    store(&a[549], e5_0.store());
-    let e5_1 = w5_t1 - v5_t1;
-    store(&a[550], e5_1.store());
-    let e5_2 = v5_2 - w5_2;
-    store(&a[551], e5_2.store());
-    let e5_3 = v5_3 - w5_3;
-    store(&a[552], e5_3.store());
+    let ebar5_0 = w5_0 - v5_0;
+    store(&a[549], ebar5_0.store());
+    let ebar5_1 = v5_t1 - w5_t1;
+    store(&a[550], ebar5_1.store());
+    let ebar5_2 = w5_2 - v5_2;
+    store(&a[551], ebar5_2.store());
+    let ebar5_3 = w5_3 - v5_3;
+    store(&a[552], ebar5_3.store());
     let w5_4 = L::load(cpu, load(&a[509]));
-    let e5_4 = v5_4 - w5_4;
-    store(&a[553], e5_4.store());
-    let e5_5 = v5_5 - w5_5;
-    store(&a[554], e5_5.store());
+    let ebar5_4 = w5_4 - v5_4;
+    store(&a[553], ebar5_4.store());
+    let ebar5_5 = w5_5 - v5_5;
+    store(&a[554], ebar5_5.store());
     let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
     store(&a[555], f5_1_t6.store());
     let f5_1_t8 = w5_t4 - w5_t5;
@@ -654,18 +658,18 @@ fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     store(&a[582], wd6_t9.store());
     let wd6_4 = wd6_t9 - wd6_t8;
     store(&a[583], wd6_4.store());
-    let e6_0 = v6_0 - w6_0;
-    store(&a[584], e6_0.store());
-    let e6_1 = w6_t3 - v6_t1;
-    store(&a[585], e6_1.store());
-    let e6_2 = v6_2 - w6_2;
-    store(&a[586], e6_2.store());
-    let e6_3 = v6_3 - w6_3;
-    store(&a[587], e6_3.store());
-    let e6_4 = v6_4 - w6_4;
-    store(&a[588], e6_4.store());
+    let ebar6_0 = w6_0 - v6_0;
+    store(&a[584], ebar6_0.store());
+    let ebar6_1 = v6_t1 - w6_t3;
+    store(&a[585], ebar6_1.store());
+    let ebar6_2 = w6_2 - v6_2;
+    store(&a[586], ebar6_2.store());
+    let ebar6_3 = w6_3 - v6_3;
+    store(&a[587], ebar6_3.store());
+    let ebar6_4 = w6_4 - v6_4;
+    store(&a[588], ebar6_4.store());
 }
-/// Task 6 `cols_1`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 6 `cols_1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_6(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -684,10 +688,10 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let s1 = L::load(cpu, load(&a[386]));
-    let qddr1 = L::load(cpu, load(&a[385]));
     let p1_2 = L::load(cpu, load(&a[99]));
-    let adot1_2 = -(p1_2 * (qddr1 * s1));
+    let ebar1_1 = L::load(cpu, load(&a[387]));
+    let qddr1 = L::load(cpu, load(&a[385]));
+    let adot1_2 = p1_2 * (qddr1 * ebar1_1);
     store(&a[290], adot1_2.store());
     if let Some(u) = update {
         u.update(
@@ -698,7 +702,7 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
         );
     }
 }
-/// Task 7 `cols_2`: 220 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 2's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 7 `cols_2`: 210 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 2's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_7(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -746,26 +750,26 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f2_2_2 = f2_1_t11 + f2_1_t12;
     let wd2_0 = L::load(cpu, load(&a[410]));
     let f2_1_0 = wd2_0 + (f2_1_t7 + f2_1_t8);
-    let e2_1 = L::load(cpu, load(&a[418]));
-    let adot2_1_t1 = e2_1 * f2_1_1;
-    let s2 = L::load(cpu, load(&a[403]));
-    let adot2_1_t2 = s2 * f2_2_2;
-    let e2_0 = L::load(cpu, load(&a[417]));
+    let ebar2_1 = L::load(cpu, load(&a[418]));
+    let adot2_1_t1 = ebar2_1 * f2_1_1;
+    let ebar2_2 = L::load(cpu, load(&a[419]));
+    let adot2_1_t2 = ebar2_2 * f2_2_2;
     let p2_1 = L::load(cpu, load(&a[114]));
-    let adot2_1 = -(p2_1 * (e2_0.madd(f2_1_0, adot2_1_t1) - adot2_1_t2));
+    let ebar2_0 = L::load(cpu, load(&a[417]));
+    let adot2_1 = p2_1 * (ebar2_0.madd(f2_1_0, adot2_1_t1) - adot2_1_t2);
     store(&a[305], adot2_1.store());
     let f2_2_0 = f2_1_t7 - f2_1_t8;
     let wd2_1 = L::load(cpu, load(&a[413]));
     let f2_2_1 = wd2_1 + (f2_1_t9 - f2_1_t10);
     let p2_2 = L::load(cpu, load(&a[115]));
-    let adot2_2 = -(p2_2 * (adot2_1_t2 + (e2_1.madd(f2_2_1, e2_0 * f2_2_0))));
+    let adot2_2 = p2_2 * (adot2_1_t2 + (ebar2_1.madd(f2_2_1, ebar2_0 * f2_2_0)));
     store(&a[306], adot2_2.store());
     let f2_3_t1 = qdr2 * f2_1_t2;
     let f2_3_0 = f2_1_t8 + f2_3_t1;
     let qddr2 = L::load(cpu, load(&a[402]));
     let f2_3_2 = qddr2 + (f2_1_t12 - f2_1_t11);
     let p2_3 = L::load(cpu, load(&a[116]));
-    let adot2_3 = -(p2_3 * (s2.madd(f2_3_2, e2_0.madd(f2_3_0, -adot2_1_t1))));
+    let adot2_3 = p2_3 * (ebar2_2.madd(f2_3_2, ebar2_0.madd(f2_3_0, -adot2_1_t1)));
     store(&a[307], adot2_3.store());
     let f2_4_t1 = L::c(cpu, 2.0) * f2_1_t13;
     let f2_4_t2 = L::c(cpu, 2.0) * (w2_0 * f2_1_t1);
@@ -775,40 +779,44 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f2_4_0 = wd2_1 + (f2_1_t1.madd(f2_1_t6, f2_1_t9 - f2_4_t3));
     let f2_4_1 = wd2_0 + (f2_3_t1 + (f2_1_t7 + f2_4_t4));
     let p2_4 = L::load(cpu, load(&a[117]));
-    let adot2_4 = -(p2_4 * (s2.madd(f2_4_2, e2_1.madd(f2_4_1, e2_0 * f2_4_0))));
+    let adot2_4 = p2_4 * (ebar2_2.madd(f2_4_2, ebar2_1.madd(f2_4_1, ebar2_0 * f2_4_0)));
     store(&a[308], adot2_4.store());
     let f2_5_1 = L::c(cpu, 2.0).madd(f2_1_t14, -f2_4_t2);
     let f2_5_0 = L::c(cpu, 2.0).madd(f2_1_t12, qddr2);
     let f2_5_2 = wd2_0 + (f2_1_t7 - f2_3_t1);
     let p2_5 = L::load(cpu, load(&a[118]));
-    let adot2_5 = -(p2_5 * (s2.madd(f2_5_2, e2_1.madd(f2_5_1, e2_0 * f2_5_0))));
+    let adot2_5 = p2_5 * (ebar2_2.madd(f2_5_2, ebar2_1.madd(f2_5_1, ebar2_0 * f2_5_0)));
     store(&a[309], adot2_5.store());
     let f2_6_t1 = f2_1_t3 * f2_1_t6;
     let f2_6_0 = f2_6_t1 + (f2_4_t1 - f2_1_t14);
     let f2_6_1 = (-L::c(cpu, 2.0)).madd(f2_1_t11, qddr2);
     let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t9, wd2_1);
     let p2_6 = L::load(cpu, load(&a[119]));
-    let adot2_6 = -(p2_6 * (s2.madd(f2_6_2, e2_1.madd(f2_6_1, e2_0 * f2_6_0))));
+    let adot2_6 = p2_6 * (ebar2_2.madd(f2_6_2, ebar2_1.madd(f2_6_1, ebar2_0 * f2_6_0)));
     store(&a[310], adot2_6.store());
     let f2_8_1 = f2_1_t5.madd(f2_1_t6, qdr2 * f2_1_t5);
     let f2_7_t1 = L::c(cpu, 2.0) * (w2_0 * f2_1_t4);
     let f2_7_t2 = L::c(cpu, 2.0) * (w2_0 * f2_1_t5);
-    let f2_7_t3 = L::load(cpu, load(&a[423]));
+    let f2_7_t3 = L::load(cpu, load(&a[424]));
     let f2_7_1 = f2_7_t3 - f2_7_t1;
     let wd2_4 = L::load(cpu, load(&a[415]));
     let f2_7_2 = wd2_4 - f2_7_t2;
     let wd2_t3 = L::load(cpu, load(&a[412]));
     let wd2_t2 = L::load(cpu, load(&a[411]));
     let f2_7_5 = f2_4_t3 + (wd2_t2 - wd2_t3);
-    let e2_5 = L::load(cpu, load(&a[422]));
-    let e2_4 = L::load(cpu, load(&a[419]));
     let p2_7 = L::load(cpu, load(&a[120]));
-    let adot2_7 = -(p2_7
-        * (e2_5
+    let ebar2_5 = L::load(cpu, load(&a[423]));
+    let ebar2_4 = L::load(cpu, load(&a[420]));
+    let adot2_7 = p2_7
+        * (ebar2_5
             .madd(
                 f2_7_5,
-                e2_4.madd(f2_5_0, s2.madd(f2_7_2, (-e2_0).madd(f2_8_1, e2_1 * f2_7_1))),
-            )));
+                ebar2_4
+                    .madd(
+                        f2_5_0,
+                        ebar2_2.madd(f2_7_2, (-ebar2_0).madd(f2_8_1, ebar2_1 * f2_7_1)),
+                    ),
+            ));
     store(&a[311], adot2_7.store());
     let f2_8_4 = f2_6_t1 - (f2_1_t14 + f2_4_t2);
     let f2_8_t1 = L::c(cpu, 2.0) * (w2_1 * f2_1_t5);
@@ -818,23 +826,28 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f2_8_2 = L::c(cpu, -2.0).madd(f2_1_t15, -f2_8_t1) - wd2_3;
     let f2_8_5 = wd2_0 + f2_4_t4;
     let p2_8 = L::load(cpu, load(&a[121]));
-    let adot2_8 = -(p2_8
-        * (e2_5
+    let adot2_8 = p2_8
+        * (ebar2_5
             .madd(
                 f2_8_5,
-                e2_4.madd(f2_8_4, s2.madd(f2_8_2, e2_1.madd(f2_8_1, e2_0 * f2_8_0))),
-            )));
+                ebar2_4
+                    .madd(
+                        f2_8_4,
+                        ebar2_2.madd(f2_8_2, ebar2_1.madd(f2_8_1, ebar2_0 * f2_8_0)),
+                    ),
+            ));
     store(&a[312], adot2_8.store());
     let f2_9_5 = L::c(cpu, -2.0).madd(f2_1_t13, -f2_4_t2);
     let f2_9_0 = f2_7_t2 - wd2_4;
     let f2_9_1 = wd2_3 + ((-qdr2).madd(f2_1_t4, f2_1_t15 + f2_8_t1));
     let f2_9_4 = f2_3_t1 - f2_1_t7 - wd2_0;
     let p2_9 = L::load(cpu, load(&a[122]));
-    let adot2_9 = -(p2_9
-        * (e2_5.madd(f2_9_5, e2_4.madd(f2_9_4, e2_1.madd(f2_9_1, e2_0 * f2_9_0)))));
+    let adot2_9 = p2_9
+        * (ebar2_5
+            .madd(f2_9_5, ebar2_4.madd(f2_9_4, ebar2_1.madd(f2_9_1, ebar2_0 * f2_9_0))));
     store(&a[313], adot2_9.store());
     let p2_10 = L::load(cpu, load(&a[123]));
-    let adot2_10 = -(p2_10 * (e2_5.madd(f2_8_0, e2_4 * f2_7_2)));
+    let adot2_10 = p2_10 * (ebar2_5.madd(f2_8_0, ebar2_4 * f2_7_2));
     store(&a[314], adot2_10.store());
     if let Some(u) = update {
         u.update(
@@ -863,7 +876,7 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a2_1 = L::load(cpu, load(&a[208]));
     let a2_2 = L::load(cpu, load(&a[209]));
     let a2_8 = L::load(cpu, load(&a[215]));
-    let n2887 = a2_8
+    let n2838 = a2_8
         .madd(
             f2_8_2,
             a2_7
@@ -884,9 +897,9 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[592], n2887.store());
+    store(&a[592], n2838.store());
     let a2_9 = L::load(cpu, load(&a[216]));
-    let n2896 = a2_9
+    let n2847 = a2_9
         .madd(
             f2_9_0,
             a2_8
@@ -911,8 +924,8 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[593], n2896.store());
-    let n2897 = a2_9
+    store(&a[593], n2847.store());
+    let n2848 = a2_9
         .madd(
             f2_9_1,
             a2_8
@@ -937,14 +950,14 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[594], n2897.store());
+    store(&a[594], n2848.store());
     let a2_10 = L::load(cpu, load(&a[217]));
-    let n2905 = a2_10.madd(f2_7_2, a2_9.madd(f2_9_4, a2_8.madd(f2_8_4, a2_7 * f2_5_0)));
-    store(&a[595], n2905.store());
-    let n2906 = a2_10.madd(f2_8_0, a2_9.madd(f2_9_5, a2_8.madd(f2_8_5, a2_7 * f2_7_5)));
-    store(&a[596], n2906.store());
+    let n2856 = a2_10.madd(f2_7_2, a2_9.madd(f2_9_4, a2_8.madd(f2_8_4, a2_7 * f2_5_0)));
+    store(&a[595], n2856.store());
+    let n2857 = a2_10.madd(f2_8_0, a2_9.madd(f2_9_5, a2_8.madd(f2_8_5, a2_7 * f2_7_5)));
+    store(&a[596], n2857.store());
 }
-/// Task 8 `cols_3`: 256 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 3's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 8 `cols_3`: 246 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 3's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_8(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -992,26 +1005,26 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f3_1_2 = f3_1_t12 - f3_1_t13;
     let wd3_0 = L::load(cpu, load(&a[449]));
     let f3_1_0 = wd3_0 + (f3_1_t8 - f3_1_t9);
-    let e3_1 = L::load(cpu, load(&a[457]));
-    let adot3_1_t1 = e3_1 * f3_1_1;
-    let e3_2 = L::load(cpu, load(&a[458]));
-    let e3_0 = L::load(cpu, load(&a[456]));
+    let ebar3_1 = L::load(cpu, load(&a[457]));
+    let adot3_1_t1 = ebar3_1 * f3_1_1;
     let p3_1 = L::load(cpu, load(&a[130]));
-    let adot3_1 = -(p3_1 * (e3_2.madd(f3_1_2, e3_0.madd(f3_1_0, adot3_1_t1))));
+    let ebar3_2 = L::load(cpu, load(&a[458]));
+    let ebar3_0 = L::load(cpu, load(&a[456]));
+    let adot3_1 = p3_1 * (ebar3_2.madd(f3_1_2, ebar3_0.madd(f3_1_0, adot3_1_t1)));
     store(&a[321], adot3_1.store());
     let f3_2_0 = f3_1_t8 + f3_1_t9;
     let f3_2_2 = f3_1_t13 - f3_1_t12;
     let wd3_t1 = L::load(cpu, load(&a[448]));
     let f3_2_1 = f3_1_t10 - f3_1_t11 - wd3_t1;
     let p3_2 = L::load(cpu, load(&a[131]));
-    let adot3_2 = -(p3_2 * (e3_2.madd(f3_2_2, e3_1.madd(f3_2_1, e3_0 * f3_2_0))));
+    let adot3_2 = p3_2 * (ebar3_2.madd(f3_2_2, ebar3_1.madd(f3_2_1, ebar3_0 * f3_2_0)));
     store(&a[322], adot3_2.store());
     let f3_3_t1 = w3_2 * f3_1_t2;
     let f3_3_0 = f3_3_t1 - f3_1_t9;
     let wd3_2 = L::load(cpu, load(&a[452]));
     let f3_3_2 = wd3_2 + (f3_1_t12 + f3_1_t13);
     let p3_3 = L::load(cpu, load(&a[132]));
-    let adot3_3 = -(p3_3 * (e3_2.madd(f3_3_2, e3_0.madd(f3_3_0, -adot3_1_t1))));
+    let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, ebar3_0.madd(f3_3_0, -adot3_1_t1)));
     store(&a[323], adot3_3.store());
     let f3_4_t1 = w3_t1 * f3_1_t2;
     let f3_4_t2 = w3_0 * f3_1_t1;
@@ -1024,14 +1037,14 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f3_4_0 = f3_4_t3 + (f3_1_t10 - f3_4_t6) - wd3_t1;
     let f3_4_1 = wd3_0 + (f3_3_t1 + (f3_1_t8 - f3_4_t7));
     let p3_4 = L::load(cpu, load(&a[133]));
-    let adot3_4 = -(p3_4 * (e3_2.madd(f3_4_2, e3_1.madd(f3_4_1, e3_0 * f3_4_0))));
+    let adot3_4 = p3_4 * (ebar3_2.madd(f3_4_2, ebar3_1.madd(f3_4_1, ebar3_0 * f3_4_0)));
     store(&a[324], adot3_4.store());
     let f3_5_t1 = w3_2 * f3_1_t3;
     let f3_5_1 = L::c(cpu, 2.0).madd(f3_5_t1, -f3_4_t5);
     let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t13, wd3_2);
     let f3_5_2 = wd3_0 + (f3_1_t8 - f3_3_t1);
     let p3_5 = L::load(cpu, load(&a[134]));
-    let adot3_5 = -(p3_5 * (e3_2.madd(f3_5_2, e3_1.madd(f3_5_1, e3_0 * f3_5_0))));
+    let adot3_5 = p3_5 * (ebar3_2.madd(f3_5_2, ebar3_1.madd(f3_5_1, ebar3_0 * f3_5_0)));
     store(&a[325], adot3_5.store());
     let f3_6_t1 = f3_1_t3 * f3_1_t7;
     let f3_6_0 = f3_6_t1 + (L::c(cpu, -2.0).madd(f3_4_t1, -f3_5_t1));
@@ -1039,7 +1052,7 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f3_6_1 = wd3_2 + f3_6_t2;
     let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t10, -wd3_t1);
     let p3_6 = L::load(cpu, load(&a[135]));
-    let adot3_6 = -(p3_6 * (e3_2.madd(f3_6_2, e3_1.madd(f3_6_1, e3_0 * f3_6_0))));
+    let adot3_6 = p3_6 * (ebar3_2.madd(f3_6_2, ebar3_1.madd(f3_6_1, ebar3_0 * f3_6_0)));
     store(&a[326], adot3_6.store());
     let f3_1_t6 = L::load(cpu, load(&a[462]));
     let f3_8_1 = f3_1_t6.madd(f3_1_t7, w3_2 * f3_1_t6);
@@ -1051,24 +1064,25 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let wd3_4 = L::load(cpu, load(&a[454]));
     let f3_7_2 = wd3_4 + (L::c(cpu, 2.0).madd(f3_1_t15, -f3_7_t2));
     let f3_7_5 = wd3_t1 + f3_4_t6;
-    let e3_5 = L::load(cpu, load(&a[461]));
-    let e3_4 = L::load(cpu, load(&a[460]));
-    let e3_3 = L::load(cpu, load(&a[459]));
     let p3_7 = L::load(cpu, load(&a[136]));
-    let adot3_7 = -(p3_7
-        * (e3_5
+    let ebar3_5 = L::load(cpu, load(&a[461]));
+    let ebar3_4 = L::load(cpu, load(&a[460]));
+    let ebar3_3 = L::load(cpu, load(&a[459]));
+    let adot3_7 = p3_7
+        * (ebar3_5
             .madd(
                 f3_7_5,
-                e3_4
+                ebar3_4
                     .madd(
                         f3_5_0,
-                        e3_3
+                        ebar3_3
                             .madd(
                                 f3_7_3,
-                                e3_2.madd(f3_7_2, (-e3_0).madd(f3_8_1, e3_1 * f3_7_1)),
+                                ebar3_2
+                                    .madd(f3_7_2, (-ebar3_0).madd(f3_8_1, ebar3_1 * f3_7_1)),
                             ),
                     ),
-            )));
+            ));
     store(&a[327], adot3_7.store());
     let f3_8_4 = f3_6_t1 + (L::c(cpu, -2.0).madd(f3_4_t2, -f3_5_t1));
     let f3_8_t1 = L::c(cpu, 2.0) * f3_1_t14;
@@ -1081,20 +1095,20 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f3_8_3 = wd3_t7 - wd3_t8 - f3_6_t2;
     let f3_8_5 = wd3_0 - f3_4_t7;
     let p3_8 = L::load(cpu, load(&a[137]));
-    let adot3_8 = -(p3_8
-        * (e3_5
+    let adot3_8 = p3_8
+        * (ebar3_5
             .madd(
                 f3_8_5,
-                e3_4
+                ebar3_4
                     .madd(
                         f3_8_4,
-                        e3_3
+                        ebar3_3
                             .madd(
                                 f3_8_3,
-                                e3_2.madd(f3_8_2, e3_1.madd(f3_8_1, e3_0 * f3_8_0)),
+                                ebar3_2.madd(f3_8_2, ebar3_1.madd(f3_8_1, ebar3_0 * f3_8_0)),
                             ),
                     ),
-            )));
+            ));
     store(&a[328], adot3_8.store());
     let f3_9_5 = f3_4_t4 - f3_4_t5;
     let f3_9_0 = f3_1_t4.madd(f3_1_t7, f3_7_t2 - f3_1_t15) - wd3_4;
@@ -1102,16 +1116,21 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f3_9_3 = f3_1_t10 - f3_4_t3 - wd3_t1;
     let f3_9_4 = f3_3_t1 - f3_1_t8 - wd3_0;
     let p3_9 = L::load(cpu, load(&a[138]));
-    let adot3_9 = -(p3_9
-        * (e3_5
+    let adot3_9 = p3_9
+        * (ebar3_5
             .madd(
                 f3_9_5,
-                e3_4.madd(f3_9_4, e3_3.madd(f3_9_3, e3_1.madd(f3_9_1, e3_0 * f3_9_0))),
-            )));
+                ebar3_4
+                    .madd(
+                        f3_9_4,
+                        ebar3_3.madd(f3_9_3, ebar3_1.madd(f3_9_1, ebar3_0 * f3_9_0)),
+                    ),
+            ));
     store(&a[329], adot3_9.store());
     let f3_10_3 = wd3_3 + (f3_8_t1 - f3_8_t2);
     let p3_10 = L::load(cpu, load(&a[139]));
-    let adot3_10 = -(p3_10 * (e3_5.madd(f3_8_0, e3_4.madd(f3_7_2, e3_3 * f3_10_3))));
+    let adot3_10 = p3_10
+        * (ebar3_5.madd(f3_8_0, ebar3_4.madd(f3_7_2, ebar3_3 * f3_10_3)));
     store(&a[330], adot3_10.store());
     if let Some(u) = update {
         u.update(
@@ -1140,7 +1159,7 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a3_2 = L::load(cpu, load(&a[225]));
     let a3_1 = L::load(cpu, load(&a[224]));
     let a3_8 = L::load(cpu, load(&a[231]));
-    let n2770 = a3_8
+    let n2721 = a3_8
         .madd(
             f3_8_2,
             a3_7
@@ -1161,9 +1180,9 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[608], n2770.store());
+    store(&a[608], n2721.store());
     let a3_9 = L::load(cpu, load(&a[232]));
-    let n2779 = a3_9
+    let n2730 = a3_9
         .madd(
             f3_9_0,
             a3_8
@@ -1188,8 +1207,8 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[609], n2779.store());
-    let n2780 = a3_9
+    store(&a[609], n2730.store());
+    let n2731 = a3_9
         .madd(
             f3_9_1,
             a3_8
@@ -1214,16 +1233,16 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[610], n2780.store());
+    store(&a[610], n2731.store());
     let a3_10 = L::load(cpu, load(&a[233]));
-    let n2787 = a3_10.madd(f3_10_3, a3_9.madd(f3_9_3, a3_8.madd(f3_8_3, a3_7 * f3_7_3)));
-    store(&a[611], n2787.store());
-    let n2788 = a3_10.madd(f3_7_2, a3_9.madd(f3_9_4, a3_8.madd(f3_8_4, a3_7 * f3_5_0)));
-    store(&a[612], n2788.store());
-    let n2789 = a3_10.madd(f3_8_0, a3_9.madd(f3_9_5, a3_8.madd(f3_8_5, a3_7 * f3_7_5)));
-    store(&a[613], n2789.store());
+    let n2738 = a3_10.madd(f3_10_3, a3_9.madd(f3_9_3, a3_8.madd(f3_8_3, a3_7 * f3_7_3)));
+    store(&a[611], n2738.store());
+    let n2739 = a3_10.madd(f3_7_2, a3_9.madd(f3_9_4, a3_8.madd(f3_8_4, a3_7 * f3_5_0)));
+    store(&a[612], n2739.store());
+    let n2740 = a3_10.madd(f3_8_0, a3_9.madd(f3_9_5, a3_8.madd(f3_8_5, a3_7 * f3_7_5)));
+    store(&a[613], n2740.store());
 }
-/// Task 9 `cols_4`: 270 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 4's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 9 `cols_4`: 260 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 4's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_9(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1274,25 +1293,25 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f4_2_2 = f4_1_t11 + f4_1_t12;
     let wd4_0 = L::load(cpu, load(&a[500]));
     let f4_1_0 = wd4_0 + (f4_1_t8 - f4_1_t7);
-    let e4_2 = L::load(cpu, load(&a[506]));
-    let adot4_1_t1 = e4_2 * f4_2_2;
-    let e4_1 = L::load(cpu, load(&a[505]));
-    let e4_0 = L::load(cpu, load(&a[504]));
+    let ebar4_2 = L::load(cpu, load(&a[506]));
+    let adot4_1_t1 = ebar4_2 * f4_2_2;
     let p4_1 = L::load(cpu, load(&a[146]));
-    let adot4_1 = -(p4_1 * (e4_1.madd(f4_1_1, e4_0 * f4_1_0) - adot4_1_t1));
+    let ebar4_1 = L::load(cpu, load(&a[505]));
+    let ebar4_0 = L::load(cpu, load(&a[504]));
+    let adot4_1 = p4_1 * (ebar4_1.madd(f4_1_1, ebar4_0 * f4_1_0) - adot4_1_t1);
     store(&a[337], adot4_1.store());
     let f4_3_0 = f4_1_t7 + f4_1_t8;
     let wd4_1 = L::load(cpu, load(&a[497]));
     let f4_2_1 = wd4_1 + (f4_1_t9 + f4_1_t10);
-    let adot4_2_t1 = e4_0 * f4_3_0;
+    let adot4_2_t1 = ebar4_0 * f4_3_0;
     let p4_2 = L::load(cpu, load(&a[147]));
-    let adot4_2 = -(p4_2 * (adot4_1_t1 + (e4_1.madd(f4_2_1, -adot4_2_t1))));
+    let adot4_2 = p4_2 * (adot4_1_t1 + (ebar4_1.madd(f4_2_1, -adot4_2_t1)));
     store(&a[338], adot4_2.store());
     let f4_3_1 = f4_1_t10 - f4_1_t9;
     let wd4_2 = L::load(cpu, load(&a[501]));
     let f4_3_2 = wd4_2 + (f4_1_t12 - f4_1_t11);
     let p4_3 = L::load(cpu, load(&a[148]));
-    let adot4_3 = -(p4_3 * (e4_2.madd(f4_3_2, e4_1.madd(f4_3_1, adot4_2_t1))));
+    let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, ebar4_1.madd(f4_3_1, adot4_2_t1)));
     store(&a[339], adot4_3.store());
     let f4_4_t1 = w4_1 * f4_1_t2;
     let f4_4_t2 = w4_0 * f4_1_t1;
@@ -1302,7 +1321,7 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f4_4_0 = wd4_1 + (f4_1_t10 - f4_1_t16);
     let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t8, wd4_0);
     let p4_4 = L::load(cpu, load(&a[149]));
-    let adot4_4 = -(p4_4 * (e4_2.madd(f4_4_2, e4_1.madd(f4_4_1, e4_0 * f4_4_0))));
+    let adot4_4 = p4_4 * (ebar4_2.madd(f4_4_2, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
     store(&a[340], adot4_4.store());
     let f4_5_t1 = f4_1_t1 * f4_1_t6;
     let f4_5_t2 = L::c(cpu, 2.0) * (w4_2 * f4_1_t3);
@@ -1311,7 +1330,7 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_2);
     let f4_5_2 = wd4_0 - f4_5_t3;
     let p4_5 = L::load(cpu, load(&a[150]));
-    let adot4_5 = -(p4_5 * (e4_2.madd(f4_5_2, e4_1.madd(f4_5_1, e4_0 * f4_5_0))));
+    let adot4_5 = p4_5 * (ebar4_2.madd(f4_5_2, ebar4_1.madd(f4_5_1, ebar4_0 * f4_5_0)));
     store(&a[341], adot4_5.store());
     let f4_6_t1 = f4_1_t2 * f4_1_t6;
     let f4_6_0 = f4_4_t3 - f4_5_t2;
@@ -1320,7 +1339,7 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f4_6_1 = wd4_2 + (f4_6_t1 + (f4_1_t12 - f4_6_t2));
     let f4_6_2 = wd4_1 + (f4_1_t16 + (f4_1_t10 + f4_6_t3));
     let p4_6 = L::load(cpu, load(&a[151]));
-    let adot4_6 = -(p4_6 * (e4_2.madd(f4_6_2, e4_1.madd(f4_6_1, e4_0 * f4_6_0))));
+    let adot4_6 = p4_6 * (ebar4_2.madd(f4_6_2, ebar4_1.madd(f4_6_1, ebar4_0 * f4_6_0)));
     store(&a[342], adot4_6.store());
     let f4_7_t1 = f4_1_t1 * w5_4;
     let f4_7_3 = f4_4_t4 - f4_5_t2;
@@ -1334,16 +1353,20 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f4_7_2 = wd3_5 + ((-w4_0).madd(f4_1_t5, f4_7_t1 + (f4_1_t14 + f4_7_t4)));
     let f4_7_4 = wd4_2 + (f4_1_t12 - f4_6_t1);
     let f4_7_5 = f4_1_t16 - f4_1_t10 - wd4_1;
-    let e4_5 = L::load(cpu, load(&a[508]));
-    let e3_5 = L::load(cpu, load(&a[461]));
-    let e4_3 = L::load(cpu, load(&a[507]));
     let p4_7 = L::load(cpu, load(&a[152]));
-    let adot4_7 = -(p4_7
-        * (e4_5
+    let ebar4_5 = L::load(cpu, load(&a[508]));
+    let ebar3_5 = L::load(cpu, load(&a[461]));
+    let ebar4_3 = L::load(cpu, load(&a[507]));
+    let adot4_7 = p4_7
+        * (ebar4_5
             .madd(
                 f4_7_5,
-                e3_5.madd(f4_7_4, e4_3.madd(f4_7_3, e4_2.madd(f4_7_2, e4_1 * f4_7_1))),
-            )));
+                ebar3_5
+                    .madd(
+                        f4_7_4,
+                        ebar4_3.madd(f4_7_3, ebar4_2.madd(f4_7_2, ebar4_1 * f4_7_1)),
+                    ),
+            ));
     store(&a[343], adot4_7.store());
     let f4_8_t1 = w4_5 * f4_1_t2;
     let f4_9_2 = f4_1_t4.madd(f4_1_t6, w4_0 * f4_1_t4);
@@ -1356,20 +1379,21 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f4_8_2 = f4_8_t2 - f4_1_t13 - f4_8_t3 - f4_8_t1 - wd4_3;
     let f4_8_3 = f4_6_t2 - wd4_2;
     let p4_8 = L::load(cpu, load(&a[153]));
-    let adot4_8 = -(p4_8
-        * (e4_5
+    let adot4_8 = p4_8
+        * (ebar4_5
             .madd(
                 f4_4_1,
-                e3_5
+                ebar3_5
                     .madd(
                         f4_8_4,
-                        e4_3
+                        ebar4_3
                             .madd(
                                 f4_8_3,
-                                e4_2.madd(f4_8_2, (-e4_1).madd(f4_9_2, e4_0 * f4_8_0)),
+                                ebar4_2
+                                    .madd(f4_8_2, (-ebar4_1).madd(f4_9_2, ebar4_0 * f4_8_0)),
                             ),
                     ),
-            )));
+            ));
     store(&a[344], adot4_8.store());
     let f4_9_5 = f4_5_t1 + (f4_4_t4 - f4_4_t2);
     let f4_9_t1 = L::c(cpu, 2.0) * f4_1_t14;
@@ -1380,26 +1404,31 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let wd4_t6 = L::load(cpu, load(&a[499]));
     let f4_9_4 = f4_5_t3 + (wd4_t6 - wd4_t5);
     let p4_9 = L::load(cpu, load(&a[154]));
-    let adot4_9 = -(p4_9
-        * (e4_5
+    let adot4_9 = p4_9
+        * (ebar4_5
             .madd(
                 f4_9_5,
-                e3_5
+                ebar3_5
                     .madd(
                         f4_9_4,
-                        e4_3
+                        ebar4_3
                             .madd(
                                 f4_9_3,
-                                e4_2.madd(f4_9_2, (-e4_0).madd(f4_9_t2, e4_1 * f4_9_1)),
+                                ebar4_2
+                                    .madd(f4_9_2, (-ebar4_0).madd(f4_9_t2, ebar4_1 * f4_9_1)),
                             ),
                     ),
-            )));
+            ));
     store(&a[345], adot4_9.store());
     let f4_10_0 = f3_1_t6.madd(w5_4, f3_1_t6 * w4_5);
     let f4_10_4 = wd3_5 + (f4_7_t3 + f4_9_t1);
     let p4_10 = L::load(cpu, load(&a[155]));
-    let adot4_10 = -(p4_10
-        * (e4_5.madd(f4_8_0, e3_5.madd(f4_10_4, e4_3.madd(f4_9_1, e4_0 * f4_10_0)))));
+    let adot4_10 = p4_10
+        * (ebar4_5
+            .madd(
+                f4_8_0,
+                ebar3_5.madd(f4_10_4, ebar4_3.madd(f4_9_1, ebar4_0 * f4_10_0)),
+            ));
     store(&a[346], adot4_10.store());
     if let Some(u) = update {
         u.update(
@@ -1429,7 +1458,7 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a4_2 = L::load(cpu, load(&a[241]));
     let a4_1 = L::load(cpu, load(&a[240]));
     let a4_9 = L::load(cpu, load(&a[248]));
-    let n2674 = a4_9
+    let n2625 = a4_9
         .madd(
             f4_9_1,
             (-a4_8)
@@ -1454,8 +1483,8 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[624], n2674.store());
-    let n2675 = a4_9
+    store(&a[624], n2625.store());
+    let n2626 = a4_9
         .madd(
             f4_9_2,
             a4_8
@@ -1480,9 +1509,9 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[625], n2675.store());
+    store(&a[625], n2626.store());
     let a4_10 = L::load(cpu, load(&a[249]));
-    let n2683 = a4_10
+    let n2634 = a4_10
         .madd(
             f4_10_0,
             (-a4_9)
@@ -1507,15 +1536,15 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[626], n2683.store());
-    let n2684 = a4_10.madd(f4_9_1, a4_9.madd(f4_9_3, a4_8.madd(f4_8_3, a4_7 * f4_7_3)));
-    store(&a[627], n2684.store());
-    let n2685 = a4_10.madd(f4_10_4, a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, a4_7 * f4_7_4)));
-    store(&a[628], n2685.store());
-    let n2686 = a4_10.madd(f4_8_0, a4_9.madd(f4_9_5, a4_8.madd(f4_4_1, a4_7 * f4_7_5)));
-    store(&a[629], n2686.store());
+    store(&a[626], n2634.store());
+    let n2635 = a4_10.madd(f4_9_1, a4_9.madd(f4_9_3, a4_8.madd(f4_8_3, a4_7 * f4_7_3)));
+    store(&a[627], n2635.store());
+    let n2636 = a4_10.madd(f4_10_4, a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, a4_7 * f4_7_4)));
+    store(&a[628], n2636.store());
+    let n2637 = a4_10.madd(f4_8_0, a4_9.madd(f4_9_5, a4_8.madd(f4_4_1, a4_7 * f4_7_5)));
+    store(&a[629], n2637.store());
 }
-/// Task 10 `cols_5`: 293 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 5's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 10 `cols_5`: 283 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 5's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_10(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1568,26 +1597,26 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f5_1_2 = f5_1_t13 - f5_1_t14;
     let wd5_0 = L::load(cpu, load(&a[543]));
     let f5_1_0 = wd5_0 + (f5_1_t9 - f5_1_t10);
-    let e5_1 = L::load(cpu, load(&a[550]));
-    let adot5_1_t1 = e5_1 * f5_1_1;
-    let e5_2 = L::load(cpu, load(&a[551]));
-    let e5_0 = L::load(cpu, load(&a[549]));
+    let ebar5_1 = L::load(cpu, load(&a[550]));
+    let adot5_1_t1 = ebar5_1 * f5_1_1;
     let p5_1 = L::load(cpu, load(&a[162]));
-    let adot5_1 = -(p5_1 * (e5_2.madd(f5_1_2, e5_0.madd(f5_1_0, adot5_1_t1))));
+    let ebar5_2 = L::load(cpu, load(&a[551]));
+    let ebar5_0 = L::load(cpu, load(&a[549]));
+    let adot5_1 = p5_1 * (ebar5_2.madd(f5_1_2, ebar5_0.madd(f5_1_0, adot5_1_t1)));
     store(&a[353], adot5_1.store());
     let f5_2_0 = f5_1_t9 + f5_1_t10;
     let f5_2_2 = f5_1_t14 - f5_1_t13;
     let wd5_t1 = L::load(cpu, load(&a[542]));
     let f5_2_1 = f5_1_t11 - f5_1_t12 - wd5_t1;
     let p5_2 = L::load(cpu, load(&a[163]));
-    let adot5_2 = -(p5_2 * (e5_2.madd(f5_2_2, e5_1.madd(f5_2_1, e5_0 * f5_2_0))));
+    let adot5_2 = p5_2 * (ebar5_2.madd(f5_2_2, ebar5_1.madd(f5_2_1, ebar5_0 * f5_2_0)));
     store(&a[354], adot5_2.store());
     let f5_3_t1 = w5_2 * f5_1_t2;
     let f5_3_0 = f5_3_t1 - f5_1_t10;
     let wd5_2 = L::load(cpu, load(&a[546]));
     let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
     let p5_3 = L::load(cpu, load(&a[164]));
-    let adot5_3 = -(p5_3 * (e5_2.madd(f5_3_2, e5_0.madd(f5_3_0, -adot5_1_t1))));
+    let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, ebar5_0.madd(f5_3_0, -adot5_1_t1)));
     store(&a[355], adot5_3.store());
     let f5_4_t1 = w5_t1 * f5_1_t2;
     let f5_4_t2 = w5_0 * f5_1_t1;
@@ -1600,14 +1629,14 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f5_4_0 = f5_4_t3 + (f5_1_t11 - f5_4_t6) - wd5_t1;
     let f5_4_1 = wd5_0 + (f5_3_t1 + (f5_1_t9 - f5_4_t7));
     let p5_4 = L::load(cpu, load(&a[165]));
-    let adot5_4 = -(p5_4 * (e5_2.madd(f5_4_2, e5_1.madd(f5_4_1, e5_0 * f5_4_0))));
+    let adot5_4 = p5_4 * (ebar5_2.madd(f5_4_2, ebar5_1.madd(f5_4_1, ebar5_0 * f5_4_0)));
     store(&a[356], adot5_4.store());
     let f5_5_t1 = w5_2 * f5_1_t3;
     let f5_5_1 = L::c(cpu, 2.0).madd(f5_5_t1, -f5_4_t5);
     let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t14, wd5_2);
     let f5_5_2 = wd5_0 + (f5_1_t9 - f5_3_t1);
     let p5_5 = L::load(cpu, load(&a[166]));
-    let adot5_5 = -(p5_5 * (e5_2.madd(f5_5_2, e5_1.madd(f5_5_1, e5_0 * f5_5_0))));
+    let adot5_5 = p5_5 * (ebar5_2.madd(f5_5_2, ebar5_1.madd(f5_5_1, ebar5_0 * f5_5_0)));
     store(&a[357], adot5_5.store());
     let f5_6_t1 = f5_1_t3 * f5_1_t7;
     let f5_6_0 = f5_6_t1 + (L::c(cpu, -2.0).madd(f5_4_t1, -f5_5_t1));
@@ -1615,7 +1644,7 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f5_6_1 = wd5_2 + f5_6_t2;
     let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t11, -wd5_t1);
     let p5_6 = L::load(cpu, load(&a[167]));
-    let adot5_6 = -(p5_6 * (e5_2.madd(f5_6_2, e5_1.madd(f5_6_1, e5_0 * f5_6_0))));
+    let adot5_6 = p5_6 * (ebar5_2.madd(f5_6_2, ebar5_1.madd(f5_6_1, ebar5_0 * f5_6_0)));
     store(&a[358], adot5_6.store());
     let f5_7_t1 = f5_1_t1 * f5_1_t8;
     let f5_1_t6 = L::load(cpu, load(&a[555]));
@@ -1638,24 +1667,25 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let wd5_4 = L::load(cpu, load(&a[510]));
     let f5_7_2 = wd5_4 + (f5_7_t1 + (f5_1_t18 + f5_7_t3 - f5_7_t4));
     let f5_7_5 = wd5_t1 + f5_4_t6;
-    let e5_5 = L::load(cpu, load(&a[554]));
-    let e5_4 = L::load(cpu, load(&a[553]));
-    let e5_3 = L::load(cpu, load(&a[552]));
     let p5_7 = L::load(cpu, load(&a[168]));
-    let adot5_7 = -(p5_7
-        * (e5_5
+    let ebar5_5 = L::load(cpu, load(&a[554]));
+    let ebar5_4 = L::load(cpu, load(&a[553]));
+    let ebar5_3 = L::load(cpu, load(&a[552]));
+    let adot5_7 = p5_7
+        * (ebar5_5
             .madd(
                 f5_7_5,
-                e5_4
+                ebar5_4
                     .madd(
                         f5_5_0,
-                        e5_3
+                        ebar5_3
                             .madd(
                                 f5_7_3,
-                                e5_2.madd(f5_7_2, (-e5_0).madd(f5_8_1, e5_1 * f5_7_1)),
+                                ebar5_2
+                                    .madd(f5_7_2, (-ebar5_0).madd(f5_8_1, ebar5_1 * f5_7_1)),
                             ),
                     ),
-            )));
+            ));
     store(&a[359], adot5_7.store());
     let f5_8_t1 = w5_5 * f5_1_t2;
     let f5_8_t2 = w4_5 * f5_1_t3;
@@ -1671,20 +1701,20 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f5_8_3 = wd5_t6 - wd5_t7 - f5_6_t2;
     let f5_8_5 = wd5_0 - f5_4_t7;
     let p5_8 = L::load(cpu, load(&a[169]));
-    let adot5_8 = -(p5_8
-        * (e5_5
+    let adot5_8 = p5_8
+        * (ebar5_5
             .madd(
                 f5_8_5,
-                e5_4
+                ebar5_4
                     .madd(
                         f5_8_4,
-                        e5_3
+                        ebar5_3
                             .madd(
                                 f5_8_3,
-                                e5_2.madd(f5_8_2, e5_1.madd(f5_8_1, e5_0 * f5_8_0)),
+                                ebar5_2.madd(f5_8_2, ebar5_1.madd(f5_8_1, ebar5_0 * f5_8_0)),
                             ),
                     ),
-            )));
+            ));
     store(&a[360], adot5_8.store());
     let f5_9_5 = f5_4_t4 - f5_4_t5;
     let wd4_5 = L::load(cpu, load(&a[503]));
@@ -1695,28 +1725,32 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f5_9_3 = f5_1_t11 - f5_4_t3 - wd5_t1;
     let f5_9_4 = f5_3_t1 - f5_1_t9 - wd5_0;
     let p5_9 = L::load(cpu, load(&a[170]));
-    let adot5_9 = -(p5_9
-        * (e5_5
+    let adot5_9 = p5_9
+        * (ebar5_5
             .madd(
                 f5_9_5,
-                e5_4.madd(f5_9_4, e5_3.madd(f5_9_3, e5_1.madd(f5_9_1, e5_0 * f5_9_0))),
-            )));
+                ebar5_4
+                    .madd(
+                        f5_9_4,
+                        ebar5_3.madd(f5_9_3, ebar5_1.madd(f5_9_1, ebar5_0 * f5_9_0)),
+                    ),
+            ));
     store(&a[361], adot5_9.store());
     let f5_10_0 = f5_1_t5.madd(f5_1_t8, w5_5 * f5_1_t5);
     let f5_10_2 = w4_5.madd(f5_1_t4, w5_4 * f5_1_t4);
     let f5_10_3 = wd5_3 + (f5_8_t1 + (f5_1_t15 + f5_8_t3 - f5_8_t4));
     let f5_10_4 = wd5_4 + (f5_7_t3 - f5_7_t4);
     let p5_10 = L::load(cpu, load(&a[171]));
-    let adot5_10 = -(p5_10
-        * (e5_5
+    let adot5_10 = p5_10
+        * (ebar5_5
             .madd(
                 f5_8_0,
-                e5_4
+                ebar5_4
                     .madd(
                         f5_10_4,
-                        e5_3.madd(f5_10_3, e5_2.madd(f5_10_2, e5_0 * f5_10_0)),
+                        ebar5_3.madd(f5_10_3, ebar5_2.madd(f5_10_2, ebar5_0 * f5_10_0)),
                     ),
-            )));
+            ));
     store(&a[362], adot5_10.store());
     if let Some(u) = update {
         u.update(
@@ -1746,7 +1780,7 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a5_2 = L::load(cpu, load(&a[257]));
     let a5_1 = L::load(cpu, load(&a[256]));
     let a5_9 = L::load(cpu, load(&a[264]));
-    let n2572 = a5_9
+    let n2523 = a5_9
         .madd(
             f5_9_1,
             a5_8
@@ -1771,9 +1805,9 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[640], n2572.store());
+    store(&a[640], n2523.store());
     let a5_10 = L::load(cpu, load(&a[265]));
-    let n2581 = a5_10
+    let n2532 = a5_10
         .madd(
             f5_10_0,
             a5_9
@@ -1802,8 +1836,8 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[641], n2581.store());
-    let n2582 = a5_10
+    store(&a[641], n2532.store());
+    let n2533 = a5_10
         .madd(
             f5_10_2,
             a5_8
@@ -1828,15 +1862,15 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[642], n2582.store());
-    let n2583 = a5_10.madd(f5_10_3, a5_9.madd(f5_9_3, a5_8.madd(f5_8_3, a5_7 * f5_7_3)));
-    store(&a[643], n2583.store());
-    let n2584 = a5_10.madd(f5_10_4, a5_9.madd(f5_9_4, a5_8.madd(f5_8_4, a5_7 * f5_5_0)));
-    store(&a[644], n2584.store());
-    let n2585 = a5_10.madd(f5_8_0, a5_9.madd(f5_9_5, a5_8.madd(f5_8_5, a5_7 * f5_7_5)));
-    store(&a[645], n2585.store());
+    store(&a[642], n2533.store());
+    let n2534 = a5_10.madd(f5_10_3, a5_9.madd(f5_9_3, a5_8.madd(f5_8_3, a5_7 * f5_7_3)));
+    store(&a[643], n2534.store());
+    let n2535 = a5_10.madd(f5_10_4, a5_9.madd(f5_9_4, a5_8.madd(f5_8_4, a5_7 * f5_5_0)));
+    store(&a[644], n2535.store());
+    let n2536 = a5_10.madd(f5_8_0, a5_9.madd(f5_9_5, a5_8.madd(f5_8_5, a5_7 * f5_7_5)));
+    store(&a[645], n2536.store());
 }
-/// Task 11 `cols_6`: 300 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 6's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 11 `cols_6`: 290 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 6's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_11(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1897,24 +1931,24 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f6_1_2 = f6_1_t12 - f6_1_t13;
     let wd6_0 = L::load(cpu, load(&a[579]));
     let f6_1_0 = wd6_0 - (f6_1_t8 + f6_1_t9);
-    let e6_2 = L::load(cpu, load(&a[586]));
-    let e6_1 = L::load(cpu, load(&a[585]));
-    let e6_0 = L::load(cpu, load(&a[584]));
     let p6_1 = L::load(cpu, load(&a[178]));
-    let adot6_1 = -(p6_1 * (e6_2.madd(f6_1_2, e6_1.madd(f6_1_1, e6_0 * f6_1_0))));
+    let ebar6_2 = L::load(cpu, load(&a[586]));
+    let ebar6_1 = L::load(cpu, load(&a[585]));
+    let ebar6_0 = L::load(cpu, load(&a[584]));
+    let adot6_1 = p6_1 * (ebar6_2.madd(f6_1_2, ebar6_1.madd(f6_1_1, ebar6_0 * f6_1_0)));
     store(&a[369], adot6_1.store());
     let f6_2_0 = f6_1_t9 - f6_1_t8;
     let f6_2_2 = f6_1_t13 - f6_1_t12;
     let f6_2_1 = f6_1_t10 + f6_1_t11 - wd6_t7;
     let p6_2 = L::load(cpu, load(&a[179]));
-    let adot6_2 = -(p6_2 * (e6_2.madd(f6_2_2, e6_1.madd(f6_2_1, e6_0 * f6_2_0))));
+    let adot6_2 = p6_2 * (ebar6_2.madd(f6_2_2, ebar6_1.madd(f6_2_1, ebar6_0 * f6_2_0)));
     store(&a[370], adot6_2.store());
     let f6_3_0 = f6_1_t8 - f6_1_t9;
     let f6_3_1 = f6_1_t11 - f6_1_t10;
     let wd6_2 = L::load(cpu, load(&a[574]));
     let f6_3_2 = wd6_2 + (f6_1_t12 + f6_1_t13);
     let p6_3 = L::load(cpu, load(&a[180]));
-    let adot6_3 = -(p6_3 * (e6_2.madd(f6_3_2, e6_1.madd(f6_3_1, e6_0 * f6_3_0))));
+    let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, ebar6_1.madd(f6_3_1, ebar6_0 * f6_3_0)));
     store(&a[371], adot6_3.store());
     let f6_4_t1 = w6_t3 * f6_1_t2;
     let f6_4_t2 = w6_0 * f6_1_t1;
@@ -1923,7 +1957,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f6_4_0 = f6_1_t11 - f6_1_t18 - wd6_t7;
     let f6_4_1 = (-L::c(cpu, 2.0)).madd(f6_1_t9, wd6_0);
     let p6_4 = L::load(cpu, load(&a[181]));
-    let adot6_4 = -(p6_4 * (e6_2.madd(f6_4_2, e6_1.madd(f6_4_1, e6_0 * f6_4_0))));
+    let adot6_4 = p6_4 * (ebar6_2.madd(f6_4_2, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
     store(&a[372], adot6_4.store());
     let f6_5_t1 = f6_1_t1 * f6_1_t6;
     let f6_5_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t3);
@@ -1932,7 +1966,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t13, wd6_2);
     let f6_5_2 = wd6_0 - f6_5_t3;
     let p6_5 = L::load(cpu, load(&a[182]));
-    let adot6_5 = -(p6_5 * (e6_2.madd(f6_5_2, e6_1.madd(f6_5_1, e6_0 * f6_5_0))));
+    let adot6_5 = p6_5 * (ebar6_2.madd(f6_5_2, ebar6_1.madd(f6_5_1, ebar6_0 * f6_5_0)));
     store(&a[373], adot6_5.store());
     let f6_6_t1 = f6_1_t2 * f6_1_t6;
     let f6_6_0 = L::c(cpu, -2.0).madd(f6_4_t1, -f6_5_t2);
@@ -1941,7 +1975,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f6_6_1 = wd6_2 + (f6_6_t1 + (f6_1_t13 + f6_6_t2));
     let f6_6_2 = f6_1_t18 + (f6_1_t11 + f6_6_t3) - wd6_t7;
     let p6_6 = L::load(cpu, load(&a[183]));
-    let adot6_6 = -(p6_6 * (e6_2.madd(f6_6_2, e6_1.madd(f6_6_1, e6_0 * f6_6_0))));
+    let adot6_6 = p6_6 * (ebar6_2.madd(f6_6_2, ebar6_1.madd(f6_6_1, ebar6_0 * f6_6_0)));
     store(&a[374], adot6_6.store());
     let f6_7_t1 = w6_4 * f6_1_t1;
     let f6_7_t2 = f5_1_t8 * f6_1_t1;
@@ -1956,16 +1990,20 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f6_7_2 = wd6_4 + ((-f5_1_t6).madd(w6_0, f6_7_t2 + (f6_1_t16 + f6_7_t5)));
     let f6_7_4 = wd6_2 + (f6_1_t13 - f6_6_t1);
     let f6_7_5 = wd6_t7 + (f6_1_t18 - f6_1_t11);
-    let e5_5 = L::load(cpu, load(&a[554]));
-    let e6_4 = L::load(cpu, load(&a[588]));
-    let e6_3 = L::load(cpu, load(&a[587]));
     let p6_7 = L::load(cpu, load(&a[184]));
-    let adot6_7 = -(p6_7
-        * (e5_5
+    let ebar5_5 = L::load(cpu, load(&a[554]));
+    let ebar6_4 = L::load(cpu, load(&a[588]));
+    let ebar6_3 = L::load(cpu, load(&a[587]));
+    let adot6_7 = p6_7
+        * (ebar5_5
             .madd(
                 f6_7_5,
-                e6_4.madd(f6_7_4, e6_3.madd(f6_7_3, e6_2.madd(f6_7_2, e6_1 * f6_7_1))),
-            )));
+                ebar6_4
+                    .madd(
+                        f6_7_4,
+                        ebar6_3.madd(f6_7_3, ebar6_2.madd(f6_7_2, ebar6_1 * f6_7_1)),
+                    ),
+            ));
     store(&a[375], adot6_7.store());
     let f6_8_t1 = w5_5 * f6_1_t2;
     let f6_8_t2 = f6_1_t3 * f6_1_t7;
@@ -1979,20 +2017,21 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f6_8_2 = f6_8_t3 - f6_1_t15 + f6_8_t4 - f6_8_t1 - f6_8_t2 - wd6_3;
     let f6_8_t5 = wd6_2 + f6_6_t2;
     let p6_8 = L::load(cpu, load(&a[185]));
-    let adot6_8 = -(p6_8
-        * (e5_5
+    let adot6_8 = p6_8
+        * (ebar5_5
             .madd(
                 f6_4_1,
-                e6_4
+                ebar6_4
                     .madd(
                         f6_8_4,
-                        (-e6_3)
+                        (-ebar6_3)
                             .madd(
                                 f6_8_t5,
-                                e6_2.madd(f6_8_2, (-e6_1).madd(f6_9_2, e6_0 * f6_8_0)),
+                                ebar6_2
+                                    .madd(f6_8_2, (-ebar6_1).madd(f6_9_2, ebar6_0 * f6_8_0)),
                             ),
                     ),
-            )));
+            ));
     store(&a[376], adot6_8.store());
     let f6_9_5 = f6_5_t1 + (f6_4_t3 - f6_4_t2);
     let f6_9_t1 = L::c(cpu, 2.0) * f6_1_t16;
@@ -2005,36 +2044,36 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let wd6_t6 = L::load(cpu, load(&a[578]));
     let f6_9_4 = f6_5_t3 + (wd6_t6 - wd6_t5);
     let p6_9 = L::load(cpu, load(&a[186]));
-    let adot6_9 = -(p6_9
-        * (e5_5
+    let adot6_9 = p6_9
+        * (ebar5_5
             .madd(
                 f6_9_5,
-                e6_4
+                ebar6_4
                     .madd(
                         f6_9_4,
-                        e6_3
+                        ebar6_3
                             .madd(
                                 f6_9_3,
-                                e6_2.madd(f6_9_2, e6_1.madd(f6_9_1, e6_0 * f6_9_0)),
+                                ebar6_2.madd(f6_9_2, ebar6_1.madd(f6_9_1, ebar6_0 * f6_9_0)),
                             ),
                     ),
-            )));
+            ));
     store(&a[377], adot6_9.store());
     let f6_10_0 = f5_1_t8.madd(f6_1_t5, w5_5 * f6_1_t5);
     let f6_10_2 = f6_1_t4.madd(f6_1_t7, w6_4 * f6_1_t4);
     let f6_10_3 = wd6_3 + (f6_8_t1 + (f6_1_t14 - f6_8_t3 - f6_8_t4));
     let f6_10_4 = wd6_4 + (f6_7_t4 + f6_9_t1);
     let p6_10 = L::load(cpu, load(&a[187]));
-    let adot6_10 = -(p6_10
-        * (e5_5
+    let adot6_10 = p6_10
+        * (ebar5_5
             .madd(
                 f6_8_0,
-                e6_4
+                ebar6_4
                     .madd(
                         f6_10_4,
-                        e6_3.madd(f6_10_3, e6_2.madd(f6_10_2, e6_0 * f6_10_0)),
+                        ebar6_3.madd(f6_10_3, ebar6_2.madd(f6_10_2, ebar6_0 * f6_10_0)),
                     ),
-            )));
+            ));
     store(&a[378], adot6_10.store());
     if let Some(u) = update {
         u.update(
@@ -2174,27 +2213,27 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     let X6_01 = L::load(cpu, load(&a[558]));
     let F6_0 = L::load(cpu, load(&a[657]));
     let X6_00 = L::load(cpu, load(&a[559]));
-    let n2581 = L::load(cpu, load(&a[641]));
-    let F5_0 = (-X6_01).madd(F6_1, X6_00 * F6_0) + n2581;
+    let n2532 = L::load(cpu, load(&a[641]));
+    let F5_0 = (-X6_01).madd(F6_1, X6_00 * F6_0) + n2532;
     store(&a[672], F5_0.store());
-    let n2572 = L::load(cpu, load(&a[640]));
-    let F5_1 = X6_00.madd(F6_1, X6_01 * F6_0) + n2572;
+    let n2523 = L::load(cpu, load(&a[640]));
+    let F5_1 = X6_00.madd(F6_1, X6_01 * F6_0) + n2523;
     store(&a[673], F5_1.store());
     let F6_2 = L::load(cpu, load(&a[658]));
-    let n2582 = L::load(cpu, load(&a[642]));
-    let F5_2 = F6_2 + n2582;
+    let n2533 = L::load(cpu, load(&a[642]));
+    let F5_2 = F6_2 + n2533;
     store(&a[674], F5_2.store());
     let F6_4 = L::load(cpu, load(&a[660]));
     let F6_3 = L::load(cpu, load(&a[659]));
-    let n2583 = L::load(cpu, load(&a[643]));
-    let F5_3 = (-X6_01).madd(F6_4, X6_00 * F6_3) + n2583;
+    let n2534 = L::load(cpu, load(&a[643]));
+    let F5_3 = (-X6_01).madd(F6_4, X6_00 * F6_3) + n2534;
     store(&a[675], F5_3.store());
-    let n2584 = L::load(cpu, load(&a[644]));
-    let F5_4 = X6_00.madd(F6_4, X6_01 * F6_3) + n2584;
+    let n2535 = L::load(cpu, load(&a[644]));
+    let F5_4 = X6_00.madd(F6_4, X6_01 * F6_3) + n2535;
     store(&a[676], F5_4.store());
     let F6_5 = L::load(cpu, load(&a[661]));
-    let n2585 = L::load(cpu, load(&a[645]));
-    let F5_5 = F6_5 + n2585;
+    let n2536 = L::load(cpu, load(&a[645]));
+    let F5_5 = F6_5 + n2536;
     store(&a[677], F5_5.store());
     let s5 = L::load(cpu, load(&a[528]));
     let kd5 = L::load(cpu, load(&a[161]));
@@ -2241,27 +2280,27 @@ fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     let X5_01 = L::load(cpu, load(&a[511]));
     let F5_0 = L::load(cpu, load(&a[672]));
     let X5_00 = L::load(cpu, load(&a[512]));
-    let n2683 = L::load(cpu, load(&a[626]));
-    let F4_0 = (-X5_01).madd(F5_2, X5_00 * F5_0) + n2683;
+    let n2634 = L::load(cpu, load(&a[626]));
+    let F4_0 = (-X5_01).madd(F5_2, X5_00 * F5_0) + n2634;
     store(&a[688], F4_0.store());
-    let n2674 = L::load(cpu, load(&a[624]));
-    let F4_1 = X5_00.madd(F5_2, X5_01 * F5_0) + n2674;
+    let n2625 = L::load(cpu, load(&a[624]));
+    let F4_1 = X5_00.madd(F5_2, X5_01 * F5_0) + n2625;
     store(&a[689], F4_1.store());
-    let n2675 = L::load(cpu, load(&a[625]));
+    let n2626 = L::load(cpu, load(&a[625]));
     let F5_1 = L::load(cpu, load(&a[673]));
-    let F4_2 = n2675 - F5_1;
+    let F4_2 = n2626 - F5_1;
     store(&a[690], F4_2.store());
     let F5_5 = L::load(cpu, load(&a[677]));
     let F5_3 = L::load(cpu, load(&a[675]));
-    let n2684 = L::load(cpu, load(&a[627]));
-    let F4_3 = (-X5_01).madd(F5_5, X5_00 * F5_3) + n2684;
+    let n2635 = L::load(cpu, load(&a[627]));
+    let F4_3 = (-X5_01).madd(F5_5, X5_00 * F5_3) + n2635;
     store(&a[691], F4_3.store());
-    let n2685 = L::load(cpu, load(&a[628]));
-    let F4_4 = X5_00.madd(F5_5, X5_01 * F5_3) + n2685;
+    let n2636 = L::load(cpu, load(&a[628]));
+    let F4_4 = X5_00.madd(F5_5, X5_01 * F5_3) + n2636;
     store(&a[692], F4_4.store());
-    let n2686 = L::load(cpu, load(&a[629]));
+    let n2637 = L::load(cpu, load(&a[629]));
     let F5_4 = L::load(cpu, load(&a[676]));
-    let F4_5 = n2686 - F5_4;
+    let F4_5 = n2637 - F5_4;
     store(&a[693], F4_5.store());
     let s4 = L::load(cpu, load(&a[480]));
     let kd4 = L::load(cpu, load(&a[145]));
@@ -2293,32 +2332,32 @@ fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     let tau4_t4 = X4_01 * F4_5;
     let F4_2 = L::load(cpu, load(&a[690]));
     let F4_0 = L::load(cpu, load(&a[688]));
-    let n2779 = L::load(cpu, load(&a[609]));
+    let n2730 = L::load(cpu, load(&a[609]));
     let F3_0 = L::c(cpu, 0.4318)
         .madd(
             tau4_t2,
             (-L::c(cpu, 0.4318)).madd(tau4_t1, X4_01.madd(F4_2, X4_00 * F4_0)),
-        ) + n2779;
+        ) + n2730;
     store(&a[704], F3_0.store());
-    let n2780 = L::load(cpu, load(&a[610]));
+    let n2731 = L::load(cpu, load(&a[610]));
     let F3_1 = L::c(cpu, 0.4318)
         .madd(
             tau4_t4,
             L::c(cpu, 0.4318).madd(tau4_t3, (-X4_00).madd(F4_2, X4_01 * F4_0)),
-        ) + n2780;
+        ) + n2731;
     let F4_1 = L::load(cpu, load(&a[689]));
-    let n2770 = L::load(cpu, load(&a[608]));
-    let F3_2 = F4_1 + n2770;
+    let n2721 = L::load(cpu, load(&a[608]));
+    let F3_2 = F4_1 + n2721;
     store(&a[705], F3_2.store());
-    let n2787 = L::load(cpu, load(&a[611]));
-    let F3_3 = tau4_t3 + tau4_t4 + n2787;
+    let n2738 = L::load(cpu, load(&a[611]));
+    let F3_3 = tau4_t3 + tau4_t4 + n2738;
     store(&a[706], F3_3.store());
-    let n2788 = L::load(cpu, load(&a[612]));
-    let F3_4 = tau4_t1 - tau4_t2 + n2788;
+    let n2739 = L::load(cpu, load(&a[612]));
+    let F3_4 = tau4_t1 - tau4_t2 + n2739;
     store(&a[707], F3_4.store());
     let F4_4 = L::load(cpu, load(&a[692]));
-    let n2789 = L::load(cpu, load(&a[613]));
-    let F3_5 = F4_4 + n2789;
+    let n2740 = L::load(cpu, load(&a[613]));
+    let F3_5 = F4_4 + n2740;
     store(&a[708], F3_5.store());
     let tau3_t3 = L::c(cpu, 0.0203).madd(F3_5, -F3_1);
     store(&a[709], tau3_t3.store());
@@ -2342,16 +2381,16 @@ fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X3_01 = L::load(cpu, load(&a[424]));
+    let X3_01 = L::load(cpu, load(&a[425]));
     let F3_3 = L::load(cpu, load(&a[706]));
     let tau3_t1 = X3_01 * F3_3;
-    let X3_00 = L::load(cpu, load(&a[425]));
+    let X3_00 = L::load(cpu, load(&a[426]));
     let F3_5 = L::load(cpu, load(&a[708]));
     let tau3_t2 = X3_00 * F3_5;
     let F3_4 = L::load(cpu, load(&a[707]));
     let F3_2 = L::load(cpu, load(&a[705]));
     let F3_0 = L::load(cpu, load(&a[704]));
-    let n2896 = L::load(cpu, load(&a[593]));
+    let n2847 = L::load(cpu, load(&a[593]));
     let F2_0 = (-L::c(cpu, 0.15005))
         .madd(
             tau3_t2,
@@ -2361,9 +2400,9 @@ fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-L::c(cpu, 0.15005))
                         .madd(tau3_t1, (-X3_01).madd(F3_2, X3_00 * F3_0)),
                 ),
-        ) + n2896;
+        ) + n2847;
     store(&a[720], F2_0.store());
-    let n2897 = L::load(cpu, load(&a[594]));
+    let n2848 = L::load(cpu, load(&a[594]));
     let F2_1 = (-L::c(cpu, 0.15005))
         .madd(
             X3_01 * F3_5,
@@ -2372,15 +2411,15 @@ fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     X3_00 * F3_4,
                     L::c(cpu, 0.15005).madd(X3_00 * F3_3, X3_00.madd(F3_2, X3_01 * F3_0)),
                 ),
-        ) + n2897;
+        ) + n2848;
     store(&a[721], F2_1.store());
     let tau3_t3 = L::load(cpu, load(&a[709]));
-    let n2887 = L::load(cpu, load(&a[592]));
-    let F2_2 = tau3_t3 + n2887;
-    let n2905 = L::load(cpu, load(&a[595]));
-    let F2_4 = tau3_t1 + tau3_t2 + n2905;
-    let n2906 = L::load(cpu, load(&a[596]));
-    let F2_5 = n2906 - F3_4;
+    let n2838 = L::load(cpu, load(&a[592]));
+    let F2_2 = tau3_t3 + n2838;
+    let n2856 = L::load(cpu, load(&a[595]));
+    let F2_4 = tau3_t1 + tau3_t2 + n2856;
+    let n2857 = L::load(cpu, load(&a[596]));
+    let F2_5 = n2857 - F3_4;
     store(&a[722], F2_5.store());
     let s2 = L::load(cpu, load(&a[403]));
     let kd2 = L::load(cpu, load(&a[113]));
@@ -2403,10 +2442,10 @@ fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
 #[inline(always)]
 fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
     let F2_5 = L::load(cpu, load(&a[722]));
-    let X2_00 = L::load(cpu, load(&a[388]));
+    let X2_00 = L::load(cpu, load(&a[389]));
     let F2_1 = L::load(cpu, load(&a[721]));
     let F2_0 = L::load(cpu, load(&a[720]));
-    let X2_01 = L::load(cpu, load(&a[387]));
+    let X2_01 = L::load(cpu, load(&a[388]));
     let qddr1 = L::load(cpu, load(&a[385]));
     let a1_2 = L::load(cpu, load(&a[193]));
     let F1_1 = a1_2
@@ -2499,14 +2538,14 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     tasks: &[
         TaskSpec {
             name: "up_1",
-            cost: 23,
+            cost: 24,
             preds: &[],
             run: |a, _| task_0(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "up_2",
-            cost: 51,
+            cost: 52,
             preds: &[(0, 4)],
             run: |a, _| task_1(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
@@ -2541,35 +2580,35 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "cols_1",
-            cost: 3,
+            cost: 2,
             preds: &[(0, 2)],
             run: |a, update| task_6(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[0],
         },
         TaskSpec {
             name: "cols_2",
-            cost: 220,
+            cost: 210,
             preds: &[(1, 22)],
             run: |a, update| task_7(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[1],
         },
         TaskSpec {
             name: "cols_3",
-            cost: 256,
+            cost: 246,
             preds: &[(2, 25)],
             run: |a, update| task_8(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[2],
         },
         TaskSpec {
             name: "cols_4",
-            cost: 270,
+            cost: 260,
             preds: &[(2, 3), (3, 25)],
             run: |a, update| task_9(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[3],
         },
         TaskSpec {
             name: "cols_5",
-            cost: 293,
+            cost: 283,
             preds: &[(3, 4), (4, 27)],
             run: |a, update| task_10(
                 a.try_into().expect("arena sized by GRAPH"),
@@ -2579,7 +2618,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "cols_6",
-            cost: 300,
+            cost: 290,
             preds: &[(4, 8), (5, 28)],
             run: |a, update| task_11(
                 a.try_into().expect("arena sized by GRAPH"),

@@ -6,8 +6,8 @@ use arcgen_controller::lane::Lane;
 use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, Update, load, store};
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
-pub const ARENA_LEN: usize = 1136;
-/// Task 0 `qdr_1+qddr_1+adot_1^2+…`: 11 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
+pub const ARENA_LEN: usize = 1120;
+/// Task 0 `w_1..2+X_2+…`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_0(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -30,19 +30,29 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(
     let q_d1 = L::load(cpu, load(&a[2]));
     let q1 = L::load(cpu, load(&a[0]));
     let qdr1_t1 = lambda1 * (q1 - q_d1);
+    store(&a[384], qdr1_t1.store());
     let qd_d1 = L::load(cpu, load(&a[3]));
-    let qdr1 = qd_d1 - qdr1_t1;
-    let qd1 = L::load(cpu, load(&a[1]));
-    let s1 = qd1 - qdr1;
-    store(&a[384], s1.store());
     let w1_1 = qdr1_t1 - qd_d1;
-    store(&a[385], w1_1.store());
+    let qd1 = L::load(cpu, load(&a[1]));
     let qdd_d1 = L::load(cpu, load(&a[4]));
     let wd1_1 = lambda1.madd(qd1 - qd_d1, -qdd_d1);
-    store(&a[386], wd1_1.store());
+    store(&a[385], wd1_1.store());
+    let ebar1_1 = qd1 + w1_1;
     let p1_2 = L::load(cpu, load(&a[99]));
-    let adot1_2 = p1_2 * (wd1_1 * (qd1 + w1_1));
+    let adot1_2 = p1_2 * (wd1_1 * ebar1_1);
     store(&a[290], adot1_2.store());
+    let q2 = L::load(cpu, load(&a[16]));
+    let sincos_q2 = q2.sin_cos();
+    let X2_01 = sincos_q2.0;
+    store(&a[386], X2_01.store());
+    let X2_00 = sincos_q2.1;
+    store(&a[387], X2_00.store());
+    let v2_t1 = qd1 * X2_01;
+    store(&a[388], v2_t1.store());
+    let w2_0 = w1_1 * X2_01;
+    store(&a[389], w2_0.store());
+    let w2_t1 = w1_1 * X2_00;
+    store(&a[390], w2_t1.store());
     if let Some(u) = update {
         u.update(
             a,
@@ -52,7 +62,7 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(
         );
     }
 }
-/// Task 1 `qdr_2+f_2^1,4,3^1,4..5+…`: 14 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 1 `qdr_2+ebar_2..3+f_2^1,3^1,4..5+…`: 12 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -77,28 +87,24 @@ fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let qd2 = L::load(cpu, load(&a[17]));
     let s2 = qd2 - qdr2;
     store(&a[401], s2.store());
-    let f2_1_t2 = L::c(cpu, 0.5) * qd2;
-    store(&a[402], f2_1_t2.store());
+    let ebar2_1 = qdr2 - qd2;
+    store(&a[402], ebar2_1.store());
     let w3_0 = qdr2_t1 - qd_d2;
     store(&a[403], w3_0.store());
-    let f2_4_t1 = qdr2 * f2_1_t2;
-    store(&a[404], f2_4_t1.store());
-    let f2_4_t2 = f2_1_t2 * w3_0;
-    store(&a[405], f2_4_t2.store());
     let v3_0 = -qd2;
     let q3 = L::load(cpu, load(&a[32]));
-    let n586 = q3 * qdr2;
-    store(&a[406], n586.store());
-    let e3_t1 = qd2 + w3_0;
-    store(&a[407], e3_t1.store());
+    let n575 = q3 * qdr2;
+    store(&a[404], n575.store());
+    let ebar3_0 = qd2 + w3_0;
+    store(&a[405], ebar3_0.store());
     let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
-    store(&a[408], f3_1_t1.store());
+    store(&a[406], f3_1_t1.store());
     let f3_4_t1 = w3_0 * f3_1_t1;
-    store(&a[409], f3_4_t1.store());
+    store(&a[407], f3_4_t1.store());
     let f3_5_t1 = qdr2 * f3_1_t1;
-    store(&a[410], f3_5_t1.store());
+    store(&a[408], f3_5_t1.store());
 }
-/// Task 2 `qdr_5`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 2 `qdr_4+s_4`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -113,14 +119,17 @@ fn task_2_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d5 = L::load(cpu, load(&a[67]));
-    let q_d5 = L::load(cpu, load(&a[66]));
-    let q5 = L::load(cpu, load(&a[64]));
-    let lambda5 = L::load(cpu, load(&a[160]));
-    let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
-    store(&a[416], qdr5.store());
+    let qd_d4 = L::load(cpu, load(&a[51]));
+    let q_d4 = L::load(cpu, load(&a[50]));
+    let q4 = L::load(cpu, load(&a[48]));
+    let lambda4 = L::load(cpu, load(&a[144]));
+    let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
+    store(&a[416], qdr4.store());
+    let qd4 = L::load(cpu, load(&a[49]));
+    let s4 = qd4 - qdr4;
+    store(&a[417], s4.store());
 }
-/// Task 3 `X_2+v_2..4`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 3 `v_2..4+wd_2..3+f_2^1,4,8,4^1+…`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -135,25 +144,63 @@ fn task_3_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q2 = L::load(cpu, load(&a[16]));
-    let sincos_q2 = q2.sin_cos();
-    let X2_01 = sincos_q2.0;
-    store(&a[432], X2_01.store());
-    let X2_00 = sincos_q2.1;
-    store(&a[433], X2_00.store());
     let qd1 = L::load(cpu, load(&a[1]));
-    let v2_t1 = qd1 * X2_01;
-    store(&a[434], v2_t1.store());
+    let X2_00 = L::load(cpu, load(&a[387]));
+    let v2_2 = qd1 * X2_00;
+    let v2_3 = L::c(cpu, -0.154) * v2_2;
+    store(&a[432], v2_3.store());
+    let w2_t1 = L::load(cpu, load(&a[390]));
+    let w2_3 = L::c(cpu, 0.154) * w2_t1;
+    let qdr2 = L::load(cpu, load(&a[400]));
+    let wd2_t1 = qd1 * qdr2;
+    let wd2_t2 = X2_00 * wd2_t1;
+    store(&a[433], wd2_t2.store());
+    let wd1_1 = L::load(cpu, load(&a[385]));
+    let X2_01 = L::load(cpu, load(&a[386]));
+    let wd2_t3 = wd1_1 * X2_01;
+    store(&a[434], wd2_t3.store());
+    let wd2_0 = wd2_t3 - wd2_t2;
+    store(&a[435], wd2_0.store());
+    let wd2_t4 = X2_01 * wd2_t1;
+    let wd2_t5 = wd1_1 * X2_00;
+    let wd2_t6 = wd2_t4 + wd2_t5;
+    store(&a[436], wd2_t6.store());
+    let wd2_t7 = L::c(cpu, 0.154).madd(wd2_t5, L::c(cpu, 0.154) * wd2_t4);
+    let wd2_t8 = L::c(cpu, 9.81) * X2_01;
+    let wd2_3 = wd2_t7 - wd2_t8;
+    store(&a[437], wd2_3.store());
+    let wd2_t9 = L::c(cpu, 9.81) * X2_00;
+    store(&a[438], wd2_t9.store());
+    let ebar2_t1 = v2_2 + w2_t1;
+    store(&a[439], ebar2_t1.store());
+    let ebar2_3 = L::c(cpu, 0.154).madd(v2_2, w2_3);
+    store(&a[440], ebar2_3.store());
+    let f2_1_t3 = L::c(cpu, 0.5) * v2_2;
+    store(&a[441], f2_1_t3.store());
+    let f2_1_t7 = qdr2 * f2_1_t3;
+    store(&a[442], f2_1_t7.store());
+    let w2_0 = L::load(cpu, load(&a[389]));
+    let f2_1_t9 = w2_0 * f2_1_t3;
+    store(&a[443], f2_1_t9.store());
+    let f2_4_t4 = L::c(cpu, 2.0) * f2_1_t9;
+    store(&a[444], f2_4_t4.store());
+    let n499 = wd2_t8 - wd2_t7;
+    store(&a[445], n499.store());
+    let qd2 = L::load(cpu, load(&a[17]));
     let q3 = L::load(cpu, load(&a[32]));
-    let v3_t1 = q3 * v2_t1;
-    store(&a[435], v3_t1.store());
-    let v3_t2 = L::c(cpu, 0.13369999999999999) * v2_t1;
-    store(&a[436], v3_t2.store());
-    let qd3 = L::load(cpu, load(&a[33]));
-    let v4_4 = v3_t2 - qd3;
-    store(&a[437], v4_4.store());
+    let v3_4 = (-L::c(cpu, 0.13369999999999999)).madd(v2_2, q3 * qd2);
+    store(&a[446], v3_4.store());
+    let n599 = L::c(cpu, 0.13369999999999999)
+        .madd(wd2_t5, L::c(cpu, 0.13369999999999999).madd(wd2_t4, -wd2_t8));
+    store(&a[447], n599.store());
+    let qd4 = L::load(cpu, load(&a[49]));
+    let v4_t1 = qd4 + v2_2;
+    store(&a[448], v4_t1.store());
+    let v4_1 = -v4_t1;
+    let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
+    store(&a[449], f4_1_t2.store());
 }
-/// Task 4 `v_2..4+wd_2..3+f_2^1,9+…`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 4 `X_4+v_4`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -168,70 +215,19 @@ fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d3 = L::load(cpu, load(&a[35]));
-    let q_d3 = L::load(cpu, load(&a[34]));
-    let q3 = L::load(cpu, load(&a[32]));
-    let lambda3 = L::load(cpu, load(&a[128]));
-    let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
-    store(&a[448], qdr3.store());
-    let qdd_d3 = L::load(cpu, load(&a[36]));
-    let qd3 = L::load(cpu, load(&a[33]));
-    let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
-    let s3 = qd3 - qdr3;
-    store(&a[449], s3.store());
-    let qd1 = L::load(cpu, load(&a[1]));
-    let X2_00 = L::load(cpu, load(&a[433]));
-    let v2_2 = qd1 * X2_00;
-    store(&a[450], v2_2.store());
-    let v2_3 = L::c(cpu, -0.154) * v2_2;
-    store(&a[451], v2_3.store());
-    let qdr2 = L::load(cpu, load(&a[400]));
-    let wd2_t1 = qd1 * qdr2;
-    let wd2_t2 = X2_00 * wd2_t1;
-    store(&a[452], wd2_t2.store());
-    let wd1_1 = L::load(cpu, load(&a[386]));
-    let X2_01 = L::load(cpu, load(&a[432]));
-    let wd2_t3 = wd1_1 * X2_01;
-    store(&a[453], wd2_t3.store());
-    let wd2_t4 = X2_01 * wd2_t1;
-    store(&a[454], wd2_t4.store());
-    let wd2_t5 = wd1_1 * X2_00;
-    store(&a[455], wd2_t5.store());
-    let wd2_t6 = wd2_t4 + wd2_t5;
-    store(&a[456], wd2_t6.store());
-    let wd2_t8 = L::c(cpu, 9.81) * X2_01;
-    store(&a[457], wd2_t8.store());
-    let n279 = L::c(cpu, 0.154) * wd2_t3;
-    store(&a[458], n279.store());
-    let wd2_t9 = L::c(cpu, 9.81) * X2_00;
-    store(&a[459], wd2_t9.store());
-    let f2_1_t3 = L::c(cpu, 0.5) * v2_2;
-    store(&a[460], f2_1_t3.store());
-    let f2_1_t4 = L::c(cpu, 0.5) * v2_3;
-    store(&a[461], f2_1_t4.store());
-    let f2_1_t7 = qdr2 * f2_1_t3;
-    store(&a[462], f2_1_t7.store());
-    let n536 = wd2_t2 - wd2_t3;
-    store(&a[463], n536.store());
+    let q4 = L::load(cpu, load(&a[48]));
+    let sincos_q4 = q4.sin_cos();
+    let X4_01 = sincos_q4.0;
+    store(&a[464], X4_01.store());
+    let X4_00 = sincos_q4.1;
+    store(&a[465], X4_00.store());
     let qd2 = L::load(cpu, load(&a[17]));
-    let v3_4 = (-L::c(cpu, 0.13369999999999999)).madd(v2_2, q3 * qd2);
-    store(&a[464], v3_4.store());
-    let n611 = qd2
-        .madd(
-            qdr3,
-            L::c(cpu, 0.13369999999999999)
-                .madd(wd2_t5, L::c(cpu, 0.13369999999999999).madd(wd2_t4, -wd2_t8)),
-        );
-    store(&a[465], n611.store());
-    let n614 = qddr3 + wd2_t9;
-    store(&a[466], n614.store());
-    let qd4 = L::load(cpu, load(&a[49]));
-    let v4_t1 = qd4 + v2_2;
-    store(&a[467], v4_t1.store());
-    let v4_1 = -v4_t1;
-    store(&a[468], v4_1.store());
+    let n917 = qd2 * X4_00;
+    store(&a[466], n917.store());
+    let n924 = qd2 * X4_01;
+    store(&a[467], n924.store());
 }
-/// Task 5 `w_2,4+X_4+v_4+…`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 5 `v_2..5+f_2^1,7,3^1,6,4^1,5^1+w_3..4+…`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -246,43 +242,75 @@ fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d4 = L::load(cpu, load(&a[51]));
-    let q_d4 = L::load(cpu, load(&a[50]));
-    let q4 = L::load(cpu, load(&a[48]));
-    let lambda4 = L::load(cpu, load(&a[144]));
-    let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
-    store(&a[480], qdr4.store());
-    let w1_1 = L::load(cpu, load(&a[385]));
-    let X2_01 = L::load(cpu, load(&a[432]));
-    let w2_0 = w1_1 * X2_01;
-    store(&a[481], w2_0.store());
-    let X2_00 = L::load(cpu, load(&a[433]));
-    let w2_t1 = w1_1 * X2_00;
-    store(&a[482], w2_t1.store());
-    let sincos_q4 = q4.sin_cos();
-    let X4_01 = sincos_q4.0;
-    store(&a[483], X4_01.store());
-    let X4_00 = sincos_q4.1;
-    store(&a[484], X4_00.store());
+    let lambda2 = L::load(cpu, load(&a[112]));
+    let qd_d2 = L::load(cpu, load(&a[19]));
     let qd2 = L::load(cpu, load(&a[17]));
-    let v2_t1 = L::load(cpu, load(&a[434]));
-    let v4_t2 = v2_t1.madd(X4_01, qd2 * X4_00);
-    store(&a[485], v4_t2.store());
-    let v4_2 = (-v2_t1).madd(X4_00, qd2 * X4_01);
-    store(&a[486], v4_2.store());
-    let w3_0 = L::load(cpu, load(&a[403]));
-    let w4_0 = w2_0.madd(X4_01, w3_0 * X4_00);
-    store(&a[487], w4_0.store());
+    let qddr2_t1 = lambda2 * (qd2 - qd_d2);
+    store(&a[480], qddr2_t1.store());
+    let v2_t1 = L::load(cpu, load(&a[388]));
+    let v2_0 = -v2_t1;
+    let v2_5 = L::c(cpu, -0.154) * v2_t1;
+    store(&a[481], v2_5.store());
+    let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
+    store(&a[482], f2_1_t1.store());
+    let f2_1_t2 = L::c(cpu, 0.5) * qd2;
+    store(&a[483], f2_1_t2.store());
+    let qdd_d2 = L::load(cpu, load(&a[20]));
+    let wd3_0 = qddr2_t1 - qdd_d2;
+    store(&a[484], wd3_0.store());
+    let q3 = L::load(cpu, load(&a[32]));
+    let v3_t1 = q3 * v2_t1;
+    store(&a[485], v3_t1.store());
+    let w2_0 = L::load(cpu, load(&a[389]));
+    let w3_3 = q3 * w2_0;
+    store(&a[486], w3_3.store());
+    let n575 = L::load(cpu, load(&a[404]));
+    let w2_t1 = L::load(cpu, load(&a[390]));
+    let w3_4 = L::c(cpu, 0.13369999999999999).madd(w2_t1, n575);
+    store(&a[487], w3_4.store());
+    let f3_1_t1 = L::load(cpu, load(&a[406]));
+    let f3_1_t5 = w2_t1 * f3_1_t1;
+    store(&a[488], f3_1_t5.store());
+    let f3_6_t2 = L::c(cpu, 2.0) * f3_1_t5;
+    store(&a[489], f3_6_t2.store());
+    let n917 = L::load(cpu, load(&a[466]));
+    let X4_01 = L::load(cpu, load(&a[464]));
+    let v4_t2 = v2_t1.madd(X4_01, n917);
+    store(&a[490], v4_t2.store());
+    let v4_0 = -v4_t2;
+    store(&a[491], v4_0.store());
+    let n924 = L::load(cpu, load(&a[467]));
+    let X4_00 = L::load(cpu, load(&a[465]));
+    let v4_2 = (-v2_t1).madd(X4_00, n924);
+    store(&a[492], v4_2.store());
+    let v4_t3 = v3_t1 * X4_00;
+    store(&a[493], v4_t3.store());
+    let n933 = v3_t1 * X4_01;
+    store(&a[494], n933.store());
+    let qdr4 = L::load(cpu, load(&a[416]));
+    let w4_t1 = qdr4 - w2_t1;
+    store(&a[495], w4_t1.store());
     let w4_1 = w2_t1 - qdr4;
-    store(&a[488], w4_1.store());
-    let w4_t2 = w3_0 * X4_01;
-    store(&a[489], w4_t2.store());
-    let w4_t3 = w2_0 * X4_00;
-    store(&a[490], w4_t3.store());
-    let w4_2 = w4_t3 - w4_t2;
-    store(&a[491], w4_2.store());
+    store(&a[496], w4_1.store());
+    let w4_3 = w3_4.madd(X4_01, w3_3 * X4_00);
+    store(&a[497], w4_3.store());
+    let w4_t4 = w3_3 * X4_01;
+    let w4_t5 = w3_4 * X4_00;
+    let w4_5 = w4_t5 - w4_t4;
+    store(&a[498], w4_5.store());
+    let wd4_t1 = (-qdr4).madd(v2_t1, wd3_0);
+    store(&a[499], wd4_t1.store());
+    let wd4_t5 = X4_01 * wd4_t1;
+    store(&a[500], wd4_t5.store());
+    let f4_1_t8 = w4_t4 - w4_t5;
+    store(&a[501], f4_1_t8.store());
+    let qd5 = L::load(cpu, load(&a[65]));
+    let v5_1 = qd5 + v4_2;
+    store(&a[502], v5_1.store());
+    let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
+    store(&a[503], f5_1_t2.store());
 }
-/// Task 6 `w_3+e_4+f_4^1`: 6 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 6 `qdr_3,5+w_3..6+X_6+…`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -297,21 +325,45 @@ fn task_6_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdr3 = L::load(cpu, load(&a[448]));
-    let w2_0 = L::load(cpu, load(&a[481]));
+    let qd_d3 = L::load(cpu, load(&a[35]));
+    let q_d3 = L::load(cpu, load(&a[34]));
+    let q3 = L::load(cpu, load(&a[32]));
+    let lambda3 = L::load(cpu, load(&a[128]));
+    let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
+    store(&a[512], qdr3.store());
+    let qd_d5 = L::load(cpu, load(&a[67]));
+    let q_d5 = L::load(cpu, load(&a[66]));
+    let q5 = L::load(cpu, load(&a[64]));
+    let lambda5 = L::load(cpu, load(&a[160]));
+    let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
+    store(&a[513], qdr5.store());
+    let v2_t1 = L::load(cpu, load(&a[388]));
+    let v3_t2 = L::c(cpu, 0.13369999999999999) * v2_t1;
+    store(&a[514], v3_t2.store());
+    let w2_0 = L::load(cpu, load(&a[389]));
     let w3_5 = L::c(cpu, 0.13369999999999999).madd(w2_0, qdr3);
-    store(&a[496], w3_5.store());
-    let v4_4 = L::load(cpu, load(&a[437]));
-    let e4_4 = w3_5 + v4_4;
-    store(&a[497], e4_4.store());
-    let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
-    store(&a[498], f4_1_t5.store());
-    let w4_t2 = L::load(cpu, load(&a[489]));
-    let w4_t3 = L::load(cpu, load(&a[490]));
+    store(&a[515], w3_5.store());
+    let X4_00 = L::load(cpu, load(&a[465]));
+    let w3_0 = L::load(cpu, load(&a[403]));
+    let X4_01 = L::load(cpu, load(&a[464]));
+    let w4_0 = w2_0.madd(X4_01, w3_0 * X4_00);
+    store(&a[516], w4_0.store());
+    let w4_t2 = w3_0 * X4_01;
+    let w4_t3 = w2_0 * X4_00;
+    let w4_2 = w4_t3 - w4_t2;
+    store(&a[517], w4_2.store());
     let f4_1_t7 = w4_t2 - w4_t3;
-    store(&a[499], f4_1_t7.store());
-    let f4_1_t17 = f4_1_t5 * f4_1_t7;
-    store(&a[500], f4_1_t17.store());
+    store(&a[518], f4_1_t7.store());
+    let w5_1 = qdr5 + w4_2;
+    store(&a[519], w5_1.store());
+    let q6 = L::load(cpu, load(&a[80]));
+    let sincos_q6 = q6.sin_cos();
+    let X6_01 = sincos_q6.0;
+    store(&a[520], X6_01.store());
+    let X6_00 = sincos_q6.1;
+    store(&a[521], X6_00.store());
+    let w6_t2 = w5_1 * X6_00;
+    store(&a[522], w6_t2.store());
 }
 /// Task 7 `X_5`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
@@ -331,11 +383,11 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let q5 = L::load(cpu, load(&a[64]));
     let sincos_q5 = q5.sin_cos();
     let X5_01 = sincos_q5.0;
-    store(&a[512], X5_01.store());
+    store(&a[528], X5_01.store());
     let X5_00 = sincos_q5.1;
-    store(&a[513], X5_00.store());
+    store(&a[529], X5_00.store());
 }
-/// Task 8 `f_2^1..2,5,3^1,5,8,4^1,4..9+w_3..5+…`: 65 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 8 `w_2,5+f_2^4,3^1,8,5^1+wd_3..6+…`: 47 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -350,120 +402,97 @@ fn task_8_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_t1 = L::load(cpu, load(&a[434]));
-    let v2_0 = -v2_t1;
-    let v2_5 = L::c(cpu, -0.154) * v2_t1;
-    store(&a[528], v2_5.store());
-    let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
-    store(&a[529], f2_1_t1.store());
-    let f2_1_t5 = L::c(cpu, 0.5) * v2_5;
-    store(&a[530], f2_1_t5.store());
-    let w2_t1 = L::load(cpu, load(&a[482]));
-    let f2_1_t2 = L::load(cpu, load(&a[402]));
-    let f2_1_t6 = w2_t1 * f2_1_t2;
-    store(&a[531], f2_1_t6.store());
-    let qdr2 = L::load(cpu, load(&a[400]));
-    let f2_1_t13 = qdr2 * f2_1_t5;
-    store(&a[532], f2_1_t13.store());
-    let f2_1_t3 = L::load(cpu, load(&a[460]));
-    let f2_1_t15 = w2_t1 * f2_1_t3;
-    let f2_2_t1 = qdr2 * f2_1_t1;
-    store(&a[533], f2_2_t1.store());
-    let f2_5_t3 = L::c(cpu, 2.0) * f2_1_t15;
-    store(&a[534], f2_5_t3.store());
-    let v3_t1 = L::load(cpu, load(&a[435]));
-    let v3_3 = -v3_t1;
+    let qdd_d2 = L::load(cpu, load(&a[20]));
+    let qddr2_t1 = L::load(cpu, load(&a[480]));
+    let qddr2 = qdd_d2 - qddr2_t1;
+    store(&a[544], qddr2.store());
+    let qdd_d4 = L::load(cpu, load(&a[52]));
+    let qd_d4 = L::load(cpu, load(&a[51]));
+    let qd4 = L::load(cpu, load(&a[49]));
+    let lambda4 = L::load(cpu, load(&a[144]));
+    let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
+    let qd_d6 = L::load(cpu, load(&a[83]));
+    let q_d6 = L::load(cpu, load(&a[82]));
+    let q6 = L::load(cpu, load(&a[80]));
+    let lambda6 = L::load(cpu, load(&a[176]));
+    let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
+    store(&a[545], qdr6.store());
+    let qd6 = L::load(cpu, load(&a[81]));
+    let s6 = qd6 - qdr6;
+    store(&a[546], s6.store());
+    let w2_0 = L::load(cpu, load(&a[389]));
+    let w2_5 = L::c(cpu, 0.154) * w2_0;
+    let v2_t1 = L::load(cpu, load(&a[388]));
+    let ebar2_5 = L::c(cpu, 0.154).madd(v2_t1, w2_5);
+    store(&a[547], ebar2_5.store());
+    let f2_4_t4 = L::load(cpu, load(&a[444]));
+    let f2_4_0 = qddr2 - f2_4_t4;
+    store(&a[548], f2_4_0.store());
+    let qd3 = L::load(cpu, load(&a[33]));
+    let v3_t2 = L::load(cpu, load(&a[514]));
+    let v3_5 = qd3 - v3_t2;
     let q3 = L::load(cpu, load(&a[32]));
-    let w2_0 = L::load(cpu, load(&a[481]));
-    let w3_3 = q3 * w2_0;
-    let n586 = L::load(cpu, load(&a[406]));
-    let w3_4 = L::c(cpu, 0.13369999999999999).madd(w2_t1, n586);
-    store(&a[535], w3_4.store());
-    let e3_t2 = v3_t1 + w3_3;
-    store(&a[536], e3_t2.store());
-    let f3_1_t2 = L::c(cpu, 0.5) * v3_3;
-    store(&a[537], f3_1_t2.store());
-    let f3_5_t1 = L::load(cpu, load(&a[410]));
-    let f3_4_t1 = L::load(cpu, load(&a[409]));
-    let f3_5_1 = f3_5_t1 + (L::c(cpu, -2.0).madd(f2_1_t15, -f3_4_t1));
-    store(&a[538], f3_5_1.store());
-    let f3_8_4 = f3_5_t1 + (f2_5_t3 - f3_4_t1);
-    store(&a[539], f3_8_4.store());
-    let v4_t2 = L::load(cpu, load(&a[485]));
-    let v4_0 = -v4_t2;
-    let qdr4 = L::load(cpu, load(&a[480]));
-    let w4_t1 = qdr4 - w2_t1;
-    store(&a[540], w4_t1.store());
-    let X4_00 = L::load(cpu, load(&a[484]));
-    let X4_01 = L::load(cpu, load(&a[483]));
-    let w4_3 = w3_4.madd(X4_01, w3_3 * X4_00);
-    store(&a[541], w4_3.store());
-    let w4_t4 = w3_3 * X4_01;
-    let w4_t5 = w3_4 * X4_00;
-    let w4_5 = w4_t5 - w4_t4;
-    store(&a[542], w4_5.store());
-    let w4_0 = L::load(cpu, load(&a[487]));
-    let e4_t1 = v4_t2 + w4_0;
-    store(&a[543], e4_t1.store());
-    let v4_2 = L::load(cpu, load(&a[486]));
-    let w4_2 = L::load(cpu, load(&a[491]));
-    let e4_2 = v4_2 - w4_2;
-    store(&a[544], e4_2.store());
-    let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
-    store(&a[545], f4_1_t1.store());
-    let v4_1 = L::load(cpu, load(&a[468]));
-    let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
-    store(&a[546], f4_1_t2.store());
-    let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
-    store(&a[547], f4_1_t3.store());
-    let f4_1_t8 = w4_t4 - w4_t5;
-    store(&a[548], f4_1_t8.store());
-    let f4_1_t13 = w4_0 * f4_1_t3;
-    store(&a[549], f4_1_t13.store());
-    let f4_1_t15 = w4_0 * f4_1_t2;
-    store(&a[550], f4_1_t15.store());
-    let f4_1_t19 = w4_5 * f4_1_t1;
-    store(&a[551], f4_1_t19.store());
-    let f4_1_t5 = L::load(cpu, load(&a[498]));
-    let n1077 = w4_0 * f4_1_t5;
-    store(&a[552], n1077.store());
-    let w4_1 = L::load(cpu, load(&a[488]));
-    let f4_4_t1 = w4_1 * f4_1_t2;
-    let f4_4_t2 = w4_0 * f4_1_t1;
-    let f4_4_t4 = w4_t1 * f4_1_t2;
-    let f4_4_t5 = L::c(cpu, 2.0) * f4_4_t2;
-    let f4_4_2 = f4_4_t4 + (f4_4_t5 - f4_4_t1);
-    store(&a[553], f4_4_2.store());
-    let f4_5_t1 = w4_2 * f4_1_t3;
-    let f4_5_1 = L::c(cpu, 2.0).madd(f4_5_t1, -f4_4_t5);
-    store(&a[554], f4_5_1.store());
-    let f4_1_t7 = L::load(cpu, load(&a[499]));
-    let f4_6_t1 = f4_1_t3 * f4_1_t7;
-    let f4_6_0 = f4_6_t1 + (L::c(cpu, 2.0).madd(f4_4_t1, -f4_5_t1));
-    store(&a[555], f4_6_0.store());
-    let f4_7_t2 = w4_t1 * f4_1_t5;
-    store(&a[556], f4_7_t2.store());
-    let f4_7_t5 = w4_1 * f4_1_t5;
-    store(&a[557], f4_7_t5.store());
-    let f4_7_3 = f4_4_t4 - f4_5_t1 + (f4_6_t1 - f4_4_t1);
-    store(&a[558], f4_7_3.store());
-    let f4_8_4 = f4_6_t1 + (L::c(cpu, -2.0).madd(f4_4_t2, -f4_5_t1));
-    store(&a[559], f4_8_4.store());
-    let f4_9_t1 = f4_7_t2 + f4_7_t5;
-    store(&a[560], f4_9_t1.store());
-    let f4_9_5 = f4_4_t4 - (f4_4_t1 + f4_4_t5);
-    store(&a[561], f4_9_5.store());
-    let X5_00 = L::load(cpu, load(&a[513]));
+    let n599 = L::load(cpu, load(&a[447]));
+    let qdr3 = L::load(cpu, load(&a[512]));
+    let qd2 = L::load(cpu, load(&a[17]));
+    let wd3_4 = q3.madd(qddr2, qd2.madd(qdr3, n599));
+    store(&a[549], wd3_4.store());
+    let w3_5 = L::load(cpu, load(&a[515]));
+    let ebar3_5 = w3_5 - v3_5;
+    store(&a[550], ebar3_5.store());
+    let f3_1_t4 = L::c(cpu, 0.5) * v3_5;
+    store(&a[551], f3_1_t4.store());
+    let qdr2 = L::load(cpu, load(&a[400]));
+    let f3_1_t8 = qdr2 * f3_1_t4;
+    store(&a[552], f3_1_t8.store());
+    let f3_8_t1 = L::c(cpu, 2.0) * (w2_0 * f3_1_t4);
+    store(&a[553], f3_8_t1.store());
+    let wd2_t6 = L::load(cpu, load(&a[436]));
+    let n958 = qddr4 - wd2_t6;
+    store(&a[554], n958.store());
+    let wd2_0 = L::load(cpu, load(&a[435]));
+    let qdr4 = L::load(cpu, load(&a[416]));
+    let wd4_t2 = qd2.madd(qdr4, wd2_0);
+    let v3_t1 = L::load(cpu, load(&a[485]));
+    let wd4_t4 = qdr4.madd(v3_t1, wd3_4);
+    store(&a[555], wd4_t4.store());
+    let wd4_t1 = L::load(cpu, load(&a[499]));
+    let X4_00 = L::load(cpu, load(&a[465]));
+    let X4_01 = L::load(cpu, load(&a[464]));
+    let wd4_0 = X4_01.madd(wd4_t2, X4_00 * wd4_t1);
+    store(&a[556], wd4_0.store());
+    let wd4_1 = wd2_t6 - qddr4;
+    store(&a[557], wd4_1.store());
+    let wd4_t6 = X4_00 * wd4_t2;
+    store(&a[558], wd4_t6.store());
+    let wd4_t5 = L::load(cpu, load(&a[500]));
+    let wd4_2 = wd4_t6 - wd4_t5;
+    store(&a[559], wd4_2.store());
+    let w4_3 = L::load(cpu, load(&a[497]));
+    let X5_00 = L::load(cpu, load(&a[529]));
     let w5_t3 = w4_3 * X5_00;
-    store(&a[562], w5_t3.store());
-    let w3_5 = L::load(cpu, load(&a[496]));
-    let X5_01 = L::load(cpu, load(&a[512]));
+    let X5_01 = L::load(cpu, load(&a[528]));
     let w5_t4 = w3_5 * X5_01;
-    store(&a[563], w5_t4.store());
     let w5_3 = w5_t3 - w5_t4;
-    store(&a[564], w5_3.store());
+    store(&a[560], w5_3.store());
+    let n1408 = w4_3 * X5_01;
+    store(&a[561], n1408.store());
+    let v4_t1 = L::load(cpu, load(&a[448]));
+    let qdr5 = L::load(cpu, load(&a[513]));
+    let wd5_t1 = (-qdr5).madd(v4_t1, wd4_0);
+    store(&a[562], wd5_t1.store());
+    let v4_t2 = L::load(cpu, load(&a[490]));
+    let wd5_t2 = qdr5.madd(v4_t2, wd4_1);
+    store(&a[563], wd5_t2.store());
+    let wd5_0 = X5_01.madd(wd5_t2, X5_00 * wd5_t1);
+    store(&a[564], wd5_0.store());
+    let f5_1_t7 = w5_t4 - w5_t3;
+    store(&a[565], f5_1_t7.store());
+    let v5_1 = L::load(cpu, load(&a[502]));
+    let wd6_t1 = qdr6.madd(v5_1, wd5_0);
+    store(&a[566], wd6_t1.store());
 }
-/// Task 9 `X_6`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 9 `f_2^1,3^1,8..9,4^1,7,10,5^1,10+wd_3..5+v_4..5+…`: 47 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -478,14 +507,102 @@ fn task_9_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q6 = L::load(cpu, load(&a[80]));
-    let sincos_q6 = q6.sin_cos();
-    let X6_01 = sincos_q6.0;
-    store(&a[576], X6_01.store());
-    let X6_00 = sincos_q6.1;
-    store(&a[577], X6_00.store());
+    let w2_t1 = L::load(cpu, load(&a[390]));
+    let f2_1_t3 = L::load(cpu, load(&a[441]));
+    let f2_1_t15 = w2_t1 * f2_1_t3;
+    store(&a[576], f2_1_t15.store());
+    let qdr3 = L::load(cpu, load(&a[512]));
+    let v2_t1 = L::load(cpu, load(&a[388]));
+    let wd3_t1 = qdr3 * v2_t1;
+    let q3 = L::load(cpu, load(&a[32]));
+    let wd2_0 = L::load(cpu, load(&a[435]));
+    let wd3_t2 = q3 * wd2_0;
+    let wd3_3 = wd3_t2 - wd3_t1;
+    store(&a[577], wd3_3.store());
+    let v3_4 = L::load(cpu, load(&a[446]));
+    let f3_1_t3 = L::c(cpu, 0.5) * v3_4;
+    store(&a[578], f3_1_t3.store());
+    let f3_1_t7 = w2_t1 * f3_1_t3;
+    store(&a[579], f3_1_t7.store());
+    let n819 = wd3_t1 - wd3_t2;
+    store(&a[580], n819.store());
+    let f3_6_t2 = L::load(cpu, load(&a[489]));
+    let f3_9_3 = wd2_0 - f3_6_t2;
+    store(&a[581], f3_9_3.store());
+    let X4_01 = L::load(cpu, load(&a[464]));
+    let v4_t4 = v3_4 * X4_01;
+    let v4_t3 = L::load(cpu, load(&a[493]));
+    let v4_3 = v4_t4 - v4_t3;
+    store(&a[582], v4_3.store());
+    let v3_t2 = L::load(cpu, load(&a[514]));
+    let qd3 = L::load(cpu, load(&a[33]));
+    let v4_4 = v3_t2 - qd3;
+    store(&a[583], v4_4.store());
+    let n933 = L::load(cpu, load(&a[494]));
+    let X4_00 = L::load(cpu, load(&a[465]));
+    let v4_5 = v3_4.madd(X4_00, n933);
+    store(&a[584], v4_5.store());
+    let qdr4 = L::load(cpu, load(&a[416]));
+    let wd4_t3 = qdr4.madd(v3_4, wd3_3);
+    store(&a[585], wd4_t3.store());
+    let wd4_t7 = X4_01 * wd4_t3;
+    store(&a[586], wd4_t7.store());
+    let w4_5 = L::load(cpu, load(&a[498]));
+    let ebar4_5 = w4_5 - v4_5;
+    store(&a[587], ebar4_5.store());
+    let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
+    store(&a[588], f4_1_t4.store());
+    let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
+    store(&a[589], f4_1_t5.store());
+    let f4_1_t6 = L::c(cpu, 0.5) * v4_5;
+    store(&a[590], f4_1_t6.store());
+    let f4_1_t2 = L::load(cpu, load(&a[449]));
+    let f4_1_t7 = L::load(cpu, load(&a[518]));
+    let f4_1_t9 = f4_1_t2 * f4_1_t7;
+    store(&a[591], f4_1_t9.store());
+    let f4_1_t17 = f4_1_t5 * f4_1_t7;
+    store(&a[592], f4_1_t17.store());
+    let w4_1 = L::load(cpu, load(&a[496]));
+    let f4_1_t18 = w4_1 * f4_1_t6;
+    store(&a[593], f4_1_t18.store());
+    let w4_2 = L::load(cpu, load(&a[517]));
+    let f4_1_t20 = w4_2 * f4_1_t4;
+    store(&a[594], f4_1_t20.store());
+    let w4_0 = L::load(cpu, load(&a[516]));
+    let n1025 = w4_0 * f4_1_t6;
+    store(&a[595], n1025.store());
+    let w4_t1 = L::load(cpu, load(&a[495]));
+    let f4_1_t21 = w4_t1 * f4_1_t4;
+    store(&a[596], f4_1_t21.store());
+    let f4_7_t1 = w4_2 * f4_1_t6;
+    store(&a[597], f4_7_t1.store());
+    let f4_7_t2 = w4_t1 * f4_1_t5;
+    store(&a[598], f4_7_t2.store());
+    let f4_7_t4 = f4_1_t6 * f4_1_t7;
+    store(&a[599], f4_7_t4.store());
+    let f4_7_t5 = w4_1 * f4_1_t5;
+    store(&a[600], f4_7_t5.store());
+    let n1160 = f4_7_t2 - f4_7_t1;
+    store(&a[601], n1160.store());
+    let f4_7_t6 = L::c(cpu, 2.0) * (w4_0 * f4_1_t5);
+    store(&a[602], f4_7_t6.store());
+    let f4_1_t8 = L::load(cpu, load(&a[501]));
+    let f4_10_0 = f4_1_t5.madd(f4_1_t8, w4_5 * f4_1_t5);
+    store(&a[603], f4_10_0.store());
+    let X5_00 = L::load(cpu, load(&a[529]));
+    let X5_01 = L::load(cpu, load(&a[528]));
+    let v5_3 = v4_4.madd(X5_01, v4_3 * X5_00);
+    store(&a[604], v5_3.store());
+    let v5_5 = (-v4_4).madd(X5_00, v4_3 * X5_01);
+    store(&a[605], v5_5.store());
+    let n1413 = v4_t3 - v4_t4;
+    store(&a[606], n1413.store());
+    let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
+    store(&a[607], f5_1_t4.store());
+    let f5_10_2 = f4_1_t8.madd(f5_1_t4, w4_5 * f5_1_t4);
+    store(&a[608], f5_10_2.store());
 }
-/// Task 10 `wd_2..5+v_4..6+…`: 71 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 10 `f_2^1..8,3^1..3,5..7+F_2..3+…`: 58 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -500,112 +617,89 @@ fn task_10_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let lambda2 = L::load(cpu, load(&a[112]));
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let qd2 = L::load(cpu, load(&a[17]));
-    let qddr2_t1 = lambda2 * (qd2 - qd_d2);
-    let qdd_d2 = L::load(cpu, load(&a[20]));
-    let qddr2 = qdd_d2 - qddr2_t1;
-    store(&a[592], qddr2.store());
-    let qdd_d5 = L::load(cpu, load(&a[68]));
-    let qd_d5 = L::load(cpu, load(&a[67]));
-    let qd5 = L::load(cpu, load(&a[65]));
-    let lambda5 = L::load(cpu, load(&a[160]));
-    let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
-    let wd2_t3 = L::load(cpu, load(&a[453]));
-    let wd2_t2 = L::load(cpu, load(&a[452]));
-    let wd2_0 = wd2_t3 - wd2_t2;
-    store(&a[593], wd2_0.store());
-    let wd3_0 = qddr2_t1 - qdd_d2;
-    store(&a[594], wd3_0.store());
-    let qdr3 = L::load(cpu, load(&a[448]));
-    let v2_t1 = L::load(cpu, load(&a[434]));
-    let wd3_t1 = qdr3 * v2_t1;
-    store(&a[595], wd3_t1.store());
-    let q3 = L::load(cpu, load(&a[32]));
-    let wd3_t2 = q3 * wd2_0;
-    store(&a[596], wd3_t2.store());
-    let wd3_3 = wd3_t2 - wd3_t1;
-    store(&a[597], wd3_3.store());
-    let n611 = L::load(cpu, load(&a[465]));
-    let wd3_4 = q3.madd(qddr2, n611);
-    store(&a[598], wd3_4.store());
-    let n614 = L::load(cpu, load(&a[466]));
-    let wd3_5 = L::c(cpu, 0.13369999999999999)
-        .madd(wd2_t3, (-L::c(cpu, 0.13369999999999999)).madd(wd2_t2, n614));
-    store(&a[599], wd3_5.store());
-    let w2_t1 = L::load(cpu, load(&a[482]));
-    let f3_1_t1 = L::load(cpu, load(&a[408]));
-    let f3_1_t5 = w2_t1 * f3_1_t1;
-    store(&a[600], f3_1_t5.store());
-    let f3_6_t2 = L::c(cpu, 2.0) * f3_1_t5;
-    store(&a[601], f3_6_t2.store());
-    let f3_9_3 = wd2_0 - f3_6_t2;
-    store(&a[602], f3_9_3.store());
-    let v3_t1 = L::load(cpu, load(&a[435]));
-    let X4_00 = L::load(cpu, load(&a[484]));
-    let v4_t3 = v3_t1 * X4_00;
-    let v3_4 = L::load(cpu, load(&a[464]));
-    let X4_01 = L::load(cpu, load(&a[483]));
-    let v4_t4 = v3_4 * X4_01;
-    let v4_3 = v4_t4 - v4_t3;
-    store(&a[603], v4_3.store());
-    let v4_5 = v3_4.madd(X4_00, v3_t1 * X4_01);
-    store(&a[604], v4_5.store());
-    let qdr4 = L::load(cpu, load(&a[480]));
-    let wd4_t1 = (-qdr4).madd(v2_t1, wd3_0);
-    let wd4_t2 = qd2.madd(qdr4, wd2_0);
-    let wd4_t3 = qdr4.madd(v3_4, wd3_3);
-    let wd4_t4 = qdr4.madd(v3_t1, wd3_4);
-    let wd4_0 = X4_01.madd(wd4_t2, X4_00 * wd4_t1);
-    store(&a[605], wd4_0.store());
-    let wd4_t5 = X4_01 * wd4_t1;
-    store(&a[606], wd4_t5.store());
-    let wd4_t6 = X4_00 * wd4_t2;
-    store(&a[607], wd4_t6.store());
-    let wd4_2 = wd4_t6 - wd4_t5;
-    store(&a[608], wd4_2.store());
-    let wd4_3 = X4_01.madd(wd4_t4, X4_00 * wd4_t3);
-    store(&a[609], wd4_3.store());
-    let wd4_t7 = X4_01 * wd4_t3;
-    store(&a[610], wd4_t7.store());
-    let wd4_t8 = X4_00 * wd4_t4;
-    store(&a[611], wd4_t8.store());
-    let wd4_5 = wd4_t8 - wd4_t7;
-    store(&a[612], wd4_5.store());
-    let X5_00 = L::load(cpu, load(&a[513]));
-    let X5_01 = L::load(cpu, load(&a[512]));
-    let v4_4 = L::load(cpu, load(&a[437]));
-    let v5_3 = v4_4.madd(X5_01, v4_3 * X5_00);
-    store(&a[613], v5_3.store());
-    let n1468 = v4_3 * X5_01;
-    store(&a[614], n1468.store());
-    let wd5_1 = qddr5 + wd4_2;
-    store(&a[615], wd5_1.store());
-    let v4_t1 = L::load(cpu, load(&a[467]));
-    let qdr5 = L::load(cpu, load(&a[416]));
-    let wd5_t1 = (-qdr5).madd(v4_t1, wd4_0);
-    let wd5_t3 = qdr5.madd(v4_4, wd4_3);
-    store(&a[616], wd5_t3.store());
-    let wd5_t4 = qdr5.madd(v4_t3 - v4_t4, -wd3_5);
-    let n1500 = X5_00 * wd5_t1;
-    store(&a[617], n1500.store());
-    let wd5_t5 = X5_01 * wd5_t1;
-    store(&a[618], wd5_t5.store());
-    let wd5_3 = X5_01.madd(wd5_t4, X5_00 * wd5_t3);
-    store(&a[619], wd5_3.store());
-    let wd5_t8 = X5_00 * wd5_t4;
-    store(&a[620], wd5_t8.store());
-    let X6_00 = L::load(cpu, load(&a[577]));
-    let X6_01 = L::load(cpu, load(&a[576]));
-    let v6_3 = v4_5.madd(X6_01, v5_3 * X6_00);
-    store(&a[621], v6_3.store());
-    let v6_4 = (-v5_3).madd(X6_01, v4_5 * X6_00);
-    store(&a[622], v6_4.store());
-    let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
-    store(&a[623], f6_1_t4.store());
+    let v2_t1 = L::load(cpu, load(&a[388]));
+    let w2_0 = L::load(cpu, load(&a[389]));
+    let ebar2_0 = v2_t1 + w2_0;
+    store(&a[624], ebar2_0.store());
+    let w2_t1 = L::load(cpu, load(&a[390]));
+    let f2_1_t2 = L::load(cpu, load(&a[483]));
+    let f2_1_t6 = w2_t1 * f2_1_t2;
+    let f2_1_t1 = L::load(cpu, load(&a[482]));
+    let f2_1_t8 = w2_t1 * f2_1_t1;
+    let f2_1_t9 = L::load(cpu, load(&a[443]));
+    let f2_1_t10 = f2_1_t8 + f2_1_t9;
+    store(&a[625], f2_1_t10.store());
+    let f2_1_1 = f2_1_t9 - f2_1_t8;
+    store(&a[626], f2_1_1.store());
+    let wd2_0 = L::load(cpu, load(&a[435]));
+    let f2_1_t7 = L::load(cpu, load(&a[442]));
+    let f2_1_0 = wd2_0 + (f2_1_t6 + f2_1_t7);
+    let n336 = ebar2_0 * f2_1_0;
+    store(&a[627], n336.store());
+    let f2_2_0 = f2_1_t6 - f2_1_t7;
+    let n348 = ebar2_0 * f2_2_0;
+    store(&a[628], n348.store());
+    let f2_3_0 = f2_1_t7 - f2_1_t6;
+    let f2_3_1 = f2_1_t8 - f2_1_t9;
+    store(&a[629], f2_3_1.store());
+    let n359 = ebar2_0 * f2_3_0;
+    store(&a[630], n359.store());
+    let f2_4_1 = L::c(cpu, 2.0).madd(f2_1_t7, wd2_0);
+    store(&a[631], f2_4_1.store());
+    let f2_1_t3 = L::load(cpu, load(&a[441]));
+    let w3_0 = L::load(cpu, load(&a[403]));
+    let f2_5_t1 = f2_1_t3 * w3_0;
+    let f2_5_2 = wd2_0 + (f2_5_t1 + (L::c(cpu, 2.0).madd(f2_1_t6, f2_1_t7)));
+    store(&a[632], f2_5_2.store());
+    let f2_6_t1 = L::c(cpu, 2.0) * f2_1_t8;
+    store(&a[633], f2_6_t1.store());
+    let f2_4_t4 = L::load(cpu, load(&a[444]));
+    let wd3_0 = L::load(cpu, load(&a[484]));
+    let f2_7_5 = f2_4_t4 + wd3_0;
+    store(&a[634], f2_7_5.store());
+    let f2_8_5 = wd2_0 + (f2_1_t7 - f2_5_t1);
+    store(&a[635], f2_8_5.store());
+    let f3_1_t5 = L::load(cpu, load(&a[488]));
+    let f3_1_1 = f2_5_t1 - f3_1_t5;
+    store(&a[636], f3_1_1.store());
+    let f3_1_0 = f2_1_t10 + wd3_0;
+    store(&a[637], f3_1_0.store());
+    let f3_2_1 = wd2_0 + (f2_1_t7 - f3_1_t5);
+    store(&a[638], f3_2_1.store());
+    let f3_3_1 = f2_1_t7 + f3_1_t5;
+    store(&a[639], f3_3_1.store());
+    let f3_5_t1 = L::load(cpu, load(&a[408]));
+    let f3_4_t1 = L::load(cpu, load(&a[407]));
+    let f2_1_t15 = L::load(cpu, load(&a[576]));
+    let f3_5_1 = f3_5_t1 + (L::c(cpu, -2.0).madd(f2_1_t15, -f3_4_t1));
+    store(&a[640], f3_5_1.store());
+    let f3_5_2 = f2_6_t1 + wd3_0;
+    store(&a[641], f3_5_2.store());
+    let f3_6_t2 = L::load(cpu, load(&a[489]));
+    let f3_6_2 = wd2_0 + (f2_1_t7 + f2_5_t1 - f3_6_t2);
+    store(&a[642], f3_6_2.store());
+    let n763 = f2_5_t1 - f2_1_t7;
+    store(&a[643], n763.store());
+    let a3_3 = L::load(cpu, load(&a[226]));
+    let a3_2 = L::load(cpu, load(&a[225]));
+    let a3_1 = L::load(cpu, load(&a[224]));
+    let a3_4 = L::load(cpu, load(&a[227]));
+    let n2546 = a3_4.madd(f2_8_5, a3_3.madd(f2_1_1, a3_2.madd(f2_3_1, a3_1 * f3_1_0)));
+    store(&a[644], n2546.store());
+    let a3_5 = L::load(cpu, load(&a[228]));
+    let n2553 = a3_5
+        .madd(
+            f3_5_1,
+            a3_4.madd(f2_7_5, a3_3.madd(f3_3_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1))),
+        );
+    store(&a[645], n2553.store());
+    let a2_2 = L::load(cpu, load(&a[209]));
+    let a2_1 = L::load(cpu, load(&a[208]));
+    let a2_3 = L::load(cpu, load(&a[210]));
+    let n2630 = a2_3.madd(f2_3_0, a2_2.madd(f2_2_0, a2_1 * f2_1_0));
+    store(&a[646], n2630.store());
 }
-/// Task 11 `v_5..6+w_5..6+f_5^1,4,6^1..2,4..5,7+…`: 71 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 11 `f_2^1..6,8..9,3^1,3..6,8..9+F_2..3`: 54 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -620,126 +714,82 @@ fn task_11_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d4 = L::load(cpu, load(&a[52]));
-    let qd_d4 = L::load(cpu, load(&a[51]));
-    let qd4 = L::load(cpu, load(&a[49]));
-    let lambda4 = L::load(cpu, load(&a[144]));
-    let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
-    store(&a[624], qddr4.store());
-    let qd5 = L::load(cpu, load(&a[65]));
-    let qdr5 = L::load(cpu, load(&a[416]));
-    let s5 = qd5 - qdr5;
-    store(&a[625], s5.store());
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let q_d6 = L::load(cpu, load(&a[82]));
-    let q6 = L::load(cpu, load(&a[80]));
-    let lambda6 = L::load(cpu, load(&a[176]));
-    let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
-    store(&a[626], qdr6.store());
-    let qd6 = L::load(cpu, load(&a[81]));
-    let s6 = qd6 - qdr6;
-    store(&a[627], s6.store());
-    let wd2_t4 = L::load(cpu, load(&a[454]));
-    let wd2_t5 = L::load(cpu, load(&a[455]));
-    let wd2_t7 = L::c(cpu, 0.154).madd(wd2_t5, L::c(cpu, 0.154) * wd2_t4);
-    store(&a[628], wd2_t7.store());
-    let wd2_t6 = L::load(cpu, load(&a[456]));
-    let wd4_1 = wd2_t6 - qddr4;
-    store(&a[629], wd4_1.store());
-    let v4_2 = L::load(cpu, load(&a[486]));
-    let v5_1 = qd5 + v4_2;
-    store(&a[630], v5_1.store());
-    let X5_00 = L::load(cpu, load(&a[513]));
-    let v4_t2 = L::load(cpu, load(&a[485]));
-    let X5_01 = L::load(cpu, load(&a[512]));
-    let v4_t1 = L::load(cpu, load(&a[467]));
-    let v5_t1 = v4_t1.madd(X5_01, v4_t2 * X5_00);
-    store(&a[631], v5_t1.store());
-    let v5_0 = -v5_t1;
-    let v5_2 = (-v4_t2).madd(X5_01, v4_t1 * X5_00);
-    let w4_2 = L::load(cpu, load(&a[491]));
-    let w5_1 = qdr5 + w4_2;
-    store(&a[632], w5_1.store());
-    let w4_0 = L::load(cpu, load(&a[487]));
-    let w4_1 = L::load(cpu, load(&a[488]));
-    let w5_0 = w4_1.madd(X5_01, w4_0 * X5_00);
-    store(&a[633], w5_0.store());
-    let w5_t1 = w4_0 * X5_01;
-    let w5_t2 = w4_1 * X5_00;
-    let w5_2 = w5_t1 - w5_t2;
-    store(&a[634], w5_2.store());
-    let wd5_t2 = qdr5.madd(v4_t2, wd4_1);
-    store(&a[635], wd5_t2.store());
-    let wd5_t6 = X5_00 * wd5_t2;
-    store(&a[636], wd5_t6.store());
-    let e5_t1 = v5_t1 + w5_0;
-    store(&a[637], e5_t1.store());
-    let e5_2 = v5_2 - w5_2;
-    store(&a[638], e5_2.store());
-    let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
-    store(&a[639], f5_1_t1.store());
-    let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
-    store(&a[640], f5_1_t3.store());
-    let f5_1_t6 = w5_t2 - w5_t1;
-    store(&a[641], f5_1_t6.store());
-    let f5_1_t10 = w5_2 * f5_1_t1;
-    store(&a[642], f5_1_t10.store());
-    let f5_1_t11 = w5_0 * f5_1_t3;
-    store(&a[643], f5_1_t11.store());
-    let f5_1_1 = f5_1_t10 + f5_1_t11;
-    store(&a[644], f5_1_1.store());
-    let f5_4_t3 = f5_1_t1 * f5_1_t6;
-    store(&a[645], f5_4_t3.store());
-    let v6_2 = qd6 + v5_2;
-    let X6_01 = L::load(cpu, load(&a[576]));
-    let X6_00 = L::load(cpu, load(&a[577]));
-    let v6_0 = (-v5_t1).madd(X6_00, v5_1 * X6_01);
-    let v6_1 = v5_1.madd(X6_00, v5_t1 * X6_01);
-    let w6_2 = qdr6 + w5_2;
-    store(&a[646], w6_2.store());
-    let w6_0 = w5_1.madd(X6_01, w5_0 * X6_00);
-    store(&a[647], w6_0.store());
-    let w6_t1 = w5_0 * X6_01;
-    let w6_t2 = w5_1 * X6_00;
-    let w6_1 = w6_t2 - w6_t1;
-    store(&a[648], w6_1.store());
-    let e6_0 = v6_0 - w6_0;
-    store(&a[649], e6_0.store());
-    let e6_1 = v6_1 - w6_1;
-    store(&a[650], e6_1.store());
-    let e6_2 = v6_2 - w6_2;
-    store(&a[651], e6_2.store());
-    let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
-    store(&a[652], f6_1_t1.store());
-    let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
-    let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
-    store(&a[653], f6_1_t3.store());
-    let f6_1_t6 = w6_t1 - w6_t2;
-    store(&a[654], f6_1_t6.store());
-    let f6_1_t8 = w6_2 * f6_1_t2;
-    store(&a[655], f6_1_t8.store());
-    let f6_1_t9 = w6_1 * f6_1_t3;
-    store(&a[656], f6_1_t9.store());
-    let n1995 = f6_1_t9 - f6_1_t8;
-    store(&a[657], n1995.store());
-    let f6_1_t11 = w6_0 * f6_1_t3;
-    store(&a[658], f6_1_t11.store());
-    let f6_1_t13 = w6_0 * f6_1_t2;
-    store(&a[659], f6_1_t13.store());
-    let f6_3_0 = f6_1_t8 + f6_1_t9;
-    store(&a[660], f6_3_0.store());
-    let f6_4_t1 = w6_1 * f6_1_t2;
-    store(&a[661], f6_4_t1.store());
-    let f6_4_t3 = f6_1_t2 * f6_1_t6;
-    store(&a[662], f6_4_t3.store());
-    let n2083 = w6_2 * f6_1_t3;
-    store(&a[663], n2083.store());
-    let f6_5_t1 = f6_1_t3 * f6_1_t6;
-    store(&a[664], f6_5_t1.store());
-    let n2155 = f6_4_t3 - f6_4_t1;
-    store(&a[665], n2155.store());
+    let f2_1_t1 = L::load(cpu, load(&a[482]));
+    let w3_0 = L::load(cpu, load(&a[403]));
+    let f2_1_t11 = f2_1_t1 * w3_0;
+    let w2_0 = L::load(cpu, load(&a[389]));
+    let f2_1_t2 = L::load(cpu, load(&a[483]));
+    let f2_1_t12 = w2_0 * f2_1_t2;
+    let f2_1_t14 = w2_0 * f2_1_t1;
+    let f2_1_2 = f2_1_t11 - f2_1_t12;
+    store(&a[656], f2_1_2.store());
+    let qdr2 = L::load(cpu, load(&a[400]));
+    let f2_2_t1 = qdr2 * f2_1_t1;
+    let f2_2_2 = f2_1_t12 + f2_2_t1;
+    store(&a[657], f2_2_2.store());
+    let wd2_t6 = L::load(cpu, load(&a[436]));
+    let f2_3_2 = f2_1_t11 + f2_1_t12 - wd2_t6;
+    store(&a[658], f2_3_2.store());
+    let f2_4_t1 = qdr2 * f2_1_t2;
+    store(&a[659], f2_4_t1.store());
+    let f2_4_t2 = f2_1_t2 * w3_0;
+    store(&a[660], f2_4_t2.store());
+    let f2_4_t3 = L::c(cpu, 2.0) * f2_1_t14;
+    let n372 = f2_4_t3 - f2_4_t1;
+    store(&a[661], n372.store());
+    let f2_5_t2 = L::c(cpu, -2.0) * f2_1_t14;
+    let f2_1_t15 = L::load(cpu, load(&a[576]));
+    let f2_5_t3 = L::c(cpu, 2.0) * f2_1_t15;
+    store(&a[662], f2_5_t3.store());
+    let f2_5_1 = f2_5_t2 - f2_5_t3;
+    store(&a[663], f2_5_1.store());
+    let f2_5_0 = f2_2_t1 + (L::c(cpu, 2.0).madd(f2_1_t12, f2_1_t11)) - wd2_t6;
+    store(&a[664], f2_5_0.store());
+    let f2_6_1 = f2_1_t11 - f2_2_t1 - wd2_t6;
+    store(&a[665], f2_6_1.store());
+    let f2_8_4 = f2_5_t3 - f2_4_t3;
+    store(&a[666], f2_8_4.store());
+    let f2_8_3 = wd2_t6 + (f2_2_t1 - f2_1_t11);
+    store(&a[667], f2_8_3.store());
+    let f2_9_5 = f2_4_t2 + (f2_5_t2 - f2_4_t1);
+    store(&a[668], f2_9_5.store());
+    let f3_1_t1 = L::load(cpu, load(&a[406]));
+    let f3_1_t6 = w2_0 * f3_1_t1;
+    let f3_2_2 = f2_1_t11 + f3_1_t6;
+    store(&a[669], f3_2_2.store());
+    let f3_3_2 = f2_1_t11 - f3_1_t6 - wd2_t6;
+    store(&a[670], f3_3_2.store());
+    let f3_4_t1 = L::load(cpu, load(&a[407]));
+    let f3_4_2 = L::c(cpu, 2.0).madd(f3_4_t1, -f2_4_t3);
+    store(&a[671], f3_4_2.store());
+    let f3_5_0 = L::c(cpu, 2.0).madd(f2_1_t11, -wd2_t6);
+    store(&a[672], f3_5_0.store());
+    let f3_6_0 = f2_4_t3 + f2_5_t3;
+    store(&a[673], f3_6_0.store());
+    let f3_6_t1 = L::c(cpu, 2.0) * f3_1_t6;
+    let f3_6_1 = f2_1_t11 + f2_2_t1 - f3_6_t1 - wd2_t6;
+    store(&a[674], f3_6_1.store());
+    let f3_8_3 = wd2_t6 + f3_6_t1;
+    store(&a[675], f3_8_3.store());
+    let n854 = f2_5_t2 - f3_4_t1;
+    store(&a[676], n854.store());
+    let a3_3 = L::load(cpu, load(&a[226]));
+    let a3_1 = L::load(cpu, load(&a[224]));
+    let a3_2 = L::load(cpu, load(&a[225]));
+    let a3_4 = L::load(cpu, load(&a[227]));
+    let n2548 = a3_4
+        .madd(f3_4_2, a3_3.madd(f3_3_2, (-a3_1).madd(f3_2_2, a3_2 * f3_2_2)));
+    store(&a[677], n2548.store());
+    let a3_7 = L::load(cpu, load(&a[230]));
+    let n2563 = a3_7 * f2_8_4;
+    store(&a[678], n2563.store());
+    let a2_2 = L::load(cpu, load(&a[209]));
+    let a2_1 = L::load(cpu, load(&a[208]));
+    let a2_3 = L::load(cpu, load(&a[210]));
+    let n2632 = a2_3.madd(f2_3_2, a2_2.madd(f2_2_2, a2_1 * f2_1_2));
+    store(&a[679], n2632.store());
 }
-/// Task 12 `f_2^1..2,4..5,7..9,3^1..3,6..10+adot_2^7..10+…`: 91 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 12 `f_4^1,5,5^1,3..5,6^1+v_5..6+w_5..6+…`: 47 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -754,124 +804,89 @@ fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w2_t1 = L::load(cpu, load(&a[482]));
-    let w2_3 = L::c(cpu, 0.154) * w2_t1;
-    let w2_0 = L::load(cpu, load(&a[481]));
-    let w2_5 = L::c(cpu, 0.154) * w2_0;
-    let wd2_t7 = L::load(cpu, load(&a[628]));
-    let wd2_t8 = L::load(cpu, load(&a[457]));
-    let wd2_3 = wd2_t7 - wd2_t8;
-    let wd2_t2 = L::load(cpu, load(&a[452]));
-    let n279 = L::load(cpu, load(&a[458]));
-    let wd2_t9 = L::load(cpu, load(&a[459]));
-    let wd2_5 = (-L::c(cpu, 0.154)).madd(wd2_t2, n279) + wd2_t9;
-    let v2_t1 = L::load(cpu, load(&a[434]));
-    let e2_t1 = v2_t1 + w2_0;
-    store(&a[672], e2_t1.store());
-    let v2_2 = L::load(cpu, load(&a[450]));
-    let e2_2 = v2_2 + w2_t1;
-    store(&a[673], e2_2.store());
-    let v2_3 = L::load(cpu, load(&a[451]));
-    let e2_3 = v2_3 - w2_3;
-    store(&a[674], e2_3.store());
-    let v2_5 = L::load(cpu, load(&a[528]));
-    let e2_5 = v2_5 - w2_5;
-    store(&a[675], e2_5.store());
-    let f2_1_t4 = L::load(cpu, load(&a[461]));
-    let f2_1_t16 = w2_t1 * f2_1_t4;
-    let w3_0 = L::load(cpu, load(&a[403]));
-    let f2_1_t17 = f2_1_t4 * w3_0;
-    let wd2_0 = L::load(cpu, load(&a[593]));
-    let f2_1_t7 = L::load(cpu, load(&a[462]));
-    let f2_1_t6 = L::load(cpu, load(&a[531]));
-    let f2_1_0 = wd2_0 + (f2_1_t6 + f2_1_t7);
-    store(&a[676], f2_1_0.store());
-    let f2_2_0 = f2_1_t6 - f2_1_t7;
-    store(&a[677], f2_2_0.store());
-    let f2_4_1 = L::c(cpu, 2.0).madd(f2_1_t7, wd2_0);
-    store(&a[678], f2_4_1.store());
-    let f2_1_t3 = L::load(cpu, load(&a[460]));
-    let f2_5_t1 = f2_1_t3 * w3_0;
-    let f2_5_2 = wd2_0 + (f2_5_t1 + (L::c(cpu, 2.0).madd(f2_1_t6, f2_1_t7)));
-    store(&a[679], f2_5_2.store());
-    let f2_1_t5 = L::load(cpu, load(&a[530]));
-    let f2_7_t1 = L::c(cpu, 2.0) * (w2_0 * f2_1_t5);
-    let f2_7_2 = L::c(cpu, -2.0).madd(f2_1_t16, -f2_7_t1);
-    store(&a[680], f2_7_2.store());
-    let f2_10_5 = L::c(cpu, 2.0).madd(f2_1_t17, wd2_5);
-    store(&a[681], f2_10_5.store());
-    let s2 = L::load(cpu, load(&a[401]));
-    let n472 = (-s2).madd(f2_10_5, e2_2 * f2_7_2);
-    store(&a[682], n472.store());
-    let qdr2 = L::load(cpu, load(&a[400]));
-    let f2_8_0 = wd2_5 + ((-qdr2).madd(f2_1_t4, f2_1_t17));
-    store(&a[683], f2_8_0.store());
-    let f2_1_t13 = L::load(cpu, load(&a[532]));
-    let f2_8_2 = f2_1_t5.madd(w3_0, -f2_1_t13) + (wd2_t8 - wd2_t7);
-    store(&a[684], f2_8_2.store());
-    let f2_8_5 = wd2_0 + (f2_1_t7 - f2_5_t1);
-    store(&a[685], f2_8_5.store());
-    let n514 = (-e2_t1).madd(f2_8_0, e2_2 * f2_8_2);
-    store(&a[686], n514.store());
-    let f2_9_0 = L::c(cpu, 2.0).madd(f2_1_t16, f2_7_t1);
-    store(&a[687], f2_9_0.store());
-    let f2_9_1 = L::c(cpu, 2.0).madd(f2_1_t13, wd2_3);
-    store(&a[688], f2_9_1.store());
-    let n542 = (-e2_t1).madd(f2_9_0, s2 * f2_9_1);
-    store(&a[689], n542.store());
-    let p2_10 = L::load(cpu, load(&a[123]));
-    let adot2_10 = -(p2_10 * (e2_5.madd(f2_10_5, e2_3 * f2_9_1)));
-    store(&a[314], adot2_10.store());
-    let qd3 = L::load(cpu, load(&a[33]));
-    let v3_t2 = L::load(cpu, load(&a[436]));
-    let v3_5 = qd3 - v3_t2;
-    let v3_4 = L::load(cpu, load(&a[464]));
-    let w3_4 = L::load(cpu, load(&a[535]));
-    let e3_4 = v3_4 - w3_4;
-    store(&a[690], e3_4.store());
-    let w3_5 = L::load(cpu, load(&a[496]));
-    let e3_5 = v3_5 - w3_5;
-    store(&a[691], e3_5.store());
-    let f3_1_t3 = L::c(cpu, 0.5) * v3_4;
-    let f3_1_t4 = L::c(cpu, 0.5) * v3_5;
-    store(&a[692], f3_1_t4.store());
-    let f3_1_t7 = w2_t1 * f3_1_t3;
-    store(&a[693], f3_1_t7.store());
-    let f3_1_t8 = qdr2 * f3_1_t4;
-    let f3_1_t9 = w3_0 * f3_1_t3;
-    let f3_1_t5 = L::load(cpu, load(&a[600]));
-    let f3_1_1 = f2_5_t1 - f3_1_t5;
-    store(&a[694], f3_1_1.store());
-    let f3_2_1 = wd2_0 + (f2_1_t7 - f3_1_t5);
-    store(&a[695], f3_2_1.store());
-    let f3_3_1 = f2_1_t7 + f3_1_t5;
-    store(&a[696], f3_3_1.store());
-    let f3_6_t2 = L::load(cpu, load(&a[601]));
-    let f3_6_2 = wd2_0 + (f2_1_t7 + f2_5_t1 - f3_6_t2);
-    store(&a[697], f3_6_2.store());
-    let f3_1_t2 = L::load(cpu, load(&a[537]));
-    let f3_7_t1 = L::c(cpu, 2.0) * (w2_0 * f3_1_t2);
-    let f3_7_t2 = L::c(cpu, 2.0) * (w2_t1 * f3_1_t2);
-    let n795 = f3_1_t8 - f3_7_t2;
-    store(&a[698], n795.store());
-    let n797 = f2_5_t1 - f2_1_t7;
-    store(&a[699], n797.store());
-    let wd3_5 = L::load(cpu, load(&a[599]));
-    let f3_7_1 = qdr2.madd(f3_1_t3, f3_7_t1 - f3_1_t9) - wd3_5;
-    store(&a[700], f3_7_1.store());
-    let f3_9_2 = qdr2.madd(f3_1_t2, w3_0 * f3_1_t2);
-    store(&a[701], f3_9_2.store());
-    let f3_8_t1 = L::c(cpu, 2.0) * (w2_0 * f3_1_t4);
-    store(&a[702], f3_8_t1.store());
-    let f3_8_0 = wd3_5 + (L::c(cpu, 2.0).madd(f3_1_t9, -f3_7_t1));
-    store(&a[703], f3_8_0.store());
-    let f3_9_t1 = L::c(cpu, 2.0) * f3_1_t8;
-    let n895 = f3_7_t2 - f3_9_t1;
-    store(&a[704], n895.store());
-    let n946 = f3_9_t1 - f3_7_t2;
-    store(&a[705], n946.store());
+    let v4_t2 = L::load(cpu, load(&a[490]));
+    let w4_0 = L::load(cpu, load(&a[516]));
+    let ebar4_0 = v4_t2 + w4_0;
+    store(&a[688], ebar4_0.store());
+    let v4_t1 = L::load(cpu, load(&a[448]));
+    let w4_1 = L::load(cpu, load(&a[496]));
+    let ebar4_1 = v4_t1 + w4_1;
+    store(&a[689], ebar4_1.store());
+    let w4_2 = L::load(cpu, load(&a[517]));
+    let v4_2 = L::load(cpu, load(&a[492]));
+    let ebar4_2 = w4_2 - v4_2;
+    store(&a[690], ebar4_2.store());
+    let v4_0 = L::load(cpu, load(&a[491]));
+    let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
+    store(&a[691], f4_1_t1.store());
+    let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
+    store(&a[692], f4_1_t3.store());
+    let f4_1_t10 = w4_1 * f4_1_t3;
+    store(&a[693], f4_1_t10.store());
+    let f4_1_t12 = w4_2 * f4_1_t1;
+    store(&a[694], f4_1_t12.store());
+    let f4_5_t1 = w4_2 * f4_1_t3;
+    store(&a[695], f4_5_t1.store());
+    let X5_00 = L::load(cpu, load(&a[529]));
+    let X5_01 = L::load(cpu, load(&a[528]));
+    let v5_t1 = v4_t1.madd(X5_01, v4_t2 * X5_00);
+    store(&a[696], v5_t1.store());
+    let v5_0 = -v5_t1;
+    let v5_2 = (-v4_t2).madd(X5_01, v4_t1 * X5_00);
+    let w5_0 = w4_1.madd(X5_01, w4_0 * X5_00);
+    store(&a[697], w5_0.store());
+    let w5_t1 = w4_0 * X5_01;
+    let w5_t2 = w4_1 * X5_00;
+    let w5_2 = w5_t1 - w5_t2;
+    store(&a[698], w5_2.store());
+    let ebar5_2 = w5_2 - v5_2;
+    store(&a[699], ebar5_2.store());
+    let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
+    store(&a[700], f5_1_t1.store());
+    let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
+    store(&a[701], f5_1_t3.store());
+    let f5_1_t6 = w5_t2 - w5_t1;
+    store(&a[702], f5_1_t6.store());
+    let f5_1_t2 = L::load(cpu, load(&a[503]));
+    let f5_1_t8 = f5_1_t2 * f5_1_t6;
+    store(&a[703], f5_1_t8.store());
+    let w5_1 = L::load(cpu, load(&a[519]));
+    let f5_1_t9 = w5_1 * f5_1_t3;
+    store(&a[704], f5_1_t9.store());
+    let f5_1_t10 = w5_2 * f5_1_t1;
+    store(&a[705], f5_1_t10.store());
+    let f5_1_t13 = w5_0 * f5_1_t2;
+    store(&a[706], f5_1_t13.store());
+    let f5_3_t1 = w5_2 * f5_1_t2;
+    store(&a[707], f5_3_t1.store());
+    let f5_4_t1 = w5_1 * f5_1_t2;
+    store(&a[708], f5_4_t1.store());
+    let f5_4_t2 = w5_0 * f5_1_t1;
+    store(&a[709], f5_4_t2.store());
+    let f5_4_t3 = f5_1_t1 * f5_1_t6;
+    store(&a[710], f5_4_t3.store());
+    let f5_5_t1 = w5_2 * f5_1_t3;
+    store(&a[711], f5_5_t1.store());
+    let qd6 = L::load(cpu, load(&a[81]));
+    let v6_2 = qd6 + v5_2;
+    store(&a[712], v6_2.store());
+    let X6_01 = L::load(cpu, load(&a[520]));
+    let v5_1 = L::load(cpu, load(&a[502]));
+    let X6_00 = L::load(cpu, load(&a[521]));
+    let v6_0 = (-v5_t1).madd(X6_00, v5_1 * X6_01);
+    store(&a[713], v6_0.store());
+    let v6_1 = v5_1.madd(X6_00, v5_t1 * X6_01);
+    store(&a[714], v6_1.store());
+    let w6_0 = w5_1.madd(X6_01, w5_0 * X6_00);
+    store(&a[715], w6_0.store());
+    let w6_t1 = w5_0 * X6_01;
+    store(&a[716], w6_t1.store());
+    let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
+    store(&a[717], f6_1_t2.store());
+    let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
+    store(&a[718], f6_1_t3.store());
 }
-/// Task 13 `f_2^1..9,3^1,3..6,8..9+F_2..3+…`: 91 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 13 `f_2^1,8,3^1,7..10,4^7..8,5^1,7+wd_3..6+…`: 68 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -886,125 +901,111 @@ fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w2_t1 = L::load(cpu, load(&a[482]));
-    let f2_1_t1 = L::load(cpu, load(&a[529]));
-    let f2_1_t8 = w2_t1 * f2_1_t1;
-    let w2_0 = L::load(cpu, load(&a[481]));
-    let f2_1_t3 = L::load(cpu, load(&a[460]));
-    let f2_1_t9 = w2_0 * f2_1_t3;
-    let f2_1_t10 = f2_1_t8 + f2_1_t9;
+    let qdd_d3 = L::load(cpu, load(&a[36]));
+    let qd_d3 = L::load(cpu, load(&a[35]));
+    let qd3 = L::load(cpu, load(&a[33]));
+    let lambda3 = L::load(cpu, load(&a[128]));
+    let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
+    let v2_3 = L::load(cpu, load(&a[432]));
+    let f2_1_t4 = L::c(cpu, 0.5) * v2_3;
+    store(&a[720], f2_1_t4.store());
+    let v2_5 = L::load(cpu, load(&a[481]));
+    let f2_1_t5 = L::c(cpu, 0.5) * v2_5;
+    let qdr2 = L::load(cpu, load(&a[400]));
+    let f2_1_t13 = qdr2 * f2_1_t5;
+    store(&a[721], f2_1_t13.store());
+    let w2_0 = L::load(cpu, load(&a[389]));
+    let n326 = w2_0 * f2_1_t5;
+    store(&a[722], n326.store());
     let w3_0 = L::load(cpu, load(&a[403]));
-    let f2_1_t11 = f2_1_t1 * w3_0;
-    let f2_1_t2 = L::load(cpu, load(&a[402]));
-    let f2_1_t12 = w2_0 * f2_1_t2;
-    let f2_1_t14 = w2_0 * f2_1_t1;
-    let f2_1_1 = f2_1_t9 - f2_1_t8;
-    store(&a[720], f2_1_1.store());
-    let f2_1_2 = f2_1_t11 - f2_1_t12;
-    store(&a[721], f2_1_2.store());
-    let s2 = L::load(cpu, load(&a[401]));
-    let n340 = s2 * f2_1_1;
-    store(&a[722], n340.store());
-    let f2_2_t1 = L::load(cpu, load(&a[533]));
-    let f2_2_2 = f2_1_t12 + f2_2_t1;
-    store(&a[723], f2_2_2.store());
-    let qddr2 = L::load(cpu, load(&a[592]));
-    let f2_2_1 = qddr2 - f2_1_t10;
-    let n353 = s2 * f2_2_1;
-    store(&a[724], n353.store());
-    let f2_3_1 = f2_1_t8 - f2_1_t9;
-    store(&a[725], f2_3_1.store());
-    let wd2_t6 = L::load(cpu, load(&a[456]));
-    let f2_3_2 = f2_1_t11 + f2_1_t12 - wd2_t6;
-    store(&a[726], f2_3_2.store());
-    let f2_4_t3 = L::c(cpu, 2.0) * f2_1_t14;
-    let f2_4_t2 = L::load(cpu, load(&a[405]));
-    let f2_4_t1 = L::load(cpu, load(&a[404]));
-    let f2_4_2 = f2_4_t2 + (f2_4_t3 - f2_4_t1);
-    store(&a[727], f2_4_2.store());
-    let f2_4_t4 = L::c(cpu, 2.0) * f2_1_t9;
-    store(&a[728], f2_4_t4.store());
-    let f2_5_t2 = L::c(cpu, -2.0) * f2_1_t14;
-    let f2_5_t3 = L::load(cpu, load(&a[534]));
-    let f2_5_1 = f2_5_t2 - f2_5_t3;
-    store(&a[729], f2_5_1.store());
-    let f2_5_0 = f2_2_t1 + (L::c(cpu, 2.0).madd(f2_1_t12, f2_1_t11)) - wd2_t6;
-    store(&a[730], f2_5_0.store());
-    let f2_6_0 = L::c(cpu, 2.0).madd(f2_4_t1, f2_5_t3);
-    store(&a[731], f2_6_0.store());
-    let f2_6_t1 = L::c(cpu, 2.0) * f2_1_t8;
-    let f2_6_1 = f2_1_t11 - f2_2_t1 - wd2_t6;
-    store(&a[732], f2_6_1.store());
-    let f2_6_2 = qddr2 - f2_6_t1;
-    store(&a[733], f2_6_2.store());
-    let f2_7_3 = f2_4_t2 + (f2_5_t3 - f2_4_t1);
-    store(&a[734], f2_7_3.store());
-    let wd3_0 = L::load(cpu, load(&a[594]));
-    let f2_7_5 = f2_4_t4 + wd3_0;
-    store(&a[735], f2_7_5.store());
-    let f2_8_4 = f2_5_t3 - f2_4_t3;
-    store(&a[736], f2_8_4.store());
-    let f2_8_3 = wd2_t6 + (f2_2_t1 - f2_1_t11);
-    store(&a[737], f2_8_3.store());
-    let f2_9_5 = f2_4_t2 + (f2_5_t2 - f2_4_t1);
-    store(&a[738], f2_9_5.store());
-    let f3_1_t1 = L::load(cpu, load(&a[408]));
-    let f3_1_t6 = w2_0 * f3_1_t1;
-    let f3_2_2 = f2_1_t11 + f3_1_t6;
-    store(&a[739], f3_2_2.store());
-    let f3_1_0 = f2_1_t10 + wd3_0;
-    store(&a[740], f3_1_0.store());
-    let f3_3_2 = f2_1_t11 - f3_1_t6 - wd2_t6;
-    store(&a[741], f3_3_2.store());
-    let f3_4_t1 = L::load(cpu, load(&a[409]));
-    let f3_4_2 = L::c(cpu, 2.0).madd(f3_4_t1, -f2_4_t3);
-    store(&a[742], f3_4_2.store());
-    let f3_5_0 = L::c(cpu, 2.0).madd(f2_1_t11, -wd2_t6);
-    store(&a[743], f3_5_0.store());
-    let f3_5_2 = f2_6_t1 + wd3_0;
-    store(&a[744], f3_5_2.store());
-    let f3_6_0 = f2_4_t3 + f2_5_t3;
-    store(&a[745], f3_6_0.store());
-    let f3_6_t1 = L::c(cpu, 2.0) * f3_1_t6;
-    let f3_6_1 = f2_1_t11 + f2_2_t1 - f3_6_t1 - wd2_t6;
-    store(&a[746], f3_6_1.store());
-    let f3_8_3 = wd2_t6 + f3_6_t1;
-    store(&a[747], f3_8_3.store());
-    let f3_5_t1 = L::load(cpu, load(&a[410]));
-    let f3_9_5 = f3_5_t1 + (f2_5_t2 - f3_4_t1);
-    store(&a[748], f3_9_5.store());
-    let a3_2 = L::load(cpu, load(&a[225]));
-    let a3_1 = L::load(cpu, load(&a[224]));
-    let a3_3 = L::load(cpu, load(&a[226]));
-    let n2645 = a3_3.madd(f2_1_1, a3_2.madd(f2_3_1, a3_1 * f3_1_0));
-    store(&a[749], n2645.store());
-    let a3_4 = L::load(cpu, load(&a[227]));
-    let a3_5 = L::load(cpu, load(&a[228]));
-    let n2659 = a3_5
-        .madd(
-            f3_5_2,
-            a3_4.madd(f3_4_2, a3_3.madd(f3_3_2, (-a3_1).madd(f3_2_2, a3_2 * f3_2_2))),
-        );
-    store(&a[750], n2659.store());
-    let a3_7 = L::load(cpu, load(&a[230]));
-    let a3_8 = L::load(cpu, load(&a[231]));
-    let n2683 = a3_8.madd(f3_8_3, a3_7 * f2_8_4);
-    store(&a[751], n2683.store());
-    let a2_2 = L::load(cpu, load(&a[209]));
-    let a2_1 = L::load(cpu, load(&a[208]));
-    let a2_3 = L::load(cpu, load(&a[210]));
-    let n2736 = a2_3.madd(f2_3_1, a2_2.madd(f2_2_1, a2_1 * f2_1_1));
-    store(&a[752], n2736.store());
-    let a2_4 = L::load(cpu, load(&a[211]));
-    let n2743 = a2_4.madd(f2_4_2, a2_3.madd(f2_3_2, a2_2.madd(f2_2_2, a2_1 * f2_1_2)));
-    store(&a[753], n2743.store());
-    let a2_8 = L::load(cpu, load(&a[215]));
-    let a2_7 = L::load(cpu, load(&a[214]));
-    let a2_9 = L::load(cpu, load(&a[216]));
-    let n2781 = a2_9.madd(f2_6_2, a2_8.madd(f2_8_3, a2_7 * f2_7_3));
-    store(&a[754], n2781.store());
+    let f2_1_t17 = f2_1_t4 * w3_0;
+    store(&a[723], f2_1_t17.store());
+    let n499 = L::load(cpu, load(&a[445]));
+    let f2_8_2 = f2_1_t5.madd(w3_0, -f2_1_t13) + n499;
+    store(&a[724], f2_8_2.store());
+    let v3_t1 = L::load(cpu, load(&a[485]));
+    let v3_3 = -v3_t1;
+    let wd2_t2 = L::load(cpu, load(&a[433]));
+    let wd2_t9 = L::load(cpu, load(&a[438]));
+    let wd2_t3 = L::load(cpu, load(&a[434]));
+    let wd3_5 = L::c(cpu, 0.13369999999999999)
+        .madd(wd2_t3, (-L::c(cpu, 0.13369999999999999)).madd(wd2_t2, qddr3 + wd2_t9));
+    store(&a[725], wd3_5.store());
+    let f3_1_t2 = L::c(cpu, 0.5) * v3_3;
+    let f3_7_t1 = L::c(cpu, 2.0) * (w2_0 * f3_1_t2);
+    store(&a[726], f3_7_t1.store());
+    let w2_t1 = L::load(cpu, load(&a[390]));
+    let f3_7_t2 = L::c(cpu, 2.0) * (w2_t1 * f3_1_t2);
+    let wd3_4 = L::load(cpu, load(&a[549]));
+    let f3_1_t4 = L::load(cpu, load(&a[551]));
+    let f3_1_t8 = L::load(cpu, load(&a[552]));
+    let f3_7_2 = wd3_4 + ((-w3_0).madd(f3_1_t4, f3_1_t8 - f3_7_t2));
+    store(&a[727], f3_7_2.store());
+    let f3_9_2 = qdr2.madd(f3_1_t2, w3_0 * f3_1_t2);
+    store(&a[728], f3_9_2.store());
+    let f3_9_t1 = L::c(cpu, 2.0) * f3_1_t8;
+    let f3_9_0 = f3_7_t2 - f3_9_t1 - wd3_4;
+    store(&a[729], f3_9_0.store());
+    let f3_10_4 = wd3_4 + (f3_9_t1 - f3_7_t2);
+    store(&a[730], f3_10_4.store());
+    let wd4_t3 = L::load(cpu, load(&a[585]));
+    let X4_00 = L::load(cpu, load(&a[465]));
+    let wd4_t4 = L::load(cpu, load(&a[555]));
+    let X4_01 = L::load(cpu, load(&a[464]));
+    let wd4_3 = X4_01.madd(wd4_t4, X4_00 * wd4_t3);
+    store(&a[731], wd4_3.store());
+    let wd4_t8 = X4_00 * wd4_t4;
+    let wd4_t7 = L::load(cpu, load(&a[586]));
+    let wd4_5 = wd4_t8 - wd4_t7;
+    store(&a[732], wd4_5.store());
+    let f4_7_t9 = wd4_t7 - wd4_t8;
+    store(&a[733], f4_7_t9.store());
+    let f4_1_t4 = L::load(cpu, load(&a[588]));
+    let w4_1 = L::load(cpu, load(&a[496]));
+    let f4_7_t6 = L::load(cpu, load(&a[602]));
+    let f4_1_t21 = L::load(cpu, load(&a[596]));
+    let f4_8_0 = wd4_5 + ((-w4_1).madd(f4_1_t4, f4_1_t21 + f4_7_t6));
+    store(&a[734], f4_8_0.store());
+    let v4_4 = L::load(cpu, load(&a[583]));
+    let qdr5 = L::load(cpu, load(&a[513]));
+    let wd5_t3 = qdr5.madd(v4_4, wd4_3);
+    let n1413 = L::load(cpu, load(&a[606]));
+    let wd5_t4 = qdr5.madd(n1413, -wd3_5);
+    let X5_00 = L::load(cpu, load(&a[529]));
+    let X5_01 = L::load(cpu, load(&a[528]));
+    let wd5_3 = X5_01.madd(wd5_t4, X5_00 * wd5_t3);
+    store(&a[735], wd5_3.store());
+    let wd5_t7 = X5_01 * wd5_t3;
+    let wd5_t8 = X5_00 * wd5_t4;
+    let wd5_5 = wd5_t7 - wd5_t8;
+    store(&a[736], wd5_5.store());
+    let f4_1_t8 = L::load(cpu, load(&a[501]));
+    let f5_1_t1 = L::load(cpu, load(&a[700]));
+    let f5_1_t18 = f4_1_t8 * f5_1_t1;
+    store(&a[737], f5_1_t18.store());
+    let f5_1_t4 = L::load(cpu, load(&a[607]));
+    let w5_1 = L::load(cpu, load(&a[519]));
+    let f5_7_t4 = L::c(cpu, 2.0) * (w5_1 * f5_1_t4);
+    store(&a[738], f5_7_t4.store());
+    let f5_7_t7 = wd5_t8 - wd5_t7;
+    store(&a[739], f5_7_t7.store());
+    let v4_5 = L::load(cpu, load(&a[584]));
+    let qdr6 = L::load(cpu, load(&a[545]));
+    let wd6_t3 = qdr6.madd(v4_5, wd5_3);
+    let v5_3 = L::load(cpu, load(&a[604]));
+    let wd6_t4 = (-qdr6).madd(v5_3, wd4_5);
+    let X6_00 = L::load(cpu, load(&a[521]));
+    let X6_01 = L::load(cpu, load(&a[520]));
+    let wd6_3 = X6_01.madd(wd6_t4, X6_00 * wd6_t3);
+    store(&a[740], wd6_3.store());
+    let wd6_t7 = X6_01 * wd6_t3;
+    store(&a[741], wd6_t7.store());
+    let wd6_t8 = X6_00 * wd6_t4;
+    store(&a[742], wd6_t8.store());
+    let wd6_4 = wd6_t8 - wd6_t7;
+    store(&a[743], wd6_4.store());
 }
-/// Task 14 `adot_2^1,3^8..10+f_3^8..10+F_2..3`: 62 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 14 `qddr_5+wd_5+w_6+f_6^1,4`: 10 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1019,98 +1020,34 @@ fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f2_1_2 = L::load(cpu, load(&a[721]));
-    let e2_2 = L::load(cpu, load(&a[673]));
-    let f2_1_0 = L::load(cpu, load(&a[676]));
-    let e2_t1 = L::load(cpu, load(&a[672]));
-    let n340 = L::load(cpu, load(&a[722]));
-    let p2_1 = L::load(cpu, load(&a[114]));
-    let adot2_1 = -(p2_1 * (e2_2.madd(f2_1_2, (-e2_t1).madd(f2_1_0, n340))));
-    store(&a[305], adot2_1.store());
-    let f3_8_t1 = L::load(cpu, load(&a[702]));
-    let f3_1_t7 = L::load(cpu, load(&a[693]));
-    let wd3_t2 = L::load(cpu, load(&a[596]));
-    let wd3_t1 = L::load(cpu, load(&a[595]));
-    let f3_8_2 = L::c(cpu, -2.0).madd(f3_1_t7, -f3_8_t1) + (wd3_t1 - wd3_t2);
-    store(&a[768], f3_8_2.store());
-    let f3_8_3 = L::load(cpu, load(&a[747]));
-    let e3_t2 = L::load(cpu, load(&a[536]));
-    let f3_8_0 = L::load(cpu, load(&a[703]));
-    let e3_t1 = L::load(cpu, load(&a[407]));
-    let f3_9_2 = L::load(cpu, load(&a[701]));
-    let f3_8_4 = L::load(cpu, load(&a[539]));
-    let e3_4 = L::load(cpu, load(&a[690]));
-    let n869 = e3_4
-        .madd(
-            f3_8_4,
-            (-e3_t2)
-                .madd(f3_8_3, e2_2.madd(f3_8_2, (-e3_t1).madd(f3_8_0, e2_t1 * f3_9_2))),
-        );
-    store(&a[769], n869.store());
-    let n895 = L::load(cpu, load(&a[704]));
-    let wd3_4 = L::load(cpu, load(&a[598]));
-    let f3_9_0 = n895 - wd3_4;
-    let wd3_3 = L::load(cpu, load(&a[597]));
-    let f3_9_1 = wd3_3 + (L::c(cpu, 2.0).madd(f3_1_t7, f3_8_t1));
-    store(&a[770], f3_9_1.store());
-    let f3_9_5 = L::load(cpu, load(&a[748]));
-    let e3_5 = L::load(cpu, load(&a[691]));
-    let f2_6_2 = L::load(cpu, load(&a[733]));
-    let f3_9_3 = L::load(cpu, load(&a[602]));
-    let p3_9 = L::load(cpu, load(&a[138]));
-    let adot3_9 = -(p3_9
-        * (e3_5
-            .madd(
-                f3_9_5,
-                f2_6_2
-                    .madd(
-                        e3_4,
-                        (-e3_t2)
-                            .madd(
-                                f3_9_3,
-                                e2_2.madd(f3_9_2, -(e2_t1.madd(f3_9_1, e3_t1 * f3_9_0))),
-                            ),
-                    ),
-            )));
-    store(&a[329], adot3_9.store());
-    let n946 = L::load(cpu, load(&a[705]));
-    let f3_10_4 = wd3_4 + n946;
-    store(&a[771], f3_10_4.store());
-    let p3_10 = L::load(cpu, load(&a[139]));
-    let adot3_10 = -(p3_10 * (e3_5.madd(f3_8_0, (-e3_t2).madd(f3_9_1, e3_4 * f3_10_4))));
-    store(&a[330], adot3_10.store());
-    let a3_8 = L::load(cpu, load(&a[231]));
-    let f3_6_0 = L::load(cpu, load(&a[745]));
-    let a3_6 = L::load(cpu, load(&a[229]));
-    let f3_5_0 = L::load(cpu, load(&a[743]));
-    let a3_5 = L::load(cpu, load(&a[228]));
-    let f2_8_5 = L::load(cpu, load(&a[685]));
-    let a3_4 = L::load(cpu, load(&a[227]));
-    let n2645 = L::load(cpu, load(&a[749]));
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let n2692 = a3_9
-        .madd(
-            f3_9_0,
-            a3_8
-                .madd(
-                    f3_8_0,
-                    a3_6.madd(f3_6_0, a3_5.madd(f3_5_0, a3_4.madd(f2_8_5, n2645))),
-                ),
-        );
-    store(&a[772], n2692.store());
-    let f2_7_2 = L::load(cpu, load(&a[680]));
-    let a2_7 = L::load(cpu, load(&a[214]));
-    let a2_6 = L::load(cpu, load(&a[213]));
-    let f2_5_2 = L::load(cpu, load(&a[679]));
-    let a2_5 = L::load(cpu, load(&a[212]));
-    let n2743 = L::load(cpu, load(&a[753]));
-    let f2_8_2 = L::load(cpu, load(&a[684]));
-    let a2_8 = L::load(cpu, load(&a[215]));
-    let n2770 = a2_8
-        .madd(f2_8_2, a2_7.madd(f2_7_2, a2_6.madd(f2_6_2, a2_5.madd(f2_5_2, n2743))));
-    store(&a[773], n2770.store());
+    let qdd_d5 = L::load(cpu, load(&a[68]));
+    let qd_d5 = L::load(cpu, load(&a[67]));
+    let qd5 = L::load(cpu, load(&a[65]));
+    let lambda5 = L::load(cpu, load(&a[160]));
+    let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
+    let wd4_2 = L::load(cpu, load(&a[559]));
+    let wd5_1 = qddr5 + wd4_2;
+    store(&a[752], wd5_1.store());
+    let qdr6 = L::load(cpu, load(&a[545]));
+    let w5_2 = L::load(cpu, load(&a[698]));
+    let w6_2 = qdr6 + w5_2;
+    store(&a[753], w6_2.store());
+    let w6_t2 = L::load(cpu, load(&a[522]));
+    let w6_t1 = L::load(cpu, load(&a[716]));
+    let w6_1 = w6_t2 - w6_t1;
+    store(&a[754], w6_1.store());
+    let v6_0 = L::load(cpu, load(&a[713]));
+    let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
+    store(&a[755], f6_1_t1.store());
+    let f6_1_t6 = w6_t1 - w6_t2;
+    store(&a[756], f6_1_t6.store());
+    let w6_0 = L::load(cpu, load(&a[715]));
+    let f6_4_t2 = w6_0 * f6_1_t1;
+    store(&a[757], f6_4_t2.store());
+    let f6_4_t4 = L::c(cpu, 2.0) * f6_4_t2;
+    store(&a[758], f6_4_t4.store());
 }
-/// Task 15 `adot_2^3..4,3^1..6+F_2+…`: 71 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 15 `f_5^1,5,7..8,6^1..3,5..10+…`: 63 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1125,99 +1062,106 @@ fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f2_1_t7 = L::load(cpu, load(&a[462]));
-    let f2_1_t6 = L::load(cpu, load(&a[531]));
-    let f2_3_0 = f2_1_t7 - f2_1_t6;
-    let f2_3_2 = L::load(cpu, load(&a[726]));
-    let e2_2 = L::load(cpu, load(&a[673]));
-    let e2_t1 = L::load(cpu, load(&a[672]));
-    let f2_3_1 = L::load(cpu, load(&a[725]));
-    let s2 = L::load(cpu, load(&a[401]));
-    let p2_3 = L::load(cpu, load(&a[116]));
-    let adot2_3 = -(p2_3 * (e2_2.madd(f2_3_2, (-e2_t1).madd(f2_3_0, s2 * f2_3_1))));
-    store(&a[307], adot2_3.store());
-    let qddr2 = L::load(cpu, load(&a[592]));
-    let f2_4_t4 = L::load(cpu, load(&a[728]));
-    let f2_4_0 = qddr2 - f2_4_t4;
-    let f2_4_2 = L::load(cpu, load(&a[727]));
-    let f2_4_1 = L::load(cpu, load(&a[678]));
-    let p2_4 = L::load(cpu, load(&a[117]));
-    let adot2_4 = -(p2_4 * (e2_2.madd(f2_4_2, (-e2_t1).madd(f2_4_0, s2 * f2_4_1))));
-    store(&a[308], adot2_4.store());
-    let f3_2_2 = L::load(cpu, load(&a[739]));
-    let adot3_1_t1 = e2_2 * f3_2_2;
-    let p3_1 = L::load(cpu, load(&a[130]));
-    let f3_1_1 = L::load(cpu, load(&a[694]));
-    let f3_1_0 = L::load(cpu, load(&a[740]));
-    let e3_t1 = L::load(cpu, load(&a[407]));
-    let adot3_1 = p3_1 * (e2_t1.madd(f3_1_1, e3_t1 * f3_1_0) + adot3_1_t1);
-    store(&a[321], adot3_1.store());
-    let f3_2_1 = L::load(cpu, load(&a[695]));
-    let p3_2 = L::load(cpu, load(&a[131]));
-    let adot3_2 = -(p3_2 * (adot3_1_t1 - (e2_t1.madd(f3_2_1, f2_3_1 * e3_t1))));
-    store(&a[322], adot3_2.store());
-    let f3_3_1 = L::load(cpu, load(&a[696]));
-    let f2_1_1 = L::load(cpu, load(&a[720]));
-    let f3_3_2 = L::load(cpu, load(&a[741]));
-    let p3_3 = L::load(cpu, load(&a[132]));
-    let adot3_3 = -(p3_3 * (e2_2.madd(f3_3_2, -(e2_t1.madd(f3_3_1, f2_1_1 * e3_t1)))));
-    store(&a[323], adot3_3.store());
-    let f2_7_5 = L::load(cpu, load(&a[735]));
-    let f2_8_5 = L::load(cpu, load(&a[685]));
-    let f3_4_2 = L::load(cpu, load(&a[742]));
-    let p3_4 = L::load(cpu, load(&a[133]));
-    let adot3_4 = -(p3_4 * (e2_2.madd(f3_4_2, -(e2_t1.madd(f2_7_5, f2_8_5 * e3_t1)))));
-    store(&a[324], adot3_4.store());
-    let f3_5_1 = L::load(cpu, load(&a[538]));
-    let f3_5_0 = L::load(cpu, load(&a[743]));
-    let f3_5_2 = L::load(cpu, load(&a[744]));
-    let p3_5 = L::load(cpu, load(&a[134]));
-    let adot3_5 = -(p3_5 * (e2_2.madd(f3_5_2, -(e2_t1.madd(f3_5_1, e3_t1 * f3_5_0)))));
-    store(&a[325], adot3_5.store());
-    let f3_6_1 = L::load(cpu, load(&a[746]));
-    let f3_6_0 = L::load(cpu, load(&a[745]));
-    let f3_6_2 = L::load(cpu, load(&a[697]));
-    let p3_6 = L::load(cpu, load(&a[135]));
-    let adot3_6 = -(p3_6 * (e2_2.madd(f3_6_2, -(e2_t1.madd(f3_6_1, e3_t1 * f3_6_0)))));
-    store(&a[326], adot3_6.store());
-    let f2_8_0 = L::load(cpu, load(&a[683]));
-    let a2_8 = L::load(cpu, load(&a[215]));
-    let f2_6_0 = L::load(cpu, load(&a[731]));
-    let a2_6 = L::load(cpu, load(&a[213]));
-    let f2_5_0 = L::load(cpu, load(&a[730]));
-    let a2_5 = L::load(cpu, load(&a[212]));
-    let a2_4 = L::load(cpu, load(&a[211]));
-    let a2_3 = L::load(cpu, load(&a[210]));
-    let f2_2_0 = L::load(cpu, load(&a[677]));
-    let a2_2 = L::load(cpu, load(&a[209]));
-    let f2_1_0 = L::load(cpu, load(&a[676]));
-    let a2_1 = L::load(cpu, load(&a[208]));
-    let f2_9_0 = L::load(cpu, load(&a[687]));
-    let a2_9 = L::load(cpu, load(&a[216]));
-    let n2779 = a2_9
-        .madd(
-            f2_9_0,
-            a2_8
-                .madd(
-                    f2_8_0,
-                    a2_6
-                        .madd(
-                            f2_6_0,
-                            a2_5
-                                .madd(
-                                    f2_5_0,
-                                    a2_4
-                                        .madd(
-                                            f2_4_0,
-                                            a2_3.madd(f2_3_0, a2_2.madd(f2_2_0, a2_1 * f2_1_0)),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[784], n2779.store());
+    let qdd_d6 = L::load(cpu, load(&a[84]));
+    let qd_d6 = L::load(cpu, load(&a[83]));
+    let qd6 = L::load(cpu, load(&a[81]));
+    let lambda6 = L::load(cpu, load(&a[176]));
+    let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
+    let n1408 = L::load(cpu, load(&a[561]));
+    let X5_00 = L::load(cpu, load(&a[529]));
+    let w3_5 = L::load(cpu, load(&a[515]));
+    let w5_5 = w3_5.madd(X5_00, n1408);
+    let X5_01 = L::load(cpu, load(&a[528]));
+    let wd5_t1 = L::load(cpu, load(&a[562]));
+    let wd5_t5 = X5_01 * wd5_t1;
+    let wd5_t2 = L::load(cpu, load(&a[563]));
+    let wd5_t6 = X5_00 * wd5_t2;
+    let wd5_2 = wd5_t5 - wd5_t6;
+    store(&a[768], wd5_2.store());
+    let v5_5 = L::load(cpu, load(&a[605]));
+    let ebar5_5 = w5_5 - v5_5;
+    store(&a[769], ebar5_5.store());
+    let f5_1_t5 = L::c(cpu, 0.5) * v5_5;
+    store(&a[770], f5_1_t5.store());
+    let w5_1 = L::load(cpu, load(&a[519]));
+    let n1475 = w5_1 * f5_1_t5;
+    store(&a[771], n1475.store());
+    let f5_1_t13 = L::load(cpu, load(&a[706]));
+    let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t13, wd5_2);
+    store(&a[772], f5_5_0.store());
+    let w5_2 = L::load(cpu, load(&a[698]));
+    let f5_1_t6 = L::load(cpu, load(&a[702]));
+    let f5_8_1 = f5_1_t5.madd(f5_1_t6, w5_2 * f5_1_t5);
+    store(&a[773], f5_8_1.store());
+    let w5_0 = L::load(cpu, load(&a[697]));
+    let f5_7_t6 = L::c(cpu, 2.0) * (w5_0 * f5_1_t5);
+    store(&a[774], f5_7_t6.store());
+    let n1698 = wd5_t6 - wd5_t5;
+    store(&a[775], n1698.store());
+    let X6_00 = L::load(cpu, load(&a[521]));
+    let v5_3 = L::load(cpu, load(&a[604]));
+    let X6_01 = L::load(cpu, load(&a[520]));
+    let v4_5 = L::load(cpu, load(&a[584]));
+    let v6_3 = v4_5.madd(X6_01, v5_3 * X6_00);
+    store(&a[776], v6_3.store());
+    let v6_4 = (-v5_3).madd(X6_01, v4_5 * X6_00);
+    store(&a[777], v6_4.store());
+    let wd6_2 = qddr6 + wd5_2;
+    let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
+    store(&a[778], f6_1_t4.store());
+    let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
+    let f6_1_t1 = L::load(cpu, load(&a[755]));
+    let f6_1_t6 = L::load(cpu, load(&a[756]));
+    let f6_1_t12 = f6_1_t1 * f6_1_t6;
+    let w6_0 = L::load(cpu, load(&a[715]));
+    let f6_1_t2 = L::load(cpu, load(&a[717]));
+    let f6_1_t13 = w6_0 * f6_1_t2;
+    let w6_1 = L::load(cpu, load(&a[754]));
+    let f6_1_t15 = f5_1_t5 * w6_1;
+    store(&a[779], f6_1_t15.store());
+    let f6_1_t17 = f6_1_t4 * f6_1_t6;
+    store(&a[780], f6_1_t17.store());
+    let f6_1_2 = f6_1_t12 - f6_1_t13;
+    store(&a[781], f6_1_2.store());
+    let f6_2_t1 = w6_1 * f6_1_t1;
+    let f6_2_2 = f6_1_t13 + f6_2_t1;
+    store(&a[782], f6_2_2.store());
+    let f6_3_2 = wd6_2 + (f6_1_t12 + f6_1_t13);
+    store(&a[783], f6_3_2.store());
+    let f6_5_t3 = L::c(cpu, 2.0) * f6_1_t13;
+    let f6_5_0 = wd6_2 + (f6_2_t1 + (f6_1_t12 + f6_5_t3));
+    store(&a[784], f6_5_0.store());
+    let f6_6_1 = wd6_2 + (f6_1_t12 - f6_2_t1);
+    store(&a[785], f6_6_1.store());
+    let f6_7_0 = w6_1.madd(f6_1_t5, f6_1_t5 * f6_1_t6);
+    store(&a[786], f6_7_0.store());
+    let f6_7_t2 = L::c(cpu, 2.0) * (w6_0 * f6_1_t5);
+    store(&a[787], f6_7_t2.store());
+    let w6_2 = L::load(cpu, load(&a[753]));
+    let f6_7_t4 = L::c(cpu, 2.0) * (w6_2 * f6_1_t4);
+    let f6_7_t5 = L::c(cpu, 2.0) * (f5_1_t5 * w6_0);
+    let n2070 = f6_7_t4 - f6_7_t5;
+    store(&a[788], n2070.store());
+    let f6_7_4 = wd6_2 + f6_5_t3;
+    store(&a[789], f6_7_4.store());
+    let f6_8_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t5);
+    store(&a[790], f6_8_t2.store());
+    let f6_8_3 = f6_2_t1 - f6_1_t12 - wd6_2;
+    store(&a[791], f6_8_3.store());
+    let n2172 = f6_7_t5 - f6_7_t4;
+    store(&a[792], n2172.store());
+    let f6_9_t1 = L::c(cpu, 2.0) * f6_1_t15;
+    store(&a[793], f6_9_t1.store());
+    let n2224 = f6_9_t1 - f6_8_t2;
+    store(&a[794], n2224.store());
+    let a6_7 = L::load(cpu, load(&a[278]));
+    let n2274 = a6_7 * f6_7_4;
+    store(&a[795], n2274.store());
+    let a5_7 = L::load(cpu, load(&a[262]));
+    let n2366 = a5_7 * f5_5_0;
+    store(&a[796], n2366.store());
 }
-/// Task 16 `adot_2^5..6,3^7+F_2..3+…`: 62 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 16 `f_2^1..2,4,6..9,3^8+adot_2^6,8..9,3^1..2+F_2..3+…`: 83 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1232,100 +1176,117 @@ fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f2_5_2 = L::load(cpu, load(&a[679]));
-    let e2_2 = L::load(cpu, load(&a[673]));
-    let f2_5_0 = L::load(cpu, load(&a[730]));
-    let e2_t1 = L::load(cpu, load(&a[672]));
-    let f2_5_1 = L::load(cpu, load(&a[729]));
-    let s2 = L::load(cpu, load(&a[401]));
-    let p2_5 = L::load(cpu, load(&a[118]));
-    let adot2_5 = -(p2_5 * (e2_2.madd(f2_5_2, (-e2_t1).madd(f2_5_0, s2 * f2_5_1))));
-    store(&a[309], adot2_5.store());
-    let f2_6_2 = L::load(cpu, load(&a[733]));
-    let f2_6_0 = L::load(cpu, load(&a[731]));
-    let f2_6_1 = L::load(cpu, load(&a[732]));
+    let wd2_t2 = L::load(cpu, load(&a[433]));
+    let wd2_t3 = L::load(cpu, load(&a[434]));
+    let wd2_t9 = L::load(cpu, load(&a[438]));
+    let wd2_5 = (-L::c(cpu, 0.154)).madd(wd2_t2, L::c(cpu, 0.154) * wd2_t3) + wd2_t9;
+    store(&a[800], wd2_5.store());
+    let w2_t1 = L::load(cpu, load(&a[390]));
+    let f2_1_t4 = L::load(cpu, load(&a[720]));
+    let f2_1_t16 = w2_t1 * f2_1_t4;
+    let qddr2 = L::load(cpu, load(&a[544]));
+    let f2_1_t10 = L::load(cpu, load(&a[625]));
+    let f2_2_1 = qddr2 - f2_1_t10;
+    store(&a[801], f2_2_1.store());
+    let f2_4_t2 = L::load(cpu, load(&a[660]));
+    let n372 = L::load(cpu, load(&a[661]));
+    let f2_4_2 = f2_4_t2 + n372;
+    store(&a[802], f2_4_2.store());
+    let f2_5_t3 = L::load(cpu, load(&a[662]));
+    let f2_4_t1 = L::load(cpu, load(&a[659]));
+    let f2_6_0 = L::c(cpu, 2.0).madd(f2_4_t1, f2_5_t3);
+    let f2_6_t1 = L::load(cpu, load(&a[633]));
+    let f2_6_2 = qddr2 - f2_6_t1;
+    store(&a[803], f2_6_2.store());
     let p2_6 = L::load(cpu, load(&a[119]));
-    let adot2_6 = -(p2_6 * (e2_2.madd(f2_6_2, (-e2_t1).madd(f2_6_0, s2 * f2_6_1))));
+    let ebar2_t1 = L::load(cpu, load(&a[439]));
+    let f2_6_1 = L::load(cpu, load(&a[665]));
+    let ebar2_1 = L::load(cpu, load(&a[402]));
+    let ebar2_0 = L::load(cpu, load(&a[624]));
+    let adot2_6 = p2_6
+        * ((-ebar2_t1).madd(f2_6_2, ebar2_1.madd(f2_6_1, ebar2_0 * f2_6_0)));
     store(&a[310], adot2_6.store());
-    let wd3_4 = L::load(cpu, load(&a[598]));
-    let f3_1_t4 = L::load(cpu, load(&a[692]));
-    let w3_0 = L::load(cpu, load(&a[403]));
-    let n795 = L::load(cpu, load(&a[698]));
-    let f3_7_2 = wd3_4 + ((-w3_0).madd(f3_1_t4, n795));
-    store(&a[800], f3_7_2.store());
-    let n536 = L::load(cpu, load(&a[463]));
-    let n797 = L::load(cpu, load(&a[699]));
-    let f3_7_5 = n536 + n797;
-    let e3_5 = L::load(cpu, load(&a[691]));
-    let e3_4 = L::load(cpu, load(&a[690]));
-    let e3_t2 = L::load(cpu, load(&a[536]));
-    let f2_8_4 = L::load(cpu, load(&a[736]));
-    let f3_7_1 = L::load(cpu, load(&a[700]));
-    let p3_7 = L::load(cpu, load(&a[136]));
-    let adot3_7 = -(p3_7
-        * (e3_5
-            .madd(
-                f3_7_5,
-                f2_6_1
-                    .madd(
-                        e3_4,
-                        (-f2_8_4).madd(e3_t2, (-e2_t1).madd(f3_7_1, e2_2 * f3_7_2)),
-                    ),
-            )));
-    store(&a[327], adot3_7.store());
-    let f3_6_1 = L::load(cpu, load(&a[746]));
-    let a3_6 = L::load(cpu, load(&a[229]));
-    let f3_5_1 = L::load(cpu, load(&a[538]));
-    let a3_5 = L::load(cpu, load(&a[228]));
-    let f2_7_5 = L::load(cpu, load(&a[735]));
-    let a3_4 = L::load(cpu, load(&a[227]));
-    let f3_3_1 = L::load(cpu, load(&a[696]));
-    let a3_3 = L::load(cpu, load(&a[226]));
-    let f3_2_1 = L::load(cpu, load(&a[695]));
-    let a3_2 = L::load(cpu, load(&a[225]));
-    let f3_1_1 = L::load(cpu, load(&a[694]));
-    let a3_1 = L::load(cpu, load(&a[224]));
+    let f2_7_3 = f2_4_t2 + (f2_5_t3 - f2_4_t1);
+    store(&a[804], f2_7_3.store());
+    let n326 = L::load(cpu, load(&a[722]));
+    let f2_7_t1 = L::c(cpu, 2.0) * n326;
+    let f2_7_2 = L::c(cpu, -2.0).madd(f2_1_t16, -f2_7_t1);
+    store(&a[805], f2_7_2.store());
+    let qdr2 = L::load(cpu, load(&a[400]));
+    let f2_1_t17 = L::load(cpu, load(&a[723]));
+    let f2_8_0 = wd2_5 + ((-qdr2).madd(f2_1_t4, f2_1_t17));
+    let f2_8_2 = L::load(cpu, load(&a[724]));
+    let f2_8_3 = L::load(cpu, load(&a[667]));
+    let ebar2_3 = L::load(cpu, load(&a[440]));
+    let n509 = ebar2_3.madd(f2_8_3, (-ebar2_t1).madd(f2_8_2, ebar2_0 * f2_8_0));
+    store(&a[806], n509.store());
+    let f2_9_0 = L::c(cpu, 2.0).madd(f2_1_t16, f2_7_t1);
+    let wd2_3 = L::load(cpu, load(&a[437]));
+    let f2_1_t13 = L::load(cpu, load(&a[721]));
+    let f2_9_1 = L::c(cpu, 2.0).madd(f2_1_t13, wd2_3);
+    store(&a[807], f2_9_1.store());
+    let n533 = ebar2_1.madd(f2_9_1, ebar2_0 * f2_9_0);
+    store(&a[808], n533.store());
+    let f3_2_2 = L::load(cpu, load(&a[669]));
+    let adot3_1_t1 = ebar2_t1 * f3_2_2;
+    let p3_1 = L::load(cpu, load(&a[130]));
+    let f3_1_1 = L::load(cpu, load(&a[636]));
+    let f3_1_0 = L::load(cpu, load(&a[637]));
+    let ebar3_0 = L::load(cpu, load(&a[405]));
+    let adot3_1 = p3_1 * (ebar2_0.madd(f3_1_1, ebar3_0 * f3_1_0) + adot3_1_t1);
+    store(&a[321], adot3_1.store());
+    let p3_2 = L::load(cpu, load(&a[131]));
+    let f3_2_1 = L::load(cpu, load(&a[638]));
+    let f2_3_1 = L::load(cpu, load(&a[629]));
+    let adot3_2 = p3_2 * (ebar2_0.madd(f3_2_1, f2_3_1 * ebar3_0) - adot3_1_t1);
+    store(&a[322], adot3_2.store());
+    let f3_5_t1 = L::load(cpu, load(&a[408]));
+    let f3_4_t1 = L::load(cpu, load(&a[407]));
+    let f3_8_4 = f3_5_t1 + (f2_5_t3 - f3_4_t1);
+    store(&a[809], f3_8_4.store());
+    let a3_9 = L::load(cpu, load(&a[232]));
+    let a3_8 = L::load(cpu, load(&a[231]));
     let a3_7 = L::load(cpu, load(&a[230]));
-    let n2671 = a3_7
+    let f3_10_4 = L::load(cpu, load(&a[730]));
+    let a3_10 = L::load(cpu, load(&a[233]));
+    let n2597 = a3_10.madd(f3_10_4, a3_9.madd(f2_6_2, a3_8.madd(f3_8_4, a3_7 * f2_6_1)));
+    store(&a[810], n2597.store());
+    let a2_7 = L::load(cpu, load(&a[214]));
+    let a2_6 = L::load(cpu, load(&a[213]));
+    let f2_5_2 = L::load(cpu, load(&a[632]));
+    let a2_5 = L::load(cpu, load(&a[212]));
+    let a2_4 = L::load(cpu, load(&a[211]));
+    let n2632 = L::load(cpu, load(&a[679]));
+    let a2_8 = L::load(cpu, load(&a[215]));
+    let n2665 = a2_8
         .madd(
-            f3_7_1,
-            a3_6
+            f2_8_2,
+            a2_7
                 .madd(
-                    f3_6_1,
-                    a3_5
-                        .madd(
-                            f3_5_1,
-                            a3_4
-                                .madd(
-                                    f2_7_5,
-                                    a3_3.madd(f3_3_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1)),
-                                ),
-                        ),
+                    f2_7_2,
+                    a2_6.madd(f2_6_2, a2_5.madd(f2_5_2, a2_4.madd(f2_4_2, n2632))),
                 ),
         );
-    store(&a[801], n2671.store());
-    let f3_8_4 = L::load(cpu, load(&a[539]));
-    let a3_8 = L::load(cpu, load(&a[231]));
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let n2696 = a3_9.madd(f2_6_2, a3_8.madd(f3_8_4, a3_7 * f2_6_1));
-    store(&a[802], n2696.store());
-    let f3_9_5 = L::load(cpu, load(&a[748]));
-    let f3_8_0 = L::load(cpu, load(&a[703]));
-    let a3_10 = L::load(cpu, load(&a[233]));
-    let n2703 = a3_10.madd(f3_8_0, a3_9.madd(f3_9_5, a3_8.madd(f2_7_5, a3_7 * f3_7_5)));
-    store(&a[803], n2703.store());
-    let a2_6 = L::load(cpu, load(&a[213]));
-    let a2_5 = L::load(cpu, load(&a[212]));
-    let f2_4_1 = L::load(cpu, load(&a[678]));
-    let a2_4 = L::load(cpu, load(&a[211]));
-    let n2736 = L::load(cpu, load(&a[752]));
-    let f2_10_5 = L::load(cpu, load(&a[681]));
-    let a2_7 = L::load(cpu, load(&a[214]));
-    let n2762 = (-a2_7)
-        .madd(f2_10_5, a2_6.madd(f2_6_1, a2_5.madd(f2_5_1, a2_4.madd(f2_4_1, n2736))));
-    store(&a[804], n2762.store());
+    store(&a[811], n2665.store());
+    let f2_5_0 = L::load(cpu, load(&a[664]));
+    let f2_4_0 = L::load(cpu, load(&a[548]));
+    let n2630 = L::load(cpu, load(&a[646]));
+    let a2_9 = L::load(cpu, load(&a[216]));
+    let n2674 = a2_9
+        .madd(
+            f2_9_0,
+            a2_8
+                .madd(
+                    f2_8_0,
+                    a2_6.madd(f2_6_0, a2_5.madd(f2_5_0, a2_4.madd(f2_4_0, n2630))),
+                ),
+        );
+    store(&a[812], n2674.store());
+    let a2_10 = L::load(cpu, load(&a[217]));
+    let n2682 = a2_10.madd(f2_9_1, a2_9.madd(f2_6_2, a2_8.madd(f2_8_3, a2_7 * f2_7_3)));
+    store(&a[813], n2682.store());
 }
-/// Task 17 `f_4^1..9+adot_4^1..4+F_4+…`: 71 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 17 `f_2^9,3^1,7..9+adot_3^4,8..10+F_2..3+…`: 75 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1340,87 +1301,98 @@ fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_t1 = L::load(cpu, load(&a[467]));
-    let w4_1 = L::load(cpu, load(&a[488]));
-    let e4_t2 = v4_t1 + w4_1;
-    store(&a[816], e4_t2.store());
-    let f4_1_t2 = L::load(cpu, load(&a[546]));
-    let f4_1_t7 = L::load(cpu, load(&a[499]));
-    let f4_1_t9 = f4_1_t2 * f4_1_t7;
-    let f4_1_t3 = L::load(cpu, load(&a[547]));
-    let f4_1_t10 = w4_1 * f4_1_t3;
-    let f4_1_t11 = f4_1_t9 + f4_1_t10;
-    let w4_2 = L::load(cpu, load(&a[491]));
-    let f4_1_t1 = L::load(cpu, load(&a[545]));
-    let f4_1_t12 = w4_2 * f4_1_t1;
-    let f4_1_t8 = L::load(cpu, load(&a[548]));
-    let f4_1_t16 = f4_1_t2 * f4_1_t8;
-    let f4_1_t13 = L::load(cpu, load(&a[549]));
-    let f4_1_1 = f4_1_t12 + f4_1_t13;
-    let wd4_0 = L::load(cpu, load(&a[605]));
-    let f4_1_0 = wd4_0 + f4_1_t11;
-    let adot4_1_t1 = e4_t2 * f4_1_1;
-    let e4_t1 = L::load(cpu, load(&a[543]));
-    let n1087 = e4_t1.madd(f4_1_0, adot4_1_t1);
-    store(&a[817], n1087.store());
-    let f4_2_0 = f4_1_t9 - f4_1_t10;
-    let wd4_1 = L::load(cpu, load(&a[629]));
-    let f4_2_1 = wd4_1 + (f4_1_t12 - f4_1_t13);
-    let n1102 = e4_t2.madd(f4_2_1, e4_t1 * f4_2_0);
-    store(&a[818], n1102.store());
-    let f4_3_t1 = w4_2 * f4_1_t2;
-    let f4_3_0 = f4_1_t10 + f4_3_t1;
-    let n1115 = (-e4_t1).madd(f4_3_0, adot4_1_t1);
-    store(&a[819], n1115.store());
-    let f4_4_t3 = f4_1_t1 * f4_1_t7;
-    let f4_4_t6 = L::c(cpu, 2.0) * f4_1_t13;
-    let f4_4_0 = wd4_1 + (f4_4_t3 + (f4_1_t12 - f4_4_t6));
-    let f4_4_1 = wd4_0 + (f4_3_t1 + (L::c(cpu, 2.0).madd(f4_1_t10, f4_1_t9)));
-    let n1143 = e4_t2.madd(f4_4_1, e4_t1 * f4_4_0);
-    store(&a[820], n1143.store());
-    let w4_t1 = L::load(cpu, load(&a[540]));
-    let f4_5_t2 = w4_t1 * f4_1_t3;
-    let f4_5_2 = wd4_0 + (f4_1_t11 + (f4_5_t2 - f4_3_t1));
-    store(&a[821], f4_5_2.store());
-    let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_1);
-    store(&a[822], f4_6_2.store());
-    let wd2_t6 = L::load(cpu, load(&a[456]));
-    let qddr4 = L::load(cpu, load(&a[624]));
-    let f4_7_5 = qddr4 - wd2_t6 + f4_4_t6;
-    store(&a[823], f4_7_5.store());
-    let f4_1_t17 = L::load(cpu, load(&a[500]));
-    let f4_8_t2 = L::c(cpu, 2.0).madd(f4_1_t17, f4_1_t16);
-    store(&a[824], f4_8_t2.store());
-    let f4_8_5 = wd4_0 + (f4_1_t10 - f4_5_t2);
-    store(&a[825], f4_8_5.store());
-    let n1375 = f4_1_t16 + f4_1_t17;
-    store(&a[826], n1375.store());
-    let f4_9_3 = wd4_1 + (f4_1_t12 - f4_4_t3);
-    store(&a[827], f4_9_3.store());
-    let f4_9_4 = f4_3_t1 - f4_1_t9 - wd4_0;
-    store(&a[828], f4_9_4.store());
-    let a4_3 = L::load(cpu, load(&a[242]));
-    let a4_2 = L::load(cpu, load(&a[241]));
-    let a4_1 = L::load(cpu, load(&a[240]));
-    let a4_4 = L::load(cpu, load(&a[243]));
-    let n2550 = a4_4.madd(f4_4_0, a4_3.madd(f4_3_0, a4_2.madd(f4_2_0, a4_1 * f4_1_0)));
-    store(&a[829], n2550.store());
-    let f4_5_1 = L::load(cpu, load(&a[554]));
-    let a4_5 = L::load(cpu, load(&a[244]));
-    let n2557 = a4_5
+    let v3_t1 = L::load(cpu, load(&a[485]));
+    let w3_3 = L::load(cpu, load(&a[486]));
+    let ebar3_3 = v3_t1 + w3_3;
+    store(&a[816], ebar3_3.store());
+    let w3_0 = L::load(cpu, load(&a[403]));
+    let f3_1_t3 = L::load(cpu, load(&a[578]));
+    let f3_1_t9 = w3_0 * f3_1_t3;
+    let p3_4 = L::load(cpu, load(&a[133]));
+    let f3_4_2 = L::load(cpu, load(&a[671]));
+    let ebar2_t1 = L::load(cpu, load(&a[439]));
+    let f2_7_5 = L::load(cpu, load(&a[634]));
+    let ebar2_0 = L::load(cpu, load(&a[624]));
+    let ebar3_0 = L::load(cpu, load(&a[405]));
+    let f2_8_5 = L::load(cpu, load(&a[635]));
+    let adot3_4 = p3_4
+        * ((-ebar2_t1).madd(f3_4_2, ebar2_0.madd(f2_7_5, f2_8_5 * ebar3_0)));
+    store(&a[324], adot3_4.store());
+    let f3_7_t1 = L::load(cpu, load(&a[726]));
+    let qdr2 = L::load(cpu, load(&a[400]));
+    let wd3_5 = L::load(cpu, load(&a[725]));
+    let f3_7_1 = qdr2.madd(f3_1_t3, f3_7_t1 - f3_1_t9) - wd3_5;
+    store(&a[817], f3_7_1.store());
+    let wd2_t3 = L::load(cpu, load(&a[434]));
+    let wd2_t2 = L::load(cpu, load(&a[433]));
+    let n763 = L::load(cpu, load(&a[643]));
+    let f3_7_5 = wd2_t2 - wd2_t3 + n763;
+    store(&a[818], f3_7_5.store());
+    let f3_8_0 = wd3_5 + (L::c(cpu, 2.0).madd(f3_1_t9, -f3_7_t1));
+    store(&a[819], f3_8_0.store());
+    let f3_8_t1 = L::load(cpu, load(&a[553]));
+    let f3_1_t7 = L::load(cpu, load(&a[579]));
+    let n819 = L::load(cpu, load(&a[580]));
+    let f3_8_2 = L::c(cpu, -2.0).madd(f3_1_t7, -f3_8_t1) + n819;
+    let f3_9_2 = L::load(cpu, load(&a[728]));
+    let f3_8_3 = L::load(cpu, load(&a[675]));
+    let n831 = ebar3_3
         .madd(
-            f4_5_1,
-            a4_4.madd(f4_4_1, (-a4_3).madd(f4_1_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1))),
+            f3_8_3,
+            (-ebar2_t1).madd(f3_8_2, (-ebar2_0).madd(f3_9_2, ebar3_0 * f3_8_0)),
         );
-    store(&a[830], n2557.store());
-    let a4_8 = L::load(cpu, load(&a[247]));
-    let a4_7 = L::load(cpu, load(&a[246]));
-    let f4_9_5 = L::load(cpu, load(&a[561]));
-    let a4_9 = L::load(cpu, load(&a[248]));
-    let n2598 = a4_9.madd(f4_9_5, a4_8.madd(f4_8_5, a4_7 * f4_7_5));
-    store(&a[831], n2598.store());
+    store(&a[820], n831.store());
+    let f3_5_t1 = L::load(cpu, load(&a[408]));
+    let n854 = L::load(cpu, load(&a[676]));
+    let f3_9_5 = f3_5_t1 + n854;
+    store(&a[821], f3_9_5.store());
+    let wd3_3 = L::load(cpu, load(&a[577]));
+    let f3_9_1 = wd3_3 + (L::c(cpu, 2.0).madd(f3_1_t7, f3_8_t1));
+    let f3_9_0 = L::load(cpu, load(&a[729]));
+    let f3_9_3 = L::load(cpu, load(&a[581]));
+    let n872 = ebar3_3
+        .madd(f3_9_3, (-ebar2_t1).madd(f3_9_2, ebar2_0.madd(f3_9_1, ebar3_0 * f3_9_0)));
+    store(&a[822], n872.store());
+    let n907 = ebar3_3 * f3_9_1;
+    store(&a[823], n907.store());
+    let a3_8 = L::load(cpu, load(&a[231]));
+    let a3_7 = L::load(cpu, load(&a[230]));
+    let f3_6_1 = L::load(cpu, load(&a[674]));
+    let a3_6 = L::load(cpu, load(&a[229]));
+    let n2553 = L::load(cpu, load(&a[645]));
+    let a3_9 = L::load(cpu, load(&a[232]));
+    let n2588 = a3_9
+        .madd(f3_9_1, (-a3_8).madd(f3_9_2, a3_7.madd(f3_7_1, a3_6.madd(f3_6_1, n2553))));
+    store(&a[824], n2588.store());
+    let f3_7_2 = L::load(cpu, load(&a[727]));
+    let f3_6_2 = L::load(cpu, load(&a[642]));
+    let f3_5_2 = L::load(cpu, load(&a[641]));
+    let a3_5 = L::load(cpu, load(&a[228]));
+    let n2548 = L::load(cpu, load(&a[677]));
+    let n2589 = a3_9
+        .madd(
+            f3_9_2,
+            a3_8
+                .madd(
+                    f3_8_2,
+                    a3_7.madd(f3_7_2, a3_6.madd(f3_6_2, a3_5.madd(f3_5_2, n2548))),
+                ),
+        );
+    store(&a[825], n2589.store());
+    let n2563 = L::load(cpu, load(&a[678]));
+    let a3_10 = L::load(cpu, load(&a[233]));
+    let n2596 = a3_10.madd(f3_9_1, a3_9.madd(f3_9_3, a3_8.madd(f3_8_3, n2563)));
+    store(&a[826], n2596.store());
+    let n2598 = a3_10.madd(f3_8_0, a3_9.madd(f3_9_5, a3_8.madd(f2_7_5, a3_7 * f3_7_5)));
+    store(&a[827], n2598.store());
+    let a2_8 = L::load(cpu, load(&a[215]));
+    let a2_7 = L::load(cpu, load(&a[214]));
+    let f2_9_5 = L::load(cpu, load(&a[668]));
+    let a2_9 = L::load(cpu, load(&a[216]));
+    let n2678 = a2_9.madd(f2_9_5, a2_8.madd(f2_8_5, a2_7 * f2_7_5));
+    store(&a[828], n2678.store());
 }
-/// Task 18 `e_4..5+f_4^1,7,5^1,7,6^1,7+v_5+w_5`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 18 `adot_2^1..2,7,10+F_2+…`: 41 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1435,44 +1407,80 @@ fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_5 = L::load(cpu, load(&a[604]));
-    let w4_5 = L::load(cpu, load(&a[542]));
-    let e4_5 = v4_5 - w4_5;
-    store(&a[832], e4_5.store());
-    let f4_1_t6 = L::c(cpu, 0.5) * v4_5;
-    store(&a[833], f4_1_t6.store());
-    let w4_1 = L::load(cpu, load(&a[488]));
-    let f4_1_t18 = w4_1 * f4_1_t6;
-    store(&a[834], f4_1_t18.store());
-    let w4_2 = L::load(cpu, load(&a[491]));
-    let f4_7_t1 = w4_2 * f4_1_t6;
-    store(&a[835], f4_7_t1.store());
-    let f4_1_t7 = L::load(cpu, load(&a[499]));
-    let f4_7_t4 = f4_1_t6 * f4_1_t7;
-    store(&a[836], f4_7_t4.store());
-    let n1468 = L::load(cpu, load(&a[614]));
-    let X5_00 = L::load(cpu, load(&a[513]));
-    let v4_4 = L::load(cpu, load(&a[437]));
-    let v5_5 = (-v4_4).madd(X5_00, n1468);
-    let X5_01 = L::load(cpu, load(&a[512]));
-    let w4_3 = L::load(cpu, load(&a[541]));
-    let w3_5 = L::load(cpu, load(&a[496]));
-    let w5_5 = w3_5.madd(X5_00, w4_3 * X5_01);
-    let e5_5 = v5_5 - w5_5;
-    store(&a[837], e5_5.store());
-    let f5_1_t5 = L::c(cpu, 0.5) * v5_5;
-    store(&a[838], f5_1_t5.store());
-    let f5_1_t6 = L::load(cpu, load(&a[641]));
-    let f5_1_t15 = f4_1_t6 * f5_1_t6;
-    store(&a[839], f5_1_t15.store());
-    let w5_0 = L::load(cpu, load(&a[633]));
-    let f5_7_t5 = L::c(cpu, 2.0) * (f4_1_t6 * w5_0);
-    store(&a[840], f5_7_t5.store());
-    let w6_0 = L::load(cpu, load(&a[647]));
-    let f6_7_t5 = L::c(cpu, 2.0) * (f5_1_t5 * w6_0);
-    store(&a[841], f6_7_t5.store());
+    let p2_1 = L::load(cpu, load(&a[114]));
+    let f2_1_2 = L::load(cpu, load(&a[656]));
+    let ebar2_t1 = L::load(cpu, load(&a[439]));
+    let f2_1_1 = L::load(cpu, load(&a[626]));
+    let ebar2_1 = L::load(cpu, load(&a[402]));
+    let n336 = L::load(cpu, load(&a[627]));
+    let adot2_1 = p2_1 * ((-ebar2_t1).madd(f2_1_2, ebar2_1.madd(f2_1_1, n336)));
+    store(&a[305], adot2_1.store());
+    let p2_2 = L::load(cpu, load(&a[115]));
+    let f2_2_2 = L::load(cpu, load(&a[657]));
+    let f2_2_1 = L::load(cpu, load(&a[801]));
+    let n348 = L::load(cpu, load(&a[628]));
+    let adot2_2 = p2_2 * ((-ebar2_t1).madd(f2_2_2, ebar2_1.madd(f2_2_1, n348)));
+    store(&a[306], adot2_2.store());
+    let wd2_5 = L::load(cpu, load(&a[800]));
+    let f2_1_t17 = L::load(cpu, load(&a[723]));
+    let f2_10_5 = L::c(cpu, 2.0).madd(f2_1_t17, wd2_5);
+    let p2_7 = L::load(cpu, load(&a[120]));
+    let f2_7_5 = L::load(cpu, load(&a[634]));
+    let ebar2_5 = L::load(cpu, load(&a[547]));
+    let f2_7_2 = L::load(cpu, load(&a[805]));
+    let f2_7_3 = L::load(cpu, load(&a[804]));
+    let ebar2_3 = L::load(cpu, load(&a[440]));
+    let adot2_7 = p2_7
+        * (ebar2_5
+            .madd(
+                f2_7_5,
+                ebar2_3.madd(f2_7_3, -(ebar2_t1.madd(f2_7_2, ebar2_1 * f2_10_5))),
+            ));
+    store(&a[311], adot2_7.store());
+    let p2_10 = L::load(cpu, load(&a[123]));
+    let f2_9_1 = L::load(cpu, load(&a[807]));
+    let adot2_10 = p2_10 * (ebar2_5.madd(f2_10_5, ebar2_3 * f2_9_1));
+    store(&a[314], adot2_10.store());
+    let a2_7 = L::load(cpu, load(&a[214]));
+    let f2_6_1 = L::load(cpu, load(&a[665]));
+    let a2_6 = L::load(cpu, load(&a[213]));
+    let f2_5_1 = L::load(cpu, load(&a[663]));
+    let a2_5 = L::load(cpu, load(&a[212]));
+    let f2_4_1 = L::load(cpu, load(&a[631]));
+    let a2_4 = L::load(cpu, load(&a[211]));
+    let f2_3_1 = L::load(cpu, load(&a[629]));
+    let a2_3 = L::load(cpu, load(&a[210]));
+    let a2_2 = L::load(cpu, load(&a[209]));
+    let a2_1 = L::load(cpu, load(&a[208]));
+    let a2_9 = L::load(cpu, load(&a[216]));
+    let n2675 = a2_9
+        .madd(
+            f2_9_1,
+            (-a2_7)
+                .madd(
+                    f2_10_5,
+                    a2_6
+                        .madd(
+                            f2_6_1,
+                            a2_5
+                                .madd(
+                                    f2_5_1,
+                                    a2_4
+                                        .madd(
+                                            f2_4_1,
+                                            a2_3.madd(f2_3_1, a2_2.madd(f2_2_1, a2_1 * f2_1_1)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[832], n2675.store());
+    let n2678 = L::load(cpu, load(&a[828]));
+    let a2_10 = L::load(cpu, load(&a[217]));
+    let n2684 = a2_10.madd(f2_10_5, n2678);
+    store(&a[833], n2684.store());
 }
-/// Task 19 `f_4^1..3,5..10+F_4+…`: 52 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 19 `adot_2^3..5,8..9,3^3,5..10+…`: 69 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1487,83 +1495,105 @@ fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_3 = L::load(cpu, load(&a[603]));
-    let w4_3 = L::load(cpu, load(&a[541]));
-    let e4_3 = v4_3 - w4_3;
-    store(&a[848], e4_3.store());
-    let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
-    store(&a[849], f4_1_t4.store());
-    let w4_t1 = L::load(cpu, load(&a[540]));
-    let f4_1_t1 = L::load(cpu, load(&a[545]));
-    let f4_1_t14 = w4_t1 * f4_1_t1;
-    let w4_2 = L::load(cpu, load(&a[491]));
-    let f4_1_t20 = w4_2 * f4_1_t4;
-    let f4_1_t21 = w4_t1 * f4_1_t4;
-    let f4_1_t15 = L::load(cpu, load(&a[550]));
-    let f4_1_2 = f4_1_t14 - f4_1_t15;
-    store(&a[850], f4_1_2.store());
-    let w4_1 = L::load(cpu, load(&a[488]));
-    let f4_2_t1 = w4_1 * f4_1_t1;
-    let f4_2_2 = f4_1_t15 + f4_2_t1;
-    store(&a[851], f4_2_2.store());
-    let wd4_2 = L::load(cpu, load(&a[608]));
-    let f4_3_2 = wd4_2 + (f4_1_t14 + f4_1_t15);
-    store(&a[852], f4_3_2.store());
-    let f4_5_t3 = L::c(cpu, 2.0) * f4_1_t15;
-    let f4_5_0 = wd4_2 + (f4_2_t1 + (f4_1_t14 + f4_5_t3));
-    store(&a[853], f4_5_0.store());
-    let e4_t1 = L::load(cpu, load(&a[543]));
-    let n1164 = e4_t1 * f4_5_0;
-    store(&a[854], n1164.store());
-    let f4_6_1 = wd4_2 + (f4_1_t14 - f4_2_t1);
-    store(&a[855], f4_6_1.store());
-    let n1077 = L::load(cpu, load(&a[552]));
-    let f4_7_t6 = L::c(cpu, 2.0) * n1077;
-    let f4_7_t7 = L::c(cpu, 2.0) * f4_1_t20;
-    store(&a[856], f4_7_t7.store());
-    let f4_1_t6 = L::load(cpu, load(&a[833]));
-    let w4_0 = L::load(cpu, load(&a[487]));
-    let f4_7_t8 = L::c(cpu, 2.0) * (w4_0 * f4_1_t6);
-    store(&a[857], f4_7_t8.store());
-    let f4_1_t19 = L::load(cpu, load(&a[551]));
-    let n1241 = f4_1_t19 + f4_7_t7 - f4_7_t8;
-    store(&a[858], n1241.store());
-    let wd4_t7 = L::load(cpu, load(&a[610]));
-    let wd4_t8 = L::load(cpu, load(&a[611]));
-    let f4_7_t9 = wd4_t7 - wd4_t8;
-    store(&a[859], f4_7_t9.store());
-    let f4_7_1 = L::c(cpu, -2.0).madd(f4_1_t21, -f4_7_t6) + f4_7_t9;
-    store(&a[860], f4_7_1.store());
-    let f4_7_4 = wd4_2 + f4_5_t3;
-    store(&a[861], f4_7_4.store());
-    let wd4_5 = L::load(cpu, load(&a[612]));
-    let f4_8_0 = wd4_5 + ((-w4_1).madd(f4_1_t4, f4_1_t21 + f4_7_t6));
-    store(&a[862], f4_8_0.store());
-    let wd4_t6 = L::load(cpu, load(&a[607]));
-    let wd4_t5 = L::load(cpu, load(&a[606]));
-    let f4_8_3 = f4_2_t1 - f4_1_t14 + (wd4_t5 - wd4_t6);
-    store(&a[863], f4_8_3.store());
-    let n1370 = f4_1_t19 + f4_1_t20;
-    store(&a[864], n1370.store());
-    let f4_10_5 = wd4_5 + (L::c(cpu, 2.0).madd(f4_1_t21, f4_7_t6));
-    store(&a[865], f4_10_5.store());
-    let a4_3 = L::load(cpu, load(&a[242]));
-    let a4_2 = L::load(cpu, load(&a[241]));
-    let a4_1 = L::load(cpu, load(&a[240]));
-    let f4_4_2 = L::load(cpu, load(&a[553]));
-    let a4_4 = L::load(cpu, load(&a[243]));
-    let n2552 = a4_4.madd(f4_4_2, a4_3.madd(f4_3_2, a4_2.madd(f4_2_2, a4_1 * f4_1_2)));
-    store(&a[866], n2552.store());
-    let f4_7_3 = L::load(cpu, load(&a[558]));
-    let a4_7 = L::load(cpu, load(&a[246]));
-    let a4_8 = L::load(cpu, load(&a[247]));
-    let n2583 = a4_8.madd(f4_8_3, a4_7 * f4_7_3);
-    store(&a[867], n2583.store());
-    let f4_8_4 = L::load(cpu, load(&a[559]));
-    let n2584 = a4_8.madd(f4_8_4, a4_7 * f4_7_4);
-    store(&a[868], n2584.store());
+    let p2_3 = L::load(cpu, load(&a[116]));
+    let f2_3_2 = L::load(cpu, load(&a[658]));
+    let ebar2_t1 = L::load(cpu, load(&a[439]));
+    let f2_3_1 = L::load(cpu, load(&a[629]));
+    let ebar2_1 = L::load(cpu, load(&a[402]));
+    let n359 = L::load(cpu, load(&a[630]));
+    let adot2_3 = p2_3 * ((-ebar2_t1).madd(f2_3_2, ebar2_1.madd(f2_3_1, n359)));
+    store(&a[307], adot2_3.store());
+    let p2_4 = L::load(cpu, load(&a[117]));
+    let f2_4_2 = L::load(cpu, load(&a[802]));
+    let f2_4_1 = L::load(cpu, load(&a[631]));
+    let f2_4_0 = L::load(cpu, load(&a[548]));
+    let ebar2_0 = L::load(cpu, load(&a[624]));
+    let adot2_4 = p2_4
+        * ((-ebar2_t1).madd(f2_4_2, ebar2_1.madd(f2_4_1, ebar2_0 * f2_4_0)));
+    store(&a[308], adot2_4.store());
+    let p2_5 = L::load(cpu, load(&a[118]));
+    let f2_5_2 = L::load(cpu, load(&a[632]));
+    let f2_5_1 = L::load(cpu, load(&a[663]));
+    let f2_5_0 = L::load(cpu, load(&a[664]));
+    let adot2_5 = p2_5
+        * ((-ebar2_t1).madd(f2_5_2, ebar2_1.madd(f2_5_1, ebar2_0 * f2_5_0)));
+    store(&a[309], adot2_5.store());
+    let p2_8 = L::load(cpu, load(&a[121]));
+    let f2_8_5 = L::load(cpu, load(&a[635]));
+    let ebar2_5 = L::load(cpu, load(&a[547]));
+    let n509 = L::load(cpu, load(&a[806]));
+    let adot2_8 = p2_8 * (ebar2_5.madd(f2_8_5, n509));
+    store(&a[312], adot2_8.store());
+    let p2_9 = L::load(cpu, load(&a[122]));
+    let f2_9_5 = L::load(cpu, load(&a[668]));
+    let f2_6_2 = L::load(cpu, load(&a[803]));
+    let ebar2_3 = L::load(cpu, load(&a[440]));
+    let n533 = L::load(cpu, load(&a[808]));
+    let adot2_9 = p2_9 * (ebar2_5.madd(f2_9_5, ebar2_3.madd(f2_6_2, n533)));
+    store(&a[313], adot2_9.store());
+    let w3_4 = L::load(cpu, load(&a[487]));
+    let v3_4 = L::load(cpu, load(&a[446]));
+    let ebar3_4 = w3_4 - v3_4;
+    let p3_3 = L::load(cpu, load(&a[132]));
+    let f3_3_2 = L::load(cpu, load(&a[670]));
+    let f3_3_1 = L::load(cpu, load(&a[639]));
+    let ebar3_0 = L::load(cpu, load(&a[405]));
+    let f2_1_1 = L::load(cpu, load(&a[626]));
+    let adot3_3 = p3_3
+        * ((-ebar2_t1).madd(f3_3_2, ebar2_0.madd(f3_3_1, f2_1_1 * ebar3_0)));
+    store(&a[323], adot3_3.store());
+    let p3_5 = L::load(cpu, load(&a[134]));
+    let f3_5_2 = L::load(cpu, load(&a[641]));
+    let f3_5_1 = L::load(cpu, load(&a[640]));
+    let f3_5_0 = L::load(cpu, load(&a[672]));
+    let adot3_5 = p3_5
+        * ((-ebar2_t1).madd(f3_5_2, ebar2_0.madd(f3_5_1, ebar3_0 * f3_5_0)));
+    store(&a[325], adot3_5.store());
+    let p3_6 = L::load(cpu, load(&a[135]));
+    let f3_6_2 = L::load(cpu, load(&a[642]));
+    let f3_6_1 = L::load(cpu, load(&a[674]));
+    let f3_6_0 = L::load(cpu, load(&a[673]));
+    let adot3_6 = p3_6
+        * ((-ebar2_t1).madd(f3_6_2, ebar2_0.madd(f3_6_1, ebar3_0 * f3_6_0)));
+    store(&a[326], adot3_6.store());
+    let p3_7 = L::load(cpu, load(&a[136]));
+    let f3_7_5 = L::load(cpu, load(&a[818]));
+    let ebar3_5 = L::load(cpu, load(&a[550]));
+    let f2_6_1 = L::load(cpu, load(&a[665]));
+    let ebar3_3 = L::load(cpu, load(&a[816]));
+    let f2_8_4 = L::load(cpu, load(&a[666]));
+    let f3_7_2 = L::load(cpu, load(&a[727]));
+    let f3_7_1 = L::load(cpu, load(&a[817]));
+    let adot3_7 = p3_7
+        * (ebar3_5
+            .madd(
+                f3_7_5,
+                f2_6_1
+                    .madd(
+                        ebar3_4,
+                        f2_8_4.madd(ebar3_3, (-ebar2_t1).madd(f3_7_2, ebar2_0 * f3_7_1)),
+                    ),
+            ));
+    store(&a[327], adot3_7.store());
+    let p3_8 = L::load(cpu, load(&a[137]));
+    let f2_7_5 = L::load(cpu, load(&a[634]));
+    let f3_8_4 = L::load(cpu, load(&a[809]));
+    let n831 = L::load(cpu, load(&a[820]));
+    let adot3_8 = p3_8 * (f2_7_5.madd(ebar3_5, ebar3_4.madd(f3_8_4, n831)));
+    store(&a[328], adot3_8.store());
+    let p3_9 = L::load(cpu, load(&a[138]));
+    let f3_9_5 = L::load(cpu, load(&a[821]));
+    let n872 = L::load(cpu, load(&a[822]));
+    let adot3_9 = p3_9 * (ebar3_5.madd(f3_9_5, f2_6_2.madd(ebar3_4, n872)));
+    store(&a[329], adot3_9.store());
+    let p3_10 = L::load(cpu, load(&a[139]));
+    let f3_8_0 = L::load(cpu, load(&a[819]));
+    let f3_10_4 = L::load(cpu, load(&a[730]));
+    let n907 = L::load(cpu, load(&a[823]));
+    let adot3_10 = p3_10 * (ebar3_5.madd(f3_8_0, ebar3_4.madd(f3_10_4, n907)));
+    store(&a[330], adot3_10.store());
 }
-/// Task 20 `adot_4^1,3,7..8+f_4^7..10+F_4`: 72 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 20 `f_4^1..10+F_4`: 70 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1578,110 +1608,102 @@ fn task_20_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n1087 = L::load(cpu, load(&a[817]));
-    let f4_1_2 = L::load(cpu, load(&a[850]));
-    let e4_2 = L::load(cpu, load(&a[544]));
-    let p4_1 = L::load(cpu, load(&a[146]));
-    let adot4_1 = -(p4_1 * (e4_2.madd(f4_1_2, -n1087)));
-    store(&a[337], adot4_1.store());
-    let f4_3_2 = L::load(cpu, load(&a[852]));
-    let n1115 = L::load(cpu, load(&a[819]));
-    let p4_3 = L::load(cpu, load(&a[148]));
-    let adot4_3 = -(p4_3 * (e4_2.madd(f4_3_2, n1115)));
-    store(&a[339], adot4_3.store());
-    let f4_1_t1 = L::load(cpu, load(&a[545]));
-    let f4_1_t8 = L::load(cpu, load(&a[548]));
-    let f4_7_t3 = f4_1_t1 * f4_1_t8;
-    let f4_7_t5 = L::load(cpu, load(&a[557]));
-    let f4_7_t4 = L::load(cpu, load(&a[836]));
-    let f4_7_t1 = L::load(cpu, load(&a[835]));
-    let f4_7_t2 = L::load(cpu, load(&a[556]));
-    let f4_7_0 = f4_7_t5 + (f4_7_t2 - f4_7_t1 - f4_7_t4);
-    let n1241 = L::load(cpu, load(&a[858]));
-    let wd3_5 = L::load(cpu, load(&a[599]));
-    let f4_7_2 = f4_7_t3 + n1241 - wd3_5;
-    store(&a[880], f4_7_2.store());
-    let e4_t1 = L::load(cpu, load(&a[543]));
-    let n1248 = e4_t1 * f4_7_0;
-    store(&a[881], n1248.store());
-    let w4_5 = L::load(cpu, load(&a[542]));
-    let f4_1_t2 = L::load(cpu, load(&a[546]));
-    let f4_8_t1 = w4_5 * f4_1_t2;
-    let f4_8_1 = f4_7_t1 + f4_7_t4;
-    store(&a[882], f4_8_1.store());
-    let f4_8_t2 = L::load(cpu, load(&a[824]));
-    let f4_1_t18 = L::load(cpu, load(&a[834]));
-    let f4_1_t6 = L::load(cpu, load(&a[833]));
-    let w4_t1 = L::load(cpu, load(&a[540]));
-    let wd4_3 = L::load(cpu, load(&a[609]));
-    let f4_8_2 = w4_t1.madd(f4_1_t6, -(f4_8_t1 + (f4_1_t18 + f4_8_t2))) - wd4_3;
-    store(&a[883], f4_8_2.store());
-    let f4_8_0 = L::load(cpu, load(&a[862]));
-    let n1323 = e4_t1 * f4_8_0;
-    store(&a[884], n1323.store());
-    let f4_9_t2 = L::c(cpu, 2.0) * f4_1_t18;
-    let n1370 = L::load(cpu, load(&a[864]));
-    let f4_7_t8 = L::load(cpu, load(&a[857]));
-    let f4_1_t7 = L::load(cpu, load(&a[499]));
-    let f4_1_t4 = L::load(cpu, load(&a[849]));
-    let f4_9_0 = wd3_5 + (f4_1_t4.madd(f4_1_t7, f4_7_t8 - n1370 - f4_7_t3));
-    store(&a[885], f4_9_0.store());
-    let f4_1_t5 = L::load(cpu, load(&a[498]));
-    let w4_2 = L::load(cpu, load(&a[491]));
-    let n1375 = L::load(cpu, load(&a[826]));
-    let f4_9_1 = wd4_3 + ((-w4_2).madd(f4_1_t5, f4_8_t1 + (n1375 + f4_9_t2)));
-    store(&a[886], f4_9_1.store());
-    let f4_10_0 = f4_1_t5.madd(f4_1_t8, w4_5 * f4_1_t5);
-    store(&a[887], f4_10_0.store());
-    let f4_10_3 = wd4_3 + (f4_8_t1 + (f4_8_t2 + f4_9_t2));
-    store(&a[888], f4_10_3.store());
-    let f4_7_t7 = L::load(cpu, load(&a[856]));
-    let f4_10_4 = f4_7_t7 - f4_7_t8 - wd3_5;
-    store(&a[889], f4_10_4.store());
-    let f4_7_1 = L::load(cpu, load(&a[860]));
+    let f4_1_t9 = L::load(cpu, load(&a[591]));
+    let f4_1_t10 = L::load(cpu, load(&a[693]));
+    let f4_1_t11 = f4_1_t9 + f4_1_t10;
+    let w4_0 = L::load(cpu, load(&a[516]));
+    let f4_1_t3 = L::load(cpu, load(&a[692]));
+    let f4_1_t13 = w4_0 * f4_1_t3;
+    let w4_t1 = L::load(cpu, load(&a[495]));
+    let f4_1_t1 = L::load(cpu, load(&a[691]));
+    let f4_1_t14 = w4_t1 * f4_1_t1;
+    let f4_1_t2 = L::load(cpu, load(&a[449]));
+    let f4_1_t15 = w4_0 * f4_1_t2;
+    let f4_1_t8 = L::load(cpu, load(&a[501]));
+    let f4_1_t16 = f4_1_t2 * f4_1_t8;
+    let f4_1_t12 = L::load(cpu, load(&a[694]));
+    let f4_1_1 = f4_1_t12 + f4_1_t13;
+    store(&a[848], f4_1_1.store());
+    let f4_1_2 = f4_1_t14 - f4_1_t15;
+    store(&a[849], f4_1_2.store());
+    let wd4_0 = L::load(cpu, load(&a[556]));
+    let f4_1_0 = wd4_0 + f4_1_t11;
+    store(&a[850], f4_1_0.store());
+    let w4_1 = L::load(cpu, load(&a[496]));
+    let f4_2_t1 = w4_1 * f4_1_t1;
+    let f4_2_0 = f4_1_t9 - f4_1_t10;
+    store(&a[851], f4_2_0.store());
+    let f4_2_2 = f4_1_t15 + f4_2_t1;
+    store(&a[852], f4_2_2.store());
+    let wd4_1 = L::load(cpu, load(&a[557]));
+    let f4_2_1 = wd4_1 + (f4_1_t12 - f4_1_t13);
+    store(&a[853], f4_2_1.store());
+    let w4_2 = L::load(cpu, load(&a[517]));
+    let f4_3_t1 = w4_2 * f4_1_t2;
+    let f4_3_0 = f4_1_t10 + f4_3_t1;
+    store(&a[854], f4_3_0.store());
+    let wd4_2 = L::load(cpu, load(&a[559]));
+    let f4_3_2 = wd4_2 + (f4_1_t14 + f4_1_t15);
+    store(&a[855], f4_3_2.store());
+    let f4_1_t7 = L::load(cpu, load(&a[518]));
+    let f4_4_t3 = f4_1_t1 * f4_1_t7;
+    let f4_4_t6 = L::c(cpu, 2.0) * f4_1_t13;
+    let f4_4_0 = wd4_1 + (f4_4_t3 + (f4_1_t12 - f4_4_t6));
+    store(&a[856], f4_4_0.store());
+    let f4_4_1 = wd4_0 + (f4_3_t1 + (L::c(cpu, 2.0).madd(f4_1_t10, f4_1_t9)));
+    store(&a[857], f4_4_1.store());
+    let f4_5_t2 = w4_t1 * f4_1_t3;
+    let f4_5_t3 = L::c(cpu, 2.0) * f4_1_t15;
+    let f4_5_0 = wd4_2 + (f4_2_t1 + (f4_1_t14 + f4_5_t3));
+    store(&a[858], f4_5_0.store());
+    let f4_5_2 = wd4_0 + (f4_1_t11 + (f4_5_t2 - f4_3_t1));
+    store(&a[859], f4_5_2.store());
+    let f4_6_1 = wd4_2 + (f4_1_t14 - f4_2_t1);
+    store(&a[860], f4_6_1.store());
+    let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_1);
+    store(&a[861], f4_6_2.store());
+    let f4_1_t21 = L::load(cpu, load(&a[596]));
+    let f4_7_t6 = L::load(cpu, load(&a[602]));
+    let n1172 = L::c(cpu, -2.0).madd(f4_1_t21, -f4_7_t6);
+    store(&a[862], n1172.store());
+    let f4_7_4 = wd4_2 + f4_5_t3;
+    store(&a[863], f4_7_4.store());
+    let n958 = L::load(cpu, load(&a[554]));
+    let f4_7_5 = n958 + f4_4_t6;
+    store(&a[864], f4_7_5.store());
+    let f4_1_t17 = L::load(cpu, load(&a[592]));
+    let f4_8_t2 = L::c(cpu, 2.0).madd(f4_1_t17, f4_1_t16);
+    store(&a[865], f4_8_t2.store());
+    let wd4_t6 = L::load(cpu, load(&a[558]));
+    let wd4_t5 = L::load(cpu, load(&a[500]));
+    let f4_8_3 = f4_2_t1 - f4_1_t14 + (wd4_t5 - wd4_t6);
+    store(&a[866], f4_8_3.store());
+    let f4_8_5 = wd4_0 + (f4_1_t10 - f4_5_t2);
+    store(&a[867], f4_8_5.store());
+    let n1304 = f4_1_t16 + f4_1_t17;
+    store(&a[868], n1304.store());
+    let f4_9_3 = wd4_1 + (f4_1_t12 - f4_4_t3);
+    store(&a[869], f4_9_3.store());
+    let f4_9_4 = f4_3_t1 - f4_1_t9 - wd4_0;
+    store(&a[870], f4_9_4.store());
+    let n1361 = L::c(cpu, 2.0).madd(f4_1_t21, f4_7_t6);
+    store(&a[871], n1361.store());
+    let a4_2 = L::load(cpu, load(&a[241]));
+    let a4_1 = L::load(cpu, load(&a[240]));
+    let a4_3 = L::load(cpu, load(&a[242]));
+    let n2441 = a4_3.madd(f4_3_2, a4_2.madd(f4_2_2, a4_1 * f4_1_2));
+    store(&a[872], n2441.store());
+    let a4_4 = L::load(cpu, load(&a[243]));
+    let n2446 = a4_4
+        .madd(f4_4_1, (-a4_3).madd(f4_1_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1)));
+    store(&a[873], n2446.store());
     let a4_7 = L::load(cpu, load(&a[246]));
-    let f4_6_1 = L::load(cpu, load(&a[855]));
-    let a4_6 = L::load(cpu, load(&a[245]));
-    let n2557 = L::load(cpu, load(&a[830]));
-    let a4_8 = L::load(cpu, load(&a[247]));
-    let n2581 = a4_8.madd(f4_8_1, a4_7.madd(f4_7_1, a4_6.madd(f4_6_1, n2557)));
-    store(&a[890], n2581.store());
-    let f4_6_0 = L::load(cpu, load(&a[555]));
-    let f4_5_0 = L::load(cpu, load(&a[853]));
-    let a4_5 = L::load(cpu, load(&a[244]));
-    let n2550 = L::load(cpu, load(&a[829]));
-    let a4_9 = L::load(cpu, load(&a[248]));
-    let n2593 = a4_9
-        .madd(
-            f4_9_0,
-            a4_8
-                .madd(
-                    f4_8_0,
-                    a4_7.madd(f4_7_0, a4_6.madd(f4_6_0, a4_5.madd(f4_5_0, n2550))),
-                ),
-        );
-    store(&a[891], n2593.store());
-    let f4_6_2 = L::load(cpu, load(&a[822]));
-    let f4_5_2 = L::load(cpu, load(&a[821]));
-    let n2552 = L::load(cpu, load(&a[866]));
-    let f4_9_t1 = L::load(cpu, load(&a[560]));
-    let n2595 = (-a4_9)
-        .madd(
-            f4_9_t1,
-            a4_8
-                .madd(
-                    f4_8_2,
-                    a4_7.madd(f4_7_2, a4_6.madd(f4_6_2, a4_5.madd(f4_5_2, n2552))),
-                ),
-        );
-    store(&a[892], n2595.store());
-    let f4_9_3 = L::load(cpu, load(&a[827]));
-    let n2583 = L::load(cpu, load(&a[867]));
-    let a4_10 = L::load(cpu, load(&a[249]));
-    let n2604 = a4_10.madd(f4_10_3, a4_9.madd(f4_9_3, n2583));
-    store(&a[893], n2604.store());
+    let n2464 = a4_7 * f4_7_4;
+    store(&a[874], n2464.store());
+    let n2465 = a4_7 * f4_7_5;
+    store(&a[875], n2465.store());
 }
-/// Task 21 `wd_5..6+f_5^1,6^4..5,8`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 21 `f_4^1,4..10+F_4`: 72 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1696,55 +1718,96 @@ fn task_21_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n1500 = L::load(cpu, load(&a[617]));
-    let wd5_t2 = L::load(cpu, load(&a[635]));
-    let X5_01 = L::load(cpu, load(&a[512]));
-    let wd5_0 = X5_01.madd(wd5_t2, n1500);
-    store(&a[896], wd5_0.store());
-    let wd5_t5 = L::load(cpu, load(&a[618]));
-    let wd5_t6 = L::load(cpu, load(&a[636]));
-    let wd5_2 = wd5_t5 - wd5_t6;
-    store(&a[897], wd5_2.store());
-    let v5_1 = L::load(cpu, load(&a[630]));
-    let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
-    store(&a[898], f5_1_t2.store());
-    let w5_0 = L::load(cpu, load(&a[633]));
-    let f5_1_t13 = w5_0 * f5_1_t2;
-    store(&a[899], f5_1_t13.store());
-    let qdr6 = L::load(cpu, load(&a[626]));
-    let wd6_t1 = qdr6.madd(v5_1, wd5_0);
-    store(&a[900], wd6_t1.store());
-    let wd5_1 = L::load(cpu, load(&a[615]));
-    let v5_t1 = L::load(cpu, load(&a[631]));
-    let wd6_t2 = qdr6.madd(v5_t1, wd5_1);
-    store(&a[901], wd6_t2.store());
-    let wd5_3 = L::load(cpu, load(&a[619]));
-    let v4_5 = L::load(cpu, load(&a[604]));
-    let wd6_t3 = qdr6.madd(v4_5, wd5_3);
-    store(&a[902], wd6_t3.store());
-    let wd4_5 = L::load(cpu, load(&a[612]));
-    let v5_3 = L::load(cpu, load(&a[613]));
-    let wd6_t4 = (-qdr6).madd(v5_3, wd4_5);
-    store(&a[903], wd6_t4.store());
-    let X6_00 = L::load(cpu, load(&a[577]));
-    let X6_01 = L::load(cpu, load(&a[576]));
-    let wd6_0 = X6_01.madd(wd6_t2, X6_00 * wd6_t1);
-    store(&a[904], wd6_0.store());
-    let wd6_t8 = X6_00 * wd6_t4;
-    store(&a[905], wd6_t8.store());
-    let f6_1_t9 = L::load(cpu, load(&a[656]));
-    let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t9, wd6_0);
-    store(&a[906], f6_4_1.store());
-    let f6_1_t8 = L::load(cpu, load(&a[655]));
-    let f6_5_t4 = L::c(cpu, 2.0) * f6_1_t8;
-    store(&a[907], f6_5_t4.store());
-    let f6_5_t1 = L::load(cpu, load(&a[664]));
-    let f6_5_2 = wd6_0 + (f6_5_t1 + (f6_1_t9 - f6_5_t4));
-    store(&a[908], f6_5_2.store());
-    let n2230 = f6_1_t9 - f6_5_t1;
-    store(&a[909], n2230.store());
+    let w4_5 = L::load(cpu, load(&a[498]));
+    let f4_1_t1 = L::load(cpu, load(&a[691]));
+    let f4_1_t19 = w4_5 * f4_1_t1;
+    let w4_1 = L::load(cpu, load(&a[496]));
+    let f4_1_t2 = L::load(cpu, load(&a[449]));
+    let f4_4_t1 = w4_1 * f4_1_t2;
+    let w4_0 = L::load(cpu, load(&a[516]));
+    let f4_4_t2 = w4_0 * f4_1_t1;
+    let w4_t1 = L::load(cpu, load(&a[495]));
+    let f4_4_t4 = w4_t1 * f4_1_t2;
+    let f4_4_t5 = L::c(cpu, 2.0) * f4_4_t2;
+    let f4_4_2 = f4_4_t4 + (f4_4_t5 - f4_4_t1);
+    store(&a[880], f4_4_2.store());
+    let f4_5_t1 = L::load(cpu, load(&a[695]));
+    let f4_5_1 = L::c(cpu, 2.0).madd(f4_5_t1, -f4_4_t5);
+    store(&a[881], f4_5_1.store());
+    let f4_1_t3 = L::load(cpu, load(&a[692]));
+    let f4_1_t7 = L::load(cpu, load(&a[518]));
+    let f4_6_t1 = f4_1_t3 * f4_1_t7;
+    let f4_6_0 = f4_6_t1 + (L::c(cpu, 2.0).madd(f4_4_t1, -f4_5_t1));
+    store(&a[882], f4_6_0.store());
+    let f4_1_t8 = L::load(cpu, load(&a[501]));
+    let f4_7_t3 = f4_1_t1 * f4_1_t8;
+    let f4_7_t5 = L::load(cpu, load(&a[600]));
+    let f4_7_t4 = L::load(cpu, load(&a[599]));
+    let n1160 = L::load(cpu, load(&a[601]));
+    let f4_7_0 = f4_7_t5 + (n1160 - f4_7_t4);
+    store(&a[883], f4_7_0.store());
+    let f4_7_3 = f4_4_t4 - f4_5_t1 + (f4_6_t1 - f4_4_t1);
+    store(&a[884], f4_7_3.store());
+    let f4_1_t20 = L::load(cpu, load(&a[594]));
+    let f4_7_t7 = L::c(cpu, 2.0) * f4_1_t20;
+    let n1025 = L::load(cpu, load(&a[595]));
+    let f4_7_t8 = L::c(cpu, 2.0) * n1025;
+    let wd3_5 = L::load(cpu, load(&a[725]));
+    let f4_7_2 = f4_7_t3 + (f4_1_t19 + f4_7_t7 - f4_7_t8) - wd3_5;
+    store(&a[885], f4_7_2.store());
+    let f4_8_t1 = w4_5 * f4_1_t2;
+    let f4_7_t1 = L::load(cpu, load(&a[597]));
+    let f4_8_1 = f4_7_t1 + f4_7_t4;
+    store(&a[886], f4_8_1.store());
+    let f4_8_4 = f4_6_t1 + (L::c(cpu, -2.0).madd(f4_4_t2, -f4_5_t1));
+    store(&a[887], f4_8_4.store());
+    let f4_8_t2 = L::load(cpu, load(&a[865]));
+    let f4_1_t18 = L::load(cpu, load(&a[593]));
+    let f4_1_t6 = L::load(cpu, load(&a[590]));
+    let wd4_3 = L::load(cpu, load(&a[731]));
+    let f4_8_2 = w4_t1.madd(f4_1_t6, -(f4_8_t1 + (f4_1_t18 + f4_8_t2))) - wd4_3;
+    store(&a[888], f4_8_2.store());
+    let f4_7_t2 = L::load(cpu, load(&a[598]));
+    let f4_9_t1 = f4_7_t2 + f4_7_t5;
+    store(&a[889], f4_9_t1.store());
+    let f4_9_5 = f4_4_t4 - (f4_4_t1 + f4_4_t5);
+    store(&a[890], f4_9_5.store());
+    let f4_9_t2 = L::c(cpu, 2.0) * f4_1_t18;
+    let f4_1_t4 = L::load(cpu, load(&a[588]));
+    let f4_9_0 = wd3_5
+        + (f4_1_t4.madd(f4_1_t7, f4_7_t8 - (f4_1_t19 + f4_1_t20) - f4_7_t3));
+    store(&a[891], f4_9_0.store());
+    let f4_1_t5 = L::load(cpu, load(&a[589]));
+    let w4_2 = L::load(cpu, load(&a[517]));
+    let n1304 = L::load(cpu, load(&a[868]));
+    let f4_9_1 = wd4_3 + ((-w4_2).madd(f4_1_t5, f4_8_t1 + (n1304 + f4_9_t2)));
+    store(&a[892], f4_9_1.store());
+    let f4_10_3 = wd4_3 + (f4_8_t1 + (f4_8_t2 + f4_9_t2));
+    store(&a[893], f4_10_3.store());
+    let f4_10_4 = f4_7_t7 - f4_7_t8 - wd3_5;
+    store(&a[894], f4_10_4.store());
+    let f4_6_2 = L::load(cpu, load(&a[861]));
+    let a4_6 = L::load(cpu, load(&a[245]));
+    let f4_5_2 = L::load(cpu, load(&a[859]));
+    let a4_5 = L::load(cpu, load(&a[244]));
+    let a4_4 = L::load(cpu, load(&a[243]));
+    let n2441 = L::load(cpu, load(&a[872]));
+    let a4_7 = L::load(cpu, load(&a[246]));
+    let n2468 = a4_7
+        .madd(f4_7_2, a4_6.madd(f4_6_2, a4_5.madd(f4_5_2, a4_4.madd(f4_4_2, n2441))));
+    store(&a[895], n2468.store());
+    let n2464 = L::load(cpu, load(&a[874]));
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let n2479 = a4_8.madd(f4_8_4, n2464);
+    store(&a[896], n2479.store());
+    let f4_9_3 = L::load(cpu, load(&a[869]));
+    let a4_9 = L::load(cpu, load(&a[248]));
+    let f4_8_3 = L::load(cpu, load(&a[866]));
+    let a4_10 = L::load(cpu, load(&a[249]));
+    let n2499 = a4_10.madd(f4_10_3, a4_9.madd(f4_9_3, a4_8.madd(f4_8_3, a4_7 * f4_7_3)));
+    store(&a[897], n2499.store());
 }
-/// Task 22 `f_5^1..6,8..9+F_5+…`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 22 `f_5^1..9+F_5`: 63 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1759,65 +1822,86 @@ fn task_22_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v5_1 = L::load(cpu, load(&a[630]));
-    let w5_1 = L::load(cpu, load(&a[632]));
-    let e5_1 = v5_1 - w5_1;
-    store(&a[912], e5_1.store());
-    let f5_1_t2 = L::load(cpu, load(&a[898]));
-    let f5_1_t6 = L::load(cpu, load(&a[641]));
-    let f5_1_t8 = f5_1_t2 * f5_1_t6;
-    let f5_1_t3 = L::load(cpu, load(&a[640]));
-    let f5_1_t9 = w5_1 * f5_1_t3;
-    let f5_1_t1 = L::load(cpu, load(&a[639]));
-    let f5_1_t12 = w5_1 * f5_1_t1;
-    let f4_1_t8 = L::load(cpu, load(&a[548]));
-    let f5_1_t18 = f4_1_t8 * f5_1_t1;
-    store(&a[913], f5_1_t18.store());
-    let w5_3 = L::load(cpu, load(&a[564]));
-    let f5_1_t19 = w5_3.madd(f5_1_t2, f5_1_t18);
-    store(&a[914], f5_1_t19.store());
-    let f5_1_t13 = L::load(cpu, load(&a[899]));
-    let f5_2_2 = f5_1_t12 + f5_1_t13;
-    store(&a[915], f5_2_2.store());
-    let wd5_0 = L::load(cpu, load(&a[896]));
+    let w5_0 = L::load(cpu, load(&a[697]));
+    let f5_1_t3 = L::load(cpu, load(&a[701]));
+    let f5_1_t11 = w5_0 * f5_1_t3;
+    let f5_1_t10 = L::load(cpu, load(&a[705]));
+    let f5_1_1 = f5_1_t10 + f5_1_t11;
+    store(&a[912], f5_1_1.store());
+    let wd5_0 = L::load(cpu, load(&a[564]));
+    let f5_1_t9 = L::load(cpu, load(&a[704]));
+    let f5_1_t8 = L::load(cpu, load(&a[703]));
     let f5_1_0 = wd5_0 + (f5_1_t8 + f5_1_t9);
-    store(&a[916], f5_1_0.store());
+    store(&a[913], f5_1_0.store());
     let f5_2_0 = f5_1_t8 - f5_1_t9;
-    store(&a[917], f5_2_0.store());
-    let w5_2 = L::load(cpu, load(&a[634]));
-    let f5_3_t1 = w5_2 * f5_1_t2;
+    store(&a[914], f5_2_0.store());
+    let wd5_1 = L::load(cpu, load(&a[752]));
+    let f5_2_1 = wd5_1 + (f5_1_t10 - f5_1_t11);
+    store(&a[915], f5_2_1.store());
+    let f5_3_t1 = L::load(cpu, load(&a[707]));
     let f5_3_0 = f5_1_t9 + f5_3_t1;
-    store(&a[918], f5_3_0.store());
-    let wd5_2 = L::load(cpu, load(&a[897]));
-    let f5_3_2 = wd5_2 + (f5_1_t13 - f5_1_t12);
-    store(&a[919], f5_3_2.store());
+    store(&a[916], f5_3_0.store());
+    let f5_4_t1 = L::load(cpu, load(&a[708]));
+    let f5_4_t4 = L::c(cpu, 2.0) * f5_4_t1;
+    let f5_4_t5 = L::c(cpu, -2.0) * f5_4_t1;
+    let f5_4_t2 = L::load(cpu, load(&a[709]));
+    let f5_4_t6 = L::c(cpu, 2.0) * f5_4_t2;
+    let f5_4_2 = f5_4_t6 - f5_4_t4;
+    store(&a[917], f5_4_2.store());
+    let f5_4_t7 = L::c(cpu, 2.0) * f5_1_t11;
     let f5_4_t8 = L::c(cpu, 2.0) * f5_1_t9;
+    let f5_4_t3 = L::load(cpu, load(&a[710]));
+    let f5_4_0 = wd5_1 + (f5_4_t3 + (f5_1_t10 - f5_4_t7));
+    store(&a[918], f5_4_0.store());
     let f5_4_1 = wd5_0 + (f5_3_t1 + (f5_1_t8 + f5_4_t8));
-    store(&a[920], f5_4_1.store());
-    let n1628 = e5_1 * f5_4_1;
-    store(&a[921], n1628.store());
+    store(&a[919], f5_4_1.store());
+    let f5_5_t1 = L::load(cpu, load(&a[711]));
+    let f5_5_1 = L::c(cpu, 2.0).madd(f5_5_t1, -f5_4_t6);
+    store(&a[920], f5_5_1.store());
     let f5_5_2 = wd5_0 + (f5_1_t8 - f5_3_t1);
-    store(&a[922], f5_5_2.store());
-    let f5_6_t2 = L::c(cpu, 2.0) * f5_1_t12;
-    let f5_6_1 = wd5_2 - f5_6_t2;
-    store(&a[923], f5_6_1.store());
-    let wd5_t5 = L::load(cpu, load(&a[618]));
-    let wd5_t6 = L::load(cpu, load(&a[636]));
-    let f5_8_3 = f5_6_t2 + (wd5_t6 - wd5_t5);
-    store(&a[924], f5_8_3.store());
+    store(&a[921], f5_5_2.store());
+    let f5_1_t6 = L::load(cpu, load(&a[702]));
+    let f5_6_t1 = f5_1_t3 * f5_1_t6;
+    let f5_6_0 = f5_6_t1 + (f5_4_t4 - f5_5_t1);
+    store(&a[922], f5_6_0.store());
+    let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_1);
+    store(&a[923], f5_6_2.store());
+    let f5_7_3 = f5_6_t1 + (f5_4_t5 - f5_5_t1);
+    store(&a[924], f5_7_3.store());
+    let f5_7_5 = f5_4_t7 - wd5_1;
+    store(&a[925], f5_7_5.store());
+    let f5_8_4 = f5_6_t1 + (L::c(cpu, -2.0).madd(f5_4_t2, -f5_5_t1));
+    store(&a[926], f5_8_4.store());
     let f5_8_5 = wd5_0 + f5_4_t8;
-    store(&a[925], f5_8_5.store());
+    store(&a[927], f5_8_5.store());
+    let f5_9_5 = f5_4_t5 - f5_4_t6;
+    store(&a[928], f5_9_5.store());
+    let f5_9_3 = wd5_1 + (f5_1_t10 - f5_4_t3);
+    store(&a[929], f5_9_3.store());
     let f5_9_4 = f5_3_t1 - f5_1_t8 - wd5_0;
-    store(&a[926], f5_9_4.store());
+    store(&a[930], f5_9_4.store());
+    let a5_3 = L::load(cpu, load(&a[258]));
     let a5_2 = L::load(cpu, load(&a[257]));
     let a5_1 = L::load(cpu, load(&a[256]));
-    let a5_3 = L::load(cpu, load(&a[258]));
-    let n2445 = a5_3.madd(f5_3_0, a5_2.madd(f5_2_0, a5_1 * f5_1_0));
-    store(&a[927], n2445.store());
-    let n2447 = a5_3.madd(f5_3_2, (-a5_1).madd(f5_2_2, a5_2 * f5_2_2));
-    store(&a[928], n2447.store());
+    let a5_4 = L::load(cpu, load(&a[259]));
+    let n2346 = a5_4.madd(f5_4_0, a5_3.madd(f5_3_0, a5_2.madd(f5_2_0, a5_1 * f5_1_0)));
+    store(&a[931], n2346.store());
+    let a5_5 = L::load(cpu, load(&a[260]));
+    let n2353 = a5_5
+        .madd(
+            f5_5_1,
+            a5_4.madd(f5_4_1, (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1))),
+        );
+    store(&a[932], n2353.store());
+    let a5_7 = L::load(cpu, load(&a[262]));
+    let n2365 = a5_7 * f5_7_3;
+    store(&a[933], n2365.store());
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let a5_9 = L::load(cpu, load(&a[264]));
+    let n2393 = a5_9.madd(f5_9_5, a5_8.madd(f5_8_5, a5_7 * f5_7_5));
+    store(&a[934], n2393.store());
 }
-/// Task 23 `f_5^1,7,10,6^1,4..9+…`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 23 `f_4^7,10,5^1,3,6..9+F_5`: 44 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1832,53 +1916,85 @@ fn task_23_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v5_3 = L::load(cpu, load(&a[613]));
-    let w5_3 = L::load(cpu, load(&a[564]));
-    let e5_3 = v5_3 - w5_3;
-    store(&a[944], e5_3.store());
-    let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
-    store(&a[945], f5_1_t4.store());
-    let w5_1 = L::load(cpu, load(&a[632]));
-    let f5_7_t4 = L::c(cpu, 2.0) * (w5_1 * f5_1_t4);
-    store(&a[946], f5_7_t4.store());
-    let w4_5 = L::load(cpu, load(&a[542]));
-    let n1874 = w4_5 * f5_1_t4;
-    store(&a[947], n1874.store());
-    let v6_4 = L::load(cpu, load(&a[622]));
-    let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
-    store(&a[948], f6_1_t5.store());
-    let w6_2 = L::load(cpu, load(&a[646]));
-    let f6_1_t1 = L::load(cpu, load(&a[652]));
-    let f6_1_t10 = w6_2 * f6_1_t1;
-    store(&a[949], f6_1_t10.store());
-    let f6_1_t11 = L::load(cpu, load(&a[658]));
-    let n1999 = f6_1_t10 - f6_1_t11;
-    store(&a[950], n1999.store());
-    let w6_0 = L::load(cpu, load(&a[647]));
-    let f6_4_t2 = w6_0 * f6_1_t1;
-    let f6_4_t4 = L::c(cpu, 2.0) * f6_4_t2;
-    let f6_4_t3 = L::load(cpu, load(&a[662]));
-    let f6_4_t1 = L::load(cpu, load(&a[661]));
-    let f6_4_2 = f6_4_t3 + (f6_4_t4 - f6_4_t1);
-    store(&a[951], f6_4_2.store());
-    let n2083 = L::load(cpu, load(&a[663]));
-    let f6_5_t2 = L::c(cpu, 2.0) * n2083;
-    store(&a[952], f6_5_t2.store());
-    let f6_5_1 = f6_5_t2 - f6_4_t4;
-    store(&a[953], f6_5_1.store());
-    let f6_6_0 = L::c(cpu, 2.0).madd(f6_4_t1, -f6_5_t2);
-    store(&a[954], f6_6_0.store());
-    let f6_1_t4 = L::load(cpu, load(&a[623]));
-    let f6_7_t4 = L::c(cpu, 2.0) * (w6_2 * f6_1_t4);
-    store(&a[955], f6_7_t4.store());
-    let f6_8_4 = L::c(cpu, -2.0).madd(f6_4_t2, -f6_5_t2);
-    store(&a[956], f6_8_4.store());
-    let f6_8_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t5);
-    store(&a[957], f6_8_t2.store());
-    let f6_9_5 = f6_4_t3 - (f6_4_t1 + f6_4_t4);
-    store(&a[958], f6_9_5.store());
+    let n1172 = L::load(cpu, load(&a[862]));
+    let f4_7_t9 = L::load(cpu, load(&a[733]));
+    let f4_7_1 = n1172 + f4_7_t9;
+    store(&a[944], f4_7_1.store());
+    let wd4_5 = L::load(cpu, load(&a[732]));
+    let n1361 = L::load(cpu, load(&a[871]));
+    let f4_10_5 = wd4_5 + n1361;
+    store(&a[945], f4_10_5.store());
+    let w5_1 = L::load(cpu, load(&a[519]));
+    let f5_1_t1 = L::load(cpu, load(&a[700]));
+    let f5_1_t12 = w5_1 * f5_1_t1;
+    let f5_1_t3 = L::load(cpu, load(&a[701]));
+    let f5_1_t7 = L::load(cpu, load(&a[565]));
+    let f5_1_t16 = f5_1_t3 * f5_1_t7;
+    let w5_2 = L::load(cpu, load(&a[698]));
+    let f5_1_t4 = L::load(cpu, load(&a[607]));
+    let f5_1_t17 = w5_2 * f5_1_t4;
+    let f5_1_t13 = L::load(cpu, load(&a[706]));
+    let f5_2_2 = f5_1_t12 + f5_1_t13;
+    store(&a[946], f5_2_2.store());
+    let wd5_2 = L::load(cpu, load(&a[768]));
+    let f5_3_2 = wd5_2 + (f5_1_t13 - f5_1_t12);
+    store(&a[947], f5_3_2.store());
+    let f5_6_t2 = L::c(cpu, 2.0) * f5_1_t12;
+    let f5_6_1 = wd5_2 - f5_6_t2;
+    store(&a[948], f5_6_1.store());
+    let w5_3 = L::load(cpu, load(&a[560]));
+    let f5_7_t3 = w5_3 * f5_1_t3;
+    let f5_7_t6 = L::load(cpu, load(&a[774]));
+    let f5_7_2 = wd4_5 + (f5_7_t3 + (L::c(cpu, 2.0).madd(f5_1_t17, f5_1_t16) - f5_7_t6));
+    store(&a[949], f5_7_2.store());
+    let n1698 = L::load(cpu, load(&a[775]));
+    let f5_8_3 = f5_6_t2 + n1698;
+    store(&a[950], f5_8_3.store());
+    let f5_1_t6 = L::load(cpu, load(&a[702]));
+    let f5_9_0 = f4_7_t9
+        + (f5_1_t4.madd(f5_1_t6, f5_7_t6 - (f5_1_t16 + f5_1_t17) - f5_7_t3));
+    store(&a[951], f5_9_0.store());
+    let n2353 = L::load(cpu, load(&a[932]));
+    let a5_6 = L::load(cpu, load(&a[261]));
+    let n2359 = a5_6.madd(f5_6_1, n2353);
+    store(&a[952], n2359.store());
+    let f5_6_2 = L::load(cpu, load(&a[923]));
+    let f5_5_2 = L::load(cpu, load(&a[921]));
+    let a5_5 = L::load(cpu, load(&a[260]));
+    let f5_4_2 = L::load(cpu, load(&a[917]));
+    let a5_4 = L::load(cpu, load(&a[259]));
+    let a5_3 = L::load(cpu, load(&a[258]));
+    let a5_1 = L::load(cpu, load(&a[256]));
+    let a5_2 = L::load(cpu, load(&a[257]));
+    let a5_7 = L::load(cpu, load(&a[262]));
+    let n2370 = a5_7
+        .madd(
+            f5_7_2,
+            a5_6
+                .madd(
+                    f5_6_2,
+                    a5_5
+                        .madd(
+                            f5_5_2,
+                            a5_4
+                                .madd(
+                                    f5_4_2,
+                                    a5_3.madd(f5_3_2, (-a5_1).madd(f5_2_2, a5_2 * f5_2_2)),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[953], n2370.store());
+    let f5_9_4 = L::load(cpu, load(&a[930]));
+    let a5_9 = L::load(cpu, load(&a[264]));
+    let f5_8_4 = L::load(cpu, load(&a[926]));
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let n2366 = L::load(cpu, load(&a[796]));
+    let a5_10 = L::load(cpu, load(&a[265]));
+    let n2402 = a5_10.madd(f5_7_2, a5_9.madd(f5_9_4, a5_8.madd(f5_8_4, n2366)));
+    store(&a[954], n2402.store());
 }
-/// Task 24 `f_6^1..9+F_6+…`: 73 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 24 `adot_4^1..10+…`: 81 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1893,117 +2009,133 @@ fn task_24_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d6 = L::load(cpu, load(&a[84]));
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let qd6 = L::load(cpu, load(&a[81]));
-    let lambda6 = L::load(cpu, load(&a[176]));
-    let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
-    let wd5_2 = L::load(cpu, load(&a[897]));
-    let wd6_2 = qddr6 + wd5_2;
-    let X6_01 = L::load(cpu, load(&a[576]));
-    let wd6_t1 = L::load(cpu, load(&a[900]));
-    let wd6_t5 = X6_01 * wd6_t1;
-    let X6_00 = L::load(cpu, load(&a[577]));
-    let wd6_t2 = L::load(cpu, load(&a[901]));
-    let wd6_t6 = X6_00 * wd6_t2;
-    let wd6_1 = wd6_t6 - wd6_t5;
-    let wd6_t3 = L::load(cpu, load(&a[902]));
-    let wd6_t7 = X6_01 * wd6_t3;
-    let wd6_t8 = L::load(cpu, load(&a[905]));
-    let wd6_4 = wd6_t8 - wd6_t7;
-    let f6_1_t1 = L::load(cpu, load(&a[652]));
-    let f6_1_t6 = L::load(cpu, load(&a[654]));
-    let f6_1_t12 = f6_1_t1 * f6_1_t6;
-    let f6_1_t10 = L::load(cpu, load(&a[949]));
-    let f6_1_t11 = L::load(cpu, load(&a[658]));
-    let f6_1_1 = f6_1_t10 + f6_1_t11;
-    let f6_1_t13 = L::load(cpu, load(&a[659]));
-    let f6_1_2 = f6_1_t12 - f6_1_t13;
-    store(&a[960], f6_1_2.store());
-    let wd6_0 = L::load(cpu, load(&a[904]));
-    let n1995 = L::load(cpu, load(&a[657]));
-    let f6_1_0 = wd6_0 + n1995;
-    let e6_1 = L::load(cpu, load(&a[650]));
-    let adot6_1_t1 = e6_1 * f6_1_1;
-    store(&a[961], adot6_1_t1.store());
-    let e6_0 = L::load(cpu, load(&a[649]));
-    let n2034 = e6_0.madd(f6_1_0, adot6_1_t1);
-    store(&a[962], n2034.store());
-    let w6_1 = L::load(cpu, load(&a[648]));
-    let f6_2_t1 = w6_1 * f6_1_t1;
-    let f6_2_2 = f6_1_t13 + f6_2_t1;
-    store(&a[963], f6_2_2.store());
-    let n1999 = L::load(cpu, load(&a[950]));
-    let f6_2_1 = wd6_1 + n1999;
-    store(&a[964], f6_2_1.store());
-    let f6_3_0 = L::load(cpu, load(&a[660]));
-    let adot6_2_t1 = e6_0 * f6_3_0;
-    store(&a[965], adot6_2_t1.store());
-    let f6_3_2 = wd6_2 + (f6_1_t12 + f6_1_t13);
-    store(&a[966], f6_3_2.store());
-    let f6_4_t5 = L::c(cpu, 2.0) * f6_1_t11;
-    let f6_4_0 = wd6_1 - f6_4_t5;
-    let f6_4_1 = L::load(cpu, load(&a[906]));
-    let n2078 = e6_1.madd(f6_4_1, e6_0 * f6_4_0);
-    store(&a[967], n2078.store());
-    let f6_5_t3 = L::c(cpu, 2.0) * f6_1_t13;
-    let f6_5_0 = wd6_2 + (f6_2_t1 + (f6_1_t12 + f6_5_t3));
-    store(&a[968], f6_5_0.store());
-    let f6_6_1 = wd6_2 + (f6_1_t12 - f6_2_t1);
-    store(&a[969], f6_6_1.store());
-    let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t10, wd6_1);
-    store(&a[970], f6_6_2.store());
-    let f6_7_t5 = L::load(cpu, load(&a[841]));
-    let f6_7_t4 = L::load(cpu, load(&a[955]));
-    let f6_7_2 = wd6_4 + (f6_7_t4 - f6_7_t5);
-    store(&a[971], f6_7_2.store());
-    let f6_7_4 = wd6_2 + f6_5_t3;
-    store(&a[972], f6_7_4.store());
-    let f6_7_5 = f6_4_t5 + (wd6_t5 - wd6_t6);
-    store(&a[973], f6_7_5.store());
-    let f6_8_3 = f6_2_t1 - f6_1_t12 - wd6_2;
-    store(&a[974], f6_8_3.store());
-    let n2230 = L::load(cpu, load(&a[909]));
-    let f6_8_5 = wd6_0 + n2230;
-    store(&a[975], f6_8_5.store());
-    let f6_9_0 = f6_7_t5 - f6_7_t4 + (wd6_t7 - wd6_t8);
-    store(&a[976], f6_9_0.store());
-    let a6_1 = L::load(cpu, load(&a[272]));
-    let a6_2 = L::load(cpu, load(&a[273]));
-    let n2349 = a6_2.madd(f6_2_2, a6_1 * f6_1_2);
-    store(&a[977], n2349.store());
-    let a6_3 = L::load(cpu, load(&a[274]));
-    let a6_4 = L::load(cpu, load(&a[275]));
-    let n2360 = a6_4
-        .madd(f6_4_0, a6_3.madd(f6_3_0, (-a6_2).madd(f6_3_0, a6_1 * f6_1_0)));
-    store(&a[978], n2360.store());
-    let f6_5_1 = L::load(cpu, load(&a[953]));
-    let a6_5 = L::load(cpu, load(&a[276]));
-    let a6_6 = L::load(cpu, load(&a[277]));
-    let n2373 = a6_6
-        .madd(
-            f6_6_1,
-            a6_5
-                .madd(
-                    f6_5_1,
-                    a6_4
-                        .madd(
-                            f6_4_1,
-                            (-a6_3).madd(f6_1_1, a6_2.madd(f6_2_1, a6_1 * f6_1_1)),
-                        ),
-                ),
-        );
-    store(&a[979], n2373.store());
-    let a6_7 = L::load(cpu, load(&a[278]));
-    let n2379 = a6_7 * f6_7_4;
-    store(&a[980], n2379.store());
-    let a6_8 = L::load(cpu, load(&a[279]));
-    let f6_9_5 = L::load(cpu, load(&a[958]));
-    let a6_9 = L::load(cpu, load(&a[280]));
-    let n2406 = a6_9.madd(f6_9_5, a6_8.madd(f6_8_5, a6_7 * f6_7_5));
-    store(&a[981], n2406.store());
+    let w4_3 = L::load(cpu, load(&a[497]));
+    let v4_3 = L::load(cpu, load(&a[582]));
+    let ebar4_3 = w4_3 - v4_3;
+    let w3_5 = L::load(cpu, load(&a[515]));
+    let v4_4 = L::load(cpu, load(&a[583]));
+    let ebar4_t1 = w3_5 + v4_4;
+    let ebar4_1 = L::load(cpu, load(&a[689]));
+    let f4_1_1 = L::load(cpu, load(&a[848]));
+    let adot4_1_t1 = ebar4_1 * f4_1_1;
+    let p4_1 = L::load(cpu, load(&a[146]));
+    let f4_1_2 = L::load(cpu, load(&a[849]));
+    let ebar4_2 = L::load(cpu, load(&a[690]));
+    let f4_1_0 = L::load(cpu, load(&a[850]));
+    let ebar4_0 = L::load(cpu, load(&a[688]));
+    let adot4_1 = p4_1 * (ebar4_2.madd(f4_1_2, ebar4_0.madd(f4_1_0, adot4_1_t1)));
+    store(&a[337], adot4_1.store());
+    let p4_2 = L::load(cpu, load(&a[147]));
+    let f4_2_2 = L::load(cpu, load(&a[852]));
+    let f4_2_1 = L::load(cpu, load(&a[853]));
+    let f4_2_0 = L::load(cpu, load(&a[851]));
+    let adot4_2 = p4_2 * (ebar4_2.madd(f4_2_2, ebar4_1.madd(f4_2_1, ebar4_0 * f4_2_0)));
+    store(&a[338], adot4_2.store());
+    let p4_3 = L::load(cpu, load(&a[148]));
+    let f4_3_2 = L::load(cpu, load(&a[855]));
+    let f4_3_0 = L::load(cpu, load(&a[854]));
+    let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, ebar4_0.madd(f4_3_0, -adot4_1_t1)));
+    store(&a[339], adot4_3.store());
+    let p4_4 = L::load(cpu, load(&a[149]));
+    let f4_4_2 = L::load(cpu, load(&a[880]));
+    let f4_4_1 = L::load(cpu, load(&a[857]));
+    let f4_4_0 = L::load(cpu, load(&a[856]));
+    let adot4_4 = p4_4 * (ebar4_2.madd(f4_4_2, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
+    store(&a[340], adot4_4.store());
+    let p4_5 = L::load(cpu, load(&a[150]));
+    let f4_5_2 = L::load(cpu, load(&a[859]));
+    let f4_5_1 = L::load(cpu, load(&a[881]));
+    let f4_5_0 = L::load(cpu, load(&a[858]));
+    let adot4_5 = p4_5 * (ebar4_2.madd(f4_5_2, ebar4_1.madd(f4_5_1, ebar4_0 * f4_5_0)));
+    store(&a[341], adot4_5.store());
+    let p4_6 = L::load(cpu, load(&a[151]));
+    let f4_6_2 = L::load(cpu, load(&a[861]));
+    let f4_6_1 = L::load(cpu, load(&a[860]));
+    let f4_6_0 = L::load(cpu, load(&a[882]));
+    let adot4_6 = p4_6 * (ebar4_2.madd(f4_6_2, ebar4_1.madd(f4_6_1, ebar4_0 * f4_6_0)));
+    store(&a[342], adot4_6.store());
+    let p4_7 = L::load(cpu, load(&a[152]));
+    let f4_7_5 = L::load(cpu, load(&a[864]));
+    let ebar4_5 = L::load(cpu, load(&a[587]));
+    let f4_7_4 = L::load(cpu, load(&a[863]));
+    let f4_7_3 = L::load(cpu, load(&a[884]));
+    let f4_7_2 = L::load(cpu, load(&a[885]));
+    let f4_7_1 = L::load(cpu, load(&a[944]));
+    let f4_7_0 = L::load(cpu, load(&a[883]));
+    let adot4_7 = p4_7
+        * (ebar4_5
+            .madd(
+                f4_7_5,
+                (-ebar4_t1)
+                    .madd(
+                        f4_7_4,
+                        ebar4_3
+                            .madd(
+                                f4_7_3,
+                                ebar4_2.madd(f4_7_2, ebar4_1.madd(f4_7_1, ebar4_0 * f4_7_0)),
+                            ),
+                    ),
+            ));
+    store(&a[343], adot4_7.store());
+    let p4_8 = L::load(cpu, load(&a[153]));
+    let f4_8_5 = L::load(cpu, load(&a[867]));
+    let f4_8_4 = L::load(cpu, load(&a[887]));
+    let f4_8_3 = L::load(cpu, load(&a[866]));
+    let f4_8_2 = L::load(cpu, load(&a[888]));
+    let f4_8_1 = L::load(cpu, load(&a[886]));
+    let f4_8_0 = L::load(cpu, load(&a[734]));
+    let adot4_8 = p4_8
+        * (ebar4_5
+            .madd(
+                f4_8_5,
+                (-ebar4_t1)
+                    .madd(
+                        f4_8_4,
+                        ebar4_3
+                            .madd(
+                                f4_8_3,
+                                ebar4_2.madd(f4_8_2, ebar4_1.madd(f4_8_1, ebar4_0 * f4_8_0)),
+                            ),
+                    ),
+            ));
+    store(&a[344], adot4_8.store());
+    let p4_9 = L::load(cpu, load(&a[154]));
+    let f4_9_5 = L::load(cpu, load(&a[890]));
+    let f4_9_4 = L::load(cpu, load(&a[870]));
+    let f4_9_3 = L::load(cpu, load(&a[869]));
+    let f4_9_t1 = L::load(cpu, load(&a[889]));
+    let f4_9_1 = L::load(cpu, load(&a[892]));
+    let f4_9_0 = L::load(cpu, load(&a[891]));
+    let adot4_9 = p4_9
+        * (ebar4_5
+            .madd(
+                f4_9_5,
+                (-ebar4_t1)
+                    .madd(
+                        f4_9_4,
+                        ebar4_3
+                            .madd(
+                                f4_9_3,
+                                (-ebar4_2)
+                                    .madd(f4_9_t1, ebar4_1.madd(f4_9_1, ebar4_0 * f4_9_0)),
+                            ),
+                    ),
+            ));
+    store(&a[345], adot4_9.store());
+    let p4_10 = L::load(cpu, load(&a[155]));
+    let f4_10_5 = L::load(cpu, load(&a[945]));
+    let f4_10_4 = L::load(cpu, load(&a[894]));
+    let f4_10_3 = L::load(cpu, load(&a[893]));
+    let f4_10_0 = L::load(cpu, load(&a[603]));
+    let adot4_10 = p4_10
+        * (ebar4_5
+            .madd(
+                f4_10_5,
+                (-ebar4_t1).madd(f4_10_4, ebar4_3.madd(f4_10_3, ebar4_0 * f4_10_0)),
+            ));
+    store(&a[346], adot4_10.store());
 }
-/// Task 25 `f_5^1,7,9,6^1,7..10+…`: 69 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 25 `f_5^1,8..10+F_5`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2018,89 +2150,46 @@ fn task_25_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X5_01 = L::load(cpu, load(&a[512]));
-    let wd5_t3 = L::load(cpu, load(&a[616]));
-    let wd5_t7 = X5_01 * wd5_t3;
-    let wd5_t8 = L::load(cpu, load(&a[620]));
-    let wd5_5 = wd5_t7 - wd5_t8;
-    store(&a[992], wd5_5.store());
-    let w5_t4 = L::load(cpu, load(&a[563]));
-    let w5_t3 = L::load(cpu, load(&a[562]));
-    let f5_1_t7 = w5_t4 - w5_t3;
-    store(&a[993], f5_1_t7.store());
-    let f5_1_t3 = L::load(cpu, load(&a[640]));
-    let f5_1_t16 = f5_1_t3 * f5_1_t7;
-    let w5_2 = L::load(cpu, load(&a[634]));
-    let f5_1_t4 = L::load(cpu, load(&a[945]));
-    let f5_1_t17 = w5_2 * f5_1_t4;
-    let w4_5 = L::load(cpu, load(&a[542]));
-    let f5_1_t1 = L::load(cpu, load(&a[639]));
-    let f5_7_t1 = w4_5 * f5_1_t1;
-    store(&a[994], f5_7_t1.store());
-    let w5_3 = L::load(cpu, load(&a[564]));
-    let f5_7_t3 = w5_3 * f5_1_t3;
-    let f5_1_t5 = L::load(cpu, load(&a[838]));
-    let w5_0 = L::load(cpu, load(&a[633]));
-    let f5_7_t6 = L::c(cpu, 2.0) * (w5_0 * f5_1_t5);
-    let f5_7_t7 = wd5_t8 - wd5_t7;
-    store(&a[995], f5_7_t7.store());
-    let wd4_5 = L::load(cpu, load(&a[612]));
-    let f5_7_2 = wd4_5 + (f5_7_t3 + (L::c(cpu, 2.0).madd(f5_1_t17, f5_1_t16) - f5_7_t6));
-    store(&a[996], f5_7_2.store());
-    let f5_1_t6 = L::load(cpu, load(&a[641]));
-    let n1840 = f5_1_t4.madd(f5_1_t6, f5_7_t6 - (f5_1_t16 + f5_1_t17) - f5_7_t3);
-    store(&a[997], n1840.store());
-    let X6_01 = L::load(cpu, load(&a[576]));
-    let w6_t3 = w5_3 * X6_01;
-    let X6_00 = L::load(cpu, load(&a[577]));
-    let w6_t4 = w4_5 * X6_00;
-    let w6_4 = w6_t4 - w6_t3;
-    let wd6_t3 = L::load(cpu, load(&a[902]));
-    let wd6_t4 = L::load(cpu, load(&a[903]));
-    let wd6_3 = X6_01.madd(wd6_t4, X6_00 * wd6_t3);
-    let v6_4 = L::load(cpu, load(&a[622]));
-    let e6_4 = v6_4 - w6_4;
-    store(&a[998], e6_4.store());
-    let f6_1_t7 = w6_t3 - w6_t4;
-    let f6_1_t3 = L::load(cpu, load(&a[653]));
-    let f6_1_t14 = w6_4 * f6_1_t3;
-    let w6_1 = L::load(cpu, load(&a[648]));
-    let f6_1_t15 = f5_1_t5 * w6_1;
-    let f6_1_t1 = L::load(cpu, load(&a[652]));
-    let f6_1_t16 = f6_1_t1 * f6_1_t7;
-    let f6_1_t4 = L::load(cpu, load(&a[623]));
-    let f6_1_t6 = L::load(cpu, load(&a[654]));
-    let f6_1_t17 = f6_1_t4 * f6_1_t6;
-    let f6_7_t1 = w6_4 * f6_1_t1;
-    let f6_1_t5 = L::load(cpu, load(&a[948]));
-    let f6_7_0 = w6_1.madd(f6_1_t5, f6_1_t5 * f6_1_t6);
-    store(&a[999], f6_7_0.store());
-    let w6_0 = L::load(cpu, load(&a[647]));
-    let f6_7_t2 = L::c(cpu, 2.0) * (w6_0 * f6_1_t5);
-    let f6_7_t3 = f6_7_t1 + (L::c(cpu, 2.0).madd(f6_1_t17, f6_1_t16) + f6_7_t2);
-    store(&a[1000], f6_7_t3.store());
-    let f6_7_1 = f5_7_t7 - f6_7_t3;
-    store(&a[1001], f6_7_1.store());
-    let e6_0 = L::load(cpu, load(&a[649]));
-    let e6_1 = L::load(cpu, load(&a[650]));
-    let n2179 = e6_1.madd(f6_7_1, e6_0 * f6_7_0);
-    store(&a[1002], n2179.store());
-    let f6_8_t1 = f6_1_t3 * f6_1_t7;
-    let f6_8_0 = wd5_5
-        + ((-w6_1).madd(f6_1_t4, f6_7_t1 + (f6_7_t2 + (f6_1_t16 + f6_1_t17))));
-    store(&a[1003], f6_8_0.store());
-    let f6_8_t2 = L::load(cpu, load(&a[957]));
-    let f6_8_2 = f5_1_t5.madd(f6_1_t6, f6_8_t2 - f6_1_t14 - f6_1_t15) - f6_8_t1 - wd6_3;
-    store(&a[1004], f6_8_2.store());
-    let f6_9_t1 = L::c(cpu, 2.0) * f6_1_t15;
-    let f6_9_1 = wd6_3 + (f6_8_t1 + (f6_1_t14 - f6_8_t2 + f6_9_t1));
-    store(&a[1005], f6_9_1.store());
-    let f6_10_2 = f6_1_t4.madd(f6_1_t7, w6_4 * f6_1_t4);
-    store(&a[1006], f6_10_2.store());
-    let f6_10_3 = wd6_3 + (f6_9_t1 - f6_8_t2);
-    store(&a[1007], f6_10_3.store());
+    let w4_5 = L::load(cpu, load(&a[498]));
+    let f5_1_t3 = L::load(cpu, load(&a[701]));
+    let f5_1_t14 = w4_5 * f5_1_t3;
+    let f4_1_t6 = L::load(cpu, load(&a[590]));
+    let f5_1_t6 = L::load(cpu, load(&a[702]));
+    let f5_1_t15 = f4_1_t6 * f5_1_t6;
+    let f4_1_t8 = L::load(cpu, load(&a[501]));
+    let f5_8_t1 = f4_1_t8 * f5_1_t3;
+    let f5_8_t2 = L::c(cpu, 2.0) * f5_1_t15;
+    let n1475 = L::load(cpu, load(&a[771]));
+    let f5_8_t3 = L::c(cpu, 2.0) * n1475;
+    let wd5_3 = L::load(cpu, load(&a[735]));
+    let f5_8_t4 = wd5_3 + (f5_8_t1 + (f5_1_t14 + f5_8_t2 + f5_8_t3));
+    store(&a[960], f5_8_t4.store());
+    let w5_2 = L::load(cpu, load(&a[698]));
+    let f5_9_1 = wd5_3
+        + ((-f4_1_t6).madd(w5_2, f5_8_t1 + (f5_8_t3 + (f5_1_t14 + f5_1_t15))));
+    store(&a[961], f5_9_1.store());
+    let f5_1_t5 = L::load(cpu, load(&a[770]));
+    let w5_3 = L::load(cpu, load(&a[560]));
+    let f5_1_t7 = L::load(cpu, load(&a[565]));
+    let f5_10_1 = f5_1_t5.madd(f5_1_t7, w5_3 * f5_1_t5);
+    store(&a[962], f5_10_1.store());
+    let f5_10_3 = wd5_3 + (f5_8_t2 + f5_8_t3);
+    store(&a[963], f5_10_3.store());
+    let n2346 = L::load(cpu, load(&a[931]));
+    let f5_5_0 = L::load(cpu, load(&a[772]));
+    let a5_5 = L::load(cpu, load(&a[260]));
+    let n2352 = a5_5.madd(f5_5_0, n2346);
+    store(&a[964], n2352.store());
+    let f5_9_3 = L::load(cpu, load(&a[929]));
+    let a5_9 = L::load(cpu, load(&a[264]));
+    let f5_8_3 = L::load(cpu, load(&a[950]));
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let n2365 = L::load(cpu, load(&a[933]));
+    let a5_10 = L::load(cpu, load(&a[265]));
+    let n2401 = a5_10.madd(f5_10_3, a5_9.madd(f5_9_3, a5_8.madd(f5_8_3, n2365)));
+    store(&a[965], n2401.store());
 }
-/// Task 26 `f_5^1,4..10+…`: 41 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 26 `wd_6+f_6^1..2,4..9+F_6+…`: 65 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2115,61 +2204,99 @@ fn task_26_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_5 = L::load(cpu, load(&a[542]));
-    let f5_1_t3 = L::load(cpu, load(&a[640]));
-    let f5_1_t14 = w4_5 * f5_1_t3;
-    let w5_1 = L::load(cpu, load(&a[632]));
-    let f5_1_t2 = L::load(cpu, load(&a[898]));
-    let f5_4_t1 = w5_1 * f5_1_t2;
-    let w5_0 = L::load(cpu, load(&a[633]));
-    let f5_1_t1 = L::load(cpu, load(&a[639]));
-    let f5_4_t2 = w5_0 * f5_1_t1;
-    let f5_4_t4 = L::c(cpu, 2.0) * f5_4_t1;
-    let f5_4_t5 = L::c(cpu, -2.0) * f5_4_t1;
-    let f5_4_t6 = L::c(cpu, 2.0) * f5_4_t2;
-    let f5_4_2 = f5_4_t6 - f5_4_t4;
-    store(&a[1008], f5_4_2.store());
-    let w5_2 = L::load(cpu, load(&a[634]));
-    let f5_5_t1 = w5_2 * f5_1_t3;
-    let f5_5_1 = L::c(cpu, 2.0).madd(f5_5_t1, -f5_4_t6);
-    store(&a[1009], f5_5_1.store());
-    let wd5_2 = L::load(cpu, load(&a[897]));
-    let f5_1_t13 = L::load(cpu, load(&a[899]));
-    let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t13, wd5_2);
-    store(&a[1010], f5_5_0.store());
-    let f5_1_t6 = L::load(cpu, load(&a[641]));
-    let f5_6_t1 = f5_1_t3 * f5_1_t6;
-    let f5_6_0 = f5_6_t1 + (f5_4_t4 - f5_5_t1);
-    store(&a[1011], f5_6_0.store());
-    let f5_7_3 = f5_6_t1 + (f5_4_t5 - f5_5_t1);
-    store(&a[1012], f5_7_3.store());
-    let f4_1_t8 = L::load(cpu, load(&a[548]));
-    let f5_8_t1 = f4_1_t8 * f5_1_t3;
-    let f5_8_4 = f5_6_t1 + (L::c(cpu, -2.0).madd(f5_4_t2, -f5_5_t1));
-    store(&a[1013], f5_8_4.store());
-    let f5_1_t15 = L::load(cpu, load(&a[839]));
-    let f5_8_t2 = L::c(cpu, 2.0) * f5_1_t15;
-    let f5_1_t5 = L::load(cpu, load(&a[838]));
-    let f5_8_t3 = L::c(cpu, 2.0) * (w5_1 * f5_1_t5);
-    let wd5_3 = L::load(cpu, load(&a[619]));
-    let f5_8_t4 = wd5_3 + (f5_8_t1 + (f5_1_t14 + f5_8_t2 + f5_8_t3));
-    store(&a[1014], f5_8_t4.store());
-    let f5_9_5 = f5_4_t5 - f5_4_t6;
-    store(&a[1015], f5_9_5.store());
-    let f4_1_t6 = L::load(cpu, load(&a[833]));
-    let f5_9_1 = wd5_3
-        + ((-f4_1_t6).madd(w5_2, f5_8_t1 + (f5_8_t3 + (f5_1_t14 + f5_1_t15))));
-    store(&a[1016], f5_9_1.store());
-    let f5_10_3 = wd5_3 + (f5_8_t2 + f5_8_t3);
-    store(&a[1017], f5_10_3.store());
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let n2470 = a5_7 * f5_7_3;
-    store(&a[1018], n2470.store());
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let n2487 = a5_8.madd(f5_8_4, a5_7 * f5_5_0);
-    store(&a[1019], n2487.store());
+    let X6_00 = L::load(cpu, load(&a[521]));
+    let w5_3 = L::load(cpu, load(&a[560]));
+    let X6_01 = L::load(cpu, load(&a[520]));
+    let w4_5 = L::load(cpu, load(&a[498]));
+    let w6_3 = w4_5.madd(X6_01, w5_3 * X6_00);
+    store(&a[976], w6_3.store());
+    let w6_t3 = w5_3 * X6_01;
+    let w6_t4 = w4_5 * X6_00;
+    let w6_4 = w6_t4 - w6_t3;
+    store(&a[977], w6_4.store());
+    let wd5_1 = L::load(cpu, load(&a[752]));
+    let v5_t1 = L::load(cpu, load(&a[696]));
+    let qdr6 = L::load(cpu, load(&a[545]));
+    let wd6_t2 = qdr6.madd(v5_t1, wd5_1);
+    let wd6_t1 = L::load(cpu, load(&a[566]));
+    let wd6_0 = X6_01.madd(wd6_t2, X6_00 * wd6_t1);
+    let wd6_t5 = X6_01 * wd6_t1;
+    let wd6_t6 = X6_00 * wd6_t2;
+    let wd6_1 = wd6_t6 - wd6_t5;
+    store(&a[978], wd6_1.store());
+    let w6_0 = L::load(cpu, load(&a[715]));
+    let v6_0 = L::load(cpu, load(&a[713]));
+    let ebar6_0 = w6_0 - v6_0;
+    store(&a[979], ebar6_0.store());
+    let f6_1_t7 = w6_t3 - w6_t4;
+    store(&a[980], f6_1_t7.store());
+    let w6_2 = L::load(cpu, load(&a[753]));
+    let f6_1_t2 = L::load(cpu, load(&a[717]));
+    let f6_1_t8 = w6_2 * f6_1_t2;
+    let w6_1 = L::load(cpu, load(&a[754]));
+    let f6_1_t3 = L::load(cpu, load(&a[718]));
+    let f6_1_t9 = w6_1 * f6_1_t3;
+    let f6_1_t1 = L::load(cpu, load(&a[755]));
+    let f6_1_t10 = w6_2 * f6_1_t1;
+    let f6_1_t11 = w6_0 * f6_1_t3;
+    let f6_1_t14 = w6_4 * f6_1_t3;
+    store(&a[981], f6_1_t14.store());
+    let f6_1_t16 = f6_1_t1 * f6_1_t7;
+    store(&a[982], f6_1_t16.store());
+    let f6_1_1 = f6_1_t10 + f6_1_t11;
+    store(&a[983], f6_1_1.store());
+    let f6_1_0 = wd6_0 + (f6_1_t9 - f6_1_t8);
+    store(&a[984], f6_1_0.store());
+    let f6_3_0 = f6_1_t8 + f6_1_t9;
+    store(&a[985], f6_3_0.store());
+    let f6_2_1 = wd6_1 + (f6_1_t10 - f6_1_t11);
+    store(&a[986], f6_2_1.store());
+    let f6_4_t1 = w6_1 * f6_1_t2;
+    store(&a[987], f6_4_t1.store());
+    let f6_1_t6 = L::load(cpu, load(&a[756]));
+    let f6_4_t3 = f6_1_t2 * f6_1_t6;
+    store(&a[988], f6_4_t3.store());
+    let f6_4_t5 = L::c(cpu, 2.0) * f6_1_t11;
+    store(&a[989], f6_4_t5.store());
+    let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t9, wd6_0);
+    store(&a[990], f6_4_1.store());
+    let f6_5_t1 = f6_1_t3 * f6_1_t6;
+    let f6_5_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t3);
+    store(&a[991], f6_5_t2.store());
+    let f6_5_t4 = L::c(cpu, 2.0) * f6_1_t8;
+    let f6_5_2 = wd6_0 + (f6_5_t1 + (f6_1_t9 - f6_5_t4));
+    store(&a[992], f6_5_2.store());
+    let f6_6_0 = L::c(cpu, 2.0).madd(f6_4_t1, -f6_5_t2);
+    store(&a[993], f6_6_0.store());
+    let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t10, wd6_1);
+    store(&a[994], f6_6_2.store());
+    let f6_7_t1 = w6_4 * f6_1_t1;
+    store(&a[995], f6_7_t1.store());
+    let f6_7_3 = f6_4_t3 - f6_4_t1 - f6_5_t2;
+    store(&a[996], f6_7_3.store());
+    let f6_7_5 = f6_4_t5 + (wd6_t5 - wd6_t6);
+    store(&a[997], f6_7_5.store());
+    let f6_8_t1 = f6_1_t3 * f6_1_t7;
+    store(&a[998], f6_8_t1.store());
+    let f6_8_5 = wd6_0 + (f6_1_t9 - f6_5_t1);
+    store(&a[999], f6_8_5.store());
+    let f6_9_4 = f6_5_t4 - wd6_0;
+    store(&a[1000], f6_9_4.store());
+    let a6_1 = L::load(cpu, load(&a[272]));
+    let a6_2 = L::load(cpu, load(&a[273]));
+    let n2242 = (-a6_2).madd(f6_3_0, a6_1 * f6_1_0);
+    store(&a[1001], n2242.store());
+    let a6_3 = L::load(cpu, load(&a[274]));
+    let n2250 = (-a6_3).madd(f6_1_1, a6_2.madd(f6_2_1, a6_1 * f6_1_1));
+    store(&a[1002], n2250.store());
+    let a6_7 = L::load(cpu, load(&a[278]));
+    let n2273 = a6_7 * f6_7_3;
+    store(&a[1003], n2273.store());
+    let a6_8 = L::load(cpu, load(&a[279]));
+    let n2288 = a6_8.madd(f6_8_5, a6_7 * f6_7_5);
+    store(&a[1004], n2288.store());
 }
-/// Task 27 `f_5^1..2,4,6..7,9+F_5`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 27 `f_6^7,10`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2184,49 +2311,16 @@ fn task_27_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd5_1 = L::load(cpu, load(&a[615]));
-    let f5_1_t11 = L::load(cpu, load(&a[643]));
-    let f5_1_t10 = L::load(cpu, load(&a[642]));
-    let f5_2_1 = wd5_1 + (f5_1_t10 - f5_1_t11);
-    store(&a[1024], f5_2_1.store());
-    let f5_4_t7 = L::c(cpu, 2.0) * f5_1_t11;
-    let f5_4_t3 = L::load(cpu, load(&a[645]));
-    let n1620 = f5_4_t3 + (f5_1_t10 - f5_4_t7);
-    store(&a[1025], n1620.store());
-    let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_1);
-    store(&a[1026], f5_6_2.store());
-    let f5_7_5 = f5_4_t7 - wd5_1;
-    store(&a[1027], f5_7_5.store());
-    let f5_9_3 = wd5_1 + (f5_1_t10 - f5_4_t3);
-    store(&a[1028], f5_9_3.store());
-    let f5_1_1 = L::load(cpu, load(&a[644]));
-    let a5_1 = L::load(cpu, load(&a[256]));
-    let a5_2 = L::load(cpu, load(&a[257]));
-    let n2439 = a5_2.madd(f5_2_1, a5_1 * f5_1_1);
-    store(&a[1029], n2439.store());
-    let f5_5_2 = L::load(cpu, load(&a[922]));
-    let a5_5 = L::load(cpu, load(&a[260]));
-    let f5_4_2 = L::load(cpu, load(&a[1008]));
-    let a5_4 = L::load(cpu, load(&a[259]));
-    let n2447 = L::load(cpu, load(&a[928]));
-    let a5_6 = L::load(cpu, load(&a[261]));
-    let n2465 = a5_6.madd(f5_6_2, a5_5.madd(f5_5_2, a5_4.madd(f5_4_2, n2447)));
-    store(&a[1030], n2465.store());
-    let f5_8_5 = L::load(cpu, load(&a[925]));
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let f5_9_5 = L::load(cpu, load(&a[1015]));
-    let a5_9 = L::load(cpu, load(&a[264]));
-    let n2498 = a5_9.madd(f5_9_5, a5_8.madd(f5_8_5, a5_7 * f5_7_5));
-    store(&a[1031], n2498.store());
-    let f5_8_3 = L::load(cpu, load(&a[924]));
-    let n2470 = L::load(cpu, load(&a[1018]));
-    let f5_10_3 = L::load(cpu, load(&a[1017]));
-    let a5_10 = L::load(cpu, load(&a[265]));
-    let n2506 = a5_10.madd(f5_10_3, a5_9.madd(f5_9_3, a5_8.madd(f5_8_3, n2470)));
-    store(&a[1032], n2506.store());
+    let wd6_4 = L::load(cpu, load(&a[743]));
+    let n2070 = L::load(cpu, load(&a[788]));
+    let f6_7_2 = wd6_4 + n2070;
+    store(&a[1008], f6_7_2.store());
+    let wd6_3 = L::load(cpu, load(&a[740]));
+    let n2224 = L::load(cpu, load(&a[794]));
+    let f6_10_3 = wd6_3 + n2224;
+    store(&a[1009], f6_10_3.store());
 }
-/// Task 28 `f_5^4,7..10+F_5`: 47 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 28 `f_5^1,7..8,10,6^5,7..10+F_5..6+…`: 70 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2241,95 +2335,97 @@ fn task_28_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd5_1 = L::load(cpu, load(&a[615]));
-    let n1620 = L::load(cpu, load(&a[1025]));
-    let f5_4_0 = wd5_1 + n1620;
-    store(&a[1040], f5_4_0.store());
-    let f5_1_t2 = L::load(cpu, load(&a[898]));
-    let f5_1_t7 = L::load(cpu, load(&a[993]));
+    let f5_1_t18 = L::load(cpu, load(&a[737]));
+    let f5_1_t2 = L::load(cpu, load(&a[503]));
+    let w5_3 = L::load(cpu, load(&a[560]));
+    let f5_1_t19 = w5_3.madd(f5_1_t2, f5_1_t18);
+    let w4_5 = L::load(cpu, load(&a[498]));
+    let f5_1_t1 = L::load(cpu, load(&a[700]));
+    let f5_7_t1 = w4_5 * f5_1_t1;
+    let f5_1_t7 = L::load(cpu, load(&a[565]));
     let f5_7_t2 = f5_1_t2 * f5_1_t7;
-    let f5_1_t5 = L::load(cpu, load(&a[838]));
-    let w5_2 = L::load(cpu, load(&a[634]));
-    let f5_1_t6 = L::load(cpu, load(&a[641]));
-    let f5_8_1 = f5_1_t5.madd(f5_1_t6, w5_2 * f5_1_t5);
-    store(&a[1041], f5_8_1.store());
-    let f5_7_t1 = L::load(cpu, load(&a[994]));
-    let f5_7_t5 = L::load(cpu, load(&a[840]));
-    let f5_1_t19 = L::load(cpu, load(&a[914]));
-    let f5_7_t4 = L::load(cpu, load(&a[946]));
-    let f5_7_t7 = L::load(cpu, load(&a[995]));
+    let w5_0 = L::load(cpu, load(&a[697]));
+    let f4_1_t6 = L::load(cpu, load(&a[590]));
+    let f5_7_t5 = L::c(cpu, 2.0) * (f4_1_t6 * w5_0);
+    let f5_7_t4 = L::load(cpu, load(&a[738]));
+    let f5_7_t7 = L::load(cpu, load(&a[739]));
     let f5_7_1 = f5_7_t4 - f5_1_t19 - f5_7_t5 - f5_7_t1 - f5_7_t2 + f5_7_t7;
-    store(&a[1042], f5_7_1.store());
-    let wd5_5 = L::load(cpu, load(&a[992]));
+    store(&a[1024], f5_7_1.store());
+    let wd5_5 = L::load(cpu, load(&a[736]));
     let f5_8_0 = wd5_5 + (f5_7_t2 + (f5_7_t1 + (f5_7_t5 + (f5_1_t19 - f5_7_t4))));
-    store(&a[1043], f5_8_0.store());
-    let f4_7_t9 = L::load(cpu, load(&a[859]));
-    let n1840 = L::load(cpu, load(&a[997]));
-    let f5_9_0 = f4_7_t9 + n1840;
-    store(&a[1044], f5_9_0.store());
-    let w5_3 = L::load(cpu, load(&a[564]));
-    let f5_10_1 = f5_1_t5.madd(f5_1_t7, w5_3 * f5_1_t5);
-    store(&a[1045], f5_10_1.store());
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let f5_6_0 = L::load(cpu, load(&a[1011]));
-    let a5_6 = L::load(cpu, load(&a[261]));
-    let f5_5_0 = L::load(cpu, load(&a[1010]));
-    let a5_5 = L::load(cpu, load(&a[260]));
-    let a5_4 = L::load(cpu, load(&a[259]));
-    let n2445 = L::load(cpu, load(&a[927]));
-    let a5_9 = L::load(cpu, load(&a[264]));
-    let n2494 = a5_9
+    store(&a[1025], f5_8_0.store());
+    let f5_10_5 = wd5_5 + (f5_7_t1 + (f5_7_t5 + (f5_1_t18 - f5_7_t4)));
+    store(&a[1026], f5_10_5.store());
+    let f6_5_t2 = L::load(cpu, load(&a[991]));
+    let f6_4_t4 = L::load(cpu, load(&a[758]));
+    let f6_5_1 = f6_5_t2 - f6_4_t4;
+    store(&a[1027], f6_5_1.store());
+    let f6_7_t1 = L::load(cpu, load(&a[995]));
+    let f6_7_t2 = L::load(cpu, load(&a[787]));
+    let f6_1_t17 = L::load(cpu, load(&a[780]));
+    let f6_1_t16 = L::load(cpu, load(&a[982]));
+    let f6_7_t3 = f6_7_t1 + (L::c(cpu, 2.0).madd(f6_1_t17, f6_1_t16) + f6_7_t2);
+    let f6_7_1 = f5_7_t7 - f6_7_t3;
+    store(&a[1028], f6_7_1.store());
+    let f6_4_t2 = L::load(cpu, load(&a[757]));
+    let f6_8_4 = L::c(cpu, -2.0).madd(f6_4_t2, -f6_5_t2);
+    store(&a[1029], f6_8_4.store());
+    let f6_4_t3 = L::load(cpu, load(&a[988]));
+    let f6_4_t1 = L::load(cpu, load(&a[987]));
+    let f6_9_5 = f6_4_t3 - (f6_4_t1 + f6_4_t4);
+    store(&a[1030], f6_9_5.store());
+    let wd6_3 = L::load(cpu, load(&a[740]));
+    let f6_9_t1 = L::load(cpu, load(&a[793]));
+    let f6_8_t2 = L::load(cpu, load(&a[790]));
+    let f6_1_t14 = L::load(cpu, load(&a[981]));
+    let f6_8_t1 = L::load(cpu, load(&a[998]));
+    let f6_9_1 = wd6_3 + (f6_8_t1 + (f6_1_t14 - f6_8_t2 + f6_9_t1));
+    store(&a[1031], f6_9_1.store());
+    let f6_10_5 = wd5_5 + f6_7_t3;
+    store(&a[1032], f6_10_5.store());
+    let a6_7 = L::load(cpu, load(&a[278]));
+    let f6_6_1 = L::load(cpu, load(&a[785]));
+    let a6_6 = L::load(cpu, load(&a[277]));
+    let a6_5 = L::load(cpu, load(&a[276]));
+    let f6_4_1 = L::load(cpu, load(&a[990]));
+    let a6_4 = L::load(cpu, load(&a[275]));
+    let n2250 = L::load(cpu, load(&a[1002]));
+    let a6_9 = L::load(cpu, load(&a[280]));
+    let F6_1 = a6_9
         .madd(
-            f5_9_0,
-            a5_8
+            f6_9_1,
+            a6_7
                 .madd(
-                    f5_8_0,
-                    (-a5_7)
-                        .madd(
-                            f5_8_1,
-                            a5_6
-                                .madd(f5_6_0, a5_5.madd(f5_5_0, a5_4.madd(f5_4_0, n2445))),
-                        ),
+                    f6_7_1,
+                    a6_6.madd(f6_6_1, a6_5.madd(f6_5_1, a6_4.madd(f6_4_1, n2250))),
                 ),
         );
-    store(&a[1046], n2494.store());
-    let f5_9_1 = L::load(cpu, load(&a[1016]));
-    let f5_6_1 = L::load(cpu, load(&a[923]));
-    let f5_5_1 = L::load(cpu, load(&a[1009]));
-    let f5_4_1 = L::load(cpu, load(&a[920]));
-    let f5_1_1 = L::load(cpu, load(&a[644]));
-    let a5_3 = L::load(cpu, load(&a[258]));
-    let n2439 = L::load(cpu, load(&a[1029]));
+    store(&a[1033], F6_1.store());
+    let f6_6_2 = L::load(cpu, load(&a[994]));
+    let f6_8_3 = L::load(cpu, load(&a[791]));
+    let a6_8 = L::load(cpu, load(&a[279]));
+    let n2273 = L::load(cpu, load(&a[1003]));
+    let f6_10_3 = L::load(cpu, load(&a[1009]));
+    let a6_10 = L::load(cpu, load(&a[281]));
+    let F6_3 = a6_10.madd(f6_10_3, a6_9.madd(f6_6_2, a6_8.madd(f6_8_3, n2273)));
+    let f6_9_4 = L::load(cpu, load(&a[1000]));
+    let n2274 = L::load(cpu, load(&a[795]));
+    let f6_7_2 = L::load(cpu, load(&a[1008]));
+    let F6_4 = a6_10.madd(f6_7_2, a6_9.madd(f6_9_4, a6_8.madd(f6_8_4, n2274)));
+    let n2288 = L::load(cpu, load(&a[1004]));
+    let F6_5 = a6_10.madd(f6_10_5, a6_9.madd(f6_9_5, n2288));
+    let X6_00 = L::load(cpu, load(&a[521]));
+    let X6_01 = L::load(cpu, load(&a[520]));
+    let n2320 = (-X6_01).madd(F6_4, X6_00 * F6_3);
+    store(&a[1034], n2320.store());
+    let n2323 = X6_00.madd(F6_4, X6_01 * F6_3);
+    store(&a[1035], n2323.store());
     let a5_10 = L::load(cpu, load(&a[265]));
-    let n2504 = a5_10
-        .madd(
-            f5_10_1,
-            a5_9
-                .madd(
-                    f5_9_1,
-                    a5_8
-                        .madd(
-                            f5_8_1,
-                            a5_7
-                                .madd(
-                                    f5_7_1,
-                                    a5_6
-                                        .madd(
-                                            f5_6_1,
-                                            a5_5
-                                                .madd(
-                                                    f5_5_1,
-                                                    a5_4.madd(f5_4_1, (-a5_3).madd(f5_1_1, n2439)),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1047], n2504.store());
+    let n2393 = L::load(cpu, load(&a[934]));
+    let F5_5 = F6_5 + (a5_10.madd(f5_10_5, n2393));
+    store(&a[1036], F5_5.store());
 }
-/// Task 29 `adot_4^2,4..6,9,5^1..3,7..8`: 79 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 29 `F_3..5+tau_3,5+…`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2344,124 +2440,33 @@ fn task_29_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n1102 = L::load(cpu, load(&a[818]));
-    let f4_2_2 = L::load(cpu, load(&a[851]));
-    let e4_2 = L::load(cpu, load(&a[544]));
-    let p4_2 = L::load(cpu, load(&a[147]));
-    let adot4_2 = -(p4_2 * (e4_2.madd(f4_2_2, -n1102)));
-    store(&a[338], adot4_2.store());
-    let n1143 = L::load(cpu, load(&a[820]));
-    let f4_4_2 = L::load(cpu, load(&a[553]));
-    let p4_4 = L::load(cpu, load(&a[149]));
-    let adot4_4 = -(p4_4 * (e4_2.madd(f4_4_2, -n1143)));
-    store(&a[340], adot4_4.store());
-    let f4_5_1 = L::load(cpu, load(&a[554]));
-    let e4_t2 = L::load(cpu, load(&a[816]));
-    let n1164 = L::load(cpu, load(&a[854]));
-    let f4_5_2 = L::load(cpu, load(&a[821]));
-    let p4_5 = L::load(cpu, load(&a[150]));
-    let adot4_5 = -(p4_5 * (e4_2.madd(f4_5_2, -(e4_t2.madd(f4_5_1, n1164)))));
-    store(&a[341], adot4_5.store());
-    let f4_6_1 = L::load(cpu, load(&a[855]));
-    let f4_6_0 = L::load(cpu, load(&a[555]));
-    let e4_t1 = L::load(cpu, load(&a[543]));
-    let f4_6_2 = L::load(cpu, load(&a[822]));
-    let p4_6 = L::load(cpu, load(&a[151]));
-    let adot4_6 = -(p4_6 * (e4_2.madd(f4_6_2, -(e4_t2.madd(f4_6_1, e4_t1 * f4_6_0)))));
-    store(&a[342], adot4_6.store());
-    let f4_9_5 = L::load(cpu, load(&a[561]));
-    let e4_5 = L::load(cpu, load(&a[832]));
-    let f4_9_4 = L::load(cpu, load(&a[828]));
-    let e4_4 = L::load(cpu, load(&a[497]));
-    let f4_9_t1 = L::load(cpu, load(&a[560]));
-    let f4_9_1 = L::load(cpu, load(&a[886]));
-    let f4_9_0 = L::load(cpu, load(&a[885]));
-    let f4_9_3 = L::load(cpu, load(&a[827]));
-    let e4_3 = L::load(cpu, load(&a[848]));
-    let p4_9 = L::load(cpu, load(&a[154]));
-    let adot4_9 = -(p4_9
-        * (e4_5
-            .madd(
-                f4_9_5,
-                e4_4
-                    .madd(
-                        f4_9_4,
-                        e4_3
-                            .madd(
-                                f4_9_3,
-                                -(e4_2.madd(f4_9_t1, e4_t2.madd(f4_9_1, e4_t1 * f4_9_0))),
-                            ),
-                    ),
-            )));
-    store(&a[345], adot4_9.store());
-    let e5_1 = L::load(cpu, load(&a[912]));
-    let f5_1_1 = L::load(cpu, load(&a[644]));
-    let adot5_1_t1 = e5_1 * f5_1_1;
-    let e5_2 = L::load(cpu, load(&a[638]));
-    let f5_2_2 = L::load(cpu, load(&a[915]));
-    let adot5_1_t2 = e5_2 * f5_2_2;
-    let f5_1_0 = L::load(cpu, load(&a[916]));
-    let e5_t1 = L::load(cpu, load(&a[637]));
-    let p5_1 = L::load(cpu, load(&a[162]));
-    let adot5_1 = -(p5_1 * ((-e5_t1).madd(f5_1_0, adot5_1_t1) - adot5_1_t2));
-    store(&a[353], adot5_1.store());
-    let f5_2_0 = L::load(cpu, load(&a[917]));
-    let f5_2_1 = L::load(cpu, load(&a[1024]));
-    let p5_2 = L::load(cpu, load(&a[163]));
-    let adot5_2 = -(p5_2 * (adot5_1_t2 + ((-e5_t1).madd(f5_2_0, e5_1 * f5_2_1))));
-    store(&a[354], adot5_2.store());
-    let f5_3_0 = L::load(cpu, load(&a[918]));
-    let f5_3_2 = L::load(cpu, load(&a[919]));
-    let p5_3 = L::load(cpu, load(&a[164]));
-    let adot5_3 = -(p5_3 * (e5_2.madd(f5_3_2, -(e5_t1.madd(f5_3_0, adot5_1_t1)))));
-    store(&a[355], adot5_3.store());
-    let f5_7_5 = L::load(cpu, load(&a[1027]));
-    let e5_5 = L::load(cpu, load(&a[837]));
-    let f5_5_0 = L::load(cpu, load(&a[1010]));
-    let f5_7_3 = L::load(cpu, load(&a[1012]));
-    let e5_3 = L::load(cpu, load(&a[944]));
-    let f5_7_2 = L::load(cpu, load(&a[996]));
-    let f5_7_1 = L::load(cpu, load(&a[1042]));
-    let f5_8_1 = L::load(cpu, load(&a[1041]));
-    let p5_7 = L::load(cpu, load(&a[168]));
-    let adot5_7 = -(p5_7
-        * (e5_5
-            .madd(
-                f5_7_5,
-                e4_5
-                    .madd(
-                        f5_5_0,
-                        e5_3
-                            .madd(
-                                f5_7_3,
-                                e5_2.madd(f5_7_2, e5_1.madd(f5_7_1, e5_t1 * f5_8_1)),
-                            ),
-                    ),
-            )));
-    store(&a[359], adot5_7.store());
-    let f5_8_5 = L::load(cpu, load(&a[925]));
-    let f5_8_4 = L::load(cpu, load(&a[1013]));
-    let f5_8_3 = L::load(cpu, load(&a[924]));
-    let f5_8_t4 = L::load(cpu, load(&a[1014]));
-    let f5_8_0 = L::load(cpu, load(&a[1043]));
-    let p5_8 = L::load(cpu, load(&a[169]));
-    let adot5_8 = -(p5_8
-        * (e5_5
-            .madd(
-                f5_8_5,
-                e4_5
-                    .madd(
-                        f5_8_4,
-                        e5_3
-                            .madd(
-                                f5_8_3,
-                                (-e5_2).madd(f5_8_t4, (-e5_t1).madd(f5_8_0, e5_1 * f5_8_1)),
-                            ),
-                    ),
-            )));
-    store(&a[360], adot5_8.store());
+    let qd3 = L::load(cpu, load(&a[33]));
+    let qdr3 = L::load(cpu, load(&a[512]));
+    let s3 = qd3 - qdr3;
+    let n2320 = L::load(cpu, load(&a[1034]));
+    let n2401 = L::load(cpu, load(&a[965]));
+    let F5_3 = n2320 + n2401;
+    let F5_5 = L::load(cpu, load(&a[1036]));
+    let X5_01 = L::load(cpu, load(&a[528]));
+    let X5_00 = L::load(cpu, load(&a[529]));
+    let n2499 = L::load(cpu, load(&a[897]));
+    let F4_3 = X5_01.madd(F5_5, X5_00 * F5_3) + n2499;
+    store(&a[1040], F4_3.store());
+    let f4_10_4 = L::load(cpu, load(&a[894]));
+    let a4_10 = L::load(cpu, load(&a[249]));
+    let f4_9_4 = L::load(cpu, load(&a[870]));
+    let a4_9 = L::load(cpu, load(&a[248]));
+    let n2479 = L::load(cpu, load(&a[896]));
+    let F4_4 = (-X5_00).madd(F5_5, X5_01 * F5_3)
+        + (a4_10.madd(f4_10_4, a4_9.madd(f4_9_4, n2479)));
+    let n2598 = L::load(cpu, load(&a[827]));
+    let F3_5 = n2598 - F4_4;
+    store(&a[1041], F3_5.store());
+    let kd3 = L::load(cpu, load(&a[129]));
+    let tau3 = (-kd3).madd(s3, F3_5);
+    store(&a[320], tau3.store());
 }
-/// Task 30 `F_5..6+tau_6+…`: 47 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 30 `adot_5^1..10+…`: 81 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2476,21 +2481,222 @@ fn task_30_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n1874 = L::load(cpu, load(&a[947]));
-    let f5_1_t4 = L::load(cpu, load(&a[945]));
-    let f4_1_t8 = L::load(cpu, load(&a[548]));
-    let f5_10_2 = f4_1_t8.madd(f5_1_t4, n1874);
-    store(&a[1056], f5_10_2.store());
-    let f6_8_0 = L::load(cpu, load(&a[1003]));
+    let v5_t1 = L::load(cpu, load(&a[696]));
+    let w5_0 = L::load(cpu, load(&a[697]));
+    let ebar5_0 = v5_t1 + w5_0;
+    let w5_1 = L::load(cpu, load(&a[519]));
+    let v5_1 = L::load(cpu, load(&a[502]));
+    let ebar5_1 = w5_1 - v5_1;
+    let w5_3 = L::load(cpu, load(&a[560]));
+    let v5_3 = L::load(cpu, load(&a[604]));
+    let ebar5_3 = w5_3 - v5_3;
+    let f5_1_1 = L::load(cpu, load(&a[912]));
+    let adot5_1_t1 = ebar5_1 * f5_1_1;
+    let ebar5_2 = L::load(cpu, load(&a[699]));
+    let f5_2_2 = L::load(cpu, load(&a[946]));
+    let adot5_1_t2 = ebar5_2 * f5_2_2;
+    let p5_1 = L::load(cpu, load(&a[162]));
+    let f5_1_0 = L::load(cpu, load(&a[913]));
+    let adot5_1 = p5_1 * (ebar5_0.madd(f5_1_0, adot5_1_t1) - adot5_1_t2);
+    store(&a[353], adot5_1.store());
+    let p5_2 = L::load(cpu, load(&a[163]));
+    let f5_2_1 = L::load(cpu, load(&a[915]));
+    let f5_2_0 = L::load(cpu, load(&a[914]));
+    let adot5_2 = p5_2 * (adot5_1_t2 + (ebar5_1.madd(f5_2_1, ebar5_0 * f5_2_0)));
+    store(&a[354], adot5_2.store());
+    let p5_3 = L::load(cpu, load(&a[164]));
+    let f5_3_2 = L::load(cpu, load(&a[947]));
+    let f5_3_0 = L::load(cpu, load(&a[916]));
+    let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, ebar5_0.madd(f5_3_0, -adot5_1_t1)));
+    store(&a[355], adot5_3.store());
+    let p5_4 = L::load(cpu, load(&a[165]));
+    let f5_4_2 = L::load(cpu, load(&a[917]));
+    let f5_4_1 = L::load(cpu, load(&a[919]));
+    let f5_4_0 = L::load(cpu, load(&a[918]));
+    let adot5_4 = p5_4 * (ebar5_2.madd(f5_4_2, ebar5_1.madd(f5_4_1, ebar5_0 * f5_4_0)));
+    store(&a[356], adot5_4.store());
+    let p5_5 = L::load(cpu, load(&a[166]));
+    let f5_5_2 = L::load(cpu, load(&a[921]));
+    let f5_5_1 = L::load(cpu, load(&a[920]));
+    let f5_5_0 = L::load(cpu, load(&a[772]));
+    let adot5_5 = p5_5 * (ebar5_2.madd(f5_5_2, ebar5_1.madd(f5_5_1, ebar5_0 * f5_5_0)));
+    store(&a[357], adot5_5.store());
+    let p5_6 = L::load(cpu, load(&a[167]));
+    let f5_6_2 = L::load(cpu, load(&a[923]));
+    let f5_6_1 = L::load(cpu, load(&a[948]));
+    let f5_6_0 = L::load(cpu, load(&a[922]));
+    let adot5_6 = p5_6 * (ebar5_2.madd(f5_6_2, ebar5_1.madd(f5_6_1, ebar5_0 * f5_6_0)));
+    store(&a[358], adot5_6.store());
+    let p5_7 = L::load(cpu, load(&a[168]));
+    let f5_7_5 = L::load(cpu, load(&a[925]));
+    let ebar5_5 = L::load(cpu, load(&a[769]));
+    let ebar4_5 = L::load(cpu, load(&a[587]));
+    let f5_7_3 = L::load(cpu, load(&a[924]));
+    let f5_7_2 = L::load(cpu, load(&a[949]));
+    let f5_8_1 = L::load(cpu, load(&a[773]));
+    let f5_7_1 = L::load(cpu, load(&a[1024]));
+    let adot5_7 = p5_7
+        * (ebar5_5
+            .madd(
+                f5_7_5,
+                ebar4_5
+                    .madd(
+                        f5_5_0,
+                        ebar5_3
+                            .madd(
+                                f5_7_3,
+                                ebar5_2
+                                    .madd(f5_7_2, (-ebar5_0).madd(f5_8_1, ebar5_1 * f5_7_1)),
+                            ),
+                    ),
+            ));
+    store(&a[359], adot5_7.store());
+    let p5_8 = L::load(cpu, load(&a[169]));
+    let f5_8_5 = L::load(cpu, load(&a[927]));
+    let f5_8_4 = L::load(cpu, load(&a[926]));
+    let f5_8_3 = L::load(cpu, load(&a[950]));
+    let f5_8_t4 = L::load(cpu, load(&a[960]));
+    let f5_8_0 = L::load(cpu, load(&a[1025]));
+    let adot5_8 = p5_8
+        * (ebar5_5
+            .madd(
+                f5_8_5,
+                ebar4_5
+                    .madd(
+                        f5_8_4,
+                        ebar5_3
+                            .madd(
+                                f5_8_3,
+                                (-ebar5_2)
+                                    .madd(f5_8_t4, ebar5_1.madd(f5_8_1, ebar5_0 * f5_8_0)),
+                            ),
+                    ),
+            ));
+    store(&a[360], adot5_8.store());
+    let p5_9 = L::load(cpu, load(&a[170]));
+    let f5_9_5 = L::load(cpu, load(&a[928]));
+    let f5_9_4 = L::load(cpu, load(&a[930]));
+    let f5_9_3 = L::load(cpu, load(&a[929]));
+    let f5_9_1 = L::load(cpu, load(&a[961]));
+    let f5_9_0 = L::load(cpu, load(&a[951]));
+    let adot5_9 = p5_9
+        * (ebar5_5
+            .madd(
+                f5_9_5,
+                ebar4_5
+                    .madd(
+                        f5_9_4,
+                        ebar5_3.madd(f5_9_3, ebar5_1.madd(f5_9_1, ebar5_0 * f5_9_0)),
+                    ),
+            ));
+    store(&a[361], adot5_9.store());
+    let p5_10 = L::load(cpu, load(&a[171]));
+    let f5_10_5 = L::load(cpu, load(&a[1026]));
+    let f5_10_3 = L::load(cpu, load(&a[963]));
+    let f5_10_2 = L::load(cpu, load(&a[608]));
+    let f5_10_1 = L::load(cpu, load(&a[962]));
+    let adot5_10 = p5_10
+        * (ebar5_5
+            .madd(
+                f5_10_5,
+                ebar4_5
+                    .madd(
+                        f5_7_2,
+                        ebar5_3.madd(f5_10_3, ebar5_2.madd(f5_10_2, ebar5_1 * f5_10_1)),
+                    ),
+            ));
+    store(&a[362], adot5_10.store());
+}
+/// Task 31 `adot_6^1..4+f_6^4,8..10+F_6+…`: 81 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_31_fma(a) };
+    }
+    task_31_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_31_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_31_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let w6_1 = L::load(cpu, load(&a[754]));
+    let v6_1 = L::load(cpu, load(&a[714]));
+    let ebar6_1 = w6_1 - v6_1;
+    store(&a[1056], ebar6_1.store());
+    let w6_2 = L::load(cpu, load(&a[753]));
+    let v6_2 = L::load(cpu, load(&a[712]));
+    let ebar6_2 = w6_2 - v6_2;
+    store(&a[1057], ebar6_2.store());
+    let f6_1_1 = L::load(cpu, load(&a[983]));
+    let adot6_1_t1 = ebar6_1 * f6_1_1;
+    let p6_1 = L::load(cpu, load(&a[178]));
+    let f6_1_2 = L::load(cpu, load(&a[781]));
+    let f6_1_0 = L::load(cpu, load(&a[984]));
+    let ebar6_0 = L::load(cpu, load(&a[979]));
+    let adot6_1 = p6_1 * (ebar6_2.madd(f6_1_2, ebar6_0.madd(f6_1_0, adot6_1_t1)));
+    store(&a[369], adot6_1.store());
+    let f6_3_0 = L::load(cpu, load(&a[985]));
+    let adot6_2_t1 = ebar6_0 * f6_3_0;
+    let p6_2 = L::load(cpu, load(&a[179]));
+    let f6_2_2 = L::load(cpu, load(&a[782]));
+    let f6_2_1 = L::load(cpu, load(&a[986]));
+    let adot6_2 = p6_2 * (ebar6_2.madd(f6_2_2, ebar6_1.madd(f6_2_1, -adot6_2_t1)));
+    store(&a[370], adot6_2.store());
+    let p6_3 = L::load(cpu, load(&a[180]));
+    let f6_3_2 = L::load(cpu, load(&a[783]));
+    let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1));
+    store(&a[371], adot6_3.store());
+    let f6_4_t3 = L::load(cpu, load(&a[988]));
+    let f6_4_t1 = L::load(cpu, load(&a[987]));
+    let f6_4_t4 = L::load(cpu, load(&a[758]));
+    let f6_4_2 = f6_4_t3 + (f6_4_t4 - f6_4_t1);
+    let wd6_1 = L::load(cpu, load(&a[978]));
+    let f6_4_t5 = L::load(cpu, load(&a[989]));
+    let f6_4_0 = wd6_1 - f6_4_t5;
+    let p6_4 = L::load(cpu, load(&a[181]));
+    let f6_4_1 = L::load(cpu, load(&a[990]));
+    let adot6_4 = p6_4 * (ebar6_2.madd(f6_4_2, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
+    store(&a[372], adot6_4.store());
+    let wd5_5 = L::load(cpu, load(&a[736]));
+    let f6_1_t4 = L::load(cpu, load(&a[778]));
+    let f6_1_t17 = L::load(cpu, load(&a[780]));
+    let f6_1_t16 = L::load(cpu, load(&a[982]));
+    let f6_7_t2 = L::load(cpu, load(&a[787]));
+    let f6_7_t1 = L::load(cpu, load(&a[995]));
+    let f6_8_0 = wd5_5
+        + ((-w6_1).madd(f6_1_t4, f6_7_t1 + (f6_7_t2 + (f6_1_t16 + f6_1_t17))));
+    store(&a[1058], f6_8_0.store());
+    let f6_8_t1 = L::load(cpu, load(&a[998]));
+    let f6_1_t15 = L::load(cpu, load(&a[779]));
+    let f6_1_t14 = L::load(cpu, load(&a[981]));
+    let f6_8_t2 = L::load(cpu, load(&a[790]));
+    let f6_1_t6 = L::load(cpu, load(&a[756]));
+    let f5_1_t5 = L::load(cpu, load(&a[770]));
+    let wd6_3 = L::load(cpu, load(&a[740]));
+    let f6_8_2 = f5_1_t5.madd(f6_1_t6, f6_8_t2 - f6_1_t14 - f6_1_t15) - f6_8_t1 - wd6_3;
+    store(&a[1059], f6_8_2.store());
+    let n2172 = L::load(cpu, load(&a[792]));
+    let wd6_t8 = L::load(cpu, load(&a[742]));
+    let wd6_t7 = L::load(cpu, load(&a[741]));
+    let f6_9_0 = n2172 + (wd6_t7 - wd6_t8);
+    store(&a[1060], f6_9_0.store());
+    let w6_4 = L::load(cpu, load(&a[977]));
+    let f6_1_t7 = L::load(cpu, load(&a[980]));
+    let f6_10_2 = f6_1_t4.madd(f6_1_t7, w6_4 * f6_1_t4);
+    store(&a[1061], f6_10_2.store());
     let a6_8 = L::load(cpu, load(&a[279]));
-    let f6_7_0 = L::load(cpu, load(&a[999]));
+    let f6_7_0 = L::load(cpu, load(&a[786]));
     let a6_7 = L::load(cpu, load(&a[278]));
-    let f6_6_0 = L::load(cpu, load(&a[954]));
+    let f6_6_0 = L::load(cpu, load(&a[993]));
     let a6_6 = L::load(cpu, load(&a[277]));
-    let f6_5_0 = L::load(cpu, load(&a[968]));
+    let f6_5_0 = L::load(cpu, load(&a[784]));
     let a6_5 = L::load(cpu, load(&a[276]));
-    let n2360 = L::load(cpu, load(&a[978]));
-    let f6_9_0 = L::load(cpu, load(&a[976]));
+    let a6_4 = L::load(cpu, load(&a[275]));
+    let a6_3 = L::load(cpu, load(&a[274]));
+    let n2242 = L::load(cpu, load(&a[1001]));
     let a6_9 = L::load(cpu, load(&a[280]));
     let F6_0 = a6_9
         .madd(
@@ -2498,23 +2704,23 @@ fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
             a6_8
                 .madd(
                     f6_8_0,
-                    a6_7.madd(f6_7_0, a6_6.madd(f6_6_0, a6_5.madd(f6_5_0, n2360))),
+                    a6_7
+                        .madd(
+                            f6_7_0,
+                            a6_6
+                                .madd(
+                                    f6_6_0,
+                                    a6_5
+                                        .madd(f6_5_0, a6_4.madd(f6_4_0, a6_3.madd(f6_3_0, n2242))),
+                                ),
+                        ),
                 ),
         );
-    let f6_7_1 = L::load(cpu, load(&a[1001]));
-    let n2373 = L::load(cpu, load(&a[979]));
-    let f6_9_1 = L::load(cpu, load(&a[1005]));
-    let F6_1 = a6_9.madd(f6_9_1, a6_7.madd(f6_7_1, n2373));
-    let f6_8_2 = L::load(cpu, load(&a[1004]));
-    let f6_7_2 = L::load(cpu, load(&a[971]));
-    let f6_6_2 = L::load(cpu, load(&a[970]));
-    let f6_5_2 = L::load(cpu, load(&a[908]));
-    let f6_4_2 = L::load(cpu, load(&a[951]));
-    let a6_4 = L::load(cpu, load(&a[275]));
-    let f6_3_2 = L::load(cpu, load(&a[966]));
-    let a6_3 = L::load(cpu, load(&a[274]));
-    let n2349 = L::load(cpu, load(&a[977]));
-    let f6_10_2 = L::load(cpu, load(&a[1006]));
+    let f6_7_2 = L::load(cpu, load(&a[1008]));
+    let f6_6_2 = L::load(cpu, load(&a[994]));
+    let f6_5_2 = L::load(cpu, load(&a[992]));
+    let a6_2 = L::load(cpu, load(&a[273]));
+    let a6_1 = L::load(cpu, load(&a[272]));
     let a6_10 = L::load(cpu, load(&a[281]));
     let F6_2 = a6_10
         .madd(
@@ -2532,105 +2738,32 @@ fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                                         .madd(
                                             f6_6_2,
                                             a6_5
-                                                .madd(f6_5_2, a6_4.madd(f6_4_2, a6_3.madd(f6_3_2, n2349))),
+                                                .madd(
+                                                    f6_5_2,
+                                                    a6_4
+                                                        .madd(
+                                                            f6_4_2,
+                                                            a6_3.madd(f6_3_2, a6_2.madd(f6_2_2, a6_1 * f6_1_2)),
+                                                        ),
+                                                ),
                                         ),
                                 ),
                         ),
                 ),
         );
-    let X6_00 = L::load(cpu, load(&a[577]));
-    let X6_01 = L::load(cpu, load(&a[576]));
-    let n2418 = (-X6_01).madd(F6_1, X6_00 * F6_0);
-    store(&a[1057], n2418.store());
-    let n2421 = X6_00.madd(F6_1, X6_01 * F6_0);
-    store(&a[1058], n2421.store());
-    let s6 = L::load(cpu, load(&a[627]));
+    store(&a[1062], F6_2.store());
+    let X6_00 = L::load(cpu, load(&a[521]));
+    let n2310 = X6_00 * F6_0;
+    store(&a[1063], n2310.store());
+    let X6_01 = L::load(cpu, load(&a[520]));
+    let n2314 = X6_01 * F6_0;
+    store(&a[1064], n2314.store());
+    let s6 = L::load(cpu, load(&a[546]));
     let kd6 = L::load(cpu, load(&a[177]));
     let tau6 = (-kd6).madd(s6, F6_2);
     store(&a[368], tau6.store());
-    let a5_10 = L::load(cpu, load(&a[265]));
-    let f5_8_t4 = L::load(cpu, load(&a[1014]));
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let f5_7_2 = L::load(cpu, load(&a[996]));
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let n2465 = L::load(cpu, load(&a[1030]));
-    let F5_2 = F6_2
-        + (a5_10.madd(f5_10_2, (-a5_8).madd(f5_8_t4, a5_7.madd(f5_7_2, n2465))));
-    store(&a[1059], F5_2.store());
 }
-/// Task 31 `f_5^10,6^7,9..10+F_4..6+tau_5..6`: 46 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_31_fma(a) };
-    }
-    task_31_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_31_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_31_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd5_5 = L::load(cpu, load(&a[992]));
-    let f5_7_t4 = L::load(cpu, load(&a[946]));
-    let f5_1_t18 = L::load(cpu, load(&a[913]));
-    let f5_7_t5 = L::load(cpu, load(&a[840]));
-    let f5_7_t1 = L::load(cpu, load(&a[994]));
-    let f5_10_5 = wd5_5 + (f5_7_t1 + (f5_7_t5 + (f5_1_t18 - f5_7_t4)));
-    store(&a[1072], f5_10_5.store());
-    let n2155 = L::load(cpu, load(&a[665]));
-    let f6_5_t2 = L::load(cpu, load(&a[952]));
-    let f6_7_3 = n2155 - f6_5_t2;
-    store(&a[1073], f6_7_3.store());
-    let f6_5_t4 = L::load(cpu, load(&a[907]));
-    let wd6_0 = L::load(cpu, load(&a[904]));
-    let f6_9_4 = f6_5_t4 - wd6_0;
-    store(&a[1074], f6_9_4.store());
-    let f6_7_t3 = L::load(cpu, load(&a[1000]));
-    let f6_10_5 = wd5_5 + f6_7_t3;
-    store(&a[1075], f6_10_5.store());
-    let f6_6_2 = L::load(cpu, load(&a[970]));
-    let a6_9 = L::load(cpu, load(&a[280]));
-    let f6_8_3 = L::load(cpu, load(&a[974]));
-    let a6_8 = L::load(cpu, load(&a[279]));
-    let a6_7 = L::load(cpu, load(&a[278]));
-    let f6_10_3 = L::load(cpu, load(&a[1007]));
-    let a6_10 = L::load(cpu, load(&a[281]));
-    let F6_3 = a6_10.madd(f6_10_3, a6_9.madd(f6_6_2, a6_8.madd(f6_8_3, a6_7 * f6_7_3)));
-    let f6_8_4 = L::load(cpu, load(&a[956]));
-    let n2379 = L::load(cpu, load(&a[980]));
-    let f6_7_2 = L::load(cpu, load(&a[971]));
-    let F6_4 = a6_10.madd(f6_7_2, a6_9.madd(f6_9_4, a6_8.madd(f6_8_4, n2379)));
-    let n2406 = L::load(cpu, load(&a[981]));
-    let F6_5 = a6_10.madd(f6_10_5, n2406);
-    let X6_01 = L::load(cpu, load(&a[576]));
-    let X6_00 = L::load(cpu, load(&a[577]));
-    let n2506 = L::load(cpu, load(&a[1032]));
-    let F5_3 = (-X6_01).madd(F6_4, X6_00 * F6_3) + n2506;
-    let f5_7_2 = L::load(cpu, load(&a[996]));
-    let a5_10 = L::load(cpu, load(&a[265]));
-    let f5_9_4 = L::load(cpu, load(&a[926]));
-    let a5_9 = L::load(cpu, load(&a[264]));
-    let n2487 = L::load(cpu, load(&a[1019]));
-    let F5_4 = X6_00.madd(F6_4, X6_01 * F6_3)
-        + (a5_10.madd(f5_7_2, a5_9.madd(f5_9_4, n2487)));
-    let n2498 = L::load(cpu, load(&a[1031]));
-    let F5_5 = F6_5 + (a5_10.madd(f5_10_5, n2498));
-    let X5_00 = L::load(cpu, load(&a[513]));
-    let X5_01 = L::load(cpu, load(&a[512]));
-    let n2524 = X5_01.madd(F5_5, X5_00 * F5_3);
-    store(&a[1076], n2524.store());
-    let n2528 = (-X5_00).madd(F5_5, X5_01 * F5_3);
-    store(&a[1077], n2528.store());
-    let f4_10_5 = L::load(cpu, load(&a[865]));
-    let a4_10 = L::load(cpu, load(&a[249]));
-    let n2598 = L::load(cpu, load(&a[831]));
-    let F4_5 = F5_4 + (a4_10.madd(f4_10_5, n2598));
-    store(&a[1078], F4_5.store());
-}
-/// Task 32 `adot_4^7..8,10,5^4..6,9..10`: 75 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 32 `tau_2,4..6+F_2..5+…`: 37 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2645,120 +2778,62 @@ fn task_32_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f4_7_5 = L::load(cpu, load(&a[823]));
-    let e4_5 = L::load(cpu, load(&a[832]));
-    let f4_7_4 = L::load(cpu, load(&a[861]));
-    let e4_4 = L::load(cpu, load(&a[497]));
-    let f4_7_3 = L::load(cpu, load(&a[558]));
-    let e4_3 = L::load(cpu, load(&a[848]));
-    let f4_7_1 = L::load(cpu, load(&a[860]));
-    let e4_t2 = L::load(cpu, load(&a[816]));
-    let n1248 = L::load(cpu, load(&a[881]));
-    let f4_7_2 = L::load(cpu, load(&a[880]));
-    let e4_2 = L::load(cpu, load(&a[544]));
-    let p4_7 = L::load(cpu, load(&a[152]));
-    let adot4_7 = -(p4_7
-        * (e4_5
+    let qd5 = L::load(cpu, load(&a[65]));
+    let qdr5 = L::load(cpu, load(&a[513]));
+    let s5 = qd5 - qdr5;
+    let F6_1 = L::load(cpu, load(&a[1033]));
+    let X6_00 = L::load(cpu, load(&a[521]));
+    let n2314 = L::load(cpu, load(&a[1064]));
+    let f5_10_1 = L::load(cpu, load(&a[962]));
+    let a5_10 = L::load(cpu, load(&a[265]));
+    let f5_9_1 = L::load(cpu, load(&a[961]));
+    let a5_9 = L::load(cpu, load(&a[264]));
+    let f5_8_1 = L::load(cpu, load(&a[773]));
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let f5_7_1 = L::load(cpu, load(&a[1024]));
+    let a5_7 = L::load(cpu, load(&a[262]));
+    let n2359 = L::load(cpu, load(&a[952]));
+    let F5_1 = X6_00.madd(F6_1, n2314)
+        + (a5_10
             .madd(
-                f4_7_5,
-                e4_4
-                    .madd(
-                        f4_7_4,
-                        e4_3
-                            .madd(
-                                f4_7_3,
-                                e4_2.madd(f4_7_2, -(e4_t2.madd(f4_7_1, n1248))),
-                            ),
-                    ),
-            )));
-    store(&a[343], adot4_7.store());
-    let f4_8_5 = L::load(cpu, load(&a[825]));
-    let f4_8_4 = L::load(cpu, load(&a[559]));
-    let f4_8_3 = L::load(cpu, load(&a[863]));
-    let f4_8_1 = L::load(cpu, load(&a[882]));
-    let n1323 = L::load(cpu, load(&a[884]));
-    let f4_8_2 = L::load(cpu, load(&a[883]));
-    let p4_8 = L::load(cpu, load(&a[153]));
-    let adot4_8 = -(p4_8
-        * (e4_5
-            .madd(
-                f4_8_5,
-                e4_4
-                    .madd(
-                        f4_8_4,
-                        e4_3
-                            .madd(
-                                f4_8_3,
-                                e4_2.madd(f4_8_2, -(e4_t2.madd(f4_8_1, n1323))),
-                            ),
-                    ),
-            )));
-    store(&a[344], adot4_8.store());
-    let f4_10_5 = L::load(cpu, load(&a[865]));
-    let f4_10_4 = L::load(cpu, load(&a[889]));
-    let f4_10_0 = L::load(cpu, load(&a[887]));
-    let e4_t1 = L::load(cpu, load(&a[543]));
-    let f4_10_3 = L::load(cpu, load(&a[888]));
-    let p4_10 = L::load(cpu, load(&a[155]));
-    let adot4_10 = -(p4_10
-        * (e4_5
-            .madd(f4_10_5, e4_4.madd(f4_10_4, (-e4_t1).madd(f4_10_0, e4_3 * f4_10_3)))));
-    store(&a[346], adot4_10.store());
-    let f5_4_2 = L::load(cpu, load(&a[1008]));
-    let e5_2 = L::load(cpu, load(&a[638]));
-    let f5_4_0 = L::load(cpu, load(&a[1040]));
-    let e5_t1 = L::load(cpu, load(&a[637]));
-    let n1628 = L::load(cpu, load(&a[921]));
-    let p5_4 = L::load(cpu, load(&a[165]));
-    let adot5_4 = -(p5_4 * (e5_2.madd(f5_4_2, (-e5_t1).madd(f5_4_0, n1628))));
-    store(&a[356], adot5_4.store());
-    let f5_5_2 = L::load(cpu, load(&a[922]));
-    let f5_5_0 = L::load(cpu, load(&a[1010]));
-    let f5_5_1 = L::load(cpu, load(&a[1009]));
-    let e5_1 = L::load(cpu, load(&a[912]));
-    let p5_5 = L::load(cpu, load(&a[166]));
-    let adot5_5 = -(p5_5 * (e5_2.madd(f5_5_2, (-e5_t1).madd(f5_5_0, e5_1 * f5_5_1))));
-    store(&a[357], adot5_5.store());
-    let f5_6_2 = L::load(cpu, load(&a[1026]));
-    let f5_6_0 = L::load(cpu, load(&a[1011]));
-    let f5_6_1 = L::load(cpu, load(&a[923]));
-    let p5_6 = L::load(cpu, load(&a[167]));
-    let adot5_6 = -(p5_6 * (e5_2.madd(f5_6_2, (-e5_t1).madd(f5_6_0, e5_1 * f5_6_1))));
-    store(&a[358], adot5_6.store());
-    let f5_9_5 = L::load(cpu, load(&a[1015]));
-    let e5_5 = L::load(cpu, load(&a[837]));
-    let f5_9_4 = L::load(cpu, load(&a[926]));
-    let f5_9_3 = L::load(cpu, load(&a[1028]));
-    let e5_3 = L::load(cpu, load(&a[944]));
-    let f5_9_0 = L::load(cpu, load(&a[1044]));
-    let f5_9_1 = L::load(cpu, load(&a[1016]));
-    let p5_9 = L::load(cpu, load(&a[170]));
-    let adot5_9 = -(p5_9
-        * (e5_5
-            .madd(
-                f5_9_5,
-                e4_5
-                    .madd(
-                        f5_9_4,
-                        e5_3.madd(f5_9_3, (-e5_t1).madd(f5_9_0, e5_1 * f5_9_1)),
-                    ),
-            )));
-    store(&a[361], adot5_9.store());
-    let f5_10_5 = L::load(cpu, load(&a[1072]));
-    let f5_7_2 = L::load(cpu, load(&a[996]));
-    let f5_10_3 = L::load(cpu, load(&a[1017]));
-    let f5_10_2 = L::load(cpu, load(&a[1056]));
-    let f5_10_1 = L::load(cpu, load(&a[1045]));
-    let p5_10 = L::load(cpu, load(&a[171]));
-    let adot5_10 = -(p5_10
-        * (e5_5
-            .madd(
-                f5_10_5,
-                e4_5.madd(f5_7_2, e5_3.madd(f5_10_3, e5_2.madd(f5_10_2, e5_1 * f5_10_1))),
-            )));
-    store(&a[362], adot5_10.store());
+                f5_10_1,
+                a5_9.madd(f5_9_1, a5_8.madd(f5_8_1, a5_7.madd(f5_7_1, n2359))),
+            ));
+    let n2323 = L::load(cpu, load(&a[1035]));
+    let n2402 = L::load(cpu, load(&a[954]));
+    let F5_4 = n2323 + n2402;
+    let kd5 = L::load(cpu, load(&a[161]));
+    let tau5 = (-kd5).madd(s5, F5_1);
+    store(&a[352], tau5.store());
+    let f4_9_t1 = L::load(cpu, load(&a[889]));
+    let a4_9 = L::load(cpu, load(&a[248]));
+    let f4_8_2 = L::load(cpu, load(&a[888]));
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let n2468 = L::load(cpu, load(&a[895]));
+    let F4_2 = F5_1 + ((-a4_9).madd(f4_9_t1, a4_8.madd(f4_8_2, n2468)));
+    store(&a[1072], F4_2.store());
+    let f4_10_5 = L::load(cpu, load(&a[945]));
+    let a4_10 = L::load(cpu, load(&a[249]));
+    let f4_9_5 = L::load(cpu, load(&a[890]));
+    let f4_8_5 = L::load(cpu, load(&a[867]));
+    let n2465 = L::load(cpu, load(&a[875]));
+    let F4_5 = F5_4 + (a4_10.madd(f4_10_5, a4_9.madd(f4_9_5, a4_8.madd(f4_8_5, n2465))));
+    let X4_01 = L::load(cpu, load(&a[464]));
+    let F4_3 = L::load(cpu, load(&a[1040]));
+    let X4_00 = L::load(cpu, load(&a[465]));
+    let n2596 = L::load(cpu, load(&a[826]));
+    let F3_3 = (-X4_01).madd(F4_5, X4_00 * F4_3) + n2596;
+    store(&a[1073], F3_3.store());
+    let n2597 = L::load(cpu, load(&a[810]));
+    let F3_4 = X4_00.madd(F4_5, X4_01 * F4_3) + n2597;
+    store(&a[1074], F3_4.store());
+    let n2682 = L::load(cpu, load(&a[813]));
+    let F2_3 = F3_4 + n2682;
+    let X2_00 = L::load(cpu, load(&a[387]));
+    let n2705 = X2_00 * F2_3;
+    store(&a[1075], n2705.store());
 }
-/// Task 33 `adot_6^1..10+…`: 80 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 33 `adot_6^5..10+…`: 56 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2773,107 +2848,101 @@ fn task_33_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X6_00 = L::load(cpu, load(&a[577]));
-    let w5_3 = L::load(cpu, load(&a[564]));
-    let X6_01 = L::load(cpu, load(&a[576]));
-    let w4_5 = L::load(cpu, load(&a[542]));
-    let w6_3 = w4_5.madd(X6_01, w5_3 * X6_00);
-    let v6_3 = L::load(cpu, load(&a[621]));
-    let e6_3 = v6_3 - w6_3;
-    let f6_1_2 = L::load(cpu, load(&a[960]));
-    let e6_2 = L::load(cpu, load(&a[651]));
-    let n2034 = L::load(cpu, load(&a[962]));
-    let p6_1 = L::load(cpu, load(&a[178]));
-    let adot6_1 = -(p6_1 * (e6_2.madd(f6_1_2, n2034)));
-    store(&a[369], adot6_1.store());
-    let f6_2_2 = L::load(cpu, load(&a[963]));
-    let adot6_2_t1 = L::load(cpu, load(&a[965]));
-    let f6_2_1 = L::load(cpu, load(&a[964]));
-    let e6_1 = L::load(cpu, load(&a[650]));
-    let p6_2 = L::load(cpu, load(&a[179]));
-    let adot6_2 = -(p6_2 * (e6_2.madd(f6_2_2, e6_1.madd(f6_2_1, -adot6_2_t1))));
-    store(&a[370], adot6_2.store());
-    let f6_3_2 = L::load(cpu, load(&a[966]));
-    let adot6_1_t1 = L::load(cpu, load(&a[961]));
-    let p6_3 = L::load(cpu, load(&a[180]));
-    let adot6_3 = -(p6_3 * (e6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1)));
-    store(&a[371], adot6_3.store());
-    let f6_4_2 = L::load(cpu, load(&a[951]));
-    let n2078 = L::load(cpu, load(&a[967]));
-    let p6_4 = L::load(cpu, load(&a[181]));
-    let adot6_4 = -(p6_4 * (e6_2.madd(f6_4_2, n2078)));
-    store(&a[372], adot6_4.store());
-    let f6_5_2 = L::load(cpu, load(&a[908]));
-    let f6_5_1 = L::load(cpu, load(&a[953]));
-    let f6_5_0 = L::load(cpu, load(&a[968]));
-    let e6_0 = L::load(cpu, load(&a[649]));
+    let w6_3 = L::load(cpu, load(&a[976]));
+    let v6_3 = L::load(cpu, load(&a[776]));
+    let ebar6_3 = w6_3 - v6_3;
+    let w6_4 = L::load(cpu, load(&a[977]));
+    let v6_4 = L::load(cpu, load(&a[777]));
+    let ebar6_4 = w6_4 - v6_4;
     let p6_5 = L::load(cpu, load(&a[182]));
-    let adot6_5 = -(p6_5 * (e6_2.madd(f6_5_2, e6_1.madd(f6_5_1, e6_0 * f6_5_0))));
+    let f6_5_2 = L::load(cpu, load(&a[992]));
+    let ebar6_2 = L::load(cpu, load(&a[1057]));
+    let f6_5_1 = L::load(cpu, load(&a[1027]));
+    let ebar6_1 = L::load(cpu, load(&a[1056]));
+    let f6_5_0 = L::load(cpu, load(&a[784]));
+    let ebar6_0 = L::load(cpu, load(&a[979]));
+    let adot6_5 = p6_5 * (ebar6_2.madd(f6_5_2, ebar6_1.madd(f6_5_1, ebar6_0 * f6_5_0)));
     store(&a[373], adot6_5.store());
-    let f6_6_2 = L::load(cpu, load(&a[970]));
-    let f6_6_1 = L::load(cpu, load(&a[969]));
-    let f6_6_0 = L::load(cpu, load(&a[954]));
     let p6_6 = L::load(cpu, load(&a[183]));
-    let adot6_6 = -(p6_6 * (e6_2.madd(f6_6_2, e6_1.madd(f6_6_1, e6_0 * f6_6_0))));
+    let f6_6_2 = L::load(cpu, load(&a[994]));
+    let f6_6_1 = L::load(cpu, load(&a[785]));
+    let f6_6_0 = L::load(cpu, load(&a[993]));
+    let adot6_6 = p6_6 * (ebar6_2.madd(f6_6_2, ebar6_1.madd(f6_6_1, ebar6_0 * f6_6_0)));
     store(&a[374], adot6_6.store());
-    let f6_7_5 = L::load(cpu, load(&a[973]));
-    let e5_5 = L::load(cpu, load(&a[837]));
-    let f6_7_4 = L::load(cpu, load(&a[972]));
-    let e6_4 = L::load(cpu, load(&a[998]));
-    let f6_7_3 = L::load(cpu, load(&a[1073]));
-    let f6_7_2 = L::load(cpu, load(&a[971]));
-    let n2179 = L::load(cpu, load(&a[1002]));
     let p6_7 = L::load(cpu, load(&a[184]));
-    let adot6_7 = -(p6_7
-        * (e5_5
+    let f6_7_5 = L::load(cpu, load(&a[997]));
+    let ebar5_5 = L::load(cpu, load(&a[769]));
+    let f6_7_4 = L::load(cpu, load(&a[789]));
+    let f6_7_3 = L::load(cpu, load(&a[996]));
+    let f6_7_2 = L::load(cpu, load(&a[1008]));
+    let f6_7_1 = L::load(cpu, load(&a[1028]));
+    let f6_7_0 = L::load(cpu, load(&a[786]));
+    let adot6_7 = p6_7
+        * (ebar5_5
             .madd(
                 f6_7_5,
-                e6_4.madd(f6_7_4, e6_3.madd(f6_7_3, e6_2.madd(f6_7_2, n2179))),
-            )));
-    store(&a[375], adot6_7.store());
-    let f6_8_5 = L::load(cpu, load(&a[975]));
-    let f6_8_4 = L::load(cpu, load(&a[956]));
-    let f6_8_3 = L::load(cpu, load(&a[974]));
-    let f6_8_2 = L::load(cpu, load(&a[1004]));
-    let f6_8_0 = L::load(cpu, load(&a[1003]));
-    let p6_8 = L::load(cpu, load(&a[185]));
-    let adot6_8 = -(p6_8
-        * (e5_5
-            .madd(
-                f6_8_5,
-                e6_4.madd(f6_8_4, e6_3.madd(f6_8_3, e6_2.madd(f6_8_2, e6_0 * f6_8_0))),
-            )));
-    store(&a[376], adot6_8.store());
-    let f6_9_5 = L::load(cpu, load(&a[958]));
-    let f6_9_4 = L::load(cpu, load(&a[1074]));
-    let f6_7_0 = L::load(cpu, load(&a[999]));
-    let f6_9_1 = L::load(cpu, load(&a[1005]));
-    let f6_9_0 = L::load(cpu, load(&a[976]));
-    let p6_9 = L::load(cpu, load(&a[186]));
-    let adot6_9 = -(p6_9
-        * (e5_5
-            .madd(
-                f6_9_5,
-                e6_4
+                ebar6_4
                     .madd(
-                        f6_9_4,
-                        e6_3
+                        f6_7_4,
+                        ebar6_3
                             .madd(
-                                f6_6_2,
-                                (-e6_2).madd(f6_7_0, e6_1.madd(f6_9_1, e6_0 * f6_9_0)),
+                                f6_7_3,
+                                ebar6_2.madd(f6_7_2, ebar6_1.madd(f6_7_1, ebar6_0 * f6_7_0)),
                             ),
                     ),
-            )));
+            ));
+    store(&a[375], adot6_7.store());
+    let p6_8 = L::load(cpu, load(&a[185]));
+    let f6_8_5 = L::load(cpu, load(&a[999]));
+    let f6_8_4 = L::load(cpu, load(&a[1029]));
+    let f6_8_3 = L::load(cpu, load(&a[791]));
+    let f6_8_2 = L::load(cpu, load(&a[1059]));
+    let f6_8_0 = L::load(cpu, load(&a[1058]));
+    let adot6_8 = p6_8
+        * (ebar5_5
+            .madd(
+                f6_8_5,
+                ebar6_4
+                    .madd(
+                        f6_8_4,
+                        ebar6_3.madd(f6_8_3, ebar6_2.madd(f6_8_2, ebar6_0 * f6_8_0)),
+                    ),
+            ));
+    store(&a[376], adot6_8.store());
+    let p6_9 = L::load(cpu, load(&a[186]));
+    let f6_9_5 = L::load(cpu, load(&a[1030]));
+    let f6_9_4 = L::load(cpu, load(&a[1000]));
+    let f6_9_1 = L::load(cpu, load(&a[1031]));
+    let f6_9_0 = L::load(cpu, load(&a[1060]));
+    let adot6_9 = p6_9
+        * (ebar5_5
+            .madd(
+                f6_9_5,
+                ebar6_4
+                    .madd(
+                        f6_9_4,
+                        ebar6_3
+                            .madd(
+                                f6_6_2,
+                                (-ebar6_2)
+                                    .madd(f6_7_0, ebar6_1.madd(f6_9_1, ebar6_0 * f6_9_0)),
+                            ),
+                    ),
+            ));
     store(&a[377], adot6_9.store());
-    let f6_10_5 = L::load(cpu, load(&a[1075]));
-    let f6_10_3 = L::load(cpu, load(&a[1007]));
-    let f6_10_2 = L::load(cpu, load(&a[1006]));
     let p6_10 = L::load(cpu, load(&a[187]));
-    let adot6_10 = -(p6_10
-        * (e5_5.madd(f6_10_5, e6_4.madd(f6_7_2, e6_3.madd(f6_10_3, e6_2 * f6_10_2)))));
+    let f6_10_5 = L::load(cpu, load(&a[1032]));
+    let f6_10_3 = L::load(cpu, load(&a[1009]));
+    let f6_10_2 = L::load(cpu, load(&a[1061]));
+    let adot6_10 = p6_10
+        * (ebar5_5
+            .madd(
+                f6_10_5,
+                ebar6_4.madd(f6_7_2, ebar6_3.madd(f6_10_3, ebar6_2 * f6_10_2)),
+            ));
     store(&a[378], adot6_10.store());
 }
-/// Task 34 `F_4..5+tau_5`: 7 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 34 `F_4`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2888,20 +2957,58 @@ fn task_34_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2418 = L::load(cpu, load(&a[1057]));
-    let n2494 = L::load(cpu, load(&a[1046]));
-    let F5_0 = n2418 + n2494;
-    store(&a[1088], F5_0.store());
-    let F5_2 = L::load(cpu, load(&a[1059]));
-    let X5_01 = L::load(cpu, load(&a[512]));
-    let X5_00 = L::load(cpu, load(&a[513]));
-    let f4_10_0 = L::load(cpu, load(&a[887]));
+    let f4_9_0 = L::load(cpu, load(&a[891]));
+    let a4_9 = L::load(cpu, load(&a[248]));
+    let f4_8_0 = L::load(cpu, load(&a[734]));
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let f4_7_0 = L::load(cpu, load(&a[883]));
+    let a4_7 = L::load(cpu, load(&a[246]));
+    let f4_6_0 = L::load(cpu, load(&a[882]));
+    let a4_6 = L::load(cpu, load(&a[245]));
+    let f4_5_0 = L::load(cpu, load(&a[858]));
+    let a4_5 = L::load(cpu, load(&a[244]));
+    let f4_4_0 = L::load(cpu, load(&a[856]));
+    let a4_4 = L::load(cpu, load(&a[243]));
+    let f4_3_0 = L::load(cpu, load(&a[854]));
+    let a4_3 = L::load(cpu, load(&a[242]));
+    let f4_2_0 = L::load(cpu, load(&a[851]));
+    let a4_2 = L::load(cpu, load(&a[241]));
+    let f4_1_0 = L::load(cpu, load(&a[850]));
+    let a4_1 = L::load(cpu, load(&a[240]));
+    let f4_10_0 = L::load(cpu, load(&a[603]));
     let a4_10 = L::load(cpu, load(&a[249]));
-    let n2593 = L::load(cpu, load(&a[891]));
-    let F4_0 = X5_01.madd(F5_2, X5_00 * F5_0) + (a4_10.madd(f4_10_0, n2593));
-    store(&a[1089], F4_0.store());
+    let n2498 = a4_10
+        .madd(
+            f4_10_0,
+            a4_9
+                .madd(
+                    f4_9_0,
+                    a4_8
+                        .madd(
+                            f4_8_0,
+                            a4_7
+                                .madd(
+                                    f4_7_0,
+                                    a4_6
+                                        .madd(
+                                            f4_6_0,
+                                            a4_5
+                                                .madd(
+                                                    f4_5_0,
+                                                    a4_4
+                                                        .madd(
+                                                            f4_4_0,
+                                                            a4_3.madd(f4_3_0, a4_2.madd(f4_2_0, a4_1 * f4_1_0)),
+                                                        ),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1088], n2498.store());
 }
-/// Task 35 `adot_2^2,7..9,3^8+tau_4..5+F_2..4+…`: 54 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 35 `tau_4..6+F_3..5`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2916,75 +3023,68 @@ fn task_35_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd4 = L::load(cpu, load(&a[49]));
-    let qdr4 = L::load(cpu, load(&a[480]));
-    let s4 = qd4 - qdr4;
-    let f2_2_2 = L::load(cpu, load(&a[723]));
-    let e2_2 = L::load(cpu, load(&a[673]));
-    let f2_2_0 = L::load(cpu, load(&a[677]));
-    let e2_t1 = L::load(cpu, load(&a[672]));
-    let n353 = L::load(cpu, load(&a[724]));
-    let p2_2 = L::load(cpu, load(&a[115]));
-    let adot2_2 = -(p2_2 * (e2_2.madd(f2_2_2, (-e2_t1).madd(f2_2_0, n353))));
-    store(&a[306], adot2_2.store());
-    let f2_7_5 = L::load(cpu, load(&a[735]));
-    let e2_5 = L::load(cpu, load(&a[675]));
-    let f2_7_3 = L::load(cpu, load(&a[734]));
-    let e2_3 = L::load(cpu, load(&a[674]));
-    let n472 = L::load(cpu, load(&a[682]));
-    let p2_7 = L::load(cpu, load(&a[120]));
-    let adot2_7 = -(p2_7 * (e2_5.madd(f2_7_5, e2_3.madd(f2_7_3, n472))));
-    store(&a[311], adot2_7.store());
-    let f2_8_5 = L::load(cpu, load(&a[685]));
-    let f2_8_3 = L::load(cpu, load(&a[737]));
-    let n514 = L::load(cpu, load(&a[686]));
-    let p2_8 = L::load(cpu, load(&a[121]));
-    let adot2_8 = -(p2_8 * (e2_5.madd(f2_8_5, e2_3.madd(f2_8_3, n514))));
-    store(&a[312], adot2_8.store());
-    let f2_9_5 = L::load(cpu, load(&a[738]));
-    let f2_6_2 = L::load(cpu, load(&a[733]));
-    let n542 = L::load(cpu, load(&a[689]));
-    let p2_9 = L::load(cpu, load(&a[122]));
-    let adot2_9 = -(p2_9 * (e2_5.madd(f2_9_5, e2_3.madd(f2_6_2, n542))));
-    store(&a[313], adot2_9.store());
-    let e3_5 = L::load(cpu, load(&a[691]));
-    let n869 = L::load(cpu, load(&a[769]));
-    let p3_8 = L::load(cpu, load(&a[137]));
-    let adot3_8 = -(p3_8 * (f2_7_5.madd(e3_5, n869)));
-    store(&a[328], adot3_8.store());
-    let F5_2 = L::load(cpu, load(&a[1059]));
-    let X5_00 = L::load(cpu, load(&a[513]));
-    let F5_0 = L::load(cpu, load(&a[1088]));
-    let X5_01 = L::load(cpu, load(&a[512]));
-    let f4_9_1 = L::load(cpu, load(&a[886]));
+    let F6_1 = L::load(cpu, load(&a[1033]));
+    let X6_01 = L::load(cpu, load(&a[520]));
+    let n2310 = L::load(cpu, load(&a[1063]));
+    let f5_9_0 = L::load(cpu, load(&a[951]));
+    let a5_9 = L::load(cpu, load(&a[264]));
+    let f5_8_0 = L::load(cpu, load(&a[1025]));
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let f5_8_1 = L::load(cpu, load(&a[773]));
+    let a5_7 = L::load(cpu, load(&a[262]));
+    let f5_6_0 = L::load(cpu, load(&a[922]));
+    let a5_6 = L::load(cpu, load(&a[261]));
+    let n2352 = L::load(cpu, load(&a[964]));
+    let F5_0 = (-X6_01).madd(F6_1, n2310)
+        + (a5_9
+            .madd(
+                f5_9_0,
+                a5_8.madd(f5_8_0, (-a5_7).madd(f5_8_1, a5_6.madd(f5_6_0, n2352))),
+            ));
+    let F6_2 = L::load(cpu, load(&a[1062]));
+    let f5_10_2 = L::load(cpu, load(&a[608]));
+    let a5_10 = L::load(cpu, load(&a[265]));
+    let f5_8_t4 = L::load(cpu, load(&a[960]));
+    let n2370 = L::load(cpu, load(&a[953]));
+    let F5_2 = F6_2 + (a5_10.madd(f5_10_2, (-a5_8).madd(f5_8_t4, n2370)));
+    let X5_01 = L::load(cpu, load(&a[528]));
+    let X5_00 = L::load(cpu, load(&a[529]));
+    let n2498 = L::load(cpu, load(&a[1088]));
+    let F4_0 = X5_01.madd(F5_2, X5_00 * F5_0) + n2498;
+    store(&a[1104], F4_0.store());
+    let f4_9_1 = L::load(cpu, load(&a[892]));
     let a4_9 = L::load(cpu, load(&a[248]));
-    let n2581 = L::load(cpu, load(&a[890]));
-    let F4_1 = (-X5_00).madd(F5_2, X5_01 * F5_0) + (a4_9.madd(f4_9_1, n2581));
+    let f4_8_1 = L::load(cpu, load(&a[886]));
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let f4_7_1 = L::load(cpu, load(&a[944]));
+    let a4_7 = L::load(cpu, load(&a[246]));
+    let f4_6_1 = L::load(cpu, load(&a[860]));
+    let a4_6 = L::load(cpu, load(&a[245]));
+    let f4_5_1 = L::load(cpu, load(&a[881]));
+    let a4_5 = L::load(cpu, load(&a[244]));
+    let n2446 = L::load(cpu, load(&a[873]));
+    let F4_1 = (-X5_00).madd(F5_2, X5_01 * F5_0)
+        + (a4_9
+            .madd(
+                f4_9_1,
+                a4_8
+                    .madd(
+                        f4_8_1,
+                        a4_7.madd(f4_7_1, a4_6.madd(f4_6_1, a4_5.madd(f4_5_1, n2446))),
+                    ),
+            ));
+    let X4_01 = L::load(cpu, load(&a[464]));
+    let n2512 = X4_01 * F4_0;
+    store(&a[1105], n2512.store());
+    let s4 = L::load(cpu, load(&a[417]));
     let kd4 = L::load(cpu, load(&a[145]));
     let tau4 = -(kd4.madd(s4, F4_1));
     store(&a[336], tau4.store());
-    let f3_9_2 = L::load(cpu, load(&a[701]));
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let f3_8_2 = L::load(cpu, load(&a[768]));
-    let a3_8 = L::load(cpu, load(&a[231]));
-    let f3_7_2 = L::load(cpu, load(&a[800]));
-    let a3_7 = L::load(cpu, load(&a[230]));
-    let f3_6_2 = L::load(cpu, load(&a[697]));
-    let a3_6 = L::load(cpu, load(&a[229]));
-    let n2659 = L::load(cpu, load(&a[750]));
-    let F3_2 = a3_9
-        .madd(f3_9_2, a3_8.madd(f3_8_2, a3_7.madd(f3_7_2, a3_6.madd(f3_6_2, n2659))))
-        - F4_1;
-    store(&a[1104], F3_2.store());
-    let a2_9 = L::load(cpu, load(&a[216]));
-    let a2_8 = L::load(cpu, load(&a[215]));
-    let a2_7 = L::load(cpu, load(&a[214]));
-    let f2_10_5 = L::load(cpu, load(&a[681]));
-    let a2_10 = L::load(cpu, load(&a[217]));
-    let n2789 = a2_10.madd(f2_10_5, a2_9.madd(f2_9_5, a2_8.madd(f2_8_5, a2_7 * f2_7_5)));
-    store(&a[1105], n2789.store());
+    let n2589 = L::load(cpu, load(&a[825]));
+    let F3_2 = n2589 - F4_1;
+    store(&a[1106], F3_2.store());
 }
-/// Task 36 `F_2..5+tau_2..5`: 54 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 36 `tau_1..4+F_1..3+…`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2999,73 +3099,46 @@ fn task_36_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2421 = L::load(cpu, load(&a[1058]));
-    let n2504 = L::load(cpu, load(&a[1047]));
-    let F5_1 = n2421 + n2504;
-    let s5 = L::load(cpu, load(&a[625]));
-    let kd5 = L::load(cpu, load(&a[161]));
-    let tau5 = (-kd5).madd(s5, F5_1);
-    store(&a[352], tau5.store());
-    let n2595 = L::load(cpu, load(&a[892]));
-    let F4_2 = F5_1 + n2595;
-    let n2524 = L::load(cpu, load(&a[1076]));
-    let n2604 = L::load(cpu, load(&a[893]));
-    let F4_3 = n2524 + n2604;
-    let n2528 = L::load(cpu, load(&a[1077]));
-    let f4_10_4 = L::load(cpu, load(&a[889]));
-    let a4_10 = L::load(cpu, load(&a[249]));
-    let f4_9_4 = L::load(cpu, load(&a[828]));
-    let a4_9 = L::load(cpu, load(&a[248]));
-    let n2584 = L::load(cpu, load(&a[868]));
-    let F4_4 = n2528 + (a4_10.madd(f4_10_4, a4_9.madd(f4_9_4, n2584)));
-    let X4_01 = L::load(cpu, load(&a[483]));
-    let F4_0 = L::load(cpu, load(&a[1089]));
-    let X4_00 = L::load(cpu, load(&a[484]));
-    let n2692 = L::load(cpu, load(&a[772]));
-    let F3_0 = (-X4_01).madd(F4_2, X4_00 * F4_0) + n2692;
-    let f3_9_1 = L::load(cpu, load(&a[770]));
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let f3_9_2 = L::load(cpu, load(&a[701]));
-    let a3_8 = L::load(cpu, load(&a[231]));
-    let n2671 = L::load(cpu, load(&a[801]));
-    let F3_1 = X4_00.madd(F4_2, X4_01 * F4_0)
-        + (a3_9.madd(f3_9_1, (-a3_8).madd(f3_9_2, n2671)));
-    let F4_5 = L::load(cpu, load(&a[1078]));
-    let a3_10 = L::load(cpu, load(&a[233]));
-    let f3_9_3 = L::load(cpu, load(&a[602]));
-    let n2683 = L::load(cpu, load(&a[751]));
-    let F3_3 = (-X4_01).madd(F4_5, X4_00 * F4_3)
-        + (a3_10.madd(f3_9_1, a3_9.madd(f3_9_3, n2683)));
-    let f3_10_4 = L::load(cpu, load(&a[771]));
-    let n2696 = L::load(cpu, load(&a[802]));
-    let F3_4 = X4_00.madd(F4_5, X4_01 * F4_3) + (a3_10.madd(f3_10_4, n2696));
-    store(&a[1120], F3_4.store());
-    let n2703 = L::load(cpu, load(&a[803]));
-    let F3_5 = n2703 - F4_4;
-    store(&a[1121], F3_5.store());
+    let qd_d1 = L::load(cpu, load(&a[3]));
+    let qdr1_t1 = L::load(cpu, load(&a[384]));
+    let qdr1 = qd_d1 - qdr1_t1;
+    let qd1 = L::load(cpu, load(&a[1]));
+    let s1 = qd1 - qdr1;
+    let F4_2 = L::load(cpu, load(&a[1072]));
+    let X4_00 = L::load(cpu, load(&a[465]));
+    let n2512 = L::load(cpu, load(&a[1105]));
+    let n2588 = L::load(cpu, load(&a[824]));
+    let F3_1 = X4_00.madd(F4_2, n2512) + n2588;
+    let F3_5 = L::load(cpu, load(&a[1041]));
+    let F3_3 = L::load(cpu, load(&a[1073]));
     let q3 = L::load(cpu, load(&a[32]));
-    let n2714 = (-L::c(cpu, 0.0203)).madd(F3_5, q3.madd(F3_3, F3_1));
-    store(&a[1122], n2714.store());
-    let s3 = L::load(cpu, load(&a[449]));
-    let kd3 = L::load(cpu, load(&a[129]));
-    let tau3 = (-kd3).madd(s3, F3_5);
-    store(&a[320], tau3.store());
-    let f2_9_1 = L::load(cpu, load(&a[688]));
-    let a2_9 = L::load(cpu, load(&a[216]));
-    let n2762 = L::load(cpu, load(&a[804]));
-    let F2_1 = q3.madd(F3_4, -F3_0) + (a2_9.madd(f2_9_1, n2762));
-    let a2_10 = L::load(cpu, load(&a[217]));
-    let n2781 = L::load(cpu, load(&a[754]));
-    let F2_3 = F3_4 + (a2_10.madd(f2_9_1, n2781));
-    let X2_00 = L::load(cpu, load(&a[433]));
-    let n2810 = X2_00 * F2_3;
-    store(&a[1123], n2810.store());
-    let s2 = L::load(cpu, load(&a[401]));
-    let kd2 = L::load(cpu, load(&a[113]));
-    let tau2 = (-kd2).madd(s2, F2_1);
-    store(&a[304], tau2.store());
+    let n2674 = L::load(cpu, load(&a[812]));
+    let F2_0 = (-L::c(cpu, 0.0203)).madd(F3_5, q3.madd(F3_3, F3_1)) + n2674;
+    let F3_4 = L::load(cpu, load(&a[1074]));
+    let F3_2 = L::load(cpu, load(&a[1106]));
+    let n2665 = L::load(cpu, load(&a[811]));
+    let F2_2 = L::c(cpu, 0.0203).madd(F3_4, F3_2) + n2665;
+    let n2684 = L::load(cpu, load(&a[833]));
+    let F2_5 = F3_5 + n2684;
+    let X2_01 = L::load(cpu, load(&a[386]));
+    let n2705 = L::load(cpu, load(&a[1075]));
+    let X2_00 = L::load(cpu, load(&a[387]));
+    let wd1_1 = L::load(cpu, load(&a[385]));
+    let a1_2 = L::load(cpu, load(&a[193]));
+    let F1_1 = a1_2
+        .madd(
+            wd1_1,
+            L::c(cpu, 0.154)
+                .madd(
+                    X2_01 * F2_5,
+                    L::c(cpu, 0.154).madd(n2705, (-X2_00).madd(F2_2, X2_01 * F2_0)),
+                ),
+        );
+    let kd1 = L::load(cpu, load(&a[97]));
+    let tau1 = -(kd1.madd(s1, F1_1));
+    store(&a[288], tau1.store());
 }
-/// Task 37 `tau_1..3+F_1..2`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 37 `tau_2..4+F_2..3`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3080,34 +3153,33 @@ fn task_37_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2714 = L::load(cpu, load(&a[1122]));
-    let n2779 = L::load(cpu, load(&a[784]));
-    let F2_0 = n2714 + n2779;
-    let F3_4 = L::load(cpu, load(&a[1120]));
-    let F3_2 = L::load(cpu, load(&a[1104]));
-    let n2770 = L::load(cpu, load(&a[773]));
-    let F2_2 = L::c(cpu, 0.0203).madd(F3_4, F3_2) + n2770;
-    let F3_5 = L::load(cpu, load(&a[1121]));
-    let n2789 = L::load(cpu, load(&a[1105]));
-    let F2_5 = F3_5 + n2789;
-    let X2_01 = L::load(cpu, load(&a[432]));
-    let n2810 = L::load(cpu, load(&a[1123]));
-    let X2_00 = L::load(cpu, load(&a[433]));
-    let wd1_1 = L::load(cpu, load(&a[386]));
-    let a1_2 = L::load(cpu, load(&a[193]));
-    let F1_1 = a1_2
-        .madd(
-            wd1_1,
-            L::c(cpu, 0.154)
-                .madd(
-                    X2_01 * F2_5,
-                    L::c(cpu, 0.154).madd(n2810, (-X2_00).madd(F2_2, X2_01 * F2_0)),
-                ),
-        );
-    let s1 = L::load(cpu, load(&a[384]));
-    let kd1 = L::load(cpu, load(&a[97]));
-    let tau1 = -(kd1.madd(s1, F1_1));
-    store(&a[288], tau1.store());
+    let F4_2 = L::load(cpu, load(&a[1072]));
+    let X4_01 = L::load(cpu, load(&a[464]));
+    let F4_0 = L::load(cpu, load(&a[1104]));
+    let X4_00 = L::load(cpu, load(&a[465]));
+    let f3_9_0 = L::load(cpu, load(&a[729]));
+    let a3_9 = L::load(cpu, load(&a[232]));
+    let f3_8_0 = L::load(cpu, load(&a[819]));
+    let a3_8 = L::load(cpu, load(&a[231]));
+    let f3_6_0 = L::load(cpu, load(&a[673]));
+    let a3_6 = L::load(cpu, load(&a[229]));
+    let f3_5_0 = L::load(cpu, load(&a[672]));
+    let a3_5 = L::load(cpu, load(&a[228]));
+    let n2546 = L::load(cpu, load(&a[644]));
+    let F3_0 = (-X4_01).madd(F4_2, X4_00 * F4_0)
+        + (a3_9
+            .madd(
+                f3_9_0,
+                a3_8.madd(f3_8_0, a3_6.madd(f3_6_0, a3_5.madd(f3_5_0, n2546))),
+            ));
+    let F3_4 = L::load(cpu, load(&a[1074]));
+    let q3 = L::load(cpu, load(&a[32]));
+    let n2675 = L::load(cpu, load(&a[832]));
+    let F2_1 = q3.madd(F3_4, -F3_0) + n2675;
+    let s2 = L::load(cpu, load(&a[401]));
+    let kd2 = L::load(cpu, load(&a[113]));
+    let tau2 = (-kd2).madd(s2, F2_1);
+    store(&a[304], tau2.store());
 }
 /// The task graph: tasks in a topological order with cost estimates and the scalars
 /// each edge carries.
@@ -3188,51 +3260,51 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     ],
     tasks: &[
         TaskSpec {
-            name: "qdr_1+qddr_1+adot_1^2+…",
-            cost: 11,
+            name: "w_1..2+X_2+…",
+            cost: 28,
             preds: &[],
             run: |a, update| task_0(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[0],
         },
         TaskSpec {
-            name: "qdr_2+f_2^1,4,3^1,4..5+…",
-            cost: 14,
+            name: "qdr_2+ebar_2..3+f_2^1,3^1,4..5+…",
+            cost: 12,
             preds: &[],
             run: |a, _| task_1(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qdr_5",
-            cost: 3,
+            name: "qdr_4+s_4",
+            cost: 4,
             preds: &[],
             run: |a, _| task_2(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "X_2+v_2..4",
-            cost: 20,
-            preds: &[],
+            name: "v_2..4+wd_2..3+f_2^1,4,8,4^1+…",
+            cost: 34,
+            preds: &[(0, 5), (1, 1)],
             run: |a, _| task_3(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_2..4+wd_2..3+f_2^1,9+…",
-            cost: 34,
-            preds: &[(0, 1), (1, 1), (3, 2)],
+            name: "X_4+v_4",
+            cost: 18,
+            preds: &[],
             run: |a, _| task_4(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "w_2,4+X_4+v_4+…",
+            name: "v_2..5+f_2^1,7,3^1,6,4^1,5^1+w_3..4+…",
             cost: 34,
-            preds: &[(0, 1), (1, 1), (3, 3)],
+            preds: &[(0, 3), (1, 2), (2, 1), (4, 4)],
             run: |a, _| task_5(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "w_3+e_4+f_4^1",
-            cost: 6,
-            preds: &[(3, 1), (4, 1), (5, 3)],
+            name: "qdr_3,5+w_3..6+X_6+…",
+            cost: 34,
+            preds: &[(0, 2), (1, 1), (4, 2)],
             run: |a, _| task_6(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
@@ -3244,326 +3316,350 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
             updates: &[],
         },
         TaskSpec {
-            name: "f_2^1..2,5,3^1,5,8,4^1,4..9+w_3..5+…",
-            cost: 65,
-            preds: &[(1, 5), (3, 2), (4, 2), (5, 10), (6, 3), (7, 2)],
+            name: "w_2,5+f_2^4,3^1,8,5^1+wd_3..6+…",
+            cost: 47,
+            preds: &[(0, 2), (1, 1), (2, 1), (3, 5), (4, 2), (5, 7), (6, 4), (7, 2)],
             run: |a, _| task_8(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "X_6",
-            cost: 16,
-            preds: &[],
+            name: "f_2^1,3^1,8..9,4^1,7,10,5^1,10+wd_3..5+v_4..5+…",
+            cost: 47,
+            preds: &[(0, 2), (2, 1), (3, 4), (4, 2), (5, 7), (6, 5), (7, 2)],
             run: |a, _| task_9(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_2..5+v_4..6+…",
-            cost: 71,
-            preds: &[(1, 1), (2, 1), (3, 3), (4, 7), (5, 4), (7, 2), (9, 2)],
+            name: "f_2^1..8,3^1..3,5..7+F_2..3+…",
+            cost: 58,
+            preds: &[(0, 3), (1, 3), (3, 5), (5, 5), (9, 1)],
             run: |a, _| task_10(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_5..6+w_5..6+f_5^1,4,6^1..2,4..5,7+…",
-            cost: 71,
-            preds: &[(2, 1), (4, 4), (5, 5), (7, 2), (9, 2)],
+            name: "f_2^1..6,8..9,3^1,3..6,8..9+F_2..3",
+            cost: 54,
+            preds: &[(0, 1), (1, 4), (3, 1), (5, 2), (9, 1)],
             run: |a, _| task_11(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_2^1..2,4..5,7..9,3^1..3,6..10+adot_2^7..10+…",
-            cost: 91,
-            preds: &[(1, 3), (3, 2), (4, 10), (5, 2), (6, 1), (8, 6), (10, 4), (11, 1)],
+            name: "f_4^1,5,5^1,3..5,6^1+v_5..6+w_5..6+…",
+            cost: 47,
+            preds: &[(3, 1), (5, 6), (6, 5), (7, 2)],
             run: |a, _| task_12(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_2^1..9,3^1,3..6,8..9+F_2..3+…",
-            cost: 91,
-            preds: &[(1, 8), (4, 2), (5, 2), (8, 3), (10, 2)],
+            name: "f_2^1,8,3^1,7..10,4^7..8,5^1,7+wd_3..6+…",
+            cost: 68,
+            preds: &[
+                (0, 2),
+                (1, 2),
+                (3, 5),
+                (4, 2),
+                (5, 4),
+                (6, 4),
+                (7, 2),
+                (8, 5),
+                (9, 10),
+                (12, 1),
+            ],
             run: |a, _| task_13(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_2^1,3^8..10+f_3^8..10+F_2..3",
-            cost: 62,
-            preds: &[(1, 1), (8, 2), (10, 5), (12, 15), (13, 9)],
+            name: "qddr_5+wd_5+w_6+f_6^1,4",
+            cost: 10,
+            preds: &[(6, 1), (8, 2), (12, 4)],
             run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_2^3..4,3^1..6+F_2+…",
-            cost: 71,
-            preds: &[(1, 2), (4, 1), (8, 2), (10, 1), (12, 12), (13, 16)],
+            name: "f_5^1,5,7..8,6^1..3,5..10+…",
+            cost: 63,
+            preds: &[(6, 4), (7, 2), (8, 3), (9, 3), (12, 6), (14, 4)],
             run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_2^5..6,3^7+F_2..3+…",
-            cost: 62,
-            preds: &[(1, 2), (4, 1), (8, 3), (10, 1), (12, 15), (13, 10)],
+            name: "f_2^1..2,4,6..9,3^8+adot_2^6,8..9,3^1..2+F_2..3+…",
+            cost: 83,
+            preds: &[(0, 1), (1, 5), (3, 6), (8, 2), (10, 9), (11, 9), (13, 6)],
             run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^1..9+adot_4^1..4+F_4+…",
-            cost: 71,
-            preds: &[(4, 2), (5, 2), (6, 2), (8, 9), (10, 1), (11, 2)],
+            name: "f_2^9,3^1,7..9+adot_3^4,8..10+F_2..3+…",
+            cost: 75,
+            preds: &[(1, 4), (3, 3), (5, 2), (8, 1), (9, 5), (10, 7), (11, 7), (13, 5)],
             run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "e_4..5+f_4^1,7,5^1,7,6^1,7+v_5+w_5",
-            cost: 17,
-            preds: &[(3, 1), (5, 2), (6, 2), (7, 2), (8, 2), (10, 2), (11, 3)],
+            name: "adot_2^1..2,7,10+F_2+…",
+            cost: 41,
+            preds: &[
+                (1, 1),
+                (3, 2),
+                (8, 1),
+                (10, 6),
+                (11, 4),
+                (13, 1),
+                (16, 5),
+                (17, 1),
+            ],
             run: |a, _| task_18(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^1..3,5..10+F_4+…",
-            cost: 52,
-            preds: &[(5, 3), (8, 10), (10, 7), (18, 1)],
+            name: "adot_2^3..5,8..9,3^3,5..10+…",
+            cost: 69,
+            preds: &[
+                (1, 2),
+                (3, 3),
+                (5, 1),
+                (8, 3),
+                (10, 12),
+                (11, 10),
+                (13, 2),
+                (16, 5),
+                (17, 8),
+            ],
             run: |a, _| task_19(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_4^1,3,7..8+f_4^7..10+F_4",
-            cost: 72,
-            preds: &[(5, 1), (6, 2), (8, 11), (10, 2), (17, 9), (18, 4), (19, 13)],
+            name: "f_4^1..10+F_4",
+            cost: 70,
+            preds: &[(3, 1), (5, 4), (6, 3), (8, 5), (9, 4), (12, 4)],
             run: |a, _| task_20(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_5..6+f_5^1,6^4..5,8",
-            cost: 24,
-            preds: &[(7, 1), (9, 2), (10, 7), (11, 9)],
+            name: "f_4^1,4..10+F_4",
+            cost: 72,
+            preds: &[(3, 1), (5, 4), (6, 3), (9, 11), (12, 3), (13, 2), (20, 8)],
             run: |a, _| task_21(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1..6,8..9+F_5+…",
-            cost: 39,
-            preds: &[(8, 2), (10, 1), (11, 7), (21, 4)],
+            name: "f_5^1..9+F_5",
+            cost: 63,
+            preds: &[(8, 1), (12, 11), (14, 1)],
             run: |a, _| task_22(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1,7,10,6^1,4..9+…",
-            cost: 24,
-            preds: &[(8, 2), (10, 3), (11, 8)],
+            name: "f_4^7,10,5^1,3,6..9+F_5",
+            cost: 44,
+            preds: &[
+                (6, 1),
+                (8, 2),
+                (9, 1),
+                (12, 5),
+                (13, 2),
+                (15, 4),
+                (20, 2),
+                (22, 6),
+            ],
             run: |a, _| task_23(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^1..9+F_6+…",
-            cost: 73,
-            preds: &[(9, 2), (11, 9), (18, 1), (21, 8), (23, 5)],
+            name: "adot_4^1..10+…",
+            cost: 81,
+            preds: &[
+                (5, 1),
+                (6, 1),
+                (9, 4),
+                (12, 3),
+                (13, 1),
+                (20, 20),
+                (21, 15),
+                (23, 2),
+            ],
             run: |a, _| task_24(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1,7,9,6^1,7..10+…",
-            cost: 69,
+            name: "f_5^1,8..10+F_5",
+            cost: 28,
             preds: &[
-                (7, 1),
-                (8, 4),
-                (9, 2),
-                (10, 5),
-                (11, 12),
-                (18, 1),
-                (21, 2),
-                (23, 3),
+                (5, 2),
+                (8, 2),
+                (9, 1),
+                (12, 3),
+                (13, 1),
+                (15, 3),
+                (22, 3),
+                (23, 1),
             ],
             run: |a, _| task_25(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1,4..10+…",
-            cost: 41,
-            preds: &[(8, 2), (10, 1), (11, 6), (18, 3), (21, 3)],
+            name: "wd_6+f_6^1..2,4..9+F_6+…",
+            cost: 65,
+            preds: &[(5, 1), (6, 2), (8, 3), (12, 5), (14, 5)],
             run: |a, _| task_26(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1..2,4,6..7,9+F_5",
-            cost: 30,
-            preds: &[(10, 1), (11, 4), (22, 4), (26, 4)],
+            name: "f_6^7,10",
+            cost: 2,
+            preds: &[(13, 2), (15, 2)],
             run: |a, _| task_27(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^4,7..10+F_5",
-            cost: 47,
+            name: "f_5^1,7..8,10,6^5,7..10+F_5..6+…",
+            cost: 70,
             preds: &[
-                (8, 1),
-                (10, 1),
-                (11, 3),
-                (18, 2),
-                (19, 1),
-                (21, 1),
-                (22, 4),
-                (23, 1),
-                (25, 5),
-                (26, 4),
+                (5, 2),
+                (6, 2),
+                (8, 2),
+                (9, 1),
+                (12, 2),
+                (13, 5),
+                (14, 2),
+                (15, 7),
+                (22, 1),
+                (26, 13),
                 (27, 2),
             ],
             run: |a, _| task_28(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_4^2,4..6,9,5^1..3,7..8",
-            cost: 79,
-            preds: &[
-                (6, 1),
-                (8, 7),
-                (11, 3),
-                (17, 7),
-                (18, 2),
-                (19, 4),
-                (20, 2),
-                (22, 8),
-                (23, 1),
-                (25, 1),
-                (26, 4),
-                (27, 2),
-                (28, 3),
-            ],
+            name: "F_3..5+tau_3,5+…",
+            cost: 17,
+            preds: &[(6, 1), (7, 2), (17, 1), (20, 1), (21, 3), (25, 1), (28, 2)],
             run: |a, _| task_29(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_5..6+tau_6+…",
-            cost: 47,
+            name: "adot_5^1..10+…",
+            cost: 81,
             preds: &[
+                (5, 1),
+                (6, 1),
                 (8, 1),
-                (9, 2),
-                (11, 1),
-                (21, 1),
-                (23, 4),
-                (24, 8),
-                (25, 7),
-                (26, 1),
-                (27, 1),
+                (9, 3),
+                (12, 3),
+                (15, 3),
+                (22, 19),
+                (23, 6),
+                (25, 4),
+                (28, 3),
             ],
             run: |a, _| task_30(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^10,6^7,9..10+F_4..6+tau_5..6",
-            cost: 46,
+            name: "adot_6^1..4+f_6^4,8..10+F_6+…",
+            cost: 81,
             preds: &[
-                (7, 2),
-                (9, 2),
-                (11, 1),
-                (17, 1),
-                (18, 1),
-                (19, 1),
-                (21, 2),
-                (22, 2),
-                (23, 3),
-                (24, 5),
-                (25, 5),
-                (26, 1),
-                (27, 2),
+                (6, 2),
+                (8, 1),
+                (12, 2),
+                (13, 4),
+                (14, 4),
+                (15, 12),
+                (26, 20),
+                (27, 1),
             ],
             run: |a, _| task_31(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_4^7..8,10,5^4..6,9..10",
-            cost: 75,
+            name: "tau_2,4..6+F_2..5+…",
+            cost: 37,
             preds: &[
-                (6, 1),
-                (8, 4),
-                (11, 2),
-                (17, 3),
-                (18, 2),
-                (19, 5),
-                (20, 8),
-                (22, 5),
-                (23, 1),
-                (25, 1),
-                (26, 7),
-                (27, 2),
+                (0, 1),
+                (4, 2),
+                (6, 2),
+                (15, 1),
+                (16, 2),
+                (17, 1),
+                (20, 2),
+                (21, 4),
+                (23, 3),
+                (25, 2),
                 (28, 3),
-                (30, 1),
+                (29, 1),
                 (31, 1),
             ],
             run: |a, _| task_32(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_6^1..10+…",
-            cost: 80,
-            preds: &[
-                (8, 2),
-                (9, 2),
-                (10, 1),
-                (11, 3),
-                (18, 1),
-                (21, 1),
-                (23, 5),
-                (24, 17),
-                (25, 8),
-                (31, 3),
-            ],
+            name: "adot_6^5..10+…",
+            cost: 56,
+            preds: &[(15, 8), (26, 10), (27, 2), (28, 6), (31, 6)],
             run: |a, _| task_33(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_4..5+tau_5",
-            cost: 7,
-            preds: &[(7, 2), (20, 2), (28, 1), (30, 2)],
+            name: "F_4",
+            cost: 19,
+            preds: &[(9, 1), (13, 1), (20, 5), (21, 3)],
             run: |a, _| task_34(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_2^2,7..9,3^8+tau_4..5+F_2..4+…",
-            cost: 54,
+            name: "tau_4..6+F_3..5",
+            cost: 39,
             preds: &[
-                (5, 1),
+                (2, 1),
+                (4, 1),
+                (6, 1),
                 (7, 2),
-                (12, 13),
-                (13, 8),
-                (14, 2),
-                (16, 1),
+                (9, 1),
+                (15, 1),
+                (17, 1),
                 (20, 2),
-                (30, 1),
+                (21, 3),
+                (22, 1),
+                (23, 3),
+                (25, 2),
+                (28, 2),
+                (31, 2),
                 (34, 1),
             ],
             run: |a, _| task_35(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_2..5+tau_2..5",
-            cost: 54,
+            name: "tau_1..4+F_1..3+…",
+            cost: 27,
             preds: &[
-                (1, 1),
-                (3, 1),
+                (0, 4),
                 (4, 1),
-                (5, 2),
-                (10, 1),
-                (11, 1),
-                (12, 2),
-                (13, 2),
-                (14, 3),
-                (16, 4),
+                (16, 2),
                 (17, 1),
-                (19, 1),
-                (20, 3),
-                (28, 1),
-                (30, 1),
-                (31, 3),
-                (34, 1),
+                (18, 1),
+                (29, 1),
+                (32, 4),
+                (35, 2),
             ],
             run: |a, _| task_36(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "tau_1..3+F_1..2",
-            cost: 18,
-            preds: &[(0, 2), (3, 2), (14, 1), (15, 1), (35, 2), (36, 4)],
+            name: "tau_2..4+F_2..3",
+            cost: 17,
+            preds: &[
+                (1, 1),
+                (4, 2),
+                (10, 1),
+                (11, 2),
+                (13, 1),
+                (17, 1),
+                (18, 1),
+                (32, 2),
+                (35, 1),
+            ],
             run: |a, _| task_37(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },

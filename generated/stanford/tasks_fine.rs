@@ -6,7 +6,7 @@ use arcgen_controller::lane::Lane;
 use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, Update, load, store};
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
-pub const ARENA_LEN: usize = 1392;
+pub const ARENA_LEN: usize = 1376;
 /// Task 0 `qdr_1+qddr_1+adot_1^2+…`: 11 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_0(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
@@ -40,8 +40,9 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(
     let qdd_d1 = L::load(cpu, load(&a[4]));
     let wd1_1 = lambda1.madd(qd1 - qd_d1, -qdd_d1);
     store(&a[386], wd1_1.store());
+    let ebar1_1 = qd1 + w1_1;
     let p1_2 = L::load(cpu, load(&a[99]));
-    let adot1_2 = p1_2 * (wd1_1 * (qd1 + w1_1));
+    let adot1_2 = p1_2 * (wd1_1 * ebar1_1);
     store(&a[290], adot1_2.store());
     if let Some(u) = update {
         u.update(
@@ -52,7 +53,7 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(
         );
     }
 }
-/// Task 1 `qdr_2+f_2^1,4,3^1,4..5+…`: 15 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 1 `qdr_2+ebar_2..3+f_2^1,3^1,4..5+…`: 13 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -80,28 +81,24 @@ fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let qd1 = L::load(cpu, load(&a[1]));
     let wd2_t1 = qd1 * qdr2;
     store(&a[402], wd2_t1.store());
-    let f2_1_t2 = L::c(cpu, 0.5) * qd2;
-    store(&a[403], f2_1_t2.store());
+    let ebar2_1 = qdr2 - qd2;
+    store(&a[403], ebar2_1.store());
     let w3_0 = qdr2_t1 - qd_d2;
     store(&a[404], w3_0.store());
-    let f2_4_t1 = qdr2 * f2_1_t2;
-    store(&a[405], f2_4_t1.store());
-    let f2_4_t2 = f2_1_t2 * w3_0;
-    store(&a[406], f2_4_t2.store());
     let v3_0 = -qd2;
     let q3 = L::load(cpu, load(&a[32]));
-    let n586 = q3 * qdr2;
-    store(&a[407], n586.store());
-    let e3_t1 = qd2 + w3_0;
-    store(&a[408], e3_t1.store());
+    let n575 = q3 * qdr2;
+    store(&a[405], n575.store());
+    let ebar3_0 = qd2 + w3_0;
+    store(&a[406], ebar3_0.store());
     let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
-    store(&a[409], f3_1_t1.store());
+    store(&a[407], f3_1_t1.store());
     let f3_4_t1 = w3_0 * f3_1_t1;
-    store(&a[410], f3_4_t1.store());
+    store(&a[408], f3_4_t1.store());
     let f3_5_t1 = qdr2 * f3_1_t1;
-    store(&a[411], f3_5_t1.store());
+    store(&a[409], f3_5_t1.store());
 }
-/// Task 2 `qdr_5+s_5`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 2 `qdr_3+s_3`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -116,17 +113,17 @@ fn task_2_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d5 = L::load(cpu, load(&a[67]));
-    let q_d5 = L::load(cpu, load(&a[66]));
-    let q5 = L::load(cpu, load(&a[64]));
-    let lambda5 = L::load(cpu, load(&a[160]));
-    let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
-    store(&a[416], qdr5.store());
-    let qd5 = L::load(cpu, load(&a[65]));
-    let s5 = qd5 - qdr5;
-    store(&a[417], s5.store());
+    let qd_d3 = L::load(cpu, load(&a[35]));
+    let q_d3 = L::load(cpu, load(&a[34]));
+    let q3 = L::load(cpu, load(&a[32]));
+    let lambda3 = L::load(cpu, load(&a[128]));
+    let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
+    store(&a[416], qdr3.store());
+    let qd3 = L::load(cpu, load(&a[33]));
+    let s3 = qd3 - qdr3;
+    store(&a[417], s3.store());
 }
-/// Task 3 `X_2+v_2..3`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 3 `qdr_5+s_5`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -141,22 +138,17 @@ fn task_3_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q2 = L::load(cpu, load(&a[16]));
-    let sincos_q2 = q2.sin_cos();
-    let X2_01 = sincos_q2.0;
-    store(&a[432], X2_01.store());
-    let X2_00 = sincos_q2.1;
-    store(&a[433], X2_00.store());
-    let qd1 = L::load(cpu, load(&a[1]));
-    let v2_t1 = qd1 * X2_01;
-    store(&a[434], v2_t1.store());
-    let v2_2 = qd1 * X2_00;
-    store(&a[435], v2_2.store());
-    let q3 = L::load(cpu, load(&a[32]));
-    let v3_t1 = q3 * v2_t1;
-    store(&a[436], v3_t1.store());
+    let qd_d5 = L::load(cpu, load(&a[67]));
+    let q_d5 = L::load(cpu, load(&a[66]));
+    let q5 = L::load(cpu, load(&a[64]));
+    let lambda5 = L::load(cpu, load(&a[160]));
+    let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
+    store(&a[432], qdr5.store());
+    let qd5 = L::load(cpu, load(&a[65]));
+    let s5 = qd5 - qdr5;
+    store(&a[433], s5.store());
 }
-/// Task 4 `qdr_3+wd_2..3+v_3..4+…`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 4 `X_2+…`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -171,50 +163,17 @@ fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d3 = L::load(cpu, load(&a[35]));
-    let q_d3 = L::load(cpu, load(&a[34]));
-    let q3 = L::load(cpu, load(&a[32]));
-    let lambda3 = L::load(cpu, load(&a[128]));
-    let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
-    store(&a[448], qdr3.store());
-    let wd1_1 = L::load(cpu, load(&a[386]));
-    let X2_01 = L::load(cpu, load(&a[432]));
-    let wd2_t3 = wd1_1 * X2_01;
-    store(&a[449], wd2_t3.store());
-    let wd2_t1 = L::load(cpu, load(&a[402]));
-    let wd2_t4 = X2_01 * wd2_t1;
-    store(&a[450], wd2_t4.store());
-    let X2_00 = L::load(cpu, load(&a[433]));
-    let wd2_t5 = wd1_1 * X2_00;
-    store(&a[451], wd2_t5.store());
-    let wd2_t8 = L::c(cpu, 9.81) * X2_01;
-    store(&a[452], wd2_t8.store());
-    let wd2_t9 = L::c(cpu, 9.81) * X2_00;
-    store(&a[453], wd2_t9.store());
-    let v2_2 = L::load(cpu, load(&a[435]));
-    let f2_1_t3 = L::c(cpu, 0.5) * v2_2;
-    store(&a[454], f2_1_t3.store());
-    let qdr2 = L::load(cpu, load(&a[400]));
-    let f2_1_t7 = qdr2 * f2_1_t3;
-    store(&a[455], f2_1_t7.store());
-    let qd2 = L::load(cpu, load(&a[17]));
-    let v3_4 = (-L::c(cpu, 0.13369999999999999)).madd(v2_2, q3 * qd2);
-    store(&a[456], v3_4.store());
-    let v2_t1 = L::load(cpu, load(&a[434]));
-    let wd3_t1 = qdr3 * v2_t1;
-    store(&a[457], wd3_t1.store());
-    let n611 = qd2
-        .madd(
-            qdr3,
-            L::c(cpu, 0.13369999999999999)
-                .madd(wd2_t5, L::c(cpu, 0.13369999999999999).madd(wd2_t4, -wd2_t8)),
-        );
-    store(&a[458], n611.store());
-    let qd4 = L::load(cpu, load(&a[49]));
-    let v4_t1 = qd4 + v2_2;
-    store(&a[459], v4_t1.store());
+    let q2 = L::load(cpu, load(&a[16]));
+    let sincos_q2 = q2.sin_cos();
+    let X2_01 = sincos_q2.0;
+    store(&a[448], X2_01.store());
+    let X2_00 = sincos_q2.1;
+    store(&a[449], X2_00.store());
+    let qd1 = L::load(cpu, load(&a[1]));
+    let v2_t1 = qd1 * X2_01;
+    store(&a[450], v2_t1.store());
 }
-/// Task 5 `X_4+v_4`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 5 `w_2`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -229,19 +188,17 @@ fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q4 = L::load(cpu, load(&a[48]));
-    let sincos_q4 = q4.sin_cos();
-    let X4_01 = sincos_q4.0;
-    store(&a[464], X4_01.store());
-    let X4_00 = sincos_q4.1;
-    store(&a[465], X4_00.store());
-    let qd2 = L::load(cpu, load(&a[17]));
-    let n960 = qd2 * X4_00;
-    store(&a[466], n960.store());
-    let n967 = qd2 * X4_01;
-    store(&a[467], n967.store());
+    let w1_1 = L::load(cpu, load(&a[385]));
+    let X2_01 = L::load(cpu, load(&a[448]));
+    let w2_0 = w1_1 * X2_01;
+    store(&a[464], w2_0.store());
+    let X2_00 = L::load(cpu, load(&a[449]));
+    let w2_t1 = w1_1 * X2_00;
+    store(&a[465], w2_t1.store());
+    let w2_3 = L::c(cpu, 0.154) * w2_t1;
+    store(&a[466], w2_3.store());
 }
-/// Task 6 `qdr_4+w_2,4..5+v_4..5+…`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 6 `X_4+…`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -256,55 +213,17 @@ fn task_6_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d4 = L::load(cpu, load(&a[51]));
-    let q_d4 = L::load(cpu, load(&a[50]));
     let q4 = L::load(cpu, load(&a[48]));
-    let lambda4 = L::load(cpu, load(&a[144]));
-    let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
-    store(&a[480], qdr4.store());
-    let w1_1 = L::load(cpu, load(&a[385]));
-    let X2_01 = L::load(cpu, load(&a[432]));
-    let w2_0 = w1_1 * X2_01;
-    store(&a[481], w2_0.store());
-    let X2_00 = L::load(cpu, load(&a[433]));
-    let w2_t1 = w1_1 * X2_00;
-    store(&a[482], w2_t1.store());
-    let wd2_t1 = L::load(cpu, load(&a[402]));
-    let wd2_t2 = X2_00 * wd2_t1;
-    store(&a[483], wd2_t2.store());
-    let f3_1_t1 = L::load(cpu, load(&a[409]));
-    let f3_1_t5 = w2_t1 * f3_1_t1;
-    store(&a[484], f3_1_t5.store());
-    let n960 = L::load(cpu, load(&a[466]));
-    let X4_01 = L::load(cpu, load(&a[464]));
-    let v2_t1 = L::load(cpu, load(&a[434]));
-    let v4_t2 = v2_t1.madd(X4_01, n960);
-    store(&a[485], v4_t2.store());
-    let n967 = L::load(cpu, load(&a[467]));
-    let X4_00 = L::load(cpu, load(&a[465]));
-    let v4_2 = (-v2_t1).madd(X4_00, n967);
-    store(&a[486], v4_2.store());
-    let w3_0 = L::load(cpu, load(&a[404]));
-    let w4_0 = w2_0.madd(X4_01, w3_0 * X4_00);
-    store(&a[487], w4_0.store());
-    let w4_1 = w2_t1 - qdr4;
-    store(&a[488], w4_1.store());
-    let w4_t2 = w3_0 * X4_01;
-    store(&a[489], w4_t2.store());
-    let w4_t3 = w2_0 * X4_00;
-    store(&a[490], w4_t3.store());
-    let w4_2 = w4_t3 - w4_t2;
-    store(&a[491], w4_2.store());
-    let qd5 = L::load(cpu, load(&a[65]));
-    let v5_1 = qd5 + v4_2;
-    store(&a[492], v5_1.store());
-    let qdr5 = L::load(cpu, load(&a[416]));
-    let w5_1 = qdr5 + w4_2;
-    store(&a[493], w5_1.store());
-    let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
-    store(&a[494], f5_1_t2.store());
+    let sincos_q4 = q4.sin_cos();
+    let X4_01 = sincos_q4.0;
+    store(&a[480], X4_01.store());
+    let X4_00 = sincos_q4.1;
+    store(&a[481], X4_00.store());
+    let qd2 = L::load(cpu, load(&a[17]));
+    let n917 = qd2 * X4_00;
+    store(&a[482], n917.store());
 }
-/// Task 7 `wd_2..5+…`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 7 `v_2,4`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -319,61 +238,17 @@ fn task_7_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let lambda2 = L::load(cpu, load(&a[112]));
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let qd2 = L::load(cpu, load(&a[17]));
-    let qddr2_t1 = lambda2 * (qd2 - qd_d2);
-    let qdd_d2 = L::load(cpu, load(&a[20]));
-    let qddr2 = qdd_d2 - qddr2_t1;
-    store(&a[496], qddr2.store());
-    let wd2_t3 = L::load(cpu, load(&a[449]));
-    let wd2_t2 = L::load(cpu, load(&a[483]));
-    let wd2_0 = wd2_t3 - wd2_t2;
-    store(&a[497], wd2_0.store());
-    let wd3_0 = qddr2_t1 - qdd_d2;
-    store(&a[498], wd3_0.store());
-    let q3 = L::load(cpu, load(&a[32]));
-    let wd3_t2 = q3 * wd2_0;
-    store(&a[499], wd3_t2.store());
-    let wd3_t1 = L::load(cpu, load(&a[457]));
-    let wd3_3 = wd3_t2 - wd3_t1;
-    store(&a[500], wd3_3.store());
-    let n611 = L::load(cpu, load(&a[458]));
-    let wd3_4 = q3.madd(qddr2, n611);
-    store(&a[501], wd3_4.store());
-    let f3_1_t5 = L::load(cpu, load(&a[484]));
-    let f3_6_t2 = L::c(cpu, 2.0) * f3_1_t5;
-    store(&a[502], f3_6_t2.store());
-    let v2_t1 = L::load(cpu, load(&a[434]));
-    let qdr4 = L::load(cpu, load(&a[480]));
-    let wd4_t1 = (-qdr4).madd(v2_t1, wd3_0);
-    let wd4_t2 = qd2.madd(qdr4, wd2_0);
-    let v3_4 = L::load(cpu, load(&a[456]));
-    let wd4_t3 = qdr4.madd(v3_4, wd3_3);
-    let v3_t1 = L::load(cpu, load(&a[436]));
-    let wd4_t4 = qdr4.madd(v3_t1, wd3_4);
-    let X4_00 = L::load(cpu, load(&a[465]));
-    let X4_01 = L::load(cpu, load(&a[464]));
-    let wd4_0 = X4_01.madd(wd4_t2, X4_00 * wd4_t1);
-    store(&a[503], wd4_0.store());
-    let wd4_t5 = X4_01 * wd4_t1;
-    let wd4_t6 = X4_00 * wd4_t2;
-    let wd4_2 = wd4_t6 - wd4_t5;
-    store(&a[504], wd4_2.store());
-    let wd4_3 = X4_01.madd(wd4_t4, X4_00 * wd4_t3);
-    store(&a[505], wd4_3.store());
-    let wd4_t7 = X4_01 * wd4_t3;
-    store(&a[506], wd4_t7.store());
-    let wd4_t8 = X4_00 * wd4_t4;
-    store(&a[507], wd4_t8.store());
-    let n1318 = wd4_t5 - wd4_t6;
-    store(&a[508], n1318.store());
-    let v4_t1 = L::load(cpu, load(&a[459]));
-    let qdr5 = L::load(cpu, load(&a[416]));
-    let wd5_t1 = (-qdr5).madd(v4_t1, wd4_0);
-    store(&a[509], wd5_t1.store());
+    let qd1 = L::load(cpu, load(&a[1]));
+    let X2_00 = L::load(cpu, load(&a[449]));
+    let v2_2 = qd1 * X2_00;
+    store(&a[496], v2_2.store());
+    let n917 = L::load(cpu, load(&a[482]));
+    let X4_01 = L::load(cpu, load(&a[480]));
+    let v2_t1 = L::load(cpu, load(&a[450]));
+    let v4_t2 = v2_t1.madd(X4_01, n917);
+    store(&a[497], v4_t2.store());
 }
-/// Task 8 `f_2^1..3,5,3^5,8+…`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 8 `X_5`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -388,64 +263,14 @@ fn task_8_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_t1 = L::load(cpu, load(&a[434]));
-    let v2_0 = -v2_t1;
-    let v2_2 = L::load(cpu, load(&a[435]));
-    let v2_3 = L::c(cpu, -0.154) * v2_2;
-    let w2_t1 = L::load(cpu, load(&a[482]));
-    let w2_3 = L::c(cpu, 0.154) * w2_t1;
-    let e2_2 = v2_2 + w2_t1;
-    store(&a[512], e2_2.store());
-    let e2_3 = v2_3 - w2_3;
-    store(&a[513], e2_3.store());
-    let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
-    let f2_1_t4 = L::c(cpu, 0.5) * v2_3;
-    store(&a[514], f2_1_t4.store());
-    let f2_1_t2 = L::load(cpu, load(&a[403]));
-    let f2_1_t6 = w2_t1 * f2_1_t2;
-    let f2_1_t7 = L::load(cpu, load(&a[455]));
-    let n305 = f2_1_t6 + f2_1_t7;
-    store(&a[515], n305.store());
-    let f2_1_t8 = w2_t1 * f2_1_t1;
-    store(&a[516], f2_1_t8.store());
-    let w3_0 = L::load(cpu, load(&a[404]));
-    let f2_1_t11 = f2_1_t1 * w3_0;
-    store(&a[517], f2_1_t11.store());
-    let w2_0 = L::load(cpu, load(&a[481]));
-    let f2_1_t12 = w2_0 * f2_1_t2;
-    let n314 = f2_1_t11 + f2_1_t12;
-    store(&a[518], n314.store());
-    let f2_1_t14 = w2_0 * f2_1_t1;
-    store(&a[519], f2_1_t14.store());
-    let f2_1_t3 = L::load(cpu, load(&a[454]));
-    let f2_1_t15 = w2_t1 * f2_1_t3;
-    let f2_1_t16 = w2_t1 * f2_1_t4;
-    store(&a[520], f2_1_t16.store());
-    let f2_1_2 = f2_1_t11 - f2_1_t12;
-    store(&a[521], f2_1_2.store());
-    let qdr2 = L::load(cpu, load(&a[400]));
-    let f2_2_t1 = qdr2 * f2_1_t1;
-    store(&a[522], f2_2_t1.store());
-    let f2_2_0 = f2_1_t6 - f2_1_t7;
-    store(&a[523], f2_2_0.store());
-    let f2_2_2 = f2_1_t12 + f2_2_t1;
-    store(&a[524], f2_2_2.store());
-    let f2_3_0 = f2_1_t7 - f2_1_t6;
-    store(&a[525], f2_3_0.store());
-    let f2_5_t3 = L::c(cpu, 2.0) * f2_1_t15;
-    store(&a[526], f2_5_t3.store());
-    let n404 = f2_2_t1 + (L::c(cpu, 2.0).madd(f2_1_t12, f2_1_t11));
-    store(&a[527], n404.store());
-    let n406 = L::c(cpu, 2.0).madd(f2_1_t6, f2_1_t7);
-    store(&a[528], n406.store());
-    let f3_5_t1 = L::load(cpu, load(&a[411]));
-    let f3_4_t1 = L::load(cpu, load(&a[410]));
-    let f3_5_1 = f3_5_t1 + (L::c(cpu, -2.0).madd(f2_1_t15, -f3_4_t1));
-    store(&a[529], f3_5_1.store());
-    let f3_8_4 = f3_5_t1 + (f2_5_t3 - f3_4_t1);
-    store(&a[530], f3_8_4.store());
+    let q5 = L::load(cpu, load(&a[64]));
+    let sincos_q5 = q5.sin_cos();
+    let X5_01 = sincos_q5.0;
+    store(&a[512], X5_01.store());
+    let X5_00 = sincos_q5.1;
+    store(&a[513], X5_00.store());
 }
-/// Task 9 `f_2^1..9,3^1,4..6,9+F_2..3+…`: 42 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 9 `qdr_4,6+w_4..5+…`: 14 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -460,76 +285,40 @@ fn task_9_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w2_0 = L::load(cpu, load(&a[481]));
-    let f2_1_t3 = L::load(cpu, load(&a[454]));
-    let f2_1_t9 = w2_0 * f2_1_t3;
-    let f2_1_t8 = L::load(cpu, load(&a[516]));
-    let f2_1_t10 = f2_1_t8 + f2_1_t9;
-    let f2_1_1 = f2_1_t9 - f2_1_t8;
-    store(&a[544], f2_1_1.store());
-    let s2 = L::load(cpu, load(&a[401]));
-    let n340 = s2 * f2_1_1;
-    store(&a[545], n340.store());
-    let qddr2 = L::load(cpu, load(&a[496]));
-    let f2_2_1 = qddr2 - f2_1_t10;
-    let n353 = s2 * f2_2_1;
-    store(&a[546], n353.store());
-    let f2_3_1 = f2_1_t8 - f2_1_t9;
-    store(&a[547], f2_3_1.store());
-    let f2_1_t14 = L::load(cpu, load(&a[519]));
-    let f2_4_t3 = L::c(cpu, 2.0) * f2_1_t14;
-    let f2_4_t2 = L::load(cpu, load(&a[406]));
-    let f2_4_t1 = L::load(cpu, load(&a[405]));
-    let f2_4_2 = f2_4_t2 + (f2_4_t3 - f2_4_t1);
-    store(&a[548], f2_4_2.store());
-    let f2_4_t4 = L::c(cpu, 2.0) * f2_1_t9;
-    let f2_4_0 = qddr2 - f2_4_t4;
-    store(&a[549], f2_4_0.store());
-    let f2_5_t2 = L::c(cpu, -2.0) * f2_1_t14;
-    let f2_5_t3 = L::load(cpu, load(&a[526]));
-    let f2_5_1 = f2_5_t2 - f2_5_t3;
-    store(&a[550], f2_5_1.store());
-    let f2_6_0 = L::c(cpu, 2.0).madd(f2_4_t1, f2_5_t3);
-    store(&a[551], f2_6_0.store());
-    let f2_6_t1 = L::c(cpu, 2.0) * f2_1_t8;
-    let f2_6_2 = qddr2 - f2_6_t1;
-    store(&a[552], f2_6_2.store());
-    let f2_7_3 = f2_4_t2 + (f2_5_t3 - f2_4_t1);
-    store(&a[553], f2_7_3.store());
-    let wd3_0 = L::load(cpu, load(&a[498]));
-    let f2_7_5 = f2_4_t4 + wd3_0;
-    store(&a[554], f2_7_5.store());
-    let f2_8_4 = f2_5_t3 - f2_4_t3;
-    store(&a[555], f2_8_4.store());
-    let f2_9_5 = f2_4_t2 + (f2_5_t2 - f2_4_t1);
-    store(&a[556], f2_9_5.store());
-    let f3_1_0 = f2_1_t10 + wd3_0;
-    store(&a[557], f3_1_0.store());
-    let f3_4_t1 = L::load(cpu, load(&a[410]));
-    let f3_4_2 = L::c(cpu, 2.0).madd(f3_4_t1, -f2_4_t3);
-    store(&a[558], f3_4_2.store());
-    let f3_5_2 = f2_6_t1 + wd3_0;
-    store(&a[559], f3_5_2.store());
-    let f3_6_0 = f2_4_t3 + f2_5_t3;
-    store(&a[560], f3_6_0.store());
-    let f3_5_t1 = L::load(cpu, load(&a[411]));
-    let f3_9_5 = f3_5_t1 + (f2_5_t2 - f3_4_t1);
-    store(&a[561], f3_9_5.store());
-    let a3_2 = L::load(cpu, load(&a[225]));
-    let a3_1 = L::load(cpu, load(&a[224]));
-    let a3_3 = L::load(cpu, load(&a[226]));
-    let n2645 = a3_3.madd(f2_1_1, a3_2.madd(f2_3_1, a3_1 * f3_1_0));
-    store(&a[562], n2645.store());
-    let a3_7 = L::load(cpu, load(&a[230]));
-    let n2668 = a3_7 * f2_8_4;
-    store(&a[563], n2668.store());
-    let a2_2 = L::load(cpu, load(&a[209]));
-    let a2_1 = L::load(cpu, load(&a[208]));
-    let a2_3 = L::load(cpu, load(&a[210]));
-    let n2736 = a2_3.madd(f2_3_1, a2_2.madd(f2_2_1, a2_1 * f2_1_1));
-    store(&a[564], n2736.store());
+    let qd_d4 = L::load(cpu, load(&a[51]));
+    let q_d4 = L::load(cpu, load(&a[50]));
+    let q4 = L::load(cpu, load(&a[48]));
+    let lambda4 = L::load(cpu, load(&a[144]));
+    let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
+    store(&a[528], qdr4.store());
+    let qd4 = L::load(cpu, load(&a[49]));
+    let s4 = qd4 - qdr4;
+    store(&a[529], s4.store());
+    let qd_d6 = L::load(cpu, load(&a[83]));
+    let q_d6 = L::load(cpu, load(&a[82]));
+    let q6 = L::load(cpu, load(&a[80]));
+    let lambda6 = L::load(cpu, load(&a[176]));
+    let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
+    store(&a[530], qdr6.store());
+    let X4_00 = L::load(cpu, load(&a[481]));
+    let w3_0 = L::load(cpu, load(&a[404]));
+    let X4_01 = L::load(cpu, load(&a[480]));
+    let w2_0 = L::load(cpu, load(&a[464]));
+    let w4_0 = w2_0.madd(X4_01, w3_0 * X4_00);
+    store(&a[531], w4_0.store());
+    let w2_t1 = L::load(cpu, load(&a[465]));
+    let w4_1 = w2_t1 - qdr4;
+    store(&a[532], w4_1.store());
+    let X5_01 = L::load(cpu, load(&a[512]));
+    let w5_t1 = w4_0 * X5_01;
+    store(&a[533], w5_t1.store());
+    let X5_00 = L::load(cpu, load(&a[513]));
+    let w5_t2 = w4_1 * X5_00;
+    store(&a[534], w5_t2.store());
+    let w5_2 = w5_t1 - w5_t2;
+    store(&a[535], w5_2.store());
 }
-/// Task 10 `v_3..4+w_3+e_4`: 5 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 10 `qddr_2+wd_2,4+…`: 11 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -544,20 +333,33 @@ fn task_10_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_t1 = L::load(cpu, load(&a[434]));
-    let v3_t2 = L::c(cpu, 0.13369999999999999) * v2_t1;
-    store(&a[576], v3_t2.store());
-    let qdr3 = L::load(cpu, load(&a[448]));
-    let w2_0 = L::load(cpu, load(&a[481]));
-    let w3_5 = L::c(cpu, 0.13369999999999999).madd(w2_0, qdr3);
-    store(&a[577], w3_5.store());
-    let qd3 = L::load(cpu, load(&a[33]));
-    let v4_4 = v3_t2 - qd3;
-    store(&a[578], v4_4.store());
-    let e4_4 = w3_5 + v4_4;
-    store(&a[579], e4_4.store());
+    let lambda2 = L::load(cpu, load(&a[112]));
+    let qd_d2 = L::load(cpu, load(&a[19]));
+    let qd2 = L::load(cpu, load(&a[17]));
+    let qddr2_t1 = lambda2 * (qd2 - qd_d2);
+    let qdd_d2 = L::load(cpu, load(&a[20]));
+    let qddr2 = qdd_d2 - qddr2_t1;
+    store(&a[544], qddr2.store());
+    let X2_00 = L::load(cpu, load(&a[449]));
+    let wd2_t1 = L::load(cpu, load(&a[402]));
+    let wd2_t2 = X2_00 * wd2_t1;
+    store(&a[545], wd2_t2.store());
+    let wd1_1 = L::load(cpu, load(&a[386]));
+    let X2_01 = L::load(cpu, load(&a[448]));
+    let wd2_t3 = wd1_1 * X2_01;
+    store(&a[546], wd2_t3.store());
+    let wd2_0 = wd2_t3 - wd2_t2;
+    store(&a[547], wd2_0.store());
+    let wd3_0 = qddr2_t1 - qdd_d2;
+    store(&a[548], wd3_0.store());
+    let v2_t1 = L::load(cpu, load(&a[450]));
+    let qdr4 = L::load(cpu, load(&a[528]));
+    let wd4_t1 = (-qdr4).madd(v2_t1, wd3_0);
+    store(&a[549], wd4_t1.store());
+    let wd4_t2 = qd2.madd(qdr4, wd2_0);
+    store(&a[550], wd4_t2.store());
 }
-/// Task 11 `f_4^1`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 11 `qddr_4+wd_2..5+…`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -572,11 +374,41 @@ fn task_11_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_4 = L::load(cpu, load(&a[578]));
-    let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
-    store(&a[592], f4_1_t5.store());
+    let qdd_d4 = L::load(cpu, load(&a[52]));
+    let qd_d4 = L::load(cpu, load(&a[51]));
+    let qd4 = L::load(cpu, load(&a[49]));
+    let lambda4 = L::load(cpu, load(&a[144]));
+    let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
+    let X2_01 = L::load(cpu, load(&a[448]));
+    let wd2_t1 = L::load(cpu, load(&a[402]));
+    let wd2_t4 = X2_01 * wd2_t1;
+    let wd1_1 = L::load(cpu, load(&a[386]));
+    let X2_00 = L::load(cpu, load(&a[449]));
+    let wd2_t5 = wd1_1 * X2_00;
+    let wd2_t6 = wd2_t4 + wd2_t5;
+    store(&a[560], wd2_t6.store());
+    let wd2_t7 = L::c(cpu, 0.154).madd(wd2_t5, L::c(cpu, 0.154) * wd2_t4);
+    let wd2_t8 = L::c(cpu, 9.81) * X2_01;
+    let wd2_3 = wd2_t7 - wd2_t8;
+    store(&a[561], wd2_3.store());
+    let n499 = wd2_t8 - wd2_t7;
+    store(&a[562], n499.store());
+    let n599 = L::c(cpu, 0.13369999999999999)
+        .madd(wd2_t5, L::c(cpu, 0.13369999999999999).madd(wd2_t4, -wd2_t8));
+    store(&a[563], n599.store());
+    let n958 = qddr4 - wd2_t6;
+    store(&a[564], n958.store());
+    let wd4_1 = wd2_t6 - qddr4;
+    store(&a[565], wd4_1.store());
+    let v4_t2 = L::load(cpu, load(&a[497]));
+    let qdr5 = L::load(cpu, load(&a[432]));
+    let wd5_t2 = qdr5.madd(v4_t2, wd4_1);
+    store(&a[566], wd5_t2.store());
+    let X5_00 = L::load(cpu, load(&a[513]));
+    let wd5_t6 = X5_00 * wd5_t2;
+    store(&a[567], wd5_t6.store());
 }
-/// Task 12 `f_4^1,4..9+…`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 12 `f_2^1..2,3^1,4^1+w_3..5+…`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -591,69 +423,55 @@ fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_t2 = L::load(cpu, load(&a[485]));
-    let v4_0 = -v4_t2;
-    let v4_t1 = L::load(cpu, load(&a[459]));
-    let v4_1 = -v4_t1;
-    let qdr4 = L::load(cpu, load(&a[480]));
-    let w2_t1 = L::load(cpu, load(&a[482]));
-    let w4_t1 = qdr4 - w2_t1;
-    store(&a[608], w4_t1.store());
-    let w4_0 = L::load(cpu, load(&a[487]));
-    let e4_t1 = v4_t2 + w4_0;
-    store(&a[609], e4_t1.store());
-    let v4_2 = L::load(cpu, load(&a[486]));
-    let w4_2 = L::load(cpu, load(&a[491]));
-    let e4_2 = v4_2 - w4_2;
-    store(&a[610], e4_2.store());
-    let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
-    store(&a[611], f4_1_t1.store());
-    let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
-    store(&a[612], f4_1_t2.store());
-    let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
-    store(&a[613], f4_1_t3.store());
-    let w4_t2 = L::load(cpu, load(&a[489]));
-    let w4_t3 = L::load(cpu, load(&a[490]));
-    let f4_1_t7 = w4_t2 - w4_t3;
-    store(&a[614], f4_1_t7.store());
-    let f4_1_t13 = w4_0 * f4_1_t3;
-    store(&a[615], f4_1_t13.store());
-    let f4_1_t14 = w4_t1 * f4_1_t1;
-    store(&a[616], f4_1_t14.store());
-    let f4_1_t15 = w4_0 * f4_1_t2;
-    store(&a[617], f4_1_t15.store());
-    let f4_1_t5 = L::load(cpu, load(&a[592]));
-    let n1077 = w4_0 * f4_1_t5;
-    store(&a[618], n1077.store());
-    let w4_1 = L::load(cpu, load(&a[488]));
-    let f4_4_t1 = w4_1 * f4_1_t2;
-    let f4_4_t2 = w4_0 * f4_1_t1;
-    let f4_4_t4 = w4_t1 * f4_1_t2;
-    let f4_4_t5 = L::c(cpu, 2.0) * f4_4_t2;
-    let f4_4_2 = f4_4_t4 + (f4_4_t5 - f4_4_t1);
-    store(&a[619], f4_4_2.store());
-    let f4_5_t1 = w4_2 * f4_1_t3;
-    let f4_5_1 = L::c(cpu, 2.0).madd(f4_5_t1, -f4_4_t5);
-    store(&a[620], f4_5_1.store());
-    let f4_6_t1 = f4_1_t3 * f4_1_t7;
-    let f4_6_0 = f4_6_t1 + (L::c(cpu, 2.0).madd(f4_4_t1, -f4_5_t1));
-    store(&a[621], f4_6_0.store());
-    let f4_7_t2 = w4_t1 * f4_1_t5;
-    store(&a[622], f4_7_t2.store());
-    let n1213 = f4_4_t4 - f4_5_t1;
-    store(&a[623], n1213.store());
-    let f4_7_t5 = w4_1 * f4_1_t5;
-    store(&a[624], f4_7_t5.store());
-    let n1224 = f4_6_t1 - f4_4_t1;
-    store(&a[625], n1224.store());
-    let f4_8_4 = f4_6_t1 + (L::c(cpu, -2.0).madd(f4_4_t2, -f4_5_t1));
-    store(&a[626], f4_8_4.store());
-    let f4_9_t1 = f4_7_t2 + f4_7_t5;
-    store(&a[627], f4_9_t1.store());
-    let f4_9_5 = f4_4_t4 - (f4_4_t1 + f4_4_t5);
-    store(&a[628], f4_9_5.store());
+    let v2_t1 = L::load(cpu, load(&a[450]));
+    let v2_0 = -v2_t1;
+    let v2_2 = L::load(cpu, load(&a[496]));
+    let v2_3 = L::c(cpu, -0.154) * v2_2;
+    let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
+    store(&a[576], f2_1_t1.store());
+    let qd2 = L::load(cpu, load(&a[17]));
+    let f2_1_t2 = L::c(cpu, 0.5) * qd2;
+    store(&a[577], f2_1_t2.store());
+    let f2_1_t4 = L::c(cpu, 0.5) * v2_3;
+    store(&a[578], f2_1_t4.store());
+    let w3_0 = L::load(cpu, load(&a[404]));
+    let f2_1_t11 = f2_1_t1 * w3_0;
+    store(&a[579], f2_1_t11.store());
+    let w2_0 = L::load(cpu, load(&a[464]));
+    let f2_1_t12 = w2_0 * f2_1_t2;
+    store(&a[580], f2_1_t12.store());
+    let n312 = f2_1_t11 + f2_1_t12;
+    store(&a[581], n312.store());
+    let qdr2 = L::load(cpu, load(&a[400]));
+    let f2_2_t1 = qdr2 * f2_1_t1;
+    store(&a[582], f2_2_t1.store());
+    let q3 = L::load(cpu, load(&a[32]));
+    let w3_3 = q3 * w2_0;
+    store(&a[583], w3_3.store());
+    let n575 = L::load(cpu, load(&a[405]));
+    let w2_t1 = L::load(cpu, load(&a[465]));
+    let w3_4 = L::c(cpu, 0.13369999999999999).madd(w2_t1, n575);
+    store(&a[584], w3_4.store());
+    let f3_1_t1 = L::load(cpu, load(&a[407]));
+    let f3_1_t6 = w2_0 * f3_1_t1;
+    store(&a[585], f3_1_t6.store());
+    let f3_2_2 = f2_1_t11 + f3_1_t6;
+    store(&a[586], f3_2_2.store());
+    let X4_00 = L::load(cpu, load(&a[481]));
+    let X4_01 = L::load(cpu, load(&a[480]));
+    let w4_3 = w3_4.madd(X4_01, w3_3 * X4_00);
+    store(&a[587], w4_3.store());
+    let w4_t4 = w3_3 * X4_01;
+    let w4_t5 = w3_4 * X4_00;
+    let w4_5 = w4_t5 - w4_t4;
+    store(&a[588], w4_5.store());
+    let f4_1_t8 = w4_t4 - w4_t5;
+    store(&a[589], f4_1_t8.store());
+    let X5_00 = L::load(cpu, load(&a[513]));
+    let w5_t3 = w4_3 * X5_00;
+    store(&a[590], w5_t3.store());
 }
-/// Task 13 `X_5`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 13 `X_6`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -668,14 +486,14 @@ fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q5 = L::load(cpu, load(&a[64]));
-    let sincos_q5 = q5.sin_cos();
-    let X5_01 = sincos_q5.0;
-    store(&a[640], X5_01.store());
-    let X5_00 = sincos_q5.1;
-    store(&a[641], X5_00.store());
+    let q6 = L::load(cpu, load(&a[80]));
+    let sincos_q6 = q6.sin_cos();
+    let X6_01 = sincos_q6.0;
+    store(&a[592], X6_01.store());
+    let X6_00 = sincos_q6.1;
+    store(&a[593], X6_00.store());
 }
-/// Task 14 `X_6`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 14 `v_3..6+f_4^1,5^1`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -690,14 +508,46 @@ fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q6 = L::load(cpu, load(&a[80]));
-    let sincos_q6 = q6.sin_cos();
-    let X6_01 = sincos_q6.0;
-    store(&a[656], X6_01.store());
-    let X6_00 = sincos_q6.1;
-    store(&a[657], X6_00.store());
+    let q3 = L::load(cpu, load(&a[32]));
+    let v2_t1 = L::load(cpu, load(&a[450]));
+    let v3_t1 = q3 * v2_t1;
+    store(&a[608], v3_t1.store());
+    let qd2 = L::load(cpu, load(&a[17]));
+    let v2_2 = L::load(cpu, load(&a[496]));
+    let v3_4 = (-L::c(cpu, 0.13369999999999999)).madd(v2_2, q3 * qd2);
+    store(&a[609], v3_4.store());
+    let v3_t2 = L::c(cpu, 0.13369999999999999) * v2_t1;
+    store(&a[610], v3_t2.store());
+    let X4_00 = L::load(cpu, load(&a[481]));
+    let v4_t3 = v3_t1 * X4_00;
+    store(&a[611], v4_t3.store());
+    let X4_01 = L::load(cpu, load(&a[480]));
+    let v4_t4 = v3_4 * X4_01;
+    store(&a[612], v4_t4.store());
+    let v4_3 = v4_t4 - v4_t3;
+    store(&a[613], v4_3.store());
+    let qd3 = L::load(cpu, load(&a[33]));
+    let v4_4 = v3_t2 - qd3;
+    store(&a[614], v4_4.store());
+    let n933 = v3_t1 * X4_01;
+    store(&a[615], n933.store());
+    let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
+    store(&a[616], f4_1_t4.store());
+    let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
+    store(&a[617], f4_1_t5.store());
+    let X5_00 = L::load(cpu, load(&a[513]));
+    let X5_01 = L::load(cpu, load(&a[512]));
+    let v5_3 = v4_4.madd(X5_01, v4_3 * X5_00);
+    store(&a[618], v5_3.store());
+    let v5_5 = (-v4_4).madd(X5_00, v4_3 * X5_01);
+    store(&a[619], v5_5.store());
+    let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
+    store(&a[620], f5_1_t4.store());
+    let X6_00 = L::load(cpu, load(&a[593]));
+    let n1827 = v5_3 * X6_00;
+    store(&a[621], n1827.store());
 }
-/// Task 15 `qddr_3+wd_3,5+v_4..6+…`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 15 `qddr_3+wd_2..3,5+f_2^1,7..9+…`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -717,42 +567,34 @@ fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     let qd3 = L::load(cpu, load(&a[33]));
     let lambda3 = L::load(cpu, load(&a[128]));
     let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
-    let wd2_t2 = L::load(cpu, load(&a[483]));
-    let wd2_t9 = L::load(cpu, load(&a[453]));
-    let wd2_t3 = L::load(cpu, load(&a[449]));
+    let X2_00 = L::load(cpu, load(&a[449]));
+    let wd2_t9 = L::c(cpu, 9.81) * X2_00;
+    let wd2_t2 = L::load(cpu, load(&a[545]));
+    let wd2_t3 = L::load(cpu, load(&a[546]));
+    let wd2_5 = (-L::c(cpu, 0.154)).madd(wd2_t2, L::c(cpu, 0.154) * wd2_t3) + wd2_t9;
+    let f2_1_t4 = L::load(cpu, load(&a[578]));
+    let w3_0 = L::load(cpu, load(&a[404]));
+    let f2_1_t17 = f2_1_t4 * w3_0;
+    let f2_10_5 = L::c(cpu, 2.0).madd(f2_1_t17, wd2_5);
+    store(&a[624], f2_10_5.store());
+    let ebar2_1 = L::load(cpu, load(&a[403]));
+    let n461 = ebar2_1 * f2_10_5;
+    store(&a[625], n461.store());
+    let qdr2 = L::load(cpu, load(&a[400]));
+    let f2_8_0 = wd2_5 + ((-qdr2).madd(f2_1_t4, f2_1_t17));
+    store(&a[626], f2_8_0.store());
+    let n528 = wd2_t2 - wd2_t3;
+    store(&a[627], n528.store());
     let wd3_5 = L::c(cpu, 0.13369999999999999)
         .madd(wd2_t3, (-L::c(cpu, 0.13369999999999999)).madd(wd2_t2, qddr3 + wd2_t9));
-    store(&a[672], wd3_5.store());
-    let v3_t1 = L::load(cpu, load(&a[436]));
-    let X4_00 = L::load(cpu, load(&a[465]));
-    let v4_t3 = v3_t1 * X4_00;
-    let v3_4 = L::load(cpu, load(&a[456]));
-    let X4_01 = L::load(cpu, load(&a[464]));
-    let v4_t4 = v3_4 * X4_01;
-    let v4_3 = v4_t4 - v4_t3;
-    store(&a[673], v4_3.store());
-    let v4_5 = v3_4.madd(X4_00, v3_t1 * X4_01);
-    store(&a[674], v4_5.store());
-    let X5_00 = L::load(cpu, load(&a[641]));
-    let X5_01 = L::load(cpu, load(&a[640]));
-    let v4_4 = L::load(cpu, load(&a[578]));
-    let v5_3 = v4_4.madd(X5_01, v4_3 * X5_00);
-    store(&a[675], v5_3.store());
-    let v5_5 = (-v4_4).madd(X5_00, v4_3 * X5_01);
-    store(&a[676], v5_5.store());
-    let qdr5 = L::load(cpu, load(&a[416]));
+    store(&a[628], wd3_5.store());
+    let v4_t4 = L::load(cpu, load(&a[612]));
+    let v4_t3 = L::load(cpu, load(&a[611]));
+    let qdr5 = L::load(cpu, load(&a[432]));
     let wd5_t4 = qdr5.madd(v4_t3 - v4_t4, -wd3_5);
-    store(&a[677], wd5_t4.store());
-    let f5_1_t5 = L::c(cpu, 0.5) * v5_5;
-    store(&a[678], f5_1_t5.store());
-    let X6_00 = L::load(cpu, load(&a[657]));
-    let X6_01 = L::load(cpu, load(&a[656]));
-    let v6_3 = v4_5.madd(X6_01, v5_3 * X6_00);
-    store(&a[679], v6_3.store());
-    let n1927 = v4_5 * X6_00;
-    store(&a[680], n1927.store());
+    store(&a[629], wd5_t4.store());
 }
-/// Task 16 `qddr_4+wd_2,4..5+v_5..6+f_5^1,6^1`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 16 `v_2..3+f_2^1..2,6..7,9,3^1,6..8+…`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -767,49 +609,65 @@ fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d4 = L::load(cpu, load(&a[52]));
-    let qd_d4 = L::load(cpu, load(&a[51]));
-    let qd4 = L::load(cpu, load(&a[49]));
-    let lambda4 = L::load(cpu, load(&a[144]));
-    let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
-    let wd2_t4 = L::load(cpu, load(&a[450]));
-    let wd2_t5 = L::load(cpu, load(&a[451]));
-    let wd2_t6 = wd2_t4 + wd2_t5;
-    store(&a[688], wd2_t6.store());
-    let wd2_t7 = L::c(cpu, 0.154).madd(wd2_t5, L::c(cpu, 0.154) * wd2_t4);
-    store(&a[689], wd2_t7.store());
-    let n1001 = qddr4 - wd2_t6;
-    store(&a[690], n1001.store());
-    let wd4_1 = wd2_t6 - qddr4;
-    store(&a[691], wd4_1.store());
-    let X5_00 = L::load(cpu, load(&a[641]));
-    let v4_t2 = L::load(cpu, load(&a[485]));
-    let X5_01 = L::load(cpu, load(&a[640]));
-    let v4_t1 = L::load(cpu, load(&a[459]));
-    let v5_t1 = v4_t1.madd(X5_01, v4_t2 * X5_00);
-    store(&a[692], v5_t1.store());
-    let v5_0 = -v5_t1;
-    let qdr5 = L::load(cpu, load(&a[416]));
-    let wd5_t2 = qdr5.madd(v4_t2, wd4_1);
-    store(&a[693], wd5_t2.store());
-    let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
-    store(&a[694], f5_1_t1.store());
-    let w5_1 = L::load(cpu, load(&a[493]));
-    let f5_1_t12 = w5_1 * f5_1_t1;
-    store(&a[695], f5_1_t12.store());
-    let X6_01 = L::load(cpu, load(&a[656]));
-    let v5_1 = L::load(cpu, load(&a[492]));
-    let X6_00 = L::load(cpu, load(&a[657]));
-    let v6_0 = (-v5_t1).madd(X6_00, v5_1 * X6_01);
-    store(&a[696], v6_0.store());
-    let v6_1 = v5_1.madd(X6_00, v5_t1 * X6_01);
-    store(&a[697], v6_1.store());
-    let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
-    store(&a[698], f6_1_t1.store());
-    let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
-    store(&a[699], f6_1_t2.store());
+    let v2_t1 = L::load(cpu, load(&a[450]));
+    let v2_5 = L::c(cpu, -0.154) * v2_t1;
+    let v2_2 = L::load(cpu, load(&a[496]));
+    let w2_t1 = L::load(cpu, load(&a[465]));
+    let ebar2_t1 = v2_2 + w2_t1;
+    store(&a[640], ebar2_t1.store());
+    let w2_3 = L::load(cpu, load(&a[466]));
+    let ebar2_3 = L::c(cpu, 0.154).madd(v2_2, w2_3);
+    store(&a[641], ebar2_3.store());
+    let f2_1_t5 = L::c(cpu, 0.5) * v2_5;
+    store(&a[642], f2_1_t5.store());
+    let w2_0 = L::load(cpu, load(&a[464]));
+    let f2_1_t1 = L::load(cpu, load(&a[576]));
+    let f2_1_t14 = w2_0 * f2_1_t1;
+    store(&a[643], f2_1_t14.store());
+    let f2_1_t4 = L::load(cpu, load(&a[578]));
+    let f2_1_t16 = w2_t1 * f2_1_t4;
+    let f2_1_t12 = L::load(cpu, load(&a[580]));
+    let f2_2_t1 = L::load(cpu, load(&a[582]));
+    let f2_2_2 = f2_1_t12 + f2_2_t1;
+    store(&a[644], f2_2_2.store());
+    let f2_1_t11 = L::load(cpu, load(&a[579]));
+    let wd2_t6 = L::load(cpu, load(&a[560]));
+    let f2_6_1 = f2_1_t11 - f2_2_t1 - wd2_t6;
+    store(&a[645], f2_6_1.store());
+    let f2_7_t1 = L::c(cpu, 2.0) * (w2_0 * f2_1_t5);
+    let f2_7_2 = L::c(cpu, -2.0).madd(f2_1_t16, -f2_7_t1);
+    store(&a[646], f2_7_2.store());
+    let f2_9_0 = L::c(cpu, 2.0).madd(f2_1_t16, f2_7_t1);
+    store(&a[647], f2_9_0.store());
+    let v3_t1 = L::load(cpu, load(&a[608]));
+    let v3_3 = -v3_t1;
+    let qd3 = L::load(cpu, load(&a[33]));
+    let v3_t2 = L::load(cpu, load(&a[610]));
+    let v3_5 = qd3 - v3_t2;
+    store(&a[648], v3_5.store());
+    let f3_1_t2 = L::c(cpu, 0.5) * v3_3;
+    store(&a[649], f3_1_t2.store());
+    let f3_1_t4 = L::c(cpu, 0.5) * v3_5;
+    store(&a[650], f3_1_t4.store());
+    let n641 = w2_t1 * f3_1_t2;
+    store(&a[651], n641.store());
+    let f3_1_t6 = L::load(cpu, load(&a[585]));
+    let f3_6_t1 = L::c(cpu, 2.0) * f3_1_t6;
+    let f3_6_1 = f2_1_t11 + f2_2_t1 - f3_6_t1 - wd2_t6;
+    store(&a[652], f3_6_1.store());
+    let f3_7_t1 = L::c(cpu, 2.0) * (w2_0 * f3_1_t2);
+    store(&a[653], f3_7_t1.store());
+    let f3_8_t1 = L::c(cpu, 2.0) * (w2_0 * f3_1_t4);
+    store(&a[654], f3_8_t1.store());
+    let f3_8_3 = wd2_t6 + f3_6_t1;
+    store(&a[655], f3_8_3.store());
+    let f3_2_2 = L::load(cpu, load(&a[586]));
+    let a3_2 = L::load(cpu, load(&a[225]));
+    let a3_1 = L::load(cpu, load(&a[224]));
+    let n2536 = (-a3_1).madd(f3_2_2, a3_2 * f3_2_2);
+    store(&a[656], n2536.store());
 }
-/// Task 17 `f_2^3,5..6,8,3^1,3,5..6,8+F_3`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 17 `f_2^1,5,3^1,5`: 10 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -824,40 +682,29 @@ fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n314 = L::load(cpu, load(&a[518]));
-    let wd2_t6 = L::load(cpu, load(&a[688]));
-    let f2_3_2 = n314 - wd2_t6;
-    store(&a[704], f2_3_2.store());
-    let n404 = L::load(cpu, load(&a[527]));
-    let f2_5_0 = n404 - wd2_t6;
-    store(&a[705], f2_5_0.store());
-    let f2_2_t1 = L::load(cpu, load(&a[522]));
-    let f2_1_t11 = L::load(cpu, load(&a[517]));
-    let f2_6_1 = f2_1_t11 - f2_2_t1 - wd2_t6;
-    store(&a[706], f2_6_1.store());
-    let f2_8_3 = wd2_t6 + (f2_2_t1 - f2_1_t11);
-    store(&a[707], f2_8_3.store());
-    let w2_0 = L::load(cpu, load(&a[481]));
-    let f3_1_t1 = L::load(cpu, load(&a[409]));
-    let f3_1_t6 = w2_0 * f3_1_t1;
-    let f3_2_2 = f2_1_t11 + f3_1_t6;
-    store(&a[708], f3_2_2.store());
-    let f3_3_2 = f2_1_t11 - f3_1_t6 - wd2_t6;
-    store(&a[709], f3_3_2.store());
-    let f3_5_0 = L::c(cpu, 2.0).madd(f2_1_t11, -wd2_t6);
-    store(&a[710], f3_5_0.store());
-    let f3_6_t1 = L::c(cpu, 2.0) * f3_1_t6;
-    let f3_6_1 = f2_1_t11 + f2_2_t1 - f3_6_t1 - wd2_t6;
-    store(&a[711], f3_6_1.store());
-    let f3_8_3 = wd2_t6 + f3_6_t1;
-    store(&a[712], f3_8_3.store());
-    let a3_1 = L::load(cpu, load(&a[224]));
-    let a3_2 = L::load(cpu, load(&a[225]));
-    let a3_3 = L::load(cpu, load(&a[226]));
-    let n2647 = a3_3.madd(f3_3_2, (-a3_1).madd(f3_2_2, a3_2 * f3_2_2));
-    store(&a[713], n2647.store());
+    let v2_2 = L::load(cpu, load(&a[496]));
+    let f2_1_t3 = L::c(cpu, 0.5) * v2_2;
+    store(&a[672], f2_1_t3.store());
+    let w2_t1 = L::load(cpu, load(&a[465]));
+    let f2_1_t15 = w2_t1 * f2_1_t3;
+    let w3_0 = L::load(cpu, load(&a[404]));
+    let f2_5_t1 = f2_1_t3 * w3_0;
+    store(&a[673], f2_5_t1.store());
+    let f2_5_t3 = L::c(cpu, 2.0) * f2_1_t15;
+    store(&a[674], f2_5_t3.store());
+    let v3_4 = L::load(cpu, load(&a[609]));
+    let f3_1_t3 = L::c(cpu, 0.5) * v3_4;
+    store(&a[675], f3_1_t3.store());
+    let f3_1_t7 = w2_t1 * f3_1_t3;
+    store(&a[676], f3_1_t7.store());
+    let f3_1_t9 = w3_0 * f3_1_t3;
+    store(&a[677], f3_1_t9.store());
+    let f3_5_t1 = L::load(cpu, load(&a[409]));
+    let f3_4_t1 = L::load(cpu, load(&a[408]));
+    let f3_5_1 = f3_5_t1 + (L::c(cpu, -2.0).madd(f2_1_t15, -f3_4_t1));
+    store(&a[678], f3_5_1.store());
 }
-/// Task 18 `w_3..6+f_3^1,7,4^1,10,5^1,7+…`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 18 `f_2^1..7,3^1..3,5..7,9+F_2..3+…`: 53 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -872,53 +719,87 @@ fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v3_t1 = L::load(cpu, load(&a[436]));
-    let v3_3 = -v3_t1;
-    let q3 = L::load(cpu, load(&a[32]));
-    let w2_0 = L::load(cpu, load(&a[481]));
-    let w3_3 = q3 * w2_0;
-    let n586 = L::load(cpu, load(&a[407]));
-    let w2_t1 = L::load(cpu, load(&a[482]));
-    let w3_4 = L::c(cpu, 0.13369999999999999).madd(w2_t1, n586);
-    store(&a[720], w3_4.store());
-    let e3_t2 = v3_t1 + w3_3;
-    store(&a[721], e3_t2.store());
-    let f3_1_t2 = L::c(cpu, 0.5) * v3_3;
-    store(&a[722], f3_1_t2.store());
-    let f3_7_t1 = L::c(cpu, 2.0) * (w2_0 * f3_1_t2);
-    store(&a[723], f3_7_t1.store());
-    let X4_00 = L::load(cpu, load(&a[465]));
-    let X4_01 = L::load(cpu, load(&a[464]));
-    let w4_3 = w3_4.madd(X4_01, w3_3 * X4_00);
-    store(&a[724], w4_3.store());
-    let w4_t4 = w3_3 * X4_01;
-    let w4_t5 = w3_4 * X4_00;
-    let w4_5 = w4_t5 - w4_t4;
-    store(&a[725], w4_5.store());
-    let f4_1_t8 = w4_t4 - w4_t5;
-    store(&a[726], f4_1_t8.store());
-    let f4_1_t5 = L::load(cpu, load(&a[592]));
-    let f4_10_0 = f4_1_t5.madd(f4_1_t8, w4_5 * f4_1_t5);
-    store(&a[727], f4_10_0.store());
-    let X5_00 = L::load(cpu, load(&a[641]));
-    let w5_t3 = w4_3 * X5_00;
-    let w3_5 = L::load(cpu, load(&a[577]));
-    let X5_01 = L::load(cpu, load(&a[640]));
-    let w5_t4 = w3_5 * X5_01;
-    let w5_3 = w5_t3 - w5_t4;
-    store(&a[728], w5_3.store());
-    let w5_5 = w3_5.madd(X5_00, w4_3 * X5_01);
-    store(&a[729], w5_5.store());
-    let f5_1_t7 = w5_t4 - w5_t3;
-    store(&a[730], f5_1_t7.store());
-    let f5_1_t2 = L::load(cpu, load(&a[494]));
-    let f5_7_t2 = f5_1_t2 * f5_1_t7;
-    store(&a[731], f5_7_t2.store());
-    let X6_01 = L::load(cpu, load(&a[656]));
-    let w6_t3 = w5_3 * X6_01;
-    store(&a[732], w6_t3.store());
+    let v2_t1 = L::load(cpu, load(&a[450]));
+    let w2_0 = L::load(cpu, load(&a[464]));
+    let ebar2_0 = v2_t1 + w2_0;
+    store(&a[688], ebar2_0.store());
+    let w2_t1 = L::load(cpu, load(&a[465]));
+    let f2_1_t2 = L::load(cpu, load(&a[577]));
+    let f2_1_t6 = w2_t1 * f2_1_t2;
+    let qdr2 = L::load(cpu, load(&a[400]));
+    let f2_1_t3 = L::load(cpu, load(&a[672]));
+    let f2_1_t7 = qdr2 * f2_1_t3;
+    store(&a[689], f2_1_t7.store());
+    let f2_1_t1 = L::load(cpu, load(&a[576]));
+    let f2_1_t8 = w2_t1 * f2_1_t1;
+    let f2_1_t9 = w2_0 * f2_1_t3;
+    let f2_1_t10 = f2_1_t8 + f2_1_t9;
+    let f2_1_1 = f2_1_t9 - f2_1_t8;
+    store(&a[690], f2_1_1.store());
+    let wd2_0 = L::load(cpu, load(&a[547]));
+    let f2_1_0 = wd2_0 + (f2_1_t6 + f2_1_t7);
+    store(&a[691], f2_1_0.store());
+    let f2_2_0 = f2_1_t6 - f2_1_t7;
+    store(&a[692], f2_2_0.store());
+    let qddr2 = L::load(cpu, load(&a[544]));
+    let f2_2_1 = qddr2 - f2_1_t10;
+    store(&a[693], f2_2_1.store());
+    let f2_3_0 = f2_1_t7 - f2_1_t6;
+    let f2_3_1 = f2_1_t8 - f2_1_t9;
+    store(&a[694], f2_3_1.store());
+    let n359 = ebar2_0 * f2_3_0;
+    store(&a[695], n359.store());
+    let f2_4_t4 = L::c(cpu, 2.0) * f2_1_t9;
+    let f2_4_0 = qddr2 - f2_4_t4;
+    store(&a[696], f2_4_0.store());
+    let f2_4_1 = L::c(cpu, 2.0).madd(f2_1_t7, wd2_0);
+    store(&a[697], f2_4_1.store());
+    let n380 = ebar2_0 * f2_4_0;
+    store(&a[698], n380.store());
+    let f2_5_t1 = L::load(cpu, load(&a[673]));
+    let f2_5_2 = wd2_0 + (f2_5_t1 + (L::c(cpu, 2.0).madd(f2_1_t6, f2_1_t7)));
+    store(&a[699], f2_5_2.store());
+    let f2_6_t1 = L::c(cpu, 2.0) * f2_1_t8;
+    let f2_6_2 = qddr2 - f2_6_t1;
+    store(&a[700], f2_6_2.store());
+    let wd3_0 = L::load(cpu, load(&a[548]));
+    let f2_7_5 = f2_4_t4 + wd3_0;
+    store(&a[701], f2_7_5.store());
+    let f3_1_t1 = L::load(cpu, load(&a[407]));
+    let f3_1_t5 = w2_t1 * f3_1_t1;
+    let f3_1_1 = f2_5_t1 - f3_1_t5;
+    store(&a[702], f3_1_1.store());
+    let f3_1_0 = f2_1_t10 + wd3_0;
+    store(&a[703], f3_1_0.store());
+    let f3_2_1 = wd2_0 + (f2_1_t7 - f3_1_t5);
+    store(&a[704], f3_2_1.store());
+    let f3_3_1 = f2_1_t7 + f3_1_t5;
+    store(&a[705], f3_3_1.store());
+    let f3_5_2 = f2_6_t1 + wd3_0;
+    store(&a[706], f3_5_2.store());
+    let f3_6_t2 = L::c(cpu, 2.0) * f3_1_t5;
+    let f3_6_2 = wd2_0 + (f2_1_t7 + f2_5_t1 - f3_6_t2);
+    store(&a[707], f3_6_2.store());
+    let n763 = f2_5_t1 - f2_1_t7;
+    store(&a[708], n763.store());
+    let f3_9_3 = wd2_0 - f3_6_t2;
+    store(&a[709], f3_9_3.store());
+    let a3_1 = L::load(cpu, load(&a[224]));
+    let a3_2 = L::load(cpu, load(&a[225]));
+    let n2534 = a3_2.madd(f2_3_1, a3_1 * f3_1_0);
+    store(&a[710], n2534.store());
+    let a3_3 = L::load(cpu, load(&a[226]));
+    let n2541 = a3_3.madd(f3_3_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1));
+    store(&a[711], n2541.store());
+    let a2_1 = L::load(cpu, load(&a[208]));
+    let n2619 = a2_1 * f2_1_1;
+    store(&a[712], n2619.store());
+    let a2_2 = L::load(cpu, load(&a[209]));
+    let a2_3 = L::load(cpu, load(&a[210]));
+    let n2630 = a2_3.madd(f2_3_0, a2_2.madd(f2_2_0, a2_1 * f2_1_0));
+    store(&a[713], n2630.store());
 }
-/// Task 19 `wd_2+f_2^1,7..9,3^8+adot_2^7..9+…`: 41 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 19 `wd_3..6+…`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -933,54 +814,49 @@ fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_t1 = L::load(cpu, load(&a[434]));
-    let v2_5 = L::c(cpu, -0.154) * v2_t1;
-    let w2_0 = L::load(cpu, load(&a[481]));
-    let w2_5 = L::c(cpu, 0.154) * w2_0;
-    let wd2_t7 = L::load(cpu, load(&a[689]));
-    let wd2_t8 = L::load(cpu, load(&a[452]));
-    let wd2_3 = wd2_t7 - wd2_t8;
-    let wd2_t2 = L::load(cpu, load(&a[483]));
-    let wd2_t3 = L::load(cpu, load(&a[449]));
-    let wd2_t9 = L::load(cpu, load(&a[453]));
-    let wd2_5 = (-L::c(cpu, 0.154)).madd(wd2_t2, L::c(cpu, 0.154) * wd2_t3) + wd2_t9;
-    let e2_t1 = v2_t1 + w2_0;
-    store(&a[736], e2_t1.store());
-    let e2_5 = v2_5 - w2_5;
-    store(&a[737], e2_5.store());
-    let f2_1_t5 = L::c(cpu, 0.5) * v2_5;
-    let qdr2 = L::load(cpu, load(&a[400]));
-    let f2_1_t13 = qdr2 * f2_1_t5;
-    let f2_1_t4 = L::load(cpu, load(&a[514]));
-    let w3_0 = L::load(cpu, load(&a[404]));
-    let f2_1_t17 = f2_1_t4 * w3_0;
-    let f2_7_t1 = L::c(cpu, 2.0) * (w2_0 * f2_1_t5);
-    let f2_1_t16 = L::load(cpu, load(&a[520]));
-    let f2_7_2 = L::c(cpu, -2.0).madd(f2_1_t16, -f2_7_t1);
-    store(&a[738], f2_7_2.store());
-    let f2_10_5 = L::c(cpu, 2.0).madd(f2_1_t17, wd2_5);
-    store(&a[739], f2_10_5.store());
-    let e2_2 = L::load(cpu, load(&a[512]));
-    let s2 = L::load(cpu, load(&a[401]));
-    let n472 = (-s2).madd(f2_10_5, e2_2 * f2_7_2);
-    store(&a[740], n472.store());
-    let f2_8_0 = wd2_5 + ((-qdr2).madd(f2_1_t4, f2_1_t17));
-    store(&a[741], f2_8_0.store());
-    let f2_8_2 = f2_1_t5.madd(w3_0, -f2_1_t13) + (wd2_t8 - wd2_t7);
-    store(&a[742], f2_8_2.store());
-    let n514 = (-e2_t1).madd(f2_8_0, e2_2 * f2_8_2);
-    store(&a[743], n514.store());
-    let f2_9_0 = L::c(cpu, 2.0).madd(f2_1_t16, f2_7_t1);
-    store(&a[744], f2_9_0.store());
-    let f2_9_1 = L::c(cpu, 2.0).madd(f2_1_t13, wd2_3);
-    store(&a[745], f2_9_1.store());
-    let n542 = (-e2_t1).madd(f2_9_0, s2 * f2_9_1);
-    store(&a[746], n542.store());
-    let f3_1_t2 = L::load(cpu, load(&a[722]));
-    let f3_9_2 = qdr2.madd(f3_1_t2, w3_0 * f3_1_t2);
-    store(&a[747], f3_9_2.store());
+    let qdr3 = L::load(cpu, load(&a[416]));
+    let v2_t1 = L::load(cpu, load(&a[450]));
+    let wd3_t1 = qdr3 * v2_t1;
+    let q3 = L::load(cpu, load(&a[32]));
+    let wd2_0 = L::load(cpu, load(&a[547]));
+    let wd3_t2 = q3 * wd2_0;
+    let wd3_3 = wd3_t2 - wd3_t1;
+    store(&a[720], wd3_3.store());
+    let qddr2 = L::load(cpu, load(&a[544]));
+    let n599 = L::load(cpu, load(&a[563]));
+    let qd2 = L::load(cpu, load(&a[17]));
+    let wd3_4 = q3.madd(qddr2, qd2.madd(qdr3, n599));
+    store(&a[721], wd3_4.store());
+    let n819 = wd3_t1 - wd3_t2;
+    store(&a[722], n819.store());
+    let v3_4 = L::load(cpu, load(&a[609]));
+    let qdr4 = L::load(cpu, load(&a[528]));
+    let wd4_t3 = qdr4.madd(v3_4, wd3_3);
+    let v3_t1 = L::load(cpu, load(&a[608]));
+    let wd4_t4 = qdr4.madd(v3_t1, wd3_4);
+    let X4_00 = L::load(cpu, load(&a[481]));
+    let X4_01 = L::load(cpu, load(&a[480]));
+    let wd4_3 = X4_01.madd(wd4_t4, X4_00 * wd4_t3);
+    store(&a[723], wd4_3.store());
+    let wd4_t7 = X4_01 * wd4_t3;
+    let wd4_t8 = X4_00 * wd4_t4;
+    let wd4_5 = wd4_t8 - wd4_t7;
+    store(&a[724], wd4_5.store());
+    let f4_7_t9 = wd4_t7 - wd4_t8;
+    store(&a[725], f4_7_t9.store());
+    let v4_4 = L::load(cpu, load(&a[614]));
+    let qdr5 = L::load(cpu, load(&a[432]));
+    let wd5_t3 = qdr5.madd(v4_4, wd4_3);
+    store(&a[726], wd5_t3.store());
+    let X5_00 = L::load(cpu, load(&a[513]));
+    let n1431 = X5_00 * wd5_t3;
+    store(&a[727], n1431.store());
+    let v5_3 = L::load(cpu, load(&a[618]));
+    let qdr6 = L::load(cpu, load(&a[530]));
+    let wd6_t4 = (-qdr6).madd(v5_3, wd4_5);
+    store(&a[728], wd6_t4.store());
 }
-/// Task 20 `f_2^1,4..5,8,3^1..3,6..10+…`: 41 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 20 `f_2^1,4..5,3^1,4,7..10`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -995,71 +871,52 @@ fn task_20_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd2_0 = L::load(cpu, load(&a[497]));
-    let n305 = L::load(cpu, load(&a[515]));
-    let f2_1_0 = wd2_0 + n305;
-    store(&a[752], f2_1_0.store());
-    let f2_1_t7 = L::load(cpu, load(&a[455]));
-    let f2_4_1 = L::c(cpu, 2.0).madd(f2_1_t7, wd2_0);
-    store(&a[753], f2_4_1.store());
-    let f2_1_t3 = L::load(cpu, load(&a[454]));
-    let w3_0 = L::load(cpu, load(&a[404]));
-    let f2_5_t1 = f2_1_t3 * w3_0;
-    let n406 = L::load(cpu, load(&a[528]));
-    let f2_5_2 = wd2_0 + (f2_5_t1 + n406);
-    store(&a[754], f2_5_2.store());
-    let f2_8_5 = wd2_0 + (f2_1_t7 - f2_5_t1);
-    store(&a[755], f2_8_5.store());
-    let qd3 = L::load(cpu, load(&a[33]));
-    let v3_t2 = L::load(cpu, load(&a[576]));
-    let v3_5 = qd3 - v3_t2;
-    let v3_4 = L::load(cpu, load(&a[456]));
-    let w3_4 = L::load(cpu, load(&a[720]));
-    let e3_4 = v3_4 - w3_4;
-    store(&a[756], e3_4.store());
-    let w3_5 = L::load(cpu, load(&a[577]));
-    let e3_5 = v3_5 - w3_5;
-    store(&a[757], e3_5.store());
-    let f3_1_t3 = L::c(cpu, 0.5) * v3_4;
-    let f3_1_t4 = L::c(cpu, 0.5) * v3_5;
-    let w2_t1 = L::load(cpu, load(&a[482]));
-    let f3_1_t7 = w2_t1 * f3_1_t3;
-    store(&a[758], f3_1_t7.store());
     let qdr2 = L::load(cpu, load(&a[400]));
+    let f2_1_t5 = L::load(cpu, load(&a[642]));
+    let f2_1_t13 = qdr2 * f2_1_t5;
+    store(&a[736], f2_1_t13.store());
+    let f2_1_t2 = L::load(cpu, load(&a[577]));
+    let f2_4_t1 = qdr2 * f2_1_t2;
+    store(&a[737], f2_4_t1.store());
+    let w3_0 = L::load(cpu, load(&a[404]));
+    let f2_4_t2 = f2_1_t2 * w3_0;
+    store(&a[738], f2_4_t2.store());
+    let f2_1_t14 = L::load(cpu, load(&a[643]));
+    let f2_4_t3 = L::c(cpu, 2.0) * f2_1_t14;
+    store(&a[739], f2_4_t3.store());
+    let f2_5_t2 = L::c(cpu, -2.0) * f2_1_t14;
+    store(&a[740], f2_5_t2.store());
+    let f2_5_t3 = L::load(cpu, load(&a[674]));
+    let f2_5_1 = f2_5_t2 - f2_5_t3;
+    store(&a[741], f2_5_1.store());
+    let f3_1_t4 = L::load(cpu, load(&a[650]));
     let f3_1_t8 = qdr2 * f3_1_t4;
-    let f3_1_t9 = w3_0 * f3_1_t3;
-    let f3_1_t5 = L::load(cpu, load(&a[484]));
-    let f3_1_1 = f2_5_t1 - f3_1_t5;
-    store(&a[759], f3_1_1.store());
-    let f3_2_1 = wd2_0 + (f2_1_t7 - f3_1_t5);
-    store(&a[760], f3_2_1.store());
-    let f3_3_1 = f2_1_t7 + f3_1_t5;
-    store(&a[761], f3_3_1.store());
-    let f3_6_t2 = L::load(cpu, load(&a[502]));
-    let f3_6_2 = wd2_0 + (f2_1_t7 + f2_5_t1 - f3_6_t2);
-    store(&a[762], f3_6_2.store());
-    let f3_1_t2 = L::load(cpu, load(&a[722]));
-    let f3_7_t2 = L::c(cpu, 2.0) * (w2_t1 * f3_1_t2);
-    let n796 = (-w3_0).madd(f3_1_t4, f3_1_t8 - f3_7_t2);
-    store(&a[763], n796.store());
-    let n797 = f2_5_t1 - f2_1_t7;
-    store(&a[764], n797.store());
-    let f3_7_t1 = L::load(cpu, load(&a[723]));
-    let wd3_5 = L::load(cpu, load(&a[672]));
+    let f3_4_t1 = L::load(cpu, load(&a[408]));
+    let f3_4_2 = L::c(cpu, 2.0).madd(f3_4_t1, -f2_4_t3);
+    store(&a[742], f3_4_2.store());
+    let n641 = L::load(cpu, load(&a[651]));
+    let f3_7_t2 = L::c(cpu, 2.0) * n641;
+    let f3_1_t9 = L::load(cpu, load(&a[677]));
+    let f3_7_t1 = L::load(cpu, load(&a[653]));
+    let f3_1_t3 = L::load(cpu, load(&a[675]));
+    let wd3_5 = L::load(cpu, load(&a[628]));
     let f3_7_1 = qdr2.madd(f3_1_t3, f3_7_t1 - f3_1_t9) - wd3_5;
-    store(&a[765], f3_7_1.store());
-    let w2_0 = L::load(cpu, load(&a[481]));
-    let f3_8_t1 = L::c(cpu, 2.0) * (w2_0 * f3_1_t4);
-    store(&a[766], f3_8_t1.store());
+    store(&a[743], f3_7_1.store());
+    let wd3_4 = L::load(cpu, load(&a[721]));
+    let f3_7_2 = wd3_4 + ((-w3_0).madd(f3_1_t4, f3_1_t8 - f3_7_t2));
+    store(&a[744], f3_7_2.store());
     let f3_8_0 = wd3_5 + (L::c(cpu, 2.0).madd(f3_1_t9, -f3_7_t1));
-    store(&a[767], f3_8_0.store());
+    store(&a[745], f3_8_0.store());
+    let f3_5_t1 = L::load(cpu, load(&a[409]));
+    let f3_9_5 = f3_5_t1 + (f2_5_t2 - f3_4_t1);
+    store(&a[746], f3_9_5.store());
     let f3_9_t1 = L::c(cpu, 2.0) * f3_1_t8;
-    let n895 = f3_7_t2 - f3_9_t1;
-    store(&a[768], n895.store());
-    let n946 = f3_9_t1 - f3_7_t2;
-    store(&a[769], n946.store());
+    let f3_9_0 = f3_7_t2 - f3_9_t1 - wd3_4;
+    store(&a[747], f3_9_0.store());
+    let f3_10_4 = wd3_4 + (f3_9_t1 - f3_7_t2);
+    store(&a[748], f3_10_4.store());
 }
-/// Task 21 `adot_2^1,3^8..10+f_3^8..10`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 21 `f_2^1,5..6,8,3^1,3,8+adot_2^5..6,8+F_2..3`: 48 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1074,45 +931,87 @@ fn task_21_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f2_1_2 = L::load(cpu, load(&a[521]));
-    let e2_2 = L::load(cpu, load(&a[512]));
-    let f2_1_0 = L::load(cpu, load(&a[752]));
-    let e2_t1 = L::load(cpu, load(&a[736]));
-    let n340 = L::load(cpu, load(&a[545]));
-    let p2_1 = L::load(cpu, load(&a[114]));
-    let adot2_1 = -(p2_1 * (e2_2.madd(f2_1_2, (-e2_t1).madd(f2_1_0, n340))));
-    store(&a[305], adot2_1.store());
-    let f3_8_t1 = L::load(cpu, load(&a[766]));
-    let f3_1_t7 = L::load(cpu, load(&a[758]));
-    let wd3_t2 = L::load(cpu, load(&a[499]));
-    let wd3_t1 = L::load(cpu, load(&a[457]));
-    let f3_8_2 = L::c(cpu, -2.0).madd(f3_1_t7, -f3_8_t1) + (wd3_t1 - wd3_t2);
-    store(&a[784], f3_8_2.store());
-    let f3_8_0 = L::load(cpu, load(&a[767]));
-    let e3_t1 = L::load(cpu, load(&a[408]));
-    let f3_9_2 = L::load(cpu, load(&a[747]));
-    let n864 = e2_2.madd(f3_8_2, (-e3_t1).madd(f3_8_0, e2_t1 * f3_9_2));
-    store(&a[785], n864.store());
-    let n895 = L::load(cpu, load(&a[768]));
-    let wd3_4 = L::load(cpu, load(&a[501]));
-    let f3_9_0 = n895 - wd3_4;
-    store(&a[786], f3_9_0.store());
-    let wd3_3 = L::load(cpu, load(&a[500]));
-    let f3_9_1 = wd3_3 + (L::c(cpu, 2.0).madd(f3_1_t7, f3_8_t1));
-    store(&a[787], f3_9_1.store());
-    let n906 = e2_t1.madd(f3_9_1, e3_t1 * f3_9_0);
-    store(&a[788], n906.store());
-    let n946 = L::load(cpu, load(&a[769]));
-    let f3_10_4 = wd3_4 + n946;
-    store(&a[789], f3_10_4.store());
-    let e3_5 = L::load(cpu, load(&a[757]));
-    let e3_t2 = L::load(cpu, load(&a[721]));
-    let e3_4 = L::load(cpu, load(&a[756]));
-    let p3_10 = L::load(cpu, load(&a[139]));
-    let adot3_10 = -(p3_10 * (e3_5.madd(f3_8_0, (-e3_t2).madd(f3_9_1, e3_4 * f3_10_4))));
-    store(&a[330], adot3_10.store());
+    let f2_1_t11 = L::load(cpu, load(&a[579]));
+    let f2_1_t12 = L::load(cpu, load(&a[580]));
+    let f2_1_2 = f2_1_t11 - f2_1_t12;
+    store(&a[752], f2_1_2.store());
+    let f2_2_t1 = L::load(cpu, load(&a[582]));
+    let wd2_t6 = L::load(cpu, load(&a[560]));
+    let f2_5_0 = f2_2_t1 + (L::c(cpu, 2.0).madd(f2_1_t12, f2_1_t11)) - wd2_t6;
+    let ebar2_0 = L::load(cpu, load(&a[688]));
+    let n404 = ebar2_0 * f2_5_0;
+    store(&a[753], n404.store());
+    let f2_5_t3 = L::load(cpu, load(&a[674]));
+    let f2_4_t1 = L::load(cpu, load(&a[737]));
+    let f2_6_0 = L::c(cpu, 2.0).madd(f2_4_t1, f2_5_t3);
+    let f2_6_1 = L::load(cpu, load(&a[645]));
+    let ebar2_1 = L::load(cpu, load(&a[403]));
+    let n423 = ebar2_1.madd(f2_6_1, ebar2_0 * f2_6_0);
+    store(&a[754], n423.store());
+    let f2_1_t13 = L::load(cpu, load(&a[736]));
+    let w3_0 = L::load(cpu, load(&a[404]));
+    let f2_1_t5 = L::load(cpu, load(&a[642]));
+    let n499 = L::load(cpu, load(&a[562]));
+    let f2_8_2 = f2_1_t5.madd(w3_0, -f2_1_t13) + n499;
+    store(&a[755], f2_8_2.store());
+    let f2_8_0 = L::load(cpu, load(&a[626]));
+    let ebar2_t1 = L::load(cpu, load(&a[640]));
+    let n507 = (-ebar2_t1).madd(f2_8_2, ebar2_0 * f2_8_0);
+    store(&a[756], n507.store());
+    let f3_1_t6 = L::load(cpu, load(&a[585]));
+    let f3_3_2 = f2_1_t11 - f3_1_t6 - wd2_t6;
+    store(&a[757], f3_3_2.store());
+    let f3_5_t1 = L::load(cpu, load(&a[409]));
+    let f3_4_t1 = L::load(cpu, load(&a[408]));
+    let f3_8_4 = f3_5_t1 + (f2_5_t3 - f3_4_t1);
+    store(&a[758], f3_8_4.store());
+    let f3_6_2 = L::load(cpu, load(&a[707]));
+    let a3_6 = L::load(cpu, load(&a[229]));
+    let f3_5_2 = L::load(cpu, load(&a[706]));
+    let a3_5 = L::load(cpu, load(&a[228]));
+    let f3_4_2 = L::load(cpu, load(&a[742]));
+    let a3_4 = L::load(cpu, load(&a[227]));
+    let a3_3 = L::load(cpu, load(&a[226]));
+    let n2536 = L::load(cpu, load(&a[656]));
+    let f3_7_2 = L::load(cpu, load(&a[744]));
+    let a3_7 = L::load(cpu, load(&a[230]));
+    let n2567 = a3_7
+        .madd(
+            f3_7_2,
+            a3_6
+                .madd(
+                    f3_6_2,
+                    a3_5.madd(f3_5_2, a3_4.madd(f3_4_2, a3_3.madd(f3_3_2, n2536))),
+                ),
+        );
+    store(&a[759], n2567.store());
+    let f2_6_2 = L::load(cpu, load(&a[700]));
+    let a3_9 = L::load(cpu, load(&a[232]));
+    let a3_8 = L::load(cpu, load(&a[231]));
+    let f3_10_4 = L::load(cpu, load(&a[748]));
+    let a3_10 = L::load(cpu, load(&a[233]));
+    let n2597 = a3_10.madd(f3_10_4, a3_9.madd(f2_6_2, a3_8.madd(f3_8_4, a3_7 * f2_6_1)));
+    store(&a[760], n2597.store());
+    let a2_8 = L::load(cpu, load(&a[215]));
+    let a2_6 = L::load(cpu, load(&a[213]));
+    let a2_5 = L::load(cpu, load(&a[212]));
+    let f2_4_0 = L::load(cpu, load(&a[696]));
+    let a2_4 = L::load(cpu, load(&a[211]));
+    let n2630 = L::load(cpu, load(&a[713]));
+    let f2_9_0 = L::load(cpu, load(&a[647]));
+    let a2_9 = L::load(cpu, load(&a[216]));
+    let n2674 = a2_9
+        .madd(
+            f2_9_0,
+            a2_8
+                .madd(
+                    f2_8_0,
+                    a2_6.madd(f2_6_0, a2_5.madd(f2_5_0, a2_4.madd(f2_4_0, n2630))),
+                ),
+        );
+    store(&a[761], n2674.store());
 }
-/// Task 22 `adot_2^2,3^8..9+F_3+…`: 48 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 22 `adot_2^3..5+F_2+…`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1127,292 +1026,45 @@ fn task_22_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f2_2_2 = L::load(cpu, load(&a[524]));
-    let e2_2 = L::load(cpu, load(&a[512]));
-    let f2_2_0 = L::load(cpu, load(&a[523]));
-    let e2_t1 = L::load(cpu, load(&a[736]));
-    let n353 = L::load(cpu, load(&a[546]));
-    let p2_2 = L::load(cpu, load(&a[115]));
-    let adot2_2 = -(p2_2 * (e2_2.madd(f2_2_2, (-e2_t1).madd(f2_2_0, n353))));
-    store(&a[306], adot2_2.store());
-    let e3_5 = L::load(cpu, load(&a[757]));
-    let f2_7_5 = L::load(cpu, load(&a[554]));
-    let f3_8_4 = L::load(cpu, load(&a[530]));
-    let e3_4 = L::load(cpu, load(&a[756]));
-    let f3_8_3 = L::load(cpu, load(&a[712]));
-    let e3_t2 = L::load(cpu, load(&a[721]));
-    let n864 = L::load(cpu, load(&a[785]));
-    let p3_8 = L::load(cpu, load(&a[137]));
-    let adot3_8 = -(p3_8
-        * (f2_7_5.madd(e3_5, e3_4.madd(f3_8_4, (-e3_t2).madd(f3_8_3, n864)))));
-    store(&a[328], adot3_8.store());
-    let wd2_0 = L::load(cpu, load(&a[497]));
-    let f3_6_t2 = L::load(cpu, load(&a[502]));
-    let f3_9_3 = wd2_0 - f3_6_t2;
-    let f3_9_5 = L::load(cpu, load(&a[561]));
-    let f2_6_2 = L::load(cpu, load(&a[552]));
-    let n906 = L::load(cpu, load(&a[788]));
-    let f3_9_2 = L::load(cpu, load(&a[747]));
-    let p3_9 = L::load(cpu, load(&a[138]));
-    let adot3_9 = -(p3_9
-        * (e3_5
-            .madd(
-                f3_9_5,
-                f2_6_2.madd(e3_4, (-e3_t2).madd(f3_9_3, e2_2.madd(f3_9_2, -n906))),
-            )));
-    store(&a[329], adot3_9.store());
-    let a3_8 = L::load(cpu, load(&a[231]));
-    let f3_7_1 = L::load(cpu, load(&a[765]));
-    let a3_7 = L::load(cpu, load(&a[230]));
-    let f3_6_1 = L::load(cpu, load(&a[711]));
-    let a3_6 = L::load(cpu, load(&a[229]));
-    let f3_5_1 = L::load(cpu, load(&a[529]));
-    let a3_5 = L::load(cpu, load(&a[228]));
-    let a3_4 = L::load(cpu, load(&a[227]));
-    let f3_3_1 = L::load(cpu, load(&a[761]));
-    let a3_3 = L::load(cpu, load(&a[226]));
-    let f3_2_1 = L::load(cpu, load(&a[760]));
-    let a3_2 = L::load(cpu, load(&a[225]));
-    let f3_1_1 = L::load(cpu, load(&a[759]));
-    let a3_1 = L::load(cpu, load(&a[224]));
-    let f3_9_1 = L::load(cpu, load(&a[787]));
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let n2693 = a3_9
-        .madd(
-            f3_9_1,
-            (-a3_8)
-                .madd(
-                    f3_9_2,
-                    a3_7
-                        .madd(
-                            f3_7_1,
-                            a3_6
-                                .madd(
-                                    f3_6_1,
-                                    a3_5
-                                        .madd(
-                                            f3_5_1,
-                                            a3_4
-                                                .madd(
-                                                    f2_7_5,
-                                                    a3_3.madd(f3_3_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1)),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[800], n2693.store());
-    let n2668 = L::load(cpu, load(&a[563]));
-    let a3_10 = L::load(cpu, load(&a[233]));
-    let n2701 = a3_10.madd(f3_9_1, a3_9.madd(f3_9_3, a3_8.madd(f3_8_3, n2668)));
-    store(&a[801], n2701.store());
-}
-/// Task 23 `adot_2^3..4,3^1..6`: 54 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_23_fma(a) };
-    }
-    task_23_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_23_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_23_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f2_3_2 = L::load(cpu, load(&a[704]));
-    let e2_2 = L::load(cpu, load(&a[512]));
-    let f2_3_0 = L::load(cpu, load(&a[525]));
-    let e2_t1 = L::load(cpu, load(&a[736]));
-    let f2_3_1 = L::load(cpu, load(&a[547]));
-    let s2 = L::load(cpu, load(&a[401]));
+    let n312 = L::load(cpu, load(&a[581]));
+    let wd2_t6 = L::load(cpu, load(&a[560]));
+    let f2_3_2 = n312 - wd2_t6;
     let p2_3 = L::load(cpu, load(&a[116]));
-    let adot2_3 = -(p2_3 * (e2_2.madd(f2_3_2, (-e2_t1).madd(f2_3_0, s2 * f2_3_1))));
+    let ebar2_t1 = L::load(cpu, load(&a[640]));
+    let f2_3_1 = L::load(cpu, load(&a[694]));
+    let ebar2_1 = L::load(cpu, load(&a[403]));
+    let n359 = L::load(cpu, load(&a[695]));
+    let adot2_3 = p2_3 * ((-ebar2_t1).madd(f2_3_2, ebar2_1.madd(f2_3_1, n359)));
     store(&a[307], adot2_3.store());
-    let f2_4_2 = L::load(cpu, load(&a[548]));
-    let f2_4_0 = L::load(cpu, load(&a[549]));
-    let f2_4_1 = L::load(cpu, load(&a[753]));
+    let f2_4_t2 = L::load(cpu, load(&a[738]));
+    let f2_4_t1 = L::load(cpu, load(&a[737]));
+    let f2_4_t3 = L::load(cpu, load(&a[739]));
+    let f2_4_2 = f2_4_t2 + (f2_4_t3 - f2_4_t1);
     let p2_4 = L::load(cpu, load(&a[117]));
-    let adot2_4 = -(p2_4 * (e2_2.madd(f2_4_2, (-e2_t1).madd(f2_4_0, s2 * f2_4_1))));
+    let f2_4_1 = L::load(cpu, load(&a[697]));
+    let n380 = L::load(cpu, load(&a[698]));
+    let adot2_4 = p2_4 * ((-ebar2_t1).madd(f2_4_2, ebar2_1.madd(f2_4_1, n380)));
     store(&a[308], adot2_4.store());
-    let f3_2_2 = L::load(cpu, load(&a[708]));
-    let adot3_1_t1 = e2_2 * f3_2_2;
-    let p3_1 = L::load(cpu, load(&a[130]));
-    let f3_1_1 = L::load(cpu, load(&a[759]));
-    let f3_1_0 = L::load(cpu, load(&a[557]));
-    let e3_t1 = L::load(cpu, load(&a[408]));
-    let adot3_1 = p3_1 * (e2_t1.madd(f3_1_1, e3_t1 * f3_1_0) + adot3_1_t1);
-    store(&a[321], adot3_1.store());
-    let f3_2_1 = L::load(cpu, load(&a[760]));
-    let p3_2 = L::load(cpu, load(&a[131]));
-    let adot3_2 = -(p3_2 * (adot3_1_t1 - (e2_t1.madd(f3_2_1, f2_3_1 * e3_t1))));
-    store(&a[322], adot3_2.store());
-    let f3_3_1 = L::load(cpu, load(&a[761]));
-    let f2_1_1 = L::load(cpu, load(&a[544]));
-    let f3_3_2 = L::load(cpu, load(&a[709]));
-    let p3_3 = L::load(cpu, load(&a[132]));
-    let adot3_3 = -(p3_3 * (e2_2.madd(f3_3_2, -(e2_t1.madd(f3_3_1, f2_1_1 * e3_t1)))));
-    store(&a[323], adot3_3.store());
-    let f2_7_5 = L::load(cpu, load(&a[554]));
-    let f2_8_5 = L::load(cpu, load(&a[755]));
-    let f3_4_2 = L::load(cpu, load(&a[558]));
-    let p3_4 = L::load(cpu, load(&a[133]));
-    let adot3_4 = -(p3_4 * (e2_2.madd(f3_4_2, -(e2_t1.madd(f2_7_5, f2_8_5 * e3_t1)))));
-    store(&a[324], adot3_4.store());
-    let f3_5_1 = L::load(cpu, load(&a[529]));
-    let f3_5_0 = L::load(cpu, load(&a[710]));
-    let f3_5_2 = L::load(cpu, load(&a[559]));
-    let p3_5 = L::load(cpu, load(&a[134]));
-    let adot3_5 = -(p3_5 * (e2_2.madd(f3_5_2, -(e2_t1.madd(f3_5_1, e3_t1 * f3_5_0)))));
-    store(&a[325], adot3_5.store());
-    let f3_6_1 = L::load(cpu, load(&a[711]));
-    let f3_6_0 = L::load(cpu, load(&a[560]));
-    let f3_6_2 = L::load(cpu, load(&a[762]));
-    let p3_6 = L::load(cpu, load(&a[135]));
-    let adot3_6 = -(p3_6 * (e2_2.madd(f3_6_2, -(e2_t1.madd(f3_6_1, e3_t1 * f3_6_0)))));
-    store(&a[326], adot3_6.store());
-}
-/// Task 24 `adot_2^5..6,3^7+F_2..3+…`: 52 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_24_fma(a) };
-    }
-    task_24_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_24_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_24_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f2_5_2 = L::load(cpu, load(&a[754]));
-    let e2_2 = L::load(cpu, load(&a[512]));
-    let f2_5_0 = L::load(cpu, load(&a[705]));
-    let e2_t1 = L::load(cpu, load(&a[736]));
-    let f2_5_1 = L::load(cpu, load(&a[550]));
-    let s2 = L::load(cpu, load(&a[401]));
     let p2_5 = L::load(cpu, load(&a[118]));
-    let adot2_5 = -(p2_5 * (e2_2.madd(f2_5_2, (-e2_t1).madd(f2_5_0, s2 * f2_5_1))));
+    let f2_5_2 = L::load(cpu, load(&a[699]));
+    let f2_5_1 = L::load(cpu, load(&a[741]));
+    let n404 = L::load(cpu, load(&a[753]));
+    let adot2_5 = p2_5 * ((-ebar2_t1).madd(f2_5_2, ebar2_1.madd(f2_5_1, n404)));
     store(&a[309], adot2_5.store());
-    let f2_6_2 = L::load(cpu, load(&a[552]));
-    let f2_6_0 = L::load(cpu, load(&a[551]));
-    let f2_6_1 = L::load(cpu, load(&a[706]));
-    let p2_6 = L::load(cpu, load(&a[119]));
-    let adot2_6 = -(p2_6 * (e2_2.madd(f2_6_2, (-e2_t1).madd(f2_6_0, s2 * f2_6_1))));
-    store(&a[310], adot2_6.store());
-    let wd3_4 = L::load(cpu, load(&a[501]));
-    let n796 = L::load(cpu, load(&a[763]));
-    let f3_7_2 = wd3_4 + n796;
-    let wd2_t3 = L::load(cpu, load(&a[449]));
-    let wd2_t2 = L::load(cpu, load(&a[483]));
-    let n797 = L::load(cpu, load(&a[764]));
-    let f3_7_5 = wd2_t2 - wd2_t3 + n797;
-    let e3_5 = L::load(cpu, load(&a[757]));
-    let e3_4 = L::load(cpu, load(&a[756]));
-    let e3_t2 = L::load(cpu, load(&a[721]));
-    let f2_8_4 = L::load(cpu, load(&a[555]));
-    let f3_7_1 = L::load(cpu, load(&a[765]));
-    let p3_7 = L::load(cpu, load(&a[136]));
-    let adot3_7 = -(p3_7
-        * (e3_5
-            .madd(
-                f3_7_5,
-                f2_6_1
-                    .madd(
-                        e3_4,
-                        (-f2_8_4).madd(e3_t2, (-e2_t1).madd(f3_7_1, e2_2 * f3_7_2)),
-                    ),
-            )));
-    store(&a[327], adot3_7.store());
-    let f3_6_2 = L::load(cpu, load(&a[762]));
-    let a3_6 = L::load(cpu, load(&a[229]));
-    let f3_5_2 = L::load(cpu, load(&a[559]));
-    let a3_5 = L::load(cpu, load(&a[228]));
-    let f3_4_2 = L::load(cpu, load(&a[558]));
-    let a3_4 = L::load(cpu, load(&a[227]));
-    let n2647 = L::load(cpu, load(&a[713]));
-    let a3_7 = L::load(cpu, load(&a[230]));
-    let n2672 = a3_7
-        .madd(f3_7_2, a3_6.madd(f3_6_2, a3_5.madd(f3_5_2, a3_4.madd(f3_4_2, n2647))));
-    store(&a[816], n2672.store());
-    let f3_8_4 = L::load(cpu, load(&a[530]));
-    let a3_8 = L::load(cpu, load(&a[231]));
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let n2696 = a3_9.madd(f2_6_2, a3_8.madd(f3_8_4, a3_7 * f2_6_1));
-    store(&a[817], n2696.store());
-    let f2_7_5 = L::load(cpu, load(&a[554]));
-    let f3_9_5 = L::load(cpu, load(&a[561]));
-    let n2697 = a3_9.madd(f3_9_5, a3_8.madd(f2_7_5, a3_7 * f3_7_5));
-    store(&a[818], n2697.store());
-    let a2_5 = L::load(cpu, load(&a[212]));
-    let f2_4_1 = L::load(cpu, load(&a[753]));
-    let a2_4 = L::load(cpu, load(&a[211]));
-    let n2736 = L::load(cpu, load(&a[564]));
-    let a2_6 = L::load(cpu, load(&a[213]));
-    let n2754 = a2_6.madd(f2_6_1, a2_5.madd(f2_5_1, a2_4.madd(f2_4_1, n2736)));
-    store(&a[819], n2754.store());
-}
-/// Task 25 `adot_2^7..10+F_2`: 52 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_25_fma(a) };
-    }
-    task_25_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_25_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_25_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f2_7_5 = L::load(cpu, load(&a[554]));
-    let e2_5 = L::load(cpu, load(&a[737]));
-    let f2_7_3 = L::load(cpu, load(&a[553]));
-    let e2_3 = L::load(cpu, load(&a[513]));
-    let n472 = L::load(cpu, load(&a[740]));
-    let p2_7 = L::load(cpu, load(&a[120]));
-    let adot2_7 = -(p2_7 * (e2_5.madd(f2_7_5, e2_3.madd(f2_7_3, n472))));
-    store(&a[311], adot2_7.store());
-    let f2_8_5 = L::load(cpu, load(&a[755]));
-    let f2_8_3 = L::load(cpu, load(&a[707]));
-    let n514 = L::load(cpu, load(&a[743]));
-    let p2_8 = L::load(cpu, load(&a[121]));
-    let adot2_8 = -(p2_8 * (e2_5.madd(f2_8_5, e2_3.madd(f2_8_3, n514))));
-    store(&a[312], adot2_8.store());
-    let f2_9_5 = L::load(cpu, load(&a[556]));
-    let f2_6_2 = L::load(cpu, load(&a[552]));
-    let n542 = L::load(cpu, load(&a[746]));
-    let p2_9 = L::load(cpu, load(&a[122]));
-    let adot2_9 = -(p2_9 * (e2_5.madd(f2_9_5, e2_3.madd(f2_6_2, n542))));
-    store(&a[313], adot2_9.store());
-    let f2_10_5 = L::load(cpu, load(&a[739]));
-    let f2_9_1 = L::load(cpu, load(&a[745]));
-    let p2_10 = L::load(cpu, load(&a[123]));
-    let adot2_10 = -(p2_10 * (e2_5.madd(f2_10_5, e2_3 * f2_9_1)));
-    store(&a[314], adot2_10.store());
-    let f2_7_2 = L::load(cpu, load(&a[738]));
+    let f2_7_2 = L::load(cpu, load(&a[646]));
     let a2_7 = L::load(cpu, load(&a[214]));
+    let f2_6_2 = L::load(cpu, load(&a[700]));
     let a2_6 = L::load(cpu, load(&a[213]));
-    let f2_5_2 = L::load(cpu, load(&a[754]));
     let a2_5 = L::load(cpu, load(&a[212]));
-    let f2_4_2 = L::load(cpu, load(&a[548]));
     let a2_4 = L::load(cpu, load(&a[211]));
-    let f2_3_2 = L::load(cpu, load(&a[704]));
     let a2_3 = L::load(cpu, load(&a[210]));
-    let f2_2_2 = L::load(cpu, load(&a[524]));
+    let f2_2_2 = L::load(cpu, load(&a[644]));
     let a2_2 = L::load(cpu, load(&a[209]));
-    let f2_1_2 = L::load(cpu, load(&a[521]));
+    let f2_1_2 = L::load(cpu, load(&a[752]));
     let a2_1 = L::load(cpu, load(&a[208]));
-    let f2_8_2 = L::load(cpu, load(&a[742]));
+    let f2_8_2 = L::load(cpu, load(&a[755]));
     let a2_8 = L::load(cpu, load(&a[215]));
-    let n2770 = a2_8
+    let n2665 = a2_8
         .madd(
             f2_8_2,
             a2_7
@@ -1433,15 +1085,275 @@ fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[832], n2770.store());
-    let a2_9 = L::load(cpu, load(&a[216]));
-    let a2_10 = L::load(cpu, load(&a[217]));
-    let n2787 = a2_10.madd(f2_9_1, a2_9.madd(f2_6_2, a2_8.madd(f2_8_3, a2_7 * f2_7_3)));
-    store(&a[833], n2787.store());
-    let n2789 = a2_10.madd(f2_10_5, a2_9.madd(f2_9_5, a2_8.madd(f2_8_5, a2_7 * f2_7_5)));
-    store(&a[834], n2789.store());
+    store(&a[768], n2665.store());
 }
-/// Task 26 `f_4^1..9+F_4+…`: 49 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 23 `f_2^7..9+adot_2^9,3^2,4,7+F_2`: 48 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_23_fma(a) };
+    }
+    task_23_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_23_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_23_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let f2_4_t2 = L::load(cpu, load(&a[738]));
+    let f2_4_t1 = L::load(cpu, load(&a[737]));
+    let f2_5_t3 = L::load(cpu, load(&a[674]));
+    let f2_7_3 = f2_4_t2 + (f2_5_t3 - f2_4_t1);
+    store(&a[784], f2_7_3.store());
+    let wd2_t6 = L::load(cpu, load(&a[560]));
+    let f2_1_t11 = L::load(cpu, load(&a[579]));
+    let f2_2_t1 = L::load(cpu, load(&a[582]));
+    let f2_8_3 = wd2_t6 + (f2_2_t1 - f2_1_t11);
+    store(&a[785], f2_8_3.store());
+    let wd2_0 = L::load(cpu, load(&a[547]));
+    let f2_5_t1 = L::load(cpu, load(&a[673]));
+    let f2_1_t7 = L::load(cpu, load(&a[689]));
+    let f2_8_5 = wd2_0 + (f2_1_t7 - f2_5_t1);
+    store(&a[786], f2_8_5.store());
+    let f2_5_t2 = L::load(cpu, load(&a[740]));
+    let f2_9_5 = f2_4_t2 + (f2_5_t2 - f2_4_t1);
+    store(&a[787], f2_9_5.store());
+    let wd2_3 = L::load(cpu, load(&a[561]));
+    let f2_1_t13 = L::load(cpu, load(&a[736]));
+    let f2_9_1 = L::c(cpu, 2.0).madd(f2_1_t13, wd2_3);
+    store(&a[788], f2_9_1.store());
+    let f2_9_0 = L::load(cpu, load(&a[647]));
+    let ebar2_0 = L::load(cpu, load(&a[688]));
+    let ebar2_1 = L::load(cpu, load(&a[403]));
+    let n533 = ebar2_1.madd(f2_9_1, ebar2_0 * f2_9_0);
+    store(&a[789], n533.store());
+    let ebar3_0 = L::load(cpu, load(&a[406]));
+    let f2_3_1 = L::load(cpu, load(&a[694]));
+    let f3_2_1 = L::load(cpu, load(&a[704]));
+    let n668 = ebar2_0.madd(f3_2_1, f2_3_1 * ebar3_0);
+    store(&a[790], n668.store());
+    let f2_7_5 = L::load(cpu, load(&a[701]));
+    let n688 = ebar2_0.madd(f2_7_5, f2_8_5 * ebar3_0);
+    store(&a[791], n688.store());
+    let f3_7_1 = L::load(cpu, load(&a[743]));
+    let n768 = ebar2_0 * f3_7_1;
+    store(&a[792], n768.store());
+    let f2_10_5 = L::load(cpu, load(&a[624]));
+    let a2_7 = L::load(cpu, load(&a[214]));
+    let f2_6_1 = L::load(cpu, load(&a[645]));
+    let a2_6 = L::load(cpu, load(&a[213]));
+    let f2_5_1 = L::load(cpu, load(&a[741]));
+    let a2_5 = L::load(cpu, load(&a[212]));
+    let f2_4_1 = L::load(cpu, load(&a[697]));
+    let a2_4 = L::load(cpu, load(&a[211]));
+    let a2_3 = L::load(cpu, load(&a[210]));
+    let f2_2_1 = L::load(cpu, load(&a[693]));
+    let a2_2 = L::load(cpu, load(&a[209]));
+    let n2619 = L::load(cpu, load(&a[712]));
+    let a2_9 = L::load(cpu, load(&a[216]));
+    let n2675 = a2_9
+        .madd(
+            f2_9_1,
+            (-a2_7)
+                .madd(
+                    f2_10_5,
+                    a2_6
+                        .madd(
+                            f2_6_1,
+                            a2_5
+                                .madd(
+                                    f2_5_1,
+                                    a2_4
+                                        .madd(f2_4_1, a2_3.madd(f2_3_1, a2_2.madd(f2_2_1, n2619))),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[793], n2675.store());
+    let f2_6_2 = L::load(cpu, load(&a[700]));
+    let a2_8 = L::load(cpu, load(&a[215]));
+    let a2_10 = L::load(cpu, load(&a[217]));
+    let n2682 = a2_10.madd(f2_9_1, a2_9.madd(f2_6_2, a2_8.madd(f2_8_3, a2_7 * f2_7_3)));
+    store(&a[794], n2682.store());
+    let n2684 = a2_10.madd(f2_10_5, a2_9.madd(f2_9_5, a2_8.madd(f2_8_5, a2_7 * f2_7_5)));
+    store(&a[795], n2684.store());
+}
+/// Task 24 `adot_2^1..2,3^1..6+F_3+…`: 52 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_24_fma(a) };
+    }
+    task_24_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_24_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_24_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let p2_1 = L::load(cpu, load(&a[114]));
+    let f2_1_2 = L::load(cpu, load(&a[752]));
+    let ebar2_t1 = L::load(cpu, load(&a[640]));
+    let f2_1_1 = L::load(cpu, load(&a[690]));
+    let ebar2_1 = L::load(cpu, load(&a[403]));
+    let f2_1_0 = L::load(cpu, load(&a[691]));
+    let ebar2_0 = L::load(cpu, load(&a[688]));
+    let adot2_1 = p2_1
+        * ((-ebar2_t1).madd(f2_1_2, ebar2_1.madd(f2_1_1, ebar2_0 * f2_1_0)));
+    store(&a[305], adot2_1.store());
+    let p2_2 = L::load(cpu, load(&a[115]));
+    let f2_2_2 = L::load(cpu, load(&a[644]));
+    let f2_2_1 = L::load(cpu, load(&a[693]));
+    let f2_2_0 = L::load(cpu, load(&a[692]));
+    let adot2_2 = p2_2
+        * ((-ebar2_t1).madd(f2_2_2, ebar2_1.madd(f2_2_1, ebar2_0 * f2_2_0)));
+    store(&a[306], adot2_2.store());
+    let f3_2_2 = L::load(cpu, load(&a[586]));
+    let adot3_1_t1 = ebar2_t1 * f3_2_2;
+    let p3_1 = L::load(cpu, load(&a[130]));
+    let f3_1_1 = L::load(cpu, load(&a[702]));
+    let f3_1_0 = L::load(cpu, load(&a[703]));
+    let ebar3_0 = L::load(cpu, load(&a[406]));
+    let adot3_1 = p3_1 * (ebar2_0.madd(f3_1_1, ebar3_0 * f3_1_0) + adot3_1_t1);
+    store(&a[321], adot3_1.store());
+    let p3_2 = L::load(cpu, load(&a[131]));
+    let n668 = L::load(cpu, load(&a[790]));
+    let adot3_2 = p3_2 * (n668 - adot3_1_t1);
+    store(&a[322], adot3_2.store());
+    let p3_3 = L::load(cpu, load(&a[132]));
+    let f3_3_2 = L::load(cpu, load(&a[757]));
+    let f3_3_1 = L::load(cpu, load(&a[705]));
+    let adot3_3 = p3_3
+        * ((-ebar2_t1).madd(f3_3_2, ebar2_0.madd(f3_3_1, f2_1_1 * ebar3_0)));
+    store(&a[323], adot3_3.store());
+    let p3_4 = L::load(cpu, load(&a[133]));
+    let f3_4_2 = L::load(cpu, load(&a[742]));
+    let n688 = L::load(cpu, load(&a[791]));
+    let adot3_4 = p3_4 * ((-ebar2_t1).madd(f3_4_2, n688));
+    store(&a[324], adot3_4.store());
+    let f2_1_t11 = L::load(cpu, load(&a[579]));
+    let wd2_t6 = L::load(cpu, load(&a[560]));
+    let f3_5_0 = L::c(cpu, 2.0).madd(f2_1_t11, -wd2_t6);
+    let p3_5 = L::load(cpu, load(&a[134]));
+    let f3_5_2 = L::load(cpu, load(&a[706]));
+    let f3_5_1 = L::load(cpu, load(&a[678]));
+    let adot3_5 = p3_5
+        * ((-ebar2_t1).madd(f3_5_2, ebar2_0.madd(f3_5_1, ebar3_0 * f3_5_0)));
+    store(&a[325], adot3_5.store());
+    let f2_4_t3 = L::load(cpu, load(&a[739]));
+    let f2_5_t3 = L::load(cpu, load(&a[674]));
+    let f3_6_0 = f2_4_t3 + f2_5_t3;
+    let p3_6 = L::load(cpu, load(&a[135]));
+    let f3_6_2 = L::load(cpu, load(&a[707]));
+    let f3_6_1 = L::load(cpu, load(&a[652]));
+    let adot3_6 = p3_6
+        * ((-ebar2_t1).madd(f3_6_2, ebar2_0.madd(f3_6_1, ebar3_0 * f3_6_0)));
+    store(&a[326], adot3_6.store());
+    let a3_5 = L::load(cpu, load(&a[228]));
+    let f2_8_5 = L::load(cpu, load(&a[786]));
+    let a3_4 = L::load(cpu, load(&a[227]));
+    let a3_3 = L::load(cpu, load(&a[226]));
+    let n2534 = L::load(cpu, load(&a[710]));
+    let a3_6 = L::load(cpu, load(&a[229]));
+    let n2558 = a3_6
+        .madd(f3_6_0, a3_5.madd(f3_5_0, a3_4.madd(f2_8_5, a3_3.madd(f2_1_1, n2534))));
+    store(&a[800], n2558.store());
+}
+/// Task 25 `f_2^8,3^7..9+adot_3^8..10+F_3+…`: 53 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_25_fma(a) };
+    }
+    task_25_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_25_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_25_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let f2_5_t3 = L::load(cpu, load(&a[674]));
+    let f2_4_t3 = L::load(cpu, load(&a[739]));
+    let f2_8_4 = f2_5_t3 - f2_4_t3;
+    store(&a[816], f2_8_4.store());
+    let v3_t1 = L::load(cpu, load(&a[608]));
+    let w3_3 = L::load(cpu, load(&a[583]));
+    let ebar3_3 = v3_t1 + w3_3;
+    store(&a[817], ebar3_3.store());
+    let n528 = L::load(cpu, load(&a[627]));
+    let n763 = L::load(cpu, load(&a[708]));
+    let f3_7_5 = n528 + n763;
+    store(&a[818], f3_7_5.store());
+    let f3_1_t2 = L::load(cpu, load(&a[649]));
+    let w3_0 = L::load(cpu, load(&a[404]));
+    let qdr2 = L::load(cpu, load(&a[400]));
+    let f3_9_2 = qdr2.madd(f3_1_t2, w3_0 * f3_1_t2);
+    store(&a[819], f3_9_2.store());
+    let f3_8_t1 = L::load(cpu, load(&a[654]));
+    let f3_1_t7 = L::load(cpu, load(&a[676]));
+    let n819 = L::load(cpu, load(&a[722]));
+    let f3_8_2 = L::c(cpu, -2.0).madd(f3_1_t7, -f3_8_t1) + n819;
+    store(&a[820], f3_8_2.store());
+    let ebar2_t1 = L::load(cpu, load(&a[640]));
+    let ebar2_0 = L::load(cpu, load(&a[688]));
+    let f3_8_0 = L::load(cpu, load(&a[745]));
+    let ebar3_0 = L::load(cpu, load(&a[406]));
+    let f3_8_3 = L::load(cpu, load(&a[655]));
+    let n831 = ebar3_3
+        .madd(
+            f3_8_3,
+            (-ebar2_t1).madd(f3_8_2, (-ebar2_0).madd(f3_9_2, ebar3_0 * f3_8_0)),
+        );
+    store(&a[821], n831.store());
+    let wd3_3 = L::load(cpu, load(&a[720]));
+    let f3_9_1 = wd3_3 + (L::c(cpu, 2.0).madd(f3_1_t7, f3_8_t1));
+    let f3_9_0 = L::load(cpu, load(&a[747]));
+    let f3_9_3 = L::load(cpu, load(&a[709]));
+    let n872 = ebar3_3
+        .madd(f3_9_3, (-ebar2_t1).madd(f3_9_2, ebar2_0.madd(f3_9_1, ebar3_0 * f3_9_0)));
+    store(&a[822], n872.store());
+    let n907 = ebar3_3 * f3_9_1;
+    store(&a[823], n907.store());
+    let a3_8 = L::load(cpu, load(&a[231]));
+    let f3_7_1 = L::load(cpu, load(&a[743]));
+    let a3_7 = L::load(cpu, load(&a[230]));
+    let f3_6_1 = L::load(cpu, load(&a[652]));
+    let a3_6 = L::load(cpu, load(&a[229]));
+    let f3_5_1 = L::load(cpu, load(&a[678]));
+    let a3_5 = L::load(cpu, load(&a[228]));
+    let f2_7_5 = L::load(cpu, load(&a[701]));
+    let a3_4 = L::load(cpu, load(&a[227]));
+    let n2541 = L::load(cpu, load(&a[711]));
+    let a3_9 = L::load(cpu, load(&a[232]));
+    let n2588 = a3_9
+        .madd(
+            f3_9_1,
+            (-a3_8)
+                .madd(
+                    f3_9_2,
+                    a3_7
+                        .madd(
+                            f3_7_1,
+                            a3_6
+                                .madd(f3_6_1, a3_5.madd(f3_5_1, a3_4.madd(f2_7_5, n2541))),
+                        ),
+                ),
+        );
+    store(&a[824], n2588.store());
+    let a3_10 = L::load(cpu, load(&a[233]));
+    let n2596 = a3_10.madd(f3_9_1, a3_9.madd(f3_9_3, a3_8.madd(f3_8_3, a3_7 * f2_8_4)));
+    store(&a[825], n2596.store());
+    let f3_9_5 = L::load(cpu, load(&a[746]));
+    let n2598 = a3_10.madd(f3_8_0, a3_9.madd(f3_9_5, a3_8.madd(f2_7_5, a3_7 * f3_7_5)));
+    store(&a[826], n2598.store());
+}
+/// Task 26 `v_4..6+w_4..6+f_4^1,5^1+…`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1456,74 +1368,55 @@ fn task_26_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_t1 = L::load(cpu, load(&a[459]));
-    let w4_1 = L::load(cpu, load(&a[488]));
-    let e4_t2 = v4_t1 + w4_1;
-    store(&a[848], e4_t2.store());
-    let f4_1_t2 = L::load(cpu, load(&a[612]));
-    let f4_1_t7 = L::load(cpu, load(&a[614]));
-    let f4_1_t9 = f4_1_t2 * f4_1_t7;
-    let f4_1_t3 = L::load(cpu, load(&a[613]));
-    let f4_1_t10 = w4_1 * f4_1_t3;
-    let f4_1_t11 = f4_1_t9 + f4_1_t10;
-    let w4_2 = L::load(cpu, load(&a[491]));
-    let f4_1_t1 = L::load(cpu, load(&a[611]));
-    let f4_1_t12 = w4_2 * f4_1_t1;
-    let f4_1_t8 = L::load(cpu, load(&a[726]));
-    let f4_1_t16 = f4_1_t2 * f4_1_t8;
-    let f4_1_t5 = L::load(cpu, load(&a[592]));
-    let f4_1_t17 = f4_1_t5 * f4_1_t7;
-    let f4_1_t13 = L::load(cpu, load(&a[615]));
-    let f4_1_1 = f4_1_t12 + f4_1_t13;
-    store(&a[849], f4_1_1.store());
-    let wd4_0 = L::load(cpu, load(&a[503]));
-    let f4_1_0 = wd4_0 + f4_1_t11;
-    store(&a[850], f4_1_0.store());
-    let f4_2_0 = f4_1_t9 - f4_1_t10;
-    store(&a[851], f4_2_0.store());
-    let wd4_1 = L::load(cpu, load(&a[691]));
-    let f4_2_1 = wd4_1 + (f4_1_t12 - f4_1_t13);
-    store(&a[852], f4_2_1.store());
-    let f4_3_t1 = w4_2 * f4_1_t2;
-    let f4_3_0 = f4_1_t10 + f4_3_t1;
-    store(&a[853], f4_3_0.store());
-    let f4_4_t3 = f4_1_t1 * f4_1_t7;
-    let f4_4_t6 = L::c(cpu, 2.0) * f4_1_t13;
-    let f4_4_0 = wd4_1 + (f4_4_t3 + (f4_1_t12 - f4_4_t6));
-    store(&a[854], f4_4_0.store());
-    let f4_4_1 = wd4_0 + (f4_3_t1 + (L::c(cpu, 2.0).madd(f4_1_t10, f4_1_t9)));
-    store(&a[855], f4_4_1.store());
-    let w4_t1 = L::load(cpu, load(&a[608]));
-    let f4_5_t2 = w4_t1 * f4_1_t3;
-    let f4_5_2 = wd4_0 + (f4_1_t11 + (f4_5_t2 - f4_3_t1));
-    store(&a[856], f4_5_2.store());
-    let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_1);
-    store(&a[857], f4_6_2.store());
-    let n1001 = L::load(cpu, load(&a[690]));
-    let f4_7_5 = n1001 + f4_4_t6;
-    store(&a[858], f4_7_5.store());
-    let f4_8_t2 = L::c(cpu, 2.0).madd(f4_1_t17, f4_1_t16);
-    store(&a[859], f4_8_t2.store());
-    let f4_8_5 = wd4_0 + (f4_1_t10 - f4_5_t2);
-    store(&a[860], f4_8_5.store());
-    let n1375 = f4_1_t16 + f4_1_t17;
-    store(&a[861], n1375.store());
-    let f4_9_3 = wd4_1 + (f4_1_t12 - f4_4_t3);
-    store(&a[862], f4_9_3.store());
-    let f4_9_4 = f4_3_t1 - f4_1_t9 - wd4_0;
-    store(&a[863], f4_9_4.store());
-    let a4_3 = L::load(cpu, load(&a[242]));
-    let a4_2 = L::load(cpu, load(&a[241]));
-    let a4_1 = L::load(cpu, load(&a[240]));
-    let a4_4 = L::load(cpu, load(&a[243]));
-    let n2550 = a4_4.madd(f4_4_0, a4_3.madd(f4_3_0, a4_2.madd(f4_2_0, a4_1 * f4_1_0)));
-    store(&a[864], n2550.store());
-    let a4_7 = L::load(cpu, load(&a[246]));
-    let a4_8 = L::load(cpu, load(&a[247]));
-    let n2585 = a4_8.madd(f4_8_5, a4_7 * f4_7_5);
-    store(&a[865], n2585.store());
+    let qd4 = L::load(cpu, load(&a[49]));
+    let v2_2 = L::load(cpu, load(&a[496]));
+    let v4_t1 = qd4 + v2_2;
+    store(&a[832], v4_t1.store());
+    let v4_1 = -v4_t1;
+    let X4_01 = L::load(cpu, load(&a[480]));
+    let qd2 = L::load(cpu, load(&a[17]));
+    let X4_00 = L::load(cpu, load(&a[481]));
+    let v2_t1 = L::load(cpu, load(&a[450]));
+    let v4_2 = (-v2_t1).madd(X4_00, qd2 * X4_01);
+    let w3_0 = L::load(cpu, load(&a[404]));
+    let w4_t2 = w3_0 * X4_01;
+    let w2_0 = L::load(cpu, load(&a[464]));
+    let w4_t3 = w2_0 * X4_00;
+    let w4_2 = w4_t3 - w4_t2;
+    store(&a[833], w4_2.store());
+    let ebar4_2 = w4_2 - v4_2;
+    store(&a[834], ebar4_2.store());
+    let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
+    store(&a[835], f4_1_t2.store());
+    let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
+    store(&a[836], f4_1_t3.store());
+    let f4_1_t7 = w4_t2 - w4_t3;
+    store(&a[837], f4_1_t7.store());
+    let qd5 = L::load(cpu, load(&a[65]));
+    let v5_1 = qd5 + v4_2;
+    store(&a[838], v5_1.store());
+    let X5_00 = L::load(cpu, load(&a[513]));
+    let v4_t2 = L::load(cpu, load(&a[497]));
+    let X5_01 = L::load(cpu, load(&a[512]));
+    let v5_t1 = v4_t1.madd(X5_01, v4_t2 * X5_00);
+    store(&a[839], v5_t1.store());
+    let n1387 = v4_t1 * X5_00;
+    store(&a[840], n1387.store());
+    let qdr5 = L::load(cpu, load(&a[432]));
+    let w5_1 = qdr5 + w4_2;
+    store(&a[841], w5_1.store());
+    let ebar5_1 = w5_1 - v5_1;
+    store(&a[842], ebar5_1.store());
+    let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
+    store(&a[843], f5_1_t2.store());
+    let X6_01 = L::load(cpu, load(&a[592]));
+    let n1824 = v5_t1 * X6_01;
+    store(&a[844], n1824.store());
+    let X6_00 = L::load(cpu, load(&a[593]));
+    let w6_t2 = w5_1 * X6_00;
+    store(&a[845], w6_t2.store());
 }
-/// Task 27 `v_5..6+w_5..6+f_5^1,6^1,5,8+…`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 27 `w_3,5..6+wd_4..5+…`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1538,51 +1431,51 @@ fn task_27_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X5_00 = L::load(cpu, load(&a[641]));
-    let v4_t1 = L::load(cpu, load(&a[459]));
-    let X5_01 = L::load(cpu, load(&a[640]));
-    let v4_t2 = L::load(cpu, load(&a[485]));
-    let v5_2 = (-v4_t2).madd(X5_01, v4_t1 * X5_00);
-    let w4_0 = L::load(cpu, load(&a[487]));
-    let w4_1 = L::load(cpu, load(&a[488]));
-    let w5_0 = w4_1.madd(X5_01, w4_0 * X5_00);
-    store(&a[880], w5_0.store());
-    let w5_t1 = w4_0 * X5_01;
-    let w5_t2 = w4_1 * X5_00;
-    let w5_2 = w5_t1 - w5_t2;
-    store(&a[881], w5_2.store());
-    let e5_2 = v5_2 - w5_2;
-    store(&a[882], e5_2.store());
-    let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
-    store(&a[883], f5_1_t3.store());
-    let f5_1_t6 = w5_t2 - w5_t1;
-    store(&a[884], f5_1_t6.store());
-    let qd6 = L::load(cpu, load(&a[81]));
-    let v6_2 = qd6 + v5_2;
-    store(&a[885], v6_2.store());
-    let X6_00 = L::load(cpu, load(&a[657]));
-    let X6_01 = L::load(cpu, load(&a[656]));
-    let w5_1 = L::load(cpu, load(&a[493]));
-    let w6_0 = w5_1.madd(X6_01, w5_0 * X6_00);
-    store(&a[886], w6_0.store());
-    let w6_t1 = w5_0 * X6_01;
-    let w6_t2 = w5_1 * X6_00;
-    let w6_1 = w6_t2 - w6_t1;
-    store(&a[887], w6_1.store());
-    let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
-    store(&a[888], f6_1_t3.store());
-    let f6_1_t6 = w6_t1 - w6_t2;
-    store(&a[889], f6_1_t6.store());
-    let f6_1_t9 = w6_1 * f6_1_t3;
-    store(&a[890], f6_1_t9.store());
-    let f6_1_t11 = w6_0 * f6_1_t3;
-    store(&a[891], f6_1_t11.store());
-    let f6_5_t1 = f6_1_t3 * f6_1_t6;
-    store(&a[892], f6_5_t1.store());
-    let n2230 = f6_1_t9 - f6_5_t1;
-    store(&a[893], n2230.store());
+    let qdr3 = L::load(cpu, load(&a[416]));
+    let w2_0 = L::load(cpu, load(&a[464]));
+    let w3_5 = L::c(cpu, 0.13369999999999999).madd(w2_0, qdr3);
+    store(&a[848], w3_5.store());
+    let wd4_t1 = L::load(cpu, load(&a[549]));
+    let X4_00 = L::load(cpu, load(&a[481]));
+    let wd4_t2 = L::load(cpu, load(&a[550]));
+    let X4_01 = L::load(cpu, load(&a[480]));
+    let wd4_0 = X4_01.madd(wd4_t2, X4_00 * wd4_t1);
+    store(&a[849], wd4_0.store());
+    let X5_01 = L::load(cpu, load(&a[512]));
+    let w5_t4 = w3_5 * X5_01;
+    let w5_t3 = L::load(cpu, load(&a[590]));
+    let w5_3 = w5_t3 - w5_t4;
+    store(&a[850], w5_3.store());
+    let w4_3 = L::load(cpu, load(&a[587]));
+    let X5_00 = L::load(cpu, load(&a[513]));
+    let w5_5 = w3_5.madd(X5_00, w4_3 * X5_01);
+    let v4_t1 = L::load(cpu, load(&a[832]));
+    let qdr5 = L::load(cpu, load(&a[432]));
+    let wd5_t1 = (-qdr5).madd(v4_t1, wd4_0);
+    let wd5_t2 = L::load(cpu, load(&a[566]));
+    let wd5_0 = X5_01.madd(wd5_t2, X5_00 * wd5_t1);
+    store(&a[851], wd5_0.store());
+    let wd5_t5 = X5_01 * wd5_t1;
+    store(&a[852], wd5_t5.store());
+    let wd5_t6 = L::load(cpu, load(&a[567]));
+    let wd5_2 = wd5_t5 - wd5_t6;
+    store(&a[853], wd5_2.store());
+    let v5_5 = L::load(cpu, load(&a[619]));
+    let ebar5_5 = w5_5 - v5_5;
+    store(&a[854], ebar5_5.store());
+    let f5_1_t7 = w5_t4 - w5_t3;
+    store(&a[855], f5_1_t7.store());
+    let X6_01 = L::load(cpu, load(&a[592]));
+    let w6_t3 = w5_3 * X6_01;
+    let w4_5 = L::load(cpu, load(&a[588]));
+    let X6_00 = L::load(cpu, load(&a[593]));
+    let w6_t4 = w4_5 * X6_00;
+    let w6_4 = w6_t4 - w6_t3;
+    store(&a[856], w6_4.store());
+    let f6_1_t7 = w6_t3 - w6_t4;
+    store(&a[857], f6_1_t7.store());
 }
-/// Task 28 `qdr_6+s_6+w_6+f_6^1,4..5`: 8 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 28 `adot_2^6..10,3^7..10+…`: 53 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1597,30 +1490,80 @@ fn task_28_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let q_d6 = L::load(cpu, load(&a[82]));
-    let q6 = L::load(cpu, load(&a[80]));
-    let lambda6 = L::load(cpu, load(&a[176]));
-    let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
-    store(&a[896], qdr6.store());
-    let qd6 = L::load(cpu, load(&a[81]));
-    let s6 = qd6 - qdr6;
-    store(&a[897], s6.store());
-    let w5_2 = L::load(cpu, load(&a[881]));
-    let w6_2 = qdr6 + w5_2;
-    store(&a[898], w6_2.store());
-    let w6_0 = L::load(cpu, load(&a[886]));
-    let f6_1_t2 = L::load(cpu, load(&a[699]));
-    let f6_1_t13 = w6_0 * f6_1_t2;
-    store(&a[899], f6_1_t13.store());
-    let f6_1_t6 = L::load(cpu, load(&a[889]));
-    let f6_4_t3 = f6_1_t2 * f6_1_t6;
-    store(&a[900], f6_4_t3.store());
-    let f6_1_t3 = L::load(cpu, load(&a[888]));
-    let n2083 = w6_2 * f6_1_t3;
-    store(&a[901], n2083.store());
+    let w2_0 = L::load(cpu, load(&a[464]));
+    let w2_5 = L::c(cpu, 0.154) * w2_0;
+    let v2_t1 = L::load(cpu, load(&a[450]));
+    let ebar2_5 = L::c(cpu, 0.154).madd(v2_t1, w2_5);
+    let p2_6 = L::load(cpu, load(&a[119]));
+    let f2_6_2 = L::load(cpu, load(&a[700]));
+    let ebar2_t1 = L::load(cpu, load(&a[640]));
+    let n423 = L::load(cpu, load(&a[754]));
+    let adot2_6 = p2_6 * ((-ebar2_t1).madd(f2_6_2, n423));
+    store(&a[310], adot2_6.store());
+    let p2_7 = L::load(cpu, load(&a[120]));
+    let f2_7_5 = L::load(cpu, load(&a[701]));
+    let f2_7_2 = L::load(cpu, load(&a[646]));
+    let n461 = L::load(cpu, load(&a[625]));
+    let f2_7_3 = L::load(cpu, load(&a[784]));
+    let ebar2_3 = L::load(cpu, load(&a[641]));
+    let adot2_7 = p2_7
+        * (ebar2_5.madd(f2_7_5, ebar2_3.madd(f2_7_3, -(ebar2_t1.madd(f2_7_2, n461)))));
+    store(&a[311], adot2_7.store());
+    let p2_8 = L::load(cpu, load(&a[121]));
+    let f2_8_5 = L::load(cpu, load(&a[786]));
+    let f2_8_3 = L::load(cpu, load(&a[785]));
+    let n507 = L::load(cpu, load(&a[756]));
+    let adot2_8 = p2_8 * (ebar2_5.madd(f2_8_5, ebar2_3.madd(f2_8_3, n507)));
+    store(&a[312], adot2_8.store());
+    let p2_9 = L::load(cpu, load(&a[122]));
+    let f2_9_5 = L::load(cpu, load(&a[787]));
+    let n533 = L::load(cpu, load(&a[789]));
+    let adot2_9 = p2_9 * (ebar2_5.madd(f2_9_5, ebar2_3.madd(f2_6_2, n533)));
+    store(&a[313], adot2_9.store());
+    let p2_10 = L::load(cpu, load(&a[123]));
+    let f2_10_5 = L::load(cpu, load(&a[624]));
+    let f2_9_1 = L::load(cpu, load(&a[788]));
+    let adot2_10 = p2_10 * (ebar2_5.madd(f2_10_5, ebar2_3 * f2_9_1));
+    store(&a[314], adot2_10.store());
+    let w3_4 = L::load(cpu, load(&a[584]));
+    let v3_4 = L::load(cpu, load(&a[609]));
+    let ebar3_4 = w3_4 - v3_4;
+    let w3_5 = L::load(cpu, load(&a[848]));
+    let v3_5 = L::load(cpu, load(&a[648]));
+    let ebar3_5 = w3_5 - v3_5;
+    let p3_7 = L::load(cpu, load(&a[136]));
+    let f3_7_5 = L::load(cpu, load(&a[818]));
+    let f2_6_1 = L::load(cpu, load(&a[645]));
+    let ebar3_3 = L::load(cpu, load(&a[817]));
+    let f2_8_4 = L::load(cpu, load(&a[816]));
+    let f3_7_2 = L::load(cpu, load(&a[744]));
+    let n768 = L::load(cpu, load(&a[792]));
+    let adot3_7 = p3_7
+        * (ebar3_5
+            .madd(
+                f3_7_5,
+                f2_6_1
+                    .madd(ebar3_4, f2_8_4.madd(ebar3_3, (-ebar2_t1).madd(f3_7_2, n768))),
+            ));
+    store(&a[327], adot3_7.store());
+    let p3_8 = L::load(cpu, load(&a[137]));
+    let f3_8_4 = L::load(cpu, load(&a[758]));
+    let n831 = L::load(cpu, load(&a[821]));
+    let adot3_8 = p3_8 * (f2_7_5.madd(ebar3_5, ebar3_4.madd(f3_8_4, n831)));
+    store(&a[328], adot3_8.store());
+    let p3_9 = L::load(cpu, load(&a[138]));
+    let f3_9_5 = L::load(cpu, load(&a[746]));
+    let n872 = L::load(cpu, load(&a[822]));
+    let adot3_9 = p3_9 * (ebar3_5.madd(f3_9_5, f2_6_2.madd(ebar3_4, n872)));
+    store(&a[329], adot3_9.store());
+    let p3_10 = L::load(cpu, load(&a[139]));
+    let f3_8_0 = L::load(cpu, load(&a[745]));
+    let f3_10_4 = L::load(cpu, load(&a[748]));
+    let n907 = L::load(cpu, load(&a[823]));
+    let adot3_10 = p3_10 * (ebar3_5.madd(f3_8_0, ebar3_4.madd(f3_10_4, n907)));
+    store(&a[330], adot3_10.store());
 }
-/// Task 29 `qddr_5+wd_5..6+f_6^1,5+…`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 29 `v_4,6+ebar_4+f_4^1,7,9+…`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1635,50 +1578,46 @@ fn task_29_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d5 = L::load(cpu, load(&a[68]));
-    let qd_d5 = L::load(cpu, load(&a[67]));
-    let qd5 = L::load(cpu, load(&a[65]));
-    let lambda5 = L::load(cpu, load(&a[160]));
-    let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
-    let wd4_2 = L::load(cpu, load(&a[504]));
-    let wd5_1 = qddr5 + wd4_2;
-    store(&a[912], wd5_1.store());
-    let wd5_t1 = L::load(cpu, load(&a[509]));
-    let X5_00 = L::load(cpu, load(&a[641]));
-    let wd5_t2 = L::load(cpu, load(&a[693]));
-    let X5_01 = L::load(cpu, load(&a[640]));
-    let wd5_0 = X5_01.madd(wd5_t2, X5_00 * wd5_t1);
-    store(&a[913], wd5_0.store());
-    let v5_t1 = L::load(cpu, load(&a[692]));
-    let w5_0 = L::load(cpu, load(&a[880]));
-    let e5_t1 = v5_t1 + w5_0;
-    store(&a[914], e5_t1.store());
-    let v5_1 = L::load(cpu, load(&a[492]));
-    let qdr6 = L::load(cpu, load(&a[896]));
-    let wd6_t1 = qdr6.madd(v5_1, wd5_0);
-    let wd6_t2 = qdr6.madd(v5_t1, wd5_1);
-    let X6_00 = L::load(cpu, load(&a[657]));
-    let X6_01 = L::load(cpu, load(&a[656]));
-    let wd6_0 = X6_01.madd(wd6_t2, X6_00 * wd6_t1);
-    store(&a[915], wd6_0.store());
-    let wd6_t5 = X6_01 * wd6_t1;
-    store(&a[916], wd6_t5.store());
-    let wd6_t6 = X6_00 * wd6_t2;
-    store(&a[917], wd6_t6.store());
-    let wd6_1 = wd6_t6 - wd6_t5;
-    store(&a[918], wd6_1.store());
-    let w6_2 = L::load(cpu, load(&a[898]));
-    let f6_1_t2 = L::load(cpu, load(&a[699]));
-    let f6_1_t8 = w6_2 * f6_1_t2;
-    store(&a[919], f6_1_t8.store());
-    let f6_5_t4 = L::c(cpu, 2.0) * f6_1_t8;
-    store(&a[920], f6_5_t4.store());
-    let f6_1_t9 = L::load(cpu, load(&a[890]));
-    let f6_5_t1 = L::load(cpu, load(&a[892]));
-    let f6_5_2 = wd6_0 + (f6_5_t1 + (f6_1_t9 - f6_5_t4));
-    store(&a[921], f6_5_2.store());
+    let v4_t2 = L::load(cpu, load(&a[497]));
+    let v4_0 = -v4_t2;
+    let n933 = L::load(cpu, load(&a[615]));
+    let X4_00 = L::load(cpu, load(&a[481]));
+    let v3_4 = L::load(cpu, load(&a[609]));
+    let v4_5 = v3_4.madd(X4_00, n933);
+    store(&a[864], v4_5.store());
+    let qdr4 = L::load(cpu, load(&a[528]));
+    let w2_t1 = L::load(cpu, load(&a[465]));
+    let w4_t1 = qdr4 - w2_t1;
+    store(&a[865], w4_t1.store());
+    let w4_0 = L::load(cpu, load(&a[531]));
+    let ebar4_0 = v4_t2 + w4_0;
+    store(&a[866], ebar4_0.store());
+    let w4_5 = L::load(cpu, load(&a[588]));
+    let ebar4_5 = w4_5 - v4_5;
+    store(&a[867], ebar4_5.store());
+    let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
+    store(&a[868], f4_1_t1.store());
+    let f4_1_t6 = L::c(cpu, 0.5) * v4_5;
+    store(&a[869], f4_1_t6.store());
+    let f4_1_t19 = w4_5 * f4_1_t1;
+    let w4_2 = L::load(cpu, load(&a[833]));
+    let f4_1_t4 = L::load(cpu, load(&a[616]));
+    let f4_1_t20 = w4_2 * f4_1_t4;
+    let f4_1_t21 = w4_t1 * f4_1_t4;
+    store(&a[870], f4_1_t21.store());
+    let f4_7_t7 = L::c(cpu, 2.0) * f4_1_t20;
+    store(&a[871], f4_7_t7.store());
+    let f4_7_t8 = L::c(cpu, 2.0) * (w4_0 * f4_1_t6);
+    store(&a[872], f4_7_t8.store());
+    let n1176 = f4_1_t19 + f4_7_t7 - f4_7_t8;
+    store(&a[873], n1176.store());
+    let n1301 = f4_7_t8 - (f4_1_t19 + f4_1_t20);
+    store(&a[874], n1301.store());
+    let X6_00 = L::load(cpu, load(&a[593]));
+    let n1832 = v4_5 * X6_00;
+    store(&a[875], n1832.store());
 }
-/// Task 30 `wd_4..6+f_4^7,5^1,5,7`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 30 `f_4^1,3..10`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1693,53 +1632,51 @@ fn task_30_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd4_t8 = L::load(cpu, load(&a[507]));
-    let wd4_t7 = L::load(cpu, load(&a[506]));
-    let wd4_5 = wd4_t8 - wd4_t7;
-    store(&a[928], wd4_5.store());
-    let f4_7_t9 = wd4_t7 - wd4_t8;
-    store(&a[929], f4_7_t9.store());
-    let wd4_3 = L::load(cpu, load(&a[505]));
-    let v4_4 = L::load(cpu, load(&a[578]));
-    let qdr5 = L::load(cpu, load(&a[416]));
-    let wd5_t3 = qdr5.madd(v4_4, wd4_3);
-    let X5_01 = L::load(cpu, load(&a[640]));
-    let wd5_t1 = L::load(cpu, load(&a[509]));
-    let wd5_t5 = X5_01 * wd5_t1;
-    store(&a[930], wd5_t5.store());
-    let X5_00 = L::load(cpu, load(&a[641]));
-    let wd5_t2 = L::load(cpu, load(&a[693]));
-    let wd5_t6 = X5_00 * wd5_t2;
-    store(&a[931], wd5_t6.store());
-    let wd5_2 = wd5_t5 - wd5_t6;
-    store(&a[932], wd5_2.store());
-    let wd5_t4 = L::load(cpu, load(&a[677]));
-    let wd5_3 = X5_01.madd(wd5_t4, X5_00 * wd5_t3);
-    store(&a[933], wd5_3.store());
-    let wd5_t7 = X5_01 * wd5_t3;
-    let wd5_t8 = X5_00 * wd5_t4;
-    let wd5_5 = wd5_t7 - wd5_t8;
-    store(&a[934], wd5_5.store());
-    let f5_1_t2 = L::load(cpu, load(&a[494]));
-    let f5_1_t6 = L::load(cpu, load(&a[884]));
-    let f5_1_t8 = f5_1_t2 * f5_1_t6;
-    store(&a[935], f5_1_t8.store());
-    let w5_0 = L::load(cpu, load(&a[880]));
-    let f5_1_t13 = w5_0 * f5_1_t2;
-    store(&a[936], f5_1_t13.store());
-    let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t13, wd5_2);
-    store(&a[937], f5_5_0.store());
-    let f5_7_t7 = wd5_t8 - wd5_t7;
-    store(&a[938], f5_7_t7.store());
-    let v4_5 = L::load(cpu, load(&a[674]));
-    let qdr6 = L::load(cpu, load(&a[896]));
-    let wd6_t3 = qdr6.madd(v4_5, wd5_3);
-    store(&a[939], wd6_t3.store());
-    let v5_3 = L::load(cpu, load(&a[675]));
-    let wd6_t4 = (-qdr6).madd(v5_3, wd4_5);
-    store(&a[940], wd6_t4.store());
+    let w4_0 = L::load(cpu, load(&a[531]));
+    let f4_1_t2 = L::load(cpu, load(&a[835]));
+    let f4_1_t15 = w4_0 * f4_1_t2;
+    store(&a[880], f4_1_t15.store());
+    let w4_2 = L::load(cpu, load(&a[833]));
+    let f4_3_t1 = w4_2 * f4_1_t2;
+    store(&a[881], f4_3_t1.store());
+    let w4_1 = L::load(cpu, load(&a[532]));
+    let f4_4_t1 = w4_1 * f4_1_t2;
+    store(&a[882], f4_4_t1.store());
+    let f4_1_t1 = L::load(cpu, load(&a[868]));
+    let f4_4_t2 = w4_0 * f4_1_t1;
+    let w4_t1 = L::load(cpu, load(&a[865]));
+    let f4_4_t4 = w4_t1 * f4_1_t2;
+    store(&a[883], f4_4_t4.store());
+    let f4_4_t5 = L::c(cpu, 2.0) * f4_4_t2;
+    store(&a[884], f4_4_t5.store());
+    let f4_1_t3 = L::load(cpu, load(&a[836]));
+    let f4_5_t1 = w4_2 * f4_1_t3;
+    store(&a[885], f4_5_t1.store());
+    let f4_5_t2 = w4_t1 * f4_1_t3;
+    store(&a[886], f4_5_t2.store());
+    let n1100 = f4_5_t2 - f4_3_t1;
+    store(&a[887], n1100.store());
+    let n1119 = L::c(cpu, 2.0).madd(f4_4_t1, -f4_5_t1);
+    store(&a[888], n1119.store());
+    let f4_1_t5 = L::load(cpu, load(&a[617]));
+    let f4_7_t2 = w4_t1 * f4_1_t5;
+    store(&a[889], f4_7_t2.store());
+    let f4_7_t5 = w4_1 * f4_1_t5;
+    store(&a[890], f4_7_t5.store());
+    let f4_7_t6 = L::c(cpu, 2.0) * (w4_0 * f4_1_t5);
+    let f4_1_t21 = L::load(cpu, load(&a[870]));
+    let n1172 = L::c(cpu, -2.0).madd(f4_1_t21, -f4_7_t6);
+    store(&a[891], n1172.store());
+    let n1230 = L::c(cpu, -2.0).madd(f4_4_t2, -f4_5_t1);
+    store(&a[892], n1230.store());
+    let n1236 = f4_1_t21 + f4_7_t6;
+    store(&a[893], n1236.store());
+    let f4_9_t1 = f4_7_t2 + f4_7_t5;
+    store(&a[894], f4_9_t1.store());
+    let n1361 = L::c(cpu, 2.0).madd(f4_1_t21, f4_7_t6);
+    store(&a[895], n1361.store());
 }
-/// Task 31 `e_4..6+f_4^1,5^1,7,10+w_6`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 31 `f_4^1..6,9+adot_4^1..4+F_4+…`: 52 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1754,52 +1691,64 @@ fn task_31_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_5 = L::load(cpu, load(&a[674]));
-    let w4_5 = L::load(cpu, load(&a[725]));
-    let e4_5 = v4_5 - w4_5;
-    store(&a[944], e4_5.store());
-    let f4_1_t6 = L::c(cpu, 0.5) * v4_5;
-    store(&a[945], f4_1_t6.store());
-    let v5_3 = L::load(cpu, load(&a[675]));
-    let w5_3 = L::load(cpu, load(&a[728]));
-    let e5_3 = v5_3 - w5_3;
-    store(&a[946], e5_3.store());
-    let v5_5 = L::load(cpu, load(&a[676]));
-    let w5_5 = L::load(cpu, load(&a[729]));
-    let e5_5 = v5_5 - w5_5;
-    store(&a[947], e5_5.store());
-    let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
-    store(&a[948], f5_1_t4.store());
-    let w5_2 = L::load(cpu, load(&a[881]));
-    let f5_1_t17 = w5_2 * f5_1_t4;
-    store(&a[949], f5_1_t17.store());
-    let w5_0 = L::load(cpu, load(&a[880]));
-    let f5_1_t5 = L::load(cpu, load(&a[678]));
-    let n1559 = w5_0 * f5_1_t5;
-    store(&a[950], n1559.store());
-    let n1568 = f4_1_t6 * w5_0;
-    store(&a[951], n1568.store());
-    let f5_1_t6 = L::load(cpu, load(&a[884]));
-    let f5_8_1 = f5_1_t5.madd(f5_1_t6, w5_2 * f5_1_t5);
-    store(&a[952], f5_8_1.store());
-    let f5_1_t7 = L::load(cpu, load(&a[730]));
-    let f5_10_1 = f5_1_t5.madd(f5_1_t7, w5_3 * f5_1_t5);
-    store(&a[953], f5_10_1.store());
-    let f4_1_t8 = L::load(cpu, load(&a[726]));
-    let f5_10_2 = f4_1_t8.madd(f5_1_t4, w4_5 * f5_1_t4);
-    store(&a[954], f5_10_2.store());
-    let X6_00 = L::load(cpu, load(&a[657]));
-    let X6_01 = L::load(cpu, load(&a[656]));
-    let w6_3 = w4_5.madd(X6_01, w5_3 * X6_00);
-    let v6_1 = L::load(cpu, load(&a[697]));
-    let w6_1 = L::load(cpu, load(&a[887]));
-    let e6_1 = v6_1 - w6_1;
-    store(&a[955], e6_1.store());
-    let v6_3 = L::load(cpu, load(&a[679]));
-    let e6_3 = v6_3 - w6_3;
-    store(&a[956], e6_3.store());
+    let v4_t1 = L::load(cpu, load(&a[832]));
+    let w4_1 = L::load(cpu, load(&a[532]));
+    let ebar4_1 = v4_t1 + w4_1;
+    store(&a[896], ebar4_1.store());
+    let f4_1_t2 = L::load(cpu, load(&a[835]));
+    let f4_1_t7 = L::load(cpu, load(&a[837]));
+    let f4_1_t9 = f4_1_t2 * f4_1_t7;
+    store(&a[897], f4_1_t9.store());
+    let f4_1_t3 = L::load(cpu, load(&a[836]));
+    let f4_1_t10 = w4_1 * f4_1_t3;
+    store(&a[898], f4_1_t10.store());
+    let f4_1_t11 = f4_1_t9 + f4_1_t10;
+    let w4_2 = L::load(cpu, load(&a[833]));
+    let f4_1_t1 = L::load(cpu, load(&a[868]));
+    let f4_1_t12 = w4_2 * f4_1_t1;
+    let w4_0 = L::load(cpu, load(&a[531]));
+    let f4_1_t13 = w4_0 * f4_1_t3;
+    let f4_1_1 = f4_1_t12 + f4_1_t13;
+    let wd4_0 = L::load(cpu, load(&a[849]));
+    let f4_1_0 = wd4_0 + f4_1_t11;
+    let adot4_1_t1 = ebar4_1 * f4_1_1;
+    let ebar4_0 = L::load(cpu, load(&a[866]));
+    let n1041 = ebar4_0.madd(f4_1_0, adot4_1_t1);
+    store(&a[899], n1041.store());
+    let f4_2_0 = f4_1_t9 - f4_1_t10;
+    let wd4_1 = L::load(cpu, load(&a[565]));
+    let f4_2_1 = wd4_1 + (f4_1_t12 - f4_1_t13);
+    let n1052 = ebar4_1.madd(f4_2_1, ebar4_0 * f4_2_0);
+    store(&a[900], n1052.store());
+    let f4_3_t1 = L::load(cpu, load(&a[881]));
+    let f4_3_0 = f4_1_t10 + f4_3_t1;
+    let n1063 = ebar4_0.madd(f4_3_0, -adot4_1_t1);
+    store(&a[901], n1063.store());
+    let f4_4_t3 = f4_1_t1 * f4_1_t7;
+    let f4_4_t6 = L::c(cpu, 2.0) * f4_1_t13;
+    store(&a[902], f4_4_t6.store());
+    let f4_4_0 = wd4_1 + (f4_4_t3 + (f4_1_t12 - f4_4_t6));
+    let f4_4_1 = wd4_0 + (f4_3_t1 + (L::c(cpu, 2.0).madd(f4_1_t10, f4_1_t9)));
+    let n1088 = ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0);
+    store(&a[903], n1088.store());
+    let n1100 = L::load(cpu, load(&a[887]));
+    let f4_5_2 = wd4_0 + (f4_1_t11 + n1100);
+    store(&a[904], f4_5_2.store());
+    let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_1);
+    store(&a[905], f4_6_2.store());
+    let f4_9_3 = wd4_1 + (f4_1_t12 - f4_4_t3);
+    store(&a[906], f4_9_3.store());
+    let a4_3 = L::load(cpu, load(&a[242]));
+    let a4_2 = L::load(cpu, load(&a[241]));
+    let a4_1 = L::load(cpu, load(&a[240]));
+    let a4_4 = L::load(cpu, load(&a[243]));
+    let n2445 = a4_4.madd(f4_4_0, a4_3.madd(f4_3_0, a4_2.madd(f4_2_0, a4_1 * f4_1_0)));
+    store(&a[907], n2445.store());
+    let n2446 = a4_4
+        .madd(f4_4_1, (-a4_3).madd(f4_1_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1)));
+    store(&a[908], n2446.store());
 }
-/// Task 32 `f_4^1..3,5..10+F_4+…`: 45 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 32 `w_5..6`: 5 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1814,74 +1763,20 @@ fn task_32_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_3 = L::load(cpu, load(&a[673]));
-    let w4_3 = L::load(cpu, load(&a[724]));
-    let e4_3 = v4_3 - w4_3;
-    store(&a[960], e4_3.store());
-    let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
-    store(&a[961], f4_1_t4.store());
-    let w4_1 = L::load(cpu, load(&a[488]));
-    let f4_1_t6 = L::load(cpu, load(&a[945]));
-    let f4_1_t18 = w4_1 * f4_1_t6;
-    store(&a[962], f4_1_t18.store());
-    let w4_5 = L::load(cpu, load(&a[725]));
-    let f4_1_t1 = L::load(cpu, load(&a[611]));
-    let f4_1_t19 = w4_5 * f4_1_t1;
-    let w4_2 = L::load(cpu, load(&a[491]));
-    let f4_1_t20 = w4_2 * f4_1_t4;
-    let w4_t1 = L::load(cpu, load(&a[608]));
-    let f4_1_t21 = w4_t1 * f4_1_t4;
-    let f4_1_t14 = L::load(cpu, load(&a[616]));
-    let f4_1_t15 = L::load(cpu, load(&a[617]));
-    let f4_1_2 = f4_1_t14 - f4_1_t15;
-    store(&a[963], f4_1_2.store());
-    let f4_2_t1 = w4_1 * f4_1_t1;
-    let f4_2_2 = f4_1_t15 + f4_2_t1;
-    store(&a[964], f4_2_2.store());
-    let wd4_2 = L::load(cpu, load(&a[504]));
-    let f4_3_2 = wd4_2 + (f4_1_t14 + f4_1_t15);
-    store(&a[965], f4_3_2.store());
-    let f4_5_t3 = L::c(cpu, 2.0) * f4_1_t15;
-    let f4_5_0 = wd4_2 + (f4_2_t1 + (f4_1_t14 + f4_5_t3));
-    store(&a[966], f4_5_0.store());
-    let f4_6_1 = wd4_2 + (f4_1_t14 - f4_2_t1);
-    store(&a[967], f4_6_1.store());
-    let n1077 = L::load(cpu, load(&a[618]));
-    let f4_7_t6 = L::c(cpu, 2.0) * n1077;
-    let f4_7_t7 = L::c(cpu, 2.0) * f4_1_t20;
-    store(&a[968], f4_7_t7.store());
-    let w4_0 = L::load(cpu, load(&a[487]));
-    let f4_7_t8 = L::c(cpu, 2.0) * (w4_0 * f4_1_t6);
-    store(&a[969], f4_7_t8.store());
-    let n1241 = f4_1_t19 + f4_7_t7 - f4_7_t8;
-    store(&a[970], n1241.store());
-    let f4_7_t9 = L::load(cpu, load(&a[929]));
-    let f4_7_1 = L::c(cpu, -2.0).madd(f4_1_t21, -f4_7_t6) + f4_7_t9;
-    store(&a[971], f4_7_1.store());
-    let f4_7_4 = wd4_2 + f4_5_t3;
-    store(&a[972], f4_7_4.store());
-    let wd4_5 = L::load(cpu, load(&a[928]));
-    let f4_8_0 = wd4_5 + ((-w4_1).madd(f4_1_t4, f4_1_t21 + f4_7_t6));
-    store(&a[973], f4_8_0.store());
-    let n1318 = L::load(cpu, load(&a[508]));
-    let f4_8_3 = f4_2_t1 - f4_1_t14 + n1318;
-    store(&a[974], f4_8_3.store());
-    let n1370 = f4_1_t19 + f4_1_t20;
-    store(&a[975], n1370.store());
-    let f4_10_5 = wd4_5 + (L::c(cpu, 2.0).madd(f4_1_t21, f4_7_t6));
-    store(&a[976], f4_10_5.store());
-    let a4_3 = L::load(cpu, load(&a[242]));
-    let a4_2 = L::load(cpu, load(&a[241]));
-    let a4_1 = L::load(cpu, load(&a[240]));
-    let f4_4_2 = L::load(cpu, load(&a[619]));
-    let a4_4 = L::load(cpu, load(&a[243]));
-    let n2552 = a4_4.madd(f4_4_2, a4_3.madd(f4_3_2, a4_2.madd(f4_2_2, a4_1 * f4_1_2)));
-    store(&a[977], n2552.store());
-    let a4_7 = L::load(cpu, load(&a[246]));
-    let n2569 = a4_7 * f4_7_4;
-    store(&a[978], n2569.store());
+    let X5_00 = L::load(cpu, load(&a[513]));
+    let w4_0 = L::load(cpu, load(&a[531]));
+    let X5_01 = L::load(cpu, load(&a[512]));
+    let w4_1 = L::load(cpu, load(&a[532]));
+    let w5_0 = w4_1.madd(X5_01, w4_0 * X5_00);
+    store(&a[912], w5_0.store());
+    let X6_00 = L::load(cpu, load(&a[593]));
+    let n1835 = w5_0 * X6_00;
+    store(&a[913], n1835.store());
+    let X6_01 = L::load(cpu, load(&a[592]));
+    let w6_t1 = w5_0 * X6_01;
+    store(&a[914], w6_t1.store());
 }
-/// Task 33 `adot_4^1,3+F_4`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 33 `qddr_5+wd_4..6+f_5^1,4,7+…`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1896,53 +1791,57 @@ fn task_33_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let e4_t2 = L::load(cpu, load(&a[848]));
-    let f4_1_1 = L::load(cpu, load(&a[849]));
-    let adot4_1_t1 = e4_t2 * f4_1_1;
-    let f4_1_0 = L::load(cpu, load(&a[850]));
-    let e4_t1 = L::load(cpu, load(&a[609]));
-    let f4_1_2 = L::load(cpu, load(&a[963]));
-    let e4_2 = L::load(cpu, load(&a[610]));
-    let p4_1 = L::load(cpu, load(&a[146]));
-    let adot4_1 = -(p4_1 * (e4_2.madd(f4_1_2, -(e4_t1.madd(f4_1_0, adot4_1_t1)))));
-    store(&a[337], adot4_1.store());
-    let f4_3_2 = L::load(cpu, load(&a[965]));
-    let f4_3_0 = L::load(cpu, load(&a[853]));
-    let p4_3 = L::load(cpu, load(&a[148]));
-    let adot4_3 = -(p4_3 * (e4_2.madd(f4_3_2, (-e4_t1).madd(f4_3_0, adot4_1_t1))));
-    store(&a[339], adot4_3.store());
-    let f4_6_1 = L::load(cpu, load(&a[967]));
-    let a4_6 = L::load(cpu, load(&a[245]));
-    let f4_5_1 = L::load(cpu, load(&a[620]));
-    let a4_5 = L::load(cpu, load(&a[244]));
-    let f4_4_1 = L::load(cpu, load(&a[855]));
-    let a4_4 = L::load(cpu, load(&a[243]));
-    let a4_3 = L::load(cpu, load(&a[242]));
-    let f4_2_1 = L::load(cpu, load(&a[852]));
-    let a4_2 = L::load(cpu, load(&a[241]));
-    let a4_1 = L::load(cpu, load(&a[240]));
-    let f4_7_1 = L::load(cpu, load(&a[971]));
-    let a4_7 = L::load(cpu, load(&a[246]));
-    let n2572 = a4_7
-        .madd(
-            f4_7_1,
-            a4_6
-                .madd(
-                    f4_6_1,
-                    a4_5
-                        .madd(
-                            f4_5_1,
-                            a4_4
-                                .madd(
-                                    f4_4_1,
-                                    (-a4_3).madd(f4_1_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1)),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[992], n2572.store());
+    let qdd_d5 = L::load(cpu, load(&a[68]));
+    let qd_d5 = L::load(cpu, load(&a[67]));
+    let qd5 = L::load(cpu, load(&a[65]));
+    let lambda5 = L::load(cpu, load(&a[160]));
+    let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
+    let X4_01 = L::load(cpu, load(&a[480]));
+    let wd4_t1 = L::load(cpu, load(&a[549]));
+    let wd4_t5 = X4_01 * wd4_t1;
+    store(&a[928], wd4_t5.store());
+    let X4_00 = L::load(cpu, load(&a[481]));
+    let wd4_t2 = L::load(cpu, load(&a[550]));
+    let wd4_t6 = X4_00 * wd4_t2;
+    store(&a[929], wd4_t6.store());
+    let wd4_2 = wd4_t6 - wd4_t5;
+    store(&a[930], wd4_2.store());
+    let v5_t1 = L::load(cpu, load(&a[839]));
+    let v5_0 = -v5_t1;
+    let wd5_1 = qddr5 + wd4_2;
+    store(&a[931], wd5_1.store());
+    let w5_0 = L::load(cpu, load(&a[912]));
+    let ebar5_0 = v5_t1 + w5_0;
+    store(&a[932], ebar5_0.store());
+    let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
+    store(&a[933], f5_1_t1.store());
+    let v5_5 = L::load(cpu, load(&a[619]));
+    let f5_1_t5 = L::c(cpu, 0.5) * v5_5;
+    store(&a[934], f5_1_t5.store());
+    let w5_t2 = L::load(cpu, load(&a[534]));
+    let w5_t1 = L::load(cpu, load(&a[533]));
+    let f5_1_t6 = w5_t2 - w5_t1;
+    store(&a[935], f5_1_t6.store());
+    let w5_1 = L::load(cpu, load(&a[841]));
+    let f5_1_t12 = w5_1 * f5_1_t1;
+    store(&a[936], f5_1_t12.store());
+    let f5_1_t2 = L::load(cpu, load(&a[843]));
+    let f5_1_t13 = w5_0 * f5_1_t2;
+    store(&a[937], f5_1_t13.store());
+    let n1468 = f5_1_t13 - f5_1_t12;
+    store(&a[938], n1468.store());
+    let f5_4_t1 = w5_1 * f5_1_t2;
+    store(&a[939], f5_4_t1.store());
+    let f5_4_t4 = L::c(cpu, 2.0) * f5_4_t1;
+    store(&a[940], f5_4_t4.store());
+    let w5_2 = L::load(cpu, load(&a[535]));
+    let f5_8_1 = f5_1_t5.madd(f5_1_t6, w5_2 * f5_1_t5);
+    store(&a[941], f5_8_1.store());
+    let qdr6 = L::load(cpu, load(&a[530]));
+    let wd6_t2 = qdr6.madd(v5_t1, wd5_1);
+    store(&a[942], wd6_t2.store());
 }
-/// Task 34 `f_4^7..10+F_4+…`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 34 `f_4^1..3,5..10+F_4+…`: 50 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1957,64 +1856,88 @@ fn task_34_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_2 = L::load(cpu, load(&a[491]));
-    let f4_1_t6 = L::load(cpu, load(&a[945]));
+    let w4_t1 = L::load(cpu, load(&a[865]));
+    let f4_1_t1 = L::load(cpu, load(&a[868]));
+    let f4_1_t14 = w4_t1 * f4_1_t1;
+    let f4_1_t15 = L::load(cpu, load(&a[880]));
+    let f4_1_2 = f4_1_t14 - f4_1_t15;
+    store(&a[944], f4_1_2.store());
+    let w4_1 = L::load(cpu, load(&a[532]));
+    let f4_2_t1 = w4_1 * f4_1_t1;
+    let f4_2_2 = f4_1_t15 + f4_2_t1;
+    store(&a[945], f4_2_2.store());
+    let wd4_2 = L::load(cpu, load(&a[930]));
+    let f4_3_2 = wd4_2 + (f4_1_t14 + f4_1_t15);
+    store(&a[946], f4_3_2.store());
+    let f4_5_t3 = L::c(cpu, 2.0) * f4_1_t15;
+    let f4_5_0 = wd4_2 + (f4_2_t1 + (f4_1_t14 + f4_5_t3));
+    store(&a[947], f4_5_0.store());
+    let ebar4_0 = L::load(cpu, load(&a[866]));
+    let n1107 = ebar4_0 * f4_5_0;
+    store(&a[948], n1107.store());
+    let f4_1_t3 = L::load(cpu, load(&a[836]));
+    let f4_1_t7 = L::load(cpu, load(&a[837]));
+    let f4_6_t1 = f4_1_t3 * f4_1_t7;
+    store(&a[949], f4_6_t1.store());
+    let n1119 = L::load(cpu, load(&a[888]));
+    let f4_6_0 = f4_6_t1 + n1119;
+    store(&a[950], f4_6_0.store());
+    let f4_6_1 = wd4_2 + (f4_1_t14 - f4_2_t1);
+    store(&a[951], f4_6_1.store());
+    let n1126 = ebar4_0 * f4_6_0;
+    store(&a[952], n1126.store());
+    let w4_2 = L::load(cpu, load(&a[833]));
+    let f4_1_t6 = L::load(cpu, load(&a[869]));
     let f4_7_t1 = w4_2 * f4_1_t6;
-    let f4_1_t1 = L::load(cpu, load(&a[611]));
-    let f4_1_t8 = L::load(cpu, load(&a[726]));
+    let f4_1_t8 = L::load(cpu, load(&a[589]));
     let f4_7_t3 = f4_1_t1 * f4_1_t8;
-    let f4_1_t7 = L::load(cpu, load(&a[614]));
     let f4_7_t4 = f4_1_t6 * f4_1_t7;
-    let f4_7_t5 = L::load(cpu, load(&a[624]));
-    let f4_7_t2 = L::load(cpu, load(&a[622]));
+    let f4_7_t5 = L::load(cpu, load(&a[890]));
+    let f4_7_t2 = L::load(cpu, load(&a[889]));
     let f4_7_0 = f4_7_t5 + (f4_7_t2 - f4_7_t1 - f4_7_t4);
-    let n1241 = L::load(cpu, load(&a[970]));
-    let wd3_5 = L::load(cpu, load(&a[672]));
-    let f4_7_2 = f4_7_t3 + n1241 - wd3_5;
-    store(&a[1008], f4_7_2.store());
-    let e4_t1 = L::load(cpu, load(&a[609]));
-    let n1248 = e4_t1 * f4_7_0;
-    store(&a[1009], n1248.store());
+    store(&a[953], f4_7_0.store());
+    let n1176 = L::load(cpu, load(&a[873]));
+    let wd3_5 = L::load(cpu, load(&a[628]));
+    let f4_7_2 = f4_7_t3 + n1176 - wd3_5;
+    store(&a[954], f4_7_2.store());
+    let f4_7_4 = wd4_2 + f4_5_t3;
+    store(&a[955], f4_7_4.store());
+    let n1183 = ebar4_0 * f4_7_0;
+    store(&a[956], n1183.store());
     let f4_8_1 = f4_7_t1 + f4_7_t4;
-    store(&a[1010], f4_8_1.store());
-    let f4_8_0 = L::load(cpu, load(&a[973]));
-    let n1323 = e4_t1 * f4_8_0;
-    store(&a[1011], n1323.store());
-    let n1370 = L::load(cpu, load(&a[975]));
-    let f4_7_t8 = L::load(cpu, load(&a[969]));
-    let f4_1_t4 = L::load(cpu, load(&a[961]));
-    let f4_9_0 = wd3_5 + (f4_1_t4.madd(f4_1_t7, f4_7_t8 - n1370 - f4_7_t3));
-    store(&a[1012], f4_9_0.store());
-    let f4_7_t7 = L::load(cpu, load(&a[968]));
-    let f4_10_4 = f4_7_t7 - f4_7_t8 - wd3_5;
-    store(&a[1013], f4_10_4.store());
-    let a4_9 = L::load(cpu, load(&a[248]));
-    let a4_8 = L::load(cpu, load(&a[247]));
+    store(&a[957], f4_8_1.store());
+    let n1230 = L::load(cpu, load(&a[892]));
+    let f4_8_4 = f4_6_t1 + n1230;
+    store(&a[958], f4_8_4.store());
+    let wd4_5 = L::load(cpu, load(&a[724]));
+    let f4_1_t4 = L::load(cpu, load(&a[616]));
+    let n1236 = L::load(cpu, load(&a[893]));
+    let f4_8_0 = wd4_5 + ((-w4_1).madd(f4_1_t4, n1236));
+    store(&a[959], f4_8_0.store());
+    let wd4_t6 = L::load(cpu, load(&a[929]));
+    let wd4_t5 = L::load(cpu, load(&a[928]));
+    let f4_8_3 = f4_2_t1 - f4_1_t14 + (wd4_t5 - wd4_t6);
+    store(&a[960], f4_8_3.store());
+    let n1255 = ebar4_0 * f4_8_0;
+    store(&a[961], n1255.store());
+    let n1301 = L::load(cpu, load(&a[874]));
+    let f4_9_0 = wd3_5 + (f4_1_t4.madd(f4_1_t7, n1301 - f4_7_t3));
+    store(&a[962], f4_9_0.store());
+    let f4_1_t5 = L::load(cpu, load(&a[617]));
+    let w4_5 = L::load(cpu, load(&a[588]));
+    let f4_10_0 = f4_1_t5.madd(f4_1_t8, w4_5 * f4_1_t5);
+    store(&a[963], f4_10_0.store());
+    let a4_2 = L::load(cpu, load(&a[241]));
+    let a4_1 = L::load(cpu, load(&a[240]));
+    let a4_3 = L::load(cpu, load(&a[242]));
+    let n2441 = a4_3.madd(f4_3_2, a4_2.madd(f4_2_2, a4_1 * f4_1_2));
+    store(&a[964], n2441.store());
     let a4_7 = L::load(cpu, load(&a[246]));
-    let f4_6_0 = L::load(cpu, load(&a[621]));
-    let a4_6 = L::load(cpu, load(&a[245]));
-    let f4_5_0 = L::load(cpu, load(&a[966]));
-    let a4_5 = L::load(cpu, load(&a[244]));
-    let n2550 = L::load(cpu, load(&a[864]));
-    let f4_10_0 = L::load(cpu, load(&a[727]));
-    let a4_10 = L::load(cpu, load(&a[249]));
-    let n2603 = a4_10
-        .madd(
-            f4_10_0,
-            a4_9
-                .madd(
-                    f4_9_0,
-                    a4_8
-                        .madd(
-                            f4_8_0,
-                            a4_7
-                                .madd(f4_7_0, a4_6.madd(f4_6_0, a4_5.madd(f4_5_0, n2550))),
-                        ),
-                ),
-        );
-    store(&a[1014], n2603.store());
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let n2479 = a4_8.madd(f4_8_4, a4_7 * f4_7_4);
+    store(&a[965], n2479.store());
 }
-/// Task 35 `f_4^7..10+F_4`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 35 `f_4^1,8..10,5^1,7..8,10+…`: 48 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2029,38 +1952,60 @@ fn task_35_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n1213 = L::load(cpu, load(&a[623]));
-    let n1224 = L::load(cpu, load(&a[625]));
-    let f4_7_3 = n1213 + n1224;
-    store(&a[1024], f4_7_3.store());
-    let w4_5 = L::load(cpu, load(&a[725]));
-    let f4_1_t2 = L::load(cpu, load(&a[612]));
+    let f4_1_t2 = L::load(cpu, load(&a[835]));
+    let f4_1_t8 = L::load(cpu, load(&a[589]));
+    let f4_1_t16 = f4_1_t2 * f4_1_t8;
+    let f4_1_t5 = L::load(cpu, load(&a[617]));
+    let f4_1_t7 = L::load(cpu, load(&a[837]));
+    let f4_1_t17 = f4_1_t5 * f4_1_t7;
+    let w4_1 = L::load(cpu, load(&a[532]));
+    let f4_1_t6 = L::load(cpu, load(&a[869]));
+    let f4_1_t18 = w4_1 * f4_1_t6;
+    let w4_5 = L::load(cpu, load(&a[588]));
     let f4_8_t1 = w4_5 * f4_1_t2;
-    let f4_8_t2 = L::load(cpu, load(&a[859]));
-    let f4_1_t18 = L::load(cpu, load(&a[962]));
-    let f4_1_t6 = L::load(cpu, load(&a[945]));
-    let w4_t1 = L::load(cpu, load(&a[608]));
-    let wd4_3 = L::load(cpu, load(&a[505]));
+    let f4_8_t2 = L::c(cpu, 2.0).madd(f4_1_t17, f4_1_t16);
+    let w4_t1 = L::load(cpu, load(&a[865]));
+    let wd4_3 = L::load(cpu, load(&a[723]));
     let f4_8_2 = w4_t1.madd(f4_1_t6, -(f4_8_t1 + (f4_1_t18 + f4_8_t2))) - wd4_3;
-    store(&a[1025], f4_8_2.store());
+    store(&a[976], f4_8_2.store());
     let f4_9_t2 = L::c(cpu, 2.0) * f4_1_t18;
-    let f4_1_t5 = L::load(cpu, load(&a[592]));
-    let w4_2 = L::load(cpu, load(&a[491]));
-    let n1375 = L::load(cpu, load(&a[861]));
-    let f4_9_1 = wd4_3 + ((-w4_2).madd(f4_1_t5, f4_8_t1 + (n1375 + f4_9_t2)));
-    store(&a[1026], f4_9_1.store());
+    let w4_2 = L::load(cpu, load(&a[833]));
+    let f4_9_1 = wd4_3
+        + ((-w4_2).madd(f4_1_t5, f4_8_t1 + (f4_1_t16 + f4_1_t17 + f4_9_t2)));
+    store(&a[977], f4_9_1.store());
     let f4_10_3 = wd4_3 + (f4_8_t1 + (f4_8_t2 + f4_9_t2));
-    store(&a[1027], f4_10_3.store());
-    let f4_9_3 = L::load(cpu, load(&a[862]));
-    let a4_9 = L::load(cpu, load(&a[248]));
-    let f4_8_3 = L::load(cpu, load(&a[974]));
-    let a4_8 = L::load(cpu, load(&a[247]));
-    let a4_7 = L::load(cpu, load(&a[246]));
-    let a4_10 = L::load(cpu, load(&a[249]));
-    let n2604 = a4_10.madd(f4_10_3, a4_9.madd(f4_9_3, a4_8.madd(f4_8_3, a4_7 * f4_7_3)));
-    store(&a[1028], n2604.store());
+    store(&a[978], f4_10_3.store());
+    let X5_01 = L::load(cpu, load(&a[512]));
+    let wd5_t3 = L::load(cpu, load(&a[726]));
+    let wd5_t7 = X5_01 * wd5_t3;
+    let X5_00 = L::load(cpu, load(&a[513]));
+    let wd5_t4 = L::load(cpu, load(&a[629]));
+    let wd5_t8 = X5_00 * wd5_t4;
+    let wd5_5 = wd5_t7 - wd5_t8;
+    store(&a[979], wd5_5.store());
+    let f5_1_t1 = L::load(cpu, load(&a[933]));
+    let f5_1_t18 = f4_1_t8 * f5_1_t1;
+    let f5_1_t2 = L::load(cpu, load(&a[843]));
+    let w5_3 = L::load(cpu, load(&a[850]));
+    let f5_1_t19 = w5_3.madd(f5_1_t2, f5_1_t18);
+    let f5_7_t1 = w4_5 * f5_1_t1;
+    let f5_1_t7 = L::load(cpu, load(&a[855]));
+    let f5_7_t2 = f5_1_t2 * f5_1_t7;
+    let f5_1_t4 = L::load(cpu, load(&a[620]));
+    let w5_1 = L::load(cpu, load(&a[841]));
+    let f5_7_t4 = L::c(cpu, 2.0) * (w5_1 * f5_1_t4);
+    let w5_0 = L::load(cpu, load(&a[912]));
+    let f5_7_t5 = L::c(cpu, 2.0) * (f4_1_t6 * w5_0);
+    let f5_7_t7 = wd5_t8 - wd5_t7;
+    store(&a[980], f5_7_t7.store());
+    let f5_7_1 = f5_7_t4 - f5_1_t19 - f5_7_t5 - f5_7_t1 - f5_7_t2 + f5_7_t7;
+    store(&a[981], f5_7_1.store());
+    let f5_8_0 = wd5_5 + (f5_7_t2 + (f5_7_t1 + (f5_7_t5 + (f5_1_t19 - f5_7_t4))));
+    store(&a[982], f5_8_0.store());
+    let f5_10_5 = wd5_5 + (f5_7_t1 + (f5_7_t5 + (f5_1_t18 - f5_7_t4)));
+    store(&a[983], f5_10_5.store());
 }
-/// Task 36 `adot_4^2,4..6,9`: 41 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 36 `f_4^4..5,7,9+F_4`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2075,60 +2020,30 @@ fn task_36_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f4_2_1 = L::load(cpu, load(&a[852]));
-    let e4_t2 = L::load(cpu, load(&a[848]));
-    let f4_2_0 = L::load(cpu, load(&a[851]));
-    let e4_t1 = L::load(cpu, load(&a[609]));
-    let f4_2_2 = L::load(cpu, load(&a[964]));
-    let e4_2 = L::load(cpu, load(&a[610]));
-    let p4_2 = L::load(cpu, load(&a[147]));
-    let adot4_2 = -(p4_2 * (e4_2.madd(f4_2_2, -(e4_t2.madd(f4_2_1, e4_t1 * f4_2_0)))));
-    store(&a[338], adot4_2.store());
-    let f4_4_1 = L::load(cpu, load(&a[855]));
-    let f4_4_0 = L::load(cpu, load(&a[854]));
-    let f4_4_2 = L::load(cpu, load(&a[619]));
-    let p4_4 = L::load(cpu, load(&a[149]));
-    let adot4_4 = -(p4_4 * (e4_2.madd(f4_4_2, -(e4_t2.madd(f4_4_1, e4_t1 * f4_4_0)))));
-    store(&a[340], adot4_4.store());
-    let f4_5_1 = L::load(cpu, load(&a[620]));
-    let f4_5_0 = L::load(cpu, load(&a[966]));
-    let f4_5_2 = L::load(cpu, load(&a[856]));
-    let p4_5 = L::load(cpu, load(&a[150]));
-    let adot4_5 = -(p4_5 * (e4_2.madd(f4_5_2, -(e4_t2.madd(f4_5_1, e4_t1 * f4_5_0)))));
-    store(&a[341], adot4_5.store());
-    let f4_6_1 = L::load(cpu, load(&a[967]));
-    let f4_6_0 = L::load(cpu, load(&a[621]));
-    let f4_6_2 = L::load(cpu, load(&a[857]));
-    let p4_6 = L::load(cpu, load(&a[151]));
-    let adot4_6 = -(p4_6 * (e4_2.madd(f4_6_2, -(e4_t2.madd(f4_6_1, e4_t1 * f4_6_0)))));
-    store(&a[342], adot4_6.store());
-    let f4_9_5 = L::load(cpu, load(&a[628]));
-    let e4_5 = L::load(cpu, load(&a[944]));
-    let f4_9_4 = L::load(cpu, load(&a[863]));
-    let e4_4 = L::load(cpu, load(&a[579]));
-    let f4_9_t1 = L::load(cpu, load(&a[627]));
-    let f4_9_1 = L::load(cpu, load(&a[1026]));
-    let f4_9_0 = L::load(cpu, load(&a[1012]));
-    let f4_9_3 = L::load(cpu, load(&a[862]));
-    let e4_3 = L::load(cpu, load(&a[960]));
-    let p4_9 = L::load(cpu, load(&a[154]));
-    let adot4_9 = -(p4_9
-        * (e4_5
-            .madd(
-                f4_9_5,
-                e4_4
-                    .madd(
-                        f4_9_4,
-                        e4_3
-                            .madd(
-                                f4_9_3,
-                                -(e4_2.madd(f4_9_t1, e4_t2.madd(f4_9_1, e4_t1 * f4_9_0))),
-                            ),
-                    ),
-            )));
-    store(&a[345], adot4_9.store());
+    let f4_4_t4 = L::load(cpu, load(&a[883]));
+    let f4_4_t1 = L::load(cpu, load(&a[882]));
+    let f4_4_t5 = L::load(cpu, load(&a[884]));
+    let f4_4_2 = f4_4_t4 + (f4_4_t5 - f4_4_t1);
+    store(&a[992], f4_4_2.store());
+    let f4_5_t1 = L::load(cpu, load(&a[885]));
+    let f4_5_1 = L::c(cpu, 2.0).madd(f4_5_t1, -f4_4_t5);
+    store(&a[993], f4_5_1.store());
+    let f4_6_t1 = L::load(cpu, load(&a[949]));
+    let f4_7_3 = f4_4_t4 - f4_5_t1 + (f4_6_t1 - f4_4_t1);
+    store(&a[994], f4_7_3.store());
+    let f4_9_5 = f4_4_t4 - (f4_4_t1 + f4_4_t5);
+    store(&a[995], f4_9_5.store());
+    let f4_9_3 = L::load(cpu, load(&a[906]));
+    let a4_9 = L::load(cpu, load(&a[248]));
+    let f4_8_3 = L::load(cpu, load(&a[960]));
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let a4_7 = L::load(cpu, load(&a[246]));
+    let f4_10_3 = L::load(cpu, load(&a[978]));
+    let a4_10 = L::load(cpu, load(&a[249]));
+    let n2499 = a4_10.madd(f4_10_3, a4_9.madd(f4_9_3, a4_8.madd(f4_8_3, a4_7 * f4_7_3)));
+    store(&a[996], n2499.store());
 }
-/// Task 37 `adot_4^7..8,10`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 37 `f_4^7..10+F_4`: 14 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2143,67 +2058,35 @@ fn task_37_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f4_7_5 = L::load(cpu, load(&a[858]));
-    let e4_5 = L::load(cpu, load(&a[944]));
-    let f4_7_4 = L::load(cpu, load(&a[972]));
-    let e4_4 = L::load(cpu, load(&a[579]));
-    let f4_7_3 = L::load(cpu, load(&a[1024]));
-    let e4_3 = L::load(cpu, load(&a[960]));
-    let f4_7_1 = L::load(cpu, load(&a[971]));
-    let e4_t2 = L::load(cpu, load(&a[848]));
-    let n1248 = L::load(cpu, load(&a[1009]));
-    let f4_7_2 = L::load(cpu, load(&a[1008]));
-    let e4_2 = L::load(cpu, load(&a[610]));
-    let p4_7 = L::load(cpu, load(&a[152]));
-    let adot4_7 = -(p4_7
-        * (e4_5
-            .madd(
-                f4_7_5,
-                e4_4
-                    .madd(
-                        f4_7_4,
-                        e4_3
-                            .madd(
-                                f4_7_3,
-                                e4_2.madd(f4_7_2, -(e4_t2.madd(f4_7_1, n1248))),
-                            ),
-                    ),
-            )));
-    store(&a[343], adot4_7.store());
-    let f4_8_5 = L::load(cpu, load(&a[860]));
-    let f4_8_4 = L::load(cpu, load(&a[626]));
-    let f4_8_3 = L::load(cpu, load(&a[974]));
-    let f4_8_1 = L::load(cpu, load(&a[1010]));
-    let n1323 = L::load(cpu, load(&a[1011]));
-    let f4_8_2 = L::load(cpu, load(&a[1025]));
-    let p4_8 = L::load(cpu, load(&a[153]));
-    let adot4_8 = -(p4_8
-        * (e4_5
-            .madd(
-                f4_8_5,
-                e4_4
-                    .madd(
-                        f4_8_4,
-                        e4_3
-                            .madd(
-                                f4_8_3,
-                                e4_2.madd(f4_8_2, -(e4_t2.madd(f4_8_1, n1323))),
-                            ),
-                    ),
-            )));
-    store(&a[344], adot4_8.store());
-    let f4_10_5 = L::load(cpu, load(&a[976]));
-    let f4_10_4 = L::load(cpu, load(&a[1013]));
-    let f4_10_0 = L::load(cpu, load(&a[727]));
-    let e4_t1 = L::load(cpu, load(&a[609]));
-    let f4_10_3 = L::load(cpu, load(&a[1027]));
-    let p4_10 = L::load(cpu, load(&a[155]));
-    let adot4_10 = -(p4_10
-        * (e4_5
-            .madd(f4_10_5, e4_4.madd(f4_10_4, (-e4_t1).madd(f4_10_0, e4_3 * f4_10_3)))));
-    store(&a[346], adot4_10.store());
+    let n958 = L::load(cpu, load(&a[564]));
+    let f4_4_t6 = L::load(cpu, load(&a[902]));
+    let f4_7_5 = n958 + f4_4_t6;
+    store(&a[1008], f4_7_5.store());
+    let wd4_0 = L::load(cpu, load(&a[849]));
+    let f4_5_t2 = L::load(cpu, load(&a[886]));
+    let f4_1_t10 = L::load(cpu, load(&a[898]));
+    let f4_8_5 = wd4_0 + (f4_1_t10 - f4_5_t2);
+    store(&a[1009], f4_8_5.store());
+    let f4_1_t9 = L::load(cpu, load(&a[897]));
+    let f4_3_t1 = L::load(cpu, load(&a[881]));
+    let f4_9_4 = f4_3_t1 - f4_1_t9 - wd4_0;
+    store(&a[1010], f4_9_4.store());
+    let f4_7_t8 = L::load(cpu, load(&a[872]));
+    let f4_7_t7 = L::load(cpu, load(&a[871]));
+    let wd3_5 = L::load(cpu, load(&a[628]));
+    let f4_10_4 = f4_7_t7 - f4_7_t8 - wd3_5;
+    store(&a[1011], f4_10_4.store());
+    let a4_7 = L::load(cpu, load(&a[246]));
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let n2480 = a4_8.madd(f4_8_5, a4_7 * f4_7_5);
+    store(&a[1012], n2480.store());
+    let a4_9 = L::load(cpu, load(&a[248]));
+    let n2479 = L::load(cpu, load(&a[965]));
+    let a4_10 = L::load(cpu, load(&a[249]));
+    let n2500 = a4_10.madd(f4_10_4, a4_9.madd(f4_9_4, n2479));
+    store(&a[1013], n2500.store());
 }
-/// Task 38 `f_5^1..5,7..10+…`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 38 `v_5..6+f_5^1,5,8,6^1,5+w_6+…`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2218,57 +2101,64 @@ fn task_38_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_38_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v5_1 = L::load(cpu, load(&a[492]));
-    let w5_1 = L::load(cpu, load(&a[493]));
-    let e5_1 = v5_1 - w5_1;
-    store(&a[1040], e5_1.store());
-    let f5_1_t3 = L::load(cpu, load(&a[883]));
+    let n1387 = L::load(cpu, load(&a[840]));
+    let X5_01 = L::load(cpu, load(&a[512]));
+    let v4_t2 = L::load(cpu, load(&a[497]));
+    let v5_2 = (-v4_t2).madd(X5_01, n1387);
+    let w5_2 = L::load(cpu, load(&a[535]));
+    let ebar5_2 = w5_2 - v5_2;
+    store(&a[1024], ebar5_2.store());
+    let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
+    store(&a[1025], f5_1_t3.store());
+    let w5_1 = L::load(cpu, load(&a[841]));
     let f5_1_t9 = w5_1 * f5_1_t3;
-    let f4_1_t8 = L::load(cpu, load(&a[726]));
-    let f5_1_t1 = L::load(cpu, load(&a[694]));
-    let f5_1_t18 = f4_1_t8 * f5_1_t1;
-    let f5_1_t2 = L::load(cpu, load(&a[494]));
-    let w5_3 = L::load(cpu, load(&a[728]));
-    let f5_1_t19 = w5_3.madd(f5_1_t2, f5_1_t18);
-    let wd5_0 = L::load(cpu, load(&a[913]));
-    let f5_1_t8 = L::load(cpu, load(&a[935]));
-    let f5_1_0 = wd5_0 + (f5_1_t8 + f5_1_t9);
-    store(&a[1041], f5_1_0.store());
-    let f5_2_0 = f5_1_t8 - f5_1_t9;
-    store(&a[1042], f5_2_0.store());
-    let w5_2 = L::load(cpu, load(&a[881]));
-    let f5_3_t1 = w5_2 * f5_1_t2;
-    let f5_3_0 = f5_1_t9 + f5_3_t1;
-    store(&a[1043], f5_3_0.store());
-    let f5_4_t8 = L::c(cpu, 2.0) * f5_1_t9;
-    let f5_4_1 = wd5_0 + (f5_3_t1 + (f5_1_t8 + f5_4_t8));
-    store(&a[1044], f5_4_1.store());
-    let f5_5_2 = wd5_0 + (f5_1_t8 - f5_3_t1);
-    store(&a[1045], f5_5_2.store());
-    let w4_5 = L::load(cpu, load(&a[725]));
-    let f5_7_t1 = w4_5 * f5_1_t1;
-    let f5_1_t4 = L::load(cpu, load(&a[948]));
-    let f5_7_t4 = L::c(cpu, 2.0) * (w5_1 * f5_1_t4);
-    let n1568 = L::load(cpu, load(&a[951]));
-    let f5_7_t5 = L::c(cpu, 2.0) * n1568;
-    let f5_7_t2 = L::load(cpu, load(&a[731]));
-    let f5_7_t7 = L::load(cpu, load(&a[938]));
-    let f5_7_1 = f5_7_t4 - f5_1_t19 - f5_7_t5 - f5_7_t1 - f5_7_t2 + f5_7_t7;
-    store(&a[1046], f5_7_1.store());
-    let wd5_5 = L::load(cpu, load(&a[934]));
-    let f5_8_0 = wd5_5 + (f5_7_t2 + (f5_7_t1 + (f5_7_t5 + (f5_1_t19 - f5_7_t4))));
-    store(&a[1047], f5_8_0.store());
-    let f5_8_5 = wd5_0 + f5_4_t8;
-    store(&a[1048], f5_8_5.store());
-    let f5_9_4 = f5_3_t1 - f5_1_t8 - wd5_0;
-    store(&a[1049], f5_9_4.store());
-    let f5_10_5 = wd5_5 + (f5_7_t1 + (f5_7_t5 + (f5_1_t18 - f5_7_t4)));
-    store(&a[1050], f5_10_5.store());
-    let a5_1 = L::load(cpu, load(&a[256]));
-    let n2431 = a5_1 * f5_1_0;
-    store(&a[1051], n2431.store());
+    store(&a[1026], f5_1_t9.store());
+    let w4_5 = L::load(cpu, load(&a[588]));
+    let f5_1_t14 = w4_5 * f5_1_t3;
+    store(&a[1027], f5_1_t14.store());
+    let f5_5_t1 = w5_2 * f5_1_t3;
+    store(&a[1028], f5_5_t1.store());
+    let f4_1_t8 = L::load(cpu, load(&a[589]));
+    let f5_8_t1 = f4_1_t8 * f5_1_t3;
+    store(&a[1029], f5_8_t1.store());
+    let qd6 = L::load(cpu, load(&a[81]));
+    let v6_2 = qd6 + v5_2;
+    store(&a[1030], v6_2.store());
+    let X6_01 = L::load(cpu, load(&a[592]));
+    let v5_1 = L::load(cpu, load(&a[838]));
+    let X6_00 = L::load(cpu, load(&a[593]));
+    let v5_t1 = L::load(cpu, load(&a[839]));
+    let v6_0 = (-v5_t1).madd(X6_00, v5_1 * X6_01);
+    store(&a[1031], v6_0.store());
+    let n1824 = L::load(cpu, load(&a[844]));
+    let v6_1 = v5_1.madd(X6_00, n1824);
+    store(&a[1032], v6_1.store());
+    let qdr6 = L::load(cpu, load(&a[530]));
+    let w6_2 = qdr6 + w5_2;
+    store(&a[1033], w6_2.store());
+    let n1835 = L::load(cpu, load(&a[913]));
+    let w6_0 = w5_1.madd(X6_01, n1835);
+    store(&a[1034], w6_0.store());
+    let w6_t2 = L::load(cpu, load(&a[845]));
+    let w6_t1 = L::load(cpu, load(&a[914]));
+    let w6_1 = w6_t2 - w6_t1;
+    store(&a[1035], w6_1.store());
+    let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
+    store(&a[1036], f6_1_t1.store());
+    let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
+    store(&a[1037], f6_1_t2.store());
+    let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
+    store(&a[1038], f6_1_t3.store());
+    let f6_1_t6 = w6_t1 - w6_t2;
+    store(&a[1039], f6_1_t6.store());
+    let f6_1_t8 = w6_2 * f6_1_t2;
+    store(&a[1040], f6_1_t8.store());
+    let f6_1_t9 = w6_1 * f6_1_t3;
+    store(&a[1041], f6_1_t9.store());
+    let f6_5_t1 = f6_1_t3 * f6_1_t6;
+    store(&a[1042], f6_5_t1.store());
 }
-/// Task 39 `f_5^1..2,4,6..7,9+F_5`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 39 `wd_5..6+v_6+f_6^1,7,9`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2283,35 +2173,38 @@ fn task_39_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_39_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w5_2 = L::load(cpu, load(&a[881]));
-    let f5_1_t1 = L::load(cpu, load(&a[694]));
-    let f5_1_t10 = w5_2 * f5_1_t1;
-    let w5_0 = L::load(cpu, load(&a[880]));
-    let f5_1_t3 = L::load(cpu, load(&a[883]));
-    let f5_1_t11 = w5_0 * f5_1_t3;
-    let f5_1_1 = f5_1_t10 + f5_1_t11;
-    store(&a[1056], f5_1_1.store());
-    let wd5_1 = L::load(cpu, load(&a[912]));
-    let f5_2_1 = wd5_1 + (f5_1_t10 - f5_1_t11);
-    store(&a[1057], f5_2_1.store());
-    let f5_1_t6 = L::load(cpu, load(&a[884]));
-    let f5_4_t3 = f5_1_t1 * f5_1_t6;
-    let f5_4_t7 = L::c(cpu, 2.0) * f5_1_t11;
-    let f5_4_0 = wd5_1 + (f5_4_t3 + (f5_1_t10 - f5_4_t7));
-    store(&a[1058], f5_4_0.store());
-    let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_1);
-    store(&a[1059], f5_6_2.store());
-    let f5_7_5 = f5_4_t7 - wd5_1;
-    store(&a[1060], f5_7_5.store());
-    let f5_9_3 = wd5_1 + (f5_1_t10 - f5_4_t3);
-    store(&a[1061], f5_9_3.store());
-    let a5_2 = L::load(cpu, load(&a[257]));
-    let a5_1 = L::load(cpu, load(&a[256]));
-    let a5_3 = L::load(cpu, load(&a[258]));
-    let n2446 = (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1));
-    store(&a[1062], n2446.store());
+    let n1431 = L::load(cpu, load(&a[727]));
+    let wd5_t4 = L::load(cpu, load(&a[629]));
+    let X5_01 = L::load(cpu, load(&a[512]));
+    let wd5_3 = X5_01.madd(wd5_t4, n1431);
+    store(&a[1056], wd5_3.store());
+    let n1827 = L::load(cpu, load(&a[621]));
+    let X6_01 = L::load(cpu, load(&a[592]));
+    let v4_5 = L::load(cpu, load(&a[864]));
+    let v6_3 = v4_5.madd(X6_01, n1827);
+    store(&a[1057], v6_3.store());
+    let qdr6 = L::load(cpu, load(&a[530]));
+    let wd6_t3 = qdr6.madd(v4_5, wd5_3);
+    let X6_00 = L::load(cpu, load(&a[593]));
+    let wd6_t4 = L::load(cpu, load(&a[728]));
+    let wd6_3 = X6_01.madd(wd6_t4, X6_00 * wd6_t3);
+    store(&a[1058], wd6_3.store());
+    let wd6_t7 = X6_01 * wd6_t3;
+    store(&a[1059], wd6_t7.store());
+    let wd6_t8 = X6_00 * wd6_t4;
+    store(&a[1060], wd6_t8.store());
+    let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
+    store(&a[1061], f6_1_t4.store());
+    let f6_1_t6 = L::load(cpu, load(&a[1039]));
+    let f6_1_t17 = f6_1_t4 * f6_1_t6;
+    store(&a[1062], f6_1_t17.store());
+    let w6_2 = L::load(cpu, load(&a[1033]));
+    let f6_7_t4 = L::c(cpu, 2.0) * (w6_2 * f6_1_t4);
+    store(&a[1063], f6_7_t4.store());
+    let n2177 = wd6_t7 - wd6_t8;
+    store(&a[1064], n2177.store());
 }
-/// Task 40 `f_5^1,4..10+…`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 40 `f_4^7,10,5^1,3,5..10+…`: 43 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2326,56 +2219,73 @@ fn task_40_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_40_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_5 = L::load(cpu, load(&a[725]));
-    let f5_1_t3 = L::load(cpu, load(&a[883]));
-    let f5_1_t14 = w4_5 * f5_1_t3;
-    let f4_1_t6 = L::load(cpu, load(&a[945]));
-    let f5_1_t6 = L::load(cpu, load(&a[884]));
+    let n1172 = L::load(cpu, load(&a[891]));
+    let f4_7_t9 = L::load(cpu, load(&a[725]));
+    let f4_7_1 = n1172 + f4_7_t9;
+    store(&a[1072], f4_7_1.store());
+    let wd4_5 = L::load(cpu, load(&a[724]));
+    let n1361 = L::load(cpu, load(&a[895]));
+    let f4_10_5 = wd4_5 + n1361;
+    store(&a[1073], f4_10_5.store());
+    let f4_1_t6 = L::load(cpu, load(&a[869]));
+    let f5_1_t6 = L::load(cpu, load(&a[935]));
     let f5_1_t15 = f4_1_t6 * f5_1_t6;
-    let w5_1 = L::load(cpu, load(&a[493]));
-    let f5_1_t2 = L::load(cpu, load(&a[494]));
-    let f5_4_t1 = w5_1 * f5_1_t2;
-    let w5_0 = L::load(cpu, load(&a[880]));
-    let f5_1_t1 = L::load(cpu, load(&a[694]));
-    let f5_4_t2 = w5_0 * f5_1_t1;
-    let f5_4_t4 = L::c(cpu, 2.0) * f5_4_t1;
-    let f5_4_t5 = L::c(cpu, -2.0) * f5_4_t1;
-    let f5_4_t6 = L::c(cpu, 2.0) * f5_4_t2;
-    let f5_4_2 = f5_4_t6 - f5_4_t4;
-    store(&a[1072], f5_4_2.store());
-    let w5_2 = L::load(cpu, load(&a[881]));
-    let f5_5_t1 = w5_2 * f5_1_t3;
-    let f5_5_1 = L::c(cpu, 2.0).madd(f5_5_t1, -f5_4_t6);
-    store(&a[1073], f5_5_1.store());
-    let f5_6_t1 = f5_1_t3 * f5_1_t6;
-    let f5_6_0 = f5_6_t1 + (f5_4_t4 - f5_5_t1);
-    store(&a[1074], f5_6_0.store());
-    let f5_7_3 = f5_6_t1 + (f5_4_t5 - f5_5_t1);
-    store(&a[1075], f5_7_3.store());
-    let f4_1_t8 = L::load(cpu, load(&a[726]));
-    let f5_8_t1 = f4_1_t8 * f5_1_t3;
-    let f5_8_4 = f5_6_t1 + (L::c(cpu, -2.0).madd(f5_4_t2, -f5_5_t1));
-    store(&a[1076], f5_8_4.store());
+    let f5_1_t3 = L::load(cpu, load(&a[1025]));
+    let f5_1_t7 = L::load(cpu, load(&a[855]));
+    let f5_1_t16 = f5_1_t3 * f5_1_t7;
+    let w5_2 = L::load(cpu, load(&a[535]));
+    let f5_1_t4 = L::load(cpu, load(&a[620]));
+    let f5_1_t17 = w5_2 * f5_1_t4;
+    let f5_1_t12 = L::load(cpu, load(&a[936]));
+    let f5_1_t13 = L::load(cpu, load(&a[937]));
+    let f5_2_2 = f5_1_t12 + f5_1_t13;
+    store(&a[1074], f5_2_2.store());
+    let wd5_2 = L::load(cpu, load(&a[853]));
+    let n1468 = L::load(cpu, load(&a[938]));
+    let f5_3_2 = wd5_2 + n1468;
+    store(&a[1075], f5_3_2.store());
+    let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t13, wd5_2);
+    store(&a[1076], f5_5_0.store());
+    let f5_6_t2 = L::c(cpu, 2.0) * f5_1_t12;
+    let f5_6_1 = wd5_2 - f5_6_t2;
+    store(&a[1077], f5_6_1.store());
+    let w5_3 = L::load(cpu, load(&a[850]));
+    let f5_7_t3 = w5_3 * f5_1_t3;
+    let f5_1_t5 = L::load(cpu, load(&a[934]));
+    let w5_0 = L::load(cpu, load(&a[912]));
+    let f5_7_t6 = L::c(cpu, 2.0) * (w5_0 * f5_1_t5);
+    let f5_7_2 = wd4_5 + (f5_7_t3 + (L::c(cpu, 2.0).madd(f5_1_t17, f5_1_t16) - f5_7_t6));
+    store(&a[1078], f5_7_2.store());
     let f5_8_t2 = L::c(cpu, 2.0) * f5_1_t15;
-    let f5_1_t5 = L::load(cpu, load(&a[678]));
+    let f5_1_t14 = L::load(cpu, load(&a[1027]));
+    let n1690 = f5_1_t14 + f5_8_t2;
+    store(&a[1079], n1690.store());
+    let w5_1 = L::load(cpu, load(&a[841]));
     let f5_8_t3 = L::c(cpu, 2.0) * (w5_1 * f5_1_t5);
-    let wd5_3 = L::load(cpu, load(&a[933]));
-    let f5_8_t4 = wd5_3 + (f5_8_t1 + (f5_1_t14 + f5_8_t2 + f5_8_t3));
-    store(&a[1077], f5_8_t4.store());
-    let f5_9_5 = f5_4_t5 - f5_4_t6;
-    store(&a[1078], f5_9_5.store());
+    store(&a[1080], f5_8_t3.store());
+    let wd5_t5 = L::load(cpu, load(&a[852]));
+    let wd5_t6 = L::load(cpu, load(&a[567]));
+    let f5_8_3 = f5_6_t2 + (wd5_t6 - wd5_t5);
+    store(&a[1081], f5_8_3.store());
+    let f5_9_0 = f4_7_t9
+        + (f5_1_t4.madd(f5_1_t6, f5_7_t6 - (f5_1_t16 + f5_1_t17) - f5_7_t3));
+    store(&a[1082], f5_9_0.store());
+    let wd5_3 = L::load(cpu, load(&a[1056]));
+    let f5_8_t1 = L::load(cpu, load(&a[1029]));
     let f5_9_1 = wd5_3
         + ((-f4_1_t6).madd(w5_2, f5_8_t1 + (f5_8_t3 + (f5_1_t14 + f5_1_t15))));
-    store(&a[1079], f5_9_1.store());
+    store(&a[1083], f5_9_1.store());
     let f5_10_3 = wd5_3 + (f5_8_t2 + f5_8_t3);
-    store(&a[1080], f5_10_3.store());
-    let f5_5_0 = L::load(cpu, load(&a[937]));
+    store(&a[1084], f5_10_3.store());
+    let a5_2 = L::load(cpu, load(&a[257]));
+    let a5_1 = L::load(cpu, load(&a[256]));
+    let n2335 = (-a5_1).madd(f5_2_2, a5_2 * f5_2_2);
+    store(&a[1085], n2335.store());
     let a5_7 = L::load(cpu, load(&a[262]));
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let n2487 = a5_8.madd(f5_8_4, a5_7 * f5_5_0);
-    store(&a[1081], n2487.store());
+    let n2366 = a5_7 * f5_5_0;
+    store(&a[1086], n2366.store());
 }
-/// Task 41 `f_5^1,3,6,8+F_5`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 41 `adot_4^1,6..10+…`: 52 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2390,59 +2300,108 @@ fn task_41_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_41_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_1_t12 = L::load(cpu, load(&a[695]));
-    let f5_1_t13 = L::load(cpu, load(&a[936]));
-    let f5_2_2 = f5_1_t12 + f5_1_t13;
-    store(&a[1088], f5_2_2.store());
-    let wd5_2 = L::load(cpu, load(&a[932]));
-    let f5_3_2 = wd5_2 + (f5_1_t13 - f5_1_t12);
-    store(&a[1089], f5_3_2.store());
-    let f5_6_t2 = L::c(cpu, 2.0) * f5_1_t12;
-    let f5_6_1 = wd5_2 - f5_6_t2;
-    store(&a[1090], f5_6_1.store());
-    let wd5_t5 = L::load(cpu, load(&a[930]));
-    let wd5_t6 = L::load(cpu, load(&a[931]));
-    let f5_8_3 = f5_6_t2 + (wd5_t6 - wd5_t5);
-    store(&a[1091], f5_8_3.store());
-    let f5_5_2 = L::load(cpu, load(&a[1045]));
-    let a5_5 = L::load(cpu, load(&a[260]));
-    let f5_4_2 = L::load(cpu, load(&a[1072]));
-    let a5_4 = L::load(cpu, load(&a[259]));
-    let a5_3 = L::load(cpu, load(&a[258]));
-    let a5_1 = L::load(cpu, load(&a[256]));
-    let a5_2 = L::load(cpu, load(&a[257]));
-    let f5_6_2 = L::load(cpu, load(&a[1059]));
-    let a5_6 = L::load(cpu, load(&a[261]));
-    let n2465 = a5_6
-        .madd(
-            f5_6_2,
-            a5_5
-                .madd(
-                    f5_5_2,
-                    a5_4
-                        .madd(
-                            f5_4_2,
-                            a5_3.madd(f5_3_2, (-a5_1).madd(f5_2_2, a5_2 * f5_2_2)),
-                        ),
-                ),
-        );
-    store(&a[1092], n2465.store());
-    let f5_8_5 = L::load(cpu, load(&a[1048]));
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let f5_7_5 = L::load(cpu, load(&a[1060]));
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let f5_9_5 = L::load(cpu, load(&a[1078]));
-    let a5_9 = L::load(cpu, load(&a[264]));
-    let n2498 = a5_9.madd(f5_9_5, a5_8.madd(f5_8_5, a5_7 * f5_7_5));
-    store(&a[1093], n2498.store());
-    let f5_9_3 = L::load(cpu, load(&a[1061]));
-    let f5_7_3 = L::load(cpu, load(&a[1075]));
-    let f5_10_3 = L::load(cpu, load(&a[1080]));
-    let a5_10 = L::load(cpu, load(&a[265]));
-    let n2506 = a5_10.madd(f5_10_3, a5_9.madd(f5_9_3, a5_8.madd(f5_8_3, a5_7 * f5_7_3)));
-    store(&a[1094], n2506.store());
+    let w4_3 = L::load(cpu, load(&a[587]));
+    let v4_3 = L::load(cpu, load(&a[613]));
+    let ebar4_3 = w4_3 - v4_3;
+    let w3_5 = L::load(cpu, load(&a[848]));
+    let v4_4 = L::load(cpu, load(&a[614]));
+    let ebar4_t1 = w3_5 + v4_4;
+    let p4_1 = L::load(cpu, load(&a[146]));
+    let f4_1_2 = L::load(cpu, load(&a[944]));
+    let ebar4_2 = L::load(cpu, load(&a[834]));
+    let n1041 = L::load(cpu, load(&a[899]));
+    let adot4_1 = p4_1 * (ebar4_2.madd(f4_1_2, n1041));
+    store(&a[337], adot4_1.store());
+    let p4_6 = L::load(cpu, load(&a[151]));
+    let f4_6_2 = L::load(cpu, load(&a[905]));
+    let f4_6_1 = L::load(cpu, load(&a[951]));
+    let ebar4_1 = L::load(cpu, load(&a[896]));
+    let n1126 = L::load(cpu, load(&a[952]));
+    let adot4_6 = p4_6 * (ebar4_2.madd(f4_6_2, ebar4_1.madd(f4_6_1, n1126)));
+    store(&a[342], adot4_6.store());
+    let p4_7 = L::load(cpu, load(&a[152]));
+    let f4_7_5 = L::load(cpu, load(&a[1008]));
+    let ebar4_5 = L::load(cpu, load(&a[867]));
+    let f4_7_4 = L::load(cpu, load(&a[955]));
+    let f4_7_3 = L::load(cpu, load(&a[994]));
+    let f4_7_2 = L::load(cpu, load(&a[954]));
+    let f4_7_1 = L::load(cpu, load(&a[1072]));
+    let n1183 = L::load(cpu, load(&a[956]));
+    let adot4_7 = p4_7
+        * (ebar4_5
+            .madd(
+                f4_7_5,
+                (-ebar4_t1)
+                    .madd(
+                        f4_7_4,
+                        ebar4_3
+                            .madd(
+                                f4_7_3,
+                                ebar4_2.madd(f4_7_2, ebar4_1.madd(f4_7_1, n1183)),
+                            ),
+                    ),
+            ));
+    store(&a[343], adot4_7.store());
+    let p4_8 = L::load(cpu, load(&a[153]));
+    let f4_8_5 = L::load(cpu, load(&a[1009]));
+    let f4_8_4 = L::load(cpu, load(&a[958]));
+    let f4_8_3 = L::load(cpu, load(&a[960]));
+    let f4_8_2 = L::load(cpu, load(&a[976]));
+    let f4_8_1 = L::load(cpu, load(&a[957]));
+    let n1255 = L::load(cpu, load(&a[961]));
+    let adot4_8 = p4_8
+        * (ebar4_5
+            .madd(
+                f4_8_5,
+                (-ebar4_t1)
+                    .madd(
+                        f4_8_4,
+                        ebar4_3
+                            .madd(
+                                f4_8_3,
+                                ebar4_2.madd(f4_8_2, ebar4_1.madd(f4_8_1, n1255)),
+                            ),
+                    ),
+            ));
+    store(&a[344], adot4_8.store());
+    let p4_9 = L::load(cpu, load(&a[154]));
+    let f4_9_5 = L::load(cpu, load(&a[995]));
+    let f4_9_4 = L::load(cpu, load(&a[1010]));
+    let f4_9_3 = L::load(cpu, load(&a[906]));
+    let f4_9_t1 = L::load(cpu, load(&a[894]));
+    let f4_9_1 = L::load(cpu, load(&a[977]));
+    let f4_9_0 = L::load(cpu, load(&a[962]));
+    let ebar4_0 = L::load(cpu, load(&a[866]));
+    let adot4_9 = p4_9
+        * (ebar4_5
+            .madd(
+                f4_9_5,
+                (-ebar4_t1)
+                    .madd(
+                        f4_9_4,
+                        ebar4_3
+                            .madd(
+                                f4_9_3,
+                                (-ebar4_2)
+                                    .madd(f4_9_t1, ebar4_1.madd(f4_9_1, ebar4_0 * f4_9_0)),
+                            ),
+                    ),
+            ));
+    store(&a[345], adot4_9.store());
+    let p4_10 = L::load(cpu, load(&a[155]));
+    let f4_10_5 = L::load(cpu, load(&a[1073]));
+    let f4_10_4 = L::load(cpu, load(&a[1011]));
+    let f4_10_3 = L::load(cpu, load(&a[978]));
+    let f4_10_0 = L::load(cpu, load(&a[963]));
+    let adot4_10 = p4_10
+        * (ebar4_5
+            .madd(
+                f4_10_5,
+                (-ebar4_t1).madd(f4_10_4, ebar4_3.madd(f4_10_3, ebar4_0 * f4_10_0)),
+            ));
+    store(&a[346], adot4_10.store());
 }
-/// Task 42 `f_5^1,7,9+F_5`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 42 `adot_4^2..5+F_4`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2457,64 +2416,51 @@ fn task_42_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_42_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_1_t3 = L::load(cpu, load(&a[883]));
-    let f5_1_t7 = L::load(cpu, load(&a[730]));
-    let f5_1_t16 = f5_1_t3 * f5_1_t7;
-    let w5_3 = L::load(cpu, load(&a[728]));
-    let f5_7_t3 = w5_3 * f5_1_t3;
-    let n1559 = L::load(cpu, load(&a[950]));
-    let f5_7_t6 = L::c(cpu, 2.0) * n1559;
-    let wd4_5 = L::load(cpu, load(&a[928]));
-    let f5_1_t17 = L::load(cpu, load(&a[949]));
-    let f5_7_2 = wd4_5 + (f5_7_t3 + (L::c(cpu, 2.0).madd(f5_1_t17, f5_1_t16) - f5_7_t6));
-    store(&a[1104], f5_7_2.store());
-    let f4_7_t9 = L::load(cpu, load(&a[929]));
-    let f5_1_t6 = L::load(cpu, load(&a[884]));
-    let f5_1_t4 = L::load(cpu, load(&a[948]));
-    let f5_9_0 = f4_7_t9
-        + (f5_1_t4.madd(f5_1_t6, f5_7_t6 - (f5_1_t16 + f5_1_t17) - f5_7_t3));
-    store(&a[1105], f5_9_0.store());
-    let f5_8_0 = L::load(cpu, load(&a[1047]));
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let f5_8_1 = L::load(cpu, load(&a[952]));
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let f5_6_0 = L::load(cpu, load(&a[1074]));
-    let a5_6 = L::load(cpu, load(&a[261]));
-    let f5_5_0 = L::load(cpu, load(&a[937]));
-    let a5_5 = L::load(cpu, load(&a[260]));
-    let f5_4_0 = L::load(cpu, load(&a[1058]));
-    let a5_4 = L::load(cpu, load(&a[259]));
-    let f5_3_0 = L::load(cpu, load(&a[1043]));
-    let a5_3 = L::load(cpu, load(&a[258]));
-    let f5_2_0 = L::load(cpu, load(&a[1042]));
-    let a5_2 = L::load(cpu, load(&a[257]));
-    let n2431 = L::load(cpu, load(&a[1051]));
-    let a5_9 = L::load(cpu, load(&a[264]));
-    let n2494 = a5_9
+    let p4_2 = L::load(cpu, load(&a[147]));
+    let f4_2_2 = L::load(cpu, load(&a[945]));
+    let ebar4_2 = L::load(cpu, load(&a[834]));
+    let n1052 = L::load(cpu, load(&a[900]));
+    let adot4_2 = p4_2 * (ebar4_2.madd(f4_2_2, n1052));
+    store(&a[338], adot4_2.store());
+    let p4_3 = L::load(cpu, load(&a[148]));
+    let f4_3_2 = L::load(cpu, load(&a[946]));
+    let n1063 = L::load(cpu, load(&a[901]));
+    let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, n1063));
+    store(&a[339], adot4_3.store());
+    let p4_4 = L::load(cpu, load(&a[149]));
+    let f4_4_2 = L::load(cpu, load(&a[992]));
+    let n1088 = L::load(cpu, load(&a[903]));
+    let adot4_4 = p4_4 * (ebar4_2.madd(f4_4_2, n1088));
+    store(&a[340], adot4_4.store());
+    let p4_5 = L::load(cpu, load(&a[150]));
+    let f4_5_2 = L::load(cpu, load(&a[904]));
+    let f4_5_1 = L::load(cpu, load(&a[993]));
+    let ebar4_1 = L::load(cpu, load(&a[896]));
+    let n1107 = L::load(cpu, load(&a[948]));
+    let adot4_5 = p4_5 * (ebar4_2.madd(f4_5_2, ebar4_1.madd(f4_5_1, n1107)));
+    store(&a[341], adot4_5.store());
+    let f4_8_1 = L::load(cpu, load(&a[957]));
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let f4_7_1 = L::load(cpu, load(&a[1072]));
+    let a4_7 = L::load(cpu, load(&a[246]));
+    let f4_6_1 = L::load(cpu, load(&a[951]));
+    let a4_6 = L::load(cpu, load(&a[245]));
+    let a4_5 = L::load(cpu, load(&a[244]));
+    let n2446 = L::load(cpu, load(&a[908]));
+    let f4_9_1 = L::load(cpu, load(&a[977]));
+    let a4_9 = L::load(cpu, load(&a[248]));
+    let n2489 = a4_9
         .madd(
-            f5_9_0,
-            a5_8
+            f4_9_1,
+            a4_8
                 .madd(
-                    f5_8_0,
-                    (-a5_7)
-                        .madd(
-                            f5_8_1,
-                            a5_6
-                                .madd(
-                                    f5_6_0,
-                                    a5_5
-                                        .madd(
-                                            f5_5_0,
-                                            a5_4
-                                                .madd(f5_4_0, a5_3.madd(f5_3_0, a5_2.madd(f5_2_0, n2431))),
-                                        ),
-                                ),
-                        ),
+                    f4_8_1,
+                    a4_7.madd(f4_7_1, a4_6.madd(f4_6_1, a4_5.madd(f4_5_1, n2446))),
                 ),
         );
-    store(&a[1106], n2494.store());
+    store(&a[1088], n2489.store());
 }
-/// Task 43 `adot_5^1..3,7..8`: 45 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 43 `f_5^1..2,4,6..7,9+F_5`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2529,75 +2475,51 @@ fn task_43_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_43_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let e5_1 = L::load(cpu, load(&a[1040]));
-    let f5_1_1 = L::load(cpu, load(&a[1056]));
-    let adot5_1_t1 = e5_1 * f5_1_1;
-    let e5_2 = L::load(cpu, load(&a[882]));
-    let f5_2_2 = L::load(cpu, load(&a[1088]));
-    let adot5_1_t2 = e5_2 * f5_2_2;
-    let f5_1_0 = L::load(cpu, load(&a[1041]));
-    let e5_t1 = L::load(cpu, load(&a[914]));
-    let p5_1 = L::load(cpu, load(&a[162]));
-    let adot5_1 = -(p5_1 * ((-e5_t1).madd(f5_1_0, adot5_1_t1) - adot5_1_t2));
-    store(&a[353], adot5_1.store());
-    let f5_2_0 = L::load(cpu, load(&a[1042]));
-    let f5_2_1 = L::load(cpu, load(&a[1057]));
-    let p5_2 = L::load(cpu, load(&a[163]));
-    let adot5_2 = -(p5_2 * (adot5_1_t2 + ((-e5_t1).madd(f5_2_0, e5_1 * f5_2_1))));
-    store(&a[354], adot5_2.store());
-    let f5_3_0 = L::load(cpu, load(&a[1043]));
-    let f5_3_2 = L::load(cpu, load(&a[1089]));
-    let p5_3 = L::load(cpu, load(&a[164]));
-    let adot5_3 = -(p5_3 * (e5_2.madd(f5_3_2, -(e5_t1.madd(f5_3_0, adot5_1_t1)))));
-    store(&a[355], adot5_3.store());
-    let f5_7_5 = L::load(cpu, load(&a[1060]));
-    let e5_5 = L::load(cpu, load(&a[947]));
-    let f5_5_0 = L::load(cpu, load(&a[937]));
-    let e4_5 = L::load(cpu, load(&a[944]));
-    let f5_7_3 = L::load(cpu, load(&a[1075]));
-    let e5_3 = L::load(cpu, load(&a[946]));
-    let f5_7_2 = L::load(cpu, load(&a[1104]));
-    let f5_7_1 = L::load(cpu, load(&a[1046]));
-    let f5_8_1 = L::load(cpu, load(&a[952]));
-    let p5_7 = L::load(cpu, load(&a[168]));
-    let adot5_7 = -(p5_7
-        * (e5_5
-            .madd(
-                f5_7_5,
-                e4_5
-                    .madd(
-                        f5_5_0,
-                        e5_3
-                            .madd(
-                                f5_7_3,
-                                e5_2.madd(f5_7_2, e5_1.madd(f5_7_1, e5_t1 * f5_8_1)),
-                            ),
-                    ),
-            )));
-    store(&a[359], adot5_7.store());
-    let f5_8_5 = L::load(cpu, load(&a[1048]));
-    let f5_8_4 = L::load(cpu, load(&a[1076]));
-    let f5_8_3 = L::load(cpu, load(&a[1091]));
-    let f5_8_t4 = L::load(cpu, load(&a[1077]));
-    let f5_8_0 = L::load(cpu, load(&a[1047]));
-    let p5_8 = L::load(cpu, load(&a[169]));
-    let adot5_8 = -(p5_8
-        * (e5_5
-            .madd(
-                f5_8_5,
-                e4_5
-                    .madd(
-                        f5_8_4,
-                        e5_3
-                            .madd(
-                                f5_8_3,
-                                (-e5_2).madd(f5_8_t4, (-e5_t1).madd(f5_8_0, e5_1 * f5_8_1)),
-                            ),
-                    ),
-            )));
-    store(&a[360], adot5_8.store());
+    let w5_2 = L::load(cpu, load(&a[535]));
+    let f5_1_t1 = L::load(cpu, load(&a[933]));
+    let f5_1_t10 = w5_2 * f5_1_t1;
+    let w5_0 = L::load(cpu, load(&a[912]));
+    let f5_1_t3 = L::load(cpu, load(&a[1025]));
+    let f5_1_t11 = w5_0 * f5_1_t3;
+    let f5_1_1 = f5_1_t10 + f5_1_t11;
+    store(&a[1104], f5_1_1.store());
+    let wd5_1 = L::load(cpu, load(&a[931]));
+    let f5_2_1 = wd5_1 + (f5_1_t10 - f5_1_t11);
+    store(&a[1105], f5_2_1.store());
+    let f5_1_t6 = L::load(cpu, load(&a[935]));
+    let f5_4_t3 = f5_1_t1 * f5_1_t6;
+    let f5_4_t1 = L::load(cpu, load(&a[939]));
+    let f5_4_t5 = L::c(cpu, -2.0) * f5_4_t1;
+    store(&a[1106], f5_4_t5.store());
+    let f5_4_t7 = L::c(cpu, 2.0) * f5_1_t11;
+    let f5_4_0 = wd5_1 + (f5_4_t3 + (f5_1_t10 - f5_4_t7));
+    store(&a[1107], f5_4_0.store());
+    let f5_6_t1 = f5_1_t3 * f5_1_t6;
+    store(&a[1108], f5_6_t1.store());
+    let f5_5_t1 = L::load(cpu, load(&a[1028]));
+    let f5_4_t4 = L::load(cpu, load(&a[940]));
+    let f5_6_0 = f5_6_t1 + (f5_4_t4 - f5_5_t1);
+    store(&a[1109], f5_6_0.store());
+    let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_1);
+    store(&a[1110], f5_6_2.store());
+    let f5_7_3 = f5_6_t1 + (f5_4_t5 - f5_5_t1);
+    store(&a[1111], f5_7_3.store());
+    let f5_7_5 = f5_4_t7 - wd5_1;
+    store(&a[1112], f5_7_5.store());
+    let f5_9_3 = wd5_1 + (f5_1_t10 - f5_4_t3);
+    store(&a[1113], f5_9_3.store());
+    let a5_2 = L::load(cpu, load(&a[257]));
+    let a5_1 = L::load(cpu, load(&a[256]));
+    let a5_3 = L::load(cpu, load(&a[258]));
+    let n2341 = (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1));
+    store(&a[1114], n2341.store());
+    let a5_7 = L::load(cpu, load(&a[262]));
+    let n2365 = a5_7 * f5_7_3;
+    store(&a[1115], n2365.store());
+    let n2367 = a5_7 * f5_7_5;
+    store(&a[1116], n2367.store());
 }
-/// Task 44 `adot_5^4..6,9..10`: 43 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 44 `f_5^1..5,8..9+F_5`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2612,62 +2534,41 @@ fn task_44_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_44_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_4_2 = L::load(cpu, load(&a[1072]));
-    let e5_2 = L::load(cpu, load(&a[882]));
-    let f5_4_0 = L::load(cpu, load(&a[1058]));
-    let e5_t1 = L::load(cpu, load(&a[914]));
-    let f5_4_1 = L::load(cpu, load(&a[1044]));
-    let e5_1 = L::load(cpu, load(&a[1040]));
-    let p5_4 = L::load(cpu, load(&a[165]));
-    let adot5_4 = -(p5_4 * (e5_2.madd(f5_4_2, (-e5_t1).madd(f5_4_0, e5_1 * f5_4_1))));
-    store(&a[356], adot5_4.store());
-    let f5_5_2 = L::load(cpu, load(&a[1045]));
-    let f5_5_0 = L::load(cpu, load(&a[937]));
-    let f5_5_1 = L::load(cpu, load(&a[1073]));
-    let p5_5 = L::load(cpu, load(&a[166]));
-    let adot5_5 = -(p5_5 * (e5_2.madd(f5_5_2, (-e5_t1).madd(f5_5_0, e5_1 * f5_5_1))));
-    store(&a[357], adot5_5.store());
-    let f5_6_2 = L::load(cpu, load(&a[1059]));
-    let f5_6_0 = L::load(cpu, load(&a[1074]));
-    let f5_6_1 = L::load(cpu, load(&a[1090]));
-    let p5_6 = L::load(cpu, load(&a[167]));
-    let adot5_6 = -(p5_6 * (e5_2.madd(f5_6_2, (-e5_t1).madd(f5_6_0, e5_1 * f5_6_1))));
-    store(&a[358], adot5_6.store());
-    let f5_9_5 = L::load(cpu, load(&a[1078]));
-    let e5_5 = L::load(cpu, load(&a[947]));
-    let f5_9_4 = L::load(cpu, load(&a[1049]));
-    let e4_5 = L::load(cpu, load(&a[944]));
-    let f5_9_3 = L::load(cpu, load(&a[1061]));
-    let e5_3 = L::load(cpu, load(&a[946]));
-    let f5_9_0 = L::load(cpu, load(&a[1105]));
-    let f5_9_1 = L::load(cpu, load(&a[1079]));
-    let p5_9 = L::load(cpu, load(&a[170]));
-    let adot5_9 = -(p5_9
-        * (e5_5
-            .madd(
-                f5_9_5,
-                e4_5
-                    .madd(
-                        f5_9_4,
-                        e5_3.madd(f5_9_3, (-e5_t1).madd(f5_9_0, e5_1 * f5_9_1)),
-                    ),
-            )));
-    store(&a[361], adot5_9.store());
-    let f5_10_5 = L::load(cpu, load(&a[1050]));
-    let f5_7_2 = L::load(cpu, load(&a[1104]));
-    let f5_10_3 = L::load(cpu, load(&a[1080]));
-    let f5_10_2 = L::load(cpu, load(&a[954]));
-    let f5_10_1 = L::load(cpu, load(&a[953]));
-    let p5_10 = L::load(cpu, load(&a[171]));
-    let adot5_10 = -(p5_10
-        * (e5_5
-            .madd(
-                f5_10_5,
-                e4_5.madd(f5_7_2, e5_3.madd(f5_10_3, e5_2.madd(f5_10_2, e5_1 * f5_10_1))),
-            )));
-    store(&a[362], adot5_10.store());
+    let f5_1_t2 = L::load(cpu, load(&a[843]));
+    let f5_1_t6 = L::load(cpu, load(&a[935]));
+    let f5_1_t8 = f5_1_t2 * f5_1_t6;
+    let wd5_0 = L::load(cpu, load(&a[851]));
+    let f5_1_t9 = L::load(cpu, load(&a[1026]));
+    let f5_1_0 = wd5_0 + (f5_1_t8 + f5_1_t9);
+    store(&a[1120], f5_1_0.store());
+    let f5_2_0 = f5_1_t8 - f5_1_t9;
+    store(&a[1121], f5_2_0.store());
+    let w5_2 = L::load(cpu, load(&a[535]));
+    let f5_3_t1 = w5_2 * f5_1_t2;
+    let f5_3_0 = f5_1_t9 + f5_3_t1;
+    store(&a[1122], f5_3_0.store());
+    let f5_4_t8 = L::c(cpu, 2.0) * f5_1_t9;
+    let f5_4_1 = wd5_0 + (f5_3_t1 + (f5_1_t8 + f5_4_t8));
+    store(&a[1123], f5_4_1.store());
+    let f5_5_2 = wd5_0 + (f5_1_t8 - f5_3_t1);
+    store(&a[1124], f5_5_2.store());
+    let f5_8_5 = wd5_0 + f5_4_t8;
+    store(&a[1125], f5_8_5.store());
+    let f5_9_4 = f5_3_t1 - f5_1_t8 - wd5_0;
+    store(&a[1126], f5_9_4.store());
+    let a5_3 = L::load(cpu, load(&a[258]));
+    let a5_2 = L::load(cpu, load(&a[257]));
+    let a5_1 = L::load(cpu, load(&a[256]));
+    let f5_4_0 = L::load(cpu, load(&a[1107]));
+    let a5_4 = L::load(cpu, load(&a[259]));
+    let n2346 = a5_4.madd(f5_4_0, a5_3.madd(f5_3_0, a5_2.madd(f5_2_0, a5_1 * f5_1_0)));
+    store(&a[1127], n2346.store());
+    let n2367 = L::load(cpu, load(&a[1116]));
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let n2383 = a5_8.madd(f5_8_5, n2367);
+    store(&a[1128], n2383.store());
 }
-/// Task 45 `f_6^1,4..9+…`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 45 `f_5^4,6^1..2,4..8`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2682,54 +2583,50 @@ fn task_45_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_45_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n1927 = L::load(cpu, load(&a[680]));
-    let X6_01 = L::load(cpu, load(&a[656]));
-    let v5_3 = L::load(cpu, load(&a[675]));
-    let v6_4 = (-v5_3).madd(X6_01, n1927);
-    store(&a[1120], v6_4.store());
-    let v6_3 = L::load(cpu, load(&a[679]));
-    let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
-    store(&a[1121], f6_1_t4.store());
-    let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
-    store(&a[1122], f6_1_t5.store());
-    let w6_2 = L::load(cpu, load(&a[898]));
-    let f6_1_t1 = L::load(cpu, load(&a[698]));
+    let w5_0 = L::load(cpu, load(&a[912]));
+    let f5_1_t1 = L::load(cpu, load(&a[933]));
+    let f5_4_t2 = w5_0 * f5_1_t1;
+    store(&a[1136], f5_4_t2.store());
+    let f5_4_t6 = L::c(cpu, 2.0) * f5_4_t2;
+    store(&a[1137], f5_4_t6.store());
+    let f5_4_t4 = L::load(cpu, load(&a[940]));
+    let f5_4_2 = f5_4_t6 - f5_4_t4;
+    store(&a[1138], f5_4_2.store());
+    let w6_2 = L::load(cpu, load(&a[1033]));
+    let f6_1_t1 = L::load(cpu, load(&a[1036]));
     let f6_1_t10 = w6_2 * f6_1_t1;
-    store(&a[1123], f6_1_t10.store());
-    let f6_1_t11 = L::load(cpu, load(&a[891]));
-    let n1999 = f6_1_t10 - f6_1_t11;
-    store(&a[1124], n1999.store());
-    let f6_1_1 = f6_1_t10 + f6_1_t11;
-    store(&a[1125], f6_1_1.store());
-    let w6_1 = L::load(cpu, load(&a[887]));
-    let f6_1_t2 = L::load(cpu, load(&a[699]));
+    store(&a[1139], f6_1_t10.store());
+    let w6_0 = L::load(cpu, load(&a[1034]));
+    let f6_1_t3 = L::load(cpu, load(&a[1038]));
+    let f6_1_t11 = w6_0 * f6_1_t3;
+    store(&a[1140], f6_1_t11.store());
+    let f6_1_t6 = L::load(cpu, load(&a[1039]));
+    let f6_1_t12 = f6_1_t1 * f6_1_t6;
+    store(&a[1141], f6_1_t12.store());
+    let f6_1_t2 = L::load(cpu, load(&a[1037]));
+    let f6_1_t13 = w6_0 * f6_1_t2;
+    store(&a[1142], f6_1_t13.store());
+    let w6_1 = L::load(cpu, load(&a[1035]));
+    let f6_2_t1 = w6_1 * f6_1_t1;
+    store(&a[1143], f6_2_t1.store());
     let f6_4_t1 = w6_1 * f6_1_t2;
-    store(&a[1126], f6_4_t1.store());
-    let w6_0 = L::load(cpu, load(&a[886]));
+    store(&a[1144], f6_4_t1.store());
     let f6_4_t2 = w6_0 * f6_1_t1;
-    store(&a[1127], f6_4_t2.store());
+    store(&a[1145], f6_4_t2.store());
+    let f6_4_t3 = f6_1_t2 * f6_1_t6;
+    store(&a[1146], f6_4_t3.store());
     let f6_4_t4 = L::c(cpu, 2.0) * f6_4_t2;
-    let f6_4_t3 = L::load(cpu, load(&a[900]));
-    let f6_4_2 = f6_4_t3 + (f6_4_t4 - f6_4_t1);
-    store(&a[1128], f6_4_2.store());
-    let n2083 = L::load(cpu, load(&a[901]));
-    let f6_5_t2 = L::c(cpu, 2.0) * n2083;
-    store(&a[1129], f6_5_t2.store());
-    let f6_5_1 = f6_5_t2 - f6_4_t4;
-    store(&a[1130], f6_5_1.store());
+    store(&a[1147], f6_4_t4.store());
+    let f6_5_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t3);
+    store(&a[1148], f6_5_t2.store());
     let f6_6_0 = L::c(cpu, 2.0).madd(f6_4_t1, -f6_5_t2);
-    store(&a[1131], f6_6_0.store());
-    let f6_1_t6 = L::load(cpu, load(&a[889]));
-    let n2130 = f6_1_t5 * f6_1_t6;
-    store(&a[1132], n2130.store());
-    let f6_7_t2 = L::c(cpu, 2.0) * (w6_0 * f6_1_t5);
-    store(&a[1133], f6_7_t2.store());
-    let f6_8_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t5);
-    store(&a[1134], f6_8_t2.store());
-    let f6_9_5 = f6_4_t3 - (f6_4_t1 + f6_4_t4);
-    store(&a[1135], f6_9_5.store());
+    store(&a[1149], f6_6_0.store());
+    let f6_7_3 = f6_4_t3 - f6_4_t1 - f6_5_t2;
+    store(&a[1150], f6_7_3.store());
+    let n2127 = f6_2_t1 - f6_1_t12;
+    store(&a[1151], n2127.store());
 }
-/// Task 46 `f_6^1..7+F_6+…`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 46 `f_5^5,8..9+F_5`: 10 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2744,70 +2641,25 @@ fn task_46_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_46_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d6 = L::load(cpu, load(&a[84]));
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let qd6 = L::load(cpu, load(&a[81]));
-    let lambda6 = L::load(cpu, load(&a[176]));
-    let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
-    let wd5_2 = L::load(cpu, load(&a[932]));
-    let wd6_2 = qddr6 + wd5_2;
-    store(&a[1136], wd6_2.store());
-    let f6_1_t1 = L::load(cpu, load(&a[698]));
-    let f6_1_t6 = L::load(cpu, load(&a[889]));
-    let f6_1_t12 = f6_1_t1 * f6_1_t6;
-    store(&a[1137], f6_1_t12.store());
-    let f6_1_t13 = L::load(cpu, load(&a[899]));
-    let f6_1_2 = f6_1_t12 - f6_1_t13;
-    store(&a[1138], f6_1_2.store());
-    let w6_1 = L::load(cpu, load(&a[887]));
-    let f6_2_t1 = w6_1 * f6_1_t1;
-    store(&a[1139], f6_2_t1.store());
-    let f6_2_2 = f6_1_t13 + f6_2_t1;
-    store(&a[1140], f6_2_2.store());
-    let wd6_1 = L::load(cpu, load(&a[918]));
-    let n1999 = L::load(cpu, load(&a[1124]));
-    let f6_2_1 = wd6_1 + n1999;
-    store(&a[1141], f6_2_1.store());
-    let f6_3_2 = wd6_2 + (f6_1_t12 + f6_1_t13);
-    store(&a[1142], f6_3_2.store());
-    let wd6_0 = L::load(cpu, load(&a[915]));
-    let f6_1_t9 = L::load(cpu, load(&a[890]));
-    let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t9, wd6_0);
-    store(&a[1143], f6_4_1.store());
-    let f6_5_t3 = L::c(cpu, 2.0) * f6_1_t13;
-    let f6_5_0 = wd6_2 + (f6_2_t1 + (f6_1_t12 + f6_5_t3));
-    store(&a[1144], f6_5_0.store());
-    let f6_6_1 = wd6_2 + (f6_1_t12 - f6_2_t1);
-    store(&a[1145], f6_6_1.store());
-    let f6_7_4 = wd6_2 + f6_5_t3;
-    store(&a[1146], f6_7_4.store());
-    let a6_3 = L::load(cpu, load(&a[274]));
-    let a6_2 = L::load(cpu, load(&a[273]));
-    let a6_1 = L::load(cpu, load(&a[272]));
-    let f6_4_2 = L::load(cpu, load(&a[1128]));
-    let a6_4 = L::load(cpu, load(&a[275]));
-    let n2362 = a6_4.madd(f6_4_2, a6_3.madd(f6_3_2, a6_2.madd(f6_2_2, a6_1 * f6_1_2)));
-    store(&a[1147], n2362.store());
-    let f6_5_1 = L::load(cpu, load(&a[1130]));
-    let a6_5 = L::load(cpu, load(&a[276]));
-    let f6_1_1 = L::load(cpu, load(&a[1125]));
-    let a6_6 = L::load(cpu, load(&a[277]));
-    let n2373 = a6_6
-        .madd(
-            f6_6_1,
-            a6_5
-                .madd(
-                    f6_5_1,
-                    a6_4
-                        .madd(
-                            f6_4_1,
-                            (-a6_3).madd(f6_1_1, a6_2.madd(f6_2_1, a6_1 * f6_1_1)),
-                        ),
-                ),
-        );
-    store(&a[1148], n2373.store());
+    let f5_5_t1 = L::load(cpu, load(&a[1028]));
+    let f5_4_t6 = L::load(cpu, load(&a[1137]));
+    let f5_5_1 = L::c(cpu, 2.0).madd(f5_5_t1, -f5_4_t6);
+    store(&a[1152], f5_5_1.store());
+    let f5_6_t1 = L::load(cpu, load(&a[1108]));
+    let f5_4_t2 = L::load(cpu, load(&a[1136]));
+    let f5_8_4 = f5_6_t1 + (L::c(cpu, -2.0).madd(f5_4_t2, -f5_5_t1));
+    store(&a[1153], f5_8_4.store());
+    let f5_4_t5 = L::load(cpu, load(&a[1106]));
+    let f5_9_5 = f5_4_t5 - f5_4_t6;
+    store(&a[1154], f5_9_5.store());
+    let a5_9 = L::load(cpu, load(&a[264]));
+    let n2383 = L::load(cpu, load(&a[1128]));
+    let f5_10_5 = L::load(cpu, load(&a[983]));
+    let a5_10 = L::load(cpu, load(&a[265]));
+    let n2403 = a5_10.madd(f5_10_5, a5_9.madd(f5_9_5, n2383));
+    store(&a[1155], n2403.store());
 }
-/// Task 47 `f_6^1,7..10+…`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 47 `adot_5^1..6`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2822,53 +2674,47 @@ fn task_47_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_47_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_5 = L::load(cpu, load(&a[725]));
-    let X6_00 = L::load(cpu, load(&a[657]));
-    let w6_t4 = w4_5 * X6_00;
-    let w6_t3 = L::load(cpu, load(&a[732]));
-    let w6_4 = w6_t4 - w6_t3;
-    let wd6_t3 = L::load(cpu, load(&a[939]));
-    let wd6_t4 = L::load(cpu, load(&a[940]));
-    let X6_01 = L::load(cpu, load(&a[656]));
-    let wd6_3 = X6_01.madd(wd6_t4, X6_00 * wd6_t3);
-    store(&a[1152], wd6_3.store());
-    let v6_4 = L::load(cpu, load(&a[1120]));
-    let e6_4 = v6_4 - w6_4;
-    store(&a[1153], e6_4.store());
-    let f6_1_t7 = w6_t3 - w6_t4;
-    let f6_1_t3 = L::load(cpu, load(&a[888]));
-    let f6_1_t14 = w6_4 * f6_1_t3;
-    let f5_1_t5 = L::load(cpu, load(&a[678]));
-    let w6_1 = L::load(cpu, load(&a[887]));
-    let f6_1_t15 = f5_1_t5 * w6_1;
-    let f6_1_t1 = L::load(cpu, load(&a[698]));
-    let f6_1_t16 = f6_1_t1 * f6_1_t7;
-    let f6_1_t4 = L::load(cpu, load(&a[1121]));
-    let f6_1_t6 = L::load(cpu, load(&a[889]));
-    let f6_1_t17 = f6_1_t4 * f6_1_t6;
-    let f6_7_t1 = w6_4 * f6_1_t1;
-    let f6_7_t2 = L::load(cpu, load(&a[1133]));
-    let f6_7_t3 = f6_7_t1 + (L::c(cpu, 2.0).madd(f6_1_t17, f6_1_t16) + f6_7_t2);
-    store(&a[1154], f6_7_t3.store());
-    let f5_7_t7 = L::load(cpu, load(&a[938]));
-    let f6_7_1 = f5_7_t7 - f6_7_t3;
-    store(&a[1155], f6_7_1.store());
-    let f6_8_t1 = f6_1_t3 * f6_1_t7;
-    let wd5_5 = L::load(cpu, load(&a[934]));
-    let f6_8_0 = wd5_5
-        + ((-w6_1).madd(f6_1_t4, f6_7_t1 + (f6_7_t2 + (f6_1_t16 + f6_1_t17))));
-    store(&a[1156], f6_8_0.store());
-    let f6_8_t2 = L::load(cpu, load(&a[1134]));
-    let f6_8_2 = f5_1_t5.madd(f6_1_t6, f6_8_t2 - f6_1_t14 - f6_1_t15) - f6_8_t1 - wd6_3;
-    store(&a[1157], f6_8_2.store());
-    let f6_9_t1 = L::c(cpu, 2.0) * f6_1_t15;
-    store(&a[1158], f6_9_t1.store());
-    let f6_9_1 = wd6_3 + (f6_8_t1 + (f6_1_t14 - f6_8_t2 + f6_9_t1));
-    store(&a[1159], f6_9_1.store());
-    let f6_10_2 = f6_1_t4.madd(f6_1_t7, w6_4 * f6_1_t4);
-    store(&a[1160], f6_10_2.store());
+    let ebar5_1 = L::load(cpu, load(&a[842]));
+    let f5_1_1 = L::load(cpu, load(&a[1104]));
+    let adot5_1_t1 = ebar5_1 * f5_1_1;
+    let ebar5_2 = L::load(cpu, load(&a[1024]));
+    let f5_2_2 = L::load(cpu, load(&a[1074]));
+    let adot5_1_t2 = ebar5_2 * f5_2_2;
+    let p5_1 = L::load(cpu, load(&a[162]));
+    let f5_1_0 = L::load(cpu, load(&a[1120]));
+    let ebar5_0 = L::load(cpu, load(&a[932]));
+    let adot5_1 = p5_1 * (ebar5_0.madd(f5_1_0, adot5_1_t1) - adot5_1_t2);
+    store(&a[353], adot5_1.store());
+    let p5_2 = L::load(cpu, load(&a[163]));
+    let f5_2_1 = L::load(cpu, load(&a[1105]));
+    let f5_2_0 = L::load(cpu, load(&a[1121]));
+    let adot5_2 = p5_2 * (adot5_1_t2 + (ebar5_1.madd(f5_2_1, ebar5_0 * f5_2_0)));
+    store(&a[354], adot5_2.store());
+    let p5_3 = L::load(cpu, load(&a[164]));
+    let f5_3_2 = L::load(cpu, load(&a[1075]));
+    let f5_3_0 = L::load(cpu, load(&a[1122]));
+    let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, ebar5_0.madd(f5_3_0, -adot5_1_t1)));
+    store(&a[355], adot5_3.store());
+    let p5_4 = L::load(cpu, load(&a[165]));
+    let f5_4_2 = L::load(cpu, load(&a[1138]));
+    let f5_4_1 = L::load(cpu, load(&a[1123]));
+    let f5_4_0 = L::load(cpu, load(&a[1107]));
+    let adot5_4 = p5_4 * (ebar5_2.madd(f5_4_2, ebar5_1.madd(f5_4_1, ebar5_0 * f5_4_0)));
+    store(&a[356], adot5_4.store());
+    let p5_5 = L::load(cpu, load(&a[166]));
+    let f5_5_2 = L::load(cpu, load(&a[1124]));
+    let f5_5_1 = L::load(cpu, load(&a[1152]));
+    let f5_5_0 = L::load(cpu, load(&a[1076]));
+    let adot5_5 = p5_5 * (ebar5_2.madd(f5_5_2, ebar5_1.madd(f5_5_1, ebar5_0 * f5_5_0)));
+    store(&a[357], adot5_5.store());
+    let p5_6 = L::load(cpu, load(&a[167]));
+    let f5_6_2 = L::load(cpu, load(&a[1110]));
+    let f5_6_1 = L::load(cpu, load(&a[1077]));
+    let f5_6_0 = L::load(cpu, load(&a[1109]));
+    let adot5_6 = p5_6 * (ebar5_2.madd(f5_6_2, ebar5_1.madd(f5_6_1, ebar5_0 * f5_6_0)));
+    store(&a[358], adot5_6.store());
 }
-/// Task 48 `f_6^1..2,4,6..9+F_6+…`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 48 `f_5^8,10+F_5`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2883,67 +2729,56 @@ fn task_48_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_48_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X6_01 = L::load(cpu, load(&a[656]));
-    let wd6_t3 = L::load(cpu, load(&a[939]));
-    let wd6_t7 = X6_01 * wd6_t3;
-    let X6_00 = L::load(cpu, load(&a[657]));
-    let wd6_t4 = L::load(cpu, load(&a[940]));
-    let wd6_t8 = X6_00 * wd6_t4;
-    let wd6_4 = wd6_t8 - wd6_t7;
-    let v6_0 = L::load(cpu, load(&a[696]));
-    let w6_0 = L::load(cpu, load(&a[886]));
-    let e6_0 = v6_0 - w6_0;
-    store(&a[1168], e6_0.store());
-    let wd6_0 = L::load(cpu, load(&a[915]));
-    let f6_1_t8 = L::load(cpu, load(&a[919]));
-    let f6_1_t9 = L::load(cpu, load(&a[890]));
-    let f6_1_0 = wd6_0 + (f6_1_t9 - f6_1_t8);
-    store(&a[1169], f6_1_0.store());
-    let f6_3_0 = f6_1_t8 + f6_1_t9;
-    let adot6_2_t1 = e6_0 * f6_3_0;
-    store(&a[1170], adot6_2_t1.store());
-    let f6_1_t11 = L::load(cpu, load(&a[891]));
-    let f6_4_t5 = L::c(cpu, 2.0) * f6_1_t11;
-    let wd6_1 = L::load(cpu, load(&a[918]));
-    let f6_4_0 = wd6_1 - f6_4_t5;
-    let n2076 = e6_0 * f6_4_0;
-    store(&a[1171], n2076.store());
-    let f6_1_t10 = L::load(cpu, load(&a[1123]));
-    let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t10, wd6_1);
-    store(&a[1172], f6_6_2.store());
-    let f6_1_t4 = L::load(cpu, load(&a[1121]));
-    let w6_2 = L::load(cpu, load(&a[898]));
-    let f6_7_t4 = L::c(cpu, 2.0) * (w6_2 * f6_1_t4);
-    let f5_1_t5 = L::load(cpu, load(&a[678]));
-    let f6_7_t5 = L::c(cpu, 2.0) * (f5_1_t5 * w6_0);
-    let f6_7_2 = wd6_4 + (f6_7_t4 - f6_7_t5);
-    store(&a[1173], f6_7_2.store());
-    let wd6_t6 = L::load(cpu, load(&a[917]));
-    let wd6_t5 = L::load(cpu, load(&a[916]));
-    let f6_7_5 = f6_4_t5 + (wd6_t5 - wd6_t6);
-    store(&a[1174], f6_7_5.store());
-    let n2230 = L::load(cpu, load(&a[893]));
-    let f6_8_5 = wd6_0 + n2230;
-    store(&a[1175], f6_8_5.store());
-    let f6_9_0 = f6_7_t5 - f6_7_t4 + (wd6_t7 - wd6_t8);
-    store(&a[1176], f6_9_0.store());
-    let n2285 = e6_0 * f6_9_0;
-    store(&a[1177], n2285.store());
-    let a6_3 = L::load(cpu, load(&a[274]));
-    let a6_2 = L::load(cpu, load(&a[273]));
-    let a6_1 = L::load(cpu, load(&a[272]));
-    let a6_4 = L::load(cpu, load(&a[275]));
-    let n2360 = a6_4
-        .madd(f6_4_0, a6_3.madd(f6_3_0, (-a6_2).madd(f6_3_0, a6_1 * f6_1_0)));
-    store(&a[1178], n2360.store());
-    let a6_8 = L::load(cpu, load(&a[279]));
-    let a6_7 = L::load(cpu, load(&a[278]));
-    let f6_9_5 = L::load(cpu, load(&a[1135]));
-    let a6_9 = L::load(cpu, load(&a[280]));
-    let n2406 = a6_9.madd(f6_9_5, a6_8.madd(f6_8_5, a6_7 * f6_7_5));
-    store(&a[1179], n2406.store());
+    let wd5_3 = L::load(cpu, load(&a[1056]));
+    let f5_8_t3 = L::load(cpu, load(&a[1080]));
+    let n1690 = L::load(cpu, load(&a[1079]));
+    let f5_8_t1 = L::load(cpu, load(&a[1029]));
+    let f5_8_t4 = wd5_3 + (f5_8_t1 + (n1690 + f5_8_t3));
+    store(&a[1168], f5_8_t4.store());
+    let f5_1_t5 = L::load(cpu, load(&a[934]));
+    let w5_3 = L::load(cpu, load(&a[850]));
+    let f5_1_t7 = L::load(cpu, load(&a[855]));
+    let f5_10_1 = f5_1_t5.madd(f5_1_t7, w5_3 * f5_1_t5);
+    store(&a[1169], f5_10_1.store());
+    let f5_1_t4 = L::load(cpu, load(&a[620]));
+    let w4_5 = L::load(cpu, load(&a[588]));
+    let f4_1_t8 = L::load(cpu, load(&a[589]));
+    let f5_10_2 = f4_1_t8.madd(f5_1_t4, w4_5 * f5_1_t4);
+    store(&a[1170], f5_10_2.store());
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let f5_7_2 = L::load(cpu, load(&a[1078]));
+    let a5_7 = L::load(cpu, load(&a[262]));
+    let f5_6_2 = L::load(cpu, load(&a[1110]));
+    let a5_6 = L::load(cpu, load(&a[261]));
+    let f5_5_2 = L::load(cpu, load(&a[1124]));
+    let a5_5 = L::load(cpu, load(&a[260]));
+    let f5_4_2 = L::load(cpu, load(&a[1138]));
+    let a5_4 = L::load(cpu, load(&a[259]));
+    let f5_3_2 = L::load(cpu, load(&a[1075]));
+    let a5_3 = L::load(cpu, load(&a[258]));
+    let n2335 = L::load(cpu, load(&a[1085]));
+    let a5_10 = L::load(cpu, load(&a[265]));
+    let n2400 = a5_10
+        .madd(
+            f5_10_2,
+            (-a5_8)
+                .madd(
+                    f5_8_t4,
+                    a5_7
+                        .madd(
+                            f5_7_2,
+                            a5_6
+                                .madd(
+                                    f5_6_2,
+                                    a5_5
+                                        .madd(f5_5_2, a5_4.madd(f5_4_2, a5_3.madd(f5_3_2, n2335))),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1171], n2400.store());
 }
-/// Task 49 `adot_6^1..6,8+…`: 42 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 49 `adot_5^7..10+…`: 45 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2958,53 +2793,94 @@ fn task_49_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_49_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v6_2 = L::load(cpu, load(&a[885]));
-    let w6_2 = L::load(cpu, load(&a[898]));
-    let e6_2 = v6_2 - w6_2;
-    store(&a[1184], e6_2.store());
-    let e6_1 = L::load(cpu, load(&a[955]));
-    let f6_1_1 = L::load(cpu, load(&a[1125]));
-    let adot6_1_t1 = e6_1 * f6_1_1;
-    let f6_1_2 = L::load(cpu, load(&a[1138]));
-    let f6_1_0 = L::load(cpu, load(&a[1169]));
-    let e6_0 = L::load(cpu, load(&a[1168]));
-    let p6_1 = L::load(cpu, load(&a[178]));
-    let adot6_1 = -(p6_1 * (e6_2.madd(f6_1_2, e6_0.madd(f6_1_0, adot6_1_t1))));
-    store(&a[369], adot6_1.store());
-    let f6_2_2 = L::load(cpu, load(&a[1140]));
-    let adot6_2_t1 = L::load(cpu, load(&a[1170]));
-    let f6_2_1 = L::load(cpu, load(&a[1141]));
-    let p6_2 = L::load(cpu, load(&a[179]));
-    let adot6_2 = -(p6_2 * (e6_2.madd(f6_2_2, e6_1.madd(f6_2_1, -adot6_2_t1))));
-    store(&a[370], adot6_2.store());
-    let f6_3_2 = L::load(cpu, load(&a[1142]));
-    let p6_3 = L::load(cpu, load(&a[180]));
-    let adot6_3 = -(p6_3 * (e6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1)));
-    store(&a[371], adot6_3.store());
-    let f6_4_2 = L::load(cpu, load(&a[1128]));
-    let f6_4_1 = L::load(cpu, load(&a[1143]));
-    let n2076 = L::load(cpu, load(&a[1171]));
-    let p6_4 = L::load(cpu, load(&a[181]));
-    let adot6_4 = -(p6_4 * (e6_2.madd(f6_4_2, e6_1.madd(f6_4_1, n2076))));
-    store(&a[372], adot6_4.store());
-    let f6_5_2 = L::load(cpu, load(&a[921]));
-    let f6_5_1 = L::load(cpu, load(&a[1130]));
-    let f6_5_0 = L::load(cpu, load(&a[1144]));
-    let p6_5 = L::load(cpu, load(&a[182]));
-    let adot6_5 = -(p6_5 * (e6_2.madd(f6_5_2, e6_1.madd(f6_5_1, e6_0 * f6_5_0))));
-    store(&a[373], adot6_5.store());
-    let f6_6_2 = L::load(cpu, load(&a[1172]));
-    let f6_6_1 = L::load(cpu, load(&a[1145]));
-    let f6_6_0 = L::load(cpu, load(&a[1131]));
-    let p6_6 = L::load(cpu, load(&a[183]));
-    let adot6_6 = -(p6_6 * (e6_2.madd(f6_6_2, e6_1.madd(f6_6_1, e6_0 * f6_6_0))));
-    store(&a[374], adot6_6.store());
-    let f6_8_0 = L::load(cpu, load(&a[1156]));
-    let f6_8_2 = L::load(cpu, load(&a[1157]));
-    let n2239 = e6_2.madd(f6_8_2, e6_0 * f6_8_0);
-    store(&a[1185], n2239.store());
+    let w5_3 = L::load(cpu, load(&a[850]));
+    let v5_3 = L::load(cpu, load(&a[618]));
+    let ebar5_3 = w5_3 - v5_3;
+    let p5_7 = L::load(cpu, load(&a[168]));
+    let f5_7_5 = L::load(cpu, load(&a[1112]));
+    let ebar5_5 = L::load(cpu, load(&a[854]));
+    let f5_5_0 = L::load(cpu, load(&a[1076]));
+    let ebar4_5 = L::load(cpu, load(&a[867]));
+    let f5_7_3 = L::load(cpu, load(&a[1111]));
+    let f5_7_2 = L::load(cpu, load(&a[1078]));
+    let ebar5_2 = L::load(cpu, load(&a[1024]));
+    let f5_8_1 = L::load(cpu, load(&a[941]));
+    let ebar5_0 = L::load(cpu, load(&a[932]));
+    let f5_7_1 = L::load(cpu, load(&a[981]));
+    let ebar5_1 = L::load(cpu, load(&a[842]));
+    let adot5_7 = p5_7
+        * (ebar5_5
+            .madd(
+                f5_7_5,
+                ebar4_5
+                    .madd(
+                        f5_5_0,
+                        ebar5_3
+                            .madd(
+                                f5_7_3,
+                                ebar5_2
+                                    .madd(f5_7_2, (-ebar5_0).madd(f5_8_1, ebar5_1 * f5_7_1)),
+                            ),
+                    ),
+            ));
+    store(&a[359], adot5_7.store());
+    let p5_8 = L::load(cpu, load(&a[169]));
+    let f5_8_5 = L::load(cpu, load(&a[1125]));
+    let f5_8_4 = L::load(cpu, load(&a[1153]));
+    let f5_8_3 = L::load(cpu, load(&a[1081]));
+    let f5_8_t4 = L::load(cpu, load(&a[1168]));
+    let f5_8_0 = L::load(cpu, load(&a[982]));
+    let adot5_8 = p5_8
+        * (ebar5_5
+            .madd(
+                f5_8_5,
+                ebar4_5
+                    .madd(
+                        f5_8_4,
+                        ebar5_3
+                            .madd(
+                                f5_8_3,
+                                (-ebar5_2)
+                                    .madd(f5_8_t4, ebar5_1.madd(f5_8_1, ebar5_0 * f5_8_0)),
+                            ),
+                    ),
+            ));
+    store(&a[360], adot5_8.store());
+    let p5_9 = L::load(cpu, load(&a[170]));
+    let f5_9_5 = L::load(cpu, load(&a[1154]));
+    let f5_9_4 = L::load(cpu, load(&a[1126]));
+    let f5_9_3 = L::load(cpu, load(&a[1113]));
+    let f5_9_1 = L::load(cpu, load(&a[1083]));
+    let f5_9_0 = L::load(cpu, load(&a[1082]));
+    let adot5_9 = p5_9
+        * (ebar5_5
+            .madd(
+                f5_9_5,
+                ebar4_5
+                    .madd(
+                        f5_9_4,
+                        ebar5_3.madd(f5_9_3, ebar5_1.madd(f5_9_1, ebar5_0 * f5_9_0)),
+                    ),
+            ));
+    store(&a[361], adot5_9.store());
+    let p5_10 = L::load(cpu, load(&a[171]));
+    let f5_10_5 = L::load(cpu, load(&a[983]));
+    let f5_10_3 = L::load(cpu, load(&a[1084]));
+    let f5_10_2 = L::load(cpu, load(&a[1170]));
+    let f5_10_1 = L::load(cpu, load(&a[1169]));
+    let adot5_10 = p5_10
+        * (ebar5_5
+            .madd(
+                f5_10_5,
+                ebar4_5
+                    .madd(
+                        f5_7_2,
+                        ebar5_3.madd(f5_10_3, ebar5_2.madd(f5_10_2, ebar5_1 * f5_10_1)),
+                    ),
+            ));
+    store(&a[362], adot5_10.store());
 }
-/// Task 50 `f_6^5,7..10+F_6+tau_6`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 50 `v_6+wd_6+f_6^1,5,8..9`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3019,45 +2895,40 @@ fn task_50_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_50_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_4_t1 = L::load(cpu, load(&a[1126]));
-    let f6_4_t3 = L::load(cpu, load(&a[900]));
-    let f6_5_t2 = L::load(cpu, load(&a[1129]));
-    let f6_7_3 = f6_4_t3 - f6_4_t1 - f6_5_t2;
-    store(&a[1200], f6_7_3.store());
-    let f6_4_t2 = L::load(cpu, load(&a[1127]));
-    let f6_8_4 = L::c(cpu, -2.0).madd(f6_4_t2, -f6_5_t2);
-    store(&a[1201], f6_8_4.store());
-    let f6_1_t12 = L::load(cpu, load(&a[1137]));
-    let f6_2_t1 = L::load(cpu, load(&a[1139]));
-    let wd6_2 = L::load(cpu, load(&a[1136]));
-    let f6_8_3 = f6_2_t1 - f6_1_t12 - wd6_2;
-    store(&a[1202], f6_8_3.store());
-    let f6_5_t4 = L::load(cpu, load(&a[920]));
-    let wd6_0 = L::load(cpu, load(&a[915]));
+    let n1832 = L::load(cpu, load(&a[875]));
+    let X6_01 = L::load(cpu, load(&a[592]));
+    let v5_3 = L::load(cpu, load(&a[618]));
+    let v6_4 = (-v5_3).madd(X6_01, n1832);
+    store(&a[1184], v6_4.store());
+    let wd5_0 = L::load(cpu, load(&a[851]));
+    let v5_1 = L::load(cpu, load(&a[838]));
+    let qdr6 = L::load(cpu, load(&a[530]));
+    let wd6_t1 = qdr6.madd(v5_1, wd5_0);
+    let X6_00 = L::load(cpu, load(&a[593]));
+    let wd6_t2 = L::load(cpu, load(&a[942]));
+    let wd6_0 = X6_01.madd(wd6_t2, X6_00 * wd6_t1);
+    store(&a[1185], wd6_0.store());
+    let wd6_t5 = X6_01 * wd6_t1;
+    store(&a[1186], wd6_t5.store());
+    let wd6_t6 = X6_00 * wd6_t2;
+    store(&a[1187], wd6_t6.store());
+    let wd6_1 = wd6_t6 - wd6_t5;
+    store(&a[1188], wd6_1.store());
+    let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
+    store(&a[1189], f6_1_t5.store());
+    let f6_1_t8 = L::load(cpu, load(&a[1040]));
+    let f6_5_t4 = L::c(cpu, 2.0) * f6_1_t8;
+    let f6_1_t9 = L::load(cpu, load(&a[1041]));
+    let f6_5_t1 = L::load(cpu, load(&a[1042]));
+    let f6_5_2 = wd6_0 + (f6_5_t1 + (f6_1_t9 - f6_5_t4));
+    store(&a[1190], f6_5_2.store());
+    let w6_2 = L::load(cpu, load(&a[1033]));
+    let f6_8_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t5);
+    store(&a[1191], f6_8_t2.store());
     let f6_9_4 = f6_5_t4 - wd6_0;
-    store(&a[1203], f6_9_4.store());
-    let wd6_3 = L::load(cpu, load(&a[1152]));
-    let f6_8_t2 = L::load(cpu, load(&a[1134]));
-    let f6_9_t1 = L::load(cpu, load(&a[1158]));
-    let f6_10_3 = wd6_3 + (f6_9_t1 - f6_8_t2);
-    store(&a[1204], f6_10_3.store());
-    let f6_6_2 = L::load(cpu, load(&a[1172]));
-    let a6_9 = L::load(cpu, load(&a[280]));
-    let a6_8 = L::load(cpu, load(&a[279]));
-    let a6_7 = L::load(cpu, load(&a[278]));
-    let a6_10 = L::load(cpu, load(&a[281]));
-    let F6_3 = a6_10.madd(f6_10_3, a6_9.madd(f6_6_2, a6_8.madd(f6_8_3, a6_7 * f6_7_3)));
-    let f6_7_4 = L::load(cpu, load(&a[1146]));
-    let f6_7_2 = L::load(cpu, load(&a[1173]));
-    let F6_4 = a6_10.madd(f6_7_2, a6_9.madd(f6_9_4, a6_8.madd(f6_8_4, a6_7 * f6_7_4)));
-    let X6_00 = L::load(cpu, load(&a[657]));
-    let X6_01 = L::load(cpu, load(&a[656]));
-    let n2425 = (-X6_01).madd(F6_4, X6_00 * F6_3);
-    store(&a[1205], n2425.store());
-    let n2428 = X6_00.madd(F6_4, X6_01 * F6_3);
-    store(&a[1206], n2428.store());
+    store(&a[1192], f6_9_4.store());
 }
-/// Task 51 `F_6+tau_6+…`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 51 `f_6^1..8+F_6+…`: 41 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3072,57 +2943,72 @@ fn task_51_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_51_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2130 = L::load(cpu, load(&a[1132]));
-    let f6_1_t5 = L::load(cpu, load(&a[1122]));
-    let w6_1 = L::load(cpu, load(&a[887]));
-    let f6_7_0 = w6_1.madd(f6_1_t5, n2130);
-    store(&a[1216], f6_7_0.store());
-    let f6_8_0 = L::load(cpu, load(&a[1156]));
-    let a6_8 = L::load(cpu, load(&a[279]));
-    let a6_7 = L::load(cpu, load(&a[278]));
-    let f6_6_0 = L::load(cpu, load(&a[1131]));
-    let a6_6 = L::load(cpu, load(&a[277]));
-    let f6_5_0 = L::load(cpu, load(&a[1144]));
+    let qdd_d6 = L::load(cpu, load(&a[84]));
+    let qd_d6 = L::load(cpu, load(&a[83]));
+    let qd6 = L::load(cpu, load(&a[81]));
+    let lambda6 = L::load(cpu, load(&a[176]));
+    let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
+    let wd5_2 = L::load(cpu, load(&a[853]));
+    let wd6_2 = qddr6 + wd5_2;
+    let f6_1_t10 = L::load(cpu, load(&a[1139]));
+    let f6_1_t11 = L::load(cpu, load(&a[1140]));
+    let f6_1_1 = f6_1_t10 + f6_1_t11;
+    store(&a[1200], f6_1_1.store());
+    let f6_1_t12 = L::load(cpu, load(&a[1141]));
+    let f6_1_t13 = L::load(cpu, load(&a[1142]));
+    let f6_1_2 = f6_1_t12 - f6_1_t13;
+    store(&a[1201], f6_1_2.store());
+    let f6_2_t1 = L::load(cpu, load(&a[1143]));
+    let f6_2_2 = f6_1_t13 + f6_2_t1;
+    store(&a[1202], f6_2_2.store());
+    let wd6_1 = L::load(cpu, load(&a[1188]));
+    let f6_2_1 = wd6_1 + (f6_1_t10 - f6_1_t11);
+    store(&a[1203], f6_2_1.store());
+    let f6_3_2 = wd6_2 + (f6_1_t12 + f6_1_t13);
+    store(&a[1204], f6_3_2.store());
+    let wd6_0 = L::load(cpu, load(&a[1185]));
+    let f6_1_t9 = L::load(cpu, load(&a[1041]));
+    let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t9, wd6_0);
+    store(&a[1205], f6_4_1.store());
+    let f6_5_t2 = L::load(cpu, load(&a[1148]));
+    let f6_4_t4 = L::load(cpu, load(&a[1147]));
+    let f6_5_1 = f6_5_t2 - f6_4_t4;
+    store(&a[1206], f6_5_1.store());
+    let f6_5_t3 = L::c(cpu, 2.0) * f6_1_t13;
+    let f6_5_0 = wd6_2 + (f6_2_t1 + (f6_1_t12 + f6_5_t3));
+    store(&a[1207], f6_5_0.store());
+    let f6_6_1 = wd6_2 + (f6_1_t12 - f6_2_t1);
+    store(&a[1208], f6_6_1.store());
+    let f6_7_4 = wd6_2 + f6_5_t3;
+    store(&a[1209], f6_7_4.store());
+    let f6_4_t2 = L::load(cpu, load(&a[1145]));
+    let f6_8_4 = L::c(cpu, -2.0).madd(f6_4_t2, -f6_5_t2);
+    store(&a[1210], f6_8_4.store());
+    let n2127 = L::load(cpu, load(&a[1151]));
+    let f6_8_3 = n2127 - wd6_2;
+    store(&a[1211], f6_8_3.store());
+    let a6_4 = L::load(cpu, load(&a[275]));
+    let a6_3 = L::load(cpu, load(&a[274]));
+    let a6_2 = L::load(cpu, load(&a[273]));
+    let a6_1 = L::load(cpu, load(&a[272]));
     let a6_5 = L::load(cpu, load(&a[276]));
-    let n2360 = L::load(cpu, load(&a[1178]));
-    let f6_9_0 = L::load(cpu, load(&a[1176]));
+    let n2262 = a6_5
+        .madd(
+            f6_5_1,
+            a6_4.madd(f6_4_1, (-a6_3).madd(f6_1_1, a6_2.madd(f6_2_1, a6_1 * f6_1_1))),
+        );
+    store(&a[1212], n2262.store());
+    let f6_7_3 = L::load(cpu, load(&a[1150]));
+    let a6_7 = L::load(cpu, load(&a[278]));
+    let a6_8 = L::load(cpu, load(&a[279]));
+    let n2286 = a6_8.madd(f6_8_3, a6_7 * f6_7_3);
+    store(&a[1213], n2286.store());
+    let f6_9_4 = L::load(cpu, load(&a[1192]));
     let a6_9 = L::load(cpu, load(&a[280]));
-    let F6_0 = a6_9
-        .madd(
-            f6_9_0,
-            a6_8
-                .madd(
-                    f6_8_0,
-                    a6_7.madd(f6_7_0, a6_6.madd(f6_6_0, a6_5.madd(f6_5_0, n2360))),
-                ),
-        );
-    let f6_7_1 = L::load(cpu, load(&a[1155]));
-    let n2373 = L::load(cpu, load(&a[1148]));
-    let f6_9_1 = L::load(cpu, load(&a[1159]));
-    let F6_1 = a6_9.madd(f6_9_1, a6_7.madd(f6_7_1, n2373));
-    let f6_8_2 = L::load(cpu, load(&a[1157]));
-    let f6_7_2 = L::load(cpu, load(&a[1173]));
-    let f6_6_2 = L::load(cpu, load(&a[1172]));
-    let f6_5_2 = L::load(cpu, load(&a[921]));
-    let n2362 = L::load(cpu, load(&a[1147]));
-    let n2403 = (-a6_9)
-        .madd(
-            f6_7_0,
-            a6_8
-                .madd(
-                    f6_8_2,
-                    a6_7.madd(f6_7_2, a6_6.madd(f6_6_2, a6_5.madd(f6_5_2, n2362))),
-                ),
-        );
-    store(&a[1217], n2403.store());
-    let X6_00 = L::load(cpu, load(&a[657]));
-    let X6_01 = L::load(cpu, load(&a[656]));
-    let n2418 = (-X6_01).madd(F6_1, X6_00 * F6_0);
-    store(&a[1218], n2418.store());
-    let n2421 = X6_00.madd(F6_1, X6_01 * F6_0);
-    store(&a[1219], n2421.store());
+    let n2300 = a6_9.madd(f6_9_4, a6_8.madd(f6_8_4, a6_7 * f6_7_4));
+    store(&a[1214], n2300.store());
 }
-/// Task 52 `f_6^10+F_5..6+tau_5`: 10 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 52 `f_6^1,7..10+…`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3137,28 +3023,50 @@ fn task_52_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_52_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd5_5 = L::load(cpu, load(&a[934]));
-    let f6_7_t3 = L::load(cpu, load(&a[1154]));
-    let f6_10_5 = wd5_5 + f6_7_t3;
-    store(&a[1232], f6_10_5.store());
-    let n2406 = L::load(cpu, load(&a[1179]));
-    let a6_10 = L::load(cpu, load(&a[281]));
-    let F6_5 = a6_10.madd(f6_10_5, n2406);
-    let n2425 = L::load(cpu, load(&a[1205]));
-    let n2506 = L::load(cpu, load(&a[1094]));
-    let F5_3 = n2425 + n2506;
-    store(&a[1233], F5_3.store());
-    let f5_10_5 = L::load(cpu, load(&a[1050]));
-    let a5_10 = L::load(cpu, load(&a[265]));
-    let n2498 = L::load(cpu, load(&a[1093]));
-    let F5_5 = F6_5 + (a5_10.madd(f5_10_5, n2498));
-    store(&a[1234], F5_5.store());
-    let X5_00 = L::load(cpu, load(&a[641]));
-    let X5_01 = L::load(cpu, load(&a[640]));
-    let n2524 = X5_01.madd(F5_5, X5_00 * F5_3);
-    store(&a[1235], n2524.store());
+    let wd6_t8 = L::load(cpu, load(&a[1060]));
+    let wd6_t7 = L::load(cpu, load(&a[1059]));
+    let wd6_4 = wd6_t8 - wd6_t7;
+    let w6_4 = L::load(cpu, load(&a[856]));
+    let f6_1_t3 = L::load(cpu, load(&a[1038]));
+    let f6_1_t14 = w6_4 * f6_1_t3;
+    let f5_1_t5 = L::load(cpu, load(&a[934]));
+    let w6_1 = L::load(cpu, load(&a[1035]));
+    let f6_1_t15 = f5_1_t5 * w6_1;
+    let f6_1_t1 = L::load(cpu, load(&a[1036]));
+    let f6_1_t7 = L::load(cpu, load(&a[857]));
+    let f6_1_t16 = f6_1_t1 * f6_1_t7;
+    let f6_7_t1 = w6_4 * f6_1_t1;
+    let f6_1_t6 = L::load(cpu, load(&a[1039]));
+    let f6_1_t5 = L::load(cpu, load(&a[1189]));
+    let f6_7_0 = w6_1.madd(f6_1_t5, f6_1_t5 * f6_1_t6);
+    store(&a[1216], f6_7_0.store());
+    let w6_0 = L::load(cpu, load(&a[1034]));
+    let f6_7_t2 = L::c(cpu, 2.0) * (w6_0 * f6_1_t5);
+    let f6_1_t17 = L::load(cpu, load(&a[1062]));
+    let f6_7_t3 = f6_7_t1 + (L::c(cpu, 2.0).madd(f6_1_t17, f6_1_t16) + f6_7_t2);
+    store(&a[1217], f6_7_t3.store());
+    let f6_7_t5 = L::c(cpu, 2.0) * (f5_1_t5 * w6_0);
+    let f6_7_t4 = L::load(cpu, load(&a[1063]));
+    let f6_7_2 = wd6_4 + (f6_7_t4 - f6_7_t5);
+    store(&a[1218], f6_7_2.store());
+    let f6_8_t1 = f6_1_t3 * f6_1_t7;
+    let f6_1_t4 = L::load(cpu, load(&a[1061]));
+    let n2120 = (-w6_1).madd(f6_1_t4, f6_7_t1 + (f6_7_t2 + (f6_1_t16 + f6_1_t17)));
+    store(&a[1219], n2120.store());
+    let f6_8_t2 = L::load(cpu, load(&a[1191]));
+    let wd6_3 = L::load(cpu, load(&a[1058]));
+    let f6_8_2 = f5_1_t5.madd(f6_1_t6, f6_8_t2 - f6_1_t14 - f6_1_t15) - f6_8_t1 - wd6_3;
+    store(&a[1220], f6_8_2.store());
+    let f6_9_t1 = L::c(cpu, 2.0) * f6_1_t15;
+    let n2177 = L::load(cpu, load(&a[1064]));
+    let f6_9_0 = f6_7_t5 - f6_7_t4 + n2177;
+    store(&a[1221], f6_9_0.store());
+    let f6_9_1 = wd6_3 + (f6_8_t1 + (f6_1_t14 - f6_8_t2 + f6_9_t1));
+    store(&a[1222], f6_9_1.store());
+    let f6_10_3 = wd6_3 + (f6_9_t1 - f6_8_t2);
+    store(&a[1223], f6_10_3.store());
 }
-/// Task 53 `tau_2..3,5+F_2..4+…`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 53 `f_6^1..2,4,6..9+F_6+…`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3173,37 +3081,55 @@ fn task_53_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_53_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd3 = L::load(cpu, load(&a[33]));
-    let qdr3 = L::load(cpu, load(&a[448]));
-    let s3 = qd3 - qdr3;
-    let F5_5 = L::load(cpu, load(&a[1234]));
-    let X5_00 = L::load(cpu, load(&a[641]));
-    let F5_3 = L::load(cpu, load(&a[1233]));
-    let X5_01 = L::load(cpu, load(&a[640]));
-    let f4_10_4 = L::load(cpu, load(&a[1013]));
-    let a4_10 = L::load(cpu, load(&a[249]));
-    let f4_9_4 = L::load(cpu, load(&a[863]));
-    let a4_9 = L::load(cpu, load(&a[248]));
-    let f4_8_4 = L::load(cpu, load(&a[626]));
-    let a4_8 = L::load(cpu, load(&a[247]));
-    let n2569 = L::load(cpu, load(&a[978]));
-    let F4_4 = (-X5_00).madd(F5_5, X5_01 * F5_3)
-        + (a4_10.madd(f4_10_4, a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, n2569))));
-    let f3_8_0 = L::load(cpu, load(&a[767]));
-    let a3_10 = L::load(cpu, load(&a[233]));
-    let n2697 = L::load(cpu, load(&a[818]));
-    let F3_5 = a3_10.madd(f3_8_0, n2697) - F4_4;
-    store(&a[1248], F3_5.store());
-    let kd3 = L::load(cpu, load(&a[129]));
-    let tau3 = (-kd3).madd(s3, F3_5);
-    store(&a[320], tau3.store());
-    let n2789 = L::load(cpu, load(&a[834]));
-    let F2_5 = F3_5 + n2789;
-    let X2_01 = L::load(cpu, load(&a[432]));
-    let n2813 = X2_01 * F2_5;
-    store(&a[1249], n2813.store());
+    let w6_0 = L::load(cpu, load(&a[1034]));
+    let v6_0 = L::load(cpu, load(&a[1031]));
+    let ebar6_0 = w6_0 - v6_0;
+    store(&a[1232], ebar6_0.store());
+    let wd6_0 = L::load(cpu, load(&a[1185]));
+    let f6_1_t8 = L::load(cpu, load(&a[1040]));
+    let f6_1_t9 = L::load(cpu, load(&a[1041]));
+    let f6_1_0 = wd6_0 + (f6_1_t9 - f6_1_t8);
+    store(&a[1233], f6_1_0.store());
+    let f6_3_0 = f6_1_t8 + f6_1_t9;
+    let adot6_2_t1 = ebar6_0 * f6_3_0;
+    store(&a[1234], adot6_2_t1.store());
+    let f6_4_t3 = L::load(cpu, load(&a[1146]));
+    let f6_4_t1 = L::load(cpu, load(&a[1144]));
+    let f6_4_t4 = L::load(cpu, load(&a[1147]));
+    let f6_4_2 = f6_4_t3 + (f6_4_t4 - f6_4_t1);
+    store(&a[1235], f6_4_2.store());
+    let f6_1_t11 = L::load(cpu, load(&a[1140]));
+    let f6_4_t5 = L::c(cpu, 2.0) * f6_1_t11;
+    let wd6_1 = L::load(cpu, load(&a[1188]));
+    let f6_4_0 = wd6_1 - f6_4_t5;
+    let n1978 = ebar6_0 * f6_4_0;
+    store(&a[1236], n1978.store());
+    let f6_1_t10 = L::load(cpu, load(&a[1139]));
+    let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t10, wd6_1);
+    store(&a[1237], f6_6_2.store());
+    let wd6_t6 = L::load(cpu, load(&a[1187]));
+    let wd6_t5 = L::load(cpu, load(&a[1186]));
+    let f6_7_5 = f6_4_t5 + (wd6_t5 - wd6_t6);
+    store(&a[1238], f6_7_5.store());
+    let f6_5_t1 = L::load(cpu, load(&a[1042]));
+    let f6_8_5 = wd6_0 + (f6_1_t9 - f6_5_t1);
+    store(&a[1239], f6_8_5.store());
+    let f6_9_5 = f6_4_t3 - (f6_4_t1 + f6_4_t4);
+    store(&a[1240], f6_9_5.store());
+    let a6_3 = L::load(cpu, load(&a[274]));
+    let a6_2 = L::load(cpu, load(&a[273]));
+    let a6_1 = L::load(cpu, load(&a[272]));
+    let a6_4 = L::load(cpu, load(&a[275]));
+    let n2255 = a6_4
+        .madd(f6_4_0, a6_3.madd(f6_3_0, (-a6_2).madd(f6_3_0, a6_1 * f6_1_0)));
+    store(&a[1241], n2255.store());
+    let a6_8 = L::load(cpu, load(&a[279]));
+    let a6_7 = L::load(cpu, load(&a[278]));
+    let a6_9 = L::load(cpu, load(&a[280]));
+    let n2301 = a6_9.madd(f6_9_5, a6_8.madd(f6_8_5, a6_7 * f6_7_5));
+    store(&a[1242], n2301.store());
 }
-/// Task 54 `adot_6^7..10`: 42 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 54 `f_6^10+F_6+…`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3218,68 +3144,68 @@ fn task_54_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_54_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_7_5 = L::load(cpu, load(&a[1174]));
-    let e5_5 = L::load(cpu, load(&a[947]));
-    let f6_7_4 = L::load(cpu, load(&a[1146]));
-    let e6_4 = L::load(cpu, load(&a[1153]));
-    let f6_7_3 = L::load(cpu, load(&a[1200]));
-    let e6_3 = L::load(cpu, load(&a[956]));
-    let f6_7_2 = L::load(cpu, load(&a[1173]));
-    let e6_2 = L::load(cpu, load(&a[1184]));
-    let f6_7_1 = L::load(cpu, load(&a[1155]));
-    let e6_1 = L::load(cpu, load(&a[955]));
+    let qd6 = L::load(cpu, load(&a[81]));
+    let qdr6 = L::load(cpu, load(&a[530]));
+    let s6 = qd6 - qdr6;
+    let f6_1_t4 = L::load(cpu, load(&a[1061]));
+    let w6_4 = L::load(cpu, load(&a[856]));
+    let f6_1_t7 = L::load(cpu, load(&a[857]));
+    let f6_10_2 = f6_1_t4.madd(f6_1_t7, w6_4 * f6_1_t4);
+    store(&a[1248], f6_10_2.store());
     let f6_7_0 = L::load(cpu, load(&a[1216]));
-    let e6_0 = L::load(cpu, load(&a[1168]));
-    let p6_7 = L::load(cpu, load(&a[184]));
-    let adot6_7 = -(p6_7
-        * (e5_5
-            .madd(
-                f6_7_5,
-                e6_4
-                    .madd(
-                        f6_7_4,
-                        e6_3
-                            .madd(
-                                f6_7_3,
-                                e6_2.madd(f6_7_2, e6_1.madd(f6_7_1, e6_0 * f6_7_0)),
-                            ),
-                    ),
-            )));
-    store(&a[375], adot6_7.store());
-    let f6_8_5 = L::load(cpu, load(&a[1175]));
-    let f6_8_4 = L::load(cpu, load(&a[1201]));
-    let f6_8_3 = L::load(cpu, load(&a[1202]));
-    let n2239 = L::load(cpu, load(&a[1185]));
-    let p6_8 = L::load(cpu, load(&a[185]));
-    let adot6_8 = -(p6_8
-        * (e5_5.madd(f6_8_5, e6_4.madd(f6_8_4, e6_3.madd(f6_8_3, n2239)))));
-    store(&a[376], adot6_8.store());
-    let f6_9_5 = L::load(cpu, load(&a[1135]));
-    let f6_9_4 = L::load(cpu, load(&a[1203]));
-    let f6_6_2 = L::load(cpu, load(&a[1172]));
-    let f6_9_1 = L::load(cpu, load(&a[1159]));
-    let n2285 = L::load(cpu, load(&a[1177]));
-    let p6_9 = L::load(cpu, load(&a[186]));
-    let adot6_9 = -(p6_9
-        * (e5_5
-            .madd(
-                f6_9_5,
-                e6_4
-                    .madd(
-                        f6_9_4,
-                        e6_3.madd(f6_6_2, (-e6_2).madd(f6_7_0, e6_1.madd(f6_9_1, n2285))),
-                    ),
-            )));
-    store(&a[377], adot6_9.store());
-    let f6_10_5 = L::load(cpu, load(&a[1232]));
-    let f6_10_3 = L::load(cpu, load(&a[1204]));
-    let f6_10_2 = L::load(cpu, load(&a[1160]));
-    let p6_10 = L::load(cpu, load(&a[187]));
-    let adot6_10 = -(p6_10
-        * (e5_5.madd(f6_10_5, e6_4.madd(f6_7_2, e6_3.madd(f6_10_3, e6_2 * f6_10_2)))));
-    store(&a[378], adot6_10.store());
+    let a6_9 = L::load(cpu, load(&a[280]));
+    let f6_8_2 = L::load(cpu, load(&a[1220]));
+    let a6_8 = L::load(cpu, load(&a[279]));
+    let f6_7_2 = L::load(cpu, load(&a[1218]));
+    let a6_7 = L::load(cpu, load(&a[278]));
+    let f6_6_2 = L::load(cpu, load(&a[1237]));
+    let a6_6 = L::load(cpu, load(&a[277]));
+    let f6_5_2 = L::load(cpu, load(&a[1190]));
+    let a6_5 = L::load(cpu, load(&a[276]));
+    let f6_4_2 = L::load(cpu, load(&a[1235]));
+    let a6_4 = L::load(cpu, load(&a[275]));
+    let f6_3_2 = L::load(cpu, load(&a[1204]));
+    let a6_3 = L::load(cpu, load(&a[274]));
+    let f6_2_2 = L::load(cpu, load(&a[1202]));
+    let a6_2 = L::load(cpu, load(&a[273]));
+    let f6_1_2 = L::load(cpu, load(&a[1201]));
+    let a6_1 = L::load(cpu, load(&a[272]));
+    let a6_10 = L::load(cpu, load(&a[281]));
+    let F6_2 = a6_10
+        .madd(
+            f6_10_2,
+            (-a6_9)
+                .madd(
+                    f6_7_0,
+                    a6_8
+                        .madd(
+                            f6_8_2,
+                            a6_7
+                                .madd(
+                                    f6_7_2,
+                                    a6_6
+                                        .madd(
+                                            f6_6_2,
+                                            a6_5
+                                                .madd(
+                                                    f6_5_2,
+                                                    a6_4
+                                                        .madd(
+                                                            f6_4_2,
+                                                            a6_3.madd(f6_3_2, a6_2.madd(f6_2_2, a6_1 * f6_1_2)),
+                                                        ),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1249], F6_2.store());
+    let kd6 = L::load(cpu, load(&a[177]));
+    let tau6 = (-kd6).madd(s6, F6_2);
+    store(&a[368], tau6.store());
 }
-/// Task 55 `F_5+tau_5`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 55 `f_6^7..8,10+F_6`: 5 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3294,48 +3220,22 @@ fn task_55_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_55_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2421 = L::load(cpu, load(&a[1219]));
-    let f5_10_1 = L::load(cpu, load(&a[953]));
-    let a5_10 = L::load(cpu, load(&a[265]));
-    let f5_9_1 = L::load(cpu, load(&a[1079]));
-    let a5_9 = L::load(cpu, load(&a[264]));
-    let f5_8_1 = L::load(cpu, load(&a[952]));
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let f5_7_1 = L::load(cpu, load(&a[1046]));
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let f5_6_1 = L::load(cpu, load(&a[1090]));
-    let a5_6 = L::load(cpu, load(&a[261]));
-    let f5_5_1 = L::load(cpu, load(&a[1073]));
-    let a5_5 = L::load(cpu, load(&a[260]));
-    let f5_4_1 = L::load(cpu, load(&a[1044]));
-    let a5_4 = L::load(cpu, load(&a[259]));
-    let n2446 = L::load(cpu, load(&a[1062]));
-    let F5_1 = n2421
-        + (a5_10
-            .madd(
-                f5_10_1,
-                a5_9
-                    .madd(
-                        f5_9_1,
-                        a5_8
-                            .madd(
-                                f5_8_1,
-                                a5_7
-                                    .madd(
-                                        f5_7_1,
-                                        a5_6
-                                            .madd(f5_6_1, a5_5.madd(f5_5_1, a5_4.madd(f5_4_1, n2446))),
-                                    ),
-                            ),
-                    ),
-            ));
-    store(&a[1264], F5_1.store());
-    let s5 = L::load(cpu, load(&a[417]));
-    let kd5 = L::load(cpu, load(&a[161]));
-    let tau5 = (-kd5).madd(s5, F5_1);
-    store(&a[352], tau5.store());
+    let f5_7_t7 = L::load(cpu, load(&a[980]));
+    let f6_7_t3 = L::load(cpu, load(&a[1217]));
+    let f6_7_1 = f5_7_t7 - f6_7_t3;
+    store(&a[1264], f6_7_1.store());
+    let wd5_5 = L::load(cpu, load(&a[979]));
+    let n2120 = L::load(cpu, load(&a[1219]));
+    let f6_8_0 = wd5_5 + n2120;
+    store(&a[1265], f6_8_0.store());
+    let f6_10_5 = wd5_5 + f6_7_t3;
+    store(&a[1266], f6_10_5.store());
+    let n2301 = L::load(cpu, load(&a[1242]));
+    let a6_10 = L::load(cpu, load(&a[281]));
+    let F6_5 = a6_10.madd(f6_10_5, n2301);
+    store(&a[1267], F6_5.store());
 }
-/// Task 56 `F_5`: 10 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 56 `adot_6^1..9+…`: 45 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3350,22 +3250,63 @@ fn task_56_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_56_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_8_t4 = L::load(cpu, load(&a[1077]));
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let f5_7_2 = L::load(cpu, load(&a[1104]));
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let n2465 = L::load(cpu, load(&a[1092]));
-    let f5_10_2 = L::load(cpu, load(&a[954]));
-    let a5_10 = L::load(cpu, load(&a[265]));
-    let n2505 = a5_10.madd(f5_10_2, (-a5_8).madd(f5_8_t4, a5_7.madd(f5_7_2, n2465)));
-    store(&a[1280], n2505.store());
-    let f5_9_4 = L::load(cpu, load(&a[1049]));
-    let a5_9 = L::load(cpu, load(&a[264]));
-    let n2487 = L::load(cpu, load(&a[1081]));
-    let n2507 = a5_10.madd(f5_7_2, a5_9.madd(f5_9_4, n2487));
-    store(&a[1281], n2507.store());
+    let w6_1 = L::load(cpu, load(&a[1035]));
+    let v6_1 = L::load(cpu, load(&a[1032]));
+    let ebar6_1 = w6_1 - v6_1;
+    let w6_2 = L::load(cpu, load(&a[1033]));
+    let v6_2 = L::load(cpu, load(&a[1030]));
+    let ebar6_2 = w6_2 - v6_2;
+    store(&a[1280], ebar6_2.store());
+    let f6_1_1 = L::load(cpu, load(&a[1200]));
+    let adot6_1_t1 = ebar6_1 * f6_1_1;
+    let p6_1 = L::load(cpu, load(&a[178]));
+    let f6_1_2 = L::load(cpu, load(&a[1201]));
+    let f6_1_0 = L::load(cpu, load(&a[1233]));
+    let ebar6_0 = L::load(cpu, load(&a[1232]));
+    let adot6_1 = p6_1 * (ebar6_2.madd(f6_1_2, ebar6_0.madd(f6_1_0, adot6_1_t1)));
+    store(&a[369], adot6_1.store());
+    let p6_2 = L::load(cpu, load(&a[179]));
+    let f6_2_2 = L::load(cpu, load(&a[1202]));
+    let adot6_2_t1 = L::load(cpu, load(&a[1234]));
+    let f6_2_1 = L::load(cpu, load(&a[1203]));
+    let adot6_2 = p6_2 * (ebar6_2.madd(f6_2_2, ebar6_1.madd(f6_2_1, -adot6_2_t1)));
+    store(&a[370], adot6_2.store());
+    let p6_3 = L::load(cpu, load(&a[180]));
+    let f6_3_2 = L::load(cpu, load(&a[1204]));
+    let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1));
+    store(&a[371], adot6_3.store());
+    let p6_4 = L::load(cpu, load(&a[181]));
+    let f6_4_2 = L::load(cpu, load(&a[1235]));
+    let f6_4_1 = L::load(cpu, load(&a[1205]));
+    let n1978 = L::load(cpu, load(&a[1236]));
+    let adot6_4 = p6_4 * (ebar6_2.madd(f6_4_2, ebar6_1.madd(f6_4_1, n1978)));
+    store(&a[372], adot6_4.store());
+    let p6_5 = L::load(cpu, load(&a[182]));
+    let f6_5_2 = L::load(cpu, load(&a[1190]));
+    let f6_5_1 = L::load(cpu, load(&a[1206]));
+    let f6_5_0 = L::load(cpu, load(&a[1207]));
+    let adot6_5 = p6_5 * (ebar6_2.madd(f6_5_2, ebar6_1.madd(f6_5_1, ebar6_0 * f6_5_0)));
+    store(&a[373], adot6_5.store());
+    let p6_6 = L::load(cpu, load(&a[183]));
+    let f6_6_2 = L::load(cpu, load(&a[1237]));
+    let f6_6_1 = L::load(cpu, load(&a[1208]));
+    let f6_6_0 = L::load(cpu, load(&a[1149]));
+    let adot6_6 = p6_6 * (ebar6_2.madd(f6_6_2, ebar6_1.madd(f6_6_1, ebar6_0 * f6_6_0)));
+    store(&a[374], adot6_6.store());
+    let f6_7_0 = L::load(cpu, load(&a[1216]));
+    let f6_7_1 = L::load(cpu, load(&a[1264]));
+    let n2078 = ebar6_1.madd(f6_7_1, ebar6_0 * f6_7_0);
+    store(&a[1281], n2078.store());
+    let f6_8_0 = L::load(cpu, load(&a[1265]));
+    let f6_8_2 = L::load(cpu, load(&a[1220]));
+    let n2137 = ebar6_2.madd(f6_8_2, ebar6_0 * f6_8_0);
+    store(&a[1282], n2137.store());
+    let f6_9_1 = L::load(cpu, load(&a[1222]));
+    let f6_9_0 = L::load(cpu, load(&a[1221]));
+    let n2187 = (-ebar6_2).madd(f6_7_0, ebar6_1.madd(f6_9_1, ebar6_0 * f6_9_0));
+    store(&a[1283], n2187.store());
 }
-/// Task 57 `F_4..6+tau_4..6`: 14 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 57 `adot_6^7..10+…`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3380,31 +3321,60 @@ fn task_57_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_57_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2403 = L::load(cpu, load(&a[1217]));
-    let f6_10_2 = L::load(cpu, load(&a[1160]));
-    let a6_10 = L::load(cpu, load(&a[281]));
-    let F6_2 = a6_10.madd(f6_10_2, n2403);
-    let s6 = L::load(cpu, load(&a[897]));
-    let kd6 = L::load(cpu, load(&a[177]));
-    let tau6 = (-kd6).madd(s6, F6_2);
-    store(&a[368], tau6.store());
-    let n2418 = L::load(cpu, load(&a[1218]));
-    let n2494 = L::load(cpu, load(&a[1106]));
-    let F5_0 = n2418 + n2494;
-    let n2505 = L::load(cpu, load(&a[1280]));
-    let F5_2 = F6_2 + n2505;
-    let X5_01 = L::load(cpu, load(&a[640]));
-    let X5_00 = L::load(cpu, load(&a[641]));
-    let n2521 = (-X5_00).madd(F5_2, X5_01 * F5_0);
-    store(&a[1296], n2521.store());
-    let n2603 = L::load(cpu, load(&a[1014]));
-    let F4_0 = X5_01.madd(F5_2, X5_00 * F5_0) + n2603;
-    store(&a[1297], F4_0.store());
-    let X4_01 = L::load(cpu, load(&a[464]));
-    let n2617 = X4_01 * F4_0;
-    store(&a[1298], n2617.store());
+    let X6_00 = L::load(cpu, load(&a[593]));
+    let w5_3 = L::load(cpu, load(&a[850]));
+    let X6_01 = L::load(cpu, load(&a[592]));
+    let w4_5 = L::load(cpu, load(&a[588]));
+    let w6_3 = w4_5.madd(X6_01, w5_3 * X6_00);
+    let v6_3 = L::load(cpu, load(&a[1057]));
+    let ebar6_3 = w6_3 - v6_3;
+    let w6_4 = L::load(cpu, load(&a[856]));
+    let v6_4 = L::load(cpu, load(&a[1184]));
+    let ebar6_4 = w6_4 - v6_4;
+    let p6_7 = L::load(cpu, load(&a[184]));
+    let f6_7_5 = L::load(cpu, load(&a[1238]));
+    let ebar5_5 = L::load(cpu, load(&a[854]));
+    let f6_7_4 = L::load(cpu, load(&a[1209]));
+    let f6_7_3 = L::load(cpu, load(&a[1150]));
+    let f6_7_2 = L::load(cpu, load(&a[1218]));
+    let ebar6_2 = L::load(cpu, load(&a[1280]));
+    let n2078 = L::load(cpu, load(&a[1281]));
+    let adot6_7 = p6_7
+        * (ebar5_5
+            .madd(
+                f6_7_5,
+                ebar6_4.madd(f6_7_4, ebar6_3.madd(f6_7_3, ebar6_2.madd(f6_7_2, n2078))),
+            ));
+    store(&a[375], adot6_7.store());
+    let p6_8 = L::load(cpu, load(&a[185]));
+    let f6_8_5 = L::load(cpu, load(&a[1239]));
+    let f6_8_4 = L::load(cpu, load(&a[1210]));
+    let f6_8_3 = L::load(cpu, load(&a[1211]));
+    let n2137 = L::load(cpu, load(&a[1282]));
+    let adot6_8 = p6_8
+        * (ebar5_5.madd(f6_8_5, ebar6_4.madd(f6_8_4, ebar6_3.madd(f6_8_3, n2137))));
+    store(&a[376], adot6_8.store());
+    let p6_9 = L::load(cpu, load(&a[186]));
+    let f6_9_5 = L::load(cpu, load(&a[1240]));
+    let f6_9_4 = L::load(cpu, load(&a[1192]));
+    let f6_6_2 = L::load(cpu, load(&a[1237]));
+    let n2187 = L::load(cpu, load(&a[1283]));
+    let adot6_9 = p6_9
+        * (ebar5_5.madd(f6_9_5, ebar6_4.madd(f6_9_4, ebar6_3.madd(f6_6_2, n2187))));
+    store(&a[377], adot6_9.store());
+    let p6_10 = L::load(cpu, load(&a[187]));
+    let f6_10_5 = L::load(cpu, load(&a[1266]));
+    let f6_10_3 = L::load(cpu, load(&a[1223]));
+    let f6_10_2 = L::load(cpu, load(&a[1248]));
+    let adot6_10 = p6_10
+        * (ebar5_5
+            .madd(
+                f6_10_5,
+                ebar6_4.madd(f6_7_2, ebar6_3.madd(f6_10_3, ebar6_2 * f6_10_2)),
+            ));
+    store(&a[378], adot6_10.store());
 }
-/// Task 58 `F_3..4+tau_4+…`: 14 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 58 `F_6+tau_6`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3419,28 +3389,39 @@ fn task_58_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_58_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd4 = L::load(cpu, load(&a[49]));
-    let qdr4 = L::load(cpu, load(&a[480]));
-    let s4 = qd4 - qdr4;
-    let n2521 = L::load(cpu, load(&a[1296]));
-    let f4_9_1 = L::load(cpu, load(&a[1026]));
-    let a4_9 = L::load(cpu, load(&a[248]));
-    let f4_8_1 = L::load(cpu, load(&a[1010]));
-    let a4_8 = L::load(cpu, load(&a[247]));
-    let n2572 = L::load(cpu, load(&a[992]));
-    let F4_1 = n2521 + (a4_9.madd(f4_9_1, a4_8.madd(f4_8_1, n2572)));
-    let kd4 = L::load(cpu, load(&a[145]));
-    let tau4 = -(kd4.madd(s4, F4_1));
-    store(&a[336], tau4.store());
-    let f3_9_2 = L::load(cpu, load(&a[747]));
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let f3_8_2 = L::load(cpu, load(&a[784]));
-    let a3_8 = L::load(cpu, load(&a[231]));
-    let n2672 = L::load(cpu, load(&a[816]));
-    let F3_2 = a3_9.madd(f3_9_2, a3_8.madd(f3_8_2, n2672)) - F4_1;
-    store(&a[1312], F3_2.store());
+    let f6_8_0 = L::load(cpu, load(&a[1265]));
+    let a6_8 = L::load(cpu, load(&a[279]));
+    let f6_7_0 = L::load(cpu, load(&a[1216]));
+    let a6_7 = L::load(cpu, load(&a[278]));
+    let f6_6_0 = L::load(cpu, load(&a[1149]));
+    let a6_6 = L::load(cpu, load(&a[277]));
+    let f6_5_0 = L::load(cpu, load(&a[1207]));
+    let a6_5 = L::load(cpu, load(&a[276]));
+    let n2255 = L::load(cpu, load(&a[1241]));
+    let f6_9_0 = L::load(cpu, load(&a[1221]));
+    let a6_9 = L::load(cpu, load(&a[280]));
+    let F6_0 = a6_9
+        .madd(
+            f6_9_0,
+            a6_8
+                .madd(
+                    f6_8_0,
+                    a6_7.madd(f6_7_0, a6_6.madd(f6_6_0, a6_5.madd(f6_5_0, n2255))),
+                ),
+        );
+    let f6_7_1 = L::load(cpu, load(&a[1264]));
+    let f6_6_1 = L::load(cpu, load(&a[1208]));
+    let n2262 = L::load(cpu, load(&a[1212]));
+    let f6_9_1 = L::load(cpu, load(&a[1222]));
+    let F6_1 = a6_9.madd(f6_9_1, a6_7.madd(f6_7_1, a6_6.madd(f6_6_1, n2262)));
+    let X6_00 = L::load(cpu, load(&a[593]));
+    let X6_01 = L::load(cpu, load(&a[592]));
+    let n2313 = (-X6_01).madd(F6_1, X6_00 * F6_0);
+    store(&a[1296], n2313.store());
+    let n2316 = X6_00.madd(F6_1, X6_01 * F6_0);
+    store(&a[1297], n2316.store());
 }
-/// Task 59 `F_2..5+tau_2,4`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 59 `F_5..6+tau_5..6`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3455,34 +3436,41 @@ fn task_59_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_59_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2428 = L::load(cpu, load(&a[1206]));
-    let n2507 = L::load(cpu, load(&a[1281]));
-    let F5_4 = n2428 + n2507;
-    let n2524 = L::load(cpu, load(&a[1235]));
-    let n2604 = L::load(cpu, load(&a[1028]));
-    let F4_3 = n2524 + n2604;
-    let f4_10_5 = L::load(cpu, load(&a[976]));
-    let a4_10 = L::load(cpu, load(&a[249]));
-    let f4_9_5 = L::load(cpu, load(&a[628]));
-    let a4_9 = L::load(cpu, load(&a[248]));
-    let n2585 = L::load(cpu, load(&a[865]));
-    let F4_5 = F5_4 + (a4_10.madd(f4_10_5, a4_9.madd(f4_9_5, n2585)));
-    let X4_00 = L::load(cpu, load(&a[465]));
-    let X4_01 = L::load(cpu, load(&a[464]));
-    let n2624 = (-X4_01).madd(F4_5, X4_00 * F4_3);
-    store(&a[1328], n2624.store());
-    let f3_10_4 = L::load(cpu, load(&a[789]));
-    let a3_10 = L::load(cpu, load(&a[233]));
-    let n2696 = L::load(cpu, load(&a[817]));
-    let F3_4 = X4_00.madd(F4_5, X4_01 * F4_3) + (a3_10.madd(f3_10_4, n2696));
-    store(&a[1329], F3_4.store());
-    let n2787 = L::load(cpu, load(&a[833]));
-    let F2_3 = F3_4 + n2787;
-    let X2_00 = L::load(cpu, load(&a[433]));
-    let n2810 = X2_00 * F2_3;
-    store(&a[1330], n2810.store());
+    let f6_6_2 = L::load(cpu, load(&a[1237]));
+    let a6_9 = L::load(cpu, load(&a[280]));
+    let n2286 = L::load(cpu, load(&a[1213]));
+    let f6_10_3 = L::load(cpu, load(&a[1223]));
+    let a6_10 = L::load(cpu, load(&a[281]));
+    let F6_3 = a6_10.madd(f6_10_3, a6_9.madd(f6_6_2, n2286));
+    let n2300 = L::load(cpu, load(&a[1214]));
+    let f6_7_2 = L::load(cpu, load(&a[1218]));
+    let F6_4 = a6_10.madd(f6_7_2, n2300);
+    let X6_01 = L::load(cpu, load(&a[592]));
+    let X6_00 = L::load(cpu, load(&a[593]));
+    let f5_10_3 = L::load(cpu, load(&a[1084]));
+    let a5_10 = L::load(cpu, load(&a[265]));
+    let f5_9_3 = L::load(cpu, load(&a[1113]));
+    let a5_9 = L::load(cpu, load(&a[264]));
+    let f5_8_3 = L::load(cpu, load(&a[1081]));
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let n2365 = L::load(cpu, load(&a[1115]));
+    let F5_3 = (-X6_01).madd(F6_4, X6_00 * F6_3)
+        + (a5_10.madd(f5_10_3, a5_9.madd(f5_9_3, a5_8.madd(f5_8_3, n2365))));
+    let f5_7_2 = L::load(cpu, load(&a[1078]));
+    let f5_9_4 = L::load(cpu, load(&a[1126]));
+    let f5_8_4 = L::load(cpu, load(&a[1153]));
+    let n2366 = L::load(cpu, load(&a[1086]));
+    let F5_4 = X6_00.madd(F6_4, X6_01 * F6_3)
+        + (a5_10.madd(f5_7_2, a5_9.madd(f5_9_4, a5_8.madd(f5_8_4, n2366))));
+    store(&a[1312], F5_4.store());
+    let X5_00 = L::load(cpu, load(&a[513]));
+    let n2417 = X5_00 * F5_3;
+    store(&a[1313], n2417.store());
+    let X5_01 = L::load(cpu, load(&a[512]));
+    let n2420 = X5_01 * F5_3;
+    store(&a[1314], n2420.store());
 }
-/// Task 60 `F_4`: 11 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 60 `F_4..5+…`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3497,18 +3485,58 @@ fn task_60_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_60_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F5_1 = L::load(cpu, load(&a[1264]));
-    let f4_9_t1 = L::load(cpu, load(&a[627]));
+    let n2316 = L::load(cpu, load(&a[1297]));
+    let f5_10_1 = L::load(cpu, load(&a[1169]));
+    let a5_10 = L::load(cpu, load(&a[265]));
+    let f5_9_1 = L::load(cpu, load(&a[1083]));
+    let a5_9 = L::load(cpu, load(&a[264]));
+    let f5_8_1 = L::load(cpu, load(&a[941]));
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let f5_7_1 = L::load(cpu, load(&a[981]));
+    let a5_7 = L::load(cpu, load(&a[262]));
+    let f5_6_1 = L::load(cpu, load(&a[1077]));
+    let a5_6 = L::load(cpu, load(&a[261]));
+    let f5_5_1 = L::load(cpu, load(&a[1152]));
+    let a5_5 = L::load(cpu, load(&a[260]));
+    let f5_4_1 = L::load(cpu, load(&a[1123]));
+    let a5_4 = L::load(cpu, load(&a[259]));
+    let n2341 = L::load(cpu, load(&a[1114]));
+    let F5_1 = n2316
+        + (a5_10
+            .madd(
+                f5_10_1,
+                a5_9
+                    .madd(
+                        f5_9_1,
+                        a5_8
+                            .madd(
+                                f5_8_1,
+                                a5_7
+                                    .madd(
+                                        f5_7_1,
+                                        a5_6
+                                            .madd(f5_6_1, a5_5.madd(f5_5_1, a5_4.madd(f5_4_1, n2341))),
+                                    ),
+                            ),
+                    ),
+            ));
+    let s5 = L::load(cpu, load(&a[433]));
+    let kd5 = L::load(cpu, load(&a[161]));
+    let tau5 = (-kd5).madd(s5, F5_1);
+    store(&a[352], tau5.store());
+    let f4_9_t1 = L::load(cpu, load(&a[894]));
     let a4_9 = L::load(cpu, load(&a[248]));
-    let f4_8_2 = L::load(cpu, load(&a[1025]));
+    let f4_8_2 = L::load(cpu, load(&a[976]));
     let a4_8 = L::load(cpu, load(&a[247]));
-    let f4_7_2 = L::load(cpu, load(&a[1008]));
+    let f4_7_2 = L::load(cpu, load(&a[954]));
     let a4_7 = L::load(cpu, load(&a[246]));
-    let f4_6_2 = L::load(cpu, load(&a[857]));
+    let f4_6_2 = L::load(cpu, load(&a[905]));
     let a4_6 = L::load(cpu, load(&a[245]));
-    let f4_5_2 = L::load(cpu, load(&a[856]));
+    let f4_5_2 = L::load(cpu, load(&a[904]));
     let a4_5 = L::load(cpu, load(&a[244]));
-    let n2552 = L::load(cpu, load(&a[977]));
+    let f4_4_2 = L::load(cpu, load(&a[992]));
+    let a4_4 = L::load(cpu, load(&a[243]));
+    let n2441 = L::load(cpu, load(&a[964]));
     let F4_2 = F5_1
         + ((-a4_9)
             .madd(
@@ -3516,12 +3544,17 @@ fn task_60_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                 a4_8
                     .madd(
                         f4_8_2,
-                        a4_7.madd(f4_7_2, a4_6.madd(f4_6_2, a4_5.madd(f4_5_2, n2552))),
+                        a4_7
+                            .madd(
+                                f4_7_2,
+                                a4_6
+                                    .madd(f4_6_2, a4_5.madd(f4_5_2, a4_4.madd(f4_4_2, n2441))),
+                            ),
                     ),
             ));
-    store(&a[1344], F4_2.store());
+    store(&a[1328], F4_2.store());
 }
-/// Task 61 `tau_2..4+F_2..3.1`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 61 `F_4..5+tau_4..5`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3536,45 +3569,69 @@ fn task_61_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_61_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F4_2 = L::load(cpu, load(&a[1344]));
-    let X4_01 = L::load(cpu, load(&a[464]));
-    let F4_0 = L::load(cpu, load(&a[1297]));
-    let X4_00 = L::load(cpu, load(&a[465]));
-    let f3_9_0 = L::load(cpu, load(&a[786]));
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let f3_8_0 = L::load(cpu, load(&a[767]));
-    let a3_8 = L::load(cpu, load(&a[231]));
-    let f3_6_0 = L::load(cpu, load(&a[560]));
-    let a3_6 = L::load(cpu, load(&a[229]));
-    let f3_5_0 = L::load(cpu, load(&a[710]));
-    let a3_5 = L::load(cpu, load(&a[228]));
-    let f2_8_5 = L::load(cpu, load(&a[755]));
-    let a3_4 = L::load(cpu, load(&a[227]));
-    let n2645 = L::load(cpu, load(&a[562]));
-    let F3_0 = (-X4_01).madd(F4_2, X4_00 * F4_0)
-        + (a3_9
+    let n2313 = L::load(cpu, load(&a[1296]));
+    let f5_9_0 = L::load(cpu, load(&a[1082]));
+    let a5_9 = L::load(cpu, load(&a[264]));
+    let f5_8_0 = L::load(cpu, load(&a[982]));
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let f5_8_1 = L::load(cpu, load(&a[941]));
+    let a5_7 = L::load(cpu, load(&a[262]));
+    let f5_6_0 = L::load(cpu, load(&a[1109]));
+    let a5_6 = L::load(cpu, load(&a[261]));
+    let f5_5_0 = L::load(cpu, load(&a[1076]));
+    let a5_5 = L::load(cpu, load(&a[260]));
+    let n2346 = L::load(cpu, load(&a[1127]));
+    let F5_0 = n2313
+        + (a5_9
             .madd(
-                f3_9_0,
-                a3_8
+                f5_9_0,
+                a5_8
                     .madd(
-                        f3_8_0,
-                        a3_6.madd(f3_6_0, a3_5.madd(f3_5_0, a3_4.madd(f2_8_5, n2645))),
+                        f5_8_0,
+                        (-a5_7).madd(f5_8_1, a5_6.madd(f5_6_0, a5_5.madd(f5_5_0, n2346))),
                     ),
             ));
-    let F3_4 = L::load(cpu, load(&a[1329]));
-    let q3 = L::load(cpu, load(&a[32]));
-    let f2_9_1 = L::load(cpu, load(&a[745]));
-    let a2_9 = L::load(cpu, load(&a[216]));
-    let f2_10_5 = L::load(cpu, load(&a[739]));
-    let a2_7 = L::load(cpu, load(&a[214]));
-    let n2754 = L::load(cpu, load(&a[819]));
-    let F2_1 = q3.madd(F3_4, -F3_0) + (a2_9.madd(f2_9_1, (-a2_7).madd(f2_10_5, n2754)));
-    let s2 = L::load(cpu, load(&a[401]));
-    let kd2 = L::load(cpu, load(&a[113]));
-    let tau2 = (-kd2).madd(s2, F2_1);
-    store(&a[304], tau2.store());
+    let F6_2 = L::load(cpu, load(&a[1249]));
+    let n2400 = L::load(cpu, load(&a[1171]));
+    let F5_2 = F6_2 + n2400;
+    let X5_01 = L::load(cpu, load(&a[512]));
+    let X5_00 = L::load(cpu, load(&a[513]));
+    let n2416 = (-X5_00).madd(F5_2, X5_01 * F5_0);
+    store(&a[1344], n2416.store());
+    let f4_10_0 = L::load(cpu, load(&a[963]));
+    let a4_10 = L::load(cpu, load(&a[249]));
+    let f4_9_0 = L::load(cpu, load(&a[962]));
+    let a4_9 = L::load(cpu, load(&a[248]));
+    let f4_8_0 = L::load(cpu, load(&a[959]));
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let f4_7_0 = L::load(cpu, load(&a[953]));
+    let a4_7 = L::load(cpu, load(&a[246]));
+    let f4_6_0 = L::load(cpu, load(&a[950]));
+    let a4_6 = L::load(cpu, load(&a[245]));
+    let f4_5_0 = L::load(cpu, load(&a[947]));
+    let a4_5 = L::load(cpu, load(&a[244]));
+    let n2445 = L::load(cpu, load(&a[907]));
+    let F4_0 = X5_01.madd(F5_2, X5_00 * F5_0)
+        + (a4_10
+            .madd(
+                f4_10_0,
+                a4_9
+                    .madd(
+                        f4_9_0,
+                        a4_8
+                            .madd(
+                                f4_8_0,
+                                a4_7
+                                    .madd(f4_7_0, a4_6.madd(f4_6_0, a4_5.madd(f4_5_0, n2445))),
+                            ),
+                    ),
+            ));
+    store(&a[1345], F4_0.store());
+    let X4_01 = L::load(cpu, load(&a[480]));
+    let n2512 = X4_01 * F4_0;
+    store(&a[1346], n2512.store());
 }
-/// Task 62 `F_2`: 15 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 62 `F_2..5+tau_2..5`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3589,46 +3646,51 @@ fn task_62_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_62_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f2_8_0 = L::load(cpu, load(&a[741]));
-    let a2_8 = L::load(cpu, load(&a[215]));
-    let f2_6_0 = L::load(cpu, load(&a[551]));
-    let a2_6 = L::load(cpu, load(&a[213]));
-    let f2_5_0 = L::load(cpu, load(&a[705]));
-    let a2_5 = L::load(cpu, load(&a[212]));
-    let f2_4_0 = L::load(cpu, load(&a[549]));
-    let a2_4 = L::load(cpu, load(&a[211]));
-    let f2_3_0 = L::load(cpu, load(&a[525]));
-    let a2_3 = L::load(cpu, load(&a[210]));
-    let f2_2_0 = L::load(cpu, load(&a[523]));
-    let a2_2 = L::load(cpu, load(&a[209]));
-    let f2_1_0 = L::load(cpu, load(&a[752]));
-    let a2_1 = L::load(cpu, load(&a[208]));
-    let f2_9_0 = L::load(cpu, load(&a[744]));
-    let a2_9 = L::load(cpu, load(&a[216]));
-    let n2779 = a2_9
-        .madd(
-            f2_9_0,
-            a2_8
-                .madd(
-                    f2_8_0,
-                    a2_6
-                        .madd(
-                            f2_6_0,
-                            a2_5
-                                .madd(
-                                    f2_5_0,
-                                    a2_4
-                                        .madd(
-                                            f2_4_0,
-                                            a2_3.madd(f2_3_0, a2_2.madd(f2_2_0, a2_1 * f2_1_0)),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1360], n2779.store());
+    let F6_5 = L::load(cpu, load(&a[1267]));
+    let n2403 = L::load(cpu, load(&a[1155]));
+    let F5_5 = F6_5 + n2403;
+    let X5_01 = L::load(cpu, load(&a[512]));
+    let n2417 = L::load(cpu, load(&a[1313]));
+    let n2499 = L::load(cpu, load(&a[996]));
+    let F4_3 = X5_01.madd(F5_5, n2417) + n2499;
+    let X5_00 = L::load(cpu, load(&a[513]));
+    let n2420 = L::load(cpu, load(&a[1314]));
+    let n2500 = L::load(cpu, load(&a[1013]));
+    let F4_4 = (-X5_00).madd(F5_5, n2420) + n2500;
+    let F5_4 = L::load(cpu, load(&a[1312]));
+    let f4_10_5 = L::load(cpu, load(&a[1073]));
+    let a4_10 = L::load(cpu, load(&a[249]));
+    let f4_9_5 = L::load(cpu, load(&a[995]));
+    let a4_9 = L::load(cpu, load(&a[248]));
+    let n2480 = L::load(cpu, load(&a[1012]));
+    let F4_5 = F5_4 + (a4_10.madd(f4_10_5, a4_9.madd(f4_9_5, n2480)));
+    let X4_01 = L::load(cpu, load(&a[480]));
+    let X4_00 = L::load(cpu, load(&a[481]));
+    let n2596 = L::load(cpu, load(&a[825]));
+    let F3_3 = (-X4_01).madd(F4_5, X4_00 * F4_3) + n2596;
+    store(&a[1360], F3_3.store());
+    let n2597 = L::load(cpu, load(&a[760]));
+    let F3_4 = X4_00.madd(F4_5, X4_01 * F4_3) + n2597;
+    store(&a[1361], F3_4.store());
+    let n2598 = L::load(cpu, load(&a[826]));
+    let F3_5 = n2598 - F4_4;
+    store(&a[1362], F3_5.store());
+    let s3 = L::load(cpu, load(&a[417]));
+    let kd3 = L::load(cpu, load(&a[129]));
+    let tau3 = (-kd3).madd(s3, F3_5);
+    store(&a[320], tau3.store());
+    let n2682 = L::load(cpu, load(&a[794]));
+    let F2_3 = F3_4 + n2682;
+    let n2684 = L::load(cpu, load(&a[795]));
+    let F2_5 = F3_5 + n2684;
+    let X2_00 = L::load(cpu, load(&a[449]));
+    let n2705 = X2_00 * F2_3;
+    store(&a[1363], n2705.store());
+    let X2_01 = L::load(cpu, load(&a[448]));
+    let n2708 = X2_01 * F2_5;
+    store(&a[1364], n2708.store());
 }
-/// Task 63 `tau_2..4+F_2..3.2`: 10 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 63 `F_1..4+tau_1..4`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3643,23 +3705,53 @@ fn task_63_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_63_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F4_2 = L::load(cpu, load(&a[1344]));
-    let X4_00 = L::load(cpu, load(&a[465]));
-    let n2617 = L::load(cpu, load(&a[1298]));
-    let n2693 = L::load(cpu, load(&a[800]));
-    let F3_1 = X4_00.madd(F4_2, n2617) + n2693;
-    let n2624 = L::load(cpu, load(&a[1328]));
-    let n2701 = L::load(cpu, load(&a[801]));
-    let F3_3 = n2624 + n2701;
-    let F3_5 = L::load(cpu, load(&a[1248]));
+    let n2416 = L::load(cpu, load(&a[1344]));
+    let n2489 = L::load(cpu, load(&a[1088]));
+    let F4_1 = n2416 + n2489;
+    let s4 = L::load(cpu, load(&a[529]));
+    let kd4 = L::load(cpu, load(&a[145]));
+    let tau4 = -(kd4.madd(s4, F4_1));
+    store(&a[336], tau4.store());
+    let F4_2 = L::load(cpu, load(&a[1328]));
+    let X4_00 = L::load(cpu, load(&a[481]));
+    let n2512 = L::load(cpu, load(&a[1346]));
+    let n2588 = L::load(cpu, load(&a[824]));
+    let F3_1 = X4_00.madd(F4_2, n2512) + n2588;
+    let f3_9_2 = L::load(cpu, load(&a[819]));
+    let a3_9 = L::load(cpu, load(&a[232]));
+    let f3_8_2 = L::load(cpu, load(&a[820]));
+    let a3_8 = L::load(cpu, load(&a[231]));
+    let n2567 = L::load(cpu, load(&a[759]));
+    let F3_2 = a3_9.madd(f3_9_2, a3_8.madd(f3_8_2, n2567)) - F4_1;
+    let F3_5 = L::load(cpu, load(&a[1362]));
+    let F3_3 = L::load(cpu, load(&a[1360]));
     let q3 = L::load(cpu, load(&a[32]));
-    let n2779 = L::load(cpu, load(&a[1360]));
-    let F2_0 = (-L::c(cpu, 0.0203)).madd(F3_5, q3.madd(F3_3, F3_1)) + n2779;
-    let X2_01 = L::load(cpu, load(&a[432]));
-    let n2806 = X2_01 * F2_0;
-    store(&a[1376], n2806.store());
+    let n2674 = L::load(cpu, load(&a[761]));
+    let F2_0 = (-L::c(cpu, 0.0203)).madd(F3_5, q3.madd(F3_3, F3_1)) + n2674;
+    let F3_4 = L::load(cpu, load(&a[1361]));
+    let n2665 = L::load(cpu, load(&a[768]));
+    let F2_2 = L::c(cpu, 0.0203).madd(F3_4, F3_2) + n2665;
+    let n2708 = L::load(cpu, load(&a[1364]));
+    let n2705 = L::load(cpu, load(&a[1363]));
+    let X2_00 = L::load(cpu, load(&a[449]));
+    let X2_01 = L::load(cpu, load(&a[448]));
+    let wd1_1 = L::load(cpu, load(&a[386]));
+    let a1_2 = L::load(cpu, load(&a[193]));
+    let F1_1 = a1_2
+        .madd(
+            wd1_1,
+            L::c(cpu, 0.154)
+                .madd(
+                    n2708,
+                    L::c(cpu, 0.154).madd(n2705, (-X2_00).madd(F2_2, X2_01 * F2_0)),
+                ),
+        );
+    let s1 = L::load(cpu, load(&a[384]));
+    let kd1 = L::load(cpu, load(&a[97]));
+    let tau1 = -(kd1.madd(s1, F1_1));
+    store(&a[288], tau1.store());
 }
-/// Task 64 `tau_1..3+F_1..2`: 14 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 64 `tau_2..4+F_2..3`: 13 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3674,26 +3766,25 @@ fn task_64_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_64_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F3_4 = L::load(cpu, load(&a[1329]));
-    let F3_2 = L::load(cpu, load(&a[1312]));
-    let n2770 = L::load(cpu, load(&a[832]));
-    let F2_2 = L::c(cpu, 0.0203).madd(F3_4, F3_2) + n2770;
-    let n2813 = L::load(cpu, load(&a[1249]));
-    let n2810 = L::load(cpu, load(&a[1330]));
-    let X2_00 = L::load(cpu, load(&a[433]));
-    let n2806 = L::load(cpu, load(&a[1376]));
-    let wd1_1 = L::load(cpu, load(&a[386]));
-    let a1_2 = L::load(cpu, load(&a[193]));
-    let F1_1 = a1_2
-        .madd(
-            wd1_1,
-            L::c(cpu, 0.154)
-                .madd(n2813, L::c(cpu, 0.154).madd(n2810, (-X2_00).madd(F2_2, n2806))),
-        );
-    let s1 = L::load(cpu, load(&a[384]));
-    let kd1 = L::load(cpu, load(&a[97]));
-    let tau1 = -(kd1.madd(s1, F1_1));
-    store(&a[288], tau1.store());
+    let F4_2 = L::load(cpu, load(&a[1328]));
+    let X4_01 = L::load(cpu, load(&a[480]));
+    let F4_0 = L::load(cpu, load(&a[1345]));
+    let X4_00 = L::load(cpu, load(&a[481]));
+    let f3_9_0 = L::load(cpu, load(&a[747]));
+    let a3_9 = L::load(cpu, load(&a[232]));
+    let f3_8_0 = L::load(cpu, load(&a[745]));
+    let a3_8 = L::load(cpu, load(&a[231]));
+    let n2558 = L::load(cpu, load(&a[800]));
+    let F3_0 = (-X4_01).madd(F4_2, X4_00 * F4_0)
+        + (a3_9.madd(f3_9_0, a3_8.madd(f3_8_0, n2558)));
+    let F3_4 = L::load(cpu, load(&a[1361]));
+    let q3 = L::load(cpu, load(&a[32]));
+    let n2675 = L::load(cpu, load(&a[793]));
+    let F2_1 = q3.madd(F3_4, -F3_0) + n2675;
+    let s2 = L::load(cpu, load(&a[401]));
+    let kd2 = L::load(cpu, load(&a[113]));
+    let tau2 = (-kd2).madd(s2, F2_1);
+    store(&a[304], tau2.store());
 }
 /// The task graph: tasks in a topological order with cost estimates and the scalars
 /// each edge carries.
@@ -3781,610 +3872,708 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
             updates: &[0],
         },
         TaskSpec {
-            name: "qdr_2+f_2^1,4,3^1,4..5+…",
-            cost: 15,
+            name: "qdr_2+ebar_2..3+f_2^1,3^1,4..5+…",
+            cost: 13,
             preds: &[],
             run: |a, _| task_1(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qdr_5+s_5",
+            name: "qdr_3+s_3",
             cost: 4,
             preds: &[],
             run: |a, _| task_2(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "X_2+v_2..3",
-            cost: 19,
+            name: "qdr_5+s_5",
+            cost: 4,
             preds: &[],
             run: |a, _| task_3(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qdr_3+wd_2..3+v_3..4+…",
-            cost: 21,
-            preds: &[(0, 1), (1, 2), (3, 4)],
+            name: "X_2+…",
+            cost: 17,
+            preds: &[],
             run: |a, _| task_4(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "X_4+v_4",
-            cost: 18,
-            preds: &[],
+            name: "w_2",
+            cost: 3,
+            preds: &[(0, 1), (4, 2)],
             run: |a, _| task_5(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qdr_4+w_2,4..5+v_4..5+…",
-            cost: 21,
-            preds: &[(0, 1), (1, 3), (2, 1), (3, 3), (5, 4)],
+            name: "X_4+…",
+            cost: 17,
+            preds: &[],
             run: |a, _| task_6(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_2..5+…",
-            cost: 32,
-            preds: &[(2, 1), (3, 2), (4, 5), (5, 2), (6, 3)],
+            name: "v_2,4",
+            cost: 3,
+            preds: &[(4, 2), (6, 2)],
             run: |a, _| task_7(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "f_2^1..3,5,3^5,8+…",
-            cost: 32,
-            preds: &[(1, 5), (3, 2), (4, 2), (6, 2)],
-            run: |a, _| task_8(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "f_2^1..9,3^1,4..6,9+F_2..3+…",
-            cost: 42,
-            preds: &[(1, 5), (4, 1), (6, 1), (7, 2), (8, 3)],
-            run: |a, _| task_9(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "v_3..4+w_3+e_4",
-            cost: 5,
-            preds: &[(3, 1), (4, 1), (6, 1)],
-            run: |a, _| task_10(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "f_4^1",
-            cost: 1,
-            preds: &[(10, 1)],
-            run: |a, _| task_11(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "f_4^1,4..9+…",
-            cost: 36,
-            preds: &[(4, 1), (6, 9), (11, 1)],
-            run: |a, _| task_12(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_5",
             cost: 16,
             preds: &[],
-            run: |a, _| task_13(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_8(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "qdr_4,6+w_4..5+…",
+            cost: 14,
+            preds: &[(1, 1), (5, 2), (6, 2), (8, 2)],
+            run: |a, _| task_9(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "qddr_2+wd_2,4+…",
+            cost: 11,
+            preds: &[(0, 1), (1, 1), (4, 3), (9, 1)],
+            run: |a, _| task_10(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "qddr_4+wd_2..5+…",
+            cost: 21,
+            preds: &[(0, 1), (1, 1), (3, 1), (4, 2), (7, 1), (8, 1)],
+            run: |a, _| task_11(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "f_2^1..2,3^1,4^1+w_3..5+…",
+            cost: 22,
+            preds: &[(1, 4), (4, 1), (5, 2), (6, 2), (7, 1), (8, 1)],
+            run: |a, _| task_12(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_6",
             cost: 16,
             preds: &[],
+            run: |a, _| task_13(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "v_3..6+f_4^1,5^1",
+            cost: 20,
+            preds: &[(4, 1), (6, 2), (7, 1), (8, 2), (13, 1)],
             run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qddr_3+wd_3,5+v_4..6+…",
-            cost: 28,
-            preds: &[(2, 1), (3, 1), (4, 3), (5, 2), (6, 1), (10, 1), (13, 2), (14, 2)],
+            name: "qddr_3+wd_2..3,5+f_2^1,7..9+…",
+            cost: 24,
+            preds: &[(1, 3), (3, 1), (4, 1), (10, 2), (12, 1), (14, 2)],
             run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qddr_4+wd_2,4..5+v_5..6+f_5^1,6^1",
-            cost: 25,
-            preds: &[(2, 1), (4, 3), (6, 3), (13, 2), (14, 2)],
+            name: "v_2..3+f_2^1..2,6..7,9,3^1,6..8+…",
+            cost: 33,
+            preds: &[(4, 1), (5, 3), (7, 1), (11, 1), (12, 7), (14, 2)],
             run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_2^3,5..6,8,3^1,3,5..6,8+F_3",
-            cost: 22,
-            preds: &[(1, 1), (6, 1), (8, 4), (16, 1)],
+            name: "f_2^1,5,3^1,5",
+            cost: 10,
+            preds: &[(1, 3), (5, 1), (7, 1), (14, 1)],
             run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "w_3..6+f_3^1,7,4^1,10,5^1,7+…",
-            cost: 27,
-            preds: &[(1, 1), (3, 1), (5, 2), (6, 3), (10, 1), (11, 1), (13, 2), (14, 1)],
+            name: "f_2^1..7,3^1..3,5..7,9+F_2..3+…",
+            cost: 53,
+            preds: &[(1, 2), (4, 1), (5, 2), (10, 3), (12, 2), (17, 2)],
             run: |a, _| task_18(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_2+f_2^1,7..9,3^8+adot_2^7..9+…",
-            cost: 41,
-            preds: &[(1, 3), (3, 1), (4, 3), (6, 2), (8, 3), (16, 1), (18, 1)],
+            name: "wd_3..6+…",
+            cost: 24,
+            preds: &[
+                (2, 1),
+                (3, 1),
+                (4, 1),
+                (6, 2),
+                (8, 1),
+                (9, 2),
+                (10, 2),
+                (11, 1),
+                (14, 4),
+            ],
             run: |a, _| task_19(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_2^1,4..5,8,3^1..3,6..10+…",
-            cost: 41,
-            preds: &[(1, 2), (4, 3), (6, 3), (7, 2), (8, 2), (10, 2), (15, 1), (18, 3)],
+            name: "f_2^1,4..5,3^1,4,7..10",
+            cost: 28,
+            preds: &[(1, 4), (12, 1), (15, 1), (16, 5), (17, 3), (19, 1)],
             run: |a, _| task_20(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_2^1,3^8..10+f_3^8..10",
-            cost: 30,
-            preds: &[(1, 1), (4, 1), (7, 3), (8, 2), (9, 1), (18, 1), (19, 2), (20, 8)],
+            name: "f_2^1,5..6,8,3^1,3,8+adot_2^5..6,8+F_2..3",
+            cost: 48,
+            preds: &[
+                (1, 4),
+                (11, 2),
+                (12, 4),
+                (15, 1),
+                (16, 5),
+                (17, 1),
+                (18, 6),
+                (20, 5),
+            ],
             run: |a, _| task_21(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_2^2,3^8..9+F_3+…",
-            cost: 48,
-            preds: &[
-                (7, 2),
-                (8, 5),
-                (9, 5),
-                (17, 2),
-                (18, 1),
-                (19, 2),
-                (20, 6),
-                (21, 3),
-            ],
+            name: "adot_2^3..5+F_2+…",
+            cost: 33,
+            preds: &[(1, 1), (11, 1), (12, 1), (16, 3), (18, 6), (20, 4), (21, 3)],
             run: |a, _| task_22(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_2^3..4,3^1..6",
-            cost: 54,
-            preds: &[(1, 2), (8, 3), (9, 9), (17, 5), (19, 1), (20, 6)],
+            name: "f_2^7..9+adot_2^9,3^2,4,7+F_2",
+            cost: 48,
+            preds: &[
+                (1, 2),
+                (10, 1),
+                (11, 2),
+                (12, 2),
+                (15, 1),
+                (16, 2),
+                (17, 2),
+                (18, 9),
+                (20, 6),
+            ],
             run: |a, _| task_23(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_2^5..6,3^7+F_2..3+…",
+            name: "adot_2^1..2,3^1..6+F_3+…",
             cost: 52,
             preds: &[
-                (1, 1),
-                (4, 1),
-                (6, 1),
-                (7, 1),
-                (8, 2),
-                (9, 9),
-                (17, 3),
-                (18, 1),
-                (19, 1),
-                (20, 8),
+                (1, 2),
+                (11, 1),
+                (12, 2),
+                (16, 3),
+                (17, 2),
+                (18, 11),
+                (20, 2),
+                (21, 2),
+                (23, 3),
             ],
             run: |a, _| task_24(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_2^7..10+F_2",
-            cost: 52,
-            preds: &[(8, 3), (9, 5), (17, 2), (19, 8), (20, 2)],
+            name: "f_2^8,3^7..9+adot_3^8..10+F_3+…",
+            cost: 53,
+            preds: &[
+                (1, 3),
+                (12, 1),
+                (14, 1),
+                (15, 1),
+                (16, 5),
+                (17, 3),
+                (18, 5),
+                (19, 2),
+                (20, 5),
+            ],
             run: |a, _| task_25(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^1..9+F_4+…",
-            cost: 49,
-            preds: &[(4, 1), (6, 2), (7, 1), (11, 1), (12, 6), (16, 2), (18, 1)],
+            name: "v_4..6+w_4..6+f_4^1,5^1+…",
+            cost: 22,
+            preds: &[(1, 1), (3, 1), (4, 1), (5, 1), (6, 2), (7, 2), (8, 2), (13, 2)],
             run: |a, _| task_26(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_5..6+w_5..6+f_5^1,6^1,5,8+…",
-            cost: 25,
-            preds: &[(4, 1), (6, 4), (13, 2), (14, 2)],
+            name: "w_3,5..6+wd_4..5+…",
+            cost: 23,
+            preds: &[
+                (2, 1),
+                (3, 1),
+                (5, 1),
+                (6, 2),
+                (8, 2),
+                (10, 2),
+                (11, 2),
+                (12, 3),
+                (13, 2),
+                (14, 1),
+                (26, 1),
+            ],
             run: |a, _| task_27(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qdr_6+s_6+w_6+f_6^1,4..5",
-            cost: 8,
-            preds: &[(16, 1), (27, 4)],
+            name: "adot_2^6..10,3^7..10+…",
+            cost: 53,
+            preds: &[
+                (4, 1),
+                (5, 1),
+                (12, 1),
+                (14, 1),
+                (15, 2),
+                (16, 5),
+                (18, 2),
+                (20, 4),
+                (21, 3),
+                (23, 7),
+                (25, 6),
+                (27, 1),
+            ],
             run: |a, _| task_28(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qddr_5+wd_5..6+f_6^1,5+…",
-            cost: 23,
-            preds: &[(6, 1), (7, 2), (13, 2), (14, 2), (16, 3), (27, 3), (28, 2)],
+            name: "v_4,6+ebar_4+f_4^1,7,9+…",
+            cost: 19,
+            preds: &[(5, 1), (6, 1), (7, 1), (9, 2), (12, 1), (13, 1), (14, 3), (26, 1)],
             run: |a, _| task_29(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_4..6+f_4^7,5^1,5,7",
-            cost: 22,
-            preds: &[
-                (2, 1),
-                (6, 1),
-                (7, 4),
-                (10, 1),
-                (13, 2),
-                (15, 3),
-                (16, 1),
-                (27, 2),
-                (28, 1),
-            ],
+            name: "f_4^1,3..10",
+            cost: 23,
+            preds: &[(9, 2), (14, 1), (26, 3), (29, 3)],
             run: |a, _| task_30(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "e_4..6+f_4^1,5^1,7,10+w_6",
-            cost: 22,
-            preds: &[(14, 2), (15, 5), (16, 1), (18, 5), (27, 4)],
+            name: "f_4^1..6,9+adot_4^1..4+F_4+…",
+            cost: 52,
+            preds: &[(9, 2), (11, 1), (26, 5), (27, 1), (29, 2), (30, 2)],
             run: |a, _| task_31(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^1..3,5..10+F_4+…",
-            cost: 45,
-            preds: &[(6, 3), (7, 2), (12, 6), (15, 1), (18, 2), (30, 2), (31, 1)],
+            name: "w_5..6",
+            cost: 5,
+            preds: &[(8, 2), (9, 2), (13, 2)],
             run: |a, _| task_32(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_4^1,3+F_4",
-            cost: 26,
-            preds: &[(12, 3), (26, 6), (32, 4)],
+            name: "qddr_5+wd_4..6+f_5^1,4,7+…",
+            cost: 22,
+            preds: &[(6, 2), (9, 4), (10, 2), (14, 1), (26, 3), (32, 1)],
             run: |a, _| task_33(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^7..10+F_4+…",
-            cost: 30,
-            preds: &[(6, 1), (12, 6), (15, 1), (18, 2), (26, 1), (31, 1), (32, 7)],
+            name: "f_4^1..3,5..10+F_4+…",
+            cost: 50,
+            preds: &[
+                (9, 1),
+                (12, 2),
+                (14, 2),
+                (15, 1),
+                (19, 1),
+                (26, 3),
+                (29, 6),
+                (30, 6),
+                (33, 3),
+            ],
             run: |a, _| task_34(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^7..10+F_4",
-            cost: 23,
+            name: "f_4^1,8..10,5^1,7..8,10+…",
+            cost: 48,
             preds: &[
-                (6, 1),
-                (7, 1),
-                (11, 1),
-                (12, 4),
-                (18, 1),
-                (26, 3),
-                (31, 1),
-                (32, 2),
+                (8, 2),
+                (9, 1),
+                (12, 2),
+                (14, 2),
+                (15, 1),
+                (19, 2),
+                (26, 5),
+                (27, 2),
+                (29, 2),
+                (32, 1),
+                (33, 1),
             ],
             run: |a, _| task_35(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_4^2,4..6,9",
-            cost: 41,
-            preds: &[(10, 1), (12, 7), (26, 9), (31, 1), (32, 4), (34, 1), (35, 1)],
+            name: "f_4^4..5,7,9+F_4",
+            cost: 16,
+            preds: &[(30, 4), (31, 1), (34, 2), (35, 1)],
             run: |a, _| task_36(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_4^7..8,10",
-            cost: 33,
-            preds: &[
-                (10, 1),
-                (12, 3),
-                (18, 1),
-                (26, 3),
-                (31, 1),
-                (32, 5),
-                (34, 5),
-                (35, 3),
-            ],
+            name: "f_4^7..10+F_4",
+            cost: 14,
+            preds: &[(11, 1), (15, 1), (27, 1), (29, 2), (30, 2), (31, 3), (34, 1)],
             run: |a, _| task_37(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1..5,7..10+…",
-            cost: 38,
-            preds: &[(6, 3), (16, 1), (18, 4), (27, 2), (29, 1), (30, 3), (31, 2)],
+            name: "v_5..6+f_5^1,5,8,6^1,5+w_6+…",
+            cost: 25,
+            preds: &[(7, 1), (8, 1), (9, 2), (12, 2), (13, 2), (26, 6), (32, 2)],
             run: |a, _| task_38(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1..2,4,6..7,9+F_5",
-            cost: 20,
-            preds: &[(16, 1), (27, 4), (29, 1)],
+            name: "wd_5..6+v_6+f_6^1,7,9",
+            cost: 16,
+            preds: &[
+                (8, 1),
+                (9, 1),
+                (13, 2),
+                (14, 1),
+                (15, 1),
+                (19, 2),
+                (29, 1),
+                (38, 2),
+            ],
             run: |a, _| task_39(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1,4..10+…",
-            cost: 39,
-            preds: &[(6, 2), (15, 1), (16, 1), (18, 2), (27, 4), (30, 2), (31, 1)],
+            name: "f_4^7,10,5^1,3,5..10+…",
+            cost: 43,
+            preds: &[
+                (9, 1),
+                (11, 1),
+                (14, 1),
+                (19, 2),
+                (26, 1),
+                (27, 4),
+                (29, 1),
+                (30, 2),
+                (32, 1),
+                (33, 5),
+                (38, 3),
+                (39, 1),
+            ],
             run: |a, _| task_40(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1,3,6,8+F_5",
-            cost: 30,
-            preds: &[(16, 1), (30, 4), (38, 2), (39, 3), (40, 4)],
+            name: "adot_4^1,6..10+…",
+            cost: 52,
+            preds: &[
+                (12, 1),
+                (14, 2),
+                (26, 1),
+                (27, 1),
+                (29, 2),
+                (30, 1),
+                (31, 4),
+                (34, 12),
+                (35, 3),
+                (36, 2),
+                (37, 4),
+                (40, 2),
+            ],
             run: |a, _| task_41(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1,7,9+F_5",
-            cost: 30,
-            preds: &[(18, 2), (27, 2), (30, 3), (31, 4), (38, 4), (39, 1), (40, 1)],
+            name: "adot_4^2..5+F_4",
+            cost: 24,
+            preds: &[(26, 1), (31, 6), (34, 5), (35, 1), (36, 2), (40, 1)],
             run: |a, _| task_42(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_5^1..3,7..8",
-            cost: 45,
-            preds: &[
-                (27, 1),
-                (29, 1),
-                (30, 1),
-                (31, 4),
-                (38, 7),
-                (39, 3),
-                (40, 3),
-                (41, 3),
-                (42, 1),
-            ],
+            name: "f_5^1..2,4,6..7,9+F_5",
+            cost: 28,
+            preds: &[(9, 1), (32, 1), (33, 5), (38, 2)],
             run: |a, _| task_43(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_5^4..6,9..10",
-            cost: 43,
-            preds: &[
-                (27, 1),
-                (29, 1),
-                (30, 1),
-                (31, 5),
-                (38, 5),
-                (39, 3),
-                (40, 6),
-                (41, 1),
-                (42, 2),
-            ],
+            name: "f_5^1..5,8..9+F_5",
+            cost: 24,
+            preds: &[(9, 1), (26, 1), (27, 1), (33, 1), (38, 1), (43, 2)],
             run: |a, _| task_44(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^1,4..9+…",
-            cost: 23,
-            preds: &[(14, 1), (15, 3), (16, 2), (27, 4), (28, 3)],
+            name: "f_5^4,6^1..2,4..8",
+            cost: 19,
+            preds: &[(32, 1), (33, 2), (38, 7)],
             run: |a, _| task_45(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^1..7+F_6+…",
-            cost: 38,
-            preds: &[(16, 1), (27, 3), (28, 1), (29, 2), (30, 1), (45, 4)],
+            name: "f_5^5,8..9+F_5",
+            cost: 10,
+            preds: &[(35, 1), (38, 1), (43, 2), (44, 1), (45, 2)],
             run: |a, _| task_46(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^1,7..10+…",
-            cost: 38,
-            preds: &[(14, 2), (15, 1), (16, 1), (18, 2), (27, 3), (30, 4), (45, 4)],
+            name: "adot_5^1..6",
+            cost: 34,
+            preds: &[
+                (26, 1),
+                (33, 1),
+                (38, 1),
+                (40, 4),
+                (43, 5),
+                (44, 5),
+                (45, 1),
+                (46, 1),
+            ],
             run: |a, _| task_47(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^1..2,4,6..9+F_6+…",
-            cost: 38,
+            name: "f_5^8,10+F_5",
+            cost: 23,
             preds: &[
-                (14, 2),
-                (15, 1),
-                (16, 1),
-                (27, 4),
-                (28, 1),
-                (29, 5),
-                (30, 2),
-                (45, 3),
+                (12, 2),
+                (14, 1),
+                (27, 2),
+                (33, 1),
+                (38, 1),
+                (39, 1),
+                (40, 5),
+                (43, 1),
+                (44, 1),
+                (45, 1),
             ],
             run: |a, _| task_48(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_6^1..6,8+…",
-            cost: 42,
+            name: "adot_5^7..10+…",
+            cost: 45,
             preds: &[
-                (27, 1),
-                (28, 1),
+                (14, 1),
+                (26, 1),
+                (27, 2),
                 (29, 1),
-                (31, 1),
-                (45, 4),
-                (46, 7),
-                (47, 2),
-                (48, 5),
+                (33, 2),
+                (35, 3),
+                (38, 1),
+                (40, 6),
+                (43, 3),
+                (44, 2),
+                (46, 2),
+                (48, 3),
             ],
             run: |a, _| task_49(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^5,7..10+F_6+tau_6",
-            cost: 29,
-            preds: &[(14, 2), (28, 1), (29, 2), (45, 4), (46, 4), (47, 2), (48, 2)],
+            name: "v_6+wd_6+f_6^1,5,8..9",
+            cost: 18,
+            preds: &[
+                (9, 1),
+                (13, 2),
+                (14, 1),
+                (26, 1),
+                (27, 1),
+                (29, 1),
+                (33, 1),
+                (38, 4),
+            ],
             run: |a, _| task_50(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_6+tau_6+…",
-            cost: 32,
-            preds: &[(14, 2), (27, 1), (29, 1), (45, 3), (46, 3), (47, 4), (48, 4)],
+            name: "f_6^1..8+F_6+…",
+            cost: 41,
+            preds: &[(27, 1), (38, 1), (45, 10), (50, 3)],
             run: |a, _| task_51(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^10+F_5..6+tau_5",
-            cost: 10,
-            preds: &[(13, 2), (30, 1), (38, 1), (41, 2), (47, 1), (48, 1), (50, 1)],
+            name: "f_6^1,7..10+…",
+            cost: 39,
+            preds: &[(27, 2), (33, 1), (38, 5), (39, 7), (50, 2)],
             run: |a, _| task_52(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "tau_2..3,5+F_2..4+…",
-            cost: 18,
-            preds: &[
-                (3, 1),
-                (4, 1),
-                (12, 1),
-                (13, 2),
-                (20, 1),
-                (24, 1),
-                (25, 1),
-                (26, 1),
-                (32, 1),
-                (34, 1),
-                (52, 2),
-            ],
+            name: "f_6^1..2,4,6..9+F_6+…",
+            cost: 30,
+            preds: &[(38, 5), (45, 5), (50, 4)],
             run: |a, _| task_53(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_6^7..10",
-            cost: 42,
-            preds: &[
-                (31, 3),
-                (45, 1),
-                (46, 1),
-                (47, 4),
-                (48, 6),
-                (49, 2),
-                (50, 5),
-                (51, 1),
-                (52, 1),
-            ],
+            name: "f_6^10+F_6+…",
+            cost: 25,
+            preds: &[(9, 1), (27, 2), (39, 1), (50, 1), (51, 3), (52, 3), (53, 2)],
             run: |a, _| task_54(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_5+tau_5",
-            cost: 17,
-            preds: &[(2, 1), (31, 2), (38, 2), (39, 1), (40, 2), (41, 1), (51, 1)],
+            name: "f_6^7..8,10+F_6",
+            cost: 5,
+            preds: &[(35, 2), (52, 2), (53, 1)],
             run: |a, _| task_55(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_5",
-            cost: 10,
-            preds: &[(31, 1), (38, 1), (40, 2), (41, 1), (42, 1)],
+            name: "adot_6^1..9+…",
+            cost: 45,
+            preds: &[(38, 4), (45, 1), (50, 1), (51, 9), (52, 4), (53, 6), (55, 2)],
             run: |a, _| task_56(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_4..6+tau_4..6",
-            cost: 14,
+            name: "adot_6^7..10+…",
+            cost: 36,
             preds: &[
-                (5, 1),
+                (12, 1),
                 (13, 2),
-                (28, 1),
-                (34, 1),
-                (42, 1),
-                (47, 1),
-                (51, 2),
-                (56, 1),
+                (27, 3),
+                (39, 1),
+                (45, 1),
+                (50, 2),
+                (51, 3),
+                (52, 2),
+                (53, 4),
+                (54, 1),
+                (55, 1),
+                (56, 4),
             ],
             run: |a, _| task_57(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_3..4+tau_4+…",
-            cost: 14,
-            preds: &[
-                (6, 1),
-                (19, 1),
-                (21, 1),
-                (24, 1),
-                (33, 1),
-                (34, 1),
-                (35, 1),
-                (57, 1),
-            ],
+            name: "F_6+tau_6",
+            cost: 22,
+            preds: &[(13, 2), (45, 1), (51, 3), (52, 3), (53, 1), (55, 2)],
             run: |a, _| task_58(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_2..5+tau_2,4",
-            cost: 18,
+            name: "F_5..6+tau_5..6",
+            cost: 28,
             preds: &[
-                (3, 1),
-                (5, 2),
-                (12, 1),
-                (21, 1),
-                (24, 1),
-                (25, 1),
-                (26, 1),
-                (32, 1),
-                (35, 1),
-                (50, 1),
-                (52, 1),
-                (56, 1),
+                (8, 2),
+                (13, 2),
+                (40, 4),
+                (43, 2),
+                (44, 1),
+                (46, 1),
+                (51, 2),
+                (52, 2),
+                (53, 1),
             ],
             run: |a, _| task_59(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_4",
-            cost: 11,
-            preds: &[(12, 1), (26, 2), (32, 1), (34, 1), (35, 1), (55, 1)],
+            name: "F_4..5+…",
+            cost: 30,
+            preds: &[
+                (3, 1),
+                (30, 1),
+                (31, 2),
+                (33, 1),
+                (34, 2),
+                (35, 2),
+                (36, 1),
+                (40, 2),
+                (43, 1),
+                (44, 1),
+                (46, 1),
+                (48, 1),
+                (58, 1),
+            ],
             run: |a, _| task_60(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "tau_2..4+F_2..3.1",
-            cost: 23,
+            name: "F_4..5+tau_4..5",
+            cost: 32,
             preds: &[
-                (1, 1),
-                (5, 2),
-                (9, 2),
-                (17, 1),
-                (19, 2),
-                (20, 2),
-                (21, 1),
-                (24, 1),
-                (57, 1),
-                (59, 1),
-                (60, 1),
+                (6, 1),
+                (8, 2),
+                (31, 1),
+                (33, 1),
+                (34, 6),
+                (35, 1),
+                (40, 2),
+                (43, 1),
+                (44, 1),
+                (48, 1),
+                (54, 1),
+                (58, 1),
             ],
             run: |a, _| task_61(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_2",
-            cost: 15,
-            preds: &[(8, 2), (9, 2), (17, 1), (19, 2), (20, 1)],
+            name: "F_2..5+tau_2..5",
+            cost: 27,
+            preds: &[
+                (2, 1),
+                (4, 2),
+                (6, 2),
+                (8, 2),
+                (21, 1),
+                (23, 2),
+                (25, 2),
+                (36, 2),
+                (37, 2),
+                (40, 1),
+                (46, 1),
+                (55, 1),
+                (59, 3),
+            ],
             run: |a, _| task_62(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "tau_2..4+F_2..3.2",
-            cost: 10,
+            name: "F_1..4+tau_1..4",
+            cost: 32,
             preds: &[
-                (3, 1),
-                (5, 1),
-                (22, 2),
-                (53, 1),
-                (57, 1),
-                (59, 1),
+                (0, 2),
+                (4, 2),
+                (6, 1),
+                (9, 1),
+                (21, 2),
+                (22, 1),
+                (25, 3),
+                (42, 1),
                 (60, 1),
-                (62, 1),
+                (61, 2),
+                (62, 5),
             ],
             run: |a, _| task_63(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "tau_1..3+F_1..2",
-            cost: 14,
-            preds: &[(0, 2), (3, 1), (25, 1), (53, 1), (58, 1), (59, 2), (63, 1)],
+            name: "tau_2..4+F_2..3",
+            cost: 13,
+            preds: &[
+                (1, 1),
+                (6, 2),
+                (20, 2),
+                (23, 1),
+                (24, 1),
+                (60, 1),
+                (61, 1),
+                (62, 1),
+            ],
             run: |a, _| task_64(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },

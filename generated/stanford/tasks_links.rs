@@ -7,7 +7,7 @@ use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, Update, load
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
 pub const ARENA_LEN: usize = 736;
-/// Task 0 `up_1`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 0 `up_1`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -36,14 +36,16 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let qdd_d1 = L::load(cpu, load(&a[4]));
     let wd1_1 = lambda1.madd(qd1 - qd_d1, -qdd_d1);
     store(&a[386], wd1_1.store());
+    let ebar1_1 = qd1 + w1_1;
+    store(&a[387], ebar1_1.store());
     let q2 = L::load(cpu, load(&a[16]));
     let sincos_q2 = q2.sin_cos();
     let X2_01 = sincos_q2.0;
-    store(&a[387], X2_01.store());
+    store(&a[388], X2_01.store());
     let X2_00 = sincos_q2.1;
-    store(&a[388], X2_00.store());
+    store(&a[389], X2_00.store());
 }
-/// Task 1 `up_2`: 64 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 1 `up_2`: 67 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -73,11 +75,11 @@ fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let s2 = qd2 - qdr2;
     store(&a[402], s2.store());
     let qd1 = L::load(cpu, load(&a[1]));
-    let X2_01 = L::load(cpu, load(&a[387]));
+    let X2_01 = L::load(cpu, load(&a[388]));
     let v2_t1 = qd1 * X2_01;
     store(&a[403], v2_t1.store());
     let v2_0 = -v2_t1;
-    let X2_00 = L::load(cpu, load(&a[388]));
+    let X2_00 = L::load(cpu, load(&a[389]));
     let v2_2 = qd1 * X2_00;
     store(&a[404], v2_2.store());
     let v2_3 = L::c(cpu, -0.154) * v2_2;
@@ -115,61 +117,63 @@ fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     store(&a[418], wd2_t9.store());
     let wd2_5 = (-L::c(cpu, 0.154)).madd(wd2_t2, L::c(cpu, 0.154) * wd2_t3) + wd2_t9;
     store(&a[419], wd2_5.store());
-    let e2_t1 = v2_t1 + w2_0;
-    store(&a[420], e2_t1.store());
-    let e2_2 = v2_2 + w2_t1;
-    store(&a[421], e2_2.store());
-    let e2_3 = v2_3 - w2_3;
-    store(&a[422], e2_3.store());
-    let e2_5 = v2_5 - w2_5;
-    store(&a[423], e2_5.store());
+    let ebar2_0 = v2_t1 + w2_0;
+    store(&a[420], ebar2_0.store());
+    let ebar2_1 = qdr2 - qd2;
+    store(&a[421], ebar2_1.store());
+    let ebar2_t1 = v2_2 + w2_t1;
+    store(&a[422], ebar2_t1.store());
+    let ebar2_3 = L::c(cpu, 0.154).madd(v2_2, w2_3);
+    store(&a[423], ebar2_3.store());
+    let ebar2_5 = L::c(cpu, 0.154).madd(v2_t1, w2_5);
+    store(&a[424], ebar2_5.store());
     let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
     let f2_1_t3 = L::c(cpu, 0.5) * v2_2;
     let w3_0 = qdr2_t1 - qd_d2;
-    store(&a[424], w3_0.store());
+    store(&a[425], w3_0.store());
     let f2_1_t7 = qdr2 * f2_1_t3;
-    store(&a[425], f2_1_t7.store());
+    store(&a[426], f2_1_t7.store());
     let f2_1_t8 = w2_t1 * f2_1_t1;
     let f2_1_t9 = w2_0 * f2_1_t3;
     let f2_1_t10 = f2_1_t8 + f2_1_t9;
-    store(&a[426], f2_1_t10.store());
+    store(&a[427], f2_1_t10.store());
     let f2_1_t11 = f2_1_t1 * w3_0;
-    store(&a[427], f2_1_t11.store());
+    store(&a[428], f2_1_t11.store());
     let f2_1_t14 = w2_0 * f2_1_t1;
     let f2_1_t15 = w2_t1 * f2_1_t3;
-    store(&a[428], f2_1_t15.store());
+    store(&a[429], f2_1_t15.store());
     let f2_1_1 = f2_1_t9 - f2_1_t8;
-    store(&a[429], f2_1_1.store());
+    store(&a[430], f2_1_1.store());
     let f2_2_t1 = qdr2 * f2_1_t1;
-    store(&a[430], f2_2_t1.store());
+    store(&a[431], f2_2_t1.store());
     let f2_3_1 = f2_1_t8 - f2_1_t9;
-    store(&a[431], f2_3_1.store());
+    store(&a[432], f2_3_1.store());
     let f2_4_t3 = L::c(cpu, 2.0) * f2_1_t14;
-    store(&a[432], f2_4_t3.store());
+    store(&a[433], f2_4_t3.store());
     let f2_4_t4 = L::c(cpu, 2.0) * f2_1_t9;
-    store(&a[433], f2_4_t4.store());
+    store(&a[434], f2_4_t4.store());
     let f2_5_t1 = f2_1_t3 * w3_0;
-    store(&a[434], f2_5_t1.store());
+    store(&a[435], f2_5_t1.store());
     let f2_5_t2 = L::c(cpu, -2.0) * f2_1_t14;
-    store(&a[435], f2_5_t2.store());
+    store(&a[436], f2_5_t2.store());
     let f2_5_t3 = L::c(cpu, 2.0) * f2_1_t15;
-    store(&a[436], f2_5_t3.store());
+    store(&a[437], f2_5_t3.store());
     let f2_6_t1 = L::c(cpu, 2.0) * f2_1_t8;
-    store(&a[437], f2_6_t1.store());
+    store(&a[438], f2_6_t1.store());
     let f2_6_1 = f2_1_t11 - f2_2_t1 - wd2_t6;
-    store(&a[438], f2_6_1.store());
+    store(&a[439], f2_6_1.store());
     let f2_6_2 = qddr2 - f2_6_t1;
-    store(&a[439], f2_6_2.store());
+    store(&a[440], f2_6_2.store());
     let wd3_0 = qddr2_t1 - qdd_d2;
-    store(&a[440], wd3_0.store());
+    store(&a[441], wd3_0.store());
     let f2_7_5 = f2_4_t4 + wd3_0;
-    store(&a[441], f2_7_5.store());
+    store(&a[442], f2_7_5.store());
     let f2_8_4 = f2_5_t3 - f2_4_t3;
-    store(&a[442], f2_8_4.store());
+    store(&a[443], f2_8_4.store());
     let f2_8_5 = wd2_0 + (f2_1_t7 - f2_5_t1);
-    store(&a[443], f2_8_5.store());
+    store(&a[444], f2_8_5.store());
 }
-/// Task 2 `up_3`: 55 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 2 `up_3`: 57 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -249,18 +253,23 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let wd3_5 = L::c(cpu, 0.13369999999999999)
         .madd(wd2_t3, (-L::c(cpu, 0.13369999999999999)).madd(wd2_t2, qddr3 + wd2_t9));
     store(&a[462], wd3_5.store());
-    let e3_4 = v3_4 - w3_4;
-    store(&a[463], e3_4.store());
-    let e3_5 = v3_5 - w3_5;
-    store(&a[464], e3_5.store());
+    let w3_0 = L::load(cpu, load(&a[425]));
+    let ebar3_0 = qd2 + w3_0;
+    store(&a[463], ebar3_0.store());
+    let ebar3_3 = v3_t1 + w3_3;
+    store(&a[464], ebar3_3.store());
+    let ebar3_4 = w3_4 - v3_4;
+    store(&a[465], ebar3_4.store());
+    let ebar3_5 = w3_5 - v3_5;
+    store(&a[466], ebar3_5.store());
     let q4 = L::load(cpu, load(&a[48]));
     let sincos_q4 = q4.sin_cos();
     let X4_01 = sincos_q4.0;
-    store(&a[465], X4_01.store());
+    store(&a[467], X4_01.store());
     let X4_00 = sincos_q4.1;
-    store(&a[466], X4_00.store());
+    store(&a[468], X4_00.store());
 }
-/// Task 3 `up_4`: 80 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 3 `up_4`: 81 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -290,9 +299,9 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let v2_2 = L::load(cpu, load(&a[404]));
     let v4_t1 = qd4 + v2_2;
     store(&a[483], v4_t1.store());
-    let X4_00 = L::load(cpu, load(&a[466]));
+    let X4_00 = L::load(cpu, load(&a[468]));
     let qd2 = L::load(cpu, load(&a[17]));
-    let X4_01 = L::load(cpu, load(&a[465]));
+    let X4_01 = L::load(cpu, load(&a[467]));
     let v2_t1 = L::load(cpu, load(&a[403]));
     let v4_t2 = v2_t1.madd(X4_01, qd2 * X4_00);
     store(&a[484], v4_t2.store());
@@ -316,7 +325,7 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     store(&a[491], v4_4.store());
     let v4_5 = v3_4.madd(X4_00, v3_t1 * X4_01);
     store(&a[492], v4_5.store());
-    let w3_0 = L::load(cpu, load(&a[424]));
+    let w3_0 = L::load(cpu, load(&a[425]));
     let w2_0 = L::load(cpu, load(&a[407]));
     let w4_0 = w2_0.madd(X4_01, w3_0 * X4_00);
     store(&a[493], w4_0.store());
@@ -337,7 +346,7 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let w4_t5 = w3_4 * X4_00;
     let w4_5 = w4_t5 - w4_t4;
     store(&a[499], w4_5.store());
-    let wd3_0 = L::load(cpu, load(&a[440]));
+    let wd3_0 = L::load(cpu, load(&a[441]));
     let wd4_t1 = (-qdr4).madd(v2_t1, wd3_0);
     let wd2_0 = L::load(cpu, load(&a[411]));
     let wd4_t2 = qd2.madd(qdr4, wd2_0);
@@ -362,29 +371,30 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let wd4_t8 = X4_00 * wd4_t4;
     let wd4_5 = wd4_t8 - wd4_t7;
     store(&a[506], wd4_5.store());
-    let e4_2 = v4_2 - w4_2;
-    store(&a[507], e4_2.store());
-    let e4_3 = v4_3 - w4_3;
-    store(&a[508], e4_3.store());
-    let w3_5 = L::load(cpu, load(&a[457]));
-    let e4_4 = w3_5 + v4_4;
-    store(&a[509], e4_4.store());
-    let e4_5 = v4_5 - w4_5;
-    store(&a[510], e4_5.store());
+    let ebar4_0 = v4_t2 + w4_0;
+    store(&a[507], ebar4_0.store());
+    let ebar4_1 = v4_t1 + w4_1;
+    store(&a[508], ebar4_1.store());
+    let ebar4_2 = w4_2 - v4_2;
+    store(&a[509], ebar4_2.store());
+    let ebar4_3 = w4_3 - v4_3;
+    store(&a[510], ebar4_3.store());
+    let ebar4_5 = w4_5 - v4_5;
+    store(&a[511], ebar4_5.store());
     let f4_1_t6 = L::c(cpu, 0.5) * v4_5;
-    store(&a[511], f4_1_t6.store());
+    store(&a[512], f4_1_t6.store());
     let f4_1_t8 = w4_t4 - w4_t5;
-    store(&a[512], f4_1_t8.store());
+    store(&a[513], f4_1_t8.store());
     let f4_7_t9 = wd4_t7 - wd4_t8;
-    store(&a[513], f4_7_t9.store());
+    store(&a[514], f4_7_t9.store());
     let q5 = L::load(cpu, load(&a[64]));
     let sincos_q5 = q5.sin_cos();
     let X5_01 = sincos_q5.0;
-    store(&a[514], X5_01.store());
+    store(&a[515], X5_01.store());
     let X5_00 = sincos_q5.1;
-    store(&a[515], X5_00.store());
+    store(&a[516], X5_00.store());
 }
-/// Task 4 `up_5`: 78 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 4 `up_5`: 79 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -412,9 +422,9 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let v4_2 = L::load(cpu, load(&a[487]));
     let v5_1 = qd5 + v4_2;
     store(&a[529], v5_1.store());
-    let X5_00 = L::load(cpu, load(&a[515]));
+    let X5_00 = L::load(cpu, load(&a[516]));
     let v4_t2 = L::load(cpu, load(&a[484]));
-    let X5_01 = L::load(cpu, load(&a[514]));
+    let X5_01 = L::load(cpu, load(&a[515]));
     let v4_t1 = L::load(cpu, load(&a[483]));
     let v5_t1 = v4_t1.madd(X5_01, v4_t2 * X5_00);
     store(&a[530], v5_t1.store());
@@ -476,24 +486,26 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let wd5_t8 = X5_00 * wd5_t4;
     let wd5_5 = wd5_t7 - wd5_t8;
     store(&a[548], wd5_5.store());
-    let e5_1 = v5_1 - w5_1;
-    store(&a[549], e5_1.store());
-    let e5_2 = v5_2 - w5_2;
-    store(&a[550], e5_2.store());
-    let e5_3 = v5_3 - w5_3;
-    store(&a[551], e5_3.store());
-    let e5_5 = v5_5 - w5_5;
-    store(&a[552], e5_5.store());
+    let ebar5_0 = v5_t1 + w5_0;
+    store(&a[549], ebar5_0.store());
+    let ebar5_1 = w5_1 - v5_1;
+    store(&a[550], ebar5_1.store());
+    let ebar5_2 = w5_2 - v5_2;
+    store(&a[551], ebar5_2.store());
+    let ebar5_3 = w5_3 - v5_3;
+    store(&a[552], ebar5_3.store());
+    let ebar5_5 = w5_5 - v5_5;
+    store(&a[553], ebar5_5.store());
     let f5_1_t5 = L::c(cpu, 0.5) * v5_5;
-    store(&a[553], f5_1_t5.store());
+    store(&a[554], f5_1_t5.store());
     let f5_7_t7 = wd5_t8 - wd5_t7;
-    store(&a[554], f5_7_t7.store());
+    store(&a[555], f5_7_t7.store());
     let q6 = L::load(cpu, load(&a[80]));
     let sincos_q6 = q6.sin_cos();
     let X6_01 = sincos_q6.0;
-    store(&a[555], X6_01.store());
+    store(&a[556], X6_01.store());
     let X6_00 = sincos_q6.1;
-    store(&a[556], X6_00.store());
+    store(&a[557], X6_00.store());
 }
 /// Task 5 `up_6`: 59 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
@@ -523,9 +535,9 @@ fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let v5_2 = L::load(cpu, load(&a[532]));
     let v6_2 = qd6 + v5_2;
     store(&a[561], v6_2.store());
-    let X6_01 = L::load(cpu, load(&a[555]));
+    let X6_01 = L::load(cpu, load(&a[556]));
     let v5_1 = L::load(cpu, load(&a[529]));
-    let X6_00 = L::load(cpu, load(&a[556]));
+    let X6_00 = L::load(cpu, load(&a[557]));
     let v5_t1 = L::load(cpu, load(&a[530]));
     let v6_0 = (-v5_t1).madd(X6_00, v5_1 * X6_01);
     store(&a[562], v6_0.store());
@@ -586,18 +598,18 @@ fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     store(&a[581], wd6_t8.store());
     let wd6_4 = wd6_t8 - wd6_t7;
     store(&a[582], wd6_4.store());
-    let e6_0 = v6_0 - w6_0;
-    store(&a[583], e6_0.store());
-    let e6_1 = v6_1 - w6_1;
-    store(&a[584], e6_1.store());
-    let e6_2 = v6_2 - w6_2;
-    store(&a[585], e6_2.store());
-    let e6_3 = v6_3 - w6_3;
-    store(&a[586], e6_3.store());
-    let e6_4 = v6_4 - w6_4;
-    store(&a[587], e6_4.store());
+    let ebar6_0 = w6_0 - v6_0;
+    store(&a[583], ebar6_0.store());
+    let ebar6_1 = w6_1 - v6_1;
+    store(&a[584], ebar6_1.store());
+    let ebar6_2 = w6_2 - v6_2;
+    store(&a[585], ebar6_2.store());
+    let ebar6_3 = w6_3 - v6_3;
+    store(&a[586], ebar6_3.store());
+    let ebar6_4 = w6_4 - v6_4;
+    store(&a[587], ebar6_4.store());
 }
-/// Task 6 `cols_1`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 6 `cols_1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_6(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -617,10 +629,9 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
     update: Update<'_, '_>,
 ) {
     let p1_2 = L::load(cpu, load(&a[99]));
-    let w1_1 = L::load(cpu, load(&a[385]));
-    let qd1 = L::load(cpu, load(&a[1]));
+    let ebar1_1 = L::load(cpu, load(&a[387]));
     let wd1_1 = L::load(cpu, load(&a[386]));
-    let adot1_2 = p1_2 * (wd1_1 * (qd1 + w1_1));
+    let adot1_2 = p1_2 * (wd1_1 * ebar1_1);
     store(&a[290], adot1_2.store());
     if let Some(u) = update {
         u.update(
@@ -631,7 +642,7 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
         );
     }
 }
-/// Task 7 `cols_2`: 191 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 2's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 7 `cols_2`: 181 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 2's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_7(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -663,93 +674,108 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     let qdr2 = L::load(cpu, load(&a[400]));
     let f2_1_t13 = qdr2 * f2_1_t5;
     let f2_1_t16 = w2_t1 * f2_1_t4;
-    let w3_0 = L::load(cpu, load(&a[424]));
+    let w3_0 = L::load(cpu, load(&a[425]));
     let f2_1_t17 = f2_1_t4 * w3_0;
-    let f2_1_t11 = L::load(cpu, load(&a[427]));
+    let f2_1_t11 = L::load(cpu, load(&a[428]));
     let f2_1_2 = f2_1_t11 - f2_1_t12;
     let wd2_0 = L::load(cpu, load(&a[411]));
-    let f2_1_t7 = L::load(cpu, load(&a[425]));
+    let f2_1_t7 = L::load(cpu, load(&a[426]));
     let f2_1_0 = wd2_0 + (f2_1_t6 + f2_1_t7);
-    let e2_2 = L::load(cpu, load(&a[421]));
-    let e2_t1 = L::load(cpu, load(&a[420]));
-    let f2_1_1 = L::load(cpu, load(&a[429]));
-    let s2 = L::load(cpu, load(&a[402]));
     let p2_1 = L::load(cpu, load(&a[114]));
-    let adot2_1 = -(p2_1 * (e2_2.madd(f2_1_2, (-e2_t1).madd(f2_1_0, s2 * f2_1_1))));
+    let ebar2_t1 = L::load(cpu, load(&a[422]));
+    let f2_1_1 = L::load(cpu, load(&a[430]));
+    let ebar2_1 = L::load(cpu, load(&a[421]));
+    let ebar2_0 = L::load(cpu, load(&a[420]));
+    let adot2_1 = p2_1
+        * ((-ebar2_t1).madd(f2_1_2, ebar2_1.madd(f2_1_1, ebar2_0 * f2_1_0)));
     store(&a[305], adot2_1.store());
     let f2_2_0 = f2_1_t6 - f2_1_t7;
-    let f2_2_t1 = L::load(cpu, load(&a[430]));
+    let f2_2_t1 = L::load(cpu, load(&a[431]));
     let f2_2_2 = f2_1_t12 + f2_2_t1;
     let qddr2 = L::load(cpu, load(&a[401]));
-    let f2_1_t10 = L::load(cpu, load(&a[426]));
+    let f2_1_t10 = L::load(cpu, load(&a[427]));
     let f2_2_1 = qddr2 - f2_1_t10;
     let p2_2 = L::load(cpu, load(&a[115]));
-    let adot2_2 = -(p2_2 * (e2_2.madd(f2_2_2, (-e2_t1).madd(f2_2_0, s2 * f2_2_1))));
+    let adot2_2 = p2_2
+        * ((-ebar2_t1).madd(f2_2_2, ebar2_1.madd(f2_2_1, ebar2_0 * f2_2_0)));
     store(&a[306], adot2_2.store());
     let f2_3_0 = f2_1_t7 - f2_1_t6;
     let wd2_t6 = L::load(cpu, load(&a[414]));
     let f2_3_2 = f2_1_t11 + f2_1_t12 - wd2_t6;
-    let f2_3_1 = L::load(cpu, load(&a[431]));
     let p2_3 = L::load(cpu, load(&a[116]));
-    let adot2_3 = -(p2_3 * (e2_2.madd(f2_3_2, (-e2_t1).madd(f2_3_0, s2 * f2_3_1))));
+    let f2_3_1 = L::load(cpu, load(&a[432]));
+    let adot2_3 = p2_3
+        * ((-ebar2_t1).madd(f2_3_2, ebar2_1.madd(f2_3_1, ebar2_0 * f2_3_0)));
     store(&a[307], adot2_3.store());
     let f2_4_t1 = qdr2 * f2_1_t2;
     let f2_4_t2 = f2_1_t2 * w3_0;
-    let f2_4_t3 = L::load(cpu, load(&a[432]));
+    let f2_4_t3 = L::load(cpu, load(&a[433]));
     let f2_4_2 = f2_4_t2 + (f2_4_t3 - f2_4_t1);
-    let f2_4_t4 = L::load(cpu, load(&a[433]));
+    let f2_4_t4 = L::load(cpu, load(&a[434]));
     let f2_4_0 = qddr2 - f2_4_t4;
     let f2_4_1 = L::c(cpu, 2.0).madd(f2_1_t7, wd2_0);
     let p2_4 = L::load(cpu, load(&a[117]));
-    let adot2_4 = -(p2_4 * (e2_2.madd(f2_4_2, (-e2_t1).madd(f2_4_0, s2 * f2_4_1))));
+    let adot2_4 = p2_4
+        * ((-ebar2_t1).madd(f2_4_2, ebar2_1.madd(f2_4_1, ebar2_0 * f2_4_0)));
     store(&a[308], adot2_4.store());
-    let f2_5_t2 = L::load(cpu, load(&a[435]));
-    let f2_5_t3 = L::load(cpu, load(&a[436]));
+    let f2_5_t2 = L::load(cpu, load(&a[436]));
+    let f2_5_t3 = L::load(cpu, load(&a[437]));
     let f2_5_1 = f2_5_t2 - f2_5_t3;
     let f2_5_0 = f2_2_t1 + (L::c(cpu, 2.0).madd(f2_1_t12, f2_1_t11)) - wd2_t6;
-    let f2_5_t1 = L::load(cpu, load(&a[434]));
+    let f2_5_t1 = L::load(cpu, load(&a[435]));
     let f2_5_2 = wd2_0 + (f2_5_t1 + (L::c(cpu, 2.0).madd(f2_1_t6, f2_1_t7)));
     let p2_5 = L::load(cpu, load(&a[118]));
-    let adot2_5 = -(p2_5 * (e2_2.madd(f2_5_2, (-e2_t1).madd(f2_5_0, s2 * f2_5_1))));
+    let adot2_5 = p2_5
+        * ((-ebar2_t1).madd(f2_5_2, ebar2_1.madd(f2_5_1, ebar2_0 * f2_5_0)));
     store(&a[309], adot2_5.store());
     let f2_6_0 = L::c(cpu, 2.0).madd(f2_4_t1, f2_5_t3);
-    let f2_6_2 = L::load(cpu, load(&a[439]));
-    let f2_6_1 = L::load(cpu, load(&a[438]));
     let p2_6 = L::load(cpu, load(&a[119]));
-    let adot2_6 = -(p2_6 * (e2_2.madd(f2_6_2, (-e2_t1).madd(f2_6_0, s2 * f2_6_1))));
+    let f2_6_2 = L::load(cpu, load(&a[440]));
+    let f2_6_1 = L::load(cpu, load(&a[439]));
+    let adot2_6 = p2_6
+        * ((-ebar2_t1).madd(f2_6_2, ebar2_1.madd(f2_6_1, ebar2_0 * f2_6_0)));
     store(&a[310], adot2_6.store());
     let f2_7_3 = f2_4_t2 + (f2_5_t3 - f2_4_t1);
     let f2_7_t1 = L::c(cpu, 2.0) * (w2_0 * f2_1_t5);
     let f2_7_2 = L::c(cpu, -2.0).madd(f2_1_t16, -f2_7_t1);
     let wd2_5 = L::load(cpu, load(&a[419]));
     let f2_10_5 = L::c(cpu, 2.0).madd(f2_1_t17, wd2_5);
-    let f2_7_5 = L::load(cpu, load(&a[441]));
-    let e2_5 = L::load(cpu, load(&a[423]));
-    let e2_3 = L::load(cpu, load(&a[422]));
     let p2_7 = L::load(cpu, load(&a[120]));
-    let adot2_7 = -(p2_7
-        * (e2_5.madd(f2_7_5, e2_3.madd(f2_7_3, (-s2).madd(f2_10_5, e2_2 * f2_7_2)))));
+    let f2_7_5 = L::load(cpu, load(&a[442]));
+    let ebar2_5 = L::load(cpu, load(&a[424]));
+    let ebar2_3 = L::load(cpu, load(&a[423]));
+    let adot2_7 = p2_7
+        * (ebar2_5
+            .madd(
+                f2_7_5,
+                ebar2_3.madd(f2_7_3, -(ebar2_t1.madd(f2_7_2, ebar2_1 * f2_10_5))),
+            ));
     store(&a[311], adot2_7.store());
     let f2_8_0 = wd2_5 + ((-qdr2).madd(f2_1_t4, f2_1_t17));
     let wd2_t7 = L::load(cpu, load(&a[415]));
     let wd2_t8 = L::load(cpu, load(&a[416]));
     let f2_8_2 = f2_1_t5.madd(w3_0, -f2_1_t13) + (wd2_t8 - wd2_t7);
     let f2_8_3 = wd2_t6 + (f2_2_t1 - f2_1_t11);
-    let f2_8_5 = L::load(cpu, load(&a[443]));
     let p2_8 = L::load(cpu, load(&a[121]));
-    let adot2_8 = -(p2_8
-        * (e2_5.madd(f2_8_5, e2_3.madd(f2_8_3, (-e2_t1).madd(f2_8_0, e2_2 * f2_8_2)))));
+    let f2_8_5 = L::load(cpu, load(&a[444]));
+    let adot2_8 = p2_8
+        * (ebar2_5
+            .madd(
+                f2_8_5,
+                ebar2_3.madd(f2_8_3, (-ebar2_t1).madd(f2_8_2, ebar2_0 * f2_8_0)),
+            ));
     store(&a[312], adot2_8.store());
     let f2_9_5 = f2_4_t2 + (f2_5_t2 - f2_4_t1);
     let f2_9_0 = L::c(cpu, 2.0).madd(f2_1_t16, f2_7_t1);
     let wd2_3 = L::load(cpu, load(&a[417]));
     let f2_9_1 = L::c(cpu, 2.0).madd(f2_1_t13, wd2_3);
     let p2_9 = L::load(cpu, load(&a[122]));
-    let adot2_9 = -(p2_9
-        * (e2_5.madd(f2_9_5, e2_3.madd(f2_6_2, (-e2_t1).madd(f2_9_0, s2 * f2_9_1)))));
+    let adot2_9 = p2_9
+        * (ebar2_5
+            .madd(f2_9_5, ebar2_3.madd(f2_6_2, ebar2_1.madd(f2_9_1, ebar2_0 * f2_9_0))));
     store(&a[313], adot2_9.store());
     let p2_10 = L::load(cpu, load(&a[123]));
-    let adot2_10 = -(p2_10 * (e2_5.madd(f2_10_5, e2_3 * f2_9_1)));
+    let adot2_10 = p2_10 * (ebar2_5.madd(f2_10_5, ebar2_3 * f2_9_1));
     store(&a[314], adot2_10.store());
     if let Some(u) = update {
         u.update(
@@ -778,7 +804,7 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a2_2 = L::load(cpu, load(&a[209]));
     let a2_1 = L::load(cpu, load(&a[208]));
     let a2_8 = L::load(cpu, load(&a[215]));
-    let n2770 = a2_8
+    let n2665 = a2_8
         .madd(
             f2_8_2,
             a2_7
@@ -799,9 +825,9 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[592], n2770.store());
+    store(&a[592], n2665.store());
     let a2_9 = L::load(cpu, load(&a[216]));
-    let n2779 = a2_9
+    let n2674 = a2_9
         .madd(
             f2_9_0,
             a2_8
@@ -822,8 +848,8 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[593], n2779.store());
-    let n2780 = a2_9
+    store(&a[593], n2674.store());
+    let n2675 = a2_9
         .madd(
             f2_9_1,
             (-a2_7)
@@ -844,14 +870,14 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[594], n2780.store());
+    store(&a[594], n2675.store());
     let a2_10 = L::load(cpu, load(&a[217]));
-    let n2787 = a2_10.madd(f2_9_1, a2_9.madd(f2_6_2, a2_8.madd(f2_8_3, a2_7 * f2_7_3)));
-    store(&a[595], n2787.store());
-    let n2789 = a2_10.madd(f2_10_5, a2_9.madd(f2_9_5, a2_8.madd(f2_8_5, a2_7 * f2_7_5)));
-    store(&a[596], n2789.store());
+    let n2682 = a2_10.madd(f2_9_1, a2_9.madd(f2_6_2, a2_8.madd(f2_8_3, a2_7 * f2_7_3)));
+    store(&a[595], n2682.store());
+    let n2684 = a2_10.madd(f2_10_5, a2_9.madd(f2_9_5, a2_8.madd(f2_8_5, a2_7 * f2_7_5)));
+    store(&a[596], n2684.store());
 }
-/// Task 8 `cols_3`: 233 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 3's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 8 `cols_3`: 222 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 3's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_8(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -870,12 +896,6 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let qd2 = L::load(cpu, load(&a[17]));
-    let w3_0 = L::load(cpu, load(&a[424]));
-    let e3_t1 = qd2 + w3_0;
-    let v3_t1 = L::load(cpu, load(&a[450]));
-    let w3_3 = L::load(cpu, load(&a[455]));
-    let e3_t2 = v3_t1 + w3_3;
     let v3_0 = L::load(cpu, load(&a[449]));
     let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
     let v3_3 = L::load(cpu, load(&a[451]));
@@ -891,60 +911,66 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f3_1_t7 = w2_t1 * f3_1_t3;
     let qdr2 = L::load(cpu, load(&a[400]));
     let f3_1_t8 = qdr2 * f3_1_t4;
+    let w3_0 = L::load(cpu, load(&a[425]));
     let f3_1_t9 = w3_0 * f3_1_t3;
-    let f2_5_t1 = L::load(cpu, load(&a[434]));
+    let f2_5_t1 = L::load(cpu, load(&a[435]));
     let f3_1_1 = f2_5_t1 - f3_1_t5;
-    let f2_1_t11 = L::load(cpu, load(&a[427]));
+    let f2_1_t11 = L::load(cpu, load(&a[428]));
     let f3_2_2 = f2_1_t11 + f3_1_t6;
-    let f2_1_t10 = L::load(cpu, load(&a[426]));
-    let wd3_0 = L::load(cpu, load(&a[440]));
+    let f2_1_t10 = L::load(cpu, load(&a[427]));
+    let wd3_0 = L::load(cpu, load(&a[441]));
     let f3_1_0 = f2_1_t10 + wd3_0;
-    let e2_2 = L::load(cpu, load(&a[421]));
-    let adot3_1_t1 = e2_2 * f3_2_2;
+    let ebar2_t1 = L::load(cpu, load(&a[422]));
+    let adot3_1_t1 = ebar2_t1 * f3_2_2;
     let p3_1 = L::load(cpu, load(&a[130]));
-    let e2_t1 = L::load(cpu, load(&a[420]));
-    let adot3_1 = p3_1 * (e2_t1.madd(f3_1_1, e3_t1 * f3_1_0) + adot3_1_t1);
+    let ebar2_0 = L::load(cpu, load(&a[420]));
+    let ebar3_0 = L::load(cpu, load(&a[463]));
+    let adot3_1 = p3_1 * (ebar2_0.madd(f3_1_1, ebar3_0 * f3_1_0) + adot3_1_t1);
     store(&a[321], adot3_1.store());
     let wd2_0 = L::load(cpu, load(&a[411]));
-    let f2_1_t7 = L::load(cpu, load(&a[425]));
+    let f2_1_t7 = L::load(cpu, load(&a[426]));
     let f3_2_1 = wd2_0 + (f2_1_t7 - f3_1_t5);
-    let f2_3_1 = L::load(cpu, load(&a[431]));
     let p3_2 = L::load(cpu, load(&a[131]));
-    let adot3_2 = -(p3_2 * (adot3_1_t1 - (e2_t1.madd(f3_2_1, f2_3_1 * e3_t1))));
+    let f2_3_1 = L::load(cpu, load(&a[432]));
+    let adot3_2 = p3_2 * (ebar2_0.madd(f3_2_1, f2_3_1 * ebar3_0) - adot3_1_t1);
     store(&a[322], adot3_2.store());
     let f3_3_1 = f2_1_t7 + f3_1_t5;
     let wd2_t6 = L::load(cpu, load(&a[414]));
     let f3_3_2 = f2_1_t11 - f3_1_t6 - wd2_t6;
-    let f2_1_1 = L::load(cpu, load(&a[429]));
     let p3_3 = L::load(cpu, load(&a[132]));
-    let adot3_3 = -(p3_3 * (e2_2.madd(f3_3_2, -(e2_t1.madd(f3_3_1, f2_1_1 * e3_t1)))));
+    let f2_1_1 = L::load(cpu, load(&a[430]));
+    let adot3_3 = p3_3
+        * ((-ebar2_t1).madd(f3_3_2, ebar2_0.madd(f3_3_1, f2_1_1 * ebar3_0)));
     store(&a[323], adot3_3.store());
     let f3_4_t1 = w3_0 * f3_1_t1;
-    let f2_4_t3 = L::load(cpu, load(&a[432]));
+    let f2_4_t3 = L::load(cpu, load(&a[433]));
     let f3_4_2 = L::c(cpu, 2.0).madd(f3_4_t1, -f2_4_t3);
-    let f2_7_5 = L::load(cpu, load(&a[441]));
-    let f2_8_5 = L::load(cpu, load(&a[443]));
     let p3_4 = L::load(cpu, load(&a[133]));
-    let adot3_4 = -(p3_4 * (e2_2.madd(f3_4_2, -(e2_t1.madd(f2_7_5, f2_8_5 * e3_t1)))));
+    let f2_7_5 = L::load(cpu, load(&a[442]));
+    let f2_8_5 = L::load(cpu, load(&a[444]));
+    let adot3_4 = p3_4
+        * ((-ebar2_t1).madd(f3_4_2, ebar2_0.madd(f2_7_5, f2_8_5 * ebar3_0)));
     store(&a[324], adot3_4.store());
     let f3_5_t1 = qdr2 * f3_1_t1;
-    let f2_1_t15 = L::load(cpu, load(&a[428]));
+    let f2_1_t15 = L::load(cpu, load(&a[429]));
     let f3_5_1 = f3_5_t1 + (L::c(cpu, -2.0).madd(f2_1_t15, -f3_4_t1));
     let f3_5_0 = L::c(cpu, 2.0).madd(f2_1_t11, -wd2_t6);
-    let f2_6_t1 = L::load(cpu, load(&a[437]));
+    let f2_6_t1 = L::load(cpu, load(&a[438]));
     let f3_5_2 = f2_6_t1 + wd3_0;
     let p3_5 = L::load(cpu, load(&a[134]));
-    let adot3_5 = -(p3_5 * (e2_2.madd(f3_5_2, -(e2_t1.madd(f3_5_1, e3_t1 * f3_5_0)))));
+    let adot3_5 = p3_5
+        * ((-ebar2_t1).madd(f3_5_2, ebar2_0.madd(f3_5_1, ebar3_0 * f3_5_0)));
     store(&a[325], adot3_5.store());
-    let f2_5_t3 = L::load(cpu, load(&a[436]));
+    let f2_5_t3 = L::load(cpu, load(&a[437]));
     let f3_6_0 = f2_4_t3 + f2_5_t3;
     let f3_6_t1 = L::c(cpu, 2.0) * f3_1_t6;
     let f3_6_t2 = L::c(cpu, 2.0) * f3_1_t5;
-    let f2_2_t1 = L::load(cpu, load(&a[430]));
+    let f2_2_t1 = L::load(cpu, load(&a[431]));
     let f3_6_1 = f2_1_t11 + f2_2_t1 - f3_6_t1 - wd2_t6;
     let f3_6_2 = wd2_0 + (f2_1_t7 + f2_5_t1 - f3_6_t2);
     let p3_6 = L::load(cpu, load(&a[135]));
-    let adot3_6 = -(p3_6 * (e2_2.madd(f3_6_2, -(e2_t1.madd(f3_6_1, e3_t1 * f3_6_0)))));
+    let adot3_6 = p3_6
+        * ((-ebar2_t1).madd(f3_6_2, ebar2_0.madd(f3_6_1, ebar3_0 * f3_6_0)));
     store(&a[326], adot3_6.store());
     let f3_7_t1 = L::c(cpu, 2.0) * (w2_0 * f3_1_t2);
     let f3_7_t2 = L::c(cpu, 2.0) * (w2_t1 * f3_1_t2);
@@ -955,21 +981,22 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let wd2_t3 = L::load(cpu, load(&a[410]));
     let wd2_t2 = L::load(cpu, load(&a[409]));
     let f3_7_5 = wd2_t2 - wd2_t3 + (f2_5_t1 - f2_1_t7);
-    let e3_5 = L::load(cpu, load(&a[464]));
-    let e3_4 = L::load(cpu, load(&a[463]));
-    let f2_6_1 = L::load(cpu, load(&a[438]));
-    let f2_8_4 = L::load(cpu, load(&a[442]));
     let p3_7 = L::load(cpu, load(&a[136]));
-    let adot3_7 = -(p3_7
-        * (e3_5
+    let ebar3_5 = L::load(cpu, load(&a[466]));
+    let ebar3_4 = L::load(cpu, load(&a[465]));
+    let f2_6_1 = L::load(cpu, load(&a[439]));
+    let ebar3_3 = L::load(cpu, load(&a[464]));
+    let f2_8_4 = L::load(cpu, load(&a[443]));
+    let adot3_7 = p3_7
+        * (ebar3_5
             .madd(
                 f3_7_5,
                 f2_6_1
                     .madd(
-                        e3_4,
-                        (-f2_8_4).madd(e3_t2, (-e2_t1).madd(f3_7_1, e2_2 * f3_7_2)),
+                        ebar3_4,
+                        f2_8_4.madd(ebar3_3, (-ebar2_t1).madd(f3_7_2, ebar2_0 * f3_7_1)),
                     ),
-            )));
+            ));
     store(&a[327], adot3_7.store());
     let f3_9_2 = qdr2.madd(f3_1_t2, w3_0 * f3_1_t2);
     let f3_8_4 = f3_5_t1 + (f2_5_t3 - f3_4_t1);
@@ -980,48 +1007,51 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f3_8_2 = L::c(cpu, -2.0).madd(f3_1_t7, -f3_8_t1) + (wd3_t1 - wd3_t2);
     let f3_8_3 = wd2_t6 + f3_6_t1;
     let p3_8 = L::load(cpu, load(&a[137]));
-    let adot3_8 = -(p3_8
+    let adot3_8 = p3_8
         * (f2_7_5
             .madd(
-                e3_5,
-                e3_4
+                ebar3_5,
+                ebar3_4
                     .madd(
                         f3_8_4,
-                        (-e3_t2)
+                        ebar3_3
                             .madd(
                                 f3_8_3,
-                                e2_2.madd(f3_8_2, (-e3_t1).madd(f3_8_0, e2_t1 * f3_9_2)),
+                                (-ebar2_t1)
+                                    .madd(f3_8_2, (-ebar2_0).madd(f3_9_2, ebar3_0 * f3_8_0)),
                             ),
                     ),
-            )));
+            ));
     store(&a[328], adot3_8.store());
-    let f2_5_t2 = L::load(cpu, load(&a[435]));
+    let f2_5_t2 = L::load(cpu, load(&a[436]));
     let f3_9_5 = f3_5_t1 + (f2_5_t2 - f3_4_t1);
     let f3_9_t1 = L::c(cpu, 2.0) * f3_1_t8;
     let f3_9_0 = f3_7_t2 - f3_9_t1 - wd3_4;
     let wd3_3 = L::load(cpu, load(&a[460]));
     let f3_9_1 = wd3_3 + (L::c(cpu, 2.0).madd(f3_1_t7, f3_8_t1));
     let f3_9_3 = wd2_0 - f3_6_t2;
-    let f2_6_2 = L::load(cpu, load(&a[439]));
     let p3_9 = L::load(cpu, load(&a[138]));
-    let adot3_9 = -(p3_9
-        * (e3_5
+    let f2_6_2 = L::load(cpu, load(&a[440]));
+    let adot3_9 = p3_9
+        * (ebar3_5
             .madd(
                 f3_9_5,
                 f2_6_2
                     .madd(
-                        e3_4,
-                        (-e3_t2)
+                        ebar3_4,
+                        ebar3_3
                             .madd(
                                 f3_9_3,
-                                e2_2.madd(f3_9_2, -(e2_t1.madd(f3_9_1, e3_t1 * f3_9_0))),
+                                (-ebar2_t1)
+                                    .madd(f3_9_2, ebar2_0.madd(f3_9_1, ebar3_0 * f3_9_0)),
                             ),
                     ),
-            )));
+            ));
     store(&a[329], adot3_9.store());
     let f3_10_4 = wd3_4 + (f3_9_t1 - f3_7_t2);
     let p3_10 = L::load(cpu, load(&a[139]));
-    let adot3_10 = -(p3_10 * (e3_5.madd(f3_8_0, (-e3_t2).madd(f3_9_1, e3_4 * f3_10_4))));
+    let adot3_10 = p3_10
+        * (ebar3_5.madd(f3_8_0, ebar3_4.madd(f3_10_4, ebar3_3 * f3_9_1)));
     store(&a[330], adot3_10.store());
     if let Some(u) = update {
         u.update(
@@ -1050,7 +1080,7 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a3_2 = L::load(cpu, load(&a[225]));
     let a3_1 = L::load(cpu, load(&a[224]));
     let a3_9 = L::load(cpu, load(&a[232]));
-    let n2692 = a3_9
+    let n2587 = a3_9
         .madd(
             f3_9_0,
             a3_8
@@ -1071,9 +1101,9 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[608], n2692.store());
+    store(&a[608], n2587.store());
     let a3_7 = L::load(cpu, load(&a[230]));
-    let n2693 = a3_9
+    let n2588 = a3_9
         .madd(
             f3_9_1,
             (-a3_8)
@@ -1098,8 +1128,8 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[609], n2693.store());
-    let n2694 = a3_9
+    store(&a[609], n2588.store());
+    let n2589 = a3_9
         .madd(
             f3_9_2,
             a3_8
@@ -1124,16 +1154,16 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[610], n2694.store());
+    store(&a[610], n2589.store());
     let a3_10 = L::load(cpu, load(&a[233]));
-    let n2701 = a3_10.madd(f3_9_1, a3_9.madd(f3_9_3, a3_8.madd(f3_8_3, a3_7 * f2_8_4)));
-    store(&a[611], n2701.store());
-    let n2702 = a3_10.madd(f3_10_4, a3_9.madd(f2_6_2, a3_8.madd(f3_8_4, a3_7 * f2_6_1)));
-    store(&a[612], n2702.store());
-    let n2703 = a3_10.madd(f3_8_0, a3_9.madd(f3_9_5, a3_8.madd(f2_7_5, a3_7 * f3_7_5)));
-    store(&a[613], n2703.store());
+    let n2596 = a3_10.madd(f3_9_1, a3_9.madd(f3_9_3, a3_8.madd(f3_8_3, a3_7 * f2_8_4)));
+    store(&a[611], n2596.store());
+    let n2597 = a3_10.madd(f3_10_4, a3_9.madd(f2_6_2, a3_8.madd(f3_8_4, a3_7 * f2_6_1)));
+    store(&a[612], n2597.store());
+    let n2598 = a3_10.madd(f3_8_0, a3_9.madd(f3_9_5, a3_8.madd(f2_7_5, a3_7 * f3_7_5)));
+    store(&a[613], n2598.store());
 }
-/// Task 9 `cols_4`: 309 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 4's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 9 `cols_4`: 298 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 4's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_9(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1155,12 +1185,9 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let qdr4 = L::load(cpu, load(&a[480]));
     let w2_t1 = L::load(cpu, load(&a[408]));
     let w4_t1 = qdr4 - w2_t1;
-    let v4_t2 = L::load(cpu, load(&a[484]));
-    let w4_0 = L::load(cpu, load(&a[493]));
-    let e4_t1 = v4_t2 + w4_0;
-    let v4_t1 = L::load(cpu, load(&a[483]));
-    let w4_1 = L::load(cpu, load(&a[494]));
-    let e4_t2 = v4_t1 + w4_1;
+    let w3_5 = L::load(cpu, load(&a[457]));
+    let v4_4 = L::load(cpu, load(&a[491]));
+    let ebar4_t1 = w3_5 + v4_4;
     let v4_0 = L::load(cpu, load(&a[485]));
     let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
     let v4_1 = L::load(cpu, load(&a[486]));
@@ -1169,23 +1196,24 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
     let v4_3 = L::load(cpu, load(&a[490]));
     let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
-    let v4_4 = L::load(cpu, load(&a[491]));
     let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
     let w4_t2 = L::load(cpu, load(&a[495]));
     let w4_t3 = L::load(cpu, load(&a[496]));
     let f4_1_t7 = w4_t2 - w4_t3;
     let f4_1_t9 = f4_1_t2 * f4_1_t7;
+    let w4_1 = L::load(cpu, load(&a[494]));
     let f4_1_t10 = w4_1 * f4_1_t3;
     let f4_1_t11 = f4_1_t9 + f4_1_t10;
     let w4_2 = L::load(cpu, load(&a[497]));
     let f4_1_t12 = w4_2 * f4_1_t1;
+    let w4_0 = L::load(cpu, load(&a[493]));
     let f4_1_t13 = w4_0 * f4_1_t3;
     let f4_1_t14 = w4_t1 * f4_1_t1;
     let f4_1_t15 = w4_0 * f4_1_t2;
-    let f4_1_t8 = L::load(cpu, load(&a[512]));
+    let f4_1_t8 = L::load(cpu, load(&a[513]));
     let f4_1_t16 = f4_1_t2 * f4_1_t8;
     let f4_1_t17 = f4_1_t5 * f4_1_t7;
-    let f4_1_t6 = L::load(cpu, load(&a[511]));
+    let f4_1_t6 = L::load(cpu, load(&a[512]));
     let f4_1_t18 = w4_1 * f4_1_t6;
     let w4_5 = L::load(cpu, load(&a[499]));
     let f4_1_t19 = w4_5 * f4_1_t1;
@@ -1195,10 +1223,12 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f4_1_2 = f4_1_t14 - f4_1_t15;
     let wd4_0 = L::load(cpu, load(&a[500]));
     let f4_1_0 = wd4_0 + f4_1_t11;
-    let adot4_1_t1 = e4_t2 * f4_1_1;
-    let e4_2 = L::load(cpu, load(&a[507]));
+    let ebar4_1 = L::load(cpu, load(&a[508]));
+    let adot4_1_t1 = ebar4_1 * f4_1_1;
     let p4_1 = L::load(cpu, load(&a[146]));
-    let adot4_1 = -(p4_1 * (e4_2.madd(f4_1_2, -(e4_t1.madd(f4_1_0, adot4_1_t1)))));
+    let ebar4_2 = L::load(cpu, load(&a[509]));
+    let ebar4_0 = L::load(cpu, load(&a[507]));
+    let adot4_1 = p4_1 * (ebar4_2.madd(f4_1_2, ebar4_0.madd(f4_1_0, adot4_1_t1)));
     store(&a[337], adot4_1.store());
     let f4_2_t1 = w4_1 * f4_1_t1;
     let f4_2_0 = f4_1_t9 - f4_1_t10;
@@ -1206,14 +1236,14 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let wd4_1 = L::load(cpu, load(&a[501]));
     let f4_2_1 = wd4_1 + (f4_1_t12 - f4_1_t13);
     let p4_2 = L::load(cpu, load(&a[147]));
-    let adot4_2 = -(p4_2 * (e4_2.madd(f4_2_2, -(e4_t2.madd(f4_2_1, e4_t1 * f4_2_0)))));
+    let adot4_2 = p4_2 * (ebar4_2.madd(f4_2_2, ebar4_1.madd(f4_2_1, ebar4_0 * f4_2_0)));
     store(&a[338], adot4_2.store());
     let f4_3_t1 = w4_2 * f4_1_t2;
     let f4_3_0 = f4_1_t10 + f4_3_t1;
     let wd4_2 = L::load(cpu, load(&a[504]));
     let f4_3_2 = wd4_2 + (f4_1_t14 + f4_1_t15);
     let p4_3 = L::load(cpu, load(&a[148]));
-    let adot4_3 = -(p4_3 * (e4_2.madd(f4_3_2, (-e4_t1).madd(f4_3_0, adot4_1_t1))));
+    let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, ebar4_0.madd(f4_3_0, -adot4_1_t1)));
     store(&a[339], adot4_3.store());
     let f4_4_t1 = w4_1 * f4_1_t2;
     let f4_4_t2 = w4_0 * f4_1_t1;
@@ -1225,7 +1255,7 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f4_4_0 = wd4_1 + (f4_4_t3 + (f4_1_t12 - f4_4_t6));
     let f4_4_1 = wd4_0 + (f4_3_t1 + (L::c(cpu, 2.0).madd(f4_1_t10, f4_1_t9)));
     let p4_4 = L::load(cpu, load(&a[149]));
-    let adot4_4 = -(p4_4 * (e4_2.madd(f4_4_2, -(e4_t2.madd(f4_4_1, e4_t1 * f4_4_0)))));
+    let adot4_4 = p4_4 * (ebar4_2.madd(f4_4_2, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
     store(&a[340], adot4_4.store());
     let f4_5_t1 = w4_2 * f4_1_t3;
     let f4_5_t2 = w4_t1 * f4_1_t3;
@@ -1234,14 +1264,14 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f4_5_0 = wd4_2 + (f4_2_t1 + (f4_1_t14 + f4_5_t3));
     let f4_5_2 = wd4_0 + (f4_1_t11 + (f4_5_t2 - f4_3_t1));
     let p4_5 = L::load(cpu, load(&a[150]));
-    let adot4_5 = -(p4_5 * (e4_2.madd(f4_5_2, -(e4_t2.madd(f4_5_1, e4_t1 * f4_5_0)))));
+    let adot4_5 = p4_5 * (ebar4_2.madd(f4_5_2, ebar4_1.madd(f4_5_1, ebar4_0 * f4_5_0)));
     store(&a[341], adot4_5.store());
     let f4_6_t1 = f4_1_t3 * f4_1_t7;
     let f4_6_0 = f4_6_t1 + (L::c(cpu, 2.0).madd(f4_4_t1, -f4_5_t1));
     let f4_6_1 = wd4_2 + (f4_1_t14 - f4_2_t1);
     let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_1);
     let p4_6 = L::load(cpu, load(&a[151]));
-    let adot4_6 = -(p4_6 * (e4_2.madd(f4_6_2, -(e4_t2.madd(f4_6_1, e4_t1 * f4_6_0)))));
+    let adot4_6 = p4_6 * (ebar4_2.madd(f4_6_2, ebar4_1.madd(f4_6_1, ebar4_0 * f4_6_0)));
     store(&a[342], adot4_6.store());
     let f4_7_t1 = w4_2 * f4_1_t6;
     let f4_7_t2 = w4_t1 * f4_1_t5;
@@ -1253,7 +1283,7 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f4_7_t6 = L::c(cpu, 2.0) * (w4_0 * f4_1_t5);
     let f4_7_t7 = L::c(cpu, 2.0) * f4_1_t20;
     let f4_7_t8 = L::c(cpu, 2.0) * (w4_0 * f4_1_t6);
-    let f4_7_t9 = L::load(cpu, load(&a[513]));
+    let f4_7_t9 = L::load(cpu, load(&a[514]));
     let f4_7_1 = L::c(cpu, -2.0).madd(f4_1_t21, -f4_7_t6) + f4_7_t9;
     let wd3_5 = L::load(cpu, load(&a[462]));
     let f4_7_2 = f4_7_t3 + (f4_1_t19 + f4_7_t7 - f4_7_t8) - wd3_5;
@@ -1261,24 +1291,23 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let wd2_t6 = L::load(cpu, load(&a[414]));
     let qddr4 = L::load(cpu, load(&a[481]));
     let f4_7_5 = qddr4 - wd2_t6 + f4_4_t6;
-    let e4_5 = L::load(cpu, load(&a[510]));
-    let e4_4 = L::load(cpu, load(&a[509]));
-    let e4_3 = L::load(cpu, load(&a[508]));
     let p4_7 = L::load(cpu, load(&a[152]));
-    let adot4_7 = -(p4_7
-        * (e4_5
+    let ebar4_5 = L::load(cpu, load(&a[511]));
+    let ebar4_3 = L::load(cpu, load(&a[510]));
+    let adot4_7 = p4_7
+        * (ebar4_5
             .madd(
                 f4_7_5,
-                e4_4
+                (-ebar4_t1)
                     .madd(
                         f4_7_4,
-                        e4_3
+                        ebar4_3
                             .madd(
                                 f4_7_3,
-                                e4_2.madd(f4_7_2, -(e4_t2.madd(f4_7_1, e4_t1 * f4_7_0))),
+                                ebar4_2.madd(f4_7_2, ebar4_1.madd(f4_7_1, ebar4_0 * f4_7_0)),
                             ),
                     ),
-            )));
+            ));
     store(&a[343], adot4_7.store());
     let f4_8_t1 = w4_5 * f4_1_t2;
     let f4_8_1 = f4_7_t1 + f4_7_t4;
@@ -1293,20 +1322,20 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f4_8_3 = f4_2_t1 - f4_1_t14 + (wd4_t5 - wd4_t6);
     let f4_8_5 = wd4_0 + (f4_1_t10 - f4_5_t2);
     let p4_8 = L::load(cpu, load(&a[153]));
-    let adot4_8 = -(p4_8
-        * (e4_5
+    let adot4_8 = p4_8
+        * (ebar4_5
             .madd(
                 f4_8_5,
-                e4_4
+                (-ebar4_t1)
                     .madd(
                         f4_8_4,
-                        e4_3
+                        ebar4_3
                             .madd(
                                 f4_8_3,
-                                e4_2.madd(f4_8_2, -(e4_t2.madd(f4_8_1, e4_t1 * f4_8_0))),
+                                ebar4_2.madd(f4_8_2, ebar4_1.madd(f4_8_1, ebar4_0 * f4_8_0)),
                             ),
                     ),
-            )));
+            ));
     store(&a[344], adot4_8.store());
     let f4_9_t1 = f4_7_t2 + f4_7_t5;
     let f4_9_5 = f4_4_t4 - (f4_4_t1 + f4_4_t5);
@@ -1318,29 +1347,33 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f4_9_3 = wd4_1 + (f4_1_t12 - f4_4_t3);
     let f4_9_4 = f4_3_t1 - f4_1_t9 - wd4_0;
     let p4_9 = L::load(cpu, load(&a[154]));
-    let adot4_9 = -(p4_9
-        * (e4_5
+    let adot4_9 = p4_9
+        * (ebar4_5
             .madd(
                 f4_9_5,
-                e4_4
+                (-ebar4_t1)
                     .madd(
                         f4_9_4,
-                        e4_3
+                        ebar4_3
                             .madd(
                                 f4_9_3,
-                                -(e4_2.madd(f4_9_t1, e4_t2.madd(f4_9_1, e4_t1 * f4_9_0))),
+                                (-ebar4_2)
+                                    .madd(f4_9_t1, ebar4_1.madd(f4_9_1, ebar4_0 * f4_9_0)),
                             ),
                     ),
-            )));
+            ));
     store(&a[345], adot4_9.store());
     let f4_10_0 = f4_1_t5.madd(f4_1_t8, w4_5 * f4_1_t5);
     let f4_10_3 = wd4_3 + (f4_8_t1 + (f4_8_t2 + f4_9_t2));
     let f4_10_4 = f4_7_t7 - f4_7_t8 - wd3_5;
     let f4_10_5 = wd4_5 + (L::c(cpu, 2.0).madd(f4_1_t21, f4_7_t6));
     let p4_10 = L::load(cpu, load(&a[155]));
-    let adot4_10 = -(p4_10
-        * (e4_5
-            .madd(f4_10_5, e4_4.madd(f4_10_4, (-e4_t1).madd(f4_10_0, e4_3 * f4_10_3)))));
+    let adot4_10 = p4_10
+        * (ebar4_5
+            .madd(
+                f4_10_5,
+                (-ebar4_t1).madd(f4_10_4, ebar4_3.madd(f4_10_3, ebar4_0 * f4_10_0)),
+            ));
     store(&a[346], adot4_10.store());
     if let Some(u) = update {
         u.update(
@@ -1370,7 +1403,7 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a4_2 = L::load(cpu, load(&a[241]));
     let a4_1 = L::load(cpu, load(&a[240]));
     let a4_9 = L::load(cpu, load(&a[248]));
-    let n2594 = a4_9
+    let n2489 = a4_9
         .madd(
             f4_9_1,
             a4_8
@@ -1395,8 +1428,8 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[624], n2594.store());
-    let n2595 = (-a4_9)
+    store(&a[624], n2489.store());
+    let n2490 = (-a4_9)
         .madd(
             f4_9_t1,
             a4_8
@@ -1421,9 +1454,9 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[625], n2595.store());
+    store(&a[625], n2490.store());
     let a4_10 = L::load(cpu, load(&a[249]));
-    let n2603 = a4_10
+    let n2498 = a4_10
         .madd(
             f4_10_0,
             a4_9
@@ -1452,15 +1485,15 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[626], n2603.store());
-    let n2604 = a4_10.madd(f4_10_3, a4_9.madd(f4_9_3, a4_8.madd(f4_8_3, a4_7 * f4_7_3)));
-    store(&a[627], n2604.store());
-    let n2605 = a4_10.madd(f4_10_4, a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, a4_7 * f4_7_4)));
-    store(&a[628], n2605.store());
-    let n2606 = a4_10.madd(f4_10_5, a4_9.madd(f4_9_5, a4_8.madd(f4_8_5, a4_7 * f4_7_5)));
-    store(&a[629], n2606.store());
+    store(&a[626], n2498.store());
+    let n2499 = a4_10.madd(f4_10_3, a4_9.madd(f4_9_3, a4_8.madd(f4_8_3, a4_7 * f4_7_3)));
+    store(&a[627], n2499.store());
+    let n2500 = a4_10.madd(f4_10_4, a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, a4_7 * f4_7_4)));
+    store(&a[628], n2500.store());
+    let n2501 = a4_10.madd(f4_10_5, a4_9.madd(f4_9_5, a4_8.madd(f4_8_5, a4_7 * f4_7_5)));
+    store(&a[629], n2501.store());
 }
-/// Task 10 `cols_5`: 295 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 5's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 10 `cols_5`: 284 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 5's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_10(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1479,9 +1512,6 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let v5_t1 = L::load(cpu, load(&a[530]));
-    let w5_0 = L::load(cpu, load(&a[535]));
-    let e5_t1 = v5_t1 + w5_0;
     let v5_0 = L::load(cpu, load(&a[531]));
     let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
     let v5_1 = L::load(cpu, load(&a[529]));
@@ -1501,16 +1531,17 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f5_1_t9 = w5_1 * f5_1_t3;
     let w5_2 = L::load(cpu, load(&a[538]));
     let f5_1_t10 = w5_2 * f5_1_t1;
+    let w5_0 = L::load(cpu, load(&a[535]));
     let f5_1_t11 = w5_0 * f5_1_t3;
     let f5_1_t12 = w5_1 * f5_1_t1;
     let f5_1_t13 = w5_0 * f5_1_t2;
     let w4_5 = L::load(cpu, load(&a[499]));
     let f5_1_t14 = w4_5 * f5_1_t3;
-    let f4_1_t6 = L::load(cpu, load(&a[511]));
+    let f4_1_t6 = L::load(cpu, load(&a[512]));
     let f5_1_t15 = f4_1_t6 * f5_1_t6;
     let f5_1_t16 = f5_1_t3 * f5_1_t7;
     let f5_1_t17 = w5_2 * f5_1_t4;
-    let f4_1_t8 = L::load(cpu, load(&a[512]));
+    let f4_1_t8 = L::load(cpu, load(&a[513]));
     let f5_1_t18 = f4_1_t8 * f5_1_t1;
     let w5_3 = L::load(cpu, load(&a[541]));
     let f5_1_t19 = w5_3.madd(f5_1_t2, f5_1_t18);
@@ -1518,25 +1549,26 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f5_2_2 = f5_1_t12 + f5_1_t13;
     let wd5_0 = L::load(cpu, load(&a[543]));
     let f5_1_0 = wd5_0 + (f5_1_t8 + f5_1_t9);
-    let e5_1 = L::load(cpu, load(&a[549]));
-    let adot5_1_t1 = e5_1 * f5_1_1;
-    let e5_2 = L::load(cpu, load(&a[550]));
-    let adot5_1_t2 = e5_2 * f5_2_2;
+    let ebar5_1 = L::load(cpu, load(&a[550]));
+    let adot5_1_t1 = ebar5_1 * f5_1_1;
+    let ebar5_2 = L::load(cpu, load(&a[551]));
+    let adot5_1_t2 = ebar5_2 * f5_2_2;
     let p5_1 = L::load(cpu, load(&a[162]));
-    let adot5_1 = -(p5_1 * ((-e5_t1).madd(f5_1_0, adot5_1_t1) - adot5_1_t2));
+    let ebar5_0 = L::load(cpu, load(&a[549]));
+    let adot5_1 = p5_1 * (ebar5_0.madd(f5_1_0, adot5_1_t1) - adot5_1_t2);
     store(&a[353], adot5_1.store());
     let f5_2_0 = f5_1_t8 - f5_1_t9;
     let wd5_1 = L::load(cpu, load(&a[542]));
     let f5_2_1 = wd5_1 + (f5_1_t10 - f5_1_t11);
     let p5_2 = L::load(cpu, load(&a[163]));
-    let adot5_2 = -(p5_2 * (adot5_1_t2 + ((-e5_t1).madd(f5_2_0, e5_1 * f5_2_1))));
+    let adot5_2 = p5_2 * (adot5_1_t2 + (ebar5_1.madd(f5_2_1, ebar5_0 * f5_2_0)));
     store(&a[354], adot5_2.store());
     let f5_3_t1 = w5_2 * f5_1_t2;
     let f5_3_0 = f5_1_t9 + f5_3_t1;
     let wd5_2 = L::load(cpu, load(&a[546]));
     let f5_3_2 = wd5_2 + (f5_1_t13 - f5_1_t12);
     let p5_3 = L::load(cpu, load(&a[164]));
-    let adot5_3 = -(p5_3 * (e5_2.madd(f5_3_2, -(e5_t1.madd(f5_3_0, adot5_1_t1)))));
+    let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, ebar5_0.madd(f5_3_0, -adot5_1_t1)));
     store(&a[355], adot5_3.store());
     let f5_4_t1 = w5_1 * f5_1_t2;
     let f5_4_t2 = w5_0 * f5_1_t1;
@@ -1550,14 +1582,14 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f5_4_0 = wd5_1 + (f5_4_t3 + (f5_1_t10 - f5_4_t7));
     let f5_4_1 = wd5_0 + (f5_3_t1 + (f5_1_t8 + f5_4_t8));
     let p5_4 = L::load(cpu, load(&a[165]));
-    let adot5_4 = -(p5_4 * (e5_2.madd(f5_4_2, (-e5_t1).madd(f5_4_0, e5_1 * f5_4_1))));
+    let adot5_4 = p5_4 * (ebar5_2.madd(f5_4_2, ebar5_1.madd(f5_4_1, ebar5_0 * f5_4_0)));
     store(&a[356], adot5_4.store());
     let f5_5_t1 = w5_2 * f5_1_t3;
     let f5_5_1 = L::c(cpu, 2.0).madd(f5_5_t1, -f5_4_t6);
     let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t13, wd5_2);
     let f5_5_2 = wd5_0 + (f5_1_t8 - f5_3_t1);
     let p5_5 = L::load(cpu, load(&a[166]));
-    let adot5_5 = -(p5_5 * (e5_2.madd(f5_5_2, (-e5_t1).madd(f5_5_0, e5_1 * f5_5_1))));
+    let adot5_5 = p5_5 * (ebar5_2.madd(f5_5_2, ebar5_1.madd(f5_5_1, ebar5_0 * f5_5_0)));
     store(&a[357], adot5_5.store());
     let f5_6_t1 = f5_1_t3 * f5_1_t6;
     let f5_6_0 = f5_6_t1 + (f5_4_t4 - f5_5_t1);
@@ -1565,40 +1597,41 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f5_6_1 = wd5_2 - f5_6_t2;
     let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_1);
     let p5_6 = L::load(cpu, load(&a[167]));
-    let adot5_6 = -(p5_6 * (e5_2.madd(f5_6_2, (-e5_t1).madd(f5_6_0, e5_1 * f5_6_1))));
+    let adot5_6 = p5_6 * (ebar5_2.madd(f5_6_2, ebar5_1.madd(f5_6_1, ebar5_0 * f5_6_0)));
     store(&a[358], adot5_6.store());
     let f5_7_t1 = w4_5 * f5_1_t1;
     let f5_7_t2 = f5_1_t2 * f5_1_t7;
     let f5_7_t3 = w5_3 * f5_1_t3;
-    let f5_1_t5 = L::load(cpu, load(&a[553]));
+    let f5_1_t5 = L::load(cpu, load(&a[554]));
     let f5_8_1 = f5_1_t5.madd(f5_1_t6, w5_2 * f5_1_t5);
     let f5_7_3 = f5_6_t1 + (f5_4_t5 - f5_5_t1);
     let f5_7_t4 = L::c(cpu, 2.0) * (w5_1 * f5_1_t4);
     let f5_7_t5 = L::c(cpu, 2.0) * (f4_1_t6 * w5_0);
     let f5_7_t6 = L::c(cpu, 2.0) * (w5_0 * f5_1_t5);
-    let f5_7_t7 = L::load(cpu, load(&a[554]));
+    let f5_7_t7 = L::load(cpu, load(&a[555]));
     let f5_7_1 = f5_7_t4 - f5_1_t19 - f5_7_t5 - f5_7_t1 - f5_7_t2 + f5_7_t7;
     let wd4_5 = L::load(cpu, load(&a[506]));
     let f5_7_2 = wd4_5 + (f5_7_t3 + (L::c(cpu, 2.0).madd(f5_1_t17, f5_1_t16) - f5_7_t6));
     let f5_7_5 = f5_4_t7 - wd5_1;
-    let e5_5 = L::load(cpu, load(&a[552]));
-    let e4_5 = L::load(cpu, load(&a[510]));
-    let e5_3 = L::load(cpu, load(&a[551]));
     let p5_7 = L::load(cpu, load(&a[168]));
-    let adot5_7 = -(p5_7
-        * (e5_5
+    let ebar5_5 = L::load(cpu, load(&a[553]));
+    let ebar4_5 = L::load(cpu, load(&a[511]));
+    let ebar5_3 = L::load(cpu, load(&a[552]));
+    let adot5_7 = p5_7
+        * (ebar5_5
             .madd(
                 f5_7_5,
-                e4_5
+                ebar4_5
                     .madd(
                         f5_5_0,
-                        e5_3
+                        ebar5_3
                             .madd(
                                 f5_7_3,
-                                e5_2.madd(f5_7_2, e5_1.madd(f5_7_1, e5_t1 * f5_8_1)),
+                                ebar5_2
+                                    .madd(f5_7_2, (-ebar5_0).madd(f5_8_1, ebar5_1 * f5_7_1)),
                             ),
                     ),
-            )));
+            ));
     store(&a[359], adot5_7.store());
     let f5_8_t1 = f4_1_t8 * f5_1_t3;
     let f5_8_4 = f5_6_t1 + (L::c(cpu, -2.0).madd(f5_4_t2, -f5_5_t1));
@@ -1613,23 +1646,24 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f5_8_3 = f5_6_t2 + (wd5_t6 - wd5_t5);
     let f5_8_5 = wd5_0 + f5_4_t8;
     let p5_8 = L::load(cpu, load(&a[169]));
-    let adot5_8 = -(p5_8
-        * (e5_5
+    let adot5_8 = p5_8
+        * (ebar5_5
             .madd(
                 f5_8_5,
-                e4_5
+                ebar4_5
                     .madd(
                         f5_8_4,
-                        e5_3
+                        ebar5_3
                             .madd(
                                 f5_8_3,
-                                (-e5_2).madd(f5_8_t4, (-e5_t1).madd(f5_8_0, e5_1 * f5_8_1)),
+                                (-ebar5_2)
+                                    .madd(f5_8_t4, ebar5_1.madd(f5_8_1, ebar5_0 * f5_8_0)),
                             ),
                     ),
-            )));
+            ));
     store(&a[360], adot5_8.store());
     let f5_9_5 = f5_4_t5 - f5_4_t6;
-    let f4_7_t9 = L::load(cpu, load(&a[513]));
+    let f4_7_t9 = L::load(cpu, load(&a[514]));
     let f5_9_0 = f4_7_t9
         + (f5_1_t4.madd(f5_1_t6, f5_7_t6 - (f5_1_t16 + f5_1_t17) - f5_7_t3));
     let f5_9_1 = wd5_3
@@ -1637,28 +1671,32 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f5_9_3 = wd5_1 + (f5_1_t10 - f5_4_t3);
     let f5_9_4 = f5_3_t1 - f5_1_t8 - wd5_0;
     let p5_9 = L::load(cpu, load(&a[170]));
-    let adot5_9 = -(p5_9
-        * (e5_5
+    let adot5_9 = p5_9
+        * (ebar5_5
             .madd(
                 f5_9_5,
-                e4_5
+                ebar4_5
                     .madd(
                         f5_9_4,
-                        e5_3.madd(f5_9_3, (-e5_t1).madd(f5_9_0, e5_1 * f5_9_1)),
+                        ebar5_3.madd(f5_9_3, ebar5_1.madd(f5_9_1, ebar5_0 * f5_9_0)),
                     ),
-            )));
+            ));
     store(&a[361], adot5_9.store());
     let f5_10_1 = f5_1_t5.madd(f5_1_t7, w5_3 * f5_1_t5);
     let f5_10_2 = f4_1_t8.madd(f5_1_t4, w4_5 * f5_1_t4);
     let f5_10_3 = wd5_3 + (f5_8_t2 + f5_8_t3);
     let f5_10_5 = wd5_5 + (f5_7_t1 + (f5_7_t5 + (f5_1_t18 - f5_7_t4)));
     let p5_10 = L::load(cpu, load(&a[171]));
-    let adot5_10 = -(p5_10
-        * (e5_5
+    let adot5_10 = p5_10
+        * (ebar5_5
             .madd(
                 f5_10_5,
-                e4_5.madd(f5_7_2, e5_3.madd(f5_10_3, e5_2.madd(f5_10_2, e5_1 * f5_10_1))),
-            )));
+                ebar4_5
+                    .madd(
+                        f5_7_2,
+                        ebar5_3.madd(f5_10_3, ebar5_2.madd(f5_10_2, ebar5_1 * f5_10_1)),
+                    ),
+            ));
     store(&a[362], adot5_10.store());
     if let Some(u) = update {
         u.update(
@@ -1688,7 +1726,7 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a5_2 = L::load(cpu, load(&a[257]));
     let a5_1 = L::load(cpu, load(&a[256]));
     let a5_9 = L::load(cpu, load(&a[264]));
-    let n2494 = a5_9
+    let n2389 = a5_9
         .madd(
             f5_9_0,
             a5_8
@@ -1713,9 +1751,9 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[640], n2494.store());
+    store(&a[640], n2389.store());
     let a5_10 = L::load(cpu, load(&a[265]));
-    let n2504 = a5_10
+    let n2399 = a5_10
         .madd(
             f5_10_1,
             a5_9
@@ -1744,8 +1782,8 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[641], n2504.store());
-    let n2505 = a5_10
+    store(&a[641], n2399.store());
+    let n2400 = a5_10
         .madd(
             f5_10_2,
             (-a5_8)
@@ -1770,15 +1808,15 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[642], n2505.store());
-    let n2506 = a5_10.madd(f5_10_3, a5_9.madd(f5_9_3, a5_8.madd(f5_8_3, a5_7 * f5_7_3)));
-    store(&a[643], n2506.store());
-    let n2507 = a5_10.madd(f5_7_2, a5_9.madd(f5_9_4, a5_8.madd(f5_8_4, a5_7 * f5_5_0)));
-    store(&a[644], n2507.store());
-    let n2508 = a5_10.madd(f5_10_5, a5_9.madd(f5_9_5, a5_8.madd(f5_8_5, a5_7 * f5_7_5)));
-    store(&a[645], n2508.store());
+    store(&a[642], n2400.store());
+    let n2401 = a5_10.madd(f5_10_3, a5_9.madd(f5_9_3, a5_8.madd(f5_8_3, a5_7 * f5_7_3)));
+    store(&a[643], n2401.store());
+    let n2402 = a5_10.madd(f5_7_2, a5_9.madd(f5_9_4, a5_8.madd(f5_8_4, a5_7 * f5_5_0)));
+    store(&a[644], n2402.store());
+    let n2403 = a5_10.madd(f5_10_5, a5_9.madd(f5_9_5, a5_8.madd(f5_8_5, a5_7 * f5_7_5)));
+    store(&a[645], n2403.store());
 }
-/// Task 11 `cols_6`: 274 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 6's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 11 `cols_6`: 264 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 6's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_11(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1824,7 +1862,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f6_1_t13 = w6_0 * f6_1_t2;
     let w6_4 = L::load(cpu, load(&a[573]));
     let f6_1_t14 = w6_4 * f6_1_t3;
-    let f5_1_t5 = L::load(cpu, load(&a[553]));
+    let f5_1_t5 = L::load(cpu, load(&a[554]));
     let f6_1_t15 = f5_1_t5 * w6_1;
     let f6_1_t16 = f6_1_t1 * f6_1_t7;
     let f6_1_t17 = f6_1_t4 * f6_1_t6;
@@ -1832,26 +1870,26 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f6_1_2 = f6_1_t12 - f6_1_t13;
     let wd6_0 = L::load(cpu, load(&a[575]));
     let f6_1_0 = wd6_0 + (f6_1_t9 - f6_1_t8);
-    let e6_1 = L::load(cpu, load(&a[584]));
-    let adot6_1_t1 = e6_1 * f6_1_1;
-    let e6_2 = L::load(cpu, load(&a[585]));
-    let e6_0 = L::load(cpu, load(&a[583]));
+    let ebar6_1 = L::load(cpu, load(&a[584]));
+    let adot6_1_t1 = ebar6_1 * f6_1_1;
     let p6_1 = L::load(cpu, load(&a[178]));
-    let adot6_1 = -(p6_1 * (e6_2.madd(f6_1_2, e6_0.madd(f6_1_0, adot6_1_t1))));
+    let ebar6_2 = L::load(cpu, load(&a[585]));
+    let ebar6_0 = L::load(cpu, load(&a[583]));
+    let adot6_1 = p6_1 * (ebar6_2.madd(f6_1_2, ebar6_0.madd(f6_1_0, adot6_1_t1)));
     store(&a[369], adot6_1.store());
     let f6_2_t1 = w6_1 * f6_1_t1;
     let f6_3_0 = f6_1_t8 + f6_1_t9;
     let f6_2_2 = f6_1_t13 + f6_2_t1;
     let wd6_1 = L::load(cpu, load(&a[578]));
     let f6_2_1 = wd6_1 + (f6_1_t10 - f6_1_t11);
-    let adot6_2_t1 = e6_0 * f6_3_0;
+    let adot6_2_t1 = ebar6_0 * f6_3_0;
     let p6_2 = L::load(cpu, load(&a[179]));
-    let adot6_2 = -(p6_2 * (e6_2.madd(f6_2_2, e6_1.madd(f6_2_1, -adot6_2_t1))));
+    let adot6_2 = p6_2 * (ebar6_2.madd(f6_2_2, ebar6_1.madd(f6_2_1, -adot6_2_t1)));
     store(&a[370], adot6_2.store());
     let wd6_2 = L::load(cpu, load(&a[574]));
     let f6_3_2 = wd6_2 + (f6_1_t12 + f6_1_t13);
     let p6_3 = L::load(cpu, load(&a[180]));
-    let adot6_3 = -(p6_3 * (e6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1)));
+    let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1));
     store(&a[371], adot6_3.store());
     let f6_4_t1 = w6_1 * f6_1_t2;
     let f6_4_t2 = w6_0 * f6_1_t1;
@@ -1862,7 +1900,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f6_4_0 = wd6_1 - f6_4_t5;
     let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t9, wd6_0);
     let p6_4 = L::load(cpu, load(&a[181]));
-    let adot6_4 = -(p6_4 * (e6_2.madd(f6_4_2, e6_1.madd(f6_4_1, e6_0 * f6_4_0))));
+    let adot6_4 = p6_4 * (ebar6_2.madd(f6_4_2, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
     store(&a[372], adot6_4.store());
     let f6_5_t1 = f6_1_t3 * f6_1_t6;
     let f6_5_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t3);
@@ -1872,13 +1910,13 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f6_5_0 = wd6_2 + (f6_2_t1 + (f6_1_t12 + f6_5_t3));
     let f6_5_2 = wd6_0 + (f6_5_t1 + (f6_1_t9 - f6_5_t4));
     let p6_5 = L::load(cpu, load(&a[182]));
-    let adot6_5 = -(p6_5 * (e6_2.madd(f6_5_2, e6_1.madd(f6_5_1, e6_0 * f6_5_0))));
+    let adot6_5 = p6_5 * (ebar6_2.madd(f6_5_2, ebar6_1.madd(f6_5_1, ebar6_0 * f6_5_0)));
     store(&a[373], adot6_5.store());
     let f6_6_0 = L::c(cpu, 2.0).madd(f6_4_t1, -f6_5_t2);
     let f6_6_1 = wd6_2 + (f6_1_t12 - f6_2_t1);
     let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t10, wd6_1);
     let p6_6 = L::load(cpu, load(&a[183]));
-    let adot6_6 = -(p6_6 * (e6_2.madd(f6_6_2, e6_1.madd(f6_6_1, e6_0 * f6_6_0))));
+    let adot6_6 = p6_6 * (ebar6_2.madd(f6_6_2, ebar6_1.madd(f6_6_1, ebar6_0 * f6_6_0)));
     store(&a[374], adot6_6.store());
     let f6_7_t1 = w6_4 * f6_1_t1;
     let f6_7_0 = w6_1.madd(f6_1_t5, f6_1_t5 * f6_1_t6);
@@ -1887,7 +1925,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f6_7_t3 = f6_7_t1 + (L::c(cpu, 2.0).madd(f6_1_t17, f6_1_t16) + f6_7_t2);
     let f6_7_t4 = L::c(cpu, 2.0) * (w6_2 * f6_1_t4);
     let f6_7_t5 = L::c(cpu, 2.0) * (f5_1_t5 * w6_0);
-    let f5_7_t7 = L::load(cpu, load(&a[554]));
+    let f5_7_t7 = L::load(cpu, load(&a[555]));
     let f6_7_1 = f5_7_t7 - f6_7_t3;
     let wd6_4 = L::load(cpu, load(&a[582]));
     let f6_7_2 = wd6_4 + (f6_7_t4 - f6_7_t5);
@@ -1895,24 +1933,24 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let wd6_t6 = L::load(cpu, load(&a[577]));
     let wd6_t5 = L::load(cpu, load(&a[576]));
     let f6_7_5 = f6_4_t5 + (wd6_t5 - wd6_t6);
-    let e5_5 = L::load(cpu, load(&a[552]));
-    let e6_4 = L::load(cpu, load(&a[587]));
-    let e6_3 = L::load(cpu, load(&a[586]));
     let p6_7 = L::load(cpu, load(&a[184]));
-    let adot6_7 = -(p6_7
-        * (e5_5
+    let ebar5_5 = L::load(cpu, load(&a[553]));
+    let ebar6_4 = L::load(cpu, load(&a[587]));
+    let ebar6_3 = L::load(cpu, load(&a[586]));
+    let adot6_7 = p6_7
+        * (ebar5_5
             .madd(
                 f6_7_5,
-                e6_4
+                ebar6_4
                     .madd(
                         f6_7_4,
-                        e6_3
+                        ebar6_3
                             .madd(
                                 f6_7_3,
-                                e6_2.madd(f6_7_2, e6_1.madd(f6_7_1, e6_0 * f6_7_0)),
+                                ebar6_2.madd(f6_7_2, ebar6_1.madd(f6_7_1, ebar6_0 * f6_7_0)),
                             ),
                     ),
-            )));
+            ));
     store(&a[375], adot6_7.store());
     let f6_8_t1 = f6_1_t3 * f6_1_t7;
     let f6_8_4 = L::c(cpu, -2.0).madd(f6_4_t2, -f6_5_t2);
@@ -1925,12 +1963,16 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f6_8_3 = f6_2_t1 - f6_1_t12 - wd6_2;
     let f6_8_5 = wd6_0 + (f6_1_t9 - f6_5_t1);
     let p6_8 = L::load(cpu, load(&a[185]));
-    let adot6_8 = -(p6_8
-        * (e5_5
+    let adot6_8 = p6_8
+        * (ebar5_5
             .madd(
                 f6_8_5,
-                e6_4.madd(f6_8_4, e6_3.madd(f6_8_3, e6_2.madd(f6_8_2, e6_0 * f6_8_0))),
-            )));
+                ebar6_4
+                    .madd(
+                        f6_8_4,
+                        ebar6_3.madd(f6_8_3, ebar6_2.madd(f6_8_2, ebar6_0 * f6_8_0)),
+                    ),
+            ));
     store(&a[376], adot6_8.store());
     let f6_9_5 = f6_4_t3 - (f6_4_t1 + f6_4_t4);
     let f6_9_t1 = L::c(cpu, 2.0) * f6_1_t15;
@@ -1940,27 +1982,32 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f6_9_1 = wd6_3 + (f6_8_t1 + (f6_1_t14 - f6_8_t2 + f6_9_t1));
     let f6_9_4 = f6_5_t4 - wd6_0;
     let p6_9 = L::load(cpu, load(&a[186]));
-    let adot6_9 = -(p6_9
-        * (e5_5
+    let adot6_9 = p6_9
+        * (ebar5_5
             .madd(
                 f6_9_5,
-                e6_4
+                ebar6_4
                     .madd(
                         f6_9_4,
-                        e6_3
+                        ebar6_3
                             .madd(
                                 f6_6_2,
-                                (-e6_2).madd(f6_7_0, e6_1.madd(f6_9_1, e6_0 * f6_9_0)),
+                                (-ebar6_2)
+                                    .madd(f6_7_0, ebar6_1.madd(f6_9_1, ebar6_0 * f6_9_0)),
                             ),
                     ),
-            )));
+            ));
     store(&a[377], adot6_9.store());
     let f6_10_2 = f6_1_t4.madd(f6_1_t7, w6_4 * f6_1_t4);
     let f6_10_3 = wd6_3 + (f6_9_t1 - f6_8_t2);
     let f6_10_5 = wd5_5 + f6_7_t3;
     let p6_10 = L::load(cpu, load(&a[187]));
-    let adot6_10 = -(p6_10
-        * (e5_5.madd(f6_10_5, e6_4.madd(f6_7_2, e6_3.madd(f6_10_3, e6_2 * f6_10_2)))));
+    let adot6_10 = p6_10
+        * (ebar5_5
+            .madd(
+                f6_10_5,
+                ebar6_4.madd(f6_7_2, ebar6_3.madd(f6_10_3, ebar6_2 * f6_10_2)),
+            ));
     store(&a[378], adot6_10.store());
     if let Some(u) = update {
         u.update(
@@ -2092,30 +2139,30 @@ fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
 #[inline(always)]
 fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
     let F6_1 = L::load(cpu, load(&a[657]));
-    let X6_01 = L::load(cpu, load(&a[555]));
+    let X6_01 = L::load(cpu, load(&a[556]));
     let F6_0 = L::load(cpu, load(&a[656]));
-    let X6_00 = L::load(cpu, load(&a[556]));
-    let n2494 = L::load(cpu, load(&a[640]));
-    let F5_0 = (-X6_01).madd(F6_1, X6_00 * F6_0) + n2494;
+    let X6_00 = L::load(cpu, load(&a[557]));
+    let n2389 = L::load(cpu, load(&a[640]));
+    let F5_0 = (-X6_01).madd(F6_1, X6_00 * F6_0) + n2389;
     store(&a[672], F5_0.store());
-    let n2504 = L::load(cpu, load(&a[641]));
-    let F5_1 = X6_00.madd(F6_1, X6_01 * F6_0) + n2504;
+    let n2399 = L::load(cpu, load(&a[641]));
+    let F5_1 = X6_00.madd(F6_1, X6_01 * F6_0) + n2399;
     store(&a[673], F5_1.store());
     let F6_2 = L::load(cpu, load(&a[658]));
-    let n2505 = L::load(cpu, load(&a[642]));
-    let F5_2 = F6_2 + n2505;
+    let n2400 = L::load(cpu, load(&a[642]));
+    let F5_2 = F6_2 + n2400;
     store(&a[674], F5_2.store());
     let F6_4 = L::load(cpu, load(&a[660]));
     let F6_3 = L::load(cpu, load(&a[659]));
-    let n2506 = L::load(cpu, load(&a[643]));
-    let F5_3 = (-X6_01).madd(F6_4, X6_00 * F6_3) + n2506;
+    let n2401 = L::load(cpu, load(&a[643]));
+    let F5_3 = (-X6_01).madd(F6_4, X6_00 * F6_3) + n2401;
     store(&a[675], F5_3.store());
-    let n2507 = L::load(cpu, load(&a[644]));
-    let F5_4 = X6_00.madd(F6_4, X6_01 * F6_3) + n2507;
+    let n2402 = L::load(cpu, load(&a[644]));
+    let F5_4 = X6_00.madd(F6_4, X6_01 * F6_3) + n2402;
     store(&a[676], F5_4.store());
     let F6_5 = L::load(cpu, load(&a[661]));
-    let n2508 = L::load(cpu, load(&a[645]));
-    let F5_5 = F6_5 + n2508;
+    let n2403 = L::load(cpu, load(&a[645]));
+    let F5_5 = F6_5 + n2403;
     store(&a[677], F5_5.store());
     let s5 = L::load(cpu, load(&a[528]));
     let kd5 = L::load(cpu, load(&a[161]));
@@ -2159,30 +2206,30 @@ fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
 #[inline(always)]
 fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
     let F5_2 = L::load(cpu, load(&a[674]));
-    let X5_01 = L::load(cpu, load(&a[514]));
+    let X5_01 = L::load(cpu, load(&a[515]));
     let F5_0 = L::load(cpu, load(&a[672]));
-    let X5_00 = L::load(cpu, load(&a[515]));
-    let n2603 = L::load(cpu, load(&a[626]));
-    let F4_0 = X5_01.madd(F5_2, X5_00 * F5_0) + n2603;
+    let X5_00 = L::load(cpu, load(&a[516]));
+    let n2498 = L::load(cpu, load(&a[626]));
+    let F4_0 = X5_01.madd(F5_2, X5_00 * F5_0) + n2498;
     store(&a[688], F4_0.store());
-    let n2594 = L::load(cpu, load(&a[624]));
-    let F4_1 = (-X5_00).madd(F5_2, X5_01 * F5_0) + n2594;
+    let n2489 = L::load(cpu, load(&a[624]));
+    let F4_1 = (-X5_00).madd(F5_2, X5_01 * F5_0) + n2489;
     store(&a[689], F4_1.store());
     let F5_1 = L::load(cpu, load(&a[673]));
-    let n2595 = L::load(cpu, load(&a[625]));
-    let F4_2 = F5_1 + n2595;
+    let n2490 = L::load(cpu, load(&a[625]));
+    let F4_2 = F5_1 + n2490;
     store(&a[690], F4_2.store());
     let F5_5 = L::load(cpu, load(&a[677]));
     let F5_3 = L::load(cpu, load(&a[675]));
-    let n2604 = L::load(cpu, load(&a[627]));
-    let F4_3 = X5_01.madd(F5_5, X5_00 * F5_3) + n2604;
+    let n2499 = L::load(cpu, load(&a[627]));
+    let F4_3 = X5_01.madd(F5_5, X5_00 * F5_3) + n2499;
     store(&a[691], F4_3.store());
-    let n2605 = L::load(cpu, load(&a[628]));
-    let F4_4 = (-X5_00).madd(F5_5, X5_01 * F5_3) + n2605;
+    let n2500 = L::load(cpu, load(&a[628]));
+    let F4_4 = (-X5_00).madd(F5_5, X5_01 * F5_3) + n2500;
     store(&a[692], F4_4.store());
     let F5_4 = L::load(cpu, load(&a[676]));
-    let n2606 = L::load(cpu, load(&a[629]));
-    let F4_5 = F5_4 + n2606;
+    let n2501 = L::load(cpu, load(&a[629]));
+    let F4_5 = F5_4 + n2501;
     store(&a[693], F4_5.store());
     let s4 = L::load(cpu, load(&a[482]));
     let kd4 = L::load(cpu, load(&a[145]));
@@ -2205,30 +2252,30 @@ fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
 #[inline(always)]
 fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
     let F4_2 = L::load(cpu, load(&a[690]));
-    let X4_01 = L::load(cpu, load(&a[465]));
+    let X4_01 = L::load(cpu, load(&a[467]));
     let F4_0 = L::load(cpu, load(&a[688]));
-    let X4_00 = L::load(cpu, load(&a[466]));
-    let n2692 = L::load(cpu, load(&a[608]));
-    let F3_0 = (-X4_01).madd(F4_2, X4_00 * F4_0) + n2692;
+    let X4_00 = L::load(cpu, load(&a[468]));
+    let n2587 = L::load(cpu, load(&a[608]));
+    let F3_0 = (-X4_01).madd(F4_2, X4_00 * F4_0) + n2587;
     store(&a[704], F3_0.store());
-    let n2693 = L::load(cpu, load(&a[609]));
-    let F3_1 = X4_00.madd(F4_2, X4_01 * F4_0) + n2693;
+    let n2588 = L::load(cpu, load(&a[609]));
+    let F3_1 = X4_00.madd(F4_2, X4_01 * F4_0) + n2588;
     store(&a[705], F3_1.store());
-    let n2694 = L::load(cpu, load(&a[610]));
+    let n2589 = L::load(cpu, load(&a[610]));
     let F4_1 = L::load(cpu, load(&a[689]));
-    let F3_2 = n2694 - F4_1;
+    let F3_2 = n2589 - F4_1;
     store(&a[706], F3_2.store());
     let F4_5 = L::load(cpu, load(&a[693]));
     let F4_3 = L::load(cpu, load(&a[691]));
-    let n2701 = L::load(cpu, load(&a[611]));
-    let F3_3 = (-X4_01).madd(F4_5, X4_00 * F4_3) + n2701;
+    let n2596 = L::load(cpu, load(&a[611]));
+    let F3_3 = (-X4_01).madd(F4_5, X4_00 * F4_3) + n2596;
     store(&a[707], F3_3.store());
-    let n2702 = L::load(cpu, load(&a[612]));
-    let F3_4 = X4_00.madd(F4_5, X4_01 * F4_3) + n2702;
+    let n2597 = L::load(cpu, load(&a[612]));
+    let F3_4 = X4_00.madd(F4_5, X4_01 * F4_3) + n2597;
     store(&a[708], F3_4.store());
-    let n2703 = L::load(cpu, load(&a[613]));
+    let n2598 = L::load(cpu, load(&a[613]));
     let F4_4 = L::load(cpu, load(&a[692]));
-    let F3_5 = n2703 - F4_4;
+    let F3_5 = n2598 - F4_4;
     store(&a[709], F3_5.store());
     let s3 = L::load(cpu, load(&a[448]));
     let kd3 = L::load(cpu, load(&a[129]));
@@ -2254,22 +2301,22 @@ fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     let F3_3 = L::load(cpu, load(&a[707]));
     let q3 = L::load(cpu, load(&a[32]));
     let F3_1 = L::load(cpu, load(&a[705]));
-    let n2779 = L::load(cpu, load(&a[593]));
-    let F2_0 = (-L::c(cpu, 0.0203)).madd(F3_5, q3.madd(F3_3, F3_1)) + n2779;
+    let n2674 = L::load(cpu, load(&a[593]));
+    let F2_0 = (-L::c(cpu, 0.0203)).madd(F3_5, q3.madd(F3_3, F3_1)) + n2674;
     store(&a[720], F2_0.store());
     let F3_0 = L::load(cpu, load(&a[704]));
     let F3_4 = L::load(cpu, load(&a[708]));
-    let n2780 = L::load(cpu, load(&a[594]));
-    let F2_1 = q3.madd(F3_4, -F3_0) + n2780;
+    let n2675 = L::load(cpu, load(&a[594]));
+    let F2_1 = q3.madd(F3_4, -F3_0) + n2675;
     let F3_2 = L::load(cpu, load(&a[706]));
-    let n2770 = L::load(cpu, load(&a[592]));
-    let F2_2 = L::c(cpu, 0.0203).madd(F3_4, F3_2) + n2770;
+    let n2665 = L::load(cpu, load(&a[592]));
+    let F2_2 = L::c(cpu, 0.0203).madd(F3_4, F3_2) + n2665;
     store(&a[721], F2_2.store());
-    let n2787 = L::load(cpu, load(&a[595]));
-    let F2_3 = F3_4 + n2787;
+    let n2682 = L::load(cpu, load(&a[595]));
+    let F2_3 = F3_4 + n2682;
     store(&a[722], F2_3.store());
-    let n2789 = L::load(cpu, load(&a[596]));
-    let F2_5 = F3_5 + n2789;
+    let n2684 = L::load(cpu, load(&a[596]));
+    let F2_5 = F3_5 + n2684;
     store(&a[723], F2_5.store());
     let s2 = L::load(cpu, load(&a[402]));
     let kd2 = L::load(cpu, load(&a[113]));
@@ -2292,9 +2339,9 @@ fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
 #[inline(always)]
 fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
     let F2_5 = L::load(cpu, load(&a[723]));
-    let X2_01 = L::load(cpu, load(&a[387]));
+    let X2_01 = L::load(cpu, load(&a[388]));
     let F2_3 = L::load(cpu, load(&a[722]));
-    let X2_00 = L::load(cpu, load(&a[388]));
+    let X2_00 = L::load(cpu, load(&a[389]));
     let F2_2 = L::load(cpu, load(&a[721]));
     let F2_0 = L::load(cpu, load(&a[720]));
     let wd1_1 = L::load(cpu, load(&a[386]));
@@ -2394,35 +2441,35 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     tasks: &[
         TaskSpec {
             name: "up_1",
-            cost: 24,
+            cost: 25,
             preds: &[],
             run: |a, _| task_0(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "up_2",
-            cost: 64,
+            cost: 67,
             preds: &[(0, 4)],
             run: |a, _| task_1(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "up_3",
-            cost: 55,
-            preds: &[(1, 13)],
+            cost: 57,
+            preds: &[(1, 14)],
             run: |a, _| task_2(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "up_4",
-            cost: 80,
-            preds: &[(1, 8), (2, 10)],
+            cost: 81,
+            preds: &[(1, 8), (2, 9)],
             run: |a, _| task_3(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "up_5",
-            cost: 78,
+            cost: 79,
             preds: &[(2, 2), (3, 17)],
             run: |a, _| task_4(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
@@ -2436,35 +2483,35 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "cols_1",
-            cost: 3,
+            cost: 2,
             preds: &[(0, 2)],
             run: |a, update| task_6(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[0],
         },
         TaskSpec {
             name: "cols_2",
-            cost: 191,
+            cost: 181,
             preds: &[(1, 33)],
             run: |a, update| task_7(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[1],
         },
         TaskSpec {
             name: "cols_3",
-            cost: 233,
+            cost: 222,
             preds: &[(1, 28), (2, 13)],
             run: |a, update| task_8(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[2],
         },
         TaskSpec {
             name: "cols_4",
-            cost: 309,
-            preds: &[(1, 2), (2, 1), (3, 29)],
+            cost: 298,
+            preds: &[(1, 2), (2, 2), (3, 28)],
             run: |a, update| task_9(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[3],
         },
         TaskSpec {
             name: "cols_5",
-            cost: 295,
+            cost: 284,
             preds: &[(3, 6), (4, 26)],
             run: |a, update| task_10(
                 a.try_into().expect("arena sized by GRAPH"),
@@ -2474,7 +2521,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "cols_6",
-            cost: 274,
+            cost: 264,
             preds: &[(4, 4), (5, 27)],
             run: |a, update| task_11(
                 a.try_into().expect("arena sized by GRAPH"),

@@ -8,9 +8,9 @@ pub const INPUT_LEN: usize = 162;
 /// Length of the flat output (`11·DOF`).
 pub const OUTPUT_LEN: usize = 66;
 /// Operations of `step`: multiplications, additions, negations, sin/cos.
-pub const OPS: [u64; 4] = [930, 870, 55, 10];
+pub const OPS: [u64; 4] = [930, 872, 4, 10];
 /// Operations of the naive dense 6×6 formulation of the same law.
-pub const NAIVE_OPS: [u64; 4] = [15666, 14190, 708, 12];
+pub const NAIVE_OPS: [u64; 4] = [15666, 14190, 648, 12];
 /// One cycle of the Slotine–Li adaptive law specialised to `ur5`: reads the flat input (layout `arcgen_controller::law::Layout { n: 6 }`) and writes `τ` then `ȧ`. On x86-64 with AVX2 and FMA (detected at run time) every `a·b + c` is one fused multiply-add (rounded once; within 1e-14 of [`step_plain`]); elsewhere it is [`step_plain`].
 pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     #[cfg(target_arch = "x86_64")]
@@ -194,8 +194,9 @@ fn law<
     let s6 = qd6 - qdr6;
     // link 1, upward pass
     arcgen_controller::lane::section_boundary();
+    let ebar1_2 = qdr1 - qd1;
     let p1_3 = L::load(cpu, input[44]);
-    let adot1_3 = -(p1_3 * (qddr1 * s1));
+    let adot1_3 = p1_3 * (qddr1 * ebar1_2);
     out[8] = L::store(adot1_3);
     // link 2, upward pass
     arcgen_controller::lane::section_boundary();
@@ -220,10 +221,11 @@ fn law<
         .madd(wd2_t2, (-L::c(cpu, 9.81)).madd(X2_20, L::c(cpu, 0.13585) * wd2_t4));
     let wd2_5 = L::c(cpu, 0.13585)
         .madd(wd2_t1, (-L::c(cpu, 9.81)).madd(sin_q2, L::c(cpu, -0.13585) * wd2_t3));
-    let e2_0 = w2_t1 - v2_t1;
-    let e2_2 = w2_t2 - v2_t2;
-    let e2_3 = v2_3 - w2_3;
-    let e2_5 = (-L::c(cpu, 0.13585)).madd(v2_t1, L::c(cpu, 0.13585) * w2_t1);
+    let ebar2_0 = v2_t1 - w2_t1;
+    let ebar2_1 = qdr2 - qd2;
+    let ebar2_2 = v2_t2 - w2_t2;
+    let ebar2_3 = w2_3 - v2_3;
+    let ebar2_5 = (-L::c(cpu, 0.13585)).madd(w2_t1, L::c(cpu, 0.13585) * v2_t1);
     let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
     let f2_1_t2 = L::c(cpu, 0.5) * qd2;
     let f2_1_t3 = L::c(cpu, 0.5) * v2_2;
@@ -242,21 +244,21 @@ fn law<
     let f2_3_1 = f2_1_t9 + f2_1_t10;
     let f2_1_2 = f2_1_t11 + f2_1_t12;
     let f2_1_0 = wd2_0 + (f2_1_t7 + f2_1_t8);
-    let adot2_1_t1 = s2 * f2_3_1;
+    let adot2_1_t1 = ebar2_1 * f2_3_1;
     let p2_1 = L::load(cpu, input[52]);
-    let adot2_1 = -(p2_1 * (e2_2.madd(f2_1_2, e2_0.madd(f2_1_0, -adot2_1_t1))));
+    let adot2_1 = p2_1 * (ebar2_2.madd(f2_1_2, ebar2_0.madd(f2_1_0, -adot2_1_t1)));
     out[16] = L::store(adot2_1);
     let f2_2_t1 = qdr2 * f2_1_t1;
     let f2_2_0 = f2_1_t7 - f2_1_t8;
     let f2_2_2 = f2_2_t1 - f2_1_t12;
     let f2_2_1 = qddr2 + (f2_1_t10 - f2_1_t9);
     let p2_2 = L::load(cpu, input[53]);
-    let adot2_2 = -(p2_2 * (e2_2.madd(f2_2_2, s2.madd(f2_2_1, e2_0 * f2_2_0))));
+    let adot2_2 = p2_2 * (ebar2_2.madd(f2_2_2, ebar2_1.madd(f2_2_1, ebar2_0 * f2_2_0)));
     out[17] = L::store(adot2_2);
     let f2_3_0 = f2_1_t8 - f2_1_t7;
     let f2_3_2 = f2_1_t11 - f2_1_t12 - wd2_t5;
     let p2_3 = L::load(cpu, input[54]);
-    let adot2_3 = -(p2_3 * (e2_2.madd(f2_3_2, e2_0.madd(f2_3_0, adot2_1_t1))));
+    let adot2_3 = p2_3 * (ebar2_2.madd(f2_3_2, ebar2_0.madd(f2_3_0, adot2_1_t1)));
     out[18] = L::store(adot2_3);
     let f2_4_t1 = qdr2 * f2_1_t2;
     let f2_4_t2 = f2_1_t2 * f2_1_t6;
@@ -266,7 +268,7 @@ fn law<
     let f2_4_0 = qddr2 + f2_4_t4;
     let f2_4_1 = L::c(cpu, 2.0).madd(f2_1_t8, wd2_0);
     let p2_4 = L::load(cpu, input[55]);
-    let adot2_4 = -(p2_4 * (e2_2.madd(f2_4_2, s2.madd(f2_4_1, e2_0 * f2_4_0))));
+    let adot2_4 = p2_4 * (ebar2_2.madd(f2_4_2, ebar2_1.madd(f2_4_1, ebar2_0 * f2_4_0)));
     out[19] = L::store(adot2_4);
     let f2_5_t1 = f2_1_t3 * f2_1_t6;
     let f2_5_t2 = L::c(cpu, 2.0) * (w2_t2 * f2_1_t3);
@@ -274,13 +276,13 @@ fn law<
     let f2_5_0 = f2_2_t1 + ((-L::c(cpu, 2.0)).madd(f2_1_t12, f2_1_t11)) - wd2_t5;
     let f2_5_2 = wd2_0 + (f2_5_t1 + (L::c(cpu, 2.0).madd(f2_1_t7, f2_1_t8)));
     let p2_5 = L::load(cpu, input[56]);
-    let adot2_5 = -(p2_5 * (e2_2.madd(f2_5_2, s2.madd(f2_5_1, e2_0 * f2_5_0))));
+    let adot2_5 = p2_5 * (ebar2_2.madd(f2_5_2, ebar2_1.madd(f2_5_1, ebar2_0 * f2_5_0)));
     out[20] = L::store(adot2_5);
     let f2_6_0 = L::c(cpu, 2.0).madd(f2_4_t1, f2_5_t2);
     let f2_6_1 = f2_1_t11 - f2_2_t1 - wd2_t5;
     let f2_6_2 = (-L::c(cpu, 2.0)).madd(f2_1_t9, qddr2);
     let p2_6 = L::load(cpu, input[57]);
-    let adot2_6 = -(p2_6 * (e2_2.madd(f2_6_2, s2.madd(f2_6_1, e2_0 * f2_6_0))));
+    let adot2_6 = p2_6 * (ebar2_2.madd(f2_6_2, ebar2_1.madd(f2_6_1, ebar2_0 * f2_6_0)));
     out[21] = L::store(adot2_6);
     let f2_7_3 = f2_4_t2 + (f2_5_t2 - f2_4_t1);
     let f2_7_t1 = L::c(cpu, 2.0) * (w2_t2 * f2_1_t4);
@@ -289,26 +291,32 @@ fn law<
     let f2_10_5 = L::c(cpu, 2.0).madd(f2_1_t15, wd2_5);
     let f2_7_5 = qddr2_t1 - qdd_d2 - f2_4_t4;
     let p2_7 = L::load(cpu, input[58]);
-    let adot2_7 = -(p2_7
-        * (e2_5.madd(f2_7_5, e2_3.madd(f2_7_3, (-s2).madd(f2_10_5, e2_2 * f2_7_2)))));
+    let adot2_7 = p2_7
+        * (ebar2_5
+            .madd(
+                f2_7_5,
+                ebar2_3.madd(f2_7_3, (-ebar2_1).madd(f2_10_5, ebar2_2 * f2_7_2)),
+            ));
     out[22] = L::store(adot2_7);
     let f2_8_0 = wd2_5 + ((-qdr2).madd(f2_1_t4, f2_1_t15));
     let f2_8_2 = f2_1_t5.madd(f2_1_t6, -f2_1_t13) - wd2_3;
     let f2_8_3 = wd2_t5 + (f2_2_t1 - f2_1_t11);
     let f2_8_5 = wd2_0 + (f2_1_t8 - f2_5_t1);
     let p2_8 = L::load(cpu, input[59]);
-    let adot2_8 = -(p2_8
-        * (e2_5.madd(f2_8_5, e2_3.madd(f2_8_3, e2_2.madd(f2_8_2, e2_0 * f2_8_0)))));
+    let adot2_8 = p2_8
+        * (ebar2_5
+            .madd(f2_8_5, ebar2_3.madd(f2_8_3, ebar2_2.madd(f2_8_2, ebar2_0 * f2_8_0))));
     out[23] = L::store(adot2_8);
     let f2_9_5 = f2_4_t2 + (f2_4_t3 - f2_4_t1);
     let f2_9_0 = f2_7_t1 - f2_7_t2;
     let f2_9_1 = L::c(cpu, 2.0).madd(f2_1_t13, wd2_3);
     let p2_9 = L::load(cpu, input[60]);
-    let adot2_9 = -(p2_9
-        * (e2_5.madd(f2_9_5, e2_3.madd(f2_6_2, s2.madd(f2_9_1, e2_0 * f2_9_0)))));
+    let adot2_9 = p2_9
+        * (ebar2_5
+            .madd(f2_9_5, ebar2_3.madd(f2_6_2, ebar2_1.madd(f2_9_1, ebar2_0 * f2_9_0))));
     out[24] = L::store(adot2_9);
     let p2_10 = L::load(cpu, input[61]);
-    let adot2_10 = -(p2_10 * (e2_5.madd(f2_10_5, e2_3 * f2_9_1)));
+    let adot2_10 = p2_10 * (ebar2_5.madd(f2_10_5, ebar2_3 * f2_9_1));
     out[25] = L::store(adot2_10);
     // link 3, upward pass
     arcgen_controller::lane::section_boundary();
@@ -396,12 +404,12 @@ fn law<
                         ),
                 ),
         );
-    let e3_0 = v3_0 - w3_0;
-    let e3_1 = v3_1 - w3_1;
-    let e3_2 = w3_t5 - v3_t5;
-    let e3_3 = v3_3 - w3_3;
-    let e3_4 = v3_4 - w3_4;
-    let e3_5 = v3_5 - w3_5;
+    let ebar3_0 = w3_0 - v3_0;
+    let ebar3_1 = w3_1 - v3_1;
+    let ebar3_2 = v3_t5 - w3_t5;
+    let ebar3_3 = w3_3 - v3_3;
+    let ebar3_4 = w3_4 - v3_4;
+    let ebar3_5 = w3_5 - v3_5;
     let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
     let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
     let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
@@ -422,20 +430,20 @@ fn law<
     let f3_1_1 = f3_1_t17 - f3_1_t10;
     let f3_2_2 = f3_1_t12 + f3_1_t13;
     let f3_1_0 = wd3_0 + (f3_1_t8 + f3_1_t9);
-    let adot3_1_t1 = e3_2 * f3_2_2;
+    let adot3_1_t1 = ebar3_2 * f3_2_2;
     let p3_1 = L::load(cpu, input[62]);
-    let adot3_1 = -(p3_1 * (e3_1.madd(f3_1_1, e3_0 * f3_1_0) - adot3_1_t1));
+    let adot3_1 = p3_1 * (ebar3_1.madd(f3_1_1, ebar3_0 * f3_1_0) - adot3_1_t1);
     out[26] = L::store(adot3_1);
     let f3_2_0 = f3_1_t8 - f3_1_t9;
     let f3_2_1 = wd3_1 + (f3_1_t11 - f3_1_t10);
     let p3_2 = L::load(cpu, input[63]);
-    let adot3_2 = -(p3_2 * (adot3_1_t1 + (e3_1.madd(f3_2_1, e3_0 * f3_2_0))));
+    let adot3_2 = p3_2 * (adot3_1_t1 + (ebar3_1.madd(f3_2_1, ebar3_0 * f3_2_0)));
     out[27] = L::store(adot3_2);
     let f3_3_0 = f3_1_t9 - f3_1_t8;
     let f3_3_1 = f3_1_t10 + f3_1_t11;
     let f3_3_2 = wd3_2 + (f3_1_t13 - f3_1_t12);
     let p3_3 = L::load(cpu, input[64]);
-    let adot3_3 = -(p3_3 * (e3_2.madd(f3_3_2, e3_1.madd(f3_3_1, e3_0 * f3_3_0))));
+    let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, ebar3_1.madd(f3_3_1, ebar3_0 * f3_3_0)));
     out[28] = L::store(adot3_3);
     let f3_4_t1 = w3_1 * f3_1_t2;
     let f3_4_t2 = w3_0 * f3_1_t1;
@@ -444,7 +452,7 @@ fn law<
     let f3_4_0 = wd3_1 + (f3_1_t11 - f3_1_t17);
     let f3_4_1 = L::c(cpu, 2.0).madd(f3_1_t9, wd3_0);
     let p3_4 = L::load(cpu, input[65]);
-    let adot3_4 = -(p3_4 * (e3_2.madd(f3_4_2, e3_1.madd(f3_4_1, e3_0 * f3_4_0))));
+    let adot3_4 = p3_4 * (ebar3_2.madd(f3_4_2, ebar3_1.madd(f3_4_1, ebar3_0 * f3_4_0)));
     out[29] = L::store(adot3_4);
     let f3_5_t1 = f3_1_t1 * f3_1_t7;
     let f3_5_t2 = L::c(cpu, 2.0) * (w3_t5 * f3_1_t3);
@@ -452,7 +460,7 @@ fn law<
     let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t13, wd3_2);
     let f3_5_2 = L::c(cpu, 2.0).madd(f3_1_t8, wd3_0);
     let p3_5 = L::load(cpu, input[66]);
-    let adot3_5 = -(p3_5 * (e3_2.madd(f3_5_2, e3_1.madd(f3_5_1, e3_0 * f3_5_0))));
+    let adot3_5 = p3_5 * (ebar3_2.madd(f3_5_2, ebar3_1.madd(f3_5_1, ebar3_0 * f3_5_0)));
     out[30] = L::store(adot3_5);
     let f3_6_t1 = f3_1_t2 * f3_1_t7;
     let f3_6_0 = f3_4_t3 + f3_5_t2;
@@ -461,7 +469,7 @@ fn law<
     let f3_6_1 = wd3_2 + (f3_6_t1 + (f3_1_t13 - f3_6_t2));
     let f3_6_2 = wd3_1 + (f3_1_t17 + (f3_1_t11 - f3_6_t3));
     let p3_6 = L::load(cpu, input[67]);
-    let adot3_6 = -(p3_6 * (e3_2.madd(f3_6_2, e3_1.madd(f3_6_1, e3_0 * f3_6_0))));
+    let adot3_6 = p3_6 * (ebar3_2.madd(f3_6_2, ebar3_1.madd(f3_6_1, ebar3_0 * f3_6_0)));
     out[31] = L::store(adot3_6);
     let f3_7_3 = f3_5_t2 - f3_4_t3;
     let f3_7_t1 = L::c(cpu, 2.0) * (w3_1 * f3_1_t4);
@@ -472,12 +480,16 @@ fn law<
     let f3_7_4 = wd3_2 + (f3_1_t13 - f3_6_t1);
     let f3_7_5 = f3_1_t17 - f3_1_t11 - wd3_1;
     let p3_7 = L::load(cpu, input[68]);
-    let adot3_7 = -(p3_7
-        * (e3_5
+    let adot3_7 = p3_7
+        * (ebar3_5
             .madd(
                 f3_7_5,
-                e3_4.madd(f3_7_4, e3_3.madd(f3_7_3, e3_2.madd(f3_7_2, e3_1 * f3_7_1))),
-            )));
+                ebar3_4
+                    .madd(
+                        f3_7_4,
+                        ebar3_3.madd(f3_7_3, ebar3_2.madd(f3_7_2, ebar3_1 * f3_7_1)),
+                    ),
+            ));
     out[32] = L::store(adot3_7);
     let f3_9_2 = f3_1_t4.madd(f3_1_t7, w3_0 * f3_1_t4);
     let f3_8_4 = f3_5_t1 + (f3_5_t2 - f3_4_t2);
@@ -486,20 +498,21 @@ fn law<
     let f3_8_2 = L::c(cpu, -2.0).madd(f3_1_t14, -f3_8_t1) + (wd3_t1 - wd3_t6);
     let f3_8_3 = f3_6_t2 - wd3_2;
     let p3_8 = L::load(cpu, input[69]);
-    let adot3_8 = -(p3_8
-        * (e3_5
+    let adot3_8 = p3_8
+        * (ebar3_5
             .madd(
                 f3_4_1,
-                e3_4
+                ebar3_4
                     .madd(
                         f3_8_4,
-                        e3_3
+                        ebar3_3
                             .madd(
                                 f3_8_3,
-                                e3_2.madd(f3_8_2, (-e3_1).madd(f3_9_2, e3_0 * f3_8_0)),
+                                ebar3_2
+                                    .madd(f3_8_2, (-ebar3_1).madd(f3_9_2, ebar3_0 * f3_8_0)),
                             ),
                     ),
-            )));
+            ));
     out[33] = L::store(adot3_8);
     let f3_9_5 = f3_5_t1 + (L::c(cpu, -2.0).madd(f3_4_t1, -f3_4_t2));
     let f3_9_t1 = L::c(cpu, 2.0) * f3_1_t15;
@@ -507,24 +520,25 @@ fn law<
     let f3_9_1 = wd3_3 + (L::c(cpu, 2.0).madd(f3_1_t14, f3_8_t1));
     let f3_9_3 = wd3_1 - f3_6_t3;
     let p3_9 = L::load(cpu, input[70]);
-    let adot3_9 = -(p3_9
-        * (e3_5
+    let adot3_9 = p3_9
+        * (ebar3_5
             .madd(
                 f3_9_5,
-                (-e3_4)
+                (-ebar3_4)
                     .madd(
                         f3_5_2,
-                        e3_3
+                        ebar3_3
                             .madd(
                                 f3_9_3,
-                                e3_2.madd(f3_9_2, e3_1.madd(f3_9_1, e3_0 * f3_9_0)),
+                                ebar3_2.madd(f3_9_2, ebar3_1.madd(f3_9_1, ebar3_0 * f3_9_0)),
                             ),
                     ),
-            )));
+            ));
     out[34] = L::store(adot3_9);
     let f3_10_4 = f3_9_t1 - f3_7_t2 - f3_7_t3;
     let p3_10 = L::load(cpu, input[71]);
-    let adot3_10 = -(p3_10 * (e3_5.madd(f3_8_0, e3_4.madd(f3_10_4, e3_3 * f3_9_1))));
+    let adot3_10 = p3_10
+        * (ebar3_5.madd(f3_8_0, ebar3_4.madd(f3_10_4, ebar3_3 * f3_9_1)));
     out[35] = L::store(adot3_10);
     // link 4, upward pass
     arcgen_controller::lane::section_boundary();
@@ -562,12 +576,12 @@ fn law<
     let wd4_2 = qdr4.madd(v4_0, (-wd3_2).madd(sin_q4, wd3_0 * X4_20));
     let wd4_3 = wd4_t1 - wd4_t3;
     let wd4_5 = wd4_t4 - wd4_t2;
-    let e4_0 = v4_0 - w4_0;
-    let e4_1 = v4_1 - w4_1;
-    let e4_2 = v4_2 - w4_2;
-    let e4_3 = w4_t3 - v4_t1;
-    let e4_4 = v4_4 - w4_4;
-    let e4_5 = v4_5 - w4_5;
+    let ebar4_0 = w4_0 - v4_0;
+    let ebar4_1 = w4_1 - v4_1;
+    let ebar4_2 = w4_2 - v4_2;
+    let ebar4_3 = v4_t1 - w4_t3;
+    let ebar4_4 = w4_4 - v4_4;
+    let ebar4_5 = w4_5 - v4_5;
     let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
     let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
     let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
@@ -592,20 +606,20 @@ fn law<
     let f4_1_1 = f4_1_t12 + f4_1_t21;
     let f4_2_2 = f4_1_t14 + f4_1_t15;
     let f4_1_0 = f4_1_t11 - f4_1_t10 - wd4_t5;
-    let adot4_1_t1 = e4_2 * f4_2_2;
+    let adot4_1_t1 = ebar4_2 * f4_2_2;
     let p4_1 = L::load(cpu, input[72]);
-    let adot4_1 = -(p4_1 * (e4_1.madd(f4_1_1, e4_0 * f4_1_0) - adot4_1_t1));
+    let adot4_1 = p4_1 * (ebar4_1.madd(f4_1_1, ebar4_0 * f4_1_0) - adot4_1_t1);
     out[36] = L::store(adot4_1);
     let f4_3_0 = f4_1_t10 + f4_1_t11;
     let f4_2_1 = wd4_1 + (f4_1_t12 + f4_1_t13);
-    let adot4_2_t1 = e4_0 * f4_3_0;
+    let adot4_2_t1 = ebar4_0 * f4_3_0;
     let p4_2 = L::load(cpu, input[73]);
-    let adot4_2 = -(p4_2 * (adot4_1_t1 + (e4_1.madd(f4_2_1, -adot4_2_t1))));
+    let adot4_2 = p4_2 * (adot4_1_t1 + (ebar4_1.madd(f4_2_1, -adot4_2_t1)));
     out[37] = L::store(adot4_2);
     let f4_3_1 = f4_1_t13 - f4_1_t12;
     let f4_3_2 = wd4_2 + (f4_1_t15 - f4_1_t14);
     let p4_3 = L::load(cpu, input[74]);
-    let adot4_3 = -(p4_3 * (e4_2.madd(f4_3_2, e4_1.madd(f4_3_1, adot4_2_t1))));
+    let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, ebar4_1.madd(f4_3_1, adot4_2_t1)));
     out[38] = L::store(adot4_3);
     let f4_4_t1 = w4_1 * f4_1_t2;
     let f4_4_t2 = w4_0 * f4_1_t1;
@@ -615,7 +629,7 @@ fn law<
     let f4_4_0 = wd4_1 + (f4_1_t13 - f4_1_t21);
     let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t11, -wd4_t5);
     let p4_4 = L::load(cpu, input[75]);
-    let adot4_4 = -(p4_4 * (e4_2.madd(f4_4_2, e4_1.madd(f4_4_1, e4_0 * f4_4_0))));
+    let adot4_4 = p4_4 * (ebar4_2.madd(f4_4_2, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
     out[39] = L::store(adot4_4);
     let f4_5_t1 = f4_1_t1 * f4_1_t7;
     let f4_5_t2 = L::c(cpu, 2.0) * (w4_2 * f4_1_t3);
@@ -623,7 +637,8 @@ fn law<
     let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t15, wd4_2);
     let f4_9_4 = L::c(cpu, 2.0).madd(f4_1_t10, wd4_t5);
     let p4_5 = L::load(cpu, input[76]);
-    let adot4_5 = -(p4_5 * ((-e4_2).madd(f4_9_4, e4_1.madd(f4_5_1, e4_0 * f4_5_0))));
+    let adot4_5 = p4_5
+        * ((-ebar4_2).madd(f4_9_4, ebar4_1.madd(f4_5_1, ebar4_0 * f4_5_0)));
     out[40] = L::store(adot4_5);
     let f4_6_t1 = f4_1_t2 * f4_1_t7;
     let f4_6_0 = f4_4_t3 - f4_5_t2;
@@ -632,7 +647,7 @@ fn law<
     let f4_6_1 = wd4_2 + (f4_6_t1 + (f4_1_t15 - f4_6_t2));
     let f4_6_2 = wd4_1 + (f4_1_t21 + (f4_1_t13 + f4_6_t3));
     let p4_6 = L::load(cpu, input[77]);
-    let adot4_6 = -(p4_6 * (e4_2.madd(f4_6_2, e4_1.madd(f4_6_1, e4_0 * f4_6_0))));
+    let adot4_6 = p4_6 * (ebar4_2.madd(f4_6_2, ebar4_1.madd(f4_6_1, ebar4_0 * f4_6_0)));
     out[41] = L::store(adot4_6);
     let f4_7_t1 = w4_4 * f4_1_t1;
     let f4_7_t2 = f4_1_t1 * f4_1_t8;
@@ -646,12 +661,16 @@ fn law<
     let f4_7_4 = wd4_2 + (f4_1_t15 - f4_6_t1);
     let f4_7_5 = f4_1_t21 - f4_1_t13 - wd4_1;
     let p4_7 = L::load(cpu, input[78]);
-    let adot4_7 = -(p4_7
-        * (e4_5
+    let adot4_7 = p4_7
+        * (ebar4_5
             .madd(
                 f4_7_5,
-                e4_4.madd(f4_7_4, e4_3.madd(f4_7_3, e4_2.madd(f4_7_2, e4_1 * f4_7_1))),
-            )));
+                ebar4_4
+                    .madd(
+                        f4_7_4,
+                        ebar4_3.madd(f4_7_3, ebar4_2.madd(f4_7_2, ebar4_1 * f4_7_1)),
+                    ),
+            ));
     out[42] = L::store(adot4_7);
     let f4_8_t1 = w4_5 * f4_1_t2;
     let f4_8_t2 = f4_1_t3 * f4_1_t9;
@@ -663,20 +682,21 @@ fn law<
     let f4_8_2 = f4_8_t3 - f4_1_t17 - f4_8_t4 - f4_8_t1 - f4_8_t2 + (wd4_t3 - wd4_t1);
     let f4_8_3 = f4_6_t2 - wd4_2;
     let p4_8 = L::load(cpu, input[79]);
-    let adot4_8 = -(p4_8
-        * (e4_5
+    let adot4_8 = p4_8
+        * (ebar4_5
             .madd(
                 f4_4_1,
-                e4_4
+                ebar4_4
                     .madd(
                         f4_8_4,
-                        e4_3
+                        ebar4_3
                             .madd(
                                 f4_8_3,
-                                e4_2.madd(f4_8_2, (-e4_1).madd(f4_9_2, e4_0 * f4_8_0)),
+                                ebar4_2
+                                    .madd(f4_8_2, (-ebar4_1).madd(f4_9_2, ebar4_0 * f4_8_0)),
                             ),
                     ),
-            )));
+            ));
     out[43] = L::store(adot4_8);
     let f4_9_5 = f4_5_t1 + (f4_4_t4 - f4_4_t2);
     let f4_9_t1 = L::c(cpu, 2.0) * f4_1_t18;
@@ -685,36 +705,36 @@ fn law<
     let f4_9_1 = wd4_3 + (f4_8_t2 + (f4_8_t1 + (f4_8_t4 + (f4_1_t17 - f4_8_t3))));
     let f4_9_3 = wd4_1 + f4_6_t3;
     let p4_9 = L::load(cpu, input[80]);
-    let adot4_9 = -(p4_9
-        * (e4_5
+    let adot4_9 = p4_9
+        * (ebar4_5
             .madd(
                 f4_9_5,
-                e4_4
+                ebar4_4
                     .madd(
                         f4_9_4,
-                        e4_3
+                        ebar4_3
                             .madd(
                                 f4_9_3,
-                                e4_2.madd(f4_9_2, e4_1.madd(f4_9_1, e4_0 * f4_9_0)),
+                                ebar4_2.madd(f4_9_2, ebar4_1.madd(f4_9_1, ebar4_0 * f4_9_0)),
                             ),
                     ),
-            )));
+            ));
     out[44] = L::store(adot4_9);
     let f4_10_0 = f4_1_t5.madd(f4_1_t8, w4_5 * f4_1_t5);
     let f4_10_2 = f4_1_t4.madd(f4_1_t9, w4_4 * f4_1_t4);
     let f4_10_3 = wd4_3 + (f4_8_t1 + (f4_8_t4 + (f4_1_t16 - f4_8_t3)));
     let f4_10_4 = wd4_4 + (f4_7_t4 + f4_9_t1);
     let p4_10 = L::load(cpu, input[81]);
-    let adot4_10 = -(p4_10
-        * (e4_5
+    let adot4_10 = p4_10
+        * (ebar4_5
             .madd(
                 f4_8_0,
-                e4_4
+                ebar4_4
                     .madd(
                         f4_10_4,
-                        e4_3.madd(f4_10_3, e4_2.madd(f4_10_2, e4_0 * f4_10_0)),
+                        ebar4_3.madd(f4_10_3, ebar4_2.madd(f4_10_2, ebar4_0 * f4_10_0)),
                     ),
-            )));
+            ));
     out[45] = L::store(adot4_10);
     // link 5, upward pass
     arcgen_controller::lane::section_boundary();
@@ -755,12 +775,12 @@ fn law<
             v5_t1 - v5_t2,
             wd4_4.madd(X5_00, (-wd4_3).madd(X5_01, L::c(cpu, 0.093) * (wd4_2 * X5_01))),
         );
-    let e5_0 = v5_0 - w5_0;
-    let e5_1 = v5_1 - w5_1;
-    let e5_2 = v5_2 - w5_2;
-    let e5_3 = v5_3 - w5_3;
-    let e5_4 = v5_4 - w5_4;
-    let e5_5 = v5_5 - w5_5;
+    let ebar5_0 = w5_0 - v5_0;
+    let ebar5_1 = w5_1 - v5_1;
+    let ebar5_2 = w5_2 - v5_2;
+    let ebar5_3 = w5_3 - v5_3;
+    let ebar5_4 = w5_4 - v5_4;
+    let ebar5_5 = w5_5 - v5_5;
     let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
     let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
     let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
@@ -781,21 +801,21 @@ fn law<
     let f5_1_1 = f5_1_t11 + f5_1_t12;
     let f5_1_2 = f5_1_t13 - f5_1_t14;
     let f5_1_0 = wd5_0 + (f5_1_t10 - f5_1_t9);
-    let adot5_1_t1 = e5_1 * f5_1_1;
+    let adot5_1_t1 = ebar5_1 * f5_1_1;
     let p5_1 = L::load(cpu, input[82]);
-    let adot5_1 = -(p5_1 * (e5_2.madd(f5_1_2, e5_0.madd(f5_1_0, adot5_1_t1))));
+    let adot5_1 = p5_1 * (ebar5_2.madd(f5_1_2, ebar5_0.madd(f5_1_0, adot5_1_t1)));
     out[46] = L::store(adot5_1);
     let f5_2_t1 = w5_1 * f5_1_t1;
     let f5_3_0 = f5_1_t9 + f5_1_t10;
     let f5_2_2 = f5_1_t14 + f5_2_t1;
     let f5_2_1 = wd5_1 + (f5_1_t11 - f5_1_t12);
-    let adot5_2_t1 = e5_0 * f5_3_0;
+    let adot5_2_t1 = ebar5_0 * f5_3_0;
     let p5_2 = L::load(cpu, input[83]);
-    let adot5_2 = -(p5_2 * (e5_2.madd(f5_2_2, e5_1.madd(f5_2_1, -adot5_2_t1))));
+    let adot5_2 = p5_2 * (ebar5_2.madd(f5_2_2, ebar5_1.madd(f5_2_1, -adot5_2_t1)));
     out[47] = L::store(adot5_2);
     let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
     let p5_3 = L::load(cpu, input[84]);
-    let adot5_3 = -(p5_3 * (e5_2.madd(f5_3_2, adot5_2_t1 - adot5_1_t1)));
+    let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, adot5_2_t1 - adot5_1_t1));
     out[48] = L::store(adot5_3);
     let f5_4_t1 = w5_1 * f5_1_t2;
     let f5_4_t2 = w5_0 * f5_1_t1;
@@ -806,7 +826,7 @@ fn law<
     let f5_4_0 = wd5_1 - f5_4_t5;
     let f5_4_1 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_0);
     let p5_4 = L::load(cpu, input[85]);
-    let adot5_4 = -(p5_4 * (e5_2.madd(f5_4_2, e5_1.madd(f5_4_1, e5_0 * f5_4_0))));
+    let adot5_4 = p5_4 * (ebar5_2.madd(f5_4_2, ebar5_1.madd(f5_4_1, ebar5_0 * f5_4_0)));
     out[49] = L::store(adot5_4);
     let f5_5_t1 = f5_1_t3 * f5_1_t7;
     let f5_5_t2 = L::c(cpu, 2.0) * (w5_2 * f5_1_t3);
@@ -816,13 +836,13 @@ fn law<
     let f5_5_0 = wd5_2 + (f5_2_t1 + (f5_1_t13 + f5_5_t3));
     let f5_5_2 = wd5_0 + (f5_5_t1 + (f5_1_t10 - f5_5_t4));
     let p5_5 = L::load(cpu, input[86]);
-    let adot5_5 = -(p5_5 * (e5_2.madd(f5_5_2, e5_1.madd(f5_5_1, e5_0 * f5_5_0))));
+    let adot5_5 = p5_5 * (ebar5_2.madd(f5_5_2, ebar5_1.madd(f5_5_1, ebar5_0 * f5_5_0)));
     out[50] = L::store(adot5_5);
     let f5_6_0 = L::c(cpu, 2.0).madd(f5_4_t1, -f5_5_t2);
     let f5_6_1 = wd5_2 + (f5_1_t13 - f5_2_t1);
     let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t11, wd5_1);
     let p5_6 = L::load(cpu, input[87]);
-    let adot5_6 = -(p5_6 * (e5_2.madd(f5_6_2, e5_1.madd(f5_6_1, e5_0 * f5_6_0))));
+    let adot5_6 = p5_6 * (ebar5_2.madd(f5_6_2, ebar5_1.madd(f5_6_1, ebar5_0 * f5_6_0)));
     out[51] = L::store(adot5_6);
     let f5_7_t1 = f5_1_t2 * f5_1_t8;
     let f5_7_t2 = w5_3 * f5_1_t3;
@@ -837,20 +857,20 @@ fn law<
     let f5_7_4 = wd5_2 + f5_5_t3;
     let f5_7_5 = f5_4_t5 + (wd5_t1 - wd5_t2);
     let p5_7 = L::load(cpu, input[88]);
-    let adot5_7 = -(p5_7
-        * (e5_5
+    let adot5_7 = p5_7
+        * (ebar5_5
             .madd(
                 f5_7_5,
-                e5_4
+                ebar5_4
                     .madd(
                         f5_7_4,
-                        e5_3
+                        ebar5_3
                             .madd(
                                 f5_7_3,
-                                e5_2.madd(f5_7_2, e5_1.madd(f5_7_1, e5_0 * f5_7_0)),
+                                ebar5_2.madd(f5_7_2, ebar5_1.madd(f5_7_1, ebar5_0 * f5_7_0)),
                             ),
                     ),
-            )));
+            ));
     out[52] = L::store(adot5_7);
     let f5_8_4 = L::c(cpu, -2.0).madd(f5_4_t2, -f5_5_t2);
     let f5_8_t1 = L::c(cpu, 2.0) * (w5_2 * f5_1_t5);
@@ -860,38 +880,47 @@ fn law<
     let f5_8_3 = f5_2_t1 - f5_1_t13 - wd5_2;
     let f5_8_5 = wd5_0 + (f5_1_t10 - f5_5_t1);
     let p5_8 = L::load(cpu, input[89]);
-    let adot5_8 = -(p5_8
-        * (e5_5
+    let adot5_8 = p5_8
+        * (ebar5_5
             .madd(
                 f5_8_5,
-                e5_4.madd(f5_8_4, e5_3.madd(f5_8_3, e5_2.madd(f5_8_2, e5_0 * f5_8_0))),
-            )));
+                ebar5_4
+                    .madd(
+                        f5_8_4,
+                        ebar5_3.madd(f5_8_3, ebar5_2.madd(f5_8_2, ebar5_0 * f5_8_0)),
+                    ),
+            ));
     out[53] = L::store(adot5_8);
     let f5_9_5 = f5_4_t3 - (f5_4_t1 + f5_4_t4);
     let f5_9_0 = f5_7_t6 - f5_7_t5 - f5_7_t2 - wd5_4;
     let f5_9_1 = wd5_3 + (L::c(cpu, 2.0).madd(f5_1_t15, -f5_8_t1));
     let f5_9_4 = f5_5_t4 - wd5_0;
     let p5_9 = L::load(cpu, input[90]);
-    let adot5_9 = -(p5_9
-        * (e5_5
+    let adot5_9 = p5_9
+        * (ebar5_5
             .madd(
                 f5_9_5,
-                e5_4
+                ebar5_4
                     .madd(
                         f5_9_4,
-                        e5_3
+                        ebar5_3
                             .madd(
                                 f5_6_2,
-                                (-e5_2).madd(f5_7_0, e5_1.madd(f5_9_1, e5_0 * f5_9_0)),
+                                (-ebar5_2)
+                                    .madd(f5_7_0, ebar5_1.madd(f5_9_1, ebar5_0 * f5_9_0)),
                             ),
                     ),
-            )));
+            ));
     out[54] = L::store(adot5_9);
     let f5_10_1 = f5_1_t6.madd(f5_1_t8, w5_3 * f5_1_t6);
     let f5_10_5 = wd5_5 + (f5_7_t3 + f5_7_t4);
     let p5_10 = L::load(cpu, input[91]);
-    let adot5_10 = -(p5_10
-        * (e5_5.madd(f5_10_5, e5_4.madd(f5_7_2, e5_3.madd(f5_9_1, e5_1 * f5_10_1)))));
+    let adot5_10 = p5_10
+        * (ebar5_5
+            .madd(
+                f5_10_5,
+                ebar5_4.madd(f5_7_2, ebar5_3.madd(f5_9_1, ebar5_1 * f5_10_1)),
+            ));
     out[55] = L::store(adot5_10);
     // link 6, upward pass
     arcgen_controller::lane::section_boundary();
@@ -931,12 +960,12 @@ fn law<
             v6_3,
             wd5_5.madd(X6_00, wd5_3.madd(X6_20, L::c(cpu, 0.09465) * (wd5_1 * X6_20))),
         );
-    let e6_0 = v6_0 - w6_0;
-    let e6_1 = v6_1 - w6_1;
-    let e6_2 = v6_2 - w6_2;
-    let e6_3 = v6_3 - w6_3;
-    let e6_4 = v6_4 - w6_4;
-    let e6_5 = v6_5 - w6_5;
+    let ebar6_0 = w6_0 - v6_0;
+    let ebar6_1 = w6_1 - v6_1;
+    let ebar6_2 = w6_2 - v6_2;
+    let ebar6_3 = w6_3 - v6_3;
+    let ebar6_4 = w6_4 - v6_4;
+    let ebar6_5 = w6_5 - v6_5;
     let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
     let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
     let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
@@ -961,20 +990,20 @@ fn law<
     let f6_1_1 = f6_1_t12 + f6_1_t21;
     let f6_2_2 = f6_1_t14 + f6_1_t15;
     let f6_1_0 = wd6_0 + (f6_1_t11 - f6_1_t10);
-    let adot6_1_t1 = e6_2 * f6_2_2;
+    let adot6_1_t1 = ebar6_2 * f6_2_2;
     let p6_1 = L::load(cpu, input[92]);
-    let adot6_1 = -(p6_1 * (e6_1.madd(f6_1_1, e6_0 * f6_1_0) - adot6_1_t1));
+    let adot6_1 = p6_1 * (ebar6_1.madd(f6_1_1, ebar6_0 * f6_1_0) - adot6_1_t1);
     out[56] = L::store(adot6_1);
     let f6_3_0 = f6_1_t10 + f6_1_t11;
     let f6_2_1 = wd6_1 + (f6_1_t12 + f6_1_t13);
-    let adot6_2_t1 = e6_0 * f6_3_0;
+    let adot6_2_t1 = ebar6_0 * f6_3_0;
     let p6_2 = L::load(cpu, input[93]);
-    let adot6_2 = -(p6_2 * (adot6_1_t1 + (e6_1.madd(f6_2_1, -adot6_2_t1))));
+    let adot6_2 = p6_2 * (adot6_1_t1 + (ebar6_1.madd(f6_2_1, -adot6_2_t1)));
     out[57] = L::store(adot6_2);
     let f6_3_1 = f6_1_t13 - f6_1_t12;
     let f6_3_2 = wd6_2 + (f6_1_t15 - f6_1_t14);
     let p6_3 = L::load(cpu, input[94]);
-    let adot6_3 = -(p6_3 * (e6_2.madd(f6_3_2, e6_1.madd(f6_3_1, adot6_2_t1))));
+    let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, ebar6_1.madd(f6_3_1, adot6_2_t1)));
     out[58] = L::store(adot6_3);
     let f6_4_t1 = w6_1 * f6_1_t2;
     let f6_4_t2 = w6_0 * f6_1_t1;
@@ -984,7 +1013,7 @@ fn law<
     let f6_4_0 = wd6_1 + (f6_1_t13 - f6_1_t21);
     let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t11, wd6_0);
     let p6_4 = L::load(cpu, input[95]);
-    let adot6_4 = -(p6_4 * (e6_2.madd(f6_4_2, e6_1.madd(f6_4_1, e6_0 * f6_4_0))));
+    let adot6_4 = p6_4 * (ebar6_2.madd(f6_4_2, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
     out[59] = L::store(adot6_4);
     let f6_5_t1 = f6_1_t1 * f6_1_t7;
     let f6_5_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t3);
@@ -993,7 +1022,7 @@ fn law<
     let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t15, wd6_2);
     let f6_5_2 = wd6_0 - f6_5_t3;
     let p6_5 = L::load(cpu, input[96]);
-    let adot6_5 = -(p6_5 * (e6_2.madd(f6_5_2, e6_1.madd(f6_5_1, e6_0 * f6_5_0))));
+    let adot6_5 = p6_5 * (ebar6_2.madd(f6_5_2, ebar6_1.madd(f6_5_1, ebar6_0 * f6_5_0)));
     out[60] = L::store(adot6_5);
     let f6_6_t1 = f6_1_t2 * f6_1_t7;
     let f6_6_0 = f6_4_t3 - f6_5_t2;
@@ -1002,7 +1031,7 @@ fn law<
     let f6_6_1 = wd6_2 + (f6_6_t1 + (f6_1_t15 - f6_6_t2));
     let f6_6_2 = wd6_1 + (f6_1_t21 + (f6_1_t13 + f6_6_t3));
     let p6_6 = L::load(cpu, input[97]);
-    let adot6_6 = -(p6_6 * (e6_2.madd(f6_6_2, e6_1.madd(f6_6_1, e6_0 * f6_6_0))));
+    let adot6_6 = p6_6 * (ebar6_2.madd(f6_6_2, ebar6_1.madd(f6_6_1, ebar6_0 * f6_6_0)));
     out[61] = L::store(adot6_6);
     let f6_7_t1 = w6_4 * f6_1_t1;
     let f6_7_t2 = f6_1_t2 * f6_1_t8;
@@ -1016,12 +1045,16 @@ fn law<
     let f6_7_4 = wd6_2 + (f6_1_t15 - f6_6_t1);
     let f6_7_5 = f6_1_t21 - f6_1_t13 - wd6_1;
     let p6_7 = L::load(cpu, input[98]);
-    let adot6_7 = -(p6_7
-        * (e6_5
+    let adot6_7 = p6_7
+        * (ebar6_5
             .madd(
                 f6_7_5,
-                e6_4.madd(f6_7_4, e6_3.madd(f6_7_3, e6_2.madd(f6_7_2, e6_1 * f6_7_1))),
-            )));
+                ebar6_4
+                    .madd(
+                        f6_7_4,
+                        ebar6_3.madd(f6_7_3, ebar6_2.madd(f6_7_2, ebar6_1 * f6_7_1)),
+                    ),
+            ));
     out[62] = L::store(adot6_7);
     let f6_8_t1 = f6_1_t3 * f6_1_t9;
     let f6_9_2 = f6_1_t4.madd(f6_1_t7, w6_0 * f6_1_t4);
@@ -1033,20 +1066,21 @@ fn law<
     let f6_8_2 = f6_8_t3 - f6_1_t16 - f6_8_t4 - f6_8_t1 + (wd6_t2 - wd6_t4);
     let f6_8_3 = f6_6_t2 - wd6_2;
     let p6_8 = L::load(cpu, input[99]);
-    let adot6_8 = -(p6_8
-        * (e6_5
+    let adot6_8 = p6_8
+        * (ebar6_5
             .madd(
                 f6_4_1,
-                e6_4
+                ebar6_4
                     .madd(
                         f6_8_4,
-                        e6_3
+                        ebar6_3
                             .madd(
                                 f6_8_3,
-                                e6_2.madd(f6_8_2, (-e6_1).madd(f6_9_2, e6_0 * f6_8_0)),
+                                ebar6_2
+                                    .madd(f6_8_2, (-ebar6_1).madd(f6_9_2, ebar6_0 * f6_8_0)),
                             ),
                     ),
-            )));
+            ));
     out[63] = L::store(adot6_8);
     let f6_9_5 = f6_5_t1 + (f6_4_t4 - f6_4_t2);
     let f6_9_t1 = f6_7_t3 + (L::c(cpu, 2.0).madd(f6_1_t17, f6_7_t5));
@@ -1055,20 +1089,20 @@ fn law<
     let f6_9_3 = wd6_1 + f6_6_t3;
     let f6_9_4 = f6_5_t3 + (wd6_t1 - wd6_t3);
     let p6_9 = L::load(cpu, input[100]);
-    let adot6_9 = -(p6_9
-        * (e6_5
+    let adot6_9 = p6_9
+        * (ebar6_5
             .madd(
                 f6_9_5,
-                e6_4
+                ebar6_4
                     .madd(
                         f6_9_4,
-                        e6_3
+                        ebar6_3
                             .madd(
                                 f6_9_3,
-                                e6_2.madd(f6_9_2, e6_1.madd(f6_9_1, e6_0 * f6_9_0)),
+                                ebar6_2.madd(f6_9_2, ebar6_1.madd(f6_9_1, ebar6_0 * f6_9_0)),
                             ),
                     ),
-            )));
+            ));
     out[64] = L::store(adot6_9);
     let f6_10_1 = f6_1_t6.madd(f6_1_t8, w6_3 * f6_1_t6);
     let f6_10_2 = f6_1_t4.madd(f6_1_t9, w6_4 * f6_1_t4);
@@ -1076,16 +1110,16 @@ fn law<
     let f6_10_4 = wd6_4 + f6_9_t1;
     let f6_10_5 = wd6_5 + (f6_7_t1 + (f6_8_t2 + (f6_1_t18 - f6_7_t4)));
     let p6_10 = L::load(cpu, input[101]);
-    let adot6_10 = -(p6_10
-        * (e6_5
+    let adot6_10 = p6_10
+        * (ebar6_5
             .madd(
                 f6_10_5,
-                e6_4
+                ebar6_4
                     .madd(
                         f6_10_4,
-                        e6_3.madd(f6_10_3, e6_2.madd(f6_10_2, e6_1 * f6_10_1)),
+                        ebar6_3.madd(f6_10_3, ebar6_2.madd(f6_10_2, ebar6_1 * f6_10_1)),
                     ),
-            )));
+            ));
     out[65] = L::store(adot6_10);
     // link 6, downward pass
     arcgen_controller::lane::section_boundary();

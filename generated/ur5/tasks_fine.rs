@@ -6,8 +6,8 @@ use arcgen_controller::lane::Lane;
 use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, Update, load, store};
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
-pub const ARENA_LEN: usize = 1456;
-/// Task 0 `qdr_1+qddr_1+s_1+adot_1^3`: 10 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
+pub const ARENA_LEN: usize = 1408;
+/// Task 0 `qdr_1+qddr_1+X_2+…`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_0(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -36,11 +36,20 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(
     let qd1 = L::load(cpu, load(&a[1]));
     let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
     store(&a[385], qddr1.store());
-    let s1 = qd1 - qdr1;
-    store(&a[386], s1.store());
+    let ebar1_2 = qdr1 - qd1;
     let p1_3 = L::load(cpu, load(&a[100]));
-    let adot1_3 = -(p1_3 * (qddr1 * s1));
+    let adot1_3 = p1_3 * (qddr1 * ebar1_2);
     store(&a[291], adot1_3.store());
+    let q2 = L::load(cpu, load(&a[16]));
+    let sincos_q2 = q2.sin_cos();
+    let sin_q2 = sincos_q2.0;
+    store(&a[386], sin_q2.store());
+    let X2_20 = sincos_q2.1;
+    store(&a[387], X2_20.store());
+    let v2_t1 = qd1 * X2_20;
+    store(&a[388], v2_t1.store());
+    let v2_t2 = qd1 * sin_q2;
+    store(&a[389], v2_t2.store());
     if let Some(u) = update {
         u.update(
             a,
@@ -50,7 +59,7 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(
         );
     }
 }
-/// Task 1 `qdr_2..4+f_3^1,4,4^1+…`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 1 `qdr_2..4+ebar_2..4+v_3..4+w_3..4+…`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -73,47 +82,43 @@ fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let qd_d2 = L::load(cpu, load(&a[19]));
     let qdr2 = qd_d2 - qdr2_t1;
     store(&a[401], qdr2.store());
-    let qd2 = L::load(cpu, load(&a[17]));
-    let s2 = qd2 - qdr2;
-    store(&a[402], s2.store());
     let qd_d3 = L::load(cpu, load(&a[35]));
     let q_d3 = L::load(cpu, load(&a[34]));
     let q3 = L::load(cpu, load(&a[32]));
     let lambda3 = L::load(cpu, load(&a[128]));
     let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
-    store(&a[403], qdr3.store());
+    store(&a[402], qdr3.store());
     let qd_d4 = L::load(cpu, load(&a[51]));
     let q_d4 = L::load(cpu, load(&a[50]));
     let q4 = L::load(cpu, load(&a[48]));
     let lambda4 = L::load(cpu, load(&a[144]));
     let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
-    store(&a[404], qdr4.store());
+    store(&a[403], qdr4.store());
     let qd4 = L::load(cpu, load(&a[49]));
     let s4 = qd4 - qdr4;
-    store(&a[405], s4.store());
+    store(&a[404], s4.store());
+    let qd2 = L::load(cpu, load(&a[17]));
+    let ebar2_1 = qdr2 - qd2;
+    store(&a[405], ebar2_1.store());
     let qd3 = L::load(cpu, load(&a[33]));
     let v3_1 = qd2 + qd3;
     store(&a[406], v3_1.store());
     let w3_1 = qdr2 + qdr3;
     store(&a[407], w3_1.store());
-    let e3_1 = v3_1 - w3_1;
-    store(&a[408], e3_1.store());
+    let ebar3_1 = w3_1 - v3_1;
+    store(&a[408], ebar3_1.store());
     let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
     store(&a[409], f3_1_t2.store());
     let f3_4_t1 = w3_1 * f3_1_t2;
     store(&a[410], f3_4_t1.store());
-    let f3_4_t3 = L::c(cpu, 2.0) * f3_4_t1;
-    store(&a[411], f3_4_t3.store());
     let v4_1 = qd4 + v3_1;
-    store(&a[412], v4_1.store());
+    store(&a[411], v4_1.store());
     let w4_1 = qdr4 + w3_1;
-    store(&a[413], w4_1.store());
-    let e4_1 = v4_1 - w4_1;
-    store(&a[414], e4_1.store());
-    let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
-    store(&a[415], f4_1_t2.store());
+    store(&a[412], w4_1.store());
+    let ebar4_1 = w4_1 - v4_1;
+    store(&a[413], ebar4_1.store());
 }
-/// Task 2 `X_2+v_2`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 2 `X_3+…`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -128,19 +133,17 @@ fn task_2_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q2 = L::load(cpu, load(&a[16]));
-    let sincos_q2 = q2.sin_cos();
-    let sin_q2 = sincos_q2.0;
-    store(&a[416], sin_q2.store());
-    let X2_20 = sincos_q2.1;
-    store(&a[417], X2_20.store());
-    let qd1 = L::load(cpu, load(&a[1]));
-    let v2_t1 = qd1 * X2_20;
-    store(&a[418], v2_t1.store());
-    let v2_t2 = qd1 * sin_q2;
-    store(&a[419], v2_t2.store());
+    let q3 = L::load(cpu, load(&a[32]));
+    let sincos_q3 = q3.sin_cos();
+    let X3_20 = sincos_q3.0;
+    store(&a[416], X3_20.store());
+    let X3_00 = sincos_q3.1;
+    store(&a[417], X3_00.store());
+    let qd2 = L::load(cpu, load(&a[17]));
+    let n570 = qd2 * X3_00;
+    store(&a[418], n570.store());
 }
-/// Task 3 `X_3`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 3 `wd_2..3+…`: 14 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -155,14 +158,42 @@ fn task_3_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q3 = L::load(cpu, load(&a[32]));
-    let sincos_q3 = q3.sin_cos();
-    let X3_20 = sincos_q3.0;
-    store(&a[432], X3_20.store());
-    let X3_00 = sincos_q3.1;
-    store(&a[433], X3_00.store());
+    let v2_t2 = L::load(cpu, load(&a[389]));
+    let v2_2 = -v2_t2;
+    let qdr2 = L::load(cpu, load(&a[401]));
+    let wd2_t1 = qdr2 * v2_t2;
+    store(&a[432], wd2_t1.store());
+    let v2_t1 = L::load(cpu, load(&a[388]));
+    let wd2_t2 = qdr2 * v2_t1;
+    store(&a[433], wd2_t2.store());
+    let qddr1 = L::load(cpu, load(&a[385]));
+    let X2_20 = L::load(cpu, load(&a[387]));
+    let wd2_t3 = qddr1 * X2_20;
+    store(&a[434], wd2_t3.store());
+    let sin_q2 = L::load(cpu, load(&a[386]));
+    let wd2_t4 = qddr1 * sin_q2;
+    store(&a[435], wd2_t4.store());
+    let wd2_0 = wd2_t1 - wd2_t3;
+    store(&a[436], wd2_0.store());
+    let wd2_t5 = wd2_t2 + wd2_t4;
+    store(&a[437], wd2_t5.store());
+    let f2_1_t3 = L::c(cpu, 0.5) * v2_2;
+    store(&a[438], f2_1_t3.store());
+    let X3_00 = L::load(cpu, load(&a[417]));
+    let wd3_t2 = wd2_0 * X3_00;
+    store(&a[439], wd3_t2.store());
+    let X3_20 = L::load(cpu, load(&a[416]));
+    let wd3_t3 = wd2_t5 * X3_20;
+    store(&a[440], wd3_t3.store());
+    let wd3_t4 = wd2_0 * X3_20;
+    let wd3_t5 = wd2_t5 * X3_00;
+    store(&a[441], wd3_t5.store());
+    let n669 = wd3_t4 - wd3_t5;
+    store(&a[442], n669.store());
+    let n670 = L::c(cpu, 0.1197) * wd3_t4;
+    store(&a[443], n670.store());
 }
-/// Task 4 `qddr_2..4+v_3+w_3+wd_3..4+…`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 4 `X_4`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -177,46 +208,14 @@ fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let lambda2 = L::load(cpu, load(&a[112]));
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let qd2 = L::load(cpu, load(&a[17]));
-    let qddr2_t1 = lambda2 * (qd2 - qd_d2);
-    let qdd_d2 = L::load(cpu, load(&a[20]));
-    let qddr2 = qdd_d2 - qddr2_t1;
-    store(&a[448], qddr2.store());
-    let qdd_d3 = L::load(cpu, load(&a[36]));
-    let qd_d3 = L::load(cpu, load(&a[35]));
-    let qd3 = L::load(cpu, load(&a[33]));
-    let lambda3 = L::load(cpu, load(&a[128]));
-    let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
-    let qdd_d4 = L::load(cpu, load(&a[52]));
-    let qd_d4 = L::load(cpu, load(&a[51]));
-    let qd4 = L::load(cpu, load(&a[49]));
-    let lambda4 = L::load(cpu, load(&a[144]));
-    let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
-    let n450 = qddr2_t1 - qdd_d2;
-    store(&a[449], n450.store());
-    let X3_00 = L::load(cpu, load(&a[433]));
-    let n579 = qd2 * X3_00;
-    store(&a[450], n579.store());
-    let X3_20 = L::load(cpu, load(&a[432]));
-    let n599 = qd2 * X3_20;
-    store(&a[451], n599.store());
-    let qdr2 = L::load(cpu, load(&a[401]));
-    let n628 = qdr2 * X3_00;
-    store(&a[452], n628.store());
-    let n647 = qdr2 * X3_20;
-    store(&a[453], n647.store());
-    let n680 = qddr2 * X3_00;
-    store(&a[454], n680.store());
-    let n694 = L::c(cpu, 0.425) * (qddr2 * X3_20);
-    store(&a[455], n694.store());
-    let wd3_1 = qddr2 + qddr3;
-    store(&a[456], wd3_1.store());
-    let wd4_1 = qddr4 + wd3_1;
-    store(&a[457], wd4_1.store());
+    let q4 = L::load(cpu, load(&a[48]));
+    let sincos_q4 = q4.sin_cos();
+    let sin_q4 = sincos_q4.0;
+    store(&a[448], sin_q4.store());
+    let X4_20 = sincos_q4.1;
+    store(&a[449], X4_20.store());
 }
-/// Task 5 `X_4`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 5 `qddr_2..3+w_3+wd_3..4+…`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -231,14 +230,43 @@ fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q4 = L::load(cpu, load(&a[48]));
-    let sincos_q4 = q4.sin_cos();
-    let sin_q4 = sincos_q4.0;
-    store(&a[464], sin_q4.store());
-    let X4_20 = sincos_q4.1;
-    store(&a[465], X4_20.store());
+    let lambda2 = L::load(cpu, load(&a[112]));
+    let qd_d2 = L::load(cpu, load(&a[19]));
+    let qd2 = L::load(cpu, load(&a[17]));
+    let qddr2_t1 = lambda2 * (qd2 - qd_d2);
+    let qdd_d2 = L::load(cpu, load(&a[20]));
+    let qddr2 = qdd_d2 - qddr2_t1;
+    store(&a[464], qddr2.store());
+    let qdd_d3 = L::load(cpu, load(&a[36]));
+    let qd_d3 = L::load(cpu, load(&a[35]));
+    let qd3 = L::load(cpu, load(&a[33]));
+    let lambda3 = L::load(cpu, load(&a[128]));
+    let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
+    let n445 = qddr2_t1 - qdd_d2;
+    store(&a[465], n445.store());
+    let X3_20 = L::load(cpu, load(&a[416]));
+    let n590 = qd2 * X3_20;
+    store(&a[466], n590.store());
+    let qdr2 = L::load(cpu, load(&a[401]));
+    let X3_00 = L::load(cpu, load(&a[417]));
+    let n619 = qdr2 * X3_00;
+    store(&a[467], n619.store());
+    let n638 = qdr2 * X3_20;
+    store(&a[468], n638.store());
+    let n671 = qddr2 * X3_00;
+    store(&a[469], n671.store());
+    let n685 = L::c(cpu, 0.425) * (qddr2 * X3_20);
+    store(&a[470], n685.store());
+    let wd3_1 = qddr2 + qddr3;
+    store(&a[471], wd3_1.store());
+    let sin_q4 = L::load(cpu, load(&a[448]));
+    let n1139 = wd3_1 * sin_q4;
+    store(&a[472], n1139.store());
+    let X4_20 = L::load(cpu, load(&a[449]));
+    let n1153 = L::c(cpu, 0.39225) * (wd3_1 * X4_20);
+    store(&a[473], n1153.store());
 }
-/// Task 6 `w_2..4+v_3..4`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 6 `w_2..4+v_4+…`: 14 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -254,54 +282,40 @@ fn task_6_fma(a: &[AtomicU64; ARENA_LEN]) {
 #[inline(always)]
 fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
     let qdr1 = L::load(cpu, load(&a[384]));
-    let X2_20 = L::load(cpu, load(&a[417]));
+    let X2_20 = L::load(cpu, load(&a[387]));
     let w2_t1 = qdr1 * X2_20;
     store(&a[480], w2_t1.store());
-    let sin_q2 = L::load(cpu, load(&a[416]));
+    let sin_q2 = L::load(cpu, load(&a[386]));
     let w2_t2 = qdr1 * sin_q2;
     store(&a[481], w2_t2.store());
-    let v2_t1 = L::load(cpu, load(&a[418]));
-    let X3_00 = L::load(cpu, load(&a[433]));
-    let v3_t1 = v2_t1 * X3_00;
-    store(&a[482], v3_t1.store());
-    let v2_t2 = L::load(cpu, load(&a[419]));
-    let X3_20 = L::load(cpu, load(&a[432]));
-    let v3_t2 = v2_t2 * X3_20;
-    store(&a[483], v3_t2.store());
-    let v3_0 = v3_t2 - v3_t1;
-    store(&a[484], v3_0.store());
-    let v3_t3 = v2_t1 * X3_20;
-    store(&a[485], v3_t3.store());
-    let v3_t4 = v2_t2 * X3_00;
-    store(&a[486], v3_t4.store());
-    let v3_t5 = v3_t3 + v3_t4;
-    store(&a[487], v3_t5.store());
+    let X3_00 = L::load(cpu, load(&a[417]));
     let w3_t1 = w2_t1 * X3_00;
-    store(&a[488], w3_t1.store());
+    store(&a[482], w3_t1.store());
+    let X3_20 = L::load(cpu, load(&a[416]));
     let w3_t2 = w2_t2 * X3_20;
-    store(&a[489], w3_t2.store());
-    let w3_0 = w3_t2 - w3_t1;
-    store(&a[490], w3_0.store());
+    store(&a[483], w3_t2.store());
     let w3_t3 = w2_t1 * X3_20;
-    store(&a[491], w3_t3.store());
+    store(&a[484], w3_t3.store());
     let w3_t4 = w2_t2 * X3_00;
-    store(&a[492], w3_t4.store());
+    store(&a[485], w3_t4.store());
     let w3_t5 = w3_t3 + w3_t4;
-    store(&a[493], w3_t5.store());
-    let X4_20 = L::load(cpu, load(&a[465]));
-    let sin_q4 = L::load(cpu, load(&a[464]));
-    let v4_0 = (-v3_0).madd(sin_q4, v3_t5 * X4_20);
-    store(&a[494], v4_0.store());
-    let v4_2 = v3_t5.madd(sin_q4, v3_0 * X4_20);
-    store(&a[495], v4_2.store());
-    let w4_t1 = w3_0 * sin_q4;
-    store(&a[496], w4_t1.store());
-    let w4_t2 = w3_t5 * X4_20;
-    store(&a[497], w4_t2.store());
-    let w4_0 = w4_t2 - w4_t1;
-    store(&a[498], w4_0.store());
+    store(&a[486], w3_t5.store());
+    let f3_1_t7 = w3_t1 - w3_t2;
+    store(&a[487], f3_1_t7.store());
+    let v3_1 = L::load(cpu, load(&a[406]));
+    let sin_q4 = L::load(cpu, load(&a[448]));
+    let n1067 = v3_1 * sin_q4;
+    store(&a[488], n1067.store());
+    let X4_20 = L::load(cpu, load(&a[449]));
+    let n1082 = L::c(cpu, 0.39225) * (v3_1 * X4_20);
+    store(&a[489], n1082.store());
+    let w3_1 = L::load(cpu, load(&a[407]));
+    let n1096 = w3_1 * sin_q4;
+    store(&a[490], n1096.store());
+    let n1111 = L::c(cpu, 0.39225) * (w3_1 * X4_20);
+    store(&a[491], n1111.store());
 }
-/// Task 7 `v_2+f_2^1..3,5,8+…`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 7 `f_2^1..7+F_2+…`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -316,50 +330,53 @@ fn task_7_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_t1 = L::load(cpu, load(&a[418]));
+    let v2_t1 = L::load(cpu, load(&a[388]));
     let v2_0 = -v2_t1;
-    let v2_t2 = L::load(cpu, load(&a[419]));
-    let v2_2 = -v2_t2;
-    let v2_3 = L::c(cpu, 0.13585) * v2_t2;
-    store(&a[512], v2_3.store());
-    let w2_t2 = L::load(cpu, load(&a[481]));
-    let w2_3 = L::c(cpu, 0.13585) * w2_t2;
-    let e2_2 = w2_t2 - v2_t2;
-    store(&a[513], e2_2.store());
-    let e2_3 = v2_3 - w2_3;
-    store(&a[514], e2_3.store());
     let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
-    store(&a[515], f2_1_t1.store());
+    store(&a[496], f2_1_t1.store());
     let qd2 = L::load(cpu, load(&a[17]));
     let f2_1_t2 = L::c(cpu, 0.5) * qd2;
-    store(&a[516], f2_1_t2.store());
-    let f2_1_t3 = L::c(cpu, 0.5) * v2_2;
-    store(&a[517], f2_1_t3.store());
-    let qdr2_t1 = L::load(cpu, load(&a[400]));
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let f2_1_t6 = qdr2_t1 - qd_d2;
-    store(&a[518], f2_1_t6.store());
+    store(&a[497], f2_1_t2.store());
+    let w2_t2 = L::load(cpu, load(&a[481]));
     let f2_1_t7 = w2_t2 * f2_1_t2;
     let qdr2 = L::load(cpu, load(&a[401]));
+    let f2_1_t3 = L::load(cpu, load(&a[438]));
     let f2_1_t8 = qdr2 * f2_1_t3;
-    store(&a[519], f2_1_t8.store());
-    let n299 = f2_1_t7 + f2_1_t8;
-    store(&a[520], n299.store());
+    store(&a[498], f2_1_t8.store());
+    let n300 = f2_1_t7 + f2_1_t8;
+    store(&a[499], n300.store());
     let f2_1_t9 = w2_t2 * f2_1_t1;
-    store(&a[521], f2_1_t9.store());
-    let f2_1_t11 = f2_1_t1 * f2_1_t6;
-    store(&a[522], f2_1_t11.store());
+    let w2_t1 = L::load(cpu, load(&a[480]));
+    let f2_1_t10 = w2_t1 * f2_1_t3;
+    let f2_3_1 = f2_1_t9 + f2_1_t10;
+    store(&a[500], f2_3_1.store());
     let f2_2_0 = f2_1_t7 - f2_1_t8;
-    store(&a[523], f2_2_0.store());
+    store(&a[501], f2_2_0.store());
+    let qddr2 = L::load(cpu, load(&a[464]));
+    let f2_2_1 = qddr2 + (f2_1_t10 - f2_1_t9);
+    store(&a[502], f2_2_1.store());
     let f2_3_0 = f2_1_t8 - f2_1_t7;
-    store(&a[524], f2_3_0.store());
-    let f2_5_t1 = f2_1_t3 * f2_1_t6;
-    let n393 = f2_5_t1 + (L::c(cpu, 2.0).madd(f2_1_t7, f2_1_t8));
-    store(&a[525], n393.store());
-    let n494 = f2_1_t8 - f2_5_t1;
-    store(&a[526], n494.store());
+    store(&a[503], f2_3_0.store());
+    let f2_4_t4 = L::c(cpu, 2.0) * f2_1_t10;
+    let f2_4_0 = qddr2 + f2_4_t4;
+    store(&a[504], f2_4_0.store());
+    let n389 = L::c(cpu, 2.0).madd(f2_1_t7, f2_1_t8);
+    store(&a[505], n389.store());
+    let f2_6_2 = (-L::c(cpu, 2.0)).madd(f2_1_t9, qddr2);
+    store(&a[506], f2_6_2.store());
+    let n445 = L::load(cpu, load(&a[465]));
+    let f2_7_5 = n445 - f2_4_t4;
+    store(&a[507], f2_7_5.store());
+    let a2_1 = L::load(cpu, load(&a[208]));
+    let a2_2 = L::load(cpu, load(&a[209]));
+    let a2_3 = L::load(cpu, load(&a[210]));
+    let n2898 = a2_3.madd(f2_3_1, (-a2_1).madd(f2_3_1, a2_2 * f2_2_1));
+    store(&a[508], n2898.store());
+    let a2_7 = L::load(cpu, load(&a[214]));
+    let n2924 = a2_7 * f2_7_5;
+    store(&a[509], n2924.store());
 }
-/// Task 8 `wd_2..4`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 8 `f_2^1..9+F_2+…`: 57 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -374,50 +391,79 @@ fn task_8_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let v2_t2 = L::load(cpu, load(&a[389]));
+    let v2_3 = L::c(cpu, 0.13585) * v2_t2;
+    store(&a[512], v2_3.store());
+    let v2_t1 = L::load(cpu, load(&a[388]));
+    let v2_5 = L::c(cpu, -0.13585) * v2_t1;
+    let w2_t2 = L::load(cpu, load(&a[481]));
+    let ebar2_2 = v2_t2 - w2_t2;
+    store(&a[513], ebar2_2.store());
+    let f2_1_t4 = L::c(cpu, 0.5) * v2_3;
+    let f2_1_t5 = L::c(cpu, 0.5) * v2_5;
+    let qdr2_t1 = L::load(cpu, load(&a[400]));
+    let qd_d2 = L::load(cpu, load(&a[19]));
+    let f2_1_t6 = qdr2_t1 - qd_d2;
+    let f2_1_t1 = L::load(cpu, load(&a[496]));
+    let f2_1_t11 = f2_1_t1 * f2_1_t6;
+    let w2_t1 = L::load(cpu, load(&a[480]));
+    let f2_1_t2 = L::load(cpu, load(&a[497]));
+    let f2_1_t12 = w2_t1 * f2_1_t2;
     let qdr2 = L::load(cpu, load(&a[401]));
-    let v2_t2 = L::load(cpu, load(&a[419]));
-    let wd2_t1 = qdr2 * v2_t2;
-    store(&a[528], wd2_t1.store());
-    let v2_t1 = L::load(cpu, load(&a[418]));
-    let wd2_t2 = qdr2 * v2_t1;
-    let qddr1 = L::load(cpu, load(&a[385]));
-    let X2_20 = L::load(cpu, load(&a[417]));
-    let wd2_t3 = qddr1 * X2_20;
-    store(&a[529], wd2_t3.store());
-    let sin_q2 = L::load(cpu, load(&a[416]));
-    let wd2_t4 = qddr1 * sin_q2;
-    let wd2_0 = wd2_t1 - wd2_t3;
-    store(&a[530], wd2_0.store());
-    let wd2_t5 = wd2_t2 + wd2_t4;
-    store(&a[531], wd2_t5.store());
-    let wd2_3 = L::c(cpu, 0.13585)
-        .madd(wd2_t2, (-L::c(cpu, 9.81)).madd(X2_20, L::c(cpu, 0.13585) * wd2_t4));
-    store(&a[532], wd2_3.store());
-    let X3_00 = L::load(cpu, load(&a[433]));
-    let wd3_t2 = wd2_0 * X3_00;
-    store(&a[533], wd3_t2.store());
-    let X3_20 = L::load(cpu, load(&a[432]));
-    let wd3_t3 = wd2_t5 * X3_20;
-    store(&a[534], wd3_t3.store());
-    let wd3_t4 = wd2_0 * X3_20;
-    store(&a[535], wd3_t4.store());
-    let wd3_t5 = wd2_t5 * X3_00;
-    store(&a[536], wd3_t5.store());
-    let v3_t5 = L::load(cpu, load(&a[487]));
-    let qdr3 = L::load(cpu, load(&a[403]));
-    let wd3_0 = qdr3.madd(v3_t5, wd3_t2 + wd3_t3);
-    store(&a[537], wd3_0.store());
-    let v3_0 = L::load(cpu, load(&a[484]));
-    let wd3_2 = qdr3.madd(v3_0, wd3_t4 - wd3_t5);
-    store(&a[538], wd3_2.store());
-    let v4_2 = L::load(cpu, load(&a[495]));
-    let qdr4 = L::load(cpu, load(&a[404]));
-    let X4_20 = L::load(cpu, load(&a[465]));
-    let sin_q4 = L::load(cpu, load(&a[464]));
-    let wd4_t5 = qdr4.madd(v4_2, wd3_2.madd(X4_20, wd3_0 * sin_q4));
-    store(&a[539], wd4_t5.store());
+    let f2_1_t13 = qdr2 * f2_1_t5;
+    store(&a[514], f2_1_t13.store());
+    let f2_1_t14 = w2_t1 * f2_1_t1;
+    let f2_1_t15 = f2_1_t4 * f2_1_t6;
+    store(&a[515], f2_1_t15.store());
+    let f2_1_2 = f2_1_t11 + f2_1_t12;
+    store(&a[516], f2_1_2.store());
+    let f2_2_t1 = qdr2 * f2_1_t1;
+    let f2_2_2 = f2_2_t1 - f2_1_t12;
+    store(&a[517], f2_2_2.store());
+    let wd2_t5 = L::load(cpu, load(&a[437]));
+    let f2_3_2 = f2_1_t11 - f2_1_t12 - wd2_t5;
+    store(&a[518], f2_3_2.store());
+    let f2_4_t1 = qdr2 * f2_1_t2;
+    let f2_4_t2 = f2_1_t2 * f2_1_t6;
+    let f2_4_t3 = L::c(cpu, 2.0) * f2_1_t14;
+    let f2_4_2 = f2_4_t2 + (L::c(cpu, -2.0).madd(f2_1_t14, -f2_4_t1));
+    store(&a[519], f2_4_2.store());
+    let f2_1_t3 = L::load(cpu, load(&a[438]));
+    let f2_5_t1 = f2_1_t3 * f2_1_t6;
+    store(&a[520], f2_5_t1.store());
+    let f2_5_t2 = L::c(cpu, 2.0) * (w2_t2 * f2_1_t3);
+    let f2_5_1 = f2_4_t3 - f2_5_t2;
+    store(&a[521], f2_5_1.store());
+    let f2_5_0 = f2_2_t1 + ((-L::c(cpu, 2.0)).madd(f2_1_t12, f2_1_t11)) - wd2_t5;
+    store(&a[522], f2_5_0.store());
+    let f2_6_0 = L::c(cpu, 2.0).madd(f2_4_t1, f2_5_t2);
+    store(&a[523], f2_6_0.store());
+    let f2_6_1 = f2_1_t11 - f2_2_t1 - wd2_t5;
+    store(&a[524], f2_6_1.store());
+    let f2_7_3 = f2_4_t2 + (f2_5_t2 - f2_4_t1);
+    store(&a[525], f2_7_3.store());
+    let f2_7_t1 = L::c(cpu, 2.0) * (w2_t2 * f2_1_t4);
+    let f2_7_t2 = L::c(cpu, 2.0) * (w2_t1 * f2_1_t5);
+    let f2_7_2 = f2_7_t2 - f2_7_t1;
+    store(&a[526], f2_7_2.store());
+    let n484 = (-qdr2).madd(f2_1_t4, f2_1_t15);
+    store(&a[527], n484.store());
+    let n486 = f2_1_t5.madd(f2_1_t6, -f2_1_t13);
+    store(&a[528], n486.store());
+    let f2_8_3 = wd2_t5 + (f2_2_t1 - f2_1_t11);
+    store(&a[529], f2_8_3.store());
+    let f2_9_5 = f2_4_t2 + (f2_4_t3 - f2_4_t1);
+    store(&a[530], f2_9_5.store());
+    let f2_9_0 = f2_7_t1 - f2_7_t2;
+    store(&a[531], f2_9_0.store());
+    let a2_3 = L::load(cpu, load(&a[210]));
+    let a2_2 = L::load(cpu, load(&a[209]));
+    let a2_1 = L::load(cpu, load(&a[208]));
+    let a2_4 = L::load(cpu, load(&a[211]));
+    let n2905 = a2_4.madd(f2_4_2, a2_3.madd(f2_3_2, a2_2.madd(f2_2_2, a2_1 * f2_1_2)));
+    store(&a[532], n2905.store());
 }
-/// Task 9 `f_2^1..9+F_2+…`: 46 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 9 `v_3..4`: 14 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -432,74 +478,37 @@ fn task_9_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_t1 = L::load(cpu, load(&a[418]));
-    let v2_5 = L::c(cpu, -0.13585) * v2_t1;
-    let w2_t1 = L::load(cpu, load(&a[480]));
-    let e2_0 = w2_t1 - v2_t1;
-    store(&a[544], e2_0.store());
-    let e2_5 = (-L::c(cpu, 0.13585)).madd(v2_t1, L::c(cpu, 0.13585) * w2_t1);
-    store(&a[545], e2_5.store());
-    let v2_3 = L::load(cpu, load(&a[512]));
-    let f2_1_t4 = L::c(cpu, 0.5) * v2_3;
-    store(&a[546], f2_1_t4.store());
-    let f2_1_t5 = L::c(cpu, 0.5) * v2_5;
-    let f2_1_t3 = L::load(cpu, load(&a[517]));
-    let f2_1_t10 = w2_t1 * f2_1_t3;
-    store(&a[547], f2_1_t10.store());
-    let f2_1_t2 = L::load(cpu, load(&a[516]));
-    let f2_1_t12 = w2_t1 * f2_1_t2;
-    let qdr2 = L::load(cpu, load(&a[401]));
-    let f2_1_t13 = qdr2 * f2_1_t5;
-    let f2_1_t1 = L::load(cpu, load(&a[515]));
-    let f2_1_t14 = w2_t1 * f2_1_t1;
-    store(&a[548], f2_1_t14.store());
-    let f2_1_t11 = L::load(cpu, load(&a[522]));
-    let f2_1_2 = f2_1_t11 + f2_1_t12;
-    store(&a[549], f2_1_2.store());
-    let f2_2_t1 = qdr2 * f2_1_t1;
-    let f2_2_2 = f2_2_t1 - f2_1_t12;
-    store(&a[550], f2_2_2.store());
-    let wd2_t5 = L::load(cpu, load(&a[531]));
-    let f2_3_2 = f2_1_t11 - f2_1_t12 - wd2_t5;
-    store(&a[551], f2_3_2.store());
-    let f2_4_t4 = L::c(cpu, 2.0) * f2_1_t10;
-    store(&a[552], f2_4_t4.store());
-    let w2_t2 = L::load(cpu, load(&a[481]));
-    let f2_5_t2 = L::c(cpu, 2.0) * (w2_t2 * f2_1_t3);
-    store(&a[553], f2_5_t2.store());
-    let f2_5_0 = f2_2_t1 + ((-L::c(cpu, 2.0)).madd(f2_1_t12, f2_1_t11)) - wd2_t5;
-    store(&a[554], f2_5_0.store());
-    let f2_6_1 = f2_1_t11 - f2_2_t1 - wd2_t5;
-    store(&a[555], f2_6_1.store());
-    let f2_7_t1 = L::c(cpu, 2.0) * (w2_t2 * f2_1_t4);
-    let f2_7_t2 = L::c(cpu, 2.0) * (w2_t1 * f2_1_t5);
-    let f2_7_2 = f2_7_t2 - f2_7_t1;
-    store(&a[556], f2_7_2.store());
-    let n450 = L::load(cpu, load(&a[449]));
-    let f2_7_5 = n450 - f2_4_t4;
-    store(&a[557], f2_7_5.store());
-    let f2_1_t6 = L::load(cpu, load(&a[518]));
-    let wd2_3 = L::load(cpu, load(&a[532]));
-    let f2_8_2 = f2_1_t5.madd(f2_1_t6, -f2_1_t13) - wd2_3;
-    store(&a[558], f2_8_2.store());
-    let f2_8_3 = wd2_t5 + (f2_2_t1 - f2_1_t11);
-    store(&a[559], f2_8_3.store());
-    let f2_9_0 = f2_7_t1 - f2_7_t2;
-    store(&a[560], f2_9_0.store());
-    let f2_9_1 = L::c(cpu, 2.0).madd(f2_1_t13, wd2_3);
-    store(&a[561], f2_9_1.store());
-    let n528 = e2_0 * f2_9_0;
-    store(&a[562], n528.store());
-    let e2_3 = L::load(cpu, load(&a[514]));
-    let n547 = e2_3 * f2_9_1;
-    store(&a[563], n547.store());
-    let a2_2 = L::load(cpu, load(&a[209]));
-    let a2_1 = L::load(cpu, load(&a[208]));
-    let a2_3 = L::load(cpu, load(&a[210]));
-    let n2948 = a2_3.madd(f2_3_2, a2_2.madd(f2_2_2, a2_1 * f2_1_2));
-    store(&a[564], n2948.store());
+    let v2_t1 = L::load(cpu, load(&a[388]));
+    let X3_00 = L::load(cpu, load(&a[417]));
+    let v3_t1 = v2_t1 * X3_00;
+    store(&a[544], v3_t1.store());
+    let v2_t2 = L::load(cpu, load(&a[389]));
+    let X3_20 = L::load(cpu, load(&a[416]));
+    let v3_t2 = v2_t2 * X3_20;
+    let v3_0 = v3_t2 - v3_t1;
+    store(&a[545], v3_0.store());
+    let v3_t3 = v2_t1 * X3_20;
+    let v3_t4 = v2_t2 * X3_00;
+    let v3_t5 = v3_t3 + v3_t4;
+    store(&a[546], v3_t5.store());
+    let n570 = L::load(cpu, load(&a[418]));
+    let v3_3 = L::c(cpu, 0.425)
+        .madd(
+            n570,
+            L::c(cpu, 0.016149999999999998)
+                .madd(v3_t3, L::c(cpu, 0.016149999999999998) * v3_t4),
+        );
+    store(&a[547], v3_3.store());
+    let n597 = L::c(cpu, 0.016149999999999998) * v3_t2;
+    store(&a[548], n597.store());
+    let X4_20 = L::load(cpu, load(&a[449]));
+    let n1062 = v3_t5 * X4_20;
+    store(&a[549], n1062.store());
+    let sin_q4 = L::load(cpu, load(&a[448]));
+    let n1069 = v3_3 * sin_q4;
+    store(&a[550], n1069.store());
 }
-/// Task 10 `v_3..4+w_3..4+…`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 10 `wd_2..4+…`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -514,58 +523,55 @@ fn task_10_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n579 = L::load(cpu, load(&a[450]));
-    let v3_t3 = L::load(cpu, load(&a[485]));
-    let v3_t4 = L::load(cpu, load(&a[486]));
-    let v3_3 = L::c(cpu, 0.425)
+    let wd2_t2 = L::load(cpu, load(&a[433]));
+    let X2_20 = L::load(cpu, load(&a[387]));
+    let wd2_t4 = L::load(cpu, load(&a[435]));
+    let wd2_3 = L::c(cpu, 0.13585)
+        .madd(wd2_t2, (-L::c(cpu, 9.81)).madd(X2_20, L::c(cpu, 0.13585) * wd2_t4));
+    store(&a[560], wd2_3.store());
+    let wd2_t1 = L::load(cpu, load(&a[432]));
+    let sin_q2 = L::load(cpu, load(&a[386]));
+    let wd2_t3 = L::load(cpu, load(&a[434]));
+    let wd2_5 = L::c(cpu, 0.13585)
+        .madd(wd2_t1, (-L::c(cpu, 9.81)).madd(sin_q2, L::c(cpu, -0.13585) * wd2_t3));
+    store(&a[561], wd2_5.store());
+    let v3_t5 = L::load(cpu, load(&a[546]));
+    let qdr3 = L::load(cpu, load(&a[402]));
+    let wd3_t3 = L::load(cpu, load(&a[440]));
+    let wd3_t2 = L::load(cpu, load(&a[439]));
+    let wd3_0 = qdr3.madd(v3_t5, wd3_t2 + wd3_t3);
+    store(&a[562], wd3_0.store());
+    let v3_0 = L::load(cpu, load(&a[545]));
+    let n669 = L::load(cpu, load(&a[442]));
+    let wd3_2 = qdr3.madd(v3_0, n669);
+    store(&a[563], wd3_2.store());
+    let v3_3 = L::load(cpu, load(&a[547]));
+    let X3_00 = L::load(cpu, load(&a[417]));
+    let X3_20 = L::load(cpu, load(&a[416]));
+    let n685 = L::load(cpu, load(&a[470]));
+    let wd3_5 = qdr3
         .madd(
-            n579,
-            L::c(cpu, 0.016149999999999998)
-                .madd(v3_t3, L::c(cpu, 0.016149999999999998) * v3_t4),
+            v3_3,
+            wd2_5
+                .madd(
+                    X3_00,
+                    wd2_3
+                        .madd(
+                            X3_20,
+                            (-L::c(cpu, 0.1197))
+                                .madd(wd3_t3, (-L::c(cpu, 0.1197)).madd(wd3_t2, n685)),
+                        ),
+                ),
         );
-    store(&a[576], v3_3.store());
-    let n599 = L::load(cpu, load(&a[451]));
-    let v3_t1 = L::load(cpu, load(&a[482]));
-    let v3_t2 = L::load(cpu, load(&a[483]));
-    let v3_5 = L::c(cpu, 0.425)
-        .madd(
-            n599,
-            (-L::c(cpu, 0.016149999999999998))
-                .madd(v3_t1, L::c(cpu, 0.016149999999999998) * v3_t2),
-        );
-    store(&a[577], v3_5.store());
-    let n628 = L::load(cpu, load(&a[452]));
-    let w3_t3 = L::load(cpu, load(&a[491]));
-    let w3_t4 = L::load(cpu, load(&a[492]));
-    let w3_3 = L::c(cpu, 0.425)
-        .madd(
-            n628,
-            L::c(cpu, 0.016149999999999998)
-                .madd(w3_t3, L::c(cpu, 0.016149999999999998) * w3_t4),
-        );
-    store(&a[578], w3_3.store());
-    let n647 = L::load(cpu, load(&a[453]));
-    let w3_t1 = L::load(cpu, load(&a[488]));
-    let w3_t2 = L::load(cpu, load(&a[489]));
-    let w3_5 = L::c(cpu, 0.425)
-        .madd(
-            n647,
-            (-L::c(cpu, 0.016149999999999998))
-                .madd(w3_t1, L::c(cpu, 0.016149999999999998) * w3_t2),
-        );
-    store(&a[579], w3_5.store());
-    let qdr3 = L::load(cpu, load(&a[403]));
-    let wd3_t1 = qdr3 * v3_5;
-    store(&a[580], wd3_t1.store());
-    let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
-    store(&a[581], f3_1_t4.store());
-    let sin_q4 = L::load(cpu, load(&a[464]));
-    let n1088 = v3_3 * sin_q4;
-    store(&a[582], n1088.store());
-    let n1117 = w3_3 * sin_q4;
-    store(&a[583], n1117.store());
+    store(&a[564], wd3_5.store());
+    let wd2_0 = L::load(cpu, load(&a[436]));
+    let f3_7_t3 = L::c(cpu, 0.425) * wd2_0;
+    store(&a[565], f3_7_t3.store());
+    let sin_q4 = L::load(cpu, load(&a[448]));
+    let n1129 = wd3_0 * sin_q4;
+    store(&a[566], n1129.store());
 }
-/// Task 11 `v_4+w_4`: 6 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 11 `f_2^1,4..5,7..9+adot_2^1,3,7..8+F_2+…`: 56 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -580,20 +586,79 @@ fn task_11_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v3_1 = L::load(cpu, load(&a[406]));
-    let sin_q4 = L::load(cpu, load(&a[464]));
-    let n1086 = v3_1 * sin_q4;
-    store(&a[592], n1086.store());
-    let X4_20 = L::load(cpu, load(&a[465]));
-    let n1101 = L::c(cpu, 0.39225) * (v3_1 * X4_20);
-    store(&a[593], n1101.store());
-    let w3_1 = L::load(cpu, load(&a[407]));
-    let n1115 = w3_1 * sin_q4;
-    store(&a[594], n1115.store());
-    let n1130 = L::c(cpu, 0.39225) * (w3_1 * X4_20);
-    store(&a[595], n1130.store());
+    let v2_t1 = L::load(cpu, load(&a[388]));
+    let w2_t1 = L::load(cpu, load(&a[480]));
+    let ebar2_0 = v2_t1 - w2_t1;
+    store(&a[576], ebar2_0.store());
+    let ebar2_5 = (-L::c(cpu, 0.13585)).madd(w2_t1, L::c(cpu, 0.13585) * v2_t1);
+    store(&a[577], ebar2_5.store());
+    let wd2_0 = L::load(cpu, load(&a[436]));
+    let n300 = L::load(cpu, load(&a[499]));
+    let f2_1_0 = wd2_0 + n300;
+    let ebar2_1 = L::load(cpu, load(&a[405]));
+    let f2_3_1 = L::load(cpu, load(&a[500]));
+    let adot2_1_t1 = ebar2_1 * f2_3_1;
+    let p2_1 = L::load(cpu, load(&a[114]));
+    let f2_1_2 = L::load(cpu, load(&a[516]));
+    let ebar2_2 = L::load(cpu, load(&a[513]));
+    let adot2_1 = p2_1 * (ebar2_2.madd(f2_1_2, ebar2_0.madd(f2_1_0, -adot2_1_t1)));
+    store(&a[305], adot2_1.store());
+    let p2_3 = L::load(cpu, load(&a[116]));
+    let f2_3_2 = L::load(cpu, load(&a[518]));
+    let f2_3_0 = L::load(cpu, load(&a[503]));
+    let adot2_3 = p2_3 * (ebar2_2.madd(f2_3_2, ebar2_0.madd(f2_3_0, adot2_1_t1)));
+    store(&a[307], adot2_3.store());
+    let f2_1_t8 = L::load(cpu, load(&a[498]));
+    let f2_4_1 = L::c(cpu, 2.0).madd(f2_1_t8, wd2_0);
+    store(&a[578], f2_4_1.store());
+    let n389 = L::load(cpu, load(&a[505]));
+    let f2_5_t1 = L::load(cpu, load(&a[520]));
+    let f2_5_2 = wd2_0 + (f2_5_t1 + n389);
+    store(&a[579], f2_5_2.store());
+    let wd2_5 = L::load(cpu, load(&a[561]));
+    let f2_1_t15 = L::load(cpu, load(&a[515]));
+    let f2_10_5 = L::c(cpu, 2.0).madd(f2_1_t15, wd2_5);
+    store(&a[580], f2_10_5.store());
+    let f2_7_2 = L::load(cpu, load(&a[526]));
+    let n454 = (-ebar2_1).madd(f2_10_5, ebar2_2 * f2_7_2);
+    store(&a[581], n454.store());
+    let n484 = L::load(cpu, load(&a[527]));
+    let f2_8_0 = wd2_5 + n484;
+    store(&a[582], f2_8_0.store());
+    let n486 = L::load(cpu, load(&a[528]));
+    let wd2_3 = L::load(cpu, load(&a[560]));
+    let f2_8_2 = n486 - wd2_3;
+    let f2_8_5 = wd2_0 + (f2_1_t8 - f2_5_t1);
+    store(&a[583], f2_8_5.store());
+    let n496 = ebar2_2.madd(f2_8_2, ebar2_0 * f2_8_0);
+    store(&a[584], n496.store());
+    let f2_1_t13 = L::load(cpu, load(&a[514]));
+    let f2_9_1 = L::c(cpu, 2.0).madd(f2_1_t13, wd2_3);
+    store(&a[585], f2_9_1.store());
+    let a2_1 = L::load(cpu, load(&a[208]));
+    let n2884 = a2_1 * f2_1_0;
+    store(&a[586], n2884.store());
+    let a2_7 = L::load(cpu, load(&a[214]));
+    let f2_6_2 = L::load(cpu, load(&a[506]));
+    let a2_6 = L::load(cpu, load(&a[213]));
+    let a2_5 = L::load(cpu, load(&a[212]));
+    let n2905 = L::load(cpu, load(&a[532]));
+    let a2_8 = L::load(cpu, load(&a[215]));
+    let n2933 = a2_8
+        .madd(f2_8_2, a2_7.madd(f2_7_2, a2_6.madd(f2_6_2, a2_5.madd(f2_5_2, n2905))));
+    store(&a[587], n2933.store());
+    let a2_9 = L::load(cpu, load(&a[216]));
+    let f2_8_3 = L::load(cpu, load(&a[529]));
+    let f2_7_3 = L::load(cpu, load(&a[525]));
+    let a2_10 = L::load(cpu, load(&a[217]));
+    let n2950 = a2_10.madd(f2_9_1, a2_9.madd(f2_6_2, a2_8.madd(f2_8_3, a2_7 * f2_7_3)));
+    store(&a[588], n2950.store());
+    let f2_9_5 = L::load(cpu, load(&a[530]));
+    let n2924 = L::load(cpu, load(&a[509]));
+    let n2952 = a2_10.madd(f2_10_5, a2_9.madd(f2_9_5, a2_8.madd(f2_8_5, n2924)));
+    store(&a[589], n2952.store());
 }
-/// Task 12 `v_4..5+w_4..5+e_4..5+f_4^1,8,5^1+…`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 12 `adot_2^2,4..6,9+F_2`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -608,43 +673,67 @@ fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n1101 = L::load(cpu, load(&a[593]));
-    let X4_20 = L::load(cpu, load(&a[465]));
-    let v3_3 = L::load(cpu, load(&a[576]));
-    let v4_t2 = v3_3.madd(X4_20, n1101);
-    let v3_5 = L::load(cpu, load(&a[577]));
-    let sin_q4 = L::load(cpu, load(&a[464]));
-    let v4_t3 = v3_5 * sin_q4;
-    let v4_5 = v4_t2 - v4_t3;
-    store(&a[608], v4_5.store());
-    let n1130 = L::load(cpu, load(&a[595]));
-    let w3_3 = L::load(cpu, load(&a[578]));
-    let w4_t5 = w3_3.madd(X4_20, n1130);
-    let w3_5 = L::load(cpu, load(&a[579]));
-    let w4_t6 = w3_5 * sin_q4;
-    let w4_5 = w4_t5 - w4_t6;
-    store(&a[609], w4_5.store());
-    let n1140 = v4_t3 - v4_t2;
-    store(&a[610], n1140.store());
-    let e4_5 = v4_5 - w4_5;
-    store(&a[611], e4_5.store());
-    let f4_1_t8 = w4_t6 - w4_t5;
-    store(&a[612], f4_1_t8.store());
-    let f4_1_t2 = L::load(cpu, load(&a[415]));
-    let f4_8_t1 = w4_5 * f4_1_t2;
-    store(&a[613], f4_8_t1.store());
-    let v4_0 = L::load(cpu, load(&a[494]));
-    let v5_5 = L::c(cpu, 0.093).madd(v4_0, v4_5);
-    store(&a[614], v5_5.store());
-    let w4_0 = L::load(cpu, load(&a[498]));
-    let w5_5 = L::c(cpu, 0.093).madd(w4_0, w4_5);
-    store(&a[615], w5_5.store());
-    let e5_5 = v5_5 - w5_5;
-    store(&a[616], e5_5.store());
-    let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
-    store(&a[617], f5_1_t6.store());
+    let p2_2 = L::load(cpu, load(&a[115]));
+    let f2_2_2 = L::load(cpu, load(&a[517]));
+    let ebar2_2 = L::load(cpu, load(&a[513]));
+    let f2_2_1 = L::load(cpu, load(&a[502]));
+    let ebar2_1 = L::load(cpu, load(&a[405]));
+    let f2_2_0 = L::load(cpu, load(&a[501]));
+    let ebar2_0 = L::load(cpu, load(&a[576]));
+    let adot2_2 = p2_2 * (ebar2_2.madd(f2_2_2, ebar2_1.madd(f2_2_1, ebar2_0 * f2_2_0)));
+    store(&a[306], adot2_2.store());
+    let p2_4 = L::load(cpu, load(&a[117]));
+    let f2_4_2 = L::load(cpu, load(&a[519]));
+    let f2_4_1 = L::load(cpu, load(&a[578]));
+    let f2_4_0 = L::load(cpu, load(&a[504]));
+    let adot2_4 = p2_4 * (ebar2_2.madd(f2_4_2, ebar2_1.madd(f2_4_1, ebar2_0 * f2_4_0)));
+    store(&a[308], adot2_4.store());
+    let f2_5_0 = L::load(cpu, load(&a[522]));
+    let f2_5_1 = L::load(cpu, load(&a[521]));
+    let n395 = ebar2_1.madd(f2_5_1, ebar2_0 * f2_5_0);
+    store(&a[592], n395.store());
+    let f2_6_0 = L::load(cpu, load(&a[523]));
+    let f2_6_1 = L::load(cpu, load(&a[524]));
+    let n411 = ebar2_1.madd(f2_6_1, ebar2_0 * f2_6_0);
+    store(&a[593], n411.store());
+    let f2_9_0 = L::load(cpu, load(&a[531]));
+    let f2_9_1 = L::load(cpu, load(&a[585]));
+    let n523 = ebar2_1.madd(f2_9_1, ebar2_0 * f2_9_0);
+    store(&a[594], n523.store());
+    let a2_4 = L::load(cpu, load(&a[211]));
+    let n2898 = L::load(cpu, load(&a[508]));
+    let a2_5 = L::load(cpu, load(&a[212]));
+    let n2910 = a2_5.madd(f2_5_1, a2_4.madd(f2_4_1, n2898));
+    store(&a[595], n2910.store());
+    let f2_8_0 = L::load(cpu, load(&a[582]));
+    let a2_8 = L::load(cpu, load(&a[215]));
+    let a2_6 = L::load(cpu, load(&a[213]));
+    let f2_3_0 = L::load(cpu, load(&a[503]));
+    let a2_3 = L::load(cpu, load(&a[210]));
+    let a2_2 = L::load(cpu, load(&a[209]));
+    let n2884 = L::load(cpu, load(&a[586]));
+    let a2_9 = L::load(cpu, load(&a[216]));
+    let n2942 = a2_9
+        .madd(
+            f2_9_0,
+            a2_8
+                .madd(
+                    f2_8_0,
+                    a2_6
+                        .madd(
+                            f2_6_0,
+                            a2_5
+                                .madd(
+                                    f2_5_0,
+                                    a2_4
+                                        .madd(f2_4_0, a2_3.madd(f2_3_0, a2_2.madd(f2_2_0, n2884))),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[596], n2942.store());
 }
-/// Task 13 `X_5+…`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 13 `adot_2^5..10+…`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -659,20 +748,46 @@ fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q5 = L::load(cpu, load(&a[64]));
-    let sincos_q5 = q5.sin_cos();
-    let X5_01 = sincos_q5.0;
-    store(&a[624], X5_01.store());
-    let X5_00 = sincos_q5.1;
-    store(&a[625], X5_00.store());
-    let v4_1 = L::load(cpu, load(&a[412]));
-    let n1589 = v4_1 * X5_00;
-    store(&a[626], n1589.store());
-    let w4_1 = L::load(cpu, load(&a[413]));
-    let w5_t2 = w4_1 * X5_00;
-    store(&a[627], w5_t2.store());
+    let w2_t2 = L::load(cpu, load(&a[481]));
+    let w2_3 = L::c(cpu, 0.13585) * w2_t2;
+    let v2_3 = L::load(cpu, load(&a[512]));
+    let ebar2_3 = w2_3 - v2_3;
+    let p2_5 = L::load(cpu, load(&a[118]));
+    let f2_5_2 = L::load(cpu, load(&a[579]));
+    let ebar2_2 = L::load(cpu, load(&a[513]));
+    let n395 = L::load(cpu, load(&a[592]));
+    let adot2_5 = p2_5 * (ebar2_2.madd(f2_5_2, n395));
+    store(&a[309], adot2_5.store());
+    let p2_6 = L::load(cpu, load(&a[119]));
+    let f2_6_2 = L::load(cpu, load(&a[506]));
+    let n411 = L::load(cpu, load(&a[593]));
+    let adot2_6 = p2_6 * (ebar2_2.madd(f2_6_2, n411));
+    store(&a[310], adot2_6.store());
+    let p2_7 = L::load(cpu, load(&a[120]));
+    let f2_7_5 = L::load(cpu, load(&a[507]));
+    let ebar2_5 = L::load(cpu, load(&a[577]));
+    let f2_7_3 = L::load(cpu, load(&a[525]));
+    let n454 = L::load(cpu, load(&a[581]));
+    let adot2_7 = p2_7 * (ebar2_5.madd(f2_7_5, ebar2_3.madd(f2_7_3, n454)));
+    store(&a[311], adot2_7.store());
+    let p2_8 = L::load(cpu, load(&a[121]));
+    let f2_8_5 = L::load(cpu, load(&a[583]));
+    let f2_8_3 = L::load(cpu, load(&a[529]));
+    let n496 = L::load(cpu, load(&a[584]));
+    let adot2_8 = p2_8 * (ebar2_5.madd(f2_8_5, ebar2_3.madd(f2_8_3, n496)));
+    store(&a[312], adot2_8.store());
+    let p2_9 = L::load(cpu, load(&a[122]));
+    let f2_9_5 = L::load(cpu, load(&a[530]));
+    let n523 = L::load(cpu, load(&a[594]));
+    let adot2_9 = p2_9 * (ebar2_5.madd(f2_9_5, ebar2_3.madd(f2_6_2, n523)));
+    store(&a[313], adot2_9.store());
+    let p2_10 = L::load(cpu, load(&a[123]));
+    let f2_10_5 = L::load(cpu, load(&a[580]));
+    let f2_9_1 = L::load(cpu, load(&a[585]));
+    let adot2_10 = p2_10 * (ebar2_5.madd(f2_10_5, ebar2_3 * f2_9_1));
+    store(&a[314], adot2_10.store());
 }
-/// Task 14 `qdr_6+v_3..6+w_3..6+f_3^1,5^1+…`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 14 `v_3..4+w_3..4+…`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -687,61 +802,50 @@ fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let q_d6 = L::load(cpu, load(&a[82]));
-    let q6 = L::load(cpu, load(&a[80]));
-    let lambda6 = L::load(cpu, load(&a[176]));
-    let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
-    store(&a[640], qdr6.store());
-    let qd6 = L::load(cpu, load(&a[81]));
-    let s6 = qd6 - qdr6;
-    store(&a[641], s6.store());
-    let v3_t5 = L::load(cpu, load(&a[487]));
-    let v3_2 = -v3_t5;
-    let v2_t1 = L::load(cpu, load(&a[418]));
-    let v3_4 = L::c(cpu, 0.425) * v2_t1;
-    store(&a[642], v3_4.store());
-    let w2_t1 = L::load(cpu, load(&a[480]));
-    let w3_4 = L::c(cpu, 0.425) * w2_t1;
-    store(&a[643], w3_4.store());
-    let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
-    store(&a[644], f3_1_t3.store());
-    let w3_0 = L::load(cpu, load(&a[490]));
-    let f3_1_t17 = w3_0 * f3_1_t3;
-    store(&a[645], f3_1_t17.store());
-    let v3_0 = L::load(cpu, load(&a[484]));
-    let v4_4 = (-L::c(cpu, 0.39225)).madd(v3_0, v3_4);
-    store(&a[646], v4_4.store());
-    let w4_t4 = L::c(cpu, 0.39225) * w3_0;
-    store(&a[647], w4_t4.store());
-    let w4_4 = w3_4 - w4_t4;
-    store(&a[648], w4_4.store());
-    let e4_4 = v4_4 - w4_4;
-    store(&a[649], e4_4.store());
-    let n1589 = L::load(cpu, load(&a[626]));
-    let X5_01 = L::load(cpu, load(&a[624]));
-    let v4_0 = L::load(cpu, load(&a[494]));
-    let v5_1 = (-v4_0).madd(X5_01, n1589);
-    store(&a[650], v5_1.store());
-    let v5_t2 = v4_4 * X5_01;
-    store(&a[651], v5_t2.store());
-    let w4_0 = L::load(cpu, load(&a[498]));
-    let w5_t1 = w4_0 * X5_01;
-    let w5_t2 = L::load(cpu, load(&a[627]));
-    let w5_1 = w5_t2 - w5_t1;
-    store(&a[652], w5_1.store());
-    let w5_t4 = w4_4 * X5_01;
-    store(&a[653], w5_t4.store());
-    let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
-    store(&a[654], f5_1_t2.store());
-    let f5_1_t7 = w5_t1 - w5_t2;
-    store(&a[655], f5_1_t7.store());
-    let v6_1 = qd6 + v5_1;
-    store(&a[656], v6_1.store());
-    let w6_1 = qdr6 + w5_1;
-    store(&a[657], w6_1.store());
+    let n590 = L::load(cpu, load(&a[466]));
+    let v3_t1 = L::load(cpu, load(&a[544]));
+    let n597 = L::load(cpu, load(&a[548]));
+    let v3_5 = L::c(cpu, 0.425)
+        .madd(n590, (-L::c(cpu, 0.016149999999999998)).madd(v3_t1, n597));
+    store(&a[608], v3_5.store());
+    let n619 = L::load(cpu, load(&a[467]));
+    let w3_t3 = L::load(cpu, load(&a[484]));
+    let w3_t4 = L::load(cpu, load(&a[485]));
+    let w3_3 = L::c(cpu, 0.425)
+        .madd(
+            n619,
+            L::c(cpu, 0.016149999999999998)
+                .madd(w3_t3, L::c(cpu, 0.016149999999999998) * w3_t4),
+        );
+    store(&a[609], w3_3.store());
+    let n638 = L::load(cpu, load(&a[468]));
+    let w3_t1 = L::load(cpu, load(&a[482]));
+    let w3_t2 = L::load(cpu, load(&a[483]));
+    let w3_5 = L::c(cpu, 0.425)
+        .madd(
+            n638,
+            (-L::c(cpu, 0.016149999999999998))
+                .madd(w3_t1, L::c(cpu, 0.016149999999999998) * w3_t2),
+        );
+    store(&a[610], w3_5.store());
+    let n1067 = L::load(cpu, load(&a[488]));
+    let n1069 = L::load(cpu, load(&a[550]));
+    let X4_20 = L::load(cpu, load(&a[449]));
+    let v4_t1 = v3_5.madd(X4_20, L::c(cpu, 0.39225).madd(n1067, n1069));
+    store(&a[611], v4_t1.store());
+    let n1096 = L::load(cpu, load(&a[490]));
+    let sin_q4 = L::load(cpu, load(&a[448]));
+    let w4_t3 = w3_5.madd(X4_20, L::c(cpu, 0.39225).madd(n1096, w3_3 * sin_q4));
+    store(&a[612], w4_t3.store());
+    let n1111 = L::load(cpu, load(&a[491]));
+    let w4_t5 = w3_3.madd(X4_20, n1111);
+    store(&a[613], w4_t5.store());
+    let w4_t6 = w3_5 * sin_q4;
+    store(&a[614], w4_t6.store());
+    let ebar4_3 = v4_t1 - w4_t3;
+    store(&a[615], ebar4_3.store());
 }
-/// Task 15 `f_3^1,4,4^1..2,5..6+w_4..5+…`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 15 `w_3`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -756,62 +860,12 @@ fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v3_0 = L::load(cpu, load(&a[484]));
-    let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
-    store(&a[672], f3_1_t1.store());
-    let w3_t1 = L::load(cpu, load(&a[488]));
-    let w3_t2 = L::load(cpu, load(&a[489]));
-    let f3_1_t7 = w3_t1 - w3_t2;
-    store(&a[673], f3_1_t7.store());
-    let w3_0 = L::load(cpu, load(&a[490]));
-    let f3_4_t2 = w3_0 * f3_1_t1;
-    store(&a[674], f3_4_t2.store());
-    let X4_20 = L::load(cpu, load(&a[465]));
-    let sin_q4 = L::load(cpu, load(&a[464]));
-    let w3_t5 = L::load(cpu, load(&a[493]));
-    let w4_2 = w3_t5.madd(sin_q4, w3_0 * X4_20);
-    store(&a[675], w4_2.store());
-    let v4_0 = L::load(cpu, load(&a[494]));
-    let w4_0 = L::load(cpu, load(&a[498]));
-    let e4_0 = v4_0 - w4_0;
-    store(&a[676], e4_0.store());
-    let v4_2 = L::load(cpu, load(&a[495]));
-    let e4_2 = v4_2 - w4_2;
-    store(&a[677], e4_2.store());
-    let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
-    store(&a[678], f4_1_t1.store());
-    let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
-    store(&a[679], f4_1_t3.store());
-    let f4_1_t2 = L::load(cpu, load(&a[415]));
-    let f4_1_t10 = w4_2 * f4_1_t2;
-    store(&a[680], f4_1_t10.store());
-    let w4_1 = L::load(cpu, load(&a[413]));
-    let f4_1_t11 = w4_1 * f4_1_t3;
-    store(&a[681], f4_1_t11.store());
-    let n1210 = f4_1_t11 - f4_1_t10;
-    store(&a[682], n1210.store());
-    let f4_1_t12 = w4_2 * f4_1_t1;
-    store(&a[683], f4_1_t12.store());
-    let f4_1_t14 = w4_1 * f4_1_t1;
-    store(&a[684], f4_1_t14.store());
-    let f4_1_t21 = w4_0 * f4_1_t3;
-    store(&a[685], f4_1_t21.store());
-    let f4_3_0 = f4_1_t10 + f4_1_t11;
-    store(&a[686], f4_3_0.store());
-    let adot4_2_t1 = e4_0 * f4_3_0;
-    store(&a[687], adot4_2_t1.store());
-    let f4_5_t2 = L::c(cpu, 2.0) * (w4_2 * f4_1_t3);
-    store(&a[688], f4_5_t2.store());
-    let f4_6_t2 = L::c(cpu, 2.0) * f4_1_t14;
-    store(&a[689], f4_6_t2.store());
-    let X5_00 = L::load(cpu, load(&a[625]));
-    let n1616 = w4_2 * X5_00;
-    store(&a[690], n1616.store());
-    let X5_01 = L::load(cpu, load(&a[624]));
-    let n1626 = L::c(cpu, 0.093) * (w4_2 * X5_01);
-    store(&a[691], n1626.store());
+    let w3_t2 = L::load(cpu, load(&a[483]));
+    let w3_t1 = L::load(cpu, load(&a[482]));
+    let w3_0 = w3_t2 - w3_t1;
+    store(&a[624], w3_0.store());
 }
-/// Task 16 `wd_2..5+…`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 16 `X_5`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -826,79 +880,14 @@ fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d5 = L::load(cpu, load(&a[68]));
-    let qd_d5 = L::load(cpu, load(&a[67]));
-    let qd5 = L::load(cpu, load(&a[65]));
-    let lambda5 = L::load(cpu, load(&a[160]));
-    let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
-    let wd2_t1 = L::load(cpu, load(&a[528]));
-    let sin_q2 = L::load(cpu, load(&a[416]));
-    let wd2_t3 = L::load(cpu, load(&a[529]));
-    let wd2_5 = L::c(cpu, 0.13585)
-        .madd(wd2_t1, (-L::c(cpu, 9.81)).madd(sin_q2, L::c(cpu, -0.13585) * wd2_t3));
-    store(&a[704], wd2_5.store());
-    let X3_00 = L::load(cpu, load(&a[433]));
-    let wd2_3 = L::load(cpu, load(&a[532]));
-    let wd3_t5 = L::load(cpu, load(&a[536]));
-    let n680 = L::load(cpu, load(&a[454]));
-    let wd3_t4 = L::load(cpu, load(&a[535]));
-    let X3_20 = L::load(cpu, load(&a[432]));
-    let wd3_t6 = (-wd2_5)
-        .madd(
-            X3_20,
-            wd2_3
-                .madd(
-                    X3_00,
-                    (-L::c(cpu, 0.1197))
-                        .madd(
-                            wd3_t5,
-                            L::c(cpu, 0.425).madd(n680, L::c(cpu, 0.1197) * wd3_t4),
-                        ),
-                ),
-        );
-    store(&a[705], wd3_t6.store());
-    let wd3_t1 = L::load(cpu, load(&a[580]));
-    let wd3_3 = wd3_t6 - wd3_t1;
-    store(&a[706], wd3_3.store());
-    let v3_3 = L::load(cpu, load(&a[576]));
-    let qdr3 = L::load(cpu, load(&a[403]));
-    let wd3_t3 = L::load(cpu, load(&a[534]));
-    let wd3_t2 = L::load(cpu, load(&a[533]));
-    let n694 = L::load(cpu, load(&a[455]));
-    let wd3_5 = qdr3
-        .madd(
-            v3_3,
-            wd2_5
-                .madd(
-                    X3_00,
-                    wd2_3
-                        .madd(
-                            X3_20,
-                            (-L::c(cpu, 0.1197))
-                                .madd(wd3_t3, (-L::c(cpu, 0.1197)).madd(wd3_t2, n694)),
-                        ),
-                ),
-        );
-    store(&a[707], wd3_5.store());
-    let v4_0 = L::load(cpu, load(&a[494]));
-    let qdr4 = L::load(cpu, load(&a[404]));
-    let sin_q4 = L::load(cpu, load(&a[464]));
-    let wd3_2 = L::load(cpu, load(&a[538]));
-    let X4_20 = L::load(cpu, load(&a[465]));
-    let wd3_0 = L::load(cpu, load(&a[537]));
-    let wd4_2 = qdr4.madd(v4_0, (-wd3_2).madd(sin_q4, wd3_0 * X4_20));
-    store(&a[708], wd4_2.store());
-    let w4_0 = L::load(cpu, load(&a[498]));
-    let f4_1_t2 = L::load(cpu, load(&a[415]));
-    let f4_1_t15 = w4_0 * f4_1_t2;
-    store(&a[709], f4_1_t15.store());
-    let f4_6_t2 = L::load(cpu, load(&a[689]));
-    let f4_8_3 = f4_6_t2 - wd4_2;
-    store(&a[710], f4_8_3.store());
-    let wd5_2 = qddr5 + wd4_2;
-    store(&a[711], wd5_2.store());
+    let q5 = L::load(cpu, load(&a[64]));
+    let sincos_q5 = q5.sin_cos();
+    let X5_01 = sincos_q5.0;
+    store(&a[640], X5_01.store());
+    let X5_00 = sincos_q5.1;
+    store(&a[641], X5_00.store());
 }
-/// Task 17 `f_2^1..2,4..9+adot_2^1..3,8+F_2`: 55 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 17 `qddr_4+v_3..5+w_3..5+f_3^1,6,9,4^1+…`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -913,71 +902,55 @@ fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f2_1_t4 = L::load(cpu, load(&a[546]));
-    let f2_1_t6 = L::load(cpu, load(&a[518]));
-    let f2_1_t15 = f2_1_t4 * f2_1_t6;
-    let f2_1_t9 = L::load(cpu, load(&a[521]));
-    let f2_1_t10 = L::load(cpu, load(&a[547]));
-    let f2_3_1 = f2_1_t9 + f2_1_t10;
-    let wd2_0 = L::load(cpu, load(&a[530]));
-    let n299 = L::load(cpu, load(&a[520]));
-    let f2_1_0 = wd2_0 + n299;
-    let s2 = L::load(cpu, load(&a[402]));
-    let adot2_1_t1 = s2 * f2_3_1;
-    let f2_1_2 = L::load(cpu, load(&a[549]));
-    let e2_2 = L::load(cpu, load(&a[513]));
-    let e2_0 = L::load(cpu, load(&a[544]));
-    let p2_1 = L::load(cpu, load(&a[114]));
-    let adot2_1 = -(p2_1 * (e2_2.madd(f2_1_2, e2_0.madd(f2_1_0, -adot2_1_t1))));
-    store(&a[305], adot2_1.store());
-    let qddr2 = L::load(cpu, load(&a[448]));
-    let f2_2_1 = qddr2 + (f2_1_t10 - f2_1_t9);
-    let f2_2_2 = L::load(cpu, load(&a[550]));
-    let f2_2_0 = L::load(cpu, load(&a[523]));
-    let p2_2 = L::load(cpu, load(&a[115]));
-    let adot2_2 = -(p2_2 * (e2_2.madd(f2_2_2, s2.madd(f2_2_1, e2_0 * f2_2_0))));
-    store(&a[306], adot2_2.store());
-    let f2_3_2 = L::load(cpu, load(&a[551]));
-    let f2_3_0 = L::load(cpu, load(&a[524]));
-    let p2_3 = L::load(cpu, load(&a[116]));
-    let adot2_3 = -(p2_3 * (e2_2.madd(f2_3_2, e2_0.madd(f2_3_0, adot2_1_t1))));
-    store(&a[307], adot2_3.store());
-    let qdr2 = L::load(cpu, load(&a[401]));
-    let f2_1_t2 = L::load(cpu, load(&a[516]));
-    let f2_4_t1 = qdr2 * f2_1_t2;
-    let f2_4_t2 = f2_1_t2 * f2_1_t6;
-    let f2_1_t14 = L::load(cpu, load(&a[548]));
-    let f2_4_t3 = L::c(cpu, 2.0) * f2_1_t14;
-    let f2_4_2 = f2_4_t2 + (L::c(cpu, -2.0).madd(f2_1_t14, -f2_4_t1));
-    store(&a[720], f2_4_2.store());
-    let f2_4_t4 = L::load(cpu, load(&a[552]));
-    let f2_4_0 = qddr2 + f2_4_t4;
-    store(&a[721], f2_4_0.store());
-    let f2_5_t2 = L::load(cpu, load(&a[553]));
-    let f2_5_1 = f2_4_t3 - f2_5_t2;
-    store(&a[722], f2_5_1.store());
-    let f2_6_0 = L::c(cpu, 2.0).madd(f2_4_t1, f2_5_t2);
-    store(&a[723], f2_6_0.store());
-    let f2_7_3 = f2_4_t2 + (f2_5_t2 - f2_4_t1);
-    store(&a[724], f2_7_3.store());
-    let wd2_5 = L::load(cpu, load(&a[704]));
-    let f2_10_5 = L::c(cpu, 2.0).madd(f2_1_t15, wd2_5);
-    store(&a[725], f2_10_5.store());
-    let f2_8_0 = wd2_5 + ((-qdr2).madd(f2_1_t4, f2_1_t15));
-    store(&a[726], f2_8_0.store());
-    let n500 = e2_0 * f2_8_0;
-    store(&a[727], n500.store());
-    let f2_9_5 = f2_4_t2 + (f2_4_t3 - f2_4_t1);
-    store(&a[728], f2_9_5.store());
-    let a2_2 = L::load(cpu, load(&a[209]));
-    let a2_1 = L::load(cpu, load(&a[208]));
-    let a2_3 = L::load(cpu, load(&a[210]));
-    let n2946 = a2_3.madd(f2_3_0, a2_2.madd(f2_2_0, a2_1 * f2_1_0));
-    store(&a[729], n2946.store());
-    let n2947 = a2_3.madd(f2_3_1, (-a2_1).madd(f2_3_1, a2_2 * f2_2_1));
-    store(&a[730], n2947.store());
+    let qdd_d4 = L::load(cpu, load(&a[52]));
+    let qd_d4 = L::load(cpu, load(&a[51]));
+    let qd4 = L::load(cpu, load(&a[49]));
+    let lambda4 = L::load(cpu, load(&a[144]));
+    let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
+    let v2_t1 = L::load(cpu, load(&a[388]));
+    let v3_4 = L::c(cpu, 0.425) * v2_t1;
+    let w2_t1 = L::load(cpu, load(&a[480]));
+    let w3_4 = L::c(cpu, 0.425) * w2_t1;
+    let ebar3_4 = w3_4 - v3_4;
+    store(&a[656], ebar3_4.store());
+    let v3_0 = L::load(cpu, load(&a[545]));
+    let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
+    store(&a[657], f3_1_t1.store());
+    let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
+    store(&a[658], f3_1_t5.store());
+    let w3_t5 = L::load(cpu, load(&a[486]));
+    let f3_1_t10 = w3_t5 * f3_1_t1;
+    store(&a[659], f3_1_t10.store());
+    let f3_1_t14 = w3_t5 * f3_1_t5;
+    store(&a[660], f3_1_t14.store());
+    let f3_6_t3 = L::c(cpu, 2.0) * f3_1_t10;
+    store(&a[661], f3_6_t3.store());
+    let wd3_1 = L::load(cpu, load(&a[471]));
+    let f3_9_3 = wd3_1 - f3_6_t3;
+    store(&a[662], f3_9_3.store());
+    let v4_4 = (-L::c(cpu, 0.39225)).madd(v3_0, v3_4);
+    store(&a[663], v4_4.store());
+    let w3_0 = L::load(cpu, load(&a[624]));
+    let w4_t4 = L::c(cpu, 0.39225) * w3_0;
+    let w4_4 = w3_4 - w4_t4;
+    store(&a[664], w4_4.store());
+    let wd4_1 = qddr4 + wd3_1;
+    store(&a[665], wd4_1.store());
+    let ebar4_4 = w4_4 - v4_4;
+    store(&a[666], ebar4_4.store());
+    let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
+    store(&a[667], f4_1_t5.store());
+    let f4_1_t9 = w4_t4 - w3_4;
+    store(&a[668], f4_1_t9.store());
+    let X5_01 = L::load(cpu, load(&a[640]));
+    let v5_t2 = v4_4 * X5_01;
+    store(&a[669], v5_t2.store());
+    let w5_t4 = w4_4 * X5_01;
+    store(&a[670], w5_t4.store());
+    let n1618 = wd4_1 * X5_01;
+    store(&a[671], n1618.store());
 }
-/// Task 18 `adot_2^4,10+F_2+…`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 18 `qdr_5+v_4..5+w_4..5+f_4^1,4,5^1,5+…`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -992,52 +965,57 @@ fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd2_0 = L::load(cpu, load(&a[530]));
-    let f2_1_t8 = L::load(cpu, load(&a[519]));
-    let f2_4_1 = L::c(cpu, 2.0).madd(f2_1_t8, wd2_0);
-    let f2_4_2 = L::load(cpu, load(&a[720]));
-    let e2_2 = L::load(cpu, load(&a[513]));
-    let s2 = L::load(cpu, load(&a[402]));
-    let f2_4_0 = L::load(cpu, load(&a[721]));
-    let e2_0 = L::load(cpu, load(&a[544]));
-    let p2_4 = L::load(cpu, load(&a[117]));
-    let adot2_4 = -(p2_4 * (e2_2.madd(f2_4_2, s2.madd(f2_4_1, e2_0 * f2_4_0))));
-    store(&a[308], adot2_4.store());
-    let f2_10_5 = L::load(cpu, load(&a[725]));
-    let e2_5 = L::load(cpu, load(&a[545]));
-    let n547 = L::load(cpu, load(&a[563]));
-    let p2_10 = L::load(cpu, load(&a[123]));
-    let adot2_10 = -(p2_10 * (e2_5.madd(f2_10_5, n547)));
-    store(&a[314], adot2_10.store());
-    let f2_6_1 = L::load(cpu, load(&a[555]));
-    let a2_6 = L::load(cpu, load(&a[213]));
-    let f2_5_1 = L::load(cpu, load(&a[722]));
-    let a2_5 = L::load(cpu, load(&a[212]));
-    let a2_4 = L::load(cpu, load(&a[211]));
-    let n2947 = L::load(cpu, load(&a[730]));
-    let a2_7 = L::load(cpu, load(&a[214]));
-    let n2974 = (-a2_7)
-        .madd(f2_10_5, a2_6.madd(f2_6_1, a2_5.madd(f2_5_1, a2_4.madd(f2_4_1, n2947))));
-    store(&a[736], n2974.store());
-    let f2_8_0 = L::load(cpu, load(&a[726]));
-    let a2_8 = L::load(cpu, load(&a[215]));
-    let f2_6_0 = L::load(cpu, load(&a[723]));
-    let f2_5_0 = L::load(cpu, load(&a[554]));
-    let n2946 = L::load(cpu, load(&a[729]));
-    let f2_9_0 = L::load(cpu, load(&a[560]));
-    let a2_9 = L::load(cpu, load(&a[216]));
-    let n2991 = a2_9
-        .madd(
-            f2_9_0,
-            a2_8
-                .madd(
-                    f2_8_0,
-                    a2_6.madd(f2_6_0, a2_5.madd(f2_5_0, a2_4.madd(f2_4_0, n2946))),
-                ),
-        );
-    store(&a[737], n2991.store());
+    let qd_d5 = L::load(cpu, load(&a[67]));
+    let q_d5 = L::load(cpu, load(&a[66]));
+    let q5 = L::load(cpu, load(&a[64]));
+    let lambda5 = L::load(cpu, load(&a[160]));
+    let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
+    store(&a[672], qdr5.store());
+    let qd5 = L::load(cpu, load(&a[65]));
+    let s5 = qd5 - qdr5;
+    store(&a[673], s5.store());
+    let X4_20 = L::load(cpu, load(&a[449]));
+    let v3_0 = L::load(cpu, load(&a[545]));
+    let sin_q4 = L::load(cpu, load(&a[448]));
+    let v3_t5 = L::load(cpu, load(&a[546]));
+    let v4_2 = v3_t5.madd(sin_q4, v3_0 * X4_20);
+    store(&a[674], v4_2.store());
+    let w3_0 = L::load(cpu, load(&a[624]));
+    let w3_t5 = L::load(cpu, load(&a[486]));
+    let w4_2 = w3_t5.madd(sin_q4, w3_0 * X4_20);
+    store(&a[675], w4_2.store());
+    let ebar4_2 = w4_2 - v4_2;
+    store(&a[676], ebar4_2.store());
+    let v4_1 = L::load(cpu, load(&a[411]));
+    let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
+    store(&a[677], f4_1_t2.store());
+    let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
+    store(&a[678], f4_1_t3.store());
+    let f4_1_t10 = w4_2 * f4_1_t2;
+    store(&a[679], f4_1_t10.store());
+    let w4_1 = L::load(cpu, load(&a[412]));
+    let f4_4_t1 = w4_1 * f4_1_t2;
+    store(&a[680], f4_4_t1.store());
+    let X5_00 = L::load(cpu, load(&a[641]));
+    let n1562 = v4_2 * X5_00;
+    store(&a[681], n1562.store());
+    let X5_01 = L::load(cpu, load(&a[640]));
+    let n1572 = L::c(cpu, 0.093) * (v4_2 * X5_01);
+    store(&a[682], n1572.store());
+    let v5_2 = qd5 + v4_2;
+    store(&a[683], v5_2.store());
+    let n1597 = L::c(cpu, 0.093) * (w4_2 * X5_01);
+    store(&a[684], n1597.store());
+    let w5_2 = qdr5 + w4_2;
+    store(&a[685], w5_2.store());
+    let ebar5_2 = w5_2 - v5_2;
+    store(&a[686], ebar5_2.store());
+    let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
+    store(&a[687], f5_1_t3.store());
+    let f5_5_t2 = L::c(cpu, 2.0) * (w5_2 * f5_1_t3);
+    store(&a[688], f5_5_t2.store());
 }
-/// Task 19 `adot_2^5..9+F_2+…`: 60 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 19 `f_3^1..9+F_3+…`: 47 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1052,75 +1030,77 @@ fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd2_0 = L::load(cpu, load(&a[530]));
-    let n393 = L::load(cpu, load(&a[525]));
-    let f2_5_2 = wd2_0 + n393;
-    let e2_2 = L::load(cpu, load(&a[513]));
-    let f2_5_1 = L::load(cpu, load(&a[722]));
-    let s2 = L::load(cpu, load(&a[402]));
-    let f2_5_0 = L::load(cpu, load(&a[554]));
-    let e2_0 = L::load(cpu, load(&a[544]));
-    let p2_5 = L::load(cpu, load(&a[118]));
-    let adot2_5 = -(p2_5 * (e2_2.madd(f2_5_2, s2.madd(f2_5_1, e2_0 * f2_5_0))));
-    store(&a[309], adot2_5.store());
-    let qddr2 = L::load(cpu, load(&a[448]));
-    let f2_1_t9 = L::load(cpu, load(&a[521]));
-    let f2_6_2 = (-L::c(cpu, 2.0)).madd(f2_1_t9, qddr2);
-    store(&a[752], f2_6_2.store());
-    let f2_6_1 = L::load(cpu, load(&a[555]));
-    let f2_6_0 = L::load(cpu, load(&a[723]));
-    let p2_6 = L::load(cpu, load(&a[119]));
-    let adot2_6 = -(p2_6 * (e2_2.madd(f2_6_2, s2.madd(f2_6_1, e2_0 * f2_6_0))));
-    store(&a[310], adot2_6.store());
-    let f2_7_5 = L::load(cpu, load(&a[557]));
-    let e2_5 = L::load(cpu, load(&a[545]));
-    let f2_7_3 = L::load(cpu, load(&a[724]));
-    let e2_3 = L::load(cpu, load(&a[514]));
-    let f2_10_5 = L::load(cpu, load(&a[725]));
-    let f2_7_2 = L::load(cpu, load(&a[556]));
-    let p2_7 = L::load(cpu, load(&a[120]));
-    let adot2_7 = -(p2_7
-        * (e2_5.madd(f2_7_5, e2_3.madd(f2_7_3, (-s2).madd(f2_10_5, e2_2 * f2_7_2)))));
-    store(&a[311], adot2_7.store());
-    let n494 = L::load(cpu, load(&a[526]));
-    let f2_8_5 = wd2_0 + n494;
-    let f2_8_3 = L::load(cpu, load(&a[559]));
-    let f2_8_2 = L::load(cpu, load(&a[558]));
-    let n500 = L::load(cpu, load(&a[727]));
-    let p2_8 = L::load(cpu, load(&a[121]));
-    let adot2_8 = -(p2_8
-        * (e2_5.madd(f2_8_5, e2_3.madd(f2_8_3, e2_2.madd(f2_8_2, n500)))));
-    store(&a[312], adot2_8.store());
-    let f2_9_5 = L::load(cpu, load(&a[728]));
-    let f2_9_1 = L::load(cpu, load(&a[561]));
-    let n528 = L::load(cpu, load(&a[562]));
-    let p2_9 = L::load(cpu, load(&a[122]));
-    let adot2_9 = -(p2_9
-        * (e2_5.madd(f2_9_5, e2_3.madd(f2_6_2, s2.madd(f2_9_1, n528)))));
-    store(&a[313], adot2_9.store());
-    let a2_7 = L::load(cpu, load(&a[214]));
-    let a2_6 = L::load(cpu, load(&a[213]));
-    let a2_5 = L::load(cpu, load(&a[212]));
-    let f2_4_2 = L::load(cpu, load(&a[720]));
-    let a2_4 = L::load(cpu, load(&a[211]));
-    let n2948 = L::load(cpu, load(&a[564]));
-    let a2_8 = L::load(cpu, load(&a[215]));
-    let n2982 = a2_8
-        .madd(
-            f2_8_2,
-            a2_7
-                .madd(
-                    f2_7_2,
-                    a2_6.madd(f2_6_2, a2_5.madd(f2_5_2, a2_4.madd(f2_4_2, n2948))),
-                ),
-        );
-    store(&a[753], n2982.store());
-    let a2_9 = L::load(cpu, load(&a[216]));
-    let a2_10 = L::load(cpu, load(&a[217]));
-    let n3001 = a2_10.madd(f2_10_5, a2_9.madd(f2_9_5, a2_8.madd(f2_8_5, a2_7 * f2_7_5)));
-    store(&a[754], n3001.store());
+    let v3_t5 = L::load(cpu, load(&a[546]));
+    let v3_2 = -v3_t5;
+    let w3_0 = L::load(cpu, load(&a[624]));
+    let v3_0 = L::load(cpu, load(&a[545]));
+    let ebar3_0 = w3_0 - v3_0;
+    store(&a[704], ebar3_0.store());
+    let w3_t5 = L::load(cpu, load(&a[486]));
+    let ebar3_2 = v3_t5 - w3_t5;
+    store(&a[705], ebar3_2.store());
+    let w3_3 = L::load(cpu, load(&a[609]));
+    let v3_3 = L::load(cpu, load(&a[547]));
+    let ebar3_3 = w3_3 - v3_3;
+    store(&a[706], ebar3_3.store());
+    let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
+    store(&a[707], f3_1_t3.store());
+    let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
+    let f3_1_t2 = L::load(cpu, load(&a[409]));
+    let f3_1_t8 = w3_t5 * f3_1_t2;
+    let w3_1 = L::load(cpu, load(&a[407]));
+    let f3_1_t9 = w3_1 * f3_1_t3;
+    let f3_1_t1 = L::load(cpu, load(&a[657]));
+    let f3_1_t12 = w3_1 * f3_1_t1;
+    store(&a[708], f3_1_t12.store());
+    let n746 = w3_t5 * f3_1_t4;
+    store(&a[709], n746.store());
+    let n756 = w3_1 * f3_1_t4;
+    store(&a[710], n756.store());
+    let wd3_0 = L::load(cpu, load(&a[562]));
+    let f3_1_0 = wd3_0 + (f3_1_t8 + f3_1_t9);
+    let n767 = ebar3_0 * f3_1_0;
+    store(&a[711], n767.store());
+    let f3_2_0 = f3_1_t8 - f3_1_t9;
+    let n777 = ebar3_0 * f3_2_0;
+    store(&a[712], n777.store());
+    let f3_3_0 = f3_1_t9 - f3_1_t8;
+    let n786 = ebar3_0 * f3_3_0;
+    store(&a[713], n786.store());
+    let f3_4_t2 = w3_0 * f3_1_t1;
+    let f3_4_t1 = L::load(cpu, load(&a[410]));
+    let f3_4_t3 = L::c(cpu, 2.0) * f3_4_t1;
+    let f3_4_2 = L::c(cpu, 2.0).madd(f3_4_t2, -f3_4_t3);
+    store(&a[714], f3_4_2.store());
+    let f3_4_1 = L::c(cpu, 2.0).madd(f3_1_t9, wd3_0);
+    store(&a[715], f3_4_1.store());
+    let f3_1_t7 = L::load(cpu, load(&a[487]));
+    let f3_5_t1 = f3_1_t1 * f3_1_t7;
+    let f3_5_t2 = L::c(cpu, 2.0) * (w3_t5 * f3_1_t3);
+    let f3_5_1 = f3_5_t1 - (f3_4_t2 + f3_5_t2);
+    store(&a[716], f3_5_1.store());
+    let f3_5_2 = L::c(cpu, 2.0).madd(f3_1_t8, wd3_0);
+    store(&a[717], f3_5_2.store());
+    let f3_6_0 = f3_4_t3 + f3_5_t2;
+    store(&a[718], f3_6_0.store());
+    let f3_7_3 = f3_5_t2 - f3_4_t3;
+    store(&a[719], f3_7_3.store());
+    let f3_9_2 = f3_1_t4.madd(f3_1_t7, w3_0 * f3_1_t4);
+    store(&a[720], f3_9_2.store());
+    let f3_8_4 = f3_5_t1 + (f3_5_t2 - f3_4_t2);
+    store(&a[721], f3_8_4.store());
+    let f3_9_5 = f3_5_t1 + (L::c(cpu, -2.0).madd(f3_4_t1, -f3_4_t2));
+    store(&a[722], f3_9_5.store());
+    let a3_2 = L::load(cpu, load(&a[225]));
+    let a3_1 = L::load(cpu, load(&a[224]));
+    let a3_3 = L::load(cpu, load(&a[226]));
+    let n2788 = a3_3.madd(f3_3_0, a3_2.madd(f3_2_0, a3_1 * f3_1_0));
+    store(&a[723], n2788.store());
+    let a3_7 = L::load(cpu, load(&a[230]));
+    let n2811 = a3_7 * f3_7_3;
+    store(&a[724], n2811.store());
 }
-/// Task 20 `f_3^1,4..10+…`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 20 `f_3^1..4,6..10`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1135,57 +1115,48 @@ fn task_20_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v3_0 = L::load(cpu, load(&a[484]));
-    let w3_0 = L::load(cpu, load(&a[490]));
-    let e3_0 = v3_0 - w3_0;
-    store(&a[768], e3_0.store());
-    let v3_5 = L::load(cpu, load(&a[577]));
+    let v3_5 = L::load(cpu, load(&a[608]));
     let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
-    store(&a[769], f3_1_t6.store());
-    let f3_1_t7 = L::load(cpu, load(&a[673]));
+    let f3_1_t3 = L::load(cpu, load(&a[707]));
+    let f3_1_t7 = L::load(cpu, load(&a[487]));
+    let f3_1_t11 = f3_1_t3 * f3_1_t7;
     let f3_1_t15 = f3_1_t6 * f3_1_t7;
-    let f3_4_t2 = L::load(cpu, load(&a[674]));
-    let f3_4_t3 = L::load(cpu, load(&a[411]));
-    let f3_4_2 = L::c(cpu, 2.0).madd(f3_4_t2, -f3_4_t3);
-    store(&a[770], f3_4_2.store());
-    let f3_1_t1 = L::load(cpu, load(&a[672]));
-    let f3_5_t1 = f3_1_t1 * f3_1_t7;
-    store(&a[771], f3_5_t1.store());
-    let f3_1_t3 = L::load(cpu, load(&a[644]));
-    let w3_t5 = L::load(cpu, load(&a[493]));
-    let f3_5_t2 = L::c(cpu, 2.0) * (w3_t5 * f3_1_t3);
-    let n833 = f3_4_t2 + f3_5_t2;
-    store(&a[772], n833.store());
-    let f3_6_0 = f3_4_t3 + f3_5_t2;
-    store(&a[773], f3_6_0.store());
-    let f3_7_3 = f3_5_t2 - f3_4_t3;
-    store(&a[774], f3_7_3.store());
-    let f3_1_t4 = L::load(cpu, load(&a[581]));
-    let f3_7_t2 = L::c(cpu, 2.0) * (w3_t5 * f3_1_t4);
-    let wd2_0 = L::load(cpu, load(&a[530]));
-    let f3_7_t3 = L::c(cpu, 0.425) * wd2_0;
-    store(&a[775], f3_7_t3.store());
+    let w3_0 = L::load(cpu, load(&a[624]));
+    let f3_1_t17 = w3_0 * f3_1_t3;
+    let f3_1_t10 = L::load(cpu, load(&a[659]));
+    let f3_1_1 = f3_1_t17 - f3_1_t10;
+    store(&a[736], f3_1_1.store());
+    let wd3_1 = L::load(cpu, load(&a[471]));
+    let f3_2_1 = wd3_1 + (f3_1_t11 - f3_1_t10);
+    store(&a[737], f3_2_1.store());
+    let f3_3_1 = f3_1_t10 + f3_1_t11;
+    store(&a[738], f3_3_1.store());
+    let f3_4_0 = wd3_1 + (f3_1_t11 - f3_1_t17);
+    store(&a[739], f3_4_0.store());
+    let f3_6_t3 = L::load(cpu, load(&a[661]));
+    let f3_6_2 = wd3_1 + (f3_1_t17 + (f3_1_t11 - f3_6_t3));
+    store(&a[740], f3_6_2.store());
+    let n746 = L::load(cpu, load(&a[709]));
+    let f3_7_t2 = L::c(cpu, 2.0) * n746;
+    let f3_7_t3 = L::load(cpu, load(&a[565]));
     let f3_7_2 = (-w3_0).madd(f3_1_t6, f3_1_t15 - f3_7_t2) - f3_7_t3;
-    store(&a[776], f3_7_2.store());
-    let f3_9_2 = f3_1_t4.madd(f3_1_t7, w3_0 * f3_1_t4);
-    store(&a[777], f3_9_2.store());
-    let f3_8_4 = f3_5_t1 + (f3_5_t2 - f3_4_t2);
-    store(&a[778], f3_8_4.store());
-    let f3_4_t1 = L::load(cpu, load(&a[410]));
-    let f3_9_5 = f3_5_t1 + (L::c(cpu, -2.0).madd(f3_4_t1, -f3_4_t2));
-    store(&a[779], f3_9_5.store());
+    store(&a[741], f3_7_2.store());
+    let f3_7_5 = f3_1_t17 - f3_1_t11 - wd3_1;
+    store(&a[742], f3_7_5.store());
+    let w3_1 = L::load(cpu, load(&a[407]));
+    let f3_8_t1 = L::c(cpu, 2.0) * (w3_1 * f3_1_t6);
+    let f3_1_t14 = L::load(cpu, load(&a[660]));
+    let n952 = L::c(cpu, -2.0).madd(f3_1_t14, -f3_8_t1);
+    store(&a[743], n952.store());
     let f3_9_t1 = L::c(cpu, 2.0) * f3_1_t15;
+    let n993 = L::c(cpu, 2.0).madd(f3_1_t14, f3_8_t1);
+    store(&a[744], n993.store());
     let f3_9_0 = f3_7_t3 + (f3_7_t2 - f3_9_t1);
-    store(&a[780], f3_9_0.store());
-    let n1017 = e3_0 * f3_9_0;
-    store(&a[781], n1017.store());
+    store(&a[745], f3_9_0.store());
     let f3_10_4 = f3_9_t1 - f3_7_t2 - f3_7_t3;
-    store(&a[782], f3_10_4.store());
-    let wd3_0 = L::load(cpu, load(&a[537]));
-    let wd4_4 = L::c(cpu, -0.39225).madd(wd3_0, -f3_7_t3);
-    store(&a[783], wd4_4.store());
+    store(&a[746], f3_10_4.store());
 }
-/// Task 21 `f_3^1..9+adot_3^4+F_3+…`: 50 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 21 `f_3^1,3,5..8+F_3`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1200,80 +1171,49 @@ fn task_21_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w3_t5 = L::load(cpu, load(&a[493]));
-    let v3_t5 = L::load(cpu, load(&a[487]));
-    let e3_2 = w3_t5 - v3_t5;
-    store(&a[784], e3_2.store());
-    let v3_4 = L::load(cpu, load(&a[642]));
-    let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
+    let w3_0 = L::load(cpu, load(&a[624]));
     let f3_1_t2 = L::load(cpu, load(&a[409]));
-    let f3_1_t8 = w3_t5 * f3_1_t2;
-    let w3_1 = L::load(cpu, load(&a[407]));
-    let f3_1_t3 = L::load(cpu, load(&a[644]));
-    let f3_1_t9 = w3_1 * f3_1_t3;
-    let f3_1_t1 = L::load(cpu, load(&a[672]));
-    let f3_1_t10 = w3_t5 * f3_1_t1;
-    store(&a[785], f3_1_t10.store());
-    let f3_1_t7 = L::load(cpu, load(&a[673]));
-    let f3_1_t11 = f3_1_t3 * f3_1_t7;
-    store(&a[786], f3_1_t11.store());
-    let f3_1_t12 = w3_1 * f3_1_t1;
-    let w3_0 = L::load(cpu, load(&a[490]));
     let f3_1_t13 = w3_0 * f3_1_t2;
-    store(&a[787], f3_1_t13.store());
-    let n741 = f3_1_t13 - f3_1_t12;
-    store(&a[788], n741.store());
-    let f3_1_t14 = w3_t5 * f3_1_t5;
-    store(&a[789], f3_1_t14.store());
+    let f3_1_t5 = L::load(cpu, load(&a[658]));
     let f3_1_t16 = w3_0 * f3_1_t5;
+    let f3_1_t12 = L::load(cpu, load(&a[708]));
     let f3_2_2 = f3_1_t12 + f3_1_t13;
-    store(&a[790], f3_2_2.store());
-    let wd3_0 = L::load(cpu, load(&a[537]));
-    let f3_1_0 = wd3_0 + (f3_1_t8 + f3_1_t9);
-    store(&a[791], f3_1_0.store());
-    let f3_2_0 = f3_1_t8 - f3_1_t9;
-    store(&a[792], f3_2_0.store());
-    let f3_3_0 = f3_1_t9 - f3_1_t8;
-    store(&a[793], f3_3_0.store());
-    let wd3_1 = L::load(cpu, load(&a[456]));
-    let f3_1_t17 = L::load(cpu, load(&a[645]));
-    let f3_4_0 = wd3_1 + (f3_1_t11 - f3_1_t17);
-    store(&a[794], f3_4_0.store());
-    let f3_4_1 = L::c(cpu, 2.0).madd(f3_1_t9, wd3_0);
-    store(&a[795], f3_4_1.store());
-    let f3_4_2 = L::load(cpu, load(&a[770]));
-    let e3_1 = L::load(cpu, load(&a[408]));
-    let e3_0 = L::load(cpu, load(&a[768]));
-    let p3_4 = L::load(cpu, load(&a[133]));
-    let adot3_4 = -(p3_4 * (e3_2.madd(f3_4_2, e3_1.madd(f3_4_1, e3_0 * f3_4_0))));
-    store(&a[324], adot3_4.store());
-    let f3_5_2 = L::c(cpu, 2.0).madd(f3_1_t8, wd3_0);
-    store(&a[796], f3_5_2.store());
+    store(&a[752], f3_2_2.store());
+    let wd3_2 = L::load(cpu, load(&a[563]));
+    let f3_3_2 = wd3_2 + (f3_1_t13 - f3_1_t12);
+    store(&a[753], f3_3_2.store());
+    let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t13, wd3_2);
+    store(&a[754], f3_5_0.store());
+    let f3_1_t7 = L::load(cpu, load(&a[487]));
     let f3_6_t1 = f3_1_t2 * f3_1_t7;
-    store(&a[797], f3_6_t1.store());
     let f3_6_t2 = L::c(cpu, 2.0) * f3_1_t12;
-    store(&a[798], f3_6_t2.store());
-    let f3_6_t3 = L::c(cpu, 2.0) * f3_1_t10;
-    let f3_6_2 = wd3_1 + (f3_1_t17 + (f3_1_t11 - f3_6_t3));
-    store(&a[799], f3_6_2.store());
-    let f3_1_t4 = L::load(cpu, load(&a[581]));
-    let f3_7_t1 = L::c(cpu, 2.0) * (w3_1 * f3_1_t4);
-    let n902 = f3_1_t5.madd(f3_1_t7, f3_7_t1 - f3_1_t16);
-    store(&a[800], n902.store());
-    let f3_7_5 = f3_1_t17 - f3_1_t11 - wd3_1;
-    store(&a[801], f3_7_5.store());
-    let n964 = L::c(cpu, 2.0).madd(f3_1_t16, -f3_7_t1);
-    store(&a[802], n964.store());
-    let f3_9_3 = wd3_1 - f3_6_t3;
-    store(&a[803], f3_9_3.store());
-    let a3_8 = L::load(cpu, load(&a[231]));
+    let f3_6_1 = wd3_2 + (f3_6_t1 + (f3_1_t13 - f3_6_t2));
+    store(&a[755], f3_6_1.store());
+    let n756 = L::load(cpu, load(&a[710]));
+    let f3_7_t1 = L::c(cpu, 2.0) * n756;
+    let n887 = f3_1_t5.madd(f3_1_t7, f3_7_t1 - f3_1_t16);
+    store(&a[756], n887.store());
+    let f3_7_4 = wd3_2 + (f3_1_t13 - f3_6_t1);
+    store(&a[757], f3_7_4.store());
+    let n948 = L::c(cpu, 2.0).madd(f3_1_t16, -f3_7_t1);
+    store(&a[758], n948.store());
+    let f3_8_3 = f3_6_t2 - wd3_2;
+    store(&a[759], f3_8_3.store());
+    let a3_3 = L::load(cpu, load(&a[226]));
+    let a3_1 = L::load(cpu, load(&a[224]));
+    let a3_2 = L::load(cpu, load(&a[225]));
+    let f3_4_2 = L::load(cpu, load(&a[714]));
+    let a3_4 = L::load(cpu, load(&a[227]));
+    let n2796 = a3_4
+        .madd(f3_4_2, a3_3.madd(f3_3_2, (-a3_1).madd(f3_2_2, a3_2 * f3_2_2)));
+    store(&a[760], n2796.store());
     let a3_7 = L::load(cpu, load(&a[230]));
-    let f3_9_5 = L::load(cpu, load(&a[779]));
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let n2890 = a3_9.madd(f3_9_5, a3_8.madd(f3_4_1, a3_7 * f3_7_5));
-    store(&a[804], n2890.store());
+    let f3_8_4 = L::load(cpu, load(&a[721]));
+    let a3_8 = L::load(cpu, load(&a[231]));
+    let n2827 = a3_8.madd(f3_8_4, a3_7 * f3_7_4);
+    store(&a[761], n2827.store());
 }
-/// Task 22 `f_3^1,3,5..9+adot_3^5,7+F_3`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 22 `adot_3^1,3..5,7+F_3+…`: 53 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1288,65 +1228,92 @@ fn task_22_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd3_2 = L::load(cpu, load(&a[538]));
-    let n741 = L::load(cpu, load(&a[788]));
-    let f3_3_2 = wd3_2 + n741;
-    store(&a[816], f3_3_2.store());
-    let f3_5_t1 = L::load(cpu, load(&a[771]));
-    let n833 = L::load(cpu, load(&a[772]));
-    let f3_5_1 = f3_5_t1 - n833;
-    store(&a[817], f3_5_1.store());
-    let f3_1_t13 = L::load(cpu, load(&a[787]));
-    let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t13, wd3_2);
-    store(&a[818], f3_5_0.store());
-    let f3_5_2 = L::load(cpu, load(&a[796]));
-    let e3_2 = L::load(cpu, load(&a[784]));
-    let e3_1 = L::load(cpu, load(&a[408]));
-    let e3_0 = L::load(cpu, load(&a[768]));
-    let p3_5 = L::load(cpu, load(&a[134]));
-    let adot3_5 = -(p3_5 * (e3_2.madd(f3_5_2, e3_1.madd(f3_5_1, e3_0 * f3_5_0))));
-    store(&a[325], adot3_5.store());
-    let f3_6_t2 = L::load(cpu, load(&a[798]));
-    let f3_6_t1 = L::load(cpu, load(&a[797]));
-    let f3_6_1 = wd3_2 + (f3_6_t1 + (f3_1_t13 - f3_6_t2));
-    store(&a[819], f3_6_1.store());
-    let n902 = L::load(cpu, load(&a[800]));
-    let wd3_5 = L::load(cpu, load(&a[707]));
-    let f3_7_1 = n902 - wd3_5;
-    store(&a[820], f3_7_1.store());
-    let f3_7_4 = wd3_2 + (f3_1_t13 - f3_6_t1);
-    store(&a[821], f3_7_4.store());
-    let f3_7_2 = L::load(cpu, load(&a[776]));
-    let n919 = e3_2.madd(f3_7_2, e3_1 * f3_7_1);
-    store(&a[822], n919.store());
-    let f3_1_t6 = L::load(cpu, load(&a[769]));
-    let w3_1 = L::load(cpu, load(&a[407]));
-    let f3_8_t1 = L::c(cpu, 2.0) * (w3_1 * f3_1_t6);
-    let n964 = L::load(cpu, load(&a[802]));
-    let f3_8_0 = wd3_5 + n964;
-    store(&a[823], f3_8_0.store());
-    let f3_1_t14 = L::load(cpu, load(&a[789]));
-    let wd3_t6 = L::load(cpu, load(&a[705]));
-    let wd3_t1 = L::load(cpu, load(&a[580]));
-    let f3_8_2 = L::c(cpu, -2.0).madd(f3_1_t14, -f3_8_t1) + (wd3_t1 - wd3_t6);
-    store(&a[824], f3_8_2.store());
-    let f3_8_3 = f3_6_t2 - wd3_2;
-    store(&a[825], f3_8_3.store());
-    let wd3_3 = L::load(cpu, load(&a[706]));
-    let f3_9_1 = wd3_3 + (L::c(cpu, 2.0).madd(f3_1_t14, f3_8_t1));
-    store(&a[826], f3_9_1.store());
+    let n767 = L::load(cpu, load(&a[711]));
+    let f3_1_1 = L::load(cpu, load(&a[736]));
+    let ebar3_1 = L::load(cpu, load(&a[408]));
+    let n769 = ebar3_1.madd(f3_1_1, n767);
+    store(&a[768], n769.store());
+    let p3_3 = L::load(cpu, load(&a[132]));
+    let f3_3_2 = L::load(cpu, load(&a[753]));
+    let ebar3_2 = L::load(cpu, load(&a[705]));
+    let f3_3_1 = L::load(cpu, load(&a[738]));
+    let n786 = L::load(cpu, load(&a[713]));
+    let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, ebar3_1.madd(f3_3_1, n786)));
+    store(&a[323], adot3_3.store());
+    let p3_4 = L::load(cpu, load(&a[133]));
+    let f3_4_2 = L::load(cpu, load(&a[714]));
+    let f3_4_1 = L::load(cpu, load(&a[715]));
+    let f3_4_0 = L::load(cpu, load(&a[739]));
+    let ebar3_0 = L::load(cpu, load(&a[704]));
+    let adot3_4 = p3_4 * (ebar3_2.madd(f3_4_2, ebar3_1.madd(f3_4_1, ebar3_0 * f3_4_0)));
+    store(&a[324], adot3_4.store());
+    let f3_5_0 = L::load(cpu, load(&a[754]));
+    let f3_5_1 = L::load(cpu, load(&a[716]));
+    let n829 = ebar3_1.madd(f3_5_1, ebar3_0 * f3_5_0);
+    store(&a[769], n829.store());
+    let n887 = L::load(cpu, load(&a[756]));
+    let wd3_5 = L::load(cpu, load(&a[564]));
+    let f3_7_1 = n887 - wd3_5;
+    let f3_7_2 = L::load(cpu, load(&a[741]));
+    let n904 = ebar3_2.madd(f3_7_2, ebar3_1 * f3_7_1);
+    store(&a[770], n904.store());
+    let n948 = L::load(cpu, load(&a[758]));
+    let f3_8_0 = wd3_5 + n948;
+    store(&a[771], f3_8_0.store());
     let a3_7 = L::load(cpu, load(&a[230]));
-    let n2861 = a3_7 * f3_7_4;
-    store(&a[827], n2861.store());
-    let f3_9_3 = L::load(cpu, load(&a[803]));
-    let a3_9 = L::load(cpu, load(&a[232]));
+    let f3_6_1 = L::load(cpu, load(&a[755]));
+    let a3_6 = L::load(cpu, load(&a[229]));
+    let a3_5 = L::load(cpu, load(&a[228]));
+    let a3_4 = L::load(cpu, load(&a[227]));
+    let a3_3 = L::load(cpu, load(&a[226]));
+    let f3_2_1 = L::load(cpu, load(&a[737]));
+    let a3_2 = L::load(cpu, load(&a[225]));
+    let a3_1 = L::load(cpu, load(&a[224]));
+    let f3_9_2 = L::load(cpu, load(&a[720]));
     let a3_8 = L::load(cpu, load(&a[231]));
-    let f3_7_3 = L::load(cpu, load(&a[774]));
+    let n2824 = (-a3_8)
+        .madd(
+            f3_9_2,
+            a3_7
+                .madd(
+                    f3_7_1,
+                    a3_6
+                        .madd(
+                            f3_6_1,
+                            a3_5
+                                .madd(
+                                    f3_5_1,
+                                    a3_4
+                                        .madd(
+                                            f3_4_1,
+                                            a3_3.madd(f3_3_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[772], n2824.store());
+    let f3_6_0 = L::load(cpu, load(&a[718]));
+    let n2788 = L::load(cpu, load(&a[723]));
+    let f3_9_0 = L::load(cpu, load(&a[745]));
+    let a3_9 = L::load(cpu, load(&a[232]));
+    let n2836 = a3_9
+        .madd(
+            f3_9_0,
+            a3_8
+                .madd(
+                    f3_8_0,
+                    a3_6.madd(f3_6_0, a3_5.madd(f3_5_0, a3_4.madd(f3_4_0, n2788))),
+                ),
+        );
+    store(&a[773], n2836.store());
+    let f3_9_5 = L::load(cpu, load(&a[722]));
+    let f3_7_5 = L::load(cpu, load(&a[742]));
     let a3_10 = L::load(cpu, load(&a[233]));
-    let n2894 = a3_10.madd(f3_9_1, a3_9.madd(f3_9_3, a3_8.madd(f3_8_3, a3_7 * f3_7_3)));
-    store(&a[828], n2894.store());
+    let n2847 = a3_10.madd(f3_8_0, a3_9.madd(f3_9_5, a3_8.madd(f3_4_1, a3_7 * f3_7_5)));
+    store(&a[774], n2847.store());
 }
-/// Task 23 `adot_3^6..10+…`: 50 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 23 `v_4..6+w_4..5+f_4^1,4,5^1+…`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1361,77 +1328,53 @@ fn task_23_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v3_3 = L::load(cpu, load(&a[576]));
-    let w3_3 = L::load(cpu, load(&a[578]));
-    let e3_3 = v3_3 - w3_3;
-    let v3_4 = L::load(cpu, load(&a[642]));
-    let w3_4 = L::load(cpu, load(&a[643]));
-    let e3_4 = v3_4 - w3_4;
-    let v3_5 = L::load(cpu, load(&a[577]));
-    let w3_5 = L::load(cpu, load(&a[579]));
-    let e3_5 = v3_5 - w3_5;
-    let f3_6_2 = L::load(cpu, load(&a[799]));
-    let e3_2 = L::load(cpu, load(&a[784]));
-    let f3_6_1 = L::load(cpu, load(&a[819]));
-    let e3_1 = L::load(cpu, load(&a[408]));
-    let f3_6_0 = L::load(cpu, load(&a[773]));
-    let e3_0 = L::load(cpu, load(&a[768]));
-    let p3_6 = L::load(cpu, load(&a[135]));
-    let adot3_6 = -(p3_6 * (e3_2.madd(f3_6_2, e3_1.madd(f3_6_1, e3_0 * f3_6_0))));
-    store(&a[326], adot3_6.store());
-    let f3_7_5 = L::load(cpu, load(&a[801]));
-    let f3_7_4 = L::load(cpu, load(&a[821]));
-    let f3_7_3 = L::load(cpu, load(&a[774]));
-    let n919 = L::load(cpu, load(&a[822]));
-    let p3_7 = L::load(cpu, load(&a[136]));
-    let adot3_7 = -(p3_7
-        * (e3_5.madd(f3_7_5, e3_4.madd(f3_7_4, e3_3.madd(f3_7_3, n919)))));
-    store(&a[327], adot3_7.store());
-    let f3_4_1 = L::load(cpu, load(&a[795]));
-    let f3_8_4 = L::load(cpu, load(&a[778]));
-    let f3_8_3 = L::load(cpu, load(&a[825]));
-    let f3_8_2 = L::load(cpu, load(&a[824]));
-    let f3_9_2 = L::load(cpu, load(&a[777]));
-    let f3_8_0 = L::load(cpu, load(&a[823]));
-    let p3_8 = L::load(cpu, load(&a[137]));
-    let adot3_8 = -(p3_8
-        * (e3_5
-            .madd(
-                f3_4_1,
-                e3_4
-                    .madd(
-                        f3_8_4,
-                        e3_3
-                            .madd(
-                                f3_8_3,
-                                e3_2.madd(f3_8_2, (-e3_1).madd(f3_9_2, e3_0 * f3_8_0)),
-                            ),
-                    ),
-            )));
-    store(&a[328], adot3_8.store());
-    let f3_9_5 = L::load(cpu, load(&a[779]));
-    let f3_5_2 = L::load(cpu, load(&a[796]));
-    let f3_9_3 = L::load(cpu, load(&a[803]));
-    let f3_9_1 = L::load(cpu, load(&a[826]));
-    let n1017 = L::load(cpu, load(&a[781]));
-    let p3_9 = L::load(cpu, load(&a[138]));
-    let adot3_9 = -(p3_9
-        * (e3_5
-            .madd(
-                f3_9_5,
-                (-e3_4)
-                    .madd(
-                        f3_5_2,
-                        e3_3.madd(f3_9_3, e3_2.madd(f3_9_2, e3_1.madd(f3_9_1, n1017))),
-                    ),
-            )));
-    store(&a[329], adot3_9.store());
-    let f3_10_4 = L::load(cpu, load(&a[782]));
-    let p3_10 = L::load(cpu, load(&a[139]));
-    let adot3_10 = -(p3_10 * (e3_5.madd(f3_8_0, e3_4.madd(f3_10_4, e3_3 * f3_9_1))));
-    store(&a[330], adot3_10.store());
+    let n1062 = L::load(cpu, load(&a[549]));
+    let sin_q4 = L::load(cpu, load(&a[448]));
+    let v3_0 = L::load(cpu, load(&a[545]));
+    let v4_0 = (-v3_0).madd(sin_q4, n1062);
+    store(&a[784], v4_0.store());
+    let w3_0 = L::load(cpu, load(&a[624]));
+    let w4_t1 = w3_0 * sin_q4;
+    let w3_t5 = L::load(cpu, load(&a[486]));
+    let X4_20 = L::load(cpu, load(&a[449]));
+    let w4_t2 = w3_t5 * X4_20;
+    let w4_0 = w4_t2 - w4_t1;
+    store(&a[785], w4_0.store());
+    let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
+    store(&a[786], f4_1_t1.store());
+    let f4_1_t7 = w4_t1 - w4_t2;
+    store(&a[787], f4_1_t7.store());
+    let w4_1 = L::load(cpu, load(&a[412]));
+    let f4_1_t14 = w4_1 * f4_1_t1;
+    store(&a[788], f4_1_t14.store());
+    let f4_4_t2 = w4_0 * f4_1_t1;
+    store(&a[789], f4_4_t2.store());
+    let X5_00 = L::load(cpu, load(&a[641]));
+    let X5_01 = L::load(cpu, load(&a[640]));
+    let v4_1 = L::load(cpu, load(&a[411]));
+    let v5_0 = v4_1.madd(X5_01, v4_0 * X5_00);
+    store(&a[790], v5_0.store());
+    let v5_1 = (-v4_0).madd(X5_01, v4_1 * X5_00);
+    store(&a[791], v5_1.store());
+    let w5_0 = w4_1.madd(X5_01, w4_0 * X5_00);
+    store(&a[792], w5_0.store());
+    let w5_t1 = w4_0 * X5_01;
+    let w5_t2 = w4_1 * X5_00;
+    let w5_1 = w5_t2 - w5_t1;
+    store(&a[793], w5_1.store());
+    let ebar5_1 = w5_1 - v5_1;
+    store(&a[794], ebar5_1.store());
+    let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
+    store(&a[795], f5_1_t2.store());
+    let f5_1_t7 = w5_t1 - w5_t2;
+    store(&a[796], f5_1_t7.store());
+    let f5_1_t14 = w5_0 * f5_1_t2;
+    store(&a[797], f5_1_t14.store());
+    let qd6 = L::load(cpu, load(&a[81]));
+    let v6_1 = qd6 + v5_1;
+    store(&a[798], v6_1.store());
 }
-/// Task 24 `adot_3^1..3+F_3+…`: 41 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 24 `v_4..5+f_4^1,5^1+w_5+…`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1446,74 +1389,50 @@ fn task_24_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f3_1_t17 = L::load(cpu, load(&a[645]));
-    let f3_1_t10 = L::load(cpu, load(&a[785]));
-    let f3_1_1 = f3_1_t17 - f3_1_t10;
-    let e3_2 = L::load(cpu, load(&a[784]));
-    let f3_2_2 = L::load(cpu, load(&a[790]));
-    let adot3_1_t1 = e3_2 * f3_2_2;
-    let e3_1 = L::load(cpu, load(&a[408]));
-    let f3_1_0 = L::load(cpu, load(&a[791]));
-    let e3_0 = L::load(cpu, load(&a[768]));
-    let p3_1 = L::load(cpu, load(&a[130]));
-    let adot3_1 = -(p3_1 * (e3_1.madd(f3_1_1, e3_0 * f3_1_0) - adot3_1_t1));
-    store(&a[321], adot3_1.store());
-    let wd3_1 = L::load(cpu, load(&a[456]));
-    let f3_1_t11 = L::load(cpu, load(&a[786]));
-    let f3_2_1 = wd3_1 + (f3_1_t11 - f3_1_t10);
-    let f3_2_0 = L::load(cpu, load(&a[792]));
-    let p3_2 = L::load(cpu, load(&a[131]));
-    let adot3_2 = -(p3_2 * (adot3_1_t1 + (e3_1.madd(f3_2_1, e3_0 * f3_2_0))));
-    store(&a[322], adot3_2.store());
-    let f3_3_1 = f3_1_t10 + f3_1_t11;
-    let f3_3_2 = L::load(cpu, load(&a[816]));
-    let f3_3_0 = L::load(cpu, load(&a[793]));
-    let p3_3 = L::load(cpu, load(&a[132]));
-    let adot3_3 = -(p3_3 * (e3_2.madd(f3_3_2, e3_1.madd(f3_3_1, e3_0 * f3_3_0))));
-    store(&a[323], adot3_3.store());
-    let f3_9_2 = L::load(cpu, load(&a[777]));
-    let a3_8 = L::load(cpu, load(&a[231]));
-    let f3_7_1 = L::load(cpu, load(&a[820]));
-    let a3_7 = L::load(cpu, load(&a[230]));
-    let f3_6_1 = L::load(cpu, load(&a[819]));
-    let a3_6 = L::load(cpu, load(&a[229]));
-    let f3_5_1 = L::load(cpu, load(&a[817]));
-    let a3_5 = L::load(cpu, load(&a[228]));
-    let f3_4_1 = L::load(cpu, load(&a[795]));
-    let a3_4 = L::load(cpu, load(&a[227]));
-    let a3_3 = L::load(cpu, load(&a[226]));
-    let a3_2 = L::load(cpu, load(&a[225]));
-    let a3_1 = L::load(cpu, load(&a[224]));
-    let f3_9_1 = L::load(cpu, load(&a[826]));
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let n2886 = a3_9
-        .madd(
-            f3_9_1,
-            (-a3_8)
-                .madd(
-                    f3_9_2,
-                    a3_7
-                        .madd(
-                            f3_7_1,
-                            a3_6
-                                .madd(
-                                    f3_6_1,
-                                    a3_5
-                                        .madd(
-                                            f3_5_1,
-                                            a3_4
-                                                .madd(
-                                                    f3_4_1,
-                                                    a3_3.madd(f3_3_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1)),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[832], n2886.store());
+    let v4_t1 = L::load(cpu, load(&a[611]));
+    let v4_3 = -v4_t1;
+    let n1082 = L::load(cpu, load(&a[489]));
+    let X4_20 = L::load(cpu, load(&a[449]));
+    let v3_3 = L::load(cpu, load(&a[547]));
+    let v4_t2 = v3_3.madd(X4_20, n1082);
+    store(&a[800], v4_t2.store());
+    let v3_5 = L::load(cpu, load(&a[608]));
+    let sin_q4 = L::load(cpu, load(&a[448]));
+    let v4_t3 = v3_5 * sin_q4;
+    store(&a[801], v4_t3.store());
+    let v4_5 = v4_t2 - v4_t3;
+    store(&a[802], v4_5.store());
+    let qdr4 = L::load(cpu, load(&a[403]));
+    let wd4_t2 = qdr4 * v4_t1;
+    store(&a[803], wd4_t2.store());
+    let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
+    store(&a[804], f4_1_t4.store());
+    let X5_00 = L::load(cpu, load(&a[641]));
+    let n1562 = L::load(cpu, load(&a[681]));
+    let v5_t1 = L::c(cpu, 0.093).madd(n1562, v4_t1 * X5_00);
+    store(&a[805], v5_t1.store());
+    let v5_t2 = L::load(cpu, load(&a[669]));
+    let v5_3 = v5_t2 - v5_t1;
+    store(&a[806], v5_3.store());
+    let v4_0 = L::load(cpu, load(&a[784]));
+    let v5_5 = L::c(cpu, 0.093).madd(v4_0, v4_5);
+    store(&a[807], v5_5.store());
+    let w4_t3 = L::load(cpu, load(&a[612]));
+    let w4_2 = L::load(cpu, load(&a[675]));
+    let w5_t3 = L::c(cpu, 0.093).madd(w4_2 * X5_00, w4_t3 * X5_00);
+    let w5_t4 = L::load(cpu, load(&a[670]));
+    let w5_3 = w5_t4 - w5_t3;
+    store(&a[808], w5_3.store());
+    let ebar5_3 = w5_3 - v5_3;
+    store(&a[809], ebar5_3.store());
+    let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
+    store(&a[810], f5_1_t4.store());
+    let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
+    store(&a[811], f5_1_t6.store());
+    let f5_1_t8 = w5_t3 - w5_t4;
+    store(&a[812], f5_1_t8.store());
 }
-/// Task 25 `v_4..5+w_4+…`: 14 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 25 `f_4^1,4..8+…`: 37 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1528,29 +1447,74 @@ fn task_25_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n1086 = L::load(cpu, load(&a[592]));
-    let n1088 = L::load(cpu, load(&a[582]));
-    let X4_20 = L::load(cpu, load(&a[465]));
-    let v3_5 = L::load(cpu, load(&a[577]));
-    let v4_t1 = v3_5.madd(X4_20, L::c(cpu, 0.39225).madd(n1086, n1088));
-    store(&a[848], v4_t1.store());
-    let n1115 = L::load(cpu, load(&a[594]));
-    let n1117 = L::load(cpu, load(&a[583]));
-    let w3_5 = L::load(cpu, load(&a[579]));
-    let w4_t3 = w3_5.madd(X4_20, L::c(cpu, 0.39225).madd(n1115, n1117));
-    store(&a[849], w4_t3.store());
-    let qdr4 = L::load(cpu, load(&a[404]));
-    let wd4_t2 = qdr4 * v4_t1;
-    store(&a[850], wd4_t2.store());
-    let X5_00 = L::load(cpu, load(&a[625]));
-    let v4_2 = L::load(cpu, load(&a[495]));
-    let v5_t1 = L::c(cpu, 0.093).madd(v4_2 * X5_00, v4_t1 * X5_00);
-    store(&a[851], v5_t1.store());
-    let v5_t2 = L::load(cpu, load(&a[651]));
-    let v5_3 = v5_t2 - v5_t1;
-    store(&a[852], v5_3.store());
+    let v4_5 = L::load(cpu, load(&a[802]));
+    let f4_1_t6 = L::c(cpu, 0.5) * v4_5;
+    store(&a[816], f4_1_t6.store());
+    let w4_t6 = L::load(cpu, load(&a[614]));
+    let w4_t5 = L::load(cpu, load(&a[613]));
+    let f4_1_t8 = w4_t6 - w4_t5;
+    store(&a[817], f4_1_t8.store());
+    let w4_2 = L::load(cpu, load(&a[675]));
+    let f4_1_t1 = L::load(cpu, load(&a[786]));
+    let f4_1_t12 = w4_2 * f4_1_t1;
+    store(&a[818], f4_1_t12.store());
+    let f4_1_t3 = L::load(cpu, load(&a[678]));
+    let f4_1_t7 = L::load(cpu, load(&a[787]));
+    let f4_1_t13 = f4_1_t3 * f4_1_t7;
+    store(&a[819], f4_1_t13.store());
+    let f4_1_t2 = L::load(cpu, load(&a[677]));
+    let f4_1_t16 = f4_1_t2 * f4_1_t8;
+    store(&a[820], f4_1_t16.store());
+    let w4_4 = L::load(cpu, load(&a[664]));
+    let f4_1_t17 = w4_4.madd(f4_1_t3, f4_1_t16);
+    store(&a[821], f4_1_t17.store());
+    let f4_1_t9 = L::load(cpu, load(&a[668]));
+    let f4_1_t19 = f4_1_t1 * f4_1_t9;
+    let w4_0 = L::load(cpu, load(&a[785]));
+    let f4_1_t21 = w4_0 * f4_1_t3;
+    store(&a[822], f4_1_t21.store());
+    let f4_4_t1 = L::load(cpu, load(&a[680]));
+    let f4_4_t3 = L::c(cpu, 2.0) * f4_4_t1;
+    store(&a[823], f4_4_t3.store());
+    let f4_4_t4 = L::c(cpu, -2.0) * f4_4_t1;
+    store(&a[824], f4_4_t4.store());
+    let f4_4_t2 = L::load(cpu, load(&a[789]));
+    let f4_4_2 = L::c(cpu, 2.0).madd(f4_4_t2, -f4_4_t3);
+    store(&a[825], f4_4_2.store());
+    let f4_5_t1 = f4_1_t1 * f4_1_t7;
+    store(&a[826], f4_5_t1.store());
+    let f4_5_t2 = L::c(cpu, 2.0) * (w4_2 * f4_1_t3);
+    store(&a[827], f4_5_t2.store());
+    let f4_5_1 = f4_5_t1 + (f4_5_t2 - f4_4_t2);
+    store(&a[828], f4_5_1.store());
+    let f4_6_t3 = L::c(cpu, 2.0) * f4_1_t12;
+    store(&a[829], f4_6_t3.store());
+    let wd4_1 = L::load(cpu, load(&a[665]));
+    let f4_6_2 = wd4_1 + (f4_1_t21 + (f4_1_t13 + f4_6_t3));
+    store(&a[830], f4_6_2.store());
+    let f4_7_3 = f4_4_t4 - f4_5_t2;
+    store(&a[831], f4_7_3.store());
+    let f4_1_t4 = L::load(cpu, load(&a[804]));
+    let w4_1 = L::load(cpu, load(&a[412]));
+    let f4_7_t3 = L::c(cpu, 2.0) * (w4_1 * f4_1_t4);
+    let n1352 = f4_7_t3 - f4_1_t19;
+    store(&a[832], n1352.store());
+    let f4_9_2 = f4_1_t4.madd(f4_1_t7, w4_0 * f4_1_t4);
+    store(&a[833], f4_9_2.store());
+    let f4_8_4 = f4_5_t1 - (f4_4_t2 + f4_5_t2);
+    store(&a[834], f4_8_4.store());
+    let n1416 = f4_1_t19 - f4_7_t3;
+    store(&a[835], n1416.store());
+    let f4_1_t5 = L::load(cpu, load(&a[667]));
+    let f4_8_t3 = L::c(cpu, 2.0) * (w4_2 * f4_1_t5);
+    store(&a[836], f4_8_t3.store());
+    let f4_8_t4 = L::c(cpu, 2.0) * (w4_1 * f4_1_t6);
+    store(&a[837], f4_8_t4.store());
+    let a4_7 = L::load(cpu, load(&a[246]));
+    let n2706 = a4_7 * f4_7_3;
+    store(&a[838], n2706.store());
 }
-/// Task 26 `f_4^1..7,9+F_4+…`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 26 `X_6`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1565,78 +1529,14 @@ fn task_26_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_t1 = L::load(cpu, load(&a[848]));
-    let v4_3 = -v4_t1;
-    let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
-    store(&a[864], f4_1_t4.store());
-    let w4_t1 = L::load(cpu, load(&a[496]));
-    let w4_t2 = L::load(cpu, load(&a[497]));
-    let f4_1_t7 = w4_t1 - w4_t2;
-    store(&a[865], f4_1_t7.store());
-    let w4_t4 = L::load(cpu, load(&a[647]));
-    let w3_4 = L::load(cpu, load(&a[643]));
-    let f4_1_t9 = w4_t4 - w3_4;
-    store(&a[866], f4_1_t9.store());
-    let f4_1_t3 = L::load(cpu, load(&a[679]));
-    let f4_1_t13 = f4_1_t3 * f4_1_t7;
-    let f4_1_t1 = L::load(cpu, load(&a[678]));
-    let f4_1_t19 = f4_1_t1 * f4_1_t9;
-    store(&a[867], f4_1_t19.store());
-    let f4_1_t12 = L::load(cpu, load(&a[683]));
-    let f4_1_t21 = L::load(cpu, load(&a[685]));
-    let f4_1_1 = f4_1_t12 + f4_1_t21;
-    store(&a[868], f4_1_1.store());
-    let wd4_1 = L::load(cpu, load(&a[457]));
-    let f4_2_1 = wd4_1 + (f4_1_t12 + f4_1_t13);
-    store(&a[869], f4_2_1.store());
-    let f4_3_1 = f4_1_t13 - f4_1_t12;
-    store(&a[870], f4_3_1.store());
-    let w4_1 = L::load(cpu, load(&a[413]));
-    let f4_1_t2 = L::load(cpu, load(&a[415]));
-    let f4_4_t1 = w4_1 * f4_1_t2;
-    let w4_0 = L::load(cpu, load(&a[498]));
-    let f4_4_t2 = w4_0 * f4_1_t1;
-    store(&a[871], f4_4_t2.store());
-    let f4_4_t3 = L::c(cpu, 2.0) * f4_4_t1;
-    store(&a[872], f4_4_t3.store());
-    let f4_4_t4 = L::c(cpu, -2.0) * f4_4_t1;
-    let f4_4_0 = wd4_1 + (f4_1_t13 - f4_1_t21);
-    store(&a[873], f4_4_0.store());
-    let f4_5_t1 = f4_1_t1 * f4_1_t7;
-    store(&a[874], f4_5_t1.store());
-    let f4_6_t3 = L::c(cpu, 2.0) * f4_1_t12;
-    let f4_6_2 = wd4_1 + (f4_1_t21 + (f4_1_t13 + f4_6_t3));
-    store(&a[875], f4_6_2.store());
-    let w4_4 = L::load(cpu, load(&a[648]));
-    let f4_7_t1 = w4_4 * f4_1_t1;
-    store(&a[876], f4_7_t1.store());
-    let f4_1_t8 = L::load(cpu, load(&a[612]));
-    let f4_7_t2 = f4_1_t1 * f4_1_t8;
-    store(&a[877], f4_7_t2.store());
-    let f4_5_t2 = L::load(cpu, load(&a[688]));
-    let f4_7_3 = f4_4_t4 - f4_5_t2;
-    store(&a[878], f4_7_3.store());
-    let f4_7_t3 = L::c(cpu, 2.0) * (w4_1 * f4_1_t4);
-    store(&a[879], f4_7_t3.store());
-    let w4_2 = L::load(cpu, load(&a[675]));
-    let f4_7_t4 = L::c(cpu, 2.0) * (w4_2 * f4_1_t4);
-    store(&a[880], f4_7_t4.store());
-    let w4_5 = L::load(cpu, load(&a[609]));
-    let f4_7_t5 = w4_5.madd(f4_1_t1, f4_7_t4);
-    store(&a[881], f4_7_t5.store());
-    let n1388 = f4_1_t21 - f4_1_t13;
-    store(&a[882], n1388.store());
-    let f4_9_5 = f4_5_t1 + (f4_4_t4 - f4_4_t2);
-    store(&a[883], f4_9_5.store());
-    let f4_9_3 = wd4_1 + f4_6_t3;
-    store(&a[884], f4_9_3.store());
-    let a4_2 = L::load(cpu, load(&a[241]));
-    let a4_1 = L::load(cpu, load(&a[240]));
-    let a4_3 = L::load(cpu, load(&a[242]));
-    let n2732 = a4_3.madd(f4_3_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1));
-    store(&a[885], n2732.store());
+    let q6 = L::load(cpu, load(&a[80]));
+    let sincos_q6 = q6.sin_cos();
+    let X6_20 = sincos_q6.0;
+    store(&a[848], X6_20.store());
+    let X6_00 = sincos_q6.1;
+    store(&a[849], X6_00.store());
 }
-/// Task 27 `X_6`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 27 `qdr_6+w_4..6+v_6+…`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1651,14 +1551,47 @@ fn task_27_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let qd_d6 = L::load(cpu, load(&a[83]));
+    let q_d6 = L::load(cpu, load(&a[82]));
     let q6 = L::load(cpu, load(&a[80]));
-    let sincos_q6 = q6.sin_cos();
-    let X6_20 = sincos_q6.0;
-    store(&a[896], X6_20.store());
-    let X6_00 = sincos_q6.1;
-    store(&a[897], X6_00.store());
+    let lambda6 = L::load(cpu, load(&a[176]));
+    let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
+    store(&a[864], qdr6.store());
+    let w4_t5 = L::load(cpu, load(&a[613]));
+    let w4_t6 = L::load(cpu, load(&a[614]));
+    let w4_5 = w4_t5 - w4_t6;
+    store(&a[865], w4_5.store());
+    let w4_0 = L::load(cpu, load(&a[785]));
+    let w5_5 = L::c(cpu, 0.093).madd(w4_0, w4_5);
+    store(&a[866], w5_5.store());
+    let X6_00 = L::load(cpu, load(&a[849]));
+    let v5_0 = L::load(cpu, load(&a[790]));
+    let X6_20 = L::load(cpu, load(&a[848]));
+    let v5_2 = L::load(cpu, load(&a[683]));
+    let v6_0 = (-v5_2).madd(X6_20, v5_0 * X6_00);
+    store(&a[867], v6_0.store());
+    let v6_2 = v5_2.madd(X6_00, v5_0 * X6_20);
+    store(&a[868], v6_2.store());
+    let v5_1 = L::load(cpu, load(&a[791]));
+    let n2024 = L::c(cpu, 0.09465) * (v5_1 * X6_00);
+    store(&a[869], n2024.store());
+    let n2034 = L::c(cpu, 0.09465) * (v5_1 * X6_20);
+    store(&a[870], n2034.store());
+    let w5_1 = L::load(cpu, load(&a[793]));
+    let n2048 = L::c(cpu, 0.09465) * (w5_1 * X6_00);
+    store(&a[871], n2048.store());
+    let w6_t4 = w5_5 * X6_20;
+    store(&a[872], w6_t4.store());
+    let n2057 = w5_1 * X6_20;
+    store(&a[873], n2057.store());
+    let w6_1 = qdr6 + w5_1;
+    store(&a[874], w6_1.store());
+    let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
+    store(&a[875], f6_1_t1.store());
+    let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
+    store(&a[876], f6_1_t3.store());
 }
-/// Task 28 `qdr_5+v_5..6+w_5..6+f_5^1,4+…`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 28 `wd_4..6+f_4^5,5^1+v_5`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1673,47 +1606,43 @@ fn task_28_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d5 = L::load(cpu, load(&a[67]));
-    let q_d5 = L::load(cpu, load(&a[66]));
-    let q5 = L::load(cpu, load(&a[64]));
-    let lambda5 = L::load(cpu, load(&a[160]));
-    let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
-    store(&a[912], qdr5.store());
-    let qd5 = L::load(cpu, load(&a[65]));
-    let s5 = qd5 - qdr5;
-    store(&a[913], s5.store());
-    let X5_00 = L::load(cpu, load(&a[625]));
-    let v4_0 = L::load(cpu, load(&a[494]));
-    let X5_01 = L::load(cpu, load(&a[624]));
-    let v4_1 = L::load(cpu, load(&a[412]));
-    let v5_0 = v4_1.madd(X5_01, v4_0 * X5_00);
-    store(&a[914], v5_0.store());
-    let w4_0 = L::load(cpu, load(&a[498]));
-    let w4_1 = L::load(cpu, load(&a[413]));
-    let w5_0 = w4_1.madd(X5_01, w4_0 * X5_00);
-    store(&a[915], w5_0.store());
-    let wd5_t1 = qdr5 * v5_0;
-    store(&a[916], wd5_t1.store());
-    let e5_0 = v5_0 - w5_0;
-    store(&a[917], e5_0.store());
-    let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
-    store(&a[918], f5_1_t1.store());
-    let f5_4_t2 = w5_0 * f5_1_t1;
-    store(&a[919], f5_4_t2.store());
-    let X6_00 = L::load(cpu, load(&a[897]));
-    let n2055 = v5_0 * X6_00;
-    store(&a[920], n2055.store());
-    let X6_20 = L::load(cpu, load(&a[896]));
-    let n2059 = v5_0 * X6_20;
-    store(&a[921], n2059.store());
-    let w6_t1 = w5_0 * X6_00;
-    store(&a[922], w6_t1.store());
-    let n2083 = w5_0 * X6_20;
-    store(&a[923], n2083.store());
-    let w6_t5 = L::c(cpu, 0.09465) * w5_0;
-    store(&a[924], w6_t5.store());
+    let v4_2 = L::load(cpu, load(&a[674]));
+    let qdr4 = L::load(cpu, load(&a[403]));
+    let X4_20 = L::load(cpu, load(&a[449]));
+    let wd3_2 = L::load(cpu, load(&a[563]));
+    let n1129 = L::load(cpu, load(&a[566]));
+    let wd4_t5 = qdr4.madd(v4_2, wd3_2.madd(X4_20, n1129));
+    store(&a[880], wd4_t5.store());
+    let v4_0 = L::load(cpu, load(&a[784]));
+    let sin_q4 = L::load(cpu, load(&a[448]));
+    let wd3_0 = L::load(cpu, load(&a[562]));
+    let wd4_2 = qdr4.madd(v4_0, (-wd3_2).madd(sin_q4, wd3_0 * X4_20));
+    store(&a[881], wd4_2.store());
+    let f4_1_t10 = L::load(cpu, load(&a[679]));
+    let f4_9_4 = L::c(cpu, 2.0).madd(f4_1_t10, wd4_t5);
+    store(&a[882], f4_9_4.store());
+    let X5_01 = L::load(cpu, load(&a[640]));
+    let v4_t1 = L::load(cpu, load(&a[611]));
+    let n1572 = L::load(cpu, load(&a[682]));
+    let X5_00 = L::load(cpu, load(&a[641]));
+    let v4_4 = L::load(cpu, load(&a[663]));
+    let v5_4 = v4_4.madd(X5_00, v4_t1.madd(X5_01, n1572));
+    store(&a[883], v5_4.store());
+    let v5_1 = L::load(cpu, load(&a[791]));
+    let qdr5 = L::load(cpu, load(&a[672]));
+    let n1618 = L::load(cpu, load(&a[671]));
+    let wd5_0 = qdr5.madd(v5_1, (-wd4_t5).madd(X5_00, n1618));
+    store(&a[884], wd5_0.store());
+    let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
+    store(&a[885], f5_1_t5.store());
+    let X6_00 = L::load(cpu, load(&a[849]));
+    let n2076 = wd5_0 * X6_00;
+    store(&a[886], n2076.store());
+    let X6_20 = L::load(cpu, load(&a[848]));
+    let n2080 = wd5_0 * X6_20;
+    store(&a[887], n2080.store());
 }
-/// Task 29 `f_4^1,6^1+w_5..6+wd_5..6`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 29 `wd_3..5+…`: 37 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1728,40 +1657,71 @@ fn task_29_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_4 = L::load(cpu, load(&a[646]));
-    let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
-    store(&a[928], f4_1_t5.store());
-    let w4_0 = L::load(cpu, load(&a[498]));
-    let f4_1_t20 = w4_0 * f4_1_t5;
-    store(&a[929], f4_1_t20.store());
-    let X5_01 = L::load(cpu, load(&a[624]));
-    let w4_t3 = L::load(cpu, load(&a[849]));
-    let n1626 = L::load(cpu, load(&a[691]));
-    let X5_00 = L::load(cpu, load(&a[625]));
-    let w4_4 = L::load(cpu, load(&a[648]));
-    let w5_4 = w4_4.madd(X5_00, w4_t3.madd(X5_01, n1626));
-    store(&a[930], w5_4.store());
-    let v5_1 = L::load(cpu, load(&a[650]));
-    let qdr5 = L::load(cpu, load(&a[912]));
-    let wd4_t5 = L::load(cpu, load(&a[539]));
-    let wd4_1 = L::load(cpu, load(&a[457]));
-    let wd5_0 = qdr5.madd(v5_1, (-wd4_t5).madd(X5_00, wd4_1 * X5_01));
-    store(&a[931], wd5_0.store());
-    let w6_t5 = L::load(cpu, load(&a[924]));
-    let w6_4 = w5_4 - w6_t5;
-    store(&a[932], w6_4.store());
-    let X6_00 = L::load(cpu, load(&a[897]));
-    let n2115 = wd5_0 * X6_00;
-    store(&a[933], n2115.store());
-    let X6_20 = L::load(cpu, load(&a[896]));
-    let n2119 = wd5_0 * X6_20;
-    store(&a[934], n2119.store());
-    let wd6_t5 = L::c(cpu, 0.09465) * wd5_0;
-    store(&a[935], wd6_t5.store());
-    let f6_1_t9 = w6_t5 - w5_4;
-    store(&a[936], f6_1_t9.store());
+    let qdr3 = L::load(cpu, load(&a[402]));
+    let v3_5 = L::load(cpu, load(&a[608]));
+    let wd3_t1 = qdr3 * v3_5;
+    let X3_00 = L::load(cpu, load(&a[417]));
+    let wd2_3 = L::load(cpu, load(&a[560]));
+    let wd3_t5 = L::load(cpu, load(&a[441]));
+    let n671 = L::load(cpu, load(&a[469]));
+    let n670 = L::load(cpu, load(&a[443]));
+    let X3_20 = L::load(cpu, load(&a[416]));
+    let wd2_5 = L::load(cpu, load(&a[561]));
+    let wd3_t6 = (-wd2_5)
+        .madd(
+            X3_20,
+            wd2_3
+                .madd(
+                    X3_00,
+                    (-L::c(cpu, 0.1197)).madd(wd3_t5, L::c(cpu, 0.425).madd(n671, n670)),
+                ),
+        );
+    let wd3_3 = wd3_t6 - wd3_t1;
+    store(&a[896], wd3_3.store());
+    let n953 = wd3_t1 - wd3_t6;
+    store(&a[897], n953.store());
+    let qdr4 = L::load(cpu, load(&a[403]));
+    let v4_t2 = L::load(cpu, load(&a[800]));
+    let v4_t3 = L::load(cpu, load(&a[801]));
+    let wd4_t1 = qdr4 * (v4_t3 - v4_t2);
+    store(&a[898], wd4_t1.store());
+    let n1139 = L::load(cpu, load(&a[472]));
+    let sin_q4 = L::load(cpu, load(&a[448]));
+    let X4_20 = L::load(cpu, load(&a[449]));
+    let wd3_5 = L::load(cpu, load(&a[564]));
+    let wd4_t3 = wd3_5.madd(X4_20, L::c(cpu, 0.39225).madd(n1139, wd3_3 * sin_q4));
+    store(&a[899], wd4_t3.store());
+    let wd3_0 = L::load(cpu, load(&a[562]));
+    let f3_7_t3 = L::load(cpu, load(&a[565]));
+    let wd4_4 = L::c(cpu, -0.39225).madd(wd3_0, -f3_7_t3);
+    store(&a[900], wd4_4.store());
+    let n1153 = L::load(cpu, load(&a[473]));
+    let wd4_t4 = (-wd3_5).madd(sin_q4, wd3_3.madd(X4_20, n1153));
+    store(&a[901], wd4_t4.store());
+    let wd4_3 = wd4_t1 - wd4_t3;
+    store(&a[902], wd4_3.store());
+    let wd4_t2 = L::load(cpu, load(&a[803]));
+    let wd4_5 = wd4_t4 - wd4_t2;
+    store(&a[903], wd4_5.store());
+    let wd4_t5 = L::load(cpu, load(&a[880]));
+    let wd5_t3 = L::c(cpu, 0.093) * wd4_t5;
+    let wd5_5 = wd4_5 - wd5_t3;
+    store(&a[904], wd5_5.store());
+    let v5_4 = L::load(cpu, load(&a[883]));
+    let qdr5 = L::load(cpu, load(&a[672]));
+    let X5_01 = L::load(cpu, load(&a[640]));
+    let X5_00 = L::load(cpu, load(&a[641]));
+    let wd4_2 = L::load(cpu, load(&a[881]));
+    let wd5_3 = qdr5
+        .madd(
+            v5_4,
+            wd4_4.madd(X5_01, (-L::c(cpu, 0.093)).madd(wd4_2 * X5_00, wd4_3 * X5_00)),
+        );
+    store(&a[905], wd5_3.store());
+    let n1848 = wd5_t3 - wd4_5;
+    store(&a[906], n1848.store());
 }
-/// Task 30 `wd_4..5+f_4^1,4..5,7,10+adot_4^1,10`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 30 `F_3+…`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1776,44 +1736,46 @@ fn task_30_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X4_20 = L::load(cpu, load(&a[465]));
-    let wd3_3 = L::load(cpu, load(&a[706]));
-    let wd3_1 = L::load(cpu, load(&a[456]));
-    let sin_q4 = L::load(cpu, load(&a[464]));
-    let wd3_5 = L::load(cpu, load(&a[707]));
-    let wd4_t4 = (-wd3_5)
-        .madd(sin_q4, wd3_3.madd(X4_20, L::c(cpu, 0.39225) * (wd3_1 * X4_20)));
-    let wd4_t2 = L::load(cpu, load(&a[850]));
-    let wd4_5 = wd4_t4 - wd4_t2;
-    store(&a[944], wd4_5.store());
-    let n1210 = L::load(cpu, load(&a[682]));
-    let wd4_t5 = L::load(cpu, load(&a[539]));
-    let f4_1_0 = n1210 - wd4_t5;
-    store(&a[945], f4_1_0.store());
-    let e4_0 = L::load(cpu, load(&a[676]));
-    let n1248 = e4_0 * f4_1_0;
-    store(&a[946], n1248.store());
-    let f4_1_t11 = L::load(cpu, load(&a[681]));
-    let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t11, -wd4_t5);
-    store(&a[947], f4_4_1.store());
-    let f4_1_t10 = L::load(cpu, load(&a[680]));
-    let f4_9_4 = L::c(cpu, 2.0).madd(f4_1_t10, wd4_t5);
-    store(&a[948], f4_9_4.store());
-    let n1389 = wd4_t2 - wd4_t4;
-    store(&a[949], n1389.store());
-    let f4_1_t5 = L::load(cpu, load(&a[928]));
-    let w4_5 = L::load(cpu, load(&a[609]));
-    let f4_1_t8 = L::load(cpu, load(&a[612]));
-    let f4_10_0 = f4_1_t5.madd(f4_1_t8, w4_5 * f4_1_t5);
-    store(&a[950], f4_10_0.store());
-    let n1564 = e4_0 * f4_10_0;
-    store(&a[951], n1564.store());
-    let wd5_t3 = L::c(cpu, 0.093) * wd4_t5;
-    store(&a[952], wd5_t3.store());
-    let wd5_5 = wd4_5 - wd5_t3;
-    store(&a[953], wd5_5.store());
+    let n952 = L::load(cpu, load(&a[743]));
+    let n953 = L::load(cpu, load(&a[897]));
+    let f3_8_2 = n952 + n953;
+    store(&a[912], f3_8_2.store());
+    let wd3_3 = L::load(cpu, load(&a[896]));
+    let n993 = L::load(cpu, load(&a[744]));
+    let f3_9_1 = wd3_3 + n993;
+    store(&a[913], f3_9_1.store());
+    let a3_8 = L::load(cpu, load(&a[231]));
+    let f3_7_2 = L::load(cpu, load(&a[741]));
+    let a3_7 = L::load(cpu, load(&a[230]));
+    let f3_6_2 = L::load(cpu, load(&a[740]));
+    let a3_6 = L::load(cpu, load(&a[229]));
+    let f3_5_2 = L::load(cpu, load(&a[717]));
+    let a3_5 = L::load(cpu, load(&a[228]));
+    let n2796 = L::load(cpu, load(&a[760]));
+    let f3_9_2 = L::load(cpu, load(&a[720]));
+    let a3_9 = L::load(cpu, load(&a[232]));
+    let n2838 = a3_9
+        .madd(
+            f3_9_2,
+            a3_8
+                .madd(
+                    f3_8_2,
+                    a3_7.madd(f3_7_2, a3_6.madd(f3_6_2, a3_5.madd(f3_5_2, n2796))),
+                ),
+        );
+    store(&a[914], n2838.store());
+    let f3_9_3 = L::load(cpu, load(&a[662]));
+    let f3_8_3 = L::load(cpu, load(&a[759]));
+    let n2811 = L::load(cpu, load(&a[724]));
+    let a3_10 = L::load(cpu, load(&a[233]));
+    let n2845 = a3_10.madd(f3_9_1, a3_9.madd(f3_9_3, a3_8.madd(f3_8_3, n2811)));
+    store(&a[915], n2845.store());
+    let n2827 = L::load(cpu, load(&a[761]));
+    let f3_10_4 = L::load(cpu, load(&a[746]));
+    let n2846 = a3_10.madd(f3_10_4, (-a3_9).madd(f3_5_2, n2827));
+    store(&a[916], n2846.store());
 }
-/// Task 31 `f_4^1,3,5..8+F_4+…`: 60 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 31 `adot_3^1..2,5..10+…`: 54 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1828,95 +1790,94 @@ fn task_31_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f4_1_t14 = L::load(cpu, load(&a[684]));
-    let f4_1_t15 = L::load(cpu, load(&a[709]));
-    let f4_2_2 = f4_1_t14 + f4_1_t15;
-    store(&a[960], f4_2_2.store());
-    let wd4_2 = L::load(cpu, load(&a[708]));
-    let f4_3_2 = wd4_2 + (f4_1_t15 - f4_1_t14);
-    store(&a[961], f4_3_2.store());
-    let f4_5_t1 = L::load(cpu, load(&a[874]));
-    let f4_4_t2 = L::load(cpu, load(&a[871]));
-    let f4_5_t2 = L::load(cpu, load(&a[688]));
-    let f4_5_1 = f4_5_t1 + (f4_5_t2 - f4_4_t2);
-    store(&a[962], f4_5_1.store());
-    let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t15, wd4_2);
-    let e4_0 = L::load(cpu, load(&a[676]));
-    let n1311 = e4_0 * f4_5_0;
-    store(&a[963], n1311.store());
-    let f4_1_t2 = L::load(cpu, load(&a[415]));
-    let f4_1_t7 = L::load(cpu, load(&a[865]));
-    let f4_6_t1 = f4_1_t2 * f4_1_t7;
-    let f4_4_t3 = L::load(cpu, load(&a[872]));
-    let f4_6_0 = f4_4_t3 - f4_5_t2;
-    let f4_6_t2 = L::load(cpu, load(&a[689]));
-    let f4_6_1 = wd4_2 + (f4_6_t1 + (f4_1_t15 - f4_6_t2));
-    store(&a[964], f4_6_1.store());
-    let n1333 = e4_0 * f4_6_0;
-    store(&a[965], n1333.store());
-    let f4_7_t1 = L::load(cpu, load(&a[876]));
-    let f4_1_t20 = L::load(cpu, load(&a[929]));
-    let f4_1_t19 = L::load(cpu, load(&a[867]));
-    let f4_7_t3 = L::load(cpu, load(&a[879]));
-    let f4_1_t5 = L::load(cpu, load(&a[928]));
-    let n1389 = L::load(cpu, load(&a[949]));
-    let f4_7_1 = f4_1_t5.madd(f4_1_t7, f4_7_t3 - f4_1_t19 - f4_1_t20 - f4_7_t1) + n1389;
-    let f4_7_4 = wd4_2 + (f4_1_t15 - f4_6_t1);
-    store(&a[966], f4_7_4.store());
-    let e4_1 = L::load(cpu, load(&a[414]));
-    let n1395 = e4_1 * f4_7_1;
-    store(&a[967], n1395.store());
-    let f4_8_4 = f4_5_t1 - (f4_4_t2 + f4_5_t2);
-    store(&a[968], f4_8_4.store());
-    let wd4_5 = L::load(cpu, load(&a[944]));
-    let f4_8_0 = wd4_5 + (f4_7_t1 + (L::c(cpu, 2.0).madd(f4_1_t20, f4_1_t19 - f4_7_t3)));
-    store(&a[969], f4_8_0.store());
-    let n1459 = e4_0 * f4_8_0;
-    store(&a[970], n1459.store());
-    let a4_6 = L::load(cpu, load(&a[245]));
-    let a4_5 = L::load(cpu, load(&a[244]));
-    let f4_4_1 = L::load(cpu, load(&a[947]));
-    let a4_4 = L::load(cpu, load(&a[243]));
-    let n2732 = L::load(cpu, load(&a[885]));
-    let a4_7 = L::load(cpu, load(&a[246]));
-    let n2758 = a4_7
-        .madd(f4_7_1, a4_6.madd(f4_6_1, a4_5.madd(f4_5_1, a4_4.madd(f4_4_1, n2732))));
-    store(&a[971], n2758.store());
-    let f4_4_0 = L::load(cpu, load(&a[873]));
-    let f4_3_0 = L::load(cpu, load(&a[686]));
-    let a4_3 = L::load(cpu, load(&a[242]));
-    let a4_2 = L::load(cpu, load(&a[241]));
-    let f4_1_0 = L::load(cpu, load(&a[945]));
-    let a4_1 = L::load(cpu, load(&a[240]));
-    let a4_8 = L::load(cpu, load(&a[247]));
-    let n2767 = a4_8
-        .madd(
-            f4_8_0,
-            a4_6
-                .madd(
-                    f4_6_0,
-                    a4_5
-                        .madd(
-                            f4_5_0,
-                            a4_4
-                                .madd(
-                                    f4_4_0,
-                                    a4_3.madd(f4_3_0, (-a4_2).madd(f4_3_0, a4_1 * f4_1_0)),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[972], n2767.store());
-    let f4_7_3 = L::load(cpu, load(&a[878]));
-    let f4_8_3 = L::load(cpu, load(&a[710]));
-    let n2770 = a4_8.madd(f4_8_3, a4_7 * f4_7_3);
-    store(&a[973], n2770.store());
-    let f4_9_4 = L::load(cpu, load(&a[948]));
-    let a4_9 = L::load(cpu, load(&a[248]));
-    let n2783 = a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, a4_7 * f4_7_4));
-    store(&a[974], n2783.store());
+    let w3_5 = L::load(cpu, load(&a[610]));
+    let v3_5 = L::load(cpu, load(&a[608]));
+    let ebar3_5 = w3_5 - v3_5;
+    let ebar3_2 = L::load(cpu, load(&a[705]));
+    let f3_2_2 = L::load(cpu, load(&a[752]));
+    let adot3_1_t1 = ebar3_2 * f3_2_2;
+    let p3_1 = L::load(cpu, load(&a[130]));
+    let n769 = L::load(cpu, load(&a[768]));
+    let adot3_1 = p3_1 * (n769 - adot3_1_t1);
+    store(&a[321], adot3_1.store());
+    let p3_2 = L::load(cpu, load(&a[131]));
+    let f3_2_1 = L::load(cpu, load(&a[737]));
+    let ebar3_1 = L::load(cpu, load(&a[408]));
+    let n777 = L::load(cpu, load(&a[712]));
+    let adot3_2 = p3_2 * (adot3_1_t1 + (ebar3_1.madd(f3_2_1, n777)));
+    store(&a[322], adot3_2.store());
+    let p3_5 = L::load(cpu, load(&a[134]));
+    let f3_5_2 = L::load(cpu, load(&a[717]));
+    let n829 = L::load(cpu, load(&a[769]));
+    let adot3_5 = p3_5 * (ebar3_2.madd(f3_5_2, n829));
+    store(&a[325], adot3_5.store());
+    let p3_6 = L::load(cpu, load(&a[135]));
+    let f3_6_2 = L::load(cpu, load(&a[740]));
+    let f3_6_1 = L::load(cpu, load(&a[755]));
+    let f3_6_0 = L::load(cpu, load(&a[718]));
+    let ebar3_0 = L::load(cpu, load(&a[704]));
+    let adot3_6 = p3_6 * (ebar3_2.madd(f3_6_2, ebar3_1.madd(f3_6_1, ebar3_0 * f3_6_0)));
+    store(&a[326], adot3_6.store());
+    let p3_7 = L::load(cpu, load(&a[136]));
+    let f3_7_5 = L::load(cpu, load(&a[742]));
+    let f3_7_4 = L::load(cpu, load(&a[757]));
+    let ebar3_4 = L::load(cpu, load(&a[656]));
+    let f3_7_3 = L::load(cpu, load(&a[719]));
+    let ebar3_3 = L::load(cpu, load(&a[706]));
+    let n904 = L::load(cpu, load(&a[770]));
+    let adot3_7 = p3_7
+        * (ebar3_5.madd(f3_7_5, ebar3_4.madd(f3_7_4, ebar3_3.madd(f3_7_3, n904))));
+    store(&a[327], adot3_7.store());
+    let p3_8 = L::load(cpu, load(&a[137]));
+    let f3_4_1 = L::load(cpu, load(&a[715]));
+    let f3_8_4 = L::load(cpu, load(&a[721]));
+    let f3_8_3 = L::load(cpu, load(&a[759]));
+    let f3_8_2 = L::load(cpu, load(&a[912]));
+    let f3_9_2 = L::load(cpu, load(&a[720]));
+    let f3_8_0 = L::load(cpu, load(&a[771]));
+    let adot3_8 = p3_8
+        * (ebar3_5
+            .madd(
+                f3_4_1,
+                ebar3_4
+                    .madd(
+                        f3_8_4,
+                        ebar3_3
+                            .madd(
+                                f3_8_3,
+                                ebar3_2
+                                    .madd(f3_8_2, (-ebar3_1).madd(f3_9_2, ebar3_0 * f3_8_0)),
+                            ),
+                    ),
+            ));
+    store(&a[328], adot3_8.store());
+    let p3_9 = L::load(cpu, load(&a[138]));
+    let f3_9_5 = L::load(cpu, load(&a[722]));
+    let f3_9_3 = L::load(cpu, load(&a[662]));
+    let f3_9_1 = L::load(cpu, load(&a[913]));
+    let f3_9_0 = L::load(cpu, load(&a[745]));
+    let adot3_9 = p3_9
+        * (ebar3_5
+            .madd(
+                f3_9_5,
+                (-ebar3_4)
+                    .madd(
+                        f3_5_2,
+                        ebar3_3
+                            .madd(
+                                f3_9_3,
+                                ebar3_2.madd(f3_9_2, ebar3_1.madd(f3_9_1, ebar3_0 * f3_9_0)),
+                            ),
+                    ),
+            ));
+    store(&a[329], adot3_9.store());
+    let p3_10 = L::load(cpu, load(&a[139]));
+    let f3_10_4 = L::load(cpu, load(&a[746]));
+    let adot3_10 = p3_10
+        * (ebar3_5.madd(f3_8_0, ebar3_4.madd(f3_10_4, ebar3_3 * f3_9_1)));
+    store(&a[330], adot3_10.store());
 }
-/// Task 32 `v_5..6+w_5+wd_5`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 32 `f_4^1..4,7,9..10+adot_4^1..4,10+F_4+…`: 55 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1931,32 +1892,73 @@ fn task_32_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X5_01 = L::load(cpu, load(&a[624]));
-    let v4_t1 = L::load(cpu, load(&a[848]));
-    let v4_2 = L::load(cpu, load(&a[495]));
-    let X5_00 = L::load(cpu, load(&a[625]));
-    let v4_4 = L::load(cpu, load(&a[646]));
-    let v5_4 = v4_4.madd(X5_00, v4_t1.madd(X5_01, L::c(cpu, 0.093) * (v4_2 * X5_01)));
-    store(&a[976], v5_4.store());
-    let w4_t3 = L::load(cpu, load(&a[849]));
-    let n1616 = L::load(cpu, load(&a[690]));
-    let w5_t3 = L::c(cpu, 0.093).madd(n1616, w4_t3 * X5_00);
-    store(&a[977], w5_t3.store());
-    let w5_t4 = L::load(cpu, load(&a[653]));
-    let w5_3 = w5_t4 - w5_t3;
-    store(&a[978], w5_3.store());
-    let wd4_t5 = L::load(cpu, load(&a[539]));
-    let wd4_1 = L::load(cpu, load(&a[457]));
-    let wd5_t2 = wd4_1.madd(X5_00, wd4_t5 * X5_01);
-    store(&a[979], wd5_t2.store());
-    let wd5_t1 = L::load(cpu, load(&a[916]));
-    let wd5_1 = wd5_t2 - wd5_t1;
-    store(&a[980], wd5_1.store());
-    let v5_0 = L::load(cpu, load(&a[914]));
-    let v6_4 = (-L::c(cpu, 0.09465)).madd(v5_0, v5_4);
-    store(&a[981], v6_4.store());
+    let w4_0 = L::load(cpu, load(&a[785]));
+    let v4_0 = L::load(cpu, load(&a[784]));
+    let ebar4_0 = w4_0 - v4_0;
+    store(&a[928], ebar4_0.store());
+    let w4_1 = L::load(cpu, load(&a[412]));
+    let f4_1_t3 = L::load(cpu, load(&a[678]));
+    let f4_1_t11 = w4_1 * f4_1_t3;
+    let f4_1_t12 = L::load(cpu, load(&a[818]));
+    let f4_1_t21 = L::load(cpu, load(&a[822]));
+    let f4_1_1 = f4_1_t12 + f4_1_t21;
+    let f4_1_t10 = L::load(cpu, load(&a[679]));
+    let wd4_t5 = L::load(cpu, load(&a[880]));
+    let f4_1_0 = f4_1_t11 - f4_1_t10 - wd4_t5;
+    let ebar4_1 = L::load(cpu, load(&a[413]));
+    let n1231 = ebar4_1.madd(f4_1_1, ebar4_0 * f4_1_0);
+    store(&a[929], n1231.store());
+    let f4_3_0 = f4_1_t10 + f4_1_t11;
+    let wd4_1 = L::load(cpu, load(&a[665]));
+    let f4_1_t13 = L::load(cpu, load(&a[819]));
+    let f4_2_1 = wd4_1 + (f4_1_t12 + f4_1_t13);
+    let adot4_2_t1 = ebar4_0 * f4_3_0;
+    let n1243 = ebar4_1.madd(f4_2_1, -adot4_2_t1);
+    store(&a[930], n1243.store());
+    let f4_3_1 = f4_1_t13 - f4_1_t12;
+    let n1250 = ebar4_1.madd(f4_3_1, adot4_2_t1);
+    store(&a[931], n1250.store());
+    let f4_4_0 = wd4_1 + (f4_1_t13 - f4_1_t21);
+    let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t11, -wd4_t5);
+    store(&a[932], f4_4_1.store());
+    let p4_4 = L::load(cpu, load(&a[149]));
+    let f4_4_2 = L::load(cpu, load(&a[825]));
+    let ebar4_2 = L::load(cpu, load(&a[676]));
+    let adot4_4 = p4_4 * (ebar4_2.madd(f4_4_2, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
+    store(&a[340], adot4_4.store());
+    let f4_7_5 = f4_1_t21 - f4_1_t13 - wd4_1;
+    store(&a[933], f4_7_5.store());
+    let f4_5_t1 = L::load(cpu, load(&a[826]));
+    let f4_4_t2 = L::load(cpu, load(&a[789]));
+    let f4_4_t4 = L::load(cpu, load(&a[824]));
+    let f4_9_5 = f4_5_t1 + (f4_4_t4 - f4_4_t2);
+    store(&a[934], f4_9_5.store());
+    let f4_6_t3 = L::load(cpu, load(&a[829]));
+    let f4_9_3 = wd4_1 + f4_6_t3;
+    store(&a[935], f4_9_3.store());
+    let f4_1_t5 = L::load(cpu, load(&a[667]));
+    let w4_5 = L::load(cpu, load(&a[865]));
+    let f4_1_t8 = L::load(cpu, load(&a[817]));
+    let f4_10_0 = f4_1_t5.madd(f4_1_t8, w4_5 * f4_1_t5);
+    store(&a[936], f4_10_0.store());
+    let n1536 = ebar4_0 * f4_10_0;
+    store(&a[937], n1536.store());
+    let a4_3 = L::load(cpu, load(&a[242]));
+    let a4_2 = L::load(cpu, load(&a[241]));
+    let a4_1 = L::load(cpu, load(&a[240]));
+    let a4_4 = L::load(cpu, load(&a[243]));
+    let n2688 = a4_4
+        .madd(f4_4_0, a4_3.madd(f4_3_0, (-a4_2).madd(f4_3_0, a4_1 * f4_1_0)));
+    store(&a[938], n2688.store());
+    let n2689 = a4_4.madd(f4_4_1, a4_3.madd(f4_3_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1)));
+    store(&a[939], n2689.store());
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let a4_7 = L::load(cpu, load(&a[246]));
+    let a4_9 = L::load(cpu, load(&a[248]));
+    let n2735 = a4_9.madd(f4_9_5, a4_8.madd(f4_4_1, a4_7 * f4_7_5));
+    store(&a[940], n2735.store());
 }
-/// Task 33 `v_5..6+w_5..6+f_5^1,5,6^1,4`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 33 `f_4^1,3,5..10+F_4`: 55 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1971,74 +1973,76 @@ fn task_33_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd5 = L::load(cpu, load(&a[65]));
-    let v4_2 = L::load(cpu, load(&a[495]));
-    let v5_2 = qd5 + v4_2;
-    store(&a[992], v5_2.store());
-    let qdr5 = L::load(cpu, load(&a[912]));
-    let w4_2 = L::load(cpu, load(&a[675]));
-    let w5_2 = qdr5 + w4_2;
-    store(&a[993], w5_2.store());
-    let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
-    store(&a[994], f5_1_t3.store());
-    let f5_1_t2 = L::load(cpu, load(&a[654]));
-    let f5_1_t9 = w5_2 * f5_1_t2;
-    store(&a[995], f5_1_t9.store());
-    let w5_1 = L::load(cpu, load(&a[652]));
-    let f5_1_t10 = w5_1 * f5_1_t3;
-    store(&a[996], f5_1_t10.store());
-    let w5_0 = L::load(cpu, load(&a[915]));
-    let f5_1_t14 = w5_0 * f5_1_t2;
-    store(&a[997], f5_1_t14.store());
-    let n1789 = w5_2 * f5_1_t3;
-    store(&a[998], n1789.store());
-    let f5_1_t7 = L::load(cpu, load(&a[655]));
-    let f5_5_t1 = f5_1_t3 * f5_1_t7;
-    store(&a[999], f5_5_t1.store());
-    let n2055 = L::load(cpu, load(&a[920]));
-    let X6_20 = L::load(cpu, load(&a[896]));
-    let v6_0 = (-v5_2).madd(X6_20, n2055);
-    store(&a[1000], v6_0.store());
-    let n2059 = L::load(cpu, load(&a[921]));
-    let X6_00 = L::load(cpu, load(&a[897]));
-    let v6_2 = v5_2.madd(X6_00, n2059);
-    store(&a[1001], v6_2.store());
-    let v5_1 = L::load(cpu, load(&a[650]));
-    let n2073 = L::c(cpu, 0.09465) * (v5_1 * X6_20);
-    store(&a[1002], n2073.store());
-    let w6_t2 = w5_2 * X6_20;
-    let w6_t1 = L::load(cpu, load(&a[922]));
-    let w6_0 = w6_t1 - w6_t2;
-    store(&a[1003], w6_0.store());
-    let n2083 = L::load(cpu, load(&a[923]));
-    let w6_2 = w5_2.madd(X6_00, n2083);
-    store(&a[1004], w6_2.store());
-    let n2096 = w5_1 * X6_20;
-    store(&a[1005], n2096.store());
-    let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
-    store(&a[1006], f6_1_t1.store());
-    let v6_1 = L::load(cpu, load(&a[656]));
-    let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
-    store(&a[1007], f6_1_t2.store());
-    let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
-    store(&a[1008], f6_1_t3.store());
-    let f6_1_t7 = w6_t2 - w6_t1;
-    store(&a[1009], f6_1_t7.store());
-    let f6_1_t12 = w6_2 * f6_1_t1;
-    store(&a[1010], f6_1_t12.store());
-    let f6_1_t13 = f6_1_t3 * f6_1_t7;
-    store(&a[1011], f6_1_t13.store());
-    let n2173 = f6_1_t12 + f6_1_t13;
-    store(&a[1012], n2173.store());
-    let f6_1_t21 = w6_0 * f6_1_t3;
-    store(&a[1013], f6_1_t21.store());
-    let f6_1_1 = f6_1_t12 + f6_1_t21;
-    store(&a[1014], f6_1_1.store());
-    let w6_1 = L::load(cpu, load(&a[657]));
-    let f6_4_t1 = w6_1 * f6_1_t2;
-    store(&a[1015], f6_4_t1.store());
+    let w4_0 = L::load(cpu, load(&a[785]));
+    let f4_1_t2 = L::load(cpu, load(&a[677]));
+    let f4_1_t15 = w4_0 * f4_1_t2;
+    let f4_1_t5 = L::load(cpu, load(&a[667]));
+    let f4_1_t20 = w4_0 * f4_1_t5;
+    let f4_1_t14 = L::load(cpu, load(&a[788]));
+    let f4_2_2 = f4_1_t14 + f4_1_t15;
+    store(&a[944], f4_2_2.store());
+    let wd4_2 = L::load(cpu, load(&a[881]));
+    let f4_3_2 = wd4_2 + (f4_1_t15 - f4_1_t14);
+    store(&a[945], f4_3_2.store());
+    let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t15, wd4_2);
+    store(&a[946], f4_5_0.store());
+    let f4_1_t7 = L::load(cpu, load(&a[787]));
+    let f4_6_t1 = f4_1_t2 * f4_1_t7;
+    let f4_6_t2 = L::c(cpu, 2.0) * f4_1_t14;
+    let f4_6_1 = wd4_2 + (f4_6_t1 + (f4_1_t15 - f4_6_t2));
+    store(&a[947], f4_6_1.store());
+    let w4_4 = L::load(cpu, load(&a[664]));
+    let f4_1_t1 = L::load(cpu, load(&a[786]));
+    let f4_7_t1 = w4_4 * f4_1_t1;
+    let n1352 = L::load(cpu, load(&a[832]));
+    let wd4_t4 = L::load(cpu, load(&a[901]));
+    let wd4_t2 = L::load(cpu, load(&a[803]));
+    let f4_7_1 = f4_1_t5.madd(f4_1_t7, n1352 - f4_1_t20 - f4_7_t1) + (wd4_t2 - wd4_t4);
+    store(&a[948], f4_7_1.store());
+    let f4_7_4 = wd4_2 + (f4_1_t15 - f4_6_t1);
+    store(&a[949], f4_7_4.store());
+    let w4_5 = L::load(cpu, load(&a[865]));
+    let f4_8_t1 = w4_5 * f4_1_t2;
+    let f4_1_t3 = L::load(cpu, load(&a[678]));
+    let f4_1_t9 = L::load(cpu, load(&a[668]));
+    let f4_8_t2 = f4_1_t3 * f4_1_t9;
+    let wd4_5 = L::load(cpu, load(&a[903]));
+    let n1416 = L::load(cpu, load(&a[835]));
+    let f4_8_0 = wd4_5 + (f4_7_t1 + (L::c(cpu, 2.0).madd(f4_1_t20, n1416)));
+    store(&a[950], f4_8_0.store());
+    let f4_8_t4 = L::load(cpu, load(&a[837]));
+    let f4_1_t17 = L::load(cpu, load(&a[821]));
+    let f4_8_t3 = L::load(cpu, load(&a[836]));
+    let wd4_t1 = L::load(cpu, load(&a[898]));
+    let wd4_t3 = L::load(cpu, load(&a[899]));
+    let f4_8_2 = f4_8_t3 - f4_1_t17 - f4_8_t4 - f4_8_t1 - f4_8_t2 + (wd4_t3 - wd4_t1);
+    store(&a[951], f4_8_2.store());
+    let f4_8_3 = f4_6_t2 - wd4_2;
+    store(&a[952], f4_8_3.store());
+    let wd4_3 = L::load(cpu, load(&a[902]));
+    let f4_9_1 = wd4_3 + (f4_8_t2 + (f4_8_t1 + (f4_8_t4 + (f4_1_t17 - f4_8_t3))));
+    store(&a[953], f4_9_1.store());
+    let f4_1_t4 = L::load(cpu, load(&a[804]));
+    let f4_10_2 = f4_1_t4.madd(f4_1_t9, w4_4 * f4_1_t4);
+    store(&a[954], f4_10_2.store());
+    let f4_1_t16 = L::load(cpu, load(&a[820]));
+    let f4_10_3 = wd4_3 + (f4_8_t1 + (f4_8_t4 + (f4_1_t16 - f4_8_t3)));
+    store(&a[955], f4_10_3.store());
+    let f4_4_2 = L::load(cpu, load(&a[825]));
+    let a4_4 = L::load(cpu, load(&a[243]));
+    let a4_3 = L::load(cpu, load(&a[242]));
+    let a4_1 = L::load(cpu, load(&a[240]));
+    let a4_2 = L::load(cpu, load(&a[241]));
+    let f4_9_4 = L::load(cpu, load(&a[882]));
+    let a4_5 = L::load(cpu, load(&a[244]));
+    let n2697 = (-a4_5)
+        .madd(
+            f4_9_4,
+            a4_4.madd(f4_4_2, a4_3.madd(f4_3_2, (-a4_1).madd(f4_2_2, a4_2 * f4_2_2))),
+        );
+    store(&a[956], n2697.store());
 }
-/// Task 34 `wd_4..5+f_5^1,4..5`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 34 `f_4^1,7,9..10`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2053,44 +2057,28 @@ fn task_34_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdr4 = L::load(cpu, load(&a[404]));
-    let n1140 = L::load(cpu, load(&a[610]));
-    let wd4_t1 = qdr4 * n1140;
-    store(&a[1024], wd4_t1.store());
-    let sin_q4 = L::load(cpu, load(&a[464]));
-    let wd3_1 = L::load(cpu, load(&a[456]));
-    let wd3_3 = L::load(cpu, load(&a[706]));
-    let X4_20 = L::load(cpu, load(&a[465]));
-    let wd3_5 = L::load(cpu, load(&a[707]));
-    let wd4_t3 = wd3_5
-        .madd(X4_20, L::c(cpu, 0.39225).madd(wd3_1 * sin_q4, wd3_3 * sin_q4));
-    store(&a[1025], wd4_t3.store());
-    let wd4_3 = wd4_t1 - wd4_t3;
-    store(&a[1026], wd4_3.store());
-    let v5_4 = L::load(cpu, load(&a[976]));
-    let qdr5 = L::load(cpu, load(&a[912]));
-    let X5_01 = L::load(cpu, load(&a[624]));
-    let wd4_4 = L::load(cpu, load(&a[783]));
-    let X5_00 = L::load(cpu, load(&a[625]));
-    let wd4_2 = L::load(cpu, load(&a[708]));
-    let wd5_3 = qdr5
-        .madd(
-            v5_4,
-            wd4_4.madd(X5_01, (-L::c(cpu, 0.093)).madd(wd4_2 * X5_00, wd4_3 * X5_00)),
-        );
-    store(&a[1027], wd5_3.store());
-    let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
-    store(&a[1028], f5_1_t5.store());
-    let f5_4_t2 = L::load(cpu, load(&a[919]));
-    let f5_4_t4 = L::c(cpu, 2.0) * f5_4_t2;
-    store(&a[1029], f5_4_t4.store());
-    let n1789 = L::load(cpu, load(&a[998]));
-    let f5_5_t2 = L::c(cpu, 2.0) * n1789;
-    store(&a[1030], f5_5_t2.store());
-    let f5_5_1 = f5_5_t2 - f5_4_t4;
-    store(&a[1031], f5_5_1.store());
+    let f4_1_t6 = L::load(cpu, load(&a[816]));
+    let f4_1_t7 = L::load(cpu, load(&a[787]));
+    let f4_1_t18 = f4_1_t6 * f4_1_t7;
+    let f4_1_t1 = L::load(cpu, load(&a[786]));
+    let f4_1_t8 = L::load(cpu, load(&a[817]));
+    let f4_7_t2 = f4_1_t1 * f4_1_t8;
+    let f4_1_t4 = L::load(cpu, load(&a[804]));
+    let w4_2 = L::load(cpu, load(&a[675]));
+    let f4_7_t4 = L::c(cpu, 2.0) * (w4_2 * f4_1_t4);
+    let w4_5 = L::load(cpu, load(&a[865]));
+    let f4_7_t5 = w4_5.madd(f4_1_t1, f4_7_t4);
+    let wd4_4 = L::load(cpu, load(&a[900]));
+    let w4_0 = L::load(cpu, load(&a[785]));
+    let f4_7_2 = wd4_4 + ((-w4_0).madd(f4_1_t6, f4_7_t2 + (f4_1_t18 + f4_7_t5)));
+    store(&a[960], f4_7_2.store());
+    let f4_9_t1 = L::c(cpu, 2.0) * f4_1_t18;
+    let n1477 = f4_7_t2 + (f4_7_t5 + f4_9_t1);
+    store(&a[961], n1477.store());
+    let f4_10_4 = wd4_4 + (f4_7_t4 + f4_9_t1);
+    store(&a[962], f4_10_4.store());
 }
-/// Task 35 `f_4^1,4,7..10+adot_4^4,9..10+…`: 60 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 35 `adot_4^1..3,7,10+F_4+…`: 35 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2105,80 +2093,70 @@ fn task_35_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_5 = L::load(cpu, load(&a[608]));
-    let f4_1_t6 = L::c(cpu, 0.5) * v4_5;
-    let f4_1_t2 = L::load(cpu, load(&a[415]));
-    let f4_1_t8 = L::load(cpu, load(&a[612]));
-    let f4_1_t16 = f4_1_t2 * f4_1_t8;
-    let f4_1_t3 = L::load(cpu, load(&a[679]));
-    let w4_4 = L::load(cpu, load(&a[648]));
-    let f4_1_t17 = w4_4.madd(f4_1_t3, f4_1_t16);
-    let f4_1_t7 = L::load(cpu, load(&a[865]));
-    let f4_1_t18 = f4_1_t6 * f4_1_t7;
-    let f4_4_t2 = L::load(cpu, load(&a[871]));
-    let f4_4_t3 = L::load(cpu, load(&a[872]));
-    let f4_4_2 = L::c(cpu, 2.0).madd(f4_4_t2, -f4_4_t3);
-    store(&a[1040], f4_4_2.store());
-    let e4_2 = L::load(cpu, load(&a[677]));
-    let f4_4_1 = L::load(cpu, load(&a[947]));
-    let e4_1 = L::load(cpu, load(&a[414]));
-    let f4_4_0 = L::load(cpu, load(&a[873]));
-    let e4_0 = L::load(cpu, load(&a[676]));
-    let p4_4 = L::load(cpu, load(&a[149]));
-    let adot4_4 = -(p4_4 * (e4_2.madd(f4_4_2, e4_1.madd(f4_4_1, e4_0 * f4_4_0))));
-    store(&a[340], adot4_4.store());
-    let wd4_4 = L::load(cpu, load(&a[783]));
-    let w4_0 = L::load(cpu, load(&a[498]));
-    let f4_7_t5 = L::load(cpu, load(&a[881]));
-    let f4_7_t2 = L::load(cpu, load(&a[877]));
-    let f4_7_2 = wd4_4 + ((-w4_0).madd(f4_1_t6, f4_7_t2 + (f4_1_t18 + f4_7_t5)));
-    store(&a[1041], f4_7_2.store());
-    let n1388 = L::load(cpu, load(&a[882]));
-    let wd4_1 = L::load(cpu, load(&a[457]));
-    let f4_7_5 = n1388 - wd4_1;
-    store(&a[1042], f4_7_5.store());
-    let f4_1_t9 = L::load(cpu, load(&a[866]));
-    let f4_8_t2 = f4_1_t3 * f4_1_t9;
-    let f4_1_t4 = L::load(cpu, load(&a[864]));
-    let f4_9_2 = f4_1_t4.madd(f4_1_t7, w4_0 * f4_1_t4);
-    store(&a[1043], f4_9_2.store());
-    let f4_1_t5 = L::load(cpu, load(&a[928]));
-    let w4_2 = L::load(cpu, load(&a[675]));
-    let f4_8_t3 = L::c(cpu, 2.0) * (w4_2 * f4_1_t5);
-    let w4_1 = L::load(cpu, load(&a[413]));
-    let f4_8_t4 = L::c(cpu, 2.0) * (w4_1 * f4_1_t6);
-    let f4_8_t1 = L::load(cpu, load(&a[613]));
-    let wd4_t1 = L::load(cpu, load(&a[1024]));
-    let wd4_t3 = L::load(cpu, load(&a[1025]));
-    let f4_8_2 = f4_8_t3 - f4_1_t17 - f4_8_t4 - f4_8_t1 - f4_8_t2 + (wd4_t3 - wd4_t1);
-    store(&a[1044], f4_8_2.store());
-    let f4_9_t1 = L::c(cpu, 2.0) * f4_1_t18;
-    let wd3_0 = L::load(cpu, load(&a[537]));
-    let f3_7_t3 = L::load(cpu, load(&a[775]));
-    let f4_9_0 = L::c(cpu, 0.39225).madd(wd3_0, f3_7_t3)
-        - (f4_7_t2 + (f4_7_t5 + f4_9_t1));
-    store(&a[1045], f4_9_0.store());
-    let wd4_3 = L::load(cpu, load(&a[1026]));
-    let f4_9_1 = wd4_3 + (f4_8_t2 + (f4_8_t1 + (f4_8_t4 + (f4_1_t17 - f4_8_t3))));
-    store(&a[1046], f4_9_1.store());
-    let n1515 = e4_0 * f4_9_0;
-    store(&a[1047], n1515.store());
-    let f4_10_2 = f4_1_t4.madd(f4_1_t9, w4_4 * f4_1_t4);
-    store(&a[1048], f4_10_2.store());
-    let f4_10_3 = wd4_3 + (f4_8_t1 + (f4_8_t4 + (f4_1_t16 - f4_8_t3)));
-    store(&a[1049], f4_10_3.store());
-    let f4_7_t4 = L::load(cpu, load(&a[880]));
-    let f4_10_4 = wd4_4 + (f4_7_t4 + f4_9_t1);
-    store(&a[1050], f4_10_4.store());
-    let n1564 = L::load(cpu, load(&a[951]));
-    let n1566 = e4_2.madd(f4_10_2, n1564);
-    store(&a[1051], n1566.store());
-    let a4_7 = L::load(cpu, load(&a[246]));
+    let w4_5 = L::load(cpu, load(&a[865]));
+    let v4_5 = L::load(cpu, load(&a[802]));
+    let ebar4_5 = w4_5 - v4_5;
+    store(&a[976], ebar4_5.store());
+    let ebar4_2 = L::load(cpu, load(&a[676]));
+    let f4_2_2 = L::load(cpu, load(&a[944]));
+    let adot4_1_t1 = ebar4_2 * f4_2_2;
+    let p4_1 = L::load(cpu, load(&a[146]));
+    let n1231 = L::load(cpu, load(&a[929]));
+    let adot4_1 = p4_1 * (n1231 - adot4_1_t1);
+    store(&a[337], adot4_1.store());
+    let p4_2 = L::load(cpu, load(&a[147]));
+    let n1243 = L::load(cpu, load(&a[930]));
+    let adot4_2 = p4_2 * (adot4_1_t1 + n1243);
+    store(&a[338], adot4_2.store());
+    let p4_3 = L::load(cpu, load(&a[148]));
+    let f4_3_2 = L::load(cpu, load(&a[945]));
+    let n1250 = L::load(cpu, load(&a[931]));
+    let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, n1250));
+    store(&a[339], adot4_3.store());
+    let p4_7 = L::load(cpu, load(&a[152]));
+    let f4_7_5 = L::load(cpu, load(&a[933]));
+    let f4_7_4 = L::load(cpu, load(&a[949]));
+    let ebar4_4 = L::load(cpu, load(&a[666]));
+    let f4_7_3 = L::load(cpu, load(&a[831]));
+    let ebar4_3 = L::load(cpu, load(&a[615]));
+    let f4_7_2 = L::load(cpu, load(&a[960]));
+    let f4_7_1 = L::load(cpu, load(&a[948]));
+    let ebar4_1 = L::load(cpu, load(&a[413]));
+    let adot4_7 = p4_7
+        * (ebar4_5
+            .madd(
+                f4_7_5,
+                ebar4_4
+                    .madd(
+                        f4_7_4,
+                        ebar4_3.madd(f4_7_3, ebar4_2.madd(f4_7_2, ebar4_1 * f4_7_1)),
+                    ),
+            ));
+    store(&a[343], adot4_7.store());
+    let p4_10 = L::load(cpu, load(&a[155]));
+    let f4_8_0 = L::load(cpu, load(&a[950]));
+    let f4_10_4 = L::load(cpu, load(&a[962]));
+    let f4_10_3 = L::load(cpu, load(&a[955]));
+    let f4_10_2 = L::load(cpu, load(&a[954]));
+    let n1536 = L::load(cpu, load(&a[937]));
+    let adot4_10 = p4_10
+        * (ebar4_5
+            .madd(
+                f4_8_0,
+                ebar4_4
+                    .madd(f4_10_4, ebar4_3.madd(f4_10_3, ebar4_2.madd(f4_10_2, n1536))),
+            ));
+    store(&a[346], adot4_10.store());
+    let f4_9_4 = L::load(cpu, load(&a[882]));
+    let a4_9 = L::load(cpu, load(&a[248]));
+    let f4_8_4 = L::load(cpu, load(&a[834]));
     let a4_8 = L::load(cpu, load(&a[247]));
-    let n2772 = a4_8.madd(f4_4_1, a4_7 * f4_7_5);
-    store(&a[1052], n2772.store());
+    let a4_7 = L::load(cpu, load(&a[246]));
+    let a4_10 = L::load(cpu, load(&a[249]));
+    let n2744 = a4_10.madd(f4_10_4, a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, a4_7 * f4_7_4)));
+    store(&a[977], n2744.store());
 }
-/// Task 36 `adot_4^1..3,7..10+…`: 60 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 36 `f_4^6,9+adot_4^8..9+F_4`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2193,88 +2171,40 @@ fn task_36_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_t3 = L::load(cpu, load(&a[849]));
-    let v4_t1 = L::load(cpu, load(&a[848]));
-    let e4_3 = w4_t3 - v4_t1;
-    let e4_2 = L::load(cpu, load(&a[677]));
-    let f4_2_2 = L::load(cpu, load(&a[960]));
-    let adot4_1_t1 = e4_2 * f4_2_2;
-    let f4_1_1 = L::load(cpu, load(&a[868]));
-    let e4_1 = L::load(cpu, load(&a[414]));
-    let n1248 = L::load(cpu, load(&a[946]));
-    let p4_1 = L::load(cpu, load(&a[146]));
-    let adot4_1 = -(p4_1 * (e4_1.madd(f4_1_1, n1248) - adot4_1_t1));
-    store(&a[337], adot4_1.store());
-    let adot4_2_t1 = L::load(cpu, load(&a[687]));
-    let f4_2_1 = L::load(cpu, load(&a[869]));
-    let p4_2 = L::load(cpu, load(&a[147]));
-    let adot4_2 = -(p4_2 * (adot4_1_t1 + (e4_1.madd(f4_2_1, -adot4_2_t1))));
-    store(&a[338], adot4_2.store());
-    let f4_3_2 = L::load(cpu, load(&a[961]));
-    let f4_3_1 = L::load(cpu, load(&a[870]));
-    let p4_3 = L::load(cpu, load(&a[148]));
-    let adot4_3 = -(p4_3 * (e4_2.madd(f4_3_2, e4_1.madd(f4_3_1, adot4_2_t1))));
-    store(&a[339], adot4_3.store());
-    let f4_7_5 = L::load(cpu, load(&a[1042]));
-    let e4_5 = L::load(cpu, load(&a[611]));
-    let f4_7_4 = L::load(cpu, load(&a[966]));
-    let e4_4 = L::load(cpu, load(&a[649]));
-    let f4_7_3 = L::load(cpu, load(&a[878]));
-    let f4_7_2 = L::load(cpu, load(&a[1041]));
-    let n1395 = L::load(cpu, load(&a[967]));
-    let p4_7 = L::load(cpu, load(&a[152]));
-    let adot4_7 = -(p4_7
-        * (e4_5
-            .madd(
-                f4_7_5,
-                e4_4.madd(f4_7_4, e4_3.madd(f4_7_3, e4_2.madd(f4_7_2, n1395))),
-            )));
-    store(&a[343], adot4_7.store());
-    let f4_4_1 = L::load(cpu, load(&a[947]));
-    let f4_8_4 = L::load(cpu, load(&a[968]));
-    let f4_8_3 = L::load(cpu, load(&a[710]));
-    let f4_8_2 = L::load(cpu, load(&a[1044]));
-    let f4_9_2 = L::load(cpu, load(&a[1043]));
-    let n1459 = L::load(cpu, load(&a[970]));
-    let p4_8 = L::load(cpu, load(&a[153]));
-    let adot4_8 = -(p4_8
-        * (e4_5
-            .madd(
-                f4_4_1,
-                e4_4
-                    .madd(
-                        f4_8_4,
-                        e4_3.madd(f4_8_3, e4_2.madd(f4_8_2, (-e4_1).madd(f4_9_2, n1459))),
-                    ),
-            )));
-    store(&a[344], adot4_8.store());
-    let f4_9_5 = L::load(cpu, load(&a[883]));
-    let f4_9_4 = L::load(cpu, load(&a[948]));
-    let f4_9_3 = L::load(cpu, load(&a[884]));
-    let f4_9_1 = L::load(cpu, load(&a[1046]));
-    let n1515 = L::load(cpu, load(&a[1047]));
-    let p4_9 = L::load(cpu, load(&a[154]));
-    let adot4_9 = -(p4_9
-        * (e4_5
-            .madd(
-                f4_9_5,
-                e4_4
-                    .madd(
-                        f4_9_4,
-                        e4_3.madd(f4_9_3, e4_2.madd(f4_9_2, e4_1.madd(f4_9_1, n1515))),
-                    ),
-            )));
-    store(&a[345], adot4_9.store());
-    let f4_8_0 = L::load(cpu, load(&a[969]));
-    let f4_10_4 = L::load(cpu, load(&a[1050]));
-    let f4_10_3 = L::load(cpu, load(&a[1049]));
-    let n1566 = L::load(cpu, load(&a[1051]));
-    let p4_10 = L::load(cpu, load(&a[155]));
-    let adot4_10 = -(p4_10
-        * (e4_5.madd(f4_8_0, e4_4.madd(f4_10_4, e4_3.madd(f4_10_3, n1566)))));
-    store(&a[346], adot4_10.store());
+    let f4_4_t3 = L::load(cpu, load(&a[823]));
+    let f4_5_t2 = L::load(cpu, load(&a[827]));
+    let f4_6_0 = f4_4_t3 - f4_5_t2;
+    store(&a[992], f4_6_0.store());
+    let ebar4_0 = L::load(cpu, load(&a[928]));
+    let f4_8_0 = L::load(cpu, load(&a[950]));
+    let n1433 = ebar4_0 * f4_8_0;
+    store(&a[993], n1433.store());
+    let wd3_0 = L::load(cpu, load(&a[562]));
+    let f3_7_t3 = L::load(cpu, load(&a[565]));
+    let n1477 = L::load(cpu, load(&a[961]));
+    let f4_9_0 = L::c(cpu, 0.39225).madd(wd3_0, f3_7_t3) - n1477;
+    let n1488 = ebar4_0 * f4_9_0;
+    store(&a[994], n1488.store());
+    let a4_9 = L::load(cpu, load(&a[248]));
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let a4_6 = L::load(cpu, load(&a[245]));
+    let f4_5_0 = L::load(cpu, load(&a[946]));
+    let a4_5 = L::load(cpu, load(&a[244]));
+    let n2688 = L::load(cpu, load(&a[938]));
+    let f4_10_0 = L::load(cpu, load(&a[936]));
+    let a4_10 = L::load(cpu, load(&a[249]));
+    let n2741 = a4_10
+        .madd(
+            f4_10_0,
+            a4_9
+                .madd(
+                    f4_9_0,
+                    a4_8.madd(f4_8_0, a4_6.madd(f4_6_0, a4_5.madd(f4_5_0, n2688))),
+                ),
+        );
+    store(&a[995], n2741.store());
 }
-/// Task 37 `f_5^1,4,7..8,6^1,7+v_6+w_6+…`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 37 `adot_4^5..6,8..9`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2289,59 +2219,69 @@ fn task_37_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v5_3 = L::load(cpu, load(&a[852]));
-    let w5_3 = L::load(cpu, load(&a[978]));
-    let e5_3 = v5_3 - w5_3;
-    store(&a[1056], e5_3.store());
-    let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
-    store(&a[1057], f5_1_t4.store());
-    let f5_1_t1 = L::load(cpu, load(&a[918]));
-    let f5_1_t7 = L::load(cpu, load(&a[655]));
-    let f5_1_t13 = f5_1_t1 * f5_1_t7;
-    store(&a[1058], f5_1_t13.store());
-    let f5_1_t14 = L::load(cpu, load(&a[997]));
-    let n1708 = f5_1_t13 + f5_1_t14;
-    store(&a[1059], n1708.store());
-    let f5_1_t2 = L::load(cpu, load(&a[654]));
-    let f5_1_t16 = w5_3 * f5_1_t2;
-    let f5_1_t17 = f5_1_t4 * f5_1_t7;
-    let w5_1 = L::load(cpu, load(&a[652]));
-    let f5_4_t1 = w5_1 * f5_1_t2;
-    store(&a[1060], f5_4_t1.store());
-    let f5_7_t3 = L::c(cpu, 2.0) * f5_1_t17;
-    store(&a[1061], f5_7_t3.store());
-    let n1871 = f5_1_t16 + f5_7_t3;
-    store(&a[1062], n1871.store());
-    let n1927 = f5_1_t16 + f5_1_t17;
-    store(&a[1063], n1927.store());
-    let X6_00 = L::load(cpu, load(&a[897]));
-    let v5_1 = L::load(cpu, load(&a[650]));
-    let X6_20 = L::load(cpu, load(&a[896]));
-    let v5_5 = L::load(cpu, load(&a[614]));
-    let v6_3 = (-v5_5)
-        .madd(X6_20, v5_3.madd(X6_00, L::c(cpu, 0.09465) * (v5_1 * X6_00)));
-    store(&a[1064], v6_3.store());
-    let w6_t3 = w5_3.madd(X6_00, L::c(cpu, 0.09465) * (w5_1 * X6_00));
-    let w5_5 = L::load(cpu, load(&a[615]));
-    let w6_t4 = w5_5 * X6_20;
-    let w6_3 = w6_t3 - w6_t4;
-    store(&a[1065], w6_3.store());
-    let e6_3 = v6_3 - w6_3;
-    store(&a[1066], e6_3.store());
-    let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
-    store(&a[1067], f6_1_t4.store());
-    let f6_1_t8 = w6_t4 - w6_t3;
-    store(&a[1068], f6_1_t8.store());
-    let f6_1_t3 = L::load(cpu, load(&a[1008]));
-    let n2188 = f6_1_t3 * f6_1_t8;
-    store(&a[1069], n2188.store());
-    let f6_1_t2 = L::load(cpu, load(&a[1007]));
-    let f6_7_t2 = f6_1_t2 * f6_1_t8;
-    store(&a[1070], f6_7_t2.store());
-    let f6_7_t3 = w6_3 * f6_1_t3;
-    store(&a[1071], f6_7_t3.store());
+    let p4_5 = L::load(cpu, load(&a[150]));
+    let f4_9_4 = L::load(cpu, load(&a[882]));
+    let ebar4_2 = L::load(cpu, load(&a[676]));
+    let f4_5_1 = L::load(cpu, load(&a[828]));
+    let ebar4_1 = L::load(cpu, load(&a[413]));
+    let f4_5_0 = L::load(cpu, load(&a[946]));
+    let ebar4_0 = L::load(cpu, load(&a[928]));
+    let adot4_5 = p4_5
+        * ((-ebar4_2).madd(f4_9_4, ebar4_1.madd(f4_5_1, ebar4_0 * f4_5_0)));
+    store(&a[341], adot4_5.store());
+    let p4_6 = L::load(cpu, load(&a[151]));
+    let f4_6_2 = L::load(cpu, load(&a[830]));
+    let f4_6_1 = L::load(cpu, load(&a[947]));
+    let f4_6_0 = L::load(cpu, load(&a[992]));
+    let adot4_6 = p4_6 * (ebar4_2.madd(f4_6_2, ebar4_1.madd(f4_6_1, ebar4_0 * f4_6_0)));
+    store(&a[342], adot4_6.store());
+    let p4_8 = L::load(cpu, load(&a[153]));
+    let f4_4_1 = L::load(cpu, load(&a[932]));
+    let ebar4_5 = L::load(cpu, load(&a[976]));
+    let f4_8_4 = L::load(cpu, load(&a[834]));
+    let ebar4_4 = L::load(cpu, load(&a[666]));
+    let f4_8_3 = L::load(cpu, load(&a[952]));
+    let ebar4_3 = L::load(cpu, load(&a[615]));
+    let f4_8_2 = L::load(cpu, load(&a[951]));
+    let f4_9_2 = L::load(cpu, load(&a[833]));
+    let n1433 = L::load(cpu, load(&a[993]));
+    let adot4_8 = p4_8
+        * (ebar4_5
+            .madd(
+                f4_4_1,
+                ebar4_4
+                    .madd(
+                        f4_8_4,
+                        ebar4_3
+                            .madd(
+                                f4_8_3,
+                                ebar4_2.madd(f4_8_2, (-ebar4_1).madd(f4_9_2, n1433)),
+                            ),
+                    ),
+            ));
+    store(&a[344], adot4_8.store());
+    let p4_9 = L::load(cpu, load(&a[154]));
+    let f4_9_5 = L::load(cpu, load(&a[934]));
+    let f4_9_3 = L::load(cpu, load(&a[935]));
+    let f4_9_1 = L::load(cpu, load(&a[953]));
+    let n1488 = L::load(cpu, load(&a[994]));
+    let adot4_9 = p4_9
+        * (ebar4_5
+            .madd(
+                f4_9_5,
+                ebar4_4
+                    .madd(
+                        f4_9_4,
+                        ebar4_3
+                            .madd(
+                                f4_9_3,
+                                ebar4_2.madd(f4_9_2, ebar4_1.madd(f4_9_1, n1488)),
+                            ),
+                    ),
+            ));
+    store(&a[345], adot4_9.store());
 }
-/// Task 38 `f_5^1..2,4,6..7+w_6+wd_6+F_5`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 38 `w_5..6+f_5^1..2,4..5,6^1+…`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2356,53 +2296,55 @@ fn task_38_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_38_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w5_t3 = L::load(cpu, load(&a[977]));
-    let w5_t4 = L::load(cpu, load(&a[653]));
-    let f5_1_t8 = w5_t3 - w5_t4;
-    store(&a[1072], f5_1_t8.store());
-    let w5_2 = L::load(cpu, load(&a[993]));
-    let f5_1_t1 = L::load(cpu, load(&a[918]));
+    let X5_01 = L::load(cpu, load(&a[640]));
+    let w4_t3 = L::load(cpu, load(&a[612]));
+    let n1597 = L::load(cpu, load(&a[684]));
+    let X5_00 = L::load(cpu, load(&a[641]));
+    let w4_4 = L::load(cpu, load(&a[664]));
+    let w5_4 = w4_4.madd(X5_00, w4_t3.madd(X5_01, n1597));
+    store(&a[1008], w5_4.store());
+    let qdr5 = L::load(cpu, load(&a[672]));
+    let v5_0 = L::load(cpu, load(&a[790]));
+    let wd5_t1 = qdr5 * v5_0;
+    store(&a[1009], wd5_t1.store());
+    let w5_0 = L::load(cpu, load(&a[792]));
+    let ebar5_0 = w5_0 - v5_0;
+    store(&a[1010], ebar5_0.store());
+    let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
+    store(&a[1011], f5_1_t1.store());
+    let w5_2 = L::load(cpu, load(&a[685]));
     let f5_1_t11 = w5_2 * f5_1_t1;
-    let w5_0 = L::load(cpu, load(&a[915]));
-    let f5_1_t3 = L::load(cpu, load(&a[994]));
-    let f5_1_t12 = w5_0 * f5_1_t3;
-    let n1719 = f5_1_t3 * f5_1_t8;
-    store(&a[1073], n1719.store());
-    let f5_1_1 = f5_1_t11 + f5_1_t12;
-    store(&a[1074], f5_1_1.store());
-    let wd5_1 = L::load(cpu, load(&a[980]));
-    let f5_2_1 = wd5_1 + (f5_1_t11 - f5_1_t12);
-    store(&a[1075], f5_2_1.store());
-    let f5_4_t5 = L::c(cpu, 2.0) * f5_1_t12;
-    let f5_4_0 = wd5_1 - f5_4_t5;
-    store(&a[1076], f5_4_0.store());
-    let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t11, wd5_1);
-    store(&a[1077], f5_6_2.store());
-    let wd5_t2 = L::load(cpu, load(&a[979]));
-    let wd5_t1 = L::load(cpu, load(&a[916]));
-    let f5_7_5 = f5_4_t5 + (wd5_t1 - wd5_t2);
-    store(&a[1078], f5_7_5.store());
-    let X6_20 = L::load(cpu, load(&a[896]));
-    let w5_3 = L::load(cpu, load(&a[978]));
-    let n2096 = L::load(cpu, load(&a[1005]));
-    let X6_00 = L::load(cpu, load(&a[897]));
-    let w5_5 = L::load(cpu, load(&a[615]));
-    let w6_5 = w5_5.madd(X6_00, w5_3.madd(X6_20, L::c(cpu, 0.09465) * n2096));
-    store(&a[1079], w6_5.store());
-    let n2123 = L::c(cpu, 0.09465) * (wd5_1 * X6_00);
-    store(&a[1080], n2123.store());
-    let n2133 = L::c(cpu, 0.09465) * (wd5_1 * X6_20);
-    store(&a[1081], n2133.store());
-    let a5_2 = L::load(cpu, load(&a[257]));
-    let a5_1 = L::load(cpu, load(&a[256]));
-    let a5_3 = L::load(cpu, load(&a[258]));
-    let n2628 = (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1));
-    store(&a[1082], n2628.store());
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let n2653 = a5_7 * f5_7_5;
-    store(&a[1083], n2653.store());
+    store(&a[1012], f5_1_t11.store());
+    let w5_1 = L::load(cpu, load(&a[793]));
+    let f5_2_t1 = w5_1 * f5_1_t1;
+    store(&a[1013], f5_2_t1.store());
+    let f5_4_t2 = w5_0 * f5_1_t1;
+    store(&a[1014], f5_4_t2.store());
+    let f5_4_t4 = L::c(cpu, 2.0) * f5_4_t2;
+    store(&a[1015], f5_4_t4.store());
+    let f5_5_t2 = L::load(cpu, load(&a[688]));
+    let f5_5_1 = f5_5_t2 - f5_4_t4;
+    store(&a[1016], f5_5_1.store());
+    let X6_00 = L::load(cpu, load(&a[849]));
+    let w6_t1 = w5_0 * X6_00;
+    let X6_20 = L::load(cpu, load(&a[848]));
+    let w6_t2 = w5_2 * X6_20;
+    let w6_0 = w6_t1 - w6_t2;
+    store(&a[1017], w6_0.store());
+    let w6_2 = w5_2.madd(X6_00, w5_0 * X6_20);
+    store(&a[1018], w6_2.store());
+    let w6_t5 = L::c(cpu, 0.09465) * w5_0;
+    let w6_4 = w5_4 - w6_t5;
+    store(&a[1019], w6_4.store());
+    let v6_1 = L::load(cpu, load(&a[798]));
+    let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
+    store(&a[1020], f6_1_t2.store());
+    let f6_1_t7 = w6_t2 - w6_t1;
+    store(&a[1021], f6_1_t7.store());
+    let f6_1_t9 = w6_t5 - w5_4;
+    store(&a[1022], f6_1_t9.store());
 }
-/// Task 39 `wd_5..6+f_5^1..2,4..5,8..9,6^9+F_5`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 39 `qddr_5+wd_5..6+f_5^5,7,6^1,5..6,8+…`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2417,54 +2359,58 @@ fn task_39_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_39_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v5_t2 = L::load(cpu, load(&a[651]));
-    let v5_t1 = L::load(cpu, load(&a[851]));
-    let qdr5 = L::load(cpu, load(&a[912]));
-    let X5_00 = L::load(cpu, load(&a[625]));
-    let wd4_4 = L::load(cpu, load(&a[783]));
-    let X5_01 = L::load(cpu, load(&a[624]));
-    let wd4_3 = L::load(cpu, load(&a[1026]));
-    let wd4_2 = L::load(cpu, load(&a[708]));
-    let wd5_4 = qdr5
-        .madd(
-            v5_t1 - v5_t2,
-            wd4_4.madd(X5_00, (-wd4_3).madd(X5_01, L::c(cpu, 0.093) * (wd4_2 * X5_01))),
-        );
-    store(&a[1088], wd5_4.store());
-    let wd5_0 = L::load(cpu, load(&a[931]));
-    let f5_1_t9 = L::load(cpu, load(&a[995]));
-    let f5_1_t10 = L::load(cpu, load(&a[996]));
-    let f5_1_0 = wd5_0 + (f5_1_t10 - f5_1_t9);
-    store(&a[1089], f5_1_0.store());
-    let f5_3_0 = f5_1_t9 + f5_1_t10;
-    store(&a[1090], f5_3_0.store());
-    let f5_4_1 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_0);
-    store(&a[1091], f5_4_1.store());
-    let f5_5_t4 = L::c(cpu, 2.0) * f5_1_t9;
-    let f5_5_t1 = L::load(cpu, load(&a[999]));
-    let f5_5_2 = wd5_0 + (f5_5_t1 + (f5_1_t10 - f5_5_t4));
-    store(&a[1092], f5_5_2.store());
-    let f5_8_5 = wd5_0 + (f5_1_t10 - f5_5_t1);
-    store(&a[1093], f5_8_5.store());
-    let f5_9_4 = f5_5_t4 - wd5_0;
-    store(&a[1094], f5_9_4.store());
-    let wd6_t5 = L::load(cpu, load(&a[935]));
-    let wd6_4 = wd5_4 - wd6_t5;
-    store(&a[1095], wd6_4.store());
-    let n2466 = wd6_t5 - wd5_4;
-    store(&a[1096], n2466.store());
-    let a5_4 = L::load(cpu, load(&a[259]));
-    let n2628 = L::load(cpu, load(&a[1082]));
-    let f5_5_1 = L::load(cpu, load(&a[1031]));
-    let a5_5 = L::load(cpu, load(&a[260]));
-    let n2640 = a5_5.madd(f5_5_1, a5_4.madd(f5_4_1, n2628));
-    store(&a[1097], n2640.store());
-    let n2653 = L::load(cpu, load(&a[1083]));
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let n2666 = a5_8.madd(f5_8_5, n2653);
-    store(&a[1098], n2666.store());
+    let qdd_d5 = L::load(cpu, load(&a[68]));
+    let qd_d5 = L::load(cpu, load(&a[67]));
+    let qd5 = L::load(cpu, load(&a[65]));
+    let lambda5 = L::load(cpu, load(&a[160]));
+    let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
+    let wd4_2 = L::load(cpu, load(&a[881]));
+    let wd5_2 = qddr5 + wd4_2;
+    store(&a[1024], wd5_2.store());
+    let f5_1_t14 = L::load(cpu, load(&a[797]));
+    let f5_5_t3 = L::c(cpu, 2.0) * f5_1_t14;
+    store(&a[1025], f5_5_t3.store());
+    let f5_7_4 = wd5_2 + f5_5_t3;
+    store(&a[1026], f5_7_4.store());
+    let v5_4 = L::load(cpu, load(&a[883]));
+    let v5_0 = L::load(cpu, load(&a[790]));
+    let v6_4 = (-L::c(cpu, 0.09465)).madd(v5_0, v5_4);
+    store(&a[1027], v6_4.store());
+    let v6_0 = L::load(cpu, load(&a[867]));
+    let qdr6 = L::load(cpu, load(&a[864]));
+    let X6_00 = L::load(cpu, load(&a[849]));
+    let n2080 = L::load(cpu, load(&a[887]));
+    let wd6_2 = qdr6.madd(v6_0, wd5_2.madd(X6_00, n2080));
+    store(&a[1028], wd6_2.store());
+    let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
+    store(&a[1029], f6_1_t5.store());
+    let w6_1 = L::load(cpu, load(&a[874]));
+    let f6_1_t1 = L::load(cpu, load(&a[875]));
+    let f6_1_t14 = w6_1 * f6_1_t1;
+    store(&a[1030], f6_1_t14.store());
+    let w6_0 = L::load(cpu, load(&a[1017]));
+    let f6_1_t2 = L::load(cpu, load(&a[1020]));
+    let f6_1_t15 = w6_0 * f6_1_t2;
+    store(&a[1031], f6_1_t15.store());
+    let f6_2_2 = f6_1_t14 + f6_1_t15;
+    store(&a[1032], f6_2_2.store());
+    let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t15, wd6_2);
+    store(&a[1033], f6_5_0.store());
+    let f6_1_t7 = L::load(cpu, load(&a[1021]));
+    let f6_6_t1 = f6_1_t2 * f6_1_t7;
+    store(&a[1034], f6_6_t1.store());
+    let f6_6_t2 = L::c(cpu, 2.0) * f6_1_t14;
+    store(&a[1035], f6_6_t2.store());
+    let f6_6_1 = wd6_2 + (f6_6_t1 + (f6_1_t15 - f6_6_t2));
+    store(&a[1036], f6_6_1.store());
+    let w6_2 = L::load(cpu, load(&a[1018]));
+    let f6_8_t3 = L::c(cpu, 2.0) * (w6_2 * f6_1_t5);
+    store(&a[1037], f6_8_t3.store());
+    let a5_7 = L::load(cpu, load(&a[262]));
+    let n2603 = a5_7 * f5_7_4;
+    store(&a[1038], n2603.store());
 }
-/// Task 40 `f_5^1,7..9`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 40 `wd_5..6+f_5^6..7,6^1..4,6..7,9+v_6+…`: 45 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2479,33 +2425,78 @@ fn task_40_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_40_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w5_1 = L::load(cpu, load(&a[652]));
-    let f5_1_t6 = L::load(cpu, load(&a[617]));
-    let f5_1_t15 = w5_1 * f5_1_t6;
-    let w5_3 = L::load(cpu, load(&a[978]));
-    let f5_1_t3 = L::load(cpu, load(&a[994]));
-    let f5_7_t2 = w5_3 * f5_1_t3;
-    let n1719 = L::load(cpu, load(&a[1073]));
-    let f5_1_t4 = L::load(cpu, load(&a[1057]));
-    let w5_2 = L::load(cpu, load(&a[993]));
-    let f5_7_t5 = L::c(cpu, 2.0).madd(w5_2 * f5_1_t4, n1719);
-    let w5_0 = L::load(cpu, load(&a[915]));
-    let f5_7_t6 = L::c(cpu, 2.0) * (w5_0 * f5_1_t6);
-    let wd5_4 = L::load(cpu, load(&a[1088]));
-    let f5_7_2 = wd5_4 + (f5_7_t2 + (f5_7_t5 - f5_7_t6));
-    store(&a[1104], f5_7_2.store());
-    let f5_1_t5 = L::load(cpu, load(&a[1028]));
-    let f5_8_t1 = L::c(cpu, 2.0) * (w5_2 * f5_1_t5);
-    let f5_1_t7 = L::load(cpu, load(&a[655]));
-    let wd5_3 = L::load(cpu, load(&a[1027]));
-    let f5_8_2 = f5_1_t6.madd(f5_1_t7, f5_8_t1 - f5_1_t15) - wd5_3;
-    store(&a[1105], f5_8_2.store());
-    let f5_9_0 = f5_7_t6 - f5_7_t5 - f5_7_t2 - wd5_4;
-    store(&a[1106], f5_9_0.store());
-    let f5_9_1 = wd5_3 + (L::c(cpu, 2.0).madd(f5_1_t15, -f5_8_t1));
-    store(&a[1107], f5_9_1.store());
+    let qdd_d6 = L::load(cpu, load(&a[84]));
+    let qd_d6 = L::load(cpu, load(&a[83]));
+    let qd6 = L::load(cpu, load(&a[81]));
+    let lambda6 = L::load(cpu, load(&a[176]));
+    let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
+    let X5_01 = L::load(cpu, load(&a[640]));
+    let wd4_t5 = L::load(cpu, load(&a[880]));
+    let X5_00 = L::load(cpu, load(&a[641]));
+    let wd4_1 = L::load(cpu, load(&a[665]));
+    let wd5_t2 = wd4_1.madd(X5_00, wd4_t5 * X5_01);
+    let wd5_t1 = L::load(cpu, load(&a[1009]));
+    let wd5_1 = wd5_t2 - wd5_t1;
+    store(&a[1040], wd5_1.store());
+    let f5_1_t11 = L::load(cpu, load(&a[1012]));
+    let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t11, wd5_1);
+    store(&a[1041], f5_6_2.store());
+    let n1849 = wd5_t1 - wd5_t2;
+    store(&a[1042], n1849.store());
+    let X6_00 = L::load(cpu, load(&a[849]));
+    let v5_3 = L::load(cpu, load(&a[806]));
+    let n2024 = L::load(cpu, load(&a[869]));
+    let X6_20 = L::load(cpu, load(&a[848]));
+    let v5_5 = L::load(cpu, load(&a[807]));
+    let v6_3 = (-v5_5).madd(X6_20, v5_3.madd(X6_00, n2024));
+    store(&a[1043], v6_3.store());
+    let n2034 = L::load(cpu, load(&a[870]));
+    let v6_5 = v5_5.madd(X6_00, v5_3.madd(X6_20, n2034));
+    store(&a[1044], v6_5.store());
+    let n2048 = L::load(cpu, load(&a[871]));
+    let w5_3 = L::load(cpu, load(&a[808]));
+    let w6_t3 = w5_3.madd(X6_00, n2048);
+    let w6_t4 = L::load(cpu, load(&a[872]));
+    let w6_3 = w6_t3 - w6_t4;
+    store(&a[1045], w6_3.store());
+    let wd6_1 = qddr6 + wd5_1;
+    store(&a[1046], wd6_1.store());
+    let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
+    store(&a[1047], f6_1_t4.store());
+    let f6_1_t6 = L::c(cpu, 0.5) * v6_5;
+    store(&a[1048], f6_1_t6.store());
+    let f6_1_t8 = w6_t4 - w6_t3;
+    store(&a[1049], f6_1_t8.store());
+    let w6_2 = L::load(cpu, load(&a[1018]));
+    let f6_1_t1 = L::load(cpu, load(&a[875]));
+    let f6_1_t12 = w6_2 * f6_1_t1;
+    let f6_1_t3 = L::load(cpu, load(&a[876]));
+    let f6_1_t7 = L::load(cpu, load(&a[1021]));
+    let f6_1_t13 = f6_1_t3 * f6_1_t7;
+    store(&a[1050], f6_1_t13.store());
+    let f6_1_t17 = f6_1_t6 * f6_1_t7;
+    store(&a[1051], f6_1_t17.store());
+    let w6_0 = L::load(cpu, load(&a[1017]));
+    let f6_1_t21 = w6_0 * f6_1_t3;
+    store(&a[1052], f6_1_t21.store());
+    let f6_1_1 = f6_1_t12 + f6_1_t21;
+    store(&a[1053], f6_1_1.store());
+    let f6_2_1 = wd6_1 + (f6_1_t12 + f6_1_t13);
+    store(&a[1054], f6_2_1.store());
+    let f6_3_1 = f6_1_t13 - f6_1_t12;
+    store(&a[1055], f6_3_1.store());
+    let f6_4_0 = wd6_1 + (f6_1_t13 - f6_1_t21);
+    store(&a[1056], f6_4_0.store());
+    let f6_6_t3 = L::c(cpu, 2.0) * f6_1_t12;
+    store(&a[1057], f6_6_t3.store());
+    let f6_6_2 = wd6_1 + (f6_1_t21 + (f6_1_t13 + f6_6_t3));
+    store(&a[1058], f6_6_2.store());
+    let f6_7_t5 = L::c(cpu, 2.0).madd(w6_2 * f6_1_t4, f6_1_t3 * f6_1_t8);
+    store(&a[1059], f6_7_t5.store());
+    let n2412 = L::c(cpu, 2.0).madd(f6_1_t17, f6_7_t5);
+    store(&a[1060], n2412.store());
 }
-/// Task 41 `f_5^1..10+F_5`: 51 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 41 `f_5^1..2,4..5,7..10+…`: 37 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2520,80 +2511,80 @@ fn task_41_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_41_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_1_t13 = L::load(cpu, load(&a[1058]));
-    let f5_1_t14 = L::load(cpu, load(&a[997]));
-    let f5_1_2 = f5_1_t13 - f5_1_t14;
-    store(&a[1120], f5_1_2.store());
-    let w5_1 = L::load(cpu, load(&a[652]));
-    let f5_1_t1 = L::load(cpu, load(&a[918]));
-    let f5_2_t1 = w5_1 * f5_1_t1;
-    let f5_2_2 = f5_1_t14 + f5_2_t1;
-    store(&a[1121], f5_2_2.store());
-    let wd5_2 = L::load(cpu, load(&a[711]));
-    let n1708 = L::load(cpu, load(&a[1059]));
-    let f5_3_2 = wd5_2 + n1708;
-    store(&a[1122], f5_3_2.store());
-    let f5_1_t2 = L::load(cpu, load(&a[654]));
-    let f5_1_t7 = L::load(cpu, load(&a[655]));
+    let w5_5 = L::load(cpu, load(&a[866]));
+    let v5_5 = L::load(cpu, load(&a[807]));
+    let ebar5_5 = w5_5 - v5_5;
+    store(&a[1072], ebar5_5.store());
+    let w5_2 = L::load(cpu, load(&a[685]));
+    let f5_1_t2 = L::load(cpu, load(&a[795]));
+    let f5_1_t9 = w5_2 * f5_1_t2;
+    let w5_1 = L::load(cpu, load(&a[793]));
+    let f5_1_t3 = L::load(cpu, load(&a[687]));
+    let f5_1_t10 = w5_1 * f5_1_t3;
+    let w5_0 = L::load(cpu, load(&a[792]));
+    let f5_1_t12 = w5_0 * f5_1_t3;
+    let f5_1_t11 = L::load(cpu, load(&a[1012]));
+    let n1676 = f5_1_t11 - f5_1_t12;
+    store(&a[1073], n1676.store());
+    let f5_1_t5 = L::load(cpu, load(&a[885]));
+    let n1684 = w5_2 * f5_1_t5;
+    store(&a[1074], n1684.store());
+    let f5_1_t8 = L::load(cpu, load(&a[812]));
+    let n1690 = f5_1_t3 * f5_1_t8;
+    store(&a[1075], n1690.store());
+    let f5_1_t4 = L::load(cpu, load(&a[810]));
+    let n1692 = w5_2 * f5_1_t4;
+    store(&a[1076], n1692.store());
+    let w5_3 = L::load(cpu, load(&a[808]));
+    let f5_1_t16 = w5_3 * f5_1_t2;
+    store(&a[1077], f5_1_t16.store());
+    let n1703 = w5_0 * f5_1_t5;
+    store(&a[1078], n1703.store());
+    let f5_1_1 = f5_1_t11 + f5_1_t12;
+    store(&a[1079], f5_1_1.store());
+    let wd5_0 = L::load(cpu, load(&a[884]));
+    let f5_1_0 = wd5_0 + (f5_1_t10 - f5_1_t9);
+    store(&a[1080], f5_1_0.store());
+    let ebar5_1 = L::load(cpu, load(&a[794]));
+    let adot5_1_t1 = ebar5_1 * f5_1_1;
+    store(&a[1081], adot5_1_t1.store());
+    let f5_3_0 = f5_1_t9 + f5_1_t10;
+    store(&a[1082], f5_3_0.store());
+    let ebar5_0 = L::load(cpu, load(&a[1010]));
+    let adot5_2_t1 = ebar5_0 * f5_3_0;
+    store(&a[1083], adot5_2_t1.store());
+    let f5_4_t1 = w5_1 * f5_1_t2;
+    store(&a[1084], f5_4_t1.store());
+    let f5_1_t7 = L::load(cpu, load(&a[796]));
     let f5_4_t3 = f5_1_t2 * f5_1_t7;
-    store(&a[1123], f5_4_t3.store());
-    let f5_4_t1 = L::load(cpu, load(&a[1060]));
-    let f5_4_t4 = L::load(cpu, load(&a[1029]));
-    let f5_4_2 = f5_4_t3 + (f5_4_t4 - f5_4_t1);
-    store(&a[1124], f5_4_2.store());
-    let f5_5_t3 = L::c(cpu, 2.0) * f5_1_t14;
-    let f5_5_0 = wd5_2 + (f5_2_t1 + (f5_1_t13 + f5_5_t3));
-    store(&a[1125], f5_5_0.store());
-    let f5_5_t2 = L::load(cpu, load(&a[1030]));
-    let f5_6_0 = L::c(cpu, 2.0).madd(f5_4_t1, -f5_5_t2);
-    store(&a[1126], f5_6_0.store());
-    let f5_6_1 = wd5_2 + (f5_1_t13 - f5_2_t1);
-    store(&a[1127], f5_6_1.store());
-    let f5_1_t8 = L::load(cpu, load(&a[1072]));
+    store(&a[1085], f5_4_t3.store());
+    let f5_4_t4 = L::load(cpu, load(&a[1015]));
+    let n1743 = f5_4_t4 - f5_4_t1;
+    store(&a[1086], n1743.store());
+    let f5_4_t5 = L::c(cpu, 2.0) * f5_1_t12;
+    store(&a[1087], f5_4_t5.store());
+    let f5_4_1 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_0);
+    store(&a[1088], f5_4_1.store());
+    let f5_5_t1 = f5_1_t3 * f5_1_t7;
+    let f5_5_t4 = L::c(cpu, 2.0) * f5_1_t9;
+    let f5_5_2 = wd5_0 + (f5_5_t1 + (f5_1_t10 - f5_5_t4));
+    store(&a[1089], f5_5_2.store());
     let f5_7_t1 = f5_1_t2 * f5_1_t8;
-    let f5_1_t5 = L::load(cpu, load(&a[1028]));
-    let f5_7_0 = w5_1.madd(f5_1_t5, f5_1_t5 * f5_1_t7);
-    store(&a[1128], f5_7_0.store());
-    let w5_0 = L::load(cpu, load(&a[915]));
-    let f5_7_t4 = L::c(cpu, 2.0) * (w5_0 * f5_1_t5);
-    let wd4_5 = L::load(cpu, load(&a[944]));
-    let wd5_t3 = L::load(cpu, load(&a[952]));
-    let n1871 = L::load(cpu, load(&a[1062]));
-    let f5_7_1 = wd5_t3 - wd4_5 - (f5_7_t1 + (n1871 + f5_7_t4));
-    store(&a[1129], f5_7_1.store());
-    let f5_7_4 = wd5_2 + f5_5_t3;
-    store(&a[1130], f5_7_4.store());
-    let f5_4_t2 = L::load(cpu, load(&a[919]));
-    let f5_8_4 = L::c(cpu, -2.0).madd(f5_4_t2, -f5_5_t2);
-    store(&a[1131], f5_8_4.store());
-    let n1934 = f5_2_t1 - f5_1_t13;
-    store(&a[1132], n1934.store());
-    let wd5_5 = L::load(cpu, load(&a[953]));
-    let f5_1_t4 = L::load(cpu, load(&a[1057]));
-    let n1927 = L::load(cpu, load(&a[1063]));
-    let f5_8_0 = wd5_5 + ((-w5_1).madd(f5_1_t4, f5_7_t1 + (f5_7_t4 + n1927)));
-    store(&a[1133], f5_8_0.store());
-    let f5_9_5 = f5_4_t3 - (f5_4_t1 + f5_4_t4);
-    store(&a[1134], f5_9_5.store());
-    let f5_1_t6 = L::load(cpu, load(&a[617]));
-    let w5_3 = L::load(cpu, load(&a[978]));
+    store(&a[1090], f5_7_t1.store());
+    let f5_1_t6 = L::load(cpu, load(&a[811]));
+    let f5_7_t6 = L::c(cpu, 2.0) * (w5_0 * f5_1_t6);
+    store(&a[1091], f5_7_t6.store());
+    let f5_8_5 = wd5_0 + (f5_1_t10 - f5_5_t1);
+    store(&a[1092], f5_8_5.store());
+    let f5_9_4 = f5_5_t4 - wd5_0;
+    store(&a[1093], f5_9_4.store());
     let f5_10_1 = f5_1_t6.madd(f5_1_t8, w5_3 * f5_1_t6);
-    store(&a[1135], f5_10_1.store());
-    let f5_7_t3 = L::load(cpu, load(&a[1061]));
-    let f5_10_5 = wd5_5 + (f5_7_t3 + f5_7_t4);
-    store(&a[1136], f5_10_5.store());
-    let a5_3 = L::load(cpu, load(&a[258]));
-    let a5_2 = L::load(cpu, load(&a[257]));
+    store(&a[1094], f5_10_1.store());
     let a5_1 = L::load(cpu, load(&a[256]));
-    let a5_4 = L::load(cpu, load(&a[259]));
-    let n2635 = a5_4.madd(f5_4_2, a5_3.madd(f5_3_2, a5_2.madd(f5_2_2, a5_1 * f5_1_2)));
-    store(&a[1137], n2635.store());
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let n2665 = a5_8.madd(f5_8_4, a5_7 * f5_7_4);
-    store(&a[1138], n2665.store());
+    let n2565 = a5_1 * f5_1_1;
+    store(&a[1095], n2565.store());
 }
-/// Task 42 `adot_5^1..10+…`: 52 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 42 `wd_5+f_5^7,9+…`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2608,66 +2599,36 @@ fn task_42_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_42_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v5_1 = L::load(cpu, load(&a[650]));
-    let w5_1 = L::load(cpu, load(&a[652]));
-    let e5_1 = v5_1 - w5_1;
-    let v5_2 = L::load(cpu, load(&a[992]));
-    let w5_2 = L::load(cpu, load(&a[993]));
-    let e5_2 = v5_2 - w5_2;
-    store(&a[1152], e5_2.store());
-    let f5_1_1 = L::load(cpu, load(&a[1074]));
-    let adot5_1_t1 = e5_1 * f5_1_1;
-    let f5_1_2 = L::load(cpu, load(&a[1120]));
-    let f5_1_0 = L::load(cpu, load(&a[1089]));
-    let e5_0 = L::load(cpu, load(&a[917]));
-    let p5_1 = L::load(cpu, load(&a[162]));
-    let adot5_1 = -(p5_1 * (e5_2.madd(f5_1_2, e5_0.madd(f5_1_0, adot5_1_t1))));
-    store(&a[353], adot5_1.store());
-    let f5_3_0 = L::load(cpu, load(&a[1090]));
-    let adot5_2_t1 = e5_0 * f5_3_0;
-    let f5_2_2 = L::load(cpu, load(&a[1121]));
-    let f5_2_1 = L::load(cpu, load(&a[1075]));
-    let p5_2 = L::load(cpu, load(&a[163]));
-    let adot5_2 = -(p5_2 * (e5_2.madd(f5_2_2, e5_1.madd(f5_2_1, -adot5_2_t1))));
-    store(&a[354], adot5_2.store());
-    let f5_3_2 = L::load(cpu, load(&a[1122]));
-    let p5_3 = L::load(cpu, load(&a[164]));
-    let adot5_3 = -(p5_3 * (e5_2.madd(f5_3_2, adot5_2_t1 - adot5_1_t1)));
-    store(&a[355], adot5_3.store());
-    let f5_4_2 = L::load(cpu, load(&a[1124]));
-    let f5_4_1 = L::load(cpu, load(&a[1091]));
-    let f5_4_0 = L::load(cpu, load(&a[1076]));
-    let p5_4 = L::load(cpu, load(&a[165]));
-    let adot5_4 = -(p5_4 * (e5_2.madd(f5_4_2, e5_1.madd(f5_4_1, e5_0 * f5_4_0))));
-    store(&a[356], adot5_4.store());
-    let f5_5_2 = L::load(cpu, load(&a[1092]));
-    let f5_5_1 = L::load(cpu, load(&a[1031]));
-    let f5_5_0 = L::load(cpu, load(&a[1125]));
-    let p5_5 = L::load(cpu, load(&a[166]));
-    let adot5_5 = -(p5_5 * (e5_2.madd(f5_5_2, e5_1.madd(f5_5_1, e5_0 * f5_5_0))));
-    store(&a[357], adot5_5.store());
-    let f5_6_2 = L::load(cpu, load(&a[1077]));
-    let f5_6_1 = L::load(cpu, load(&a[1127]));
-    let f5_6_0 = L::load(cpu, load(&a[1126]));
-    let p5_6 = L::load(cpu, load(&a[167]));
-    let adot5_6 = -(p5_6 * (e5_2.madd(f5_6_2, e5_1.madd(f5_6_1, e5_0 * f5_6_0))));
-    store(&a[358], adot5_6.store());
-    let f5_7_0 = L::load(cpu, load(&a[1128]));
-    let f5_7_1 = L::load(cpu, load(&a[1129]));
-    let n1891 = e5_1.madd(f5_7_1, e5_0 * f5_7_0);
-    store(&a[1153], n1891.store());
-    let f5_8_0 = L::load(cpu, load(&a[1133]));
-    let n1942 = e5_0 * f5_8_0;
-    store(&a[1154], n1942.store());
-    let f5_9_1 = L::load(cpu, load(&a[1107]));
-    let f5_9_0 = L::load(cpu, load(&a[1106]));
-    let n1998 = (-e5_2).madd(f5_7_0, e5_1.madd(f5_9_1, e5_0 * f5_9_0));
-    store(&a[1155], n1998.store());
-    let f5_10_1 = L::load(cpu, load(&a[1135]));
-    let n2037 = e5_1 * f5_10_1;
-    store(&a[1156], n2037.store());
+    let v5_t2 = L::load(cpu, load(&a[669]));
+    let v5_t1 = L::load(cpu, load(&a[805]));
+    let qdr5 = L::load(cpu, load(&a[672]));
+    let X5_00 = L::load(cpu, load(&a[641]));
+    let wd4_4 = L::load(cpu, load(&a[900]));
+    let X5_01 = L::load(cpu, load(&a[640]));
+    let wd4_3 = L::load(cpu, load(&a[902]));
+    let wd4_2 = L::load(cpu, load(&a[881]));
+    let wd5_4 = qdr5
+        .madd(
+            v5_t1 - v5_t2,
+            wd4_4.madd(X5_00, (-wd4_3).madd(X5_01, L::c(cpu, 0.093) * (wd4_2 * X5_01))),
+        );
+    store(&a[1104], wd5_4.store());
+    let w5_3 = L::load(cpu, load(&a[808]));
+    let f5_1_t3 = L::load(cpu, load(&a[687]));
+    let f5_7_t2 = w5_3 * f5_1_t3;
+    let n1690 = L::load(cpu, load(&a[1075]));
+    let n1692 = L::load(cpu, load(&a[1076]));
+    let f5_7_t5 = L::c(cpu, 2.0).madd(n1692, n1690);
+    let f5_7_t6 = L::load(cpu, load(&a[1091]));
+    let f5_7_2 = wd5_4 + (f5_7_t2 + (f5_7_t5 - f5_7_t6));
+    store(&a[1105], f5_7_2.store());
+    let f5_9_0 = f5_7_t6 - f5_7_t5 - f5_7_t2 - wd5_4;
+    store(&a[1106], f5_9_0.store());
+    let ebar5_0 = L::load(cpu, load(&a[1010]));
+    let n1956 = ebar5_0 * f5_9_0;
+    store(&a[1107], n1956.store());
 }
-/// Task 43 `v_6+f_6^1,4..9+…`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 43 `f_5^1..3,6,8,6^1..2,4..5+wd_6+F_5..6`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2682,58 +2643,60 @@ fn task_43_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_43_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X6_20 = L::load(cpu, load(&a[896]));
-    let v5_3 = L::load(cpu, load(&a[852]));
-    let n2073 = L::load(cpu, load(&a[1002]));
-    let X6_00 = L::load(cpu, load(&a[897]));
-    let v5_5 = L::load(cpu, load(&a[614]));
-    let v6_5 = v5_5.madd(X6_00, v5_3.madd(X6_20, n2073));
-    store(&a[1168], v6_5.store());
-    let v6_4 = L::load(cpu, load(&a[981]));
-    let w6_4 = L::load(cpu, load(&a[932]));
-    let e6_4 = v6_4 - w6_4;
-    store(&a[1169], e6_4.store());
-    let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
-    store(&a[1170], f6_1_t5.store());
-    let f6_1_t6 = L::c(cpu, 0.5) * v6_5;
-    store(&a[1171], f6_1_t6.store());
-    let w6_2 = L::load(cpu, load(&a[1004]));
-    let n2182 = w6_2 * f6_1_t5;
-    store(&a[1172], n2182.store());
-    let f6_1_t7 = L::load(cpu, load(&a[1009]));
-    let f6_1_t17 = f6_1_t6 * f6_1_t7;
-    store(&a[1173], f6_1_t17.store());
-    let f6_1_t1 = L::load(cpu, load(&a[1006]));
-    let f6_1_t9 = L::load(cpu, load(&a[936]));
-    let f6_1_t18 = f6_1_t1 * f6_1_t9;
-    store(&a[1174], f6_1_t18.store());
-    let w6_0 = L::load(cpu, load(&a[1003]));
-    let f6_4_t2 = w6_0 * f6_1_t1;
-    let f6_4_t1 = L::load(cpu, load(&a[1015]));
-    let f6_4_t3 = L::c(cpu, 2.0) * f6_4_t1;
-    let f6_4_t4 = L::c(cpu, -2.0) * f6_4_t1;
-    let f6_4_2 = L::c(cpu, 2.0).madd(f6_4_t2, -f6_4_t3);
-    store(&a[1175], f6_4_2.store());
-    let f6_5_t1 = f6_1_t1 * f6_1_t7;
-    let f6_1_t3 = L::load(cpu, load(&a[1008]));
-    let f6_5_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t3);
-    let f6_5_1 = f6_5_t1 + (f6_5_t2 - f6_4_t2);
-    store(&a[1176], f6_5_1.store());
-    let f6_6_0 = f6_4_t3 - f6_5_t2;
-    store(&a[1177], f6_6_0.store());
-    let f6_7_t1 = w6_4 * f6_1_t1;
-    store(&a[1178], f6_7_t1.store());
-    let f6_7_3 = f6_4_t4 - f6_5_t2;
-    store(&a[1179], f6_7_3.store());
-    let f6_8_4 = f6_5_t1 - (f6_4_t2 + f6_5_t2);
-    store(&a[1180], f6_8_4.store());
-    let f6_9_5 = f6_5_t1 + (f6_4_t4 - f6_4_t2);
-    store(&a[1181], f6_9_5.store());
-    let a6_7 = L::load(cpu, load(&a[278]));
-    let n2571 = a6_7 * f6_7_3;
-    store(&a[1182], n2571.store());
+    let f5_1_t1 = L::load(cpu, load(&a[1011]));
+    let f5_1_t7 = L::load(cpu, load(&a[796]));
+    let f5_1_t13 = f5_1_t1 * f5_1_t7;
+    store(&a[1120], f5_1_t13.store());
+    let f5_1_t14 = L::load(cpu, load(&a[797]));
+    let f5_1_2 = f5_1_t13 - f5_1_t14;
+    store(&a[1121], f5_1_2.store());
+    let f5_2_t1 = L::load(cpu, load(&a[1013]));
+    let f5_2_2 = f5_1_t14 + f5_2_t1;
+    store(&a[1122], f5_2_2.store());
+    let wd5_2 = L::load(cpu, load(&a[1024]));
+    let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
+    store(&a[1123], f5_3_2.store());
+    let f5_6_1 = wd5_2 + (f5_1_t13 - f5_2_t1);
+    store(&a[1124], f5_6_1.store());
+    let n1898 = f5_2_t1 - f5_1_t13;
+    store(&a[1125], n1898.store());
+    let qdr6 = L::load(cpu, load(&a[864]));
+    let v6_2 = L::load(cpu, load(&a[868]));
+    let wd6_t1 = qdr6 * v6_2;
+    store(&a[1126], wd6_t1.store());
+    let n2076 = L::load(cpu, load(&a[886]));
+    let X6_20 = L::load(cpu, load(&a[848]));
+    let wd6_t3 = (-wd5_2).madd(X6_20, n2076);
+    store(&a[1127], wd6_t3.store());
+    let wd6_0 = wd6_t3 - wd6_t1;
+    let w6_2 = L::load(cpu, load(&a[1018]));
+    let f6_1_t2 = L::load(cpu, load(&a[1020]));
+    let f6_1_t10 = w6_2 * f6_1_t2;
+    let w6_1 = L::load(cpu, load(&a[874]));
+    let f6_1_t3 = L::load(cpu, load(&a[876]));
+    let f6_1_t11 = w6_1 * f6_1_t3;
+    let f6_1_0 = wd6_0 + (f6_1_t11 - f6_1_t10);
+    store(&a[1128], f6_1_0.store());
+    let f6_3_0 = f6_1_t10 + f6_1_t11;
+    store(&a[1129], f6_3_0.store());
+    let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t11, wd6_0);
+    store(&a[1130], f6_4_1.store());
+    let f6_5_t3 = L::c(cpu, 2.0) * f6_1_t10;
+    store(&a[1131], f6_5_t3.store());
+    let f6_5_2 = wd6_0 - f6_5_t3;
+    store(&a[1132], f6_5_2.store());
+    let a6_2 = L::load(cpu, load(&a[273]));
+    let a6_1 = L::load(cpu, load(&a[272]));
+    let a6_3 = L::load(cpu, load(&a[274]));
+    let n2499 = a6_3.madd(f6_3_0, (-a6_2).madd(f6_3_0, a6_1 * f6_1_0));
+    store(&a[1133], n2499.store());
+    let a5_2 = L::load(cpu, load(&a[257]));
+    let a5_1 = L::load(cpu, load(&a[256]));
+    let a5_3 = L::load(cpu, load(&a[258]));
+    let n2580 = a5_3.madd(f5_3_2, a5_2.madd(f5_2_2, a5_1 * f5_1_2));
+    store(&a[1134], n2580.store());
 }
-/// Task 44 `qddr_6+f_6^1..4,6..9+F_6+…`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 44 `f_5^1,5,7..10+…`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2748,57 +2711,42 @@ fn task_44_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_44_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d6 = L::load(cpu, load(&a[84]));
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let qd6 = L::load(cpu, load(&a[81]));
-    let lambda6 = L::load(cpu, load(&a[176]));
-    let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
-    let wd5_1 = L::load(cpu, load(&a[980]));
-    let wd6_1 = qddr6 + wd5_1;
-    store(&a[1184], wd6_1.store());
-    let w6_0 = L::load(cpu, load(&a[1003]));
-    let f6_1_t5 = L::load(cpu, load(&a[1170]));
-    let f6_1_t20 = w6_0 * f6_1_t5;
-    store(&a[1185], f6_1_t20.store());
-    let n2173 = L::load(cpu, load(&a[1012]));
-    let f6_2_1 = wd6_1 + n2173;
-    store(&a[1186], f6_2_1.store());
-    let f6_1_t13 = L::load(cpu, load(&a[1011]));
-    let f6_1_t12 = L::load(cpu, load(&a[1010]));
-    let f6_3_1 = f6_1_t13 - f6_1_t12;
-    store(&a[1187], f6_3_1.store());
-    let f6_1_t21 = L::load(cpu, load(&a[1013]));
-    let f6_4_0 = wd6_1 + (f6_1_t13 - f6_1_t21);
-    store(&a[1188], f6_4_0.store());
-    let f6_6_t3 = L::c(cpu, 2.0) * f6_1_t12;
-    store(&a[1189], f6_6_t3.store());
-    let n2287 = f6_1_t13 + f6_6_t3;
-    store(&a[1190], n2287.store());
-    let n2188 = L::load(cpu, load(&a[1069]));
-    let f6_1_t4 = L::load(cpu, load(&a[1067]));
-    let w6_2 = L::load(cpu, load(&a[1004]));
-    let f6_7_t5 = L::c(cpu, 2.0).madd(w6_2 * f6_1_t4, n2188);
-    let f6_1_t17 = L::load(cpu, load(&a[1173]));
-    let f6_1_t6 = L::load(cpu, load(&a[1171]));
-    let n2345 = (-w6_0).madd(f6_1_t6, f6_1_t17 + f6_7_t5);
-    store(&a[1191], n2345.store());
-    let n2349 = f6_1_t21 - f6_1_t13;
-    store(&a[1192], n2349.store());
-    let f6_1_t7 = L::load(cpu, load(&a[1009]));
-    let f6_9_2 = f6_1_t4.madd(f6_1_t7, w6_0 * f6_1_t4);
-    store(&a[1193], f6_9_2.store());
-    let f6_8_t2 = L::c(cpu, 2.0) * f6_1_t20;
-    store(&a[1194], f6_8_t2.store());
-    let n2459 = L::c(cpu, 2.0).madd(f6_1_t17, f6_7_t5);
-    store(&a[1195], n2459.store());
-    let a6_2 = L::load(cpu, load(&a[273]));
-    let f6_1_1 = L::load(cpu, load(&a[1014]));
-    let a6_1 = L::load(cpu, load(&a[272]));
-    let a6_3 = L::load(cpu, load(&a[274]));
-    let n2549 = a6_3.madd(f6_3_1, a6_2.madd(f6_2_1, a6_1 * f6_1_1));
-    store(&a[1196], n2549.store());
+    let w5_1 = L::load(cpu, load(&a[793]));
+    let f5_1_t6 = L::load(cpu, load(&a[811]));
+    let f5_1_t15 = w5_1 * f5_1_t6;
+    let f5_1_t4 = L::load(cpu, load(&a[810]));
+    let f5_1_t7 = L::load(cpu, load(&a[796]));
+    let f5_1_t17 = f5_1_t4 * f5_1_t7;
+    let f5_7_t3 = L::c(cpu, 2.0) * f5_1_t17;
+    let n1703 = L::load(cpu, load(&a[1078]));
+    let f5_7_t4 = L::c(cpu, 2.0) * n1703;
+    let f5_1_t16 = L::load(cpu, load(&a[1077]));
+    let n1839 = f5_1_t16 + f5_7_t3 + f5_7_t4;
+    store(&a[1136], n1839.store());
+    let f5_4_t2 = L::load(cpu, load(&a[1014]));
+    let f5_5_t2 = L::load(cpu, load(&a[688]));
+    let f5_8_4 = L::c(cpu, -2.0).madd(f5_4_t2, -f5_5_t2);
+    store(&a[1137], f5_8_4.store());
+    let n1684 = L::load(cpu, load(&a[1074]));
+    let f5_8_t1 = L::c(cpu, 2.0) * n1684;
+    let wd5_5 = L::load(cpu, load(&a[904]));
+    let f5_7_t1 = L::load(cpu, load(&a[1090]));
+    let f5_8_0 = wd5_5
+        + ((-w5_1).madd(f5_1_t4, f5_7_t1 + (f5_7_t4 + (f5_1_t16 + f5_1_t17))));
+    store(&a[1138], f5_8_0.store());
+    let wd5_3 = L::load(cpu, load(&a[905]));
+    let f5_8_2 = f5_1_t6.madd(f5_1_t7, f5_8_t1 - f5_1_t15) - wd5_3;
+    store(&a[1139], f5_8_2.store());
+    let n1950 = L::c(cpu, 2.0).madd(f5_1_t15, -f5_8_t1);
+    store(&a[1140], n1950.store());
+    let f5_10_5 = wd5_5 + (f5_7_t3 + f5_7_t4);
+    store(&a[1141], f5_10_5.store());
+    let n2603 = L::load(cpu, load(&a[1038]));
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let n2616 = a5_8.madd(f5_8_4, n2603);
+    store(&a[1142], n2616.store());
 }
-/// Task 45 `wd_6+f_6^1..9+F_6+…`: 48 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 45 `f_5^2,7..9+F_5+…`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2813,69 +2761,76 @@ fn task_45_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_45_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdr6 = L::load(cpu, load(&a[640]));
-    let v6_2 = L::load(cpu, load(&a[1001]));
-    let wd6_t1 = qdr6 * v6_2;
-    let n2115 = L::load(cpu, load(&a[933]));
-    let X6_20 = L::load(cpu, load(&a[896]));
-    let wd5_2 = L::load(cpu, load(&a[711]));
-    let wd6_t3 = (-wd5_2).madd(X6_20, n2115);
-    let wd6_0 = wd6_t3 - wd6_t1;
-    let v6_0 = L::load(cpu, load(&a[1000]));
-    let X6_00 = L::load(cpu, load(&a[897]));
-    let n2119 = L::load(cpu, load(&a[934]));
-    let wd6_2 = qdr6.madd(v6_0, wd5_2.madd(X6_00, n2119));
-    let w6_0 = L::load(cpu, load(&a[1003]));
-    let e6_0 = v6_0 - w6_0;
-    store(&a[1200], e6_0.store());
-    let w6_2 = L::load(cpu, load(&a[1004]));
-    let e6_2 = v6_2 - w6_2;
-    store(&a[1201], e6_2.store());
-    let f6_1_t2 = L::load(cpu, load(&a[1007]));
-    let f6_1_t10 = w6_2 * f6_1_t2;
-    let w6_1 = L::load(cpu, load(&a[657]));
-    let f6_1_t3 = L::load(cpu, load(&a[1008]));
-    let f6_1_t11 = w6_1 * f6_1_t3;
-    let f6_1_t1 = L::load(cpu, load(&a[1006]));
-    let f6_1_t14 = w6_1 * f6_1_t1;
-    let f6_1_t15 = w6_0 * f6_1_t2;
-    let f6_2_2 = f6_1_t14 + f6_1_t15;
-    let f6_1_0 = wd6_0 + (f6_1_t11 - f6_1_t10);
-    let n2208 = e6_0 * f6_1_0;
-    store(&a[1202], n2208.store());
-    let adot6_1_t1 = e6_2 * f6_2_2;
-    store(&a[1203], adot6_1_t1.store());
-    let f6_3_0 = f6_1_t10 + f6_1_t11;
-    store(&a[1204], f6_3_0.store());
-    let f6_3_2 = wd6_2 + (f6_1_t15 - f6_1_t14);
-    store(&a[1205], f6_3_2.store());
-    let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t11, wd6_0);
-    store(&a[1206], f6_4_1.store());
-    let f6_5_t3 = L::c(cpu, 2.0) * f6_1_t10;
-    let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t15, wd6_2);
-    store(&a[1207], f6_5_0.store());
-    let f6_5_2 = wd6_0 - f6_5_t3;
-    store(&a[1208], f6_5_2.store());
-    let f6_1_t7 = L::load(cpu, load(&a[1009]));
-    let f6_6_t1 = f6_1_t2 * f6_1_t7;
-    let f6_6_t2 = L::c(cpu, 2.0) * f6_1_t14;
-    let f6_6_1 = wd6_2 + (f6_6_t1 + (f6_1_t15 - f6_6_t2));
-    store(&a[1209], f6_6_1.store());
-    let f6_7_4 = wd6_2 + (f6_1_t15 - f6_6_t1);
-    store(&a[1210], f6_7_4.store());
-    let f6_8_3 = f6_6_t2 - wd6_2;
-    store(&a[1211], f6_8_3.store());
-    let f6_9_4 = f6_5_t3 + (wd6_t1 - wd6_t3);
-    store(&a[1212], f6_9_4.store());
-    let a6_2 = L::load(cpu, load(&a[273]));
-    let a6_1 = L::load(cpu, load(&a[272]));
-    let a6_3 = L::load(cpu, load(&a[274]));
-    let n2548 = a6_3.madd(f6_3_0, (-a6_2).madd(f6_3_0, a6_1 * f6_1_0));
-    store(&a[1213], n2548.store());
-    let n2550 = a6_3.madd(f6_3_2, (-a6_1).madd(f6_2_2, a6_2 * f6_2_2));
-    store(&a[1214], n2550.store());
+    let wd5_1 = L::load(cpu, load(&a[1040]));
+    let n1676 = L::load(cpu, load(&a[1073]));
+    let f5_2_1 = wd5_1 + n1676;
+    let ebar5_1 = L::load(cpu, load(&a[794]));
+    let adot5_2_t1 = L::load(cpu, load(&a[1083]));
+    let n1724 = ebar5_1.madd(f5_2_1, -adot5_2_t1);
+    store(&a[1152], n1724.store());
+    let f5_4_t1 = L::load(cpu, load(&a[1084]));
+    let f5_4_t3 = L::load(cpu, load(&a[1085]));
+    let f5_5_t2 = L::load(cpu, load(&a[688]));
+    let f5_7_3 = f5_4_t3 - f5_4_t1 - f5_5_t2;
+    store(&a[1153], f5_7_3.store());
+    let n1848 = L::load(cpu, load(&a[906]));
+    let n1839 = L::load(cpu, load(&a[1136]));
+    let f5_7_t1 = L::load(cpu, load(&a[1090]));
+    let f5_7_1 = n1848 - (f5_7_t1 + n1839);
+    store(&a[1154], f5_7_1.store());
+    let f5_4_t5 = L::load(cpu, load(&a[1087]));
+    let n1849 = L::load(cpu, load(&a[1042]));
+    let f5_7_5 = f5_4_t5 + n1849;
+    store(&a[1155], f5_7_5.store());
+    let n1898 = L::load(cpu, load(&a[1125]));
+    let wd5_2 = L::load(cpu, load(&a[1024]));
+    let f5_8_3 = n1898 - wd5_2;
+    store(&a[1156], f5_8_3.store());
+    let wd5_3 = L::load(cpu, load(&a[905]));
+    let n1950 = L::load(cpu, load(&a[1140]));
+    let f5_9_1 = wd5_3 + n1950;
+    store(&a[1157], f5_9_1.store());
+    let a5_7 = L::load(cpu, load(&a[262]));
+    let f5_6_1 = L::load(cpu, load(&a[1124]));
+    let a5_6 = L::load(cpu, load(&a[261]));
+    let f5_5_1 = L::load(cpu, load(&a[1016]));
+    let a5_5 = L::load(cpu, load(&a[260]));
+    let f5_4_1 = L::load(cpu, load(&a[1088]));
+    let a5_4 = L::load(cpu, load(&a[259]));
+    let f5_1_1 = L::load(cpu, load(&a[1079]));
+    let a5_3 = L::load(cpu, load(&a[258]));
+    let a5_2 = L::load(cpu, load(&a[257]));
+    let n2565 = L::load(cpu, load(&a[1095]));
+    let a5_9 = L::load(cpu, load(&a[264]));
+    let n2626 = a5_9
+        .madd(
+            f5_9_1,
+            a5_7
+                .madd(
+                    f5_7_1,
+                    a5_6
+                        .madd(
+                            f5_6_1,
+                            a5_5
+                                .madd(
+                                    f5_5_1,
+                                    a5_4
+                                        .madd(
+                                            f5_4_1,
+                                            (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, n2565)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1158], n2626.store());
+    let f5_6_2 = L::load(cpu, load(&a[1041]));
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let a5_10 = L::load(cpu, load(&a[265]));
+    let n2636 = a5_10.madd(f5_9_1, a5_9.madd(f5_6_2, a5_8.madd(f5_8_3, a5_7 * f5_7_3)));
+    store(&a[1159], n2636.store());
 }
-/// Task 46 `wd_6+f_6^1,7..8,10+…`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 46 `f_5^4..7+F_5`: 35 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2890,52 +2845,80 @@ fn task_46_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_46_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdr6 = L::load(cpu, load(&a[640]));
-    let v6_5 = L::load(cpu, load(&a[1168]));
-    let wd6_t2 = qdr6 * v6_5;
-    let X6_00 = L::load(cpu, load(&a[897]));
-    let wd5_3 = L::load(cpu, load(&a[1027]));
-    let n2123 = L::load(cpu, load(&a[1080]));
-    let X6_20 = L::load(cpu, load(&a[896]));
-    let wd5_5 = L::load(cpu, load(&a[953]));
-    let wd6_t4 = (-wd5_5).madd(X6_20, wd5_3.madd(X6_00, n2123));
-    let wd6_3 = wd6_t4 - wd6_t2;
-    store(&a[1216], wd6_3.store());
-    let v6_3 = L::load(cpu, load(&a[1064]));
-    let n2133 = L::load(cpu, load(&a[1081]));
-    let wd6_5 = qdr6.madd(v6_3, wd5_5.madd(X6_00, wd5_3.madd(X6_20, n2133)));
-    store(&a[1217], wd6_5.store());
-    let w6_5 = L::load(cpu, load(&a[1079]));
-    let e6_5 = v6_5 - w6_5;
-    store(&a[1218], e6_5.store());
-    let f6_1_t18 = L::load(cpu, load(&a[1174]));
-    let f6_1_t2 = L::load(cpu, load(&a[1007]));
-    let w6_3 = L::load(cpu, load(&a[1065]));
-    let f6_1_t19 = w6_3.madd(f6_1_t2, f6_1_t18);
-    let f6_1_t4 = L::load(cpu, load(&a[1067]));
-    let w6_1 = L::load(cpu, load(&a[657]));
-    let f6_7_t4 = L::c(cpu, 2.0) * (w6_1 * f6_1_t4);
-    let n2337 = f6_7_t4 - f6_1_t19;
-    store(&a[1219], n2337.store());
-    let n2399 = f6_1_t19 - f6_7_t4;
-    store(&a[1220], n2399.store());
-    let n2182 = L::load(cpu, load(&a[1172]));
-    let f6_8_t3 = L::c(cpu, 2.0) * n2182;
-    store(&a[1221], f6_8_t3.store());
-    let f6_1_t6 = L::load(cpu, load(&a[1171]));
-    let f6_8_t4 = L::c(cpu, 2.0) * (w6_1 * f6_1_t6);
-    store(&a[1222], f6_8_t4.store());
-    let n2410 = wd6_t2 - wd6_t4;
-    store(&a[1223], n2410.store());
-    let f6_1_t8 = L::load(cpu, load(&a[1068]));
-    let f6_10_1 = f6_1_t6.madd(f6_1_t8, w6_3 * f6_1_t6);
-    store(&a[1224], f6_10_1.store());
-    let n2517 = f6_1_t18 - f6_7_t4;
-    store(&a[1225], n2517.store());
-    let f6_10_3 = wd6_3 + (f6_8_t4 - f6_8_t3);
-    store(&a[1226], f6_10_3.store());
+    let f5_4_t3 = L::load(cpu, load(&a[1085]));
+    let n1743 = L::load(cpu, load(&a[1086]));
+    let f5_4_2 = f5_4_t3 + n1743;
+    store(&a[1168], f5_4_2.store());
+    let wd5_1 = L::load(cpu, load(&a[1040]));
+    let f5_4_t5 = L::load(cpu, load(&a[1087]));
+    let f5_4_0 = wd5_1 - f5_4_t5;
+    store(&a[1169], f5_4_0.store());
+    let wd5_2 = L::load(cpu, load(&a[1024]));
+    let f5_5_t3 = L::load(cpu, load(&a[1025]));
+    let f5_1_t13 = L::load(cpu, load(&a[1120]));
+    let f5_2_t1 = L::load(cpu, load(&a[1013]));
+    let f5_5_0 = wd5_2 + (f5_2_t1 + (f5_1_t13 + f5_5_t3));
+    store(&a[1170], f5_5_0.store());
+    let f5_4_t1 = L::load(cpu, load(&a[1084]));
+    let f5_5_t2 = L::load(cpu, load(&a[688]));
+    let f5_6_0 = L::c(cpu, 2.0).madd(f5_4_t1, -f5_5_t2);
+    store(&a[1171], f5_6_0.store());
+    let f5_1_t7 = L::load(cpu, load(&a[796]));
+    let f5_1_t5 = L::load(cpu, load(&a[885]));
+    let w5_1 = L::load(cpu, load(&a[793]));
+    let f5_7_0 = w5_1.madd(f5_1_t5, f5_1_t5 * f5_1_t7);
+    store(&a[1172], f5_7_0.store());
+    let a5_6 = L::load(cpu, load(&a[261]));
+    let a5_5 = L::load(cpu, load(&a[260]));
+    let a5_4 = L::load(cpu, load(&a[259]));
+    let f5_3_0 = L::load(cpu, load(&a[1082]));
+    let a5_3 = L::load(cpu, load(&a[258]));
+    let a5_2 = L::load(cpu, load(&a[257]));
+    let f5_1_0 = L::load(cpu, load(&a[1080]));
+    let a5_1 = L::load(cpu, load(&a[256]));
+    let a5_7 = L::load(cpu, load(&a[262]));
+    let n2605 = a5_7
+        .madd(
+            f5_7_0,
+            a5_6
+                .madd(
+                    f5_6_0,
+                    a5_5
+                        .madd(
+                            f5_5_0,
+                            a5_4
+                                .madd(
+                                    f5_4_0,
+                                    a5_3.madd(f5_3_0, (-a5_2).madd(f5_3_0, a5_1 * f5_1_0)),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1173], n2605.store());
+    let f5_8_2 = L::load(cpu, load(&a[1139]));
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let f5_7_2 = L::load(cpu, load(&a[1105]));
+    let f5_6_2 = L::load(cpu, load(&a[1041]));
+    let f5_5_2 = L::load(cpu, load(&a[1089]));
+    let n2580 = L::load(cpu, load(&a[1134]));
+    let a5_9 = L::load(cpu, load(&a[264]));
+    let n2627 = (-a5_9)
+        .madd(
+            f5_7_0,
+            a5_8
+                .madd(
+                    f5_8_2,
+                    a5_7
+                        .madd(
+                            f5_7_2,
+                            a5_6
+                                .madd(f5_6_2, a5_5.madd(f5_5_2, a5_4.madd(f5_4_2, n2580))),
+                        ),
+                ),
+        );
+    store(&a[1174], n2627.store());
 }
-/// Task 47 `f_6^1,6..10+F_6`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 47 `adot_5^1..10+…`: 59 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2950,64 +2933,100 @@ fn task_47_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_47_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w6_4 = L::load(cpu, load(&a[932]));
-    let f6_1_t3 = L::load(cpu, load(&a[1008]));
-    let f6_1_t16 = w6_4 * f6_1_t3;
-    let wd6_1 = L::load(cpu, load(&a[1184]));
-    let n2287 = L::load(cpu, load(&a[1190]));
-    let f6_1_t21 = L::load(cpu, load(&a[1013]));
-    let f6_6_2 = wd6_1 + (f6_1_t21 + n2287);
-    store(&a[1232], f6_6_2.store());
-    let wd6_4 = L::load(cpu, load(&a[1095]));
-    let n2345 = L::load(cpu, load(&a[1191]));
-    let f6_7_t3 = L::load(cpu, load(&a[1071]));
-    let f6_7_2 = wd6_4 + (f6_7_t3 + n2345);
-    store(&a[1233], f6_7_2.store());
-    let f6_1_t9 = L::load(cpu, load(&a[936]));
-    let f6_8_t1 = f6_1_t3 * f6_1_t9;
-    let f6_8_t4 = L::load(cpu, load(&a[1222]));
-    let f6_8_t3 = L::load(cpu, load(&a[1221]));
-    let n2410 = L::load(cpu, load(&a[1223]));
-    let f6_8_2 = f6_8_t3 - f6_1_t16 - f6_8_t4 - f6_8_t1 + n2410;
-    store(&a[1234], f6_8_2.store());
-    let wd6_3 = L::load(cpu, load(&a[1216]));
-    let f6_9_1 = wd6_3 + (f6_8_t1 + (f6_8_t4 + (f6_1_t16 - f6_8_t3)));
-    store(&a[1235], f6_9_1.store());
-    let f6_1_t4 = L::load(cpu, load(&a[1067]));
-    let f6_10_2 = f6_1_t4.madd(f6_1_t9, w6_4 * f6_1_t4);
-    store(&a[1236], f6_10_2.store());
-    let f6_9_2 = L::load(cpu, load(&a[1193]));
-    let a6_9 = L::load(cpu, load(&a[280]));
-    let a6_8 = L::load(cpu, load(&a[279]));
-    let a6_7 = L::load(cpu, load(&a[278]));
-    let a6_6 = L::load(cpu, load(&a[277]));
-    let f6_5_2 = L::load(cpu, load(&a[1208]));
-    let a6_5 = L::load(cpu, load(&a[276]));
-    let f6_4_2 = L::load(cpu, load(&a[1175]));
-    let a6_4 = L::load(cpu, load(&a[275]));
-    let n2550 = L::load(cpu, load(&a[1214]));
-    let a6_10 = L::load(cpu, load(&a[281]));
-    let F6_2 = a6_10
-        .madd(
-            f6_10_2,
-            a6_9
-                .madd(
-                    f6_9_2,
-                    a6_8
-                        .madd(
-                            f6_8_2,
-                            a6_7
-                                .madd(
-                                    f6_7_2,
-                                    a6_6
-                                        .madd(f6_6_2, a6_5.madd(f6_5_2, a6_4.madd(f6_4_2, n2550))),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1237], F6_2.store());
+    let w5_4 = L::load(cpu, load(&a[1008]));
+    let v5_4 = L::load(cpu, load(&a[883]));
+    let ebar5_4 = w5_4 - v5_4;
+    store(&a[1184], ebar5_4.store());
+    let p5_1 = L::load(cpu, load(&a[162]));
+    let f5_1_2 = L::load(cpu, load(&a[1121]));
+    let ebar5_2 = L::load(cpu, load(&a[686]));
+    let adot5_1_t1 = L::load(cpu, load(&a[1081]));
+    let f5_1_0 = L::load(cpu, load(&a[1080]));
+    let ebar5_0 = L::load(cpu, load(&a[1010]));
+    let adot5_1 = p5_1 * (ebar5_2.madd(f5_1_2, ebar5_0.madd(f5_1_0, adot5_1_t1)));
+    store(&a[353], adot5_1.store());
+    let p5_2 = L::load(cpu, load(&a[163]));
+    let f5_2_2 = L::load(cpu, load(&a[1122]));
+    let n1724 = L::load(cpu, load(&a[1152]));
+    let adot5_2 = p5_2 * (ebar5_2.madd(f5_2_2, n1724));
+    store(&a[354], adot5_2.store());
+    let p5_3 = L::load(cpu, load(&a[164]));
+    let f5_3_2 = L::load(cpu, load(&a[1123]));
+    let adot5_2_t1 = L::load(cpu, load(&a[1083]));
+    let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, adot5_2_t1 - adot5_1_t1));
+    store(&a[355], adot5_3.store());
+    let p5_4 = L::load(cpu, load(&a[165]));
+    let f5_4_2 = L::load(cpu, load(&a[1168]));
+    let f5_4_1 = L::load(cpu, load(&a[1088]));
+    let ebar5_1 = L::load(cpu, load(&a[794]));
+    let f5_4_0 = L::load(cpu, load(&a[1169]));
+    let adot5_4 = p5_4 * (ebar5_2.madd(f5_4_2, ebar5_1.madd(f5_4_1, ebar5_0 * f5_4_0)));
+    store(&a[356], adot5_4.store());
+    let f5_5_0 = L::load(cpu, load(&a[1170]));
+    let f5_5_1 = L::load(cpu, load(&a[1016]));
+    let n1775 = ebar5_1.madd(f5_5_1, ebar5_0 * f5_5_0);
+    store(&a[1185], n1775.store());
+    let f5_6_0 = L::load(cpu, load(&a[1171]));
+    let f5_6_1 = L::load(cpu, load(&a[1124]));
+    let n1791 = ebar5_1.madd(f5_6_1, ebar5_0 * f5_6_0);
+    store(&a[1186], n1791.store());
+    let p5_7 = L::load(cpu, load(&a[168]));
+    let f5_7_5 = L::load(cpu, load(&a[1155]));
+    let ebar5_5 = L::load(cpu, load(&a[1072]));
+    let f5_7_4 = L::load(cpu, load(&a[1026]));
+    let f5_7_3 = L::load(cpu, load(&a[1153]));
+    let ebar5_3 = L::load(cpu, load(&a[809]));
+    let f5_7_2 = L::load(cpu, load(&a[1105]));
+    let f5_7_1 = L::load(cpu, load(&a[1154]));
+    let f5_7_0 = L::load(cpu, load(&a[1172]));
+    let adot5_7 = p5_7
+        * (ebar5_5
+            .madd(
+                f5_7_5,
+                ebar5_4
+                    .madd(
+                        f5_7_4,
+                        ebar5_3
+                            .madd(
+                                f5_7_3,
+                                ebar5_2.madd(f5_7_2, ebar5_1.madd(f5_7_1, ebar5_0 * f5_7_0)),
+                            ),
+                    ),
+            ));
+    store(&a[359], adot5_7.store());
+    let p5_8 = L::load(cpu, load(&a[169]));
+    let f5_8_5 = L::load(cpu, load(&a[1092]));
+    let f5_8_4 = L::load(cpu, load(&a[1137]));
+    let f5_8_3 = L::load(cpu, load(&a[1156]));
+    let f5_8_2 = L::load(cpu, load(&a[1139]));
+    let f5_8_0 = L::load(cpu, load(&a[1138]));
+    let adot5_8 = p5_8
+        * (ebar5_5
+            .madd(
+                f5_8_5,
+                ebar5_4
+                    .madd(
+                        f5_8_4,
+                        ebar5_3.madd(f5_8_3, ebar5_2.madd(f5_8_2, ebar5_0 * f5_8_0)),
+                    ),
+            ));
+    store(&a[360], adot5_8.store());
+    let f5_9_1 = L::load(cpu, load(&a[1157]));
+    let n1956 = L::load(cpu, load(&a[1107]));
+    let n1961 = (-ebar5_2).madd(f5_7_0, ebar5_1.madd(f5_9_1, n1956));
+    store(&a[1187], n1961.store());
+    let p5_10 = L::load(cpu, load(&a[171]));
+    let f5_10_5 = L::load(cpu, load(&a[1141]));
+    let f5_10_1 = L::load(cpu, load(&a[1094]));
+    let adot5_10 = p5_10
+        * (ebar5_5
+            .madd(
+                f5_10_5,
+                ebar5_4.madd(f5_7_2, ebar5_3.madd(f5_9_1, ebar5_1 * f5_10_1)),
+            ));
+    store(&a[362], adot5_10.store());
 }
-/// Task 48 `f_6^7..10+F_5..6`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 48 `wd_6+f_6^1,8,10`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3022,52 +3041,43 @@ fn task_48_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_48_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_7_t2 = L::load(cpu, load(&a[1070]));
-    let f6_7_t1 = L::load(cpu, load(&a[1178]));
-    let f6_1_t20 = L::load(cpu, load(&a[1185]));
-    let n2337 = L::load(cpu, load(&a[1219]));
-    let f6_1_t7 = L::load(cpu, load(&a[1009]));
-    let f6_1_t5 = L::load(cpu, load(&a[1170]));
-    let wd6_5 = L::load(cpu, load(&a[1217]));
-    let f6_7_1 = f6_1_t5.madd(f6_1_t7, n2337 - f6_1_t20 - f6_7_t1) - f6_7_t2 - wd6_5;
-    store(&a[1248], f6_7_1.store());
-    let f6_8_t2 = L::load(cpu, load(&a[1194]));
-    let n2399 = L::load(cpu, load(&a[1220]));
-    let f6_8_0 = wd6_5 + (f6_7_t2 + (f6_7_t1 + (n2399 + f6_8_t2)));
-    store(&a[1249], f6_8_0.store());
-    let f6_7_t3 = L::load(cpu, load(&a[1071]));
-    let n2459 = L::load(cpu, load(&a[1195]));
-    let f6_9_t1 = f6_7_t3 + n2459;
-    let n2466 = L::load(cpu, load(&a[1096]));
-    let f6_9_0 = n2466 - f6_9_t1;
-    store(&a[1250], f6_9_0.store());
-    let wd6_4 = L::load(cpu, load(&a[1095]));
-    let f6_10_4 = wd6_4 + f6_9_t1;
-    store(&a[1251], f6_10_4.store());
-    let a6_8 = L::load(cpu, load(&a[279]));
-    let f6_6_0 = L::load(cpu, load(&a[1177]));
-    let a6_6 = L::load(cpu, load(&a[277]));
-    let f6_5_0 = L::load(cpu, load(&a[1207]));
-    let a6_5 = L::load(cpu, load(&a[276]));
-    let f6_4_0 = L::load(cpu, load(&a[1188]));
-    let a6_4 = L::load(cpu, load(&a[275]));
-    let n2548 = L::load(cpu, load(&a[1213]));
-    let a6_9 = L::load(cpu, load(&a[280]));
-    let F6_0 = a6_9
+    let qdr6 = L::load(cpu, load(&a[864]));
+    let v6_5 = L::load(cpu, load(&a[1044]));
+    let wd6_t2 = qdr6 * v6_5;
+    let X6_00 = L::load(cpu, load(&a[849]));
+    let wd5_3 = L::load(cpu, load(&a[905]));
+    let wd5_1 = L::load(cpu, load(&a[1040]));
+    let X6_20 = L::load(cpu, load(&a[848]));
+    let wd5_5 = L::load(cpu, load(&a[904]));
+    let wd6_t4 = (-wd5_5)
+        .madd(X6_20, wd5_3.madd(X6_00, L::c(cpu, 0.09465) * (wd5_1 * X6_00)));
+    let wd6_3 = wd6_t4 - wd6_t2;
+    store(&a[1200], wd6_3.store());
+    let v6_3 = L::load(cpu, load(&a[1043]));
+    let wd6_5 = qdr6
         .madd(
-            f6_9_0,
-            a6_8
-                .madd(
-                    f6_8_0,
-                    a6_6.madd(f6_6_0, a6_5.madd(f6_5_0, a6_4.madd(f6_4_0, n2548))),
-                ),
+            v6_3,
+            wd5_5.madd(X6_00, wd5_3.madd(X6_20, L::c(cpu, 0.09465) * (wd5_1 * X6_20))),
         );
-    store(&a[1252], F6_0.store());
-    let X6_00 = L::load(cpu, load(&a[897]));
-    let n2688 = X6_00 * F6_0;
-    store(&a[1253], n2688.store());
+    store(&a[1201], wd6_5.store());
+    let w6_4 = L::load(cpu, load(&a[1019]));
+    let f6_1_t3 = L::load(cpu, load(&a[876]));
+    let f6_1_t16 = w6_4 * f6_1_t3;
+    store(&a[1202], f6_1_t16.store());
+    let f6_1_t9 = L::load(cpu, load(&a[1022]));
+    let f6_8_t1 = f6_1_t3 * f6_1_t9;
+    store(&a[1203], f6_8_t1.store());
+    let f6_1_t6 = L::load(cpu, load(&a[1048]));
+    let w6_1 = L::load(cpu, load(&a[874]));
+    let f6_8_t4 = L::c(cpu, 2.0) * (w6_1 * f6_1_t6);
+    store(&a[1204], f6_8_t4.store());
+    let f6_8_t3 = L::load(cpu, load(&a[1037]));
+    let f6_8_2 = f6_8_t3 - f6_1_t16 - f6_8_t4 - f6_8_t1 + (wd6_t2 - wd6_t4);
+    store(&a[1205], f6_8_2.store());
+    let f6_10_3 = wd6_3 + (f6_8_t4 - f6_8_t3);
+    store(&a[1206], f6_10_3.store());
 }
-/// Task 49 `adot_6^1..10+…`: 55 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 49 `f_6^1,3..9+F_6`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3082,65 +3092,55 @@ fn task_49_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_49_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v6_1 = L::load(cpu, load(&a[656]));
-    let w6_1 = L::load(cpu, load(&a[657]));
-    let e6_1 = v6_1 - w6_1;
-    let adot6_1_t1 = L::load(cpu, load(&a[1203]));
-    let f6_1_1 = L::load(cpu, load(&a[1014]));
-    let n2208 = L::load(cpu, load(&a[1202]));
-    let p6_1 = L::load(cpu, load(&a[178]));
-    let adot6_1 = -(p6_1 * (e6_1.madd(f6_1_1, n2208) - adot6_1_t1));
-    store(&a[369], adot6_1.store());
-    let e6_0 = L::load(cpu, load(&a[1200]));
-    let f6_3_0 = L::load(cpu, load(&a[1204]));
-    let adot6_2_t1 = e6_0 * f6_3_0;
-    let f6_2_1 = L::load(cpu, load(&a[1186]));
-    let p6_2 = L::load(cpu, load(&a[179]));
-    let adot6_2 = -(p6_2 * (adot6_1_t1 + (e6_1.madd(f6_2_1, -adot6_2_t1))));
-    store(&a[370], adot6_2.store());
-    let f6_3_2 = L::load(cpu, load(&a[1205]));
-    let e6_2 = L::load(cpu, load(&a[1201]));
-    let f6_3_1 = L::load(cpu, load(&a[1187]));
-    let p6_3 = L::load(cpu, load(&a[180]));
-    let adot6_3 = -(p6_3 * (e6_2.madd(f6_3_2, e6_1.madd(f6_3_1, adot6_2_t1))));
-    store(&a[371], adot6_3.store());
-    let f6_4_2 = L::load(cpu, load(&a[1175]));
-    let f6_4_1 = L::load(cpu, load(&a[1206]));
-    let f6_4_0 = L::load(cpu, load(&a[1188]));
-    let p6_4 = L::load(cpu, load(&a[181]));
-    let adot6_4 = -(p6_4 * (e6_2.madd(f6_4_2, e6_1.madd(f6_4_1, e6_0 * f6_4_0))));
-    store(&a[372], adot6_4.store());
-    let f6_5_2 = L::load(cpu, load(&a[1208]));
-    let f6_5_1 = L::load(cpu, load(&a[1176]));
-    let f6_5_0 = L::load(cpu, load(&a[1207]));
-    let p6_5 = L::load(cpu, load(&a[182]));
-    let adot6_5 = -(p6_5 * (e6_2.madd(f6_5_2, e6_1.madd(f6_5_1, e6_0 * f6_5_0))));
-    store(&a[373], adot6_5.store());
-    let f6_6_2 = L::load(cpu, load(&a[1232]));
-    let f6_6_1 = L::load(cpu, load(&a[1209]));
-    let f6_6_0 = L::load(cpu, load(&a[1177]));
-    let p6_6 = L::load(cpu, load(&a[183]));
-    let adot6_6 = -(p6_6 * (e6_2.madd(f6_6_2, e6_1.madd(f6_6_1, e6_0 * f6_6_0))));
-    store(&a[374], adot6_6.store());
-    let f6_7_1 = L::load(cpu, load(&a[1248]));
-    let f6_7_2 = L::load(cpu, load(&a[1233]));
-    let n2358 = e6_2.madd(f6_7_2, e6_1 * f6_7_1);
-    store(&a[1264], n2358.store());
-    let f6_9_2 = L::load(cpu, load(&a[1193]));
-    let f6_8_0 = L::load(cpu, load(&a[1249]));
-    let f6_8_2 = L::load(cpu, load(&a[1234]));
-    let n2420 = e6_2.madd(f6_8_2, (-e6_1).madd(f6_9_2, e6_0 * f6_8_0));
-    store(&a[1265], n2420.store());
-    let f6_9_1 = L::load(cpu, load(&a[1235]));
-    let f6_9_0 = L::load(cpu, load(&a[1250]));
-    let n2476 = e6_2.madd(f6_9_2, e6_1.madd(f6_9_1, e6_0 * f6_9_0));
-    store(&a[1266], n2476.store());
-    let f6_10_1 = L::load(cpu, load(&a[1224]));
-    let f6_10_2 = L::load(cpu, load(&a[1236]));
-    let n2525 = e6_2.madd(f6_10_2, e6_1 * f6_10_1);
-    store(&a[1267], n2525.store());
+    let wd6_2 = L::load(cpu, load(&a[1028]));
+    let f6_1_t14 = L::load(cpu, load(&a[1030]));
+    let f6_1_t15 = L::load(cpu, load(&a[1031]));
+    let f6_3_2 = wd6_2 + (f6_1_t15 - f6_1_t14);
+    store(&a[1216], f6_3_2.store());
+    let w6_1 = L::load(cpu, load(&a[874]));
+    let f6_1_t2 = L::load(cpu, load(&a[1020]));
+    let f6_4_t1 = w6_1 * f6_1_t2;
+    let w6_0 = L::load(cpu, load(&a[1017]));
+    let f6_1_t1 = L::load(cpu, load(&a[875]));
+    let f6_4_t2 = w6_0 * f6_1_t1;
+    let f6_4_t3 = L::c(cpu, 2.0) * f6_4_t1;
+    let f6_4_t4 = L::c(cpu, -2.0) * f6_4_t1;
+    let f6_4_2 = L::c(cpu, 2.0).madd(f6_4_t2, -f6_4_t3);
+    store(&a[1217], f6_4_2.store());
+    let f6_1_t7 = L::load(cpu, load(&a[1021]));
+    let f6_5_t1 = f6_1_t1 * f6_1_t7;
+    let f6_1_t3 = L::load(cpu, load(&a[876]));
+    let w6_2 = L::load(cpu, load(&a[1018]));
+    let f6_5_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t3);
+    let f6_5_1 = f6_5_t1 + (f6_5_t2 - f6_4_t2);
+    store(&a[1218], f6_5_1.store());
+    let f6_6_0 = f6_4_t3 - f6_5_t2;
+    store(&a[1219], f6_6_0.store());
+    let f6_7_3 = f6_4_t4 - f6_5_t2;
+    store(&a[1220], f6_7_3.store());
+    let f6_6_t1 = L::load(cpu, load(&a[1034]));
+    let f6_7_4 = wd6_2 + (f6_1_t15 - f6_6_t1);
+    store(&a[1221], f6_7_4.store());
+    let f6_8_4 = f6_5_t1 - (f6_4_t2 + f6_5_t2);
+    store(&a[1222], f6_8_4.store());
+    let f6_9_5 = f6_5_t1 + (f6_4_t4 - f6_4_t2);
+    store(&a[1223], f6_9_5.store());
+    let a6_3 = L::load(cpu, load(&a[274]));
+    let f6_2_2 = L::load(cpu, load(&a[1032]));
+    let a6_1 = L::load(cpu, load(&a[272]));
+    let a6_2 = L::load(cpu, load(&a[273]));
+    let a6_4 = L::load(cpu, load(&a[275]));
+    let n2507 = a6_4
+        .madd(f6_4_2, a6_3.madd(f6_3_2, (-a6_1).madd(f6_2_2, a6_2 * f6_2_2)));
+    store(&a[1224], n2507.store());
+    let a6_7 = L::load(cpu, load(&a[278]));
+    let n2522 = a6_7 * f6_7_3;
+    store(&a[1225], n2522.store());
+    let a6_8 = L::load(cpu, load(&a[279]));
+    let n2538 = a6_8.madd(f6_8_4, a6_7 * f6_7_4);
+    store(&a[1226], n2538.store());
 }
-/// Task 50 `f_6^7,9..10+F_5..6`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 50 `wd_6+f_6^7,9..10+F_6`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3155,42 +3155,37 @@ fn task_50_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_50_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2349 = L::load(cpu, load(&a[1192]));
-    let wd6_1 = L::load(cpu, load(&a[1184]));
-    let f6_7_5 = n2349 - wd6_1;
-    store(&a[1280], f6_7_5.store());
-    let f6_6_t3 = L::load(cpu, load(&a[1189]));
-    let f6_9_3 = wd6_1 + f6_6_t3;
-    store(&a[1281], f6_9_3.store());
-    let wd6_5 = L::load(cpu, load(&a[1217]));
-    let n2517 = L::load(cpu, load(&a[1225]));
-    let f6_8_t2 = L::load(cpu, load(&a[1194]));
-    let f6_7_t1 = L::load(cpu, load(&a[1178]));
-    let f6_10_5 = wd6_5 + (f6_7_t1 + (f6_8_t2 + n2517));
-    store(&a[1282], f6_10_5.store());
+    let wd5_0 = L::load(cpu, load(&a[884]));
+    let wd6_t5 = L::c(cpu, 0.09465) * wd5_0;
+    let wd5_4 = L::load(cpu, load(&a[1104]));
+    let wd6_4 = wd5_4 - wd6_t5;
+    let w6_3 = L::load(cpu, load(&a[1045]));
+    let f6_1_t3 = L::load(cpu, load(&a[876]));
+    let f6_7_t3 = w6_3 * f6_1_t3;
+    let f6_1_t6 = L::load(cpu, load(&a[1048]));
+    let w6_0 = L::load(cpu, load(&a[1017]));
+    let f6_7_t5 = L::load(cpu, load(&a[1059]));
+    let f6_1_t17 = L::load(cpu, load(&a[1051]));
+    let f6_7_2 = wd6_4 + (f6_7_t3 + ((-w6_0).madd(f6_1_t6, f6_1_t17 + f6_7_t5)));
+    store(&a[1232], f6_7_2.store());
+    let n2412 = L::load(cpu, load(&a[1060]));
+    let f6_9_t1 = f6_7_t3 + n2412;
+    let f6_9_0 = wd6_t5 - wd5_4 - f6_9_t1;
+    store(&a[1233], f6_9_0.store());
+    let f6_5_t3 = L::load(cpu, load(&a[1131]));
+    let wd6_t3 = L::load(cpu, load(&a[1127]));
+    let wd6_t1 = L::load(cpu, load(&a[1126]));
+    let f6_9_4 = f6_5_t3 + (wd6_t1 - wd6_t3);
+    store(&a[1234], f6_9_4.store());
+    let f6_10_4 = wd6_4 + f6_9_t1;
+    store(&a[1235], f6_10_4.store());
     let a6_9 = L::load(cpu, load(&a[280]));
-    let f6_8_3 = L::load(cpu, load(&a[1211]));
-    let a6_8 = L::load(cpu, load(&a[279]));
-    let n2571 = L::load(cpu, load(&a[1182]));
-    let f6_10_3 = L::load(cpu, load(&a[1226]));
+    let n2538 = L::load(cpu, load(&a[1226]));
     let a6_10 = L::load(cpu, load(&a[281]));
-    let F6_3 = a6_10.madd(f6_10_3, a6_9.madd(f6_9_3, a6_8.madd(f6_8_3, n2571)));
-    let f6_9_5 = L::load(cpu, load(&a[1181]));
-    let f6_4_1 = L::load(cpu, load(&a[1206]));
-    let a6_7 = L::load(cpu, load(&a[278]));
-    let F6_5 = a6_10.madd(f6_10_5, a6_9.madd(f6_9_5, a6_8.madd(f6_4_1, a6_7 * f6_7_5)));
-    let X6_00 = L::load(cpu, load(&a[897]));
-    let F5_t1 = X6_00 * F6_3;
-    store(&a[1283], F5_t1.store());
-    let X6_20 = L::load(cpu, load(&a[896]));
-    let F5_t2 = X6_20 * F6_5;
-    store(&a[1284], F5_t2.store());
-    let n2704 = F5_t1 + F5_t2;
-    store(&a[1285], n2704.store());
-    let n2708 = (-X6_20).madd(F6_3, X6_00 * F6_5);
-    store(&a[1286], n2708.store());
+    let F6_4 = a6_10.madd(f6_10_4, a6_9.madd(f6_9_4, n2538));
+    store(&a[1236], F6_4.store());
 }
-/// Task 51 `f_5^7..8+F_4..5`: 13 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 51 `adot_6^1..6+…`: 37 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3205,32 +3200,56 @@ fn task_51_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_51_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_4_t1 = L::load(cpu, load(&a[1060]));
-    let f5_4_t3 = L::load(cpu, load(&a[1123]));
-    let f5_5_t2 = L::load(cpu, load(&a[1030]));
-    let f5_7_3 = f5_4_t3 - f5_4_t1 - f5_5_t2;
-    store(&a[1296], f5_7_3.store());
-    let n1934 = L::load(cpu, load(&a[1132]));
-    let wd5_2 = L::load(cpu, load(&a[711]));
-    let f5_8_3 = n1934 - wd5_2;
-    store(&a[1297], f5_8_3.store());
-    let f5_9_1 = L::load(cpu, load(&a[1107]));
-    let a5_10 = L::load(cpu, load(&a[265]));
-    let f5_6_2 = L::load(cpu, load(&a[1077]));
-    let a5_9 = L::load(cpu, load(&a[264]));
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let n2704 = L::load(cpu, load(&a[1285]));
-    let F5_3 = a5_10.madd(f5_9_1, a5_9.madd(f5_6_2, a5_8.madd(f5_8_3, a5_7 * f5_7_3)))
-        + n2704;
-    let X5_00 = L::load(cpu, load(&a[625]));
-    let F4_t1 = X5_00 * F5_3;
-    store(&a[1298], F4_t1.store());
-    let X5_01 = L::load(cpu, load(&a[624]));
-    let n2813 = X5_01 * F5_3;
-    store(&a[1299], n2813.store());
+    let w6_0 = L::load(cpu, load(&a[1017]));
+    let v6_0 = L::load(cpu, load(&a[867]));
+    let ebar6_0 = w6_0 - v6_0;
+    store(&a[1248], ebar6_0.store());
+    let w6_1 = L::load(cpu, load(&a[874]));
+    let v6_1 = L::load(cpu, load(&a[798]));
+    let ebar6_1 = w6_1 - v6_1;
+    store(&a[1249], ebar6_1.store());
+    let w6_2 = L::load(cpu, load(&a[1018]));
+    let v6_2 = L::load(cpu, load(&a[868]));
+    let ebar6_2 = w6_2 - v6_2;
+    store(&a[1250], ebar6_2.store());
+    let f6_2_2 = L::load(cpu, load(&a[1032]));
+    let adot6_1_t1 = ebar6_2 * f6_2_2;
+    let p6_1 = L::load(cpu, load(&a[178]));
+    let f6_1_1 = L::load(cpu, load(&a[1053]));
+    let f6_1_0 = L::load(cpu, load(&a[1128]));
+    let adot6_1 = p6_1 * (ebar6_1.madd(f6_1_1, ebar6_0 * f6_1_0) - adot6_1_t1);
+    store(&a[369], adot6_1.store());
+    let f6_3_0 = L::load(cpu, load(&a[1129]));
+    let adot6_2_t1 = ebar6_0 * f6_3_0;
+    let p6_2 = L::load(cpu, load(&a[179]));
+    let f6_2_1 = L::load(cpu, load(&a[1054]));
+    let adot6_2 = p6_2 * (adot6_1_t1 + (ebar6_1.madd(f6_2_1, -adot6_2_t1)));
+    store(&a[370], adot6_2.store());
+    let p6_3 = L::load(cpu, load(&a[180]));
+    let f6_3_2 = L::load(cpu, load(&a[1216]));
+    let f6_3_1 = L::load(cpu, load(&a[1055]));
+    let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, ebar6_1.madd(f6_3_1, adot6_2_t1)));
+    store(&a[371], adot6_3.store());
+    let p6_4 = L::load(cpu, load(&a[181]));
+    let f6_4_2 = L::load(cpu, load(&a[1217]));
+    let f6_4_1 = L::load(cpu, load(&a[1130]));
+    let f6_4_0 = L::load(cpu, load(&a[1056]));
+    let adot6_4 = p6_4 * (ebar6_2.madd(f6_4_2, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
+    store(&a[372], adot6_4.store());
+    let p6_5 = L::load(cpu, load(&a[182]));
+    let f6_5_2 = L::load(cpu, load(&a[1132]));
+    let f6_5_1 = L::load(cpu, load(&a[1218]));
+    let f6_5_0 = L::load(cpu, load(&a[1033]));
+    let adot6_5 = p6_5 * (ebar6_2.madd(f6_5_2, ebar6_1.madd(f6_5_1, ebar6_0 * f6_5_0)));
+    store(&a[373], adot6_5.store());
+    let p6_6 = L::load(cpu, load(&a[183]));
+    let f6_6_2 = L::load(cpu, load(&a[1058]));
+    let f6_6_1 = L::load(cpu, load(&a[1036]));
+    let f6_6_0 = L::load(cpu, load(&a[1219]));
+    let adot6_6 = p6_6 * (ebar6_2.madd(f6_6_2, ebar6_1.madd(f6_6_1, ebar6_0 * f6_6_0)));
+    store(&a[374], adot6_6.store());
 }
-/// Task 52 `adot_5^7..10+…`: 37 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 52 `f_6^1,7..8,10`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3245,55 +3264,37 @@ fn task_52_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_52_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v5_4 = L::load(cpu, load(&a[976]));
-    let w5_4 = L::load(cpu, load(&a[930]));
-    let e5_4 = v5_4 - w5_4;
-    let f5_7_5 = L::load(cpu, load(&a[1078]));
-    let e5_5 = L::load(cpu, load(&a[616]));
-    let f5_7_4 = L::load(cpu, load(&a[1130]));
-    let f5_7_3 = L::load(cpu, load(&a[1296]));
-    let e5_3 = L::load(cpu, load(&a[1056]));
-    let f5_7_2 = L::load(cpu, load(&a[1104]));
-    let e5_2 = L::load(cpu, load(&a[1152]));
-    let n1891 = L::load(cpu, load(&a[1153]));
-    let p5_7 = L::load(cpu, load(&a[168]));
-    let adot5_7 = -(p5_7
-        * (e5_5
-            .madd(
-                f5_7_5,
-                e5_4.madd(f5_7_4, e5_3.madd(f5_7_3, e5_2.madd(f5_7_2, n1891))),
-            )));
-    store(&a[359], adot5_7.store());
-    let f5_8_5 = L::load(cpu, load(&a[1093]));
-    let f5_8_4 = L::load(cpu, load(&a[1131]));
-    let f5_8_3 = L::load(cpu, load(&a[1297]));
-    let f5_8_2 = L::load(cpu, load(&a[1105]));
-    let n1942 = L::load(cpu, load(&a[1154]));
-    let p5_8 = L::load(cpu, load(&a[169]));
-    let adot5_8 = -(p5_8
-        * (e5_5
-            .madd(
-                f5_8_5,
-                e5_4.madd(f5_8_4, e5_3.madd(f5_8_3, e5_2.madd(f5_8_2, n1942))),
-            )));
-    store(&a[360], adot5_8.store());
-    let f5_9_5 = L::load(cpu, load(&a[1134]));
-    let f5_9_4 = L::load(cpu, load(&a[1094]));
-    let f5_6_2 = L::load(cpu, load(&a[1077]));
-    let n1998 = L::load(cpu, load(&a[1155]));
-    let p5_9 = L::load(cpu, load(&a[170]));
-    let adot5_9 = -(p5_9
-        * (e5_5.madd(f5_9_5, e5_4.madd(f5_9_4, e5_3.madd(f5_6_2, n1998)))));
-    store(&a[361], adot5_9.store());
-    let f5_10_5 = L::load(cpu, load(&a[1136]));
-    let f5_9_1 = L::load(cpu, load(&a[1107]));
-    let n2037 = L::load(cpu, load(&a[1156]));
-    let p5_10 = L::load(cpu, load(&a[171]));
-    let adot5_10 = -(p5_10
-        * (e5_5.madd(f5_10_5, e5_4.madd(f5_7_2, e5_3.madd(f5_9_1, n2037)))));
-    store(&a[362], adot5_10.store());
+    let f6_1_t1 = L::load(cpu, load(&a[875]));
+    let f6_1_t9 = L::load(cpu, load(&a[1022]));
+    let f6_1_t18 = f6_1_t1 * f6_1_t9;
+    let f6_1_t2 = L::load(cpu, load(&a[1020]));
+    let w6_3 = L::load(cpu, load(&a[1045]));
+    let f6_1_t19 = w6_3.madd(f6_1_t2, f6_1_t18);
+    let w6_0 = L::load(cpu, load(&a[1017]));
+    let f6_1_t5 = L::load(cpu, load(&a[1029]));
+    let f6_1_t20 = w6_0 * f6_1_t5;
+    let w6_4 = L::load(cpu, load(&a[1019]));
+    let f6_7_t1 = w6_4 * f6_1_t1;
+    let f6_1_t8 = L::load(cpu, load(&a[1049]));
+    let f6_7_t2 = f6_1_t2 * f6_1_t8;
+    store(&a[1264], f6_7_t2.store());
+    let f6_1_t4 = L::load(cpu, load(&a[1047]));
+    let w6_1 = L::load(cpu, load(&a[874]));
+    let f6_7_t4 = L::c(cpu, 2.0) * (w6_1 * f6_1_t4);
+    let f6_1_t7 = L::load(cpu, load(&a[1021]));
+    let n2295 = f6_1_t5.madd(f6_1_t7, f6_7_t4 - f6_1_t19 - f6_1_t20 - f6_7_t1);
+    store(&a[1265], n2295.store());
+    let f6_9_2 = f6_1_t4.madd(f6_1_t7, w6_0 * f6_1_t4);
+    store(&a[1266], f6_9_2.store());
+    let f6_8_t2 = L::c(cpu, 2.0) * f6_1_t20;
+    let n2357 = f6_7_t2 + (f6_7_t1 + (f6_1_t19 - f6_7_t4 + f6_8_t2));
+    store(&a[1267], n2357.store());
+    let f6_10_2 = f6_1_t4.madd(f6_1_t9, w6_4 * f6_1_t4);
+    store(&a[1268], f6_10_2.store());
+    let n2471 = f6_7_t1 + (f6_8_t2 + (f6_1_t18 - f6_7_t4));
+    store(&a[1269], n2471.store());
 }
-/// Task 53 `adot_6^7..10`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 53 `f_6^7,9..10+F_6+…`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3308,383 +3309,42 @@ fn task_53_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_53_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_7_5 = L::load(cpu, load(&a[1280]));
-    let e6_5 = L::load(cpu, load(&a[1218]));
-    let f6_7_4 = L::load(cpu, load(&a[1210]));
-    let e6_4 = L::load(cpu, load(&a[1169]));
-    let f6_7_3 = L::load(cpu, load(&a[1179]));
-    let e6_3 = L::load(cpu, load(&a[1066]));
-    let n2358 = L::load(cpu, load(&a[1264]));
-    let p6_7 = L::load(cpu, load(&a[184]));
-    let adot6_7 = -(p6_7
-        * (e6_5.madd(f6_7_5, e6_4.madd(f6_7_4, e6_3.madd(f6_7_3, n2358)))));
-    store(&a[375], adot6_7.store());
-    let f6_4_1 = L::load(cpu, load(&a[1206]));
-    let f6_8_4 = L::load(cpu, load(&a[1180]));
-    let f6_8_3 = L::load(cpu, load(&a[1211]));
-    let n2420 = L::load(cpu, load(&a[1265]));
-    let p6_8 = L::load(cpu, load(&a[185]));
-    let adot6_8 = -(p6_8
-        * (e6_5.madd(f6_4_1, e6_4.madd(f6_8_4, e6_3.madd(f6_8_3, n2420)))));
-    store(&a[376], adot6_8.store());
-    let f6_9_5 = L::load(cpu, load(&a[1181]));
-    let f6_9_4 = L::load(cpu, load(&a[1212]));
-    let f6_9_3 = L::load(cpu, load(&a[1281]));
-    let n2476 = L::load(cpu, load(&a[1266]));
-    let p6_9 = L::load(cpu, load(&a[186]));
-    let adot6_9 = -(p6_9
-        * (e6_5.madd(f6_9_5, e6_4.madd(f6_9_4, e6_3.madd(f6_9_3, n2476)))));
-    store(&a[377], adot6_9.store());
-    let f6_10_5 = L::load(cpu, load(&a[1282]));
-    let f6_10_4 = L::load(cpu, load(&a[1251]));
-    let f6_10_3 = L::load(cpu, load(&a[1226]));
-    let n2525 = L::load(cpu, load(&a[1267]));
-    let p6_10 = L::load(cpu, load(&a[187]));
-    let adot6_10 = -(p6_10
-        * (e6_5.madd(f6_10_5, e6_4.madd(f6_10_4, e6_3.madd(f6_10_3, n2525)))));
-    store(&a[378], adot6_10.store());
-}
-/// Task 54 `F_4..6`: 13 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_54_fma(a) };
-    }
-    task_54_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_54_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_54_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_54_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_9_4 = L::load(cpu, load(&a[1212]));
+    let qd6 = L::load(cpu, load(&a[81]));
+    let qdr6 = L::load(cpu, load(&a[864]));
+    let s6 = qd6 - qdr6;
+    let f6_7_t2 = L::load(cpu, load(&a[1264]));
+    let n2295 = L::load(cpu, load(&a[1265]));
+    let wd6_5 = L::load(cpu, load(&a[1201]));
+    let f6_7_1 = n2295 - f6_7_t2 - wd6_5;
+    store(&a[1280], f6_7_1.store());
+    let wd6_3 = L::load(cpu, load(&a[1200]));
+    let f6_8_t3 = L::load(cpu, load(&a[1037]));
+    let f6_1_t16 = L::load(cpu, load(&a[1202]));
+    let f6_8_t4 = L::load(cpu, load(&a[1204]));
+    let f6_8_t1 = L::load(cpu, load(&a[1203]));
+    let f6_9_1 = wd6_3 + (f6_8_t1 + (f6_8_t4 + (f6_1_t16 - f6_8_t3)));
+    store(&a[1281], f6_9_1.store());
+    let f6_1_t6 = L::load(cpu, load(&a[1048]));
+    let w6_3 = L::load(cpu, load(&a[1045]));
+    let f6_1_t8 = L::load(cpu, load(&a[1049]));
+    let f6_10_1 = f6_1_t6.madd(f6_1_t8, w6_3 * f6_1_t6);
+    store(&a[1282], f6_10_1.store());
     let a6_9 = L::load(cpu, load(&a[280]));
-    let f6_8_4 = L::load(cpu, load(&a[1180]));
+    let f6_9_2 = L::load(cpu, load(&a[1266]));
     let a6_8 = L::load(cpu, load(&a[279]));
-    let f6_7_4 = L::load(cpu, load(&a[1210]));
     let a6_7 = L::load(cpu, load(&a[278]));
-    let f6_10_4 = L::load(cpu, load(&a[1251]));
-    let a6_10 = L::load(cpu, load(&a[281]));
-    let F6_4 = a6_10.madd(f6_10_4, a6_9.madd(f6_9_4, a6_8.madd(f6_8_4, a6_7 * f6_7_4)));
-    store(&a[1312], F6_4.store());
-    let f5_7_2 = L::load(cpu, load(&a[1104]));
-    let a5_10 = L::load(cpu, load(&a[265]));
-    let f5_9_4 = L::load(cpu, load(&a[1094]));
-    let a5_9 = L::load(cpu, load(&a[264]));
-    let n2665 = L::load(cpu, load(&a[1138]));
-    let F5_4 = F6_4 + (a5_10.madd(f5_7_2, a5_9.madd(f5_9_4, n2665)));
-    store(&a[1313], F5_4.store());
-    let X5_01 = L::load(cpu, load(&a[624]));
-    let F4_t2 = X5_01 * F5_4;
-    store(&a[1314], F4_t2.store());
-}
-/// Task 55 `adot_4^5..6+F_3..4`: 41 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_55_fma(a) };
-    }
-    task_55_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_55_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_55_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_55_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f4_9_4 = L::load(cpu, load(&a[948]));
-    let e4_2 = L::load(cpu, load(&a[677]));
-    let f4_5_1 = L::load(cpu, load(&a[962]));
-    let e4_1 = L::load(cpu, load(&a[414]));
-    let n1311 = L::load(cpu, load(&a[963]));
-    let p4_5 = L::load(cpu, load(&a[150]));
-    let adot4_5 = -(p4_5 * ((-e4_2).madd(f4_9_4, e4_1.madd(f4_5_1, n1311))));
-    store(&a[341], adot4_5.store());
-    let f4_6_2 = L::load(cpu, load(&a[875]));
-    let f4_6_1 = L::load(cpu, load(&a[964]));
-    let n1333 = L::load(cpu, load(&a[965]));
-    let p4_6 = L::load(cpu, load(&a[151]));
-    let adot4_6 = -(p4_6 * (e4_2.madd(f4_6_2, e4_1.madd(f4_6_1, n1333))));
-    store(&a[342], adot4_6.store());
-    let f4_10_4 = L::load(cpu, load(&a[1050]));
-    let a4_10 = L::load(cpu, load(&a[249]));
-    let n2783 = L::load(cpu, load(&a[974]));
-    let F5_4 = L::load(cpu, load(&a[1313]));
-    let X5_00 = L::load(cpu, load(&a[625]));
-    let n2813 = L::load(cpu, load(&a[1299]));
-    let F4_4 = a4_10.madd(f4_10_4, n2783) + (X5_00.madd(F5_4, n2813));
-    store(&a[1328], F4_4.store());
-    let f3_8_2 = L::load(cpu, load(&a[824]));
-    let a3_8 = L::load(cpu, load(&a[231]));
-    let f3_7_2 = L::load(cpu, load(&a[776]));
-    let a3_7 = L::load(cpu, load(&a[230]));
-    let f3_6_2 = L::load(cpu, load(&a[799]));
-    let a3_6 = L::load(cpu, load(&a[229]));
-    let f3_5_2 = L::load(cpu, load(&a[796]));
-    let a3_5 = L::load(cpu, load(&a[228]));
-    let f3_4_2 = L::load(cpu, load(&a[770]));
-    let a3_4 = L::load(cpu, load(&a[227]));
-    let f3_3_2 = L::load(cpu, load(&a[816]));
-    let a3_3 = L::load(cpu, load(&a[226]));
-    let f3_2_2 = L::load(cpu, load(&a[790]));
-    let a3_1 = L::load(cpu, load(&a[224]));
-    let a3_2 = L::load(cpu, load(&a[225]));
-    let f3_9_2 = L::load(cpu, load(&a[777]));
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let n2887 = a3_9
-        .madd(
-            f3_9_2,
-            a3_8
-                .madd(
-                    f3_8_2,
-                    a3_7
-                        .madd(
-                            f3_7_2,
-                            a3_6
-                                .madd(
-                                    f3_6_2,
-                                    a3_5
-                                        .madd(
-                                            f3_5_2,
-                                            a3_4
-                                                .madd(
-                                                    f3_4_2,
-                                                    a3_3.madd(f3_3_2, (-a3_1).madd(f3_2_2, a3_2 * f3_2_2)),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1329], n2887.store());
-    let f3_10_4 = L::load(cpu, load(&a[782]));
-    let a3_10 = L::load(cpu, load(&a[233]));
-    let f3_8_4 = L::load(cpu, load(&a[778]));
-    let n2861 = L::load(cpu, load(&a[827]));
-    let F3_4 = F4_4
-        + (a3_10.madd(f3_10_4, (-a3_9).madd(f3_5_2, a3_8.madd(f3_8_4, n2861))));
-    store(&a[1330], F3_4.store());
-}
-/// Task 56 `F_5`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_56_fma(a) };
-    }
-    task_56_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_56_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_56_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_56_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_8_0 = L::load(cpu, load(&a[1133]));
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let f5_7_0 = L::load(cpu, load(&a[1128]));
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let f5_6_0 = L::load(cpu, load(&a[1126]));
-    let a5_6 = L::load(cpu, load(&a[261]));
-    let f5_5_0 = L::load(cpu, load(&a[1125]));
-    let a5_5 = L::load(cpu, load(&a[260]));
-    let f5_4_0 = L::load(cpu, load(&a[1076]));
-    let a5_4 = L::load(cpu, load(&a[259]));
-    let f5_3_0 = L::load(cpu, load(&a[1090]));
-    let a5_3 = L::load(cpu, load(&a[258]));
-    let a5_2 = L::load(cpu, load(&a[257]));
-    let f5_1_0 = L::load(cpu, load(&a[1089]));
-    let a5_1 = L::load(cpu, load(&a[256]));
-    let f5_9_0 = L::load(cpu, load(&a[1106]));
-    let a5_9 = L::load(cpu, load(&a[264]));
-    let n2674 = a5_9
-        .madd(
-            f5_9_0,
-            a5_8
-                .madd(
-                    f5_8_0,
-                    a5_7
-                        .madd(
-                            f5_7_0,
-                            a5_6
-                                .madd(
-                                    f5_6_0,
-                                    a5_5
-                                        .madd(
-                                            f5_5_0,
-                                            a5_4
-                                                .madd(
-                                                    f5_4_0,
-                                                    a5_3.madd(f5_3_0, (-a5_2).madd(f5_3_0, a5_1 * f5_1_0)),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1344], n2674.store());
-}
-/// Task 57 `F_3..5+…`: 41 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_57_fma(a) };
-    }
-    task_57_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_57_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_57_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_57_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_7_0 = L::load(cpu, load(&a[1128]));
-    let a5_9 = L::load(cpu, load(&a[264]));
-    let f5_8_2 = L::load(cpu, load(&a[1105]));
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let f5_7_2 = L::load(cpu, load(&a[1104]));
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let f5_6_2 = L::load(cpu, load(&a[1077]));
-    let a5_6 = L::load(cpu, load(&a[261]));
-    let f5_5_2 = L::load(cpu, load(&a[1092]));
-    let a5_5 = L::load(cpu, load(&a[260]));
-    let n2635 = L::load(cpu, load(&a[1137]));
-    let F6_0 = L::load(cpu, load(&a[1252]));
-    let X6_20 = L::load(cpu, load(&a[896]));
-    let F6_2 = L::load(cpu, load(&a[1237]));
-    let X6_00 = L::load(cpu, load(&a[897]));
-    let F5_2 = (-a5_9)
-        .madd(
-            f5_7_0,
-            a5_8
-                .madd(
-                    f5_8_2,
-                    a5_7.madd(f5_7_2, a5_6.madd(f5_6_2, a5_5.madd(f5_5_2, n2635))),
-                ),
-        ) + ((-X6_20).madd(F6_0, X6_00 * F6_2));
-    let s5 = L::load(cpu, load(&a[913]));
-    let kd5 = L::load(cpu, load(&a[161]));
-    let tau5 = (-kd5).madd(s5, F5_2);
-    store(&a[352], tau5.store());
-    let f4_10_2 = L::load(cpu, load(&a[1048]));
-    let a4_10 = L::load(cpu, load(&a[249]));
-    let f4_9_2 = L::load(cpu, load(&a[1043]));
-    let a4_9 = L::load(cpu, load(&a[248]));
-    let f4_8_2 = L::load(cpu, load(&a[1044]));
-    let a4_8 = L::load(cpu, load(&a[247]));
-    let f4_7_2 = L::load(cpu, load(&a[1041]));
-    let a4_7 = L::load(cpu, load(&a[246]));
-    let f4_6_2 = L::load(cpu, load(&a[875]));
-    let a4_6 = L::load(cpu, load(&a[245]));
-    let f4_9_4 = L::load(cpu, load(&a[948]));
-    let a4_5 = L::load(cpu, load(&a[244]));
-    let f4_4_2 = L::load(cpu, load(&a[1040]));
-    let a4_4 = L::load(cpu, load(&a[243]));
-    let f4_3_2 = L::load(cpu, load(&a[961]));
-    let a4_3 = L::load(cpu, load(&a[242]));
-    let f4_2_2 = L::load(cpu, load(&a[960]));
-    let a4_1 = L::load(cpu, load(&a[240]));
-    let a4_2 = L::load(cpu, load(&a[241]));
-    let F4_t2 = L::load(cpu, load(&a[1314]));
-    let F4_t1 = L::load(cpu, load(&a[1298]));
-    let F4_2 = a4_10
-        .madd(
-            f4_10_2,
-            a4_9
-                .madd(
-                    f4_9_2,
-                    a4_8
-                        .madd(
-                            f4_8_2,
-                            a4_7
-                                .madd(
-                                    f4_7_2,
-                                    a4_6
-                                        .madd(
-                                            f4_6_2,
-                                            (-a4_5)
-                                                .madd(
-                                                    f4_9_4,
-                                                    a4_4
-                                                        .madd(
-                                                            f4_4_2,
-                                                            a4_3.madd(f4_3_2, (-a4_1).madd(f4_2_2, a4_2 * f4_2_2)),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        ) + (L::c(cpu, 0.093).madd(F4_t2, (-L::c(cpu, 0.093)).madd(F4_t1, F5_2)));
-    store(&a[1360], F4_2.store());
-    let X4_20 = L::load(cpu, load(&a[465]));
-    let n2899 = X4_20 * F4_2;
-    store(&a[1361], n2899.store());
-}
-/// Task 58 `F_4..5`: 9 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_58_fma(a) };
-    }
-    task_58_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_58_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_58_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_58_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_10_5 = L::load(cpu, load(&a[1136]));
-    let a5_10 = L::load(cpu, load(&a[265]));
-    let f5_9_5 = L::load(cpu, load(&a[1134]));
-    let a5_9 = L::load(cpu, load(&a[264]));
-    let n2666 = L::load(cpu, load(&a[1098]));
-    let n2708 = L::load(cpu, load(&a[1286]));
-    let F5_5 = a5_10.madd(f5_10_5, a5_9.madd(f5_9_5, n2666)) + n2708;
-    store(&a[1376], F5_5.store());
-    let f4_9_0 = L::load(cpu, load(&a[1045]));
-    let a4_9 = L::load(cpu, load(&a[248]));
-    let n2767 = L::load(cpu, load(&a[972]));
-    let f4_10_0 = L::load(cpu, load(&a[950]));
-    let a4_10 = L::load(cpu, load(&a[249]));
-    let n2790 = a4_10.madd(f4_10_0, a4_9.madd(f4_9_0, n2767));
-    store(&a[1377], n2790.store());
-}
-/// Task 59 `F_3..6+…`: 41 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_59_fma(a) };
-    }
-    task_59_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_59_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_59_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_59_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_9_1 = L::load(cpu, load(&a[1235]));
-    let a6_9 = L::load(cpu, load(&a[280]));
-    let f6_9_2 = L::load(cpu, load(&a[1193]));
-    let a6_8 = L::load(cpu, load(&a[279]));
-    let f6_7_1 = L::load(cpu, load(&a[1248]));
-    let a6_7 = L::load(cpu, load(&a[278]));
-    let f6_6_1 = L::load(cpu, load(&a[1209]));
+    let f6_6_1 = L::load(cpu, load(&a[1036]));
     let a6_6 = L::load(cpu, load(&a[277]));
-    let f6_5_1 = L::load(cpu, load(&a[1176]));
+    let f6_5_1 = L::load(cpu, load(&a[1218]));
     let a6_5 = L::load(cpu, load(&a[276]));
-    let f6_4_1 = L::load(cpu, load(&a[1206]));
+    let f6_4_1 = L::load(cpu, load(&a[1130]));
     let a6_4 = L::load(cpu, load(&a[275]));
-    let n2549 = L::load(cpu, load(&a[1196]));
-    let f6_10_1 = L::load(cpu, load(&a[1224]));
+    let f6_3_1 = L::load(cpu, load(&a[1055]));
+    let a6_3 = L::load(cpu, load(&a[274]));
+    let f6_2_1 = L::load(cpu, load(&a[1054]));
+    let a6_2 = L::load(cpu, load(&a[273]));
+    let f6_1_1 = L::load(cpu, load(&a[1053]));
+    let a6_1 = L::load(cpu, load(&a[272]));
     let a6_10 = L::load(cpu, load(&a[281]));
     let F6_1 = a6_10
         .madd(
@@ -3699,48 +3359,382 @@ fn task_59_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                                 .madd(
                                     f6_7_1,
                                     a6_6
-                                        .madd(f6_6_1, a6_5.madd(f6_5_1, a6_4.madd(f6_4_1, n2549))),
+                                        .madd(
+                                            f6_6_1,
+                                            a6_5
+                                                .madd(
+                                                    f6_5_1,
+                                                    a6_4
+                                                        .madd(
+                                                            f6_4_1,
+                                                            a6_3.madd(f6_3_1, a6_2.madd(f6_2_1, a6_1 * f6_1_1)),
+                                                        ),
+                                                ),
+                                        ),
                                 ),
                         ),
                 ),
         );
-    let s6 = L::load(cpu, load(&a[641]));
+    store(&a[1283], F6_1.store());
     let kd6 = L::load(cpu, load(&a[177]));
     let tau6 = (-kd6).madd(s6, F6_1);
     store(&a[368], tau6.store());
-    let n2674 = L::load(cpu, load(&a[1344]));
-    let F6_4 = L::load(cpu, load(&a[1312]));
-    let F6_2 = L::load(cpu, load(&a[1237]));
-    let X6_20 = L::load(cpu, load(&a[896]));
-    let n2688 = L::load(cpu, load(&a[1253]));
-    let F5_0 = n2674 + ((-L::c(cpu, 0.09465)).madd(F6_4, X6_20.madd(F6_2, n2688)));
-    store(&a[1392], F5_0.store());
-    let f5_10_1 = L::load(cpu, load(&a[1135]));
-    let a5_10 = L::load(cpu, load(&a[265]));
-    let f5_9_1 = L::load(cpu, load(&a[1107]));
-    let a5_9 = L::load(cpu, load(&a[264]));
-    let f5_7_1 = L::load(cpu, load(&a[1129]));
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let f5_6_1 = L::load(cpu, load(&a[1127]));
-    let a5_6 = L::load(cpu, load(&a[261]));
-    let n2640 = L::load(cpu, load(&a[1097]));
-    let F5_t2 = L::load(cpu, load(&a[1284]));
-    let F5_t1 = L::load(cpu, load(&a[1283]));
-    let F5_1 = a5_10
-        .madd(f5_10_1, a5_9.madd(f5_9_1, a5_7.madd(f5_7_1, a5_6.madd(f5_6_1, n2640))))
-        + (L::c(cpu, 0.09465).madd(F5_t2, L::c(cpu, 0.09465).madd(F5_t1, F6_1)));
-    store(&a[1393], F5_1.store());
-    let n2790 = L::load(cpu, load(&a[1377]));
-    let F5_5 = L::load(cpu, load(&a[1376]));
-    let X5_01 = L::load(cpu, load(&a[624]));
-    let X5_00 = L::load(cpu, load(&a[625]));
-    let F4_0 = n2790 + (L::c(cpu, 0.093).madd(F5_5, (-X5_01).madd(F5_1, X5_00 * F5_0)));
-    store(&a[1394], F4_0.store());
-    let X4_20 = L::load(cpu, load(&a[465]));
-    let n2911 = X4_20 * F4_0;
-    store(&a[1395], n2911.store());
 }
-/// Task 60 `F_2..4`: 41 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 54 `f_6^7..10+F_5..6`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_54_fma(a) };
+    }
+    task_54_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_54_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_54_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_54_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let f6_1_t13 = L::load(cpu, load(&a[1050]));
+    let f6_1_t21 = L::load(cpu, load(&a[1052]));
+    let wd6_1 = L::load(cpu, load(&a[1046]));
+    let f6_7_5 = f6_1_t21 - f6_1_t13 - wd6_1;
+    store(&a[1296], f6_7_5.store());
+    let f6_6_t2 = L::load(cpu, load(&a[1035]));
+    let wd6_2 = L::load(cpu, load(&a[1028]));
+    let f6_8_3 = f6_6_t2 - wd6_2;
+    store(&a[1297], f6_8_3.store());
+    let f6_6_t3 = L::load(cpu, load(&a[1057]));
+    let f6_9_3 = wd6_1 + f6_6_t3;
+    store(&a[1298], f6_9_3.store());
+    let wd6_5 = L::load(cpu, load(&a[1201]));
+    let n2471 = L::load(cpu, load(&a[1269]));
+    let f6_10_5 = wd6_5 + n2471;
+    store(&a[1299], f6_10_5.store());
+    let a6_9 = L::load(cpu, load(&a[280]));
+    let a6_8 = L::load(cpu, load(&a[279]));
+    let n2522 = L::load(cpu, load(&a[1225]));
+    let f6_10_3 = L::load(cpu, load(&a[1206]));
+    let a6_10 = L::load(cpu, load(&a[281]));
+    let F6_3 = a6_10.madd(f6_10_3, a6_9.madd(f6_9_3, a6_8.madd(f6_8_3, n2522)));
+    store(&a[1300], F6_3.store());
+    let f6_9_5 = L::load(cpu, load(&a[1223]));
+    let f6_4_1 = L::load(cpu, load(&a[1130]));
+    let a6_7 = L::load(cpu, load(&a[278]));
+    let F6_5 = a6_10.madd(f6_10_5, a6_9.madd(f6_9_5, a6_8.madd(f6_4_1, a6_7 * f6_7_5)));
+    store(&a[1301], F6_5.store());
+    let X6_00 = L::load(cpu, load(&a[849]));
+    let F5_t1 = X6_00 * F6_3;
+    store(&a[1302], F5_t1.store());
+    let X6_20 = L::load(cpu, load(&a[848]));
+    let F5_t2 = X6_20 * F6_5;
+    store(&a[1303], F5_t2.store());
+    let n2655 = F5_t1 + F5_t2;
+    store(&a[1304], n2655.store());
+}
+/// Task 55 `f_5^9+F_3..5`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_55_fma(a) };
+    }
+    task_55_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_55_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_55_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_55_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let f5_4_t3 = L::load(cpu, load(&a[1085]));
+    let f5_4_t4 = L::load(cpu, load(&a[1015]));
+    let f5_4_t1 = L::load(cpu, load(&a[1084]));
+    let f5_9_5 = f5_4_t3 - (f5_4_t1 + f5_4_t4);
+    store(&a[1312], f5_9_5.store());
+    let f5_10_5 = L::load(cpu, load(&a[1141]));
+    let a5_10 = L::load(cpu, load(&a[265]));
+    let a5_9 = L::load(cpu, load(&a[264]));
+    let f5_8_5 = L::load(cpu, load(&a[1092]));
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let f5_7_5 = L::load(cpu, load(&a[1155]));
+    let a5_7 = L::load(cpu, load(&a[262]));
+    let F6_3 = L::load(cpu, load(&a[1300]));
+    let X6_20 = L::load(cpu, load(&a[848]));
+    let F6_5 = L::load(cpu, load(&a[1301]));
+    let X6_00 = L::load(cpu, load(&a[849]));
+    let F5_5 = a5_10.madd(f5_10_5, a5_9.madd(f5_9_5, a5_8.madd(f5_8_5, a5_7 * f5_7_5)))
+        + ((-X6_20).madd(F6_3, X6_00 * F6_5));
+    store(&a[1313], F5_5.store());
+    let f4_8_0 = L::load(cpu, load(&a[950]));
+    let a4_10 = L::load(cpu, load(&a[249]));
+    let n2735 = L::load(cpu, load(&a[940]));
+    let F4_5 = F5_5 + (a4_10.madd(f4_8_0, n2735));
+    store(&a[1314], F4_5.store());
+    let X4_20 = L::load(cpu, load(&a[449]));
+    let F3_t2 = X4_20 * F4_5;
+    store(&a[1315], F3_t2.store());
+}
+/// Task 56 `adot_5^5..6,9`: 13 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_56_fma(a) };
+    }
+    task_56_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_56_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_56_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_56_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let p5_5 = L::load(cpu, load(&a[166]));
+    let f5_5_2 = L::load(cpu, load(&a[1089]));
+    let ebar5_2 = L::load(cpu, load(&a[686]));
+    let n1775 = L::load(cpu, load(&a[1185]));
+    let adot5_5 = p5_5 * (ebar5_2.madd(f5_5_2, n1775));
+    store(&a[357], adot5_5.store());
+    let p5_6 = L::load(cpu, load(&a[167]));
+    let f5_6_2 = L::load(cpu, load(&a[1041]));
+    let n1791 = L::load(cpu, load(&a[1186]));
+    let adot5_6 = p5_6 * (ebar5_2.madd(f5_6_2, n1791));
+    store(&a[358], adot5_6.store());
+    let p5_9 = L::load(cpu, load(&a[170]));
+    let f5_9_5 = L::load(cpu, load(&a[1312]));
+    let ebar5_5 = L::load(cpu, load(&a[1072]));
+    let f5_9_4 = L::load(cpu, load(&a[1093]));
+    let ebar5_4 = L::load(cpu, load(&a[1184]));
+    let ebar5_3 = L::load(cpu, load(&a[809]));
+    let n1961 = L::load(cpu, load(&a[1187]));
+    let adot5_9 = p5_9
+        * (ebar5_5.madd(f5_9_5, ebar5_4.madd(f5_9_4, ebar5_3.madd(f5_6_2, n1961))));
+    store(&a[361], adot5_9.store());
+}
+/// Task 57 `F_5..6+…`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_57_fma(a) };
+    }
+    task_57_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_57_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_57_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_57_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let wd6_5 = L::load(cpu, load(&a[1201]));
+    let n2357 = L::load(cpu, load(&a[1267]));
+    let f6_8_0 = wd6_5 + n2357;
+    store(&a[1328], f6_8_0.store());
+    let a6_8 = L::load(cpu, load(&a[279]));
+    let f6_6_0 = L::load(cpu, load(&a[1219]));
+    let a6_6 = L::load(cpu, load(&a[277]));
+    let f6_5_0 = L::load(cpu, load(&a[1033]));
+    let a6_5 = L::load(cpu, load(&a[276]));
+    let f6_4_0 = L::load(cpu, load(&a[1056]));
+    let a6_4 = L::load(cpu, load(&a[275]));
+    let n2499 = L::load(cpu, load(&a[1133]));
+    let f6_9_0 = L::load(cpu, load(&a[1233]));
+    let a6_9 = L::load(cpu, load(&a[280]));
+    let F6_0 = a6_9
+        .madd(
+            f6_9_0,
+            a6_8
+                .madd(
+                    f6_8_0,
+                    a6_6.madd(f6_6_0, a6_5.madd(f6_5_0, a6_4.madd(f6_4_0, n2499))),
+                ),
+        );
+    let f6_9_2 = L::load(cpu, load(&a[1266]));
+    let f6_8_2 = L::load(cpu, load(&a[1205]));
+    let f6_7_2 = L::load(cpu, load(&a[1232]));
+    let a6_7 = L::load(cpu, load(&a[278]));
+    let f6_6_2 = L::load(cpu, load(&a[1058]));
+    let f6_5_2 = L::load(cpu, load(&a[1132]));
+    let n2507 = L::load(cpu, load(&a[1224]));
+    let f6_10_2 = L::load(cpu, load(&a[1268]));
+    let a6_10 = L::load(cpu, load(&a[281]));
+    let F6_2 = a6_10
+        .madd(
+            f6_10_2,
+            a6_9
+                .madd(
+                    f6_9_2,
+                    a6_8
+                        .madd(
+                            f6_8_2,
+                            a6_7
+                                .madd(f6_7_2, a6_6.madd(f6_6_2, a6_5.madd(f6_5_2, n2507))),
+                        ),
+                ),
+        );
+    let X6_20 = L::load(cpu, load(&a[848]));
+    let X6_00 = L::load(cpu, load(&a[849]));
+    let F6_4 = L::load(cpu, load(&a[1236]));
+    let n2644 = (-L::c(cpu, 0.09465)).madd(F6_4, X6_20.madd(F6_2, X6_00 * F6_0));
+    store(&a[1329], n2644.store());
+    let n2654 = (-X6_20).madd(F6_0, X6_00 * F6_2);
+    store(&a[1330], n2654.store());
+}
+/// Task 58 `adot_6^7..10+…`: 52 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_58_fma(a) };
+    }
+    task_58_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_58_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_58_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_58_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let X6_20 = L::load(cpu, load(&a[848]));
+    let w5_3 = L::load(cpu, load(&a[808]));
+    let n2057 = L::load(cpu, load(&a[873]));
+    let X6_00 = L::load(cpu, load(&a[849]));
+    let w5_5 = L::load(cpu, load(&a[866]));
+    let w6_5 = w5_5.madd(X6_00, w5_3.madd(X6_20, L::c(cpu, 0.09465) * n2057));
+    let w6_3 = L::load(cpu, load(&a[1045]));
+    let v6_3 = L::load(cpu, load(&a[1043]));
+    let ebar6_3 = w6_3 - v6_3;
+    let w6_4 = L::load(cpu, load(&a[1019]));
+    let v6_4 = L::load(cpu, load(&a[1027]));
+    let ebar6_4 = w6_4 - v6_4;
+    let v6_5 = L::load(cpu, load(&a[1044]));
+    let ebar6_5 = w6_5 - v6_5;
+    let p6_7 = L::load(cpu, load(&a[184]));
+    let f6_7_5 = L::load(cpu, load(&a[1296]));
+    let f6_7_4 = L::load(cpu, load(&a[1221]));
+    let f6_7_3 = L::load(cpu, load(&a[1220]));
+    let f6_7_2 = L::load(cpu, load(&a[1232]));
+    let ebar6_2 = L::load(cpu, load(&a[1250]));
+    let f6_7_1 = L::load(cpu, load(&a[1280]));
+    let ebar6_1 = L::load(cpu, load(&a[1249]));
+    let adot6_7 = p6_7
+        * (ebar6_5
+            .madd(
+                f6_7_5,
+                ebar6_4
+                    .madd(
+                        f6_7_4,
+                        ebar6_3.madd(f6_7_3, ebar6_2.madd(f6_7_2, ebar6_1 * f6_7_1)),
+                    ),
+            ));
+    store(&a[375], adot6_7.store());
+    let p6_8 = L::load(cpu, load(&a[185]));
+    let f6_4_1 = L::load(cpu, load(&a[1130]));
+    let f6_8_4 = L::load(cpu, load(&a[1222]));
+    let f6_8_3 = L::load(cpu, load(&a[1297]));
+    let f6_8_2 = L::load(cpu, load(&a[1205]));
+    let f6_9_2 = L::load(cpu, load(&a[1266]));
+    let f6_8_0 = L::load(cpu, load(&a[1328]));
+    let ebar6_0 = L::load(cpu, load(&a[1248]));
+    let adot6_8 = p6_8
+        * (ebar6_5
+            .madd(
+                f6_4_1,
+                ebar6_4
+                    .madd(
+                        f6_8_4,
+                        ebar6_3
+                            .madd(
+                                f6_8_3,
+                                ebar6_2
+                                    .madd(f6_8_2, (-ebar6_1).madd(f6_9_2, ebar6_0 * f6_8_0)),
+                            ),
+                    ),
+            ));
+    store(&a[376], adot6_8.store());
+    let p6_9 = L::load(cpu, load(&a[186]));
+    let f6_9_5 = L::load(cpu, load(&a[1223]));
+    let f6_9_4 = L::load(cpu, load(&a[1234]));
+    let f6_9_3 = L::load(cpu, load(&a[1298]));
+    let f6_9_1 = L::load(cpu, load(&a[1281]));
+    let f6_9_0 = L::load(cpu, load(&a[1233]));
+    let adot6_9 = p6_9
+        * (ebar6_5
+            .madd(
+                f6_9_5,
+                ebar6_4
+                    .madd(
+                        f6_9_4,
+                        ebar6_3
+                            .madd(
+                                f6_9_3,
+                                ebar6_2.madd(f6_9_2, ebar6_1.madd(f6_9_1, ebar6_0 * f6_9_0)),
+                            ),
+                    ),
+            ));
+    store(&a[377], adot6_9.store());
+    let p6_10 = L::load(cpu, load(&a[187]));
+    let f6_10_5 = L::load(cpu, load(&a[1299]));
+    let f6_10_4 = L::load(cpu, load(&a[1235]));
+    let f6_10_3 = L::load(cpu, load(&a[1206]));
+    let f6_10_2 = L::load(cpu, load(&a[1268]));
+    let f6_10_1 = L::load(cpu, load(&a[1282]));
+    let adot6_10 = p6_10
+        * (ebar6_5
+            .madd(
+                f6_10_5,
+                ebar6_4
+                    .madd(
+                        f6_10_4,
+                        ebar6_3.madd(f6_10_3, ebar6_2.madd(f6_10_2, ebar6_1 * f6_10_1)),
+                    ),
+            ));
+    store(&a[378], adot6_10.store());
+}
+/// Task 59 `F_3..5`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_59_fma(a) };
+    }
+    task_59_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_59_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_59_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_59_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let f5_9_0 = L::load(cpu, load(&a[1106]));
+    let a5_9 = L::load(cpu, load(&a[264]));
+    let f5_8_0 = L::load(cpu, load(&a[1138]));
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let n2605 = L::load(cpu, load(&a[1173]));
+    let n2644 = L::load(cpu, load(&a[1329]));
+    let F5_0 = a5_9.madd(f5_9_0, a5_8.madd(f5_8_0, n2605)) + n2644;
+    store(&a[1344], F5_0.store());
+    let f5_10_1 = L::load(cpu, load(&a[1094]));
+    let a5_10 = L::load(cpu, load(&a[265]));
+    let n2626 = L::load(cpu, load(&a[1158]));
+    let F5_t2 = L::load(cpu, load(&a[1303]));
+    let F5_t1 = L::load(cpu, load(&a[1302]));
+    let F6_1 = L::load(cpu, load(&a[1283]));
+    let F5_1 = a5_10.madd(f5_10_1, n2626)
+        + (L::c(cpu, 0.09465).madd(F5_t2, L::c(cpu, 0.09465).madd(F5_t1, F6_1)));
+    store(&a[1345], F5_1.store());
+    let n2741 = L::load(cpu, load(&a[995]));
+    let F5_5 = L::load(cpu, load(&a[1313]));
+    let X5_01 = L::load(cpu, load(&a[640]));
+    let X5_00 = L::load(cpu, load(&a[641]));
+    let F4_0 = n2741 + (L::c(cpu, 0.093).madd(F5_5, (-X5_01).madd(F5_1, X5_00 * F5_0)));
+    store(&a[1346], F4_0.store());
+    let X4_20 = L::load(cpu, load(&a[449]));
+    let n2862 = X4_20 * F4_0;
+    store(&a[1347], n2862.store());
+}
+/// Task 60 `F_4..5`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3755,82 +3749,35 @@ fn task_60_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_60_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f4_10_3 = L::load(cpu, load(&a[1049]));
-    let a4_10 = L::load(cpu, load(&a[249]));
-    let f4_9_3 = L::load(cpu, load(&a[884]));
+    let n2636 = L::load(cpu, load(&a[1159]));
+    let n2655 = L::load(cpu, load(&a[1304]));
+    let F5_3 = n2636 + n2655;
+    let F6_4 = L::load(cpu, load(&a[1236]));
+    let f5_7_2 = L::load(cpu, load(&a[1105]));
+    let a5_10 = L::load(cpu, load(&a[265]));
+    let f5_9_4 = L::load(cpu, load(&a[1093]));
+    let a5_9 = L::load(cpu, load(&a[264]));
+    let n2616 = L::load(cpu, load(&a[1142]));
+    let F5_4 = F6_4 + (a5_10.madd(f5_7_2, a5_9.madd(f5_9_4, n2616)));
+    let f4_9_3 = L::load(cpu, load(&a[935]));
     let a4_9 = L::load(cpu, load(&a[248]));
-    let n2770 = L::load(cpu, load(&a[973]));
-    let F4_t2 = L::load(cpu, load(&a[1314]));
-    let F4_t1 = L::load(cpu, load(&a[1298]));
-    let F4_3 = a4_10.madd(f4_10_3, a4_9.madd(f4_9_3, n2770)) + (F4_t1 - F4_t2);
-    let F5_5 = L::load(cpu, load(&a[1376]));
-    let f4_8_0 = L::load(cpu, load(&a[969]));
-    let f4_9_5 = L::load(cpu, load(&a[883]));
-    let n2772 = L::load(cpu, load(&a[1052]));
-    let F4_5 = F5_5 + (a4_10.madd(f4_8_0, a4_9.madd(f4_9_5, n2772)));
-    let f3_8_0 = L::load(cpu, load(&a[823]));
-    let a3_8 = L::load(cpu, load(&a[231]));
-    let f3_6_0 = L::load(cpu, load(&a[773]));
-    let a3_6 = L::load(cpu, load(&a[229]));
-    let f3_5_0 = L::load(cpu, load(&a[818]));
-    let a3_5 = L::load(cpu, load(&a[228]));
-    let f3_4_0 = L::load(cpu, load(&a[794]));
-    let a3_4 = L::load(cpu, load(&a[227]));
-    let f3_3_0 = L::load(cpu, load(&a[793]));
-    let a3_3 = L::load(cpu, load(&a[226]));
-    let f3_2_0 = L::load(cpu, load(&a[792]));
-    let a3_2 = L::load(cpu, load(&a[225]));
-    let f3_1_0 = L::load(cpu, load(&a[791]));
-    let a3_1 = L::load(cpu, load(&a[224]));
-    let f3_9_0 = L::load(cpu, load(&a[780]));
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let n2885 = a3_9
-        .madd(
-            f3_9_0,
-            a3_8
-                .madd(
-                    f3_8_0,
-                    a3_6
-                        .madd(
-                            f3_6_0,
-                            a3_5
-                                .madd(
-                                    f3_5_0,
-                                    a3_4
-                                        .madd(
-                                            f3_4_0,
-                                            a3_3.madd(f3_3_0, a3_2.madd(f3_2_0, a3_1 * f3_1_0)),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1408], n2885.store());
-    let sin_q4 = L::load(cpu, load(&a[464]));
-    let F3_t1 = sin_q4 * F4_3;
-    store(&a[1409], F3_t1.store());
-    let X4_20 = L::load(cpu, load(&a[465]));
-    let F3_t2 = X4_20 * F4_5;
-    store(&a[1410], F3_t2.store());
-    let n2894 = L::load(cpu, load(&a[828]));
-    let F3_3 = n2894 + (F3_t2 - F3_t1);
-    let a3_10 = L::load(cpu, load(&a[233]));
-    let n2890 = L::load(cpu, load(&a[804]));
-    let F3_5 = a3_10.madd(f3_8_0, n2890) - (sin_q4.madd(F4_5, X4_20 * F4_3));
-    let X3_20 = L::load(cpu, load(&a[432]));
-    let F2_t1 = X3_20 * F3_3;
-    store(&a[1411], F2_t1.store());
-    let X3_00 = L::load(cpu, load(&a[433]));
-    let F2_t2 = X3_00 * F3_5;
-    store(&a[1412], F2_t2.store());
-    let F2_t3 = X3_00 * F3_3;
-    store(&a[1413], F2_t3.store());
-    let F2_t4 = X3_20 * F3_5;
-    store(&a[1414], F2_t4.store());
-    let n3031 = F2_t2 - F2_t1;
-    store(&a[1415], n3031.store());
+    let f4_8_3 = L::load(cpu, load(&a[952]));
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let n2706 = L::load(cpu, load(&a[838]));
+    let f4_10_3 = L::load(cpu, load(&a[955]));
+    let a4_10 = L::load(cpu, load(&a[249]));
+    let n2743 = a4_10.madd(f4_10_3, a4_9.madd(f4_9_3, a4_8.madd(f4_8_3, n2706)));
+    store(&a[1360], n2743.store());
+    let X5_00 = L::load(cpu, load(&a[641]));
+    let F4_t1 = X5_00 * F5_3;
+    store(&a[1361], F4_t1.store());
+    let X5_01 = L::load(cpu, load(&a[640]));
+    let F4_t2 = X5_01 * F5_4;
+    store(&a[1362], F4_t2.store());
+    let n2766 = X5_00.madd(F5_4, X5_01 * F5_3);
+    store(&a[1363], n2766.store());
 }
-/// Task 61 `F_2..4+tau_2..4+…`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 61 `F_3..5+tau_5`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3845,45 +3792,41 @@ fn task_61_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_61_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd3 = L::load(cpu, load(&a[33]));
-    let qdr3 = L::load(cpu, load(&a[403]));
-    let s3 = qd3 - qdr3;
-    let f4_9_1 = L::load(cpu, load(&a[1046]));
+    let n2627 = L::load(cpu, load(&a[1174]));
+    let n2654 = L::load(cpu, load(&a[1330]));
+    let F5_2 = n2627 + n2654;
+    let s5 = L::load(cpu, load(&a[673]));
+    let kd5 = L::load(cpu, load(&a[161]));
+    let tau5 = (-kd5).madd(s5, F5_2);
+    store(&a[352], tau5.store());
+    let f4_10_2 = L::load(cpu, load(&a[954]));
+    let a4_10 = L::load(cpu, load(&a[249]));
+    let f4_9_2 = L::load(cpu, load(&a[833]));
     let a4_9 = L::load(cpu, load(&a[248]));
-    let f4_9_2 = L::load(cpu, load(&a[1043]));
+    let f4_8_2 = L::load(cpu, load(&a[951]));
     let a4_8 = L::load(cpu, load(&a[247]));
-    let n2758 = L::load(cpu, load(&a[971]));
-    let F5_1 = L::load(cpu, load(&a[1393]));
-    let X5_00 = L::load(cpu, load(&a[625]));
-    let F5_0 = L::load(cpu, load(&a[1392]));
-    let X5_01 = L::load(cpu, load(&a[624]));
-    let F4_1 = a4_9.madd(f4_9_1, (-a4_8).madd(f4_9_2, n2758))
-        + (X5_00.madd(F5_1, X5_01 * F5_0));
-    let s4 = L::load(cpu, load(&a[405]));
-    let kd4 = L::load(cpu, load(&a[145]));
-    let tau4 = (-kd4).madd(s4, F4_1);
-    store(&a[336], tau4.store());
-    let n2886 = L::load(cpu, load(&a[832]));
-    let F3_t2 = L::load(cpu, load(&a[1410]));
-    let F3_t1 = L::load(cpu, load(&a[1409]));
-    let F3_1 = n2886
-        + (L::c(cpu, 0.39225).madd(F3_t2, (-L::c(cpu, 0.39225)).madd(F3_t1, F4_1)));
-    let kd3 = L::load(cpu, load(&a[129]));
-    let tau3 = (-kd3).madd(s3, F3_1);
-    store(&a[320], tau3.store());
-    let f2_9_1 = L::load(cpu, load(&a[561]));
-    let a2_9 = L::load(cpu, load(&a[216]));
-    let n2974 = L::load(cpu, load(&a[736]));
-    let F2_t4 = L::load(cpu, load(&a[1414]));
-    let F2_t3 = L::load(cpu, load(&a[1413]));
-    let F2_1 = a2_9.madd(f2_9_1, n2974)
-        + (L::c(cpu, 0.425).madd(F2_t4, L::c(cpu, 0.425).madd(F2_t3, F3_1)));
-    let s2 = L::load(cpu, load(&a[402]));
-    let kd2 = L::load(cpu, load(&a[113]));
-    let tau2 = (-kd2).madd(s2, F2_1);
-    store(&a[304], tau2.store());
+    let f4_7_2 = L::load(cpu, load(&a[960]));
+    let a4_7 = L::load(cpu, load(&a[246]));
+    let f4_6_2 = L::load(cpu, load(&a[830]));
+    let a4_6 = L::load(cpu, load(&a[245]));
+    let n2697 = L::load(cpu, load(&a[956]));
+    let F4_t2 = L::load(cpu, load(&a[1362]));
+    let F4_t1 = L::load(cpu, load(&a[1361]));
+    let F4_2 = a4_10
+        .madd(
+            f4_10_2,
+            a4_9
+                .madd(
+                    f4_9_2,
+                    a4_8.madd(f4_8_2, a4_7.madd(f4_7_2, a4_6.madd(f4_6_2, n2697))),
+                ),
+        ) + (L::c(cpu, 0.093).madd(F4_t2, (-L::c(cpu, 0.093)).madd(F4_t1, F5_2)));
+    store(&a[1376], F4_2.store());
+    let X4_20 = L::load(cpu, load(&a[449]));
+    let n2850 = X4_20 * F4_2;
+    store(&a[1377], n2850.store());
 }
-/// Task 62 `F_2..3`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 62 `F_1..4`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3898,38 +3841,42 @@ fn task_62_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_62_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2885 = L::load(cpu, load(&a[1408]));
-    let F4_4 = L::load(cpu, load(&a[1328]));
-    let F4_0 = L::load(cpu, load(&a[1394]));
-    let sin_q4 = L::load(cpu, load(&a[464]));
-    let n2899 = L::load(cpu, load(&a[1361]));
-    let F3_0 = n2885 + ((-L::c(cpu, 0.39225)).madd(F4_4, (-sin_q4).madd(F4_0, n2899)));
-    let n2887 = L::load(cpu, load(&a[1329]));
-    let F4_2 = L::load(cpu, load(&a[1360]));
-    let n2911 = L::load(cpu, load(&a[1395]));
-    let F3_2 = n2887 - (sin_q4.madd(F4_2, n2911));
-    let F3_4 = L::load(cpu, load(&a[1330]));
-    let F2_t1 = L::load(cpu, load(&a[1411]));
-    let X3_20 = L::load(cpu, load(&a[432]));
-    let X3_00 = L::load(cpu, load(&a[433]));
-    let F2_t2 = L::load(cpu, load(&a[1412]));
-    let n3014 = (-L::c(cpu, 0.1197))
-        .madd(
-            F2_t2,
-            (-L::c(cpu, 0.425))
-                .madd(
-                    F3_4,
-                    L::c(cpu, 0.1197).madd(F2_t1, X3_20.madd(F3_2, X3_00 * F3_0)),
-                ),
-        );
-    store(&a[1424], n3014.store());
-    let F2_t3 = L::load(cpu, load(&a[1413]));
-    let F2_t4 = L::load(cpu, load(&a[1414]));
-    let n3028 = L::c(cpu, 0.1197)
-        .madd(F2_t4, L::c(cpu, 0.1197).madd(F2_t3, (-X3_20).madd(F3_0, X3_00 * F3_2)));
-    store(&a[1425], n3028.store());
+    let n2743 = L::load(cpu, load(&a[1360]));
+    let F4_t2 = L::load(cpu, load(&a[1362]));
+    let F4_t1 = L::load(cpu, load(&a[1361]));
+    let F4_3 = n2743 + (F4_t1 - F4_t2);
+    let sin_q4 = L::load(cpu, load(&a[448]));
+    let F3_t1 = sin_q4 * F4_3;
+    store(&a[1392], F3_t1.store());
+    let n2845 = L::load(cpu, load(&a[915]));
+    let F3_t2 = L::load(cpu, load(&a[1315]));
+    let F3_3 = n2845 + (F3_t2 - F3_t1);
+    let n2847 = L::load(cpu, load(&a[774]));
+    let F4_5 = L::load(cpu, load(&a[1314]));
+    let X4_20 = L::load(cpu, load(&a[449]));
+    let F3_5 = n2847 - (sin_q4.madd(F4_5, X4_20 * F4_3));
+    let X3_20 = L::load(cpu, load(&a[416]));
+    let F2_t1 = X3_20 * F3_3;
+    store(&a[1393], F2_t1.store());
+    let X3_00 = L::load(cpu, load(&a[417]));
+    let F2_t2 = X3_00 * F3_5;
+    store(&a[1394], F2_t2.store());
+    let F2_t3 = X3_00 * F3_3;
+    store(&a[1395], F2_t3.store());
+    let F2_t4 = X3_20 * F3_5;
+    store(&a[1396], F2_t4.store());
+    let n2950 = L::load(cpu, load(&a[588]));
+    let F2_3 = n2950 + (F2_t3 + F2_t4);
+    let n2952 = L::load(cpu, load(&a[589]));
+    let F2_5 = n2952 + (F2_t2 - F2_t1);
+    let sin_q2 = L::load(cpu, load(&a[386]));
+    let n3029 = sin_q2 * F2_3;
+    store(&a[1397], n3029.store());
+    let X2_20 = L::load(cpu, load(&a[387]));
+    let n3032 = X2_20 * F2_5;
+    store(&a[1398], n3032.store());
 }
-/// Task 63 `F_1..2`: 10 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 63 `F_1..4+…`: 40 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3944,23 +3891,67 @@ fn task_63_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_63_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f2_9_1 = L::load(cpu, load(&a[561]));
-    let a2_10 = L::load(cpu, load(&a[217]));
-    let f2_6_2 = L::load(cpu, load(&a[752]));
-    let a2_9 = L::load(cpu, load(&a[216]));
-    let f2_8_3 = L::load(cpu, load(&a[559]));
-    let a2_8 = L::load(cpu, load(&a[215]));
-    let f2_7_3 = L::load(cpu, load(&a[724]));
-    let a2_7 = L::load(cpu, load(&a[214]));
-    let F2_t4 = L::load(cpu, load(&a[1414]));
-    let F2_t3 = L::load(cpu, load(&a[1413]));
-    let F2_3 = a2_10.madd(f2_9_1, a2_9.madd(f2_6_2, a2_8.madd(f2_8_3, a2_7 * f2_7_3)))
-        + (F2_t3 + F2_t4);
-    let sin_q2 = L::load(cpu, load(&a[416]));
-    let n3078 = sin_q2 * F2_3;
-    store(&a[1440], n3078.store());
+    let qd1 = L::load(cpu, load(&a[1]));
+    let qdr1 = L::load(cpu, load(&a[384]));
+    let s1 = qd1 - qdr1;
+    let n2744 = L::load(cpu, load(&a[977]));
+    let n2766 = L::load(cpu, load(&a[1363]));
+    let F4_4 = n2744 + n2766;
+    let n2836 = L::load(cpu, load(&a[773]));
+    let F4_0 = L::load(cpu, load(&a[1346]));
+    let sin_q4 = L::load(cpu, load(&a[448]));
+    let n2850 = L::load(cpu, load(&a[1377]));
+    let F3_0 = n2836 + ((-L::c(cpu, 0.39225)).madd(F4_4, (-sin_q4).madd(F4_0, n2850)));
+    let n2838 = L::load(cpu, load(&a[914]));
+    let F4_2 = L::load(cpu, load(&a[1376]));
+    let n2862 = L::load(cpu, load(&a[1347]));
+    let F3_2 = n2838 - (sin_q4.madd(F4_2, n2862));
+    let n2846 = L::load(cpu, load(&a[916]));
+    let F3_4 = F4_4 + n2846;
+    let n2942 = L::load(cpu, load(&a[596]));
+    let F2_t2 = L::load(cpu, load(&a[1394]));
+    let F2_t1 = L::load(cpu, load(&a[1393]));
+    let X3_20 = L::load(cpu, load(&a[416]));
+    let X3_00 = L::load(cpu, load(&a[417]));
+    let F2_0 = n2942
+        + ((-L::c(cpu, 0.1197))
+            .madd(
+                F2_t2,
+                (-L::c(cpu, 0.425))
+                    .madd(
+                        F3_4,
+                        L::c(cpu, 0.1197).madd(F2_t1, X3_20.madd(F3_2, X3_00 * F3_0)),
+                    ),
+            ));
+    let n2933 = L::load(cpu, load(&a[587]));
+    let F2_t4 = L::load(cpu, load(&a[1396]));
+    let F2_t3 = L::load(cpu, load(&a[1395]));
+    let F2_2 = n2933
+        + (L::c(cpu, 0.1197)
+            .madd(
+                F2_t4,
+                L::c(cpu, 0.1197).madd(F2_t3, (-X3_20).madd(F3_0, X3_00 * F3_2)),
+            ));
+    let qddr1 = L::load(cpu, load(&a[385]));
+    let a1_3 = L::load(cpu, load(&a[194]));
+    let n3032 = L::load(cpu, load(&a[1398]));
+    let sin_q2 = L::load(cpu, load(&a[386]));
+    let X2_20 = L::load(cpu, load(&a[387]));
+    let n3029 = L::load(cpu, load(&a[1397]));
+    let F1_2 = a1_3
+        .madd(
+            qddr1,
+            (-L::c(cpu, 0.13585))
+                .madd(
+                    n3032,
+                    L::c(cpu, 0.13585).madd(n3029, -(sin_q2.madd(F2_2, X2_20 * F2_0))),
+                ),
+        );
+    let kd1 = L::load(cpu, load(&a[97]));
+    let tau1 = (-kd1).madd(s1, F1_2);
+    store(&a[288], tau1.store());
 }
-/// Task 64 `F_1..2+tau_1`: 15 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 64 `F_2..4+tau_2..4+…`: 40 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3975,33 +3966,64 @@ fn task_64_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_64_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2991 = L::load(cpu, load(&a[737]));
-    let n3014 = L::load(cpu, load(&a[1424]));
-    let F2_0 = n2991 + n3014;
-    let n2982 = L::load(cpu, load(&a[753]));
-    let n3028 = L::load(cpu, load(&a[1425]));
-    let F2_2 = n2982 + n3028;
-    let n3001 = L::load(cpu, load(&a[754]));
-    let n3031 = L::load(cpu, load(&a[1415]));
-    let F2_5 = n3001 + n3031;
-    let qddr1 = L::load(cpu, load(&a[385]));
-    let a1_3 = L::load(cpu, load(&a[194]));
-    let X2_20 = L::load(cpu, load(&a[417]));
-    let sin_q2 = L::load(cpu, load(&a[416]));
-    let n3078 = L::load(cpu, load(&a[1440]));
-    let F1_2 = a1_3
+    let qd2 = L::load(cpu, load(&a[17]));
+    let qdr2 = L::load(cpu, load(&a[401]));
+    let s2 = qd2 - qdr2;
+    let qd3 = L::load(cpu, load(&a[33]));
+    let qdr3 = L::load(cpu, load(&a[402]));
+    let s3 = qd3 - qdr3;
+    let f4_9_1 = L::load(cpu, load(&a[953]));
+    let a4_9 = L::load(cpu, load(&a[248]));
+    let f4_9_2 = L::load(cpu, load(&a[833]));
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let f4_7_1 = L::load(cpu, load(&a[948]));
+    let a4_7 = L::load(cpu, load(&a[246]));
+    let f4_6_1 = L::load(cpu, load(&a[947]));
+    let a4_6 = L::load(cpu, load(&a[245]));
+    let f4_5_1 = L::load(cpu, load(&a[828]));
+    let a4_5 = L::load(cpu, load(&a[244]));
+    let n2689 = L::load(cpu, load(&a[939]));
+    let F5_1 = L::load(cpu, load(&a[1345]));
+    let X5_00 = L::load(cpu, load(&a[641]));
+    let F5_0 = L::load(cpu, load(&a[1344]));
+    let X5_01 = L::load(cpu, load(&a[640]));
+    let F4_1 = a4_9
         .madd(
-            qddr1,
-            (-L::c(cpu, 0.13585))
+            f4_9_1,
+            (-a4_8)
                 .madd(
-                    X2_20 * F2_5,
-                    L::c(cpu, 0.13585).madd(n3078, -(sin_q2.madd(F2_2, X2_20 * F2_0))),
+                    f4_9_2,
+                    a4_7.madd(f4_7_1, a4_6.madd(f4_6_1, a4_5.madd(f4_5_1, n2689))),
                 ),
-        );
-    let s1 = L::load(cpu, load(&a[386]));
-    let kd1 = L::load(cpu, load(&a[97]));
-    let tau1 = (-kd1).madd(s1, F1_2);
-    store(&a[288], tau1.store());
+        ) + (X5_00.madd(F5_1, X5_01 * F5_0));
+    let s4 = L::load(cpu, load(&a[404]));
+    let kd4 = L::load(cpu, load(&a[145]));
+    let tau4 = (-kd4).madd(s4, F4_1);
+    store(&a[336], tau4.store());
+    let f3_9_1 = L::load(cpu, load(&a[913]));
+    let a3_9 = L::load(cpu, load(&a[232]));
+    let n2824 = L::load(cpu, load(&a[772]));
+    let F3_t2 = L::load(cpu, load(&a[1315]));
+    let F3_t1 = L::load(cpu, load(&a[1392]));
+    let F3_1 = a3_9.madd(f3_9_1, n2824)
+        + (L::c(cpu, 0.39225).madd(F3_t2, (-L::c(cpu, 0.39225)).madd(F3_t1, F4_1)));
+    let kd3 = L::load(cpu, load(&a[129]));
+    let tau3 = (-kd3).madd(s3, F3_1);
+    store(&a[320], tau3.store());
+    let f2_9_1 = L::load(cpu, load(&a[585]));
+    let a2_9 = L::load(cpu, load(&a[216]));
+    let f2_10_5 = L::load(cpu, load(&a[580]));
+    let a2_7 = L::load(cpu, load(&a[214]));
+    let f2_6_1 = L::load(cpu, load(&a[524]));
+    let a2_6 = L::load(cpu, load(&a[213]));
+    let n2910 = L::load(cpu, load(&a[595]));
+    let F2_t4 = L::load(cpu, load(&a[1396]));
+    let F2_t3 = L::load(cpu, load(&a[1395]));
+    let F2_1 = a2_9.madd(f2_9_1, (-a2_7).madd(f2_10_5, a2_6.madd(f2_6_1, n2910)))
+        + (L::c(cpu, 0.425).madd(F2_t4, L::c(cpu, 0.425).madd(F2_t3, F3_1)));
+    let kd2 = L::load(cpu, load(&a[113]));
+    let tau2 = (-kd2).madd(s2, F2_1);
+    store(&a[304], tau2.store());
 }
 /// The task graph: tasks in a topological order with cost estimates and the scalars
 /// each edge carries.
@@ -4082,696 +4104,686 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     ],
     tasks: &[
         TaskSpec {
-            name: "qdr_1+qddr_1+s_1+adot_1^3",
-            cost: 10,
+            name: "qdr_1+qddr_1+X_2+…",
+            cost: 27,
             preds: &[],
             run: |a, update| task_0(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[0],
         },
         TaskSpec {
-            name: "qdr_2..4+f_3^1,4,4^1+…",
-            cost: 21,
+            name: "qdr_2..4+ebar_2..4+v_3..4+w_3..4+…",
+            cost: 19,
             preds: &[],
             run: |a, _| task_1(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "X_2+v_2",
-            cost: 18,
+            name: "X_3+…",
+            cost: 17,
             preds: &[],
             run: |a, _| task_2(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "X_3",
-            cost: 16,
-            preds: &[],
+            name: "wd_2..3+…",
+            cost: 14,
+            preds: &[(0, 5), (1, 1), (2, 2)],
             run: |a, _| task_3(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "qddr_2..4+v_3+w_3+wd_3..4+…",
-            cost: 19,
-            preds: &[(1, 1), (3, 2)],
-            run: |a, _| task_4(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_4",
             cost: 16,
             preds: &[],
+            run: |a, _| task_4(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "qddr_2..3+w_3+wd_3..4+…",
+            cost: 17,
+            preds: &[(1, 1), (2, 2), (4, 2)],
             run: |a, _| task_5(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "w_2..4+v_3..4",
-            cost: 23,
-            preds: &[(0, 1), (2, 4), (3, 2), (5, 2)],
+            name: "w_2..4+v_4+…",
+            cost: 14,
+            preds: &[(0, 3), (1, 2), (2, 2), (4, 2)],
             run: |a, _| task_6(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_2+f_2^1..3,5,8+…",
-            cost: 22,
-            preds: &[(1, 2), (2, 2), (6, 1)],
+            name: "f_2^1..7+F_2+…",
+            cost: 26,
+            preds: &[(0, 1), (1, 1), (3, 1), (5, 2), (6, 2)],
             run: |a, _| task_7(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_2..4",
-            cost: 26,
-            preds: &[(0, 1), (1, 3), (2, 4), (3, 2), (5, 2), (6, 3)],
+            name: "f_2^1..9+F_2+…",
+            cost: 57,
+            preds: &[(0, 2), (1, 2), (3, 2), (6, 2), (7, 2)],
             run: |a, _| task_8(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_2^1..9+F_2+…",
-            cost: 46,
-            preds: &[(1, 1), (2, 1), (4, 1), (6, 2), (7, 7), (8, 2)],
+            name: "v_3..4",
+            cost: 14,
+            preds: &[(0, 2), (2, 3), (4, 2)],
             run: |a, _| task_9(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_3..4+w_3..4+…",
-            cost: 24,
-            preds: &[(1, 1), (4, 4), (5, 1), (6, 8)],
+            name: "wd_2..4+…",
+            cost: 27,
+            preds: &[(0, 2), (1, 1), (2, 2), (3, 8), (4, 1), (5, 1), (9, 3)],
             run: |a, _| task_10(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_4+w_4",
-            cost: 6,
-            preds: &[(1, 2), (5, 2)],
+            name: "f_2^1,4..5,7..9+adot_2^1,3,7..8+F_2+…",
+            cost: 56,
+            preds: &[(0, 1), (1, 1), (3, 1), (6, 1), (7, 7), (8, 13), (10, 2)],
             run: |a, _| task_11(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_4..5+w_4..5+e_4..5+f_4^1,8,5^1+…",
-            cost: 18,
-            preds: &[(1, 1), (5, 2), (6, 2), (10, 4), (11, 2)],
+            name: "adot_2^2,4..6,9+F_2",
+            cost: 39,
+            preds: &[(1, 1), (7, 5), (8, 8), (11, 5)],
             run: |a, _| task_12(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "X_5+…",
-            cost: 18,
-            preds: &[(1, 2)],
+            name: "adot_2^5..10+…",
+            cost: 27,
+            preds: &[(6, 1), (7, 2), (8, 5), (11, 7), (12, 3)],
             run: |a, _| task_13(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qdr_6+v_3..6+w_3..6+f_3^1,5^1+…",
-            cost: 24,
-            preds: &[(2, 1), (6, 6), (13, 3)],
+            name: "v_3..4+w_3..4+…",
+            cost: 27,
+            preds: &[(4, 2), (5, 3), (6, 7), (9, 3)],
             run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_3^1,4,4^1..2,5..6+w_4..5+…",
-            cost: 24,
-            preds: &[(1, 2), (5, 2), (6, 8), (13, 2)],
+            name: "w_3",
+            cost: 1,
+            preds: &[(6, 2)],
             run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_2..5+…",
-            cost: 36,
-            preds: &[
-                (1, 3),
-                (2, 1),
-                (3, 2),
-                (4, 2),
-                (5, 2),
-                (6, 2),
-                (8, 9),
-                (10, 2),
-                (15, 1),
-            ],
+            name: "X_5",
+            cost: 16,
+            preds: &[],
             run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_2^1..2,4..9+adot_2^1..3,8+F_2",
-            cost: 55,
-            preds: &[(1, 2), (4, 1), (7, 7), (8, 1), (9, 9), (16, 1)],
+            name: "qddr_4+v_3..5+w_3..5+f_3^1,6,9,4^1+…",
+            cost: 23,
+            preds: &[(0, 1), (5, 1), (6, 2), (9, 1), (15, 1), (16, 1)],
             run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_2^4,10+F_2+…",
-            cost: 31,
-            preds: &[(1, 1), (7, 2), (8, 1), (9, 6), (17, 8)],
+            name: "qdr_5+v_4..5+w_4..5+f_4^1,4,5^1,5+…",
+            cost: 26,
+            preds: &[(1, 2), (4, 2), (6, 1), (9, 2), (15, 1), (16, 2)],
             run: |a, _| task_18(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_2^5..9+F_2+…",
-            cost: 60,
-            preds: &[(1, 1), (4, 1), (7, 5), (8, 1), (9, 11), (17, 7)],
+            name: "f_3^1..9+F_3+…",
+            cost: 47,
+            preds: &[(1, 3), (6, 2), (9, 3), (10, 1), (14, 1), (15, 1), (17, 1)],
             run: |a, _| task_19(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_3^1,4..10+…",
-            cost: 34,
-            preds: &[(1, 2), (6, 3), (8, 2), (10, 2), (14, 1), (15, 3)],
+            name: "f_3^1..4,6..10",
+            cost: 31,
+            preds: &[
+                (1, 1),
+                (5, 1),
+                (6, 1),
+                (10, 1),
+                (14, 1),
+                (15, 1),
+                (17, 3),
+                (19, 2),
+            ],
             run: |a, _| task_20(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_3^1..9+adot_3^4+F_3+…",
-            cost: 50,
-            preds: &[(1, 3), (4, 1), (6, 3), (8, 1), (10, 1), (14, 3), (15, 2), (20, 3)],
+            name: "f_3^1,3,5..8+F_3",
+            cost: 31,
+            preds: &[(1, 1), (6, 1), (10, 1), (15, 1), (17, 1), (19, 4)],
             run: |a, _| task_21(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_3^1,3,5..9+adot_3^5,7+F_3",
-            cost: 39,
-            preds: &[(1, 2), (8, 1), (10, 1), (16, 3), (20, 6), (21, 10)],
+            name: "adot_3^1,3..5,7+F_3+…",
+            cost: 53,
+            preds: &[(1, 1), (10, 1), (19, 11), (20, 7), (21, 5)],
             run: |a, _| task_22(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_3^6..10+…",
-            cost: 50,
-            preds: &[(1, 1), (10, 4), (14, 2), (20, 8), (21, 6), (22, 7)],
+            name: "v_4..6+w_4..5+f_4^1,4,5^1+…",
+            cost: 26,
+            preds: &[(1, 2), (4, 2), (6, 1), (9, 2), (15, 1), (16, 2)],
             run: |a, _| task_23(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_3^1..3+F_3+…",
-            cost: 41,
-            preds: &[(1, 1), (4, 1), (14, 1), (20, 2), (21, 8), (22, 5)],
+            name: "v_4..5+f_4^1,5^1+w_5+…",
+            cost: 22,
+            preds: &[
+                (1, 1),
+                (4, 2),
+                (6, 1),
+                (9, 1),
+                (14, 3),
+                (16, 1),
+                (17, 2),
+                (18, 2),
+                (23, 1),
+            ],
             run: |a, _| task_24(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_4..5+w_4+…",
-            cost: 14,
-            preds: &[(1, 1), (5, 1), (6, 1), (10, 4), (11, 2), (13, 1), (14, 1)],
+            name: "f_4^1,4..8+…",
+            cost: 37,
+            preds: &[(1, 1), (14, 2), (17, 4), (18, 4), (23, 4), (24, 2)],
             run: |a, _| task_25(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "f_4^1..7,9+F_4+…",
-            cost: 39,
-            preds: &[(1, 2), (4, 1), (6, 3), (12, 2), (14, 3), (15, 6), (25, 1)],
-            run: |a, _| task_26(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_6",
             cost: 16,
             preds: &[],
+            run: |a, _| task_26(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "qdr_6+w_4..6+v_6+…",
+            cost: 23,
+            preds: &[(14, 2), (18, 1), (23, 4), (26, 2)],
             run: |a, _| task_27(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qdr_5+v_5..6+w_5..6+f_5^1,4+…",
-            cost: 19,
-            preds: &[(1, 2), (6, 2), (13, 2), (27, 2)],
+            name: "wd_4..6+f_4^5,5^1+v_5",
+            cost: 22,
+            preds: &[
+                (1, 1),
+                (4, 2),
+                (10, 3),
+                (14, 1),
+                (16, 2),
+                (17, 2),
+                (18, 4),
+                (23, 2),
+                (26, 2),
+            ],
             run: |a, _| task_28(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^1,6^1+w_5..6+wd_5..6",
-            cost: 16,
+            name: "wd_3..5+…",
+            cost: 37,
             preds: &[
-                (4, 1),
-                (6, 1),
-                (8, 1),
-                (13, 2),
-                (14, 3),
-                (15, 1),
-                (25, 1),
-                (27, 2),
-                (28, 2),
+                (1, 2),
+                (2, 2),
+                (3, 2),
+                (4, 2),
+                (5, 3),
+                (10, 5),
+                (14, 1),
+                (16, 2),
+                (18, 1),
+                (24, 3),
+                (28, 3),
             ],
             run: |a, _| task_29(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_4..5+f_4^1,4..5,7,10+adot_4^1,10",
-            cost: 20,
-            preds: &[
-                (4, 1),
-                (5, 2),
-                (8, 1),
-                (12, 2),
-                (15, 4),
-                (16, 2),
-                (25, 1),
-                (29, 1),
-            ],
+            name: "F_3+…",
+            cost: 22,
+            preds: &[(17, 1), (19, 3), (20, 5), (21, 3), (29, 2)],
             run: |a, _| task_30(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^1,3,5..8+F_4+…",
-            cost: 60,
-            preds: &[(1, 2), (15, 5), (16, 3), (26, 10), (29, 2), (30, 5)],
+            name: "adot_3^1..2,5..10+…",
+            cost: 54,
+            preds: &[
+                (1, 1),
+                (14, 2),
+                (17, 2),
+                (19, 11),
+                (20, 5),
+                (21, 4),
+                (22, 4),
+                (30, 2),
+            ],
             run: |a, _| task_31(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_5..6+w_5+wd_5",
-            cost: 16,
-            preds: &[
-                (4, 1),
-                (6, 1),
-                (8, 1),
-                (13, 2),
-                (14, 2),
-                (15, 1),
-                (25, 2),
-                (28, 2),
-            ],
+            name: "f_4^1..4,7,9..10+adot_4^1..4,10+F_4+…",
+            cost: 55,
+            preds: &[(1, 2), (17, 2), (18, 3), (23, 3), (25, 8), (27, 1), (28, 1)],
             run: |a, _| task_32(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_5..6+w_5..6+f_5^1,5,6^1,4",
-            cost: 29,
-            preds: &[(6, 1), (14, 6), (15, 1), (27, 2), (28, 6)],
+            name: "f_4^1,3,5..10+F_4",
+            cost: 55,
+            preds: &[
+                (17, 3),
+                (18, 2),
+                (23, 4),
+                (24, 2),
+                (25, 7),
+                (27, 1),
+                (28, 2),
+                (29, 5),
+            ],
             run: |a, _| task_33(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_4..5+f_5^1,4..5",
-            cost: 20,
-            preds: &[
-                (1, 1),
-                (4, 1),
-                (5, 2),
-                (12, 1),
-                (13, 2),
-                (16, 3),
-                (20, 1),
-                (28, 2),
-                (32, 1),
-                (33, 1),
-            ],
+            name: "f_4^1,7,9..10",
+            cost: 16,
+            preds: &[(18, 1), (23, 3), (24, 1), (25, 2), (27, 1), (29, 1)],
             run: |a, _| task_34(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^1,4,7..10+adot_4^4,9..10+…",
-            cost: 60,
+            name: "adot_4^1..3,7,10+F_4+…",
+            cost: 35,
             preds: &[
-                (1, 3),
-                (4, 1),
-                (6, 1),
-                (8, 1),
-                (12, 3),
+                (1, 1),
                 (14, 1),
-                (15, 4),
-                (20, 2),
-                (26, 10),
-                (29, 1),
-                (30, 2),
-                (34, 3),
+                (17, 1),
+                (18, 1),
+                (24, 1),
+                (25, 2),
+                (27, 1),
+                (28, 1),
+                (32, 5),
+                (33, 7),
+                (34, 2),
             ],
             run: |a, _| task_35(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_4^1..3,7..10+…",
-            cost: 60,
-            preds: &[
-                (1, 1),
-                (12, 1),
-                (14, 1),
-                (15, 2),
-                (16, 1),
-                (25, 2),
-                (26, 6),
-                (30, 3),
-                (31, 7),
-                (35, 9),
-            ],
+            name: "f_4^6,9+adot_4^8..9+F_4",
+            cost: 16,
+            preds: &[(10, 2), (25, 2), (32, 3), (33, 2), (34, 1)],
             run: |a, _| task_36(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1,4,7..8,6^1,7+v_6+w_6+…",
-            cost: 28,
-            preds: &[(12, 2), (14, 4), (25, 1), (27, 2), (28, 1), (32, 1), (33, 3)],
+            name: "adot_4^5..6,8..9",
+            cost: 34,
+            preds: &[
+                (1, 1),
+                (14, 1),
+                (17, 1),
+                (18, 1),
+                (25, 4),
+                (28, 1),
+                (32, 4),
+                (33, 5),
+                (35, 1),
+                (36, 3),
+            ],
             run: |a, _| task_37(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1..2,4,6..7+w_6+wd_6+F_5",
-            cost: 28,
-            preds: &[(12, 1), (14, 1), (27, 2), (28, 3), (32, 4), (33, 3)],
+            name: "w_5..6+f_5^1..2,4..5,6^1+…",
+            cost: 23,
+            preds: &[(14, 1), (16, 2), (17, 1), (18, 4), (23, 4), (26, 2)],
             run: |a, _| task_38(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_5..6+f_5^1..2,4..5,8..9,6^9+F_5",
-            cost: 29,
-            preds: &[
-                (13, 2),
-                (14, 1),
-                (16, 1),
-                (20, 1),
-                (25, 1),
-                (28, 1),
-                (29, 2),
-                (33, 3),
-                (34, 2),
-                (38, 2),
-            ],
+            name: "qddr_5+wd_5..6+f_5^5,7,6^1,5..6,8+…",
+            cost: 26,
+            preds: &[(23, 2), (26, 1), (27, 4), (28, 3), (38, 4)],
             run: |a, _| task_39(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1,7..9",
-            cost: 22,
-            preds: &[
-                (12, 1),
-                (14, 2),
-                (28, 1),
-                (32, 1),
-                (33, 2),
-                (34, 2),
-                (37, 1),
-                (38, 1),
-                (39, 1),
-            ],
+            name: "wd_5..6+f_5^6..7,6^1..4,6..7,9+v_6+…",
+            cost: 45,
+            preds: &[(16, 2), (17, 1), (24, 3), (26, 2), (27, 6), (28, 1), (38, 5)],
             run: |a, _| task_40(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1..10+F_5",
-            cost: 51,
-            preds: &[
-                (12, 1),
-                (14, 3),
-                (16, 1),
-                (28, 3),
-                (30, 3),
-                (32, 1),
-                (33, 1),
-                (34, 3),
-                (37, 7),
-                (38, 1),
-            ],
+            name: "f_5^1..2,4..5,7..10+…",
+            cost: 37,
+            preds: &[(18, 2), (23, 5), (24, 5), (27, 1), (28, 2), (38, 3)],
             run: |a, _| task_41(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_5^1..10+…",
-            cost: 52,
+            name: "wd_5+f_5^7,9+…",
+            cost: 19,
             preds: &[
-                (14, 2),
+                (16, 2),
+                (17, 1),
+                (18, 2),
+                (24, 2),
                 (28, 1),
-                (33, 2),
-                (34, 1),
-                (38, 4),
-                (39, 4),
-                (40, 2),
-                (41, 11),
+                (29, 2),
+                (38, 1),
+                (41, 3),
             ],
             run: |a, _| task_42(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_6+f_6^1,4..9+…",
-            cost: 28,
-            preds: &[(12, 1), (25, 1), (27, 2), (29, 2), (32, 1), (33, 7)],
+            name: "f_5^1..3,6,8,6^1..2,4..5+wd_6+F_5..6",
+            cost: 31,
+            preds: &[(23, 2), (26, 1), (27, 4), (28, 1), (38, 4), (39, 1)],
             run: |a, _| task_43(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qddr_6+f_6^1..4,6..9+F_6+…",
-            cost: 29,
-            preds: &[(32, 1), (33, 8), (37, 2), (43, 3)],
+            name: "f_5^1,5,7..10+…",
+            cost: 25,
+            preds: &[(18, 1), (23, 2), (24, 2), (29, 2), (38, 1), (39, 1), (41, 4)],
             run: |a, _| task_44(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_6+f_6^1..9+F_6+…",
-            cost: 48,
-            preds: &[(14, 2), (16, 1), (27, 2), (29, 2), (33, 8)],
+            name: "f_5^2,7..9+F_5+…",
+            cost: 31,
+            preds: &[
+                (18, 1),
+                (23, 1),
+                (29, 2),
+                (38, 1),
+                (39, 1),
+                (40, 3),
+                (41, 9),
+                (43, 2),
+                (44, 2),
+            ],
             run: |a, _| task_45(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_6+f_6^1,7..8,10+…",
-            cost: 29,
+            name: "f_5^4..7+F_5",
+            cost: 35,
             preds: &[
-                (14, 2),
-                (27, 2),
-                (30, 1),
-                (33, 1),
-                (34, 1),
-                (37, 4),
-                (38, 3),
-                (43, 4),
+                (18, 1),
+                (23, 2),
+                (28, 1),
+                (38, 1),
+                (39, 2),
+                (40, 2),
+                (41, 7),
+                (42, 1),
+                (43, 2),
+                (44, 1),
             ],
             run: |a, _| task_46(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^1,6..10+F_6",
-            cost: 31,
+            name: "adot_5^1..10+…",
+            cost: 59,
             preds: &[
-                (29, 2),
-                (33, 2),
-                (37, 2),
+                (18, 1),
+                (23, 1),
+                (24, 1),
+                (28, 1),
+                (38, 3),
                 (39, 1),
-                (43, 1),
+                (41, 7),
+                (42, 2),
+                (43, 4),
                 (44, 4),
-                (45, 2),
-                (46, 4),
+                (45, 6),
+                (46, 5),
             ],
             run: |a, _| task_47(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^7..10+F_5..6",
-            cost: 24,
-            preds: &[
-                (27, 1),
-                (33, 1),
-                (37, 2),
-                (39, 2),
-                (43, 3),
-                (44, 4),
-                (45, 2),
-                (46, 3),
-            ],
+            name: "wd_6+f_6^1,8,10",
+            cost: 27,
+            preds: &[(26, 2), (27, 3), (29, 2), (38, 2), (39, 1), (40, 4)],
             run: |a, _| task_48(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_6^1..10+…",
-            cost: 55,
-            preds: &[
-                (14, 2),
-                (33, 1),
-                (43, 3),
-                (44, 4),
-                (45, 10),
-                (46, 1),
-                (47, 5),
-                (48, 3),
-            ],
+            name: "f_6^1,3..9+F_6",
+            cost: 32,
+            preds: &[(27, 3), (38, 4), (39, 5)],
             run: |a, _| task_49(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^7,9..10+F_5..6",
-            cost: 24,
-            preds: &[(27, 2), (43, 3), (44, 4), (45, 2), (46, 3)],
+            name: "wd_6+f_6^7,9..10+F_6",
+            cost: 18,
+            preds: &[(27, 1), (28, 1), (38, 1), (40, 5), (42, 1), (43, 3), (49, 1)],
             run: |a, _| task_50(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^7..8+F_4..5",
-            cost: 13,
-            preds: &[
-                (13, 2),
-                (16, 1),
-                (34, 1),
-                (37, 1),
-                (38, 1),
-                (40, 1),
-                (41, 2),
-                (50, 1),
-            ],
+            name: "adot_6^1..6+…",
+            cost: 37,
+            preds: &[(23, 1), (27, 3), (38, 2), (39, 3), (40, 5), (43, 4), (49, 4)],
             run: |a, _| task_51(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_5^7..10+…",
-            cost: 37,
-            preds: &[
-                (12, 1),
-                (29, 1),
-                (32, 1),
-                (37, 1),
-                (38, 2),
-                (39, 2),
-                (40, 3),
-                (41, 4),
-                (42, 5),
-                (51, 2),
-            ],
+            name: "f_6^1,7..8,10",
+            cost: 27,
+            preds: &[(27, 2), (38, 5), (39, 1), (40, 3)],
             run: |a, _| task_52(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_6^7..10",
-            cost: 32,
-            preds: &[(37, 1), (43, 4), (45, 4), (46, 2), (48, 1), (49, 4), (50, 3)],
+            name: "f_6^7,9..10+F_6+…",
+            cost: 31,
+            preds: &[(27, 1), (39, 2), (40, 6), (43, 1), (48, 5), (49, 1), (52, 3)],
             run: |a, _| task_53(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_4..6",
-            cost: 13,
-            preds: &[(13, 1), (39, 1), (40, 1), (41, 1), (43, 1), (45, 2), (48, 1)],
+            name: "f_6^7..10+F_5..6",
+            cost: 21,
+            preds: &[(26, 2), (39, 2), (40, 4), (43, 1), (48, 2), (49, 2), (52, 1)],
             run: |a, _| task_54(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_4^5..6+F_3..4",
-            cost: 41,
+            name: "f_5^9+F_3..5",
+            cost: 17,
             preds: &[
-                (1, 1),
-                (13, 1),
-                (15, 1),
-                (20, 5),
-                (21, 3),
-                (22, 3),
-                (26, 1),
-                (30, 1),
-                (31, 5),
-                (35, 1),
-                (51, 1),
-                (54, 1),
+                (4, 1),
+                (26, 2),
+                (32, 1),
+                (33, 1),
+                (38, 1),
+                (41, 3),
+                (44, 1),
+                (45, 1),
+                (54, 2),
             ],
             run: |a, _| task_55(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_5",
-            cost: 17,
-            preds: &[(38, 1), (39, 2), (40, 1), (41, 4)],
+            name: "adot_5^5..6,9",
+            cost: 13,
+            preds: &[(18, 1), (24, 1), (40, 1), (41, 3), (47, 4), (55, 1)],
             run: |a, _| task_56(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_3..5+…",
-            cost: 41,
+            name: "F_5..6+…",
+            cost: 31,
             preds: &[
-                (5, 1),
-                (26, 1),
-                (27, 2),
-                (28, 1),
-                (30, 1),
-                (31, 2),
-                (35, 5),
-                (38, 1),
+                (26, 2),
                 (39, 1),
                 (40, 2),
-                (41, 2),
-                (47, 1),
-                (48, 1),
-                (51, 1),
-                (54, 1),
+                (43, 2),
+                (48, 2),
+                (49, 2),
+                (50, 3),
+                (52, 3),
             ],
             run: |a, _| task_57(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_4..5",
-            cost: 9,
-            preds: &[(30, 1), (31, 1), (35, 1), (39, 1), (41, 2), (50, 1)],
+            name: "adot_6^7..10+…",
+            cost: 52,
+            preds: &[
+                (24, 1),
+                (26, 2),
+                (27, 2),
+                (38, 1),
+                (39, 1),
+                (40, 3),
+                (43, 1),
+                (48, 2),
+                (49, 4),
+                (50, 4),
+                (51, 3),
+                (52, 2),
+                (53, 3),
+                (54, 4),
+                (57, 1),
+            ],
             run: |a, _| task_58(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_3..6+…",
-            cost: 41,
+            name: "F_3..5",
+            cost: 19,
             preds: &[
-                (5, 1),
-                (13, 2),
-                (14, 1),
-                (27, 1),
-                (39, 1),
-                (40, 1),
-                (41, 3),
-                (43, 1),
-                (44, 2),
-                (45, 2),
+                (4, 1),
+                (16, 2),
+                (36, 1),
+                (41, 1),
+                (42, 1),
+                (44, 1),
+                (45, 1),
                 (46, 1),
-                (47, 2),
-                (48, 2),
-                (50, 2),
-                (54, 1),
-                (56, 1),
-                (58, 2),
+                (53, 1),
+                (54, 2),
+                (55, 1),
+                (57, 1),
             ],
             run: |a, _| task_59(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_2..4",
-            cost: 41,
+            name: "F_4..5",
+            cost: 17,
             preds: &[
-                (3, 2),
-                (5, 2),
-                (20, 2),
-                (21, 5),
-                (22, 3),
-                (26, 2),
-                (31, 2),
-                (35, 2),
-                (51, 1),
+                (16, 2),
+                (25, 1),
+                (32, 1),
+                (33, 2),
+                (41, 1),
+                (42, 1),
+                (44, 1),
+                (45, 1),
+                (50, 1),
                 (54, 1),
-                (58, 1),
             ],
             run: |a, _| task_60(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_2..4+tau_2..4+…",
-            cost: 27,
+            name: "F_3..5+tau_5",
+            cost: 19,
             preds: &[
-                (1, 3),
-                (9, 1),
-                (13, 2),
+                (4, 1),
                 (18, 1),
-                (24, 1),
-                (31, 1),
-                (35, 2),
-                (59, 2),
-                (60, 4),
+                (25, 2),
+                (33, 3),
+                (34, 1),
+                (46, 1),
+                (57, 1),
+                (60, 2),
             ],
             run: |a, _| task_61(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_2..3",
-            cost: 24,
-            preds: &[(3, 2), (5, 1), (55, 3), (57, 2), (59, 2), (60, 5)],
+            name: "F_1..4",
+            cost: 19,
+            preds: &[
+                (0, 2),
+                (2, 2),
+                (4, 2),
+                (11, 2),
+                (22, 1),
+                (30, 1),
+                (55, 2),
+                (60, 3),
+            ],
             run: |a, _| task_62(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_1..2",
-            cost: 10,
-            preds: &[(2, 1), (9, 2), (17, 1), (19, 1), (60, 2)],
+            name: "F_1..4+…",
+            cost: 40,
+            preds: &[
+                (0, 4),
+                (2, 2),
+                (4, 1),
+                (11, 1),
+                (12, 1),
+                (22, 1),
+                (30, 2),
+                (35, 1),
+                (59, 2),
+                (60, 1),
+                (61, 2),
+                (62, 6),
+            ],
             run: |a, _| task_63(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_1..2+tau_1",
-            cost: 15,
-            preds: &[(0, 2), (2, 2), (18, 1), (19, 2), (60, 1), (62, 2), (63, 1)],
+            name: "F_2..4+tau_2..4+…",
+            cost: 40,
+            preds: &[
+                (1, 3),
+                (8, 1),
+                (11, 2),
+                (12, 1),
+                (16, 2),
+                (22, 1),
+                (25, 2),
+                (30, 1),
+                (32, 1),
+                (33, 3),
+                (55, 1),
+                (59, 2),
+                (62, 3),
+            ],
             run: |a, _| task_64(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },

@@ -7,7 +7,7 @@ use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, Update, load
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
 pub const ARENA_LEN: usize = 752;
-/// Task 0 `up_1`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 0 `up_1`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -34,14 +34,16 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     store(&a[385], qddr1.store());
     let s1 = qd1 - qdr1;
     store(&a[386], s1.store());
+    let ebar1_2 = qdr1 - qd1;
+    store(&a[387], ebar1_2.store());
     let q2 = L::load(cpu, load(&a[16]));
     let sincos_q2 = q2.sin_cos();
     let sin_q2 = sincos_q2.0;
-    store(&a[387], sin_q2.store());
+    store(&a[388], sin_q2.store());
     let X2_20 = sincos_q2.1;
-    store(&a[388], X2_20.store());
+    store(&a[389], X2_20.store());
 }
-/// Task 1 `up_2`: 54 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 1 `up_2`: 55 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -73,12 +75,12 @@ fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let s2 = qd2 - qdr2;
     store(&a[404], s2.store());
     let qd1 = L::load(cpu, load(&a[1]));
-    let X2_20 = L::load(cpu, load(&a[388]));
+    let X2_20 = L::load(cpu, load(&a[389]));
     let v2_t1 = qd1 * X2_20;
     store(&a[405], v2_t1.store());
     let v2_0 = -v2_t1;
     store(&a[406], v2_0.store());
-    let sin_q2 = L::load(cpu, load(&a[387]));
+    let sin_q2 = L::load(cpu, load(&a[388]));
     let v2_t2 = qd1 * sin_q2;
     store(&a[407], v2_t2.store());
     let v2_2 = -v2_t2;
@@ -108,20 +110,22 @@ fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let wd2_5 = L::c(cpu, 0.13585)
         .madd(wd2_t1, (-L::c(cpu, 9.81)).madd(sin_q2, L::c(cpu, -0.13585) * wd2_t3));
     store(&a[416], wd2_5.store());
-    let e2_0 = w2_t1 - v2_t1;
-    store(&a[417], e2_0.store());
-    let e2_2 = w2_t2 - v2_t2;
-    store(&a[418], e2_2.store());
-    let e2_3 = v2_3 - w2_3;
-    store(&a[419], e2_3.store());
-    let e2_5 = (-L::c(cpu, 0.13585)).madd(v2_t1, L::c(cpu, 0.13585) * w2_t1);
-    store(&a[420], e2_5.store());
+    let ebar2_0 = v2_t1 - w2_t1;
+    store(&a[417], ebar2_0.store());
+    let ebar2_1 = qdr2 - qd2;
+    store(&a[418], ebar2_1.store());
+    let ebar2_2 = v2_t2 - w2_t2;
+    store(&a[419], ebar2_2.store());
+    let ebar2_3 = w2_3 - v2_3;
+    store(&a[420], ebar2_3.store());
+    let ebar2_5 = (-L::c(cpu, 0.13585)).madd(w2_t1, L::c(cpu, 0.13585) * v2_t1);
+    store(&a[421], ebar2_5.store());
     let q3 = L::load(cpu, load(&a[32]));
     let sincos_q3 = q3.sin_cos();
     let X3_20 = sincos_q3.0;
-    store(&a[421], X3_20.store());
+    store(&a[422], X3_20.store());
     let X3_00 = sincos_q3.1;
-    store(&a[422], X3_00.store());
+    store(&a[423], X3_00.store());
 }
 /// Task 2 `up_3`: 106 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
@@ -149,10 +153,10 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let s3 = qd3 - qdr3;
     store(&a[432], s3.store());
     let v2_t1 = L::load(cpu, load(&a[405]));
-    let X3_00 = L::load(cpu, load(&a[422]));
+    let X3_00 = L::load(cpu, load(&a[423]));
     let v3_t1 = v2_t1 * X3_00;
     let v2_t2 = L::load(cpu, load(&a[407]));
-    let X3_20 = L::load(cpu, load(&a[421]));
+    let X3_20 = L::load(cpu, load(&a[422]));
     let v3_t2 = v2_t2 * X3_20;
     let v3_0 = v3_t2 - v3_t1;
     store(&a[433], v3_0.store());
@@ -265,18 +269,18 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                 ),
         );
     store(&a[454], wd3_5.store());
-    let e3_0 = v3_0 - w3_0;
-    store(&a[455], e3_0.store());
-    let e3_1 = v3_1 - w3_1;
-    store(&a[456], e3_1.store());
-    let e3_2 = w3_t5 - v3_t5;
-    store(&a[457], e3_2.store());
-    let e3_3 = v3_3 - w3_3;
-    store(&a[458], e3_3.store());
-    let e3_4 = v3_4 - w3_4;
-    store(&a[459], e3_4.store());
-    let e3_5 = v3_5 - w3_5;
-    store(&a[460], e3_5.store());
+    let ebar3_0 = w3_0 - v3_0;
+    store(&a[455], ebar3_0.store());
+    let ebar3_1 = w3_1 - v3_1;
+    store(&a[456], ebar3_1.store());
+    let ebar3_2 = v3_t5 - w3_t5;
+    store(&a[457], ebar3_2.store());
+    let ebar3_3 = w3_3 - v3_3;
+    store(&a[458], ebar3_3.store());
+    let ebar3_4 = w3_4 - v3_4;
+    store(&a[459], ebar3_4.store());
+    let ebar3_5 = w3_5 - v3_5;
+    store(&a[460], ebar3_5.store());
     let f3_7_t3 = L::c(cpu, 0.425) * wd2_0;
     store(&a[461], f3_7_t3.store());
     let q4 = L::load(cpu, load(&a[48]));
@@ -391,18 +395,18 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     store(&a[491], wd4_3.store());
     let wd4_5 = wd4_t4 - wd4_t2;
     store(&a[492], wd4_5.store());
-    let e4_0 = v4_0 - w4_0;
-    store(&a[493], e4_0.store());
-    let e4_1 = v4_1 - w4_1;
-    store(&a[494], e4_1.store());
-    let e4_2 = v4_2 - w4_2;
-    store(&a[495], e4_2.store());
-    let e4_3 = w4_t3 - v4_t1;
-    store(&a[496], e4_3.store());
-    let e4_4 = v4_4 - w4_4;
-    store(&a[497], e4_4.store());
-    let e4_5 = v4_5 - w4_5;
-    store(&a[498], e4_5.store());
+    let ebar4_0 = w4_0 - v4_0;
+    store(&a[493], ebar4_0.store());
+    let ebar4_1 = w4_1 - v4_1;
+    store(&a[494], ebar4_1.store());
+    let ebar4_2 = w4_2 - v4_2;
+    store(&a[495], ebar4_2.store());
+    let ebar4_3 = v4_t1 - w4_t3;
+    store(&a[496], ebar4_3.store());
+    let ebar4_4 = w4_4 - v4_4;
+    store(&a[497], ebar4_4.store());
+    let ebar4_5 = w4_5 - v4_5;
+    store(&a[498], ebar4_5.store());
     let q5 = L::load(cpu, load(&a[64]));
     let sincos_q5 = q5.sin_cos();
     let X5_01 = sincos_q5.0;
@@ -515,18 +519,18 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
             wd4_4.madd(X5_00, (-wd4_3).madd(X5_01, L::c(cpu, 0.093) * (wd4_2 * X5_01))),
         );
     store(&a[537], wd5_4.store());
-    let e5_0 = v5_0 - w5_0;
-    store(&a[538], e5_0.store());
-    let e5_1 = v5_1 - w5_1;
-    store(&a[539], e5_1.store());
-    let e5_2 = v5_2 - w5_2;
-    store(&a[540], e5_2.store());
-    let e5_3 = v5_3 - w5_3;
-    store(&a[541], e5_3.store());
-    let e5_4 = v5_4 - w5_4;
-    store(&a[542], e5_4.store());
-    let e5_5 = v5_5 - w5_5;
-    store(&a[543], e5_5.store());
+    let ebar5_0 = w5_0 - v5_0;
+    store(&a[538], ebar5_0.store());
+    let ebar5_1 = w5_1 - v5_1;
+    store(&a[539], ebar5_1.store());
+    let ebar5_2 = w5_2 - v5_2;
+    store(&a[540], ebar5_2.store());
+    let ebar5_3 = w5_3 - v5_3;
+    store(&a[541], ebar5_3.store());
+    let ebar5_4 = w5_4 - v5_4;
+    store(&a[542], ebar5_4.store());
+    let ebar5_5 = w5_5 - v5_5;
+    store(&a[543], ebar5_5.store());
     let q6 = L::load(cpu, load(&a[80]));
     let sincos_q6 = q6.sin_cos();
     let X6_20 = sincos_q6.0;
@@ -640,20 +644,20 @@ fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
             wd5_5.madd(X6_00, wd5_3.madd(X6_20, L::c(cpu, 0.09465) * (wd5_1 * X6_20))),
         );
     store(&a[587], wd6_5.store());
-    let e6_0 = v6_0 - w6_0;
-    store(&a[588], e6_0.store());
-    let e6_1 = v6_1 - w6_1;
-    store(&a[589], e6_1.store());
-    let e6_2 = v6_2 - w6_2;
-    store(&a[590], e6_2.store());
-    let e6_3 = v6_3 - w6_3;
-    store(&a[591], e6_3.store());
-    let e6_4 = v6_4 - w6_4;
-    store(&a[592], e6_4.store());
-    let e6_5 = v6_5 - w6_5;
-    store(&a[593], e6_5.store());
+    let ebar6_0 = w6_0 - v6_0;
+    store(&a[588], ebar6_0.store());
+    let ebar6_1 = w6_1 - v6_1;
+    store(&a[589], ebar6_1.store());
+    let ebar6_2 = w6_2 - v6_2;
+    store(&a[590], ebar6_2.store());
+    let ebar6_3 = w6_3 - v6_3;
+    store(&a[591], ebar6_3.store());
+    let ebar6_4 = w6_4 - v6_4;
+    store(&a[592], ebar6_4.store());
+    let ebar6_5 = w6_5 - v6_5;
+    store(&a[593], ebar6_5.store());
 }
-/// Task 6 `cols_1`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 6 `cols_1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_6(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -672,10 +676,10 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let s1 = L::load(cpu, load(&a[386]));
-    let qddr1 = L::load(cpu, load(&a[385]));
     let p1_3 = L::load(cpu, load(&a[100]));
-    let adot1_3 = -(p1_3 * (qddr1 * s1));
+    let ebar1_2 = L::load(cpu, load(&a[387]));
+    let qddr1 = L::load(cpu, load(&a[385]));
+    let adot1_3 = p1_3 * (qddr1 * ebar1_2);
     store(&a[291], adot1_3.store());
     if let Some(u) = update {
         u.update(
@@ -686,7 +690,7 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
         );
     }
 }
-/// Task 7 `cols_2`: 213 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 2's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 7 `cols_2`: 203 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 2's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_7(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -734,12 +738,12 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f2_1_2 = f2_1_t11 + f2_1_t12;
     let wd2_0 = L::load(cpu, load(&a[413]));
     let f2_1_0 = wd2_0 + (f2_1_t7 + f2_1_t8);
-    let s2 = L::load(cpu, load(&a[404]));
-    let adot2_1_t1 = s2 * f2_3_1;
-    let e2_2 = L::load(cpu, load(&a[418]));
-    let e2_0 = L::load(cpu, load(&a[417]));
+    let ebar2_1 = L::load(cpu, load(&a[418]));
+    let adot2_1_t1 = ebar2_1 * f2_3_1;
     let p2_1 = L::load(cpu, load(&a[114]));
-    let adot2_1 = -(p2_1 * (e2_2.madd(f2_1_2, e2_0.madd(f2_1_0, -adot2_1_t1))));
+    let ebar2_2 = L::load(cpu, load(&a[419]));
+    let ebar2_0 = L::load(cpu, load(&a[417]));
+    let adot2_1 = p2_1 * (ebar2_2.madd(f2_1_2, ebar2_0.madd(f2_1_0, -adot2_1_t1)));
     store(&a[305], adot2_1.store());
     let f2_2_t1 = qdr2 * f2_1_t1;
     let f2_2_0 = f2_1_t7 - f2_1_t8;
@@ -747,13 +751,13 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     let qddr2 = L::load(cpu, load(&a[403]));
     let f2_2_1 = qddr2 + (f2_1_t10 - f2_1_t9);
     let p2_2 = L::load(cpu, load(&a[115]));
-    let adot2_2 = -(p2_2 * (e2_2.madd(f2_2_2, s2.madd(f2_2_1, e2_0 * f2_2_0))));
+    let adot2_2 = p2_2 * (ebar2_2.madd(f2_2_2, ebar2_1.madd(f2_2_1, ebar2_0 * f2_2_0)));
     store(&a[306], adot2_2.store());
     let f2_3_0 = f2_1_t8 - f2_1_t7;
     let wd2_t5 = L::load(cpu, load(&a[414]));
     let f2_3_2 = f2_1_t11 - f2_1_t12 - wd2_t5;
     let p2_3 = L::load(cpu, load(&a[116]));
-    let adot2_3 = -(p2_3 * (e2_2.madd(f2_3_2, e2_0.madd(f2_3_0, adot2_1_t1))));
+    let adot2_3 = p2_3 * (ebar2_2.madd(f2_3_2, ebar2_0.madd(f2_3_0, adot2_1_t1)));
     store(&a[307], adot2_3.store());
     let f2_4_t1 = qdr2 * f2_1_t2;
     let f2_4_t2 = f2_1_t2 * f2_1_t6;
@@ -763,7 +767,7 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f2_4_0 = qddr2 + f2_4_t4;
     let f2_4_1 = L::c(cpu, 2.0).madd(f2_1_t8, wd2_0);
     let p2_4 = L::load(cpu, load(&a[117]));
-    let adot2_4 = -(p2_4 * (e2_2.madd(f2_4_2, s2.madd(f2_4_1, e2_0 * f2_4_0))));
+    let adot2_4 = p2_4 * (ebar2_2.madd(f2_4_2, ebar2_1.madd(f2_4_1, ebar2_0 * f2_4_0)));
     store(&a[308], adot2_4.store());
     let f2_5_t1 = f2_1_t3 * f2_1_t6;
     let f2_5_t2 = L::c(cpu, 2.0) * (w2_t2 * f2_1_t3);
@@ -771,13 +775,13 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f2_5_0 = f2_2_t1 + ((-L::c(cpu, 2.0)).madd(f2_1_t12, f2_1_t11)) - wd2_t5;
     let f2_5_2 = wd2_0 + (f2_5_t1 + (L::c(cpu, 2.0).madd(f2_1_t7, f2_1_t8)));
     let p2_5 = L::load(cpu, load(&a[118]));
-    let adot2_5 = -(p2_5 * (e2_2.madd(f2_5_2, s2.madd(f2_5_1, e2_0 * f2_5_0))));
+    let adot2_5 = p2_5 * (ebar2_2.madd(f2_5_2, ebar2_1.madd(f2_5_1, ebar2_0 * f2_5_0)));
     store(&a[309], adot2_5.store());
     let f2_6_0 = L::c(cpu, 2.0).madd(f2_4_t1, f2_5_t2);
     let f2_6_1 = f2_1_t11 - f2_2_t1 - wd2_t5;
     let f2_6_2 = (-L::c(cpu, 2.0)).madd(f2_1_t9, qddr2);
     let p2_6 = L::load(cpu, load(&a[119]));
-    let adot2_6 = -(p2_6 * (e2_2.madd(f2_6_2, s2.madd(f2_6_1, e2_0 * f2_6_0))));
+    let adot2_6 = p2_6 * (ebar2_2.madd(f2_6_2, ebar2_1.madd(f2_6_1, ebar2_0 * f2_6_0)));
     store(&a[310], adot2_6.store());
     let f2_7_3 = f2_4_t2 + (f2_5_t2 - f2_4_t1);
     let f2_7_t1 = L::c(cpu, 2.0) * (w2_t2 * f2_1_t4);
@@ -788,11 +792,15 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     let qdd_d2 = L::load(cpu, load(&a[20]));
     let qddr2_t1 = L::load(cpu, load(&a[402]));
     let f2_7_5 = qddr2_t1 - qdd_d2 - f2_4_t4;
-    let e2_5 = L::load(cpu, load(&a[420]));
-    let e2_3 = L::load(cpu, load(&a[419]));
     let p2_7 = L::load(cpu, load(&a[120]));
-    let adot2_7 = -(p2_7
-        * (e2_5.madd(f2_7_5, e2_3.madd(f2_7_3, (-s2).madd(f2_10_5, e2_2 * f2_7_2)))));
+    let ebar2_5 = L::load(cpu, load(&a[421]));
+    let ebar2_3 = L::load(cpu, load(&a[420]));
+    let adot2_7 = p2_7
+        * (ebar2_5
+            .madd(
+                f2_7_5,
+                ebar2_3.madd(f2_7_3, (-ebar2_1).madd(f2_10_5, ebar2_2 * f2_7_2)),
+            ));
     store(&a[311], adot2_7.store());
     let f2_8_0 = wd2_5 + ((-qdr2).madd(f2_1_t4, f2_1_t15));
     let wd2_3 = L::load(cpu, load(&a[415]));
@@ -800,18 +808,20 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f2_8_3 = wd2_t5 + (f2_2_t1 - f2_1_t11);
     let f2_8_5 = wd2_0 + (f2_1_t8 - f2_5_t1);
     let p2_8 = L::load(cpu, load(&a[121]));
-    let adot2_8 = -(p2_8
-        * (e2_5.madd(f2_8_5, e2_3.madd(f2_8_3, e2_2.madd(f2_8_2, e2_0 * f2_8_0)))));
+    let adot2_8 = p2_8
+        * (ebar2_5
+            .madd(f2_8_5, ebar2_3.madd(f2_8_3, ebar2_2.madd(f2_8_2, ebar2_0 * f2_8_0))));
     store(&a[312], adot2_8.store());
     let f2_9_5 = f2_4_t2 + (f2_4_t3 - f2_4_t1);
     let f2_9_0 = f2_7_t1 - f2_7_t2;
     let f2_9_1 = L::c(cpu, 2.0).madd(f2_1_t13, wd2_3);
     let p2_9 = L::load(cpu, load(&a[122]));
-    let adot2_9 = -(p2_9
-        * (e2_5.madd(f2_9_5, e2_3.madd(f2_6_2, s2.madd(f2_9_1, e2_0 * f2_9_0)))));
+    let adot2_9 = p2_9
+        * (ebar2_5
+            .madd(f2_9_5, ebar2_3.madd(f2_6_2, ebar2_1.madd(f2_9_1, ebar2_0 * f2_9_0))));
     store(&a[313], adot2_9.store());
     let p2_10 = L::load(cpu, load(&a[123]));
-    let adot2_10 = -(p2_10 * (e2_5.madd(f2_10_5, e2_3 * f2_9_1)));
+    let adot2_10 = p2_10 * (ebar2_5.madd(f2_10_5, ebar2_3 * f2_9_1));
     store(&a[314], adot2_10.store());
     if let Some(u) = update {
         u.update(
@@ -840,7 +850,7 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a2_2 = L::load(cpu, load(&a[209]));
     let a2_1 = L::load(cpu, load(&a[208]));
     let a2_8 = L::load(cpu, load(&a[215]));
-    let n2982 = a2_8
+    let n2933 = a2_8
         .madd(
             f2_8_2,
             a2_7
@@ -861,9 +871,9 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[608], n2982.store());
+    store(&a[608], n2933.store());
     let a2_9 = L::load(cpu, load(&a[216]));
-    let n2991 = a2_9
+    let n2942 = a2_9
         .madd(
             f2_9_0,
             a2_8
@@ -884,8 +894,8 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[609], n2991.store());
-    let n2992 = a2_9
+    store(&a[609], n2942.store());
+    let n2943 = a2_9
         .madd(
             f2_9_1,
             (-a2_7)
@@ -906,14 +916,14 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[610], n2992.store());
+    store(&a[610], n2943.store());
     let a2_10 = L::load(cpu, load(&a[217]));
-    let n2999 = a2_10.madd(f2_9_1, a2_9.madd(f2_6_2, a2_8.madd(f2_8_3, a2_7 * f2_7_3)));
-    store(&a[611], n2999.store());
-    let n3001 = a2_10.madd(f2_10_5, a2_9.madd(f2_9_5, a2_8.madd(f2_8_5, a2_7 * f2_7_5)));
-    store(&a[612], n3001.store());
+    let n2950 = a2_10.madd(f2_9_1, a2_9.madd(f2_6_2, a2_8.madd(f2_8_3, a2_7 * f2_7_3)));
+    store(&a[611], n2950.store());
+    let n2952 = a2_10.madd(f2_10_5, a2_9.madd(f2_9_5, a2_8.madd(f2_8_5, a2_7 * f2_7_5)));
+    store(&a[612], n2952.store());
 }
-/// Task 8 `cols_3`: 255 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 3's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 8 `cols_3`: 245 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 3's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_8(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -964,25 +974,25 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f3_2_2 = f3_1_t12 + f3_1_t13;
     let wd3_0 = L::load(cpu, load(&a[451]));
     let f3_1_0 = wd3_0 + (f3_1_t8 + f3_1_t9);
-    let e3_2 = L::load(cpu, load(&a[457]));
-    let adot3_1_t1 = e3_2 * f3_2_2;
-    let e3_1 = L::load(cpu, load(&a[456]));
-    let e3_0 = L::load(cpu, load(&a[455]));
+    let ebar3_2 = L::load(cpu, load(&a[457]));
+    let adot3_1_t1 = ebar3_2 * f3_2_2;
     let p3_1 = L::load(cpu, load(&a[130]));
-    let adot3_1 = -(p3_1 * (e3_1.madd(f3_1_1, e3_0 * f3_1_0) - adot3_1_t1));
+    let ebar3_1 = L::load(cpu, load(&a[456]));
+    let ebar3_0 = L::load(cpu, load(&a[455]));
+    let adot3_1 = p3_1 * (ebar3_1.madd(f3_1_1, ebar3_0 * f3_1_0) - adot3_1_t1);
     store(&a[321], adot3_1.store());
     let f3_2_0 = f3_1_t8 - f3_1_t9;
     let wd3_1 = L::load(cpu, load(&a[450]));
     let f3_2_1 = wd3_1 + (f3_1_t11 - f3_1_t10);
     let p3_2 = L::load(cpu, load(&a[131]));
-    let adot3_2 = -(p3_2 * (adot3_1_t1 + (e3_1.madd(f3_2_1, e3_0 * f3_2_0))));
+    let adot3_2 = p3_2 * (adot3_1_t1 + (ebar3_1.madd(f3_2_1, ebar3_0 * f3_2_0)));
     store(&a[322], adot3_2.store());
     let f3_3_0 = f3_1_t9 - f3_1_t8;
     let f3_3_1 = f3_1_t10 + f3_1_t11;
     let wd3_2 = L::load(cpu, load(&a[452]));
     let f3_3_2 = wd3_2 + (f3_1_t13 - f3_1_t12);
     let p3_3 = L::load(cpu, load(&a[132]));
-    let adot3_3 = -(p3_3 * (e3_2.madd(f3_3_2, e3_1.madd(f3_3_1, e3_0 * f3_3_0))));
+    let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, ebar3_1.madd(f3_3_1, ebar3_0 * f3_3_0)));
     store(&a[323], adot3_3.store());
     let f3_4_t1 = w3_1 * f3_1_t2;
     let f3_4_t2 = w3_0 * f3_1_t1;
@@ -991,7 +1001,7 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f3_4_0 = wd3_1 + (f3_1_t11 - f3_1_t17);
     let f3_4_1 = L::c(cpu, 2.0).madd(f3_1_t9, wd3_0);
     let p3_4 = L::load(cpu, load(&a[133]));
-    let adot3_4 = -(p3_4 * (e3_2.madd(f3_4_2, e3_1.madd(f3_4_1, e3_0 * f3_4_0))));
+    let adot3_4 = p3_4 * (ebar3_2.madd(f3_4_2, ebar3_1.madd(f3_4_1, ebar3_0 * f3_4_0)));
     store(&a[324], adot3_4.store());
     let f3_5_t1 = f3_1_t1 * f3_1_t7;
     let f3_5_t2 = L::c(cpu, 2.0) * (w3_t5 * f3_1_t3);
@@ -999,7 +1009,7 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t13, wd3_2);
     let f3_5_2 = L::c(cpu, 2.0).madd(f3_1_t8, wd3_0);
     let p3_5 = L::load(cpu, load(&a[134]));
-    let adot3_5 = -(p3_5 * (e3_2.madd(f3_5_2, e3_1.madd(f3_5_1, e3_0 * f3_5_0))));
+    let adot3_5 = p3_5 * (ebar3_2.madd(f3_5_2, ebar3_1.madd(f3_5_1, ebar3_0 * f3_5_0)));
     store(&a[325], adot3_5.store());
     let f3_6_t1 = f3_1_t2 * f3_1_t7;
     let f3_6_0 = f3_4_t3 + f3_5_t2;
@@ -1008,7 +1018,7 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f3_6_1 = wd3_2 + (f3_6_t1 + (f3_1_t13 - f3_6_t2));
     let f3_6_2 = wd3_1 + (f3_1_t17 + (f3_1_t11 - f3_6_t3));
     let p3_6 = L::load(cpu, load(&a[135]));
-    let adot3_6 = -(p3_6 * (e3_2.madd(f3_6_2, e3_1.madd(f3_6_1, e3_0 * f3_6_0))));
+    let adot3_6 = p3_6 * (ebar3_2.madd(f3_6_2, ebar3_1.madd(f3_6_1, ebar3_0 * f3_6_0)));
     store(&a[326], adot3_6.store());
     let f3_7_3 = f3_5_t2 - f3_4_t3;
     let f3_7_t1 = L::c(cpu, 2.0) * (w3_1 * f3_1_t4);
@@ -1019,16 +1029,20 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f3_7_2 = (-w3_0).madd(f3_1_t6, f3_1_t15 - f3_7_t2) - f3_7_t3;
     let f3_7_4 = wd3_2 + (f3_1_t13 - f3_6_t1);
     let f3_7_5 = f3_1_t17 - f3_1_t11 - wd3_1;
-    let e3_5 = L::load(cpu, load(&a[460]));
-    let e3_4 = L::load(cpu, load(&a[459]));
-    let e3_3 = L::load(cpu, load(&a[458]));
     let p3_7 = L::load(cpu, load(&a[136]));
-    let adot3_7 = -(p3_7
-        * (e3_5
+    let ebar3_5 = L::load(cpu, load(&a[460]));
+    let ebar3_4 = L::load(cpu, load(&a[459]));
+    let ebar3_3 = L::load(cpu, load(&a[458]));
+    let adot3_7 = p3_7
+        * (ebar3_5
             .madd(
                 f3_7_5,
-                e3_4.madd(f3_7_4, e3_3.madd(f3_7_3, e3_2.madd(f3_7_2, e3_1 * f3_7_1))),
-            )));
+                ebar3_4
+                    .madd(
+                        f3_7_4,
+                        ebar3_3.madd(f3_7_3, ebar3_2.madd(f3_7_2, ebar3_1 * f3_7_1)),
+                    ),
+            ));
     store(&a[327], adot3_7.store());
     let f3_9_2 = f3_1_t4.madd(f3_1_t7, w3_0 * f3_1_t4);
     let f3_8_4 = f3_5_t1 + (f3_5_t2 - f3_4_t2);
@@ -1039,20 +1053,21 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f3_8_2 = L::c(cpu, -2.0).madd(f3_1_t14, -f3_8_t1) + (wd3_t1 - wd3_t6);
     let f3_8_3 = f3_6_t2 - wd3_2;
     let p3_8 = L::load(cpu, load(&a[137]));
-    let adot3_8 = -(p3_8
-        * (e3_5
+    let adot3_8 = p3_8
+        * (ebar3_5
             .madd(
                 f3_4_1,
-                e3_4
+                ebar3_4
                     .madd(
                         f3_8_4,
-                        e3_3
+                        ebar3_3
                             .madd(
                                 f3_8_3,
-                                e3_2.madd(f3_8_2, (-e3_1).madd(f3_9_2, e3_0 * f3_8_0)),
+                                ebar3_2
+                                    .madd(f3_8_2, (-ebar3_1).madd(f3_9_2, ebar3_0 * f3_8_0)),
                             ),
                     ),
-            )));
+            ));
     store(&a[328], adot3_8.store());
     let f3_9_5 = f3_5_t1 + (L::c(cpu, -2.0).madd(f3_4_t1, -f3_4_t2));
     let f3_9_t1 = L::c(cpu, 2.0) * f3_1_t15;
@@ -1061,24 +1076,25 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f3_9_1 = wd3_3 + (L::c(cpu, 2.0).madd(f3_1_t14, f3_8_t1));
     let f3_9_3 = wd3_1 - f3_6_t3;
     let p3_9 = L::load(cpu, load(&a[138]));
-    let adot3_9 = -(p3_9
-        * (e3_5
+    let adot3_9 = p3_9
+        * (ebar3_5
             .madd(
                 f3_9_5,
-                (-e3_4)
+                (-ebar3_4)
                     .madd(
                         f3_5_2,
-                        e3_3
+                        ebar3_3
                             .madd(
                                 f3_9_3,
-                                e3_2.madd(f3_9_2, e3_1.madd(f3_9_1, e3_0 * f3_9_0)),
+                                ebar3_2.madd(f3_9_2, ebar3_1.madd(f3_9_1, ebar3_0 * f3_9_0)),
                             ),
                     ),
-            )));
+            ));
     store(&a[329], adot3_9.store());
     let f3_10_4 = f3_9_t1 - f3_7_t2 - f3_7_t3;
     let p3_10 = L::load(cpu, load(&a[139]));
-    let adot3_10 = -(p3_10 * (e3_5.madd(f3_8_0, e3_4.madd(f3_10_4, e3_3 * f3_9_1))));
+    let adot3_10 = p3_10
+        * (ebar3_5.madd(f3_8_0, ebar3_4.madd(f3_10_4, ebar3_3 * f3_9_1)));
     store(&a[330], adot3_10.store());
     if let Some(u) = update {
         u.update(
@@ -1107,7 +1123,7 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a3_2 = L::load(cpu, load(&a[225]));
     let a3_1 = L::load(cpu, load(&a[224]));
     let a3_9 = L::load(cpu, load(&a[232]));
-    let n2885 = a3_9
+    let n2836 = a3_9
         .madd(
             f3_9_0,
             a3_8
@@ -1128,9 +1144,9 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[624], n2885.store());
+    store(&a[624], n2836.store());
     let a3_7 = L::load(cpu, load(&a[230]));
-    let n2886 = a3_9
+    let n2837 = a3_9
         .madd(
             f3_9_1,
             (-a3_8)
@@ -1155,8 +1171,8 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[625], n2886.store());
-    let n2887 = a3_9
+    store(&a[625], n2837.store());
+    let n2838 = a3_9
         .madd(
             f3_9_2,
             a3_8
@@ -1181,17 +1197,17 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[626], n2887.store());
+    store(&a[626], n2838.store());
     let a3_10 = L::load(cpu, load(&a[233]));
-    let n2894 = a3_10.madd(f3_9_1, a3_9.madd(f3_9_3, a3_8.madd(f3_8_3, a3_7 * f3_7_3)));
-    store(&a[627], n2894.store());
-    let n2895 = a3_10
+    let n2845 = a3_10.madd(f3_9_1, a3_9.madd(f3_9_3, a3_8.madd(f3_8_3, a3_7 * f3_7_3)));
+    store(&a[627], n2845.store());
+    let n2846 = a3_10
         .madd(f3_10_4, (-a3_9).madd(f3_5_2, a3_8.madd(f3_8_4, a3_7 * f3_7_4)));
-    store(&a[628], n2895.store());
-    let n2896 = a3_10.madd(f3_8_0, a3_9.madd(f3_9_5, a3_8.madd(f3_4_1, a3_7 * f3_7_5)));
-    store(&a[629], n2896.store());
+    store(&a[628], n2846.store());
+    let n2847 = a3_10.madd(f3_8_0, a3_9.madd(f3_9_5, a3_8.madd(f3_4_1, a3_7 * f3_7_5)));
+    store(&a[629], n2847.store());
 }
-/// Task 9 `cols_4`: 297 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 4's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 9 `cols_4`: 287 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 4's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_9(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1251,25 +1267,25 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f4_2_2 = f4_1_t14 + f4_1_t15;
     let wd4_t5 = L::load(cpu, load(&a[489]));
     let f4_1_0 = f4_1_t11 - f4_1_t10 - wd4_t5;
-    let e4_2 = L::load(cpu, load(&a[495]));
-    let adot4_1_t1 = e4_2 * f4_2_2;
-    let e4_1 = L::load(cpu, load(&a[494]));
-    let e4_0 = L::load(cpu, load(&a[493]));
+    let ebar4_2 = L::load(cpu, load(&a[495]));
+    let adot4_1_t1 = ebar4_2 * f4_2_2;
     let p4_1 = L::load(cpu, load(&a[146]));
-    let adot4_1 = -(p4_1 * (e4_1.madd(f4_1_1, e4_0 * f4_1_0) - adot4_1_t1));
+    let ebar4_1 = L::load(cpu, load(&a[494]));
+    let ebar4_0 = L::load(cpu, load(&a[493]));
+    let adot4_1 = p4_1 * (ebar4_1.madd(f4_1_1, ebar4_0 * f4_1_0) - adot4_1_t1);
     store(&a[337], adot4_1.store());
     let f4_3_0 = f4_1_t10 + f4_1_t11;
     let wd4_1 = L::load(cpu, load(&a[488]));
     let f4_2_1 = wd4_1 + (f4_1_t12 + f4_1_t13);
-    let adot4_2_t1 = e4_0 * f4_3_0;
+    let adot4_2_t1 = ebar4_0 * f4_3_0;
     let p4_2 = L::load(cpu, load(&a[147]));
-    let adot4_2 = -(p4_2 * (adot4_1_t1 + (e4_1.madd(f4_2_1, -adot4_2_t1))));
+    let adot4_2 = p4_2 * (adot4_1_t1 + (ebar4_1.madd(f4_2_1, -adot4_2_t1)));
     store(&a[338], adot4_2.store());
     let f4_3_1 = f4_1_t13 - f4_1_t12;
     let wd4_2 = L::load(cpu, load(&a[490]));
     let f4_3_2 = wd4_2 + (f4_1_t15 - f4_1_t14);
     let p4_3 = L::load(cpu, load(&a[148]));
-    let adot4_3 = -(p4_3 * (e4_2.madd(f4_3_2, e4_1.madd(f4_3_1, adot4_2_t1))));
+    let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, ebar4_1.madd(f4_3_1, adot4_2_t1)));
     store(&a[339], adot4_3.store());
     let f4_4_t1 = w4_1 * f4_1_t2;
     let f4_4_t2 = w4_0 * f4_1_t1;
@@ -1279,7 +1295,7 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f4_4_0 = wd4_1 + (f4_1_t13 - f4_1_t21);
     let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t11, -wd4_t5);
     let p4_4 = L::load(cpu, load(&a[149]));
-    let adot4_4 = -(p4_4 * (e4_2.madd(f4_4_2, e4_1.madd(f4_4_1, e4_0 * f4_4_0))));
+    let adot4_4 = p4_4 * (ebar4_2.madd(f4_4_2, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
     store(&a[340], adot4_4.store());
     let f4_5_t1 = f4_1_t1 * f4_1_t7;
     let f4_5_t2 = L::c(cpu, 2.0) * (w4_2 * f4_1_t3);
@@ -1287,7 +1303,8 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t15, wd4_2);
     let f4_9_4 = L::c(cpu, 2.0).madd(f4_1_t10, wd4_t5);
     let p4_5 = L::load(cpu, load(&a[150]));
-    let adot4_5 = -(p4_5 * ((-e4_2).madd(f4_9_4, e4_1.madd(f4_5_1, e4_0 * f4_5_0))));
+    let adot4_5 = p4_5
+        * ((-ebar4_2).madd(f4_9_4, ebar4_1.madd(f4_5_1, ebar4_0 * f4_5_0)));
     store(&a[341], adot4_5.store());
     let f4_6_t1 = f4_1_t2 * f4_1_t7;
     let f4_6_0 = f4_4_t3 - f4_5_t2;
@@ -1296,7 +1313,7 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f4_6_1 = wd4_2 + (f4_6_t1 + (f4_1_t15 - f4_6_t2));
     let f4_6_2 = wd4_1 + (f4_1_t21 + (f4_1_t13 + f4_6_t3));
     let p4_6 = L::load(cpu, load(&a[151]));
-    let adot4_6 = -(p4_6 * (e4_2.madd(f4_6_2, e4_1.madd(f4_6_1, e4_0 * f4_6_0))));
+    let adot4_6 = p4_6 * (ebar4_2.madd(f4_6_2, ebar4_1.madd(f4_6_1, ebar4_0 * f4_6_0)));
     store(&a[342], adot4_6.store());
     let f4_7_t1 = w4_4 * f4_1_t1;
     let f4_7_t2 = f4_1_t1 * f4_1_t8;
@@ -1313,16 +1330,20 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f4_7_2 = wd4_4 + ((-w4_0).madd(f4_1_t6, f4_7_t2 + (f4_1_t18 + f4_7_t5)));
     let f4_7_4 = wd4_2 + (f4_1_t15 - f4_6_t1);
     let f4_7_5 = f4_1_t21 - f4_1_t13 - wd4_1;
-    let e4_5 = L::load(cpu, load(&a[498]));
-    let e4_4 = L::load(cpu, load(&a[497]));
-    let e4_3 = L::load(cpu, load(&a[496]));
     let p4_7 = L::load(cpu, load(&a[152]));
-    let adot4_7 = -(p4_7
-        * (e4_5
+    let ebar4_5 = L::load(cpu, load(&a[498]));
+    let ebar4_4 = L::load(cpu, load(&a[497]));
+    let ebar4_3 = L::load(cpu, load(&a[496]));
+    let adot4_7 = p4_7
+        * (ebar4_5
             .madd(
                 f4_7_5,
-                e4_4.madd(f4_7_4, e4_3.madd(f4_7_3, e4_2.madd(f4_7_2, e4_1 * f4_7_1))),
-            )));
+                ebar4_4
+                    .madd(
+                        f4_7_4,
+                        ebar4_3.madd(f4_7_3, ebar4_2.madd(f4_7_2, ebar4_1 * f4_7_1)),
+                    ),
+            ));
     store(&a[343], adot4_7.store());
     let f4_8_t1 = w4_5 * f4_1_t2;
     let f4_8_t2 = f4_1_t3 * f4_1_t9;
@@ -1337,20 +1358,21 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f4_8_2 = f4_8_t3 - f4_1_t17 - f4_8_t4 - f4_8_t1 - f4_8_t2 + (wd4_t3 - wd4_t1);
     let f4_8_3 = f4_6_t2 - wd4_2;
     let p4_8 = L::load(cpu, load(&a[153]));
-    let adot4_8 = -(p4_8
-        * (e4_5
+    let adot4_8 = p4_8
+        * (ebar4_5
             .madd(
                 f4_4_1,
-                e4_4
+                ebar4_4
                     .madd(
                         f4_8_4,
-                        e4_3
+                        ebar4_3
                             .madd(
                                 f4_8_3,
-                                e4_2.madd(f4_8_2, (-e4_1).madd(f4_9_2, e4_0 * f4_8_0)),
+                                ebar4_2
+                                    .madd(f4_8_2, (-ebar4_1).madd(f4_9_2, ebar4_0 * f4_8_0)),
                             ),
                     ),
-            )));
+            ));
     store(&a[344], adot4_8.store());
     let f4_9_5 = f4_5_t1 + (f4_4_t4 - f4_4_t2);
     let f4_9_t1 = L::c(cpu, 2.0) * f4_1_t18;
@@ -1362,36 +1384,36 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f4_9_1 = wd4_3 + (f4_8_t2 + (f4_8_t1 + (f4_8_t4 + (f4_1_t17 - f4_8_t3))));
     let f4_9_3 = wd4_1 + f4_6_t3;
     let p4_9 = L::load(cpu, load(&a[154]));
-    let adot4_9 = -(p4_9
-        * (e4_5
+    let adot4_9 = p4_9
+        * (ebar4_5
             .madd(
                 f4_9_5,
-                e4_4
+                ebar4_4
                     .madd(
                         f4_9_4,
-                        e4_3
+                        ebar4_3
                             .madd(
                                 f4_9_3,
-                                e4_2.madd(f4_9_2, e4_1.madd(f4_9_1, e4_0 * f4_9_0)),
+                                ebar4_2.madd(f4_9_2, ebar4_1.madd(f4_9_1, ebar4_0 * f4_9_0)),
                             ),
                     ),
-            )));
+            ));
     store(&a[345], adot4_9.store());
     let f4_10_0 = f4_1_t5.madd(f4_1_t8, w4_5 * f4_1_t5);
     let f4_10_2 = f4_1_t4.madd(f4_1_t9, w4_4 * f4_1_t4);
     let f4_10_3 = wd4_3 + (f4_8_t1 + (f4_8_t4 + (f4_1_t16 - f4_8_t3)));
     let f4_10_4 = wd4_4 + (f4_7_t4 + f4_9_t1);
     let p4_10 = L::load(cpu, load(&a[155]));
-    let adot4_10 = -(p4_10
-        * (e4_5
+    let adot4_10 = p4_10
+        * (ebar4_5
             .madd(
                 f4_8_0,
-                e4_4
+                ebar4_4
                     .madd(
                         f4_10_4,
-                        e4_3.madd(f4_10_3, e4_2.madd(f4_10_2, e4_0 * f4_10_0)),
+                        ebar4_3.madd(f4_10_3, ebar4_2.madd(f4_10_2, ebar4_0 * f4_10_0)),
                     ),
-            )));
+            ));
     store(&a[346], adot4_10.store());
     if let Some(u) = update {
         u.update(
@@ -1421,7 +1443,7 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a4_2 = L::load(cpu, load(&a[241]));
     let a4_1 = L::load(cpu, load(&a[240]));
     let a4_9 = L::load(cpu, load(&a[248]));
-    let n2780 = a4_9
+    let n2731 = a4_9
         .madd(
             f4_9_1,
             (-a4_8)
@@ -1446,9 +1468,9 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[640], n2780.store());
+    store(&a[640], n2731.store());
     let a4_10 = L::load(cpu, load(&a[249]));
-    let n2790 = a4_10
+    let n2741 = a4_10
         .madd(
             f4_10_0,
             a4_9
@@ -1473,8 +1495,8 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[641], n2790.store());
-    let n2791 = a4_10
+    store(&a[641], n2741.store());
+    let n2742 = a4_10
         .madd(
             f4_10_2,
             a4_9
@@ -1503,15 +1525,15 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[642], n2791.store());
-    let n2792 = a4_10.madd(f4_10_3, a4_9.madd(f4_9_3, a4_8.madd(f4_8_3, a4_7 * f4_7_3)));
-    store(&a[643], n2792.store());
-    let n2793 = a4_10.madd(f4_10_4, a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, a4_7 * f4_7_4)));
-    store(&a[644], n2793.store());
-    let n2794 = a4_10.madd(f4_8_0, a4_9.madd(f4_9_5, a4_8.madd(f4_4_1, a4_7 * f4_7_5)));
-    store(&a[645], n2794.store());
+    store(&a[642], n2742.store());
+    let n2743 = a4_10.madd(f4_10_3, a4_9.madd(f4_9_3, a4_8.madd(f4_8_3, a4_7 * f4_7_3)));
+    store(&a[643], n2743.store());
+    let n2744 = a4_10.madd(f4_10_4, a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, a4_7 * f4_7_4)));
+    store(&a[644], n2744.store());
+    let n2745 = a4_10.madd(f4_8_0, a4_9.madd(f4_9_5, a4_8.madd(f4_4_1, a4_7 * f4_7_5)));
+    store(&a[645], n2745.store());
 }
-/// Task 10 `cols_5`: 273 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 5's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 10 `cols_5`: 263 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 5's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_10(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1565,26 +1587,26 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f5_1_2 = f5_1_t13 - f5_1_t14;
     let wd5_0 = L::load(cpu, load(&a[534]));
     let f5_1_0 = wd5_0 + (f5_1_t10 - f5_1_t9);
-    let e5_1 = L::load(cpu, load(&a[539]));
-    let adot5_1_t1 = e5_1 * f5_1_1;
-    let e5_2 = L::load(cpu, load(&a[540]));
-    let e5_0 = L::load(cpu, load(&a[538]));
+    let ebar5_1 = L::load(cpu, load(&a[539]));
+    let adot5_1_t1 = ebar5_1 * f5_1_1;
     let p5_1 = L::load(cpu, load(&a[162]));
-    let adot5_1 = -(p5_1 * (e5_2.madd(f5_1_2, e5_0.madd(f5_1_0, adot5_1_t1))));
+    let ebar5_2 = L::load(cpu, load(&a[540]));
+    let ebar5_0 = L::load(cpu, load(&a[538]));
+    let adot5_1 = p5_1 * (ebar5_2.madd(f5_1_2, ebar5_0.madd(f5_1_0, adot5_1_t1)));
     store(&a[353], adot5_1.store());
     let f5_2_t1 = w5_1 * f5_1_t1;
     let f5_3_0 = f5_1_t9 + f5_1_t10;
     let f5_2_2 = f5_1_t14 + f5_2_t1;
     let wd5_1 = L::load(cpu, load(&a[535]));
     let f5_2_1 = wd5_1 + (f5_1_t11 - f5_1_t12);
-    let adot5_2_t1 = e5_0 * f5_3_0;
+    let adot5_2_t1 = ebar5_0 * f5_3_0;
     let p5_2 = L::load(cpu, load(&a[163]));
-    let adot5_2 = -(p5_2 * (e5_2.madd(f5_2_2, e5_1.madd(f5_2_1, -adot5_2_t1))));
+    let adot5_2 = p5_2 * (ebar5_2.madd(f5_2_2, ebar5_1.madd(f5_2_1, -adot5_2_t1)));
     store(&a[354], adot5_2.store());
     let wd5_2 = L::load(cpu, load(&a[533]));
     let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
     let p5_3 = L::load(cpu, load(&a[164]));
-    let adot5_3 = -(p5_3 * (e5_2.madd(f5_3_2, adot5_2_t1 - adot5_1_t1)));
+    let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, adot5_2_t1 - adot5_1_t1));
     store(&a[355], adot5_3.store());
     let f5_4_t1 = w5_1 * f5_1_t2;
     let f5_4_t2 = w5_0 * f5_1_t1;
@@ -1595,7 +1617,7 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f5_4_0 = wd5_1 - f5_4_t5;
     let f5_4_1 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_0);
     let p5_4 = L::load(cpu, load(&a[165]));
-    let adot5_4 = -(p5_4 * (e5_2.madd(f5_4_2, e5_1.madd(f5_4_1, e5_0 * f5_4_0))));
+    let adot5_4 = p5_4 * (ebar5_2.madd(f5_4_2, ebar5_1.madd(f5_4_1, ebar5_0 * f5_4_0)));
     store(&a[356], adot5_4.store());
     let f5_5_t1 = f5_1_t3 * f5_1_t7;
     let f5_5_t2 = L::c(cpu, 2.0) * (w5_2 * f5_1_t3);
@@ -1605,13 +1627,13 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f5_5_0 = wd5_2 + (f5_2_t1 + (f5_1_t13 + f5_5_t3));
     let f5_5_2 = wd5_0 + (f5_5_t1 + (f5_1_t10 - f5_5_t4));
     let p5_5 = L::load(cpu, load(&a[166]));
-    let adot5_5 = -(p5_5 * (e5_2.madd(f5_5_2, e5_1.madd(f5_5_1, e5_0 * f5_5_0))));
+    let adot5_5 = p5_5 * (ebar5_2.madd(f5_5_2, ebar5_1.madd(f5_5_1, ebar5_0 * f5_5_0)));
     store(&a[357], adot5_5.store());
     let f5_6_0 = L::c(cpu, 2.0).madd(f5_4_t1, -f5_5_t2);
     let f5_6_1 = wd5_2 + (f5_1_t13 - f5_2_t1);
     let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t11, wd5_1);
     let p5_6 = L::load(cpu, load(&a[167]));
-    let adot5_6 = -(p5_6 * (e5_2.madd(f5_6_2, e5_1.madd(f5_6_1, e5_0 * f5_6_0))));
+    let adot5_6 = p5_6 * (ebar5_2.madd(f5_6_2, ebar5_1.madd(f5_6_1, ebar5_0 * f5_6_0)));
     store(&a[358], adot5_6.store());
     let f5_7_t1 = f5_1_t2 * f5_1_t8;
     let f5_7_t2 = w5_3 * f5_1_t3;
@@ -1630,24 +1652,24 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let wd5_t2 = L::load(cpu, load(&a[530]));
     let wd5_t1 = L::load(cpu, load(&a[529]));
     let f5_7_5 = f5_4_t5 + (wd5_t1 - wd5_t2);
-    let e5_5 = L::load(cpu, load(&a[543]));
-    let e5_4 = L::load(cpu, load(&a[542]));
-    let e5_3 = L::load(cpu, load(&a[541]));
     let p5_7 = L::load(cpu, load(&a[168]));
-    let adot5_7 = -(p5_7
-        * (e5_5
+    let ebar5_5 = L::load(cpu, load(&a[543]));
+    let ebar5_4 = L::load(cpu, load(&a[542]));
+    let ebar5_3 = L::load(cpu, load(&a[541]));
+    let adot5_7 = p5_7
+        * (ebar5_5
             .madd(
                 f5_7_5,
-                e5_4
+                ebar5_4
                     .madd(
                         f5_7_4,
-                        e5_3
+                        ebar5_3
                             .madd(
                                 f5_7_3,
-                                e5_2.madd(f5_7_2, e5_1.madd(f5_7_1, e5_0 * f5_7_0)),
+                                ebar5_2.madd(f5_7_2, ebar5_1.madd(f5_7_1, ebar5_0 * f5_7_0)),
                             ),
                     ),
-            )));
+            ));
     store(&a[359], adot5_7.store());
     let f5_8_4 = L::c(cpu, -2.0).madd(f5_4_t2, -f5_5_t2);
     let f5_8_t1 = L::c(cpu, 2.0) * (w5_2 * f5_1_t5);
@@ -1659,38 +1681,47 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f5_8_3 = f5_2_t1 - f5_1_t13 - wd5_2;
     let f5_8_5 = wd5_0 + (f5_1_t10 - f5_5_t1);
     let p5_8 = L::load(cpu, load(&a[169]));
-    let adot5_8 = -(p5_8
-        * (e5_5
+    let adot5_8 = p5_8
+        * (ebar5_5
             .madd(
                 f5_8_5,
-                e5_4.madd(f5_8_4, e5_3.madd(f5_8_3, e5_2.madd(f5_8_2, e5_0 * f5_8_0))),
-            )));
+                ebar5_4
+                    .madd(
+                        f5_8_4,
+                        ebar5_3.madd(f5_8_3, ebar5_2.madd(f5_8_2, ebar5_0 * f5_8_0)),
+                    ),
+            ));
     store(&a[360], adot5_8.store());
     let f5_9_5 = f5_4_t3 - (f5_4_t1 + f5_4_t4);
     let f5_9_0 = f5_7_t6 - f5_7_t5 - f5_7_t2 - wd5_4;
     let f5_9_1 = wd5_3 + (L::c(cpu, 2.0).madd(f5_1_t15, -f5_8_t1));
     let f5_9_4 = f5_5_t4 - wd5_0;
     let p5_9 = L::load(cpu, load(&a[170]));
-    let adot5_9 = -(p5_9
-        * (e5_5
+    let adot5_9 = p5_9
+        * (ebar5_5
             .madd(
                 f5_9_5,
-                e5_4
+                ebar5_4
                     .madd(
                         f5_9_4,
-                        e5_3
+                        ebar5_3
                             .madd(
                                 f5_6_2,
-                                (-e5_2).madd(f5_7_0, e5_1.madd(f5_9_1, e5_0 * f5_9_0)),
+                                (-ebar5_2)
+                                    .madd(f5_7_0, ebar5_1.madd(f5_9_1, ebar5_0 * f5_9_0)),
                             ),
                     ),
-            )));
+            ));
     store(&a[361], adot5_9.store());
     let f5_10_1 = f5_1_t6.madd(f5_1_t8, w5_3 * f5_1_t6);
     let f5_10_5 = wd5_5 + (f5_7_t3 + f5_7_t4);
     let p5_10 = L::load(cpu, load(&a[171]));
-    let adot5_10 = -(p5_10
-        * (e5_5.madd(f5_10_5, e5_4.madd(f5_7_2, e5_3.madd(f5_9_1, e5_1 * f5_10_1)))));
+    let adot5_10 = p5_10
+        * (ebar5_5
+            .madd(
+                f5_10_5,
+                ebar5_4.madd(f5_7_2, ebar5_3.madd(f5_9_1, ebar5_1 * f5_10_1)),
+            ));
     store(&a[362], adot5_10.store());
     if let Some(u) = update {
         u.update(
@@ -1720,7 +1751,7 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a5_2 = L::load(cpu, load(&a[257]));
     let a5_1 = L::load(cpu, load(&a[256]));
     let a5_9 = L::load(cpu, load(&a[264]));
-    let n2674 = a5_9
+    let n2625 = a5_9
         .madd(
             f5_9_0,
             a5_8
@@ -1745,8 +1776,8 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[656], n2674.store());
-    let n2676 = (-a5_9)
+    store(&a[656], n2625.store());
+    let n2627 = (-a5_9)
         .madd(
             f5_7_0,
             a5_8
@@ -1771,9 +1802,9 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[657], n2676.store());
+    store(&a[657], n2627.store());
     let a5_10 = L::load(cpu, load(&a[265]));
-    let n2684 = a5_10
+    let n2635 = a5_10
         .madd(
             f5_10_1,
             a5_9
@@ -1798,15 +1829,15 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[658], n2684.store());
-    let n2685 = a5_10.madd(f5_9_1, a5_9.madd(f5_6_2, a5_8.madd(f5_8_3, a5_7 * f5_7_3)));
-    store(&a[659], n2685.store());
-    let n2686 = a5_10.madd(f5_7_2, a5_9.madd(f5_9_4, a5_8.madd(f5_8_4, a5_7 * f5_7_4)));
-    store(&a[660], n2686.store());
-    let n2687 = a5_10.madd(f5_10_5, a5_9.madd(f5_9_5, a5_8.madd(f5_8_5, a5_7 * f5_7_5)));
-    store(&a[661], n2687.store());
+    store(&a[658], n2635.store());
+    let n2636 = a5_10.madd(f5_9_1, a5_9.madd(f5_6_2, a5_8.madd(f5_8_3, a5_7 * f5_7_3)));
+    store(&a[659], n2636.store());
+    let n2637 = a5_10.madd(f5_7_2, a5_9.madd(f5_9_4, a5_8.madd(f5_8_4, a5_7 * f5_7_4)));
+    store(&a[660], n2637.store());
+    let n2638 = a5_10.madd(f5_10_5, a5_9.madd(f5_9_5, a5_8.madd(f5_8_5, a5_7 * f5_7_5)));
+    store(&a[661], n2638.store());
 }
-/// Task 11 `cols_6`: 298 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 6's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 11 `cols_6`: 288 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 6's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_11(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1867,25 +1898,25 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f6_2_2 = f6_1_t14 + f6_1_t15;
     let wd6_0 = L::load(cpu, load(&a[584]));
     let f6_1_0 = wd6_0 + (f6_1_t11 - f6_1_t10);
-    let e6_2 = L::load(cpu, load(&a[590]));
-    let adot6_1_t1 = e6_2 * f6_2_2;
-    let e6_1 = L::load(cpu, load(&a[589]));
-    let e6_0 = L::load(cpu, load(&a[588]));
+    let ebar6_2 = L::load(cpu, load(&a[590]));
+    let adot6_1_t1 = ebar6_2 * f6_2_2;
     let p6_1 = L::load(cpu, load(&a[178]));
-    let adot6_1 = -(p6_1 * (e6_1.madd(f6_1_1, e6_0 * f6_1_0) - adot6_1_t1));
+    let ebar6_1 = L::load(cpu, load(&a[589]));
+    let ebar6_0 = L::load(cpu, load(&a[588]));
+    let adot6_1 = p6_1 * (ebar6_1.madd(f6_1_1, ebar6_0 * f6_1_0) - adot6_1_t1);
     store(&a[369], adot6_1.store());
     let f6_3_0 = f6_1_t10 + f6_1_t11;
     let wd6_1 = L::load(cpu, load(&a[583]));
     let f6_2_1 = wd6_1 + (f6_1_t12 + f6_1_t13);
-    let adot6_2_t1 = e6_0 * f6_3_0;
+    let adot6_2_t1 = ebar6_0 * f6_3_0;
     let p6_2 = L::load(cpu, load(&a[179]));
-    let adot6_2 = -(p6_2 * (adot6_1_t1 + (e6_1.madd(f6_2_1, -adot6_2_t1))));
+    let adot6_2 = p6_2 * (adot6_1_t1 + (ebar6_1.madd(f6_2_1, -adot6_2_t1)));
     store(&a[370], adot6_2.store());
     let f6_3_1 = f6_1_t13 - f6_1_t12;
     let wd6_2 = L::load(cpu, load(&a[585]));
     let f6_3_2 = wd6_2 + (f6_1_t15 - f6_1_t14);
     let p6_3 = L::load(cpu, load(&a[180]));
-    let adot6_3 = -(p6_3 * (e6_2.madd(f6_3_2, e6_1.madd(f6_3_1, adot6_2_t1))));
+    let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, ebar6_1.madd(f6_3_1, adot6_2_t1)));
     store(&a[371], adot6_3.store());
     let f6_4_t1 = w6_1 * f6_1_t2;
     let f6_4_t2 = w6_0 * f6_1_t1;
@@ -1895,7 +1926,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f6_4_0 = wd6_1 + (f6_1_t13 - f6_1_t21);
     let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t11, wd6_0);
     let p6_4 = L::load(cpu, load(&a[181]));
-    let adot6_4 = -(p6_4 * (e6_2.madd(f6_4_2, e6_1.madd(f6_4_1, e6_0 * f6_4_0))));
+    let adot6_4 = p6_4 * (ebar6_2.madd(f6_4_2, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
     store(&a[372], adot6_4.store());
     let f6_5_t1 = f6_1_t1 * f6_1_t7;
     let f6_5_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t3);
@@ -1904,7 +1935,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t15, wd6_2);
     let f6_5_2 = wd6_0 - f6_5_t3;
     let p6_5 = L::load(cpu, load(&a[182]));
-    let adot6_5 = -(p6_5 * (e6_2.madd(f6_5_2, e6_1.madd(f6_5_1, e6_0 * f6_5_0))));
+    let adot6_5 = p6_5 * (ebar6_2.madd(f6_5_2, ebar6_1.madd(f6_5_1, ebar6_0 * f6_5_0)));
     store(&a[373], adot6_5.store());
     let f6_6_t1 = f6_1_t2 * f6_1_t7;
     let f6_6_0 = f6_4_t3 - f6_5_t2;
@@ -1913,7 +1944,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f6_6_1 = wd6_2 + (f6_6_t1 + (f6_1_t15 - f6_6_t2));
     let f6_6_2 = wd6_1 + (f6_1_t21 + (f6_1_t13 + f6_6_t3));
     let p6_6 = L::load(cpu, load(&a[183]));
-    let adot6_6 = -(p6_6 * (e6_2.madd(f6_6_2, e6_1.madd(f6_6_1, e6_0 * f6_6_0))));
+    let adot6_6 = p6_6 * (ebar6_2.madd(f6_6_2, ebar6_1.madd(f6_6_1, ebar6_0 * f6_6_0)));
     store(&a[374], adot6_6.store());
     let f6_7_t1 = w6_4 * f6_1_t1;
     let f6_7_t2 = f6_1_t2 * f6_1_t8;
@@ -1928,16 +1959,20 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f6_7_2 = wd6_4 + (f6_7_t3 + ((-w6_0).madd(f6_1_t6, f6_1_t17 + f6_7_t5)));
     let f6_7_4 = wd6_2 + (f6_1_t15 - f6_6_t1);
     let f6_7_5 = f6_1_t21 - f6_1_t13 - wd6_1;
-    let e6_5 = L::load(cpu, load(&a[593]));
-    let e6_4 = L::load(cpu, load(&a[592]));
-    let e6_3 = L::load(cpu, load(&a[591]));
     let p6_7 = L::load(cpu, load(&a[184]));
-    let adot6_7 = -(p6_7
-        * (e6_5
+    let ebar6_5 = L::load(cpu, load(&a[593]));
+    let ebar6_4 = L::load(cpu, load(&a[592]));
+    let ebar6_3 = L::load(cpu, load(&a[591]));
+    let adot6_7 = p6_7
+        * (ebar6_5
             .madd(
                 f6_7_5,
-                e6_4.madd(f6_7_4, e6_3.madd(f6_7_3, e6_2.madd(f6_7_2, e6_1 * f6_7_1))),
-            )));
+                ebar6_4
+                    .madd(
+                        f6_7_4,
+                        ebar6_3.madd(f6_7_3, ebar6_2.madd(f6_7_2, ebar6_1 * f6_7_1)),
+                    ),
+            ));
     store(&a[375], adot6_7.store());
     let f6_8_t1 = f6_1_t3 * f6_1_t9;
     let f6_9_2 = f6_1_t4.madd(f6_1_t7, w6_0 * f6_1_t4);
@@ -1951,20 +1986,21 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f6_8_2 = f6_8_t3 - f6_1_t16 - f6_8_t4 - f6_8_t1 + (wd6_t2 - wd6_t4);
     let f6_8_3 = f6_6_t2 - wd6_2;
     let p6_8 = L::load(cpu, load(&a[185]));
-    let adot6_8 = -(p6_8
-        * (e6_5
+    let adot6_8 = p6_8
+        * (ebar6_5
             .madd(
                 f6_4_1,
-                e6_4
+                ebar6_4
                     .madd(
                         f6_8_4,
-                        e6_3
+                        ebar6_3
                             .madd(
                                 f6_8_3,
-                                e6_2.madd(f6_8_2, (-e6_1).madd(f6_9_2, e6_0 * f6_8_0)),
+                                ebar6_2
+                                    .madd(f6_8_2, (-ebar6_1).madd(f6_9_2, ebar6_0 * f6_8_0)),
                             ),
                     ),
-            )));
+            ));
     store(&a[376], adot6_8.store());
     let f6_9_5 = f6_5_t1 + (f6_4_t4 - f6_4_t2);
     let f6_9_t1 = f6_7_t3 + (L::c(cpu, 2.0).madd(f6_1_t17, f6_7_t5));
@@ -1978,20 +2014,20 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let wd6_t1 = L::load(cpu, load(&a[577]));
     let f6_9_4 = f6_5_t3 + (wd6_t1 - wd6_t3);
     let p6_9 = L::load(cpu, load(&a[186]));
-    let adot6_9 = -(p6_9
-        * (e6_5
+    let adot6_9 = p6_9
+        * (ebar6_5
             .madd(
                 f6_9_5,
-                e6_4
+                ebar6_4
                     .madd(
                         f6_9_4,
-                        e6_3
+                        ebar6_3
                             .madd(
                                 f6_9_3,
-                                e6_2.madd(f6_9_2, e6_1.madd(f6_9_1, e6_0 * f6_9_0)),
+                                ebar6_2.madd(f6_9_2, ebar6_1.madd(f6_9_1, ebar6_0 * f6_9_0)),
                             ),
                     ),
-            )));
+            ));
     store(&a[377], adot6_9.store());
     let f6_10_1 = f6_1_t6.madd(f6_1_t8, w6_3 * f6_1_t6);
     let f6_10_2 = f6_1_t4.madd(f6_1_t9, w6_4 * f6_1_t4);
@@ -1999,16 +2035,16 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f6_10_4 = wd6_4 + f6_9_t1;
     let f6_10_5 = wd6_5 + (f6_7_t1 + (f6_8_t2 + (f6_1_t18 - f6_7_t4)));
     let p6_10 = L::load(cpu, load(&a[187]));
-    let adot6_10 = -(p6_10
-        * (e6_5
+    let adot6_10 = p6_10
+        * (ebar6_5
             .madd(
                 f6_10_5,
-                e6_4
+                ebar6_4
                     .madd(
                         f6_10_4,
-                        e6_3.madd(f6_10_3, e6_2.madd(f6_10_2, e6_1 * f6_10_1)),
+                        ebar6_3.madd(f6_10_3, ebar6_2.madd(f6_10_2, ebar6_1 * f6_10_1)),
                     ),
-            )));
+            ));
     store(&a[378], adot6_10.store());
     if let Some(u) = update {
         u.update(
@@ -2170,29 +2206,29 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     let X6_20 = L::load(cpu, load(&a[544]));
     let F6_5 = L::load(cpu, load(&a[677]));
     let F5_t2 = X6_20 * F6_5;
-    let n2674 = L::load(cpu, load(&a[656]));
+    let n2625 = L::load(cpu, load(&a[656]));
     let F6_4 = L::load(cpu, load(&a[676]));
     let F6_2 = L::load(cpu, load(&a[674]));
     let F6_0 = L::load(cpu, load(&a[672]));
-    let F5_0 = n2674
+    let F5_0 = n2625
         + ((-L::c(cpu, 0.09465)).madd(F6_4, X6_20.madd(F6_2, X6_00 * F6_0)));
     store(&a[688], F5_0.store());
-    let n2684 = L::load(cpu, load(&a[658]));
+    let n2635 = L::load(cpu, load(&a[658]));
     let F6_1 = L::load(cpu, load(&a[673]));
-    let F5_1 = n2684
+    let F5_1 = n2635
         + (L::c(cpu, 0.09465).madd(F5_t2, L::c(cpu, 0.09465).madd(F5_t1, F6_1)));
     store(&a[689], F5_1.store());
-    let n2676 = L::load(cpu, load(&a[657]));
-    let F5_2 = n2676 + ((-X6_20).madd(F6_0, X6_00 * F6_2));
+    let n2627 = L::load(cpu, load(&a[657]));
+    let F5_2 = n2627 + ((-X6_20).madd(F6_0, X6_00 * F6_2));
     store(&a[690], F5_2.store());
-    let n2685 = L::load(cpu, load(&a[659]));
-    let F5_3 = n2685 + (F5_t1 + F5_t2);
+    let n2636 = L::load(cpu, load(&a[659]));
+    let F5_3 = n2636 + (F5_t1 + F5_t2);
     store(&a[691], F5_3.store());
-    let n2686 = L::load(cpu, load(&a[660]));
-    let F5_4 = F6_4 + n2686;
+    let n2637 = L::load(cpu, load(&a[660]));
+    let F5_4 = F6_4 + n2637;
     store(&a[692], F5_4.store());
-    let n2687 = L::load(cpu, load(&a[661]));
-    let F5_5 = n2687 + ((-X6_20).madd(F6_3, X6_00 * F6_5));
+    let n2638 = L::load(cpu, load(&a[661]));
+    let F5_5 = n2638 + ((-X6_20).madd(F6_3, X6_00 * F6_5));
     store(&a[693], F5_5.store());
     let s5 = L::load(cpu, load(&a[512]));
     let kd5 = L::load(cpu, load(&a[161]));
@@ -2220,28 +2256,28 @@ fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     let X5_01 = L::load(cpu, load(&a[499]));
     let F5_4 = L::load(cpu, load(&a[692]));
     let F4_t2 = X5_01 * F5_4;
-    let n2790 = L::load(cpu, load(&a[641]));
+    let n2741 = L::load(cpu, load(&a[641]));
     let F5_5 = L::load(cpu, load(&a[693]));
     let F5_1 = L::load(cpu, load(&a[689]));
     let F5_0 = L::load(cpu, load(&a[688]));
-    let F4_0 = n2790 + (L::c(cpu, 0.093).madd(F5_5, (-X5_01).madd(F5_1, X5_00 * F5_0)));
+    let F4_0 = n2741 + (L::c(cpu, 0.093).madd(F5_5, (-X5_01).madd(F5_1, X5_00 * F5_0)));
     store(&a[704], F4_0.store());
-    let n2780 = L::load(cpu, load(&a[640]));
-    let F4_1 = n2780 + (X5_00.madd(F5_1, X5_01 * F5_0));
+    let n2731 = L::load(cpu, load(&a[640]));
+    let F4_1 = n2731 + (X5_00.madd(F5_1, X5_01 * F5_0));
     store(&a[705], F4_1.store());
-    let n2791 = L::load(cpu, load(&a[642]));
+    let n2742 = L::load(cpu, load(&a[642]));
     let F5_2 = L::load(cpu, load(&a[690]));
-    let F4_2 = n2791
+    let F4_2 = n2742
         + (L::c(cpu, 0.093).madd(F4_t2, (-L::c(cpu, 0.093)).madd(F4_t1, F5_2)));
     store(&a[706], F4_2.store());
-    let n2792 = L::load(cpu, load(&a[643]));
-    let F4_3 = n2792 + (F4_t1 - F4_t2);
+    let n2743 = L::load(cpu, load(&a[643]));
+    let F4_3 = n2743 + (F4_t1 - F4_t2);
     store(&a[707], F4_3.store());
-    let n2793 = L::load(cpu, load(&a[644]));
-    let F4_4 = n2793 + (X5_00.madd(F5_4, X5_01 * F5_3));
+    let n2744 = L::load(cpu, load(&a[644]));
+    let F4_4 = n2744 + (X5_00.madd(F5_4, X5_01 * F5_3));
     store(&a[708], F4_4.store());
-    let n2794 = L::load(cpu, load(&a[645]));
-    let F4_5 = F5_5 + n2794;
+    let n2745 = L::load(cpu, load(&a[645]));
+    let F4_5 = F5_5 + n2745;
     store(&a[709], F4_5.store());
     let s4 = L::load(cpu, load(&a[464]));
     let kd4 = L::load(cpu, load(&a[145]));
@@ -2269,29 +2305,29 @@ fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     let X4_20 = L::load(cpu, load(&a[463]));
     let F4_5 = L::load(cpu, load(&a[709]));
     let F3_t2 = X4_20 * F4_5;
-    let n2885 = L::load(cpu, load(&a[624]));
+    let n2836 = L::load(cpu, load(&a[624]));
     let F4_4 = L::load(cpu, load(&a[708]));
     let F4_0 = L::load(cpu, load(&a[704]));
     let F4_2 = L::load(cpu, load(&a[706]));
-    let F3_0 = n2885
+    let F3_0 = n2836
         + ((-L::c(cpu, 0.39225)).madd(F4_4, (-sin_q4).madd(F4_0, X4_20 * F4_2)));
     store(&a[720], F3_0.store());
-    let n2886 = L::load(cpu, load(&a[625]));
+    let n2837 = L::load(cpu, load(&a[625]));
     let F4_1 = L::load(cpu, load(&a[705]));
-    let F3_1 = n2886
+    let F3_1 = n2837
         + (L::c(cpu, 0.39225).madd(F3_t2, (-L::c(cpu, 0.39225)).madd(F3_t1, F4_1)));
     store(&a[721], F3_1.store());
-    let n2887 = L::load(cpu, load(&a[626]));
-    let F3_2 = n2887 - (sin_q4.madd(F4_2, X4_20 * F4_0));
+    let n2838 = L::load(cpu, load(&a[626]));
+    let F3_2 = n2838 - (sin_q4.madd(F4_2, X4_20 * F4_0));
     store(&a[722], F3_2.store());
-    let n2894 = L::load(cpu, load(&a[627]));
-    let F3_3 = n2894 + (F3_t2 - F3_t1);
+    let n2845 = L::load(cpu, load(&a[627]));
+    let F3_3 = n2845 + (F3_t2 - F3_t1);
     store(&a[723], F3_3.store());
-    let n2895 = L::load(cpu, load(&a[628]));
-    let F3_4 = F4_4 + n2895;
+    let n2846 = L::load(cpu, load(&a[628]));
+    let F3_4 = F4_4 + n2846;
     store(&a[724], F3_4.store());
-    let n2896 = L::load(cpu, load(&a[629]));
-    let F3_5 = n2896 - (sin_q4.madd(F4_5, X4_20 * F4_3));
+    let n2847 = L::load(cpu, load(&a[629]));
+    let F3_5 = n2847 - (sin_q4.madd(F4_5, X4_20 * F4_3));
     store(&a[725], F3_5.store());
     let s3 = L::load(cpu, load(&a[432]));
     let kd3 = L::load(cpu, load(&a[129]));
@@ -2313,19 +2349,19 @@ fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X3_20 = L::load(cpu, load(&a[421]));
+    let X3_20 = L::load(cpu, load(&a[422]));
     let F3_3 = L::load(cpu, load(&a[723]));
     let F2_t1 = X3_20 * F3_3;
-    let X3_00 = L::load(cpu, load(&a[422]));
+    let X3_00 = L::load(cpu, load(&a[423]));
     let F3_5 = L::load(cpu, load(&a[725]));
     let F2_t2 = X3_00 * F3_5;
     let F2_t3 = X3_00 * F3_3;
     let F2_t4 = X3_20 * F3_5;
-    let n2991 = L::load(cpu, load(&a[609]));
+    let n2942 = L::load(cpu, load(&a[609]));
     let F3_4 = L::load(cpu, load(&a[724]));
     let F3_2 = L::load(cpu, load(&a[722]));
     let F3_0 = L::load(cpu, load(&a[720]));
-    let F2_0 = n2991
+    let F2_0 = n2942
         + ((-L::c(cpu, 0.1197))
             .madd(
                 F2_t2,
@@ -2336,23 +2372,23 @@ fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     ),
             ));
     store(&a[736], F2_0.store());
-    let n2992 = L::load(cpu, load(&a[610]));
+    let n2943 = L::load(cpu, load(&a[610]));
     let F3_1 = L::load(cpu, load(&a[721]));
-    let F2_1 = n2992
+    let F2_1 = n2943
         + (L::c(cpu, 0.425).madd(F2_t4, L::c(cpu, 0.425).madd(F2_t3, F3_1)));
-    let n2982 = L::load(cpu, load(&a[608]));
-    let F2_2 = n2982
+    let n2933 = L::load(cpu, load(&a[608]));
+    let F2_2 = n2933
         + (L::c(cpu, 0.1197)
             .madd(
                 F2_t4,
                 L::c(cpu, 0.1197).madd(F2_t3, (-X3_20).madd(F3_0, X3_00 * F3_2)),
             ));
     store(&a[737], F2_2.store());
-    let n2999 = L::load(cpu, load(&a[611]));
-    let F2_3 = n2999 + (F2_t3 + F2_t4);
+    let n2950 = L::load(cpu, load(&a[611]));
+    let F2_3 = n2950 + (F2_t3 + F2_t4);
     store(&a[738], F2_3.store());
-    let n3001 = L::load(cpu, load(&a[612]));
-    let F2_5 = n3001 + (F2_t2 - F2_t1);
+    let n2952 = L::load(cpu, load(&a[612]));
+    let F2_5 = n2952 + (F2_t2 - F2_t1);
     store(&a[739], F2_5.store());
     let s2 = L::load(cpu, load(&a[404]));
     let kd2 = L::load(cpu, load(&a[113]));
@@ -2377,9 +2413,9 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     let qddr1 = L::load(cpu, load(&a[385]));
     let a1_3 = L::load(cpu, load(&a[194]));
     let F2_5 = L::load(cpu, load(&a[739]));
-    let X2_20 = L::load(cpu, load(&a[388]));
+    let X2_20 = L::load(cpu, load(&a[389]));
     let F2_2 = L::load(cpu, load(&a[737]));
-    let sin_q2 = L::load(cpu, load(&a[387]));
+    let sin_q2 = L::load(cpu, load(&a[388]));
     let F2_0 = L::load(cpu, load(&a[736]));
     let F2_3 = L::load(cpu, load(&a[738]));
     let F1_2 = a1_3
@@ -2477,14 +2513,14 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     tasks: &[
         TaskSpec {
             name: "up_1",
-            cost: 23,
+            cost: 24,
             preds: &[],
             run: |a, _| task_0(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "up_2",
-            cost: 54,
+            cost: 55,
             preds: &[(0, 4)],
             run: |a, _| task_1(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
@@ -2519,35 +2555,35 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "cols_1",
-            cost: 3,
+            cost: 2,
             preds: &[(0, 2)],
             run: |a, update| task_6(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[0],
         },
         TaskSpec {
             name: "cols_2",
-            cost: 213,
+            cost: 203,
             preds: &[(1, 19)],
             run: |a, update| task_7(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[1],
         },
         TaskSpec {
             name: "cols_3",
-            cost: 255,
+            cost: 245,
             preds: &[(2, 25)],
             run: |a, update| task_8(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[2],
         },
         TaskSpec {
             name: "cols_4",
-            cost: 297,
+            cost: 287,
             preds: &[(2, 3), (3, 32)],
             run: |a, update| task_9(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[3],
         },
         TaskSpec {
             name: "cols_5",
-            cost: 273,
+            cost: 263,
             preds: &[(3, 1), (4, 29)],
             run: |a, update| task_10(
                 a.try_into().expect("arena sized by GRAPH"),
@@ -2557,7 +2593,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "cols_6",
-            cost: 298,
+            cost: 288,
             preds: &[(4, 2), (5, 33)],
             run: |a, update| task_11(
                 a.try_into().expect("arena sized by GRAPH"),

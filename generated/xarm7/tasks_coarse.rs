@@ -6,119 +6,255 @@ use arcgen_controller::lane::Lane;
 use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, Update, load, store};
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
-pub const ARENA_LEN: usize = 1344;
-/// Task 0 `qdr_1..3+X_2..3+v_2..3+w_2..3+…`: 86 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_0(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+pub const ARENA_LEN: usize = 1376;
+/// Task 0 `qdr_1..3+X_2..4+w_2..3+…`: 70 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
-        return unsafe { task_0_fma(a, update) };
+        return unsafe { task_0_fma(a) };
     }
-    task_0_body::<f64>((), a, update)
+    task_0_body::<f64>((), a)
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_0_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
-    task_0_body::<arcgen_controller::lane::Fused>((), a, update)
+fn task_0_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_0_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(
-    cpu: (),
-    a: &[AtomicU64; ARENA_LEN],
-    update: Update<'_, '_>,
-) {
+fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
     let qd_d1 = L::load(cpu, load(&a[3]));
     let q_d1 = L::load(cpu, load(&a[2]));
     let q1 = L::load(cpu, load(&a[0]));
     let lambda1 = L::load(cpu, load(&a[112]));
     let qdr1 = (-lambda1).madd(q1 - q_d1, qd_d1);
-    let qdd_d1 = L::load(cpu, load(&a[4]));
-    let qd1 = L::load(cpu, load(&a[1]));
-    let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
-    store(&a[448], qddr1.store());
-    let s1 = qd1 - qdr1;
-    store(&a[449], s1.store());
+    store(&a[448], qdr1.store());
     let qd_d2 = L::load(cpu, load(&a[19]));
     let q_d2 = L::load(cpu, load(&a[18]));
     let q2 = L::load(cpu, load(&a[16]));
     let lambda2 = L::load(cpu, load(&a[128]));
     let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
-    store(&a[450], qdr2.store());
+    store(&a[449], qdr2.store());
     let qd_d3 = L::load(cpu, load(&a[35]));
     let q_d3 = L::load(cpu, load(&a[34]));
     let q3 = L::load(cpu, load(&a[32]));
     let lambda3 = L::load(cpu, load(&a[144]));
     let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
-    store(&a[451], qdr3.store());
-    let qd3 = L::load(cpu, load(&a[33]));
-    let s3 = qd3 - qdr3;
-    store(&a[452], s3.store());
-    let p1_3 = L::load(cpu, load(&a[116]));
-    let adot1_3 = -(p1_3 * (qddr1 * s1));
-    store(&a[339], adot1_3.store());
+    store(&a[450], qdr3.store());
     let sincos_q2 = q2.sin_cos();
     let sin_q2 = sincos_q2.0;
-    store(&a[453], sin_q2.store());
+    store(&a[451], sin_q2.store());
     let X2_00 = sincos_q2.1;
-    store(&a[454], X2_00.store());
+    store(&a[452], X2_00.store());
+    let qd1 = L::load(cpu, load(&a[1]));
     let v2_t1 = qd1 * sin_q2;
-    store(&a[455], v2_t1.store());
+    store(&a[453], v2_t1.store());
     let v2_t2 = qd1 * X2_00;
-    store(&a[456], v2_t2.store());
+    store(&a[454], v2_t2.store());
     let qd2 = L::load(cpu, load(&a[17]));
     let v2_2 = (-L::c(cpu, 0.000003673205103346574)).madd(qd1, qd2);
-    store(&a[457], v2_2.store());
+    store(&a[455], v2_2.store());
     let w2_t1 = qdr1 * sin_q2;
-    store(&a[458], w2_t1.store());
-    let w2_t2 = qdr1 * X2_00;
-    store(&a[459], w2_t2.store());
+    store(&a[456], w2_t1.store());
     let w2_t3 = L::c(cpu, 0.000003673205103346574) * qdr1;
-    store(&a[460], w2_t3.store());
+    store(&a[457], w2_t3.store());
     let w2_2 = qdr2 - w2_t3;
-    store(&a[461], w2_2.store());
-    let f2_1_t3 = L::c(cpu, 0.5) * v2_2;
-    store(&a[462], f2_1_t3.store());
-    let f2_5_t1 = w2_2 * f2_1_t3;
-    store(&a[463], f2_5_t1.store());
+    store(&a[458], w2_2.store());
     let sincos_q3 = q3.sin_cos();
     let sin_q3 = sincos_q3.0;
-    store(&a[464], sin_q3.store());
+    store(&a[459], sin_q3.store());
     let X3_00 = sincos_q3.1;
-    store(&a[465], X3_00.store());
-    let v3_t1 = v2_t1 * X3_00;
-    store(&a[466], v3_t1.store());
-    let v3_t2 = v2_2 * sin_q3;
-    store(&a[467], v3_t2.store());
-    let n542 = L::c(cpu, 0.9999999999865075) * v2_t2;
-    store(&a[468], n542.store());
-    let v3_4 = (-L::c(cpu, 0.293)).madd(v3_t2, L::c(cpu, 0.2929999999960467) * v3_t1);
-    store(&a[469], v3_4.store());
+    store(&a[460], X3_00.store());
+    let v3_t3 = v2_t1 * sin_q3;
+    store(&a[461], v3_t3.store());
+    let v3_t4 = v2_2 * X3_00;
+    store(&a[462], v3_t4.store());
     let w3_t1 = w2_t1 * X3_00;
-    store(&a[470], w3_t1.store());
+    store(&a[463], w3_t1.store());
     let w3_t2 = w2_2 * sin_q3;
-    let w3_0 = L::c(cpu, 0.9999999999932537)
-        .madd(
-            w3_t2,
-            (-L::c(cpu, 0.9999999999932537))
-                .madd(w3_t1, L::c(cpu, 0.0000036732051033217936) * (w2_t2 * sin_q3)),
-        );
-    store(&a[471], w3_0.store());
+    store(&a[464], w3_t2.store());
     let w3_t3 = w2_t1 * sin_q3;
-    store(&a[472], w3_t3.store());
+    store(&a[465], w3_t3.store());
     let w3_t4 = w2_2 * X3_00;
-    store(&a[473], w3_t4.store());
-    let w3_1 = L::c(cpu, 0.9999999999932537)
+    store(&a[466], w3_t4.store());
+    let q4 = L::load(cpu, load(&a[48]));
+    let sincos_q4 = q4.sin_cos();
+    let sin_q4 = sincos_q4.0;
+    store(&a[467], sin_q4.store());
+    let X4_00 = sincos_q4.1;
+    store(&a[468], X4_00.store());
+}
+/// Task 1 `v_2..4+wd_2..4+w_3..4+…`: 105 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
+pub fn task_1(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_1_fma(a, update) };
+    }
+    task_1_body::<f64>((), a, update)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_1_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+    task_1_body::<arcgen_controller::lane::Fused>((), a, update)
+}
+#[inline(always)]
+fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(
+    cpu: (),
+    a: &[AtomicU64; ARENA_LEN],
+    update: Update<'_, '_>,
+) {
+    let qdd_d1 = L::load(cpu, load(&a[4]));
+    let qd_d1 = L::load(cpu, load(&a[3]));
+    let qd1 = L::load(cpu, load(&a[1]));
+    let lambda1 = L::load(cpu, load(&a[112]));
+    let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
+    store(&a[480], qddr1.store());
+    let qdd_d2 = L::load(cpu, load(&a[20]));
+    let qd_d2 = L::load(cpu, load(&a[19]));
+    let qd2 = L::load(cpu, load(&a[17]));
+    let lambda2 = L::load(cpu, load(&a[128]));
+    let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
+    let qdd_d3 = L::load(cpu, load(&a[36]));
+    let qd_d3 = L::load(cpu, load(&a[35]));
+    let qd3 = L::load(cpu, load(&a[33]));
+    let lambda3 = L::load(cpu, load(&a[144]));
+    let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
+    let qdr1 = L::load(cpu, load(&a[448]));
+    let ebar1_2 = qdr1 - qd1;
+    let p1_3 = L::load(cpu, load(&a[116]));
+    let adot1_3 = p1_3 * (qddr1 * ebar1_2);
+    store(&a[339], adot1_3.store());
+    let v2_t1 = L::load(cpu, load(&a[453]));
+    let v2_0 = L::c(cpu, -0.9999999999932537) * v2_t1;
+    let v2_t2 = L::load(cpu, load(&a[454]));
+    let v2_1 = L::c(cpu, -0.9999999999932537) * v2_t2;
+    let n293 = L::c(cpu, 0.9999999999932537) * v2_t1;
+    store(&a[481], n293.store());
+    let n294 = L::c(cpu, 0.9999999999932537) * v2_t2;
+    store(&a[482], n294.store());
+    let wd2_2 = (-L::c(cpu, 0.000003673205103346574)).madd(qddr1, qddr2);
+    store(&a[483], wd2_2.store());
+    let sin_q2 = L::load(cpu, load(&a[451]));
+    let qdr2 = L::load(cpu, load(&a[449]));
+    let wd2_0 = (-L::c(cpu, 0.9999999999932537))
+        .madd(qdr2 * v2_t2, L::c(cpu, -0.9999999999932537) * (qddr1 * sin_q2));
+    store(&a[484], wd2_0.store());
+    let X2_00 = L::load(cpu, load(&a[452]));
+    let wd2_1 = (-L::c(cpu, 0.9999999999932537))
+        .madd(qddr1 * X2_00, L::c(cpu, 0.9999999999932537) * (qdr2 * v2_t1));
+    store(&a[485], wd2_1.store());
+    let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
+    store(&a[486], f2_1_t1.store());
+    let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
+    store(&a[487], f2_1_t2.store());
+    let w2_2 = L::load(cpu, load(&a[458]));
+    let f2_1_t8 = w2_2 * f2_1_t1;
+    store(&a[488], f2_1_t8.store());
+    let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t8, wd2_1);
+    store(&a[489], f2_6_2.store());
+    let X3_00 = L::load(cpu, load(&a[460]));
+    let v3_t1 = v2_t1 * X3_00;
+    let v2_2 = L::load(cpu, load(&a[455]));
+    let sin_q3 = L::load(cpu, load(&a[459]));
+    let v3_t2 = v2_2 * sin_q3;
+    let v3_0 = L::c(cpu, 0.9999999999932537)
         .madd(
-            w3_t4,
-            L::c(cpu, 0.0000036732051033217936)
-                .madd(w2_t2 * X3_00, L::c(cpu, 0.9999999999932537) * w3_t3),
+            v3_t2,
+            (-L::c(cpu, 0.9999999999932537))
+                .madd(v3_t1, L::c(cpu, 0.0000036732051033217936) * (v2_t2 * sin_q3)),
         );
-    store(&a[474], w3_1.store());
-    let w3_t6 = L::c(cpu, 0.293) * w3_t2;
-    store(&a[475], w3_t6.store());
-    let w3_2 = qdr3
+    store(&a[490], v3_0.store());
+    let v3_t3 = L::load(cpu, load(&a[461]));
+    let v3_t4 = L::load(cpu, load(&a[462]));
+    let v3_3 = L::c(cpu, 0.293).madd(v3_t4, L::c(cpu, 0.2929999999960467) * v3_t3);
+    store(&a[491], v3_3.store());
+    let v3_4 = (-L::c(cpu, 0.293)).madd(v3_t2, L::c(cpu, 0.2929999999960467) * v3_t1);
+    store(&a[492], v3_4.store());
+    let v3_5 = L::c(cpu, -0.0000010762490952732853) * v2_t1;
+    store(&a[493], v3_5.store());
+    let v3_2 = qd3
         + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(w2_2, L::c(cpu, 0.9999999999865075) * w2_t2));
-    store(&a[476], w3_2.store());
+            .madd(v2_2, L::c(cpu, 0.9999999999865075) * v2_t2));
+    store(&a[494], v3_2.store());
+    let w3_t3 = L::load(cpu, load(&a[465]));
+    let w3_t4 = L::load(cpu, load(&a[466]));
+    let w3_3 = L::c(cpu, 0.293).madd(w3_t4, L::c(cpu, 0.2929999999960467) * w3_t3);
+    store(&a[495], w3_3.store());
+    let w3_t1 = L::load(cpu, load(&a[463]));
+    let w3_t5 = L::c(cpu, 0.2929999999960467) * w3_t1;
+    let w3_t2 = L::load(cpu, load(&a[464]));
+    let w3_t6 = L::c(cpu, 0.293) * w3_t2;
+    let w3_4 = w3_t5 - w3_t6;
+    store(&a[496], w3_4.store());
+    let qdr3 = L::load(cpu, load(&a[450]));
+    let wd3_t1 = qdr3 * v3_0;
+    store(&a[497], wd3_t1.store());
+    let wd3_t2 = qdr3 * v3_3;
+    store(&a[498], wd3_t2.store());
+    let wd3_t3 = wd2_0 * X3_00;
+    store(&a[499], wd3_t3.store());
+    let n595 = wd2_1 * sin_q3;
+    store(&a[500], n595.store());
+    let wd3_t4 = wd2_2 * sin_q3;
+    store(&a[501], wd3_t4.store());
+    let wd3_t5 = wd2_0 * sin_q3;
+    let wd3_t6 = wd2_2 * X3_00;
+    let wd3_t7 = L::c(cpu, 0.9999999999932537)
+        .madd(wd3_t6, -(L::c(cpu, 0.000003673205103346574).madd(wd2_1 * X3_00, wd3_t5)));
+    store(&a[502], wd3_t7.store());
+    let n623 = (-L::c(cpu, 9.809999999933819))
+        .madd(
+            sin_q2 * X3_00,
+            (-L::c(cpu, 0.29299999999802334)).madd(wd3_t5, L::c(cpu, 0.293) * wd3_t6),
+        );
+    store(&a[503], n623.store());
+    let n624 = X2_00 * sin_q3;
+    store(&a[504], n624.store());
+    let n637 = sin_q2 * sin_q3;
+    store(&a[505], n637.store());
+    let n641 = X2_00 * X3_00;
+    store(&a[506], n641.store());
+    let wd3_2 = qddr3
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(wd2_2, L::c(cpu, -0.9999999999932537) * wd2_1));
+    store(&a[507], wd3_2.store());
+    let w2_t1 = L::load(cpu, load(&a[456]));
+    let ebar3_5 = (-L::c(cpu, 0.0000010762490952732853))
+        .madd(w2_t1, L::c(cpu, 0.0000010762490952732853) * v2_t1);
+    store(&a[508], ebar3_5.store());
+    let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
+    store(&a[509], f3_1_t4.store());
+    let f3_1_t7 = w3_t6 - w3_t5;
+    store(&a[510], f3_1_t7.store());
+    let n844 = wd3_t1 - wd3_t7;
+    store(&a[511], n844.store());
+    let X4_00 = L::load(cpu, load(&a[468]));
+    let n1009 = v3_0 * X4_00;
+    store(&a[512], n1009.store());
+    let sin_q4 = L::load(cpu, load(&a[467]));
+    let v4_t2 = v3_2 * sin_q4;
+    store(&a[513], v4_t2.store());
+    let n1017 = v3_0 * sin_q4;
+    store(&a[514], n1017.store());
+    let v4_t4 = v3_2 * X4_00;
+    store(&a[515], v4_t4.store());
+    let n1037 = v3_4 * sin_q4;
+    store(&a[516], n1037.store());
+    let v4_t6 = L::c(cpu, 0.0000010762490952660245) * (v2_t1 * sin_q4);
+    store(&a[517], v4_t6.store());
+    let n1055 = v3_4 * X4_00;
+    store(&a[518], n1055.store());
+    let n1059 = v2_t1 * X4_00;
+    store(&a[519], n1059.store());
+    let n1103 = w3_4 * sin_q4;
+    store(&a[520], n1103.store());
+    let w4_t8 = L::c(cpu, 0.0000010762490952660245) * (w2_t1 * sin_q4);
+    store(&a[521], w4_t8.store());
+    let n1119 = w3_4 * X4_00;
+    store(&a[522], n1119.store());
+    let w4_t10 = L::c(cpu, 0.0000010762490952660245) * (w2_t1 * X4_00);
+    store(&a[523], w4_t10.store());
+    let wd4_t3 = wd3_2 * sin_q4;
+    store(&a[524], wd4_t3.store());
     if let Some(u) = update {
         u.update(
             a,
@@ -128,29 +264,7 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(
         );
     }
 }
-/// Task 1 `X_4`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_1_fma(a) };
-    }
-    task_1_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_1_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_1_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q4 = L::load(cpu, load(&a[48]));
-    let sincos_q4 = q4.sin_cos();
-    let sin_q4 = sincos_q4.0;
-    store(&a[480], sin_q4.store());
-    let X4_00 = sincos_q4.1;
-    store(&a[481], X4_00.store());
-}
-/// Task 2 `w_3..4+X_5+…`: 49 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 2 `w_2..6+X_5..6+…`: 105 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -170,61 +284,121 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let q4 = L::load(cpu, load(&a[48]));
     let lambda4 = L::load(cpu, load(&a[160]));
     let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
-    store(&a[496], qdr4.store());
-    let qd4 = L::load(cpu, load(&a[49]));
-    let s4 = qd4 - qdr4;
-    store(&a[497], s4.store());
-    let qd3 = L::load(cpu, load(&a[33]));
-    let v2_2 = L::load(cpu, load(&a[457]));
-    let n542 = L::load(cpu, load(&a[468]));
-    let v3_2 = qd3 + ((-L::c(cpu, 0.000003673205103346574)).madd(v2_2, n542));
-    store(&a[498], v3_2.store());
-    let w3_t1 = L::load(cpu, load(&a[470]));
-    let w3_t5 = L::c(cpu, 0.2929999999960467) * w3_t1;
-    store(&a[499], w3_t5.store());
-    let w3_t6 = L::load(cpu, load(&a[475]));
-    let w3_4 = w3_t5 - w3_t6;
-    store(&a[500], w3_4.store());
-    let w3_1 = L::load(cpu, load(&a[474]));
-    let sin_q4 = L::load(cpu, load(&a[480]));
+    store(&a[528], qdr4.store());
+    let qdr1 = L::load(cpu, load(&a[448]));
+    let X2_00 = L::load(cpu, load(&a[452]));
+    let w2_t2 = qdr1 * X2_00;
+    store(&a[529], w2_t2.store());
+    let X3_00 = L::load(cpu, load(&a[460]));
+    let v2_t2 = L::load(cpu, load(&a[454]));
+    let v3_t3 = L::load(cpu, load(&a[461]));
+    let v3_t4 = L::load(cpu, load(&a[462]));
+    let v3_1 = L::c(cpu, 0.9999999999932537)
+        .madd(
+            v3_t4,
+            L::c(cpu, 0.0000036732051033217936)
+                .madd(v2_t2 * X3_00, L::c(cpu, 0.9999999999932537) * v3_t3),
+        );
+    store(&a[530], v3_1.store());
+    let w3_t1 = L::load(cpu, load(&a[463]));
+    let sin_q3 = L::load(cpu, load(&a[459]));
+    let w3_t2 = L::load(cpu, load(&a[464]));
+    let w3_0 = L::c(cpu, 0.9999999999932537)
+        .madd(
+            w3_t2,
+            (-L::c(cpu, 0.9999999999932537))
+                .madd(w3_t1, L::c(cpu, 0.0000036732051033217936) * (w2_t2 * sin_q3)),
+        );
+    store(&a[531], w3_0.store());
+    let w3_t3 = L::load(cpu, load(&a[465]));
+    let w3_t4 = L::load(cpu, load(&a[466]));
+    let w3_1 = L::c(cpu, 0.9999999999932537)
+        .madd(
+            w3_t4,
+            L::c(cpu, 0.0000036732051033217936)
+                .madd(w2_t2 * X3_00, L::c(cpu, 0.9999999999932537) * w3_t3),
+        );
+    store(&a[532], w3_1.store());
+    let qdr3 = L::load(cpu, load(&a[450]));
+    let w2_2 = L::load(cpu, load(&a[458]));
+    let w3_2 = qdr3
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(w2_2, L::c(cpu, 0.9999999999865075) * w2_t2));
+    store(&a[533], w3_2.store());
+    let sin_q4 = L::load(cpu, load(&a[467]));
+    let v4_t1 = v3_1 * sin_q4;
+    store(&a[534], v4_t1.store());
+    let X4_00 = L::load(cpu, load(&a[468]));
+    let v4_t3 = v3_1 * X4_00;
+    store(&a[535], v4_t3.store());
+    let n1027 = L::c(cpu, -0.9999999999932537) * v3_1;
+    store(&a[536], n1027.store());
+    let n1064 = L::c(cpu, 0.00000019284326792569511) * v3_1;
+    store(&a[537], n1064.store());
     let w4_t1 = w3_1 * sin_q4;
-    store(&a[501], w4_t1.store());
-    let w3_2 = L::load(cpu, load(&a[476]));
+    store(&a[538], w4_t1.store());
     let w4_t2 = w3_2 * sin_q4;
-    store(&a[502], w4_t2.store());
-    let X4_00 = L::load(cpu, load(&a[481]));
-    let w3_0 = L::load(cpu, load(&a[471]));
+    store(&a[539], w4_t2.store());
     let w4_0 = L::c(cpu, 0.9999999999932537)
         .madd(w4_t2, (-L::c(cpu, 0.000003673205103346574)).madd(w4_t1, w3_0 * X4_00));
-    store(&a[503], w4_0.store());
+    store(&a[540], w4_0.store());
     let w4_t3 = w3_1 * X4_00;
-    store(&a[504], w4_t3.store());
+    store(&a[541], w4_t3.store());
     let w4_t4 = L::c(cpu, 0.000003673205103346574).madd(w4_t3, w3_0 * sin_q4);
-    store(&a[505], w4_t4.store());
     let w4_t5 = w3_2 * X4_00;
-    store(&a[506], w4_t5.store());
+    store(&a[542], w4_t5.store());
     let w4_t6 = L::c(cpu, 0.9999999999932537) * w4_t5;
-    store(&a[507], w4_t6.store());
     let w4_1 = w4_t6 - w4_t4;
-    store(&a[508], w4_1.store());
+    store(&a[543], w4_1.store());
     let w4_2 = qdr4
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(w3_2, L::c(cpu, -0.9999999999932537) * w3_1));
-    store(&a[509], w4_2.store());
+    store(&a[544], w4_2.store());
+    let f4_1_t7 = w4_t4 - w4_t6;
+    store(&a[545], f4_1_t7.store());
     let q5 = L::load(cpu, load(&a[64]));
     let sincos_q5 = q5.sin_cos();
     let sin_q5 = sincos_q5.0;
-    store(&a[510], sin_q5.store());
+    store(&a[546], sin_q5.store());
     let X5_00 = sincos_q5.1;
-    store(&a[511], X5_00.store());
+    store(&a[547], X5_00.store());
     let X5_t1 = L::c(cpu, 0.00000028467339550935945)
         .madd(X5_00, L::c(cpu, 0.3425) * sin_q5);
-    store(&a[512], X5_t1.store());
+    store(&a[548], X5_t1.store());
     let X5_32 = (-L::c(cpu, 0.00000028467339550935945))
         .madd(sin_q5, L::c(cpu, 0.3425) * X5_00);
-    store(&a[513], X5_32.store());
+    store(&a[549], X5_32.store());
+    let w5_t1 = w4_0 * X5_00;
+    store(&a[550], w5_t1.store());
+    let w5_t2 = w4_1 * sin_q5;
+    store(&a[551], w5_t2.store());
+    let w5_0 = L::c(cpu, 0.9999999999932537)
+        .madd(w4_2 * sin_q5, (-L::c(cpu, 0.000003673205103346574)).madd(w5_t2, w5_t1));
+    store(&a[552], w5_0.store());
+    let w5_t3 = w4_0 * sin_q5;
+    store(&a[553], w5_t3.store());
+    let w5_t4 = w4_1 * X5_00;
+    store(&a[554], w5_t4.store());
+    let w5_t5 = L::c(cpu, 0.000003673205103346574).madd(w5_t4, w5_t3);
+    let w5_t6 = L::c(cpu, 0.9999999999932537) * (w4_2 * X5_00);
+    let w5_1 = w5_t6 - w5_t5;
+    store(&a[555], w5_1.store());
+    let f5_1_t7 = w5_t5 - w5_t6;
+    store(&a[556], f5_1_t7.store());
+    let q6 = L::load(cpu, load(&a[80]));
+    let sincos_q6 = q6.sin_cos();
+    let sin_q6 = sincos_q6.0;
+    store(&a[557], sin_q6.store());
+    let X6_00 = sincos_q6.1;
+    store(&a[558], X6_00.store());
+    let n2261 = w5_0 * X6_00;
+    store(&a[559], n2261.store());
+    let n2269 = w5_0 * sin_q6;
+    store(&a[560], n2269.store());
+    let n2271 = w5_1 * X6_00;
+    store(&a[561], n2271.store());
 }
-/// Task 3 `w_5..7+X_6..7+…`: 93 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 3 `f_2^1+v_4..5+w_4+…`: 60 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -239,91 +413,143 @@ fn task_3_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d5 = L::load(cpu, load(&a[67]));
-    let q_d5 = L::load(cpu, load(&a[66]));
-    let q5 = L::load(cpu, load(&a[64]));
-    let lambda5 = L::load(cpu, load(&a[176]));
-    let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
-    store(&a[528], qdr5.store());
-    let qd5 = L::load(cpu, load(&a[65]));
-    let s5 = qd5 - qdr5;
-    store(&a[529], s5.store());
-    let w4_0 = L::load(cpu, load(&a[503]));
-    let X5_00 = L::load(cpu, load(&a[511]));
-    let w5_t1 = w4_0 * X5_00;
-    let w4_1 = L::load(cpu, load(&a[508]));
-    let sin_q5 = L::load(cpu, load(&a[510]));
-    let w5_t2 = w4_1 * sin_q5;
-    let w4_2 = L::load(cpu, load(&a[509]));
-    let w5_0 = L::c(cpu, 0.9999999999932537)
-        .madd(w4_2 * sin_q5, (-L::c(cpu, 0.000003673205103346574)).madd(w5_t2, w5_t1));
-    store(&a[530], w5_0.store());
-    let w5_t3 = w4_0 * sin_q5;
-    let w5_t4 = w4_1 * X5_00;
-    let w5_t5 = L::c(cpu, 0.000003673205103346574).madd(w5_t4, w5_t3);
-    let w5_t6 = L::c(cpu, 0.9999999999932537) * (w4_2 * X5_00);
-    let w5_1 = w5_t6 - w5_t5;
-    store(&a[531], w5_1.store());
-    let n1753 = (-L::c(cpu, 0.07749999999947717))
-        .madd(w5_t2, L::c(cpu, -0.34249999999768943) * w5_t3);
-    store(&a[532], n1753.store());
-    let n1768 = (-L::c(cpu, 0.07749999999947717))
-        .madd(w5_t4, L::c(cpu, -0.34249999999768943) * w5_t1);
-    store(&a[533], n1768.store());
-    let w5_2 = qdr5
-        + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(w4_2, L::c(cpu, -0.9999999999932537) * w4_1));
-    store(&a[534], w5_2.store());
-    let f5_1_t7 = w5_t5 - w5_t6;
-    store(&a[535], f5_1_t7.store());
-    let q6 = L::load(cpu, load(&a[80]));
-    let sincos_q6 = q6.sin_cos();
-    let sin_q6 = sincos_q6.0;
-    store(&a[536], sin_q6.store());
-    let X6_00 = sincos_q6.1;
-    store(&a[537], X6_00.store());
-    let w6_0 = L::c(cpu, 0.9999999999932537)
+    let n293 = L::load(cpu, load(&a[481]));
+    let w2_t1 = L::load(cpu, load(&a[456]));
+    let ebar2_0 = (-L::c(cpu, 0.9999999999932537)).madd(w2_t1, n293);
+    store(&a[576], ebar2_0.store());
+    let v2_2 = L::load(cpu, load(&a[455]));
+    let f2_1_t3 = L::c(cpu, 0.5) * v2_2;
+    store(&a[577], f2_1_t3.store());
+    let w2_t3 = L::load(cpu, load(&a[457]));
+    let qdr2 = L::load(cpu, load(&a[449]));
+    let f2_1_t4 = w2_t3 - qdr2;
+    store(&a[578], f2_1_t4.store());
+    let f2_1_t2 = L::load(cpu, load(&a[487]));
+    let f2_1_t5 = f2_1_t2 * f2_1_t4;
+    store(&a[579], f2_1_t5.store());
+    let w2_t2 = L::load(cpu, load(&a[529]));
+    let f2_1_t6 = w2_t2 * f2_1_t3;
+    store(&a[580], f2_1_t6.store());
+    let f2_1_t7 = L::c(cpu, 0.9999999999932537) * f2_1_t6;
+    store(&a[581], f2_1_t7.store());
+    let f2_1_t9 = w2_t1 * f2_1_t3;
+    store(&a[582], f2_1_t9.store());
+    let wd2_0 = L::load(cpu, load(&a[484]));
+    let f2_1_0 = wd2_0 + (f2_1_t5 - f2_1_t7);
+    store(&a[583], f2_1_0.store());
+    let X4_00 = L::load(cpu, load(&a[468]));
+    let v3_3 = L::load(cpu, load(&a[491]));
+    let v4_t2 = L::load(cpu, load(&a[513]));
+    let v4_t1 = L::load(cpu, load(&a[534]));
+    let n1037 = L::load(cpu, load(&a[516]));
+    let v4_t5 = (-L::c(cpu, 0.000003673205103346574))
         .madd(
-            w5_2 * sin_q6,
-            (-L::c(cpu, 0.000003673205103346574)).madd(w5_1 * sin_q6, w5_0 * X6_00),
+            n1037,
+            v3_3
+                .madd(
+                    X4_00,
+                    (-L::c(cpu, 0.00000019284326792569511))
+                        .madd(v4_t2, L::c(cpu, -0.052499999999645816) * v4_t1),
+                ),
         );
-    store(&a[538], w6_0.store());
-    let w6_t1 = L::c(cpu, 0.000003673205103346574).madd(w5_1 * X6_00, w5_0 * sin_q6);
-    let w6_t2 = L::c(cpu, 0.9999999999932537) * (w5_2 * X6_00);
-    let w6_1 = w6_t2 - w6_t1;
-    store(&a[539], w6_1.store());
-    let n2321 = (-L::c(cpu, 0.000003673205103346574))
-        .madd(w5_2, L::c(cpu, -0.9999999999932537) * w5_1);
-    store(&a[540], n2321.store());
-    let f6_1_t7 = w6_t1 - w6_t2;
-    store(&a[541], f6_1_t7.store());
-    let q7 = L::load(cpu, load(&a[96]));
-    let sincos_q7 = q7.sin_cos();
-    let sin_q7 = sincos_q7.0;
-    store(&a[542], sin_q7.store());
-    let X7_00 = sincos_q7.1;
-    store(&a[543], X7_00.store());
-    let X7_t1 = L::c(cpu, 0.0000002791635878543396)
-        .madd(sin_q7, L::c(cpu, 0.097) * X7_00);
-    store(&a[544], X7_t1.store());
-    let X7_42 = (-L::c(cpu, 0.0000002791635878543396))
-        .madd(X7_00, L::c(cpu, 0.097) * sin_q7);
-    store(&a[545], X7_42.store());
-    let w7_t1 = w6_0 * X7_00;
-    store(&a[546], w7_t1.store());
-    let w7_t2 = w6_1 * sin_q7;
-    store(&a[547], w7_t2.store());
-    let w7_t5 = w6_0 * sin_q7;
-    store(&a[548], w7_t5.store());
-    let w7_t6 = w6_1 * X7_00;
-    store(&a[549], w7_t6.store());
-    let n2963 = (-L::c(cpu, 0.09699999999934561))
-        .madd(w7_t1, L::c(cpu, 0.07599999999948728) * w7_t6);
-    store(&a[550], n2963.store());
-    let n2978 = L::c(cpu, 0.0000002791635878543396) * w6_1;
-    store(&a[551], n2978.store());
+    let v4_t6 = L::load(cpu, load(&a[517]));
+    let v4_3 = v4_t5 - v4_t6;
+    store(&a[584], v4_3.store());
+    let n1055 = L::load(cpu, load(&a[518]));
+    let sin_q4 = L::load(cpu, load(&a[467]));
+    let v4_t4 = L::load(cpu, load(&a[515]));
+    let v4_t3 = L::load(cpu, load(&a[535]));
+    let n1059 = L::load(cpu, load(&a[519]));
+    let v4_4 = (-L::c(cpu, 0.0000010762490952660245))
+        .madd(
+            n1059,
+            (-L::c(cpu, 0.000003673205103346574))
+                .madd(
+                    n1055,
+                    (-v3_3)
+                        .madd(
+                            sin_q4,
+                            (-L::c(cpu, 0.00000019284326792569511))
+                                .madd(v4_t4, L::c(cpu, -0.052499999999645816) * v4_t3),
+                        ),
+                ),
+        );
+    store(&a[585], v4_4.store());
+    let v3_4 = L::load(cpu, load(&a[492]));
+    let v3_2 = L::load(cpu, load(&a[494]));
+    let n1064 = L::load(cpu, load(&a[537]));
+    let v2_t1 = L::load(cpu, load(&a[453]));
+    let v4_5 = L::c(cpu, 0.000000000003953283669229965)
+        .madd(
+            v2_t1,
+            (-L::c(cpu, 0.9999999999932537))
+                .madd(v3_4, (-L::c(cpu, 0.052499999999645816)).madd(v3_2, n1064)),
+        );
+    store(&a[586], v4_5.store());
+    let w3_3 = L::load(cpu, load(&a[495]));
+    let w4_t2 = L::load(cpu, load(&a[539]));
+    let w4_t1 = L::load(cpu, load(&a[538]));
+    let n1103 = L::load(cpu, load(&a[520]));
+    let w4_t7 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(
+            n1103,
+            w3_3
+                .madd(
+                    X4_00,
+                    (-L::c(cpu, 0.00000019284326792569511))
+                        .madd(w4_t2, L::c(cpu, -0.052499999999645816) * w4_t1),
+                ),
+        );
+    store(&a[587], w4_t7.store());
+    let w4_t8 = L::load(cpu, load(&a[521]));
+    let w4_3 = w4_t7 - w4_t8;
+    store(&a[588], w4_3.store());
+    let w4_t5 = L::load(cpu, load(&a[542]));
+    let w4_t3 = L::load(cpu, load(&a[541]));
+    let n1119 = L::load(cpu, load(&a[522]));
+    let w4_t9 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(
+            n1119,
+            (-w3_3)
+                .madd(
+                    sin_q4,
+                    (-L::c(cpu, 0.00000019284326792569511))
+                        .madd(w4_t5, L::c(cpu, -0.052499999999645816) * w4_t3),
+                ),
+        );
+    store(&a[589], w4_t9.store());
+    let w4_t10 = L::load(cpu, load(&a[523]));
+    let w4_4 = w4_t9 - w4_t10;
+    store(&a[590], w4_4.store());
+    let w3_4 = L::load(cpu, load(&a[496]));
+    let w3_2 = L::load(cpu, load(&a[533]));
+    let w3_1 = L::load(cpu, load(&a[532]));
+    let w4_5 = L::c(cpu, 0.000000000003953283669229965)
+        .madd(
+            w2_t1,
+            (-L::c(cpu, 0.9999999999932537))
+                .madd(
+                    w3_4,
+                    (-L::c(cpu, 0.052499999999645816))
+                        .madd(w3_2, L::c(cpu, 0.00000019284326792569511) * w3_1),
+                ),
+        );
+    store(&a[591], w4_5.store());
+    let n1142 = v4_t6 - v4_t5;
+    store(&a[592], n1142.store());
+    let sin_q5 = L::load(cpu, load(&a[546]));
+    let n1662 = v4_4 * sin_q5;
+    store(&a[593], n1662.store());
+    let a2_7 = L::load(cpu, load(&a[246]));
+    let X2_00 = L::load(cpu, load(&a[452]));
+    let n4099 = a2_7 * X2_00;
+    store(&a[594], n4099.store());
+    let a2_8 = L::load(cpu, load(&a[247]));
+    let sin_q2 = L::load(cpu, load(&a[451]));
+    let n4108 = a2_8 * sin_q2;
+    store(&a[595], n4108.store());
 }
-/// Task 4 `v_2..4+f_2^1,3^1,7+w_3..4+e_3+…`: 49 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 4 `f_2^1..6+adot_2^1..9+F_2+…`: 144 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -338,948 +564,101 @@ fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_t1 = L::load(cpu, load(&a[455]));
-    let v2_0 = L::c(cpu, -0.9999999999932537) * v2_t1;
-    let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
-    store(&a[560], f2_1_t1.store());
-    let w2_t2 = L::load(cpu, load(&a[459]));
-    let f2_1_t11 = w2_t2 * f2_1_t1;
-    store(&a[561], f2_1_t11.store());
-    let v3_t1 = L::load(cpu, load(&a[466]));
-    let sin_q3 = L::load(cpu, load(&a[464]));
-    let v2_t2 = L::load(cpu, load(&a[456]));
-    let v3_t2 = L::load(cpu, load(&a[467]));
-    let v3_0 = L::c(cpu, 0.9999999999932537)
-        .madd(
-            v3_t2,
-            (-L::c(cpu, 0.9999999999932537))
-                .madd(v3_t1, L::c(cpu, 0.0000036732051033217936) * (v2_t2 * sin_q3)),
-        );
-    store(&a[562], v3_0.store());
-    let v3_t3 = v2_t1 * sin_q3;
-    let v2_2 = L::load(cpu, load(&a[457]));
-    let X3_00 = L::load(cpu, load(&a[465]));
-    let v3_t4 = v2_2 * X3_00;
-    let v3_1 = L::c(cpu, 0.9999999999932537)
-        .madd(
-            v3_t4,
-            L::c(cpu, 0.0000036732051033217936)
-                .madd(v2_t2 * X3_00, L::c(cpu, 0.9999999999932537) * v3_t3),
-        );
-    store(&a[563], v3_1.store());
-    let v3_3 = L::c(cpu, 0.293).madd(v3_t4, L::c(cpu, 0.2929999999960467) * v3_t3);
-    store(&a[564], v3_3.store());
-    let v3_5 = L::c(cpu, -0.0000010762490952732853) * v2_t1;
-    let w3_t3 = L::load(cpu, load(&a[472]));
-    let w3_t4 = L::load(cpu, load(&a[473]));
-    let w3_3 = L::c(cpu, 0.293).madd(w3_t4, L::c(cpu, 0.2929999999960467) * w3_t3);
-    store(&a[565], w3_3.store());
-    let qdr3 = L::load(cpu, load(&a[451]));
-    let wd3_t1 = qdr3 * v3_0;
-    store(&a[566], wd3_t1.store());
-    let wd3_t2 = qdr3 * v3_3;
-    store(&a[567], wd3_t2.store());
-    let w3_0 = L::load(cpu, load(&a[471]));
-    let e3_0 = v3_0 - w3_0;
-    store(&a[568], e3_0.store());
-    let w3_1 = L::load(cpu, load(&a[474]));
-    let e3_1 = v3_1 - w3_1;
-    store(&a[569], e3_1.store());
-    let e3_3 = v3_3 - w3_3;
-    store(&a[570], e3_3.store());
-    let w2_t1 = L::load(cpu, load(&a[458]));
-    let e3_5 = (-L::c(cpu, 0.0000010762490952732853))
-        .madd(v2_t1, L::c(cpu, 0.0000010762490952732853) * w2_t1);
-    store(&a[571], e3_5.store());
-    let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
-    store(&a[572], f3_1_t4.store());
-    let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
-    let n711 = w3_1 * f3_1_t6;
-    store(&a[573], n711.store());
-    let f3_7_t5 = L::c(cpu, 2.0) * (w3_0 * f3_1_t6);
-    store(&a[574], f3_7_t5.store());
-    let X4_00 = L::load(cpu, load(&a[481]));
-    let n1028 = v3_0 * X4_00;
-    store(&a[575], n1028.store());
-    let sin_q4 = L::load(cpu, load(&a[480]));
-    let v4_t1 = v3_1 * sin_q4;
-    store(&a[576], v4_t1.store());
-    let n1036 = v3_0 * sin_q4;
-    store(&a[577], n1036.store());
-    let v4_t3 = v3_1 * X4_00;
-    store(&a[578], v4_t3.store());
-    let n1046 = L::c(cpu, -0.9999999999932537) * v3_1;
-    store(&a[579], n1046.store());
-    let v4_t6 = L::c(cpu, 0.0000010762490952660245) * (v2_t1 * sin_q4);
-    store(&a[580], v4_t6.store());
-    let n1078 = v2_t1 * X4_00;
-    store(&a[581], n1078.store());
-    let n1083 = L::c(cpu, 0.00000019284326792569511) * v3_1;
-    store(&a[582], n1083.store());
-    let w4_t8 = L::c(cpu, 0.0000010762490952660245) * (w2_t1 * sin_q4);
-    store(&a[583], w4_t8.store());
-    let n1142 = w2_t1 * X4_00;
-    store(&a[584], n1142.store());
-}
-/// Task 5 `wd_2..4+f_2^1,6,3^1,4,6,8,4^1+w_4..5+…`: 93 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_5_fma(a) };
-    }
-    task_5_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_5_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d2 = L::load(cpu, load(&a[20]));
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let qd2 = L::load(cpu, load(&a[17]));
-    let lambda2 = L::load(cpu, load(&a[128]));
-    let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
-    let qdr2 = L::load(cpu, load(&a[450]));
-    let s2 = qd2 - qdr2;
-    store(&a[592], s2.store());
-    let qdd_d3 = L::load(cpu, load(&a[36]));
-    let qd_d3 = L::load(cpu, load(&a[35]));
-    let qd3 = L::load(cpu, load(&a[33]));
-    let lambda3 = L::load(cpu, load(&a[144]));
-    let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
-    let qddr1 = L::load(cpu, load(&a[448]));
-    let wd2_2 = (-L::c(cpu, 0.000003673205103346574)).madd(qddr1, qddr2);
-    store(&a[593], wd2_2.store());
-    let sin_q2 = L::load(cpu, load(&a[453]));
-    let v2_t2 = L::load(cpu, load(&a[456]));
-    let wd2_0 = (-L::c(cpu, 0.9999999999932537))
-        .madd(qdr2 * v2_t2, L::c(cpu, -0.9999999999932537) * (qddr1 * sin_q2));
-    store(&a[594], wd2_0.store());
-    let v2_t1 = L::load(cpu, load(&a[455]));
-    let X2_00 = L::load(cpu, load(&a[454]));
-    let wd2_1 = (-L::c(cpu, 0.9999999999932537))
-        .madd(qddr1 * X2_00, L::c(cpu, 0.9999999999932537) * (qdr2 * v2_t1));
-    store(&a[595], wd2_1.store());
-    let w2_2 = L::load(cpu, load(&a[461]));
-    let f2_1_t1 = L::load(cpu, load(&a[560]));
-    let f2_1_t8 = w2_2 * f2_1_t1;
-    store(&a[596], f2_1_t8.store());
-    let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t8, wd2_1);
-    store(&a[597], f2_6_2.store());
-    let X3_00 = L::load(cpu, load(&a[465]));
-    let wd3_t3 = wd2_0 * X3_00;
-    store(&a[598], wd3_t3.store());
-    let sin_q3 = L::load(cpu, load(&a[464]));
-    let wd3_t4 = wd2_2 * sin_q3;
-    store(&a[599], wd3_t4.store());
-    let wd3_t5 = wd2_0 * sin_q3;
-    let wd3_t6 = wd2_2 * X3_00;
-    let wd3_t7 = L::c(cpu, 0.9999999999932537)
-        .madd(wd3_t6, -(L::c(cpu, 0.000003673205103346574).madd(wd2_1 * X3_00, wd3_t5)));
-    store(&a[600], wd3_t7.store());
-    let wd3_2 = qddr3
-        + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(wd2_2, L::c(cpu, -0.9999999999932537) * wd2_1));
-    store(&a[601], wd3_2.store());
-    let wd3_t1 = L::load(cpu, load(&a[566]));
-    let wd3_1 = wd3_t7 - wd3_t1;
-    store(&a[602], wd3_1.store());
-    let v3_4 = L::load(cpu, load(&a[469]));
-    let qdr3 = L::load(cpu, load(&a[451]));
-    let wd3_3 = qdr3
-        .madd(
-            v3_4,
-            (-L::c(cpu, 0.00003603414206358679))
-                .madd(
-                    sin_q3,
-                    L::c(cpu, 0.00003603414206358679)
-                        .madd(
-                            X2_00 * sin_q3,
-                            (-L::c(cpu, 9.809999999933819))
-                                .madd(
-                                    sin_q2 * X3_00,
-                                    (-L::c(cpu, 0.29299999999802334))
-                                        .madd(wd3_t5, L::c(cpu, 0.293) * wd3_t6),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[603], wd3_3.store());
-    let v3_0 = L::load(cpu, load(&a[562]));
-    let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
-    store(&a[604], f3_1_t1.store());
-    let v3_1 = L::load(cpu, load(&a[563]));
-    let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
-    store(&a[605], f3_1_t2.store());
-    let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
-    store(&a[606], f3_1_t5.store());
-    let w3_1 = L::load(cpu, load(&a[474]));
-    let f3_1_t12 = w3_1 * f3_1_t1;
-    store(&a[607], f3_1_t12.store());
-    let f3_4_t1 = w3_1 * f3_1_t2;
-    store(&a[608], f3_4_t1.store());
-    let w3_0 = L::load(cpu, load(&a[471]));
-    let f3_4_t2 = w3_0 * f3_1_t1;
-    store(&a[609], f3_4_t2.store());
-    let f3_6_t1 = L::c(cpu, 2.0) * f3_1_t12;
-    store(&a[610], f3_6_t1.store());
-    let w3_2 = L::load(cpu, load(&a[476]));
-    let f3_8_t2 = L::c(cpu, 2.0) * (w3_2 * f3_1_t5);
-    store(&a[611], f3_8_t2.store());
-    let n711 = L::load(cpu, load(&a[573]));
-    let f3_8_t3 = L::c(cpu, 2.0) * n711;
-    store(&a[612], f3_8_t3.store());
-    let v3_2 = L::load(cpu, load(&a[498]));
-    let n1083 = L::load(cpu, load(&a[582]));
-    let v4_5 = L::c(cpu, 0.000000000003953283669229965)
-        .madd(
-            v2_t1,
-            (-L::c(cpu, 0.9999999999932537))
-                .madd(v3_4, (-L::c(cpu, 0.052499999999645816)).madd(v3_2, n1083)),
-        );
-    store(&a[613], v4_5.store());
-    let sin_q4 = L::load(cpu, load(&a[480]));
-    let w3_3 = L::load(cpu, load(&a[565]));
-    let w4_t5 = L::load(cpu, load(&a[506]));
-    let w4_t3 = L::load(cpu, load(&a[504]));
-    let X4_00 = L::load(cpu, load(&a[481]));
-    let w3_4 = L::load(cpu, load(&a[500]));
-    let w4_t9 = (-L::c(cpu, 0.000003673205103346574))
-        .madd(
-            w3_4 * X4_00,
-            (-w3_3)
-                .madd(
-                    sin_q4,
-                    (-L::c(cpu, 0.00000019284326792569511))
-                        .madd(w4_t5, L::c(cpu, -0.052499999999645816) * w4_t3),
-                ),
-        );
-    let n1142 = L::load(cpu, load(&a[584]));
-    let w4_t10 = L::c(cpu, 0.0000010762490952660245) * n1142;
-    let w4_4 = w4_t9 - w4_t10;
-    store(&a[614], w4_4.store());
-    let w2_t1 = L::load(cpu, load(&a[458]));
-    let w4_5 = L::c(cpu, 0.000000000003953283669229965)
-        .madd(
-            w2_t1,
-            (-L::c(cpu, 0.9999999999932537))
-                .madd(
-                    w3_4,
-                    (-L::c(cpu, 0.052499999999645816))
-                        .madd(w3_2, L::c(cpu, 0.00000019284326792569511) * w3_1),
-                ),
-        );
-    store(&a[615], w4_5.store());
-    let wd4_t2 = wd3_1 * sin_q4;
-    store(&a[616], wd4_t2.store());
-    let wd4_t3 = wd3_2 * sin_q4;
-    store(&a[617], wd4_t3.store());
-    let wd4_t4 = wd3_1 * X4_00;
-    store(&a[618], wd4_t4.store());
-    let wd4_t5 = wd3_2 * X4_00;
-    store(&a[619], wd4_t5.store());
-    let f4_1_t6 = L::c(cpu, 0.5) * v4_5;
-    store(&a[620], f4_1_t6.store());
-    let f4_1_t9 = w4_t10 - w4_t9;
-    store(&a[621], f4_1_t9.store());
-    let sin_q5 = L::load(cpu, load(&a[510]));
-    let n1758 = w4_4 * sin_q5;
-    store(&a[622], n1758.store());
-    let n1762 = w4_5 * sin_q5;
-    store(&a[623], n1762.store());
-    let X5_00 = L::load(cpu, load(&a[511]));
-    let n1775 = w4_4 * X5_00;
-    store(&a[624], n1775.store());
-    let n1779 = w4_5 * X5_00;
-    store(&a[625], n1779.store());
-    let w5_t8 = L::c(cpu, 0.000003673205103346574) * w4_5;
-    store(&a[626], w5_t8.store());
-}
-/// Task 6 `v_4..6+f_4^1,4,5^1+…`: 93 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_6_fma(a) };
-    }
-    task_6_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_6_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_6_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v3_2 = L::load(cpu, load(&a[498]));
-    let sin_q4 = L::load(cpu, load(&a[480]));
-    let v4_t2 = v3_2 * sin_q4;
-    let v4_t1 = L::load(cpu, load(&a[576]));
-    let n1028 = L::load(cpu, load(&a[575]));
-    let v4_0 = L::c(cpu, 0.9999999999932537)
-        .madd(v4_t2, (-L::c(cpu, 0.000003673205103346574)).madd(v4_t1, n1028));
-    store(&a[640], v4_0.store());
-    let X4_00 = L::load(cpu, load(&a[481]));
-    let v4_t4 = v3_2 * X4_00;
-    let v4_t3 = L::load(cpu, load(&a[578]));
-    let n1036 = L::load(cpu, load(&a[577]));
-    let v4_1 = L::c(cpu, 0.9999999999932537)
-        .madd(v4_t4, -(L::c(cpu, 0.000003673205103346574).madd(v4_t3, n1036)));
-    store(&a[641], v4_1.store());
-    let v3_3 = L::load(cpu, load(&a[564]));
-    let v3_4 = L::load(cpu, load(&a[469]));
-    let v4_t5 = (-L::c(cpu, 0.000003673205103346574))
-        .madd(
-            v3_4 * sin_q4,
-            v3_3
-                .madd(
-                    X4_00,
-                    (-L::c(cpu, 0.00000019284326792569511))
-                        .madd(v4_t2, L::c(cpu, -0.052499999999645816) * v4_t1),
-                ),
-        );
-    store(&a[642], v4_t5.store());
-    let v4_t6 = L::load(cpu, load(&a[580]));
-    let v4_3 = v4_t5 - v4_t6;
-    store(&a[643], v4_3.store());
-    let n1078 = L::load(cpu, load(&a[581]));
-    let v4_4 = (-L::c(cpu, 0.0000010762490952660245))
-        .madd(
-            n1078,
-            (-L::c(cpu, 0.000003673205103346574))
-                .madd(
-                    v3_4 * X4_00,
-                    (-v3_3)
-                        .madd(
-                            sin_q4,
-                            (-L::c(cpu, 0.00000019284326792569511))
-                                .madd(v4_t4, L::c(cpu, -0.052499999999645816) * v4_t3),
-                        ),
-                ),
-        );
-    store(&a[644], v4_4.store());
-    let qd4 = L::load(cpu, load(&a[49]));
-    let n1046 = L::load(cpu, load(&a[579]));
-    let v4_2 = qd4 + ((-L::c(cpu, 0.000003673205103346574)).madd(v3_2, n1046));
-    store(&a[645], v4_2.store());
-    let w3_3 = L::load(cpu, load(&a[565]));
-    let w4_t2 = L::load(cpu, load(&a[502]));
-    let w4_t1 = L::load(cpu, load(&a[501]));
-    let w3_4 = L::load(cpu, load(&a[500]));
-    let w4_t7 = (-L::c(cpu, 0.000003673205103346574))
-        .madd(
-            w3_4 * sin_q4,
-            w3_3
-                .madd(
-                    X4_00,
-                    (-L::c(cpu, 0.00000019284326792569511))
-                        .madd(w4_t2, L::c(cpu, -0.052499999999645816) * w4_t1),
-                ),
-        );
-    let w4_t8 = L::load(cpu, load(&a[583]));
-    let w4_3 = w4_t7 - w4_t8;
-    store(&a[646], w4_3.store());
-    let qdr4 = L::load(cpu, load(&a[496]));
-    let wd4_t1 = qdr4 * v4_0;
-    store(&a[647], wd4_t1.store());
-    let w4_0 = L::load(cpu, load(&a[503]));
-    let e4_0 = v4_0 - w4_0;
-    store(&a[648], e4_0.store());
-    let w4_1 = L::load(cpu, load(&a[508]));
-    let e4_1 = v4_1 - w4_1;
-    store(&a[649], e4_1.store());
-    let w4_2 = L::load(cpu, load(&a[509]));
-    let e4_2 = v4_2 - w4_2;
-    store(&a[650], e4_2.store());
-    let e4_3 = v4_3 - w4_3;
-    store(&a[651], e4_3.store());
-    let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
-    store(&a[652], f4_1_t1.store());
-    let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
-    store(&a[653], f4_1_t2.store());
-    let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
-    store(&a[654], f4_1_t4.store());
-    let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
-    store(&a[655], f4_1_t5.store());
-    let f4_1_t8 = w4_t8 - w4_t7;
-    store(&a[656], f4_1_t8.store());
-    let f4_1_t10 = w4_2 * f4_1_t2;
-    store(&a[657], f4_1_t10.store());
-    let f4_1_t12 = w4_2 * f4_1_t1;
-    store(&a[658], f4_1_t12.store());
-    let f4_1_t15 = w4_0 * f4_1_t2;
-    store(&a[659], f4_1_t15.store());
-    let n1271 = w4_2 * f4_1_t5;
-    store(&a[660], n1271.store());
-    let n1279 = w4_2 * f4_1_t4;
-    store(&a[661], n1279.store());
-    let n1289 = w4_0 * f4_1_t5;
-    store(&a[662], n1289.store());
-    let f4_4_t2 = w4_0 * f4_1_t1;
-    store(&a[663], f4_4_t2.store());
-    let X5_00 = L::load(cpu, load(&a[511]));
-    let v5_t1 = v4_0 * X5_00;
-    store(&a[664], v5_t1.store());
-    let sin_q5 = L::load(cpu, load(&a[510]));
-    let v5_t2 = v4_1 * sin_q5;
-    let v5_0 = L::c(cpu, 0.9999999999932537)
-        .madd(v4_2 * sin_q5, (-L::c(cpu, 0.000003673205103346574)).madd(v5_t2, v5_t1));
-    store(&a[665], v5_0.store());
-    let v5_t3 = v4_0 * sin_q5;
-    let v5_t4 = v4_1 * X5_00;
-    store(&a[666], v5_t4.store());
-    let v5_1 = L::c(cpu, 0.9999999999932537)
-        .madd(v4_2 * X5_00, -(L::c(cpu, 0.000003673205103346574).madd(v5_t4, v5_t3)));
-    store(&a[667], v5_1.store());
-    let X5_32 = L::load(cpu, load(&a[513]));
-    let n1694 = (-L::c(cpu, 0.000003673205103346574))
-        .madd(
-            v4_4 * sin_q5,
-            v4_3
-                .madd(
-                    X5_00,
-                    v4_2
-                        .madd(
-                            X5_32,
-                            (-L::c(cpu, 0.07749999999947717))
-                                .madd(v5_t2, L::c(cpu, -0.34249999999768943) * v5_t3),
-                        ),
-                ),
-        );
-    store(&a[668], n1694.store());
-    let n1708 = v4_4 * X5_00;
-    store(&a[669], n1708.store());
-    let qd5 = L::load(cpu, load(&a[65]));
-    let v5_2 = qd5
-        + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(v4_2, L::c(cpu, -0.9999999999932537) * v4_1));
-    store(&a[670], v5_2.store());
-    let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
-    store(&a[671], f5_1_t1.store());
-    let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
-    store(&a[672], f5_1_t2.store());
-    let qd6 = L::load(cpu, load(&a[81]));
-    let v6_2 = qd6
-        + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(v5_2, L::c(cpu, -0.9999999999932537) * v5_1));
-    store(&a[673], v6_2.store());
-}
-/// Task 7 `qddr_4..6+wd_3..6+…`: 84 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_7_fma(a) };
-    }
-    task_7_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_7_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_7_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d4 = L::load(cpu, load(&a[52]));
-    let qd_d4 = L::load(cpu, load(&a[51]));
-    let qd4 = L::load(cpu, load(&a[49]));
-    let lambda4 = L::load(cpu, load(&a[160]));
-    let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
-    let qdd_d5 = L::load(cpu, load(&a[68]));
-    let qd_d5 = L::load(cpu, load(&a[67]));
-    let qd5 = L::load(cpu, load(&a[65]));
-    let lambda5 = L::load(cpu, load(&a[176]));
-    let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
-    let qdd_d6 = L::load(cpu, load(&a[84]));
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let qd6 = L::load(cpu, load(&a[81]));
-    let lambda6 = L::load(cpu, load(&a[192]));
-    let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
-    let v3_1 = L::load(cpu, load(&a[563]));
-    let qdr3 = L::load(cpu, load(&a[451]));
-    let wd3_t4 = L::load(cpu, load(&a[599]));
-    let sin_q3 = L::load(cpu, load(&a[464]));
-    let wd2_1 = L::load(cpu, load(&a[595]));
-    let wd3_t3 = L::load(cpu, load(&a[598]));
-    let wd3_0 = qdr3
-        .madd(
-            v3_1,
-            L::c(cpu, 0.9999999999932537)
-                .madd(
-                    wd3_t4,
-                    (-L::c(cpu, 0.000003673205103346574)).madd(wd2_1 * sin_q3, wd3_t3),
-                ),
-        );
-    store(&a[688], wd3_0.store());
-    let wd4_t5 = L::load(cpu, load(&a[619]));
-    let wd4_t4 = L::load(cpu, load(&a[618]));
-    let sin_q4 = L::load(cpu, load(&a[480]));
-    let wd4_t6 = L::c(cpu, 0.9999999999932537)
-        .madd(
-            wd4_t5,
-            -(L::c(cpu, 0.000003673205103346574).madd(wd4_t4, wd3_0 * sin_q4)),
-        );
-    store(&a[689], wd4_t6.store());
-    let wd3_2 = L::load(cpu, load(&a[601]));
-    let wd3_1 = L::load(cpu, load(&a[602]));
-    let wd4_2 = qddr4
-        + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(wd3_2, L::c(cpu, -0.9999999999932537) * wd3_1));
-    store(&a[690], wd4_2.store());
-    let v4_1 = L::load(cpu, load(&a[641]));
-    let qdr4 = L::load(cpu, load(&a[496]));
-    let wd4_t3 = L::load(cpu, load(&a[617]));
-    let wd4_t2 = L::load(cpu, load(&a[616]));
-    let X4_00 = L::load(cpu, load(&a[481]));
-    let wd4_0 = qdr4
-        .madd(
-            v4_1,
-            L::c(cpu, 0.9999999999932537)
-                .madd(
-                    wd4_t3,
-                    (-L::c(cpu, 0.000003673205103346574)).madd(wd4_t2, wd3_0 * X4_00),
-                ),
-        );
-    store(&a[691], wd4_0.store());
-    let wd4_t1 = L::load(cpu, load(&a[647]));
-    let wd4_1 = wd4_t6 - wd4_t1;
-    store(&a[692], wd4_1.store());
-    let qdr5 = L::load(cpu, load(&a[528]));
-    let v5_0 = L::load(cpu, load(&a[665]));
-    let wd5_t1 = qdr5 * v5_0;
-    let X5_00 = L::load(cpu, load(&a[511]));
-    let wd5_t3 = wd4_0 * X5_00;
-    let sin_q5 = L::load(cpu, load(&a[510]));
-    let wd5_t4 = wd4_1 * sin_q5;
-    let wd5_t5 = wd4_0 * sin_q5;
-    let wd5_t6 = wd4_1 * X5_00;
-    let wd5_t7 = L::c(cpu, 0.9999999999932537)
-        .madd(wd4_2 * X5_00, -(L::c(cpu, 0.000003673205103346574).madd(wd5_t6, wd5_t5)));
-    let n1832 = (-L::c(cpu, 0.07749999999947717))
-        .madd(wd5_t4, L::c(cpu, -0.34249999999768943) * wd5_t5);
-    store(&a[693], n1832.store());
-    let X5_t1 = L::load(cpu, load(&a[512]));
-    let n1850 = (-wd4_2)
-        .madd(
-            X5_t1,
-            (-L::c(cpu, 0.07749999999947717))
-                .madd(wd5_t6, L::c(cpu, -0.34249999999768943) * wd5_t3),
-        );
-    store(&a[694], n1850.store());
-    let n1861 = L::c(cpu, 0.0000012580727478962017) * wd4_0;
-    store(&a[695], n1861.store());
-    let wd5_2 = qddr5
-        + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(wd4_2, L::c(cpu, -0.9999999999932537) * wd4_1));
-    store(&a[696], wd5_2.store());
-    let v5_1 = L::load(cpu, load(&a[667]));
-    let wd5_0 = qdr5
-        .madd(
-            v5_1,
-            L::c(cpu, 0.9999999999932537)
-                .madd(
-                    wd4_2 * sin_q5,
-                    (-L::c(cpu, 0.000003673205103346574)).madd(wd5_t4, wd5_t3),
-                ),
-        );
-    store(&a[697], wd5_0.store());
-    let wd5_1 = wd5_t7 - wd5_t1;
-    store(&a[698], wd5_1.store());
-    let v5_2 = L::load(cpu, load(&a[670]));
-    let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
-    store(&a[699], f5_1_t3.store());
-    let w5_0 = L::load(cpu, load(&a[530]));
-    let f5_1_t1 = L::load(cpu, load(&a[671]));
-    let f5_4_t2 = w5_0 * f5_1_t1;
-    store(&a[700], f5_4_t2.store());
-    let f5_4_t4 = L::c(cpu, 2.0) * f5_4_t2;
-    store(&a[701], f5_4_t4.store());
-    let n2078 = wd5_t1 - wd5_t7;
-    store(&a[702], n2078.store());
-    let X6_00 = L::load(cpu, load(&a[537]));
-    let sin_q6 = L::load(cpu, load(&a[536]));
-    let n2362 = (-L::c(cpu, 0.000003673205103346574))
-        .madd(wd5_1 * sin_q6, wd5_0 * X6_00);
-    store(&a[703], n2362.store());
-    let n2363 = wd5_2 * sin_q6;
-    store(&a[704], n2363.store());
-    let wd6_t3 = L::c(cpu, 0.9999999999932537)
-        .madd(
-            wd5_2 * X6_00,
-            -(L::c(cpu, 0.000003673205103346574).madd(wd5_1 * X6_00, wd5_0 * sin_q6)),
-        );
-    store(&a[705], wd6_t3.store());
-    let wd6_2 = qddr6
-        + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(wd5_2, L::c(cpu, -0.9999999999932537) * wd5_1));
-    store(&a[706], wd6_2.store());
-}
-/// Task 8 `wd_2..5+f_2^1..4,3^1..5,7..10,4^7+…`: 135 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_8_fma(a) };
-    }
-    task_8_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_8_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_8_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_t2 = L::load(cpu, load(&a[456]));
-    let v2_1 = L::c(cpu, -0.9999999999932537) * v2_t2;
-    let w2_t1 = L::load(cpu, load(&a[458]));
-    let v2_t1 = L::load(cpu, load(&a[455]));
-    let e2_0 = (-L::c(cpu, 0.9999999999932537))
-        .madd(v2_t1, L::c(cpu, 0.9999999999932537) * w2_t1);
-    store(&a[720], e2_0.store());
-    let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
-    let w2_t3 = L::load(cpu, load(&a[460]));
-    let qdr2 = L::load(cpu, load(&a[450]));
-    let f2_1_t4 = w2_t3 - qdr2;
-    store(&a[721], f2_1_t4.store());
-    let f2_1_t5 = f2_1_t2 * f2_1_t4;
-    store(&a[722], f2_1_t5.store());
-    let w2_t2 = L::load(cpu, load(&a[459]));
-    let f2_1_t3 = L::load(cpu, load(&a[462]));
-    let f2_1_t6 = w2_t2 * f2_1_t3;
-    store(&a[723], f2_1_t6.store());
-    let f2_1_t7 = L::c(cpu, 0.9999999999932537) * f2_1_t6;
-    let f2_1_t13 = w2_t1 * f2_1_t2;
-    store(&a[724], f2_1_t13.store());
-    let wd2_0 = L::load(cpu, load(&a[594]));
-    let f2_1_0 = wd2_0 + (f2_1_t5 - f2_1_t7);
-    store(&a[725], f2_1_0.store());
-    let n345 = e2_0 * f2_1_0;
-    store(&a[726], n345.store());
-    let f2_2_0 = f2_1_t5 + f2_1_t7;
-    store(&a[727], f2_2_0.store());
-    let n356 = e2_0 * f2_2_0;
-    store(&a[728], n356.store());
-    let w2_2 = L::load(cpu, load(&a[461]));
-    let f2_3_t1 = w2_2 * f2_1_t2;
-    store(&a[729], f2_3_t1.store());
-    let f2_3_0 = f2_3_t1 - f2_1_t7;
-    store(&a[730], f2_3_0.store());
-    let n368 = e2_0 * f2_3_0;
-    store(&a[731], n368.store());
-    let f2_4_t1 = w2_t2 * f2_1_t2;
-    store(&a[732], f2_4_t1.store());
-    let X3_00 = L::load(cpu, load(&a[465]));
-    let X2_00 = L::load(cpu, load(&a[454]));
-    let sin_q3 = L::load(cpu, load(&a[464]));
-    let sin_q2 = L::load(cpu, load(&a[453]));
-    let wd3_t4 = L::load(cpu, load(&a[599]));
-    let wd3_t3 = L::load(cpu, load(&a[598]));
-    let wd3_t8 = (-L::c(cpu, 0.00003603414206358679))
-        .madd(
-            X3_00,
-            L::c(cpu, 0.00003603414206358679)
-                .madd(
-                    X2_00 * X3_00,
-                    L::c(cpu, 9.809999999933819)
-                        .madd(
-                            sin_q2 * sin_q3,
-                            (-L::c(cpu, 0.293))
-                                .madd(wd3_t4, L::c(cpu, -0.29299999999802334) * wd3_t3),
-                        ),
-                ),
-        );
-    let wd3_5 = L::c(cpu, 9.809999999867637)
-        .madd(X2_00, L::c(cpu, 0.000001076249095280546) * wd2_0)
-        + L::c(cpu, 0.0000000001323607945235754);
-    let wd3_t2 = L::load(cpu, load(&a[567]));
-    let wd3_4 = wd3_t8 - wd3_t2;
-    let v3_2 = L::load(cpu, load(&a[498]));
-    let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
-    let w3_t6 = L::load(cpu, load(&a[475]));
-    let w3_t5 = L::load(cpu, load(&a[499]));
-    let f3_1_t7 = w3_t6 - w3_t5;
-    let w3_2 = L::load(cpu, load(&a[476]));
-    let f3_1_t2 = L::load(cpu, load(&a[605]));
-    let f3_1_t8 = w3_2 * f3_1_t2;
-    let w3_1 = L::load(cpu, load(&a[474]));
-    let f3_1_t9 = w3_1 * f3_1_t3;
-    store(&a[733], f3_1_t9.store());
-    let n695 = f3_1_t9 - f3_1_t8;
-    store(&a[734], n695.store());
-    let f3_1_t1 = L::load(cpu, load(&a[604]));
-    let f3_1_t10 = w3_2 * f3_1_t1;
-    store(&a[735], f3_1_t10.store());
-    let w3_0 = L::load(cpu, load(&a[471]));
-    let f3_1_t11 = w3_0 * f3_1_t3;
-    let f3_1_t13 = w3_0 * f3_1_t2;
-    let w3_4 = L::load(cpu, load(&a[500]));
-    let f3_1_t14 = w3_4 * f3_1_t3;
-    let f3_1_t15 = f3_1_t1 * f3_1_t7;
-    let f3_1_1 = f3_1_t10 + f3_1_t11;
-    store(&a[736], f3_1_1.store());
-    let f3_1_t12 = L::load(cpu, load(&a[607]));
-    let f3_2_2 = f3_1_t12 + f3_1_t13;
-    store(&a[737], f3_2_2.store());
-    let f3_3_0 = f3_1_t8 + f3_1_t9;
-    store(&a[738], f3_3_0.store());
-    let wd3_1 = L::load(cpu, load(&a[602]));
-    let f3_2_1 = wd3_1 + (f3_1_t10 - f3_1_t11);
-    store(&a[739], f3_2_1.store());
-    let wd3_2 = L::load(cpu, load(&a[601]));
-    let f3_3_2 = wd3_2 + (f3_1_t13 - f3_1_t12);
-    store(&a[740], f3_3_2.store());
-    let f3_4_t6 = L::c(cpu, 2.0) * f3_1_t11;
-    let f3_4_0 = wd3_1 - f3_4_t6;
-    store(&a[741], f3_4_0.store());
-    let n787 = w3_2 * f3_1_t3;
-    store(&a[742], n787.store());
-    let f3_5_t2 = L::c(cpu, 2.0) * f3_1_t8;
-    store(&a[743], f3_5_t2.store());
-    let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t13, wd3_2);
-    store(&a[744], f3_5_0.store());
-    let f3_7_t1 = w3_4 * f3_1_t1;
-    let f3_1_t4 = L::load(cpu, load(&a[572]));
-    let f3_7_t2 = L::c(cpu, 2.0) * (w3_1 * f3_1_t4);
-    let f3_1_t5 = L::load(cpu, load(&a[606]));
-    let f3_7_t3 = L::c(cpu, 2.0) * (w3_0 * f3_1_t5);
-    let f3_7_t4 = L::c(cpu, 2.0) * (w3_2 * f3_1_t4);
-    let f3_7_1 = f3_7_t2 - f3_1_t15 - f3_7_t3 - f3_7_t1 - wd3_5;
-    store(&a[745], f3_7_1.store());
-    let f3_7_t5 = L::load(cpu, load(&a[574]));
-    let f3_7_2 = wd3_4 + (f3_7_t4 - f3_7_t5);
-    store(&a[746], f3_7_2.store());
-    let wd3_t7 = L::load(cpu, load(&a[600]));
-    let wd3_t1 = L::load(cpu, load(&a[566]));
-    let f3_7_5 = f3_4_t6 + (wd3_t1 - wd3_t7);
-    store(&a[747], f3_7_5.store());
-    let f3_8_t1 = f3_1_t3 * f3_1_t7;
-    let f3_8_t3 = L::load(cpu, load(&a[612]));
-    let f3_8_t2 = L::load(cpu, load(&a[611]));
-    let n909 = f3_8_t2 - f3_1_t14 - f3_8_t3 - f3_8_t1;
-    store(&a[748], n909.store());
-    let f3_8_0 = wd3_5 + (f3_7_t1 + (f3_7_t3 + (f3_1_t15 - f3_7_t2)));
-    store(&a[749], f3_8_0.store());
-    let n946 = f3_7_t5 - f3_7_t4;
-    store(&a[750], n946.store());
-    let n949 = f3_8_t1 + (f3_8_t3 + (f3_1_t14 - f3_8_t2));
-    store(&a[751], n949.store());
-    let n950 = wd3_t2 - wd3_t8;
-    store(&a[752], n950.store());
-    let f3_10_2 = f3_1_t4.madd(f3_1_t7, w3_4 * f3_1_t4);
-    store(&a[753], f3_10_2.store());
-    let wd4_t7 = (-L::c(cpu, 0.9999999999932537))
-        .madd(
-            wd3_4,
-            (-L::c(cpu, 0.052499999999645816))
-                .madd(wd3_2, L::c(cpu, 0.00000019284326792569511) * wd3_1),
-        );
-    let wd4_t8 = L::c(cpu, 0.000003673205103346574) * wd3_5;
-    let wd4_5 = wd4_t7 - wd4_t8;
-    store(&a[754], wd4_5.store());
-    let v4_4 = L::load(cpu, load(&a[644]));
-    let qdr4 = L::load(cpu, load(&a[496]));
-    let sin_q4 = L::load(cpu, load(&a[480]));
-    let X4_00 = L::load(cpu, load(&a[481]));
-    let wd3_3 = L::load(cpu, load(&a[603]));
-    let wd4_t3 = L::load(cpu, load(&a[617]));
-    let wd4_t2 = L::load(cpu, load(&a[616]));
-    let wd4_3 = qdr4
-        .madd(
-            v4_4,
-            L::c(cpu, 0.9999999999932537)
-                .madd(
-                    wd3_5 * sin_q4,
-                    (-L::c(cpu, 0.000003673205103346574))
-                        .madd(
-                            wd3_4 * sin_q4,
-                            wd3_3
-                                .madd(
-                                    X4_00,
-                                    (-L::c(cpu, 0.00000019284326792569511))
-                                        .madd(wd4_t3, L::c(cpu, -0.052499999999645816) * wd4_t2),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[755], wd4_3.store());
-    let v4_t5 = L::load(cpu, load(&a[642]));
-    let v4_t6 = L::load(cpu, load(&a[580]));
-    let wd4_t5 = L::load(cpu, load(&a[619]));
-    let wd4_t4 = L::load(cpu, load(&a[618]));
-    let wd4_4 = qdr4
-        .madd(
-            v4_t6 - v4_t5,
-            L::c(cpu, 0.9999999999932537)
-                .madd(
-                    wd3_5 * X4_00,
-                    (-L::c(cpu, 0.000003673205103346574))
-                        .madd(
-                            wd3_4 * X4_00,
-                            (-wd3_3)
-                                .madd(
-                                    sin_q4,
-                                    (-L::c(cpu, 0.00000019284326792569511))
-                                        .madd(wd4_t5, L::c(cpu, -0.052499999999645816) * wd4_t4),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[756], wd4_4.store());
-    let n1445 = wd4_t8 - wd4_t7;
-    store(&a[757], n1445.store());
-    let sin_q5 = L::load(cpu, load(&a[510]));
-    let n1837 = wd4_4 * sin_q5;
-    store(&a[758], n1837.store());
-    let n1841 = wd4_5 * sin_q5;
-    store(&a[759], n1841.store());
-    let X5_00 = L::load(cpu, load(&a[511]));
-    let n1854 = wd4_4 * X5_00;
-    store(&a[760], n1854.store());
-    let n1858 = wd4_5 * X5_00;
-    store(&a[761], n1858.store());
-    let wd5_t10 = L::c(cpu, 0.000003673205103346574) * wd4_5;
-    store(&a[762], wd5_t10.store());
-    let a3_2 = L::load(cpu, load(&a[257]));
-    let a3_1 = L::load(cpu, load(&a[256]));
-    let a3_3 = L::load(cpu, load(&a[258]));
-    let n4006 = (-a3_3).madd(f3_1_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1));
-    store(&a[763], n4006.store());
-    let a3_7 = L::load(cpu, load(&a[262]));
-    let n4030 = a3_7 * f3_7_5;
-    store(&a[764], n4030.store());
-}
-/// Task 9 `f_2^1..6+adot_2^1..9+F_2+…`: 147 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 2's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_9(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_9_fma(a, update) };
-    }
-    task_9_body::<f64>((), a, update)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_9_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
-    task_9_body::<arcgen_controller::lane::Fused>((), a, update)
-}
-#[inline(always)]
-fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
-    cpu: (),
-    a: &[AtomicU64; ARENA_LEN],
-    update: Update<'_, '_>,
-) {
-    let w2_t2 = L::load(cpu, load(&a[459]));
-    let v2_t2 = L::load(cpu, load(&a[456]));
-    let e2_1 = (-L::c(cpu, 0.9999999999932537))
-        .madd(v2_t2, L::c(cpu, 0.9999999999932537) * w2_t2);
-    let v2_2 = L::load(cpu, load(&a[457]));
-    let w2_2 = L::load(cpu, load(&a[461]));
-    let e2_2 = v2_2 - w2_2;
-    let w2_t1 = L::load(cpu, load(&a[458]));
-    let f2_1_t3 = L::load(cpu, load(&a[462]));
-    let f2_1_t9 = w2_t1 * f2_1_t3;
+    let n294 = L::load(cpu, load(&a[482]));
+    let w2_t2 = L::load(cpu, load(&a[529]));
+    let ebar2_1 = (-L::c(cpu, 0.9999999999932537)).madd(w2_t2, n294);
+    let w2_2 = L::load(cpu, load(&a[458]));
+    let v2_2 = L::load(cpu, load(&a[455]));
+    let ebar2_2 = w2_2 - v2_2;
+    let f2_1_t9 = L::load(cpu, load(&a[582]));
     let f2_1_t10 = L::c(cpu, 0.9999999999932537) * f2_1_t9;
-    let f2_1_t11 = L::load(cpu, load(&a[561]));
+    let f2_1_t1 = L::load(cpu, load(&a[486]));
+    let f2_1_t11 = w2_t2 * f2_1_t1;
     let f2_1_t12 = L::c(cpu, 0.9999999999932537) * f2_1_t11;
-    let f2_1_t13 = L::load(cpu, load(&a[724]));
+    let w2_t1 = L::load(cpu, load(&a[456]));
+    let f2_1_t2 = L::load(cpu, load(&a[487]));
+    let f2_1_t13 = w2_t1 * f2_1_t2;
     let f2_1_t14 = L::c(cpu, 0.9999999999932537) * f2_1_t13;
-    let f2_1_t8 = L::load(cpu, load(&a[596]));
+    let f2_1_t8 = L::load(cpu, load(&a[488]));
     let f2_1_1 = f2_1_t8 - f2_1_t10;
     let f2_1_2 = f2_1_t12 + f2_1_t14;
-    let n345 = L::load(cpu, load(&a[726]));
     let p2_1 = L::load(cpu, load(&a[130]));
-    let adot2_1 = -(p2_1 * (e2_2.madd(f2_1_2, e2_1.madd(f2_1_1, n345))));
+    let f2_1_0 = L::load(cpu, load(&a[583]));
+    let ebar2_0 = L::load(cpu, load(&a[576]));
+    let adot2_1 = p2_1 * (ebar2_2.madd(f2_1_2, ebar2_1.madd(f2_1_1, ebar2_0 * f2_1_0)));
     store(&a[353], adot2_1.store());
+    let f2_1_t5 = L::load(cpu, load(&a[579]));
+    let f2_1_t7 = L::load(cpu, load(&a[581]));
+    let f2_2_0 = f2_1_t5 + f2_1_t7;
     let f2_2_2 = L::c(cpu, -0.9999999999932537).madd(f2_1_t11, -f2_1_t14);
-    let wd2_1 = L::load(cpu, load(&a[595]));
+    let wd2_1 = L::load(cpu, load(&a[485]));
     let f2_2_1 = wd2_1 + (f2_1_t8 + f2_1_t10);
-    let n356 = L::load(cpu, load(&a[728]));
     let p2_2 = L::load(cpu, load(&a[131]));
-    let adot2_2 = -(p2_2 * (e2_2.madd(f2_2_2, e2_1.madd(f2_2_1, n356))));
+    let adot2_2 = p2_2 * (ebar2_2.madd(f2_2_2, ebar2_1.madd(f2_2_1, ebar2_0 * f2_2_0)));
     store(&a[354], adot2_2.store());
+    let f2_3_t1 = w2_2 * f2_1_t2;
+    let f2_3_0 = f2_3_t1 - f2_1_t7;
     let f2_3_1 = f2_1_t10 - f2_1_t8;
-    let wd2_2 = L::load(cpu, load(&a[593]));
+    let wd2_2 = L::load(cpu, load(&a[483]));
     let f2_3_2 = wd2_2 + (f2_1_t12 - f2_1_t14);
-    let n368 = L::load(cpu, load(&a[731]));
     let p2_3 = L::load(cpu, load(&a[132]));
-    let adot2_3 = -(p2_3 * (e2_2.madd(f2_3_2, e2_1.madd(f2_3_1, n368))));
+    let adot2_3 = p2_3 * (ebar2_2.madd(f2_3_2, ebar2_1.madd(f2_3_1, ebar2_0 * f2_3_0)));
     store(&a[355], adot2_3.store());
-    let f2_1_t1 = L::load(cpu, load(&a[560]));
+    let f2_4_t1 = w2_t2 * f2_1_t2;
     let f2_4_t2 = L::c(cpu, 1.9999999999865075) * (w2_t1 * f2_1_t1);
-    let f2_4_t1 = L::load(cpu, load(&a[732]));
     let f2_4_2 = L::c(cpu, 1.9999999999865075).madd(f2_4_t1, -f2_4_t2);
-    let f2_1_t4 = L::load(cpu, load(&a[721]));
+    let f2_1_t4 = L::load(cpu, load(&a[578]));
     let f2_4_0 = wd2_1
         + (f2_1_t1.madd(f2_1_t4, L::c(cpu, 1.9999999999865075).madd(f2_1_t9, f2_1_t8)));
-    let wd2_0 = L::load(cpu, load(&a[594]));
-    let f2_1_t6 = L::load(cpu, load(&a[723]));
-    let f2_1_t5 = L::load(cpu, load(&a[722]));
-    let f2_3_t1 = L::load(cpu, load(&a[729]));
+    let wd2_0 = L::load(cpu, load(&a[484]));
+    let f2_1_t6 = L::load(cpu, load(&a[580]));
     let f2_4_1 = wd2_0
         + (f2_3_t1 + ((-L::c(cpu, 1.9999999999865075)).madd(f2_1_t6, f2_1_t5)));
-    let e2_0 = L::load(cpu, load(&a[720]));
     let p2_4 = L::load(cpu, load(&a[133]));
-    let adot2_4 = -(p2_4 * (e2_2.madd(f2_4_2, e2_1.madd(f2_4_1, e2_0 * f2_4_0))));
+    let adot2_4 = p2_4 * (ebar2_2.madd(f2_4_2, ebar2_1.madd(f2_4_1, ebar2_0 * f2_4_0)));
     store(&a[356], adot2_4.store());
-    let f2_5_t1 = L::load(cpu, load(&a[463]));
+    let f2_1_t3 = L::load(cpu, load(&a[577]));
+    let f2_5_t1 = w2_2 * f2_1_t3;
     let f2_5_1 = L::c(cpu, 2.0).madd(f2_5_t1, f2_4_t2);
     let f2_5_0 = (-L::c(cpu, 1.9999999999865075)).madd(f2_1_t13, wd2_2);
     let f2_5_2 = wd2_0 + (f2_1_t5 - f2_3_t1);
     let p2_5 = L::load(cpu, load(&a[134]));
-    let adot2_5 = -(p2_5 * (e2_2.madd(f2_5_2, e2_1.madd(f2_5_1, e2_0 * f2_5_0))));
+    let adot2_5 = p2_5 * (ebar2_2.madd(f2_5_2, ebar2_1.madd(f2_5_1, ebar2_0 * f2_5_0)));
     store(&a[357], adot2_5.store());
     let f2_6_0 = f2_1_t3
         .madd(f2_1_t4, L::c(cpu, -1.9999999999865075).madd(f2_4_t1, -f2_5_t1));
     let f2_6_1 = L::c(cpu, 1.9999999999865075).madd(f2_1_t11, wd2_2);
-    let f2_6_2 = L::load(cpu, load(&a[597]));
     let p2_6 = L::load(cpu, load(&a[135]));
-    let adot2_6 = -(p2_6 * (e2_2.madd(f2_6_2, e2_1.madd(f2_6_1, e2_0 * f2_6_0))));
+    let f2_6_2 = L::load(cpu, load(&a[489]));
+    let adot2_6 = p2_6 * (ebar2_2.madd(f2_6_2, ebar2_1.madd(f2_6_1, ebar2_0 * f2_6_0)));
     store(&a[358], adot2_6.store());
-    let X2_00 = L::load(cpu, load(&a[454]));
     let p2_7 = L::load(cpu, load(&a[136]));
-    let adot2_7 = -(p2_7
+    let X2_00 = L::load(cpu, load(&a[452]));
+    let adot2_7 = p2_7
         * ((-L::c(cpu, 9.809999999933819))
-            .madd(X2_00 * e2_2, L::c(cpu, 0.00003603414206382989) * e2_1)));
+            .madd(X2_00 * ebar2_2, L::c(cpu, 0.00003603414206382989) * ebar2_1));
     store(&a[359], adot2_7.store());
-    let sin_q2 = L::load(cpu, load(&a[453]));
     let p2_8 = L::load(cpu, load(&a[137]));
-    let adot2_8 = -(p2_8
+    let sin_q2 = L::load(cpu, load(&a[451]));
+    let adot2_8 = p2_8
         * ((-L::c(cpu, 0.00003603414206382989))
-            .madd(e2_0, L::c(cpu, 9.809999999933819) * (sin_q2 * e2_2))));
+            .madd(ebar2_0, L::c(cpu, 9.809999999933819) * (sin_q2 * ebar2_2)));
     store(&a[360], adot2_8.store());
     let p2_9 = L::load(cpu, load(&a[138]));
-    let adot2_9 = -(p2_9
+    let adot2_9 = p2_9
         * ((-L::c(cpu, 9.809999999933819))
-            .madd(sin_q2 * e2_1, L::c(cpu, 9.809999999933819) * (X2_00 * e2_0))));
+            .madd(sin_q2 * ebar2_1, L::c(cpu, 9.809999999933819) * (X2_00 * ebar2_0)));
     store(&a[361], adot2_9.store());
-    if let Some(u) = update {
-        u.update(
-            a,
-            240,
-            1,
-            [
-                adot2_1.store(),
-                adot2_2.store(),
-                adot2_3.store(),
-                adot2_4.store(),
-                adot2_5.store(),
-                adot2_6.store(),
-                adot2_7.store(),
-                adot2_8.store(),
-                adot2_9.store(),
-                0.0,
-            ],
-        );
-    }
     let a2_6 = L::load(cpu, load(&a[245]));
     let a2_5 = L::load(cpu, load(&a[244]));
     let a2_4 = L::load(cpu, load(&a[243]));
     let a2_3 = L::load(cpu, load(&a[242]));
     let a2_2 = L::load(cpu, load(&a[241]));
     let a2_1 = L::load(cpu, load(&a[240]));
-    let a2_7 = L::load(cpu, load(&a[246]));
-    let n4165 = (-L::c(cpu, 9.809999999933819))
+    let n4099 = L::load(cpu, load(&a[594]));
+    let n4106 = (-L::c(cpu, 9.809999999933819))
         .madd(
-            a2_7 * X2_00,
+            n4099,
             a2_6
                 .madd(
                     f2_6_2,
@@ -1294,15 +673,10 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[768], n4165.store());
+    store(&a[608], n4106.store());
     let a2_8 = L::load(cpu, load(&a[247]));
-    let n4167 = a2_8 * sin_q2;
-    store(&a[769], n4167.store());
-    let f2_3_0 = L::load(cpu, load(&a[730]));
-    let f2_2_0 = L::load(cpu, load(&a[727]));
-    let f2_1_0 = L::load(cpu, load(&a[725]));
     let a2_9 = L::load(cpu, load(&a[248]));
-    let n4185 = L::c(cpu, 9.809999999933819)
+    let n4126 = L::c(cpu, 9.809999999933819)
         .madd(
             a2_9 * X2_00,
             (-L::c(cpu, 0.00003603414206382989))
@@ -1323,8 +697,9 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[770], n4185.store());
-    let n4187 = (-L::c(cpu, 9.809999999933819))
+    store(&a[609], n4126.store());
+    let a2_7 = L::load(cpu, load(&a[246]));
+    let n4128 = (-L::c(cpu, 9.809999999933819))
         .madd(
             a2_9 * sin_q2,
             L::c(cpu, 0.00003603414206382989)
@@ -1345,129 +720,611 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[771], n4187.store());
+    store(&a[610], n4128.store());
 }
-/// Task 10 `f_3^1,4..9+adot_3^1..9+F_3+…`: 147 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 5 `wd_3..4+f_3^1,4,6..8+…`: 43 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
-        return unsafe { task_10_fma(a) };
+        return unsafe { task_5_fma(a) };
     }
-    task_10_body::<f64>((), a)
+    task_5_body::<f64>((), a)
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_10_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_10_body::<arcgen_controller::lane::Fused>((), a)
+fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_5_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v3_2 = L::load(cpu, load(&a[498]));
-    let w3_2 = L::load(cpu, load(&a[476]));
-    let e3_2 = v3_2 - w3_2;
-    store(&a[784], e3_2.store());
-    let v3_4 = L::load(cpu, load(&a[469]));
-    let w3_4 = L::load(cpu, load(&a[500]));
-    let e3_4 = v3_4 - w3_4;
-    store(&a[785], e3_4.store());
-    let wd3_0 = L::load(cpu, load(&a[688]));
-    let n695 = L::load(cpu, load(&a[734]));
-    let f3_1_0 = wd3_0 + n695;
-    let e3_1 = L::load(cpu, load(&a[569]));
-    let f3_1_1 = L::load(cpu, load(&a[736]));
-    let adot3_1_t1 = e3_1 * f3_1_1;
-    let f3_2_2 = L::load(cpu, load(&a[737]));
-    let adot3_1_t2 = e3_2 * f3_2_2;
-    let e3_0 = L::load(cpu, load(&a[568]));
-    let p3_1 = L::load(cpu, load(&a[146]));
-    let adot3_1 = -(p3_1 * (e3_0.madd(f3_1_0, adot3_1_t1) - adot3_1_t2));
-    store(&a[369], adot3_1.store());
-    let f3_3_0 = L::load(cpu, load(&a[738]));
-    let adot3_2_t1 = e3_0 * f3_3_0;
-    let f3_2_1 = L::load(cpu, load(&a[739]));
-    let p3_2 = L::load(cpu, load(&a[147]));
-    let adot3_2 = -(p3_2 * (adot3_1_t2 + (e3_1.madd(f3_2_1, -adot3_2_t1))));
-    store(&a[370], adot3_2.store());
-    let f3_3_2 = L::load(cpu, load(&a[740]));
-    let p3_3 = L::load(cpu, load(&a[148]));
-    let adot3_3 = -(p3_3 * (e3_2.madd(f3_3_2, adot3_2_t1 - adot3_1_t1)));
-    store(&a[371], adot3_3.store());
-    let f3_4_t1 = L::load(cpu, load(&a[608]));
+fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let n641 = L::load(cpu, load(&a[506]));
+    let n637 = L::load(cpu, load(&a[505]));
+    let wd3_t4 = L::load(cpu, load(&a[501]));
+    let wd3_t3 = L::load(cpu, load(&a[499]));
+    let X3_00 = L::load(cpu, load(&a[460]));
+    let wd3_t8 = (-L::c(cpu, 0.00003603414206358679))
+        .madd(
+            X3_00,
+            L::c(cpu, 0.00003603414206358679)
+                .madd(
+                    n641,
+                    L::c(cpu, 9.809999999933819)
+                        .madd(
+                            n637,
+                            (-L::c(cpu, 0.293))
+                                .madd(wd3_t4, L::c(cpu, -0.29299999999802334) * wd3_t3),
+                        ),
+                ),
+        );
+    store(&a[624], wd3_t8.store());
+    let v3_1 = L::load(cpu, load(&a[530]));
+    let qdr3 = L::load(cpu, load(&a[450]));
+    let n595 = L::load(cpu, load(&a[500]));
+    let wd3_0 = qdr3
+        .madd(
+            v3_1,
+            L::c(cpu, 0.9999999999932537)
+                .madd(wd3_t4, (-L::c(cpu, 0.000003673205103346574)).madd(n595, wd3_t3)),
+        );
+    store(&a[625], wd3_0.store());
+    let v3_4 = L::load(cpu, load(&a[492]));
+    let sin_q3 = L::load(cpu, load(&a[459]));
+    let n624 = L::load(cpu, load(&a[504]));
+    let n623 = L::load(cpu, load(&a[503]));
+    let wd3_3 = qdr3
+        .madd(
+            v3_4,
+            (-L::c(cpu, 0.00003603414206358679))
+                .madd(sin_q3, L::c(cpu, 0.00003603414206358679).madd(n624, n623)),
+        );
+    store(&a[626], wd3_3.store());
+    let w3_0 = L::load(cpu, load(&a[531]));
+    let v3_0 = L::load(cpu, load(&a[490]));
+    let ebar3_0 = w3_0 - v3_0;
+    store(&a[627], ebar3_0.store());
+    let w3_1 = L::load(cpu, load(&a[532]));
+    let ebar3_1 = w3_1 - v3_1;
+    store(&a[628], ebar3_1.store());
+    let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
+    store(&a[629], f3_1_t1.store());
+    let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
+    store(&a[630], f3_1_t2.store());
+    let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
+    let v3_5 = L::load(cpu, load(&a[493]));
+    let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
+    let f3_1_t12 = w3_1 * f3_1_t1;
+    store(&a[631], f3_1_t12.store());
+    let w3_2 = L::load(cpu, load(&a[533]));
+    let n699 = w3_2 * f3_1_t5;
+    store(&a[632], n699.store());
+    let f3_1_t7 = L::load(cpu, load(&a[510]));
+    let f3_1_t15 = f3_1_t1 * f3_1_t7;
+    store(&a[633], f3_1_t15.store());
+    let n722 = w3_0 * f3_1_t5;
+    store(&a[634], n722.store());
+    let f3_4_t1 = w3_1 * f3_1_t2;
+    store(&a[635], f3_4_t1.store());
+    let f3_6_t1 = L::c(cpu, 2.0) * f3_1_t12;
+    store(&a[636], f3_6_t1.store());
+    let f3_1_t4 = L::load(cpu, load(&a[509]));
+    let f3_7_t2 = L::c(cpu, 2.0) * (w3_1 * f3_1_t4);
+    store(&a[637], f3_7_t2.store());
+    let f3_7_t4 = L::c(cpu, 2.0) * (w3_2 * f3_1_t4);
+    store(&a[638], f3_7_t4.store());
+    let f3_7_t5 = L::c(cpu, 2.0) * (w3_0 * f3_1_t6);
+    store(&a[639], f3_7_t5.store());
+    let f3_8_t3 = L::c(cpu, 2.0) * (w3_1 * f3_1_t6);
+    store(&a[640], f3_8_t3.store());
+    let X4_00 = L::load(cpu, load(&a[468]));
+    let n1149 = wd3_0 * X4_00;
+    store(&a[641], n1149.store());
+    let sin_q4 = L::load(cpu, load(&a[467]));
+    let n1157 = wd3_0 * sin_q4;
+    store(&a[642], n1157.store());
+}
+/// Task 6 `v_4`: 7 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_6_fma(a) };
+    }
+    task_6_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_6_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_6_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let v4_t4 = L::load(cpu, load(&a[515]));
+    let v4_t3 = L::load(cpu, load(&a[535]));
+    let n1017 = L::load(cpu, load(&a[514]));
+    let v4_1 = L::c(cpu, 0.9999999999932537)
+        .madd(v4_t4, -(L::c(cpu, 0.000003673205103346574).madd(v4_t3, n1017)));
+    store(&a[656], v4_1.store());
+    let qd4 = L::load(cpu, load(&a[49]));
+    let v3_2 = L::load(cpu, load(&a[494]));
+    let n1027 = L::load(cpu, load(&a[536]));
+    let v4_2 = qd4 + ((-L::c(cpu, 0.000003673205103346574)).madd(v3_2, n1027));
+    store(&a[657], v4_2.store());
+}
+/// Task 7 `qdr_5..6+wd_3..5+f_4^1,5^1,5,8+w_5..7+…`: 53 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_7_fma(a) };
+    }
+    task_7_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_7_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_7_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let qdd_d4 = L::load(cpu, load(&a[52]));
+    let qd_d4 = L::load(cpu, load(&a[51]));
+    let qd4 = L::load(cpu, load(&a[49]));
+    let lambda4 = L::load(cpu, load(&a[160]));
+    let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
+    let qd_d5 = L::load(cpu, load(&a[67]));
+    let q_d5 = L::load(cpu, load(&a[66]));
+    let q5 = L::load(cpu, load(&a[64]));
+    let lambda5 = L::load(cpu, load(&a[176]));
+    let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
+    store(&a[672], qdr5.store());
+    let qd_d6 = L::load(cpu, load(&a[83]));
+    let q_d6 = L::load(cpu, load(&a[82]));
+    let q6 = L::load(cpu, load(&a[80]));
+    let lambda6 = L::load(cpu, load(&a[192]));
+    let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
+    store(&a[673], qdr6.store());
+    let qd6 = L::load(cpu, load(&a[81]));
+    let s6 = qd6 - qdr6;
+    store(&a[674], s6.store());
+    let wd3_t7 = L::load(cpu, load(&a[502]));
+    let wd3_t1 = L::load(cpu, load(&a[497]));
+    let wd3_1 = wd3_t7 - wd3_t1;
+    store(&a[675], wd3_1.store());
+    let sin_q4 = L::load(cpu, load(&a[467]));
+    let wd4_t2 = wd3_1 * sin_q4;
+    store(&a[676], wd4_t2.store());
+    let X4_00 = L::load(cpu, load(&a[468]));
+    let wd4_t4 = wd3_1 * X4_00;
+    store(&a[677], wd4_t4.store());
+    let wd3_2 = L::load(cpu, load(&a[507]));
+    let wd4_t5 = wd3_2 * X4_00;
+    store(&a[678], wd4_t5.store());
+    let wd4_2 = qddr4
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(wd3_2, L::c(cpu, -0.9999999999932537) * wd3_1));
+    store(&a[679], wd4_2.store());
+    let v4_1 = L::load(cpu, load(&a[656]));
+    let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
+    store(&a[680], f4_1_t2.store());
+    let qd5 = L::load(cpu, load(&a[65]));
+    let v4_2 = L::load(cpu, load(&a[657]));
+    let v5_2 = qd5
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(v4_2, L::c(cpu, -0.9999999999932537) * v4_1));
+    store(&a[681], v5_2.store());
+    let w4_2 = L::load(cpu, load(&a[544]));
+    let w4_1 = L::load(cpu, load(&a[543]));
+    let w5_2 = qdr5
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(w4_2, L::c(cpu, -0.9999999999932537) * w4_1));
+    store(&a[682], w5_2.store());
+    let sin_q5 = L::load(cpu, load(&a[546]));
+    let n1783 = wd4_2 * sin_q5;
+    store(&a[683], n1783.store());
+    let X5_00 = L::load(cpu, load(&a[547]));
+    let n1793 = wd4_2 * X5_00;
+    store(&a[684], n1793.store());
+    let ebar5_2 = w5_2 - v5_2;
+    store(&a[685], ebar5_2.store());
+    let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
+    store(&a[686], f5_1_t3.store());
+    let w5_1 = L::load(cpu, load(&a[555]));
+    let f5_1_t10 = w5_1 * f5_1_t3;
+    store(&a[687], f5_1_t10.store());
+    let n1960 = w5_2 * f5_1_t3;
+    store(&a[688], n1960.store());
+    let f5_1_t7 = L::load(cpu, load(&a[556]));
+    let f5_5_t1 = f5_1_t3 * f5_1_t7;
+    store(&a[689], f5_5_t1.store());
+    let n2100 = f5_1_t10 - f5_5_t1;
+    store(&a[690], n2100.store());
+    let sin_q6 = L::load(cpu, load(&a[557]));
+    let n2261 = L::load(cpu, load(&a[559]));
+    let w6_0 = L::c(cpu, 0.9999999999932537)
+        .madd(
+            w5_2 * sin_q6,
+            (-L::c(cpu, 0.000003673205103346574)).madd(w5_1 * sin_q6, n2261),
+        );
+    store(&a[691], w6_0.store());
+    let n2269 = L::load(cpu, load(&a[560]));
+    let n2271 = L::load(cpu, load(&a[561]));
+    let w6_t1 = L::c(cpu, 0.000003673205103346574).madd(n2271, n2269);
+    store(&a[692], w6_t1.store());
+    let X6_00 = L::load(cpu, load(&a[558]));
+    let w6_t2 = L::c(cpu, 0.9999999999932537) * (w5_2 * X6_00);
+    store(&a[693], w6_t2.store());
+    let w6_1 = w6_t2 - w6_t1;
+    store(&a[694], w6_1.store());
+    let w6_2 = qdr6
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(w5_2, L::c(cpu, -0.9999999999932537) * w5_1));
+    store(&a[695], w6_2.store());
+    let n2893 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(w6_2, L::c(cpu, 0.9999999999932537) * w6_1);
+    store(&a[696], n2893.store());
+}
+/// Task 8 `wd_3..5+f_3^1..10,4^7+…`: 105 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_8_fma(a) };
+    }
+    task_8_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_8_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_8_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let X2_00 = L::load(cpu, load(&a[452]));
+    let wd2_0 = L::load(cpu, load(&a[484]));
+    let wd3_5 = L::c(cpu, 9.809999999867637)
+        .madd(X2_00, L::c(cpu, 0.000001076249095280546) * wd2_0)
+        + L::c(cpu, 0.0000000001323607945235754);
+    let wd3_t8 = L::load(cpu, load(&a[624]));
+    let wd3_t2 = L::load(cpu, load(&a[498]));
+    let wd3_4 = wd3_t8 - wd3_t2;
+    let v3_2 = L::load(cpu, load(&a[494]));
+    let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
+    store(&a[704], f3_1_t3.store());
+    let w3_2 = L::load(cpu, load(&a[533]));
+    let f3_1_t2 = L::load(cpu, load(&a[630]));
+    let f3_1_t8 = w3_2 * f3_1_t2;
+    let w3_1 = L::load(cpu, load(&a[532]));
+    let f3_1_t9 = w3_1 * f3_1_t3;
+    let n686 = f3_1_t9 - f3_1_t8;
+    store(&a[705], n686.store());
+    let f3_1_t1 = L::load(cpu, load(&a[629]));
+    let f3_1_t10 = w3_2 * f3_1_t1;
+    store(&a[706], f3_1_t10.store());
+    let w3_0 = L::load(cpu, load(&a[531]));
+    let f3_1_t11 = w3_0 * f3_1_t3;
+    let f3_1_t13 = w3_0 * f3_1_t2;
+    let f3_1_1 = f3_1_t10 + f3_1_t11;
+    store(&a[707], f3_1_1.store());
+    let f3_1_t12 = L::load(cpu, load(&a[631]));
+    let f3_2_2 = f3_1_t12 + f3_1_t13;
+    store(&a[708], f3_2_2.store());
+    let f3_3_0 = f3_1_t8 + f3_1_t9;
+    store(&a[709], f3_3_0.store());
+    let wd3_1 = L::load(cpu, load(&a[675]));
+    let f3_2_1 = wd3_1 + (f3_1_t10 - f3_1_t11);
+    store(&a[710], f3_2_1.store());
+    let wd3_2 = L::load(cpu, load(&a[507]));
+    let f3_3_2 = wd3_2 + (f3_1_t13 - f3_1_t12);
+    store(&a[711], f3_3_2.store());
+    let f3_4_t2 = w3_0 * f3_1_t1;
+    store(&a[712], f3_4_t2.store());
+    let f3_4_t1 = L::load(cpu, load(&a[635]));
     let f3_4_t3 = L::c(cpu, 2.0) * f3_4_t1;
     let f3_4_t4 = L::c(cpu, -2.0) * f3_4_t1;
-    let f3_4_t2 = L::load(cpu, load(&a[609]));
+    store(&a[713], f3_4_t4.store());
     let f3_4_t5 = L::c(cpu, 2.0) * f3_4_t2;
+    store(&a[714], f3_4_t5.store());
     let f3_4_2 = f3_4_t5 - f3_4_t3;
-    let f3_1_t9 = L::load(cpu, load(&a[733]));
+    store(&a[715], f3_4_2.store());
+    let f3_4_t6 = L::c(cpu, 2.0) * f3_1_t11;
+    let f3_4_0 = wd3_1 - f3_4_t6;
+    store(&a[716], f3_4_0.store());
+    let wd3_0 = L::load(cpu, load(&a[625]));
     let f3_4_1 = L::c(cpu, 2.0).madd(f3_1_t9, wd3_0);
-    let f3_4_0 = L::load(cpu, load(&a[741]));
-    let p3_4 = L::load(cpu, load(&a[149]));
-    let adot3_4 = -(p3_4 * (e3_2.madd(f3_4_2, e3_1.madd(f3_4_1, e3_0 * f3_4_0))));
-    store(&a[372], adot3_4.store());
-    let n787 = L::load(cpu, load(&a[742]));
-    let f3_5_t1 = L::c(cpu, 2.0) * n787;
+    store(&a[717], f3_4_1.store());
+    let f3_5_t1 = L::c(cpu, 2.0) * (w3_2 * f3_1_t3);
+    store(&a[718], f3_5_t1.store());
     let f3_5_1 = f3_5_t1 - f3_4_t5;
-    let f3_5_t2 = L::load(cpu, load(&a[743]));
-    let f3_5_2 = wd3_0 - f3_5_t2;
-    let f3_5_0 = L::load(cpu, load(&a[744]));
-    let p3_5 = L::load(cpu, load(&a[150]));
-    let adot3_5 = -(p3_5 * (e3_2.madd(f3_5_2, e3_1.madd(f3_5_1, e3_0 * f3_5_0))));
-    store(&a[373], adot3_5.store());
+    store(&a[719], f3_5_1.store());
+    let f3_5_t2 = L::c(cpu, 2.0) * f3_1_t8;
+    store(&a[720], f3_5_t2.store());
+    let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t13, wd3_2);
+    store(&a[721], f3_5_0.store());
     let f3_6_0 = f3_4_t3 - f3_5_t1;
-    let wd3_2 = L::load(cpu, load(&a[601]));
-    let f3_6_t1 = L::load(cpu, load(&a[610]));
+    store(&a[722], f3_6_0.store());
+    let f3_6_t1 = L::load(cpu, load(&a[636]));
     let f3_6_1 = wd3_2 - f3_6_t1;
-    let wd3_1 = L::load(cpu, load(&a[602]));
-    let f3_1_t10 = L::load(cpu, load(&a[735]));
+    store(&a[723], f3_6_1.store());
+    let ebar3_0 = L::load(cpu, load(&a[627]));
+    let ebar3_1 = L::load(cpu, load(&a[628]));
+    let n801 = ebar3_1.madd(f3_6_1, ebar3_0 * f3_6_0);
+    store(&a[724], n801.store());
+    let w3_4 = L::load(cpu, load(&a[496]));
+    let f3_7_t1 = w3_4 * f3_1_t1;
+    let n722 = L::load(cpu, load(&a[634]));
+    let f3_7_t3 = L::c(cpu, 2.0) * n722;
+    let f3_1_t15 = L::load(cpu, load(&a[633]));
+    let f3_7_t2 = L::load(cpu, load(&a[637]));
+    let f3_7_1 = f3_7_t2 - f3_1_t15 - f3_7_t3 - f3_7_t1 - wd3_5;
+    store(&a[725], f3_7_1.store());
+    let f3_7_t5 = L::load(cpu, load(&a[639]));
+    let f3_7_t4 = L::load(cpu, load(&a[638]));
+    let f3_7_2 = wd3_4 + (f3_7_t4 - f3_7_t5);
+    store(&a[726], f3_7_2.store());
+    let n844 = L::load(cpu, load(&a[511]));
+    let f3_7_5 = f3_4_t6 + n844;
+    store(&a[727], f3_7_5.store());
+    let n699 = L::load(cpu, load(&a[632]));
+    let f3_8_t2 = L::c(cpu, 2.0) * n699;
+    store(&a[728], f3_8_t2.store());
+    let f3_8_0 = wd3_5 + (f3_7_t1 + (f3_7_t3 + (f3_1_t15 - f3_7_t2)));
+    store(&a[729], f3_8_0.store());
+    let f3_8_3 = f3_6_t1 - wd3_2;
+    store(&a[730], f3_8_3.store());
+    let n899 = ebar3_0 * f3_8_0;
+    store(&a[731], n899.store());
+    let n929 = f3_7_t5 - f3_7_t4;
+    store(&a[732], n929.store());
+    let n933 = wd3_t2 - wd3_t8;
+    store(&a[733], n933.store());
+    let wd3_3 = L::load(cpu, load(&a[626]));
+    let f3_8_t3 = L::load(cpu, load(&a[640]));
+    let f3_10_3 = wd3_3 + (f3_8_t3 - f3_8_t2);
+    store(&a[734], f3_10_3.store());
+    let wd4_t7 = (-L::c(cpu, 0.9999999999932537))
+        .madd(
+            wd3_4,
+            (-L::c(cpu, 0.052499999999645816))
+                .madd(wd3_2, L::c(cpu, 0.00000019284326792569511) * wd3_1),
+        );
+    let wd4_t8 = L::c(cpu, 0.000003673205103346574) * wd3_5;
+    let wd4_5 = wd4_t7 - wd4_t8;
+    store(&a[735], wd4_5.store());
+    let v4_4 = L::load(cpu, load(&a[585]));
+    let qdr4 = L::load(cpu, load(&a[528]));
+    let sin_q4 = L::load(cpu, load(&a[467]));
+    let X4_00 = L::load(cpu, load(&a[468]));
+    let wd4_t3 = L::load(cpu, load(&a[524]));
+    let wd4_t2 = L::load(cpu, load(&a[676]));
+    let wd4_3 = qdr4
+        .madd(
+            v4_4,
+            L::c(cpu, 0.9999999999932537)
+                .madd(
+                    wd3_5 * sin_q4,
+                    (-L::c(cpu, 0.000003673205103346574))
+                        .madd(
+                            wd3_4 * sin_q4,
+                            wd3_3
+                                .madd(
+                                    X4_00,
+                                    (-L::c(cpu, 0.00000019284326792569511))
+                                        .madd(wd4_t3, L::c(cpu, -0.052499999999645816) * wd4_t2),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[736], wd4_3.store());
+    let n1142 = L::load(cpu, load(&a[592]));
+    let wd4_t5 = L::load(cpu, load(&a[678]));
+    let wd4_t4 = L::load(cpu, load(&a[677]));
+    let wd4_4 = qdr4
+        .madd(
+            n1142,
+            L::c(cpu, 0.9999999999932537)
+                .madd(
+                    wd3_5 * X4_00,
+                    (-L::c(cpu, 0.000003673205103346574))
+                        .madd(
+                            wd3_4 * X4_00,
+                            (-wd3_3)
+                                .madd(
+                                    sin_q4,
+                                    (-L::c(cpu, 0.00000019284326792569511))
+                                        .madd(wd4_t5, L::c(cpu, -0.052499999999645816) * wd4_t4),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[737], wd4_4.store());
+    let n1420 = wd4_t8 - wd4_t7;
+    store(&a[738], n1420.store());
+    let sin_q5 = L::load(cpu, load(&a[546]));
+    let n1808 = wd4_4 * sin_q5;
+    store(&a[739], n1808.store());
+    let n1812 = wd4_5 * sin_q5;
+    store(&a[740], n1812.store());
+    let X5_00 = L::load(cpu, load(&a[547]));
+    let n1825 = wd4_4 * X5_00;
+    store(&a[741], n1825.store());
+    let n1829 = wd4_5 * X5_00;
+    store(&a[742], n1829.store());
+    let wd5_t10 = L::c(cpu, 0.000003673205103346574) * wd4_5;
+    store(&a[743], wd5_t10.store());
+    let a3_2 = L::load(cpu, load(&a[257]));
+    let a3_1 = L::load(cpu, load(&a[256]));
+    let a3_3 = L::load(cpu, load(&a[258]));
+    let n3947 = (-a3_3).madd(f3_1_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1));
+    store(&a[744], n3947.store());
+    let a3_7 = L::load(cpu, load(&a[262]));
+    let n3970 = a3_7 * f3_5_0;
+    store(&a[745], n3970.store());
+    let n3971 = a3_7 * f3_7_5;
+    store(&a[746], n3971.store());
+}
+/// Task 9 `f_3^1,5..10+adot_3^1..10+F_3+…`: 144 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_9_fma(a) };
+    }
+    task_9_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_9_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_9_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let w3_2 = L::load(cpu, load(&a[533]));
+    let v3_2 = L::load(cpu, load(&a[494]));
+    let ebar3_2 = w3_2 - v3_2;
+    let w3_3 = L::load(cpu, load(&a[495]));
+    let v3_3 = L::load(cpu, load(&a[491]));
+    let ebar3_3 = w3_3 - v3_3;
+    let w3_4 = L::load(cpu, load(&a[496]));
+    let v3_4 = L::load(cpu, load(&a[492]));
+    let ebar3_4 = w3_4 - v3_4;
+    let f3_1_t3 = L::load(cpu, load(&a[704]));
+    let f3_1_t14 = w3_4 * f3_1_t3;
+    let wd3_0 = L::load(cpu, load(&a[625]));
+    let n686 = L::load(cpu, load(&a[705]));
+    let f3_1_0 = wd3_0 + n686;
+    let ebar3_1 = L::load(cpu, load(&a[628]));
+    let f3_1_1 = L::load(cpu, load(&a[707]));
+    let adot3_1_t1 = ebar3_1 * f3_1_1;
+    let f3_2_2 = L::load(cpu, load(&a[708]));
+    let adot3_1_t2 = ebar3_2 * f3_2_2;
+    let p3_1 = L::load(cpu, load(&a[146]));
+    let ebar3_0 = L::load(cpu, load(&a[627]));
+    let adot3_1 = p3_1 * (ebar3_0.madd(f3_1_0, adot3_1_t1) - adot3_1_t2);
+    store(&a[369], adot3_1.store());
+    let f3_3_0 = L::load(cpu, load(&a[709]));
+    let adot3_2_t1 = ebar3_0 * f3_3_0;
+    let p3_2 = L::load(cpu, load(&a[147]));
+    let f3_2_1 = L::load(cpu, load(&a[710]));
+    let adot3_2 = p3_2 * (adot3_1_t2 + (ebar3_1.madd(f3_2_1, -adot3_2_t1)));
+    store(&a[370], adot3_2.store());
+    let p3_3 = L::load(cpu, load(&a[148]));
+    let f3_3_2 = L::load(cpu, load(&a[711]));
+    let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, adot3_2_t1 - adot3_1_t1));
+    store(&a[371], adot3_3.store());
+    let p3_4 = L::load(cpu, load(&a[149]));
+    let f3_4_2 = L::load(cpu, load(&a[715]));
+    let f3_4_1 = L::load(cpu, load(&a[717]));
+    let f3_4_0 = L::load(cpu, load(&a[716]));
+    let adot3_4 = p3_4 * (ebar3_2.madd(f3_4_2, ebar3_1.madd(f3_4_1, ebar3_0 * f3_4_0)));
+    store(&a[372], adot3_4.store());
+    let f3_5_t2 = L::load(cpu, load(&a[720]));
+    let f3_5_2 = wd3_0 - f3_5_t2;
+    let p3_5 = L::load(cpu, load(&a[150]));
+    let f3_5_1 = L::load(cpu, load(&a[719]));
+    let f3_5_0 = L::load(cpu, load(&a[721]));
+    let adot3_5 = p3_5 * (ebar3_2.madd(f3_5_2, ebar3_1.madd(f3_5_1, ebar3_0 * f3_5_0)));
+    store(&a[373], adot3_5.store());
+    let wd3_1 = L::load(cpu, load(&a[675]));
+    let f3_1_t10 = L::load(cpu, load(&a[706]));
     let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t10, wd3_1);
     let p3_6 = L::load(cpu, load(&a[151]));
-    let adot3_6 = -(p3_6 * (e3_2.madd(f3_6_2, e3_1.madd(f3_6_1, e3_0 * f3_6_0))));
+    let n801 = L::load(cpu, load(&a[724]));
+    let adot3_6 = p3_6 * (ebar3_2.madd(f3_6_2, n801));
     store(&a[374], adot3_6.store());
+    let f3_4_t4 = L::load(cpu, load(&a[713]));
+    let f3_5_t1 = L::load(cpu, load(&a[718]));
     let f3_7_3 = f3_4_t4 - f3_5_t1;
-    let e3_3 = L::load(cpu, load(&a[570]));
-    let f3_7_2 = L::load(cpu, load(&a[746]));
-    let f3_7_1 = L::load(cpu, load(&a[745]));
-    let n869 = e3_4.madd(f3_5_0, e3_3.madd(f3_7_3, e3_2.madd(f3_7_2, e3_1 * f3_7_1)));
-    store(&a[786], n869.store());
+    let p3_7 = L::load(cpu, load(&a[152]));
+    let f3_7_5 = L::load(cpu, load(&a[727]));
+    let ebar3_5 = L::load(cpu, load(&a[508]));
+    let f3_7_2 = L::load(cpu, load(&a[726]));
+    let f3_7_1 = L::load(cpu, load(&a[725]));
+    let adot3_7 = p3_7
+        * (ebar3_5
+            .madd(
+                f3_7_5,
+                ebar3_4
+                    .madd(
+                        f3_5_0,
+                        ebar3_3.madd(f3_7_3, ebar3_2.madd(f3_7_2, ebar3_1 * f3_7_1)),
+                    ),
+            ));
+    store(&a[375], adot3_7.store());
+    let f3_1_t7 = L::load(cpu, load(&a[510]));
+    let f3_8_t1 = f3_1_t3 * f3_1_t7;
+    let f3_4_t2 = L::load(cpu, load(&a[712]));
     let f3_8_4 = L::c(cpu, -2.0).madd(f3_4_t2, -f3_5_t1);
-    let n909 = L::load(cpu, load(&a[748]));
-    let wd3_3 = L::load(cpu, load(&a[603]));
-    let f3_8_2 = n909 - wd3_3;
-    let f3_8_3 = f3_6_t1 - wd3_2;
-    let e3_5 = L::load(cpu, load(&a[571]));
-    let f3_8_0 = L::load(cpu, load(&a[749]));
+    let f3_8_t3 = L::load(cpu, load(&a[640]));
+    let f3_8_t2 = L::load(cpu, load(&a[728]));
+    let wd3_3 = L::load(cpu, load(&a[626]));
+    let f3_8_2 = f3_8_t2 - f3_1_t14 - f3_8_t3 - f3_8_t1 - wd3_3;
     let p3_8 = L::load(cpu, load(&a[153]));
-    let adot3_8 = -(p3_8
-        * (e3_5
+    let f3_8_3 = L::load(cpu, load(&a[730]));
+    let n899 = L::load(cpu, load(&a[731]));
+    let adot3_8 = p3_8
+        * (ebar3_5
             .madd(
                 f3_4_1,
-                e3_4.madd(f3_8_4, e3_3.madd(f3_8_3, e3_2.madd(f3_8_2, e3_0 * f3_8_0))),
-            )));
+                ebar3_4.madd(f3_8_4, ebar3_3.madd(f3_8_3, ebar3_2.madd(f3_8_2, n899))),
+            ));
     store(&a[376], adot3_8.store());
+    let f3_4_t5 = L::load(cpu, load(&a[714]));
     let f3_9_5 = f3_4_t4 - f3_4_t5;
-    let n946 = L::load(cpu, load(&a[750]));
-    let n950 = L::load(cpu, load(&a[752]));
-    let f3_9_0 = n946 + n950;
-    let n949 = L::load(cpu, load(&a[751]));
-    let f3_9_1 = wd3_3 + n949;
+    let n929 = L::load(cpu, load(&a[732]));
+    let n933 = L::load(cpu, load(&a[733]));
+    let f3_9_0 = n929 + n933;
+    store(&a[752], f3_9_0.store());
+    let f3_9_1 = wd3_3 + (f3_8_t1 + (f3_8_t3 + (f3_1_t14 - f3_8_t2)));
     let f3_9_4 = f3_5_t2 - wd3_0;
     let p3_9 = L::load(cpu, load(&a[154]));
-    let adot3_9 = -(p3_9
-        * (e3_5
+    let adot3_9 = p3_9
+        * (ebar3_5
             .madd(
                 f3_9_5,
-                e3_4.madd(f3_9_4, e3_3.madd(f3_6_2, e3_1.madd(f3_9_1, e3_0 * f3_9_0))),
-            )));
+                ebar3_4
+                    .madd(
+                        f3_9_4,
+                        ebar3_3.madd(f3_6_2, ebar3_1.madd(f3_9_1, ebar3_0 * f3_9_0)),
+                    ),
+            ));
     store(&a[377], adot3_9.store());
-    let a3_7 = L::load(cpu, load(&a[262]));
+    let f3_1_t4 = L::load(cpu, load(&a[509]));
+    let f3_10_2 = f3_1_t4.madd(f3_1_t7, w3_4 * f3_1_t4);
+    store(&a[753], f3_10_2.store());
+    let p3_10 = L::load(cpu, load(&a[155]));
+    let f3_8_0 = L::load(cpu, load(&a[729]));
+    let f3_10_3 = L::load(cpu, load(&a[734]));
+    let adot3_10 = p3_10
+        * (ebar3_5
+            .madd(
+                f3_8_0,
+                ebar3_4.madd(f3_7_2, ebar3_3.madd(f3_10_3, ebar3_2 * f3_10_2)),
+            ));
+    store(&a[378], adot3_10.store());
+    let f3_6_0 = L::load(cpu, load(&a[722]));
     let a3_6 = L::load(cpu, load(&a[261]));
     let a3_5 = L::load(cpu, load(&a[260]));
     let a3_4 = L::load(cpu, load(&a[259]));
     let a3_3 = L::load(cpu, load(&a[258]));
-    let a3_1 = L::load(cpu, load(&a[256]));
     let a3_2 = L::load(cpu, load(&a[257]));
+    let a3_1 = L::load(cpu, load(&a[256]));
     let a3_8 = L::load(cpu, load(&a[263]));
-    let n4039 = a3_8
+    let n3979 = a3_8
+        .madd(
+            f3_8_0,
+            a3_6
+                .madd(
+                    f3_6_0,
+                    a3_5
+                        .madd(
+                            f3_5_0,
+                            a3_4
+                                .madd(
+                                    f3_4_0,
+                                    a3_3.madd(f3_3_0, (-a3_2).madd(f3_3_0, a3_1 * f3_1_0)),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[754], n3979.store());
+    let a3_7 = L::load(cpu, load(&a[262]));
+    let n3980 = a3_8
         .madd(
             f3_8_2,
             a3_7
@@ -1488,50 +1345,127 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[787], n4039.store());
+    store(&a[755], n3980.store());
+    let f3_6_1 = L::load(cpu, load(&a[723]));
+    let n3947 = L::load(cpu, load(&a[744]));
     let a3_9 = L::load(cpu, load(&a[264]));
-    let n4048 = a3_9
-        .madd(
-            f3_9_0,
-            a3_8
-                .madd(
-                    f3_8_0,
-                    a3_6
-                        .madd(
-                            f3_6_0,
-                            a3_5
-                                .madd(
-                                    f3_5_0,
-                                    a3_4
-                                        .madd(
-                                            f3_4_0,
-                                            a3_3.madd(f3_3_0, (-a3_2).madd(f3_3_0, a3_1 * f3_1_0)),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[788], n4048.store());
-    let n4006 = L::load(cpu, load(&a[763]));
-    let n4049 = a3_9
+    let n3990 = a3_9
         .madd(
             f3_9_1,
             a3_7
                 .madd(
                     f3_7_1,
-                    a3_6.madd(f3_6_1, a3_5.madd(f3_5_1, a3_4.madd(f3_4_1, n4006))),
+                    a3_6.madd(f3_6_1, a3_5.madd(f3_5_1, a3_4.madd(f3_4_1, n3947))),
                 ),
         );
-    store(&a[789], n4049.store());
-    let n4050 = a3_9.madd(f3_6_2, a3_8.madd(f3_8_3, a3_7 * f3_7_3));
-    store(&a[790], n4050.store());
-    let n4051 = a3_9.madd(f3_9_4, a3_8.madd(f3_8_4, a3_7 * f3_5_0));
-    store(&a[791], n4051.store());
-    let n4030 = L::load(cpu, load(&a[764]));
-    let n4052 = a3_9.madd(f3_9_5, a3_8.madd(f3_4_1, n4030));
-    store(&a[792], n4052.store());
+    store(&a[756], n3990.store());
+    let n3991 = a3_9.madd(f3_6_2, a3_8.madd(f3_8_3, a3_7 * f3_7_3));
+    store(&a[757], n3991.store());
+    let n3970 = L::load(cpu, load(&a[745]));
+    let n3992 = a3_9.madd(f3_9_4, a3_8.madd(f3_8_4, n3970));
+    store(&a[758], n3992.store());
+    let n3971 = L::load(cpu, load(&a[746]));
+    let n3993 = a3_9.madd(f3_9_5, a3_8.madd(f3_4_1, n3971));
+    store(&a[759], n3993.store());
 }
-/// Task 11 `f_4^1,5^1+v_5..6+w_5..6+…`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 10 `v_4..5+w_5+…`: 53 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_10_fma(a) };
+    }
+    task_10_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_10_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_10_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let v4_t1 = L::load(cpu, load(&a[534]));
+    let n1009 = L::load(cpu, load(&a[512]));
+    let v4_t2 = L::load(cpu, load(&a[513]));
+    let v4_0 = L::c(cpu, 0.9999999999932537)
+        .madd(v4_t2, (-L::c(cpu, 0.000003673205103346574)).madd(v4_t1, n1009));
+    store(&a[768], v4_0.store());
+    let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
+    store(&a[769], f4_1_t1.store());
+    let v4_2 = L::load(cpu, load(&a[657]));
+    let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
+    store(&a[770], f4_1_t3.store());
+    let w4_2 = L::load(cpu, load(&a[544]));
+    let f4_1_t12 = w4_2 * f4_1_t1;
+    store(&a[771], f4_1_t12.store());
+    let w4_0 = L::load(cpu, load(&a[540]));
+    let f4_1_t13 = w4_0 * f4_1_t3;
+    store(&a[772], f4_1_t13.store());
+    let n1323 = w4_2 * f4_1_t3;
+    store(&a[773], n1323.store());
+    let X5_00 = L::load(cpu, load(&a[547]));
+    let v5_t1 = v4_0 * X5_00;
+    let v4_1 = L::load(cpu, load(&a[656]));
+    let sin_q5 = L::load(cpu, load(&a[546]));
+    let v5_t2 = v4_1 * sin_q5;
+    let v5_0 = L::c(cpu, 0.9999999999932537)
+        .madd(v4_2 * sin_q5, (-L::c(cpu, 0.000003673205103346574)).madd(v5_t2, v5_t1));
+    store(&a[774], v5_0.store());
+    let v5_t3 = v4_0 * sin_q5;
+    let v5_t4 = v4_1 * X5_00;
+    let v5_1 = L::c(cpu, 0.9999999999932537)
+        .madd(v4_2 * X5_00, -(L::c(cpu, 0.000003673205103346574).madd(v5_t4, v5_t3)));
+    store(&a[775], v5_1.store());
+    let X5_32 = L::load(cpu, load(&a[549]));
+    let n1659 = v4_2
+        .madd(
+            X5_32,
+            (-L::c(cpu, 0.07749999999947717))
+                .madd(v5_t2, L::c(cpu, -0.34249999999768943) * v5_t3),
+        );
+    store(&a[776], n1659.store());
+    let X5_t1 = L::load(cpu, load(&a[548]));
+    let n1675 = (-v4_2)
+        .madd(
+            X5_t1,
+            (-L::c(cpu, 0.07749999999947717))
+                .madd(v5_t4, L::c(cpu, -0.34249999999768943) * v5_t1),
+        );
+    store(&a[777], n1675.store());
+    let n1691 = (-L::c(cpu, 0.07749999999947717))
+        .madd(
+            v4_2,
+            L::c(cpu, 0.00000028467339550935945)
+                .madd(v4_1, L::c(cpu, 0.0000012580727478962017) * v4_0),
+        );
+    store(&a[778], n1691.store());
+    let w5_t2 = L::load(cpu, load(&a[551]));
+    let w5_t3 = L::load(cpu, load(&a[553]));
+    let n1726 = w4_2
+        .madd(
+            X5_32,
+            (-L::c(cpu, 0.07749999999947717))
+                .madd(w5_t2, L::c(cpu, -0.34249999999768943) * w5_t3),
+        );
+    store(&a[779], n1726.store());
+    let w5_t4 = L::load(cpu, load(&a[554]));
+    let w5_t1 = L::load(cpu, load(&a[550]));
+    let n1742 = (-w4_2)
+        .madd(
+            X5_t1,
+            (-L::c(cpu, 0.07749999999947717))
+                .madd(w5_t4, L::c(cpu, -0.34249999999768943) * w5_t1),
+        );
+    store(&a[780], n1742.store());
+    let w4_1 = L::load(cpu, load(&a[543]));
+    let n1758 = (-L::c(cpu, 0.07749999999947717))
+        .madd(
+            w4_2,
+            L::c(cpu, 0.00000028467339550935945)
+                .madd(w4_1, L::c(cpu, 0.0000012580727478962017) * w4_0),
+        );
+    store(&a[781], n1758.store());
+}
+/// Task 11 `wd_4..5+f_4^1,4..5,7..8+…`: 35 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1546,69 +1480,81 @@ fn task_11_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_4 = L::load(cpu, load(&a[644]));
-    let w4_4 = L::load(cpu, load(&a[614]));
-    let e4_4 = v4_4 - w4_4;
-    store(&a[800], e4_4.store());
-    let v4_2 = L::load(cpu, load(&a[645]));
-    let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
-    store(&a[801], f4_1_t3.store());
-    let w4_0 = L::load(cpu, load(&a[503]));
-    let f4_1_t13 = w4_0 * f4_1_t3;
-    store(&a[802], f4_1_t13.store());
-    let v4_1 = L::load(cpu, load(&a[641]));
-    let v4_0 = L::load(cpu, load(&a[640]));
-    let v4_5 = L::load(cpu, load(&a[613]));
-    let v5_5 = (-L::c(cpu, 0.000003673205103346574))
+    let qdr4 = L::load(cpu, load(&a[528]));
+    let v4_0 = L::load(cpu, load(&a[768]));
+    let wd4_t1 = qdr4 * v4_0;
+    let wd4_t5 = L::load(cpu, load(&a[678]));
+    let wd4_t4 = L::load(cpu, load(&a[677]));
+    let n1157 = L::load(cpu, load(&a[642]));
+    let wd4_t6 = L::c(cpu, 0.9999999999932537)
+        .madd(wd4_t5, -(L::c(cpu, 0.000003673205103346574).madd(wd4_t4, n1157)));
+    let v4_1 = L::load(cpu, load(&a[656]));
+    let wd4_t3 = L::load(cpu, load(&a[524]));
+    let wd4_t2 = L::load(cpu, load(&a[676]));
+    let n1149 = L::load(cpu, load(&a[641]));
+    let wd4_0 = qdr4
         .madd(
-            v4_5,
-            (-L::c(cpu, 0.9999999999932537))
-                .madd(
-                    v4_4,
-                    (-L::c(cpu, 0.07749999999947717))
-                        .madd(
-                            v4_2,
-                            L::c(cpu, 0.00000028467339550935945)
-                                .madd(v4_1, L::c(cpu, 0.0000012580727478962017) * v4_0),
-                        ),
-                ),
+            v4_1,
+            L::c(cpu, 0.9999999999932537)
+                .madd(wd4_t3, (-L::c(cpu, 0.000003673205103346574)).madd(wd4_t2, n1149)),
         );
-    store(&a[803], v5_5.store());
-    let w4_2 = L::load(cpu, load(&a[509]));
-    let w4_1 = L::load(cpu, load(&a[508]));
-    let w5_t7 = (-L::c(cpu, 0.9999999999932537))
+    store(&a[784], wd4_0.store());
+    let wd4_1 = wd4_t6 - wd4_t1;
+    store(&a[785], wd4_1.store());
+    let w4_1 = L::load(cpu, load(&a[543]));
+    let ebar4_1 = w4_1 - v4_1;
+    store(&a[786], ebar4_1.store());
+    let w4_4 = L::load(cpu, load(&a[590]));
+    let v4_4 = L::load(cpu, load(&a[585]));
+    let ebar4_4 = w4_4 - v4_4;
+    store(&a[787], ebar4_4.store());
+    let w4_5 = L::load(cpu, load(&a[591]));
+    let v4_5 = L::load(cpu, load(&a[586]));
+    let ebar4_5 = w4_5 - v4_5;
+    store(&a[788], ebar4_5.store());
+    let v4_3 = L::load(cpu, load(&a[584]));
+    let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
+    store(&a[789], f4_1_t4.store());
+    let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
+    store(&a[790], f4_1_t5.store());
+    let f4_1_t6 = L::c(cpu, 0.5) * v4_5;
+    store(&a[791], f4_1_t6.store());
+    let w4_t8 = L::load(cpu, load(&a[521]));
+    let w4_t7 = L::load(cpu, load(&a[587]));
+    let f4_1_t8 = w4_t8 - w4_t7;
+    store(&a[792], f4_1_t8.store());
+    let f4_1_t3 = L::load(cpu, load(&a[770]));
+    let f4_1_t11 = w4_1 * f4_1_t3;
+    store(&a[793], f4_1_t11.store());
+    let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t11, wd4_0);
+    store(&a[794], f4_4_1.store());
+    let f4_1_t7 = L::load(cpu, load(&a[545]));
+    let f4_5_t1 = f4_1_t3 * f4_1_t7;
+    store(&a[795], f4_5_t1.store());
+    let n1421 = wd4_t1 - wd4_t6;
+    store(&a[796], n1421.store());
+    let f4_8_5 = wd4_0 + (f4_1_t11 - f4_5_t1);
+    store(&a[797], f4_8_5.store());
+    let X5_00 = L::load(cpu, load(&a[547]));
+    let wd5_t3 = wd4_0 * X5_00;
+    store(&a[798], wd5_t3.store());
+    let sin_q5 = L::load(cpu, load(&a[546]));
+    let wd5_t4 = wd4_1 * sin_q5;
+    store(&a[799], wd5_t4.store());
+    let wd5_t5 = wd4_0 * sin_q5;
+    store(&a[800], wd5_t5.store());
+    let wd5_t6 = wd4_1 * X5_00;
+    store(&a[801], wd5_t6.store());
+    let wd4_2 = L::load(cpu, load(&a[679]));
+    let n1837 = (-L::c(cpu, 0.07749999999947717))
         .madd(
-            w4_4,
-            (-L::c(cpu, 0.07749999999947717))
-                .madd(
-                    w4_2,
-                    L::c(cpu, 0.00000028467339550935945)
-                        .madd(w4_1, L::c(cpu, 0.0000012580727478962017) * w4_0),
-                ),
+            wd4_2,
+            L::c(cpu, 0.00000028467339550935945)
+                .madd(wd4_1, L::c(cpu, 0.0000012580727478962017) * wd4_0),
         );
-    let w5_t8 = L::load(cpu, load(&a[626]));
-    let w5_5 = w5_t7 - w5_t8;
-    store(&a[804], w5_5.store());
-    let e5_5 = v5_5 - w5_5;
-    store(&a[805], e5_5.store());
-    let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
-    store(&a[806], f5_1_t6.store());
-    let f5_1_t8 = w5_t8 - w5_t7;
-    store(&a[807], f5_1_t8.store());
-    let sin_q6 = L::load(cpu, load(&a[536]));
-    let n2282 = v5_5 * sin_q6;
-    store(&a[808], n2282.store());
-    let X6_00 = L::load(cpu, load(&a[537]));
-    let n2292 = v5_5 * X6_00;
-    store(&a[809], n2292.store());
-    let n2327 = w5_5 * sin_q6;
-    store(&a[810], n2327.store());
-    let w6_t4 = L::c(cpu, 0.9999999999932537) * (w5_5 * X6_00);
-    store(&a[811], w6_t4.store());
-    let w6_t5 = L::c(cpu, 0.000003673205103346574) * w5_5;
-    store(&a[812], w6_t5.store());
+    store(&a[802], n1837.store());
 }
-/// Task 12 `f_4^1..10+adot_4^1..3+F_4`: 96 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 12 `f_4^1..9+adot_4^1..5+F_4+…`: 70 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1623,130 +1569,106 @@ fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_t4 = L::load(cpu, load(&a[505]));
-    let w4_t6 = L::load(cpu, load(&a[507]));
-    let f4_1_t7 = w4_t4 - w4_t6;
-    store(&a[816], f4_1_t7.store());
-    let w4_1 = L::load(cpu, load(&a[508]));
-    let f4_1_t3 = L::load(cpu, load(&a[801]));
-    let f4_1_t11 = w4_1 * f4_1_t3;
-    store(&a[817], f4_1_t11.store());
-    let f4_1_t1 = L::load(cpu, load(&a[652]));
+    let w4_0 = L::load(cpu, load(&a[540]));
+    let v4_0 = L::load(cpu, load(&a[768]));
+    let ebar4_0 = w4_0 - v4_0;
+    store(&a[816], ebar4_0.store());
+    let w4_2 = L::load(cpu, load(&a[544]));
+    let f4_1_t2 = L::load(cpu, load(&a[680]));
+    let f4_1_t10 = w4_2 * f4_1_t2;
+    let f4_1_t11 = L::load(cpu, load(&a[793]));
+    let n1240 = f4_1_t11 - f4_1_t10;
+    store(&a[817], n1240.store());
+    let f4_1_t1 = L::load(cpu, load(&a[769]));
+    let f4_1_t7 = L::load(cpu, load(&a[545]));
     let f4_1_t14 = f4_1_t1 * f4_1_t7;
-    let f4_1_t6 = L::load(cpu, load(&a[620]));
-    let f4_1_t17 = w4_1 * f4_1_t6;
-    store(&a[818], f4_1_t17.store());
-    let f4_1_t9 = L::load(cpu, load(&a[621]));
-    let f4_1_t18 = f4_1_t1 * f4_1_t9;
-    let f4_1_t2 = L::load(cpu, load(&a[653]));
-    let w4_3 = L::load(cpu, load(&a[646]));
-    let f4_1_t19 = w4_3.madd(f4_1_t2, f4_1_t18);
-    let f4_1_t4 = L::load(cpu, load(&a[654]));
-    let f4_1_t20 = f4_1_t4 * f4_1_t7;
-    let f4_1_t12 = L::load(cpu, load(&a[658]));
-    let f4_1_t13 = L::load(cpu, load(&a[802]));
+    let f4_1_t15 = w4_0 * f4_1_t2;
+    let f4_1_t12 = L::load(cpu, load(&a[771]));
+    let f4_1_t13 = L::load(cpu, load(&a[772]));
     let f4_1_1 = f4_1_t12 + f4_1_t13;
-    let f4_1_t15 = L::load(cpu, load(&a[659]));
     let f4_1_2 = f4_1_t14 - f4_1_t15;
-    store(&a[819], f4_1_2.store());
-    let e4_1 = L::load(cpu, load(&a[649]));
-    let adot4_1_t1 = e4_1 * f4_1_1;
-    store(&a[820], adot4_1_t1.store());
+    store(&a[818], f4_1_2.store());
+    let ebar4_1 = L::load(cpu, load(&a[786]));
+    let adot4_1_t1 = ebar4_1 * f4_1_1;
+    store(&a[819], adot4_1_t1.store());
+    let w4_1 = L::load(cpu, load(&a[543]));
     let f4_2_t1 = w4_1 * f4_1_t1;
-    let f4_1_t10 = L::load(cpu, load(&a[657]));
     let f4_3_0 = f4_1_t10 + f4_1_t11;
-    store(&a[821], f4_3_0.store());
+    store(&a[820], f4_3_0.store());
     let f4_2_2 = f4_1_t15 + f4_2_t1;
-    let wd4_1 = L::load(cpu, load(&a[692]));
+    store(&a[821], f4_2_2.store());
+    let wd4_1 = L::load(cpu, load(&a[785]));
     let f4_2_1 = wd4_1 + (f4_1_t12 - f4_1_t13);
-    let e4_0 = L::load(cpu, load(&a[648]));
-    let adot4_2_t1 = e4_0 * f4_3_0;
-    let e4_2 = L::load(cpu, load(&a[650]));
-    let p4_2 = L::load(cpu, load(&a[163]));
-    let adot4_2 = -(p4_2 * (e4_2.madd(f4_2_2, e4_1.madd(f4_2_1, -adot4_2_t1))));
-    store(&a[386], adot4_2.store());
-    let wd4_2 = L::load(cpu, load(&a[690]));
+    let adot4_2_t1 = ebar4_0 * f4_3_0;
+    let n1291 = ebar4_1.madd(f4_2_1, -adot4_2_t1);
+    store(&a[822], n1291.store());
+    let wd4_2 = L::load(cpu, load(&a[679]));
     let f4_3_2 = wd4_2 + (f4_1_t14 + f4_1_t15);
-    let p4_3 = L::load(cpu, load(&a[164]));
-    let adot4_3 = -(p4_3 * (e4_2.madd(f4_3_2, adot4_2_t1 - adot4_1_t1)));
-    store(&a[387], adot4_3.store());
+    store(&a[823], f4_3_2.store());
+    let n1299 = adot4_2_t1 - adot4_1_t1;
+    store(&a[824], n1299.store());
     let f4_4_t1 = w4_1 * f4_1_t2;
-    store(&a[822], f4_4_t1.store());
+    let f4_4_t2 = w4_0 * f4_1_t1;
     let f4_4_t3 = f4_1_t2 * f4_1_t7;
-    store(&a[823], f4_4_t3.store());
-    let f4_4_t2 = L::load(cpu, load(&a[663]));
     let f4_4_t4 = L::c(cpu, 2.0) * f4_4_t2;
-    let n1332 = f4_4_t4 - f4_4_t1;
-    store(&a[824], n1332.store());
-    let wd4_0 = L::load(cpu, load(&a[691]));
-    let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t11, wd4_0);
-    store(&a[825], f4_4_1.store());
-    let w4_2 = L::load(cpu, load(&a[509]));
-    let f4_5_t2 = L::c(cpu, 2.0) * (w4_2 * f4_1_t3);
-    store(&a[826], f4_5_t2.store());
+    let f4_4_2 = f4_4_t3 + (f4_4_t4 - f4_4_t1);
+    store(&a[825], f4_4_2.store());
+    let f4_4_t5 = L::c(cpu, 2.0) * f4_1_t13;
+    let f4_4_0 = wd4_1 - f4_4_t5;
+    store(&a[826], f4_4_0.store());
+    let f4_4_1 = L::load(cpu, load(&a[794]));
+    let n1319 = ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0);
+    store(&a[827], n1319.store());
+    let n1323 = L::load(cpu, load(&a[773]));
+    let f4_5_t2 = L::c(cpu, 2.0) * n1323;
     let f4_5_1 = f4_5_t2 - f4_4_t4;
-    store(&a[827], f4_5_1.store());
     let f4_5_t3 = L::c(cpu, 2.0) * f4_1_t15;
+    let f4_5_t4 = L::c(cpu, 2.0) * f4_1_t10;
+    store(&a[828], f4_5_t4.store());
+    let n1336 = f4_1_t11 - f4_5_t4;
+    store(&a[829], n1336.store());
     let f4_5_0 = wd4_2 + (f4_2_t1 + (f4_1_t14 + f4_5_t3));
-    store(&a[828], f4_5_0.store());
+    store(&a[830], f4_5_0.store());
+    let n1342 = ebar4_1.madd(f4_5_1, ebar4_0 * f4_5_0);
+    store(&a[831], n1342.store());
+    let f4_6_0 = L::c(cpu, 2.0).madd(f4_4_t1, -f4_5_t2);
+    store(&a[832], f4_6_0.store());
     let f4_6_1 = wd4_2 + (f4_1_t14 - f4_2_t1);
-    store(&a[829], f4_6_1.store());
-    let w4_4 = L::load(cpu, load(&a[614]));
-    let f4_7_t1 = w4_4 * f4_1_t1;
-    let f4_1_t8 = L::load(cpu, load(&a[656]));
-    let f4_7_t2 = f4_1_t2 * f4_1_t8;
-    let f4_7_t3 = w4_3 * f4_1_t3;
-    let f4_1_t5 = L::load(cpu, load(&a[655]));
-    let f4_7_0 = w4_1.madd(f4_1_t5, f4_1_t5 * f4_1_t7);
-    store(&a[830], f4_7_0.store());
-    let f4_7_t4 = L::c(cpu, 2.0) * f4_1_t20;
-    let n1289 = L::load(cpu, load(&a[662]));
-    let f4_7_t5 = L::c(cpu, 2.0) * n1289;
-    let n1438 = f4_7_t2 + (f4_7_t1 + (f4_1_t19 + f4_7_t4 + f4_7_t5));
-    store(&a[831], n1438.store());
-    let n1279 = L::load(cpu, load(&a[661]));
-    let f4_7_t6 = L::c(cpu, 2.0).madd(n1279, f4_1_t3 * f4_1_t8);
-    let w4_0 = L::load(cpu, load(&a[503]));
-    let f4_7_t7 = L::c(cpu, 2.0) * (w4_0 * f4_1_t6);
-    let n1444 = f4_7_t3 + (f4_7_t6 - f4_7_t7);
-    store(&a[832], n1444.store());
+    store(&a[833], f4_6_1.store());
+    let f4_7_3 = f4_4_t3 - f4_4_t1 - f4_5_t2;
+    store(&a[834], f4_7_3.store());
     let f4_7_4 = wd4_2 + f4_5_t3;
-    store(&a[833], f4_7_4.store());
-    let n1494 = (-w4_1)
-        .madd(f4_1_t4, f4_7_t2 + (f4_7_t1 + (f4_1_t19 + f4_1_t20 + f4_7_t5)));
-    store(&a[834], n1494.store());
+    store(&a[835], f4_7_4.store());
+    let n1421 = L::load(cpu, load(&a[796]));
+    let f4_7_5 = f4_4_t5 + n1421;
+    store(&a[836], f4_7_5.store());
+    let f4_8_4 = L::c(cpu, -2.0).madd(f4_4_t2, -f4_5_t2);
+    store(&a[837], f4_8_4.store());
     let f4_8_3 = f4_2_t1 - f4_1_t14 - wd4_2;
-    store(&a[835], f4_8_3.store());
+    store(&a[838], f4_8_3.store());
     let f4_9_5 = f4_4_t3 - (f4_4_t1 + f4_4_t4);
-    store(&a[836], f4_9_5.store());
-    let n1552 = f4_7_t7 - f4_7_t6 - f4_7_t3;
-    store(&a[837], n1552.store());
-    let n1610 = f4_7_t1 + (f4_7_t5 + (f4_1_t18 + f4_7_t4));
-    store(&a[838], n1610.store());
-    let a4_2 = L::load(cpu, load(&a[273]));
+    store(&a[839], f4_9_5.store());
     let a4_1 = L::load(cpu, load(&a[272]));
-    let a4_3 = L::load(cpu, load(&a[274]));
-    let n3859 = a4_3.madd(f4_3_2, a4_2.madd(f4_2_2, a4_1 * f4_1_2));
-    store(&a[839], n3859.store());
-    let a4_5 = L::load(cpu, load(&a[276]));
+    let n3786 = a4_1 * f4_1_2;
+    store(&a[840], n3786.store());
     let a4_4 = L::load(cpu, load(&a[275]));
-    let a4_6 = L::load(cpu, load(&a[277]));
-    let n3876 = a4_6
+    let a4_3 = L::load(cpu, load(&a[274]));
+    let a4_2 = L::load(cpu, load(&a[273]));
+    let a4_5 = L::load(cpu, load(&a[276]));
+    let n3811 = a4_5
         .madd(
-            f4_6_1,
-            a4_5
-                .madd(
-                    f4_5_1,
-                    a4_4
-                        .madd(
-                            f4_4_1,
-                            (-a4_3).madd(f4_1_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1)),
-                        ),
-                ),
+            f4_5_1,
+            a4_4.madd(f4_4_1, (-a4_3).madd(f4_1_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1))),
         );
-    store(&a[840], n3876.store());
+    store(&a[841], n3811.store());
+    let f4_8_5 = L::load(cpu, load(&a[797]));
+    let a4_8 = L::load(cpu, load(&a[279]));
+    let a4_7 = L::load(cpu, load(&a[278]));
+    let a4_9 = L::load(cpu, load(&a[280]));
+    let n3850 = a4_9.madd(f4_9_5, a4_8.madd(f4_8_5, a4_7 * f4_7_5));
+    store(&a[842], n3850.store());
 }
-/// Task 13 `v_5..6+w_5..6+…`: 55 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 13 `f_4^1,5,7..10+adot_4^1,6..10+F_4+…`: 124 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1761,625 +1683,111 @@ fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n1694 = L::load(cpu, load(&a[668]));
-    let sin_q5 = L::load(cpu, load(&a[510]));
-    let v4_5 = L::load(cpu, load(&a[613]));
-    let v5_3 = L::c(cpu, 0.9999999999932537).madd(v4_5 * sin_q5, n1694);
-    let n1708 = L::load(cpu, load(&a[669]));
-    let v4_3 = L::load(cpu, load(&a[643]));
-    let X5_t1 = L::load(cpu, load(&a[512]));
-    let v4_2 = L::load(cpu, load(&a[645]));
-    let v5_t4 = L::load(cpu, load(&a[666]));
-    let v5_t1 = L::load(cpu, load(&a[664]));
-    let X5_00 = L::load(cpu, load(&a[511]));
-    let v5_4 = L::c(cpu, 0.9999999999932537)
-        .madd(
-            v4_5 * X5_00,
-            (-L::c(cpu, 0.000003673205103346574))
-                .madd(
-                    n1708,
-                    (-v4_3)
-                        .madd(
-                            sin_q5,
-                            (-v4_2)
-                                .madd(
-                                    X5_t1,
-                                    (-L::c(cpu, 0.07749999999947717))
-                                        .madd(v5_t4, L::c(cpu, -0.34249999999768943) * v5_t1),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[848], v5_4.store());
-    let n1758 = L::load(cpu, load(&a[622]));
-    let w4_3 = L::load(cpu, load(&a[646]));
-    let X5_32 = L::load(cpu, load(&a[513]));
-    let w4_2 = L::load(cpu, load(&a[509]));
-    let n1753 = L::load(cpu, load(&a[532]));
-    let n1762 = L::load(cpu, load(&a[623]));
-    let w5_3 = L::c(cpu, 0.9999999999932537)
-        .madd(
-            n1762,
-            (-L::c(cpu, 0.000003673205103346574))
-                .madd(n1758, w4_3.madd(X5_00, w4_2.madd(X5_32, n1753))),
-        );
-    let n1775 = L::load(cpu, load(&a[624]));
-    let n1768 = L::load(cpu, load(&a[533]));
-    let n1779 = L::load(cpu, load(&a[625]));
-    let w5_4 = L::c(cpu, 0.9999999999932537)
-        .madd(
-            n1779,
-            (-L::c(cpu, 0.000003673205103346574))
-                .madd(n1775, (-w4_3).madd(sin_q5, (-w4_2).madd(X5_t1, n1768))),
-        );
-    store(&a[849], w5_4.store());
-    let qdr5 = L::load(cpu, load(&a[528]));
-    let wd5_t2 = qdr5 * v5_3;
-    store(&a[850], wd5_t2.store());
-    let e5_3 = v5_3 - w5_3;
-    store(&a[851], e5_3.store());
-    let e5_4 = v5_4 - w5_4;
-    store(&a[852], e5_4.store());
-    let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
-    store(&a[853], f5_1_t4.store());
-    let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
-    store(&a[854], f5_1_t5.store());
-    let f5_1_t7 = L::load(cpu, load(&a[535]));
-    let f5_1_t17 = f5_1_t4 * f5_1_t7;
-    store(&a[855], f5_1_t17.store());
-    let X6_00 = L::load(cpu, load(&a[537]));
-    let n2277 = v5_3 * X6_00;
-    store(&a[856], n2277.store());
-    let sin_q6 = L::load(cpu, load(&a[536]));
-    let n2278 = v5_4 * sin_q6;
-    store(&a[857], n2278.store());
-    let n2285 = v5_3 * sin_q6;
-    store(&a[858], n2285.store());
-    let n2287 = v5_4 * X6_00;
-    store(&a[859], n2287.store());
-    let v5_5 = L::load(cpu, load(&a[803]));
-    let v6_5 = (-L::c(cpu, 0.000003673205103346574))
-        .madd(v5_5, L::c(cpu, -0.9999999999932537) * v5_4);
-    store(&a[860], v6_5.store());
-    let n2322 = w5_3 * X6_00;
-    store(&a[861], n2322.store());
-    let n2323 = w5_4 * sin_q6;
-    store(&a[862], n2323.store());
-    let w6_t3 = L::c(cpu, 0.000003673205103346574).madd(w5_4 * X6_00, w5_3 * sin_q6);
-    let w6_t4 = L::load(cpu, load(&a[811]));
-    let w6_4 = w6_t4 - w6_t3;
-    store(&a[863], w6_4.store());
-    let w6_t5 = L::load(cpu, load(&a[812]));
-    let w6_5 = L::c(cpu, -0.9999999999932537).madd(w5_4, -w6_t5);
-    store(&a[864], w6_5.store());
-    let e6_5 = v6_5 - w6_5;
-    store(&a[865], e6_5.store());
-    let f6_1_t9 = w6_t3 - w6_t4;
-    store(&a[866], f6_1_t9.store());
-}
-/// Task 14 `f_5^1..2,5..6+v_6`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_14_fma(a) };
-    }
-    task_14_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_14_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_1_t1 = L::load(cpu, load(&a[671]));
-    let f5_1_t7 = L::load(cpu, load(&a[535]));
-    let f5_1_t13 = f5_1_t1 * f5_1_t7;
-    store(&a[880], f5_1_t13.store());
-    let w5_0 = L::load(cpu, load(&a[530]));
-    let f5_1_t2 = L::load(cpu, load(&a[672]));
-    let f5_1_t14 = w5_0 * f5_1_t2;
-    store(&a[881], f5_1_t14.store());
-    let w5_1 = L::load(cpu, load(&a[531]));
-    let f5_2_t1 = w5_1 * f5_1_t1;
-    store(&a[882], f5_2_t1.store());
-    let f5_2_2 = f5_1_t14 + f5_2_t1;
-    store(&a[883], f5_2_2.store());
-    let f5_5_t3 = L::c(cpu, 2.0) * f5_1_t14;
-    store(&a[884], f5_5_t3.store());
-    let n2003 = f5_2_t1 + (f5_1_t13 + f5_5_t3);
-    store(&a[885], n2003.store());
-    let n2023 = f5_1_t13 - f5_2_t1;
-    store(&a[886], n2023.store());
-    let sin_q6 = L::load(cpu, load(&a[536]));
-    let v5_1 = L::load(cpu, load(&a[667]));
-    let X6_00 = L::load(cpu, load(&a[537]));
-    let v5_0 = L::load(cpu, load(&a[665]));
-    let v5_2 = L::load(cpu, load(&a[670]));
-    let v6_0 = L::c(cpu, 0.9999999999932537)
-        .madd(
-            v5_2 * sin_q6,
-            (-L::c(cpu, 0.000003673205103346574)).madd(v5_1 * sin_q6, v5_0 * X6_00),
-        );
-    store(&a[887], v6_0.store());
-    let v6_1 = L::c(cpu, 0.9999999999932537)
-        .madd(
-            v5_2 * X6_00,
-            -(L::c(cpu, 0.000003673205103346574).madd(v5_1 * X6_00, v5_0 * sin_q6)),
-        );
-    store(&a[888], v6_1.store());
-}
-/// Task 15 `w_6..7+f_6^1,5,7^1,6+v_7+…`: 62 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_15_fma(a) };
-    }
-    task_15_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_15_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let q_d6 = L::load(cpu, load(&a[82]));
-    let q6 = L::load(cpu, load(&a[80]));
-    let lambda6 = L::load(cpu, load(&a[192]));
-    let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
-    store(&a[896], qdr6.store());
-    let qd6 = L::load(cpu, load(&a[81]));
-    let s6 = qd6 - qdr6;
-    store(&a[897], s6.store());
-    let qd_d7 = L::load(cpu, load(&a[99]));
-    let q_d7 = L::load(cpu, load(&a[98]));
-    let q7 = L::load(cpu, load(&a[96]));
-    let lambda7 = L::load(cpu, load(&a[208]));
-    let qdr7 = (-lambda7).madd(q7 - q_d7, qd_d7);
-    store(&a[898], qdr7.store());
-    let qd7 = L::load(cpu, load(&a[97]));
-    let s7 = qd7 - qdr7;
-    store(&a[899], s7.store());
-    let n2321 = L::load(cpu, load(&a[540]));
-    let w6_2 = qdr6 + n2321;
-    store(&a[900], w6_2.store());
-    let v6_0 = L::load(cpu, load(&a[887]));
-    let wd6_t1 = qdr6 * v6_0;
-    store(&a[901], wd6_t1.store());
-    let w6_0 = L::load(cpu, load(&a[538]));
-    let e6_0 = v6_0 - w6_0;
-    store(&a[902], e6_0.store());
-    let v6_1 = L::load(cpu, load(&a[888]));
-    let w6_1 = L::load(cpu, load(&a[539]));
-    let e6_1 = v6_1 - w6_1;
-    store(&a[903], e6_1.store());
-    let v6_2 = L::load(cpu, load(&a[673]));
-    let e6_2 = v6_2 - w6_2;
-    store(&a[904], e6_2.store());
-    let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
-    store(&a[905], f6_1_t1.store());
-    let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
-    store(&a[906], f6_1_t2.store());
-    let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
-    store(&a[907], f6_1_t3.store());
-    let f6_1_t10 = w6_2 * f6_1_t2;
-    store(&a[908], f6_1_t10.store());
-    let f6_1_t12 = w6_2 * f6_1_t1;
-    store(&a[909], f6_1_t12.store());
-    let f6_1_t7 = L::load(cpu, load(&a[541]));
-    let f6_1_t14 = f6_1_t1 * f6_1_t7;
-    store(&a[910], f6_1_t14.store());
-    let f6_1_t15 = w6_0 * f6_1_t2;
-    store(&a[911], f6_1_t15.store());
-    let n2443 = f6_1_t14 + f6_1_t15;
-    store(&a[912], n2443.store());
-    let f6_1_2 = f6_1_t14 - f6_1_t15;
-    store(&a[913], f6_1_2.store());
-    let n2523 = w6_2 * f6_1_t3;
-    store(&a[914], n2523.store());
-    let X7_00 = L::load(cpu, load(&a[543]));
-    let v7_t1 = v6_0 * X7_00;
-    store(&a[915], v7_t1.store());
-    let sin_q7 = L::load(cpu, load(&a[542]));
-    let v7_t2 = v6_1 * sin_q7;
-    store(&a[916], v7_t2.store());
-    let v7_t3 = (-L::c(cpu, 0.000003673205103346574)).madd(v7_t2, v7_t1);
-    store(&a[917], v7_t3.store());
-    let v7_t4 = L::c(cpu, 0.9999999999932537) * (v6_2 * sin_q7);
-    store(&a[918], v7_t4.store());
-    let v7_t5 = v6_0 * sin_q7;
-    store(&a[919], v7_t5.store());
-    let v7_t6 = v6_1 * X7_00;
-    store(&a[920], v7_t6.store());
-    let v7_t7 = L::c(cpu, 0.9999999999932537)
-        .madd(v6_2 * X7_00, L::c(cpu, 0.000003673205103346574).madd(v7_t6, v7_t5));
-    store(&a[921], v7_t7.store());
-    let v7_1 = -v7_t7;
-    let w7_t1 = L::load(cpu, load(&a[546]));
-    let w7_t2 = L::load(cpu, load(&a[547]));
-    let w7_t3 = (-L::c(cpu, 0.000003673205103346574)).madd(w7_t2, w7_t1);
-    let w7_t4 = L::c(cpu, 0.9999999999932537) * (w6_2 * sin_q7);
-    let w7_0 = w7_t3 - w7_t4;
-    store(&a[922], w7_0.store());
-    let w7_t6 = L::load(cpu, load(&a[549]));
-    let w7_t5 = L::load(cpu, load(&a[548]));
-    let w7_t7 = L::c(cpu, 0.9999999999932537)
-        .madd(w6_2 * X7_00, L::c(cpu, 0.000003673205103346574).madd(w7_t6, w7_t5));
-    store(&a[923], w7_t7.store());
-    let n2946 = (-L::c(cpu, 0.09699999999934561))
-        .madd(w7_t5, L::c(cpu, 0.07599999999948728) * w7_t2);
-    store(&a[924], n2946.store());
-    let w7_2 = qdr7
-        + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(w6_2, L::c(cpu, 0.9999999999932537) * w6_1));
-    store(&a[925], w7_2.store());
-    let wd7_t2 = qdr7 * (v7_t4 - v7_t3);
-    store(&a[926], wd7_t2.store());
-    let f7_1_t2 = L::c(cpu, 0.5) * v7_1;
-    store(&a[927], f7_1_t2.store());
-    let f7_1_t7 = w7_t4 - w7_t3;
-    store(&a[928], f7_1_t7.store());
-    let f7_1_t11 = w7_2 * f7_1_t2;
-    store(&a[929], f7_1_t11.store());
-    let f7_1_t16 = w7_0 * f7_1_t2;
-    store(&a[930], f7_1_t16.store());
-    let f7_6_t1 = f7_1_t2 * f7_1_t7;
-    store(&a[931], f7_6_t1.store());
-    let a6_1 = L::load(cpu, load(&a[304]));
-    let n3574 = a6_1 * f6_1_2;
-    store(&a[932], n3574.store());
-}
-/// Task 16 `f_4^4,6..7,10,5^7..8,7^1+wd_6+v_7+…`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_16_fma(a) };
-    }
-    task_16_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_16_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f4_1_t13 = L::load(cpu, load(&a[802]));
-    let f4_4_t5 = L::c(cpu, 2.0) * f4_1_t13;
-    let wd4_1 = L::load(cpu, load(&a[692]));
-    let f4_4_0 = wd4_1 - f4_4_t5;
-    store(&a[944], f4_4_0.store());
-    let f4_1_t12 = L::load(cpu, load(&a[658]));
-    let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_1);
-    store(&a[945], f4_6_2.store());
-    let wd4_t6 = L::load(cpu, load(&a[689]));
-    let wd4_t1 = L::load(cpu, load(&a[647]));
-    let f4_7_5 = f4_4_t5 + (wd4_t1 - wd4_t6);
-    store(&a[946], f4_7_5.store());
-    let w4_3 = L::load(cpu, load(&a[646]));
-    let f4_1_t6 = L::load(cpu, load(&a[620]));
-    let n1580 = w4_3 * f4_1_t6;
-    store(&a[947], n1580.store());
-    let wd5_2 = L::load(cpu, load(&a[696]));
-    let f5_5_t3 = L::load(cpu, load(&a[884]));
-    let f5_7_4 = wd5_2 + f5_5_t3;
-    store(&a[948], f5_7_4.store());
-    let f5_1_t13 = L::load(cpu, load(&a[880]));
-    let f5_2_t1 = L::load(cpu, load(&a[882]));
-    let f5_8_3 = f5_2_t1 - f5_1_t13 - wd5_2;
-    store(&a[949], f5_8_3.store());
-    let v6_1 = L::load(cpu, load(&a[888]));
-    let qdr6 = L::load(cpu, load(&a[896]));
-    let n2363 = L::load(cpu, load(&a[704]));
-    let n2362 = L::load(cpu, load(&a[703]));
-    let wd6_0 = qdr6.madd(v6_1, L::c(cpu, 0.9999999999932537).madd(n2363, n2362));
-    store(&a[950], wd6_0.store());
-    let wd6_t3 = L::load(cpu, load(&a[705]));
-    let wd6_t1 = L::load(cpu, load(&a[901]));
-    let wd6_1 = wd6_t3 - wd6_t1;
-    store(&a[951], wd6_1.store());
-    let v7_t3 = L::load(cpu, load(&a[917]));
-    let v7_t4 = L::load(cpu, load(&a[918]));
-    let v7_0 = v7_t3 - v7_t4;
-    store(&a[952], v7_0.store());
-    let n2907 = L::c(cpu, 0.0000002791635878543396) * v6_1;
-    store(&a[953], n2907.store());
-    let qd7 = L::load(cpu, load(&a[97]));
-    let v6_2 = L::load(cpu, load(&a[673]));
-    let v7_2 = qd7
-        + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(v6_2, L::c(cpu, 0.9999999999932537) * v6_1));
-    store(&a[954], v7_2.store());
-    let f7_1_t1 = L::c(cpu, 0.5) * v7_0;
-    store(&a[955], f7_1_t1.store());
-    let f7_1_t3 = L::c(cpu, 0.5) * v7_2;
-    store(&a[956], f7_1_t3.store());
-    let a5_7 = L::load(cpu, load(&a[294]));
-    let n3761 = a5_7 * f5_7_4;
-    store(&a[957], n3761.store());
-    let a4_7 = L::load(cpu, load(&a[278]));
-    let n3883 = a4_7 * f4_7_5;
-    store(&a[958], n3883.store());
-}
-/// Task 17 `wd_7+f_7^1..9+F_7+…`: 107 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_17_fma(a) };
-    }
-    task_17_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_17_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d7 = L::load(cpu, load(&a[100]));
-    let qd_d7 = L::load(cpu, load(&a[99]));
-    let qd7 = L::load(cpu, load(&a[97]));
-    let lambda7 = L::load(cpu, load(&a[208]));
-    let qddr7 = (-lambda7).madd(qd7 - qd_d7, qdd_d7);
-    let qdr7 = L::load(cpu, load(&a[898]));
-    let v7_t7 = L::load(cpu, load(&a[921]));
-    let wd7_t1 = qdr7 * v7_t7;
-    let wd6_0 = L::load(cpu, load(&a[950]));
-    let X7_00 = L::load(cpu, load(&a[543]));
-    let wd7_t3 = wd6_0 * X7_00;
-    let wd6_1 = L::load(cpu, load(&a[951]));
-    let sin_q7 = L::load(cpu, load(&a[542]));
-    let wd7_t4 = wd6_1 * sin_q7;
-    let wd6_2 = L::load(cpu, load(&a[706]));
-    let wd7_t5 = (-L::c(cpu, 0.9999999999932537))
-        .madd(
-            wd6_2 * sin_q7,
-            (-L::c(cpu, 0.000003673205103346574)).madd(wd7_t4, wd7_t3),
-        );
-    let wd7_t6 = wd6_0 * sin_q7;
-    let wd7_t7 = wd6_1 * X7_00;
-    let wd7_t8 = L::c(cpu, 0.9999999999932537)
-        .madd(wd6_2 * X7_00, L::c(cpu, 0.000003673205103346574).madd(wd7_t7, wd7_t6));
-    let X7_t1 = L::load(cpu, load(&a[544]));
-    let n3030 = (-wd6_2)
-        .madd(
-            X7_t1,
-            (-L::c(cpu, 0.09699999999934561))
-                .madd(wd7_t6, L::c(cpu, 0.07599999999948728) * wd7_t4),
-        );
-    store(&a[960], n3030.store());
-    let X7_42 = L::load(cpu, load(&a[545]));
-    let n3046 = wd6_2
-        .madd(
-            X7_42,
-            (-L::c(cpu, 0.09699999999934561))
-                .madd(wd7_t3, L::c(cpu, 0.07599999999948728) * wd7_t7),
-        );
-    store(&a[961], n3046.store());
-    let n3063 = L::c(cpu, 0.07599999999948728)
-        .madd(
-            wd6_2,
-            (-L::c(cpu, 0.0000003563008950246177))
-                .madd(wd6_0, L::c(cpu, 0.0000002791635878543396) * wd6_1),
-        );
-    store(&a[962], n3063.store());
-    let wd7_2 = qddr7
-        + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(wd6_2, L::c(cpu, 0.9999999999932537) * wd6_1));
-    let wd7_0 = wd7_t5 - wd7_t1;
-    let wd7_t2 = L::load(cpu, load(&a[926]));
-    let wd7_1 = wd7_t2 - wd7_t8;
-    let v7_0 = L::load(cpu, load(&a[952]));
-    let w7_0 = L::load(cpu, load(&a[922]));
-    let e7_0 = v7_0 - w7_0;
-    store(&a[963], e7_0.store());
-    let w7_t7 = L::load(cpu, load(&a[923]));
-    let f7_1_t3 = L::load(cpu, load(&a[956]));
-    let f7_1_t12 = w7_t7 * f7_1_t3;
-    let w7_2 = L::load(cpu, load(&a[925]));
-    let f7_1_t1 = L::load(cpu, load(&a[955]));
-    let f7_1_t13 = w7_2 * f7_1_t1;
-    let f7_1_t7 = L::load(cpu, load(&a[928]));
-    let f7_1_t14 = f7_1_t3 * f7_1_t7;
-    let f7_1_t15 = w7_t7 * f7_1_t1;
-    let f7_1_t23 = w7_0 * f7_1_t3;
-    let f7_1_1 = f7_1_t13 + f7_1_t23;
-    store(&a[964], f7_1_1.store());
-    let f7_1_t16 = L::load(cpu, load(&a[930]));
-    let f7_1_2 = f7_1_t15 - f7_1_t16;
-    store(&a[965], f7_1_2.store());
-    let f7_1_t11 = L::load(cpu, load(&a[929]));
-    let f7_1_0 = wd7_0 - (f7_1_t11 + f7_1_t12);
-    store(&a[966], f7_1_0.store());
-    let f7_2_0 = f7_1_t12 - f7_1_t11;
-    store(&a[967], f7_2_0.store());
-    let f7_2_2 = f7_1_t16 - f7_1_t15;
-    store(&a[968], f7_2_2.store());
-    let f7_2_1 = wd7_1 + (f7_1_t13 + f7_1_t14);
-    store(&a[969], f7_2_1.store());
-    let f7_3_0 = f7_1_t11 - f7_1_t12;
-    store(&a[970], f7_3_0.store());
-    let f7_3_1 = f7_1_t14 - f7_1_t13;
-    store(&a[971], f7_3_1.store());
-    let f7_3_2 = wd7_2 + (f7_1_t15 + f7_1_t16);
-    store(&a[972], f7_3_2.store());
-    let f7_4_0 = wd7_1 + (f7_1_t14 - f7_1_t23);
-    store(&a[973], f7_4_0.store());
-    let f7_4_1 = (-L::c(cpu, 2.0)).madd(f7_1_t12, wd7_0);
-    store(&a[974], f7_4_1.store());
-    let f7_5_t3 = L::c(cpu, 2.0) * f7_1_t11;
-    let f7_5_0 = L::c(cpu, 2.0).madd(f7_1_t16, wd7_2);
-    store(&a[975], f7_5_0.store());
-    let f7_5_2 = wd7_0 - f7_5_t3;
-    store(&a[976], f7_5_2.store());
-    let f7_6_t2 = L::c(cpu, 2.0) * f7_1_t15;
-    let f7_6_t3 = L::c(cpu, 2.0) * f7_1_t13;
-    let f7_6_t1 = L::load(cpu, load(&a[931]));
-    let f7_6_1 = wd7_2 + (f7_6_t1 + (f7_1_t16 + f7_6_t2));
-    store(&a[977], f7_6_1.store());
-    let f7_6_2 = wd7_1 + (f7_1_t23 + (f7_1_t14 + f7_6_t3));
-    store(&a[978], f7_6_2.store());
-    let f7_7_4 = wd7_2 + (f7_1_t16 - f7_6_t1);
-    store(&a[979], f7_7_4.store());
-    let f7_7_5 = f7_1_t23 - f7_1_t14 + (wd7_t8 - wd7_t2);
-    store(&a[980], f7_7_5.store());
-    let f7_8_t6 = wd7_2 + f7_6_t2;
-    store(&a[981], f7_8_t6.store());
-    let f7_9_3 = wd7_1 + f7_6_t3;
-    store(&a[982], f7_9_3.store());
-    let f7_9_4 = f7_5_t3 + (wd7_t1 - wd7_t5);
-    store(&a[983], f7_9_4.store());
-    let a7_2 = L::load(cpu, load(&a[321]));
-    let a7_1 = L::load(cpu, load(&a[320]));
-    let a7_3 = L::load(cpu, load(&a[322]));
-    let n3505 = a7_3.madd(f7_3_2, a7_2.madd(f7_2_2, a7_1 * f7_1_2));
-    store(&a[984], n3505.store());
-    let a7_4 = L::load(cpu, load(&a[323]));
-    let n3510 = a7_4.madd(f7_4_1, a7_3.madd(f7_3_1, a7_2.madd(f7_2_1, a7_1 * f7_1_1)));
-    store(&a[985], n3510.store());
-    let a7_5 = L::load(cpu, load(&a[324]));
-    let n3515 = a7_5
-        .madd(
-            f7_5_0,
-            a7_4.madd(f7_4_0, a7_3.madd(f7_3_0, a7_2.madd(f7_2_0, a7_1 * f7_1_0))),
-        );
-    store(&a[986], n3515.store());
-    let a7_7 = L::load(cpu, load(&a[326]));
-    let n3527 = a7_7 * f7_7_4;
-    store(&a[987], n3527.store());
-    let a7_8 = L::load(cpu, load(&a[327]));
-    let n3544 = a7_8.madd(f7_4_1, a7_7 * f7_7_5);
-    store(&a[988], n3544.store());
-}
-/// Task 18 `f_4^1,4..10+adot_4^1,4..10+F_4`: 147 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_18_fma(a) };
-    }
-    task_18_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_18_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_4 = L::load(cpu, load(&a[614]));
-    let f4_1_t3 = L::load(cpu, load(&a[801]));
+    let w4_2 = L::load(cpu, load(&a[544]));
+    let v4_2 = L::load(cpu, load(&a[657]));
+    let ebar4_2 = w4_2 - v4_2;
+    store(&a[848], ebar4_2.store());
+    let w4_3 = L::load(cpu, load(&a[588]));
+    let v4_3 = L::load(cpu, load(&a[584]));
+    let ebar4_3 = w4_3 - v4_3;
+    store(&a[849], ebar4_3.store());
+    let w4_t10 = L::load(cpu, load(&a[523]));
+    let w4_t9 = L::load(cpu, load(&a[589]));
+    let f4_1_t9 = w4_t10 - w4_t9;
+    let w4_4 = L::load(cpu, load(&a[590]));
+    let f4_1_t3 = L::load(cpu, load(&a[770]));
     let f4_1_t16 = w4_4 * f4_1_t3;
-    let wd4_0 = L::load(cpu, load(&a[691]));
-    let f4_1_t10 = L::load(cpu, load(&a[657]));
-    let f4_1_t11 = L::load(cpu, load(&a[817]));
-    let f4_1_0 = wd4_0 + (f4_1_t11 - f4_1_t10);
-    let f4_1_2 = L::load(cpu, load(&a[819]));
-    let e4_2 = L::load(cpu, load(&a[650]));
-    let adot4_1_t1 = L::load(cpu, load(&a[820]));
-    let e4_0 = L::load(cpu, load(&a[648]));
+    let w4_1 = L::load(cpu, load(&a[543]));
+    let f4_1_t6 = L::load(cpu, load(&a[791]));
+    let f4_1_t17 = w4_1 * f4_1_t6;
+    let f4_1_t1 = L::load(cpu, load(&a[769]));
+    let f4_1_t18 = f4_1_t1 * f4_1_t9;
+    let f4_1_t2 = L::load(cpu, load(&a[680]));
+    let f4_1_t19 = w4_3.madd(f4_1_t2, f4_1_t18);
+    let f4_1_t4 = L::load(cpu, load(&a[789]));
+    let f4_1_t7 = L::load(cpu, load(&a[545]));
+    let f4_1_t20 = f4_1_t4 * f4_1_t7;
+    let wd4_0 = L::load(cpu, load(&a[784]));
+    let n1240 = L::load(cpu, load(&a[817]));
+    let f4_1_0 = wd4_0 + n1240;
     let p4_1 = L::load(cpu, load(&a[162]));
-    let adot4_1 = -(p4_1 * (e4_2.madd(f4_1_2, e4_0.madd(f4_1_0, adot4_1_t1))));
+    let f4_1_2 = L::load(cpu, load(&a[818]));
+    let adot4_1_t1 = L::load(cpu, load(&a[819]));
+    let ebar4_0 = L::load(cpu, load(&a[816]));
+    let adot4_1 = p4_1 * (ebar4_2.madd(f4_1_2, ebar4_0.madd(f4_1_0, adot4_1_t1)));
     store(&a[385], adot4_1.store());
-    let f4_4_t3 = L::load(cpu, load(&a[823]));
-    let n1332 = L::load(cpu, load(&a[824]));
-    let f4_4_2 = f4_4_t3 + n1332;
-    let f4_4_1 = L::load(cpu, load(&a[825]));
-    let e4_1 = L::load(cpu, load(&a[649]));
-    let f4_4_0 = L::load(cpu, load(&a[944]));
-    let p4_4 = L::load(cpu, load(&a[165]));
-    let adot4_4 = -(p4_4 * (e4_2.madd(f4_4_2, e4_1.madd(f4_4_1, e4_0 * f4_4_0))));
-    store(&a[388], adot4_4.store());
-    let f4_1_t7 = L::load(cpu, load(&a[816]));
-    let f4_5_t1 = f4_1_t3 * f4_1_t7;
-    let f4_5_t4 = L::c(cpu, 2.0) * f4_1_t10;
-    let f4_5_2 = wd4_0 + (f4_5_t1 + (f4_1_t11 - f4_5_t4));
-    let f4_5_1 = L::load(cpu, load(&a[827]));
-    let f4_5_0 = L::load(cpu, load(&a[828]));
-    let p4_5 = L::load(cpu, load(&a[166]));
-    let adot4_5 = -(p4_5 * (e4_2.madd(f4_5_2, e4_1.madd(f4_5_1, e4_0 * f4_5_0))));
-    store(&a[389], adot4_5.store());
-    let f4_4_t1 = L::load(cpu, load(&a[822]));
-    let f4_5_t2 = L::load(cpu, load(&a[826]));
-    let f4_6_0 = L::c(cpu, 2.0).madd(f4_4_t1, -f4_5_t2);
-    let f4_6_2 = L::load(cpu, load(&a[945]));
-    let f4_6_1 = L::load(cpu, load(&a[829]));
-    let p4_6 = L::load(cpu, load(&a[167]));
-    let adot4_6 = -(p4_6 * (e4_2.madd(f4_6_2, e4_1.madd(f4_6_1, e4_0 * f4_6_0))));
-    store(&a[390], adot4_6.store());
-    let f4_7_3 = f4_4_t3 - f4_4_t1 - f4_5_t2;
-    let n1445 = L::load(cpu, load(&a[757]));
-    let n1438 = L::load(cpu, load(&a[831]));
-    let f4_7_1 = n1445 - n1438;
-    let wd4_4 = L::load(cpu, load(&a[756]));
-    let n1444 = L::load(cpu, load(&a[832]));
-    let f4_7_2 = wd4_4 + n1444;
-    let e4_3 = L::load(cpu, load(&a[651]));
-    let f4_7_0 = L::load(cpu, load(&a[830]));
-    let f4_7_4 = L::load(cpu, load(&a[833]));
-    let e4_4 = L::load(cpu, load(&a[800]));
-    let n1459 = e4_4
-        .madd(
-            f4_7_4,
-            e4_3.madd(f4_7_3, e4_2.madd(f4_7_2, e4_1.madd(f4_7_1, e4_0 * f4_7_0))),
-        );
-    store(&a[992], n1459.store());
-    let f4_1_t9 = L::load(cpu, load(&a[621]));
+    let n1336 = L::load(cpu, load(&a[829]));
+    let f4_5_t1 = L::load(cpu, load(&a[795]));
+    let f4_5_2 = wd4_0 + (f4_5_t1 + n1336);
+    store(&a[850], f4_5_2.store());
+    let f4_6_0 = L::load(cpu, load(&a[832]));
+    let f4_6_1 = L::load(cpu, load(&a[833]));
+    let ebar4_1 = L::load(cpu, load(&a[786]));
+    let n1358 = ebar4_1.madd(f4_6_1, ebar4_0 * f4_6_0);
+    store(&a[851], n1358.store());
+    let f4_7_t1 = w4_4 * f4_1_t1;
+    let f4_1_t8 = L::load(cpu, load(&a[792]));
+    let f4_7_t2 = f4_1_t2 * f4_1_t8;
+    let f4_7_t3 = w4_3 * f4_1_t3;
+    let f4_1_t5 = L::load(cpu, load(&a[790]));
+    let f4_7_0 = w4_1.madd(f4_1_t5, f4_1_t5 * f4_1_t7);
+    store(&a[852], f4_7_0.store());
+    let f4_7_t4 = L::c(cpu, 2.0) * f4_1_t20;
+    let w4_0 = L::load(cpu, load(&a[540]));
+    let f4_7_t5 = L::c(cpu, 2.0) * (w4_0 * f4_1_t5);
+    let f4_7_t6 = L::c(cpu, 2.0).madd(w4_2 * f4_1_t4, f4_1_t3 * f4_1_t8);
+    let f4_7_t7 = L::c(cpu, 2.0) * (w4_0 * f4_1_t6);
+    let n1420 = L::load(cpu, load(&a[738]));
+    let f4_7_1 = n1420 - (f4_7_t2 + (f4_7_t1 + (f4_1_t19 + f4_7_t4 + f4_7_t5)));
+    let wd4_4 = L::load(cpu, load(&a[737]));
+    let f4_7_2 = wd4_4 + (f4_7_t3 + (f4_7_t6 - f4_7_t7));
+    store(&a[853], f4_7_2.store());
+    let f4_7_3 = L::load(cpu, load(&a[834]));
+    let n1432 = ebar4_3
+        .madd(f4_7_3, ebar4_2.madd(f4_7_2, ebar4_1.madd(f4_7_1, ebar4_0 * f4_7_0)));
+    store(&a[854], n1432.store());
     let f4_8_t1 = f4_1_t3 * f4_1_t9;
-    let f4_4_t2 = L::load(cpu, load(&a[663]));
-    let f4_8_4 = L::c(cpu, -2.0).madd(f4_4_t2, -f4_5_t2);
-    let n1271 = L::load(cpu, load(&a[660]));
-    let f4_8_t2 = L::c(cpu, 2.0) * n1271;
-    let wd4_5 = L::load(cpu, load(&a[754]));
-    let n1494 = L::load(cpu, load(&a[834]));
-    let f4_8_0 = wd4_5 + n1494;
-    let f4_1_t17 = L::load(cpu, load(&a[818]));
-    let f4_1_t6 = L::load(cpu, load(&a[620]));
-    let wd4_3 = L::load(cpu, load(&a[755]));
+    let f4_8_t2 = L::c(cpu, 2.0) * (w4_2 * f4_1_t5);
+    let wd4_5 = L::load(cpu, load(&a[735]));
+    let f4_8_0 = wd4_5
+        + ((-w4_1).madd(f4_1_t4, f4_7_t2 + (f4_7_t1 + (f4_1_t19 + f4_1_t20 + f4_7_t5))));
+    let wd4_3 = L::load(cpu, load(&a[736]));
     let f4_8_2 = f4_1_t6.madd(f4_1_t7, f4_8_t2 - f4_1_t16 - f4_1_t17) - f4_8_t1 - wd4_3;
-    let f4_8_5 = wd4_0 + (f4_1_t11 - f4_5_t1);
-    store(&a[993], f4_8_5.store());
-    let f4_8_3 = L::load(cpu, load(&a[835]));
-    let n1515 = e4_4.madd(f4_8_4, e4_3.madd(f4_8_3, e4_2.madd(f4_8_2, e4_0 * f4_8_0)));
-    store(&a[994], n1515.store());
+    store(&a[855], f4_8_2.store());
+    let n1483 = ebar4_0 * f4_8_0;
+    store(&a[856], n1483.store());
     let f4_9_t1 = L::c(cpu, 2.0) * f4_1_t17;
-    let n1552 = L::load(cpu, load(&a[837]));
-    let f4_9_0 = n1552 - wd4_4;
+    let f4_9_0 = f4_7_t7 - f4_7_t6 - f4_7_t3 - wd4_4;
     let f4_9_1 = wd4_3 + (f4_8_t1 + (f4_1_t16 - f4_8_t2 + f4_9_t1));
+    let f4_5_t4 = L::load(cpu, load(&a[828]));
     let f4_9_4 = f4_5_t4 - wd4_0;
-    let n1571 = e4_4
-        .madd(
-            f4_9_4,
-            e4_3.madd(f4_6_2, (-e4_2).madd(f4_7_0, e4_1.madd(f4_9_1, e4_0 * f4_9_0))),
-        );
-    store(&a[995], n1571.store());
-    let n1580 = L::load(cpu, load(&a[947]));
-    let f4_1_t8 = L::load(cpu, load(&a[656]));
-    let f4_10_1 = f4_1_t6.madd(f4_1_t8, n1580);
-    let f4_1_t4 = L::load(cpu, load(&a[654]));
+    store(&a[857], f4_9_4.store());
+    let n1537 = ebar4_1.madd(f4_9_1, ebar4_0 * f4_9_0);
+    store(&a[858], n1537.store());
+    let f4_10_1 = f4_1_t6.madd(f4_1_t8, w4_3 * f4_1_t6);
     let f4_10_2 = f4_1_t4.madd(f4_1_t9, w4_4 * f4_1_t4);
+    store(&a[859], f4_10_2.store());
     let f4_10_3 = wd4_3 + (f4_9_t1 - f4_8_t2);
-    store(&a[996], f4_10_3.store());
-    let n1610 = L::load(cpu, load(&a[838]));
-    let f4_10_5 = wd4_5 + n1610;
-    store(&a[997], f4_10_5.store());
-    let n1619 = e4_4
-        .madd(f4_7_2, e4_3.madd(f4_10_3, e4_2.madd(f4_10_2, e4_1 * f4_10_1)));
-    store(&a[998], n1619.store());
+    store(&a[860], f4_10_3.store());
+    let f4_10_5 = wd4_5 + (f4_7_t1 + (f4_7_t5 + (f4_1_t18 + f4_7_t4)));
+    store(&a[861], f4_10_5.store());
+    let n1589 = ebar4_3.madd(f4_10_3, ebar4_2.madd(f4_10_2, ebar4_1 * f4_10_1));
+    store(&a[862], n1589.store());
     let a4_7 = L::load(cpu, load(&a[278]));
-    let n3881 = a4_7 * f4_7_3;
-    store(&a[999], n3881.store());
+    let n3822 = a4_7 * f4_7_3;
+    store(&a[863], n3822.store());
     let a4_8 = L::load(cpu, load(&a[279]));
     let a4_6 = L::load(cpu, load(&a[277]));
+    let f4_5_0 = L::load(cpu, load(&a[830]));
     let a4_5 = L::load(cpu, load(&a[276]));
+    let f4_4_0 = L::load(cpu, load(&a[826]));
     let a4_4 = L::load(cpu, load(&a[275]));
-    let f4_3_0 = L::load(cpu, load(&a[821]));
+    let f4_3_0 = L::load(cpu, load(&a[820]));
     let a4_3 = L::load(cpu, load(&a[274]));
     let a4_2 = L::load(cpu, load(&a[273]));
     let a4_1 = L::load(cpu, load(&a[272]));
     let a4_9 = L::load(cpu, load(&a[280]));
-    let n3904 = a4_9
+    let n3845 = a4_9
         .madd(
             f4_9_0,
             a4_8
@@ -2404,13 +1812,461 @@ fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1000], n3904.store());
-    let n3876 = L::load(cpu, load(&a[840]));
+    store(&a[864], n3845.store());
+    let n3811 = L::load(cpu, load(&a[841]));
     let a4_10 = L::load(cpu, load(&a[281]));
-    let n3915 = a4_10.madd(f4_10_1, a4_9.madd(f4_9_1, a4_7.madd(f4_7_1, n3876)));
-    store(&a[1001], n3915.store());
-    let n3859 = L::load(cpu, load(&a[839]));
-    let n3916 = a4_10
+    let n3856 = a4_10
+        .madd(f4_10_1, a4_9.madd(f4_9_1, a4_7.madd(f4_7_1, a4_6.madd(f4_6_1, n3811))));
+    store(&a[865], n3856.store());
+    let n3850 = L::load(cpu, load(&a[842]));
+    let n3860 = a4_10.madd(f4_10_5, n3850);
+    store(&a[866], n3860.store());
+}
+/// Task 14 `v_5..6+w_5..6+…`: 49 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_14_fma(a) };
+    }
+    task_14_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_14_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let n1662 = L::load(cpu, load(&a[593]));
+    let X5_00 = L::load(cpu, load(&a[547]));
+    let v4_3 = L::load(cpu, load(&a[584]));
+    let n1659 = L::load(cpu, load(&a[776]));
+    let sin_q5 = L::load(cpu, load(&a[546]));
+    let v4_5 = L::load(cpu, load(&a[586]));
+    let v5_3 = L::c(cpu, 0.9999999999932537)
+        .madd(
+            v4_5 * sin_q5,
+            (-L::c(cpu, 0.000003673205103346574)).madd(n1662, v4_3.madd(X5_00, n1659)),
+        );
+    store(&a[880], v5_3.store());
+    let v4_4 = L::load(cpu, load(&a[585]));
+    let n1675 = L::load(cpu, load(&a[777]));
+    let v5_4 = L::c(cpu, 0.9999999999932537)
+        .madd(
+            v4_5 * X5_00,
+            (-L::c(cpu, 0.000003673205103346574))
+                .madd(v4_4 * X5_00, (-v4_3).madd(sin_q5, n1675)),
+        );
+    store(&a[881], v5_4.store());
+    let n1691 = L::load(cpu, load(&a[778]));
+    let v5_5 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(v4_5, (-L::c(cpu, 0.9999999999932537)).madd(v4_4, n1691));
+    store(&a[882], v5_5.store());
+    let w4_4 = L::load(cpu, load(&a[590]));
+    let w4_3 = L::load(cpu, load(&a[588]));
+    let n1726 = L::load(cpu, load(&a[779]));
+    let w4_5 = L::load(cpu, load(&a[591]));
+    let w5_3 = L::c(cpu, 0.9999999999932537)
+        .madd(
+            w4_5 * sin_q5,
+            (-L::c(cpu, 0.000003673205103346574))
+                .madd(w4_4 * sin_q5, w4_3.madd(X5_00, n1726)),
+        );
+    store(&a[883], w5_3.store());
+    let n1742 = L::load(cpu, load(&a[780]));
+    let w5_4 = L::c(cpu, 0.9999999999932537)
+        .madd(
+            w4_5 * X5_00,
+            (-L::c(cpu, 0.000003673205103346574))
+                .madd(w4_4 * X5_00, (-w4_3).madd(sin_q5, n1742)),
+        );
+    store(&a[884], w5_4.store());
+    let n1758 = L::load(cpu, load(&a[781]));
+    let w5_t7 = (-L::c(cpu, 0.9999999999932537)).madd(w4_4, n1758);
+    store(&a[885], w5_t7.store());
+    let w5_t8 = L::c(cpu, 0.000003673205103346574) * w4_5;
+    store(&a[886], w5_t8.store());
+    let w5_5 = w5_t7 - w5_t8;
+    store(&a[887], w5_5.store());
+    let sin_q6 = L::load(cpu, load(&a[557]));
+    let n2239 = v5_4 * sin_q6;
+    store(&a[888], n2239.store());
+    let n2243 = v5_5 * sin_q6;
+    store(&a[889], n2243.store());
+    let X6_00 = L::load(cpu, load(&a[558]));
+    let n2287 = (-L::c(cpu, 0.000003673205103346574)).madd(w5_4 * sin_q6, w5_3 * X6_00);
+    store(&a[890], n2287.store());
+    let n2288 = w5_5 * sin_q6;
+    store(&a[891], n2288.store());
+    let w6_t5 = L::c(cpu, 0.000003673205103346574) * w5_5;
+    store(&a[892], w6_t5.store());
+    let f6_1_t8 = L::c(cpu, 0.9999999999932537).madd(w5_4, w6_t5);
+    store(&a[893], f6_1_t8.store());
+}
+/// Task 15 `X_7`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_15_fma(a) };
+    }
+    task_15_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_15_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let q7 = L::load(cpu, load(&a[96]));
+    let sincos_q7 = q7.sin_cos();
+    let sin_q7 = sincos_q7.0;
+    store(&a[896], sin_q7.store());
+    let X7_00 = sincos_q7.1;
+    store(&a[897], X7_00.store());
+    let X7_t1 = L::c(cpu, 0.0000002791635878543396)
+        .madd(sin_q7, L::c(cpu, 0.097) * X7_00);
+    store(&a[898], X7_t1.store());
+    let X7_42 = (-L::c(cpu, 0.0000002791635878543396))
+        .madd(X7_00, L::c(cpu, 0.097) * sin_q7);
+    store(&a[899], X7_42.store());
+}
+/// Task 16 `f_5^1,4..5+v_6..7+w_7+…`: 49 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_16_fma(a) };
+    }
+    task_16_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_16_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let qd_d7 = L::load(cpu, load(&a[99]));
+    let q_d7 = L::load(cpu, load(&a[98]));
+    let q7 = L::load(cpu, load(&a[96]));
+    let lambda7 = L::load(cpu, load(&a[208]));
+    let qdr7 = (-lambda7).madd(q7 - q_d7, qd_d7);
+    store(&a[912], qdr7.store());
+    let qd7 = L::load(cpu, load(&a[97]));
+    let s7 = qd7 - qdr7;
+    store(&a[913], s7.store());
+    let v5_0 = L::load(cpu, load(&a[774]));
+    let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
+    store(&a[914], f5_1_t1.store());
+    let v5_1 = L::load(cpu, load(&a[775]));
+    let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
+    store(&a[915], f5_1_t2.store());
+    let f5_1_t7 = L::load(cpu, load(&a[556]));
+    let f5_1_t13 = f5_1_t1 * f5_1_t7;
+    store(&a[916], f5_1_t13.store());
+    let w5_0 = L::load(cpu, load(&a[552]));
+    let f5_1_t14 = w5_0 * f5_1_t2;
+    store(&a[917], f5_1_t14.store());
+    let f5_1_2 = f5_1_t13 - f5_1_t14;
+    store(&a[918], f5_1_2.store());
+    let f5_4_t3 = f5_1_t2 * f5_1_t7;
+    store(&a[919], f5_4_t3.store());
+    let f5_5_t3 = L::c(cpu, 2.0) * f5_1_t14;
+    store(&a[920], f5_5_t3.store());
+    let n1969 = f5_1_t13 + f5_5_t3;
+    store(&a[921], n1969.store());
+    let sin_q6 = L::load(cpu, load(&a[557]));
+    let X6_00 = L::load(cpu, load(&a[558]));
+    let v5_2 = L::load(cpu, load(&a[681]));
+    let v6_0 = L::c(cpu, 0.9999999999932537)
+        .madd(
+            v5_2 * sin_q6,
+            (-L::c(cpu, 0.000003673205103346574)).madd(v5_1 * sin_q6, v5_0 * X6_00),
+        );
+    store(&a[922], v6_0.store());
+    let v6_1 = L::c(cpu, 0.9999999999932537)
+        .madd(
+            v5_2 * X6_00,
+            -(L::c(cpu, 0.000003673205103346574).madd(v5_1 * X6_00, v5_0 * sin_q6)),
+        );
+    store(&a[923], v6_1.store());
+    let qd6 = L::load(cpu, load(&a[81]));
+    let v6_2 = qd6
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(v5_2, L::c(cpu, -0.9999999999932537) * v5_1));
+    store(&a[924], v6_2.store());
+    let sin_q7 = L::load(cpu, load(&a[896]));
+    let v7_t2 = v6_1 * sin_q7;
+    store(&a[925], v7_t2.store());
+    let v7_t4 = L::c(cpu, 0.9999999999932537) * (v6_2 * sin_q7);
+    store(&a[926], v7_t4.store());
+    let v7_t5 = v6_0 * sin_q7;
+    store(&a[927], v7_t5.store());
+    let X7_00 = L::load(cpu, load(&a[897]));
+    let v7_t6 = v6_1 * X7_00;
+    store(&a[928], v7_t6.store());
+    let n2814 = v6_2 * X7_00;
+    store(&a[929], n2814.store());
+    let w6_0 = L::load(cpu, load(&a[691]));
+    let w7_t1 = w6_0 * X7_00;
+    store(&a[930], w7_t1.store());
+    let w6_1 = L::load(cpu, load(&a[694]));
+    let w7_t2 = w6_1 * sin_q7;
+    store(&a[931], w7_t2.store());
+    let w6_2 = L::load(cpu, load(&a[695]));
+    let w7_t4 = L::c(cpu, 0.9999999999932537) * (w6_2 * sin_q7);
+    store(&a[932], w7_t4.store());
+    let w7_t5 = w6_0 * sin_q7;
+    store(&a[933], w7_t5.store());
+    let w7_t6 = w6_1 * X7_00;
+    store(&a[934], w7_t6.store());
+    let X7_42 = L::load(cpu, load(&a[899]));
+    let n2916 = w6_2
+        .madd(
+            X7_42,
+            (-L::c(cpu, 0.09699999999934561))
+                .madd(w7_t1, L::c(cpu, 0.07599999999948728) * w7_t6),
+        );
+    store(&a[935], n2916.store());
+    let n2893 = L::load(cpu, load(&a[696]));
+    let w7_2 = qdr7 + n2893;
+    store(&a[936], w7_2.store());
+    let a5_1 = L::load(cpu, load(&a[288]));
+    let n3665 = a5_1 * f5_1_2;
+    store(&a[937], n3665.store());
+}
+/// Task 17 `f_4^6,5^1..5,7..8+wd_5..6+…`: 63 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_17_fma(a) };
+    }
+    task_17_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_17_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let qdd_d5 = L::load(cpu, load(&a[68]));
+    let qd_d5 = L::load(cpu, load(&a[67]));
+    let qd5 = L::load(cpu, load(&a[65]));
+    let lambda5 = L::load(cpu, load(&a[176]));
+    let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
+    let wd4_1 = L::load(cpu, load(&a[785]));
+    let f4_1_t12 = L::load(cpu, load(&a[771]));
+    let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_1);
+    store(&a[944], f4_6_2.store());
+    let qdr5 = L::load(cpu, load(&a[672]));
+    let v5_0 = L::load(cpu, load(&a[774]));
+    let wd5_t1 = qdr5 * v5_0;
+    let v5_3 = L::load(cpu, load(&a[880]));
+    let wd5_t2 = qdr5 * v5_3;
+    store(&a[945], wd5_t2.store());
+    let n1793 = L::load(cpu, load(&a[684]));
+    let wd5_t6 = L::load(cpu, load(&a[801]));
+    let wd5_t5 = L::load(cpu, load(&a[800]));
+    let wd5_t7 = L::c(cpu, 0.9999999999932537)
+        .madd(n1793, -(L::c(cpu, 0.000003673205103346574).madd(wd5_t6, wd5_t5)));
+    let wd5_t4 = L::load(cpu, load(&a[799]));
+    let X5_32 = L::load(cpu, load(&a[549]));
+    let wd4_2 = L::load(cpu, load(&a[679]));
+    let n1805 = wd4_2
+        .madd(
+            X5_32,
+            (-L::c(cpu, 0.07749999999947717))
+                .madd(wd5_t4, L::c(cpu, -0.34249999999768943) * wd5_t5),
+        );
+    store(&a[946], n1805.store());
+    let wd5_t3 = L::load(cpu, load(&a[798]));
+    let X5_t1 = L::load(cpu, load(&a[548]));
+    let n1821 = (-wd4_2)
+        .madd(
+            X5_t1,
+            (-L::c(cpu, 0.07749999999947717))
+                .madd(wd5_t6, L::c(cpu, -0.34249999999768943) * wd5_t3),
+        );
+    store(&a[947], n1821.store());
+    let wd5_2 = qddr5
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(wd4_2, L::c(cpu, -0.9999999999932537) * wd4_1));
+    store(&a[948], wd5_2.store());
+    let v5_1 = L::load(cpu, load(&a[775]));
+    let n1783 = L::load(cpu, load(&a[683]));
+    let wd5_0 = qdr5
+        .madd(
+            v5_1,
+            L::c(cpu, 0.9999999999932537)
+                .madd(n1783, (-L::c(cpu, 0.000003673205103346574)).madd(wd5_t4, wd5_t3)),
+        );
+    store(&a[949], wd5_0.store());
+    let wd5_1 = wd5_t7 - wd5_t1;
+    store(&a[950], wd5_1.store());
+    let w5_0 = L::load(cpu, load(&a[552]));
+    let ebar5_0 = w5_0 - v5_0;
+    store(&a[951], ebar5_0.store());
+    let w5_1 = L::load(cpu, load(&a[555]));
+    let ebar5_1 = w5_1 - v5_1;
+    store(&a[952], ebar5_1.store());
+    let w5_3 = L::load(cpu, load(&a[883]));
+    let ebar5_3 = w5_3 - v5_3;
+    store(&a[953], ebar5_3.store());
+    let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
+    store(&a[954], f5_1_t4.store());
+    let w5_2 = L::load(cpu, load(&a[682]));
+    let f5_1_t2 = L::load(cpu, load(&a[915]));
+    let f5_1_t9 = w5_2 * f5_1_t2;
+    let f5_1_t10 = L::load(cpu, load(&a[687]));
+    let n1876 = f5_1_t10 - f5_1_t9;
+    store(&a[955], n1876.store());
+    let f5_1_t1 = L::load(cpu, load(&a[914]));
+    let f5_1_t11 = w5_2 * f5_1_t1;
+    store(&a[956], f5_1_t11.store());
+    let f5_1_t3 = L::load(cpu, load(&a[686]));
+    let f5_1_t12 = w5_0 * f5_1_t3;
+    store(&a[957], f5_1_t12.store());
+    let n1896 = w5_2 * f5_1_t4;
+    store(&a[958], n1896.store());
+    let f5_1_t7 = L::load(cpu, load(&a[556]));
+    let f5_1_t17 = f5_1_t4 * f5_1_t7;
+    store(&a[959], f5_1_t17.store());
+    let f5_2_t1 = w5_1 * f5_1_t1;
+    store(&a[960], f5_2_t1.store());
+    let f5_3_0 = f5_1_t9 + f5_1_t10;
+    store(&a[961], f5_3_0.store());
+    let f5_1_t14 = L::load(cpu, load(&a[917]));
+    let f5_2_2 = f5_1_t14 + f5_2_t1;
+    store(&a[962], f5_2_2.store());
+    let f5_1_t13 = L::load(cpu, load(&a[916]));
+    let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
+    store(&a[963], f5_3_2.store());
+    let f5_4_t1 = w5_1 * f5_1_t2;
+    store(&a[964], f5_4_t1.store());
+    let f5_4_t2 = w5_0 * f5_1_t1;
+    store(&a[965], f5_4_t2.store());
+    let f5_4_t4 = L::c(cpu, 2.0) * f5_4_t2;
+    store(&a[966], f5_4_t4.store());
+    let n1947 = f5_4_t4 - f5_4_t1;
+    store(&a[967], n1947.store());
+    let f5_5_t4 = L::c(cpu, 2.0) * f5_1_t9;
+    store(&a[968], f5_5_t4.store());
+    let n1973 = f5_1_t10 - f5_5_t4;
+    store(&a[969], n1973.store());
+    let n2043 = wd5_t1 - wd5_t7;
+    store(&a[970], n2043.store());
+    let f5_5_t3 = L::load(cpu, load(&a[920]));
+    let f5_7_4 = wd5_2 + f5_5_t3;
+    store(&a[971], f5_7_4.store());
+    let n2099 = f5_2_t1 - f5_1_t13;
+    store(&a[972], n2099.store());
+    let X6_00 = L::load(cpu, load(&a[558]));
+    let sin_q6 = L::load(cpu, load(&a[557]));
+    let n2323 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(wd5_1 * sin_q6, wd5_0 * X6_00);
+    store(&a[973], n2323.store());
+    let n2327 = wd5_0 * sin_q6;
+    store(&a[974], n2327.store());
+    let n2329 = wd5_1 * X6_00;
+    store(&a[975], n2329.store());
+    let n2334 = wd5_2 * X6_00;
+    store(&a[976], n2334.store());
+}
+/// Task 18 `adot_4^2..10+F_4`: 74 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_18_fma(a) };
+    }
+    task_18_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_18_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let p4_2 = L::load(cpu, load(&a[163]));
+    let f4_2_2 = L::load(cpu, load(&a[821]));
+    let ebar4_2 = L::load(cpu, load(&a[848]));
+    let n1291 = L::load(cpu, load(&a[822]));
+    let adot4_2 = p4_2 * (ebar4_2.madd(f4_2_2, n1291));
+    store(&a[386], adot4_2.store());
+    let p4_3 = L::load(cpu, load(&a[164]));
+    let f4_3_2 = L::load(cpu, load(&a[823]));
+    let n1299 = L::load(cpu, load(&a[824]));
+    let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, n1299));
+    store(&a[387], adot4_3.store());
+    let p4_4 = L::load(cpu, load(&a[165]));
+    let f4_4_2 = L::load(cpu, load(&a[825]));
+    let n1319 = L::load(cpu, load(&a[827]));
+    let adot4_4 = p4_4 * (ebar4_2.madd(f4_4_2, n1319));
+    store(&a[388], adot4_4.store());
+    let p4_5 = L::load(cpu, load(&a[166]));
+    let f4_5_2 = L::load(cpu, load(&a[850]));
+    let n1342 = L::load(cpu, load(&a[831]));
+    let adot4_5 = p4_5 * (ebar4_2.madd(f4_5_2, n1342));
+    store(&a[389], adot4_5.store());
+    let p4_6 = L::load(cpu, load(&a[167]));
+    let f4_6_2 = L::load(cpu, load(&a[944]));
+    let n1358 = L::load(cpu, load(&a[851]));
+    let adot4_6 = p4_6 * (ebar4_2.madd(f4_6_2, n1358));
+    store(&a[390], adot4_6.store());
+    let p4_7 = L::load(cpu, load(&a[168]));
+    let f4_7_5 = L::load(cpu, load(&a[836]));
+    let ebar4_5 = L::load(cpu, load(&a[788]));
+    let f4_7_4 = L::load(cpu, load(&a[835]));
+    let ebar4_4 = L::load(cpu, load(&a[787]));
+    let n1432 = L::load(cpu, load(&a[854]));
+    let adot4_7 = p4_7 * (ebar4_5.madd(f4_7_5, ebar4_4.madd(f4_7_4, n1432)));
+    store(&a[391], adot4_7.store());
+    let p4_8 = L::load(cpu, load(&a[169]));
+    let f4_8_5 = L::load(cpu, load(&a[797]));
+    let f4_8_4 = L::load(cpu, load(&a[837]));
+    let f4_8_3 = L::load(cpu, load(&a[838]));
+    let ebar4_3 = L::load(cpu, load(&a[849]));
+    let f4_8_2 = L::load(cpu, load(&a[855]));
+    let n1483 = L::load(cpu, load(&a[856]));
+    let adot4_8 = p4_8
+        * (ebar4_5
+            .madd(
+                f4_8_5,
+                ebar4_4.madd(f4_8_4, ebar4_3.madd(f4_8_3, ebar4_2.madd(f4_8_2, n1483))),
+            ));
+    store(&a[392], adot4_8.store());
+    let p4_9 = L::load(cpu, load(&a[170]));
+    let f4_9_5 = L::load(cpu, load(&a[839]));
+    let f4_9_4 = L::load(cpu, load(&a[857]));
+    let f4_7_0 = L::load(cpu, load(&a[852]));
+    let n1537 = L::load(cpu, load(&a[858]));
+    let adot4_9 = p4_9
+        * (ebar4_5
+            .madd(
+                f4_9_5,
+                ebar4_4
+                    .madd(f4_9_4, ebar4_3.madd(f4_6_2, (-ebar4_2).madd(f4_7_0, n1537))),
+            ));
+    store(&a[393], adot4_9.store());
+    let p4_10 = L::load(cpu, load(&a[171]));
+    let f4_10_5 = L::load(cpu, load(&a[861]));
+    let f4_7_2 = L::load(cpu, load(&a[853]));
+    let n1589 = L::load(cpu, load(&a[862]));
+    let adot4_10 = p4_10 * (ebar4_5.madd(f4_10_5, ebar4_4.madd(f4_7_2, n1589)));
+    store(&a[394], adot4_10.store());
+    let a4_9 = L::load(cpu, load(&a[280]));
+    let a4_8 = L::load(cpu, load(&a[279]));
+    let a4_7 = L::load(cpu, load(&a[278]));
+    let a4_6 = L::load(cpu, load(&a[277]));
+    let a4_5 = L::load(cpu, load(&a[276]));
+    let a4_4 = L::load(cpu, load(&a[275]));
+    let a4_3 = L::load(cpu, load(&a[274]));
+    let a4_2 = L::load(cpu, load(&a[273]));
+    let n3786 = L::load(cpu, load(&a[840]));
+    let f4_10_2 = L::load(cpu, load(&a[859]));
+    let a4_10 = L::load(cpu, load(&a[281]));
+    let n3857 = a4_10
         .madd(
             f4_10_2,
             (-a4_9)
@@ -2423,16 +2279,28 @@ fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                                 .madd(
                                     f4_7_2,
                                     a4_6
-                                        .madd(f4_6_2, a4_5.madd(f4_5_2, a4_4.madd(f4_4_2, n3859))),
+                                        .madd(
+                                            f4_6_2,
+                                            a4_5
+                                                .madd(
+                                                    f4_5_2,
+                                                    a4_4
+                                                        .madd(f4_4_2, a4_3.madd(f4_3_2, a4_2.madd(f4_2_2, n3786))),
+                                                ),
+                                        ),
                                 ),
                         ),
                 ),
         );
-    store(&a[1002], n3916.store());
-    let n3918 = a4_10.madd(f4_7_2, a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, a4_7 * f4_7_4)));
-    store(&a[1003], n3918.store());
+    store(&a[992], n3857.store());
+    let n3822 = L::load(cpu, load(&a[863]));
+    let f4_10_3 = L::load(cpu, load(&a[860]));
+    let n3858 = a4_10.madd(f4_10_3, a4_9.madd(f4_6_2, a4_8.madd(f4_8_3, n3822)));
+    store(&a[993], n3858.store());
+    let n3859 = a4_10.madd(f4_7_2, a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, a4_7 * f4_7_4)));
+    store(&a[994], n3859.store());
 }
-/// Task 19 `f_5^1..2,4..10+adot_5^2,4+F_5+…`: 73 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 19 `f_5^1,7..8,6^1,7^1+v_6..7+w_6..7+…`: 63 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2447,99 +2315,107 @@ fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v5_0 = L::load(cpu, load(&a[665]));
-    let w5_0 = L::load(cpu, load(&a[530]));
-    let e5_0 = v5_0 - w5_0;
-    store(&a[1008], e5_0.store());
-    let v5_1 = L::load(cpu, load(&a[667]));
-    let w5_1 = L::load(cpu, load(&a[531]));
-    let e5_1 = v5_1 - w5_1;
-    store(&a[1009], e5_1.store());
-    let v5_2 = L::load(cpu, load(&a[670]));
-    let w5_2 = L::load(cpu, load(&a[534]));
-    let e5_2 = v5_2 - w5_2;
-    store(&a[1010], e5_2.store());
-    let f5_1_t2 = L::load(cpu, load(&a[672]));
-    let f5_1_t9 = w5_2 * f5_1_t2;
-    store(&a[1011], f5_1_t9.store());
-    let f5_1_t3 = L::load(cpu, load(&a[699]));
-    let f5_1_t10 = w5_1 * f5_1_t3;
-    store(&a[1012], f5_1_t10.store());
-    let f5_1_t1 = L::load(cpu, load(&a[671]));
-    let f5_1_t11 = w5_2 * f5_1_t1;
-    store(&a[1013], f5_1_t11.store());
-    let f5_1_t12 = w5_0 * f5_1_t3;
-    let f5_1_1 = f5_1_t11 + f5_1_t12;
-    store(&a[1014], f5_1_1.store());
-    let wd5_0 = L::load(cpu, load(&a[697]));
-    let f5_1_0 = wd5_0 + (f5_1_t10 - f5_1_t9);
-    store(&a[1015], f5_1_0.store());
-    let f5_3_0 = f5_1_t9 + f5_1_t10;
-    let wd5_1 = L::load(cpu, load(&a[698]));
-    let f5_2_1 = wd5_1 + (f5_1_t11 - f5_1_t12);
-    let adot5_2_t1 = e5_0 * f5_3_0;
-    store(&a[1016], adot5_2_t1.store());
-    let f5_2_2 = L::load(cpu, load(&a[883]));
-    let p5_2 = L::load(cpu, load(&a[179]));
-    let adot5_2 = -(p5_2 * (e5_2.madd(f5_2_2, e5_1.madd(f5_2_1, -adot5_2_t1))));
-    store(&a[402], adot5_2.store());
-    let f5_4_t1 = w5_1 * f5_1_t2;
-    let f5_1_t7 = L::load(cpu, load(&a[535]));
-    let f5_4_t3 = f5_1_t2 * f5_1_t7;
-    let f5_4_t4 = L::load(cpu, load(&a[701]));
-    let f5_4_2 = f5_4_t3 + (f5_4_t4 - f5_4_t1);
-    store(&a[1017], f5_4_2.store());
-    let f5_4_t5 = L::c(cpu, 2.0) * f5_1_t12;
-    let f5_4_0 = wd5_1 - f5_4_t5;
-    let f5_4_1 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_0);
-    store(&a[1018], f5_4_1.store());
-    let p5_4 = L::load(cpu, load(&a[181]));
-    let adot5_4 = -(p5_4 * (e5_2.madd(f5_4_2, e5_1.madd(f5_4_1, e5_0 * f5_4_0))));
-    store(&a[404], adot5_4.store());
-    let f5_5_t1 = f5_1_t3 * f5_1_t7;
-    store(&a[1019], f5_5_t1.store());
-    let f5_5_t2 = L::c(cpu, 2.0) * (w5_2 * f5_1_t3);
-    store(&a[1020], f5_5_t2.store());
-    let f5_5_1 = f5_5_t2 - f5_4_t4;
-    store(&a[1021], f5_5_1.store());
-    let f5_6_0 = L::c(cpu, 2.0).madd(f5_4_t1, -f5_5_t2);
-    store(&a[1022], f5_6_0.store());
-    let f5_7_3 = f5_4_t3 - f5_4_t1 - f5_5_t2;
-    store(&a[1023], f5_7_3.store());
-    let f5_1_t5 = L::load(cpu, load(&a[854]));
+    let w5_4 = L::load(cpu, load(&a[884]));
+    let v5_4 = L::load(cpu, load(&a[881]));
+    let ebar5_4 = w5_4 - v5_4;
+    store(&a[1008], ebar5_4.store());
+    let w5_5 = L::load(cpu, load(&a[887]));
+    let v5_5 = L::load(cpu, load(&a[882]));
+    let ebar5_5 = w5_5 - v5_5;
+    store(&a[1009], ebar5_5.store());
+    let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
+    store(&a[1010], f5_1_t5.store());
+    let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
+    store(&a[1011], f5_1_t6.store());
+    let w5_0 = L::load(cpu, load(&a[552]));
     let f5_7_t2 = L::c(cpu, 2.0) * (w5_0 * f5_1_t5);
-    store(&a[1024], f5_7_t2.store());
-    let n2078 = L::load(cpu, load(&a[702]));
-    let f5_7_5 = f5_4_t5 + n2078;
-    store(&a[1025], f5_7_5.store());
-    let f5_1_t17 = L::load(cpu, load(&a[855]));
-    let f5_1_t4 = L::load(cpu, load(&a[853]));
-    let n2128 = (-w5_1).madd(f5_1_t4, f5_1_t17 + f5_7_t2);
-    store(&a[1026], n2128.store());
-    let f5_8_5 = wd5_0 + (f5_1_t10 - f5_5_t1);
-    store(&a[1027], f5_8_5.store());
-    let f5_9_5 = f5_4_t3 - (f5_4_t1 + f5_4_t4);
-    store(&a[1028], f5_9_5.store());
-    let n2236 = L::c(cpu, 2.0).madd(f5_1_t17, f5_7_t2);
-    store(&a[1029], n2236.store());
-    let a5_2 = L::load(cpu, load(&a[289]));
-    let a5_1 = L::load(cpu, load(&a[288]));
-    let a5_3 = L::load(cpu, load(&a[290]));
-    let n3737 = (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1));
-    store(&a[1030], n3737.store());
-    let a5_4 = L::load(cpu, load(&a[291]));
-    let n3742 = a5_4
-        .madd(f5_4_0, a5_3.madd(f5_3_0, (-a5_2).madd(f5_3_0, a5_1 * f5_1_0)));
-    store(&a[1031], n3742.store());
-    let a5_7 = L::load(cpu, load(&a[294]));
-    let n3760 = a5_7 * f5_7_3;
-    store(&a[1032], n3760.store());
-    let a5_8 = L::load(cpu, load(&a[295]));
-    let a5_9 = L::load(cpu, load(&a[296]));
-    let n3788 = a5_9.madd(f5_9_5, a5_8.madd(f5_8_5, a5_7 * f5_7_5));
-    store(&a[1033], n3788.store());
+    store(&a[1012], f5_7_t2.store());
+    let w5_2 = L::load(cpu, load(&a[682]));
+    let f5_8_t2 = L::c(cpu, 2.0) * (w5_2 * f5_1_t5);
+    store(&a[1013], f5_8_t2.store());
+    let X6_00 = L::load(cpu, load(&a[558]));
+    let sin_q6 = L::load(cpu, load(&a[557]));
+    let v5_3 = L::load(cpu, load(&a[880]));
+    let v6_4 = L::c(cpu, 0.9999999999932537)
+        .madd(
+            v5_5 * X6_00,
+            -(L::c(cpu, 0.000003673205103346574).madd(v5_4 * X6_00, v5_3 * sin_q6)),
+        );
+    store(&a[1014], v6_4.store());
+    let v6_5 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(v5_5, L::c(cpu, -0.9999999999932537) * v5_4);
+    store(&a[1015], v6_5.store());
+    let n2287 = L::load(cpu, load(&a[890]));
+    let n2288 = L::load(cpu, load(&a[891]));
+    let w6_3 = L::c(cpu, 0.9999999999932537).madd(n2288, n2287);
+    store(&a[1016], w6_3.store());
+    let w5_3 = L::load(cpu, load(&a[883]));
+    let w6_t3 = L::c(cpu, 0.000003673205103346574).madd(w5_4 * X6_00, w5_3 * sin_q6);
+    let w6_t4 = L::c(cpu, 0.9999999999932537) * (w5_5 * X6_00);
+    let w6_4 = w6_t4 - w6_t3;
+    store(&a[1017], w6_4.store());
+    let w6_t5 = L::load(cpu, load(&a[892]));
+    let w6_5 = L::c(cpu, -0.9999999999932537).madd(w5_4, -w6_t5);
+    store(&a[1018], w6_5.store());
+    let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
+    store(&a[1019], f6_1_t5.store());
+    let f6_1_t6 = L::c(cpu, 0.5) * v6_5;
+    store(&a[1020], f6_1_t6.store());
+    let f6_1_t9 = w6_t3 - w6_t4;
+    store(&a[1021], f6_1_t9.store());
+    let w6_2 = L::load(cpu, load(&a[695]));
+    let n2408 = w6_2 * f6_1_t5;
+    store(&a[1022], n2408.store());
+    let w6_1 = L::load(cpu, load(&a[694]));
+    let f6_1_t18 = w6_1 * f6_1_t6;
+    store(&a[1023], f6_1_t18.store());
+    let w6_0 = L::load(cpu, load(&a[691]));
+    let n2419 = w6_0 * f6_1_t6;
+    store(&a[1024], n2419.store());
+    let n2427 = w6_0 * f6_1_t5;
+    store(&a[1025], n2427.store());
+    let sin_q7 = L::load(cpu, load(&a[896]));
+    let n2836 = v6_5 * sin_q7;
+    store(&a[1026], n2836.store());
+    let X7_00 = L::load(cpu, load(&a[897]));
+    let n2849 = v6_4 * X7_00;
+    store(&a[1027], n2849.store());
+    let n2853 = v6_5 * X7_00;
+    store(&a[1028], n2853.store());
+    let X7_t1 = L::load(cpu, load(&a[898]));
+    let w7_t5 = L::load(cpu, load(&a[933]));
+    let w7_t2 = L::load(cpu, load(&a[931]));
+    let w7_t8 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(
+            w6_4 * sin_q7,
+            w6_3
+                .madd(
+                    X7_00,
+                    (-w6_2)
+                        .madd(
+                            X7_t1,
+                            (-L::c(cpu, 0.09699999999934561))
+                                .madd(w7_t5, L::c(cpu, 0.07599999999948728) * w7_t2),
+                        ),
+                ),
+        );
+    let w7_t9 = L::c(cpu, 0.9999999999932537) * (w6_5 * sin_q7);
+    let w7_3 = w7_t8 - w7_t9;
+    store(&a[1029], w7_3.store());
+    let n2916 = L::load(cpu, load(&a[935]));
+    let w7_t10 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(w6_4 * X7_00, (-w6_3).madd(sin_q7, n2916));
+    let w7_t11 = L::c(cpu, 0.9999999999932537) * (w6_5 * X7_00);
+    let w7_4 = w7_t10 - w7_t11;
+    store(&a[1030], w7_4.store());
+    let w7_t13 = L::c(cpu, 0.000003673205103346574) * w6_5;
+    store(&a[1031], w7_t13.store());
+    let f7_1_t9 = w7_t9 - w7_t8;
+    store(&a[1032], f7_1_t9.store());
+    let f7_1_t10 = w7_t11 - w7_t10;
+    store(&a[1033], f7_1_t10.store());
 }
-/// Task 20 `v_6+f_6^1,4,7..8`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 20 `v_6..7+f_6^1..2,7^1+…`: 63 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2554,57 +2430,131 @@ fn task_20_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2278 = L::load(cpu, load(&a[857]));
-    let n2277 = L::load(cpu, load(&a[856]));
-    let n2282 = L::load(cpu, load(&a[808]));
+    let n2239 = L::load(cpu, load(&a[888]));
+    let X6_00 = L::load(cpu, load(&a[558]));
+    let v5_3 = L::load(cpu, load(&a[880]));
+    let n2243 = L::load(cpu, load(&a[889]));
     let v6_3 = L::c(cpu, 0.9999999999932537)
-        .madd(n2282, (-L::c(cpu, 0.000003673205103346574)).madd(n2278, n2277));
+        .madd(n2243, (-L::c(cpu, 0.000003673205103346574)).madd(n2239, v5_3 * X6_00));
     store(&a[1040], v6_3.store());
-    let n2292 = L::load(cpu, load(&a[809]));
-    let n2287 = L::load(cpu, load(&a[859]));
-    let n2285 = L::load(cpu, load(&a[858]));
-    let v6_4 = L::c(cpu, 0.9999999999932537)
-        .madd(n2292, -(L::c(cpu, 0.000003673205103346574).madd(n2287, n2285)));
-    store(&a[1041], v6_4.store());
+    let qdr6 = L::load(cpu, load(&a[673]));
+    let wd6_t2 = qdr6 * v6_3;
+    store(&a[1041], wd6_t2.store());
+    let w6_1 = L::load(cpu, load(&a[694]));
+    let v6_1 = L::load(cpu, load(&a[923]));
+    let ebar6_1 = w6_1 - v6_1;
+    store(&a[1042], ebar6_1.store());
+    let v6_0 = L::load(cpu, load(&a[922]));
+    let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
+    store(&a[1043], f6_1_t1.store());
+    let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
+    store(&a[1044], f6_1_t2.store());
     let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
-    store(&a[1042], f6_1_t4.store());
-    let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
-    store(&a[1043], f6_1_t5.store());
-    let w6_t5 = L::load(cpu, load(&a[812]));
-    let w5_4 = L::load(cpu, load(&a[849]));
-    let f6_1_t8 = L::c(cpu, 0.9999999999932537).madd(w5_4, w6_t5);
-    store(&a[1044], f6_1_t8.store());
-    let f6_1_t2 = L::load(cpu, load(&a[906]));
+    store(&a[1045], f6_1_t4.store());
+    let w6_t1 = L::load(cpu, load(&a[692]));
+    let w6_t2 = L::load(cpu, load(&a[693]));
+    let f6_1_t7 = w6_t1 - w6_t2;
+    store(&a[1046], f6_1_t7.store());
+    let w6_2 = L::load(cpu, load(&a[695]));
+    let f6_1_t10 = w6_2 * f6_1_t2;
+    store(&a[1047], f6_1_t10.store());
+    let f6_1_t12 = w6_2 * f6_1_t1;
+    store(&a[1048], f6_1_t12.store());
+    let f6_1_t14 = f6_1_t1 * f6_1_t7;
+    store(&a[1049], f6_1_t14.store());
+    let w6_0 = L::load(cpu, load(&a[691]));
+    let f6_1_t15 = w6_0 * f6_1_t2;
+    store(&a[1050], f6_1_t15.store());
+    let n2404 = f6_1_t14 + f6_1_t15;
+    store(&a[1051], n2404.store());
+    let f6_1_t8 = L::load(cpu, load(&a[893]));
     let f6_1_t16 = f6_1_t2 * f6_1_t8;
-    store(&a[1045], f6_1_t16.store());
-    let w6_4 = L::load(cpu, load(&a[863]));
-    let f6_1_t3 = L::load(cpu, load(&a[907]));
-    let f6_1_t17 = w6_4 * f6_1_t3;
-    store(&a[1046], f6_1_t17.store());
-    let f6_1_t1 = L::load(cpu, load(&a[905]));
-    let f6_1_t9 = L::load(cpu, load(&a[866]));
-    let f6_1_t19 = f6_1_t1 * f6_1_t9;
-    store(&a[1047], f6_1_t19.store());
-    let f6_1_t7 = L::load(cpu, load(&a[541]));
+    store(&a[1052], f6_1_t16.store());
+    let n2417 = w6_2 * f6_1_t4;
+    store(&a[1053], n2417.store());
     let f6_1_t20 = f6_1_t4 * f6_1_t7;
-    store(&a[1048], f6_1_t20.store());
-    let w6_1 = L::load(cpu, load(&a[539]));
-    let f6_4_t1 = w6_1 * f6_1_t2;
-    store(&a[1049], f6_4_t1.store());
-    let f6_4_t3 = f6_1_t2 * f6_1_t7;
-    store(&a[1050], f6_4_t3.store());
-    let w6_0 = L::load(cpu, load(&a[538]));
-    let f6_7_t3 = L::c(cpu, 2.0) * (w6_0 * f6_1_t5);
-    store(&a[1051], f6_7_t3.store());
-    let f6_8_t2 = f6_1_t3 * f6_1_t9;
-    store(&a[1052], f6_8_t2.store());
-    let w6_2 = L::load(cpu, load(&a[900]));
-    let f6_8_t3 = L::c(cpu, 2.0) * (w6_2 * f6_1_t5);
-    store(&a[1053], f6_8_t3.store());
-    let n2674 = f6_8_t3 - (f6_1_t16 + f6_1_t17);
-    store(&a[1054], n2674.store());
+    store(&a[1054], f6_1_t20.store());
+    let f6_1_2 = f6_1_t14 - f6_1_t15;
+    store(&a[1055], f6_1_2.store());
+    let f6_2_t1 = w6_1 * f6_1_t1;
+    store(&a[1056], f6_2_t1.store());
+    let X7_00 = L::load(cpu, load(&a[897]));
+    let v7_t1 = v6_0 * X7_00;
+    let v7_t2 = L::load(cpu, load(&a[925]));
+    let v7_t3 = (-L::c(cpu, 0.000003673205103346574)).madd(v7_t2, v7_t1);
+    let v7_t4 = L::load(cpu, load(&a[926]));
+    let v7_0 = v7_t3 - v7_t4;
+    let v7_t6 = L::load(cpu, load(&a[928]));
+    let v7_t5 = L::load(cpu, load(&a[927]));
+    let n2814 = L::load(cpu, load(&a[929]));
+    let v7_t7 = L::c(cpu, 0.9999999999932537)
+        .madd(n2814, L::c(cpu, 0.000003673205103346574).madd(v7_t6, v7_t5));
+    store(&a[1057], v7_t7.store());
+    let v7_1 = -v7_t7;
+    let n2819 = L::c(cpu, 0.9999999999932537) * v6_1;
+    store(&a[1058], n2819.store());
+    let X7_t1 = L::load(cpu, load(&a[898]));
+    let v6_2 = L::load(cpu, load(&a[924]));
+    let n2831 = v6_3
+        .madd(
+            X7_00,
+            (-v6_2)
+                .madd(
+                    X7_t1,
+                    (-L::c(cpu, 0.09699999999934561))
+                        .madd(v7_t5, L::c(cpu, 0.07599999999948728) * v7_t2),
+                ),
+        );
+    store(&a[1059], n2831.store());
+    let X7_42 = L::load(cpu, load(&a[899]));
+    let sin_q7 = L::load(cpu, load(&a[896]));
+    let n2848 = (-v6_3)
+        .madd(
+            sin_q7,
+            v6_2
+                .madd(
+                    X7_42,
+                    (-L::c(cpu, 0.09699999999934561))
+                        .madd(v7_t1, L::c(cpu, 0.07599999999948728) * v7_t6),
+                ),
+        );
+    store(&a[1060], n2848.store());
+    let n2862 = L::c(cpu, 0.07599999999948728)
+        .madd(
+            v6_2,
+            (-L::c(cpu, 0.0000003563008950246177))
+                .madd(v6_0, L::c(cpu, 0.0000002791635878543396) * v6_1),
+        );
+    store(&a[1061], n2862.store());
+    let w7_t1 = L::load(cpu, load(&a[930]));
+    let w7_t2 = L::load(cpu, load(&a[931]));
+    let w7_t3 = (-L::c(cpu, 0.000003673205103346574)).madd(w7_t2, w7_t1);
+    let w7_t4 = L::load(cpu, load(&a[932]));
+    let w7_0 = w7_t3 - w7_t4;
+    store(&a[1062], w7_0.store());
+    let qdr7 = L::load(cpu, load(&a[912]));
+    let wd7_t1 = qdr7 * v7_t7;
+    store(&a[1063], wd7_t1.store());
+    let wd7_t2 = qdr7 * (v7_t4 - v7_t3);
+    store(&a[1064], wd7_t2.store());
+    let ebar7_0 = w7_0 - v7_0;
+    store(&a[1065], ebar7_0.store());
+    let f7_1_t1 = L::c(cpu, 0.5) * v7_0;
+    store(&a[1066], f7_1_t1.store());
+    let f7_1_t2 = L::c(cpu, 0.5) * v7_1;
+    store(&a[1067], f7_1_t2.store());
+    let f7_1_t7 = w7_t4 - w7_t3;
+    store(&a[1068], f7_1_t7.store());
+    let w7_2 = L::load(cpu, load(&a[936]));
+    let f7_1_t11 = w7_2 * f7_1_t2;
+    store(&a[1069], f7_1_t11.store());
+    let f7_1_t13 = w7_2 * f7_1_t1;
+    store(&a[1070], f7_1_t13.store());
+    let a6_1 = L::load(cpu, load(&a[304]));
+    let n3515 = a6_1 * f6_1_2;
+    store(&a[1071], n3515.store());
 }
-/// Task 21 `wd_5..6+f_5^10,6^1,7..10+…`: 59 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 21 `qddr_6..7+wd_6..7+…`: 53 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2619,112 +2569,84 @@ fn task_21_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n1854 = L::load(cpu, load(&a[760]));
-    let sin_q5 = L::load(cpu, load(&a[510]));
-    let wd4_3 = L::load(cpu, load(&a[755]));
-    let n1850 = L::load(cpu, load(&a[694]));
-    let n1858 = L::load(cpu, load(&a[761]));
-    let wd5_t8 = L::c(cpu, 0.9999999999932537)
+    let qdd_d6 = L::load(cpu, load(&a[84]));
+    let qd_d6 = L::load(cpu, load(&a[83]));
+    let qd6 = L::load(cpu, load(&a[81]));
+    let lambda6 = L::load(cpu, load(&a[192]));
+    let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
+    let qdd_d7 = L::load(cpu, load(&a[100]));
+    let qd_d7 = L::load(cpu, load(&a[99]));
+    let qd7 = L::load(cpu, load(&a[97]));
+    let lambda7 = L::load(cpu, load(&a[208]));
+    let qddr7 = (-lambda7).madd(qd7 - qd_d7, qdd_d7);
+    let n2099 = L::load(cpu, load(&a[972]));
+    let wd5_2 = L::load(cpu, load(&a[948]));
+    let f5_8_3 = n2099 - wd5_2;
+    store(&a[1072], f5_8_3.store());
+    let qdr6 = L::load(cpu, load(&a[673]));
+    let v6_0 = L::load(cpu, load(&a[922]));
+    let wd6_t1 = qdr6 * v6_0;
+    store(&a[1073], wd6_t1.store());
+    let n2334 = L::load(cpu, load(&a[976]));
+    let n2329 = L::load(cpu, load(&a[975]));
+    let n2327 = L::load(cpu, load(&a[974]));
+    let wd6_t3 = L::c(cpu, 0.9999999999932537)
+        .madd(n2334, -(L::c(cpu, 0.000003673205103346574).madd(n2329, n2327)));
+    store(&a[1074], wd6_t3.store());
+    let wd5_1 = L::load(cpu, load(&a[950]));
+    let wd6_2 = qddr6
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(wd5_2, L::c(cpu, -0.9999999999932537) * wd5_1));
+    store(&a[1075], wd6_2.store());
+    let v6_1 = L::load(cpu, load(&a[923]));
+    let sin_q6 = L::load(cpu, load(&a[557]));
+    let n2323 = L::load(cpu, load(&a[973]));
+    let wd6_0 = qdr6
+        .madd(v6_1, L::c(cpu, 0.9999999999932537).madd(wd5_2 * sin_q6, n2323));
+    store(&a[1076], wd6_0.store());
+    let wd6_1 = wd6_t3 - wd6_t1;
+    store(&a[1077], wd6_1.store());
+    let f6_1_t12 = L::load(cpu, load(&a[1048]));
+    let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t12, wd6_1);
+    store(&a[1078], f6_6_2.store());
+    let X7_00 = L::load(cpu, load(&a[897]));
+    let wd7_t3 = wd6_0 * X7_00;
+    let sin_q7 = L::load(cpu, load(&a[896]));
+    let wd7_t4 = wd6_1 * sin_q7;
+    let wd7_t5 = (-L::c(cpu, 0.9999999999932537))
         .madd(
-            n1858,
-            (-L::c(cpu, 0.000003673205103346574))
-                .madd(n1854, (-wd4_3).madd(sin_q5, n1850)),
+            wd6_2 * sin_q7,
+            (-L::c(cpu, 0.000003673205103346574)).madd(wd7_t4, wd7_t3),
         );
-    store(&a[1056], wd5_t8.store());
-    let wd4_2 = L::load(cpu, load(&a[690]));
-    let wd4_1 = L::load(cpu, load(&a[692]));
-    let n1861 = L::load(cpu, load(&a[695]));
-    let wd4_4 = L::load(cpu, load(&a[756]));
-    let wd5_t9 = (-L::c(cpu, 0.9999999999932537))
+    let wd7_t6 = wd6_0 * sin_q7;
+    let wd7_t7 = wd6_1 * X7_00;
+    let wd7_t8 = L::c(cpu, 0.9999999999932537)
+        .madd(wd6_2 * X7_00, L::c(cpu, 0.000003673205103346574).madd(wd7_t7, wd7_t6));
+    store(&a[1079], wd7_t8.store());
+    let n2978 = (-L::c(cpu, 0.09699999999934561))
+        .madd(wd7_t6, L::c(cpu, 0.07599999999948728) * wd7_t4);
+    store(&a[1080], n2978.store());
+    let X7_42 = L::load(cpu, load(&a[899]));
+    let n2997 = wd6_2
         .madd(
-            wd4_4,
-            (-L::c(cpu, 0.07749999999947717))
-                .madd(wd4_2, L::c(cpu, 0.00000028467339550935945).madd(wd4_1, n1861)),
+            X7_42,
+            (-L::c(cpu, 0.09699999999934561))
+                .madd(wd7_t3, L::c(cpu, 0.07599999999948728) * wd7_t7),
         );
-    store(&a[1057], wd5_t9.store());
-    let wd5_t10 = L::load(cpu, load(&a[762]));
-    let wd5_5 = wd5_t9 - wd5_t10;
-    store(&a[1058], wd5_5.store());
-    let v5_4 = L::load(cpu, load(&a[848]));
-    let qdr5 = L::load(cpu, load(&a[528]));
-    let n1841 = L::load(cpu, load(&a[759]));
-    let n1837 = L::load(cpu, load(&a[758]));
-    let X5_00 = L::load(cpu, load(&a[511]));
-    let X5_32 = L::load(cpu, load(&a[513]));
-    let n1832 = L::load(cpu, load(&a[693]));
-    let wd5_3 = qdr5
-        .madd(
-            v5_4,
-            L::c(cpu, 0.9999999999932537)
-                .madd(
-                    n1841,
-                    (-L::c(cpu, 0.000003673205103346574))
-                        .madd(n1837, wd4_3.madd(X5_00, wd4_2.madd(X5_32, n1832))),
-                ),
-        );
-    store(&a[1059], wd5_3.store());
-    let wd5_t2 = L::load(cpu, load(&a[850]));
-    let wd5_4 = wd5_t8 - wd5_t2;
-    store(&a[1060], wd5_4.store());
-    let n2236 = L::load(cpu, load(&a[1029]));
-    let f5_10_5 = wd5_5 + n2236;
-    store(&a[1061], f5_10_5.store());
-    let qdr6 = L::load(cpu, load(&a[896]));
-    let v6_3 = L::load(cpu, load(&a[1040]));
-    let wd6_t2 = qdr6 * v6_3;
-    let X6_00 = L::load(cpu, load(&a[537]));
-    let n2380 = wd5_3 * X6_00;
-    store(&a[1062], n2380.store());
-    let sin_q6 = L::load(cpu, load(&a[536]));
-    let n2381 = wd5_4 * sin_q6;
-    store(&a[1063], n2381.store());
-    let n2385 = wd5_5 * sin_q6;
-    store(&a[1064], n2385.store());
-    let wd6_t4 = L::c(cpu, 0.9999999999932537)
-        .madd(
-            wd5_5 * X6_00,
-            -(L::c(cpu, 0.000003673205103346574).madd(wd5_4 * X6_00, wd5_3 * sin_q6)),
-        );
-    let wd6_t5 = L::c(cpu, 0.000003673205103346574) * wd5_5;
-    store(&a[1065], wd6_t5.store());
-    let wd6_5 = L::c(cpu, -0.9999999999932537).madd(wd5_4, -wd6_t5);
-    store(&a[1066], wd6_5.store());
-    let wd6_4 = wd6_t4 - wd6_t2;
-    store(&a[1067], wd6_4.store());
-    let v6_5 = L::load(cpu, load(&a[860]));
-    let f6_1_t6 = L::c(cpu, 0.5) * v6_5;
-    store(&a[1068], f6_1_t6.store());
-    let w6_1 = L::load(cpu, load(&a[539]));
-    let f6_1_t18 = w6_1 * f6_1_t6;
-    store(&a[1069], f6_1_t18.store());
-    let w6_4 = L::load(cpu, load(&a[863]));
-    let f6_1_t1 = L::load(cpu, load(&a[905]));
-    let f6_7_t1 = w6_4 * f6_1_t1;
-    let f6_7_t3 = L::load(cpu, load(&a[1051]));
-    let f6_1_t20 = L::load(cpu, load(&a[1048]));
-    let f6_1_t19 = L::load(cpu, load(&a[1047]));
-    let f6_7_t4 = f6_7_t1 + (L::c(cpu, 2.0).madd(f6_1_t20, f6_1_t19) + f6_7_t3);
-    store(&a[1070], f6_7_t4.store());
-    let n2674 = L::load(cpu, load(&a[1054]));
-    let n2675 = n2674 - f6_1_t18;
-    store(&a[1071], n2675.store());
-    let f6_1_t4 = L::load(cpu, load(&a[1042]));
-    let f6_8_0 = wd6_5
-        + ((-w6_1).madd(f6_1_t4, f6_7_t1 + (f6_7_t3 + (f6_1_t19 + f6_1_t20))));
-    store(&a[1072], f6_8_0.store());
-    let e6_0 = L::load(cpu, load(&a[902]));
-    let n2687 = e6_0 * f6_8_0;
-    store(&a[1073], n2687.store());
-    let n2736 = wd6_t2 - wd6_t4;
-    store(&a[1074], n2736.store());
-    let f6_10_5 = wd6_5 + f6_7_t4;
-    store(&a[1075], f6_10_5.store());
-    let n3788 = L::load(cpu, load(&a[1033]));
-    let a5_10 = L::load(cpu, load(&a[297]));
-    let n3796 = a5_10.madd(f5_10_5, n3788);
-    store(&a[1076], n3796.store());
+    store(&a[1081], n2997.store());
+    let n3010 = L::c(cpu, 0.0000002791635878543396) * wd6_1;
+    store(&a[1082], n3010.store());
+    let wd7_2 = qddr7
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(wd6_2, L::c(cpu, 0.9999999999932537) * wd6_1));
+    store(&a[1083], wd7_2.store());
+    let wd7_t1 = L::load(cpu, load(&a[1063]));
+    let wd7_0 = wd7_t5 - wd7_t1;
+    store(&a[1084], wd7_0.store());
+    let n3356 = wd7_t1 - wd7_t5;
+    store(&a[1085], n3356.store());
 }
-/// Task 22 `f_5^1,3,5..10+adot_5^1,3,5..10+F_5`: 137 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 22 `wd_5..6+f_5^4..5,7..10`: 53 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2739,149 +2661,103 @@ fn task_22_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_1_t2 = L::load(cpu, load(&a[672]));
-    let f5_1_t8 = L::load(cpu, load(&a[807]));
-    let f5_1_t15 = f5_1_t2 * f5_1_t8;
-    let w5_1 = L::load(cpu, load(&a[531]));
-    let f5_1_t6 = L::load(cpu, load(&a[806]));
-    let f5_1_t16 = w5_1 * f5_1_t6;
-    let f5_1_t13 = L::load(cpu, load(&a[880]));
-    let f5_1_t14 = L::load(cpu, load(&a[881]));
-    let f5_1_2 = f5_1_t13 - f5_1_t14;
-    store(&a[1088], f5_1_2.store());
-    let e5_1 = L::load(cpu, load(&a[1009]));
-    let f5_1_1 = L::load(cpu, load(&a[1014]));
-    let adot5_1_t1 = e5_1 * f5_1_1;
-    let e5_2 = L::load(cpu, load(&a[1010]));
-    let f5_1_0 = L::load(cpu, load(&a[1015]));
-    let e5_0 = L::load(cpu, load(&a[1008]));
-    let p5_1 = L::load(cpu, load(&a[178]));
-    let adot5_1 = -(p5_1 * (e5_2.madd(f5_1_2, e5_0.madd(f5_1_0, adot5_1_t1))));
-    store(&a[401], adot5_1.store());
-    let wd5_2 = L::load(cpu, load(&a[696]));
-    let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
-    store(&a[1089], f5_3_2.store());
-    let adot5_2_t1 = L::load(cpu, load(&a[1016]));
-    let p5_3 = L::load(cpu, load(&a[180]));
-    let adot5_3 = -(p5_3 * (e5_2.madd(f5_3_2, adot5_2_t1 - adot5_1_t1)));
-    store(&a[403], adot5_3.store());
-    let f5_1_t9 = L::load(cpu, load(&a[1011]));
-    let f5_5_t4 = L::c(cpu, 2.0) * f5_1_t9;
-    let n2003 = L::load(cpu, load(&a[885]));
-    let f5_5_0 = wd5_2 + n2003;
-    let wd5_0 = L::load(cpu, load(&a[697]));
-    let f5_1_t10 = L::load(cpu, load(&a[1012]));
-    let f5_5_t1 = L::load(cpu, load(&a[1019]));
-    let f5_5_2 = wd5_0 + (f5_5_t1 + (f5_1_t10 - f5_5_t4));
-    store(&a[1090], f5_5_2.store());
-    let f5_5_1 = L::load(cpu, load(&a[1021]));
-    let p5_5 = L::load(cpu, load(&a[182]));
-    let adot5_5 = -(p5_5 * (e5_2.madd(f5_5_2, e5_1.madd(f5_5_1, e5_0 * f5_5_0))));
-    store(&a[405], adot5_5.store());
-    let n2023 = L::load(cpu, load(&a[886]));
-    let f5_6_1 = wd5_2 + n2023;
-    let wd5_1 = L::load(cpu, load(&a[698]));
-    let f5_1_t11 = L::load(cpu, load(&a[1013]));
-    let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t11, wd5_1);
-    store(&a[1091], f5_6_2.store());
-    let f5_6_0 = L::load(cpu, load(&a[1022]));
-    let p5_6 = L::load(cpu, load(&a[183]));
-    let adot5_6 = -(p5_6 * (e5_2.madd(f5_6_2, e5_1.madd(f5_6_1, e5_0 * f5_6_0))));
-    store(&a[406], adot5_6.store());
-    let f5_1_t1 = L::load(cpu, load(&a[671]));
-    let f5_7_t1 = f5_1_t1 * f5_1_t8;
-    let f5_1_t7 = L::load(cpu, load(&a[535]));
-    let f5_1_t5 = L::load(cpu, load(&a[854]));
-    let f5_7_0 = w5_1.madd(f5_1_t5, f5_1_t5 * f5_1_t7);
-    store(&a[1092], f5_7_0.store());
-    let f5_1_t4 = L::load(cpu, load(&a[853]));
-    let w5_2 = L::load(cpu, load(&a[534]));
-    let f5_7_t3 = L::c(cpu, 2.0) * (w5_2 * f5_1_t4);
-    let w5_5 = L::load(cpu, load(&a[804]));
-    let f5_7_t4 = w5_5.madd(f5_1_t1, f5_7_t3);
-    let w5_0 = L::load(cpu, load(&a[530]));
-    let f5_7_t5 = L::c(cpu, 2.0) * (w5_0 * f5_1_t6);
-    let f5_7_t2 = L::load(cpu, load(&a[1024]));
-    let f5_1_t17 = L::load(cpu, load(&a[855]));
-    let wd5_t9 = L::load(cpu, load(&a[1057]));
-    let wd5_t10 = L::load(cpu, load(&a[762]));
-    let f5_7_1 = L::c(cpu, -2.0).madd(f5_1_t17, -f5_7_t2) + (wd5_t10 - wd5_t9);
-    let wd5_4 = L::load(cpu, load(&a[1060]));
-    let f5_7_2 = wd5_4 + (f5_7_t1 + (f5_7_t4 - f5_7_t5));
-    store(&a[1093], f5_7_2.store());
-    let n2087 = e5_2.madd(f5_7_2, e5_1.madd(f5_7_1, e5_0 * f5_7_0));
-    store(&a[1094], n2087.store());
-    let f5_8_t1 = w5_5 * f5_1_t2;
-    let f5_4_t2 = L::load(cpu, load(&a[700]));
-    let f5_5_t2 = L::load(cpu, load(&a[1020]));
-    let f5_8_4 = L::c(cpu, -2.0).madd(f5_4_t2, -f5_5_t2);
-    let f5_8_t2 = L::c(cpu, 2.0) * (w5_2 * f5_1_t5);
-    let wd5_5 = L::load(cpu, load(&a[1058]));
-    let n2128 = L::load(cpu, load(&a[1026]));
-    let f5_8_0 = wd5_5 + n2128;
-    let wd5_3 = L::load(cpu, load(&a[1059]));
-    let f5_8_2 = f5_1_t6.madd(f5_1_t7, f5_8_t2 - f5_1_t15 - f5_1_t16 - f5_8_t1) - wd5_3;
-    store(&a[1095], f5_8_2.store());
-    let f5_8_3 = L::load(cpu, load(&a[949]));
-    let e5_3 = L::load(cpu, load(&a[851]));
-    let e5_4 = L::load(cpu, load(&a[852]));
-    let n2149 = e5_4.madd(f5_8_4, e5_3.madd(f5_8_3, e5_2.madd(f5_8_2, e5_0 * f5_8_0)));
-    store(&a[1096], n2149.store());
-    let wd5_t8 = L::load(cpu, load(&a[1056]));
-    let wd5_t2 = L::load(cpu, load(&a[850]));
-    let f5_9_0 = f5_7_t5 - f5_7_t4 - f5_7_t1 + (wd5_t2 - wd5_t8);
-    let f5_9_1 = wd5_3 + (f5_8_t1 + (L::c(cpu, 2.0).madd(f5_1_t16, f5_1_t15 - f5_8_t2)));
-    let f5_9_4 = f5_5_t4 - wd5_0;
-    store(&a[1097], f5_9_4.store());
-    let n2195 = e5_1.madd(f5_9_1, e5_0 * f5_9_0);
-    store(&a[1098], n2195.store());
-    let f5_10_0 = f5_1_t5.madd(f5_1_t8, w5_5 * f5_1_t5);
-    let f5_10_4 = wd5_4 + (f5_7_t3 - f5_7_t5);
-    let n2243 = e5_4.madd(f5_10_4, e5_3.madd(f5_9_1, e5_0 * f5_10_0));
-    store(&a[1099], n2243.store());
-    let a5_7 = L::load(cpu, load(&a[294]));
-    let a5_6 = L::load(cpu, load(&a[293]));
-    let a5_5 = L::load(cpu, load(&a[292]));
-    let f5_4_1 = L::load(cpu, load(&a[1018]));
-    let a5_4 = L::load(cpu, load(&a[291]));
-    let n3737 = L::load(cpu, load(&a[1030]));
-    let a5_9 = L::load(cpu, load(&a[296]));
-    let n3784 = a5_9
+    let n1825 = L::load(cpu, load(&a[741]));
+    let sin_q5 = L::load(cpu, load(&a[546]));
+    let wd4_3 = L::load(cpu, load(&a[736]));
+    let n1821 = L::load(cpu, load(&a[947]));
+    let n1829 = L::load(cpu, load(&a[742]));
+    let wd5_t8 = L::c(cpu, 0.9999999999932537)
         .madd(
-            f5_9_1,
-            a5_7
+            n1829,
+            (-L::c(cpu, 0.000003673205103346574))
+                .madd(n1825, (-wd4_3).madd(sin_q5, n1821)),
+        );
+    let n1837 = L::load(cpu, load(&a[802]));
+    let wd4_4 = L::load(cpu, load(&a[737]));
+    let wd5_t9 = (-L::c(cpu, 0.9999999999932537)).madd(wd4_4, n1837);
+    let wd5_t10 = L::load(cpu, load(&a[743]));
+    let wd5_5 = wd5_t9 - wd5_t10;
+    let v5_4 = L::load(cpu, load(&a[881]));
+    let qdr5 = L::load(cpu, load(&a[672]));
+    let n1812 = L::load(cpu, load(&a[740]));
+    let n1808 = L::load(cpu, load(&a[739]));
+    let X5_00 = L::load(cpu, load(&a[547]));
+    let n1805 = L::load(cpu, load(&a[946]));
+    let wd5_3 = qdr5
+        .madd(
+            v5_4,
+            L::c(cpu, 0.9999999999932537)
                 .madd(
-                    f5_7_1,
-                    a5_6.madd(f5_6_1, a5_5.madd(f5_5_1, a5_4.madd(f5_4_1, n3737))),
+                    n1812,
+                    (-L::c(cpu, 0.000003673205103346574))
+                        .madd(n1808, wd4_3.madd(X5_00, n1805)),
                 ),
         );
-    store(&a[1100], n3784.store());
-    let a5_8 = L::load(cpu, load(&a[295]));
-    let n3742 = L::load(cpu, load(&a[1031]));
-    let a5_10 = L::load(cpu, load(&a[297]));
-    let n3793 = a5_10
+    store(&a[1088], wd5_3.store());
+    let wd5_t2 = L::load(cpu, load(&a[945]));
+    let wd5_4 = wd5_t8 - wd5_t2;
+    store(&a[1089], wd5_4.store());
+    let f5_4_t3 = L::load(cpu, load(&a[919]));
+    let n1947 = L::load(cpu, load(&a[967]));
+    let f5_4_2 = f5_4_t3 + n1947;
+    store(&a[1090], f5_4_2.store());
+    let n1960 = L::load(cpu, load(&a[688]));
+    let f5_5_t2 = L::c(cpu, 2.0) * n1960;
+    store(&a[1091], f5_5_t2.store());
+    let f5_4_t4 = L::load(cpu, load(&a[966]));
+    let f5_5_1 = f5_5_t2 - f5_4_t4;
+    store(&a[1092], f5_5_1.store());
+    let f5_4_t1 = L::load(cpu, load(&a[964]));
+    let n2028 = f5_4_t3 - f5_4_t1;
+    store(&a[1093], n2028.store());
+    let n2042 = wd5_t10 - wd5_t9;
+    store(&a[1094], n2042.store());
+    let f5_1_t4 = L::load(cpu, load(&a[954]));
+    let w5_1 = L::load(cpu, load(&a[555]));
+    let f5_7_t2 = L::load(cpu, load(&a[1012]));
+    let f5_1_t17 = L::load(cpu, load(&a[959]));
+    let f5_8_0 = wd5_5 + ((-w5_1).madd(f5_1_t4, f5_1_t17 + f5_7_t2));
+    store(&a[1095], f5_8_0.store());
+    let wd5_0 = L::load(cpu, load(&a[949]));
+    let n2100 = L::load(cpu, load(&a[690]));
+    let f5_8_5 = wd5_0 + n2100;
+    store(&a[1096], f5_8_5.store());
+    let n2138 = f5_4_t1 + f5_4_t4;
+    store(&a[1097], n2138.store());
+    let n2151 = wd5_t2 - wd5_t8;
+    store(&a[1098], n2151.store());
+    let f5_10_5 = wd5_5 + (L::c(cpu, 2.0).madd(f5_1_t17, f5_7_t2));
+    store(&a[1099], f5_10_5.store());
+    let X6_00 = L::load(cpu, load(&a[558]));
+    let sin_q6 = L::load(cpu, load(&a[557]));
+    let wd6_t4 = L::c(cpu, 0.9999999999932537)
         .madd(
-            f5_10_0,
-            a5_9
+            wd5_5 * X6_00,
+            -(L::c(cpu, 0.000003673205103346574).madd(wd5_4 * X6_00, wd5_3 * sin_q6)),
+        );
+    store(&a[1100], wd6_t4.store());
+    let wd6_t5 = L::c(cpu, 0.000003673205103346574) * wd5_5;
+    store(&a[1101], wd6_t5.store());
+    let wd6_5 = L::c(cpu, -0.9999999999932537).madd(wd5_4, -wd6_t5);
+    store(&a[1102], wd6_5.store());
+    let v6_4 = L::load(cpu, load(&a[1014]));
+    let qdr6 = L::load(cpu, load(&a[673]));
+    let wd6_3 = qdr6
+        .madd(
+            v6_4,
+            L::c(cpu, 0.9999999999932537)
                 .madd(
-                    f5_9_0,
-                    a5_8
-                        .madd(
-                            f5_8_0,
-                            a5_7
-                                .madd(f5_7_0, a5_6.madd(f5_6_0, a5_5.madd(f5_5_0, n3742))),
-                        ),
+                    wd5_5 * sin_q6,
+                    (-L::c(cpu, 0.000003673205103346574))
+                        .madd(wd5_4 * sin_q6, wd5_3 * X6_00),
                 ),
         );
-    store(&a[1101], n3793.store());
-    let n3760 = L::load(cpu, load(&a[1032]));
-    let n3794 = a5_10.madd(f5_9_1, a5_9.madd(f5_6_2, a5_8.madd(f5_8_3, n3760)));
-    store(&a[1102], n3794.store());
-    let n3761 = L::load(cpu, load(&a[957]));
-    let n3795 = a5_10.madd(f5_10_4, a5_9.madd(f5_9_4, a5_8.madd(f5_8_4, n3761)));
-    store(&a[1103], n3795.store());
+    store(&a[1103], wd6_3.store());
+    let wd6_t2 = L::load(cpu, load(&a[1041]));
+    let wd6_4 = wd6_t4 - wd6_t2;
+    store(&a[1104], wd6_4.store());
 }
-/// Task 23 `w_6..7+v_7+f_7^1,4..10+…`: 96 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 23 `f_5^1..2,4..10+adot_5^1..10+F_5`: 144 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2896,142 +2772,188 @@ fn task_23_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2323 = L::load(cpu, load(&a[862]));
-    let n2322 = L::load(cpu, load(&a[861]));
-    let n2327 = L::load(cpu, load(&a[810]));
-    let w6_3 = L::c(cpu, 0.9999999999932537)
-        .madd(n2327, (-L::c(cpu, 0.000003673205103346574)).madd(n2323, n2322));
-    let v6_3 = L::load(cpu, load(&a[1040]));
-    let e6_3 = v6_3 - w6_3;
-    store(&a[1104], e6_3.store());
-    let X7_00 = L::load(cpu, load(&a[543]));
-    let X7_t1 = L::load(cpu, load(&a[544]));
-    let v6_2 = L::load(cpu, load(&a[673]));
-    let v7_t5 = L::load(cpu, load(&a[919]));
-    let v7_t2 = L::load(cpu, load(&a[916]));
-    let sin_q7 = L::load(cpu, load(&a[542]));
-    let v6_4 = L::load(cpu, load(&a[1041]));
-    let v7_t8 = (-L::c(cpu, 0.000003673205103346574))
+    let w5_t8 = L::load(cpu, load(&a[886]));
+    let w5_t7 = L::load(cpu, load(&a[885]));
+    let f5_1_t8 = w5_t8 - w5_t7;
+    let f5_1_t2 = L::load(cpu, load(&a[915]));
+    let f5_1_t15 = f5_1_t2 * f5_1_t8;
+    let w5_1 = L::load(cpu, load(&a[555]));
+    let f5_1_t6 = L::load(cpu, load(&a[1011]));
+    let f5_1_t16 = w5_1 * f5_1_t6;
+    let f5_1_t11 = L::load(cpu, load(&a[956]));
+    let f5_1_t12 = L::load(cpu, load(&a[957]));
+    let f5_1_1 = f5_1_t11 + f5_1_t12;
+    let wd5_0 = L::load(cpu, load(&a[949]));
+    let n1876 = L::load(cpu, load(&a[955]));
+    let f5_1_0 = wd5_0 + n1876;
+    let ebar5_1 = L::load(cpu, load(&a[952]));
+    let adot5_1_t1 = ebar5_1 * f5_1_1;
+    let ebar5_0 = L::load(cpu, load(&a[951]));
+    let n1915 = ebar5_0.madd(f5_1_0, adot5_1_t1);
+    store(&a[1120], n1915.store());
+    let wd5_1 = L::load(cpu, load(&a[950]));
+    let f5_2_1 = wd5_1 + (f5_1_t11 - f5_1_t12);
+    let f5_3_0 = L::load(cpu, load(&a[961]));
+    let adot5_2_t1 = ebar5_0 * f5_3_0;
+    let n1928 = ebar5_1.madd(f5_2_1, -adot5_2_t1);
+    store(&a[1121], n1928.store());
+    let n1936 = adot5_2_t1 - adot5_1_t1;
+    store(&a[1122], n1936.store());
+    let f5_4_t5 = L::c(cpu, 2.0) * f5_1_t12;
+    let f5_4_0 = wd5_1 - f5_4_t5;
+    let f5_1_t10 = L::load(cpu, load(&a[687]));
+    let f5_4_1 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_0);
+    let n1956 = ebar5_1.madd(f5_4_1, ebar5_0 * f5_4_0);
+    store(&a[1123], n1956.store());
+    let wd5_2 = L::load(cpu, load(&a[948]));
+    let n1969 = L::load(cpu, load(&a[921]));
+    let f5_2_t1 = L::load(cpu, load(&a[960]));
+    let f5_5_0 = wd5_2 + (f5_2_t1 + n1969);
+    let n1973 = L::load(cpu, load(&a[969]));
+    let f5_5_t1 = L::load(cpu, load(&a[689]));
+    let f5_5_2 = wd5_0 + (f5_5_t1 + n1973);
+    store(&a[1124], f5_5_2.store());
+    let p5_5 = L::load(cpu, load(&a[182]));
+    let ebar5_2 = L::load(cpu, load(&a[685]));
+    let f5_5_1 = L::load(cpu, load(&a[1092]));
+    let adot5_5 = p5_5 * (ebar5_2.madd(f5_5_2, ebar5_1.madd(f5_5_1, ebar5_0 * f5_5_0)));
+    store(&a[405], adot5_5.store());
+    let f5_4_t1 = L::load(cpu, load(&a[964]));
+    let f5_5_t2 = L::load(cpu, load(&a[1091]));
+    let f5_6_0 = L::c(cpu, 2.0).madd(f5_4_t1, -f5_5_t2);
+    let f5_1_t13 = L::load(cpu, load(&a[916]));
+    let f5_6_1 = wd5_2 + (f5_1_t13 - f5_2_t1);
+    let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t11, wd5_1);
+    store(&a[1125], f5_6_2.store());
+    let p5_6 = L::load(cpu, load(&a[183]));
+    let adot5_6 = p5_6 * (ebar5_2.madd(f5_6_2, ebar5_1.madd(f5_6_1, ebar5_0 * f5_6_0)));
+    store(&a[406], adot5_6.store());
+    let f5_1_t1 = L::load(cpu, load(&a[914]));
+    let f5_7_t1 = f5_1_t1 * f5_1_t8;
+    let f5_1_t7 = L::load(cpu, load(&a[556]));
+    let f5_1_t5 = L::load(cpu, load(&a[1010]));
+    let f5_7_0 = w5_1.madd(f5_1_t5, f5_1_t5 * f5_1_t7);
+    store(&a[1126], f5_7_0.store());
+    let n2028 = L::load(cpu, load(&a[1093]));
+    let f5_7_3 = n2028 - f5_5_t2;
+    let n1896 = L::load(cpu, load(&a[958]));
+    let f5_7_t3 = L::c(cpu, 2.0) * n1896;
+    let w5_5 = L::load(cpu, load(&a[887]));
+    let f5_7_t4 = w5_5.madd(f5_1_t1, f5_7_t3);
+    let w5_0 = L::load(cpu, load(&a[552]));
+    let f5_7_t5 = L::c(cpu, 2.0) * (w5_0 * f5_1_t6);
+    let f5_7_t2 = L::load(cpu, load(&a[1012]));
+    let f5_1_t17 = L::load(cpu, load(&a[959]));
+    let n2042 = L::load(cpu, load(&a[1094]));
+    let f5_7_1 = L::c(cpu, -2.0).madd(f5_1_t17, -f5_7_t2) + n2042;
+    let wd5_4 = L::load(cpu, load(&a[1089]));
+    let f5_7_2 = wd5_4 + (f5_7_t1 + (f5_7_t4 - f5_7_t5));
+    store(&a[1127], f5_7_2.store());
+    let n2043 = L::load(cpu, load(&a[970]));
+    let f5_7_5 = f5_4_t5 + n2043;
+    store(&a[1128], f5_7_5.store());
+    let ebar5_3 = L::load(cpu, load(&a[953]));
+    let n2054 = ebar5_3
+        .madd(f5_7_3, ebar5_2.madd(f5_7_2, ebar5_1.madd(f5_7_1, ebar5_0 * f5_7_0)));
+    store(&a[1129], n2054.store());
+    let f5_8_t1 = w5_5 * f5_1_t2;
+    let f5_4_t2 = L::load(cpu, load(&a[965]));
+    let f5_8_4 = L::c(cpu, -2.0).madd(f5_4_t2, -f5_5_t2);
+    store(&a[1130], f5_8_4.store());
+    let f5_8_t2 = L::load(cpu, load(&a[1013]));
+    let wd5_3 = L::load(cpu, load(&a[1088]));
+    let f5_8_2 = f5_1_t6.madd(f5_1_t7, f5_8_t2 - f5_1_t15 - f5_1_t16 - f5_8_t1) - wd5_3;
+    store(&a[1131], f5_8_2.store());
+    let f5_8_0 = L::load(cpu, load(&a[1095]));
+    let n2107 = ebar5_0 * f5_8_0;
+    store(&a[1132], n2107.store());
+    let n2151 = L::load(cpu, load(&a[1098]));
+    let f5_9_0 = f5_7_t5 - f5_7_t4 - f5_7_t1 + n2151;
+    let f5_9_1 = wd5_3 + (f5_8_t1 + (L::c(cpu, 2.0).madd(f5_1_t16, f5_1_t15 - f5_8_t2)));
+    store(&a[1133], f5_9_1.store());
+    let f5_5_t4 = L::load(cpu, load(&a[968]));
+    let f5_9_4 = f5_5_t4 - wd5_0;
+    store(&a[1134], f5_9_4.store());
+    let n2156 = ebar5_0 * f5_9_0;
+    store(&a[1135], n2156.store());
+    let f5_10_0 = f5_1_t5.madd(f5_1_t8, w5_5 * f5_1_t5);
+    let f5_10_4 = wd5_4 + (f5_7_t3 - f5_7_t5);
+    store(&a[1136], f5_10_4.store());
+    let n2201 = ebar5_0 * f5_10_0;
+    store(&a[1137], n2201.store());
+    let a5_7 = L::load(cpu, load(&a[294]));
+    let f5_8_5 = L::load(cpu, load(&a[1096]));
+    let a5_8 = L::load(cpu, load(&a[295]));
+    let n3716 = a5_8.madd(f5_8_5, a5_7 * f5_7_5);
+    store(&a[1138], n3716.store());
+    let a5_6 = L::load(cpu, load(&a[293]));
+    let a5_5 = L::load(cpu, load(&a[292]));
+    let a5_4 = L::load(cpu, load(&a[291]));
+    let a5_3 = L::load(cpu, load(&a[290]));
+    let a5_2 = L::load(cpu, load(&a[289]));
+    let a5_1 = L::load(cpu, load(&a[288]));
+    let a5_9 = L::load(cpu, load(&a[296]));
+    let n3725 = a5_9
         .madd(
-            v6_4 * sin_q7,
-            v6_3
+            f5_9_1,
+            a5_7
                 .madd(
-                    X7_00,
-                    (-v6_2)
+                    f5_7_1,
+                    a5_6
                         .madd(
-                            X7_t1,
-                            (-L::c(cpu, 0.09699999999934561))
-                                .madd(v7_t5, L::c(cpu, 0.07599999999948728) * v7_t2),
-                        ),
-                ),
-        );
-    let v6_5 = L::load(cpu, load(&a[860]));
-    let v7_t9 = L::c(cpu, 0.9999999999932537) * (v6_5 * sin_q7);
-    let v7_3 = v7_t8 - v7_t9;
-    store(&a[1105], v7_3.store());
-    let X7_42 = L::load(cpu, load(&a[545]));
-    let v7_t1 = L::load(cpu, load(&a[915]));
-    let v7_t6 = L::load(cpu, load(&a[920]));
-    let v7_4 = (-L::c(cpu, 0.9999999999932537))
-        .madd(
-            v6_5 * X7_00,
-            (-L::c(cpu, 0.000003673205103346574))
-                .madd(
-                    v6_4 * X7_00,
-                    (-v6_3)
-                        .madd(
-                            sin_q7,
-                            v6_2
+                            f5_6_1,
+                            a5_5
                                 .madd(
-                                    X7_42,
-                                    (-L::c(cpu, 0.09699999999934561))
-                                        .madd(v7_t1, L::c(cpu, 0.07599999999948728) * v7_t6),
+                                    f5_5_1,
+                                    a5_4
+                                        .madd(
+                                            f5_4_1,
+                                            (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1)),
+                                        ),
                                 ),
                         ),
                 ),
         );
-    store(&a[1106], v7_4.store());
-    let w6_2 = L::load(cpu, load(&a[900]));
-    let n2946 = L::load(cpu, load(&a[924]));
-    let w6_4 = L::load(cpu, load(&a[863]));
-    let w7_t8 = (-L::c(cpu, 0.000003673205103346574))
-        .madd(w6_4 * sin_q7, w6_3.madd(X7_00, (-w6_2).madd(X7_t1, n2946)));
-    let w6_5 = L::load(cpu, load(&a[864]));
-    let w7_t9 = L::c(cpu, 0.9999999999932537) * (w6_5 * sin_q7);
-    let w7_3 = w7_t8 - w7_t9;
-    store(&a[1107], w7_3.store());
-    let n2963 = L::load(cpu, load(&a[550]));
-    let w7_t10 = (-L::c(cpu, 0.000003673205103346574))
-        .madd(w6_4 * X7_00, (-w6_3).madd(sin_q7, w6_2.madd(X7_42, n2963)));
-    let w7_t11 = L::c(cpu, 0.9999999999932537) * (w6_5 * X7_00);
-    let w7_4 = w7_t10 - w7_t11;
-    store(&a[1108], w7_4.store());
-    let w6_0 = L::load(cpu, load(&a[538]));
-    let n2978 = L::load(cpu, load(&a[551]));
-    let w7_t12 = L::c(cpu, 0.9999999999932537)
+    store(&a[1139], n3725.store());
+    let a5_10 = L::load(cpu, load(&a[297]));
+    let n3734 = a5_10
         .madd(
-            w6_4,
-            L::c(cpu, 0.07599999999948728)
-                .madd(w6_2, (-L::c(cpu, 0.0000003563008950246177)).madd(w6_0, n2978)),
+            f5_10_0,
+            a5_9
+                .madd(
+                    f5_9_0,
+                    a5_8
+                        .madd(
+                            f5_8_0,
+                            a5_7
+                                .madd(
+                                    f5_7_0,
+                                    a5_6
+                                        .madd(
+                                            f5_6_0,
+                                            a5_5
+                                                .madd(
+                                                    f5_5_0,
+                                                    a5_4
+                                                        .madd(
+                                                            f5_4_0,
+                                                            a5_3.madd(f5_3_0, (-a5_2).madd(f5_3_0, a5_1 * f5_1_0)),
+                                                        ),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
         );
-    let w7_t13 = L::c(cpu, 0.000003673205103346574) * w6_5;
-    let w7_5 = w7_t12 - w7_t13;
-    store(&a[1109], w7_5.store());
-    let n2992 = v7_t9 - v7_t8;
-    store(&a[1110], n2992.store());
-    let f7_1_t4 = L::c(cpu, 0.5) * v7_3;
-    store(&a[1111], f7_1_t4.store());
-    let f7_1_t5 = L::c(cpu, 0.5) * v7_4;
-    store(&a[1112], f7_1_t5.store());
-    let f7_1_t8 = w7_t13 - w7_t12;
-    store(&a[1113], f7_1_t8.store());
-    let f7_1_t9 = w7_t9 - w7_t8;
-    store(&a[1114], f7_1_t9.store());
-    let f7_1_t10 = w7_t11 - w7_t10;
-    store(&a[1115], f7_1_t10.store());
-    let f7_1_t3 = L::load(cpu, load(&a[956]));
-    let f7_1_t19 = f7_1_t3 * f7_1_t9;
-    let w7_t7 = L::load(cpu, load(&a[923]));
-    let n3128 = w7_t7 * f7_1_t4;
-    store(&a[1116], n3128.store());
-    let f7_1_t2 = L::load(cpu, load(&a[927]));
-    let f7_4_t1 = w7_t7 * f7_1_t2;
-    let w7_0 = L::load(cpu, load(&a[922]));
-    let f7_1_t1 = L::load(cpu, load(&a[955]));
-    let f7_4_t2 = w7_0 * f7_1_t1;
-    let f7_4_t3 = L::c(cpu, 2.0) * f7_4_t1;
-    let f7_4_2 = L::c(cpu, 2.0).madd(f7_4_t2, f7_4_t3);
-    store(&a[1117], f7_4_2.store());
-    let f7_1_t7 = L::load(cpu, load(&a[928]));
-    let f7_5_t1 = f7_1_t1 * f7_1_t7;
-    let w7_2 = L::load(cpu, load(&a[925]));
-    let f7_5_t2 = L::c(cpu, 2.0) * (w7_2 * f7_1_t3);
-    let f7_5_1 = f7_5_t1 + (f7_5_t2 - f7_4_t2);
-    store(&a[1118], f7_5_1.store());
-    let f7_6_0 = L::c(cpu, -2.0).madd(f7_4_t1, -f7_5_t2);
-    store(&a[1119], f7_6_0.store());
-    let f7_7_3 = f7_4_t3 - f7_5_t2;
-    store(&a[1120], f7_7_3.store());
-    let f7_7_t7 = L::c(cpu, 2.0) * (w7_2 * f7_1_t4);
-    let f7_7_t8 = w7_5.madd(f7_1_t1, f7_1_t19) + f7_7_t7;
-    store(&a[1121], f7_7_t8.store());
-    let f7_8_t1 = w7_5 * f7_1_t2;
-    store(&a[1122], f7_8_t1.store());
-    let f7_8_t2 = f7_1_t3 * f7_1_t10;
-    store(&a[1123], f7_8_t2.store());
-    let f7_8_4 = f7_5_t1 - (f7_4_t2 + f7_5_t2);
-    store(&a[1124], f7_8_4.store());
-    let f7_9_5 = f7_5_t1 + (f7_4_t3 - f7_4_t2);
-    store(&a[1125], f7_9_5.store());
-    let f7_10_0 = f7_1_t5.madd(f7_1_t8, w7_5 * f7_1_t5);
-    store(&a[1126], f7_10_0.store());
-    let n3469 = f7_1_t19 + f7_7_t7;
-    store(&a[1127], n3469.store());
-    let a7_7 = L::load(cpu, load(&a[326]));
-    let n3526 = a7_7 * f7_7_3;
-    store(&a[1128], n3526.store());
+    store(&a[1140], n3734.store());
+    let f5_8_3 = L::load(cpu, load(&a[1072]));
+    let n3735 = a5_10.madd(f5_9_1, a5_9.madd(f5_6_2, a5_8.madd(f5_8_3, a5_7 * f5_7_3)));
+    store(&a[1141], n3735.store());
+    let f5_7_4 = L::load(cpu, load(&a[971]));
+    let n3736 = a5_10.madd(f5_10_4, a5_9.madd(f5_9_4, a5_8.madd(f5_8_4, a5_7 * f5_7_4)));
+    store(&a[1142], n3736.store());
 }
-/// Task 24 `wd_6..7+f_6^8..10,7^7`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 24 `f_6^1..10+…`: 87 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3046,67 +2968,111 @@ fn task_24_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v6_4 = L::load(cpu, load(&a[1041]));
-    let qdr6 = L::load(cpu, load(&a[896]));
-    let n2385 = L::load(cpu, load(&a[1064]));
-    let n2381 = L::load(cpu, load(&a[1063]));
-    let n2380 = L::load(cpu, load(&a[1062]));
-    let wd6_3 = qdr6
-        .madd(
-            v6_4,
-            L::c(cpu, 0.9999999999932537)
-                .madd(n2385, (-L::c(cpu, 0.000003673205103346574)).madd(n2381, n2380)),
-        );
-    let w6_5 = L::load(cpu, load(&a[864]));
-    let f6_1_t2 = L::load(cpu, load(&a[906]));
+    let v6_2 = L::load(cpu, load(&a[924]));
+    let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
+    store(&a[1152], f6_1_t3.store());
+    let w6_4 = L::load(cpu, load(&a[1017]));
+    let f6_1_t17 = w6_4 * f6_1_t3;
+    let f6_1_t1 = L::load(cpu, load(&a[1043]));
+    let f6_1_t9 = L::load(cpu, load(&a[1021]));
+    let f6_1_t19 = f6_1_t1 * f6_1_t9;
+    store(&a[1153], f6_1_t19.store());
+    let f6_1_t15 = L::load(cpu, load(&a[1050]));
+    let f6_2_t1 = L::load(cpu, load(&a[1056]));
+    let f6_2_2 = f6_1_t15 + f6_2_t1;
+    store(&a[1154], f6_2_2.store());
+    let wd6_2 = L::load(cpu, load(&a[1075]));
+    let n2404 = L::load(cpu, load(&a[1051]));
+    let f6_3_2 = wd6_2 + n2404;
+    store(&a[1155], f6_3_2.store());
+    let w6_1 = L::load(cpu, load(&a[694]));
+    let f6_1_t2 = L::load(cpu, load(&a[1044]));
+    let f6_4_t1 = w6_1 * f6_1_t2;
+    let w6_0 = L::load(cpu, load(&a[691]));
+    let f6_4_t2 = w6_0 * f6_1_t1;
+    let f6_1_t7 = L::load(cpu, load(&a[1046]));
+    let f6_4_t3 = f6_1_t2 * f6_1_t7;
+    let f6_4_t4 = L::c(cpu, 2.0) * f6_4_t2;
+    let f6_4_2 = f6_4_t3 + (f6_4_t4 - f6_4_t1);
+    store(&a[1156], f6_4_2.store());
+    let f6_5_t1 = f6_1_t3 * f6_1_t7;
+    store(&a[1157], f6_5_t1.store());
+    let w6_2 = L::load(cpu, load(&a[695]));
+    let f6_5_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t3);
+    let f6_5_1 = f6_5_t2 - f6_4_t4;
+    store(&a[1158], f6_5_1.store());
+    let f6_5_t3 = L::c(cpu, 2.0) * f6_1_t15;
+    let f6_1_t14 = L::load(cpu, load(&a[1049]));
+    let f6_5_0 = wd6_2 + (f6_2_t1 + (f6_1_t14 + f6_5_t3));
+    store(&a[1159], f6_5_0.store());
+    let f6_6_0 = L::c(cpu, 2.0).madd(f6_4_t1, -f6_5_t2);
+    store(&a[1160], f6_6_0.store());
+    let f6_6_1 = wd6_2 + (f6_1_t14 - f6_2_t1);
+    store(&a[1161], f6_6_1.store());
+    let f6_1_t8 = L::load(cpu, load(&a[893]));
+    let f6_7_t2 = f6_1_t1 * f6_1_t8;
+    let f6_1_t5 = L::load(cpu, load(&a[1019]));
+    let f6_7_0 = w6_1.madd(f6_1_t5, f6_1_t5 * f6_1_t7);
+    store(&a[1162], f6_7_0.store());
+    let f6_7_3 = f6_4_t3 - f6_4_t1 - f6_5_t2;
+    store(&a[1163], f6_7_3.store());
+    let n2417 = L::load(cpu, load(&a[1053]));
+    let f6_7_t5 = L::c(cpu, 2.0) * n2417;
+    let w6_5 = L::load(cpu, load(&a[1018]));
+    let f6_7_t6 = w6_5.madd(f6_1_t1, f6_7_t5);
+    let n2419 = L::load(cpu, load(&a[1024]));
+    let f6_7_t7 = L::c(cpu, 2.0) * n2419;
+    let wd6_4 = L::load(cpu, load(&a[1104]));
+    let f6_7_2 = wd6_4 + (f6_7_t2 + (f6_7_t6 - f6_7_t7));
+    store(&a[1164], f6_7_2.store());
+    let f6_7_4 = wd6_2 + f6_5_t3;
+    store(&a[1165], f6_7_4.store());
     let f6_8_t1 = w6_5 * f6_1_t2;
-    let f6_8_t2 = L::load(cpu, load(&a[1052]));
-    let n2675 = L::load(cpu, load(&a[1071]));
-    let f6_1_t7 = L::load(cpu, load(&a[541]));
-    let f6_1_t6 = L::load(cpu, load(&a[1068]));
-    let f6_8_2 = f6_1_t6.madd(f6_1_t7, n2675 - f6_8_t1) - f6_8_t2 - wd6_3;
-    store(&a[1136], f6_8_2.store());
-    let f6_1_t18 = L::load(cpu, load(&a[1069]));
+    let f6_8_t2 = f6_1_t3 * f6_1_t9;
+    let f6_8_1 = w6_5.madd(f6_1_t3, f6_1_t3 * f6_1_t8);
+    store(&a[1166], f6_8_1.store());
+    let f6_8_4 = L::c(cpu, -2.0).madd(f6_4_t2, -f6_5_t2);
+    store(&a[1167], f6_8_4.store());
+    let n2408 = L::load(cpu, load(&a[1022]));
+    let f6_8_t3 = L::c(cpu, 2.0) * n2408;
+    let f6_1_t18 = L::load(cpu, load(&a[1023]));
+    let f6_1_t16 = L::load(cpu, load(&a[1052]));
+    let f6_1_t6 = L::load(cpu, load(&a[1020]));
+    let wd6_3 = L::load(cpu, load(&a[1103]));
+    let f6_8_2 = f6_1_t6
+        .madd(f6_1_t7, f6_8_t3 - (f6_1_t16 + f6_1_t17) - f6_1_t18 - f6_8_t1) - f6_8_t2
+        - wd6_3;
+    store(&a[1168], f6_8_2.store());
+    let f6_8_3 = f6_2_t1 - f6_1_t14 - wd6_2;
+    store(&a[1169], f6_8_3.store());
+    let f6_9_5 = f6_4_t3 - (f6_4_t1 + f6_4_t4);
+    store(&a[1170], f6_9_5.store());
     let f6_9_t1 = L::c(cpu, 2.0) * f6_1_t18;
-    let f6_8_t3 = L::load(cpu, load(&a[1053]));
-    let f6_1_t17 = L::load(cpu, load(&a[1046]));
+    let wd6_t4 = L::load(cpu, load(&a[1100]));
+    let wd6_t2 = L::load(cpu, load(&a[1041]));
+    let f6_9_0 = f6_7_t7 - f6_7_t6 - f6_7_t2 + (wd6_t2 - wd6_t4);
+    store(&a[1171], f6_9_0.store());
     let f6_9_1 = wd6_3 + (f6_8_t2 + (f6_1_t17 - f6_8_t3 + f6_9_t1));
-    store(&a[1137], f6_9_1.store());
-    let f6_1_t16 = L::load(cpu, load(&a[1045]));
+    store(&a[1172], f6_9_1.store());
+    let f6_10_0 = f6_1_t5.madd(f6_1_t8, w6_5 * f6_1_t5);
+    store(&a[1173], f6_10_0.store());
+    let f6_1_t4 = L::load(cpu, load(&a[1045]));
+    let f6_10_t1 = f6_1_t4.madd(f6_1_t8, w6_5 * f6_1_t4);
+    store(&a[1174], f6_10_t1.store());
+    let f6_10_2 = f6_1_t4.madd(f6_1_t9, w6_4 * f6_1_t4);
+    store(&a[1175], f6_10_2.store());
     let f6_10_3 = wd6_3 + (f6_8_t1 + (f6_9_t1 + (f6_1_t16 - f6_8_t3)));
-    store(&a[1138], f6_10_3.store());
-    let n3030 = L::load(cpu, load(&a[960]));
-    let X7_00 = L::load(cpu, load(&a[543]));
-    let n3032 = wd6_3.madd(X7_00, n3030);
-    store(&a[1139], n3032.store());
-    let wd6_5 = L::load(cpu, load(&a[1066]));
-    let sin_q7 = L::load(cpu, load(&a[542]));
-    let n3037 = wd6_5 * sin_q7;
-    store(&a[1140], n3037.store());
-    let n3063 = L::load(cpu, load(&a[962]));
-    let wd6_4 = L::load(cpu, load(&a[1067]));
-    let wd7_t9 = L::c(cpu, 0.9999999999932537).madd(wd6_4, n3063);
-    let wd7_t10 = L::c(cpu, 0.000003673205103346574) * wd6_5;
-    let wd7_5 = wd7_t9 - wd7_t10;
-    store(&a[1141], wd7_5.store());
-    let n2992 = L::load(cpu, load(&a[1110]));
-    let qdr7 = L::load(cpu, load(&a[898]));
-    let n3046 = L::load(cpu, load(&a[961]));
-    let wd7_4 = qdr7
-        .madd(
-            n2992,
-            (-L::c(cpu, 0.9999999999932537))
-                .madd(
-                    wd6_5 * X7_00,
-                    (-L::c(cpu, 0.000003673205103346574))
-                        .madd(wd6_4 * X7_00, (-wd6_3).madd(sin_q7, n3046)),
-                ),
-        );
-    store(&a[1142], wd7_4.store());
-    let n3286 = wd7_t10 - wd7_t9;
-    store(&a[1143], n3286.store());
+    store(&a[1176], f6_10_3.store());
+    let f6_10_4 = wd6_4 + (f6_7_t5 - f6_7_t7);
+    store(&a[1177], f6_10_4.store());
+    let a6_3 = L::load(cpu, load(&a[306]));
+    let a6_2 = L::load(cpu, load(&a[305]));
+    let n3515 = L::load(cpu, load(&a[1071]));
+    let a6_4 = L::load(cpu, load(&a[307]));
+    let n3535 = a6_4.madd(f6_4_2, a6_3.madd(f6_3_2, a6_2.madd(f6_2_2, n3515)));
+    store(&a[1178], n3535.store());
 }
-/// Task 25 `f_6^1..2,4..10+adot_6^1..7,10+F_6`: 117 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 25 `f_6^1..2,4..5,7..10+F_6`: 81 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3121,148 +3087,145 @@ fn task_25_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w6_1 = L::load(cpu, load(&a[539]));
-    let f6_1_t3 = L::load(cpu, load(&a[907]));
+    let w6_1 = L::load(cpu, load(&a[694]));
+    let f6_1_t3 = L::load(cpu, load(&a[1152]));
     let f6_1_t11 = w6_1 * f6_1_t3;
-    let w6_0 = L::load(cpu, load(&a[538]));
+    let w6_0 = L::load(cpu, load(&a[691]));
     let f6_1_t13 = w6_0 * f6_1_t3;
-    let f6_1_t12 = L::load(cpu, load(&a[909]));
+    let f6_1_t12 = L::load(cpu, load(&a[1048]));
     let f6_1_1 = f6_1_t12 + f6_1_t13;
-    let wd6_0 = L::load(cpu, load(&a[950]));
-    let f6_1_t10 = L::load(cpu, load(&a[908]));
+    store(&a[1184], f6_1_1.store());
+    let wd6_0 = L::load(cpu, load(&a[1076]));
+    let f6_1_t10 = L::load(cpu, load(&a[1047]));
     let f6_1_0 = wd6_0 + (f6_1_t11 - f6_1_t10);
-    let e6_1 = L::load(cpu, load(&a[903]));
-    let adot6_1_t1 = e6_1 * f6_1_1;
-    let f6_1_2 = L::load(cpu, load(&a[913]));
-    let e6_2 = L::load(cpu, load(&a[904]));
-    let e6_0 = L::load(cpu, load(&a[902]));
-    let p6_1 = L::load(cpu, load(&a[194]));
-    let adot6_1 = -(p6_1 * (e6_2.madd(f6_1_2, e6_0.madd(f6_1_0, adot6_1_t1))));
-    store(&a[417], adot6_1.store());
-    let f6_1_t1 = L::load(cpu, load(&a[905]));
-    let f6_2_t1 = w6_1 * f6_1_t1;
+    store(&a[1185], f6_1_0.store());
     let f6_3_0 = f6_1_t10 + f6_1_t11;
-    let f6_1_t15 = L::load(cpu, load(&a[911]));
-    let f6_2_2 = f6_1_t15 + f6_2_t1;
-    let wd6_1 = L::load(cpu, load(&a[951]));
+    store(&a[1186], f6_3_0.store());
+    let wd6_1 = L::load(cpu, load(&a[1077]));
     let f6_2_1 = wd6_1 + (f6_1_t12 - f6_1_t13);
-    let adot6_2_t1 = e6_0 * f6_3_0;
-    let p6_2 = L::load(cpu, load(&a[195]));
-    let adot6_2 = -(p6_2 * (e6_2.madd(f6_2_2, e6_1.madd(f6_2_1, -adot6_2_t1))));
-    store(&a[418], adot6_2.store());
-    let n2497 = adot6_2_t1 - adot6_1_t1;
-    store(&a[1152], n2497.store());
-    let f6_4_t2 = w6_0 * f6_1_t1;
-    let f6_4_t4 = L::c(cpu, 2.0) * f6_4_t2;
-    store(&a[1153], f6_4_t4.store());
+    store(&a[1187], f6_2_1.store());
     let f6_4_t5 = L::c(cpu, 2.0) * f6_1_t13;
     let f6_4_0 = wd6_1 - f6_4_t5;
+    store(&a[1188], f6_4_0.store());
     let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t11, wd6_0);
-    let n2518 = e6_1.madd(f6_4_1, e6_0 * f6_4_0);
-    store(&a[1154], n2518.store());
-    let f6_1_t7 = L::load(cpu, load(&a[541]));
-    let f6_5_t1 = f6_1_t3 * f6_1_t7;
-    let n2523 = L::load(cpu, load(&a[914]));
-    let f6_5_t2 = L::c(cpu, 2.0) * n2523;
-    let f6_5_1 = f6_5_t2 - f6_4_t4;
-    let f6_5_t3 = L::c(cpu, 2.0) * f6_1_t15;
+    store(&a[1189], f6_4_1.store());
     let f6_5_t4 = L::c(cpu, 2.0) * f6_1_t10;
-    let wd6_2 = L::load(cpu, load(&a[706]));
-    let f6_1_t14 = L::load(cpu, load(&a[910]));
-    let f6_5_0 = wd6_2 + (f6_2_t1 + (f6_1_t14 + f6_5_t3));
+    let f6_5_t1 = L::load(cpu, load(&a[1157]));
     let f6_5_2 = wd6_0 + (f6_5_t1 + (f6_1_t11 - f6_5_t4));
-    store(&a[1155], f6_5_2.store());
-    let p6_5 = L::load(cpu, load(&a[198]));
-    let adot6_5 = -(p6_5 * (e6_2.madd(f6_5_2, e6_1.madd(f6_5_1, e6_0 * f6_5_0))));
-    store(&a[421], adot6_5.store());
-    let f6_4_t1 = L::load(cpu, load(&a[1049]));
-    let f6_6_0 = L::c(cpu, 2.0).madd(f6_4_t1, -f6_5_t2);
-    let f6_6_1 = wd6_2 + (f6_1_t14 - f6_2_t1);
-    let n2559 = e6_1.madd(f6_6_1, e6_0 * f6_6_0);
-    store(&a[1156], n2559.store());
-    let f6_1_t5 = L::load(cpu, load(&a[1043]));
-    let f6_7_0 = w6_1.madd(f6_1_t5, f6_1_t5 * f6_1_t7);
-    store(&a[1157], f6_7_0.store());
-    let f6_4_t3 = L::load(cpu, load(&a[1050]));
-    let f6_7_3 = f6_4_t3 - f6_4_t1 - f6_5_t2;
-    store(&a[1158], f6_7_3.store());
-    let f6_7_4 = wd6_2 + f6_5_t3;
-    store(&a[1159], f6_7_4.store());
-    let wd6_t3 = L::load(cpu, load(&a[705]));
-    let wd6_t1 = L::load(cpu, load(&a[901]));
+    store(&a[1190], f6_5_2.store());
+    let w6_4 = L::load(cpu, load(&a[1017]));
+    let f6_1_t1 = L::load(cpu, load(&a[1043]));
+    let f6_7_t1 = w6_4 * f6_1_t1;
+    let n2427 = L::load(cpu, load(&a[1025]));
+    let f6_7_t3 = L::c(cpu, 2.0) * n2427;
+    let f6_1_t20 = L::load(cpu, load(&a[1054]));
+    let f6_1_t19 = L::load(cpu, load(&a[1153]));
+    let f6_7_t4 = f6_7_t1 + (L::c(cpu, 2.0).madd(f6_1_t20, f6_1_t19) + f6_7_t3);
+    let wd5_4 = L::load(cpu, load(&a[1089]));
+    let wd6_t5 = L::load(cpu, load(&a[1101]));
+    let f6_7_1 = L::c(cpu, 0.9999999999932537).madd(wd5_4, wd6_t5) - f6_7_t4;
+    store(&a[1191], f6_7_1.store());
+    let wd6_t3 = L::load(cpu, load(&a[1074]));
+    let wd6_t1 = L::load(cpu, load(&a[1073]));
     let f6_7_5 = f6_4_t5 + (wd6_t1 - wd6_t3);
-    store(&a[1160], f6_7_5.store());
-    let n2621 = e6_0 * f6_7_0;
-    store(&a[1161], n2621.store());
-    let f6_1_t8 = L::load(cpu, load(&a[1044]));
-    let w6_5 = L::load(cpu, load(&a[864]));
-    let f6_8_1 = w6_5.madd(f6_1_t3, f6_1_t3 * f6_1_t8);
-    store(&a[1162], f6_8_1.store());
-    let f6_8_4 = L::c(cpu, -2.0).madd(f6_4_t2, -f6_5_t2);
-    store(&a[1163], f6_8_4.store());
-    let f6_8_3 = f6_2_t1 - f6_1_t14 - wd6_2;
-    store(&a[1164], f6_8_3.store());
+    store(&a[1192], f6_7_5.store());
+    let wd6_5 = L::load(cpu, load(&a[1102]));
+    let f6_1_t4 = L::load(cpu, load(&a[1045]));
+    let f6_8_0 = wd6_5
+        + ((-w6_1).madd(f6_1_t4, f6_7_t1 + (f6_7_t3 + (f6_1_t19 + f6_1_t20))));
+    store(&a[1193], f6_8_0.store());
     let f6_8_5 = wd6_0 + (f6_1_t11 - f6_5_t1);
-    store(&a[1165], f6_8_5.store());
+    store(&a[1194], f6_8_5.store());
     let f6_9_4 = f6_5_t4 - wd6_0;
-    store(&a[1166], f6_9_4.store());
-    let f6_10_0 = f6_1_t5.madd(f6_1_t8, w6_5 * f6_1_t5);
-    store(&a[1167], f6_10_0.store());
-    let f6_1_t4 = L::load(cpu, load(&a[1042]));
-    let f6_10_t1 = f6_1_t4.madd(f6_1_t8, w6_5 * f6_1_t4);
-    store(&a[1168], f6_10_t1.store());
-    let n2797 = e6_0 * f6_10_0;
-    store(&a[1169], n2797.store());
-    let n3574 = L::load(cpu, load(&a[932]));
-    let a6_2 = L::load(cpu, load(&a[305]));
-    let n3581 = a6_2.madd(f6_2_2, n3574);
-    store(&a[1170], n3581.store());
+    store(&a[1195], f6_9_4.store());
+    let f6_10_5 = wd6_5 + f6_7_t4;
+    store(&a[1196], f6_10_5.store());
+    let a6_7 = L::load(cpu, load(&a[310]));
+    let f6_6_1 = L::load(cpu, load(&a[1161]));
+    let a6_6 = L::load(cpu, load(&a[309]));
+    let f6_5_1 = L::load(cpu, load(&a[1158]));
     let a6_5 = L::load(cpu, load(&a[308]));
     let a6_4 = L::load(cpu, load(&a[307]));
     let a6_3 = L::load(cpu, load(&a[306]));
+    let a6_2 = L::load(cpu, load(&a[305]));
     let a6_1 = L::load(cpu, load(&a[304]));
-    let a6_6 = L::load(cpu, load(&a[309]));
-    let n3605 = a6_6
+    let f6_8_1 = L::load(cpu, load(&a[1166]));
+    let a6_8 = L::load(cpu, load(&a[311]));
+    let n3564 = a6_8
         .madd(
-            f6_6_1,
-            a6_5
+            f6_8_1,
+            a6_7
                 .madd(
-                    f6_5_1,
-                    a6_4
+                    f6_7_1,
+                    a6_6
                         .madd(
-                            f6_4_1,
-                            (-a6_3).madd(f6_1_1, a6_2.madd(f6_2_1, a6_1 * f6_1_1)),
-                        ),
-                ),
-        );
-    store(&a[1171], n3605.store());
-    let a6_7 = L::load(cpu, load(&a[310]));
-    let n3612 = a6_7 * f6_7_5;
-    store(&a[1172], n3612.store());
-    let n3613 = a6_7
-        .madd(
-            f6_7_0,
-            a6_6
-                .madd(
-                    f6_6_0,
-                    a6_5
-                        .madd(
-                            f6_5_0,
-                            a6_4
+                            f6_6_1,
+                            a6_5
                                 .madd(
-                                    f6_4_0,
-                                    a6_3.madd(f6_3_0, (-a6_2).madd(f6_3_0, a6_1 * f6_1_0)),
+                                    f6_5_1,
+                                    a6_4
+                                        .madd(
+                                            f6_4_1,
+                                            (-a6_3).madd(f6_1_1, a6_2.madd(f6_2_1, a6_1 * f6_1_1)),
+                                        ),
                                 ),
                         ),
                 ),
         );
-    store(&a[1173], n3613.store());
-    let a6_8 = L::load(cpu, load(&a[311]));
+    store(&a[1197], n3564.store());
+    let f6_8_2 = L::load(cpu, load(&a[1168]));
+    let f6_7_2 = L::load(cpu, load(&a[1164]));
+    let f6_6_2 = L::load(cpu, load(&a[1078]));
+    let n3535 = L::load(cpu, load(&a[1178]));
+    let f6_7_0 = L::load(cpu, load(&a[1162]));
     let a6_9 = L::load(cpu, load(&a[312]));
-    let n3639 = a6_9.madd(f6_9_4, a6_8.madd(f6_8_4, a6_7 * f6_7_4));
-    store(&a[1174], n3639.store());
+    let n3578 = (-a6_9)
+        .madd(
+            f6_7_0,
+            a6_8
+                .madd(
+                    f6_8_2,
+                    a6_7.madd(f6_7_2, a6_6.madd(f6_6_2, a6_5.madd(f6_5_2, n3535))),
+                ),
+        );
+    store(&a[1198], n3578.store());
+    let f6_9_0 = L::load(cpu, load(&a[1171]));
+    let f6_6_0 = L::load(cpu, load(&a[1160]));
+    let f6_5_0 = L::load(cpu, load(&a[1159]));
+    let f6_10_0 = L::load(cpu, load(&a[1173]));
+    let a6_10 = L::load(cpu, load(&a[313]));
+    let n3589 = a6_10
+        .madd(
+            f6_10_0,
+            a6_9
+                .madd(
+                    f6_9_0,
+                    a6_8
+                        .madd(
+                            f6_8_0,
+                            a6_7
+                                .madd(
+                                    f6_7_0,
+                                    a6_6
+                                        .madd(
+                                            f6_6_0,
+                                            a6_5
+                                                .madd(
+                                                    f6_5_0,
+                                                    a6_4
+                                                        .madd(
+                                                            f6_4_0,
+                                                            a6_3.madd(f6_3_0, (-a6_2).madd(f6_3_0, a6_1 * f6_1_0)),
+                                                        ),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1199], n3589.store());
 }
-/// Task 26 `f_6^1,6..7,9..10+adot_6^6..7+F_6+…`: 46 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 26 `adot_6^1..10+…`: 87 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3277,78 +3240,148 @@ fn task_26_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v6_4 = L::load(cpu, load(&a[1041]));
-    let w6_4 = L::load(cpu, load(&a[863]));
-    let e6_4 = v6_4 - w6_4;
-    store(&a[1184], e6_4.store());
-    let wd6_1 = L::load(cpu, load(&a[951]));
-    let f6_1_t12 = L::load(cpu, load(&a[909]));
-    let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t12, wd6_1);
-    store(&a[1185], f6_6_2.store());
-    let e6_2 = L::load(cpu, load(&a[904]));
-    let n2559 = L::load(cpu, load(&a[1156]));
+    let w6_0 = L::load(cpu, load(&a[691]));
+    let v6_0 = L::load(cpu, load(&a[922]));
+    let ebar6_0 = w6_0 - v6_0;
+    let w6_2 = L::load(cpu, load(&a[695]));
+    let v6_2 = L::load(cpu, load(&a[924]));
+    let ebar6_2 = w6_2 - v6_2;
+    let w6_3 = L::load(cpu, load(&a[1016]));
+    let v6_3 = L::load(cpu, load(&a[1040]));
+    let ebar6_3 = w6_3 - v6_3;
+    let w6_4 = L::load(cpu, load(&a[1017]));
+    let v6_4 = L::load(cpu, load(&a[1014]));
+    let ebar6_4 = w6_4 - v6_4;
+    let w6_5 = L::load(cpu, load(&a[1018]));
+    let v6_5 = L::load(cpu, load(&a[1015]));
+    let ebar6_5 = w6_5 - v6_5;
+    let ebar6_1 = L::load(cpu, load(&a[1042]));
+    let f6_1_1 = L::load(cpu, load(&a[1184]));
+    let adot6_1_t1 = ebar6_1 * f6_1_1;
+    let p6_1 = L::load(cpu, load(&a[194]));
+    let f6_1_2 = L::load(cpu, load(&a[1055]));
+    let f6_1_0 = L::load(cpu, load(&a[1185]));
+    let adot6_1 = p6_1 * (ebar6_2.madd(f6_1_2, ebar6_0.madd(f6_1_0, adot6_1_t1)));
+    store(&a[417], adot6_1.store());
+    let f6_3_0 = L::load(cpu, load(&a[1186]));
+    let adot6_2_t1 = ebar6_0 * f6_3_0;
+    let p6_2 = L::load(cpu, load(&a[195]));
+    let f6_2_2 = L::load(cpu, load(&a[1154]));
+    let f6_2_1 = L::load(cpu, load(&a[1187]));
+    let adot6_2 = p6_2 * (ebar6_2.madd(f6_2_2, ebar6_1.madd(f6_2_1, -adot6_2_t1)));
+    store(&a[418], adot6_2.store());
+    let p6_3 = L::load(cpu, load(&a[196]));
+    let f6_3_2 = L::load(cpu, load(&a[1155]));
+    let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1));
+    store(&a[419], adot6_3.store());
+    let p6_4 = L::load(cpu, load(&a[197]));
+    let f6_4_2 = L::load(cpu, load(&a[1156]));
+    let f6_4_1 = L::load(cpu, load(&a[1189]));
+    let f6_4_0 = L::load(cpu, load(&a[1188]));
+    let adot6_4 = p6_4 * (ebar6_2.madd(f6_4_2, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
+    store(&a[420], adot6_4.store());
+    let p6_5 = L::load(cpu, load(&a[198]));
+    let f6_5_2 = L::load(cpu, load(&a[1190]));
+    let f6_5_1 = L::load(cpu, load(&a[1158]));
+    let f6_5_0 = L::load(cpu, load(&a[1159]));
+    let adot6_5 = p6_5 * (ebar6_2.madd(f6_5_2, ebar6_1.madd(f6_5_1, ebar6_0 * f6_5_0)));
+    store(&a[421], adot6_5.store());
     let p6_6 = L::load(cpu, load(&a[199]));
-    let adot6_6 = -(p6_6 * (e6_2.madd(f6_6_2, n2559)));
+    let f6_6_2 = L::load(cpu, load(&a[1078]));
+    let f6_6_1 = L::load(cpu, load(&a[1161]));
+    let f6_6_0 = L::load(cpu, load(&a[1160]));
+    let adot6_6 = p6_6 * (ebar6_2.madd(f6_6_2, ebar6_1.madd(f6_6_1, ebar6_0 * f6_6_0)));
     store(&a[422], adot6_6.store());
-    let f6_1_t1 = L::load(cpu, load(&a[905]));
-    let f6_1_t8 = L::load(cpu, load(&a[1044]));
-    let f6_7_t2 = f6_1_t1 * f6_1_t8;
-    let f6_1_t4 = L::load(cpu, load(&a[1042]));
-    let w6_2 = L::load(cpu, load(&a[900]));
-    let f6_7_t5 = L::c(cpu, 2.0) * (w6_2 * f6_1_t4);
-    let w6_5 = L::load(cpu, load(&a[864]));
-    let f6_7_t6 = w6_5.madd(f6_1_t1, f6_7_t5);
-    let f6_1_t6 = L::load(cpu, load(&a[1068]));
-    let w6_0 = L::load(cpu, load(&a[538]));
-    let f6_7_t7 = L::c(cpu, 2.0) * (w6_0 * f6_1_t6);
-    let wd5_4 = L::load(cpu, load(&a[1060]));
-    let wd6_t5 = L::load(cpu, load(&a[1065]));
-    let f6_7_t4 = L::load(cpu, load(&a[1070]));
-    let f6_7_1 = L::c(cpu, 0.9999999999932537).madd(wd5_4, wd6_t5) - f6_7_t4;
-    store(&a[1186], f6_7_1.store());
-    let wd6_4 = L::load(cpu, load(&a[1067]));
-    let f6_7_2 = wd6_4 + (f6_7_t2 + (f6_7_t6 - f6_7_t7));
-    store(&a[1187], f6_7_2.store());
-    let f6_7_5 = L::load(cpu, load(&a[1160]));
-    let e6_5 = L::load(cpu, load(&a[865]));
-    let f6_7_4 = L::load(cpu, load(&a[1159]));
-    let f6_7_3 = L::load(cpu, load(&a[1158]));
-    let e6_3 = L::load(cpu, load(&a[1104]));
-    let e6_1 = L::load(cpu, load(&a[903]));
-    let n2621 = L::load(cpu, load(&a[1161]));
     let p6_7 = L::load(cpu, load(&a[200]));
-    let adot6_7 = -(p6_7
-        * (e6_5
+    let f6_7_5 = L::load(cpu, load(&a[1192]));
+    let f6_7_4 = L::load(cpu, load(&a[1165]));
+    let f6_7_3 = L::load(cpu, load(&a[1163]));
+    let f6_7_2 = L::load(cpu, load(&a[1164]));
+    let f6_7_1 = L::load(cpu, load(&a[1191]));
+    let f6_7_0 = L::load(cpu, load(&a[1162]));
+    let adot6_7 = p6_7
+        * (ebar6_5
             .madd(
                 f6_7_5,
-                e6_4
+                ebar6_4
                     .madd(
                         f6_7_4,
-                        e6_3.madd(f6_7_3, e6_2.madd(f6_7_2, e6_1.madd(f6_7_1, n2621))),
+                        ebar6_3
+                            .madd(
+                                f6_7_3,
+                                ebar6_2.madd(f6_7_2, ebar6_1.madd(f6_7_1, ebar6_0 * f6_7_0)),
+                            ),
                     ),
-            )));
+            ));
     store(&a[423], adot6_7.store());
-    let n2736 = L::load(cpu, load(&a[1074]));
-    let f6_9_0 = f6_7_t7 - f6_7_t6 - f6_7_t2 + n2736;
-    store(&a[1188], f6_9_0.store());
-    let f6_10_4 = wd6_4 + (f6_7_t5 - f6_7_t7);
-    store(&a[1189], f6_10_4.store());
-    let a6_7 = L::load(cpu, load(&a[310]));
-    let n3610 = a6_7 * f6_7_3;
-    store(&a[1190], n3610.store());
-    let a6_9 = L::load(cpu, load(&a[312]));
-    let f6_8_0 = L::load(cpu, load(&a[1072]));
-    let a6_8 = L::load(cpu, load(&a[311]));
-    let n3613 = L::load(cpu, load(&a[1173]));
-    let f6_10_0 = L::load(cpu, load(&a[1167]));
-    let a6_10 = L::load(cpu, load(&a[313]));
-    let n3648 = a6_10.madd(f6_10_0, a6_9.madd(f6_9_0, a6_8.madd(f6_8_0, n3613)));
-    store(&a[1191], n3648.store());
-    let n3639 = L::load(cpu, load(&a[1174]));
-    let n3652 = a6_10.madd(f6_10_4, n3639);
-    store(&a[1192], n3652.store());
+    let p6_8 = L::load(cpu, load(&a[201]));
+    let f6_8_5 = L::load(cpu, load(&a[1194]));
+    let f6_8_4 = L::load(cpu, load(&a[1167]));
+    let f6_8_3 = L::load(cpu, load(&a[1169]));
+    let f6_8_2 = L::load(cpu, load(&a[1168]));
+    let f6_8_1 = L::load(cpu, load(&a[1166]));
+    let f6_8_0 = L::load(cpu, load(&a[1193]));
+    let adot6_8 = p6_8
+        * (ebar6_5
+            .madd(
+                f6_8_5,
+                ebar6_4
+                    .madd(
+                        f6_8_4,
+                        ebar6_3
+                            .madd(
+                                f6_8_3,
+                                ebar6_2.madd(f6_8_2, ebar6_1.madd(f6_8_1, ebar6_0 * f6_8_0)),
+                            ),
+                    ),
+            ));
+    store(&a[424], adot6_8.store());
+    let p6_9 = L::load(cpu, load(&a[202]));
+    let f6_9_5 = L::load(cpu, load(&a[1170]));
+    let f6_9_4 = L::load(cpu, load(&a[1195]));
+    let f6_9_1 = L::load(cpu, load(&a[1172]));
+    let f6_9_0 = L::load(cpu, load(&a[1171]));
+    let adot6_9 = p6_9
+        * (ebar6_5
+            .madd(
+                f6_9_5,
+                ebar6_4
+                    .madd(
+                        f6_9_4,
+                        ebar6_3
+                            .madd(
+                                f6_6_2,
+                                (-ebar6_2)
+                                    .madd(f6_7_0, ebar6_1.madd(f6_9_1, ebar6_0 * f6_9_0)),
+                            ),
+                    ),
+            ));
+    store(&a[425], adot6_9.store());
+    let p6_10 = L::load(cpu, load(&a[203]));
+    let f6_10_5 = L::load(cpu, load(&a[1196]));
+    let f6_10_4 = L::load(cpu, load(&a[1177]));
+    let f6_10_3 = L::load(cpu, load(&a[1176]));
+    let f6_10_2 = L::load(cpu, load(&a[1175]));
+    let f6_10_t1 = L::load(cpu, load(&a[1174]));
+    let f6_10_0 = L::load(cpu, load(&a[1173]));
+    let adot6_10 = p6_10
+        * (ebar6_5
+            .madd(
+                f6_10_5,
+                ebar6_4
+                    .madd(
+                        f6_10_4,
+                        ebar6_3
+                            .madd(
+                                f6_10_3,
+                                ebar6_2
+                                    .madd(f6_10_2, (-ebar6_1).madd(f6_10_t1, ebar6_0 * f6_10_0)),
+                            ),
+                    ),
+            ));
+    store(&a[426], adot6_10.store());
 }
-/// Task 27 `adot_6^3..4,8..10+F_6+…`: 81 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 27 `v_7+w_7+f_7^1..3,6,10+…`: 50 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3363,133 +3396,102 @@ fn task_27_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd6_2 = L::load(cpu, load(&a[706]));
-    let n2443 = L::load(cpu, load(&a[912]));
-    let f6_3_2 = wd6_2 + n2443;
-    let e6_2 = L::load(cpu, load(&a[904]));
-    let n2497 = L::load(cpu, load(&a[1152]));
-    let p6_3 = L::load(cpu, load(&a[196]));
-    let adot6_3 = -(p6_3 * (e6_2.madd(f6_3_2, n2497)));
-    store(&a[419], adot6_3.store());
-    let f6_4_t3 = L::load(cpu, load(&a[1050]));
-    let f6_4_t1 = L::load(cpu, load(&a[1049]));
-    let f6_4_t4 = L::load(cpu, load(&a[1153]));
-    let f6_4_2 = f6_4_t3 + (f6_4_t4 - f6_4_t1);
-    let n2518 = L::load(cpu, load(&a[1154]));
-    let p6_4 = L::load(cpu, load(&a[197]));
-    let adot6_4 = -(p6_4 * (e6_2.madd(f6_4_2, n2518)));
-    store(&a[420], adot6_4.store());
-    let f6_8_5 = L::load(cpu, load(&a[1165]));
-    let e6_5 = L::load(cpu, load(&a[865]));
-    let f6_8_4 = L::load(cpu, load(&a[1163]));
-    let e6_4 = L::load(cpu, load(&a[1184]));
-    let f6_8_3 = L::load(cpu, load(&a[1164]));
-    let e6_3 = L::load(cpu, load(&a[1104]));
-    let f6_8_2 = L::load(cpu, load(&a[1136]));
-    let f6_8_1 = L::load(cpu, load(&a[1162]));
-    let e6_1 = L::load(cpu, load(&a[903]));
-    let n2687 = L::load(cpu, load(&a[1073]));
-    let p6_8 = L::load(cpu, load(&a[201]));
-    let adot6_8 = -(p6_8
-        * (e6_5
-            .madd(
-                f6_8_5,
-                e6_4
-                    .madd(
-                        f6_8_4,
-                        e6_3.madd(f6_8_3, e6_2.madd(f6_8_2, e6_1.madd(f6_8_1, n2687))),
-                    ),
-            )));
-    store(&a[424], adot6_8.store());
-    let f6_9_5 = f6_4_t3 - (f6_4_t1 + f6_4_t4);
-    let f6_9_4 = L::load(cpu, load(&a[1166]));
-    let f6_6_2 = L::load(cpu, load(&a[1185]));
-    let f6_7_0 = L::load(cpu, load(&a[1157]));
-    let f6_9_1 = L::load(cpu, load(&a[1137]));
-    let f6_9_0 = L::load(cpu, load(&a[1188]));
-    let e6_0 = L::load(cpu, load(&a[902]));
-    let p6_9 = L::load(cpu, load(&a[202]));
-    let adot6_9 = -(p6_9
-        * (e6_5
-            .madd(
-                f6_9_5,
-                e6_4
-                    .madd(
-                        f6_9_4,
-                        e6_3
-                            .madd(
-                                f6_6_2,
-                                (-e6_2).madd(f6_7_0, e6_1.madd(f6_9_1, e6_0 * f6_9_0)),
-                            ),
-                    ),
-            )));
-    store(&a[425], adot6_9.store());
-    let f6_1_t4 = L::load(cpu, load(&a[1042]));
-    let w6_4 = L::load(cpu, load(&a[863]));
-    let f6_1_t9 = L::load(cpu, load(&a[866]));
-    let f6_10_2 = f6_1_t4.madd(f6_1_t9, w6_4 * f6_1_t4);
-    store(&a[1200], f6_10_2.store());
-    let f6_10_5 = L::load(cpu, load(&a[1075]));
-    let f6_10_4 = L::load(cpu, load(&a[1189]));
-    let f6_10_3 = L::load(cpu, load(&a[1138]));
-    let f6_10_t1 = L::load(cpu, load(&a[1168]));
-    let n2797 = L::load(cpu, load(&a[1169]));
-    let p6_10 = L::load(cpu, load(&a[203]));
-    let adot6_10 = -(p6_10
-        * (e6_5
-            .madd(
-                f6_10_5,
-                e6_4
-                    .madd(
-                        f6_10_4,
-                        e6_3
-                            .madd(
-                                f6_10_3,
-                                e6_2.madd(f6_10_2, (-e6_1).madd(f6_10_t1, n2797)),
-                            ),
-                    ),
-            )));
-    store(&a[426], adot6_10.store());
-    let a6_8 = L::load(cpu, load(&a[311]));
-    let f6_7_2 = L::load(cpu, load(&a[1187]));
-    let a6_7 = L::load(cpu, load(&a[310]));
-    let a6_6 = L::load(cpu, load(&a[309]));
-    let f6_5_2 = L::load(cpu, load(&a[1155]));
-    let a6_5 = L::load(cpu, load(&a[308]));
-    let a6_4 = L::load(cpu, load(&a[307]));
-    let a6_3 = L::load(cpu, load(&a[306]));
-    let n3581 = L::load(cpu, load(&a[1170]));
-    let a6_9 = L::load(cpu, load(&a[312]));
-    let n3637 = (-a6_9)
+    let n2831 = L::load(cpu, load(&a[1059]));
+    let sin_q7 = L::load(cpu, load(&a[896]));
+    let v6_4 = L::load(cpu, load(&a[1014]));
+    let v7_t8 = (-L::c(cpu, 0.000003673205103346574)).madd(v6_4 * sin_q7, n2831);
+    store(&a[1200], v7_t8.store());
+    let n2849 = L::load(cpu, load(&a[1027]));
+    let n2848 = L::load(cpu, load(&a[1060]));
+    let n2853 = L::load(cpu, load(&a[1028]));
+    let v7_4 = (-L::c(cpu, 0.9999999999932537))
+        .madd(n2853, (-L::c(cpu, 0.000003673205103346574)).madd(n2849, n2848));
+    store(&a[1201], v7_4.store());
+    let n2862 = L::load(cpu, load(&a[1061]));
+    let v6_5 = L::load(cpu, load(&a[1015]));
+    let v7_5 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(v6_5, L::c(cpu, 0.9999999999932537).madd(v6_4, n2862));
+    let qd7 = L::load(cpu, load(&a[97]));
+    let v6_2 = L::load(cpu, load(&a[924]));
+    let n2819 = L::load(cpu, load(&a[1058]));
+    let v7_2 = qd7 + ((-L::c(cpu, 0.000003673205103346574)).madd(v6_2, n2819));
+    store(&a[1202], v7_2.store());
+    let w7_t6 = L::load(cpu, load(&a[934]));
+    let w7_t5 = L::load(cpu, load(&a[933]));
+    let X7_00 = L::load(cpu, load(&a[897]));
+    let w6_2 = L::load(cpu, load(&a[695]));
+    let w7_t7 = L::c(cpu, 0.9999999999932537)
+        .madd(w6_2 * X7_00, L::c(cpu, 0.000003673205103346574).madd(w7_t6, w7_t5));
+    store(&a[1203], w7_t7.store());
+    let w6_0 = L::load(cpu, load(&a[691]));
+    let w6_1 = L::load(cpu, load(&a[694]));
+    let w6_4 = L::load(cpu, load(&a[1017]));
+    let w7_t12 = L::c(cpu, 0.9999999999932537)
         .madd(
-            f6_7_0,
-            a6_8
+            w6_4,
+            L::c(cpu, 0.07599999999948728)
                 .madd(
-                    f6_8_2,
-                    a6_7
-                        .madd(
-                            f6_7_2,
-                            a6_6
-                                .madd(
-                                    f6_6_2,
-                                    a6_5
-                                        .madd(f6_5_2, a6_4.madd(f6_4_2, a6_3.madd(f6_3_2, n3581))),
-                                ),
-                        ),
+                    w6_2,
+                    (-L::c(cpu, 0.0000003563008950246177))
+                        .madd(w6_0, L::c(cpu, 0.0000002791635878543396) * w6_1),
                 ),
         );
-    store(&a[1201], n3637.store());
-    let f6_7_1 = L::load(cpu, load(&a[1186]));
-    let n3605 = L::load(cpu, load(&a[1171]));
-    let a6_10 = L::load(cpu, load(&a[313]));
-    let n3649 = (-a6_10)
-        .madd(f6_10_t1, a6_9.madd(f6_9_1, a6_8.madd(f6_8_1, a6_7.madd(f6_7_1, n3605))));
-    store(&a[1202], n3649.store());
-    let n3612 = L::load(cpu, load(&a[1172]));
-    let n3653 = a6_10.madd(f6_10_5, a6_9.madd(f6_9_5, a6_8.madd(f6_8_5, n3612)));
-    store(&a[1203], n3653.store());
+    let w7_t13 = L::load(cpu, load(&a[1031]));
+    let w7_5 = w7_t12 - w7_t13;
+    store(&a[1204], w7_5.store());
+    let w7_4 = L::load(cpu, load(&a[1030]));
+    let ebar7_4 = w7_4 - v7_4;
+    store(&a[1205], ebar7_4.store());
+    let ebar7_5 = w7_5 - v7_5;
+    store(&a[1206], ebar7_5.store());
+    let f7_1_t3 = L::c(cpu, 0.5) * v7_2;
+    store(&a[1207], f7_1_t3.store());
+    let f7_1_t6 = L::c(cpu, 0.5) * v7_5;
+    store(&a[1208], f7_1_t6.store());
+    let f7_1_t8 = w7_t13 - w7_t12;
+    store(&a[1209], f7_1_t8.store());
+    let f7_1_t12 = w7_t7 * f7_1_t3;
+    store(&a[1210], f7_1_t12.store());
+    let f7_1_t7 = L::load(cpu, load(&a[1068]));
+    let f7_1_t14 = f7_1_t3 * f7_1_t7;
+    store(&a[1211], f7_1_t14.store());
+    let f7_1_t13 = L::load(cpu, load(&a[1070]));
+    let n3056 = f7_1_t13 + f7_1_t14;
+    store(&a[1212], n3056.store());
+    let f7_1_t1 = L::load(cpu, load(&a[1066]));
+    let f7_1_t15 = w7_t7 * f7_1_t1;
+    store(&a[1213], f7_1_t15.store());
+    let w7_0 = L::load(cpu, load(&a[1062]));
+    let f7_1_t2 = L::load(cpu, load(&a[1067]));
+    let f7_1_t16 = w7_0 * f7_1_t2;
+    store(&a[1214], f7_1_t16.store());
+    let n3059 = f7_1_t15 + f7_1_t16;
+    store(&a[1215], n3059.store());
+    let n3066 = w7_t7 * f7_1_t6;
+    store(&a[1216], n3066.store());
+    let f7_1_t20 = f7_1_t6 * f7_1_t7;
+    store(&a[1217], f7_1_t20.store());
+    let f7_1_t23 = w7_0 * f7_1_t3;
+    store(&a[1218], f7_1_t23.store());
+    let f7_1_1 = f7_1_t13 + f7_1_t23;
+    store(&a[1219], f7_1_1.store());
+    let f7_1_2 = f7_1_t15 - f7_1_t16;
+    store(&a[1220], f7_1_2.store());
+    let f7_1_t11 = L::load(cpu, load(&a[1069]));
+    let f7_2_0 = f7_1_t12 - f7_1_t11;
+    store(&a[1221], f7_2_0.store());
+    let f7_3_1 = f7_1_t14 - f7_1_t13;
+    store(&a[1222], f7_3_1.store());
+    let f7_6_t3 = L::c(cpu, 2.0) * f7_1_t13;
+    store(&a[1223], f7_6_t3.store());
+    let n3164 = f7_1_t14 + f7_6_t3;
+    store(&a[1224], n3164.store());
+    let w7_3 = L::load(cpu, load(&a[1029]));
+    let f7_1_t9 = L::load(cpu, load(&a[1032]));
+    let f7_10_1 = f7_1_t6.madd(f7_1_t9, w7_3 * f7_1_t6);
+    store(&a[1225], f7_10_1.store());
 }
-/// Task 28 `v_7+f_7^1,7..10`: 48 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 28 `f_7^1,4..5,7..10+…`: 49 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3504,77 +3506,85 @@ fn task_28_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v6_4 = L::load(cpu, load(&a[1041]));
-    let v6_2 = L::load(cpu, load(&a[673]));
-    let v6_0 = L::load(cpu, load(&a[887]));
-    let n2907 = L::load(cpu, load(&a[953]));
-    let v6_5 = L::load(cpu, load(&a[860]));
-    let v7_5 = (-L::c(cpu, 0.000003673205103346574))
-        .madd(
-            v6_5,
-            L::c(cpu, 0.9999999999932537)
-                .madd(
-                    v6_4,
-                    L::c(cpu, 0.07599999999948728)
-                        .madd(
-                            v6_2,
-                            (-L::c(cpu, 0.0000003563008950246177)).madd(v6_0, n2907),
-                        ),
-                ),
-        );
-    store(&a[1216], v7_5.store());
-    let f7_1_t6 = L::c(cpu, 0.5) * v7_5;
-    store(&a[1217], f7_1_t6.store());
-    let f7_1_t2 = L::load(cpu, load(&a[927]));
-    let f7_1_t8 = L::load(cpu, load(&a[1113]));
+    let n2836 = L::load(cpu, load(&a[1026]));
+    let v7_t9 = L::c(cpu, 0.9999999999932537) * n2836;
+    store(&a[1232], v7_t9.store());
+    let v7_t8 = L::load(cpu, load(&a[1200]));
+    let v7_3 = v7_t8 - v7_t9;
+    let w7_3 = L::load(cpu, load(&a[1029]));
+    let ebar7_3 = w7_3 - v7_3;
+    store(&a[1233], ebar7_3.store());
+    let f7_1_t4 = L::c(cpu, 0.5) * v7_3;
+    let v7_4 = L::load(cpu, load(&a[1201]));
+    let f7_1_t5 = L::c(cpu, 0.5) * v7_4;
+    store(&a[1234], f7_1_t5.store());
+    let f7_1_t2 = L::load(cpu, load(&a[1067]));
+    let f7_1_t8 = L::load(cpu, load(&a[1209]));
     let f7_1_t17 = f7_1_t2 * f7_1_t8;
-    let f7_1_t3 = L::load(cpu, load(&a[956]));
-    let w7_4 = L::load(cpu, load(&a[1108]));
+    let f7_1_t3 = L::load(cpu, load(&a[1207]));
+    let w7_4 = L::load(cpu, load(&a[1030]));
     let f7_1_t18 = w7_4.madd(f7_1_t3, f7_1_t17);
-    store(&a[1218], f7_1_t18.store());
-    let f7_1_t7 = L::load(cpu, load(&a[928]));
-    let f7_1_t20 = f7_1_t6 * f7_1_t7;
-    store(&a[1219], f7_1_t20.store());
-    let f7_1_t1 = L::load(cpu, load(&a[955]));
-    let f7_1_t10 = L::load(cpu, load(&a[1115]));
+    store(&a[1235], f7_1_t18.store());
+    let f7_1_t9 = L::load(cpu, load(&a[1032]));
+    let f7_1_t19 = f7_1_t3 * f7_1_t9;
+    store(&a[1236], f7_1_t19.store());
+    let f7_1_t1 = L::load(cpu, load(&a[1066]));
+    let w7_5 = L::load(cpu, load(&a[1204]));
+    let n3071 = w7_5.madd(f7_1_t1, f7_1_t19);
+    store(&a[1237], n3071.store());
+    let f7_1_t10 = L::load(cpu, load(&a[1033]));
     let f7_1_t21 = f7_1_t1 * f7_1_t10;
-    let w7_0 = L::load(cpu, load(&a[922]));
-    let f7_1_t5 = L::load(cpu, load(&a[1112]));
+    store(&a[1238], f7_1_t21.store());
+    let w7_0 = L::load(cpu, load(&a[1062]));
     let f7_1_t22 = w7_0 * f7_1_t5;
-    let f7_7_t1 = w7_4 * f7_1_t1;
+    store(&a[1239], f7_1_t22.store());
+    let w7_t7 = L::load(cpu, load(&a[1203]));
+    let f7_4_t1 = w7_t7 * f7_1_t2;
+    store(&a[1240], f7_4_t1.store());
+    let f7_4_t2 = w7_0 * f7_1_t1;
+    let f7_4_t3 = L::c(cpu, 2.0) * f7_4_t1;
+    let f7_4_2 = L::c(cpu, 2.0).madd(f7_4_t2, f7_4_t3);
+    store(&a[1241], f7_4_2.store());
+    let f7_1_t7 = L::load(cpu, load(&a[1068]));
+    let f7_5_t1 = f7_1_t1 * f7_1_t7;
+    let w7_2 = L::load(cpu, load(&a[936]));
+    let f7_5_t2 = L::c(cpu, 2.0) * (w7_2 * f7_1_t3);
+    store(&a[1242], f7_5_t2.store());
+    let f7_5_1 = f7_5_t1 + (f7_5_t2 - f7_4_t2);
+    store(&a[1243], f7_5_1.store());
     let f7_7_t2 = f7_1_t1 * f7_1_t8;
-    store(&a[1220], f7_7_t2.store());
-    let f7_1_t9 = L::load(cpu, load(&a[1114]));
+    store(&a[1244], f7_7_t2.store());
     let f7_7_t3 = f7_1_t2 * f7_1_t9;
-    let w7_3 = L::load(cpu, load(&a[1107]));
+    store(&a[1245], f7_7_t3.store());
     let f7_7_t4 = w7_3 * f7_1_t3;
-    store(&a[1221], f7_7_t4.store());
-    let n3128 = L::load(cpu, load(&a[1116]));
-    let f7_7_t5 = L::c(cpu, 2.0) * n3128;
+    store(&a[1246], f7_7_t4.store());
+    let f7_7_3 = f7_4_t3 - f7_5_t2;
+    store(&a[1247], f7_7_3.store());
+    let f7_7_t5 = L::c(cpu, 2.0) * (w7_t7 * f7_1_t4);
+    store(&a[1248], f7_7_t5.store());
     let f7_7_t6 = w7_3.madd(f7_1_t2, f7_1_t21) + f7_7_t5;
-    let n3276 = f7_1_t5.madd(f7_1_t7, -(f7_7_t1 + (f7_1_t22 + f7_7_t6))) - f7_7_t3;
-    store(&a[1222], n3276.store());
-    let f7_1_t4 = L::load(cpu, load(&a[1111]));
+    store(&a[1249], f7_7_t6.store());
+    let f7_7_t7 = L::c(cpu, 2.0) * (w7_2 * f7_1_t4);
+    store(&a[1250], f7_7_t7.store());
+    let f7_8_t1 = w7_5 * f7_1_t2;
+    store(&a[1251], f7_8_t1.store());
     let f7_9_2 = f7_1_t4.madd(f7_1_t7, w7_0 * f7_1_t4);
-    store(&a[1223], f7_9_2.store());
-    let f7_8_t3 = L::c(cpu, 2.0) * f7_1_t22;
-    let n3339 = f7_7_t3 + (f7_7_t1 + (f7_7_t6 + f7_8_t3));
-    store(&a[1224], n3339.store());
-    let w7_2 = L::load(cpu, load(&a[925]));
+    store(&a[1252], f7_9_2.store());
+    let f7_8_4 = f7_5_t1 - (f7_4_t2 + f7_5_t2);
+    store(&a[1253], f7_8_4.store());
     let f7_8_t4 = L::c(cpu, 2.0) * (w7_2 * f7_1_t5);
-    store(&a[1225], f7_8_t4.store());
-    let f7_9_t1 = L::c(cpu, 2.0) * f7_1_t20;
-    store(&a[1226], f7_9_t1.store());
-    let f7_10_1 = f7_1_t6.madd(f7_1_t9, w7_3 * f7_1_t6);
-    store(&a[1227], f7_10_1.store());
+    store(&a[1254], f7_8_t4.store());
+    let f7_9_5 = f7_5_t1 + (f7_4_t3 - f7_4_t2);
+    store(&a[1255], f7_9_5.store());
     let f7_10_2 = f7_1_t4.madd(f7_1_t10, w7_4 * f7_1_t4);
-    store(&a[1228], f7_10_2.store());
-    let n3466 = f7_1_t17 - f7_8_t4;
-    store(&a[1229], n3466.store());
-    let n3474 = f7_7_t1 + (f7_8_t3 + (f7_1_t21 + f7_7_t5));
-    store(&a[1230], n3474.store());
+    store(&a[1256], f7_10_2.store());
+    let n3408 = f7_1_t17 - f7_8_t4;
+    store(&a[1257], n3408.store());
+    let a7_7 = L::load(cpu, load(&a[326]));
+    let n3467 = a7_7 * f7_7_3;
+    store(&a[1258], n3467.store());
 }
-/// Task 29 `wd_7+f_7^1,8..10+F_7`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 29 `f_7^1..9+F_7+…`: 47 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3589,45 +3599,80 @@ fn task_29_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v7_4 = L::load(cpu, load(&a[1106]));
-    let qdr7 = L::load(cpu, load(&a[898]));
-    let n3037 = L::load(cpu, load(&a[1140]));
-    let sin_q7 = L::load(cpu, load(&a[542]));
-    let wd6_4 = L::load(cpu, load(&a[1067]));
-    let n3032 = L::load(cpu, load(&a[1139]));
-    let wd7_3 = qdr7
-        .madd(
-            v7_4,
-            (-L::c(cpu, 0.9999999999932537))
-                .madd(
-                    n3037,
-                    (-L::c(cpu, 0.000003673205103346574)).madd(wd6_4 * sin_q7, n3032),
-                ),
-        );
-    let f7_1_t6 = L::load(cpu, load(&a[1217]));
-    let w7_t7 = L::load(cpu, load(&a[923]));
-    let f7_8_t5 = L::c(cpu, 2.0) * (w7_t7 * f7_1_t6);
-    let f7_8_t2 = L::load(cpu, load(&a[1123]));
-    let f7_8_t1 = L::load(cpu, load(&a[1122]));
-    let f7_1_t18 = L::load(cpu, load(&a[1218]));
-    let f7_8_t4 = L::load(cpu, load(&a[1225]));
-    let f7_8_2 = f7_8_t4 - f7_1_t18 + f7_8_t5 - f7_8_t1 - f7_8_t2 - wd7_3;
-    store(&a[1232], f7_8_2.store());
-    let f7_9_1 = wd7_3 + (f7_8_t2 + (f7_8_t1 + (f7_1_t18 - f7_8_t4 - f7_8_t5)));
-    store(&a[1233], f7_9_1.store());
-    let n3466 = L::load(cpu, load(&a[1229]));
-    let f7_10_3 = wd7_3 + (f7_8_t1 + (n3466 - f7_8_t5));
-    store(&a[1234], f7_10_3.store());
-    let f7_9_3 = L::load(cpu, load(&a[982]));
-    let a7_9 = L::load(cpu, load(&a[328]));
-    let f7_8_t6 = L::load(cpu, load(&a[981]));
+    let wd7_t2 = L::load(cpu, load(&a[1064]));
+    let wd7_t8 = L::load(cpu, load(&a[1079]));
+    let wd7_1 = wd7_t2 - wd7_t8;
+    let wd7_0 = L::load(cpu, load(&a[1084]));
+    let f7_1_t12 = L::load(cpu, load(&a[1210]));
+    let f7_1_t11 = L::load(cpu, load(&a[1069]));
+    let f7_1_0 = wd7_0 - (f7_1_t11 + f7_1_t12);
+    store(&a[1264], f7_1_0.store());
+    let f7_1_t16 = L::load(cpu, load(&a[1214]));
+    let f7_1_t15 = L::load(cpu, load(&a[1213]));
+    let f7_2_2 = f7_1_t16 - f7_1_t15;
+    store(&a[1265], f7_2_2.store());
+    let n3056 = L::load(cpu, load(&a[1212]));
+    let f7_2_1 = wd7_1 + n3056;
+    store(&a[1266], f7_2_1.store());
+    let f7_3_0 = f7_1_t11 - f7_1_t12;
+    store(&a[1267], f7_3_0.store());
+    let wd7_2 = L::load(cpu, load(&a[1083]));
+    let n3059 = L::load(cpu, load(&a[1215]));
+    let f7_3_2 = wd7_2 + n3059;
+    store(&a[1268], f7_3_2.store());
+    let f7_1_t23 = L::load(cpu, load(&a[1218]));
+    let f7_1_t14 = L::load(cpu, load(&a[1211]));
+    let f7_4_0 = wd7_1 + (f7_1_t14 - f7_1_t23);
+    store(&a[1269], f7_4_0.store());
+    let f7_4_1 = (-L::c(cpu, 2.0)).madd(f7_1_t12, wd7_0);
+    store(&a[1270], f7_4_1.store());
+    let f7_5_t3 = L::c(cpu, 2.0) * f7_1_t11;
+    let f7_5_0 = L::c(cpu, 2.0).madd(f7_1_t16, wd7_2);
+    store(&a[1271], f7_5_0.store());
+    let f7_5_2 = wd7_0 - f7_5_t3;
+    store(&a[1272], f7_5_2.store());
+    let f7_1_t2 = L::load(cpu, load(&a[1067]));
+    let f7_1_t7 = L::load(cpu, load(&a[1068]));
+    let f7_6_t1 = f7_1_t2 * f7_1_t7;
+    let f7_6_t2 = L::c(cpu, 2.0) * f7_1_t15;
+    let f7_6_1 = wd7_2 + (f7_6_t1 + (f7_1_t16 + f7_6_t2));
+    store(&a[1273], f7_6_1.store());
+    let n3164 = L::load(cpu, load(&a[1224]));
+    let f7_6_2 = wd7_1 + (f7_1_t23 + n3164);
+    store(&a[1274], f7_6_2.store());
+    let f7_7_4 = wd7_2 + (f7_1_t16 - f7_6_t1);
+    store(&a[1275], f7_7_4.store());
+    let f7_7_5 = f7_1_t23 - f7_1_t14 + (wd7_t8 - wd7_t2);
+    store(&a[1276], f7_7_5.store());
+    let f7_8_t6 = wd7_2 + f7_6_t2;
+    store(&a[1277], f7_8_t6.store());
+    let f7_6_t3 = L::load(cpu, load(&a[1223]));
+    let f7_9_3 = wd7_1 + f7_6_t3;
+    store(&a[1278], f7_9_3.store());
+    let n3356 = L::load(cpu, load(&a[1085]));
+    let f7_9_4 = f7_5_t3 + n3356;
+    store(&a[1279], f7_9_4.store());
+    let a7_1 = L::load(cpu, load(&a[320]));
+    let f7_2_0 = L::load(cpu, load(&a[1221]));
+    let a7_2 = L::load(cpu, load(&a[321]));
+    let n3438 = a7_2.madd(f7_2_0, a7_1 * f7_1_0);
+    store(&a[1280], n3438.store());
+    let f7_1_1 = L::load(cpu, load(&a[1219]));
+    let f7_3_1 = L::load(cpu, load(&a[1222]));
+    let a7_3 = L::load(cpu, load(&a[322]));
+    let n3445 = a7_3.madd(f7_3_1, a7_2.madd(f7_2_1, a7_1 * f7_1_1));
+    store(&a[1281], n3445.store());
+    let f7_1_2 = L::load(cpu, load(&a[1220]));
+    let n3446 = a7_3.madd(f7_3_2, a7_2.madd(f7_2_2, a7_1 * f7_1_2));
+    store(&a[1282], n3446.store());
+    let a7_7 = L::load(cpu, load(&a[326]));
+    let n3468 = a7_7 * f7_7_4;
+    store(&a[1283], n3468.store());
     let a7_8 = L::load(cpu, load(&a[327]));
-    let n3526 = L::load(cpu, load(&a[1128]));
-    let a7_10 = L::load(cpu, load(&a[329]));
-    let F7_3 = a7_10.madd(f7_10_3, a7_9.madd(f7_9_3, (-a7_8).madd(f7_8_t6, n3526)));
-    store(&a[1235], F7_3.store());
+    let n3485 = a7_8.madd(f7_4_1, a7_7 * f7_7_5);
+    store(&a[1284], n3485.store());
 }
-/// Task 30 `f_7^7,9..10+F_6..7`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 30 `wd_7+f_7^7..10+F_6..7`: 74 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3642,46 +3687,110 @@ fn task_30_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd7_4 = L::load(cpu, load(&a[1142]));
-    let f7_1_t6 = L::load(cpu, load(&a[1217]));
-    let w7_0 = L::load(cpu, load(&a[922]));
-    let f7_7_t8 = L::load(cpu, load(&a[1121]));
-    let f7_1_t20 = L::load(cpu, load(&a[1219]));
-    let f7_7_t2 = L::load(cpu, load(&a[1220]));
-    let f7_7_t4 = L::load(cpu, load(&a[1221]));
+    let v7_4 = L::load(cpu, load(&a[1201]));
+    let qdr7 = L::load(cpu, load(&a[912]));
+    let sin_q7 = L::load(cpu, load(&a[896]));
+    let wd6_5 = L::load(cpu, load(&a[1102]));
+    let wd6_4 = L::load(cpu, load(&a[1104]));
+    let X7_00 = L::load(cpu, load(&a[897]));
+    let wd6_3 = L::load(cpu, load(&a[1103]));
+    let X7_t1 = L::load(cpu, load(&a[898]));
+    let wd6_2 = L::load(cpu, load(&a[1075]));
+    let n2978 = L::load(cpu, load(&a[1080]));
+    let wd7_3 = qdr7
+        .madd(
+            v7_4,
+            (-L::c(cpu, 0.9999999999932537))
+                .madd(
+                    wd6_5 * sin_q7,
+                    (-L::c(cpu, 0.000003673205103346574))
+                        .madd(
+                            wd6_4 * sin_q7,
+                            wd6_3.madd(X7_00, (-wd6_2).madd(X7_t1, n2978)),
+                        ),
+                ),
+        );
+    let v7_t8 = L::load(cpu, load(&a[1200]));
+    let v7_t9 = L::load(cpu, load(&a[1232]));
+    let n2997 = L::load(cpu, load(&a[1081]));
+    let wd7_4 = qdr7
+        .madd(
+            v7_t9 - v7_t8,
+            (-L::c(cpu, 0.9999999999932537))
+                .madd(
+                    wd6_5 * X7_00,
+                    (-L::c(cpu, 0.000003673205103346574))
+                        .madd(wd6_4 * X7_00, (-wd6_3).madd(sin_q7, n2997)),
+                ),
+        );
+    let n3071 = L::load(cpu, load(&a[1237]));
+    let f7_7_t7 = L::load(cpu, load(&a[1250]));
+    let f7_7_t8 = n3071 + f7_7_t7;
+    let f7_1_t6 = L::load(cpu, load(&a[1208]));
+    let w7_0 = L::load(cpu, load(&a[1062]));
+    let f7_1_t20 = L::load(cpu, load(&a[1217]));
+    let f7_7_t2 = L::load(cpu, load(&a[1244]));
+    let f7_7_t4 = L::load(cpu, load(&a[1246]));
     let f7_7_2 = wd7_4
         + (f7_7_t4 + ((-w7_0).madd(f7_1_t6, f7_7_t2 + (f7_1_t20 + f7_7_t8))));
-    store(&a[1248], f7_7_2.store());
-    let f7_9_t1 = L::load(cpu, load(&a[1226]));
+    store(&a[1296], f7_7_2.store());
+    let f7_1_t3 = L::load(cpu, load(&a[1207]));
+    let f7_1_t10 = L::load(cpu, load(&a[1033]));
+    let f7_8_t2 = f7_1_t3 * f7_1_t10;
+    let n3066 = L::load(cpu, load(&a[1216]));
+    let f7_8_t5 = L::c(cpu, 2.0) * n3066;
+    let f7_8_t1 = L::load(cpu, load(&a[1251]));
+    let f7_1_t18 = L::load(cpu, load(&a[1235]));
+    let f7_8_t4 = L::load(cpu, load(&a[1254]));
+    let f7_8_2 = f7_8_t4 - f7_1_t18 + f7_8_t5 - f7_8_t1 - f7_8_t2 - wd7_3;
+    store(&a[1297], f7_8_2.store());
+    let f7_9_t1 = L::c(cpu, 2.0) * f7_1_t20;
     let f7_9_t2 = wd7_4 + (f7_7_t4 + (f7_7_t2 + (f7_7_t8 + f7_9_t1)));
-    store(&a[1249], f7_9_t2.store());
-    let n3469 = L::load(cpu, load(&a[1127]));
-    let f7_10_4 = wd7_4 + (f7_7_t4 + (f7_9_t1 + n3469));
-    store(&a[1250], f7_10_4.store());
-    let f7_6_2 = L::load(cpu, load(&a[978]));
-    let a7_6 = L::load(cpu, load(&a[325]));
-    let f7_5_2 = L::load(cpu, load(&a[976]));
-    let a7_5 = L::load(cpu, load(&a[324]));
-    let f7_4_2 = L::load(cpu, load(&a[1117]));
-    let a7_4 = L::load(cpu, load(&a[323]));
-    let n3505 = L::load(cpu, load(&a[984]));
+    store(&a[1298], f7_9_t2.store());
+    let f7_9_1 = wd7_3 + (f7_8_t2 + (f7_8_t1 + (f7_1_t18 - f7_8_t4 - f7_8_t5)));
+    store(&a[1299], f7_9_1.store());
+    let n3408 = L::load(cpu, load(&a[1257]));
+    let f7_10_3 = wd7_3 + (f7_8_t1 + (n3408 - f7_8_t5));
+    store(&a[1300], f7_10_3.store());
+    let f7_1_t19 = L::load(cpu, load(&a[1236]));
+    let f7_10_4 = wd7_4 + (f7_7_t4 + (f7_9_t1 + (f7_1_t19 + f7_7_t7)));
+    store(&a[1301], f7_10_4.store());
     let a7_7 = L::load(cpu, load(&a[326]));
-    let n3530 = a7_7
-        .madd(f7_7_2, a7_6.madd(f7_6_2, a7_5.madd(f7_5_2, a7_4.madd(f7_4_2, n3505))));
-    store(&a[1251], n3530.store());
-    let f7_9_4 = L::load(cpu, load(&a[983]));
-    let a7_9 = L::load(cpu, load(&a[328]));
-    let f7_8_4 = L::load(cpu, load(&a[1124]));
+    let f7_6_2 = L::load(cpu, load(&a[1274]));
+    let a7_6 = L::load(cpu, load(&a[325]));
+    let f7_5_2 = L::load(cpu, load(&a[1272]));
+    let a7_5 = L::load(cpu, load(&a[324]));
+    let f7_4_2 = L::load(cpu, load(&a[1241]));
+    let a7_4 = L::load(cpu, load(&a[323]));
+    let n3446 = L::load(cpu, load(&a[1282]));
     let a7_8 = L::load(cpu, load(&a[327]));
-    let n3527 = L::load(cpu, load(&a[987]));
+    let n3482 = a7_8
+        .madd(
+            f7_8_2,
+            a7_7
+                .madd(
+                    f7_7_2,
+                    a7_6.madd(f7_6_2, a7_5.madd(f7_5_2, a7_4.madd(f7_4_2, n3446))),
+                ),
+        );
+    store(&a[1302], n3482.store());
+    let f7_9_3 = L::load(cpu, load(&a[1278]));
+    let a7_9 = L::load(cpu, load(&a[328]));
+    let f7_8_t6 = L::load(cpu, load(&a[1277]));
+    let n3467 = L::load(cpu, load(&a[1258]));
     let a7_10 = L::load(cpu, load(&a[329]));
-    let F7_4 = a7_10.madd(f7_10_4, a7_9.madd(f7_9_4, a7_8.madd(f7_8_4, n3527)));
-    store(&a[1252], F7_4.store());
-    let X7_00 = L::load(cpu, load(&a[543]));
-    let F6_t2 = X7_00 * F7_4;
-    store(&a[1253], F6_t2.store());
+    let F7_3 = a7_10.madd(f7_10_3, a7_9.madd(f7_9_3, (-a7_8).madd(f7_8_t6, n3467)));
+    store(&a[1303], F7_3.store());
+    let F6_t1 = sin_q7 * F7_3;
+    store(&a[1304], F6_t1.store());
+    let n3638 = X7_00 * F7_3;
+    store(&a[1305], n3638.store());
+    let n3642 = L::c(cpu, -0.000003673205103346574) * F6_t1;
+    store(&a[1306], n3642.store());
+    let n3648 = L::c(cpu, -0.9999999999932537) * F6_t1;
+    store(&a[1307], n3648.store());
 }
-/// Task 31 `F_5..7+…`: 61 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 31 `wd_7+adot_7^3,5..6,8,10+f_7^6..8,10+F_7+…`: 74 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3696,110 +3805,100 @@ fn task_31_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n3276 = L::load(cpu, load(&a[1222]));
-    let n3286 = L::load(cpu, load(&a[1143]));
-    let f7_7_1 = n3276 + n3286;
-    store(&a[1264], f7_7_1.store());
-    let wd7_5 = L::load(cpu, load(&a[1141]));
-    let n3339 = L::load(cpu, load(&a[1224]));
-    let f7_8_0 = wd7_5 + n3339;
-    store(&a[1265], f7_8_0.store());
-    let n3474 = L::load(cpu, load(&a[1230]));
-    let f7_10_5 = wd7_5 + n3474;
-    store(&a[1266], f7_10_5.store());
-    let f7_9_t2 = L::load(cpu, load(&a[1249]));
-    let a7_9 = L::load(cpu, load(&a[328]));
-    let a7_8 = L::load(cpu, load(&a[327]));
-    let f7_6_0 = L::load(cpu, load(&a[1119]));
-    let a7_6 = L::load(cpu, load(&a[325]));
-    let n3515 = L::load(cpu, load(&a[986]));
-    let f7_10_0 = L::load(cpu, load(&a[1126]));
-    let a7_10 = L::load(cpu, load(&a[329]));
-    let F7_0 = a7_10
+    let wd6_2 = L::load(cpu, load(&a[1075]));
+    let wd6_0 = L::load(cpu, load(&a[1076]));
+    let n3010 = L::load(cpu, load(&a[1082]));
+    let wd6_4 = L::load(cpu, load(&a[1104]));
+    let wd7_t9 = L::c(cpu, 0.9999999999932537)
         .madd(
-            f7_10_0,
-            (-a7_9).madd(f7_9_t2, a7_8.madd(f7_8_0, a7_6.madd(f7_6_0, n3515))),
+            wd6_4,
+            L::c(cpu, 0.07599999999948728)
+                .madd(wd6_2, (-L::c(cpu, 0.0000003563008950246177)).madd(wd6_0, n3010)),
         );
-    let f7_9_1 = L::load(cpu, load(&a[1233]));
-    let f7_9_2 = L::load(cpu, load(&a[1223]));
-    let a7_7 = L::load(cpu, load(&a[326]));
-    let f7_6_1 = L::load(cpu, load(&a[977]));
-    let f7_5_1 = L::load(cpu, load(&a[1118]));
+    let wd6_5 = L::load(cpu, load(&a[1102]));
+    let wd7_t10 = L::c(cpu, 0.000003673205103346574) * wd6_5;
+    let wd7_5 = wd7_t9 - wd7_t10;
+    let v7_t7 = L::load(cpu, load(&a[1057]));
+    let w7_t7 = L::load(cpu, load(&a[1203]));
+    let ebar7_1 = v7_t7 - w7_t7;
+    store(&a[1312], ebar7_1.store());
+    let w7_2 = L::load(cpu, load(&a[936]));
+    let v7_2 = L::load(cpu, load(&a[1202]));
+    let ebar7_2 = w7_2 - v7_2;
+    store(&a[1313], ebar7_2.store());
+    let p7_3 = L::load(cpu, load(&a[212]));
+    let f7_3_2 = L::load(cpu, load(&a[1268]));
+    let f7_3_1 = L::load(cpu, load(&a[1222]));
+    let f7_3_0 = L::load(cpu, load(&a[1267]));
+    let ebar7_0 = L::load(cpu, load(&a[1065]));
+    let adot7_3 = p7_3 * (ebar7_2.madd(f7_3_2, ebar7_1.madd(f7_3_1, ebar7_0 * f7_3_0)));
+    store(&a[435], adot7_3.store());
+    let p7_5 = L::load(cpu, load(&a[214]));
+    let f7_5_2 = L::load(cpu, load(&a[1272]));
+    let f7_5_1 = L::load(cpu, load(&a[1243]));
+    let f7_5_0 = L::load(cpu, load(&a[1271]));
+    let adot7_5 = p7_5 * (ebar7_2.madd(f7_5_2, ebar7_1.madd(f7_5_1, ebar7_0 * f7_5_0)));
+    store(&a[437], adot7_5.store());
+    let f7_4_t1 = L::load(cpu, load(&a[1240]));
+    let f7_5_t2 = L::load(cpu, load(&a[1242]));
+    let f7_6_0 = L::c(cpu, -2.0).madd(f7_4_t1, -f7_5_t2);
+    let p7_6 = L::load(cpu, load(&a[215]));
+    let f7_6_2 = L::load(cpu, load(&a[1274]));
+    let f7_6_1 = L::load(cpu, load(&a[1273]));
+    let adot7_6 = p7_6 * (ebar7_2.madd(f7_6_2, ebar7_1.madd(f7_6_1, ebar7_0 * f7_6_0)));
+    store(&a[438], adot7_6.store());
+    let w7_4 = L::load(cpu, load(&a[1030]));
+    let f7_1_t1 = L::load(cpu, load(&a[1066]));
+    let f7_7_t1 = w7_4 * f7_1_t1;
+    let f7_7_t3 = L::load(cpu, load(&a[1245]));
+    let f7_7_t6 = L::load(cpu, load(&a[1249]));
+    let f7_1_t22 = L::load(cpu, load(&a[1239]));
+    let f7_1_t7 = L::load(cpu, load(&a[1068]));
+    let f7_1_t5 = L::load(cpu, load(&a[1234]));
+    let f7_7_1 = f7_1_t5.madd(f7_1_t7, -(f7_7_t1 + (f7_1_t22 + f7_7_t6))) - f7_7_t3
+        + (wd7_t10 - wd7_t9);
+    store(&a[1314], f7_7_1.store());
+    let f7_8_t3 = L::c(cpu, 2.0) * f7_1_t22;
+    let f7_8_0 = wd7_5 + (f7_7_t3 + (f7_7_t1 + (f7_7_t6 + f7_8_t3)));
+    let n3299 = ebar7_0 * f7_8_0;
+    store(&a[1315], n3299.store());
+    let w7_5 = L::load(cpu, load(&a[1204]));
+    let f7_1_t8 = L::load(cpu, load(&a[1209]));
+    let f7_10_0 = f7_1_t5.madd(f7_1_t8, w7_5 * f7_1_t5);
+    store(&a[1316], f7_10_0.store());
+    let f7_7_t5 = L::load(cpu, load(&a[1248]));
+    let f7_1_t21 = L::load(cpu, load(&a[1238]));
+    let f7_10_5 = wd7_5 + (f7_7_t1 + (f7_8_t3 + (f7_1_t21 + f7_7_t5)));
+    store(&a[1317], f7_10_5.store());
+    let f7_10_1 = L::load(cpu, load(&a[1225]));
+    let f7_10_2 = L::load(cpu, load(&a[1256]));
+    let n3424 = ebar7_2.madd(f7_10_2, ebar7_1.madd(f7_10_1, ebar7_0 * f7_10_0));
+    store(&a[1318], n3424.store());
+    let a7_6 = L::load(cpu, load(&a[325]));
     let a7_5 = L::load(cpu, load(&a[324]));
-    let n3510 = L::load(cpu, load(&a[985]));
-    let f7_10_1 = L::load(cpu, load(&a[1227]));
-    let F7_1 = a7_10
+    let f7_4_1 = L::load(cpu, load(&a[1270]));
+    let a7_4 = L::load(cpu, load(&a[323]));
+    let n3445 = L::load(cpu, load(&a[1281]));
+    let a7_7 = L::load(cpu, load(&a[326]));
+    let n3470 = a7_7
+        .madd(f7_7_1, a7_6.madd(f7_6_1, a7_5.madd(f7_5_1, a7_4.madd(f7_4_1, n3445))));
+    store(&a[1319], n3470.store());
+    let f7_4_0 = L::load(cpu, load(&a[1269]));
+    let a7_3 = L::load(cpu, load(&a[322]));
+    let n3438 = L::load(cpu, load(&a[1280]));
+    let a7_8 = L::load(cpu, load(&a[327]));
+    let n3480 = a7_8
         .madd(
-            f7_10_1,
-            a7_9
+            f7_8_0,
+            a7_6
                 .madd(
-                    f7_9_1,
-                    (-a7_8)
-                        .madd(
-                            f7_9_2,
-                            a7_7
-                                .madd(f7_7_1, a7_6.madd(f7_6_1, a7_5.madd(f7_5_1, n3510))),
-                        ),
+                    f7_6_0,
+                    a7_5.madd(f7_5_0, a7_4.madd(f7_4_0, a7_3.madd(f7_3_0, n3438))),
                 ),
         );
-    store(&a[1267], F7_1.store());
-    let f7_8_2 = L::load(cpu, load(&a[1232]));
-    let n3530 = L::load(cpu, load(&a[1251]));
-    let f7_10_2 = L::load(cpu, load(&a[1228]));
-    let F7_2 = a7_10.madd(f7_10_2, a7_9.madd(f7_9_2, a7_8.madd(f7_8_2, n3530)));
-    store(&a[1268], F7_2.store());
-    let f7_9_5 = L::load(cpu, load(&a[1125]));
-    let n3544 = L::load(cpu, load(&a[988]));
-    let F7_5 = a7_10.madd(f7_10_5, a7_9.madd(f7_9_5, n3544));
-    store(&a[1269], F7_5.store());
-    let s7 = L::load(cpu, load(&a[899]));
-    let kd7 = L::load(cpu, load(&a[209]));
-    let tau7 = (-kd7).madd(s7, F7_2);
-    store(&a[432], tau7.store());
-    let X7_00 = L::load(cpu, load(&a[543]));
-    let n3654 = X7_00 * F7_0;
-    store(&a[1270], n3654.store());
-    let sin_q7 = L::load(cpu, load(&a[542]));
-    let F7_3 = L::load(cpu, load(&a[1235]));
-    let F6_t1 = sin_q7 * F7_3;
-    store(&a[1271], F6_t1.store());
-    let F6_t3 = sin_q7 * F7_0;
-    store(&a[1272], F6_t3.store());
-    let F6_t2 = L::load(cpu, load(&a[1253]));
-    let n3713 = (-L::c(cpu, 0.000003673205103346574))
-        .madd(
-            F7_5,
-            (-L::c(cpu, 0.9999999999932537))
-                .madd(F6_t2, L::c(cpu, -0.9999999999932537) * F6_t1),
-        );
-    store(&a[1273], n3713.store());
-    let f6_10_3 = L::load(cpu, load(&a[1138]));
-    let a6_10 = L::load(cpu, load(&a[313]));
-    let f6_6_2 = L::load(cpu, load(&a[1185]));
-    let a6_9 = L::load(cpu, load(&a[312]));
-    let f6_8_3 = L::load(cpu, load(&a[1164]));
-    let a6_8 = L::load(cpu, load(&a[311]));
-    let n3610 = L::load(cpu, load(&a[1190]));
-    let F7_4 = L::load(cpu, load(&a[1252]));
-    let F6_3 = a6_10.madd(f6_10_3, a6_9.madd(f6_6_2, a6_8.madd(f6_8_3, n3610)))
-        + ((-sin_q7).madd(F7_4, X7_00 * F7_3));
-    let n3652 = L::load(cpu, load(&a[1192]));
-    let F6_4 = n3652
-        + (L::c(cpu, 0.9999999999932537)
-            .madd(
-                F7_5,
-                (-L::c(cpu, 0.000003673205103346574))
-                    .madd(F6_t2, L::c(cpu, -0.000003673205103346574) * F6_t1),
-            ));
-    store(&a[1274], F6_4.store());
-    let X6_00 = L::load(cpu, load(&a[537]));
-    let n3816 = X6_00 * F6_3;
-    store(&a[1275], n3816.store());
-    let sin_q6 = L::load(cpu, load(&a[536]));
-    let F5_t3 = sin_q6 * F6_3;
-    store(&a[1276], F5_t3.store());
+    store(&a[1320], n3480.store());
 }
-/// Task 32 `adot_4^7..10,5^7..10+F_3..6+…`: 84 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 32 `adot_7^1..2,4,7..9`: 51 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3814,128 +3913,92 @@ fn task_32_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_5 = L::load(cpu, load(&a[613]));
-    let w4_5 = L::load(cpu, load(&a[615]));
-    let e4_5 = v4_5 - w4_5;
-    let f4_7_5 = L::load(cpu, load(&a[946]));
-    let n1459 = L::load(cpu, load(&a[992]));
-    let p4_7 = L::load(cpu, load(&a[168]));
-    let adot4_7 = -(p4_7 * (e4_5.madd(f4_7_5, n1459)));
-    store(&a[391], adot4_7.store());
-    let f4_8_5 = L::load(cpu, load(&a[993]));
-    let n1515 = L::load(cpu, load(&a[994]));
-    let p4_8 = L::load(cpu, load(&a[169]));
-    let adot4_8 = -(p4_8 * (e4_5.madd(f4_8_5, n1515)));
-    store(&a[392], adot4_8.store());
-    let f4_9_5 = L::load(cpu, load(&a[836]));
-    let n1571 = L::load(cpu, load(&a[995]));
-    let p4_9 = L::load(cpu, load(&a[170]));
-    let adot4_9 = -(p4_9 * (e4_5.madd(f4_9_5, n1571)));
-    store(&a[393], adot4_9.store());
-    let f4_10_5 = L::load(cpu, load(&a[997]));
-    let n1619 = L::load(cpu, load(&a[998]));
-    let p4_10 = L::load(cpu, load(&a[171]));
-    let adot4_10 = -(p4_10 * (e4_5.madd(f4_10_5, n1619)));
-    store(&a[394], adot4_10.store());
-    let f5_7_5 = L::load(cpu, load(&a[1025]));
-    let e5_5 = L::load(cpu, load(&a[805]));
-    let f5_7_4 = L::load(cpu, load(&a[948]));
-    let e5_4 = L::load(cpu, load(&a[852]));
-    let f5_7_3 = L::load(cpu, load(&a[1023]));
-    let e5_3 = L::load(cpu, load(&a[851]));
-    let n2087 = L::load(cpu, load(&a[1094]));
-    let p5_7 = L::load(cpu, load(&a[184]));
-    let adot5_7 = -(p5_7
-        * (e5_5.madd(f5_7_5, e5_4.madd(f5_7_4, e5_3.madd(f5_7_3, n2087)))));
-    store(&a[407], adot5_7.store());
-    let f5_8_5 = L::load(cpu, load(&a[1027]));
-    let n2149 = L::load(cpu, load(&a[1096]));
-    let p5_8 = L::load(cpu, load(&a[185]));
-    let adot5_8 = -(p5_8 * (e5_5.madd(f5_8_5, n2149)));
-    store(&a[408], adot5_8.store());
-    let f5_9_5 = L::load(cpu, load(&a[1028]));
-    let f5_9_4 = L::load(cpu, load(&a[1097]));
-    let f5_6_2 = L::load(cpu, load(&a[1091]));
-    let f5_7_0 = L::load(cpu, load(&a[1092]));
-    let e5_2 = L::load(cpu, load(&a[1010]));
-    let n2195 = L::load(cpu, load(&a[1098]));
-    let p5_9 = L::load(cpu, load(&a[186]));
-    let adot5_9 = -(p5_9
-        * (e5_5
+    let p7_1 = L::load(cpu, load(&a[210]));
+    let f7_1_2 = L::load(cpu, load(&a[1220]));
+    let ebar7_2 = L::load(cpu, load(&a[1313]));
+    let f7_1_1 = L::load(cpu, load(&a[1219]));
+    let ebar7_1 = L::load(cpu, load(&a[1312]));
+    let f7_1_0 = L::load(cpu, load(&a[1264]));
+    let ebar7_0 = L::load(cpu, load(&a[1065]));
+    let adot7_1 = p7_1 * (ebar7_2.madd(f7_1_2, ebar7_1.madd(f7_1_1, ebar7_0 * f7_1_0)));
+    store(&a[433], adot7_1.store());
+    let p7_2 = L::load(cpu, load(&a[211]));
+    let f7_2_2 = L::load(cpu, load(&a[1265]));
+    let f7_2_1 = L::load(cpu, load(&a[1266]));
+    let f7_2_0 = L::load(cpu, load(&a[1221]));
+    let adot7_2 = p7_2 * (ebar7_2.madd(f7_2_2, ebar7_1.madd(f7_2_1, ebar7_0 * f7_2_0)));
+    store(&a[434], adot7_2.store());
+    let p7_4 = L::load(cpu, load(&a[213]));
+    let f7_4_2 = L::load(cpu, load(&a[1241]));
+    let f7_4_1 = L::load(cpu, load(&a[1270]));
+    let f7_4_0 = L::load(cpu, load(&a[1269]));
+    let adot7_4 = p7_4 * (ebar7_2.madd(f7_4_2, ebar7_1.madd(f7_4_1, ebar7_0 * f7_4_0)));
+    store(&a[436], adot7_4.store());
+    let p7_7 = L::load(cpu, load(&a[216]));
+    let f7_7_5 = L::load(cpu, load(&a[1276]));
+    let ebar7_5 = L::load(cpu, load(&a[1206]));
+    let f7_7_4 = L::load(cpu, load(&a[1275]));
+    let ebar7_4 = L::load(cpu, load(&a[1205]));
+    let f7_7_3 = L::load(cpu, load(&a[1247]));
+    let ebar7_3 = L::load(cpu, load(&a[1233]));
+    let f7_7_2 = L::load(cpu, load(&a[1296]));
+    let f7_7_1 = L::load(cpu, load(&a[1314]));
+    let adot7_7 = p7_7
+        * (ebar7_5
             .madd(
-                f5_9_5,
-                e5_4.madd(f5_9_4, e5_3.madd(f5_6_2, (-e5_2).madd(f5_7_0, n2195))),
-            )));
-    store(&a[409], adot5_9.store());
-    let f5_10_5 = L::load(cpu, load(&a[1061]));
-    let n2243 = L::load(cpu, load(&a[1099]));
-    let p5_10 = L::load(cpu, load(&a[187]));
-    let adot5_10 = -(p5_10 * (e5_5.madd(f5_10_5, n2243)));
-    store(&a[410], adot5_10.store());
-    let n3653 = L::load(cpu, load(&a[1203]));
-    let n3713 = L::load(cpu, load(&a[1273]));
-    let F6_5 = n3653 + n3713;
-    let X6_00 = L::load(cpu, load(&a[537]));
-    let F6_4 = L::load(cpu, load(&a[1274]));
-    let F5_t4 = X6_00 * F6_4;
-    let n3794 = L::load(cpu, load(&a[1102]));
-    let sin_q6 = L::load(cpu, load(&a[536]));
-    let n3816 = L::load(cpu, load(&a[1275]));
-    let F5_3 = n3794 + ((-sin_q6).madd(F6_4, n3816));
-    store(&a[1280], F5_3.store());
-    let n3795 = L::load(cpu, load(&a[1103]));
-    let F5_t3 = L::load(cpu, load(&a[1276]));
-    let F5_4 = n3795
-        + ((-L::c(cpu, 0.9999999999932537))
-            .madd(
-                F6_5,
-                (-L::c(cpu, 0.000003673205103346574))
-                    .madd(F5_t4, L::c(cpu, -0.000003673205103346574) * F5_t3),
+                f7_7_5,
+                ebar7_4
+                    .madd(
+                        f7_7_4,
+                        ebar7_3.madd(f7_7_3, ebar7_2.madd(f7_7_2, ebar7_1 * f7_7_1)),
+                    ),
             ));
-    store(&a[1281], F5_4.store());
-    let n3796 = L::load(cpu, load(&a[1076]));
-    let F5_5 = n3796
-        + ((-L::c(cpu, 0.000003673205103346574))
+    store(&a[439], adot7_7.store());
+    let p7_8 = L::load(cpu, load(&a[217]));
+    let f7_8_4 = L::load(cpu, load(&a[1253]));
+    let f7_8_t6 = L::load(cpu, load(&a[1277]));
+    let f7_8_2 = L::load(cpu, load(&a[1297]));
+    let f7_9_2 = L::load(cpu, load(&a[1252]));
+    let n3299 = L::load(cpu, load(&a[1315]));
+    let adot7_8 = p7_8
+        * (ebar7_5
             .madd(
-                F6_5,
-                L::c(cpu, 0.9999999999932537)
-                    .madd(F5_t4, L::c(cpu, 0.9999999999932537) * F5_t3),
+                f7_4_1,
+                ebar7_4
+                    .madd(
+                        f7_8_4,
+                        (-ebar7_3)
+                            .madd(
+                                f7_8_t6,
+                                ebar7_2.madd(f7_8_2, (-ebar7_1).madd(f7_9_2, n3299)),
+                            ),
+                    ),
             ));
-    store(&a[1282], F5_5.store());
-    let sin_q5 = L::load(cpu, load(&a[510]));
-    let F4_t1 = sin_q5 * F5_3;
-    store(&a[1283], F4_t1.store());
-    let X5_00 = L::load(cpu, load(&a[511]));
-    let F4_t2 = X5_00 * F5_4;
-    store(&a[1284], F4_t2.store());
-    let n3968 = (-sin_q5).madd(F5_4, X5_00 * F5_3);
-    store(&a[1285], n3968.store());
-    let n3918 = L::load(cpu, load(&a[1003]));
-    let F4_4 = n3918
-        + ((-L::c(cpu, 0.9999999999932537))
+    store(&a[440], adot7_8.store());
+    let p7_9 = L::load(cpu, load(&a[218]));
+    let f7_9_5 = L::load(cpu, load(&a[1255]));
+    let f7_9_4 = L::load(cpu, load(&a[1279]));
+    let f7_9_3 = L::load(cpu, load(&a[1278]));
+    let f7_9_t2 = L::load(cpu, load(&a[1298]));
+    let f7_9_1 = L::load(cpu, load(&a[1299]));
+    let adot7_9 = p7_9
+        * (ebar7_5
             .madd(
-                F5_5,
-                (-L::c(cpu, 0.000003673205103346574))
-                    .madd(F4_t2, L::c(cpu, -0.000003673205103346574) * F4_t1),
+                f7_9_5,
+                ebar7_4
+                    .madd(
+                        f7_9_4,
+                        ebar7_3
+                            .madd(
+                                f7_9_3,
+                                ebar7_2
+                                    .madd(f7_9_2, (-ebar7_0).madd(f7_9_t2, ebar7_1 * f7_9_1)),
+                            ),
+                    ),
             ));
-    store(&a[1286], F4_4.store());
-    let a4_10 = L::load(cpu, load(&a[281]));
-    let a4_9 = L::load(cpu, load(&a[280]));
-    let a4_8 = L::load(cpu, load(&a[279]));
-    let n3883 = L::load(cpu, load(&a[958]));
-    let F4_5 = a4_10.madd(f4_10_5, a4_9.madd(f4_9_5, a4_8.madd(f4_8_5, n3883)))
-        + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(
-                F5_5,
-                L::c(cpu, 0.9999999999932537)
-                    .madd(F4_t2, L::c(cpu, 0.9999999999932537) * F4_t1),
-            ));
-    store(&a[1287], F4_5.store());
-    let X4_00 = L::load(cpu, load(&a[481]));
-    let F3_t4 = X4_00 * F4_4;
-    store(&a[1288], F3_t4.store());
+    store(&a[441], adot7_9.store());
 }
-/// Task 33 `adot_3^7,10+F_2..4+…`: 49 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 33 `adot_7^10+F_6..7+…`: 47 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3950,74 +4013,72 @@ fn task_33_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f3_7_5 = L::load(cpu, load(&a[747]));
-    let e3_5 = L::load(cpu, load(&a[571]));
-    let n869 = L::load(cpu, load(&a[786]));
-    let p3_7 = L::load(cpu, load(&a[152]));
-    let adot3_7 = -(p3_7 * (e3_5.madd(f3_7_5, n869)));
-    store(&a[375], adot3_7.store());
-    let wd3_3 = L::load(cpu, load(&a[603]));
-    let f3_8_t2 = L::load(cpu, load(&a[611]));
-    let f3_8_t3 = L::load(cpu, load(&a[612]));
-    let f3_10_3 = wd3_3 + (f3_8_t3 - f3_8_t2);
-    let f3_8_0 = L::load(cpu, load(&a[749]));
-    let f3_7_2 = L::load(cpu, load(&a[746]));
-    let e3_4 = L::load(cpu, load(&a[785]));
-    let e3_3 = L::load(cpu, load(&a[570]));
-    let f3_10_2 = L::load(cpu, load(&a[753]));
-    let e3_2 = L::load(cpu, load(&a[784]));
-    let p3_10 = L::load(cpu, load(&a[155]));
-    let adot3_10 = -(p3_10
-        * (e3_5.madd(f3_8_0, e3_4.madd(f3_7_2, e3_3.madd(f3_10_3, e3_2 * f3_10_2)))));
-    store(&a[378], adot3_10.store());
-    let f4_10_3 = L::load(cpu, load(&a[996]));
-    let a4_10 = L::load(cpu, load(&a[281]));
-    let f4_6_2 = L::load(cpu, load(&a[945]));
-    let a4_9 = L::load(cpu, load(&a[280]));
-    let f4_8_3 = L::load(cpu, load(&a[835]));
-    let a4_8 = L::load(cpu, load(&a[279]));
-    let n3881 = L::load(cpu, load(&a[999]));
-    let n3968 = L::load(cpu, load(&a[1285]));
-    let F4_3 = a4_10.madd(f4_10_3, a4_9.madd(f4_6_2, a4_8.madd(f4_8_3, n3881))) + n3968;
-    let sin_q4 = L::load(cpu, load(&a[480]));
-    let F3_t3 = sin_q4 * F4_3;
-    store(&a[1296], F3_t3.store());
-    let a3_10 = L::load(cpu, load(&a[265]));
-    let n4050 = L::load(cpu, load(&a[790]));
-    let F4_4 = L::load(cpu, load(&a[1286]));
-    let X4_00 = L::load(cpu, load(&a[481]));
-    let F3_3 = a3_10.madd(f3_10_3, n4050) + ((-sin_q4).madd(F4_4, X4_00 * F4_3));
-    let n4051 = L::load(cpu, load(&a[791]));
-    let F4_5 = L::load(cpu, load(&a[1287]));
-    let F3_t4 = L::load(cpu, load(&a[1288]));
-    let F3_4 = a3_10.madd(f3_7_2, n4051)
-        + ((-L::c(cpu, 0.9999999999932537))
-            .madd(
-                F4_5,
-                (-L::c(cpu, 0.000003673205103346574))
-                    .madd(F3_t4, L::c(cpu, -0.000003673205103346574) * F3_t3),
-            ));
-    let n4052 = L::load(cpu, load(&a[792]));
-    let F3_5 = a3_10.madd(f3_8_0, n4052)
-        + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(
-                F4_5,
-                L::c(cpu, 0.9999999999932537)
-                    .madd(F3_t4, L::c(cpu, 0.9999999999932537) * F3_t3),
-            ));
-    store(&a[1297], F3_5.store());
-    let sin_q3 = L::load(cpu, load(&a[464]));
-    let n4206 = sin_q3 * F3_3;
-    store(&a[1298], n4206.store());
-    let X3_00 = L::load(cpu, load(&a[465]));
-    let n4210 = X3_00 * F3_4;
-    store(&a[1299], n4210.store());
-    let n4231 = X3_00 * F3_3;
-    store(&a[1300], n4231.store());
-    let n4234 = sin_q3 * F3_4;
-    store(&a[1301], n4234.store());
+    let p7_10 = L::load(cpu, load(&a[219]));
+    let f7_10_5 = L::load(cpu, load(&a[1317]));
+    let ebar7_5 = L::load(cpu, load(&a[1206]));
+    let f7_10_4 = L::load(cpu, load(&a[1301]));
+    let ebar7_4 = L::load(cpu, load(&a[1205]));
+    let f7_10_3 = L::load(cpu, load(&a[1300]));
+    let ebar7_3 = L::load(cpu, load(&a[1233]));
+    let n3424 = L::load(cpu, load(&a[1318]));
+    let adot7_10 = p7_10
+        * (ebar7_5.madd(f7_10_5, ebar7_4.madd(f7_10_4, ebar7_3.madd(f7_10_3, n3424))));
+    store(&a[442], adot7_10.store());
+    let f7_9_t2 = L::load(cpu, load(&a[1298]));
+    let a7_9 = L::load(cpu, load(&a[328]));
+    let n3480 = L::load(cpu, load(&a[1320]));
+    let f7_10_0 = L::load(cpu, load(&a[1316]));
+    let a7_10 = L::load(cpu, load(&a[329]));
+    let F7_0 = a7_10.madd(f7_10_0, (-a7_9).madd(f7_9_t2, n3480));
+    store(&a[1328], F7_0.store());
+    let f7_9_1 = L::load(cpu, load(&a[1299]));
+    let f7_9_2 = L::load(cpu, load(&a[1252]));
+    let a7_8 = L::load(cpu, load(&a[327]));
+    let n3470 = L::load(cpu, load(&a[1319]));
+    let f7_10_1 = L::load(cpu, load(&a[1225]));
+    let F7_1 = a7_10.madd(f7_10_1, a7_9.madd(f7_9_1, (-a7_8).madd(f7_9_2, n3470)));
+    store(&a[1329], F7_1.store());
+    let n3482 = L::load(cpu, load(&a[1302]));
+    let f7_10_2 = L::load(cpu, load(&a[1256]));
+    let F7_2 = a7_10.madd(f7_10_2, a7_9.madd(f7_9_2, n3482));
+    store(&a[1330], F7_2.store());
+    let f7_9_4 = L::load(cpu, load(&a[1279]));
+    let f7_8_4 = L::load(cpu, load(&a[1253]));
+    let n3468 = L::load(cpu, load(&a[1283]));
+    let F7_4 = a7_10.madd(f7_10_4, a7_9.madd(f7_9_4, a7_8.madd(f7_8_4, n3468)));
+    store(&a[1331], F7_4.store());
+    let f7_9_5 = L::load(cpu, load(&a[1255]));
+    let n3485 = L::load(cpu, load(&a[1284]));
+    let F7_5 = a7_10.madd(f7_10_5, a7_9.madd(f7_9_5, n3485));
+    store(&a[1332], F7_5.store());
+    let s7 = L::load(cpu, load(&a[913]));
+    let kd7 = L::load(cpu, load(&a[209]));
+    let tau7 = (-kd7).madd(s7, F7_2);
+    store(&a[432], tau7.store());
+    let X7_00 = L::load(cpu, load(&a[897]));
+    let F6_t2 = X7_00 * F7_4;
+    store(&a[1333], F6_t2.store());
+    let sin_q7 = L::load(cpu, load(&a[896]));
+    let F6_t3 = sin_q7 * F7_0;
+    store(&a[1334], F6_t3.store());
+    let n3611 = L::c(cpu, -0.000003673205103346574) * F6_t3;
+    store(&a[1335], n3611.store());
+    let F6_t4 = X7_00 * F7_1;
+    store(&a[1336], F6_t4.store());
+    let f6_10_3 = L::load(cpu, load(&a[1176]));
+    let a6_10 = L::load(cpu, load(&a[313]));
+    let f6_6_2 = L::load(cpu, load(&a[1078]));
+    let a6_9 = L::load(cpu, load(&a[312]));
+    let f6_8_3 = L::load(cpu, load(&a[1169]));
+    let a6_8 = L::load(cpu, load(&a[311]));
+    let f6_7_3 = L::load(cpu, load(&a[1163]));
+    let a6_7 = L::load(cpu, load(&a[310]));
+    let n3638 = L::load(cpu, load(&a[1305]));
+    let F6_3 = a6_10.madd(f6_10_3, a6_9.madd(f6_6_2, a6_8.madd(f6_8_3, a6_7 * f6_7_3)))
+        + ((-sin_q7).madd(F7_4, n3638));
+    store(&a[1337], F6_3.store());
 }
-/// Task 34 `adot_7^1..10+…`: 97 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 34 `F_4..6+…`: 93 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4032,161 +4093,18 @@ fn task_34_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w7_t7 = L::load(cpu, load(&a[923]));
-    let v7_t7 = L::load(cpu, load(&a[921]));
-    let e7_1 = w7_t7 - v7_t7;
-    let v7_2 = L::load(cpu, load(&a[954]));
-    let w7_2 = L::load(cpu, load(&a[925]));
-    let e7_2 = v7_2 - w7_2;
-    let v7_3 = L::load(cpu, load(&a[1105]));
-    let w7_3 = L::load(cpu, load(&a[1107]));
-    let e7_3 = v7_3 - w7_3;
-    let v7_4 = L::load(cpu, load(&a[1106]));
-    let w7_4 = L::load(cpu, load(&a[1108]));
-    let e7_4 = v7_4 - w7_4;
-    let v7_5 = L::load(cpu, load(&a[1216]));
-    let w7_5 = L::load(cpu, load(&a[1109]));
-    let e7_5 = v7_5 - w7_5;
-    let f7_1_2 = L::load(cpu, load(&a[965]));
-    let f7_1_1 = L::load(cpu, load(&a[964]));
-    let f7_1_0 = L::load(cpu, load(&a[966]));
-    let e7_0 = L::load(cpu, load(&a[963]));
-    let p7_1 = L::load(cpu, load(&a[210]));
-    let adot7_1 = -(p7_1 * (e7_2.madd(f7_1_2, e7_1.madd(f7_1_1, e7_0 * f7_1_0))));
-    store(&a[433], adot7_1.store());
-    let f7_2_2 = L::load(cpu, load(&a[968]));
-    let f7_2_1 = L::load(cpu, load(&a[969]));
-    let f7_2_0 = L::load(cpu, load(&a[967]));
-    let p7_2 = L::load(cpu, load(&a[211]));
-    let adot7_2 = -(p7_2 * (e7_2.madd(f7_2_2, e7_1.madd(f7_2_1, e7_0 * f7_2_0))));
-    store(&a[434], adot7_2.store());
-    let f7_3_2 = L::load(cpu, load(&a[972]));
-    let f7_3_1 = L::load(cpu, load(&a[971]));
-    let f7_3_0 = L::load(cpu, load(&a[970]));
-    let p7_3 = L::load(cpu, load(&a[212]));
-    let adot7_3 = -(p7_3 * (e7_2.madd(f7_3_2, e7_1.madd(f7_3_1, e7_0 * f7_3_0))));
-    store(&a[435], adot7_3.store());
-    let f7_4_2 = L::load(cpu, load(&a[1117]));
-    let f7_4_1 = L::load(cpu, load(&a[974]));
-    let f7_4_0 = L::load(cpu, load(&a[973]));
-    let p7_4 = L::load(cpu, load(&a[213]));
-    let adot7_4 = -(p7_4 * (e7_2.madd(f7_4_2, e7_1.madd(f7_4_1, e7_0 * f7_4_0))));
-    store(&a[436], adot7_4.store());
-    let f7_5_2 = L::load(cpu, load(&a[976]));
-    let f7_5_1 = L::load(cpu, load(&a[1118]));
-    let f7_5_0 = L::load(cpu, load(&a[975]));
-    let p7_5 = L::load(cpu, load(&a[214]));
-    let adot7_5 = -(p7_5 * (e7_2.madd(f7_5_2, e7_1.madd(f7_5_1, e7_0 * f7_5_0))));
-    store(&a[437], adot7_5.store());
-    let f7_6_2 = L::load(cpu, load(&a[978]));
-    let f7_6_1 = L::load(cpu, load(&a[977]));
-    let f7_6_0 = L::load(cpu, load(&a[1119]));
-    let p7_6 = L::load(cpu, load(&a[215]));
-    let adot7_6 = -(p7_6 * (e7_2.madd(f7_6_2, e7_1.madd(f7_6_1, e7_0 * f7_6_0))));
-    store(&a[438], adot7_6.store());
-    let f7_7_5 = L::load(cpu, load(&a[980]));
-    let f7_7_4 = L::load(cpu, load(&a[979]));
-    let f7_7_3 = L::load(cpu, load(&a[1120]));
-    let f7_7_2 = L::load(cpu, load(&a[1248]));
-    let f7_7_1 = L::load(cpu, load(&a[1264]));
-    let p7_7 = L::load(cpu, load(&a[216]));
-    let adot7_7 = -(p7_7
-        * (e7_5
-            .madd(
-                f7_7_5,
-                e7_4.madd(f7_7_4, e7_3.madd(f7_7_3, e7_2.madd(f7_7_2, e7_1 * f7_7_1))),
-            )));
-    store(&a[439], adot7_7.store());
-    let f7_8_4 = L::load(cpu, load(&a[1124]));
-    let f7_8_t6 = L::load(cpu, load(&a[981]));
-    let f7_8_2 = L::load(cpu, load(&a[1232]));
-    let f7_9_2 = L::load(cpu, load(&a[1223]));
-    let f7_8_0 = L::load(cpu, load(&a[1265]));
-    let p7_8 = L::load(cpu, load(&a[217]));
-    let adot7_8 = -(p7_8
-        * (e7_5
-            .madd(
-                f7_4_1,
-                e7_4
-                    .madd(
-                        f7_8_4,
-                        (-e7_3)
-                            .madd(
-                                f7_8_t6,
-                                e7_2.madd(f7_8_2, (-e7_1).madd(f7_9_2, e7_0 * f7_8_0)),
-                            ),
-                    ),
-            )));
-    store(&a[440], adot7_8.store());
-    let f7_9_5 = L::load(cpu, load(&a[1125]));
-    let f7_9_4 = L::load(cpu, load(&a[983]));
-    let f7_9_3 = L::load(cpu, load(&a[982]));
-    let f7_9_t2 = L::load(cpu, load(&a[1249]));
-    let f7_9_1 = L::load(cpu, load(&a[1233]));
-    let p7_9 = L::load(cpu, load(&a[218]));
-    let adot7_9 = -(p7_9
-        * (e7_5
-            .madd(
-                f7_9_5,
-                e7_4
-                    .madd(
-                        f7_9_4,
-                        e7_3
-                            .madd(
-                                f7_9_3,
-                                e7_2.madd(f7_9_2, (-e7_0).madd(f7_9_t2, e7_1 * f7_9_1)),
-                            ),
-                    ),
-            )));
-    store(&a[441], adot7_9.store());
-    let f7_10_5 = L::load(cpu, load(&a[1266]));
-    let f7_10_4 = L::load(cpu, load(&a[1250]));
-    let f7_10_3 = L::load(cpu, load(&a[1234]));
-    let f7_10_2 = L::load(cpu, load(&a[1228]));
-    let f7_10_1 = L::load(cpu, load(&a[1227]));
-    let f7_10_0 = L::load(cpu, load(&a[1126]));
-    let p7_10 = L::load(cpu, load(&a[219]));
-    let adot7_10 = -(p7_10
-        * (e7_5
-            .madd(
-                f7_10_5,
-                e7_4
-                    .madd(
-                        f7_10_4,
-                        e7_3
-                            .madd(
-                                f7_10_3,
-                                e7_2.madd(f7_10_2, e7_1.madd(f7_10_1, e7_0 * f7_10_0)),
-                            ),
-                    ),
-            )));
-    store(&a[442], adot7_10.store());
-}
-/// Task 35 `F_4..6+…`: 86 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_35_fma(a) };
-    }
-    task_35_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_35_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_35_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X7_00 = L::load(cpu, load(&a[543]));
-    let F7_1 = L::load(cpu, load(&a[1267]));
-    let F6_t4 = X7_00 * F7_1;
-    let n3648 = L::load(cpu, load(&a[1191]));
-    let F7_5 = L::load(cpu, load(&a[1269]));
-    let F6_t2 = L::load(cpu, load(&a[1253]));
-    let F6_t1 = L::load(cpu, load(&a[1271]));
-    let sin_q7 = L::load(cpu, load(&a[542]));
-    let n3654 = L::load(cpu, load(&a[1270]));
-    let F6_0 = n3648
+    let qd5 = L::load(cpu, load(&a[65]));
+    let qdr5 = L::load(cpu, load(&a[672]));
+    let s5 = qd5 - qdr5;
+    let n3589 = L::load(cpu, load(&a[1199]));
+    let F7_5 = L::load(cpu, load(&a[1332]));
+    let F6_t2 = L::load(cpu, load(&a[1333]));
+    let F6_t1 = L::load(cpu, load(&a[1304]));
+    let F7_1 = L::load(cpu, load(&a[1329]));
+    let sin_q7 = L::load(cpu, load(&a[896]));
+    let F7_0 = L::load(cpu, load(&a[1328]));
+    let X7_00 = L::load(cpu, load(&a[897]));
+    let F6_0 = n3589
         + ((-L::c(cpu, 0.0000003563008950246177))
             .madd(
                 F7_5,
@@ -4194,13 +4112,18 @@ fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     .madd(
                         F6_t2,
                         (-L::c(cpu, 0.09699999999934561))
-                            .madd(F6_t1, (-sin_q7).madd(F7_1, n3654)),
+                            .madd(F6_t1, (-sin_q7).madd(F7_1, X7_00 * F7_0)),
                     ),
             ));
-    let n3649 = L::load(cpu, load(&a[1202]));
-    let F7_2 = L::load(cpu, load(&a[1268]));
-    let F6_t3 = L::load(cpu, load(&a[1272]));
-    let F6_1 = n3649
+    let f6_10_t1 = L::load(cpu, load(&a[1174]));
+    let a6_10 = L::load(cpu, load(&a[313]));
+    let f6_9_1 = L::load(cpu, load(&a[1172]));
+    let a6_9 = L::load(cpu, load(&a[312]));
+    let n3564 = L::load(cpu, load(&a[1197]));
+    let F7_2 = L::load(cpu, load(&a[1330]));
+    let F6_t4 = L::load(cpu, load(&a[1336]));
+    let n3611 = L::load(cpu, load(&a[1335]));
+    let F6_1 = (-a6_10).madd(f6_10_t1, a6_9.madd(f6_9_1, n3564))
         + (L::c(cpu, 0.0000002791635878543396)
             .madd(
                 F7_5,
@@ -4213,20 +4136,19 @@ fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                                 L::c(cpu, 0.9999999999932537)
                                     .madd(
                                         F7_2,
-                                        (-L::c(cpu, 0.000003673205103346574))
-                                            .madd(F6_t4, L::c(cpu, -0.000003673205103346574) * F6_t3),
+                                        (-L::c(cpu, 0.000003673205103346574)).madd(F6_t4, n3611),
                                     ),
                             ),
                     ),
             ));
-    let f6_10_2 = L::load(cpu, load(&a[1200]));
-    let a6_10 = L::load(cpu, load(&a[313]));
-    let n3637 = L::load(cpu, load(&a[1201]));
-    let F7_4 = L::load(cpu, load(&a[1252]));
-    let X7_42 = L::load(cpu, load(&a[545]));
-    let F7_3 = L::load(cpu, load(&a[1235]));
-    let X7_t1 = L::load(cpu, load(&a[544]));
-    let F6_2 = a6_10.madd(f6_10_2, n3637)
+    let f6_10_2 = L::load(cpu, load(&a[1175]));
+    let n3578 = L::load(cpu, load(&a[1198]));
+    let F7_4 = L::load(cpu, load(&a[1331]));
+    let X7_42 = L::load(cpu, load(&a[899]));
+    let F7_3 = L::load(cpu, load(&a[1303]));
+    let X7_t1 = L::load(cpu, load(&a[898]));
+    let F6_t3 = L::load(cpu, load(&a[1334]));
+    let F6_2 = a6_10.madd(f6_10_2, n3578)
         + (L::c(cpu, 0.07599999999948728)
             .madd(
                 F7_5,
@@ -4245,42 +4167,41 @@ fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    let s6 = L::load(cpu, load(&a[897]));
+    let s6 = L::load(cpu, load(&a[674]));
     let kd6 = L::load(cpu, load(&a[193]));
     let tau6 = (-kd6).madd(s6, F6_2);
     store(&a[416], tau6.store());
-    let sin_q6 = L::load(cpu, load(&a[536]));
+    let sin_q6 = L::load(cpu, load(&a[557]));
     let F5_t1 = sin_q6 * F6_0;
-    let X6_00 = L::load(cpu, load(&a[537]));
+    let X6_00 = L::load(cpu, load(&a[558]));
     let F5_t2 = X6_00 * F6_1;
-    let n3793 = L::load(cpu, load(&a[1101]));
-    let F5_0 = n3793 + ((-sin_q6).madd(F6_1, X6_00 * F6_0));
-    let n3784 = L::load(cpu, load(&a[1100]));
-    let F5_1 = n3784
+    let n3734 = L::load(cpu, load(&a[1140]));
+    let F5_0 = n3734 + ((-sin_q6).madd(F6_1, X6_00 * F6_0));
+    let n3725 = L::load(cpu, load(&a[1139]));
+    let F5_1 = n3725
         + ((-L::c(cpu, 0.9999999999932537))
             .madd(
                 F6_2,
                 (-L::c(cpu, 0.000003673205103346574))
                     .madd(F5_t2, L::c(cpu, -0.000003673205103346574) * F5_t1),
             ));
-    let f5_7_0 = L::load(cpu, load(&a[1092]));
+    let f5_7_0 = L::load(cpu, load(&a[1126]));
     let a5_9 = L::load(cpu, load(&a[296]));
-    let f5_8_2 = L::load(cpu, load(&a[1095]));
+    let f5_8_2 = L::load(cpu, load(&a[1131]));
     let a5_8 = L::load(cpu, load(&a[295]));
-    let f5_7_2 = L::load(cpu, load(&a[1093]));
+    let f5_7_2 = L::load(cpu, load(&a[1127]));
     let a5_7 = L::load(cpu, load(&a[294]));
-    let f5_6_2 = L::load(cpu, load(&a[1091]));
+    let f5_6_2 = L::load(cpu, load(&a[1125]));
     let a5_6 = L::load(cpu, load(&a[293]));
-    let f5_5_2 = L::load(cpu, load(&a[1090]));
+    let f5_5_2 = L::load(cpu, load(&a[1124]));
     let a5_5 = L::load(cpu, load(&a[292]));
-    let f5_4_2 = L::load(cpu, load(&a[1017]));
+    let f5_4_2 = L::load(cpu, load(&a[1090]));
     let a5_4 = L::load(cpu, load(&a[291]));
-    let f5_3_2 = L::load(cpu, load(&a[1089]));
+    let f5_3_2 = L::load(cpu, load(&a[963]));
     let a5_3 = L::load(cpu, load(&a[290]));
-    let f5_2_2 = L::load(cpu, load(&a[883]));
+    let f5_2_2 = L::load(cpu, load(&a[962]));
     let a5_2 = L::load(cpu, load(&a[289]));
-    let f5_1_2 = L::load(cpu, load(&a[1088]));
-    let a5_1 = L::load(cpu, load(&a[288]));
+    let n3665 = L::load(cpu, load(&a[937]));
     let F5_2 = (-a5_9)
         .madd(
             f5_7_0,
@@ -4297,10 +4218,7 @@ fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                                         .madd(
                                             f5_5_2,
                                             a5_4
-                                                .madd(
-                                                    f5_4_2,
-                                                    a5_3.madd(f5_3_2, a5_2.madd(f5_2_2, a5_1 * f5_1_2)),
-                                                ),
+                                                .madd(f5_4_2, a5_3.madd(f5_3_2, a5_2.madd(f5_2_2, n3665))),
                                         ),
                                 ),
                         ),
@@ -4312,25 +4230,166 @@ fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                 L::c(cpu, 0.9999999999932537)
                     .madd(F5_t2, L::c(cpu, 0.9999999999932537) * F5_t1),
             ));
-    store(&a[1312], F5_2.store());
-    let s5 = L::load(cpu, load(&a[529]));
     let kd5 = L::load(cpu, load(&a[177]));
     let tau5 = (-kd5).madd(s5, F5_2);
     store(&a[400], tau5.store());
-    let X5_00 = L::load(cpu, load(&a[511]));
-    let sin_q5 = L::load(cpu, load(&a[510]));
-    let n3923 = (-sin_q5).madd(F5_1, X5_00 * F5_0);
-    store(&a[1313], n3923.store());
+    let X5_00 = L::load(cpu, load(&a[547]));
+    let sin_q5 = L::load(cpu, load(&a[546]));
+    let n3864 = (-sin_q5).madd(F5_1, X5_00 * F5_0);
+    store(&a[1344], n3864.store());
     let F4_t3 = sin_q5 * F5_0;
     let F4_t4 = X5_00 * F5_1;
-    let n3939 = (-L::c(cpu, 0.000003673205103346574))
-        .madd(F4_t4, L::c(cpu, -0.000003673205103346574) * F4_t3);
-    store(&a[1314], n3939.store());
-    let n3953 = L::c(cpu, 0.9999999999932537)
-        .madd(F4_t4, L::c(cpu, 0.9999999999932537) * F4_t3);
-    store(&a[1315], n3953.store());
+    let n3883 = (-L::c(cpu, 0.9999999999932537))
+        .madd(
+            F5_2,
+            (-L::c(cpu, 0.000003673205103346574))
+                .madd(F4_t4, L::c(cpu, -0.000003673205103346574) * F4_t3),
+        );
+    store(&a[1345], n3883.store());
+    let n3897 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(
+            F5_2,
+            L::c(cpu, 0.9999999999932537)
+                .madd(F4_t4, L::c(cpu, 0.9999999999932537) * F4_t3),
+        );
+    store(&a[1346], n3897.store());
 }
-/// Task 36 `F_2..4+…`: 47 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 35 `F_2..6+…`: 93 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_35_fma(a) };
+    }
+    task_35_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_35_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_35_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let f5_4_t3 = L::load(cpu, load(&a[919]));
+    let n2138 = L::load(cpu, load(&a[1097]));
+    let f5_9_5 = f5_4_t3 - n2138;
+    store(&a[1360], f5_9_5.store());
+    let f6_10_4 = L::load(cpu, load(&a[1177]));
+    let a6_10 = L::load(cpu, load(&a[313]));
+    let f6_9_4 = L::load(cpu, load(&a[1195]));
+    let a6_9 = L::load(cpu, load(&a[312]));
+    let f6_8_4 = L::load(cpu, load(&a[1167]));
+    let a6_8 = L::load(cpu, load(&a[311]));
+    let f6_7_4 = L::load(cpu, load(&a[1165]));
+    let a6_7 = L::load(cpu, load(&a[310]));
+    let F7_5 = L::load(cpu, load(&a[1332]));
+    let F6_t2 = L::load(cpu, load(&a[1333]));
+    let n3642 = L::load(cpu, load(&a[1306]));
+    let F6_4 = a6_10.madd(f6_10_4, a6_9.madd(f6_9_4, a6_8.madd(f6_8_4, a6_7 * f6_7_4)))
+        + (L::c(cpu, 0.9999999999932537)
+            .madd(F7_5, (-L::c(cpu, 0.000003673205103346574)).madd(F6_t2, n3642)));
+    let f6_10_5 = L::load(cpu, load(&a[1196]));
+    let f6_9_5 = L::load(cpu, load(&a[1170]));
+    let f6_8_5 = L::load(cpu, load(&a[1194]));
+    let f6_7_5 = L::load(cpu, load(&a[1192]));
+    let n3648 = L::load(cpu, load(&a[1307]));
+    let F6_5 = a6_10.madd(f6_10_5, a6_9.madd(f6_9_5, a6_8.madd(f6_8_5, a6_7 * f6_7_5)))
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(F7_5, (-L::c(cpu, 0.9999999999932537)).madd(F6_t2, n3648)));
+    let sin_q6 = L::load(cpu, load(&a[557]));
+    let F6_3 = L::load(cpu, load(&a[1337]));
+    let F5_t3 = sin_q6 * F6_3;
+    let X6_00 = L::load(cpu, load(&a[558]));
+    let F5_t4 = X6_00 * F6_4;
+    let n3735 = L::load(cpu, load(&a[1141]));
+    let F5_3 = n3735 + ((-sin_q6).madd(F6_4, X6_00 * F6_3));
+    store(&a[1361], F5_3.store());
+    let n3736 = L::load(cpu, load(&a[1142]));
+    let F5_4 = n3736
+        + ((-L::c(cpu, 0.9999999999932537))
+            .madd(
+                F6_5,
+                (-L::c(cpu, 0.000003673205103346574))
+                    .madd(F5_t4, L::c(cpu, -0.000003673205103346574) * F5_t3),
+            ));
+    store(&a[1362], F5_4.store());
+    let f5_10_5 = L::load(cpu, load(&a[1099]));
+    let a5_10 = L::load(cpu, load(&a[297]));
+    let a5_9 = L::load(cpu, load(&a[296]));
+    let n3716 = L::load(cpu, load(&a[1138]));
+    let F5_5 = a5_10.madd(f5_10_5, a5_9.madd(f5_9_5, n3716))
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(
+                F6_5,
+                L::c(cpu, 0.9999999999932537)
+                    .madd(F5_t4, L::c(cpu, 0.9999999999932537) * F5_t3),
+            ));
+    store(&a[1363], F5_5.store());
+    let sin_q5 = L::load(cpu, load(&a[546]));
+    let F4_t1 = sin_q5 * F5_3;
+    store(&a[1364], F4_t1.store());
+    let X5_00 = L::load(cpu, load(&a[547]));
+    let F4_t2 = X5_00 * F5_4;
+    store(&a[1365], F4_t2.store());
+    let n3858 = L::load(cpu, load(&a[993]));
+    let F4_3 = n3858 + ((-sin_q5).madd(F5_4, X5_00 * F5_3));
+    let n3859 = L::load(cpu, load(&a[994]));
+    let F4_4 = n3859
+        + ((-L::c(cpu, 0.9999999999932537))
+            .madd(
+                F5_5,
+                (-L::c(cpu, 0.000003673205103346574))
+                    .madd(F4_t2, L::c(cpu, -0.000003673205103346574) * F4_t1),
+            ));
+    let n3860 = L::load(cpu, load(&a[866]));
+    let F4_5 = n3860
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(
+                F5_5,
+                L::c(cpu, 0.9999999999932537)
+                    .madd(F4_t2, L::c(cpu, 0.9999999999932537) * F4_t1),
+            ));
+    store(&a[1366], F4_5.store());
+    let sin_q4 = L::load(cpu, load(&a[467]));
+    let F3_t3 = sin_q4 * F4_3;
+    store(&a[1367], F3_t3.store());
+    let X4_00 = L::load(cpu, load(&a[468]));
+    let F3_t4 = X4_00 * F4_4;
+    store(&a[1368], F3_t4.store());
+    let f3_10_3 = L::load(cpu, load(&a[734]));
+    let a3_10 = L::load(cpu, load(&a[265]));
+    let n3991 = L::load(cpu, load(&a[757]));
+    let F3_3 = a3_10.madd(f3_10_3, n3991) + ((-sin_q4).madd(F4_4, X4_00 * F4_3));
+    let f3_7_2 = L::load(cpu, load(&a[726]));
+    let n3992 = L::load(cpu, load(&a[758]));
+    let F3_4 = a3_10.madd(f3_7_2, n3992)
+        + ((-L::c(cpu, 0.9999999999932537))
+            .madd(
+                F4_5,
+                (-L::c(cpu, 0.000003673205103346574))
+                    .madd(F3_t4, L::c(cpu, -0.000003673205103346574) * F3_t3),
+            ));
+    let f3_8_0 = L::load(cpu, load(&a[729]));
+    let n3993 = L::load(cpu, load(&a[759]));
+    let F3_5 = a3_10.madd(f3_8_0, n3993)
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(
+                F4_5,
+                L::c(cpu, 0.9999999999932537)
+                    .madd(F3_t4, L::c(cpu, 0.9999999999932537) * F3_t3),
+            ));
+    store(&a[1369], F3_5.store());
+    let sin_q3 = L::load(cpu, load(&a[459]));
+    let n4147 = sin_q3 * F3_3;
+    store(&a[1370], n4147.store());
+    let X3_00 = L::load(cpu, load(&a[460]));
+    let n4151 = X3_00 * F3_4;
+    store(&a[1371], n4151.store());
+    let n4172 = X3_00 * F3_3;
+    store(&a[1372], n4172.store());
+    let n4175 = sin_q3 * F3_4;
+    store(&a[1373], n4175.store());
+}
+/// Task 36 `F_1..4+…`: 106 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4345,90 +4404,178 @@ fn task_36_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n3904 = L::load(cpu, load(&a[1000]));
-    let F5_5 = L::load(cpu, load(&a[1282]));
-    let F4_t2 = L::load(cpu, load(&a[1284]));
-    let F4_t1 = L::load(cpu, load(&a[1283]));
-    let n3923 = L::load(cpu, load(&a[1313]));
-    let F4_0 = n3904
+    let qd1 = L::load(cpu, load(&a[1]));
+    let qdr1 = L::load(cpu, load(&a[448]));
+    let s1 = qd1 - qdr1;
+    let qd2 = L::load(cpu, load(&a[17]));
+    let qdr2 = L::load(cpu, load(&a[449]));
+    let s2 = qd2 - qdr2;
+    let qd3 = L::load(cpu, load(&a[33]));
+    let qdr3 = L::load(cpu, load(&a[450]));
+    let s3 = qd3 - qdr3;
+    let qd4 = L::load(cpu, load(&a[49]));
+    let qdr4 = L::load(cpu, load(&a[528]));
+    let s4 = qd4 - qdr4;
+    let n3845 = L::load(cpu, load(&a[864]));
+    let F5_5 = L::load(cpu, load(&a[1363]));
+    let F4_t2 = L::load(cpu, load(&a[1365]));
+    let F4_t1 = L::load(cpu, load(&a[1364]));
+    let n3864 = L::load(cpu, load(&a[1344]));
+    let F4_0 = n3845
         + (L::c(cpu, 0.0000012580727478962017)
             .madd(
                 F5_5,
                 (-L::c(cpu, 0.34249999999768943))
-                    .madd(F4_t2, (-L::c(cpu, 0.34249999999768943)).madd(F4_t1, n3923)),
+                    .madd(F4_t2, (-L::c(cpu, 0.34249999999768943)).madd(F4_t1, n3864)),
             ));
-    let n3915 = L::load(cpu, load(&a[1001]));
-    let F5_2 = L::load(cpu, load(&a[1312]));
-    let n3939 = L::load(cpu, load(&a[1314]));
-    let F4_1 = n3915
+    let n3856 = L::load(cpu, load(&a[865]));
+    let n3883 = L::load(cpu, load(&a[1345]));
+    let F4_1 = n3856
         + (L::c(cpu, 0.00000028467339550935945)
             .madd(
                 F5_5,
                 (-L::c(cpu, 0.07749999999947717))
-                    .madd(
-                        F4_t2,
-                        (-L::c(cpu, 0.07749999999947717))
-                            .madd(
-                                F4_t1,
-                                (-L::c(cpu, 0.9999999999932537)).madd(F5_2, n3939),
-                            ),
-                    ),
+                    .madd(F4_t2, (-L::c(cpu, 0.07749999999947717)).madd(F4_t1, n3883)),
             ));
-    let n3916 = L::load(cpu, load(&a[1002]));
-    let F5_4 = L::load(cpu, load(&a[1281]));
-    let X5_t1 = L::load(cpu, load(&a[512]));
-    let F5_3 = L::load(cpu, load(&a[1280]));
-    let X5_32 = L::load(cpu, load(&a[513]));
-    let n3953 = L::load(cpu, load(&a[1315]));
-    let F4_2 = n3916
+    let n3857 = L::load(cpu, load(&a[992]));
+    let F5_4 = L::load(cpu, load(&a[1362]));
+    let X5_t1 = L::load(cpu, load(&a[548]));
+    let F5_3 = L::load(cpu, load(&a[1361]));
+    let X5_32 = L::load(cpu, load(&a[549]));
+    let n3897 = L::load(cpu, load(&a[1346]));
+    let F4_2 = n3857
         + ((-L::c(cpu, 0.07749999999947717))
-            .madd(
-                F5_5,
-                (-X5_t1)
-                    .madd(
-                        F5_4,
-                        X5_32
-                            .madd(
-                                F5_3,
-                                (-L::c(cpu, 0.000003673205103346574)).madd(F5_2, n3953),
-                            ),
-                    ),
-            ));
-    let s4 = L::load(cpu, load(&a[497]));
+            .madd(F5_5, (-X5_t1).madd(F5_4, X5_32.madd(F5_3, n3897))));
     let kd4 = L::load(cpu, load(&a[161]));
     let tau4 = (-kd4).madd(s4, F4_2);
     store(&a[384], tau4.store());
-    let sin_q4 = L::load(cpu, load(&a[480]));
+    let sin_q4 = L::load(cpu, load(&a[467]));
     let F3_t1 = sin_q4 * F4_0;
-    let X4_00 = L::load(cpu, load(&a[481]));
+    let X4_00 = L::load(cpu, load(&a[468]));
     let F3_t2 = X4_00 * F4_1;
-    let n4073 = (-L::c(cpu, 0.9999999999932537))
-        .madd(
-            F4_2,
-            (-L::c(cpu, 0.000003673205103346574))
-                .madd(F3_t2, L::c(cpu, -0.000003673205103346574) * F3_t1),
-        );
-    store(&a[1328], n4073.store());
-    let n4089 = (-L::c(cpu, 0.000003673205103346574))
-        .madd(
-            F4_2,
-            L::c(cpu, 0.9999999999932537)
-                .madd(F3_t2, L::c(cpu, 0.9999999999932537) * F3_t1),
-        );
-    store(&a[1329], n4089.store());
-    let n4048 = L::load(cpu, load(&a[788]));
-    let F3_0 = n4048 + ((-sin_q4).madd(F4_1, X4_00 * F4_0));
-    let X3_00 = L::load(cpu, load(&a[465]));
-    let n4202 = X3_00 * F3_0;
-    store(&a[1330], n4202.store());
-    let sin_q3 = L::load(cpu, load(&a[464]));
+    let f3_9_0 = L::load(cpu, load(&a[752]));
+    let a3_9 = L::load(cpu, load(&a[264]));
+    let n3979 = L::load(cpu, load(&a[754]));
+    let F3_0 = a3_9.madd(f3_9_0, n3979) + ((-sin_q4).madd(F4_1, X4_00 * F4_0));
+    let n3990 = L::load(cpu, load(&a[756]));
+    let F4_5 = L::load(cpu, load(&a[1366]));
+    let F3_t4 = L::load(cpu, load(&a[1368]));
+    let F3_t3 = L::load(cpu, load(&a[1367]));
+    let F3_1 = n3990
+        + (L::c(cpu, 0.00000019284326792569511)
+            .madd(
+                F4_5,
+                (-L::c(cpu, 0.052499999999645816))
+                    .madd(
+                        F3_t4,
+                        (-L::c(cpu, 0.052499999999645816))
+                            .madd(
+                                F3_t3,
+                                (-L::c(cpu, 0.9999999999932537))
+                                    .madd(
+                                        F4_2,
+                                        (-L::c(cpu, 0.000003673205103346574))
+                                            .madd(F3_t2, L::c(cpu, -0.000003673205103346574) * F3_t1),
+                                    ),
+                            ),
+                    ),
+            ));
+    let f3_10_2 = L::load(cpu, load(&a[753]));
+    let a3_10 = L::load(cpu, load(&a[265]));
+    let n3980 = L::load(cpu, load(&a[755]));
+    let F3_2 = a3_10.madd(f3_10_2, n3980)
+        + ((-L::c(cpu, 0.052499999999645816))
+            .madd(
+                F4_5,
+                (-L::c(cpu, 0.00000019284326792569511))
+                    .madd(
+                        F3_t4,
+                        (-L::c(cpu, 0.00000019284326792569511))
+                            .madd(
+                                F3_t3,
+                                (-L::c(cpu, 0.000003673205103346574))
+                                    .madd(
+                                        F4_2,
+                                        L::c(cpu, 0.9999999999932537)
+                                            .madd(F3_t2, L::c(cpu, 0.9999999999932537) * F3_t1),
+                                    ),
+                            ),
+                    ),
+            ));
+    let kd3 = L::load(cpu, load(&a[145]));
+    let tau3 = (-kd3).madd(s3, F3_2);
+    store(&a[368], tau3.store());
+    let sin_q3 = L::load(cpu, load(&a[459]));
     let F2_t1 = sin_q3 * F3_0;
-    let n4217 = L::c(cpu, -0.000003673205103346574) * F2_t1;
-    store(&a[1331], n4217.store());
-    let n4225 = L::c(cpu, 0.9999999999932537) * F2_t1;
-    store(&a[1332], n4225.store());
+    let X3_00 = L::load(cpu, load(&a[460]));
+    let F2_t2 = X3_00 * F3_1;
+    let n4126 = L::load(cpu, load(&a[609]));
+    let F3_5 = L::load(cpu, load(&a[1369]));
+    let n4151 = L::load(cpu, load(&a[1371]));
+    let n4147 = L::load(cpu, load(&a[1370]));
+    let F2_0 = n4126
+        + (L::c(cpu, 0.000001076249095280546)
+            .madd(
+                F3_5,
+                (-L::c(cpu, 0.29299999999802334))
+                    .madd(
+                        n4151,
+                        (-L::c(cpu, 0.29299999999802334))
+                            .madd(n4147, (-sin_q3).madd(F3_1, X3_00 * F3_0)),
+                    ),
+            ));
+    let n4128 = L::load(cpu, load(&a[610]));
+    let F2_1 = n4128
+        + ((-L::c(cpu, 0.9999999999932537))
+            .madd(
+                F3_2,
+                (-L::c(cpu, 0.000003673205103346574))
+                    .madd(F2_t2, L::c(cpu, -0.000003673205103346574) * F2_t1),
+            ));
+    let n4108 = L::load(cpu, load(&a[595]));
+    let n4106 = L::load(cpu, load(&a[608]));
+    let n4175 = L::load(cpu, load(&a[1373]));
+    let n4172 = L::load(cpu, load(&a[1372]));
+    let F2_2 = L::c(cpu, 9.809999999933819).madd(n4108, n4106)
+        + ((-L::c(cpu, 0.293))
+            .madd(
+                n4175,
+                L::c(cpu, 0.293)
+                    .madd(
+                        n4172,
+                        (-L::c(cpu, 0.000003673205103346574))
+                            .madd(
+                                F3_2,
+                                L::c(cpu, 0.9999999999932537)
+                                    .madd(F2_t2, L::c(cpu, 0.9999999999932537) * F2_t1),
+                            ),
+                    ),
+            ));
+    let kd2 = L::load(cpu, load(&a[129]));
+    let tau2 = (-kd2).madd(s2, F2_2);
+    store(&a[352], tau2.store());
+    let qddr1 = L::load(cpu, load(&a[480]));
+    let a1_3 = L::load(cpu, load(&a[226]));
+    let X2_00 = L::load(cpu, load(&a[452]));
+    let sin_q2 = L::load(cpu, load(&a[451]));
+    let F1_2 = a1_3
+        .madd(
+            qddr1,
+            (-L::c(cpu, 0.000003673205103346574))
+                .madd(
+                    F2_2,
+                    (-L::c(cpu, 0.9999999999932537))
+                        .madd(
+                            X2_00 * F2_1,
+                            L::c(cpu, -0.9999999999932537) * (sin_q2 * F2_0),
+                        ),
+                ),
+        );
+    let kd1 = L::load(cpu, load(&a[113]));
+    let tau1 = (-kd1).madd(s1, F1_2);
+    store(&a[336], tau1.store());
 }
-/// Task 37 `F_1..3+tau_1..3`: 57 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 37 `adot_5^1..4,7..10`: 44 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4443,101 +4590,79 @@ fn task_37_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n4049 = L::load(cpu, load(&a[789]));
-    let F4_5 = L::load(cpu, load(&a[1287]));
-    let F3_t4 = L::load(cpu, load(&a[1288]));
-    let F3_t3 = L::load(cpu, load(&a[1296]));
-    let n4073 = L::load(cpu, load(&a[1328]));
-    let F3_1 = n4049
-        + (L::c(cpu, 0.00000019284326792569511)
+    let p5_1 = L::load(cpu, load(&a[178]));
+    let f5_1_2 = L::load(cpu, load(&a[918]));
+    let ebar5_2 = L::load(cpu, load(&a[685]));
+    let n1915 = L::load(cpu, load(&a[1120]));
+    let adot5_1 = p5_1 * (ebar5_2.madd(f5_1_2, n1915));
+    store(&a[401], adot5_1.store());
+    let p5_2 = L::load(cpu, load(&a[179]));
+    let f5_2_2 = L::load(cpu, load(&a[962]));
+    let n1928 = L::load(cpu, load(&a[1121]));
+    let adot5_2 = p5_2 * (ebar5_2.madd(f5_2_2, n1928));
+    store(&a[402], adot5_2.store());
+    let p5_3 = L::load(cpu, load(&a[180]));
+    let f5_3_2 = L::load(cpu, load(&a[963]));
+    let n1936 = L::load(cpu, load(&a[1122]));
+    let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, n1936));
+    store(&a[403], adot5_3.store());
+    let p5_4 = L::load(cpu, load(&a[181]));
+    let f5_4_2 = L::load(cpu, load(&a[1090]));
+    let n1956 = L::load(cpu, load(&a[1123]));
+    let adot5_4 = p5_4 * (ebar5_2.madd(f5_4_2, n1956));
+    store(&a[404], adot5_4.store());
+    let p5_7 = L::load(cpu, load(&a[184]));
+    let f5_7_5 = L::load(cpu, load(&a[1128]));
+    let ebar5_5 = L::load(cpu, load(&a[1009]));
+    let f5_7_4 = L::load(cpu, load(&a[971]));
+    let ebar5_4 = L::load(cpu, load(&a[1008]));
+    let n2054 = L::load(cpu, load(&a[1129]));
+    let adot5_7 = p5_7 * (ebar5_5.madd(f5_7_5, ebar5_4.madd(f5_7_4, n2054)));
+    store(&a[407], adot5_7.store());
+    let p5_8 = L::load(cpu, load(&a[185]));
+    let f5_8_5 = L::load(cpu, load(&a[1096]));
+    let f5_8_4 = L::load(cpu, load(&a[1130]));
+    let f5_8_3 = L::load(cpu, load(&a[1072]));
+    let ebar5_3 = L::load(cpu, load(&a[953]));
+    let f5_8_2 = L::load(cpu, load(&a[1131]));
+    let n2107 = L::load(cpu, load(&a[1132]));
+    let adot5_8 = p5_8
+        * (ebar5_5
             .madd(
-                F4_5,
-                (-L::c(cpu, 0.052499999999645816))
-                    .madd(F3_t4, (-L::c(cpu, 0.052499999999645816)).madd(F3_t3, n4073)),
+                f5_8_5,
+                ebar5_4.madd(f5_8_4, ebar5_3.madd(f5_8_3, ebar5_2.madd(f5_8_2, n2107))),
             ));
-    let f3_10_2 = L::load(cpu, load(&a[753]));
-    let a3_10 = L::load(cpu, load(&a[265]));
-    let n4039 = L::load(cpu, load(&a[787]));
-    let n4089 = L::load(cpu, load(&a[1329]));
-    let F3_2 = a3_10.madd(f3_10_2, n4039)
-        + ((-L::c(cpu, 0.052499999999645816))
+    store(&a[408], adot5_8.store());
+    let p5_9 = L::load(cpu, load(&a[186]));
+    let f5_9_5 = L::load(cpu, load(&a[1360]));
+    let f5_9_4 = L::load(cpu, load(&a[1134]));
+    let f5_6_2 = L::load(cpu, load(&a[1125]));
+    let f5_7_0 = L::load(cpu, load(&a[1126]));
+    let f5_9_1 = L::load(cpu, load(&a[1133]));
+    let ebar5_1 = L::load(cpu, load(&a[952]));
+    let n2156 = L::load(cpu, load(&a[1135]));
+    let adot5_9 = p5_9
+        * (ebar5_5
             .madd(
-                F4_5,
-                (-L::c(cpu, 0.00000019284326792569511))
+                f5_9_5,
+                ebar5_4
                     .madd(
-                        F3_t4,
-                        (-L::c(cpu, 0.00000019284326792569511)).madd(F3_t3, n4089),
+                        f5_9_4,
+                        ebar5_3
+                            .madd(
+                                f5_6_2,
+                                (-ebar5_2).madd(f5_7_0, ebar5_1.madd(f5_9_1, n2156)),
+                            ),
                     ),
             ));
-    let s3 = L::load(cpu, load(&a[452]));
-    let kd3 = L::load(cpu, load(&a[145]));
-    let tau3 = (-kd3).madd(s3, F3_2);
-    store(&a[368], tau3.store());
-    let X3_00 = L::load(cpu, load(&a[465]));
-    let F2_t2 = X3_00 * F3_1;
-    let n4185 = L::load(cpu, load(&a[770]));
-    let F3_5 = L::load(cpu, load(&a[1297]));
-    let n4210 = L::load(cpu, load(&a[1299]));
-    let n4206 = L::load(cpu, load(&a[1298]));
-    let sin_q3 = L::load(cpu, load(&a[464]));
-    let n4202 = L::load(cpu, load(&a[1330]));
-    let F2_0 = n4185
-        + (L::c(cpu, 0.000001076249095280546)
-            .madd(
-                F3_5,
-                (-L::c(cpu, 0.29299999999802334))
-                    .madd(
-                        n4210,
-                        (-L::c(cpu, 0.29299999999802334))
-                            .madd(n4206, (-sin_q3).madd(F3_1, n4202)),
-                    ),
-            ));
-    let n4187 = L::load(cpu, load(&a[771]));
-    let n4217 = L::load(cpu, load(&a[1331]));
-    let F2_1 = n4187
-        + ((-L::c(cpu, 0.9999999999932537))
-            .madd(F3_2, (-L::c(cpu, 0.000003673205103346574)).madd(F2_t2, n4217)));
-    let n4167 = L::load(cpu, load(&a[769]));
-    let n4165 = L::load(cpu, load(&a[768]));
-    let n4234 = L::load(cpu, load(&a[1301]));
-    let n4231 = L::load(cpu, load(&a[1300]));
-    let n4225 = L::load(cpu, load(&a[1332]));
-    let F2_2 = L::c(cpu, 9.809999999933819).madd(n4167, n4165)
-        + ((-L::c(cpu, 0.293))
-            .madd(
-                n4234,
-                L::c(cpu, 0.293)
-                    .madd(
-                        n4231,
-                        (-L::c(cpu, 0.000003673205103346574))
-                            .madd(F3_2, L::c(cpu, 0.9999999999932537).madd(F2_t2, n4225)),
-                    ),
-            ));
-    let s2 = L::load(cpu, load(&a[592]));
-    let kd2 = L::load(cpu, load(&a[129]));
-    let tau2 = (-kd2).madd(s2, F2_2);
-    store(&a[352], tau2.store());
-    let qddr1 = L::load(cpu, load(&a[448]));
-    let a1_3 = L::load(cpu, load(&a[226]));
-    let X2_00 = L::load(cpu, load(&a[454]));
-    let sin_q2 = L::load(cpu, load(&a[453]));
-    let F1_2 = a1_3
-        .madd(
-            qddr1,
-            (-L::c(cpu, 0.000003673205103346574))
-                .madd(
-                    F2_2,
-                    (-L::c(cpu, 0.9999999999932537))
-                        .madd(
-                            X2_00 * F2_1,
-                            L::c(cpu, -0.9999999999932537) * (sin_q2 * F2_0),
-                        ),
-                ),
-        );
-    let s1 = L::load(cpu, load(&a[449]));
-    let kd1 = L::load(cpu, load(&a[113]));
-    let tau1 = (-kd1).madd(s1, F1_2);
-    store(&a[336], tau1.store());
+    store(&a[409], adot5_9.store());
+    let p5_10 = L::load(cpu, load(&a[187]));
+    let f5_10_5 = L::load(cpu, load(&a[1099]));
+    let f5_10_4 = L::load(cpu, load(&a[1136]));
+    let n2201 = L::load(cpu, load(&a[1137]));
+    let adot5_10 = p5_10
+        * (ebar5_5.madd(f5_10_5, ebar5_4.madd(f5_10_4, ebar5_3.madd(f5_9_1, n2201))));
+    store(&a[410], adot5_10.store());
 }
 /// The task graph: tasks in a topological order with cost estimates and the scalars
 /// each edge carries.
@@ -4629,356 +4754,372 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     ],
     tasks: &[
         TaskSpec {
-            name: "qdr_1..3+X_2..3+v_2..3+w_2..3+…",
-            cost: 86,
+            name: "qdr_1..3+X_2..4+w_2..3+…",
+            cost: 70,
             preds: &[],
-            run: |a, update| task_0(a.try_into().expect("arena sized by GRAPH"), update),
-            updates: &[0],
-        },
-        TaskSpec {
-            name: "X_4",
-            cost: 16,
-            preds: &[],
-            run: |a, _| task_1(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_0(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "w_3..4+X_5+…",
-            cost: 49,
-            preds: &[(0, 7), (1, 2)],
+            name: "v_2..4+wd_2..4+w_3..4+…",
+            cost: 105,
+            preds: &[(0, 20)],
+            run: |a, update| task_1(a.try_into().expect("arena sized by GRAPH"), update),
+            updates: &[0],
+        },
+        TaskSpec {
+            name: "w_2..6+X_5..6+…",
+            cost: 105,
+            preds: &[(0, 15)],
             run: |a, _| task_2(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "w_5..7+X_6..7+…",
-            cost: 93,
-            preds: &[(2, 5)],
+            name: "f_2^1+v_4..5+w_4+…",
+            cost: 60,
+            preds: &[(0, 9), (1, 18), (2, 11)],
             run: |a, _| task_3(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_2..4+f_2^1,3^1,7+w_3..4+e_3+…",
-            cost: 49,
-            preds: &[(0, 14), (1, 2)],
+            name: "f_2^1..6+adot_2^1..9+F_2+…",
+            cost: 144,
+            preds: &[(0, 5), (1, 8), (2, 1), (3, 9)],
             run: |a, _| task_4(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_2..4+f_2^1,6,3^1,4,6,8,4^1+w_4..5+…",
-            cost: 93,
-            preds: &[(0, 15), (1, 2), (2, 6), (4, 8)],
+            name: "wd_3..4+f_3^1,4,6..8+…",
+            cost: 43,
+            preds: &[(0, 5), (1, 12), (2, 4)],
             run: |a, _| task_5(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_4..6+f_4^1,4,5^1+…",
-            cost: 93,
-            preds: &[(0, 1), (1, 2), (2, 11), (4, 10)],
+            name: "v_4",
+            cost: 7,
+            preds: &[(1, 3), (2, 2)],
             run: |a, _| task_6(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qddr_4..6+wd_3..6+…",
-            cost: 84,
-            preds: &[(0, 2), (1, 2), (2, 4), (3, 4), (4, 1), (5, 9), (6, 6)],
+            name: "qdr_5..6+wd_3..5+f_4^1,5^1,5,8+w_5..7+…",
+            cost: 53,
+            preds: &[(0, 2), (1, 3), (2, 11), (6, 2)],
             run: |a, _| task_7(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_2..5+f_2^1..4,3^1..5,7..10,4^7+…",
-            cost: 135,
-            preds: &[(0, 16), (1, 2), (2, 6), (4, 5), (5, 17), (6, 2)],
+            name: "wd_3..5+f_3^1..10,4^7+…",
+            cost: 105,
+            preds: &[(0, 3), (1, 7), (2, 6), (3, 2), (5, 17), (7, 4)],
             run: |a, _| task_8(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_2^1..6+adot_2^1..9+F_2+…",
-            cost: 147,
-            preds: &[(0, 9), (4, 2), (5, 5), (8, 13)],
-            run: |a, update| task_9(a.try_into().expect("arena sized by GRAPH"), update),
-            updates: &[1],
+            name: "f_3^1,5..10+adot_3^1..10+F_3+…",
+            cost: 144,
+            preds: &[(1, 8), (2, 1), (5, 5), (7, 1), (8, 34)],
+            run: |a, _| task_9(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
         },
         TaskSpec {
-            name: "f_3^1,4..9+adot_3^1..9+F_3+…",
-            cost: 147,
-            preds: &[(0, 2), (2, 2), (4, 4), (5, 6), (7, 1), (8, 21)],
+            name: "v_4..5+w_5+…",
+            cost: 53,
+            preds: &[(1, 2), (2, 12), (6, 2)],
             run: |a, _| task_10(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^1,5^1+v_5..6+w_5..6+…",
-            cost: 29,
-            preds: &[(2, 3), (3, 2), (5, 3), (6, 4)],
+            name: "wd_4..5+f_4^1,4..5,7..8+…",
+            cost: 35,
+            preds: &[(1, 2), (2, 5), (3, 6), (5, 2), (6, 1), (7, 4), (10, 2)],
             run: |a, _| task_11(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^1..10+adot_4^1..3+F_4",
-            cost: 96,
-            preds: &[(2, 5), (5, 3), (6, 15), (7, 3), (11, 2)],
+            name: "f_4^1..9+adot_4^1..5+F_4+…",
+            cost: 70,
+            preds: &[(2, 4), (7, 2), (10, 5), (11, 6)],
             run: |a, _| task_12(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_5..6+w_5..6+…",
-            cost: 55,
-            preds: &[(2, 5), (3, 6), (5, 5), (6, 7), (11, 3)],
+            name: "f_4^1,5,7..10+adot_4^1,6..10+F_4+…",
+            cost: 124,
+            preds: &[
+                (1, 1),
+                (2, 4),
+                (3, 4),
+                (6, 1),
+                (7, 1),
+                (8, 4),
+                (10, 2),
+                (11, 7),
+                (12, 14),
+            ],
             run: |a, _| task_13(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1..2,5..6+v_6",
-            cost: 22,
-            preds: &[(3, 5), (6, 5)],
+            name: "v_5..6+w_5..6+…",
+            cost: 49,
+            preds: &[(2, 4), (3, 7), (10, 6)],
             run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "w_6..7+f_6^1,5,7^1,6+v_7+…",
-            cost: 62,
-            preds: &[(3, 10), (6, 1), (14, 2)],
+            name: "X_7",
+            cost: 22,
+            preds: &[],
             run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^4,6..7,10,5^7..8,7^1+wd_6+v_7+…",
-            cost: 25,
-            preds: &[(5, 1), (6, 4), (7, 6), (11, 1), (14, 4), (15, 4)],
+            name: "f_5^1,4..5+v_6..7+w_7+…",
+            cost: 49,
+            preds: &[(2, 4), (7, 5), (10, 2), (15, 3)],
             run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_7+f_7^1..9+F_7+…",
-            cost: 107,
-            preds: &[(3, 4), (7, 1), (15, 10), (16, 5)],
+            name: "f_4^6,5^1..5,7..8+wd_5..6+…",
+            cost: 63,
+            preds: &[(2, 7), (7, 7), (10, 3), (11, 5), (14, 2), (16, 5)],
             run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^1,4..10+adot_4^1,4..10+F_4",
-            cost: 147,
-            preds: &[(5, 3), (6, 9), (7, 1), (8, 4), (11, 2), (12, 24), (16, 3)],
+            name: "adot_4^2..10+F_4",
+            cost: 74,
+            preds: &[(11, 3), (12, 13), (13, 16), (17, 1)],
             run: |a, _| task_18(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1..2,4..10+adot_5^2,4+F_5+…",
-            cost: 73,
-            preds: &[(3, 4), (6, 5), (7, 5), (13, 3), (14, 1)],
+            name: "f_5^1,7..8,6^1,7^1+v_6..7+w_6..7+…",
+            cost: 63,
+            preds: &[(2, 3), (7, 4), (14, 9), (15, 3), (16, 3)],
             run: |a, _| task_19(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_6+f_6^1,4,7..8",
-            cost: 25,
-            preds: &[(3, 3), (11, 3), (13, 7), (15, 4)],
+            name: "v_6..7+f_6^1..2,7^1+…",
+            cost: 63,
+            preds: &[(2, 1), (7, 6), (14, 4), (15, 4), (16, 13)],
             run: |a, _| task_20(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_5..6+f_5^10,6^1,7..10+…",
-            cost: 59,
-            preds: &[(2, 3), (3, 4), (7, 5), (8, 7), (13, 4), (15, 3), (19, 2), (20, 6)],
+            name: "qddr_6..7+wd_6..7+…",
+            cost: 53,
+            preds: &[(2, 1), (7, 1), (15, 3), (16, 2), (17, 7), (20, 2)],
             run: |a, _| task_21(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1,3,5..10+adot_5^1,3,5..10+F_5",
-            cost: 137,
+            name: "wd_5..6+f_5^4..5,7..10",
+            cost: 53,
             preds: &[
-                (3, 4),
-                (6, 2),
+                (2, 5),
                 (7, 4),
-                (8, 1),
-                (11, 3),
-                (13, 6),
-                (14, 4),
-                (16, 2),
-                (19, 19),
-                (21, 5),
+                (8, 7),
+                (11, 1),
+                (14, 1),
+                (16, 1),
+                (17, 9),
+                (19, 2),
+                (20, 1),
             ],
             run: |a, _| task_22(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "w_6..7+v_7+f_7^1,4..10+…",
-            cost: 96,
-            preds: &[(3, 7), (6, 1), (11, 1), (13, 5), (15, 11), (16, 2), (20, 2)],
+            name: "f_5^1..2,4..10+adot_5^1..10+F_5",
+            cost: 144,
+            preds: &[
+                (2, 3),
+                (7, 3),
+                (14, 3),
+                (16, 4),
+                (17, 19),
+                (19, 4),
+                (21, 1),
+                (22, 9),
+            ],
             run: |a, _| task_23(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_6..7+f_6^8..10,7^7",
-            cost: 39,
-            preds: &[(3, 3), (13, 1), (15, 3), (17, 3), (20, 5), (21, 8), (23, 1)],
+            name: "f_6^1..10+…",
+            cost: 87,
+            preds: &[(7, 3), (14, 1), (16, 1), (19, 8), (20, 12), (21, 1), (22, 3)],
             run: |a, _| task_24(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^1..2,4..10+adot_6^1..7,10+F_6",
-            cost: 117,
-            preds: &[(3, 3), (7, 2), (13, 1), (15, 13), (16, 2), (20, 5)],
+            name: "f_6^1..2,4..5,7..10+F_6",
+            cost: 81,
+            preds: &[(7, 2), (19, 2), (20, 5), (21, 5), (22, 3), (24, 14)],
             run: |a, _| task_25(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^1,6..7,9..10+adot_6^6..7+F_6+…",
-            cost: 46,
-            preds: &[
-                (3, 1),
-                (13, 3),
-                (15, 5),
-                (16, 1),
-                (20, 3),
-                (21, 7),
-                (23, 1),
-                (25, 8),
-            ],
+            name: "adot_6^1..10+…",
+            cost: 87,
+            preds: &[(7, 2), (16, 2), (19, 5), (20, 3), (21, 1), (24, 23), (25, 13)],
             run: |a, _| task_26(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_6^3..4,8..10+F_6+…",
-            cost: 81,
-            preds: &[
-                (7, 1),
-                (13, 3),
-                (15, 4),
-                (20, 3),
-                (21, 2),
-                (23, 1),
-                (24, 3),
-                (25, 15),
-                (26, 6),
-            ],
+            name: "v_7+w_7+f_7^1..3,6,10+…",
+            cost: 50,
+            preds: &[(7, 3), (15, 2), (16, 3), (19, 9), (20, 10)],
             run: |a, _| task_27(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_7+f_7^1,7..10",
-            cost: 48,
-            preds: &[(6, 1), (13, 1), (14, 1), (15, 4), (16, 3), (20, 1), (23, 8)],
+            name: "f_7^1,4..5,7..10+…",
+            cost: 49,
+            preds: &[(16, 1), (19, 5), (20, 4), (27, 6)],
             run: |a, _| task_28(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_7+f_7^1,8..10+F_7",
-            cost: 28,
-            preds: &[(3, 1), (15, 2), (17, 2), (21, 1), (23, 4), (24, 2), (28, 4)],
+            name: "f_7^1..9+F_7+…",
+            cost: 47,
+            preds: &[(20, 4), (21, 4), (27, 13)],
             run: |a, _| task_29(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_7^7,9..10+F_6..7",
-            cost: 28,
-            preds: &[(3, 1), (15, 1), (17, 5), (23, 4), (24, 1), (28, 5)],
+            name: "wd_7+f_7^7..10+F_6..7",
+            cost: 74,
+            preds: &[
+                (15, 3),
+                (16, 1),
+                (19, 1),
+                (20, 1),
+                (21, 3),
+                (22, 3),
+                (27, 6),
+                (28, 12),
+                (29, 5),
+            ],
             run: |a, _| task_30(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_5..7+…",
-            cost: 61,
+            name: "wd_7+adot_7^3,5..6,8,10+f_7^6..8,10+F_7+…",
+            cost: 74,
             preds: &[
-                (3, 4),
-                (15, 1),
-                (17, 4),
-                (23, 4),
-                (24, 3),
-                (25, 1),
-                (26, 3),
-                (28, 6),
-                (29, 3),
-                (30, 4),
+                (16, 1),
+                (19, 1),
+                (20, 4),
+                (21, 3),
+                (22, 2),
+                (27, 6),
+                (28, 10),
+                (29, 10),
             ],
             run: |a, _| task_31(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_4^7..10,5^7..10+F_3..6+…",
-            cost: 84,
-            preds: &[
-                (1, 1),
-                (2, 2),
-                (3, 2),
-                (5, 2),
-                (11, 1),
-                (12, 1),
-                (13, 2),
-                (16, 3),
-                (18, 7),
-                (19, 5),
-                (21, 2),
-                (22, 9),
-                (27, 1),
-                (31, 4),
-            ],
+            name: "adot_7^1..2,4,7..9",
+            cost: 51,
+            preds: &[(20, 1), (27, 5), (28, 6), (29, 10), (30, 4), (31, 4)],
             run: |a, _| task_32(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_3^7,10+F_2..4+…",
-            cost: 49,
+            name: "adot_7^10+F_6..7+…",
+            cost: 47,
             preds: &[
-                (0, 2),
-                (1, 2),
-                (4, 2),
-                (5, 3),
-                (8, 4),
-                (10, 6),
-                (12, 1),
+                (15, 2),
                 (16, 1),
-                (18, 2),
-                (32, 4),
+                (21, 1),
+                (24, 3),
+                (27, 3),
+                (28, 5),
+                (29, 3),
+                (30, 6),
+                (31, 5),
             ],
             run: |a, _| task_33(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_7^1..10+…",
-            cost: 97,
+            name: "F_4..6+…",
+            cost: 93,
             preds: &[
-                (15, 3),
+                (2, 4),
+                (7, 2),
+                (15, 4),
                 (16, 1),
-                (17, 21),
-                (23, 12),
-                (28, 4),
-                (29, 3),
-                (30, 3),
-                (31, 3),
+                (17, 2),
+                (22, 1),
+                (23, 7),
+                (24, 3),
+                (25, 3),
+                (30, 2),
+                (33, 9),
             ],
             run: |a, _| task_34(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_4..6+…",
-            cost: 86,
+            name: "F_2..6+…",
+            cost: 93,
             preds: &[
-                (2, 2),
-                (3, 7),
-                (14, 1),
-                (15, 1),
-                (19, 1),
-                (22, 9),
-                (26, 1),
-                (27, 3),
-                (29, 1),
+                (0, 4),
+                (2, 4),
+                (8, 3),
+                (9, 3),
+                (13, 1),
+                (16, 1),
+                (18, 2),
+                (22, 2),
+                (23, 3),
+                (24, 4),
+                (25, 4),
                 (30, 2),
-                (31, 6),
+                (33, 3),
             ],
             run: |a, _| task_35(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_2..4+…",
-            cost: 47,
-            preds: &[(0, 2), (1, 2), (2, 3), (10, 1), (18, 3), (32, 5), (35, 4)],
+            name: "F_1..4+…",
+            cost: 106,
+            preds: &[
+                (0, 9),
+                (1, 1),
+                (2, 3),
+                (3, 1),
+                (4, 3),
+                (9, 5),
+                (13, 2),
+                (18, 1),
+                (34, 3),
+                (35, 13),
+            ],
             run: |a, _| task_36(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_1..3+tau_1..3",
-            cost: 57,
-            preds: &[(0, 7), (5, 1), (8, 1), (9, 4), (10, 2), (32, 2), (33, 6), (36, 5)],
+            name: "adot_5^1..4,7..10",
+            cost: 44,
+            preds: &[
+                (7, 1),
+                (16, 1),
+                (17, 5),
+                (19, 2),
+                (21, 1),
+                (22, 3),
+                (23, 16),
+                (35, 1),
+            ],
             run: |a, _| task_37(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },

@@ -7,7 +7,7 @@ use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, Update, load
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
 pub const ARENA_LEN: usize = 1664;
-/// Task 0 `qdr_1..3+X_2..3+…`: 55 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 0 `qdr_1..2+qddr_1+s_1..2+adot_1^3+…`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_0(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -44,38 +44,18 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(
     let lambda2 = L::load(cpu, load(&a[128]));
     let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
     store(&a[451], qdr2.store());
-    let qd_d3 = L::load(cpu, load(&a[35]));
-    let q_d3 = L::load(cpu, load(&a[34]));
-    let q3 = L::load(cpu, load(&a[32]));
-    let lambda3 = L::load(cpu, load(&a[144]));
-    let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
-    store(&a[452], qdr3.store());
-    let p1_3 = L::load(cpu, load(&a[116]));
-    let adot1_3 = -(p1_3 * (qddr1 * s1));
-    store(&a[339], adot1_3.store());
-    let sincos_q2 = q2.sin_cos();
-    let sin_q2 = sincos_q2.0;
-    store(&a[453], sin_q2.store());
-    let X2_00 = sincos_q2.1;
-    store(&a[454], X2_00.store());
-    let v2_t1 = qd1 * sin_q2;
-    store(&a[455], v2_t1.store());
-    let v2_t2 = qd1 * X2_00;
-    store(&a[456], v2_t2.store());
     let qd2 = L::load(cpu, load(&a[17]));
-    let v2_2 = (-L::c(cpu, 0.000003673205103346574)).madd(qd1, qd2);
-    store(&a[457], v2_2.store());
-    let w2_t1 = qdr1 * sin_q2;
-    store(&a[458], w2_t1.store());
+    let s2 = qd2 - qdr2;
+    store(&a[452], s2.store());
+    let ebar1_2 = qdr1 - qd1;
+    let p1_3 = L::load(cpu, load(&a[116]));
+    let adot1_3 = p1_3 * (qddr1 * ebar1_2);
+    store(&a[339], adot1_3.store());
     let w2_t3 = L::c(cpu, 0.000003673205103346574) * qdr1;
-    store(&a[459], w2_t3.store());
+    let w2_2 = qdr2 - w2_t3;
+    store(&a[453], w2_2.store());
     let f2_1_t4 = w2_t3 - qdr2;
-    store(&a[460], f2_1_t4.store());
-    let sincos_q3 = q3.sin_cos();
-    let sin_q3 = sincos_q3.0;
-    store(&a[461], sin_q3.store());
-    let X3_00 = sincos_q3.1;
-    store(&a[462], X3_00.store());
+    store(&a[454], f2_1_t4.store());
     if let Some(u) = update {
         u.update(
             a,
@@ -85,7 +65,7 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(
         );
     }
 }
-/// Task 1 `wd_2..3+…`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 1 `X_2+v_2`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -100,64 +80,19 @@ fn task_1_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d2 = L::load(cpu, load(&a[20]));
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let qd2 = L::load(cpu, load(&a[17]));
-    let lambda2 = L::load(cpu, load(&a[128]));
-    let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
-    let qdr2 = L::load(cpu, load(&a[451]));
-    let s2 = qd2 - qdr2;
-    store(&a[464], s2.store());
-    let qddr1 = L::load(cpu, load(&a[449]));
-    let wd2_2 = (-L::c(cpu, 0.000003673205103346574)).madd(qddr1, qddr2);
-    store(&a[465], wd2_2.store());
-    let sin_q2 = L::load(cpu, load(&a[453]));
-    let v2_t2 = L::load(cpu, load(&a[456]));
-    let wd2_0 = (-L::c(cpu, 0.9999999999932537))
-        .madd(qdr2 * v2_t2, L::c(cpu, -0.9999999999932537) * (qddr1 * sin_q2));
-    store(&a[466], wd2_0.store());
-    let v2_t1 = L::load(cpu, load(&a[455]));
-    let X2_00 = L::load(cpu, load(&a[454]));
-    let wd2_1 = (-L::c(cpu, 0.9999999999932537))
-        .madd(qddr1 * X2_00, L::c(cpu, 0.9999999999932537) * (qdr2 * v2_t1));
-    store(&a[467], wd2_1.store());
-    let X3_00 = L::load(cpu, load(&a[462]));
-    let wd3_t3 = wd2_0 * X3_00;
-    store(&a[468], wd3_t3.store());
-    let sin_q3 = L::load(cpu, load(&a[461]));
-    let wd3_t4 = wd2_2 * sin_q3;
-    store(&a[469], wd3_t4.store());
-    let wd3_t5 = wd2_0 * sin_q3;
-    store(&a[470], wd3_t5.store());
-    let wd3_t6 = wd2_2 * X3_00;
-    store(&a[471], wd3_t6.store());
-    let n624 = (-L::c(cpu, 0.000003673205103346574))
-        .madd(wd2_2, L::c(cpu, -0.9999999999932537) * wd2_1);
-    store(&a[472], n624.store());
-    let n641 = (-L::c(cpu, 0.00003603414206358679))
-        .madd(
-            sin_q3,
-            L::c(cpu, 0.00003603414206358679)
-                .madd(
-                    X2_00 * sin_q3,
-                    (-L::c(cpu, 9.809999999933819))
-                        .madd(
-                            sin_q2 * X3_00,
-                            (-L::c(cpu, 0.29299999999802334))
-                                .madd(wd3_t5, L::c(cpu, 0.293) * wd3_t6),
-                        ),
-                ),
-        );
-    store(&a[473], n641.store());
-    let n645 = (-L::c(cpu, 0.293))
-        .madd(wd3_t4, L::c(cpu, -0.29299999999802334) * wd3_t3);
-    store(&a[474], n645.store());
-    let n646 = sin_q2 * sin_q3;
-    store(&a[475], n646.store());
-    let n650 = X2_00 * X3_00;
-    store(&a[476], n650.store());
+    let q2 = L::load(cpu, load(&a[16]));
+    let sincos_q2 = q2.sin_cos();
+    let sin_q2 = sincos_q2.0;
+    store(&a[464], sin_q2.store());
+    let X2_00 = sincos_q2.1;
+    store(&a[465], X2_00.store());
+    let qd1 = L::load(cpu, load(&a[1]));
+    let v2_t1 = qd1 * sin_q2;
+    store(&a[466], v2_t1.store());
+    let v2_t2 = qd1 * X2_00;
+    store(&a[467], v2_t2.store());
 }
-/// Task 2 `X_4`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 2 `X_3`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -172,14 +107,14 @@ fn task_2_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q4 = L::load(cpu, load(&a[48]));
-    let sincos_q4 = q4.sin_cos();
-    let sin_q4 = sincos_q4.0;
-    store(&a[480], sin_q4.store());
-    let X4_00 = sincos_q4.1;
-    store(&a[481], X4_00.store());
+    let q3 = L::load(cpu, load(&a[32]));
+    let sincos_q3 = q3.sin_cos();
+    let sin_q3 = sincos_q3.0;
+    store(&a[480], sin_q3.store());
+    let X3_00 = sincos_q3.1;
+    store(&a[481], X3_00.store());
 }
-/// Task 3 `v_2..3+w_2..4+…`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 3 `v_2..3+…`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -194,77 +129,48 @@ fn task_3_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_t2 = L::load(cpu, load(&a[456]));
+    let v2_t2 = L::load(cpu, load(&a[467]));
     let v2_1 = L::c(cpu, -0.9999999999932537) * v2_t2;
     store(&a[496], v2_1.store());
-    let qdr1 = L::load(cpu, load(&a[448]));
-    let X2_00 = L::load(cpu, load(&a[454]));
-    let w2_t2 = qdr1 * X2_00;
-    store(&a[497], w2_t2.store());
-    let qdr2 = L::load(cpu, load(&a[451]));
-    let w2_t3 = L::load(cpu, load(&a[459]));
-    let w2_2 = qdr2 - w2_t3;
-    store(&a[498], w2_2.store());
-    let qd3 = L::load(cpu, load(&a[33]));
-    let v2_2 = L::load(cpu, load(&a[457]));
-    let v3_2 = qd3
-        + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(v2_2, L::c(cpu, 0.9999999999865075) * v2_t2));
-    store(&a[499], v3_2.store());
-    let w2_t1 = L::load(cpu, load(&a[458]));
-    let X3_00 = L::load(cpu, load(&a[462]));
-    let w3_t1 = w2_t1 * X3_00;
-    let sin_q3 = L::load(cpu, load(&a[461]));
-    let w3_t2 = w2_2 * sin_q3;
-    store(&a[500], w3_t2.store());
-    let w3_0 = L::c(cpu, 0.9999999999932537)
+    let qd2 = L::load(cpu, load(&a[17]));
+    let qd1 = L::load(cpu, load(&a[1]));
+    let v2_2 = (-L::c(cpu, 0.000003673205103346574)).madd(qd1, qd2);
+    store(&a[497], v2_2.store());
+    let v2_t1 = L::load(cpu, load(&a[466]));
+    let n293 = L::c(cpu, 0.9999999999932537) * v2_t1;
+    store(&a[498], n293.store());
+    let n294 = L::c(cpu, 0.9999999999932537) * v2_t2;
+    store(&a[499], n294.store());
+    let X3_00 = L::load(cpu, load(&a[481]));
+    let v3_t1 = v2_t1 * X3_00;
+    let sin_q3 = L::load(cpu, load(&a[480]));
+    let v3_t2 = v2_2 * sin_q3;
+    store(&a[500], v3_t2.store());
+    let v3_0 = L::c(cpu, 0.9999999999932537)
         .madd(
-            w3_t2,
+            v3_t2,
             (-L::c(cpu, 0.9999999999932537))
-                .madd(w3_t1, L::c(cpu, 0.0000036732051033217936) * (w2_t2 * sin_q3)),
+                .madd(v3_t1, L::c(cpu, 0.0000036732051033217936) * (v2_t2 * sin_q3)),
         );
-    store(&a[501], w3_0.store());
-    let w3_t3 = w2_t1 * sin_q3;
-    store(&a[502], w3_t3.store());
-    let w3_t4 = w2_2 * X3_00;
-    store(&a[503], w3_t4.store());
-    let w3_1 = L::c(cpu, 0.9999999999932537)
+    store(&a[501], v3_0.store());
+    let v3_t3 = v2_t1 * sin_q3;
+    store(&a[502], v3_t3.store());
+    let v3_t4 = v2_2 * X3_00;
+    store(&a[503], v3_t4.store());
+    let v3_1 = L::c(cpu, 0.9999999999932537)
         .madd(
-            w3_t4,
+            v3_t4,
             L::c(cpu, 0.0000036732051033217936)
-                .madd(w2_t2 * X3_00, L::c(cpu, 0.9999999999932537) * w3_t3),
+                .madd(v2_t2 * X3_00, L::c(cpu, 0.9999999999932537) * v3_t3),
         );
-    store(&a[504], w3_1.store());
-    let w3_t5 = L::c(cpu, 0.2929999999960467) * w3_t1;
-    store(&a[505], w3_t5.store());
-    let qdr3 = L::load(cpu, load(&a[452]));
-    let w3_2 = qdr3
-        + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(w2_2, L::c(cpu, 0.9999999999865075) * w2_t2));
-    store(&a[506], w3_2.store());
-    let e3_2 = v3_2 - w3_2;
-    store(&a[507], e3_2.store());
-    let X4_00 = L::load(cpu, load(&a[481]));
-    let n1094 = w3_0 * X4_00;
-    store(&a[508], n1094.store());
-    let sin_q4 = L::load(cpu, load(&a[480]));
-    let w4_t1 = w3_1 * sin_q4;
-    store(&a[509], w4_t1.store());
-    let w4_t2 = w3_2 * sin_q4;
-    store(&a[510], w4_t2.store());
-    let n1102 = w3_0 * sin_q4;
-    store(&a[511], n1102.store());
-    let w4_t3 = w3_1 * X4_00;
-    store(&a[512], w4_t3.store());
-    let w4_t5 = w3_2 * X4_00;
-    store(&a[513], w4_t5.store());
-    let w4_t6 = L::c(cpu, 0.9999999999932537) * w4_t5;
-    store(&a[514], w4_t6.store());
-    let n1119 = (-L::c(cpu, 0.00000019284326792569511))
-        .madd(w4_t2, L::c(cpu, -0.052499999999645816) * w4_t1);
-    store(&a[515], n1119.store());
+    store(&a[504], v3_1.store());
+    let n536 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(v2_2, L::c(cpu, 0.9999999999865075) * v2_t2);
+    store(&a[505], n536.store());
+    let n541 = L::c(cpu, 0.2929999999960467) * v3_t1;
+    store(&a[506], n541.store());
 }
-/// Task 4 `f_2^1..6+adot_2^1..3+F_2+…`: 86 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 4 `X_4`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -279,94 +185,14 @@ fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_t1 = L::load(cpu, load(&a[455]));
-    let v2_0 = L::c(cpu, -0.9999999999932537) * v2_t1;
-    let w2_t1 = L::load(cpu, load(&a[458]));
-    let e2_0 = (-L::c(cpu, 0.9999999999932537))
-        .madd(v2_t1, L::c(cpu, 0.9999999999932537) * w2_t1);
-    store(&a[528], e2_0.store());
-    let w2_t2 = L::load(cpu, load(&a[497]));
-    let v2_t2 = L::load(cpu, load(&a[456]));
-    let e2_1 = (-L::c(cpu, 0.9999999999932537))
-        .madd(v2_t2, L::c(cpu, 0.9999999999932537) * w2_t2);
-    store(&a[529], e2_1.store());
-    let v2_2 = L::load(cpu, load(&a[457]));
-    let w2_2 = L::load(cpu, load(&a[498]));
-    let e2_2 = v2_2 - w2_2;
-    store(&a[530], e2_2.store());
-    let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
-    let v2_1 = L::load(cpu, load(&a[496]));
-    let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
-    let f2_1_t3 = L::c(cpu, 0.5) * v2_2;
-    let f2_1_t4 = L::load(cpu, load(&a[460]));
-    let f2_1_t5 = f2_1_t2 * f2_1_t4;
-    let f2_1_t6 = w2_t2 * f2_1_t3;
-    let f2_1_t7 = L::c(cpu, 0.9999999999932537) * f2_1_t6;
-    let f2_1_t8 = w2_2 * f2_1_t1;
-    let f2_1_t9 = w2_t1 * f2_1_t3;
-    let f2_1_t10 = L::c(cpu, 0.9999999999932537) * f2_1_t9;
-    let f2_1_t11 = w2_t2 * f2_1_t1;
-    store(&a[531], f2_1_t11.store());
-    let f2_1_t12 = L::c(cpu, 0.9999999999932537) * f2_1_t11;
-    let f2_1_t13 = w2_t1 * f2_1_t2;
-    store(&a[532], f2_1_t13.store());
-    let f2_1_t14 = L::c(cpu, 0.9999999999932537) * f2_1_t13;
-    let n340 = f2_1_t12 - f2_1_t14;
-    store(&a[533], n340.store());
-    let f2_1_1 = f2_1_t8 - f2_1_t10;
-    let f2_1_2 = f2_1_t12 + f2_1_t14;
-    let wd2_0 = L::load(cpu, load(&a[466]));
-    let f2_1_0 = wd2_0 + (f2_1_t5 - f2_1_t7);
-    let p2_1 = L::load(cpu, load(&a[130]));
-    let adot2_1 = -(p2_1 * (e2_2.madd(f2_1_2, e2_1.madd(f2_1_1, e2_0 * f2_1_0))));
-    store(&a[353], adot2_1.store());
-    let f2_2_0 = f2_1_t5 + f2_1_t7;
-    let f2_2_2 = L::c(cpu, -0.9999999999932537).madd(f2_1_t11, -f2_1_t14);
-    let wd2_1 = L::load(cpu, load(&a[467]));
-    let f2_2_1 = wd2_1 + (f2_1_t8 + f2_1_t10);
-    let p2_2 = L::load(cpu, load(&a[131]));
-    let adot2_2 = -(p2_2 * (e2_2.madd(f2_2_2, e2_1.madd(f2_2_1, e2_0 * f2_2_0))));
-    store(&a[354], adot2_2.store());
-    let f2_3_t1 = w2_2 * f2_1_t2;
-    let f2_3_0 = f2_3_t1 - f2_1_t7;
-    let f2_3_1 = f2_1_t10 - f2_1_t8;
-    store(&a[534], f2_3_1.store());
-    let n368 = e2_0 * f2_3_0;
-    store(&a[535], n368.store());
-    let f2_4_t1 = w2_t2 * f2_1_t2;
-    store(&a[536], f2_4_t1.store());
-    let f2_4_t2 = L::c(cpu, 1.9999999999865075) * (w2_t1 * f2_1_t1);
-    store(&a[537], f2_4_t2.store());
-    let f2_4_0 = wd2_1
-        + (f2_1_t1.madd(f2_1_t4, L::c(cpu, 1.9999999999865075).madd(f2_1_t9, f2_1_t8)));
-    store(&a[538], f2_4_0.store());
-    let f2_4_1 = wd2_0
-        + (f2_3_t1 + ((-L::c(cpu, 1.9999999999865075)).madd(f2_1_t6, f2_1_t5)));
-    store(&a[539], f2_4_1.store());
-    let f2_5_t1 = w2_2 * f2_1_t3;
-    let f2_5_1 = L::c(cpu, 2.0).madd(f2_5_t1, f2_4_t2);
-    store(&a[540], f2_5_1.store());
-    let f2_5_2 = wd2_0 + (f2_1_t5 - f2_3_t1);
-    store(&a[541], f2_5_2.store());
-    let f2_6_0 = f2_1_t3
-        .madd(f2_1_t4, L::c(cpu, -1.9999999999865075).madd(f2_4_t1, -f2_5_t1));
-    store(&a[542], f2_6_0.store());
-    let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t8, wd2_1);
-    store(&a[543], f2_6_2.store());
-    let e3_5 = (-L::c(cpu, 0.0000010762490952732853))
-        .madd(v2_t1, L::c(cpu, 0.0000010762490952732853) * w2_t1);
-    store(&a[544], e3_5.store());
-    let a2_1 = L::load(cpu, load(&a[240]));
-    let a2_2 = L::load(cpu, load(&a[241]));
-    let n4131 = a2_2.madd(f2_2_1, a2_1 * f2_1_1);
-    store(&a[545], n4131.store());
-    let n4132 = a2_2.madd(f2_2_2, a2_1 * f2_1_2);
-    store(&a[546], n4132.store());
-    let a2_3 = L::load(cpu, load(&a[242]));
-    let n4136 = a2_3.madd(f2_3_0, a2_2.madd(f2_2_0, a2_1 * f2_1_0));
-    store(&a[547], n4136.store());
+    let q4 = L::load(cpu, load(&a[48]));
+    let sincos_q4 = q4.sin_cos();
+    let sin_q4 = sincos_q4.0;
+    store(&a[512], sin_q4.store());
+    let X4_00 = sincos_q4.1;
+    store(&a[513], X4_00.store());
 }
-/// Task 5 `v_3..4+f_3^1+w_4+…`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 5 `wd_2..4+…`: 65 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -381,66 +207,95 @@ fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_t1 = L::load(cpu, load(&a[455]));
-    let X3_00 = L::load(cpu, load(&a[462]));
-    let v3_t1 = v2_t1 * X3_00;
-    store(&a[560], v3_t1.store());
-    let v2_2 = L::load(cpu, load(&a[457]));
-    let sin_q3 = L::load(cpu, load(&a[461]));
-    let v3_t2 = v2_2 * sin_q3;
-    store(&a[561], v3_t2.store());
-    let v2_t2 = L::load(cpu, load(&a[456]));
-    let v3_0 = L::c(cpu, 0.9999999999932537)
+    let qdd_d2 = L::load(cpu, load(&a[20]));
+    let qd_d2 = L::load(cpu, load(&a[19]));
+    let qd2 = L::load(cpu, load(&a[17]));
+    let lambda2 = L::load(cpu, load(&a[128]));
+    let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
+    let qdd_d3 = L::load(cpu, load(&a[36]));
+    let qd_d3 = L::load(cpu, load(&a[35]));
+    let qd3 = L::load(cpu, load(&a[33]));
+    let lambda3 = L::load(cpu, load(&a[144]));
+    let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
+    let v2_t1 = L::load(cpu, load(&a[466]));
+    let v2_0 = L::c(cpu, -0.9999999999932537) * v2_t1;
+    let qddr1 = L::load(cpu, load(&a[449]));
+    let wd2_2 = (-L::c(cpu, 0.000003673205103346574)).madd(qddr1, qddr2);
+    store(&a[528], wd2_2.store());
+    let sin_q2 = L::load(cpu, load(&a[464]));
+    let v2_t2 = L::load(cpu, load(&a[467]));
+    let qdr2 = L::load(cpu, load(&a[451]));
+    let wd2_0 = (-L::c(cpu, 0.9999999999932537))
+        .madd(qdr2 * v2_t2, L::c(cpu, -0.9999999999932537) * (qddr1 * sin_q2));
+    store(&a[529], wd2_0.store());
+    let X2_00 = L::load(cpu, load(&a[465]));
+    let wd2_1 = (-L::c(cpu, 0.9999999999932537))
+        .madd(qddr1 * X2_00, L::c(cpu, 0.9999999999932537) * (qdr2 * v2_t1));
+    store(&a[530], wd2_1.store());
+    let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
+    store(&a[531], f2_1_t1.store());
+    let w2_2 = L::load(cpu, load(&a[453]));
+    let f2_1_t8 = w2_2 * f2_1_t1;
+    store(&a[532], f2_1_t8.store());
+    let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t8, wd2_1);
+    store(&a[533], f2_6_2.store());
+    let X3_00 = L::load(cpu, load(&a[481]));
+    let wd3_t3 = wd2_0 * X3_00;
+    let sin_q3 = L::load(cpu, load(&a[480]));
+    let wd3_t4 = wd2_2 * sin_q3;
+    let n601 = L::c(cpu, 0.9999999999932537)
         .madd(
-            v3_t2,
-            (-L::c(cpu, 0.9999999999932537))
-                .madd(v3_t1, L::c(cpu, 0.0000036732051033217936) * (v2_t2 * sin_q3)),
+            wd3_t4,
+            (-L::c(cpu, 0.000003673205103346574)).madd(wd2_1 * sin_q3, wd3_t3),
         );
-    store(&a[562], v3_0.store());
-    let v3_t3 = v2_t1 * sin_q3;
-    let v3_t4 = v2_2 * X3_00;
-    let v3_1 = L::c(cpu, 0.9999999999932537)
+    store(&a[534], n601.store());
+    let wd3_t5 = wd2_0 * sin_q3;
+    let wd3_t6 = wd2_2 * X3_00;
+    let wd3_t7 = L::c(cpu, 0.9999999999932537)
+        .madd(wd3_t6, -(L::c(cpu, 0.000003673205103346574).madd(wd2_1 * X3_00, wd3_t5)));
+    store(&a[535], wd3_t7.store());
+    let n632 = (-L::c(cpu, 0.00003603414206358679))
         .madd(
-            v3_t4,
-            L::c(cpu, 0.0000036732051033217936)
-                .madd(v2_t2 * X3_00, L::c(cpu, 0.9999999999932537) * v3_t3),
+            sin_q3,
+            L::c(cpu, 0.00003603414206358679)
+                .madd(
+                    X2_00 * sin_q3,
+                    (-L::c(cpu, 9.809999999933819))
+                        .madd(
+                            sin_q2 * X3_00,
+                            (-L::c(cpu, 0.29299999999802334))
+                                .madd(wd3_t5, L::c(cpu, 0.293) * wd3_t6),
+                        ),
+                ),
         );
-    store(&a[563], v3_1.store());
-    let v3_3 = L::c(cpu, 0.293).madd(v3_t4, L::c(cpu, 0.2929999999960467) * v3_t3);
-    store(&a[564], v3_3.store());
-    let v3_5 = L::c(cpu, -0.0000010762490952732853) * v2_t1;
-    let qdr3 = L::load(cpu, load(&a[452]));
-    let wd3_t1 = qdr3 * v3_0;
-    store(&a[565], wd3_t1.store());
-    let wd3_t2 = qdr3 * v3_3;
-    store(&a[566], wd3_t2.store());
-    let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
-    store(&a[567], f3_1_t1.store());
-    let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
-    store(&a[568], f3_1_t2.store());
-    let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
-    store(&a[569], f3_1_t4.store());
-    let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
-    store(&a[570], f3_1_t6.store());
-    let sin_q4 = L::load(cpu, load(&a[480]));
-    let v4_t1 = v3_1 * sin_q4;
-    store(&a[571], v4_t1.store());
-    let X4_00 = L::load(cpu, load(&a[481]));
-    let n1032 = (-L::c(cpu, 0.000003673205103346574)).madd(v4_t1, v3_0 * X4_00);
-    store(&a[572], n1032.store());
-    let v4_t3 = v3_1 * X4_00;
-    store(&a[573], v4_t3.store());
-    let n1041 = L::c(cpu, 0.000003673205103346574).madd(v4_t3, v3_0 * sin_q4);
-    store(&a[574], n1041.store());
-    let n1046 = L::c(cpu, -0.9999999999932537) * v3_1;
-    store(&a[575], n1046.store());
-    let w2_t1 = L::load(cpu, load(&a[458]));
-    let w4_t8 = L::c(cpu, 0.0000010762490952660245) * (w2_t1 * sin_q4);
-    store(&a[576], w4_t8.store());
-    let w4_t10 = L::c(cpu, 0.0000010762490952660245) * (w2_t1 * X4_00);
-    store(&a[577], w4_t10.store());
+    store(&a[536], n632.store());
+    let wd3_t8 = (-L::c(cpu, 0.00003603414206358679))
+        .madd(
+            X3_00,
+            L::c(cpu, 0.00003603414206358679)
+                .madd(
+                    X2_00 * X3_00,
+                    L::c(cpu, 9.809999999933819)
+                        .madd(
+                            sin_q2 * sin_q3,
+                            (-L::c(cpu, 0.293))
+                                .madd(wd3_t4, L::c(cpu, -0.29299999999802334) * wd3_t3),
+                        ),
+                ),
+        );
+    store(&a[537], wd3_t8.store());
+    let wd3_2 = qddr3
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(wd2_2, L::c(cpu, -0.9999999999932537) * wd2_1));
+    store(&a[538], wd3_2.store());
+    let sin_q4 = L::load(cpu, load(&a[512]));
+    let wd4_t3 = wd3_2 * sin_q4;
+    store(&a[539], wd4_t3.store());
+    let X4_00 = L::load(cpu, load(&a[513]));
+    let wd4_t5 = wd3_2 * X4_00;
+    store(&a[540], wd4_t5.store());
 }
-/// Task 6 `w_3..4+wd_3..4+…`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 6 `qdr_3+w_2..4+…`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -455,66 +310,55 @@ fn task_6_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d3 = L::load(cpu, load(&a[36]));
     let qd_d3 = L::load(cpu, load(&a[35]));
-    let qd3 = L::load(cpu, load(&a[33]));
+    let q_d3 = L::load(cpu, load(&a[34]));
+    let q3 = L::load(cpu, load(&a[32]));
     let lambda3 = L::load(cpu, load(&a[144]));
-    let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
-    let w3_t3 = L::load(cpu, load(&a[502]));
-    let w3_t4 = L::load(cpu, load(&a[503]));
-    let w3_3 = L::c(cpu, 0.293).madd(w3_t4, L::c(cpu, 0.2929999999960467) * w3_t3);
-    store(&a[592], w3_3.store());
-    let wd3_t6 = L::load(cpu, load(&a[471]));
-    let X3_00 = L::load(cpu, load(&a[462]));
-    let wd2_1 = L::load(cpu, load(&a[467]));
-    let wd3_t5 = L::load(cpu, load(&a[470]));
-    let wd3_t7 = L::c(cpu, 0.9999999999932537)
-        .madd(wd3_t6, -(L::c(cpu, 0.000003673205103346574).madd(wd2_1 * X3_00, wd3_t5)));
-    let n624 = L::load(cpu, load(&a[472]));
-    let wd3_2 = qddr3 + n624;
-    store(&a[593], wd3_2.store());
-    let v3_1 = L::load(cpu, load(&a[563]));
-    let qdr3 = L::load(cpu, load(&a[452]));
-    let wd3_t4 = L::load(cpu, load(&a[469]));
-    let sin_q3 = L::load(cpu, load(&a[461]));
-    let wd3_t3 = L::load(cpu, load(&a[468]));
-    let wd3_0 = qdr3
+    let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
+    store(&a[544], qdr3.store());
+    let qd3 = L::load(cpu, load(&a[33]));
+    let s3 = qd3 - qdr3;
+    store(&a[545], s3.store());
+    let qdr1 = L::load(cpu, load(&a[448]));
+    let sin_q2 = L::load(cpu, load(&a[464]));
+    let w2_t1 = qdr1 * sin_q2;
+    store(&a[546], w2_t1.store());
+    let X2_00 = L::load(cpu, load(&a[465]));
+    let w2_t2 = qdr1 * X2_00;
+    store(&a[547], w2_t2.store());
+    let sin_q3 = L::load(cpu, load(&a[480]));
+    let n552 = L::c(cpu, 0.0000036732051033217936) * (w2_t2 * sin_q3);
+    store(&a[548], n552.store());
+    let w2_2 = L::load(cpu, load(&a[453]));
+    let w3_t2 = w2_2 * sin_q3;
+    store(&a[549], w3_t2.store());
+    let w3_t3 = w2_t1 * sin_q3;
+    let X3_00 = L::load(cpu, load(&a[481]));
+    let w3_t4 = w2_2 * X3_00;
+    store(&a[550], w3_t4.store());
+    let w3_1 = L::c(cpu, 0.9999999999932537)
         .madd(
-            v3_1,
-            L::c(cpu, 0.9999999999932537)
-                .madd(
-                    wd3_t4,
-                    (-L::c(cpu, 0.000003673205103346574)).madd(wd2_1 * sin_q3, wd3_t3),
-                ),
+            w3_t4,
+            L::c(cpu, 0.0000036732051033217936)
+                .madd(w2_t2 * X3_00, L::c(cpu, 0.9999999999932537) * w3_t3),
         );
-    store(&a[594], wd3_0.store());
-    let wd3_t1 = L::load(cpu, load(&a[565]));
-    let wd3_1 = wd3_t7 - wd3_t1;
-    store(&a[595], wd3_1.store());
-    let n859 = wd3_t1 - wd3_t7;
-    store(&a[596], n859.store());
-    let n1119 = L::load(cpu, load(&a[515]));
-    let X4_00 = L::load(cpu, load(&a[481]));
-    let n1121 = w3_3.madd(X4_00, n1119);
-    store(&a[597], n1121.store());
-    let w4_t3 = L::load(cpu, load(&a[512]));
-    let w4_t5 = L::load(cpu, load(&a[513]));
-    let n1134 = (-L::c(cpu, 0.00000019284326792569511))
-        .madd(w4_t5, L::c(cpu, -0.052499999999645816) * w4_t3);
-    store(&a[598], n1134.store());
-    let sin_q4 = L::load(cpu, load(&a[480]));
-    let wd4_t2 = wd3_1 * sin_q4;
-    store(&a[599], wd4_t2.store());
-    let wd4_t3 = wd3_2 * sin_q4;
-    store(&a[600], wd4_t3.store());
-    let wd4_t4 = wd3_1 * X4_00;
-    store(&a[601], wd4_t4.store());
-    let n1181 = L::c(cpu, 0.000003673205103346574).madd(wd4_t4, wd3_0 * sin_q4);
-    store(&a[602], n1181.store());
-    let wd4_t5 = wd3_2 * X4_00;
-    store(&a[603], wd4_t5.store());
+    store(&a[551], w3_1.store());
+    let n572 = L::c(cpu, 0.2929999999960467) * w3_t3;
+    store(&a[552], n572.store());
+    let w3_2 = qdr3
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(w2_2, L::c(cpu, 0.9999999999865075) * w2_t2));
+    store(&a[553], w3_2.store());
+    let sin_q4 = L::load(cpu, load(&a[512]));
+    let w4_t1 = w3_1 * sin_q4;
+    store(&a[554], w4_t1.store());
+    let X4_00 = L::load(cpu, load(&a[513]));
+    let w4_t3 = w3_1 * X4_00;
+    store(&a[555], w4_t3.store());
+    let n1097 = L::c(cpu, -0.052499999999645816) * w4_t1;
+    store(&a[556], n1097.store());
 }
-/// Task 7 `f_3^1,4,6..8,10+…`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 7 `qdr_4+v_3..4+w_4+…`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -529,67 +373,53 @@ fn task_7_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v3_t1 = L::load(cpu, load(&a[560]));
-    let v3_t2 = L::load(cpu, load(&a[561]));
-    let v3_4 = (-L::c(cpu, 0.293)).madd(v3_t2, L::c(cpu, 0.2929999999960467) * v3_t1);
-    store(&a[608], v3_4.store());
-    let w3_t2 = L::load(cpu, load(&a[500]));
-    let w3_t6 = L::c(cpu, 0.293) * w3_t2;
-    let w3_t5 = L::load(cpu, load(&a[505]));
-    let w3_4 = w3_t5 - w3_t6;
-    store(&a[609], w3_4.store());
-    let v3_0 = L::load(cpu, load(&a[562]));
-    let w3_0 = L::load(cpu, load(&a[501]));
-    let e3_0 = v3_0 - w3_0;
-    store(&a[610], e3_0.store());
-    let v3_1 = L::load(cpu, load(&a[563]));
-    let w3_1 = L::load(cpu, load(&a[504]));
-    let e3_1 = v3_1 - w3_1;
-    store(&a[611], e3_1.store());
-    let v3_2 = L::load(cpu, load(&a[499]));
-    let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
-    store(&a[612], f3_1_t3.store());
+    let qd_d4 = L::load(cpu, load(&a[51]));
+    let q_d4 = L::load(cpu, load(&a[50]));
+    let q4 = L::load(cpu, load(&a[48]));
+    let lambda4 = L::load(cpu, load(&a[160]));
+    let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
+    store(&a[560], qdr4.store());
+    let qd4 = L::load(cpu, load(&a[49]));
+    let s4 = qd4 - qdr4;
+    store(&a[561], s4.store());
+    let n541 = L::load(cpu, load(&a[506]));
+    let v3_t2 = L::load(cpu, load(&a[500]));
+    let v3_4 = (-L::c(cpu, 0.293)).madd(v3_t2, n541);
+    store(&a[562], v3_4.store());
+    let v2_t1 = L::load(cpu, load(&a[466]));
+    let v3_5 = L::c(cpu, -0.0000010762490952732853) * v2_t1;
+    store(&a[563], v3_5.store());
+    let w2_t1 = L::load(cpu, load(&a[546]));
+    let ebar3_5 = (-L::c(cpu, 0.0000010762490952732853))
+        .madd(w2_t1, L::c(cpu, 0.0000010762490952732853) * v2_t1);
+    store(&a[564], ebar3_5.store());
     let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
-    store(&a[613], f3_1_t5.store());
-    let f3_1_t7 = w3_t6 - w3_t5;
-    store(&a[614], f3_1_t7.store());
-    let f3_1_t9 = w3_1 * f3_1_t3;
-    store(&a[615], f3_1_t9.store());
-    let f3_1_t1 = L::load(cpu, load(&a[567]));
-    let f3_1_t12 = w3_1 * f3_1_t1;
-    store(&a[616], f3_1_t12.store());
-    let f3_1_t15 = f3_1_t1 * f3_1_t7;
-    let f3_1_t2 = L::load(cpu, load(&a[568]));
-    let f3_4_t1 = w3_1 * f3_1_t2;
-    store(&a[617], f3_4_t1.store());
-    let f3_4_t2 = w3_0 * f3_1_t1;
-    store(&a[618], f3_4_t2.store());
-    let f3_6_t1 = L::c(cpu, 2.0) * f3_1_t12;
-    store(&a[619], f3_6_t1.store());
-    let f3_7_t1 = w3_4 * f3_1_t1;
-    store(&a[620], f3_7_t1.store());
-    let f3_1_t4 = L::load(cpu, load(&a[569]));
-    let f3_7_t2 = L::c(cpu, 2.0) * (w3_1 * f3_1_t4);
-    let f3_7_t3 = L::c(cpu, 2.0) * (w3_0 * f3_1_t5);
-    store(&a[621], f3_7_t3.store());
-    let n854 = f3_7_t2 - f3_1_t15 - f3_7_t3 - f3_7_t1;
-    store(&a[622], n854.store());
-    let w3_2 = L::load(cpu, load(&a[506]));
-    let f3_7_t4 = L::c(cpu, 2.0) * (w3_2 * f3_1_t4);
-    store(&a[623], f3_7_t4.store());
-    let f3_1_t6 = L::load(cpu, load(&a[570]));
-    let f3_7_t5 = L::c(cpu, 2.0) * (w3_0 * f3_1_t6);
-    store(&a[624], f3_7_t5.store());
-    let n857 = f3_7_t4 - f3_7_t5;
-    store(&a[625], n857.store());
-    let n901 = f3_1_t15 - f3_7_t2;
-    store(&a[626], n901.store());
-    let f3_8_t3 = L::c(cpu, 2.0) * (w3_1 * f3_1_t6);
-    store(&a[627], f3_8_t3.store());
-    let n980 = w3_4 * f3_1_t4;
-    store(&a[628], n980.store());
+    store(&a[565], f3_1_t5.store());
+    let w3_2 = L::load(cpu, load(&a[553]));
+    let n699 = w3_2 * f3_1_t5;
+    store(&a[566], n699.store());
+    let sin_q4 = L::load(cpu, load(&a[512]));
+    let n1037 = v3_4 * sin_q4;
+    store(&a[567], n1037.store());
+    let v4_t6 = L::c(cpu, 0.0000010762490952660245) * (v2_t1 * sin_q4);
+    store(&a[568], v4_t6.store());
+    let X4_00 = L::load(cpu, load(&a[513]));
+    let n1055 = v3_4 * X4_00;
+    store(&a[569], n1055.store());
+    let n1059 = v2_t1 * X4_00;
+    store(&a[570], n1059.store());
+    let w4_t8 = L::c(cpu, 0.0000010762490952660245) * (w2_t1 * sin_q4);
+    store(&a[571], w4_t8.store());
+    let w3_1 = L::load(cpu, load(&a[551]));
+    let n1131 = (-L::c(cpu, 0.052499999999645816))
+        .madd(w3_2, L::c(cpu, 0.00000019284326792569511) * w3_1);
+    store(&a[572], n1131.store());
+    let w4_2 = qdr4
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(w3_2, L::c(cpu, -0.9999999999932537) * w3_1));
+    store(&a[573], w4_2.store());
 }
-/// Task 8 `wd_3..4+f_3^1,4..5,7..10+…`: 48 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 8 `v_3..4+w_3..4+…`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -604,95 +434,61 @@ fn task_8_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X2_00 = L::load(cpu, load(&a[454]));
-    let wd2_0 = L::load(cpu, load(&a[466]));
-    let wd3_5 = L::c(cpu, 9.809999999867637)
-        .madd(X2_00, L::c(cpu, 0.000001076249095280546) * wd2_0)
-        + L::c(cpu, 0.0000000001323607945235754);
-    store(&a[640], wd3_5.store());
-    let v3_4 = L::load(cpu, load(&a[608]));
-    let qdr3 = L::load(cpu, load(&a[452]));
-    let n641 = L::load(cpu, load(&a[473]));
-    let wd3_3 = qdr3.madd(v3_4, n641);
-    let w3_2 = L::load(cpu, load(&a[506]));
-    let f3_1_t2 = L::load(cpu, load(&a[568]));
-    let f3_1_t8 = w3_2 * f3_1_t2;
-    store(&a[641], f3_1_t8.store());
-    let f3_1_t1 = L::load(cpu, load(&a[567]));
-    let f3_1_t10 = w3_2 * f3_1_t1;
-    store(&a[642], f3_1_t10.store());
-    let w3_0 = L::load(cpu, load(&a[501]));
-    let f3_1_t3 = L::load(cpu, load(&a[612]));
-    let f3_1_t11 = w3_0 * f3_1_t3;
-    let n699 = f3_1_t10 - f3_1_t11;
-    store(&a[643], n699.store());
-    let f3_1_t13 = w3_0 * f3_1_t2;
-    store(&a[644], f3_1_t13.store());
-    let w3_4 = L::load(cpu, load(&a[609]));
-    let f3_1_t14 = w3_4 * f3_1_t3;
-    let f3_1_1 = f3_1_t10 + f3_1_t11;
-    store(&a[645], f3_1_1.store());
-    let f3_4_t6 = L::c(cpu, 2.0) * f3_1_t11;
-    store(&a[646], f3_4_t6.store());
-    let f3_5_t1 = L::c(cpu, 2.0) * (w3_2 * f3_1_t3);
-    store(&a[647], f3_5_t1.store());
-    let n854 = L::load(cpu, load(&a[622]));
-    let f3_7_1 = n854 - wd3_5;
-    store(&a[648], f3_7_1.store());
-    let n859 = L::load(cpu, load(&a[596]));
-    let f3_7_5 = f3_4_t6 + n859;
-    store(&a[649], f3_7_5.store());
-    let f3_1_t7 = L::load(cpu, load(&a[614]));
-    let f3_8_t1 = f3_1_t3 * f3_1_t7;
-    let f3_1_t5 = L::load(cpu, load(&a[613]));
-    let f3_8_t2 = L::c(cpu, 2.0) * (w3_2 * f3_1_t5);
-    let f3_8_t3 = L::load(cpu, load(&a[627]));
-    let f3_8_2 = f3_8_t2 - f3_1_t14 - f3_8_t3 - f3_8_t1 - wd3_3;
-    store(&a[650], f3_8_2.store());
-    let f3_9_1 = wd3_3 + (f3_8_t1 + (f3_8_t3 + (f3_1_t14 - f3_8_t2)));
-    store(&a[651], f3_9_1.store());
-    let f3_10_3 = wd3_3 + (f3_8_t3 - f3_8_t2);
-    store(&a[652], f3_10_3.store());
-    let wd4_t3 = L::load(cpu, load(&a[600]));
-    let wd4_t2 = L::load(cpu, load(&a[599]));
-    let X4_00 = L::load(cpu, load(&a[481]));
-    let n1195 = wd3_3
-        .madd(
-            X4_00,
-            (-L::c(cpu, 0.00000019284326792569511))
-                .madd(wd4_t3, L::c(cpu, -0.052499999999645816) * wd4_t2),
-        );
-    store(&a[653], n1195.store());
-    let sin_q4 = L::load(cpu, load(&a[480]));
-    let n1200 = wd3_5 * sin_q4;
-    store(&a[654], n1200.store());
-    let wd4_t5 = L::load(cpu, load(&a[603]));
-    let wd4_t4 = L::load(cpu, load(&a[601]));
-    let n1209 = (-wd3_3)
-        .madd(
-            sin_q4,
-            (-L::c(cpu, 0.00000019284326792569511))
-                .madd(wd4_t5, L::c(cpu, -0.052499999999645816) * wd4_t4),
-        );
-    store(&a[655], n1209.store());
-    let n1214 = wd3_5 * X4_00;
-    store(&a[656], n1214.store());
-    let wd4_t8 = L::c(cpu, 0.000003673205103346574) * wd3_5;
-    store(&a[657], wd4_t8.store());
-    let a3_7 = L::load(cpu, load(&a[262]));
-    let n4030 = a3_7 * f3_7_5;
-    store(&a[658], n4030.store());
-    let a2_8 = L::load(cpu, load(&a[247]));
-    let sin_q2 = L::load(cpu, load(&a[453]));
-    let n4167 = a2_8 * sin_q2;
-    store(&a[659], n4167.store());
-    let a2_9 = L::load(cpu, load(&a[248]));
-    let n4178 = a2_9 * X2_00;
-    store(&a[660], n4178.store());
-    let n4180 = a2_9 * sin_q2;
-    store(&a[661], n4180.store());
+    let v3_t3 = L::load(cpu, load(&a[502]));
+    let v3_t4 = L::load(cpu, load(&a[503]));
+    let v3_3 = L::c(cpu, 0.293).madd(v3_t4, L::c(cpu, 0.2929999999960467) * v3_t3);
+    store(&a[576], v3_3.store());
+    let qd3 = L::load(cpu, load(&a[33]));
+    let n536 = L::load(cpu, load(&a[505]));
+    let v3_2 = qd3 + n536;
+    store(&a[577], v3_2.store());
+    let w2_t1 = L::load(cpu, load(&a[546]));
+    let X3_00 = L::load(cpu, load(&a[481]));
+    let w3_t1 = w2_t1 * X3_00;
+    let n552 = L::load(cpu, load(&a[548]));
+    let w3_t2 = L::load(cpu, load(&a[549]));
+    let w3_0 = L::c(cpu, 0.9999999999932537)
+        .madd(w3_t2, (-L::c(cpu, 0.9999999999932537)).madd(w3_t1, n552));
+    store(&a[578], w3_0.store());
+    let w3_t5 = L::c(cpu, 0.2929999999960467) * w3_t1;
+    let w3_t6 = L::c(cpu, 0.293) * w3_t2;
+    let w3_4 = w3_t5 - w3_t6;
+    store(&a[579], w3_4.store());
+    let f3_1_t7 = w3_t6 - w3_t5;
+    store(&a[580], f3_1_t7.store());
+    let v3_0 = L::load(cpu, load(&a[501]));
+    let X4_00 = L::load(cpu, load(&a[513]));
+    let n1009 = v3_0 * X4_00;
+    store(&a[581], n1009.store());
+    let v3_1 = L::load(cpu, load(&a[504]));
+    let sin_q4 = L::load(cpu, load(&a[512]));
+    let v4_t1 = v3_1 * sin_q4;
+    store(&a[582], v4_t1.store());
+    let v4_t2 = v3_2 * sin_q4;
+    store(&a[583], v4_t2.store());
+    let n1017 = v3_0 * sin_q4;
+    store(&a[584], n1017.store());
+    let v4_t3 = v3_1 * X4_00;
+    store(&a[585], v4_t3.store());
+    let v4_t4 = v3_2 * X4_00;
+    store(&a[586], v4_t4.store());
+    let n1031 = L::c(cpu, -0.052499999999645816) * v4_t1;
+    store(&a[587], n1031.store());
+    let n1075 = w3_0 * X4_00;
+    store(&a[588], n1075.store());
+    let w3_2 = L::load(cpu, load(&a[553]));
+    let w4_t2 = w3_2 * sin_q4;
+    store(&a[589], w4_t2.store());
+    let n1083 = w3_0 * sin_q4;
+    store(&a[590], n1083.store());
+    let w4_t5 = w3_2 * X4_00;
+    store(&a[591], w4_t5.store());
+    let w4_t6 = L::c(cpu, 0.9999999999932537) * w4_t5;
+    store(&a[592], w4_t6.store());
+    let n1103 = w3_4 * sin_q4;
+    store(&a[593], n1103.store());
 }
-/// Task 9 `adot_2^3..9+F_2+…`: 86 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 9 `X_5`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -707,104 +503,20 @@ fn task_9_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd2_2 = L::load(cpu, load(&a[465]));
-    let n340 = L::load(cpu, load(&a[533]));
-    let f2_3_2 = wd2_2 + n340;
-    let e2_2 = L::load(cpu, load(&a[530]));
-    let f2_3_1 = L::load(cpu, load(&a[534]));
-    let e2_1 = L::load(cpu, load(&a[529]));
-    let n368 = L::load(cpu, load(&a[535]));
-    let p2_3 = L::load(cpu, load(&a[132]));
-    let adot2_3 = -(p2_3 * (e2_2.madd(f2_3_2, e2_1.madd(f2_3_1, n368))));
-    store(&a[355], adot2_3.store());
-    let f2_4_t1 = L::load(cpu, load(&a[536]));
-    let f2_4_t2 = L::load(cpu, load(&a[537]));
-    let f2_4_2 = L::c(cpu, 1.9999999999865075).madd(f2_4_t1, -f2_4_t2);
-    let f2_4_1 = L::load(cpu, load(&a[539]));
-    let f2_4_0 = L::load(cpu, load(&a[538]));
-    let e2_0 = L::load(cpu, load(&a[528]));
-    let p2_4 = L::load(cpu, load(&a[133]));
-    let adot2_4 = -(p2_4 * (e2_2.madd(f2_4_2, e2_1.madd(f2_4_1, e2_0 * f2_4_0))));
-    store(&a[356], adot2_4.store());
-    let f2_1_t13 = L::load(cpu, load(&a[532]));
-    let f2_5_0 = (-L::c(cpu, 1.9999999999865075)).madd(f2_1_t13, wd2_2);
-    let f2_5_2 = L::load(cpu, load(&a[541]));
-    let f2_5_1 = L::load(cpu, load(&a[540]));
-    let p2_5 = L::load(cpu, load(&a[134]));
-    let adot2_5 = -(p2_5 * (e2_2.madd(f2_5_2, e2_1.madd(f2_5_1, e2_0 * f2_5_0))));
-    store(&a[357], adot2_5.store());
-    let f2_1_t11 = L::load(cpu, load(&a[531]));
-    let f2_6_1 = L::c(cpu, 1.9999999999865075).madd(f2_1_t11, wd2_2);
-    let f2_6_2 = L::load(cpu, load(&a[543]));
-    let f2_6_0 = L::load(cpu, load(&a[542]));
-    let p2_6 = L::load(cpu, load(&a[135]));
-    let adot2_6 = -(p2_6 * (e2_2.madd(f2_6_2, e2_1.madd(f2_6_1, e2_0 * f2_6_0))));
-    store(&a[358], adot2_6.store());
-    let X2_00 = L::load(cpu, load(&a[454]));
-    let p2_7 = L::load(cpu, load(&a[136]));
-    let adot2_7 = -(p2_7
-        * ((-L::c(cpu, 9.809999999933819))
-            .madd(X2_00 * e2_2, L::c(cpu, 0.00003603414206382989) * e2_1)));
-    store(&a[359], adot2_7.store());
-    let sin_q2 = L::load(cpu, load(&a[453]));
-    let p2_8 = L::load(cpu, load(&a[137]));
-    let adot2_8 = -(p2_8
-        * ((-L::c(cpu, 0.00003603414206382989))
-            .madd(e2_0, L::c(cpu, 9.809999999933819) * (sin_q2 * e2_2))));
-    store(&a[360], adot2_8.store());
-    let p2_9 = L::load(cpu, load(&a[138]));
-    let adot2_9 = -(p2_9
-        * ((-L::c(cpu, 9.809999999933819))
-            .madd(sin_q2 * e2_1, L::c(cpu, 9.809999999933819) * (X2_00 * e2_0))));
-    store(&a[361], adot2_9.store());
-    let a2_6 = L::load(cpu, load(&a[245]));
-    let a2_5 = L::load(cpu, load(&a[244]));
-    let a2_4 = L::load(cpu, load(&a[243]));
-    let a2_3 = L::load(cpu, load(&a[242]));
-    let n4132 = L::load(cpu, load(&a[546]));
-    let a2_7 = L::load(cpu, load(&a[246]));
-    let n4165 = (-L::c(cpu, 9.809999999933819))
-        .madd(
-            a2_7 * X2_00,
-            a2_6
-                .madd(
-                    f2_6_2,
-                    a2_5.madd(f2_5_2, a2_4.madd(f2_4_2, a2_3.madd(f2_3_2, n4132))),
-                ),
-        );
-    store(&a[672], n4165.store());
-    let a2_8 = L::load(cpu, load(&a[247]));
-    let n4136 = L::load(cpu, load(&a[547]));
-    let n4178 = L::load(cpu, load(&a[660]));
-    let n4185 = L::c(cpu, 9.809999999933819)
-        .madd(
-            n4178,
-            (-L::c(cpu, 0.00003603414206382989))
-                .madd(
-                    a2_8,
-                    a2_6.madd(f2_6_0, a2_5.madd(f2_5_0, a2_4.madd(f2_4_0, n4136))),
-                ),
-        );
-    store(&a[673], n4185.store());
-    let n4131 = L::load(cpu, load(&a[545]));
-    let n4180 = L::load(cpu, load(&a[661]));
-    let n4187 = (-L::c(cpu, 9.809999999933819))
-        .madd(
-            n4180,
-            L::c(cpu, 0.00003603414206382989)
-                .madd(
-                    a2_7,
-                    a2_6
-                        .madd(
-                            f2_6_1,
-                            a2_5
-                                .madd(f2_5_1, a2_4.madd(f2_4_1, a2_3.madd(f2_3_1, n4131))),
-                        ),
-                ),
-        );
-    store(&a[674], n4187.store());
+    let q5 = L::load(cpu, load(&a[64]));
+    let sincos_q5 = q5.sin_cos();
+    let sin_q5 = sincos_q5.0;
+    store(&a[608], sin_q5.store());
+    let X5_00 = sincos_q5.1;
+    store(&a[609], X5_00.store());
+    let X5_t1 = L::c(cpu, 0.00000028467339550935945)
+        .madd(X5_00, L::c(cpu, 0.3425) * sin_q5);
+    store(&a[610], X5_t1.store());
+    let X5_32 = (-L::c(cpu, 0.00000028467339550935945))
+        .madd(sin_q5, L::c(cpu, 0.3425) * X5_00);
+    store(&a[611], X5_32.store());
 }
-/// Task 10 `X_5`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 10 `qdr_5..6+w_4..6+…`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -819,20 +531,64 @@ fn task_10_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let qd_d5 = L::load(cpu, load(&a[67]));
+    let q_d5 = L::load(cpu, load(&a[66]));
     let q5 = L::load(cpu, load(&a[64]));
-    let sincos_q5 = q5.sin_cos();
-    let sin_q5 = sincos_q5.0;
-    store(&a[688], sin_q5.store());
-    let X5_00 = sincos_q5.1;
-    store(&a[689], X5_00.store());
-    let X5_t1 = L::c(cpu, 0.00000028467339550935945)
-        .madd(X5_00, L::c(cpu, 0.3425) * sin_q5);
-    store(&a[690], X5_t1.store());
-    let X5_32 = (-L::c(cpu, 0.00000028467339550935945))
-        .madd(sin_q5, L::c(cpu, 0.3425) * X5_00);
-    store(&a[691], X5_32.store());
+    let lambda5 = L::load(cpu, load(&a[176]));
+    let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
+    store(&a[624], qdr5.store());
+    let qd5 = L::load(cpu, load(&a[65]));
+    let s5 = qd5 - qdr5;
+    store(&a[625], s5.store());
+    let qd_d6 = L::load(cpu, load(&a[83]));
+    let q_d6 = L::load(cpu, load(&a[82]));
+    let q6 = L::load(cpu, load(&a[80]));
+    let lambda6 = L::load(cpu, load(&a[192]));
+    let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
+    store(&a[626], qdr6.store());
+    let w4_t1 = L::load(cpu, load(&a[554]));
+    let n1075 = L::load(cpu, load(&a[588]));
+    let w4_t2 = L::load(cpu, load(&a[589]));
+    let w4_0 = L::c(cpu, 0.9999999999932537)
+        .madd(w4_t2, (-L::c(cpu, 0.000003673205103346574)).madd(w4_t1, n1075));
+    store(&a[627], w4_0.store());
+    let n1083 = L::load(cpu, load(&a[590]));
+    let w4_t3 = L::load(cpu, load(&a[555]));
+    let w4_t4 = L::c(cpu, 0.000003673205103346574).madd(w4_t3, n1083);
+    store(&a[628], w4_t4.store());
+    let w4_t6 = L::load(cpu, load(&a[592]));
+    let w4_1 = w4_t6 - w4_t4;
+    store(&a[629], w4_1.store());
+    let X5_00 = L::load(cpu, load(&a[609]));
+    let w5_t1 = w4_0 * X5_00;
+    store(&a[630], w5_t1.store());
+    let sin_q5 = L::load(cpu, load(&a[608]));
+    let w5_t2 = w4_1 * sin_q5;
+    store(&a[631], w5_t2.store());
+    let w4_2 = L::load(cpu, load(&a[573]));
+    let w5_0 = L::c(cpu, 0.9999999999932537)
+        .madd(w4_2 * sin_q5, (-L::c(cpu, 0.000003673205103346574)).madd(w5_t2, w5_t1));
+    store(&a[632], w5_0.store());
+    let w5_t3 = w4_0 * sin_q5;
+    store(&a[633], w5_t3.store());
+    let w5_t4 = w4_1 * X5_00;
+    store(&a[634], w5_t4.store());
+    let w5_t5 = L::c(cpu, 0.000003673205103346574).madd(w5_t4, w5_t3);
+    store(&a[635], w5_t5.store());
+    let w5_t6 = L::c(cpu, 0.9999999999932537) * (w4_2 * X5_00);
+    store(&a[636], w5_t6.store());
+    let w5_1 = w5_t6 - w5_t5;
+    store(&a[637], w5_1.store());
+    let w5_2 = qdr5
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(w4_2, L::c(cpu, -0.9999999999932537) * w4_1));
+    store(&a[638], w5_2.store());
+    let w6_2 = qdr6
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(w5_2, L::c(cpu, -0.9999999999932537) * w5_1));
+    store(&a[639], w6_2.store());
 }
-/// Task 11 `v_4..5+w_4..5+….1`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 11 `w_3..4+v_4..5`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -847,70 +603,69 @@ fn task_11_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d4 = L::load(cpu, load(&a[51]));
-    let q_d4 = L::load(cpu, load(&a[50]));
-    let q4 = L::load(cpu, load(&a[48]));
-    let lambda4 = L::load(cpu, load(&a[160]));
-    let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
-    store(&a[704], qdr4.store());
-    let qd4 = L::load(cpu, load(&a[49]));
-    let s4 = qd4 - qdr4;
-    store(&a[705], s4.store());
-    let v3_2 = L::load(cpu, load(&a[499]));
-    let sin_q4 = L::load(cpu, load(&a[480]));
-    let v4_t2 = v3_2 * sin_q4;
-    store(&a[706], v4_t2.store());
-    let n1032 = L::load(cpu, load(&a[572]));
-    let v4_0 = L::c(cpu, 0.9999999999932537).madd(v4_t2, n1032);
-    store(&a[707], v4_0.store());
-    let X4_00 = L::load(cpu, load(&a[481]));
-    let v4_t4 = v3_2 * X4_00;
-    store(&a[708], v4_t4.store());
-    let n1041 = L::load(cpu, load(&a[574]));
-    let v4_1 = L::c(cpu, 0.9999999999932537).madd(v4_t4, -n1041);
-    store(&a[709], v4_1.store());
-    let n1046 = L::load(cpu, load(&a[575]));
-    let v4_2 = qd4 + ((-L::c(cpu, 0.000003673205103346574)).madd(v3_2, n1046));
-    store(&a[710], v4_2.store());
-    let w4_t1 = L::load(cpu, load(&a[509]));
-    let n1094 = L::load(cpu, load(&a[508]));
-    let w4_t2 = L::load(cpu, load(&a[510]));
-    let w4_0 = L::c(cpu, 0.9999999999932537)
-        .madd(w4_t2, (-L::c(cpu, 0.000003673205103346574)).madd(w4_t1, n1094));
-    store(&a[711], w4_0.store());
-    let n1102 = L::load(cpu, load(&a[511]));
-    let w4_t3 = L::load(cpu, load(&a[512]));
-    let w4_t4 = L::c(cpu, 0.000003673205103346574).madd(w4_t3, n1102);
-    store(&a[712], w4_t4.store());
-    let w4_t6 = L::load(cpu, load(&a[514]));
-    let w4_1 = w4_t6 - w4_t4;
-    store(&a[713], w4_1.store());
-    let w3_2 = L::load(cpu, load(&a[506]));
-    let w3_1 = L::load(cpu, load(&a[504]));
-    let w4_2 = qdr4
-        + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(w3_2, L::c(cpu, -0.9999999999932537) * w3_1));
-    store(&a[714], w4_2.store());
-    let X5_00 = L::load(cpu, load(&a[689]));
+    let n572 = L::load(cpu, load(&a[552]));
+    let w3_t4 = L::load(cpu, load(&a[550]));
+    let w3_3 = L::c(cpu, 0.293).madd(w3_t4, n572);
+    store(&a[640], w3_3.store());
+    let v4_t1 = L::load(cpu, load(&a[582]));
+    let n1009 = L::load(cpu, load(&a[581]));
+    let v4_t2 = L::load(cpu, load(&a[583]));
+    let v4_0 = L::c(cpu, 0.9999999999932537)
+        .madd(v4_t2, (-L::c(cpu, 0.000003673205103346574)).madd(v4_t1, n1009));
+    store(&a[641], v4_0.store());
+    let v4_t4 = L::load(cpu, load(&a[586]));
+    let v4_t3 = L::load(cpu, load(&a[585]));
+    let n1017 = L::load(cpu, load(&a[584]));
+    let v4_1 = L::c(cpu, 0.9999999999932537)
+        .madd(v4_t4, -(L::c(cpu, 0.000003673205103346574).madd(v4_t3, n1017)));
+    store(&a[642], v4_1.store());
+    let n1031 = L::load(cpu, load(&a[587]));
+    let X4_00 = L::load(cpu, load(&a[513]));
+    let v3_3 = L::load(cpu, load(&a[576]));
+    let n1036 = v3_3
+        .madd(X4_00, (-L::c(cpu, 0.00000019284326792569511)).madd(v4_t2, n1031));
+    store(&a[643], n1036.store());
+    let sin_q4 = L::load(cpu, load(&a[512]));
+    let n1054 = (-v3_3)
+        .madd(
+            sin_q4,
+            (-L::c(cpu, 0.00000019284326792569511))
+                .madd(v4_t4, L::c(cpu, -0.052499999999645816) * v4_t3),
+        );
+    store(&a[644], n1054.store());
+    let w4_t2 = L::load(cpu, load(&a[589]));
+    let n1097 = L::load(cpu, load(&a[556]));
+    let n1102 = w3_3
+        .madd(X4_00, (-L::c(cpu, 0.00000019284326792569511)).madd(w4_t2, n1097));
+    store(&a[645], n1102.store());
+    let w4_t5 = L::load(cpu, load(&a[591]));
+    let w4_t3 = L::load(cpu, load(&a[555]));
+    let w3_4 = L::load(cpu, load(&a[579]));
+    let w4_t9 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(
+            w3_4 * X4_00,
+            (-w3_3)
+                .madd(
+                    sin_q4,
+                    (-L::c(cpu, 0.00000019284326792569511))
+                        .madd(w4_t5, L::c(cpu, -0.052499999999645816) * w4_t3),
+                ),
+        );
+    store(&a[646], w4_t9.store());
+    let X5_00 = L::load(cpu, load(&a[609]));
     let v5_t1 = v4_0 * X5_00;
-    store(&a[715], v5_t1.store());
-    let sin_q5 = L::load(cpu, load(&a[688]));
+    store(&a[647], v5_t1.store());
+    let sin_q5 = L::load(cpu, load(&a[608]));
     let v5_t2 = v4_1 * sin_q5;
-    store(&a[716], v5_t2.store());
-    let n1666 = v4_2 * sin_q5;
-    store(&a[717], n1666.store());
+    store(&a[648], v5_t2.store());
     let v5_t3 = v4_0 * sin_q5;
-    store(&a[718], v5_t3.store());
+    store(&a[649], v5_t3.store());
     let v5_t4 = v4_1 * X5_00;
-    store(&a[719], v5_t4.store());
-    let n1676 = v4_2 * X5_00;
-    store(&a[720], n1676.store());
-    let w5_t3 = w4_0 * sin_q5;
-    store(&a[721], w5_t3.store());
-    let w5_t4 = w4_1 * X5_00;
-    store(&a[722], w5_t4.store());
+    store(&a[650], v5_t4.store());
+    let n1654 = L::c(cpu, -0.34249999999768943) * v5_t3;
+    store(&a[651], n1654.store());
 }
-/// Task 12 `wd_3..5+f_3^6,8..9,4^1,5+w_4+…`: 48 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 12 `wd_3..4+w_4..5+…`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -925,99 +680,47 @@ fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d4 = L::load(cpu, load(&a[52]));
-    let qd_d4 = L::load(cpu, load(&a[51]));
-    let qd4 = L::load(cpu, load(&a[49]));
-    let lambda4 = L::load(cpu, load(&a[160]));
-    let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
-    let n650 = L::load(cpu, load(&a[476]));
-    let n646 = L::load(cpu, load(&a[475]));
-    let n645 = L::load(cpu, load(&a[474]));
-    let X3_00 = L::load(cpu, load(&a[462]));
-    let wd3_t8 = (-L::c(cpu, 0.00003603414206358679))
-        .madd(
-            X3_00,
-            L::c(cpu, 0.00003603414206358679)
-                .madd(n650, L::c(cpu, 9.809999999933819).madd(n646, n645)),
-        );
-    let wd3_t2 = L::load(cpu, load(&a[566]));
-    let wd3_4 = wd3_t8 - wd3_t2;
-    store(&a[736], wd3_4.store());
-    let wd3_2 = L::load(cpu, load(&a[593]));
-    let f3_6_t1 = L::load(cpu, load(&a[619]));
-    let f3_6_1 = wd3_2 - f3_6_t1;
-    store(&a[737], f3_6_1.store());
-    let f3_8_3 = f3_6_t1 - wd3_2;
-    store(&a[738], f3_8_3.store());
-    let f3_7_t4 = L::load(cpu, load(&a[623]));
-    let f3_7_t5 = L::load(cpu, load(&a[624]));
-    let f3_9_0 = f3_7_t5 - f3_7_t4 + (wd3_t2 - wd3_t8);
-    store(&a[739], f3_9_0.store());
-    let sin_q4 = L::load(cpu, load(&a[480]));
-    let w3_3 = L::load(cpu, load(&a[592]));
-    let n1134 = L::load(cpu, load(&a[598]));
-    let X4_00 = L::load(cpu, load(&a[481]));
-    let w3_4 = L::load(cpu, load(&a[609]));
-    let w4_t9 = (-L::c(cpu, 0.000003673205103346574))
-        .madd(w3_4 * X4_00, (-w3_3).madd(sin_q4, n1134));
-    store(&a[740], w4_t9.store());
-    let w4_t10 = L::load(cpu, load(&a[577]));
-    let w4_4 = w4_t9 - w4_t10;
-    store(&a[741], w4_4.store());
-    let n1196 = wd3_4 * sin_q4;
-    store(&a[742], n1196.store());
-    let n1210 = wd3_4 * X4_00;
-    store(&a[743], n1210.store());
-    let wd3_1 = L::load(cpu, load(&a[595]));
-    let wd4_t7 = (-L::c(cpu, 0.9999999999932537))
-        .madd(
-            wd3_4,
-            (-L::c(cpu, 0.052499999999645816))
-                .madd(wd3_2, L::c(cpu, 0.00000019284326792569511) * wd3_1),
-        );
-    store(&a[744], wd4_t7.store());
-    let wd4_2 = qddr4
-        + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(wd3_2, L::c(cpu, -0.9999999999932537) * wd3_1));
-    store(&a[745], wd4_2.store());
-    let v4_1 = L::load(cpu, load(&a[709]));
-    let qdr4 = L::load(cpu, load(&a[704]));
-    let wd4_t3 = L::load(cpu, load(&a[600]));
-    let wd4_t2 = L::load(cpu, load(&a[599]));
-    let wd3_0 = L::load(cpu, load(&a[594]));
-    let wd4_0 = qdr4
-        .madd(
-            v4_1,
-            L::c(cpu, 0.9999999999932537)
-                .madd(
-                    wd4_t3,
-                    (-L::c(cpu, 0.000003673205103346574)).madd(wd4_t2, wd3_0 * X4_00),
-                ),
-        );
-    store(&a[746], wd4_0.store());
-    let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
-    store(&a[747], f4_1_t2.store());
-    let w4_0 = L::load(cpu, load(&a[711]));
-    let f4_1_t15 = w4_0 * f4_1_t2;
-    store(&a[748], f4_1_t15.store());
-    let f4_5_t3 = L::c(cpu, 2.0) * f4_1_t15;
-    store(&a[749], f4_5_t3.store());
-    let X5_00 = L::load(cpu, load(&a[689]));
-    let wd5_t3 = wd4_0 * X5_00;
-    store(&a[750], wd5_t3.store());
-    let sin_q5 = L::load(cpu, load(&a[688]));
-    let n1812 = wd4_2 * sin_q5;
-    store(&a[751], n1812.store());
-    let wd5_t5 = wd4_0 * sin_q5;
-    store(&a[752], wd5_t5.store());
-    let n1822 = wd4_2 * X5_00;
-    store(&a[753], n1822.store());
-    let n1829 = L::c(cpu, -0.34249999999768943) * wd5_t5;
-    store(&a[754], n1829.store());
-    let n1844 = L::c(cpu, -0.34249999999768943) * wd5_t3;
-    store(&a[755], n1844.store());
+    let qdr3 = L::load(cpu, load(&a[544]));
+    let v3_0 = L::load(cpu, load(&a[501]));
+    let wd3_t1 = qdr3 * v3_0;
+    let v3_3 = L::load(cpu, load(&a[576]));
+    let wd3_t2 = qdr3 * v3_3;
+    store(&a[656], wd3_t2.store());
+    let v3_1 = L::load(cpu, load(&a[504]));
+    let n601 = L::load(cpu, load(&a[534]));
+    let wd3_0 = qdr3.madd(v3_1, n601);
+    store(&a[657], wd3_0.store());
+    let wd3_t7 = L::load(cpu, load(&a[535]));
+    let wd3_1 = wd3_t7 - wd3_t1;
+    store(&a[658], wd3_1.store());
+    let n844 = wd3_t1 - wd3_t7;
+    store(&a[659], n844.store());
+    let w3_4 = L::load(cpu, load(&a[579]));
+    let n1131 = L::load(cpu, load(&a[572]));
+    let w2_t1 = L::load(cpu, load(&a[546]));
+    let w4_5 = L::c(cpu, 0.000000000003953283669229965)
+        .madd(w2_t1, (-L::c(cpu, 0.9999999999932537)).madd(w3_4, n1131));
+    store(&a[660], w4_5.store());
+    let X4_00 = L::load(cpu, load(&a[513]));
+    let n1149 = wd3_0 * X4_00;
+    store(&a[661], n1149.store());
+    let sin_q4 = L::load(cpu, load(&a[512]));
+    let wd4_t2 = wd3_1 * sin_q4;
+    store(&a[662], wd4_t2.store());
+    let wd4_t4 = wd3_1 * X4_00;
+    store(&a[663], wd4_t4.store());
+    let n1162 = L::c(cpu, 0.000003673205103346574).madd(wd4_t4, wd3_0 * sin_q4);
+    store(&a[664], n1162.store());
+    let sin_q5 = L::load(cpu, load(&a[608]));
+    let n1733 = w4_5 * sin_q5;
+    store(&a[665], n1733.store());
+    let X5_00 = L::load(cpu, load(&a[609]));
+    let n1750 = w4_5 * X5_00;
+    store(&a[666], n1750.store());
+    let w5_t8 = L::c(cpu, 0.000003673205103346574) * w4_5;
+    store(&a[667], w5_t8.store());
 }
-/// Task 13 `v_5..6+w_5..6+X_6+…`: 49 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 13 `f_3^1,7..8+v_4..5+…`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1032,69 +735,59 @@ fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d5 = L::load(cpu, load(&a[67]));
-    let q_d5 = L::load(cpu, load(&a[66]));
-    let q5 = L::load(cpu, load(&a[64]));
-    let lambda5 = L::load(cpu, load(&a[176]));
-    let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
-    store(&a[768], qdr5.store());
-    let qd5 = L::load(cpu, load(&a[65]));
-    let s5 = qd5 - qdr5;
-    store(&a[769], s5.store());
-    let v5_t2 = L::load(cpu, load(&a[716]));
-    let v5_t1 = L::load(cpu, load(&a[715]));
-    let n1666 = L::load(cpu, load(&a[717]));
-    let v5_0 = L::c(cpu, 0.9999999999932537)
-        .madd(n1666, (-L::c(cpu, 0.000003673205103346574)).madd(v5_t2, v5_t1));
-    store(&a[770], v5_0.store());
-    let n1676 = L::load(cpu, load(&a[720]));
-    let v5_t4 = L::load(cpu, load(&a[719]));
-    let v5_t3 = L::load(cpu, load(&a[718]));
-    let v5_1 = L::c(cpu, 0.9999999999932537)
-        .madd(n1676, -(L::c(cpu, 0.000003673205103346574).madd(v5_t4, v5_t3)));
-    store(&a[771], v5_1.store());
-    let X5_32 = L::load(cpu, load(&a[691]));
-    let v4_2 = L::load(cpu, load(&a[710]));
-    let n1688 = v4_2
+    let w3_4 = L::load(cpu, load(&a[579]));
+    let v3_4 = L::load(cpu, load(&a[562]));
+    let ebar3_4 = w3_4 - v3_4;
+    store(&a[672], ebar3_4.store());
+    let v3_0 = L::load(cpu, load(&a[501]));
+    let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
+    store(&a[673], f3_1_t1.store());
+    let v3_2 = L::load(cpu, load(&a[577]));
+    let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
+    store(&a[674], f3_1_t3.store());
+    let v3_3 = L::load(cpu, load(&a[576]));
+    let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
+    store(&a[675], f3_1_t4.store());
+    let w3_1 = L::load(cpu, load(&a[551]));
+    let f3_1_t9 = w3_1 * f3_1_t3;
+    store(&a[676], f3_1_t9.store());
+    let f3_1_t14 = w3_4 * f3_1_t3;
+    store(&a[677], f3_1_t14.store());
+    let w3_2 = L::load(cpu, load(&a[553]));
+    let n711 = w3_2 * f3_1_t4;
+    store(&a[678], n711.store());
+    let f3_1_t7 = L::load(cpu, load(&a[580]));
+    let f3_1_t15 = f3_1_t1 * f3_1_t7;
+    let f3_7_t1 = w3_4 * f3_1_t1;
+    store(&a[679], f3_7_t1.store());
+    let f3_7_t2 = L::c(cpu, 2.0) * (w3_1 * f3_1_t4);
+    let n836 = f3_7_t2 - f3_1_t15;
+    store(&a[680], n836.store());
+    let f3_8_t1 = f3_1_t3 * f3_1_t7;
+    store(&a[681], f3_8_t1.store());
+    let n885 = f3_1_t15 - f3_7_t2;
+    store(&a[682], n885.store());
+    let v3_1 = L::load(cpu, load(&a[504]));
+    let n1070 = (-L::c(cpu, 0.9999999999932537))
         .madd(
-            X5_32,
-            (-L::c(cpu, 0.07749999999947717))
-                .madd(v5_t2, L::c(cpu, -0.34249999999768943) * v5_t3),
+            v3_4,
+            (-L::c(cpu, 0.052499999999645816))
+                .madd(v3_2, L::c(cpu, 0.00000019284326792569511) * v3_1),
         );
-    store(&a[772], n1688.store());
-    let X5_t1 = L::load(cpu, load(&a[690]));
-    let n1704 = (-v4_2)
-        .madd(
-            X5_t1,
-            (-L::c(cpu, 0.07749999999947717))
-                .madd(v5_t4, L::c(cpu, -0.34249999999768943) * v5_t1),
-        );
-    store(&a[773], n1704.store());
-    let v4_1 = L::load(cpu, load(&a[709]));
-    let v5_2 = qd5
+    store(&a[683], n1070.store());
+    let qd4 = L::load(cpu, load(&a[49]));
+    let v4_2 = qd4
         + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(v4_2, L::c(cpu, -0.9999999999932537) * v4_1));
-    store(&a[774], v5_2.store());
-    let w4_2 = L::load(cpu, load(&a[714]));
-    let w4_1 = L::load(cpu, load(&a[713]));
-    let w5_2 = qdr5
-        + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(w4_2, L::c(cpu, -0.9999999999932537) * w4_1));
-    store(&a[775], w5_2.store());
-    let q6 = L::load(cpu, load(&a[80]));
-    let sincos_q6 = q6.sin_cos();
-    let sin_q6 = sincos_q6.0;
-    store(&a[776], sin_q6.store());
-    let X6_00 = sincos_q6.1;
-    store(&a[777], X6_00.store());
-    let n2270 = v5_2 * X6_00;
-    store(&a[778], n2270.store());
-    let n2305 = w5_2 * sin_q6;
-    store(&a[779], n2305.store());
-    let n2315 = w5_2 * X6_00;
-    store(&a[780], n2315.store());
+            .madd(v3_2, L::c(cpu, -0.9999999999932537) * v3_1));
+    store(&a[684], v4_2.store());
+    let sin_q5 = L::load(cpu, load(&a[608]));
+    let n1637 = v4_2 * sin_q5;
+    store(&a[685], n1637.store());
+    let X5_00 = L::load(cpu, load(&a[609]));
+    let n1647 = v4_2 * X5_00;
+    store(&a[686], n1647.store());
 }
-/// Task 14 `f_3^1..9+adot_3^1..7,9+F_3`: 86 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 14 `w_4..5+wd_4..5+f_4^1,5,7+…`: 53 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1109,121 +802,112 @@ fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f3_1_t12 = L::load(cpu, load(&a[616]));
-    let f3_1_t13 = L::load(cpu, load(&a[644]));
-    let f3_2_2 = f3_1_t12 + f3_1_t13;
-    store(&a[784], f3_2_2.store());
-    let wd3_0 = L::load(cpu, load(&a[594]));
-    let f3_1_t8 = L::load(cpu, load(&a[641]));
-    let f3_1_t9 = L::load(cpu, load(&a[615]));
-    let f3_1_0 = wd3_0 + (f3_1_t9 - f3_1_t8);
-    let e3_1 = L::load(cpu, load(&a[611]));
-    let f3_1_1 = L::load(cpu, load(&a[645]));
-    let adot3_1_t1 = e3_1 * f3_1_1;
-    let e3_0 = L::load(cpu, load(&a[610]));
-    let n740 = e3_0.madd(f3_1_0, adot3_1_t1);
-    store(&a[785], n740.store());
-    let f3_3_0 = f3_1_t8 + f3_1_t9;
-    let wd3_1 = L::load(cpu, load(&a[595]));
-    let n699 = L::load(cpu, load(&a[643]));
-    let f3_2_1 = wd3_1 + n699;
-    let adot3_2_t1 = e3_0 * f3_3_0;
-    let n753 = e3_1.madd(f3_2_1, -adot3_2_t1);
-    store(&a[786], n753.store());
-    let wd3_2 = L::load(cpu, load(&a[593]));
-    let f3_3_2 = wd3_2 + (f3_1_t13 - f3_1_t12);
-    let e3_2 = L::load(cpu, load(&a[507]));
-    let p3_3 = L::load(cpu, load(&a[148]));
-    let adot3_3 = -(p3_3 * (e3_2.madd(f3_3_2, adot3_2_t1 - adot3_1_t1)));
-    store(&a[371], adot3_3.store());
-    let f3_4_t1 = L::load(cpu, load(&a[617]));
-    let f3_4_t3 = L::c(cpu, 2.0) * f3_4_t1;
-    let f3_4_t4 = L::c(cpu, -2.0) * f3_4_t1;
-    let f3_4_t2 = L::load(cpu, load(&a[618]));
-    let f3_4_t5 = L::c(cpu, 2.0) * f3_4_t2;
-    let f3_4_2 = f3_4_t5 - f3_4_t3;
-    let f3_4_t6 = L::load(cpu, load(&a[646]));
-    let f3_4_0 = wd3_1 - f3_4_t6;
-    let f3_4_1 = L::c(cpu, 2.0).madd(f3_1_t9, wd3_0);
-    store(&a[787], f3_4_1.store());
-    let p3_4 = L::load(cpu, load(&a[149]));
-    let adot3_4 = -(p3_4 * (e3_2.madd(f3_4_2, e3_1.madd(f3_4_1, e3_0 * f3_4_0))));
-    store(&a[372], adot3_4.store());
-    let f3_5_t1 = L::load(cpu, load(&a[647]));
-    let f3_5_1 = f3_5_t1 - f3_4_t5;
-    let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t13, wd3_2);
-    store(&a[788], f3_5_0.store());
-    let n800 = e3_1.madd(f3_5_1, e3_0 * f3_5_0);
-    store(&a[789], n800.store());
-    let f3_6_0 = f3_4_t3 - f3_5_t1;
-    let f3_6_1 = L::load(cpu, load(&a[737]));
-    let n815 = e3_1.madd(f3_6_1, e3_0 * f3_6_0);
-    store(&a[790], n815.store());
-    let f3_7_3 = f3_4_t4 - f3_5_t1;
-    store(&a[791], f3_7_3.store());
-    let f3_7_1 = L::load(cpu, load(&a[648]));
-    let n863 = e3_1 * f3_7_1;
-    store(&a[792], n863.store());
-    let f3_8_4 = L::c(cpu, -2.0).madd(f3_4_t2, -f3_5_t1);
-    store(&a[793], f3_8_4.store());
-    let f3_9_5 = f3_4_t4 - f3_4_t5;
-    store(&a[794], f3_9_5.store());
-    let f3_9_0 = L::load(cpu, load(&a[739]));
-    let f3_9_1 = L::load(cpu, load(&a[651]));
-    let n957 = e3_1.madd(f3_9_1, e3_0 * f3_9_0);
-    store(&a[795], n957.store());
-    let a3_3 = L::load(cpu, load(&a[258]));
-    let a3_1 = L::load(cpu, load(&a[256]));
-    let a3_2 = L::load(cpu, load(&a[257]));
-    let a3_4 = L::load(cpu, load(&a[259]));
-    let n4013 = a3_4
-        .madd(f3_4_2, a3_3.madd(f3_3_2, (-a3_1).madd(f3_2_2, a3_2 * f3_2_2)));
-    store(&a[796], n4013.store());
-    let a3_5 = L::load(cpu, load(&a[260]));
-    let a3_6 = L::load(cpu, load(&a[261]));
-    let n4023 = a3_6
+    let qdd_d4 = L::load(cpu, load(&a[52]));
+    let qd_d4 = L::load(cpu, load(&a[51]));
+    let qd4 = L::load(cpu, load(&a[49]));
+    let lambda4 = L::load(cpu, load(&a[160]));
+    let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
+    let n1102 = L::load(cpu, load(&a[645]));
+    let n1103 = L::load(cpu, load(&a[593]));
+    let w4_t7 = (-L::c(cpu, 0.000003673205103346574)).madd(n1103, n1102);
+    let w4_t8 = L::load(cpu, load(&a[571]));
+    let w4_3 = w4_t7 - w4_t8;
+    store(&a[688], w4_3.store());
+    let qdr4 = L::load(cpu, load(&a[560]));
+    let v4_0 = L::load(cpu, load(&a[641]));
+    let wd4_t1 = qdr4 * v4_0;
+    let wd4_t5 = L::load(cpu, load(&a[540]));
+    let n1162 = L::load(cpu, load(&a[664]));
+    let wd4_t6 = L::c(cpu, 0.9999999999932537).madd(wd4_t5, -n1162);
+    let wd3_1 = L::load(cpu, load(&a[658]));
+    let n1198 = L::c(cpu, 0.00000019284326792569511) * wd3_1;
+    store(&a[689], n1198.store());
+    let wd3_2 = L::load(cpu, load(&a[538]));
+    let wd4_2 = qddr4
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(wd3_2, L::c(cpu, -0.9999999999932537) * wd3_1));
+    store(&a[690], wd4_2.store());
+    let wd4_1 = wd4_t6 - wd4_t1;
+    store(&a[691], wd4_1.store());
+    let w4_0 = L::load(cpu, load(&a[627]));
+    let ebar4_0 = w4_0 - v4_0;
+    store(&a[692], ebar4_0.store());
+    let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
+    store(&a[693], f4_1_t1.store());
+    let v4_1 = L::load(cpu, load(&a[642]));
+    let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
+    store(&a[694], f4_1_t2.store());
+    let v4_2 = L::load(cpu, load(&a[684]));
+    let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
+    store(&a[695], f4_1_t3.store());
+    let f4_1_t8 = w4_t8 - w4_t7;
+    store(&a[696], f4_1_t8.store());
+    let w4_2 = L::load(cpu, load(&a[573]));
+    let f4_1_t12 = w4_2 * f4_1_t1;
+    store(&a[697], f4_1_t12.store());
+    let f4_1_t13 = w4_0 * f4_1_t3;
+    store(&a[698], f4_1_t13.store());
+    let f4_1_t15 = w4_0 * f4_1_t2;
+    store(&a[699], f4_1_t15.store());
+    let f4_5_t3 = L::c(cpu, 2.0) * f4_1_t15;
+    store(&a[700], f4_5_t3.store());
+    let n1421 = wd4_t1 - wd4_t6;
+    store(&a[701], n1421.store());
+    let n1691 = (-L::c(cpu, 0.07749999999947717))
         .madd(
-            f3_6_0,
-            a3_5
+            v4_2,
+            L::c(cpu, 0.00000028467339550935945)
+                .madd(v4_1, L::c(cpu, 0.0000012580727478962017) * v4_0),
+        );
+    store(&a[702], n1691.store());
+    let X5_32 = L::load(cpu, load(&a[611]));
+    let w5_t2 = L::load(cpu, load(&a[631]));
+    let w5_t3 = L::load(cpu, load(&a[633]));
+    let X5_00 = L::load(cpu, load(&a[609]));
+    let n1728 = w4_3
+        .madd(
+            X5_00,
+            w4_2
                 .madd(
-                    f3_5_0,
-                    a3_4
-                        .madd(
-                            f3_4_0,
-                            a3_3.madd(f3_3_0, (-a3_2).madd(f3_3_0, a3_1 * f3_1_0)),
-                        ),
+                    X5_32,
+                    (-L::c(cpu, 0.07749999999947717))
+                        .madd(w5_t2, L::c(cpu, -0.34249999999768943) * w5_t3),
                 ),
         );
-    store(&a[797], n4023.store());
-    let a3_7 = L::load(cpu, load(&a[262]));
-    let a3_8 = L::load(cpu, load(&a[263]));
-    let n4041 = a3_8.madd(f3_8_4, a3_7 * f3_5_0);
-    store(&a[798], n4041.store());
-    let a3_9 = L::load(cpu, load(&a[264]));
-    let n4049 = a3_9
+    store(&a[703], n1728.store());
+    let X5_t1 = L::load(cpu, load(&a[610]));
+    let w5_t4 = L::load(cpu, load(&a[634]));
+    let w5_t1 = L::load(cpu, load(&a[630]));
+    let sin_q5 = L::load(cpu, load(&a[608]));
+    let n1745 = (-w4_3)
         .madd(
-            f3_9_1,
-            a3_7
+            sin_q5,
+            (-w4_2)
                 .madd(
-                    f3_7_1,
-                    a3_6
-                        .madd(
-                            f3_6_1,
-                            a3_5
-                                .madd(
-                                    f3_5_1,
-                                    a3_4
-                                        .madd(
-                                            f3_4_1,
-                                            (-a3_3).madd(f3_1_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1)),
-                                        ),
-                                ),
-                        ),
+                    X5_t1,
+                    (-L::c(cpu, 0.07749999999947717))
+                        .madd(w5_t4, L::c(cpu, -0.34249999999768943) * w5_t1),
                 ),
         );
-    store(&a[799], n4049.store());
+    store(&a[704], n1745.store());
+    let w4_1 = L::load(cpu, load(&a[629]));
+    let n1758 = (-L::c(cpu, 0.07749999999947717))
+        .madd(
+            w4_2,
+            L::c(cpu, 0.00000028467339550935945)
+                .madd(w4_1, L::c(cpu, 0.0000012580727478962017) * w4_0),
+        );
+    store(&a[705], n1758.store());
+    let wd5_t4 = wd4_1 * sin_q5;
+    store(&a[706], wd5_t4.store());
+    let n1783 = wd4_2 * sin_q5;
+    store(&a[707], n1783.store());
+    let wd5_t6 = wd4_1 * X5_00;
+    store(&a[708], wd5_t6.store());
+    let n1793 = wd4_2 * X5_00;
+    store(&a[709], n1793.store());
 }
-/// Task 15 `adot_3^1..2,5..10+f_3^5..10+F_3+…`: 85 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 15 `f_2^1..5,3^1,7..9+wd_3..4+…`: 46 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1238,107 +922,82 @@ fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v3_3 = L::load(cpu, load(&a[564]));
-    let w3_3 = L::load(cpu, load(&a[592]));
-    let e3_3 = v3_3 - w3_3;
-    let v3_4 = L::load(cpu, load(&a[608]));
-    let w3_4 = L::load(cpu, load(&a[609]));
-    let e3_4 = v3_4 - w3_4;
-    let e3_2 = L::load(cpu, load(&a[507]));
-    let f3_2_2 = L::load(cpu, load(&a[784]));
-    let adot3_1_t2 = e3_2 * f3_2_2;
-    let n740 = L::load(cpu, load(&a[785]));
-    let p3_1 = L::load(cpu, load(&a[146]));
-    let adot3_1 = -(p3_1 * (n740 - adot3_1_t2));
-    store(&a[369], adot3_1.store());
-    let n753 = L::load(cpu, load(&a[786]));
-    let p3_2 = L::load(cpu, load(&a[147]));
-    let adot3_2 = -(p3_2 * (adot3_1_t2 + n753));
-    store(&a[370], adot3_2.store());
-    let f3_1_t8 = L::load(cpu, load(&a[641]));
-    let f3_5_t2 = L::c(cpu, 2.0) * f3_1_t8;
-    let wd3_0 = L::load(cpu, load(&a[594]));
-    let f3_5_2 = wd3_0 - f3_5_t2;
-    let n800 = L::load(cpu, load(&a[789]));
-    let p3_5 = L::load(cpu, load(&a[150]));
-    let adot3_5 = -(p3_5 * (e3_2.madd(f3_5_2, n800)));
-    store(&a[373], adot3_5.store());
-    let wd3_1 = L::load(cpu, load(&a[595]));
-    let f3_1_t10 = L::load(cpu, load(&a[642]));
-    let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t10, wd3_1);
-    let n815 = L::load(cpu, load(&a[790]));
-    let p3_6 = L::load(cpu, load(&a[151]));
-    let adot3_6 = -(p3_6 * (e3_2.madd(f3_6_2, n815)));
-    store(&a[374], adot3_6.store());
-    let wd3_4 = L::load(cpu, load(&a[736]));
-    let n857 = L::load(cpu, load(&a[625]));
-    let f3_7_2 = wd3_4 + n857;
-    let f3_7_5 = L::load(cpu, load(&a[649]));
-    let e3_5 = L::load(cpu, load(&a[544]));
-    let f3_5_0 = L::load(cpu, load(&a[788]));
-    let f3_7_3 = L::load(cpu, load(&a[791]));
-    let n863 = L::load(cpu, load(&a[792]));
-    let p3_7 = L::load(cpu, load(&a[152]));
-    let adot3_7 = -(p3_7
-        * (e3_5
-            .madd(
-                f3_7_5,
-                e3_4.madd(f3_5_0, e3_3.madd(f3_7_3, e3_2.madd(f3_7_2, n863))),
-            )));
-    store(&a[375], adot3_7.store());
-    let wd3_5 = L::load(cpu, load(&a[640]));
-    let n901 = L::load(cpu, load(&a[626]));
-    let f3_7_t3 = L::load(cpu, load(&a[621]));
-    let f3_7_t1 = L::load(cpu, load(&a[620]));
-    let f3_8_0 = wd3_5 + (f3_7_t1 + (f3_7_t3 + n901));
-    store(&a[800], f3_8_0.store());
-    let f3_4_1 = L::load(cpu, load(&a[787]));
-    let f3_8_4 = L::load(cpu, load(&a[793]));
-    let f3_8_3 = L::load(cpu, load(&a[738]));
-    let f3_8_2 = L::load(cpu, load(&a[650]));
-    let e3_0 = L::load(cpu, load(&a[610]));
-    let p3_8 = L::load(cpu, load(&a[153]));
-    let adot3_8 = -(p3_8
-        * (e3_5
-            .madd(
-                f3_4_1,
-                e3_4.madd(f3_8_4, e3_3.madd(f3_8_3, e3_2.madd(f3_8_2, e3_0 * f3_8_0))),
-            )));
-    store(&a[376], adot3_8.store());
-    let f3_9_4 = f3_5_t2 - wd3_0;
-    let f3_9_5 = L::load(cpu, load(&a[794]));
-    let n957 = L::load(cpu, load(&a[795]));
-    let p3_9 = L::load(cpu, load(&a[154]));
-    let adot3_9 = -(p3_9
-        * (e3_5.madd(f3_9_5, e3_4.madd(f3_9_4, e3_3.madd(f3_6_2, n957)))));
-    store(&a[377], adot3_9.store());
-    let n980 = L::load(cpu, load(&a[628]));
-    let f3_1_t7 = L::load(cpu, load(&a[614]));
-    let f3_1_t4 = L::load(cpu, load(&a[569]));
-    let f3_10_2 = f3_1_t4.madd(f3_1_t7, n980);
-    store(&a[801], f3_10_2.store());
-    let f3_10_3 = L::load(cpu, load(&a[652]));
-    let p3_10 = L::load(cpu, load(&a[155]));
-    let adot3_10 = -(p3_10
-        * (e3_5.madd(f3_8_0, e3_4.madd(f3_7_2, e3_3.madd(f3_10_3, e3_2 * f3_10_2)))));
-    store(&a[378], adot3_10.store());
-    let a3_7 = L::load(cpu, load(&a[262]));
-    let a3_6 = L::load(cpu, load(&a[261]));
-    let a3_5 = L::load(cpu, load(&a[260]));
-    let n4013 = L::load(cpu, load(&a[796]));
-    let a3_8 = L::load(cpu, load(&a[263]));
-    let n4039 = a3_8
-        .madd(f3_8_2, a3_7.madd(f3_7_2, a3_6.madd(f3_6_2, a3_5.madd(f3_5_2, n4013))));
-    store(&a[802], n4039.store());
-    let a3_9 = L::load(cpu, load(&a[264]));
-    let a3_10 = L::load(cpu, load(&a[265]));
-    let n4058 = a3_10.madd(f3_10_3, a3_9.madd(f3_6_2, a3_8.madd(f3_8_3, a3_7 * f3_7_3)));
-    store(&a[803], n4058.store());
-    let n4041 = L::load(cpu, load(&a[798]));
-    let n4059 = a3_10.madd(f3_7_2, a3_9.madd(f3_9_4, n4041));
-    store(&a[804], n4059.store());
+    let n293 = L::load(cpu, load(&a[498]));
+    let w2_t1 = L::load(cpu, load(&a[546]));
+    let ebar2_0 = (-L::c(cpu, 0.9999999999932537)).madd(w2_t1, n293);
+    store(&a[720], ebar2_0.store());
+    let w2_2 = L::load(cpu, load(&a[453]));
+    let v2_2 = L::load(cpu, load(&a[497]));
+    let ebar2_2 = w2_2 - v2_2;
+    store(&a[721], ebar2_2.store());
+    let v2_1 = L::load(cpu, load(&a[496]));
+    let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
+    store(&a[722], f2_1_t2.store());
+    let f2_1_t3 = L::c(cpu, 0.5) * v2_2;
+    store(&a[723], f2_1_t3.store());
+    let f2_1_t4 = L::load(cpu, load(&a[454]));
+    let f2_1_t5 = f2_1_t2 * f2_1_t4;
+    let w2_t2 = L::load(cpu, load(&a[547]));
+    let f2_1_t6 = w2_t2 * f2_1_t3;
+    let f2_1_t7 = L::c(cpu, 0.9999999999932537) * f2_1_t6;
+    let f2_1_t9 = w2_t1 * f2_1_t3;
+    store(&a[724], f2_1_t9.store());
+    let f2_1_t13 = w2_t1 * f2_1_t2;
+    store(&a[725], f2_1_t13.store());
+    let f2_1_t14 = L::c(cpu, 0.9999999999932537) * f2_1_t13;
+    store(&a[726], f2_1_t14.store());
+    let wd2_0 = L::load(cpu, load(&a[529]));
+    let f2_1_0 = wd2_0 + (f2_1_t5 - f2_1_t7);
+    store(&a[727], f2_1_0.store());
+    let n345 = ebar2_0 * f2_1_0;
+    store(&a[728], n345.store());
+    let f2_2_0 = f2_1_t5 + f2_1_t7;
+    store(&a[729], f2_2_0.store());
+    let f2_3_t1 = w2_2 * f2_1_t2;
+    let f2_3_0 = f2_3_t1 - f2_1_t7;
+    store(&a[730], f2_3_0.store());
+    let f2_4_1 = wd2_0
+        + (f2_3_t1 + ((-L::c(cpu, 1.9999999999865075)).madd(f2_1_t6, f2_1_t5)));
+    store(&a[731], f2_4_1.store());
+    let f2_5_t1 = w2_2 * f2_1_t3;
+    store(&a[732], f2_5_t1.store());
+    let f2_5_2 = wd2_0 + (f2_1_t5 - f2_3_t1);
+    store(&a[733], f2_5_2.store());
+    let X2_00 = L::load(cpu, load(&a[465]));
+    let wd3_5 = L::c(cpu, 9.809999999867637)
+        .madd(X2_00, L::c(cpu, 0.000001076249095280546) * wd2_0)
+        + L::c(cpu, 0.0000000001323607945235754);
+    store(&a[734], wd3_5.store());
+    let v3_5 = L::load(cpu, load(&a[563]));
+    let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
+    let f3_1_t5 = L::load(cpu, load(&a[565]));
+    let w3_0 = L::load(cpu, load(&a[578]));
+    let f3_7_t3 = L::c(cpu, 2.0) * (w3_0 * f3_1_t5);
+    let n711 = L::load(cpu, load(&a[678]));
+    let f3_7_t4 = L::c(cpu, 2.0) * n711;
+    let f3_7_t5 = L::c(cpu, 2.0) * (w3_0 * f3_1_t6);
+    let n842 = f3_7_t4 - f3_7_t5;
+    store(&a[735], n842.store());
+    let f3_7_t1 = L::load(cpu, load(&a[679]));
+    let n836 = L::load(cpu, load(&a[680]));
+    let f3_7_1 = n836 - f3_7_t3 - f3_7_t1 - wd3_5;
+    store(&a[736], f3_7_1.store());
+    let w3_1 = L::load(cpu, load(&a[551]));
+    let f3_8_t3 = L::c(cpu, 2.0) * (w3_1 * f3_1_t6);
+    store(&a[737], f3_8_t3.store());
+    let n885 = L::load(cpu, load(&a[682]));
+    let f3_8_0 = wd3_5 + (f3_7_t1 + (f3_7_t3 + n885));
+    store(&a[738], f3_8_0.store());
+    let n929 = f3_7_t5 - f3_7_t4;
+    store(&a[739], n929.store());
+    let sin_q4 = L::load(cpu, load(&a[512]));
+    let n1181 = wd3_5 * sin_q4;
+    store(&a[740], n1181.store());
+    let X4_00 = L::load(cpu, load(&a[513]));
+    let n1195 = wd3_5 * X4_00;
+    store(&a[741], n1195.store());
 }
-/// Task 16 `v_4..5+w_4..5+….2`: 48 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 16 `f_2^1..6+adot_2^1..5+F_2+…`: 85 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1353,98 +1012,85 @@ fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X4_00 = L::load(cpu, load(&a[481]));
-    let v3_3 = L::load(cpu, load(&a[564]));
-    let v4_t2 = L::load(cpu, load(&a[706]));
-    let v4_t1 = L::load(cpu, load(&a[571]));
-    let sin_q4 = L::load(cpu, load(&a[480]));
-    let v3_4 = L::load(cpu, load(&a[608]));
-    let v4_t5 = (-L::c(cpu, 0.000003673205103346574))
+    let n294 = L::load(cpu, load(&a[499]));
+    let w2_t2 = L::load(cpu, load(&a[547]));
+    let ebar2_1 = (-L::c(cpu, 0.9999999999932537)).madd(w2_t2, n294);
+    store(&a[752], ebar2_1.store());
+    let f2_1_t9 = L::load(cpu, load(&a[724]));
+    let f2_1_t10 = L::c(cpu, 0.9999999999932537) * f2_1_t9;
+    let f2_1_t1 = L::load(cpu, load(&a[531]));
+    let f2_1_t11 = w2_t2 * f2_1_t1;
+    let f2_1_t12 = L::c(cpu, 0.9999999999932537) * f2_1_t11;
+    let f2_1_t8 = L::load(cpu, load(&a[532]));
+    let f2_1_1 = f2_1_t8 - f2_1_t10;
+    let f2_1_t14 = L::load(cpu, load(&a[726]));
+    let f2_1_2 = f2_1_t12 + f2_1_t14;
+    let p2_1 = L::load(cpu, load(&a[130]));
+    let ebar2_2 = L::load(cpu, load(&a[721]));
+    let n345 = L::load(cpu, load(&a[728]));
+    let adot2_1 = p2_1 * (ebar2_2.madd(f2_1_2, ebar2_1.madd(f2_1_1, n345)));
+    store(&a[353], adot2_1.store());
+    let f2_2_2 = L::c(cpu, -0.9999999999932537).madd(f2_1_t11, -f2_1_t14);
+    let wd2_1 = L::load(cpu, load(&a[530]));
+    let f2_2_1 = wd2_1 + (f2_1_t8 + f2_1_t10);
+    let p2_2 = L::load(cpu, load(&a[131]));
+    let f2_2_0 = L::load(cpu, load(&a[729]));
+    let ebar2_0 = L::load(cpu, load(&a[720]));
+    let adot2_2 = p2_2 * (ebar2_2.madd(f2_2_2, ebar2_1.madd(f2_2_1, ebar2_0 * f2_2_0)));
+    store(&a[354], adot2_2.store());
+    let f2_3_1 = f2_1_t10 - f2_1_t8;
+    let wd2_2 = L::load(cpu, load(&a[528]));
+    let f2_3_2 = wd2_2 + (f2_1_t12 - f2_1_t14);
+    let p2_3 = L::load(cpu, load(&a[132]));
+    let f2_3_0 = L::load(cpu, load(&a[730]));
+    let adot2_3 = p2_3 * (ebar2_2.madd(f2_3_2, ebar2_1.madd(f2_3_1, ebar2_0 * f2_3_0)));
+    store(&a[355], adot2_3.store());
+    let f2_1_t2 = L::load(cpu, load(&a[722]));
+    let f2_4_t1 = w2_t2 * f2_1_t2;
+    let w2_t1 = L::load(cpu, load(&a[546]));
+    let f2_4_t2 = L::c(cpu, 1.9999999999865075) * (w2_t1 * f2_1_t1);
+    let f2_4_2 = L::c(cpu, 1.9999999999865075).madd(f2_4_t1, -f2_4_t2);
+    let f2_1_t4 = L::load(cpu, load(&a[454]));
+    let f2_4_0 = wd2_1
+        + (f2_1_t1.madd(f2_1_t4, L::c(cpu, 1.9999999999865075).madd(f2_1_t9, f2_1_t8)));
+    let p2_4 = L::load(cpu, load(&a[133]));
+    let f2_4_1 = L::load(cpu, load(&a[731]));
+    let adot2_4 = p2_4 * (ebar2_2.madd(f2_4_2, ebar2_1.madd(f2_4_1, ebar2_0 * f2_4_0)));
+    store(&a[356], adot2_4.store());
+    let f2_5_t1 = L::load(cpu, load(&a[732]));
+    let f2_5_1 = L::c(cpu, 2.0).madd(f2_5_t1, f2_4_t2);
+    let f2_1_t13 = L::load(cpu, load(&a[725]));
+    let f2_5_0 = (-L::c(cpu, 1.9999999999865075)).madd(f2_1_t13, wd2_2);
+    let n414 = ebar2_1.madd(f2_5_1, ebar2_0 * f2_5_0);
+    store(&a[753], n414.store());
+    let f2_1_t3 = L::load(cpu, load(&a[723]));
+    let f2_6_0 = f2_1_t3
+        .madd(f2_1_t4, L::c(cpu, -1.9999999999865075).madd(f2_4_t1, -f2_5_t1));
+    store(&a[754], f2_6_0.store());
+    let f2_6_1 = L::c(cpu, 1.9999999999865075).madd(f2_1_t11, wd2_2);
+    store(&a[755], f2_6_1.store());
+    let a2_3 = L::load(cpu, load(&a[242]));
+    let a2_2 = L::load(cpu, load(&a[241]));
+    let a2_1 = L::load(cpu, load(&a[240]));
+    let a2_4 = L::load(cpu, load(&a[243]));
+    let n4085 = a2_4.madd(f2_4_2, a2_3.madd(f2_3_2, a2_2.madd(f2_2_2, a2_1 * f2_1_2)));
+    store(&a[756], n4085.store());
+    let f2_1_0 = L::load(cpu, load(&a[727]));
+    let a2_5 = L::load(cpu, load(&a[244]));
+    let n4089 = a2_5
         .madd(
-            v3_4 * sin_q4,
-            v3_3
-                .madd(
-                    X4_00,
-                    (-L::c(cpu, 0.00000019284326792569511))
-                        .madd(v4_t2, L::c(cpu, -0.052499999999645816) * v4_t1),
-                ),
+            f2_5_0,
+            a2_4.madd(f2_4_0, a2_3.madd(f2_3_0, a2_2.madd(f2_2_0, a2_1 * f2_1_0))),
         );
-    let v2_t1 = L::load(cpu, load(&a[455]));
-    let v4_t6 = L::c(cpu, 0.0000010762490952660245) * (v2_t1 * sin_q4);
-    let v4_3 = v4_t5 - v4_t6;
-    store(&a[816], v4_3.store());
-    let v4_t4 = L::load(cpu, load(&a[708]));
-    let v4_t3 = L::load(cpu, load(&a[573]));
-    let v4_4 = (-L::c(cpu, 0.0000010762490952660245))
+    store(&a[757], n4089.store());
+    let n4090 = a2_5
         .madd(
-            v2_t1 * X4_00,
-            (-L::c(cpu, 0.000003673205103346574))
-                .madd(
-                    v3_4 * X4_00,
-                    (-v3_3)
-                        .madd(
-                            sin_q4,
-                            (-L::c(cpu, 0.00000019284326792569511))
-                                .madd(v4_t4, L::c(cpu, -0.052499999999645816) * v4_t3),
-                        ),
-                ),
+            f2_5_1,
+            a2_4.madd(f2_4_1, a2_3.madd(f2_3_1, a2_2.madd(f2_2_1, a2_1 * f2_1_1))),
         );
-    store(&a[817], v4_4.store());
-    let v3_2 = L::load(cpu, load(&a[499]));
-    let v3_1 = L::load(cpu, load(&a[563]));
-    let v4_5 = L::c(cpu, 0.000000000003953283669229965)
-        .madd(
-            v2_t1,
-            (-L::c(cpu, 0.9999999999932537))
-                .madd(
-                    v3_4,
-                    (-L::c(cpu, 0.052499999999645816))
-                        .madd(v3_2, L::c(cpu, 0.00000019284326792569511) * v3_1),
-                ),
-        );
-    store(&a[818], v4_5.store());
-    let w3_4 = L::load(cpu, load(&a[609]));
-    let w3_2 = L::load(cpu, load(&a[506]));
-    let w3_1 = L::load(cpu, load(&a[504]));
-    let w2_t1 = L::load(cpu, load(&a[458]));
-    let w4_5 = L::c(cpu, 0.000000000003953283669229965)
-        .madd(
-            w2_t1,
-            (-L::c(cpu, 0.9999999999932537))
-                .madd(
-                    w3_4,
-                    (-L::c(cpu, 0.052499999999645816))
-                        .madd(w3_2, L::c(cpu, 0.00000019284326792569511) * w3_1),
-                ),
-        );
-    let n1161 = v4_t6 - v4_t5;
-    store(&a[819], n1161.store());
-    let e4_5 = v4_5 - w4_5;
-    store(&a[820], e4_5.store());
-    let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
-    store(&a[821], f4_1_t4.store());
-    let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
-    store(&a[822], f4_1_t5.store());
-    let f4_1_t6 = L::c(cpu, 0.5) * v4_5;
-    store(&a[823], f4_1_t6.store());
-    let sin_q5 = L::load(cpu, load(&a[688]));
-    let n1691 = v4_4 * sin_q5;
-    store(&a[824], n1691.store());
-    let n1695 = v4_5 * sin_q5;
-    store(&a[825], n1695.store());
-    let X5_00 = L::load(cpu, load(&a[689]));
-    let n1708 = v4_4 * X5_00;
-    store(&a[826], n1708.store());
-    let n1712 = v4_5 * X5_00;
-    store(&a[827], n1712.store());
-    let n1762 = w4_5 * sin_q5;
-    store(&a[828], n1762.store());
-    let n1779 = w4_5 * X5_00;
-    store(&a[829], n1779.store());
-    let w5_t8 = L::c(cpu, 0.000003673205103346574) * w4_5;
-    store(&a[830], w5_t8.store());
+    store(&a[758], n4090.store());
 }
-/// Task 17 `w_4..5+wd_4..5+f_4^1,7+…`: 48 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 17 `adot_2^5..9+F_2`: 49 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1459,91 +1105,66 @@ fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n1121 = L::load(cpu, load(&a[597]));
-    let sin_q4 = L::load(cpu, load(&a[480]));
-    let w3_4 = L::load(cpu, load(&a[609]));
-    let w4_t7 = (-L::c(cpu, 0.000003673205103346574)).madd(w3_4 * sin_q4, n1121);
-    let w4_t8 = L::load(cpu, load(&a[576]));
-    let w4_3 = w4_t7 - w4_t8;
-    store(&a[832], w4_3.store());
-    let qdr4 = L::load(cpu, load(&a[704]));
-    let v4_0 = L::load(cpu, load(&a[707]));
-    let wd4_t1 = qdr4 * v4_0;
-    let wd4_t5 = L::load(cpu, load(&a[603]));
-    let n1181 = L::load(cpu, load(&a[602]));
-    let wd4_t6 = L::c(cpu, 0.9999999999932537).madd(wd4_t5, -n1181);
-    let wd4_1 = wd4_t6 - wd4_t1;
-    store(&a[833], wd4_1.store());
-    let w4_0 = L::load(cpu, load(&a[711]));
-    let e4_0 = v4_0 - w4_0;
-    store(&a[834], e4_0.store());
-    let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
-    store(&a[835], f4_1_t1.store());
-    let v4_2 = L::load(cpu, load(&a[710]));
-    let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
-    store(&a[836], f4_1_t3.store());
-    let f4_1_t8 = w4_t8 - w4_t7;
-    store(&a[837], f4_1_t8.store());
-    let f4_1_t13 = w4_0 * f4_1_t3;
-    store(&a[838], f4_1_t13.store());
-    let n1446 = wd4_t1 - wd4_t6;
-    store(&a[839], n1446.store());
-    let n1715 = L::c(cpu, 0.0000012580727478962017) * v4_0;
-    store(&a[840], n1715.store());
-    let X5_00 = L::load(cpu, load(&a[689]));
-    let w5_t1 = w4_0 * X5_00;
-    let w4_1 = L::load(cpu, load(&a[713]));
-    let sin_q5 = L::load(cpu, load(&a[688]));
-    let w5_t2 = w4_1 * sin_q5;
-    let w4_2 = L::load(cpu, load(&a[714]));
-    let w5_0 = L::c(cpu, 0.9999999999932537)
-        .madd(w4_2 * sin_q5, (-L::c(cpu, 0.000003673205103346574)).madd(w5_t2, w5_t1));
-    store(&a[841], w5_0.store());
-    let w5_t3 = L::load(cpu, load(&a[721]));
-    let w5_t4 = L::load(cpu, load(&a[722]));
-    let w5_t5 = L::c(cpu, 0.000003673205103346574).madd(w5_t4, w5_t3);
-    store(&a[842], w5_t5.store());
-    let w5_t6 = L::c(cpu, 0.9999999999932537) * (w4_2 * X5_00);
-    store(&a[843], w5_t6.store());
-    let w5_1 = w5_t6 - w5_t5;
-    store(&a[844], w5_1.store());
-    let X5_32 = L::load(cpu, load(&a[691]));
-    let n1757 = w4_3
+    let p2_5 = L::load(cpu, load(&a[134]));
+    let f2_5_2 = L::load(cpu, load(&a[733]));
+    let ebar2_2 = L::load(cpu, load(&a[721]));
+    let n414 = L::load(cpu, load(&a[753]));
+    let adot2_5 = p2_5 * (ebar2_2.madd(f2_5_2, n414));
+    store(&a[357], adot2_5.store());
+    let p2_6 = L::load(cpu, load(&a[135]));
+    let f2_6_2 = L::load(cpu, load(&a[533]));
+    let f2_6_1 = L::load(cpu, load(&a[755]));
+    let ebar2_1 = L::load(cpu, load(&a[752]));
+    let f2_6_0 = L::load(cpu, load(&a[754]));
+    let ebar2_0 = L::load(cpu, load(&a[720]));
+    let adot2_6 = p2_6 * (ebar2_2.madd(f2_6_2, ebar2_1.madd(f2_6_1, ebar2_0 * f2_6_0)));
+    store(&a[358], adot2_6.store());
+    let p2_7 = L::load(cpu, load(&a[136]));
+    let X2_00 = L::load(cpu, load(&a[465]));
+    let adot2_7 = p2_7
+        * ((-L::c(cpu, 9.809999999933819))
+            .madd(X2_00 * ebar2_2, L::c(cpu, 0.00003603414206382989) * ebar2_1));
+    store(&a[359], adot2_7.store());
+    let p2_8 = L::load(cpu, load(&a[137]));
+    let sin_q2 = L::load(cpu, load(&a[464]));
+    let adot2_8 = p2_8
+        * ((-L::c(cpu, 0.00003603414206382989))
+            .madd(ebar2_0, L::c(cpu, 9.809999999933819) * (sin_q2 * ebar2_2)));
+    store(&a[360], adot2_8.store());
+    let p2_9 = L::load(cpu, load(&a[138]));
+    let adot2_9 = p2_9
+        * ((-L::c(cpu, 9.809999999933819))
+            .madd(sin_q2 * ebar2_1, L::c(cpu, 9.809999999933819) * (X2_00 * ebar2_0)));
+    store(&a[361], adot2_9.store());
+    let a2_7 = L::load(cpu, load(&a[246]));
+    let a2_6 = L::load(cpu, load(&a[245]));
+    let a2_5 = L::load(cpu, load(&a[244]));
+    let n4085 = L::load(cpu, load(&a[756]));
+    let a2_8 = L::load(cpu, load(&a[247]));
+    let n4115 = L::c(cpu, 9.809999999933819)
         .madd(
-            X5_00,
-            w4_2
-                .madd(
-                    X5_32,
-                    (-L::c(cpu, 0.07749999999947717))
-                        .madd(w5_t2, L::c(cpu, -0.34249999999768943) * w5_t3),
-                ),
+            a2_8 * sin_q2,
+            (-L::c(cpu, 9.809999999933819))
+                .madd(a2_7 * X2_00, a2_6.madd(f2_6_2, a2_5.madd(f2_5_2, n4085))),
         );
-    store(&a[845], n1757.store());
-    let X5_t1 = L::load(cpu, load(&a[690]));
-    let n1774 = (-w4_3)
+    store(&a[768], n4115.store());
+    let n4089 = L::load(cpu, load(&a[757]));
+    let a2_9 = L::load(cpu, load(&a[248]));
+    let n4126 = L::c(cpu, 9.809999999933819)
         .madd(
-            sin_q5,
-            (-w4_2)
-                .madd(
-                    X5_t1,
-                    (-L::c(cpu, 0.07749999999947717))
-                        .madd(w5_t4, L::c(cpu, -0.34249999999768943) * w5_t1),
-                ),
+            a2_9 * X2_00,
+            (-L::c(cpu, 0.00003603414206382989)).madd(a2_8, a2_6.madd(f2_6_0, n4089)),
         );
-    store(&a[846], n1774.store());
-    let n1787 = (-L::c(cpu, 0.07749999999947717))
+    store(&a[769], n4126.store());
+    let n4090 = L::load(cpu, load(&a[758]));
+    let n4128 = (-L::c(cpu, 9.809999999933819))
         .madd(
-            w4_2,
-            L::c(cpu, 0.00000028467339550935945)
-                .madd(w4_1, L::c(cpu, 0.0000012580727478962017) * w4_0),
+            a2_9 * sin_q2,
+            L::c(cpu, 0.00003603414206382989).madd(a2_7, a2_6.madd(f2_6_1, n4090)),
         );
-    store(&a[847], n1787.store());
-    let wd5_t4 = wd4_1 * sin_q5;
-    store(&a[848], wd5_t4.store());
-    let wd5_t6 = wd4_1 * X5_00;
-    store(&a[849], wd5_t6.store());
+    store(&a[770], n4128.store());
 }
-/// Task 18 `f_4^1..2,6,5^1..4,6..7+wd_5..6+F_4..5+…`: 64 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 18 `f_3^1,3..9+adot_3^5..6+F_3+…`: 46 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1558,113 +1179,77 @@ fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d5 = L::load(cpu, load(&a[68]));
-    let qd_d5 = L::load(cpu, load(&a[67]));
-    let qd5 = L::load(cpu, load(&a[65]));
-    let lambda5 = L::load(cpu, load(&a[176]));
-    let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
-    let qdd_d6 = L::load(cpu, load(&a[84]));
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let qd6 = L::load(cpu, load(&a[81]));
-    let lambda6 = L::load(cpu, load(&a[192]));
-    let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
-    let w4_2 = L::load(cpu, load(&a[714]));
-    let f4_1_t1 = L::load(cpu, load(&a[835]));
-    let f4_1_t12 = w4_2 * f4_1_t1;
-    let f4_1_t13 = L::load(cpu, load(&a[838]));
-    let f4_1_1 = f4_1_t12 + f4_1_t13;
-    store(&a[864], f4_1_1.store());
-    let wd4_1 = L::load(cpu, load(&a[833]));
-    let f4_2_1 = wd4_1 + (f4_1_t12 - f4_1_t13);
-    store(&a[865], f4_2_1.store());
-    let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_1);
-    store(&a[866], f4_6_2.store());
-    let qdr5 = L::load(cpu, load(&a[768]));
-    let v5_0 = L::load(cpu, load(&a[770]));
-    let wd5_t1 = qdr5 * v5_0;
-    let n1822 = L::load(cpu, load(&a[753]));
-    let wd5_t6 = L::load(cpu, load(&a[849]));
-    let wd5_t5 = L::load(cpu, load(&a[752]));
-    let wd5_t7 = L::c(cpu, 0.9999999999932537)
-        .madd(n1822, -(L::c(cpu, 0.000003673205103346574).madd(wd5_t6, wd5_t5)));
-    let wd4_2 = L::load(cpu, load(&a[745]));
-    let wd5_2 = qddr5
-        + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(wd4_2, L::c(cpu, -0.9999999999932537) * wd4_1));
-    store(&a[867], wd5_2.store());
-    let wd5_1 = wd5_t7 - wd5_t1;
-    store(&a[868], wd5_1.store());
-    let w5_0 = L::load(cpu, load(&a[841]));
-    let e5_0 = v5_0 - w5_0;
-    store(&a[869], e5_0.store());
-    let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
-    store(&a[870], f5_1_t1.store());
-    let v5_1 = L::load(cpu, load(&a[771]));
-    let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
-    store(&a[871], f5_1_t2.store());
-    let w5_t5 = L::load(cpu, load(&a[842]));
-    let w5_t6 = L::load(cpu, load(&a[843]));
-    let f5_1_t7 = w5_t5 - w5_t6;
-    store(&a[872], f5_1_t7.store());
-    let w5_2 = L::load(cpu, load(&a[775]));
-    let f5_1_t9 = w5_2 * f5_1_t2;
-    store(&a[873], f5_1_t9.store());
-    let f5_1_t11 = w5_2 * f5_1_t1;
-    store(&a[874], f5_1_t11.store());
-    let f5_1_t13 = f5_1_t1 * f5_1_t7;
-    store(&a[875], f5_1_t13.store());
-    let f5_1_t14 = w5_0 * f5_1_t2;
-    store(&a[876], f5_1_t14.store());
-    let f5_1_2 = f5_1_t13 - f5_1_t14;
-    store(&a[877], f5_1_2.store());
-    let w5_1 = L::load(cpu, load(&a[844]));
-    let f5_2_t1 = w5_1 * f5_1_t1;
-    store(&a[878], f5_2_t1.store());
-    let f5_2_2 = f5_1_t14 + f5_2_t1;
-    store(&a[879], f5_2_2.store());
-    let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
-    store(&a[880], f5_3_2.store());
-    let f5_4_t1 = w5_1 * f5_1_t2;
-    store(&a[881], f5_4_t1.store());
-    let f5_4_t2 = w5_0 * f5_1_t1;
-    store(&a[882], f5_4_t2.store());
-    let f5_4_t3 = f5_1_t2 * f5_1_t7;
-    store(&a[883], f5_4_t3.store());
-    let f5_4_t4 = L::c(cpu, 2.0) * f5_4_t2;
-    store(&a[884], f5_4_t4.store());
-    let f5_4_2 = f5_4_t3 + (f5_4_t4 - f5_4_t1);
-    store(&a[885], f5_4_2.store());
-    let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t11, wd5_1);
-    store(&a[886], f5_6_2.store());
-    let n2078 = wd5_t1 - wd5_t7;
-    store(&a[887], n2078.store());
-    let sin_q6 = L::load(cpu, load(&a[776]));
-    let n2359 = wd5_1 * sin_q6;
-    store(&a[888], n2359.store());
-    let n2363 = wd5_2 * sin_q6;
-    store(&a[889], n2363.store());
-    let X6_00 = L::load(cpu, load(&a[777]));
-    let n2368 = wd5_1 * X6_00;
-    store(&a[890], n2368.store());
-    let n2373 = wd5_2 * X6_00;
-    store(&a[891], n2373.store());
-    let wd6_2 = qddr6
-        + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(wd5_2, L::c(cpu, -0.9999999999932537) * wd5_1));
-    store(&a[892], wd6_2.store());
-    let a5_3 = L::load(cpu, load(&a[290]));
-    let a5_2 = L::load(cpu, load(&a[289]));
-    let a5_1 = L::load(cpu, load(&a[288]));
-    let a5_4 = L::load(cpu, load(&a[291]));
-    let n3744 = a5_4.madd(f5_4_2, a5_3.madd(f5_3_2, a5_2.madd(f5_2_2, a5_1 * f5_1_2)));
-    store(&a[893], n3744.store());
-    let a4_2 = L::load(cpu, load(&a[273]));
-    let a4_1 = L::load(cpu, load(&a[272]));
-    let a4_3 = L::load(cpu, load(&a[274]));
-    let n3858 = (-a4_3).madd(f4_1_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1));
-    store(&a[894], n3858.store());
+    let w3_0 = L::load(cpu, load(&a[578]));
+    let v3_0 = L::load(cpu, load(&a[501]));
+    let ebar3_0 = w3_0 - v3_0;
+    store(&a[784], ebar3_0.store());
+    let w3_1 = L::load(cpu, load(&a[551]));
+    let v3_1 = L::load(cpu, load(&a[504]));
+    let ebar3_1 = w3_1 - v3_1;
+    store(&a[785], ebar3_1.store());
+    let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
+    let w3_2 = L::load(cpu, load(&a[553]));
+    let f3_1_t8 = w3_2 * f3_1_t2;
+    store(&a[786], f3_1_t8.store());
+    let f3_1_t1 = L::load(cpu, load(&a[673]));
+    let f3_1_t10 = w3_2 * f3_1_t1;
+    store(&a[787], f3_1_t10.store());
+    let f3_1_t3 = L::load(cpu, load(&a[674]));
+    let f3_1_t11 = w3_0 * f3_1_t3;
+    store(&a[788], f3_1_t11.store());
+    let n690 = f3_1_t10 - f3_1_t11;
+    store(&a[789], n690.store());
+    let f3_1_t12 = w3_1 * f3_1_t1;
+    let f3_1_t13 = w3_0 * f3_1_t2;
+    let f3_1_1 = f3_1_t10 + f3_1_t11;
+    store(&a[790], f3_1_1.store());
+    let f3_2_2 = f3_1_t12 + f3_1_t13;
+    store(&a[791], f3_2_2.store());
+    let wd3_2 = L::load(cpu, load(&a[538]));
+    let f3_3_2 = wd3_2 + (f3_1_t13 - f3_1_t12);
+    store(&a[792], f3_3_2.store());
+    let f3_4_t1 = w3_1 * f3_1_t2;
+    let f3_4_t2 = w3_0 * f3_1_t1;
+    let f3_4_t3 = L::c(cpu, 2.0) * f3_4_t1;
+    let f3_4_t4 = L::c(cpu, -2.0) * f3_4_t1;
+    let f3_4_t5 = L::c(cpu, 2.0) * f3_4_t2;
+    let f3_4_2 = f3_4_t5 - f3_4_t3;
+    store(&a[793], f3_4_2.store());
+    let f3_5_t1 = L::c(cpu, 2.0) * (w3_2 * f3_1_t3);
+    let f3_5_1 = f3_5_t1 - f3_4_t5;
+    store(&a[794], f3_5_1.store());
+    let f3_5_t2 = L::c(cpu, 2.0) * f3_1_t8;
+    store(&a[795], f3_5_t2.store());
+    let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t13, wd3_2);
+    store(&a[796], f3_5_0.store());
+    let n787 = ebar3_1.madd(f3_5_1, ebar3_0 * f3_5_0);
+    store(&a[797], n787.store());
+    let f3_6_0 = f3_4_t3 - f3_5_t1;
+    store(&a[798], f3_6_0.store());
+    let f3_6_t1 = L::c(cpu, 2.0) * f3_1_t12;
+    let f3_6_1 = wd3_2 - f3_6_t1;
+    store(&a[799], f3_6_1.store());
+    let n801 = ebar3_1.madd(f3_6_1, ebar3_0 * f3_6_0);
+    store(&a[800], n801.store());
+    let f3_7_3 = f3_4_t4 - f3_5_t1;
+    store(&a[801], f3_7_3.store());
+    let f3_8_4 = L::c(cpu, -2.0).madd(f3_4_t2, -f3_5_t1);
+    store(&a[802], f3_8_4.store());
+    let f3_8_3 = f3_6_t1 - wd3_2;
+    store(&a[803], f3_8_3.store());
+    let f3_9_5 = f3_4_t4 - f3_4_t5;
+    store(&a[804], f3_9_5.store());
+    let a3_1 = L::load(cpu, load(&a[256]));
+    let n3932 = a3_1 * f3_1_1;
+    store(&a[805], n3932.store());
+    let a3_7 = L::load(cpu, load(&a[262]));
+    let a3_8 = L::load(cpu, load(&a[263]));
+    let n3981 = a3_8.madd(f3_8_3, a3_7 * f3_7_3);
+    store(&a[806], n3981.store());
+    let n3982 = a3_8.madd(f3_8_4, a3_7 * f3_5_0);
+    store(&a[807], n3982.store());
 }
-/// Task 19 `wd_4..6`: 56 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 19 `X_6`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1679,118 +1264,14 @@ fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd4_t7 = L::load(cpu, load(&a[744]));
-    let wd4_t8 = L::load(cpu, load(&a[657]));
-    let wd4_5 = wd4_t7 - wd4_t8;
-    store(&a[896], wd4_5.store());
-    let v4_4 = L::load(cpu, load(&a[817]));
-    let qdr4 = L::load(cpu, load(&a[704]));
-    let n1200 = L::load(cpu, load(&a[654]));
-    let n1196 = L::load(cpu, load(&a[742]));
-    let n1195 = L::load(cpu, load(&a[653]));
-    let wd4_3 = qdr4
-        .madd(
-            v4_4,
-            L::c(cpu, 0.9999999999932537)
-                .madd(n1200, (-L::c(cpu, 0.000003673205103346574)).madd(n1196, n1195)),
-        );
-    store(&a[897], wd4_3.store());
-    let n1161 = L::load(cpu, load(&a[819]));
-    let n1214 = L::load(cpu, load(&a[656]));
-    let n1210 = L::load(cpu, load(&a[743]));
-    let n1209 = L::load(cpu, load(&a[655]));
-    let wd4_4 = qdr4
-        .madd(
-            n1161,
-            L::c(cpu, 0.9999999999932537)
-                .madd(n1214, (-L::c(cpu, 0.000003673205103346574)).madd(n1210, n1209)),
-        );
-    store(&a[898], wd4_4.store());
-    let sin_q5 = L::load(cpu, load(&a[688]));
-    let X5_00 = L::load(cpu, load(&a[689]));
-    let X5_32 = L::load(cpu, load(&a[691]));
-    let wd4_2 = L::load(cpu, load(&a[745]));
-    let wd5_t4 = L::load(cpu, load(&a[848]));
-    let n1829 = L::load(cpu, load(&a[754]));
-    let n1843 = L::c(cpu, 0.9999999999932537)
-        .madd(
-            wd4_5 * sin_q5,
-            (-L::c(cpu, 0.000003673205103346574))
-                .madd(
-                    wd4_4 * sin_q5,
-                    wd4_3
-                        .madd(
-                            X5_00,
-                            wd4_2
-                                .madd(
-                                    X5_32,
-                                    (-L::c(cpu, 0.07749999999947717)).madd(wd5_t4, n1829),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[899], n1843.store());
-    let X5_t1 = L::load(cpu, load(&a[690]));
-    let wd5_t6 = L::load(cpu, load(&a[849]));
-    let n1844 = L::load(cpu, load(&a[755]));
-    let wd5_t8 = L::c(cpu, 0.9999999999932537)
-        .madd(
-            wd4_5 * X5_00,
-            (-L::c(cpu, 0.000003673205103346574))
-                .madd(
-                    wd4_4 * X5_00,
-                    (-wd4_3)
-                        .madd(
-                            sin_q5,
-                            (-wd4_2)
-                                .madd(
-                                    X5_t1,
-                                    (-L::c(cpu, 0.07749999999947717)).madd(wd5_t6, n1844),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[900], wd5_t8.store());
-    let wd4_1 = L::load(cpu, load(&a[833]));
-    let wd4_0 = L::load(cpu, load(&a[746]));
-    let wd5_t9 = (-L::c(cpu, 0.9999999999932537))
-        .madd(
-            wd4_4,
-            (-L::c(cpu, 0.07749999999947717))
-                .madd(
-                    wd4_2,
-                    L::c(cpu, 0.00000028467339550935945)
-                        .madd(wd4_1, L::c(cpu, 0.0000012580727478962017) * wd4_0),
-                ),
-        );
-    store(&a[901], wd5_t9.store());
-    let wd5_t10 = L::c(cpu, 0.000003673205103346574) * wd4_5;
-    store(&a[902], wd5_t10.store());
-    let wd5_5 = wd5_t9 - wd5_t10;
-    store(&a[903], wd5_5.store());
-    let v5_1 = L::load(cpu, load(&a[771]));
-    let qdr5 = L::load(cpu, load(&a[768]));
-    let n1812 = L::load(cpu, load(&a[751]));
-    let wd5_t3 = L::load(cpu, load(&a[750]));
-    let wd5_0 = qdr5
-        .madd(
-            v5_1,
-            L::c(cpu, 0.9999999999932537)
-                .madd(n1812, (-L::c(cpu, 0.000003673205103346574)).madd(wd5_t4, wd5_t3)),
-        );
-    store(&a[904], wd5_0.store());
-    let X6_00 = L::load(cpu, load(&a[777]));
-    let n2358 = wd5_0 * X6_00;
-    store(&a[905], n2358.store());
-    let sin_q6 = L::load(cpu, load(&a[776]));
-    let n2366 = wd5_0 * sin_q6;
-    store(&a[906], n2366.store());
-    let n2385 = wd5_5 * sin_q6;
-    store(&a[907], n2385.store());
-    let n2395 = wd5_5 * X6_00;
-    store(&a[908], n2395.store());
+    let q6 = L::load(cpu, load(&a[80]));
+    let sincos_q6 = q6.sin_cos();
+    let sin_q6 = sincos_q6.0;
+    store(&a[816], sin_q6.store());
+    let X6_00 = sincos_q6.1;
+    store(&a[817], X6_00.store());
 }
-/// Task 20 `f_4^1..10+F_4+…`: 76 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 20 `v_4..6+wd_4..5+…`: 53 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1805,119 +1286,105 @@ fn task_20_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_1 = L::load(cpu, load(&a[709]));
-    let w4_1 = L::load(cpu, load(&a[713]));
-    let e4_1 = v4_1 - w4_1;
-    store(&a[912], e4_1.store());
-    let v4_3 = L::load(cpu, load(&a[816]));
-    let w4_3 = L::load(cpu, load(&a[832]));
-    let e4_3 = v4_3 - w4_3;
-    store(&a[913], e4_3.store());
-    let w4_t4 = L::load(cpu, load(&a[712]));
-    let w4_t6 = L::load(cpu, load(&a[514]));
-    let f4_1_t7 = w4_t4 - w4_t6;
-    store(&a[914], f4_1_t7.store());
-    let w4_t10 = L::load(cpu, load(&a[577]));
-    let w4_t9 = L::load(cpu, load(&a[740]));
-    let f4_1_t9 = w4_t10 - w4_t9;
-    store(&a[915], f4_1_t9.store());
-    let w4_2 = L::load(cpu, load(&a[714]));
-    let f4_1_t2 = L::load(cpu, load(&a[747]));
-    let f4_1_t10 = w4_2 * f4_1_t2;
-    let f4_1_t3 = L::load(cpu, load(&a[836]));
-    let f4_1_t11 = w4_1 * f4_1_t3;
-    let f4_1_t1 = L::load(cpu, load(&a[835]));
-    let f4_1_t14 = f4_1_t1 * f4_1_t7;
-    let f4_1_t5 = L::load(cpu, load(&a[822]));
-    let n1271 = w4_2 * f4_1_t5;
-    store(&a[916], n1271.store());
-    let f4_1_t4 = L::load(cpu, load(&a[821]));
-    let n1279 = w4_2 * f4_1_t4;
-    store(&a[917], n1279.store());
-    let w4_0 = L::load(cpu, load(&a[711]));
-    let n1289 = w4_0 * f4_1_t5;
-    store(&a[918], n1289.store());
-    let f4_1_t15 = L::load(cpu, load(&a[748]));
-    let f4_1_2 = f4_1_t14 - f4_1_t15;
-    store(&a[919], f4_1_2.store());
-    let wd4_0 = L::load(cpu, load(&a[746]));
-    let f4_1_0 = wd4_0 + (f4_1_t11 - f4_1_t10);
-    store(&a[920], f4_1_0.store());
-    let f4_2_t1 = w4_1 * f4_1_t1;
-    let f4_3_0 = f4_1_t10 + f4_1_t11;
-    store(&a[921], f4_3_0.store());
-    let f4_2_2 = f4_1_t15 + f4_2_t1;
-    store(&a[922], f4_2_2.store());
-    let wd4_2 = L::load(cpu, load(&a[745]));
-    let f4_3_2 = wd4_2 + (f4_1_t14 + f4_1_t15);
-    store(&a[923], f4_3_2.store());
-    let f4_4_t1 = w4_1 * f4_1_t2;
-    store(&a[924], f4_4_t1.store());
-    let f4_4_t2 = w4_0 * f4_1_t1;
-    let f4_4_t3 = f4_1_t2 * f4_1_t7;
-    let f4_4_t4 = L::c(cpu, 2.0) * f4_4_t2;
-    let f4_4_2 = f4_4_t3 + (f4_4_t4 - f4_4_t1);
-    store(&a[925], f4_4_2.store());
-    let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t11, wd4_0);
-    store(&a[926], f4_4_1.store());
-    let f4_5_t1 = f4_1_t3 * f4_1_t7;
-    let f4_5_t2 = L::c(cpu, 2.0) * (w4_2 * f4_1_t3);
-    store(&a[927], f4_5_t2.store());
-    let f4_5_1 = f4_5_t2 - f4_4_t4;
-    store(&a[928], f4_5_1.store());
-    let f4_5_t4 = L::c(cpu, 2.0) * f4_1_t10;
-    let f4_5_t3 = L::load(cpu, load(&a[749]));
-    let f4_5_0 = wd4_2 + (f4_2_t1 + (f4_1_t14 + f4_5_t3));
-    store(&a[929], f4_5_0.store());
-    let f4_5_2 = wd4_0 + (f4_5_t1 + (f4_1_t11 - f4_5_t4));
-    store(&a[930], f4_5_2.store());
-    let f4_6_1 = wd4_2 + (f4_1_t14 - f4_2_t1);
-    store(&a[931], f4_6_1.store());
-    let f4_7_0 = w4_1.madd(f4_1_t5, f4_1_t5 * f4_1_t7);
-    store(&a[932], f4_7_0.store());
-    let n1423 = f4_4_t3 - f4_4_t1;
-    store(&a[933], n1423.store());
-    let f4_1_t6 = L::load(cpu, load(&a[823]));
-    let f4_7_t7 = L::c(cpu, 2.0) * (w4_0 * f4_1_t6);
-    store(&a[934], f4_7_t7.store());
-    let f4_7_4 = wd4_2 + f4_5_t3;
-    store(&a[935], f4_7_4.store());
-    let f4_8_4 = L::c(cpu, -2.0).madd(f4_4_t2, -f4_5_t2);
-    store(&a[936], f4_8_4.store());
-    let f4_8_3 = f4_2_t1 - f4_1_t14 - wd4_2;
-    store(&a[937], f4_8_3.store());
-    let f4_8_5 = wd4_0 + (f4_1_t11 - f4_5_t1);
-    store(&a[938], f4_8_5.store());
-    let f4_9_5 = f4_4_t3 - (f4_4_t1 + f4_4_t4);
-    store(&a[939], f4_9_5.store());
-    let f4_9_4 = f4_5_t4 - wd4_0;
-    store(&a[940], f4_9_4.store());
-    let f4_1_t8 = L::load(cpu, load(&a[837]));
-    let f4_10_1 = f4_1_t6.madd(f4_1_t8, w4_3 * f4_1_t6);
-    store(&a[941], f4_10_1.store());
-    let w4_4 = L::load(cpu, load(&a[741]));
-    let f4_10_2 = f4_1_t4.madd(f4_1_t9, w4_4 * f4_1_t4);
-    store(&a[942], f4_10_2.store());
-    let n1613 = e4_1 * f4_10_1;
-    store(&a[943], n1613.store());
-    let a4_4 = L::load(cpu, load(&a[275]));
-    let a4_3 = L::load(cpu, load(&a[274]));
-    let a4_2 = L::load(cpu, load(&a[273]));
-    let a4_1 = L::load(cpu, load(&a[272]));
-    let a4_5 = L::load(cpu, load(&a[276]));
-    let n3871 = a4_5
+    let n1036 = L::load(cpu, load(&a[643]));
+    let n1037 = L::load(cpu, load(&a[567]));
+    let v4_t5 = (-L::c(cpu, 0.000003673205103346574)).madd(n1037, n1036);
+    let v4_t6 = L::load(cpu, load(&a[568]));
+    let v4_3 = v4_t5 - v4_t6;
+    store(&a[832], v4_3.store());
+    let n1055 = L::load(cpu, load(&a[569]));
+    let n1054 = L::load(cpu, load(&a[644]));
+    let n1059 = L::load(cpu, load(&a[570]));
+    let v4_4 = (-L::c(cpu, 0.0000010762490952660245))
+        .madd(n1059, (-L::c(cpu, 0.000003673205103346574)).madd(n1055, n1054));
+    store(&a[833], v4_4.store());
+    let n1070 = L::load(cpu, load(&a[683]));
+    let v2_t1 = L::load(cpu, load(&a[466]));
+    let v4_5 = L::c(cpu, 0.000000000003953283669229965).madd(v2_t1, n1070);
+    store(&a[834], v4_5.store());
+    let X4_00 = L::load(cpu, load(&a[513]));
+    let w2_t1 = L::load(cpu, load(&a[546]));
+    let w4_t10 = L::c(cpu, 0.0000010762490952660245) * (w2_t1 * X4_00);
+    let w4_t9 = L::load(cpu, load(&a[646]));
+    let w4_4 = w4_t9 - w4_t10;
+    store(&a[835], w4_4.store());
+    let n1142 = v4_t6 - v4_t5;
+    store(&a[836], n1142.store());
+    let v4_1 = L::load(cpu, load(&a[642]));
+    let qdr4 = L::load(cpu, load(&a[560]));
+    let wd4_t3 = L::load(cpu, load(&a[539]));
+    let wd4_t2 = L::load(cpu, load(&a[662]));
+    let n1149 = L::load(cpu, load(&a[661]));
+    let wd4_0 = qdr4
         .madd(
-            f4_5_2,
-            a4_4.madd(f4_4_2, a4_3.madd(f4_3_2, a4_2.madd(f4_2_2, a4_1 * f4_1_2))),
+            v4_1,
+            L::c(cpu, 0.9999999999932537)
+                .madd(wd4_t3, (-L::c(cpu, 0.000003673205103346574)).madd(wd4_t2, n1149)),
         );
-    store(&a[944], n3871.store());
-    let a4_8 = L::load(cpu, load(&a[279]));
-    let a4_7 = L::load(cpu, load(&a[278]));
-    let a4_9 = L::load(cpu, load(&a[280]));
-    let n3908 = a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, a4_7 * f4_7_4));
-    store(&a[945], n3908.store());
+    store(&a[837], wd4_0.store());
+    let w4_5 = L::load(cpu, load(&a[660]));
+    let ebar4_5 = w4_5 - v4_5;
+    store(&a[838], ebar4_5.store());
+    let f4_1_t9 = w4_t10 - w4_t9;
+    store(&a[839], f4_1_t9.store());
+    let sin_q5 = L::load(cpu, load(&a[608]));
+    let X5_00 = L::load(cpu, load(&a[609]));
+    let X5_32 = L::load(cpu, load(&a[611]));
+    let v4_2 = L::load(cpu, load(&a[684]));
+    let v5_t2 = L::load(cpu, load(&a[648]));
+    let n1654 = L::load(cpu, load(&a[651]));
+    let v5_3 = L::c(cpu, 0.9999999999932537)
+        .madd(
+            v4_5 * sin_q5,
+            (-L::c(cpu, 0.000003673205103346574))
+                .madd(
+                    v4_4 * sin_q5,
+                    v4_3
+                        .madd(
+                            X5_00,
+                            v4_2
+                                .madd(
+                                    X5_32,
+                                    (-L::c(cpu, 0.07749999999947717)).madd(v5_t2, n1654),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[840], v5_3.store());
+    let X5_t1 = L::load(cpu, load(&a[610]));
+    let v5_t4 = L::load(cpu, load(&a[650]));
+    let v5_t1 = L::load(cpu, load(&a[647]));
+    let v5_4 = L::c(cpu, 0.9999999999932537)
+        .madd(
+            v4_5 * X5_00,
+            (-L::c(cpu, 0.000003673205103346574))
+                .madd(
+                    v4_4 * X5_00,
+                    (-v4_3)
+                        .madd(
+                            sin_q5,
+                            (-v4_2)
+                                .madd(
+                                    X5_t1,
+                                    (-L::c(cpu, 0.07749999999947717))
+                                        .madd(v5_t4, L::c(cpu, -0.34249999999768943) * v5_t1),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[841], v5_4.store());
+    let n1746 = w4_4 * X5_00;
+    store(&a[842], n1746.store());
+    let wd5_t3 = wd4_0 * X5_00;
+    store(&a[843], wd5_t3.store());
+    let wd5_t5 = wd4_0 * sin_q5;
+    store(&a[844], wd5_t5.store());
+    let X6_00 = L::load(cpu, load(&a[817]));
+    let sin_q6 = L::load(cpu, load(&a[816]));
+    let n2242 = (-L::c(cpu, 0.000003673205103346574)).madd(v5_4 * sin_q6, v5_3 * X6_00);
+    store(&a[845], n2242.store());
 }
-/// Task 21 `f_4^1,4,7..10+adot_4^1..4,8..9+F_4`: 78 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 21 `wd_3..5+…`: 49 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1932,107 +1399,106 @@ fn task_21_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_4 = L::load(cpu, load(&a[741]));
-    let f4_1_t3 = L::load(cpu, load(&a[836]));
-    let f4_1_t16 = w4_4 * f4_1_t3;
-    let w4_1 = L::load(cpu, load(&a[713]));
-    let f4_1_t6 = L::load(cpu, load(&a[823]));
-    let f4_1_t17 = w4_1 * f4_1_t6;
-    let f4_1_t1 = L::load(cpu, load(&a[835]));
-    let f4_1_t9 = L::load(cpu, load(&a[915]));
-    let f4_1_t18 = f4_1_t1 * f4_1_t9;
-    let f4_1_t2 = L::load(cpu, load(&a[747]));
-    let w4_3 = L::load(cpu, load(&a[832]));
-    let f4_1_t19 = w4_3.madd(f4_1_t2, f4_1_t18);
-    let f4_1_t4 = L::load(cpu, load(&a[821]));
-    let f4_1_t7 = L::load(cpu, load(&a[914]));
-    let f4_1_t20 = f4_1_t4 * f4_1_t7;
-    let e4_1 = L::load(cpu, load(&a[912]));
-    let f4_1_1 = L::load(cpu, load(&a[864]));
-    let adot4_1_t1 = e4_1 * f4_1_1;
-    let f4_1_0 = L::load(cpu, load(&a[920]));
-    let e4_0 = L::load(cpu, load(&a[834]));
-    let n1297 = e4_0.madd(f4_1_0, adot4_1_t1);
-    store(&a[960], n1297.store());
-    let f4_3_0 = L::load(cpu, load(&a[921]));
-    let adot4_2_t1 = e4_0 * f4_3_0;
-    store(&a[961], adot4_2_t1.store());
-    let n1320 = adot4_2_t1 - adot4_1_t1;
-    store(&a[962], n1320.store());
-    let f4_1_t13 = L::load(cpu, load(&a[838]));
-    let f4_4_t5 = L::c(cpu, 2.0) * f4_1_t13;
-    let wd4_1 = L::load(cpu, load(&a[833]));
-    let f4_4_0 = wd4_1 - f4_4_t5;
-    let n1339 = e4_0 * f4_4_0;
-    store(&a[963], n1339.store());
-    let f4_7_t1 = w4_4 * f4_1_t1;
-    let f4_1_t8 = L::load(cpu, load(&a[837]));
-    let f4_7_t2 = f4_1_t2 * f4_1_t8;
-    let f4_7_t3 = w4_3 * f4_1_t3;
-    let f4_7_t4 = L::c(cpu, 2.0) * f4_1_t20;
-    let n1289 = L::load(cpu, load(&a[918]));
-    let f4_7_t5 = L::c(cpu, 2.0) * n1289;
-    let n1279 = L::load(cpu, load(&a[917]));
-    let f4_7_t6 = L::c(cpu, 2.0).madd(n1279, f4_1_t3 * f4_1_t8);
-    let wd4_t7 = L::load(cpu, load(&a[744]));
-    let wd4_t8 = L::load(cpu, load(&a[657]));
-    let f4_7_1 = wd4_t8 - wd4_t7
-        - (f4_7_t2 + (f4_7_t1 + (f4_1_t19 + f4_7_t4 + f4_7_t5)));
-    store(&a[964], f4_7_1.store());
-    let wd4_4 = L::load(cpu, load(&a[898]));
-    let f4_7_t7 = L::load(cpu, load(&a[934]));
-    let f4_7_2 = wd4_4 + (f4_7_t3 + (f4_7_t6 - f4_7_t7));
-    store(&a[965], f4_7_2.store());
-    let n1446 = L::load(cpu, load(&a[839]));
-    let f4_7_5 = f4_4_t5 + n1446;
-    store(&a[966], f4_7_5.store());
-    let f4_8_t1 = f4_1_t3 * f4_1_t9;
-    let n1271 = L::load(cpu, load(&a[916]));
-    let f4_8_t2 = L::c(cpu, 2.0) * n1271;
-    let n1500 = f4_1_t6.madd(f4_1_t7, f4_8_t2 - f4_1_t16 - f4_1_t17) - f4_8_t1;
-    store(&a[967], n1500.store());
-    let wd4_5 = L::load(cpu, load(&a[896]));
-    let f4_8_0 = wd4_5
-        + ((-w4_1).madd(f4_1_t4, f4_7_t2 + (f4_7_t1 + (f4_1_t19 + f4_1_t20 + f4_7_t5))));
-    store(&a[968], f4_8_0.store());
-    let n1509 = e4_0 * f4_8_0;
-    store(&a[969], n1509.store());
-    let f4_9_t1 = L::c(cpu, 2.0) * f4_1_t17;
-    let n1556 = f4_8_t1 + (f4_1_t16 - f4_8_t2 + f4_9_t1);
-    store(&a[970], n1556.store());
-    let f4_9_0 = f4_7_t7 - f4_7_t6 - f4_7_t3 - wd4_4;
-    store(&a[971], f4_9_0.store());
-    let n1562 = e4_0 * f4_9_0;
-    store(&a[972], n1562.store());
-    let n1607 = f4_9_t1 - f4_8_t2;
-    store(&a[973], n1607.store());
-    let f4_10_5 = wd4_5 + (f4_7_t1 + (f4_7_t5 + (f4_1_t18 + f4_7_t4)));
-    store(&a[974], f4_10_5.store());
-    let a4_3 = L::load(cpu, load(&a[274]));
-    let a4_2 = L::load(cpu, load(&a[273]));
-    let a4_1 = L::load(cpu, load(&a[272]));
-    let a4_4 = L::load(cpu, load(&a[275]));
-    let n3863 = a4_4
-        .madd(f4_4_0, a4_3.madd(f4_3_0, (-a4_2).madd(f4_3_0, a4_1 * f4_1_0)));
-    store(&a[975], n3863.store());
-    let a4_7 = L::load(cpu, load(&a[278]));
-    let n3883 = a4_7 * f4_7_5;
-    store(&a[976], n3883.store());
-    let f4_6_1 = L::load(cpu, load(&a[931]));
-    let a4_6 = L::load(cpu, load(&a[277]));
-    let f4_5_1 = L::load(cpu, load(&a[928]));
-    let a4_5 = L::load(cpu, load(&a[276]));
-    let f4_4_1 = L::load(cpu, load(&a[926]));
-    let n3858 = L::load(cpu, load(&a[894]));
-    let n3885 = a4_7
-        .madd(f4_7_1, a4_6.madd(f4_6_1, a4_5.madd(f4_5_1, a4_4.madd(f4_4_1, n3858))));
-    store(&a[977], n3885.store());
-    let n3908 = L::load(cpu, load(&a[945]));
-    let a4_10 = L::load(cpu, load(&a[281]));
-    let n3918 = a4_10.madd(f4_7_2, n3908);
-    store(&a[978], n3918.store());
+    let v3_4 = L::load(cpu, load(&a[562]));
+    let qdr3 = L::load(cpu, load(&a[544]));
+    let n632 = L::load(cpu, load(&a[536]));
+    let wd3_3 = qdr3.madd(v3_4, n632);
+    store(&a[848], wd3_3.store());
+    let wd3_t8 = L::load(cpu, load(&a[537]));
+    let wd3_t2 = L::load(cpu, load(&a[656]));
+    let wd3_4 = wd3_t8 - wd3_t2;
+    store(&a[849], wd3_4.store());
+    let n933 = wd3_t2 - wd3_t8;
+    store(&a[850], n933.store());
+    let wd3_2 = L::load(cpu, load(&a[538]));
+    let n1198 = L::load(cpu, load(&a[689]));
+    let wd4_t7 = (-L::c(cpu, 0.9999999999932537))
+        .madd(wd3_4, (-L::c(cpu, 0.052499999999645816)).madd(wd3_2, n1198));
+    let wd3_5 = L::load(cpu, load(&a[734]));
+    let wd4_t8 = L::c(cpu, 0.000003673205103346574) * wd3_5;
+    let wd4_5 = wd4_t7 - wd4_t8;
+    store(&a[851], wd4_5.store());
+    let v4_4 = L::load(cpu, load(&a[833]));
+    let qdr4 = L::load(cpu, load(&a[560]));
+    let n1181 = L::load(cpu, load(&a[740]));
+    let sin_q4 = L::load(cpu, load(&a[512]));
+    let X4_00 = L::load(cpu, load(&a[513]));
+    let wd4_t3 = L::load(cpu, load(&a[539]));
+    let wd4_t2 = L::load(cpu, load(&a[662]));
+    let wd4_3 = qdr4
+        .madd(
+            v4_4,
+            L::c(cpu, 0.9999999999932537)
+                .madd(
+                    n1181,
+                    (-L::c(cpu, 0.000003673205103346574))
+                        .madd(
+                            wd3_4 * sin_q4,
+                            wd3_3
+                                .madd(
+                                    X4_00,
+                                    (-L::c(cpu, 0.00000019284326792569511))
+                                        .madd(wd4_t3, L::c(cpu, -0.052499999999645816) * wd4_t2),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[852], wd4_3.store());
+    let n1142 = L::load(cpu, load(&a[836]));
+    let n1195 = L::load(cpu, load(&a[741]));
+    let wd4_t5 = L::load(cpu, load(&a[540]));
+    let wd4_t4 = L::load(cpu, load(&a[663]));
+    let wd4_4 = qdr4
+        .madd(
+            n1142,
+            L::c(cpu, 0.9999999999932537)
+                .madd(
+                    n1195,
+                    (-L::c(cpu, 0.000003673205103346574))
+                        .madd(
+                            wd3_4 * X4_00,
+                            (-wd3_3)
+                                .madd(
+                                    sin_q4,
+                                    (-L::c(cpu, 0.00000019284326792569511))
+                                        .madd(wd4_t5, L::c(cpu, -0.052499999999645816) * wd4_t4),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[853], wd4_4.store());
+    let n1420 = wd4_t8 - wd4_t7;
+    store(&a[854], n1420.store());
+    let sin_q5 = L::load(cpu, load(&a[608]));
+    let n1808 = wd4_4 * sin_q5;
+    store(&a[855], n1808.store());
+    let n1812 = wd4_5 * sin_q5;
+    store(&a[856], n1812.store());
+    let X5_00 = L::load(cpu, load(&a[609]));
+    let n1825 = wd4_4 * X5_00;
+    store(&a[857], n1825.store());
+    let n1829 = wd4_5 * X5_00;
+    store(&a[858], n1829.store());
+    let wd4_2 = L::load(cpu, load(&a[690]));
+    let wd4_1 = L::load(cpu, load(&a[691]));
+    let wd4_0 = L::load(cpu, load(&a[837]));
+    let wd5_t9 = (-L::c(cpu, 0.9999999999932537))
+        .madd(
+            wd4_4,
+            (-L::c(cpu, 0.07749999999947717))
+                .madd(
+                    wd4_2,
+                    L::c(cpu, 0.00000028467339550935945)
+                        .madd(wd4_1, L::c(cpu, 0.0000012580727478962017) * wd4_0),
+                ),
+        );
+    let wd5_t10 = L::c(cpu, 0.000003673205103346574) * wd4_5;
+    let wd5_5 = wd5_t9 - wd5_t10;
+    store(&a[859], wd5_5.store());
+    let n2042 = wd5_t10 - wd5_t9;
+    store(&a[860], n2042.store());
 }
-/// Task 22 `adot_4^1,8,10+f_4^6..10+F_4+…`: 50 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 22 `f_3^1..2,4..10+adot_3^1..4,8..9+F_3+…`: 85 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2047,81 +1513,138 @@ fn task_22_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_2 = L::load(cpu, load(&a[710]));
-    let w4_2 = L::load(cpu, load(&a[714]));
-    let e4_2 = v4_2 - w4_2;
-    store(&a[992], e4_2.store());
-    let f4_1_2 = L::load(cpu, load(&a[919]));
-    let n1297 = L::load(cpu, load(&a[960]));
-    let p4_1 = L::load(cpu, load(&a[162]));
-    let adot4_1 = -(p4_1 * (e4_2.madd(f4_1_2, n1297)));
-    store(&a[385], adot4_1.store());
-    let f4_4_t1 = L::load(cpu, load(&a[924]));
-    let f4_5_t2 = L::load(cpu, load(&a[927]));
-    let f4_6_0 = L::c(cpu, 2.0).madd(f4_4_t1, -f4_5_t2);
-    store(&a[993], f4_6_0.store());
-    let n1423 = L::load(cpu, load(&a[933]));
-    let f4_7_3 = n1423 - f4_5_t2;
-    store(&a[994], f4_7_3.store());
-    let n1500 = L::load(cpu, load(&a[967]));
-    let wd4_3 = L::load(cpu, load(&a[897]));
-    let f4_8_2 = n1500 - wd4_3;
-    let n1509 = L::load(cpu, load(&a[969]));
-    let f4_8_3 = L::load(cpu, load(&a[937]));
-    let e4_3 = L::load(cpu, load(&a[913]));
-    let n1513 = e4_3.madd(f4_8_3, e4_2.madd(f4_8_2, n1509));
-    store(&a[995], n1513.store());
-    let n1556 = L::load(cpu, load(&a[970]));
-    let f4_9_1 = wd4_3 + n1556;
-    store(&a[996], f4_9_1.store());
-    let n1607 = L::load(cpu, load(&a[973]));
-    let f4_10_3 = wd4_3 + n1607;
-    let f4_10_2 = L::load(cpu, load(&a[942]));
-    let n1613 = L::load(cpu, load(&a[943]));
-    let n1617 = e4_3.madd(f4_10_3, e4_2.madd(f4_10_2, n1613));
-    store(&a[997], n1617.store());
-    let f4_8_0 = L::load(cpu, load(&a[968]));
-    let a4_8 = L::load(cpu, load(&a[279]));
-    let f4_7_0 = L::load(cpu, load(&a[932]));
-    let a4_7 = L::load(cpu, load(&a[278]));
-    let a4_6 = L::load(cpu, load(&a[277]));
-    let f4_5_0 = L::load(cpu, load(&a[929]));
-    let a4_5 = L::load(cpu, load(&a[276]));
-    let n3863 = L::load(cpu, load(&a[975]));
-    let f4_9_0 = L::load(cpu, load(&a[971]));
-    let a4_9 = L::load(cpu, load(&a[280]));
-    let n3904 = a4_9
+    let w3_2 = L::load(cpu, load(&a[553]));
+    let v3_2 = L::load(cpu, load(&a[577]));
+    let ebar3_2 = w3_2 - v3_2;
+    store(&a[864], ebar3_2.store());
+    let wd3_0 = L::load(cpu, load(&a[657]));
+    let f3_1_t8 = L::load(cpu, load(&a[786]));
+    let f3_1_t9 = L::load(cpu, load(&a[676]));
+    let f3_1_0 = wd3_0 + (f3_1_t9 - f3_1_t8);
+    let ebar3_1 = L::load(cpu, load(&a[785]));
+    let f3_1_1 = L::load(cpu, load(&a[790]));
+    let adot3_1_t1 = ebar3_1 * f3_1_1;
+    let ebar3_0 = L::load(cpu, load(&a[784]));
+    let n731 = ebar3_0.madd(f3_1_0, adot3_1_t1);
+    store(&a[865], n731.store());
+    let f3_3_0 = f3_1_t8 + f3_1_t9;
+    let wd3_1 = L::load(cpu, load(&a[658]));
+    let n690 = L::load(cpu, load(&a[789]));
+    let f3_2_1 = wd3_1 + n690;
+    let adot3_2_t1 = ebar3_0 * f3_3_0;
+    let n743 = ebar3_1.madd(f3_2_1, -adot3_2_t1);
+    store(&a[866], n743.store());
+    let p3_3 = L::load(cpu, load(&a[148]));
+    let f3_3_2 = L::load(cpu, load(&a[792]));
+    let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, adot3_2_t1 - adot3_1_t1));
+    store(&a[371], adot3_3.store());
+    let f3_1_t11 = L::load(cpu, load(&a[788]));
+    let f3_4_t6 = L::c(cpu, 2.0) * f3_1_t11;
+    let f3_4_0 = wd3_1 - f3_4_t6;
+    let f3_4_1 = L::c(cpu, 2.0).madd(f3_1_t9, wd3_0);
+    store(&a[867], f3_4_1.store());
+    let p3_4 = L::load(cpu, load(&a[149]));
+    let f3_4_2 = L::load(cpu, load(&a[793]));
+    let adot3_4 = p3_4 * (ebar3_2.madd(f3_4_2, ebar3_1.madd(f3_4_1, ebar3_0 * f3_4_0)));
+    store(&a[372], adot3_4.store());
+    let f3_5_t2 = L::load(cpu, load(&a[795]));
+    let f3_5_2 = wd3_0 - f3_5_t2;
+    store(&a[868], f3_5_2.store());
+    let f3_1_t10 = L::load(cpu, load(&a[787]));
+    let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t10, wd3_1);
+    store(&a[869], f3_6_2.store());
+    let wd3_4 = L::load(cpu, load(&a[849]));
+    let n842 = L::load(cpu, load(&a[735]));
+    let f3_7_2 = wd3_4 + n842;
+    store(&a[870], f3_7_2.store());
+    let n844 = L::load(cpu, load(&a[659]));
+    let f3_7_5 = f3_4_t6 + n844;
+    store(&a[871], f3_7_5.store());
+    let n699 = L::load(cpu, load(&a[566]));
+    let f3_8_t2 = L::c(cpu, 2.0) * n699;
+    let f3_8_t1 = L::load(cpu, load(&a[681]));
+    let f3_8_t3 = L::load(cpu, load(&a[737]));
+    let f3_1_t14 = L::load(cpu, load(&a[677]));
+    let wd3_3 = L::load(cpu, load(&a[848]));
+    let f3_8_2 = f3_8_t2 - f3_1_t14 - f3_8_t3 - f3_8_t1 - wd3_3;
+    let f3_8_0 = L::load(cpu, load(&a[738]));
+    let n901 = ebar3_2.madd(f3_8_2, ebar3_0 * f3_8_0);
+    store(&a[872], n901.store());
+    let n929 = L::load(cpu, load(&a[739]));
+    let n933 = L::load(cpu, load(&a[850]));
+    let f3_9_0 = n929 + n933;
+    let f3_9_1 = wd3_3 + (f3_8_t1 + (f3_8_t3 + (f3_1_t14 - f3_8_t2)));
+    store(&a[873], f3_9_1.store());
+    let f3_9_4 = f3_5_t2 - wd3_0;
+    store(&a[874], f3_9_4.store());
+    let n940 = ebar3_1.madd(f3_9_1, ebar3_0 * f3_9_0);
+    store(&a[875], n940.store());
+    let f3_10_3 = wd3_3 + (f3_8_t3 - f3_8_t2);
+    store(&a[876], f3_10_3.store());
+    let a3_2 = L::load(cpu, load(&a[257]));
+    let n3932 = L::load(cpu, load(&a[805]));
+    let a3_3 = L::load(cpu, load(&a[258]));
+    let n3947 = (-a3_3).madd(f3_1_1, a3_2.madd(f3_2_1, n3932));
+    store(&a[877], n3947.store());
+    let a3_7 = L::load(cpu, load(&a[262]));
+    let a3_6 = L::load(cpu, load(&a[261]));
+    let a3_5 = L::load(cpu, load(&a[260]));
+    let a3_4 = L::load(cpu, load(&a[259]));
+    let f3_2_2 = L::load(cpu, load(&a[791]));
+    let a3_1 = L::load(cpu, load(&a[256]));
+    let a3_8 = L::load(cpu, load(&a[263]));
+    let n3980 = a3_8
         .madd(
-            f4_9_0,
-            a4_8
+            f3_8_2,
+            a3_7
                 .madd(
-                    f4_8_0,
-                    a4_7.madd(f4_7_0, a4_6.madd(f4_6_0, a4_5.madd(f4_5_0, n3863))),
+                    f3_7_2,
+                    a3_6
+                        .madd(
+                            f3_6_2,
+                            a3_5
+                                .madd(
+                                    f3_5_2,
+                                    a3_4
+                                        .madd(
+                                            f3_4_2,
+                                            a3_3.madd(f3_3_2, (-a3_1).madd(f3_2_2, a3_2 * f3_2_2)),
+                                        ),
+                                ),
+                        ),
                 ),
         );
-    store(&a[998], n3904.store());
-    let n3885 = L::load(cpu, load(&a[977]));
-    let f4_10_1 = L::load(cpu, load(&a[941]));
-    let a4_10 = L::load(cpu, load(&a[281]));
-    let n3915 = a4_10.madd(f4_10_1, a4_9.madd(f4_9_1, n3885));
-    store(&a[999], n3915.store());
-    let f4_7_2 = L::load(cpu, load(&a[965]));
-    let f4_6_2 = L::load(cpu, load(&a[866]));
-    let n3871 = L::load(cpu, load(&a[944]));
-    let n3916 = a4_10
+    store(&a[878], n3980.store());
+    let f3_6_0 = L::load(cpu, load(&a[798]));
+    let f3_5_0 = L::load(cpu, load(&a[796]));
+    let a3_9 = L::load(cpu, load(&a[264]));
+    let n3989 = a3_9
         .madd(
-            f4_10_2,
-            (-a4_9)
+            f3_9_0,
+            a3_8
                 .madd(
-                    f4_7_0,
-                    a4_8.madd(f4_8_2, a4_7.madd(f4_7_2, a4_6.madd(f4_6_2, n3871))),
+                    f3_8_0,
+                    a3_6
+                        .madd(
+                            f3_6_0,
+                            a3_5
+                                .madd(
+                                    f3_5_0,
+                                    a3_4
+                                        .madd(
+                                            f3_4_0,
+                                            a3_3.madd(f3_3_0, (-a3_2).madd(f3_3_0, a3_1 * f3_1_0)),
+                                        ),
+                                ),
+                        ),
                 ),
         );
-    store(&a[1000], n3916.store());
-    let n3917 = a4_10.madd(f4_10_3, a4_9.madd(f4_6_2, a4_8.madd(f4_8_3, a4_7 * f4_7_3)));
-    store(&a[1001], n3917.store());
+    store(&a[879], n3989.store());
+    let n3982 = L::load(cpu, load(&a[807]));
+    let n3992 = a3_9.madd(f3_9_4, n3982);
+    store(&a[880], n3992.store());
 }
-/// Task 23 `adot_4^2..10+…`: 68 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 23 `adot_3^1..2,5..10+F_3+…`: 66 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2136,94 +1659,107 @@ fn task_23_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_4 = L::load(cpu, load(&a[817]));
-    let w4_4 = L::load(cpu, load(&a[741]));
-    let e4_4 = v4_4 - w4_4;
-    let f4_2_2 = L::load(cpu, load(&a[922]));
-    let e4_2 = L::load(cpu, load(&a[992]));
-    let adot4_2_t1 = L::load(cpu, load(&a[961]));
-    let f4_2_1 = L::load(cpu, load(&a[865]));
-    let e4_1 = L::load(cpu, load(&a[912]));
-    let p4_2 = L::load(cpu, load(&a[163]));
-    let adot4_2 = -(p4_2 * (e4_2.madd(f4_2_2, e4_1.madd(f4_2_1, -adot4_2_t1))));
-    store(&a[386], adot4_2.store());
-    let f4_3_2 = L::load(cpu, load(&a[923]));
-    let n1320 = L::load(cpu, load(&a[962]));
-    let p4_3 = L::load(cpu, load(&a[164]));
-    let adot4_3 = -(p4_3 * (e4_2.madd(f4_3_2, n1320)));
-    store(&a[387], adot4_3.store());
-    let f4_4_2 = L::load(cpu, load(&a[925]));
-    let f4_4_1 = L::load(cpu, load(&a[926]));
-    let n1339 = L::load(cpu, load(&a[963]));
-    let p4_4 = L::load(cpu, load(&a[165]));
-    let adot4_4 = -(p4_4 * (e4_2.madd(f4_4_2, e4_1.madd(f4_4_1, n1339))));
-    store(&a[388], adot4_4.store());
-    let f4_5_2 = L::load(cpu, load(&a[930]));
-    let f4_5_1 = L::load(cpu, load(&a[928]));
-    let f4_5_0 = L::load(cpu, load(&a[929]));
-    let e4_0 = L::load(cpu, load(&a[834]));
-    let p4_5 = L::load(cpu, load(&a[166]));
-    let adot4_5 = -(p4_5 * (e4_2.madd(f4_5_2, e4_1.madd(f4_5_1, e4_0 * f4_5_0))));
-    store(&a[389], adot4_5.store());
-    let f4_6_2 = L::load(cpu, load(&a[866]));
-    let f4_6_1 = L::load(cpu, load(&a[931]));
-    let f4_6_0 = L::load(cpu, load(&a[993]));
-    let p4_6 = L::load(cpu, load(&a[167]));
-    let adot4_6 = -(p4_6 * (e4_2.madd(f4_6_2, e4_1.madd(f4_6_1, e4_0 * f4_6_0))));
-    store(&a[390], adot4_6.store());
-    let f4_7_5 = L::load(cpu, load(&a[966]));
-    let e4_5 = L::load(cpu, load(&a[820]));
-    let f4_7_4 = L::load(cpu, load(&a[935]));
-    let f4_7_3 = L::load(cpu, load(&a[994]));
-    let e4_3 = L::load(cpu, load(&a[913]));
-    let f4_7_2 = L::load(cpu, load(&a[965]));
-    let f4_7_1 = L::load(cpu, load(&a[964]));
-    let f4_7_0 = L::load(cpu, load(&a[932]));
-    let p4_7 = L::load(cpu, load(&a[168]));
-    let adot4_7 = -(p4_7
-        * (e4_5
+    let w3_3 = L::load(cpu, load(&a[640]));
+    let v3_3 = L::load(cpu, load(&a[576]));
+    let ebar3_3 = w3_3 - v3_3;
+    let ebar3_2 = L::load(cpu, load(&a[864]));
+    let f3_2_2 = L::load(cpu, load(&a[791]));
+    let adot3_1_t2 = ebar3_2 * f3_2_2;
+    let p3_1 = L::load(cpu, load(&a[146]));
+    let n731 = L::load(cpu, load(&a[865]));
+    let adot3_1 = p3_1 * (n731 - adot3_1_t2);
+    store(&a[369], adot3_1.store());
+    let p3_2 = L::load(cpu, load(&a[147]));
+    let n743 = L::load(cpu, load(&a[866]));
+    let adot3_2 = p3_2 * (adot3_1_t2 + n743);
+    store(&a[370], adot3_2.store());
+    let p3_5 = L::load(cpu, load(&a[150]));
+    let f3_5_2 = L::load(cpu, load(&a[868]));
+    let n787 = L::load(cpu, load(&a[797]));
+    let adot3_5 = p3_5 * (ebar3_2.madd(f3_5_2, n787));
+    store(&a[373], adot3_5.store());
+    let p3_6 = L::load(cpu, load(&a[151]));
+    let f3_6_2 = L::load(cpu, load(&a[869]));
+    let n801 = L::load(cpu, load(&a[800]));
+    let adot3_6 = p3_6 * (ebar3_2.madd(f3_6_2, n801));
+    store(&a[374], adot3_6.store());
+    let p3_7 = L::load(cpu, load(&a[152]));
+    let f3_7_5 = L::load(cpu, load(&a[871]));
+    let ebar3_5 = L::load(cpu, load(&a[564]));
+    let f3_5_0 = L::load(cpu, load(&a[796]));
+    let ebar3_4 = L::load(cpu, load(&a[672]));
+    let f3_7_3 = L::load(cpu, load(&a[801]));
+    let f3_7_2 = L::load(cpu, load(&a[870]));
+    let f3_7_1 = L::load(cpu, load(&a[736]));
+    let ebar3_1 = L::load(cpu, load(&a[785]));
+    let adot3_7 = p3_7
+        * (ebar3_5
             .madd(
-                f4_7_5,
-                e4_4
+                f3_7_5,
+                ebar3_4
                     .madd(
-                        f4_7_4,
-                        e4_3
-                            .madd(
-                                f4_7_3,
-                                e4_2.madd(f4_7_2, e4_1.madd(f4_7_1, e4_0 * f4_7_0)),
-                            ),
+                        f3_5_0,
+                        ebar3_3.madd(f3_7_3, ebar3_2.madd(f3_7_2, ebar3_1 * f3_7_1)),
                     ),
-            )));
-    store(&a[391], adot4_7.store());
-    let f4_8_5 = L::load(cpu, load(&a[938]));
-    let f4_8_4 = L::load(cpu, load(&a[936]));
-    let n1513 = L::load(cpu, load(&a[995]));
-    let p4_8 = L::load(cpu, load(&a[169]));
-    let adot4_8 = -(p4_8 * (e4_5.madd(f4_8_5, e4_4.madd(f4_8_4, n1513))));
-    store(&a[392], adot4_8.store());
-    let f4_9_5 = L::load(cpu, load(&a[939]));
-    let f4_9_4 = L::load(cpu, load(&a[940]));
-    let f4_9_1 = L::load(cpu, load(&a[996]));
-    let n1562 = L::load(cpu, load(&a[972]));
-    let p4_9 = L::load(cpu, load(&a[170]));
-    let adot4_9 = -(p4_9
-        * (e4_5
+            ));
+    store(&a[375], adot3_7.store());
+    let p3_8 = L::load(cpu, load(&a[153]));
+    let f3_4_1 = L::load(cpu, load(&a[867]));
+    let f3_8_4 = L::load(cpu, load(&a[802]));
+    let f3_8_3 = L::load(cpu, load(&a[803]));
+    let n901 = L::load(cpu, load(&a[872]));
+    let adot3_8 = p3_8
+        * (ebar3_5.madd(f3_4_1, ebar3_4.madd(f3_8_4, ebar3_3.madd(f3_8_3, n901))));
+    store(&a[376], adot3_8.store());
+    let p3_9 = L::load(cpu, load(&a[154]));
+    let f3_9_5 = L::load(cpu, load(&a[804]));
+    let f3_9_4 = L::load(cpu, load(&a[874]));
+    let n940 = L::load(cpu, load(&a[875]));
+    let adot3_9 = p3_9
+        * (ebar3_5.madd(f3_9_5, ebar3_4.madd(f3_9_4, ebar3_3.madd(f3_6_2, n940))));
+    store(&a[377], adot3_9.store());
+    let f3_1_t4 = L::load(cpu, load(&a[675]));
+    let w3_4 = L::load(cpu, load(&a[579]));
+    let f3_1_t7 = L::load(cpu, load(&a[580]));
+    let f3_10_2 = f3_1_t4.madd(f3_1_t7, w3_4 * f3_1_t4);
+    let p3_10 = L::load(cpu, load(&a[155]));
+    let f3_8_0 = L::load(cpu, load(&a[738]));
+    let f3_10_3 = L::load(cpu, load(&a[876]));
+    let adot3_10 = p3_10
+        * (ebar3_5
             .madd(
-                f4_9_5,
-                e4_4
-                    .madd(
-                        f4_9_4,
-                        e4_3.madd(f4_6_2, (-e4_2).madd(f4_7_0, e4_1.madd(f4_9_1, n1562))),
-                    ),
-            )));
-    store(&a[393], adot4_9.store());
-    let f4_10_5 = L::load(cpu, load(&a[974]));
-    let n1617 = L::load(cpu, load(&a[997]));
-    let p4_10 = L::load(cpu, load(&a[171]));
-    let adot4_10 = -(p4_10 * (e4_5.madd(f4_10_5, e4_4.madd(f4_7_2, n1617))));
-    store(&a[394], adot4_10.store());
+                f3_8_0,
+                ebar3_4.madd(f3_7_2, ebar3_3.madd(f3_10_3, ebar3_2 * f3_10_2)),
+            ));
+    store(&a[378], adot3_10.store());
+    let a3_7 = L::load(cpu, load(&a[262]));
+    let f3_6_1 = L::load(cpu, load(&a[799]));
+    let a3_6 = L::load(cpu, load(&a[261]));
+    let f3_5_1 = L::load(cpu, load(&a[794]));
+    let a3_5 = L::load(cpu, load(&a[260]));
+    let a3_4 = L::load(cpu, load(&a[259]));
+    let n3947 = L::load(cpu, load(&a[877]));
+    let f3_9_1 = L::load(cpu, load(&a[873]));
+    let a3_9 = L::load(cpu, load(&a[264]));
+    let n3990 = a3_9
+        .madd(
+            f3_9_1,
+            a3_7
+                .madd(
+                    f3_7_1,
+                    a3_6.madd(f3_6_1, a3_5.madd(f3_5_1, a3_4.madd(f3_4_1, n3947))),
+                ),
+        );
+    store(&a[896], n3990.store());
+    let n3980 = L::load(cpu, load(&a[878]));
+    let a3_10 = L::load(cpu, load(&a[265]));
+    let n3998 = a3_10.madd(f3_10_2, n3980);
+    store(&a[897], n3998.store());
+    let a3_8 = L::load(cpu, load(&a[263]));
+    let n4001 = a3_10.madd(f3_8_0, a3_9.madd(f3_9_5, a3_8.madd(f3_4_1, a3_7 * f3_7_5)));
+    store(&a[898], n4001.store());
 }
-/// Task 24 `v_5..6+w_5..6+…`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 24 `f_4^1..2,4..10+adot_4^1..4,10+…`: 75 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2238,70 +1774,118 @@ fn task_24_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_4 = L::load(cpu, load(&a[817]));
-    let v4_2 = L::load(cpu, load(&a[710]));
-    let v4_1 = L::load(cpu, load(&a[709]));
-    let n1715 = L::load(cpu, load(&a[840]));
-    let v4_5 = L::load(cpu, load(&a[818]));
-    let v5_5 = (-L::c(cpu, 0.000003673205103346574))
-        .madd(
-            v4_5,
-            (-L::c(cpu, 0.9999999999932537))
-                .madd(
-                    v4_4,
-                    (-L::c(cpu, 0.07749999999947717))
-                        .madd(
-                            v4_2,
-                            L::c(cpu, 0.00000028467339550935945).madd(v4_1, n1715),
-                        ),
-                ),
-        );
-    store(&a[1008], v5_5.store());
-    let sin_q5 = L::load(cpu, load(&a[688]));
-    let w4_4 = L::load(cpu, load(&a[741]));
-    let n1757 = L::load(cpu, load(&a[845]));
-    let n1762 = L::load(cpu, load(&a[828]));
-    let w5_3 = L::c(cpu, 0.9999999999932537)
-        .madd(n1762, (-L::c(cpu, 0.000003673205103346574)).madd(w4_4 * sin_q5, n1757));
-    store(&a[1009], w5_3.store());
-    let X5_00 = L::load(cpu, load(&a[689]));
-    let n1774 = L::load(cpu, load(&a[846]));
-    let n1779 = L::load(cpu, load(&a[829]));
-    let w5_4 = L::c(cpu, 0.9999999999932537)
-        .madd(n1779, (-L::c(cpu, 0.000003673205103346574)).madd(w4_4 * X5_00, n1774));
-    store(&a[1010], w5_4.store());
-    let n1787 = L::load(cpu, load(&a[847]));
-    let w5_t7 = (-L::c(cpu, 0.9999999999932537)).madd(w4_4, n1787);
-    let w5_t8 = L::load(cpu, load(&a[830]));
-    let w5_5 = w5_t7 - w5_t8;
-    store(&a[1011], w5_5.store());
-    let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
-    store(&a[1012], f5_1_t6.store());
-    let f5_1_t8 = w5_t8 - w5_t7;
-    store(&a[1013], f5_1_t8.store());
-    let w5_1 = L::load(cpu, load(&a[844]));
-    let f5_1_t16 = w5_1 * f5_1_t6;
-    store(&a[1014], f5_1_t16.store());
-    let sin_q6 = L::load(cpu, load(&a[776]));
-    let n2282 = v5_5 * sin_q6;
-    store(&a[1015], n2282.store());
-    let X6_00 = L::load(cpu, load(&a[777]));
-    let n2292 = v5_5 * X6_00;
-    store(&a[1016], n2292.store());
-    let n2326 = (-L::c(cpu, 0.000003673205103346574)).madd(w5_4 * sin_q6, w5_3 * X6_00);
-    store(&a[1017], n2326.store());
-    let n2327 = w5_5 * sin_q6;
-    store(&a[1018], n2327.store());
-    let n2330 = w5_3 * sin_q6;
-    store(&a[1019], n2330.store());
-    let n2332 = w5_4 * X6_00;
-    store(&a[1020], n2332.store());
-    let w6_t4 = L::c(cpu, 0.9999999999932537) * (w5_5 * X6_00);
-    store(&a[1021], w6_t4.store());
-    let w6_t5 = L::c(cpu, 0.000003673205103346574) * w5_5;
-    store(&a[1022], w6_t5.store());
+    let w4_1 = L::load(cpu, load(&a[629]));
+    let v4_1 = L::load(cpu, load(&a[642]));
+    let ebar4_1 = w4_1 - v4_1;
+    store(&a[912], ebar4_1.store());
+    let w4_2 = L::load(cpu, load(&a[573]));
+    let v4_2 = L::load(cpu, load(&a[684]));
+    let ebar4_2 = w4_2 - v4_2;
+    store(&a[913], ebar4_2.store());
+    let w4_3 = L::load(cpu, load(&a[688]));
+    let v4_3 = L::load(cpu, load(&a[832]));
+    let ebar4_3 = w4_3 - v4_3;
+    store(&a[914], ebar4_3.store());
+    let w4_4 = L::load(cpu, load(&a[835]));
+    let v4_4 = L::load(cpu, load(&a[833]));
+    let ebar4_4 = w4_4 - v4_4;
+    store(&a[915], ebar4_4.store());
+    let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
+    store(&a[916], f4_1_t4.store());
+    let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
+    let v4_5 = L::load(cpu, load(&a[834]));
+    let f4_1_t6 = L::c(cpu, 0.5) * v4_5;
+    store(&a[917], f4_1_t6.store());
+    let w4_t4 = L::load(cpu, load(&a[628]));
+    let w4_t6 = L::load(cpu, load(&a[592]));
+    let f4_1_t7 = w4_t4 - w4_t6;
+    store(&a[918], f4_1_t7.store());
+    let f4_1_t2 = L::load(cpu, load(&a[694]));
+    let f4_1_t10 = w4_2 * f4_1_t2;
+    let f4_1_t3 = L::load(cpu, load(&a[695]));
+    let f4_1_t11 = w4_1 * f4_1_t3;
+    let n1252 = w4_2 * f4_1_t5;
+    store(&a[919], n1252.store());
+    let n1260 = w4_2 * f4_1_t4;
+    store(&a[920], n1260.store());
+    let w4_0 = L::load(cpu, load(&a[627]));
+    let n1270 = w4_0 * f4_1_t5;
+    store(&a[921], n1270.store());
+    let f4_1_t12 = L::load(cpu, load(&a[697]));
+    let f4_1_t13 = L::load(cpu, load(&a[698]));
+    let f4_1_1 = f4_1_t12 + f4_1_t13;
+    store(&a[922], f4_1_1.store());
+    let wd4_0 = L::load(cpu, load(&a[837]));
+    let f4_1_0 = wd4_0 + (f4_1_t11 - f4_1_t10);
+    store(&a[923], f4_1_0.store());
+    let adot4_1_t1 = ebar4_1 * f4_1_1;
+    store(&a[924], adot4_1_t1.store());
+    let f4_3_0 = f4_1_t10 + f4_1_t11;
+    store(&a[925], f4_3_0.store());
+    let wd4_1 = L::load(cpu, load(&a[691]));
+    let f4_2_1 = wd4_1 + (f4_1_t12 - f4_1_t13);
+    store(&a[926], f4_2_1.store());
+    let ebar4_0 = L::load(cpu, load(&a[692]));
+    let adot4_2_t1 = ebar4_0 * f4_3_0;
+    let n1291 = ebar4_1.madd(f4_2_1, -adot4_2_t1);
+    store(&a[927], n1291.store());
+    let n1299 = adot4_2_t1 - adot4_1_t1;
+    store(&a[928], n1299.store());
+    let f4_4_t1 = w4_1 * f4_1_t2;
+    let f4_1_t1 = L::load(cpu, load(&a[693]));
+    let f4_4_t2 = w4_0 * f4_1_t1;
+    let f4_4_t3 = f4_1_t2 * f4_1_t7;
+    let f4_4_t4 = L::c(cpu, 2.0) * f4_4_t2;
+    let f4_4_2 = f4_4_t3 + (f4_4_t4 - f4_4_t1);
+    store(&a[929], f4_4_2.store());
+    let f4_4_t5 = L::c(cpu, 2.0) * f4_1_t13;
+    let f4_4_0 = wd4_1 - f4_4_t5;
+    store(&a[930], f4_4_0.store());
+    let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t11, wd4_0);
+    store(&a[931], f4_4_1.store());
+    let n1319 = ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0);
+    store(&a[932], n1319.store());
+    let f4_5_t1 = f4_1_t3 * f4_1_t7;
+    let f4_5_t2 = L::c(cpu, 2.0) * (w4_2 * f4_1_t3);
+    let f4_5_1 = f4_5_t2 - f4_4_t4;
+    store(&a[933], f4_5_1.store());
+    let f4_5_t4 = L::c(cpu, 2.0) * f4_1_t10;
+    let f4_5_2 = wd4_0 + (f4_5_t1 + (f4_1_t11 - f4_5_t4));
+    store(&a[934], f4_5_2.store());
+    let f4_6_0 = L::c(cpu, 2.0).madd(f4_4_t1, -f4_5_t2);
+    store(&a[935], f4_6_0.store());
+    let f4_7_0 = w4_1.madd(f4_1_t5, f4_1_t5 * f4_1_t7);
+    store(&a[936], f4_7_0.store());
+    let f4_7_3 = f4_4_t3 - f4_4_t1 - f4_5_t2;
+    store(&a[937], f4_7_3.store());
+    let n1421 = L::load(cpu, load(&a[701]));
+    let f4_7_5 = f4_4_t5 + n1421;
+    store(&a[938], f4_7_5.store());
+    let f4_8_4 = L::c(cpu, -2.0).madd(f4_4_t2, -f4_5_t2);
+    store(&a[939], f4_8_4.store());
+    let f4_8_5 = wd4_0 + (f4_1_t11 - f4_5_t1);
+    store(&a[940], f4_8_5.store());
+    let f4_9_5 = f4_4_t3 - (f4_4_t1 + f4_4_t4);
+    store(&a[941], f4_9_5.store());
+    let f4_9_4 = f4_5_t4 - wd4_0;
+    store(&a[942], f4_9_4.store());
+    let f4_1_t8 = L::load(cpu, load(&a[696]));
+    let f4_10_1 = f4_1_t6.madd(f4_1_t8, w4_3 * f4_1_t6);
+    store(&a[943], f4_10_1.store());
+    let f4_1_t9 = L::load(cpu, load(&a[839]));
+    let f4_10_2 = f4_1_t4.madd(f4_1_t9, w4_4 * f4_1_t4);
+    store(&a[944], f4_10_2.store());
+    let n1587 = ebar4_2.madd(f4_10_2, ebar4_1 * f4_10_1);
+    store(&a[945], n1587.store());
+    let a4_7 = L::load(cpu, load(&a[278]));
+    let n3822 = a4_7 * f4_7_3;
+    store(&a[946], n3822.store());
+    let a4_8 = L::load(cpu, load(&a[279]));
+    let a4_9 = L::load(cpu, load(&a[280]));
+    let n3850 = a4_9.madd(f4_9_5, a4_8.madd(f4_8_5, a4_7 * f4_7_5));
+    store(&a[947], n3850.store());
 }
-/// Task 25 `X_7`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 25 `f_4^1..3,5..10+…`: 78 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2316,20 +1900,93 @@ fn task_25_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q7 = L::load(cpu, load(&a[96]));
-    let sincos_q7 = q7.sin_cos();
-    let sin_q7 = sincos_q7.0;
-    store(&a[1024], sin_q7.store());
-    let X7_00 = sincos_q7.1;
-    store(&a[1025], X7_00.store());
-    let X7_t1 = L::c(cpu, 0.0000002791635878543396)
-        .madd(sin_q7, L::c(cpu, 0.097) * X7_00);
-    store(&a[1026], X7_t1.store());
-    let X7_42 = (-L::c(cpu, 0.0000002791635878543396))
-        .madd(X7_00, L::c(cpu, 0.097) * sin_q7);
-    store(&a[1027], X7_42.store());
+    let f4_1_t1 = L::load(cpu, load(&a[693]));
+    let f4_1_t7 = L::load(cpu, load(&a[918]));
+    let f4_1_t14 = f4_1_t1 * f4_1_t7;
+    let w4_4 = L::load(cpu, load(&a[835]));
+    let f4_1_t3 = L::load(cpu, load(&a[695]));
+    let f4_1_t16 = w4_4 * f4_1_t3;
+    let w4_1 = L::load(cpu, load(&a[629]));
+    let f4_1_t6 = L::load(cpu, load(&a[917]));
+    let f4_1_t17 = w4_1 * f4_1_t6;
+    let f4_1_t9 = L::load(cpu, load(&a[839]));
+    let f4_1_t18 = f4_1_t1 * f4_1_t9;
+    let f4_1_t2 = L::load(cpu, load(&a[694]));
+    let w4_3 = L::load(cpu, load(&a[688]));
+    let f4_1_t19 = w4_3.madd(f4_1_t2, f4_1_t18);
+    let f4_1_t4 = L::load(cpu, load(&a[916]));
+    let f4_1_t20 = f4_1_t4 * f4_1_t7;
+    let f4_1_t15 = L::load(cpu, load(&a[699]));
+    let f4_1_2 = f4_1_t14 - f4_1_t15;
+    store(&a[960], f4_1_2.store());
+    let f4_2_t1 = w4_1 * f4_1_t1;
+    let f4_2_2 = f4_1_t15 + f4_2_t1;
+    store(&a[961], f4_2_2.store());
+    let wd4_2 = L::load(cpu, load(&a[690]));
+    let f4_3_2 = wd4_2 + (f4_1_t14 + f4_1_t15);
+    store(&a[962], f4_3_2.store());
+    let f4_5_t3 = L::load(cpu, load(&a[700]));
+    let f4_5_0 = wd4_2 + (f4_2_t1 + (f4_1_t14 + f4_5_t3));
+    store(&a[963], f4_5_0.store());
+    let f4_6_1 = wd4_2 + (f4_1_t14 - f4_2_t1);
+    store(&a[964], f4_6_1.store());
+    let wd4_1 = L::load(cpu, load(&a[691]));
+    let f4_1_t12 = L::load(cpu, load(&a[697]));
+    let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_1);
+    store(&a[965], f4_6_2.store());
+    let f4_7_t1 = w4_4 * f4_1_t1;
+    let f4_1_t8 = L::load(cpu, load(&a[696]));
+    let f4_7_t2 = f4_1_t2 * f4_1_t8;
+    let f4_7_t3 = w4_3 * f4_1_t3;
+    let f4_7_t4 = L::c(cpu, 2.0) * f4_1_t20;
+    let n1270 = L::load(cpu, load(&a[921]));
+    let f4_7_t5 = L::c(cpu, 2.0) * n1270;
+    let n1260 = L::load(cpu, load(&a[920]));
+    let f4_7_t6 = L::c(cpu, 2.0).madd(n1260, f4_1_t3 * f4_1_t8);
+    let w4_0 = L::load(cpu, load(&a[627]));
+    let f4_7_t7 = L::c(cpu, 2.0) * (w4_0 * f4_1_t6);
+    let n1420 = L::load(cpu, load(&a[854]));
+    let f4_7_1 = n1420 - (f4_7_t2 + (f4_7_t1 + (f4_1_t19 + f4_7_t4 + f4_7_t5)));
+    store(&a[966], f4_7_1.store());
+    let wd4_4 = L::load(cpu, load(&a[853]));
+    let f4_7_2 = wd4_4 + (f4_7_t3 + (f4_7_t6 - f4_7_t7));
+    store(&a[967], f4_7_2.store());
+    let f4_7_0 = L::load(cpu, load(&a[936]));
+    let ebar4_0 = L::load(cpu, load(&a[692]));
+    let ebar4_1 = L::load(cpu, load(&a[912]));
+    let n1428 = ebar4_1.madd(f4_7_1, ebar4_0 * f4_7_0);
+    store(&a[968], n1428.store());
+    let f4_8_t1 = f4_1_t3 * f4_1_t9;
+    let n1252 = L::load(cpu, load(&a[919]));
+    let f4_8_t2 = L::c(cpu, 2.0) * n1252;
+    let wd4_5 = L::load(cpu, load(&a[851]));
+    let f4_8_0 = wd4_5
+        + ((-w4_1).madd(f4_1_t4, f4_7_t2 + (f4_7_t1 + (f4_1_t19 + f4_1_t20 + f4_7_t5))));
+    store(&a[969], f4_8_0.store());
+    let wd4_3 = L::load(cpu, load(&a[852]));
+    let f4_8_2 = f4_1_t6.madd(f4_1_t7, f4_8_t2 - f4_1_t16 - f4_1_t17) - f4_8_t1 - wd4_3;
+    store(&a[970], f4_8_2.store());
+    let f4_8_3 = f4_2_t1 - f4_1_t14 - wd4_2;
+    store(&a[971], f4_8_3.store());
+    let n1483 = ebar4_0 * f4_8_0;
+    store(&a[972], n1483.store());
+    let f4_9_t1 = L::c(cpu, 2.0) * f4_1_t17;
+    let f4_9_0 = f4_7_t7 - f4_7_t6 - f4_7_t3 - wd4_4;
+    store(&a[973], f4_9_0.store());
+    let f4_9_1 = wd4_3 + (f4_8_t1 + (f4_1_t16 - f4_8_t2 + f4_9_t1));
+    store(&a[974], f4_9_1.store());
+    let f4_10_3 = wd4_3 + (f4_9_t1 - f4_8_t2);
+    store(&a[975], f4_10_3.store());
+    let f4_10_5 = wd4_5 + (f4_7_t1 + (f4_7_t5 + (f4_1_t18 + f4_7_t4)));
+    store(&a[976], f4_10_5.store());
+    let a4_9 = L::load(cpu, load(&a[280]));
+    let a4_8 = L::load(cpu, load(&a[279]));
+    let n3822 = L::load(cpu, load(&a[946]));
+    let a4_10 = L::load(cpu, load(&a[281]));
+    let n3858 = a4_10.madd(f4_10_3, a4_9.madd(f4_6_2, a4_8.madd(f4_8_3, n3822)));
+    store(&a[977], n3858.store());
 }
-/// Task 26 `v_6..7+w_6..7+…`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 26 `adot_4^1..3,5..6,8..10+F_4`: 68 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2344,65 +2001,125 @@ fn task_26_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let q_d6 = L::load(cpu, load(&a[82]));
-    let q6 = L::load(cpu, load(&a[80]));
-    let lambda6 = L::load(cpu, load(&a[192]));
-    let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
-    store(&a[1040], qdr6.store());
-    let qd6 = L::load(cpu, load(&a[81]));
-    let s6 = qd6 - qdr6;
-    store(&a[1041], s6.store());
-    let sin_q6 = L::load(cpu, load(&a[776]));
-    let v5_1 = L::load(cpu, load(&a[771]));
-    let X6_00 = L::load(cpu, load(&a[777]));
-    let v5_0 = L::load(cpu, load(&a[770]));
-    let v5_2 = L::load(cpu, load(&a[774]));
-    let v6_0 = L::c(cpu, 0.9999999999932537)
+    let p4_1 = L::load(cpu, load(&a[162]));
+    let f4_1_2 = L::load(cpu, load(&a[960]));
+    let ebar4_2 = L::load(cpu, load(&a[913]));
+    let adot4_1_t1 = L::load(cpu, load(&a[924]));
+    let f4_1_0 = L::load(cpu, load(&a[923]));
+    let ebar4_0 = L::load(cpu, load(&a[692]));
+    let adot4_1 = p4_1 * (ebar4_2.madd(f4_1_2, ebar4_0.madd(f4_1_0, adot4_1_t1)));
+    store(&a[385], adot4_1.store());
+    let p4_2 = L::load(cpu, load(&a[163]));
+    let f4_2_2 = L::load(cpu, load(&a[961]));
+    let n1291 = L::load(cpu, load(&a[927]));
+    let adot4_2 = p4_2 * (ebar4_2.madd(f4_2_2, n1291));
+    store(&a[386], adot4_2.store());
+    let p4_3 = L::load(cpu, load(&a[164]));
+    let f4_3_2 = L::load(cpu, load(&a[962]));
+    let n1299 = L::load(cpu, load(&a[928]));
+    let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, n1299));
+    store(&a[387], adot4_3.store());
+    let p4_5 = L::load(cpu, load(&a[166]));
+    let f4_5_2 = L::load(cpu, load(&a[934]));
+    let f4_5_1 = L::load(cpu, load(&a[933]));
+    let ebar4_1 = L::load(cpu, load(&a[912]));
+    let f4_5_0 = L::load(cpu, load(&a[963]));
+    let adot4_5 = p4_5 * (ebar4_2.madd(f4_5_2, ebar4_1.madd(f4_5_1, ebar4_0 * f4_5_0)));
+    store(&a[389], adot4_5.store());
+    let p4_6 = L::load(cpu, load(&a[167]));
+    let f4_6_2 = L::load(cpu, load(&a[965]));
+    let f4_6_1 = L::load(cpu, load(&a[964]));
+    let f4_6_0 = L::load(cpu, load(&a[935]));
+    let adot4_6 = p4_6 * (ebar4_2.madd(f4_6_2, ebar4_1.madd(f4_6_1, ebar4_0 * f4_6_0)));
+    store(&a[390], adot4_6.store());
+    let p4_8 = L::load(cpu, load(&a[169]));
+    let f4_8_5 = L::load(cpu, load(&a[940]));
+    let ebar4_5 = L::load(cpu, load(&a[838]));
+    let f4_8_4 = L::load(cpu, load(&a[939]));
+    let ebar4_4 = L::load(cpu, load(&a[915]));
+    let f4_8_3 = L::load(cpu, load(&a[971]));
+    let ebar4_3 = L::load(cpu, load(&a[914]));
+    let f4_8_2 = L::load(cpu, load(&a[970]));
+    let n1483 = L::load(cpu, load(&a[972]));
+    let adot4_8 = p4_8
+        * (ebar4_5
+            .madd(
+                f4_8_5,
+                ebar4_4.madd(f4_8_4, ebar4_3.madd(f4_8_3, ebar4_2.madd(f4_8_2, n1483))),
+            ));
+    store(&a[392], adot4_8.store());
+    let p4_9 = L::load(cpu, load(&a[170]));
+    let f4_9_5 = L::load(cpu, load(&a[941]));
+    let f4_9_4 = L::load(cpu, load(&a[942]));
+    let f4_7_0 = L::load(cpu, load(&a[936]));
+    let f4_9_1 = L::load(cpu, load(&a[974]));
+    let f4_9_0 = L::load(cpu, load(&a[973]));
+    let adot4_9 = p4_9
+        * (ebar4_5
+            .madd(
+                f4_9_5,
+                ebar4_4
+                    .madd(
+                        f4_9_4,
+                        ebar4_3
+                            .madd(
+                                f4_6_2,
+                                (-ebar4_2)
+                                    .madd(f4_7_0, ebar4_1.madd(f4_9_1, ebar4_0 * f4_9_0)),
+                            ),
+                    ),
+            ));
+    store(&a[393], adot4_9.store());
+    let p4_10 = L::load(cpu, load(&a[171]));
+    let f4_10_5 = L::load(cpu, load(&a[976]));
+    let f4_7_2 = L::load(cpu, load(&a[967]));
+    let f4_10_3 = L::load(cpu, load(&a[975]));
+    let n1587 = L::load(cpu, load(&a[945]));
+    let adot4_10 = p4_10
+        * (ebar4_5.madd(f4_10_5, ebar4_4.madd(f4_7_2, ebar4_3.madd(f4_10_3, n1587))));
+    store(&a[394], adot4_10.store());
+    let a4_9 = L::load(cpu, load(&a[280]));
+    let f4_7_1 = L::load(cpu, load(&a[966]));
+    let a4_7 = L::load(cpu, load(&a[278]));
+    let a4_6 = L::load(cpu, load(&a[277]));
+    let a4_5 = L::load(cpu, load(&a[276]));
+    let f4_4_1 = L::load(cpu, load(&a[931]));
+    let a4_4 = L::load(cpu, load(&a[275]));
+    let f4_1_1 = L::load(cpu, load(&a[922]));
+    let a4_3 = L::load(cpu, load(&a[274]));
+    let f4_2_1 = L::load(cpu, load(&a[926]));
+    let a4_2 = L::load(cpu, load(&a[273]));
+    let a4_1 = L::load(cpu, load(&a[272]));
+    let f4_10_1 = L::load(cpu, load(&a[943]));
+    let a4_10 = L::load(cpu, load(&a[281]));
+    let n3856 = a4_10
         .madd(
-            v5_2 * sin_q6,
-            (-L::c(cpu, 0.000003673205103346574)).madd(v5_1 * sin_q6, v5_0 * X6_00),
+            f4_10_1,
+            a4_9
+                .madd(
+                    f4_9_1,
+                    a4_7
+                        .madd(
+                            f4_7_1,
+                            a4_6
+                                .madd(
+                                    f4_6_1,
+                                    a4_5
+                                        .madd(
+                                            f4_5_1,
+                                            a4_4
+                                                .madd(
+                                                    f4_4_1,
+                                                    (-a4_3).madd(f4_1_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1)),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
         );
-    store(&a[1042], v6_0.store());
-    let n2270 = L::load(cpu, load(&a[778]));
-    let v6_1 = L::c(cpu, 0.9999999999932537)
-        .madd(
-            n2270,
-            -(L::c(cpu, 0.000003673205103346574).madd(v5_1 * X6_00, v5_0 * sin_q6)),
-        );
-    store(&a[1043], v6_1.store());
-    let v6_2 = qd6
-        + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(v5_2, L::c(cpu, -0.9999999999932537) * v5_1));
-    store(&a[1044], v6_2.store());
-    let w5_2 = L::load(cpu, load(&a[775]));
-    let w5_1 = L::load(cpu, load(&a[844]));
-    let w6_2 = qdr6
-        + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(w5_2, L::c(cpu, -0.9999999999932537) * w5_1));
-    store(&a[1045], w6_2.store());
-    let e6_2 = v6_2 - w6_2;
-    store(&a[1046], e6_2.store());
-    let X7_00 = L::load(cpu, load(&a[1025]));
-    let v7_t1 = v6_0 * X7_00;
-    store(&a[1047], v7_t1.store());
-    let sin_q7 = L::load(cpu, load(&a[1024]));
-    let v7_t2 = v6_1 * sin_q7;
-    store(&a[1048], v7_t2.store());
-    let v7_t4 = L::c(cpu, 0.9999999999932537) * (v6_2 * sin_q7);
-    store(&a[1049], v7_t4.store());
-    let v7_t5 = v6_0 * sin_q7;
-    store(&a[1050], v7_t5.store());
-    let v7_t6 = v6_1 * X7_00;
-    store(&a[1051], v7_t6.store());
-    let n2863 = v6_2 * X7_00;
-    store(&a[1052], n2863.store());
-    let w7_t4 = L::c(cpu, 0.9999999999932537) * (w6_2 * sin_q7);
-    store(&a[1053], w7_t4.store());
-    let n2934 = w6_2 * X7_00;
-    store(&a[1054], n2934.store());
+    store(&a[992], n3856.store());
 }
-/// Task 27 `v_5..6+w_6..7+…`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 27 `adot_4^4,7+F_4+…`: 56 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2417,66 +2134,117 @@ fn task_27_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n1691 = L::load(cpu, load(&a[824]));
-    let X5_00 = L::load(cpu, load(&a[689]));
-    let v4_3 = L::load(cpu, load(&a[816]));
-    let n1688 = L::load(cpu, load(&a[772]));
-    let n1695 = L::load(cpu, load(&a[825]));
-    let v5_3 = L::c(cpu, 0.9999999999932537)
+    let p4_4 = L::load(cpu, load(&a[165]));
+    let f4_4_2 = L::load(cpu, load(&a[929]));
+    let ebar4_2 = L::load(cpu, load(&a[913]));
+    let n1319 = L::load(cpu, load(&a[932]));
+    let adot4_4 = p4_4 * (ebar4_2.madd(f4_4_2, n1319));
+    store(&a[388], adot4_4.store());
+    let wd4_2 = L::load(cpu, load(&a[690]));
+    let f4_5_t3 = L::load(cpu, load(&a[700]));
+    let f4_7_4 = wd4_2 + f4_5_t3;
+    let p4_7 = L::load(cpu, load(&a[168]));
+    let f4_7_5 = L::load(cpu, load(&a[938]));
+    let ebar4_5 = L::load(cpu, load(&a[838]));
+    let ebar4_4 = L::load(cpu, load(&a[915]));
+    let f4_7_3 = L::load(cpu, load(&a[937]));
+    let ebar4_3 = L::load(cpu, load(&a[914]));
+    let f4_7_2 = L::load(cpu, load(&a[967]));
+    let n1428 = L::load(cpu, load(&a[968]));
+    let adot4_7 = p4_7
+        * (ebar4_5
+            .madd(
+                f4_7_5,
+                ebar4_4.madd(f4_7_4, ebar4_3.madd(f4_7_3, ebar4_2.madd(f4_7_2, n1428))),
+            ));
+    store(&a[391], adot4_7.store());
+    let f4_8_0 = L::load(cpu, load(&a[969]));
+    let a4_8 = L::load(cpu, load(&a[279]));
+    let f4_7_0 = L::load(cpu, load(&a[936]));
+    let a4_7 = L::load(cpu, load(&a[278]));
+    let f4_6_0 = L::load(cpu, load(&a[935]));
+    let a4_6 = L::load(cpu, load(&a[277]));
+    let f4_5_0 = L::load(cpu, load(&a[963]));
+    let a4_5 = L::load(cpu, load(&a[276]));
+    let f4_4_0 = L::load(cpu, load(&a[930]));
+    let a4_4 = L::load(cpu, load(&a[275]));
+    let f4_3_0 = L::load(cpu, load(&a[925]));
+    let a4_3 = L::load(cpu, load(&a[274]));
+    let a4_2 = L::load(cpu, load(&a[273]));
+    let f4_1_0 = L::load(cpu, load(&a[923]));
+    let a4_1 = L::load(cpu, load(&a[272]));
+    let f4_9_0 = L::load(cpu, load(&a[973]));
+    let a4_9 = L::load(cpu, load(&a[280]));
+    let n3845 = a4_9
         .madd(
-            n1695,
-            (-L::c(cpu, 0.000003673205103346574)).madd(n1691, v4_3.madd(X5_00, n1688)),
+            f4_9_0,
+            a4_8
+                .madd(
+                    f4_8_0,
+                    a4_7
+                        .madd(
+                            f4_7_0,
+                            a4_6
+                                .madd(
+                                    f4_6_0,
+                                    a4_5
+                                        .madd(
+                                            f4_5_0,
+                                            a4_4
+                                                .madd(
+                                                    f4_4_0,
+                                                    a4_3.madd(f4_3_0, (-a4_2).madd(f4_3_0, a4_1 * f4_1_0)),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
         );
-    store(&a[1056], v5_3.store());
-    let n1708 = L::load(cpu, load(&a[826]));
-    let sin_q5 = L::load(cpu, load(&a[688]));
-    let n1704 = L::load(cpu, load(&a[773]));
-    let n1712 = L::load(cpu, load(&a[827]));
-    let v5_4 = L::c(cpu, 0.9999999999932537)
+    store(&a[1008], n3845.store());
+    let f4_8_2 = L::load(cpu, load(&a[970]));
+    let f4_6_2 = L::load(cpu, load(&a[965]));
+    let f4_5_2 = L::load(cpu, load(&a[934]));
+    let f4_3_2 = L::load(cpu, load(&a[962]));
+    let f4_2_2 = L::load(cpu, load(&a[961]));
+    let f4_1_2 = L::load(cpu, load(&a[960]));
+    let f4_10_2 = L::load(cpu, load(&a[944]));
+    let a4_10 = L::load(cpu, load(&a[281]));
+    let n3857 = a4_10
         .madd(
-            n1712,
-            (-L::c(cpu, 0.000003673205103346574))
-                .madd(n1708, (-v4_3).madd(sin_q5, n1704)),
+            f4_10_2,
+            (-a4_9)
+                .madd(
+                    f4_7_0,
+                    a4_8
+                        .madd(
+                            f4_8_2,
+                            a4_7
+                                .madd(
+                                    f4_7_2,
+                                    a4_6
+                                        .madd(
+                                            f4_6_2,
+                                            a4_5
+                                                .madd(
+                                                    f4_5_2,
+                                                    a4_4
+                                                        .madd(
+                                                            f4_4_2,
+                                                            a4_3.madd(f4_3_2, a4_2.madd(f4_2_2, a4_1 * f4_1_2)),
+                                                        ),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
         );
-    store(&a[1057], v5_4.store());
-    let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
-    store(&a[1058], f5_1_t5.store());
-    let X6_00 = L::load(cpu, load(&a[777]));
-    let sin_q6 = L::load(cpu, load(&a[776]));
-    let n2281 = (-L::c(cpu, 0.000003673205103346574)).madd(v5_4 * sin_q6, v5_3 * X6_00);
-    store(&a[1059], n2281.store());
-    let n2285 = v5_3 * sin_q6;
-    store(&a[1060], n2285.store());
-    let n2287 = v5_4 * X6_00;
-    store(&a[1061], n2287.store());
-    let w5_1 = L::load(cpu, load(&a[844]));
-    let w5_0 = L::load(cpu, load(&a[841]));
-    let n2305 = L::load(cpu, load(&a[779]));
-    let w6_0 = L::c(cpu, 0.9999999999932537)
-        .madd(
-            n2305,
-            (-L::c(cpu, 0.000003673205103346574)).madd(w5_1 * sin_q6, w5_0 * X6_00),
-        );
-    store(&a[1062], w6_0.store());
-    let w6_t1 = L::c(cpu, 0.000003673205103346574).madd(w5_1 * X6_00, w5_0 * sin_q6);
-    let n2315 = L::load(cpu, load(&a[780]));
-    let w6_t2 = L::c(cpu, 0.9999999999932537) * n2315;
-    let w6_1 = w6_t2 - w6_t1;
-    store(&a[1063], w6_1.store());
-    let f6_1_t7 = w6_t1 - w6_t2;
-    store(&a[1064], f6_1_t7.store());
-    let X7_00 = L::load(cpu, load(&a[1025]));
-    let w7_t1 = w6_0 * X7_00;
-    store(&a[1065], w7_t1.store());
-    let sin_q7 = L::load(cpu, load(&a[1024]));
-    let w7_t2 = w6_1 * sin_q7;
-    store(&a[1066], w7_t2.store());
-    let w7_t5 = w6_0 * sin_q7;
-    store(&a[1067], w7_t5.store());
-    let w7_t6 = w6_1 * X7_00;
-    store(&a[1068], w7_t6.store());
+    store(&a[1009], n3857.store());
+    let f4_9_4 = L::load(cpu, load(&a[942]));
+    let f4_8_4 = L::load(cpu, load(&a[939]));
+    let n3859 = a4_10.madd(f4_7_2, a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, a4_7 * f4_7_4)));
+    store(&a[1010], n3859.store());
 }
-/// Task 28 `v_7+w_7+f_7^1,5+…`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 28 `X_7`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2491,62 +2259,20 @@ fn task_28_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d7 = L::load(cpu, load(&a[99]));
-    let q_d7 = L::load(cpu, load(&a[98]));
     let q7 = L::load(cpu, load(&a[96]));
-    let lambda7 = L::load(cpu, load(&a[208]));
-    let qdr7 = (-lambda7).madd(q7 - q_d7, qd_d7);
-    store(&a[1072], qdr7.store());
-    let qd7 = L::load(cpu, load(&a[97]));
-    let s7 = qd7 - qdr7;
-    store(&a[1073], s7.store());
-    let v6_0 = L::load(cpu, load(&a[1042]));
-    let v6_1 = L::load(cpu, load(&a[1043]));
-    let v6_2 = L::load(cpu, load(&a[1044]));
-    let n2911 = L::c(cpu, 0.07599999999948728)
-        .madd(
-            v6_2,
-            (-L::c(cpu, 0.0000003563008950246177))
-                .madd(v6_0, L::c(cpu, 0.0000002791635878543396) * v6_1),
-        );
-    store(&a[1074], n2911.store());
-    let v7_2 = qd7
-        + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(v6_2, L::c(cpu, 0.9999999999932537) * v6_1));
-    let w7_t1 = L::load(cpu, load(&a[1065]));
-    let w7_t2 = L::load(cpu, load(&a[1066]));
-    let w7_t3 = (-L::c(cpu, 0.000003673205103346574)).madd(w7_t2, w7_t1);
-    let w7_t4 = L::load(cpu, load(&a[1053]));
-    let w7_0 = w7_t3 - w7_t4;
-    store(&a[1075], w7_0.store());
-    let w7_t6 = L::load(cpu, load(&a[1068]));
-    let w7_t5 = L::load(cpu, load(&a[1067]));
-    let n2934 = L::load(cpu, load(&a[1054]));
-    let w7_t7 = L::c(cpu, 0.9999999999932537)
-        .madd(n2934, L::c(cpu, 0.000003673205103346574).madd(w7_t6, w7_t5));
-    store(&a[1076], w7_t7.store());
-    let w6_2 = L::load(cpu, load(&a[1045]));
-    let w6_1 = L::load(cpu, load(&a[1063]));
-    let w7_2 = qdr7
-        + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(w6_2, L::c(cpu, 0.9999999999932537) * w6_1));
-    store(&a[1077], w7_2.store());
-    let e7_2 = v7_2 - w7_2;
-    store(&a[1078], e7_2.store());
-    let f7_1_t3 = L::c(cpu, 0.5) * v7_2;
-    store(&a[1079], f7_1_t3.store());
-    let f7_1_t7 = w7_t4 - w7_t3;
-    store(&a[1080], f7_1_t7.store());
-    let f7_1_t12 = w7_t7 * f7_1_t3;
-    store(&a[1081], f7_1_t12.store());
-    let f7_1_t14 = f7_1_t3 * f7_1_t7;
-    store(&a[1082], f7_1_t14.store());
-    let f7_1_t23 = w7_0 * f7_1_t3;
-    store(&a[1083], f7_1_t23.store());
-    let n3186 = w7_2 * f7_1_t3;
-    store(&a[1084], n3186.store());
+    let sincos_q7 = q7.sin_cos();
+    let sin_q7 = sincos_q7.0;
+    store(&a[1024], sin_q7.store());
+    let X7_00 = sincos_q7.1;
+    store(&a[1025], X7_00.store());
+    let X7_t1 = L::c(cpu, 0.0000002791635878543396)
+        .madd(sin_q7, L::c(cpu, 0.097) * X7_00);
+    store(&a[1026], X7_t1.store());
+    let X7_42 = (-L::c(cpu, 0.0000002791635878543396))
+        .madd(X7_00, L::c(cpu, 0.097) * sin_q7);
+    store(&a[1027], X7_42.store());
 }
-/// Task 29 `wd_5..6+…`: 14 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 29 `w_6..7+…`: 53 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2561,39 +2287,77 @@ fn task_29_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdr5 = L::load(cpu, load(&a[768]));
-    let v5_3 = L::load(cpu, load(&a[1056]));
-    let wd5_t2 = qdr5 * v5_3;
-    store(&a[1088], wd5_t2.store());
-    let v5_4 = L::load(cpu, load(&a[1057]));
-    let n1843 = L::load(cpu, load(&a[899]));
-    let wd5_3 = qdr5.madd(v5_4, n1843);
-    store(&a[1089], wd5_3.store());
-    let wd5_t8 = L::load(cpu, load(&a[900]));
-    let wd5_4 = wd5_t8 - wd5_t2;
-    store(&a[1090], wd5_4.store());
-    let v5_1 = L::load(cpu, load(&a[771]));
-    let w5_1 = L::load(cpu, load(&a[844]));
-    let e5_1 = v5_1 - w5_1;
-    store(&a[1091], e5_1.store());
-    let v5_2 = L::load(cpu, load(&a[774]));
-    let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
-    store(&a[1092], f5_1_t3.store());
-    let sin_q6 = L::load(cpu, load(&a[776]));
-    let X6_00 = L::load(cpu, load(&a[777]));
-    let n2385 = L::load(cpu, load(&a[907]));
-    let n2387 = L::c(cpu, 0.9999999999932537)
+    let qd_d7 = L::load(cpu, load(&a[99]));
+    let q_d7 = L::load(cpu, load(&a[98]));
+    let q7 = L::load(cpu, load(&a[96]));
+    let lambda7 = L::load(cpu, load(&a[208]));
+    let qdr7 = (-lambda7).madd(q7 - q_d7, qd_d7);
+    store(&a[1040], qdr7.store());
+    let qd7 = L::load(cpu, load(&a[97]));
+    let s7 = qd7 - qdr7;
+    store(&a[1041], s7.store());
+    let sin_q6 = L::load(cpu, load(&a[816]));
+    let w5_1 = L::load(cpu, load(&a[637]));
+    let X6_00 = L::load(cpu, load(&a[817]));
+    let w5_0 = L::load(cpu, load(&a[632]));
+    let w5_2 = L::load(cpu, load(&a[638]));
+    let w6_0 = L::c(cpu, 0.9999999999932537)
         .madd(
-            n2385,
-            (-L::c(cpu, 0.000003673205103346574)).madd(wd5_4 * sin_q6, wd5_3 * X6_00),
+            w5_2 * sin_q6,
+            (-L::c(cpu, 0.000003673205103346574)).madd(w5_1 * sin_q6, w5_0 * X6_00),
         );
-    store(&a[1093], n2387.store());
-    let n2388 = wd5_3 * sin_q6;
-    store(&a[1094], n2388.store());
-    let n2390 = wd5_4 * X6_00;
-    store(&a[1095], n2390.store());
+    store(&a[1042], w6_0.store());
+    let w6_t1 = L::c(cpu, 0.000003673205103346574).madd(w5_1 * X6_00, w5_0 * sin_q6);
+    let w6_t2 = L::c(cpu, 0.9999999999932537) * (w5_2 * X6_00);
+    let w6_1 = w6_t2 - w6_t1;
+    store(&a[1043], w6_1.store());
+    let f6_1_t7 = w6_t1 - w6_t2;
+    store(&a[1044], f6_1_t7.store());
+    let X7_00 = L::load(cpu, load(&a[1025]));
+    let w7_t1 = w6_0 * X7_00;
+    let sin_q7 = L::load(cpu, load(&a[1024]));
+    let w7_t2 = w6_1 * sin_q7;
+    let w7_t3 = (-L::c(cpu, 0.000003673205103346574)).madd(w7_t2, w7_t1);
+    let w6_2 = L::load(cpu, load(&a[639]));
+    let w7_t4 = L::c(cpu, 0.9999999999932537) * (w6_2 * sin_q7);
+    let w7_0 = w7_t3 - w7_t4;
+    store(&a[1045], w7_0.store());
+    let w7_t5 = w6_0 * sin_q7;
+    let w7_t6 = w6_1 * X7_00;
+    let w7_t7 = L::c(cpu, 0.9999999999932537)
+        .madd(w6_2 * X7_00, L::c(cpu, 0.000003673205103346574).madd(w7_t6, w7_t5));
+    store(&a[1046], w7_t7.store());
+    let X7_t1 = L::load(cpu, load(&a[1026]));
+    let n2900 = (-w6_2)
+        .madd(
+            X7_t1,
+            (-L::c(cpu, 0.09699999999934561))
+                .madd(w7_t5, L::c(cpu, 0.07599999999948728) * w7_t2),
+        );
+    store(&a[1047], n2900.store());
+    let X7_42 = L::load(cpu, load(&a[1027]));
+    let n2916 = w6_2
+        .madd(
+            X7_42,
+            (-L::c(cpu, 0.09699999999934561))
+                .madd(w7_t1, L::c(cpu, 0.07599999999948728) * w7_t6),
+        );
+    store(&a[1048], n2916.store());
+    let n2933 = L::c(cpu, 0.07599999999948728)
+        .madd(
+            w6_2,
+            (-L::c(cpu, 0.0000003563008950246177))
+                .madd(w6_0, L::c(cpu, 0.0000002791635878543396) * w6_1),
+        );
+    store(&a[1049], n2933.store());
+    let w7_2 = qdr7
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(w6_2, L::c(cpu, 0.9999999999932537) * w6_1));
+    store(&a[1050], w7_2.store());
+    let f7_1_t7 = w7_t4 - w7_t3;
+    store(&a[1051], f7_1_t7.store());
 }
-/// Task 30 `f_5^1,5..10+adot_5^5..8+F_5`: 60 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 30 `v_5..7+f_5^1,6^1+…`: 53 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2608,87 +2372,98 @@ fn task_30_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v5_3 = L::load(cpu, load(&a[1056]));
-    let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
-    let f5_1_t2 = L::load(cpu, load(&a[871]));
-    let f5_1_t8 = L::load(cpu, load(&a[1013]));
-    let f5_1_t15 = f5_1_t2 * f5_1_t8;
-    store(&a[1104], f5_1_t15.store());
-    let w5_2 = L::load(cpu, load(&a[775]));
-    let f5_1_t5 = L::load(cpu, load(&a[1058]));
-    let n1916 = w5_2 * f5_1_t5;
-    store(&a[1105], n1916.store());
-    let n1925 = w5_2 * f5_1_t4;
-    store(&a[1106], n1925.store());
-    let f5_1_t7 = L::load(cpu, load(&a[872]));
-    let f5_1_t17 = f5_1_t4 * f5_1_t7;
-    let f5_1_t3 = L::load(cpu, load(&a[1092]));
-    let f5_5_t2 = L::c(cpu, 2.0) * (w5_2 * f5_1_t3);
-    store(&a[1107], f5_5_t2.store());
-    let f5_4_t4 = L::load(cpu, load(&a[884]));
-    let f5_5_1 = f5_5_t2 - f5_4_t4;
-    store(&a[1108], f5_5_1.store());
-    let f5_1_t14 = L::load(cpu, load(&a[876]));
-    let f5_5_t3 = L::c(cpu, 2.0) * f5_1_t14;
-    let wd5_2 = L::load(cpu, load(&a[867]));
-    let f5_1_t13 = L::load(cpu, load(&a[875]));
-    let f5_2_t1 = L::load(cpu, load(&a[878]));
-    let f5_5_0 = wd5_2 + (f5_2_t1 + (f5_1_t13 + f5_5_t3));
-    store(&a[1109], f5_5_0.store());
-    let e5_0 = L::load(cpu, load(&a[869]));
-    let e5_1 = L::load(cpu, load(&a[1091]));
-    let n2012 = e5_1.madd(f5_5_1, e5_0 * f5_5_0);
-    store(&a[1110], n2012.store());
-    let f5_4_t1 = L::load(cpu, load(&a[881]));
-    let f5_6_0 = L::c(cpu, 2.0).madd(f5_4_t1, -f5_5_t2);
-    store(&a[1111], f5_6_0.store());
-    let f5_6_1 = wd5_2 + (f5_1_t13 - f5_2_t1);
-    store(&a[1112], f5_6_1.store());
-    let n2029 = e5_1.madd(f5_6_1, e5_0 * f5_6_0);
-    store(&a[1113], n2029.store());
-    let w5_1 = L::load(cpu, load(&a[844]));
-    let f5_7_0 = w5_1.madd(f5_1_t5, f5_1_t5 * f5_1_t7);
-    store(&a[1114], f5_7_0.store());
-    let f5_4_t3 = L::load(cpu, load(&a[883]));
-    let f5_7_3 = f5_4_t3 - f5_4_t1 - f5_5_t2;
-    store(&a[1115], f5_7_3.store());
-    let w5_0 = L::load(cpu, load(&a[841]));
-    let f5_7_t2 = L::c(cpu, 2.0) * (w5_0 * f5_1_t5);
-    let f5_1_t6 = L::load(cpu, load(&a[1012]));
-    let f5_7_t5 = L::c(cpu, 2.0) * (w5_0 * f5_1_t6);
-    store(&a[1116], f5_7_t5.store());
-    let wd5_t9 = L::load(cpu, load(&a[901]));
-    let wd5_t10 = L::load(cpu, load(&a[902]));
-    let f5_7_1 = L::c(cpu, -2.0).madd(f5_1_t17, -f5_7_t2) + (wd5_t10 - wd5_t9);
-    store(&a[1117], f5_7_1.store());
-    let f5_7_4 = wd5_2 + f5_5_t3;
-    store(&a[1118], f5_7_4.store());
-    let n2085 = e5_1.madd(f5_7_1, e5_0 * f5_7_0);
-    store(&a[1119], n2085.store());
-    let wd5_5 = L::load(cpu, load(&a[903]));
-    let f5_8_0 = wd5_5 + ((-w5_1).madd(f5_1_t4, f5_1_t17 + f5_7_t2));
-    store(&a[1120], f5_8_0.store());
-    let f5_8_3 = f5_2_t1 - f5_1_t13 - wd5_2;
-    store(&a[1121], f5_8_3.store());
-    let n2143 = e5_0 * f5_8_0;
-    store(&a[1122], n2143.store());
-    let f5_9_5 = f5_4_t3 - (f5_4_t1 + f5_4_t4);
-    store(&a[1123], f5_9_5.store());
-    let w5_5 = L::load(cpu, load(&a[1011]));
-    let f5_10_0 = f5_1_t5.madd(f5_1_t8, w5_5 * f5_1_t5);
-    store(&a[1124], f5_10_0.store());
-    let f5_10_5 = wd5_5 + (L::c(cpu, 2.0).madd(f5_1_t17, f5_7_t2));
-    store(&a[1125], f5_10_5.store());
-    let a5_7 = L::load(cpu, load(&a[294]));
-    let n3761 = a5_7 * f5_7_4;
-    store(&a[1126], n3761.store());
-    let a5_8 = L::load(cpu, load(&a[295]));
-    let f5_6_2 = L::load(cpu, load(&a[886]));
-    let a5_9 = L::load(cpu, load(&a[296]));
-    let n3786 = a5_9.madd(f5_6_2, a5_8.madd(f5_8_3, a5_7 * f5_7_3));
-    store(&a[1127], n3786.store());
+    let v5_t2 = L::load(cpu, load(&a[648]));
+    let v5_t1 = L::load(cpu, load(&a[647]));
+    let n1637 = L::load(cpu, load(&a[685]));
+    let v5_0 = L::c(cpu, 0.9999999999932537)
+        .madd(n1637, (-L::c(cpu, 0.000003673205103346574)).madd(v5_t2, v5_t1));
+    let n1647 = L::load(cpu, load(&a[686]));
+    let v5_t4 = L::load(cpu, load(&a[650]));
+    let v5_t3 = L::load(cpu, load(&a[649]));
+    let v5_1 = L::c(cpu, 0.9999999999932537)
+        .madd(n1647, -(L::c(cpu, 0.000003673205103346574).madd(v5_t4, v5_t3)));
+    store(&a[1056], v5_1.store());
+    let qd5 = L::load(cpu, load(&a[65]));
+    let v4_2 = L::load(cpu, load(&a[684]));
+    let v4_1 = L::load(cpu, load(&a[642]));
+    let v5_2 = qd5
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(v4_2, L::c(cpu, -0.9999999999932537) * v4_1));
+    let qdr5 = L::load(cpu, load(&a[624]));
+    let wd5_t1 = qdr5 * v5_0;
+    store(&a[1057], wd5_t1.store());
+    let w5_0 = L::load(cpu, load(&a[632]));
+    let ebar5_0 = w5_0 - v5_0;
+    store(&a[1058], ebar5_0.store());
+    let w5_1 = L::load(cpu, load(&a[637]));
+    let ebar5_1 = w5_1 - v5_1;
+    store(&a[1059], ebar5_1.store());
+    let w5_2 = L::load(cpu, load(&a[638]));
+    let ebar5_2 = w5_2 - v5_2;
+    store(&a[1060], ebar5_2.store());
+    let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
+    store(&a[1061], f5_1_t1.store());
+    let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
+    store(&a[1062], f5_1_t2.store());
+    let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
+    store(&a[1063], f5_1_t3.store());
+    let w5_t5 = L::load(cpu, load(&a[635]));
+    let w5_t6 = L::load(cpu, load(&a[636]));
+    let f5_1_t7 = w5_t5 - w5_t6;
+    store(&a[1064], f5_1_t7.store());
+    let f5_1_t10 = w5_1 * f5_1_t3;
+    store(&a[1065], f5_1_t10.store());
+    let f5_1_t13 = f5_1_t1 * f5_1_t7;
+    store(&a[1066], f5_1_t13.store());
+    let f5_1_t14 = w5_0 * f5_1_t2;
+    store(&a[1067], f5_1_t14.store());
+    let sin_q6 = L::load(cpu, load(&a[816]));
+    let X6_00 = L::load(cpu, load(&a[817]));
+    let v6_0 = L::c(cpu, 0.9999999999932537)
+        .madd(
+            v5_2 * sin_q6,
+            (-L::c(cpu, 0.000003673205103346574)).madd(v5_1 * sin_q6, v5_0 * X6_00),
+        );
+    store(&a[1068], v6_0.store());
+    let v6_1 = L::c(cpu, 0.9999999999932537)
+        .madd(
+            v5_2 * X6_00,
+            -(L::c(cpu, 0.000003673205103346574).madd(v5_1 * X6_00, v5_0 * sin_q6)),
+        );
+    store(&a[1069], v6_1.store());
+    let qd6 = L::load(cpu, load(&a[81]));
+    let v6_2 = qd6
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(v5_2, L::c(cpu, -0.9999999999932537) * v5_1));
+    store(&a[1070], v6_2.store());
+    let qdr6 = L::load(cpu, load(&a[626]));
+    let wd6_t1 = qdr6 * v6_0;
+    store(&a[1071], wd6_t1.store());
+    let w6_2 = L::load(cpu, load(&a[639]));
+    let ebar6_2 = w6_2 - v6_2;
+    store(&a[1072], ebar6_2.store());
+    let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
+    store(&a[1073], f6_1_t1.store());
+    let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
+    store(&a[1074], f6_1_t2.store());
+    let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
+    store(&a[1075], f6_1_t3.store());
+    let f6_1_t10 = w6_2 * f6_1_t2;
+    store(&a[1076], f6_1_t10.store());
+    let sin_q7 = L::load(cpu, load(&a[1024]));
+    let v7_t4 = L::c(cpu, 0.9999999999932537) * (v6_2 * sin_q7);
+    store(&a[1077], v7_t4.store());
+    let v7_t5 = v6_0 * sin_q7;
+    store(&a[1078], v7_t5.store());
+    let X7_00 = L::load(cpu, load(&a[1025]));
+    let v7_t6 = v6_1 * X7_00;
+    store(&a[1079], v7_t6.store());
+    let n2814 = v6_2 * X7_00;
+    store(&a[1080], n2814.store());
+    let n2841 = L::c(cpu, 0.07599999999948728) * v7_t6;
+    store(&a[1081], n2841.store());
 }
-/// Task 31 `f_5^1..2,4..5,7..9+adot_5^1..4+F_5`: 50 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 31 `v_5..7+w_5..6+f_5^1,3,7+…`: 41 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2703,66 +2478,74 @@ fn task_31_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w5_1 = L::load(cpu, load(&a[844]));
-    let f5_1_t3 = L::load(cpu, load(&a[1092]));
-    let f5_1_t10 = w5_1 * f5_1_t3;
-    let w5_0 = L::load(cpu, load(&a[841]));
-    let f5_1_t12 = w5_0 * f5_1_t3;
-    let f5_1_t11 = L::load(cpu, load(&a[874]));
-    let f5_1_1 = f5_1_t11 + f5_1_t12;
-    let wd5_0 = L::load(cpu, load(&a[904]));
-    let f5_1_t9 = L::load(cpu, load(&a[873]));
-    let f5_1_0 = wd5_0 + (f5_1_t10 - f5_1_t9);
-    let e5_1 = L::load(cpu, load(&a[1091]));
-    let adot5_1_t1 = e5_1 * f5_1_1;
-    let e5_0 = L::load(cpu, load(&a[869]));
-    let n1944 = e5_0.madd(f5_1_0, adot5_1_t1);
-    store(&a[1136], n1944.store());
-    let f5_3_0 = f5_1_t9 + f5_1_t10;
-    let wd5_1 = L::load(cpu, load(&a[868]));
-    let f5_2_1 = wd5_1 + (f5_1_t11 - f5_1_t12);
-    let adot5_2_t1 = e5_0 * f5_3_0;
-    let n1958 = e5_1.madd(f5_2_1, -adot5_2_t1);
-    store(&a[1137], n1958.store());
-    let n1967 = adot5_2_t1 - adot5_1_t1;
-    store(&a[1138], n1967.store());
-    let f5_4_t5 = L::c(cpu, 2.0) * f5_1_t12;
-    let f5_4_0 = wd5_1 - f5_4_t5;
-    let f5_4_1 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_0);
-    let n1988 = e5_1.madd(f5_4_1, e5_0 * f5_4_0);
-    store(&a[1139], n1988.store());
-    let f5_1_t7 = L::load(cpu, load(&a[872]));
-    let f5_5_t1 = f5_1_t3 * f5_1_t7;
-    let f5_5_t4 = L::c(cpu, 2.0) * f5_1_t9;
-    let f5_5_2 = wd5_0 + (f5_5_t1 + (f5_1_t10 - f5_5_t4));
-    store(&a[1140], f5_5_2.store());
-    let n2078 = L::load(cpu, load(&a[887]));
-    let f5_7_5 = f5_4_t5 + n2078;
-    store(&a[1141], f5_7_5.store());
-    let f5_8_5 = wd5_0 + (f5_1_t10 - f5_5_t1);
-    store(&a[1142], f5_8_5.store());
-    let f5_9_4 = f5_5_t4 - wd5_0;
-    store(&a[1143], f5_9_4.store());
-    let a5_3 = L::load(cpu, load(&a[290]));
-    let a5_2 = L::load(cpu, load(&a[289]));
-    let a5_1 = L::load(cpu, load(&a[288]));
-    let a5_4 = L::load(cpu, load(&a[291]));
-    let n3742 = a5_4
-        .madd(f5_4_0, a5_3.madd(f5_3_0, (-a5_2).madd(f5_3_0, a5_1 * f5_1_0)));
-    store(&a[1144], n3742.store());
-    let n3743 = a5_4
-        .madd(f5_4_1, (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1)));
-    store(&a[1145], n3743.store());
-    let n3744 = L::load(cpu, load(&a[893]));
-    let a5_5 = L::load(cpu, load(&a[292]));
-    let n3750 = a5_5.madd(f5_5_2, n3744);
-    store(&a[1146], n3750.store());
-    let a5_7 = L::load(cpu, load(&a[294]));
-    let a5_8 = L::load(cpu, load(&a[295]));
-    let n3775 = a5_8.madd(f5_8_5, a5_7 * f5_7_5);
-    store(&a[1147], n3775.store());
+    let qdd_d5 = L::load(cpu, load(&a[68]));
+    let qd_d5 = L::load(cpu, load(&a[67]));
+    let qd5 = L::load(cpu, load(&a[65]));
+    let lambda5 = L::load(cpu, load(&a[176]));
+    let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
+    let v4_4 = L::load(cpu, load(&a[833]));
+    let n1691 = L::load(cpu, load(&a[702]));
+    let v4_5 = L::load(cpu, load(&a[834]));
+    let v5_5 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(v4_5, (-L::c(cpu, 0.9999999999932537)).madd(v4_4, n1691));
+    store(&a[1088], v5_5.store());
+    let n1746 = L::load(cpu, load(&a[842]));
+    let n1745 = L::load(cpu, load(&a[704]));
+    let n1750 = L::load(cpu, load(&a[666]));
+    let w5_4 = L::c(cpu, 0.9999999999932537)
+        .madd(n1750, (-L::c(cpu, 0.000003673205103346574)).madd(n1746, n1745));
+    store(&a[1089], w5_4.store());
+    let wd4_2 = L::load(cpu, load(&a[690]));
+    let wd4_1 = L::load(cpu, load(&a[691]));
+    let wd5_2 = qddr5
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(wd4_2, L::c(cpu, -0.9999999999932537) * wd4_1));
+    store(&a[1090], wd5_2.store());
+    let v5_4 = L::load(cpu, load(&a[841]));
+    let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
+    store(&a[1091], f5_1_t5.store());
+    let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
+    store(&a[1092], f5_1_t6.store());
+    let w5_2 = L::load(cpu, load(&a[638]));
+    let n1887 = w5_2 * f5_1_t5;
+    store(&a[1093], n1887.store());
+    let w5_1 = L::load(cpu, load(&a[637]));
+    let f5_1_t16 = w5_1 * f5_1_t6;
+    store(&a[1094], f5_1_t16.store());
+    let w5_0 = L::load(cpu, load(&a[632]));
+    let n1898 = w5_0 * f5_1_t6;
+    store(&a[1095], n1898.store());
+    let f5_1_t14 = L::load(cpu, load(&a[1067]));
+    let f5_1_t13 = L::load(cpu, load(&a[1066]));
+    let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
+    store(&a[1096], f5_3_2.store());
+    let f5_1_t7 = L::load(cpu, load(&a[1064]));
+    let n2006 = f5_1_t5 * f5_1_t7;
+    store(&a[1097], n2006.store());
+    let f5_7_t2 = L::c(cpu, 2.0) * (w5_0 * f5_1_t5);
+    store(&a[1098], f5_7_t2.store());
+    let n2242 = L::load(cpu, load(&a[845]));
+    let sin_q6 = L::load(cpu, load(&a[816]));
+    let v6_3 = L::c(cpu, 0.9999999999932537).madd(v5_5 * sin_q6, n2242);
+    store(&a[1099], v6_3.store());
+    let X6_00 = L::load(cpu, load(&a[817]));
+    let v5_3 = L::load(cpu, load(&a[840]));
+    let v6_4 = L::c(cpu, 0.9999999999932537)
+        .madd(
+            v5_5 * X6_00,
+            -(L::c(cpu, 0.000003673205103346574).madd(v5_4 * X6_00, v5_3 * sin_q6)),
+        );
+    store(&a[1100], v6_4.store());
+    let v6_5 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(v5_5, L::c(cpu, -0.9999999999932537) * v5_4);
+    store(&a[1101], v6_5.store());
+    let n2284 = w5_4 * sin_q6;
+    store(&a[1102], n2284.store());
+    let sin_q7 = L::load(cpu, load(&a[1024]));
+    let v7_t9 = L::c(cpu, 0.9999999999932537) * (v6_5 * sin_q7);
+    store(&a[1103], v7_t9.store());
 }
-/// Task 32 `adot_5^1,7..8+f_5^1,5,7..10+F_5+…`: 75 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 32 `w_5..6+wd_5..6+f_5^1,4..7`: 40 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2777,104 +2560,80 @@ fn task_32_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v5_2 = L::load(cpu, load(&a[774]));
-    let w5_2 = L::load(cpu, load(&a[775]));
-    let e5_2 = v5_2 - w5_2;
-    store(&a[1152], e5_2.store());
-    let v5_3 = L::load(cpu, load(&a[1056]));
-    let w5_3 = L::load(cpu, load(&a[1009]));
-    let e5_3 = v5_3 - w5_3;
-    store(&a[1153], e5_3.store());
-    let v5_4 = L::load(cpu, load(&a[1057]));
-    let w5_4 = L::load(cpu, load(&a[1010]));
-    let e5_4 = v5_4 - w5_4;
-    store(&a[1154], e5_4.store());
-    let f5_1_2 = L::load(cpu, load(&a[877]));
-    let n1944 = L::load(cpu, load(&a[1136]));
-    let p5_1 = L::load(cpu, load(&a[178]));
-    let adot5_1 = -(p5_1 * (e5_2.madd(f5_1_2, n1944)));
-    store(&a[401], adot5_1.store());
-    let f5_1_t1 = L::load(cpu, load(&a[870]));
-    let f5_1_t8 = L::load(cpu, load(&a[1013]));
-    let f5_7_t1 = f5_1_t1 * f5_1_t8;
-    let n1925 = L::load(cpu, load(&a[1106]));
-    let f5_7_t3 = L::c(cpu, 2.0) * n1925;
-    let w5_5 = L::load(cpu, load(&a[1011]));
-    let f5_7_t4 = w5_5.madd(f5_1_t1, f5_7_t3);
-    let wd5_4 = L::load(cpu, load(&a[1090]));
-    let f5_7_t5 = L::load(cpu, load(&a[1116]));
-    let f5_7_2 = wd5_4 + (f5_7_t1 + (f5_7_t4 - f5_7_t5));
-    let f5_7_3 = L::load(cpu, load(&a[1115]));
-    let n2085 = L::load(cpu, load(&a[1119]));
-    let f5_7_4 = L::load(cpu, load(&a[1118]));
-    let n2091 = e5_4.madd(f5_7_4, e5_3.madd(f5_7_3, e5_2.madd(f5_7_2, n2085)));
-    store(&a[1155], n2091.store());
-    let f5_1_t2 = L::load(cpu, load(&a[871]));
-    let f5_8_t1 = w5_5 * f5_1_t2;
-    let f5_4_t2 = L::load(cpu, load(&a[882]));
-    let f5_5_t2 = L::load(cpu, load(&a[1107]));
-    let f5_8_4 = L::c(cpu, -2.0).madd(f5_4_t2, -f5_5_t2);
-    let n1916 = L::load(cpu, load(&a[1105]));
-    let f5_8_t2 = L::c(cpu, 2.0) * n1916;
-    let f5_1_t16 = L::load(cpu, load(&a[1014]));
-    let f5_1_t15 = L::load(cpu, load(&a[1104]));
-    let f5_1_t7 = L::load(cpu, load(&a[872]));
-    let f5_1_t6 = L::load(cpu, load(&a[1012]));
-    let wd5_3 = L::load(cpu, load(&a[1089]));
-    let f5_8_2 = f5_1_t6.madd(f5_1_t7, f5_8_t2 - f5_1_t15 - f5_1_t16 - f5_8_t1) - wd5_3;
-    let f5_8_3 = L::load(cpu, load(&a[1121]));
-    let n2143 = L::load(cpu, load(&a[1122]));
-    let n2149 = e5_4.madd(f5_8_4, e5_3.madd(f5_8_3, e5_2.madd(f5_8_2, n2143)));
-    store(&a[1156], n2149.store());
-    let wd5_t8 = L::load(cpu, load(&a[900]));
-    let wd5_t2 = L::load(cpu, load(&a[1088]));
-    let f5_9_0 = f5_7_t5 - f5_7_t4 - f5_7_t1 + (wd5_t2 - wd5_t8);
-    store(&a[1157], f5_9_0.store());
-    let f5_9_1 = wd5_3 + (f5_8_t1 + (L::c(cpu, 2.0).madd(f5_1_t16, f5_1_t15 - f5_8_t2)));
-    store(&a[1158], f5_9_1.store());
-    let f5_10_4 = wd5_4 + (f5_7_t3 - f5_7_t5);
-    store(&a[1159], f5_10_4.store());
-    let a5_8 = L::load(cpu, load(&a[295]));
-    let a5_7 = L::load(cpu, load(&a[294]));
-    let f5_6_2 = L::load(cpu, load(&a[886]));
-    let a5_6 = L::load(cpu, load(&a[293]));
-    let n3750 = L::load(cpu, load(&a[1146]));
-    let f5_7_0 = L::load(cpu, load(&a[1114]));
-    let a5_9 = L::load(cpu, load(&a[296]));
-    let n3785 = (-a5_9)
-        .madd(f5_7_0, a5_8.madd(f5_8_2, a5_7.madd(f5_7_2, a5_6.madd(f5_6_2, n3750))));
-    store(&a[1160], n3785.store());
-    let f5_8_0 = L::load(cpu, load(&a[1120]));
-    let f5_6_0 = L::load(cpu, load(&a[1111]));
-    let f5_5_0 = L::load(cpu, load(&a[1109]));
-    let a5_5 = L::load(cpu, load(&a[292]));
-    let n3742 = L::load(cpu, load(&a[1144]));
-    let f5_10_0 = L::load(cpu, load(&a[1124]));
-    let a5_10 = L::load(cpu, load(&a[297]));
-    let n3793 = a5_10
+    let sin_q5 = L::load(cpu, load(&a[608]));
+    let w4_4 = L::load(cpu, load(&a[835]));
+    let n1728 = L::load(cpu, load(&a[703]));
+    let n1733 = L::load(cpu, load(&a[665]));
+    let w5_3 = L::c(cpu, 0.9999999999932537)
+        .madd(n1733, (-L::c(cpu, 0.000003673205103346574)).madd(w4_4 * sin_q5, n1728));
+    store(&a[1104], w5_3.store());
+    let n1758 = L::load(cpu, load(&a[705]));
+    let w5_t7 = (-L::c(cpu, 0.9999999999932537)).madd(w4_4, n1758);
+    let w5_t8 = L::load(cpu, load(&a[667]));
+    let w5_5 = w5_t7 - w5_t8;
+    store(&a[1105], w5_5.store());
+    let n1793 = L::load(cpu, load(&a[709]));
+    let wd5_t6 = L::load(cpu, load(&a[708]));
+    let wd5_t5 = L::load(cpu, load(&a[844]));
+    let wd5_t7 = L::c(cpu, 0.9999999999932537)
+        .madd(n1793, -(L::c(cpu, 0.000003673205103346574).madd(wd5_t6, wd5_t5)));
+    let v5_1 = L::load(cpu, load(&a[1056]));
+    let qdr5 = L::load(cpu, load(&a[624]));
+    let n1783 = L::load(cpu, load(&a[707]));
+    let wd5_t4 = L::load(cpu, load(&a[706]));
+    let wd5_t3 = L::load(cpu, load(&a[843]));
+    let wd5_0 = qdr5
         .madd(
-            f5_10_0,
-            a5_9
-                .madd(
-                    f5_9_0,
-                    a5_8
-                        .madd(
-                            f5_8_0,
-                            a5_7
-                                .madd(f5_7_0, a5_6.madd(f5_6_0, a5_5.madd(f5_5_0, n3742))),
-                        ),
-                ),
+            v5_1,
+            L::c(cpu, 0.9999999999932537)
+                .madd(n1783, (-L::c(cpu, 0.000003673205103346574)).madd(wd5_t4, wd5_t3)),
         );
-    store(&a[1161], n3793.store());
-    let n3786 = L::load(cpu, load(&a[1127]));
-    let n3794 = a5_10.madd(f5_9_1, n3786);
-    store(&a[1162], n3794.store());
-    let f5_9_4 = L::load(cpu, load(&a[1143]));
-    let n3761 = L::load(cpu, load(&a[1126]));
-    let n3795 = a5_10.madd(f5_10_4, a5_9.madd(f5_9_4, a5_8.madd(f5_8_4, n3761)));
-    store(&a[1163], n3795.store());
+    store(&a[1106], wd5_0.store());
+    let wd5_t1 = L::load(cpu, load(&a[1057]));
+    let wd5_1 = wd5_t7 - wd5_t1;
+    store(&a[1107], wd5_1.store());
+    let v5_3 = L::load(cpu, load(&a[840]));
+    let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
+    store(&a[1108], f5_1_t4.store());
+    let f5_1_t8 = w5_t8 - w5_t7;
+    store(&a[1109], f5_1_t8.store());
+    let w5_2 = L::load(cpu, load(&a[638]));
+    let f5_1_t1 = L::load(cpu, load(&a[1061]));
+    let f5_1_t11 = w5_2 * f5_1_t1;
+    store(&a[1110], f5_1_t11.store());
+    let n1896 = w5_2 * f5_1_t4;
+    store(&a[1111], n1896.store());
+    let w5_0 = L::load(cpu, load(&a[632]));
+    let f5_4_t2 = w5_0 * f5_1_t1;
+    store(&a[1112], f5_4_t2.store());
+    let f5_4_t4 = L::c(cpu, 2.0) * f5_4_t2;
+    store(&a[1113], f5_4_t4.store());
+    let f5_1_t3 = L::load(cpu, load(&a[1063]));
+    let n1960 = w5_2 * f5_1_t3;
+    store(&a[1114], n1960.store());
+    let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t11, wd5_1);
+    store(&a[1115], f5_6_2.store());
+    let n2043 = wd5_t1 - wd5_t7;
+    store(&a[1116], n2043.store());
+    let X6_00 = L::load(cpu, load(&a[817]));
+    let n2283 = w5_3 * X6_00;
+    store(&a[1117], n2283.store());
+    let sin_q6 = L::load(cpu, load(&a[816]));
+    let n2288 = w5_5 * sin_q6;
+    store(&a[1118], n2288.store());
+    let n2291 = w5_3 * sin_q6;
+    store(&a[1119], n2291.store());
+    let w6_t4 = L::c(cpu, 0.9999999999932537) * (w5_5 * X6_00);
+    store(&a[1120], w6_t4.store());
+    let w6_t5 = L::c(cpu, 0.000003673205103346574) * w5_5;
+    store(&a[1121], w6_t5.store());
+    let n2323 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(wd5_1 * sin_q6, wd5_0 * X6_00);
+    store(&a[1122], n2323.store());
+    let n2327 = wd5_0 * sin_q6;
+    store(&a[1123], n2327.store());
 }
-/// Task 33 `adot_5^2..10+…`: 51 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 33 `qddr_6+wd_6..7+f_6^1,6..7`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2889,79 +2648,46 @@ fn task_33_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v5_5 = L::load(cpu, load(&a[1008]));
-    let w5_5 = L::load(cpu, load(&a[1011]));
-    let e5_5 = v5_5 - w5_5;
-    let f5_2_2 = L::load(cpu, load(&a[879]));
-    let e5_2 = L::load(cpu, load(&a[1152]));
-    let n1958 = L::load(cpu, load(&a[1137]));
-    let p5_2 = L::load(cpu, load(&a[179]));
-    let adot5_2 = -(p5_2 * (e5_2.madd(f5_2_2, n1958)));
-    store(&a[402], adot5_2.store());
-    let f5_3_2 = L::load(cpu, load(&a[880]));
-    let n1967 = L::load(cpu, load(&a[1138]));
-    let p5_3 = L::load(cpu, load(&a[180]));
-    let adot5_3 = -(p5_3 * (e5_2.madd(f5_3_2, n1967)));
-    store(&a[403], adot5_3.store());
-    let f5_4_2 = L::load(cpu, load(&a[885]));
-    let n1988 = L::load(cpu, load(&a[1139]));
-    let p5_4 = L::load(cpu, load(&a[181]));
-    let adot5_4 = -(p5_4 * (e5_2.madd(f5_4_2, n1988)));
-    store(&a[404], adot5_4.store());
-    let f5_5_2 = L::load(cpu, load(&a[1140]));
-    let n2012 = L::load(cpu, load(&a[1110]));
-    let p5_5 = L::load(cpu, load(&a[182]));
-    let adot5_5 = -(p5_5 * (e5_2.madd(f5_5_2, n2012)));
-    store(&a[405], adot5_5.store());
-    let f5_6_2 = L::load(cpu, load(&a[886]));
-    let n2029 = L::load(cpu, load(&a[1113]));
-    let p5_6 = L::load(cpu, load(&a[183]));
-    let adot5_6 = -(p5_6 * (e5_2.madd(f5_6_2, n2029)));
-    store(&a[406], adot5_6.store());
-    let f5_7_5 = L::load(cpu, load(&a[1141]));
-    let n2091 = L::load(cpu, load(&a[1155]));
-    let p5_7 = L::load(cpu, load(&a[184]));
-    let adot5_7 = -(p5_7 * (e5_5.madd(f5_7_5, n2091)));
-    store(&a[407], adot5_7.store());
-    let f5_8_5 = L::load(cpu, load(&a[1142]));
-    let n2149 = L::load(cpu, load(&a[1156]));
-    let p5_8 = L::load(cpu, load(&a[185]));
-    let adot5_8 = -(p5_8 * (e5_5.madd(f5_8_5, n2149)));
-    store(&a[408], adot5_8.store());
-    let f5_9_5 = L::load(cpu, load(&a[1123]));
-    let f5_9_4 = L::load(cpu, load(&a[1143]));
-    let e5_4 = L::load(cpu, load(&a[1154]));
-    let e5_3 = L::load(cpu, load(&a[1153]));
-    let f5_7_0 = L::load(cpu, load(&a[1114]));
-    let f5_9_1 = L::load(cpu, load(&a[1158]));
-    let e5_1 = L::load(cpu, load(&a[1091]));
-    let f5_9_0 = L::load(cpu, load(&a[1157]));
-    let e5_0 = L::load(cpu, load(&a[869]));
-    let p5_9 = L::load(cpu, load(&a[186]));
-    let adot5_9 = -(p5_9
-        * (e5_5
-            .madd(
-                f5_9_5,
-                e5_4
-                    .madd(
-                        f5_9_4,
-                        e5_3
-                            .madd(
-                                f5_6_2,
-                                (-e5_2).madd(f5_7_0, e5_1.madd(f5_9_1, e5_0 * f5_9_0)),
-                            ),
-                    ),
-            )));
-    store(&a[409], adot5_9.store());
-    let f5_10_5 = L::load(cpu, load(&a[1125]));
-    let f5_10_4 = L::load(cpu, load(&a[1159]));
-    let f5_10_0 = L::load(cpu, load(&a[1124]));
-    let p5_10 = L::load(cpu, load(&a[187]));
-    let adot5_10 = -(p5_10
-        * (e5_5.madd(f5_10_5, e5_4.madd(f5_10_4, e5_3.madd(f5_9_1, e5_0 * f5_10_0)))));
-    store(&a[410], adot5_10.store());
+    let qdd_d6 = L::load(cpu, load(&a[84]));
+    let qd_d6 = L::load(cpu, load(&a[83]));
+    let qd6 = L::load(cpu, load(&a[81]));
+    let lambda6 = L::load(cpu, load(&a[192]));
+    let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
+    let X6_00 = L::load(cpu, load(&a[817]));
+    let wd5_2 = L::load(cpu, load(&a[1090]));
+    let wd5_1 = L::load(cpu, load(&a[1107]));
+    let n2327 = L::load(cpu, load(&a[1123]));
+    let wd6_t3 = L::c(cpu, 0.9999999999932537)
+        .madd(
+            wd5_2 * X6_00,
+            -(L::c(cpu, 0.000003673205103346574).madd(wd5_1 * X6_00, n2327)),
+        );
+    let wd6_2 = qddr6
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(wd5_2, L::c(cpu, -0.9999999999932537) * wd5_1));
+    store(&a[1136], wd6_2.store());
+    let wd6_t1 = L::load(cpu, load(&a[1071]));
+    let wd6_1 = wd6_t3 - wd6_t1;
+    store(&a[1137], wd6_1.store());
+    let w6_2 = L::load(cpu, load(&a[639]));
+    let f6_1_t1 = L::load(cpu, load(&a[1073]));
+    let f6_1_t12 = w6_2 * f6_1_t1;
+    store(&a[1138], f6_1_t12.store());
+    let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t12, wd6_1);
+    store(&a[1139], f6_6_2.store());
+    let n2571 = wd6_t1 - wd6_t3;
+    store(&a[1140], n2571.store());
+    let sin_q7 = L::load(cpu, load(&a[1024]));
+    let wd7_t4 = wd6_1 * sin_q7;
+    store(&a[1141], wd7_t4.store());
+    let X7_00 = L::load(cpu, load(&a[1025]));
+    let wd7_t7 = wd6_1 * X7_00;
+    store(&a[1142], wd7_t7.store());
+    let n2974 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(wd6_2, L::c(cpu, 0.9999999999932537) * wd6_1);
+    store(&a[1143], n2974.store());
 }
-/// Task 34 `v_6..7+…`: 35 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 34 `wd_5..6+…`: 46 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2976,72 +2702,98 @@ fn task_34_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2281 = L::load(cpu, load(&a[1059]));
-    let n2282 = L::load(cpu, load(&a[1015]));
-    let v6_3 = L::c(cpu, 0.9999999999932537).madd(n2282, n2281);
-    store(&a[1168], v6_3.store());
-    let n2292 = L::load(cpu, load(&a[1016]));
-    let n2287 = L::load(cpu, load(&a[1061]));
-    let n2285 = L::load(cpu, load(&a[1060]));
-    let v6_4 = L::c(cpu, 0.9999999999932537)
-        .madd(n2292, -(L::c(cpu, 0.000003673205103346574).madd(n2287, n2285)));
-    store(&a[1169], v6_4.store());
-    let v5_4 = L::load(cpu, load(&a[1057]));
-    let v5_5 = L::load(cpu, load(&a[1008]));
-    let v6_5 = (-L::c(cpu, 0.000003673205103346574))
-        .madd(v5_5, L::c(cpu, -0.9999999999932537) * v5_4);
-    store(&a[1170], v6_5.store());
-    let n2330 = L::load(cpu, load(&a[1019]));
-    let n2332 = L::load(cpu, load(&a[1020]));
-    let w6_t3 = L::c(cpu, 0.000003673205103346574).madd(n2332, n2330);
-    let w6_t4 = L::load(cpu, load(&a[1021]));
-    let w6_4 = w6_t4 - w6_t3;
-    store(&a[1171], w6_4.store());
-    let f6_1_t9 = w6_t3 - w6_t4;
-    store(&a[1172], f6_1_t9.store());
-    let X7_00 = L::load(cpu, load(&a[1025]));
-    let X7_t1 = L::load(cpu, load(&a[1026]));
-    let v6_2 = L::load(cpu, load(&a[1044]));
-    let v7_t5 = L::load(cpu, load(&a[1050]));
-    let v7_t2 = L::load(cpu, load(&a[1048]));
-    let sin_q7 = L::load(cpu, load(&a[1024]));
-    let v7_t8 = (-L::c(cpu, 0.000003673205103346574))
+    let qdr5 = L::load(cpu, load(&a[624]));
+    let v5_3 = L::load(cpu, load(&a[840]));
+    let wd5_t2 = qdr5 * v5_3;
+    let n1825 = L::load(cpu, load(&a[857]));
+    let sin_q5 = L::load(cpu, load(&a[608]));
+    let wd4_3 = L::load(cpu, load(&a[852]));
+    let X5_t1 = L::load(cpu, load(&a[610]));
+    let wd4_2 = L::load(cpu, load(&a[690]));
+    let wd5_t6 = L::load(cpu, load(&a[708]));
+    let wd5_t3 = L::load(cpu, load(&a[843]));
+    let n1829 = L::load(cpu, load(&a[858]));
+    let wd5_t8 = L::c(cpu, 0.9999999999932537)
         .madd(
-            v6_4 * sin_q7,
-            v6_3
+            n1829,
+            (-L::c(cpu, 0.000003673205103346574))
                 .madd(
-                    X7_00,
-                    (-v6_2)
+                    n1825,
+                    (-wd4_3)
                         .madd(
-                            X7_t1,
-                            (-L::c(cpu, 0.09699999999934561))
-                                .madd(v7_t5, L::c(cpu, 0.07599999999948728) * v7_t2),
+                            sin_q5,
+                            (-wd4_2)
+                                .madd(
+                                    X5_t1,
+                                    (-L::c(cpu, 0.07749999999947717))
+                                        .madd(wd5_t6, L::c(cpu, -0.34249999999768943) * wd5_t3),
+                                ),
                         ),
                 ),
         );
-    store(&a[1173], v7_t8.store());
-    let v7_t9 = L::c(cpu, 0.9999999999932537) * (v6_5 * sin_q7);
-    store(&a[1174], v7_t9.store());
-    let X7_42 = L::load(cpu, load(&a[1027]));
-    let v7_t1 = L::load(cpu, load(&a[1047]));
-    let v7_t6 = L::load(cpu, load(&a[1051]));
-    let n2901 = (-L::c(cpu, 0.000003673205103346574))
+    let v5_4 = L::load(cpu, load(&a[841]));
+    let n1812 = L::load(cpu, load(&a[856]));
+    let n1808 = L::load(cpu, load(&a[855]));
+    let X5_00 = L::load(cpu, load(&a[609]));
+    let X5_32 = L::load(cpu, load(&a[611]));
+    let wd5_t4 = L::load(cpu, load(&a[706]));
+    let wd5_t5 = L::load(cpu, load(&a[844]));
+    let wd5_3 = qdr5
         .madd(
-            v6_4 * X7_00,
-            (-v6_3)
+            v5_4,
+            L::c(cpu, 0.9999999999932537)
                 .madd(
-                    sin_q7,
-                    v6_2
+                    n1812,
+                    (-L::c(cpu, 0.000003673205103346574))
                         .madd(
-                            X7_42,
-                            (-L::c(cpu, 0.09699999999934561))
-                                .madd(v7_t1, L::c(cpu, 0.07599999999948728) * v7_t6),
+                            n1808,
+                            wd4_3
+                                .madd(
+                                    X5_00,
+                                    wd4_2
+                                        .madd(
+                                            X5_32,
+                                            (-L::c(cpu, 0.07749999999947717))
+                                                .madd(wd5_t4, L::c(cpu, -0.34249999999768943) * wd5_t5),
+                                        ),
+                                ),
                         ),
                 ),
         );
-    store(&a[1175], n2901.store());
+    store(&a[1152], wd5_3.store());
+    let wd5_4 = wd5_t8 - wd5_t2;
+    store(&a[1153], wd5_4.store());
+    let n2151 = wd5_t2 - wd5_t8;
+    store(&a[1154], n2151.store());
+    let qdr6 = L::load(cpu, load(&a[626]));
+    let v6_3 = L::load(cpu, load(&a[1099]));
+    let wd6_t2 = qdr6 * v6_3;
+    let X6_00 = L::load(cpu, load(&a[817]));
+    let wd5_5 = L::load(cpu, load(&a[859]));
+    let sin_q6 = L::load(cpu, load(&a[816]));
+    let wd6_t4 = L::c(cpu, 0.9999999999932537)
+        .madd(
+            wd5_5 * X6_00,
+            -(L::c(cpu, 0.000003673205103346574).madd(wd5_4 * X6_00, wd5_3 * sin_q6)),
+        );
+    let v6_4 = L::load(cpu, load(&a[1100]));
+    let wd6_3 = qdr6
+        .madd(
+            v6_4,
+            L::c(cpu, 0.9999999999932537)
+                .madd(
+                    wd5_5 * sin_q6,
+                    (-L::c(cpu, 0.000003673205103346574))
+                        .madd(wd5_4 * sin_q6, wd5_3 * X6_00),
+                ),
+        );
+    store(&a[1155], wd6_3.store());
+    let wd6_4 = wd6_t4 - wd6_t2;
+    store(&a[1156], wd6_4.store());
+    let n2689 = wd6_t2 - wd6_t4;
+    store(&a[1157], n2689.store());
 }
-/// Task 35 `w_6..7+f_6^1,4..5+…`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 35 `f_5^1..2,4..5,7..9+adot_5^1..4+F_5`: 44 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3056,73 +2808,63 @@ fn task_35_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w5_4 = L::load(cpu, load(&a[1010]));
-    let w6_t5 = L::load(cpu, load(&a[1022]));
-    let w6_5 = L::c(cpu, -0.9999999999932537).madd(w5_4, -w6_t5);
-    store(&a[1184], w6_5.store());
-    let qdr6 = L::load(cpu, load(&a[1040]));
-    let v6_0 = L::load(cpu, load(&a[1042]));
-    let wd6_t1 = qdr6 * v6_0;
-    store(&a[1185], wd6_t1.store());
-    let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
-    store(&a[1186], f6_1_t1.store());
-    let v6_1 = L::load(cpu, load(&a[1043]));
-    let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
-    store(&a[1187], f6_1_t2.store());
-    let v6_2 = L::load(cpu, load(&a[1044]));
-    let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
-    store(&a[1188], f6_1_t3.store());
-    let f6_1_t8 = L::c(cpu, 0.9999999999932537).madd(w5_4, w6_t5);
-    store(&a[1189], f6_1_t8.store());
-    let w6_2 = L::load(cpu, load(&a[1045]));
-    let f6_1_t12 = w6_2 * f6_1_t1;
-    store(&a[1190], f6_1_t12.store());
-    let f6_1_t7 = L::load(cpu, load(&a[1064]));
-    let f6_1_t14 = f6_1_t1 * f6_1_t7;
-    store(&a[1191], f6_1_t14.store());
-    let w6_0 = L::load(cpu, load(&a[1062]));
-    let f6_1_t15 = w6_0 * f6_1_t2;
-    store(&a[1192], f6_1_t15.store());
-    let f6_4_t2 = w6_0 * f6_1_t1;
-    store(&a[1193], f6_4_t2.store());
-    let f6_5_t1 = f6_1_t3 * f6_1_t7;
-    store(&a[1194], f6_5_t1.store());
-    let w7_t5 = L::load(cpu, load(&a[1067]));
-    let w7_t2 = L::load(cpu, load(&a[1066]));
-    let X7_t1 = L::load(cpu, load(&a[1026]));
-    let n2949 = (-w6_2)
-        .madd(
-            X7_t1,
-            (-L::c(cpu, 0.09699999999934561))
-                .madd(w7_t5, L::c(cpu, 0.07599999999948728) * w7_t2),
-        );
-    store(&a[1195], n2949.store());
-    let sin_q7 = L::load(cpu, load(&a[1024]));
-    let w7_t9 = L::c(cpu, 0.9999999999932537) * (w6_5 * sin_q7);
-    store(&a[1196], w7_t9.store());
-    let w7_t1 = L::load(cpu, load(&a[1065]));
-    let w7_t6 = L::load(cpu, load(&a[1068]));
-    let X7_42 = L::load(cpu, load(&a[1027]));
-    let n2965 = w6_2
-        .madd(
-            X7_42,
-            (-L::c(cpu, 0.09699999999934561))
-                .madd(w7_t1, L::c(cpu, 0.07599999999948728) * w7_t6),
-        );
-    store(&a[1197], n2965.store());
-    let X7_00 = L::load(cpu, load(&a[1025]));
-    let n2973 = w6_5 * X7_00;
-    store(&a[1198], n2973.store());
-    let w6_1 = L::load(cpu, load(&a[1063]));
-    let n2982 = L::c(cpu, 0.07599999999948728)
-        .madd(
-            w6_2,
-            (-L::c(cpu, 0.0000003563008950246177))
-                .madd(w6_0, L::c(cpu, 0.0000002791635878543396) * w6_1),
-        );
-    store(&a[1199], n2982.store());
+    let w5_2 = L::load(cpu, load(&a[638]));
+    let f5_1_t2 = L::load(cpu, load(&a[1062]));
+    let f5_1_t9 = w5_2 * f5_1_t2;
+    let w5_0 = L::load(cpu, load(&a[632]));
+    let f5_1_t3 = L::load(cpu, load(&a[1063]));
+    let f5_1_t12 = w5_0 * f5_1_t3;
+    let f5_1_t11 = L::load(cpu, load(&a[1110]));
+    let f5_1_1 = f5_1_t11 + f5_1_t12;
+    let wd5_0 = L::load(cpu, load(&a[1106]));
+    let f5_1_t10 = L::load(cpu, load(&a[1065]));
+    let f5_1_0 = wd5_0 + (f5_1_t10 - f5_1_t9);
+    store(&a[1168], f5_1_0.store());
+    let ebar5_1 = L::load(cpu, load(&a[1059]));
+    let adot5_1_t1 = ebar5_1 * f5_1_1;
+    store(&a[1169], adot5_1_t1.store());
+    let f5_3_0 = f5_1_t9 + f5_1_t10;
+    let wd5_1 = L::load(cpu, load(&a[1107]));
+    let f5_2_1 = wd5_1 + (f5_1_t11 - f5_1_t12);
+    store(&a[1170], f5_2_1.store());
+    let ebar5_0 = L::load(cpu, load(&a[1058]));
+    let adot5_2_t1 = ebar5_0 * f5_3_0;
+    store(&a[1171], adot5_2_t1.store());
+    let n1936 = adot5_2_t1 - adot5_1_t1;
+    store(&a[1172], n1936.store());
+    let f5_4_t5 = L::c(cpu, 2.0) * f5_1_t12;
+    let f5_4_0 = wd5_1 - f5_4_t5;
+    let f5_4_1 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_0);
+    let n1956 = ebar5_1.madd(f5_4_1, ebar5_0 * f5_4_0);
+    store(&a[1173], n1956.store());
+    let f5_1_t7 = L::load(cpu, load(&a[1064]));
+    let f5_5_t1 = f5_1_t3 * f5_1_t7;
+    let f5_5_t4 = L::c(cpu, 2.0) * f5_1_t9;
+    let f5_5_2 = wd5_0 + (f5_5_t1 + (f5_1_t10 - f5_5_t4));
+    store(&a[1174], f5_5_2.store());
+    let n2043 = L::load(cpu, load(&a[1116]));
+    let f5_7_5 = f5_4_t5 + n2043;
+    store(&a[1175], f5_7_5.store());
+    let f5_8_5 = wd5_0 + (f5_1_t10 - f5_5_t1);
+    store(&a[1176], f5_8_5.store());
+    let f5_9_4 = f5_5_t4 - wd5_0;
+    store(&a[1177], f5_9_4.store());
+    let a5_3 = L::load(cpu, load(&a[290]));
+    let a5_2 = L::load(cpu, load(&a[289]));
+    let a5_1 = L::load(cpu, load(&a[288]));
+    let a5_4 = L::load(cpu, load(&a[291]));
+    let n3683 = a5_4
+        .madd(f5_4_0, a5_3.madd(f5_3_0, (-a5_2).madd(f5_3_0, a5_1 * f5_1_0)));
+    store(&a[1178], n3683.store());
+    let n3684 = a5_4
+        .madd(f5_4_1, (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1)));
+    store(&a[1179], n3684.store());
+    let a5_7 = L::load(cpu, load(&a[294]));
+    let a5_8 = L::load(cpu, load(&a[295]));
+    let n3716 = a5_8.madd(f5_8_5, a5_7 * f5_7_5);
+    store(&a[1180], n3716.store());
 }
-/// Task 36 `w_6..7+wd_6..7+f_7^1,7`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 36 `f_5^1..2,4..10+F_5`: 61 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3137,57 +2879,82 @@ fn task_36_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2326 = L::load(cpu, load(&a[1017]));
-    let n2327 = L::load(cpu, load(&a[1018]));
-    let w6_3 = L::c(cpu, 0.9999999999932537).madd(n2327, n2326);
-    store(&a[1200], w6_3.store());
-    let qdr6 = L::load(cpu, load(&a[1040]));
-    let v6_3 = L::load(cpu, load(&a[1168]));
-    let wd6_t2 = qdr6 * v6_3;
-    store(&a[1201], wd6_t2.store());
-    let n2395 = L::load(cpu, load(&a[908]));
-    let n2390 = L::load(cpu, load(&a[1095]));
-    let n2388 = L::load(cpu, load(&a[1094]));
-    let wd6_t4 = L::c(cpu, 0.9999999999932537)
-        .madd(n2395, -(L::c(cpu, 0.000003673205103346574).madd(n2390, n2388)));
-    store(&a[1202], wd6_t4.store());
-    let wd5_5 = L::load(cpu, load(&a[903]));
-    let wd6_t5 = L::c(cpu, 0.000003673205103346574) * wd5_5;
-    store(&a[1203], wd6_t5.store());
-    let wd5_4 = L::load(cpu, load(&a[1090]));
-    let wd6_5 = L::c(cpu, -0.9999999999932537).madd(wd5_4, -wd6_t5);
-    store(&a[1204], wd6_5.store());
-    let wd6_4 = wd6_t4 - wd6_t2;
-    store(&a[1205], wd6_4.store());
-    let X7_00 = L::load(cpu, load(&a[1025]));
-    let n2949 = L::load(cpu, load(&a[1195]));
-    let sin_q7 = L::load(cpu, load(&a[1024]));
-    let w6_4 = L::load(cpu, load(&a[1171]));
-    let w7_t8 = (-L::c(cpu, 0.000003673205103346574))
-        .madd(w6_4 * sin_q7, w6_3.madd(X7_00, n2949));
-    let w7_t9 = L::load(cpu, load(&a[1196]));
-    let w7_3 = w7_t8 - w7_t9;
-    store(&a[1206], w7_3.store());
-    let n2965 = L::load(cpu, load(&a[1197]));
-    let w7_t10 = (-L::c(cpu, 0.000003673205103346574))
-        .madd(w6_4 * X7_00, (-w6_3).madd(sin_q7, n2965));
-    let n2973 = L::load(cpu, load(&a[1198]));
-    let w7_t11 = L::c(cpu, 0.9999999999932537) * n2973;
-    let w7_4 = w7_t10 - w7_t11;
-    store(&a[1207], w7_4.store());
-    let n3054 = wd6_5 * X7_00;
-    store(&a[1208], n3054.store());
-    let f7_1_t9 = w7_t9 - w7_t8;
-    store(&a[1209], f7_1_t9.store());
-    let f7_1_t10 = w7_t11 - w7_t10;
-    store(&a[1210], f7_1_t10.store());
-    let f7_1_t3 = L::load(cpu, load(&a[1079]));
-    let f7_1_t19 = f7_1_t3 * f7_1_t9;
-    store(&a[1211], f7_1_t19.store());
-    let f7_7_t4 = w7_3 * f7_1_t3;
-    store(&a[1212], f7_7_t4.store());
+    let f5_1_t4 = L::load(cpu, load(&a[1108]));
+    let f5_1_t7 = L::load(cpu, load(&a[1064]));
+    let f5_1_t17 = f5_1_t4 * f5_1_t7;
+    let f5_1_t13 = L::load(cpu, load(&a[1066]));
+    let f5_1_t14 = L::load(cpu, load(&a[1067]));
+    let f5_1_2 = f5_1_t13 - f5_1_t14;
+    store(&a[1184], f5_1_2.store());
+    let w5_1 = L::load(cpu, load(&a[637]));
+    let f5_1_t1 = L::load(cpu, load(&a[1061]));
+    let f5_2_t1 = w5_1 * f5_1_t1;
+    let f5_2_2 = f5_1_t14 + f5_2_t1;
+    store(&a[1185], f5_2_2.store());
+    let f5_1_t2 = L::load(cpu, load(&a[1062]));
+    let f5_4_t1 = w5_1 * f5_1_t2;
+    let f5_4_t3 = f5_1_t2 * f5_1_t7;
+    let f5_4_t4 = L::load(cpu, load(&a[1113]));
+    let f5_4_2 = f5_4_t3 + (f5_4_t4 - f5_4_t1);
+    store(&a[1186], f5_4_2.store());
+    let n1960 = L::load(cpu, load(&a[1114]));
+    let f5_5_t2 = L::c(cpu, 2.0) * n1960;
+    store(&a[1187], f5_5_t2.store());
+    let f5_5_1 = f5_5_t2 - f5_4_t4;
+    store(&a[1188], f5_5_1.store());
+    let f5_5_t3 = L::c(cpu, 2.0) * f5_1_t14;
+    let wd5_2 = L::load(cpu, load(&a[1090]));
+    let f5_5_0 = wd5_2 + (f5_2_t1 + (f5_1_t13 + f5_5_t3));
+    store(&a[1189], f5_5_0.store());
+    let f5_6_0 = L::c(cpu, 2.0).madd(f5_4_t1, -f5_5_t2);
+    store(&a[1190], f5_6_0.store());
+    let f5_6_1 = wd5_2 + (f5_1_t13 - f5_2_t1);
+    store(&a[1191], f5_6_1.store());
+    let n2006 = L::load(cpu, load(&a[1097]));
+    let f5_1_t5 = L::load(cpu, load(&a[1091]));
+    let f5_7_0 = w5_1.madd(f5_1_t5, n2006);
+    store(&a[1192], f5_7_0.store());
+    let f5_7_3 = f5_4_t3 - f5_4_t1 - f5_5_t2;
+    store(&a[1193], f5_7_3.store());
+    let f5_7_t2 = L::load(cpu, load(&a[1098]));
+    let n2042 = L::load(cpu, load(&a[860]));
+    let f5_7_1 = L::c(cpu, -2.0).madd(f5_1_t17, -f5_7_t2) + n2042;
+    store(&a[1194], f5_7_1.store());
+    let f5_7_4 = wd5_2 + f5_5_t3;
+    store(&a[1195], f5_7_4.store());
+    let wd5_5 = L::load(cpu, load(&a[859]));
+    let f5_8_0 = wd5_5 + ((-w5_1).madd(f5_1_t4, f5_1_t17 + f5_7_t2));
+    store(&a[1196], f5_8_0.store());
+    let f5_8_3 = f5_2_t1 - f5_1_t13 - wd5_2;
+    store(&a[1197], f5_8_3.store());
+    let f5_9_5 = f5_4_t3 - (f5_4_t1 + f5_4_t4);
+    store(&a[1198], f5_9_5.store());
+    let f5_10_5 = wd5_5 + (L::c(cpu, 2.0).madd(f5_1_t17, f5_7_t2));
+    store(&a[1199], f5_10_5.store());
+    let a5_1 = L::load(cpu, load(&a[288]));
+    let a5_2 = L::load(cpu, load(&a[289]));
+    let n3672 = a5_2.madd(f5_2_2, a5_1 * f5_1_2);
+    store(&a[1200], n3672.store());
+    let a5_6 = L::load(cpu, load(&a[293]));
+    let a5_5 = L::load(cpu, load(&a[292]));
+    let n3684 = L::load(cpu, load(&a[1179]));
+    let a5_7 = L::load(cpu, load(&a[294]));
+    let n3705 = a5_7.madd(f5_7_1, a5_6.madd(f5_6_1, a5_5.madd(f5_5_1, n3684)));
+    store(&a[1201], n3705.store());
+    let n3683 = L::load(cpu, load(&a[1178]));
+    let a5_8 = L::load(cpu, load(&a[295]));
+    let n3712 = a5_8
+        .madd(f5_8_0, a5_7.madd(f5_7_0, a5_6.madd(f5_6_0, a5_5.madd(f5_5_0, n3683))));
+    store(&a[1202], n3712.store());
+    let n3714 = a5_8.madd(f5_8_3, a5_7 * f5_7_3);
+    store(&a[1203], n3714.store());
+    let a5_9 = L::load(cpu, load(&a[296]));
+    let n3716 = L::load(cpu, load(&a[1180]));
+    let a5_10 = L::load(cpu, load(&a[297]));
+    let n3737 = a5_10.madd(f5_10_5, a5_9.madd(f5_9_5, n3716));
+    store(&a[1204], n3737.store());
 }
-/// Task 37 `wd_6..7+…`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 37 `f_5^1,5,7..10+F_5+…`: 69 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3202,67 +2969,100 @@ fn task_37_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2373 = L::load(cpu, load(&a[891]));
-    let n2368 = L::load(cpu, load(&a[890]));
-    let n2366 = L::load(cpu, load(&a[906]));
-    let wd6_t3 = L::c(cpu, 0.9999999999932537)
-        .madd(n2373, -(L::c(cpu, 0.000003673205103346574).madd(n2368, n2366)));
-    let v6_1 = L::load(cpu, load(&a[1043]));
-    let qdr6 = L::load(cpu, load(&a[1040]));
-    let n2363 = L::load(cpu, load(&a[889]));
-    let n2359 = L::load(cpu, load(&a[888]));
-    let n2358 = L::load(cpu, load(&a[905]));
-    let wd6_0 = qdr6
+    let f5_1_t2 = L::load(cpu, load(&a[1062]));
+    let f5_1_t8 = L::load(cpu, load(&a[1109]));
+    let f5_1_t15 = f5_1_t2 * f5_1_t8;
+    let p5_3 = L::load(cpu, load(&a[180]));
+    let f5_3_2 = L::load(cpu, load(&a[1096]));
+    let ebar5_2 = L::load(cpu, load(&a[1060]));
+    let n1936 = L::load(cpu, load(&a[1172]));
+    let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, n1936));
+    store(&a[403], adot5_3.store());
+    let p5_4 = L::load(cpu, load(&a[181]));
+    let f5_4_2 = L::load(cpu, load(&a[1186]));
+    let n1956 = L::load(cpu, load(&a[1173]));
+    let adot5_4 = p5_4 * (ebar5_2.madd(f5_4_2, n1956));
+    store(&a[404], adot5_4.store());
+    let f5_1_t1 = L::load(cpu, load(&a[1061]));
+    let f5_7_t1 = f5_1_t1 * f5_1_t8;
+    let n1896 = L::load(cpu, load(&a[1111]));
+    let f5_7_t3 = L::c(cpu, 2.0) * n1896;
+    let w5_5 = L::load(cpu, load(&a[1105]));
+    let f5_7_t4 = w5_5.madd(f5_1_t1, f5_7_t3);
+    let n1898 = L::load(cpu, load(&a[1095]));
+    let f5_7_t5 = L::c(cpu, 2.0) * n1898;
+    let wd5_4 = L::load(cpu, load(&a[1153]));
+    let f5_7_2 = wd5_4 + (f5_7_t1 + (f5_7_t4 - f5_7_t5));
+    store(&a[1216], f5_7_2.store());
+    let f5_8_t1 = w5_5 * f5_1_t2;
+    let f5_4_t2 = L::load(cpu, load(&a[1112]));
+    let f5_5_t2 = L::load(cpu, load(&a[1187]));
+    let f5_8_4 = L::c(cpu, -2.0).madd(f5_4_t2, -f5_5_t2);
+    store(&a[1217], f5_8_4.store());
+    let n1887 = L::load(cpu, load(&a[1093]));
+    let f5_8_t2 = L::c(cpu, 2.0) * n1887;
+    let f5_1_t16 = L::load(cpu, load(&a[1094]));
+    let f5_1_t7 = L::load(cpu, load(&a[1064]));
+    let f5_1_t6 = L::load(cpu, load(&a[1092]));
+    let wd5_3 = L::load(cpu, load(&a[1152]));
+    let f5_8_2 = f5_1_t6.madd(f5_1_t7, f5_8_t2 - f5_1_t15 - f5_1_t16 - f5_8_t1) - wd5_3;
+    store(&a[1218], f5_8_2.store());
+    let n2151 = L::load(cpu, load(&a[1154]));
+    let f5_9_0 = f5_7_t5 - f5_7_t4 - f5_7_t1 + n2151;
+    store(&a[1219], f5_9_0.store());
+    let f5_9_1 = wd5_3 + (f5_8_t1 + (L::c(cpu, 2.0).madd(f5_1_t16, f5_1_t15 - f5_8_t2)));
+    store(&a[1220], f5_9_1.store());
+    let f5_1_t5 = L::load(cpu, load(&a[1091]));
+    let f5_10_0 = f5_1_t5.madd(f5_1_t8, w5_5 * f5_1_t5);
+    store(&a[1221], f5_10_0.store());
+    let f5_10_4 = wd5_4 + (f5_7_t3 - f5_7_t5);
+    store(&a[1222], f5_10_4.store());
+    let n3705 = L::load(cpu, load(&a[1201]));
+    let a5_9 = L::load(cpu, load(&a[296]));
+    let n3725 = a5_9.madd(f5_9_1, n3705);
+    store(&a[1223], n3725.store());
+    let a5_8 = L::load(cpu, load(&a[295]));
+    let a5_7 = L::load(cpu, load(&a[294]));
+    let f5_6_2 = L::load(cpu, load(&a[1115]));
+    let a5_6 = L::load(cpu, load(&a[293]));
+    let f5_5_2 = L::load(cpu, load(&a[1174]));
+    let a5_5 = L::load(cpu, load(&a[292]));
+    let a5_4 = L::load(cpu, load(&a[291]));
+    let a5_3 = L::load(cpu, load(&a[290]));
+    let n3672 = L::load(cpu, load(&a[1200]));
+    let f5_7_0 = L::load(cpu, load(&a[1192]));
+    let n3726 = (-a5_9)
         .madd(
-            v6_1,
-            L::c(cpu, 0.9999999999932537)
-                .madd(n2363, (-L::c(cpu, 0.000003673205103346574)).madd(n2359, n2358)),
+            f5_7_0,
+            a5_8
+                .madd(
+                    f5_8_2,
+                    a5_7
+                        .madd(
+                            f5_7_2,
+                            a5_6
+                                .madd(
+                                    f5_6_2,
+                                    a5_5
+                                        .madd(f5_5_2, a5_4.madd(f5_4_2, a5_3.madd(f5_3_2, n3672))),
+                                ),
+                        ),
+                ),
         );
-    store(&a[1216], wd6_0.store());
-    let wd6_t1 = L::load(cpu, load(&a[1185]));
-    let wd6_1 = wd6_t3 - wd6_t1;
-    store(&a[1217], wd6_1.store());
-    let f6_1_t12 = L::load(cpu, load(&a[1190]));
-    let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t12, wd6_1);
-    store(&a[1218], f6_6_2.store());
-    let n2616 = wd6_t1 - wd6_t3;
-    store(&a[1219], n2616.store());
-    let X7_00 = L::load(cpu, load(&a[1025]));
-    let wd7_t3 = wd6_0 * X7_00;
-    store(&a[1220], wd7_t3.store());
-    let sin_q7 = L::load(cpu, load(&a[1024]));
-    let wd7_t4 = wd6_1 * sin_q7;
-    store(&a[1221], wd7_t4.store());
-    let wd7_t6 = wd6_0 * sin_q7;
-    store(&a[1222], wd7_t6.store());
-    let wd7_t7 = wd6_1 * X7_00;
-    store(&a[1223], wd7_t7.store());
-    let X7_t1 = L::load(cpu, load(&a[1026]));
-    let wd6_2 = L::load(cpu, load(&a[892]));
-    let n3030 = (-wd6_2)
-        .madd(
-            X7_t1,
-            (-L::c(cpu, 0.09699999999934561))
-                .madd(wd7_t6, L::c(cpu, 0.07599999999948728) * wd7_t4),
-        );
-    store(&a[1224], n3030.store());
-    let X7_42 = L::load(cpu, load(&a[1027]));
-    let n3046 = wd6_2
-        .madd(
-            X7_42,
-            (-L::c(cpu, 0.09699999999934561))
-                .madd(wd7_t3, L::c(cpu, 0.07599999999948728) * wd7_t7),
-        );
-    store(&a[1225], n3046.store());
-    let n3063 = L::c(cpu, 0.07599999999948728)
-        .madd(
-            wd6_2,
-            (-L::c(cpu, 0.0000003563008950246177))
-                .madd(wd6_0, L::c(cpu, 0.0000002791635878543396) * wd6_1),
-        );
-    store(&a[1226], n3063.store());
+    store(&a[1224], n3726.store());
+    let n3712 = L::load(cpu, load(&a[1202]));
+    let a5_10 = L::load(cpu, load(&a[297]));
+    let n3734 = a5_10.madd(f5_10_0, a5_9.madd(f5_9_0, n3712));
+    store(&a[1225], n3734.store());
+    let n3714 = L::load(cpu, load(&a[1203]));
+    let n3735 = a5_10.madd(f5_9_1, a5_9.madd(f5_6_2, n3714));
+    store(&a[1226], n3735.store());
+    let f5_9_4 = L::load(cpu, load(&a[1177]));
+    let f5_7_4 = L::load(cpu, load(&a[1195]));
+    let n3736 = a5_10.madd(f5_10_4, a5_9.madd(f5_9_4, a5_8.madd(f5_8_4, a5_7 * f5_7_4)));
+    store(&a[1227], n3736.store());
 }
-/// Task 38 `f_6^1..5,7..9+adot_6^5+F_6+…`: 53 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 38 `adot_5^1..2,5..10+…`: 67 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3277,87 +3077,115 @@ fn task_38_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_38_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v6_0 = L::load(cpu, load(&a[1042]));
-    let w6_0 = L::load(cpu, load(&a[1062]));
-    let e6_0 = v6_0 - w6_0;
-    store(&a[1232], e6_0.store());
-    let v6_1 = L::load(cpu, load(&a[1043]));
-    let w6_1 = L::load(cpu, load(&a[1063]));
-    let e6_1 = v6_1 - w6_1;
-    store(&a[1233], e6_1.store());
-    let w6_2 = L::load(cpu, load(&a[1045]));
-    let f6_1_t2 = L::load(cpu, load(&a[1187]));
-    let f6_1_t10 = w6_2 * f6_1_t2;
-    let f6_1_t3 = L::load(cpu, load(&a[1188]));
-    let f6_1_t11 = w6_1 * f6_1_t3;
-    store(&a[1234], f6_1_t11.store());
-    let f6_1_t13 = w6_0 * f6_1_t3;
-    store(&a[1235], f6_1_t13.store());
-    let f6_1_t14 = L::load(cpu, load(&a[1191]));
-    let f6_1_t15 = L::load(cpu, load(&a[1192]));
-    let f6_1_2 = f6_1_t14 - f6_1_t15;
-    store(&a[1236], f6_1_2.store());
-    let wd6_0 = L::load(cpu, load(&a[1216]));
-    let f6_1_0 = wd6_0 + (f6_1_t11 - f6_1_t10);
-    store(&a[1237], f6_1_0.store());
-    let f6_1_t1 = L::load(cpu, load(&a[1186]));
-    let f6_2_t1 = w6_1 * f6_1_t1;
-    store(&a[1238], f6_2_t1.store());
-    let f6_3_0 = f6_1_t10 + f6_1_t11;
-    store(&a[1239], f6_3_0.store());
-    let f6_2_2 = f6_1_t15 + f6_2_t1;
-    store(&a[1240], f6_2_2.store());
-    let wd6_2 = L::load(cpu, load(&a[892]));
-    let f6_3_2 = wd6_2 + (f6_1_t14 + f6_1_t15);
-    store(&a[1241], f6_3_2.store());
-    let f6_4_t2 = L::load(cpu, load(&a[1193]));
-    let f6_4_t4 = L::c(cpu, 2.0) * f6_4_t2;
-    store(&a[1242], f6_4_t4.store());
-    let f6_4_t5 = L::c(cpu, 2.0) * f6_1_t13;
-    let wd6_1 = L::load(cpu, load(&a[1217]));
-    let f6_4_0 = wd6_1 - f6_4_t5;
-    store(&a[1243], f6_4_0.store());
-    let f6_5_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t3);
-    store(&a[1244], f6_5_t2.store());
-    let f6_5_1 = f6_5_t2 - f6_4_t4;
-    store(&a[1245], f6_5_1.store());
-    let f6_5_t3 = L::c(cpu, 2.0) * f6_1_t15;
-    let f6_5_t4 = L::c(cpu, 2.0) * f6_1_t10;
-    let f6_5_0 = wd6_2 + (f6_2_t1 + (f6_1_t14 + f6_5_t3));
-    store(&a[1246], f6_5_0.store());
-    let f6_5_t1 = L::load(cpu, load(&a[1194]));
-    let f6_5_2 = wd6_0 + (f6_5_t1 + (f6_1_t11 - f6_5_t4));
-    store(&a[1247], f6_5_2.store());
-    let e6_2 = L::load(cpu, load(&a[1046]));
-    let p6_5 = L::load(cpu, load(&a[198]));
-    let adot6_5 = -(p6_5 * (e6_2.madd(f6_5_2, e6_1.madd(f6_5_1, e6_0 * f6_5_0))));
-    store(&a[421], adot6_5.store());
-    let f6_7_4 = wd6_2 + f6_5_t3;
-    store(&a[1248], f6_7_4.store());
-    let n2616 = L::load(cpu, load(&a[1219]));
-    let f6_7_5 = f6_4_t5 + n2616;
-    store(&a[1249], f6_7_5.store());
-    let f6_8_3 = f6_2_t1 - f6_1_t14 - wd6_2;
-    store(&a[1250], f6_8_3.store());
-    let f6_8_5 = wd6_0 + (f6_1_t11 - f6_5_t1);
-    store(&a[1251], f6_8_5.store());
-    let f6_9_4 = f6_5_t4 - wd6_0;
-    store(&a[1252], f6_9_4.store());
-    let a6_1 = L::load(cpu, load(&a[304]));
-    let a6_2 = L::load(cpu, load(&a[305]));
-    let n3579 = (-a6_2).madd(f6_3_0, a6_1 * f6_1_0);
-    store(&a[1253], n3579.store());
-    let a6_3 = L::load(cpu, load(&a[306]));
-    let n3588 = a6_3.madd(f6_3_2, a6_2.madd(f6_2_2, a6_1 * f6_1_2));
-    store(&a[1254], n3588.store());
-    let a6_7 = L::load(cpu, load(&a[310]));
-    let n3611 = a6_7 * f6_7_4;
-    store(&a[1255], n3611.store());
-    let a6_8 = L::load(cpu, load(&a[311]));
-    let n3627 = a6_8.madd(f6_8_5, a6_7 * f6_7_5);
-    store(&a[1256], n3627.store());
+    let w5_3 = L::load(cpu, load(&a[1104]));
+    let v5_3 = L::load(cpu, load(&a[840]));
+    let ebar5_3 = w5_3 - v5_3;
+    let w5_4 = L::load(cpu, load(&a[1089]));
+    let v5_4 = L::load(cpu, load(&a[841]));
+    let ebar5_4 = w5_4 - v5_4;
+    let w5_5 = L::load(cpu, load(&a[1105]));
+    let v5_5 = L::load(cpu, load(&a[1088]));
+    let ebar5_5 = w5_5 - v5_5;
+    let p5_1 = L::load(cpu, load(&a[178]));
+    let f5_1_2 = L::load(cpu, load(&a[1184]));
+    let ebar5_2 = L::load(cpu, load(&a[1060]));
+    let adot5_1_t1 = L::load(cpu, load(&a[1169]));
+    let f5_1_0 = L::load(cpu, load(&a[1168]));
+    let ebar5_0 = L::load(cpu, load(&a[1058]));
+    let adot5_1 = p5_1 * (ebar5_2.madd(f5_1_2, ebar5_0.madd(f5_1_0, adot5_1_t1)));
+    store(&a[401], adot5_1.store());
+    let p5_2 = L::load(cpu, load(&a[179]));
+    let f5_2_2 = L::load(cpu, load(&a[1185]));
+    let adot5_2_t1 = L::load(cpu, load(&a[1171]));
+    let f5_2_1 = L::load(cpu, load(&a[1170]));
+    let ebar5_1 = L::load(cpu, load(&a[1059]));
+    let adot5_2 = p5_2 * (ebar5_2.madd(f5_2_2, ebar5_1.madd(f5_2_1, -adot5_2_t1)));
+    store(&a[402], adot5_2.store());
+    let p5_5 = L::load(cpu, load(&a[182]));
+    let f5_5_2 = L::load(cpu, load(&a[1174]));
+    let f5_5_1 = L::load(cpu, load(&a[1188]));
+    let f5_5_0 = L::load(cpu, load(&a[1189]));
+    let adot5_5 = p5_5 * (ebar5_2.madd(f5_5_2, ebar5_1.madd(f5_5_1, ebar5_0 * f5_5_0)));
+    store(&a[405], adot5_5.store());
+    let p5_6 = L::load(cpu, load(&a[183]));
+    let f5_6_2 = L::load(cpu, load(&a[1115]));
+    let f5_6_1 = L::load(cpu, load(&a[1191]));
+    let f5_6_0 = L::load(cpu, load(&a[1190]));
+    let adot5_6 = p5_6 * (ebar5_2.madd(f5_6_2, ebar5_1.madd(f5_6_1, ebar5_0 * f5_6_0)));
+    store(&a[406], adot5_6.store());
+    let p5_7 = L::load(cpu, load(&a[184]));
+    let f5_7_5 = L::load(cpu, load(&a[1175]));
+    let f5_7_4 = L::load(cpu, load(&a[1195]));
+    let f5_7_3 = L::load(cpu, load(&a[1193]));
+    let f5_7_2 = L::load(cpu, load(&a[1216]));
+    let f5_7_1 = L::load(cpu, load(&a[1194]));
+    let f5_7_0 = L::load(cpu, load(&a[1192]));
+    let adot5_7 = p5_7
+        * (ebar5_5
+            .madd(
+                f5_7_5,
+                ebar5_4
+                    .madd(
+                        f5_7_4,
+                        ebar5_3
+                            .madd(
+                                f5_7_3,
+                                ebar5_2.madd(f5_7_2, ebar5_1.madd(f5_7_1, ebar5_0 * f5_7_0)),
+                            ),
+                    ),
+            ));
+    store(&a[407], adot5_7.store());
+    let p5_8 = L::load(cpu, load(&a[185]));
+    let f5_8_5 = L::load(cpu, load(&a[1176]));
+    let f5_8_4 = L::load(cpu, load(&a[1217]));
+    let f5_8_3 = L::load(cpu, load(&a[1197]));
+    let f5_8_2 = L::load(cpu, load(&a[1218]));
+    let f5_8_0 = L::load(cpu, load(&a[1196]));
+    let adot5_8 = p5_8
+        * (ebar5_5
+            .madd(
+                f5_8_5,
+                ebar5_4
+                    .madd(
+                        f5_8_4,
+                        ebar5_3.madd(f5_8_3, ebar5_2.madd(f5_8_2, ebar5_0 * f5_8_0)),
+                    ),
+            ));
+    store(&a[408], adot5_8.store());
+    let p5_9 = L::load(cpu, load(&a[186]));
+    let f5_9_5 = L::load(cpu, load(&a[1198]));
+    let f5_9_4 = L::load(cpu, load(&a[1177]));
+    let f5_9_1 = L::load(cpu, load(&a[1220]));
+    let f5_9_0 = L::load(cpu, load(&a[1219]));
+    let adot5_9 = p5_9
+        * (ebar5_5
+            .madd(
+                f5_9_5,
+                ebar5_4
+                    .madd(
+                        f5_9_4,
+                        ebar5_3
+                            .madd(
+                                f5_6_2,
+                                (-ebar5_2)
+                                    .madd(f5_7_0, ebar5_1.madd(f5_9_1, ebar5_0 * f5_9_0)),
+                            ),
+                    ),
+            ));
+    store(&a[409], adot5_9.store());
+    let p5_10 = L::load(cpu, load(&a[187]));
+    let f5_10_5 = L::load(cpu, load(&a[1199]));
+    let f5_10_4 = L::load(cpu, load(&a[1222]));
+    let f5_10_0 = L::load(cpu, load(&a[1221]));
+    let adot5_10 = p5_10
+        * (ebar5_5
+            .madd(
+                f5_10_5,
+                ebar5_4.madd(f5_10_4, ebar5_3.madd(f5_9_1, ebar5_0 * f5_10_0)),
+            ));
+    store(&a[410], adot5_10.store());
 }
-/// Task 39 `f_6^7,7^1,7..8+v_7+w_7+…`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 39 `w_6..7+f_6^1,7+…`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3372,63 +3200,54 @@ fn task_39_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_39_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_1_t1 = L::load(cpu, load(&a[1186]));
-    let f6_1_t8 = L::load(cpu, load(&a[1189]));
+    let n2291 = L::load(cpu, load(&a[1119]));
+    let X6_00 = L::load(cpu, load(&a[817]));
+    let w5_4 = L::load(cpu, load(&a[1089]));
+    let w6_t3 = L::c(cpu, 0.000003673205103346574).madd(w5_4 * X6_00, n2291);
+    let w6_t4 = L::load(cpu, load(&a[1120]));
+    let w6_4 = w6_t4 - w6_t3;
+    store(&a[1232], w6_4.store());
+    let w6_t5 = L::load(cpu, load(&a[1121]));
+    let w6_5 = L::c(cpu, -0.9999999999932537).madd(w5_4, -w6_t5);
+    store(&a[1233], w6_5.store());
+    let v6_5 = L::load(cpu, load(&a[1101]));
+    let ebar6_5 = w6_5 - v6_5;
+    store(&a[1234], ebar6_5.store());
+    let f6_1_t6 = L::c(cpu, 0.5) * v6_5;
+    store(&a[1235], f6_1_t6.store());
+    let f6_1_t8 = L::c(cpu, 0.9999999999932537).madd(w5_4, w6_t5);
+    store(&a[1236], f6_1_t8.store());
+    let f6_1_t9 = w6_t3 - w6_t4;
+    store(&a[1237], f6_1_t9.store());
+    let f6_1_t2 = L::load(cpu, load(&a[1074]));
+    let f6_1_t16 = f6_1_t2 * f6_1_t8;
+    store(&a[1238], f6_1_t16.store());
+    let w6_1 = L::load(cpu, load(&a[1043]));
+    let f6_1_t18 = w6_1 * f6_1_t6;
+    store(&a[1239], f6_1_t18.store());
+    let w6_0 = L::load(cpu, load(&a[1042]));
+    let n2419 = w6_0 * f6_1_t6;
+    store(&a[1240], n2419.store());
+    let f6_1_t1 = L::load(cpu, load(&a[1073]));
     let f6_7_t2 = f6_1_t1 * f6_1_t8;
-    store(&a[1264], f6_7_t2.store());
-    let v7_t1 = L::load(cpu, load(&a[1047]));
-    let v7_t2 = L::load(cpu, load(&a[1048]));
-    let v7_t3 = (-L::c(cpu, 0.000003673205103346574)).madd(v7_t2, v7_t1);
-    store(&a[1265], v7_t3.store());
-    let v7_t4 = L::load(cpu, load(&a[1049]));
-    let v7_0 = v7_t3 - v7_t4;
-    store(&a[1266], v7_0.store());
-    let v7_t6 = L::load(cpu, load(&a[1051]));
-    let v7_t5 = L::load(cpu, load(&a[1050]));
-    let n2863 = L::load(cpu, load(&a[1052]));
-    let v7_t7 = L::c(cpu, 0.9999999999932537)
-        .madd(n2863, L::c(cpu, 0.000003673205103346574).madd(v7_t6, v7_t5));
-    store(&a[1267], v7_t7.store());
-    let v7_1 = -v7_t7;
-    let v7_t8 = L::load(cpu, load(&a[1173]));
-    let v7_t9 = L::load(cpu, load(&a[1174]));
-    let v7_3 = v7_t8 - v7_t9;
-    store(&a[1268], v7_3.store());
-    let n2982 = L::load(cpu, load(&a[1199]));
-    let w6_4 = L::load(cpu, load(&a[1171]));
-    let w7_t12 = L::c(cpu, 0.9999999999932537).madd(w6_4, n2982);
-    let w6_5 = L::load(cpu, load(&a[1184]));
+    store(&a[1241], f6_7_t2.store());
+    let sin_q7 = L::load(cpu, load(&a[1024]));
+    let w7_t9 = L::c(cpu, 0.9999999999932537) * (w6_5 * sin_q7);
+    store(&a[1242], w7_t9.store());
+    let X7_00 = L::load(cpu, load(&a[1025]));
+    let n2920 = w6_4 * X7_00;
+    store(&a[1243], n2920.store());
+    let n2924 = w6_5 * X7_00;
+    store(&a[1244], n2924.store());
+    let n2933 = L::load(cpu, load(&a[1049]));
+    let w7_t12 = L::c(cpu, 0.9999999999932537).madd(w6_4, n2933);
+    store(&a[1245], w7_t12.store());
     let w7_t13 = L::c(cpu, 0.000003673205103346574) * w6_5;
+    store(&a[1246], w7_t13.store());
     let w7_5 = w7_t12 - w7_t13;
-    store(&a[1269], w7_5.store());
-    let n2992 = v7_t9 - v7_t8;
-    store(&a[1270], n2992.store());
-    let f7_1_t1 = L::c(cpu, 0.5) * v7_0;
-    store(&a[1271], f7_1_t1.store());
-    let f7_1_t2 = L::c(cpu, 0.5) * v7_1;
-    store(&a[1272], f7_1_t2.store());
-    let f7_1_t4 = L::c(cpu, 0.5) * v7_3;
-    store(&a[1273], f7_1_t4.store());
-    let f7_1_t8 = w7_t13 - w7_t12;
-    store(&a[1274], f7_1_t8.store());
-    let f7_1_t17 = f7_1_t2 * f7_1_t8;
-    store(&a[1275], f7_1_t17.store());
-    let f7_7_t2 = f7_1_t1 * f7_1_t8;
-    store(&a[1276], f7_7_t2.store());
-    let w7_t7 = L::load(cpu, load(&a[1076]));
-    let f7_7_t5 = L::c(cpu, 2.0) * (w7_t7 * f7_1_t4);
-    store(&a[1277], f7_7_t5.store());
-    let w7_2 = L::load(cpu, load(&a[1077]));
-    let f7_7_t7 = L::c(cpu, 2.0) * (w7_2 * f7_1_t4);
-    store(&a[1278], f7_7_t7.store());
-    let f7_8_t1 = w7_5 * f7_1_t2;
-    store(&a[1279], f7_8_t1.store());
-    let w7_0 = L::load(cpu, load(&a[1075]));
-    let f7_1_t7 = L::load(cpu, load(&a[1080]));
-    let f7_9_2 = f7_1_t4.madd(f7_1_t7, w7_0 * f7_1_t4);
-    store(&a[1280], f7_9_2.store());
+    store(&a[1247], w7_5.store());
 }
-/// Task 40 `qddr_7+wd_7+f_7^1..3,5..8+F_7`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 40 `v_7+f_7^1,4+…`: 41 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3443,49 +3262,80 @@ fn task_40_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_40_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d7 = L::load(cpu, load(&a[100]));
-    let qd_d7 = L::load(cpu, load(&a[99]));
+    let w6_0 = L::load(cpu, load(&a[1042]));
+    let v6_0 = L::load(cpu, load(&a[1068]));
+    let ebar6_0 = w6_0 - v6_0;
+    store(&a[1248], ebar6_0.store());
+    let X7_00 = L::load(cpu, load(&a[1025]));
+    let v7_t1 = v6_0 * X7_00;
+    let v6_1 = L::load(cpu, load(&a[1069]));
+    let sin_q7 = L::load(cpu, load(&a[1024]));
+    let v7_t2 = v6_1 * sin_q7;
+    let v7_t3 = (-L::c(cpu, 0.000003673205103346574)).madd(v7_t2, v7_t1);
+    let v7_t4 = L::load(cpu, load(&a[1077]));
+    let v7_0 = v7_t3 - v7_t4;
+    let v7_t6 = L::load(cpu, load(&a[1079]));
+    let v7_t5 = L::load(cpu, load(&a[1078]));
+    let n2814 = L::load(cpu, load(&a[1080]));
+    let v7_t7 = L::c(cpu, 0.9999999999932537)
+        .madd(n2814, L::c(cpu, 0.000003673205103346574).madd(v7_t6, v7_t5));
+    store(&a[1249], v7_t7.store());
+    let v7_1 = -v7_t7;
+    let X7_t1 = L::load(cpu, load(&a[1026]));
+    let v6_2 = L::load(cpu, load(&a[1070]));
+    let n2829 = (-v6_2)
+        .madd(
+            X7_t1,
+            (-L::c(cpu, 0.09699999999934561))
+                .madd(v7_t5, L::c(cpu, 0.07599999999948728) * v7_t2),
+        );
+    store(&a[1250], n2829.store());
+    let n2841 = L::load(cpu, load(&a[1081]));
+    let n2843 = (-L::c(cpu, 0.09699999999934561)).madd(v7_t1, n2841);
+    store(&a[1251], n2843.store());
+    let n2862 = L::c(cpu, 0.07599999999948728)
+        .madd(
+            v6_2,
+            (-L::c(cpu, 0.0000003563008950246177))
+                .madd(v6_0, L::c(cpu, 0.0000002791635878543396) * v6_1),
+        );
+    store(&a[1252], n2862.store());
     let qd7 = L::load(cpu, load(&a[97]));
-    let lambda7 = L::load(cpu, load(&a[208]));
-    let qddr7 = (-lambda7).madd(qd7 - qd_d7, qdd_d7);
-    let wd6_2 = L::load(cpu, load(&a[892]));
-    let wd6_1 = L::load(cpu, load(&a[1217]));
-    let wd7_2 = qddr7
+    let v7_2 = qd7
         + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(wd6_2, L::c(cpu, 0.9999999999932537) * wd6_1));
-    let w7_t7 = L::load(cpu, load(&a[1076]));
-    let f7_1_t1 = L::load(cpu, load(&a[1271]));
+            .madd(v6_2, L::c(cpu, 0.9999999999932537) * v6_1));
+    let qdr7 = L::load(cpu, load(&a[1040]));
+    let wd7_t2 = qdr7 * (v7_t4 - v7_t3);
+    store(&a[1253], wd7_t2.store());
+    let w7_0 = L::load(cpu, load(&a[1045]));
+    let ebar7_0 = w7_0 - v7_0;
+    store(&a[1254], ebar7_0.store());
+    let w7_t7 = L::load(cpu, load(&a[1046]));
+    let ebar7_1 = v7_t7 - w7_t7;
+    store(&a[1255], ebar7_1.store());
+    let w7_2 = L::load(cpu, load(&a[1050]));
+    let ebar7_2 = w7_2 - v7_2;
+    store(&a[1256], ebar7_2.store());
+    let f7_1_t1 = L::c(cpu, 0.5) * v7_0;
+    store(&a[1257], f7_1_t1.store());
+    let f7_1_t2 = L::c(cpu, 0.5) * v7_1;
+    store(&a[1258], f7_1_t2.store());
+    let f7_1_t3 = L::c(cpu, 0.5) * v7_2;
+    store(&a[1259], f7_1_t3.store());
+    let f7_1_t12 = w7_t7 * f7_1_t3;
+    store(&a[1260], f7_1_t12.store());
     let f7_1_t15 = w7_t7 * f7_1_t1;
-    let w7_0 = L::load(cpu, load(&a[1075]));
-    let f7_1_t2 = L::load(cpu, load(&a[1272]));
+    store(&a[1261], f7_1_t15.store());
     let f7_1_t16 = w7_0 * f7_1_t2;
+    store(&a[1262], f7_1_t16.store());
+    let f7_1_t23 = w7_0 * f7_1_t3;
+    store(&a[1263], f7_1_t23.store());
     let f7_1_2 = f7_1_t15 - f7_1_t16;
-    store(&a[1296], f7_1_2.store());
-    let f7_2_2 = f7_1_t16 - f7_1_t15;
-    store(&a[1297], f7_2_2.store());
-    let f7_3_2 = wd7_2 + (f7_1_t15 + f7_1_t16);
-    store(&a[1298], f7_3_2.store());
-    let f7_5_0 = L::c(cpu, 2.0).madd(f7_1_t16, wd7_2);
-    store(&a[1299], f7_5_0.store());
-    let f7_1_t7 = L::load(cpu, load(&a[1080]));
-    let f7_6_t1 = f7_1_t2 * f7_1_t7;
-    let f7_6_t2 = L::c(cpu, 2.0) * f7_1_t15;
-    let f7_6_1 = wd7_2 + (f7_6_t1 + (f7_1_t16 + f7_6_t2));
-    store(&a[1300], f7_6_1.store());
-    let f7_7_4 = wd7_2 + (f7_1_t16 - f7_6_t1);
-    store(&a[1301], f7_7_4.store());
-    let f7_8_t6 = wd7_2 + f7_6_t2;
-    store(&a[1302], f7_8_t6.store());
-    let a7_2 = L::load(cpu, load(&a[321]));
-    let a7_1 = L::load(cpu, load(&a[320]));
-    let a7_3 = L::load(cpu, load(&a[322]));
-    let n3505 = a7_3.madd(f7_3_2, a7_2.madd(f7_2_2, a7_1 * f7_1_2));
-    store(&a[1303], n3505.store());
-    let a7_7 = L::load(cpu, load(&a[326]));
-    let n3527 = a7_7 * f7_7_4;
-    store(&a[1304], n3527.store());
+    store(&a[1264], f7_1_2.store());
+    let f7_4_t1 = w7_t7 * f7_1_t2;
+    store(&a[1265], f7_4_t1.store());
 }
-/// Task 41 `v_7+f_7^1,7..10+…`: 35 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 41 `w_6..7+wd_6..7+v_7+…`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3500,67 +3350,46 @@ fn task_41_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_41_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v6_4 = L::load(cpu, load(&a[1169]));
-    let qdr6 = L::load(cpu, load(&a[1040]));
-    let n2387 = L::load(cpu, load(&a[1093]));
-    let wd6_3 = qdr6.madd(v6_4, n2387);
-    store(&a[1312], wd6_3.store());
-    let n2901 = L::load(cpu, load(&a[1175]));
+    let n2284 = L::load(cpu, load(&a[1102]));
+    let n2283 = L::load(cpu, load(&a[1117]));
+    let n2288 = L::load(cpu, load(&a[1118]));
+    let w6_3 = L::c(cpu, 0.9999999999932537)
+        .madd(n2288, (-L::c(cpu, 0.000003673205103346574)).madd(n2284, n2283));
+    store(&a[1280], w6_3.store());
+    let v6_1 = L::load(cpu, load(&a[1069]));
+    let qdr6 = L::load(cpu, load(&a[626]));
+    let sin_q6 = L::load(cpu, load(&a[816]));
+    let wd5_2 = L::load(cpu, load(&a[1090]));
+    let n2323 = L::load(cpu, load(&a[1122]));
+    let wd6_0 = qdr6
+        .madd(v6_1, L::c(cpu, 0.9999999999932537).madd(wd5_2 * sin_q6, n2323));
+    store(&a[1281], wd6_0.store());
     let X7_00 = L::load(cpu, load(&a[1025]));
-    let v6_5 = L::load(cpu, load(&a[1170]));
-    let v7_4 = (-L::c(cpu, 0.9999999999932537)).madd(v6_5 * X7_00, n2901);
-    store(&a[1313], v7_4.store());
-    let n2911 = L::load(cpu, load(&a[1074]));
-    let v7_5 = (-L::c(cpu, 0.000003673205103346574))
-        .madd(v6_5, L::c(cpu, 0.9999999999932537).madd(v6_4, n2911));
-    store(&a[1314], v7_5.store());
-    let f7_1_t5 = L::c(cpu, 0.5) * v7_4;
-    store(&a[1315], f7_1_t5.store());
-    let f7_1_t6 = L::c(cpu, 0.5) * v7_5;
-    store(&a[1316], f7_1_t6.store());
-    let f7_1_t17 = L::load(cpu, load(&a[1275]));
-    let f7_1_t3 = L::load(cpu, load(&a[1079]));
-    let w7_4 = L::load(cpu, load(&a[1207]));
-    let f7_1_t18 = w7_4.madd(f7_1_t3, f7_1_t17);
-    store(&a[1317], f7_1_t18.store());
-    let f7_1_t7 = L::load(cpu, load(&a[1080]));
-    let f7_1_t20 = f7_1_t6 * f7_1_t7;
-    store(&a[1318], f7_1_t20.store());
-    let f7_1_t1 = L::load(cpu, load(&a[1271]));
-    let f7_1_t10 = L::load(cpu, load(&a[1210]));
-    let f7_1_t21 = f7_1_t1 * f7_1_t10;
-    let w7_0 = L::load(cpu, load(&a[1075]));
-    let f7_1_t22 = w7_0 * f7_1_t5;
-    let f7_7_t1 = w7_4 * f7_1_t1;
-    store(&a[1319], f7_7_t1.store());
-    let f7_1_t2 = L::load(cpu, load(&a[1272]));
-    let f7_1_t9 = L::load(cpu, load(&a[1209]));
-    let f7_7_t3 = f7_1_t2 * f7_1_t9;
-    store(&a[1320], f7_7_t3.store());
-    let w7_3 = L::load(cpu, load(&a[1206]));
-    let f7_7_t5 = L::load(cpu, load(&a[1277]));
-    let f7_7_t6 = w7_3.madd(f7_1_t2, f7_1_t21) + f7_7_t5;
-    let n3273 = f7_7_t1 + (f7_1_t22 + f7_7_t6);
-    store(&a[1321], n3273.store());
-    let f7_8_t3 = L::c(cpu, 2.0) * f7_1_t22;
-    let n3337 = f7_7_t6 + f7_8_t3;
-    store(&a[1322], n3337.store());
-    let w7_2 = L::load(cpu, load(&a[1077]));
-    let f7_8_t4 = L::c(cpu, 2.0) * (w7_2 * f7_1_t5);
-    store(&a[1323], f7_8_t4.store());
-    let w7_t7 = L::load(cpu, load(&a[1076]));
-    let f7_8_t5 = L::c(cpu, 2.0) * (w7_t7 * f7_1_t6);
-    store(&a[1324], f7_8_t5.store());
-    let f7_9_t1 = L::c(cpu, 2.0) * f7_1_t20;
-    store(&a[1325], f7_9_t1.store());
-    let w7_5 = L::load(cpu, load(&a[1269]));
-    let f7_1_t8 = L::load(cpu, load(&a[1274]));
-    let f7_10_0 = f7_1_t5.madd(f7_1_t8, w7_5 * f7_1_t5);
-    store(&a[1326], f7_10_0.store());
-    let n3473 = f7_8_t3 + (f7_1_t21 + f7_7_t5);
-    store(&a[1327], n3473.store());
+    let v6_3 = L::load(cpu, load(&a[1099]));
+    let n2829 = L::load(cpu, load(&a[1250]));
+    let sin_q7 = L::load(cpu, load(&a[1024]));
+    let v6_4 = L::load(cpu, load(&a[1100]));
+    let v7_t8 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(v6_4 * sin_q7, v6_3.madd(X7_00, n2829));
+    let v7_t9 = L::load(cpu, load(&a[1103]));
+    let v7_3 = v7_t8 - v7_t9;
+    store(&a[1282], v7_3.store());
+    let n2900 = L::load(cpu, load(&a[1047]));
+    let n2902 = w6_3.madd(X7_00, n2900);
+    store(&a[1283], n2902.store());
+    let n2916 = L::load(cpu, load(&a[1048]));
+    let n2919 = (-w6_3).madd(sin_q7, n2916);
+    store(&a[1284], n2919.store());
+    let n2943 = v7_t9 - v7_t8;
+    store(&a[1285], n2943.store());
+    let wd7_t3 = wd6_0 * X7_00;
+    store(&a[1286], wd7_t3.store());
+    let wd7_t6 = wd6_0 * sin_q7;
+    store(&a[1287], wd7_t6.store());
+    let f7_1_t4 = L::c(cpu, 0.5) * v7_3;
+    store(&a[1288], f7_1_t4.store());
 }
-/// Task 42 `f_6^1,4,7..10,7^7+…`: 53 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 42 `wd_7+f_7^1..9+F_7+…`: 72 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3575,74 +3404,103 @@ fn task_42_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_42_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v6_3 = L::load(cpu, load(&a[1168]));
-    let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
-    store(&a[1328], f6_1_t4.store());
-    let v6_4 = L::load(cpu, load(&a[1169]));
-    let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
-    let v6_5 = L::load(cpu, load(&a[1170]));
-    let f6_1_t6 = L::c(cpu, 0.5) * v6_5;
-    let f6_1_t2 = L::load(cpu, load(&a[1187]));
-    let f6_1_t8 = L::load(cpu, load(&a[1189]));
-    let f6_1_t16 = f6_1_t2 * f6_1_t8;
-    let w6_4 = L::load(cpu, load(&a[1171]));
-    let f6_1_t3 = L::load(cpu, load(&a[1188]));
-    let f6_1_t17 = w6_4 * f6_1_t3;
-    store(&a[1329], f6_1_t17.store());
-    let w6_1 = L::load(cpu, load(&a[1063]));
-    let f6_1_t18 = w6_1 * f6_1_t6;
-    let f6_4_t1 = w6_1 * f6_1_t2;
-    store(&a[1330], f6_4_t1.store());
-    let f6_1_t7 = L::load(cpu, load(&a[1064]));
-    let f6_4_t3 = f6_1_t2 * f6_1_t7;
-    store(&a[1331], f6_4_t3.store());
-    let f6_7_0 = w6_1.madd(f6_1_t5, f6_1_t5 * f6_1_t7);
-    store(&a[1332], f6_7_0.store());
-    let n2595 = f6_4_t3 - f6_4_t1;
-    store(&a[1333], n2595.store());
-    let w6_0 = L::load(cpu, load(&a[1062]));
-    let f6_7_t3 = L::c(cpu, 2.0) * (w6_0 * f6_1_t5);
-    store(&a[1334], f6_7_t3.store());
-    let w6_2 = L::load(cpu, load(&a[1045]));
-    let f6_7_t5 = L::c(cpu, 2.0) * (w6_2 * f6_1_t4);
-    let f6_1_t1 = L::load(cpu, load(&a[1186]));
-    let w6_5 = L::load(cpu, load(&a[1184]));
-    let f6_7_t6 = w6_5.madd(f6_1_t1, f6_7_t5);
-    let f6_7_t7 = L::c(cpu, 2.0) * (w6_0 * f6_1_t6);
-    let wd6_4 = L::load(cpu, load(&a[1205]));
-    let f6_7_t2 = L::load(cpu, load(&a[1264]));
-    let f6_7_2 = wd6_4 + (f6_7_t2 + (f6_7_t6 - f6_7_t7));
-    store(&a[1335], f6_7_2.store());
-    let f6_8_t1 = w6_5 * f6_1_t2;
-    let f6_8_t3 = L::c(cpu, 2.0) * (w6_2 * f6_1_t5);
-    store(&a[1336], f6_8_t3.store());
-    let n2677 = f6_1_t6
-        .madd(f6_1_t7, f6_8_t3 - (f6_1_t16 + f6_1_t17) - f6_1_t18 - f6_8_t1);
-    store(&a[1337], n2677.store());
-    let f6_9_t1 = L::c(cpu, 2.0) * f6_1_t18;
-    store(&a[1338], f6_9_t1.store());
-    let wd6_t4 = L::load(cpu, load(&a[1202]));
-    let wd6_t2 = L::load(cpu, load(&a[1201]));
-    let f6_9_0 = f6_7_t7 - f6_7_t6 - f6_7_t2 + (wd6_t2 - wd6_t4);
-    store(&a[1339], f6_9_0.store());
-    let f6_10_0 = f6_1_t5.madd(f6_1_t8, w6_5 * f6_1_t5);
-    store(&a[1340], f6_10_0.store());
-    let f6_10_t1 = f6_1_t4.madd(f6_1_t8, w6_5 * f6_1_t4);
-    store(&a[1341], f6_10_t1.store());
-    let n2792 = f6_8_t1 + (f6_9_t1 + (f6_1_t16 - f6_8_t3));
-    store(&a[1342], n2792.store());
-    let f6_10_4 = wd6_4 + (f6_7_t5 - f6_7_t7);
-    store(&a[1343], f6_10_4.store());
-    let n3063 = L::load(cpu, load(&a[1226]));
-    let wd7_t9 = L::c(cpu, 0.9999999999932537).madd(wd6_4, n3063);
-    let wd6_5 = L::load(cpu, load(&a[1204]));
-    let wd7_t10 = L::c(cpu, 0.000003673205103346574) * wd6_5;
-    let wd7_5 = wd7_t9 - wd7_t10;
-    store(&a[1344], wd7_5.store());
-    let n3286 = wd7_t10 - wd7_t9;
-    store(&a[1345], n3286.store());
+    let qdd_d7 = L::load(cpu, load(&a[100]));
+    let qd_d7 = L::load(cpu, load(&a[99]));
+    let qd7 = L::load(cpu, load(&a[97]));
+    let lambda7 = L::load(cpu, load(&a[208]));
+    let qddr7 = (-lambda7).madd(qd7 - qd_d7, qdd_d7);
+    let qdr7 = L::load(cpu, load(&a[1040]));
+    let v7_t7 = L::load(cpu, load(&a[1249]));
+    let wd7_t1 = qdr7 * v7_t7;
+    let wd7_t4 = L::load(cpu, load(&a[1141]));
+    let wd7_t3 = L::load(cpu, load(&a[1286]));
+    let sin_q7 = L::load(cpu, load(&a[1024]));
+    let wd6_2 = L::load(cpu, load(&a[1136]));
+    let wd7_t5 = (-L::c(cpu, 0.9999999999932537))
+        .madd(
+            wd6_2 * sin_q7,
+            (-L::c(cpu, 0.000003673205103346574)).madd(wd7_t4, wd7_t3),
+        );
+    let wd7_t7 = L::load(cpu, load(&a[1142]));
+    let wd7_t6 = L::load(cpu, load(&a[1287]));
+    let X7_00 = L::load(cpu, load(&a[1025]));
+    let wd7_t8 = L::c(cpu, 0.9999999999932537)
+        .madd(wd6_2 * X7_00, L::c(cpu, 0.000003673205103346574).madd(wd7_t7, wd7_t6));
+    let n2974 = L::load(cpu, load(&a[1143]));
+    let wd7_2 = qddr7 + n2974;
+    let wd7_0 = wd7_t5 - wd7_t1;
+    let wd7_t2 = L::load(cpu, load(&a[1253]));
+    let wd7_1 = wd7_t2 - wd7_t8;
+    let w7_2 = L::load(cpu, load(&a[1050]));
+    let f7_1_t2 = L::load(cpu, load(&a[1258]));
+    let f7_1_t11 = w7_2 * f7_1_t2;
+    store(&a[1296], f7_1_t11.store());
+    let f7_1_t1 = L::load(cpu, load(&a[1257]));
+    let f7_1_t13 = w7_2 * f7_1_t1;
+    let f7_1_t3 = L::load(cpu, load(&a[1259]));
+    let f7_1_t7 = L::load(cpu, load(&a[1051]));
+    let f7_1_t14 = f7_1_t3 * f7_1_t7;
+    let f7_1_t23 = L::load(cpu, load(&a[1263]));
+    let f7_1_1 = f7_1_t13 + f7_1_t23;
+    store(&a[1297], f7_1_1.store());
+    let f7_1_t12 = L::load(cpu, load(&a[1260]));
+    let f7_1_0 = wd7_0 - (f7_1_t11 + f7_1_t12);
+    store(&a[1298], f7_1_0.store());
+    let f7_2_0 = f7_1_t12 - f7_1_t11;
+    store(&a[1299], f7_2_0.store());
+    let f7_1_t16 = L::load(cpu, load(&a[1262]));
+    let f7_1_t15 = L::load(cpu, load(&a[1261]));
+    let f7_2_2 = f7_1_t16 - f7_1_t15;
+    store(&a[1300], f7_2_2.store());
+    let f7_2_1 = wd7_1 + (f7_1_t13 + f7_1_t14);
+    store(&a[1301], f7_2_1.store());
+    let f7_3_1 = f7_1_t14 - f7_1_t13;
+    store(&a[1302], f7_3_1.store());
+    let f7_3_2 = wd7_2 + (f7_1_t15 + f7_1_t16);
+    store(&a[1303], f7_3_2.store());
+    let f7_4_0 = wd7_1 + (f7_1_t14 - f7_1_t23);
+    store(&a[1304], f7_4_0.store());
+    let f7_4_1 = (-L::c(cpu, 2.0)).madd(f7_1_t12, wd7_0);
+    store(&a[1305], f7_4_1.store());
+    let f7_5_t3 = L::c(cpu, 2.0) * f7_1_t11;
+    let f7_5_0 = L::c(cpu, 2.0).madd(f7_1_t16, wd7_2);
+    store(&a[1306], f7_5_0.store());
+    let f7_5_2 = wd7_0 - f7_5_t3;
+    store(&a[1307], f7_5_2.store());
+    let f7_6_t1 = f7_1_t2 * f7_1_t7;
+    let f7_6_t2 = L::c(cpu, 2.0) * f7_1_t15;
+    let f7_6_t3 = L::c(cpu, 2.0) * f7_1_t13;
+    let f7_6_1 = wd7_2 + (f7_6_t1 + (f7_1_t16 + f7_6_t2));
+    store(&a[1308], f7_6_1.store());
+    let f7_6_2 = wd7_1 + (f7_1_t23 + (f7_1_t14 + f7_6_t3));
+    store(&a[1309], f7_6_2.store());
+    let f7_7_4 = wd7_2 + (f7_1_t16 - f7_6_t1);
+    store(&a[1310], f7_7_4.store());
+    let f7_7_5 = f7_1_t23 - f7_1_t14 + (wd7_t8 - wd7_t2);
+    store(&a[1311], f7_7_5.store());
+    let f7_8_t6 = wd7_2 + f7_6_t2;
+    store(&a[1312], f7_8_t6.store());
+    let f7_9_3 = wd7_1 + f7_6_t3;
+    store(&a[1313], f7_9_3.store());
+    let f7_9_4 = f7_5_t3 + (wd7_t1 - wd7_t5);
+    store(&a[1314], f7_9_4.store());
+    let a7_2 = L::load(cpu, load(&a[321]));
+    let f7_1_2 = L::load(cpu, load(&a[1264]));
+    let a7_1 = L::load(cpu, load(&a[320]));
+    let a7_3 = L::load(cpu, load(&a[322]));
+    let n3446 = a7_3.madd(f7_3_2, a7_2.madd(f7_2_2, a7_1 * f7_1_2));
+    store(&a[1315], n3446.store());
+    let a7_4 = L::load(cpu, load(&a[323]));
+    let n3451 = a7_4.madd(f7_4_1, a7_3.madd(f7_3_1, a7_2.madd(f7_2_1, a7_1 * f7_1_1)));
+    store(&a[1316], n3451.store());
+    let a7_7 = L::load(cpu, load(&a[326]));
+    let n3468 = a7_7 * f7_7_4;
+    store(&a[1317], n3468.store());
+    let a7_8 = L::load(cpu, load(&a[327]));
+    let n3485 = a7_8.madd(f7_4_1, a7_7 * f7_7_5);
+    store(&a[1318], n3485.store());
 }
-/// Task 43 `f_6^1,6..8,10+F_6`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 43 `f_6^1..8,10+F_6+…`: 48 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3657,73 +3515,75 @@ fn task_43_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_43_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_1_t1 = L::load(cpu, load(&a[1186]));
-    let f6_1_t9 = L::load(cpu, load(&a[1172]));
+    let v6_3 = L::load(cpu, load(&a[1099]));
+    let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
+    store(&a[1328], f6_1_t4.store());
+    let v6_4 = L::load(cpu, load(&a[1100]));
+    let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
+    let f6_1_t1 = L::load(cpu, load(&a[1073]));
+    let f6_1_t7 = L::load(cpu, load(&a[1044]));
+    let f6_1_t14 = f6_1_t1 * f6_1_t7;
+    let w6_0 = L::load(cpu, load(&a[1042]));
+    let f6_1_t2 = L::load(cpu, load(&a[1074]));
+    let f6_1_t15 = w6_0 * f6_1_t2;
+    let f6_1_t9 = L::load(cpu, load(&a[1237]));
     let f6_1_t19 = f6_1_t1 * f6_1_t9;
-    let f6_1_t4 = L::load(cpu, load(&a[1328]));
-    let f6_1_t7 = L::load(cpu, load(&a[1064]));
+    store(&a[1329], f6_1_t19.store());
     let f6_1_t20 = f6_1_t4 * f6_1_t7;
-    let f6_4_t1 = L::load(cpu, load(&a[1330]));
-    let f6_5_t2 = L::load(cpu, load(&a[1244]));
-    let f6_6_0 = L::c(cpu, 2.0).madd(f6_4_t1, -f6_5_t2);
-    store(&a[1360], f6_6_0.store());
-    let w6_4 = L::load(cpu, load(&a[1171]));
-    let f6_7_t1 = w6_4 * f6_1_t1;
-    let f6_7_t3 = L::load(cpu, load(&a[1334]));
-    let f6_7_t4 = f6_7_t1 + (L::c(cpu, 2.0).madd(f6_1_t20, f6_1_t19) + f6_7_t3);
-    let wd5_4 = L::load(cpu, load(&a[1090]));
-    let wd6_t5 = L::load(cpu, load(&a[1203]));
-    let f6_7_1 = L::c(cpu, 0.9999999999932537).madd(wd5_4, wd6_t5) - f6_7_t4;
-    store(&a[1361], f6_7_1.store());
-    let wd6_5 = L::load(cpu, load(&a[1204]));
-    let w6_1 = L::load(cpu, load(&a[1063]));
-    let f6_8_0 = wd6_5
-        + ((-w6_1).madd(f6_1_t4, f6_7_t1 + (f6_7_t3 + (f6_1_t19 + f6_1_t20))));
-    store(&a[1362], f6_8_0.store());
+    store(&a[1330], f6_1_t20.store());
+    let f6_1_2 = f6_1_t14 - f6_1_t15;
+    store(&a[1331], f6_1_2.store());
+    let w6_1 = L::load(cpu, load(&a[1043]));
+    let f6_2_t1 = w6_1 * f6_1_t1;
+    let f6_2_2 = f6_1_t15 + f6_2_t1;
+    store(&a[1332], f6_2_2.store());
+    let wd6_2 = L::load(cpu, load(&a[1136]));
+    let f6_3_2 = wd6_2 + (f6_1_t14 + f6_1_t15);
+    store(&a[1333], f6_3_2.store());
+    let f6_4_t1 = w6_1 * f6_1_t2;
+    store(&a[1334], f6_4_t1.store());
+    let f6_4_t3 = f6_1_t2 * f6_1_t7;
+    store(&a[1335], f6_4_t3.store());
+    let f6_5_t3 = L::c(cpu, 2.0) * f6_1_t15;
+    let f6_5_0 = wd6_2 + (f6_2_t1 + (f6_1_t14 + f6_5_t3));
+    store(&a[1336], f6_5_0.store());
+    let ebar6_0 = L::load(cpu, load(&a[1248]));
+    let n2497 = ebar6_0 * f6_5_0;
+    store(&a[1337], n2497.store());
+    let f6_6_1 = wd6_2 + (f6_1_t14 - f6_2_t1);
+    store(&a[1338], f6_6_1.store());
+    let f6_7_0 = w6_1.madd(f6_1_t5, f6_1_t5 * f6_1_t7);
+    store(&a[1339], f6_7_0.store());
+    let f6_7_t3 = L::c(cpu, 2.0) * (w6_0 * f6_1_t5);
+    store(&a[1340], f6_7_t3.store());
+    let f6_7_4 = wd6_2 + f6_5_t3;
+    store(&a[1341], f6_7_4.store());
+    let w6_5 = L::load(cpu, load(&a[1233]));
+    let f6_8_t1 = w6_5 * f6_1_t2;
+    store(&a[1342], f6_8_t1.store());
+    let f6_1_t8 = L::load(cpu, load(&a[1236]));
+    let f6_1_t3 = L::load(cpu, load(&a[1075]));
+    let f6_8_1 = w6_5.madd(f6_1_t3, f6_1_t3 * f6_1_t8);
+    store(&a[1343], f6_8_1.store());
+    let w6_2 = L::load(cpu, load(&a[639]));
+    let f6_8_t3 = L::c(cpu, 2.0) * (w6_2 * f6_1_t5);
+    store(&a[1344], f6_8_t3.store());
+    let f6_8_3 = f6_2_t1 - f6_1_t14 - wd6_2;
+    store(&a[1345], f6_8_3.store());
+    let f6_10_0 = f6_1_t5.madd(f6_1_t8, w6_5 * f6_1_t5);
+    store(&a[1346], f6_10_0.store());
+    let f6_10_t1 = f6_1_t4.madd(f6_1_t8, w6_5 * f6_1_t4);
+    store(&a[1347], f6_10_t1.store());
+    let w6_4 = L::load(cpu, load(&a[1232]));
     let f6_10_2 = f6_1_t4.madd(f6_1_t9, w6_4 * f6_1_t4);
-    store(&a[1363], f6_10_2.store());
-    let f6_10_5 = wd6_5 + f6_7_t4;
-    store(&a[1364], f6_10_5.store());
-    let f6_9_0 = L::load(cpu, load(&a[1339]));
-    let a6_9 = L::load(cpu, load(&a[312]));
-    let a6_8 = L::load(cpu, load(&a[311]));
-    let f6_7_0 = L::load(cpu, load(&a[1332]));
-    let a6_7 = L::load(cpu, load(&a[310]));
-    let a6_6 = L::load(cpu, load(&a[309]));
-    let f6_5_0 = L::load(cpu, load(&a[1246]));
-    let a6_5 = L::load(cpu, load(&a[308]));
-    let f6_4_0 = L::load(cpu, load(&a[1243]));
-    let a6_4 = L::load(cpu, load(&a[307]));
-    let f6_3_0 = L::load(cpu, load(&a[1239]));
+    store(&a[1348], f6_10_2.store());
+    let a6_2 = L::load(cpu, load(&a[305]));
+    let a6_1 = L::load(cpu, load(&a[304]));
     let a6_3 = L::load(cpu, load(&a[306]));
-    let n3579 = L::load(cpu, load(&a[1253]));
-    let f6_10_0 = L::load(cpu, load(&a[1340]));
-    let a6_10 = L::load(cpu, load(&a[313]));
-    let n3648 = a6_10
-        .madd(
-            f6_10_0,
-            a6_9
-                .madd(
-                    f6_9_0,
-                    a6_8
-                        .madd(
-                            f6_8_0,
-                            a6_7
-                                .madd(
-                                    f6_7_0,
-                                    a6_6
-                                        .madd(
-                                            f6_6_0,
-                                            a6_5
-                                                .madd(f6_5_0, a6_4.madd(f6_4_0, a6_3.madd(f6_3_0, n3579))),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1365], n3648.store());
+    let n3529 = a6_3.madd(f6_3_2, a6_2.madd(f6_2_2, a6_1 * f6_1_2));
+    store(&a[1349], n3529.store());
 }
-/// Task 44 `f_6^4..5,7..10+F_6`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 44 `f_6^1..2,4..5,7..9+F_6+…`: 48 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3738,71 +3598,75 @@ fn task_44_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_44_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_4_t3 = L::load(cpu, load(&a[1331]));
-    let f6_4_t1 = L::load(cpu, load(&a[1330]));
-    let f6_4_t4 = L::load(cpu, load(&a[1242]));
-    let f6_4_2 = f6_4_t3 + (f6_4_t4 - f6_4_t1);
-    store(&a[1376], f6_4_2.store());
-    let n2595 = L::load(cpu, load(&a[1333]));
-    let f6_5_t2 = L::load(cpu, load(&a[1244]));
-    let f6_7_3 = n2595 - f6_5_t2;
-    store(&a[1377], f6_7_3.store());
-    let f6_1_t3 = L::load(cpu, load(&a[1188]));
-    let f6_1_t9 = L::load(cpu, load(&a[1172]));
-    let f6_8_t2 = f6_1_t3 * f6_1_t9;
-    store(&a[1378], f6_8_t2.store());
-    let f6_4_t2 = L::load(cpu, load(&a[1193]));
+    let w6_1 = L::load(cpu, load(&a[1043]));
+    let f6_1_t3 = L::load(cpu, load(&a[1075]));
+    let f6_1_t11 = w6_1 * f6_1_t3;
+    let w6_0 = L::load(cpu, load(&a[1042]));
+    let f6_1_t13 = w6_0 * f6_1_t3;
+    let w6_4 = L::load(cpu, load(&a[1232]));
+    let f6_1_t17 = w6_4 * f6_1_t3;
+    store(&a[1360], f6_1_t17.store());
+    let f6_1_t16 = L::load(cpu, load(&a[1238]));
+    let n2407 = f6_1_t16 + f6_1_t17;
+    store(&a[1361], n2407.store());
+    let f6_1_t12 = L::load(cpu, load(&a[1138]));
+    let f6_1_1 = f6_1_t12 + f6_1_t13;
+    store(&a[1362], f6_1_1.store());
+    let wd6_0 = L::load(cpu, load(&a[1281]));
+    let f6_1_t10 = L::load(cpu, load(&a[1076]));
+    let f6_1_0 = wd6_0 + (f6_1_t11 - f6_1_t10);
+    store(&a[1363], f6_1_0.store());
+    let f6_3_0 = f6_1_t10 + f6_1_t11;
+    store(&a[1364], f6_3_0.store());
+    let wd6_1 = L::load(cpu, load(&a[1137]));
+    let f6_2_1 = wd6_1 + (f6_1_t12 - f6_1_t13);
+    store(&a[1365], f6_2_1.store());
+    let f6_1_t1 = L::load(cpu, load(&a[1073]));
+    let f6_4_t2 = w6_0 * f6_1_t1;
+    let f6_4_t4 = L::c(cpu, 2.0) * f6_4_t2;
+    store(&a[1366], f6_4_t4.store());
+    let f6_4_t5 = L::c(cpu, 2.0) * f6_1_t13;
+    let f6_4_0 = wd6_1 - f6_4_t5;
+    let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t11, wd6_0);
+    store(&a[1367], f6_4_1.store());
+    let ebar6_0 = L::load(cpu, load(&a[1248]));
+    let n2474 = ebar6_0 * f6_4_0;
+    store(&a[1368], n2474.store());
+    let f6_1_t7 = L::load(cpu, load(&a[1044]));
+    let f6_5_t1 = f6_1_t3 * f6_1_t7;
+    let w6_2 = L::load(cpu, load(&a[639]));
+    let f6_5_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t3);
+    store(&a[1369], f6_5_t2.store());
+    let f6_5_1 = f6_5_t2 - f6_4_t4;
+    store(&a[1370], f6_5_1.store());
+    let f6_5_t4 = L::c(cpu, 2.0) * f6_1_t10;
+    let f6_5_2 = wd6_0 + (f6_5_t1 + (f6_1_t11 - f6_5_t4));
+    store(&a[1371], f6_5_2.store());
+    let n2571 = L::load(cpu, load(&a[1140]));
+    let f6_7_5 = f6_4_t5 + n2571;
+    store(&a[1372], f6_7_5.store());
     let f6_8_4 = L::c(cpu, -2.0).madd(f6_4_t2, -f6_5_t2);
-    store(&a[1379], f6_8_4.store());
-    let n2677 = L::load(cpu, load(&a[1337]));
-    let wd6_3 = L::load(cpu, load(&a[1312]));
-    let f6_8_2 = n2677 - f6_8_t2 - wd6_3;
-    store(&a[1380], f6_8_2.store());
-    let f6_9_5 = f6_4_t3 - (f6_4_t1 + f6_4_t4);
-    store(&a[1381], f6_9_5.store());
-    let n2792 = L::load(cpu, load(&a[1342]));
-    let f6_10_3 = wd6_3 + n2792;
-    store(&a[1382], f6_10_3.store());
-    let a6_8 = L::load(cpu, load(&a[311]));
-    let f6_7_2 = L::load(cpu, load(&a[1335]));
-    let a6_7 = L::load(cpu, load(&a[310]));
-    let f6_6_2 = L::load(cpu, load(&a[1218]));
-    let a6_6 = L::load(cpu, load(&a[309]));
-    let f6_5_2 = L::load(cpu, load(&a[1247]));
-    let a6_5 = L::load(cpu, load(&a[308]));
+    store(&a[1373], f6_8_4.store());
+    let f6_8_5 = wd6_0 + (f6_1_t11 - f6_5_t1);
+    store(&a[1374], f6_8_5.store());
+    let f6_9_4 = f6_5_t4 - wd6_0;
+    store(&a[1375], f6_9_4.store());
+    let a6_3 = L::load(cpu, load(&a[306]));
+    let a6_2 = L::load(cpu, load(&a[305]));
+    let a6_1 = L::load(cpu, load(&a[304]));
     let a6_4 = L::load(cpu, load(&a[307]));
-    let n3588 = L::load(cpu, load(&a[1254]));
-    let f6_7_0 = L::load(cpu, load(&a[1332]));
-    let a6_9 = L::load(cpu, load(&a[312]));
-    let n3637 = (-a6_9)
-        .madd(
-            f6_7_0,
-            a6_8
-                .madd(
-                    f6_8_2,
-                    a6_7
-                        .madd(
-                            f6_7_2,
-                            a6_6
-                                .madd(f6_6_2, a6_5.madd(f6_5_2, a6_4.madd(f6_4_2, n3588))),
-                        ),
-                ),
-        );
-    store(&a[1383], n3637.store());
-    let n3627 = L::load(cpu, load(&a[1256]));
-    let n3640 = a6_9.madd(f6_9_5, n3627);
-    store(&a[1384], n3640.store());
-    let f6_8_3 = L::load(cpu, load(&a[1250]));
-    let a6_10 = L::load(cpu, load(&a[313]));
-    let n3651 = a6_10.madd(f6_10_3, a6_9.madd(f6_6_2, a6_8.madd(f6_8_3, a6_7 * f6_7_3)));
-    store(&a[1385], n3651.store());
-    let f6_9_4 = L::load(cpu, load(&a[1252]));
-    let n3611 = L::load(cpu, load(&a[1255]));
-    let f6_10_4 = L::load(cpu, load(&a[1343]));
-    let n3652 = a6_10.madd(f6_10_4, a6_9.madd(f6_9_4, a6_8.madd(f6_8_4, n3611)));
-    store(&a[1386], n3652.store());
+    let n3533 = a6_4
+        .madd(f6_4_0, a6_3.madd(f6_3_0, (-a6_2).madd(f6_3_0, a6_1 * f6_1_0)));
+    store(&a[1376], n3533.store());
+    let n3534 = a6_4
+        .madd(f6_4_1, (-a6_3).madd(f6_1_1, a6_2.madd(f6_2_1, a6_1 * f6_1_1)));
+    store(&a[1377], n3534.store());
+    let a6_7 = L::load(cpu, load(&a[310]));
+    let a6_8 = L::load(cpu, load(&a[311]));
+    let n3568 = a6_8.madd(f6_8_5, a6_7 * f6_7_5);
+    store(&a[1378], n3568.store());
 }
-/// Task 45 `f_6^1..2,4,6..9+F_6+…`: 35 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 45 `v_7+w_7+f_7^1,7`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3817,85 +3681,63 @@ fn task_45_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_45_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_1_t12 = L::load(cpu, load(&a[1190]));
-    let f6_1_t13 = L::load(cpu, load(&a[1235]));
-    let f6_1_1 = f6_1_t12 + f6_1_t13;
-    let e6_1 = L::load(cpu, load(&a[1233]));
-    let adot6_1_t1 = e6_1 * f6_1_1;
-    store(&a[1392], adot6_1_t1.store());
-    let wd6_1 = L::load(cpu, load(&a[1217]));
-    let f6_2_1 = wd6_1 + (f6_1_t12 - f6_1_t13);
-    store(&a[1393], f6_2_1.store());
-    let e6_0 = L::load(cpu, load(&a[1232]));
-    let f6_3_0 = L::load(cpu, load(&a[1239]));
-    let adot6_2_t1 = e6_0 * f6_3_0;
-    store(&a[1394], adot6_2_t1.store());
-    let wd6_0 = L::load(cpu, load(&a[1216]));
-    let f6_1_t11 = L::load(cpu, load(&a[1234]));
-    let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t11, wd6_0);
-    store(&a[1395], f6_4_1.store());
-    let wd6_2 = L::load(cpu, load(&a[892]));
-    let f6_2_t1 = L::load(cpu, load(&a[1238]));
-    let f6_1_t14 = L::load(cpu, load(&a[1191]));
-    let f6_6_1 = wd6_2 + (f6_1_t14 - f6_2_t1);
-    store(&a[1396], f6_6_1.store());
-    let f6_1_t8 = L::load(cpu, load(&a[1189]));
-    let f6_1_t3 = L::load(cpu, load(&a[1188]));
-    let w6_5 = L::load(cpu, load(&a[1184]));
-    let f6_8_1 = w6_5.madd(f6_1_t3, f6_1_t3 * f6_1_t8);
-    store(&a[1397], f6_8_1.store());
-    let wd6_3 = L::load(cpu, load(&a[1312]));
-    let f6_9_t1 = L::load(cpu, load(&a[1338]));
-    let f6_8_t3 = L::load(cpu, load(&a[1336]));
-    let f6_1_t17 = L::load(cpu, load(&a[1329]));
-    let f6_8_t2 = L::load(cpu, load(&a[1378]));
-    let f6_9_1 = wd6_3 + (f6_8_t2 + (f6_1_t17 - f6_8_t3 + f6_9_t1));
-    store(&a[1398], f6_9_1.store());
-    let a6_9 = L::load(cpu, load(&a[312]));
-    let a6_8 = L::load(cpu, load(&a[311]));
-    let f6_7_1 = L::load(cpu, load(&a[1361]));
-    let a6_7 = L::load(cpu, load(&a[310]));
-    let a6_6 = L::load(cpu, load(&a[309]));
-    let f6_5_1 = L::load(cpu, load(&a[1245]));
-    let a6_5 = L::load(cpu, load(&a[308]));
-    let a6_4 = L::load(cpu, load(&a[307]));
-    let a6_3 = L::load(cpu, load(&a[306]));
-    let a6_2 = L::load(cpu, load(&a[305]));
-    let a6_1 = L::load(cpu, load(&a[304]));
-    let f6_10_t1 = L::load(cpu, load(&a[1341]));
-    let a6_10 = L::load(cpu, load(&a[313]));
-    let n3649 = (-a6_10)
+    let X7_00 = L::load(cpu, load(&a[1025]));
+    let v6_4 = L::load(cpu, load(&a[1100]));
+    let sin_q7 = L::load(cpu, load(&a[1024]));
+    let v6_3 = L::load(cpu, load(&a[1099]));
+    let X7_42 = L::load(cpu, load(&a[1027]));
+    let v6_2 = L::load(cpu, load(&a[1070]));
+    let n2843 = L::load(cpu, load(&a[1251]));
+    let v6_5 = L::load(cpu, load(&a[1101]));
+    let v7_4 = (-L::c(cpu, 0.9999999999932537))
         .madd(
-            f6_10_t1,
-            a6_9
-                .madd(
-                    f6_9_1,
-                    a6_8
-                        .madd(
-                            f6_8_1,
-                            a6_7
-                                .madd(
-                                    f6_7_1,
-                                    a6_6
-                                        .madd(
-                                            f6_6_1,
-                                            a6_5
-                                                .madd(
-                                                    f6_5_1,
-                                                    a6_4
-                                                        .madd(
-                                                            f6_4_1,
-                                                            (-a6_3).madd(f6_1_1, a6_2.madd(f6_2_1, a6_1 * f6_1_1)),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
+            v6_5 * X7_00,
+            (-L::c(cpu, 0.000003673205103346574))
+                .madd(v6_4 * X7_00, (-v6_3).madd(sin_q7, v6_2.madd(X7_42, n2843))),
         );
-    store(&a[1399], n3649.store());
+    store(&a[1392], v7_4.store());
+    let n2862 = L::load(cpu, load(&a[1252]));
+    let v7_5 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(v6_5, L::c(cpu, 0.9999999999932537).madd(v6_4, n2862));
+    store(&a[1393], v7_5.store());
+    let n2902 = L::load(cpu, load(&a[1283]));
+    let w6_4 = L::load(cpu, load(&a[1232]));
+    let w7_t8 = (-L::c(cpu, 0.000003673205103346574)).madd(w6_4 * sin_q7, n2902);
+    let w7_t9 = L::load(cpu, load(&a[1242]));
+    let w7_3 = w7_t8 - w7_t9;
+    store(&a[1394], w7_3.store());
+    let n2919 = L::load(cpu, load(&a[1284]));
+    let n2920 = L::load(cpu, load(&a[1243]));
+    let w7_t10 = (-L::c(cpu, 0.000003673205103346574)).madd(n2920, n2919);
+    let n2924 = L::load(cpu, load(&a[1244]));
+    let w7_t11 = L::c(cpu, 0.9999999999932537) * n2924;
+    let w7_4 = w7_t10 - w7_t11;
+    store(&a[1395], w7_4.store());
+    let f7_1_t5 = L::c(cpu, 0.5) * v7_4;
+    store(&a[1396], f7_1_t5.store());
+    let f7_1_t6 = L::c(cpu, 0.5) * v7_5;
+    store(&a[1397], f7_1_t6.store());
+    let w7_t13 = L::load(cpu, load(&a[1246]));
+    let w7_t12 = L::load(cpu, load(&a[1245]));
+    let f7_1_t8 = w7_t13 - w7_t12;
+    store(&a[1398], f7_1_t8.store());
+    let f7_1_t9 = w7_t9 - w7_t8;
+    store(&a[1399], f7_1_t9.store());
+    let f7_1_t10 = w7_t11 - w7_t10;
+    store(&a[1400], f7_1_t10.store());
+    let f7_1_t1 = L::load(cpu, load(&a[1257]));
+    let f7_1_t21 = f7_1_t1 * f7_1_t10;
+    store(&a[1401], f7_1_t21.store());
+    let w7_0 = L::load(cpu, load(&a[1045]));
+    let f7_1_t22 = w7_0 * f7_1_t5;
+    store(&a[1402], f7_1_t22.store());
+    let f7_7_t1 = w7_4 * f7_1_t1;
+    store(&a[1403], f7_7_t1.store());
+    let f7_1_t2 = L::load(cpu, load(&a[1258]));
+    let f7_7_t3 = f7_1_t2 * f7_1_t9;
+    store(&a[1404], f7_7_t3.store());
 }
-/// Task 46 `adot_6^1..4,6..10+…`: 86 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 46 `wd_7`: 15 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3910,134 +3752,38 @@ fn task_46_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_46_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v6_3 = L::load(cpu, load(&a[1168]));
-    let w6_3 = L::load(cpu, load(&a[1200]));
-    let e6_3 = v6_3 - w6_3;
-    let v6_4 = L::load(cpu, load(&a[1169]));
-    let w6_4 = L::load(cpu, load(&a[1171]));
-    let e6_4 = v6_4 - w6_4;
-    let v6_5 = L::load(cpu, load(&a[1170]));
-    let w6_5 = L::load(cpu, load(&a[1184]));
-    let e6_5 = v6_5 - w6_5;
-    let f6_1_2 = L::load(cpu, load(&a[1236]));
-    let e6_2 = L::load(cpu, load(&a[1046]));
-    let adot6_1_t1 = L::load(cpu, load(&a[1392]));
-    let f6_1_0 = L::load(cpu, load(&a[1237]));
-    let e6_0 = L::load(cpu, load(&a[1232]));
-    let p6_1 = L::load(cpu, load(&a[194]));
-    let adot6_1 = -(p6_1 * (e6_2.madd(f6_1_2, e6_0.madd(f6_1_0, adot6_1_t1))));
-    store(&a[417], adot6_1.store());
-    let f6_2_2 = L::load(cpu, load(&a[1240]));
-    let adot6_2_t1 = L::load(cpu, load(&a[1394]));
-    let f6_2_1 = L::load(cpu, load(&a[1393]));
-    let e6_1 = L::load(cpu, load(&a[1233]));
-    let p6_2 = L::load(cpu, load(&a[195]));
-    let adot6_2 = -(p6_2 * (e6_2.madd(f6_2_2, e6_1.madd(f6_2_1, -adot6_2_t1))));
-    store(&a[418], adot6_2.store());
-    let f6_3_2 = L::load(cpu, load(&a[1241]));
-    let p6_3 = L::load(cpu, load(&a[196]));
-    let adot6_3 = -(p6_3 * (e6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1)));
-    store(&a[419], adot6_3.store());
-    let f6_4_2 = L::load(cpu, load(&a[1376]));
-    let f6_4_1 = L::load(cpu, load(&a[1395]));
-    let f6_4_0 = L::load(cpu, load(&a[1243]));
-    let p6_4 = L::load(cpu, load(&a[197]));
-    let adot6_4 = -(p6_4 * (e6_2.madd(f6_4_2, e6_1.madd(f6_4_1, e6_0 * f6_4_0))));
-    store(&a[420], adot6_4.store());
-    let f6_6_2 = L::load(cpu, load(&a[1218]));
-    let f6_6_1 = L::load(cpu, load(&a[1396]));
-    let f6_6_0 = L::load(cpu, load(&a[1360]));
-    let p6_6 = L::load(cpu, load(&a[199]));
-    let adot6_6 = -(p6_6 * (e6_2.madd(f6_6_2, e6_1.madd(f6_6_1, e6_0 * f6_6_0))));
-    store(&a[422], adot6_6.store());
-    let f6_7_5 = L::load(cpu, load(&a[1249]));
-    let f6_7_4 = L::load(cpu, load(&a[1248]));
-    let f6_7_3 = L::load(cpu, load(&a[1377]));
-    let f6_7_2 = L::load(cpu, load(&a[1335]));
-    let f6_7_1 = L::load(cpu, load(&a[1361]));
-    let f6_7_0 = L::load(cpu, load(&a[1332]));
-    let p6_7 = L::load(cpu, load(&a[200]));
-    let adot6_7 = -(p6_7
-        * (e6_5
-            .madd(
-                f6_7_5,
-                e6_4
-                    .madd(
-                        f6_7_4,
-                        e6_3
-                            .madd(
-                                f6_7_3,
-                                e6_2.madd(f6_7_2, e6_1.madd(f6_7_1, e6_0 * f6_7_0)),
-                            ),
-                    ),
-            )));
-    store(&a[423], adot6_7.store());
-    let f6_8_5 = L::load(cpu, load(&a[1251]));
-    let f6_8_4 = L::load(cpu, load(&a[1379]));
-    let f6_8_3 = L::load(cpu, load(&a[1250]));
-    let f6_8_2 = L::load(cpu, load(&a[1380]));
-    let f6_8_1 = L::load(cpu, load(&a[1397]));
-    let f6_8_0 = L::load(cpu, load(&a[1362]));
-    let p6_8 = L::load(cpu, load(&a[201]));
-    let adot6_8 = -(p6_8
-        * (e6_5
-            .madd(
-                f6_8_5,
-                e6_4
-                    .madd(
-                        f6_8_4,
-                        e6_3
-                            .madd(
-                                f6_8_3,
-                                e6_2.madd(f6_8_2, e6_1.madd(f6_8_1, e6_0 * f6_8_0)),
-                            ),
-                    ),
-            )));
-    store(&a[424], adot6_8.store());
-    let f6_9_5 = L::load(cpu, load(&a[1381]));
-    let f6_9_4 = L::load(cpu, load(&a[1252]));
-    let f6_9_1 = L::load(cpu, load(&a[1398]));
-    let f6_9_0 = L::load(cpu, load(&a[1339]));
-    let p6_9 = L::load(cpu, load(&a[202]));
-    let adot6_9 = -(p6_9
-        * (e6_5
-            .madd(
-                f6_9_5,
-                e6_4
-                    .madd(
-                        f6_9_4,
-                        e6_3
-                            .madd(
-                                f6_6_2,
-                                (-e6_2).madd(f6_7_0, e6_1.madd(f6_9_1, e6_0 * f6_9_0)),
-                            ),
-                    ),
-            )));
-    store(&a[425], adot6_9.store());
-    let f6_10_5 = L::load(cpu, load(&a[1364]));
-    let f6_10_4 = L::load(cpu, load(&a[1343]));
-    let f6_10_3 = L::load(cpu, load(&a[1382]));
-    let f6_10_2 = L::load(cpu, load(&a[1363]));
-    let f6_10_t1 = L::load(cpu, load(&a[1341]));
-    let f6_10_0 = L::load(cpu, load(&a[1340]));
-    let p6_10 = L::load(cpu, load(&a[203]));
-    let adot6_10 = -(p6_10
-        * (e6_5
-            .madd(
-                f6_10_5,
-                e6_4
-                    .madd(
-                        f6_10_4,
-                        e6_3
-                            .madd(
-                                f6_10_3,
-                                e6_2.madd(f6_10_2, (-e6_1).madd(f6_10_t1, e6_0 * f6_10_0)),
-                            ),
-                    ),
-            )));
-    store(&a[426], adot6_10.store());
+    let wd7_t6 = L::load(cpu, load(&a[1287]));
+    let wd7_t4 = L::load(cpu, load(&a[1141]));
+    let X7_t1 = L::load(cpu, load(&a[1026]));
+    let wd6_2 = L::load(cpu, load(&a[1136]));
+    let n2981 = (-wd6_2)
+        .madd(
+            X7_t1,
+            (-L::c(cpu, 0.09699999999934561))
+                .madd(wd7_t6, L::c(cpu, 0.07599999999948728) * wd7_t4),
+        );
+    store(&a[1408], n2981.store());
+    let wd7_t3 = L::load(cpu, load(&a[1286]));
+    let wd7_t7 = L::load(cpu, load(&a[1142]));
+    let X7_42 = L::load(cpu, load(&a[1027]));
+    let n2997 = wd6_2
+        .madd(
+            X7_42,
+            (-L::c(cpu, 0.09699999999934561))
+                .madd(wd7_t3, L::c(cpu, 0.07599999999948728) * wd7_t7),
+        );
+    store(&a[1409], n2997.store());
+    let wd6_0 = L::load(cpu, load(&a[1281]));
+    let wd6_1 = L::load(cpu, load(&a[1137]));
+    let n3014 = L::c(cpu, 0.07599999999948728)
+        .madd(
+            wd6_2,
+            (-L::c(cpu, 0.0000003563008950246177))
+                .madd(wd6_0, L::c(cpu, 0.0000002791635878543396) * wd6_1),
+        );
+    store(&a[1410], n3014.store());
 }
-/// Task 47 `wd_7+f_7^1..4,6..7,9+F_7`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 47 `wd_6..7+f_6^7`: 12 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4052,47 +3798,32 @@ fn task_47_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_47_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdr7 = L::load(cpu, load(&a[1072]));
-    let v7_t3 = L::load(cpu, load(&a[1265]));
-    let v7_t4 = L::load(cpu, load(&a[1049]));
-    let wd7_t2 = qdr7 * (v7_t4 - v7_t3);
-    let wd7_t7 = L::load(cpu, load(&a[1223]));
-    let wd7_t6 = L::load(cpu, load(&a[1222]));
+    let wd5_5 = L::load(cpu, load(&a[859]));
+    let wd6_t5 = L::c(cpu, 0.000003673205103346574) * wd5_5;
+    let wd5_4 = L::load(cpu, load(&a[1153]));
+    let wd6_5 = L::c(cpu, -0.9999999999932537).madd(wd5_4, -wd6_t5);
+    store(&a[1424], wd6_5.store());
+    let n2570 = L::c(cpu, 0.9999999999932537).madd(wd5_4, wd6_t5);
+    store(&a[1425], n2570.store());
+    let wd6_4 = L::load(cpu, load(&a[1156]));
+    let sin_q7 = L::load(cpu, load(&a[1024]));
+    let n2984 = wd6_4 * sin_q7;
+    store(&a[1426], n2984.store());
+    let n2988 = wd6_5 * sin_q7;
+    store(&a[1427], n2988.store());
+    let n2997 = L::load(cpu, load(&a[1409]));
+    let wd6_3 = L::load(cpu, load(&a[1155]));
+    let n3000 = (-wd6_3).madd(sin_q7, n2997);
+    store(&a[1428], n3000.store());
     let X7_00 = L::load(cpu, load(&a[1025]));
-    let wd6_2 = L::load(cpu, load(&a[892]));
-    let wd7_t8 = L::c(cpu, 0.9999999999932537)
-        .madd(wd6_2 * X7_00, L::c(cpu, 0.000003673205103346574).madd(wd7_t7, wd7_t6));
-    let wd7_1 = wd7_t2 - wd7_t8;
-    let w7_2 = L::load(cpu, load(&a[1077]));
-    let f7_1_t1 = L::load(cpu, load(&a[1271]));
-    let f7_1_t13 = w7_2 * f7_1_t1;
-    let f7_1_t23 = L::load(cpu, load(&a[1083]));
-    let f7_1_1 = f7_1_t13 + f7_1_t23;
-    store(&a[1408], f7_1_1.store());
-    let f7_1_t14 = L::load(cpu, load(&a[1082]));
-    let f7_2_1 = wd7_1 + (f7_1_t13 + f7_1_t14);
-    store(&a[1409], f7_2_1.store());
-    let f7_3_1 = f7_1_t14 - f7_1_t13;
-    store(&a[1410], f7_3_1.store());
-    let f7_4_0 = wd7_1 + (f7_1_t14 - f7_1_t23);
-    store(&a[1411], f7_4_0.store());
-    let f7_6_t3 = L::c(cpu, 2.0) * f7_1_t13;
-    let f7_6_2 = wd7_1 + (f7_1_t23 + (f7_1_t14 + f7_6_t3));
-    store(&a[1412], f7_6_2.store());
-    let f7_7_5 = f7_1_t23 - f7_1_t14 + (wd7_t8 - wd7_t2);
-    store(&a[1413], f7_7_5.store());
-    let f7_9_3 = wd7_1 + f7_6_t3;
-    store(&a[1414], f7_9_3.store());
-    let a7_2 = L::load(cpu, load(&a[321]));
-    let a7_1 = L::load(cpu, load(&a[320]));
-    let a7_3 = L::load(cpu, load(&a[322]));
-    let n3504 = a7_3.madd(f7_3_1, a7_2.madd(f7_2_1, a7_1 * f7_1_1));
-    store(&a[1415], n3504.store());
-    let a7_7 = L::load(cpu, load(&a[326]));
-    let n3528 = a7_7 * f7_7_5;
-    store(&a[1416], n3528.store());
+    let n3001 = wd6_4 * X7_00;
+    store(&a[1429], n3001.store());
+    let n3005 = wd6_5 * X7_00;
+    store(&a[1430], n3005.store());
+    let wd7_t10 = L::c(cpu, 0.000003673205103346574) * wd6_5;
+    store(&a[1431], wd7_t10.store());
 }
-/// Task 48 `wd_7+f_7^1..5,9+F_7`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 48 `f_6^4,6..10+adot_6^4..5+F_6+…`: 75 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4107,43 +3838,108 @@ fn task_48_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_48_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdr7 = L::load(cpu, load(&a[1072]));
-    let v7_t7 = L::load(cpu, load(&a[1267]));
-    let wd7_t1 = qdr7 * v7_t7;
-    let wd7_t4 = L::load(cpu, load(&a[1221]));
-    let wd7_t3 = L::load(cpu, load(&a[1220]));
-    let sin_q7 = L::load(cpu, load(&a[1024]));
-    let wd6_2 = L::load(cpu, load(&a[892]));
-    let wd7_t5 = (-L::c(cpu, 0.9999999999932537))
+    let w6_1 = L::load(cpu, load(&a[1043]));
+    let v6_1 = L::load(cpu, load(&a[1069]));
+    let ebar6_1 = w6_1 - v6_1;
+    store(&a[1440], ebar6_1.store());
+    let f6_4_t3 = L::load(cpu, load(&a[1335]));
+    let f6_4_t1 = L::load(cpu, load(&a[1334]));
+    let f6_4_t4 = L::load(cpu, load(&a[1366]));
+    let f6_4_2 = f6_4_t3 + (f6_4_t4 - f6_4_t1);
+    let p6_4 = L::load(cpu, load(&a[197]));
+    let ebar6_2 = L::load(cpu, load(&a[1072]));
+    let f6_4_1 = L::load(cpu, load(&a[1367]));
+    let n2474 = L::load(cpu, load(&a[1368]));
+    let adot6_4 = p6_4 * (ebar6_2.madd(f6_4_2, ebar6_1.madd(f6_4_1, n2474)));
+    store(&a[420], adot6_4.store());
+    let p6_5 = L::load(cpu, load(&a[198]));
+    let f6_5_2 = L::load(cpu, load(&a[1371]));
+    let f6_5_1 = L::load(cpu, load(&a[1370]));
+    let n2497 = L::load(cpu, load(&a[1337]));
+    let adot6_5 = p6_5 * (ebar6_2.madd(f6_5_2, ebar6_1.madd(f6_5_1, n2497)));
+    store(&a[421], adot6_5.store());
+    let f6_5_t2 = L::load(cpu, load(&a[1369]));
+    let f6_6_0 = L::c(cpu, 2.0).madd(f6_4_t1, -f6_5_t2);
+    store(&a[1441], f6_6_0.store());
+    let w6_4 = L::load(cpu, load(&a[1232]));
+    let f6_1_t1 = L::load(cpu, load(&a[1073]));
+    let f6_7_t1 = w6_4 * f6_1_t1;
+    let f6_7_t3 = L::load(cpu, load(&a[1340]));
+    let f6_1_t20 = L::load(cpu, load(&a[1330]));
+    let f6_1_t19 = L::load(cpu, load(&a[1329]));
+    let f6_7_t4 = f6_7_t1 + (L::c(cpu, 2.0).madd(f6_1_t20, f6_1_t19) + f6_7_t3);
+    let n2570 = L::load(cpu, load(&a[1425]));
+    let f6_7_1 = n2570 - f6_7_t4;
+    store(&a[1442], f6_7_1.store());
+    let f6_1_t3 = L::load(cpu, load(&a[1075]));
+    let f6_1_t9 = L::load(cpu, load(&a[1237]));
+    let f6_8_t2 = f6_1_t3 * f6_1_t9;
+    let wd6_5 = L::load(cpu, load(&a[1424]));
+    let f6_1_t4 = L::load(cpu, load(&a[1328]));
+    let f6_8_0 = wd6_5
+        + ((-w6_1).madd(f6_1_t4, f6_7_t1 + (f6_7_t3 + (f6_1_t19 + f6_1_t20))));
+    store(&a[1443], f6_8_0.store());
+    let f6_8_t1 = L::load(cpu, load(&a[1342]));
+    let f6_1_t18 = L::load(cpu, load(&a[1239]));
+    let n2407 = L::load(cpu, load(&a[1361]));
+    let f6_8_t3 = L::load(cpu, load(&a[1344]));
+    let f6_1_t7 = L::load(cpu, load(&a[1044]));
+    let f6_1_t6 = L::load(cpu, load(&a[1235]));
+    let wd6_3 = L::load(cpu, load(&a[1155]));
+    let f6_8_2 = f6_1_t6.madd(f6_1_t7, f6_8_t3 - n2407 - f6_1_t18 - f6_8_t1) - f6_8_t2
+        - wd6_3;
+    store(&a[1444], f6_8_2.store());
+    let f6_9_5 = f6_4_t3 - (f6_4_t1 + f6_4_t4);
+    store(&a[1445], f6_9_5.store());
+    let f6_9_t1 = L::c(cpu, 2.0) * f6_1_t18;
+    let f6_1_t17 = L::load(cpu, load(&a[1360]));
+    let f6_9_1 = wd6_3 + (f6_8_t2 + (f6_1_t17 - f6_8_t3 + f6_9_t1));
+    store(&a[1446], f6_9_1.store());
+    let f6_1_t16 = L::load(cpu, load(&a[1238]));
+    let f6_10_3 = wd6_3 + (f6_8_t1 + (f6_9_t1 + (f6_1_t16 - f6_8_t3)));
+    store(&a[1447], f6_10_3.store());
+    let f6_10_5 = wd6_5 + f6_7_t4;
+    store(&a[1448], f6_10_5.store());
+    let a6_4 = L::load(cpu, load(&a[307]));
+    let n3529 = L::load(cpu, load(&a[1349]));
+    let a6_5 = L::load(cpu, load(&a[308]));
+    let n3541 = a6_5.madd(f6_5_2, a6_4.madd(f6_4_2, n3529));
+    store(&a[1449], n3541.store());
+    let f6_7_0 = L::load(cpu, load(&a[1339]));
+    let a6_7 = L::load(cpu, load(&a[310]));
+    let a6_6 = L::load(cpu, load(&a[309]));
+    let f6_5_0 = L::load(cpu, load(&a[1336]));
+    let n3533 = L::load(cpu, load(&a[1376]));
+    let a6_8 = L::load(cpu, load(&a[311]));
+    let n3563 = a6_8
+        .madd(f6_8_0, a6_7.madd(f6_7_0, a6_6.madd(f6_6_0, a6_5.madd(f6_5_0, n3533))));
+    store(&a[1450], n3563.store());
+    let a6_9 = L::load(cpu, load(&a[312]));
+    let f6_8_1 = L::load(cpu, load(&a[1343]));
+    let f6_6_1 = L::load(cpu, load(&a[1338]));
+    let n3534 = L::load(cpu, load(&a[1377]));
+    let f6_10_t1 = L::load(cpu, load(&a[1347]));
+    let a6_10 = L::load(cpu, load(&a[313]));
+    let n3590 = (-a6_10)
         .madd(
-            wd6_2 * sin_q7,
-            (-L::c(cpu, 0.000003673205103346574)).madd(wd7_t4, wd7_t3),
+            f6_10_t1,
+            a6_9
+                .madd(
+                    f6_9_1,
+                    a6_8
+                        .madd(
+                            f6_8_1,
+                            a6_7
+                                .madd(f6_7_1, a6_6.madd(f6_6_1, a6_5.madd(f6_5_1, n3534))),
+                        ),
+                ),
         );
-    let wd7_0 = wd7_t5 - wd7_t1;
-    let w7_2 = L::load(cpu, load(&a[1077]));
-    let f7_1_t2 = L::load(cpu, load(&a[1272]));
-    let f7_1_t11 = w7_2 * f7_1_t2;
-    let f7_1_t12 = L::load(cpu, load(&a[1081]));
-    let f7_1_0 = wd7_0 - (f7_1_t11 + f7_1_t12);
-    store(&a[1424], f7_1_0.store());
-    let f7_2_0 = f7_1_t12 - f7_1_t11;
-    store(&a[1425], f7_2_0.store());
-    let f7_3_0 = f7_1_t11 - f7_1_t12;
-    store(&a[1426], f7_3_0.store());
-    let f7_4_1 = (-L::c(cpu, 2.0)).madd(f7_1_t12, wd7_0);
-    store(&a[1427], f7_4_1.store());
-    let f7_5_t3 = L::c(cpu, 2.0) * f7_1_t11;
-    let f7_5_2 = wd7_0 - f7_5_t3;
-    store(&a[1428], f7_5_2.store());
-    let f7_9_4 = f7_5_t3 + (wd7_t1 - wd7_t5);
-    store(&a[1429], f7_9_4.store());
-    let a7_2 = L::load(cpu, load(&a[321]));
-    let a7_1 = L::load(cpu, load(&a[320]));
-    let a7_3 = L::load(cpu, load(&a[322]));
-    let n3503 = a7_3.madd(f7_3_0, a7_2.madd(f7_2_0, a7_1 * f7_1_0));
-    store(&a[1430], n3503.store());
+    store(&a[1451], n3590.store());
+    let n3568 = L::load(cpu, load(&a[1378]));
+    let n3594 = a6_10.madd(f6_10_5, a6_9.madd(f6_9_5, n3568));
+    store(&a[1452], n3594.store());
 }
-/// Task 49 `f_7^4..9+…`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 49 `f_6^1,7,9..10,7^1,7..8,10+F_6+…`: 42 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4158,34 +3954,59 @@ fn task_49_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_49_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w7_t7 = L::load(cpu, load(&a[1076]));
-    let f7_1_t2 = L::load(cpu, load(&a[1272]));
-    let f7_4_t1 = w7_t7 * f7_1_t2;
-    let w7_0 = L::load(cpu, load(&a[1075]));
-    let f7_1_t1 = L::load(cpu, load(&a[1271]));
-    let f7_4_t2 = w7_0 * f7_1_t1;
-    let f7_4_t3 = L::c(cpu, 2.0) * f7_4_t1;
-    let f7_4_2 = L::c(cpu, 2.0).madd(f7_4_t2, f7_4_t3);
-    store(&a[1440], f7_4_2.store());
-    let f7_1_t7 = L::load(cpu, load(&a[1080]));
-    let f7_5_t1 = f7_1_t1 * f7_1_t7;
-    let n3186 = L::load(cpu, load(&a[1084]));
-    let f7_5_t2 = L::c(cpu, 2.0) * n3186;
-    let f7_5_1 = f7_5_t1 + (f7_5_t2 - f7_4_t2);
-    store(&a[1441], f7_5_1.store());
-    let f7_6_0 = L::c(cpu, -2.0).madd(f7_4_t1, -f7_5_t2);
-    store(&a[1442], f7_6_0.store());
-    let f7_7_3 = f7_4_t3 - f7_5_t2;
-    store(&a[1443], f7_7_3.store());
-    let f7_8_4 = f7_5_t1 - (f7_4_t2 + f7_5_t2);
-    store(&a[1444], f7_8_4.store());
-    let f7_9_5 = f7_5_t1 + (f7_4_t3 - f7_4_t2);
-    store(&a[1445], f7_9_5.store());
-    let a7_7 = L::load(cpu, load(&a[326]));
-    let n3526 = a7_7 * f7_7_3;
-    store(&a[1446], n3526.store());
+    let f6_1_t4 = L::load(cpu, load(&a[1328]));
+    let w6_2 = L::load(cpu, load(&a[639]));
+    let f6_7_t5 = L::c(cpu, 2.0) * (w6_2 * f6_1_t4);
+    let f6_1_t1 = L::load(cpu, load(&a[1073]));
+    let w6_5 = L::load(cpu, load(&a[1233]));
+    let f6_7_t6 = w6_5.madd(f6_1_t1, f6_7_t5);
+    let n2419 = L::load(cpu, load(&a[1240]));
+    let f6_7_t7 = L::c(cpu, 2.0) * n2419;
+    let wd6_4 = L::load(cpu, load(&a[1156]));
+    let f6_7_t2 = L::load(cpu, load(&a[1241]));
+    let f6_7_2 = wd6_4 + (f6_7_t2 + (f6_7_t6 - f6_7_t7));
+    store(&a[1456], f6_7_2.store());
+    let n2689 = L::load(cpu, load(&a[1157]));
+    let f6_9_0 = f6_7_t7 - f6_7_t6 - f6_7_t2 + n2689;
+    store(&a[1457], f6_9_0.store());
+    let f6_10_4 = wd6_4 + (f6_7_t5 - f6_7_t7);
+    store(&a[1458], f6_10_4.store());
+    let n3014 = L::load(cpu, load(&a[1410]));
+    let wd7_t9 = L::c(cpu, 0.9999999999932537).madd(wd6_4, n3014);
+    let wd7_t10 = L::load(cpu, load(&a[1431]));
+    let wd7_5 = wd7_t9 - wd7_t10;
+    store(&a[1459], wd7_5.store());
+    let f7_1_t4 = L::load(cpu, load(&a[1288]));
+    let w7_t7 = L::load(cpu, load(&a[1046]));
+    let f7_7_t5 = L::c(cpu, 2.0) * (w7_t7 * f7_1_t4);
+    let f7_1_t2 = L::load(cpu, load(&a[1258]));
+    let w7_3 = L::load(cpu, load(&a[1394]));
+    let f7_1_t21 = L::load(cpu, load(&a[1401]));
+    let f7_7_t6 = w7_3.madd(f7_1_t2, f7_1_t21) + f7_7_t5;
+    let f7_7_t3 = L::load(cpu, load(&a[1404]));
+    let f7_1_t22 = L::load(cpu, load(&a[1402]));
+    let f7_7_t1 = L::load(cpu, load(&a[1403]));
+    let f7_1_t7 = L::load(cpu, load(&a[1051]));
+    let f7_1_t5 = L::load(cpu, load(&a[1396]));
+    let f7_7_1 = f7_1_t5.madd(f7_1_t7, -(f7_7_t1 + (f7_1_t22 + f7_7_t6))) - f7_7_t3
+        + (wd7_t10 - wd7_t9);
+    store(&a[1460], f7_7_1.store());
+    let f7_8_t3 = L::c(cpu, 2.0) * f7_1_t22;
+    let n3282 = f7_7_t1 + (f7_7_t6 + f7_8_t3);
+    store(&a[1461], n3282.store());
+    let f7_10_5 = wd7_5 + (f7_7_t1 + (f7_8_t3 + (f7_1_t21 + f7_7_t5)));
+    store(&a[1462], f7_10_5.store());
+    let f6_9_4 = L::load(cpu, load(&a[1375]));
+    let a6_9 = L::load(cpu, load(&a[312]));
+    let f6_8_4 = L::load(cpu, load(&a[1373]));
+    let a6_8 = L::load(cpu, load(&a[311]));
+    let f6_7_4 = L::load(cpu, load(&a[1341]));
+    let a6_7 = L::load(cpu, load(&a[310]));
+    let a6_10 = L::load(cpu, load(&a[313]));
+    let n3593 = a6_10.madd(f6_10_4, a6_9.madd(f6_9_4, a6_8.madd(f6_8_4, a6_7 * f6_7_4)));
+    store(&a[1463], n3593.store());
 }
-/// Task 50 `wd_7+f_7^8..10+F_7`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 50 `f_7^1,8..10`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4200,48 +4021,32 @@ fn task_50_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_50_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v7_4 = L::load(cpu, load(&a[1313]));
-    let qdr7 = L::load(cpu, load(&a[1072]));
-    let sin_q7 = L::load(cpu, load(&a[1024]));
-    let wd6_5 = L::load(cpu, load(&a[1204]));
-    let wd6_4 = L::load(cpu, load(&a[1205]));
-    let X7_00 = L::load(cpu, load(&a[1025]));
-    let wd6_3 = L::load(cpu, load(&a[1312]));
-    let n3030 = L::load(cpu, load(&a[1224]));
-    let wd7_3 = qdr7
-        .madd(
-            v7_4,
-            (-L::c(cpu, 0.9999999999932537))
-                .madd(
-                    wd6_5 * sin_q7,
-                    (-L::c(cpu, 0.000003673205103346574))
-                        .madd(wd6_4 * sin_q7, wd6_3.madd(X7_00, n3030)),
-                ),
-        );
-    store(&a[1456], wd7_3.store());
-    let f7_1_t3 = L::load(cpu, load(&a[1079]));
-    let f7_1_t10 = L::load(cpu, load(&a[1210]));
+    let f7_1_t2 = L::load(cpu, load(&a[1258]));
+    let f7_1_t8 = L::load(cpu, load(&a[1398]));
+    let f7_1_t17 = f7_1_t2 * f7_1_t8;
+    let f7_1_t3 = L::load(cpu, load(&a[1259]));
+    let w7_4 = L::load(cpu, load(&a[1395]));
+    let f7_1_t18 = w7_4.madd(f7_1_t3, f7_1_t17);
+    let w7_5 = L::load(cpu, load(&a[1247]));
+    let f7_8_t1 = w7_5 * f7_1_t2;
+    let f7_1_t10 = L::load(cpu, load(&a[1400]));
     let f7_8_t2 = f7_1_t3 * f7_1_t10;
-    store(&a[1457], f7_8_t2.store());
-    let f7_8_t5 = L::load(cpu, load(&a[1324]));
-    let f7_8_t4 = L::load(cpu, load(&a[1323]));
-    let f7_1_t18 = L::load(cpu, load(&a[1317]));
-    let f7_8_t1 = L::load(cpu, load(&a[1279]));
-    let f7_9_1 = wd7_3 + (f7_8_t2 + (f7_8_t1 + (f7_1_t18 - f7_8_t4 - f7_8_t5)));
-    store(&a[1458], f7_9_1.store());
-    let f7_1_t17 = L::load(cpu, load(&a[1275]));
-    let f7_10_3 = wd7_3 + (f7_8_t1 + (f7_1_t17 - f7_8_t4 - f7_8_t5));
-    store(&a[1459], f7_10_3.store());
-    let f7_9_3 = L::load(cpu, load(&a[1414]));
-    let a7_9 = L::load(cpu, load(&a[328]));
-    let f7_8_t6 = L::load(cpu, load(&a[1302]));
-    let a7_8 = L::load(cpu, load(&a[327]));
-    let n3526 = L::load(cpu, load(&a[1446]));
-    let a7_10 = L::load(cpu, load(&a[329]));
-    let F7_3 = a7_10.madd(f7_10_3, a7_9.madd(f7_9_3, (-a7_8).madd(f7_8_t6, n3526)));
-    store(&a[1460], F7_3.store());
+    let f7_1_t5 = L::load(cpu, load(&a[1396]));
+    let w7_2 = L::load(cpu, load(&a[1050]));
+    let f7_8_t4 = L::c(cpu, 2.0) * (w7_2 * f7_1_t5);
+    let f7_1_t6 = L::load(cpu, load(&a[1397]));
+    let w7_t7 = L::load(cpu, load(&a[1046]));
+    let f7_8_t5 = L::c(cpu, 2.0) * (w7_t7 * f7_1_t6);
+    let n3291 = f7_8_t4 - f7_1_t18 + f7_8_t5 - f7_8_t1 - f7_8_t2;
+    store(&a[1472], n3291.store());
+    let n3354 = f7_8_t2 + (f7_8_t1 + (f7_1_t18 - f7_8_t4 - f7_8_t5));
+    store(&a[1473], n3354.store());
+    let f7_10_0 = f7_1_t5.madd(f7_1_t8, w7_5 * f7_1_t5);
+    store(&a[1474], f7_10_0.store());
+    let n3410 = f7_8_t1 + (f7_1_t17 - f7_8_t4 - f7_8_t5);
+    store(&a[1475], n3410.store());
 }
-/// Task 51 `wd_7+f_7^1,7,9..10+F_7`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 51 `f_7^1,4..5,7..10`: 41 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4256,48 +4061,57 @@ fn task_51_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_51_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2992 = L::load(cpu, load(&a[1270]));
-    let qdr7 = L::load(cpu, load(&a[1072]));
-    let n3054 = L::load(cpu, load(&a[1208]));
-    let X7_00 = L::load(cpu, load(&a[1025]));
-    let wd6_4 = L::load(cpu, load(&a[1205]));
-    let sin_q7 = L::load(cpu, load(&a[1024]));
-    let wd6_3 = L::load(cpu, load(&a[1312]));
-    let n3046 = L::load(cpu, load(&a[1225]));
-    let wd7_4 = qdr7
-        .madd(
-            n2992,
-            (-L::c(cpu, 0.9999999999932537))
-                .madd(
-                    n3054,
-                    (-L::c(cpu, 0.000003673205103346574))
-                        .madd(wd6_4 * X7_00, (-wd6_3).madd(sin_q7, n3046)),
-                ),
-        );
-    store(&a[1472], wd7_4.store());
-    let f7_1_t19 = L::load(cpu, load(&a[1211]));
-    let f7_1_t1 = L::load(cpu, load(&a[1271]));
-    let w7_5 = L::load(cpu, load(&a[1269]));
-    let f7_7_t7 = L::load(cpu, load(&a[1278]));
+    let f7_1_t3 = L::load(cpu, load(&a[1259]));
+    let f7_1_t9 = L::load(cpu, load(&a[1399]));
+    let f7_1_t19 = f7_1_t3 * f7_1_t9;
+    let f7_1_t6 = L::load(cpu, load(&a[1397]));
+    let f7_1_t7 = L::load(cpu, load(&a[1051]));
+    let f7_1_t20 = f7_1_t6 * f7_1_t7;
+    let w7_0 = L::load(cpu, load(&a[1045]));
+    let f7_1_t1 = L::load(cpu, load(&a[1257]));
+    let f7_4_t2 = w7_0 * f7_1_t1;
+    let f7_4_t1 = L::load(cpu, load(&a[1265]));
+    let f7_4_t3 = L::c(cpu, 2.0) * f7_4_t1;
+    let f7_4_2 = L::c(cpu, 2.0).madd(f7_4_t2, f7_4_t3);
+    store(&a[1488], f7_4_2.store());
+    let f7_5_t1 = f7_1_t1 * f7_1_t7;
+    let w7_2 = L::load(cpu, load(&a[1050]));
+    let f7_5_t2 = L::c(cpu, 2.0) * (w7_2 * f7_1_t3);
+    store(&a[1489], f7_5_t2.store());
+    let f7_5_1 = f7_5_t1 + (f7_5_t2 - f7_4_t2);
+    store(&a[1490], f7_5_1.store());
+    let f7_1_t8 = L::load(cpu, load(&a[1398]));
+    let f7_7_t2 = f7_1_t1 * f7_1_t8;
+    let w7_3 = L::load(cpu, load(&a[1394]));
+    let f7_7_t4 = w7_3 * f7_1_t3;
+    store(&a[1491], f7_7_t4.store());
+    let f7_7_3 = f7_4_t3 - f7_5_t2;
+    store(&a[1492], f7_7_3.store());
+    let f7_1_t4 = L::load(cpu, load(&a[1288]));
+    let f7_7_t7 = L::c(cpu, 2.0) * (w7_2 * f7_1_t4);
+    let w7_5 = L::load(cpu, load(&a[1247]));
     let f7_7_t8 = w7_5.madd(f7_1_t1, f7_1_t19) + f7_7_t7;
-    store(&a[1473], f7_7_t8.store());
-    let f7_9_t1 = L::load(cpu, load(&a[1325]));
-    let f7_7_t2 = L::load(cpu, load(&a[1276]));
-    let f7_7_t4 = L::load(cpu, load(&a[1212]));
-    let f7_9_t2 = wd7_4 + (f7_7_t4 + (f7_7_t2 + (f7_7_t8 + f7_9_t1)));
-    store(&a[1474], f7_9_t2.store());
-    let f7_10_4 = wd7_4 + (f7_7_t4 + (f7_9_t1 + (f7_1_t19 + f7_7_t7)));
-    store(&a[1475], f7_10_4.store());
-    let f7_9_4 = L::load(cpu, load(&a[1429]));
-    let a7_9 = L::load(cpu, load(&a[328]));
-    let f7_8_4 = L::load(cpu, load(&a[1444]));
-    let a7_8 = L::load(cpu, load(&a[327]));
-    let n3527 = L::load(cpu, load(&a[1304]));
-    let a7_10 = L::load(cpu, load(&a[329]));
-    let F7_4 = a7_10.madd(f7_10_4, a7_9.madd(f7_9_4, a7_8.madd(f7_8_4, n3527)));
-    store(&a[1476], F7_4.store());
+    let n3226 = (-w7_0).madd(f7_1_t6, f7_7_t2 + (f7_1_t20 + f7_7_t8));
+    store(&a[1493], n3226.store());
+    let f7_9_2 = f7_1_t4.madd(f7_1_t7, w7_0 * f7_1_t4);
+    store(&a[1494], f7_9_2.store());
+    let f7_8_4 = f7_5_t1 - (f7_4_t2 + f7_5_t2);
+    store(&a[1495], f7_8_4.store());
+    let f7_9_5 = f7_5_t1 + (f7_4_t3 - f7_4_t2);
+    store(&a[1496], f7_9_5.store());
+    let f7_9_t1 = L::c(cpu, 2.0) * f7_1_t20;
+    let n3347 = f7_7_t2 + (f7_7_t8 + f7_9_t1);
+    store(&a[1497], n3347.store());
+    let f7_10_1 = f7_1_t6.madd(f7_1_t9, w7_3 * f7_1_t6);
+    store(&a[1498], f7_10_1.store());
+    let w7_4 = L::load(cpu, load(&a[1395]));
+    let f7_1_t10 = L::load(cpu, load(&a[1400]));
+    let f7_10_2 = f7_1_t4.madd(f7_1_t10, w7_4 * f7_1_t4);
+    store(&a[1499], f7_10_2.store());
+    let n3412 = f7_9_t1 + (f7_1_t19 + f7_7_t7);
+    store(&a[1500], n3412.store());
 }
-/// Task 52 `f_7^7,10+F_6..7`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 52 `wd_7+f_7^8..10+F_7`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4312,64 +4126,44 @@ fn task_52_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_52_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f7_7_t3 = L::load(cpu, load(&a[1320]));
-    let n3273 = L::load(cpu, load(&a[1321]));
-    let f7_1_t7 = L::load(cpu, load(&a[1080]));
-    let f7_1_t5 = L::load(cpu, load(&a[1315]));
-    let n3286 = L::load(cpu, load(&a[1345]));
-    let f7_7_1 = f7_1_t5.madd(f7_1_t7, -n3273) - f7_7_t3 + n3286;
-    store(&a[1488], f7_7_1.store());
-    let f7_1_t6 = L::load(cpu, load(&a[1316]));
-    let w7_3 = L::load(cpu, load(&a[1206]));
-    let f7_1_t9 = L::load(cpu, load(&a[1209]));
-    let f7_10_1 = f7_1_t6.madd(f7_1_t9, w7_3 * f7_1_t6);
-    store(&a[1489], f7_10_1.store());
-    let wd7_5 = L::load(cpu, load(&a[1344]));
-    let n3473 = L::load(cpu, load(&a[1327]));
-    let f7_7_t1 = L::load(cpu, load(&a[1319]));
-    let f7_10_5 = wd7_5 + (f7_7_t1 + n3473);
-    store(&a[1490], f7_10_5.store());
-    let f7_9_1 = L::load(cpu, load(&a[1458]));
-    let a7_9 = L::load(cpu, load(&a[328]));
-    let f7_9_2 = L::load(cpu, load(&a[1280]));
-    let a7_8 = L::load(cpu, load(&a[327]));
-    let a7_7 = L::load(cpu, load(&a[326]));
-    let f7_6_1 = L::load(cpu, load(&a[1300]));
-    let a7_6 = L::load(cpu, load(&a[325]));
-    let f7_5_1 = L::load(cpu, load(&a[1441]));
-    let a7_5 = L::load(cpu, load(&a[324]));
-    let f7_4_1 = L::load(cpu, load(&a[1427]));
-    let a7_4 = L::load(cpu, load(&a[323]));
-    let n3504 = L::load(cpu, load(&a[1415]));
-    let a7_10 = L::load(cpu, load(&a[329]));
-    let F7_1 = a7_10
+    let v7_4 = L::load(cpu, load(&a[1392]));
+    let qdr7 = L::load(cpu, load(&a[1040]));
+    let n2988 = L::load(cpu, load(&a[1427]));
+    let n2984 = L::load(cpu, load(&a[1426]));
+    let X7_00 = L::load(cpu, load(&a[1025]));
+    let wd6_3 = L::load(cpu, load(&a[1155]));
+    let n2981 = L::load(cpu, load(&a[1408]));
+    let wd7_3 = qdr7
         .madd(
-            f7_10_1,
-            a7_9
+            v7_4,
+            (-L::c(cpu, 0.9999999999932537))
                 .madd(
-                    f7_9_1,
-                    (-a7_8)
-                        .madd(
-                            f7_9_2,
-                            a7_7
-                                .madd(
-                                    f7_7_1,
-                                    a7_6
-                                        .madd(f7_6_1, a7_5.madd(f7_5_1, a7_4.madd(f7_4_1, n3504))),
-                                ),
-                        ),
+                    n2988,
+                    (-L::c(cpu, 0.000003673205103346574))
+                        .madd(n2984, wd6_3.madd(X7_00, n2981)),
                 ),
         );
-    store(&a[1491], F7_1.store());
-    let f7_9_5 = L::load(cpu, load(&a[1445]));
-    let n3528 = L::load(cpu, load(&a[1416]));
-    let F7_5 = a7_10.madd(f7_10_5, a7_9.madd(f7_9_5, a7_8.madd(f7_4_1, n3528)));
-    store(&a[1492], F7_5.store());
-    let X7_00 = L::load(cpu, load(&a[1025]));
-    let F6_t4 = X7_00 * F7_1;
-    store(&a[1493], F6_t4.store());
+    let n3291 = L::load(cpu, load(&a[1472]));
+    let f7_8_2 = n3291 - wd7_3;
+    store(&a[1504], f7_8_2.store());
+    let n3354 = L::load(cpu, load(&a[1473]));
+    let f7_9_1 = wd7_3 + n3354;
+    store(&a[1505], f7_9_1.store());
+    let n3410 = L::load(cpu, load(&a[1475]));
+    let f7_10_3 = wd7_3 + n3410;
+    store(&a[1506], f7_10_3.store());
+    let f7_9_3 = L::load(cpu, load(&a[1313]));
+    let a7_9 = L::load(cpu, load(&a[328]));
+    let f7_8_t6 = L::load(cpu, load(&a[1312]));
+    let a7_8 = L::load(cpu, load(&a[327]));
+    let f7_7_3 = L::load(cpu, load(&a[1492]));
+    let a7_7 = L::load(cpu, load(&a[326]));
+    let a7_10 = L::load(cpu, load(&a[329]));
+    let F7_3 = a7_10
+        .madd(f7_10_3, a7_9.madd(f7_9_3, (-a7_8).madd(f7_8_t6, a7_7 * f7_7_3)));
+    store(&a[1507], F7_3.store());
 }
-/// Task 53 `f_7^7..8,10+F_7+…`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 53 `wd_7+f_7^7,9..10+F_7`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4384,66 +4178,37 @@ fn task_53_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_53_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd7_4 = L::load(cpu, load(&a[1472]));
-    let f7_1_t6 = L::load(cpu, load(&a[1316]));
-    let w7_0 = L::load(cpu, load(&a[1075]));
-    let f7_7_t8 = L::load(cpu, load(&a[1473]));
-    let f7_1_t20 = L::load(cpu, load(&a[1318]));
-    let f7_7_t2 = L::load(cpu, load(&a[1276]));
-    let f7_7_t4 = L::load(cpu, load(&a[1212]));
-    let f7_7_2 = wd7_4
-        + (f7_7_t4 + ((-w7_0).madd(f7_1_t6, f7_7_t2 + (f7_1_t20 + f7_7_t8))));
-    store(&a[1504], f7_7_2.store());
-    let f7_8_t2 = L::load(cpu, load(&a[1457]));
-    let f7_8_t1 = L::load(cpu, load(&a[1279]));
-    let f7_8_t5 = L::load(cpu, load(&a[1324]));
-    let f7_1_t18 = L::load(cpu, load(&a[1317]));
-    let f7_8_t4 = L::load(cpu, load(&a[1323]));
-    let wd7_3 = L::load(cpu, load(&a[1456]));
-    let f7_8_2 = f7_8_t4 - f7_1_t18 + f7_8_t5 - f7_8_t1 - f7_8_t2 - wd7_3;
-    store(&a[1505], f7_8_2.store());
-    let f7_1_t4 = L::load(cpu, load(&a[1273]));
-    let w7_4 = L::load(cpu, load(&a[1207]));
-    let f7_1_t10 = L::load(cpu, load(&a[1210]));
-    let f7_10_2 = f7_1_t4.madd(f7_1_t10, w7_4 * f7_1_t4);
-    store(&a[1506], f7_10_2.store());
-    let f7_9_2 = L::load(cpu, load(&a[1280]));
-    let a7_9 = L::load(cpu, load(&a[328]));
-    let a7_8 = L::load(cpu, load(&a[327]));
-    let a7_7 = L::load(cpu, load(&a[326]));
-    let f7_6_2 = L::load(cpu, load(&a[1412]));
-    let a7_6 = L::load(cpu, load(&a[325]));
-    let f7_5_2 = L::load(cpu, load(&a[1428]));
-    let a7_5 = L::load(cpu, load(&a[324]));
-    let f7_4_2 = L::load(cpu, load(&a[1440]));
-    let a7_4 = L::load(cpu, load(&a[323]));
-    let n3505 = L::load(cpu, load(&a[1303]));
-    let a7_10 = L::load(cpu, load(&a[329]));
-    let F7_2 = a7_10
+    let n2943 = L::load(cpu, load(&a[1285]));
+    let qdr7 = L::load(cpu, load(&a[1040]));
+    let n3005 = L::load(cpu, load(&a[1430]));
+    let n3001 = L::load(cpu, load(&a[1429]));
+    let n3000 = L::load(cpu, load(&a[1428]));
+    let wd7_4 = qdr7
         .madd(
-            f7_10_2,
-            a7_9
-                .madd(
-                    f7_9_2,
-                    a7_8
-                        .madd(
-                            f7_8_2,
-                            a7_7
-                                .madd(
-                                    f7_7_2,
-                                    a7_6
-                                        .madd(f7_6_2, a7_5.madd(f7_5_2, a7_4.madd(f7_4_2, n3505))),
-                                ),
-                        ),
-                ),
+            n2943,
+            (-L::c(cpu, 0.9999999999932537))
+                .madd(n3005, (-L::c(cpu, 0.000003673205103346574)).madd(n3001, n3000)),
         );
-    store(&a[1507], F7_2.store());
-    let s7 = L::load(cpu, load(&a[1073]));
-    let kd7 = L::load(cpu, load(&a[209]));
-    let tau7 = (-kd7).madd(s7, F7_2);
-    store(&a[432], tau7.store());
+    let n3226 = L::load(cpu, load(&a[1493]));
+    let f7_7_t4 = L::load(cpu, load(&a[1491]));
+    let f7_7_2 = wd7_4 + (f7_7_t4 + n3226);
+    store(&a[1520], f7_7_2.store());
+    let n3347 = L::load(cpu, load(&a[1497]));
+    let f7_9_t2 = wd7_4 + (f7_7_t4 + n3347);
+    store(&a[1521], f7_9_t2.store());
+    let n3412 = L::load(cpu, load(&a[1500]));
+    let f7_10_4 = wd7_4 + (f7_7_t4 + n3412);
+    store(&a[1522], f7_10_4.store());
+    let f7_9_4 = L::load(cpu, load(&a[1314]));
+    let a7_9 = L::load(cpu, load(&a[328]));
+    let f7_8_4 = L::load(cpu, load(&a[1495]));
+    let a7_8 = L::load(cpu, load(&a[327]));
+    let n3468 = L::load(cpu, load(&a[1317]));
+    let a7_10 = L::load(cpu, load(&a[329]));
+    let F7_4 = a7_10.madd(f7_10_4, a7_9.madd(f7_9_4, a7_8.madd(f7_8_4, n3468)));
+    store(&a[1523], F7_4.store());
 }
-/// Task 54 `f_7^8+F_6..7`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 54 `f_7^3,6,8+F_6..7`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4458,23 +4223,33 @@ fn task_54_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_54_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd7_5 = L::load(cpu, load(&a[1344]));
-    let n3337 = L::load(cpu, load(&a[1322]));
-    let f7_7_t1 = L::load(cpu, load(&a[1319]));
-    let f7_7_t3 = L::load(cpu, load(&a[1320]));
-    let f7_8_0 = wd7_5 + (f7_7_t3 + (f7_7_t1 + n3337));
-    store(&a[1520], f7_8_0.store());
-    let f7_9_t2 = L::load(cpu, load(&a[1474]));
+    let f7_1_t11 = L::load(cpu, load(&a[1296]));
+    let f7_1_t12 = L::load(cpu, load(&a[1260]));
+    let f7_3_0 = f7_1_t11 - f7_1_t12;
+    store(&a[1536], f7_3_0.store());
+    let f7_4_t1 = L::load(cpu, load(&a[1265]));
+    let f7_5_t2 = L::load(cpu, load(&a[1489]));
+    let f7_6_0 = L::c(cpu, -2.0).madd(f7_4_t1, -f7_5_t2);
+    store(&a[1537], f7_6_0.store());
+    let wd7_5 = L::load(cpu, load(&a[1459]));
+    let n3282 = L::load(cpu, load(&a[1461]));
+    let f7_7_t3 = L::load(cpu, load(&a[1404]));
+    let f7_8_0 = wd7_5 + (f7_7_t3 + n3282);
+    store(&a[1538], f7_8_0.store());
+    let f7_9_t2 = L::load(cpu, load(&a[1521]));
     let a7_9 = L::load(cpu, load(&a[328]));
     let a7_8 = L::load(cpu, load(&a[327]));
-    let f7_6_0 = L::load(cpu, load(&a[1442]));
     let a7_6 = L::load(cpu, load(&a[325]));
-    let f7_5_0 = L::load(cpu, load(&a[1299]));
+    let f7_5_0 = L::load(cpu, load(&a[1306]));
     let a7_5 = L::load(cpu, load(&a[324]));
-    let f7_4_0 = L::load(cpu, load(&a[1411]));
+    let f7_4_0 = L::load(cpu, load(&a[1304]));
     let a7_4 = L::load(cpu, load(&a[323]));
-    let n3503 = L::load(cpu, load(&a[1430]));
-    let f7_10_0 = L::load(cpu, load(&a[1326]));
+    let a7_3 = L::load(cpu, load(&a[322]));
+    let f7_2_0 = L::load(cpu, load(&a[1299]));
+    let a7_2 = L::load(cpu, load(&a[321]));
+    let f7_1_0 = L::load(cpu, load(&a[1298]));
+    let a7_1 = L::load(cpu, load(&a[320]));
+    let f7_10_0 = L::load(cpu, load(&a[1474]));
     let a7_10 = L::load(cpu, load(&a[329]));
     let F7_0 = a7_10
         .madd(
@@ -4486,35 +4261,42 @@ fn task_54_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(
                             f7_8_0,
                             a7_6
-                                .madd(f7_6_0, a7_5.madd(f7_5_0, a7_4.madd(f7_4_0, n3503))),
+                                .madd(
+                                    f7_6_0,
+                                    a7_5
+                                        .madd(
+                                            f7_5_0,
+                                            a7_4
+                                                .madd(
+                                                    f7_4_0,
+                                                    a7_3.madd(f7_3_0, a7_2.madd(f7_2_0, a7_1 * f7_1_0)),
+                                                ),
+                                        ),
+                                ),
                         ),
                 ),
         );
-    let X7_00 = L::load(cpu, load(&a[1025]));
-    let n3654 = X7_00 * F7_0;
-    store(&a[1521], n3654.store());
+    store(&a[1539], F7_0.store());
     let sin_q7 = L::load(cpu, load(&a[1024]));
-    let F7_3 = L::load(cpu, load(&a[1460]));
+    let F7_3 = L::load(cpu, load(&a[1507]));
     let F6_t1 = sin_q7 * F7_3;
-    store(&a[1522], F6_t1.store());
-    let F7_4 = L::load(cpu, load(&a[1476]));
+    store(&a[1540], F6_t1.store());
+    let X7_00 = L::load(cpu, load(&a[1025]));
+    let F7_4 = L::load(cpu, load(&a[1523]));
     let F6_t2 = X7_00 * F7_4;
-    store(&a[1523], F6_t2.store());
+    store(&a[1541], F6_t2.store());
     let F6_t3 = sin_q7 * F7_0;
-    let n3670 = L::c(cpu, -0.000003673205103346574) * F6_t3;
-    store(&a[1524], n3670.store());
-    let n3683 = L::c(cpu, -0.9999999999932537) * F6_t3;
-    store(&a[1525], n3683.store());
-    let n3700 = (-sin_q7).madd(F7_4, X7_00 * F7_3);
-    store(&a[1526], n3700.store());
-    let n3704 = (-L::c(cpu, 0.000003673205103346574))
-        .madd(F6_t2, L::c(cpu, -0.000003673205103346574) * F6_t1);
-    store(&a[1527], n3704.store());
-    let n3710 = (-L::c(cpu, 0.9999999999932537))
+    let n3611 = L::c(cpu, -0.000003673205103346574) * F6_t3;
+    store(&a[1542], n3611.store());
+    let n3624 = L::c(cpu, -0.9999999999932537) * F6_t3;
+    store(&a[1543], n3624.store());
+    let n3641 = (-sin_q7).madd(F7_4, X7_00 * F7_3);
+    store(&a[1544], n3641.store());
+    let n3651 = (-L::c(cpu, 0.9999999999932537))
         .madd(F6_t2, L::c(cpu, -0.9999999999932537) * F6_t1);
-    store(&a[1528], n3710.store());
+    store(&a[1545], n3651.store());
 }
-/// Task 55 `adot_7^1..10+…`: 81 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 55 `adot_7^1..10+…`: 85 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4529,114 +4311,140 @@ fn task_55_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_55_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v7_0 = L::load(cpu, load(&a[1266]));
-    let w7_0 = L::load(cpu, load(&a[1075]));
-    let e7_0 = v7_0 - w7_0;
-    let w7_t7 = L::load(cpu, load(&a[1076]));
-    let v7_t7 = L::load(cpu, load(&a[1267]));
-    let e7_1 = w7_t7 - v7_t7;
-    let v7_3 = L::load(cpu, load(&a[1268]));
-    let w7_3 = L::load(cpu, load(&a[1206]));
-    let e7_3 = v7_3 - w7_3;
-    store(&a[1536], e7_3.store());
-    let v7_4 = L::load(cpu, load(&a[1313]));
-    let w7_4 = L::load(cpu, load(&a[1207]));
-    let e7_4 = v7_4 - w7_4;
-    store(&a[1537], e7_4.store());
-    let v7_5 = L::load(cpu, load(&a[1314]));
-    let w7_5 = L::load(cpu, load(&a[1269]));
-    let e7_5 = v7_5 - w7_5;
-    store(&a[1538], e7_5.store());
-    let f7_1_2 = L::load(cpu, load(&a[1296]));
-    let e7_2 = L::load(cpu, load(&a[1078]));
-    let f7_1_1 = L::load(cpu, load(&a[1408]));
-    let f7_1_0 = L::load(cpu, load(&a[1424]));
+    let w7_3 = L::load(cpu, load(&a[1394]));
+    let v7_3 = L::load(cpu, load(&a[1282]));
+    let ebar7_3 = w7_3 - v7_3;
+    let w7_4 = L::load(cpu, load(&a[1395]));
+    let v7_4 = L::load(cpu, load(&a[1392]));
+    let ebar7_4 = w7_4 - v7_4;
+    let w7_5 = L::load(cpu, load(&a[1247]));
+    let v7_5 = L::load(cpu, load(&a[1393]));
+    let ebar7_5 = w7_5 - v7_5;
     let p7_1 = L::load(cpu, load(&a[210]));
-    let adot7_1 = -(p7_1 * (e7_2.madd(f7_1_2, e7_1.madd(f7_1_1, e7_0 * f7_1_0))));
+    let f7_1_2 = L::load(cpu, load(&a[1264]));
+    let ebar7_2 = L::load(cpu, load(&a[1256]));
+    let f7_1_1 = L::load(cpu, load(&a[1297]));
+    let ebar7_1 = L::load(cpu, load(&a[1255]));
+    let f7_1_0 = L::load(cpu, load(&a[1298]));
+    let ebar7_0 = L::load(cpu, load(&a[1254]));
+    let adot7_1 = p7_1 * (ebar7_2.madd(f7_1_2, ebar7_1.madd(f7_1_1, ebar7_0 * f7_1_0)));
     store(&a[433], adot7_1.store());
-    let f7_2_2 = L::load(cpu, load(&a[1297]));
-    let f7_2_1 = L::load(cpu, load(&a[1409]));
-    let f7_2_0 = L::load(cpu, load(&a[1425]));
     let p7_2 = L::load(cpu, load(&a[211]));
-    let adot7_2 = -(p7_2 * (e7_2.madd(f7_2_2, e7_1.madd(f7_2_1, e7_0 * f7_2_0))));
+    let f7_2_2 = L::load(cpu, load(&a[1300]));
+    let f7_2_1 = L::load(cpu, load(&a[1301]));
+    let f7_2_0 = L::load(cpu, load(&a[1299]));
+    let adot7_2 = p7_2 * (ebar7_2.madd(f7_2_2, ebar7_1.madd(f7_2_1, ebar7_0 * f7_2_0)));
     store(&a[434], adot7_2.store());
-    let f7_3_2 = L::load(cpu, load(&a[1298]));
-    let f7_3_1 = L::load(cpu, load(&a[1410]));
-    let f7_3_0 = L::load(cpu, load(&a[1426]));
     let p7_3 = L::load(cpu, load(&a[212]));
-    let adot7_3 = -(p7_3 * (e7_2.madd(f7_3_2, e7_1.madd(f7_3_1, e7_0 * f7_3_0))));
+    let f7_3_2 = L::load(cpu, load(&a[1303]));
+    let f7_3_1 = L::load(cpu, load(&a[1302]));
+    let f7_3_0 = L::load(cpu, load(&a[1536]));
+    let adot7_3 = p7_3 * (ebar7_2.madd(f7_3_2, ebar7_1.madd(f7_3_1, ebar7_0 * f7_3_0)));
     store(&a[435], adot7_3.store());
-    let f7_4_2 = L::load(cpu, load(&a[1440]));
-    let f7_4_1 = L::load(cpu, load(&a[1427]));
-    let f7_4_0 = L::load(cpu, load(&a[1411]));
     let p7_4 = L::load(cpu, load(&a[213]));
-    let adot7_4 = -(p7_4 * (e7_2.madd(f7_4_2, e7_1.madd(f7_4_1, e7_0 * f7_4_0))));
+    let f7_4_2 = L::load(cpu, load(&a[1488]));
+    let f7_4_1 = L::load(cpu, load(&a[1305]));
+    let f7_4_0 = L::load(cpu, load(&a[1304]));
+    let adot7_4 = p7_4 * (ebar7_2.madd(f7_4_2, ebar7_1.madd(f7_4_1, ebar7_0 * f7_4_0)));
     store(&a[436], adot7_4.store());
-    let f7_5_2 = L::load(cpu, load(&a[1428]));
-    let f7_5_1 = L::load(cpu, load(&a[1441]));
-    let f7_5_0 = L::load(cpu, load(&a[1299]));
     let p7_5 = L::load(cpu, load(&a[214]));
-    let adot7_5 = -(p7_5 * (e7_2.madd(f7_5_2, e7_1.madd(f7_5_1, e7_0 * f7_5_0))));
+    let f7_5_2 = L::load(cpu, load(&a[1307]));
+    let f7_5_1 = L::load(cpu, load(&a[1490]));
+    let f7_5_0 = L::load(cpu, load(&a[1306]));
+    let adot7_5 = p7_5 * (ebar7_2.madd(f7_5_2, ebar7_1.madd(f7_5_1, ebar7_0 * f7_5_0)));
     store(&a[437], adot7_5.store());
-    let f7_6_2 = L::load(cpu, load(&a[1412]));
-    let f7_6_1 = L::load(cpu, load(&a[1300]));
-    let f7_6_0 = L::load(cpu, load(&a[1442]));
     let p7_6 = L::load(cpu, load(&a[215]));
-    let adot7_6 = -(p7_6 * (e7_2.madd(f7_6_2, e7_1.madd(f7_6_1, e7_0 * f7_6_0))));
+    let f7_6_2 = L::load(cpu, load(&a[1309]));
+    let f7_6_1 = L::load(cpu, load(&a[1308]));
+    let f7_6_0 = L::load(cpu, load(&a[1537]));
+    let adot7_6 = p7_6 * (ebar7_2.madd(f7_6_2, ebar7_1.madd(f7_6_1, ebar7_0 * f7_6_0)));
     store(&a[438], adot7_6.store());
-    let f7_7_1 = L::load(cpu, load(&a[1488]));
-    let f7_7_2 = L::load(cpu, load(&a[1504]));
-    let n3294 = e7_2.madd(f7_7_2, e7_1 * f7_7_1);
-    store(&a[1539], n3294.store());
-    let f7_8_4 = L::load(cpu, load(&a[1444]));
-    let f7_8_t6 = L::load(cpu, load(&a[1302]));
-    let f7_8_2 = L::load(cpu, load(&a[1505]));
-    let f7_9_2 = L::load(cpu, load(&a[1280]));
-    let f7_8_0 = L::load(cpu, load(&a[1520]));
+    let p7_7 = L::load(cpu, load(&a[216]));
+    let f7_7_5 = L::load(cpu, load(&a[1311]));
+    let f7_7_4 = L::load(cpu, load(&a[1310]));
+    let f7_7_3 = L::load(cpu, load(&a[1492]));
+    let f7_7_2 = L::load(cpu, load(&a[1520]));
+    let f7_7_1 = L::load(cpu, load(&a[1460]));
+    let adot7_7 = p7_7
+        * (ebar7_5
+            .madd(
+                f7_7_5,
+                ebar7_4
+                    .madd(
+                        f7_7_4,
+                        ebar7_3.madd(f7_7_3, ebar7_2.madd(f7_7_2, ebar7_1 * f7_7_1)),
+                    ),
+            ));
+    store(&a[439], adot7_7.store());
     let p7_8 = L::load(cpu, load(&a[217]));
-    let adot7_8 = -(p7_8
-        * (e7_5
+    let f7_8_4 = L::load(cpu, load(&a[1495]));
+    let f7_8_t6 = L::load(cpu, load(&a[1312]));
+    let f7_8_2 = L::load(cpu, load(&a[1504]));
+    let f7_9_2 = L::load(cpu, load(&a[1494]));
+    let f7_8_0 = L::load(cpu, load(&a[1538]));
+    let adot7_8 = p7_8
+        * (ebar7_5
             .madd(
                 f7_4_1,
-                e7_4
+                ebar7_4
                     .madd(
                         f7_8_4,
-                        (-e7_3)
+                        (-ebar7_3)
                             .madd(
                                 f7_8_t6,
-                                e7_2.madd(f7_8_2, (-e7_1).madd(f7_9_2, e7_0 * f7_8_0)),
+                                ebar7_2
+                                    .madd(f7_8_2, (-ebar7_1).madd(f7_9_2, ebar7_0 * f7_8_0)),
                             ),
                     ),
-            )));
+            ));
     store(&a[440], adot7_8.store());
-    let f7_9_t2 = L::load(cpu, load(&a[1474]));
-    let f7_9_1 = L::load(cpu, load(&a[1458]));
-    let n3424 = e7_2.madd(f7_9_2, (-e7_0).madd(f7_9_t2, e7_1 * f7_9_1));
-    store(&a[1540], n3424.store());
-    let f7_10_5 = L::load(cpu, load(&a[1490]));
-    let f7_10_4 = L::load(cpu, load(&a[1475]));
-    let f7_10_3 = L::load(cpu, load(&a[1459]));
-    let f7_10_2 = L::load(cpu, load(&a[1506]));
-    let f7_10_1 = L::load(cpu, load(&a[1489]));
-    let f7_10_0 = L::load(cpu, load(&a[1326]));
+    let p7_9 = L::load(cpu, load(&a[218]));
+    let f7_9_5 = L::load(cpu, load(&a[1496]));
+    let f7_9_4 = L::load(cpu, load(&a[1314]));
+    let f7_9_3 = L::load(cpu, load(&a[1313]));
+    let f7_9_t2 = L::load(cpu, load(&a[1521]));
+    let f7_9_1 = L::load(cpu, load(&a[1505]));
+    let adot7_9 = p7_9
+        * (ebar7_5
+            .madd(
+                f7_9_5,
+                ebar7_4
+                    .madd(
+                        f7_9_4,
+                        ebar7_3
+                            .madd(
+                                f7_9_3,
+                                ebar7_2
+                                    .madd(f7_9_2, (-ebar7_0).madd(f7_9_t2, ebar7_1 * f7_9_1)),
+                            ),
+                    ),
+            ));
+    store(&a[441], adot7_9.store());
     let p7_10 = L::load(cpu, load(&a[219]));
-    let adot7_10 = -(p7_10
-        * (e7_5
+    let f7_10_5 = L::load(cpu, load(&a[1462]));
+    let f7_10_4 = L::load(cpu, load(&a[1522]));
+    let f7_10_3 = L::load(cpu, load(&a[1506]));
+    let f7_10_2 = L::load(cpu, load(&a[1499]));
+    let f7_10_1 = L::load(cpu, load(&a[1498]));
+    let f7_10_0 = L::load(cpu, load(&a[1474]));
+    let adot7_10 = p7_10
+        * (ebar7_5
             .madd(
                 f7_10_5,
-                e7_4
+                ebar7_4
                     .madd(
                         f7_10_4,
-                        e7_3
+                        ebar7_3
                             .madd(
                                 f7_10_3,
-                                e7_2.madd(f7_10_2, e7_1.madd(f7_10_1, e7_0 * f7_10_0)),
+                                ebar7_2
+                                    .madd(f7_10_2, ebar7_1.madd(f7_10_1, ebar7_0 * f7_10_0)),
                             ),
                     ),
-            )));
+            ));
     store(&a[442], adot7_10.store());
 }
-/// Task 56 `adot_7^7,9`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 56 `F_6..7+…`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4651,27 +4459,75 @@ fn task_56_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_56_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f7_7_5 = L::load(cpu, load(&a[1413]));
-    let e7_5 = L::load(cpu, load(&a[1538]));
-    let f7_7_4 = L::load(cpu, load(&a[1301]));
-    let e7_4 = L::load(cpu, load(&a[1537]));
-    let f7_7_3 = L::load(cpu, load(&a[1443]));
-    let e7_3 = L::load(cpu, load(&a[1536]));
-    let n3294 = L::load(cpu, load(&a[1539]));
-    let p7_7 = L::load(cpu, load(&a[216]));
-    let adot7_7 = -(p7_7
-        * (e7_5.madd(f7_7_5, e7_4.madd(f7_7_4, e7_3.madd(f7_7_3, n3294)))));
-    store(&a[439], adot7_7.store());
-    let f7_9_5 = L::load(cpu, load(&a[1445]));
-    let f7_9_4 = L::load(cpu, load(&a[1429]));
-    let f7_9_3 = L::load(cpu, load(&a[1414]));
-    let n3424 = L::load(cpu, load(&a[1540]));
-    let p7_9 = L::load(cpu, load(&a[218]));
-    let adot7_9 = -(p7_9
-        * (e7_5.madd(f7_9_5, e7_4.madd(f7_9_4, e7_3.madd(f7_9_3, n3424)))));
-    store(&a[441], adot7_9.store());
+    let f7_9_1 = L::load(cpu, load(&a[1505]));
+    let a7_9 = L::load(cpu, load(&a[328]));
+    let f7_9_2 = L::load(cpu, load(&a[1494]));
+    let a7_8 = L::load(cpu, load(&a[327]));
+    let f7_7_1 = L::load(cpu, load(&a[1460]));
+    let a7_7 = L::load(cpu, load(&a[326]));
+    let f7_6_1 = L::load(cpu, load(&a[1308]));
+    let a7_6 = L::load(cpu, load(&a[325]));
+    let f7_5_1 = L::load(cpu, load(&a[1490]));
+    let a7_5 = L::load(cpu, load(&a[324]));
+    let n3451 = L::load(cpu, load(&a[1316]));
+    let f7_10_1 = L::load(cpu, load(&a[1498]));
+    let a7_10 = L::load(cpu, load(&a[329]));
+    let F7_1 = a7_10
+        .madd(
+            f7_10_1,
+            a7_9
+                .madd(
+                    f7_9_1,
+                    (-a7_8)
+                        .madd(
+                            f7_9_2,
+                            a7_7
+                                .madd(f7_7_1, a7_6.madd(f7_6_1, a7_5.madd(f7_5_1, n3451))),
+                        ),
+                ),
+        );
+    store(&a[1552], F7_1.store());
+    let f7_8_2 = L::load(cpu, load(&a[1504]));
+    let f7_7_2 = L::load(cpu, load(&a[1520]));
+    let f7_6_2 = L::load(cpu, load(&a[1309]));
+    let f7_5_2 = L::load(cpu, load(&a[1307]));
+    let f7_4_2 = L::load(cpu, load(&a[1488]));
+    let a7_4 = L::load(cpu, load(&a[323]));
+    let n3446 = L::load(cpu, load(&a[1315]));
+    let f7_10_2 = L::load(cpu, load(&a[1499]));
+    let F7_2 = a7_10
+        .madd(
+            f7_10_2,
+            a7_9
+                .madd(
+                    f7_9_2,
+                    a7_8
+                        .madd(
+                            f7_8_2,
+                            a7_7
+                                .madd(
+                                    f7_7_2,
+                                    a7_6
+                                        .madd(f7_6_2, a7_5.madd(f7_5_2, a7_4.madd(f7_4_2, n3446))),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1553], F7_2.store());
+    let f7_9_5 = L::load(cpu, load(&a[1496]));
+    let n3485 = L::load(cpu, load(&a[1318]));
+    let f7_10_5 = L::load(cpu, load(&a[1462]));
+    let F7_5 = a7_10.madd(f7_10_5, a7_9.madd(f7_9_5, n3485));
+    store(&a[1554], F7_5.store());
+    let s7 = L::load(cpu, load(&a[1041]));
+    let kd7 = L::load(cpu, load(&a[209]));
+    let tau7 = (-kd7).madd(s7, F7_2);
+    store(&a[432], tau7.store());
+    let X7_00 = L::load(cpu, load(&a[1025]));
+    let F6_t4 = X7_00 * F7_1;
+    store(&a[1555], F6_t4.store());
 }
-/// Task 57 `F_5..6+…`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 57 `F_6+…`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4686,54 +4542,37 @@ fn task_57_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_57_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F6_t2 = L::load(cpu, load(&a[1523]));
-    let F6_t1 = L::load(cpu, load(&a[1522]));
-    let F7_2 = L::load(cpu, load(&a[1507]));
-    let F6_t4 = L::load(cpu, load(&a[1493]));
-    let n3670 = L::load(cpu, load(&a[1524]));
-    let F7_5 = L::load(cpu, load(&a[1492]));
-    let n3682 = L::c(cpu, 0.0000002791635878543396)
-        .madd(
-            F7_5,
-            L::c(cpu, 0.07599999999948728)
-                .madd(
-                    F6_t2,
-                    L::c(cpu, 0.07599999999948728)
-                        .madd(
-                            F6_t1,
-                            L::c(cpu, 0.9999999999932537)
-                                .madd(
-                                    F7_2,
-                                    (-L::c(cpu, 0.000003673205103346574)).madd(F6_t4, n3670),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1552], n3682.store());
-    let n3648 = L::load(cpu, load(&a[1365]));
-    let F7_1 = L::load(cpu, load(&a[1491]));
-    let sin_q7 = L::load(cpu, load(&a[1024]));
-    let n3654 = L::load(cpu, load(&a[1521]));
-    let F6_0 = n3648
-        + ((-L::c(cpu, 0.0000003563008950246177))
-            .madd(
-                F7_5,
-                (-L::c(cpu, 0.09699999999934561))
-                    .madd(
-                        F6_t2,
-                        (-L::c(cpu, 0.09699999999934561))
-                            .madd(F6_t1, (-sin_q7).madd(F7_1, n3654)),
-                    ),
-            ));
-    let f6_10_2 = L::load(cpu, load(&a[1363]));
+    let qd6 = L::load(cpu, load(&a[81]));
+    let qdr6 = L::load(cpu, load(&a[626]));
+    let s6 = qd6 - qdr6;
+    let f6_10_2 = L::load(cpu, load(&a[1348]));
     let a6_10 = L::load(cpu, load(&a[313]));
-    let n3637 = L::load(cpu, load(&a[1383]));
-    let F7_4 = L::load(cpu, load(&a[1476]));
+    let f6_7_0 = L::load(cpu, load(&a[1339]));
+    let a6_9 = L::load(cpu, load(&a[312]));
+    let f6_8_2 = L::load(cpu, load(&a[1444]));
+    let a6_8 = L::load(cpu, load(&a[311]));
+    let f6_7_2 = L::load(cpu, load(&a[1456]));
+    let a6_7 = L::load(cpu, load(&a[310]));
+    let f6_6_2 = L::load(cpu, load(&a[1139]));
+    let a6_6 = L::load(cpu, load(&a[309]));
+    let n3541 = L::load(cpu, load(&a[1449]));
+    let F7_5 = L::load(cpu, load(&a[1554]));
+    let F7_4 = L::load(cpu, load(&a[1523]));
     let X7_42 = L::load(cpu, load(&a[1027]));
-    let F7_3 = L::load(cpu, load(&a[1460]));
+    let F7_3 = L::load(cpu, load(&a[1507]));
     let X7_t1 = L::load(cpu, load(&a[1026]));
-    let n3683 = L::load(cpu, load(&a[1525]));
-    let F6_2 = a6_10.madd(f6_10_2, n3637)
+    let F7_2 = L::load(cpu, load(&a[1553]));
+    let F6_t4 = L::load(cpu, load(&a[1555]));
+    let n3624 = L::load(cpu, load(&a[1543]));
+    let F6_2 = a6_10
+        .madd(
+            f6_10_2,
+            (-a6_9)
+                .madd(
+                    f6_7_0,
+                    a6_8.madd(f6_8_2, a6_7.madd(f6_7_2, a6_6.madd(f6_6_2, n3541))),
+                ),
+        )
         + (L::c(cpu, 0.07599999999948728)
             .madd(
                 F7_5,
@@ -4746,27 +4585,21 @@ fn task_57_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                                 (-L::c(cpu, 0.000003673205103346574))
                                     .madd(
                                         F7_2,
-                                        (-L::c(cpu, 0.9999999999932537)).madd(F6_t4, n3683),
+                                        (-L::c(cpu, 0.9999999999932537)).madd(F6_t4, n3624),
                                     ),
                             ),
                     ),
             ));
-    store(&a[1553], F6_2.store());
-    let s6 = L::load(cpu, load(&a[1041]));
+    store(&a[1568], F6_2.store());
+    let n3594 = L::load(cpu, load(&a[1452]));
+    let n3651 = L::load(cpu, load(&a[1545]));
+    let F6_5 = n3594 + ((-L::c(cpu, 0.000003673205103346574)).madd(F7_5, n3651));
+    store(&a[1569], F6_5.store());
     let kd6 = L::load(cpu, load(&a[193]));
     let tau6 = (-kd6).madd(s6, F6_2);
     store(&a[416], tau6.store());
-    let X6_00 = L::load(cpu, load(&a[777]));
-    let n3797 = X6_00 * F6_0;
-    store(&a[1554], n3797.store());
-    let sin_q6 = L::load(cpu, load(&a[776]));
-    let F5_t1 = sin_q6 * F6_0;
-    let n3802 = L::c(cpu, -0.000003673205103346574) * F5_t1;
-    store(&a[1555], n3802.store());
-    let n3810 = L::c(cpu, 0.9999999999932537) * F5_t1;
-    store(&a[1556], n3810.store());
 }
-/// Task 58 `F_3..6`: 53 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 58 `F_5..6+…`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4781,81 +4614,46 @@ fn task_58_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_58_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n3651 = L::load(cpu, load(&a[1385]));
-    let n3700 = L::load(cpu, load(&a[1526]));
-    let F6_3 = n3651 + n3700;
-    let n3652 = L::load(cpu, load(&a[1386]));
-    let F7_5 = L::load(cpu, load(&a[1492]));
-    let n3704 = L::load(cpu, load(&a[1527]));
-    let F6_4 = n3652 + (L::c(cpu, 0.9999999999932537).madd(F7_5, n3704));
-    let f6_10_5 = L::load(cpu, load(&a[1364]));
+    let f6_4_t1 = L::load(cpu, load(&a[1334]));
+    let f6_4_t3 = L::load(cpu, load(&a[1335]));
+    let f6_5_t2 = L::load(cpu, load(&a[1369]));
+    let f6_7_3 = f6_4_t3 - f6_4_t1 - f6_5_t2;
+    store(&a[1584], f6_7_3.store());
+    let f6_10_3 = L::load(cpu, load(&a[1447]));
     let a6_10 = L::load(cpu, load(&a[313]));
-    let n3640 = L::load(cpu, load(&a[1384]));
-    let n3710 = L::load(cpu, load(&a[1528]));
-    let F6_5 = a6_10.madd(f6_10_5, n3640)
-        + ((-L::c(cpu, 0.000003673205103346574)).madd(F7_5, n3710));
-    let sin_q6 = L::load(cpu, load(&a[776]));
+    let f6_6_2 = L::load(cpu, load(&a[1139]));
+    let a6_9 = L::load(cpu, load(&a[312]));
+    let f6_8_3 = L::load(cpu, load(&a[1345]));
+    let a6_8 = L::load(cpu, load(&a[311]));
+    let a6_7 = L::load(cpu, load(&a[310]));
+    let n3641 = L::load(cpu, load(&a[1544]));
+    let F6_3 = a6_10.madd(f6_10_3, a6_9.madd(f6_6_2, a6_8.madd(f6_8_3, a6_7 * f6_7_3)))
+        + n3641;
+    let n3593 = L::load(cpu, load(&a[1463]));
+    let F7_5 = L::load(cpu, load(&a[1554]));
+    let F6_t2 = L::load(cpu, load(&a[1541]));
+    let F6_t1 = L::load(cpu, load(&a[1540]));
+    let F6_4 = n3593
+        + (L::c(cpu, 0.9999999999932537)
+            .madd(
+                F7_5,
+                (-L::c(cpu, 0.000003673205103346574))
+                    .madd(F6_t2, L::c(cpu, -0.000003673205103346574) * F6_t1),
+            ));
+    let X6_00 = L::load(cpu, load(&a[817]));
+    let sin_q6 = L::load(cpu, load(&a[816]));
+    let n3760 = (-sin_q6).madd(F6_4, X6_00 * F6_3);
+    store(&a[1585], n3760.store());
     let F5_t3 = sin_q6 * F6_3;
-    let X6_00 = L::load(cpu, load(&a[777]));
     let F5_t4 = X6_00 * F6_4;
-    let n3794 = L::load(cpu, load(&a[1162]));
-    let F5_3 = n3794 + ((-sin_q6).madd(F6_4, X6_00 * F6_3));
-    store(&a[1568], F5_3.store());
-    let n3795 = L::load(cpu, load(&a[1163]));
-    let F5_4 = n3795
-        + ((-L::c(cpu, 0.9999999999932537))
-            .madd(
-                F6_5,
-                (-L::c(cpu, 0.000003673205103346574))
-                    .madd(F5_t4, L::c(cpu, -0.000003673205103346574) * F5_t3),
-            ));
-    store(&a[1569], F5_4.store());
-    let f5_10_5 = L::load(cpu, load(&a[1125]));
-    let a5_10 = L::load(cpu, load(&a[297]));
-    let f5_9_5 = L::load(cpu, load(&a[1123]));
-    let a5_9 = L::load(cpu, load(&a[296]));
-    let n3775 = L::load(cpu, load(&a[1147]));
-    let F5_5 = a5_10.madd(f5_10_5, a5_9.madd(f5_9_5, n3775))
-        + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(
-                F6_5,
-                L::c(cpu, 0.9999999999932537)
-                    .madd(F5_t4, L::c(cpu, 0.9999999999932537) * F5_t3),
-            ));
-    store(&a[1570], F5_5.store());
-    let sin_q5 = L::load(cpu, load(&a[688]));
-    let F4_t1 = sin_q5 * F5_3;
-    store(&a[1571], F4_t1.store());
-    let X5_00 = L::load(cpu, load(&a[689]));
-    let F4_t2 = X5_00 * F5_4;
-    store(&a[1572], F4_t2.store());
-    let n3976 = L::c(cpu, 0.9999999999932537) * F4_t1;
-    store(&a[1573], n3976.store());
-    let n3917 = L::load(cpu, load(&a[1001]));
-    let F4_3 = n3917 + ((-sin_q5).madd(F5_4, X5_00 * F5_3));
-    let n3918 = L::load(cpu, load(&a[978]));
-    let F4_4 = n3918
-        + ((-L::c(cpu, 0.9999999999932537))
-            .madd(
-                F5_5,
-                (-L::c(cpu, 0.000003673205103346574))
-                    .madd(F4_t2, L::c(cpu, -0.000003673205103346574) * F4_t1),
-            ));
-    let sin_q4 = L::load(cpu, load(&a[480]));
-    let F3_t3 = sin_q4 * F4_3;
-    store(&a[1574], F3_t3.store());
-    let X4_00 = L::load(cpu, load(&a[481]));
-    let F3_t4 = X4_00 * F4_4;
-    store(&a[1575], F3_t4.store());
-    let n4102 = (-sin_q4).madd(F4_4, X4_00 * F4_3);
-    store(&a[1576], n4102.store());
-    let n4106 = (-L::c(cpu, 0.000003673205103346574))
-        .madd(F3_t4, L::c(cpu, -0.000003673205103346574) * F3_t3);
-    store(&a[1577], n4106.store());
-    let n4110 = L::c(cpu, 0.9999999999932537) * F3_t3;
-    store(&a[1578], n4110.store());
+    let n3766 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(F5_t4, L::c(cpu, -0.000003673205103346574) * F5_t3);
+    store(&a[1586], n3766.store());
+    let n3772 = L::c(cpu, 0.9999999999932537)
+        .madd(F5_t4, L::c(cpu, 0.9999999999932537) * F5_t3);
+    store(&a[1587], n3772.store());
 }
-/// Task 59 `F_4..6+…`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 59 `adot_6^1..3,6..10+…`: 72 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4870,54 +4668,130 @@ fn task_59_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_59_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n3649 = L::load(cpu, load(&a[1399]));
-    let n3682 = L::load(cpu, load(&a[1552]));
-    let F6_1 = n3649 + n3682;
-    let X6_00 = L::load(cpu, load(&a[777]));
-    let F5_t2 = X6_00 * F6_1;
-    let n3793 = L::load(cpu, load(&a[1161]));
-    let sin_q6 = L::load(cpu, load(&a[776]));
-    let n3797 = L::load(cpu, load(&a[1554]));
-    let F5_0 = n3793 + ((-sin_q6).madd(F6_1, n3797));
-    store(&a[1584], F5_0.store());
-    let f5_9_1 = L::load(cpu, load(&a[1158]));
-    let a5_9 = L::load(cpu, load(&a[296]));
-    let f5_7_1 = L::load(cpu, load(&a[1117]));
-    let a5_7 = L::load(cpu, load(&a[294]));
-    let f5_6_1 = L::load(cpu, load(&a[1112]));
-    let a5_6 = L::load(cpu, load(&a[293]));
-    let f5_5_1 = L::load(cpu, load(&a[1108]));
-    let a5_5 = L::load(cpu, load(&a[292]));
-    let n3743 = L::load(cpu, load(&a[1145]));
-    let F6_2 = L::load(cpu, load(&a[1553]));
-    let n3802 = L::load(cpu, load(&a[1555]));
-    let F5_1 = a5_9
-        .madd(f5_9_1, a5_7.madd(f5_7_1, a5_6.madd(f5_6_1, a5_5.madd(f5_5_1, n3743))))
-        + ((-L::c(cpu, 0.9999999999932537))
-            .madd(F6_2, (-L::c(cpu, 0.000003673205103346574)).madd(F5_t2, n3802)));
-    store(&a[1585], F5_1.store());
-    let n3785 = L::load(cpu, load(&a[1160]));
-    let n3810 = L::load(cpu, load(&a[1556]));
-    let F5_2 = n3785
-        + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(F6_2, L::c(cpu, 0.9999999999932537).madd(F5_t2, n3810)));
-    store(&a[1586], F5_2.store());
-    let s5 = L::load(cpu, load(&a[769]));
-    let kd5 = L::load(cpu, load(&a[177]));
-    let tau5 = (-kd5).madd(s5, F5_2);
-    store(&a[400], tau5.store());
-    let sin_q5 = L::load(cpu, load(&a[688]));
-    let F4_t3 = sin_q5 * F5_0;
-    let X5_00 = L::load(cpu, load(&a[689]));
-    let F4_t4 = X5_00 * F5_1;
-    store(&a[1587], F4_t4.store());
-    let n3939 = (-L::c(cpu, 0.000003673205103346574))
-        .madd(F4_t4, L::c(cpu, -0.000003673205103346574) * F4_t3);
-    store(&a[1588], n3939.store());
-    let n3951 = L::c(cpu, 0.9999999999932537) * F4_t3;
-    store(&a[1589], n3951.store());
+    let w6_3 = L::load(cpu, load(&a[1280]));
+    let v6_3 = L::load(cpu, load(&a[1099]));
+    let ebar6_3 = w6_3 - v6_3;
+    let w6_4 = L::load(cpu, load(&a[1232]));
+    let v6_4 = L::load(cpu, load(&a[1100]));
+    let ebar6_4 = w6_4 - v6_4;
+    let ebar6_1 = L::load(cpu, load(&a[1440]));
+    let f6_1_1 = L::load(cpu, load(&a[1362]));
+    let adot6_1_t1 = ebar6_1 * f6_1_1;
+    let p6_1 = L::load(cpu, load(&a[194]));
+    let f6_1_2 = L::load(cpu, load(&a[1331]));
+    let ebar6_2 = L::load(cpu, load(&a[1072]));
+    let f6_1_0 = L::load(cpu, load(&a[1363]));
+    let ebar6_0 = L::load(cpu, load(&a[1248]));
+    let adot6_1 = p6_1 * (ebar6_2.madd(f6_1_2, ebar6_0.madd(f6_1_0, adot6_1_t1)));
+    store(&a[417], adot6_1.store());
+    let f6_3_0 = L::load(cpu, load(&a[1364]));
+    let adot6_2_t1 = ebar6_0 * f6_3_0;
+    let p6_2 = L::load(cpu, load(&a[195]));
+    let f6_2_2 = L::load(cpu, load(&a[1332]));
+    let f6_2_1 = L::load(cpu, load(&a[1365]));
+    let adot6_2 = p6_2 * (ebar6_2.madd(f6_2_2, ebar6_1.madd(f6_2_1, -adot6_2_t1)));
+    store(&a[418], adot6_2.store());
+    let p6_3 = L::load(cpu, load(&a[196]));
+    let f6_3_2 = L::load(cpu, load(&a[1333]));
+    let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1));
+    store(&a[419], adot6_3.store());
+    let p6_6 = L::load(cpu, load(&a[199]));
+    let f6_6_2 = L::load(cpu, load(&a[1139]));
+    let f6_6_1 = L::load(cpu, load(&a[1338]));
+    let f6_6_0 = L::load(cpu, load(&a[1441]));
+    let adot6_6 = p6_6 * (ebar6_2.madd(f6_6_2, ebar6_1.madd(f6_6_1, ebar6_0 * f6_6_0)));
+    store(&a[422], adot6_6.store());
+    let p6_7 = L::load(cpu, load(&a[200]));
+    let f6_7_5 = L::load(cpu, load(&a[1372]));
+    let ebar6_5 = L::load(cpu, load(&a[1234]));
+    let f6_7_4 = L::load(cpu, load(&a[1341]));
+    let f6_7_3 = L::load(cpu, load(&a[1584]));
+    let f6_7_2 = L::load(cpu, load(&a[1456]));
+    let f6_7_1 = L::load(cpu, load(&a[1442]));
+    let f6_7_0 = L::load(cpu, load(&a[1339]));
+    let adot6_7 = p6_7
+        * (ebar6_5
+            .madd(
+                f6_7_5,
+                ebar6_4
+                    .madd(
+                        f6_7_4,
+                        ebar6_3
+                            .madd(
+                                f6_7_3,
+                                ebar6_2.madd(f6_7_2, ebar6_1.madd(f6_7_1, ebar6_0 * f6_7_0)),
+                            ),
+                    ),
+            ));
+    store(&a[423], adot6_7.store());
+    let p6_8 = L::load(cpu, load(&a[201]));
+    let f6_8_5 = L::load(cpu, load(&a[1374]));
+    let f6_8_4 = L::load(cpu, load(&a[1373]));
+    let f6_8_3 = L::load(cpu, load(&a[1345]));
+    let f6_8_2 = L::load(cpu, load(&a[1444]));
+    let f6_8_1 = L::load(cpu, load(&a[1343]));
+    let f6_8_0 = L::load(cpu, load(&a[1443]));
+    let adot6_8 = p6_8
+        * (ebar6_5
+            .madd(
+                f6_8_5,
+                ebar6_4
+                    .madd(
+                        f6_8_4,
+                        ebar6_3
+                            .madd(
+                                f6_8_3,
+                                ebar6_2.madd(f6_8_2, ebar6_1.madd(f6_8_1, ebar6_0 * f6_8_0)),
+                            ),
+                    ),
+            ));
+    store(&a[424], adot6_8.store());
+    let p6_9 = L::load(cpu, load(&a[202]));
+    let f6_9_5 = L::load(cpu, load(&a[1445]));
+    let f6_9_4 = L::load(cpu, load(&a[1375]));
+    let f6_9_1 = L::load(cpu, load(&a[1446]));
+    let f6_9_0 = L::load(cpu, load(&a[1457]));
+    let adot6_9 = p6_9
+        * (ebar6_5
+            .madd(
+                f6_9_5,
+                ebar6_4
+                    .madd(
+                        f6_9_4,
+                        ebar6_3
+                            .madd(
+                                f6_6_2,
+                                (-ebar6_2)
+                                    .madd(f6_7_0, ebar6_1.madd(f6_9_1, ebar6_0 * f6_9_0)),
+                            ),
+                    ),
+            ));
+    store(&a[425], adot6_9.store());
+    let p6_10 = L::load(cpu, load(&a[203]));
+    let f6_10_5 = L::load(cpu, load(&a[1448]));
+    let f6_10_4 = L::load(cpu, load(&a[1458]));
+    let f6_10_3 = L::load(cpu, load(&a[1447]));
+    let f6_10_2 = L::load(cpu, load(&a[1348]));
+    let f6_10_t1 = L::load(cpu, load(&a[1347]));
+    let f6_10_0 = L::load(cpu, load(&a[1346]));
+    let adot6_10 = p6_10
+        * (ebar6_5
+            .madd(
+                f6_10_5,
+                ebar6_4
+                    .madd(
+                        f6_10_4,
+                        ebar6_3
+                            .madd(
+                                f6_10_3,
+                                ebar6_2
+                                    .madd(f6_10_2, (-ebar6_1).madd(f6_10_t1, ebar6_0 * f6_10_0)),
+                            ),
+                    ),
+            ));
+    store(&a[426], adot6_10.store());
 }
-/// Task 60 `F_3..4`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 60 `F_5..6`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4932,45 +4806,65 @@ fn task_60_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_60_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n3904 = L::load(cpu, load(&a[998]));
-    let F5_5 = L::load(cpu, load(&a[1570]));
-    let F4_t2 = L::load(cpu, load(&a[1572]));
-    let F4_t1 = L::load(cpu, load(&a[1571]));
-    let F5_1 = L::load(cpu, load(&a[1585]));
-    let sin_q5 = L::load(cpu, load(&a[688]));
-    let F5_0 = L::load(cpu, load(&a[1584]));
-    let X5_00 = L::load(cpu, load(&a[689]));
-    let F4_0 = n3904
-        + (L::c(cpu, 0.0000012580727478962017)
+    let f6_10_0 = L::load(cpu, load(&a[1346]));
+    let a6_10 = L::load(cpu, load(&a[313]));
+    let f6_9_0 = L::load(cpu, load(&a[1457]));
+    let a6_9 = L::load(cpu, load(&a[312]));
+    let n3563 = L::load(cpu, load(&a[1450]));
+    let F7_5 = L::load(cpu, load(&a[1554]));
+    let F6_t2 = L::load(cpu, load(&a[1541]));
+    let F6_t1 = L::load(cpu, load(&a[1540]));
+    let F7_1 = L::load(cpu, load(&a[1552]));
+    let sin_q7 = L::load(cpu, load(&a[1024]));
+    let F7_0 = L::load(cpu, load(&a[1539]));
+    let X7_00 = L::load(cpu, load(&a[1025]));
+    let F6_0 = a6_10.madd(f6_10_0, a6_9.madd(f6_9_0, n3563))
+        + ((-L::c(cpu, 0.0000003563008950246177))
             .madd(
-                F5_5,
-                (-L::c(cpu, 0.34249999999768943))
+                F7_5,
+                (-L::c(cpu, 0.09699999999934561))
                     .madd(
-                        F4_t2,
-                        (-L::c(cpu, 0.34249999999768943))
-                            .madd(F4_t1, (-sin_q5).madd(F5_1, X5_00 * F5_0)),
+                        F6_t2,
+                        (-L::c(cpu, 0.09699999999934561))
+                            .madd(F6_t1, (-sin_q7).madd(F7_1, X7_00 * F7_0)),
                     ),
             ));
-    let f4_10_5 = L::load(cpu, load(&a[974]));
-    let a4_10 = L::load(cpu, load(&a[281]));
-    let f4_9_5 = L::load(cpu, load(&a[939]));
-    let a4_9 = L::load(cpu, load(&a[280]));
-    let f4_8_5 = L::load(cpu, load(&a[938]));
-    let a4_8 = L::load(cpu, load(&a[279]));
-    let n3883 = L::load(cpu, load(&a[976]));
-    let n3976 = L::load(cpu, load(&a[1573]));
-    let F4_5 = a4_10.madd(f4_10_5, a4_9.madd(f4_9_5, a4_8.madd(f4_8_5, n3883)))
-        + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(F5_5, L::c(cpu, 0.9999999999932537).madd(F4_t2, n3976)));
-    store(&a[1600], F4_5.store());
-    let X4_00 = L::load(cpu, load(&a[481]));
-    let n4061 = X4_00 * F4_0;
-    store(&a[1601], n4061.store());
-    let sin_q4 = L::load(cpu, load(&a[480]));
-    let F3_t1 = sin_q4 * F4_0;
-    store(&a[1602], F3_t1.store());
+    let n3590 = L::load(cpu, load(&a[1451]));
+    let F7_2 = L::load(cpu, load(&a[1553]));
+    let F6_t4 = L::load(cpu, load(&a[1555]));
+    let n3611 = L::load(cpu, load(&a[1542]));
+    let F6_1 = n3590
+        + (L::c(cpu, 0.0000002791635878543396)
+            .madd(
+                F7_5,
+                L::c(cpu, 0.07599999999948728)
+                    .madd(
+                        F6_t2,
+                        L::c(cpu, 0.07599999999948728)
+                            .madd(
+                                F6_t1,
+                                L::c(cpu, 0.9999999999932537)
+                                    .madd(
+                                        F7_2,
+                                        (-L::c(cpu, 0.000003673205103346574)).madd(F6_t4, n3611),
+                                    ),
+                            ),
+                    ),
+            ));
+    let X6_00 = L::load(cpu, load(&a[817]));
+    let sin_q6 = L::load(cpu, load(&a[816]));
+    let n3741 = (-sin_q6).madd(F6_1, X6_00 * F6_0);
+    store(&a[1600], n3741.store());
+    let F5_t1 = sin_q6 * F6_0;
+    let F5_t2 = X6_00 * F6_1;
+    let n3747 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(F5_t2, L::c(cpu, -0.000003673205103346574) * F5_t1);
+    store(&a[1601], n3747.store());
+    let n3753 = L::c(cpu, 0.9999999999932537)
+        .madd(F5_t2, L::c(cpu, 0.9999999999932537) * F5_t1);
+    store(&a[1602], n3753.store());
 }
-/// Task 61 `F_3..4+…`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 61 `F_4..5`: 9 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4985,62 +4879,27 @@ fn task_61_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_61_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n3915 = L::load(cpu, load(&a[999]));
-    let F5_5 = L::load(cpu, load(&a[1570]));
-    let F4_t2 = L::load(cpu, load(&a[1572]));
-    let F4_t1 = L::load(cpu, load(&a[1571]));
-    let F5_2 = L::load(cpu, load(&a[1586]));
-    let n3939 = L::load(cpu, load(&a[1588]));
-    let F4_1 = n3915
-        + (L::c(cpu, 0.00000028467339550935945)
-            .madd(
-                F5_5,
-                (-L::c(cpu, 0.07749999999947717))
-                    .madd(
-                        F4_t2,
-                        (-L::c(cpu, 0.07749999999947717))
-                            .madd(
-                                F4_t1,
-                                (-L::c(cpu, 0.9999999999932537)).madd(F5_2, n3939),
-                            ),
-                    ),
-            ));
-    store(&a[1616], F4_1.store());
-    let n3916 = L::load(cpu, load(&a[1000]));
-    let F5_4 = L::load(cpu, load(&a[1569]));
-    let X5_t1 = L::load(cpu, load(&a[690]));
-    let F5_3 = L::load(cpu, load(&a[1568]));
-    let X5_32 = L::load(cpu, load(&a[691]));
-    let F4_t4 = L::load(cpu, load(&a[1587]));
-    let n3951 = L::load(cpu, load(&a[1589]));
-    let F4_2 = n3916
-        + ((-L::c(cpu, 0.07749999999947717))
-            .madd(
-                F5_5,
-                (-X5_t1)
-                    .madd(
-                        F5_4,
-                        X5_32
-                            .madd(
-                                F5_3,
-                                (-L::c(cpu, 0.000003673205103346574))
-                                    .madd(
-                                        F5_2,
-                                        L::c(cpu, 0.9999999999932537).madd(F4_t4, n3951),
-                                    ),
-                            ),
-                    ),
-            ));
-    store(&a[1617], F4_2.store());
-    let s4 = L::load(cpu, load(&a[705]));
-    let kd4 = L::load(cpu, load(&a[161]));
-    let tau4 = (-kd4).madd(s4, F4_2);
-    store(&a[384], tau4.store());
-    let X4_00 = L::load(cpu, load(&a[481]));
-    let F3_t2 = X4_00 * F4_1;
-    store(&a[1618], F3_t2.store());
+    let n3735 = L::load(cpu, load(&a[1226]));
+    let n3760 = L::load(cpu, load(&a[1585]));
+    let F5_3 = n3735 + n3760;
+    store(&a[1616], F5_3.store());
+    let n3736 = L::load(cpu, load(&a[1227]));
+    let F6_5 = L::load(cpu, load(&a[1569]));
+    let n3766 = L::load(cpu, load(&a[1586]));
+    let F5_4 = n3736 + ((-L::c(cpu, 0.9999999999932537)).madd(F6_5, n3766));
+    store(&a[1617], F5_4.store());
+    let n3737 = L::load(cpu, load(&a[1204]));
+    let n3772 = L::load(cpu, load(&a[1587]));
+    let F5_5 = n3737 + ((-L::c(cpu, 0.000003673205103346574)).madd(F6_5, n3772));
+    store(&a[1618], F5_5.store());
+    let sin_q5 = L::load(cpu, load(&a[608]));
+    let F4_t1 = sin_q5 * F5_3;
+    store(&a[1619], F4_t1.store());
+    let X5_00 = L::load(cpu, load(&a[609]));
+    let F4_t2 = X5_00 * F5_4;
+    store(&a[1620], F4_t2.store());
 }
-/// Task 62 `F_2..3+…`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 62 `F_2..5+…`: 67 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -5055,67 +4914,118 @@ fn task_62_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_62_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd3 = L::load(cpu, load(&a[33]));
-    let qdr3 = L::load(cpu, load(&a[452]));
-    let s3 = qd3 - qdr3;
-    let n4049 = L::load(cpu, load(&a[799]));
-    let F4_5 = L::load(cpu, load(&a[1600]));
-    let F3_t4 = L::load(cpu, load(&a[1575]));
-    let F3_t3 = L::load(cpu, load(&a[1574]));
-    let F4_2 = L::load(cpu, load(&a[1617]));
-    let F3_t2 = L::load(cpu, load(&a[1618]));
-    let F3_t1 = L::load(cpu, load(&a[1602]));
-    let F3_1 = n4049
-        + (L::c(cpu, 0.00000019284326792569511)
+    let n3734 = L::load(cpu, load(&a[1225]));
+    let n3741 = L::load(cpu, load(&a[1600]));
+    let F5_0 = n3734 + n3741;
+    let n3725 = L::load(cpu, load(&a[1223]));
+    let F6_2 = L::load(cpu, load(&a[1568]));
+    let n3747 = L::load(cpu, load(&a[1601]));
+    let F5_1 = n3725 + ((-L::c(cpu, 0.9999999999932537)).madd(F6_2, n3747));
+    let n3726 = L::load(cpu, load(&a[1224]));
+    let n3753 = L::load(cpu, load(&a[1602]));
+    let F5_2 = n3726 + ((-L::c(cpu, 0.000003673205103346574)).madd(F6_2, n3753));
+    let s5 = L::load(cpu, load(&a[625]));
+    let kd5 = L::load(cpu, load(&a[177]));
+    let tau5 = (-kd5).madd(s5, F5_2);
+    store(&a[400], tau5.store());
+    let sin_q5 = L::load(cpu, load(&a[608]));
+    let F4_t3 = sin_q5 * F5_0;
+    let X5_00 = L::load(cpu, load(&a[609]));
+    let F4_t4 = X5_00 * F5_1;
+    let n3845 = L::load(cpu, load(&a[1008]));
+    let F5_5 = L::load(cpu, load(&a[1618]));
+    let F4_t2 = L::load(cpu, load(&a[1620]));
+    let F4_t1 = L::load(cpu, load(&a[1619]));
+    let F4_0 = n3845
+        + (L::c(cpu, 0.0000012580727478962017)
             .madd(
-                F4_5,
-                (-L::c(cpu, 0.052499999999645816))
+                F5_5,
+                (-L::c(cpu, 0.34249999999768943))
                     .madd(
-                        F3_t4,
-                        (-L::c(cpu, 0.052499999999645816))
+                        F4_t2,
+                        (-L::c(cpu, 0.34249999999768943))
+                            .madd(F4_t1, (-sin_q5).madd(F5_1, X5_00 * F5_0)),
+                    ),
+            ));
+    let n3856 = L::load(cpu, load(&a[992]));
+    let F4_1 = n3856
+        + (L::c(cpu, 0.00000028467339550935945)
+            .madd(
+                F5_5,
+                (-L::c(cpu, 0.07749999999947717))
+                    .madd(
+                        F4_t2,
+                        (-L::c(cpu, 0.07749999999947717))
                             .madd(
-                                F3_t3,
+                                F4_t1,
                                 (-L::c(cpu, 0.9999999999932537))
                                     .madd(
-                                        F4_2,
+                                        F5_2,
                                         (-L::c(cpu, 0.000003673205103346574))
-                                            .madd(F3_t2, L::c(cpu, -0.000003673205103346574) * F3_t1),
+                                            .madd(F4_t4, L::c(cpu, -0.000003673205103346574) * F4_t3),
                                     ),
                             ),
                     ),
             ));
-    store(&a[1632], F3_1.store());
-    let f3_10_2 = L::load(cpu, load(&a[801]));
-    let a3_10 = L::load(cpu, load(&a[265]));
-    let n4039 = L::load(cpu, load(&a[802]));
-    let F3_2 = a3_10.madd(f3_10_2, n4039)
-        + ((-L::c(cpu, 0.052499999999645816))
+    let n3857 = L::load(cpu, load(&a[1009]));
+    let F5_4 = L::load(cpu, load(&a[1617]));
+    let X5_t1 = L::load(cpu, load(&a[610]));
+    let F5_3 = L::load(cpu, load(&a[1616]));
+    let X5_32 = L::load(cpu, load(&a[611]));
+    let F4_2 = n3857
+        + ((-L::c(cpu, 0.07749999999947717))
             .madd(
-                F4_5,
-                (-L::c(cpu, 0.00000019284326792569511))
+                F5_5,
+                (-X5_t1)
                     .madd(
-                        F3_t4,
-                        (-L::c(cpu, 0.00000019284326792569511))
+                        F5_4,
+                        X5_32
                             .madd(
-                                F3_t3,
+                                F5_3,
                                 (-L::c(cpu, 0.000003673205103346574))
                                     .madd(
-                                        F4_2,
+                                        F5_2,
                                         L::c(cpu, 0.9999999999932537)
-                                            .madd(F3_t2, L::c(cpu, 0.9999999999932537) * F3_t1),
+                                            .madd(F4_t4, L::c(cpu, 0.9999999999932537) * F4_t3),
                                     ),
                             ),
                     ),
             ));
-    store(&a[1633], F3_2.store());
-    let kd3 = L::load(cpu, load(&a[145]));
-    let tau3 = (-kd3).madd(s3, F3_2);
-    store(&a[368], tau3.store());
-    let X3_00 = L::load(cpu, load(&a[462]));
-    let F2_t2 = X3_00 * F3_1;
-    store(&a[1634], F2_t2.store());
+    let s4 = L::load(cpu, load(&a[561]));
+    let kd4 = L::load(cpu, load(&a[161]));
+    let tau4 = (-kd4).madd(s4, F4_2);
+    store(&a[384], tau4.store());
+    let sin_q4 = L::load(cpu, load(&a[512]));
+    let F3_t1 = sin_q4 * F4_0;
+    let X4_00 = L::load(cpu, load(&a[513]));
+    let F3_t2 = X4_00 * F4_1;
+    let n4014 = (-L::c(cpu, 0.9999999999932537))
+        .madd(
+            F4_2,
+            (-L::c(cpu, 0.000003673205103346574))
+                .madd(F3_t2, L::c(cpu, -0.000003673205103346574) * F3_t1),
+        );
+    store(&a[1632], n4014.store());
+    let n4030 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(
+            F4_2,
+            L::c(cpu, 0.9999999999932537)
+                .madd(F3_t2, L::c(cpu, 0.9999999999932537) * F3_t1),
+        );
+    store(&a[1633], n4030.store());
+    let n3989 = L::load(cpu, load(&a[879]));
+    let F3_0 = n3989 + ((-sin_q4).madd(F4_1, X4_00 * F4_0));
+    let X3_00 = L::load(cpu, load(&a[481]));
+    let n4143 = X3_00 * F3_0;
+    store(&a[1634], n4143.store());
+    let sin_q3 = L::load(cpu, load(&a[480]));
+    let F2_t1 = sin_q3 * F3_0;
+    let n4158 = L::c(cpu, -0.000003673205103346574) * F2_t1;
+    store(&a[1635], n4158.store());
+    let n4166 = L::c(cpu, 0.9999999999932537) * F2_t1;
+    store(&a[1636], n4166.store());
 }
-/// Task 63 `F_2..3`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 63 `F_2..4`: 46 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -5130,52 +5040,77 @@ fn task_63_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_63_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f3_9_0 = L::load(cpu, load(&a[739]));
-    let a3_9 = L::load(cpu, load(&a[264]));
-    let f3_8_0 = L::load(cpu, load(&a[800]));
-    let a3_8 = L::load(cpu, load(&a[263]));
-    let n4023 = L::load(cpu, load(&a[797]));
-    let F4_1 = L::load(cpu, load(&a[1616]));
-    let sin_q4 = L::load(cpu, load(&a[480]));
-    let n4061 = L::load(cpu, load(&a[1601]));
-    let F3_0 = a3_9.madd(f3_9_0, a3_8.madd(f3_8_0, n4023))
-        + ((-sin_q4).madd(F4_1, n4061));
-    let n4058 = L::load(cpu, load(&a[803]));
-    let n4102 = L::load(cpu, load(&a[1576]));
-    let F3_3 = n4058 + n4102;
-    let n4059 = L::load(cpu, load(&a[804]));
-    let F4_5 = L::load(cpu, load(&a[1600]));
-    let n4106 = L::load(cpu, load(&a[1577]));
-    let F3_4 = n4059 + ((-L::c(cpu, 0.9999999999932537)).madd(F4_5, n4106));
-    let a3_10 = L::load(cpu, load(&a[265]));
-    let f3_9_5 = L::load(cpu, load(&a[794]));
-    let f3_4_1 = L::load(cpu, load(&a[787]));
-    let n4030 = L::load(cpu, load(&a[658]));
-    let F3_t4 = L::load(cpu, load(&a[1575]));
-    let n4110 = L::load(cpu, load(&a[1578]));
-    let F3_5 = a3_10.madd(f3_8_0, a3_9.madd(f3_9_5, a3_8.madd(f3_4_1, n4030)))
+    let n3858 = L::load(cpu, load(&a[977]));
+    let F5_4 = L::load(cpu, load(&a[1617]));
+    let sin_q5 = L::load(cpu, load(&a[608]));
+    let F5_3 = L::load(cpu, load(&a[1616]));
+    let X5_00 = L::load(cpu, load(&a[609]));
+    let F4_3 = n3858 + ((-sin_q5).madd(F5_4, X5_00 * F5_3));
+    let n3859 = L::load(cpu, load(&a[1010]));
+    let F5_5 = L::load(cpu, load(&a[1618]));
+    let F4_t2 = L::load(cpu, load(&a[1620]));
+    let F4_t1 = L::load(cpu, load(&a[1619]));
+    let F4_4 = n3859
+        + ((-L::c(cpu, 0.9999999999932537))
+            .madd(
+                F5_5,
+                (-L::c(cpu, 0.000003673205103346574))
+                    .madd(F4_t2, L::c(cpu, -0.000003673205103346574) * F4_t1),
+            ));
+    let f4_10_5 = L::load(cpu, load(&a[976]));
+    let a4_10 = L::load(cpu, load(&a[281]));
+    let n3850 = L::load(cpu, load(&a[947]));
+    let F4_5 = a4_10.madd(f4_10_5, n3850)
         + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(F4_5, L::c(cpu, 0.9999999999932537).madd(F3_t4, n4110)));
-    store(&a[1648], F3_5.store());
-    let X3_00 = L::load(cpu, load(&a[462]));
-    let n4202 = X3_00 * F3_0;
-    store(&a[1649], n4202.store());
-    let sin_q3 = L::load(cpu, load(&a[461]));
-    let n4206 = sin_q3 * F3_3;
-    store(&a[1650], n4206.store());
-    let n4210 = X3_00 * F3_4;
-    store(&a[1651], n4210.store());
-    let F2_t1 = sin_q3 * F3_0;
-    let n4217 = L::c(cpu, -0.000003673205103346574) * F2_t1;
-    store(&a[1652], n4217.store());
-    let n4225 = L::c(cpu, 0.9999999999932537) * F2_t1;
-    store(&a[1653], n4225.store());
-    let n4231 = X3_00 * F3_3;
-    store(&a[1654], n4231.store());
-    let n4234 = sin_q3 * F3_4;
-    store(&a[1655], n4234.store());
+            .madd(
+                F5_5,
+                L::c(cpu, 0.9999999999932537)
+                    .madd(F4_t2, L::c(cpu, 0.9999999999932537) * F4_t1),
+            ));
+    store(&a[1648], F4_5.store());
+    let sin_q4 = L::load(cpu, load(&a[512]));
+    let F3_t3 = sin_q4 * F4_3;
+    store(&a[1649], F3_t3.store());
+    let X4_00 = L::load(cpu, load(&a[513]));
+    let F3_t4 = X4_00 * F4_4;
+    store(&a[1650], F3_t4.store());
+    let f3_10_3 = L::load(cpu, load(&a[876]));
+    let a3_10 = L::load(cpu, load(&a[265]));
+    let f3_6_2 = L::load(cpu, load(&a[869]));
+    let a3_9 = L::load(cpu, load(&a[264]));
+    let n3981 = L::load(cpu, load(&a[806]));
+    let F3_3 = a3_10.madd(f3_10_3, a3_9.madd(f3_6_2, n3981))
+        + ((-sin_q4).madd(F4_4, X4_00 * F4_3));
+    let f3_7_2 = L::load(cpu, load(&a[870]));
+    let n3992 = L::load(cpu, load(&a[880]));
+    let F3_4 = a3_10.madd(f3_7_2, n3992)
+        + ((-L::c(cpu, 0.9999999999932537))
+            .madd(
+                F4_5,
+                (-L::c(cpu, 0.000003673205103346574))
+                    .madd(F3_t4, L::c(cpu, -0.000003673205103346574) * F3_t3),
+            ));
+    let n4001 = L::load(cpu, load(&a[898]));
+    let F3_5 = n4001
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(
+                F4_5,
+                L::c(cpu, 0.9999999999932537)
+                    .madd(F3_t4, L::c(cpu, 0.9999999999932537) * F3_t3),
+            ));
+    store(&a[1651], F3_5.store());
+    let sin_q3 = L::load(cpu, load(&a[480]));
+    let n4147 = sin_q3 * F3_3;
+    store(&a[1652], n4147.store());
+    let X3_00 = L::load(cpu, load(&a[481]));
+    let n4151 = X3_00 * F3_4;
+    store(&a[1653], n4151.store());
+    let n4172 = X3_00 * F3_3;
+    store(&a[1654], n4172.store());
+    let n4175 = sin_q3 * F3_4;
+    store(&a[1655], n4175.store());
 }
-/// Task 64 `F_1..2+tau_1..2`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 64 `F_1..3+tau_1..3`: 53 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -5190,55 +5125,81 @@ fn task_64_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_64_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n4185 = L::load(cpu, load(&a[673]));
-    let F3_5 = L::load(cpu, load(&a[1648]));
-    let n4210 = L::load(cpu, load(&a[1651]));
-    let n4206 = L::load(cpu, load(&a[1650]));
-    let F3_1 = L::load(cpu, load(&a[1632]));
-    let sin_q3 = L::load(cpu, load(&a[461]));
-    let n4202 = L::load(cpu, load(&a[1649]));
-    let F2_0 = n4185
+    let n3990 = L::load(cpu, load(&a[896]));
+    let F4_5 = L::load(cpu, load(&a[1648]));
+    let F3_t4 = L::load(cpu, load(&a[1650]));
+    let F3_t3 = L::load(cpu, load(&a[1649]));
+    let n4014 = L::load(cpu, load(&a[1632]));
+    let F3_1 = n3990
+        + (L::c(cpu, 0.00000019284326792569511)
+            .madd(
+                F4_5,
+                (-L::c(cpu, 0.052499999999645816))
+                    .madd(F3_t4, (-L::c(cpu, 0.052499999999645816)).madd(F3_t3, n4014)),
+            ));
+    let n3998 = L::load(cpu, load(&a[897]));
+    let n4030 = L::load(cpu, load(&a[1633]));
+    let F3_2 = n3998
+        + ((-L::c(cpu, 0.052499999999645816))
+            .madd(
+                F4_5,
+                (-L::c(cpu, 0.00000019284326792569511))
+                    .madd(
+                        F3_t4,
+                        (-L::c(cpu, 0.00000019284326792569511)).madd(F3_t3, n4030),
+                    ),
+            ));
+    let s3 = L::load(cpu, load(&a[545]));
+    let kd3 = L::load(cpu, load(&a[145]));
+    let tau3 = (-kd3).madd(s3, F3_2);
+    store(&a[368], tau3.store());
+    let X3_00 = L::load(cpu, load(&a[481]));
+    let F2_t2 = X3_00 * F3_1;
+    let n4126 = L::load(cpu, load(&a[769]));
+    let F3_5 = L::load(cpu, load(&a[1651]));
+    let n4151 = L::load(cpu, load(&a[1653]));
+    let n4147 = L::load(cpu, load(&a[1652]));
+    let sin_q3 = L::load(cpu, load(&a[480]));
+    let n4143 = L::load(cpu, load(&a[1634]));
+    let F2_0 = n4126
         + (L::c(cpu, 0.000001076249095280546)
             .madd(
                 F3_5,
                 (-L::c(cpu, 0.29299999999802334))
                     .madd(
-                        n4210,
+                        n4151,
                         (-L::c(cpu, 0.29299999999802334))
-                            .madd(n4206, (-sin_q3).madd(F3_1, n4202)),
+                            .madd(n4147, (-sin_q3).madd(F3_1, n4143)),
                     ),
             ));
-    let n4187 = L::load(cpu, load(&a[674]));
-    let F3_2 = L::load(cpu, load(&a[1633]));
-    let F2_t2 = L::load(cpu, load(&a[1634]));
-    let n4217 = L::load(cpu, load(&a[1652]));
-    let F2_1 = n4187
+    let n4128 = L::load(cpu, load(&a[770]));
+    let n4158 = L::load(cpu, load(&a[1635]));
+    let F2_1 = n4128
         + ((-L::c(cpu, 0.9999999999932537))
-            .madd(F3_2, (-L::c(cpu, 0.000003673205103346574)).madd(F2_t2, n4217)));
-    let n4167 = L::load(cpu, load(&a[659]));
-    let n4165 = L::load(cpu, load(&a[672]));
-    let n4234 = L::load(cpu, load(&a[1655]));
-    let n4231 = L::load(cpu, load(&a[1654]));
-    let n4225 = L::load(cpu, load(&a[1653]));
-    let F2_2 = L::c(cpu, 9.809999999933819).madd(n4167, n4165)
+            .madd(F3_2, (-L::c(cpu, 0.000003673205103346574)).madd(F2_t2, n4158)));
+    let n4115 = L::load(cpu, load(&a[768]));
+    let n4175 = L::load(cpu, load(&a[1655]));
+    let n4172 = L::load(cpu, load(&a[1654]));
+    let n4166 = L::load(cpu, load(&a[1636]));
+    let F2_2 = n4115
         + ((-L::c(cpu, 0.293))
             .madd(
-                n4234,
+                n4175,
                 L::c(cpu, 0.293)
                     .madd(
-                        n4231,
+                        n4172,
                         (-L::c(cpu, 0.000003673205103346574))
-                            .madd(F3_2, L::c(cpu, 0.9999999999932537).madd(F2_t2, n4225)),
+                            .madd(F3_2, L::c(cpu, 0.9999999999932537).madd(F2_t2, n4166)),
                     ),
             ));
-    let s2 = L::load(cpu, load(&a[464]));
+    let s2 = L::load(cpu, load(&a[452]));
     let kd2 = L::load(cpu, load(&a[129]));
     let tau2 = (-kd2).madd(s2, F2_2);
     store(&a[352], tau2.store());
     let qddr1 = L::load(cpu, load(&a[449]));
     let a1_3 = L::load(cpu, load(&a[226]));
-    let X2_00 = L::load(cpu, load(&a[454]));
-    let sin_q2 = L::load(cpu, load(&a[453]));
+    let X2_00 = L::load(cpu, load(&a[465]));
+    let sin_q2 = L::load(cpu, load(&a[464]));
     let F1_2 = a1_3
         .madd(
             qddr1,
@@ -5347,605 +5308,607 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     ],
     tasks: &[
         TaskSpec {
-            name: "qdr_1..3+X_2..3+…",
-            cost: 55,
+            name: "qdr_1..2+qddr_1+s_1..2+adot_1^3+…",
+            cost: 17,
             preds: &[],
             run: |a, update| task_0(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[0],
         },
         TaskSpec {
-            name: "wd_2..3+…",
-            cost: 39,
-            preds: &[(0, 8)],
+            name: "X_2+v_2",
+            cost: 18,
+            preds: &[],
             run: |a, _| task_1(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "X_4",
+            name: "X_3",
             cost: 16,
             preds: &[],
             run: |a, _| task_2(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_2..3+w_2..4+…",
-            cost: 39,
-            preds: &[(0, 10), (2, 2)],
+            name: "v_2..3+…",
+            cost: 25,
+            preds: &[(1, 2), (2, 2)],
             run: |a, _| task_3(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_2^1..6+adot_2^1..3+F_2+…",
-            cost: 86,
-            preds: &[(0, 5), (1, 2), (3, 3)],
+            name: "X_4",
+            cost: 16,
+            preds: &[],
             run: |a, _| task_4(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_3..4+f_3^1+w_4+…",
-            cost: 39,
-            preds: &[(0, 7), (2, 2)],
+            name: "wd_2..4+…",
+            cost: 65,
+            preds: &[(0, 3), (1, 4), (2, 2), (4, 2)],
             run: |a, _| task_5(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "w_3..4+wd_3..4+…",
-            cost: 33,
-            preds: &[(0, 3), (1, 6), (2, 2), (3, 5), (5, 2)],
+            name: "qdr_3+w_2..4+…",
+            cost: 25,
+            preds: &[(0, 2), (1, 2), (2, 2), (4, 2)],
             run: |a, _| task_6(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_3^1,4,6..8,10+…",
-            cost: 33,
-            preds: &[(3, 6), (5, 8)],
+            name: "qdr_4+v_3..4+w_4+…",
+            cost: 26,
+            preds: &[(1, 1), (3, 2), (4, 2), (6, 3)],
             run: |a, _| task_7(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_3..4+f_3^1,4..5,7..10+…",
-            cost: 48,
-            preds: &[(0, 3), (1, 2), (2, 2), (3, 2), (5, 2), (6, 5), (7, 7)],
+            name: "v_3..4+w_3..4+…",
+            cost: 26,
+            preds: &[(2, 1), (3, 5), (4, 2), (6, 4)],
             run: |a, _| task_8(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "adot_2^3..9+F_2+…",
-            cost: 86,
-            preds: &[(0, 2), (1, 1), (4, 19), (8, 2)],
-            run: |a, _| task_9(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_5",
             cost: 22,
             preds: &[],
+            run: |a, _| task_9(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "qdr_5..6+w_4..6+…",
+            cost: 36,
+            preds: &[(6, 2), (7, 1), (8, 4), (9, 2)],
             run: |a, _| task_10(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_4..5+w_4..5+….1",
-            cost: 32,
-            preds: &[(2, 2), (3, 9), (5, 3), (10, 2)],
+            name: "w_3..4+v_4..5",
+            cost: 36,
+            preds: &[(4, 2), (6, 4), (8, 11), (9, 2)],
             run: |a, _| task_11(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_3..5+f_3^6,8..9,4^1,5+w_4+…",
-            cost: 48,
-            preds: &[(0, 1), (1, 3), (2, 2), (5, 2), (6, 7), (7, 4), (10, 2), (11, 3)],
+            name: "wd_3..4+w_4..5+…",
+            cost: 19,
+            preds: &[(3, 2), (4, 2), (5, 2), (6, 2), (7, 1), (8, 2), (9, 2)],
             run: |a, _| task_12(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_5..6+w_5..6+X_6+…",
-            cost: 49,
-            preds: &[(10, 2), (11, 10)],
+            name: "f_3^1,7..8+v_4..5+…",
+            cost: 25,
+            preds: &[(3, 2), (6, 2), (7, 1), (8, 4), (9, 2)],
             run: |a, _| task_13(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_3^1..9+adot_3^1..7,9+F_3",
-            cost: 86,
-            preds: &[(3, 1), (6, 3), (7, 6), (8, 8), (12, 2)],
+            name: "w_4..5+wd_4..5+f_4^1,5,7+…",
+            cost: 53,
+            preds: &[(5, 2), (7, 3), (8, 1), (9, 4), (10, 6), (11, 3), (12, 2), (13, 1)],
             run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_3^1..2,5..10+f_3^5..10+F_3+…",
-            cost: 85,
-            preds: &[(3, 1), (4, 1), (5, 2), (6, 3), (7, 9), (8, 6), (12, 2), (14, 14)],
+            name: "f_2^1..5,3^1,7..9+wd_3..4+…",
+            cost: 46,
+            preds: &[
+                (0, 2),
+                (1, 1),
+                (3, 3),
+                (4, 2),
+                (5, 1),
+                (6, 3),
+                (7, 2),
+                (8, 1),
+                (13, 4),
+            ],
             run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_4..5+w_4..5+….2",
-            cost: 48,
-            preds: &[(0, 2), (2, 2), (3, 3), (5, 4), (7, 2), (10, 2), (11, 2)],
+            name: "f_2^1..6+adot_2^1..5+F_2+…",
+            cost: 85,
+            preds: &[(0, 1), (3, 1), (5, 4), (6, 2), (15, 13)],
             run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "w_4..5+wd_4..5+f_4^1,7+…",
-            cost: 48,
-            preds: &[(2, 1), (5, 1), (6, 3), (7, 1), (10, 4), (11, 8)],
+            name: "adot_2^5..9+F_2",
+            cost: 49,
+            preds: &[(1, 2), (5, 1), (15, 3), (16, 7)],
             run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^1..2,6,5^1..4,6..7+wd_5..6+F_4..5+…",
-            cost: 64,
-            preds: &[(11, 1), (12, 3), (13, 6), (17, 8)],
+            name: "f_3^1,3..9+adot_3^5..6+F_3+…",
+            cost: 46,
+            preds: &[(3, 2), (5, 1), (6, 2), (8, 1), (13, 2)],
             run: |a, _| task_18(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_4..6",
-            cost: 56,
-            preds: &[(8, 5), (10, 4), (11, 1), (12, 9), (13, 4), (16, 2), (17, 3)],
+            name: "X_6",
+            cost: 16,
+            preds: &[],
             run: |a, _| task_19(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^1..10+F_4+…",
-            cost: 76,
-            preds: &[(3, 1), (5, 1), (11, 5), (12, 7), (16, 4), (17, 4)],
+            name: "v_4..6+wd_4..5+…",
+            cost: 53,
+            preds: &[
+                (1, 1),
+                (4, 1),
+                (5, 1),
+                (6, 1),
+                (7, 5),
+                (9, 4),
+                (11, 8),
+                (12, 3),
+                (13, 2),
+                (19, 2),
+            ],
             run: |a, _| task_20(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^1,4,7..10+adot_4^1..4,8..9+F_4",
-            cost: 78,
+            name: "wd_3..5+…",
+            cost: 49,
             preds: &[
-                (8, 1),
-                (11, 1),
+                (4, 2),
+                (5, 5),
+                (6, 1),
+                (7, 2),
+                (9, 2),
                 (12, 3),
-                (16, 2),
-                (17, 8),
-                (18, 2),
-                (19, 2),
-                (20, 13),
+                (14, 3),
+                (15, 3),
+                (20, 3),
             ],
             run: |a, _| task_21(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_4^1,8,10+f_4^6..10+F_4+…",
-            cost: 50,
-            preds: &[(11, 2), (18, 1), (19, 1), (20, 12), (21, 10)],
+            name: "f_3^1..2,4..10+adot_3^1..4,8..9+F_3+…",
+            cost: 85,
+            preds: &[
+                (6, 1),
+                (7, 1),
+                (8, 1),
+                (12, 3),
+                (13, 3),
+                (15, 4),
+                (18, 15),
+                (21, 3),
+            ],
             run: |a, _| task_22(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_4^2..10+…",
-            cost: 68,
-            preds: &[(12, 1), (16, 2), (17, 1), (18, 2), (20, 16), (21, 8), (22, 6)],
+            name: "adot_3^1..2,5..10+F_3+…",
+            cost: 66,
+            preds: &[(7, 1), (8, 3), (11, 1), (13, 2), (15, 2), (18, 11), (22, 15)],
             run: |a, _| task_23(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_5..6+w_5..6+…",
-            cost: 36,
-            preds: &[(10, 2), (11, 2), (12, 1), (13, 2), (16, 5), (17, 5)],
+            name: "f_4^1..2,4..10+adot_4^1..4,10+…",
+            cost: 75,
+            preds: &[(7, 1), (8, 1), (10, 3), (11, 1), (13, 1), (14, 10), (20, 6)],
             run: |a, _| task_24(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "f_4^1..3,5..10+…",
+            cost: 78,
+            preds: &[(10, 2), (14, 11), (20, 2), (21, 4), (24, 9)],
+            run: |a, _| task_25(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "adot_4^1..3,5..6,8..10+F_4",
+            cost: 68,
+            preds: &[(14, 1), (20, 1), (24, 21), (25, 15)],
+            run: |a, _| task_26(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "adot_4^4,7+F_4+…",
+            cost: 56,
+            preds: &[(14, 2), (20, 1), (24, 16), (25, 10)],
+            run: |a, _| task_27(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_7",
             cost: 22,
             preds: &[],
-            run: |a, _| task_25(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "v_6..7+w_6..7+…",
-            cost: 36,
-            preds: &[(13, 7), (17, 1), (25, 2)],
-            run: |a, _| task_26(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "v_5..6+w_6..7+…",
-            cost: 36,
-            preds: &[(10, 2), (13, 6), (16, 5), (17, 2), (25, 2)],
-            run: |a, _| task_27(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "v_7+w_7+f_7^1,5+…",
-            cost: 31,
-            preds: &[(26, 6), (27, 5)],
             run: |a, _| task_28(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_5..6+…",
-            cost: 14,
-            preds: &[(13, 5), (17, 1), (19, 3), (27, 2)],
+            name: "w_6..7+…",
+            cost: 53,
+            preds: &[(10, 4), (19, 2), (28, 4)],
             run: |a, _| task_29(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1,5..10+adot_5^5..8+F_5",
-            cost: 60,
-            preds: &[(13, 1), (17, 2), (18, 11), (19, 3), (24, 3), (27, 2), (29, 2)],
+            name: "v_5..7+f_5^1,6^1+…",
+            cost: 53,
+            preds: &[(10, 8), (11, 5), (13, 3), (19, 2), (28, 2)],
             run: |a, _| task_30(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1..2,4..5,7..9+adot_5^1..4+F_5",
-            cost: 50,
-            preds: &[(17, 2), (18, 7), (19, 1), (29, 2)],
+            name: "v_5..7+w_5..6+f_5^1,3,7+…",
+            cost: 41,
+            preds: &[(10, 3), (12, 1), (14, 4), (19, 2), (20, 6), (28, 1), (30, 3)],
             run: |a, _| task_31(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_5^1,7..8+f_5^1,5,7..10+F_5+…",
-            cost: 75,
-            preds: &[
-                (13, 2),
-                (18, 6),
-                (19, 1),
-                (24, 6),
-                (27, 2),
-                (29, 3),
-                (30, 17),
-                (31, 4),
-            ],
+            name: "w_5..6+wd_5..6+f_5^1,4..7",
+            cost: 40,
+            preds: &[(9, 1), (10, 3), (12, 2), (14, 6), (19, 2), (20, 4), (30, 4)],
             run: |a, _| task_32(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_5^2..10+…",
-            cost: 51,
-            preds: &[(18, 5), (24, 2), (29, 1), (30, 6), (31, 7), (32, 8)],
+            name: "qddr_6+wd_6..7+f_6^1,6..7",
+            cost: 23,
+            preds: &[(10, 1), (19, 1), (28, 2), (30, 2), (31, 1), (32, 2)],
             run: |a, _| task_33(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_6..7+…",
-            cost: 35,
-            preds: &[(24, 6), (25, 4), (26, 5), (27, 4)],
+            name: "wd_5..6+…",
+            cost: 46,
+            preds: &[(9, 4), (10, 2), (14, 3), (19, 2), (20, 4), (21, 6), (31, 2)],
             run: |a, _| task_34(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "w_6..7+f_6^1,4..5+…",
-            cost: 31,
-            preds: &[(24, 2), (25, 4), (26, 5), (27, 7)],
+            name: "f_5^1..2,4..5,7..9+adot_5^1..4+F_5",
+            cost: 44,
+            preds: &[(10, 2), (30, 6), (32, 4)],
             run: |a, _| task_35(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "w_6..7+wd_6..7+f_7^1,7",
-            cost: 29,
-            preds: &[
-                (19, 2),
-                (24, 2),
-                (25, 2),
-                (26, 1),
-                (28, 1),
-                (29, 3),
-                (34, 2),
-                (35, 4),
-            ],
+            name: "f_5^1..2,4..10+F_5",
+            cost: 61,
+            preds: &[(10, 1), (21, 2), (30, 5), (31, 4), (32, 3), (35, 3)],
             run: |a, _| task_36(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_6..7+…",
-            cost: 33,
-            preds: &[(18, 5), (19, 2), (25, 4), (26, 2), (35, 2)],
+            name: "f_5^1,5,7..10+F_5+…",
+            cost: 69,
+            preds: &[(30, 4), (31, 6), (32, 5), (34, 3), (35, 4), (36, 8)],
             run: |a, _| task_37(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^1..5,7..9+adot_6^5+F_6+…",
-            cost: 53,
-            preds: &[(18, 1), (26, 4), (27, 2), (35, 7), (37, 3)],
+            name: "adot_5^1..2,5..10+…",
+            cost: 67,
+            preds: &[(20, 2), (30, 3), (31, 2), (32, 3), (35, 8), (36, 14), (37, 7)],
             run: |a, _| task_38(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^7,7^1,7..8+v_7+w_7+…",
-            cost: 29,
-            preds: &[(26, 6), (28, 4), (34, 3), (35, 4)],
+            name: "w_6..7+f_6^1,7+…",
+            cost: 23,
+            preds: &[(19, 1), (28, 2), (29, 3), (30, 2), (31, 2), (32, 3)],
             run: |a, _| task_39(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qddr_7+wd_7+f_7^1..3,5..8+F_7",
-            cost: 29,
-            preds: &[(18, 1), (28, 3), (37, 1), (39, 2)],
+            name: "v_7+f_7^1,4+…",
+            cost: 41,
+            preds: &[(28, 3), (29, 5), (30, 8)],
             run: |a, _| task_40(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_7+f_7^1,7..10+…",
-            cost: 35,
-            preds: &[(25, 1), (26, 1), (28, 6), (29, 1), (34, 3), (36, 4), (39, 6)],
+            name: "w_6..7+wd_6..7+v_7+…",
+            cost: 23,
+            preds: &[
+                (10, 1),
+                (19, 1),
+                (28, 2),
+                (29, 2),
+                (30, 1),
+                (31, 5),
+                (32, 3),
+                (40, 1),
+            ],
             run: |a, _| task_41(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^1,4,7..10,7^7+…",
-            cost: 53,
-            preds: &[(26, 1), (27, 3), (34, 4), (35, 5), (36, 4), (37, 1), (39, 1)],
+            name: "wd_7+f_7^1..9+F_7+…",
+            cost: 72,
+            preds: &[(28, 2), (29, 3), (33, 4), (40, 10), (41, 2)],
             run: |a, _| task_42(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^1,6..8,10+F_6",
-            cost: 38,
-            preds: &[(27, 2), (29, 1), (34, 2), (35, 1), (36, 2), (38, 5), (42, 6)],
+            name: "f_6^1..8,10+F_6+…",
+            cost: 48,
+            preds: &[(10, 1), (29, 3), (30, 3), (31, 2), (33, 1), (39, 4), (40, 1)],
             run: |a, _| task_43(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^4..5,7..10+F_6",
-            cost: 38,
-            preds: &[(34, 1), (35, 2), (37, 1), (38, 8), (41, 1), (42, 8)],
+            name: "f_6^1..2,4..5,7..9+F_6+…",
+            cost: 48,
+            preds: &[(10, 1), (29, 3), (30, 3), (33, 3), (39, 2), (40, 1), (41, 1)],
             run: |a, _| task_44(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^1..2,4,6..9+F_6+…",
-            cost: 35,
-            preds: &[
-                (18, 1),
-                (35, 5),
-                (37, 2),
-                (38, 7),
-                (41, 1),
-                (42, 4),
-                (43, 1),
-                (44, 1),
-            ],
+            name: "v_7+w_7+f_7^1,7",
+            cost: 31,
+            preds: &[(28, 3), (29, 1), (30, 1), (31, 3), (39, 6), (40, 4), (41, 2)],
             run: |a, _| task_45(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_6^1..4,6..10+…",
-            cost: 86,
-            preds: &[
-                (26, 1),
-                (34, 4),
-                (35, 1),
-                (36, 1),
-                (37, 1),
-                (38, 12),
-                (42, 6),
-                (43, 5),
-                (44, 6),
-                (45, 7),
-            ],
+            name: "wd_7",
+            cost: 15,
+            preds: &[(28, 2), (33, 4), (41, 3)],
             run: |a, _| task_46(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_7+f_7^1..4,6..7,9+F_7",
-            cost: 29,
-            preds: &[(18, 1), (25, 1), (26, 1), (28, 4), (37, 2), (39, 2)],
+            name: "wd_6..7+f_6^7",
+            cost: 12,
+            preds: &[(21, 1), (28, 2), (34, 3), (46, 1)],
             run: |a, _| task_47(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_7+f_7^1..5,9+F_7",
-            cost: 23,
-            preds: &[(18, 1), (25, 1), (28, 3), (37, 2), (39, 2)],
+            name: "f_6^4,6..10+adot_6^4..5+F_6+…",
+            cost: 75,
+            preds: &[(29, 2), (30, 4), (34, 1), (39, 5), (43, 15), (44, 11), (47, 2)],
             run: |a, _| task_48(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_7^4..9+…",
-            cost: 17,
-            preds: &[(28, 4), (39, 2)],
+            name: "f_6^1,7,9..10,7^1,7..8,10+F_6+…",
+            cost: 42,
+            preds: &[
+                (10, 1),
+                (29, 2),
+                (30, 1),
+                (34, 2),
+                (39, 3),
+                (40, 1),
+                (41, 1),
+                (43, 2),
+                (44, 2),
+                (45, 6),
+                (46, 1),
+                (47, 1),
+            ],
             run: |a, _| task_49(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_7+f_7^8..10+F_7",
-            cost: 26,
-            preds: &[
-                (25, 2),
-                (28, 2),
-                (36, 3),
-                (37, 1),
-                (39, 2),
-                (40, 1),
-                (41, 5),
-                (47, 1),
-                (49, 1),
-            ],
+            name: "f_7^1,8..10",
+            cost: 23,
+            preds: &[(29, 2), (39, 1), (40, 2), (45, 5)],
             run: |a, _| task_50(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_7+f_7^1,7,9..10+F_7",
-            cost: 26,
-            preds: &[
-                (25, 2),
-                (28, 1),
-                (36, 4),
-                (37, 1),
-                (39, 5),
-                (40, 1),
-                (41, 2),
-                (48, 1),
-                (49, 1),
-            ],
+            name: "f_7^1,4..5,7..10",
+            cost: 41,
+            preds: &[(29, 3), (39, 1), (40, 3), (41, 1), (45, 6)],
             run: |a, _| task_51(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_7^7,10+F_6..7",
-            cost: 30,
+            name: "wd_7+f_7^8..10+F_7",
+            cost: 18,
             preds: &[
-                (25, 1),
                 (28, 1),
-                (36, 2),
-                (39, 1),
-                (40, 1),
-                (41, 6),
+                (29, 1),
+                (34, 1),
                 (42, 2),
+                (45, 1),
+                (46, 1),
                 (47, 2),
-                (48, 1),
-                (49, 2),
-                (50, 1),
+                (50, 3),
+                (51, 1),
             ],
             run: |a, _| task_52(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_7^7..8,10+F_7+…",
-            cost: 30,
-            preds: &[
-                (28, 2),
-                (36, 3),
-                (39, 4),
-                (40, 1),
-                (41, 5),
-                (47, 1),
-                (48, 1),
-                (49, 1),
-                (50, 2),
-                (51, 2),
-            ],
+            name: "wd_7+f_7^7,9..10+F_7",
+            cost: 18,
+            preds: &[(29, 1), (41, 1), (42, 2), (47, 3), (51, 5)],
             run: |a, _| task_53(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_7^8+F_6..7",
-            cost: 30,
+            name: "f_7^3,6,8+F_6..7",
+            cost: 33,
             preds: &[
-                (25, 2),
-                (40, 1),
-                (41, 4),
-                (42, 1),
-                (47, 1),
-                (48, 1),
-                (49, 1),
+                (28, 2),
+                (40, 2),
+                (42, 5),
+                (45, 1),
+                (49, 2),
                 (50, 1),
-                (51, 2),
+                (51, 1),
+                (52, 1),
+                (53, 2),
             ],
             run: |a, _| task_54(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_7^1..10+…",
-            cost: 81,
+            cost: 85,
             preds: &[
-                (28, 3),
-                (36, 2),
-                (39, 5),
-                (40, 6),
-                (41, 3),
-                (47, 5),
-                (48, 5),
-                (49, 4),
-                (50, 2),
-                (51, 2),
+                (39, 1),
+                (40, 4),
+                (41, 1),
+                (42, 18),
+                (45, 4),
+                (49, 2),
+                (50, 1),
+                (51, 8),
                 (52, 3),
                 (53, 3),
-                (54, 1),
+                (54, 3),
             ],
             run: |a, _| task_55(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_7^7,9",
-            cost: 16,
-            preds: &[(40, 1), (47, 2), (48, 1), (49, 2), (55, 5)],
+            name: "F_6..7+…",
+            cost: 33,
+            preds: &[(28, 1), (29, 1), (42, 6), (49, 2), (51, 6), (52, 2), (53, 1)],
             run: |a, _| task_56(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_5..6+…",
-            cost: 38,
+            name: "F_6+…",
+            cost: 27,
             preds: &[
-                (13, 2),
-                (25, 3),
-                (26, 1),
+                (10, 1),
+                (28, 2),
+                (33, 1),
                 (43, 2),
-                (44, 1),
-                (50, 1),
-                (51, 1),
-                (52, 3),
+                (48, 3),
+                (49, 1),
+                (52, 1),
                 (53, 1),
-                (54, 5),
+                (54, 2),
+                (56, 3),
             ],
             run: |a, _| task_57(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_3..6",
-            cost: 53,
+            name: "F_5..6+…",
+            cost: 27,
             preds: &[
-                (2, 2),
-                (10, 2),
-                (13, 2),
-                (21, 1),
-                (22, 1),
-                (30, 2),
-                (31, 1),
-                (32, 2),
-                (43, 1),
-                (44, 3),
-                (52, 1),
+                (19, 2),
+                (33, 1),
+                (43, 3),
+                (44, 1),
+                (48, 1),
+                (49, 1),
                 (54, 3),
+                (56, 1),
             ],
             run: |a, _| task_58(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_4..6+…",
-            cost: 31,
-            preds: &[(10, 2), (13, 3), (30, 3), (31, 1), (32, 3), (45, 1), (57, 5)],
+            name: "adot_6^1..3,6..10+…",
+            cost: 72,
+            preds: &[
+                (30, 1),
+                (31, 2),
+                (33, 1),
+                (39, 2),
+                (40, 1),
+                (41, 1),
+                (43, 11),
+                (44, 8),
+                (48, 9),
+                (49, 3),
+                (58, 1),
+            ],
             run: |a, _| task_59(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_3..4",
-            cost: 23,
-            preds: &[(2, 2), (10, 2), (20, 2), (21, 2), (22, 1), (58, 4), (59, 2)],
+            name: "F_5..6",
+            cost: 36,
+            preds: &[(19, 2), (28, 2), (43, 1), (48, 2), (49, 1), (54, 4), (56, 4)],
             run: |a, _| task_60(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_3..4+…",
-            cost: 23,
-            preds: &[(2, 1), (10, 2), (11, 1), (22, 2), (58, 5), (59, 4)],
+            name: "F_4..5",
+            cost: 9,
+            preds: &[(9, 2), (36, 1), (37, 2), (57, 1), (58, 3)],
             run: |a, _| task_61(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_2..3+…",
-            cost: 30,
-            preds: &[(0, 2), (14, 1), (15, 2), (58, 2), (60, 2), (61, 2)],
+            name: "F_2..5+…",
+            cost: 67,
+            preds: &[
+                (2, 2),
+                (4, 2),
+                (7, 1),
+                (9, 4),
+                (10, 1),
+                (22, 1),
+                (26, 1),
+                (27, 2),
+                (37, 3),
+                (57, 1),
+                (60, 3),
+                (61, 5),
+            ],
             run: |a, _| task_62(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_2..3",
-            cost: 30,
+            name: "F_2..4",
+            cost: 46,
             preds: &[
-                (0, 2),
-                (2, 1),
-                (8, 1),
-                (12, 1),
-                (14, 3),
-                (15, 3),
-                (58, 4),
-                (60, 2),
-                (61, 1),
+                (2, 2),
+                (4, 2),
+                (9, 2),
+                (18, 1),
+                (22, 4),
+                (23, 1),
+                (24, 1),
+                (25, 2),
+                (27, 1),
+                (61, 5),
             ],
             run: |a, _| task_63(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_1..2+tau_1..2",
-            cost: 38,
-            preds: &[(0, 5), (1, 1), (8, 1), (9, 3), (62, 3), (63, 8)],
+            name: "F_1..3+tau_1..3",
+            cost: 53,
+            preds: &[(0, 3), (1, 2), (2, 2), (6, 1), (17, 3), (23, 2), (62, 5), (63, 8)],
             run: |a, _| task_64(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },

@@ -7,7 +7,7 @@ use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, Update, load
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
 pub const ARENA_LEN: usize = 896;
-/// Task 0 `up_1`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 0 `up_1`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -34,12 +34,14 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     store(&a[449], qddr1.store());
     let s1 = qd1 - qdr1;
     store(&a[450], s1.store());
+    let ebar1_2 = qdr1 - qd1;
+    store(&a[451], ebar1_2.store());
     let q2 = L::load(cpu, load(&a[16]));
     let sincos_q2 = q2.sin_cos();
     let sin_q2 = sincos_q2.0;
-    store(&a[451], sin_q2.store());
+    store(&a[452], sin_q2.store());
     let X2_00 = sincos_q2.1;
-    store(&a[452], X2_00.store());
+    store(&a[453], X2_00.store());
 }
 /// Task 1 `up_2`: 52 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
@@ -68,12 +70,12 @@ fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let s2 = qd2 - qdr2;
     store(&a[465], s2.store());
     let qd1 = L::load(cpu, load(&a[1]));
-    let sin_q2 = L::load(cpu, load(&a[451]));
+    let sin_q2 = L::load(cpu, load(&a[452]));
     let v2_t1 = qd1 * sin_q2;
     store(&a[466], v2_t1.store());
     let v2_0 = L::c(cpu, -0.9999999999932537) * v2_t1;
     store(&a[467], v2_0.store());
-    let X2_00 = L::load(cpu, load(&a[452]));
+    let X2_00 = L::load(cpu, load(&a[453]));
     let v2_t2 = qd1 * X2_00;
     store(&a[468], v2_t2.store());
     let v2_1 = L::c(cpu, -0.9999999999932537) * v2_t2;
@@ -98,14 +100,14 @@ fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let wd2_1 = (-L::c(cpu, 0.9999999999932537))
         .madd(qddr1 * X2_00, L::c(cpu, 0.9999999999932537) * (qdr2 * v2_t1));
     store(&a[477], wd2_1.store());
-    let e2_0 = (-L::c(cpu, 0.9999999999932537))
-        .madd(v2_t1, L::c(cpu, 0.9999999999932537) * w2_t1);
-    store(&a[478], e2_0.store());
-    let e2_1 = (-L::c(cpu, 0.9999999999932537))
-        .madd(v2_t2, L::c(cpu, 0.9999999999932537) * w2_t2);
-    store(&a[479], e2_1.store());
-    let e2_2 = v2_2 - w2_2;
-    store(&a[480], e2_2.store());
+    let ebar2_0 = (-L::c(cpu, 0.9999999999932537))
+        .madd(w2_t1, L::c(cpu, 0.9999999999932537) * v2_t1);
+    store(&a[478], ebar2_0.store());
+    let ebar2_1 = (-L::c(cpu, 0.9999999999932537))
+        .madd(w2_t2, L::c(cpu, 0.9999999999932537) * v2_t2);
+    store(&a[479], ebar2_1.store());
+    let ebar2_2 = w2_2 - v2_2;
+    store(&a[480], ebar2_2.store());
     let q3 = L::load(cpu, load(&a[32]));
     let sincos_q3 = q3.sin_cos();
     let sin_q3 = sincos_q3.0;
@@ -218,8 +220,8 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let wd3_t7 = L::c(cpu, 0.9999999999932537)
         .madd(wd3_t6, -(L::c(cpu, 0.000003673205103346574).madd(wd2_1 * X3_00, wd3_t5)));
     store(&a[512], wd3_t7.store());
-    let X2_00 = L::load(cpu, load(&a[452]));
-    let sin_q2 = L::load(cpu, load(&a[451]));
+    let X2_00 = L::load(cpu, load(&a[453]));
+    let sin_q2 = L::load(cpu, load(&a[452]));
     let wd3_t8 = (-L::c(cpu, 0.00003603414206358679))
         .madd(
             X3_00,
@@ -276,19 +278,19 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     store(&a[518], wd3_3.store());
     let wd3_4 = wd3_t8 - wd3_t2;
     store(&a[519], wd3_4.store());
-    let e3_0 = v3_0 - w3_0;
-    store(&a[520], e3_0.store());
-    let e3_1 = v3_1 - w3_1;
-    store(&a[521], e3_1.store());
-    let e3_2 = v3_2 - w3_2;
-    store(&a[522], e3_2.store());
-    let e3_3 = v3_3 - w3_3;
-    store(&a[523], e3_3.store());
-    let e3_4 = v3_4 - w3_4;
-    store(&a[524], e3_4.store());
-    let e3_5 = (-L::c(cpu, 0.0000010762490952732853))
-        .madd(v2_t1, L::c(cpu, 0.0000010762490952732853) * w2_t1);
-    store(&a[525], e3_5.store());
+    let ebar3_0 = w3_0 - v3_0;
+    store(&a[520], ebar3_0.store());
+    let ebar3_1 = w3_1 - v3_1;
+    store(&a[521], ebar3_1.store());
+    let ebar3_2 = w3_2 - v3_2;
+    store(&a[522], ebar3_2.store());
+    let ebar3_3 = w3_3 - v3_3;
+    store(&a[523], ebar3_3.store());
+    let ebar3_4 = w3_4 - v3_4;
+    store(&a[524], ebar3_4.store());
+    let ebar3_5 = (-L::c(cpu, 0.0000010762490952732853))
+        .madd(w2_t1, L::c(cpu, 0.0000010762490952732853) * v2_t1);
+    store(&a[525], ebar3_5.store());
     let q4 = L::load(cpu, load(&a[48]));
     let sincos_q4 = q4.sin_cos();
     let sin_q4 = sincos_q4.0;
@@ -529,18 +531,18 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                 ),
         );
     store(&a[556], wd4_4.store());
-    let e4_0 = v4_0 - w4_0;
-    store(&a[557], e4_0.store());
-    let e4_1 = v4_1 - w4_1;
-    store(&a[558], e4_1.store());
-    let e4_2 = v4_2 - w4_2;
-    store(&a[559], e4_2.store());
-    let e4_3 = v4_3 - w4_3;
-    store(&a[560], e4_3.store());
-    let e4_4 = v4_4 - w4_4;
-    store(&a[561], e4_4.store());
-    let e4_5 = v4_5 - w4_5;
-    store(&a[562], e4_5.store());
+    let ebar4_0 = w4_0 - v4_0;
+    store(&a[557], ebar4_0.store());
+    let ebar4_1 = w4_1 - v4_1;
+    store(&a[558], ebar4_1.store());
+    let ebar4_2 = w4_2 - v4_2;
+    store(&a[559], ebar4_2.store());
+    let ebar4_3 = w4_3 - v4_3;
+    store(&a[560], ebar4_3.store());
+    let ebar4_4 = w4_4 - v4_4;
+    store(&a[561], ebar4_4.store());
+    let ebar4_5 = w4_5 - v4_5;
+    store(&a[562], ebar4_5.store());
     let q5 = L::load(cpu, load(&a[64]));
     let sincos_q5 = q5.sin_cos();
     let sin_q5 = sincos_q5.0;
@@ -824,18 +826,18 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     store(&a[603], wd5_3.store());
     let wd5_4 = wd5_t8 - wd5_t2;
     store(&a[604], wd5_4.store());
-    let e5_0 = v5_0 - w5_0;
-    store(&a[605], e5_0.store());
-    let e5_1 = v5_1 - w5_1;
-    store(&a[606], e5_1.store());
-    let e5_2 = v5_2 - w5_2;
-    store(&a[607], e5_2.store());
-    let e5_3 = v5_3 - w5_3;
-    store(&a[608], e5_3.store());
-    let e5_4 = v5_4 - w5_4;
-    store(&a[609], e5_4.store());
-    let e5_5 = v5_5 - w5_5;
-    store(&a[610], e5_5.store());
+    let ebar5_0 = w5_0 - v5_0;
+    store(&a[605], ebar5_0.store());
+    let ebar5_1 = w5_1 - v5_1;
+    store(&a[606], ebar5_1.store());
+    let ebar5_2 = w5_2 - v5_2;
+    store(&a[607], ebar5_2.store());
+    let ebar5_3 = w5_3 - v5_3;
+    store(&a[608], ebar5_3.store());
+    let ebar5_4 = w5_4 - v5_4;
+    store(&a[609], ebar5_4.store());
+    let ebar5_5 = w5_5 - v5_5;
+    store(&a[610], ebar5_5.store());
     let q6 = L::load(cpu, load(&a[80]));
     let sincos_q6 = q6.sin_cos();
     let sin_q6 = sincos_q6.0;
@@ -1001,18 +1003,18 @@ fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     store(&a[651], wd6_3.store());
     let wd6_4 = wd6_t4 - wd6_t2;
     store(&a[652], wd6_4.store());
-    let e6_0 = v6_0 - w6_0;
-    store(&a[653], e6_0.store());
-    let e6_1 = v6_1 - w6_1;
-    store(&a[654], e6_1.store());
-    let e6_2 = v6_2 - w6_2;
-    store(&a[655], e6_2.store());
-    let e6_3 = v6_3 - w6_3;
-    store(&a[656], e6_3.store());
-    let e6_4 = v6_4 - w6_4;
-    store(&a[657], e6_4.store());
-    let e6_5 = v6_5 - w6_5;
-    store(&a[658], e6_5.store());
+    let ebar6_0 = w6_0 - v6_0;
+    store(&a[653], ebar6_0.store());
+    let ebar6_1 = w6_1 - v6_1;
+    store(&a[654], ebar6_1.store());
+    let ebar6_2 = w6_2 - v6_2;
+    store(&a[655], ebar6_2.store());
+    let ebar6_3 = w6_3 - v6_3;
+    store(&a[656], ebar6_3.store());
+    let ebar6_4 = w6_4 - v6_4;
+    store(&a[657], ebar6_4.store());
+    let ebar6_5 = w6_5 - v6_5;
+    store(&a[658], ebar6_5.store());
     let q7 = L::load(cpu, load(&a[96]));
     let sincos_q7 = q7.sin_cos();
     let sin_q7 = sincos_q7.0;
@@ -1296,20 +1298,20 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                 ),
         );
     store(&a[704], wd7_4.store());
-    let e7_0 = v7_0 - w7_0;
-    store(&a[705], e7_0.store());
-    let e7_1 = w7_t7 - v7_t7;
-    store(&a[706], e7_1.store());
-    let e7_2 = v7_2 - w7_2;
-    store(&a[707], e7_2.store());
-    let e7_3 = v7_3 - w7_3;
-    store(&a[708], e7_3.store());
-    let e7_4 = v7_4 - w7_4;
-    store(&a[709], e7_4.store());
-    let e7_5 = v7_5 - w7_5;
-    store(&a[710], e7_5.store());
+    let ebar7_0 = w7_0 - v7_0;
+    store(&a[705], ebar7_0.store());
+    let ebar7_1 = v7_t7 - w7_t7;
+    store(&a[706], ebar7_1.store());
+    let ebar7_2 = w7_2 - v7_2;
+    store(&a[707], ebar7_2.store());
+    let ebar7_3 = w7_3 - v7_3;
+    store(&a[708], ebar7_3.store());
+    let ebar7_4 = w7_4 - v7_4;
+    store(&a[709], ebar7_4.store());
+    let ebar7_5 = w7_5 - v7_5;
+    store(&a[710], ebar7_5.store());
 }
-/// Task 7 `cols_1`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 7 `cols_1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_7(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1328,10 +1330,10 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let s1 = L::load(cpu, load(&a[450]));
-    let qddr1 = L::load(cpu, load(&a[449]));
     let p1_3 = L::load(cpu, load(&a[116]));
-    let adot1_3 = -(p1_3 * (qddr1 * s1));
+    let ebar1_2 = L::load(cpu, load(&a[451]));
+    let qddr1 = L::load(cpu, load(&a[449]));
+    let adot1_3 = p1_3 * (qddr1 * ebar1_2);
     store(&a[339], adot1_3.store());
     if let Some(u) = update {
         u.update(
@@ -1342,7 +1344,7 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
         );
     }
 }
-/// Task 8 `cols_2`: 167 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 2's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 8 `cols_2`: 158 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 2's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_8(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1387,18 +1389,18 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f2_1_2 = f2_1_t12 + f2_1_t14;
     let wd2_0 = L::load(cpu, load(&a[476]));
     let f2_1_0 = wd2_0 + (f2_1_t5 - f2_1_t7);
-    let e2_2 = L::load(cpu, load(&a[480]));
-    let e2_1 = L::load(cpu, load(&a[479]));
-    let e2_0 = L::load(cpu, load(&a[478]));
     let p2_1 = L::load(cpu, load(&a[130]));
-    let adot2_1 = -(p2_1 * (e2_2.madd(f2_1_2, e2_1.madd(f2_1_1, e2_0 * f2_1_0))));
+    let ebar2_2 = L::load(cpu, load(&a[480]));
+    let ebar2_1 = L::load(cpu, load(&a[479]));
+    let ebar2_0 = L::load(cpu, load(&a[478]));
+    let adot2_1 = p2_1 * (ebar2_2.madd(f2_1_2, ebar2_1.madd(f2_1_1, ebar2_0 * f2_1_0)));
     store(&a[353], adot2_1.store());
     let f2_2_0 = f2_1_t5 + f2_1_t7;
     let f2_2_2 = L::c(cpu, -0.9999999999932537).madd(f2_1_t11, -f2_1_t14);
     let wd2_1 = L::load(cpu, load(&a[477]));
     let f2_2_1 = wd2_1 + (f2_1_t8 + f2_1_t10);
     let p2_2 = L::load(cpu, load(&a[131]));
-    let adot2_2 = -(p2_2 * (e2_2.madd(f2_2_2, e2_1.madd(f2_2_1, e2_0 * f2_2_0))));
+    let adot2_2 = p2_2 * (ebar2_2.madd(f2_2_2, ebar2_1.madd(f2_2_1, ebar2_0 * f2_2_0)));
     store(&a[354], adot2_2.store());
     let f2_3_t1 = w2_2 * f2_1_t2;
     let f2_3_0 = f2_3_t1 - f2_1_t7;
@@ -1406,7 +1408,7 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let wd2_2 = L::load(cpu, load(&a[475]));
     let f2_3_2 = wd2_2 + (f2_1_t12 - f2_1_t14);
     let p2_3 = L::load(cpu, load(&a[132]));
-    let adot2_3 = -(p2_3 * (e2_2.madd(f2_3_2, e2_1.madd(f2_3_1, e2_0 * f2_3_0))));
+    let adot2_3 = p2_3 * (ebar2_2.madd(f2_3_2, ebar2_1.madd(f2_3_1, ebar2_0 * f2_3_0)));
     store(&a[355], adot2_3.store());
     let f2_4_t1 = w2_t2 * f2_1_t2;
     let f2_4_t2 = L::c(cpu, 1.9999999999865075) * (w2_t1 * f2_1_t1);
@@ -1416,38 +1418,38 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f2_4_1 = wd2_0
         + (f2_3_t1 + ((-L::c(cpu, 1.9999999999865075)).madd(f2_1_t6, f2_1_t5)));
     let p2_4 = L::load(cpu, load(&a[133]));
-    let adot2_4 = -(p2_4 * (e2_2.madd(f2_4_2, e2_1.madd(f2_4_1, e2_0 * f2_4_0))));
+    let adot2_4 = p2_4 * (ebar2_2.madd(f2_4_2, ebar2_1.madd(f2_4_1, ebar2_0 * f2_4_0)));
     store(&a[356], adot2_4.store());
     let f2_5_t1 = w2_2 * f2_1_t3;
     let f2_5_1 = L::c(cpu, 2.0).madd(f2_5_t1, f2_4_t2);
     let f2_5_0 = (-L::c(cpu, 1.9999999999865075)).madd(f2_1_t13, wd2_2);
     let f2_5_2 = wd2_0 + (f2_1_t5 - f2_3_t1);
     let p2_5 = L::load(cpu, load(&a[134]));
-    let adot2_5 = -(p2_5 * (e2_2.madd(f2_5_2, e2_1.madd(f2_5_1, e2_0 * f2_5_0))));
+    let adot2_5 = p2_5 * (ebar2_2.madd(f2_5_2, ebar2_1.madd(f2_5_1, ebar2_0 * f2_5_0)));
     store(&a[357], adot2_5.store());
     let f2_6_0 = f2_1_t3
         .madd(f2_1_t4, L::c(cpu, -1.9999999999865075).madd(f2_4_t1, -f2_5_t1));
     let f2_6_1 = L::c(cpu, 1.9999999999865075).madd(f2_1_t11, wd2_2);
     let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t8, wd2_1);
     let p2_6 = L::load(cpu, load(&a[135]));
-    let adot2_6 = -(p2_6 * (e2_2.madd(f2_6_2, e2_1.madd(f2_6_1, e2_0 * f2_6_0))));
+    let adot2_6 = p2_6 * (ebar2_2.madd(f2_6_2, ebar2_1.madd(f2_6_1, ebar2_0 * f2_6_0)));
     store(&a[358], adot2_6.store());
-    let X2_00 = L::load(cpu, load(&a[452]));
     let p2_7 = L::load(cpu, load(&a[136]));
-    let adot2_7 = -(p2_7
+    let X2_00 = L::load(cpu, load(&a[453]));
+    let adot2_7 = p2_7
         * ((-L::c(cpu, 9.809999999933819))
-            .madd(X2_00 * e2_2, L::c(cpu, 0.00003603414206382989) * e2_1)));
+            .madd(X2_00 * ebar2_2, L::c(cpu, 0.00003603414206382989) * ebar2_1));
     store(&a[359], adot2_7.store());
-    let sin_q2 = L::load(cpu, load(&a[451]));
     let p2_8 = L::load(cpu, load(&a[137]));
-    let adot2_8 = -(p2_8
+    let sin_q2 = L::load(cpu, load(&a[452]));
+    let adot2_8 = p2_8
         * ((-L::c(cpu, 0.00003603414206382989))
-            .madd(e2_0, L::c(cpu, 9.809999999933819) * (sin_q2 * e2_2))));
+            .madd(ebar2_0, L::c(cpu, 9.809999999933819) * (sin_q2 * ebar2_2)));
     store(&a[360], adot2_8.store());
     let p2_9 = L::load(cpu, load(&a[138]));
-    let adot2_9 = -(p2_9
+    let adot2_9 = p2_9
         * ((-L::c(cpu, 9.809999999933819))
-            .madd(sin_q2 * e2_1, L::c(cpu, 9.809999999933819) * (X2_00 * e2_0))));
+            .madd(sin_q2 * ebar2_1, L::c(cpu, 9.809999999933819) * (X2_00 * ebar2_0)));
     store(&a[361], adot2_9.store());
     if let Some(u) = update {
         u.update(
@@ -1476,7 +1478,7 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a2_2 = L::load(cpu, load(&a[241]));
     let a2_1 = L::load(cpu, load(&a[240]));
     let a2_8 = L::load(cpu, load(&a[247]));
-    let n4174 = L::c(cpu, 9.809999999933819)
+    let n4115 = L::c(cpu, 9.809999999933819)
         .madd(
             a2_8 * sin_q2,
             (-L::c(cpu, 9.809999999933819))
@@ -1497,9 +1499,9 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[720], n4174.store());
+    store(&a[720], n4115.store());
     let a2_9 = L::load(cpu, load(&a[248]));
-    let n4185 = L::c(cpu, 9.809999999933819)
+    let n4126 = L::c(cpu, 9.809999999933819)
         .madd(
             a2_9 * X2_00,
             (-L::c(cpu, 0.00003603414206382989))
@@ -1520,8 +1522,8 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[721], n4185.store());
-    let n4187 = (-L::c(cpu, 9.809999999933819))
+    store(&a[721], n4126.store());
+    let n4128 = (-L::c(cpu, 9.809999999933819))
         .madd(
             a2_9 * sin_q2,
             L::c(cpu, 0.00003603414206382989)
@@ -1542,9 +1544,9 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[722], n4187.store());
+    store(&a[722], n4128.store());
 }
-/// Task 9 `cols_3`: 243 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 3's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 9 `cols_3`: 233 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 3's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_9(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1594,25 +1596,25 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f3_2_2 = f3_1_t12 + f3_1_t13;
     let wd3_0 = L::load(cpu, load(&a[516]));
     let f3_1_0 = wd3_0 + (f3_1_t9 - f3_1_t8);
-    let e3_1 = L::load(cpu, load(&a[521]));
-    let adot3_1_t1 = e3_1 * f3_1_1;
-    let e3_2 = L::load(cpu, load(&a[522]));
-    let adot3_1_t2 = e3_2 * f3_2_2;
-    let e3_0 = L::load(cpu, load(&a[520]));
+    let ebar3_1 = L::load(cpu, load(&a[521]));
+    let adot3_1_t1 = ebar3_1 * f3_1_1;
+    let ebar3_2 = L::load(cpu, load(&a[522]));
+    let adot3_1_t2 = ebar3_2 * f3_2_2;
     let p3_1 = L::load(cpu, load(&a[146]));
-    let adot3_1 = -(p3_1 * (e3_0.madd(f3_1_0, adot3_1_t1) - adot3_1_t2));
+    let ebar3_0 = L::load(cpu, load(&a[520]));
+    let adot3_1 = p3_1 * (ebar3_0.madd(f3_1_0, adot3_1_t1) - adot3_1_t2);
     store(&a[369], adot3_1.store());
     let f3_3_0 = f3_1_t8 + f3_1_t9;
     let wd3_1 = L::load(cpu, load(&a[517]));
     let f3_2_1 = wd3_1 + (f3_1_t10 - f3_1_t11);
-    let adot3_2_t1 = e3_0 * f3_3_0;
+    let adot3_2_t1 = ebar3_0 * f3_3_0;
     let p3_2 = L::load(cpu, load(&a[147]));
-    let adot3_2 = -(p3_2 * (adot3_1_t2 + (e3_1.madd(f3_2_1, -adot3_2_t1))));
+    let adot3_2 = p3_2 * (adot3_1_t2 + (ebar3_1.madd(f3_2_1, -adot3_2_t1)));
     store(&a[370], adot3_2.store());
     let wd3_2 = L::load(cpu, load(&a[515]));
     let f3_3_2 = wd3_2 + (f3_1_t13 - f3_1_t12);
     let p3_3 = L::load(cpu, load(&a[148]));
-    let adot3_3 = -(p3_3 * (e3_2.madd(f3_3_2, adot3_2_t1 - adot3_1_t1)));
+    let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, adot3_2_t1 - adot3_1_t1));
     store(&a[371], adot3_3.store());
     let f3_4_t1 = w3_1 * f3_1_t2;
     let f3_4_t2 = w3_0 * f3_1_t1;
@@ -1624,7 +1626,7 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f3_4_0 = wd3_1 - f3_4_t6;
     let f3_4_1 = L::c(cpu, 2.0).madd(f3_1_t9, wd3_0);
     let p3_4 = L::load(cpu, load(&a[149]));
-    let adot3_4 = -(p3_4 * (e3_2.madd(f3_4_2, e3_1.madd(f3_4_1, e3_0 * f3_4_0))));
+    let adot3_4 = p3_4 * (ebar3_2.madd(f3_4_2, ebar3_1.madd(f3_4_1, ebar3_0 * f3_4_0)));
     store(&a[372], adot3_4.store());
     let f3_5_t1 = L::c(cpu, 2.0) * (w3_2 * f3_1_t3);
     let f3_5_1 = f3_5_t1 - f3_4_t5;
@@ -1632,14 +1634,14 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t13, wd3_2);
     let f3_5_2 = wd3_0 - f3_5_t2;
     let p3_5 = L::load(cpu, load(&a[150]));
-    let adot3_5 = -(p3_5 * (e3_2.madd(f3_5_2, e3_1.madd(f3_5_1, e3_0 * f3_5_0))));
+    let adot3_5 = p3_5 * (ebar3_2.madd(f3_5_2, ebar3_1.madd(f3_5_1, ebar3_0 * f3_5_0)));
     store(&a[373], adot3_5.store());
     let f3_6_0 = f3_4_t3 - f3_5_t1;
     let f3_6_t1 = L::c(cpu, 2.0) * f3_1_t12;
     let f3_6_1 = wd3_2 - f3_6_t1;
     let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t10, wd3_1);
     let p3_6 = L::load(cpu, load(&a[151]));
-    let adot3_6 = -(p3_6 * (e3_2.madd(f3_6_2, e3_1.madd(f3_6_1, e3_0 * f3_6_0))));
+    let adot3_6 = p3_6 * (ebar3_2.madd(f3_6_2, ebar3_1.madd(f3_6_1, ebar3_0 * f3_6_0)));
     store(&a[374], adot3_6.store());
     let f3_7_t1 = w3_4 * f3_1_t1;
     let f3_7_3 = f3_4_t4 - f3_5_t1;
@@ -1654,16 +1656,20 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let wd3_t7 = L::load(cpu, load(&a[512]));
     let wd3_t1 = L::load(cpu, load(&a[510]));
     let f3_7_5 = f3_4_t6 + (wd3_t1 - wd3_t7);
-    let e3_5 = L::load(cpu, load(&a[525]));
-    let e3_4 = L::load(cpu, load(&a[524]));
-    let e3_3 = L::load(cpu, load(&a[523]));
     let p3_7 = L::load(cpu, load(&a[152]));
-    let adot3_7 = -(p3_7
-        * (e3_5
+    let ebar3_5 = L::load(cpu, load(&a[525]));
+    let ebar3_4 = L::load(cpu, load(&a[524]));
+    let ebar3_3 = L::load(cpu, load(&a[523]));
+    let adot3_7 = p3_7
+        * (ebar3_5
             .madd(
                 f3_7_5,
-                e3_4.madd(f3_5_0, e3_3.madd(f3_7_3, e3_2.madd(f3_7_2, e3_1 * f3_7_1))),
-            )));
+                ebar3_4
+                    .madd(
+                        f3_5_0,
+                        ebar3_3.madd(f3_7_3, ebar3_2.madd(f3_7_2, ebar3_1 * f3_7_1)),
+                    ),
+            ));
     store(&a[375], adot3_7.store());
     let f3_8_t1 = f3_1_t3 * f3_1_t7;
     let f3_8_4 = L::c(cpu, -2.0).madd(f3_4_t2, -f3_5_t1);
@@ -1674,12 +1680,16 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f3_8_2 = f3_8_t2 - f3_1_t14 - f3_8_t3 - f3_8_t1 - wd3_3;
     let f3_8_3 = f3_6_t1 - wd3_2;
     let p3_8 = L::load(cpu, load(&a[153]));
-    let adot3_8 = -(p3_8
-        * (e3_5
+    let adot3_8 = p3_8
+        * (ebar3_5
             .madd(
                 f3_4_1,
-                e3_4.madd(f3_8_4, e3_3.madd(f3_8_3, e3_2.madd(f3_8_2, e3_0 * f3_8_0))),
-            )));
+                ebar3_4
+                    .madd(
+                        f3_8_4,
+                        ebar3_3.madd(f3_8_3, ebar3_2.madd(f3_8_2, ebar3_0 * f3_8_0)),
+                    ),
+            ));
     store(&a[376], adot3_8.store());
     let f3_9_5 = f3_4_t4 - f3_4_t5;
     let wd3_t8 = L::load(cpu, load(&a[513]));
@@ -1688,18 +1698,26 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f3_9_1 = wd3_3 + (f3_8_t1 + (f3_8_t3 + (f3_1_t14 - f3_8_t2)));
     let f3_9_4 = f3_5_t2 - wd3_0;
     let p3_9 = L::load(cpu, load(&a[154]));
-    let adot3_9 = -(p3_9
-        * (e3_5
+    let adot3_9 = p3_9
+        * (ebar3_5
             .madd(
                 f3_9_5,
-                e3_4.madd(f3_9_4, e3_3.madd(f3_6_2, e3_1.madd(f3_9_1, e3_0 * f3_9_0))),
-            )));
+                ebar3_4
+                    .madd(
+                        f3_9_4,
+                        ebar3_3.madd(f3_6_2, ebar3_1.madd(f3_9_1, ebar3_0 * f3_9_0)),
+                    ),
+            ));
     store(&a[377], adot3_9.store());
     let f3_10_2 = f3_1_t4.madd(f3_1_t7, w3_4 * f3_1_t4);
     let f3_10_3 = wd3_3 + (f3_8_t3 - f3_8_t2);
     let p3_10 = L::load(cpu, load(&a[155]));
-    let adot3_10 = -(p3_10
-        * (e3_5.madd(f3_8_0, e3_4.madd(f3_7_2, e3_3.madd(f3_10_3, e3_2 * f3_10_2)))));
+    let adot3_10 = p3_10
+        * (ebar3_5
+            .madd(
+                f3_8_0,
+                ebar3_4.madd(f3_7_2, ebar3_3.madd(f3_10_3, ebar3_2 * f3_10_2)),
+            ));
     store(&a[378], adot3_10.store());
     if let Some(u) = update {
         u.update(
@@ -1728,7 +1746,7 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a3_2 = L::load(cpu, load(&a[257]));
     let a3_1 = L::load(cpu, load(&a[256]));
     let a3_9 = L::load(cpu, load(&a[264]));
-    let n4048 = a3_9
+    let n3989 = a3_9
         .madd(
             f3_9_0,
             a3_8
@@ -1749,9 +1767,9 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[736], n4048.store());
+    store(&a[736], n3989.store());
     let a3_7 = L::load(cpu, load(&a[262]));
-    let n4049 = a3_9
+    let n3990 = a3_9
         .madd(
             f3_9_1,
             a3_7
@@ -1772,9 +1790,9 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[737], n4049.store());
+    store(&a[737], n3990.store());
     let a3_10 = L::load(cpu, load(&a[265]));
-    let n4057 = a3_10
+    let n3998 = a3_10
         .madd(
             f3_10_2,
             a3_8
@@ -1799,15 +1817,15 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[738], n4057.store());
-    let n4058 = a3_10.madd(f3_10_3, a3_9.madd(f3_6_2, a3_8.madd(f3_8_3, a3_7 * f3_7_3)));
-    store(&a[739], n4058.store());
-    let n4059 = a3_10.madd(f3_7_2, a3_9.madd(f3_9_4, a3_8.madd(f3_8_4, a3_7 * f3_5_0)));
-    store(&a[740], n4059.store());
-    let n4060 = a3_10.madd(f3_8_0, a3_9.madd(f3_9_5, a3_8.madd(f3_4_1, a3_7 * f3_7_5)));
-    store(&a[741], n4060.store());
+    store(&a[738], n3998.store());
+    let n3999 = a3_10.madd(f3_10_3, a3_9.madd(f3_6_2, a3_8.madd(f3_8_3, a3_7 * f3_7_3)));
+    store(&a[739], n3999.store());
+    let n4000 = a3_10.madd(f3_7_2, a3_9.madd(f3_9_4, a3_8.madd(f3_8_4, a3_7 * f3_5_0)));
+    store(&a[740], n4000.store());
+    let n4001 = a3_10.madd(f3_8_0, a3_9.madd(f3_9_5, a3_8.madd(f3_4_1, a3_7 * f3_7_5)));
+    store(&a[741], n4001.store());
 }
-/// Task 10 `cols_4`: 296 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 4's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 10 `cols_4`: 286 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 4's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_10(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1867,26 +1885,26 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f4_1_2 = f4_1_t14 - f4_1_t15;
     let wd4_0 = L::load(cpu, load(&a[553]));
     let f4_1_0 = wd4_0 + (f4_1_t11 - f4_1_t10);
-    let e4_1 = L::load(cpu, load(&a[558]));
-    let adot4_1_t1 = e4_1 * f4_1_1;
-    let e4_2 = L::load(cpu, load(&a[559]));
-    let e4_0 = L::load(cpu, load(&a[557]));
+    let ebar4_1 = L::load(cpu, load(&a[558]));
+    let adot4_1_t1 = ebar4_1 * f4_1_1;
     let p4_1 = L::load(cpu, load(&a[162]));
-    let adot4_1 = -(p4_1 * (e4_2.madd(f4_1_2, e4_0.madd(f4_1_0, adot4_1_t1))));
+    let ebar4_2 = L::load(cpu, load(&a[559]));
+    let ebar4_0 = L::load(cpu, load(&a[557]));
+    let adot4_1 = p4_1 * (ebar4_2.madd(f4_1_2, ebar4_0.madd(f4_1_0, adot4_1_t1)));
     store(&a[385], adot4_1.store());
     let f4_2_t1 = w4_1 * f4_1_t1;
     let f4_3_0 = f4_1_t10 + f4_1_t11;
     let f4_2_2 = f4_1_t15 + f4_2_t1;
     let wd4_1 = L::load(cpu, load(&a[554]));
     let f4_2_1 = wd4_1 + (f4_1_t12 - f4_1_t13);
-    let adot4_2_t1 = e4_0 * f4_3_0;
+    let adot4_2_t1 = ebar4_0 * f4_3_0;
     let p4_2 = L::load(cpu, load(&a[163]));
-    let adot4_2 = -(p4_2 * (e4_2.madd(f4_2_2, e4_1.madd(f4_2_1, -adot4_2_t1))));
+    let adot4_2 = p4_2 * (ebar4_2.madd(f4_2_2, ebar4_1.madd(f4_2_1, -adot4_2_t1)));
     store(&a[386], adot4_2.store());
     let wd4_2 = L::load(cpu, load(&a[552]));
     let f4_3_2 = wd4_2 + (f4_1_t14 + f4_1_t15);
     let p4_3 = L::load(cpu, load(&a[164]));
-    let adot4_3 = -(p4_3 * (e4_2.madd(f4_3_2, adot4_2_t1 - adot4_1_t1)));
+    let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, adot4_2_t1 - adot4_1_t1));
     store(&a[387], adot4_3.store());
     let f4_4_t1 = w4_1 * f4_1_t2;
     let f4_4_t2 = w4_0 * f4_1_t1;
@@ -1897,7 +1915,7 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f4_4_0 = wd4_1 - f4_4_t5;
     let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t11, wd4_0);
     let p4_4 = L::load(cpu, load(&a[165]));
-    let adot4_4 = -(p4_4 * (e4_2.madd(f4_4_2, e4_1.madd(f4_4_1, e4_0 * f4_4_0))));
+    let adot4_4 = p4_4 * (ebar4_2.madd(f4_4_2, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
     store(&a[388], adot4_4.store());
     let f4_5_t1 = f4_1_t3 * f4_1_t7;
     let f4_5_t2 = L::c(cpu, 2.0) * (w4_2 * f4_1_t3);
@@ -1907,13 +1925,13 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f4_5_0 = wd4_2 + (f4_2_t1 + (f4_1_t14 + f4_5_t3));
     let f4_5_2 = wd4_0 + (f4_5_t1 + (f4_1_t11 - f4_5_t4));
     let p4_5 = L::load(cpu, load(&a[166]));
-    let adot4_5 = -(p4_5 * (e4_2.madd(f4_5_2, e4_1.madd(f4_5_1, e4_0 * f4_5_0))));
+    let adot4_5 = p4_5 * (ebar4_2.madd(f4_5_2, ebar4_1.madd(f4_5_1, ebar4_0 * f4_5_0)));
     store(&a[389], adot4_5.store());
     let f4_6_0 = L::c(cpu, 2.0).madd(f4_4_t1, -f4_5_t2);
     let f4_6_1 = wd4_2 + (f4_1_t14 - f4_2_t1);
     let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_1);
     let p4_6 = L::load(cpu, load(&a[167]));
-    let adot4_6 = -(p4_6 * (e4_2.madd(f4_6_2, e4_1.madd(f4_6_1, e4_0 * f4_6_0))));
+    let adot4_6 = p4_6 * (ebar4_2.madd(f4_6_2, ebar4_1.madd(f4_6_1, ebar4_0 * f4_6_0)));
     store(&a[390], adot4_6.store());
     let f4_7_t1 = w4_4 * f4_1_t1;
     let f4_7_t2 = f4_1_t2 * f4_1_t8;
@@ -1934,24 +1952,24 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let wd4_t6 = L::load(cpu, load(&a[548]));
     let wd4_t1 = L::load(cpu, load(&a[547]));
     let f4_7_5 = f4_4_t5 + (wd4_t1 - wd4_t6);
-    let e4_5 = L::load(cpu, load(&a[562]));
-    let e4_4 = L::load(cpu, load(&a[561]));
-    let e4_3 = L::load(cpu, load(&a[560]));
     let p4_7 = L::load(cpu, load(&a[168]));
-    let adot4_7 = -(p4_7
-        * (e4_5
+    let ebar4_5 = L::load(cpu, load(&a[562]));
+    let ebar4_4 = L::load(cpu, load(&a[561]));
+    let ebar4_3 = L::load(cpu, load(&a[560]));
+    let adot4_7 = p4_7
+        * (ebar4_5
             .madd(
                 f4_7_5,
-                e4_4
+                ebar4_4
                     .madd(
                         f4_7_4,
-                        e4_3
+                        ebar4_3
                             .madd(
                                 f4_7_3,
-                                e4_2.madd(f4_7_2, e4_1.madd(f4_7_1, e4_0 * f4_7_0)),
+                                ebar4_2.madd(f4_7_2, ebar4_1.madd(f4_7_1, ebar4_0 * f4_7_0)),
                             ),
                     ),
-            )));
+            ));
     store(&a[391], adot4_7.store());
     let f4_8_t1 = f4_1_t3 * f4_1_t9;
     let f4_8_4 = L::c(cpu, -2.0).madd(f4_4_t2, -f4_5_t2);
@@ -1964,12 +1982,16 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f4_8_3 = f4_2_t1 - f4_1_t14 - wd4_2;
     let f4_8_5 = wd4_0 + (f4_1_t11 - f4_5_t1);
     let p4_8 = L::load(cpu, load(&a[169]));
-    let adot4_8 = -(p4_8
-        * (e4_5
+    let adot4_8 = p4_8
+        * (ebar4_5
             .madd(
                 f4_8_5,
-                e4_4.madd(f4_8_4, e4_3.madd(f4_8_3, e4_2.madd(f4_8_2, e4_0 * f4_8_0))),
-            )));
+                ebar4_4
+                    .madd(
+                        f4_8_4,
+                        ebar4_3.madd(f4_8_3, ebar4_2.madd(f4_8_2, ebar4_0 * f4_8_0)),
+                    ),
+            ));
     store(&a[392], adot4_8.store());
     let f4_9_5 = f4_4_t3 - (f4_4_t1 + f4_4_t4);
     let f4_9_t1 = L::c(cpu, 2.0) * f4_1_t17;
@@ -1977,32 +1999,37 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f4_9_1 = wd4_3 + (f4_8_t1 + (f4_1_t16 - f4_8_t2 + f4_9_t1));
     let f4_9_4 = f4_5_t4 - wd4_0;
     let p4_9 = L::load(cpu, load(&a[170]));
-    let adot4_9 = -(p4_9
-        * (e4_5
+    let adot4_9 = p4_9
+        * (ebar4_5
             .madd(
                 f4_9_5,
-                e4_4
+                ebar4_4
                     .madd(
                         f4_9_4,
-                        e4_3
+                        ebar4_3
                             .madd(
                                 f4_6_2,
-                                (-e4_2).madd(f4_7_0, e4_1.madd(f4_9_1, e4_0 * f4_9_0)),
+                                (-ebar4_2)
+                                    .madd(f4_7_0, ebar4_1.madd(f4_9_1, ebar4_0 * f4_9_0)),
                             ),
                     ),
-            )));
+            ));
     store(&a[393], adot4_9.store());
     let f4_10_1 = f4_1_t6.madd(f4_1_t8, w4_3 * f4_1_t6);
     let f4_10_2 = f4_1_t4.madd(f4_1_t9, w4_4 * f4_1_t4);
     let f4_10_3 = wd4_3 + (f4_9_t1 - f4_8_t2);
     let f4_10_5 = wd4_5 + (f4_7_t1 + (f4_7_t5 + (f4_1_t18 + f4_7_t4)));
     let p4_10 = L::load(cpu, load(&a[171]));
-    let adot4_10 = -(p4_10
-        * (e4_5
+    let adot4_10 = p4_10
+        * (ebar4_5
             .madd(
                 f4_10_5,
-                e4_4.madd(f4_7_2, e4_3.madd(f4_10_3, e4_2.madd(f4_10_2, e4_1 * f4_10_1))),
-            )));
+                ebar4_4
+                    .madd(
+                        f4_7_2,
+                        ebar4_3.madd(f4_10_3, ebar4_2.madd(f4_10_2, ebar4_1 * f4_10_1)),
+                    ),
+            ));
     store(&a[394], adot4_10.store());
     if let Some(u) = update {
         u.update(
@@ -2032,7 +2059,7 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a4_2 = L::load(cpu, load(&a[273]));
     let a4_1 = L::load(cpu, load(&a[272]));
     let a4_9 = L::load(cpu, load(&a[280]));
-    let n3904 = a4_9
+    let n3845 = a4_9
         .madd(
             f4_9_0,
             a4_8
@@ -2057,9 +2084,9 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[752], n3904.store());
+    store(&a[752], n3845.store());
     let a4_10 = L::load(cpu, load(&a[281]));
-    let n3915 = a4_10
+    let n3856 = a4_10
         .madd(
             f4_10_1,
             a4_9
@@ -2084,8 +2111,8 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[753], n3915.store());
-    let n3916 = a4_10
+    store(&a[753], n3856.store());
+    let n3857 = a4_10
         .madd(
             f4_10_2,
             (-a4_9)
@@ -2114,15 +2141,15 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[754], n3916.store());
-    let n3917 = a4_10.madd(f4_10_3, a4_9.madd(f4_6_2, a4_8.madd(f4_8_3, a4_7 * f4_7_3)));
-    store(&a[755], n3917.store());
-    let n3918 = a4_10.madd(f4_7_2, a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, a4_7 * f4_7_4)));
-    store(&a[756], n3918.store());
-    let n3919 = a4_10.madd(f4_10_5, a4_9.madd(f4_9_5, a4_8.madd(f4_8_5, a4_7 * f4_7_5)));
-    store(&a[757], n3919.store());
+    store(&a[754], n3857.store());
+    let n3858 = a4_10.madd(f4_10_3, a4_9.madd(f4_6_2, a4_8.madd(f4_8_3, a4_7 * f4_7_3)));
+    store(&a[755], n3858.store());
+    let n3859 = a4_10.madd(f4_7_2, a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, a4_7 * f4_7_4)));
+    store(&a[756], n3859.store());
+    let n3860 = a4_10.madd(f4_10_5, a4_9.madd(f4_9_5, a4_8.madd(f4_8_5, a4_7 * f4_7_5)));
+    store(&a[757], n3860.store());
 }
-/// Task 11 `cols_5`: 277 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 5's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 11 `cols_5`: 267 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 5's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_11(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2175,26 +2202,26 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f5_1_2 = f5_1_t13 - f5_1_t14;
     let wd5_0 = L::load(cpu, load(&a[601]));
     let f5_1_0 = wd5_0 + (f5_1_t10 - f5_1_t9);
-    let e5_1 = L::load(cpu, load(&a[606]));
-    let adot5_1_t1 = e5_1 * f5_1_1;
-    let e5_2 = L::load(cpu, load(&a[607]));
-    let e5_0 = L::load(cpu, load(&a[605]));
+    let ebar5_1 = L::load(cpu, load(&a[606]));
+    let adot5_1_t1 = ebar5_1 * f5_1_1;
     let p5_1 = L::load(cpu, load(&a[178]));
-    let adot5_1 = -(p5_1 * (e5_2.madd(f5_1_2, e5_0.madd(f5_1_0, adot5_1_t1))));
+    let ebar5_2 = L::load(cpu, load(&a[607]));
+    let ebar5_0 = L::load(cpu, load(&a[605]));
+    let adot5_1 = p5_1 * (ebar5_2.madd(f5_1_2, ebar5_0.madd(f5_1_0, adot5_1_t1)));
     store(&a[401], adot5_1.store());
     let f5_2_t1 = w5_1 * f5_1_t1;
     let f5_3_0 = f5_1_t9 + f5_1_t10;
     let f5_2_2 = f5_1_t14 + f5_2_t1;
     let wd5_1 = L::load(cpu, load(&a[602]));
     let f5_2_1 = wd5_1 + (f5_1_t11 - f5_1_t12);
-    let adot5_2_t1 = e5_0 * f5_3_0;
+    let adot5_2_t1 = ebar5_0 * f5_3_0;
     let p5_2 = L::load(cpu, load(&a[179]));
-    let adot5_2 = -(p5_2 * (e5_2.madd(f5_2_2, e5_1.madd(f5_2_1, -adot5_2_t1))));
+    let adot5_2 = p5_2 * (ebar5_2.madd(f5_2_2, ebar5_1.madd(f5_2_1, -adot5_2_t1)));
     store(&a[402], adot5_2.store());
     let wd5_2 = L::load(cpu, load(&a[600]));
     let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
     let p5_3 = L::load(cpu, load(&a[180]));
-    let adot5_3 = -(p5_3 * (e5_2.madd(f5_3_2, adot5_2_t1 - adot5_1_t1)));
+    let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, adot5_2_t1 - adot5_1_t1));
     store(&a[403], adot5_3.store());
     let f5_4_t1 = w5_1 * f5_1_t2;
     let f5_4_t2 = w5_0 * f5_1_t1;
@@ -2205,7 +2232,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f5_4_0 = wd5_1 - f5_4_t5;
     let f5_4_1 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_0);
     let p5_4 = L::load(cpu, load(&a[181]));
-    let adot5_4 = -(p5_4 * (e5_2.madd(f5_4_2, e5_1.madd(f5_4_1, e5_0 * f5_4_0))));
+    let adot5_4 = p5_4 * (ebar5_2.madd(f5_4_2, ebar5_1.madd(f5_4_1, ebar5_0 * f5_4_0)));
     store(&a[404], adot5_4.store());
     let f5_5_t1 = f5_1_t3 * f5_1_t7;
     let f5_5_t2 = L::c(cpu, 2.0) * (w5_2 * f5_1_t3);
@@ -2215,13 +2242,13 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f5_5_0 = wd5_2 + (f5_2_t1 + (f5_1_t13 + f5_5_t3));
     let f5_5_2 = wd5_0 + (f5_5_t1 + (f5_1_t10 - f5_5_t4));
     let p5_5 = L::load(cpu, load(&a[182]));
-    let adot5_5 = -(p5_5 * (e5_2.madd(f5_5_2, e5_1.madd(f5_5_1, e5_0 * f5_5_0))));
+    let adot5_5 = p5_5 * (ebar5_2.madd(f5_5_2, ebar5_1.madd(f5_5_1, ebar5_0 * f5_5_0)));
     store(&a[405], adot5_5.store());
     let f5_6_0 = L::c(cpu, 2.0).madd(f5_4_t1, -f5_5_t2);
     let f5_6_1 = wd5_2 + (f5_1_t13 - f5_2_t1);
     let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t11, wd5_1);
     let p5_6 = L::load(cpu, load(&a[183]));
-    let adot5_6 = -(p5_6 * (e5_2.madd(f5_6_2, e5_1.madd(f5_6_1, e5_0 * f5_6_0))));
+    let adot5_6 = p5_6 * (ebar5_2.madd(f5_6_2, ebar5_1.madd(f5_6_1, ebar5_0 * f5_6_0)));
     store(&a[406], adot5_6.store());
     let f5_7_t1 = f5_1_t1 * f5_1_t8;
     let f5_7_0 = w5_1.madd(f5_1_t5, f5_1_t5 * f5_1_t7);
@@ -2240,24 +2267,24 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let wd5_t7 = L::load(cpu, load(&a[595]));
     let wd5_t1 = L::load(cpu, load(&a[593]));
     let f5_7_5 = f5_4_t5 + (wd5_t1 - wd5_t7);
-    let e5_5 = L::load(cpu, load(&a[610]));
-    let e5_4 = L::load(cpu, load(&a[609]));
-    let e5_3 = L::load(cpu, load(&a[608]));
     let p5_7 = L::load(cpu, load(&a[184]));
-    let adot5_7 = -(p5_7
-        * (e5_5
+    let ebar5_5 = L::load(cpu, load(&a[610]));
+    let ebar5_4 = L::load(cpu, load(&a[609]));
+    let ebar5_3 = L::load(cpu, load(&a[608]));
+    let adot5_7 = p5_7
+        * (ebar5_5
             .madd(
                 f5_7_5,
-                e5_4
+                ebar5_4
                     .madd(
                         f5_7_4,
-                        e5_3
+                        ebar5_3
                             .madd(
                                 f5_7_3,
-                                e5_2.madd(f5_7_2, e5_1.madd(f5_7_1, e5_0 * f5_7_0)),
+                                ebar5_2.madd(f5_7_2, ebar5_1.madd(f5_7_1, ebar5_0 * f5_7_0)),
                             ),
                     ),
-            )));
+            ));
     store(&a[407], adot5_7.store());
     let f5_8_t1 = w5_5 * f5_1_t2;
     let f5_8_4 = L::c(cpu, -2.0).madd(f5_4_t2, -f5_5_t2);
@@ -2269,12 +2296,16 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f5_8_3 = f5_2_t1 - f5_1_t13 - wd5_2;
     let f5_8_5 = wd5_0 + (f5_1_t10 - f5_5_t1);
     let p5_8 = L::load(cpu, load(&a[185]));
-    let adot5_8 = -(p5_8
-        * (e5_5
+    let adot5_8 = p5_8
+        * (ebar5_5
             .madd(
                 f5_8_5,
-                e5_4.madd(f5_8_4, e5_3.madd(f5_8_3, e5_2.madd(f5_8_2, e5_0 * f5_8_0))),
-            )));
+                ebar5_4
+                    .madd(
+                        f5_8_4,
+                        ebar5_3.madd(f5_8_3, ebar5_2.madd(f5_8_2, ebar5_0 * f5_8_0)),
+                    ),
+            ));
     store(&a[408], adot5_8.store());
     let f5_9_5 = f5_4_t3 - (f5_4_t1 + f5_4_t4);
     let wd5_t8 = L::load(cpu, load(&a[596]));
@@ -2283,27 +2314,32 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f5_9_1 = wd5_3 + (f5_8_t1 + (L::c(cpu, 2.0).madd(f5_1_t16, f5_1_t15 - f5_8_t2)));
     let f5_9_4 = f5_5_t4 - wd5_0;
     let p5_9 = L::load(cpu, load(&a[186]));
-    let adot5_9 = -(p5_9
-        * (e5_5
+    let adot5_9 = p5_9
+        * (ebar5_5
             .madd(
                 f5_9_5,
-                e5_4
+                ebar5_4
                     .madd(
                         f5_9_4,
-                        e5_3
+                        ebar5_3
                             .madd(
                                 f5_6_2,
-                                (-e5_2).madd(f5_7_0, e5_1.madd(f5_9_1, e5_0 * f5_9_0)),
+                                (-ebar5_2)
+                                    .madd(f5_7_0, ebar5_1.madd(f5_9_1, ebar5_0 * f5_9_0)),
                             ),
                     ),
-            )));
+            ));
     store(&a[409], adot5_9.store());
     let f5_10_0 = f5_1_t5.madd(f5_1_t8, w5_5 * f5_1_t5);
     let f5_10_4 = wd5_4 + (f5_7_t3 - f5_7_t5);
     let f5_10_5 = wd5_5 + (L::c(cpu, 2.0).madd(f5_1_t17, f5_7_t2));
     let p5_10 = L::load(cpu, load(&a[187]));
-    let adot5_10 = -(p5_10
-        * (e5_5.madd(f5_10_5, e5_4.madd(f5_10_4, e5_3.madd(f5_9_1, e5_0 * f5_10_0)))));
+    let adot5_10 = p5_10
+        * (ebar5_5
+            .madd(
+                f5_10_5,
+                ebar5_4.madd(f5_10_4, ebar5_3.madd(f5_9_1, ebar5_0 * f5_10_0)),
+            ));
     store(&a[410], adot5_10.store());
     if let Some(u) = update {
         u.update(
@@ -2332,7 +2368,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a5_2 = L::load(cpu, load(&a[289]));
     let a5_1 = L::load(cpu, load(&a[288]));
     let a5_9 = L::load(cpu, load(&a[296]));
-    let n3784 = a5_9
+    let n3725 = a5_9
         .madd(
             f5_9_1,
             a5_7
@@ -2353,9 +2389,9 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[768], n3784.store());
+    store(&a[768], n3725.store());
     let a5_8 = L::load(cpu, load(&a[295]));
-    let n3785 = (-a5_9)
+    let n3726 = (-a5_9)
         .madd(
             f5_7_0,
             a5_8
@@ -2380,9 +2416,9 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[769], n3785.store());
+    store(&a[769], n3726.store());
     let a5_10 = L::load(cpu, load(&a[297]));
-    let n3793 = a5_10
+    let n3734 = a5_10
         .madd(
             f5_10_0,
             a5_9
@@ -2411,15 +2447,15 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[770], n3793.store());
-    let n3794 = a5_10.madd(f5_9_1, a5_9.madd(f5_6_2, a5_8.madd(f5_8_3, a5_7 * f5_7_3)));
-    store(&a[771], n3794.store());
-    let n3795 = a5_10.madd(f5_10_4, a5_9.madd(f5_9_4, a5_8.madd(f5_8_4, a5_7 * f5_7_4)));
-    store(&a[772], n3795.store());
-    let n3796 = a5_10.madd(f5_10_5, a5_9.madd(f5_9_5, a5_8.madd(f5_8_5, a5_7 * f5_7_5)));
-    store(&a[773], n3796.store());
+    store(&a[770], n3734.store());
+    let n3735 = a5_10.madd(f5_9_1, a5_9.madd(f5_6_2, a5_8.madd(f5_8_3, a5_7 * f5_7_3)));
+    store(&a[771], n3735.store());
+    let n3736 = a5_10.madd(f5_10_4, a5_9.madd(f5_9_4, a5_8.madd(f5_8_4, a5_7 * f5_7_4)));
+    store(&a[772], n3736.store());
+    let n3737 = a5_10.madd(f5_10_5, a5_9.madd(f5_9_5, a5_8.madd(f5_8_5, a5_7 * f5_7_5)));
+    store(&a[773], n3737.store());
 }
-/// Task 12 `cols_6`: 313 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 6's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 12 `cols_6`: 303 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 6's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_12(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2478,26 +2514,26 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f6_1_2 = f6_1_t14 - f6_1_t15;
     let wd6_0 = L::load(cpu, load(&a[649]));
     let f6_1_0 = wd6_0 + (f6_1_t11 - f6_1_t10);
-    let e6_1 = L::load(cpu, load(&a[654]));
-    let adot6_1_t1 = e6_1 * f6_1_1;
-    let e6_2 = L::load(cpu, load(&a[655]));
-    let e6_0 = L::load(cpu, load(&a[653]));
+    let ebar6_1 = L::load(cpu, load(&a[654]));
+    let adot6_1_t1 = ebar6_1 * f6_1_1;
     let p6_1 = L::load(cpu, load(&a[194]));
-    let adot6_1 = -(p6_1 * (e6_2.madd(f6_1_2, e6_0.madd(f6_1_0, adot6_1_t1))));
+    let ebar6_2 = L::load(cpu, load(&a[655]));
+    let ebar6_0 = L::load(cpu, load(&a[653]));
+    let adot6_1 = p6_1 * (ebar6_2.madd(f6_1_2, ebar6_0.madd(f6_1_0, adot6_1_t1)));
     store(&a[417], adot6_1.store());
     let f6_2_t1 = w6_1 * f6_1_t1;
     let f6_3_0 = f6_1_t10 + f6_1_t11;
     let f6_2_2 = f6_1_t15 + f6_2_t1;
     let wd6_1 = L::load(cpu, load(&a[650]));
     let f6_2_1 = wd6_1 + (f6_1_t12 - f6_1_t13);
-    let adot6_2_t1 = e6_0 * f6_3_0;
+    let adot6_2_t1 = ebar6_0 * f6_3_0;
     let p6_2 = L::load(cpu, load(&a[195]));
-    let adot6_2 = -(p6_2 * (e6_2.madd(f6_2_2, e6_1.madd(f6_2_1, -adot6_2_t1))));
+    let adot6_2 = p6_2 * (ebar6_2.madd(f6_2_2, ebar6_1.madd(f6_2_1, -adot6_2_t1)));
     store(&a[418], adot6_2.store());
     let wd6_2 = L::load(cpu, load(&a[648]));
     let f6_3_2 = wd6_2 + (f6_1_t14 + f6_1_t15);
     let p6_3 = L::load(cpu, load(&a[196]));
-    let adot6_3 = -(p6_3 * (e6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1)));
+    let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1));
     store(&a[419], adot6_3.store());
     let f6_4_t1 = w6_1 * f6_1_t2;
     let f6_4_t2 = w6_0 * f6_1_t1;
@@ -2508,7 +2544,7 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f6_4_0 = wd6_1 - f6_4_t5;
     let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t11, wd6_0);
     let p6_4 = L::load(cpu, load(&a[197]));
-    let adot6_4 = -(p6_4 * (e6_2.madd(f6_4_2, e6_1.madd(f6_4_1, e6_0 * f6_4_0))));
+    let adot6_4 = p6_4 * (ebar6_2.madd(f6_4_2, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
     store(&a[420], adot6_4.store());
     let f6_5_t1 = f6_1_t3 * f6_1_t7;
     let f6_5_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t3);
@@ -2518,13 +2554,13 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f6_5_0 = wd6_2 + (f6_2_t1 + (f6_1_t14 + f6_5_t3));
     let f6_5_2 = wd6_0 + (f6_5_t1 + (f6_1_t11 - f6_5_t4));
     let p6_5 = L::load(cpu, load(&a[198]));
-    let adot6_5 = -(p6_5 * (e6_2.madd(f6_5_2, e6_1.madd(f6_5_1, e6_0 * f6_5_0))));
+    let adot6_5 = p6_5 * (ebar6_2.madd(f6_5_2, ebar6_1.madd(f6_5_1, ebar6_0 * f6_5_0)));
     store(&a[421], adot6_5.store());
     let f6_6_0 = L::c(cpu, 2.0).madd(f6_4_t1, -f6_5_t2);
     let f6_6_1 = wd6_2 + (f6_1_t14 - f6_2_t1);
     let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t12, wd6_1);
     let p6_6 = L::load(cpu, load(&a[199]));
-    let adot6_6 = -(p6_6 * (e6_2.madd(f6_6_2, e6_1.madd(f6_6_1, e6_0 * f6_6_0))));
+    let adot6_6 = p6_6 * (ebar6_2.madd(f6_6_2, ebar6_1.madd(f6_6_1, ebar6_0 * f6_6_0)));
     store(&a[422], adot6_6.store());
     let f6_7_t1 = w6_4 * f6_1_t1;
     let f6_7_t2 = f6_1_t1 * f6_1_t8;
@@ -2545,24 +2581,24 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
     let wd6_t3 = L::load(cpu, load(&a[644]));
     let wd6_t1 = L::load(cpu, load(&a[642]));
     let f6_7_5 = f6_4_t5 + (wd6_t1 - wd6_t3);
-    let e6_5 = L::load(cpu, load(&a[658]));
-    let e6_4 = L::load(cpu, load(&a[657]));
-    let e6_3 = L::load(cpu, load(&a[656]));
     let p6_7 = L::load(cpu, load(&a[200]));
-    let adot6_7 = -(p6_7
-        * (e6_5
+    let ebar6_5 = L::load(cpu, load(&a[658]));
+    let ebar6_4 = L::load(cpu, load(&a[657]));
+    let ebar6_3 = L::load(cpu, load(&a[656]));
+    let adot6_7 = p6_7
+        * (ebar6_5
             .madd(
                 f6_7_5,
-                e6_4
+                ebar6_4
                     .madd(
                         f6_7_4,
-                        e6_3
+                        ebar6_3
                             .madd(
                                 f6_7_3,
-                                e6_2.madd(f6_7_2, e6_1.madd(f6_7_1, e6_0 * f6_7_0)),
+                                ebar6_2.madd(f6_7_2, ebar6_1.madd(f6_7_1, ebar6_0 * f6_7_0)),
                             ),
                     ),
-            )));
+            ));
     store(&a[423], adot6_7.store());
     let f6_8_t1 = w6_5 * f6_1_t2;
     let f6_8_t2 = f6_1_t3 * f6_1_t9;
@@ -2579,20 +2615,20 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f6_8_3 = f6_2_t1 - f6_1_t14 - wd6_2;
     let f6_8_5 = wd6_0 + (f6_1_t11 - f6_5_t1);
     let p6_8 = L::load(cpu, load(&a[201]));
-    let adot6_8 = -(p6_8
-        * (e6_5
+    let adot6_8 = p6_8
+        * (ebar6_5
             .madd(
                 f6_8_5,
-                e6_4
+                ebar6_4
                     .madd(
                         f6_8_4,
-                        e6_3
+                        ebar6_3
                             .madd(
                                 f6_8_3,
-                                e6_2.madd(f6_8_2, e6_1.madd(f6_8_1, e6_0 * f6_8_0)),
+                                ebar6_2.madd(f6_8_2, ebar6_1.madd(f6_8_1, ebar6_0 * f6_8_0)),
                             ),
                     ),
-            )));
+            ));
     store(&a[424], adot6_8.store());
     let f6_9_5 = f6_4_t3 - (f6_4_t1 + f6_4_t4);
     let f6_9_t1 = L::c(cpu, 2.0) * f6_1_t18;
@@ -2602,20 +2638,21 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f6_9_1 = wd6_3 + (f6_8_t2 + (f6_1_t17 - f6_8_t3 + f6_9_t1));
     let f6_9_4 = f6_5_t4 - wd6_0;
     let p6_9 = L::load(cpu, load(&a[202]));
-    let adot6_9 = -(p6_9
-        * (e6_5
+    let adot6_9 = p6_9
+        * (ebar6_5
             .madd(
                 f6_9_5,
-                e6_4
+                ebar6_4
                     .madd(
                         f6_9_4,
-                        e6_3
+                        ebar6_3
                             .madd(
                                 f6_6_2,
-                                (-e6_2).madd(f6_7_0, e6_1.madd(f6_9_1, e6_0 * f6_9_0)),
+                                (-ebar6_2)
+                                    .madd(f6_7_0, ebar6_1.madd(f6_9_1, ebar6_0 * f6_9_0)),
                             ),
                     ),
-            )));
+            ));
     store(&a[425], adot6_9.store());
     let f6_10_0 = f6_1_t5.madd(f6_1_t8, w6_5 * f6_1_t5);
     let f6_10_t1 = f6_1_t4.madd(f6_1_t8, w6_5 * f6_1_t4);
@@ -2624,20 +2661,21 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f6_10_4 = wd6_4 + (f6_7_t5 - f6_7_t7);
     let f6_10_5 = wd6_5 + f6_7_t4;
     let p6_10 = L::load(cpu, load(&a[203]));
-    let adot6_10 = -(p6_10
-        * (e6_5
+    let adot6_10 = p6_10
+        * (ebar6_5
             .madd(
                 f6_10_5,
-                e6_4
+                ebar6_4
                     .madd(
                         f6_10_4,
-                        e6_3
+                        ebar6_3
                             .madd(
                                 f6_10_3,
-                                e6_2.madd(f6_10_2, (-e6_1).madd(f6_10_t1, e6_0 * f6_10_0)),
+                                ebar6_2
+                                    .madd(f6_10_2, (-ebar6_1).madd(f6_10_t1, ebar6_0 * f6_10_0)),
                             ),
                     ),
-            )));
+            ));
     store(&a[426], adot6_10.store());
     if let Some(u) = update {
         u.update(
@@ -2668,7 +2706,7 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a6_2 = L::load(cpu, load(&a[305]));
     let a6_1 = L::load(cpu, load(&a[304]));
     let a6_10 = L::load(cpu, load(&a[313]));
-    let n3648 = a6_10
+    let n3589 = a6_10
         .madd(
             f6_10_0,
             a6_9
@@ -2697,8 +2735,8 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[784], n3648.store());
-    let n3649 = (-a6_10)
+    store(&a[784], n3589.store());
+    let n3590 = (-a6_10)
         .madd(
             f6_10_t1,
             a6_9
@@ -2727,8 +2765,8 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[785], n3649.store());
-    let n3650 = a6_10
+    store(&a[785], n3590.store());
+    let n3591 = a6_10
         .madd(
             f6_10_2,
             (-a6_9)
@@ -2757,15 +2795,15 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[786], n3650.store());
-    let n3651 = a6_10.madd(f6_10_3, a6_9.madd(f6_6_2, a6_8.madd(f6_8_3, a6_7 * f6_7_3)));
-    store(&a[787], n3651.store());
-    let n3652 = a6_10.madd(f6_10_4, a6_9.madd(f6_9_4, a6_8.madd(f6_8_4, a6_7 * f6_7_4)));
-    store(&a[788], n3652.store());
-    let n3653 = a6_10.madd(f6_10_5, a6_9.madd(f6_9_5, a6_8.madd(f6_8_5, a6_7 * f6_7_5)));
-    store(&a[789], n3653.store());
+    store(&a[786], n3591.store());
+    let n3592 = a6_10.madd(f6_10_3, a6_9.madd(f6_6_2, a6_8.madd(f6_8_3, a6_7 * f6_7_3)));
+    store(&a[787], n3592.store());
+    let n3593 = a6_10.madd(f6_10_4, a6_9.madd(f6_9_4, a6_8.madd(f6_8_4, a6_7 * f6_7_4)));
+    store(&a[788], n3593.store());
+    let n3594 = a6_10.madd(f6_10_5, a6_9.madd(f6_9_5, a6_8.madd(f6_8_5, a6_7 * f6_7_5)));
+    store(&a[789], n3594.store());
 }
-/// Task 13 `cols_7`: 324 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 7's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 13 `cols_7`: 314 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 7's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_13(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2829,25 +2867,25 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f7_1_2 = f7_1_t15 - f7_1_t16;
     let wd7_0 = L::load(cpu, load(&a[701]));
     let f7_1_0 = wd7_0 - (f7_1_t11 + f7_1_t12);
-    let e7_2 = L::load(cpu, load(&a[707]));
-    let e7_1 = L::load(cpu, load(&a[706]));
-    let e7_0 = L::load(cpu, load(&a[705]));
     let p7_1 = L::load(cpu, load(&a[210]));
-    let adot7_1 = -(p7_1 * (e7_2.madd(f7_1_2, e7_1.madd(f7_1_1, e7_0 * f7_1_0))));
+    let ebar7_2 = L::load(cpu, load(&a[707]));
+    let ebar7_1 = L::load(cpu, load(&a[706]));
+    let ebar7_0 = L::load(cpu, load(&a[705]));
+    let adot7_1 = p7_1 * (ebar7_2.madd(f7_1_2, ebar7_1.madd(f7_1_1, ebar7_0 * f7_1_0)));
     store(&a[433], adot7_1.store());
     let f7_2_0 = f7_1_t12 - f7_1_t11;
     let f7_2_2 = f7_1_t16 - f7_1_t15;
     let wd7_1 = L::load(cpu, load(&a[702]));
     let f7_2_1 = wd7_1 + (f7_1_t13 + f7_1_t14);
     let p7_2 = L::load(cpu, load(&a[211]));
-    let adot7_2 = -(p7_2 * (e7_2.madd(f7_2_2, e7_1.madd(f7_2_1, e7_0 * f7_2_0))));
+    let adot7_2 = p7_2 * (ebar7_2.madd(f7_2_2, ebar7_1.madd(f7_2_1, ebar7_0 * f7_2_0)));
     store(&a[434], adot7_2.store());
     let f7_3_0 = f7_1_t11 - f7_1_t12;
     let f7_3_1 = f7_1_t14 - f7_1_t13;
     let wd7_2 = L::load(cpu, load(&a[700]));
     let f7_3_2 = wd7_2 + (f7_1_t15 + f7_1_t16);
     let p7_3 = L::load(cpu, load(&a[212]));
-    let adot7_3 = -(p7_3 * (e7_2.madd(f7_3_2, e7_1.madd(f7_3_1, e7_0 * f7_3_0))));
+    let adot7_3 = p7_3 * (ebar7_2.madd(f7_3_2, ebar7_1.madd(f7_3_1, ebar7_0 * f7_3_0)));
     store(&a[435], adot7_3.store());
     let f7_4_t1 = w7_t7 * f7_1_t2;
     let f7_4_t2 = w7_0 * f7_1_t1;
@@ -2856,7 +2894,7 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f7_4_0 = wd7_1 + (f7_1_t14 - f7_1_t23);
     let f7_4_1 = (-L::c(cpu, 2.0)).madd(f7_1_t12, wd7_0);
     let p7_4 = L::load(cpu, load(&a[213]));
-    let adot7_4 = -(p7_4 * (e7_2.madd(f7_4_2, e7_1.madd(f7_4_1, e7_0 * f7_4_0))));
+    let adot7_4 = p7_4 * (ebar7_2.madd(f7_4_2, ebar7_1.madd(f7_4_1, ebar7_0 * f7_4_0)));
     store(&a[436], adot7_4.store());
     let f7_5_t1 = f7_1_t1 * f7_1_t7;
     let f7_5_t2 = L::c(cpu, 2.0) * (w7_2 * f7_1_t3);
@@ -2865,7 +2903,7 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f7_5_0 = L::c(cpu, 2.0).madd(f7_1_t16, wd7_2);
     let f7_5_2 = wd7_0 - f7_5_t3;
     let p7_5 = L::load(cpu, load(&a[214]));
-    let adot7_5 = -(p7_5 * (e7_2.madd(f7_5_2, e7_1.madd(f7_5_1, e7_0 * f7_5_0))));
+    let adot7_5 = p7_5 * (ebar7_2.madd(f7_5_2, ebar7_1.madd(f7_5_1, ebar7_0 * f7_5_0)));
     store(&a[437], adot7_5.store());
     let f7_6_t1 = f7_1_t2 * f7_1_t7;
     let f7_6_0 = L::c(cpu, -2.0).madd(f7_4_t1, -f7_5_t2);
@@ -2874,7 +2912,7 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f7_6_1 = wd7_2 + (f7_6_t1 + (f7_1_t16 + f7_6_t2));
     let f7_6_2 = wd7_1 + (f7_1_t23 + (f7_1_t14 + f7_6_t3));
     let p7_6 = L::load(cpu, load(&a[215]));
-    let adot7_6 = -(p7_6 * (e7_2.madd(f7_6_2, e7_1.madd(f7_6_1, e7_0 * f7_6_0))));
+    let adot7_6 = p7_6 * (ebar7_2.madd(f7_6_2, ebar7_1.madd(f7_6_1, ebar7_0 * f7_6_0)));
     store(&a[438], adot7_6.store());
     let f7_7_t1 = w7_4 * f7_1_t1;
     let f7_7_t2 = f7_1_t1 * f7_1_t8;
@@ -2898,16 +2936,20 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
     let wd7_t2 = L::load(cpu, load(&a[694]));
     let wd7_t8 = L::load(cpu, load(&a[696]));
     let f7_7_5 = f7_1_t23 - f7_1_t14 + (wd7_t8 - wd7_t2);
-    let e7_5 = L::load(cpu, load(&a[710]));
-    let e7_4 = L::load(cpu, load(&a[709]));
-    let e7_3 = L::load(cpu, load(&a[708]));
     let p7_7 = L::load(cpu, load(&a[216]));
-    let adot7_7 = -(p7_7
-        * (e7_5
+    let ebar7_5 = L::load(cpu, load(&a[710]));
+    let ebar7_4 = L::load(cpu, load(&a[709]));
+    let ebar7_3 = L::load(cpu, load(&a[708]));
+    let adot7_7 = p7_7
+        * (ebar7_5
             .madd(
                 f7_7_5,
-                e7_4.madd(f7_7_4, e7_3.madd(f7_7_3, e7_2.madd(f7_7_2, e7_1 * f7_7_1))),
-            )));
+                ebar7_4
+                    .madd(
+                        f7_7_4,
+                        ebar7_3.madd(f7_7_3, ebar7_2.madd(f7_7_2, ebar7_1 * f7_7_1)),
+                    ),
+            ));
     store(&a[439], adot7_7.store());
     let f7_8_t1 = w7_5 * f7_1_t2;
     let f7_8_t2 = f7_1_t3 * f7_1_t10;
@@ -2922,20 +2964,21 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f7_8_2 = f7_8_t4 - f7_1_t18 + f7_8_t5 - f7_8_t1 - f7_8_t2 - wd7_3;
     let f7_8_t6 = wd7_2 + f7_6_t2;
     let p7_8 = L::load(cpu, load(&a[217]));
-    let adot7_8 = -(p7_8
-        * (e7_5
+    let adot7_8 = p7_8
+        * (ebar7_5
             .madd(
                 f7_4_1,
-                e7_4
+                ebar7_4
                     .madd(
                         f7_8_4,
-                        (-e7_3)
+                        (-ebar7_3)
                             .madd(
                                 f7_8_t6,
-                                e7_2.madd(f7_8_2, (-e7_1).madd(f7_9_2, e7_0 * f7_8_0)),
+                                ebar7_2
+                                    .madd(f7_8_2, (-ebar7_1).madd(f7_9_2, ebar7_0 * f7_8_0)),
                             ),
                     ),
-            )));
+            ));
     store(&a[440], adot7_8.store());
     let f7_9_5 = f7_5_t1 + (f7_4_t3 - f7_4_t2);
     let f7_9_t1 = L::c(cpu, 2.0) * f7_1_t20;
@@ -2946,20 +2989,21 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
     let wd7_t1 = L::load(cpu, load(&a[693]));
     let f7_9_4 = f7_5_t3 + (wd7_t1 - wd7_t5);
     let p7_9 = L::load(cpu, load(&a[218]));
-    let adot7_9 = -(p7_9
-        * (e7_5
+    let adot7_9 = p7_9
+        * (ebar7_5
             .madd(
                 f7_9_5,
-                e7_4
+                ebar7_4
                     .madd(
                         f7_9_4,
-                        e7_3
+                        ebar7_3
                             .madd(
                                 f7_9_3,
-                                e7_2.madd(f7_9_2, (-e7_0).madd(f7_9_t2, e7_1 * f7_9_1)),
+                                ebar7_2
+                                    .madd(f7_9_2, (-ebar7_0).madd(f7_9_t2, ebar7_1 * f7_9_1)),
                             ),
                     ),
-            )));
+            ));
     store(&a[441], adot7_9.store());
     let f7_10_0 = f7_1_t5.madd(f7_1_t8, w7_5 * f7_1_t5);
     let f7_10_1 = f7_1_t6.madd(f7_1_t9, w7_3 * f7_1_t6);
@@ -2968,20 +3012,21 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f7_10_4 = wd7_4 + (f7_7_t4 + (f7_9_t1 + (f7_1_t19 + f7_7_t7)));
     let f7_10_5 = wd7_5 + (f7_7_t1 + (f7_8_t3 + (f7_1_t21 + f7_7_t5)));
     let p7_10 = L::load(cpu, load(&a[219]));
-    let adot7_10 = -(p7_10
-        * (e7_5
+    let adot7_10 = p7_10
+        * (ebar7_5
             .madd(
                 f7_10_5,
-                e7_4
+                ebar7_4
                     .madd(
                         f7_10_4,
-                        e7_3
+                        ebar7_3
                             .madd(
                                 f7_10_3,
-                                e7_2.madd(f7_10_2, e7_1.madd(f7_10_1, e7_0 * f7_10_0)),
+                                ebar7_2
+                                    .madd(f7_10_2, ebar7_1.madd(f7_10_1, ebar7_0 * f7_10_0)),
                             ),
                     ),
-            )));
+            ));
     store(&a[442], adot7_10.store());
     if let Some(u) = update {
         u.update(
@@ -3152,9 +3197,9 @@ fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     let F6_t3 = sin_q7 * F7_0;
     let F7_1 = L::load(cpu, load(&a[801]));
     let F6_t4 = X7_00 * F7_1;
-    let n3648 = L::load(cpu, load(&a[784]));
+    let n3589 = L::load(cpu, load(&a[784]));
     let F7_5 = L::load(cpu, load(&a[805]));
-    let F6_0 = n3648
+    let F6_0 = n3589
         + ((-L::c(cpu, 0.0000003563008950246177))
             .madd(
                 F7_5,
@@ -3166,9 +3211,9 @@ fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     ),
             ));
     store(&a[816], F6_0.store());
-    let n3649 = L::load(cpu, load(&a[785]));
+    let n3590 = L::load(cpu, load(&a[785]));
     let F7_2 = L::load(cpu, load(&a[802]));
-    let F6_1 = n3649
+    let F6_1 = n3590
         + (L::c(cpu, 0.0000002791635878543396)
             .madd(
                 F7_5,
@@ -3188,10 +3233,10 @@ fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     ),
             ));
     store(&a[817], F6_1.store());
-    let n3650 = L::load(cpu, load(&a[786]));
+    let n3591 = L::load(cpu, load(&a[786]));
     let X7_42 = L::load(cpu, load(&a[662]));
     let X7_t1 = L::load(cpu, load(&a[661]));
-    let F6_2 = n3650
+    let F6_2 = n3591
         + (L::c(cpu, 0.07599999999948728)
             .madd(
                 F7_5,
@@ -3211,11 +3256,11 @@ fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     ),
             ));
     store(&a[818], F6_2.store());
-    let n3651 = L::load(cpu, load(&a[787]));
-    let F6_3 = n3651 + ((-sin_q7).madd(F7_4, X7_00 * F7_3));
+    let n3592 = L::load(cpu, load(&a[787]));
+    let F6_3 = n3592 + ((-sin_q7).madd(F7_4, X7_00 * F7_3));
     store(&a[819], F6_3.store());
-    let n3652 = L::load(cpu, load(&a[788]));
-    let F6_4 = n3652
+    let n3593 = L::load(cpu, load(&a[788]));
+    let F6_4 = n3593
         + (L::c(cpu, 0.9999999999932537)
             .madd(
                 F7_5,
@@ -3223,8 +3268,8 @@ fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     .madd(F6_t2, L::c(cpu, -0.000003673205103346574) * F6_t1),
             ));
     store(&a[820], F6_4.store());
-    let n3653 = L::load(cpu, load(&a[789]));
-    let F6_5 = n3653
+    let n3594 = L::load(cpu, load(&a[789]));
+    let F6_5 = n3594
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(
                 F7_5,
@@ -3262,12 +3307,12 @@ fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     let F5_t3 = sin_q6 * F6_3;
     let F6_4 = L::load(cpu, load(&a[820]));
     let F5_t4 = X6_00 * F6_4;
-    let n3793 = L::load(cpu, load(&a[770]));
-    let F5_0 = n3793 + ((-sin_q6).madd(F6_1, X6_00 * F6_0));
+    let n3734 = L::load(cpu, load(&a[770]));
+    let F5_0 = n3734 + ((-sin_q6).madd(F6_1, X6_00 * F6_0));
     store(&a[832], F5_0.store());
-    let n3784 = L::load(cpu, load(&a[768]));
+    let n3725 = L::load(cpu, load(&a[768]));
     let F6_2 = L::load(cpu, load(&a[818]));
-    let F5_1 = n3784
+    let F5_1 = n3725
         + ((-L::c(cpu, 0.9999999999932537))
             .madd(
                 F6_2,
@@ -3275,8 +3320,8 @@ fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     .madd(F5_t2, L::c(cpu, -0.000003673205103346574) * F5_t1),
             ));
     store(&a[833], F5_1.store());
-    let n3785 = L::load(cpu, load(&a[769]));
-    let F5_2 = n3785
+    let n3726 = L::load(cpu, load(&a[769]));
+    let F5_2 = n3726
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(
                 F6_2,
@@ -3284,12 +3329,12 @@ fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     .madd(F5_t2, L::c(cpu, 0.9999999999932537) * F5_t1),
             ));
     store(&a[834], F5_2.store());
-    let n3794 = L::load(cpu, load(&a[771]));
-    let F5_3 = n3794 + ((-sin_q6).madd(F6_4, X6_00 * F6_3));
+    let n3735 = L::load(cpu, load(&a[771]));
+    let F5_3 = n3735 + ((-sin_q6).madd(F6_4, X6_00 * F6_3));
     store(&a[835], F5_3.store());
-    let n3795 = L::load(cpu, load(&a[772]));
+    let n3736 = L::load(cpu, load(&a[772]));
     let F6_5 = L::load(cpu, load(&a[821]));
-    let F5_4 = n3795
+    let F5_4 = n3736
         + ((-L::c(cpu, 0.9999999999932537))
             .madd(
                 F6_5,
@@ -3297,8 +3342,8 @@ fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     .madd(F5_t4, L::c(cpu, -0.000003673205103346574) * F5_t3),
             ));
     store(&a[836], F5_4.store());
-    let n3796 = L::load(cpu, load(&a[773]));
-    let F5_5 = n3796
+    let n3737 = L::load(cpu, load(&a[773]));
+    let F5_5 = n3737
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(
                 F6_5,
@@ -3336,9 +3381,9 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     let F4_t3 = sin_q5 * F5_0;
     let F5_1 = L::load(cpu, load(&a[833]));
     let F4_t4 = X5_00 * F5_1;
-    let n3904 = L::load(cpu, load(&a[752]));
+    let n3845 = L::load(cpu, load(&a[752]));
     let F5_5 = L::load(cpu, load(&a[837]));
-    let F4_0 = n3904
+    let F4_0 = n3845
         + (L::c(cpu, 0.0000012580727478962017)
             .madd(
                 F5_5,
@@ -3350,9 +3395,9 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     ),
             ));
     store(&a[848], F4_0.store());
-    let n3915 = L::load(cpu, load(&a[753]));
+    let n3856 = L::load(cpu, load(&a[753]));
     let F5_2 = L::load(cpu, load(&a[834]));
-    let F4_1 = n3915
+    let F4_1 = n3856
         + (L::c(cpu, 0.00000028467339550935945)
             .madd(
                 F5_5,
@@ -3372,10 +3417,10 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     ),
             ));
     store(&a[849], F4_1.store());
-    let n3916 = L::load(cpu, load(&a[754]));
+    let n3857 = L::load(cpu, load(&a[754]));
     let X5_t1 = L::load(cpu, load(&a[565]));
     let X5_32 = L::load(cpu, load(&a[566]));
-    let F4_2 = n3916
+    let F4_2 = n3857
         + ((-L::c(cpu, 0.07749999999947717))
             .madd(
                 F5_5,
@@ -3395,11 +3440,11 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     ),
             ));
     store(&a[850], F4_2.store());
-    let n3917 = L::load(cpu, load(&a[755]));
-    let F4_3 = n3917 + ((-sin_q5).madd(F5_4, X5_00 * F5_3));
+    let n3858 = L::load(cpu, load(&a[755]));
+    let F4_3 = n3858 + ((-sin_q5).madd(F5_4, X5_00 * F5_3));
     store(&a[851], F4_3.store());
-    let n3918 = L::load(cpu, load(&a[756]));
-    let F4_4 = n3918
+    let n3859 = L::load(cpu, load(&a[756]));
+    let F4_4 = n3859
         + ((-L::c(cpu, 0.9999999999932537))
             .madd(
                 F5_5,
@@ -3407,8 +3452,8 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     .madd(F4_t2, L::c(cpu, -0.000003673205103346574) * F4_t1),
             ));
     store(&a[852], F4_4.store());
-    let n3919 = L::load(cpu, load(&a[757]));
-    let F4_5 = n3919
+    let n3860 = L::load(cpu, load(&a[757]));
+    let F4_5 = n3860
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(
                 F5_5,
@@ -3446,13 +3491,13 @@ fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     let F3_t3 = sin_q4 * F4_3;
     let F4_4 = L::load(cpu, load(&a[852]));
     let F3_t4 = X4_00 * F4_4;
-    let n4048 = L::load(cpu, load(&a[736]));
-    let F3_0 = n4048 + ((-sin_q4).madd(F4_1, X4_00 * F4_0));
+    let n3989 = L::load(cpu, load(&a[736]));
+    let F3_0 = n3989 + ((-sin_q4).madd(F4_1, X4_00 * F4_0));
     store(&a[864], F3_0.store());
-    let n4049 = L::load(cpu, load(&a[737]));
+    let n3990 = L::load(cpu, load(&a[737]));
     let F4_5 = L::load(cpu, load(&a[853]));
     let F4_2 = L::load(cpu, load(&a[850]));
-    let F3_1 = n4049
+    let F3_1 = n3990
         + (L::c(cpu, 0.00000019284326792569511)
             .madd(
                 F4_5,
@@ -3472,8 +3517,8 @@ fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     ),
             ));
     store(&a[865], F3_1.store());
-    let n4057 = L::load(cpu, load(&a[738]));
-    let F3_2 = n4057
+    let n3998 = L::load(cpu, load(&a[738]));
+    let F3_2 = n3998
         + ((-L::c(cpu, 0.052499999999645816))
             .madd(
                 F4_5,
@@ -3493,11 +3538,11 @@ fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     ),
             ));
     store(&a[866], F3_2.store());
-    let n4058 = L::load(cpu, load(&a[739]));
-    let F3_3 = n4058 + ((-sin_q4).madd(F4_4, X4_00 * F4_3));
+    let n3999 = L::load(cpu, load(&a[739]));
+    let F3_3 = n3999 + ((-sin_q4).madd(F4_4, X4_00 * F4_3));
     store(&a[867], F3_3.store());
-    let n4059 = L::load(cpu, load(&a[740]));
-    let F3_4 = n4059
+    let n4000 = L::load(cpu, load(&a[740]));
+    let F3_4 = n4000
         + ((-L::c(cpu, 0.9999999999932537))
             .madd(
                 F4_5,
@@ -3505,8 +3550,8 @@ fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     .madd(F3_t4, L::c(cpu, -0.000003673205103346574) * F3_t3),
             ));
     store(&a[868], F3_4.store());
-    let n4060 = L::load(cpu, load(&a[741]));
-    let F3_5 = n4060
+    let n4001 = L::load(cpu, load(&a[741]));
+    let F3_5 = n4001
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(
                 F4_5,
@@ -3540,11 +3585,11 @@ fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     let X3_00 = L::load(cpu, load(&a[482]));
     let F3_1 = L::load(cpu, load(&a[865]));
     let F2_t2 = X3_00 * F3_1;
-    let n4185 = L::load(cpu, load(&a[721]));
+    let n4126 = L::load(cpu, load(&a[721]));
     let F3_5 = L::load(cpu, load(&a[869]));
     let F3_4 = L::load(cpu, load(&a[868]));
     let F3_3 = L::load(cpu, load(&a[867]));
-    let F2_0 = n4185
+    let F2_0 = n4126
         + (L::c(cpu, 0.000001076249095280546)
             .madd(
                 F3_5,
@@ -3556,9 +3601,9 @@ fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     ),
             ));
     store(&a[880], F2_0.store());
-    let n4187 = L::load(cpu, load(&a[722]));
+    let n4128 = L::load(cpu, load(&a[722]));
     let F3_2 = L::load(cpu, load(&a[866]));
-    let F2_1 = n4187
+    let F2_1 = n4128
         + ((-L::c(cpu, 0.9999999999932537))
             .madd(
                 F3_2,
@@ -3566,8 +3611,8 @@ fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     .madd(F2_t2, L::c(cpu, -0.000003673205103346574) * F2_t1),
             ));
     store(&a[881], F2_1.store());
-    let n4174 = L::load(cpu, load(&a[720]));
-    let F2_2 = n4174
+    let n4115 = L::load(cpu, load(&a[720]));
+    let F2_2 = n4115
         + ((-L::c(cpu, 0.293))
             .madd(
                 sin_q3 * F3_4,
@@ -3607,9 +3652,9 @@ fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     let a1_3 = L::load(cpu, load(&a[226]));
     let F2_2 = L::load(cpu, load(&a[882]));
     let F2_1 = L::load(cpu, load(&a[881]));
-    let X2_00 = L::load(cpu, load(&a[452]));
+    let X2_00 = L::load(cpu, load(&a[453]));
     let F2_0 = L::load(cpu, load(&a[880]));
-    let sin_q2 = L::load(cpu, load(&a[451]));
+    let sin_q2 = L::load(cpu, load(&a[452]));
     let F1_2 = a1_3
         .madd(
             qddr1,
@@ -3719,7 +3764,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     tasks: &[
         TaskSpec {
             name: "up_1",
-            cost: 23,
+            cost: 24,
             preds: &[],
             run: |a, _| task_0(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
@@ -3768,28 +3813,28 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "cols_1",
-            cost: 3,
+            cost: 2,
             preds: &[(0, 2)],
             run: |a, update| task_7(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[0],
         },
         TaskSpec {
             name: "cols_2",
-            cost: 167,
+            cost: 158,
             preds: &[(0, 2), (1, 14)],
             run: |a, update| task_8(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[1],
         },
         TaskSpec {
             name: "cols_3",
-            cost: 243,
+            cost: 233,
             preds: &[(2, 28)],
             run: |a, update| task_9(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[2],
         },
         TaskSpec {
             name: "cols_4",
-            cost: 296,
+            cost: 286,
             preds: &[(3, 33)],
             run: |a, update| task_10(
                 a.try_into().expect("arena sized by GRAPH"),
@@ -3799,7 +3844,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "cols_5",
-            cost: 277,
+            cost: 267,
             preds: &[(4, 32)],
             run: |a, update| task_11(
                 a.try_into().expect("arena sized by GRAPH"),
@@ -3809,7 +3854,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "cols_6",
-            cost: 313,
+            cost: 303,
             preds: &[(4, 2), (5, 33)],
             run: |a, update| task_12(
                 a.try_into().expect("arena sized by GRAPH"),
@@ -3819,7 +3864,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "cols_7",
-            cost: 324,
+            cost: 314,
             preds: &[(6, 38)],
             run: |a, update| task_13(
                 a.try_into().expect("arena sized by GRAPH"),

@@ -8,7 +8,7 @@
 //! several links). Tasks are named `up_k` for a one-link segment, `up_a-b` for links `a..=b`.
 //!
 //! Per link `k`: `up_k` (the upward chain: `q̇_r,k`, `q̈_r,k`, `s_k`, `X_k`, `v_k`, `w_k`,
-//! `w'_k`, `e_k`), `cols_k` (the regressor columns `f_k^i`, the updates `ȧ_k^i` and every part
+//! `w'_k`, `ē_k`), `cols_k` (the regressor columns `f_k^i`, the updates `ȧ_k^i` and every part
 //! of `F_k` and `τ_k` that does not depend on the force coming down from link `k + 1`: the local
 //! sum `Σ_i f_k^i â_k^i` and `K_d,k s_k`) and `down_k` (the rest: `F_k = X_{k+1}ᵀ F_{k+1} + …`
 //! and `τ_k`). Link `k`'s upward step and columns read only inputs and upward steps of links at

@@ -402,7 +402,7 @@ fn family(q: &Quantity) -> (&'static str, usize, Option<usize>) {
         Quantity::V(k) => ("v", k, None),
         Quantity::W(k) => ("w", k, None),
         Quantity::Wd(k) => ("wd", k, None),
-        Quantity::E(k) => ("e", k, None),
+        Quantity::E(k) => ("ebar", k, None),
         Quantity::F(k, i) => ("f", k, Some(i)),
         Quantity::ADot(k, i) => ("adot", k, Some(i)),
         Quantity::BigF(k) => ("F", k, None),

@@ -1,7 +1,7 @@
 //! The previous partitioner, kept as the baseline the clustering is measured and tested
 //! against: it cuts along the law's natural units.
 //!
-//! Per link the upward chain (`q̇_r,k`, `q̈_r,k`, `X_k`, `v_k`, `w_k`, `w'_k`, `e_k`), the
+//! Per link the upward chain (`q̇_r,k`, `q̈_r,k`, `X_k`, `v_k`, `w_k`, `w'_k`, `ē_k`), the
 //! sub-expressions its regressor columns share, groups of regressor columns with their updates
 //! (`f_k^i`, `ȧ_k^i`), and the downward step (`s_k`, `F_k`, `τ_k`). Regressor groups are sized
 //! to the grain; chain and downward units larger than 1.5 grains are split into contiguous
