@@ -257,6 +257,34 @@ fn bench_profile_accounts_for_each_worker_next_to_the_model() {
 }
 
 #[test]
+fn bench_keeps_the_whole_link_split_it_measures_fastest() {
+    let (stdout, _) = arcgen(&["bench", "--robot", "puma560", "--json", "--cycles", "1000", "--max-workers", "2"]);
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    let sweeps = v["executor"]["split_sweeps"].as_array().unwrap();
+    let groups: Vec<_> = sweeps.iter().map(|s| (s["preset"].as_str().unwrap(), s["group"].as_str().unwrap())).collect();
+    assert_eq!(groups, [("links", "split"), ("links", "resident split")], "{v}");
+    let names: Vec<&str> =
+        v["executor"]["configs"].as_array().unwrap().iter().map(|c| c["name"].as_str().unwrap()).collect();
+    for s in sweeps {
+        let c = s["candidates"].as_array().unwrap();
+        // The PUMA 560's chain splits after each of its first five links.
+        assert_eq!(c.len(), 5, "{s}");
+        assert_eq!(s["cycles"], 5 * (1000 / 5 / 4), "{s}");
+        let lowest = |key: &str| {
+            let best = c.iter().map(|x| x[key].as_f64().unwrap()).fold(f64::INFINITY, f64::min);
+            c.iter().find(|x| x[key].as_f64().unwrap() == best).unwrap()["name"].clone()
+        };
+        assert_eq!(s["chosen"], lowest("best_round_ns"), "{s}");
+        assert_eq!(s["model"], lowest("predicted_ns"), "{s}");
+        // Only the kept split is timed in the rounds.
+        for x in c {
+            let rows = names.iter().filter(|n| **n == x["name"].as_str().unwrap()).count();
+            assert_eq!(rows, usize::from(x["name"] == s["chosen"]), "{x} in {names:?}");
+        }
+    }
+}
+
+#[test]
 fn bench_text_names_the_wait_policy_in_words() {
     let (stdout, _) = arcgen(&["bench", "--robot", "planar2", "--cycles", "500", "--max-workers", "2"]);
     assert!(stdout.contains("workers wait: spin 4096 then yield"), "{stdout}");

@@ -210,6 +210,10 @@ struct Setup {
     /// Whether the estimates stay on their owners ([`Executor::with_estimates`]): the cycle
     /// then integrates them too (`step_adapting`), and neither `â` nor `ȧ` crosses cores.
     resident: bool,
+    /// For a whole-link split on two workers, its kind (`split`, `resident split`): of each
+    /// kind the benchmark keeps the split it measures fastest ([`Bench::sweep`]), `--verify`
+    /// the one the model predicts fastest ([`model_choices`]).
+    group: Option<&'static str>,
 }
 
 /// What [`Bench::measure`] found: the kernel's row, then one per configuration; the serial
@@ -242,6 +246,33 @@ struct Measured {
     speedup_range: [f64; 2],
     /// With `--profile`: where the cycle goes, measured and in the model.
     profile: Option<ProfileRow>,
+}
+
+/// Rounds of [`Bench::sweep`].
+const SWEEP_ROUNDS: usize = 5;
+
+/// What [`Bench::sweep`] found for one group of splits.
+#[derive(Serialize)]
+struct Sweep {
+    preset: &'static str,
+    group: &'static str,
+    /// Cycles each split was timed for, over all rounds.
+    cycles: usize,
+    /// The split kept: the lowest best round.
+    chosen: String,
+    /// The split the model predicts fastest.
+    model: String,
+    candidates: Vec<Candidate>,
+}
+
+/// One split of a [`Sweep`].
+#[derive(Serialize)]
+struct Candidate {
+    name: String,
+    /// The lowest of its rounds' medians.
+    best_round_ns: f64,
+    /// The executor's model, unscaled.
+    predicted_ns: f64,
 }
 
 /// A configuration's profiled pass next to the model's account of the same cycle.
@@ -368,7 +399,9 @@ impl Bench<'_> {
         for round in 0..ROUNDS {
             kernel.round(self.period, |samples, monitor| self.kernel(samples, monitor))?;
             for (setup, pool) in setups.iter().zip(&mut pools) {
-                let shape = pool.round(self.period, |samples, monitor| self.executor(setup, samples, monitor))?;
+                let shape = pool.round(self.period, |samples, monitor| {
+                    self.executor(setup, self.round_cycles(), samples, monitor)
+                })?;
                 if round == 0 {
                     shapes.push(shape);
                 }
@@ -463,15 +496,78 @@ impl Bench<'_> {
     fn executor(
         &self,
         setup: &Setup,
+        cycles: usize,
         samples: &mut Vec<u64>,
         monitor: &mut DeadlineMonitor,
     ) -> Result<Shape, Box<dyn Error>> {
         let mut ex = self.build(setup)?;
         let mut out = LawOutput::zeros(self.built.dof);
-        LatencyStats::sample(self.warmup(), self.round_cycles(), Some(monitor), samples, |i| {
+        LatencyStats::sample(self.warmup(), cycles, Some(monitor), samples, |i| {
             self.cycle(&mut ex, setup, i, &mut out)
         })?;
         Ok(Shape { threads: ex.threads(), handoffs: ex.handoffs(), pinned: ex.pinned().to_vec() })
+    }
+
+    /// Times every split of each group of `setups` ([`Setup::group`]) in [`SWEEP_ROUNDS`]
+    /// interleaved rounds of a quarter round's cycles each, and keeps of each group only the
+    /// split whose best round has the lowest median: the model's task times are a
+    /// calibration's, and its choice can be off by a segment (README, "Where the cycle
+    /// goes"). The best round, because a spell of this VM's slow state can take several
+    /// rounds of one split, not all of them. What it found comes back with the setups, for
+    /// groups of more than one split.
+    fn sweep(&self, setups: Vec<Setup>) -> Result<(Vec<Setup>, Vec<Sweep>), Box<dyn Error>> {
+        let key = |s: &Setup| s.group.map(|g| (s.graph.preset, g));
+        let mut groups: Vec<((&'static str, &'static str), Vec<usize>)> = Vec::new();
+        for (i, s) in setups.iter().enumerate() {
+            if let Some(k) = key(s) {
+                match groups.iter_mut().find(|(g, _)| *g == k) {
+                    Some((_, members)) => members.push(i),
+                    None => groups.push((k, vec![i])),
+                }
+            }
+        }
+        let cycles = (self.round_cycles() / 4).max(1);
+        let mut keep = vec![true; setups.len()];
+        let mut sweeps = Vec::new();
+        for ((preset, group), members) in groups.into_iter().filter(|(_, m)| m.len() > 1) {
+            let mut best = vec![f64::INFINITY; members.len()];
+            let mut monitor = DeadlineMonitor::new(self.period);
+            let mut samples = Vec::with_capacity(cycles);
+            for _ in 0..SWEEP_ROUNDS {
+                for (&i, best) in members.iter().zip(&mut best) {
+                    samples.clear();
+                    self.executor(&setups[i], cycles, &mut samples, &mut monitor)?;
+                    let mut ns: Vec<f64> = samples.iter().map(|&s| s as f64).collect();
+                    *best = best.min(median(&mut ns));
+                }
+            }
+            let candidates: Vec<Candidate> = members
+                .iter()
+                .zip(best)
+                .map(|(&i, best_round_ns)| Candidate {
+                    name: setups[i].name.clone(),
+                    best_round_ns,
+                    predicted_ns: setups[i].predicted_ns,
+                })
+                .collect();
+            let lowest = |f: fn(&Candidate) -> f64| {
+                (0..candidates.len()).min_by(|&a, &b| f(&candidates[a]).total_cmp(&f(&candidates[b]))).unwrap_or(0)
+            };
+            let (chosen, model) = (lowest(|c| c.best_round_ns), lowest(|c| c.predicted_ns));
+            for (k, &i) in members.iter().enumerate() {
+                keep[i] = k == chosen;
+            }
+            sweeps.push(Sweep {
+                preset,
+                group,
+                cycles: SWEEP_ROUNDS * cycles,
+                chosen: candidates[chosen].name.clone(),
+                model: candidates[model].name.clone(),
+                candidates,
+            });
+        }
+        let kept = setups.into_iter().zip(keep).filter(|(_, k)| *k).map(|(s, _)| s).collect();
+        Ok((kept, sweeps))
     }
 
     /// A round's worth of cycles of a configuration with its workers timing every task,
@@ -563,66 +659,54 @@ fn setups(built: &BuiltRobot, cal: &Calibration, workers: &[usize], budget: u64)
                     io_ns,
                     schedule,
                     resident: false,
+                    group: None,
                 });
             }
-            if m == 2
-                && let Some((split, schedule, predicted)) = best_link_split(graph, tg, &aware, io)
-            {
+            // Every whole-link split of the chain between two workers, plain and with the
+            // estimates resident (the model then charges neither `â` nor `ȧ`; the scatter and
+            // gather time is the full input's, an overestimate), and the resident cut on one.
+            let resident_io: Vec<TaskIo> = io.iter().map(|t| t.resident()).collect();
+            let mut whole = Vec::new();
+            if m == 2 {
+                for (split, schedule, predicted) in link_splits(graph, tg, &aware, io) {
+                    let name = format!("M=2 links 1-{split} | {}-{}", split + 1, graph.dof);
+                    whole.push((name, schedule, predicted, false));
+                }
+                for (split, schedule, predicted) in link_splits(graph, tg, &aware, &resident_io) {
+                    let name = format!("M=2 links resident 1-{split} | {}-{}", split + 1, graph.dof);
+                    whole.push((name, schedule, predicted, true));
+                }
+            }
+            if graph.preset == "links" && m == 1 {
+                let one = serial(tg, 1);
+                if let Some(p) = predicted_cycle(tg, &one, &aware, &resident_io) {
+                    whole.push(("M=1 links resident".to_string(), one, p, true));
+                }
+            }
+            for (name, schedule, predicted, resident) in whole {
                 out.push(Setup {
-                    name: format!("M=2 links 1-{split} | {}-{}", split + 1, graph.dof),
+                    name,
                     graph,
-                    workers: 2,
+                    workers: m,
                     comm: "whole links",
                     schedule_ns: schedule.length as f64 / 1000.0,
                     predicted_ns: io_ns + predicted as f64 / 1000.0,
-                    prediction: account(tg, &schedule, io)?,
+                    prediction: account(tg, &schedule, if resident { &resident_io } else { io })?,
                     io_ns,
                     schedule,
-                    resident: false,
+                    resident,
+                    group: (m == 2).then_some(if resident { "resident split" } else { "split" }),
                 });
-            }
-            // The whole-link cut with the estimates resident: one worker, and the split the
-            // model predicts fastest when neither `â` nor `ȧ` crosses (the scatter and gather
-            // time is the full input's, an overestimate).
-            if graph.preset == "links" && m <= 2 {
-                let resident_io: Vec<TaskIo> = io.iter().map(|t| t.resident()).collect();
-                let found = if m == 1 {
-                    let one = serial(tg, 1);
-                    predicted_cycle(tg, &one, &aware, &resident_io).map(|p| ("M=1 links resident".to_string(), one, p))
-                } else {
-                    best_link_split(graph, tg, &aware, &resident_io).map(|(split, schedule, p)| {
-                        (format!("M=2 links resident 1-{split} | {}-{}", split + 1, graph.dof), schedule, p)
-                    })
-                };
-                if let Some((name, schedule, predicted)) = found {
-                    out.push(Setup {
-                        name,
-                        graph,
-                        workers: m,
-                        comm: "whole links",
-                        schedule_ns: schedule.length as f64 / 1000.0,
-                        predicted_ns: io_ns + predicted as f64 / 1000.0,
-                        prediction: account(tg, &schedule, &resident_io)?,
-                        io_ns,
-                        schedule,
-                        resident: true,
-                    });
-                }
             }
         }
     }
     Ok(out)
 }
 
-/// For the whole-link cut, the split of the chain between two workers (the caller owns links
-/// `1..=split`) that the executor's model predicts fastest under `comm`, with its schedule and
-/// predicted length; `None` for other cuts.
-fn best_link_split(
-    graph: &GeneratedGraph,
-    tg: &TaskGraph,
-    comm: &CommModel,
-    io: &[TaskIo],
-) -> Option<(usize, Schedule, u64)> {
+/// For the whole-link cut, every split of the chain between two workers (the caller owns
+/// links `1..=split`), ascending, with its schedule and the executor's model's length under
+/// `comm`; empty for other cuts.
+fn link_splits(graph: &GeneratedGraph, tg: &TaskGraph, comm: &CommModel, io: &[TaskIo]) -> Vec<(usize, Schedule, u64)> {
     graph
         .link_splits()
         .into_iter()
@@ -631,7 +715,39 @@ fn best_link_split(
             let predicted = predicted_cycle(tg, &schedule, comm, io)?;
             Some((split, schedule, predicted))
         })
-        .min_by_key(|&(split, _, predicted)| (predicted, split))
+        .collect()
+}
+
+/// The entry of [`link_splits`] the model predicts fastest (the lowest split of equal ones).
+fn best_link_split(
+    graph: &GeneratedGraph,
+    tg: &TaskGraph,
+    comm: &CommModel,
+    io: &[TaskIo],
+) -> Option<(usize, Schedule, u64)> {
+    link_splits(graph, tg, comm, io).into_iter().min_by_key(|&(split, _, predicted)| (predicted, split))
+}
+
+/// `setups` with each group of splits cut down to the one the model predicts fastest (the
+/// first of equal ones): what `--verify` checks.
+fn model_choices(setups: Vec<Setup>) -> Vec<Setup> {
+    let key = |s: &Setup| s.group.map(|g| (s.graph.preset, g));
+    let mut best: Vec<((&'static str, &'static str), usize)> = Vec::new();
+    for (i, s) in setups.iter().enumerate() {
+        if let Some(k) = key(s) {
+            match best.iter_mut().find(|(b, _)| *b == k) {
+                Some((_, j)) if s.predicted_ns < setups[*j].predicted_ns => *j = i,
+                Some(_) => {}
+                None => best.push((k, i)),
+            }
+        }
+    }
+    setups
+        .into_iter()
+        .enumerate()
+        .filter(|(i, s)| key(s).is_none() || best.iter().any(|(_, j)| j == i))
+        .map(|(_, s)| s)
+        .collect()
 }
 
 /// What every configuration is timed on: 64 inputs of a control stream (gains and
@@ -767,7 +883,7 @@ fn scale_up(bench: &Bench, budget: u64) -> Result<Vec<ScalePoint>, Box<dyn Error
         let inputs = inputs(built)?;
         let cal = built.calibrate(built.graphs, &inputs[0]);
         let b = Bench { built, inputs: &inputs, ..*bench };
-        let setups = setups(built, &cal, &[2], budget)?;
+        let (setups, _) = b.sweep(setups(built, &cal, &[2], budget)?)?;
         let Rounds { rows: mut configs, speed, .. } = b.measure(&setups, &cal)?;
         let k = configs.remove(0).latency.median_ns;
         let best = configs
@@ -924,7 +1040,7 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn Error>> {
         None => (built.calibrate(built.graphs, &inputs[0]), "measured now".to_string()),
     };
     if args.verify {
-        let setups = setups(built, &cal, &workers, args.budget)?;
+        let setups = model_choices(setups(built, &cal, &workers, args.budget)?);
         return verify::run(&mut stdout, built, &setups, args.cycles, spins, args.json);
     }
     let mut out = LawOutput::zeros(robot.dof());
@@ -970,7 +1086,7 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn Error>> {
     let period = Duration::from_micros(args.period_us);
     let bench = Bench { built, inputs: &inputs, cycles, wait, period, profile: args.profile };
     let clock = LatencyStats::measure(1000, 10_000, None, |_| Ok::<(), std::convert::Infallible>(()))?;
-    let setups = setups(built, &cal, &workers, args.budget)?;
+    let (setups, sweeps) = bench.sweep(setups(built, &cal, &workers, args.budget)?)?;
     let Rounds { rows: measured, controller, speed } = bench.measure(&setups, &cal)?;
     let chosen = if args.auto { Some(auto(&measured, cal.handoff.latency_ns)?) } else { None };
     let scale = if args.scale { Some(scale_up(&bench, args.budget)?) } else { None };
@@ -996,6 +1112,7 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn Error>> {
                 "period_us": args.period_us,
                 "clock_ns": clock.median_ns,
                 "configs": measured,
+                "split_sweeps": sweeps,
                 "serial_controller": controller,
                 "auto": chosen,
                 "scale_up": scale,
@@ -1032,6 +1149,23 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn Error>> {
         "  ns; schedule: the scheduler's length (measured task times; oblivious: free communication, aware: measured latency\n  and per-scalar cost as arrival delays); predicted: the executor's model (hand-offs pulled by the consumer,\n  helpers' inputs and outputs included, scatter/gather added); thr: threads; h-off: cross-worker waits per cycle"
     )?;
     print_table(&mut stdout, &measured, period)?;
+    for s in &sweeps {
+        let all: Vec<String> = s
+            .candidates
+            .iter()
+            .map(|c| format!("{} {:.0}", c.name.rsplit(' ').nth(2).unwrap_or(&c.name), c.best_round_ns))
+            .collect();
+        writeln!(
+            stdout,
+            "  {} {}: kept {} (timed first, {} cycles each, in {SWEEP_ROUNDS} interleaved rounds; the model's pick: {}); best round's median: {}",
+            s.preset,
+            s.group,
+            s.chosen,
+            s.cycles,
+            s.model,
+            all.join(", ")
+        )?;
+    }
     if args.profile {
         print_profiles(&mut stdout, &measured)?;
     }
