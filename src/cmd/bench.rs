@@ -20,7 +20,7 @@ use arcgen::robots::{BUILT, BuiltRobot};
 use arcgen_controller::control::{Adaptation, AdaptiveController, Controller, Desired, Remedy, Tick};
 use arcgen_controller::executor::{
     Calibration, Config, CycleProfile, DeadlineMonitor, Executor, ExecutorError, LatencyStats, Machine, Pin,
-    Prediction, TaskIo, Wait, median, pin_current_thread, predicted_breakdown, predicted_cycle, task_io,
+    Prediction, TaskIo, Wait, median, pin_current_thread, predicted_breakdown, task_io,
 };
 use arcgen_controller::law::{InputBlock, LawInput, LawOutput, slotine_li};
 use arcgen_controller::sample::{control_stream, rng};
@@ -201,9 +201,8 @@ struct Setup {
     schedule: Schedule,
     /// The scheduler's own length for it, ns (without communication when oblivious).
     schedule_ns: f64,
-    /// The executor's cost model under the measured communication, scatter/gather included, ns.
-    predicted_ns: f64,
-    /// The same model's account of the cycle, worker by worker, ps (scatter/gather apart).
+    /// The executor's cost model under the measured communication, worker by worker, ps
+    /// (scatter/gather apart: see [`Setup::predicted_ns`]).
     prediction: Prediction,
     /// The calibration's scatter and gather time, ns.
     io_ns: f64,
@@ -214,6 +213,13 @@ struct Setup {
     /// kind the benchmark keeps the split it measures fastest ([`Bench::sweep`]), `--verify`
     /// the one the model predicts fastest ([`model_choices`]).
     group: Option<&'static str>,
+}
+
+impl Setup {
+    /// The model's cycle with the calibration's scatter/gather time added, ns.
+    fn predicted_ns(&self) -> f64 {
+        self.io_ns + self.prediction.cycle as f64 / 1000.0
+    }
 }
 
 /// What [`Bench::measure`] found: the kernel's row, then one per configuration; the serial
@@ -443,7 +449,7 @@ impl Bench<'_> {
                 handoffs: shape.handoffs,
                 pinned: shape.pinned,
                 schedule_ns: Some(setup.schedule_ns),
-                predicted_ns: Some(setup.predicted_ns * speed.unwrap_or(1.0)),
+                predicted_ns: Some(setup.predicted_ns() * speed.unwrap_or(1.0)),
                 speedup: k.median_ns / latency.median_ns,
                 speedup_range: pool.speedup_range(&kernel),
                 latency,
@@ -516,20 +522,10 @@ impl Bench<'_> {
     /// rounds of one split, not all of them. What it found comes back with the setups, for
     /// groups of more than one split.
     fn sweep(&self, setups: Vec<Setup>) -> Result<(Vec<Setup>, Vec<Sweep>), Box<dyn Error>> {
-        let key = |s: &Setup| s.group.map(|g| (s.graph.preset, g));
-        let mut groups: Vec<((&'static str, &'static str), Vec<usize>)> = Vec::new();
-        for (i, s) in setups.iter().enumerate() {
-            if let Some(k) = key(s) {
-                match groups.iter_mut().find(|(g, _)| *g == k) {
-                    Some((_, members)) => members.push(i),
-                    None => groups.push((k, vec![i])),
-                }
-            }
-        }
         let cycles = (self.round_cycles() / 4).max(1);
         let mut keep = vec![true; setups.len()];
         let mut sweeps = Vec::new();
-        for ((preset, group), members) in groups.into_iter().filter(|(_, m)| m.len() > 1) {
+        for ((preset, group), members) in split_groups(&setups).into_iter().filter(|(_, m)| m.len() > 1) {
             let mut best = vec![f64::INFINITY; members.len()];
             let mut monitor = DeadlineMonitor::new(self.period);
             let mut samples = Vec::with_capacity(cycles);
@@ -547,13 +543,13 @@ impl Bench<'_> {
                 .map(|(&i, best_round_ns)| Candidate {
                     name: setups[i].name.clone(),
                     best_round_ns,
-                    predicted_ns: setups[i].predicted_ns,
+                    predicted_ns: setups[i].predicted_ns(),
                 })
                 .collect();
-            let lowest = |f: fn(&Candidate) -> f64| {
-                (0..candidates.len()).min_by(|&a, &b| f(&candidates[a]).total_cmp(&f(&candidates[b]))).unwrap_or(0)
-            };
-            let (chosen, model) = (lowest(|c| c.best_round_ns), lowest(|c| c.predicted_ns));
+            let chosen = (0..candidates.len())
+                .min_by(|&a, &b| candidates[a].best_round_ns.total_cmp(&candidates[b].best_round_ns))
+                .unwrap_or(0);
+            let model = model_pick(&setups, &members);
             for (k, &i) in members.iter().enumerate() {
                 keep[i] = k == chosen;
             }
@@ -570,8 +566,8 @@ impl Bench<'_> {
         Ok((kept, sweeps))
     }
 
-    /// A round's worth of cycles of a configuration with its workers timing every task,
-    /// after the same warm-up: where its cycle goes.
+    /// A round's worth of cycles of a configuration with its workers timing their lists and
+    /// waits ([`Executor::set_profiling`]), after the same warm-up: where its cycle goes.
     fn profiled(&self, setup: &Setup) -> Result<CycleProfile, Box<dyn Error>> {
         let mut ex = self.build(setup)?;
         let mut out = LawOutput::zeros(self.built.dof);
@@ -617,9 +613,6 @@ fn setups(built: &BuiltRobot, cal: &Calibration, workers: &[usize], budget: u64)
         let costs = cal.task_costs_ps(graph)?;
         graphs.push((graph, graph.task_graph_with(|i| costs[i])?, cal.preset(graph)?.io_ns, task_io(graph)?));
     }
-    let account = |tg: &TaskGraph, schedule: &Schedule, io: &[TaskIo]| {
-        predicted_breakdown(tg, schedule, &aware, io).ok_or("a configuration's schedule deadlocks")
-    };
     let mut out = Vec::new();
     for &m in workers {
         for (graph, tg, io_ns, io) in &graphs {
@@ -633,17 +626,17 @@ fn setups(built: &BuiltRobot, cal: &Calibration, workers: &[usize], budget: u64)
                 let mut schedule =
                     if m == 1 { cp_misf(tg, 1, &model) } else { df_ihs(tg, m, &model, Budget::nodes(budget)).schedule };
                 schedule.validate(tg, &model)?;
-                let mut predicted =
-                    predicted_cycle(tg, &schedule, &aware, io).ok_or("the scheduler's schedule deadlocks")?;
+                let mut prediction =
+                    predicted_breakdown(tg, &schedule, &aware, io).ok_or("the scheduler's schedule deadlocks")?;
                 if comm == "aware" {
                     // DF/IHS charges communication as an arrival delay only, which is optimistic
                     // when hand-offs are cheap: a wide graph then gets split into dozens of
                     // hand-offs that the executor pays for on the consumer's side. Keep the
                     // split only if the executor's own model says it beats one worker.
                     let one = serial(tg, m);
-                    let alone = predicted_cycle(tg, &one, &aware, io).ok_or("one worker deadlocks")?;
-                    if alone < predicted {
-                        (schedule, predicted) = (one, alone);
+                    let alone = predicted_breakdown(tg, &one, &aware, io).ok_or("one worker deadlocks")?;
+                    if alone.cycle < prediction.cycle {
+                        (schedule, prediction) = (one, alone);
                     }
                 }
                 let name =
@@ -654,8 +647,7 @@ fn setups(built: &BuiltRobot, cal: &Calibration, workers: &[usize], budget: u64)
                     workers: m,
                     comm,
                     schedule_ns: schedule.length as f64 / 1000.0,
-                    predicted_ns: io_ns + predicted as f64 / 1000.0,
-                    prediction: account(tg, &schedule, io)?,
+                    prediction,
                     io_ns,
                     schedule,
                     resident: false,
@@ -679,19 +671,18 @@ fn setups(built: &BuiltRobot, cal: &Calibration, workers: &[usize], budget: u64)
             }
             if graph.preset == "links" && m == 1 {
                 let one = serial(tg, 1);
-                if let Some(p) = predicted_cycle(tg, &one, &aware, &resident_io) {
+                if let Some(p) = predicted_breakdown(tg, &one, &aware, &resident_io) {
                     whole.push(("M=1 links resident".to_string(), one, p, true));
                 }
             }
-            for (name, schedule, predicted, resident) in whole {
+            for (name, schedule, prediction, resident) in whole {
                 out.push(Setup {
                     name,
                     graph,
                     workers: m,
                     comm: "whole links",
                     schedule_ns: schedule.length as f64 / 1000.0,
-                    predicted_ns: io_ns + predicted as f64 / 1000.0,
-                    prediction: account(tg, &schedule, if resident { &resident_io } else { io })?,
+                    prediction,
                     io_ns,
                     schedule,
                     resident,
@@ -704,50 +695,59 @@ fn setups(built: &BuiltRobot, cal: &Calibration, workers: &[usize], budget: u64)
 }
 
 /// For the whole-link cut, every split of the chain between two workers (the caller owns
-/// links `1..=split`), ascending, with its schedule and the executor's model's length under
+/// links `1..=split`), ascending, with its schedule and the executor's model of it under
 /// `comm`; empty for other cuts.
-fn link_splits(graph: &GeneratedGraph, tg: &TaskGraph, comm: &CommModel, io: &[TaskIo]) -> Vec<(usize, Schedule, u64)> {
+fn link_splits(
+    graph: &GeneratedGraph,
+    tg: &TaskGraph,
+    comm: &CommModel,
+    io: &[TaskIo],
+) -> Vec<(usize, Schedule, Prediction)> {
     graph
         .link_splits()
         .into_iter()
         .filter_map(|split| {
             let schedule = from_lists(tg, &graph.link_lists(&[split])?, comm)?;
-            let predicted = predicted_cycle(tg, &schedule, comm, io)?;
-            Some((split, schedule, predicted))
+            let prediction = predicted_breakdown(tg, &schedule, comm, io)?;
+            Some((split, schedule, prediction))
         })
         .collect()
 }
 
-/// The entry of [`link_splits`] the model predicts fastest (the lowest split of equal ones).
-fn best_link_split(
-    graph: &GeneratedGraph,
-    tg: &TaskGraph,
-    comm: &CommModel,
-    io: &[TaskIo],
-) -> Option<(usize, Schedule, u64)> {
-    link_splits(graph, tg, comm, io).into_iter().min_by_key(|&(split, _, predicted)| (predicted, split))
+/// The model's shortest cycle over every split of [`link_splits`], ps; `None` without splits.
+fn best_link_split_ps(graph: &GeneratedGraph, tg: &TaskGraph, comm: &CommModel, io: &[TaskIo]) -> Option<u64> {
+    link_splits(graph, tg, comm, io).iter().map(|(_, _, p)| p.cycle).min()
 }
 
 /// `setups` with each group of splits cut down to the one the model predicts fastest (the
 /// first of equal ones): what `--verify` checks.
 fn model_choices(setups: Vec<Setup>) -> Vec<Setup> {
-    let key = |s: &Setup| s.group.map(|g| (s.graph.preset, g));
-    let mut best: Vec<((&'static str, &'static str), usize)> = Vec::new();
+    let picks: Vec<usize> =
+        split_groups(&setups).iter().map(|(_, members)| members[model_pick(&setups, members)]).collect();
+    setups.into_iter().enumerate().filter(|(i, s)| s.group.is_none() || picks.contains(i)).map(|(_, s)| s).collect()
+}
+
+/// The groups of whole-link splits in `setups` ([`Setup::group`], per preset): each key with
+/// the indices of its members, in order.
+fn split_groups(setups: &[Setup]) -> Vec<((&'static str, &'static str), Vec<usize>)> {
+    let mut groups: Vec<((&'static str, &'static str), Vec<usize>)> = Vec::new();
     for (i, s) in setups.iter().enumerate() {
-        if let Some(k) = key(s) {
-            match best.iter_mut().find(|(b, _)| *b == k) {
-                Some((_, j)) if s.predicted_ns < setups[*j].predicted_ns => *j = i,
-                Some(_) => {}
-                None => best.push((k, i)),
+        if let Some(key) = s.group.map(|g| (s.graph.preset, g)) {
+            match groups.iter_mut().find(|(k, _)| *k == key) {
+                Some((_, members)) => members.push(i),
+                None => groups.push((key, vec![i])),
             }
         }
     }
-    setups
-        .into_iter()
-        .enumerate()
-        .filter(|(i, s)| key(s).is_none() || best.iter().any(|(_, j)| j == i))
-        .map(|(_, s)| s)
-        .collect()
+    groups
+}
+
+/// Of a group's `members` (indices into `setups`), the position of the one the model
+/// predicts fastest: the first of equal ones.
+fn model_pick(setups: &[Setup], members: &[usize]) -> usize {
+    (0..members.len())
+        .min_by(|&a, &b| setups[members[a]].predicted_ns().total_cmp(&setups[members[b]].predicted_ns()))
+        .unwrap_or(0)
 }
 
 /// What every configuration is timed on: 64 inputs of a control stream (gains and
@@ -896,7 +896,7 @@ fn scale_up(bench: &Bench, budget: u64) -> Result<Vec<ScalePoint>, Box<dyn Error
         for &graph in built.graphs {
             let costs = cal.task_costs_ps(graph)?;
             let tg = graph.task_graph_with(|i| costs[i])?;
-            if let Some((_, _, ps)) = best_link_split(graph, &tg, &bare, &task_io(graph)?) {
+            if let Some(ps) = best_link_split_ps(graph, &tg, &bare, &task_io(graph)?) {
                 bare_metal_ns = Some((cal.preset(graph)?.io_ns + ps as f64 / 1000.0) * speed.unwrap_or(1.0));
             }
         }
