@@ -218,12 +218,31 @@ fn bench_reports_every_configuration_and_an_auto_choice_in_json() {
     }
     let auto = &v["executor"]["auto"];
     assert!(auto["choice"].is_string() && auto["reason"].is_string(), "{v}");
-    // The model is scaled to the speed the kernel ran at in the rounds.
-    let (then, factor) =
-        (v["executor"]["calibration_kernel_ns"].as_f64().unwrap(), v["executor"]["speed_factor"].as_f64().unwrap());
-    let now = configs[0]["latency"]["median_ns"].as_f64().unwrap();
-    assert!((factor - now / then).abs() <= 1e-12 * factor, "{factor} against {now} / {then}");
+    // The model runs on each round's own calibration: on one worker it adds up the task times,
+    // which that calibration scales to its serial cycle, so a one-worker prediction is the
+    // median over the rounds of the preset's serial cycle (to the picosecond each task's cost
+    // is rounded to).
+    let rounds = v["executor"]["round_calibrations"].as_array().unwrap();
+    assert_eq!(rounds.len(), 5, "one calibration a round: {v}");
     assert!(configs[1..].iter().all(|c| c["predicted_ns"].as_f64().is_some_and(|p| p > 0.0)), "{v}");
+    let built = arcgen::robots::by_name("planar2").unwrap();
+    for c in configs[1..].iter().filter(|c| c["workers"] == 1) {
+        let preset = c["preset"].as_str().unwrap();
+        let mut cycles: Vec<f64> = rounds
+            .iter()
+            .map(|r| {
+                let p = r["presets"].as_array().unwrap().iter().find(|p| p["preset"] == preset).unwrap();
+                p["serial_cycle_ns"].as_f64().unwrap()
+            })
+            .collect();
+        cycles.sort_by(f64::total_cmp);
+        let tasks = built.graph(preset).unwrap().tasks.len() as f64;
+        let predicted = c["predicted_ns"].as_f64().unwrap();
+        assert!(
+            (predicted - cycles[2]).abs() <= 1e-3 * tasks + 1e-9 * cycles[2],
+            "{predicted} against {cycles:?}: {c}"
+        );
+    }
 }
 
 #[test]

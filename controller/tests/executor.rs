@@ -579,17 +579,14 @@ fn calibrations_round_trip_and_are_checked_against_the_graph() {
     std::fs::write(&path, v.to_string()).unwrap();
     let e = Calibration::read(&path).unwrap_err().to_string();
     assert!(e.contains("calibration format `arcgen-calibration/0`"), "{e}");
-    // The kernel's time: the speed factor is a time now over it; files without one (written
-    // before stop 24) still read, and give no factor.
+    // The kernel's time; files without one (written before stop 24) still read.
     let k = cal.kernel_ns.expect("measure times the kernel");
     assert!(k > 0.0 && k <= MAX_TIME_NS, "{k}");
-    assert!(cal.speed_factor(3.0 * k).is_some_and(|f| (f - 3.0).abs() < 1e-15), "{:?}", cal.speed_factor(3.0 * k));
-    assert_eq!(cal.speed_factor(f64::NAN), None);
     let mut v = serde_json::to_value(&cal).unwrap();
     v.as_object_mut().unwrap().remove("kernel_ns");
     std::fs::write(&path, v.to_string()).unwrap();
     let old = Calibration::read(&path).unwrap();
-    assert_eq!((old.kernel_ns, old.speed_factor(k)), (None, None));
+    assert_eq!(old.kernel_ns, None);
     v["kernel_ns"] = (-1.0).into();
     std::fs::write(&path, v.to_string()).unwrap();
     let e = Calibration::read(&path).unwrap_err().to_string();

@@ -220,14 +220,60 @@ impl Setup {
     fn predicted_ns(&self) -> f64 {
         self.io_ns + self.prediction.cycle as f64 / 1000.0
     }
+
+    /// The executor's model of this configuration's schedule on the task times and hand-off
+    /// cost of `cal` (another calibration than the one it was scheduled with): the cycle with
+    /// `cal`'s scatter/gather time added, ns, and the account.
+    fn model(&self, cal: &Calibration) -> Result<(f64, Prediction), Box<dyn Error>> {
+        let costs = cal.task_costs_ps(self.graph)?;
+        let tg = self.graph.task_graph_with(|i| costs[i])?;
+        let mut io = task_io(self.graph)?;
+        if self.resident {
+            io = io.into_iter().map(TaskIo::resident).collect();
+        }
+        let prediction =
+            predicted_breakdown(&tg, &self.schedule, &cal.comm_model_ps(), &io).ok_or("the schedule deadlocks")?;
+        Ok((cal.preset(self.graph)?.io_ns + prediction.cycle as f64 / 1000.0, prediction))
+    }
 }
 
 /// What [`Bench::measure`] found: the kernel's row, then one per configuration; the serial
-/// controller; the calibration's speed factor the predictions are scaled by.
+/// controller; the calibration taken at the start of each round, which the predictions use.
 struct Rounds {
     rows: Vec<Measured>,
     controller: LatencyStats,
-    speed: Option<f64>,
+    calibrations: Vec<Calibration>,
+}
+
+/// A round's calibration as the JSON reports it: what the one-worker predictions add up to.
+#[derive(Serialize)]
+struct RoundCalibration {
+    kernel_ns: Option<f64>,
+    handoff_ns: f64,
+    per_scalar_ns: f64,
+    presets: Vec<RoundPreset>,
+}
+
+#[derive(Serialize)]
+struct RoundPreset {
+    preset: String,
+    serial_cycle_ns: f64,
+    io_ns: f64,
+}
+
+impl RoundCalibration {
+    fn new(cal: &Calibration) -> RoundCalibration {
+        RoundCalibration {
+            kernel_ns: cal.kernel_ns,
+            handoff_ns: cal.handoff.latency_ns,
+            per_scalar_ns: cal.handoff.per_scalar_ns,
+            presets: cal
+                .presets
+                .iter()
+                .map(|p| RoundPreset { preset: p.preset.clone(), serial_cycle_ns: p.serial_cycle_ns, io_ns: p.io_ns })
+                .collect(),
+        }
+    }
 }
 
 /// One measured configuration, as printed and in the JSON.
@@ -288,7 +334,8 @@ struct ProfileRow {
     predicted: PredictedProfile,
 }
 
-/// The model's account of a cycle ([`Prediction`]), ns, scaled like `predicted_ns`.
+/// The model's account of a cycle ([`Prediction`]), ns, on the task times measured just before
+/// the profiled passes.
 #[derive(Serialize)]
 struct PredictedProfile {
     /// Scatter and gather together: the calibration's time for them.
@@ -307,11 +354,11 @@ struct PredictedWorker {
 }
 
 impl PredictedProfile {
-    fn new(setup: &Setup, speed: f64) -> PredictedProfile {
-        let ns = |ps: u64| ps as f64 / 1000.0 * speed;
-        let p = &setup.prediction;
+    /// The account `p` of a cycle whose scatter and gather take `io_ns`.
+    fn new(p: &Prediction, io_ns: f64) -> PredictedProfile {
+        let ns = |ps: u64| ps as f64 / 1000.0;
         PredictedProfile {
-            io_ns: setup.io_ns * speed,
+            io_ns,
             join_ns: ns(p.join),
             outputs_ns: ns(p.outputs),
             workers: p
@@ -395,14 +442,17 @@ impl Bench<'_> {
 
     /// The kernel, every configuration of `setups` and the serial controller, timed cycle by
     /// cycle in [`ROUNDS`] interleaved rounds: the kernel's row first, then one row per setup,
-    /// and the controller's latencies. The model's predictions come scaled by `cal`'s speed
-    /// factor for the kernel's pooled median, and the factor with them (`None`: the
-    /// calibration has no kernel time, nothing is scaled).
-    fn measure(&self, setups: &[Setup], cal: &Calibration) -> Result<Rounds, Box<dyn Error>> {
+    /// and the controller's latencies. Each round starts by calibrating again (a few
+    /// milliseconds), and each configuration's prediction is the median over the rounds of the
+    /// model on that round's task times and hand-off cost: the predictions then meet the same
+    /// spells of the machine as the timings, which a single calibration, taken a minute
+    /// earlier on a vCPU that changes speed by up to 2×, does not.
+    fn measure(&self, setups: &[Setup]) -> Result<Rounds, Box<dyn Error>> {
         let (mut kernel, mut controller) = (Pool::default(), Pool::default());
         let mut pools: Vec<Pool> = setups.iter().map(|_| Pool::default()).collect();
-        let mut shapes = Vec::new();
+        let (mut shapes, mut calibrations) = (Vec::new(), Vec::with_capacity(ROUNDS));
         for round in 0..ROUNDS {
+            calibrations.push(self.built.calibrate(self.built.graphs, &self.inputs[0]));
             kernel.round(self.period, |samples, monitor| self.kernel(samples, monitor))?;
             for (setup, pool) in setups.iter().zip(&mut pools) {
                 let shape = pool.round(self.period, |samples, monitor| {
@@ -415,11 +465,18 @@ impl Bench<'_> {
             controller.round(self.period, |samples, _| self.controller(samples))?;
         }
         let mut profiles = Vec::with_capacity(setups.len());
-        for setup in setups {
-            profiles.push(if self.profile { Some(self.profiled(setup)?) } else { None });
+        if self.profile {
+            // The model's account on task times of the same minute as the profiled passes.
+            let cal = self.built.calibrate(self.built.graphs, &self.inputs[0]);
+            for setup in setups {
+                let (_, prediction) = setup.model(&cal)?;
+                let predicted = PredictedProfile::new(&prediction, cal.preset(setup.graph)?.io_ns);
+                profiles.push(Some(ProfileRow { measured: self.profiled(setup)?, predicted }));
+            }
+        } else {
+            profiles.resize_with(setups.len(), || None);
         }
         let k = kernel.stats();
-        let speed = cal.speed_factor(k.median_ns);
         let mut rows = vec![Measured {
             name: "kernel".into(),
             kind: "kernel",
@@ -439,6 +496,8 @@ impl Bench<'_> {
         }];
         for (((setup, mut pool), shape), profile) in setups.iter().zip(pools).zip(shapes).zip(profiles) {
             let latency = pool.stats();
+            let mut predicted =
+                calibrations.iter().map(|cal| Ok(setup.model(cal)?.0)).collect::<Result<Vec<f64>, Box<dyn Error>>>()?;
             rows.push(Measured {
                 name: setup.name.clone(),
                 kind: if setup.resident { "resident" } else { "executor" },
@@ -449,18 +508,15 @@ impl Bench<'_> {
                 handoffs: shape.handoffs,
                 pinned: shape.pinned,
                 schedule_ns: Some(setup.schedule_ns),
-                predicted_ns: Some(setup.predicted_ns() * speed.unwrap_or(1.0)),
+                predicted_ns: Some(median(&mut predicted)),
                 speedup: k.median_ns / latency.median_ns,
                 speedup_range: pool.speedup_range(&kernel),
                 latency,
                 deadline_misses: pool.misses,
-                profile: profile.map(|measured| ProfileRow {
-                    measured,
-                    predicted: PredictedProfile::new(setup, speed.unwrap_or(1.0)),
-                }),
+                profile,
             });
         }
-        Ok(Rounds { rows, controller: controller.stats(), speed })
+        Ok(Rounds { rows, controller: controller.stats(), calibrations })
     }
 
     /// One round of the fused kernel.
@@ -884,22 +940,27 @@ fn scale_up(bench: &Bench, budget: u64) -> Result<Vec<ScalePoint>, Box<dyn Error
         let cal = built.calibrate(built.graphs, &inputs[0]);
         let b = Bench { built, inputs: &inputs, ..*bench };
         let (setups, _) = b.sweep(setups(built, &cal, &[2], budget)?)?;
-        let Rounds { rows: mut configs, speed, .. } = b.measure(&setups, &cal)?;
+        let Rounds { rows: mut configs, calibrations, .. } = b.measure(&setups)?;
         let k = configs.remove(0).latency.median_ns;
         let best = configs
             .iter()
             .min_by(|a, b| a.latency.median_ns.total_cmp(&b.latency.median_ns))
             .ok_or("no configuration")?;
         let predicted_ns = best.predicted_ns.unwrap_or(f64::NAN);
-        let bare = CommModel { latency: (BARE_METAL_HANDOFF_NS * 1000.0) as u64, ..cal.comm_model_ps() };
-        let mut bare_metal_ns = None;
-        for &graph in built.graphs {
-            let costs = cal.task_costs_ps(graph)?;
-            let tg = graph.task_graph_with(|i| costs[i])?;
-            if let Some(ps) = best_link_split_ps(graph, &tg, &bare, &task_io(graph)?) {
-                bare_metal_ns = Some((cal.preset(graph)?.io_ns + ps as f64 / 1000.0) * speed.unwrap_or(1.0));
+        // The model's best whole-link split with a bare-metal hand-off, on each round's
+        // calibration (its per-scalar cost kept), median over the rounds.
+        let mut bare_metal = Vec::with_capacity(calibrations.len());
+        for cal in &calibrations {
+            let bare = CommModel { latency: (BARE_METAL_HANDOFF_NS * 1000.0) as u64, ..cal.comm_model_ps() };
+            for &graph in built.graphs {
+                let costs = cal.task_costs_ps(graph)?;
+                let tg = graph.task_graph_with(|i| costs[i])?;
+                if let Some(ps) = best_link_split_ps(graph, &tg, &bare, &task_io(graph)?) {
+                    bare_metal.push(cal.preset(graph)?.io_ns + ps as f64 / 1000.0);
+                }
             }
         }
+        let bare_metal_ns = (!bare_metal.is_empty()).then(|| median(&mut bare_metal));
         points.push(ScalePoint {
             robot: built.name,
             dof: built.dof,
@@ -967,7 +1028,7 @@ fn print_profiles(out: &mut impl Write, rows: &[Measured]) -> std::io::Result<()
     writeln!(out)?;
     writeln!(
         out,
-        "where each cycle goes (--profile: one more pass per configuration, each worker's list and waits timed:\n  two clock reads a worker and two a wait, which the pass's cycle includes and its parts do not); mean ns per cycle,\n  the model's account in brackets (scaled as predicted): io: the caller's scatter + gather; join: the caller waiting,\n  after its list, for the helpers (model: + their outputs' pull); start: a helper learning of the cycle;\n  run: its list, waits excepted; wait: for other workers, between tasks"
+        "where each cycle goes (--profile: one more pass per configuration, each worker's list and waits timed:\n  two clock reads a worker and two a wait, which the pass's cycle includes and its parts do not); mean ns per cycle,\n  the model's account in brackets (on task times measured just before the passes): io: the caller's scatter +\n  gather; join: the caller waiting, after its list, for the helpers (model: + their outputs' pull); start: a helper\n  learning of the cycle; run: its list, waits excepted; wait: for other workers, between tasks"
     )?;
     writeln!(
         out,
@@ -1087,7 +1148,7 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn Error>> {
     let bench = Bench { built, inputs: &inputs, cycles, wait, period, profile: args.profile };
     let clock = LatencyStats::measure(1000, 10_000, None, |_| Ok::<(), std::convert::Infallible>(()))?;
     let (setups, sweeps) = bench.sweep(setups(built, &cal, &workers, args.budget)?)?;
-    let Rounds { rows: measured, controller, speed } = bench.measure(&setups, &cal)?;
+    let Rounds { rows: measured, controller, calibrations } = bench.measure(&setups)?;
     let chosen = if args.auto { Some(auto(&measured, cal.handoff.latency_ns)?) } else { None };
     let scale = if args.scale { Some(scale_up(&bench, args.budget)?) } else { None };
 
@@ -1105,7 +1166,7 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn Error>> {
                 "calibration": source,
                 "handoff": cal.handoff,
                 "calibration_kernel_ns": cal.kernel_ns,
-                "speed_factor": speed,
+                "round_calibrations": calibrations.iter().map(RoundCalibration::new).collect::<Vec<_>>(),
                 "cycles": cycles,
                 // The variant as Rust writes it (`SpinThenYield { spins: 4096 }`), kept as it was.
                 "wait": format!("{wait:?}"),
@@ -1136,14 +1197,13 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn Error>> {
         if cal.handoff.pinned { "" } else { " (threads not pinned)" },
         clock.median_ns
     )?;
-    let scaled = match (speed, cal.kernel_ns) {
-        (Some(f), Some(then)) => format!(
-            "predictions scaled by {f:.2}: the kernel took {then:.0} ns when calibrated, {:.0} ns in these rounds",
-            measured[0].latency.median_ns
-        ),
-        _ => "predictions unscaled: the calibration has no kernel time (run `arcgen calibrate` again)".to_string(),
-    };
-    writeln!(stdout, "  {scaled}")?;
+    let kernels: Vec<f64> = calibrations.iter().filter_map(|c| c.kernel_ns).collect();
+    let (lo, hi) = kernels.iter().fold((f64::MAX, f64::MIN), |(lo, hi), &k| (lo.min(k), hi.max(k)));
+    writeln!(
+        stdout,
+        "  predictions: the model on task times and hand-off cost measured again at the start of each round, median over\n  the rounds (the kernel alone then: {lo:.0}-{hi:.0} ns; in the rounds: {:.0} ns)",
+        measured[0].latency.median_ns
+    )?;
     writeln!(
         stdout,
         "  ns; schedule: the scheduler's length (measured task times; oblivious: free communication, aware: measured latency\n  and per-scalar cost as arrival delays); predicted: the executor's model (hand-offs pulled by the consumer,\n  helpers' inputs and outputs included, scatter/gather added); thr: threads; h-off: cross-worker waits per cycle"

@@ -143,9 +143,9 @@ pub struct Calibration {
     /// Task times per preset.
     pub presets: Vec<PresetTimes>,
     /// Median time of the robot's fused kernel, taken with the task times, nanoseconds: how
-    /// fast this core ran then. `arcgen bench` scales the executor's model by the kernel's time
-    /// in its own rounds over this one, since a VM's core can run at another speed a minute
-    /// later. Absent in files written before stop 24 (no scaling then).
+    /// fast this core ran then (a VM's core can run at another speed a minute later, which is
+    /// why `arcgen bench` calibrates again in every round). Absent in files written before
+    /// stop 24.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub kernel_ns: Option<f64>,
 }
@@ -357,15 +357,6 @@ impl Calibration {
         let p = self.preset(graph)?;
         let k = p.context_factor();
         Ok(p.tasks.iter().map(|t| (t.median_ns * k * 1000.0).round() as u64).collect())
-    }
-
-    /// How much slower (above 1) or faster this core runs now than when the calibration was
-    /// taken: `kernel_now_ns`, the fused kernel's time now, over [`Calibration::kernel_ns`];
-    /// `None` for a calibration without a kernel time.
-    pub fn speed_factor(&self, kernel_now_ns: f64) -> Option<f64> {
-        self.kernel_ns
-            .filter(|&k| k > 0.0 && kernel_now_ns.is_finite() && kernel_now_ns > 0.0)
-            .map(|k| kernel_now_ns / k)
     }
 
     /// The measured communication model in picoseconds: one-way latency and per-scalar cost.
