@@ -188,7 +188,14 @@ fn calibrate_writes_a_calibration_the_graphs_accept() {
     let built = arcgen::robots::by_name("planar2").unwrap();
     for graph in built.graphs {
         assert_eq!(cal.task_costs_ps(graph).unwrap().len(), graph.tasks.len());
+        // A time with the update for exactly the tasks that host one.
+        let p = cal.preset(graph).unwrap();
+        for (t, spec) in p.tasks.iter().zip(graph.tasks) {
+            assert_eq!(t.resident_ns.is_some(), !spec.updates.is_empty(), "{} {}", graph.preset, t.name);
+        }
+        assert!(p.resident_io_ns.is_some_and(|t| t > 0.0), "{p:?}");
     }
+    assert!(stdout.contains("estimates resident: the "), "{stdout}");
     let only = dir.join("fine.json");
     arcgen(&["calibrate", "--robot", "planar2", "--grain", "fine", "--out", only.to_str().unwrap()]);
     let cal = Calibration::read(&only).unwrap();
@@ -219,14 +226,14 @@ fn bench_reports_every_configuration_and_an_auto_choice_in_json() {
     let auto = &v["executor"]["auto"];
     assert!(auto["choice"].is_string() && auto["reason"].is_string(), "{v}");
     // The model runs on each round's own calibration: on one worker it adds up the task times,
-    // which that calibration scales to its serial cycle, so a one-worker prediction is the
-    // median over the rounds of the preset's serial cycle (to the picosecond each task's cost
-    // is rounded to).
+    // which that calibration scales to its serial cycle, so a one-worker prediction without
+    // resident estimates is the median over the rounds of the preset's serial cycle (to the
+    // picosecond each task's cost is rounded to).
     let rounds = v["executor"]["round_calibrations"].as_array().unwrap();
     assert_eq!(rounds.len(), 5, "one calibration a round: {v}");
     assert!(configs[1..].iter().all(|c| c["predicted_ns"].as_f64().is_some_and(|p| p > 0.0)), "{v}");
     let built = arcgen::robots::by_name("planar2").unwrap();
-    for c in configs[1..].iter().filter(|c| c["workers"] == 1) {
+    for c in configs[1..].iter().filter(|c| c["workers"] == 1 && c["kind"] == "executor") {
         let preset = c["preset"].as_str().unwrap();
         let mut cycles: Vec<f64> = rounds
             .iter()

@@ -526,6 +526,22 @@ fn calibrations_round_trip_and_are_checked_against_the_graph() {
     assert_eq!(costs.len(), 4);
     let comm = cal.comm_model_ps();
     assert_eq!(comm.latency, (cal.handoff.latency_ns * 1000.0).round() as u64);
+    // No task of the toy hosts an update: its resident costs are the plain ones, until one
+    // task has a time with the update, which then counts for it alone (scaled alike).
+    assert!(cal.presets[0].tasks.iter().all(|t| t.resident_ns.is_none()), "{:?}", cal.presets[0]);
+    assert!(cal.presets[0].resident_io_ns.is_some_and(|t| t > 0.0), "{:?}", cal.presets[0]);
+    assert_eq!(cal.resident_task_costs_ps(&GOOD).unwrap(), costs);
+    let mut hosted = cal.clone();
+    let t1 = &mut hosted.presets[0].tasks[1];
+    t1.resident_ns = Some(2.0 * t1.median_ns);
+    let k = hosted.presets[0].context_factor();
+    let want: Vec<u64> = hosted.presets[0]
+        .tasks
+        .iter()
+        .enumerate()
+        .map(|(i, t)| (t.median_ns * if i == 1 { 2.0 } else { 1.0 } * k * 1000.0).round() as u64)
+        .collect();
+    assert_eq!(hosted.resident_task_costs_ps(&GOOD).unwrap(), want);
 
     let dir = std::env::temp_dir().join(format!("arcgen-executor-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
@@ -565,6 +581,11 @@ fn calibrations_round_trip_and_are_checked_against_the_graph() {
     huge.write(&path).unwrap();
     let e = Calibration::read(&path).unwrap_err().to_string();
     assert!(e.contains(&format!("test: task `{}` is 1e300 ns", good.presets[0].tasks[1].name)), "{e}");
+    let mut negative = good.clone();
+    negative.presets[0].tasks[3].resident_ns = Some(-2.0);
+    negative.write(&path).unwrap();
+    let e = Calibration::read(&path).unwrap_err().to_string();
+    assert!(e.contains(&format!("test: task `{}` resident_ns is -2 ns", good.presets[0].tasks[3].name)), "{e}");
     let mut zero = good.clone();
     zero.presets[0].tasks.iter_mut().for_each(|t| t.median_ns = 0.0);
     zero.write(&path).unwrap();

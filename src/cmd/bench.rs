@@ -225,7 +225,7 @@ impl Setup {
     /// cost of `cal` (another calibration than the one it was scheduled with): the cycle with
     /// `cal`'s scatter/gather time added, ns, and the account.
     fn model(&self, cal: &Calibration) -> Result<(f64, Prediction), Box<dyn Error>> {
-        let costs = cal.task_costs_ps(self.graph)?;
+        let (costs, io_ns) = preset_costs(cal, self.graph, self.resident)?;
         let tg = self.graph.task_graph_with(|i| costs[i])?;
         let mut io = task_io(self.graph)?;
         if self.resident {
@@ -233,8 +233,20 @@ impl Setup {
         }
         let prediction =
             predicted_breakdown(&tg, &self.schedule, &cal.comm_model_ps(), &io).ok_or("the schedule deadlocks")?;
-        Ok((cal.preset(self.graph)?.io_ns + prediction.cycle as f64 / 1000.0, prediction))
+        Ok((io_ns + prediction.cycle as f64 / 1000.0, prediction))
     }
+}
+
+/// A preset's task costs (ps) and scatter/gather time (ns) in `cal`, for an executor with
+/// resident estimates or without: with them, the host tasks run the update and the caller
+/// moves neither `â` nor `ȧ` (a calibration from before stop 26 has neither figure and
+/// gives the plain ones).
+fn preset_costs(cal: &Calibration, graph: &GeneratedGraph, resident: bool) -> Result<(Vec<u64>, f64), Box<dyn Error>> {
+    let preset = cal.preset(graph)?;
+    Ok(match resident {
+        true => (cal.resident_task_costs_ps(graph)?, preset.resident_io_ns.unwrap_or(preset.io_ns)),
+        false => (cal.task_costs_ps(graph)?, preset.io_ns),
+    })
 }
 
 /// What [`Bench::measure`] found: the kernel's row, then one per configuration; the serial
@@ -666,12 +678,15 @@ fn setups(built: &BuiltRobot, cal: &Calibration, workers: &[usize], budget: u64)
     let aware = cal.comm_model_ps();
     let mut graphs = Vec::new();
     for &graph in built.graphs {
-        let costs = cal.task_costs_ps(graph)?;
-        graphs.push((graph, graph.task_graph_with(|i| costs[i])?, cal.preset(graph)?.io_ns, task_io(graph)?));
+        let (costs, io_ns) = preset_costs(cal, graph, false)?;
+        let (resident_costs, resident_io_ns) = preset_costs(cal, graph, true)?;
+        let tg = graph.task_graph_with(|i| costs[i])?;
+        let resident = (graph.task_graph_with(|i| resident_costs[i])?, resident_io_ns);
+        graphs.push((graph, tg, io_ns, resident, task_io(graph)?));
     }
     let mut out = Vec::new();
     for &m in workers {
-        for (graph, tg, io_ns, io) in &graphs {
+        for (graph, tg, io_ns, (resident_tg, resident_io_ns), io) in &graphs {
             let (graph, tg, io_ns, io) = (*graph, tg, *io_ns, io);
             let comms: &[(&str, CommModel)] = if m == 1 {
                 &[("-", CommModel::none())]
@@ -711,8 +726,8 @@ fn setups(built: &BuiltRobot, cal: &Calibration, workers: &[usize], budget: u64)
                 });
             }
             // Every whole-link split of the chain between two workers, plain and with the
-            // estimates resident (the model then charges neither `â` nor `ȧ`; the scatter and
-            // gather time is the full input's, an overestimate), and the resident cut on one.
+            // estimates resident (the model then charges neither `â` nor `ȧ`, and the host
+            // tasks' update), and the resident cut on one.
             let resident_io: Vec<TaskIo> = io.iter().map(|t| t.resident()).collect();
             let mut whole = Vec::new();
             if m == 2 {
@@ -720,14 +735,14 @@ fn setups(built: &BuiltRobot, cal: &Calibration, workers: &[usize], budget: u64)
                     let name = format!("M=2 links 1-{split} | {}-{}", split + 1, graph.dof);
                     whole.push((name, schedule, predicted, false));
                 }
-                for (split, schedule, predicted) in link_splits(graph, tg, &aware, &resident_io) {
+                for (split, schedule, predicted) in link_splits(graph, resident_tg, &aware, &resident_io) {
                     let name = format!("M=2 links resident 1-{split} | {}-{}", split + 1, graph.dof);
                     whole.push((name, schedule, predicted, true));
                 }
             }
             if graph.preset == "links" && m == 1 {
-                let one = serial(tg, 1);
-                if let Some(p) = predicted_breakdown(tg, &one, &aware, &resident_io) {
+                let one = serial(resident_tg, 1);
+                if let Some(p) = predicted_breakdown(resident_tg, &one, &aware, &resident_io) {
                     whole.push(("M=1 links resident".to_string(), one, p, true));
                 }
             }
@@ -739,7 +754,7 @@ fn setups(built: &BuiltRobot, cal: &Calibration, workers: &[usize], budget: u64)
                     comm: "whole links",
                     schedule_ns: schedule.length as f64 / 1000.0,
                     prediction,
-                    io_ns,
+                    io_ns: if resident { *resident_io_ns } else { io_ns },
                     schedule,
                     resident,
                     group: (m == 2).then_some(if resident { "resident split" } else { "split" }),

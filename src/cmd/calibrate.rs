@@ -79,6 +79,18 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn Error>> {
             p.io_ns,
             p.context_factor()
         )?;
+        let hosts: Vec<(f64, f64)> = p.tasks.iter().filter_map(|t| Some((t.median_ns, t.resident_ns?))).collect();
+        if let (false, Some(io)) = (hosts.is_empty(), p.resident_io_ns) {
+            let (plain, resident) = hosts.iter().fold((0.0, 0.0), |(a, b), (p, r)| (a + p, b + r));
+            writeln!(
+                stdout,
+                "         estimates resident: {} {resident:.0} ns instead of {plain:.0} ns, scatter + gather {io:.0} ns",
+                match hosts.len() {
+                    1 => "the task that updates them".to_string(),
+                    n => format!("the {n} tasks that update them"),
+                }
+            )?;
+        }
     }
     let h = &cal.handoff;
     let points: Vec<String> = h.round_trips.iter().map(|r| format!("{}: {:.0}", r.scalars, r.ns)).collect();

@@ -14,7 +14,10 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use super::measure::{io_time_ns, kernel_time_ns, measure_handoff, serial_cycle_ns, task_times_ns};
+use super::measure::{
+    io_time_ns, kernel_time_ns, measure_handoff, resident_io_time_ns, resident_task_times_ns, serial_cycle_ns,
+    task_times_ns,
+};
 use crate::law::{LawInput, LawOutput};
 use crate::schedule::CommModel;
 use crate::taskgraph::GeneratedGraph;
@@ -104,6 +107,11 @@ pub struct TaskTime {
     pub name: String,
     /// Median time, nanoseconds.
     pub median_ns: f64,
+    /// For a task that hosts estimate updates, its median time with the update run as a
+    /// resident executor runs it, nanoseconds; absent for other tasks, and in files written
+    /// before stop 26.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub resident_ns: Option<f64>,
 }
 
 /// Measured times of one preset's tasks.
@@ -115,6 +123,10 @@ pub struct PresetTimes {
     pub serial_cycle_ns: f64,
     /// Median of scatter plus gather alone, nanoseconds.
     pub io_ns: f64,
+    /// The same for an executor with resident estimates (`â` not written, only `τ` read),
+    /// nanoseconds; absent in files written before stop 26.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub resident_io_ns: Option<f64>,
     /// Per task, in table order.
     pub tasks: Vec<TaskTime>,
 }
@@ -249,11 +261,13 @@ impl Calibration {
                 preset: g.preset.to_string(),
                 serial_cycle_ns: serial_cycle_ns(g, input),
                 io_ns: io_time_ns(g, input),
+                resident_io_ns: Some(resident_io_time_ns(g, input)),
                 tasks: g
                     .tasks
                     .iter()
                     .zip(task_times_ns(g, input))
-                    .map(|(t, ns)| TaskTime { name: t.name.to_string(), median_ns: ns })
+                    .zip(resident_task_times_ns(g, input))
+                    .map(|((t, ns), resident_ns)| TaskTime { name: t.name.to_string(), median_ns: ns, resident_ns })
                     .collect(),
             })
             .collect();
@@ -292,7 +306,13 @@ impl Calibration {
         for p in &c.presets {
             times.push((format!("{}: serial_cycle_ns", p.preset), p.serial_cycle_ns));
             times.push((format!("{}: io_ns", p.preset), p.io_ns));
+            times.extend(p.resident_io_ns.map(|t| (format!("{}: resident_io_ns", p.preset), t)));
             times.extend(p.tasks.iter().map(|t| (format!("{}: task `{}`", p.preset, t.name), t.median_ns)));
+            let resident = p
+                .tasks
+                .iter()
+                .filter_map(|t| Some((format!("{}: task `{}` resident_ns", p.preset, t.name), t.resident_ns?)));
+            times.extend(resident);
         }
         if let Some((what, value)) = times.iter().find(|(_, v)| !v.is_finite() || *v < 0.0 || *v > MAX_TIME_NS) {
             return Err(CalibrationError::BadTime { path: shown, what: what.clone(), value: *value });
@@ -357,6 +377,18 @@ impl Calibration {
         let p = self.preset(graph)?;
         let k = p.context_factor();
         Ok(p.tasks.iter().map(|t| (t.median_ns * k * 1000.0).round() as u64).collect())
+    }
+
+    /// As [`Calibration::task_costs_ps`] for an executor with resident estimates: a task that
+    /// hosts updates costs its time with the update ([`TaskTime::resident_ns`], its plain time
+    /// in a file without one), scaled by the same factor.
+    ///
+    /// # Errors
+    /// As [`Calibration::preset`].
+    pub fn resident_task_costs_ps(&self, graph: &GeneratedGraph) -> Result<Vec<u64>, CalibrationError> {
+        let p = self.preset(graph)?;
+        let k = p.context_factor();
+        Ok(p.tasks.iter().map(|t| (t.resident_ns.unwrap_or(t.median_ns) * k * 1000.0).round() as u64).collect())
     }
 
     /// The measured communication model in picoseconds: one-way latency and per-scalar cost.

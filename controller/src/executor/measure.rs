@@ -15,8 +15,10 @@ use super::config;
 use super::runtime::Padded;
 use super::stats::median;
 use super::wait::{Backoff, Wait};
+use crate::control::{Adaptation, Remedy, Tick};
+use crate::inertia::PARAMS_PER_LINK;
 use crate::law::{LawInput, LawOutput};
-use crate::taskgraph::GeneratedGraph;
+use crate::taskgraph::{GeneratedGraph, Updater};
 
 /// Batches per median.
 const BATCHES: usize = 51;
@@ -55,6 +57,31 @@ pub fn task_times_ns(graph: &GeneratedGraph, input: &LawInput) -> Vec<f64> {
     graph.tasks.iter().map(|task| median_ns(|| task.call(black_box(&arena)))).collect()
 }
 
+/// Median time of each task that hosts estimate updates ([`TaskSpec::updates`](crate::taskgraph::TaskSpec::updates)), run with
+/// the plain trapezoid's update as a resident executor runs it; `None` for the other tasks
+/// (they run the same either way). In table order, on an arena as [`task_times_ns`]'s.
+pub fn resident_task_times_ns(graph: &GeneratedGraph, input: &LawInput) -> Vec<Option<f64>> {
+    let arena = graph.new_arena();
+    let mut out = LawOutput::zeros(graph.dof);
+    graph.run_serial(&arena, input, &mut out);
+    let layout = graph.layout();
+    let rule = Adaptation::new(Remedy::None, PARAMS_PER_LINK * layout.n).expect("the plain rule has no vectors");
+    let mut rates = vec![0.0; PARAMS_PER_LINK * layout.n];
+    let tick = Tick { dt: 1e-3, integrate: true, adapt: true };
+    graph
+        .tasks
+        .iter()
+        .map(|task| {
+            (!task.updates.is_empty()).then(|| {
+                median_ns(|| {
+                    let mut updater = Updater::new(&rule, tick, &mut rates);
+                    (task.run)(black_box(&arena), Some(&mut updater));
+                })
+            })
+        })
+        .collect()
+}
+
 /// Median time of one serial cycle of the task graph (scatter, every task in table order,
 /// gather) in nanoseconds.
 pub fn serial_cycle_ns(graph: &GeneratedGraph, input: &LawInput) -> f64 {
@@ -80,6 +107,19 @@ pub fn io_time_ns(graph: &GeneratedGraph, input: &LawInput) -> f64 {
     median_ns(|| {
         graph.scatter(black_box(input), &arena);
         graph.gather(&arena, &mut out);
+        black_box(&out);
+    })
+}
+
+/// As [`io_time_ns`] for an executor that keeps the estimates resident: the cycle's inputs
+/// but `â` written (the gains compared, as every cycle does), and only `τ` read back.
+pub fn resident_io_time_ns(graph: &GeneratedGraph, input: &LawInput) -> f64 {
+    let arena = graph.new_arena();
+    let mut out = LawOutput::zeros(graph.dof);
+    let mut gains = vec![u64::MAX; graph.layout().gains().len()];
+    median_ns(|| {
+        graph.scatter_cycle(black_box(input), &arena, &mut gains, true);
+        graph.gather_tau(&arena, &mut out);
         black_box(&out);
     })
 }

@@ -66,7 +66,10 @@ pub use calibration::{
 pub use config::{Config, Pin, pin_current_thread};
 pub use deadline::{DeadlineMonitor, Miss};
 pub use error::ExecutorError;
-pub use measure::{io_time_ns, kernel_time_ns, measure_handoff, serial_cycle_ns, task_times_ns};
+pub use measure::{
+    io_time_ns, kernel_time_ns, measure_handoff, resident_io_time_ns, resident_task_times_ns, serial_cycle_ns,
+    task_times_ns,
+};
 pub use predict::{Prediction, TaskIo, WorkerPrediction, predicted_breakdown, predicted_cycle, task_io};
 pub use profile::{CycleProfile, WorkerProfile};
 pub use sharing::{FalseSharing, false_sharing};
