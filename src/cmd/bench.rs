@@ -206,6 +206,9 @@ struct Setup {
     prediction: Prediction,
     /// The calibration's scatter and gather time, ns.
     io_ns: f64,
+    /// What each task exchanges with the caller ([`task_io`]; without `â` and `ȧ` when
+    /// resident), as the model charges it: found once, by running the tasks.
+    io: Vec<TaskIo>,
     /// Whether the estimates stay on their owners ([`Executor::with_estimates`]): the cycle
     /// then integrates them too (`step_adapting`), and neither `â` nor `ȧ` crosses cores.
     resident: bool,
@@ -227,12 +230,8 @@ impl Setup {
     fn model(&self, cal: &Calibration) -> Result<(f64, Prediction), Box<dyn Error>> {
         let (costs, io_ns) = preset_costs(cal, self.graph, self.resident)?;
         let tg = self.graph.task_graph_with(|i| costs[i])?;
-        let mut io = task_io(self.graph)?;
-        if self.resident {
-            io = io.into_iter().map(TaskIo::resident).collect();
-        }
         let prediction =
-            predicted_breakdown(&tg, &self.schedule, &cal.comm_model_ps(), &io).ok_or("the schedule deadlocks")?;
+            predicted_breakdown(&tg, &self.schedule, &cal.comm_model_ps(), &self.io).ok_or("the schedule deadlocks")?;
         Ok((io_ns + prediction.cycle as f64 / 1000.0, prediction))
     }
 }
@@ -720,6 +719,7 @@ fn setups(built: &BuiltRobot, cal: &Calibration, workers: &[usize], budget: u64)
                     schedule_ns: schedule.length as f64 / 1000.0,
                     prediction,
                     io_ns,
+                    io: io.clone(),
                     schedule,
                     resident: false,
                     group: None,
@@ -755,6 +755,7 @@ fn setups(built: &BuiltRobot, cal: &Calibration, workers: &[usize], budget: u64)
                     schedule_ns: schedule.length as f64 / 1000.0,
                     prediction,
                     io_ns: if resident { *resident_io_ns } else { io_ns },
+                    io: if resident { resident_io.clone() } else { io.clone() },
                     schedule,
                     resident,
                     group: (m == 2).then_some(if resident { "resident split" } else { "split" }),
@@ -964,13 +965,14 @@ fn scale_up(bench: &Bench, budget: u64) -> Result<Vec<ScalePoint>, Box<dyn Error
         let predicted_ns = best.predicted_ns.unwrap_or(f64::NAN);
         // The model's best whole-link split with a bare-metal hand-off, on each round's
         // calibration (its per-scalar cost kept), median over the rounds.
+        let ios = built.graphs.iter().map(|&g| task_io(g)).collect::<Result<Vec<_>, _>>()?;
         let mut bare_metal = Vec::with_capacity(calibrations.len());
         for cal in &calibrations {
             let bare = CommModel { latency: (BARE_METAL_HANDOFF_NS * 1000.0) as u64, ..cal.comm_model_ps() };
-            for &graph in built.graphs {
+            for (&graph, io) in built.graphs.iter().zip(&ios) {
                 let costs = cal.task_costs_ps(graph)?;
                 let tg = graph.task_graph_with(|i| costs[i])?;
-                if let Some(ps) = best_link_split_ps(graph, &tg, &bare, &task_io(graph)?) {
+                if let Some(ps) = best_link_split_ps(graph, &tg, &bare, io) {
                     bare_metal.push(cal.preset(graph)?.io_ns + ps as f64 / 1000.0);
                 }
             }

@@ -374,9 +374,7 @@ impl Calibration {
     /// # Errors
     /// As [`Calibration::preset`].
     pub fn task_costs_ps(&self, graph: &GeneratedGraph) -> Result<Vec<u64>, CalibrationError> {
-        let p = self.preset(graph)?;
-        let k = p.context_factor();
-        Ok(p.tasks.iter().map(|t| (t.median_ns * k * 1000.0).round() as u64).collect())
+        self.costs_ps(graph, |t| t.median_ns)
     }
 
     /// As [`Calibration::task_costs_ps`] for an executor with resident estimates: a task that
@@ -386,9 +384,14 @@ impl Calibration {
     /// # Errors
     /// As [`Calibration::preset`].
     pub fn resident_task_costs_ps(&self, graph: &GeneratedGraph) -> Result<Vec<u64>, CalibrationError> {
+        self.costs_ps(graph, |t| t.resident_ns.unwrap_or(t.median_ns))
+    }
+
+    /// Each task's `time` (ns) scaled by its preset's [`PresetTimes::context_factor`], ps.
+    fn costs_ps(&self, graph: &GeneratedGraph, time: impl Fn(&TaskTime) -> f64) -> Result<Vec<u64>, CalibrationError> {
         let p = self.preset(graph)?;
         let k = p.context_factor();
-        Ok(p.tasks.iter().map(|t| (t.resident_ns.unwrap_or(t.median_ns) * k * 1000.0).round() as u64).collect())
+        Ok(p.tasks.iter().map(|t| (time(t) * k * 1000.0).round() as u64).collect())
     }
 
     /// The measured communication model in picoseconds: one-way latency and per-scalar cost.

@@ -51,19 +51,16 @@ fn median_ns(mut f: impl FnMut()) -> f64 {
 /// that holds the values of a real cycle for `input`, so it computes what it would in a cycle
 /// (with warm caches; [`serial_cycle_ns`] is the in-context total to compare with).
 pub fn task_times_ns(graph: &GeneratedGraph, input: &LawInput) -> Vec<f64> {
-    let arena = graph.new_arena();
-    let mut out = LawOutput::zeros(graph.dof);
-    graph.run_serial(&arena, input, &mut out);
+    let arena = cycled_arena(graph, input);
     graph.tasks.iter().map(|task| median_ns(|| task.call(black_box(&arena)))).collect()
 }
 
-/// Median time of each task that hosts estimate updates ([`TaskSpec::updates`](crate::taskgraph::TaskSpec::updates)), run with
-/// the plain trapezoid's update as a resident executor runs it; `None` for the other tasks
-/// (they run the same either way). In table order, on an arena as [`task_times_ns`]'s.
+/// Median time of each task that hosts estimate updates
+/// ([`TaskSpec::updates`](crate::taskgraph::TaskSpec::updates)), run with the plain
+/// trapezoid's update as a resident executor runs it; `None` for the other tasks (they run the
+/// same either way). In table order, on an arena as [`task_times_ns`]'s.
 pub fn resident_task_times_ns(graph: &GeneratedGraph, input: &LawInput) -> Vec<Option<f64>> {
-    let arena = graph.new_arena();
-    let mut out = LawOutput::zeros(graph.dof);
-    graph.run_serial(&arena, input, &mut out);
+    let arena = cycled_arena(graph, input);
     let layout = graph.layout();
     let rule = Adaptation::new(Remedy::None, PARAMS_PER_LINK * layout.n).expect("the plain rule has no vectors");
     let mut rates = vec![0.0; PARAMS_PER_LINK * layout.n];
@@ -80,6 +77,13 @@ pub fn resident_task_times_ns(graph: &GeneratedGraph, input: &LawInput) -> Vec<O
             })
         })
         .collect()
+}
+
+/// An arena that holds the values of one serial cycle of `graph` on `input`.
+fn cycled_arena(graph: &GeneratedGraph, input: &LawInput) -> Box<[AtomicU64]> {
+    let arena = graph.new_arena();
+    graph.run_serial(&arena, input, &mut LawOutput::zeros(graph.dof));
+    arena
 }
 
 /// Median time of one serial cycle of the task graph (scatter, every task in table order,
